@@ -1,0 +1,1 @@
+//! Cross-check helpers shared by the integration tests.

@@ -1,0 +1,9 @@
+//! Coordinate-free reference model of a quadrotor with a payload on a flexible cable
+//! (Goodarzi, Lee, Lee), and the numerical tools that check the generated code against it.
+//!
+//! Nothing here depends on the generator (`quadcable-codegen`): a check that shares code with its
+//! subject proves nothing.
+
+pub mod model;
+
+pub use model::{Accel, Input, Params, State};

@@ -1,0 +1,38 @@
+//! `cargo xtask`: the project's command line (evaluation, generation, verification).
+
+mod eval;
+mod gen;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "xtask", about = "quadcable developer and user commands")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate the forward dynamics of cases in the case-JSON format.
+    Eval(eval::EvalArgs),
+    /// Generate link-count-specialized dynamics and Jacobian code.
+    Gen(gen::GenArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(args) => eval::run(args),
+        Command::Gen(args) => gen::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::FAILURE
+        }
+    }
+}
