@@ -4,6 +4,12 @@
 //! Nothing here depends on the generator (`quadcable-codegen`): a check that shares code with its
 //! subject proves nothing.
 
+pub mod case;
+pub mod chart;
+pub mod dense;
+pub mod energy;
 pub mod model;
+pub mod newton_euler;
+pub mod numdiff;
 
 pub use model::{Accel, Input, Params, State};
