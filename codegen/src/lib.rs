@@ -1,1 +1,178 @@
-//! Symbolic engine.
+//! quadcable's generator: a hash-consed symbolic expression engine, the model written once over a
+//! scalar trait and traced into it, and a Rust emitter for link-count-specialized `no_std` code.
+//!
+//! Layout: [`expr`] (graph, folding, the tracing scalar [`Sym`]), [`diff`] (symbolic forward-mode
+//! differentiation), [`scalar`] (the [`Scalar`] trait), [`model`] (the one source of the
+//! algorithm), [`system`] (traces dynamics, Jacobians and linearization), [`emit`] (Rust code),
+//! [`crate_lib`] (the `generated` crate's `lib.rs`).
+//!
+//! Use from a `build.rs`:
+//! ```no_run
+//! let out = std::path::PathBuf::from(std::env::var("OUT_DIR").unwrap());
+//! let module = quadcable_codegen::generate(&quadcable_codegen::Options::new(5)).unwrap();
+//! std::fs::write(out.join("links5.rs"), module.source).unwrap();
+//! // then, in the crate: mod cable { include!(concat!(env!("OUT_DIR"), "/links5.rs")); }
+//! ```
+
+pub mod crate_lib;
+pub mod diff;
+pub mod emit;
+pub mod expr;
+pub mod model;
+pub mod scalar;
+pub mod system;
+
+use std::path::Path;
+
+pub use emit::{EmittedModule, FunctionStats, ScalarType};
+pub use expr::{ExprId, Graph, Node, Sym, SymbolKind};
+pub use scalar::Scalar;
+pub use system::BakedParams;
+
+/// Largest number of links the generator accepts.
+pub const MAX_LINKS: usize = 64;
+
+/// Errors of the generator.
+#[derive(Debug, thiserror::Error)]
+pub enum GenError {
+    /// The number of links is outside `1..=64`.
+    #[error("number of links must be in 1..={MAX_LINKS}, got {0}")]
+    LinkCount(usize),
+    /// Baked parameters do not describe a physical system or do not match `n`.
+    #[error("invalid baked parameters: {0}")]
+    BakedParams(String),
+    /// A constant folded to a non-finite value.
+    #[error("a constant folded to {0}; refusing to emit it")]
+    NonFiniteConstant(f64),
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A committed generated file differs from what the generator emits now.
+    #[error("{path} is stale: regenerate it with `{command}`")]
+    Stale {
+        /// The stale file.
+        path: String,
+        /// The command that regenerates it.
+        command: String,
+    },
+    /// A bug in the generator itself.
+    #[error("internal generator error: {0}")]
+    Internal(String),
+}
+
+/// What to generate.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Number of links, `1..=64`.
+    pub links: usize,
+    /// Scalar type of the emitted code.
+    pub scalar: ScalarType,
+    /// Parameters folded into constants, or `None` for a run-time `Params` struct.
+    pub baked: Option<BakedParams>,
+    /// The command written in the header as the way to regenerate the file.
+    pub command: String,
+}
+
+impl Options {
+    /// `f64`, run-time parameters, the default `cargo xtask gen --links n` command.
+    pub fn new(links: usize) -> Options {
+        Options {
+            links,
+            scalar: ScalarType::F64,
+            baked: None,
+            command: format!("cargo xtask gen --links {links}"),
+        }
+    }
+}
+
+/// Validates the baked parameters against `n`.
+fn check_baked(b: &BakedParams, n: usize) -> Result<(), GenError> {
+    let bad = |msg: String| Err(GenError::BakedParams(msg));
+    if b.mi.len() != n || b.li.len() != n {
+        return bad(format!(
+            "expected {n} link masses and lengths, got {} and {}",
+            b.mi.len(),
+            b.li.len()
+        ));
+    }
+    let all = [b.m, b.g]
+        .into_iter()
+        .chain(b.j.iter().flatten().copied())
+        .chain(b.mi.iter().copied())
+        .chain(b.li.iter().copied());
+    if let Some(v) = all.clone().find(|v| !v.is_finite()) {
+        return bad(format!("non-finite value {v}"));
+    }
+    if b.m <= 0.0 {
+        return bad(format!("m = {} must be positive", b.m));
+    }
+    if let Some((i, v)) = b.mi.iter().enumerate().find(|(_, v)| **v <= 0.0) {
+        return bad(format!("mi[{i}] = {v} must be positive"));
+    }
+    if let Some((i, v)) = b.li.iter().enumerate().find(|(_, v)| **v <= 0.0) {
+        return bad(format!("li[{i}] = {v} must be positive"));
+    }
+    let j = &b.j;
+    let scale = j[0][0].abs() + j[1][1].abs() + j[2][2].abs();
+    let asym = (j[0][1] - j[1][0]).abs() + (j[0][2] - j[2][0]).abs() + (j[1][2] - j[2][1]).abs();
+    let minor2 = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
+        - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
+        + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
+    if asym > 1e-9 * scale || j[0][0] <= 0.0 || minor2 <= 0.0 || det <= 0.0 {
+        return bad(format!("J = {j:?} is not symmetric positive definite"));
+    }
+    Ok(())
+}
+
+/// Traces and emits one module.
+pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
+    let n = opts.links;
+    if n == 0 || n > MAX_LINKS {
+        return Err(GenError::LinkCount(n));
+    }
+    if let Some(b) = &opts.baked {
+        check_baked(b, n)?;
+    }
+    let traced = system::trace(n, opts.baked.as_ref());
+    emit::emit_module(&traced, opts.scalar, opts.baked.as_ref(), &opts.command)
+}
+
+/// Writes `contents` to `path` unless it already holds exactly that; in `check` mode a difference
+/// is an error naming the file and the regenerating command (rust-analyzer's sourcegen pattern).
+/// Writes go to a temporary file that is then renamed, so nothing is left half-written.
+pub fn ensure_file_contents(
+    path: &Path,
+    contents: &str,
+    check: bool,
+    command: &str,
+) -> Result<bool, GenError> {
+    let io = |source| GenError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    if let Ok(old) = std::fs::read_to_string(path) {
+        if old == contents {
+            return Ok(false);
+        }
+    }
+    if check {
+        return Err(GenError::Stale {
+            path: path.display().to_string(),
+            command: command.to_string(),
+        });
+    }
+    let tmp = path.with_extension("rs.tmp");
+    std::fs::write(&tmp, contents).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })?;
+    Ok(true)
+}

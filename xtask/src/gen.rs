@@ -1,6 +1,236 @@
-//! `cargo xtask gen`: placeholder until written.
-#[derive(clap::Args)]
-pub struct GenArgs {}
-pub fn run(_args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
-    Err("gen is not implemented yet".into())
+//! `cargo xtask gen`: emits link-count-specialized modules into `generated/src` (or `--out DIR`)
+//! and keeps `generated/src/lib.rs` listing them; `--check` fails on stale committed files.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use quadcable_codegen::crate_lib::{emit_lib, ModuleSpec};
+use quadcable_codegen::{ensure_file_contents, BakedParams, Options, ScalarType, MAX_LINKS};
+
+/// Modules committed in `generated/src`, regenerated and checked on every run.
+pub const COMMITTED: &[ModuleSpec] = &[
+    ModuleSpec { links: 1, scalar: ScalarType::F64 },
+    ModuleSpec { links: 2, scalar: ScalarType::F64 },
+    ModuleSpec { links: 3, scalar: ScalarType::F64 },
+    ModuleSpec { links: 5, scalar: ScalarType::F64 },
+    ModuleSpec { links: 8, scalar: ScalarType::F64 },
+    ModuleSpec { links: 5, scalar: ScalarType::F32 },
+];
+
+/// Scalar type argument.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum ScalarArg {
+    /// 32-bit floats.
+    F32,
+    /// 64-bit floats.
+    F64,
+}
+
+/// Arguments of `cargo xtask gen`.
+#[derive(clap::Args, Debug)]
+pub struct GenArgs {
+    /// Number of links, 1..=64. Without it, every module in generated/src is regenerated.
+    #[arg(long)]
+    links: Option<usize>,
+    /// Scalar type of the emitted code.
+    #[arg(long, value_enum, default_value = "f64")]
+    scalar: ScalarArg,
+    /// Fold the parameters of this case-JSON file (a case or its `params` object) into constants.
+    /// Needs --out: generated/ holds run-time-parameter modules only.
+    #[arg(long, value_name = "FILE")]
+    bake: Option<PathBuf>,
+    /// Write the module into DIR instead of generated/src (lib.rs is then left alone).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Do not write: fail, naming the file, if a committed generated file is stale.
+    #[arg(long)]
+    check: bool,
+}
+
+/// The workspace root (the parent of this crate's folder).
+pub fn project_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+fn generated_src() -> PathBuf {
+    project_root().join("generated").join("src")
+}
+
+/// Modules present as files in generated/src.
+fn existing_modules(dir: &Path) -> Result<Vec<ModuleSpec>, Box<dyn std::error::Error>> {
+    let mut set = Vec::new();
+    let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for entry in entries {
+        let path = entry.map_err(|e| format!("{}: {e}", dir.display()))?.path();
+        if path.extension().and_then(|e| e.to_str()) != Some("rs") {
+            continue;
+        }
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        if let Some(spec) = ModuleSpec::from_name(stem) {
+            if (1..=MAX_LINKS).contains(&spec.links) {
+                set.push(spec);
+            }
+        }
+    }
+    set.sort();
+    set.dedup();
+    Ok(set)
+}
+
+fn scalar(arg: ScalarArg) -> ScalarType {
+    match arg {
+        ScalarArg::F32 => ScalarType::F32,
+        ScalarArg::F64 => ScalarType::F64,
+    }
+}
+
+fn read_baked(path: &Path) -> Result<BakedParams, Box<dyn std::error::Error>> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read bake file {}: {e}", path.display()))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| format!("bake file {} is not JSON: {e}", path.display()))?;
+    let p = value.get("params").unwrap_or(&value);
+    let field = |name: &str| {
+        p.get(name)
+            .ok_or_else(|| format!("bake file {}: missing field params.{name}", path.display()))
+    };
+    let num = |v: &serde_json::Value, what: &str| {
+        v.as_f64()
+            .ok_or_else(|| format!("bake file {}: params.{what} = {v} is not a number", path.display()))
+    };
+    let list = |name: &str| -> Result<Vec<f64>, String> {
+        let v = field(name)?;
+        let arr = v
+            .as_array()
+            .ok_or_else(|| format!("bake file {}: params.{name} is not an array", path.display()))?;
+        arr.iter()
+            .enumerate()
+            .map(|(i, x)| num(x, &format!("{name}[{i}]")))
+            .collect()
+    };
+    let jv = field("J")?;
+    let rows = jv
+        .as_array()
+        .filter(|r| r.len() == 3)
+        .ok_or_else(|| format!("bake file {}: params.J must be 3 rows", path.display()))?;
+    let mut j = [[0.0; 3]; 3];
+    for (a, row) in rows.iter().enumerate() {
+        let cells = row
+            .as_array()
+            .filter(|r| r.len() == 3)
+            .ok_or_else(|| format!("bake file {}: params.J[{a}] must have 3 entries", path.display()))?;
+        for (b, cell) in cells.iter().enumerate() {
+            j[a][b] = num(cell, &format!("J[{a}][{b}]"))?;
+        }
+    }
+    Ok(BakedParams {
+        m: num(field("m")?, "m")?,
+        j,
+        g: num(field("g")?, "g")?,
+        mi: list("mi")?,
+        li: list("li")?,
+    })
+}
+
+fn emit_one(
+    spec: ModuleSpec,
+    baked: Option<BakedParams>,
+    command: String,
+    dir: &Path,
+    check: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let start = Instant::now();
+    let opts = Options {
+        links: spec.links,
+        scalar: spec.scalar,
+        baked,
+        command: command.clone(),
+    };
+    let module = quadcable_codegen::generate(&opts)?;
+    let path = dir.join(format!("{}.rs", spec.name()));
+    let changed = ensure_file_contents(&path, &module.source, check, &command)?;
+    let elapsed = start.elapsed();
+    println!(
+        "{} ({} lines, {:.3} s{})",
+        path.display(),
+        module.source.lines().count(),
+        elapsed.as_secs_f64(),
+        if check {
+            ", up to date"
+        } else if changed {
+            ", written"
+        } else {
+            ", unchanged"
+        }
+    );
+    println!("  {:<18} {:>8} {:>8} {:>9}  operations by kind", "function", "ops", "lines", "ms");
+    for s in &module.stats {
+        println!(
+            "  {:<18} {:>8} {:>8} {:>9.1}  {}",
+            s.name,
+            s.total(),
+            s.lines,
+            s.micros as f64 / 1000.0,
+            s.summary()
+        );
+    }
+    Ok(())
+}
+
+/// Runs `cargo xtask gen`.
+pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(n) = args.links {
+        if n == 0 || n > MAX_LINKS {
+            return Err(format!("--links must be in 1..={MAX_LINKS}, got {n}").into());
+        }
+    }
+    if args.check && (args.out.is_some() || args.bake.is_some()) {
+        return Err("--check verifies generated/src; it does not combine with --out or --bake".into());
+    }
+    if args.bake.is_some() && args.out.is_none() {
+        return Err("--bake needs --out DIR: generated/ holds only run-time-parameter modules".into());
+    }
+    let scalar = scalar(args.scalar);
+    if let Some(dir) = &args.out {
+        let Some(links) = args.links else {
+            return Err("--out needs --links N".into());
+        };
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create output folder {}: {e}", dir.display()))?;
+        let baked = args.bake.as_deref().map(read_baked).transpose()?;
+        let mut command = format!("cargo xtask gen --links {links}");
+        if scalar == ScalarType::F32 {
+            command.push_str(" --scalar f32");
+        }
+        if let Some(b) = &args.bake {
+            command.push_str(&format!(" --bake {}", b.display()));
+        }
+        command.push_str(&format!(" --out {}", dir.display()));
+        return emit_one(ModuleSpec { links, scalar }, baked, command, dir, false);
+    }
+
+    let dir = generated_src();
+    let mut set = existing_modules(&dir)?;
+    let targets: Vec<ModuleSpec> = match args.links {
+        Some(links) if !args.check => vec![ModuleSpec { links, scalar }],
+        // Everything committed, and whatever else a user generated into the folder.
+        _ => COMMITTED.iter().chain(set.iter()).copied().collect(),
+    };
+    set.extend(targets.iter().copied());
+    set.sort();
+    set.dedup();
+    let mut targets = targets;
+    targets.sort();
+    targets.dedup();
+    for spec in targets {
+        emit_one(spec, None, spec.command(), &dir, args.check)?;
+    }
+    let lib = emit_lib(&set)?;
+    let lib_path = dir.join("lib.rs");
+    ensure_file_contents(&lib_path, &lib, args.check, "cargo xtask gen")?;
+    println!("{} ({} modules)", lib_path.display(), set.len());
+    Ok(())
 }

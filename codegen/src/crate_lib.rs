@@ -1,0 +1,323 @@
+//! The `generated` crate's `lib.rs`: module declarations and flat, link-count-dispatching entry
+//! points (plain slices in, plain slices out) for tools that choose `n` at run time.
+
+use proc_macro2::TokenStream;
+use quote::{format_ident, quote};
+
+use crate::emit::ScalarType;
+use crate::model::{accel_dim, tangent_dim};
+use crate::GenError;
+
+/// One module of the generated crate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct ModuleSpec {
+    /// Number of links.
+    pub links: usize,
+    /// Scalar type.
+    pub scalar: ScalarType,
+}
+
+impl PartialOrd for ScalarType {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for ScalarType {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (*self as u8).cmp(&(*other as u8))
+    }
+}
+
+impl ModuleSpec {
+    /// Module (and file stem) name: `links5` or `links5_f32`.
+    pub fn name(&self) -> String {
+        match self.scalar {
+            ScalarType::F64 => format!("links{}", self.links),
+            ScalarType::F32 => format!("links{}_f32", self.links),
+        }
+    }
+
+    /// Parses a file stem produced by [`ModuleSpec::name`].
+    pub fn from_name(stem: &str) -> Option<ModuleSpec> {
+        let rest = stem.strip_prefix("links")?;
+        let (digits, scalar) = match rest.strip_suffix("_f32") {
+            Some(d) => (d, ScalarType::F32),
+            None => (rest, ScalarType::F64),
+        };
+        if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) || digits.starts_with('0') {
+            return None;
+        }
+        let links = digits.parse().ok()?;
+        Some(ModuleSpec { links, scalar })
+    }
+
+    /// The command that regenerates this module.
+    pub fn command(&self) -> String {
+        match self.scalar {
+            ScalarType::F64 => format!("cargo xtask gen --links {}", self.links),
+            ScalarType::F32 => format!("cargo xtask gen --links {} --scalar f32", self.links),
+        }
+    }
+}
+
+fn flat_parts(n: usize) -> TokenStream {
+    let m = format_ident!("links{}", n);
+    let parts = format_ident!("links{}_parts", n);
+    let (pl, sl) = (
+        proc_macro2::Literal::usize_unsuffixed(11 + 2 * n),
+        proc_macro2::Literal::usize_unsuffixed(18 + 6 * n),
+    );
+    let lit = proc_macro2::Literal::usize_unsuffixed;
+    let p = |i: usize| {
+        let i = lit(i);
+        quote!(p[#i])
+    };
+    let s = |i: usize| {
+        let i = lit(i);
+        quote!(s[#i])
+    };
+    let v3 = |f: &dyn Fn(usize) -> TokenStream, o: usize| {
+        let (a, b, c) = (f(o), f(o + 1), f(o + 2));
+        quote!([#a, #b, #c])
+    };
+    let m3 = |f: &dyn Fn(usize) -> TokenStream, o: usize| {
+        let (a, b, c) = (v3(f, o), v3(f, o + 3), v3(f, o + 6));
+        quote!([#a, #b, #c])
+    };
+    let j = m3(&p, 1);
+    let mi: Vec<TokenStream> = (0..n).map(|i| p(11 + i)).collect();
+    let li: Vec<TokenStream> = (0..n).map(|i| p(11 + n + i)).collect();
+    let (x, v, r, w) = (v3(&s, 0), v3(&s, 3), m3(&s, 6), v3(&s, 15));
+    let q: Vec<TokenStream> = (0..n).map(|i| v3(&s, 18 + 3 * i)).collect();
+    let om: Vec<TokenStream> = (0..n).map(|i| v3(&s, 18 + 3 * n + 3 * i)).collect();
+    quote! {
+        fn #parts(
+            params: &[f64],
+            state: &[f64],
+            input: &[f64],
+        ) -> Result<(#m::Model, #m::State, #m::Input), FlatError> {
+            let p: &[f64; #pl] = params
+                .try_into()
+                .map_err(|_| FlatError::BadLength("params", #pl, params.len()))?;
+            let s: &[f64; #sl] = state
+                .try_into()
+                .map_err(|_| FlatError::BadLength("state", #sl, state.len()))?;
+            let u: &[f64; 4] = input
+                .try_into()
+                .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
+            let params = #m::Params { m: p[0], j: #j, g: p[10], mi: [#(#mi),*], li: [#(#li),*] };
+            let model = #m::Model::new(&params).map_err(|_| FlatError::InvalidParams)?;
+            let state = #m::State { x: #x, v: #v, r: #r, big_omega: #w, q: [#(#q),*], omega: [#(#om),*] };
+            let input = #m::Input { f: u[0], moment: [u[1], u[2], u[3]] };
+            Ok((model, state, input))
+        }
+    }
+}
+
+/// Emits `generated/src/lib.rs` for the given modules (sorted, deduplicated).
+pub fn emit_lib(modules: &[ModuleSpec]) -> Result<String, GenError> {
+    let mut modules = modules.to_vec();
+    modules.sort();
+    modules.dedup();
+    let decls: Vec<TokenStream> = modules
+        .iter()
+        .map(|m| {
+            let name = format_ident!("{}", m.name());
+            let doc = format!(
+                "Dynamics, Jacobians and linearization for {} link(s), `{}` (`{}`).",
+                m.links,
+                m.scalar.name(),
+                m.command()
+            );
+            quote! { #[doc = #doc] pub mod #name; }
+        })
+        .collect();
+    let f64s: Vec<usize> = modules
+        .iter()
+        .filter(|m| m.scalar == ScalarType::F64)
+        .map(|m| m.links)
+        .collect();
+    let parts: Vec<TokenStream> = f64s.iter().map(|&n| flat_parts(n)).collect();
+    let f64_lits: Vec<proc_macro2::Literal> = f64s
+        .iter()
+        .map(|&n| proc_macro2::Literal::usize_unsuffixed(n))
+        .collect();
+    let arm = |n: &usize, body: TokenStream| {
+        let parts = format_ident!("links{}_parts", n);
+        let n = proc_macro2::Literal::usize_unsuffixed(*n);
+        quote! { #n => { let (model, state, input) = #parts(params, state, input)?; #body } }
+    };
+    let fd_arms: Vec<TokenStream> = f64s
+        .iter()
+        .map(|n| {
+            let k = proc_macro2::Literal::usize_unsuffixed(accel_dim(*n));
+            arm(
+                n,
+                quote! {
+                    let got = out.len();
+                    let out: &mut [f64; #k] = out
+                        .try_into()
+                        .map_err(|_| FlatError::BadLength("out", #k, got))?;
+                    *out = model.forward_dynamics(&state, &input).to_array();
+                    Ok(())
+                },
+            )
+        })
+        .collect();
+    let jac_arms: Vec<TokenStream> = f64s
+        .iter()
+        .map(|n| {
+            let m = format_ident!("links{}", n);
+            let (k, d) = (accel_dim(*n), tangent_dim(*n));
+            let lit = proc_macro2::Literal::usize_unsuffixed;
+            let (ks, ki) = (lit(k * d), lit(k * 4));
+            arm(
+                n,
+                quote! {
+                    if jac_state.len() != #ks {
+                        return Err(FlatError::BadLength("jac_state", #ks, jac_state.len()));
+                    }
+                    if jac_input.len() != #ki {
+                        return Err(FlatError::BadLength("jac_input", #ki, jac_input.len()));
+                    }
+                    let mut jac = #m::Jacobians::ZERO;
+                    model.jacobians(&state, &input, &mut jac);
+                    copy_rows(jac.state.iter().flatten(), jac_state);
+                    copy_rows(jac.input.iter().flatten(), jac_input);
+                    Ok(())
+                },
+            )
+        })
+        .collect();
+    let lin_arms: Vec<TokenStream> = f64s
+        .iter()
+        .map(|n| {
+            let m = format_ident!("links{}", n);
+            let d = tangent_dim(*n);
+            let lit = proc_macro2::Literal::usize_unsuffixed;
+            let (la, lb) = (lit(d * d), lit(d * 4));
+            arm(
+                n,
+                quote! {
+                    if a.len() != #la {
+                        return Err(FlatError::BadLength("a", #la, a.len()));
+                    }
+                    if b.len() != #lb {
+                        return Err(FlatError::BadLength("b", #lb, b.len()));
+                    }
+                    let mut lin = #m::Linearization::ZERO;
+                    model.linearize(&state, &input, &mut lin);
+                    copy_rows(lin.a.iter().flatten(), a);
+                    copy_rows(lin.b.iter().flatten(), b);
+                    Ok(())
+                },
+            )
+        })
+        .collect();
+    let tokens = quote! {
+        #![no_std]
+        #![deny(missing_docs)]
+        //! Generated, link-count-specialized dynamics of a quadrotor with a payload on a cable of
+        //! rigid links: forward dynamics (O(n) tension formulation), tangent-space Jacobians and the
+        //! linearized error dynamics. `no_std`, no allocation, no panics; depends only on `libm`.
+        //!
+        //! Each `linksN` module is self-contained (it can be `include!`d from a build script's output).
+        //! The flat functions below dispatch on `n` at run time, for tools; firmware calls the modules.
+
+        #(#decls)*
+
+        /// Link counts that have an `f64` module, served by the flat entry points.
+        pub const AVAILABLE_LINKS: &[usize] = &[#(#f64_lits),*];
+
+        /// Errors of the flat, link-count-dispatching entry points.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum FlatError {
+            /// No generated module exists for this number of links.
+            UnsupportedLinks(usize),
+            /// A slice has the wrong length: (which argument, expected, got).
+            BadLength(&'static str, usize, usize),
+            /// The parameters are not physical (non-finite, non-positive mass or length, `J` not SPD).
+            InvalidParams,
+        }
+
+        /// Length of the flat parameter slice: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
+        pub const fn params_len(n: usize) -> usize {
+            11 + 2 * n
+        }
+
+        /// Length of the flat state slice: `[x, v, R row-major, Omega, q_1..q_n, omega_1..omega_n]`.
+        pub const fn state_len(n: usize) -> usize {
+            18 + 6 * n
+        }
+
+        /// Length of the flat output slice: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`.
+        pub const fn accel_len(n: usize) -> usize {
+            6 + 7 * n
+        }
+
+        /// Dimension of the state tangent space, `12 + 4 n`.
+        pub const fn tangent_len(n: usize) -> usize {
+            12 + 4 * n
+        }
+
+        fn copy_rows<'a>(values: impl Iterator<Item = &'a f64>, out: &mut [f64]) {
+            for (slot, v) in out.iter_mut().zip(values) {
+                *slot = *v;
+            }
+        }
+
+        #(#parts)*
+
+        /// Forward dynamics through flat slices (`input = [f, M]`), dispatched on `n`.
+        pub fn forward_dynamics_flat(
+            n: usize,
+            params: &[f64],
+            state: &[f64],
+            input: &[f64],
+            out: &mut [f64],
+        ) -> Result<(), FlatError> {
+            match n {
+                #(#fd_arms)*
+                _ => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+
+        /// Jacobians through flat slices: `jac_state` is `accel_len x tangent_len`, `jac_input` is
+        /// `accel_len x 4`, both row-major.
+        pub fn jacobians_flat(
+            n: usize,
+            params: &[f64],
+            state: &[f64],
+            input: &[f64],
+            jac_state: &mut [f64],
+            jac_input: &mut [f64],
+        ) -> Result<(), FlatError> {
+            match n {
+                #(#jac_arms)*
+                _ => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+
+        /// Linearized error dynamics through flat slices: `a` is `tangent_len x tangent_len`, `b` is
+        /// `tangent_len x 4`, both row-major.
+        pub fn linearize_flat(
+            n: usize,
+            params: &[f64],
+            state: &[f64],
+            input: &[f64],
+            a: &mut [f64],
+            b: &mut [f64],
+        ) -> Result<(), FlatError> {
+            match n {
+                #(#lin_arms)*
+                _ => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+    };
+    let file: syn::File = syn::parse2(tokens)
+        .map_err(|e| GenError::Internal(format!("emitted lib.rs does not parse: {e}")))?;
+    let header = "// @generated by `cargo xtask gen` (quadcable-codegen). Do not edit by hand.\n\
+                  // It lists every module in this folder; `cargo xtask gen --check` fails when it is stale.\n\n";
+    Ok(format!("{header}{}", prettyplease::unparse(&file)))
+}

@@ -1,0 +1,723 @@
+//! The Rust emitter: schedules a traced graph into straight-line code and prints it through
+//! syn/quote/prettyplease.
+//!
+//! Parameter-only subexpressions (inverse masses, the constant diagonal of the tension system,
+//! `J^-1`) are hoisted into `Model::new`, computed once per parameter set; everything else is
+//! emitted as SSA `let` bindings in id order, with single-use short expressions inlined.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use proc_macro2::TokenStream;
+use quote::{format_ident, quote};
+
+use crate::expr::{ExprId, Graph, Node};
+use crate::system::{BakedParams, Traced};
+use crate::GenError;
+
+/// Floating-point type of the emitted code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScalarType {
+    /// `f32`, for FPUs without double precision.
+    F32,
+    /// `f64`, the default.
+    F64,
+}
+
+impl ScalarType {
+    /// The Rust type name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScalarType::F32 => "f32",
+            ScalarType::F64 => "f64",
+        }
+    }
+}
+
+/// Operation counts and size of one emitted function.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FunctionStats {
+    /// Function name.
+    pub name: String,
+    /// Operations by kind (`add`, `sub`, `mul`, `div`, `neg`, `sqrt`, `select`, ...).
+    pub ops: BTreeMap<&'static str, usize>,
+    /// Lines of formatted code of the function.
+    pub lines: usize,
+    /// Time spent scheduling and printing it (not stable; not part of the emitted file).
+    pub micros: u128,
+}
+
+impl FunctionStats {
+    /// Total number of arithmetic operations.
+    pub fn total(&self) -> usize {
+        self.ops.values().sum()
+    }
+
+    /// `add 12, mul 30, ...` in a fixed order.
+    pub fn summary(&self) -> String {
+        let parts: Vec<String> = self.ops.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        parts.join(", ")
+    }
+}
+
+/// One emitted module and its statistics.
+#[derive(Clone, Debug)]
+pub struct EmittedModule {
+    /// The formatted source, header included.
+    pub source: String,
+    /// Per-function statistics.
+    pub stats: Vec<FunctionStats>,
+}
+
+struct Body {
+    lets: Vec<TokenStream>,
+    outputs: Vec<syn::Expr>,
+    ops: BTreeMap<&'static str, usize>,
+    uses_k: bool,
+}
+
+struct Scheduler<'a> {
+    g: &'a Graph,
+    scalar: ScalarType,
+    /// Hoisted parameter-only node -> index in `Model::k`.
+    hoisted: &'a HashMap<ExprId, usize>,
+    names: &'a HashMap<ExprId, String>,
+}
+
+const PREC_ADD: u8 = 1;
+const PREC_MUL: u8 = 2;
+const PREC_UNARY: u8 = 3;
+const PREC_ATOM: u8 = 4;
+/// Inlined expressions longer than this get their own `let`.
+const MAX_INLINE: usize = 90;
+
+impl Scheduler<'_> {
+    fn literal(&self, c: f64) -> Result<(String, u8), GenError> {
+        if !c.is_finite() {
+            return Err(GenError::NonFiniteConstant(c));
+        }
+        let text = match self.scalar {
+            ScalarType::F64 => format!("{c:?}"),
+            ScalarType::F32 => format!("{:?}", c as f32),
+        };
+        let prec = if c < 0.0 { PREC_UNARY } else { PREC_ATOM };
+        Ok((text, prec))
+    }
+
+    /// Schedules the nodes needed by `outputs`. In a runtime body, parameter-only nodes come from
+    /// `k[..]`; in the precompute body (`runtime == false`) they are computed from `p`.
+    fn schedule(&self, outputs: &[ExprId], runtime: bool, prefix: &str) -> Result<Body, GenError> {
+        let g = self.g;
+        let stop = |id: ExprId| -> bool {
+            matches!(g.node(id), Node::Const(_) | Node::Symbol(_))
+                || (runtime && self.hoisted.contains_key(&id))
+        };
+        let mut live = vec![false; g.len()];
+        let mut uses = vec![0usize; g.len()];
+        for o in outputs {
+            live[o.index()] = true;
+            uses[o.index()] += 1;
+        }
+        for i in (0..g.len()).rev() {
+            let id = ExprId(i as u32);
+            if !live[i] || stop(id) {
+                continue;
+            }
+            for c in g.node(id).children() {
+                live[c.index()] = true;
+                uses[c.index()] += 1;
+            }
+        }
+        let mut text: HashMap<ExprId, (String, u8)> = HashMap::new();
+        let mut body = Body {
+            lets: Vec::new(),
+            outputs: Vec::new(),
+            ops: BTreeMap::new(),
+            uses_k: false,
+        };
+        let mut counter = 0usize;
+        let mut used_names: HashMap<String, usize> = HashMap::new();
+        for i in 0..g.len() {
+            let id = ExprId(i as u32);
+            if !live[i] {
+                continue;
+            }
+            let node = g.node(id);
+            if let Node::Const(bits) = node {
+                text.insert(id, self.literal(f64::from_bits(bits))?);
+                continue;
+            }
+            if runtime {
+                if let Some(&k) = self.hoisted.get(&id) {
+                    body.uses_k = true;
+                    text.insert(id, (format!("k[{k}]"), PREC_ATOM));
+                    continue;
+                }
+            }
+            if let Node::Symbol(s) = node {
+                text.insert(id, (g.symbols()[s as usize].name.clone(), PREC_ATOM));
+                continue;
+            }
+            let t = |e: ExprId| text[&e].clone();
+            let left = |e: ExprId, p: u8| {
+                let (s, q) = t(e);
+                if q < p {
+                    format!("({s})")
+                } else {
+                    s
+                }
+            };
+            let right = |e: ExprId, p: u8| {
+                let (s, q) = t(e);
+                if q <= p {
+                    format!("({s})")
+                } else {
+                    s
+                }
+            };
+            let call = |f: &str, e: ExprId| format!("{f}({})", t(e).0);
+            let (expr, prec) = match node {
+                Node::Add(a, b) => (format!("{} + {}", left(a, PREC_ADD), right(b, PREC_ADD)), PREC_ADD),
+                Node::Sub(a, b) => (format!("{} - {}", left(a, PREC_ADD), right(b, PREC_ADD)), PREC_ADD),
+                Node::Mul(a, b) => (format!("{} * {}", left(a, PREC_MUL), right(b, PREC_MUL)), PREC_MUL),
+                Node::Div(a, b) => (format!("{} / {}", left(a, PREC_MUL), right(b, PREC_MUL)), PREC_MUL),
+                Node::Recip(a) => (format!("1.0 / {}", right(a, PREC_MUL)), PREC_MUL),
+                Node::Neg(a) => {
+                    let (s, q) = t(a);
+                    let s = if q < PREC_UNARY || s.starts_with('-') { format!("({s})") } else { s };
+                    (format!("-{s}"), PREC_UNARY)
+                }
+                Node::Sqrt(a) => (call("sqrt", a), PREC_ATOM),
+                Node::Sin(a) => (call("sin", a), PREC_ATOM),
+                Node::Cos(a) => (call("cos", a), PREC_ATOM),
+                Node::Select(c, a, b) => (
+                    format!("if {} >= 0.0 {{ {} }} else {{ {} }}", t(c).0, t(a).0, t(b).0),
+                    0,
+                ),
+                Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
+            };
+            *body.ops.entry(node.kind_name()).or_insert(0) += 1;
+            let named = self.names.get(&id);
+            let bind = uses[i] > 1 || named.is_some() || prec == 0 || expr.len() > MAX_INLINE;
+            if bind {
+                let name = match named {
+                    Some(base) => {
+                        let k = used_names.entry(base.clone()).or_insert(0);
+                        *k += 1;
+                        if *k == 1 {
+                            base.clone()
+                        } else {
+                            format!("{base}_{k}")
+                        }
+                    }
+                    None => {
+                        counter += 1;
+                        format!("{prefix}{counter}")
+                    }
+                };
+                let ident = format_ident!("{}", name);
+                let value: syn::Expr = parse_expr(&expr)?;
+                let ty = format_ident!("{}", self.scalar.name());
+                body.lets.push(quote! { let #ident: #ty = #value; });
+                text.insert(id, (name, PREC_ATOM));
+            } else {
+                text.insert(id, (expr, prec));
+            }
+        }
+        for o in outputs {
+            body.outputs.push(parse_expr(&text[o].0)?);
+        }
+        Ok(body)
+    }
+}
+
+fn parse_expr(s: &str) -> Result<syn::Expr, GenError> {
+    syn::parse_str(s).map_err(|e| GenError::Internal(format!("unparsable expression `{s}`: {e}")))
+}
+
+/// Chooses the parameter-only nodes that runtime code reads from `Model::k`.
+fn hoist(g: &Graph, roots: &[ExprId]) -> Vec<ExprId> {
+    let live = g.reachable(roots);
+    let mut hoisted = vec![false; g.len()];
+    let param_only = |id: ExprId| {
+        !g.is_runtime(id) && !matches!(g.node(id), Node::Const(_))
+    };
+    for r in roots {
+        if param_only(*r) {
+            hoisted[r.index()] = true;
+        }
+    }
+    for i in 0..g.len() {
+        let id = ExprId(i as u32);
+        if live[i] && g.is_runtime(id) {
+            for c in g.node(id).children() {
+                if param_only(c) {
+                    hoisted[c.index()] = true;
+                }
+            }
+        }
+    }
+    (0..g.len())
+        .filter(|&i| hoisted[i])
+        .map(|i| ExprId(i as u32))
+        .collect()
+}
+
+/// Emits the module source for a traced system.
+pub fn emit_module(
+    t: &Traced,
+    scalar: ScalarType,
+    baked: Option<&BakedParams>,
+    command: &str,
+) -> Result<EmittedModule, GenError> {
+    let n = t.n;
+    let (dim, adim) = crate::system::dims(n);
+    let lit = proc_macro2::Literal::usize_unsuffixed;
+    let (n_lit, dim_lit, adim_lit) = (lit(n), lit(dim), lit(adim));
+    let flat = |m: &[Vec<ExprId>]| m.iter().flatten().copied().collect::<Vec<_>>();
+    let functions: Vec<(&str, Vec<ExprId>)> = vec![
+        ("forward_dynamics", t.accel.clone()),
+        ("jacobians", [flat(&t.jac_state), flat(&t.jac_input)].concat()),
+        ("linearize", [flat(&t.a), flat(&t.b)].concat()),
+    ];
+    let all: Vec<ExprId> = functions.iter().flat_map(|(_, o)| o.iter().copied()).collect();
+    let hoisted_list = hoist(&t.graph, &all);
+    let hoisted: HashMap<ExprId, usize> =
+        hoisted_list.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+    let names: HashMap<ExprId, String> = {
+        let mut m = HashMap::new();
+        for (id, name) in &t.names {
+            m.entry(*id).or_insert_with(|| name.clone());
+        }
+        m
+    };
+    let sched = Scheduler {
+        g: &t.graph,
+        scalar,
+        hoisted: &hoisted,
+        names: &names,
+    };
+    let ty = format_ident!("{}", scalar.name());
+    let nk = proc_macro2::Literal::usize_unsuffixed(hoisted_list.len());
+    let nk_count = hoisted_list.len();
+    let mut stats = Vec::new();
+
+    // Model::new: validation, then the hoisted parameter-only values.
+    let pre = sched.schedule(&hoisted_list, false, "c")?;
+    let pre_lets = &pre.lets;
+    let pre_out = &pre.outputs;
+    let model_items = if baked.is_some() {
+        quote! {
+            /// The model with its parameters folded into the code at generation time.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct Model {
+                k: [Real; #nk],
+            }
+
+            impl Model {
+                /// The baked model (its parameters were validated by the generator).
+                #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                pub fn new() -> Model {
+                    #(#pre_lets)*
+                    Model { k: [#(#pre_out),*] }
+                }
+            }
+
+            impl Default for Model {
+                fn default() -> Model {
+                    Model::new()
+                }
+            }
+        }
+    } else {
+        quote! {
+            /// Physical parameters of the quadrotor and the cable (SI units).
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct Params {
+                /// Quadrotor mass `m`.
+                pub m: Real,
+                /// Quadrotor inertia `J` in the body frame, rows; symmetric positive definite.
+                pub j: [[Real; 3]; 3],
+                /// Gravity acceleration along `+e3` (down).
+                pub g: Real,
+                /// Link point masses `m_i`; `m_n` is the payload.
+                pub mi: [Real; LINKS],
+                /// Link lengths `l_i`.
+                pub li: [Real; LINKS],
+            }
+
+            /// Why a parameter set was refused by [`Model::new`].
+            #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+            pub enum ParamsError {
+                /// A parameter is NaN or infinite.
+                NonFinite,
+                /// The quadrotor mass is not positive.
+                QuadrotorMass,
+                /// The mass of link `i` (0-based) is not positive.
+                LinkMass(usize),
+                /// The length of link `i` (0-based) is not positive.
+                LinkLength(usize),
+                /// `J` is not symmetric positive definite.
+                Inertia,
+            }
+
+            /// Parameter-dependent constants computed once per parameter set.
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            pub struct Model {
+                k: [Real; #nk],
+            }
+
+            impl Model {
+                /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
+                /// the constant diagonal of the tension system, `J^-1`).
+                pub fn new(p: &Params) -> Result<Model, ParamsError> {
+                    let finite = |v: Real| v.is_finite();
+                    if !(finite(p.m) && finite(p.g))
+                        || !p.j.iter().flatten().all(|&v| finite(v))
+                        || !p.mi.iter().chain(p.li.iter()).all(|&v| finite(v))
+                    {
+                        return Err(ParamsError::NonFinite);
+                    }
+                    if p.m <= 0.0 {
+                        return Err(ParamsError::QuadrotorMass);
+                    }
+                    if let Some(i) = p.mi.iter().position(|&v| v <= 0.0) {
+                        return Err(ParamsError::LinkMass(i));
+                    }
+                    if let Some(i) = p.li.iter().position(|&v| v <= 0.0) {
+                        return Err(ParamsError::LinkLength(i));
+                    }
+                    let j = &p.j;
+                    let scale = j[0][0].abs() + j[1][1].abs() + j[2][2].abs();
+                    let asym = (j[0][1] - j[1][0]).abs() + (j[0][2] - j[2][0]).abs() + (j[1][2] - j[2][1]).abs();
+                    let minor2 = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+                    let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
+                        - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
+                        + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
+                    if asym > 1e-6 * scale || j[0][0] <= 0.0 || minor2 <= 0.0 || det <= 0.0 {
+                        return Err(ParamsError::Inertia);
+                    }
+                    Ok(Model::from_valid(p))
+                }
+
+                #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                fn from_valid(p: &Params) -> Model {
+                    #(#pre_lets)*
+                    Model { k: [#(#pre_out),*] }
+                }
+            }
+        }
+    };
+
+    let mut fn_items = Vec::new();
+    for (name, outputs) in &functions {
+        let start = Instant::now();
+        let body = sched.schedule(outputs, true, "t")?;
+        let lets = &body.lets;
+        let k_binding = if body.uses_k {
+            quote! { let k = &self.k; }
+        } else {
+            quote! {}
+        };
+        let item = match *name {
+            "forward_dynamics" => {
+                let o = &body.outputs;
+                let xdd = &o[0..3];
+                let wdot = &o[3..6];
+                let od: Vec<TokenStream> = (0..n)
+                    .map(|i| {
+                        let e = &o[6 + 3 * i..9 + 3 * i];
+                        quote! { [#(#e),*] }
+                    })
+                    .collect();
+                let qd: Vec<TokenStream> = (0..n)
+                    .map(|i| {
+                        let e = &o[6 + 3 * n + 3 * i..9 + 3 * n + 3 * i];
+                        quote! { [#(#e),*] }
+                    })
+                    .collect();
+                let ten = &o[6 + 6 * n..6 + 7 * n];
+                quote! {
+                    /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
+                    /// (O(n) tension formulation, an unrolled tridiagonal solve).
+                    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                    pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
+                        #k_binding
+                        #(#lets)*
+                        Accel {
+                            xdd: [#(#xdd),*],
+                            big_omega_dot: [#(#wdot),*],
+                            omega_dot: [#(#od),*],
+                            qdd: [#(#qd),*],
+                            tension: [#(#ten),*],
+                        }
+                    }
+                }
+            }
+            "jacobians" => {
+                let assigns = assign_matrix(&body.outputs, adim, dim, quote!(out.state), 0)
+                    .into_iter()
+                    .chain(assign_matrix(&body.outputs, adim, 4, quote!(out.input), adim * dim));
+                let assigns: Vec<TokenStream> = assigns.collect();
+                quote! {
+                    /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
+                    /// with respect to the state tangent coordinates and the input.
+                    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                    pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
+                        #k_binding
+                        #(#lets)*
+                        out.state = [[0.0; STATE_DIM]; ACCEL_DIM];
+                        out.input = [[0.0; INPUT_DIM]; ACCEL_DIM];
+                        #(#assigns)*
+                    }
+                }
+            }
+            _ => {
+                let assigns = assign_matrix(&body.outputs, dim, dim, quote!(out.a), 0)
+                    .into_iter()
+                    .chain(assign_matrix(&body.outputs, dim, 4, quote!(out.b), dim * dim));
+                let assigns: Vec<TokenStream> = assigns.collect();
+                quote! {
+                    /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
+                    /// coordinates (see the file header); at the hanging equilibrium this is the
+                    /// paper's Proposition 2 extended by the attitude states.
+                    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                    pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
+                        #k_binding
+                        #(#lets)*
+                        out.a = [[0.0; STATE_DIM]; STATE_DIM];
+                        out.b = [[0.0; INPUT_DIM]; STATE_DIM];
+                        #(#assigns)*
+                    }
+                }
+            }
+        };
+        let file: syn::File = syn::parse2(quote! { impl Model { #item } })
+            .map_err(|e| GenError::Internal(format!("emitted {name} does not parse: {e}")))?;
+        let lines = prettyplease::unparse(&file).lines().count();
+        stats.push(FunctionStats {
+            name: name.to_string(),
+            ops: body.ops,
+            lines,
+            micros: start.elapsed().as_micros(),
+        });
+        fn_items.push(item);
+    }
+
+    let (sqrt_fn, sin_fn, cos_fn) = match scalar {
+        ScalarType::F64 => (quote!(libm::sqrt), quote!(libm::sin), quote!(libm::cos)),
+        ScalarType::F32 => (quote!(libm::sqrtf), quote!(libm::sinf), quote!(libm::cosf)),
+    };
+    let uses = |k: &str| stats.iter().any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k);
+    let mut helpers = Vec::new();
+    if uses("sqrt") {
+        helpers.push(quote! { #[inline(always)] fn sqrt(x: Real) -> Real { #sqrt_fn(x) } });
+    }
+    if uses("sin") {
+        helpers.push(quote! { #[inline(always)] fn sin(x: Real) -> Real { #sin_fn(x) } });
+    }
+    if uses("cos") {
+        helpers.push(quote! { #[inline(always)] fn cos(x: Real) -> Real { #cos_fn(x) } });
+    }
+
+    let tokens = quote! {
+        /// Number of cable links this module is specialized for.
+        pub const LINKS: usize = #n_lit;
+        /// Dimension of the state tangent space, `12 + 4 n`.
+        pub const STATE_DIM: usize = #dim_lit;
+        /// Dimension of the input `(f, M)`.
+        pub const INPUT_DIM: usize = 4;
+        /// Number of forward-dynamics outputs, `6 + 7 n`.
+        pub const ACCEL_DIM: usize = #adim_lit;
+
+        /// The scalar type of this module.
+        pub type Real = #ty;
+
+        #(#helpers)*
+
+        #model_items
+
+        /// State: position, velocity, attitude, body rate, link directions and link rates.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct State {
+            /// Quadrotor position `x` (inertial, `e3` down).
+            pub x: [Real; 3],
+            /// Quadrotor velocity `v`.
+            pub v: [Real; 3],
+            /// Attitude `R` (body to inertial), rows.
+            pub r: [[Real; 3]; 3],
+            /// Body angular velocity `Omega`.
+            pub big_omega: [Real; 3],
+            /// Unit link directions `q_i`, from the quadrotor toward the payload.
+            pub q: [[Real; 3]; LINKS],
+            /// Link angular velocities `omega_i` (inertial), perpendicular to `q_i`.
+            pub omega: [[Real; 3]; LINKS],
+        }
+
+        /// Control input.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Input {
+            /// Total thrust magnitude `f`; the force on the quadrotor is `-f R e3`.
+            pub f: Real,
+            /// Moment `M` in the body frame.
+            pub moment: [Real; 3],
+        }
+
+        /// Forward-dynamics outputs.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Accel {
+            /// Quadrotor acceleration `x_ddot`.
+            pub xdd: [Real; 3],
+            /// Body angular acceleration `Omega_dot`, eq. (Wdot).
+            pub big_omega_dot: [Real; 3],
+            /// Link angular accelerations `omega_dot_i` (perpendicular to `q_i`).
+            pub omega_dot: [[Real; 3]; LINKS],
+            /// Second derivatives `q_ddot_i`.
+            pub qdd: [[Real; 3]; LINKS],
+            /// Link tensions `T_i`, positive when the link pulls its ends together.
+            pub tension: [Real; LINKS],
+        }
+
+        impl Accel {
+            /// The outputs as one array: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`,
+            /// the row order of [`Jacobians`].
+            pub fn to_array(&self) -> [Real; ACCEL_DIM] {
+                let mut out = [0.0; ACCEL_DIM];
+                let mut it = out.iter_mut();
+                let values = self.xdd.iter()
+                    .chain(self.big_omega_dot.iter())
+                    .chain(self.omega_dot.iter().flatten())
+                    .chain(self.qdd.iter().flatten())
+                    .chain(self.tension.iter());
+                for v in values {
+                    if let Some(slot) = it.next() {
+                        *slot = *v;
+                    }
+                }
+                out
+            }
+        }
+
+        /// Jacobians of the outputs: rows as in [`Accel::to_array`]; columns the state tangent
+        /// coordinates `[dx, dv, eta, dOmega, xi_1..xi_n, domega_1..domega_n]` and the input `[df, dM]`.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Jacobians {
+            /// `d(output) / d(state tangent)`.
+            pub state: [[Real; STATE_DIM]; ACCEL_DIM],
+            /// `d(output) / d(f, M)`.
+            pub input: [[Real; INPUT_DIM]; ACCEL_DIM],
+        }
+
+        impl Jacobians {
+            /// All zeros, a starting value for [`Model::jacobians`].
+            pub const ZERO: Jacobians = Jacobians {
+                state: [[0.0; STATE_DIM]; ACCEL_DIM],
+                input: [[0.0; INPUT_DIM]; ACCEL_DIM],
+            };
+        }
+
+        /// Linearized state-error dynamics `A`, `B` in the tangent coordinates.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Linearization {
+            /// `d(delta_dot) / d(delta)`.
+            pub a: [[Real; STATE_DIM]; STATE_DIM],
+            /// `d(delta_dot) / d(f, M)`.
+            pub b: [[Real; INPUT_DIM]; STATE_DIM],
+        }
+
+        impl Linearization {
+            /// All zeros, a starting value for [`Model::linearize`].
+            pub const ZERO: Linearization = Linearization {
+                a: [[0.0; STATE_DIM]; STATE_DIM],
+                b: [[0.0; INPUT_DIM]; STATE_DIM],
+            };
+        }
+
+        impl Model {
+            #(#fn_items)*
+        }
+    };
+    let file: syn::File = syn::parse2(tokens)
+        .map_err(|e| GenError::Internal(format!("emitted module does not parse: {e}")))?;
+    let body = prettyplease::unparse(&file);
+    let source = format!("{}{}", header(t, scalar, baked, command, &stats, nk_count), body);
+    Ok(EmittedModule { source, stats })
+}
+
+fn assign_matrix(
+    outputs: &[syn::Expr],
+    rows: usize,
+    cols: usize,
+    target: TokenStream,
+    offset: usize,
+) -> Vec<TokenStream> {
+    let mut out = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            let e = &outputs[offset + r * cols + c];
+            let zero = matches!(e, syn::Expr::Lit(syn::ExprLit { lit: syn::Lit::Float(f), .. })
+                if f.base10_digits().parse::<f64>().ok() == Some(0.0));
+            if !zero {
+                let (r, c) = (
+                    proc_macro2::Literal::usize_unsuffixed(r),
+                    proc_macro2::Literal::usize_unsuffixed(c),
+                );
+                out.push(quote! { #target[#r][#c] = #e; });
+            }
+        }
+    }
+    out
+}
+
+fn header(
+    t: &Traced,
+    scalar: ScalarType,
+    baked: Option<&BakedParams>,
+    command: &str,
+    stats: &[FunctionStats],
+    nk: usize,
+) -> String {
+    let n = t.n;
+    let mut h = String::new();
+    let _ = writeln!(h, "// @generated by `{command}` (quadcable-codegen). Do not edit by hand.");
+    let _ = writeln!(h, "// Regenerate with the same command; `cargo xtask gen --check` fails when this file is stale.");
+    let _ = writeln!(h, "//");
+    let _ = writeln!(
+        h,
+        "// Quadrotor with a payload on a cable of {n} rigid link(s) (Goodarzi, Lee, Lee), scalar {}.",
+        scalar.name()
+    );
+    let _ = writeln!(h, "// Conventions: e3 points down (gravity +g e3), thrust -f R e3, R body-to-inertial, Omega in");
+    let _ = writeln!(h, "// the body frame, q_i from the quadrotor toward the payload, omega_i inertial with q_i . omega_i = 0.");
+    let _ = writeln!(h, "// Forward dynamics: the O(n) tension formulation (Newton on each point mass, rod constraints give a");
+    let _ = writeln!(h, "// symmetric tridiagonal system in the tensions, solved by an unrolled Thomas sweep).");
+    let _ = writeln!(h, "//");
+    let _ = writeln!(h, "// Tangent coordinates (Jacobian columns, rows of A), dimension 12 + 4n = {}:", 12 + 4 * n);
+    let _ = writeln!(h, "//   [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each), domega_1..domega_n (2 each)],");
+    let _ = writeln!(h, "//   x + dx, v + dv, R exp(hat(eta)), Omega + dOmega, and per link with b = (b1, b2) the basis below,");
+    let _ = writeln!(h, "//   xi = b1 xi[0] + b2 xi[1], w = b1 domega[0] + b2 domega[1]:");
+    let _ = writeln!(h, "//   (q_i, omega_i) -> (exp(hat(xi)) q_i, exp(hat(xi)) (omega_i + w)), which keeps q_i . omega_i = 0.");
+    let _ = writeln!(h, "//   Basis of the plane perpendicular to q (b1 x b2 = q): for q3 >= 0 the minimal rotation from e3,");
+    let _ = writeln!(h, "//   b1 = (1 - q1^2/(1+q3), -q1 q2/(1+q3), -q1), b2 = (-q1 q2/(1+q3), 1 - q2^2/(1+q3), -q2) ([e1, e2] at e3);");
+    let _ = writeln!(h, "//   for q3 < 0, b1 = (1 - q1^2/(1-q3), -q1 q2/(1-q3), q1), b2 = (q1 q2/(1-q3), q2^2/(1-q3) - 1, -q2).");
+    let _ = writeln!(h, "//   Input coordinates: [df, dM(3)].");
+    let _ = writeln!(h, "// Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].");
+    let _ = writeln!(h, "//");
+    match baked {
+        Some(b) => {
+            let _ = writeln!(h, "// Parameters baked in: m = {:?}, g = {:?}, J = {:?},", b.m, b.g, b.j);
+            let _ = writeln!(h, "//   m_i = {:?},", b.mi);
+            let _ = writeln!(h, "//   l_i = {:?}.", b.li);
+        }
+        None => {
+            let _ = writeln!(h, "// Parameters at run time: `Model::new(&Params)` validates them and precomputes {nk} constants.");
+        }
+    }
+    let _ = writeln!(h, "// Operation counts per call:");
+    for s in stats {
+        let _ = writeln!(h, "//   {}: {} ({} ops)", s.name, s.summary(), s.total());
+    }
+    h.push('\n');
+    h
+}

@@ -1,0 +1,252 @@
+//! The model, written once over [`Scalar`]: evaluated with `f64`, traced with [`crate::Sym`].
+//!
+//! Forward dynamics by the O(n) tension formulation: Newton's law on each point mass with an axial
+//! force `T_i` in each massless rigid rod. The rod constraints `q_i . (a_i - a_{i-1}) = -l_i |w_i|^2`
+//! give a symmetric positive-definite tridiagonal system in the tensions (see docs/paper-notes.md),
+//! solved by an unrolled Thomas sweep with one reciprocal per pivot.
+
+use crate::scalar::{la, Scalar, M3, V3};
+
+/// Physical parameters (see `shared/formats/case-json.md`).
+#[derive(Clone, Debug)]
+pub struct Params<S> {
+    /// Quadrotor mass `m`.
+    pub m: S,
+    /// Quadrotor inertia `J` (body frame), rows.
+    pub j: M3<S>,
+    /// Gravity acceleration along `+e3`.
+    pub g: S,
+    /// Link point masses `m_i`.
+    pub mi: Vec<S>,
+    /// Link lengths `l_i`.
+    pub li: Vec<S>,
+}
+
+/// State on `R^3 x SO(3) x (TS^2)^n` with the quadrotor velocities.
+#[derive(Clone, Debug)]
+pub struct State<S> {
+    /// Position `x`.
+    pub x: V3<S>,
+    /// Velocity `v`.
+    pub v: V3<S>,
+    /// Attitude `R` (body to inertial), rows.
+    pub r: M3<S>,
+    /// Body angular velocity `Omega`.
+    pub omega_body: V3<S>,
+    /// Link directions `q_i`.
+    pub q: Vec<V3<S>>,
+    /// Link angular velocities `omega_i` (inertial, perpendicular to `q_i`).
+    pub omega: Vec<V3<S>>,
+}
+
+/// Thrust magnitude `f` and body moment `M`.
+#[derive(Clone, Copy, Debug)]
+pub struct Input<S> {
+    /// Thrust magnitude; the force is `-f R e3`.
+    pub f: S,
+    /// Body moment.
+    pub moment: V3<S>,
+}
+
+/// Outputs of the forward dynamics.
+#[derive(Clone, Debug)]
+pub struct Accel<S> {
+    /// `x_ddot`.
+    pub xdd: V3<S>,
+    /// `Omega_dot`, eq. (Wdot).
+    pub omega_dot_body: V3<S>,
+    /// `omega_dot_i = q_i x q_ddot_i`.
+    pub omega_dot: Vec<V3<S>>,
+    /// `q_ddot_i`.
+    pub qdd: Vec<V3<S>>,
+    /// Link tensions `T_i` (positive when pulling).
+    pub tension: Vec<S>,
+}
+
+impl<S: Scalar> Accel<S> {
+    /// The outputs as one vector: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`.
+    pub fn flatten(&self) -> Vec<S> {
+        let mut out = Vec::with_capacity(6 + 7 * self.tension.len());
+        out.extend(self.xdd);
+        out.extend(self.omega_dot_body);
+        self.omega_dot.iter().for_each(|w| out.extend(*w));
+        self.qdd.iter().for_each(|a| out.extend(*a));
+        out.extend(self.tension.iter().copied());
+        out
+    }
+}
+
+/// Forward dynamics: accelerations and link tensions.
+pub fn forward_dynamics<S: Scalar>(p: &Params<S>, s: &State<S>, u: &Input<S>) -> Accel<S> {
+    let n = p.mi.len();
+    let inv_m = p.m.recip();
+    let inv_mi: Vec<S> = p.mi.iter().map(|m| m.recip()).collect();
+    let inv_li: Vec<S> = p.li.iter().map(|l| l.recip()).collect();
+    // Inverse mass of the body at the inboard end of link i: the quadrotor for i = 0.
+    let inv_prev = |i: usize| if i == 0 { inv_m } else { inv_mi[i - 1] };
+
+    // Tension system K T = r (symmetric tridiagonal, SPD), see docs/paper-notes.md.
+    let re3 = [s.r[0][2], s.r[1][2], s.r[2][2]];
+    let diag: Vec<S> = (0..n).map(|i| inv_prev(i) + inv_mi[i]).collect();
+    let off: Vec<S> = (0..n.saturating_sub(1))
+        .map(|i| -(inv_mi[i] * la::dot(s.q[i], s.q[i + 1])))
+        .collect();
+    let mut rhs: Vec<S> = (0..n)
+        .map(|i| p.li[i] * la::dot(s.omega[i], s.omega[i]))
+        .collect();
+    rhs[0] = rhs[0] + inv_m * u.f * la::dot(s.q[0], re3);
+    let tension = thomas(&diag, &off, &rhs);
+
+    // Accelerations without gravity, which is common to every mass and cancels in q_ddot.
+    let t_next = |i: usize| if i + 1 < n { tension[i + 1] } else { S::zero() };
+    let q_next = |i: usize| if i + 1 < n { s.q[i + 1] } else { [S::zero(); 3] };
+    let thrust = la::scale(-u.f, re3);
+    let a_quad = la::scale(inv_m, la::add(thrust, la::scale(tension[0], s.q[0])));
+    let a_link: Vec<V3<S>> = (0..n)
+        .map(|i| {
+            let pull = la::sub(la::scale(t_next(i), q_next(i)), la::scale(tension[i], s.q[i]));
+            la::scale(inv_mi[i], pull)
+        })
+        .collect();
+    let qdd: Vec<V3<S>> = (0..n)
+        .map(|i| {
+            let inboard = if i == 0 { a_quad } else { a_link[i - 1] };
+            la::scale(inv_li[i], la::sub(a_link[i], inboard))
+        })
+        .collect();
+    let omega_dot = (0..n).map(|i| la::cross(s.q[i], qdd[i])).collect();
+    let xdd = [a_quad[0], a_quad[1], a_quad[2] + p.g];
+
+    Accel {
+        xdd,
+        omega_dot_body: attitude_dynamics(&p.j, s.omega_body, u.moment),
+        omega_dot,
+        qdd,
+        tension,
+    }
+}
+
+/// `Omega_dot = J^-1 (M - Omega x J Omega)`, eq. (Wdot).
+pub fn attitude_dynamics<S: Scalar>(j: &M3<S>, omega: V3<S>, moment: V3<S>) -> V3<S> {
+    let gyro = la::cross(omega, la::mat_vec(j, omega));
+    la::mat_vec(&la::inverse(j), la::sub(moment, gyro))
+}
+
+/// Solves the tridiagonal system with diagonal `d`, symmetric off-diagonal `e` and right side `r`
+/// (Thomas algorithm; no pivoting needed since the system is positive definite).
+pub fn thomas<S: Scalar>(d: &[S], e: &[S], r: &[S]) -> Vec<S> {
+    let n = d.len();
+    let mut inv = Vec::with_capacity(n);
+    let mut rp = Vec::with_capacity(n);
+    inv.push(d[0].recip());
+    rp.push(r[0]);
+    for i in 1..n {
+        let w = e[i - 1] * inv[i - 1];
+        inv.push((d[i] - w * e[i - 1]).recip());
+        rp.push(r[i] - w * rp[i - 1]);
+    }
+    let mut x = vec![S::zero(); n];
+    x[n - 1] = rp[n - 1] * inv[n - 1];
+    for i in (0..n - 1).rev() {
+        x[i] = (rp[i] - e[i] * x[i + 1]) * inv[i];
+    }
+    x
+}
+
+/// The documented orthonormal basis `(b1, b2)` of the plane perpendicular to a unit `q`, with
+/// `b1 x b2 = q`; it is `[e1, e2]` at `q = e3` (minimal rotation from `e3`) and, for `q3 < 0`,
+/// the minimal rotation from `-e3` applied to `[e1, -e2]`.
+pub fn tangent_basis<S: Scalar>(q: V3<S>) -> (V3<S>, V3<S>) {
+    let one = S::one();
+    let up = (one + q[2]).recip();
+    let dn = (one - q[2]).recip();
+    let (q1, q2) = (q[0], q[1]);
+    let north = (
+        [one - q1 * q1 * up, -(q1 * q2 * up), -q1],
+        [-(q1 * q2 * up), one - q2 * q2 * up, -q2],
+    );
+    let south = (
+        [one - q1 * q1 * dn, -(q1 * q2 * dn), q1],
+        [q1 * q2 * dn, q2 * q2 * dn - one, -q2],
+    );
+    let pick = |a: V3<S>, b: V3<S>| {
+        [
+            S::select(q[2], a[0], b[0]),
+            S::select(q[2], a[1], b[1]),
+            S::select(q[2], a[2], b[2]),
+        ]
+    };
+    (pick(north.0, south.0), pick(north.1, south.1))
+}
+
+/// Dimension of the state tangent space: `12 + 4 n`.
+pub const fn tangent_dim(n: usize) -> usize {
+    12 + 4 * n
+}
+
+/// Number of forward-dynamics outputs: `6 + 7 n`.
+pub const fn accel_dim(n: usize) -> usize {
+    6 + 7 * n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hanging(n: usize) -> (Params<f64>, State<f64>, Input<f64>) {
+        let mi: Vec<f64> = (0..n).map(|i| 0.1 + 0.05 * i as f64).collect();
+        let p = Params {
+            m: 0.5,
+            j: [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
+            g: 9.81,
+            li: vec![0.1; n],
+            mi: mi.clone(),
+        };
+        let s = State {
+            x: [0.0; 3],
+            v: [0.0; 3],
+            r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            omega_body: [0.0; 3],
+            q: vec![[0.0, 0.0, 1.0]; n],
+            omega: vec![[0.0; 3]; n],
+        };
+        let m00 = 0.5 + mi.iter().sum::<f64>();
+        let u = Input {
+            f: m00 * 9.81,
+            moment: [0.0; 3],
+        };
+        (p, s, u)
+    }
+
+    #[test]
+    fn hanging_equilibrium_is_at_rest_with_weight_tensions() {
+        for n in [1, 2, 5] {
+            let (p, s, u) = hanging(n);
+            let a = forward_dynamics(&p, &s, &u);
+            for v in a.flatten().iter().take(6 + 6 * n) {
+                assert!(v.abs() < 1e-12, "acceleration {v}");
+            }
+            for i in 0..n {
+                let below: f64 = p.mi[i..].iter().sum();
+                assert!((a.tension[i] - p.g * below).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn basis_is_orthonormal_and_right_handed() {
+        for q in [
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+            [0.6, 0.0, 0.8],
+            [0.36, 0.48, -0.8],
+        ] {
+            let (b1, b2) = tangent_basis(q);
+            assert!((la::dot(b1, b1) - 1.0).abs() < 1e-14);
+            assert!((la::dot(b2, b2) - 1.0).abs() < 1e-14);
+            assert!(la::dot(b1, b2).abs() < 1e-14);
+            let c = la::cross(b1, b2);
+            assert!(la::sub(c, q).iter().all(|x| x.abs() < 1e-14));
+        }
+    }
+}

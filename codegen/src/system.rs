@@ -1,0 +1,262 @@
+//! Traces the model into one graph per link count: forward dynamics, tangent-space Jacobians and
+//! the linearized state-error dynamics `(A, B)`.
+//!
+//! Tangent coordinates (the contract with `verify::chart`), dimension `12 + 4n`:
+//! `[dx, dv, eta, dOmega, xi_1..xi_n, domega_1..domega_n]`, with `R -> R exp(hat(eta))` and
+//! `(q_i, omega_i) -> (exp(hat(xi_i)) q_i, exp(hat(xi_i)) (omega_i + domega_i))`; `xi_i` and
+//! `domega_i` are 2-vectors in the basis of [`model::tangent_basis`]. Input tangent: `[df, dM]`.
+
+use crate::expr::{with_graph, ExprId, Graph, Sym, SymbolKind};
+use crate::model::{self, accel_dim, tangent_dim, Input, Params, State};
+use crate::scalar::{la, Scalar, V3};
+
+/// Numeric parameter values folded into the generated code (`--bake`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakedParams {
+    /// Quadrotor mass.
+    pub m: f64,
+    /// Inertia rows.
+    pub j: [[f64; 3]; 3],
+    /// Gravity.
+    pub g: f64,
+    /// Link masses.
+    pub mi: Vec<f64>,
+    /// Link lengths.
+    pub li: Vec<f64>,
+}
+
+/// Which expression each emitted function computes, in output order.
+#[derive(Clone, Debug)]
+pub struct Traced {
+    /// The graph holding every expression of the module.
+    pub graph: Graph,
+    /// Number of links.
+    pub n: usize,
+    /// Forward dynamics, flattened as `[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`.
+    pub accel: Vec<ExprId>,
+    /// `d accel / d state-tangent`, row-major, `accel_dim x tangent_dim`.
+    pub jac_state: Vec<Vec<ExprId>>,
+    /// `d accel / d input`, `accel_dim x 4`.
+    pub jac_input: Vec<Vec<ExprId>>,
+    /// Linearized error dynamics `A`, `tangent_dim x tangent_dim`.
+    pub a: Vec<Vec<ExprId>>,
+    /// Input matrix `B`, `tangent_dim x 4`.
+    pub b: Vec<Vec<ExprId>>,
+    /// Names for notable intermediate values (tensions, pivots), used by the emitter.
+    pub names: Vec<(ExprId, String)>,
+}
+
+/// Symbols are named by their access path in the emitted code (`s.x[0]`, `p.mi[2]`).
+fn v3(path: &str, kind: SymbolKind) -> V3<Sym> {
+    [0, 1, 2].map(|k| Sym::symbol(&format!("{path}[{k}]"), kind))
+}
+
+fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
+    [0, 1, 2].map(|a| [0, 1, 2].map(|b| Sym::symbol(&format!("{path}[{a}][{b}]"), kind)))
+}
+
+/// Traces the module for `n` links; parameters are symbols unless `baked`.
+pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
+    let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked));
+    let (accel, jac_state, jac_input, a, b, names) = traced;
+    Traced {
+        graph,
+        n,
+        accel,
+        jac_state,
+        jac_input,
+        a,
+        b,
+        names,
+    }
+}
+
+type Matrix = Vec<Vec<ExprId>>;
+type Parts = (
+    Vec<ExprId>,
+    Matrix,
+    Matrix,
+    Matrix,
+    Matrix,
+    Vec<(ExprId, String)>,
+);
+
+fn trace_in_scope(n: usize, baked: Option<&BakedParams>) -> Parts {
+    use SymbolKind::{Param, Runtime};
+    let params = match baked {
+        Some(b) => Params {
+            m: Sym::constant(b.m),
+            j: b.j.map(|row| row.map(Sym::constant)),
+            g: Sym::constant(b.g),
+            mi: b.mi.iter().map(|&v| Sym::constant(v)).collect(),
+            li: b.li.iter().map(|&v| Sym::constant(v)).collect(),
+        },
+        None => Params {
+            m: Sym::symbol("p.m", Param),
+            j: m3("p.j", Param),
+            g: Sym::symbol("p.g", Param),
+            mi: (0..n).map(|i| Sym::symbol(&format!("p.mi[{i}]"), Param)).collect(),
+            li: (0..n).map(|i| Sym::symbol(&format!("p.li[{i}]"), Param)).collect(),
+        },
+    };
+    let state = State {
+        x: v3("s.x", Runtime),
+        v: v3("s.v", Runtime),
+        r: m3("s.r", Runtime),
+        omega_body: v3("s.big_omega", Runtime),
+        q: (0..n).map(|i| v3(&format!("s.q[{i}]"), Runtime)).collect(),
+        omega: (0..n).map(|i| v3(&format!("s.omega[{i}]"), Runtime)).collect(),
+    };
+    let input = Input {
+        f: Sym::symbol("u.f", Runtime),
+        moment: v3("u.moment", Runtime),
+    };
+    let acc = model::forward_dynamics(&params, &state, &input);
+    let accel: Vec<ExprId> = acc.flatten().iter().map(|s| s.id()).collect();
+    let mut names = Vec::new();
+    for (i, t) in acc.tension.iter().enumerate() {
+        names.push((t.id(), format!("tension_{i}")));
+    }
+
+    let one = Sym::one();
+    let id = |s: Sym| s.id();
+    let bases: Vec<(V3<Sym>, V3<Sym>)> = state.q.iter().map(|q| model::tangent_basis(*q)).collect();
+
+    // Seeds of the ambient symbols along each state tangent coordinate.
+    let mut columns: Vec<Vec<(ExprId, ExprId)>> = Vec::with_capacity(tangent_dim(n));
+    for k in 0..3 {
+        columns.push(vec![(id(state.x[k]), id(one))]);
+    }
+    for k in 0..3 {
+        columns.push(vec![(id(state.v[k]), id(one))]);
+    }
+    for k in 0..3 {
+        // d R = R hat(e_k)
+        let mut e = [Sym::zero(); 3];
+        e[k] = one;
+        let dr = la::mat_mul(&state.r, &la::hat(e));
+        let mut seeds = Vec::new();
+        for a in 0..3 {
+            for b in 0..3 {
+                seeds.push((id(state.r[a][b]), id(dr[a][b])));
+            }
+        }
+        columns.push(seeds);
+    }
+    for k in 0..3 {
+        columns.push(vec![(id(state.omega_body[k]), id(one))]);
+    }
+    for (i, (b1, b2)) in bases.iter().enumerate() {
+        for b in [b1, b2] {
+            let dq = la::cross(*b, state.q[i]);
+            let dw = la::cross(*b, state.omega[i]);
+            let mut seeds = Vec::new();
+            for k in 0..3 {
+                seeds.push((id(state.q[i][k]), id(dq[k])));
+                seeds.push((id(state.omega[i][k]), id(dw[k])));
+            }
+            columns.push(seeds);
+        }
+    }
+    for (i, (b1, b2)) in bases.iter().enumerate() {
+        for b in [b1, b2] {
+            columns.push((0..3).map(|k| (id(state.omega[i][k]), id(b[k]))).collect());
+        }
+    }
+    let mut input_columns = vec![vec![(id(input.f), id(one))]];
+    for k in 0..3 {
+        input_columns.push(vec![(id(input.moment[k]), id(one))]);
+    }
+
+    let jvp_cols = |cols: &[Vec<(ExprId, ExprId)>]| -> Matrix {
+        let cols: Vec<Vec<ExprId>> = cols
+            .iter()
+            .map(|seeds| crate::expr::current(|g| g.jvp(&accel, seeds)))
+            .collect();
+        transpose(&cols, accel.len())
+    };
+    let jac_state = jvp_cols(&columns);
+    let jac_input = jvp_cols(&input_columns);
+
+    let (a, b) = linearization(n, &state, &acc, &bases, &jac_state, &jac_input);
+    (accel, jac_state, jac_input, a, b, names)
+}
+
+fn transpose(cols: &[Vec<ExprId>], rows: usize) -> Matrix {
+    (0..rows)
+        .map(|r| cols.iter().map(|c| c[r]).collect())
+        .collect()
+}
+
+/// Assembles `(A, B)` of the chart-pulled-back vector field at `delta = 0` (docs/generator.md).
+fn linearization(
+    n: usize,
+    state: &State<Sym>,
+    acc: &model::Accel<Sym>,
+    bases: &[(V3<Sym>, V3<Sym>)],
+    jac_state: &Matrix,
+    jac_input: &Matrix,
+) -> (Matrix, Matrix) {
+    let dim = tangent_dim(n);
+    let zero = Sym::zero();
+    let mut a = vec![vec![zero; dim]; dim];
+    let mut b = vec![vec![zero; 4]; dim];
+    let sym = |e: ExprId| Sym(e);
+    let (xi0, dw0) = (12, 12 + 2 * n);
+    for k in 0..3 {
+        // d(dx)/dt = dv
+        a[k][3 + k] = Sym::one();
+        // d(dv)/dt = xdd(phi(delta)); d(dOmega)/dt = Omega_dot(phi(delta))
+        for c in 0..dim {
+            a[3 + k][c] = sym(jac_state[k][c]);
+            a[9 + k][c] = sym(jac_state[3 + k][c]);
+        }
+        for c in 0..4 {
+            b[3 + k][c] = sym(jac_input[k][c]);
+            b[9 + k][c] = sym(jac_input[3 + k][c]);
+        }
+        // d(eta)/dt = J_r(eta)^-1 (Omega + dOmega) = Omega + dOmega - Omega x eta / 2 + O(2)
+        a[6 + k][9 + k] = Sym::one();
+    }
+    let w = state.omega_body;
+    let half = Sym::from_f64(0.5);
+    let hat_w = la::hat(w);
+    for r in 0..3 {
+        for c in 0..3 {
+            a[6 + r][6 + c] = -(half * hat_w[r][c]);
+        }
+    }
+    for i in 0..n {
+        let (b1, b2) = bases[i];
+        let basis = [b1, b2];
+        let wi = state.omega[i];
+        let wdot = acc.omega_dot[i];
+        for p in 0..2 {
+            // d(xi)/dt = omega + domega + O(2)
+            a[xi0 + 2 * i + p][dw0 + 2 * i + p] = Sym::one();
+            // d(domega)/dt = exp(-xi) omega_dot + (d/dt exp(-xi)) omega, to first order
+            let row = dw0 + 2 * i + p;
+            for c in 0..dim {
+                let col = [0, 1, 2].map(|k| sym(jac_state[6 + 3 * i + k][c]));
+                a[row][c] = la::dot(basis[p], col);
+            }
+            for c in 0..4 {
+                let col = [0, 1, 2].map(|k| sym(jac_input[6 + 3 * i + k][c]));
+                b[row][c] = la::dot(basis[p], col);
+            }
+            for (kq, bk) in basis.iter().enumerate() {
+                let transport = la::cross(*bk, wdot);
+                let spin = la::scale(half, la::cross(wi, la::cross(*bk, wi)));
+                let c = xi0 + 2 * i + kq;
+                a[row][c] = a[row][c] - la::dot(basis[p], la::add(transport, spin));
+            }
+        }
+    }
+    let ids = |m: Vec<Vec<Sym>>| m.into_iter().map(|r| r.into_iter().map(|s| s.id()).collect()).collect();
+    (ids(a), ids(b))
+}
+
+/// Tangent and output dimensions for `n` links.
+pub fn dims(n: usize) -> (usize, usize) {
+    (tangent_dim(n), accel_dim(n))
+}
