@@ -22,7 +22,10 @@ impl Graph {
         // d[i - start]: derivative of node i, for start <= i < end.
         let mut d: Vec<ExprId> = vec![zero; end - start];
         for &(s, seed) in seeds {
-            debug_assert!(matches!(self.node(s), Node::Symbol(_)), "seeds are for symbols");
+            debug_assert!(
+                matches!(self.node(s), Node::Symbol(_)),
+                "seeds are for symbols"
+            );
             if s.index() < end {
                 d[s.index() - start] = seed;
             }

@@ -178,21 +178,42 @@ impl Scheduler<'_> {
             };
             let call = |f: &str, e: ExprId| format!("{f}({})", t(e).0);
             let (expr, prec) = match node {
-                Node::Add(a, b) => (format!("{} + {}", left(a, PREC_ADD), right(b, PREC_ADD)), PREC_ADD),
-                Node::Sub(a, b) => (format!("{} - {}", left(a, PREC_ADD), right(b, PREC_ADD)), PREC_ADD),
-                Node::Mul(a, b) => (format!("{} * {}", left(a, PREC_MUL), right(b, PREC_MUL)), PREC_MUL),
-                Node::Div(a, b) => (format!("{} / {}", left(a, PREC_MUL), right(b, PREC_MUL)), PREC_MUL),
+                Node::Add(a, b) => (
+                    format!("{} + {}", left(a, PREC_ADD), right(b, PREC_ADD)),
+                    PREC_ADD,
+                ),
+                Node::Sub(a, b) => (
+                    format!("{} - {}", left(a, PREC_ADD), right(b, PREC_ADD)),
+                    PREC_ADD,
+                ),
+                Node::Mul(a, b) => (
+                    format!("{} * {}", left(a, PREC_MUL), right(b, PREC_MUL)),
+                    PREC_MUL,
+                ),
+                Node::Div(a, b) => (
+                    format!("{} / {}", left(a, PREC_MUL), right(b, PREC_MUL)),
+                    PREC_MUL,
+                ),
                 Node::Recip(a) => (format!("1.0 / {}", right(a, PREC_MUL)), PREC_MUL),
                 Node::Neg(a) => {
                     let (s, q) = t(a);
-                    let s = if q < PREC_UNARY || s.starts_with('-') { format!("({s})") } else { s };
+                    let s = if q < PREC_UNARY || s.starts_with('-') {
+                        format!("({s})")
+                    } else {
+                        s
+                    };
                     (format!("-{s}"), PREC_UNARY)
                 }
                 Node::Sqrt(a) => (call("sqrt", a), PREC_ATOM),
                 Node::Sin(a) => (call("sin", a), PREC_ATOM),
                 Node::Cos(a) => (call("cos", a), PREC_ATOM),
                 Node::Select(c, a, b) => (
-                    format!("if {} >= 0.0 {{ {} }} else {{ {} }}", t(c).0, t(a).0, t(b).0),
+                    format!(
+                        "if {} >= 0.0 {{ {} }} else {{ {} }}",
+                        t(c).0,
+                        t(a).0,
+                        t(b).0
+                    ),
                     0,
                 ),
                 Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
@@ -240,9 +261,7 @@ fn parse_expr(s: &str) -> Result<syn::Expr, GenError> {
 fn hoist(g: &Graph, roots: &[ExprId]) -> Vec<ExprId> {
     let live = g.reachable(roots);
     let mut hoisted = vec![false; g.len()];
-    let param_only = |id: ExprId| {
-        !g.is_runtime(id) && !matches!(g.node(id), Node::Const(_))
-    };
+    let param_only = |id: ExprId| !g.is_runtime(id) && !matches!(g.node(id), Node::Const(_));
     for r in roots {
         if param_only(*r) {
             hoisted[r.index()] = true;
@@ -278,13 +297,22 @@ pub fn emit_module(
     let flat = |m: &[Vec<ExprId>]| m.iter().flatten().copied().collect::<Vec<_>>();
     let functions: Vec<(&str, Vec<ExprId>)> = vec![
         ("forward_dynamics", t.accel.clone()),
-        ("jacobians", [flat(&t.jac_state), flat(&t.jac_input)].concat()),
+        (
+            "jacobians",
+            [flat(&t.jac_state), flat(&t.jac_input)].concat(),
+        ),
         ("linearize", [flat(&t.a), flat(&t.b)].concat()),
     ];
-    let all: Vec<ExprId> = functions.iter().flat_map(|(_, o)| o.iter().copied()).collect();
+    let all: Vec<ExprId> = functions
+        .iter()
+        .flat_map(|(_, o)| o.iter().copied())
+        .collect();
     let hoisted_list = hoist(&t.graph, &all);
-    let hoisted: HashMap<ExprId, usize> =
-        hoisted_list.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+    let hoisted: HashMap<ExprId, usize> = hoisted_list
+        .iter()
+        .enumerate()
+        .map(|(i, &id)| (id, i))
+        .collect();
     let names: HashMap<ExprId, String> = {
         let mut m = HashMap::new();
         for (id, name) in &t.names {
@@ -373,10 +401,11 @@ pub fn emit_module(
                 /// the constant diagonal of the tension system, `J^-1`).
                 pub fn new(p: &Params) -> Result<Model, ParamsError> {
                     let finite = |v: Real| v.is_finite();
-                    if !(finite(p.m) && finite(p.g))
-                        || !p.j.iter().flatten().all(|&v| finite(v))
-                        || !p.mi.iter().chain(p.li.iter()).all(|&v| finite(v))
-                    {
+                    let all_finite = finite(p.m)
+                        && finite(p.g)
+                        && p.j.iter().flatten().all(|&v| finite(v))
+                        && p.mi.iter().chain(p.li.iter()).all(|&v| finite(v));
+                    if !all_finite {
                         return Err(ParamsError::NonFinite);
                     }
                     if p.m <= 0.0 {
@@ -458,7 +487,13 @@ pub fn emit_module(
             "jacobians" => {
                 let assigns = assign_matrix(&body.outputs, adim, dim, quote!(out.state), 0)
                     .into_iter()
-                    .chain(assign_matrix(&body.outputs, adim, 4, quote!(out.input), adim * dim));
+                    .chain(assign_matrix(
+                        &body.outputs,
+                        adim,
+                        4,
+                        quote!(out.input),
+                        adim * dim,
+                    ));
                 let assigns: Vec<TokenStream> = assigns.collect();
                 quote! {
                     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -476,7 +511,13 @@ pub fn emit_module(
             _ => {
                 let assigns = assign_matrix(&body.outputs, dim, dim, quote!(out.a), 0)
                     .into_iter()
-                    .chain(assign_matrix(&body.outputs, dim, 4, quote!(out.b), dim * dim));
+                    .chain(assign_matrix(
+                        &body.outputs,
+                        dim,
+                        4,
+                        quote!(out.b),
+                        dim * dim,
+                    ));
                 let assigns: Vec<TokenStream> = assigns.collect();
                 quote! {
                     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
@@ -641,7 +682,11 @@ pub fn emit_module(
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| GenError::Internal(format!("emitted module does not parse: {e}")))?;
     let body = prettyplease::unparse(&file);
-    let source = format!("{}{}", header(t, scalar, baked, command, &stats, nk_count), body);
+    let source = format!(
+        "{}{}",
+        header(t, scalar, baked, command, &stats, nk_count),
+        body
+    );
     Ok(EmittedModule { source, stats })
 }
 
@@ -680,7 +725,10 @@ fn header(
 ) -> String {
     let n = t.n;
     let mut h = String::new();
-    let _ = writeln!(h, "// @generated by `{command}` (quadcable-codegen). Do not edit by hand.");
+    let _ = writeln!(
+        h,
+        "// @generated by `{command}` (quadcable-codegen). Do not edit by hand."
+    );
     let _ = writeln!(h, "// Regenerate with the same command; `cargo xtask gen --check` fails when this file is stale.");
     let _ = writeln!(h, "//");
     let _ = writeln!(
@@ -691,12 +739,25 @@ fn header(
     let _ = writeln!(h, "// Conventions: e3 points down (gravity +g e3), thrust -f R e3, R body-to-inertial, Omega in");
     let _ = writeln!(h, "// the body frame, q_i from the quadrotor toward the payload, omega_i inertial with q_i . omega_i = 0.");
     let _ = writeln!(h, "// Forward dynamics: the O(n) tension formulation (Newton on each point mass, rod constraints give a");
-    let _ = writeln!(h, "// symmetric tridiagonal system in the tensions, solved by an unrolled Thomas sweep).");
+    let _ = writeln!(
+        h,
+        "// symmetric tridiagonal system in the tensions, solved by an unrolled Thomas sweep)."
+    );
     let _ = writeln!(h, "//");
-    let _ = writeln!(h, "// Tangent coordinates (Jacobian columns, rows of A), dimension 12 + 4n = {}:", 12 + 4 * n);
-    let _ = writeln!(h, "//   [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each), domega_1..domega_n (2 each)],");
+    let _ = writeln!(
+        h,
+        "// Tangent coordinates (Jacobian columns, rows of A), dimension 12 + 4n = {}:",
+        12 + 4 * n
+    );
+    let _ = writeln!(
+        h,
+        "//   [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each), domega_1..domega_n (2 each)],"
+    );
     let _ = writeln!(h, "//   x + dx, v + dv, R exp(hat(eta)), Omega + dOmega, and per link with b = (b1, b2) the basis below,");
-    let _ = writeln!(h, "//   xi = b1 xi[0] + b2 xi[1], w = b1 domega[0] + b2 domega[1]:");
+    let _ = writeln!(
+        h,
+        "//   xi = b1 xi[0] + b2 xi[1], w = b1 domega[0] + b2 domega[1]:"
+    );
     let _ = writeln!(h, "//   (q_i, omega_i) -> (exp(hat(xi)) q_i, exp(hat(xi)) (omega_i + w)), which keeps q_i . omega_i = 0.");
     let _ = writeln!(h, "//   Basis of the plane perpendicular to q (b1 x b2 = q): for q3 >= 0 the minimal rotation from e3,");
     let _ = writeln!(h, "//   b1 = (1 - q1^2/(1+q3), -q1 q2/(1+q3), -q1), b2 = (-q1 q2/(1+q3), 1 - q2^2/(1+q3), -q2) ([e1, e2] at e3);");
@@ -706,7 +767,11 @@ fn header(
     let _ = writeln!(h, "//");
     match baked {
         Some(b) => {
-            let _ = writeln!(h, "// Parameters baked in: m = {:?}, g = {:?}, J = {:?},", b.m, b.g, b.j);
+            let _ = writeln!(
+                h,
+                "// Parameters baked in: m = {:?}, g = {:?}, J = {:?},",
+                b.m, b.g, b.j
+            );
             let _ = writeln!(h, "//   m_i = {:?},", b.mi);
             let _ = writeln!(h, "//   l_i = {:?}.", b.li);
         }

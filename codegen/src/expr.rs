@@ -196,8 +196,8 @@ impl Graph {
             Node::Const(_) | Node::Symbol(_) => self.insert(node),
             Node::Add(a, b) => match (k(self, a), k(self, b)) {
                 (Some(x), Some(y)) => self.constant(x + y),
-                (Some(x), None) if x == 0.0 => b,
-                (None, Some(y)) if y == 0.0 => a,
+                (Some(0.0), None) => b,
+                (None, Some(0.0)) => a,
                 _ => {
                     if let Node::Neg(nb) = self.node(b) {
                         return self.intern(Node::Sub(a, nb));
@@ -211,8 +211,8 @@ impl Graph {
             },
             Node::Sub(a, b) => match (k(self, a), k(self, b)) {
                 (Some(x), Some(y)) => self.constant(x - y),
-                (None, Some(y)) if y == 0.0 => a,
-                (Some(x), None) if x == 0.0 => self.intern(Node::Neg(b)),
+                (None, Some(0.0)) => a,
+                (Some(0.0), None) => self.intern(Node::Neg(b)),
                 _ if a == b => self.constant(0.0),
                 _ => {
                     if let Node::Neg(nb) = self.node(b) {
@@ -223,11 +223,11 @@ impl Graph {
             },
             Node::Mul(a, b) => match (k(self, a), k(self, b)) {
                 (Some(x), Some(y)) => self.constant(x * y),
-                (Some(x), _) | (_, Some(x)) if x == 0.0 => self.constant(0.0),
-                (Some(x), None) if x == 1.0 => b,
-                (None, Some(y)) if y == 1.0 => a,
-                (Some(x), None) if x == -1.0 => self.intern(Node::Neg(b)),
-                (None, Some(y)) if y == -1.0 => self.intern(Node::Neg(a)),
+                (Some(0.0), _) | (_, Some(0.0)) => self.constant(0.0),
+                (Some(1.0), None) => b,
+                (None, Some(1.0)) => a,
+                (Some(-1.0), None) => self.intern(Node::Neg(b)),
+                (None, Some(-1.0)) => self.intern(Node::Neg(a)),
                 _ => match (self.node(a), self.node(b)) {
                     (Node::Neg(na), Node::Neg(nb)) => self.intern(Node::Mul(na, nb)),
                     (Node::Neg(na), _) => {
@@ -238,9 +238,7 @@ impl Graph {
                         let p = self.intern(Node::Mul(a, nb));
                         self.intern(Node::Neg(p))
                     }
-                    (_, Node::Recip(rb)) if k(self, a).is_none() && rb == a => {
-                        self.constant(1.0)
-                    }
+                    (_, Node::Recip(rb)) if k(self, a).is_none() && rb == a => self.constant(1.0),
                     _ => {
                         let (a, b) = if a <= b { (a, b) } else { (b, a) };
                         self.insert(Node::Mul(a, b))
@@ -249,10 +247,10 @@ impl Graph {
             },
             Node::Div(a, b) => match (k(self, a), k(self, b)) {
                 (Some(x), Some(y)) => self.constant(x / y),
-                (Some(x), None) if x == 0.0 => self.constant(0.0),
-                (Some(x), None) if x == 1.0 => self.intern(Node::Recip(b)),
-                (None, Some(y)) if y == 1.0 => a,
-                (None, Some(y)) if y == -1.0 => self.intern(Node::Neg(a)),
+                (Some(0.0), None) => self.constant(0.0),
+                (Some(1.0), None) => self.intern(Node::Recip(b)),
+                (None, Some(1.0)) => a,
+                (None, Some(-1.0)) => self.intern(Node::Neg(a)),
                 _ if a == b => self.constant(1.0),
                 _ => self.insert(Node::Div(a, b)),
             },
@@ -350,7 +348,10 @@ pub fn with_graph<R>(graph: Graph, f: impl FnOnce() -> R) -> (R, Graph) {
     let previous = CURRENT.with(|c| c.replace(Some(graph)));
     let r = f();
     let graph = CURRENT.with(|c| c.replace(previous));
-    (r, graph.expect("the tracing graph was removed during its scope"))
+    (
+        r,
+        graph.expect("the tracing graph was removed during its scope"),
+    )
 }
 
 /// Applies `f` to the graph of the current tracing scope.

@@ -14,6 +14,9 @@
 //! // then, in the crate: mod cable { include!(concat!(env!("OUT_DIR"), "/links5.rs")); }
 //! ```
 
+// Index loops mirror the equations (rows, columns, links); iterator chains would hide them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod crate_lib;
 pub mod diff;
 pub mod emit;

@@ -99,12 +99,21 @@ pub fn forward_dynamics<S: Scalar>(p: &Params<S>, s: &State<S>, u: &Input<S>) ->
 
     // Accelerations without gravity, which is common to every mass and cancels in q_ddot.
     let t_next = |i: usize| if i + 1 < n { tension[i + 1] } else { S::zero() };
-    let q_next = |i: usize| if i + 1 < n { s.q[i + 1] } else { [S::zero(); 3] };
+    let q_next = |i: usize| {
+        if i + 1 < n {
+            s.q[i + 1]
+        } else {
+            [S::zero(); 3]
+        }
+    };
     let thrust = la::scale(-u.f, re3);
     let a_quad = la::scale(inv_m, la::add(thrust, la::scale(tension[0], s.q[0])));
     let a_link: Vec<V3<S>> = (0..n)
         .map(|i| {
-            let pull = la::sub(la::scale(t_next(i), q_next(i)), la::scale(tension[i], s.q[i]));
+            let pull = la::sub(
+                la::scale(t_next(i), q_next(i)),
+                la::scale(tension[i], s.q[i]),
+            );
             la::scale(inv_mi[i], pull)
         })
         .collect();

@@ -95,8 +95,12 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>) -> Parts {
             m: Sym::symbol("p.m", Param),
             j: m3("p.j", Param),
             g: Sym::symbol("p.g", Param),
-            mi: (0..n).map(|i| Sym::symbol(&format!("p.mi[{i}]"), Param)).collect(),
-            li: (0..n).map(|i| Sym::symbol(&format!("p.li[{i}]"), Param)).collect(),
+            mi: (0..n)
+                .map(|i| Sym::symbol(&format!("p.mi[{i}]"), Param))
+                .collect(),
+            li: (0..n)
+                .map(|i| Sym::symbol(&format!("p.li[{i}]"), Param))
+                .collect(),
         },
     };
     let state = State {
@@ -105,7 +109,9 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>) -> Parts {
         r: m3("s.r", Runtime),
         omega_body: v3("s.big_omega", Runtime),
         q: (0..n).map(|i| v3(&format!("s.q[{i}]"), Runtime)).collect(),
-        omega: (0..n).map(|i| v3(&format!("s.omega[{i}]"), Runtime)).collect(),
+        omega: (0..n)
+            .map(|i| v3(&format!("s.omega[{i}]"), Runtime))
+            .collect(),
     };
     let input = Input {
         f: Sym::symbol("u.f", Runtime),
@@ -252,7 +258,11 @@ fn linearization(
             }
         }
     }
-    let ids = |m: Vec<Vec<Sym>>| m.into_iter().map(|r| r.into_iter().map(|s| s.id()).collect()).collect();
+    let ids = |m: Vec<Vec<Sym>>| {
+        m.into_iter()
+            .map(|r| r.into_iter().map(|s| s.id()).collect())
+            .collect()
+    };
     (ids(a), ids(b))
 }
 

@@ -14,7 +14,10 @@ fn identical_subexpressions_exist_once() {
         let (x, y) = (sym("x"), sym("y"));
         (x * y + x, y * x + x)
     });
-    assert_eq!(a, b, "commutative operands are canonicalised and hash-consed");
+    assert_eq!(
+        a, b,
+        "commutative operands are canonicalised and hash-consed"
+    );
     // x, y, x*y, x*y + x
     assert_eq!(g.len(), 4);
 }
@@ -73,7 +76,8 @@ fn check_derivative(f: fn(Sym, Sym) -> Sym, x0: f64, y0: f64) {
     let eval = |g: &Graph, id, x: f64, y: f64| g.eval(&[id], &[x, y])[0];
     for (d, sx, sy) in [(ddx, 1.0, 0.0), (ddy, 0.0, 1.0)] {
         let h = 1e-6;
-        let fd = (eval(&g, out, x0 + sx * h, y0 + sy * h) - eval(&g, out, x0 - sx * h, y0 - sy * h))
+        let fd = (eval(&g, out, x0 + sx * h, y0 + sy * h)
+            - eval(&g, out, x0 - sx * h, y0 - sy * h))
             / (2.0 * h);
         let an = eval(&g, d, x0, y0);
         assert!(
@@ -129,7 +133,9 @@ impl IntoSym for f64 {
 
 #[test]
 fn select_node_is_kept_for_symbolic_condition() {
-    let (id, g) = with_graph(Graph::new(), || Sym::select(sym("c"), sym("a"), sym("b")).id());
+    let (id, g) = with_graph(Graph::new(), || {
+        Sym::select(sym("c"), sym("a"), sym("b")).id()
+    });
     assert!(matches!(g.node(id), Node::Select(..)));
 }
 

@@ -72,9 +72,10 @@ impl Model {
     /// the constant diagonal of the tension system, `J^-1`).
     pub fn new(p: &Params) -> Result<Model, ParamsError> {
         let finite = |v: Real| v.is_finite();
-        if !(finite(p.m) && finite(p.g)) || !p.j.iter().flatten().all(|&v| finite(v))
-            || !p.mi.iter().chain(p.li.iter()).all(|&v| finite(v))
-        {
+        let all_finite = finite(p.m) && finite(p.g)
+            && p.j.iter().flatten().all(|&v| finite(v))
+            && p.mi.iter().chain(p.li.iter()).all(|&v| finite(v));
+        if !all_finite {
             return Err(ParamsError::NonFinite);
         }
         if p.m <= 0.0 {

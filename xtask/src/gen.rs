@@ -9,12 +9,30 @@ use quadcable_codegen::{ensure_file_contents, BakedParams, Options, ScalarType, 
 
 /// Modules committed in `generated/src`, regenerated and checked on every run.
 pub const COMMITTED: &[ModuleSpec] = &[
-    ModuleSpec { links: 1, scalar: ScalarType::F64 },
-    ModuleSpec { links: 2, scalar: ScalarType::F64 },
-    ModuleSpec { links: 3, scalar: ScalarType::F64 },
-    ModuleSpec { links: 5, scalar: ScalarType::F64 },
-    ModuleSpec { links: 8, scalar: ScalarType::F64 },
-    ModuleSpec { links: 5, scalar: ScalarType::F32 },
+    ModuleSpec {
+        links: 1,
+        scalar: ScalarType::F64,
+    },
+    ModuleSpec {
+        links: 2,
+        scalar: ScalarType::F64,
+    },
+    ModuleSpec {
+        links: 3,
+        scalar: ScalarType::F64,
+    },
+    ModuleSpec {
+        links: 5,
+        scalar: ScalarType::F64,
+    },
+    ModuleSpec {
+        links: 8,
+        scalar: ScalarType::F64,
+    },
+    ModuleSpec {
+        links: 5,
+        scalar: ScalarType::F32,
+    },
 ];
 
 /// Scalar type argument.
@@ -98,14 +116,21 @@ fn read_baked(path: &Path) -> Result<BakedParams, Box<dyn std::error::Error>> {
             .ok_or_else(|| format!("bake file {}: missing field params.{name}", path.display()))
     };
     let num = |v: &serde_json::Value, what: &str| {
-        v.as_f64()
-            .ok_or_else(|| format!("bake file {}: params.{what} = {v} is not a number", path.display()))
+        v.as_f64().ok_or_else(|| {
+            format!(
+                "bake file {}: params.{what} = {v} is not a number",
+                path.display()
+            )
+        })
     };
     let list = |name: &str| -> Result<Vec<f64>, String> {
         let v = field(name)?;
-        let arr = v
-            .as_array()
-            .ok_or_else(|| format!("bake file {}: params.{name} is not an array", path.display()))?;
+        let arr = v.as_array().ok_or_else(|| {
+            format!(
+                "bake file {}: params.{name} is not an array",
+                path.display()
+            )
+        })?;
         arr.iter()
             .enumerate()
             .map(|(i, x)| num(x, &format!("{name}[{i}]")))
@@ -118,10 +143,12 @@ fn read_baked(path: &Path) -> Result<BakedParams, Box<dyn std::error::Error>> {
         .ok_or_else(|| format!("bake file {}: params.J must be 3 rows", path.display()))?;
     let mut j = [[0.0; 3]; 3];
     for (a, row) in rows.iter().enumerate() {
-        let cells = row
-            .as_array()
-            .filter(|r| r.len() == 3)
-            .ok_or_else(|| format!("bake file {}: params.J[{a}] must have 3 entries", path.display()))?;
+        let cells = row.as_array().filter(|r| r.len() == 3).ok_or_else(|| {
+            format!(
+                "bake file {}: params.J[{a}] must have 3 entries",
+                path.display()
+            )
+        })?;
         for (b, cell) in cells.iter().enumerate() {
             j[a][b] = num(cell, &format!("J[{a}][{b}]"))?;
         }
@@ -166,7 +193,10 @@ fn emit_one(
             ", unchanged"
         }
     );
-    println!("  {:<18} {:>8} {:>8} {:>9}  operations by kind", "function", "ops", "lines", "ms");
+    println!(
+        "  {:<18} {:>8} {:>8} {:>9}  operations by kind",
+        "function", "ops", "lines", "ms"
+    );
     for s in &module.stats {
         println!(
             "  {:<18} {:>8} {:>8} {:>9.1}  {}",
@@ -188,10 +218,14 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     if args.check && (args.out.is_some() || args.bake.is_some()) {
-        return Err("--check verifies generated/src; it does not combine with --out or --bake".into());
+        return Err(
+            "--check verifies generated/src; it does not combine with --out or --bake".into(),
+        );
     }
     if args.bake.is_some() && args.out.is_none() {
-        return Err("--bake needs --out DIR: generated/ holds only run-time-parameter modules".into());
+        return Err(
+            "--bake needs --out DIR: generated/ holds only run-time-parameter modules".into(),
+        );
     }
     let scalar = scalar(args.scalar);
     if let Some(dir) = &args.out {
@@ -228,9 +262,118 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
     for spec in targets {
         emit_one(spec, None, spec.command(), &dir, args.check)?;
     }
-    let lib = emit_lib(&set)?;
+    let files = emit_lib(&set)?;
+    let flat_path = dir.join("flat.rs");
+    ensure_file_contents(&flat_path, &files.flat, args.check, "cargo xtask gen")?;
     let lib_path = dir.join("lib.rs");
-    ensure_file_contents(&lib_path, &lib, args.check, "cargo xtask gen")?;
+    ensure_file_contents(&lib_path, &files.lib, args.check, "cargo xtask gen")?;
     println!("{} ({} modules)", lib_path.display(), set.len());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The committed generated files are what the generator emits now (rust-analyzer's sourcegen
+    /// test): a stale file fails `cargo test`, naming the file and the command that fixes it.
+    #[test]
+    fn generated_code_is_fresh() {
+        let args = GenArgs {
+            links: None,
+            scalar: ScalarArg::F64,
+            bake: None,
+            out: None,
+            check: true,
+        };
+        if let Err(e) = run(args) {
+            panic!("{e}");
+        }
+    }
+
+    #[test]
+    fn bad_arguments_are_refused() {
+        let base = || GenArgs {
+            links: Some(3),
+            scalar: ScalarArg::F64,
+            bake: None,
+            out: None,
+            check: false,
+        };
+        for links in [0, 65] {
+            let err = run(GenArgs {
+                links: Some(links),
+                ..base()
+            })
+            .unwrap_err();
+            assert!(err.to_string().contains("1..=64"), "{err}");
+        }
+        let err = run(GenArgs {
+            bake: Some("p.json".into()),
+            ..base()
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("--out"), "{err}");
+        let dir = std::env::temp_dir().join(format!("quadcable-gen-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let missing = dir.join("missing.json");
+        let err = run(GenArgs {
+            bake: Some(missing),
+            out: Some(dir.clone()),
+            ..base()
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("cannot read bake file"), "{err}");
+        let blocker = dir.join("file");
+        std::fs::write(&blocker, "x").unwrap();
+        let err = run(GenArgs {
+            out: Some(blocker.join("sub")),
+            ..base()
+        })
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("cannot create output folder"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bake_folds_parameters_into_a_standalone_module() {
+        let dir = std::env::temp_dir().join(format!("quadcable-bake-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let params = dir.join("params.json");
+        std::fs::write(
+            &params,
+            r#"{"params": {"m": 0.5, "J": [[0.00557,0,0],[0,0.00557,0],[0,0,0.0105]],
+                "g": 9.81, "mi": [0.1, 0.2], "li": [0.1, 0.3]}}"#,
+        )
+        .unwrap();
+        let args = GenArgs {
+            links: Some(2),
+            scalar: ScalarArg::F32,
+            bake: Some(params.clone()),
+            out: Some(dir.clone()),
+            check: false,
+        };
+        run(args).unwrap();
+        let text = std::fs::read_to_string(dir.join("links2_f32.rs")).unwrap();
+        assert!(text.contains("pub type Real = f32;"));
+        assert!(
+            !text.contains("pub struct Params"),
+            "baked modules take no parameters"
+        );
+        assert!(text.contains("Parameters baked in: m = 0.5"));
+        // A wrong link count in the bake file is an error naming it.
+        let args = GenArgs {
+            links: Some(3),
+            scalar: ScalarArg::F64,
+            bake: Some(params),
+            out: Some(dir.clone()),
+            check: false,
+        };
+        let err = run(args).unwrap_err();
+        assert!(err.to_string().contains("expected 3 link masses"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
