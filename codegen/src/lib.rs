@@ -29,6 +29,7 @@ use std::path::Path;
 
 pub use emit::{EmittedModule, FunctionStats, ScalarType};
 pub use expr::{ExprId, Graph, Node, Sym, SymbolKind};
+pub use model::Fault;
 pub use scalar::Scalar;
 pub use system::BakedParams;
 
@@ -80,6 +81,8 @@ pub struct Options {
     pub baked: Option<BakedParams>,
     /// The command written in the header as the way to regenerate the file.
     pub command: String,
+    /// A seeded fault, for checking the checks; [`Fault::None`] for real code.
+    pub fault: Fault,
 }
 
 impl Options {
@@ -90,6 +93,7 @@ impl Options {
             scalar: ScalarType::F64,
             baked: None,
             command: format!("cargo xtask gen --links {links}"),
+            fault: Fault::None,
         }
     }
 }
@@ -143,7 +147,7 @@ pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
     if let Some(b) = &opts.baked {
         check_baked(b, n)?;
     }
-    let traced = system::trace(n, opts.baked.as_ref());
+    let traced = system::trace(n, opts.baked.as_ref(), opts.fault);
     emit::emit_module(&traced, opts.scalar, opts.baked.as_ref(), &opts.command)
 }
 

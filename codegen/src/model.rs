@@ -76,8 +76,54 @@ impl<S: Scalar> Accel<S> {
     }
 }
 
+/// A deliberate error, traced on request so that the verification suite can show it rejects
+/// wrong code (seeded-fault detection). [`Fault::None`] is the model.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Fault {
+    /// The correct model.
+    #[default]
+    None,
+    /// A flipped sign: the centripetal term `l_n |omega_n|^2` of the last tension equation.
+    FlippedSign,
+    /// A dropped term: the gyroscopic moment `Omega x J Omega` of eq. (Wdot).
+    DroppedTerm,
+    /// A swapped link index: the quadrotor is pulled along the last link instead of the first
+    /// (no fault for `n = 1`).
+    SwappedLinkIndex,
+    /// A wrong mass: the last diagonal entry of the tension system (the analogue of one `M_ij`)
+    /// uses `m_{n-1} + m_n` (or `m + m_1` for `n = 1`) in place of `m_n`.
+    WrongMass,
+    /// A transposed Jacobian block: `d Omega_dot / d dOmega` is emitted transposed.
+    TransposedJacobianBlock,
+    /// A wrong chart term: the attitude transport `-Omega x eta / 2` of the linearization loses
+    /// its factor 1/2.
+    WrongChartTerm,
+}
+
+impl Fault {
+    /// Every seeded fault (not [`Fault::None`]).
+    pub const ALL: [Fault; 6] = [
+        Fault::FlippedSign,
+        Fault::DroppedTerm,
+        Fault::SwappedLinkIndex,
+        Fault::WrongMass,
+        Fault::TransposedJacobianBlock,
+        Fault::WrongChartTerm,
+    ];
+}
+
 /// Forward dynamics: accelerations and link tensions.
 pub fn forward_dynamics<S: Scalar>(p: &Params<S>, s: &State<S>, u: &Input<S>) -> Accel<S> {
+    forward_dynamics_with(p, s, u, Fault::None)
+}
+
+/// [`forward_dynamics`] with an optional seeded fault.
+pub fn forward_dynamics_with<S: Scalar>(
+    p: &Params<S>,
+    s: &State<S>,
+    u: &Input<S>,
+    fault: Fault,
+) -> Accel<S> {
     let n = p.mi.len();
     let inv_m = p.m.recip();
     let inv_mi: Vec<S> = p.mi.iter().map(|m| m.recip()).collect();
@@ -87,13 +133,20 @@ pub fn forward_dynamics<S: Scalar>(p: &Params<S>, s: &State<S>, u: &Input<S>) ->
 
     // Tension system K T = r (symmetric tridiagonal, SPD), see docs/paper-notes.md.
     let re3 = [s.r[0][2], s.r[1][2], s.r[2][2]];
-    let diag: Vec<S> = (0..n).map(|i| inv_prev(i) + inv_mi[i]).collect();
+    let mut diag: Vec<S> = (0..n).map(|i| inv_prev(i) + inv_mi[i]).collect();
+    if fault == Fault::WrongMass {
+        let other = if n > 1 { p.mi[n - 2] } else { p.m };
+        diag[n - 1] = inv_prev(n - 1) + (other + p.mi[n - 1]).recip();
+    }
     let off: Vec<S> = (0..n.saturating_sub(1))
         .map(|i| -(inv_mi[i] * la::dot(s.q[i], s.q[i + 1])))
         .collect();
     let mut rhs: Vec<S> = (0..n)
         .map(|i| p.li[i] * la::dot(s.omega[i], s.omega[i]))
         .collect();
+    if fault == Fault::FlippedSign {
+        rhs[n - 1] = -rhs[n - 1];
+    }
     rhs[0] = rhs[0] + inv_m * u.f * la::dot(s.q[0], re3);
     let tension = thomas(&diag, &off, &rhs);
 
@@ -107,7 +160,8 @@ pub fn forward_dynamics<S: Scalar>(p: &Params<S>, s: &State<S>, u: &Input<S>) ->
         }
     };
     let thrust = la::scale(-u.f, re3);
-    let a_quad = la::scale(inv_m, la::add(thrust, la::scale(tension[0], s.q[0])));
+    let pull_dir = if fault == Fault::SwappedLinkIndex { s.q[n - 1] } else { s.q[0] };
+    let a_quad = la::scale(inv_m, la::add(thrust, la::scale(tension[0], pull_dir)));
     let a_link: Vec<V3<S>> = (0..n)
         .map(|i| {
             let pull = la::sub(
@@ -128,17 +182,21 @@ pub fn forward_dynamics<S: Scalar>(p: &Params<S>, s: &State<S>, u: &Input<S>) ->
 
     Accel {
         xdd,
-        omega_dot_body: attitude_dynamics(&p.j, s.omega_body, u.moment),
+        omega_dot_body: attitude_dynamics(&p.j, s.omega_body, u.moment, fault != Fault::DroppedTerm),
         omega_dot,
         qdd,
         tension,
     }
 }
 
-/// `Omega_dot = J^-1 (M - Omega x J Omega)`, eq. (Wdot).
-pub fn attitude_dynamics<S: Scalar>(j: &M3<S>, omega: V3<S>, moment: V3<S>) -> V3<S> {
-    let gyro = la::cross(omega, la::mat_vec(j, omega));
-    la::mat_vec(&la::inverse(j), la::sub(moment, gyro))
+/// `Omega_dot = J^-1 (M - Omega x J Omega)`, eq. (Wdot); `gyroscopic = false` only for a fault.
+pub fn attitude_dynamics<S: Scalar>(j: &M3<S>, omega: V3<S>, moment: V3<S>, gyroscopic: bool) -> V3<S> {
+    let rhs = if gyroscopic {
+        la::sub(moment, la::cross(omega, la::mat_vec(j, omega)))
+    } else {
+        moment
+    };
+    la::mat_vec(&la::inverse(j), rhs)
 }
 
 /// Solves the tridiagonal system with diagonal `d`, symmetric off-diagonal `e` and right side `r`

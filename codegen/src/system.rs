@@ -7,7 +7,7 @@
 //! `domega_i` are 2-vectors in the basis of [`model::tangent_basis`]. Input tangent: `[df, dM]`.
 
 use crate::expr::{with_graph, ExprId, Graph, Sym, SymbolKind};
-use crate::model::{self, accel_dim, tangent_dim, Input, Params, State};
+use crate::model::{self, accel_dim, tangent_dim, Fault, Input, Params, State};
 use crate::scalar::{la, Scalar, V3};
 
 /// Numeric parameter values folded into the generated code (`--bake`).
@@ -55,9 +55,10 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
     [0, 1, 2].map(|a| [0, 1, 2].map(|b| Sym::symbol(&format!("{path}[{a}][{b}]"), kind)))
 }
 
-/// Traces the module for `n` links; parameters are symbols unless `baked`.
-pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
-    let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked));
+/// Traces the module for `n` links; parameters are symbols unless `baked`; `fault` seeds a
+/// deliberate error (verification of the checks only).
+pub fn trace(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
+    let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
     let (accel, jac_state, jac_input, a, b, names) = traced;
     Traced {
         graph,
@@ -81,7 +82,7 @@ type Parts = (
     Vec<(ExprId, String)>,
 );
 
-fn trace_in_scope(n: usize, baked: Option<&BakedParams>) -> Parts {
+fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts {
     use SymbolKind::{Param, Runtime};
     let params = match baked {
         Some(b) => Params {
@@ -117,7 +118,7 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>) -> Parts {
         f: Sym::symbol("u.f", Runtime),
         moment: v3("u.moment", Runtime),
     };
-    let acc = model::forward_dynamics(&params, &state, &input);
+    let acc = model::forward_dynamics_with(&params, &state, &input, fault);
     let accel: Vec<ExprId> = acc.flatten().iter().map(|s| s.id()).collect();
     let mut names = Vec::new();
     for (i, t) in acc.tension.iter().enumerate() {
@@ -181,10 +182,19 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>) -> Parts {
             .collect();
         transpose(&cols, accel.len())
     };
-    let jac_state = jvp_cols(&columns);
+    let mut jac_state = jvp_cols(&columns);
     let jac_input = jvp_cols(&input_columns);
+    if fault == Fault::TransposedJacobianBlock {
+        for r in 0..3 {
+            for c in 0..r {
+                let (a, b) = (jac_state[3 + r][9 + c], jac_state[3 + c][9 + r]);
+                jac_state[3 + r][9 + c] = b;
+                jac_state[3 + c][9 + r] = a;
+            }
+        }
+    }
 
-    let (a, b) = linearization(n, &state, &acc, &bases, &jac_state, &jac_input);
+    let (a, b) = linearization(n, &state, &acc, &bases, &jac_state, &jac_input, fault);
     (accel, jac_state, jac_input, a, b, names)
 }
 
@@ -202,6 +212,7 @@ fn linearization(
     bases: &[(V3<Sym>, V3<Sym>)],
     jac_state: &Matrix,
     jac_input: &Matrix,
+    fault: Fault,
 ) -> (Matrix, Matrix) {
     let dim = tangent_dim(n);
     let zero = Sym::zero();
@@ -226,10 +237,11 @@ fn linearization(
     }
     let w = state.omega_body;
     let half = Sym::from_f64(0.5);
+    let transport = if fault == Fault::WrongChartTerm { Sym::one() } else { half };
     let hat_w = la::hat(w);
     for r in 0..3 {
         for c in 0..3 {
-            a[6 + r][6 + c] = -(half * hat_w[r][c]);
+            a[6 + r][6 + c] = -(transport * hat_w[r][c]);
         }
     }
     for i in 0..n {

@@ -175,6 +175,7 @@ fn emit_one(
         scalar: spec.scalar,
         baked,
         command: command.clone(),
+        fault: quadcable_codegen::Fault::None,
     };
     let module = quadcable_codegen::generate(&opts)?;
     let path = dir.join(format!("{}.rs", spec.name()));
