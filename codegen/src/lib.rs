@@ -21,6 +21,7 @@ pub mod crate_lib;
 pub mod diff;
 pub mod emit;
 pub mod expr;
+pub mod interp;
 pub mod model;
 pub mod scalar;
 pub mod system;

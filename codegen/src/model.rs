@@ -160,7 +160,11 @@ pub fn forward_dynamics_with<S: Scalar>(
         }
     };
     let thrust = la::scale(-u.f, re3);
-    let pull_dir = if fault == Fault::SwappedLinkIndex { s.q[n - 1] } else { s.q[0] };
+    let pull_dir = if fault == Fault::SwappedLinkIndex {
+        s.q[n - 1]
+    } else {
+        s.q[0]
+    };
     let a_quad = la::scale(inv_m, la::add(thrust, la::scale(tension[0], pull_dir)));
     let a_link: Vec<V3<S>> = (0..n)
         .map(|i| {
@@ -182,7 +186,12 @@ pub fn forward_dynamics_with<S: Scalar>(
 
     Accel {
         xdd,
-        omega_dot_body: attitude_dynamics(&p.j, s.omega_body, u.moment, fault != Fault::DroppedTerm),
+        omega_dot_body: attitude_dynamics(
+            &p.j,
+            s.omega_body,
+            u.moment,
+            fault != Fault::DroppedTerm,
+        ),
         omega_dot,
         qdd,
         tension,
@@ -190,7 +199,12 @@ pub fn forward_dynamics_with<S: Scalar>(
 }
 
 /// `Omega_dot = J^-1 (M - Omega x J Omega)`, eq. (Wdot); `gyroscopic = false` only for a fault.
-pub fn attitude_dynamics<S: Scalar>(j: &M3<S>, omega: V3<S>, moment: V3<S>, gyroscopic: bool) -> V3<S> {
+pub fn attitude_dynamics<S: Scalar>(
+    j: &M3<S>,
+    omega: V3<S>,
+    moment: V3<S>,
+    gyroscopic: bool,
+) -> V3<S> {
     let rhs = if gyroscopic {
         la::sub(moment, la::cross(omega, la::mat_vec(j, omega)))
     } else {

@@ -44,6 +44,10 @@ pub struct Traced {
     pub b: Vec<Vec<ExprId>>,
     /// Names for notable intermediate values (tensions, pivots), used by the emitter.
     pub names: Vec<(ExprId, String)>,
+    /// The input nodes in the flat layouts of the generated crate's `flat.rs`: parameters
+    /// `[m, J, g, m_i, l_i]` (constants when baked), state `[x, v, R, Omega, q_i, omega_i]`,
+    /// input `[f, M]`.
+    pub inputs: [Vec<ExprId>; 3],
 }
 
 /// Symbols are named by their access path in the emitted code (`s.x[0]`, `p.mi[2]`).
@@ -59,7 +63,7 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
 /// deliberate error (verification of the checks only).
 pub fn trace(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
     let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
-    let (accel, jac_state, jac_input, a, b, names) = traced;
+    let (accel, jac_state, jac_input, a, b, names, inputs) = traced;
     Traced {
         graph,
         n,
@@ -69,6 +73,7 @@ pub fn trace(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
         a,
         b,
         names,
+        inputs,
     }
 }
 
@@ -80,6 +85,7 @@ type Parts = (
     Matrix,
     Matrix,
     Vec<(ExprId, String)>,
+    [Vec<ExprId>; 3],
 );
 
 fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts {
@@ -195,7 +201,29 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
     }
 
     let (a, b) = linearization(n, &state, &acc, &bases, &jac_state, &jac_input, fault);
-    (accel, jac_state, jac_input, a, b, names)
+    let flat_params: Vec<ExprId> = std::iter::once(params.m)
+        .chain(params.j.iter().flatten().copied())
+        .chain([params.g])
+        .chain(params.mi.iter().copied())
+        .chain(params.li.iter().copied())
+        .map(|s| s.id())
+        .collect();
+    let flat_state: Vec<ExprId> = state
+        .x
+        .iter()
+        .chain(&state.v)
+        .chain(state.r.iter().flatten())
+        .chain(&state.omega_body)
+        .chain(state.q.iter().flatten())
+        .chain(state.omega.iter().flatten())
+        .map(|s| s.id())
+        .collect();
+    let flat_input: Vec<ExprId> = std::iter::once(input.f)
+        .chain(input.moment)
+        .map(|s| s.id())
+        .collect();
+    let inputs = [flat_params, flat_state, flat_input];
+    (accel, jac_state, jac_input, a, b, names, inputs)
 }
 
 fn transpose(cols: &[Vec<ExprId>], rows: usize) -> Matrix {
@@ -237,7 +265,11 @@ fn linearization(
     }
     let w = state.omega_body;
     let half = Sym::from_f64(0.5);
-    let transport = if fault == Fault::WrongChartTerm { Sym::one() } else { half };
+    let transport = if fault == Fault::WrongChartTerm {
+        Sym::one()
+    } else {
+        half
+    };
     let hat_w = la::hat(w);
     for r in 0..3 {
         for c in 0..3 {

@@ -21,7 +21,11 @@ pub fn generated_accel(p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, Str
 }
 
 /// Generated Jacobians `(d accel / d state-tangent, d accel / d input)`, row-major.
-pub fn generated_jacobians(p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
+pub fn generated_jacobians(
+    p: &Params,
+    s: &State,
+    u: &Input,
+) -> Result<(Vec<f64>, Vec<f64>), String> {
     let n = p.links();
     let rows = quadcable_generated::accel_len(n);
     let mut js = vec![0.0; rows * quadcable_generated::tangent_len(n)];
@@ -71,4 +75,84 @@ pub fn max_relative_error(a: &[f64], b: &[f64], scales: &[f64]) -> (f64, usize) 
         .enumerate()
         .map(|(i, ((x, y), s))| ((x - y).abs() / y.abs().max(*s), i))
         .fold((0.0, 0), |acc, e| if e.0 > acc.0 { e } else { acc })
+}
+
+/// The compiled generated module for `n` links, through the flat entry points.
+pub struct Generated {
+    /// Number of links.
+    pub n: usize,
+}
+
+impl quadcable_verify::checks::Subject for Generated {
+    fn links(&self) -> usize {
+        self.n
+    }
+    fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
+        generated_accel(p, s, u)
+    }
+    fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
+        generated_jacobians(p, s, u)
+    }
+    fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let n = p.links();
+        let d = quadcable_generated::tangent_len(n);
+        let (mut a, mut b) = (vec![0.0; d * d], vec![0.0; d * 4]);
+        quadcable_generated::linearize_flat(
+            n,
+            &flat_params(p),
+            &flat_state(s),
+            &flat_input(u),
+            &mut a,
+            &mut b,
+        )
+        .map_err(|e| format!("{e:?}"))?;
+        Ok((a, b))
+    }
+}
+
+/// A freshly traced module evaluated by the graph interpreter: link counts without a compiled
+/// module, and seeded faults.
+pub struct Interpreted {
+    traced: quadcable_codegen::system::Traced,
+}
+
+impl Interpreted {
+    /// Traces `n` links with the given seeded fault (`Fault::None` for the real model).
+    pub fn new(n: usize, fault: quadcable_codegen::Fault) -> Interpreted {
+        Interpreted {
+            traced: quadcable_codegen::system::trace(n, None, fault),
+        }
+    }
+
+    fn eval(
+        &self,
+        p: &Params,
+        s: &State,
+        u: &Input,
+    ) -> Result<quadcable_codegen::interp::Evaluation, String> {
+        quadcable_codegen::interp::evaluate(
+            &self.traced,
+            &flat_params(p),
+            &flat_state(s),
+            &flat_input(u),
+        )
+        .map_err(|e| e.to_string())
+    }
+}
+
+impl quadcable_verify::checks::Subject for Interpreted {
+    fn links(&self) -> usize {
+        self.traced.n
+    }
+    fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
+        Ok(self.eval(p, s, u)?.accel)
+    }
+    fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let e = self.eval(p, s, u)?;
+        Ok((e.jac_state, e.jac_input))
+    }
+    fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let e = self.eval(p, s, u)?;
+        Ok((e.a, e.b))
+    }
 }

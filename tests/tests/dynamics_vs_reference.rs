@@ -4,11 +4,11 @@
 
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
-use std::cell::Cell;
 use proptest::test_runner::{Config, TestRunner};
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_tests::{generated_accel, max_relative_error, natural_scales, reference_accel};
 use quadcable_verify::strategies;
+use std::cell::Cell;
 
 const TOL: f64 = 1e-11;
 
@@ -60,7 +60,10 @@ fn hanging_equilibrium_is_exact_in_the_generated_code() {
         for i in 0..n {
             let below: f64 = p.mi[i..].iter().sum();
             let t = a[6 + 6 * n + i];
-            assert!((t - p.g * below).abs() <= 1e-13 * p.g * below, "n = {n}: T_{i} = {t}");
+            assert!(
+                (t - p.g * below).abs() <= 1e-13 * p.g * below,
+                "n = {n}: T_{i} = {t}"
+            );
         }
     }
 }
@@ -68,8 +71,13 @@ fn hanging_equilibrium_is_exact_in_the_generated_code() {
 #[test]
 fn unsupported_link_count_is_a_typed_error() {
     let mut out = vec![0.0; 6 + 7 * 4];
-    let e = quadcable_generated::forward_dynamics_flat(4, &[0.0; 19], &[0.0; 42], &[0.0; 4], &mut out);
+    let e =
+        quadcable_generated::forward_dynamics_flat(4, &[0.0; 19], &[0.0; 42], &[0.0; 4], &mut out);
     assert_eq!(e, Err(quadcable_generated::FlatError::UnsupportedLinks(4)));
-    let e = quadcable_generated::forward_dynamics_flat(1, &[0.0; 3], &[0.0; 24], &[0.0; 4], &mut out);
-    assert!(matches!(e, Err(quadcable_generated::FlatError::BadLength("params", 13, 3))));
+    let e =
+        quadcable_generated::forward_dynamics_flat(1, &[0.0; 3], &[0.0; 24], &[0.0; 4], &mut out);
+    assert!(matches!(
+        e,
+        Err(quadcable_generated::FlatError::BadLength("params", 13, 3))
+    ));
 }

@@ -25,7 +25,9 @@ impl From<ChartError> for Failure {
 fn compare(what: &str, n: usize, gen: &[f64], num: &NumJacobian) -> Result<(), TestCaseError> {
     let cols = num.value.ncols();
     for r in 0..num.value.nrows() {
-        let row_scale = (0..cols).map(|c| num.value[(r, c)].abs()).fold(1.0, f64::max);
+        let row_scale = (0..cols)
+            .map(|c| num.value[(r, c)].abs())
+            .fold(1.0, f64::max);
         for c in 0..cols {
             let (g, v, e) = (gen[r * cols + c], num.value[(r, c)], num.error[(r, c)]);
             let allowed = 8.0 * e + 1e-7 * row_scale;
@@ -52,8 +54,15 @@ fn generated_linearization_matches_the_reference_vector_field() {
                 .map_err(|e| TestCaseError::fail(format!("{e:?}")))?;
             let d = tangent_len(n);
             let (mut ga, mut gb) = (vec![0.0; d * d], vec![0.0; d * 4]);
-            linearize_flat(n, &flat_params(&p), &flat_state(&s), &flat_input(&u), &mut ga, &mut gb)
-                .map_err(|e| TestCaseError::fail(format!("{e:?}")))?;
+            linearize_flat(
+                n,
+                &flat_params(&p),
+                &flat_state(&s),
+                &flat_input(&u),
+                &mut ga,
+                &mut gb,
+            )
+            .map_err(|e| TestCaseError::fail(format!("{e:?}")))?;
             compare("A", n, &ga, &a)?;
             compare("B", n, &gb, &b)?;
             Ok(())

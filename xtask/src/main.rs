@@ -1,7 +1,10 @@
 //! `cargo xtask`: the project's command line (evaluation, generation, verification).
 
 mod eval;
+mod gains;
 mod gen;
+#[cfg(feature = "generated")]
+mod verify;
 
 use std::process::ExitCode;
 
@@ -20,6 +23,11 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Generate link-count-specialized dynamics and Jacobian code.
     Gen(gen::GenArgs),
+    /// Linearized model, controllability, closed-loop spectrum and LQR gains.
+    Gains(gains::GainsArgs),
+    /// Cross-check the generated code against the reference model and physical laws.
+    #[cfg(feature = "generated")]
+    Verify(verify::VerifyArgs),
 }
 
 fn main() -> ExitCode {
@@ -27,6 +35,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Eval(args) => eval::run(args),
         Command::Gen(args) => gen::run(args),
+        Command::Gains(args) => gains::run(args),
+        #[cfg(feature = "generated")]
+        Command::Verify(args) => verify::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,473 @@
+//! The cross-checks run by `cargo xtask verify` and the test suite, against any implementation of
+//! the dynamics (a [`Subject`]): compiled generated code, an interpreted trace, a seeded fault.
+//!
+//! Each check draws on-manifold cases from [`crate::strategies`] with a fixed seed, compares the
+//! subject with the reference (or with a physical law) and returns a [`CheckRow`]: the worst and
+//! median error, the tolerance and the verdict, and the first failing case as case JSON.
+
+use proptest::strategy::{Strategy, ValueTree};
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+use crate::case::{flat_out, CaseJson};
+use crate::chart::ChartError;
+use crate::energy;
+use crate::model::{Accel, Input, Params, State};
+use crate::numdiff::{self, NumJacobian, Options};
+use crate::{dense, strategies};
+
+/// An implementation of the dynamics under test, in the generated crate's flat layouts.
+pub trait Subject {
+    /// Number of links it is specialized for.
+    fn links(&self) -> usize;
+    /// `[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`.
+    fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String>;
+    /// `(d accel / d state-tangent, d accel / d input)`, row-major.
+    fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String>;
+    /// `(A, B)` of the linearized error dynamics, row-major.
+    fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String>;
+}
+
+/// One line of the verification table.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CheckRow {
+    /// What was checked (`forward_dynamics`, `tensions`, `jacobians`, ...).
+    pub function: String,
+    /// Number of links.
+    pub n: usize,
+    /// Number of cases evaluated.
+    pub cases: usize,
+    /// Largest error over all cases and outputs (see `metric`).
+    pub max_error: f64,
+    /// Median over cases of the per-case largest error.
+    pub median_error: f64,
+    /// The error allowed.
+    pub tolerance: f64,
+    /// How the error is measured.
+    pub metric: &'static str,
+    /// `max_error <= tolerance` and every evaluation succeeded.
+    pub passed: bool,
+    /// The first failure: what went wrong and the case (case JSON), for `cargo xtask eval`.
+    pub failure: Option<String>,
+}
+
+/// Relative error of the forward dynamics allowed against the reference.
+pub const DYNAMICS_TOL: f64 = 1e-11;
+
+/// Natural scale of each output row: `g` for `xdd`, `1 rad/s^2` for `Omega_dot`, `g / l_i` for
+/// the link terms, `g sum m_i` for tensions (errors are measured against `max(|ref|, scale)`).
+pub fn natural_scales(p: &Params) -> Vec<f64> {
+    let n = p.links();
+    let mut s = vec![p.g.max(1.0); 3];
+    s.extend([1.0; 3]);
+    for _ in 0..2 {
+        for i in 0..n {
+            s.extend([p.g.max(1.0) / p.li[i]; 3]);
+        }
+    }
+    let total: f64 = p.mi.iter().sum();
+    s.extend(std::iter::repeat_n(p.g.max(1.0) * total, n));
+    s
+}
+
+/// Deterministic cases for `n` links: generic, nearly folded and equilibrium states.
+pub fn sample_cases(n: usize, count: usize, seed: u64) -> Vec<(Params, State, Input)> {
+    let mut bytes = [0u8; 32];
+    bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    bytes[8..16].copy_from_slice(&(n as u64).to_le_bytes());
+    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &bytes);
+    let mut runner = TestRunner::new_with_rng(Config::default(), rng);
+    let strategy = strategies::case(n..=n);
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        match strategy.new_tree(&mut runner) {
+            Ok(tree) => out.push(tree.current()),
+            Err(_) => break,
+        }
+    }
+    out
+}
+
+fn case_json(p: &Params, s: &State, u: &Input) -> String {
+    let case = crate::case::Case {
+        params: p.clone(),
+        state: s.clone(),
+        input: *u,
+    };
+    let json: CaseJson = case.to_json();
+    serde_json::to_string(&json).unwrap_or_else(|e| format!("(unprintable case: {e})"))
+}
+
+struct Tally {
+    per_case: Vec<f64>,
+    failure: Option<String>,
+    errored: bool,
+}
+
+impl Tally {
+    fn new() -> Tally {
+        Tally {
+            per_case: Vec::new(),
+            failure: None,
+            errored: false,
+        }
+    }
+
+    fn record(&mut self, err: f64, tol: f64, what: impl FnOnce() -> String) {
+        self.per_case.push(err);
+        if !(err <= tol) && self.failure.is_none() {
+            self.failure = Some(what());
+        }
+    }
+
+    fn error(&mut self, what: String) {
+        self.errored = true;
+        if self.failure.is_none() {
+            self.failure = Some(what);
+        }
+    }
+
+    fn row(mut self, function: &str, n: usize, tol: f64, metric: &'static str) -> CheckRow {
+        self.per_case.sort_by(|a, b| a.total_cmp(b));
+        let max = self.per_case.last().copied().unwrap_or(0.0);
+        let median = self
+            .per_case
+            .get(self.per_case.len() / 2)
+            .copied()
+            .unwrap_or(0.0);
+        CheckRow {
+            function: function.to_string(),
+            n,
+            cases: self.per_case.len(),
+            max_error: max,
+            median_error: median,
+            tolerance: tol,
+            metric,
+            passed: !self.errored && max <= tol && !self.per_case.is_empty(),
+            failure: self.failure,
+        }
+    }
+}
+
+/// Worst `|a - b| / max(|b|, scale)` over `rows`, with its row.
+fn relative(a: &[f64], b: &[f64], scales: &[f64], rows: std::ops::Range<usize>) -> (f64, usize) {
+    rows.map(|i| ((a[i] - b[i]).abs() / b[i].abs().max(scales[i]), i))
+        .fold((0.0, 0), |acc, e| if !(e.0 <= acc.0) { e } else { acc })
+}
+
+/// Forward dynamics (accelerations) and tensions against the reference dense solve.
+pub fn check_forward_dynamics(
+    subject: &dyn Subject,
+    cases: &[(Params, State, Input)],
+) -> Vec<CheckRow> {
+    let n = subject.links();
+    let (mut acc, mut ten) = (Tally::new(), Tally::new());
+    for (p, s, u) in cases {
+        let reference = match dense::forward_dynamics(p, s, u) {
+            Ok(a) => flat_out(&a),
+            Err(e) => {
+                acc.error(format!(
+                    "reference failed: {e}; case {}",
+                    case_json(p, s, u)
+                ));
+                continue;
+            }
+        };
+        let got = match subject.accel(p, s, u) {
+            Ok(v) if v.len() == reference.len() => v,
+            Ok(v) => {
+                acc.error(format!("{} outputs, expected {}", v.len(), reference.len()));
+                continue;
+            }
+            Err(e) => {
+                acc.error(format!("subject failed: {e}; case {}", case_json(p, s, u)));
+                continue;
+            }
+        };
+        let scales = natural_scales(p);
+        let split = 6 + 6 * n;
+        let (ea, ra) = relative(&got, &reference, &scales, 0..split);
+        let (et, rt) = relative(&got, &reference, &scales, split..split + n);
+        let describe = |row: usize| {
+            format!(
+                "output row {row}: {} vs reference {}; case {}",
+                got[row],
+                reference[row],
+                case_json(p, s, u)
+            )
+        };
+        acc.record(ea, DYNAMICS_TOL, || describe(ra));
+        ten.record(et, DYNAMICS_TOL, || describe(rt));
+    }
+    let metric = "|gen - ref| / max(|ref|, natural scale)";
+    vec![
+        acc.row("forward_dynamics", n, DYNAMICS_TOL, metric),
+        ten.row("tensions", n, DYNAMICS_TOL, metric),
+    ]
+}
+
+/// Largest `|gen - num| / (8 err + rel (|num| + row scale))` over the matrix, with its entry.
+fn normalized(gen: &[f64], num: &NumJacobian, scales: &[f64], rel: f64) -> (f64, usize, usize) {
+    let cols = num.value.ncols();
+    let mut worst = (0.0, 0, 0);
+    for r in 0..num.value.nrows() {
+        for c in 0..cols {
+            let (g, v, e) = (gen[r * cols + c], num.value[(r, c)], num.error[(r, c)]);
+            let allowed = 8.0 * e + rel * (v.abs() + scales[r]);
+            let x = (g - v).abs() / allowed;
+            if !(x <= worst.0) {
+                worst = (x, r, c);
+            }
+        }
+    }
+    worst
+}
+
+/// Tangent-space Jacobians against Richardson central differences of the reference through the
+/// chart; the error is normalized by the difference's own error estimate (tolerance 1).
+pub fn check_jacobians(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for (p, s, u) in cases {
+        let scales = natural_scales(p);
+        let opts = Options {
+            output_floor: scales.clone(),
+            ..Options::default()
+        };
+        let f = |s: &State, u: &Input| -> Result<Vec<f64>, ChartError> {
+            dense::forward_dynamics(p, s, u)
+                .map(|a| flat_out(&a))
+                .map_err(|_| ChartError::NonFinite {
+                    coordinate: None,
+                    output: 0,
+                })
+        };
+        let num = numdiff::try_jacobian_state(f, s, u, &opts)
+            .and_then(|js| Ok((js, numdiff::try_jacobian_input(f, s, u, &opts)?)));
+        let (num_s, num_u) = match num {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("numerical Jacobian failed: {e}"));
+                continue;
+            }
+        };
+        let (js, ju) = match subject.jacobians(p, s, u) {
+            Ok(v) if v.0.len() == num_s.value.len() && v.1.len() == num_u.value.len() => v,
+            Ok(_) => {
+                tally.error("Jacobians of the wrong size".to_string());
+                continue;
+            }
+            Err(e) => {
+                tally.error(format!("subject failed: {e}"));
+                continue;
+            }
+        };
+        let a = normalized(&js, &num_s, &scales, 1e-9);
+        let b = normalized(&ju, &num_u, &scales, 1e-9);
+        let (x, what, r, c, g, v) = if a.0 >= b.0 {
+            let cols = num_s.value.ncols();
+            (
+                a.0,
+                "state",
+                a.1,
+                a.2,
+                js[a.1 * cols + a.2],
+                num_s.value[(a.1, a.2)],
+            )
+        } else {
+            (
+                b.0,
+                "input",
+                b.1,
+                b.2,
+                ju[b.1 * 4 + b.2],
+                num_u.value[(b.1, b.2)],
+            )
+        };
+        tally.record(x, 1.0, || {
+            format!(
+                "d/d{what}[{r}][{c}]: {g} vs numeric {v}; case {}",
+                case_json(p, s, u)
+            )
+        });
+    }
+    tally.row(
+        "jacobians",
+        n,
+        1.0,
+        "|gen - num| / (8 est + 1e-9 (|num| + scale))",
+    )
+}
+
+/// The linearization `(A, B)` against the numerical linearization of the reference's vector
+/// field pulled back through the chart (normalized like [`check_jacobians`]).
+pub fn check_linearization(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for (p, s, u) in cases {
+        let model = |s: &State, u: &Input| -> Result<Accel, ChartError> {
+            dense::forward_dynamics(p, s, u).map_err(|_| ChartError::NonFinite {
+                coordinate: None,
+                output: 0,
+            })
+        };
+        let (num_a, num_b) = match numdiff::linearization(model, s, u, &Options::default()) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("numerical linearization failed: {e}"));
+                continue;
+            }
+        };
+        let (ga, gb) = match subject.linearize(p, s, u) {
+            Ok(v) if v.0.len() == num_a.value.len() && v.1.len() == num_b.value.len() => v,
+            Ok(_) => {
+                tally.error("linearization of the wrong size".to_string());
+                continue;
+            }
+            Err(e) => {
+                tally.error(format!("subject failed: {e}"));
+                continue;
+            }
+        };
+        let row_scales = |m: &NumJacobian| -> Vec<f64> {
+            (0..m.value.nrows())
+                .map(|r| m.value.row(r).iter().fold(1.0f64, |a, v| a.max(v.abs())))
+                .collect()
+        };
+        let a = normalized(&ga, &num_a, &row_scales(&num_a), 1e-7);
+        let b = normalized(&gb, &num_b, &row_scales(&num_b), 1e-7);
+        let worst = a.0.max(b.0);
+        tally.record(worst, 1.0, || {
+            let (m, e) = if a.0 >= b.0 { ("A", a) } else { ("B", b) };
+            format!("{m}[{}][{}]; case {}", e.1, e.2, case_json(p, s, u))
+        });
+    }
+    tally.row(
+        "linearize",
+        n,
+        1.0,
+        "|gen - num| / (8 est + 1e-7 (|num| + row max))",
+    )
+}
+
+/// Relative energy drift allowed over a short zero-input trajectory.
+pub const ENERGY_TOL: f64 = 1e-9;
+
+/// Physical law along a short trajectory of the subject's own dynamics with `f = 0`, `M = 0`:
+/// the total energy (eqs. KE, PE) is conserved. Classical RK4 on the ambient coordinates with a
+/// small step, so the integration error (O(dt^4)) is far below the tolerance.
+pub fn check_energy(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    let zero = Input {
+        f: 0.0,
+        m: nalgebra::Vector3::zeros(),
+    };
+    for (p, s0, _) in cases {
+        // Moderate rates keep the step small relative to the fastest motion.
+        let mut s = s0.clone();
+        for w in &mut s.omega {
+            let norm = w.norm();
+            if norm > 3.0 {
+                *w *= 3.0 / norm;
+            }
+        }
+        let norm = s.omega_body.norm();
+        if norm > 3.0 {
+            s.omega_body *= 3.0 / norm;
+        }
+        let e0 = energy::total_energy(p, &s);
+        let scale = e0
+            .abs()
+            .max(energy::kinetic_energy(p, &s))
+            .max(p.g * (p.m + p.mi.iter().sum::<f64>()) * p.li.iter().sum::<f64>());
+        let (dt, steps) = (1e-4, 500);
+        let mut failed = None;
+        for _ in 0..steps {
+            match rk4_step(subject, p, &s, &zero, dt) {
+                Ok(next) => s = next,
+                Err(e) => {
+                    failed = Some(e);
+                    break;
+                }
+            }
+        }
+        if let Some(e) = failed {
+            tally.error(format!("subject failed along the trajectory: {e}"));
+            continue;
+        }
+        let drift = (energy::total_energy(p, &s) - e0).abs() / scale;
+        tally.record(drift, ENERGY_TOL, || {
+            format!(
+                "energy drift {drift:e} over {} s; initial case {}",
+                dt * steps as f64,
+                case_json(p, s0, &zero)
+            )
+        });
+    }
+    tally.row(
+        "energy (f = 0, M = 0)",
+        n,
+        ENERGY_TOL,
+        "|E(t) - E(0)| / energy scale, t = 0.05 s",
+    )
+}
+
+/// Derivative of the ambient state `[x, v, R, Omega, q_i, omega_i]` from the subject.
+fn ambient_rate(subject: &dyn Subject, p: &Params, s: &State, u: &Input) -> Result<State, String> {
+    let n = s.q.len();
+    let a = subject.accel(p, s, u)?;
+    let v3 = |o: usize| nalgebra::Vector3::new(a[o], a[o + 1], a[o + 2]);
+    Ok(State {
+        x: s.v,
+        v: v3(0),
+        r: s.r * crate::chart::hat(&s.omega_body),
+        omega_body: v3(3),
+        q: (0..n).map(|i| s.omega[i].cross(&s.q[i])).collect(),
+        omega: (0..n).map(|i| v3(6 + 3 * i)).collect(),
+    })
+}
+
+fn axpy(s: &State, h: f64, d: &State) -> State {
+    State {
+        x: s.x + d.x * h,
+        v: s.v + d.v * h,
+        r: s.r + d.r * h,
+        omega_body: s.omega_body + d.omega_body * h,
+        q: s.q.iter().zip(&d.q).map(|(a, b)| a + b * h).collect(),
+        omega: s
+            .omega
+            .iter()
+            .zip(&d.omega)
+            .map(|(a, b)| a + b * h)
+            .collect(),
+    }
+}
+
+fn rk4_step(
+    subject: &dyn Subject,
+    p: &Params,
+    s: &State,
+    u: &Input,
+    dt: f64,
+) -> Result<State, String> {
+    let k1 = ambient_rate(subject, p, s, u)?;
+    let k2 = ambient_rate(subject, p, &axpy(s, dt / 2.0, &k1), u)?;
+    let k3 = ambient_rate(subject, p, &axpy(s, dt / 2.0, &k2), u)?;
+    let k4 = ambient_rate(subject, p, &axpy(s, dt, &k3), u)?;
+    let mut out = axpy(s, dt / 6.0, &k1);
+    out = axpy(&out, dt / 3.0, &k2);
+    out = axpy(&out, dt / 3.0, &k3);
+    Ok(axpy(&out, dt / 6.0, &k4))
+}
+
+/// Every check, with `cases` random cases for the dynamics and fewer for the costlier ones.
+pub fn run_all(subject: &dyn Subject, cases: usize, seed: u64) -> Vec<CheckRow> {
+    let n = subject.links();
+    let sample = sample_cases(n, cases.max(1), seed);
+    let few = &sample[..(cases / 8).clamp(2, sample.len())];
+    let mut rows = check_forward_dynamics(subject, &sample);
+    rows.push(check_jacobians(subject, few));
+    rows.push(check_linearization(subject, &few[..few.len().min(4)]));
+    rows.push(check_energy(subject, few));
+    rows
+}
