@@ -302,6 +302,7 @@ pub fn emit_module(
             [flat(&t.jac_state), flat(&t.jac_input)].concat(),
         ),
         ("linearize", [flat(&t.a), flat(&t.b)].concat()),
+        ("control", t.control.clone()),
     ];
     let all: Vec<ExprId> = functions
         .iter()
@@ -508,6 +509,52 @@ pub fn emit_module(
                     }
                 }
             }
+            "control" => {
+                let o = &body.outputs;
+                let mut at = 0;
+                let mut next = |k: usize| {
+                    let e = &o[at..at + k];
+                    at += k;
+                    e
+                };
+                let f = &next(1)[0];
+                let m = next(3);
+                let status = &next(1)[0];
+                let (a, a_dot, a_ddot) = (next(3), next(3), next(3));
+                let rc = next(9);
+                let (rc0, rc1, rc2) = (&rc[0..3], &rc[3..6], &rc[6..9]);
+                let (wc, wc_dot, e_r, e_w) = (next(3), next(3), next(3), next(3));
+                quote! {
+                    /// The geometric controller of Section IV (signs corrected, link feedback along
+                    /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
+                    /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
+                    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                    pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
+                        #k_binding
+                        #(#lets)*
+                        let code: Real = #status;
+                        Control {
+                            f: #f,
+                            moment: [#(#m),*],
+                            status: if code >= 1.5 {
+                                ControlStatus::HeadingDegenerate
+                            } else if code >= 0.5 {
+                                ControlStatus::ThrustDegenerate
+                            } else {
+                                ControlStatus::Ok
+                            },
+                            a: [#(#a),*],
+                            a_dot: [#(#a_dot),*],
+                            a_ddot: [#(#a_ddot),*],
+                            r_c: [[#(#rc0),*], [#(#rc1),*], [#(#rc2),*]],
+                            big_omega_c: [#(#wc),*],
+                            big_omega_c_dot: [#(#wc_dot),*],
+                            e_r: [#(#e_r),*],
+                            e_big_omega: [#(#e_w),*],
+                        }
+                    }
+                }
+            }
             _ => {
                 let assigns = assign_matrix(&body.outputs, dim, dim, quote!(out.a), 0)
                     .into_iter()
@@ -673,6 +720,70 @@ pub fn emit_module(
                 a: [[0.0; STATE_DIM]; STATE_DIM],
                 b: [[0.0; INPUT_DIM]; STATE_DIM],
             };
+        }
+
+        /// Controller gains, as in the paper's numerical example.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Gains {
+            /// Position gain `k_x`.
+            pub k_x: Real,
+            /// Velocity gain `k_v`.
+            pub k_v: Real,
+            /// Link direction gains `k_q_i`.
+            pub k_q: [Real; LINKS],
+            /// Link rate gains `k_omega_i`.
+            pub k_omega: [Real; LINKS],
+            /// Attitude gain `k_R / eps^2`.
+            pub k_r: Real,
+            /// Body-rate gain `k_Omega / eps`.
+            pub k_big_omega: Real,
+        }
+
+        /// The set point of the controller.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Target {
+            /// Desired quadrotor position `x_d`.
+            pub x_d: [Real; 3],
+            /// Desired heading `b1d` (unit; projected onto the plane normal to `b3c`).
+            pub b1d: [Real; 3],
+        }
+
+        /// Whether the commanded attitude was defined.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum ControlStatus {
+            /// Normal operation.
+            Ok,
+            /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+            ThrustDegenerate,
+            /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+            HeadingDegenerate,
+        }
+
+        /// Controller outputs and the intermediate values of Section IV.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Control {
+            /// Thrust magnitude `f = -A . R e3`, eq. (fi).
+            pub f: Real,
+            /// Moment `M`, eq. (Mi).
+            pub moment: [Real; 3],
+            /// Whether the commanded attitude was defined (else a safe fallback is returned).
+            pub status: ControlStatus,
+            /// Ideal force `A`, eq. (A) with corrected signs.
+            pub a: [Real; 3],
+            /// `A_dot` along the closed-loop flow.
+            pub a_dot: [Real; 3],
+            /// `A_ddot` along the closed-loop flow.
+            pub a_ddot: [Real; 3],
+            /// Commanded attitude `R_c`, rows.
+            pub r_c: [[Real; 3]; 3],
+            /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
+            pub big_omega_c: [Real; 3],
+            /// Its time derivative.
+            pub big_omega_c_dot: [Real; 3],
+            /// Attitude error `e_R`.
+            pub e_r: [Real; 3],
+            /// Angular velocity error `e_Omega`.
+            pub e_big_omega: [Real; 3],
         }
 
         impl Model {

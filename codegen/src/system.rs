@@ -44,6 +44,9 @@ pub struct Traced {
     pub b: Vec<Vec<ExprId>>,
     /// Names for notable intermediate values (tensions, pivots), used by the emitter.
     pub names: Vec<(ExprId, String)>,
+    /// Controller outputs `[f, M(3), status, A(3), A_dot(3), A_ddot(3), R_c (9, rows),
+    /// Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3)]` (see [`CONTROL_LAYOUT`]).
+    pub control: Vec<ExprId>,
     /// The input nodes in the flat layouts of the generated crate's `flat.rs`: parameters
     /// `[m, J, g, m_i, l_i]` (constants when baked), state `[x, v, R, Omega, q_i, omega_i]`,
     /// input `[f, M]`.
@@ -63,7 +66,7 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
 /// deliberate error (verification of the checks only).
 pub fn trace(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
     let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
-    let (accel, jac_state, jac_input, a, b, names, inputs) = traced;
+    let (accel, jac_state, jac_input, a, b, names, inputs, control) = traced;
     Traced {
         graph,
         n,
@@ -73,8 +76,136 @@ pub fn trace(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
         a,
         b,
         names,
+        control,
         inputs,
     }
+}
+
+/// Names and lengths of the controller outputs, in order.
+pub const CONTROL_LAYOUT: [(&str, usize); 11] = [
+    ("f", 1),
+    ("moment", 3),
+    ("status", 1),
+    ("a", 3),
+    ("a_dot", 3),
+    ("a_ddot", 3),
+    ("r_c", 9),
+    ("big_omega_c", 3),
+    ("big_omega_c_dot", 3),
+    ("e_r", 3),
+    ("e_big_omega", 3),
+];
+
+/// Smallest `|A|`, relative to `M00 g`, for which the commanded attitude is defined.
+pub const MIN_THRUST_RATIO: f64 = 1e-6;
+/// Smallest `|b3c x b1d|` for which the commanded heading is defined.
+pub const MIN_HEADING_SINE: f64 = 1e-6;
+
+/// Traces the geometric controller of Section IV with the exact feed-forward terms.
+fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>) -> Vec<ExprId> {
+    use crate::control::{self, Gains, LinkFeedback, Target};
+    use SymbolKind::Runtime;
+    let gains = Gains {
+        k_x: Sym::symbol("gains.k_x", Runtime),
+        k_v: Sym::symbol("gains.k_v", Runtime),
+        k_q: (0..n)
+            .map(|i| Sym::symbol(&format!("gains.k_q[{i}]"), Runtime))
+            .collect(),
+        k_omega: (0..n)
+            .map(|i| Sym::symbol(&format!("gains.k_omega[{i}]"), Runtime))
+            .collect(),
+        k_r: Sym::symbol("gains.k_r", Runtime),
+        k_big_omega: Sym::symbol("gains.k_big_omega", Runtime),
+    };
+    let target = Target {
+        x_d: v3("target.x_d", Runtime),
+        b1d: v3("target.b1d", Runtime),
+    };
+    let form = LinkFeedback::Deflection;
+    let a = control::ideal_force(params, &gains, &target, state, form);
+    let re3 = [state.r[0][2], state.r[1][2], state.r[2][2]];
+    let f = -la::dot(a, re3);
+    // The closed-loop flow: x' = v, v' = xdd, R' = R hat(Omega), q' = omega x q, omega' = omega_dot
+    // under the thrust f (the moment does not reach these derivatives).
+    let acc = model::forward_dynamics(
+        params,
+        state,
+        &Input {
+            f,
+            moment: [Sym::zero(); 3],
+        },
+    );
+    let rdot = la::mat_mul(&state.r, &la::hat(state.omega_body));
+    let mut seeds = Vec::new();
+    for k in 0..3 {
+        seeds.push((state.x[k].id(), state.v[k].id()));
+        seeds.push((state.v[k].id(), acc.xdd[k].id()));
+        for c in 0..3 {
+            seeds.push((state.r[k][c].id(), rdot[k][c].id()));
+        }
+    }
+    for i in 0..n {
+        let qdot = la::cross(state.omega[i], state.q[i]);
+        for k in 0..3 {
+            seeds.push((state.q[i][k].id(), qdot[k].id()));
+            seeds.push((state.omega[i][k].id(), acc.omega_dot[i][k].id()));
+        }
+    }
+    let lie = |e: &[Sym]| -> Vec<Sym> {
+        let ids: Vec<ExprId> = e.iter().map(|s| s.id()).collect();
+        crate::expr::current(|g| g.jvp(&ids, &seeds))
+            .into_iter()
+            .map(Sym)
+            .collect()
+    };
+    let to3 = |v: Vec<Sym>| [v[0], v[1], v[2]];
+    let a_dot = to3(lie(&a));
+    let a_ddot = to3(lie(&a_dot));
+    let (rc, a2, s2) = control::commanded_attitude(a, target.b1d);
+    let rc_flat: Vec<Sym> = rc.iter().flatten().copied().collect();
+    let rc_dot_flat = lie(&rc_flat);
+    let rc_dot = [0, 1, 2].map(|i| [0, 1, 2].map(|j| rc_dot_flat[3 * i + j]));
+    let wc = control::vee(&la::mat_mul(&control::transpose(&rc), &rc_dot));
+    let wc_dot = to3(lie(&wc));
+
+    // Singular cases: |A| -> 0 or b1d parallel to b3c. Hold the attitude and damp the body rate.
+    let m00 = params.mi.iter().fold(params.m, |acc, &mi| acc + mi);
+    let a_min = Sym::from_f64(MIN_THRUST_RATIO) * m00 * params.g;
+    let c_thrust = a2 - a_min * a_min;
+    let c_heading = s2 - Sym::from_f64(MIN_HEADING_SINE * MIN_HEADING_SINE);
+    let pick = |normal: Sym, fallback: Sym| {
+        Sym::select(c_thrust, Sym::select(c_heading, normal, fallback), fallback)
+    };
+    let zero = Sym::zero();
+    let rc_safe = [0, 1, 2].map(|i| [0, 1, 2].map(|j| pick(rc[i][j], state.r[i][j])));
+    let wc_safe = wc.map(|v| pick(v, zero));
+    let wc_dot_safe = wc_dot.map(|v| pick(v, zero));
+    let status = Sym::select(
+        c_thrust,
+        Sym::select(c_heading, zero, Sym::from_f64(2.0)),
+        Sym::one(),
+    );
+    let (m, e_r, e_w) = control::moment(
+        &params.j,
+        &gains,
+        &state.r,
+        &rc_safe,
+        state.omega_body,
+        wc_safe,
+        wc_dot_safe,
+    );
+    let mut out = vec![f];
+    out.extend(m);
+    out.push(status);
+    out.extend(a);
+    out.extend(a_dot);
+    out.extend(a_ddot);
+    out.extend(rc_safe.iter().flatten().copied());
+    out.extend(wc_safe);
+    out.extend(wc_dot_safe);
+    out.extend(e_r);
+    out.extend(e_w);
+    out.into_iter().map(|s| s.id()).collect()
 }
 
 type Matrix = Vec<Vec<ExprId>>;
@@ -86,6 +217,7 @@ type Parts = (
     Matrix,
     Vec<(ExprId, String)>,
     [Vec<ExprId>; 3],
+    Vec<ExprId>,
 );
 
 fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts {
@@ -223,7 +355,8 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         .map(|s| s.id())
         .collect();
     let inputs = [flat_params, flat_state, flat_input];
-    (accel, jac_state, jac_input, a, b, names, inputs)
+    let control = trace_control(n, &params, &state);
+    (accel, jac_state, jac_input, a, b, names, inputs, control)
 }
 
 fn transpose(cols: &[Vec<ExprId>], rows: usize) -> Matrix {

@@ -18,11 +18,12 @@
 //   Input coordinates: [df, dM(3)].
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
-// Parameters at run time: `Model::new(&Params)` validates them and precomputes 24 constants.
+// Parameters at run time: `Model::new(&Params)` validates them and precomputes 26 constants.
 // Operation counts per call:
 //   forward_dynamics: add 18, mul 55, neg 3, sub 15 (91 ops)
 //   jacobians: add 86, div 2, mul 294, neg 31, select 5, sub 81 (499 ops)
 //   linearize: add 120, div 2, mul 387, neg 35, select 5, sub 108 (657 ops)
+//   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 129 (825 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 1;
@@ -34,6 +35,10 @@ pub const INPUT_DIM: usize = 4;
 pub const ACCEL_DIM: usize = 13;
 /// The scalar type of this module.
 pub type Real = f64;
+#[inline(always)]
+fn sqrt(x: Real) -> Real {
+    libm::sqrt(x)
+}
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
@@ -65,7 +70,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 24],
+    k: [Real; 26],
 }
 impl Model {
     /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
@@ -108,6 +113,8 @@ impl Model {
         let c4: f64 = p.j[1][2] * p.j[2][0] - p.j[1][0] * p.j[2][2];
         let c5: f64 = p.j[1][0] * p.j[2][1] - p.j[1][1] * p.j[2][0];
         let c6: f64 = 1.0 / (p.j[0][0] * c3 + p.j[0][1] * c4 + p.j[0][2] * c5);
+        let c7: f64 = p.m + p.mi[0];
+        let c8: f64 = p.g * (c7 * 1e-6);
         Model {
             k: [
                 p.j[0][0],
@@ -134,6 +141,8 @@ impl Model {
                 c5 * c6,
                 (p.j[0][1] * p.j[2][0] - p.j[0][0] * p.j[2][1]) * c6,
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c6,
+                -(p.g * c7),
+                c8 * c8,
             ],
         }
     }
@@ -227,6 +236,66 @@ impl Linearization {
         a: [[0.0; STATE_DIM]; STATE_DIM],
         b: [[0.0; INPUT_DIM]; STATE_DIM],
     };
+}
+/// Controller gains, as in the paper's numerical example.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Position gain `k_x`.
+    pub k_x: Real,
+    /// Velocity gain `k_v`.
+    pub k_v: Real,
+    /// Link direction gains `k_q_i`.
+    pub k_q: [Real; LINKS],
+    /// Link rate gains `k_omega_i`.
+    pub k_omega: [Real; LINKS],
+    /// Attitude gain `k_R / eps^2`.
+    pub k_r: Real,
+    /// Body-rate gain `k_Omega / eps`.
+    pub k_big_omega: Real,
+}
+/// The set point of the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    /// Desired quadrotor position `x_d`.
+    pub x_d: [Real; 3],
+    /// Desired heading `b1d` (unit; projected onto the plane normal to `b3c`).
+    pub b1d: [Real; 3],
+}
+/// Whether the commanded attitude was defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlStatus {
+    /// Normal operation.
+    Ok,
+    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    ThrustDegenerate,
+    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    HeadingDegenerate,
+}
+/// Controller outputs and the intermediate values of Section IV.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Control {
+    /// Thrust magnitude `f = -A . R e3`, eq. (fi).
+    pub f: Real,
+    /// Moment `M`, eq. (Mi).
+    pub moment: [Real; 3],
+    /// Whether the commanded attitude was defined (else a safe fallback is returned).
+    pub status: ControlStatus,
+    /// Ideal force `A`, eq. (A) with corrected signs.
+    pub a: [Real; 3],
+    /// `A_dot` along the closed-loop flow.
+    pub a_dot: [Real; 3],
+    /// `A_ddot` along the closed-loop flow.
+    pub a_ddot: [Real; 3],
+    /// Commanded attitude `R_c`, rows.
+    pub r_c: [[Real; 3]; 3],
+    /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
+    pub big_omega_c: [Real; 3],
+    /// Its time derivative.
+    pub big_omega_c_dot: [Real; 3],
+    /// Attitude error `e_R`.
+    pub e_r: [Real; 3],
+    /// Angular velocity error `e_Omega`.
+    pub e_big_omega: [Real; 3],
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -778,5 +847,325 @@ impl Model {
         out.b[11][3] = k[23];
         out.b[14][0] = t29 * t157 + t30 * t158 + t31 * t159;
         out.b[15][0] = t32 * t157 + t33 * t158 - s.q[0][1] * t159;
+    }
+    /// The geometric controller of Section IV (signs corrected, link feedback along
+    /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
+    /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
+            + s.r[2][2] * s.q[0][2];
+        let t3: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
+            + k[2] * s.big_omega[2];
+        let t4: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
+            + k[5] * s.big_omega[2];
+        let t5: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
+            + k[8] * s.big_omega[2];
+        let t6: f64 = k[24]
+            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t7: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t8: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t9: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t10: f64 = s.q[0][0] * gains.k_q[0] + gains.k_omega[0] * t7
+            - (gains.k_x * (s.x[0] - target.x_d[0]) + s.v[0] * gains.k_v);
+        let t11: f64 = s.q[0][1] * gains.k_q[0] + gains.k_omega[0] * t8
+            - (gains.k_x * (s.x[1] - target.x_d[1]) + s.v[1] * gains.k_v);
+        let t12: f64 = s.r[0][2] * t10 + s.r[1][2] * t11 + s.r[2][2] * t6;
+        let t13: f64 = k[11] * t12;
+        let t14: f64 = k[14] * (k[10] * t1 - t2 * t13);
+        let t15: f64 = s.q[0][0] * t14;
+        let t16: f64 = s.q[0][1] * t14;
+        let t17: f64 = s.q[0][2] * t14;
+        let t18: f64 = k[11] * (s.r[0][2] * t12 + t15);
+        let t19: f64 = k[11] * (s.r[1][2] * t12 + t16);
+        let t20: f64 = k[11] * (s.r[2][2] * t12 + t17);
+        let t21: f64 = k[13] * (-(k[12] * t15) - t18);
+        let t22: f64 = k[13] * (-(k[12] * t16) - t19);
+        let t23: f64 = k[13] * (-(k[12] * t17) - t20);
+        let t24: f64 = s.q[0][1] * t23 - s.q[0][2] * t22;
+        let t25: f64 = s.q[0][2] * t21 - s.q[0][0] * t23;
+        let t26: f64 = s.q[0][0] * t22 - s.q[0][1] * t21;
+        let t27: f64 = k[9] + t20;
+        let t28: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t29: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t30: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t31: f64 = s.v[2] * gains.k_x + gains.k_v * t27;
+        let t32: f64 = s.omega[0][1] * t9 + s.q[0][2] * t25
+            - (s.omega[0][2] * t8 + s.q[0][1] * t26);
+        let t33: f64 = s.omega[0][2] * t7 + s.q[0][0] * t26
+            - (s.omega[0][0] * t9 + s.q[0][2] * t24);
+        let t34: f64 = gains.k_q[0] * t7 + gains.k_omega[0] * t32
+            - (s.v[0] * gains.k_x + gains.k_v * t18);
+        let t35: f64 = gains.k_q[0] * t8 + gains.k_omega[0] * t33
+            - (s.v[1] * gains.k_x + gains.k_v * t19);
+        let t36: f64 = s.omega[0][0] * t24;
+        let t37: f64 = s.omega[0][1] * t25;
+        let t38: f64 = s.omega[0][2] * t26;
+        let t39: f64 = s.q[0][0] * t28 + s.r[0][2] * t7
+            + (s.q[0][1] * t29 + s.r[1][2] * t8) + (s.q[0][2] * t30 + s.r[2][2] * t9);
+        let t40: f64 = s.omega[0][0] * t8 + s.q[0][1] * t24
+            - (s.omega[0][1] * t7 + s.q[0][0] * t25);
+        let t41: f64 = t10 * t28 + s.r[0][2] * t34 + (t11 * t29 + s.r[1][2] * t35)
+            + (t6 * t30 - s.r[2][2] * t31);
+        let t42: f64 = k[14]
+            * (k[10] * (t36 + t36 + (t37 + t37) + (t38 + t38))
+                - (t13 * t39 + t2 * (k[11] * t41)));
+        let t43: f64 = t7 * t14 + s.q[0][0] * t42;
+        let t44: f64 = t8 * t14 + s.q[0][1] * t42;
+        let t45: f64 = t9 * t14 + s.q[0][2] * t42;
+        let t46: f64 = k[11] * (t12 * t28 + s.r[0][2] * t41 + t43);
+        let t47: f64 = k[11] * (t12 * t29 + s.r[1][2] * t41 + t44);
+        let t48: f64 = k[11] * (t12 * t30 + s.r[2][2] * t41 + t45);
+        let t49: f64 = k[13] * (-(k[12] * t43) - t46);
+        let t50: f64 = k[13] * (-(k[12] * t44) - t47);
+        let t51: f64 = k[13] * (-(k[12] * t45) - t48);
+        let t52: f64 = t7 * t22 + s.q[0][0] * t50 - (t8 * t21 + s.q[0][1] * t49);
+        let t53: f64 = t8 * t26;
+        let t54: f64 = gains.k_x * t27 + gains.k_v * t48;
+        let t55: f64 = t9 * t25;
+        let t56: f64 = t55 + s.omega[0][1] * t40
+            + (t55
+                + s.q[0][2]
+                    * (t9 * t21 + s.q[0][2] * t49 - (t7 * t23 + s.q[0][0] * t51)));
+        let t57: f64 = t7 * t26;
+        let t58: f64 = t9 * t24;
+        let t59: f64 = t58 + s.omega[0][0] * t40
+            + (t58
+                + s.q[0][2]
+                    * (t8 * t23 + s.q[0][1] * t51 - (t9 * t22 + s.q[0][2] * t50)));
+        let t60: f64 = gains.k_q[0] * t32
+            + gains.k_omega[0]
+                * (t56 - (t53 + s.omega[0][2] * t33 + (t53 + s.q[0][1] * t52)));
+        let t61: f64 = gains.k_q[0] * t33
+            + gains.k_omega[0]
+                * (t57 + s.omega[0][2] * t32 + (t57 + s.q[0][0] * t52) - t59);
+        let t62: f64 = t60 - (gains.k_x * t18 + gains.k_v * t46);
+        let t63: f64 = t61 - (gains.k_x * t19 + gains.k_v * t47);
+        let t64: f64 = t10 * t10 + t11 * t11 + t6 * t6;
+        let t65: f64 = 1.0 / sqrt(t64);
+        let t66: f64 = t10 * t65;
+        let t67: f64 = t11 * t65;
+        let t68: f64 = t6 * t65;
+        let t69: f64 = target.b1d[1] * t68 - target.b1d[2] * t67;
+        let t70: f64 = target.b1d[2] * t66 - target.b1d[0] * t68;
+        let t71: f64 = target.b1d[0] * t67 - target.b1d[1] * t66;
+        let t72: f64 = t69 * t69 + t70 * t70 + t71 * t71;
+        let t73: f64 = 1.0 / sqrt(t72);
+        let t74: f64 = t69 * t73;
+        let t75: f64 = t70 * t73;
+        let t76: f64 = t71 * t73;
+        let t77: f64 = t67 * t76 - t68 * t75;
+        let t78: f64 = t68 * t74 - t66 * t76;
+        let t79: f64 = t66 * t75 - t67 * t74;
+        let t80: f64 = t10 * t34;
+        let t81: f64 = t11 * t35;
+        let t82: f64 = t6 * t31;
+        let t83: f64 = t80 + t80 + (t81 + t81) + (-t82 - t82);
+        let t84: f64 = 0.5 * t65;
+        let t85: f64 = t83 * t84;
+        let t86: f64 = t65 * t65;
+        let t87: f64 = t85 * t86;
+        let t88: f64 = t34 * t65;
+        let t89: f64 = t10 * t87;
+        let t90: f64 = t88 - t89;
+        let t91: f64 = t89 - t88;
+        let t92: f64 = t35 * t65;
+        let t93: f64 = t11 * t87;
+        let t94: f64 = t92 - t93;
+        let t95: f64 = t93 - t92;
+        let t96: f64 = t31 * t65;
+        let t97: f64 = t6 * t87;
+        let t98: f64 = -t96 - t97;
+        let t99: f64 = t96 + t97;
+        let t100: f64 = target.b1d[1] * t98 - target.b1d[2] * t94;
+        let t101: f64 = target.b1d[2] * t90 - target.b1d[0] * t98;
+        let t102: f64 = target.b1d[0] * t94 - target.b1d[1] * t90;
+        let t103: f64 = t69 * t100;
+        let t104: f64 = t70 * t101;
+        let t105: f64 = t71 * t102;
+        let t106: f64 = t103 + t103 + (t104 + t104) + (t105 + t105);
+        let t107: f64 = 0.5 * t73;
+        let t108: f64 = t106 * t107;
+        let t109: f64 = t73 * t73;
+        let t110: f64 = t108 * t109;
+        let t111: f64 = t73 * t100 - t69 * t110;
+        let t112: f64 = t73 * t101 - t70 * t110;
+        let t113: f64 = t73 * t102 - t71 * t110;
+        let t114: f64 = t76 * t94 + t67 * t113 - (t75 * t98 + t68 * t112);
+        let t115: f64 = t74 * t98 + t68 * t111 - (t76 * t90 + t66 * t113);
+        let t116: f64 = t75 * t90 + t66 * t112 - (t74 * t94 + t67 * t111);
+        let t117: f64 = t34 * t34 + t10 * t62;
+        let t118: f64 = t35 * t35 + t11 * t63;
+        let t119: f64 = t31 * t31;
+        let t120: f64 = t6 * t54;
+        let t121: f64 = t65 * t87;
+        let t122: f64 = t86
+            * (t84 * (t117 + t117 + (t118 + t118) + (t119 - t120 - (t120 - t119)))
+                - t83 * (0.5 * t87));
+        let t123: f64 = t122 + t85 * (-t121 - t121);
+        let t124: f64 = t34 * t87;
+        let t125: f64 = t62 * t65 - t124;
+        let t126: f64 = t124 + t10 * t123;
+        let t127: f64 = t125 - t126;
+        let t128: f64 = t126 - t125;
+        let t129: f64 = t35 * t87;
+        let t130: f64 = t63 * t65 - t129;
+        let t131: f64 = t129 + t11 * t123;
+        let t132: f64 = t130 - t131;
+        let t133: f64 = t131 - t130;
+        let t134: f64 = t54 * t65;
+        let t135: f64 = t31 * t87;
+        let t136: f64 = t6 * t123 - t135;
+        let t137: f64 = t135 - t134 - t136;
+        let t138: f64 = t134 - t135 + t136;
+        let t139: f64 = target.b1d[1] * t137 - target.b1d[2] * t132;
+        let t140: f64 = target.b1d[2] * t127 - target.b1d[0] * t137;
+        let t141: f64 = target.b1d[0] * t132 - target.b1d[1] * t127;
+        let t142: f64 = t100 * t100 + t69 * t139;
+        let t143: f64 = t101 * t101 + t70 * t140;
+        let t144: f64 = t102 * t102 + t71 * t141;
+        let t145: f64 = t73 * t110;
+        let t146: f64 = t109
+            * (t107 * (t142 + t142 + (t143 + t143) + (t144 + t144))
+                - t106 * (0.5 * t110)) + t108 * (-t145 - t145);
+        let t147: f64 = t100 * t110;
+        let t148: f64 = t73 * t139 - t147 - (t147 + t69 * t146);
+        let t149: f64 = t101 * t110;
+        let t150: f64 = t73 * t140 - t149 - (t149 + t70 * t146);
+        let t151: f64 = t102 * t110;
+        let t152: f64 = t73 * t141 - t151 - (t151 + t71 * t146);
+        let t153: f64 = t98 * t112;
+        let t154: f64 = t94 * t113;
+        let t155: f64 = t154 + t76 * t132 + (t154 + t67 * t152)
+            - (t153 + t75 * t137 + (t153 + t68 * t150));
+        let t156: f64 = t90 * t113;
+        let t157: f64 = t98 * t111;
+        let t158: f64 = t157 + t74 * t137 + (t157 + t68 * t148)
+            - (t156 + t76 * t127 + (t156 + t66 * t152));
+        let t159: f64 = t94 * t111;
+        let t160: f64 = t90 * t112;
+        let t161: f64 = t160 + t75 * t127 + (t160 + t66 * t150)
+            - (t159 + t74 * t132 + (t159 + t67 * t148));
+        let t162: f64 = t111 * t114;
+        let t163: f64 = t112 * t115;
+        let t164: f64 = t113 * t116;
+        let t165: f64 = -(t90 * t111 + t66 * t148) - (t94 * t112 + t67 * t150)
+            - (t98 * t113 + t68 * t152)
+            - (t91 * t111 + t74 * t128 + (t95 * t112 + t75 * t133)
+                + (t99 * t113 + t76 * t138));
+        let t166: f64 = t91 * t114 + t77 * t128 + (t95 * t115 + t78 * t133)
+            + (t99 * t116 + t79 * t138)
+            - (-(t90 * t114 + t66 * t155) - (t94 * t115 + t67 * t158)
+                - (t98 * t116 + t68 * t161));
+        let t167: f64 = t162 + t74 * t155 + (t163 + t75 * t158) + (t164 + t76 * t161)
+            - (t162 + t77 * t148 + (t163 + t78 * t150) + (t164 + t79 * t152));
+        let t168: f64 = t64 - k[25];
+        let t169: f64 = t72 - 1e-12;
+        let t170: f64 = if t169 >= 0.0 { t77 } else { s.r[0][0] };
+        let t171: f64 = if t168 >= 0.0 { t170 } else { s.r[0][0] };
+        let t172: f64 = if t169 >= 0.0 { t74 } else { s.r[0][1] };
+        let t173: f64 = if t168 >= 0.0 { t172 } else { s.r[0][1] };
+        let t174: f64 = if t169 >= 0.0 { -t66 } else { s.r[0][2] };
+        let t175: f64 = if t168 >= 0.0 { t174 } else { s.r[0][2] };
+        let t176: f64 = if t169 >= 0.0 { t78 } else { s.r[1][0] };
+        let t177: f64 = if t168 >= 0.0 { t176 } else { s.r[1][0] };
+        let t178: f64 = if t169 >= 0.0 { t75 } else { s.r[1][1] };
+        let t179: f64 = if t168 >= 0.0 { t178 } else { s.r[1][1] };
+        let t180: f64 = if t169 >= 0.0 { -t67 } else { s.r[1][2] };
+        let t181: f64 = if t168 >= 0.0 { t180 } else { s.r[1][2] };
+        let t182: f64 = if t169 >= 0.0 { t79 } else { s.r[2][0] };
+        let t183: f64 = if t168 >= 0.0 { t182 } else { s.r[2][0] };
+        let t184: f64 = if t169 >= 0.0 { t76 } else { s.r[2][1] };
+        let t185: f64 = if t168 >= 0.0 { t184 } else { s.r[2][1] };
+        let t186: f64 = if t169 >= 0.0 { -t68 } else { s.r[2][2] };
+        let t187: f64 = if t168 >= 0.0 { t186 } else { s.r[2][2] };
+        let t188: f64 = if t169 >= 0.0 {
+            0.5
+                * (-(t66 * t111) - t67 * t112 - t68 * t113
+                    - (t74 * t91 + t75 * t95 + t76 * t99))
+        } else {
+            0.0
+        };
+        let t189: f64 = if t168 >= 0.0 { t188 } else { 0.0 };
+        let t190: f64 = if t169 >= 0.0 {
+            0.5
+                * (t77 * t91 + t78 * t95 + t79 * t99
+                    - (-(t66 * t114) - t67 * t115 - t68 * t116))
+        } else {
+            0.0
+        };
+        let t191: f64 = if t168 >= 0.0 { t190 } else { 0.0 };
+        let t192: f64 = if t169 >= 0.0 {
+            0.5
+                * (t74 * t114 + t75 * t115 + t76 * t116
+                    - (t77 * t111 + t78 * t112 + t79 * t113))
+        } else {
+            0.0
+        };
+        let t193: f64 = if t168 >= 0.0 { t192 } else { 0.0 };
+        let t194: f64 = if t169 >= 0.0 { 0.5 * t165 } else { 0.0 };
+        let t195: f64 = if t168 >= 0.0 { t194 } else { 0.0 };
+        let t196: f64 = if t169 >= 0.0 { 0.5 * t166 } else { 0.0 };
+        let t197: f64 = if t168 >= 0.0 { t196 } else { 0.0 };
+        let t198: f64 = if t169 >= 0.0 { 0.5 * t167 } else { 0.0 };
+        let t199: f64 = if t168 >= 0.0 { t198 } else { 0.0 };
+        let t200: f64 = if t169 >= 0.0 { 0.0 } else { 2.0 };
+        let t201: f64 = if t168 >= 0.0 { t200 } else { 1.0 };
+        let t202: f64 = s.r[0][0] * t171 + s.r[1][0] * t177 + s.r[2][0] * t183;
+        let t203: f64 = s.r[0][1] * t171 + s.r[1][1] * t177 + s.r[2][1] * t183;
+        let t204: f64 = s.r[0][2] * t171 + s.r[1][2] * t177 + s.r[2][2] * t183;
+        let t205: f64 = s.r[0][0] * t173 + s.r[1][0] * t179 + s.r[2][0] * t185;
+        let t206: f64 = s.r[0][1] * t173 + s.r[1][1] * t179 + s.r[2][1] * t185;
+        let t207: f64 = s.r[0][2] * t173 + s.r[1][2] * t179 + s.r[2][2] * t185;
+        let t208: f64 = s.r[0][0] * t175 + s.r[1][0] * t181 + s.r[2][0] * t187;
+        let t209: f64 = s.r[0][1] * t175 + s.r[1][1] * t181 + s.r[2][1] * t187;
+        let t210: f64 = s.r[0][2] * t175 + s.r[1][2] * t181 + s.r[2][2] * t187;
+        let t211: f64 = 0.5 * (t209 - t207 - (t207 - t209));
+        let t212: f64 = 0.5 * (t204 - t208 - (t208 - t204));
+        let t213: f64 = 0.5 * (t205 - t203 - (t203 - t205));
+        let t214: f64 = t189 * t202 + t191 * t205 + t193 * t208;
+        let t215: f64 = t189 * t203 + t191 * t206 + t193 * t209;
+        let t216: f64 = t189 * t204 + t191 * t207 + t193 * t210;
+        let t217: f64 = s.big_omega[0] - t214;
+        let t218: f64 = s.big_omega[1] - t215;
+        let t219: f64 = s.big_omega[2] - t216;
+        let t220: f64 = s.big_omega[1] * t216 - s.big_omega[2] * t215
+            - (t195 * t202 + t197 * t205 + t199 * t208);
+        let t221: f64 = s.big_omega[2] * t214 - s.big_omega[0] * t216
+            - (t195 * t203 + t197 * t206 + t199 * t209);
+        let t222: f64 = s.big_omega[0] * t215 - s.big_omega[1] * t214
+            - (t195 * t204 + t197 * t207 + t199 * t210);
+        let t223: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
+            - (gains.k_r * t211 + gains.k_big_omega * t217)
+            - (k[0] * t220 + k[1] * t221 + k[2] * t222);
+        let t224: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
+            - (gains.k_r * t212 + gains.k_big_omega * t218)
+            - (k[3] * t220 + k[4] * t221 + k[5] * t222);
+        let t225: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
+            - (gains.k_r * t213 + gains.k_big_omega * t219)
+            - (k[6] * t220 + k[7] * t221 + k[8] * t222);
+        let code: Real = t201;
+        Control {
+            f: -t12,
+            moment: [t223, t224, t225],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t10, t11, t6],
+            a_dot: [t34, t35, -t31],
+            a_ddot: [t62, t63, -t54],
+            r_c: [[t171, t173, t175], [t177, t179, t181], [t183, t185, t187]],
+            big_omega_c: [t189, t191, t193],
+            big_omega_c_dot: [t195, t197, t199],
+            e_r: [t211, t212, t213],
+            e_big_omega: [t217, t218, t219],
+        }
     }
 }

@@ -18,11 +18,12 @@
 //   Input coordinates: [df, dM(3)].
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
-// Parameters at run time: `Model::new(&Params)` validates them and precomputes 28 constants.
+// Parameters at run time: `Model::new(&Params)` validates them and precomputes 30 constants.
 // Operation counts per call:
 //   forward_dynamics: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 //   jacobians: add 163, div 5, mul 696, neg 49, select 10, sub 227 (1150 ops)
 //   linearize: add 255, div 5, mul 927, neg 54, select 10, sub 289 (1540 ops)
+//   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 156 (1030 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 2;
@@ -34,6 +35,10 @@ pub const INPUT_DIM: usize = 4;
 pub const ACCEL_DIM: usize = 20;
 /// The scalar type of this module.
 pub type Real = f64;
+#[inline(always)]
+fn sqrt(x: Real) -> Real {
+    libm::sqrt(x)
+}
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
@@ -65,7 +70,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 28],
+    k: [Real; 30],
 }
 impl Model {
     /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
@@ -109,6 +114,8 @@ impl Model {
         let c5: f64 = p.j[1][2] * p.j[2][0] - p.j[1][0] * p.j[2][2];
         let c6: f64 = p.j[1][0] * p.j[2][1] - p.j[1][1] * p.j[2][0];
         let c7: f64 = 1.0 / (p.j[0][0] * c4 + p.j[0][1] * c5 + p.j[0][2] * c6);
+        let c8: f64 = p.mi[1] + (p.m + p.mi[0]);
+        let c9: f64 = p.g * (c8 * 1e-6);
         Model {
             k: [
                 p.j[0][0],
@@ -139,6 +146,8 @@ impl Model {
                 c6 * c7,
                 (p.j[0][1] * p.j[2][0] - p.j[0][0] * p.j[2][1]) * c7,
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c7,
+                -(p.g * c8),
+                c9 * c9,
             ],
         }
     }
@@ -232,6 +241,66 @@ impl Linearization {
         a: [[0.0; STATE_DIM]; STATE_DIM],
         b: [[0.0; INPUT_DIM]; STATE_DIM],
     };
+}
+/// Controller gains, as in the paper's numerical example.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Position gain `k_x`.
+    pub k_x: Real,
+    /// Velocity gain `k_v`.
+    pub k_v: Real,
+    /// Link direction gains `k_q_i`.
+    pub k_q: [Real; LINKS],
+    /// Link rate gains `k_omega_i`.
+    pub k_omega: [Real; LINKS],
+    /// Attitude gain `k_R / eps^2`.
+    pub k_r: Real,
+    /// Body-rate gain `k_Omega / eps`.
+    pub k_big_omega: Real,
+}
+/// The set point of the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    /// Desired quadrotor position `x_d`.
+    pub x_d: [Real; 3],
+    /// Desired heading `b1d` (unit; projected onto the plane normal to `b3c`).
+    pub b1d: [Real; 3],
+}
+/// Whether the commanded attitude was defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlStatus {
+    /// Normal operation.
+    Ok,
+    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    ThrustDegenerate,
+    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    HeadingDegenerate,
+}
+/// Controller outputs and the intermediate values of Section IV.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Control {
+    /// Thrust magnitude `f = -A . R e3`, eq. (fi).
+    pub f: Real,
+    /// Moment `M`, eq. (Mi).
+    pub moment: [Real; 3],
+    /// Whether the commanded attitude was defined (else a safe fallback is returned).
+    pub status: ControlStatus,
+    /// Ideal force `A`, eq. (A) with corrected signs.
+    pub a: [Real; 3],
+    /// `A_dot` along the closed-loop flow.
+    pub a_dot: [Real; 3],
+    /// `A_ddot` along the closed-loop flow.
+    pub a_ddot: [Real; 3],
+    /// Commanded attitude `R_c`, rows.
+    pub r_c: [[Real; 3]; 3],
+    /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
+    pub big_omega_c: [Real; 3],
+    /// Its time derivative.
+    pub big_omega_c_dot: [Real; 3],
+    /// Attitude error `e_R`.
+    pub e_r: [Real; 3],
+    /// Angular velocity error `e_Omega`.
+    pub e_big_omega: [Real; 3],
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -1465,5 +1534,389 @@ impl Model {
         out.b[17][0] = t50 * t417 + t51 * t418 - s.q[0][1] * t419;
         out.b[18][0] = t59 * t420 + t60 * t421 + t61 * t422;
         out.b[19][0] = t62 * t420 + t63 * t421 - s.q[1][1] * t422;
+    }
+    /// The geometric controller of Section IV (signs corrected, link feedback along
+    /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
+    /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t4: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
+            + s.r[2][2] * s.q[0][2];
+        let t5: f64 = t1 * k[18];
+        let t6: f64 = 1.0 / (k[17] - t1 * t5);
+        let t7: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
+            + k[2] * s.big_omega[2];
+        let t8: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
+            + k[5] * s.big_omega[2];
+        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
+            + k[8] * s.big_omega[2];
+        let t10: f64 = k[28]
+            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t11: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t12: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t13: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t14: f64 = s.q[0][0] * gains.k_q[0] + gains.k_omega[0] * t11
+            - (gains.k_x * (s.x[0] - target.x_d[0]) + s.v[0] * gains.k_v);
+        let t15: f64 = s.q[0][1] * gains.k_q[0] + gains.k_omega[0] * t12
+            - (gains.k_x * (s.x[1] - target.x_d[1]) + s.v[1] * gains.k_v);
+        let t16: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t17: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t18: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t19: f64 = t14 + (s.q[1][0] * gains.k_q[1] + gains.k_omega[1] * t16);
+        let t20: f64 = t15 + (s.q[1][1] * gains.k_q[1] + gains.k_omega[1] * t17);
+        let t21: f64 = s.r[0][2] * t19 + s.r[1][2] * t20 + s.r[2][2] * t10;
+        let t22: f64 = k[12] * t21;
+        let t23: f64 = k[10] * t2 - t4 * t22;
+        let t24: f64 = k[11] * t3 + t5 * t23;
+        let t25: f64 = t6 * t24;
+        let t26: f64 = k[18] * (t23 + t1 * t25);
+        let t27: f64 = s.q[0][0] * t26;
+        let t28: f64 = s.q[0][1] * t26;
+        let t29: f64 = s.q[0][2] * t26;
+        let t30: f64 = k[12] * (s.r[0][2] * t21 + t27);
+        let t31: f64 = k[12] * (s.r[1][2] * t21 + t28);
+        let t32: f64 = k[12] * (s.r[2][2] * t21 + t29);
+        let t33: f64 = s.q[1][0] * t25;
+        let t34: f64 = s.q[1][1] * t25;
+        let t35: f64 = s.q[1][2] * t25;
+        let t36: f64 = k[13] * (t33 - t27);
+        let t37: f64 = k[13] * (t34 - t28);
+        let t38: f64 = k[13] * (t35 - t29);
+        let t39: f64 = k[15] * (t36 - t30);
+        let t40: f64 = k[15] * (t37 - t31);
+        let t41: f64 = k[15] * (t38 - t32);
+        let t42: f64 = k[16] * (-(k[14] * t33) - t36);
+        let t43: f64 = k[16] * (-(k[14] * t34) - t37);
+        let t44: f64 = k[16] * (-(k[14] * t35) - t38);
+        let t45: f64 = s.q[0][1] * t41 - s.q[0][2] * t40;
+        let t46: f64 = s.q[0][2] * t39 - s.q[0][0] * t41;
+        let t47: f64 = s.q[0][0] * t40 - s.q[0][1] * t39;
+        let t48: f64 = s.q[1][1] * t44 - s.q[1][2] * t43;
+        let t49: f64 = s.q[1][2] * t42 - s.q[1][0] * t44;
+        let t50: f64 = s.q[1][0] * t43 - s.q[1][1] * t42;
+        let t51: f64 = k[9] + t32;
+        let t52: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t53: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t54: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t55: f64 = s.v[2] * gains.k_x + gains.k_v * t51;
+        let t56: f64 = s.omega[0][1] * t13 + s.q[0][2] * t46
+            - (s.omega[0][2] * t12 + s.q[0][1] * t47);
+        let t57: f64 = s.omega[0][2] * t11 + s.q[0][0] * t47
+            - (s.omega[0][0] * t13 + s.q[0][2] * t45);
+        let t58: f64 = s.omega[1][1] * t18 + s.q[1][2] * t49
+            - (s.omega[1][2] * t17 + s.q[1][1] * t50);
+        let t59: f64 = s.omega[1][2] * t16 + s.q[1][0] * t50
+            - (s.omega[1][0] * t18 + s.q[1][2] * t48);
+        let t60: f64 = gains.k_q[0] * t11 + gains.k_omega[0] * t56
+            - (s.v[0] * gains.k_x + gains.k_v * t30)
+            + (gains.k_q[1] * t16 + gains.k_omega[1] * t58);
+        let t61: f64 = gains.k_q[0] * t12 + gains.k_omega[0] * t57
+            - (s.v[1] * gains.k_x + gains.k_v * t31)
+            + (gains.k_q[1] * t17 + gains.k_omega[1] * t59);
+        let t62: f64 = s.q[1][0] * t11 + s.q[0][0] * t16
+            + (s.q[1][1] * t12 + s.q[0][1] * t17) + (s.q[1][2] * t13 + s.q[0][2] * t18);
+        let t63: f64 = k[13] * t62;
+        let t64: f64 = s.omega[0][0] * t45;
+        let t65: f64 = s.omega[0][1] * t46;
+        let t66: f64 = s.omega[0][2] * t47;
+        let t67: f64 = s.omega[1][0] * t48;
+        let t68: f64 = s.omega[1][1] * t49;
+        let t69: f64 = s.omega[1][2] * t50;
+        let t70: f64 = s.q[0][0] * t52 + s.r[0][2] * t11
+            + (s.q[0][1] * t53 + s.r[1][2] * t12) + (s.q[0][2] * t54 + s.r[2][2] * t13);
+        let t71: f64 = k[18] * t63;
+        let t72: f64 = s.omega[0][0] * t12 + s.q[0][1] * t45
+            - (s.omega[0][1] * t11 + s.q[0][0] * t46);
+        let t73: f64 = s.omega[1][0] * t17 + s.q[1][1] * t48
+            - (s.omega[1][1] * t16 + s.q[1][0] * t49);
+        let t74: f64 = t19 * t52 + s.r[0][2] * t60 + (t20 * t53 + s.r[1][2] * t61)
+            + (t10 * t54 - s.r[2][2] * t55);
+        let t75: f64 = k[10] * (t64 + t64 + (t65 + t65) + (t66 + t66))
+            - (t22 * t70 + t4 * (k[12] * t74));
+        let t76: f64 = t24 * (t6 * t6 * (t5 * t63 + t1 * t71))
+            + t6
+                * (k[11] * (t67 + t67 + (t68 + t68) + (t69 + t69))
+                    + (t23 * t71 + t5 * t75));
+        let t77: f64 = k[18] * (t75 + (t25 * t63 + t1 * t76));
+        let t78: f64 = t11 * t26 + s.q[0][0] * t77;
+        let t79: f64 = t12 * t26 + s.q[0][1] * t77;
+        let t80: f64 = t13 * t26 + s.q[0][2] * t77;
+        let t81: f64 = k[12] * (t21 * t52 + s.r[0][2] * t74 + t78);
+        let t82: f64 = k[12] * (t21 * t53 + s.r[1][2] * t74 + t79);
+        let t83: f64 = k[12] * (t21 * t54 + s.r[2][2] * t74 + t80);
+        let t84: f64 = t16 * t25 + s.q[1][0] * t76;
+        let t85: f64 = t17 * t25 + s.q[1][1] * t76;
+        let t86: f64 = t18 * t25 + s.q[1][2] * t76;
+        let t87: f64 = k[13] * (t84 - t78);
+        let t88: f64 = k[13] * (t85 - t79);
+        let t89: f64 = k[13] * (t86 - t80);
+        let t90: f64 = k[15] * (t87 - t81);
+        let t91: f64 = k[15] * (t88 - t82);
+        let t92: f64 = k[15] * (t89 - t83);
+        let t93: f64 = k[16] * (-(k[14] * t84) - t87);
+        let t94: f64 = k[16] * (-(k[14] * t85) - t88);
+        let t95: f64 = k[16] * (-(k[14] * t86) - t89);
+        let t96: f64 = t11 * t40 + s.q[0][0] * t91 - (t12 * t39 + s.q[0][1] * t90);
+        let t97: f64 = t16 * t43 + s.q[1][0] * t94 - (t17 * t42 + s.q[1][1] * t93);
+        let t98: f64 = t12 * t47;
+        let t99: f64 = t17 * t50;
+        let t100: f64 = gains.k_x * t51 + gains.k_v * t83;
+        let t101: f64 = t13 * t46;
+        let t102: f64 = t101 + s.omega[0][1] * t72
+            + (t101
+                + s.q[0][2]
+                    * (t13 * t39 + s.q[0][2] * t90 - (t11 * t41 + s.q[0][0] * t92)));
+        let t103: f64 = t11 * t47;
+        let t104: f64 = t13 * t45;
+        let t105: f64 = t104 + s.omega[0][0] * t72
+            + (t104
+                + s.q[0][2]
+                    * (t12 * t41 + s.q[0][1] * t92 - (t13 * t40 + s.q[0][2] * t91)));
+        let t106: f64 = gains.k_q[0] * t56
+            + gains.k_omega[0]
+                * (t102 - (t98 + s.omega[0][2] * t57 + (t98 + s.q[0][1] * t96)));
+        let t107: f64 = gains.k_q[0] * t57
+            + gains.k_omega[0]
+                * (t103 + s.omega[0][2] * t56 + (t103 + s.q[0][0] * t96) - t105);
+        let t108: f64 = t18 * t49;
+        let t109: f64 = t108 + s.omega[1][1] * t73
+            + (t108
+                + s.q[1][2]
+                    * (t18 * t42 + s.q[1][2] * t93 - (t16 * t44 + s.q[1][0] * t95)));
+        let t110: f64 = t16 * t50;
+        let t111: f64 = t18 * t48;
+        let t112: f64 = t111 + s.omega[1][0] * t73
+            + (t111
+                + s.q[1][2]
+                    * (t17 * t44 + s.q[1][1] * t95 - (t18 * t43 + s.q[1][2] * t94)));
+        let t113: f64 = gains.k_q[1] * t58
+            + gains.k_omega[1]
+                * (t109 - (t99 + s.omega[1][2] * t59 + (t99 + s.q[1][1] * t97)));
+        let t114: f64 = gains.k_q[1] * t59
+            + gains.k_omega[1]
+                * (t110 + s.omega[1][2] * t58 + (t110 + s.q[1][0] * t97) - t112);
+        let t115: f64 = t106 - (gains.k_x * t30 + gains.k_v * t81) + t113;
+        let t116: f64 = t107 - (gains.k_x * t31 + gains.k_v * t82) + t114;
+        let t117: f64 = t19 * t19 + t20 * t20 + t10 * t10;
+        let t118: f64 = 1.0 / sqrt(t117);
+        let t119: f64 = t19 * t118;
+        let t120: f64 = t20 * t118;
+        let t121: f64 = t10 * t118;
+        let t122: f64 = target.b1d[1] * t121 - target.b1d[2] * t120;
+        let t123: f64 = target.b1d[2] * t119 - target.b1d[0] * t121;
+        let t124: f64 = target.b1d[0] * t120 - target.b1d[1] * t119;
+        let t125: f64 = t122 * t122 + t123 * t123 + t124 * t124;
+        let t126: f64 = 1.0 / sqrt(t125);
+        let t127: f64 = t122 * t126;
+        let t128: f64 = t123 * t126;
+        let t129: f64 = t124 * t126;
+        let t130: f64 = t120 * t129 - t121 * t128;
+        let t131: f64 = t121 * t127 - t119 * t129;
+        let t132: f64 = t119 * t128 - t120 * t127;
+        let t133: f64 = t19 * t60;
+        let t134: f64 = t20 * t61;
+        let t135: f64 = t10 * t55;
+        let t136: f64 = t133 + t133 + (t134 + t134) + (-t135 - t135);
+        let t137: f64 = 0.5 * t118;
+        let t138: f64 = t136 * t137;
+        let t139: f64 = t118 * t118;
+        let t140: f64 = t138 * t139;
+        let t141: f64 = t60 * t118;
+        let t142: f64 = t19 * t140;
+        let t143: f64 = t141 - t142;
+        let t144: f64 = t142 - t141;
+        let t145: f64 = t61 * t118;
+        let t146: f64 = t20 * t140;
+        let t147: f64 = t145 - t146;
+        let t148: f64 = t146 - t145;
+        let t149: f64 = t55 * t118;
+        let t150: f64 = t10 * t140;
+        let t151: f64 = -t149 - t150;
+        let t152: f64 = t149 + t150;
+        let t153: f64 = target.b1d[1] * t151 - target.b1d[2] * t147;
+        let t154: f64 = target.b1d[2] * t143 - target.b1d[0] * t151;
+        let t155: f64 = target.b1d[0] * t147 - target.b1d[1] * t143;
+        let t156: f64 = t122 * t153;
+        let t157: f64 = t123 * t154;
+        let t158: f64 = t124 * t155;
+        let t159: f64 = t156 + t156 + (t157 + t157) + (t158 + t158);
+        let t160: f64 = 0.5 * t126;
+        let t161: f64 = t159 * t160;
+        let t162: f64 = t126 * t126;
+        let t163: f64 = t161 * t162;
+        let t164: f64 = t126 * t153 - t122 * t163;
+        let t165: f64 = t126 * t154 - t123 * t163;
+        let t166: f64 = t126 * t155 - t124 * t163;
+        let t167: f64 = t129 * t147 + t120 * t166 - (t128 * t151 + t121 * t165);
+        let t168: f64 = t127 * t151 + t121 * t164 - (t129 * t143 + t119 * t166);
+        let t169: f64 = t128 * t143 + t119 * t165 - (t127 * t147 + t120 * t164);
+        let t170: f64 = 0.5
+            * (-(t119 * t164) - t120 * t165 - t121 * t166
+                - (t127 * t144 + t128 * t148 + t129 * t152));
+        let t171: f64 = 0.5
+            * (t130 * t144 + t131 * t148 + t132 * t152
+                - (-(t119 * t167) - t120 * t168 - t121 * t169));
+        let t172: f64 = 0.5
+            * (t127 * t167 + t128 * t168 + t129 * t169
+                - (t130 * t164 + t131 * t165 + t132 * t166));
+        let t173: f64 = t60 * t60 + t19 * t115;
+        let t174: f64 = t61 * t61 + t20 * t116;
+        let t175: f64 = t55 * t55;
+        let t176: f64 = t10 * t100;
+        let t177: f64 = t118 * t140;
+        let t178: f64 = t139
+            * (t137 * (t173 + t173 + (t174 + t174) + (t175 - t176 - (t176 - t175)))
+                - t136 * (0.5 * t140));
+        let t179: f64 = t178 + t138 * (-t177 - t177);
+        let t180: f64 = t60 * t140;
+        let t181: f64 = t115 * t118 - t180;
+        let t182: f64 = t180 + t19 * t179;
+        let t183: f64 = t181 - t182;
+        let t184: f64 = t182 - t181;
+        let t185: f64 = t61 * t140;
+        let t186: f64 = t116 * t118 - t185;
+        let t187: f64 = t185 + t20 * t179;
+        let t188: f64 = t186 - t187;
+        let t189: f64 = t187 - t186;
+        let t190: f64 = t100 * t118;
+        let t191: f64 = t55 * t140;
+        let t192: f64 = t10 * t179 - t191;
+        let t193: f64 = t191 - t190 - t192;
+        let t194: f64 = t190 - t191 + t192;
+        let t195: f64 = target.b1d[1] * t193 - target.b1d[2] * t188;
+        let t196: f64 = target.b1d[2] * t183 - target.b1d[0] * t193;
+        let t197: f64 = target.b1d[0] * t188 - target.b1d[1] * t183;
+        let t198: f64 = t153 * t153 + t122 * t195;
+        let t199: f64 = t154 * t154 + t123 * t196;
+        let t200: f64 = t155 * t155 + t124 * t197;
+        let t201: f64 = t126 * t163;
+        let t202: f64 = t162
+            * (t160 * (t198 + t198 + (t199 + t199) + (t200 + t200))
+                - t159 * (0.5 * t163)) + t161 * (-t201 - t201);
+        let t203: f64 = t153 * t163;
+        let t204: f64 = t126 * t195 - t203 - (t203 + t122 * t202);
+        let t205: f64 = t154 * t163;
+        let t206: f64 = t126 * t196 - t205 - (t205 + t123 * t202);
+        let t207: f64 = t155 * t163;
+        let t208: f64 = t126 * t197 - t207 - (t207 + t124 * t202);
+        let t209: f64 = t151 * t165;
+        let t210: f64 = t147 * t166;
+        let t211: f64 = t210 + t129 * t188 + (t210 + t120 * t208)
+            - (t209 + t128 * t193 + (t209 + t121 * t206));
+        let t212: f64 = t143 * t166;
+        let t213: f64 = t151 * t164;
+        let t214: f64 = t213 + t127 * t193 + (t213 + t121 * t204)
+            - (t212 + t129 * t183 + (t212 + t119 * t208));
+        let t215: f64 = t147 * t164;
+        let t216: f64 = t143 * t165;
+        let t217: f64 = t216 + t128 * t183 + (t216 + t119 * t206)
+            - (t215 + t127 * t188 + (t215 + t120 * t204));
+        let t218: f64 = t164 * t167;
+        let t219: f64 = t165 * t168;
+        let t220: f64 = t166 * t169;
+        let t221: f64 = -(t143 * t164 + t119 * t204) - (t147 * t165 + t120 * t206)
+            - (t151 * t166 + t121 * t208)
+            - (t144 * t164 + t127 * t184 + (t148 * t165 + t128 * t189)
+                + (t152 * t166 + t129 * t194));
+        let t222: f64 = t144 * t167 + t130 * t184 + (t148 * t168 + t131 * t189)
+            + (t152 * t169 + t132 * t194)
+            - (-(t143 * t167 + t119 * t211) - (t147 * t168 + t120 * t214)
+                - (t151 * t169 + t121 * t217));
+        let t223: f64 = t218 + t127 * t211 + (t219 + t128 * t214) + (t220 + t129 * t217)
+            - (t218 + t130 * t204 + (t219 + t131 * t206) + (t220 + t132 * t208));
+        let t224: f64 = t117 - k[29];
+        let t225: f64 = t125 - 1e-12;
+        let t226: f64 = if t225 >= 0.0 { t130 } else { s.r[0][0] };
+        let t227: f64 = if t224 >= 0.0 { t226 } else { s.r[0][0] };
+        let t228: f64 = if t225 >= 0.0 { t127 } else { s.r[0][1] };
+        let t229: f64 = if t224 >= 0.0 { t228 } else { s.r[0][1] };
+        let t230: f64 = if t225 >= 0.0 { -t119 } else { s.r[0][2] };
+        let t231: f64 = if t224 >= 0.0 { t230 } else { s.r[0][2] };
+        let t232: f64 = if t225 >= 0.0 { t131 } else { s.r[1][0] };
+        let t233: f64 = if t224 >= 0.0 { t232 } else { s.r[1][0] };
+        let t234: f64 = if t225 >= 0.0 { t128 } else { s.r[1][1] };
+        let t235: f64 = if t224 >= 0.0 { t234 } else { s.r[1][1] };
+        let t236: f64 = if t225 >= 0.0 { -t120 } else { s.r[1][2] };
+        let t237: f64 = if t224 >= 0.0 { t236 } else { s.r[1][2] };
+        let t238: f64 = if t225 >= 0.0 { t132 } else { s.r[2][0] };
+        let t239: f64 = if t224 >= 0.0 { t238 } else { s.r[2][0] };
+        let t240: f64 = if t225 >= 0.0 { t129 } else { s.r[2][1] };
+        let t241: f64 = if t224 >= 0.0 { t240 } else { s.r[2][1] };
+        let t242: f64 = if t225 >= 0.0 { -t121 } else { s.r[2][2] };
+        let t243: f64 = if t224 >= 0.0 { t242 } else { s.r[2][2] };
+        let t244: f64 = if t225 >= 0.0 { t170 } else { 0.0 };
+        let t245: f64 = if t224 >= 0.0 { t244 } else { 0.0 };
+        let t246: f64 = if t225 >= 0.0 { t171 } else { 0.0 };
+        let t247: f64 = if t224 >= 0.0 { t246 } else { 0.0 };
+        let t248: f64 = if t225 >= 0.0 { t172 } else { 0.0 };
+        let t249: f64 = if t224 >= 0.0 { t248 } else { 0.0 };
+        let t250: f64 = if t225 >= 0.0 { 0.5 * t221 } else { 0.0 };
+        let t251: f64 = if t224 >= 0.0 { t250 } else { 0.0 };
+        let t252: f64 = if t225 >= 0.0 { 0.5 * t222 } else { 0.0 };
+        let t253: f64 = if t224 >= 0.0 { t252 } else { 0.0 };
+        let t254: f64 = if t225 >= 0.0 { 0.5 * t223 } else { 0.0 };
+        let t255: f64 = if t224 >= 0.0 { t254 } else { 0.0 };
+        let t256: f64 = if t225 >= 0.0 { 0.0 } else { 2.0 };
+        let t257: f64 = if t224 >= 0.0 { t256 } else { 1.0 };
+        let t258: f64 = s.r[0][0] * t227 + s.r[1][0] * t233 + s.r[2][0] * t239;
+        let t259: f64 = s.r[0][1] * t227 + s.r[1][1] * t233 + s.r[2][1] * t239;
+        let t260: f64 = s.r[0][2] * t227 + s.r[1][2] * t233 + s.r[2][2] * t239;
+        let t261: f64 = s.r[0][0] * t229 + s.r[1][0] * t235 + s.r[2][0] * t241;
+        let t262: f64 = s.r[0][1] * t229 + s.r[1][1] * t235 + s.r[2][1] * t241;
+        let t263: f64 = s.r[0][2] * t229 + s.r[1][2] * t235 + s.r[2][2] * t241;
+        let t264: f64 = s.r[0][0] * t231 + s.r[1][0] * t237 + s.r[2][0] * t243;
+        let t265: f64 = s.r[0][1] * t231 + s.r[1][1] * t237 + s.r[2][1] * t243;
+        let t266: f64 = s.r[0][2] * t231 + s.r[1][2] * t237 + s.r[2][2] * t243;
+        let t267: f64 = 0.5 * (t265 - t263 - (t263 - t265));
+        let t268: f64 = 0.5 * (t260 - t264 - (t264 - t260));
+        let t269: f64 = 0.5 * (t261 - t259 - (t259 - t261));
+        let t270: f64 = t245 * t258 + t247 * t261 + t249 * t264;
+        let t271: f64 = t245 * t259 + t247 * t262 + t249 * t265;
+        let t272: f64 = t245 * t260 + t247 * t263 + t249 * t266;
+        let t273: f64 = s.big_omega[0] - t270;
+        let t274: f64 = s.big_omega[1] - t271;
+        let t275: f64 = s.big_omega[2] - t272;
+        let t276: f64 = s.big_omega[1] * t272 - s.big_omega[2] * t271
+            - (t251 * t258 + t253 * t261 + t255 * t264);
+        let t277: f64 = s.big_omega[2] * t270 - s.big_omega[0] * t272
+            - (t251 * t259 + t253 * t262 + t255 * t265);
+        let t278: f64 = s.big_omega[0] * t271 - s.big_omega[1] * t270
+            - (t251 * t260 + t253 * t263 + t255 * t266);
+        let t279: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
+            - (gains.k_r * t267 + gains.k_big_omega * t273)
+            - (k[0] * t276 + k[1] * t277 + k[2] * t278);
+        let t280: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
+            - (gains.k_r * t268 + gains.k_big_omega * t274)
+            - (k[3] * t276 + k[4] * t277 + k[5] * t278);
+        let t281: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
+            - (gains.k_r * t269 + gains.k_big_omega * t275)
+            - (k[6] * t276 + k[7] * t277 + k[8] * t278);
+        let code: Real = t257;
+        Control {
+            f: -t21,
+            moment: [t279, t280, t281],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t19, t20, t10],
+            a_dot: [t60, t61, -t55],
+            a_ddot: [t115, t116, -t100],
+            r_c: [[t227, t229, t231], [t233, t235, t237], [t239, t241, t243]],
+            big_omega_c: [t245, t247, t249],
+            big_omega_c_dot: [t251, t253, t255],
+            e_r: [t267, t268, t269],
+            e_big_omega: [t273, t274, t275],
+        }
     }
 }

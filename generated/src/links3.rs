@@ -18,11 +18,12 @@
 //   Input coordinates: [df, dM(3)].
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
-// Parameters at run time: `Model::new(&Params)` validates them and precomputes 32 constants.
+// Parameters at run time: `Model::new(&Params)` validates them and precomputes 34 constants.
 // Operation counts per call:
 //   forward_dynamics: add 30, div 2, mul 111, neg 3, sub 35 (181 ops)
 //   jacobians: add 250, div 8, mul 1250, neg 67, select 15, sub 445 (2035 ops)
 //   linearize: add 424, div 8, mul 1667, neg 73, select 15, sub 550 (2737 ops)
+//   control: add 335, div 4, mul 661, neg 20, select 32, sqrt 2, sub 183 (1237 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 3;
@@ -34,6 +35,10 @@ pub const INPUT_DIM: usize = 4;
 pub const ACCEL_DIM: usize = 27;
 /// The scalar type of this module.
 pub type Real = f64;
+#[inline(always)]
+fn sqrt(x: Real) -> Real {
+    libm::sqrt(x)
+}
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
@@ -65,7 +70,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 32],
+    k: [Real; 34],
 }
 impl Model {
     /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
@@ -110,6 +115,8 @@ impl Model {
         let c6: f64 = p.j[1][2] * p.j[2][0] - p.j[1][0] * p.j[2][2];
         let c7: f64 = p.j[1][0] * p.j[2][1] - p.j[1][1] * p.j[2][0];
         let c8: f64 = 1.0 / (p.j[0][0] * c5 + p.j[0][1] * c6 + p.j[0][2] * c7);
+        let c9: f64 = p.mi[2] + (p.mi[1] + (p.m + p.mi[0]));
+        let c10: f64 = p.g * (c9 * 1e-6);
         Model {
             k: [
                 p.j[0][0],
@@ -144,6 +151,8 @@ impl Model {
                 c7 * c8,
                 (p.j[0][1] * p.j[2][0] - p.j[0][0] * p.j[2][1]) * c8,
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c8,
+                -(p.g * c9),
+                c10 * c10,
             ],
         }
     }
@@ -237,6 +246,66 @@ impl Linearization {
         a: [[0.0; STATE_DIM]; STATE_DIM],
         b: [[0.0; INPUT_DIM]; STATE_DIM],
     };
+}
+/// Controller gains, as in the paper's numerical example.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Position gain `k_x`.
+    pub k_x: Real,
+    /// Velocity gain `k_v`.
+    pub k_v: Real,
+    /// Link direction gains `k_q_i`.
+    pub k_q: [Real; LINKS],
+    /// Link rate gains `k_omega_i`.
+    pub k_omega: [Real; LINKS],
+    /// Attitude gain `k_R / eps^2`.
+    pub k_r: Real,
+    /// Body-rate gain `k_Omega / eps`.
+    pub k_big_omega: Real,
+}
+/// The set point of the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    /// Desired quadrotor position `x_d`.
+    pub x_d: [Real; 3],
+    /// Desired heading `b1d` (unit; projected onto the plane normal to `b3c`).
+    pub b1d: [Real; 3],
+}
+/// Whether the commanded attitude was defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlStatus {
+    /// Normal operation.
+    Ok,
+    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    ThrustDegenerate,
+    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    HeadingDegenerate,
+}
+/// Controller outputs and the intermediate values of Section IV.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Control {
+    /// Thrust magnitude `f = -A . R e3`, eq. (fi).
+    pub f: Real,
+    /// Moment `M`, eq. (Mi).
+    pub moment: [Real; 3],
+    /// Whether the commanded attitude was defined (else a safe fallback is returned).
+    pub status: ControlStatus,
+    /// Ideal force `A`, eq. (A) with corrected signs.
+    pub a: [Real; 3],
+    /// `A_dot` along the closed-loop flow.
+    pub a_dot: [Real; 3],
+    /// `A_ddot` along the closed-loop flow.
+    pub a_ddot: [Real; 3],
+    /// Commanded attitude `R_c`, rows.
+    pub r_c: [[Real; 3]; 3],
+    /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
+    pub big_omega_c: [Real; 3],
+    /// Its time derivative.
+    pub big_omega_c_dot: [Real; 3],
+    /// Attitude error `e_R`.
+    pub e_r: [Real; 3],
+    /// Angular velocity error `e_Omega`.
+    pub e_big_omega: [Real; 3],
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -2439,5 +2508,463 @@ impl Model {
         out.b[21][0] = t80 * t796 + t81 * t797 - s.q[1][1] * t798;
         out.b[22][0] = t89 * t799 + t90 * t800 + t91 * t801;
         out.b[23][0] = t92 * t799 + t93 * t800 - s.q[2][1] * t801;
+    }
+    /// The geometric controller of Section IV (signs corrected, link feedback along
+    /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
+    /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t4: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t5: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t6: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
+            + s.r[2][2] * s.q[0][2];
+        let t7: f64 = t1 * k[22];
+        let t8: f64 = 1.0 / (k[20] - t1 * t7);
+        let t9: f64 = t2 * t8;
+        let t10: f64 = 1.0 / (k[21] - t2 * t9);
+        let t11: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
+            + k[2] * s.big_omega[2];
+        let t12: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
+            + k[5] * s.big_omega[2];
+        let t13: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
+            + k[8] * s.big_omega[2];
+        let t14: f64 = k[32]
+            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t15: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t16: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t17: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t18: f64 = s.q[0][0] * gains.k_q[0] + gains.k_omega[0] * t15
+            - (gains.k_x * (s.x[0] - target.x_d[0]) + s.v[0] * gains.k_v);
+        let t19: f64 = s.q[0][1] * gains.k_q[0] + gains.k_omega[0] * t16
+            - (gains.k_x * (s.x[1] - target.x_d[1]) + s.v[1] * gains.k_v);
+        let t20: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t21: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t22: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t23: f64 = s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2];
+        let t24: f64 = s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0];
+        let t25: f64 = s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1];
+        let t26: f64 = t18 + (s.q[1][0] * gains.k_q[1] + gains.k_omega[1] * t20)
+            + (s.q[2][0] * gains.k_q[2] + gains.k_omega[2] * t23);
+        let t27: f64 = t19 + (s.q[1][1] * gains.k_q[1] + gains.k_omega[1] * t21)
+            + (s.q[2][1] * gains.k_q[2] + gains.k_omega[2] * t24);
+        let t28: f64 = s.r[0][2] * t26 + s.r[1][2] * t27 + s.r[2][2] * t14;
+        let t29: f64 = k[13] * t28;
+        let t30: f64 = k[10] * t3 - t6 * t29;
+        let t31: f64 = k[11] * t4 + t7 * t30;
+        let t32: f64 = k[12] * t5 + t9 * t31;
+        let t33: f64 = t10 * t32;
+        let t34: f64 = t31 + t2 * t33;
+        let t35: f64 = t8 * t34;
+        let t36: f64 = k[22] * (t30 + t1 * t35);
+        let t37: f64 = s.q[0][0] * t36;
+        let t38: f64 = s.q[0][1] * t36;
+        let t39: f64 = s.q[0][2] * t36;
+        let t40: f64 = k[13] * (s.r[0][2] * t28 + t37);
+        let t41: f64 = k[13] * (s.r[1][2] * t28 + t38);
+        let t42: f64 = k[13] * (s.r[2][2] * t28 + t39);
+        let t43: f64 = s.q[1][0] * t35;
+        let t44: f64 = s.q[1][1] * t35;
+        let t45: f64 = s.q[1][2] * t35;
+        let t46: f64 = k[14] * (t43 - t37);
+        let t47: f64 = k[14] * (t44 - t38);
+        let t48: f64 = k[14] * (t45 - t39);
+        let t49: f64 = s.q[2][0] * t33;
+        let t50: f64 = s.q[2][1] * t33;
+        let t51: f64 = s.q[2][2] * t33;
+        let t52: f64 = k[15] * (t49 - t43);
+        let t53: f64 = k[15] * (t50 - t44);
+        let t54: f64 = k[15] * (t51 - t45);
+        let t55: f64 = k[17] * (t46 - t40);
+        let t56: f64 = k[17] * (t47 - t41);
+        let t57: f64 = k[17] * (t48 - t42);
+        let t58: f64 = k[18] * (t52 - t46);
+        let t59: f64 = k[18] * (t53 - t47);
+        let t60: f64 = k[18] * (t54 - t48);
+        let t61: f64 = k[19] * (-(k[16] * t49) - t52);
+        let t62: f64 = k[19] * (-(k[16] * t50) - t53);
+        let t63: f64 = k[19] * (-(k[16] * t51) - t54);
+        let t64: f64 = s.q[0][1] * t57 - s.q[0][2] * t56;
+        let t65: f64 = s.q[0][2] * t55 - s.q[0][0] * t57;
+        let t66: f64 = s.q[0][0] * t56 - s.q[0][1] * t55;
+        let t67: f64 = s.q[1][1] * t60 - s.q[1][2] * t59;
+        let t68: f64 = s.q[1][2] * t58 - s.q[1][0] * t60;
+        let t69: f64 = s.q[1][0] * t59 - s.q[1][1] * t58;
+        let t70: f64 = s.q[2][1] * t63 - s.q[2][2] * t62;
+        let t71: f64 = s.q[2][2] * t61 - s.q[2][0] * t63;
+        let t72: f64 = s.q[2][0] * t62 - s.q[2][1] * t61;
+        let t73: f64 = k[9] + t42;
+        let t74: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t75: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t76: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t77: f64 = s.v[2] * gains.k_x + gains.k_v * t73;
+        let t78: f64 = s.omega[0][1] * t17 + s.q[0][2] * t65
+            - (s.omega[0][2] * t16 + s.q[0][1] * t66);
+        let t79: f64 = s.omega[0][2] * t15 + s.q[0][0] * t66
+            - (s.omega[0][0] * t17 + s.q[0][2] * t64);
+        let t80: f64 = s.omega[1][1] * t22 + s.q[1][2] * t68
+            - (s.omega[1][2] * t21 + s.q[1][1] * t69);
+        let t81: f64 = s.omega[1][2] * t20 + s.q[1][0] * t69
+            - (s.omega[1][0] * t22 + s.q[1][2] * t67);
+        let t82: f64 = gains.k_q[0] * t15 + gains.k_omega[0] * t78
+            - (s.v[0] * gains.k_x + gains.k_v * t40)
+            + (gains.k_q[1] * t20 + gains.k_omega[1] * t80);
+        let t83: f64 = gains.k_q[0] * t16 + gains.k_omega[0] * t79
+            - (s.v[1] * gains.k_x + gains.k_v * t41)
+            + (gains.k_q[1] * t21 + gains.k_omega[1] * t81);
+        let t84: f64 = s.omega[2][1] * t25 + s.q[2][2] * t71
+            - (s.omega[2][2] * t24 + s.q[2][1] * t72);
+        let t85: f64 = s.omega[2][2] * t23 + s.q[2][0] * t72
+            - (s.omega[2][0] * t25 + s.q[2][2] * t70);
+        let t86: f64 = t82 + (gains.k_q[2] * t23 + gains.k_omega[2] * t84);
+        let t87: f64 = t83 + (gains.k_q[2] * t24 + gains.k_omega[2] * t85);
+        let t88: f64 = s.q[1][0] * t15 + s.q[0][0] * t20
+            + (s.q[1][1] * t16 + s.q[0][1] * t21) + (s.q[1][2] * t17 + s.q[0][2] * t22);
+        let t89: f64 = k[14] * t88;
+        let t90: f64 = s.q[2][0] * t20 + s.q[1][0] * t23
+            + (s.q[2][1] * t21 + s.q[1][1] * t24) + (s.q[2][2] * t22 + s.q[1][2] * t25);
+        let t91: f64 = k[15] * t90;
+        let t92: f64 = s.omega[0][0] * t64;
+        let t93: f64 = s.omega[0][1] * t65;
+        let t94: f64 = s.omega[0][2] * t66;
+        let t95: f64 = s.omega[1][0] * t67;
+        let t96: f64 = s.omega[1][1] * t68;
+        let t97: f64 = s.omega[1][2] * t69;
+        let t98: f64 = s.omega[2][0] * t70;
+        let t99: f64 = s.omega[2][1] * t71;
+        let t100: f64 = s.omega[2][2] * t72;
+        let t101: f64 = s.q[0][0] * t74 + s.r[0][2] * t15
+            + (s.q[0][1] * t75 + s.r[1][2] * t16) + (s.q[0][2] * t76 + s.r[2][2] * t17);
+        let t102: f64 = k[22] * t89;
+        let t103: f64 = t8 * t8 * (t7 * t89 + t1 * t102);
+        let t104: f64 = t8 * t91 + t2 * t103;
+        let t105: f64 = s.omega[0][0] * t16 + s.q[0][1] * t64
+            - (s.omega[0][1] * t15 + s.q[0][0] * t65);
+        let t106: f64 = s.omega[1][0] * t21 + s.q[1][1] * t67
+            - (s.omega[1][1] * t20 + s.q[1][0] * t68);
+        let t107: f64 = s.omega[2][0] * t24 + s.q[2][1] * t70
+            - (s.omega[2][1] * t23 + s.q[2][0] * t71);
+        let t108: f64 = t26 * t74 + s.r[0][2] * t86 + (t27 * t75 + s.r[1][2] * t87)
+            + (t14 * t76 - s.r[2][2] * t77);
+        let t109: f64 = k[10] * (t92 + t92 + (t93 + t93) + (t94 + t94))
+            - (t29 * t101 + t6 * (k[13] * t108));
+        let t110: f64 = k[11] * (t95 + t95 + (t96 + t96) + (t97 + t97))
+            + (t30 * t102 + t7 * t109);
+        let t111: f64 = t32 * (t10 * t10 * (t9 * t91 + t2 * t104))
+            + t10
+                * (k[12] * (t98 + t98 + (t99 + t99) + (t100 + t100))
+                    + (t31 * t104 + t9 * t110));
+        let t112: f64 = t34 * t103 + t8 * (t110 + (t33 * t91 + t2 * t111));
+        let t113: f64 = k[22] * (t109 + (t35 * t89 + t1 * t112));
+        let t114: f64 = t15 * t36 + s.q[0][0] * t113;
+        let t115: f64 = t16 * t36 + s.q[0][1] * t113;
+        let t116: f64 = t17 * t36 + s.q[0][2] * t113;
+        let t117: f64 = k[13] * (t28 * t74 + s.r[0][2] * t108 + t114);
+        let t118: f64 = k[13] * (t28 * t75 + s.r[1][2] * t108 + t115);
+        let t119: f64 = k[13] * (t28 * t76 + s.r[2][2] * t108 + t116);
+        let t120: f64 = t20 * t35 + s.q[1][0] * t112;
+        let t121: f64 = t21 * t35 + s.q[1][1] * t112;
+        let t122: f64 = t22 * t35 + s.q[1][2] * t112;
+        let t123: f64 = k[14] * (t120 - t114);
+        let t124: f64 = k[14] * (t121 - t115);
+        let t125: f64 = k[14] * (t122 - t116);
+        let t126: f64 = t23 * t33 + s.q[2][0] * t111;
+        let t127: f64 = t24 * t33 + s.q[2][1] * t111;
+        let t128: f64 = t25 * t33 + s.q[2][2] * t111;
+        let t129: f64 = k[15] * (t126 - t120);
+        let t130: f64 = k[15] * (t127 - t121);
+        let t131: f64 = k[15] * (t128 - t122);
+        let t132: f64 = k[17] * (t123 - t117);
+        let t133: f64 = k[17] * (t124 - t118);
+        let t134: f64 = k[17] * (t125 - t119);
+        let t135: f64 = k[18] * (t129 - t123);
+        let t136: f64 = k[18] * (t130 - t124);
+        let t137: f64 = k[18] * (t131 - t125);
+        let t138: f64 = k[19] * (-(k[16] * t126) - t129);
+        let t139: f64 = k[19] * (-(k[16] * t127) - t130);
+        let t140: f64 = k[19] * (-(k[16] * t128) - t131);
+        let t141: f64 = t15 * t56 + s.q[0][0] * t133 - (t16 * t55 + s.q[0][1] * t132);
+        let t142: f64 = t20 * t59 + s.q[1][0] * t136 - (t21 * t58 + s.q[1][1] * t135);
+        let t143: f64 = t23 * t62 + s.q[2][0] * t139 - (t24 * t61 + s.q[2][1] * t138);
+        let t144: f64 = t16 * t66;
+        let t145: f64 = t21 * t69;
+        let t146: f64 = t24 * t72;
+        let t147: f64 = gains.k_x * t73 + gains.k_v * t119;
+        let t148: f64 = t17 * t65;
+        let t149: f64 = t148 + s.omega[0][1] * t105
+            + (t148
+                + s.q[0][2]
+                    * (t17 * t55 + s.q[0][2] * t132 - (t15 * t57 + s.q[0][0] * t134)));
+        let t150: f64 = t15 * t66;
+        let t151: f64 = t17 * t64;
+        let t152: f64 = t151 + s.omega[0][0] * t105
+            + (t151
+                + s.q[0][2]
+                    * (t16 * t57 + s.q[0][1] * t134 - (t17 * t56 + s.q[0][2] * t133)));
+        let t153: f64 = gains.k_q[0] * t78
+            + gains.k_omega[0]
+                * (t149 - (t144 + s.omega[0][2] * t79 + (t144 + s.q[0][1] * t141)));
+        let t154: f64 = gains.k_q[0] * t79
+            + gains.k_omega[0]
+                * (t150 + s.omega[0][2] * t78 + (t150 + s.q[0][0] * t141) - t152);
+        let t155: f64 = t22 * t68;
+        let t156: f64 = t155 + s.omega[1][1] * t106
+            + (t155
+                + s.q[1][2]
+                    * (t22 * t58 + s.q[1][2] * t135 - (t20 * t60 + s.q[1][0] * t137)));
+        let t157: f64 = t20 * t69;
+        let t158: f64 = t22 * t67;
+        let t159: f64 = t158 + s.omega[1][0] * t106
+            + (t158
+                + s.q[1][2]
+                    * (t21 * t60 + s.q[1][1] * t137 - (t22 * t59 + s.q[1][2] * t136)));
+        let t160: f64 = gains.k_q[1] * t80
+            + gains.k_omega[1]
+                * (t156 - (t145 + s.omega[1][2] * t81 + (t145 + s.q[1][1] * t142)));
+        let t161: f64 = gains.k_q[1] * t81
+            + gains.k_omega[1]
+                * (t157 + s.omega[1][2] * t80 + (t157 + s.q[1][0] * t142) - t159);
+        let t162: f64 = t25 * t71;
+        let t163: f64 = t162 + s.omega[2][1] * t107
+            + (t162
+                + s.q[2][2]
+                    * (t25 * t61 + s.q[2][2] * t138 - (t23 * t63 + s.q[2][0] * t140)));
+        let t164: f64 = t23 * t72;
+        let t165: f64 = t25 * t70;
+        let t166: f64 = t165 + s.omega[2][0] * t107
+            + (t165
+                + s.q[2][2]
+                    * (t24 * t63 + s.q[2][1] * t140 - (t25 * t62 + s.q[2][2] * t139)));
+        let t167: f64 = gains.k_q[2] * t84
+            + gains.k_omega[2]
+                * (t163 - (t146 + s.omega[2][2] * t85 + (t146 + s.q[2][1] * t143)));
+        let t168: f64 = gains.k_q[2] * t85
+            + gains.k_omega[2]
+                * (t164 + s.omega[2][2] * t84 + (t164 + s.q[2][0] * t143) - t166);
+        let t169: f64 = t153 - (gains.k_x * t40 + gains.k_v * t117) + t160 + t167;
+        let t170: f64 = t154 - (gains.k_x * t41 + gains.k_v * t118) + t161 + t168;
+        let t171: f64 = t26 * t26 + t27 * t27 + t14 * t14;
+        let t172: f64 = 1.0 / sqrt(t171);
+        let t173: f64 = t26 * t172;
+        let t174: f64 = t27 * t172;
+        let t175: f64 = t14 * t172;
+        let t176: f64 = target.b1d[1] * t175 - target.b1d[2] * t174;
+        let t177: f64 = target.b1d[2] * t173 - target.b1d[0] * t175;
+        let t178: f64 = target.b1d[0] * t174 - target.b1d[1] * t173;
+        let t179: f64 = t176 * t176 + t177 * t177 + t178 * t178;
+        let t180: f64 = 1.0 / sqrt(t179);
+        let t181: f64 = t176 * t180;
+        let t182: f64 = t177 * t180;
+        let t183: f64 = t178 * t180;
+        let t184: f64 = t174 * t183 - t175 * t182;
+        let t185: f64 = t175 * t181 - t173 * t183;
+        let t186: f64 = t173 * t182 - t174 * t181;
+        let t187: f64 = t26 * t86;
+        let t188: f64 = t27 * t87;
+        let t189: f64 = t14 * t77;
+        let t190: f64 = t187 + t187 + (t188 + t188) + (-t189 - t189);
+        let t191: f64 = 0.5 * t172;
+        let t192: f64 = t190 * t191;
+        let t193: f64 = t172 * t172;
+        let t194: f64 = t192 * t193;
+        let t195: f64 = t86 * t172;
+        let t196: f64 = t26 * t194;
+        let t197: f64 = t195 - t196;
+        let t198: f64 = t196 - t195;
+        let t199: f64 = t87 * t172;
+        let t200: f64 = t27 * t194;
+        let t201: f64 = t199 - t200;
+        let t202: f64 = t200 - t199;
+        let t203: f64 = t77 * t172;
+        let t204: f64 = t14 * t194;
+        let t205: f64 = -t203 - t204;
+        let t206: f64 = t203 + t204;
+        let t207: f64 = target.b1d[1] * t205 - target.b1d[2] * t201;
+        let t208: f64 = target.b1d[2] * t197 - target.b1d[0] * t205;
+        let t209: f64 = target.b1d[0] * t201 - target.b1d[1] * t197;
+        let t210: f64 = t176 * t207;
+        let t211: f64 = t177 * t208;
+        let t212: f64 = t178 * t209;
+        let t213: f64 = t210 + t210 + (t211 + t211) + (t212 + t212);
+        let t214: f64 = 0.5 * t180;
+        let t215: f64 = t213 * t214;
+        let t216: f64 = t180 * t180;
+        let t217: f64 = t215 * t216;
+        let t218: f64 = t180 * t207 - t176 * t217;
+        let t219: f64 = t180 * t208 - t177 * t217;
+        let t220: f64 = t180 * t209 - t178 * t217;
+        let t221: f64 = t183 * t201 + t174 * t220 - (t182 * t205 + t175 * t219);
+        let t222: f64 = t181 * t205 + t175 * t218 - (t183 * t197 + t173 * t220);
+        let t223: f64 = t182 * t197 + t173 * t219 - (t181 * t201 + t174 * t218);
+        let t224: f64 = 0.5
+            * (-(t173 * t218) - t174 * t219 - t175 * t220
+                - (t181 * t198 + t182 * t202 + t183 * t206));
+        let t225: f64 = 0.5
+            * (t184 * t198 + t185 * t202 + t186 * t206
+                - (-(t173 * t221) - t174 * t222 - t175 * t223));
+        let t226: f64 = 0.5
+            * (t181 * t221 + t182 * t222 + t183 * t223
+                - (t184 * t218 + t185 * t219 + t186 * t220));
+        let t227: f64 = t86 * t86 + t26 * t169;
+        let t228: f64 = t87 * t87 + t27 * t170;
+        let t229: f64 = t77 * t77;
+        let t230: f64 = t14 * t147;
+        let t231: f64 = t172 * t194;
+        let t232: f64 = t193
+            * (t191 * (t227 + t227 + (t228 + t228) + (t229 - t230 - (t230 - t229)))
+                - t190 * (0.5 * t194));
+        let t233: f64 = t232 + t192 * (-t231 - t231);
+        let t234: f64 = t86 * t194;
+        let t235: f64 = t169 * t172 - t234;
+        let t236: f64 = t234 + t26 * t233;
+        let t237: f64 = t235 - t236;
+        let t238: f64 = t236 - t235;
+        let t239: f64 = t87 * t194;
+        let t240: f64 = t170 * t172 - t239;
+        let t241: f64 = t239 + t27 * t233;
+        let t242: f64 = t240 - t241;
+        let t243: f64 = t241 - t240;
+        let t244: f64 = t147 * t172;
+        let t245: f64 = t77 * t194;
+        let t246: f64 = t14 * t233 - t245;
+        let t247: f64 = t245 - t244 - t246;
+        let t248: f64 = t244 - t245 + t246;
+        let t249: f64 = target.b1d[1] * t247 - target.b1d[2] * t242;
+        let t250: f64 = target.b1d[2] * t237 - target.b1d[0] * t247;
+        let t251: f64 = target.b1d[0] * t242 - target.b1d[1] * t237;
+        let t252: f64 = t207 * t207 + t176 * t249;
+        let t253: f64 = t208 * t208 + t177 * t250;
+        let t254: f64 = t209 * t209 + t178 * t251;
+        let t255: f64 = t180 * t217;
+        let t256: f64 = t216
+            * (t214 * (t252 + t252 + (t253 + t253) + (t254 + t254))
+                - t213 * (0.5 * t217)) + t215 * (-t255 - t255);
+        let t257: f64 = t207 * t217;
+        let t258: f64 = t180 * t249 - t257 - (t257 + t176 * t256);
+        let t259: f64 = t208 * t217;
+        let t260: f64 = t180 * t250 - t259 - (t259 + t177 * t256);
+        let t261: f64 = t209 * t217;
+        let t262: f64 = t180 * t251 - t261 - (t261 + t178 * t256);
+        let t263: f64 = t205 * t219;
+        let t264: f64 = t201 * t220;
+        let t265: f64 = t264 + t183 * t242 + (t264 + t174 * t262)
+            - (t263 + t182 * t247 + (t263 + t175 * t260));
+        let t266: f64 = t197 * t220;
+        let t267: f64 = t205 * t218;
+        let t268: f64 = t267 + t181 * t247 + (t267 + t175 * t258)
+            - (t266 + t183 * t237 + (t266 + t173 * t262));
+        let t269: f64 = t201 * t218;
+        let t270: f64 = t197 * t219;
+        let t271: f64 = t270 + t182 * t237 + (t270 + t173 * t260)
+            - (t269 + t181 * t242 + (t269 + t174 * t258));
+        let t272: f64 = t218 * t221;
+        let t273: f64 = t219 * t222;
+        let t274: f64 = t220 * t223;
+        let t275: f64 = -(t197 * t218 + t173 * t258) - (t201 * t219 + t174 * t260)
+            - (t205 * t220 + t175 * t262)
+            - (t198 * t218 + t181 * t238 + (t202 * t219 + t182 * t243)
+                + (t206 * t220 + t183 * t248));
+        let t276: f64 = t198 * t221 + t184 * t238 + (t202 * t222 + t185 * t243)
+            + (t206 * t223 + t186 * t248)
+            - (-(t197 * t221 + t173 * t265) - (t201 * t222 + t174 * t268)
+                - (t205 * t223 + t175 * t271));
+        let t277: f64 = t272 + t181 * t265 + (t273 + t182 * t268) + (t274 + t183 * t271)
+            - (t272 + t184 * t258 + (t273 + t185 * t260) + (t274 + t186 * t262));
+        let t278: f64 = t171 - k[33];
+        let t279: f64 = t179 - 1e-12;
+        let t280: f64 = if t279 >= 0.0 { t184 } else { s.r[0][0] };
+        let t281: f64 = if t278 >= 0.0 { t280 } else { s.r[0][0] };
+        let t282: f64 = if t279 >= 0.0 { t181 } else { s.r[0][1] };
+        let t283: f64 = if t278 >= 0.0 { t282 } else { s.r[0][1] };
+        let t284: f64 = if t279 >= 0.0 { -t173 } else { s.r[0][2] };
+        let t285: f64 = if t278 >= 0.0 { t284 } else { s.r[0][2] };
+        let t286: f64 = if t279 >= 0.0 { t185 } else { s.r[1][0] };
+        let t287: f64 = if t278 >= 0.0 { t286 } else { s.r[1][0] };
+        let t288: f64 = if t279 >= 0.0 { t182 } else { s.r[1][1] };
+        let t289: f64 = if t278 >= 0.0 { t288 } else { s.r[1][1] };
+        let t290: f64 = if t279 >= 0.0 { -t174 } else { s.r[1][2] };
+        let t291: f64 = if t278 >= 0.0 { t290 } else { s.r[1][2] };
+        let t292: f64 = if t279 >= 0.0 { t186 } else { s.r[2][0] };
+        let t293: f64 = if t278 >= 0.0 { t292 } else { s.r[2][0] };
+        let t294: f64 = if t279 >= 0.0 { t183 } else { s.r[2][1] };
+        let t295: f64 = if t278 >= 0.0 { t294 } else { s.r[2][1] };
+        let t296: f64 = if t279 >= 0.0 { -t175 } else { s.r[2][2] };
+        let t297: f64 = if t278 >= 0.0 { t296 } else { s.r[2][2] };
+        let t298: f64 = if t279 >= 0.0 { t224 } else { 0.0 };
+        let t299: f64 = if t278 >= 0.0 { t298 } else { 0.0 };
+        let t300: f64 = if t279 >= 0.0 { t225 } else { 0.0 };
+        let t301: f64 = if t278 >= 0.0 { t300 } else { 0.0 };
+        let t302: f64 = if t279 >= 0.0 { t226 } else { 0.0 };
+        let t303: f64 = if t278 >= 0.0 { t302 } else { 0.0 };
+        let t304: f64 = if t279 >= 0.0 { 0.5 * t275 } else { 0.0 };
+        let t305: f64 = if t278 >= 0.0 { t304 } else { 0.0 };
+        let t306: f64 = if t279 >= 0.0 { 0.5 * t276 } else { 0.0 };
+        let t307: f64 = if t278 >= 0.0 { t306 } else { 0.0 };
+        let t308: f64 = if t279 >= 0.0 { 0.5 * t277 } else { 0.0 };
+        let t309: f64 = if t278 >= 0.0 { t308 } else { 0.0 };
+        let t310: f64 = if t279 >= 0.0 { 0.0 } else { 2.0 };
+        let t311: f64 = if t278 >= 0.0 { t310 } else { 1.0 };
+        let t312: f64 = s.r[0][0] * t281 + s.r[1][0] * t287 + s.r[2][0] * t293;
+        let t313: f64 = s.r[0][1] * t281 + s.r[1][1] * t287 + s.r[2][1] * t293;
+        let t314: f64 = s.r[0][2] * t281 + s.r[1][2] * t287 + s.r[2][2] * t293;
+        let t315: f64 = s.r[0][0] * t283 + s.r[1][0] * t289 + s.r[2][0] * t295;
+        let t316: f64 = s.r[0][1] * t283 + s.r[1][1] * t289 + s.r[2][1] * t295;
+        let t317: f64 = s.r[0][2] * t283 + s.r[1][2] * t289 + s.r[2][2] * t295;
+        let t318: f64 = s.r[0][0] * t285 + s.r[1][0] * t291 + s.r[2][0] * t297;
+        let t319: f64 = s.r[0][1] * t285 + s.r[1][1] * t291 + s.r[2][1] * t297;
+        let t320: f64 = s.r[0][2] * t285 + s.r[1][2] * t291 + s.r[2][2] * t297;
+        let t321: f64 = 0.5 * (t319 - t317 - (t317 - t319));
+        let t322: f64 = 0.5 * (t314 - t318 - (t318 - t314));
+        let t323: f64 = 0.5 * (t315 - t313 - (t313 - t315));
+        let t324: f64 = t299 * t312 + t301 * t315 + t303 * t318;
+        let t325: f64 = t299 * t313 + t301 * t316 + t303 * t319;
+        let t326: f64 = t299 * t314 + t301 * t317 + t303 * t320;
+        let t327: f64 = s.big_omega[0] - t324;
+        let t328: f64 = s.big_omega[1] - t325;
+        let t329: f64 = s.big_omega[2] - t326;
+        let t330: f64 = s.big_omega[1] * t326 - s.big_omega[2] * t325
+            - (t305 * t312 + t307 * t315 + t309 * t318);
+        let t331: f64 = s.big_omega[2] * t324 - s.big_omega[0] * t326
+            - (t305 * t313 + t307 * t316 + t309 * t319);
+        let t332: f64 = s.big_omega[0] * t325 - s.big_omega[1] * t324
+            - (t305 * t314 + t307 * t317 + t309 * t320);
+        let t333: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
+            - (gains.k_r * t321 + gains.k_big_omega * t327);
+        let t334: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
+            - (gains.k_r * t322 + gains.k_big_omega * t328);
+        let t335: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
+            - (gains.k_r * t323 + gains.k_big_omega * t329);
+        let code: Real = t311;
+        Control {
+            f: -t28,
+            moment: [
+                t333 - (k[0] * t330 + k[1] * t331 + k[2] * t332),
+                t334 - (k[3] * t330 + k[4] * t331 + k[5] * t332),
+                t335 - (k[6] * t330 + k[7] * t331 + k[8] * t332),
+            ],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t26, t27, t14],
+            a_dot: [t86, t87, -t77],
+            a_ddot: [t169, t170, -t147],
+            r_c: [[t281, t283, t285], [t287, t289, t291], [t293, t295, t297]],
+            big_omega_c: [t299, t301, t303],
+            big_omega_c_dot: [t305, t307, t309],
+            e_r: [t321, t322, t323],
+            e_big_omega: [t327, t328, t329],
+        }
     }
 }

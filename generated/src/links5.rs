@@ -18,11 +18,12 @@
 //   Input coordinates: [df, dM(3)].
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
-// Parameters at run time: `Model::new(&Params)` validates them and precomputes 40 constants.
+// Parameters at run time: `Model::new(&Params)` validates them and precomputes 42 constants.
 // Operation counts per call:
 //   forward_dynamics: add 42, div 4, mul 167, neg 3, sub 55 (271 ops)
 //   jacobians: add 448, div 14, mul 2808, neg 103, select 25, sub 1097 (4495 ops)
 //   linearize: add 858, div 14, mul 3741, neg 111, select 25, sub 1312 (6061 ops)
+//   control: add 459, div 6, mul 895, neg 20, select 32, sqrt 2, sub 237 (1651 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 5;
@@ -34,6 +35,10 @@ pub const INPUT_DIM: usize = 4;
 pub const ACCEL_DIM: usize = 41;
 /// The scalar type of this module.
 pub type Real = f64;
+#[inline(always)]
+fn sqrt(x: Real) -> Real {
+    libm::sqrt(x)
+}
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
@@ -65,7 +70,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 40],
+    k: [Real; 42],
 }
 impl Model {
     /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
@@ -112,6 +117,8 @@ impl Model {
         let c8: f64 = p.j[1][2] * p.j[2][0] - p.j[1][0] * p.j[2][2];
         let c9: f64 = p.j[1][0] * p.j[2][1] - p.j[1][1] * p.j[2][0];
         let c10: f64 = 1.0 / (p.j[0][0] * c7 + p.j[0][1] * c8 + p.j[0][2] * c9);
+        let c11: f64 = p.mi[4] + (p.mi[3] + (p.mi[2] + (p.mi[1] + (p.m + p.mi[0]))));
+        let c12: f64 = p.g * (c11 * 1e-6);
         Model {
             k: [
                 p.j[0][0],
@@ -154,6 +161,8 @@ impl Model {
                 c9 * c10,
                 (p.j[0][1] * p.j[2][0] - p.j[0][0] * p.j[2][1]) * c10,
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c10,
+                -(p.g * c11),
+                c12 * c12,
             ],
         }
     }
@@ -247,6 +256,66 @@ impl Linearization {
         a: [[0.0; STATE_DIM]; STATE_DIM],
         b: [[0.0; INPUT_DIM]; STATE_DIM],
     };
+}
+/// Controller gains, as in the paper's numerical example.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Position gain `k_x`.
+    pub k_x: Real,
+    /// Velocity gain `k_v`.
+    pub k_v: Real,
+    /// Link direction gains `k_q_i`.
+    pub k_q: [Real; LINKS],
+    /// Link rate gains `k_omega_i`.
+    pub k_omega: [Real; LINKS],
+    /// Attitude gain `k_R / eps^2`.
+    pub k_r: Real,
+    /// Body-rate gain `k_Omega / eps`.
+    pub k_big_omega: Real,
+}
+/// The set point of the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    /// Desired quadrotor position `x_d`.
+    pub x_d: [Real; 3],
+    /// Desired heading `b1d` (unit; projected onto the plane normal to `b3c`).
+    pub b1d: [Real; 3],
+}
+/// Whether the commanded attitude was defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlStatus {
+    /// Normal operation.
+    Ok,
+    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    ThrustDegenerate,
+    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    HeadingDegenerate,
+}
+/// Controller outputs and the intermediate values of Section IV.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Control {
+    /// Thrust magnitude `f = -A . R e3`, eq. (fi).
+    pub f: Real,
+    /// Moment `M`, eq. (Mi).
+    pub moment: [Real; 3],
+    /// Whether the commanded attitude was defined (else a safe fallback is returned).
+    pub status: ControlStatus,
+    /// Ideal force `A`, eq. (A) with corrected signs.
+    pub a: [Real; 3],
+    /// `A_dot` along the closed-loop flow.
+    pub a_dot: [Real; 3],
+    /// `A_ddot` along the closed-loop flow.
+    pub a_ddot: [Real; 3],
+    /// Commanded attitude `R_c`, rows.
+    pub r_c: [[Real; 3]; 3],
+    /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
+    pub big_omega_c: [Real; 3],
+    /// Its time derivative.
+    pub big_omega_c_dot: [Real; 3],
+    /// Attitude error `e_R`.
+    pub e_r: [Real; 3],
+    /// Angular velocity error `e_Omega`.
+    pub e_big_omega: [Real; 3],
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -5296,5 +5365,612 @@ impl Model {
         out.b[29][0] = t140 * t1890 + t141 * t1891 - s.q[3][1] * t1892;
         out.b[30][0] = t149 * t1893 + t150 * t1894 + t151 * t1895;
         out.b[31][0] = t152 * t1893 + t153 * t1894 - s.q[4][1] * t1895;
+    }
+    /// The geometric controller of Section IV (signs corrected, link feedback along
+    /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
+    /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f64 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t6: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t7: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t8: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t9: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t10: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
+            + s.r[2][2] * s.q[0][2];
+        let t11: f64 = t1 * k[30];
+        let t12: f64 = 1.0 / (k[26] - t1 * t11);
+        let t13: f64 = t2 * t12;
+        let t14: f64 = 1.0 / (k[27] - t2 * t13);
+        let t15: f64 = t3 * t14;
+        let t16: f64 = 1.0 / (k[28] - t3 * t15);
+        let t17: f64 = t4 * t16;
+        let t18: f64 = 1.0 / (k[29] - t4 * t17);
+        let t19: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
+            + k[2] * s.big_omega[2];
+        let t20: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
+            + k[5] * s.big_omega[2];
+        let t21: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
+            + k[8] * s.big_omega[2];
+        let t22: f64 = k[40]
+            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t23: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t24: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t25: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t26: f64 = s.q[0][0] * gains.k_q[0] + gains.k_omega[0] * t23
+            - (gains.k_x * (s.x[0] - target.x_d[0]) + s.v[0] * gains.k_v);
+        let t27: f64 = s.q[0][1] * gains.k_q[0] + gains.k_omega[0] * t24
+            - (gains.k_x * (s.x[1] - target.x_d[1]) + s.v[1] * gains.k_v);
+        let t28: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t29: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t30: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t31: f64 = s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2];
+        let t32: f64 = s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0];
+        let t33: f64 = s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1];
+        let t34: f64 = t26 + (s.q[1][0] * gains.k_q[1] + gains.k_omega[1] * t28)
+            + (s.q[2][0] * gains.k_q[2] + gains.k_omega[2] * t31);
+        let t35: f64 = t27 + (s.q[1][1] * gains.k_q[1] + gains.k_omega[1] * t29)
+            + (s.q[2][1] * gains.k_q[2] + gains.k_omega[2] * t32);
+        let t36: f64 = s.q[3][2] * s.omega[3][1] - s.q[3][1] * s.omega[3][2];
+        let t37: f64 = s.q[3][0] * s.omega[3][2] - s.q[3][2] * s.omega[3][0];
+        let t38: f64 = s.q[3][1] * s.omega[3][0] - s.q[3][0] * s.omega[3][1];
+        let t39: f64 = s.q[4][2] * s.omega[4][1] - s.q[4][1] * s.omega[4][2];
+        let t40: f64 = s.q[4][0] * s.omega[4][2] - s.q[4][2] * s.omega[4][0];
+        let t41: f64 = s.q[4][1] * s.omega[4][0] - s.q[4][0] * s.omega[4][1];
+        let t42: f64 = t34 + (s.q[3][0] * gains.k_q[3] + gains.k_omega[3] * t36)
+            + (s.q[4][0] * gains.k_q[4] + gains.k_omega[4] * t39);
+        let t43: f64 = t35 + (s.q[3][1] * gains.k_q[3] + gains.k_omega[3] * t37)
+            + (s.q[4][1] * gains.k_q[4] + gains.k_omega[4] * t40);
+        let t44: f64 = s.r[0][2] * t42 + s.r[1][2] * t43 + s.r[2][2] * t22;
+        let t45: f64 = k[15] * t44;
+        let t46: f64 = k[10] * t5 - t10 * t45;
+        let t47: f64 = k[11] * t6 + t11 * t46;
+        let t48: f64 = k[12] * t7 + t13 * t47;
+        let t49: f64 = k[13] * t8 + t15 * t48;
+        let t50: f64 = k[14] * t9 + t17 * t49;
+        let t51: f64 = t18 * t50;
+        let t52: f64 = t49 + t4 * t51;
+        let t53: f64 = t16 * t52;
+        let t54: f64 = t48 + t3 * t53;
+        let t55: f64 = t14 * t54;
+        let t56: f64 = t47 + t2 * t55;
+        let t57: f64 = t12 * t56;
+        let t58: f64 = k[30] * (t46 + t1 * t57);
+        let t59: f64 = s.q[0][0] * t58;
+        let t60: f64 = s.q[0][1] * t58;
+        let t61: f64 = s.q[0][2] * t58;
+        let t62: f64 = k[15] * (s.r[0][2] * t44 + t59);
+        let t63: f64 = k[15] * (s.r[1][2] * t44 + t60);
+        let t64: f64 = k[15] * (s.r[2][2] * t44 + t61);
+        let t65: f64 = s.q[1][0] * t57;
+        let t66: f64 = s.q[1][1] * t57;
+        let t67: f64 = s.q[1][2] * t57;
+        let t68: f64 = k[16] * (t65 - t59);
+        let t69: f64 = k[16] * (t66 - t60);
+        let t70: f64 = k[16] * (t67 - t61);
+        let t71: f64 = s.q[2][0] * t55;
+        let t72: f64 = s.q[2][1] * t55;
+        let t73: f64 = s.q[2][2] * t55;
+        let t74: f64 = k[17] * (t71 - t65);
+        let t75: f64 = k[17] * (t72 - t66);
+        let t76: f64 = k[17] * (t73 - t67);
+        let t77: f64 = s.q[3][0] * t53;
+        let t78: f64 = s.q[3][1] * t53;
+        let t79: f64 = s.q[3][2] * t53;
+        let t80: f64 = k[18] * (t77 - t71);
+        let t81: f64 = k[18] * (t78 - t72);
+        let t82: f64 = k[18] * (t79 - t73);
+        let t83: f64 = s.q[4][0] * t51;
+        let t84: f64 = s.q[4][1] * t51;
+        let t85: f64 = s.q[4][2] * t51;
+        let t86: f64 = k[19] * (t83 - t77);
+        let t87: f64 = k[19] * (t84 - t78);
+        let t88: f64 = k[19] * (t85 - t79);
+        let t89: f64 = k[21] * (t68 - t62);
+        let t90: f64 = k[21] * (t69 - t63);
+        let t91: f64 = k[21] * (t70 - t64);
+        let t92: f64 = k[22] * (t74 - t68);
+        let t93: f64 = k[22] * (t75 - t69);
+        let t94: f64 = k[22] * (t76 - t70);
+        let t95: f64 = k[23] * (t80 - t74);
+        let t96: f64 = k[23] * (t81 - t75);
+        let t97: f64 = k[23] * (t82 - t76);
+        let t98: f64 = k[24] * (t86 - t80);
+        let t99: f64 = k[24] * (t87 - t81);
+        let t100: f64 = k[24] * (t88 - t82);
+        let t101: f64 = k[25] * (-(k[20] * t83) - t86);
+        let t102: f64 = k[25] * (-(k[20] * t84) - t87);
+        let t103: f64 = k[25] * (-(k[20] * t85) - t88);
+        let t104: f64 = s.q[0][1] * t91 - s.q[0][2] * t90;
+        let t105: f64 = s.q[0][2] * t89 - s.q[0][0] * t91;
+        let t106: f64 = s.q[0][0] * t90 - s.q[0][1] * t89;
+        let t107: f64 = s.q[1][1] * t94 - s.q[1][2] * t93;
+        let t108: f64 = s.q[1][2] * t92 - s.q[1][0] * t94;
+        let t109: f64 = s.q[1][0] * t93 - s.q[1][1] * t92;
+        let t110: f64 = s.q[2][1] * t97 - s.q[2][2] * t96;
+        let t111: f64 = s.q[2][2] * t95 - s.q[2][0] * t97;
+        let t112: f64 = s.q[2][0] * t96 - s.q[2][1] * t95;
+        let t113: f64 = s.q[3][1] * t100 - s.q[3][2] * t99;
+        let t114: f64 = s.q[3][2] * t98 - s.q[3][0] * t100;
+        let t115: f64 = s.q[3][0] * t99 - s.q[3][1] * t98;
+        let t116: f64 = s.q[4][1] * t103 - s.q[4][2] * t102;
+        let t117: f64 = s.q[4][2] * t101 - s.q[4][0] * t103;
+        let t118: f64 = s.q[4][0] * t102 - s.q[4][1] * t101;
+        let t119: f64 = k[9] + t64;
+        let t120: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t121: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t122: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t123: f64 = s.v[2] * gains.k_x + gains.k_v * t119;
+        let t124: f64 = s.omega[0][1] * t25 + s.q[0][2] * t105
+            - (s.omega[0][2] * t24 + s.q[0][1] * t106);
+        let t125: f64 = s.omega[0][2] * t23 + s.q[0][0] * t106
+            - (s.omega[0][0] * t25 + s.q[0][2] * t104);
+        let t126: f64 = s.omega[1][1] * t30 + s.q[1][2] * t108
+            - (s.omega[1][2] * t29 + s.q[1][1] * t109);
+        let t127: f64 = s.omega[1][2] * t28 + s.q[1][0] * t109
+            - (s.omega[1][0] * t30 + s.q[1][2] * t107);
+        let t128: f64 = gains.k_q[0] * t23 + gains.k_omega[0] * t124
+            - (s.v[0] * gains.k_x + gains.k_v * t62)
+            + (gains.k_q[1] * t28 + gains.k_omega[1] * t126);
+        let t129: f64 = gains.k_q[0] * t24 + gains.k_omega[0] * t125
+            - (s.v[1] * gains.k_x + gains.k_v * t63)
+            + (gains.k_q[1] * t29 + gains.k_omega[1] * t127);
+        let t130: f64 = s.omega[2][1] * t33 + s.q[2][2] * t111
+            - (s.omega[2][2] * t32 + s.q[2][1] * t112);
+        let t131: f64 = s.omega[2][2] * t31 + s.q[2][0] * t112
+            - (s.omega[2][0] * t33 + s.q[2][2] * t110);
+        let t132: f64 = s.omega[3][1] * t38 + s.q[3][2] * t114
+            - (s.omega[3][2] * t37 + s.q[3][1] * t115);
+        let t133: f64 = s.omega[3][2] * t36 + s.q[3][0] * t115
+            - (s.omega[3][0] * t38 + s.q[3][2] * t113);
+        let t134: f64 = t128 + (gains.k_q[2] * t31 + gains.k_omega[2] * t130)
+            + (gains.k_q[3] * t36 + gains.k_omega[3] * t132);
+        let t135: f64 = t129 + (gains.k_q[2] * t32 + gains.k_omega[2] * t131)
+            + (gains.k_q[3] * t37 + gains.k_omega[3] * t133);
+        let t136: f64 = s.omega[4][1] * t41 + s.q[4][2] * t117
+            - (s.omega[4][2] * t40 + s.q[4][1] * t118);
+        let t137: f64 = s.omega[4][2] * t39 + s.q[4][0] * t118
+            - (s.omega[4][0] * t41 + s.q[4][2] * t116);
+        let t138: f64 = t134 + (gains.k_q[4] * t39 + gains.k_omega[4] * t136);
+        let t139: f64 = t135 + (gains.k_q[4] * t40 + gains.k_omega[4] * t137);
+        let t140: f64 = s.q[1][0] * t23 + s.q[0][0] * t28
+            + (s.q[1][1] * t24 + s.q[0][1] * t29) + (s.q[1][2] * t25 + s.q[0][2] * t30);
+        let t141: f64 = k[16] * t140;
+        let t142: f64 = s.q[2][0] * t28 + s.q[1][0] * t31
+            + (s.q[2][1] * t29 + s.q[1][1] * t32) + (s.q[2][2] * t30 + s.q[1][2] * t33);
+        let t143: f64 = k[17] * t142;
+        let t144: f64 = s.q[3][0] * t31 + s.q[2][0] * t36
+            + (s.q[3][1] * t32 + s.q[2][1] * t37) + (s.q[3][2] * t33 + s.q[2][2] * t38);
+        let t145: f64 = k[18] * t144;
+        let t146: f64 = s.q[4][0] * t36 + s.q[3][0] * t39
+            + (s.q[4][1] * t37 + s.q[3][1] * t40) + (s.q[4][2] * t38 + s.q[3][2] * t41);
+        let t147: f64 = k[19] * t146;
+        let t148: f64 = s.omega[0][0] * t104;
+        let t149: f64 = s.omega[0][1] * t105;
+        let t150: f64 = s.omega[0][2] * t106;
+        let t151: f64 = s.omega[1][0] * t107;
+        let t152: f64 = s.omega[1][1] * t108;
+        let t153: f64 = s.omega[1][2] * t109;
+        let t154: f64 = s.omega[2][0] * t110;
+        let t155: f64 = s.omega[2][1] * t111;
+        let t156: f64 = s.omega[2][2] * t112;
+        let t157: f64 = s.omega[3][0] * t113;
+        let t158: f64 = s.omega[3][1] * t114;
+        let t159: f64 = s.omega[3][2] * t115;
+        let t160: f64 = s.omega[4][0] * t116;
+        let t161: f64 = s.omega[4][1] * t117;
+        let t162: f64 = s.omega[4][2] * t118;
+        let t163: f64 = s.q[0][0] * t120 + s.r[0][2] * t23
+            + (s.q[0][1] * t121 + s.r[1][2] * t24)
+            + (s.q[0][2] * t122 + s.r[2][2] * t25);
+        let t164: f64 = k[30] * t141;
+        let t165: f64 = t12 * t12 * (t11 * t141 + t1 * t164);
+        let t166: f64 = t12 * t143 + t2 * t165;
+        let t167: f64 = t14 * t14 * (t13 * t143 + t2 * t166);
+        let t168: f64 = t14 * t145 + t3 * t167;
+        let t169: f64 = t16 * t16 * (t15 * t145 + t3 * t168);
+        let t170: f64 = t16 * t147 + t4 * t169;
+        let t171: f64 = s.omega[0][0] * t24 + s.q[0][1] * t104
+            - (s.omega[0][1] * t23 + s.q[0][0] * t105);
+        let t172: f64 = s.omega[1][0] * t29 + s.q[1][1] * t107
+            - (s.omega[1][1] * t28 + s.q[1][0] * t108);
+        let t173: f64 = s.omega[2][0] * t32 + s.q[2][1] * t110
+            - (s.omega[2][1] * t31 + s.q[2][0] * t111);
+        let t174: f64 = s.omega[3][0] * t37 + s.q[3][1] * t113
+            - (s.omega[3][1] * t36 + s.q[3][0] * t114);
+        let t175: f64 = s.omega[4][0] * t40 + s.q[4][1] * t116
+            - (s.omega[4][1] * t39 + s.q[4][0] * t117);
+        let t176: f64 = t42 * t120 + s.r[0][2] * t138 + (t43 * t121 + s.r[1][2] * t139)
+            + (t22 * t122 - s.r[2][2] * t123);
+        let t177: f64 = k[10] * (t148 + t148 + (t149 + t149) + (t150 + t150))
+            - (t45 * t163 + t10 * (k[15] * t176));
+        let t178: f64 = k[11] * (t151 + t151 + (t152 + t152) + (t153 + t153))
+            + (t46 * t164 + t11 * t177);
+        let t179: f64 = k[12] * (t154 + t154 + (t155 + t155) + (t156 + t156))
+            + (t47 * t166 + t13 * t178);
+        let t180: f64 = k[13] * (t157 + t157 + (t158 + t158) + (t159 + t159))
+            + (t48 * t168 + t15 * t179);
+        let t181: f64 = t50 * (t18 * t18 * (t17 * t147 + t4 * t170))
+            + t18
+                * (k[14] * (t160 + t160 + (t161 + t161) + (t162 + t162))
+                    + (t49 * t170 + t17 * t180));
+        let t182: f64 = t52 * t169 + t16 * (t180 + (t51 * t147 + t4 * t181));
+        let t183: f64 = t54 * t167 + t14 * (t179 + (t53 * t145 + t3 * t182));
+        let t184: f64 = t56 * t165 + t12 * (t178 + (t55 * t143 + t2 * t183));
+        let t185: f64 = k[30] * (t177 + (t57 * t141 + t1 * t184));
+        let t186: f64 = t23 * t58 + s.q[0][0] * t185;
+        let t187: f64 = t24 * t58 + s.q[0][1] * t185;
+        let t188: f64 = t25 * t58 + s.q[0][2] * t185;
+        let t189: f64 = k[15] * (t44 * t120 + s.r[0][2] * t176 + t186);
+        let t190: f64 = k[15] * (t44 * t121 + s.r[1][2] * t176 + t187);
+        let t191: f64 = k[15] * (t44 * t122 + s.r[2][2] * t176 + t188);
+        let t192: f64 = t28 * t57 + s.q[1][0] * t184;
+        let t193: f64 = t29 * t57 + s.q[1][1] * t184;
+        let t194: f64 = t30 * t57 + s.q[1][2] * t184;
+        let t195: f64 = k[16] * (t192 - t186);
+        let t196: f64 = k[16] * (t193 - t187);
+        let t197: f64 = k[16] * (t194 - t188);
+        let t198: f64 = t31 * t55 + s.q[2][0] * t183;
+        let t199: f64 = t32 * t55 + s.q[2][1] * t183;
+        let t200: f64 = t33 * t55 + s.q[2][2] * t183;
+        let t201: f64 = k[17] * (t198 - t192);
+        let t202: f64 = k[17] * (t199 - t193);
+        let t203: f64 = k[17] * (t200 - t194);
+        let t204: f64 = t36 * t53 + s.q[3][0] * t182;
+        let t205: f64 = t37 * t53 + s.q[3][1] * t182;
+        let t206: f64 = t38 * t53 + s.q[3][2] * t182;
+        let t207: f64 = k[18] * (t204 - t198);
+        let t208: f64 = k[18] * (t205 - t199);
+        let t209: f64 = k[18] * (t206 - t200);
+        let t210: f64 = t39 * t51 + s.q[4][0] * t181;
+        let t211: f64 = t40 * t51 + s.q[4][1] * t181;
+        let t212: f64 = t41 * t51 + s.q[4][2] * t181;
+        let t213: f64 = k[19] * (t210 - t204);
+        let t214: f64 = k[19] * (t211 - t205);
+        let t215: f64 = k[19] * (t212 - t206);
+        let t216: f64 = k[21] * (t195 - t189);
+        let t217: f64 = k[21] * (t196 - t190);
+        let t218: f64 = k[21] * (t197 - t191);
+        let t219: f64 = k[22] * (t201 - t195);
+        let t220: f64 = k[22] * (t202 - t196);
+        let t221: f64 = k[22] * (t203 - t197);
+        let t222: f64 = k[23] * (t207 - t201);
+        let t223: f64 = k[23] * (t208 - t202);
+        let t224: f64 = k[23] * (t209 - t203);
+        let t225: f64 = k[24] * (t213 - t207);
+        let t226: f64 = k[24] * (t214 - t208);
+        let t227: f64 = k[24] * (t215 - t209);
+        let t228: f64 = k[25] * (-(k[20] * t210) - t213);
+        let t229: f64 = k[25] * (-(k[20] * t211) - t214);
+        let t230: f64 = k[25] * (-(k[20] * t212) - t215);
+        let t231: f64 = t23 * t90 + s.q[0][0] * t217 - (t24 * t89 + s.q[0][1] * t216);
+        let t232: f64 = t28 * t93 + s.q[1][0] * t220 - (t29 * t92 + s.q[1][1] * t219);
+        let t233: f64 = t31 * t96 + s.q[2][0] * t223 - (t32 * t95 + s.q[2][1] * t222);
+        let t234: f64 = t36 * t99 + s.q[3][0] * t226 - (t37 * t98 + s.q[3][1] * t225);
+        let t235: f64 = t39 * t102 + s.q[4][0] * t229 - (t40 * t101 + s.q[4][1] * t228);
+        let t236: f64 = t24 * t106;
+        let t237: f64 = t29 * t109;
+        let t238: f64 = t32 * t112;
+        let t239: f64 = t37 * t115;
+        let t240: f64 = t40 * t118;
+        let t241: f64 = gains.k_x * t119 + gains.k_v * t191;
+        let t242: f64 = t25 * t105;
+        let t243: f64 = t242 + s.omega[0][1] * t171
+            + (t242
+                + s.q[0][2]
+                    * (t25 * t89 + s.q[0][2] * t216 - (t23 * t91 + s.q[0][0] * t218)));
+        let t244: f64 = t23 * t106;
+        let t245: f64 = t25 * t104;
+        let t246: f64 = t245 + s.omega[0][0] * t171
+            + (t245
+                + s.q[0][2]
+                    * (t24 * t91 + s.q[0][1] * t218 - (t25 * t90 + s.q[0][2] * t217)));
+        let t247: f64 = gains.k_q[0] * t124
+            + gains.k_omega[0]
+                * (t243 - (t236 + s.omega[0][2] * t125 + (t236 + s.q[0][1] * t231)));
+        let t248: f64 = gains.k_q[0] * t125
+            + gains.k_omega[0]
+                * (t244 + s.omega[0][2] * t124 + (t244 + s.q[0][0] * t231) - t246);
+        let t249: f64 = t30 * t108;
+        let t250: f64 = t249 + s.omega[1][1] * t172
+            + (t249
+                + s.q[1][2]
+                    * (t30 * t92 + s.q[1][2] * t219 - (t28 * t94 + s.q[1][0] * t221)));
+        let t251: f64 = t28 * t109;
+        let t252: f64 = t30 * t107;
+        let t253: f64 = t252 + s.omega[1][0] * t172
+            + (t252
+                + s.q[1][2]
+                    * (t29 * t94 + s.q[1][1] * t221 - (t30 * t93 + s.q[1][2] * t220)));
+        let t254: f64 = gains.k_q[1] * t126
+            + gains.k_omega[1]
+                * (t250 - (t237 + s.omega[1][2] * t127 + (t237 + s.q[1][1] * t232)));
+        let t255: f64 = gains.k_q[1] * t127
+            + gains.k_omega[1]
+                * (t251 + s.omega[1][2] * t126 + (t251 + s.q[1][0] * t232) - t253);
+        let t256: f64 = t33 * t111;
+        let t257: f64 = t256 + s.omega[2][1] * t173
+            + (t256
+                + s.q[2][2]
+                    * (t33 * t95 + s.q[2][2] * t222 - (t31 * t97 + s.q[2][0] * t224)));
+        let t258: f64 = t31 * t112;
+        let t259: f64 = t33 * t110;
+        let t260: f64 = t259 + s.omega[2][0] * t173
+            + (t259
+                + s.q[2][2]
+                    * (t32 * t97 + s.q[2][1] * t224 - (t33 * t96 + s.q[2][2] * t223)));
+        let t261: f64 = gains.k_q[2] * t130
+            + gains.k_omega[2]
+                * (t257 - (t238 + s.omega[2][2] * t131 + (t238 + s.q[2][1] * t233)));
+        let t262: f64 = gains.k_q[2] * t131
+            + gains.k_omega[2]
+                * (t258 + s.omega[2][2] * t130 + (t258 + s.q[2][0] * t233) - t260);
+        let t263: f64 = t38 * t114;
+        let t264: f64 = t263 + s.omega[3][1] * t174
+            + (t263
+                + s.q[3][2]
+                    * (t38 * t98 + s.q[3][2] * t225 - (t36 * t100 + s.q[3][0] * t227)));
+        let t265: f64 = t36 * t115;
+        let t266: f64 = t38 * t113;
+        let t267: f64 = t266 + s.omega[3][0] * t174
+            + (t266
+                + s.q[3][2]
+                    * (t37 * t100 + s.q[3][1] * t227 - (t38 * t99 + s.q[3][2] * t226)));
+        let t268: f64 = gains.k_q[3] * t132
+            + gains.k_omega[3]
+                * (t264 - (t239 + s.omega[3][2] * t133 + (t239 + s.q[3][1] * t234)));
+        let t269: f64 = gains.k_q[3] * t133
+            + gains.k_omega[3]
+                * (t265 + s.omega[3][2] * t132 + (t265 + s.q[3][0] * t234) - t267);
+        let t270: f64 = t41 * t117;
+        let t271: f64 = t270 + s.omega[4][1] * t175
+            + (t270
+                + s.q[4][2]
+                    * (t41 * t101 + s.q[4][2] * t228 - (t39 * t103 + s.q[4][0] * t230)));
+        let t272: f64 = t39 * t118;
+        let t273: f64 = t41 * t116;
+        let t274: f64 = t273 + s.omega[4][0] * t175
+            + (t273
+                + s.q[4][2]
+                    * (t40 * t103 + s.q[4][1] * t230 - (t41 * t102 + s.q[4][2] * t229)));
+        let t275: f64 = gains.k_q[4] * t136
+            + gains.k_omega[4]
+                * (t271 - (t240 + s.omega[4][2] * t137 + (t240 + s.q[4][1] * t235)));
+        let t276: f64 = gains.k_q[4] * t137
+            + gains.k_omega[4]
+                * (t272 + s.omega[4][2] * t136 + (t272 + s.q[4][0] * t235) - t274);
+        let t277: f64 = t247 - (gains.k_x * t62 + gains.k_v * t189) + t254 + t261 + t268
+            + t275;
+        let t278: f64 = t248 - (gains.k_x * t63 + gains.k_v * t190) + t255 + t262 + t269
+            + t276;
+        let t279: f64 = t42 * t42 + t43 * t43 + t22 * t22;
+        let t280: f64 = 1.0 / sqrt(t279);
+        let t281: f64 = t42 * t280;
+        let t282: f64 = t43 * t280;
+        let t283: f64 = t22 * t280;
+        let t284: f64 = target.b1d[1] * t283 - target.b1d[2] * t282;
+        let t285: f64 = target.b1d[2] * t281 - target.b1d[0] * t283;
+        let t286: f64 = target.b1d[0] * t282 - target.b1d[1] * t281;
+        let t287: f64 = t284 * t284 + t285 * t285 + t286 * t286;
+        let t288: f64 = 1.0 / sqrt(t287);
+        let t289: f64 = t284 * t288;
+        let t290: f64 = t285 * t288;
+        let t291: f64 = t286 * t288;
+        let t292: f64 = t282 * t291 - t283 * t290;
+        let t293: f64 = t283 * t289 - t281 * t291;
+        let t294: f64 = t281 * t290 - t282 * t289;
+        let t295: f64 = t42 * t138;
+        let t296: f64 = t43 * t139;
+        let t297: f64 = t22 * t123;
+        let t298: f64 = t295 + t295 + (t296 + t296) + (-t297 - t297);
+        let t299: f64 = 0.5 * t280;
+        let t300: f64 = t298 * t299;
+        let t301: f64 = t280 * t280;
+        let t302: f64 = t300 * t301;
+        let t303: f64 = t138 * t280;
+        let t304: f64 = t42 * t302;
+        let t305: f64 = t303 - t304;
+        let t306: f64 = t304 - t303;
+        let t307: f64 = t139 * t280;
+        let t308: f64 = t43 * t302;
+        let t309: f64 = t307 - t308;
+        let t310: f64 = t308 - t307;
+        let t311: f64 = t123 * t280;
+        let t312: f64 = t22 * t302;
+        let t313: f64 = -t311 - t312;
+        let t314: f64 = t311 + t312;
+        let t315: f64 = target.b1d[1] * t313 - target.b1d[2] * t309;
+        let t316: f64 = target.b1d[2] * t305 - target.b1d[0] * t313;
+        let t317: f64 = target.b1d[0] * t309 - target.b1d[1] * t305;
+        let t318: f64 = t284 * t315;
+        let t319: f64 = t285 * t316;
+        let t320: f64 = t286 * t317;
+        let t321: f64 = t318 + t318 + (t319 + t319) + (t320 + t320);
+        let t322: f64 = 0.5 * t288;
+        let t323: f64 = t321 * t322;
+        let t324: f64 = t288 * t288;
+        let t325: f64 = t323 * t324;
+        let t326: f64 = t288 * t315 - t284 * t325;
+        let t327: f64 = t288 * t316 - t285 * t325;
+        let t328: f64 = t288 * t317 - t286 * t325;
+        let t329: f64 = t291 * t309 + t282 * t328 - (t290 * t313 + t283 * t327);
+        let t330: f64 = t289 * t313 + t283 * t326 - (t291 * t305 + t281 * t328);
+        let t331: f64 = t290 * t305 + t281 * t327 - (t289 * t309 + t282 * t326);
+        let t332: f64 = 0.5
+            * (-(t281 * t326) - t282 * t327 - t283 * t328
+                - (t289 * t306 + t290 * t310 + t291 * t314));
+        let t333: f64 = 0.5
+            * (t292 * t306 + t293 * t310 + t294 * t314
+                - (-(t281 * t329) - t282 * t330 - t283 * t331));
+        let t334: f64 = 0.5
+            * (t289 * t329 + t290 * t330 + t291 * t331
+                - (t292 * t326 + t293 * t327 + t294 * t328));
+        let t335: f64 = t138 * t138 + t42 * t277;
+        let t336: f64 = t139 * t139 + t43 * t278;
+        let t337: f64 = t123 * t123;
+        let t338: f64 = t22 * t241;
+        let t339: f64 = t280 * t302;
+        let t340: f64 = t301
+            * (t299 * (t335 + t335 + (t336 + t336) + (t337 - t338 - (t338 - t337)))
+                - t298 * (0.5 * t302));
+        let t341: f64 = t340 + t300 * (-t339 - t339);
+        let t342: f64 = t138 * t302;
+        let t343: f64 = t277 * t280 - t342;
+        let t344: f64 = t342 + t42 * t341;
+        let t345: f64 = t343 - t344;
+        let t346: f64 = t344 - t343;
+        let t347: f64 = t139 * t302;
+        let t348: f64 = t278 * t280 - t347;
+        let t349: f64 = t347 + t43 * t341;
+        let t350: f64 = t348 - t349;
+        let t351: f64 = t349 - t348;
+        let t352: f64 = t241 * t280;
+        let t353: f64 = t123 * t302;
+        let t354: f64 = t22 * t341 - t353;
+        let t355: f64 = t353 - t352 - t354;
+        let t356: f64 = t352 - t353 + t354;
+        let t357: f64 = target.b1d[1] * t355 - target.b1d[2] * t350;
+        let t358: f64 = target.b1d[2] * t345 - target.b1d[0] * t355;
+        let t359: f64 = target.b1d[0] * t350 - target.b1d[1] * t345;
+        let t360: f64 = t315 * t315 + t284 * t357;
+        let t361: f64 = t316 * t316 + t285 * t358;
+        let t362: f64 = t317 * t317 + t286 * t359;
+        let t363: f64 = t288 * t325;
+        let t364: f64 = t324
+            * (t322 * (t360 + t360 + (t361 + t361) + (t362 + t362))
+                - t321 * (0.5 * t325)) + t323 * (-t363 - t363);
+        let t365: f64 = t315 * t325;
+        let t366: f64 = t288 * t357 - t365 - (t365 + t284 * t364);
+        let t367: f64 = t316 * t325;
+        let t368: f64 = t288 * t358 - t367 - (t367 + t285 * t364);
+        let t369: f64 = t317 * t325;
+        let t370: f64 = t288 * t359 - t369 - (t369 + t286 * t364);
+        let t371: f64 = t313 * t327;
+        let t372: f64 = t309 * t328;
+        let t373: f64 = t372 + t291 * t350 + (t372 + t282 * t370)
+            - (t371 + t290 * t355 + (t371 + t283 * t368));
+        let t374: f64 = t305 * t328;
+        let t375: f64 = t313 * t326;
+        let t376: f64 = t375 + t289 * t355 + (t375 + t283 * t366)
+            - (t374 + t291 * t345 + (t374 + t281 * t370));
+        let t377: f64 = t309 * t326;
+        let t378: f64 = t305 * t327;
+        let t379: f64 = t378 + t290 * t345 + (t378 + t281 * t368)
+            - (t377 + t289 * t350 + (t377 + t282 * t366));
+        let t380: f64 = t326 * t329;
+        let t381: f64 = t327 * t330;
+        let t382: f64 = t328 * t331;
+        let t383: f64 = -(t305 * t326 + t281 * t366) - (t309 * t327 + t282 * t368)
+            - (t313 * t328 + t283 * t370)
+            - (t306 * t326 + t289 * t346 + (t310 * t327 + t290 * t351)
+                + (t314 * t328 + t291 * t356));
+        let t384: f64 = t306 * t329 + t292 * t346 + (t310 * t330 + t293 * t351)
+            + (t314 * t331 + t294 * t356)
+            - (-(t305 * t329 + t281 * t373) - (t309 * t330 + t282 * t376)
+                - (t313 * t331 + t283 * t379));
+        let t385: f64 = t380 + t289 * t373 + (t381 + t290 * t376) + (t382 + t291 * t379)
+            - (t380 + t292 * t366 + (t381 + t293 * t368) + (t382 + t294 * t370));
+        let t386: f64 = t279 - k[41];
+        let t387: f64 = t287 - 1e-12;
+        let t388: f64 = if t387 >= 0.0 { t292 } else { s.r[0][0] };
+        let t389: f64 = if t386 >= 0.0 { t388 } else { s.r[0][0] };
+        let t390: f64 = if t387 >= 0.0 { t289 } else { s.r[0][1] };
+        let t391: f64 = if t386 >= 0.0 { t390 } else { s.r[0][1] };
+        let t392: f64 = if t387 >= 0.0 { -t281 } else { s.r[0][2] };
+        let t393: f64 = if t386 >= 0.0 { t392 } else { s.r[0][2] };
+        let t394: f64 = if t387 >= 0.0 { t293 } else { s.r[1][0] };
+        let t395: f64 = if t386 >= 0.0 { t394 } else { s.r[1][0] };
+        let t396: f64 = if t387 >= 0.0 { t290 } else { s.r[1][1] };
+        let t397: f64 = if t386 >= 0.0 { t396 } else { s.r[1][1] };
+        let t398: f64 = if t387 >= 0.0 { -t282 } else { s.r[1][2] };
+        let t399: f64 = if t386 >= 0.0 { t398 } else { s.r[1][2] };
+        let t400: f64 = if t387 >= 0.0 { t294 } else { s.r[2][0] };
+        let t401: f64 = if t386 >= 0.0 { t400 } else { s.r[2][0] };
+        let t402: f64 = if t387 >= 0.0 { t291 } else { s.r[2][1] };
+        let t403: f64 = if t386 >= 0.0 { t402 } else { s.r[2][1] };
+        let t404: f64 = if t387 >= 0.0 { -t283 } else { s.r[2][2] };
+        let t405: f64 = if t386 >= 0.0 { t404 } else { s.r[2][2] };
+        let t406: f64 = if t387 >= 0.0 { t332 } else { 0.0 };
+        let t407: f64 = if t386 >= 0.0 { t406 } else { 0.0 };
+        let t408: f64 = if t387 >= 0.0 { t333 } else { 0.0 };
+        let t409: f64 = if t386 >= 0.0 { t408 } else { 0.0 };
+        let t410: f64 = if t387 >= 0.0 { t334 } else { 0.0 };
+        let t411: f64 = if t386 >= 0.0 { t410 } else { 0.0 };
+        let t412: f64 = if t387 >= 0.0 { 0.5 * t383 } else { 0.0 };
+        let t413: f64 = if t386 >= 0.0 { t412 } else { 0.0 };
+        let t414: f64 = if t387 >= 0.0 { 0.5 * t384 } else { 0.0 };
+        let t415: f64 = if t386 >= 0.0 { t414 } else { 0.0 };
+        let t416: f64 = if t387 >= 0.0 { 0.5 * t385 } else { 0.0 };
+        let t417: f64 = if t386 >= 0.0 { t416 } else { 0.0 };
+        let t418: f64 = if t387 >= 0.0 { 0.0 } else { 2.0 };
+        let t419: f64 = if t386 >= 0.0 { t418 } else { 1.0 };
+        let t420: f64 = s.r[0][0] * t389 + s.r[1][0] * t395 + s.r[2][0] * t401;
+        let t421: f64 = s.r[0][1] * t389 + s.r[1][1] * t395 + s.r[2][1] * t401;
+        let t422: f64 = s.r[0][2] * t389 + s.r[1][2] * t395 + s.r[2][2] * t401;
+        let t423: f64 = s.r[0][0] * t391 + s.r[1][0] * t397 + s.r[2][0] * t403;
+        let t424: f64 = s.r[0][1] * t391 + s.r[1][1] * t397 + s.r[2][1] * t403;
+        let t425: f64 = s.r[0][2] * t391 + s.r[1][2] * t397 + s.r[2][2] * t403;
+        let t426: f64 = s.r[0][0] * t393 + s.r[1][0] * t399 + s.r[2][0] * t405;
+        let t427: f64 = s.r[0][1] * t393 + s.r[1][1] * t399 + s.r[2][1] * t405;
+        let t428: f64 = s.r[0][2] * t393 + s.r[1][2] * t399 + s.r[2][2] * t405;
+        let t429: f64 = 0.5 * (t427 - t425 - (t425 - t427));
+        let t430: f64 = 0.5 * (t422 - t426 - (t426 - t422));
+        let t431: f64 = 0.5 * (t423 - t421 - (t421 - t423));
+        let t432: f64 = t407 * t420 + t409 * t423 + t411 * t426;
+        let t433: f64 = t407 * t421 + t409 * t424 + t411 * t427;
+        let t434: f64 = t407 * t422 + t409 * t425 + t411 * t428;
+        let t435: f64 = s.big_omega[0] - t432;
+        let t436: f64 = s.big_omega[1] - t433;
+        let t437: f64 = s.big_omega[2] - t434;
+        let t438: f64 = s.big_omega[1] * t434 - s.big_omega[2] * t433
+            - (t413 * t420 + t415 * t423 + t417 * t426);
+        let t439: f64 = s.big_omega[2] * t432 - s.big_omega[0] * t434
+            - (t413 * t421 + t415 * t424 + t417 * t427);
+        let t440: f64 = s.big_omega[0] * t433 - s.big_omega[1] * t432
+            - (t413 * t422 + t415 * t425 + t417 * t428);
+        let t441: f64 = s.big_omega[1] * t21 - s.big_omega[2] * t20
+            - (gains.k_r * t429 + gains.k_big_omega * t435);
+        let t442: f64 = s.big_omega[2] * t19 - s.big_omega[0] * t21
+            - (gains.k_r * t430 + gains.k_big_omega * t436);
+        let t443: f64 = s.big_omega[0] * t20 - s.big_omega[1] * t19
+            - (gains.k_r * t431 + gains.k_big_omega * t437);
+        let code: Real = t419;
+        Control {
+            f: -t44,
+            moment: [
+                t441 - (k[0] * t438 + k[1] * t439 + k[2] * t440),
+                t442 - (k[3] * t438 + k[4] * t439 + k[5] * t440),
+                t443 - (k[6] * t438 + k[7] * t439 + k[8] * t440),
+            ],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t42, t43, t22],
+            a_dot: [t138, t139, -t123],
+            a_ddot: [t277, t278, -t241],
+            r_c: [[t389, t391, t393], [t395, t397, t399], [t401, t403, t405]],
+            big_omega_c: [t407, t409, t411],
+            big_omega_c_dot: [t413, t415, t417],
+            e_r: [t429, t430, t431],
+            e_big_omega: [t435, t436, t437],
+        }
     }
 }

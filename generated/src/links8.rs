@@ -18,11 +18,12 @@
 //   Input coordinates: [df, dM(3)].
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
-// Parameters at run time: `Model::new(&Params)` validates them and precomputes 52 constants.
+// Parameters at run time: `Model::new(&Params)` validates them and precomputes 54 constants.
 // Operation counts per call:
 //   forward_dynamics: add 60, div 7, mul 251, neg 3, sub 85 (406 ops)
 //   jacobians: add 805, div 23, mul 6270, neg 157, select 40, sub 2615 (9910 ops)
 //   linearize: add 1749, div 23, mul 8337, neg 168, select 40, sub 3055 (13372 ops)
+//   control: add 645, div 9, mul 1246, neg 20, select 32, sqrt 2, sub 318 (2272 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 8;
@@ -34,6 +35,10 @@ pub const INPUT_DIM: usize = 4;
 pub const ACCEL_DIM: usize = 62;
 /// The scalar type of this module.
 pub type Real = f64;
+#[inline(always)]
+fn sqrt(x: Real) -> Real {
+    libm::sqrt(x)
+}
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
@@ -65,7 +70,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 52],
+    k: [Real; 54],
 }
 impl Model {
     /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
@@ -115,6 +120,11 @@ impl Model {
         let c11: f64 = p.j[1][2] * p.j[2][0] - p.j[1][0] * p.j[2][2];
         let c12: f64 = p.j[1][0] * p.j[2][1] - p.j[1][1] * p.j[2][0];
         let c13: f64 = 1.0 / (p.j[0][0] * c10 + p.j[0][1] * c11 + p.j[0][2] * c12);
+        let c14: f64 = p.mi[7]
+            + (p.mi[6]
+                + (p.mi[5]
+                    + (p.mi[4] + (p.mi[3] + (p.mi[2] + (p.mi[1] + (p.m + p.mi[0])))))));
+        let c15: f64 = p.g * (c14 * 1e-6);
         Model {
             k: [
                 p.j[0][0],
@@ -169,6 +179,8 @@ impl Model {
                 c12 * c13,
                 (p.j[0][1] * p.j[2][0] - p.j[0][0] * p.j[2][1]) * c13,
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c13,
+                -(p.g * c14),
+                c15 * c15,
             ],
         }
     }
@@ -262,6 +274,66 @@ impl Linearization {
         a: [[0.0; STATE_DIM]; STATE_DIM],
         b: [[0.0; INPUT_DIM]; STATE_DIM],
     };
+}
+/// Controller gains, as in the paper's numerical example.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Position gain `k_x`.
+    pub k_x: Real,
+    /// Velocity gain `k_v`.
+    pub k_v: Real,
+    /// Link direction gains `k_q_i`.
+    pub k_q: [Real; LINKS],
+    /// Link rate gains `k_omega_i`.
+    pub k_omega: [Real; LINKS],
+    /// Attitude gain `k_R / eps^2`.
+    pub k_r: Real,
+    /// Body-rate gain `k_Omega / eps`.
+    pub k_big_omega: Real,
+}
+/// The set point of the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    /// Desired quadrotor position `x_d`.
+    pub x_d: [Real; 3],
+    /// Desired heading `b1d` (unit; projected onto the plane normal to `b3c`).
+    pub b1d: [Real; 3],
+}
+/// Whether the commanded attitude was defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlStatus {
+    /// Normal operation.
+    Ok,
+    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    ThrustDegenerate,
+    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    HeadingDegenerate,
+}
+/// Controller outputs and the intermediate values of Section IV.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Control {
+    /// Thrust magnitude `f = -A . R e3`, eq. (fi).
+    pub f: Real,
+    /// Moment `M`, eq. (Mi).
+    pub moment: [Real; 3],
+    /// Whether the commanded attitude was defined (else a safe fallback is returned).
+    pub status: ControlStatus,
+    /// Ideal force `A`, eq. (A) with corrected signs.
+    pub a: [Real; 3],
+    /// `A_dot` along the closed-loop flow.
+    pub a_dot: [Real; 3],
+    /// `A_ddot` along the closed-loop flow.
+    pub a_ddot: [Real; 3],
+    /// Commanded attitude `R_c`, rows.
+    pub r_c: [[Real; 3]; 3],
+    /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
+    pub big_omega_c: [Real; 3],
+    /// Its time derivative.
+    pub big_omega_c_dot: [Real; 3],
+    /// Attitude error `e_R`.
+    pub e_r: [Real; 3],
+    /// Angular velocity error `e_Omega`.
+    pub e_big_omega: [Real; 3],
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -11650,5 +11722,831 @@ impl Model {
         out.b[41][0] = t230 * t4371 + t231 * t4372 - s.q[6][1] * t4373;
         out.b[42][0] = t239 * t4374 + t240 * t4375 + t241 * t4376;
         out.b[43][0] = t242 * t4374 + t243 * t4375 - s.q[7][1] * t4376;
+    }
+    /// The geometric controller of Section IV (signs corrected, link feedback along
+    /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
+    /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = k[19]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[20]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = k[21]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f64 = k[22]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f64 = k[23]
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t6: f64 = k[24]
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t7: f64 = k[25]
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t8: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t9: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t10: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t11: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t12: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t13: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t14: f64 = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+            + s.omega[6][2] * s.omega[6][2];
+        let t15: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t16: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
+            + s.r[2][2] * s.q[0][2];
+        let t17: f64 = t1 * k[42];
+        let t18: f64 = 1.0 / (k[35] - t1 * t17);
+        let t19: f64 = t2 * t18;
+        let t20: f64 = 1.0 / (k[36] - t2 * t19);
+        let t21: f64 = t3 * t20;
+        let t22: f64 = 1.0 / (k[37] - t3 * t21);
+        let t23: f64 = t4 * t22;
+        let t24: f64 = 1.0 / (k[38] - t4 * t23);
+        let t25: f64 = t5 * t24;
+        let t26: f64 = 1.0 / (k[39] - t5 * t25);
+        let t27: f64 = t6 * t26;
+        let t28: f64 = 1.0 / (k[40] - t6 * t27);
+        let t29: f64 = t7 * t28;
+        let t30: f64 = 1.0 / (k[41] - t7 * t29);
+        let t31: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
+            + k[2] * s.big_omega[2];
+        let t32: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
+            + k[5] * s.big_omega[2];
+        let t33: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
+            + k[8] * s.big_omega[2];
+        let t34: f64 = k[52]
+            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t35: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t36: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t37: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t38: f64 = s.q[0][0] * gains.k_q[0] + gains.k_omega[0] * t35
+            - (gains.k_x * (s.x[0] - target.x_d[0]) + s.v[0] * gains.k_v);
+        let t39: f64 = s.q[0][1] * gains.k_q[0] + gains.k_omega[0] * t36
+            - (gains.k_x * (s.x[1] - target.x_d[1]) + s.v[1] * gains.k_v);
+        let t40: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t41: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t42: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t43: f64 = s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2];
+        let t44: f64 = s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0];
+        let t45: f64 = s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1];
+        let t46: f64 = t38 + (s.q[1][0] * gains.k_q[1] + gains.k_omega[1] * t40)
+            + (s.q[2][0] * gains.k_q[2] + gains.k_omega[2] * t43);
+        let t47: f64 = t39 + (s.q[1][1] * gains.k_q[1] + gains.k_omega[1] * t41)
+            + (s.q[2][1] * gains.k_q[2] + gains.k_omega[2] * t44);
+        let t48: f64 = s.q[3][2] * s.omega[3][1] - s.q[3][1] * s.omega[3][2];
+        let t49: f64 = s.q[3][0] * s.omega[3][2] - s.q[3][2] * s.omega[3][0];
+        let t50: f64 = s.q[3][1] * s.omega[3][0] - s.q[3][0] * s.omega[3][1];
+        let t51: f64 = s.q[4][2] * s.omega[4][1] - s.q[4][1] * s.omega[4][2];
+        let t52: f64 = s.q[4][0] * s.omega[4][2] - s.q[4][2] * s.omega[4][0];
+        let t53: f64 = s.q[4][1] * s.omega[4][0] - s.q[4][0] * s.omega[4][1];
+        let t54: f64 = t46 + (s.q[3][0] * gains.k_q[3] + gains.k_omega[3] * t48)
+            + (s.q[4][0] * gains.k_q[4] + gains.k_omega[4] * t51);
+        let t55: f64 = t47 + (s.q[3][1] * gains.k_q[3] + gains.k_omega[3] * t49)
+            + (s.q[4][1] * gains.k_q[4] + gains.k_omega[4] * t52);
+        let t56: f64 = s.q[5][2] * s.omega[5][1] - s.q[5][1] * s.omega[5][2];
+        let t57: f64 = s.q[5][0] * s.omega[5][2] - s.q[5][2] * s.omega[5][0];
+        let t58: f64 = s.q[5][1] * s.omega[5][0] - s.q[5][0] * s.omega[5][1];
+        let t59: f64 = s.q[6][2] * s.omega[6][1] - s.q[6][1] * s.omega[6][2];
+        let t60: f64 = s.q[6][0] * s.omega[6][2] - s.q[6][2] * s.omega[6][0];
+        let t61: f64 = s.q[6][1] * s.omega[6][0] - s.q[6][0] * s.omega[6][1];
+        let t62: f64 = t54 + (s.q[5][0] * gains.k_q[5] + gains.k_omega[5] * t56)
+            + (s.q[6][0] * gains.k_q[6] + gains.k_omega[6] * t59);
+        let t63: f64 = t55 + (s.q[5][1] * gains.k_q[5] + gains.k_omega[5] * t57)
+            + (s.q[6][1] * gains.k_q[6] + gains.k_omega[6] * t60);
+        let t64: f64 = s.q[7][2] * s.omega[7][1] - s.q[7][1] * s.omega[7][2];
+        let t65: f64 = s.q[7][0] * s.omega[7][2] - s.q[7][2] * s.omega[7][0];
+        let t66: f64 = s.q[7][1] * s.omega[7][0] - s.q[7][0] * s.omega[7][1];
+        let t67: f64 = t62 + (s.q[7][0] * gains.k_q[7] + gains.k_omega[7] * t64);
+        let t68: f64 = t63 + (s.q[7][1] * gains.k_q[7] + gains.k_omega[7] * t65);
+        let t69: f64 = s.r[0][2] * t67 + s.r[1][2] * t68 + s.r[2][2] * t34;
+        let t70: f64 = k[18] * t69;
+        let t71: f64 = k[10] * t8 - t16 * t70;
+        let t72: f64 = k[11] * t9 + t17 * t71;
+        let t73: f64 = k[12] * t10 + t19 * t72;
+        let t74: f64 = k[13] * t11 + t21 * t73;
+        let t75: f64 = k[14] * t12 + t23 * t74;
+        let t76: f64 = k[15] * t13 + t25 * t75;
+        let t77: f64 = k[16] * t14 + t27 * t76;
+        let t78: f64 = k[17] * t15 + t29 * t77;
+        let t79: f64 = t30 * t78;
+        let t80: f64 = t77 + t7 * t79;
+        let t81: f64 = t28 * t80;
+        let t82: f64 = t76 + t6 * t81;
+        let t83: f64 = t26 * t82;
+        let t84: f64 = t75 + t5 * t83;
+        let t85: f64 = t24 * t84;
+        let t86: f64 = t74 + t4 * t85;
+        let t87: f64 = t22 * t86;
+        let t88: f64 = t73 + t3 * t87;
+        let t89: f64 = t20 * t88;
+        let t90: f64 = t72 + t2 * t89;
+        let t91: f64 = t18 * t90;
+        let t92: f64 = k[42] * (t71 + t1 * t91);
+        let t93: f64 = s.q[0][0] * t92;
+        let t94: f64 = s.q[0][1] * t92;
+        let t95: f64 = s.q[0][2] * t92;
+        let t96: f64 = k[18] * (s.r[0][2] * t69 + t93);
+        let t97: f64 = k[18] * (s.r[1][2] * t69 + t94);
+        let t98: f64 = k[18] * (s.r[2][2] * t69 + t95);
+        let t99: f64 = s.q[1][0] * t91;
+        let t100: f64 = s.q[1][1] * t91;
+        let t101: f64 = s.q[1][2] * t91;
+        let t102: f64 = k[19] * (t99 - t93);
+        let t103: f64 = k[19] * (t100 - t94);
+        let t104: f64 = k[19] * (t101 - t95);
+        let t105: f64 = s.q[2][0] * t89;
+        let t106: f64 = s.q[2][1] * t89;
+        let t107: f64 = s.q[2][2] * t89;
+        let t108: f64 = k[20] * (t105 - t99);
+        let t109: f64 = k[20] * (t106 - t100);
+        let t110: f64 = k[20] * (t107 - t101);
+        let t111: f64 = s.q[3][0] * t87;
+        let t112: f64 = s.q[3][1] * t87;
+        let t113: f64 = s.q[3][2] * t87;
+        let t114: f64 = k[21] * (t111 - t105);
+        let t115: f64 = k[21] * (t112 - t106);
+        let t116: f64 = k[21] * (t113 - t107);
+        let t117: f64 = s.q[4][0] * t85;
+        let t118: f64 = s.q[4][1] * t85;
+        let t119: f64 = s.q[4][2] * t85;
+        let t120: f64 = k[22] * (t117 - t111);
+        let t121: f64 = k[22] * (t118 - t112);
+        let t122: f64 = k[22] * (t119 - t113);
+        let t123: f64 = s.q[5][0] * t83;
+        let t124: f64 = s.q[5][1] * t83;
+        let t125: f64 = s.q[5][2] * t83;
+        let t126: f64 = k[23] * (t123 - t117);
+        let t127: f64 = k[23] * (t124 - t118);
+        let t128: f64 = k[23] * (t125 - t119);
+        let t129: f64 = s.q[6][0] * t81;
+        let t130: f64 = s.q[6][1] * t81;
+        let t131: f64 = s.q[6][2] * t81;
+        let t132: f64 = k[24] * (t129 - t123);
+        let t133: f64 = k[24] * (t130 - t124);
+        let t134: f64 = k[24] * (t131 - t125);
+        let t135: f64 = s.q[7][0] * t79;
+        let t136: f64 = s.q[7][1] * t79;
+        let t137: f64 = s.q[7][2] * t79;
+        let t138: f64 = k[25] * (t135 - t129);
+        let t139: f64 = k[25] * (t136 - t130);
+        let t140: f64 = k[25] * (t137 - t131);
+        let t141: f64 = k[27] * (t102 - t96);
+        let t142: f64 = k[27] * (t103 - t97);
+        let t143: f64 = k[27] * (t104 - t98);
+        let t144: f64 = k[28] * (t108 - t102);
+        let t145: f64 = k[28] * (t109 - t103);
+        let t146: f64 = k[28] * (t110 - t104);
+        let t147: f64 = k[29] * (t114 - t108);
+        let t148: f64 = k[29] * (t115 - t109);
+        let t149: f64 = k[29] * (t116 - t110);
+        let t150: f64 = k[30] * (t120 - t114);
+        let t151: f64 = k[30] * (t121 - t115);
+        let t152: f64 = k[30] * (t122 - t116);
+        let t153: f64 = k[31] * (t126 - t120);
+        let t154: f64 = k[31] * (t127 - t121);
+        let t155: f64 = k[31] * (t128 - t122);
+        let t156: f64 = k[32] * (t132 - t126);
+        let t157: f64 = k[32] * (t133 - t127);
+        let t158: f64 = k[32] * (t134 - t128);
+        let t159: f64 = k[33] * (t138 - t132);
+        let t160: f64 = k[33] * (t139 - t133);
+        let t161: f64 = k[33] * (t140 - t134);
+        let t162: f64 = k[34] * (-(k[26] * t135) - t138);
+        let t163: f64 = k[34] * (-(k[26] * t136) - t139);
+        let t164: f64 = k[34] * (-(k[26] * t137) - t140);
+        let t165: f64 = s.q[0][1] * t143 - s.q[0][2] * t142;
+        let t166: f64 = s.q[0][2] * t141 - s.q[0][0] * t143;
+        let t167: f64 = s.q[0][0] * t142 - s.q[0][1] * t141;
+        let t168: f64 = s.q[1][1] * t146 - s.q[1][2] * t145;
+        let t169: f64 = s.q[1][2] * t144 - s.q[1][0] * t146;
+        let t170: f64 = s.q[1][0] * t145 - s.q[1][1] * t144;
+        let t171: f64 = s.q[2][1] * t149 - s.q[2][2] * t148;
+        let t172: f64 = s.q[2][2] * t147 - s.q[2][0] * t149;
+        let t173: f64 = s.q[2][0] * t148 - s.q[2][1] * t147;
+        let t174: f64 = s.q[3][1] * t152 - s.q[3][2] * t151;
+        let t175: f64 = s.q[3][2] * t150 - s.q[3][0] * t152;
+        let t176: f64 = s.q[3][0] * t151 - s.q[3][1] * t150;
+        let t177: f64 = s.q[4][1] * t155 - s.q[4][2] * t154;
+        let t178: f64 = s.q[4][2] * t153 - s.q[4][0] * t155;
+        let t179: f64 = s.q[4][0] * t154 - s.q[4][1] * t153;
+        let t180: f64 = s.q[5][1] * t158 - s.q[5][2] * t157;
+        let t181: f64 = s.q[5][2] * t156 - s.q[5][0] * t158;
+        let t182: f64 = s.q[5][0] * t157 - s.q[5][1] * t156;
+        let t183: f64 = s.q[6][1] * t161 - s.q[6][2] * t160;
+        let t184: f64 = s.q[6][2] * t159 - s.q[6][0] * t161;
+        let t185: f64 = s.q[6][0] * t160 - s.q[6][1] * t159;
+        let t186: f64 = s.q[7][1] * t164 - s.q[7][2] * t163;
+        let t187: f64 = s.q[7][2] * t162 - s.q[7][0] * t164;
+        let t188: f64 = s.q[7][0] * t163 - s.q[7][1] * t162;
+        let t189: f64 = k[9] + t98;
+        let t190: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t191: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t192: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t193: f64 = s.v[2] * gains.k_x + gains.k_v * t189;
+        let t194: f64 = s.omega[0][1] * t37 + s.q[0][2] * t166
+            - (s.omega[0][2] * t36 + s.q[0][1] * t167);
+        let t195: f64 = s.omega[0][2] * t35 + s.q[0][0] * t167
+            - (s.omega[0][0] * t37 + s.q[0][2] * t165);
+        let t196: f64 = s.omega[1][1] * t42 + s.q[1][2] * t169
+            - (s.omega[1][2] * t41 + s.q[1][1] * t170);
+        let t197: f64 = s.omega[1][2] * t40 + s.q[1][0] * t170
+            - (s.omega[1][0] * t42 + s.q[1][2] * t168);
+        let t198: f64 = gains.k_q[0] * t35 + gains.k_omega[0] * t194
+            - (s.v[0] * gains.k_x + gains.k_v * t96)
+            + (gains.k_q[1] * t40 + gains.k_omega[1] * t196);
+        let t199: f64 = gains.k_q[0] * t36 + gains.k_omega[0] * t195
+            - (s.v[1] * gains.k_x + gains.k_v * t97)
+            + (gains.k_q[1] * t41 + gains.k_omega[1] * t197);
+        let t200: f64 = s.omega[2][1] * t45 + s.q[2][2] * t172
+            - (s.omega[2][2] * t44 + s.q[2][1] * t173);
+        let t201: f64 = s.omega[2][2] * t43 + s.q[2][0] * t173
+            - (s.omega[2][0] * t45 + s.q[2][2] * t171);
+        let t202: f64 = s.omega[3][1] * t50 + s.q[3][2] * t175
+            - (s.omega[3][2] * t49 + s.q[3][1] * t176);
+        let t203: f64 = s.omega[3][2] * t48 + s.q[3][0] * t176
+            - (s.omega[3][0] * t50 + s.q[3][2] * t174);
+        let t204: f64 = t198 + (gains.k_q[2] * t43 + gains.k_omega[2] * t200)
+            + (gains.k_q[3] * t48 + gains.k_omega[3] * t202);
+        let t205: f64 = t199 + (gains.k_q[2] * t44 + gains.k_omega[2] * t201)
+            + (gains.k_q[3] * t49 + gains.k_omega[3] * t203);
+        let t206: f64 = s.omega[4][1] * t53 + s.q[4][2] * t178
+            - (s.omega[4][2] * t52 + s.q[4][1] * t179);
+        let t207: f64 = s.omega[4][2] * t51 + s.q[4][0] * t179
+            - (s.omega[4][0] * t53 + s.q[4][2] * t177);
+        let t208: f64 = s.omega[5][1] * t58 + s.q[5][2] * t181
+            - (s.omega[5][2] * t57 + s.q[5][1] * t182);
+        let t209: f64 = s.omega[5][2] * t56 + s.q[5][0] * t182
+            - (s.omega[5][0] * t58 + s.q[5][2] * t180);
+        let t210: f64 = t204 + (gains.k_q[4] * t51 + gains.k_omega[4] * t206)
+            + (gains.k_q[5] * t56 + gains.k_omega[5] * t208);
+        let t211: f64 = t205 + (gains.k_q[4] * t52 + gains.k_omega[4] * t207)
+            + (gains.k_q[5] * t57 + gains.k_omega[5] * t209);
+        let t212: f64 = s.omega[6][1] * t61 + s.q[6][2] * t184
+            - (s.omega[6][2] * t60 + s.q[6][1] * t185);
+        let t213: f64 = s.omega[6][2] * t59 + s.q[6][0] * t185
+            - (s.omega[6][0] * t61 + s.q[6][2] * t183);
+        let t214: f64 = s.omega[7][1] * t66 + s.q[7][2] * t187
+            - (s.omega[7][2] * t65 + s.q[7][1] * t188);
+        let t215: f64 = s.omega[7][2] * t64 + s.q[7][0] * t188
+            - (s.omega[7][0] * t66 + s.q[7][2] * t186);
+        let t216: f64 = t210 + (gains.k_q[6] * t59 + gains.k_omega[6] * t212)
+            + (gains.k_q[7] * t64 + gains.k_omega[7] * t214);
+        let t217: f64 = t211 + (gains.k_q[6] * t60 + gains.k_omega[6] * t213)
+            + (gains.k_q[7] * t65 + gains.k_omega[7] * t215);
+        let t218: f64 = s.q[1][0] * t35 + s.q[0][0] * t40
+            + (s.q[1][1] * t36 + s.q[0][1] * t41) + (s.q[1][2] * t37 + s.q[0][2] * t42);
+        let t219: f64 = k[19] * t218;
+        let t220: f64 = s.q[2][0] * t40 + s.q[1][0] * t43
+            + (s.q[2][1] * t41 + s.q[1][1] * t44) + (s.q[2][2] * t42 + s.q[1][2] * t45);
+        let t221: f64 = k[20] * t220;
+        let t222: f64 = s.q[3][0] * t43 + s.q[2][0] * t48
+            + (s.q[3][1] * t44 + s.q[2][1] * t49) + (s.q[3][2] * t45 + s.q[2][2] * t50);
+        let t223: f64 = k[21] * t222;
+        let t224: f64 = s.q[4][0] * t48 + s.q[3][0] * t51
+            + (s.q[4][1] * t49 + s.q[3][1] * t52) + (s.q[4][2] * t50 + s.q[3][2] * t53);
+        let t225: f64 = k[22] * t224;
+        let t226: f64 = s.q[5][0] * t51 + s.q[4][0] * t56
+            + (s.q[5][1] * t52 + s.q[4][1] * t57) + (s.q[5][2] * t53 + s.q[4][2] * t58);
+        let t227: f64 = k[23] * t226;
+        let t228: f64 = s.q[6][0] * t56 + s.q[5][0] * t59
+            + (s.q[6][1] * t57 + s.q[5][1] * t60) + (s.q[6][2] * t58 + s.q[5][2] * t61);
+        let t229: f64 = k[24] * t228;
+        let t230: f64 = s.q[7][0] * t59 + s.q[6][0] * t64
+            + (s.q[7][1] * t60 + s.q[6][1] * t65) + (s.q[7][2] * t61 + s.q[6][2] * t66);
+        let t231: f64 = k[25] * t230;
+        let t232: f64 = s.omega[0][0] * t165;
+        let t233: f64 = s.omega[0][1] * t166;
+        let t234: f64 = s.omega[0][2] * t167;
+        let t235: f64 = s.omega[1][0] * t168;
+        let t236: f64 = s.omega[1][1] * t169;
+        let t237: f64 = s.omega[1][2] * t170;
+        let t238: f64 = s.omega[2][0] * t171;
+        let t239: f64 = s.omega[2][1] * t172;
+        let t240: f64 = s.omega[2][2] * t173;
+        let t241: f64 = s.omega[3][0] * t174;
+        let t242: f64 = s.omega[3][1] * t175;
+        let t243: f64 = s.omega[3][2] * t176;
+        let t244: f64 = s.omega[4][0] * t177;
+        let t245: f64 = s.omega[4][1] * t178;
+        let t246: f64 = s.omega[4][2] * t179;
+        let t247: f64 = s.omega[5][0] * t180;
+        let t248: f64 = s.omega[5][1] * t181;
+        let t249: f64 = s.omega[5][2] * t182;
+        let t250: f64 = s.omega[6][0] * t183;
+        let t251: f64 = s.omega[6][1] * t184;
+        let t252: f64 = s.omega[6][2] * t185;
+        let t253: f64 = s.omega[7][0] * t186;
+        let t254: f64 = s.omega[7][1] * t187;
+        let t255: f64 = s.omega[7][2] * t188;
+        let t256: f64 = s.q[0][0] * t190 + s.r[0][2] * t35
+            + (s.q[0][1] * t191 + s.r[1][2] * t36)
+            + (s.q[0][2] * t192 + s.r[2][2] * t37);
+        let t257: f64 = k[42] * t219;
+        let t258: f64 = t18 * t18 * (t17 * t219 + t1 * t257);
+        let t259: f64 = t18 * t221 + t2 * t258;
+        let t260: f64 = t20 * t20 * (t19 * t221 + t2 * t259);
+        let t261: f64 = t20 * t223 + t3 * t260;
+        let t262: f64 = t22 * t22 * (t21 * t223 + t3 * t261);
+        let t263: f64 = t22 * t225 + t4 * t262;
+        let t264: f64 = t24 * t24 * (t23 * t225 + t4 * t263);
+        let t265: f64 = t24 * t227 + t5 * t264;
+        let t266: f64 = t26 * t26 * (t25 * t227 + t5 * t265);
+        let t267: f64 = t26 * t229 + t6 * t266;
+        let t268: f64 = t28 * t28 * (t27 * t229 + t6 * t267);
+        let t269: f64 = t28 * t231 + t7 * t268;
+        let t270: f64 = s.omega[0][0] * t36 + s.q[0][1] * t165
+            - (s.omega[0][1] * t35 + s.q[0][0] * t166);
+        let t271: f64 = s.omega[1][0] * t41 + s.q[1][1] * t168
+            - (s.omega[1][1] * t40 + s.q[1][0] * t169);
+        let t272: f64 = s.omega[2][0] * t44 + s.q[2][1] * t171
+            - (s.omega[2][1] * t43 + s.q[2][0] * t172);
+        let t273: f64 = s.omega[3][0] * t49 + s.q[3][1] * t174
+            - (s.omega[3][1] * t48 + s.q[3][0] * t175);
+        let t274: f64 = s.omega[4][0] * t52 + s.q[4][1] * t177
+            - (s.omega[4][1] * t51 + s.q[4][0] * t178);
+        let t275: f64 = s.omega[5][0] * t57 + s.q[5][1] * t180
+            - (s.omega[5][1] * t56 + s.q[5][0] * t181);
+        let t276: f64 = s.omega[6][0] * t60 + s.q[6][1] * t183
+            - (s.omega[6][1] * t59 + s.q[6][0] * t184);
+        let t277: f64 = s.omega[7][0] * t65 + s.q[7][1] * t186
+            - (s.omega[7][1] * t64 + s.q[7][0] * t187);
+        let t278: f64 = t67 * t190 + s.r[0][2] * t216 + (t68 * t191 + s.r[1][2] * t217)
+            + (t34 * t192 - s.r[2][2] * t193);
+        let t279: f64 = k[10] * (t232 + t232 + (t233 + t233) + (t234 + t234))
+            - (t70 * t256 + t16 * (k[18] * t278));
+        let t280: f64 = k[11] * (t235 + t235 + (t236 + t236) + (t237 + t237))
+            + (t71 * t257 + t17 * t279);
+        let t281: f64 = k[12] * (t238 + t238 + (t239 + t239) + (t240 + t240))
+            + (t72 * t259 + t19 * t280);
+        let t282: f64 = k[13] * (t241 + t241 + (t242 + t242) + (t243 + t243))
+            + (t73 * t261 + t21 * t281);
+        let t283: f64 = k[14] * (t244 + t244 + (t245 + t245) + (t246 + t246))
+            + (t74 * t263 + t23 * t282);
+        let t284: f64 = k[15] * (t247 + t247 + (t248 + t248) + (t249 + t249))
+            + (t75 * t265 + t25 * t283);
+        let t285: f64 = k[16] * (t250 + t250 + (t251 + t251) + (t252 + t252))
+            + (t76 * t267 + t27 * t284);
+        let t286: f64 = t78 * (t30 * t30 * (t29 * t231 + t7 * t269))
+            + t30
+                * (k[17] * (t253 + t253 + (t254 + t254) + (t255 + t255))
+                    + (t77 * t269 + t29 * t285));
+        let t287: f64 = t80 * t268 + t28 * (t285 + (t79 * t231 + t7 * t286));
+        let t288: f64 = t82 * t266 + t26 * (t284 + (t81 * t229 + t6 * t287));
+        let t289: f64 = t84 * t264 + t24 * (t283 + (t83 * t227 + t5 * t288));
+        let t290: f64 = t86 * t262 + t22 * (t282 + (t85 * t225 + t4 * t289));
+        let t291: f64 = t88 * t260 + t20 * (t281 + (t87 * t223 + t3 * t290));
+        let t292: f64 = t90 * t258 + t18 * (t280 + (t89 * t221 + t2 * t291));
+        let t293: f64 = k[42] * (t279 + (t91 * t219 + t1 * t292));
+        let t294: f64 = t35 * t92 + s.q[0][0] * t293;
+        let t295: f64 = t36 * t92 + s.q[0][1] * t293;
+        let t296: f64 = t37 * t92 + s.q[0][2] * t293;
+        let t297: f64 = k[18] * (t69 * t190 + s.r[0][2] * t278 + t294);
+        let t298: f64 = k[18] * (t69 * t191 + s.r[1][2] * t278 + t295);
+        let t299: f64 = k[18] * (t69 * t192 + s.r[2][2] * t278 + t296);
+        let t300: f64 = t40 * t91 + s.q[1][0] * t292;
+        let t301: f64 = t41 * t91 + s.q[1][1] * t292;
+        let t302: f64 = t42 * t91 + s.q[1][2] * t292;
+        let t303: f64 = k[19] * (t300 - t294);
+        let t304: f64 = k[19] * (t301 - t295);
+        let t305: f64 = k[19] * (t302 - t296);
+        let t306: f64 = t43 * t89 + s.q[2][0] * t291;
+        let t307: f64 = t44 * t89 + s.q[2][1] * t291;
+        let t308: f64 = t45 * t89 + s.q[2][2] * t291;
+        let t309: f64 = k[20] * (t306 - t300);
+        let t310: f64 = k[20] * (t307 - t301);
+        let t311: f64 = k[20] * (t308 - t302);
+        let t312: f64 = t48 * t87 + s.q[3][0] * t290;
+        let t313: f64 = t49 * t87 + s.q[3][1] * t290;
+        let t314: f64 = t50 * t87 + s.q[3][2] * t290;
+        let t315: f64 = k[21] * (t312 - t306);
+        let t316: f64 = k[21] * (t313 - t307);
+        let t317: f64 = k[21] * (t314 - t308);
+        let t318: f64 = t51 * t85 + s.q[4][0] * t289;
+        let t319: f64 = t52 * t85 + s.q[4][1] * t289;
+        let t320: f64 = t53 * t85 + s.q[4][2] * t289;
+        let t321: f64 = k[22] * (t318 - t312);
+        let t322: f64 = k[22] * (t319 - t313);
+        let t323: f64 = k[22] * (t320 - t314);
+        let t324: f64 = t56 * t83 + s.q[5][0] * t288;
+        let t325: f64 = t57 * t83 + s.q[5][1] * t288;
+        let t326: f64 = t58 * t83 + s.q[5][2] * t288;
+        let t327: f64 = k[23] * (t324 - t318);
+        let t328: f64 = k[23] * (t325 - t319);
+        let t329: f64 = k[23] * (t326 - t320);
+        let t330: f64 = t59 * t81 + s.q[6][0] * t287;
+        let t331: f64 = t60 * t81 + s.q[6][1] * t287;
+        let t332: f64 = t61 * t81 + s.q[6][2] * t287;
+        let t333: f64 = k[24] * (t330 - t324);
+        let t334: f64 = k[24] * (t331 - t325);
+        let t335: f64 = k[24] * (t332 - t326);
+        let t336: f64 = t64 * t79 + s.q[7][0] * t286;
+        let t337: f64 = t65 * t79 + s.q[7][1] * t286;
+        let t338: f64 = t66 * t79 + s.q[7][2] * t286;
+        let t339: f64 = k[25] * (t336 - t330);
+        let t340: f64 = k[25] * (t337 - t331);
+        let t341: f64 = k[25] * (t338 - t332);
+        let t342: f64 = k[27] * (t303 - t297);
+        let t343: f64 = k[27] * (t304 - t298);
+        let t344: f64 = k[27] * (t305 - t299);
+        let t345: f64 = k[28] * (t309 - t303);
+        let t346: f64 = k[28] * (t310 - t304);
+        let t347: f64 = k[28] * (t311 - t305);
+        let t348: f64 = k[29] * (t315 - t309);
+        let t349: f64 = k[29] * (t316 - t310);
+        let t350: f64 = k[29] * (t317 - t311);
+        let t351: f64 = k[30] * (t321 - t315);
+        let t352: f64 = k[30] * (t322 - t316);
+        let t353: f64 = k[30] * (t323 - t317);
+        let t354: f64 = k[31] * (t327 - t321);
+        let t355: f64 = k[31] * (t328 - t322);
+        let t356: f64 = k[31] * (t329 - t323);
+        let t357: f64 = k[32] * (t333 - t327);
+        let t358: f64 = k[32] * (t334 - t328);
+        let t359: f64 = k[32] * (t335 - t329);
+        let t360: f64 = k[33] * (t339 - t333);
+        let t361: f64 = k[33] * (t340 - t334);
+        let t362: f64 = k[33] * (t341 - t335);
+        let t363: f64 = k[34] * (-(k[26] * t336) - t339);
+        let t364: f64 = k[34] * (-(k[26] * t337) - t340);
+        let t365: f64 = k[34] * (-(k[26] * t338) - t341);
+        let t366: f64 = t35 * t142 + s.q[0][0] * t343 - (t36 * t141 + s.q[0][1] * t342);
+        let t367: f64 = t40 * t145 + s.q[1][0] * t346 - (t41 * t144 + s.q[1][1] * t345);
+        let t368: f64 = t43 * t148 + s.q[2][0] * t349 - (t44 * t147 + s.q[2][1] * t348);
+        let t369: f64 = t48 * t151 + s.q[3][0] * t352 - (t49 * t150 + s.q[3][1] * t351);
+        let t370: f64 = t51 * t154 + s.q[4][0] * t355 - (t52 * t153 + s.q[4][1] * t354);
+        let t371: f64 = t56 * t157 + s.q[5][0] * t358 - (t57 * t156 + s.q[5][1] * t357);
+        let t372: f64 = t59 * t160 + s.q[6][0] * t361 - (t60 * t159 + s.q[6][1] * t360);
+        let t373: f64 = t64 * t163 + s.q[7][0] * t364 - (t65 * t162 + s.q[7][1] * t363);
+        let t374: f64 = t36 * t167;
+        let t375: f64 = t41 * t170;
+        let t376: f64 = t44 * t173;
+        let t377: f64 = t49 * t176;
+        let t378: f64 = t52 * t179;
+        let t379: f64 = t57 * t182;
+        let t380: f64 = t60 * t185;
+        let t381: f64 = t65 * t188;
+        let t382: f64 = gains.k_x * t189 + gains.k_v * t299;
+        let t383: f64 = t37 * t166;
+        let t384: f64 = t383 + s.omega[0][1] * t270
+            + (t383
+                + s.q[0][2]
+                    * (t37 * t141 + s.q[0][2] * t342 - (t35 * t143 + s.q[0][0] * t344)));
+        let t385: f64 = t35 * t167;
+        let t386: f64 = t37 * t165;
+        let t387: f64 = t386 + s.omega[0][0] * t270
+            + (t386
+                + s.q[0][2]
+                    * (t36 * t143 + s.q[0][1] * t344 - (t37 * t142 + s.q[0][2] * t343)));
+        let t388: f64 = gains.k_q[0] * t194
+            + gains.k_omega[0]
+                * (t384 - (t374 + s.omega[0][2] * t195 + (t374 + s.q[0][1] * t366)));
+        let t389: f64 = gains.k_q[0] * t195
+            + gains.k_omega[0]
+                * (t385 + s.omega[0][2] * t194 + (t385 + s.q[0][0] * t366) - t387);
+        let t390: f64 = t42 * t169;
+        let t391: f64 = t390 + s.omega[1][1] * t271
+            + (t390
+                + s.q[1][2]
+                    * (t42 * t144 + s.q[1][2] * t345 - (t40 * t146 + s.q[1][0] * t347)));
+        let t392: f64 = t40 * t170;
+        let t393: f64 = t42 * t168;
+        let t394: f64 = t393 + s.omega[1][0] * t271
+            + (t393
+                + s.q[1][2]
+                    * (t41 * t146 + s.q[1][1] * t347 - (t42 * t145 + s.q[1][2] * t346)));
+        let t395: f64 = gains.k_q[1] * t196
+            + gains.k_omega[1]
+                * (t391 - (t375 + s.omega[1][2] * t197 + (t375 + s.q[1][1] * t367)));
+        let t396: f64 = gains.k_q[1] * t197
+            + gains.k_omega[1]
+                * (t392 + s.omega[1][2] * t196 + (t392 + s.q[1][0] * t367) - t394);
+        let t397: f64 = t45 * t172;
+        let t398: f64 = t397 + s.omega[2][1] * t272
+            + (t397
+                + s.q[2][2]
+                    * (t45 * t147 + s.q[2][2] * t348 - (t43 * t149 + s.q[2][0] * t350)));
+        let t399: f64 = t43 * t173;
+        let t400: f64 = t45 * t171;
+        let t401: f64 = t400 + s.omega[2][0] * t272
+            + (t400
+                + s.q[2][2]
+                    * (t44 * t149 + s.q[2][1] * t350 - (t45 * t148 + s.q[2][2] * t349)));
+        let t402: f64 = gains.k_q[2] * t200
+            + gains.k_omega[2]
+                * (t398 - (t376 + s.omega[2][2] * t201 + (t376 + s.q[2][1] * t368)));
+        let t403: f64 = gains.k_q[2] * t201
+            + gains.k_omega[2]
+                * (t399 + s.omega[2][2] * t200 + (t399 + s.q[2][0] * t368) - t401);
+        let t404: f64 = t50 * t175;
+        let t405: f64 = t404 + s.omega[3][1] * t273
+            + (t404
+                + s.q[3][2]
+                    * (t50 * t150 + s.q[3][2] * t351 - (t48 * t152 + s.q[3][0] * t353)));
+        let t406: f64 = t48 * t176;
+        let t407: f64 = t50 * t174;
+        let t408: f64 = t407 + s.omega[3][0] * t273
+            + (t407
+                + s.q[3][2]
+                    * (t49 * t152 + s.q[3][1] * t353 - (t50 * t151 + s.q[3][2] * t352)));
+        let t409: f64 = gains.k_q[3] * t202
+            + gains.k_omega[3]
+                * (t405 - (t377 + s.omega[3][2] * t203 + (t377 + s.q[3][1] * t369)));
+        let t410: f64 = gains.k_q[3] * t203
+            + gains.k_omega[3]
+                * (t406 + s.omega[3][2] * t202 + (t406 + s.q[3][0] * t369) - t408);
+        let t411: f64 = t53 * t178;
+        let t412: f64 = t411 + s.omega[4][1] * t274
+            + (t411
+                + s.q[4][2]
+                    * (t53 * t153 + s.q[4][2] * t354 - (t51 * t155 + s.q[4][0] * t356)));
+        let t413: f64 = t51 * t179;
+        let t414: f64 = t53 * t177;
+        let t415: f64 = t414 + s.omega[4][0] * t274
+            + (t414
+                + s.q[4][2]
+                    * (t52 * t155 + s.q[4][1] * t356 - (t53 * t154 + s.q[4][2] * t355)));
+        let t416: f64 = gains.k_q[4] * t206
+            + gains.k_omega[4]
+                * (t412 - (t378 + s.omega[4][2] * t207 + (t378 + s.q[4][1] * t370)));
+        let t417: f64 = gains.k_q[4] * t207
+            + gains.k_omega[4]
+                * (t413 + s.omega[4][2] * t206 + (t413 + s.q[4][0] * t370) - t415);
+        let t418: f64 = t58 * t181;
+        let t419: f64 = t418 + s.omega[5][1] * t275
+            + (t418
+                + s.q[5][2]
+                    * (t58 * t156 + s.q[5][2] * t357 - (t56 * t158 + s.q[5][0] * t359)));
+        let t420: f64 = t56 * t182;
+        let t421: f64 = t58 * t180;
+        let t422: f64 = t421 + s.omega[5][0] * t275
+            + (t421
+                + s.q[5][2]
+                    * (t57 * t158 + s.q[5][1] * t359 - (t58 * t157 + s.q[5][2] * t358)));
+        let t423: f64 = gains.k_q[5] * t208
+            + gains.k_omega[5]
+                * (t419 - (t379 + s.omega[5][2] * t209 + (t379 + s.q[5][1] * t371)));
+        let t424: f64 = gains.k_q[5] * t209
+            + gains.k_omega[5]
+                * (t420 + s.omega[5][2] * t208 + (t420 + s.q[5][0] * t371) - t422);
+        let t425: f64 = t61 * t184;
+        let t426: f64 = t425 + s.omega[6][1] * t276
+            + (t425
+                + s.q[6][2]
+                    * (t61 * t159 + s.q[6][2] * t360 - (t59 * t161 + s.q[6][0] * t362)));
+        let t427: f64 = t59 * t185;
+        let t428: f64 = t61 * t183;
+        let t429: f64 = t428 + s.omega[6][0] * t276
+            + (t428
+                + s.q[6][2]
+                    * (t60 * t161 + s.q[6][1] * t362 - (t61 * t160 + s.q[6][2] * t361)));
+        let t430: f64 = gains.k_q[6] * t212
+            + gains.k_omega[6]
+                * (t426 - (t380 + s.omega[6][2] * t213 + (t380 + s.q[6][1] * t372)));
+        let t431: f64 = gains.k_q[6] * t213
+            + gains.k_omega[6]
+                * (t427 + s.omega[6][2] * t212 + (t427 + s.q[6][0] * t372) - t429);
+        let t432: f64 = t66 * t187;
+        let t433: f64 = t432 + s.omega[7][1] * t277
+            + (t432
+                + s.q[7][2]
+                    * (t66 * t162 + s.q[7][2] * t363 - (t64 * t164 + s.q[7][0] * t365)));
+        let t434: f64 = t64 * t188;
+        let t435: f64 = t66 * t186;
+        let t436: f64 = t435 + s.omega[7][0] * t277
+            + (t435
+                + s.q[7][2]
+                    * (t65 * t164 + s.q[7][1] * t365 - (t66 * t163 + s.q[7][2] * t364)));
+        let t437: f64 = gains.k_q[7] * t214
+            + gains.k_omega[7]
+                * (t433 - (t381 + s.omega[7][2] * t215 + (t381 + s.q[7][1] * t373)));
+        let t438: f64 = gains.k_q[7] * t215
+            + gains.k_omega[7]
+                * (t434 + s.omega[7][2] * t214 + (t434 + s.q[7][0] * t373) - t436);
+        let t439: f64 = t388 - (gains.k_x * t96 + gains.k_v * t297) + t395 + t402 + t409
+            + t416 + t423 + t430 + t437;
+        let t440: f64 = t389 - (gains.k_x * t97 + gains.k_v * t298) + t396 + t403 + t410
+            + t417 + t424 + t431 + t438;
+        let t441: f64 = t67 * t67 + t68 * t68 + t34 * t34;
+        let t442: f64 = 1.0 / sqrt(t441);
+        let t443: f64 = t67 * t442;
+        let t444: f64 = t68 * t442;
+        let t445: f64 = t34 * t442;
+        let t446: f64 = target.b1d[1] * t445 - target.b1d[2] * t444;
+        let t447: f64 = target.b1d[2] * t443 - target.b1d[0] * t445;
+        let t448: f64 = target.b1d[0] * t444 - target.b1d[1] * t443;
+        let t449: f64 = t446 * t446 + t447 * t447 + t448 * t448;
+        let t450: f64 = 1.0 / sqrt(t449);
+        let t451: f64 = t446 * t450;
+        let t452: f64 = t447 * t450;
+        let t453: f64 = t448 * t450;
+        let t454: f64 = t444 * t453 - t445 * t452;
+        let t455: f64 = t445 * t451 - t443 * t453;
+        let t456: f64 = t443 * t452 - t444 * t451;
+        let t457: f64 = t67 * t216;
+        let t458: f64 = t68 * t217;
+        let t459: f64 = t34 * t193;
+        let t460: f64 = t457 + t457 + (t458 + t458) + (-t459 - t459);
+        let t461: f64 = 0.5 * t442;
+        let t462: f64 = t460 * t461;
+        let t463: f64 = t442 * t442;
+        let t464: f64 = t462 * t463;
+        let t465: f64 = t216 * t442;
+        let t466: f64 = t67 * t464;
+        let t467: f64 = t465 - t466;
+        let t468: f64 = t466 - t465;
+        let t469: f64 = t217 * t442;
+        let t470: f64 = t68 * t464;
+        let t471: f64 = t469 - t470;
+        let t472: f64 = t470 - t469;
+        let t473: f64 = t193 * t442;
+        let t474: f64 = t34 * t464;
+        let t475: f64 = -t473 - t474;
+        let t476: f64 = t473 + t474;
+        let t477: f64 = target.b1d[1] * t475 - target.b1d[2] * t471;
+        let t478: f64 = target.b1d[2] * t467 - target.b1d[0] * t475;
+        let t479: f64 = target.b1d[0] * t471 - target.b1d[1] * t467;
+        let t480: f64 = t446 * t477;
+        let t481: f64 = t447 * t478;
+        let t482: f64 = t448 * t479;
+        let t483: f64 = t480 + t480 + (t481 + t481) + (t482 + t482);
+        let t484: f64 = 0.5 * t450;
+        let t485: f64 = t483 * t484;
+        let t486: f64 = t450 * t450;
+        let t487: f64 = t485 * t486;
+        let t488: f64 = t450 * t477 - t446 * t487;
+        let t489: f64 = t450 * t478 - t447 * t487;
+        let t490: f64 = t450 * t479 - t448 * t487;
+        let t491: f64 = t453 * t471 + t444 * t490 - (t452 * t475 + t445 * t489);
+        let t492: f64 = t451 * t475 + t445 * t488 - (t453 * t467 + t443 * t490);
+        let t493: f64 = t452 * t467 + t443 * t489 - (t451 * t471 + t444 * t488);
+        let t494: f64 = 0.5
+            * (-(t443 * t488) - t444 * t489 - t445 * t490
+                - (t451 * t468 + t452 * t472 + t453 * t476));
+        let t495: f64 = 0.5
+            * (t454 * t468 + t455 * t472 + t456 * t476
+                - (-(t443 * t491) - t444 * t492 - t445 * t493));
+        let t496: f64 = 0.5
+            * (t451 * t491 + t452 * t492 + t453 * t493
+                - (t454 * t488 + t455 * t489 + t456 * t490));
+        let t497: f64 = t216 * t216 + t67 * t439;
+        let t498: f64 = t217 * t217 + t68 * t440;
+        let t499: f64 = t193 * t193;
+        let t500: f64 = t34 * t382;
+        let t501: f64 = t442 * t464;
+        let t502: f64 = t463
+            * (t461 * (t497 + t497 + (t498 + t498) + (t499 - t500 - (t500 - t499)))
+                - t460 * (0.5 * t464));
+        let t503: f64 = t502 + t462 * (-t501 - t501);
+        let t504: f64 = t216 * t464;
+        let t505: f64 = t439 * t442 - t504;
+        let t506: f64 = t504 + t67 * t503;
+        let t507: f64 = t505 - t506;
+        let t508: f64 = t506 - t505;
+        let t509: f64 = t217 * t464;
+        let t510: f64 = t440 * t442 - t509;
+        let t511: f64 = t509 + t68 * t503;
+        let t512: f64 = t510 - t511;
+        let t513: f64 = t511 - t510;
+        let t514: f64 = t382 * t442;
+        let t515: f64 = t193 * t464;
+        let t516: f64 = t34 * t503 - t515;
+        let t517: f64 = t515 - t514 - t516;
+        let t518: f64 = t514 - t515 + t516;
+        let t519: f64 = target.b1d[1] * t517 - target.b1d[2] * t512;
+        let t520: f64 = target.b1d[2] * t507 - target.b1d[0] * t517;
+        let t521: f64 = target.b1d[0] * t512 - target.b1d[1] * t507;
+        let t522: f64 = t477 * t477 + t446 * t519;
+        let t523: f64 = t478 * t478 + t447 * t520;
+        let t524: f64 = t479 * t479 + t448 * t521;
+        let t525: f64 = t450 * t487;
+        let t526: f64 = t486
+            * (t484 * (t522 + t522 + (t523 + t523) + (t524 + t524))
+                - t483 * (0.5 * t487)) + t485 * (-t525 - t525);
+        let t527: f64 = t477 * t487;
+        let t528: f64 = t450 * t519 - t527 - (t527 + t446 * t526);
+        let t529: f64 = t478 * t487;
+        let t530: f64 = t450 * t520 - t529 - (t529 + t447 * t526);
+        let t531: f64 = t479 * t487;
+        let t532: f64 = t450 * t521 - t531 - (t531 + t448 * t526);
+        let t533: f64 = t475 * t489;
+        let t534: f64 = t471 * t490;
+        let t535: f64 = t534 + t453 * t512 + (t534 + t444 * t532)
+            - (t533 + t452 * t517 + (t533 + t445 * t530));
+        let t536: f64 = t467 * t490;
+        let t537: f64 = t475 * t488;
+        let t538: f64 = t537 + t451 * t517 + (t537 + t445 * t528)
+            - (t536 + t453 * t507 + (t536 + t443 * t532));
+        let t539: f64 = t471 * t488;
+        let t540: f64 = t467 * t489;
+        let t541: f64 = t540 + t452 * t507 + (t540 + t443 * t530)
+            - (t539 + t451 * t512 + (t539 + t444 * t528));
+        let t542: f64 = t488 * t491;
+        let t543: f64 = t489 * t492;
+        let t544: f64 = t490 * t493;
+        let t545: f64 = -(t467 * t488 + t443 * t528) - (t471 * t489 + t444 * t530)
+            - (t475 * t490 + t445 * t532)
+            - (t468 * t488 + t451 * t508 + (t472 * t489 + t452 * t513)
+                + (t476 * t490 + t453 * t518));
+        let t546: f64 = t468 * t491 + t454 * t508 + (t472 * t492 + t455 * t513)
+            + (t476 * t493 + t456 * t518)
+            - (-(t467 * t491 + t443 * t535) - (t471 * t492 + t444 * t538)
+                - (t475 * t493 + t445 * t541));
+        let t547: f64 = t542 + t451 * t535 + (t543 + t452 * t538) + (t544 + t453 * t541)
+            - (t542 + t454 * t528 + (t543 + t455 * t530) + (t544 + t456 * t532));
+        let t548: f64 = t441 - k[53];
+        let t549: f64 = t449 - 1e-12;
+        let t550: f64 = if t549 >= 0.0 { t454 } else { s.r[0][0] };
+        let t551: f64 = if t548 >= 0.0 { t550 } else { s.r[0][0] };
+        let t552: f64 = if t549 >= 0.0 { t451 } else { s.r[0][1] };
+        let t553: f64 = if t548 >= 0.0 { t552 } else { s.r[0][1] };
+        let t554: f64 = if t549 >= 0.0 { -t443 } else { s.r[0][2] };
+        let t555: f64 = if t548 >= 0.0 { t554 } else { s.r[0][2] };
+        let t556: f64 = if t549 >= 0.0 { t455 } else { s.r[1][0] };
+        let t557: f64 = if t548 >= 0.0 { t556 } else { s.r[1][0] };
+        let t558: f64 = if t549 >= 0.0 { t452 } else { s.r[1][1] };
+        let t559: f64 = if t548 >= 0.0 { t558 } else { s.r[1][1] };
+        let t560: f64 = if t549 >= 0.0 { -t444 } else { s.r[1][2] };
+        let t561: f64 = if t548 >= 0.0 { t560 } else { s.r[1][2] };
+        let t562: f64 = if t549 >= 0.0 { t456 } else { s.r[2][0] };
+        let t563: f64 = if t548 >= 0.0 { t562 } else { s.r[2][0] };
+        let t564: f64 = if t549 >= 0.0 { t453 } else { s.r[2][1] };
+        let t565: f64 = if t548 >= 0.0 { t564 } else { s.r[2][1] };
+        let t566: f64 = if t549 >= 0.0 { -t445 } else { s.r[2][2] };
+        let t567: f64 = if t548 >= 0.0 { t566 } else { s.r[2][2] };
+        let t568: f64 = if t549 >= 0.0 { t494 } else { 0.0 };
+        let t569: f64 = if t548 >= 0.0 { t568 } else { 0.0 };
+        let t570: f64 = if t549 >= 0.0 { t495 } else { 0.0 };
+        let t571: f64 = if t548 >= 0.0 { t570 } else { 0.0 };
+        let t572: f64 = if t549 >= 0.0 { t496 } else { 0.0 };
+        let t573: f64 = if t548 >= 0.0 { t572 } else { 0.0 };
+        let t574: f64 = if t549 >= 0.0 { 0.5 * t545 } else { 0.0 };
+        let t575: f64 = if t548 >= 0.0 { t574 } else { 0.0 };
+        let t576: f64 = if t549 >= 0.0 { 0.5 * t546 } else { 0.0 };
+        let t577: f64 = if t548 >= 0.0 { t576 } else { 0.0 };
+        let t578: f64 = if t549 >= 0.0 { 0.5 * t547 } else { 0.0 };
+        let t579: f64 = if t548 >= 0.0 { t578 } else { 0.0 };
+        let t580: f64 = if t549 >= 0.0 { 0.0 } else { 2.0 };
+        let t581: f64 = if t548 >= 0.0 { t580 } else { 1.0 };
+        let t582: f64 = s.r[0][0] * t551 + s.r[1][0] * t557 + s.r[2][0] * t563;
+        let t583: f64 = s.r[0][1] * t551 + s.r[1][1] * t557 + s.r[2][1] * t563;
+        let t584: f64 = s.r[0][2] * t551 + s.r[1][2] * t557 + s.r[2][2] * t563;
+        let t585: f64 = s.r[0][0] * t553 + s.r[1][0] * t559 + s.r[2][0] * t565;
+        let t586: f64 = s.r[0][1] * t553 + s.r[1][1] * t559 + s.r[2][1] * t565;
+        let t587: f64 = s.r[0][2] * t553 + s.r[1][2] * t559 + s.r[2][2] * t565;
+        let t588: f64 = s.r[0][0] * t555 + s.r[1][0] * t561 + s.r[2][0] * t567;
+        let t589: f64 = s.r[0][1] * t555 + s.r[1][1] * t561 + s.r[2][1] * t567;
+        let t590: f64 = s.r[0][2] * t555 + s.r[1][2] * t561 + s.r[2][2] * t567;
+        let t591: f64 = 0.5 * (t589 - t587 - (t587 - t589));
+        let t592: f64 = 0.5 * (t584 - t588 - (t588 - t584));
+        let t593: f64 = 0.5 * (t585 - t583 - (t583 - t585));
+        let t594: f64 = t569 * t582 + t571 * t585 + t573 * t588;
+        let t595: f64 = t569 * t583 + t571 * t586 + t573 * t589;
+        let t596: f64 = t569 * t584 + t571 * t587 + t573 * t590;
+        let t597: f64 = s.big_omega[0] - t594;
+        let t598: f64 = s.big_omega[1] - t595;
+        let t599: f64 = s.big_omega[2] - t596;
+        let t600: f64 = s.big_omega[1] * t596 - s.big_omega[2] * t595
+            - (t575 * t582 + t577 * t585 + t579 * t588);
+        let t601: f64 = s.big_omega[2] * t594 - s.big_omega[0] * t596
+            - (t575 * t583 + t577 * t586 + t579 * t589);
+        let t602: f64 = s.big_omega[0] * t595 - s.big_omega[1] * t594
+            - (t575 * t584 + t577 * t587 + t579 * t590);
+        let t603: f64 = s.big_omega[1] * t33 - s.big_omega[2] * t32
+            - (gains.k_r * t591 + gains.k_big_omega * t597);
+        let t604: f64 = s.big_omega[2] * t31 - s.big_omega[0] * t33
+            - (gains.k_r * t592 + gains.k_big_omega * t598);
+        let t605: f64 = s.big_omega[0] * t32 - s.big_omega[1] * t31
+            - (gains.k_r * t593 + gains.k_big_omega * t599);
+        let code: Real = t581;
+        Control {
+            f: -t69,
+            moment: [
+                t603 - (k[0] * t600 + k[1] * t601 + k[2] * t602),
+                t604 - (k[3] * t600 + k[4] * t601 + k[5] * t602),
+                t605 - (k[6] * t600 + k[7] * t601 + k[8] * t602),
+            ],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t67, t68, t34],
+            a_dot: [t216, t217, -t193],
+            a_ddot: [t439, t440, -t382],
+            r_c: [[t551, t553, t555], [t557, t559, t561], [t563, t565, t567]],
+            big_omega_c: [t569, t571, t573],
+            big_omega_c_dot: [t575, t577, t579],
+            e_r: [t591, t592, t593],
+            e_big_omega: [t597, t598, t599],
+        }
     }
 }

@@ -114,7 +114,7 @@ impl Tally {
 
     fn record(&mut self, err: f64, tol: f64, what: impl FnOnce() -> String) {
         self.per_case.push(err);
-        if !(err <= tol) && self.failure.is_none() {
+        if (err.is_nan() || err > tol) && self.failure.is_none() {
             self.failure = Some(what());
         }
     }
@@ -151,7 +151,10 @@ impl Tally {
 /// Worst `|a - b| / max(|b|, scale)` over `rows`, with its row.
 fn relative(a: &[f64], b: &[f64], scales: &[f64], rows: std::ops::Range<usize>) -> (f64, usize) {
     rows.map(|i| ((a[i] - b[i]).abs() / b[i].abs().max(scales[i]), i))
-        .fold((0.0, 0), |acc, e| if !(e.0 <= acc.0) { e } else { acc })
+        .fold(
+            (0.0, 0),
+            |acc, e| if e.0.is_nan() || e.0 > acc.0 { e } else { acc },
+        )
 }
 
 /// Forward dynamics (accelerations) and tensions against the reference dense solve.
@@ -214,7 +217,7 @@ fn normalized(gen: &[f64], num: &NumJacobian, scales: &[f64], rel: f64) -> (f64,
             let (g, v, e) = (gen[r * cols + c], num.value[(r, c)], num.error[(r, c)]);
             let allowed = 8.0 * e + rel * (v.abs() + scales[r]);
             let x = (g - v).abs() / allowed;
-            if !(x <= worst.0) {
+            if x.is_nan() || x > worst.0 {
                 worst = (x, r, c);
             }
         }

@@ -1,0 +1,156 @@
+//! The paper's geometric controller (Section IV), written once over [`Scalar`], with the sign
+//! corrections derived in docs/paper-notes.md: at hover the force on the quadrotor is
+//! `u = -f R e3 = -M00 g e3`, so `du = u + M00 g e3` and the ideal force is `A = -M00 g e3 + du`.
+//!
+//! The parts that need time derivatives along the closed-loop flow (`A_dot`, `A_ddot`,
+//! `Omega_c`, `Omega_c_dot`) are not here: [`crate::system`] obtains them exactly as Lie
+//! derivatives of the traced expressions.
+
+use crate::model::{Params, State};
+use crate::scalar::{la, Scalar, M3, V3};
+
+/// Controller gains (the paper's `k_x`, `k_v`, `k_q_i`, `k_omega_i`, `k_R / eps^2`, `k_Omega / eps`).
+#[derive(Clone, Debug)]
+pub struct Gains<S> {
+    /// Position gain `k_x`.
+    pub k_x: S,
+    /// Velocity gain `k_v`.
+    pub k_v: S,
+    /// Link direction gains `k_q_i`.
+    pub k_q: Vec<S>,
+    /// Link rate gains `k_omega_i`.
+    pub k_omega: Vec<S>,
+    /// Attitude gain `k_R / eps^2`.
+    pub k_r: S,
+    /// Body-rate gain `k_Omega / eps`.
+    pub k_big_omega: S,
+}
+
+/// The set point: desired position `x_d` and desired heading `b1d`.
+#[derive(Clone, Debug)]
+pub struct Target<S> {
+    /// Desired quadrotor position.
+    pub x_d: V3<S>,
+    /// Desired direction of the first body axis (projected onto the plane normal to `b3c`).
+    pub b1d: V3<S>,
+}
+
+/// How the link feedback of eq. (delu) acts (docs/paper-notes.md explains the choice).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum LinkFeedback {
+    /// As printed: `k_q C^T (e3 x q_i)` embedded by `I_3x2`, which pushes along the link's
+    /// rotation axis, 90 degrees away from its deflection; with rate term `k_omega C^T omega_i`.
+    AsPrinted,
+    /// Along the link's horizontal deflection: `+k_q (I - e3 e3^T) q_i` and
+    /// `+k_omega (I - e3 e3^T) (omega_i x q_i)`, moving the quadrotor toward the swinging mass.
+    #[default]
+    Deflection,
+}
+
+/// Horizontal part `(v1, v2, 0)` of a vector.
+fn horizontal<S: Scalar>(v: V3<S>) -> V3<S> {
+    [v[0], v[1], S::zero()]
+}
+
+/// The ideal force `A` on the quadrotor, eq. (A) with the corrected sign of `M00 g e3`.
+pub fn ideal_force<S: Scalar>(
+    p: &Params<S>,
+    gains: &Gains<S>,
+    target: &Target<S>,
+    s: &State<S>,
+    form: LinkFeedback,
+) -> V3<S> {
+    let (x, v, q, omega) = (s.x, s.v, &s.q, &s.omega);
+    let m00 = p.mi.iter().fold(p.m, |acc, &mi| acc + mi);
+    let ex = la::sub(x, target.x_d);
+    let mut a = la::sub(
+        [S::zero(), S::zero(), -(m00 * p.g)],
+        la::add(la::scale(gains.k_x, ex), la::scale(gains.k_v, v)),
+    );
+    let e3 = [S::zero(), S::zero(), S::one()];
+    for i in 0..q.len() {
+        let (dir, rate) = match form {
+            LinkFeedback::AsPrinted => (
+                la::scale(-gains.k_q[i], horizontal(la::cross(e3, q[i]))),
+                la::scale(-gains.k_omega[i], horizontal(omega[i])),
+            ),
+            LinkFeedback::Deflection => (
+                la::scale(gains.k_q[i], horizontal(q[i])),
+                la::scale(gains.k_omega[i], horizontal(la::cross(omega[i], q[i]))),
+            ),
+        };
+        a = la::add(a, la::add(dir, rate));
+    }
+    a
+}
+
+/// `b3c = -A / |A|` and `R_c = [b1c, b2c, b3c]` from the desired heading `b1d` (eq. b3c and the
+/// `R_c` formula), with the squared norms that go to zero in the singular cases.
+pub fn commanded_attitude<S: Scalar>(a: V3<S>, b1d: V3<S>) -> (M3<S>, S, S) {
+    let a2 = la::dot(a, a);
+    let b3 = la::scale(-(a2.sqrt().recip()), a);
+    let b3xb1 = la::cross(b3, b1d);
+    let s2 = la::dot(b3xb1, b3xb1);
+    let b2 = la::scale(s2.sqrt().recip(), b3xb1);
+    // -hat(b3)^2 b1d / |.| = b2 x b3 for unit, orthogonal b2, b3.
+    let b1 = la::cross(b2, b3);
+    let rc = [
+        [b1[0], b2[0], b3[0]],
+        [b1[1], b2[1], b3[1]],
+        [b1[2], b2[2], b3[2]],
+    ];
+    (rc, a2, s2)
+}
+
+/// `vee` of a skew matrix (its skew part).
+pub fn vee<S: Scalar>(m: &M3<S>) -> V3<S> {
+    let half = S::from_f64(0.5);
+    [
+        half * (m[2][1] - m[1][2]),
+        half * (m[0][2] - m[2][0]),
+        half * (m[1][0] - m[0][1]),
+    ]
+}
+
+/// `R^T`.
+pub fn transpose<S: Scalar>(m: &M3<S>) -> M3<S> {
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| m[j][i]))
+}
+
+/// Attitude errors `e_R = vee(R_c^T R - R^T R_c) / 2` and `e_Omega = Omega - R^T R_c Omega_c`.
+pub fn attitude_errors<S: Scalar>(r: &M3<S>, rc: &M3<S>, w: V3<S>, wc: V3<S>) -> (V3<S>, V3<S>) {
+    let rct_r = la::mat_mul(&transpose(rc), r);
+    let rt_rc = transpose(&rct_r);
+    let diff = [0, 1, 2].map(|i| [0, 1, 2].map(|j| rct_r[i][j] - rt_rc[i][j]));
+    let e_r = vee(&diff);
+    let e_w = la::sub(w, la::mat_vec(&rt_rc, wc));
+    (e_r, e_w)
+}
+
+/// The moment of eq. (Mi):
+/// `M = -kR e_R - kW e_W + W x J W - J (hat(W) R^T R_c W_c - R^T R_c W_c_dot)`.
+#[allow(clippy::too_many_arguments)]
+pub fn moment<S: Scalar>(
+    j: &M3<S>,
+    gains: &Gains<S>,
+    r: &M3<S>,
+    rc: &M3<S>,
+    w: V3<S>,
+    wc: V3<S>,
+    wc_dot: V3<S>,
+) -> (V3<S>, V3<S>, V3<S>) {
+    let (e_r, e_w) = attitude_errors(r, rc, w, wc);
+    let rt_rc = la::mat_mul(&transpose(r), rc);
+    let wc_body = la::mat_vec(&rt_rc, wc);
+    let wc_dot_body = la::mat_vec(&rt_rc, wc_dot);
+    let feed = la::sub(la::cross(w, wc_body), wc_dot_body);
+    let gyro = la::cross(w, la::mat_vec(j, w));
+    let m = la::sub(
+        la::sub(
+            gyro,
+            la::add(la::scale(gains.k_r, e_r), la::scale(gains.k_big_omega, e_w)),
+        ),
+        la::mat_vec(j, feed),
+    );
+    (m, e_r, e_w)
+}
