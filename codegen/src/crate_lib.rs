@@ -244,7 +244,95 @@ pub fn emit_lib(modules: &[ModuleSpec]) -> Result<CrateFiles, GenError> {
         mod flat;
         pub use flat::*;
     };
+    let control_arms: Vec<TokenStream> = f64s
+        .iter()
+        .map(|&n| {
+            let m = format_ident!("links{}", n);
+            let lit = proc_macro2::Literal::usize_unsuffixed;
+            let gl = lit(4 + 2 * n);
+            let g = |i: usize| {
+                let i = lit(i);
+                quote!(g[#i])
+            };
+            let kq: Vec<TokenStream> = (0..n).map(|i| g(2 + i)).collect();
+            let kw: Vec<TokenStream> = (0..n).map(|i| g(2 + n + i)).collect();
+            let (kr, kb) = (g(2 + 2 * n), g(3 + 2 * n));
+            arm(
+                &n,
+                quote! {
+                    let g: &[f64; #gl] = gains
+                        .try_into()
+                        .map_err(|_| FlatError::BadLength("gains", #gl, gains.len()))?;
+                    let t: &[f64; 6] = target
+                        .try_into()
+                        .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+                    let got = out.len();
+                    let out: &mut [f64; CONTROL_LEN] = out
+                        .try_into()
+                        .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+                    let _ = input;
+                    let gains = #m::Gains {
+                        k_x: g[0],
+                        k_v: g[1],
+                        k_q: [#(#kq),*],
+                        k_omega: [#(#kw),*],
+                        k_r: #kr,
+                        k_big_omega: #kb,
+                    };
+                    let target = #m::Target { x_d: [t[0], t[1], t[2]], b1d: [t[3], t[4], t[5]] };
+                    let c = model.control(&gains, &target, &state);
+                    let status = match c.status {
+                        #m::ControlStatus::Ok => 0.0,
+                        #m::ControlStatus::ThrustDegenerate => 1.0,
+                        #m::ControlStatus::HeadingDegenerate => 2.0,
+                    };
+                    let (head, code) = ([c.f], [status]);
+                    let values = head
+                        .iter()
+                        .chain(c.moment.iter())
+                        .chain(code.iter())
+                        .chain(c.a.iter())
+                        .chain(c.a_dot.iter())
+                        .chain(c.a_ddot.iter())
+                        .chain(c.r_c.iter().flatten())
+                        .chain(c.big_omega_c.iter())
+                        .chain(c.big_omega_c_dot.iter())
+                        .chain(c.e_r.iter())
+                        .chain(c.e_big_omega.iter());
+                    copy_rows(values, out);
+                    Ok(())
+                },
+            )
+        })
+        .collect();
     let tokens = quote! {
+        /// Length of the flat controller output: `[f, M(3), status, A(3), A_dot(3), A_ddot(3),
+        /// R_c (9, rows), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3)]`; status 0 ok,
+        /// 1 thrust degenerate, 2 heading degenerate.
+        pub const CONTROL_LEN: usize = 35;
+
+        /// Length of the flat gains slice: `[k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps]`.
+        pub const fn gains_len(n: usize) -> usize {
+            4 + 2 * n
+        }
+
+        /// The geometric controller through flat slices (`target = [x_d, b1d]`), dispatched on `n`.
+        /// `input` is ignored (kept so every flat function reads the same `parts`).
+        pub fn control_flat(
+            n: usize,
+            params: &[f64],
+            state: &[f64],
+            gains: &[f64],
+            target: &[f64],
+            out: &mut [f64],
+        ) -> Result<(), FlatError> {
+            let input = &[0.0; 4][..];
+            match n {
+                #(#control_arms)*
+                _ => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+
         /// Link counts that have an `f64` module, served by the flat entry points.
         pub const AVAILABLE_LINKS: &[usize] = &[#(#f64_lits),*];
 

@@ -3,6 +3,264 @@
 
 use crate::*;
 
+/// Length of the flat controller output: `[f, M(3), status, A(3), A_dot(3), A_ddot(3),
+/// R_c (9, rows), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3)]`; status 0 ok,
+/// 1 thrust degenerate, 2 heading degenerate.
+pub const CONTROL_LEN: usize = 35;
+/// Length of the flat gains slice: `[k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps]`.
+pub const fn gains_len(n: usize) -> usize {
+    4 + 2 * n
+}
+/// The geometric controller through flat slices (`target = [x_d, b1d]`), dispatched on `n`.
+/// `input` is ignored (kept so every flat function reads the same `parts`).
+pub fn control_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    gains: &[f64],
+    target: &[f64],
+    out: &mut [f64],
+) -> Result<(), FlatError> {
+    let input = &[0.0; 4][..];
+    match n {
+        1 => {
+            let (model, state, input) = links1_parts(params, state, input)?;
+            let g: &[f64; 6] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 6, gains.len()))?;
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let gains = links1::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2]],
+                k_omega: [g[3]],
+                k_r: g[4],
+                k_big_omega: g[5],
+            };
+            let target = links1::Target {
+                x_d: [t[0], t[1], t[2]],
+                b1d: [t[3], t[4], t[5]],
+            };
+            let c = model.control(&gains, &target, &state);
+            let status = match c.status {
+                links1::ControlStatus::Ok => 0.0,
+                links1::ControlStatus::ThrustDegenerate => 1.0,
+                links1::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        2 => {
+            let (model, state, input) = links2_parts(params, state, input)?;
+            let g: &[f64; 8] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 8, gains.len()))?;
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let gains = links2::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3]],
+                k_omega: [g[4], g[5]],
+                k_r: g[6],
+                k_big_omega: g[7],
+            };
+            let target = links2::Target {
+                x_d: [t[0], t[1], t[2]],
+                b1d: [t[3], t[4], t[5]],
+            };
+            let c = model.control(&gains, &target, &state);
+            let status = match c.status {
+                links2::ControlStatus::Ok => 0.0,
+                links2::ControlStatus::ThrustDegenerate => 1.0,
+                links2::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        3 => {
+            let (model, state, input) = links3_parts(params, state, input)?;
+            let g: &[f64; 10] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 10, gains.len()))?;
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let gains = links3::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3], g[4]],
+                k_omega: [g[5], g[6], g[7]],
+                k_r: g[8],
+                k_big_omega: g[9],
+            };
+            let target = links3::Target {
+                x_d: [t[0], t[1], t[2]],
+                b1d: [t[3], t[4], t[5]],
+            };
+            let c = model.control(&gains, &target, &state);
+            let status = match c.status {
+                links3::ControlStatus::Ok => 0.0,
+                links3::ControlStatus::ThrustDegenerate => 1.0,
+                links3::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        5 => {
+            let (model, state, input) = links5_parts(params, state, input)?;
+            let g: &[f64; 14] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 14, gains.len()))?;
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let gains = links5::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3], g[4], g[5], g[6]],
+                k_omega: [g[7], g[8], g[9], g[10], g[11]],
+                k_r: g[12],
+                k_big_omega: g[13],
+            };
+            let target = links5::Target {
+                x_d: [t[0], t[1], t[2]],
+                b1d: [t[3], t[4], t[5]],
+            };
+            let c = model.control(&gains, &target, &state);
+            let status = match c.status {
+                links5::ControlStatus::Ok => 0.0,
+                links5::ControlStatus::ThrustDegenerate => 1.0,
+                links5::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        8 => {
+            let (model, state, input) = links8_parts(params, state, input)?;
+            let g: &[f64; 20] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 20, gains.len()))?;
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let gains = links8::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9]],
+                k_omega: [g[10], g[11], g[12], g[13], g[14], g[15], g[16], g[17]],
+                k_r: g[18],
+                k_big_omega: g[19],
+            };
+            let target = links8::Target {
+                x_d: [t[0], t[1], t[2]],
+                b1d: [t[3], t[4], t[5]],
+            };
+            let c = model.control(&gains, &target, &state);
+            let status = match c.status {
+                links8::ControlStatus::Ok => 0.0,
+                links8::ControlStatus::ThrustDegenerate => 1.0,
+                links8::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
 /// Link counts that have an `f64` module, served by the flat entry points.
 pub const AVAILABLE_LINKS: &[usize] = &[1, 2, 3, 5, 8];
 /// Errors of the flat, link-count-dispatching entry points.

@@ -6,10 +6,12 @@
 
 pub mod case;
 pub mod chart;
+pub mod checks;
 pub mod dense;
 pub mod energy;
 pub mod model;
 pub mod newton_euler;
 pub mod numdiff;
+pub mod strategies;
 
 pub use model::{Accel, Input, Params, State};
