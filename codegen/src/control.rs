@@ -102,7 +102,7 @@ pub fn commanded_attitude<S: Scalar>(a: V3<S>, b1d: V3<S>) -> (M3<S>, S, S) {
     (rc, a2, s2)
 }
 
-/// `vee` of a skew matrix (its skew part).
+/// `vee` of the skew part of a matrix: `vee((m - m^T) / 2)`.
 pub fn vee<S: Scalar>(m: &M3<S>) -> V3<S> {
     let half = S::from_f64(0.5);
     [
@@ -121,8 +121,8 @@ pub fn transpose<S: Scalar>(m: &M3<S>) -> M3<S> {
 pub fn attitude_errors<S: Scalar>(r: &M3<S>, rc: &M3<S>, w: V3<S>, wc: V3<S>) -> (V3<S>, V3<S>) {
     let rct_r = la::mat_mul(&transpose(rc), r);
     let rt_rc = transpose(&rct_r);
-    let diff = [0, 1, 2].map(|i| [0, 1, 2].map(|j| rct_r[i][j] - rt_rc[i][j]));
-    let e_r = vee(&diff);
+    // vee takes the skew part, so vee(R_c^T R) = vee(R_c^T R - R^T R_c) / 2.
+    let e_r = vee(&rct_r);
     let e_w = la::sub(w, la::mat_vec(&rt_rc, wc));
     (e_r, e_w)
 }

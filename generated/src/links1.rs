@@ -23,7 +23,7 @@
 //   forward_dynamics: add 18, mul 55, neg 3, sub 15 (91 ops)
 //   jacobians: add 86, div 2, mul 294, neg 31, select 5, sub 81 (499 ops)
 //   linearize: add 120, div 2, mul 387, neg 35, select 5, sub 108 (657 ops)
-//   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 129 (825 ops)
+//   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 123 (819 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 1;
@@ -1123,9 +1123,9 @@ impl Model {
         let t208: f64 = s.r[0][0] * t175 + s.r[1][0] * t181 + s.r[2][0] * t187;
         let t209: f64 = s.r[0][1] * t175 + s.r[1][1] * t181 + s.r[2][1] * t187;
         let t210: f64 = s.r[0][2] * t175 + s.r[1][2] * t181 + s.r[2][2] * t187;
-        let t211: f64 = 0.5 * (t209 - t207 - (t207 - t209));
-        let t212: f64 = 0.5 * (t204 - t208 - (t208 - t204));
-        let t213: f64 = 0.5 * (t205 - t203 - (t203 - t205));
+        let t211: f64 = 0.5 * (t209 - t207);
+        let t212: f64 = 0.5 * (t204 - t208);
+        let t213: f64 = 0.5 * (t205 - t203);
         let t214: f64 = t189 * t202 + t191 * t205 + t193 * t208;
         let t215: f64 = t189 * t203 + t191 * t206 + t193 * t209;
         let t216: f64 = t189 * t204 + t191 * t207 + t193 * t210;

@@ -23,7 +23,7 @@
 //   forward_dynamics: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 //   jacobians: add 163, div 5, mul 696, neg 49, select 10, sub 227 (1150 ops)
 //   linearize: add 255, div 5, mul 927, neg 54, select 10, sub 289 (1540 ops)
-//   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 156 (1030 ops)
+//   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 2;
@@ -1874,9 +1874,9 @@ impl Model {
         let t264: f64 = s.r[0][0] * t231 + s.r[1][0] * t237 + s.r[2][0] * t243;
         let t265: f64 = s.r[0][1] * t231 + s.r[1][1] * t237 + s.r[2][1] * t243;
         let t266: f64 = s.r[0][2] * t231 + s.r[1][2] * t237 + s.r[2][2] * t243;
-        let t267: f64 = 0.5 * (t265 - t263 - (t263 - t265));
-        let t268: f64 = 0.5 * (t260 - t264 - (t264 - t260));
-        let t269: f64 = 0.5 * (t261 - t259 - (t259 - t261));
+        let t267: f64 = 0.5 * (t265 - t263);
+        let t268: f64 = 0.5 * (t260 - t264);
+        let t269: f64 = 0.5 * (t261 - t259);
         let t270: f64 = t245 * t258 + t247 * t261 + t249 * t264;
         let t271: f64 = t245 * t259 + t247 * t262 + t249 * t265;
         let t272: f64 = t245 * t260 + t247 * t263 + t249 * t266;

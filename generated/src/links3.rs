@@ -23,7 +23,7 @@
 //   forward_dynamics: add 30, div 2, mul 111, neg 3, sub 35 (181 ops)
 //   jacobians: add 250, div 8, mul 1250, neg 67, select 15, sub 445 (2035 ops)
 //   linearize: add 424, div 8, mul 1667, neg 73, select 15, sub 550 (2737 ops)
-//   control: add 335, div 4, mul 661, neg 20, select 32, sqrt 2, sub 183 (1237 ops)
+//   control: add 335, div 4, mul 661, neg 20, select 32, sqrt 2, sub 177 (1231 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 3;
@@ -2921,9 +2921,9 @@ impl Model {
         let t318: f64 = s.r[0][0] * t285 + s.r[1][0] * t291 + s.r[2][0] * t297;
         let t319: f64 = s.r[0][1] * t285 + s.r[1][1] * t291 + s.r[2][1] * t297;
         let t320: f64 = s.r[0][2] * t285 + s.r[1][2] * t291 + s.r[2][2] * t297;
-        let t321: f64 = 0.5 * (t319 - t317 - (t317 - t319));
-        let t322: f64 = 0.5 * (t314 - t318 - (t318 - t314));
-        let t323: f64 = 0.5 * (t315 - t313 - (t313 - t315));
+        let t321: f64 = 0.5 * (t319 - t317);
+        let t322: f64 = 0.5 * (t314 - t318);
+        let t323: f64 = 0.5 * (t315 - t313);
         let t324: f64 = t299 * t312 + t301 * t315 + t303 * t318;
         let t325: f64 = t299 * t313 + t301 * t316 + t303 * t319;
         let t326: f64 = t299 * t314 + t301 * t317 + t303 * t320;

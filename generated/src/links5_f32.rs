@@ -23,7 +23,7 @@
 //   forward_dynamics: add 42, div 4, mul 167, neg 3, sub 55 (271 ops)
 //   jacobians: add 448, div 14, mul 2808, neg 103, select 25, sub 1097 (4495 ops)
 //   linearize: add 858, div 14, mul 3741, neg 111, select 25, sub 1312 (6061 ops)
-//   control: add 459, div 6, mul 895, neg 20, select 32, sqrt 2, sub 237 (1651 ops)
+//   control: add 459, div 6, mul 895, neg 20, select 32, sqrt 2, sub 231 (1645 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 5;
@@ -5927,9 +5927,9 @@ impl Model {
         let t426: f32 = s.r[0][0] * t393 + s.r[1][0] * t399 + s.r[2][0] * t405;
         let t427: f32 = s.r[0][1] * t393 + s.r[1][1] * t399 + s.r[2][1] * t405;
         let t428: f32 = s.r[0][2] * t393 + s.r[1][2] * t399 + s.r[2][2] * t405;
-        let t429: f32 = 0.5 * (t427 - t425 - (t425 - t427));
-        let t430: f32 = 0.5 * (t422 - t426 - (t426 - t422));
-        let t431: f32 = 0.5 * (t423 - t421 - (t421 - t423));
+        let t429: f32 = 0.5 * (t427 - t425);
+        let t430: f32 = 0.5 * (t422 - t426);
+        let t431: f32 = 0.5 * (t423 - t421);
         let t432: f32 = t407 * t420 + t409 * t423 + t411 * t426;
         let t433: f32 = t407 * t421 + t409 * t424 + t411 * t427;
         let t434: f32 = t407 * t422 + t409 * t425 + t411 * t428;

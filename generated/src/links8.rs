@@ -23,7 +23,7 @@
 //   forward_dynamics: add 60, div 7, mul 251, neg 3, sub 85 (406 ops)
 //   jacobians: add 805, div 23, mul 6270, neg 157, select 40, sub 2615 (9910 ops)
 //   linearize: add 1749, div 23, mul 8337, neg 168, select 40, sub 3055 (13372 ops)
-//   control: add 645, div 9, mul 1246, neg 20, select 32, sqrt 2, sub 318 (2272 ops)
+//   control: add 645, div 9, mul 1246, neg 20, select 32, sqrt 2, sub 312 (2266 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 8;
@@ -12503,9 +12503,9 @@ impl Model {
         let t588: f64 = s.r[0][0] * t555 + s.r[1][0] * t561 + s.r[2][0] * t567;
         let t589: f64 = s.r[0][1] * t555 + s.r[1][1] * t561 + s.r[2][1] * t567;
         let t590: f64 = s.r[0][2] * t555 + s.r[1][2] * t561 + s.r[2][2] * t567;
-        let t591: f64 = 0.5 * (t589 - t587 - (t587 - t589));
-        let t592: f64 = 0.5 * (t584 - t588 - (t588 - t584));
-        let t593: f64 = 0.5 * (t585 - t583 - (t583 - t585));
+        let t591: f64 = 0.5 * (t589 - t587);
+        let t592: f64 = 0.5 * (t584 - t588);
+        let t593: f64 = 0.5 * (t585 - t583);
         let t594: f64 = t569 * t582 + t571 * t585 + t573 * t588;
         let t595: f64 = t569 * t583 + t571 * t586 + t573 * t589;
         let t596: f64 = t569 * t584 + t571 * t587 + t573 * t590;

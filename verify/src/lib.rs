@@ -6,6 +6,7 @@
 
 pub mod case;
 pub mod chart;
+pub mod control;
 pub mod checks;
 pub mod dense;
 pub mod energy;
