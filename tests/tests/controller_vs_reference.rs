@@ -6,11 +6,12 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use quadcable_generated::{control_flat, AVAILABLE_LINKS, CONTROL_LEN};
 use quadcable_verify::case::{flat_params, flat_state};
-use quadcable_verify::control::{control, Gains, LinkFeedback};
+use quadcable_verify::control::{control, flat_gains};
+use quadcable_verify::linear::{AttitudeGains, Gains, LinkFeedback};
 use quadcable_verify::strategies;
 
 fn gains_for(n: usize) -> Gains {
-    let mut g = Gains::paper_example();
+    let mut g = Gains::paper_n5();
     g.k_q.resize(n, 0.05);
     g.k_omega.resize(n, 0.02);
     g
@@ -20,7 +21,7 @@ fn gains_for(n: usize) -> Gains {
 fn generated_controller_matches_the_reference() {
     for &n in AVAILABLE_LINKS {
         let mut runner = TestRunner::new(Config {
-            cases: 12,
+            cases: 24,
             failure_persistence: None,
             ..Config::default()
         });
@@ -38,7 +39,9 @@ fn generated_controller_matches_the_reference() {
         let result = runner.run(&strategy, |(p, s)| {
             let gains = gains_for(n);
             let (x_d, b1d) = (Vector3::new(0.1, -0.2, 0.3), Vector3::x());
-            let reference = match control(&p, &gains, &x_d, &b1d, &s, LinkFeedback::Deflection) {
+            let att = AttitudeGains::paper();
+            let form = LinkFeedback::DisplacementFollow;
+            let reference = match control(&p, &gains, &att, &x_d, &b1d, &s, form) {
                 Ok(c) => c,
                 Err(e) => return Err(TestCaseError::reject(e.to_string())),
             };
@@ -48,7 +51,7 @@ fn generated_controller_matches_the_reference() {
                 n,
                 &flat_params(&p),
                 &flat_state(&s),
-                &gains.flat(),
+                &flat_gains(&gains, &att),
                 &target,
                 &mut out,
             )
@@ -63,6 +66,8 @@ fn generated_controller_matches_the_reference() {
             let weight = (p.m + p.mi.iter().sum::<f64>()) * p.g;
             close("f", out[0], reference.f, weight, 1e-12)?;
             prop_assert_eq!(out[4], 0.0, "status");
+            // The reference differentiates numerically: allow its own error estimate.
+            let (ew, ewd) = reference.feed_forward_error;
             for k in 0..3 {
                 close("A", out[5 + k], reference.a[k], weight, 1e-12)?;
                 for c in 0..3 {
@@ -85,8 +90,16 @@ fn generated_controller_matches_the_reference() {
                     1e-5,
                 )?;
                 close("e_R", out[29 + k], reference.e_r[k], 1.0, 1e-12)?;
+                // M is linear in Omega_c_dot through J: the same error, times |J|.
+                let jn = p.j.norm();
                 let m_scale = reference.moment.norm().max(1e-3);
-                close("M", out[1 + k], reference.moment[k], m_scale, 1e-5)?;
+                close(
+                    "M",
+                    out[1 + k],
+                    reference.moment[k],
+                    1.0,
+                    1e-7 * m_scale + 10.0 * jn * (ewd + ew * ew.max(1.0)) + 1e-9 * jn * wd_scale,
+                )?;
             }
             Ok(())
         });

@@ -7,58 +7,17 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::chart::{hat, log_so3, vee};
 use crate::dense;
+use crate::linear::{AttitudeGains, Gains, LinkFeedback};
 use crate::model::{Input, Params, State};
 
-/// Controller gains (the paper's `k_x`, `k_v`, `k_q_i`, `k_omega_i`, `k_R/eps^2`, `k_Omega/eps`).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Gains {
-    /// Position gain.
-    pub k_x: f64,
-    /// Velocity gain.
-    pub k_v: f64,
-    /// Link direction gains, one per link.
-    pub k_q: Vec<f64>,
-    /// Link rate gains, one per link.
-    pub k_omega: Vec<f64>,
-    /// Attitude gain `k_R / eps^2`.
-    #[serde(rename = "k_R_over_eps2")]
-    pub k_r: f64,
-    /// Body-rate gain `k_Omega / eps`.
-    #[serde(rename = "k_Omega_over_eps")]
-    pub k_big_omega: f64,
-}
-
-impl Gains {
-    /// The gains of the paper's numerical example (Section V, `n = 5`).
-    pub fn paper_example() -> Gains {
-        Gains {
-            k_x: 12.8,
-            k_v: 4.22,
-            k_q: vec![11.01, 6.67, 1.97, 0.41, 0.069],
-            k_omega: vec![0.93, 0.24, 0.032, 0.030, 0.025],
-            k_r: 0.65,
-            k_big_omega: 0.11,
-        }
-    }
-
-    /// The flat layout of the generated crate: `[k_x, k_v, k_q.., k_omega.., k_R/eps^2, k_Omega/eps]`.
-    pub fn flat(&self) -> Vec<f64> {
-        let mut v = vec![self.k_x, self.k_v];
-        v.extend(&self.k_q);
-        v.extend(&self.k_omega);
-        v.extend([self.k_r, self.k_big_omega]);
-        v
-    }
-}
-
-/// How the link feedback of eq. (delu) pushes (docs/paper-notes.md derives the choice).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum LinkFeedback {
-    /// As printed: `-k_q I_3x2 C^T (e3 x q_i) - k_omega I_3x2 C^T omega_i`.
-    AsPrinted,
-    /// Along the horizontal deflection: `+k_q C C^T q_i + k_omega C C^T q_i_dot` (adopted).
-    #[default]
-    Deflection,
+/// The flat gains layout of the generated crate:
+/// `[k_x, k_v, k_q.., k_omega.., k_R/eps^2, k_Omega/eps]`.
+pub fn flat_gains(gains: &Gains, att: &AttitudeGains) -> Vec<f64> {
+    let mut v = vec![gains.k_x, gains.k_v];
+    v.extend(&gains.k_q);
+    v.extend(&gains.k_omega);
+    v.extend([att.k_r_over_eps2, att.k_omega_over_eps]);
+    v
 }
 
 /// Why no command could be formed.
@@ -90,6 +49,8 @@ pub struct Command {
     pub omega_c: Vector3<f64>,
     /// `Omega_c_dot`, likewise.
     pub omega_c_dot: Vector3<f64>,
+    /// Error estimates of `(Omega_c, Omega_c_dot)`: the change from step `h` to `h / 2`.
+    pub feed_forward_error: (f64, f64),
     /// Attitude error.
     pub e_r: Vector3<f64>,
     /// Angular velocity error.
@@ -113,13 +74,14 @@ pub fn ideal_force(
     let mut du = -gains.k_x * (s.x - x_d) - gains.k_v * s.v;
     for i in 0..s.q.len() {
         let (q, w) = (s.q[i], s.omega[i]);
+        // Rotation axis e3 x q_i (as printed) or horizontal displacement of q_i, and their rates.
+        let (axis, axis_rate) = (horizontal(e3.cross(&q)), horizontal(w));
+        let (disp, disp_rate) = (horizontal(q), horizontal(w.cross(&q)));
         du += match form {
-            LinkFeedback::AsPrinted => {
-                -gains.k_q[i] * horizontal(e3.cross(&q)) - gains.k_omega[i] * horizontal(w)
-            }
-            LinkFeedback::Deflection => {
-                gains.k_q[i] * horizontal(q) + gains.k_omega[i] * horizontal(w.cross(&q))
-            }
+            LinkFeedback::AsPrinted => -gains.k_q[i] * axis - gains.k_omega[i] * axis_rate,
+            LinkFeedback::AsPrintedNegated => gains.k_q[i] * axis + gains.k_omega[i] * axis_rate,
+            LinkFeedback::DisplacementOppose => -gains.k_q[i] * disp - gains.k_omega[i] * disp_rate,
+            LinkFeedback::DisplacementFollow => gains.k_q[i] * disp + gains.k_omega[i] * disp_rate,
         };
     }
     -m00 * p.g * e3 + du
@@ -147,7 +109,7 @@ pub fn commanded_attitude(
 /// The moment of eq. (Mi) with its attitude errors `(M, e_R, e_Omega)`.
 pub fn moment(
     j: &Matrix3<f64>,
-    gains: &Gains,
+    att: &AttitudeGains,
     r: &Matrix3<f64>,
     r_c: &Matrix3<f64>,
     w: &Vector3<f64>,
@@ -157,7 +119,7 @@ pub fn moment(
     let e_r = 0.5 * vee(&(r_c.transpose() * r - r.transpose() * r_c));
     let rt_rc = r.transpose() * r_c;
     let e_w = w - rt_rc * w_c;
-    let m = -gains.k_r * e_r - gains.k_big_omega * e_w + w.cross(&(j * w))
+    let m = -att.k_r_over_eps2 * e_r - att.k_omega_over_eps * e_w + w.cross(&(j * w))
         - j * (hat(w) * rt_rc * w_c - rt_rc * w_c_dot);
     (m, e_r, e_w)
 }
@@ -219,9 +181,11 @@ pub const FEED_FORWARD_STEP: f64 = 2.5e-4;
 
 /// The reference controller. `Omega_c` and `Omega_c_dot` are the first two derivatives of
 /// `log(R_c(0)^T R_c(t))` along the closed-loop flow, by fourth-order central differences.
+#[allow(clippy::too_many_arguments)]
 pub fn control(
     p: &Params,
     gains: &Gains,
+    att: &AttitudeGains,
     x_d: &Vector3<f64>,
     b1d: &Vector3<f64>,
     s: &State,
@@ -242,18 +206,23 @@ pub fn control(
         let rc_t = commanded_attitude(&a_t, b1d, a_min)?;
         Ok(log_so3(&(r_c.transpose() * rc_t)))
     };
+    // Fourth-order stencils at steps h and h/2; their difference estimates the error.
+    let (ph, mh) = (log_at(h / 2.0)?, log_at(-h / 2.0)?);
     let (p1, m1, p2, m2) = (log_at(h)?, log_at(-h)?, log_at(2.0 * h)?, log_at(-2.0 * h)?);
-    let omega_c = (8.0 * (p1 - m1) - (p2 - m2)) / (12.0 * h);
-    let omega_c_dot = (16.0 * (p1 + m1) - (p2 + m2)) / (12.0 * h * h);
-    let (moment, e_r, e_omega) = moment(
-        &p.j,
-        gains,
-        &s.r,
-        &r_c,
-        &s.omega_body,
-        &omega_c,
-        &omega_c_dot,
+    let d1 = |p1: Vector3<f64>, m1: Vector3<f64>, p2: Vector3<f64>, m2: Vector3<f64>, h: f64| {
+        (8.0 * (p1 - m1) - (p2 - m2)) / (12.0 * h)
+    };
+    let d2 = |p1: Vector3<f64>, m1: Vector3<f64>, p2: Vector3<f64>, m2: Vector3<f64>, h: f64| {
+        (16.0 * (p1 + m1) - (p2 + m2)) / (12.0 * h * h)
+    };
+    let omega_c = d1(ph, mh, p1, m1, h / 2.0);
+    let omega_c_dot = d2(ph, mh, p1, m1, h / 2.0);
+    let feed_forward_error = (
+        (d1(p1, m1, p2, m2, h) - omega_c).norm(),
+        (d2(p1, m1, p2, m2, h) - omega_c_dot).norm(),
     );
+    let (moment, e_r, e_omega) =
+        moment(&p.j, att, &s.r, &r_c, &s.omega_body, &omega_c, &omega_c_dot);
     let f = -a.dot(&(s.r * Vector3::z()));
     Ok(Command {
         f,
@@ -262,6 +231,7 @@ pub fn control(
         r_c,
         omega_c,
         omega_c_dot,
+        feed_forward_error,
         e_r,
         e_omega,
     })

@@ -10,6 +10,8 @@ pub mod control;
 pub mod checks;
 pub mod dense;
 pub mod energy;
+pub mod linear;
+pub mod lqr;
 pub mod model;
 pub mod newton_euler;
 pub mod numdiff;

@@ -1,0 +1,888 @@
+//! `cargo xtask gains`: the linearized model of Proposition 2, PBH controllability, closed-loop
+//! spectra of the printed and the adopted link-feedback forms, the full linearization with the
+//! attitude loop, and LQR gains (`docs/paper-notes.md, "Controller"`).
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use serde_json::{json, Map, Value};
+
+use quadcable_verify::case::{parse_cases, ParamsJson};
+use quadcable_verify::linear::{
+    full_closed_loop, gains_from_json, pbh, reduced_closed_loop, AttitudeFeedforward,
+    AttitudeGains, Controllability, Gains, LinkFeedback, Mode, Prop2, Spectrum, MAX_LINKS,
+    PBH_REL_TOL,
+};
+use quadcable_verify::lqr::{lqr, CareSolution, StructureFit, Weights};
+use quadcable_verify::Params;
+
+/// The paper's example, shipped with the project (params, printed gains, example LQR weights).
+pub const PAPER_EXAMPLE_N5: &str = include_str!("../../data/paper-example-n5.json");
+
+const AFTER_HELP: &str = "\
+--params FILE: a case-JSON file holding one case, a params object, or an object with a \"params\"
+member (data/paper-example-n5.json is one). Default: the paper's example (m = 0.5,
+J = diag(0.557, 0.557, 1.05)e-2, g = 9.81) with N links of m_i = 0.1, l_i = 0.1.
+
+--gains FILE: {\"k_x\", \"k_v\", \"k_q\": [N], \"k_omega\": [N]} with optional \"k_R_over_eps2\",
+\"k_Omega_over_eps\" (both or neither: they add the full linearization with the attitude loop),
+at the top level or under \"gains\". Default for N = 5: the paper's printed gains
+(data/paper-example-n5.json).
+
+--lqr FILE: weights on the state [dx, C^T xi_1..N, dx_dot, C^T xi_dot_1..N] and the force du,
+at the top level or under \"lqr\": {\"Q_diag\": [6+4N], \"R_diag\": [3]}, or the scalar form
+{\"q_x\", \"q_v\", \"q_q\": number | [N], \"q_omega\": number | [N], \"r\": number | [3]}.
+
+Link-feedback forms (d_i = C^T (q_i - e3), the link's horizontal displacement):
+  as_printed           du = -k_q I_3x2 C^T(e3 x q_i) - k_w I_3x2 C^T domega_i   (eq. (delu))
+  as_printed_negated   the same with the opposite sign
+  displacement_oppose  du = -k_q d_i - k_w d_i_dot
+  displacement_follow  du = +k_q d_i + k_w d_i_dot   (adopted)
+each with du = -k_x dx - k_v dx_dot + ..., du = u + M00 g e3 (e3 down).";
+
+/// Arguments of `cargo xtask gains`.
+#[derive(clap::Args, Debug)]
+#[command(after_long_help = AFTER_HELP)]
+pub struct GainsArgs {
+    /// Number of links N (1..=64).
+    #[arg(long, value_name = "N")]
+    pub links: usize,
+    /// Parameters: a case-JSON case, a params object, or an object with a "params" member.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Controller gains (default for N = 5: the paper's printed gains).
+    #[arg(long, value_name = "FILE")]
+    pub gains: Option<PathBuf>,
+    /// LQR weights; prints the LQR gain and its closed-loop spectrum.
+    #[arg(long, value_name = "FILE")]
+    pub lqr: Option<PathBuf>,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+type Error = Box<dyn std::error::Error>;
+
+/// Runs the command.
+pub fn run(args: GainsArgs) -> Result<(), Error> {
+    let report = analyse(&args)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report_json(&report))?);
+    } else {
+        print!("{}", render_text(&report));
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Input
+// ---------------------------------------------------------------------------------------------
+
+fn read_file(path: &Path) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()).into())
+}
+
+fn parse_json(text: &str, source: &str) -> Result<Value, Error> {
+    serde_json::from_str(text).map_err(|e| {
+        format!(
+            "{source}: malformed JSON at line {}, column {}: {e}",
+            e.line(),
+            e.column()
+        )
+        .into()
+    })
+}
+
+/// Reads parameters from case-JSON text: one case (also a one-element array), a params object,
+/// or an object with a `params` member. Parsing and validation are `case::parse_cases`'s: a bare
+/// params object is wrapped into a case at the hanging equilibrium.
+fn params_from_text(text: &str, source: &str) -> Result<Params, Error> {
+    let value = parse_json(text, source)?;
+    let fail = |e: quadcable_verify::case::CaseError| -> Error {
+        format!("{source}: {} = {}: {}", e.field, e.value, e.reason).into()
+    };
+    let obj = match &value {
+        Value::Object(o) => o,
+        Value::Array(items) => {
+            if items.len() != 1 {
+                return Err(format!(
+                    "{source}: an array of {} cases; the gain analysis takes one case or a params object",
+                    items.len()
+                )
+                .into());
+            }
+            let cases = parse_cases(text).map_err(fail)?;
+            return Ok(cases[0].params.clone());
+        }
+        other => {
+            return Err(format!("{source}: expected a case or a params object, got {other}").into())
+        }
+    };
+    if obj.contains_key("state") || obj.contains_key("input") {
+        let cases = parse_cases(text).map_err(fail)?;
+        return Ok(cases[0].params.clone());
+    }
+    let params = obj.get("params").cloned().unwrap_or_else(|| value.clone());
+    let n = params
+        .get("mi")
+        .and_then(Value::as_array)
+        .map_or(1, Vec::len);
+    let case = json!({
+        "params": params,
+        "state": {
+            "x": [0.0, 0.0, 0.0],
+            "v": [0.0, 0.0, 0.0],
+            "R": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            "Omega": [0.0, 0.0, 0.0],
+            "q": vec![[0.0, 0.0, 1.0]; n],
+            "omega": vec![[0.0, 0.0, 0.0]; n],
+        },
+        "input": { "f": 0.0, "M": [0.0, 0.0, 0.0] },
+    });
+    let cases = parse_cases(&case.to_string()).map_err(fail)?;
+    Ok(cases[0].params.clone())
+}
+
+fn check_links(n: usize) -> Result<(), Error> {
+    if n == 0 || n > MAX_LINKS {
+        return Err(
+            format!("--links = {n}: the number of links must be in 1..={MAX_LINKS}").into(),
+        );
+    }
+    Ok(())
+}
+
+fn gains_from_text(
+    text: &str,
+    source: &str,
+    n: usize,
+) -> Result<(Gains, Option<AttitudeGains>), Error> {
+    let value = parse_json(text, source)?;
+    gains_from_json(&value, n).map_err(|e| format!("{source}: {e}").into())
+}
+
+fn weights_from_text(text: &str, source: &str, n: usize) -> Result<Weights, Error> {
+    let value = parse_json(text, source)?;
+    Weights::from_json(&value, n).map_err(|e| format!("{source}: {e}").into())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Analysis
+// ---------------------------------------------------------------------------------------------
+
+/// Closed loop of one link-feedback form.
+#[derive(Clone, Debug)]
+struct FormReport {
+    form: LinkFeedback,
+    spectrum: Spectrum,
+}
+
+/// Everything the command reports.
+#[derive(Clone, Debug)]
+struct Report {
+    links: usize,
+    params: Params,
+    params_source: String,
+    m00: f64,
+    controllability: Controllability,
+    open_loop: Spectrum,
+    gains: Option<GainsReport>,
+    lqr: Option<LqrReport>,
+}
+
+#[derive(Clone, Debug)]
+struct GainsReport {
+    source: String,
+    gains: Gains,
+    attitude: Option<AttitudeGains>,
+    forms: Vec<FormReport>,
+    /// Full linearization with the attitude loop, adopted form: (exact feedforward, none).
+    full: Option<(Spectrum, Spectrum)>,
+}
+
+#[derive(Clone, Debug)]
+struct LqrReport {
+    source: String,
+    q_diag: Vec<f64>,
+    r_diag: Vec<f64>,
+    solution: CareSolution,
+    adopted_fit: StructureFit,
+    printed_fit: StructureFit,
+}
+
+fn analyse(args: &GainsArgs) -> Result<Report, Error> {
+    let n = args.links;
+    check_links(n)?;
+    let (params, params_source) = match &args.params {
+        Some(path) => {
+            let source = path.display().to_string();
+            (params_from_text(&read_file(path)?, &source)?, source)
+        }
+        None => (
+            quadcable_verify::linear::paper_params(n),
+            format!("the paper's example with {n} links of m_i = 0.1, l_i = 0.1"),
+        ),
+    };
+    if params.mi.len() != n {
+        return Err(format!(
+            "{params_source}: params.mi has {} entries but --links = {n}",
+            params.mi.len()
+        )
+        .into());
+    }
+    let model = Prop2::new(&params).map_err(|e| format!("{params_source}: {e}"))?;
+    let ss = model.state_space()?;
+    let controllability = pbh(&ss.a, &ss.b, PBH_REL_TOL)?;
+    let open_loop = Spectrum::of(&ss.a)?;
+
+    let gains_input = match &args.gains {
+        Some(path) => {
+            let source = path.display().to_string();
+            Some((gains_from_text(&read_file(path)?, &source, n)?, source))
+        }
+        None if n == 5 => Some((
+            gains_from_text(PAPER_EXAMPLE_N5, "data/paper-example-n5.json", n)?,
+            "data/paper-example-n5.json (the paper's printed gains)".to_string(),
+        )),
+        None => None,
+    };
+    let gains = match gains_input {
+        Some(((gains, attitude), source)) => {
+            let forms = LinkFeedback::ALL
+                .iter()
+                .map(|&form| {
+                    let cl = reduced_closed_loop(&model, &gains, form)?;
+                    Ok(FormReport {
+                        form,
+                        spectrum: Spectrum::of(&cl)?,
+                    })
+                })
+                .collect::<Result<Vec<_>, Error>>()?;
+            let full = match &attitude {
+                Some(att) => {
+                    let exact = full_closed_loop(
+                        &model,
+                        &gains,
+                        LinkFeedback::ADOPTED,
+                        att,
+                        AttitudeFeedforward::Exact,
+                    )?;
+                    let none = full_closed_loop(
+                        &model,
+                        &gains,
+                        LinkFeedback::ADOPTED,
+                        att,
+                        AttitudeFeedforward::None,
+                    )?;
+                    Some((Spectrum::of(&exact)?, Spectrum::of(&none)?))
+                }
+                None => None,
+            };
+            Some(GainsReport {
+                source,
+                gains,
+                attitude,
+                forms,
+                full,
+            })
+        }
+        None => None,
+    };
+
+    let lqr_report = match &args.lqr {
+        Some(path) => {
+            let source = path.display().to_string();
+            let w = weights_from_text(&read_file(path)?, &source, n)?;
+            let res =
+                lqr(&model, &w).map_err(|e| format!("LQR with weights from {source}: {e}"))?;
+            Some(LqrReport {
+                source,
+                q_diag: (0..w.q.nrows()).map(|i| w.q[(i, i)]).collect(),
+                r_diag: (0..w.r.nrows()).map(|i| w.r[(i, i)]).collect(),
+                solution: res.solution,
+                adopted_fit: res.adopted_fit,
+                printed_fit: res.printed_fit,
+            })
+        }
+        None => None,
+    };
+
+    Ok(Report {
+        links: n,
+        m00: model.m00,
+        params,
+        params_source,
+        controllability,
+        open_loop,
+        gains,
+        lqr: lqr_report,
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output
+// ---------------------------------------------------------------------------------------------
+
+fn params_json(p: &Params) -> ParamsJson {
+    ParamsJson {
+        m: p.m,
+        j: [0, 1, 2].map(|r| [p.j[(r, 0)], p.j[(r, 1)], p.j[(r, 2)]]),
+        g: p.g,
+        mi: p.mi.clone(),
+        li: p.li.clone(),
+    }
+}
+
+fn to_value<T: Serialize>(x: &T) -> Value {
+    serde_json::to_value(x).unwrap_or(Value::Null)
+}
+
+fn matrix_rows(m: &faer::Mat<f64>) -> Value {
+    Value::Array(
+        (0..m.nrows())
+            .map(|r| Value::Array((0..m.ncols()).map(|c| json!(m[(r, c)])).collect()))
+            .collect(),
+    )
+}
+
+fn spectrum_json(s: &Spectrum) -> Value {
+    let mut v = to_value(s);
+    if let Value::Object(o) = &mut v {
+        o.insert("stable".into(), json!(s.is_stable()));
+        o.insert("min_damping_ratio".into(), json!(s.min_damping_ratio()));
+    }
+    v
+}
+
+fn form_description(form: LinkFeedback) -> &'static str {
+    match form {
+        LinkFeedback::AsPrinted => {
+            "du = -k_q I_3x2 C^T(e3 x q_i) - k_w I_3x2 C^T domega_i (eq. (delu) as printed)"
+        }
+        LinkFeedback::AsPrintedNegated => "du = +k_q I_3x2 C^T(e3 x q_i) + k_w I_3x2 C^T domega_i",
+        LinkFeedback::DisplacementOppose => "du = -k_q C^T(q_i - e3) - k_w C^T q_i_dot",
+        LinkFeedback::DisplacementFollow => "du = +k_q C^T(q_i - e3) + k_w C^T q_i_dot (adopted)",
+    }
+}
+
+fn report_json(r: &Report) -> Value {
+    let mut out = Map::new();
+    out.insert("links".into(), json!(r.links));
+    out.insert("state_dimension".into(), json!(6 + 4 * r.links));
+    out.insert("params_source".into(), json!(r.params_source));
+    out.insert("params".into(), to_value(&params_json(&r.params)));
+    out.insert("M00".into(), json!(r.m00));
+    let mut ctrl = to_value(&r.controllability);
+    if let Value::Object(o) = &mut ctrl {
+        o.insert(
+            "controllable".into(),
+            json!(r.controllability.is_controllable()),
+        );
+    }
+    out.insert("controllability".into(), ctrl);
+    out.insert("open_loop".into(), spectrum_json(&r.open_loop));
+    out.insert("adopted_form".into(), json!(LinkFeedback::ADOPTED.name()));
+    if let Some(g) = &r.gains {
+        let mut gains = to_value(&g.gains);
+        if let (Value::Object(o), Some(a)) = (&mut gains, &g.attitude) {
+            o.insert("k_R_over_eps2".into(), json!(a.k_r_over_eps2));
+            o.insert("k_Omega_over_eps".into(), json!(a.k_omega_over_eps));
+        }
+        out.insert("gains_source".into(), json!(g.source));
+        out.insert("gains".into(), gains);
+        let mut cl = Map::new();
+        for f in &g.forms {
+            let mut s = spectrum_json(&f.spectrum);
+            if let Value::Object(o) = &mut s {
+                o.insert("law".into(), json!(form_description(f.form)));
+                o.insert("adopted".into(), json!(f.form == LinkFeedback::ADOPTED));
+            }
+            cl.insert(f.form.name().into(), s);
+        }
+        out.insert("closed_loop".into(), Value::Object(cl));
+        if let Some((exact, none)) = &g.full {
+            out.insert(
+                "full_with_attitude".into(),
+                json!({
+                    "form": LinkFeedback::ADOPTED.name(),
+                    "state": "[dx, C^T xi_i, dx_dot, C^T xi_dot_i, eta, Omega], R = I + hat(eta)",
+                    "exact_feedforward": spectrum_json(exact),
+                    "no_feedforward": spectrum_json(none),
+                }),
+            );
+        }
+    }
+    if let Some(l) = &r.lqr {
+        out.insert(
+            "lqr".into(),
+            json!({
+                "source": l.source,
+                "Q_diag": l.q_diag,
+                "R_diag": l.r_diag,
+                "K": matrix_rows(&l.solution.k),
+                "riccati_residual": l.solution.residual,
+                "sign_iterations": l.solution.sign_iterations,
+                "newton_steps": l.solution.newton_steps,
+                "spectrum": spectrum_json(&l.solution.spectrum),
+                "adopted_fit": to_value(&l.adopted_fit),
+                "printed_fit": to_value(&l.printed_fit),
+            }),
+        );
+    }
+    Value::Object(out)
+}
+
+fn fmt_list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// `[x; len]` when every entry is `x`, else the full list.
+fn fmt_list_compact(v: &[f64]) -> String {
+    match v.first() {
+        Some(&x) if v.len() > 3 && v.iter().all(|&y| y == x) => format!("[{x}; {}]", v.len()),
+        _ => fmt_list(v),
+    }
+}
+
+fn fmt_g(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e4).contains(&x.abs()) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+fn fmt_mode(m: &Mode) -> String {
+    let z = m.eigenvalue;
+    let text = if m.complex_pair {
+        format!("{:.4} ± {:.4}i", z.re, z.im)
+    } else {
+        format!("{:.4}", z.re)
+    };
+    format!("{text:<24}")
+}
+
+/// Groups equal modes (the horizontal axes give every planar mode twice) with multiplicities.
+fn grouped(s: &Spectrum) -> Vec<(Mode, usize)> {
+    let mut out: Vec<(Mode, usize)> = Vec::new();
+    for m in &s.modes {
+        let z = m.eigenvalue;
+        match out.iter_mut().find(|(g, _)| {
+            let w = g.eigenvalue;
+            (w.re - z.re).hypot(w.im - z.im) <= 1e-7 * (1.0 + z.abs())
+        }) {
+            Some((_, k)) => *k += 1,
+            None => out.push((*m, 1)),
+        }
+    }
+    out
+}
+
+fn render_spectrum(out: &mut String, s: &Spectrum, indent: &str) {
+    let verdict = if s.is_stable() { "stable" } else { "UNSTABLE" };
+    let sl = s.slowest;
+    out.push_str(&format!(
+        "{indent}max Re = {} ({verdict}); slowest mode {} (time constant {} s, damping ratio {:.4})\n",
+        fmt_g(s.max_real),
+        fmt_mode(&sl).trim(),
+        fmt_g(sl.time_constant),
+        sl.damping_ratio
+    ));
+    out.push_str(&format!(
+        "{indent}{:<24}  {:>5}  {:>9}  {:>10}  {:>10}\n",
+        "eigenvalue", "mult", "zeta", "|lambda|", "tau [s]"
+    ));
+    for (m, k) in grouped(s) {
+        out.push_str(&format!(
+            "{indent}{}  {:>5}  {:>9.4}  {:>10.4}  {:>10}\n",
+            fmt_mode(&m),
+            k,
+            m.damping_ratio,
+            m.natural_frequency,
+            fmt_g(m.time_constant)
+        ));
+    }
+}
+
+fn render_text(r: &Report) -> String {
+    let mut out = String::new();
+    let p = &r.params;
+    out.push_str(&format!(
+        "Linearized simplified model (Proposition 2): n = {} links, state [dx, C^T xi_i, dx_dot, C^T xi_dot_i], dimension {}\n",
+        r.links,
+        6 + 4 * r.links
+    ));
+    out.push_str(&format!("  parameters: {}\n", r.params_source));
+    out.push_str(&format!(
+        "  m = {}, J = diag({}, {}, {}), g = {}, M00 = {}\n  m_i = {}\n  l_i = {}\n",
+        p.m,
+        p.j[(0, 0)],
+        p.j[(1, 1)],
+        p.j[(2, 2)],
+        p.g,
+        r.m00,
+        fmt_list_compact(&p.mi),
+        fmt_list_compact(&p.li)
+    ));
+    match &r.controllability {
+        Controllability::Controllable { weakest, tol } => out.push_str(&format!(
+            "Controllability (PBH, rank [A - lambda I, B] by SVD, relative tolerance {tol:e}): controllable\n  weakest eigenvalue {} with sigma_min/sigma_max = {:.3e}\n",
+            weakest.eigenvalue,
+            weakest.margin()
+        )),
+        Controllability::Uncontrollable { eigenvalue, all, tol } => out.push_str(&format!(
+            "Controllability (PBH, relative tolerance {tol:e}): NOT controllable at lambda = {eigenvalue} ({} deficient eigenvalue(s))\n",
+            all.len()
+        )),
+    }
+    out.push_str(&format!(
+        "Open loop: max Re = {}, {} modes\n",
+        fmt_g(r.open_loop.max_real),
+        r.open_loop.modes.len()
+    ));
+    match &r.gains {
+        None => out.push_str("\nNo gains given (--gains FILE; the paper's gains are the default for --links 5 only).\n"),
+        Some(g) => {
+            out.push_str(&format!("\nGains ({}):\n", g.source));
+            out.push_str(&format!(
+                "  k_x = {}, k_v = {}\n  k_q = {}\n  k_omega = {}\n",
+                g.gains.k_x,
+                g.gains.k_v,
+                fmt_list(&g.gains.k_q),
+                fmt_list(&g.gains.k_omega)
+            ));
+            if let Some(a) = &g.attitude {
+                out.push_str(&format!(
+                    "  k_R/eps^2 = {}, k_Omega/eps = {}\n",
+                    a.k_r_over_eps2, a.k_omega_over_eps
+                ));
+            }
+            let show = |out: &mut String, f: &FormReport, title: &str| {
+                out.push_str(&format!("\nClosed loop, {title}: {}\n", form_description(f.form)));
+                render_spectrum(out, &f.spectrum, "  ");
+            };
+            for f in &g.forms {
+                if f.form == LinkFeedback::AsPrinted {
+                    show(&mut out, f, "link feedback as printed");
+                }
+            }
+            for f in &g.forms {
+                if f.form == LinkFeedback::ADOPTED {
+                    show(&mut out, f, "adopted link feedback");
+                }
+            }
+            out.push_str("\nOther candidate forms:\n");
+            for f in &g.forms {
+                if f.form != LinkFeedback::AsPrinted && f.form != LinkFeedback::ADOPTED {
+                    out.push_str(&format!(
+                        "  {:<20} max Re = {} ({}); {}\n",
+                        f.form.name(),
+                        fmt_g(f.spectrum.max_real),
+                        if f.spectrum.is_stable() { "stable" } else { "UNSTABLE" },
+                        form_description(f.form)
+                    ));
+                }
+            }
+            if let Some((exact, none)) = &g.full {
+                out.push_str(&format!(
+                    "\nFull linearization with the attitude loop (adopted form; state adds eta, Omega; dimension {}):\n",
+                    exact.eigenvalues.len()
+                ));
+                out.push_str("  exact Omega_c, Omega_c_dot feedforward in eq. (Mi):\n");
+                render_spectrum(&mut out, exact, "    ");
+                out.push_str("  without the feedforward (Omega_c = Omega_c_dot = 0):\n");
+                out.push_str(&format!(
+                    "    max Re = {} ({}); slowest mode {}\n",
+                    fmt_g(none.max_real),
+                    if none.is_stable() { "stable" } else { "UNSTABLE" },
+                    fmt_mode(&none.slowest).trim()
+                ));
+            }
+        }
+    }
+    if let Some(l) = &r.lqr {
+        let s = &l.solution;
+        out.push_str(&format!("\nLQR (weights from {}):\n", l.source));
+        out.push_str(&format!(
+            "  Q_diag = {}\n  R_diag = {}\n",
+            fmt_list_compact(&l.q_diag),
+            fmt_list_compact(&l.r_diag)
+        ));
+        out.push_str(&format!(
+            "  CARE: relative Riccati residual {:.2e} ({} sign iterations, {} Newton-Kleinman polishing steps)\n",
+            s.residual, s.sign_iterations, s.newton_steps
+        ));
+        for fit in [&l.adopted_fit, &l.printed_fit] {
+            out.push_str(&format!(
+                "  fit to {} structure: relative residual {:.2e}{}\n",
+                fit.form.name(),
+                fit.residual,
+                if fit.fits {
+                    " (fits)"
+                } else {
+                    " (does not fit)"
+                }
+            ));
+            if fit.fits {
+                out.push_str(&format!(
+                    "    k_x = {} (vertical {}), k_v = {} (vertical {})\n    k_q = {}\n    k_omega = {}\n",
+                    fmt_g(fit.gains.k_x),
+                    fmt_g(fit.k_x_vertical),
+                    fmt_g(fit.gains.k_v),
+                    fmt_g(fit.k_v_vertical),
+                    fmt_list(&fit.gains.k_q.iter().map(|x| (x * 1e6).round() / 1e6).collect::<Vec<_>>()),
+                    fmt_list(&fit.gains.k_omega.iter().map(|x| (x * 1e6).round() / 1e6).collect::<Vec<_>>())
+                ));
+                if !fit.paper_structure {
+                    out.push_str("    (the vertical gains differ from the horizontal ones: not exactly k_x I3, k_v I3)\n");
+                }
+            }
+        }
+        if !l.adopted_fit.fits && !l.printed_fit.fits {
+            out.push_str("  full gain matrix K (du = -K z):\n");
+            for row in 0..s.k.nrows() {
+                let items: Vec<String> = (0..s.k.ncols())
+                    .map(|c| format!("{:.6e}", s.k[(row, c)]))
+                    .collect();
+                out.push_str(&format!("    [{}]\n", items.join(", ")));
+            }
+        }
+        out.push_str("  closed loop A - B K:\n");
+        render_spectrum(&mut out, &s.spectrum, "    ");
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: GainsArgs,
+    }
+
+    fn args(v: &[&str]) -> GainsArgs {
+        let mut all = vec!["gains"];
+        all.extend_from_slice(v);
+        Cli::try_parse_from(all).expect("valid arguments").args
+    }
+
+    fn tmp(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("quadcable-gains-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("write temp file");
+        path
+    }
+
+    fn err(a: &GainsArgs) -> String {
+        match analyse(a) {
+            Ok(_) => panic!("expected an error"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn parses_flags() {
+        let a = args(&[
+            "--links", "5", "--json", "--gains", "g.json", "--lqr", "w.json", "--params", "p.json",
+        ]);
+        assert_eq!(a.links, 5);
+        assert!(a.json);
+        assert_eq!(a.gains.as_deref(), Some(Path::new("g.json")));
+        assert_eq!(a.lqr.as_deref(), Some(Path::new("w.json")));
+        assert_eq!(a.params.as_deref(), Some(Path::new("p.json")));
+        assert!(
+            Cli::try_parse_from(["gains"]).is_err(),
+            "--links is required"
+        );
+        assert!(Cli::try_parse_from(["gains", "--links", "-1"]).is_err());
+        assert!(Cli::try_parse_from(["gains", "--links", "five"]).is_err());
+    }
+
+    #[test]
+    fn default_n5_analyses_the_paper_example() {
+        let r = analyse(&args(&["--links", "5"])).expect("analysis");
+        assert!(r.controllability.is_controllable());
+        let g = r.gains.as_ref().expect("default gains for n = 5");
+        assert_eq!(g.gains, Gains::paper_n5());
+        let adopted = g
+            .forms
+            .iter()
+            .find(|f| f.form == LinkFeedback::ADOPTED)
+            .expect("adopted");
+        let printed = g
+            .forms
+            .iter()
+            .find(|f| f.form == LinkFeedback::AsPrinted)
+            .expect("printed");
+        assert!(adopted.spectrum.is_stable());
+        assert!(!printed.spectrum.is_stable());
+        assert!(g.full.is_some());
+        let text = render_text(&r);
+        assert!(text.contains("adopted link feedback"));
+        let v = report_json(&r);
+        assert_eq!(
+            v["closed_loop"]["displacement_follow"]["stable"],
+            json!(true)
+        );
+        assert_eq!(v["closed_loop"]["as_printed"]["stable"], json!(false));
+        assert_eq!(v["controllability"]["controllable"], json!(true));
+    }
+
+    #[test]
+    fn data_file_is_the_default() {
+        let text = PAPER_EXAMPLE_N5;
+        let p = params_from_text(text, "data").expect("params");
+        assert_eq!(p, quadcable_verify::linear::paper_params(5));
+        let (g, a) = gains_from_text(text, "data", 5).expect("gains");
+        assert_eq!(g, Gains::paper_n5());
+        assert_eq!(a, Some(AttitudeGains::paper()));
+        weights_from_text(text, "data", 5).expect("weights");
+    }
+
+    #[test]
+    fn params_forms() {
+        let bare = r#"{"m": 0.5, "J": [[0.01,0,0],[0,0.01,0],[0,0,0.02]], "g": 9.81, "mi": [0.2], "li": [0.5]}"#;
+        let p = params_from_text(bare, "bare").expect("bare params object");
+        assert_eq!(p.mi, vec![0.2]);
+        let case = format!(
+            r#"{{"params": {bare}, "state": {{"x": [0,0,0], "v": [0,0,0], "R": [[1,0,0],[0,1,0],[0,0,1]], "Omega": [0,0,0], "q": [[0,0,1]], "omega": [[0,0,0]]}}, "input": {{"f": 1, "M": [0,0,0]}}}}"#
+        );
+        assert_eq!(params_from_text(&case, "case").expect("case"), p);
+        assert_eq!(
+            params_from_text(&format!("[{case}]"), "array").expect("array of one"),
+            p
+        );
+        assert!(params_from_text(&format!("[{case}, {case}]"), "two").is_err());
+    }
+
+    #[test]
+    fn bad_input_is_a_clear_error() {
+        assert!(err(&args(&["--links", "0"])).contains("--links = 0"));
+        assert!(err(&args(&["--links", "65"])).contains("1..=64"));
+
+        let bad_mass = tmp(
+            "bad-mass.json",
+            r#"{"params": {"m": 0.5, "J": [[0.01,0,0],[0,0.01,0],[0,0,0.02]], "g": 9.81, "mi": [0.1, -0.1], "li": [0.1, 0.1]}}"#,
+        );
+        let e = err(&args(&[
+            "--links",
+            "2",
+            "--params",
+            bad_mass.to_str().unwrap_or_default(),
+        ]));
+        assert!(e.contains("params.mi[1]") && e.contains("positive"), "{e}");
+
+        let zero_m = tmp(
+            "zero-m.json",
+            r#"{"m": 0, "J": [[0.01,0,0],[0,0.01,0],[0,0,0.02]], "g": 9.81, "mi": [0.1], "li": [0.1]}"#,
+        );
+        let e = err(&args(&[
+            "--links",
+            "1",
+            "--params",
+            zero_m.to_str().unwrap_or_default(),
+        ]));
+        assert!(e.contains("params.m ") || e.contains("params.m="), "{e}");
+
+        let malformed = tmp("malformed.json", "{\"k_x\": 1,");
+        let e = err(&args(&[
+            "--links",
+            "5",
+            "--gains",
+            malformed.to_str().unwrap_or_default(),
+        ]));
+        assert!(e.contains("malformed JSON"), "{e}");
+
+        let short = tmp(
+            "short.json",
+            r#"{"k_x": 1, "k_v": 1, "k_q": [1, 2], "k_omega": [1, 2, 3]}"#,
+        );
+        let e = err(&args(&[
+            "--links",
+            "3",
+            "--gains",
+            short.to_str().unwrap_or_default(),
+        ]));
+        assert!(e.contains("k_q") && e.contains("n = 3"), "{e}");
+
+        let missing = tmp(
+            "missing.json",
+            r#"{"gains": {"k_x": 1, "k_q": [1], "k_omega": [1]}}"#,
+        );
+        let e = err(&args(&[
+            "--links",
+            "1",
+            "--gains",
+            missing.to_str().unwrap_or_default(),
+        ]));
+        assert!(e.contains("gains.k_v") && e.contains("missing"), "{e}");
+
+        let mismatch = err(&args(&[
+            "--links",
+            "4",
+            "--params",
+            tmp("p5.json", PAPER_EXAMPLE_N5)
+                .to_str()
+                .unwrap_or_default(),
+        ]));
+        assert!(mismatch.contains("--links = 4"), "{mismatch}");
+
+        let weights = tmp("w.json", r#"{"Q_diag": [1, 2], "R_diag": [1, 1, 1]}"#);
+        let e = err(&args(&[
+            "--links",
+            "1",
+            "--lqr",
+            weights.to_str().unwrap_or_default(),
+        ]));
+        assert!(e.contains("Q_diag") && e.contains("10 entries"), "{e}");
+
+        let neg_r = tmp(
+            "neg-r.json",
+            r#"{"q_x": 1, "q_v": 1, "q_q": 1, "q_omega": 1, "r": 0}"#,
+        );
+        let e = err(&args(&[
+            "--links",
+            "1",
+            "--lqr",
+            neg_r.to_str().unwrap_or_default(),
+        ]));
+        assert!(e.contains("r[0]") && e.contains("> 0"), "{e}");
+
+        let no_file = err(&args(&[
+            "--links",
+            "1",
+            "--gains",
+            "/nonexistent/gains.json",
+        ]));
+        assert!(no_file.contains("cannot read"), "{no_file}");
+    }
+
+    #[test]
+    fn lqr_from_scalar_weights() {
+        let w = tmp(
+            "w1.json",
+            r#"{"lqr": {"q_x": 1, "q_v": 1, "q_q": [1], "q_omega": 1, "r": [1, 1, 1]}}"#,
+        );
+        let r = analyse(&args(&[
+            "--links",
+            "1",
+            "--lqr",
+            w.to_str().unwrap_or_default(),
+            "--json",
+        ]))
+        .expect("lqr");
+        let l = r.lqr.as_ref().expect("lqr report");
+        assert!(l.solution.spectrum.is_stable());
+        assert!(l.solution.residual < 1e-12);
+        assert!(l.adopted_fit.fits);
+        assert!(r.gains.is_none());
+        let v = report_json(&r);
+        assert_eq!(v["lqr"]["K"].as_array().map(Vec::len), Some(3));
+    }
+}
