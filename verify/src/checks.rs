@@ -469,8 +469,150 @@ pub fn run_all(subject: &dyn Subject, cases: usize, seed: u64) -> Vec<CheckRow> 
     let sample = sample_cases(n, cases.max(1), seed);
     let few = &sample[..(cases / 8).clamp(2, sample.len())];
     let mut rows = check_forward_dynamics(subject, &sample);
+    let mut params = vec![crate::linear::paper_params(n)];
+    params.extend(few.iter().map(|(p, _, _)| p.clone()));
+    rows.push(check_proposition2(subject, &params));
     rows.push(check_jacobians(subject, few));
     rows.push(check_linearization(subject, &few[..few.len().min(4)]));
     rows.push(check_energy(subject, few));
     rows
+}
+
+/// Relative error (natural scales) allowed for single-precision forward dynamics at flight states.
+pub const F32_FLIGHT_TOL: f64 = 5e-5;
+
+/// Error distribution of a single-precision subject's forward dynamics against the reference at
+/// flight states ([`strategies::flight_case`]): one row with max and median, tolerance
+/// [`F32_FLIGHT_TOL`], and the 99th percentile in the metric text.
+pub fn check_f32_flight(subject: &dyn Subject, cases: usize, seed: u64) -> CheckRow {
+    let n = subject.links();
+    let mut bytes = [0u8; 32];
+    bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    let mut runner = TestRunner::new_with_rng(
+        Config::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &bytes),
+    );
+    let strategy = strategies::flight_case(n);
+    let mut tally = Tally::new();
+    for _ in 0..cases {
+        let Ok(tree) = strategy.new_tree(&mut runner) else {
+            break;
+        };
+        let (p, s, u) = tree.current();
+        let reference = match dense::forward_dynamics(&p, &s, &u) {
+            Ok(a) => flat_out(&a),
+            Err(e) => {
+                tally.error(format!("reference failed: {e}"));
+                continue;
+            }
+        };
+        match subject.accel(&p, &s, &u) {
+            Ok(got) if got.len() == reference.len() => {
+                let scales = natural_scales(&p);
+                let (err, row) = relative(&got, &reference, &scales, 0..got.len());
+                tally.record(err, F32_FLIGHT_TOL, || {
+                    format!(
+                        "row {row}: {} vs {}; case {}",
+                        got[row],
+                        reference[row],
+                        case_json(&p, &s, &u)
+                    )
+                });
+            }
+            Ok(_) => tally.error("wrong number of outputs".to_string()),
+            Err(e) => tally.error(e),
+        }
+    }
+    tally.row(
+        "forward_dynamics (f32)",
+        n,
+        F32_FLIGHT_TOL,
+        "|gen - ref| / max(|ref|, natural scale), flight states",
+    )
+}
+
+/// Allowed difference from Proposition 2, relative to `1 + |expected|`.
+pub const PROPOSITION2_TOL: f64 = 1e-9;
+
+/// At the hanging equilibrium (`R = I`, `q_i = e3`, `f = M00 g`) the subject's linearization
+/// must reduce to the paper's Proposition 2 ([`crate::linear::Prop2`]): in the `(dx, xi)` and
+/// `(dv, domega)` blocks `[0 I; -M^-1 G 0]`, the thrust column `M^-1 [I; 0] (-e3)`, the attitude
+/// coupling `M^-1 [I; 0] M00 g hat(e3)`, and `eta_dot = dOmega`, `dOmega_dot = J^-1 dM`.
+pub fn check_proposition2(subject: &dyn Subject, params: &[Params]) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for p in params {
+        let (s, u) = strategies::hanging_equilibrium(p);
+        let space = match crate::linear::Prop2::new(p).and_then(|m| Ok((m.state_space()?, m))) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("Proposition 2 failed: {e}"));
+                continue;
+            }
+        };
+        let ((ss, model), d) = (space, crate::chart::tangent_dim(n));
+        let (a, b) = match subject.linearize(p, &s, &u) {
+            Ok(v) if v.0.len() == d * d && v.1.len() == d * 4 => v,
+            Ok(_) => {
+                tally.error("linearization of the wrong size".to_string());
+                continue;
+            }
+            Err(e) => {
+                tally.error(e);
+                continue;
+            }
+        };
+        let k = 3 + 2 * n;
+        // Positions of Proposition 2's coordinates in the tangent vector.
+        let pos: Vec<usize> = (0..3).chain(12..12 + 2 * n).collect();
+        let vel: Vec<usize> = (3..6).chain(12 + 2 * n..12 + 4 * n).collect();
+        let z: Vec<usize> = pos.iter().chain(&vel).copied().collect();
+        let mut worst = (0.0f64, String::new());
+        let mut see = |got: f64, want: f64, what: &dyn Fn() -> String| {
+            let e = (got - want).abs() / (1.0 + want.abs());
+            if e.is_nan() || e > worst.0 {
+                worst = (e, what());
+            }
+        };
+        let f0 = model.m00 * p.g;
+        let jinv = p.j.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
+        for r in 0..2 * k {
+            for c in 0..2 * k {
+                see(a[z[r] * d + z[c]], ss.a[(r, c)], &|| {
+                    format!("A[{}][{}]", z[r], z[c])
+                });
+            }
+            // Thrust: du = -df e3; attitude: du = f0 hat(e3) eta.
+            see(b[z[r] * 4], -ss.b[(r, 2)], &|| format!("B[{}][f]", z[r]));
+            for e in 0..3 {
+                // hat(e3) e_k = e3 x e_k.
+                let hat_e3_e = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]][e];
+                let want: f64 = (0..3).map(|j| ss.b[(r, j)] * f0 * hat_e3_e[j]).sum();
+                see(a[z[r] * d + 6 + e], want, &|| {
+                    format!("A[{}][eta {e}]", z[r])
+                });
+                see(b[z[r] * 4 + 1 + e], 0.0, &|| format!("B[{}][M {e}]", z[r]));
+            }
+        }
+        for e in 0..3 {
+            see(a[(6 + e) * d + 9 + e], 1.0, &|| {
+                format!("A[eta {e}][dOmega {e}]")
+            });
+            for c in 0..3 {
+                see(b[(9 + e) * 4 + 1 + c], jinv[(e, c)], &|| {
+                    format!("B[dOmega {e}][M {c}]")
+                });
+            }
+        }
+        let (err, at) = worst;
+        tally.record(err, PROPOSITION2_TOL, || {
+            format!("{at}; params {}", case_json(p, &s, &u))
+        });
+    }
+    tally.row(
+        "proposition 2",
+        n,
+        PROPOSITION2_TOL,
+        "|gen - closed form| / (1 + |closed form|) at hanging equilibria",
+    )
 }

@@ -227,3 +227,42 @@ pub fn case(n: RangeInclusive<usize>) -> impl Strategy<Value = (Params, State, I
         })
     })
 }
+
+/// States a flight controller meets: `R` within 45 degrees of hover, links within 60 degrees of
+/// hanging (`q_i . e3 >= 1/2`), `|omega_i|` up to 5 rad/s, `Omega` components up to 2 rad/s, `v`
+/// up to 3 m/s. Used to bound the error of single-precision code where it is meant to run.
+pub fn flight_state(n: usize) -> impl Strategy<Value = State> {
+    let tilt = (0.0..=(PI / 4.0), 0.0..(2.0 * PI))
+        .prop_map(|(angle, psi)| exp_so3(&(Vector3::new(psi.cos(), psi.sin(), 0.0) * angle)));
+    let link = (
+        0.0..=(PI / 3.0),
+        0.0..(2.0 * PI),
+        0.0..=5.0f64,
+        0.0..(2.0 * PI),
+    );
+    (
+        vector(MAX_POSITION),
+        vector(3.0),
+        tilt,
+        (0.0..(2.0 * PI)).prop_map(|yaw| exp_so3(&(Vector3::z() * yaw))),
+        vector(2.0),
+        vec(link, n),
+    )
+        .prop_map(|(x, v, tilt, yaw, w, links)| {
+            let q: Vec<Vector3<f64>> = links
+                .iter()
+                .map(|&(angle, psi, _, _)| {
+                    exp_so3(&(Vector3::new(psi.cos(), psi.sin(), 0.0) * angle)) * Vector3::z()
+                })
+                .collect();
+            let rates: Vec<(f64, f64)> = links.iter().map(|&(_, _, r, psi)| (r, psi)).collect();
+            assemble(x, v, tilt * yaw, w, q, &rates)
+        })
+}
+
+/// Flight cases: [`flight_state`] with inputs from [`input_for`].
+pub fn flight_case(n: usize) -> impl Strategy<Value = (Params, State, Input)> {
+    params_n(n).prop_flat_map(move |p| {
+        (flight_state(n), input_for(&p)).prop_map(move |(s, u)| (p.clone(), s, u))
+    })
+}

@@ -59,6 +59,16 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         rows.extend(run_all(subject.as_ref(), args.cases, args.seed));
     }
+    if args.links.is_none_or(|n| n == 5) {
+        if !args.json {
+            eprintln!("checking n = 5 (f32, compiled) at flight states ...");
+        }
+        rows.push(quadcable_verify::checks::check_f32_flight(
+            &quadcable_tests::GeneratedF32,
+            args.cases * 4,
+            args.seed,
+        ));
+    }
     if args.json {
         for r in &rows {
             println!("{}", serde_json::to_string(r)?);
