@@ -72,7 +72,9 @@ pub struct EmittedModule {
 
 struct Body {
     lets: Vec<TokenStream>,
-    outputs: Vec<syn::Expr>,
+    outputs: Vec<TokenStream>,
+    /// Outputs that are the constant zero (skipped when assigning matrices).
+    zero: Vec<bool>,
     ops: BTreeMap<&'static str, usize>,
     uses_k: bool,
 }
@@ -133,6 +135,7 @@ impl Scheduler<'_> {
         let mut body = Body {
             lets: Vec::new(),
             outputs: Vec::new(),
+            zero: Vec::new(),
             ops: BTreeMap::new(),
             uses_k: false,
         };
@@ -238,7 +241,7 @@ impl Scheduler<'_> {
                     }
                 };
                 let ident = format_ident!("{}", name);
-                let value: syn::Expr = parse_expr(&expr)?;
+                let value = parse_expr(&expr)?;
                 let ty = format_ident!("{}", self.scalar.name());
                 body.lets.push(quote! { let #ident: #ty = #value; });
                 text.insert(id, (name, PREC_ATOM));
@@ -248,13 +251,17 @@ impl Scheduler<'_> {
         }
         for o in outputs {
             body.outputs.push(parse_expr(&text[o].0)?);
+            body.zero.push(g.constant_value(*o) == Some(0.0));
         }
         Ok(body)
     }
 }
 
-fn parse_expr(s: &str) -> Result<syn::Expr, GenError> {
-    syn::parse_str(s).map_err(|e| GenError::Internal(format!("unparsable expression `{s}`: {e}")))
+/// Lexes an expression printed by the scheduler (only tokenized here: the whole file is parsed
+/// once, by syn, before formatting).
+fn parse_expr(s: &str) -> Result<TokenStream, GenError> {
+    s.parse()
+        .map_err(|e| GenError::Internal(format!("unlexable expression `{s}`: {e}")))
 }
 
 /// Chooses the parameter-only nodes that runtime code reads from `Model::k`.
@@ -486,10 +493,10 @@ pub fn emit_module(
                 }
             }
             "jacobians" => {
-                let assigns = assign_matrix(&body.outputs, adim, dim, quote!(out.state), 0)
+                let assigns = assign_matrix(&body, adim, dim, quote!(out.state), 0)
                     .into_iter()
                     .chain(assign_matrix(
-                        &body.outputs,
+                        &body,
                         adim,
                         4,
                         quote!(out.input),
@@ -556,10 +563,10 @@ pub fn emit_module(
                 }
             }
             _ => {
-                let assigns = assign_matrix(&body.outputs, dim, dim, quote!(out.a), 0)
+                let assigns = assign_matrix(&body, dim, dim, quote!(out.a), 0)
                     .into_iter()
                     .chain(assign_matrix(
-                        &body.outputs,
+                        &body,
                         dim,
                         4,
                         quote!(out.b),
@@ -581,13 +588,10 @@ pub fn emit_module(
                 }
             }
         };
-        let file: syn::File = syn::parse2(quote! { impl Model { #item } })
-            .map_err(|e| GenError::Internal(format!("emitted {name} does not parse: {e}")))?;
-        let lines = prettyplease::unparse(&file).lines().count();
         stats.push(FunctionStats {
             name: name.to_string(),
             ops: body.ops,
-            lines,
+            lines: 0,
             micros: start.elapsed().as_micros(),
         });
         fn_items.push(item);
@@ -793,6 +797,7 @@ pub fn emit_module(
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| GenError::Internal(format!("emitted module does not parse: {e}")))?;
     let body = prettyplease::unparse(&file);
+    count_lines(&body, &mut stats);
     let source = format!(
         "{}{}",
         header(t, scalar, baked, command, &stats, nk_count),
@@ -801,8 +806,23 @@ pub fn emit_module(
     Ok(EmittedModule { source, stats })
 }
 
+/// Lines of each method in the formatted `impl Model` (from `pub fn name(` to its closing brace).
+fn count_lines(source: &str, stats: &mut [FunctionStats]) {
+    let lines: Vec<&str> = source.lines().collect();
+    for s in stats.iter_mut() {
+        let head = format!("    pub fn {}(", s.name);
+        if let Some(start) = lines.iter().position(|l| l.starts_with(&head)) {
+            let end = lines[start..]
+                .iter()
+                .position(|l| *l == "    }")
+                .map_or(lines.len(), |k| start + k + 1);
+            s.lines = end - start;
+        }
+    }
+}
+
 fn assign_matrix(
-    outputs: &[syn::Expr],
+    body: &Body,
     rows: usize,
     cols: usize,
     target: TokenStream,
@@ -811,10 +831,9 @@ fn assign_matrix(
     let mut out = Vec::new();
     for r in 0..rows {
         for c in 0..cols {
-            let e = &outputs[offset + r * cols + c];
-            let zero = matches!(e, syn::Expr::Lit(syn::ExprLit { lit: syn::Lit::Float(f), .. })
-                if f.base10_digits().parse::<f64>().ok() == Some(0.0));
-            if !zero {
+            let k = offset + r * cols + c;
+            if !body.zero[k] {
+                let e = &body.outputs[k];
                 let (r, c) = (
                     proc_macro2::Literal::usize_unsuffixed(r),
                     proc_macro2::Literal::usize_unsuffixed(c),
