@@ -31,6 +31,7 @@ fn every_seeded_fault_is_detected() {
             .map(|r| r.function.as_str())
             .collect();
         eprintln!("{fault:?}: rejected by {failing:?}");
+
         if !failing.is_empty() {
             detected.push(fault);
         }

@@ -356,11 +356,12 @@ pub fn check_linearization(subject: &dyn Subject, cases: &[(Params, State, Input
 pub const ENERGY_TOL: f64 = 1e-9;
 
 /// Physical law along a short trajectory of the subject's own dynamics with `f = 0`, `M = 0`:
-/// the total energy (eqs. KE, PE) is conserved. Classical RK4 on the ambient coordinates with a
+/// the total energy (eqs. KE, PE) is conserved and `|q_i| = 1`, `q_i . omega_i = 0` hold. Classical RK4 on the ambient coordinates with a
 /// small step, so the integration error (O(dt^4)) is far below the tolerance.
-pub fn check_energy(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> CheckRow {
+pub fn check_energy(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> Vec<CheckRow> {
     let n = subject.links();
     let mut tally = Tally::new();
+    let mut constraints = Tally::new();
     let zero = Input {
         f: 0.0,
         m: nalgebra::Vector3::zeros(),
@@ -406,14 +407,42 @@ pub fn check_energy(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> 
                 case_json(p, s0, &zero)
             )
         });
+        // With q_i' = omega_i x q_i, |q_i| is kept by the kinematics; q_i . omega_i stays zero
+        // only if the subject's omega_dot_i is perpendicular to q_i.
+        let off =
+            s.q.iter()
+                .zip(&s.omega)
+                .map(|(q, w)| {
+                    (q.norm() - 1.0)
+                        .abs()
+                        .max(q.dot(w).abs() / (1.0 + w.norm()))
+                })
+                .fold(0.0, f64::max);
+        constraints.record(off, CONSTRAINT_TOL, || {
+            format!(
+                "constraint drift {off:e}; initial case {}",
+                case_json(p, s0, &zero)
+            )
+        });
     }
-    tally.row(
-        "energy (f = 0, M = 0)",
-        n,
-        ENERGY_TOL,
-        "|E(t) - E(0)| / energy scale, t = 0.05 s",
-    )
+    vec![
+        tally.row(
+            "energy (f = 0, M = 0)",
+            n,
+            ENERGY_TOL,
+            "|E(t) - E(0)| / energy scale, t = 0.05 s",
+        ),
+        constraints.row(
+            "constraints (f = 0, M = 0)",
+            n,
+            CONSTRAINT_TOL,
+            "max(||q_i| - 1|, |q_i . omega_i| / (1 + |omega_i|)), t = 0.05 s",
+        ),
+    ]
 }
+
+/// Constraint drift allowed along the same trajectory.
+pub const CONSTRAINT_TOL: f64 = 1e-10;
 
 /// Derivative of the ambient state `[x, v, R, Omega, q_i, omega_i]` from the subject.
 fn ambient_rate(subject: &dyn Subject, p: &Params, s: &State, u: &Input) -> Result<State, String> {
@@ -474,7 +503,7 @@ pub fn run_all(subject: &dyn Subject, cases: usize, seed: u64) -> Vec<CheckRow> 
     rows.push(check_proposition2(subject, &params));
     rows.push(check_jacobians(subject, few));
     rows.push(check_linearization(subject, &few[..few.len().min(4)]));
-    rows.push(check_energy(subject, few));
+    rows.extend(check_energy(subject, few));
     rows
 }
 
