@@ -171,3 +171,81 @@ pub fn run(args: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     println!("{json}");
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CASE: &str = r#"{
+      "params": {"m": 0.5, "J": [[0.00557,0,0],[0,0.00557,0],[0,0,0.0105]], "g": 9.81,
+                 "mi": [0.1, 0.1], "li": [0.1, 0.1]},
+      "state": {"x": [0.6, -0.7, 0.2], "v": [0, 0, 0], "R": [[1,0,0],[0,1,0],[0,0,1]],
+                "Omega": [0, 0, 0], "q": [[0,0,1],[0,0,1]], "omega": [[0,0,0],[0,0,0]]},
+      "input": {"f": 6.867, "M": [0, 0, 0]}
+    }"#;
+
+    fn run_on(text: &str, implementation: Impl) -> Result<(), String> {
+        let path = std::env::temp_dir().join(format!(
+            "quadcable-eval-{}-{:x}.json",
+            std::process::id(),
+            text.len() * 31 + implementation as usize
+        ));
+        std::fs::write(&path, text).map_err(|e| e.to_string())?;
+        let result = run(EvalArgs {
+            implementation,
+            formulation: Formulation::Dense,
+            file: path.clone(),
+        })
+        .map_err(|e| e.to_string());
+        let _ = std::fs::remove_file(&path);
+        result
+    }
+
+    #[test]
+    fn the_format_example_evaluates_with_both_implementations() {
+        run_on(CASE, Impl::Reference).unwrap();
+        run_on(CASE, Impl::Generated).unwrap();
+        run_on(&format!("[{CASE}, {CASE}]"), Impl::Reference).unwrap();
+    }
+
+    #[test]
+    fn bad_input_is_a_typed_error_naming_the_field() {
+        let err = run_on("{ not json", Impl::Reference).unwrap_err();
+        assert!(err.to_lowercase().contains("json"), "{err}");
+        let err = run_on("[]", Impl::Reference).unwrap_err();
+        assert!(err.contains("empty"), "{err}");
+        let bad_q = CASE.replace("\"q\": [[0,0,1],[0,0,1]]", "\"q\": [[0,0,1],[0,0,2]]");
+        let err = run_on(&bad_q, Impl::Reference).unwrap_err();
+        assert!(err.contains("state.q[1]"), "{err}");
+        let bad_m = CASE.replace("\"m\": 0.5", "\"m\": -0.5");
+        let err = run_on(&bad_m, Impl::Reference).unwrap_err();
+        assert!(err.contains("params.m"), "{err}");
+        let no_links = CASE
+            .replace("\"mi\": [0.1, 0.1]", "\"mi\": []")
+            .replace("\"li\": [0.1, 0.1]", "\"li\": []")
+            .replace("\"q\": [[0,0,1],[0,0,1]]", "\"q\": []")
+            .replace("\"omega\": [[0,0,0],[0,0,0]]", "\"omega\": []");
+        assert!(run_on(&no_links, Impl::Reference).is_err());
+    }
+
+    #[test]
+    fn a_link_count_without_a_module_names_the_available_ones() {
+        let four = CASE
+            .replace("\"mi\": [0.1, 0.1]", "\"mi\": [0.1, 0.1, 0.1, 0.1]")
+            .replace("\"li\": [0.1, 0.1]", "\"li\": [0.1, 0.1, 0.1, 0.1]")
+            .replace(
+                "\"q\": [[0,0,1],[0,0,1]]",
+                "\"q\": [[0,0,1],[0,0,1],[0,0,1],[0,0,1]]",
+            )
+            .replace(
+                "\"omega\": [[0,0,0],[0,0,0]]",
+                "\"omega\": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]",
+            );
+        run_on(&four, Impl::Reference).unwrap();
+        let err = run_on(&four, Impl::Generated).unwrap_err();
+        assert!(
+            err.contains("n = 4") && err.contains("available: 1, 2, 3, 5, 8"),
+            "{err}"
+        );
+    }
+}
