@@ -85,6 +85,8 @@ struct Scheduler<'a> {
     /// Hoisted parameter-only node -> index in `Model::k`.
     hoisted: &'a HashMap<ExprId, usize>,
     names: &'a HashMap<ExprId, String>,
+    /// Emit for `Lanes` (one value per state of a batch) instead of `Real`.
+    lanes: bool,
 }
 
 const PREC_ADD: u8 = 1;
@@ -103,6 +105,9 @@ impl Scheduler<'_> {
             ScalarType::F64 => format!("{c:?}"),
             ScalarType::F32 => format!("{:?}", c as f32),
         };
+        if self.lanes {
+            return Ok((format!("Lanes::splat({text})"), PREC_ATOM));
+        }
         let prec = if c < 0.0 { PREC_UNARY } else { PREC_ATOM };
         Ok((text, prec))
     }
@@ -154,7 +159,12 @@ impl Scheduler<'_> {
             if runtime {
                 if let Some(&k) = self.hoisted.get(&id) {
                     body.uses_k = true;
-                    text.insert(id, (format!("k[{k}]"), PREC_ATOM));
+                    let k = if self.lanes {
+                        format!("Lanes::splat(k[{k}])")
+                    } else {
+                        format!("k[{k}]")
+                    };
+                    text.insert(id, (k, PREC_ATOM));
                     continue;
                 }
             }
@@ -197,6 +207,10 @@ impl Scheduler<'_> {
                     format!("{} / {}", left(a, PREC_MUL), right(b, PREC_MUL)),
                     PREC_MUL,
                 ),
+                Node::Recip(a) if self.lanes => (
+                    format!("Lanes::splat(1.0) / {}", right(a, PREC_MUL)),
+                    PREC_MUL,
+                ),
                 Node::Recip(a) => (format!("1.0 / {}", right(a, PREC_MUL)), PREC_MUL),
                 Node::Neg(a) => {
                     let (s, q) = t(a);
@@ -207,6 +221,13 @@ impl Scheduler<'_> {
                     };
                     (format!("-{s}"), PREC_UNARY)
                 }
+                Node::Sqrt(a) if self.lanes => (call("Lanes::sqrt", a), PREC_ATOM),
+                Node::Sin(a) if self.lanes => (call("Lanes::sin", a), PREC_ATOM),
+                Node::Cos(a) if self.lanes => (call("Lanes::cos", a), PREC_ATOM),
+                Node::Select(c, a, b) if self.lanes => (
+                    format!("Lanes::select({}, {}, {})", t(c).0, t(a).0, t(b).0),
+                    0,
+                ),
                 Node::Sqrt(a) => (call("sqrt", a), PREC_ATOM),
                 Node::Sin(a) => (call("sin", a), PREC_ATOM),
                 Node::Cos(a) => (call("cos", a), PREC_ATOM),
@@ -242,7 +263,11 @@ impl Scheduler<'_> {
                 };
                 let ident = format_ident!("{}", name);
                 let value = parse_expr(&expr)?;
-                let ty = format_ident!("{}", self.scalar.name());
+                let ty = if self.lanes {
+                    format_ident!("Lanes")
+                } else {
+                    format_ident!("{}", self.scalar.name())
+                };
                 body.lets.push(quote! { let #ident: #ty = #value; });
                 text.insert(id, (name, PREC_ATOM));
             } else {
@@ -333,6 +358,11 @@ pub fn emit_module(
         scalar,
         hoisted: &hoisted,
         names: &names,
+        lanes: false,
+    };
+    let lane_sched = Scheduler {
+        lanes: true,
+        ..sched
     };
     let ty = format_ident!("{}", scalar.name());
     let nk = proc_macro2::Literal::usize_unsuffixed(hoisted_list.len());
@@ -495,13 +525,7 @@ pub fn emit_module(
             "jacobians" => {
                 let assigns = assign_matrix(&body, adim, dim, quote!(out.state), 0)
                     .into_iter()
-                    .chain(assign_matrix(
-                        &body,
-                        adim,
-                        4,
-                        quote!(out.input),
-                        adim * dim,
-                    ));
+                    .chain(assign_matrix(&body, adim, 4, quote!(out.input), adim * dim));
                 let assigns: Vec<TokenStream> = assigns.collect();
                 quote! {
                     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -565,13 +589,7 @@ pub fn emit_module(
             _ => {
                 let assigns = assign_matrix(&body, dim, dim, quote!(out.a), 0)
                     .into_iter()
-                    .chain(assign_matrix(
-                        &body,
-                        dim,
-                        4,
-                        quote!(out.b),
-                        dim * dim,
-                    ));
+                    .chain(assign_matrix(&body, dim, 4, quote!(out.b), dim * dim));
                 let assigns: Vec<TokenStream> = assigns.collect();
                 quote! {
                     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
@@ -596,6 +614,230 @@ pub fn emit_module(
         });
         fn_items.push(item);
     }
+
+    // The batch entry point: the forward dynamics again, on `Lanes` (structure of arrays).
+    let start = Instant::now();
+    let batch = lane_sched.schedule(&t.accel, true, "t")?;
+    let batch_item = {
+        let lets = &batch.lets;
+        let o = &batch.outputs;
+        let k_binding = if batch.uses_k {
+            quote! { let k = &self.k; }
+        } else {
+            quote! {}
+        };
+        let v = |a: usize| {
+            let e = &o[a..a + 3];
+            quote! { [#(#e),*] }
+        };
+        let (xdd, wdot) = (v(0), v(3));
+        let od: Vec<TokenStream> = (0..n).map(|i| v(6 + 3 * i)).collect();
+        let qd: Vec<TokenStream> = (0..n).map(|i| v(6 + 3 * n + 3 * i)).collect();
+        let ten = &o[6 + 6 * n..6 + 7 * n];
+        quote! {
+            /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
+            /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
+            #[allow(clippy::approx_constant, clippy::excessive_precision)]
+            pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+                #k_binding
+                #(#lets)*
+                AccelBatch {
+                    xdd: #xdd,
+                    big_omega_dot: #wdot,
+                    omega_dot: [#(#od),*],
+                    qdd: [#(#qd),*],
+                    tension: [#(#ten),*],
+                }
+            }
+        }
+    };
+    stats.push(FunctionStats {
+        name: "forward_dynamics_batch".to_string(),
+        ops: batch.ops.clone(),
+        lines: 0,
+        micros: start.elapsed().as_micros(),
+    });
+    fn_items.push(batch_item);
+    let lanes_n = proc_macro2::Literal::usize_unsuffixed(match scalar {
+        ScalarType::F64 => 4,
+        ScalarType::F32 => 8,
+    });
+    let mut lane_helpers = Vec::new();
+    let lane_fn = |name: &str, f: &TokenStream| {
+        let ident = format_ident!("{}", name);
+        quote! {
+            #[inline(always)]
+            #[allow(dead_code)]
+            fn #ident(self) -> Lanes {
+                let mut r = self.0;
+                for v in r.iter_mut() {
+                    *v = #f(*v);
+                }
+                Lanes(r)
+            }
+        }
+    };
+    let (sqrt_fn, sin_fn, cos_fn) = match scalar {
+        ScalarType::F64 => (quote!(libm::sqrt), quote!(libm::sin), quote!(libm::cos)),
+        ScalarType::F32 => (quote!(libm::sqrtf), quote!(libm::sinf), quote!(libm::cosf)),
+    };
+    for (name, f) in [("sqrt", &sqrt_fn), ("sin", &sin_fn), ("cos", &cos_fn)] {
+        if batch.ops.contains_key(name) {
+            lane_helpers.push(lane_fn(name, f));
+        }
+    }
+    if batch.ops.contains_key("select") {
+        lane_helpers.push(quote! {
+            #[inline(always)]
+            fn select(c: Lanes, a: Lanes, b: Lanes) -> Lanes {
+                let mut r = a.0;
+                for ((v, c), b) in r.iter_mut().zip(c.0).zip(b.0) {
+                    if c < 0.0 {
+                        *v = b;
+                    }
+                }
+                Lanes(r)
+            }
+        });
+    }
+    let lane_ops: Vec<TokenStream> = [
+        ("Add", "add", quote!(+)),
+        ("Sub", "sub", quote!(-)),
+        ("Mul", "mul", quote!(*)),
+        ("Div", "div", quote!(/)),
+    ]
+    .iter()
+    .map(|(tr, m, op)| {
+        let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
+        quote! {
+            impl core::ops::#tr for Lanes {
+                type Output = Lanes;
+                #[inline(always)]
+                fn #m(self, o: Lanes) -> Lanes {
+                    let mut r = self.0;
+                    for (a, b) in r.iter_mut().zip(o.0) {
+                        *a = *a #op b;
+                    }
+                    Lanes(r)
+                }
+            }
+        }
+    })
+    .collect();
+    let lane_items = quote! {
+        /// Number of states the batch entry points evaluate at once.
+        pub const LANES: usize = #lanes_n;
+
+        /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Lanes(pub [Real; LANES]);
+
+        impl Lanes {
+            /// The same value in every lane.
+            #[inline(always)]
+            pub const fn splat(v: Real) -> Lanes {
+                Lanes([v; LANES])
+            }
+            #(#lane_helpers)*
+        }
+
+        #(#lane_ops)*
+
+        impl core::ops::Neg for Lanes {
+            type Output = Lanes;
+            #[inline(always)]
+            fn neg(self) -> Lanes {
+                let mut r = self.0;
+                for a in r.iter_mut() {
+                    *a = -*a;
+                }
+                Lanes(r)
+            }
+        }
+
+        /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct StateBatch {
+            /// Positions.
+            pub x: [Lanes; 3],
+            /// Velocities.
+            pub v: [Lanes; 3],
+            /// Attitudes, rows.
+            pub r: [[Lanes; 3]; 3],
+            /// Body angular velocities.
+            pub big_omega: [Lanes; 3],
+            /// Link directions.
+            pub q: [[Lanes; 3]; LINKS],
+            /// Link angular velocities.
+            pub omega: [[Lanes; 3]; LINKS],
+        }
+
+        /// `LANES` inputs as structure of arrays.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct InputBatch {
+            /// Thrusts.
+            pub f: Lanes,
+            /// Moments.
+            pub moment: [Lanes; 3],
+        }
+
+        /// Forward-dynamics outputs of a batch.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct AccelBatch {
+            /// `x_ddot`.
+            pub xdd: [Lanes; 3],
+            /// `Omega_dot`.
+            pub big_omega_dot: [Lanes; 3],
+            /// `omega_dot_i`.
+            pub omega_dot: [[Lanes; 3]; LINKS],
+            /// `q_ddot_i`.
+            pub qdd: [[Lanes; 3]; LINKS],
+            /// Tensions.
+            pub tension: [Lanes; LINKS],
+        }
+
+        fn gather3<T>(items: &[T; LANES], f: impl Fn(&T) -> [Real; 3]) -> [Lanes; 3] {
+            core::array::from_fn(|k| Lanes(core::array::from_fn(|l| f(&items[l])[k])))
+        }
+
+        impl StateBatch {
+            /// Packs `LANES` states.
+            pub fn from_states(states: &[State; LANES]) -> StateBatch {
+                StateBatch {
+                    x: gather3(states, |s| s.x),
+                    v: gather3(states, |s| s.v),
+                    r: core::array::from_fn(|a| gather3(states, |s| s.r[a])),
+                    big_omega: gather3(states, |s| s.big_omega),
+                    q: core::array::from_fn(|i| gather3(states, |s| s.q[i])),
+                    omega: core::array::from_fn(|i| gather3(states, |s| s.omega[i])),
+                }
+            }
+        }
+
+        impl InputBatch {
+            /// Packs `LANES` inputs.
+            pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
+                InputBatch {
+                    f: Lanes(core::array::from_fn(|l| inputs[l].f)),
+                    moment: gather3(inputs, |u| u.moment),
+                }
+            }
+        }
+
+        impl AccelBatch {
+            /// Unpacks the batch into one [`Accel`] per state.
+            pub fn to_accels(&self) -> [Accel; LANES] {
+                let pick = |v: &[Lanes; 3], l: usize| [v[0].0[l], v[1].0[l], v[2].0[l]];
+                core::array::from_fn(|l| Accel {
+                    xdd: pick(&self.xdd, l),
+                    big_omega_dot: pick(&self.big_omega_dot, l),
+                    omega_dot: core::array::from_fn(|i| pick(&self.omega_dot[i], l)),
+                    qdd: core::array::from_fn(|i| pick(&self.qdd[i], l)),
+                    tension: core::array::from_fn(|i| self.tension[i].0[l]),
+                })
+            }
+        }
+    };
 
     let (sqrt_fn, sin_fn, cos_fn) = match scalar {
         ScalarType::F64 => (quote!(libm::sqrt), quote!(libm::sin), quote!(libm::cos)),
@@ -789,6 +1031,8 @@ pub fn emit_module(
             /// Angular velocity error `e_Omega`.
             pub e_big_omega: [Real; 3],
         }
+
+        #lane_items
 
         impl Model {
             #(#fn_items)*

@@ -24,6 +24,7 @@
 //   jacobians: add 163, div 5, mul 696, neg 49, select 10, sub 227 (1150 ops)
 //   linearize: add 255, div 5, mul 927, neg 54, select 10, sub 289 (1540 ops)
 //   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
+//   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 2;
@@ -301,6 +302,149 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// Number of states the batch entry points evaluate at once.
+pub const LANES: usize = 4;
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes(pub [Real; LANES]);
+impl Lanes {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Lanes {
+        Lanes([v; LANES])
+    }
+}
+impl core::ops::Add for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn add(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a + b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Sub for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn sub(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a - b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Mul for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn mul(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a * b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Div for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn div(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a / b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Neg for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn neg(self) -> Lanes {
+        let mut r = self.0;
+        for a in r.iter_mut() {
+            *a = -*a;
+        }
+        Lanes(r)
+    }
+}
+/// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateBatch {
+    /// Positions.
+    pub x: [Lanes; 3],
+    /// Velocities.
+    pub v: [Lanes; 3],
+    /// Attitudes, rows.
+    pub r: [[Lanes; 3]; 3],
+    /// Body angular velocities.
+    pub big_omega: [Lanes; 3],
+    /// Link directions.
+    pub q: [[Lanes; 3]; LINKS],
+    /// Link angular velocities.
+    pub omega: [[Lanes; 3]; LINKS],
+}
+/// `LANES` inputs as structure of arrays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputBatch {
+    /// Thrusts.
+    pub f: Lanes,
+    /// Moments.
+    pub moment: [Lanes; 3],
+}
+/// Forward-dynamics outputs of a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AccelBatch {
+    /// `x_ddot`.
+    pub xdd: [Lanes; 3],
+    /// `Omega_dot`.
+    pub big_omega_dot: [Lanes; 3],
+    /// `omega_dot_i`.
+    pub omega_dot: [[Lanes; 3]; LINKS],
+    /// `q_ddot_i`.
+    pub qdd: [[Lanes; 3]; LINKS],
+    /// Tensions.
+    pub tension: [Lanes; LINKS],
+}
+fn gather3<T>(items: &[T; LANES], f: impl Fn(&T) -> [Real; 3]) -> [Lanes; 3] {
+    core::array::from_fn(|k| Lanes(core::array::from_fn(|l| f(&items[l])[k])))
+}
+impl StateBatch {
+    /// Packs `LANES` states.
+    pub fn from_states(states: &[State; LANES]) -> StateBatch {
+        StateBatch {
+            x: gather3(states, |s| s.x),
+            v: gather3(states, |s| s.v),
+            r: core::array::from_fn(|a| gather3(states, |s| s.r[a])),
+            big_omega: gather3(states, |s| s.big_omega),
+            q: core::array::from_fn(|i| gather3(states, |s| s.q[i])),
+            omega: core::array::from_fn(|i| gather3(states, |s| s.omega[i])),
+        }
+    }
+}
+impl InputBatch {
+    /// Packs `LANES` inputs.
+    pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
+        InputBatch {
+            f: Lanes(core::array::from_fn(|l| inputs[l].f)),
+            moment: gather3(inputs, |u| u.moment),
+        }
+    }
+}
+impl AccelBatch {
+    /// Unpacks the batch into one [`Accel`] per state.
+    pub fn to_accels(&self) -> [Accel; LANES] {
+        let pick = |v: &[Lanes; 3], l: usize| [v[0].0[l], v[1].0[l], v[2].0[l]];
+        core::array::from_fn(|l| Accel {
+            xdd: pick(&self.xdd, l),
+            big_omega_dot: pick(&self.big_omega_dot, l),
+            omega_dot: core::array::from_fn(|i| pick(&self.omega_dot[i], l)),
+            qdd: core::array::from_fn(|i| pick(&self.qdd[i], l)),
+            tension: core::array::from_fn(|i| self.tension[i].0[l]),
+        })
+    }
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -1917,6 +2061,77 @@ impl Model {
             big_omega_c_dot: [t251, t253, t255],
             e_r: [t267, t268, t269],
             e_big_omega: [t273, t274, t275],
+        }
+    }
+    /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
+    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+        let k = &self.k;
+        let t1: Lanes = Lanes::splat(k[13])
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t3: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t4: Lanes = u.f * Lanes::splat(k[12])
+            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t5: Lanes = Lanes::splat(k[10]) * t2 + t4;
+        let t6: Lanes = t1 * Lanes::splat(k[18]);
+        let tension_1: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[17]) - t1 * t6)
+            * (Lanes::splat(k[11]) * t3 + t5 * t6);
+        let tension_0: Lanes = Lanes::splat(k[18]) * (t5 + t1 * tension_1);
+        let t7: Lanes = s.q[0][0] * tension_0;
+        let t8: Lanes = s.q[0][1] * tension_0;
+        let t9: Lanes = s.q[0][2] * tension_0;
+        let t10: Lanes = Lanes::splat(k[12]) * (t7 - s.r[0][2] * u.f);
+        let t11: Lanes = Lanes::splat(k[12]) * (t8 - s.r[1][2] * u.f);
+        let t12: Lanes = Lanes::splat(k[12]) * (t9 - s.r[2][2] * u.f);
+        let t13: Lanes = s.q[1][0] * tension_1;
+        let t14: Lanes = s.q[1][1] * tension_1;
+        let t15: Lanes = s.q[1][2] * tension_1;
+        let t16: Lanes = Lanes::splat(k[13]) * (t13 - t7);
+        let t17: Lanes = Lanes::splat(k[13]) * (t14 - t8);
+        let t18: Lanes = Lanes::splat(k[13]) * (t15 - t9);
+        let t19: Lanes = Lanes::splat(k[15]) * (t16 - t10);
+        let t20: Lanes = Lanes::splat(k[15]) * (t17 - t11);
+        let t21: Lanes = Lanes::splat(k[15]) * (t18 - t12);
+        let t22: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t13) - t16);
+        let t23: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t14) - t17);
+        let t24: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t15) - t18);
+        let t25: Lanes = Lanes::splat(k[0]) * s.big_omega[0]
+            + Lanes::splat(k[1]) * s.big_omega[1] + Lanes::splat(k[2]) * s.big_omega[2];
+        let t26: Lanes = Lanes::splat(k[3]) * s.big_omega[0]
+            + Lanes::splat(k[4]) * s.big_omega[1] + Lanes::splat(k[5]) * s.big_omega[2];
+        let t27: Lanes = Lanes::splat(k[6]) * s.big_omega[0]
+            + Lanes::splat(k[7]) * s.big_omega[1] + Lanes::splat(k[8]) * s.big_omega[2];
+        let t28: Lanes = u.moment[0] - (s.big_omega[1] * t27 - s.big_omega[2] * t26);
+        let t29: Lanes = u.moment[1] - (s.big_omega[2] * t25 - s.big_omega[0] * t27);
+        let t30: Lanes = u.moment[2] - (s.big_omega[0] * t26 - s.big_omega[1] * t25);
+        AccelBatch {
+            xdd: [t10, t11, Lanes::splat(k[9]) + t12],
+            big_omega_dot: [
+                t28 * Lanes::splat(k[19]) + t29 * Lanes::splat(k[20])
+                    + t30 * Lanes::splat(k[21]),
+                t28 * Lanes::splat(k[22]) + t29 * Lanes::splat(k[23])
+                    + t30 * Lanes::splat(k[24]),
+                t28 * Lanes::splat(k[25]) + t29 * Lanes::splat(k[26])
+                    + t30 * Lanes::splat(k[27]),
+            ],
+            omega_dot: [
+                [
+                    s.q[0][1] * t21 - s.q[0][2] * t20,
+                    s.q[0][2] * t19 - s.q[0][0] * t21,
+                    s.q[0][0] * t20 - s.q[0][1] * t19,
+                ],
+                [
+                    s.q[1][1] * t24 - s.q[1][2] * t23,
+                    s.q[1][2] * t22 - s.q[1][0] * t24,
+                    s.q[1][0] * t23 - s.q[1][1] * t22,
+                ],
+            ],
+            qdd: [[t19, t20, t21], [t22, t23, t24]],
+            tension: [tension_0, tension_1],
         }
     }
 }

@@ -24,6 +24,7 @@
 //   jacobians: add 250, div 8, mul 1250, neg 67, select 15, sub 445 (2035 ops)
 //   linearize: add 424, div 8, mul 1667, neg 73, select 15, sub 550 (2737 ops)
 //   control: add 335, div 4, mul 661, neg 20, select 32, sqrt 2, sub 177 (1231 ops)
+//   forward_dynamics_batch: add 30, div 2, mul 111, neg 3, sub 35 (181 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 3;
@@ -306,6 +307,149 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// Number of states the batch entry points evaluate at once.
+pub const LANES: usize = 4;
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes(pub [Real; LANES]);
+impl Lanes {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Lanes {
+        Lanes([v; LANES])
+    }
+}
+impl core::ops::Add for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn add(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a + b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Sub for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn sub(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a - b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Mul for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn mul(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a * b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Div for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn div(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a / b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Neg for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn neg(self) -> Lanes {
+        let mut r = self.0;
+        for a in r.iter_mut() {
+            *a = -*a;
+        }
+        Lanes(r)
+    }
+}
+/// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateBatch {
+    /// Positions.
+    pub x: [Lanes; 3],
+    /// Velocities.
+    pub v: [Lanes; 3],
+    /// Attitudes, rows.
+    pub r: [[Lanes; 3]; 3],
+    /// Body angular velocities.
+    pub big_omega: [Lanes; 3],
+    /// Link directions.
+    pub q: [[Lanes; 3]; LINKS],
+    /// Link angular velocities.
+    pub omega: [[Lanes; 3]; LINKS],
+}
+/// `LANES` inputs as structure of arrays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputBatch {
+    /// Thrusts.
+    pub f: Lanes,
+    /// Moments.
+    pub moment: [Lanes; 3],
+}
+/// Forward-dynamics outputs of a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AccelBatch {
+    /// `x_ddot`.
+    pub xdd: [Lanes; 3],
+    /// `Omega_dot`.
+    pub big_omega_dot: [Lanes; 3],
+    /// `omega_dot_i`.
+    pub omega_dot: [[Lanes; 3]; LINKS],
+    /// `q_ddot_i`.
+    pub qdd: [[Lanes; 3]; LINKS],
+    /// Tensions.
+    pub tension: [Lanes; LINKS],
+}
+fn gather3<T>(items: &[T; LANES], f: impl Fn(&T) -> [Real; 3]) -> [Lanes; 3] {
+    core::array::from_fn(|k| Lanes(core::array::from_fn(|l| f(&items[l])[k])))
+}
+impl StateBatch {
+    /// Packs `LANES` states.
+    pub fn from_states(states: &[State; LANES]) -> StateBatch {
+        StateBatch {
+            x: gather3(states, |s| s.x),
+            v: gather3(states, |s| s.v),
+            r: core::array::from_fn(|a| gather3(states, |s| s.r[a])),
+            big_omega: gather3(states, |s| s.big_omega),
+            q: core::array::from_fn(|i| gather3(states, |s| s.q[i])),
+            omega: core::array::from_fn(|i| gather3(states, |s| s.omega[i])),
+        }
+    }
+}
+impl InputBatch {
+    /// Packs `LANES` inputs.
+    pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
+        InputBatch {
+            f: Lanes(core::array::from_fn(|l| inputs[l].f)),
+            moment: gather3(inputs, |u| u.moment),
+        }
+    }
+}
+impl AccelBatch {
+    /// Unpacks the batch into one [`Accel`] per state.
+    pub fn to_accels(&self) -> [Accel; LANES] {
+        let pick = |v: &[Lanes; 3], l: usize| [v[0].0[l], v[1].0[l], v[2].0[l]];
+        core::array::from_fn(|l| Accel {
+            xdd: pick(&self.xdd, l),
+            big_omega_dot: pick(&self.big_omega_dot, l),
+            omega_dot: core::array::from_fn(|i| pick(&self.omega_dot[i], l)),
+            qdd: core::array::from_fn(|i| pick(&self.qdd[i], l)),
+            tension: core::array::from_fn(|i| self.tension[i].0[l]),
+        })
+    }
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -2965,6 +3109,99 @@ impl Model {
             big_omega_c_dot: [t305, t307, t309],
             e_r: [t321, t322, t323],
             e_big_omega: [t327, t328, t329],
+        }
+    }
+    /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
+    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+        let k = &self.k;
+        let t1: Lanes = Lanes::splat(k[14])
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: Lanes = Lanes::splat(k[15])
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t4: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t5: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t6: Lanes = u.f * Lanes::splat(k[13])
+            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t7: Lanes = Lanes::splat(k[10]) * t3 + t6;
+        let t8: Lanes = t1 * Lanes::splat(k[22]);
+        let t9: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[20]) - t1 * t8);
+        let t10: Lanes = Lanes::splat(k[11]) * t4 + t7 * t8;
+        let t11: Lanes = t2 * t9;
+        let tension_2: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[21]) - t2 * t11)
+            * (Lanes::splat(k[12]) * t5 + t10 * t11);
+        let tension_1: Lanes = t9 * (t10 + t2 * tension_2);
+        let tension_0: Lanes = Lanes::splat(k[22]) * (t7 + t1 * tension_1);
+        let t12: Lanes = s.q[0][0] * tension_0;
+        let t13: Lanes = s.q[0][1] * tension_0;
+        let t14: Lanes = s.q[0][2] * tension_0;
+        let t15: Lanes = Lanes::splat(k[13]) * (t12 - s.r[0][2] * u.f);
+        let t16: Lanes = Lanes::splat(k[13]) * (t13 - s.r[1][2] * u.f);
+        let t17: Lanes = Lanes::splat(k[13]) * (t14 - s.r[2][2] * u.f);
+        let t18: Lanes = s.q[1][0] * tension_1;
+        let t19: Lanes = s.q[1][1] * tension_1;
+        let t20: Lanes = s.q[1][2] * tension_1;
+        let t21: Lanes = Lanes::splat(k[14]) * (t18 - t12);
+        let t22: Lanes = Lanes::splat(k[14]) * (t19 - t13);
+        let t23: Lanes = Lanes::splat(k[14]) * (t20 - t14);
+        let t24: Lanes = s.q[2][0] * tension_2;
+        let t25: Lanes = s.q[2][1] * tension_2;
+        let t26: Lanes = s.q[2][2] * tension_2;
+        let t27: Lanes = Lanes::splat(k[15]) * (t24 - t18);
+        let t28: Lanes = Lanes::splat(k[15]) * (t25 - t19);
+        let t29: Lanes = Lanes::splat(k[15]) * (t26 - t20);
+        let t30: Lanes = Lanes::splat(k[17]) * (t21 - t15);
+        let t31: Lanes = Lanes::splat(k[17]) * (t22 - t16);
+        let t32: Lanes = Lanes::splat(k[17]) * (t23 - t17);
+        let t33: Lanes = Lanes::splat(k[18]) * (t27 - t21);
+        let t34: Lanes = Lanes::splat(k[18]) * (t28 - t22);
+        let t35: Lanes = Lanes::splat(k[18]) * (t29 - t23);
+        let t36: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t24) - t27);
+        let t37: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t25) - t28);
+        let t38: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t26) - t29);
+        let t39: Lanes = Lanes::splat(k[0]) * s.big_omega[0]
+            + Lanes::splat(k[1]) * s.big_omega[1] + Lanes::splat(k[2]) * s.big_omega[2];
+        let t40: Lanes = Lanes::splat(k[3]) * s.big_omega[0]
+            + Lanes::splat(k[4]) * s.big_omega[1] + Lanes::splat(k[5]) * s.big_omega[2];
+        let t41: Lanes = Lanes::splat(k[6]) * s.big_omega[0]
+            + Lanes::splat(k[7]) * s.big_omega[1] + Lanes::splat(k[8]) * s.big_omega[2];
+        let t42: Lanes = u.moment[0] - (s.big_omega[1] * t41 - s.big_omega[2] * t40);
+        let t43: Lanes = u.moment[1] - (s.big_omega[2] * t39 - s.big_omega[0] * t41);
+        let t44: Lanes = u.moment[2] - (s.big_omega[0] * t40 - s.big_omega[1] * t39);
+        AccelBatch {
+            xdd: [t15, t16, Lanes::splat(k[9]) + t17],
+            big_omega_dot: [
+                t42 * Lanes::splat(k[23]) + t43 * Lanes::splat(k[24])
+                    + t44 * Lanes::splat(k[25]),
+                t42 * Lanes::splat(k[26]) + t43 * Lanes::splat(k[27])
+                    + t44 * Lanes::splat(k[28]),
+                t42 * Lanes::splat(k[29]) + t43 * Lanes::splat(k[30])
+                    + t44 * Lanes::splat(k[31]),
+            ],
+            omega_dot: [
+                [
+                    s.q[0][1] * t32 - s.q[0][2] * t31,
+                    s.q[0][2] * t30 - s.q[0][0] * t32,
+                    s.q[0][0] * t31 - s.q[0][1] * t30,
+                ],
+                [
+                    s.q[1][1] * t35 - s.q[1][2] * t34,
+                    s.q[1][2] * t33 - s.q[1][0] * t35,
+                    s.q[1][0] * t34 - s.q[1][1] * t33,
+                ],
+                [
+                    s.q[2][1] * t38 - s.q[2][2] * t37,
+                    s.q[2][2] * t36 - s.q[2][0] * t38,
+                    s.q[2][0] * t37 - s.q[2][1] * t36,
+                ],
+            ],
+            qdd: [[t30, t31, t32], [t33, t34, t35], [t36, t37, t38]],
+            tension: [tension_0, tension_1, tension_2],
         }
     }
 }

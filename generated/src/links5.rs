@@ -24,6 +24,7 @@
 //   jacobians: add 448, div 14, mul 2808, neg 103, select 25, sub 1097 (4495 ops)
 //   linearize: add 858, div 14, mul 3741, neg 111, select 25, sub 1312 (6061 ops)
 //   control: add 459, div 6, mul 895, neg 20, select 32, sqrt 2, sub 231 (1645 ops)
+//   forward_dynamics_batch: add 42, div 4, mul 167, neg 3, sub 55 (271 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 5;
@@ -316,6 +317,149 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// Number of states the batch entry points evaluate at once.
+pub const LANES: usize = 4;
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes(pub [Real; LANES]);
+impl Lanes {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Lanes {
+        Lanes([v; LANES])
+    }
+}
+impl core::ops::Add for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn add(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a + b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Sub for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn sub(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a - b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Mul for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn mul(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a * b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Div for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn div(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a / b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Neg for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn neg(self) -> Lanes {
+        let mut r = self.0;
+        for a in r.iter_mut() {
+            *a = -*a;
+        }
+        Lanes(r)
+    }
+}
+/// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateBatch {
+    /// Positions.
+    pub x: [Lanes; 3],
+    /// Velocities.
+    pub v: [Lanes; 3],
+    /// Attitudes, rows.
+    pub r: [[Lanes; 3]; 3],
+    /// Body angular velocities.
+    pub big_omega: [Lanes; 3],
+    /// Link directions.
+    pub q: [[Lanes; 3]; LINKS],
+    /// Link angular velocities.
+    pub omega: [[Lanes; 3]; LINKS],
+}
+/// `LANES` inputs as structure of arrays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputBatch {
+    /// Thrusts.
+    pub f: Lanes,
+    /// Moments.
+    pub moment: [Lanes; 3],
+}
+/// Forward-dynamics outputs of a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AccelBatch {
+    /// `x_ddot`.
+    pub xdd: [Lanes; 3],
+    /// `Omega_dot`.
+    pub big_omega_dot: [Lanes; 3],
+    /// `omega_dot_i`.
+    pub omega_dot: [[Lanes; 3]; LINKS],
+    /// `q_ddot_i`.
+    pub qdd: [[Lanes; 3]; LINKS],
+    /// Tensions.
+    pub tension: [Lanes; LINKS],
+}
+fn gather3<T>(items: &[T; LANES], f: impl Fn(&T) -> [Real; 3]) -> [Lanes; 3] {
+    core::array::from_fn(|k| Lanes(core::array::from_fn(|l| f(&items[l])[k])))
+}
+impl StateBatch {
+    /// Packs `LANES` states.
+    pub fn from_states(states: &[State; LANES]) -> StateBatch {
+        StateBatch {
+            x: gather3(states, |s| s.x),
+            v: gather3(states, |s| s.v),
+            r: core::array::from_fn(|a| gather3(states, |s| s.r[a])),
+            big_omega: gather3(states, |s| s.big_omega),
+            q: core::array::from_fn(|i| gather3(states, |s| s.q[i])),
+            omega: core::array::from_fn(|i| gather3(states, |s| s.omega[i])),
+        }
+    }
+}
+impl InputBatch {
+    /// Packs `LANES` inputs.
+    pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
+        InputBatch {
+            f: Lanes(core::array::from_fn(|l| inputs[l].f)),
+            moment: gather3(inputs, |u| u.moment),
+        }
+    }
+}
+impl AccelBatch {
+    /// Unpacks the batch into one [`Accel`] per state.
+    pub fn to_accels(&self) -> [Accel; LANES] {
+        let pick = |v: &[Lanes; 3], l: usize| [v[0].0[l], v[1].0[l], v[2].0[l]];
+        core::array::from_fn(|l| Accel {
+            xdd: pick(&self.xdd, l),
+            big_omega_dot: pick(&self.big_omega_dot, l),
+            omega_dot: core::array::from_fn(|i| pick(&self.omega_dot[i], l)),
+            qdd: core::array::from_fn(|i| pick(&self.qdd[i], l)),
+            tension: core::array::from_fn(|i| self.tension[i].0[l]),
+        })
+    }
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -5971,6 +6115,149 @@ impl Model {
             big_omega_c_dot: [t413, t415, t417],
             e_r: [t429, t430, t431],
             e_big_omega: [t435, t436, t437],
+        }
+    }
+    /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
+    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+        let k = &self.k;
+        let t1: Lanes = Lanes::splat(k[16])
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: Lanes = Lanes::splat(k[17])
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: Lanes = Lanes::splat(k[18])
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: Lanes = Lanes::splat(k[19])
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t7: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t8: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t9: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t10: Lanes = u.f * Lanes::splat(k[15])
+            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t11: Lanes = Lanes::splat(k[10]) * t5 + t10;
+        let t12: Lanes = t1 * Lanes::splat(k[30]);
+        let t13: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[26]) - t1 * t12);
+        let t14: Lanes = Lanes::splat(k[11]) * t6 + t11 * t12;
+        let t15: Lanes = t2 * t13;
+        let t16: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[27]) - t2 * t15);
+        let t17: Lanes = Lanes::splat(k[12]) * t7 + t14 * t15;
+        let t18: Lanes = t3 * t16;
+        let t19: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[28]) - t3 * t18);
+        let t20: Lanes = Lanes::splat(k[13]) * t8 + t17 * t18;
+        let t21: Lanes = t4 * t19;
+        let tension_4: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[29]) - t4 * t21)
+            * (Lanes::splat(k[14]) * t9 + t20 * t21);
+        let tension_3: Lanes = t19 * (t20 + t4 * tension_4);
+        let tension_2: Lanes = t16 * (t17 + t3 * tension_3);
+        let tension_1: Lanes = t13 * (t14 + t2 * tension_2);
+        let tension_0: Lanes = Lanes::splat(k[30]) * (t11 + t1 * tension_1);
+        let t22: Lanes = s.q[0][0] * tension_0;
+        let t23: Lanes = s.q[0][1] * tension_0;
+        let t24: Lanes = s.q[0][2] * tension_0;
+        let t25: Lanes = Lanes::splat(k[15]) * (t22 - s.r[0][2] * u.f);
+        let t26: Lanes = Lanes::splat(k[15]) * (t23 - s.r[1][2] * u.f);
+        let t27: Lanes = Lanes::splat(k[15]) * (t24 - s.r[2][2] * u.f);
+        let t28: Lanes = s.q[1][0] * tension_1;
+        let t29: Lanes = s.q[1][1] * tension_1;
+        let t30: Lanes = s.q[1][2] * tension_1;
+        let t31: Lanes = Lanes::splat(k[16]) * (t28 - t22);
+        let t32: Lanes = Lanes::splat(k[16]) * (t29 - t23);
+        let t33: Lanes = Lanes::splat(k[16]) * (t30 - t24);
+        let t34: Lanes = s.q[2][0] * tension_2;
+        let t35: Lanes = s.q[2][1] * tension_2;
+        let t36: Lanes = s.q[2][2] * tension_2;
+        let t37: Lanes = Lanes::splat(k[17]) * (t34 - t28);
+        let t38: Lanes = Lanes::splat(k[17]) * (t35 - t29);
+        let t39: Lanes = Lanes::splat(k[17]) * (t36 - t30);
+        let t40: Lanes = s.q[3][0] * tension_3;
+        let t41: Lanes = s.q[3][1] * tension_3;
+        let t42: Lanes = s.q[3][2] * tension_3;
+        let t43: Lanes = Lanes::splat(k[18]) * (t40 - t34);
+        let t44: Lanes = Lanes::splat(k[18]) * (t41 - t35);
+        let t45: Lanes = Lanes::splat(k[18]) * (t42 - t36);
+        let t46: Lanes = s.q[4][0] * tension_4;
+        let t47: Lanes = s.q[4][1] * tension_4;
+        let t48: Lanes = s.q[4][2] * tension_4;
+        let t49: Lanes = Lanes::splat(k[19]) * (t46 - t40);
+        let t50: Lanes = Lanes::splat(k[19]) * (t47 - t41);
+        let t51: Lanes = Lanes::splat(k[19]) * (t48 - t42);
+        let t52: Lanes = Lanes::splat(k[21]) * (t31 - t25);
+        let t53: Lanes = Lanes::splat(k[21]) * (t32 - t26);
+        let t54: Lanes = Lanes::splat(k[21]) * (t33 - t27);
+        let t55: Lanes = Lanes::splat(k[22]) * (t37 - t31);
+        let t56: Lanes = Lanes::splat(k[22]) * (t38 - t32);
+        let t57: Lanes = Lanes::splat(k[22]) * (t39 - t33);
+        let t58: Lanes = Lanes::splat(k[23]) * (t43 - t37);
+        let t59: Lanes = Lanes::splat(k[23]) * (t44 - t38);
+        let t60: Lanes = Lanes::splat(k[23]) * (t45 - t39);
+        let t61: Lanes = Lanes::splat(k[24]) * (t49 - t43);
+        let t62: Lanes = Lanes::splat(k[24]) * (t50 - t44);
+        let t63: Lanes = Lanes::splat(k[24]) * (t51 - t45);
+        let t64: Lanes = Lanes::splat(k[25]) * (-(Lanes::splat(k[20]) * t46) - t49);
+        let t65: Lanes = Lanes::splat(k[25]) * (-(Lanes::splat(k[20]) * t47) - t50);
+        let t66: Lanes = Lanes::splat(k[25]) * (-(Lanes::splat(k[20]) * t48) - t51);
+        let t67: Lanes = Lanes::splat(k[0]) * s.big_omega[0]
+            + Lanes::splat(k[1]) * s.big_omega[1] + Lanes::splat(k[2]) * s.big_omega[2];
+        let t68: Lanes = Lanes::splat(k[3]) * s.big_omega[0]
+            + Lanes::splat(k[4]) * s.big_omega[1] + Lanes::splat(k[5]) * s.big_omega[2];
+        let t69: Lanes = Lanes::splat(k[6]) * s.big_omega[0]
+            + Lanes::splat(k[7]) * s.big_omega[1] + Lanes::splat(k[8]) * s.big_omega[2];
+        let t70: Lanes = u.moment[0] - (s.big_omega[1] * t69 - s.big_omega[2] * t68);
+        let t71: Lanes = u.moment[1] - (s.big_omega[2] * t67 - s.big_omega[0] * t69);
+        let t72: Lanes = u.moment[2] - (s.big_omega[0] * t68 - s.big_omega[1] * t67);
+        AccelBatch {
+            xdd: [t25, t26, Lanes::splat(k[9]) + t27],
+            big_omega_dot: [
+                t70 * Lanes::splat(k[31]) + t71 * Lanes::splat(k[32])
+                    + t72 * Lanes::splat(k[33]),
+                t70 * Lanes::splat(k[34]) + t71 * Lanes::splat(k[35])
+                    + t72 * Lanes::splat(k[36]),
+                t70 * Lanes::splat(k[37]) + t71 * Lanes::splat(k[38])
+                    + t72 * Lanes::splat(k[39]),
+            ],
+            omega_dot: [
+                [
+                    s.q[0][1] * t54 - s.q[0][2] * t53,
+                    s.q[0][2] * t52 - s.q[0][0] * t54,
+                    s.q[0][0] * t53 - s.q[0][1] * t52,
+                ],
+                [
+                    s.q[1][1] * t57 - s.q[1][2] * t56,
+                    s.q[1][2] * t55 - s.q[1][0] * t57,
+                    s.q[1][0] * t56 - s.q[1][1] * t55,
+                ],
+                [
+                    s.q[2][1] * t60 - s.q[2][2] * t59,
+                    s.q[2][2] * t58 - s.q[2][0] * t60,
+                    s.q[2][0] * t59 - s.q[2][1] * t58,
+                ],
+                [
+                    s.q[3][1] * t63 - s.q[3][2] * t62,
+                    s.q[3][2] * t61 - s.q[3][0] * t63,
+                    s.q[3][0] * t62 - s.q[3][1] * t61,
+                ],
+                [
+                    s.q[4][1] * t66 - s.q[4][2] * t65,
+                    s.q[4][2] * t64 - s.q[4][0] * t66,
+                    s.q[4][0] * t65 - s.q[4][1] * t64,
+                ],
+            ],
+            qdd: [
+                [t52, t53, t54],
+                [t55, t56, t57],
+                [t58, t59, t60],
+                [t61, t62, t63],
+                [t64, t65, t66],
+            ],
+            tension: [tension_0, tension_1, tension_2, tension_3, tension_4],
         }
     }
 }

@@ -24,6 +24,7 @@
 //   jacobians: add 805, div 23, mul 6270, neg 157, select 40, sub 2615 (9910 ops)
 //   linearize: add 1749, div 23, mul 8337, neg 168, select 40, sub 3055 (13372 ops)
 //   control: add 645, div 9, mul 1246, neg 20, select 32, sqrt 2, sub 312 (2266 ops)
+//   forward_dynamics_batch: add 60, div 7, mul 251, neg 3, sub 85 (406 ops)
 
 /// Number of cable links this module is specialized for.
 pub const LINKS: usize = 8;
@@ -334,6 +335,149 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// Number of states the batch entry points evaluate at once.
+pub const LANES: usize = 4;
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes(pub [Real; LANES]);
+impl Lanes {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Lanes {
+        Lanes([v; LANES])
+    }
+}
+impl core::ops::Add for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn add(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a + b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Sub for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn sub(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a - b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Mul for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn mul(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a * b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Div for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn div(self, o: Lanes) -> Lanes {
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = *a / b;
+        }
+        Lanes(r)
+    }
+}
+impl core::ops::Neg for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn neg(self) -> Lanes {
+        let mut r = self.0;
+        for a in r.iter_mut() {
+            *a = -*a;
+        }
+        Lanes(r)
+    }
+}
+/// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateBatch {
+    /// Positions.
+    pub x: [Lanes; 3],
+    /// Velocities.
+    pub v: [Lanes; 3],
+    /// Attitudes, rows.
+    pub r: [[Lanes; 3]; 3],
+    /// Body angular velocities.
+    pub big_omega: [Lanes; 3],
+    /// Link directions.
+    pub q: [[Lanes; 3]; LINKS],
+    /// Link angular velocities.
+    pub omega: [[Lanes; 3]; LINKS],
+}
+/// `LANES` inputs as structure of arrays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputBatch {
+    /// Thrusts.
+    pub f: Lanes,
+    /// Moments.
+    pub moment: [Lanes; 3],
+}
+/// Forward-dynamics outputs of a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AccelBatch {
+    /// `x_ddot`.
+    pub xdd: [Lanes; 3],
+    /// `Omega_dot`.
+    pub big_omega_dot: [Lanes; 3],
+    /// `omega_dot_i`.
+    pub omega_dot: [[Lanes; 3]; LINKS],
+    /// `q_ddot_i`.
+    pub qdd: [[Lanes; 3]; LINKS],
+    /// Tensions.
+    pub tension: [Lanes; LINKS],
+}
+fn gather3<T>(items: &[T; LANES], f: impl Fn(&T) -> [Real; 3]) -> [Lanes; 3] {
+    core::array::from_fn(|k| Lanes(core::array::from_fn(|l| f(&items[l])[k])))
+}
+impl StateBatch {
+    /// Packs `LANES` states.
+    pub fn from_states(states: &[State; LANES]) -> StateBatch {
+        StateBatch {
+            x: gather3(states, |s| s.x),
+            v: gather3(states, |s| s.v),
+            r: core::array::from_fn(|a| gather3(states, |s| s.r[a])),
+            big_omega: gather3(states, |s| s.big_omega),
+            q: core::array::from_fn(|i| gather3(states, |s| s.q[i])),
+            omega: core::array::from_fn(|i| gather3(states, |s| s.omega[i])),
+        }
+    }
+}
+impl InputBatch {
+    /// Packs `LANES` inputs.
+    pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
+        InputBatch {
+            f: Lanes(core::array::from_fn(|l| inputs[l].f)),
+            moment: gather3(inputs, |u| u.moment),
+        }
+    }
+}
+impl AccelBatch {
+    /// Unpacks the batch into one [`Accel`] per state.
+    pub fn to_accels(&self) -> [Accel; LANES] {
+        let pick = |v: &[Lanes; 3], l: usize| [v[0].0[l], v[1].0[l], v[2].0[l]];
+        core::array::from_fn(|l| Accel {
+            xdd: pick(&self.xdd, l),
+            big_omega_dot: pick(&self.big_omega_dot, l),
+            omega_dot: core::array::from_fn(|i| pick(&self.omega_dot[i], l)),
+            qdd: core::array::from_fn(|i| pick(&self.qdd[i], l)),
+            tension: core::array::from_fn(|i| self.tension[i].0[l]),
+        })
+    }
 }
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
@@ -12547,6 +12691,227 @@ impl Model {
             big_omega_c_dot: [t575, t577, t579],
             e_r: [t591, t592, t593],
             e_big_omega: [t597, t598, t599],
+        }
+    }
+    /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
+    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+        let k = &self.k;
+        let t1: Lanes = Lanes::splat(k[19])
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: Lanes = Lanes::splat(k[20])
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: Lanes = Lanes::splat(k[21])
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: Lanes = Lanes::splat(k[22])
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: Lanes = Lanes::splat(k[23])
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t6: Lanes = Lanes::splat(k[24])
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t7: Lanes = Lanes::splat(k[25])
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t8: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t9: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t10: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t11: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t12: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t13: Lanes = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t14: Lanes = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+            + s.omega[6][2] * s.omega[6][2];
+        let t15: Lanes = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t16: Lanes = u.f * Lanes::splat(k[18])
+            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t17: Lanes = Lanes::splat(k[10]) * t8 + t16;
+        let t18: Lanes = t1 * Lanes::splat(k[42]);
+        let t19: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[35]) - t1 * t18);
+        let t20: Lanes = Lanes::splat(k[11]) * t9 + t17 * t18;
+        let t21: Lanes = t2 * t19;
+        let t22: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[36]) - t2 * t21);
+        let t23: Lanes = Lanes::splat(k[12]) * t10 + t20 * t21;
+        let t24: Lanes = t3 * t22;
+        let t25: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[37]) - t3 * t24);
+        let t26: Lanes = Lanes::splat(k[13]) * t11 + t23 * t24;
+        let t27: Lanes = t4 * t25;
+        let t28: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[38]) - t4 * t27);
+        let t29: Lanes = Lanes::splat(k[14]) * t12 + t26 * t27;
+        let t30: Lanes = t5 * t28;
+        let t31: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[39]) - t5 * t30);
+        let t32: Lanes = Lanes::splat(k[15]) * t13 + t29 * t30;
+        let t33: Lanes = t6 * t31;
+        let t34: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[40]) - t6 * t33);
+        let t35: Lanes = Lanes::splat(k[16]) * t14 + t32 * t33;
+        let t36: Lanes = t7 * t34;
+        let tension_7: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[41]) - t7 * t36)
+            * (Lanes::splat(k[17]) * t15 + t35 * t36);
+        let tension_6: Lanes = t34 * (t35 + t7 * tension_7);
+        let tension_5: Lanes = t31 * (t32 + t6 * tension_6);
+        let tension_4: Lanes = t28 * (t29 + t5 * tension_5);
+        let tension_3: Lanes = t25 * (t26 + t4 * tension_4);
+        let tension_2: Lanes = t22 * (t23 + t3 * tension_3);
+        let tension_1: Lanes = t19 * (t20 + t2 * tension_2);
+        let tension_0: Lanes = Lanes::splat(k[42]) * (t17 + t1 * tension_1);
+        let t37: Lanes = s.q[0][0] * tension_0;
+        let t38: Lanes = s.q[0][1] * tension_0;
+        let t39: Lanes = s.q[0][2] * tension_0;
+        let t40: Lanes = Lanes::splat(k[18]) * (t37 - s.r[0][2] * u.f);
+        let t41: Lanes = Lanes::splat(k[18]) * (t38 - s.r[1][2] * u.f);
+        let t42: Lanes = Lanes::splat(k[18]) * (t39 - s.r[2][2] * u.f);
+        let t43: Lanes = s.q[1][0] * tension_1;
+        let t44: Lanes = s.q[1][1] * tension_1;
+        let t45: Lanes = s.q[1][2] * tension_1;
+        let t46: Lanes = Lanes::splat(k[19]) * (t43 - t37);
+        let t47: Lanes = Lanes::splat(k[19]) * (t44 - t38);
+        let t48: Lanes = Lanes::splat(k[19]) * (t45 - t39);
+        let t49: Lanes = s.q[2][0] * tension_2;
+        let t50: Lanes = s.q[2][1] * tension_2;
+        let t51: Lanes = s.q[2][2] * tension_2;
+        let t52: Lanes = Lanes::splat(k[20]) * (t49 - t43);
+        let t53: Lanes = Lanes::splat(k[20]) * (t50 - t44);
+        let t54: Lanes = Lanes::splat(k[20]) * (t51 - t45);
+        let t55: Lanes = s.q[3][0] * tension_3;
+        let t56: Lanes = s.q[3][1] * tension_3;
+        let t57: Lanes = s.q[3][2] * tension_3;
+        let t58: Lanes = Lanes::splat(k[21]) * (t55 - t49);
+        let t59: Lanes = Lanes::splat(k[21]) * (t56 - t50);
+        let t60: Lanes = Lanes::splat(k[21]) * (t57 - t51);
+        let t61: Lanes = s.q[4][0] * tension_4;
+        let t62: Lanes = s.q[4][1] * tension_4;
+        let t63: Lanes = s.q[4][2] * tension_4;
+        let t64: Lanes = Lanes::splat(k[22]) * (t61 - t55);
+        let t65: Lanes = Lanes::splat(k[22]) * (t62 - t56);
+        let t66: Lanes = Lanes::splat(k[22]) * (t63 - t57);
+        let t67: Lanes = s.q[5][0] * tension_5;
+        let t68: Lanes = s.q[5][1] * tension_5;
+        let t69: Lanes = s.q[5][2] * tension_5;
+        let t70: Lanes = Lanes::splat(k[23]) * (t67 - t61);
+        let t71: Lanes = Lanes::splat(k[23]) * (t68 - t62);
+        let t72: Lanes = Lanes::splat(k[23]) * (t69 - t63);
+        let t73: Lanes = s.q[6][0] * tension_6;
+        let t74: Lanes = s.q[6][1] * tension_6;
+        let t75: Lanes = s.q[6][2] * tension_6;
+        let t76: Lanes = Lanes::splat(k[24]) * (t73 - t67);
+        let t77: Lanes = Lanes::splat(k[24]) * (t74 - t68);
+        let t78: Lanes = Lanes::splat(k[24]) * (t75 - t69);
+        let t79: Lanes = s.q[7][0] * tension_7;
+        let t80: Lanes = s.q[7][1] * tension_7;
+        let t81: Lanes = s.q[7][2] * tension_7;
+        let t82: Lanes = Lanes::splat(k[25]) * (t79 - t73);
+        let t83: Lanes = Lanes::splat(k[25]) * (t80 - t74);
+        let t84: Lanes = Lanes::splat(k[25]) * (t81 - t75);
+        let t85: Lanes = Lanes::splat(k[27]) * (t46 - t40);
+        let t86: Lanes = Lanes::splat(k[27]) * (t47 - t41);
+        let t87: Lanes = Lanes::splat(k[27]) * (t48 - t42);
+        let t88: Lanes = Lanes::splat(k[28]) * (t52 - t46);
+        let t89: Lanes = Lanes::splat(k[28]) * (t53 - t47);
+        let t90: Lanes = Lanes::splat(k[28]) * (t54 - t48);
+        let t91: Lanes = Lanes::splat(k[29]) * (t58 - t52);
+        let t92: Lanes = Lanes::splat(k[29]) * (t59 - t53);
+        let t93: Lanes = Lanes::splat(k[29]) * (t60 - t54);
+        let t94: Lanes = Lanes::splat(k[30]) * (t64 - t58);
+        let t95: Lanes = Lanes::splat(k[30]) * (t65 - t59);
+        let t96: Lanes = Lanes::splat(k[30]) * (t66 - t60);
+        let t97: Lanes = Lanes::splat(k[31]) * (t70 - t64);
+        let t98: Lanes = Lanes::splat(k[31]) * (t71 - t65);
+        let t99: Lanes = Lanes::splat(k[31]) * (t72 - t66);
+        let t100: Lanes = Lanes::splat(k[32]) * (t76 - t70);
+        let t101: Lanes = Lanes::splat(k[32]) * (t77 - t71);
+        let t102: Lanes = Lanes::splat(k[32]) * (t78 - t72);
+        let t103: Lanes = Lanes::splat(k[33]) * (t82 - t76);
+        let t104: Lanes = Lanes::splat(k[33]) * (t83 - t77);
+        let t105: Lanes = Lanes::splat(k[33]) * (t84 - t78);
+        let t106: Lanes = Lanes::splat(k[34]) * (-(Lanes::splat(k[26]) * t79) - t82);
+        let t107: Lanes = Lanes::splat(k[34]) * (-(Lanes::splat(k[26]) * t80) - t83);
+        let t108: Lanes = Lanes::splat(k[34]) * (-(Lanes::splat(k[26]) * t81) - t84);
+        let t109: Lanes = Lanes::splat(k[0]) * s.big_omega[0]
+            + Lanes::splat(k[1]) * s.big_omega[1] + Lanes::splat(k[2]) * s.big_omega[2];
+        let t110: Lanes = Lanes::splat(k[3]) * s.big_omega[0]
+            + Lanes::splat(k[4]) * s.big_omega[1] + Lanes::splat(k[5]) * s.big_omega[2];
+        let t111: Lanes = Lanes::splat(k[6]) * s.big_omega[0]
+            + Lanes::splat(k[7]) * s.big_omega[1] + Lanes::splat(k[8]) * s.big_omega[2];
+        let t112: Lanes = u.moment[0] - (s.big_omega[1] * t111 - s.big_omega[2] * t110);
+        let t113: Lanes = u.moment[1] - (s.big_omega[2] * t109 - s.big_omega[0] * t111);
+        let t114: Lanes = u.moment[2] - (s.big_omega[0] * t110 - s.big_omega[1] * t109);
+        AccelBatch {
+            xdd: [t40, t41, Lanes::splat(k[9]) + t42],
+            big_omega_dot: [
+                t112 * Lanes::splat(k[43]) + t113 * Lanes::splat(k[44])
+                    + t114 * Lanes::splat(k[45]),
+                t112 * Lanes::splat(k[46]) + t113 * Lanes::splat(k[47])
+                    + t114 * Lanes::splat(k[48]),
+                t112 * Lanes::splat(k[49]) + t113 * Lanes::splat(k[50])
+                    + t114 * Lanes::splat(k[51]),
+            ],
+            omega_dot: [
+                [
+                    s.q[0][1] * t87 - s.q[0][2] * t86,
+                    s.q[0][2] * t85 - s.q[0][0] * t87,
+                    s.q[0][0] * t86 - s.q[0][1] * t85,
+                ],
+                [
+                    s.q[1][1] * t90 - s.q[1][2] * t89,
+                    s.q[1][2] * t88 - s.q[1][0] * t90,
+                    s.q[1][0] * t89 - s.q[1][1] * t88,
+                ],
+                [
+                    s.q[2][1] * t93 - s.q[2][2] * t92,
+                    s.q[2][2] * t91 - s.q[2][0] * t93,
+                    s.q[2][0] * t92 - s.q[2][1] * t91,
+                ],
+                [
+                    s.q[3][1] * t96 - s.q[3][2] * t95,
+                    s.q[3][2] * t94 - s.q[3][0] * t96,
+                    s.q[3][0] * t95 - s.q[3][1] * t94,
+                ],
+                [
+                    s.q[4][1] * t99 - s.q[4][2] * t98,
+                    s.q[4][2] * t97 - s.q[4][0] * t99,
+                    s.q[4][0] * t98 - s.q[4][1] * t97,
+                ],
+                [
+                    s.q[5][1] * t102 - s.q[5][2] * t101,
+                    s.q[5][2] * t100 - s.q[5][0] * t102,
+                    s.q[5][0] * t101 - s.q[5][1] * t100,
+                ],
+                [
+                    s.q[6][1] * t105 - s.q[6][2] * t104,
+                    s.q[6][2] * t103 - s.q[6][0] * t105,
+                    s.q[6][0] * t104 - s.q[6][1] * t103,
+                ],
+                [
+                    s.q[7][1] * t108 - s.q[7][2] * t107,
+                    s.q[7][2] * t106 - s.q[7][0] * t108,
+                    s.q[7][0] * t107 - s.q[7][1] * t106,
+                ],
+            ],
+            qdd: [
+                [t85, t86, t87],
+                [t88, t89, t90],
+                [t91, t92, t93],
+                [t94, t95, t96],
+                [t97, t98, t99],
+                [t100, t101, t102],
+                [t103, t104, t105],
+                [t106, t107, t108],
+            ],
+            tension: [
+                tension_0,
+                tension_1,
+                tension_2,
+                tension_3,
+                tension_4,
+                tension_5,
+                tension_6,
+                tension_7,
+            ],
         }
     }
 }

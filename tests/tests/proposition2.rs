@@ -15,7 +15,9 @@ fn every_committed_module_reduces_to_proposition_2() {
     for &n in AVAILABLE_LINKS {
         let mut params = vec![linear::paper_params(n)];
         for _ in 0..32 {
-            let tree = strategies::params_n(n).new_tree(&mut runner).expect("strategy");
+            let tree = strategies::params_n(n)
+                .new_tree(&mut runner)
+                .expect("strategy");
             params.push(tree.current());
         }
         let row = check_proposition2(&Generated { n }, &params);

@@ -6,8 +6,8 @@
 
 pub mod case;
 pub mod chart;
-pub mod control;
 pub mod checks;
+pub mod control;
 pub mod dense;
 pub mod energy;
 pub mod linear;

@@ -1,0 +1,60 @@
+//! The batch (structure-of-arrays) entry point computes, lane by lane, exactly what the
+//! single-state function computes: the same operations in the same order, bit for bit.
+
+use proptest::strategy::{Strategy, ValueTree};
+use proptest::test_runner::TestRunner;
+use quadcable_generated::links5 as m;
+use quadcable_verify::strategies;
+
+fn to_state(s: &quadcable_verify::State) -> m::State {
+    let v = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+    m::State {
+        x: v(&s.x),
+        v: v(&s.v),
+        r: core::array::from_fn(|a| core::array::from_fn(|b| s.r[(a, b)])),
+        big_omega: v(&s.omega_body),
+        q: core::array::from_fn(|i| v(&s.q[i])),
+        omega: core::array::from_fn(|i| v(&s.omega[i])),
+    }
+}
+
+#[test]
+fn batch_lanes_equal_single_state_results_bitwise() {
+    let mut runner = TestRunner::deterministic();
+    let p = m::Params {
+        m: 0.5,
+        j: [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
+        g: 9.81,
+        mi: [0.1; 5],
+        li: [0.1; 5],
+    };
+    let model = m::Model::new(&p).expect("valid");
+    for _ in 0..64 {
+        let states: [m::State; m::LANES] = core::array::from_fn(|_| {
+            to_state(
+                &strategies::state(5)
+                    .new_tree(&mut runner)
+                    .expect("strategy")
+                    .current(),
+            )
+        });
+        let inputs: [m::Input; m::LANES] = core::array::from_fn(|l| m::Input {
+            f: 5.0 + l as f64,
+            moment: [0.01 * l as f64, -0.02, 0.003],
+        });
+        let batch = model
+            .forward_dynamics_batch(
+                &m::StateBatch::from_states(&states),
+                &m::InputBatch::from_inputs(&inputs),
+            )
+            .to_accels();
+        for l in 0..m::LANES {
+            let single = model.forward_dynamics(&states[l], &inputs[l]);
+            let (a, b) = (single.to_array(), batch[l].to_array());
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "lane {l}"
+            );
+        }
+    }
+}
