@@ -701,10 +701,10 @@ pub fn emit_module(
         });
     }
     let lane_ops: Vec<TokenStream> = [
-        ("Add", "add", quote!(+)),
-        ("Sub", "sub", quote!(-)),
-        ("Mul", "mul", quote!(*)),
-        ("Div", "div", quote!(/)),
+        ("Add", "add", quote!(+=)),
+        ("Sub", "sub", quote!(-=)),
+        ("Mul", "mul", quote!(*=)),
+        ("Div", "div", quote!(/=)),
     ]
     .iter()
     .map(|(tr, m, op)| {
@@ -716,7 +716,7 @@ pub fn emit_module(
                 fn #m(self, o: Lanes) -> Lanes {
                     let mut r = self.0;
                     for (a, b) in r.iter_mut().zip(o.0) {
-                        *a = *a #op b;
+                        *a #op b;
                     }
                     Lanes(r)
                 }
@@ -1115,7 +1115,7 @@ fn header(
     let _ = writeln!(h, "// Forward dynamics: the O(n) tension formulation (Newton on each point mass, rod constraints give a");
     let _ = writeln!(
         h,
-        "// symmetric tridiagonal system in the tensions, solved by an unrolled Thomas sweep)."
+        "// symmetric tridiagonal system in the tensions, solved by an unrolled twisted factorization from both ends)."
     );
     let _ = writeln!(h, "//");
     let _ = writeln!(

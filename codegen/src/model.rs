@@ -3,7 +3,7 @@
 //! Forward dynamics by the O(n) tension formulation: Newton's law on each point mass with an axial
 //! force `T_i` in each massless rigid rod. The rod constraints `q_i . (a_i - a_{i-1}) = -l_i |w_i|^2`
 //! give a symmetric positive-definite tridiagonal system in the tensions (see docs/paper-notes.md),
-//! solved by an unrolled Thomas sweep with one reciprocal per pivot.
+//! solved by an unrolled twisted factorization (from both ends) with one reciprocal per pivot.
 
 use crate::scalar::{la, Scalar, M3, V3};
 
@@ -214,22 +214,62 @@ pub fn attitude_dynamics<S: Scalar>(
 }
 
 /// Solves the tridiagonal system with diagonal `d`, symmetric off-diagonal `e` and right side `r`
-/// (Thomas algorithm; no pivoting needed since the system is positive definite).
+/// by a twisted factorization: eliminate from both ends toward the middle row `p = n / 2`, solve
+/// there, substitute outward. The dependent chain of reciprocals (the latency floor of the whole
+/// evaluation) is half as long as in the one-sided Thomas sweep; no pivoting is needed because
+/// the system is positive definite. One reciprocal per pivot, shared by its products.
 pub fn thomas<S: Scalar>(d: &[S], e: &[S], r: &[S]) -> Vec<S> {
     let n = d.len();
-    let mut inv = Vec::with_capacity(n);
-    let mut rp = Vec::with_capacity(n);
-    inv.push(d[0].recip());
-    rp.push(r[0]);
-    for i in 1..n {
-        let w = e[i - 1] * inv[i - 1];
-        inv.push((d[i] - w * e[i - 1]).recip());
-        rp.push(r[i] - w * rp[i - 1]);
+    let p = n / 2;
+    // Top-down: pivots dt[k] and reduced right sides rt[k] for k < p.
+    let mut inv_t: Vec<S> = Vec::with_capacity(p);
+    let mut rt: Vec<S> = Vec::with_capacity(p);
+    for k in 0..p {
+        let (dk, rk) = if k == 0 {
+            (d[0], r[0])
+        } else {
+            let w = e[k - 1] * inv_t[k - 1];
+            (d[k] - w * e[k - 1], r[k] - w * rt[k - 1])
+        };
+        inv_t.push(dk.recip());
+        rt.push(rk);
+    }
+    // Bottom-up: pivots db[k] and reduced right sides rb[k] for k > p (stored at k - p - 1).
+    let below = n - p - 1;
+    let mut inv_b: Vec<S> = vec![S::zero(); below];
+    let mut rb: Vec<S> = vec![S::zero(); below];
+    for k in (p + 1..n).rev() {
+        let j = k - p - 1;
+        let (dk, rk) = if k == n - 1 {
+            (d[k], r[k])
+        } else {
+            let w = e[k] * inv_b[j + 1];
+            (d[k] - w * e[k], r[k] - w * rb[j + 1])
+        };
+        inv_b[j] = dk.recip();
+        rb[j] = rk;
+    }
+    // The middle row meets both eliminations.
+    let mut gamma = d[p];
+    let mut rho = r[p];
+    if p > 0 {
+        let w = e[p - 1] * inv_t[p - 1];
+        gamma = gamma - w * e[p - 1];
+        rho = rho - w * rt[p - 1];
+    }
+    if p + 1 < n {
+        let w = e[p] * inv_b[0];
+        gamma = gamma - w * e[p];
+        rho = rho - w * rb[0];
     }
     let mut x = vec![S::zero(); n];
-    x[n - 1] = rp[n - 1] * inv[n - 1];
-    for i in (0..n - 1).rev() {
-        x[i] = (rp[i] - e[i] * x[i + 1]) * inv[i];
+    x[p] = rho * gamma.recip();
+    for k in (0..p).rev() {
+        x[k] = (rt[k] - e[k] * x[k + 1]) * inv_t[k];
+    }
+    for k in p + 1..n {
+        let j = k - p - 1;
+        x[k] = (rb[j] - e[k - 1] * x[k - 1]) * inv_b[j];
     }
     x
 }
@@ -310,6 +350,28 @@ mod tests {
             for i in 0..n {
                 let below: f64 = p.mi[i..].iter().sum();
                 assert!((a.tension[i] - p.g * below).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn twisted_solve_solves_tridiagonal_systems() {
+        for n in 1usize..=9 {
+            let d: Vec<f64> = (0..n).map(|i| 3.0 + i as f64 * 0.25).collect();
+            let e: Vec<f64> = (0..n.saturating_sub(1))
+                .map(|i| -0.9 + 0.3 * i as f64)
+                .collect();
+            let r: Vec<f64> = (0..n).map(|i| (i as f64 * 1.7).sin()).collect();
+            let x = thomas(&d, &e, &r);
+            for i in 0..n {
+                let mut lhs = d[i] * x[i];
+                if i > 0 {
+                    lhs += e[i - 1] * x[i - 1];
+                }
+                if i + 1 < n {
+                    lhs += e[i] * x[i + 1];
+                }
+                assert!((lhs - r[i]).abs() < 1e-14, "n = {n}, row {i}");
             }
         }
     }

@@ -5,7 +5,7 @@
 // Conventions: e3 points down (gravity +g e3), thrust -f R e3, R body-to-inertial, Omega in
 // the body frame, q_i from the quadrotor toward the payload, omega_i inertial with q_i . omega_i = 0.
 // Forward dynamics: the O(n) tension formulation (Newton on each point mass, rod constraints give a
-// symmetric tridiagonal system in the tensions, solved by an unrolled Thomas sweep).
+// symmetric tridiagonal system in the tensions, solved by an unrolled twisted factorization from both ends).
 //
 // Tangent coordinates (Jacobian columns, rows of A), dimension 12 + 4n = 16:
 //   [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each), domega_1..domega_n (2 each)],
@@ -316,7 +316,7 @@ impl core::ops::Add for Lanes {
     fn add(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a + b;
+            *a += b;
         }
         Lanes(r)
     }
@@ -327,7 +327,7 @@ impl core::ops::Sub for Lanes {
     fn sub(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a - b;
+            *a -= b;
         }
         Lanes(r)
     }
@@ -338,7 +338,7 @@ impl core::ops::Mul for Lanes {
     fn mul(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a * b;
+            *a *= b;
         }
         Lanes(r)
     }
@@ -349,7 +349,7 @@ impl core::ops::Div for Lanes {
     fn div(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a / b;
+            *a /= b;
         }
         Lanes(r)
     }

@@ -5,7 +5,7 @@
 // Conventions: e3 points down (gravity +g e3), thrust -f R e3, R body-to-inertial, Omega in
 // the body frame, q_i from the quadrotor toward the payload, omega_i inertial with q_i . omega_i = 0.
 // Forward dynamics: the O(n) tension formulation (Newton on each point mass, rod constraints give a
-// symmetric tridiagonal system in the tensions, solved by an unrolled Thomas sweep).
+// symmetric tridiagonal system in the tensions, solved by an unrolled twisted factorization from both ends).
 //
 // Tangent coordinates (Jacobian columns, rows of A), dimension 12 + 4n = 20:
 //   [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each), domega_1..domega_n (2 each)],
@@ -321,7 +321,7 @@ impl core::ops::Add for Lanes {
     fn add(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a + b;
+            *a += b;
         }
         Lanes(r)
     }
@@ -332,7 +332,7 @@ impl core::ops::Sub for Lanes {
     fn sub(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a - b;
+            *a -= b;
         }
         Lanes(r)
     }
@@ -343,7 +343,7 @@ impl core::ops::Mul for Lanes {
     fn mul(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a * b;
+            *a *= b;
         }
         Lanes(r)
     }
@@ -354,7 +354,7 @@ impl core::ops::Div for Lanes {
     fn div(self, o: Lanes) -> Lanes {
         let mut r = self.0;
         for (a, b) in r.iter_mut().zip(o.0) {
-            *a = *a / b;
+            *a /= b;
         }
         Lanes(r)
     }
@@ -463,7 +463,7 @@ impl Model {
                 * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
                     + s.r[2][2] * s.q[0][2]);
         let t5: f64 = t1 * k[18];
-        let tension_1: f64 = 1.0 / (k[17] - t1 * t5) * (k[11] * t3 + t4 * t5);
+        let tension_1: f64 = (k[11] * t3 + t4 * t5) * (1.0 / (k[17] - t1 * t5));
         let tension_0: f64 = k[18] * (t4 + t1 * tension_1);
         let t6: f64 = s.q[0][0] * tension_0;
         let t7: f64 = s.q[0][1] * tension_0;
@@ -531,8 +531,8 @@ impl Model {
             + s.r[2][2] * s.q[0][2];
         let t6: f64 = k[10] * t2 + t4 * t5;
         let t7: f64 = t1 * k[18];
-        let t8: f64 = 1.0 / (k[17] - t1 * t7);
-        let t9: f64 = k[11] * t3 + t6 * t7;
+        let t8: f64 = k[11] * t3 + t6 * t7;
+        let t9: f64 = 1.0 / (k[17] - t1 * t7);
         let tension_1: f64 = t8 * t9;
         let tension_0: f64 = k[18] * (t6 + t1 * tension_1);
         let t10: f64 = s.q[0][0] * tension_0;
@@ -595,10 +595,10 @@ impl Model {
         let t67: f64 = t51 + s.q[1][2] * t57;
         let t68: f64 = -t49 - s.q[1][2] * t56;
         let t69: f64 = s.q[1][1] * t56 - s.q[1][0] * t57;
-        let t70: f64 = t8 * t8;
+        let t70: f64 = t9 * t9;
         let t71: f64 = t4
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t72: f64 = t8 * (t7 * t71);
+        let t72: f64 = t9 * (t7 * t71);
         let t73: f64 = k[18] * (t71 + t1 * t72);
         let t74: f64 = s.q[0][0] * t73;
         let t75: f64 = s.q[0][1] * t73;
@@ -620,7 +620,7 @@ impl Model {
         let t91: f64 = k[16] * (-(k[14] * t82) - t85);
         let t92: f64 = t4
             * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t93: f64 = t8 * (t7 * t92);
+        let t93: f64 = t9 * (t7 * t92);
         let t94: f64 = k[18] * (t92 + t1 * t93);
         let t95: f64 = s.q[0][0] * t94;
         let t96: f64 = s.q[0][1] * t94;
@@ -656,8 +656,8 @@ impl Model {
         let t126: f64 = k[10] * (t123 + t123 + (t124 + t124) + (t125 + t125))
             + t4 * (s.r[0][2] * t58 + s.r[1][2] * t59 + s.r[2][2] * t60);
         let t127: f64 = k[18] * t122;
-        let t128: f64 = t9 * (t70 * (t7 * t122 + t1 * t127))
-            + t8 * (t7 * t126 + t6 * t127);
+        let t128: f64 = t9 * (t7 * t126 + t6 * t127)
+            + t8 * (t70 * (t7 * t122 + t1 * t127));
         let t129: f64 = k[18] * (t126 + (tension_1 * t122 + t1 * t128));
         let t130: f64 = tension_0 * t58 + s.q[0][0] * t129;
         let t131: f64 = tension_0 * t59 + s.q[0][1] * t129;
@@ -686,8 +686,8 @@ impl Model {
         let t152: f64 = k[10] * (t149 + t149 + (t150 + t150) + (t151 + t151))
             + t4 * (s.r[0][2] * t61 + s.r[1][2] * t62 + s.r[2][2] * t63);
         let t153: f64 = k[18] * t148;
-        let t154: f64 = t9 * (t70 * (t7 * t148 + t1 * t153))
-            + t8 * (t7 * t152 + t6 * t153);
+        let t154: f64 = t9 * (t7 * t152 + t6 * t153)
+            + t8 * (t70 * (t7 * t148 + t1 * t153));
         let t155: f64 = k[18] * (t152 + (tension_1 * t148 + t1 * t154));
         let t156: f64 = tension_0 * t61 + s.q[0][0] * t155;
         let t157: f64 = tension_0 * t62 + s.q[0][1] * t155;
@@ -712,8 +712,9 @@ impl Model {
         let t176: f64 = s.omega[1][1] * (s.omega[1][0] * t55 - s.omega[1][2] * t53);
         let t177: f64 = s.omega[1][2] * (s.omega[1][1] * t53 - s.omega[1][0] * t54);
         let t178: f64 = k[18] * t174;
-        let t179: f64 = t9 * (t70 * (t7 * t174 + t1 * t178))
-            + t8 * (k[11] * (t175 + t175 + (t176 + t176) + (t177 + t177)) + t6 * t178);
+        let t179: f64 = t9
+            * (k[11] * (t175 + t175 + (t176 + t176) + (t177 + t177)) + t6 * t178)
+            + t8 * (t70 * (t7 * t174 + t1 * t178));
         let t180: f64 = k[18] * (tension_1 * t174 + t1 * t179);
         let t181: f64 = s.q[0][0] * t180;
         let t182: f64 = s.q[0][1] * t180;
@@ -740,8 +741,9 @@ impl Model {
             * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t56);
         let t202: f64 = s.omega[1][2] * (s.omega[1][1] * t56 - s.omega[1][0] * t57);
         let t203: f64 = k[18] * t199;
-        let t204: f64 = t9 * (t70 * (t7 * t199 + t1 * t203))
-            + t8 * (k[11] * (t200 + t200 + (t201 + t201) + (t202 + t202)) + t6 * t203);
+        let t204: f64 = t9
+            * (k[11] * (t200 + t200 + (t201 + t201) + (t202 + t202)) + t6 * t203)
+            + t8 * (t70 * (t7 * t199 + t1 * t203));
         let t205: f64 = k[18] * (tension_1 * t199 + t1 * t204);
         let t206: f64 = s.q[0][0] * t205;
         let t207: f64 = s.q[0][1] * t205;
@@ -765,7 +767,7 @@ impl Model {
         let t225: f64 = s.omega[0][1] * t42;
         let t226: f64 = s.omega[0][2] * t43;
         let t227: f64 = k[10] * (t224 + t224 + (t225 + t225) + (t226 + t226));
-        let t228: f64 = t8 * (t7 * t227);
+        let t228: f64 = t9 * (t7 * t227);
         let t229: f64 = k[18] * (t227 + t1 * t228);
         let t230: f64 = s.q[0][0] * t229;
         let t231: f64 = s.q[0][1] * t229;
@@ -789,7 +791,7 @@ impl Model {
         let t249: f64 = s.omega[0][1] * t45;
         let t250: f64 = s.q[0][1] * s.omega[0][2];
         let t251: f64 = k[10] * (t248 + t248 + (t249 + t249) + (-t250 - t250));
-        let t252: f64 = t8 * (t7 * t251);
+        let t252: f64 = t9 * (t7 * t251);
         let t253: f64 = k[18] * (t251 + t1 * t252);
         let t254: f64 = s.q[0][0] * t253;
         let t255: f64 = s.q[0][1] * t253;
@@ -812,7 +814,7 @@ impl Model {
         let t272: f64 = s.omega[1][0] * t53;
         let t273: f64 = s.omega[1][1] * t54;
         let t274: f64 = s.omega[1][2] * t55;
-        let t275: f64 = t8 * (k[11] * (t272 + t272 + (t273 + t273) + (t274 + t274)));
+        let t275: f64 = t9 * (k[11] * (t272 + t272 + (t273 + t273) + (t274 + t274)));
         let t276: f64 = k[18] * (t1 * t275);
         let t277: f64 = s.q[0][0] * t276;
         let t278: f64 = s.q[0][1] * t276;
@@ -835,7 +837,7 @@ impl Model {
         let t295: f64 = s.omega[1][0] * t56;
         let t296: f64 = s.omega[1][1] * t57;
         let t297: f64 = s.q[1][1] * s.omega[1][2];
-        let t298: f64 = t8 * (k[11] * (t295 + t295 + (t296 + t296) + (-t297 - t297)));
+        let t298: f64 = t9 * (k[11] * (t295 + t295 + (t296 + t296) + (-t297 - t297)));
         let t299: f64 = k[18] * (t1 * t298);
         let t300: f64 = s.q[0][0] * t299;
         let t301: f64 = s.q[0][1] * t299;
@@ -856,7 +858,7 @@ impl Model {
         let t316: f64 = k[16] * (-(k[14] * t307) - t310);
         let t317: f64 = k[16] * (-(k[14] * t308) - t311);
         let t318: f64 = k[12] * t5;
-        let t319: f64 = t8 * (t7 * t318);
+        let t319: f64 = t9 * (t7 * t318);
         let t320: f64 = k[18] * (t318 + t1 * t319);
         let t321: f64 = s.q[0][0] * t320;
         let t322: f64 = s.q[0][1] * t320;
@@ -1105,8 +1107,8 @@ impl Model {
             + s.r[2][2] * s.q[0][2];
         let t6: f64 = k[10] * t2 + t4 * t5;
         let t7: f64 = t1 * k[18];
-        let t8: f64 = 1.0 / (k[17] - t1 * t7);
-        let t9: f64 = k[11] * t3 + t6 * t7;
+        let t8: f64 = k[11] * t3 + t6 * t7;
+        let t9: f64 = 1.0 / (k[17] - t1 * t7);
         let tension_1: f64 = t8 * t9;
         let tension_0: f64 = k[18] * (t6 + t1 * tension_1);
         let t10: f64 = s.q[0][0] * tension_0;
@@ -1187,10 +1189,10 @@ impl Model {
         let t85: f64 = s.omega[1][2] * t63 + s.q[1][1] * s.omega[1][1];
         let t86: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t62;
         let t87: f64 = s.omega[1][1] * t62 - s.omega[1][0] * t63;
-        let t88: f64 = t8 * t8;
+        let t88: f64 = t9 * t9;
         let t89: f64 = t4
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t90: f64 = t8 * (t7 * t89);
+        let t90: f64 = t9 * (t7 * t89);
         let t91: f64 = k[18] * (t89 + t1 * t90);
         let t92: f64 = s.q[0][0] * t91;
         let t93: f64 = s.q[0][1] * t91;
@@ -1218,7 +1220,7 @@ impl Model {
         let t115: f64 = s.q[1][0] * t108 - s.q[1][1] * t107;
         let t116: f64 = t4
             * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t117: f64 = t8 * (t7 * t116);
+        let t117: f64 = t9 * (t7 * t116);
         let t118: f64 = k[18] * (t116 + t1 * t117);
         let t119: f64 = s.q[0][0] * t118;
         let t120: f64 = s.q[0][1] * t118;
@@ -1260,8 +1262,8 @@ impl Model {
         let t156: f64 = k[10] * (t153 + t153 + (t154 + t154) + (t155 + t155))
             + t4 * (s.r[0][2] * t64 + s.r[1][2] * t65 + s.r[2][2] * t66);
         let t157: f64 = k[18] * t152;
-        let t158: f64 = t9 * (t88 * (t7 * t152 + t1 * t157))
-            + t8 * (t7 * t156 + t6 * t157);
+        let t158: f64 = t9 * (t7 * t156 + t6 * t157)
+            + t8 * (t88 * (t7 * t152 + t1 * t157));
         let t159: f64 = k[18] * (t156 + (tension_1 * t152 + t1 * t158));
         let t160: f64 = tension_0 * t64 + s.q[0][0] * t159;
         let t161: f64 = tension_0 * t65 + s.q[0][1] * t159;
@@ -1294,8 +1296,8 @@ impl Model {
         let t188: f64 = k[10] * (t185 + t185 + (t186 + t186) + (t187 + t187))
             + t4 * (s.r[0][2] * t70 + s.r[1][2] * t71 + s.r[2][2] * t72);
         let t189: f64 = k[18] * t184;
-        let t190: f64 = t9 * (t88 * (t7 * t184 + t1 * t189))
-            + t8 * (t7 * t188 + t6 * t189);
+        let t190: f64 = t9 * (t7 * t188 + t6 * t189)
+            + t8 * (t88 * (t7 * t184 + t1 * t189));
         let t191: f64 = k[18] * (t188 + (tension_1 * t184 + t1 * t190));
         let t192: f64 = tension_0 * t70 + s.q[0][0] * t191;
         let t193: f64 = tension_0 * t71 + s.q[0][1] * t191;
@@ -1326,8 +1328,9 @@ impl Model {
         let t218: f64 = s.omega[1][1] * t80;
         let t219: f64 = s.omega[1][2] * t81;
         let t220: f64 = k[18] * t216;
-        let t221: f64 = t9 * (t88 * (t7 * t216 + t1 * t220))
-            + t8 * (k[11] * (t217 + t217 + (t218 + t218) + (t219 + t219)) + t6 * t220);
+        let t221: f64 = t9
+            * (k[11] * (t217 + t217 + (t218 + t218) + (t219 + t219)) + t6 * t220)
+            + t8 * (t88 * (t7 * t216 + t1 * t220));
         let t222: f64 = k[18] * (tension_1 * t216 + t1 * t221);
         let t223: f64 = s.q[0][0] * t222;
         let t224: f64 = s.q[0][1] * t222;
@@ -1358,8 +1361,9 @@ impl Model {
         let t249: f64 = s.omega[1][1] * t86;
         let t250: f64 = s.omega[1][2] * t87;
         let t251: f64 = k[18] * t247;
-        let t252: f64 = t9 * (t88 * (t7 * t247 + t1 * t251))
-            + t8 * (k[11] * (t248 + t248 + (t249 + t249) + (t250 + t250)) + t6 * t251);
+        let t252: f64 = t9
+            * (k[11] * (t248 + t248 + (t249 + t249) + (t250 + t250)) + t6 * t251)
+            + t8 * (t88 * (t7 * t247 + t1 * t251));
         let t253: f64 = k[18] * (tension_1 * t247 + t1 * t252);
         let t254: f64 = s.q[0][0] * t253;
         let t255: f64 = s.q[0][1] * t253;
@@ -1389,7 +1393,7 @@ impl Model {
         let t279: f64 = s.omega[0][1] * t48;
         let t280: f64 = s.omega[0][2] * t49;
         let t281: f64 = k[10] * (t278 + t278 + (t279 + t279) + (t280 + t280));
-        let t282: f64 = t8 * (t7 * t281);
+        let t282: f64 = t9 * (t7 * t281);
         let t283: f64 = k[18] * (t281 + t1 * t282);
         let t284: f64 = s.q[0][0] * t283;
         let t285: f64 = s.q[0][1] * t283;
@@ -1419,7 +1423,7 @@ impl Model {
         let t309: f64 = s.omega[0][1] * t51;
         let t310: f64 = s.q[0][1] * s.omega[0][2];
         let t311: f64 = k[10] * (t308 + t308 + (t309 + t309) + (-t310 - t310));
-        let t312: f64 = t8 * (t7 * t311);
+        let t312: f64 = t9 * (t7 * t311);
         let t313: f64 = k[18] * (t311 + t1 * t312);
         let t314: f64 = s.q[0][0] * t313;
         let t315: f64 = s.q[0][1] * t313;
@@ -1448,7 +1452,7 @@ impl Model {
         let t338: f64 = s.omega[1][0] * t59;
         let t339: f64 = s.omega[1][1] * t60;
         let t340: f64 = s.omega[1][2] * t61;
-        let t341: f64 = t8 * (k[11] * (t338 + t338 + (t339 + t339) + (t340 + t340)));
+        let t341: f64 = t9 * (k[11] * (t338 + t338 + (t339 + t339) + (t340 + t340)));
         let t342: f64 = k[18] * (t1 * t341);
         let t343: f64 = s.q[0][0] * t342;
         let t344: f64 = s.q[0][1] * t342;
@@ -1477,7 +1481,7 @@ impl Model {
         let t367: f64 = s.omega[1][0] * t62;
         let t368: f64 = s.omega[1][1] * t63;
         let t369: f64 = s.q[1][1] * s.omega[1][2];
-        let t370: f64 = t8 * (k[11] * (t367 + t367 + (t368 + t368) + (-t369 - t369)));
+        let t370: f64 = t9 * (k[11] * (t367 + t367 + (t368 + t368) + (-t369 - t369)));
         let t371: f64 = k[18] * (t1 * t370);
         let t372: f64 = s.q[0][0] * t371;
         let t373: f64 = s.q[0][1] * t371;
@@ -1504,7 +1508,7 @@ impl Model {
         let t394: f64 = s.q[1][2] * t387 - s.q[1][0] * t389;
         let t395: f64 = s.q[1][0] * t388 - s.q[1][1] * t387;
         let t396: f64 = k[12] * t5;
-        let t397: f64 = t8 * (t7 * t396);
+        let t397: f64 = t9 * (t7 * t396);
         let t398: f64 = k[18] * (t396 + t1 * t397);
         let t399: f64 = s.q[0][0] * t398;
         let t400: f64 = s.q[0][1] * t398;
@@ -2078,8 +2082,8 @@ impl Model {
             * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let t5: Lanes = Lanes::splat(k[10]) * t2 + t4;
         let t6: Lanes = t1 * Lanes::splat(k[18]);
-        let tension_1: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[17]) - t1 * t6)
-            * (Lanes::splat(k[11]) * t3 + t5 * t6);
+        let tension_1: Lanes = (Lanes::splat(k[11]) * t3 + t5 * t6)
+            * (Lanes::splat(1.0) / (Lanes::splat(k[17]) - t1 * t6));
         let tension_0: Lanes = Lanes::splat(k[18]) * (t5 + t1 * tension_1);
         let t7: Lanes = s.q[0][0] * tension_0;
         let t8: Lanes = s.q[0][1] * tension_0;

@@ -1,8 +1,9 @@
 //! Cross-check helpers shared by the integration tests: the generated code through its flat entry
 //! points, the reference through `quadcable-verify`, and the error metric with natural scales.
 
-use quadcable_verify::case::{flat_input, flat_out, flat_params, flat_state};
-use quadcable_verify::{dense, Input, Params, State};
+use quadcable_verify::case::{flat_input, flat_params, flat_state};
+pub use quadcable_verify::checks::natural_scales;
+use quadcable_verify::{Input, Params, State};
 
 /// Forward-dynamics outputs of the generated module for `n = p.links()`, flattened as
 /// `[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`.
@@ -40,41 +41,6 @@ pub fn generated_jacobians(
     )
     .map_err(|e| format!("{e:?}"))?;
     Ok((js, ju))
-}
-
-/// Reference outputs (dense eq. (ELwm) solve), flattened like [`generated_accel`].
-pub fn reference_accel(p: &Params, s: &State, u: &Input) -> Vec<f64> {
-    match dense::forward_dynamics(p, s, u) {
-        Ok(a) => flat_out(&a),
-        Err(e) => panic!("reference failed on a valid case: {e}"),
-    }
-}
-
-/// Natural scale of each output row: `g` for `xdd`, `1 rad/s^2` for `Omega_dot`, `g / l_i` for
-/// the link terms, `g sum m_i` for tensions. Near equilibrium the outputs are small differences of
-/// terms of this size, so errors are measured against `max(|reference|, scale)`.
-pub fn natural_scales(p: &Params) -> Vec<f64> {
-    let n = p.links();
-    let mut s = vec![p.g; 3];
-    s.extend([1.0; 3]);
-    for _ in 0..2 {
-        for i in 0..n {
-            s.extend([p.g / p.li[i]; 3]);
-        }
-    }
-    let total: f64 = p.mi.iter().sum();
-    s.extend(std::iter::repeat_n(p.g * total, n));
-    s
-}
-
-/// Largest relative error `|a - b| / max(|b|, scale)` over the rows, with its row.
-pub fn max_relative_error(a: &[f64], b: &[f64], scales: &[f64]) -> (f64, usize) {
-    a.iter()
-        .zip(b)
-        .zip(scales)
-        .enumerate()
-        .map(|(i, ((x, y), s))| ((x - y).abs() / y.abs().max(*s), i))
-        .fold((0.0, 0), |acc, e| if e.0 > acc.0 { e } else { acc })
 }
 
 /// The compiled generated module for `n` links, through the flat entry points.

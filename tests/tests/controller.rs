@@ -2,6 +2,8 @@
 //! finite differences of `R_c` along a simulated closed-loop trajectory), singular cases, and
 //! closed-loop convergence of the paper's example.
 
+#![allow(clippy::needless_range_loop)] // index loops mirror the matrix algebra
+
 use quadcable_generated::links5 as m5;
 
 fn params5() -> m5::Params {
