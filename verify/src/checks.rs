@@ -459,22 +459,6 @@ fn ambient_rate(subject: &dyn Subject, p: &Params, s: &State, u: &Input) -> Resu
     })
 }
 
-fn axpy(s: &State, h: f64, d: &State) -> State {
-    State {
-        x: s.x + d.x * h,
-        v: s.v + d.v * h,
-        r: s.r + d.r * h,
-        omega_body: s.omega_body + d.omega_body * h,
-        q: s.q.iter().zip(&d.q).map(|(a, b)| a + b * h).collect(),
-        omega: s
-            .omega
-            .iter()
-            .zip(&d.omega)
-            .map(|(a, b)| a + b * h)
-            .collect(),
-    }
-}
-
 fn rk4_step(
     subject: &dyn Subject,
     p: &Params,
@@ -482,14 +466,7 @@ fn rk4_step(
     u: &Input,
     dt: f64,
 ) -> Result<State, String> {
-    let k1 = ambient_rate(subject, p, s, u)?;
-    let k2 = ambient_rate(subject, p, &axpy(s, dt / 2.0, &k1), u)?;
-    let k3 = ambient_rate(subject, p, &axpy(s, dt / 2.0, &k2), u)?;
-    let k4 = ambient_rate(subject, p, &axpy(s, dt, &k3), u)?;
-    let mut out = axpy(s, dt / 6.0, &k1);
-    out = axpy(&out, dt / 3.0, &k2);
-    out = axpy(&out, dt / 3.0, &k3);
-    Ok(axpy(&out, dt / 6.0, &k4))
+    crate::ambient::rk4_step(|s| ambient_rate(subject, p, s, u), s, dt)
 }
 
 /// Every check, with `cases` random cases for the dynamics and fewer for the costlier ones.

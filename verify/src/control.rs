@@ -152,27 +152,7 @@ fn flow_step(
             omega: acc.omega_dot,
         })
     };
-    let add = |s: &State, h: f64, d: &State| State {
-        x: s.x + d.x * h,
-        v: s.v + d.v * h,
-        r: s.r + d.r * h,
-        omega_body: s.omega_body,
-        q: s.q.iter().zip(&d.q).map(|(a, b)| a + b * h).collect(),
-        omega: s
-            .omega
-            .iter()
-            .zip(&d.omega)
-            .map(|(a, b)| a + b * h)
-            .collect(),
-    };
-    let k1 = rate(s)?;
-    let k2 = rate(&add(s, dt / 2.0, &k1))?;
-    let k3 = rate(&add(s, dt / 2.0, &k2))?;
-    let k4 = rate(&add(s, dt, &k3))?;
-    let mut out = add(s, dt / 6.0, &k1);
-    out = add(&out, dt / 3.0, &k2);
-    out = add(&out, dt / 3.0, &k3);
-    Ok(add(&out, dt / 6.0, &k4))
+    crate::ambient::rk4_step(rate, s, dt)
 }
 
 /// Step of the feed-forward differentiation; `R_c` moves at up to ~1e3 rad/s^3 in the paper's

@@ -4,6 +4,7 @@
 //! Nothing here depends on the generator (`quadcable-codegen`): a check that shares code with its
 //! subject proves nothing.
 
+pub mod ambient;
 pub mod case;
 pub mod chart;
 pub mod checks;

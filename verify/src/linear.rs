@@ -236,7 +236,8 @@ impl Prop2 {
     }
 }
 
-fn finite(m: &Mat<f64>, what: &str) -> Result<(), LinearError> {
+/// Refuses a matrix with a non-finite entry, naming it.
+pub(crate) fn finite(m: &Mat<f64>, what: &str) -> Result<(), LinearError> {
     for c in 0..m.ncols() {
         for r in 0..m.nrows() {
             if !m[(r, c)].is_finite() {

@@ -33,17 +33,6 @@ pub const STRUCTURE_TOL: f64 = 1e-8;
 // Small helpers
 // ---------------------------------------------------------------------------------------------
 
-fn check_finite(m: &Mat<f64>, what: &str) -> Result<(), LinearError> {
-    for c in 0..m.ncols() {
-        for r in 0..m.nrows() {
-            if !m[(r, c)].is_finite() {
-                return Err(numerical(what, format!("non-finite entry at ({r}, {c})")));
-            }
-        }
-    }
-    Ok(())
-}
-
 fn symmetrize(m: &Mat<f64>) -> Mat<f64> {
     Mat::from_fn(m.nrows(), m.ncols(), |r, c| 0.5 * (m[(r, c)] + m[(c, r)]))
 }
@@ -68,7 +57,7 @@ fn inverse_logdet(z: &Mat<f64>, what: &str, hint: &str) -> Result<(Mat<f64>, f64
         logdet += d.abs().ln();
     }
     let inv = lu.inverse();
-    check_finite(&inv, what)?;
+    crate::linear::finite(&inv, what)?;
     Ok((inv, logdet))
 }
 
@@ -106,7 +95,7 @@ fn check_shapes(a: &Mat<f64>, b: &Mat<f64>, q: &Mat<f64>, r: &Mat<f64>) -> Resul
         )));
     }
     for (m, what) in [(a, "A"), (b, "B"), (q, "Q"), (r, "R")] {
-        check_finite(m, what)?;
+        crate::linear::finite(m, what)?;
     }
     let asym =
         |m: &Mat<f64>| (m - transpose(m)).norm_max() <= 1e-12 * m.norm_max().max(f64::MIN_POSITIVE);
@@ -147,8 +136,8 @@ pub fn lyapunov(a: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>, LinearError> {
             q.ncols()
         )));
     }
-    check_finite(a, "A")?;
-    check_finite(q, "Q")?;
+    crate::linear::finite(a, "A")?;
+    crate::linear::finite(q, "Q")?;
     let mut e = a.clone();
     let mut y = q.clone();
     let mut scale = true;
@@ -182,7 +171,7 @@ pub fn lyapunov(a: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>, LinearError> {
         ));
     }
     let x = &y * 0.5;
-    check_finite(&x, "Lyapunov solution")?;
+    crate::linear::finite(&x, "Lyapunov solution")?;
     Ok(x)
 }
 
@@ -348,7 +337,7 @@ pub fn care(
         }
     });
     let p = lhs.qr().solve_lstsq(&rhs);
-    check_finite(&p, "CARE solution")?;
+    crate::linear::finite(&p, "CARE solution")?;
     let mut p = symmetrize(&p);
     let mut residual = riccati_residual(a, b, q, r, &p)?;
     // Polish.
@@ -401,7 +390,7 @@ pub fn care_newton_kleinman(
             a.nrows()
         )));
     }
-    check_finite(k0, "initial gain")?;
+    crate::linear::finite(k0, "initial gain")?;
     let start = Spectrum::of(&(a - b * k0))?;
     if !start.is_stable() {
         return Err(numerical(
@@ -605,7 +594,7 @@ pub fn fit_structure(
             2 * d
         )));
     }
-    check_finite(k, "gain")?;
+    crate::linear::finite(k, "gain")?;
     let s = form.block();
     let proj = |c0: usize| -> f64 {
         let mut num = 0.0;

@@ -179,17 +179,9 @@ pub fn near_folded_state(n: usize) -> impl Strategy<Value = State> {
 /// The hanging equilibrium of `p`: `x = 0`, `R = I`, `q_i = e3`, zero velocities, and the input
 /// `f = (m + sum m_i) g`, `M = 0` that holds it.
 pub fn hanging_equilibrium(p: &Params) -> (State, Input) {
-    let n = p.links();
     let total = p.m + p.mi.iter().sum::<f64>();
     (
-        State {
-            x: Vector3::zeros(),
-            v: Vector3::zeros(),
-            r: Matrix3::identity(),
-            omega_body: Vector3::zeros(),
-            q: vec![Vector3::z(); n],
-            omega: vec![Vector3::zeros(); n],
-        },
+        crate::linear::hanging_state(p.links()),
         Input {
             f: total * p.g,
             m: Vector3::zeros(),
