@@ -185,10 +185,13 @@ mod tests {
     }"#;
 
     fn run_on(text: &str, implementation: Impl) -> Result<(), String> {
+        // A fresh name per call: the tests run in parallel.
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let path = std::env::temp_dir().join(format!(
-            "quadcable-eval-{}-{:x}.json",
+            "quadcable-eval-{}-{k}-{:?}.json",
             std::process::id(),
-            text.len() * 31 + implementation as usize
+            implementation
         ));
         std::fs::write(&path, text).map_err(|e| e.to_string())?;
         let result = run(EvalArgs {
