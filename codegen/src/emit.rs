@@ -658,10 +658,11 @@ pub fn emit_module(
         micros: start.elapsed().as_micros(),
     });
     fn_items.push(batch_item);
-    let lanes_n = proc_macro2::Literal::usize_unsuffixed(match scalar {
-        ScalarType::F64 => 4,
-        ScalarType::F32 => 8,
-    });
+    let lane_count = match scalar {
+        ScalarType::F64 => 4usize,
+        ScalarType::F32 => 8usize,
+    };
+    let lanes_n = proc_macro2::Literal::usize_unsuffixed(lane_count);
     let mut lane_helpers = Vec::new();
     let lane_fn = |name: &str, f: &TokenStream| {
         let ident = format_ident!("{}", name);
@@ -724,6 +725,118 @@ pub fn emit_module(
         }
     })
     .collect();
+    // Packing and unpacking, unrolled with literal indices (closures over a lane index would
+    // keep bounds checks, i.e. panic paths, in the binary).
+    let lit = proc_macro2::Literal::usize_unsuffixed;
+    let gather = |src: &TokenStream, path: TokenStream| -> TokenStream {
+        let lanes: Vec<TokenStream> = (0..lane_count)
+            .map(|l| {
+                let l = lit(l);
+                quote! { #src[#l]#path }
+            })
+            .collect();
+        quote! { Lanes([#(#lanes),*]) }
+    };
+    let gather3 = |src: &TokenStream, path: TokenStream| -> TokenStream {
+        let parts: Vec<TokenStream> = (0..3)
+            .map(|k| {
+                let k = lit(k);
+                gather(src, quote! { #path[#k] })
+            })
+            .collect();
+        quote! { [#(#parts),*] }
+    };
+    let st = quote!(states);
+    let per_link = |field: TokenStream| -> Vec<TokenStream> {
+        (0..n)
+            .map(|i| {
+                let i = lit(i);
+                gather3(&st, quote! { .#field[#i] })
+            })
+            .collect()
+    };
+    let (px, pv, pw) = (
+        gather3(&st, quote!(.x)),
+        gather3(&st, quote!(.v)),
+        gather3(&st, quote!(.big_omega)),
+    );
+    let pr: Vec<TokenStream> = (0..3)
+        .map(|a| {
+            let a = lit(a);
+            gather3(&st, quote! { .r[#a] })
+        })
+        .collect();
+    let (pq, po) = (per_link(quote!(q)), per_link(quote!(omega)));
+    let inp = quote!(inputs);
+    let (pf, pm) = (gather(&inp, quote!(.f)), gather3(&inp, quote!(.moment)));
+    let unpack: Vec<TokenStream> = (0..lane_count)
+        .map(|l| {
+            let l = lit(l);
+            let pick = |v: TokenStream| {
+                quote! { [#v[0].0[#l], #v[1].0[#l], #v[2].0[#l]] }
+            };
+            let (xdd, wdot) = (pick(quote!(self.xdd)), pick(quote!(self.big_omega_dot)));
+            let od: Vec<TokenStream> = (0..n)
+                .map(|i| {
+                    let i = lit(i);
+                    pick(quote! { self.omega_dot[#i] })
+                })
+                .collect();
+            let qd: Vec<TokenStream> = (0..n)
+                .map(|i| {
+                    let i = lit(i);
+                    pick(quote! { self.qdd[#i] })
+                })
+                .collect();
+            let ten: Vec<TokenStream> = (0..n)
+                .map(|i| {
+                    let i = lit(i);
+                    quote! { self.tension[#i].0[#l] }
+                })
+                .collect();
+            quote! {
+                Accel {
+                    xdd: #xdd,
+                    big_omega_dot: #wdot,
+                    omega_dot: [#(#od),*],
+                    qdd: [#(#qd),*],
+                    tension: [#(#ten),*],
+                }
+            }
+        })
+        .collect();
+    let pack_items = quote! {
+        impl StateBatch {
+            /// Packs `LANES` states.
+            pub fn from_states(states: &[State; LANES]) -> StateBatch {
+                StateBatch {
+                    x: #px,
+                    v: #pv,
+                    r: [#(#pr),*],
+                    big_omega: #pw,
+                    q: [#(#pq),*],
+                    omega: [#(#po),*],
+                }
+            }
+        }
+
+        impl InputBatch {
+            /// Packs `LANES` inputs.
+            pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
+                InputBatch {
+                    f: #pf,
+                    moment: #pm,
+                }
+            }
+        }
+
+        impl AccelBatch {
+            /// Unpacks the batch into one [`Accel`] per state.
+            pub fn to_accels(&self) -> [Accel; LANES] {
+                [#(#unpack),*]
+            }
+        }
+    };
     let lane_items = quote! {
         /// Number of states the batch entry points evaluate at once.
         pub const LANES: usize = #lanes_n;
@@ -796,47 +909,7 @@ pub fn emit_module(
             pub tension: [Lanes; LINKS],
         }
 
-        fn gather3<T>(items: &[T; LANES], f: impl Fn(&T) -> [Real; 3]) -> [Lanes; 3] {
-            core::array::from_fn(|k| Lanes(core::array::from_fn(|l| f(&items[l])[k])))
-        }
-
-        impl StateBatch {
-            /// Packs `LANES` states.
-            pub fn from_states(states: &[State; LANES]) -> StateBatch {
-                StateBatch {
-                    x: gather3(states, |s| s.x),
-                    v: gather3(states, |s| s.v),
-                    r: core::array::from_fn(|a| gather3(states, |s| s.r[a])),
-                    big_omega: gather3(states, |s| s.big_omega),
-                    q: core::array::from_fn(|i| gather3(states, |s| s.q[i])),
-                    omega: core::array::from_fn(|i| gather3(states, |s| s.omega[i])),
-                }
-            }
-        }
-
-        impl InputBatch {
-            /// Packs `LANES` inputs.
-            pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
-                InputBatch {
-                    f: Lanes(core::array::from_fn(|l| inputs[l].f)),
-                    moment: gather3(inputs, |u| u.moment),
-                }
-            }
-        }
-
-        impl AccelBatch {
-            /// Unpacks the batch into one [`Accel`] per state.
-            pub fn to_accels(&self) -> [Accel; LANES] {
-                let pick = |v: &[Lanes; 3], l: usize| [v[0].0[l], v[1].0[l], v[2].0[l]];
-                core::array::from_fn(|l| Accel {
-                    xdd: pick(&self.xdd, l),
-                    big_omega_dot: pick(&self.big_omega_dot, l),
-                    omega_dot: core::array::from_fn(|i| pick(&self.omega_dot[i], l)),
-                    qdd: core::array::from_fn(|i| pick(&self.qdd[i], l)),
-                    tension: core::array::from_fn(|i| self.tension[i].0[l]),
-                })
-            }
-        }
+        #pack_items
     };
 
     let (sqrt_fn, sin_fn, cos_fn) = match scalar {

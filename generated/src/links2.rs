@@ -408,19 +408,186 @@ pub struct AccelBatch {
     /// Tensions.
     pub tension: [Lanes; LINKS],
 }
-fn gather3<T>(items: &[T; LANES], f: impl Fn(&T) -> [Real; 3]) -> [Lanes; 3] {
-    core::array::from_fn(|k| Lanes(core::array::from_fn(|l| f(&items[l])[k])))
-}
 impl StateBatch {
     /// Packs `LANES` states.
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
-            x: gather3(states, |s| s.x),
-            v: gather3(states, |s| s.v),
-            r: core::array::from_fn(|a| gather3(states, |s| s.r[a])),
-            big_omega: gather3(states, |s| s.big_omega),
-            q: core::array::from_fn(|i| gather3(states, |s| s.q[i])),
-            omega: core::array::from_fn(|i| gather3(states, |s| s.omega[i])),
+            x: [
+                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
+                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
+                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+            ],
+            v: [
+                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
+                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
+                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+            ],
+            r: [
+                [
+                    Lanes([
+                        states[0].r[0][0],
+                        states[1].r[0][0],
+                        states[2].r[0][0],
+                        states[3].r[0][0],
+                    ]),
+                    Lanes([
+                        states[0].r[0][1],
+                        states[1].r[0][1],
+                        states[2].r[0][1],
+                        states[3].r[0][1],
+                    ]),
+                    Lanes([
+                        states[0].r[0][2],
+                        states[1].r[0][2],
+                        states[2].r[0][2],
+                        states[3].r[0][2],
+                    ]),
+                ],
+                [
+                    Lanes([
+                        states[0].r[1][0],
+                        states[1].r[1][0],
+                        states[2].r[1][0],
+                        states[3].r[1][0],
+                    ]),
+                    Lanes([
+                        states[0].r[1][1],
+                        states[1].r[1][1],
+                        states[2].r[1][1],
+                        states[3].r[1][1],
+                    ]),
+                    Lanes([
+                        states[0].r[1][2],
+                        states[1].r[1][2],
+                        states[2].r[1][2],
+                        states[3].r[1][2],
+                    ]),
+                ],
+                [
+                    Lanes([
+                        states[0].r[2][0],
+                        states[1].r[2][0],
+                        states[2].r[2][0],
+                        states[3].r[2][0],
+                    ]),
+                    Lanes([
+                        states[0].r[2][1],
+                        states[1].r[2][1],
+                        states[2].r[2][1],
+                        states[3].r[2][1],
+                    ]),
+                    Lanes([
+                        states[0].r[2][2],
+                        states[1].r[2][2],
+                        states[2].r[2][2],
+                        states[3].r[2][2],
+                    ]),
+                ],
+            ],
+            big_omega: [
+                Lanes([
+                    states[0].big_omega[0],
+                    states[1].big_omega[0],
+                    states[2].big_omega[0],
+                    states[3].big_omega[0],
+                ]),
+                Lanes([
+                    states[0].big_omega[1],
+                    states[1].big_omega[1],
+                    states[2].big_omega[1],
+                    states[3].big_omega[1],
+                ]),
+                Lanes([
+                    states[0].big_omega[2],
+                    states[1].big_omega[2],
+                    states[2].big_omega[2],
+                    states[3].big_omega[2],
+                ]),
+            ],
+            q: [
+                [
+                    Lanes([
+                        states[0].q[0][0],
+                        states[1].q[0][0],
+                        states[2].q[0][0],
+                        states[3].q[0][0],
+                    ]),
+                    Lanes([
+                        states[0].q[0][1],
+                        states[1].q[0][1],
+                        states[2].q[0][1],
+                        states[3].q[0][1],
+                    ]),
+                    Lanes([
+                        states[0].q[0][2],
+                        states[1].q[0][2],
+                        states[2].q[0][2],
+                        states[3].q[0][2],
+                    ]),
+                ],
+                [
+                    Lanes([
+                        states[0].q[1][0],
+                        states[1].q[1][0],
+                        states[2].q[1][0],
+                        states[3].q[1][0],
+                    ]),
+                    Lanes([
+                        states[0].q[1][1],
+                        states[1].q[1][1],
+                        states[2].q[1][1],
+                        states[3].q[1][1],
+                    ]),
+                    Lanes([
+                        states[0].q[1][2],
+                        states[1].q[1][2],
+                        states[2].q[1][2],
+                        states[3].q[1][2],
+                    ]),
+                ],
+            ],
+            omega: [
+                [
+                    Lanes([
+                        states[0].omega[0][0],
+                        states[1].omega[0][0],
+                        states[2].omega[0][0],
+                        states[3].omega[0][0],
+                    ]),
+                    Lanes([
+                        states[0].omega[0][1],
+                        states[1].omega[0][1],
+                        states[2].omega[0][1],
+                        states[3].omega[0][1],
+                    ]),
+                    Lanes([
+                        states[0].omega[0][2],
+                        states[1].omega[0][2],
+                        states[2].omega[0][2],
+                        states[3].omega[0][2],
+                    ]),
+                ],
+                [
+                    Lanes([
+                        states[0].omega[1][0],
+                        states[1].omega[1][0],
+                        states[2].omega[1][0],
+                        states[3].omega[1][0],
+                    ]),
+                    Lanes([
+                        states[0].omega[1][1],
+                        states[1].omega[1][1],
+                        states[2].omega[1][1],
+                        states[3].omega[1][1],
+                    ]),
+                    Lanes([
+                        states[0].omega[1][2],
+                        states[1].omega[1][2],
+                        states[2].omega[1][2],
+                        states[3].omega[1][2],
+                    ]),
+                ],
+            ],
         }
     }
 }
@@ -428,22 +595,135 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes(core::array::from_fn(|l| inputs[l].f)),
-            moment: gather3(inputs, |u| u.moment),
+            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            moment: [
+                Lanes([
+                    inputs[0].moment[0],
+                    inputs[1].moment[0],
+                    inputs[2].moment[0],
+                    inputs[3].moment[0],
+                ]),
+                Lanes([
+                    inputs[0].moment[1],
+                    inputs[1].moment[1],
+                    inputs[2].moment[1],
+                    inputs[3].moment[1],
+                ]),
+                Lanes([
+                    inputs[0].moment[2],
+                    inputs[1].moment[2],
+                    inputs[2].moment[2],
+                    inputs[3].moment[2],
+                ]),
+            ],
         }
     }
 }
 impl AccelBatch {
     /// Unpacks the batch into one [`Accel`] per state.
     pub fn to_accels(&self) -> [Accel; LANES] {
-        let pick = |v: &[Lanes; 3], l: usize| [v[0].0[l], v[1].0[l], v[2].0[l]];
-        core::array::from_fn(|l| Accel {
-            xdd: pick(&self.xdd, l),
-            big_omega_dot: pick(&self.big_omega_dot, l),
-            omega_dot: core::array::from_fn(|i| pick(&self.omega_dot[i], l)),
-            qdd: core::array::from_fn(|i| pick(&self.qdd[i], l)),
-            tension: core::array::from_fn(|i| self.tension[i].0[l]),
-        })
+        [
+            Accel {
+                xdd: [self.xdd[0].0[0], self.xdd[1].0[0], self.xdd[2].0[0]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[0],
+                    self.big_omega_dot[1].0[0],
+                    self.big_omega_dot[2].0[0],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[0],
+                        self.omega_dot[0][1].0[0],
+                        self.omega_dot[0][2].0[0],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[0],
+                        self.omega_dot[1][1].0[0],
+                        self.omega_dot[1][2].0[0],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[0], self.qdd[0][1].0[0], self.qdd[0][2].0[0]],
+                    [self.qdd[1][0].0[0], self.qdd[1][1].0[0], self.qdd[1][2].0[0]],
+                ],
+                tension: [self.tension[0].0[0], self.tension[1].0[0]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[1], self.xdd[1].0[1], self.xdd[2].0[1]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[1],
+                    self.big_omega_dot[1].0[1],
+                    self.big_omega_dot[2].0[1],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[1],
+                        self.omega_dot[0][1].0[1],
+                        self.omega_dot[0][2].0[1],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[1],
+                        self.omega_dot[1][1].0[1],
+                        self.omega_dot[1][2].0[1],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[1], self.qdd[0][1].0[1], self.qdd[0][2].0[1]],
+                    [self.qdd[1][0].0[1], self.qdd[1][1].0[1], self.qdd[1][2].0[1]],
+                ],
+                tension: [self.tension[0].0[1], self.tension[1].0[1]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[2], self.xdd[1].0[2], self.xdd[2].0[2]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[2],
+                    self.big_omega_dot[1].0[2],
+                    self.big_omega_dot[2].0[2],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[2],
+                        self.omega_dot[0][1].0[2],
+                        self.omega_dot[0][2].0[2],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[2],
+                        self.omega_dot[1][1].0[2],
+                        self.omega_dot[1][2].0[2],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[2], self.qdd[0][1].0[2], self.qdd[0][2].0[2]],
+                    [self.qdd[1][0].0[2], self.qdd[1][1].0[2], self.qdd[1][2].0[2]],
+                ],
+                tension: [self.tension[0].0[2], self.tension[1].0[2]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[3], self.xdd[1].0[3], self.xdd[2].0[3]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[3],
+                    self.big_omega_dot[1].0[3],
+                    self.big_omega_dot[2].0[3],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[3],
+                        self.omega_dot[0][1].0[3],
+                        self.omega_dot[0][2].0[3],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[3],
+                        self.omega_dot[1][1].0[3],
+                        self.omega_dot[1][2].0[3],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[3], self.qdd[0][1].0[3], self.qdd[0][2].0[3]],
+                    [self.qdd[1][0].0[3], self.qdd[1][1].0[3], self.qdd[1][2].0[3]],
+                ],
+                tension: [self.tension[0].0[3], self.tension[1].0[3]],
+            },
+        ]
     }
 }
 impl Model {

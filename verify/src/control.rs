@@ -155,8 +155,8 @@ fn flow_step(
     crate::ambient::rk4_step(rate, s, dt)
 }
 
-/// Step of the feed-forward differentiation; `R_c` moves at up to ~1e3 rad/s^3 in the paper's
-/// example, so the step is small and the stencils fourth order.
+/// Largest step of the feed-forward differentiation; `R_c` moves at up to ~1e3 rad/s^3 in the
+/// paper's example, so the step is small and the stencils fourth order.
 pub const FEED_FORWARD_STEP: f64 = 2.5e-4;
 
 /// The reference controller. `Omega_c` and `Omega_c_dot` are the first two derivatives of
@@ -175,7 +175,6 @@ pub fn control(
     let a_min = 1e-6 * m00 * p.g;
     let a = ideal_force(p, gains, x_d, s, form);
     let r_c = commanded_attitude(&a, b1d, a_min)?;
-    let h = FEED_FORWARD_STEP;
     let log_at = |t: f64| -> Result<Vector3<f64>, ControlError> {
         let steps = 4;
         let mut x = s.clone();
@@ -186,21 +185,35 @@ pub fn control(
         let rc_t = commanded_attitude(&a_t, b1d, a_min)?;
         Ok(log_so3(&(r_c.transpose() * rc_t)))
     };
-    // Fourth-order stencils at steps h and h/2; their difference estimates the error.
-    let (ph, mh) = (log_at(h / 2.0)?, log_at(-h / 2.0)?);
-    let (p1, m1, p2, m2) = (log_at(h)?, log_at(-h)?, log_at(2.0 * h)?, log_at(-2.0 * h)?);
     let d1 = |p1: Vector3<f64>, m1: Vector3<f64>, p2: Vector3<f64>, m2: Vector3<f64>, h: f64| {
         (8.0 * (p1 - m1) - (p2 - m2)) / (12.0 * h)
     };
     let d2 = |p1: Vector3<f64>, m1: Vector3<f64>, p2: Vector3<f64>, m2: Vector3<f64>, h: f64| {
         (16.0 * (p1 + m1) - (p2 + m2)) / (12.0 * h * h)
     };
-    let omega_c = d1(ph, mh, p1, m1, h / 2.0);
-    let omega_c_dot = d2(ph, mh, p1, m1, h / 2.0);
-    let feed_forward_error = (
-        (d1(p1, m1, p2, m2, h) - omega_c).norm(),
-        (d2(p1, m1, p2, m2, h) - omega_c_dot).norm(),
-    );
+    // Fourth-order stencils at steps h and h/2; their difference estimates the error. The step
+    // shrinks until R_c turns by at most ~0.005 rad over it (fast commands need small steps).
+    let derivatives = |h: f64| -> Result<_, ControlError> {
+        let (ph, mh) = (log_at(h / 2.0)?, log_at(-h / 2.0)?);
+        let (p1, m1, p2, m2) = (log_at(h)?, log_at(-h)?, log_at(2.0 * h)?, log_at(-2.0 * h)?);
+        let w = d1(ph, mh, p1, m1, h / 2.0);
+        let wd = d2(ph, mh, p1, m1, h / 2.0);
+        let err = (
+            (d1(p1, m1, p2, m2, h) - w).norm(),
+            (d2(p1, m1, p2, m2, h) - wd).norm(),
+        );
+        Ok((w, wd, err))
+    };
+    let mut h = FEED_FORWARD_STEP;
+    let (mut omega_c, mut omega_c_dot, mut feed_forward_error) = derivatives(h)?;
+    for _ in 0..3 {
+        let rate = omega_c.norm() + omega_c_dot.norm().sqrt();
+        if rate * h <= 5e-3 {
+            break;
+        }
+        h = 5e-3 / rate;
+        (omega_c, omega_c_dot, feed_forward_error) = derivatives(h)?;
+    }
     let (moment, e_r, e_omega) =
         moment(&p.j, att, &s.r, &r_c, &s.omega_body, &omega_c, &omega_c_dot);
     let f = -a.dot(&(s.r * Vector3::z()));
