@@ -17,6 +17,7 @@
 // Index loops mirror the equations (rows, columns, links); iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod c_abi;
 pub mod control;
 pub mod crate_lib;
 pub mod diff;

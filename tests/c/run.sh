@@ -45,14 +45,15 @@ echo "== libquadcable.a (firmware/staticlib, $host)"
 lib=$(build_lib "$root/target/firmware")
 
 echo "== $CC test_capi.c"
+# --gc-sections, as firmware links do: only what is called is kept (docs/firmware.md).
 $CC -std=c99 -O2 -Wall -Wextra -Werror -pedantic -I "$gen" tests/c/test_capi.c "$lib" -lm \
-    -o "$work/test_capi"
+    -Wl,--gc-sections -o "$work/test_capi"
 if command -v g++ >/dev/null; then
     echo "== g++: the headers compile as C++"
     printf '#include "quadcable_links3.h"\n#include "quadcable_links2.h"\n#include "quadcable_links5_f32.h"\nint main() { return QUADCABLE_OK; }\n' \
         > "$work/headers.cpp"
     g++ -std=c++11 -Wall -Wextra -Werror -pedantic -I "$gen" "$work/headers.cpp" "$lib" \
-        -o "$work/headers_cpp"
+        -Wl,--gc-sections -o "$work/headers_cpp"
     "$work/headers_cpp"
 fi
 
@@ -79,7 +80,8 @@ echo "two runs: identical outputs ($d1)"
 if [ "$native" = 1 ]; then
     echo "== -C target-cpu=native"
     nlib=$(build_lib "$root/target/firmware/native" -C target-cpu=native)
-    $CC -std=c99 -O2 -I "$gen" tests/c/test_capi.c "$nlib" -lm -o "$work/test_capi_native"
+    $CC -std=c99 -O2 -I "$gen" tests/c/test_capi.c "$nlib" -lm -Wl,--gc-sections \
+        -o "$work/test_capi_native"
     "$work/test_capi_native" "$work/vectors.txt" > "$work/run_native.txt" || true
     dn=$(grep '^digest' "$work/run_native.txt")
     grep -E '^(FAIL|C ABI test)' "$work/run_native.txt" || true

@@ -63,6 +63,10 @@ pub struct GenArgs {
     /// Do not write: fail, naming the file, if a committed generated file is stale.
     #[arg(long)]
     check: bool,
+    /// Also write the C ABI next to the module: `<module>_capi.rs` (`extern "C"` wrappers) and
+    /// `quadcable_<module>.h`. Needs --links N.
+    #[arg(long)]
+    c_header: bool,
 }
 
 /// The workspace root (the parent of this crate's folder).
@@ -228,6 +232,9 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
             "--bake needs --out DIR: generated/ holds only run-time-parameter modules".into(),
         );
     }
+    if args.c_header && (args.links.is_none() || args.check) {
+        return Err("--c-header needs --links N and does not combine with --check".into());
+    }
     let scalar = scalar(args.scalar);
     if let Some(dir) = &args.out {
         let Some(links) = args.links else {
@@ -244,7 +251,12 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
             command.push_str(&format!(" --bake {}", b.display()));
         }
         command.push_str(&format!(" --out {}", dir.display()));
-        return emit_one(ModuleSpec { links, scalar }, baked, command, dir, false);
+        let spec = ModuleSpec { links, scalar };
+        emit_one(spec, baked, command.clone(), dir, false)?;
+        if args.c_header {
+            crate::firmware::write_c_abi(spec, args.bake.is_some(), &command, dir)?;
+        }
+        return Ok(());
     }
 
     let dir = generated_src();
@@ -260,8 +272,11 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
     let mut targets = targets;
     targets.sort();
     targets.dedup();
-    for spec in targets {
+    for &spec in &targets {
         emit_one(spec, None, spec.command(), &dir, args.check)?;
+        if args.c_header {
+            crate::firmware::write_c_abi(spec, false, &spec.command(), &dir)?;
+        }
     }
     let files = emit_lib(&set)?;
     let flat_path = dir.join("flat.rs");
@@ -286,6 +301,7 @@ mod tests {
             bake: None,
             out: None,
             check: true,
+            c_header: false,
         };
         if let Err(e) = run(args) {
             panic!("{e}");
@@ -300,6 +316,7 @@ mod tests {
             bake: None,
             out: None,
             check: false,
+            c_header: false,
         };
         for links in [0, 65] {
             let err = run(GenArgs {
@@ -356,6 +373,7 @@ mod tests {
             bake: Some(params.clone()),
             out: Some(dir.clone()),
             check: false,
+            c_header: false,
         };
         run(args).unwrap();
         let text = std::fs::read_to_string(dir.join("links2_f32.rs")).unwrap();
@@ -372,6 +390,7 @@ mod tests {
             bake: Some(params),
             out: Some(dir.clone()),
             check: false,
+            c_header: false,
         };
         let err = run(args).unwrap_err();
         assert!(err.to_string().contains("expected 3 link masses"), "{err}");

@@ -1,0 +1,188 @@
+//! Timing benchmarks (divan) of the generated code, the reference model and the generator.
+//!
+//! Every timed closure reads the next entry of a ring of 256 random on-manifold states
+//! (`quadcable_bench::Ring`) through a black-boxed index, so no state-dependent work can be
+//! hoisted out of the loop. Run with `cargo bench -p quadcable-bench --features large-n` (adds
+//! n = 16, 32, 50, 64) or through `cargo xtask bench`, which also counts instructions.
+
+use divan::{black_box, Bencher};
+use quadcable_bench as qb;
+
+fn main() {
+    divan::main();
+}
+
+/// Link counts of the committed modules (every function).
+const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
+
+/// Link counts with forward dynamics.
+#[cfg(feature = "large-n")]
+const DYNAMICS: &[usize] = &[1, 2, 3, 5, 8, 16, 32, 50, 64];
+#[cfg(not(feature = "large-n"))]
+const DYNAMICS: &[usize] = COMMITTED;
+
+/// Link counts with generated and finite-difference Jacobians.
+const JACOBIANS: &[usize] = COMMITTED;
+
+/// Link counts of the reference dense solve.
+const REFERENCE: &[usize] = &[1, 2, 3, 5, 8, 16, 32, 50];
+
+/// Calls `$body!(module, bencher)` for the module with `n` links among `[$module, ...]`.
+macro_rules! on {
+    ($n:expr, $b:expr, $body:ident, [$($m:ident),+ $(,)?]) => {
+        match $n {
+            $(n if n == qb::$m::LINKS => $body!($m, $b),)+
+            n => panic!("no module with {n} links in this benchmark"),
+        }
+    };
+}
+
+/// `on!` over every module that has forward dynamics.
+macro_rules! on_dynamics {
+    ($n:expr, $b:expr, $body:ident) => {{
+        #[cfg(feature = "large-n")]
+        on!(
+            $n,
+            $b,
+            $body,
+            [links1, links2, links3, links5, links8, links16, links32, links50, links64]
+        );
+        #[cfg(not(feature = "large-n"))]
+        on!($n, $b, $body, [links1, links2, links3, links5, links8]);
+    }};
+}
+
+/// `on!` over every module that has Jacobians.
+macro_rules! on_jacobians {
+    ($n:expr, $b:expr, $body:ident) => {
+        on!($n, $b, $body, [links1, links2, links3, links5, links8])
+    };
+}
+
+macro_rules! forward_dynamics_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        $b.bench_local(move || w.forward_dynamics(c.step()));
+    }};
+}
+
+macro_rules! forward_dynamics_batch_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        $b.counter(divan::counter::ItemsCount::new(qb::$m::g::LANES))
+            .bench_local(move || w.forward_dynamics_batch(c.step()));
+    }};
+}
+
+macro_rules! jacobians_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        let mut out = Box::new(qb::$m::g::Jacobians::ZERO);
+        $b.bench_local(move || {
+            let i = c.step();
+            w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
+            black_box(&mut *out);
+        });
+    }};
+}
+
+macro_rules! fd_jacobians_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        let mut out = Box::new(qb::$m::g::Jacobians::ZERO);
+        $b.bench_local(move || {
+            let i = c.step();
+            qb::$m::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out);
+            black_box(&mut *out);
+        });
+    }};
+}
+
+macro_rules! linearize_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        let mut out = Box::new(qb::$m::g::Linearization::ZERO);
+        $b.bench_local(move || {
+            let i = c.step();
+            w.model.linearize(&w.states[i], &w.inputs[i], &mut out);
+            black_box(&mut *out);
+        });
+    }};
+}
+
+macro_rules! control_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        $b.bench_local(move || {
+            let i = c.step();
+            w.model
+                .control(&qb::$m::GAINS, &qb::$m::TARGET, &w.states[i])
+        });
+    }};
+}
+
+/// Generated forward dynamics (tension formulation, unrolled Thomas sweep).
+#[divan::bench(args = DYNAMICS, min_time = 2, sample_size = 64)]
+fn forward_dynamics(b: Bencher, n: usize) {
+    on_dynamics!(n, b, forward_dynamics_body);
+}
+
+/// Generated batch forward dynamics: `LANES` pre-packed states per call (time per call).
+#[divan::bench(args = DYNAMICS, min_time = 2, sample_size = 64)]
+fn forward_dynamics_batch(b: Bencher, n: usize) {
+    on_dynamics!(n, b, forward_dynamics_batch_body);
+}
+
+/// Generated Jacobians of the accelerations and tensions w.r.t. state tangent and input.
+#[divan::bench(args = JACOBIANS, min_time = 1, sample_size = 16)]
+fn jacobians(b: Bencher, n: usize) {
+    on_jacobians!(n, b, jacobians_body);
+}
+
+/// Central differences of the generated forward dynamics through the tangent chart.
+#[divan::bench(args = JACOBIANS, min_time = 1, sample_size = 4)]
+fn fd_jacobians(b: Bencher, n: usize) {
+    on_jacobians!(n, b, fd_jacobians_body);
+}
+
+/// Generated linearization `A`, `B` of the error dynamics.
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 16)]
+fn linearize(b: Bencher, n: usize) {
+    on!(
+        n,
+        b,
+        linearize_body,
+        [links1, links2, links3, links5, links8]
+    );
+}
+
+/// Generated geometric controller (with the exact feed-forward terms).
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 32)]
+fn control(b: Bencher, n: usize) {
+    on!(n, b, control_body, [links1, links2, links3, links5, links8]);
+}
+
+/// The reference: the paper's dense eq. (ELwm) solved with faer, double-double refined
+/// (`quadcable_verify::dense::forward_dynamics`).
+#[divan::bench(args = REFERENCE, min_time = 1, sample_size = 1)]
+fn reference_dense(b: Bencher, n: usize) {
+    let ring = qb::Ring::new(n);
+    let mut c = qb::Cursor::default();
+    b.bench_local(move || {
+        let i = c.step();
+        quadcable_verify::dense::forward_dynamics(&ring.params, &ring.states[i], &ring.inputs[i])
+    });
+}
+
+/// The generator: trace and emit the whole module (`quadcable_codegen::generate`).
+#[divan::bench(args = [5, 50], sample_count = 3, sample_size = 1)]
+fn generate(b: Bencher, n: usize) {
+    let opts = quadcable_codegen::Options::new(n);
+    b.bench_local(|| quadcable_codegen::generate(&opts).map(|m| m.source.len()));
+}

@@ -1,0 +1,265 @@
+//! Instruction-count probe for callgrind, and the operation counts of the benchmarked modules.
+//!
+//! `quadcable-probe run FUNCTION N [ROUNDS]` calls one function of the `N`-link module `ROUNDS`
+//! times (default 2) over the whole ring of 256 states, inside a function named
+//! `quadcable_probe_FUNCTION_N` that callgrind counts alone:
+//! `valgrind --tool=callgrind --toggle-collect=quadcable_probe_FUNCTION_N ...`. Instructions per
+//! call are `Ir / (ROUNDS * 256)` (for a batch function: per call of `LANES` states); they include
+//! the 4 to 6 instructions of the loop and the ring cursor.
+//! `quadcable-probe list` prints the `FUNCTION N` pairs it has, `quadcable-probe ops` one JSON
+//! object per generated function with its operation count.
+
+use std::hint::black_box;
+use std::io::Write;
+use std::process::ExitCode;
+
+use quadcable_bench::{stats, Cursor, Ring, RING};
+
+/// Defines a `#[no_mangle]` probe `$name(workload, calls)` running `$call(workload, index)`.
+macro_rules! probe {
+    ($name:ident $m:ident |$w:ident, $i:ident| $call:expr) => {
+        #[no_mangle]
+        #[inline(never)]
+        fn $name($w: &quadcable_bench::$m::Workload, calls: usize) {
+            let mut c = Cursor::default();
+            for _ in 0..calls {
+                let $i = c.step();
+                black_box($call);
+            }
+        }
+    };
+}
+
+/// Probes of the functions every module has.
+macro_rules! dynamics_probes {
+    ($m:ident $fd:ident $batch:ident) => {
+        probe!($fd $m |w, i| w.forward_dynamics(i));
+        probe!($batch $m |w, i| w.forward_dynamics_batch(i));
+    };
+}
+
+/// Probes of the functions of the committed modules (the outputs are written into a buffer
+/// that lives across calls, as a caller would keep it).
+macro_rules! full_probes {
+    ($m:ident $jac:ident $lin:ident $ctl:ident) => {
+        #[no_mangle]
+        #[inline(never)]
+        fn $jac(w: &quadcable_bench::$m::Workload, calls: usize) {
+            let mut c = Cursor::default();
+            let mut out = Box::new(quadcable_bench::$m::g::Jacobians::ZERO);
+            for _ in 0..calls {
+                let i = c.step();
+                w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
+                black_box(&mut *out);
+            }
+        }
+
+        #[no_mangle]
+        #[inline(never)]
+        fn $lin(w: &quadcable_bench::$m::Workload, calls: usize) {
+            let mut c = Cursor::default();
+            let mut out = Box::new(quadcable_bench::$m::g::Linearization::ZERO);
+            for _ in 0..calls {
+                let i = c.step();
+                w.model.linearize(&w.states[i], &w.inputs[i], &mut out);
+                black_box(&mut *out);
+            }
+        }
+
+        probe!($ctl $m |w, i| {
+            use quadcable_bench::$m::{GAINS, TARGET};
+            w.model.control(&GAINS, &TARGET, &w.states[i])
+        });
+    };
+}
+
+dynamics_probes!(links1 quadcable_probe_forward_dynamics_1 quadcable_probe_forward_dynamics_batch_1);
+dynamics_probes!(links2 quadcable_probe_forward_dynamics_2 quadcable_probe_forward_dynamics_batch_2);
+dynamics_probes!(links3 quadcable_probe_forward_dynamics_3 quadcable_probe_forward_dynamics_batch_3);
+dynamics_probes!(links5 quadcable_probe_forward_dynamics_5 quadcable_probe_forward_dynamics_batch_5);
+dynamics_probes!(links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forward_dynamics_batch_8);
+#[cfg(feature = "large-n")]
+dynamics_probes!(links16 quadcable_probe_forward_dynamics_16 quadcable_probe_forward_dynamics_batch_16);
+#[cfg(feature = "large-n")]
+dynamics_probes!(links32 quadcable_probe_forward_dynamics_32 quadcable_probe_forward_dynamics_batch_32);
+#[cfg(feature = "large-n")]
+dynamics_probes!(links50 quadcable_probe_forward_dynamics_50 quadcable_probe_forward_dynamics_batch_50);
+#[cfg(feature = "large-n")]
+dynamics_probes!(links64 quadcable_probe_forward_dynamics_64 quadcable_probe_forward_dynamics_batch_64);
+full_probes!(links1 quadcable_probe_jacobians_1 quadcable_probe_linearize_1 quadcable_probe_control_1);
+full_probes!(links2 quadcable_probe_jacobians_2 quadcable_probe_linearize_2 quadcable_probe_control_2);
+full_probes!(links3 quadcable_probe_jacobians_3 quadcable_probe_linearize_3 quadcable_probe_control_3);
+full_probes!(links5 quadcable_probe_jacobians_5 quadcable_probe_linearize_5 quadcable_probe_control_5);
+full_probes!(links8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quadcable_probe_control_8);
+
+#[no_mangle]
+#[inline(never)]
+fn quadcable_probe_fd_jacobians_5(w: &quadcable_bench::links5::Workload, calls: usize) {
+    let mut c = Cursor::default();
+    let mut out = Box::new(quadcable_bench::links5::g::Jacobians::ZERO);
+    for _ in 0..calls {
+        let i = c.step();
+        quadcable_bench::links5::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out);
+        black_box(&mut *out);
+    }
+}
+
+#[no_mangle]
+#[inline(never)]
+fn quadcable_probe_reference_dense_5(ring: &Ring, calls: usize) {
+    let mut c = Cursor::default();
+    for _ in 0..calls {
+        let i = c.step();
+        let p = &ring.params;
+        let a = quadcable_verify::dense::forward_dynamics(p, &ring.states[i], &ring.inputs[i]);
+        black_box(a.ok());
+    }
+}
+
+/// One probe: `(function, n, runner(calls))`.
+type Probe = (&'static str, usize, fn(usize));
+
+/// Every probe this binary has.
+fn probes() -> Vec<Probe> {
+    use quadcable_bench as qb;
+    macro_rules! with {
+        ($m:ident, $f:expr) => {
+            |calls| $f(&qb::$m::Workload::new(), calls)
+        };
+    }
+    macro_rules! committed {
+        ($n:literal $m:ident $fd:ident $batch:ident $jac:ident $lin:ident $ctl:ident) => {
+            [
+                ("forward_dynamics", $n, with!($m, $fd) as fn(usize)),
+                ("forward_dynamics_batch", $n, with!($m, $batch)),
+                ("jacobians", $n, with!($m, $jac)),
+                ("linearize", $n, with!($m, $lin)),
+                ("control", $n, with!($m, $ctl)),
+            ]
+        };
+    }
+    let mut list: Vec<Probe> = Vec::new();
+    list.extend(committed!(1 links1 quadcable_probe_forward_dynamics_1 quadcable_probe_forward_dynamics_batch_1 quadcable_probe_jacobians_1 quadcable_probe_linearize_1 quadcable_probe_control_1));
+    list.extend(committed!(2 links2 quadcable_probe_forward_dynamics_2 quadcable_probe_forward_dynamics_batch_2 quadcable_probe_jacobians_2 quadcable_probe_linearize_2 quadcable_probe_control_2));
+    list.extend(committed!(3 links3 quadcable_probe_forward_dynamics_3 quadcable_probe_forward_dynamics_batch_3 quadcable_probe_jacobians_3 quadcable_probe_linearize_3 quadcable_probe_control_3));
+    list.extend(committed!(5 links5 quadcable_probe_forward_dynamics_5 quadcable_probe_forward_dynamics_batch_5 quadcable_probe_jacobians_5 quadcable_probe_linearize_5 quadcable_probe_control_5));
+    list.extend(committed!(8 links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forward_dynamics_batch_8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quadcable_probe_control_8));
+    list.push((
+        "fd_jacobians",
+        5,
+        with!(links5, quadcable_probe_fd_jacobians_5),
+    ));
+    list.push(("reference_dense", 5, |calls| {
+        quadcable_probe_reference_dense_5(&Ring::new(5), calls)
+    }));
+    #[cfg(feature = "large-n")]
+    list.extend([
+        (
+            "forward_dynamics",
+            16,
+            with!(links16, quadcable_probe_forward_dynamics_16) as fn(usize),
+        ),
+        (
+            "forward_dynamics",
+            32,
+            with!(links32, quadcable_probe_forward_dynamics_32),
+        ),
+        (
+            "forward_dynamics",
+            50,
+            with!(links50, quadcable_probe_forward_dynamics_50),
+        ),
+        (
+            "forward_dynamics",
+            64,
+            with!(links64, quadcable_probe_forward_dynamics_64),
+        ),
+        (
+            "forward_dynamics_batch",
+            16,
+            with!(links16, quadcable_probe_forward_dynamics_batch_16),
+        ),
+        (
+            "forward_dynamics_batch",
+            32,
+            with!(links32, quadcable_probe_forward_dynamics_batch_32),
+        ),
+        (
+            "forward_dynamics_batch",
+            50,
+            with!(links50, quadcable_probe_forward_dynamics_batch_50),
+        ),
+        (
+            "forward_dynamics_batch",
+            64,
+            with!(links64, quadcable_probe_forward_dynamics_batch_64),
+        ),
+    ]);
+    list
+}
+
+fn print_ops(out: &mut impl Write) -> std::io::Result<()> {
+    for (function, n, ops) in stats::OPS {
+        writeln!(
+            out,
+            "{{\"function\":\"{function}\",\"n\":{n},\"ops\":{ops}}}"
+        )?;
+    }
+    writeln!(out, "{{\"lanes\":{}}}", quadcable_bench::links5::g::LANES)?;
+    for (n, seconds, emitted, kept) in stats::GENERATED {
+        writeln!(
+            out,
+            "{{\"generated\":{n},\"seconds\":{seconds},\"emitted_bytes\":{emitted},\"kept_bytes\":{kept}}}"
+        )?;
+    }
+    Ok(())
+}
+
+fn print_list(out: &mut impl Write) -> std::io::Result<()> {
+    for (function, n, _) in probes() {
+        writeln!(out, "{function} {n}")?;
+    }
+    Ok(())
+}
+
+const USAGE: &str = "usage: quadcable-probe run FUNCTION N [ROUNDS] | list | ops";
+
+fn run(function: &str, n: &str, rounds: Option<&str>) -> Result<(), String> {
+    let n: usize = n
+        .parse()
+        .map_err(|_| format!("N must be a link count, got `{n}`"))?;
+    let rounds = match rounds {
+        None => 2,
+        Some(r) => match r.parse::<usize>() {
+            Ok(r) if r > 0 => r,
+            _ => return Err(format!("ROUNDS must be a positive integer, got `{r}`")),
+        },
+    };
+    let probes = probes();
+    let Some((_, _, runner)) = probes.iter().find(|p| p.0 == function && p.1 == n) else {
+        return Err(format!(
+            "no probe `{function}` for n = {n}; `quadcable-probe list` shows them"
+        ));
+    };
+    runner(rounds * RING);
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let result = match args[..] {
+        ["ops"] => print_ops(&mut std::io::stdout().lock()).map_err(|e| e.to_string()),
+        ["list"] => print_list(&mut std::io::stdout().lock()).map_err(|e| e.to_string()),
+        ["run", function, n] => run(function, n, None),
+        ["run", function, n, rounds] => run(function, n, Some(rounds)),
+        _ => Err(USAGE.to_string()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

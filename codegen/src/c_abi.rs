@@ -1,0 +1,687 @@
+//! The C ABI of one generated module: `extern "C"` wrappers (Rust, printed through
+//! quote/prettyplease) and the matching C header (text), over plain arrays in the flat layouts of
+//! the generated crate's `flat.rs`.
+//!
+//! The wrapper file refers to its module as `super::<module>`: compile it as a sibling module of the
+//! module it wraps (`mod links3; mod links3_capi;`, or `use quadcable_generated::links3;` next to
+//! it). Every function checks its pointers for null, reads its inputs with unaligned loads into
+//! locals before it writes anything, and returns a status code; nothing can panic.
+
+use proc_macro2::{Literal, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::crate_lib::ModuleSpec;
+use crate::emit::ScalarType;
+use crate::model::{accel_dim, tangent_dim};
+use crate::GenError;
+
+/// Status codes shared by every module's C ABI: (C macro name, value, meaning).
+pub const STATUS_CODES: &[(&str, i32, &str)] = &[
+    ("QUADCABLE_OK", 0, "success; the outputs were written"),
+    (
+        "QUADCABLE_ERR_NULL_POINTER",
+        -1,
+        "an argument is a null pointer; nothing was written",
+    ),
+    (
+        "QUADCABLE_ERR_NON_FINITE",
+        -2,
+        "a parameter is NaN or infinite; nothing was written",
+    ),
+    (
+        "QUADCABLE_ERR_QUADROTOR_MASS",
+        -3,
+        "the quadrotor mass m is not positive; nothing was written",
+    ),
+    (
+        "QUADCABLE_ERR_LINK_MASS",
+        -4,
+        "a link mass m_i is not positive; nothing was written",
+    ),
+    (
+        "QUADCABLE_ERR_LINK_LENGTH",
+        -5,
+        "a link length l_i is not positive; nothing was written",
+    ),
+    (
+        "QUADCABLE_ERR_INERTIA",
+        -6,
+        "J is not symmetric positive definite; nothing was written",
+    ),
+];
+
+/// What to emit the C ABI for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CAbiSpec {
+    /// The module (link count and scalar type).
+    pub module: ModuleSpec,
+    /// Whether the module was generated with baked parameters (`Model::new()` takes none).
+    pub baked: bool,
+    /// The command written in both headers as the way to regenerate the files.
+    pub command: String,
+}
+
+/// The emitted C ABI of one module.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CAbi {
+    /// File name of the Rust wrappers, `<module>_capi.rs`.
+    pub rust_file: String,
+    /// The Rust wrappers (`#[no_mangle] extern "C"` functions), header comment included.
+    pub rust: String,
+    /// File name of the C header, `quadcable_<module>.h`.
+    pub header_file: String,
+    /// The C header.
+    pub header: String,
+}
+
+/// Sizes of the flat arrays of an `n`-link module.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// Number of links.
+    pub links: usize,
+    /// `11 + 2 n`: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
+    pub params: usize,
+    /// `18 + 6 n`: `[x, v, R row-major, Omega, q_1..q_n, omega_1..omega_n]`.
+    pub state: usize,
+    /// `4`: `[f, M]`.
+    pub input: usize,
+    /// `6 + 7 n`: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`.
+    pub accel: usize,
+    /// `12 + 4 n`: the state tangent dimension.
+    pub tangent: usize,
+}
+
+impl Layout {
+    /// The layout of an `n`-link module.
+    pub fn new(n: usize) -> Layout {
+        Layout {
+            links: n,
+            params: 11 + 2 * n,
+            state: 18 + 6 * n,
+            input: 4,
+            accel: accel_dim(n),
+            tangent: tangent_dim(n),
+        }
+    }
+}
+
+/// The marker line the wrapper file carries so that tools can identify it without parsing Rust.
+pub fn marker_line(spec: &CAbiSpec) -> String {
+    format!(
+        "// quadcable-capi: module={} scalar={} params={}",
+        spec.module.name(),
+        spec.module.scalar.name(),
+        if spec.baked { "baked" } else { "runtime" }
+    )
+}
+
+/// Emits the Rust wrappers and the C header of one module.
+pub fn emit_c_abi(spec: &CAbiSpec) -> Result<CAbi, GenError> {
+    let n = spec.module.links;
+    if n == 0 || n > crate::MAX_LINKS {
+        return Err(GenError::LinkCount(n));
+    }
+    let name = spec.module.name();
+    let rust = rust_wrappers(spec)?;
+    Ok(CAbi {
+        rust_file: format!("{name}_capi.rs"),
+        rust,
+        header_file: format!("quadcable_{name}.h"),
+        header: c_header(spec),
+    })
+}
+
+fn usize_lit(v: usize) -> Literal {
+    Literal::usize_unsuffixed(v)
+}
+
+fn rust_wrappers(spec: &CAbiSpec) -> Result<String, GenError> {
+    let n = spec.module.links;
+    let lay = Layout::new(n);
+    let name = spec.module.name();
+    let module = format_ident!("{}", name);
+    let prefix = format!("quadcable_{name}");
+    let fd_fn = format_ident!("{}_forward_dynamics", prefix);
+    let jac_fn = format_ident!("{}_jacobians", prefix);
+    let lin_fn = format_ident!("{}_linearize", prefix);
+    let (pl, sl, al, tl) = (
+        usize_lit(lay.params),
+        usize_lit(lay.state),
+        usize_lit(lay.accel),
+        usize_lit(lay.tangent),
+    );
+
+    let status_consts: Vec<TokenStream> = STATUS_CODES
+        .iter()
+        .map(|(cname, value, doc)| {
+            let ident = format_ident!("{}", cname);
+            let value = Literal::i32_unsuffixed(*value);
+            let doc = format!(" `{cname}`: {doc}.");
+            quote! { #[doc = #doc] pub const #ident: c_int = #value; }
+        })
+        .collect();
+
+    let idx = |base: &str, i: usize| -> TokenStream {
+        let b = format_ident!("{}", base);
+        let i = usize_lit(i);
+        quote!(#b[#i])
+    };
+    let v3 = |base: &str, o: usize| {
+        let (a, b, c) = (idx(base, o), idx(base, o + 1), idx(base, o + 2));
+        quote!([#a, #b, #c])
+    };
+    let m3 = |base: &str, o: usize| {
+        let (a, b, c) = (v3(base, o), v3(base, o + 3), v3(base, o + 6));
+        quote!([#a, #b, #c])
+    };
+    let (x, v, r, w) = (v3("s", 0), v3("s", 3), m3("s", 6), v3("s", 15));
+    let q: Vec<TokenStream> = (0..n).map(|i| v3("s", 18 + 3 * i)).collect();
+    let om: Vec<TokenStream> = (0..n).map(|i| v3("s", 18 + 3 * n + 3 * i)).collect();
+
+    let (model_loader, params_arg, params_null, params_safety, params_len_const) = if spec.baked {
+        (
+            quote! {
+                /// The baked model (its parameters were validated by the generator).
+                #[inline(always)]
+                fn load_model() -> Result<model::Model, c_int> {
+                    Ok(model::Model::new())
+                }
+            },
+            quote! {},
+            quote! {},
+            "",
+            quote! {},
+        )
+    } else {
+        let j = m3("p", 1);
+        let mi: Vec<TokenStream> = (0..n).map(|i| idx("p", 11 + i)).collect();
+        let li: Vec<TokenStream> = (0..n).map(|i| idx("p", 11 + n + i)).collect();
+        (
+            quote! {
+                /// Maps a refused parameter set to its status code.
+                fn params_status(e: model::ParamsError) -> c_int {
+                    match e {
+                        model::ParamsError::NonFinite => QUADCABLE_ERR_NON_FINITE,
+                        model::ParamsError::QuadrotorMass => QUADCABLE_ERR_QUADROTOR_MASS,
+                        model::ParamsError::LinkMass(_) => QUADCABLE_ERR_LINK_MASS,
+                        model::ParamsError::LinkLength(_) => QUADCABLE_ERR_LINK_LENGTH,
+                        model::ParamsError::Inertia => QUADCABLE_ERR_INERTIA,
+                    }
+                }
+
+                /// Reads, validates and precomputes the parameters.
+                ///
+                /// # Safety
+                /// `params` must be valid for reads of [`PARAMS_LEN`] values.
+                #[inline(always)]
+                unsafe fn load_model(params: *const Real) -> Result<model::Model, c_int> {
+                    // SAFETY: forwarded from the caller.
+                    let p: [Real; PARAMS_LEN] = unsafe { load(params) };
+                    let params = model::Params {
+                        m: p[0],
+                        j: #j,
+                        g: p[10],
+                        mi: [#(#mi),*],
+                        li: [#(#li),*],
+                    };
+                    model::Model::new(&params).map_err(params_status)
+                }
+            },
+            quote! { params: *const Real, },
+            quote! { params.is_null() || },
+            "`params` must be valid for reads of [`PARAMS_LEN`] values, ",
+            quote! {
+                /// Length of the parameter array: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
+                pub const PARAMS_LEN: usize = #pl;
+            },
+        )
+    };
+    let load_model_call = if spec.baked {
+        quote! { load_model() }
+    } else {
+        quote! { unsafe { load_model(params) } }
+    };
+    let safety = |outputs: &str| {
+        format!(
+            " {params_safety}`state` for reads of [`STATE_LEN`] values, `input` for reads of \
+             [`INPUT_LEN`] values, {outputs}. No alignment is required; inputs may overlap \
+             outputs (all inputs are read first), outputs must not overlap each other."
+        )
+    };
+    let fd_safety = safety("`accel` for writes of [`ACCEL_LEN`] values");
+    let jac_safety = safety(
+        "`jac_state` for writes of [`JAC_STATE_LEN`] values and `jac_input` for writes of \
+         [`JAC_INPUT_LEN`] values",
+    );
+    let lin_safety =
+        safety("`a` for writes of [`A_LEN`] values and `b` for writes of [`B_LEN`] values");
+
+    let tokens = quote! {
+        use core::ffi::c_int;
+
+        use super::#module as model;
+
+        /// The scalar type of the arrays (the module's `Real`).
+        pub type Real = model::Real;
+
+        #(#status_consts)*
+
+        #params_len_const
+        /// Length of the state array: `[x, v, R row-major, Omega, q_1..q_n, omega_1..omega_n]`.
+        pub const STATE_LEN: usize = #sl;
+        /// Length of the input array: `[f, M]`.
+        pub const INPUT_LEN: usize = 4;
+        /// Length of the forward-dynamics output: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`.
+        pub const ACCEL_LEN: usize = #al;
+        /// Dimension of the state tangent space, `12 + 4 n`.
+        pub const TANGENT_LEN: usize = #tl;
+        /// Length of `d accel / d state-tangent`, `ACCEL_LEN x TANGENT_LEN` row-major.
+        pub const JAC_STATE_LEN: usize = ACCEL_LEN * TANGENT_LEN;
+        /// Length of `d accel / d input`, `ACCEL_LEN x 4` row-major.
+        pub const JAC_INPUT_LEN: usize = ACCEL_LEN * INPUT_LEN;
+        /// Length of the linearization `A`, `TANGENT_LEN x TANGENT_LEN` row-major.
+        pub const A_LEN: usize = TANGENT_LEN * TANGENT_LEN;
+        /// Length of the linearization `B`, `TANGENT_LEN x 4` row-major.
+        pub const B_LEN: usize = TANGENT_LEN * INPUT_LEN;
+
+        /// Reads `N` values from `ptr`, which need not be aligned.
+        ///
+        /// # Safety
+        /// `ptr` must be valid for reads of `N` values.
+        #[inline(always)]
+        unsafe fn load<const N: usize>(ptr: *const Real) -> [Real; N] {
+            let mut out = [0.0; N];
+            for (i, slot) in out.iter_mut().enumerate() {
+                // SAFETY: `i < N` and the caller guarantees `N` readable values.
+                *slot = unsafe { ptr.add(i).read_unaligned() };
+            }
+            out
+        }
+
+        /// Writes `values` to consecutive slots from `ptr`, which need not be aligned.
+        ///
+        /// # Safety
+        /// `ptr` must be valid for writes of as many values as `values` yields.
+        #[inline(always)]
+        unsafe fn store<'a>(values: impl Iterator<Item = &'a Real>, ptr: *mut Real) {
+            for (i, v) in values.enumerate() {
+                // SAFETY: the caller guarantees room for every value.
+                unsafe { ptr.add(i).write_unaligned(*v) };
+            }
+        }
+
+        #model_loader
+
+        /// Reads the state array.
+        ///
+        /// # Safety
+        /// `state` must be valid for reads of [`STATE_LEN`] values.
+        #[inline(always)]
+        unsafe fn load_state(state: *const Real) -> model::State {
+            // SAFETY: forwarded from the caller.
+            let s: [Real; STATE_LEN] = unsafe { load(state) };
+            model::State {
+                x: #x,
+                v: #v,
+                r: #r,
+                big_omega: #w,
+                q: [#(#q),*],
+                omega: [#(#om),*],
+            }
+        }
+
+        /// Reads the input array `[f, M]`.
+        ///
+        /// # Safety
+        /// `input` must be valid for reads of [`INPUT_LEN`] values.
+        #[inline(always)]
+        unsafe fn load_input(input: *const Real) -> model::Input {
+            // SAFETY: forwarded from the caller.
+            let u: [Real; INPUT_LEN] = unsafe { load(input) };
+            model::Input { f: u[0], moment: [u[1], u[2], u[3]] }
+        }
+
+        /// Forward dynamics into `accel` (`[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`); returns
+        /// `QUADCABLE_OK` or an error code, and writes nothing on error.
+        ///
+        /// # Safety
+        #[doc = #fd_safety]
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn #fd_fn(
+            #params_arg
+            state: *const Real,
+            input: *const Real,
+            accel: *mut Real,
+        ) -> c_int {
+            if #params_null state.is_null() || input.is_null() || accel.is_null() {
+                return QUADCABLE_ERR_NULL_POINTER;
+            }
+            let model = match #load_model_call {
+                Ok(m) => m,
+                Err(code) => return code,
+            };
+            // SAFETY: non-null; the caller guarantees the lengths.
+            let (s, u) = unsafe { (load_state(state), load_input(input)) };
+            let out = model.forward_dynamics(&s, &u).to_array();
+            // SAFETY: the caller guarantees ACCEL_LEN writable values.
+            unsafe { store(out.iter(), accel) };
+            QUADCABLE_OK
+        }
+
+        /// Jacobians of the forward-dynamics outputs: `jac_state` (`ACCEL_LEN x TANGENT_LEN`) and
+        /// `jac_input` (`ACCEL_LEN x 4`), row-major; returns `QUADCABLE_OK` or an error code.
+        ///
+        /// # Safety
+        #[doc = #jac_safety]
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn #jac_fn(
+            #params_arg
+            state: *const Real,
+            input: *const Real,
+            jac_state: *mut Real,
+            jac_input: *mut Real,
+        ) -> c_int {
+            if #params_null state.is_null() || input.is_null() || jac_state.is_null()
+                || jac_input.is_null()
+            {
+                return QUADCABLE_ERR_NULL_POINTER;
+            }
+            let model = match #load_model_call {
+                Ok(m) => m,
+                Err(code) => return code,
+            };
+            // SAFETY: non-null; the caller guarantees the lengths.
+            let (s, u) = unsafe { (load_state(state), load_input(input)) };
+            let mut jac = model::Jacobians::ZERO;
+            model.jacobians(&s, &u, &mut jac);
+            // SAFETY: the caller guarantees JAC_STATE_LEN and JAC_INPUT_LEN writable values.
+            unsafe {
+                store(jac.state.iter().flatten(), jac_state);
+                store(jac.input.iter().flatten(), jac_input);
+            }
+            QUADCABLE_OK
+        }
+
+        /// Linearized error dynamics `A` (`TANGENT_LEN x TANGENT_LEN`) and `B`
+        /// (`TANGENT_LEN x 4`), row-major; returns `QUADCABLE_OK` or an error code.
+        ///
+        /// # Safety
+        #[doc = #lin_safety]
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn #lin_fn(
+            #params_arg
+            state: *const Real,
+            input: *const Real,
+            a: *mut Real,
+            b: *mut Real,
+        ) -> c_int {
+            if #params_null state.is_null() || input.is_null() || a.is_null() || b.is_null() {
+                return QUADCABLE_ERR_NULL_POINTER;
+            }
+            let model = match #load_model_call {
+                Ok(m) => m,
+                Err(code) => return code,
+            };
+            // SAFETY: non-null; the caller guarantees the lengths.
+            let (s, u) = unsafe { (load_state(state), load_input(input)) };
+            let mut lin = model::Linearization::ZERO;
+            model.linearize(&s, &u, &mut lin);
+            // SAFETY: the caller guarantees A_LEN and B_LEN writable values.
+            unsafe {
+                store(lin.a.iter().flatten(), a);
+                store(lin.b.iter().flatten(), b);
+            }
+            QUADCABLE_OK
+        }
+    };
+    let file: syn::File = syn::parse2(tokens)
+        .map_err(|e| GenError::Internal(format!("emitted C ABI wrappers do not parse: {e}")))?;
+    let body = prettyplease::unparse(&file);
+    let header = format!(
+        "// @generated by `{cmd}` (quadcable-codegen). Do not edit by hand.\n\
+         {marker}\n\
+         //\n\
+         // C ABI of the module `{name}` ({n} link(s), {scalar}): `extern \"C\"` functions over plain\n\
+         // arrays, declared in `quadcable_{name}.h`. Compile this file as a sibling module of `{name}`\n\
+         // (it refers to it as `super::{name}`) in a `staticlib` crate; see docs/firmware.md.\n\
+         // Array layouts are those of the generated crate's flat entry points.\n\n",
+        cmd = spec.command,
+        marker = marker_line(spec),
+        scalar = spec.module.scalar.name(),
+    );
+    Ok(format!("{header}{body}"))
+}
+
+fn c_type(scalar: ScalarType) -> &'static str {
+    match scalar {
+        ScalarType::F32 => "float",
+        ScalarType::F64 => "double",
+    }
+}
+
+fn c_header(spec: &CAbiSpec) -> String {
+    let n = spec.module.links;
+    let lay = Layout::new(n);
+    let name = spec.module.name();
+    let upper = format!("QUADCABLE_{}", name.to_ascii_uppercase());
+    let real = c_type(spec.module.scalar);
+    let prefix = format!("quadcable_{name}");
+    let size = match spec.module.scalar {
+        ScalarType::F32 => 4,
+        ScalarType::F64 => 8,
+    };
+    let jac_bytes = lay.accel * (lay.tangent + 4) * size;
+    let lin_bytes = lay.tangent * (lay.tangent + 4) * size;
+    let (params_decl, params_doc, params_macro) = if spec.baked {
+        (
+            String::new(),
+            " * Parameters: baked into the code at generation time (no params argument).\n"
+                .to_string(),
+            String::new(),
+        )
+    } else {
+        (
+            format!("const {real} *params, "),
+            format!(
+                " *   params[{upper}_PARAMS_LEN = {}]: m, J (3x3, row-major, body frame), g,\n\
+                 *       m_1..m_n (link point masses, m_n the payload), l_1..l_n (link lengths).\n\
+                 *       Validated on every call (finite, m, m_i, l_i > 0, J symmetric positive\n\
+                 *       definite); the parameter-only constants are recomputed on every call.\n",
+                lay.params
+            ),
+            format!(
+                "/** Length of the params array: m, J (9, row-major), g, m_1..m_n, l_1..l_n. */\n\
+                 #define {upper}_PARAMS_LEN {}\n",
+                lay.params
+            ),
+        )
+    };
+    let status: String = STATUS_CODES
+        .iter()
+        .map(|(cname, value, doc)| {
+            let v = if *value < 0 {
+                format!("({value})")
+            } else {
+                value.to_string()
+            };
+            format!("/** {doc}. */\n#define {cname} {v}\n")
+        })
+        .collect();
+    format!(
+        "/* @generated by `{cmd}` (quadcable-codegen). Do not edit by hand.\n\
+         *\n\
+         * C ABI of the quadcable module `{name}`: a quadrotor with a payload on a cable of {n}\n\
+         * rigid link(s) (Goodarzi, Lee, Lee), scalar `{real}`. Link a static library built from\n\
+         * `{name}.rs` and `{name}_capi.rs` (docs/firmware.md). The functions are reentrant: no\n\
+         * global state, no heap, no panics (firmware/proof proves the latter at link time).\n\
+         *\n\
+         * Conventions (as in the generated Rust module): e3 points down (gravity +g e3), thrust\n\
+         * -f R e3, R body-to-inertial, Omega in the body frame, q_i unit vectors from the quadrotor\n\
+         * toward the payload, omega_i inertial with q_i . omega_i = 0. SI units.\n\
+         *\n\
+         * Arrays (plain, contiguous `{real}`; no alignment needed; matrices row-major):\n\
+         {params_doc}\
+         *   state[{upper}_STATE_LEN = {sl}]: x(3), v(3), R (3x3, row-major), Omega(3),\n\
+         *       q_1..q_n (3 each), omega_1..omega_n (3 each).\n\
+         *   input[{upper}_INPUT_LEN = 4]: f, M(3) (thrust magnitude, body moment).\n\
+         *   accel[{upper}_ACCEL_LEN = {al}]: xdd(3), Omega_dot(3), omega_dot_1..n (3 each),\n\
+         *       qdd_1..n (3 each), T_1..n (link tensions, positive when pulling).\n\
+         *   jac_state[{upper}_JAC_STATE_LEN = {al} x {tl}]: d accel / d state tangent; rows as accel,\n\
+         *       columns the tangent coordinates [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each),\n\
+         *       domega_1..domega_n (2 each)]: x + dx, v + dv, R exp(hat(eta)), Omega + dOmega, and per\n\
+         *       link (q, omega) -> (exp(hat(xi)) q, exp(hat(xi)) (omega + w)) with xi = b1 xi[0] + b2 xi[1],\n\
+         *       w = b1 domega[0] + b2 domega[1]. Basis (b1 x b2 = q): for q3 >= 0,\n\
+         *       b1 = (1 - q1^2/(1+q3), -q1 q2/(1+q3), -q1), b2 = (-q1 q2/(1+q3), 1 - q2^2/(1+q3), -q2);\n\
+         *       for q3 < 0, b1 = (1 - q1^2/(1-q3), -q1 q2/(1-q3), q1), b2 = (q1 q2/(1-q3), q2^2/(1-q3) - 1, -q2).\n\
+         *   jac_input[{upper}_JAC_INPUT_LEN = {al} x 4]: d accel / d (f, M).\n\
+         *   a[{upper}_A_LEN = {tl} x {tl}], b[{upper}_B_LEN = {tl} x 4]: linearized error dynamics\n\
+         *       d(delta)/dt = A delta + B du in the tangent coordinates above.\n\
+         *\n\
+         * Every function returns QUADCABLE_OK or a negative error code and writes its outputs only\n\
+         * on success. Inputs may overlap outputs (all inputs are read first); outputs must not\n\
+         * overlap each other. Stack: the Jacobian call holds a {jac_bytes}-byte temporary, the\n\
+         * linearization a {lin_bytes}-byte one, on top of the generated function's own frame\n\
+         * (`cargo xtask firmware` measures both).\n\
+         */\n\
+         #ifndef {upper}_H\n\
+         #define {upper}_H\n\
+         \n\
+         #ifndef QUADCABLE_STATUS_CODES\n\
+         #define QUADCABLE_STATUS_CODES\n\
+         {status}\
+         #endif /* QUADCABLE_STATUS_CODES */\n\
+         \n\
+         /** Number of cable links of this module. */\n\
+         #define {upper}_LINKS {n}\n\
+         {params_macro}\
+         /** Length of the state array: x, v, R (9, row-major), Omega, q_1..q_n, omega_1..omega_n. */\n\
+         #define {upper}_STATE_LEN {sl}\n\
+         /** Length of the input array: f, M. */\n\
+         #define {upper}_INPUT_LEN 4\n\
+         /** Length of the forward-dynamics output: xdd, Omega_dot, omega_dot_i, qdd_i, T_i. */\n\
+         #define {upper}_ACCEL_LEN {al}\n\
+         /** Dimension of the state tangent space, 12 + 4 n. */\n\
+         #define {upper}_TANGENT_LEN {tl}\n\
+         /** Length of d accel / d state tangent (ACCEL_LEN x TANGENT_LEN, row-major). */\n\
+         #define {upper}_JAC_STATE_LEN ({al} * {tl})\n\
+         /** Length of d accel / d input (ACCEL_LEN x 4, row-major). */\n\
+         #define {upper}_JAC_INPUT_LEN ({al} * 4)\n\
+         /** Length of A (TANGENT_LEN x TANGENT_LEN, row-major). */\n\
+         #define {upper}_A_LEN ({tl} * {tl})\n\
+         /** Length of B (TANGENT_LEN x 4, row-major). */\n\
+         #define {upper}_B_LEN ({tl} * 4)\n\
+         \n\
+         /** The scalar type of every array of this module. */\n\
+         typedef {real} {prefix}_real;\n\
+         \n\
+         #ifdef __cplusplus\n\
+         extern \"C\" {{\n\
+         #endif\n\
+         \n\
+         /** Forward dynamics: accelerations and link tensions into accel. */\n\
+         int {prefix}_forward_dynamics({params_decl}const {real} *state, const {real} *input,\n\
+         \x20   {real} *accel);\n\
+         \n\
+         /** Jacobians of the forward-dynamics outputs along the state tangent and the input. */\n\
+         int {prefix}_jacobians({params_decl}const {real} *state, const {real} *input,\n\
+         \x20   {real} *jac_state, {real} *jac_input);\n\
+         \n\
+         /** Linearized state-error dynamics A, B in the tangent coordinates. */\n\
+         int {prefix}_linearize({params_decl}const {real} *state, const {real} *input,\n\
+         \x20   {real} *a, {real} *b);\n\
+         \n\
+         #ifdef __cplusplus\n\
+         }} /* extern \"C\" */\n\
+         #endif\n\
+         \n\
+         #endif /* {upper}_H */\n",
+        cmd = spec.command,
+        sl = lay.state,
+        al = lay.accel,
+        tl = lay.tangent,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(links: usize, scalar: ScalarType, baked: bool) -> CAbiSpec {
+        CAbiSpec {
+            module: ModuleSpec { links, scalar },
+            baked,
+            command: format!("cargo xtask gen --links {links} --c-header"),
+        }
+    }
+
+    #[test]
+    fn header_has_guards_macros_and_prototypes() {
+        let abi = emit_c_abi(&spec(3, ScalarType::F64, false)).unwrap();
+        assert_eq!(abi.header_file, "quadcable_links3.h");
+        assert_eq!(abi.rust_file, "links3_capi.rs");
+        let h = &abi.header;
+        for needle in [
+            "#ifndef QUADCABLE_LINKS3_H",
+            "#define QUADCABLE_LINKS3_H",
+            "#endif /* QUADCABLE_LINKS3_H */",
+            "#ifdef __cplusplus\nextern \"C\" {",
+            "#define QUADCABLE_LINKS3_PARAMS_LEN 17",
+            "#define QUADCABLE_LINKS3_STATE_LEN 36",
+            "#define QUADCABLE_LINKS3_ACCEL_LEN 27",
+            "#define QUADCABLE_LINKS3_TANGENT_LEN 24",
+            "#define QUADCABLE_ERR_NULL_POINTER (-1)",
+            "typedef double quadcable_links3_real;",
+            "int quadcable_links3_forward_dynamics(const double *params, const double *state,",
+            "int quadcable_links3_jacobians(",
+            "int quadcable_links3_linearize(",
+        ] {
+            assert!(h.contains(needle), "header lacks {needle:?}:\n{h}");
+        }
+        // The status codes of the header and of the Rust wrappers are the same table.
+        for (name, value, _) in STATUS_CODES {
+            assert!(abi
+                .rust
+                .contains(&format!("pub const {name}: c_int = {value};")));
+        }
+    }
+
+    #[test]
+    fn wrappers_name_every_function_and_the_sibling_module() {
+        let abi = emit_c_abi(&spec(5, ScalarType::F32, false)).unwrap();
+        let r = &abi.rust;
+        assert!(r.contains("// quadcable-capi: module=links5_f32 scalar=f32 params=runtime"));
+        assert!(r.contains("use super::links5_f32 as model;"));
+        for f in ["forward_dynamics", "jacobians", "linearize"] {
+            assert!(r.contains(&format!(
+                "pub unsafe extern \"C\" fn quadcable_links5_f32_{f}("
+            )));
+        }
+        assert!(r.contains("pub const PARAMS_LEN: usize = 21;"));
+        assert!(abi
+            .header
+            .contains("typedef float quadcable_links5_f32_real;"));
+        assert!(abi.header.contains("const float *params"));
+        // The last state index read is STATE_LEN - 1.
+        assert!(r.contains("s[47]") && !r.contains("s[48]"));
+    }
+
+    #[test]
+    fn baked_modules_take_no_params() {
+        let abi = emit_c_abi(&spec(2, ScalarType::F64, true)).unwrap();
+        assert!(abi.rust.contains("params=baked"));
+        assert!(!abi.rust.contains("PARAMS_LEN"));
+        assert!(!abi.rust.contains("params:"));
+        assert!(!abi.header.contains("PARAMS_LEN"));
+        assert!(abi
+            .header
+            .contains("int quadcable_links2_forward_dynamics(const double *state,"));
+    }
+
+    #[test]
+    fn bad_link_counts_are_refused() {
+        for n in [0, crate::MAX_LINKS + 1] {
+            let err = emit_c_abi(&spec(n, ScalarType::F64, false)).unwrap_err();
+            assert!(matches!(err, GenError::LinkCount(m) if m == n));
+        }
+    }
+}

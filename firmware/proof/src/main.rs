@@ -1,0 +1,384 @@
+//! Link-time proof that no panic path survives in a release build of the generated code.
+//!
+//! This `no_std`, `no_main` binary calls every public function of `quadcable-generated` (every
+//! module, `f64` and `f32`, the flat entry points) and every C ABI wrapper, on inputs read through
+//! volatile loads so that the optimizer cannot see through them. Its panic handler calls a
+//! function that is declared but defined nowhere: if any panic path (a bounds check, an `unwrap`,
+//! an overflow check, ...) is still reachable after optimization, the link fails naming
+//! `quadcable_no_panic_proof_failed_a_panic_path_survived`. `cargo xtask firmware --host-proof`
+//! builds and runs it on the host; `cargo xtask firmware` links it for the Cortex-M target.
+//!
+//! Run on the host, it also checks that every output is finite, that the C ABI returns the same
+//! bits as the Rust API, and that null pointers and invalid parameters give their status codes.
+#![no_std]
+#![no_main]
+
+use core::ffi::c_int;
+
+use quadcable_capi as capi;
+use quadcable_generated as generated;
+
+/// Every public function of the generated crate that this proof calls; `cargo xtask firmware`
+/// fails when generated/src has a `pub fn` that is not listed here.
+const COVERED: &[&str] = &[
+    "new",
+    "to_array",
+    "forward_dynamics",
+    "jacobians",
+    "linearize",
+    "control",
+    "splat",
+    "from_states",
+    "from_inputs",
+    "forward_dynamics_batch",
+    "to_accels",
+    "forward_dynamics_flat",
+    "jacobians_flat",
+    "linearize_flat",
+    "control_flat",
+    "params_len",
+    "state_len",
+    "accel_len",
+    "tangent_len",
+    "gains_len",
+];
+
+/// `v`, through a volatile read: the optimizer must treat the result as unknown.
+#[inline(always)]
+fn opaque<T: Copy>(v: T) -> T {
+    // SAFETY: `&v` is a valid, aligned reference to an initialized `T`.
+    unsafe { core::ptr::read_volatile(&v) }
+}
+
+/// Makes the optimizer assume `v` is read, so the computation of `v` cannot be dropped.
+#[inline(always)]
+fn sink<T>(v: &T) {
+    core::hint::black_box(v);
+}
+
+/// Whether every value is finite.
+fn finite<'a, R: 'a + Copy + Into<f64>>(values: impl IntoIterator<Item = &'a R>) -> bool {
+    values.into_iter().all(|v| (*v).into().is_finite())
+}
+
+/// Whether two sequences hold the same bits.
+fn same_bits<'a, R: 'a + Copy + Into<f64>>(
+    a: impl IntoIterator<Item = &'a R>,
+    b: impl IntoIterator<Item = &'a R>,
+) -> bool {
+    let mut b = b.into_iter();
+    a.into_iter().all(|x| {
+        b.next()
+            .is_some_and(|y| (*x).into().to_bits() == (*y).into().to_bits())
+    }) && b.next().is_none()
+}
+
+/// Quadrotor mass, inertia diagonal, gravity, link mass and length of the proof's parameters.
+const M: f64 = 0.755;
+const J: [f64; 3] = [0.0082, 0.0082, 0.0148];
+const G: f64 = 9.81;
+const MI: f64 = 0.012;
+const LI: f64 = 0.2;
+
+/// Flat parameters `[m, J (9), g, m_1..m_n, l_1..l_n]` for `n` links.
+fn flat_params<R: From<f32> + Copy>(out: &mut [R], n: usize, mass: f64) {
+    for (i, slot) in out.iter_mut().enumerate() {
+        let v = match i {
+            0 => mass,
+            1 => J[0],
+            5 => J[1],
+            9 => J[2],
+            2..=8 => 0.0,
+            10 => G,
+            _ if i < 11 + n => MI,
+            _ => LI,
+        };
+        *slot = R::from(v as f32);
+    }
+}
+
+/// Flat state `[x, v, R, Omega, q_i, omega_i]`: hanging links, a moving, spinning quadrotor.
+fn flat_state<R: From<f32> + Copy>(out: &mut [R], n: usize) {
+    for (i, slot) in out.iter_mut().enumerate() {
+        let v: f32 = match i {
+            0 => 0.1,
+            1 => -0.2,
+            2 => -1.0,
+            3 => 0.3,
+            5 => 0.1,
+            6 | 10 | 14 => 1.0,
+            15 => 0.1,
+            16 => -0.2,
+            17 => 0.05,
+            _ if i >= 18 && i < 18 + 3 * n && (i - 18) % 3 == 2 => 1.0,
+            _ => 0.0,
+        };
+        *slot = R::from(v);
+    }
+}
+
+/// Flat input `[f, M]`: hover thrust and a small moment.
+fn flat_input<R: From<f32> + Copy>(out: &mut [R], n: usize) {
+    let hover = (M + MI * n as f64) * G;
+    for (i, slot) in out.iter_mut().enumerate() {
+        *slot = R::from(match i {
+            0 => hover as f32,
+            1 => 0.01,
+            3 => -0.02,
+            _ => 0.0,
+        });
+    }
+}
+
+/// Calls every function of one module through the Rust API and its C ABI; `true` when every
+/// check of the run passed.
+macro_rules! prove {
+    (runtime, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident) => {{
+        use capi::$capi as c;
+        use capi::$m as m;
+        let mut ok = true;
+        let mut p = [0.0 as m::Real; c::PARAMS_LEN];
+        flat_params(&mut p, m::LINKS, M);
+        let p = opaque(p);
+        let (mut mi, mut li) = ([0.0 as m::Real; m::LINKS], [0.0 as m::Real; m::LINKS]);
+        for (slot, v) in mi.iter_mut().zip(p.iter().skip(11)) {
+            *slot = *v;
+        }
+        for (slot, v) in li.iter_mut().zip(p.iter().skip(11 + m::LINKS)) {
+            *slot = *v;
+        }
+        let params = m::Params {
+            m: p[0],
+            j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
+            g: p[10],
+            mi,
+            li,
+        };
+        // An invalid parameter set is refused (with the matching code through the C ABI).
+        let mut bad = p;
+        bad[0] = -1.0;
+        let bad = opaque(bad);
+        let refused = m::Model::new(&m::Params { m: bad[0], ..params });
+        ok &= matches!(refused, Err(m::ParamsError::QuadrotorMass));
+        sink(&refused);
+        match m::Model::new(&params) {
+            Ok(model) => ok &= prove!(@model m, c, model, $fd, $jac, $lin, [p.as_ptr()], [bad.as_ptr()]),
+            Err(e) => {
+                sink(&e);
+                ok = false;
+            }
+        }
+        ok
+    }};
+    (baked, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident) => {{
+        use capi::$capi as c;
+        use capi::$m as m;
+        let model = opaque(m::Model::new());
+        prove!(@model m, c, model, $fd, $jac, $lin, [], [])
+    }};
+    (@model $m:ident, $c:ident, $model:ident, $fd:ident, $jac:ident, $lin:ident,
+     [$($pp:expr)?], [$($bad:expr)?]) => {{
+        let mut ok = true;
+        let mut s = [0.0 as $m::Real; $c::STATE_LEN];
+        flat_state(&mut s, $m::LINKS);
+        let mut u = [0.0 as $m::Real; $c::INPUT_LEN];
+        flat_input(&mut u, $m::LINKS);
+        let (s, u) = (opaque(s), opaque(u));
+        let mut q = [[0.0 as $m::Real; 3]; $m::LINKS];
+        for (qi, v) in q.iter_mut().zip(s.chunks_exact(3).skip(6)) {
+            for (slot, x) in qi.iter_mut().zip(v) {
+                *slot = *x;
+            }
+        }
+        let state = opaque($m::State {
+            x: [s[0], s[1], s[2]],
+            v: [s[3], s[4], s[5]],
+            r: [[s[6], s[7], s[8]], [s[9], s[10], s[11]], [s[12], s[13], s[14]]],
+            big_omega: [s[15], s[16], s[17]],
+            q,
+            omega: [[0.0; 3]; $m::LINKS],
+        });
+        let input = opaque($m::Input { f: u[0], moment: [u[1], u[2], u[3]] });
+
+        let accel = $model.forward_dynamics(&state, &input);
+        let flat = accel.to_array();
+        ok &= finite(flat.iter());
+        sink(&flat);
+        // The batch entry point: every lane gives the bits of the single-state call.
+        let states = opaque([state; $m::LANES]);
+        let inputs = opaque([input; $m::LANES]);
+        let batch = $model.forward_dynamics_batch(
+            &$m::StateBatch::from_states(&states),
+            &$m::InputBatch::from_inputs(&inputs),
+        );
+        let accels = batch.to_accels();
+        ok &= accels
+            .iter()
+            .all(|a| same_bits(a.to_array().iter(), flat.iter()));
+        sink(&accels);
+        sink(&$m::Lanes::splat(opaque(1.0)));
+        let mut jac = $m::Jacobians::ZERO;
+        $model.jacobians(&state, &input, &mut jac);
+        ok &= finite(jac.state.iter().flatten()) && finite(jac.input.iter().flatten());
+        sink(&jac);
+        let mut lin = $m::Linearization::ZERO;
+        $model.linearize(&state, &input, &mut lin);
+        ok &= finite(lin.a.iter().flatten()) && finite(lin.b.iter().flatten());
+        sink(&lin);
+        let gains = opaque($m::Gains {
+            k_x: 16.0,
+            k_v: 5.6,
+            k_q: [1.0; $m::LINKS],
+            k_omega: [0.5; $m::LINKS],
+            k_r: 8.81,
+            k_big_omega: 2.54,
+        });
+        let target = opaque($m::Target { x_d: [0.0; 3], b1d: [1.0, 0.0, 0.0] });
+        let control = $model.control(&gains, &target, &state);
+        ok &= finite(control.moment.iter()) && finite([control.f].iter());
+        sink(&control);
+
+        // The C ABI: the same bits as the Rust API, and the status codes.
+        let mut out = [0.0 as $m::Real; $c::ACCEL_LEN];
+        // SAFETY: every array has the length the wrapper documents.
+        let code = unsafe { $c::$fd($($pp,)? s.as_ptr(), u.as_ptr(), out.as_mut_ptr()) };
+        ok &= code == $c::QUADCABLE_OK && same_bits(out.iter(), flat.iter());
+        sink(&out);
+        let mut js = [0.0 as $m::Real; $c::JAC_STATE_LEN];
+        let mut ju = [0.0 as $m::Real; $c::JAC_INPUT_LEN];
+        // SAFETY: as above.
+        let code =
+            unsafe { $c::$jac($($pp,)? s.as_ptr(), u.as_ptr(), js.as_mut_ptr(), ju.as_mut_ptr()) };
+        ok &= code == $c::QUADCABLE_OK
+            && same_bits(js.iter(), jac.state.iter().flatten())
+            && same_bits(ju.iter(), jac.input.iter().flatten());
+        sink(&js);
+        sink(&ju);
+        let mut a = [0.0 as $m::Real; $c::A_LEN];
+        let mut b = [0.0 as $m::Real; $c::B_LEN];
+        // SAFETY: as above.
+        let code =
+            unsafe { $c::$lin($($pp,)? s.as_ptr(), u.as_ptr(), a.as_mut_ptr(), b.as_mut_ptr()) };
+        ok &= code == $c::QUADCABLE_OK
+            && same_bits(a.iter(), lin.a.iter().flatten())
+            && same_bits(b.iter(), lin.b.iter().flatten());
+        sink(&a);
+        sink(&b);
+        // SAFETY: a null pointer is refused before anything is read.
+        let code = unsafe { $c::$fd($($pp,)? s.as_ptr(), core::ptr::null(), out.as_mut_ptr()) };
+        ok &= code == $c::QUADCABLE_ERR_NULL_POINTER;
+        $(
+            // SAFETY: as above; the parameters are read and refused.
+            let code = unsafe { $c::$fd($bad, s.as_ptr(), u.as_ptr(), out.as_mut_ptr()) };
+            ok &= code == $c::QUADCABLE_ERR_QUADROTOR_MASS;
+        )?
+        ok
+    }};
+}
+
+/// The flat, link-count-dispatching entry points of the `f64` modules.
+fn prove_flat() -> bool {
+    // Large enough for every committed module (8 links: 2728 Jacobian entries).
+    const CAP: usize = 4096;
+    let mut ok = true;
+    let mut inputs = [[0.0f64; CAP]; 4];
+    let mut outputs = [[0.0f64; CAP]; 6];
+    for &n in generated::AVAILABLE_LINKS {
+        let n = opaque(n);
+        let (al, tl) = (generated::accel_len(n), generated::tangent_len(n));
+        let [pb, sb, ub, gb] = &mut inputs;
+        let [o_acc, o_js, o_ju, o_a, o_b, o_ctl] = &mut outputs;
+        let (Some(p), Some(s), Some(u), Some(g)) = (
+            pb.get_mut(..generated::params_len(n)),
+            sb.get_mut(..generated::state_len(n)),
+            ub.get_mut(..4),
+            gb.get_mut(..generated::gains_len(n)),
+        ) else {
+            return false;
+        };
+        let (Some(acc), Some(js), Some(ju), Some(a), Some(b), Some(ctl)) = (
+            o_acc.get_mut(..al),
+            o_js.get_mut(..al * tl),
+            o_ju.get_mut(..al * 4),
+            o_a.get_mut(..tl * tl),
+            o_b.get_mut(..tl * 4),
+            o_ctl.get_mut(..generated::CONTROL_LEN),
+        ) else {
+            return false;
+        };
+        flat_params(p, n, M);
+        flat_state(s, n);
+        flat_input(u, n);
+        for (i, slot) in g.iter_mut().enumerate() {
+            *slot = if i < 2 { 4.0 } else { 1.0 };
+        }
+        let target = opaque([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+        ok &= generated::forward_dynamics_flat(n, p, s, u, acc).is_ok() && finite(acc.iter());
+        ok &= generated::jacobians_flat(n, p, s, u, js, ju).is_ok() && finite(js.iter());
+        ok &= generated::linearize_flat(n, p, s, u, a, b).is_ok() && finite(a.iter());
+        ok &= generated::control_flat(n, p, s, g, &target, ctl).is_ok() && finite(ctl.iter());
+        // Wrong lengths are errors, not panics.
+        ok &= generated::jacobians_flat(n, p, s, u, &mut [], ju).is_err();
+        ok &= generated::linearize_flat(n, p, s, u, a, &mut []).is_err();
+        sink(&outputs);
+    }
+    // A link count without a module is an error.
+    ok &= generated::forward_dynamics_flat(opaque(0), &[], &[], &[], &mut []).is_err();
+    ok
+}
+
+/// Every module, the flat entry points and the C ABI; `true` when the run's checks passed.
+fn prove_all() -> bool {
+    let mut ok = prove_flat();
+    macro_rules! each {
+        ($kind:ident, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident) => {
+            ok &= prove!($kind, $m, $capi, $fd, $jac, $lin);
+        };
+    }
+    capi::for_each_module!(each);
+    sink(&COVERED);
+    ok
+}
+
+#[cfg(not(target_os = "none"))]
+#[link(name = "c")]
+extern "C" {}
+
+/// Host entry point (called by the C runtime): 0 when every check passed.
+#[cfg(not(target_os = "none"))]
+#[unsafe(no_mangle)]
+pub extern "C" fn main(_argc: c_int, _argv: *const *const u8) -> c_int {
+    if prove_all() {
+        0
+    } else {
+        1
+    }
+}
+
+/// Never called: `core` for the host is built to unwind, so loading any of its code brings an
+/// unwind table that names this personality routine; with `panic = "abort"` nothing unwinds.
+#[cfg(not(target_os = "none"))]
+#[unsafe(no_mangle)]
+pub extern "C" fn rust_eh_personality() {}
+
+/// Bare-metal entry point: the proof is the link itself; the result is kept observable.
+#[cfg(target_os = "none")]
+#[unsafe(no_mangle)]
+pub extern "C" fn _start() -> ! {
+    let ok: c_int = if prove_all() { 0 } else { 1 };
+    sink(&ok);
+    loop {
+        core::hint::spin_loop();
+    }
+}
+
+extern "C" {
+    /// Declared, defined nowhere: referencing it makes the link fail.
+    fn quadcable_no_panic_proof_failed_a_panic_path_survived() -> !;
+}
+
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    // SAFETY: never linked; a reachable panic makes the link fail instead.
+    unsafe { quadcable_no_panic_proof_failed_a_panic_path_survived() }
+}

@@ -1,0 +1,361 @@
+//! The closed loop: dynamics and controller evaluated at a state, through the generated code's
+//! flat entry points (what firmware runs) or through the reference model and the reference
+//! controller of `quadcable-verify`.
+
+use nalgebra::{Matrix3, Vector3};
+use quadcable_generated::{
+    accel_len, control_flat, forward_dynamics_flat, FlatError, AVAILABLE_LINKS, CONTROL_LEN,
+};
+use quadcable_verify::case::{accel_from_flat, flat_input, flat_params, flat_state};
+use quadcable_verify::control::{self as refctl, flat_gains};
+use quadcable_verify::linear::{AttitudeGains, Gains, LinkFeedback};
+use quadcable_verify::{dense, Accel, Input, Params, State};
+
+use crate::baseline;
+
+/// Which implementation evaluates the dynamics and the proposed controller.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Implementation {
+    /// The generated, link-count-specialised code through `forward_dynamics_flat` and
+    /// `control_flat`.
+    #[default]
+    Generated,
+    /// The reference model (dense eq. (ELwm)) and the reference controller (numerical
+    /// feed-forward); slow, for cross-checks.
+    Reference,
+}
+
+impl Implementation {
+    /// The name used in scenario files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Implementation::Generated => "generated",
+            Implementation::Reference => "reference",
+        }
+    }
+
+    /// Parses a name of [`Implementation::name`].
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "generated" => Some(Implementation::Generated),
+            "reference" => Some(Implementation::Reference),
+            _ => None,
+        }
+    }
+}
+
+/// Which controller closes the loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Controller {
+    /// The paper's controller (Section IV, signs corrected, deflection link feedback, exact
+    /// feed-forward).
+    #[default]
+    Proposed,
+    /// The payload-blind geometric SE(3) controller with the total mass ([`crate::baseline`]).
+    Baseline,
+    /// No input at all (`f = 0`, `M = 0`): free motion, for conservation checks.
+    ZeroInput,
+}
+
+impl Controller {
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Controller::Proposed => "proposed",
+            Controller::Baseline => "baseline",
+            Controller::ZeroInput => "zero_input",
+        }
+    }
+
+    /// Parses a name of [`Controller::name`].
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "proposed" => Some(Controller::Proposed),
+            "baseline" => Some(Controller::Baseline),
+            "zero_input" => Some(Controller::ZeroInput),
+            _ => None,
+        }
+    }
+}
+
+/// Whether the commanded attitude was defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CommandStatus {
+    /// Normal operation.
+    Ok,
+    /// `|A|` (nearly) zero: attitude held, body rate damped.
+    ThrustDegenerate,
+    /// `b1d` parallel to `b3c`: attitude held, body rate damped.
+    HeadingDegenerate,
+}
+
+/// A controller output with the intermediate values the figures show.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Command {
+    /// Thrust magnitude `f`.
+    pub f: f64,
+    /// Body moment `M`.
+    pub moment: Vector3<f64>,
+    /// Ideal force `A` (zero for the zero-input controller).
+    pub a: Vector3<f64>,
+    /// Commanded attitude `R_c`.
+    pub r_c: Matrix3<f64>,
+    /// Commanded angular velocity `Omega_c`.
+    pub omega_c: Vector3<f64>,
+    /// Its derivative `Omega_c_dot`.
+    pub omega_c_dot: Vector3<f64>,
+    /// Attitude error `e_R`.
+    pub e_r: Vector3<f64>,
+    /// Angular-velocity error `e_Omega`.
+    pub e_omega: Vector3<f64>,
+    /// Whether the command was regular.
+    pub status: CommandStatus,
+}
+
+impl Command {
+    /// The input `(f, M)`.
+    pub fn input(&self) -> Input {
+        Input {
+            f: self.f,
+            m: self.moment,
+        }
+    }
+}
+
+/// The closed-loop vector field at one state: accelerations (with tensions) and the command.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Forward-dynamics outputs under the command.
+    pub accel: Accel,
+    /// The controller output.
+    pub command: Command,
+}
+
+/// Why the closed loop could not be evaluated.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    /// No generated module for this number of links.
+    #[error(
+        "n = {n} links: no generated module (available: {available}); generate one with \
+         `cargo xtask gen --links {n}` or use the reference (--impl reference)"
+    )]
+    UnsupportedLinks {
+        /// Requested link count.
+        n: usize,
+        /// The available ones, as text.
+        available: String,
+    },
+    /// The generated code refused its arguments.
+    #[error("generated code: {0}")]
+    Flat(String),
+    /// The reference model failed.
+    #[error("reference model: {0}")]
+    Model(String),
+    /// The reference controller failed.
+    #[error("reference controller: {0}")]
+    Control(String),
+    /// A non-finite value came out.
+    #[error("non-finite {0}")]
+    NonFinite(&'static str),
+}
+
+fn flat_err(e: FlatError) -> EvalError {
+    match e {
+        FlatError::UnsupportedLinks(n) => unsupported(n),
+        other => EvalError::Flat(format!("{other:?}")),
+    }
+}
+
+fn unsupported(n: usize) -> EvalError {
+    EvalError::UnsupportedLinks {
+        n,
+        available: AVAILABLE_LINKS
+            .iter()
+            .map(|k| k.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
+}
+
+/// A closed loop: model parameters, controller, set point and the implementation.
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    params: Params,
+    flat_params: Vec<f64>,
+    gains: Gains,
+    attitude: AttitudeGains,
+    flat_gains: Vec<f64>,
+    x_d: Vector3<f64>,
+    b1d: Vector3<f64>,
+    flat_target: [f64; 6],
+    implementation: Implementation,
+    controller: Controller,
+}
+
+impl ClosedLoop {
+    /// Builds a closed loop; `b1d` should be a unit vector. Fails for a generated implementation
+    /// without a module for `n` links.
+    pub fn new(
+        params: &Params,
+        gains: &Gains,
+        attitude: &AttitudeGains,
+        x_d: Vector3<f64>,
+        b1d: Vector3<f64>,
+        implementation: Implementation,
+        controller: Controller,
+    ) -> Result<Self, EvalError> {
+        let n = params.links();
+        if implementation == Implementation::Generated && !AVAILABLE_LINKS.contains(&n) {
+            return Err(unsupported(n));
+        }
+        Ok(ClosedLoop {
+            params: params.clone(),
+            flat_params: flat_params(params),
+            gains: gains.clone(),
+            attitude: *attitude,
+            flat_gains: flat_gains(gains, attitude),
+            x_d,
+            b1d,
+            flat_target: [x_d[0], x_d[1], x_d[2], b1d[0], b1d[1], b1d[2]],
+            implementation,
+            controller,
+        })
+    }
+
+    /// Model parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> Controller {
+        self.controller
+    }
+
+    /// The implementation.
+    pub fn implementation(&self) -> Implementation {
+        self.implementation
+    }
+
+    /// The desired position `x_d`.
+    pub fn x_d(&self) -> Vector3<f64> {
+        self.x_d
+    }
+
+    /// Forward dynamics under input `u`.
+    pub fn dynamics(&self, s: &State, u: &Input) -> Result<Accel, EvalError> {
+        let n = self.params.links();
+        match self.implementation {
+            Implementation::Generated => {
+                let mut out = vec![0.0; accel_len(n)];
+                forward_dynamics_flat(
+                    n,
+                    &self.flat_params,
+                    &flat_state(s),
+                    &flat_input(u),
+                    &mut out,
+                )
+                .map_err(flat_err)?;
+                if out.iter().any(|v| !v.is_finite()) {
+                    return Err(EvalError::NonFinite("accelerations"));
+                }
+                accel_from_flat(n, &out).ok_or(EvalError::Flat("output length".into()))
+            }
+            Implementation::Reference => dense::forward_dynamics(&self.params, s, u)
+                .map_err(|e| EvalError::Model(e.to_string())),
+        }
+    }
+
+    /// The controller's command at `s`.
+    pub fn control(&self, s: &State) -> Result<Command, EvalError> {
+        let c = match (self.controller, self.implementation) {
+            (Controller::ZeroInput, _) => Command {
+                f: 0.0,
+                moment: Vector3::zeros(),
+                a: Vector3::zeros(),
+                r_c: s.r,
+                omega_c: Vector3::zeros(),
+                omega_c_dot: Vector3::zeros(),
+                e_r: Vector3::zeros(),
+                e_omega: s.omega_body,
+                status: CommandStatus::Ok,
+            },
+            (Controller::Baseline, _) => baseline::control(
+                &self.params,
+                &self.gains,
+                &self.attitude,
+                &self.x_d,
+                &self.b1d,
+                s,
+            ),
+            (Controller::Proposed, Implementation::Generated) => self.generated_control(s)?,
+            (Controller::Proposed, Implementation::Reference) => {
+                let c = refctl::control(
+                    &self.params,
+                    &self.gains,
+                    &self.attitude,
+                    &self.x_d,
+                    &self.b1d,
+                    s,
+                    LinkFeedback::ADOPTED,
+                )
+                .map_err(|e| EvalError::Control(e.to_string()))?;
+                Command {
+                    f: c.f,
+                    moment: c.moment,
+                    a: c.a,
+                    r_c: c.r_c,
+                    omega_c: c.omega_c,
+                    omega_c_dot: c.omega_c_dot,
+                    e_r: c.e_r,
+                    e_omega: c.e_omega,
+                    status: CommandStatus::Ok,
+                }
+            }
+        };
+        if !(c.f.is_finite() && c.moment.iter().all(|v| v.is_finite())) {
+            return Err(EvalError::NonFinite("command"));
+        }
+        Ok(c)
+    }
+
+    fn generated_control(&self, s: &State) -> Result<Command, EvalError> {
+        let n = self.params.links();
+        let mut out = [0.0; CONTROL_LEN];
+        control_flat(
+            n,
+            &self.flat_params,
+            &flat_state(s),
+            &self.flat_gains,
+            &self.flat_target,
+            &mut out,
+        )
+        .map_err(flat_err)?;
+        let v = |k: usize| Vector3::new(out[k], out[k + 1], out[k + 2]);
+        let status = if out[4] >= 1.5 {
+            CommandStatus::HeadingDegenerate
+        } else if out[4] >= 0.5 {
+            CommandStatus::ThrustDegenerate
+        } else {
+            CommandStatus::Ok
+        };
+        Ok(Command {
+            f: out[0],
+            moment: v(1),
+            a: v(5),
+            r_c: Matrix3::from_fn(|r, c| out[14 + 3 * r + c]),
+            omega_c: v(23),
+            omega_c_dot: v(26),
+            e_r: v(29),
+            e_omega: v(32),
+            status,
+        })
+    }
+
+    /// Command and accelerations at `s`.
+    pub fn evaluate(&self, s: &State) -> Result<Evaluation, EvalError> {
+        let command = self.control(s)?;
+        let accel = self.dynamics(s, &command.input())?;
+        Ok(Evaluation { accel, command })
+    }
+}

@@ -1,0 +1,519 @@
+//! The simulation driver: integrates a closed loop from an initial state, records the
+//! trajectory on a time grid, and reduces it to the samples and the summary of
+//! `cargo xtask sim`.
+
+use std::cell::Cell;
+
+use nalgebra::Vector3;
+use quadcable_verify::energy::total_energy;
+use quadcable_verify::State;
+use serde::Serialize;
+
+use crate::error::SimError;
+use crate::integrator::{
+    error_norm, lie_velocity, rkmk_step, step_factor, ManifoldError, DOPRI5, RK4,
+};
+use crate::lie::LieState;
+use crate::plant::{ClosedLoop, Command, CommandStatus, Controller, Evaluation};
+use crate::scenario::{Method, Scenario};
+
+/// Default spacing of the reported samples (s).
+pub const DEFAULT_SAMPLE_EVERY: f64 = 0.1;
+/// Largest number of recorded points a run accepts (memory guard).
+pub const MAX_OUTPUTS: f64 = 2e6;
+/// The settling band: a fraction of the peak position error.
+pub const SETTLING_FRACTION: f64 = 0.02;
+
+/// Times and integration settings of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunConfig {
+    /// Duration (s).
+    pub t_final: f64,
+    /// Integration method.
+    pub method: Method,
+    /// Spacing of the reported samples (s).
+    pub sample_every: f64,
+    /// Spacing of the recorded trajectory (s).
+    pub record_every: f64,
+    /// Extra recorded times for the snapshot strip (s).
+    pub snapshot_times: Vec<f64>,
+}
+
+impl RunConfig {
+    /// The settings of a scenario with the given sample spacing.
+    pub fn from_scenario(s: &Scenario, sample_every: f64) -> Self {
+        RunConfig {
+            t_final: s.t_final,
+            method: s.method,
+            sample_every,
+            record_every: s.record_every,
+            snapshot_times: s.snapshot_times.clone(),
+        }
+    }
+}
+
+/// One recorded point of the trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    /// Time (s).
+    pub t: f64,
+    /// The state.
+    pub state: State,
+    /// The controller's command at this state.
+    pub command: Command,
+    /// Link tensions `T_i`.
+    pub tension: Vec<f64>,
+    /// Total energy `T + V` (eqs. (KE), (PE)).
+    pub energy: f64,
+    /// Whether this time is one of the reported samples.
+    pub sample: bool,
+    /// Whether this time is a snapshot time.
+    pub snapshot: bool,
+}
+
+/// A reported sample (`--json`'s `samples`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// `|x - x_d|` (m).
+    pub position_error: f64,
+    /// `e_q = sum_i |q_i - e3|`.
+    pub e_q: f64,
+    /// `e_omega = sum_i |omega_i|` (rad/s).
+    pub e_omega: f64,
+    /// `|e_R|`.
+    #[serde(rename = "e_R")]
+    pub e_r: f64,
+    /// Smallest link tension (N).
+    pub tension_min: f64,
+    /// Largest link tension (N).
+    pub tension_max: f64,
+    /// Thrust `f` (N).
+    pub f: f64,
+}
+
+/// The summary of a run (`--json`'s `summary`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// `|x - x_d|` at `t_final` (m).
+    pub final_position_error: f64,
+    /// `e_q` at `t_final`.
+    pub final_e_q: f64,
+    /// `e_omega` at `t_final` (rad/s).
+    pub final_e_omega: f64,
+    /// `|e_R|` at `t_final`.
+    #[serde(rename = "final_e_R")]
+    pub final_e_r: f64,
+    /// Smallest tension over the run, every step included (N).
+    pub min_tension: f64,
+    /// Largest tension over the run (N).
+    pub max_tension: f64,
+    /// Last time `|x - x_d|` is above [`SETTLING_FRACTION`] of its peak over the run (s);
+    /// `None` when it is still above at `t_final`.
+    pub settling_time: Option<f64>,
+}
+
+/// Integration statistics and the structure check of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunStats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps (adaptive only).
+    pub rejected: usize,
+    /// Closed-loop evaluations.
+    pub evaluations: usize,
+    /// Smallest accepted step (s).
+    pub min_step: f64,
+    /// Largest accepted step (s).
+    pub max_step: f64,
+    /// Largest deviation from the manifold over the recorded states.
+    pub manifold: ManifoldError,
+    /// Accepted states at which the controller fell back (degenerate `A` or heading).
+    pub degenerate_commands: usize,
+    /// Time of the first slack link (`T_i <= 0`), if any.
+    pub first_slack: Option<f64>,
+}
+
+/// A simulated trajectory with its reductions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trajectory {
+    /// The controller that ran.
+    pub controller: Controller,
+    /// The desired position.
+    pub x_d: Vector3<f64>,
+    /// Recorded points, `t = 0` first, `t_final` last.
+    pub records: Vec<Record>,
+    /// The reported samples.
+    pub samples: Vec<Sample>,
+    /// The summary.
+    pub summary: Summary,
+    /// Statistics.
+    pub stats: RunStats,
+    /// The settling band (m): [`SETTLING_FRACTION`] of the peak `|x - x_d|`.
+    pub settling_band: f64,
+}
+
+/// An output time and what it is for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Event {
+    t: f64,
+    sample: bool,
+    snapshot: bool,
+}
+
+fn grid(step: f64, t_final: f64) -> impl Iterator<Item = f64> {
+    let count = (t_final / step * (1.0 + 1e-12)).floor() as usize;
+    (0..=count).map(move |k| k as f64 * step)
+}
+
+fn events(cfg: &RunConfig) -> Vec<Event> {
+    let tf = cfg.t_final;
+    let mut ev: Vec<Event> = Vec::new();
+    ev.extend(grid(cfg.record_every, tf).map(|t| Event {
+        t,
+        sample: false,
+        snapshot: false,
+    }));
+    ev.extend(grid(cfg.sample_every, tf).map(|t| Event {
+        t,
+        sample: true,
+        snapshot: false,
+    }));
+    ev.extend(
+        cfg.snapshot_times
+            .iter()
+            .filter(|&&t| t <= tf * (1.0 + 1e-12))
+            .map(|&t| Event {
+                t,
+                sample: false,
+                snapshot: true,
+            }),
+    );
+    ev.push(Event {
+        t: tf,
+        sample: true,
+        snapshot: false,
+    });
+    ev.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let mut out: Vec<Event> = Vec::with_capacity(ev.len());
+    for e in ev {
+        match out.last_mut() {
+            Some(last) if (e.t - last.t).abs() <= 1e-9 * e.t.abs().max(1.0) => {
+                last.sample |= e.sample;
+                last.snapshot |= e.snapshot;
+                if (e.t - tf).abs() <= 1e-9 * tf.max(1.0) {
+                    last.t = tf;
+                }
+            }
+            _ => out.push(e),
+        }
+    }
+    if let Some(last) = out.last_mut() {
+        last.t = tf;
+    }
+    out
+}
+
+/// `sum_i |q_i - e3|`.
+pub fn e_q(s: &State) -> f64 {
+    s.q.iter().map(|q| (q - Vector3::z()).norm()).sum()
+}
+
+/// `sum_i |omega_i|`.
+pub fn e_omega(s: &State) -> f64 {
+    s.omega.iter().map(|w| w.norm()).sum()
+}
+
+fn min_max(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+            (lo.min(x), hi.max(x))
+        })
+}
+
+impl Record {
+    /// The sample of this record.
+    pub fn to_sample(&self, x_d: &Vector3<f64>) -> Sample {
+        let (lo, hi) = min_max(&self.tension);
+        Sample {
+            t: self.t,
+            position_error: (self.state.x - x_d).norm(),
+            e_q: e_q(&self.state),
+            e_omega: e_omega(&self.state),
+            e_r: self.command.e_r.norm(),
+            tension_min: lo,
+            tension_max: hi,
+            f: self.command.f,
+        }
+    }
+}
+
+/// Settling time of a sampled signal: the last time it is above `band`, linearly interpolated
+/// to the crossing; `Some(0)` if never above, `None` if still above at the end.
+pub fn settling_time(times: &[f64], values: &[f64], band: f64) -> Option<f64> {
+    let last = values.iter().rposition(|&v| v > band);
+    match last {
+        None => Some(0.0),
+        Some(k) if k + 1 >= values.len() => None,
+        Some(k) => {
+            let (v0, v1) = (values[k], values[k + 1]);
+            let frac = if v0 > v1 {
+                (v0 - band) / (v0 - v1)
+            } else {
+                0.0
+            };
+            Some(times[k] + frac * (times[k + 1] - times[k]))
+        }
+    }
+}
+
+/// Decay rate (1/s) of the envelope of an oscillating, decaying signal: the signal's maximum in
+/// consecutive windows of length `window` from `t_from` on, then the least-squares slope of
+/// `ln(max)` against the time of each maximum. `None` with fewer than two windows.
+pub fn envelope_decay_rate(times: &[f64], values: &[f64], t_from: f64, window: f64) -> Option<f64> {
+    let t_end = *times.last()?;
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    let mut start = t_from;
+    while start + window <= t_end + 1e-9 {
+        let best = times
+            .iter()
+            .zip(values)
+            .filter(|(t, _)| **t >= start && **t < start + window)
+            .max_by(|a, b| a.1.total_cmp(b.1));
+        if let Some((&t, &v)) = best {
+            if v > 0.0 {
+                pts.push((t, v.ln()));
+            }
+        }
+        start += window;
+    }
+    if pts.len() < 2 {
+        return None;
+    }
+    let m = pts.len() as f64;
+    let (st, sy) = pts.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mt, my) = (st / m, sy / m);
+    let (num, den) = pts.iter().fold((0.0, 0.0), |(a, b), p| {
+        (a + (p.0 - mt) * (p.1 - my), b + (p.0 - mt) * (p.0 - mt))
+    });
+    Some(-num / den)
+}
+
+/// Integrates `cl` from `initial` over `[0, cfg.t_final]`. `progress` is called with the time
+/// after each accepted step.
+pub fn simulate(
+    cl: &ClosedLoop,
+    initial: &State,
+    cfg: &RunConfig,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Trajectory, SimError> {
+    let params = cl.params().clone();
+    let x_d = cl.x_d();
+    let finest = cfg.record_every.min(cfg.sample_every);
+    if !(finest > 0.0 && cfg.t_final > 0.0 && cfg.t_final.is_finite())
+        || cfg.t_final / finest > MAX_OUTPUTS
+    {
+        return Err(SimError::Option {
+            name: "t_final / record_every".into(),
+            value: format!("{} / {finest}", cfg.t_final),
+            reason: format!(
+                "would record more than {MAX_OUTPUTS:e} points: shorten the run or raise \
+                 record_every (scenario) or --sample-every"
+            ),
+        });
+    }
+    let evs = events(cfg);
+    let now = Cell::new(0.0_f64);
+    let evaluations = Cell::new(0_usize);
+    let eval = |y: &LieState| -> Result<Evaluation, SimError> {
+        evaluations.set(evaluations.get() + 1);
+        cl.evaluate(&y.to_state()).map_err(|source| SimError::Eval {
+            t: now.get(),
+            source,
+        })
+    };
+    let mut field = |y: &LieState| -> Result<(Vec<f64>, Evaluation), SimError> {
+        let e = eval(y)?;
+        Ok((lie_velocity(y, &e.accel), e))
+    };
+
+    let mut stats = RunStats {
+        min_step: f64::INFINITY,
+        max_step: 0.0,
+        ..RunStats::default()
+    };
+    let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut track = |e: &Evaluation, t: f64, stats: &mut RunStats| {
+        let (lo, hi) = min_max(&e.accel.tension);
+        t_lo = t_lo.min(lo);
+        t_hi = t_hi.max(hi);
+        if lo <= 0.0 && stats.first_slack.is_none() {
+            stats.first_slack = Some(t);
+        }
+        if e.command.status != CommandStatus::Ok {
+            stats.degenerate_commands += 1;
+        }
+    };
+
+    let mut y = LieState::from_state(initial).orthonormalized();
+    let mut t = 0.0;
+    let (mut k1, mut e0) = field(&y)?;
+    track(&e0, t, &mut stats);
+    let mut records: Vec<Record> = Vec::with_capacity(evs.len());
+    let make_record = |t: f64, y: &LieState, e: &Evaluation, ev: &Event| {
+        let state = y.to_state();
+        let energy = total_energy(&params, &state);
+        Record {
+            t,
+            state,
+            command: e.command.clone(),
+            tension: e.accel.tension.clone(),
+            energy,
+            sample: ev.sample,
+            snapshot: ev.snapshot,
+        }
+    };
+    let mut h_prop = match cfg.method {
+        Method::Rkmk4 { dt } => dt,
+        Method::Rkmk45 { .. } => cfg.record_every.min(cfg.t_final).min(1e-3),
+    };
+    for ev in &evs {
+        while t < ev.t {
+            let remaining = ev.t - t;
+            match cfg.method {
+                Method::Rkmk4 { dt } => {
+                    let steps = (remaining / dt - 1e-9).ceil().max(1.0);
+                    let h = remaining / steps;
+                    let step = rkmk_step(&RK4, &y, h, k1, &mut field)?;
+                    y = step.y;
+                    t = if steps <= 1.0 { ev.t } else { t + h };
+                    now.set(t);
+                    stats.steps += 1;
+                    stats.min_step = stats.min_step.min(h);
+                    stats.max_step = stats.max_step.max(h);
+                    if !y.is_finite() {
+                        return Err(SimError::NonFinite { t });
+                    }
+                    let (k, e) = field(&y)?;
+                    k1 = k;
+                    e0 = e;
+                    track(&e0, t, &mut stats);
+                }
+                Method::Rkmk45 { rtol, atol } => {
+                    // Land on the output time without leaving a sliver: take the rest when
+                    // it is within 10% of the proposal, split it in two when within twice.
+                    let clipped = 1.1 * h_prop >= remaining;
+                    let h = if clipped {
+                        remaining
+                    } else if 2.0 * h_prop > remaining {
+                        0.5 * remaining
+                    } else {
+                        h_prop
+                    };
+                    if h < 1e-12 * t.max(1.0) {
+                        return Err(SimError::StepSize { t, h });
+                    }
+                    let step = rkmk_step(&DOPRI5, &y, h, k1.clone(), &mut field)?;
+                    let err = match &step.error {
+                        Some(d) => error_norm(&y, &step.y, d, rtol, atol),
+                        None => 0.0,
+                    };
+                    let factor = if err.is_finite() {
+                        step_factor(err, 4)
+                    } else {
+                        0.2
+                    };
+                    if err <= 1.0 && step.y.is_finite() {
+                        y = step.y;
+                        t = if clipped { ev.t } else { t + h };
+                        now.set(t);
+                        stats.steps += 1;
+                        stats.min_step = stats.min_step.min(h);
+                        stats.max_step = stats.max_step.max(h);
+                        let (k, e) = match step.last {
+                            Some(last) => last,
+                            None => field(&y)?,
+                        };
+                        k1 = k;
+                        e0 = e;
+                        track(&e0, t, &mut stats);
+                        let h_new = h * factor;
+                        h_prop = if clipped {
+                            h_prop.min(h_new.max(h_prop))
+                        } else {
+                            h_new
+                        };
+                    } else {
+                        stats.rejected += 1;
+                        h_prop = h * factor.min(0.9);
+                    }
+                }
+            }
+            progress(t);
+        }
+        let rec = make_record(t, &y, &e0, ev);
+        stats.manifold = stats.manifold.max(ManifoldError::of(&rec.state));
+        records.push(rec);
+    }
+    stats.evaluations = evaluations.get();
+    if stats.steps == 0 {
+        stats.min_step = 0.0;
+    }
+
+    let samples: Vec<Sample> = records
+        .iter()
+        .filter(|r| r.sample)
+        .map(|r| r.to_sample(&x_d))
+        .collect();
+    let times: Vec<f64> = records.iter().map(|r| r.t).collect();
+    let pos: Vec<f64> = records.iter().map(|r| (r.state.x - x_d).norm()).collect();
+    let peak = pos.iter().copied().fold(0.0, f64::max);
+    let band = SETTLING_FRACTION * peak;
+    let last = records
+        .last()
+        .map(|r| r.to_sample(&x_d))
+        .ok_or(SimError::NonFinite { t: 0.0 })?;
+    let summary = Summary {
+        final_position_error: last.position_error,
+        final_e_q: last.e_q,
+        final_e_omega: last.e_omega,
+        final_e_r: last.e_r,
+        min_tension: t_lo,
+        max_tension: t_hi,
+        settling_time: if peak > 0.0 {
+            settling_time(&times, &pos, band)
+        } else {
+            Some(0.0)
+        },
+    };
+    Ok(Trajectory {
+        controller: cl.controller(),
+        x_d,
+        records,
+        samples,
+        summary,
+        stats,
+        settling_band: band,
+    })
+}
+
+/// Builds the scenario's closed loop for `controller` and runs it.
+pub fn run_scenario(
+    s: &Scenario,
+    controller: Controller,
+    cfg: &RunConfig,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Trajectory, SimError> {
+    let cl = ClosedLoop::new(
+        &s.params,
+        &s.gains,
+        &s.attitude,
+        s.x_d,
+        s.b1d,
+        s.implementation,
+        controller,
+    )
+    .map_err(SimError::Setup)?;
+    simulate(&cl, &s.initial, cfg, progress)
+}

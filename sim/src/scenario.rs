@@ -1,0 +1,543 @@
+//! Scenario files: a case-JSON `params` and `state` (the initial state), controller gains, the set
+//! point, the duration and the integration settings (`docs/simulation.md` lists every field).
+//!
+//! `params` and `state` are read and validated by `quadcable_verify::case` (so the field paths and
+//! tolerances are those of case-JSON); everything else is read here, path by path. A malformed
+//! scenario is refused with a [`ScenarioError`] naming the field.
+
+use nalgebra::Vector3;
+use quadcable_verify::case::parse_cases;
+use quadcable_verify::linear::{AttitudeGains, Gains};
+use quadcable_verify::{Params, State};
+use serde_json::{json, Map, Value};
+
+use crate::plant::{Controller, Implementation};
+
+/// The snapshot times of the paper's Fig. 3 (s).
+pub const PAPER_SNAPSHOT_TIMES: [f64; 15] = [
+    0.0, 0.2, 0.35, 0.40, 0.42, 0.45, 0.5, 0.6, 0.7, 0.8, 0.9, 1.3, 1.5, 2.0, 10.0,
+];
+
+/// Default spacing of the recorded trajectory (CSV rows, figure points), s.
+pub const DEFAULT_RECORD_EVERY: f64 = 0.01;
+/// Default relative tolerance of the adaptive integrator.
+pub const DEFAULT_RTOL: f64 = 1e-9;
+/// Default absolute tolerance of the adaptive integrator.
+pub const DEFAULT_ATOL: f64 = 1e-12;
+
+/// The committed scenarios, by name (`scenarios/NAME.json`, embedded at build time).
+pub const COMMITTED: &[(&str, &str)] = &[
+    ("paper-n5", include_str!("../../scenarios/paper-n5.json")),
+    (
+        "experiment-n1",
+        include_str!("../../scenarios/experiment-n1.json"),
+    ),
+];
+
+/// The integration method of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// Fixed-step RKMK with the classical RK4 tableau.
+    Rkmk4 {
+        /// Step (s); each interval between outputs is split into equal steps no longer than it.
+        dt: f64,
+    },
+    /// Adaptive RKMK with the Dormand–Prince 5(4) pair.
+    Rkmk45 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
+}
+
+impl Method {
+    /// A short description (`RKMK4, dt = 0.001 s`).
+    pub fn describe(&self) -> String {
+        match self {
+            Method::Rkmk4 { dt } => format!("RKMK4 (fixed step, dt = {dt} s)"),
+            Method::Rkmk45 { rtol, atol } => {
+                format!("RKMK-DP5(4) (adaptive, rtol = {rtol:e}, atol = {atol:e})")
+            }
+        }
+    }
+}
+
+/// A parsed, validated scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Name (the committed name, or the file stem).
+    pub name: String,
+    /// Free-text description, if given.
+    pub description: Option<String>,
+    /// Model parameters.
+    pub params: Params,
+    /// Initial state.
+    pub initial: State,
+    /// Controller gains of eq. (delu) (`k_x`, `k_v`, `k_q`, `k_omega`).
+    pub gains: Gains,
+    /// Attitude gains of eq. (Mi) (`k_R / eps^2`, `k_Omega / eps`).
+    pub attitude: AttitudeGains,
+    /// Desired position `x_d`.
+    pub x_d: Vector3<f64>,
+    /// Desired heading `b1d`, normalised.
+    pub b1d: Vector3<f64>,
+    /// Duration (s).
+    pub t_final: f64,
+    /// The controller of the run.
+    pub controller: Controller,
+    /// A second controller run from the same start for comparison (the experiment's Case I).
+    pub compare: Option<Controller>,
+    /// Which implementation evaluates dynamics and controller.
+    pub implementation: Implementation,
+    /// Integration method.
+    pub method: Method,
+    /// Spacing of the recorded trajectory (s).
+    pub record_every: f64,
+    /// Times of the snapshot strip (s), within `[0, t_final]`.
+    pub snapshot_times: Vec<f64>,
+}
+
+/// A refused scenario: where it came from, the field, its value and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("scenario {source_name}: {field} = {value}: {reason}")]
+pub struct ScenarioError {
+    /// The scenario's name or path.
+    pub source_name: String,
+    /// Field path, e.g. `gains.k_q[2]` or `state.q[1]`.
+    pub field: String,
+    /// The offending value as text.
+    pub value: String,
+    /// Why it is refused.
+    pub reason: String,
+}
+
+const KNOWN_FIELDS: &[&str] = &[
+    "name",
+    "description",
+    "notes",
+    "params",
+    "state",
+    "gains",
+    "x_d",
+    "b1d",
+    "t_final",
+    "controller",
+    "compare_controller",
+    "impl",
+    "dt",
+    "integrator",
+    "rtol",
+    "atol",
+    "record_every",
+    "snapshot_times",
+];
+
+struct Reader<'a> {
+    source: &'a str,
+}
+
+impl Reader<'_> {
+    fn err(
+        &self,
+        field: &str,
+        value: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError {
+            source_name: self.source.to_string(),
+            field: field.to_string(),
+            value: value.into(),
+            reason: reason.into(),
+        }
+    }
+
+    fn text(v: &Value) -> String {
+        let s = v.to_string();
+        if s.chars().count() > 80 {
+            format!("{}...", s.chars().take(80).collect::<String>())
+        } else {
+            s
+        }
+    }
+
+    fn number(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
+        match v.as_f64() {
+            Some(x) if v.is_number() && x.is_finite() => Ok(x),
+            _ => Err(self.err(field, Self::text(v), "expected a finite number")),
+        }
+    }
+
+    fn positive(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
+        let x = self.number(v, field)?;
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            Err(self.err(field, Self::text(v), "must be positive"))
+        }
+    }
+
+    fn vec3(&self, v: &Value, field: &str) -> Result<Vector3<f64>, ScenarioError> {
+        let a = v
+            .as_array()
+            .filter(|a| a.len() == 3)
+            .ok_or_else(|| self.err(field, Self::text(v), "expected an array of 3 numbers"))?;
+        let mut out = Vector3::zeros();
+        for (k, x) in a.iter().enumerate() {
+            out[k] = self.number(x, &format!("{field}[{k}]"))?;
+        }
+        Ok(out)
+    }
+
+    fn numbers(&self, v: &Value, field: &str, len: usize) -> Result<Vec<f64>, ScenarioError> {
+        let a = v
+            .as_array()
+            .ok_or_else(|| self.err(field, Self::text(v), "expected an array of numbers"))?;
+        if a.len() != len {
+            return Err(self.err(
+                field,
+                Self::text(v),
+                format!("has {} entries but the model has n = {len} links", a.len()),
+            ));
+        }
+        a.iter()
+            .enumerate()
+            .map(|(k, x)| self.number(x, &format!("{field}[{k}]")))
+            .collect()
+    }
+
+    fn string<'v>(&self, v: &'v Value, field: &str) -> Result<&'v str, ScenarioError> {
+        v.as_str()
+            .ok_or_else(|| self.err(field, Self::text(v), "expected a string"))
+    }
+
+    fn get<'v>(&self, map: &'v Map<String, Value>, key: &str) -> Result<&'v Value, ScenarioError> {
+        map.get(key)
+            .ok_or_else(|| self.err(key, "(missing)", "missing field"))
+    }
+}
+
+/// Parses and validates a scenario from JSON text; `source` names it in errors and is the
+/// default name.
+pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
+    let rd = Reader { source };
+    let value: Value = serde_json::from_str(text).map_err(|e| {
+        rd.err(
+            "(document)",
+            format!("line {}, column {}", e.line(), e.column()),
+            format!("malformed JSON: {e}"),
+        )
+    })?;
+    let top = value
+        .as_object()
+        .ok_or_else(|| rd.err("(document)", Reader::text(&value), "expected a JSON object"))?;
+    for key in top.keys() {
+        if !KNOWN_FIELDS.contains(&key.as_str()) && !key.starts_with('_') {
+            return Err(rd.err(
+                key,
+                Reader::text(&top[key]),
+                format!("unknown field (known: {})", KNOWN_FIELDS.join(", ")),
+            ));
+        }
+    }
+
+    // params and state through the case-JSON reader (validation included).
+    let case = json!({
+        "params": rd.get(top, "params")?,
+        "state": rd.get(top, "state")?,
+        "input": { "f": 0.0, "M": [0.0, 0.0, 0.0] },
+    });
+    let case = parse_cases(&case.to_string())
+        .map_err(|e| rd.err(&e.field, e.value, e.reason))?
+        .into_iter()
+        .next()
+        .ok_or_else(|| rd.err("(document)", "", "no case"))?;
+    let n = case.params.links();
+
+    let name = match top.get("name") {
+        Some(v) => rd.string(v, "name")?.to_string(),
+        None => source.to_string(),
+    };
+    let description = match top.get("description") {
+        Some(v) => Some(rd.string(v, "description")?.to_string()),
+        None => None,
+    };
+
+    let controller = match top.get("controller") {
+        Some(v) => read_controller(&rd, v, "controller")?,
+        None => Controller::Proposed,
+    };
+    let compare = match top.get("compare_controller") {
+        Some(v) => {
+            let c = read_controller(&rd, v, "compare_controller")?;
+            if c == controller {
+                return Err(rd.err(
+                    "compare_controller",
+                    Reader::text(v),
+                    "is the same as `controller`",
+                ));
+            }
+            Some(c)
+        }
+        None => None,
+    };
+    let needs_gains =
+        controller != Controller::ZeroInput || compare.is_some_and(|c| c != Controller::ZeroInput);
+    let (gains, attitude) = match top.get("gains") {
+        Some(v) => read_gains(&rd, v, n)?,
+        None if !needs_gains => (
+            Gains {
+                k_x: 0.0,
+                k_v: 0.0,
+                k_q: vec![0.0; n],
+                k_omega: vec![0.0; n],
+            },
+            AttitudeGains {
+                k_r_over_eps2: 0.0,
+                k_omega_over_eps: 0.0,
+            },
+        ),
+        None => return Err(rd.err("gains", "(missing)", "missing field")),
+    };
+
+    let x_d = match top.get("x_d") {
+        Some(v) => rd.vec3(v, "x_d")?,
+        None if !needs_gains => Vector3::zeros(),
+        None => return Err(rd.err("x_d", "(missing)", "missing field")),
+    };
+    let b1d = match top.get("b1d") {
+        Some(v) => {
+            let b = rd.vec3(v, "b1d")?;
+            let norm = b.norm();
+            if norm == 0.0 {
+                return Err(rd.err("b1d", Reader::text(v), "must not be zero"));
+            }
+            let b = b / norm;
+            if b.cross(&Vector3::z()).norm() < 1e-3 {
+                return Err(rd.err(
+                    "b1d",
+                    Reader::text(v),
+                    "is (nearly) vertical: no heading at hover, where b3c = e3",
+                ));
+            }
+            b
+        }
+        None if !needs_gains => Vector3::x(),
+        None => return Err(rd.err("b1d", "(missing)", "missing field")),
+    };
+    let t_final = rd.positive(rd.get(top, "t_final")?, "t_final")?;
+
+    let implementation = match top.get("impl") {
+        Some(v) => {
+            let s = rd.string(v, "impl")?;
+            Implementation::from_name(s).ok_or_else(|| {
+                rd.err(
+                    "impl",
+                    Reader::text(v),
+                    "expected \"generated\" or \"reference\"",
+                )
+            })?
+        }
+        None => Implementation::Generated,
+    };
+
+    let dt = match top.get("dt") {
+        Some(v) => Some(rd.positive(v, "dt")?),
+        None => None,
+    };
+    let integrator = match top.get("integrator") {
+        Some(v) => Some(rd.string(v, "integrator")?),
+        None => None,
+    };
+    let tol = |key: &str, default: f64| -> Result<f64, ScenarioError> {
+        match top.get(key) {
+            Some(v) => rd.positive(v, key),
+            None => Ok(default),
+        }
+    };
+    let method = match (integrator, dt) {
+        (None, Some(dt)) | (Some("rkmk4"), Some(dt)) => {
+            for key in ["rtol", "atol"] {
+                if top.contains_key(key) {
+                    return Err(rd.err(
+                        key,
+                        Reader::text(&top[key]),
+                        "applies only to the adaptive integrator (\"integrator\": \"rkmk45\", no dt)",
+                    ));
+                }
+            }
+            Method::Rkmk4 { dt }
+        }
+        (Some("rkmk4"), None) => {
+            return Err(rd.err(
+                "dt",
+                "(missing)",
+                "the fixed-step integrator rkmk4 needs dt",
+            ))
+        }
+        (None, None) | (Some("rkmk45"), None) => Method::Rkmk45 {
+            rtol: tol("rtol", DEFAULT_RTOL)?,
+            atol: tol("atol", DEFAULT_ATOL)?,
+        },
+        (Some("rkmk45"), Some(_)) => {
+            return Err(rd.err(
+                "dt",
+                Reader::text(&top["dt"]),
+                "the adaptive integrator rkmk45 chooses its own steps: remove dt or use rkmk4",
+            ))
+        }
+        (Some(other), _) => {
+            return Err(rd.err(
+                "integrator",
+                format!("\"{other}\""),
+                "expected \"rkmk4\" (fixed step) or \"rkmk45\" (adaptive)",
+            ))
+        }
+    };
+    if let Method::Rkmk4 { dt } = method {
+        if dt > t_final {
+            return Err(rd.err(
+                "dt",
+                dt.to_string(),
+                format!("is longer than t_final = {t_final}"),
+            ));
+        }
+    }
+
+    let record_every = match top.get("record_every") {
+        Some(v) => rd.positive(v, "record_every")?,
+        None => DEFAULT_RECORD_EVERY,
+    };
+    let snapshot_times = match top.get("snapshot_times") {
+        Some(v) => {
+            let a = v.as_array().ok_or_else(|| {
+                rd.err(
+                    "snapshot_times",
+                    Reader::text(v),
+                    "expected an array of numbers",
+                )
+            })?;
+            let mut out = Vec::with_capacity(a.len());
+            for (k, x) in a.iter().enumerate() {
+                let field = format!("snapshot_times[{k}]");
+                let t = rd.number(x, &field)?;
+                if t < 0.0 {
+                    return Err(rd.err(&field, Reader::text(x), "must be >= 0"));
+                }
+                out.push(t);
+            }
+            out
+        }
+        None => PAPER_SNAPSHOT_TIMES.to_vec(),
+    };
+
+    Ok(Scenario {
+        name,
+        description,
+        params: case.params,
+        initial: case.state,
+        gains,
+        attitude,
+        x_d,
+        b1d,
+        t_final,
+        controller,
+        compare,
+        implementation,
+        method,
+        record_every,
+        snapshot_times,
+    })
+}
+
+fn read_controller(rd: &Reader, v: &Value, field: &str) -> Result<Controller, ScenarioError> {
+    let s = rd.string(v, field)?;
+    Controller::from_name(s).ok_or_else(|| {
+        rd.err(
+            field,
+            Reader::text(v),
+            "expected \"proposed\", \"baseline\" or \"zero_input\"",
+        )
+    })
+}
+
+fn read_gains(rd: &Reader, v: &Value, n: usize) -> Result<(Gains, AttitudeGains), ScenarioError> {
+    let g = v
+        .as_object()
+        .ok_or_else(|| rd.err("gains", Reader::text(v), "expected an object"))?;
+    let get = |key: &str| {
+        g.get(key)
+            .ok_or_else(|| rd.err(&format!("gains.{key}"), "(missing)", "missing field"))
+    };
+    let gains = Gains {
+        k_x: rd.positive(get("k_x")?, "gains.k_x")?,
+        k_v: rd.positive(get("k_v")?, "gains.k_v")?,
+        k_q: rd.numbers(get("k_q")?, "gains.k_q", n)?,
+        k_omega: rd.numbers(get("k_omega")?, "gains.k_omega", n)?,
+    };
+    let attitude = AttitudeGains {
+        k_r_over_eps2: rd.positive(get("k_R_over_eps2")?, "gains.k_R_over_eps2")?,
+        k_omega_over_eps: rd.positive(get("k_Omega_over_eps")?, "gains.k_Omega_over_eps")?,
+    };
+    Ok((gains, attitude))
+}
+
+/// Where a scenario argument was found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// A committed scenario, by name.
+    Committed(&'static str),
+    /// A file.
+    File(std::path::PathBuf),
+}
+
+/// Finds a scenario: an existing file path first, else a committed name (with or without
+/// `.json`). Returns the text and its source.
+pub fn resolve(arg: &str) -> Result<(String, Source), ScenarioError> {
+    let path = std::path::Path::new(arg);
+    if path.is_file() {
+        return std::fs::read_to_string(path)
+            .map(|t| (t, Source::File(path.to_path_buf())))
+            .map_err(|e| ScenarioError {
+                source_name: arg.to_string(),
+                field: "(file)".into(),
+                value: arg.to_string(),
+                reason: format!("cannot read: {e}"),
+            });
+    }
+    let stem = arg.strip_suffix(".json").unwrap_or(arg);
+    let stem = stem.strip_prefix("scenarios/").unwrap_or(stem);
+    for (name, text) in COMMITTED {
+        if *name == stem {
+            return Ok((text.to_string(), Source::Committed(name)));
+        }
+    }
+    let names: Vec<&str> = COMMITTED.iter().map(|(n, _)| *n).collect();
+    Err(ScenarioError {
+        source_name: arg.to_string(),
+        field: "(scenario)".into(),
+        value: arg.to_string(),
+        reason: format!(
+            "neither a file nor a committed scenario (committed: {})",
+            names.join(", ")
+        ),
+    })
+}
+
+/// Loads a scenario by committed name or path ([`resolve`], then [`parse_scenario`]); a file's
+/// default name is its stem.
+pub fn load(arg: &str) -> Result<Scenario, ScenarioError> {
+    let (text, source) = resolve(arg)?;
+    match source {
+        Source::Committed(name) => parse_scenario(&text, name),
+        Source::File(path) => {
+            let mut s = parse_scenario(&text, arg)?;
+            if s.name == arg {
+                if let Some(stem) = path.file_stem().and_then(|s| s.to_str()) {
+                    s.name = stem.to_string();
+                }
+            }
+            Ok(s)
+        }
+    }
+}

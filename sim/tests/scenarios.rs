@@ -1,0 +1,286 @@
+//! Scenario files and the `cargo xtask sim` command (through `quadcable_sim::report::run`):
+//! malformed scenarios name the field, the JSON report has the documented shape, output files
+//! are written whole, an unwritable output directory is a clear error.
+
+use quadcable_sim::plant::{Controller, Implementation};
+use quadcable_sim::report::{run, SimOptions};
+use quadcable_sim::scenario::{load, parse_scenario, Method, COMMITTED, PAPER_SNAPSHOT_TIMES};
+use quadcable_sim::SimError;
+use serde_json::Value;
+
+fn paper() -> Value {
+    serde_json::from_str(COMMITTED[0].1).expect("committed JSON")
+}
+
+fn refused(v: &Value) -> (String, String) {
+    match parse_scenario(&v.to_string(), "test") {
+        Ok(_) => panic!("accepted: {v}"),
+        Err(e) => (e.field.clone(), e.to_string()),
+    }
+}
+
+#[test]
+fn committed_scenarios_parse() {
+    let p = load("paper-n5").expect("paper-n5");
+    assert_eq!(p.params.links(), 5);
+    assert_eq!(p.controller, Controller::Proposed);
+    assert_eq!(p.method, Method::Rkmk4 { dt: 1e-3 });
+    assert_eq!(p.t_final, 20.0);
+    assert_eq!(p.snapshot_times, PAPER_SNAPSHOT_TIMES.to_vec());
+    assert_eq!(p.attitude.k_r_over_eps2, 0.65);
+    assert_eq!(p.gains.k_q, vec![11.01, 6.67, 1.97, 0.41, 0.069]);
+    for (i, q) in p.initial.q.iter().enumerate() {
+        let th = 0.15 * (i + 1) as f64;
+        assert!((q - nalgebra::Vector3::new(th.sin(), 0.0, th.cos())).norm() < 1e-15);
+    }
+    let e = load("experiment-n1.json").expect("experiment-n1");
+    assert_eq!(e.params.links(), 1);
+    assert_eq!(
+        (e.params.m, e.params.mi[0], e.params.li[0]),
+        (0.755, 0.036, 0.5)
+    );
+    assert_eq!(e.compare, Some(Controller::Baseline));
+    assert!(matches!(e.method, Method::Rkmk45 { .. }));
+    assert!(matches!(load("no-such-scenario"), Err(e) if e.reason.contains("paper-n5")));
+}
+
+#[test]
+fn malformed_scenarios_name_the_field() {
+    type Edit = fn(&mut Value);
+    let cases: Vec<(&str, Edit)> = vec![
+        ("gains.k_x", |v| {
+            v["gains"].as_object_mut().map(|g| g.remove("k_x"));
+        }),
+        ("gains.k_q", |v| {
+            v["gains"]["k_q"] = serde_json::json!([1.0, 2.0])
+        }),
+        ("gains.k_omega[1]", |v| {
+            v["gains"]["k_omega"][1] = serde_json::json!("fast")
+        }),
+        ("gains.k_R_over_eps2", |v| {
+            v["gains"]["k_R_over_eps2"] = serde_json::json!(-1.0)
+        }),
+        ("state.q[2]", |v| {
+            v["state"]["q"][2] = serde_json::json!([0.0, 0.0, 2.0])
+        }),
+        ("state.omega[0]", |v| {
+            v["state"]["omega"][0] = serde_json::json!([0.0, 0.0, 1.0])
+        }),
+        ("state.R", |v| {
+            v["state"]["R"][0][0] = serde_json::json!(2.0)
+        }),
+        ("params.mi[1]", |v| {
+            v["params"]["mi"][1] = serde_json::json!(-0.1)
+        }),
+        ("state", |v| {
+            v.as_object_mut().map(|o| o.remove("state"));
+        }),
+        ("x_d", |v| v["x_d"] = serde_json::json!([0.0, 0.0])),
+        ("b1d", |v| v["b1d"] = serde_json::json!([0.0, 0.0, 1.0])),
+        ("t_final", |v| v["t_final"] = serde_json::json!(0.0)),
+        ("t_final", |v| {
+            v.as_object_mut().map(|o| o.remove("t_final"));
+        }),
+        ("dt", |v| v["dt"] = serde_json::json!(-0.001)),
+        ("dt", |v| v["dt"] = serde_json::json!(100.0)),
+        ("controller", |v| v["controller"] = serde_json::json!("pid")),
+        ("compare_controller", |v| {
+            v["compare_controller"] = serde_json::json!("proposed")
+        }),
+        ("impl", |v| v["impl"] = serde_json::json!("fast")),
+        ("integrator", |v| {
+            v["integrator"] = serde_json::json!("euler")
+        }),
+        ("rtol", |v| v["rtol"] = serde_json::json!(1e-6)),
+        ("snapshot_times[1]", |v| {
+            v["snapshot_times"] = serde_json::json!([0.0, -1.0])
+        }),
+        ("t_finale", |v| v["t_finale"] = serde_json::json!(3.0)),
+    ];
+    for (field, edit) in cases {
+        let mut v = paper();
+        edit(&mut v);
+        let (got, msg) = refused(&v);
+        assert_eq!(got, field, "{msg}");
+        assert!(msg.contains(field), "{msg}");
+    }
+    let e = parse_scenario("{\"params\": ", "broken.json").expect_err("malformed JSON");
+    assert!(e.reason.contains("malformed JSON"), "{e}");
+    assert!(e.to_string().contains("broken.json"), "{e}");
+    let e = parse_scenario("[1, 2]", "array").expect_err("not an object");
+    assert_eq!(e.field, "(document)");
+}
+
+#[test]
+fn a_link_count_without_a_generated_module_is_a_clear_error() {
+    let mut v = paper();
+    v["params"]["mi"] = serde_json::json!([0.1, 0.1, 0.1, 0.1]);
+    v["params"]["li"] = serde_json::json!([0.1, 0.1, 0.1, 0.1]);
+    for key in ["q", "omega"] {
+        let arr = v["state"][key]
+            .as_array()
+            .map(|a| a[..4].to_vec())
+            .unwrap_or_default();
+        v["state"][key] = Value::Array(arr);
+    }
+    for key in ["k_q", "k_omega"] {
+        let arr = v["gains"][key]
+            .as_array()
+            .map(|a| a[..4].to_vec())
+            .unwrap_or_default();
+        v["gains"][key] = Value::Array(arr);
+    }
+    v["t_final"] = serde_json::json!(0.01);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("n4.json");
+    std::fs::write(&path, v.to_string()).expect("write");
+    let mut opts = SimOptions::new(path.to_string_lossy());
+    opts.out = Some(dir.path().join("out"));
+    let err = run(&opts).expect_err("no n = 4 module");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("n = 4") && msg.contains("--impl reference"),
+        "{msg}"
+    );
+    // The reference serves any n.
+    opts.implementation = Some(Implementation::Reference);
+    let out = run(&opts).expect("reference run");
+    assert_eq!(out.primary.records.last().map(|r| r.t), Some(0.01));
+}
+
+#[test]
+fn json_report_has_the_documented_shape() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut opts = SimOptions::new("paper-n5");
+    opts.t_final = Some(1.05);
+    opts.sample_every = 0.25;
+    opts.json = true;
+    opts.out = Some(dir.path().to_path_buf());
+    let out = run(&opts).expect("run");
+    let v: Value = serde_json::from_str(&out.stdout).expect("one JSON object");
+    let summary = v["summary"].as_object().expect("summary");
+    for key in [
+        "final_position_error",
+        "final_e_q",
+        "final_e_omega",
+        "final_e_R",
+        "min_tension",
+        "max_tension",
+        "settling_time",
+    ] {
+        assert!(summary.contains_key(key), "summary lacks {key}");
+    }
+    let samples = v["samples"].as_array().expect("samples");
+    let times: Vec<f64> = samples.iter().filter_map(|s| s["t"].as_f64()).collect();
+    assert_eq!(times, vec![0.0, 0.25, 0.5, 0.75, 1.0, 1.05]);
+    for s in samples {
+        for key in [
+            "t",
+            "position_error",
+            "e_q",
+            "e_omega",
+            "e_R",
+            "tension_min",
+            "tension_max",
+            "f",
+        ] {
+            assert!(s[key].is_number(), "sample lacks {key}: {s}");
+        }
+    }
+    assert!(
+        (samples[0]["position_error"].as_f64().unwrap_or(0.0) - 0.94339811320566).abs() < 1e-12
+    );
+    // The last sample is the summary's final state.
+    assert_eq!(samples[5]["e_q"], summary["final_e_q"]);
+    // Every file is there, whole; no temporary file is left behind.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .expect("dir")
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .collect();
+    for f in [
+        "trajectory.csv",
+        "fig2a-position.svg",
+        "fig2b-link-errors.svg",
+        "fig2c-angular-velocity.svg",
+        "fig2d-force.svg",
+        "fig3-snapshots.svg",
+        "tensions.svg",
+        "summary.json",
+    ] {
+        assert!(names.iter().any(|n| n == f), "missing {f} in {names:?}");
+    }
+    assert!(!names.iter().any(|n| n.starts_with('.')), "{names:?}");
+    let csv = std::fs::read_to_string(dir.path().join("trajectory.csv")).expect("csv");
+    let header = csv.lines().next().unwrap_or_default();
+    assert!(
+        header.starts_with("t,x1,x2,x3,v1") && header.contains("T5") && header.ends_with("energy")
+    );
+    assert_eq!(
+        csv.lines().count(),
+        1 + 106,
+        "records every 0.01 s (the snapshot times are on the grid)"
+    );
+    let svg = std::fs::read_to_string(dir.path().join("fig3-snapshots.svg")).expect("svg");
+    assert!(svg.starts_with("<svg") && svg.contains("t = 0.42") && !svg.contains("t = 10"));
+}
+
+#[test]
+fn experiment_report_compares_the_two_cases() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut opts = SimOptions::new("experiment-n1");
+    opts.t_final = Some(2.0);
+    opts.out = Some(dir.path().to_path_buf());
+    let out = run(&opts).expect("run");
+    assert!(out.stdout.contains("baseline (Case I)") && out.stdout.contains("proposed (Case II)"));
+    assert!(out.stdout.contains("settling time"));
+    assert!(dir.path().join("fig6-deflection.svg").is_file());
+    assert!(dir.path().join("trajectory-baseline.csv").is_file());
+    let v: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("summary.json")).expect("summary.json"),
+    )
+    .expect("json");
+    assert_eq!(v["comparison"]["controller"], "baseline");
+    assert!(v["comparison"]["samples"]
+        .as_array()
+        .is_some_and(|a| a.len() == 21));
+}
+
+#[test]
+fn bad_options_and_unwritable_output_are_clear_errors() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").expect("write");
+    let mut opts = SimOptions::new("paper-n5");
+    opts.t_final = Some(0.01);
+    opts.out = Some(file.join("sub"));
+    match run(&opts) {
+        Err(SimError::Output { path, .. }) => assert_eq!(path, file.join("sub")),
+        other => panic!("expected an output error, got {other:?}"),
+    }
+    let msg = run(&opts).map(|_| ()).expect_err("unwritable").to_string();
+    assert!(
+        msg.starts_with("cannot write") && msg.contains("a-file"),
+        "{msg}"
+    );
+
+    opts.out = Some(dir.path().join("ok"));
+    opts.sample_every = 0.0;
+    assert!(run(&opts)
+        .map(|_| ())
+        .expect_err("bad")
+        .to_string()
+        .contains("--sample-every"));
+    opts.sample_every = 0.1;
+    opts.t_final = Some(-1.0);
+    assert!(run(&opts)
+        .map(|_| ())
+        .expect_err("bad")
+        .to_string()
+        .contains("--t-final"));
+    opts.t_final = Some(1e-4);
+    assert!(run(&opts)
+        .map(|_| ())
+        .expect_err("bad")
+        .to_string()
+        .contains("dt"));
+}
