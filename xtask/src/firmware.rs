@@ -134,22 +134,7 @@ fn write_c_abi_files(
 /// The modules present in generated/src, sorted.
 fn committed_modules() -> Result<Vec<ModuleSpec>, Error> {
     let dir = project_root().join("generated").join("src");
-    let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let mut set = Vec::new();
-    for entry in entries {
-        let path = entry.map_err(|e| format!("{}: {e}", dir.display()))?.path();
-        if path.extension().and_then(|e| e.to_str()) != Some("rs") {
-            continue;
-        }
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
-        if let Some(spec) = ModuleSpec::from_name(stem) {
-            if (1..=MAX_LINKS).contains(&spec.links) {
-                set.push(spec);
-            }
-        }
-    }
-    set.sort();
-    set.dedup();
+    let set = crate::gen::existing_modules(&dir)?;
     if set.is_empty() {
         return Err(format!("no generated module in {}", dir.display()).into());
     }

@@ -82,7 +82,7 @@ fn generated_src() -> PathBuf {
 }
 
 /// Modules present as files in generated/src.
-fn existing_modules(dir: &Path) -> Result<Vec<ModuleSpec>, Box<dyn std::error::Error>> {
+pub(crate) fn existing_modules(dir: &Path) -> Result<Vec<ModuleSpec>, Box<dyn std::error::Error>> {
     let mut set = Vec::new();
     let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     for entry in entries {
