@@ -404,6 +404,13 @@ fn probe_info(probe: &Path) -> Result<ProbeInfo, Error> {
     Ok(info)
 }
 
+/// glibc tunables for the callgrind runs: callgrind counts every iteration of a `rep stosb` /
+/// `rep movsb` as one instruction, so glibc's `memset`/`memcpy` (which switch to them above 2 KiB,
+/// as in the zeroing of a Jacobian) would dominate the counts with a cost natively paid at about
+/// 32 bytes per cycle. These thresholds keep them on their vector loops, whose counts are real.
+const GLIBC_TUNABLES: &str =
+    "glibc.cpu.x86_rep_stosb_threshold=0xffffffffffff:glibc.cpu.x86_rep_movsb_threshold=0xffffffffffff";
+
 /// Counts instructions per call of every probe with callgrind: `(function, n, per call)`.
 fn count_instructions(probe: &Path, dir: &Path) -> Result<Vec<(String, usize, f64)>, Error> {
     let version = Command::new("valgrind").arg("--version").output();
@@ -429,6 +436,7 @@ fn count_instructions(probe: &Path, dir: &Path) -> Result<Vec<(String, usize, f6
         let file = dir.join(format!("{function}-{n}.out"));
         eprintln!("callgrind: {function} n = {n}");
         let out = Command::new("valgrind")
+            .env("GLIBC_TUNABLES", GLIBC_TUNABLES)
             .arg("--tool=callgrind")
             .arg(format!("--callgrind-out-file={}", file.display()))
             .arg(format!("--toggle-collect=quadcable_probe_{function}_{n}"))
@@ -623,6 +631,7 @@ fn plot(rows: &[Row], path: &Path) -> Result<(), Error> {
             .x_label_formatter(&|x| format!("{x:.0}"))
             .y_label_formatter(&|y| fmt_ns(Some(*y)))
             .light_line_style(RGBColor(240, 240, 240))
+            .max_light_lines(4)
             .draw()
             .map_err(plot_err)?;
         for (name, color, points) in lines {
