@@ -3,10 +3,10 @@
 //!
 //! The generator always emits the whole module (forward dynamics, Jacobians, linearization,
 //! controller). At large `n` the Jacobian and linearization bodies are hundreds of thousands of
-//! lines of straight-line code that take rustc minutes to tens of minutes (n = 16 in full: about
-//! 60 s; n = 32: several minutes), so this script deletes the methods a module's benchmarks do not
-//! call from the emitted text before writing it (see [`LARGE`]). What remains is the generator's
-//! output, byte for byte.
+//! lines of straight-line code that rustc compiles in superlinear time and memory (n = 16 in full:
+//! about 50 s and 2 GB; n = 32: over 14 CPU-minutes and 16 GiB), so this script deletes the
+//! methods the large-`n` benchmarks do not call ([`STRIPPED`]) from the emitted text before writing
+//! it. What remains is the generator's output, byte for byte (`docs/performance.md`).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

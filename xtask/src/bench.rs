@@ -42,6 +42,11 @@ pub struct BenchArgs {
     /// Leave out the n = 16, 32, 50, 64 modules (no `large-n` feature: a much faster build).
     #[arg(long)]
     small: bool,
+    /// Take the probe from `cargo test --workspace --release --no-run` (the build CI has just
+    /// made) instead of building it alone, which recompiles dependencies under another feature
+    /// set. Implies --small.
+    #[arg(long)]
+    reuse_test_build: bool,
     /// Build with `-C target-cpu=native` (in target/bench-native); instructions are then not
     /// counted (valgrind does not decode every extension, e.g. AVX-512).
     #[arg(long)]
@@ -116,12 +121,22 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
             return Err(format!("--min-time must be a non-negative number, got {t}").into());
         }
     }
+    if args.native && (args.instructions_only || args.check.is_some() || args.bless.is_some()) {
+        return Err(
+            "--native counts no instructions: it cannot be combined with \
+                    --instructions-only, --check or --bless"
+                .into(),
+        );
+    }
+    // Read the baseline first: a bad path should not cost a benchmark run.
+    let baseline = args.check.as_deref().map(read_baseline).transpose()?;
     let root = project_root();
     let target = target_dir(&root)?;
     let build = Build {
         root: root.clone(),
-        features: !args.small,
+        features: !args.small && !args.reuse_test_build,
         native: args.native.then(|| target.join("bench-native")),
+        reuse_test_build: args.reuse_test_build,
     };
     let probe = build.probe()?;
     let info = probe_info(&probe)?;
@@ -189,8 +204,8 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
         bless(&rows, path, args.tolerance)?;
         eprintln!("wrote the baseline {}", path.display());
     }
-    if let Some(path) = &args.check {
-        check(&rows, path)?;
+    if let (Some(path), Some(baseline)) = (&args.check, &baseline) {
+        check(&rows, path, baseline)?;
     }
     Ok(())
 }
@@ -221,6 +236,7 @@ struct Build {
     root: PathBuf,
     features: bool,
     native: Option<PathBuf>,
+    reuse_test_build: bool,
 }
 
 impl Build {
@@ -240,17 +256,25 @@ impl Build {
 
     /// Builds the probe binary and returns its path.
     fn probe(&self) -> Result<PathBuf, Error> {
-        eprintln!("building quadcable-probe (release)");
-        let out = self
-            .command("build")
-            .args([
+        let mut c = if self.reuse_test_build {
+            eprintln!("quadcable-probe from cargo test --workspace --release --no-run");
+            let mut c = self.command("test");
+            c.args(["--release", "--workspace", "--no-run"]);
+            c
+        } else {
+            eprintln!("building quadcable-probe (release)");
+            let mut c = self.command("build");
+            c.args([
                 "--release",
                 "-p",
                 "quadcable-bench",
                 "--bin",
                 "quadcable-probe",
-                "--message-format=json-render-diagnostics",
-            ])
+            ]);
+            c
+        };
+        let out = c
+            .arg("--message-format=json-render-diagnostics")
             .stderr(Stdio::inherit())
             .output()?;
         if !out.status.success() {
@@ -261,8 +285,10 @@ impl Build {
             let Ok(v) = serde_json::from_str::<Value>(line) else {
                 continue;
             };
+            // The binary itself, not its unit-test harness (`profile.test`).
             let is_probe = v.get("reason").and_then(Value::as_str) == Some("compiler-artifact")
-                && v.pointer("/target/name").and_then(Value::as_str) == Some("quadcable-probe");
+                && v.pointer("/target/name").and_then(Value::as_str) == Some("quadcable-probe")
+                && v.pointer("/profile/test").and_then(Value::as_bool) == Some(false);
             if let (true, Some(exe)) = (is_probe, v.get("executable").and_then(Value::as_str)) {
                 return Ok(PathBuf::from(exe));
             }
@@ -460,11 +486,8 @@ fn count_instructions(probe: &Path, dir: &Path) -> Result<Vec<(String, usize, f6
             )
             .into());
         }
-        counts.push((
-            function.to_string(),
-            n,
-            total as f64 / (rounds * RING) as f64,
-        ));
+        let per_call = total as f64 / (rounds * RING) as f64;
+        counts.push((function.to_string(), n, (per_call * 10.0).round() / 10.0));
     }
     Ok(counts)
 }
@@ -698,12 +721,24 @@ fn bless(rows: &[Row], path: &Path, tolerance: f64) -> Result<(), Error> {
     Ok(())
 }
 
-/// Fails when a gated count grew by more than the baseline's tolerance (or disappeared); notes
-/// counts that shrank by more than it, so the baseline can be tightened.
-fn check(rows: &[Row], path: &Path) -> Result<(), Error> {
+/// Reads and validates an instruction-count baseline file.
+fn read_baseline(path: &Path) -> Result<Baseline, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let baseline: Baseline =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    if !baseline.tolerance.is_finite() || baseline.tolerance < 0.0 {
+        return Err(format!(
+            "{}: tolerance must be a non-negative number",
+            path.display()
+        )
+        .into());
+    }
+    Ok(baseline)
+}
+
+/// Fails when a gated count grew by more than the baseline's tolerance (or disappeared); notes
+/// counts that shrank by more than it, so the baseline can be tightened.
+fn check(rows: &[Row], path: &Path, baseline: &Baseline) -> Result<(), Error> {
     let measured = gated(rows);
     let mut failures = Vec::new();
     for b in &baseline.counts {

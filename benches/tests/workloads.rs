@@ -1,0 +1,75 @@
+//! Checks of the benchmark workloads (never of timings): the ring is on the manifold and
+//! deterministic, the batch packing matches the single-state calls, and the finite-difference
+//! baseline computes the same Jacobian as the generated code. Being an integration test, it also
+//! makes `cargo test` build the `quadcable-probe` binary, which the CI gate then reuses.
+
+use nalgebra::Matrix3;
+use quadcable_bench::{links5, Ring, RING};
+
+#[test]
+fn ring_states_are_on_the_manifold() {
+    for n in [1, 5] {
+        let ring = Ring::new(n);
+        assert_eq!(ring.states.len(), RING);
+        assert_eq!(ring.inputs.len(), RING);
+        for s in &ring.states {
+            let rtr = s.r.transpose() * s.r;
+            assert!((rtr - Matrix3::identity()).norm() < 1e-12);
+            for (q, w) in s.q.iter().zip(&s.omega) {
+                assert!((q.norm() - 1.0).abs() < 1e-12);
+                assert!(q.dot(w).abs() < 1e-9 * w.norm().max(1.0));
+            }
+        }
+    }
+}
+
+#[test]
+fn the_ring_is_deterministic() {
+    assert_eq!(Ring::new(3).states, Ring::new(3).states);
+}
+
+/// The finite-difference baseline computes the same Jacobian as the generated code (to the
+/// accuracy of one central difference), so the benchmark compares equal work.
+#[test]
+fn finite_differences_match_the_generated_jacobians() {
+    let w = links5::Workload::new();
+    let mut exact = Box::new(links5::g::Jacobians::ZERO);
+    let mut fd = Box::new(links5::g::Jacobians::ZERO);
+    for i in (0..RING).step_by(16) {
+        let (s, u) = (&w.states[i], &w.inputs[i]);
+        w.model.jacobians(s, u, &mut exact);
+        links5::fd_jacobians(&w.model, s, u, &mut fd);
+        let scale = exact
+            .state
+            .iter()
+            .flatten()
+            .fold(1.0f64, |m, v| m.max(v.abs()));
+        let pairs = exact
+            .state
+            .iter()
+            .flatten()
+            .zip(fd.state.iter().flatten())
+            .chain(exact.input.iter().flatten().zip(fd.input.iter().flatten()));
+        for (a, b) in pairs {
+            assert!(
+                (a - b).abs() <= 1e-5 * scale,
+                "state {i}: generated {a}, central difference {b} (scale {scale})"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_batch_workload_matches_the_single_state_one() {
+    let w = links5::Workload::new();
+    let lanes = links5::g::LANES;
+    for j in [0, 1, RING / lanes - 1] {
+        let batch = w.forward_dynamics_batch(j).to_accels();
+        for (l, a) in batch.iter().enumerate() {
+            let single = w.forward_dynamics(j * lanes + l).to_array();
+            for (x, y) in a.to_array().iter().zip(single.iter()) {
+                assert!((x - y).abs() <= 1e-12 * y.abs().max(1.0));
+            }
+        }
+    }
+}
