@@ -1,11 +1,15 @@
-//! The Rust emitter: schedules a traced graph into straight-line code and prints it through
-//! syn/quote/prettyplease.
+//! The Rust emitter: schedules a traced graph into straight-line code. The module's items are
+//! built with quote and formatted by prettyplease; the straight-line bodies (hundreds of
+//! thousands of lines at large `n`) are printed as text and spliced into the formatted skeleton,
+//! wrapped at 100 columns, which keeps generation time linear in the size of the code.
 //!
 //! Parameter-only subexpressions (inverse masses, the constant diagonal of the tension system,
 //! `J^-1`) are hoisted into `Model::new`, computed once per parameter set; everything else is
 //! emitted as SSA `let` bindings in id order, with single-use short expressions inlined.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
+
+use rustc_hash::FxHashMap as HashMap;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -71,8 +75,10 @@ pub struct EmittedModule {
 }
 
 struct Body {
-    lets: Vec<TokenStream>,
-    outputs: Vec<TokenStream>,
+    /// `let name: Type = expr;`, one per bound node, in schedule order (unindented).
+    lets: Vec<String>,
+    /// The printed expression of each output.
+    outputs: Vec<String>,
     /// Outputs that are the constant zero (skipped when assigning matrices).
     zero: Vec<bool>,
     ops: BTreeMap<&'static str, usize>,
@@ -136,7 +142,9 @@ impl Scheduler<'_> {
                 uses[c.index()] += 1;
             }
         }
-        let mut text: HashMap<ExprId, (String, u8)> = HashMap::new();
+        // Printed form of each scheduled node; an inlined single-use expression is moved into its
+        // consumer, everything else (names, symbols, literals) is cloned.
+        let mut text: Vec<(String, u8)> = vec![(String::new(), 0); g.len()];
         let mut body = Body {
             lets: Vec::new(),
             outputs: Vec::new(),
@@ -145,7 +153,7 @@ impl Scheduler<'_> {
             uses_k: false,
         };
         let mut counter = 0usize;
-        let mut used_names: HashMap<String, usize> = HashMap::new();
+        let mut used_names: HashMap<String, usize> = HashMap::default();
         for i in 0..g.len() {
             let id = ExprId(i as u32);
             if !live[i] {
@@ -153,7 +161,7 @@ impl Scheduler<'_> {
             }
             let node = g.node(id);
             if let Node::Const(bits) = node {
-                text.insert(id, self.literal(f64::from_bits(bits))?);
+                text[i] = self.literal(f64::from_bits(bits))?;
                 continue;
             }
             if runtime {
@@ -164,15 +172,24 @@ impl Scheduler<'_> {
                     } else {
                         format!("k[{k}]")
                     };
-                    text.insert(id, (k, PREC_ATOM));
+                    text[i] = (k, PREC_ATOM);
                     continue;
                 }
             }
             if let Node::Symbol(s) = node {
-                text.insert(id, (g.symbols()[s as usize].name.clone(), PREC_ATOM));
+                text[i] = (g.symbols()[s as usize].name.clone(), PREC_ATOM);
                 continue;
             }
-            let t = |e: ExprId| text[&e].clone();
+            let text_cell = std::cell::RefCell::new(&mut text);
+            let t = |e: ExprId| -> (String, u8) {
+                let mut text = text_cell.borrow_mut();
+                let slot = &mut text[e.index()];
+                if uses[e.index()] == 1 {
+                    std::mem::take(slot)
+                } else {
+                    slot.clone()
+                }
+            };
             let left = |e: ExprId, p: u8| {
                 let (s, q) = t(e);
                 if q < p {
@@ -261,32 +278,180 @@ impl Scheduler<'_> {
                         format!("{prefix}{counter}")
                     }
                 };
-                let ident = format_ident!("{}", name);
-                let value = parse_expr(&expr)?;
                 let ty = if self.lanes {
-                    format_ident!("Lanes")
+                    "Lanes"
                 } else {
-                    format_ident!("{}", self.scalar.name())
+                    self.scalar.name()
                 };
-                body.lets.push(quote! { let #ident: #ty = #value; });
-                text.insert(id, (name, PREC_ATOM));
+                body.lets.push(format!("let {name}: {ty} = {expr};"));
+                text[i] = (name, PREC_ATOM);
             } else {
-                text.insert(id, (expr, prec));
+                text[i] = (expr, prec);
             }
         }
         for o in outputs {
-            body.outputs.push(parse_expr(&text[o].0)?);
+            body.outputs.push(text[o.index()].0.clone());
             body.zero.push(g.constant_value(*o) == Some(0.0));
         }
         Ok(body)
     }
 }
 
-/// Lexes an expression printed by the scheduler (only tokenized here: the whole file is parsed
-/// once, by syn, before formatting).
+/// Lexes an expression printed by the scheduler (the skeleton is parsed once, by syn, before
+/// formatting).
 fn parse_expr(s: &str) -> Result<TokenStream, GenError> {
     s.parse()
         .map_err(|e| GenError::Internal(format!("unlexable expression `{s}`: {e}")))
+}
+
+/// Lexes a run of outputs.
+fn parse_all(v: &[String]) -> Result<Vec<TokenStream>, GenError> {
+    v.iter().map(|s| parse_expr(s)).collect()
+}
+
+/// Statement runs printed as text, stood in for in the token skeleton by
+/// `__quadcable_splice!(k);` and put back after formatting ([`Splices::apply`]).
+#[derive(Default)]
+struct Splices(Vec<Vec<String>>);
+
+/// The widest line the splicer aims for (rustfmt's default `max_width`).
+const MARGIN: usize = 100;
+
+impl Splices {
+    /// Stores `lines` and returns the marker statement that stands for them.
+    fn marker(&mut self, lines: Vec<String>) -> TokenStream {
+        let k = proc_macro2::Literal::usize_unsuffixed(self.0.len());
+        self.0.push(lines);
+        quote! { __quadcable_splice!(#k); }
+    }
+
+    /// Replaces every marker line of the formatted `source` by its statements, at the marker's
+    /// indentation.
+    fn apply(&self, source: &str) -> Result<String, GenError> {
+        let mut out = String::with_capacity(
+            source.len() + self.0.iter().flatten().map(|l| l.len() + 12).sum::<usize>(),
+        );
+        let mut used = vec![false; self.0.len()];
+        for line in source.lines() {
+            let trimmed = line.trim_start();
+            let index = trimmed
+                .strip_prefix("__quadcable_splice!(")
+                .and_then(|r| r.strip_suffix(");"))
+                .map(|k| k.parse::<usize>());
+            match index {
+                Some(Ok(k)) if k < self.0.len() && !used[k] => {
+                    used[k] = true;
+                    let indent = line.len() - trimmed.len();
+                    for stmt in &self.0[k] {
+                        push_wrapped(&mut out, indent, stmt);
+                    }
+                }
+                Some(_) => {
+                    return Err(GenError::Internal(format!("bad splice marker `{trimmed}`")));
+                }
+                None => {
+                    out.push_str(line);
+                    out.push('\n');
+                }
+            }
+        }
+        if let Some(k) = used.iter().position(|u| !u) {
+            return Err(GenError::Internal(format!("splice {k} lost in formatting")));
+        }
+        Ok(out)
+    }
+}
+
+/// Byte offsets of the binary operators (` + `, ` - `, ` * `, ` / `) outside any bracket in `e`,
+/// with their precedence (1 additive, 2 multiplicative).
+fn top_level_ops(e: &str) -> Vec<(usize, u8)> {
+    let b = e.as_bytes();
+    let mut depth = 0i32;
+    let mut ops = Vec::new();
+    for i in 0..b.len() {
+        match b[i] {
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => depth -= 1,
+            b'+' | b'-' | b'*' | b'/'
+                if depth == 0 && i > 0 && b[i - 1] == b' ' && b.get(i + 1) == Some(&b' ') =>
+            {
+                ops.push((i, if matches!(b[i], b'+' | b'-') { 1 } else { 2 }));
+            }
+            _ => {}
+        }
+    }
+    ops
+}
+
+/// Appends the statement `stmt` (`head = expr;`) at `indent`, broken before top-level operators
+/// of the lowest precedence present when it is wider than [`MARGIN`] (continuation lines indented
+/// four more), the way prettyplease breaks binary expressions.
+fn push_wrapped(out: &mut String, indent: usize, stmt: &str) {
+    match stmt.find(" = ") {
+        Some(eq) if indent + stmt.len() > MARGIN => {
+            let expr = stmt[eq + 3..].strip_suffix(';').unwrap_or(&stmt[eq + 3..]);
+            wrap_expr(out, indent, &stmt[..eq + 3], expr, ";");
+        }
+        _ => push_line(out, indent, &[stmt]),
+    }
+}
+
+/// Appends the concatenation of `parts` as one line at `indent`.
+fn push_line(out: &mut String, indent: usize, parts: &[&str]) {
+    out.extend(std::iter::repeat_n(' ', indent));
+    for p in parts {
+        out.push_str(p);
+    }
+    out.push('\n');
+}
+
+/// Appends `head expr tail`, `expr` broken as [`push_wrapped`] describes; a top-level
+/// `if c >= 0.0 { a } else { b }` (the only bracketed form the scheduler prints) becomes a block.
+fn wrap_expr(out: &mut String, indent: usize, head: &str, expr: &str, tail: &str) {
+    if indent + head.len() + expr.len() + tail.len() <= MARGIN {
+        return push_line(out, indent, &[head, expr, tail]);
+    }
+    if let Some(rest) = expr.strip_prefix("if ") {
+        if let (Some(open), Some(mid)) = (rest.find(" { "), rest.find(" } else { ")) {
+            let (cond, a) = (&rest[..open], &rest[open + 3..mid]);
+            let b = rest[mid + 10..]
+                .strip_suffix(" }")
+                .unwrap_or(&rest[mid + 10..]);
+            push_line(out, indent, &[head, "if ", cond, " {"]);
+            wrap_expr(out, indent + 4, "", a, "");
+            push_line(out, indent, &["} else {"]);
+            wrap_expr(out, indent + 4, "", b, "");
+            return push_line(out, indent, &["}", tail]);
+        }
+    }
+    let ops = top_level_ops(expr);
+    let Some(low) = ops.iter().map(|&(_, p)| p).min() else {
+        return push_line(out, indent, &[head, expr, tail]);
+    };
+    let mut pieces = Vec::new();
+    let mut start = 0;
+    for &(at, p) in &ops {
+        if p == low {
+            pieces.push(&expr[start..at - 1]);
+            start = at;
+        }
+    }
+    pieces.push(&expr[start..]);
+    // Greedy fill: the first line holds `head` and as many pieces as fit, then the rest.
+    let mut line = head.to_string();
+    let mut line_indent = indent;
+    for (i, piece) in pieces.iter().enumerate() {
+        let sep = if i == 0 { "" } else { " " };
+        if i > 0 && line_indent + line.len() + 1 + piece.len() > MARGIN {
+            push_line(out, line_indent, &[&line]);
+            line_indent = indent + 4;
+            line = piece.to_string();
+        } else {
+            line.push_str(sep);
+            line.push_str(piece);
+        }
+    }
+    push_line(out, line_indent, &[&line, tail]);
 }
 
 /// Chooses the parameter-only nodes that runtime code reads from `Model::k`.
@@ -347,7 +512,7 @@ pub fn emit_module(
         .map(|(i, &id)| (id, i))
         .collect();
     let names: HashMap<ExprId, String> = {
-        let mut m = HashMap::new();
+        let mut m = HashMap::default();
         for (id, name) in &t.names {
             m.entry(*id).or_insert_with(|| name.clone());
         }
@@ -370,9 +535,10 @@ pub fn emit_module(
     let mut stats = Vec::new();
 
     // Model::new: validation, then the hoisted parameter-only values.
+    let mut splices = Splices::default();
     let pre = sched.schedule(&hoisted_list, false, "c")?;
-    let pre_lets = &pre.lets;
-    let pre_out = &pre.outputs;
+    let pre_lets = splices.marker(pre.lets.clone());
+    let pre_out = parse_all(&pre.outputs)?;
     let model_items = if baked.is_some() {
         quote! {
             /// The model with its parameters folded into the code at generation time.
@@ -385,7 +551,7 @@ pub fn emit_module(
                 /// The baked model (its parameters were validated by the generator).
                 #[allow(clippy::approx_constant, clippy::excessive_precision)]
                 pub fn new() -> Model {
-                    #(#pre_lets)*
+                    #pre_lets
                     Model { k: [#(#pre_out),*] }
                 }
             }
@@ -470,7 +636,7 @@ pub fn emit_module(
 
                 #[allow(clippy::approx_constant, clippy::excessive_precision)]
                 fn from_valid(p: &Params) -> Model {
-                    #(#pre_lets)*
+                    #pre_lets
                     Model { k: [#(#pre_out),*] }
                 }
             }
@@ -481,7 +647,7 @@ pub fn emit_module(
     for (name, outputs) in &functions {
         let start = Instant::now();
         let body = sched.schedule(outputs, true, "t")?;
-        let lets = &body.lets;
+        let lets = splices.marker(body.lets.clone());
         let k_binding = if body.uses_k {
             quote! { let k = &self.k; }
         } else {
@@ -489,7 +655,7 @@ pub fn emit_module(
         };
         let item = match *name {
             "forward_dynamics" => {
-                let o = &body.outputs;
+                let o = &parse_all(&body.outputs)?;
                 let xdd = &o[0..3];
                 let wdot = &o[3..6];
                 let od: Vec<TokenStream> = (0..n)
@@ -511,7 +677,7 @@ pub fn emit_module(
                     #[allow(clippy::approx_constant, clippy::excessive_precision)]
                     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
                         #k_binding
-                        #(#lets)*
+                        #lets
                         Accel {
                             xdd: [#(#xdd),*],
                             big_omega_dot: [#(#wdot),*],
@@ -523,25 +689,24 @@ pub fn emit_module(
                 }
             }
             "jacobians" => {
-                let assigns = assign_matrix(&body, adim, dim, quote!(out.state), 0)
-                    .into_iter()
-                    .chain(assign_matrix(&body, adim, 4, quote!(out.input), adim * dim));
-                let assigns: Vec<TokenStream> = assigns.collect();
+                let mut assigns = assign_matrix(&body, adim, dim, "out.state", 0);
+                assigns.extend(assign_matrix(&body, adim, 4, "out.input", adim * dim));
+                let assigns = splices.marker(assigns);
                 quote! {
                     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
                     /// with respect to the state tangent coordinates and the input.
                     #[allow(clippy::approx_constant, clippy::excessive_precision)]
                     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
                         #k_binding
-                        #(#lets)*
+                        #lets
                         out.state = [[0.0; STATE_DIM]; ACCEL_DIM];
                         out.input = [[0.0; INPUT_DIM]; ACCEL_DIM];
-                        #(#assigns)*
+                        #assigns
                     }
                 }
             }
             "control" => {
-                let o = &body.outputs;
+                let o = &parse_all(&body.outputs)?;
                 let mut at = 0;
                 let mut next = |k: usize| {
                     let e = &o[at..at + k];
@@ -562,7 +727,7 @@ pub fn emit_module(
                     #[allow(clippy::approx_constant, clippy::excessive_precision)]
                     pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
                         #k_binding
-                        #(#lets)*
+                        #lets
                         let code: Real = #status;
                         Control {
                             f: #f,
@@ -587,10 +752,9 @@ pub fn emit_module(
                 }
             }
             _ => {
-                let assigns = assign_matrix(&body, dim, dim, quote!(out.a), 0)
-                    .into_iter()
-                    .chain(assign_matrix(&body, dim, 4, quote!(out.b), dim * dim));
-                let assigns: Vec<TokenStream> = assigns.collect();
+                let mut assigns = assign_matrix(&body, dim, dim, "out.a", 0);
+                assigns.extend(assign_matrix(&body, dim, 4, "out.b", dim * dim));
+                let assigns = splices.marker(assigns);
                 quote! {
                     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
                     /// coordinates (see the file header); at the hanging equilibrium this is the
@@ -598,10 +762,10 @@ pub fn emit_module(
                     #[allow(clippy::approx_constant, clippy::excessive_precision)]
                     pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
                         #k_binding
-                        #(#lets)*
+                        #lets
                         out.a = [[0.0; STATE_DIM]; STATE_DIM];
                         out.b = [[0.0; INPUT_DIM]; STATE_DIM];
-                        #(#assigns)*
+                        #assigns
                     }
                 }
             }
@@ -619,8 +783,8 @@ pub fn emit_module(
     let start = Instant::now();
     let batch = lane_sched.schedule(&t.accel, true, "t")?;
     let batch_item = {
-        let lets = &batch.lets;
-        let o = &batch.outputs;
+        let lets = splices.marker(batch.lets.clone());
+        let o = &parse_all(&batch.outputs)?;
         let k_binding = if batch.uses_k {
             quote! { let k = &self.k; }
         } else {
@@ -640,7 +804,7 @@ pub fn emit_module(
             #[allow(clippy::approx_constant, clippy::excessive_precision)]
             pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
                 #k_binding
-                #(#lets)*
+                #lets
                 AccelBatch {
                     xdd: #xdd,
                     big_omega_dot: #wdot,
@@ -1113,7 +1277,7 @@ pub fn emit_module(
     };
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| GenError::Internal(format!("emitted module does not parse: {e}")))?;
-    let body = prettyplease::unparse(&file);
+    let body = splices.apply(&prettyplease::unparse(&file))?;
     count_lines(&body, &mut stats);
     let source = format!(
         "{}{}",
@@ -1138,24 +1302,20 @@ fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     }
 }
 
+/// `target[r][c] = output;` for the structurally nonzero outputs of a `rows x cols` block.
 fn assign_matrix(
     body: &Body,
     rows: usize,
     cols: usize,
-    target: TokenStream,
+    target: &str,
     offset: usize,
-) -> Vec<TokenStream> {
+) -> Vec<String> {
     let mut out = Vec::new();
     for r in 0..rows {
         for c in 0..cols {
             let k = offset + r * cols + c;
             if !body.zero[k] {
-                let e = &body.outputs[k];
-                let (r, c) = (
-                    proc_macro2::Literal::usize_unsuffixed(r),
-                    proc_macro2::Literal::usize_unsuffixed(c),
-                );
-                out.push(quote! { #target[#r][#c] = #e; });
+                out.push(format!("{target}[{r}][{c}] = {};", body.outputs[k]));
             }
         }
     }
@@ -1232,4 +1392,82 @@ fn header(
     }
     h.push('\n');
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn squeeze(s: &str) -> String {
+        s.split_whitespace().collect::<Vec<_>>().join(" ")
+    }
+
+    /// Wrapping changes only whitespace, keeps to the margin where an operator allows it, and
+    /// breaks before operators of the lowest precedence.
+    #[test]
+    fn wrapping_keeps_the_statement_and_the_margin() {
+        let long_sum = format!(
+            "let t1: f64 = {};",
+            (0..12)
+                .map(|i| format!("s.q[{i}][0] * k[{i}]"))
+                .collect::<Vec<_>>()
+                .join(" + ")
+        );
+        let product = format!(
+            "out.a[3][4] = t7 * ({}) * t9;",
+            "a + b ".repeat(30).trim_end()
+        );
+        let select = format!(
+            "let t2: f64 = if s.q[2][2] >= 0.0 {{ {} }} else {{ 1.0 - t5 }};",
+            "t3 * t4 - ".repeat(12) + "t6"
+        );
+        for stmt in [
+            long_sum.as_str(),
+            &product,
+            &select,
+            "let t3: f64 = t1 * t2;",
+        ] {
+            let mut out = String::new();
+            push_wrapped(&mut out, 8, stmt);
+            assert_eq!(squeeze(&out), squeeze(stmt), "{out}");
+            if stmt != product {
+                assert!(out.lines().all(|l| l.len() <= MARGIN), "{out}");
+            }
+            assert!(out.lines().all(|l| l.starts_with("        ")), "{out}");
+        }
+        let mut out = String::new();
+        push_wrapped(&mut out, 8, &long_sum);
+        assert!(out
+            .lines()
+            .skip(1)
+            .all(|l| l.trim_start().starts_with("+ ")));
+        let mut out = String::new();
+        push_wrapped(&mut out, 8, &select);
+        assert!(out.lines().any(|l| l.trim() == "} else {"), "{out}");
+    }
+
+    #[test]
+    fn top_level_operators_skip_brackets_and_unary_minus() {
+        let ops = top_level_ops("-a * (b + c) - f(d - e) / -g[1 + 2]");
+        assert_eq!(ops, vec![(3, 2), (13, 1), (24, 2)]);
+    }
+
+    /// Every marker comes back exactly once, at the marker's indentation.
+    #[test]
+    fn splices_return_at_their_markers() {
+        let mut sp = Splices::default();
+        let a = sp.marker(vec!["let a: f64 = 1.0;".into()]);
+        let b = sp.marker(vec!["let b: f64 = a;".into(), "out.x = b;".into()]);
+        let file: syn::File = syn::parse2(quote! { fn f() { #a if true { #b } } }).unwrap();
+        let text = sp.apply(&prettyplease::unparse(&file)).unwrap();
+        assert!(text.contains("\n    let a: f64 = 1.0;\n"), "{text}");
+        assert!(
+            text.contains("\n        let b: f64 = a;\n        out.x = b;\n"),
+            "{text}"
+        );
+        assert!(!text.contains("__quadcable_splice"));
+        let mut lost = Splices::default();
+        let _ = lost.marker(vec!["x;".into()]);
+        assert!(lost.apply("fn f() {}\n").is_err());
+    }
 }

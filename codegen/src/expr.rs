@@ -5,8 +5,8 @@
 //! an identical node already exists, so an identical subexpression exists once. Children always
 //! have smaller ids than their parents: id order is a topological order.
 
+use rustc_hash::FxHashMap as HashMap;
 use std::cell::RefCell;
-use std::collections::HashMap;
 
 /// Index of a node in a [`Graph`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

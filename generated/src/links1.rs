@@ -658,9 +658,7 @@ impl Model {
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = k[10] * t1
-            + u.f * k[11]
-                * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-                    + s.r[2][2] * s.q[0][2]);
+            + u.f * k[11] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let tension_0: f64 = t2 * k[14];
         let t3: f64 = s.q[0][0] * tension_0;
         let t4: f64 = s.q[0][1] * tension_0;
@@ -671,12 +669,9 @@ impl Model {
         let t9: f64 = k[13] * (-(k[12] * t3) - t6);
         let t10: f64 = k[13] * (-(k[12] * t4) - t7);
         let t11: f64 = k[13] * (-(k[12] * t5) - t8);
-        let t12: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
-            + k[2] * s.big_omega[2];
-        let t13: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
-            + k[5] * s.big_omega[2];
-        let t14: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
-            + k[8] * s.big_omega[2];
+        let t12: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t13: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t14: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t15: f64 = u.moment[0] - (s.big_omega[1] * t14 - s.big_omega[2] * t13);
         let t16: f64 = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t14);
         let t17: f64 = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t12);
@@ -706,8 +701,7 @@ impl Model {
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = u.f * k[11];
-        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[14];
         let t4: f64 = s.q[0][0] * tension_0;
         let t5: f64 = s.q[0][1] * tension_0;
@@ -743,9 +737,7 @@ impl Model {
         let t35: f64 = -t22 - s.q[0][2] * t29;
         let t36: f64 = s.q[0][1] * t29 - s.q[0][0] * t30;
         let t37: f64 = k[14]
-            * (t2
-                * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1]
-                    - s.r[2][1] * s.q[0][2]));
+            * (t2 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
         let t38: f64 = s.q[0][0] * t37;
         let t39: f64 = s.q[0][1] * t37;
         let t40: f64 = s.q[0][2] * t37;
@@ -756,9 +748,7 @@ impl Model {
         let t45: f64 = k[13] * (-(k[12] * t39) - t42);
         let t46: f64 = k[13] * (-(k[12] * t40) - t43);
         let t47: f64 = k[14]
-            * (t2
-                * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1]
-                    + s.r[2][0] * s.q[0][2]));
+            * (t2 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
         let t48: f64 = s.q[0][0] * t47;
         let t49: f64 = s.q[0][1] * t47;
         let t50: f64 = s.q[0][2] * t47;
@@ -793,8 +783,7 @@ impl Model {
         let t78: f64 = k[13] * (-(k[12] * t72) - t75);
         let t79: f64 = k[13] * (-(k[12] * t73) - t76);
         let t80: f64 = s.omega[0][0] * (s.omega[0][2] * t30 + s.q[0][1] * s.omega[0][1]);
-        let t81: f64 = s.omega[0][1]
-            * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t29);
+        let t81: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t29);
         let t82: f64 = s.omega[0][2] * (s.omega[0][1] * t29 - s.omega[0][0] * t30);
         let t83: f64 = k[10] * (t80 + t80 + (t81 + t81) + (t82 + t82))
             + t2 * (s.r[0][2] * t34 + s.r[1][2] * t35 + s.r[2][2] * t36);
@@ -944,8 +933,7 @@ impl Model {
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = u.f * k[11];
-        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[14];
         let t4: f64 = s.q[0][0] * tension_0;
         let t5: f64 = s.q[0][1] * tension_0;
@@ -990,9 +978,7 @@ impl Model {
         let t44: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t32;
         let t45: f64 = s.omega[0][1] * t32 - s.omega[0][0] * t33;
         let t46: f64 = k[14]
-            * (t2
-                * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1]
-                    - s.r[2][1] * s.q[0][2]));
+            * (t2 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
         let t47: f64 = s.q[0][0] * t46;
         let t48: f64 = s.q[0][1] * t46;
         let t49: f64 = s.q[0][2] * t46;
@@ -1006,9 +992,7 @@ impl Model {
         let t57: f64 = s.q[0][2] * t53 - s.q[0][0] * t55;
         let t58: f64 = s.q[0][0] * t54 - s.q[0][1] * t53;
         let t59: f64 = k[14]
-            * (t2
-                * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1]
-                    + s.r[2][0] * s.q[0][2]));
+            * (t2 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
         let t60: f64 = s.q[0][0] * t59;
         let t61: f64 = s.q[0][1] * t59;
         let t62: f64 = s.q[0][2] * t59;
@@ -1114,18 +1098,14 @@ impl Model {
         let t160: f64 = s.big_omega[2] * 0.5;
         let t161: f64 = s.big_omega[1] * 0.5;
         let t162: f64 = s.big_omega[0] * 0.5;
-        let t163: f64 = t12 * t30 - t11 * t31
-            + 0.5 * (s.omega[0][1] * t39 - s.omega[0][2] * t38);
-        let t164: f64 = t10 * t31 - t12 * t29
-            + 0.5 * (s.omega[0][2] * t37 - s.omega[0][0] * t39);
-        let t165: f64 = t11 * t29 - t10 * t30
-            + 0.5 * (s.omega[0][0] * t38 - s.omega[0][1] * t37);
+        let t163: f64 = t12 * t30 - t11 * t31 + 0.5 * (s.omega[0][1] * t39 - s.omega[0][2] * t38);
+        let t164: f64 = t10 * t31 - t12 * t29 + 0.5 * (s.omega[0][2] * t37 - s.omega[0][0] * t39);
+        let t165: f64 = t11 * t29 - t10 * t30 + 0.5 * (s.omega[0][0] * t38 - s.omega[0][1] * t37);
         let t166: f64 = t12 * t33 + s.q[0][1] * t11
             + 0.5 * (s.omega[0][1] * t45 - s.omega[0][2] * t44);
         let t167: f64 = -(s.q[0][1] * t10) - t12 * t32
             + 0.5 * (s.omega[0][2] * t43 - s.omega[0][0] * t45);
-        let t168: f64 = t11 * t32 - t10 * t33
-            + 0.5 * (s.omega[0][0] * t44 - s.omega[0][1] * t43);
+        let t168: f64 = t11 * t32 - t10 * t33 + 0.5 * (s.omega[0][0] * t44 - s.omega[0][1] * t43);
         out.a = [[0.0; STATE_DIM]; STATE_DIM];
         out.b = [[0.0; INPUT_DIM]; STATE_DIM];
         out.a[0][3] = 1.0;
@@ -1171,8 +1151,7 @@ impl Model {
         out.a[13][15] = 1.0;
         out.a[14][6] = t29 * t56 + t30 * t57 + t31 * t58;
         out.a[14][7] = t29 * t69 + t30 * t70 + t31 * t71;
-        out.a[14][12] = t29 * t95 + t30 * t96 + t31 * t97
-            - (t29 * t163 + t30 * t164 + t31 * t165);
+        out.a[14][12] = t29 * t95 + t30 * t96 + t31 * t97 - (t29 * t163 + t30 * t164 + t31 * t165);
         out.a[14][13] = t29 * t112 + t30 * t113 + t31 * t114
             - (t29 * t166 + t30 * t167 + t31 * t168);
         out.a[14][14] = t29 * t128 + t30 * t129 + t31 * t130;
@@ -1208,16 +1187,11 @@ impl Model {
         let k = &self.k;
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
-        let t3: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
-            + k[2] * s.big_omega[2];
-        let t4: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
-            + k[5] * s.big_omega[2];
-        let t5: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
-            + k[8] * s.big_omega[2];
-        let t6: f64 = k[24]
-            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t3: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t4: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t5: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t6: f64 = k[24] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t7: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t8: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t9: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
@@ -1245,10 +1219,8 @@ impl Model {
         let t29: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
         let t30: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
         let t31: f64 = s.v[2] * gains.k_x + gains.k_v * t27;
-        let t32: f64 = s.omega[0][1] * t9 + s.q[0][2] * t25
-            - (s.omega[0][2] * t8 + s.q[0][1] * t26);
-        let t33: f64 = s.omega[0][2] * t7 + s.q[0][0] * t26
-            - (s.omega[0][0] * t9 + s.q[0][2] * t24);
+        let t32: f64 = s.omega[0][1] * t9 + s.q[0][2] * t25 - (s.omega[0][2] * t8 + s.q[0][1] * t26);
+        let t33: f64 = s.omega[0][2] * t7 + s.q[0][0] * t26 - (s.omega[0][0] * t9 + s.q[0][2] * t24);
         let t34: f64 = gains.k_q[0] * t7 + gains.k_omega[0] * t32
             - (s.v[0] * gains.k_x + gains.k_v * t18);
         let t35: f64 = gains.k_q[0] * t8 + gains.k_omega[0] * t33
@@ -1256,15 +1228,13 @@ impl Model {
         let t36: f64 = s.omega[0][0] * t24;
         let t37: f64 = s.omega[0][1] * t25;
         let t38: f64 = s.omega[0][2] * t26;
-        let t39: f64 = s.q[0][0] * t28 + s.r[0][2] * t7
-            + (s.q[0][1] * t29 + s.r[1][2] * t8) + (s.q[0][2] * t30 + s.r[2][2] * t9);
-        let t40: f64 = s.omega[0][0] * t8 + s.q[0][1] * t24
-            - (s.omega[0][1] * t7 + s.q[0][0] * t25);
+        let t39: f64 = s.q[0][0] * t28 + s.r[0][2] * t7 + (s.q[0][1] * t29 + s.r[1][2] * t8)
+            + (s.q[0][2] * t30 + s.r[2][2] * t9);
+        let t40: f64 = s.omega[0][0] * t8 + s.q[0][1] * t24 - (s.omega[0][1] * t7 + s.q[0][0] * t25);
         let t41: f64 = t10 * t28 + s.r[0][2] * t34 + (t11 * t29 + s.r[1][2] * t35)
             + (t6 * t30 - s.r[2][2] * t31);
         let t42: f64 = k[14]
-            * (k[10] * (t36 + t36 + (t37 + t37) + (t38 + t38))
-                - (t13 * t39 + t2 * (k[11] * t41)));
+            * (k[10] * (t36 + t36 + (t37 + t37) + (t38 + t38)) - (t13 * t39 + t2 * (k[11] * t41)));
         let t43: f64 = t7 * t14 + s.q[0][0] * t42;
         let t44: f64 = t8 * t14 + s.q[0][1] * t42;
         let t45: f64 = t9 * t14 + s.q[0][2] * t42;
@@ -1279,21 +1249,15 @@ impl Model {
         let t54: f64 = gains.k_x * t27 + gains.k_v * t48;
         let t55: f64 = t9 * t25;
         let t56: f64 = t55 + s.omega[0][1] * t40
-            + (t55
-                + s.q[0][2]
-                    * (t9 * t21 + s.q[0][2] * t49 - (t7 * t23 + s.q[0][0] * t51)));
+            + (t55 + s.q[0][2] * (t9 * t21 + s.q[0][2] * t49 - (t7 * t23 + s.q[0][0] * t51)));
         let t57: f64 = t7 * t26;
         let t58: f64 = t9 * t24;
         let t59: f64 = t58 + s.omega[0][0] * t40
-            + (t58
-                + s.q[0][2]
-                    * (t8 * t23 + s.q[0][1] * t51 - (t9 * t22 + s.q[0][2] * t50)));
+            + (t58 + s.q[0][2] * (t8 * t23 + s.q[0][1] * t51 - (t9 * t22 + s.q[0][2] * t50)));
         let t60: f64 = gains.k_q[0] * t32
-            + gains.k_omega[0]
-                * (t56 - (t53 + s.omega[0][2] * t33 + (t53 + s.q[0][1] * t52)));
+            + gains.k_omega[0] * (t56 - (t53 + s.omega[0][2] * t33 + (t53 + s.q[0][1] * t52)));
         let t61: f64 = gains.k_q[0] * t33
-            + gains.k_omega[0]
-                * (t57 + s.omega[0][2] * t32 + (t57 + s.q[0][0] * t52) - t59);
+            + gains.k_omega[0] * (t57 + s.omega[0][2] * t32 + (t57 + s.q[0][0] * t52) - t59);
         let t62: f64 = t60 - (gains.k_x * t18 + gains.k_v * t46);
         let t63: f64 = t61 - (gains.k_x * t19 + gains.k_v * t47);
         let t64: f64 = t10 * t10 + t11 * t11 + t6 * t6;
@@ -1355,8 +1319,7 @@ impl Model {
         let t120: f64 = t6 * t54;
         let t121: f64 = t65 * t87;
         let t122: f64 = t86
-            * (t84 * (t117 + t117 + (t118 + t118) + (t119 - t120 - (t120 - t119)))
-                - t83 * (0.5 * t87));
+            * (t84 * (t117 + t117 + (t118 + t118) + (t119 - t120 - (t120 - t119))) - t83 * (0.5 * t87));
         let t123: f64 = t122 + t85 * (-t121 - t121);
         let t124: f64 = t34 * t87;
         let t125: f64 = t62 * t65 - t124;
@@ -1380,9 +1343,8 @@ impl Model {
         let t143: f64 = t101 * t101 + t70 * t140;
         let t144: f64 = t102 * t102 + t71 * t141;
         let t145: f64 = t73 * t110;
-        let t146: f64 = t109
-            * (t107 * (t142 + t142 + (t143 + t143) + (t144 + t144))
-                - t106 * (0.5 * t110)) + t108 * (-t145 - t145);
+        let t146: f64 = t109 * (t107 * (t142 + t142 + (t143 + t143) + (t144 + t144)) - t106 * (0.5 * t110))
+            + t108 * (-t145 - t145);
         let t147: f64 = t100 * t110;
         let t148: f64 = t73 * t139 - t147 - (t147 + t69 * t146);
         let t149: f64 = t101 * t110;
@@ -1406,12 +1368,10 @@ impl Model {
         let t164: f64 = t113 * t116;
         let t165: f64 = -(t90 * t111 + t66 * t148) - (t94 * t112 + t67 * t150)
             - (t98 * t113 + t68 * t152)
-            - (t91 * t111 + t74 * t128 + (t95 * t112 + t75 * t133)
-                + (t99 * t113 + t76 * t138));
+            - (t91 * t111 + t74 * t128 + (t95 * t112 + t75 * t133) + (t99 * t113 + t76 * t138));
         let t166: f64 = t91 * t114 + t77 * t128 + (t95 * t115 + t78 * t133)
             + (t99 * t116 + t79 * t138)
-            - (-(t90 * t114 + t66 * t155) - (t94 * t115 + t67 * t158)
-                - (t98 * t116 + t68 * t161));
+            - (-(t90 * t114 + t66 * t155) - (t94 * t115 + t67 * t158) - (t98 * t116 + t68 * t161));
         let t167: f64 = t162 + t74 * t155 + (t163 + t75 * t158) + (t164 + t76 * t161)
             - (t162 + t77 * t148 + (t163 + t78 * t150) + (t164 + t79 * t152));
         let t168: f64 = t64 - k[25];
@@ -1435,25 +1395,19 @@ impl Model {
         let t186: f64 = if t169 >= 0.0 { -t68 } else { s.r[2][2] };
         let t187: f64 = if t168 >= 0.0 { t186 } else { s.r[2][2] };
         let t188: f64 = if t169 >= 0.0 {
-            0.5
-                * (-(t66 * t111) - t67 * t112 - t68 * t113
-                    - (t74 * t91 + t75 * t95 + t76 * t99))
+            0.5 * (-(t66 * t111) - t67 * t112 - t68 * t113 - (t74 * t91 + t75 * t95 + t76 * t99))
         } else {
             0.0
         };
         let t189: f64 = if t168 >= 0.0 { t188 } else { 0.0 };
         let t190: f64 = if t169 >= 0.0 {
-            0.5
-                * (t77 * t91 + t78 * t95 + t79 * t99
-                    - (-(t66 * t114) - t67 * t115 - t68 * t116))
+            0.5 * (t77 * t91 + t78 * t95 + t79 * t99 - (-(t66 * t114) - t67 * t115 - t68 * t116))
         } else {
             0.0
         };
         let t191: f64 = if t168 >= 0.0 { t190 } else { 0.0 };
         let t192: f64 = if t169 >= 0.0 {
-            0.5
-                * (t74 * t114 + t75 * t115 + t76 * t116
-                    - (t77 * t111 + t78 * t112 + t79 * t113))
+            0.5 * (t74 * t114 + t75 * t115 + t76 * t116 - (t77 * t111 + t78 * t112 + t79 * t113))
         } else {
             0.0
         };
@@ -1539,12 +1493,12 @@ impl Model {
         let t9: Lanes = Lanes::splat(k[13]) * (-(Lanes::splat(k[12]) * t3) - t6);
         let t10: Lanes = Lanes::splat(k[13]) * (-(Lanes::splat(k[12]) * t4) - t7);
         let t11: Lanes = Lanes::splat(k[13]) * (-(Lanes::splat(k[12]) * t5) - t8);
-        let t12: Lanes = Lanes::splat(k[0]) * s.big_omega[0]
-            + Lanes::splat(k[1]) * s.big_omega[1] + Lanes::splat(k[2]) * s.big_omega[2];
-        let t13: Lanes = Lanes::splat(k[3]) * s.big_omega[0]
-            + Lanes::splat(k[4]) * s.big_omega[1] + Lanes::splat(k[5]) * s.big_omega[2];
-        let t14: Lanes = Lanes::splat(k[6]) * s.big_omega[0]
-            + Lanes::splat(k[7]) * s.big_omega[1] + Lanes::splat(k[8]) * s.big_omega[2];
+        let t12: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
+            + Lanes::splat(k[2]) * s.big_omega[2];
+        let t13: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
+            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t14: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
+            + Lanes::splat(k[8]) * s.big_omega[2];
         let t15: Lanes = u.moment[0] - (s.big_omega[1] * t14 - s.big_omega[2] * t13);
         let t16: Lanes = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t14);
         let t17: Lanes = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t12);

@@ -739,9 +739,7 @@ impl Model {
         let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
         let t4: f64 = k[10] * t2
-            + u.f * k[12]
-                * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-                    + s.r[2][2] * s.q[0][2]);
+            + u.f * k[12] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let t5: f64 = t1 * k[18];
         let tension_1: f64 = (k[11] * t3 + t4 * t5) * (1.0 / (k[17] - t1 * t5));
         let tension_0: f64 = k[18] * (t4 + t1 * tension_1);
@@ -763,12 +761,9 @@ impl Model {
         let t21: f64 = k[16] * (-(k[14] * t12) - t15);
         let t22: f64 = k[16] * (-(k[14] * t13) - t16);
         let t23: f64 = k[16] * (-(k[14] * t14) - t17);
-        let t24: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
-            + k[2] * s.big_omega[2];
-        let t25: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
-            + k[5] * s.big_omega[2];
-        let t26: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
-            + k[8] * s.big_omega[2];
+        let t24: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t25: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t26: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t27: f64 = u.moment[0] - (s.big_omega[1] * t26 - s.big_omega[2] * t25);
         let t28: f64 = u.moment[1] - (s.big_omega[2] * t24 - s.big_omega[0] * t26);
         let t29: f64 = u.moment[2] - (s.big_omega[0] * t25 - s.big_omega[1] * t24);
@@ -807,8 +802,7 @@ impl Model {
         let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
         let t4: f64 = u.f * k[12];
-        let t5: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t5: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t6: f64 = k[10] * t2 + t4 * t5;
         let t7: f64 = t1 * k[18];
         let t8: f64 = k[11] * t3 + t6 * t7;
@@ -898,8 +892,7 @@ impl Model {
         let t89: f64 = k[16] * (-(k[14] * t80) - t83);
         let t90: f64 = k[16] * (-(k[14] * t81) - t84);
         let t91: f64 = k[16] * (-(k[14] * t82) - t85);
-        let t92: f64 = t4
-            * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t92: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t93: f64 = t9 * (t7 * t92);
         let t94: f64 = k[18] * (t92 + t1 * t93);
         let t95: f64 = s.q[0][0] * t94;
@@ -936,8 +929,7 @@ impl Model {
         let t126: f64 = k[10] * (t123 + t123 + (t124 + t124) + (t125 + t125))
             + t4 * (s.r[0][2] * t58 + s.r[1][2] * t59 + s.r[2][2] * t60);
         let t127: f64 = k[18] * t122;
-        let t128: f64 = t9 * (t7 * t126 + t6 * t127)
-            + t8 * (t70 * (t7 * t122 + t1 * t127));
+        let t128: f64 = t9 * (t7 * t126 + t6 * t127) + t8 * (t70 * (t7 * t122 + t1 * t127));
         let t129: f64 = k[18] * (t126 + (tension_1 * t122 + t1 * t128));
         let t130: f64 = tension_0 * t58 + s.q[0][0] * t129;
         let t131: f64 = tension_0 * t59 + s.q[0][1] * t129;
@@ -958,16 +950,13 @@ impl Model {
         let t146: f64 = k[16] * (-(k[14] * t137) - t140);
         let t147: f64 = k[16] * (-(k[14] * t138) - t141);
         let t148: f64 = k[13] * (s.q[1][0] * t61 + s.q[1][1] * t62 + s.q[1][2] * t63);
-        let t149: f64 = s.omega[0][0]
-            * (s.omega[0][2] * t45 + s.q[0][1] * s.omega[0][1]);
-        let t150: f64 = s.omega[0][1]
-            * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t44);
+        let t149: f64 = s.omega[0][0] * (s.omega[0][2] * t45 + s.q[0][1] * s.omega[0][1]);
+        let t150: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t44);
         let t151: f64 = s.omega[0][2] * (s.omega[0][1] * t44 - s.omega[0][0] * t45);
         let t152: f64 = k[10] * (t149 + t149 + (t150 + t150) + (t151 + t151))
             + t4 * (s.r[0][2] * t61 + s.r[1][2] * t62 + s.r[2][2] * t63);
         let t153: f64 = k[18] * t148;
-        let t154: f64 = t9 * (t7 * t152 + t6 * t153)
-            + t8 * (t70 * (t7 * t148 + t1 * t153));
+        let t154: f64 = t9 * (t7 * t152 + t6 * t153) + t8 * (t70 * (t7 * t148 + t1 * t153));
         let t155: f64 = k[18] * (t152 + (tension_1 * t148 + t1 * t154));
         let t156: f64 = tension_0 * t61 + s.q[0][0] * t155;
         let t157: f64 = tension_0 * t62 + s.q[0][1] * t155;
@@ -992,8 +981,7 @@ impl Model {
         let t176: f64 = s.omega[1][1] * (s.omega[1][0] * t55 - s.omega[1][2] * t53);
         let t177: f64 = s.omega[1][2] * (s.omega[1][1] * t53 - s.omega[1][0] * t54);
         let t178: f64 = k[18] * t174;
-        let t179: f64 = t9
-            * (k[11] * (t175 + t175 + (t176 + t176) + (t177 + t177)) + t6 * t178)
+        let t179: f64 = t9 * (k[11] * (t175 + t175 + (t176 + t176) + (t177 + t177)) + t6 * t178)
             + t8 * (t70 * (t7 * t174 + t1 * t178));
         let t180: f64 = k[18] * (tension_1 * t174 + t1 * t179);
         let t181: f64 = s.q[0][0] * t180;
@@ -1015,14 +1003,11 @@ impl Model {
         let t197: f64 = k[16] * (-(k[14] * t188) - t191);
         let t198: f64 = k[16] * (-(k[14] * t189) - t192);
         let t199: f64 = k[13] * (s.q[0][0] * t67 + s.q[0][1] * t68 + s.q[0][2] * t69);
-        let t200: f64 = s.omega[1][0]
-            * (s.omega[1][2] * t57 + s.q[1][1] * s.omega[1][1]);
-        let t201: f64 = s.omega[1][1]
-            * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t56);
+        let t200: f64 = s.omega[1][0] * (s.omega[1][2] * t57 + s.q[1][1] * s.omega[1][1]);
+        let t201: f64 = s.omega[1][1] * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t56);
         let t202: f64 = s.omega[1][2] * (s.omega[1][1] * t56 - s.omega[1][0] * t57);
         let t203: f64 = k[18] * t199;
-        let t204: f64 = t9
-            * (k[11] * (t200 + t200 + (t201 + t201) + (t202 + t202)) + t6 * t203)
+        let t204: f64 = t9 * (k[11] * (t200 + t200 + (t201 + t201) + (t202 + t202)) + t6 * t203)
             + t8 * (t70 * (t7 * t199 + t1 * t203));
         let t205: f64 = k[18] * (tension_1 * t199 + t1 * t204);
         let t206: f64 = s.q[0][0] * t205;
@@ -1243,10 +1228,8 @@ impl Model {
         out.state[10][7] = s.q[1][2] * t110 - s.q[1][0] * t112;
         out.state[10][12] = s.q[1][2] * t145 - s.q[1][0] * t147;
         out.state[10][13] = s.q[1][2] * t171 - s.q[1][0] * t173;
-        out.state[10][14] = t22 * t66 + s.q[1][2] * t196
-            - (t24 * t64 + s.q[1][0] * t198);
-        out.state[10][15] = t22 * t69 + s.q[1][2] * t221
-            - (t24 * t67 + s.q[1][0] * t223);
+        out.state[10][14] = t22 * t66 + s.q[1][2] * t196 - (t24 * t64 + s.q[1][0] * t198);
+        out.state[10][15] = t22 * t69 + s.q[1][2] * t221 - (t24 * t67 + s.q[1][0] * t223);
         out.state[10][16] = s.q[1][2] * t245 - s.q[1][0] * t247;
         out.state[10][17] = s.q[1][2] * t269 - s.q[1][0] * t271;
         out.state[10][18] = s.q[1][2] * t292 - s.q[1][0] * t294;
@@ -1255,10 +1238,8 @@ impl Model {
         out.state[11][7] = s.q[1][0] * t111 - s.q[1][1] * t110;
         out.state[11][12] = s.q[1][0] * t146 - s.q[1][1] * t145;
         out.state[11][13] = s.q[1][0] * t172 - s.q[1][1] * t171;
-        out.state[11][14] = t23 * t64 + s.q[1][0] * t197
-            - (t22 * t65 + s.q[1][1] * t196);
-        out.state[11][15] = t23 * t67 + s.q[1][0] * t222
-            - (t22 * t68 + s.q[1][1] * t221);
+        out.state[11][14] = t23 * t64 + s.q[1][0] * t197 - (t22 * t65 + s.q[1][1] * t196);
+        out.state[11][15] = t23 * t67 + s.q[1][0] * t222 - (t22 * t68 + s.q[1][1] * t221);
         out.state[11][16] = s.q[1][0] * t246 - s.q[1][1] * t245;
         out.state[11][17] = s.q[1][0] * t270 - s.q[1][1] * t269;
         out.state[11][18] = s.q[1][0] * t293 - s.q[1][1] * t292;
@@ -1383,8 +1364,7 @@ impl Model {
         let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
         let t4: f64 = u.f * k[12];
-        let t5: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t5: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t6: f64 = k[10] * t2 + t4 * t5;
         let t7: f64 = t1 * k[18];
         let t8: f64 = k[11] * t3 + t6 * t7;
@@ -1498,8 +1478,7 @@ impl Model {
         let t113: f64 = s.q[1][1] * t109 - s.q[1][2] * t108;
         let t114: f64 = s.q[1][2] * t107 - s.q[1][0] * t109;
         let t115: f64 = s.q[1][0] * t108 - s.q[1][1] * t107;
-        let t116: f64 = t4
-            * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t116: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t117: f64 = t9 * (t7 * t116);
         let t118: f64 = k[18] * (t116 + t1 * t117);
         let t119: f64 = s.q[0][0] * t118;
@@ -1542,8 +1521,7 @@ impl Model {
         let t156: f64 = k[10] * (t153 + t153 + (t154 + t154) + (t155 + t155))
             + t4 * (s.r[0][2] * t64 + s.r[1][2] * t65 + s.r[2][2] * t66);
         let t157: f64 = k[18] * t152;
-        let t158: f64 = t9 * (t7 * t156 + t6 * t157)
-            + t8 * (t88 * (t7 * t152 + t1 * t157));
+        let t158: f64 = t9 * (t7 * t156 + t6 * t157) + t8 * (t88 * (t7 * t152 + t1 * t157));
         let t159: f64 = k[18] * (t156 + (tension_1 * t152 + t1 * t158));
         let t160: f64 = tension_0 * t64 + s.q[0][0] * t159;
         let t161: f64 = tension_0 * t65 + s.q[0][1] * t159;
@@ -1576,8 +1554,7 @@ impl Model {
         let t188: f64 = k[10] * (t185 + t185 + (t186 + t186) + (t187 + t187))
             + t4 * (s.r[0][2] * t70 + s.r[1][2] * t71 + s.r[2][2] * t72);
         let t189: f64 = k[18] * t184;
-        let t190: f64 = t9 * (t7 * t188 + t6 * t189)
-            + t8 * (t88 * (t7 * t184 + t1 * t189));
+        let t190: f64 = t9 * (t7 * t188 + t6 * t189) + t8 * (t88 * (t7 * t184 + t1 * t189));
         let t191: f64 = k[18] * (t188 + (tension_1 * t184 + t1 * t190));
         let t192: f64 = tension_0 * t70 + s.q[0][0] * t191;
         let t193: f64 = tension_0 * t71 + s.q[0][1] * t191;
@@ -1608,8 +1585,7 @@ impl Model {
         let t218: f64 = s.omega[1][1] * t80;
         let t219: f64 = s.omega[1][2] * t81;
         let t220: f64 = k[18] * t216;
-        let t221: f64 = t9
-            * (k[11] * (t217 + t217 + (t218 + t218) + (t219 + t219)) + t6 * t220)
+        let t221: f64 = t9 * (k[11] * (t217 + t217 + (t218 + t218) + (t219 + t219)) + t6 * t220)
             + t8 * (t88 * (t7 * t216 + t1 * t220));
         let t222: f64 = k[18] * (tension_1 * t216 + t1 * t221);
         let t223: f64 = s.q[0][0] * t222;
@@ -1641,8 +1617,7 @@ impl Model {
         let t249: f64 = s.omega[1][1] * t86;
         let t250: f64 = s.omega[1][2] * t87;
         let t251: f64 = k[18] * t247;
-        let t252: f64 = t9
-            * (k[11] * (t248 + t248 + (t249 + t249) + (t250 + t250)) + t6 * t251)
+        let t252: f64 = t9 * (k[11] * (t248 + t248 + (t249 + t249) + (t250 + t250)) + t6 * t251)
             + t8 * (t88 * (t7 * t247 + t1 * t251));
         let t253: f64 = k[18] * (tension_1 * t247 + t1 * t252);
         let t254: f64 = s.q[0][0] * t253;
@@ -1817,30 +1792,22 @@ impl Model {
         let t423: f64 = s.big_omega[2] * 0.5;
         let t424: f64 = s.big_omega[1] * 0.5;
         let t425: f64 = s.big_omega[0] * 0.5;
-        let t426: f64 = t27 * t48 - t26 * t49
-            + 0.5 * (s.omega[0][1] * t69 - s.omega[0][2] * t68);
-        let t427: f64 = t25 * t49 - t27 * t47
-            + 0.5 * (s.omega[0][2] * t67 - s.omega[0][0] * t69);
-        let t428: f64 = t26 * t47 - t25 * t48
-            + 0.5 * (s.omega[0][0] * t68 - s.omega[0][1] * t67);
+        let t426: f64 = t27 * t48 - t26 * t49 + 0.5 * (s.omega[0][1] * t69 - s.omega[0][2] * t68);
+        let t427: f64 = t25 * t49 - t27 * t47 + 0.5 * (s.omega[0][2] * t67 - s.omega[0][0] * t69);
+        let t428: f64 = t26 * t47 - t25 * t48 + 0.5 * (s.omega[0][0] * t68 - s.omega[0][1] * t67);
         let t429: f64 = t27 * t51 + s.q[0][1] * t26
             + 0.5 * (s.omega[0][1] * t75 - s.omega[0][2] * t74);
         let t430: f64 = -(s.q[0][1] * t25) - t27 * t50
             + 0.5 * (s.omega[0][2] * t73 - s.omega[0][0] * t75);
-        let t431: f64 = t26 * t50 - t25 * t51
-            + 0.5 * (s.omega[0][0] * t74 - s.omega[0][1] * t73);
-        let t432: f64 = t30 * t60 - t29 * t61
-            + 0.5 * (s.omega[1][1] * t81 - s.omega[1][2] * t80);
-        let t433: f64 = t28 * t61 - t30 * t59
-            + 0.5 * (s.omega[1][2] * t79 - s.omega[1][0] * t81);
-        let t434: f64 = t29 * t59 - t28 * t60
-            + 0.5 * (s.omega[1][0] * t80 - s.omega[1][1] * t79);
+        let t431: f64 = t26 * t50 - t25 * t51 + 0.5 * (s.omega[0][0] * t74 - s.omega[0][1] * t73);
+        let t432: f64 = t30 * t60 - t29 * t61 + 0.5 * (s.omega[1][1] * t81 - s.omega[1][2] * t80);
+        let t433: f64 = t28 * t61 - t30 * t59 + 0.5 * (s.omega[1][2] * t79 - s.omega[1][0] * t81);
+        let t434: f64 = t29 * t59 - t28 * t60 + 0.5 * (s.omega[1][0] * t80 - s.omega[1][1] * t79);
         let t435: f64 = t30 * t63 + s.q[1][1] * t29
             + 0.5 * (s.omega[1][1] * t87 - s.omega[1][2] * t86);
         let t436: f64 = -(s.q[1][1] * t28) - t30 * t62
             + 0.5 * (s.omega[1][2] * t85 - s.omega[1][0] * t87);
-        let t437: f64 = t29 * t62 - t28 * t63
-            + 0.5 * (s.omega[1][0] * t86 - s.omega[1][1] * t85);
+        let t437: f64 = t29 * t62 - t28 * t63 + 0.5 * (s.omega[1][0] * t86 - s.omega[1][1] * t85);
         out.a = [[0.0; STATE_DIM]; STATE_DIM];
         out.b = [[0.0; INPUT_DIM]; STATE_DIM];
         out.a[0][3] = 1.0;
@@ -1975,18 +1942,13 @@ impl Model {
             + s.omega[0][2] * s.omega[0][2];
         let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
-        let t4: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t4: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t5: f64 = t1 * k[18];
         let t6: f64 = 1.0 / (k[17] - t1 * t5);
-        let t7: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
-            + k[2] * s.big_omega[2];
-        let t8: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
-            + k[5] * s.big_omega[2];
-        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
-            + k[8] * s.big_omega[2];
-        let t10: f64 = k[28]
-            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t7: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t8: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t10: f64 = k[28] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t11: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t12: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t13: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
@@ -2043,13 +2005,11 @@ impl Model {
         let t59: f64 = s.omega[1][2] * t16 + s.q[1][0] * t50
             - (s.omega[1][0] * t18 + s.q[1][2] * t48);
         let t60: f64 = gains.k_q[0] * t11 + gains.k_omega[0] * t56
-            - (s.v[0] * gains.k_x + gains.k_v * t30)
-            + (gains.k_q[1] * t16 + gains.k_omega[1] * t58);
+            - (s.v[0] * gains.k_x + gains.k_v * t30) + (gains.k_q[1] * t16 + gains.k_omega[1] * t58);
         let t61: f64 = gains.k_q[0] * t12 + gains.k_omega[0] * t57
-            - (s.v[1] * gains.k_x + gains.k_v * t31)
-            + (gains.k_q[1] * t17 + gains.k_omega[1] * t59);
-        let t62: f64 = s.q[1][0] * t11 + s.q[0][0] * t16
-            + (s.q[1][1] * t12 + s.q[0][1] * t17) + (s.q[1][2] * t13 + s.q[0][2] * t18);
+            - (s.v[1] * gains.k_x + gains.k_v * t31) + (gains.k_q[1] * t17 + gains.k_omega[1] * t59);
+        let t62: f64 = s.q[1][0] * t11 + s.q[0][0] * t16 + (s.q[1][1] * t12 + s.q[0][1] * t17)
+            + (s.q[1][2] * t13 + s.q[0][2] * t18);
         let t63: f64 = k[13] * t62;
         let t64: f64 = s.omega[0][0] * t45;
         let t65: f64 = s.omega[0][1] * t46;
@@ -2057,8 +2017,8 @@ impl Model {
         let t67: f64 = s.omega[1][0] * t48;
         let t68: f64 = s.omega[1][1] * t49;
         let t69: f64 = s.omega[1][2] * t50;
-        let t70: f64 = s.q[0][0] * t52 + s.r[0][2] * t11
-            + (s.q[0][1] * t53 + s.r[1][2] * t12) + (s.q[0][2] * t54 + s.r[2][2] * t13);
+        let t70: f64 = s.q[0][0] * t52 + s.r[0][2] * t11 + (s.q[0][1] * t53 + s.r[1][2] * t12)
+            + (s.q[0][2] * t54 + s.r[2][2] * t13);
         let t71: f64 = k[18] * t63;
         let t72: f64 = s.omega[0][0] * t12 + s.q[0][1] * t45
             - (s.omega[0][1] * t11 + s.q[0][0] * t46);
@@ -2069,9 +2029,7 @@ impl Model {
         let t75: f64 = k[10] * (t64 + t64 + (t65 + t65) + (t66 + t66))
             - (t22 * t70 + t4 * (k[12] * t74));
         let t76: f64 = t24 * (t6 * t6 * (t5 * t63 + t1 * t71))
-            + t6
-                * (k[11] * (t67 + t67 + (t68 + t68) + (t69 + t69))
-                    + (t23 * t71 + t5 * t75));
+            + t6 * (k[11] * (t67 + t67 + (t68 + t68) + (t69 + t69)) + (t23 * t71 + t5 * t75));
         let t77: f64 = k[18] * (t75 + (t25 * t63 + t1 * t76));
         let t78: f64 = t11 * t26 + s.q[0][0] * t77;
         let t79: f64 = t12 * t26 + s.q[0][1] * t77;
@@ -2098,38 +2056,26 @@ impl Model {
         let t100: f64 = gains.k_x * t51 + gains.k_v * t83;
         let t101: f64 = t13 * t46;
         let t102: f64 = t101 + s.omega[0][1] * t72
-            + (t101
-                + s.q[0][2]
-                    * (t13 * t39 + s.q[0][2] * t90 - (t11 * t41 + s.q[0][0] * t92)));
+            + (t101 + s.q[0][2] * (t13 * t39 + s.q[0][2] * t90 - (t11 * t41 + s.q[0][0] * t92)));
         let t103: f64 = t11 * t47;
         let t104: f64 = t13 * t45;
         let t105: f64 = t104 + s.omega[0][0] * t72
-            + (t104
-                + s.q[0][2]
-                    * (t12 * t41 + s.q[0][1] * t92 - (t13 * t40 + s.q[0][2] * t91)));
+            + (t104 + s.q[0][2] * (t12 * t41 + s.q[0][1] * t92 - (t13 * t40 + s.q[0][2] * t91)));
         let t106: f64 = gains.k_q[0] * t56
-            + gains.k_omega[0]
-                * (t102 - (t98 + s.omega[0][2] * t57 + (t98 + s.q[0][1] * t96)));
+            + gains.k_omega[0] * (t102 - (t98 + s.omega[0][2] * t57 + (t98 + s.q[0][1] * t96)));
         let t107: f64 = gains.k_q[0] * t57
-            + gains.k_omega[0]
-                * (t103 + s.omega[0][2] * t56 + (t103 + s.q[0][0] * t96) - t105);
+            + gains.k_omega[0] * (t103 + s.omega[0][2] * t56 + (t103 + s.q[0][0] * t96) - t105);
         let t108: f64 = t18 * t49;
         let t109: f64 = t108 + s.omega[1][1] * t73
-            + (t108
-                + s.q[1][2]
-                    * (t18 * t42 + s.q[1][2] * t93 - (t16 * t44 + s.q[1][0] * t95)));
+            + (t108 + s.q[1][2] * (t18 * t42 + s.q[1][2] * t93 - (t16 * t44 + s.q[1][0] * t95)));
         let t110: f64 = t16 * t50;
         let t111: f64 = t18 * t48;
         let t112: f64 = t111 + s.omega[1][0] * t73
-            + (t111
-                + s.q[1][2]
-                    * (t17 * t44 + s.q[1][1] * t95 - (t18 * t43 + s.q[1][2] * t94)));
+            + (t111 + s.q[1][2] * (t17 * t44 + s.q[1][1] * t95 - (t18 * t43 + s.q[1][2] * t94)));
         let t113: f64 = gains.k_q[1] * t58
-            + gains.k_omega[1]
-                * (t109 - (t99 + s.omega[1][2] * t59 + (t99 + s.q[1][1] * t97)));
+            + gains.k_omega[1] * (t109 - (t99 + s.omega[1][2] * t59 + (t99 + s.q[1][1] * t97)));
         let t114: f64 = gains.k_q[1] * t59
-            + gains.k_omega[1]
-                * (t110 + s.omega[1][2] * t58 + (t110 + s.q[1][0] * t97) - t112);
+            + gains.k_omega[1] * (t110 + s.omega[1][2] * t58 + (t110 + s.q[1][0] * t97) - t112);
         let t115: f64 = t106 - (gains.k_x * t30 + gains.k_v * t81) + t113;
         let t116: f64 = t107 - (gains.k_x * t31 + gains.k_v * t82) + t114;
         let t117: f64 = t19 * t19 + t20 * t20 + t10 * t10;
@@ -2186,22 +2132,18 @@ impl Model {
         let t168: f64 = t127 * t151 + t121 * t164 - (t129 * t143 + t119 * t166);
         let t169: f64 = t128 * t143 + t119 * t165 - (t127 * t147 + t120 * t164);
         let t170: f64 = 0.5
-            * (-(t119 * t164) - t120 * t165 - t121 * t166
-                - (t127 * t144 + t128 * t148 + t129 * t152));
+            * (-(t119 * t164) - t120 * t165 - t121 * t166 - (t127 * t144 + t128 * t148 + t129 * t152));
         let t171: f64 = 0.5
-            * (t130 * t144 + t131 * t148 + t132 * t152
-                - (-(t119 * t167) - t120 * t168 - t121 * t169));
+            * (t130 * t144 + t131 * t148 + t132 * t152 - (-(t119 * t167) - t120 * t168 - t121 * t169));
         let t172: f64 = 0.5
-            * (t127 * t167 + t128 * t168 + t129 * t169
-                - (t130 * t164 + t131 * t165 + t132 * t166));
+            * (t127 * t167 + t128 * t168 + t129 * t169 - (t130 * t164 + t131 * t165 + t132 * t166));
         let t173: f64 = t60 * t60 + t19 * t115;
         let t174: f64 = t61 * t61 + t20 * t116;
         let t175: f64 = t55 * t55;
         let t176: f64 = t10 * t100;
         let t177: f64 = t118 * t140;
         let t178: f64 = t139
-            * (t137 * (t173 + t173 + (t174 + t174) + (t175 - t176 - (t176 - t175)))
-                - t136 * (0.5 * t140));
+            * (t137 * (t173 + t173 + (t174 + t174) + (t175 - t176 - (t176 - t175))) - t136 * (0.5 * t140));
         let t179: f64 = t178 + t138 * (-t177 - t177);
         let t180: f64 = t60 * t140;
         let t181: f64 = t115 * t118 - t180;
@@ -2225,9 +2167,8 @@ impl Model {
         let t199: f64 = t154 * t154 + t123 * t196;
         let t200: f64 = t155 * t155 + t124 * t197;
         let t201: f64 = t126 * t163;
-        let t202: f64 = t162
-            * (t160 * (t198 + t198 + (t199 + t199) + (t200 + t200))
-                - t159 * (0.5 * t163)) + t161 * (-t201 - t201);
+        let t202: f64 = t162 * (t160 * (t198 + t198 + (t199 + t199) + (t200 + t200)) - t159 * (0.5 * t163))
+            + t161 * (-t201 - t201);
         let t203: f64 = t153 * t163;
         let t204: f64 = t126 * t195 - t203 - (t203 + t122 * t202);
         let t205: f64 = t154 * t163;
@@ -2251,12 +2192,10 @@ impl Model {
         let t220: f64 = t166 * t169;
         let t221: f64 = -(t143 * t164 + t119 * t204) - (t147 * t165 + t120 * t206)
             - (t151 * t166 + t121 * t208)
-            - (t144 * t164 + t127 * t184 + (t148 * t165 + t128 * t189)
-                + (t152 * t166 + t129 * t194));
+            - (t144 * t164 + t127 * t184 + (t148 * t165 + t128 * t189) + (t152 * t166 + t129 * t194));
         let t222: f64 = t144 * t167 + t130 * t184 + (t148 * t168 + t131 * t189)
             + (t152 * t169 + t132 * t194)
-            - (-(t143 * t167 + t119 * t211) - (t147 * t168 + t120 * t214)
-                - (t151 * t169 + t121 * t217));
+            - (-(t143 * t167 + t119 * t211) - (t147 * t168 + t120 * t214) - (t151 * t169 + t121 * t217));
         let t223: f64 = t218 + t127 * t211 + (t219 + t128 * t214) + (t220 + t129 * t217)
             - (t218 + t130 * t204 + (t219 + t131 * t206) + (t220 + t132 * t208));
         let t224: f64 = t117 - k[29];
@@ -2383,12 +2322,12 @@ impl Model {
         let t22: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t13) - t16);
         let t23: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t14) - t17);
         let t24: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t15) - t18);
-        let t25: Lanes = Lanes::splat(k[0]) * s.big_omega[0]
-            + Lanes::splat(k[1]) * s.big_omega[1] + Lanes::splat(k[2]) * s.big_omega[2];
-        let t26: Lanes = Lanes::splat(k[3]) * s.big_omega[0]
-            + Lanes::splat(k[4]) * s.big_omega[1] + Lanes::splat(k[5]) * s.big_omega[2];
-        let t27: Lanes = Lanes::splat(k[6]) * s.big_omega[0]
-            + Lanes::splat(k[7]) * s.big_omega[1] + Lanes::splat(k[8]) * s.big_omega[2];
+        let t25: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
+            + Lanes::splat(k[2]) * s.big_omega[2];
+        let t26: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
+            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t27: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
+            + Lanes::splat(k[8]) * s.big_omega[2];
         let t28: Lanes = u.moment[0] - (s.big_omega[1] * t27 - s.big_omega[2] * t26);
         let t29: Lanes = u.moment[1] - (s.big_omega[2] * t25 - s.big_omega[0] * t27);
         let t30: Lanes = u.moment[2] - (s.big_omega[0] * t26 - s.big_omega[1] * t25);

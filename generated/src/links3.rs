@@ -829,13 +829,10 @@ impl Model {
             + s.omega[2][2] * s.omega[2][2];
         let t6: f64 = k[12] * t5;
         let t7: f64 = k[10] * t3
-            + u.f * k[13]
-                * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-                    + s.r[2][2] * s.q[0][2]);
+            + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let t8: f64 = t1 * k[21];
         let t9: f64 = t2 * k[22];
-        let tension_1: f64 = (k[11] * t4 + t7 * t8 + t6 * t9)
-            * (1.0 / (k[20] - t1 * t8 - t2 * t9));
+        let tension_1: f64 = (k[11] * t4 + t7 * t8 + t6 * t9) * (1.0 / (k[20] - t1 * t8 - t2 * t9));
         let tension_0: f64 = k[21] * (t7 + t1 * tension_1);
         let tension_2: f64 = k[22] * (t6 + t2 * tension_1);
         let t10: f64 = s.q[0][0] * tension_0;
@@ -865,12 +862,9 @@ impl Model {
         let t34: f64 = k[19] * (-(k[16] * t22) - t25);
         let t35: f64 = k[19] * (-(k[16] * t23) - t26);
         let t36: f64 = k[19] * (-(k[16] * t24) - t27);
-        let t37: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
-            + k[2] * s.big_omega[2];
-        let t38: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
-            + k[5] * s.big_omega[2];
-        let t39: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
-            + k[8] * s.big_omega[2];
+        let t37: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t38: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t39: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t40: f64 = u.moment[0] - (s.big_omega[1] * t39 - s.big_omega[2] * t38);
         let t41: f64 = u.moment[1] - (s.big_omega[2] * t37 - s.big_omega[0] * t39);
         let t42: f64 = u.moment[2] - (s.big_omega[0] * t38 - s.big_omega[1] * t37);
@@ -919,8 +913,7 @@ impl Model {
             + s.omega[2][2] * s.omega[2][2];
         let t6: f64 = k[12] * t5;
         let t7: f64 = u.f * k[13];
-        let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t9: f64 = k[10] * t3 + t7 * t8;
         let t10: f64 = t1 * k[21];
         let t11: f64 = t2 * k[22];
@@ -1049,8 +1042,7 @@ impl Model {
         let t130: f64 = k[19] * (-(k[16] * t118) - t121);
         let t131: f64 = k[19] * (-(k[16] * t119) - t122);
         let t132: f64 = k[19] * (-(k[16] * t120) - t123);
-        let t133: f64 = t7
-            * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t133: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t134: f64 = t13 * (t10 * t133);
         let t135: f64 = k[21] * (t133 + t1 * t134);
         let t136: f64 = k[22] * (t2 * t134);
@@ -1097,8 +1089,7 @@ impl Model {
         let t177: f64 = k[10] * (t174 + t174 + (t175 + t175) + (t176 + t176))
             + t7 * (s.r[0][2] * t83 + s.r[1][2] * t84 + s.r[2][2] * t85);
         let t178: f64 = k[21] * t173;
-        let t179: f64 = t13 * (t10 * t177 + t9 * t178)
-            + t12 * (t101 * (t10 * t173 + t1 * t178));
+        let t179: f64 = t13 * (t10 * t177 + t9 * t178) + t12 * (t101 * (t10 * t173 + t1 * t178));
         let t180: f64 = k[21] * (t177 + (tension_1 * t173 + t1 * t179));
         let t181: f64 = k[22] * (t2 * t179);
         let t182: f64 = tension_0 * t83 + s.q[0][0] * t180;
@@ -1129,16 +1120,13 @@ impl Model {
         let t207: f64 = k[19] * (-(k[16] * t195) - t198);
         let t208: f64 = k[19] * (-(k[16] * t196) - t199);
         let t209: f64 = k[14] * (s.q[1][0] * t86 + s.q[1][1] * t87 + s.q[1][2] * t88);
-        let t210: f64 = s.omega[0][0]
-            * (s.omega[0][2] * t58 + s.q[0][1] * s.omega[0][1]);
-        let t211: f64 = s.omega[0][1]
-            * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t57);
+        let t210: f64 = s.omega[0][0] * (s.omega[0][2] * t58 + s.q[0][1] * s.omega[0][1]);
+        let t211: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t57);
         let t212: f64 = s.omega[0][2] * (s.omega[0][1] * t57 - s.omega[0][0] * t58);
         let t213: f64 = k[10] * (t210 + t210 + (t211 + t211) + (t212 + t212))
             + t7 * (s.r[0][2] * t86 + s.r[1][2] * t87 + s.r[2][2] * t88);
         let t214: f64 = k[21] * t209;
-        let t215: f64 = t13 * (t10 * t213 + t9 * t214)
-            + t12 * (t101 * (t10 * t209 + t1 * t214));
+        let t215: f64 = t13 * (t10 * t213 + t9 * t214) + t12 * (t101 * (t10 * t209 + t1 * t214));
         let t216: f64 = k[21] * (t213 + (tension_1 * t209 + t1 * t215));
         let t217: f64 = k[22] * (t2 * t215);
         let t218: f64 = tension_0 * t86 + s.q[0][0] * t216;
@@ -1175,9 +1163,7 @@ impl Model {
         let t249: f64 = s.omega[1][2] * (s.omega[1][1] * t66 - s.omega[1][0] * t67);
         let t250: f64 = k[21] * t245;
         let t251: f64 = k[22] * t246;
-        let t252: f64 = t13
-            * (k[11] * (t247 + t247 + (t248 + t248) + (t249 + t249)) + t9 * t250
-                + t6 * t251)
+        let t252: f64 = t13 * (k[11] * (t247 + t247 + (t248 + t248) + (t249 + t249)) + t9 * t250 + t6 * t251)
             - t12 * (t101 * (-(t10 * t245 + t1 * t250) - (t11 * t246 + t2 * t251)));
         let t253: f64 = k[21] * (tension_1 * t245 + t1 * t252);
         let t254: f64 = k[22] * (tension_1 * t246 + t2 * t252);
@@ -1210,16 +1196,12 @@ impl Model {
         let t281: f64 = k[19] * (-(k[16] * t269) - t272);
         let t282: f64 = k[14] * (s.q[0][0] * t92 + s.q[0][1] * t93 + s.q[0][2] * t94);
         let t283: f64 = k[15] * (s.q[2][0] * t92 + s.q[2][1] * t93 + s.q[2][2] * t94);
-        let t284: f64 = s.omega[1][0]
-            * (s.omega[1][2] * t70 + s.q[1][1] * s.omega[1][1]);
-        let t285: f64 = s.omega[1][1]
-            * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t69);
+        let t284: f64 = s.omega[1][0] * (s.omega[1][2] * t70 + s.q[1][1] * s.omega[1][1]);
+        let t285: f64 = s.omega[1][1] * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t69);
         let t286: f64 = s.omega[1][2] * (s.omega[1][1] * t69 - s.omega[1][0] * t70);
         let t287: f64 = k[21] * t282;
         let t288: f64 = k[22] * t283;
-        let t289: f64 = t13
-            * (k[11] * (t284 + t284 + (t285 + t285) + (t286 + t286)) + t9 * t287
-                + t6 * t288)
+        let t289: f64 = t13 * (k[11] * (t284 + t284 + (t285 + t285) + (t286 + t286)) + t9 * t287 + t6 * t288)
             - t12 * (t101 * (-(t10 * t282 + t1 * t287) - (t11 * t283 + t2 * t288)));
         let t290: f64 = k[21] * (tension_1 * t282 + t1 * t289);
         let t291: f64 = k[22] * (tension_1 * t283 + t2 * t289);
@@ -1256,8 +1238,7 @@ impl Model {
         let t322: f64 = s.omega[2][2] * (s.omega[2][1] * t78 - s.omega[2][0] * t79);
         let t323: f64 = k[12] * (t320 + t320 + (t321 + t321) + (t322 + t322));
         let t324: f64 = k[22] * t319;
-        let t325: f64 = t13 * (t11 * t323 + t6 * t324)
-            + t12 * (t101 * (t11 * t319 + t2 * t324));
+        let t325: f64 = t13 * (t11 * t323 + t6 * t324) + t12 * (t101 * (t11 * t319 + t2 * t324));
         let t326: f64 = k[21] * (t1 * t325);
         let t327: f64 = k[22] * (t323 + (tension_1 * t319 + t2 * t325));
         let t328: f64 = s.q[0][0] * t326;
@@ -1288,15 +1269,12 @@ impl Model {
         let t353: f64 = k[19] * (-(k[16] * t341) - t344);
         let t354: f64 = k[19] * (-(k[16] * t342) - t345);
         let t355: f64 = k[15] * (s.q[1][0] * t98 + s.q[1][1] * t99 + s.q[1][2] * t100);
-        let t356: f64 = s.omega[2][0]
-            * (s.omega[2][2] * t82 + s.q[2][1] * s.omega[2][1]);
-        let t357: f64 = s.omega[2][1]
-            * (-(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t81);
+        let t356: f64 = s.omega[2][0] * (s.omega[2][2] * t82 + s.q[2][1] * s.omega[2][1]);
+        let t357: f64 = s.omega[2][1] * (-(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t81);
         let t358: f64 = s.omega[2][2] * (s.omega[2][1] * t81 - s.omega[2][0] * t82);
         let t359: f64 = k[12] * (t356 + t356 + (t357 + t357) + (t358 + t358));
         let t360: f64 = k[22] * t355;
-        let t361: f64 = t13 * (t11 * t359 + t6 * t360)
-            + t12 * (t101 * (t11 * t355 + t2 * t360));
+        let t361: f64 = t13 * (t11 * t359 + t6 * t360) + t12 * (t101 * (t11 * t355 + t2 * t360));
         let t362: f64 = k[21] * (t1 * t361);
         let t363: f64 = k[22] * (t359 + (tension_1 * t355 + t2 * t361));
         let t364: f64 = s.q[0][0] * t362;
@@ -1672,10 +1650,8 @@ impl Model {
         out.state[10][7] = s.q[1][2] * t158 - s.q[1][0] * t160;
         out.state[10][12] = s.q[1][2] * t203 - s.q[1][0] * t205;
         out.state[10][13] = s.q[1][2] * t239 - s.q[1][0] * t241;
-        out.state[10][14] = t32 * t91 + s.q[1][2] * t276
-            - (t34 * t89 + s.q[1][0] * t278);
-        out.state[10][15] = t32 * t94 + s.q[1][2] * t313
-            - (t34 * t92 + s.q[1][0] * t315);
+        out.state[10][14] = t32 * t91 + s.q[1][2] * t276 - (t34 * t89 + s.q[1][0] * t278);
+        out.state[10][15] = t32 * t94 + s.q[1][2] * t313 - (t34 * t92 + s.q[1][0] * t315);
         out.state[10][16] = s.q[1][2] * t349 - s.q[1][0] * t351;
         out.state[10][17] = s.q[1][2] * t385 - s.q[1][0] * t387;
         out.state[10][18] = s.q[1][2] * t419 - s.q[1][0] * t421;
@@ -1688,10 +1664,8 @@ impl Model {
         out.state[11][7] = s.q[1][0] * t159 - s.q[1][1] * t158;
         out.state[11][12] = s.q[1][0] * t204 - s.q[1][1] * t203;
         out.state[11][13] = s.q[1][0] * t240 - s.q[1][1] * t239;
-        out.state[11][14] = t33 * t89 + s.q[1][0] * t277
-            - (t32 * t90 + s.q[1][1] * t276);
-        out.state[11][15] = t33 * t92 + s.q[1][0] * t314
-            - (t32 * t93 + s.q[1][1] * t313);
+        out.state[11][14] = t33 * t89 + s.q[1][0] * t277 - (t32 * t90 + s.q[1][1] * t276);
+        out.state[11][15] = t33 * t92 + s.q[1][0] * t314 - (t32 * t93 + s.q[1][1] * t313);
         out.state[11][16] = s.q[1][0] * t350 - s.q[1][1] * t349;
         out.state[11][17] = s.q[1][0] * t386 - s.q[1][1] * t385;
         out.state[11][18] = s.q[1][0] * t420 - s.q[1][1] * t419;
@@ -1706,10 +1680,8 @@ impl Model {
         out.state[12][13] = s.q[2][1] * t244 - s.q[2][2] * t243;
         out.state[12][14] = s.q[2][1] * t281 - s.q[2][2] * t280;
         out.state[12][15] = s.q[2][1] * t318 - s.q[2][2] * t317;
-        out.state[12][16] = t37 * t96 + s.q[2][1] * t354
-            - (t36 * t97 + s.q[2][2] * t353);
-        out.state[12][17] = t37 * t99 + s.q[2][1] * t390
-            - (t36 * t100 + s.q[2][2] * t389);
+        out.state[12][16] = t37 * t96 + s.q[2][1] * t354 - (t36 * t97 + s.q[2][2] * t353);
+        out.state[12][17] = t37 * t99 + s.q[2][1] * t390 - (t36 * t100 + s.q[2][2] * t389);
         out.state[12][18] = s.q[2][1] * t424 - s.q[2][2] * t423;
         out.state[12][19] = s.q[2][1] * t458 - s.q[2][2] * t457;
         out.state[12][20] = s.q[2][1] * t491 - s.q[2][2] * t490;
@@ -1722,10 +1694,8 @@ impl Model {
         out.state[13][13] = s.q[2][2] * t242 - s.q[2][0] * t244;
         out.state[13][14] = s.q[2][2] * t279 - s.q[2][0] * t281;
         out.state[13][15] = s.q[2][2] * t316 - s.q[2][0] * t318;
-        out.state[13][16] = t35 * t97 + s.q[2][2] * t352
-            - (t37 * t95 + s.q[2][0] * t354);
-        out.state[13][17] = t35 * t100 + s.q[2][2] * t388
-            - (t37 * t98 + s.q[2][0] * t390);
+        out.state[13][16] = t35 * t97 + s.q[2][2] * t352 - (t37 * t95 + s.q[2][0] * t354);
+        out.state[13][17] = t35 * t100 + s.q[2][2] * t388 - (t37 * t98 + s.q[2][0] * t390);
         out.state[13][18] = s.q[2][2] * t422 - s.q[2][0] * t424;
         out.state[13][19] = s.q[2][2] * t456 - s.q[2][0] * t458;
         out.state[13][20] = s.q[2][2] * t489 - s.q[2][0] * t491;
@@ -1738,10 +1708,8 @@ impl Model {
         out.state[14][13] = s.q[2][0] * t243 - s.q[2][1] * t242;
         out.state[14][14] = s.q[2][0] * t280 - s.q[2][1] * t279;
         out.state[14][15] = s.q[2][0] * t317 - s.q[2][1] * t316;
-        out.state[14][16] = t36 * t95 + s.q[2][0] * t353
-            - (t35 * t96 + s.q[2][1] * t352);
-        out.state[14][17] = t36 * t98 + s.q[2][0] * t389
-            - (t35 * t99 + s.q[2][1] * t388);
+        out.state[14][16] = t36 * t95 + s.q[2][0] * t353 - (t35 * t96 + s.q[2][1] * t352);
+        out.state[14][17] = t36 * t98 + s.q[2][0] * t389 - (t35 * t99 + s.q[2][1] * t388);
         out.state[14][18] = s.q[2][0] * t423 - s.q[2][1] * t422;
         out.state[14][19] = s.q[2][0] * t457 - s.q[2][1] * t456;
         out.state[14][20] = s.q[2][0] * t490 - s.q[2][1] * t489;
@@ -1968,8 +1936,7 @@ impl Model {
             + s.omega[2][2] * s.omega[2][2];
         let t6: f64 = k[12] * t5;
         let t7: f64 = u.f * k[13];
-        let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t9: f64 = k[10] * t3 + t7 * t8;
         let t10: f64 = t1 * k[21];
         let t11: f64 = t2 * k[22];
@@ -2134,8 +2101,7 @@ impl Model {
         let t166: f64 = s.q[2][1] * t159 - s.q[2][2] * t158;
         let t167: f64 = s.q[2][2] * t157 - s.q[2][0] * t159;
         let t168: f64 = s.q[2][0] * t158 - s.q[2][1] * t157;
-        let t169: f64 = t7
-            * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t169: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t170: f64 = t13 * (t10 * t169);
         let t171: f64 = k[21] * (t169 + t1 * t170);
         let t172: f64 = k[22] * (t2 * t170);
@@ -2191,8 +2157,7 @@ impl Model {
         let t222: f64 = k[10] * (t219 + t219 + (t220 + t220) + (t221 + t221))
             + t7 * (s.r[0][2] * t92 + s.r[1][2] * t93 + s.r[2][2] * t94);
         let t223: f64 = k[21] * t218;
-        let t224: f64 = t13 * (t10 * t222 + t9 * t223)
-            + t12 * (t128 * (t10 * t218 + t1 * t223));
+        let t224: f64 = t13 * (t10 * t222 + t9 * t223) + t12 * (t128 * (t10 * t218 + t1 * t223));
         let t225: f64 = k[21] * (t222 + (tension_1 * t218 + t1 * t224));
         let t226: f64 = k[22] * (t2 * t224);
         let t227: f64 = tension_0 * t92 + s.q[0][0] * t225;
@@ -2238,8 +2203,7 @@ impl Model {
         let t267: f64 = k[10] * (t264 + t264 + (t265 + t265) + (t266 + t266))
             + t7 * (s.r[0][2] * t98 + s.r[1][2] * t99 + s.r[2][2] * t100);
         let t268: f64 = k[21] * t263;
-        let t269: f64 = t13 * (t10 * t267 + t9 * t268)
-            + t12 * (t128 * (t10 * t263 + t1 * t268));
+        let t269: f64 = t13 * (t10 * t267 + t9 * t268) + t12 * (t128 * (t10 * t263 + t1 * t268));
         let t270: f64 = k[21] * (t267 + (tension_1 * t263 + t1 * t269));
         let t271: f64 = k[22] * (t2 * t269);
         let t272: f64 = tension_0 * t98 + s.q[0][0] * t270;
@@ -2285,9 +2249,7 @@ impl Model {
         let t312: f64 = s.omega[1][2] * t109;
         let t313: f64 = k[21] * t308;
         let t314: f64 = k[22] * t309;
-        let t315: f64 = t13
-            * (k[11] * (t310 + t310 + (t311 + t311) + (t312 + t312)) + t9 * t313
-                + t6 * t314)
+        let t315: f64 = t13 * (k[11] * (t310 + t310 + (t311 + t311) + (t312 + t312)) + t9 * t313 + t6 * t314)
             - t12 * (t128 * (-(t10 * t308 + t1 * t313) - (t11 * t309 + t2 * t314)));
         let t316: f64 = k[21] * (tension_1 * t308 + t1 * t315);
         let t317: f64 = k[22] * (tension_1 * t309 + t2 * t315);
@@ -2334,9 +2296,7 @@ impl Model {
         let t358: f64 = s.omega[1][2] * t115;
         let t359: f64 = k[21] * t354;
         let t360: f64 = k[22] * t355;
-        let t361: f64 = t13
-            * (k[11] * (t356 + t356 + (t357 + t357) + (t358 + t358)) + t9 * t359
-                + t6 * t360)
+        let t361: f64 = t13 * (k[11] * (t356 + t356 + (t357 + t357) + (t358 + t358)) + t9 * t359 + t6 * t360)
             - t12 * (t128 * (-(t10 * t354 + t1 * t359) - (t11 * t355 + t2 * t360)));
         let t362: f64 = k[21] * (tension_1 * t354 + t1 * t361);
         let t363: f64 = k[22] * (tension_1 * t355 + t2 * t361);
@@ -2382,8 +2342,7 @@ impl Model {
         let t403: f64 = s.omega[2][2] * t121;
         let t404: f64 = k[12] * (t401 + t401 + (t402 + t402) + (t403 + t403));
         let t405: f64 = k[22] * t400;
-        let t406: f64 = t13 * (t11 * t404 + t6 * t405)
-            + t12 * (t128 * (t11 * t400 + t2 * t405));
+        let t406: f64 = t13 * (t11 * t404 + t6 * t405) + t12 * (t128 * (t11 * t400 + t2 * t405));
         let t407: f64 = k[21] * (t1 * t406);
         let t408: f64 = k[22] * (t404 + (tension_1 * t400 + t2 * t406));
         let t409: f64 = s.q[0][0] * t407;
@@ -2428,8 +2387,7 @@ impl Model {
         let t448: f64 = s.omega[2][2] * t127;
         let t449: f64 = k[12] * (t446 + t446 + (t447 + t447) + (t448 + t448));
         let t450: f64 = k[22] * t445;
-        let t451: f64 = t13 * (t11 * t449 + t6 * t450)
-            + t12 * (t128 * (t11 * t445 + t2 * t450));
+        let t451: f64 = t13 * (t11 * t449 + t6 * t450) + t12 * (t128 * (t11 * t445 + t2 * t450));
         let t452: f64 = k[21] * (t1 * t451);
         let t453: f64 = k[22] * (t449 + (tension_1 * t445 + t2 * t451));
         let t454: f64 = s.q[0][0] * t452;
@@ -2767,42 +2725,30 @@ impl Model {
         let t786: f64 = s.big_omega[2] * 0.5;
         let t787: f64 = s.big_omega[1] * 0.5;
         let t788: f64 = s.big_omega[0] * 0.5;
-        let t789: f64 = t40 * t64 - t39 * t65
-            + 0.5 * (s.omega[0][1] * t97 - s.omega[0][2] * t96);
-        let t790: f64 = t38 * t65 - t40 * t63
-            + 0.5 * (s.omega[0][2] * t95 - s.omega[0][0] * t97);
-        let t791: f64 = t39 * t63 - t38 * t64
-            + 0.5 * (s.omega[0][0] * t96 - s.omega[0][1] * t95);
+        let t789: f64 = t40 * t64 - t39 * t65 + 0.5 * (s.omega[0][1] * t97 - s.omega[0][2] * t96);
+        let t790: f64 = t38 * t65 - t40 * t63 + 0.5 * (s.omega[0][2] * t95 - s.omega[0][0] * t97);
+        let t791: f64 = t39 * t63 - t38 * t64 + 0.5 * (s.omega[0][0] * t96 - s.omega[0][1] * t95);
         let t792: f64 = t40 * t67 + s.q[0][1] * t39
             + 0.5 * (s.omega[0][1] * t103 - s.omega[0][2] * t102);
         let t793: f64 = -(s.q[0][1] * t38) - t40 * t66
             + 0.5 * (s.omega[0][2] * t101 - s.omega[0][0] * t103);
-        let t794: f64 = t39 * t66 - t38 * t67
-            + 0.5 * (s.omega[0][0] * t102 - s.omega[0][1] * t101);
-        let t795: f64 = t43 * t76 - t42 * t77
-            + 0.5 * (s.omega[1][1] * t109 - s.omega[1][2] * t108);
-        let t796: f64 = t41 * t77 - t43 * t75
-            + 0.5 * (s.omega[1][2] * t107 - s.omega[1][0] * t109);
-        let t797: f64 = t42 * t75 - t41 * t76
-            + 0.5 * (s.omega[1][0] * t108 - s.omega[1][1] * t107);
+        let t794: f64 = t39 * t66 - t38 * t67 + 0.5 * (s.omega[0][0] * t102 - s.omega[0][1] * t101);
+        let t795: f64 = t43 * t76 - t42 * t77 + 0.5 * (s.omega[1][1] * t109 - s.omega[1][2] * t108);
+        let t796: f64 = t41 * t77 - t43 * t75 + 0.5 * (s.omega[1][2] * t107 - s.omega[1][0] * t109);
+        let t797: f64 = t42 * t75 - t41 * t76 + 0.5 * (s.omega[1][0] * t108 - s.omega[1][1] * t107);
         let t798: f64 = t43 * t79 + s.q[1][1] * t42
             + 0.5 * (s.omega[1][1] * t115 - s.omega[1][2] * t114);
         let t799: f64 = -(s.q[1][1] * t41) - t43 * t78
             + 0.5 * (s.omega[1][2] * t113 - s.omega[1][0] * t115);
-        let t800: f64 = t42 * t78 - t41 * t79
-            + 0.5 * (s.omega[1][0] * t114 - s.omega[1][1] * t113);
-        let t801: f64 = t46 * t88 - t45 * t89
-            + 0.5 * (s.omega[2][1] * t121 - s.omega[2][2] * t120);
-        let t802: f64 = t44 * t89 - t46 * t87
-            + 0.5 * (s.omega[2][2] * t119 - s.omega[2][0] * t121);
-        let t803: f64 = t45 * t87 - t44 * t88
-            + 0.5 * (s.omega[2][0] * t120 - s.omega[2][1] * t119);
+        let t800: f64 = t42 * t78 - t41 * t79 + 0.5 * (s.omega[1][0] * t114 - s.omega[1][1] * t113);
+        let t801: f64 = t46 * t88 - t45 * t89 + 0.5 * (s.omega[2][1] * t121 - s.omega[2][2] * t120);
+        let t802: f64 = t44 * t89 - t46 * t87 + 0.5 * (s.omega[2][2] * t119 - s.omega[2][0] * t121);
+        let t803: f64 = t45 * t87 - t44 * t88 + 0.5 * (s.omega[2][0] * t120 - s.omega[2][1] * t119);
         let t804: f64 = t46 * t91 + s.q[2][1] * t45
             + 0.5 * (s.omega[2][1] * t127 - s.omega[2][2] * t126);
         let t805: f64 = -(s.q[2][1] * t44) - t46 * t90
             + 0.5 * (s.omega[2][2] * t125 - s.omega[2][0] * t127);
-        let t806: f64 = t45 * t90 - t44 * t91
-            + 0.5 * (s.omega[2][0] * t126 - s.omega[2][1] * t125);
+        let t806: f64 = t45 * t90 - t44 * t91 + 0.5 * (s.omega[2][0] * t126 - s.omega[2][1] * t125);
         out.a = [[0.0; STATE_DIM]; STATE_DIM];
         out.b = [[0.0; INPUT_DIM]; STATE_DIM];
         out.a[0][3] = 1.0;
@@ -3006,19 +2952,14 @@ impl Model {
         let t5: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
             + s.omega[2][2] * s.omega[2][2];
         let t6: f64 = k[12] * t5;
-        let t7: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1]
-            + s.r[2][2] * s.q[0][2];
+        let t7: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t8: f64 = t1 * k[21];
         let t9: f64 = t2 * k[22];
         let t10: f64 = 1.0 / (k[20] - t1 * t8 - t2 * t9);
-        let t11: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1]
-            + k[2] * s.big_omega[2];
-        let t12: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1]
-            + k[5] * s.big_omega[2];
-        let t13: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1]
-            + k[8] * s.big_omega[2];
-        let t14: f64 = k[32]
-            - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
+        let t11: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t12: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t13: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t14: f64 = k[32] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t15: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t16: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t17: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
@@ -3093,22 +3034,20 @@ impl Model {
         let t79: f64 = s.omega[1][2] * t20 + s.q[1][0] * t67
             - (s.omega[1][0] * t22 + s.q[1][2] * t65);
         let t80: f64 = gains.k_q[0] * t15 + gains.k_omega[0] * t76
-            - (s.v[0] * gains.k_x + gains.k_v * t38)
-            + (gains.k_q[1] * t20 + gains.k_omega[1] * t78);
+            - (s.v[0] * gains.k_x + gains.k_v * t38) + (gains.k_q[1] * t20 + gains.k_omega[1] * t78);
         let t81: f64 = gains.k_q[0] * t16 + gains.k_omega[0] * t77
-            - (s.v[1] * gains.k_x + gains.k_v * t39)
-            + (gains.k_q[1] * t21 + gains.k_omega[1] * t79);
+            - (s.v[1] * gains.k_x + gains.k_v * t39) + (gains.k_q[1] * t21 + gains.k_omega[1] * t79);
         let t82: f64 = s.omega[2][1] * t25 + s.q[2][2] * t69
             - (s.omega[2][2] * t24 + s.q[2][1] * t70);
         let t83: f64 = s.omega[2][2] * t23 + s.q[2][0] * t70
             - (s.omega[2][0] * t25 + s.q[2][2] * t68);
         let t84: f64 = t80 + (gains.k_q[2] * t23 + gains.k_omega[2] * t82);
         let t85: f64 = t81 + (gains.k_q[2] * t24 + gains.k_omega[2] * t83);
-        let t86: f64 = s.q[1][0] * t15 + s.q[0][0] * t20
-            + (s.q[1][1] * t16 + s.q[0][1] * t21) + (s.q[1][2] * t17 + s.q[0][2] * t22);
+        let t86: f64 = s.q[1][0] * t15 + s.q[0][0] * t20 + (s.q[1][1] * t16 + s.q[0][1] * t21)
+            + (s.q[1][2] * t17 + s.q[0][2] * t22);
         let t87: f64 = k[14] * t86;
-        let t88: f64 = s.q[2][0] * t20 + s.q[1][0] * t23
-            + (s.q[2][1] * t21 + s.q[1][1] * t24) + (s.q[2][2] * t22 + s.q[1][2] * t25);
+        let t88: f64 = s.q[2][0] * t20 + s.q[1][0] * t23 + (s.q[2][1] * t21 + s.q[1][1] * t24)
+            + (s.q[2][2] * t22 + s.q[1][2] * t25);
         let t89: f64 = k[15] * t88;
         let t90: f64 = s.omega[0][0] * t62;
         let t91: f64 = s.omega[0][1] * t63;
@@ -3120,8 +3059,8 @@ impl Model {
         let t97: f64 = s.omega[2][1] * t69;
         let t98: f64 = s.omega[2][2] * t70;
         let t99: f64 = k[12] * (t96 + t96 + (t97 + t97) + (t98 + t98));
-        let t100: f64 = s.q[0][0] * t72 + s.r[0][2] * t15
-            + (s.q[0][1] * t73 + s.r[1][2] * t16) + (s.q[0][2] * t74 + s.r[2][2] * t17);
+        let t100: f64 = s.q[0][0] * t72 + s.r[0][2] * t15 + (s.q[0][1] * t73 + s.r[1][2] * t16)
+            + (s.q[0][2] * t74 + s.r[2][2] * t17);
         let t101: f64 = k[21] * t87;
         let t102: f64 = k[22] * t89;
         let t103: f64 = s.omega[0][0] * t16 + s.q[0][1] * t62
@@ -3135,8 +3074,7 @@ impl Model {
         let t107: f64 = k[10] * (t90 + t90 + (t91 + t91) + (t92 + t92))
             - (t29 * t100 + t7 * (k[13] * t106));
         let t108: f64 = t9 * t99 + t6 * t102
-            + (k[11] * (t93 + t93 + (t94 + t94) + (t95 + t95))
-                + (t30 * t101 + t8 * t107));
+            + (k[11] * (t93 + t93 + (t94 + t94) + (t95 + t95)) + (t30 * t101 + t8 * t107));
         let t109: f64 = t10 * t108
             - t31 * (t10 * t10 * (-(t8 * t87 + t1 * t101) - (t9 * t89 + t2 * t102)));
         let t110: f64 = k[21] * (t107 + (t32 * t87 + t1 * t109));
@@ -3177,55 +3115,37 @@ impl Model {
         let t145: f64 = gains.k_x * t71 + gains.k_v * t117;
         let t146: f64 = t17 * t63;
         let t147: f64 = t146 + s.omega[0][1] * t103
-            + (t146
-                + s.q[0][2]
-                    * (t17 * t53 + s.q[0][2] * t130 - (t15 * t55 + s.q[0][0] * t132)));
+            + (t146 + s.q[0][2] * (t17 * t53 + s.q[0][2] * t130 - (t15 * t55 + s.q[0][0] * t132)));
         let t148: f64 = t15 * t64;
         let t149: f64 = t17 * t62;
         let t150: f64 = t149 + s.omega[0][0] * t103
-            + (t149
-                + s.q[0][2]
-                    * (t16 * t55 + s.q[0][1] * t132 - (t17 * t54 + s.q[0][2] * t131)));
+            + (t149 + s.q[0][2] * (t16 * t55 + s.q[0][1] * t132 - (t17 * t54 + s.q[0][2] * t131)));
         let t151: f64 = gains.k_q[0] * t76
-            + gains.k_omega[0]
-                * (t147 - (t142 + s.omega[0][2] * t77 + (t142 + s.q[0][1] * t139)));
+            + gains.k_omega[0] * (t147 - (t142 + s.omega[0][2] * t77 + (t142 + s.q[0][1] * t139)));
         let t152: f64 = gains.k_q[0] * t77
-            + gains.k_omega[0]
-                * (t148 + s.omega[0][2] * t76 + (t148 + s.q[0][0] * t139) - t150);
+            + gains.k_omega[0] * (t148 + s.omega[0][2] * t76 + (t148 + s.q[0][0] * t139) - t150);
         let t153: f64 = t22 * t66;
         let t154: f64 = t153 + s.omega[1][1] * t104
-            + (t153
-                + s.q[1][2]
-                    * (t22 * t56 + s.q[1][2] * t133 - (t20 * t58 + s.q[1][0] * t135)));
+            + (t153 + s.q[1][2] * (t22 * t56 + s.q[1][2] * t133 - (t20 * t58 + s.q[1][0] * t135)));
         let t155: f64 = t20 * t67;
         let t156: f64 = t22 * t65;
         let t157: f64 = t156 + s.omega[1][0] * t104
-            + (t156
-                + s.q[1][2]
-                    * (t21 * t58 + s.q[1][1] * t135 - (t22 * t57 + s.q[1][2] * t134)));
+            + (t156 + s.q[1][2] * (t21 * t58 + s.q[1][1] * t135 - (t22 * t57 + s.q[1][2] * t134)));
         let t158: f64 = gains.k_q[1] * t78
-            + gains.k_omega[1]
-                * (t154 - (t143 + s.omega[1][2] * t79 + (t143 + s.q[1][1] * t140)));
+            + gains.k_omega[1] * (t154 - (t143 + s.omega[1][2] * t79 + (t143 + s.q[1][1] * t140)));
         let t159: f64 = gains.k_q[1] * t79
-            + gains.k_omega[1]
-                * (t155 + s.omega[1][2] * t78 + (t155 + s.q[1][0] * t140) - t157);
+            + gains.k_omega[1] * (t155 + s.omega[1][2] * t78 + (t155 + s.q[1][0] * t140) - t157);
         let t160: f64 = t25 * t69;
         let t161: f64 = t160 + s.omega[2][1] * t105
-            + (t160
-                + s.q[2][2]
-                    * (t25 * t59 + s.q[2][2] * t136 - (t23 * t61 + s.q[2][0] * t138)));
+            + (t160 + s.q[2][2] * (t25 * t59 + s.q[2][2] * t136 - (t23 * t61 + s.q[2][0] * t138)));
         let t162: f64 = t23 * t70;
         let t163: f64 = t25 * t68;
         let t164: f64 = t163 + s.omega[2][0] * t105
-            + (t163
-                + s.q[2][2]
-                    * (t24 * t61 + s.q[2][1] * t138 - (t25 * t60 + s.q[2][2] * t137)));
+            + (t163 + s.q[2][2] * (t24 * t61 + s.q[2][1] * t138 - (t25 * t60 + s.q[2][2] * t137)));
         let t165: f64 = gains.k_q[2] * t82
-            + gains.k_omega[2]
-                * (t161 - (t144 + s.omega[2][2] * t83 + (t144 + s.q[2][1] * t141)));
+            + gains.k_omega[2] * (t161 - (t144 + s.omega[2][2] * t83 + (t144 + s.q[2][1] * t141)));
         let t166: f64 = gains.k_q[2] * t83
-            + gains.k_omega[2]
-                * (t162 + s.omega[2][2] * t82 + (t162 + s.q[2][0] * t141) - t164);
+            + gains.k_omega[2] * (t162 + s.omega[2][2] * t82 + (t162 + s.q[2][0] * t141) - t164);
         let t167: f64 = t151 - (gains.k_x * t38 + gains.k_v * t115) + t158 + t165;
         let t168: f64 = t152 - (gains.k_x * t39 + gains.k_v * t116) + t159 + t166;
         let t169: f64 = t26 * t26 + t27 * t27 + t14 * t14;
@@ -3282,22 +3202,18 @@ impl Model {
         let t220: f64 = t179 * t203 + t173 * t216 - (t181 * t195 + t171 * t218);
         let t221: f64 = t180 * t195 + t171 * t217 - (t179 * t199 + t172 * t216);
         let t222: f64 = 0.5
-            * (-(t171 * t216) - t172 * t217 - t173 * t218
-                - (t179 * t196 + t180 * t200 + t181 * t204));
+            * (-(t171 * t216) - t172 * t217 - t173 * t218 - (t179 * t196 + t180 * t200 + t181 * t204));
         let t223: f64 = 0.5
-            * (t182 * t196 + t183 * t200 + t184 * t204
-                - (-(t171 * t219) - t172 * t220 - t173 * t221));
+            * (t182 * t196 + t183 * t200 + t184 * t204 - (-(t171 * t219) - t172 * t220 - t173 * t221));
         let t224: f64 = 0.5
-            * (t179 * t219 + t180 * t220 + t181 * t221
-                - (t182 * t216 + t183 * t217 + t184 * t218));
+            * (t179 * t219 + t180 * t220 + t181 * t221 - (t182 * t216 + t183 * t217 + t184 * t218));
         let t225: f64 = t84 * t84 + t26 * t167;
         let t226: f64 = t85 * t85 + t27 * t168;
         let t227: f64 = t75 * t75;
         let t228: f64 = t14 * t145;
         let t229: f64 = t170 * t192;
         let t230: f64 = t191
-            * (t189 * (t225 + t225 + (t226 + t226) + (t227 - t228 - (t228 - t227)))
-                - t188 * (0.5 * t192));
+            * (t189 * (t225 + t225 + (t226 + t226) + (t227 - t228 - (t228 - t227))) - t188 * (0.5 * t192));
         let t231: f64 = t230 + t190 * (-t229 - t229);
         let t232: f64 = t84 * t192;
         let t233: f64 = t167 * t170 - t232;
@@ -3321,9 +3237,8 @@ impl Model {
         let t251: f64 = t206 * t206 + t175 * t248;
         let t252: f64 = t207 * t207 + t176 * t249;
         let t253: f64 = t178 * t215;
-        let t254: f64 = t214
-            * (t212 * (t250 + t250 + (t251 + t251) + (t252 + t252))
-                - t211 * (0.5 * t215)) + t213 * (-t253 - t253);
+        let t254: f64 = t214 * (t212 * (t250 + t250 + (t251 + t251) + (t252 + t252)) - t211 * (0.5 * t215))
+            + t213 * (-t253 - t253);
         let t255: f64 = t205 * t215;
         let t256: f64 = t178 * t247 - t255 - (t255 + t174 * t254);
         let t257: f64 = t206 * t215;
@@ -3347,12 +3262,10 @@ impl Model {
         let t272: f64 = t218 * t221;
         let t273: f64 = -(t195 * t216 + t171 * t256) - (t199 * t217 + t172 * t258)
             - (t203 * t218 + t173 * t260)
-            - (t196 * t216 + t179 * t236 + (t200 * t217 + t180 * t241)
-                + (t204 * t218 + t181 * t246));
+            - (t196 * t216 + t179 * t236 + (t200 * t217 + t180 * t241) + (t204 * t218 + t181 * t246));
         let t274: f64 = t196 * t219 + t182 * t236 + (t200 * t220 + t183 * t241)
             + (t204 * t221 + t184 * t246)
-            - (-(t195 * t219 + t171 * t263) - (t199 * t220 + t172 * t266)
-                - (t203 * t221 + t173 * t269));
+            - (-(t195 * t219 + t171 * t263) - (t199 * t220 + t172 * t266) - (t203 * t221 + t173 * t269));
         let t275: f64 = t270 + t179 * t263 + (t271 + t180 * t266) + (t272 + t181 * t269)
             - (t270 + t182 * t256 + (t271 + t183 * t258) + (t272 + t184 * t260));
         let t276: f64 = t169 - k[33];
@@ -3496,12 +3409,12 @@ impl Model {
         let t35: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t23) - t26);
         let t36: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t24) - t27);
         let t37: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t25) - t28);
-        let t38: Lanes = Lanes::splat(k[0]) * s.big_omega[0]
-            + Lanes::splat(k[1]) * s.big_omega[1] + Lanes::splat(k[2]) * s.big_omega[2];
-        let t39: Lanes = Lanes::splat(k[3]) * s.big_omega[0]
-            + Lanes::splat(k[4]) * s.big_omega[1] + Lanes::splat(k[5]) * s.big_omega[2];
-        let t40: Lanes = Lanes::splat(k[6]) * s.big_omega[0]
-            + Lanes::splat(k[7]) * s.big_omega[1] + Lanes::splat(k[8]) * s.big_omega[2];
+        let t38: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
+            + Lanes::splat(k[2]) * s.big_omega[2];
+        let t39: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
+            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t40: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
+            + Lanes::splat(k[8]) * s.big_omega[2];
         let t41: Lanes = u.moment[0] - (s.big_omega[1] * t40 - s.big_omega[2] * t39);
         let t42: Lanes = u.moment[1] - (s.big_omega[2] * t38 - s.big_omega[0] * t40);
         let t43: Lanes = u.moment[2] - (s.big_omega[0] * t39 - s.big_omega[1] * t38);
