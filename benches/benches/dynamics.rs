@@ -76,6 +76,15 @@ macro_rules! forward_dynamics_batch_body {
     }};
 }
 
+macro_rules! forward_dynamics_batch_avx2_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        $b.counter(divan::counter::ItemsCount::new(qb::$m::g::LANES))
+            .bench_local(move || w.forward_dynamics_batch_avx2(c.step()));
+    }};
+}
+
 macro_rules! jacobians_body {
     ($m:ident, $b:expr) => {{
         let w = qb::$m::Workload::new();
@@ -137,6 +146,14 @@ fn forward_dynamics(b: Bencher, n: usize) {
 #[divan::bench(args = DYNAMICS, min_time = 2, sample_size = 64)]
 fn forward_dynamics_batch(b: Bencher, n: usize) {
     on_dynamics!(n, b, forward_dynamics_batch_body);
+}
+
+/// The batch entry point compiled for AVX2, dispatched at run time (time per call; returns
+/// `None` at once on a CPU without AVX2).
+#[cfg(target_arch = "x86_64")]
+#[divan::bench(args = DYNAMICS, min_time = 2, sample_size = 64)]
+fn forward_dynamics_batch_avx2(b: Bencher, n: usize) {
+    on_dynamics!(n, b, forward_dynamics_batch_avx2_body);
 }
 
 /// Generated Jacobians of the accelerations and tensions w.r.t. state tangent and input.

@@ -227,6 +227,20 @@ macro_rules! cable {
                 self.model
                     .forward_dynamics_batch(&self.state_batches[j], &self.input_batches[j])
             }
+
+            /// [`Workload::forward_dynamics_batch`] through the AVX2 entry point, dispatched
+            /// at run time as a caller would (`None` without AVX2).
+            #[cfg(target_arch = "x86_64")]
+            #[inline(always)]
+            pub fn forward_dynamics_batch_avx2(&self, i: usize) -> Option<g::AccelBatch> {
+                if !std::is_x86_feature_detected!("avx2") {
+                    return None;
+                }
+                let j = i % ($crate::RING / g::LANES);
+                let (s, u) = (&self.state_batches[j], &self.input_batches[j]);
+                // SAFETY: the CPU has AVX2 (checked just above).
+                Some(unsafe { self.model.forward_dynamics_batch_avx2(s, u) })
+            }
         }
 
         impl Default for Workload {

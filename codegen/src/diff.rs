@@ -10,15 +10,45 @@ impl Graph {
     /// Directional derivatives of `outputs` along the direction that moves each seeded symbol
     /// with the velocity given by its seed expression (unseeded symbols stay fixed).
     pub fn jvp(&mut self, outputs: &[ExprId], seeds: &[(ExprId, ExprId)]) -> Vec<ExprId> {
+        self.jvp_with(outputs, seeds, &[])
+    }
+
+    /// [`Graph::jvp`] where the derivatives of some intermediate nodes are already known
+    /// (`known`: node, its derivative along the direction): those are used as given and their
+    /// own inputs are not differentiated through them. This is how a linear solve is
+    /// differentiated implicitly (`dT = K^-1 (dr - dK T)`) instead of through its elimination.
+    pub fn jvp_with(
+        &mut self,
+        outputs: &[ExprId],
+        seeds: &[(ExprId, ExprId)],
+        known: &[(ExprId, ExprId)],
+    ) -> Vec<ExprId> {
         let zero = self.constant(0.0);
-        let Some(start) = seeds.iter().map(|(s, _)| s.index()).min() else {
+        let Some(start) = seeds.iter().chain(known).map(|(s, _)| s.index()).min() else {
             return vec![zero; outputs.len()];
         };
         let end = outputs.iter().map(|o| o.index() + 1).max().unwrap_or(0);
         if end <= start {
             return vec![zero; outputs.len()];
         }
-        let live = self.reachable(outputs);
+        let mut is_known = vec![false; end - start];
+        for &(k, _) in known {
+            if k.index() < end {
+                is_known[k.index() - start] = true;
+            }
+        }
+        // Reachable from the outputs without passing through a known node.
+        let mut live = vec![false; end];
+        for o in outputs {
+            live[o.index()] = true;
+        }
+        for i in (start..end).rev() {
+            if live[i] && !is_known[i - start] {
+                for c in self.node(ExprId(i as u32)).children() {
+                    live[c.index()] = true;
+                }
+            }
+        }
         // d[i - start]: derivative of node i, for start <= i < end.
         let mut d: Vec<ExprId> = vec![zero; end - start];
         for &(s, seed) in seeds {
@@ -30,6 +60,11 @@ impl Graph {
                 d[s.index() - start] = seed;
             }
         }
+        for &(k, dk) in known {
+            if k.index() < end {
+                d[k.index() - start] = dk;
+            }
+        }
         let get = |d: &[ExprId], e: ExprId| {
             if e.index() < start {
                 zero
@@ -38,7 +73,7 @@ impl Graph {
             }
         };
         for i in start..end {
-            if !live[i] {
+            if !live[i] || is_known[i - start] {
                 continue;
             }
             let node = self.node(ExprId(i as u32));

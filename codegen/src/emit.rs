@@ -79,8 +79,6 @@ struct Body {
     lets: Vec<String>,
     /// The printed expression of each output.
     outputs: Vec<String>,
-    /// Outputs that are the constant zero (skipped when assigning matrices).
-    zero: Vec<bool>,
     ops: BTreeMap<&'static str, usize>,
     uses_k: bool,
 }
@@ -120,8 +118,27 @@ impl Scheduler<'_> {
 
     /// Schedules the nodes needed by `outputs`. In a runtime body, parameter-only nodes come from
     /// `k[..]`; in the precompute body (`runtime == false`) they are computed from `p`.
-    fn schedule(&self, outputs: &[ExprId], runtime: bool, prefix: &str) -> Result<Body, GenError> {
+    ///
+    /// With `targets` (one place expression per output, e.g. `out.state[3][4]`), each output is
+    /// stored right where it is computed, `target = value;`, in among the `let`s: a matrix of
+    /// outputs then never has to be held live (spilled) until the end of the function. Outputs that
+    /// are literals, symbols or `k[..]` are stored last, in output order.
+    fn schedule(
+        &self,
+        outputs: &[ExprId],
+        runtime: bool,
+        prefix: &str,
+        targets: Option<&[String]>,
+    ) -> Result<Body, GenError> {
         let g = self.g;
+        // Output indices of each node, for the stores of `targets`.
+        let mut stored_at: HashMap<ExprId, Vec<usize>> = HashMap::default();
+        if targets.is_some() {
+            for (k, o) in outputs.iter().enumerate() {
+                stored_at.entry(*o).or_default().push(k);
+            }
+        }
+        let mut stored = vec![false; outputs.len()];
         let stop = |id: ExprId| -> bool {
             matches!(g.node(id), Node::Const(_) | Node::Symbol(_))
                 || (runtime && self.hoisted.contains_key(&id))
@@ -148,7 +165,6 @@ impl Scheduler<'_> {
         let mut body = Body {
             lets: Vec::new(),
             outputs: Vec::new(),
-            zero: Vec::new(),
             ops: BTreeMap::new(),
             uses_k: false,
         };
@@ -288,10 +304,23 @@ impl Scheduler<'_> {
             } else {
                 text[i] = (expr, prec);
             }
+            if let (Some(targets), Some(ks)) = (targets, stored_at.get(&id)) {
+                for &k in ks {
+                    body.lets.push(format!("{} = {};", targets[k], text[i].0));
+                    stored[k] = true;
+                }
+            }
+        }
+        if let Some(targets) = targets {
+            for (k, o) in outputs.iter().enumerate() {
+                if !stored[k] {
+                    body.lets
+                        .push(format!("{} = {};", targets[k], text[o.index()].0));
+                }
+            }
         }
         for o in outputs {
             body.outputs.push(text[o.index()].0.clone());
-            body.zero.push(g.constant_value(*o) == Some(0.0));
         }
         Ok(body)
     }
@@ -536,7 +565,7 @@ pub fn emit_module(
 
     // Model::new: validation, then the hoisted parameter-only values.
     let mut splices = Splices::default();
-    let pre = sched.schedule(&hoisted_list, false, "c")?;
+    let pre = sched.schedule(&hoisted_list, false, "c", None)?;
     let pre_lets = splices.marker(pre.lets.clone());
     let pre_out = parse_all(&pre.outputs)?;
     let model_items = if baked.is_some() {
@@ -646,7 +675,15 @@ pub fn emit_module(
     let mut fn_items = Vec::new();
     for (name, outputs) in &functions {
         let start = Instant::now();
-        let body = sched.schedule(outputs, true, "t")?;
+        let targets = match *name {
+            "jacobians" => Some(matrix_targets(&[
+                ("out.state", adim, dim),
+                ("out.input", adim, 4),
+            ])),
+            "linearize" => Some(matrix_targets(&[("out.a", dim, dim), ("out.b", dim, 4)])),
+            _ => None,
+        };
+        let body = sched.schedule(outputs, true, "t", targets.as_deref())?;
         let lets = splices.marker(body.lets.clone());
         let k_binding = if body.uses_k {
             quote! { let k = &self.k; }
@@ -689,9 +726,6 @@ pub fn emit_module(
                 }
             }
             "jacobians" => {
-                let mut assigns = assign_matrix(&body, adim, dim, "out.state", 0);
-                assigns.extend(assign_matrix(&body, adim, 4, "out.input", adim * dim));
-                let assigns = splices.marker(assigns);
                 quote! {
                     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
                     /// with respect to the state tangent coordinates and the input.
@@ -699,9 +733,6 @@ pub fn emit_module(
                     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
                         #k_binding
                         #lets
-                        out.state = [[0.0; STATE_DIM]; ACCEL_DIM];
-                        out.input = [[0.0; INPUT_DIM]; ACCEL_DIM];
-                        #assigns
                     }
                 }
             }
@@ -752,9 +783,6 @@ pub fn emit_module(
                 }
             }
             _ => {
-                let mut assigns = assign_matrix(&body, dim, dim, "out.a", 0);
-                assigns.extend(assign_matrix(&body, dim, 4, "out.b", dim * dim));
-                let assigns = splices.marker(assigns);
                 quote! {
                     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
                     /// coordinates (see the file header); at the hanging equilibrium this is the
@@ -763,9 +791,6 @@ pub fn emit_module(
                     pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
                         #k_binding
                         #lets
-                        out.a = [[0.0; STATE_DIM]; STATE_DIM];
-                        out.b = [[0.0; INPUT_DIM]; STATE_DIM];
-                        #assigns
                     }
                 }
             }
@@ -781,7 +806,7 @@ pub fn emit_module(
 
     // The batch entry point: the forward dynamics again, on `Lanes` (structure of arrays).
     let start = Instant::now();
-    let batch = lane_sched.schedule(&t.accel, true, "t")?;
+    let batch = lane_sched.schedule(&t.accel, true, "t", None)?;
     let batch_item = {
         let lets = splices.marker(batch.lets.clone());
         let o = &parse_all(&batch.outputs)?;
@@ -800,9 +825,28 @@ pub fn emit_module(
         let ten = &o[6 + 6 * n..6 + 7 * n];
         quote! {
             /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-            /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
-            #[allow(clippy::approx_constant, clippy::excessive_precision)]
+            /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
+            /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
             pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+                self.forward_dynamics_batch_body(s, u)
+            }
+
+            /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
+            /// target: 256-bit instructions, bit-identical results.
+            ///
+            /// # Safety
+            /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
+            /// it from code compiled without AVX2 is therefore `unsafe`.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            pub fn forward_dynamics_batch_avx2(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+                self.forward_dynamics_batch_body(s, u)
+            }
+
+            /// The body of the batch entry points, inlined into each.
+            #[inline(always)]
+            #[allow(clippy::approx_constant, clippy::excessive_precision)]
+            fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
                 #k_binding
                 #lets
                 AccelBatch {
@@ -823,22 +867,24 @@ pub fn emit_module(
     });
     fn_items.push(batch_item);
     let lane_count = match scalar {
-        ScalarType::F64 => 4usize,
+        ScalarType::F64 => 8usize,
         ScalarType::F32 => 8usize,
     };
     let lanes_n = proc_macro2::Literal::usize_unsuffixed(lane_count);
     let mut lane_helpers = Vec::new();
+    // Lane-wise operations spelled out lane by lane (no loops for LLVM to rotate and unroll: the
+    // batch body has thousands of them), so the vectorizer sees independent scalar operations.
+    let lanes_lit: Vec<proc_macro2::Literal> = (0..lane_count)
+        .map(proc_macro2::Literal::usize_unsuffixed)
+        .collect();
     let lane_fn = |name: &str, f: &TokenStream| {
         let ident = format_ident!("{}", name);
+        let l = &lanes_lit;
         quote! {
             #[inline(always)]
             #[allow(dead_code)]
             fn #ident(self) -> Lanes {
-                let mut r = self.0;
-                for v in r.iter_mut() {
-                    *v = #f(*v);
-                }
-                Lanes(r)
+                Lanes([#(#f(self.0[#l])),*])
             }
         }
     };
@@ -852,43 +898,37 @@ pub fn emit_module(
         }
     }
     if batch.ops.contains_key("select") {
+        let l = &lanes_lit;
         lane_helpers.push(quote! {
+            /// Lane-wise `if c >= 0 { a } else { b }`, as the scalar code.
             #[inline(always)]
             fn select(c: Lanes, a: Lanes, b: Lanes) -> Lanes {
-                let mut r = a.0;
-                for ((v, c), b) in r.iter_mut().zip(c.0).zip(b.0) {
-                    if c < 0.0 {
-                        *v = b;
-                    }
-                }
-                Lanes(r)
+                Lanes([#(if c.0[#l] >= 0.0 { a.0[#l] } else { b.0[#l] }),*])
             }
         });
     }
     let lane_ops: Vec<TokenStream> = [
-        ("Add", "add", quote!(+=)),
-        ("Sub", "sub", quote!(-=)),
-        ("Mul", "mul", quote!(*=)),
-        ("Div", "div", quote!(/=)),
+        ("Add", "add", quote!(+)),
+        ("Sub", "sub", quote!(-)),
+        ("Mul", "mul", quote!(*)),
+        ("Div", "div", quote!(/)),
     ]
     .iter()
     .map(|(tr, m, op)| {
         let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
+        let l = &lanes_lit;
         quote! {
             impl core::ops::#tr for Lanes {
                 type Output = Lanes;
                 #[inline(always)]
                 fn #m(self, o: Lanes) -> Lanes {
-                    let mut r = self.0;
-                    for (a, b) in r.iter_mut().zip(o.0) {
-                        *a #op b;
-                    }
-                    Lanes(r)
+                    Lanes([#(self.0[#l] #op o.0[#l]),*])
                 }
             }
         }
     })
     .collect();
+    let neg_lanes = &lanes_lit;
     // Packing and unpacking, unrolled with literal indices (closures over a lane index would
     // keep bounds checks, i.e. panic paths, in the binary).
     let lit = proc_macro2::Literal::usize_unsuffixed;
@@ -1024,11 +1064,7 @@ pub fn emit_module(
             type Output = Lanes;
             #[inline(always)]
             fn neg(self) -> Lanes {
-                let mut r = self.0;
-                for a in r.iter_mut() {
-                    *a = -*a;
-                }
-                Lanes(r)
+                Lanes([#(-self.0[#neg_lanes]),*])
             }
         }
 
@@ -1291,8 +1327,15 @@ pub fn emit_module(
 fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     let lines: Vec<&str> = source.lines().collect();
     for s in stats.iter_mut() {
-        let head = format!("    pub fn {}(", s.name);
-        if let Some(start) = lines.iter().position(|l| l.starts_with(&head)) {
+        // A method whose work is in a private `_body` (the batch entry points) counts the body.
+        let heads = [
+            format!("    fn {}_body(", s.name),
+            format!("    pub fn {}(", s.name),
+        ];
+        let found = heads
+            .iter()
+            .find_map(|h| lines.iter().position(|l| l.starts_with(h.as_str())));
+        if let Some(start) = found {
             let end = lines[start..]
                 .iter()
                 .position(|l| *l == "    }")
@@ -1302,20 +1345,13 @@ fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     }
 }
 
-/// `target[r][c] = output;` for the structurally nonzero outputs of a `rows x cols` block.
-fn assign_matrix(
-    body: &Body,
-    rows: usize,
-    cols: usize,
-    target: &str,
-    offset: usize,
-) -> Vec<String> {
+/// The place expressions `name[r][c]` of row-major matrix blocks `(name, rows, cols)`, in order.
+fn matrix_targets(blocks: &[(&str, usize, usize)]) -> Vec<String> {
     let mut out = Vec::new();
-    for r in 0..rows {
-        for c in 0..cols {
-            let k = offset + r * cols + c;
-            if !body.zero[k] {
-                out.push(format!("{target}[{r}][{c}] = {};", body.outputs[k]));
+    for &(name, rows, cols) in blocks {
+        for r in 0..rows {
+            for c in 0..cols {
+                out.push(format!("{name}[{r}][{c}]"));
             }
         }
     }

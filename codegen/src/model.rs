@@ -124,10 +124,33 @@ pub fn forward_dynamics_with<S: Scalar>(
     u: &Input<S>,
     fault: Fault,
 ) -> Accel<S> {
+    let k = tension_system(p, s, u, fault);
+    let tension = thomas(&k.diag, &k.off, &k.rhs);
+    accelerations(p, s, u, tension, fault)
+}
+
+/// The tension system `K T = r`: symmetric tridiagonal, positive definite
+/// (docs/paper-notes.md, the Newton–Euler formulation).
+#[derive(Clone, Debug)]
+pub struct TensionSystem<S> {
+    /// Diagonal of `K`: `1/m_(i-1) + 1/m_i` (`m_(-1)` is the quadrotor).
+    pub diag: Vec<S>,
+    /// Off-diagonal of `K`: `-(q_i . q_(i+1)) / m_i`.
+    pub off: Vec<S>,
+    /// Right side `r`: centripetal terms and the thrust's pull on the first link.
+    pub rhs: Vec<S>,
+}
+
+/// Assembles the tension system at `s` under `u`.
+pub fn tension_system<S: Scalar>(
+    p: &Params<S>,
+    s: &State<S>,
+    u: &Input<S>,
+    fault: Fault,
+) -> TensionSystem<S> {
     let n = p.mi.len();
     let inv_m = p.m.recip();
     let inv_mi: Vec<S> = p.mi.iter().map(|m| m.recip()).collect();
-    let inv_li: Vec<S> = p.li.iter().map(|l| l.recip()).collect();
     // Inverse mass of the body at the inboard end of link i: the quadrotor for i = 0.
     let inv_prev = |i: usize| if i == 0 { inv_m } else { inv_mi[i - 1] };
 
@@ -148,7 +171,40 @@ pub fn forward_dynamics_with<S: Scalar>(
         rhs[n - 1] = -rhs[n - 1];
     }
     rhs[0] = rhs[0] + inv_m * u.f * la::dot(s.q[0], re3);
-    let tension = thomas(&diag, &off, &rhs);
+    TensionSystem { diag, off, rhs }
+}
+
+/// `K x` for the symmetric tridiagonal `K` with diagonal `diag` and off-diagonal `off`.
+pub fn tension_matvec<S: Scalar>(diag: &[S], off: &[S], x: &[S]) -> Vec<S> {
+    let n = diag.len();
+    (0..n)
+        .map(|i| {
+            let mut y = diag[i] * x[i];
+            if i > 0 {
+                y = y + off[i - 1] * x[i - 1];
+            }
+            if i + 1 < n {
+                y = y + off[i] * x[i + 1];
+            }
+            y
+        })
+        .collect()
+}
+
+/// The accelerations given the link tensions: Newton on each point mass, then
+/// `q_ddot_i = (a_i - a_(i-1)) / l_i` and `omega_dot_i = q_i x q_ddot_i`.
+pub fn accelerations<S: Scalar>(
+    p: &Params<S>,
+    s: &State<S>,
+    u: &Input<S>,
+    tension: Vec<S>,
+    fault: Fault,
+) -> Accel<S> {
+    let n = p.mi.len();
+    let inv_m = p.m.recip();
+    let inv_mi: Vec<S> = p.mi.iter().map(|m| m.recip()).collect();
+    let inv_li: Vec<S> = p.li.iter().map(|l| l.recip()).collect();
+    let re3 = [s.r[0][2], s.r[1][2], s.r[2][2]];
 
     // Accelerations without gravity, which is common to every mass and cancels in q_ddot.
     let t_next = |i: usize| if i + 1 < n { tension[i + 1] } else { S::zero() };

@@ -256,7 +256,10 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         f: Sym::symbol("u.f", Runtime),
         moment: v3("u.moment", Runtime),
     };
-    let acc = model::forward_dynamics_with(&params, &state, &input, fault);
+    // model::forward_dynamics_with, in its three steps: the solve is differentiated implicitly.
+    let system = model::tension_system(&params, &state, &input, fault);
+    let tension = model::thomas(&system.diag, &system.off, &system.rhs);
+    let acc = model::accelerations(&params, &state, &input, tension.clone(), fault);
     let accel: Vec<ExprId> = acc.flatten().iter().map(|s| s.id()).collect();
     let mut names = Vec::new();
     for (i, t) in acc.tension.iter().enumerate() {
@@ -313,10 +316,37 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         input_columns.push(vec![(id(input.moment[k]), id(one))]);
     }
 
+    // Along each direction: dK and dr (local: before the solve), then
+    // dT = K^-1 (dr - dK T) with K's factorization shared (hash-consed) with the forward solve,
+    // then the accelerations with T's derivative given: cheaper than differentiating the
+    // elimination, whose pivots would each get a derivative per direction.
+    let system_ids: Vec<ExprId> = system
+        .diag
+        .iter()
+        .chain(&system.off)
+        .chain(&system.rhs)
+        .map(|s| s.id())
+        .collect();
     let jvp_cols = |cols: &[Vec<(ExprId, ExprId)>]| -> Matrix {
         let cols: Vec<Vec<ExprId>> = cols
             .iter()
-            .map(|seeds| crate::expr::current(|g| g.jvp(&accel, seeds)))
+            .map(|seeds| {
+                let dk: Vec<Sym> = crate::expr::current(|g| g.jvp(&system_ids, seeds))
+                    .into_iter()
+                    .map(Sym)
+                    .collect();
+                let (dd, rest) = dk.split_at(n);
+                let (de, dr) = rest.split_at(n - 1);
+                let dkt = model::tension_matvec(dd, de, &tension);
+                let z: Vec<Sym> = dr.iter().zip(&dkt).map(|(&a, &b)| a - b).collect();
+                let dt = model::thomas(&system.diag, &system.off, &z);
+                let known: Vec<(ExprId, ExprId)> = tension
+                    .iter()
+                    .zip(&dt)
+                    .map(|(t, d)| (t.id(), d.id()))
+                    .collect();
+                crate::expr::current(|g| g.jvp_with(&accel, seeds, &known))
+            })
             .collect();
         transpose(&cols, accel.len())
     };

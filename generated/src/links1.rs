@@ -131,8 +131,8 @@ impl Model {
                 p.li[0],
                 c1,
                 c2,
-                1.0 / p.li[0],
                 1.0 / (c1 + c2),
+                1.0 / p.li[0],
                 c3 * c6,
                 (p.j[0][2] * p.j[2][1] - p.j[0][1] * p.j[2][2]) * c6,
                 (p.j[0][1] * p.j[1][2] - p.j[0][2] * p.j[1][1]) * c6,
@@ -299,7 +299,7 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -314,55 +314,80 @@ impl core::ops::Add for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn add(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a += b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] + o.0[0],
+            self.0[1] + o.0[1],
+            self.0[2] + o.0[2],
+            self.0[3] + o.0[3],
+            self.0[4] + o.0[4],
+            self.0[5] + o.0[5],
+            self.0[6] + o.0[6],
+            self.0[7] + o.0[7],
+        ])
     }
 }
 impl core::ops::Sub for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn sub(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a -= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] - o.0[0],
+            self.0[1] - o.0[1],
+            self.0[2] - o.0[2],
+            self.0[3] - o.0[3],
+            self.0[4] - o.0[4],
+            self.0[5] - o.0[5],
+            self.0[6] - o.0[6],
+            self.0[7] - o.0[7],
+        ])
     }
 }
 impl core::ops::Mul for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn mul(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a *= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] * o.0[0],
+            self.0[1] * o.0[1],
+            self.0[2] * o.0[2],
+            self.0[3] * o.0[3],
+            self.0[4] * o.0[4],
+            self.0[5] * o.0[5],
+            self.0[6] * o.0[6],
+            self.0[7] * o.0[7],
+        ])
     }
 }
 impl core::ops::Div for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn div(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a /= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] / o.0[0],
+            self.0[1] / o.0[1],
+            self.0[2] / o.0[2],
+            self.0[3] / o.0[3],
+            self.0[4] / o.0[4],
+            self.0[5] / o.0[5],
+            self.0[6] / o.0[6],
+            self.0[7] / o.0[7],
+        ])
     }
 }
 impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        let mut r = self.0;
-        for a in r.iter_mut() {
-            *a = -*a;
-        }
-        Lanes(r)
+        Lanes([
+            -self.0[0],
+            -self.0[1],
+            -self.0[2],
+            -self.0[3],
+            -self.0[4],
+            -self.0[5],
+            -self.0[6],
+            -self.0[7],
+        ])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -408,14 +433,68 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
-                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
-                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+                Lanes([
+                    states[0].x[0],
+                    states[1].x[0],
+                    states[2].x[0],
+                    states[3].x[0],
+                    states[4].x[0],
+                    states[5].x[0],
+                    states[6].x[0],
+                    states[7].x[0],
+                ]),
+                Lanes([
+                    states[0].x[1],
+                    states[1].x[1],
+                    states[2].x[1],
+                    states[3].x[1],
+                    states[4].x[1],
+                    states[5].x[1],
+                    states[6].x[1],
+                    states[7].x[1],
+                ]),
+                Lanes([
+                    states[0].x[2],
+                    states[1].x[2],
+                    states[2].x[2],
+                    states[3].x[2],
+                    states[4].x[2],
+                    states[5].x[2],
+                    states[6].x[2],
+                    states[7].x[2],
+                ]),
             ],
             v: [
-                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
-                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
-                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+                Lanes([
+                    states[0].v[0],
+                    states[1].v[0],
+                    states[2].v[0],
+                    states[3].v[0],
+                    states[4].v[0],
+                    states[5].v[0],
+                    states[6].v[0],
+                    states[7].v[0],
+                ]),
+                Lanes([
+                    states[0].v[1],
+                    states[1].v[1],
+                    states[2].v[1],
+                    states[3].v[1],
+                    states[4].v[1],
+                    states[5].v[1],
+                    states[6].v[1],
+                    states[7].v[1],
+                ]),
+                Lanes([
+                    states[0].v[2],
+                    states[1].v[2],
+                    states[2].v[2],
+                    states[3].v[2],
+                    states[4].v[2],
+                    states[5].v[2],
+                    states[6].v[2],
+                    states[7].v[2],
+                ]),
             ],
             r: [
                 [
@@ -424,18 +503,30 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
+                        states[4].r[0][0],
+                        states[5].r[0][0],
+                        states[6].r[0][0],
+                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
+                        states[4].r[0][1],
+                        states[5].r[0][1],
+                        states[6].r[0][1],
+                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
+                        states[4].r[0][2],
+                        states[5].r[0][2],
+                        states[6].r[0][2],
+                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -444,18 +535,30 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
+                        states[4].r[1][0],
+                        states[5].r[1][0],
+                        states[6].r[1][0],
+                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
+                        states[4].r[1][1],
+                        states[5].r[1][1],
+                        states[6].r[1][1],
+                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
+                        states[4].r[1][2],
+                        states[5].r[1][2],
+                        states[6].r[1][2],
+                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -464,18 +567,30 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
+                        states[4].r[2][0],
+                        states[5].r[2][0],
+                        states[6].r[2][0],
+                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
+                        states[4].r[2][1],
+                        states[5].r[2][1],
+                        states[6].r[2][1],
+                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
+                        states[4].r[2][2],
+                        states[5].r[2][2],
+                        states[6].r[2][2],
+                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -485,18 +600,30 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
+                    states[4].big_omega[0],
+                    states[5].big_omega[0],
+                    states[6].big_omega[0],
+                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
+                    states[4].big_omega[1],
+                    states[5].big_omega[1],
+                    states[6].big_omega[1],
+                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
+                    states[4].big_omega[2],
+                    states[5].big_omega[2],
+                    states[6].big_omega[2],
+                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -506,18 +633,30 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
+                        states[4].q[0][0],
+                        states[5].q[0][0],
+                        states[6].q[0][0],
+                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
+                        states[4].q[0][1],
+                        states[5].q[0][1],
+                        states[6].q[0][1],
+                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
+                        states[4].q[0][2],
+                        states[5].q[0][2],
+                        states[6].q[0][2],
+                        states[7].q[0][2],
                     ]),
                 ],
             ],
@@ -528,18 +667,30 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
+                        states[4].omega[0][0],
+                        states[5].omega[0][0],
+                        states[6].omega[0][0],
+                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
+                        states[4].omega[0][1],
+                        states[5].omega[0][1],
+                        states[6].omega[0][1],
+                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
+                        states[4].omega[0][2],
+                        states[5].omega[0][2],
+                        states[6].omega[0][2],
+                        states[7].omega[0][2],
                     ]),
                 ],
             ],
@@ -550,25 +701,46 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            f: Lanes([
+                inputs[0].f,
+                inputs[1].f,
+                inputs[2].f,
+                inputs[3].f,
+                inputs[4].f,
+                inputs[5].f,
+                inputs[6].f,
+                inputs[7].f,
+            ]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
+                    inputs[4].moment[0],
+                    inputs[5].moment[0],
+                    inputs[6].moment[0],
+                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
+                    inputs[4].moment[1],
+                    inputs[5].moment[1],
+                    inputs[6].moment[1],
+                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
+                    inputs[4].moment[2],
+                    inputs[5].moment[2],
+                    inputs[6].moment[2],
+                    inputs[7].moment[2],
                 ]),
             ],
         }
@@ -646,6 +818,74 @@ impl AccelBatch {
                 qdd: [[self.qdd[0][0].0[3], self.qdd[0][1].0[3], self.qdd[0][2].0[3]]],
                 tension: [self.tension[0].0[3]],
             },
+            Accel {
+                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[4],
+                    self.big_omega_dot[1].0[4],
+                    self.big_omega_dot[2].0[4],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[4],
+                        self.omega_dot[0][1].0[4],
+                        self.omega_dot[0][2].0[4],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]]],
+                tension: [self.tension[0].0[4]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[5],
+                    self.big_omega_dot[1].0[5],
+                    self.big_omega_dot[2].0[5],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[5],
+                        self.omega_dot[0][1].0[5],
+                        self.omega_dot[0][2].0[5],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]]],
+                tension: [self.tension[0].0[5]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[6],
+                    self.big_omega_dot[1].0[6],
+                    self.big_omega_dot[2].0[6],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[6],
+                        self.omega_dot[0][1].0[6],
+                        self.omega_dot[0][2].0[6],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]]],
+                tension: [self.tension[0].0[6]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[7],
+                    self.big_omega_dot[1].0[7],
+                    self.big_omega_dot[2].0[7],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[7],
+                        self.omega_dot[0][1].0[7],
+                        self.omega_dot[0][2].0[7],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]]],
+                tension: [self.tension[0].0[7]],
+            },
         ]
     }
 }
@@ -659,16 +899,16 @@ impl Model {
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = k[10] * t1
             + u.f * k[11] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let tension_0: f64 = t2 * k[14];
+        let tension_0: f64 = t2 * k[13];
         let t3: f64 = s.q[0][0] * tension_0;
         let t4: f64 = s.q[0][1] * tension_0;
         let t5: f64 = s.q[0][2] * tension_0;
         let t6: f64 = k[11] * (t3 - s.r[0][2] * u.f);
         let t7: f64 = k[11] * (t4 - s.r[1][2] * u.f);
         let t8: f64 = k[11] * (t5 - s.r[2][2] * u.f);
-        let t9: f64 = k[13] * (-(k[12] * t3) - t6);
-        let t10: f64 = k[13] * (-(k[12] * t4) - t7);
-        let t11: f64 = k[13] * (-(k[12] * t5) - t8);
+        let t9: f64 = k[14] * (-(k[12] * t3) - t6);
+        let t10: f64 = k[14] * (-(k[12] * t4) - t7);
+        let t11: f64 = k[14] * (-(k[12] * t5) - t8);
         let t12: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t13: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t14: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
@@ -702,13 +942,13 @@ impl Model {
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = u.f * k[11];
         let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[14];
+        let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[13];
         let t4: f64 = s.q[0][0] * tension_0;
         let t5: f64 = s.q[0][1] * tension_0;
         let t6: f64 = s.q[0][2] * tension_0;
-        let t7: f64 = k[13] * (-(k[12] * t4) - k[11] * (t4 - s.r[0][2] * u.f));
-        let t8: f64 = k[13] * (-(k[12] * t5) - k[11] * (t5 - s.r[1][2] * u.f));
-        let t9: f64 = k[13] * (-(k[12] * t6) - k[11] * (t6 - s.r[2][2] * u.f));
+        let t7: f64 = k[14] * (-(k[12] * t4) - k[11] * (t4 - s.r[0][2] * u.f));
+        let t8: f64 = k[14] * (-(k[12] * t5) - k[11] * (t5 - s.r[1][2] * u.f));
+        let t9: f64 = k[14] * (-(k[12] * t6) - k[11] * (t6 - s.r[2][2] * u.f));
         let t10: f64 = k[1] * s.big_omega[1];
         let t11: f64 = k[2] * s.big_omega[2];
         let t12: f64 = k[0] * s.big_omega[0] + t10 + t11;
@@ -736,193 +976,363 @@ impl Model {
         let t34: f64 = t24 + s.q[0][2] * t30;
         let t35: f64 = -t22 - s.q[0][2] * t29;
         let t36: f64 = s.q[0][1] * t29 - s.q[0][0] * t30;
-        let t37: f64 = k[14]
+        let t37: f64 = k[13]
             * (t2 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
+        out.state[12][6] = t37;
         let t38: f64 = s.q[0][0] * t37;
         let t39: f64 = s.q[0][1] * t37;
         let t40: f64 = s.q[0][2] * t37;
         let t41: f64 = k[11] * (s.r[0][1] * u.f + t38);
+        out.state[0][6] = t41;
         let t42: f64 = k[11] * (s.r[1][1] * u.f + t39);
+        out.state[1][6] = t42;
         let t43: f64 = k[11] * (s.r[2][1] * u.f + t40);
-        let t44: f64 = k[13] * (-(k[12] * t38) - t41);
-        let t45: f64 = k[13] * (-(k[12] * t39) - t42);
-        let t46: f64 = k[13] * (-(k[12] * t40) - t43);
-        let t47: f64 = k[14]
+        out.state[2][6] = t43;
+        let t44: f64 = k[14] * (-(k[12] * t38) - t41);
+        out.state[9][6] = t44;
+        let t45: f64 = k[14] * (-(k[12] * t39) - t42);
+        out.state[10][6] = t45;
+        let t46: f64 = k[14] * (-(k[12] * t40) - t43);
+        out.state[11][6] = t46;
+        out.state[6][6] = s.q[0][1] * t46 - s.q[0][2] * t45;
+        out.state[7][6] = s.q[0][2] * t44 - s.q[0][0] * t46;
+        out.state[8][6] = s.q[0][0] * t45 - s.q[0][1] * t44;
+        let t47: f64 = k[13]
             * (t2 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
+        out.state[12][7] = t47;
         let t48: f64 = s.q[0][0] * t47;
         let t49: f64 = s.q[0][1] * t47;
         let t50: f64 = s.q[0][2] * t47;
         let t51: f64 = k[11] * (t48 - s.r[0][0] * u.f);
+        out.state[0][7] = t51;
         let t52: f64 = k[11] * (t49 - s.r[1][0] * u.f);
+        out.state[1][7] = t52;
         let t53: f64 = k[11] * (t50 - s.r[2][0] * u.f);
-        let t54: f64 = k[13] * (-(k[12] * t48) - t51);
-        let t55: f64 = k[13] * (-(k[12] * t49) - t52);
-        let t56: f64 = k[13] * (-(k[12] * t50) - t53);
+        out.state[2][7] = t53;
+        let t54: f64 = k[14] * (-(k[12] * t48) - t51);
+        out.state[9][7] = t54;
+        let t55: f64 = k[14] * (-(k[12] * t49) - t52);
+        out.state[10][7] = t55;
+        let t56: f64 = k[14] * (-(k[12] * t50) - t53);
+        out.state[11][7] = t56;
+        out.state[6][7] = s.q[0][1] * t56 - s.q[0][2] * t55;
+        out.state[7][7] = s.q[0][2] * t54 - s.q[0][0] * t56;
+        out.state[8][7] = s.q[0][0] * t55 - s.q[0][1] * t54;
         let t57: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
         let t58: f64 = t16 + t18 - k[0] * s.big_omega[2];
         let t59: f64 = k[0] * s.big_omega[1] - (t13 + t15);
+        out.state[3][9] = k[15] * t57 + k[16] * t58 + k[17] * t59;
+        out.state[4][9] = k[18] * t57 + k[19] * t58 + k[20] * t59;
+        out.state[5][9] = k[21] * t57 + k[22] * t58 + k[23] * t59;
         let t60: f64 = k[4] * s.big_omega[2] - (t17 + t18);
         let t61: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
         let t62: f64 = t10 + t12 - k[4] * s.big_omega[0];
+        out.state[3][10] = k[15] * t60 + k[16] * t61 + k[17] * t62;
+        out.state[4][10] = k[18] * t60 + k[19] * t61 + k[20] * t62;
+        out.state[5][10] = k[21] * t60 + k[22] * t61 + k[23] * t62;
         let t63: f64 = t14 + t15 - k[8] * s.big_omega[1];
         let t64: f64 = k[8] * s.big_omega[0] - (t11 + t12);
         let t65: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.state[3][11] = k[15] * t63 + k[16] * t64 + k[17] * t65;
+        out.state[4][11] = k[18] * t63 + k[19] * t64 + k[20] * t65;
+        out.state[5][11] = k[21] * t63 + k[22] * t64 + k[23] * t65;
         let t66: f64 = s.omega[0][0] * (s.omega[0][2] * t27 - s.omega[0][1] * t28);
         let t67: f64 = s.omega[0][1] * (s.omega[0][0] * t28 - s.omega[0][2] * t26);
         let t68: f64 = s.omega[0][2] * (s.omega[0][1] * t26 - s.omega[0][0] * t27);
         let t69: f64 = k[10] * (t66 + t66 + (t67 + t67) + (t68 + t68))
             + t2 * (s.r[0][2] * t31 + s.r[1][2] * t32 + s.r[2][2] * t33);
-        let t70: f64 = k[14] * t69;
+        let t70: f64 = k[13] * t69;
+        out.state[12][12] = t70;
         let t71: f64 = tension_0 * t31 + s.q[0][0] * t70;
         let t72: f64 = tension_0 * t32 + s.q[0][1] * t70;
         let t73: f64 = tension_0 * t33 + s.q[0][2] * t70;
         let t74: f64 = k[11] * t71;
+        out.state[0][12] = t74;
         let t75: f64 = k[11] * t72;
+        out.state[1][12] = t75;
         let t76: f64 = k[11] * t73;
-        let t77: f64 = k[13] * (-(k[12] * t71) - t74);
-        let t78: f64 = k[13] * (-(k[12] * t72) - t75);
-        let t79: f64 = k[13] * (-(k[12] * t73) - t76);
+        out.state[2][12] = t76;
+        let t77: f64 = k[14] * (-(k[12] * t71) - t74);
+        out.state[9][12] = t77;
+        let t78: f64 = k[14] * (-(k[12] * t72) - t75);
+        out.state[10][12] = t78;
+        let t79: f64 = k[14] * (-(k[12] * t73) - t76);
+        out.state[11][12] = t79;
+        out.state[6][12] = t9 * t32 + s.q[0][1] * t79 - (t8 * t33 + s.q[0][2] * t78);
+        out.state[7][12] = t7 * t33 + s.q[0][2] * t77 - (t9 * t31 + s.q[0][0] * t79);
+        out.state[8][12] = t8 * t31 + s.q[0][0] * t78 - (t7 * t32 + s.q[0][1] * t77);
         let t80: f64 = s.omega[0][0] * (s.omega[0][2] * t30 + s.q[0][1] * s.omega[0][1]);
         let t81: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t29);
         let t82: f64 = s.omega[0][2] * (s.omega[0][1] * t29 - s.omega[0][0] * t30);
         let t83: f64 = k[10] * (t80 + t80 + (t81 + t81) + (t82 + t82))
             + t2 * (s.r[0][2] * t34 + s.r[1][2] * t35 + s.r[2][2] * t36);
-        let t84: f64 = k[14] * t83;
+        let t84: f64 = k[13] * t83;
+        out.state[12][13] = t84;
         let t85: f64 = tension_0 * t34 + s.q[0][0] * t84;
         let t86: f64 = tension_0 * t35 + s.q[0][1] * t84;
         let t87: f64 = tension_0 * t36 + s.q[0][2] * t84;
         let t88: f64 = k[11] * t85;
+        out.state[0][13] = t88;
         let t89: f64 = k[11] * t86;
+        out.state[1][13] = t89;
         let t90: f64 = k[11] * t87;
-        let t91: f64 = k[13] * (-(k[12] * t85) - t88);
-        let t92: f64 = k[13] * (-(k[12] * t86) - t89);
-        let t93: f64 = k[13] * (-(k[12] * t87) - t90);
+        out.state[2][13] = t90;
+        let t91: f64 = k[14] * (-(k[12] * t85) - t88);
+        out.state[9][13] = t91;
+        let t92: f64 = k[14] * (-(k[12] * t86) - t89);
+        out.state[10][13] = t92;
+        let t93: f64 = k[14] * (-(k[12] * t87) - t90);
+        out.state[11][13] = t93;
+        out.state[6][13] = t9 * t35 + s.q[0][1] * t93 - (t8 * t36 + s.q[0][2] * t92);
+        out.state[7][13] = t7 * t36 + s.q[0][2] * t91 - (t9 * t34 + s.q[0][0] * t93);
+        out.state[8][13] = t8 * t34 + s.q[0][0] * t92 - (t7 * t35 + s.q[0][1] * t91);
         let t94: f64 = s.omega[0][0] * t26;
         let t95: f64 = s.omega[0][1] * t27;
         let t96: f64 = s.omega[0][2] * t28;
-        let t97: f64 = k[14] * (k[10] * (t94 + t94 + (t95 + t95) + (t96 + t96)));
+        let t97: f64 = k[13] * (k[10] * (t94 + t94 + (t95 + t95) + (t96 + t96)));
+        out.state[12][14] = t97;
         let t98: f64 = s.q[0][0] * t97;
         let t99: f64 = s.q[0][1] * t97;
         let t100: f64 = s.q[0][2] * t97;
         let t101: f64 = k[11] * t98;
+        out.state[0][14] = t101;
         let t102: f64 = k[11] * t99;
+        out.state[1][14] = t102;
         let t103: f64 = k[11] * t100;
-        let t104: f64 = k[13] * (-(k[12] * t98) - t101);
-        let t105: f64 = k[13] * (-(k[12] * t99) - t102);
-        let t106: f64 = k[13] * (-(k[12] * t100) - t103);
+        out.state[2][14] = t103;
+        let t104: f64 = k[14] * (-(k[12] * t98) - t101);
+        out.state[9][14] = t104;
+        let t105: f64 = k[14] * (-(k[12] * t99) - t102);
+        out.state[10][14] = t105;
+        let t106: f64 = k[14] * (-(k[12] * t100) - t103);
+        out.state[11][14] = t106;
+        out.state[6][14] = s.q[0][1] * t106 - s.q[0][2] * t105;
+        out.state[7][14] = s.q[0][2] * t104 - s.q[0][0] * t106;
+        out.state[8][14] = s.q[0][0] * t105 - s.q[0][1] * t104;
         let t107: f64 = s.omega[0][0] * t29;
         let t108: f64 = s.omega[0][1] * t30;
         let t109: f64 = s.q[0][1] * s.omega[0][2];
-        let t110: f64 = k[14] * (k[10] * (t107 + t107 + (t108 + t108) + (-t109 - t109)));
+        let t110: f64 = k[13] * (k[10] * (t107 + t107 + (t108 + t108) + (-t109 - t109)));
+        out.state[12][15] = t110;
         let t111: f64 = s.q[0][0] * t110;
         let t112: f64 = s.q[0][1] * t110;
         let t113: f64 = s.q[0][2] * t110;
         let t114: f64 = k[11] * t111;
+        out.state[0][15] = t114;
         let t115: f64 = k[11] * t112;
+        out.state[1][15] = t115;
         let t116: f64 = k[11] * t113;
-        let t117: f64 = k[13] * (-(k[12] * t111) - t114);
-        let t118: f64 = k[13] * (-(k[12] * t112) - t115);
-        let t119: f64 = k[13] * (-(k[12] * t113) - t116);
-        let t120: f64 = k[14] * (k[11] * t3);
+        out.state[2][15] = t116;
+        let t117: f64 = k[14] * (-(k[12] * t111) - t114);
+        out.state[9][15] = t117;
+        let t118: f64 = k[14] * (-(k[12] * t112) - t115);
+        out.state[10][15] = t118;
+        let t119: f64 = k[14] * (-(k[12] * t113) - t116);
+        out.state[11][15] = t119;
+        out.state[6][15] = s.q[0][1] * t119 - s.q[0][2] * t118;
+        out.state[7][15] = s.q[0][2] * t117 - s.q[0][0] * t119;
+        out.state[8][15] = s.q[0][0] * t118 - s.q[0][1] * t117;
+        let t120: f64 = k[13] * (k[11] * t3);
+        out.input[12][0] = t120;
         let t121: f64 = s.q[0][0] * t120;
         let t122: f64 = s.q[0][1] * t120;
         let t123: f64 = s.q[0][2] * t120;
         let t124: f64 = k[11] * (t121 - s.r[0][2]);
-        let t125: f64 = k[11] * (t122 - s.r[1][2]);
-        let t126: f64 = k[11] * (t123 - s.r[2][2]);
-        let t127: f64 = k[13] * (-(k[12] * t121) - t124);
-        let t128: f64 = k[13] * (-(k[12] * t122) - t125);
-        let t129: f64 = k[13] * (-(k[12] * t123) - t126);
-        out.state = [[0.0; STATE_DIM]; ACCEL_DIM];
-        out.input = [[0.0; INPUT_DIM]; ACCEL_DIM];
-        out.state[0][6] = t41;
-        out.state[0][7] = t51;
-        out.state[0][12] = t74;
-        out.state[0][13] = t88;
-        out.state[0][14] = t101;
-        out.state[0][15] = t114;
-        out.state[1][6] = t42;
-        out.state[1][7] = t52;
-        out.state[1][12] = t75;
-        out.state[1][13] = t89;
-        out.state[1][14] = t102;
-        out.state[1][15] = t115;
-        out.state[2][6] = t43;
-        out.state[2][7] = t53;
-        out.state[2][12] = t76;
-        out.state[2][13] = t90;
-        out.state[2][14] = t103;
-        out.state[2][15] = t116;
-        out.state[3][9] = k[15] * t57 + k[16] * t58 + k[17] * t59;
-        out.state[3][10] = k[15] * t60 + k[16] * t61 + k[17] * t62;
-        out.state[3][11] = k[15] * t63 + k[16] * t64 + k[17] * t65;
-        out.state[4][9] = k[18] * t57 + k[19] * t58 + k[20] * t59;
-        out.state[4][10] = k[18] * t60 + k[19] * t61 + k[20] * t62;
-        out.state[4][11] = k[18] * t63 + k[19] * t64 + k[20] * t65;
-        out.state[5][9] = k[21] * t57 + k[22] * t58 + k[23] * t59;
-        out.state[5][10] = k[21] * t60 + k[22] * t61 + k[23] * t62;
-        out.state[5][11] = k[21] * t63 + k[22] * t64 + k[23] * t65;
-        out.state[6][6] = s.q[0][1] * t46 - s.q[0][2] * t45;
-        out.state[6][7] = s.q[0][1] * t56 - s.q[0][2] * t55;
-        out.state[6][12] = t9 * t32 + s.q[0][1] * t79 - (t8 * t33 + s.q[0][2] * t78);
-        out.state[6][13] = t9 * t35 + s.q[0][1] * t93 - (t8 * t36 + s.q[0][2] * t92);
-        out.state[6][14] = s.q[0][1] * t106 - s.q[0][2] * t105;
-        out.state[6][15] = s.q[0][1] * t119 - s.q[0][2] * t118;
-        out.state[7][6] = s.q[0][2] * t44 - s.q[0][0] * t46;
-        out.state[7][7] = s.q[0][2] * t54 - s.q[0][0] * t56;
-        out.state[7][12] = t7 * t33 + s.q[0][2] * t77 - (t9 * t31 + s.q[0][0] * t79);
-        out.state[7][13] = t7 * t36 + s.q[0][2] * t91 - (t9 * t34 + s.q[0][0] * t93);
-        out.state[7][14] = s.q[0][2] * t104 - s.q[0][0] * t106;
-        out.state[7][15] = s.q[0][2] * t117 - s.q[0][0] * t119;
-        out.state[8][6] = s.q[0][0] * t45 - s.q[0][1] * t44;
-        out.state[8][7] = s.q[0][0] * t55 - s.q[0][1] * t54;
-        out.state[8][12] = t8 * t31 + s.q[0][0] * t78 - (t7 * t32 + s.q[0][1] * t77);
-        out.state[8][13] = t8 * t34 + s.q[0][0] * t92 - (t7 * t35 + s.q[0][1] * t91);
-        out.state[8][14] = s.q[0][0] * t105 - s.q[0][1] * t104;
-        out.state[8][15] = s.q[0][0] * t118 - s.q[0][1] * t117;
-        out.state[9][6] = t44;
-        out.state[9][7] = t54;
-        out.state[9][12] = t77;
-        out.state[9][13] = t91;
-        out.state[9][14] = t104;
-        out.state[9][15] = t117;
-        out.state[10][6] = t45;
-        out.state[10][7] = t55;
-        out.state[10][12] = t78;
-        out.state[10][13] = t92;
-        out.state[10][14] = t105;
-        out.state[10][15] = t118;
-        out.state[11][6] = t46;
-        out.state[11][7] = t56;
-        out.state[11][12] = t79;
-        out.state[11][13] = t93;
-        out.state[11][14] = t106;
-        out.state[11][15] = t119;
-        out.state[12][6] = t37;
-        out.state[12][7] = t47;
-        out.state[12][12] = t70;
-        out.state[12][13] = t84;
-        out.state[12][14] = t97;
-        out.state[12][15] = t110;
         out.input[0][0] = t124;
+        let t125: f64 = k[11] * (t122 - s.r[1][2]);
         out.input[1][0] = t125;
+        let t126: f64 = k[11] * (t123 - s.r[2][2]);
         out.input[2][0] = t126;
-        out.input[3][1] = k[15];
-        out.input[3][2] = k[16];
-        out.input[3][3] = k[17];
-        out.input[4][1] = k[18];
-        out.input[4][2] = k[19];
-        out.input[4][3] = k[20];
-        out.input[5][1] = k[21];
-        out.input[5][2] = k[22];
-        out.input[5][3] = k[23];
+        let t127: f64 = k[14] * (-(k[12] * t121) - t124);
+        out.input[9][0] = t127;
+        let t128: f64 = k[14] * (-(k[12] * t122) - t125);
+        out.input[10][0] = t128;
+        let t129: f64 = k[14] * (-(k[12] * t123) - t126);
+        out.input[11][0] = t129;
         out.input[6][0] = s.q[0][1] * t129 - s.q[0][2] * t128;
         out.input[7][0] = s.q[0][2] * t127 - s.q[0][0] * t129;
         out.input[8][0] = s.q[0][0] * t128 - s.q[0][1] * t127;
-        out.input[9][0] = t127;
-        out.input[10][0] = t128;
-        out.input[11][0] = t129;
-        out.input[12][0] = t120;
+        out.state[0][0] = 0.0;
+        out.state[0][1] = 0.0;
+        out.state[0][2] = 0.0;
+        out.state[0][3] = 0.0;
+        out.state[0][4] = 0.0;
+        out.state[0][5] = 0.0;
+        out.state[0][8] = 0.0;
+        out.state[0][9] = 0.0;
+        out.state[0][10] = 0.0;
+        out.state[0][11] = 0.0;
+        out.state[1][0] = 0.0;
+        out.state[1][1] = 0.0;
+        out.state[1][2] = 0.0;
+        out.state[1][3] = 0.0;
+        out.state[1][4] = 0.0;
+        out.state[1][5] = 0.0;
+        out.state[1][8] = 0.0;
+        out.state[1][9] = 0.0;
+        out.state[1][10] = 0.0;
+        out.state[1][11] = 0.0;
+        out.state[2][0] = 0.0;
+        out.state[2][1] = 0.0;
+        out.state[2][2] = 0.0;
+        out.state[2][3] = 0.0;
+        out.state[2][4] = 0.0;
+        out.state[2][5] = 0.0;
+        out.state[2][8] = 0.0;
+        out.state[2][9] = 0.0;
+        out.state[2][10] = 0.0;
+        out.state[2][11] = 0.0;
+        out.state[3][0] = 0.0;
+        out.state[3][1] = 0.0;
+        out.state[3][2] = 0.0;
+        out.state[3][3] = 0.0;
+        out.state[3][4] = 0.0;
+        out.state[3][5] = 0.0;
+        out.state[3][6] = 0.0;
+        out.state[3][7] = 0.0;
+        out.state[3][8] = 0.0;
+        out.state[3][12] = 0.0;
+        out.state[3][13] = 0.0;
+        out.state[3][14] = 0.0;
+        out.state[3][15] = 0.0;
+        out.state[4][0] = 0.0;
+        out.state[4][1] = 0.0;
+        out.state[4][2] = 0.0;
+        out.state[4][3] = 0.0;
+        out.state[4][4] = 0.0;
+        out.state[4][5] = 0.0;
+        out.state[4][6] = 0.0;
+        out.state[4][7] = 0.0;
+        out.state[4][8] = 0.0;
+        out.state[4][12] = 0.0;
+        out.state[4][13] = 0.0;
+        out.state[4][14] = 0.0;
+        out.state[4][15] = 0.0;
+        out.state[5][0] = 0.0;
+        out.state[5][1] = 0.0;
+        out.state[5][2] = 0.0;
+        out.state[5][3] = 0.0;
+        out.state[5][4] = 0.0;
+        out.state[5][5] = 0.0;
+        out.state[5][6] = 0.0;
+        out.state[5][7] = 0.0;
+        out.state[5][8] = 0.0;
+        out.state[5][12] = 0.0;
+        out.state[5][13] = 0.0;
+        out.state[5][14] = 0.0;
+        out.state[5][15] = 0.0;
+        out.state[6][0] = 0.0;
+        out.state[6][1] = 0.0;
+        out.state[6][2] = 0.0;
+        out.state[6][3] = 0.0;
+        out.state[6][4] = 0.0;
+        out.state[6][5] = 0.0;
+        out.state[6][8] = 0.0;
+        out.state[6][9] = 0.0;
+        out.state[6][10] = 0.0;
+        out.state[6][11] = 0.0;
+        out.state[7][0] = 0.0;
+        out.state[7][1] = 0.0;
+        out.state[7][2] = 0.0;
+        out.state[7][3] = 0.0;
+        out.state[7][4] = 0.0;
+        out.state[7][5] = 0.0;
+        out.state[7][8] = 0.0;
+        out.state[7][9] = 0.0;
+        out.state[7][10] = 0.0;
+        out.state[7][11] = 0.0;
+        out.state[8][0] = 0.0;
+        out.state[8][1] = 0.0;
+        out.state[8][2] = 0.0;
+        out.state[8][3] = 0.0;
+        out.state[8][4] = 0.0;
+        out.state[8][5] = 0.0;
+        out.state[8][8] = 0.0;
+        out.state[8][9] = 0.0;
+        out.state[8][10] = 0.0;
+        out.state[8][11] = 0.0;
+        out.state[9][0] = 0.0;
+        out.state[9][1] = 0.0;
+        out.state[9][2] = 0.0;
+        out.state[9][3] = 0.0;
+        out.state[9][4] = 0.0;
+        out.state[9][5] = 0.0;
+        out.state[9][8] = 0.0;
+        out.state[9][9] = 0.0;
+        out.state[9][10] = 0.0;
+        out.state[9][11] = 0.0;
+        out.state[10][0] = 0.0;
+        out.state[10][1] = 0.0;
+        out.state[10][2] = 0.0;
+        out.state[10][3] = 0.0;
+        out.state[10][4] = 0.0;
+        out.state[10][5] = 0.0;
+        out.state[10][8] = 0.0;
+        out.state[10][9] = 0.0;
+        out.state[10][10] = 0.0;
+        out.state[10][11] = 0.0;
+        out.state[11][0] = 0.0;
+        out.state[11][1] = 0.0;
+        out.state[11][2] = 0.0;
+        out.state[11][3] = 0.0;
+        out.state[11][4] = 0.0;
+        out.state[11][5] = 0.0;
+        out.state[11][8] = 0.0;
+        out.state[11][9] = 0.0;
+        out.state[11][10] = 0.0;
+        out.state[11][11] = 0.0;
+        out.state[12][0] = 0.0;
+        out.state[12][1] = 0.0;
+        out.state[12][2] = 0.0;
+        out.state[12][3] = 0.0;
+        out.state[12][4] = 0.0;
+        out.state[12][5] = 0.0;
+        out.state[12][8] = 0.0;
+        out.state[12][9] = 0.0;
+        out.state[12][10] = 0.0;
+        out.state[12][11] = 0.0;
+        out.input[0][1] = 0.0;
+        out.input[0][2] = 0.0;
+        out.input[0][3] = 0.0;
+        out.input[1][1] = 0.0;
+        out.input[1][2] = 0.0;
+        out.input[1][3] = 0.0;
+        out.input[2][1] = 0.0;
+        out.input[2][2] = 0.0;
+        out.input[2][3] = 0.0;
+        out.input[3][0] = 0.0;
+        out.input[3][1] = k[15];
+        out.input[3][2] = k[16];
+        out.input[3][3] = k[17];
+        out.input[4][0] = 0.0;
+        out.input[4][1] = k[18];
+        out.input[4][2] = k[19];
+        out.input[4][3] = k[20];
+        out.input[5][0] = 0.0;
+        out.input[5][1] = k[21];
+        out.input[5][2] = k[22];
+        out.input[5][3] = k[23];
+        out.input[6][1] = 0.0;
+        out.input[6][2] = 0.0;
+        out.input[6][3] = 0.0;
+        out.input[7][1] = 0.0;
+        out.input[7][2] = 0.0;
+        out.input[7][3] = 0.0;
+        out.input[8][1] = 0.0;
+        out.input[8][2] = 0.0;
+        out.input[8][3] = 0.0;
+        out.input[9][1] = 0.0;
+        out.input[9][2] = 0.0;
+        out.input[9][3] = 0.0;
+        out.input[10][1] = 0.0;
+        out.input[10][2] = 0.0;
+        out.input[10][3] = 0.0;
+        out.input[11][1] = 0.0;
+        out.input[11][2] = 0.0;
+        out.input[11][3] = 0.0;
+        out.input[12][1] = 0.0;
+        out.input[12][2] = 0.0;
+        out.input[12][3] = 0.0;
     }
     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
     /// coordinates (see the file header); at the hanging equilibrium this is the
@@ -934,13 +1344,13 @@ impl Model {
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = u.f * k[11];
         let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[14];
+        let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[13];
         let t4: f64 = s.q[0][0] * tension_0;
         let t5: f64 = s.q[0][1] * tension_0;
         let t6: f64 = s.q[0][2] * tension_0;
-        let t7: f64 = k[13] * (-(k[12] * t4) - k[11] * (t4 - s.r[0][2] * u.f));
-        let t8: f64 = k[13] * (-(k[12] * t5) - k[11] * (t5 - s.r[1][2] * u.f));
-        let t9: f64 = k[13] * (-(k[12] * t6) - k[11] * (t6 - s.r[2][2] * u.f));
+        let t7: f64 = k[14] * (-(k[12] * t4) - k[11] * (t4 - s.r[0][2] * u.f));
+        let t8: f64 = k[14] * (-(k[12] * t5) - k[11] * (t5 - s.r[1][2] * u.f));
+        let t9: f64 = k[14] * (-(k[12] * t6) - k[11] * (t6 - s.r[2][2] * u.f));
         let t10: f64 = s.q[0][1] * t9 - s.q[0][2] * t8;
         let t11: f64 = s.q[0][2] * t7 - s.q[0][0] * t9;
         let t12: f64 = s.q[0][0] * t8 - s.q[0][1] * t7;
@@ -977,58 +1387,76 @@ impl Model {
         let t43: f64 = s.omega[0][2] * t33 + s.q[0][1] * s.omega[0][1];
         let t44: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t32;
         let t45: f64 = s.omega[0][1] * t32 - s.omega[0][0] * t33;
-        let t46: f64 = k[14]
+        let t46: f64 = k[13]
             * (t2 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
         let t47: f64 = s.q[0][0] * t46;
         let t48: f64 = s.q[0][1] * t46;
         let t49: f64 = s.q[0][2] * t46;
         let t50: f64 = k[11] * (s.r[0][1] * u.f + t47);
+        out.a[3][6] = t50;
         let t51: f64 = k[11] * (s.r[1][1] * u.f + t48);
+        out.a[4][6] = t51;
         let t52: f64 = k[11] * (s.r[2][1] * u.f + t49);
-        let t53: f64 = k[13] * (-(k[12] * t47) - t50);
-        let t54: f64 = k[13] * (-(k[12] * t48) - t51);
-        let t55: f64 = k[13] * (-(k[12] * t49) - t52);
+        out.a[5][6] = t52;
+        let t53: f64 = k[14] * (-(k[12] * t47) - t50);
+        let t54: f64 = k[14] * (-(k[12] * t48) - t51);
+        let t55: f64 = k[14] * (-(k[12] * t49) - t52);
         let t56: f64 = s.q[0][1] * t55 - s.q[0][2] * t54;
         let t57: f64 = s.q[0][2] * t53 - s.q[0][0] * t55;
         let t58: f64 = s.q[0][0] * t54 - s.q[0][1] * t53;
-        let t59: f64 = k[14]
+        let t59: f64 = k[13]
             * (t2 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
         let t60: f64 = s.q[0][0] * t59;
         let t61: f64 = s.q[0][1] * t59;
         let t62: f64 = s.q[0][2] * t59;
         let t63: f64 = k[11] * (t60 - s.r[0][0] * u.f);
+        out.a[3][7] = t63;
         let t64: f64 = k[11] * (t61 - s.r[1][0] * u.f);
+        out.a[4][7] = t64;
         let t65: f64 = k[11] * (t62 - s.r[2][0] * u.f);
-        let t66: f64 = k[13] * (-(k[12] * t60) - t63);
-        let t67: f64 = k[13] * (-(k[12] * t61) - t64);
-        let t68: f64 = k[13] * (-(k[12] * t62) - t65);
+        out.a[5][7] = t65;
+        let t66: f64 = k[14] * (-(k[12] * t60) - t63);
+        let t67: f64 = k[14] * (-(k[12] * t61) - t64);
+        let t68: f64 = k[14] * (-(k[12] * t62) - t65);
         let t69: f64 = s.q[0][1] * t68 - s.q[0][2] * t67;
         let t70: f64 = s.q[0][2] * t66 - s.q[0][0] * t68;
         let t71: f64 = s.q[0][0] * t67 - s.q[0][1] * t66;
         let t72: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
         let t73: f64 = t19 + t21 - k[0] * s.big_omega[2];
         let t74: f64 = k[0] * s.big_omega[1] - (t16 + t18);
+        out.a[9][9] = k[15] * t72 + k[16] * t73 + k[17] * t74;
+        out.a[10][9] = k[18] * t72 + k[19] * t73 + k[20] * t74;
+        out.a[11][9] = k[21] * t72 + k[22] * t73 + k[23] * t74;
         let t75: f64 = k[4] * s.big_omega[2] - (t20 + t21);
         let t76: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
         let t77: f64 = t13 + t15 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[15] * t75 + k[16] * t76 + k[17] * t77;
+        out.a[10][10] = k[18] * t75 + k[19] * t76 + k[20] * t77;
+        out.a[11][10] = k[21] * t75 + k[22] * t76 + k[23] * t77;
         let t78: f64 = t17 + t18 - k[8] * s.big_omega[1];
         let t79: f64 = k[8] * s.big_omega[0] - (t14 + t15);
         let t80: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[15] * t78 + k[16] * t79 + k[17] * t80;
+        out.a[10][11] = k[18] * t78 + k[19] * t79 + k[20] * t80;
+        out.a[11][11] = k[21] * t78 + k[22] * t79 + k[23] * t80;
         let t81: f64 = s.omega[0][0] * t37;
         let t82: f64 = s.omega[0][1] * t38;
         let t83: f64 = s.omega[0][2] * t39;
         let t84: f64 = k[10] * (t81 + t81 + (t82 + t82) + (t83 + t83))
             + t2 * (s.r[0][2] * t34 + s.r[1][2] * t35 + s.r[2][2] * t36);
-        let t85: f64 = k[14] * t84;
+        let t85: f64 = k[13] * t84;
         let t86: f64 = tension_0 * t34 + s.q[0][0] * t85;
         let t87: f64 = tension_0 * t35 + s.q[0][1] * t85;
         let t88: f64 = tension_0 * t36 + s.q[0][2] * t85;
         let t89: f64 = k[11] * t86;
+        out.a[3][12] = t89;
         let t90: f64 = k[11] * t87;
+        out.a[4][12] = t90;
         let t91: f64 = k[11] * t88;
-        let t92: f64 = k[13] * (-(k[12] * t86) - t89);
-        let t93: f64 = k[13] * (-(k[12] * t87) - t90);
-        let t94: f64 = k[13] * (-(k[12] * t88) - t91);
+        out.a[5][12] = t91;
+        let t92: f64 = k[14] * (-(k[12] * t86) - t89);
+        let t93: f64 = k[14] * (-(k[12] * t87) - t90);
+        let t94: f64 = k[14] * (-(k[12] * t88) - t91);
         let t95: f64 = t9 * t35 + s.q[0][1] * t94 - (t8 * t36 + s.q[0][2] * t93);
         let t96: f64 = t7 * t36 + s.q[0][2] * t92 - (t9 * t34 + s.q[0][0] * t94);
         let t97: f64 = t8 * t34 + s.q[0][0] * t93 - (t7 * t35 + s.q[0][1] * t92);
@@ -1037,147 +1465,380 @@ impl Model {
         let t100: f64 = s.omega[0][2] * t45;
         let t101: f64 = k[10] * (t98 + t98 + (t99 + t99) + (t100 + t100))
             + t2 * (s.r[0][2] * t40 + s.r[1][2] * t41 + s.r[2][2] * t42);
-        let t102: f64 = k[14] * t101;
+        let t102: f64 = k[13] * t101;
         let t103: f64 = tension_0 * t40 + s.q[0][0] * t102;
         let t104: f64 = tension_0 * t41 + s.q[0][1] * t102;
         let t105: f64 = tension_0 * t42 + s.q[0][2] * t102;
         let t106: f64 = k[11] * t103;
+        out.a[3][13] = t106;
         let t107: f64 = k[11] * t104;
+        out.a[4][13] = t107;
         let t108: f64 = k[11] * t105;
-        let t109: f64 = k[13] * (-(k[12] * t103) - t106);
-        let t110: f64 = k[13] * (-(k[12] * t104) - t107);
-        let t111: f64 = k[13] * (-(k[12] * t105) - t108);
+        out.a[5][13] = t108;
+        let t109: f64 = k[14] * (-(k[12] * t103) - t106);
+        let t110: f64 = k[14] * (-(k[12] * t104) - t107);
+        let t111: f64 = k[14] * (-(k[12] * t105) - t108);
         let t112: f64 = t9 * t41 + s.q[0][1] * t111 - (t8 * t42 + s.q[0][2] * t110);
         let t113: f64 = t7 * t42 + s.q[0][2] * t109 - (t9 * t40 + s.q[0][0] * t111);
         let t114: f64 = t8 * t40 + s.q[0][0] * t110 - (t7 * t41 + s.q[0][1] * t109);
         let t115: f64 = s.omega[0][0] * t29;
         let t116: f64 = s.omega[0][1] * t30;
         let t117: f64 = s.omega[0][2] * t31;
-        let t118: f64 = k[14] * (k[10] * (t115 + t115 + (t116 + t116) + (t117 + t117)));
+        let t118: f64 = k[13] * (k[10] * (t115 + t115 + (t116 + t116) + (t117 + t117)));
         let t119: f64 = s.q[0][0] * t118;
         let t120: f64 = s.q[0][1] * t118;
         let t121: f64 = s.q[0][2] * t118;
         let t122: f64 = k[11] * t119;
+        out.a[3][14] = t122;
         let t123: f64 = k[11] * t120;
+        out.a[4][14] = t123;
         let t124: f64 = k[11] * t121;
-        let t125: f64 = k[13] * (-(k[12] * t119) - t122);
-        let t126: f64 = k[13] * (-(k[12] * t120) - t123);
-        let t127: f64 = k[13] * (-(k[12] * t121) - t124);
+        out.a[5][14] = t124;
+        let t125: f64 = k[14] * (-(k[12] * t119) - t122);
+        let t126: f64 = k[14] * (-(k[12] * t120) - t123);
+        let t127: f64 = k[14] * (-(k[12] * t121) - t124);
         let t128: f64 = s.q[0][1] * t127 - s.q[0][2] * t126;
         let t129: f64 = s.q[0][2] * t125 - s.q[0][0] * t127;
         let t130: f64 = s.q[0][0] * t126 - s.q[0][1] * t125;
         let t131: f64 = s.omega[0][0] * t32;
         let t132: f64 = s.omega[0][1] * t33;
         let t133: f64 = s.q[0][1] * s.omega[0][2];
-        let t134: f64 = k[14] * (k[10] * (t131 + t131 + (t132 + t132) + (-t133 - t133)));
+        let t134: f64 = k[13] * (k[10] * (t131 + t131 + (t132 + t132) + (-t133 - t133)));
         let t135: f64 = s.q[0][0] * t134;
         let t136: f64 = s.q[0][1] * t134;
         let t137: f64 = s.q[0][2] * t134;
         let t138: f64 = k[11] * t135;
+        out.a[3][15] = t138;
         let t139: f64 = k[11] * t136;
+        out.a[4][15] = t139;
         let t140: f64 = k[11] * t137;
-        let t141: f64 = k[13] * (-(k[12] * t135) - t138);
-        let t142: f64 = k[13] * (-(k[12] * t136) - t139);
-        let t143: f64 = k[13] * (-(k[12] * t137) - t140);
+        out.a[5][15] = t140;
+        let t141: f64 = k[14] * (-(k[12] * t135) - t138);
+        let t142: f64 = k[14] * (-(k[12] * t136) - t139);
+        let t143: f64 = k[14] * (-(k[12] * t137) - t140);
         let t144: f64 = s.q[0][1] * t143 - s.q[0][2] * t142;
         let t145: f64 = s.q[0][2] * t141 - s.q[0][0] * t143;
         let t146: f64 = s.q[0][0] * t142 - s.q[0][1] * t141;
-        let t147: f64 = k[14] * (k[11] * t3);
+        let t147: f64 = k[13] * (k[11] * t3);
         let t148: f64 = s.q[0][0] * t147;
         let t149: f64 = s.q[0][1] * t147;
         let t150: f64 = s.q[0][2] * t147;
         let t151: f64 = k[11] * (t148 - s.r[0][2]);
+        out.b[3][0] = t151;
         let t152: f64 = k[11] * (t149 - s.r[1][2]);
+        out.b[4][0] = t152;
         let t153: f64 = k[11] * (t150 - s.r[2][2]);
-        let t154: f64 = k[13] * (-(k[12] * t148) - t151);
-        let t155: f64 = k[13] * (-(k[12] * t149) - t152);
-        let t156: f64 = k[13] * (-(k[12] * t150) - t153);
+        out.b[5][0] = t153;
+        let t154: f64 = k[14] * (-(k[12] * t148) - t151);
+        let t155: f64 = k[14] * (-(k[12] * t149) - t152);
+        let t156: f64 = k[14] * (-(k[12] * t150) - t153);
         let t157: f64 = s.q[0][1] * t156 - s.q[0][2] * t155;
         let t158: f64 = s.q[0][2] * t154 - s.q[0][0] * t156;
         let t159: f64 = s.q[0][0] * t155 - s.q[0][1] * t154;
         let t160: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t160;
+        out.a[7][6] = -t160;
         let t161: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t161;
+        out.a[6][8] = -t161;
         let t162: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t162;
+        out.a[8][7] = -t162;
+        out.a[14][6] = t29 * t56 + t30 * t57 + t31 * t58;
+        out.a[14][7] = t29 * t69 + t30 * t70 + t31 * t71;
+        out.a[14][14] = t29 * t128 + t30 * t129 + t31 * t130;
+        out.a[14][15] = t29 * t144 + t30 * t145 + t31 * t146;
+        out.b[14][0] = t29 * t157 + t30 * t158 + t31 * t159;
         let t163: f64 = t12 * t30 - t11 * t31 + 0.5 * (s.omega[0][1] * t39 - s.omega[0][2] * t38);
         let t164: f64 = t10 * t31 - t12 * t29 + 0.5 * (s.omega[0][2] * t37 - s.omega[0][0] * t39);
         let t165: f64 = t11 * t29 - t10 * t30 + 0.5 * (s.omega[0][0] * t38 - s.omega[0][1] * t37);
+        out.a[14][12] = t29 * t95 + t30 * t96 + t31 * t97 - (t29 * t163 + t30 * t164 + t31 * t165);
         let t166: f64 = t12 * t33 + s.q[0][1] * t11
             + 0.5 * (s.omega[0][1] * t45 - s.omega[0][2] * t44);
         let t167: f64 = -(s.q[0][1] * t10) - t12 * t32
             + 0.5 * (s.omega[0][2] * t43 - s.omega[0][0] * t45);
         let t168: f64 = t11 * t32 - t10 * t33 + 0.5 * (s.omega[0][0] * t44 - s.omega[0][1] * t43);
-        out.a = [[0.0; STATE_DIM]; STATE_DIM];
-        out.b = [[0.0; INPUT_DIM]; STATE_DIM];
-        out.a[0][3] = 1.0;
-        out.a[1][4] = 1.0;
-        out.a[2][5] = 1.0;
-        out.a[3][6] = t50;
-        out.a[3][7] = t63;
-        out.a[3][12] = t89;
-        out.a[3][13] = t106;
-        out.a[3][14] = t122;
-        out.a[3][15] = t138;
-        out.a[4][6] = t51;
-        out.a[4][7] = t64;
-        out.a[4][12] = t90;
-        out.a[4][13] = t107;
-        out.a[4][14] = t123;
-        out.a[4][15] = t139;
-        out.a[5][6] = t52;
-        out.a[5][7] = t65;
-        out.a[5][12] = t91;
-        out.a[5][13] = t108;
-        out.a[5][14] = t124;
-        out.a[5][15] = t140;
-        out.a[6][7] = t160;
-        out.a[6][8] = -t161;
-        out.a[6][9] = 1.0;
-        out.a[7][6] = -t160;
-        out.a[7][8] = t162;
-        out.a[7][10] = 1.0;
-        out.a[8][6] = t161;
-        out.a[8][7] = -t162;
-        out.a[8][11] = 1.0;
-        out.a[9][9] = k[15] * t72 + k[16] * t73 + k[17] * t74;
-        out.a[9][10] = k[15] * t75 + k[16] * t76 + k[17] * t77;
-        out.a[9][11] = k[15] * t78 + k[16] * t79 + k[17] * t80;
-        out.a[10][9] = k[18] * t72 + k[19] * t73 + k[20] * t74;
-        out.a[10][10] = k[18] * t75 + k[19] * t76 + k[20] * t77;
-        out.a[10][11] = k[18] * t78 + k[19] * t79 + k[20] * t80;
-        out.a[11][9] = k[21] * t72 + k[22] * t73 + k[23] * t74;
-        out.a[11][10] = k[21] * t75 + k[22] * t76 + k[23] * t77;
-        out.a[11][11] = k[21] * t78 + k[22] * t79 + k[23] * t80;
-        out.a[12][14] = 1.0;
-        out.a[13][15] = 1.0;
-        out.a[14][6] = t29 * t56 + t30 * t57 + t31 * t58;
-        out.a[14][7] = t29 * t69 + t30 * t70 + t31 * t71;
-        out.a[14][12] = t29 * t95 + t30 * t96 + t31 * t97 - (t29 * t163 + t30 * t164 + t31 * t165);
         out.a[14][13] = t29 * t112 + t30 * t113 + t31 * t114
             - (t29 * t166 + t30 * t167 + t31 * t168);
-        out.a[14][14] = t29 * t128 + t30 * t129 + t31 * t130;
-        out.a[14][15] = t29 * t144 + t30 * t145 + t31 * t146;
         out.a[15][6] = t32 * t56 + t33 * t57 - s.q[0][1] * t58;
         out.a[15][7] = t32 * t69 + t33 * t70 - s.q[0][1] * t71;
+        out.a[15][14] = t32 * t128 + t33 * t129 - s.q[0][1] * t130;
+        out.a[15][15] = t32 * t144 + t33 * t145 - s.q[0][1] * t146;
+        out.b[15][0] = t32 * t157 + t33 * t158 - s.q[0][1] * t159;
         out.a[15][12] = t32 * t95 + t33 * t96 - s.q[0][1] * t97
             - (t32 * t163 + t33 * t164 - s.q[0][1] * t165);
         out.a[15][13] = t32 * t112 + t33 * t113 - s.q[0][1] * t114
             - (t32 * t166 + t33 * t167 - s.q[0][1] * t168);
-        out.a[15][14] = t32 * t128 + t33 * t129 - s.q[0][1] * t130;
-        out.a[15][15] = t32 * t144 + t33 * t145 - s.q[0][1] * t146;
-        out.b[3][0] = t151;
-        out.b[4][0] = t152;
-        out.b[5][0] = t153;
+        out.a[0][0] = 0.0;
+        out.a[0][1] = 0.0;
+        out.a[0][2] = 0.0;
+        out.a[0][3] = 1.0;
+        out.a[0][4] = 0.0;
+        out.a[0][5] = 0.0;
+        out.a[0][6] = 0.0;
+        out.a[0][7] = 0.0;
+        out.a[0][8] = 0.0;
+        out.a[0][9] = 0.0;
+        out.a[0][10] = 0.0;
+        out.a[0][11] = 0.0;
+        out.a[0][12] = 0.0;
+        out.a[0][13] = 0.0;
+        out.a[0][14] = 0.0;
+        out.a[0][15] = 0.0;
+        out.a[1][0] = 0.0;
+        out.a[1][1] = 0.0;
+        out.a[1][2] = 0.0;
+        out.a[1][3] = 0.0;
+        out.a[1][4] = 1.0;
+        out.a[1][5] = 0.0;
+        out.a[1][6] = 0.0;
+        out.a[1][7] = 0.0;
+        out.a[1][8] = 0.0;
+        out.a[1][9] = 0.0;
+        out.a[1][10] = 0.0;
+        out.a[1][11] = 0.0;
+        out.a[1][12] = 0.0;
+        out.a[1][13] = 0.0;
+        out.a[1][14] = 0.0;
+        out.a[1][15] = 0.0;
+        out.a[2][0] = 0.0;
+        out.a[2][1] = 0.0;
+        out.a[2][2] = 0.0;
+        out.a[2][3] = 0.0;
+        out.a[2][4] = 0.0;
+        out.a[2][5] = 1.0;
+        out.a[2][6] = 0.0;
+        out.a[2][7] = 0.0;
+        out.a[2][8] = 0.0;
+        out.a[2][9] = 0.0;
+        out.a[2][10] = 0.0;
+        out.a[2][11] = 0.0;
+        out.a[2][12] = 0.0;
+        out.a[2][13] = 0.0;
+        out.a[2][14] = 0.0;
+        out.a[2][15] = 0.0;
+        out.a[3][0] = 0.0;
+        out.a[3][1] = 0.0;
+        out.a[3][2] = 0.0;
+        out.a[3][3] = 0.0;
+        out.a[3][4] = 0.0;
+        out.a[3][5] = 0.0;
+        out.a[3][8] = 0.0;
+        out.a[3][9] = 0.0;
+        out.a[3][10] = 0.0;
+        out.a[3][11] = 0.0;
+        out.a[4][0] = 0.0;
+        out.a[4][1] = 0.0;
+        out.a[4][2] = 0.0;
+        out.a[4][3] = 0.0;
+        out.a[4][4] = 0.0;
+        out.a[4][5] = 0.0;
+        out.a[4][8] = 0.0;
+        out.a[4][9] = 0.0;
+        out.a[4][10] = 0.0;
+        out.a[4][11] = 0.0;
+        out.a[5][0] = 0.0;
+        out.a[5][1] = 0.0;
+        out.a[5][2] = 0.0;
+        out.a[5][3] = 0.0;
+        out.a[5][4] = 0.0;
+        out.a[5][5] = 0.0;
+        out.a[5][8] = 0.0;
+        out.a[5][9] = 0.0;
+        out.a[5][10] = 0.0;
+        out.a[5][11] = 0.0;
+        out.a[6][0] = 0.0;
+        out.a[6][1] = 0.0;
+        out.a[6][2] = 0.0;
+        out.a[6][3] = 0.0;
+        out.a[6][4] = 0.0;
+        out.a[6][5] = 0.0;
+        out.a[6][6] = 0.0;
+        out.a[6][9] = 1.0;
+        out.a[6][10] = 0.0;
+        out.a[6][11] = 0.0;
+        out.a[6][12] = 0.0;
+        out.a[6][13] = 0.0;
+        out.a[6][14] = 0.0;
+        out.a[6][15] = 0.0;
+        out.a[7][0] = 0.0;
+        out.a[7][1] = 0.0;
+        out.a[7][2] = 0.0;
+        out.a[7][3] = 0.0;
+        out.a[7][4] = 0.0;
+        out.a[7][5] = 0.0;
+        out.a[7][7] = 0.0;
+        out.a[7][9] = 0.0;
+        out.a[7][10] = 1.0;
+        out.a[7][11] = 0.0;
+        out.a[7][12] = 0.0;
+        out.a[7][13] = 0.0;
+        out.a[7][14] = 0.0;
+        out.a[7][15] = 0.0;
+        out.a[8][0] = 0.0;
+        out.a[8][1] = 0.0;
+        out.a[8][2] = 0.0;
+        out.a[8][3] = 0.0;
+        out.a[8][4] = 0.0;
+        out.a[8][5] = 0.0;
+        out.a[8][8] = 0.0;
+        out.a[8][9] = 0.0;
+        out.a[8][10] = 0.0;
+        out.a[8][11] = 1.0;
+        out.a[8][12] = 0.0;
+        out.a[8][13] = 0.0;
+        out.a[8][14] = 0.0;
+        out.a[8][15] = 0.0;
+        out.a[9][0] = 0.0;
+        out.a[9][1] = 0.0;
+        out.a[9][2] = 0.0;
+        out.a[9][3] = 0.0;
+        out.a[9][4] = 0.0;
+        out.a[9][5] = 0.0;
+        out.a[9][6] = 0.0;
+        out.a[9][7] = 0.0;
+        out.a[9][8] = 0.0;
+        out.a[9][12] = 0.0;
+        out.a[9][13] = 0.0;
+        out.a[9][14] = 0.0;
+        out.a[9][15] = 0.0;
+        out.a[10][0] = 0.0;
+        out.a[10][1] = 0.0;
+        out.a[10][2] = 0.0;
+        out.a[10][3] = 0.0;
+        out.a[10][4] = 0.0;
+        out.a[10][5] = 0.0;
+        out.a[10][6] = 0.0;
+        out.a[10][7] = 0.0;
+        out.a[10][8] = 0.0;
+        out.a[10][12] = 0.0;
+        out.a[10][13] = 0.0;
+        out.a[10][14] = 0.0;
+        out.a[10][15] = 0.0;
+        out.a[11][0] = 0.0;
+        out.a[11][1] = 0.0;
+        out.a[11][2] = 0.0;
+        out.a[11][3] = 0.0;
+        out.a[11][4] = 0.0;
+        out.a[11][5] = 0.0;
+        out.a[11][6] = 0.0;
+        out.a[11][7] = 0.0;
+        out.a[11][8] = 0.0;
+        out.a[11][12] = 0.0;
+        out.a[11][13] = 0.0;
+        out.a[11][14] = 0.0;
+        out.a[11][15] = 0.0;
+        out.a[12][0] = 0.0;
+        out.a[12][1] = 0.0;
+        out.a[12][2] = 0.0;
+        out.a[12][3] = 0.0;
+        out.a[12][4] = 0.0;
+        out.a[12][5] = 0.0;
+        out.a[12][6] = 0.0;
+        out.a[12][7] = 0.0;
+        out.a[12][8] = 0.0;
+        out.a[12][9] = 0.0;
+        out.a[12][10] = 0.0;
+        out.a[12][11] = 0.0;
+        out.a[12][12] = 0.0;
+        out.a[12][13] = 0.0;
+        out.a[12][14] = 1.0;
+        out.a[12][15] = 0.0;
+        out.a[13][0] = 0.0;
+        out.a[13][1] = 0.0;
+        out.a[13][2] = 0.0;
+        out.a[13][3] = 0.0;
+        out.a[13][4] = 0.0;
+        out.a[13][5] = 0.0;
+        out.a[13][6] = 0.0;
+        out.a[13][7] = 0.0;
+        out.a[13][8] = 0.0;
+        out.a[13][9] = 0.0;
+        out.a[13][10] = 0.0;
+        out.a[13][11] = 0.0;
+        out.a[13][12] = 0.0;
+        out.a[13][13] = 0.0;
+        out.a[13][14] = 0.0;
+        out.a[13][15] = 1.0;
+        out.a[14][0] = 0.0;
+        out.a[14][1] = 0.0;
+        out.a[14][2] = 0.0;
+        out.a[14][3] = 0.0;
+        out.a[14][4] = 0.0;
+        out.a[14][5] = 0.0;
+        out.a[14][8] = 0.0;
+        out.a[14][9] = 0.0;
+        out.a[14][10] = 0.0;
+        out.a[14][11] = 0.0;
+        out.a[15][0] = 0.0;
+        out.a[15][1] = 0.0;
+        out.a[15][2] = 0.0;
+        out.a[15][3] = 0.0;
+        out.a[15][4] = 0.0;
+        out.a[15][5] = 0.0;
+        out.a[15][8] = 0.0;
+        out.a[15][9] = 0.0;
+        out.a[15][10] = 0.0;
+        out.a[15][11] = 0.0;
+        out.b[0][0] = 0.0;
+        out.b[0][1] = 0.0;
+        out.b[0][2] = 0.0;
+        out.b[0][3] = 0.0;
+        out.b[1][0] = 0.0;
+        out.b[1][1] = 0.0;
+        out.b[1][2] = 0.0;
+        out.b[1][3] = 0.0;
+        out.b[2][0] = 0.0;
+        out.b[2][1] = 0.0;
+        out.b[2][2] = 0.0;
+        out.b[2][3] = 0.0;
+        out.b[3][1] = 0.0;
+        out.b[3][2] = 0.0;
+        out.b[3][3] = 0.0;
+        out.b[4][1] = 0.0;
+        out.b[4][2] = 0.0;
+        out.b[4][3] = 0.0;
+        out.b[5][1] = 0.0;
+        out.b[5][2] = 0.0;
+        out.b[5][3] = 0.0;
+        out.b[6][0] = 0.0;
+        out.b[6][1] = 0.0;
+        out.b[6][2] = 0.0;
+        out.b[6][3] = 0.0;
+        out.b[7][0] = 0.0;
+        out.b[7][1] = 0.0;
+        out.b[7][2] = 0.0;
+        out.b[7][3] = 0.0;
+        out.b[8][0] = 0.0;
+        out.b[8][1] = 0.0;
+        out.b[8][2] = 0.0;
+        out.b[8][3] = 0.0;
+        out.b[9][0] = 0.0;
         out.b[9][1] = k[15];
         out.b[9][2] = k[16];
         out.b[9][3] = k[17];
+        out.b[10][0] = 0.0;
         out.b[10][1] = k[18];
         out.b[10][2] = k[19];
         out.b[10][3] = k[20];
+        out.b[11][0] = 0.0;
         out.b[11][1] = k[21];
         out.b[11][2] = k[22];
         out.b[11][3] = k[23];
-        out.b[14][0] = t29 * t157 + t30 * t158 + t31 * t159;
-        out.b[15][0] = t32 * t157 + t33 * t158 - s.q[0][1] * t159;
+        out.b[12][0] = 0.0;
+        out.b[12][1] = 0.0;
+        out.b[12][2] = 0.0;
+        out.b[12][3] = 0.0;
+        out.b[13][0] = 0.0;
+        out.b[13][1] = 0.0;
+        out.b[13][2] = 0.0;
+        out.b[13][3] = 0.0;
+        out.b[14][1] = 0.0;
+        out.b[14][2] = 0.0;
+        out.b[14][3] = 0.0;
+        out.b[15][1] = 0.0;
+        out.b[15][2] = 0.0;
+        out.b[15][3] = 0.0;
     }
     /// The geometric controller of Section IV (signs corrected, link feedback along
     /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
@@ -1201,16 +1862,16 @@ impl Model {
             - (gains.k_x * (s.x[1] - target.x_d[1]) + s.v[1] * gains.k_v);
         let t12: f64 = s.r[0][2] * t10 + s.r[1][2] * t11 + s.r[2][2] * t6;
         let t13: f64 = k[11] * t12;
-        let t14: f64 = k[14] * (k[10] * t1 - t2 * t13);
+        let t14: f64 = k[13] * (k[10] * t1 - t2 * t13);
         let t15: f64 = s.q[0][0] * t14;
         let t16: f64 = s.q[0][1] * t14;
         let t17: f64 = s.q[0][2] * t14;
         let t18: f64 = k[11] * (s.r[0][2] * t12 + t15);
         let t19: f64 = k[11] * (s.r[1][2] * t12 + t16);
         let t20: f64 = k[11] * (s.r[2][2] * t12 + t17);
-        let t21: f64 = k[13] * (-(k[12] * t15) - t18);
-        let t22: f64 = k[13] * (-(k[12] * t16) - t19);
-        let t23: f64 = k[13] * (-(k[12] * t17) - t20);
+        let t21: f64 = k[14] * (-(k[12] * t15) - t18);
+        let t22: f64 = k[14] * (-(k[12] * t16) - t19);
+        let t23: f64 = k[14] * (-(k[12] * t17) - t20);
         let t24: f64 = s.q[0][1] * t23 - s.q[0][2] * t22;
         let t25: f64 = s.q[0][2] * t21 - s.q[0][0] * t23;
         let t26: f64 = s.q[0][0] * t22 - s.q[0][1] * t21;
@@ -1233,7 +1894,7 @@ impl Model {
         let t40: f64 = s.omega[0][0] * t8 + s.q[0][1] * t24 - (s.omega[0][1] * t7 + s.q[0][0] * t25);
         let t41: f64 = t10 * t28 + s.r[0][2] * t34 + (t11 * t29 + s.r[1][2] * t35)
             + (t6 * t30 - s.r[2][2] * t31);
-        let t42: f64 = k[14]
+        let t42: f64 = k[13]
             * (k[10] * (t36 + t36 + (t37 + t37) + (t38 + t38)) - (t13 * t39 + t2 * (k[11] * t41)));
         let t43: f64 = t7 * t14 + s.q[0][0] * t42;
         let t44: f64 = t8 * t14 + s.q[0][1] * t42;
@@ -1241,9 +1902,9 @@ impl Model {
         let t46: f64 = k[11] * (t12 * t28 + s.r[0][2] * t41 + t43);
         let t47: f64 = k[11] * (t12 * t29 + s.r[1][2] * t41 + t44);
         let t48: f64 = k[11] * (t12 * t30 + s.r[2][2] * t41 + t45);
-        let t49: f64 = k[13] * (-(k[12] * t43) - t46);
-        let t50: f64 = k[13] * (-(k[12] * t44) - t47);
-        let t51: f64 = k[13] * (-(k[12] * t45) - t48);
+        let t49: f64 = k[14] * (-(k[12] * t43) - t46);
+        let t50: f64 = k[14] * (-(k[12] * t44) - t47);
+        let t51: f64 = k[14] * (-(k[12] * t45) - t48);
         let t52: f64 = t7 * t22 + s.q[0][0] * t50 - (t8 * t21 + s.q[0][1] * t49);
         let t53: f64 = t8 * t26;
         let t54: f64 = gains.k_x * t27 + gains.k_v * t48;
@@ -1475,24 +2136,45 @@ impl Model {
         }
     }
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
+    /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
     pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+        self.forward_dynamics_batch_body(s, u)
+    }
+    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
+    /// target: 256-bit instructions, bit-identical results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
+    /// it from code compiled without AVX2 is therefore `unsafe`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub fn forward_dynamics_batch_avx2(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+    ) -> AccelBatch {
+        self.forward_dynamics_batch_body(s, u)
+    }
+    /// The body of the batch entry points, inlined into each.
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
         let k = &self.k;
         let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: Lanes = u.f * Lanes::splat(k[11])
             * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let tension_0: Lanes = (Lanes::splat(k[10]) * t1 + t2) * Lanes::splat(k[14]);
+        let tension_0: Lanes = (Lanes::splat(k[10]) * t1 + t2) * Lanes::splat(k[13]);
         let t3: Lanes = s.q[0][0] * tension_0;
         let t4: Lanes = s.q[0][1] * tension_0;
         let t5: Lanes = s.q[0][2] * tension_0;
         let t6: Lanes = Lanes::splat(k[11]) * (t3 - s.r[0][2] * u.f);
         let t7: Lanes = Lanes::splat(k[11]) * (t4 - s.r[1][2] * u.f);
         let t8: Lanes = Lanes::splat(k[11]) * (t5 - s.r[2][2] * u.f);
-        let t9: Lanes = Lanes::splat(k[13]) * (-(Lanes::splat(k[12]) * t3) - t6);
-        let t10: Lanes = Lanes::splat(k[13]) * (-(Lanes::splat(k[12]) * t4) - t7);
-        let t11: Lanes = Lanes::splat(k[13]) * (-(Lanes::splat(k[12]) * t5) - t8);
+        let t9: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t3) - t6);
+        let t10: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t4) - t7);
+        let t11: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t5) - t8);
         let t12: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
             + Lanes::splat(k[2]) * s.big_omega[2];
         let t13: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]

@@ -21,8 +21,8 @@
 // Parameters at run time: `Model::new(&Params)` validates them and precomputes 30 constants.
 // Operation counts per call:
 //   forward_dynamics: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
-//   jacobians: add 163, div 5, mul 696, neg 49, select 10, sub 227 (1150 ops)
-//   linearize: add 255, div 5, mul 927, neg 54, select 10, sub 289 (1540 ops)
+//   jacobians: add 157, div 5, mul 677, neg 49, select 10, sub 227 (1125 ops)
+//   linearize: add 249, div 5, mul 908, neg 54, select 10, sub 289 (1515 ops)
 //   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
 //   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
@@ -134,10 +134,10 @@ impl Model {
                 c1,
                 c2,
                 c3,
-                1.0 / p.li[0],
-                1.0 / p.li[1],
                 c2 + c3,
                 1.0 / (c1 + c2),
+                1.0 / p.li[0],
+                1.0 / p.li[1],
                 c4 * c7,
                 (p.j[0][2] * p.j[2][1] - p.j[0][1] * p.j[2][2]) * c7,
                 (p.j[0][1] * p.j[1][2] - p.j[0][2] * p.j[1][1]) * c7,
@@ -304,7 +304,7 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -319,55 +319,80 @@ impl core::ops::Add for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn add(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a += b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] + o.0[0],
+            self.0[1] + o.0[1],
+            self.0[2] + o.0[2],
+            self.0[3] + o.0[3],
+            self.0[4] + o.0[4],
+            self.0[5] + o.0[5],
+            self.0[6] + o.0[6],
+            self.0[7] + o.0[7],
+        ])
     }
 }
 impl core::ops::Sub for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn sub(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a -= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] - o.0[0],
+            self.0[1] - o.0[1],
+            self.0[2] - o.0[2],
+            self.0[3] - o.0[3],
+            self.0[4] - o.0[4],
+            self.0[5] - o.0[5],
+            self.0[6] - o.0[6],
+            self.0[7] - o.0[7],
+        ])
     }
 }
 impl core::ops::Mul for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn mul(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a *= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] * o.0[0],
+            self.0[1] * o.0[1],
+            self.0[2] * o.0[2],
+            self.0[3] * o.0[3],
+            self.0[4] * o.0[4],
+            self.0[5] * o.0[5],
+            self.0[6] * o.0[6],
+            self.0[7] * o.0[7],
+        ])
     }
 }
 impl core::ops::Div for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn div(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a /= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] / o.0[0],
+            self.0[1] / o.0[1],
+            self.0[2] / o.0[2],
+            self.0[3] / o.0[3],
+            self.0[4] / o.0[4],
+            self.0[5] / o.0[5],
+            self.0[6] / o.0[6],
+            self.0[7] / o.0[7],
+        ])
     }
 }
 impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        let mut r = self.0;
-        for a in r.iter_mut() {
-            *a = -*a;
-        }
-        Lanes(r)
+        Lanes([
+            -self.0[0],
+            -self.0[1],
+            -self.0[2],
+            -self.0[3],
+            -self.0[4],
+            -self.0[5],
+            -self.0[6],
+            -self.0[7],
+        ])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -413,14 +438,68 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
-                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
-                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+                Lanes([
+                    states[0].x[0],
+                    states[1].x[0],
+                    states[2].x[0],
+                    states[3].x[0],
+                    states[4].x[0],
+                    states[5].x[0],
+                    states[6].x[0],
+                    states[7].x[0],
+                ]),
+                Lanes([
+                    states[0].x[1],
+                    states[1].x[1],
+                    states[2].x[1],
+                    states[3].x[1],
+                    states[4].x[1],
+                    states[5].x[1],
+                    states[6].x[1],
+                    states[7].x[1],
+                ]),
+                Lanes([
+                    states[0].x[2],
+                    states[1].x[2],
+                    states[2].x[2],
+                    states[3].x[2],
+                    states[4].x[2],
+                    states[5].x[2],
+                    states[6].x[2],
+                    states[7].x[2],
+                ]),
             ],
             v: [
-                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
-                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
-                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+                Lanes([
+                    states[0].v[0],
+                    states[1].v[0],
+                    states[2].v[0],
+                    states[3].v[0],
+                    states[4].v[0],
+                    states[5].v[0],
+                    states[6].v[0],
+                    states[7].v[0],
+                ]),
+                Lanes([
+                    states[0].v[1],
+                    states[1].v[1],
+                    states[2].v[1],
+                    states[3].v[1],
+                    states[4].v[1],
+                    states[5].v[1],
+                    states[6].v[1],
+                    states[7].v[1],
+                ]),
+                Lanes([
+                    states[0].v[2],
+                    states[1].v[2],
+                    states[2].v[2],
+                    states[3].v[2],
+                    states[4].v[2],
+                    states[5].v[2],
+                    states[6].v[2],
+                    states[7].v[2],
+                ]),
             ],
             r: [
                 [
@@ -429,18 +508,30 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
+                        states[4].r[0][0],
+                        states[5].r[0][0],
+                        states[6].r[0][0],
+                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
+                        states[4].r[0][1],
+                        states[5].r[0][1],
+                        states[6].r[0][1],
+                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
+                        states[4].r[0][2],
+                        states[5].r[0][2],
+                        states[6].r[0][2],
+                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -449,18 +540,30 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
+                        states[4].r[1][0],
+                        states[5].r[1][0],
+                        states[6].r[1][0],
+                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
+                        states[4].r[1][1],
+                        states[5].r[1][1],
+                        states[6].r[1][1],
+                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
+                        states[4].r[1][2],
+                        states[5].r[1][2],
+                        states[6].r[1][2],
+                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -469,18 +572,30 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
+                        states[4].r[2][0],
+                        states[5].r[2][0],
+                        states[6].r[2][0],
+                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
+                        states[4].r[2][1],
+                        states[5].r[2][1],
+                        states[6].r[2][1],
+                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
+                        states[4].r[2][2],
+                        states[5].r[2][2],
+                        states[6].r[2][2],
+                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -490,18 +605,30 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
+                    states[4].big_omega[0],
+                    states[5].big_omega[0],
+                    states[6].big_omega[0],
+                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
+                    states[4].big_omega[1],
+                    states[5].big_omega[1],
+                    states[6].big_omega[1],
+                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
+                    states[4].big_omega[2],
+                    states[5].big_omega[2],
+                    states[6].big_omega[2],
+                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -511,18 +638,30 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
+                        states[4].q[0][0],
+                        states[5].q[0][0],
+                        states[6].q[0][0],
+                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
+                        states[4].q[0][1],
+                        states[5].q[0][1],
+                        states[6].q[0][1],
+                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
+                        states[4].q[0][2],
+                        states[5].q[0][2],
+                        states[6].q[0][2],
+                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -531,18 +670,30 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
+                        states[4].q[1][0],
+                        states[5].q[1][0],
+                        states[6].q[1][0],
+                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
+                        states[4].q[1][1],
+                        states[5].q[1][1],
+                        states[6].q[1][1],
+                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
+                        states[4].q[1][2],
+                        states[5].q[1][2],
+                        states[6].q[1][2],
+                        states[7].q[1][2],
                     ]),
                 ],
             ],
@@ -553,18 +704,30 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
+                        states[4].omega[0][0],
+                        states[5].omega[0][0],
+                        states[6].omega[0][0],
+                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
+                        states[4].omega[0][1],
+                        states[5].omega[0][1],
+                        states[6].omega[0][1],
+                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
+                        states[4].omega[0][2],
+                        states[5].omega[0][2],
+                        states[6].omega[0][2],
+                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -573,18 +736,30 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
+                        states[4].omega[1][0],
+                        states[5].omega[1][0],
+                        states[6].omega[1][0],
+                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
+                        states[4].omega[1][1],
+                        states[5].omega[1][1],
+                        states[6].omega[1][1],
+                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
+                        states[4].omega[1][2],
+                        states[5].omega[1][2],
+                        states[6].omega[1][2],
+                        states[7].omega[1][2],
                     ]),
                 ],
             ],
@@ -595,25 +770,46 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            f: Lanes([
+                inputs[0].f,
+                inputs[1].f,
+                inputs[2].f,
+                inputs[3].f,
+                inputs[4].f,
+                inputs[5].f,
+                inputs[6].f,
+                inputs[7].f,
+            ]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
+                    inputs[4].moment[0],
+                    inputs[5].moment[0],
+                    inputs[6].moment[0],
+                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
+                    inputs[4].moment[1],
+                    inputs[5].moment[1],
+                    inputs[6].moment[1],
+                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
+                    inputs[4].moment[2],
+                    inputs[5].moment[2],
+                    inputs[6].moment[2],
+                    inputs[7].moment[2],
                 ]),
             ],
         }
@@ -723,6 +919,106 @@ impl AccelBatch {
                 ],
                 tension: [self.tension[0].0[3], self.tension[1].0[3]],
             },
+            Accel {
+                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[4],
+                    self.big_omega_dot[1].0[4],
+                    self.big_omega_dot[2].0[4],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[4],
+                        self.omega_dot[0][1].0[4],
+                        self.omega_dot[0][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[4],
+                        self.omega_dot[1][1].0[4],
+                        self.omega_dot[1][2].0[4],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
+                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
+                ],
+                tension: [self.tension[0].0[4], self.tension[1].0[4]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[5],
+                    self.big_omega_dot[1].0[5],
+                    self.big_omega_dot[2].0[5],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[5],
+                        self.omega_dot[0][1].0[5],
+                        self.omega_dot[0][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[5],
+                        self.omega_dot[1][1].0[5],
+                        self.omega_dot[1][2].0[5],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
+                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
+                ],
+                tension: [self.tension[0].0[5], self.tension[1].0[5]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[6],
+                    self.big_omega_dot[1].0[6],
+                    self.big_omega_dot[2].0[6],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[6],
+                        self.omega_dot[0][1].0[6],
+                        self.omega_dot[0][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[6],
+                        self.omega_dot[1][1].0[6],
+                        self.omega_dot[1][2].0[6],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
+                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
+                ],
+                tension: [self.tension[0].0[6], self.tension[1].0[6]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[7],
+                    self.big_omega_dot[1].0[7],
+                    self.big_omega_dot[2].0[7],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[7],
+                        self.omega_dot[0][1].0[7],
+                        self.omega_dot[0][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[7],
+                        self.omega_dot[1][1].0[7],
+                        self.omega_dot[1][2].0[7],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
+                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
+                ],
+                tension: [self.tension[0].0[7], self.tension[1].0[7]],
+            },
         ]
     }
 }
@@ -740,9 +1036,9 @@ impl Model {
             + s.omega[1][2] * s.omega[1][2];
         let t4: f64 = k[10] * t2
             + u.f * k[12] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t5: f64 = t1 * k[18];
-        let tension_1: f64 = (k[11] * t3 + t4 * t5) * (1.0 / (k[17] - t1 * t5));
-        let tension_0: f64 = k[18] * (t4 + t1 * tension_1);
+        let t5: f64 = t1 * k[16];
+        let tension_1: f64 = (k[11] * t3 + t4 * t5) * (1.0 / (k[15] - t1 * t5));
+        let tension_0: f64 = k[16] * (t4 + t1 * tension_1);
         let t6: f64 = s.q[0][0] * tension_0;
         let t7: f64 = s.q[0][1] * tension_0;
         let t8: f64 = s.q[0][2] * tension_0;
@@ -755,12 +1051,12 @@ impl Model {
         let t15: f64 = k[13] * (t12 - t6);
         let t16: f64 = k[13] * (t13 - t7);
         let t17: f64 = k[13] * (t14 - t8);
-        let t18: f64 = k[15] * (t15 - t9);
-        let t19: f64 = k[15] * (t16 - t10);
-        let t20: f64 = k[15] * (t17 - t11);
-        let t21: f64 = k[16] * (-(k[14] * t12) - t15);
-        let t22: f64 = k[16] * (-(k[14] * t13) - t16);
-        let t23: f64 = k[16] * (-(k[14] * t14) - t17);
+        let t18: f64 = k[17] * (t15 - t9);
+        let t19: f64 = k[17] * (t16 - t10);
+        let t20: f64 = k[17] * (t17 - t11);
+        let t21: f64 = k[18] * (-(k[14] * t12) - t15);
+        let t22: f64 = k[18] * (-(k[14] * t13) - t16);
+        let t23: f64 = k[18] * (-(k[14] * t14) - t17);
         let t24: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t25: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t26: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
@@ -804,552 +1100,823 @@ impl Model {
         let t4: f64 = u.f * k[12];
         let t5: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t6: f64 = k[10] * t2 + t4 * t5;
-        let t7: f64 = t1 * k[18];
-        let t8: f64 = k[11] * t3 + t6 * t7;
-        let t9: f64 = 1.0 / (k[17] - t1 * t7);
-        let tension_1: f64 = t8 * t9;
-        let tension_0: f64 = k[18] * (t6 + t1 * tension_1);
-        let t10: f64 = s.q[0][0] * tension_0;
-        let t11: f64 = s.q[0][1] * tension_0;
-        let t12: f64 = s.q[0][2] * tension_0;
-        let t13: f64 = s.q[1][0] * tension_1;
-        let t14: f64 = s.q[1][1] * tension_1;
-        let t15: f64 = s.q[1][2] * tension_1;
+        let t7: f64 = t1 * k[16];
+        let t8: f64 = 1.0 / (k[15] - t1 * t7);
+        let tension_1: f64 = (k[11] * t3 + t6 * t7) * t8;
+        let tension_0: f64 = k[16] * (t6 + t1 * tension_1);
+        let t9: f64 = s.q[0][0] * tension_0;
+        let t10: f64 = s.q[0][1] * tension_0;
+        let t11: f64 = s.q[0][2] * tension_0;
+        let t12: f64 = s.q[1][0] * tension_1;
+        let t13: f64 = s.q[1][1] * tension_1;
+        let t14: f64 = s.q[1][2] * tension_1;
+        let t15: f64 = k[13] * (t12 - t9);
         let t16: f64 = k[13] * (t13 - t10);
         let t17: f64 = k[13] * (t14 - t11);
-        let t18: f64 = k[13] * (t15 - t12);
-        let t19: f64 = k[15] * (t16 - k[12] * (t10 - s.r[0][2] * u.f));
-        let t20: f64 = k[15] * (t17 - k[12] * (t11 - s.r[1][2] * u.f));
-        let t21: f64 = k[15] * (t18 - k[12] * (t12 - s.r[2][2] * u.f));
-        let t22: f64 = k[16] * (-(k[14] * t13) - t16);
-        let t23: f64 = k[16] * (-(k[14] * t14) - t17);
-        let t24: f64 = k[16] * (-(k[14] * t15) - t18);
-        let t25: f64 = k[1] * s.big_omega[1];
-        let t26: f64 = k[2] * s.big_omega[2];
-        let t27: f64 = k[0] * s.big_omega[0] + t25 + t26;
-        let t28: f64 = k[3] * s.big_omega[0];
-        let t29: f64 = k[5] * s.big_omega[2];
-        let t30: f64 = t28 + k[4] * s.big_omega[1] + t29;
-        let t31: f64 = k[6] * s.big_omega[0];
-        let t32: f64 = k[7] * s.big_omega[1];
-        let t33: f64 = t31 + t32 + k[8] * s.big_omega[2];
-        let t34: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t35: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t36: f64 = s.q[0][0] * s.q[0][0];
-        let t37: f64 = s.q[0][0] * s.q[0][1];
-        let t38: f64 = -(t34 * t37);
-        let t39: f64 = s.q[0][1] * s.q[0][1];
-        let t40: f64 = t35 * t37;
-        let t41: f64 = if s.q[0][2] >= 0.0 { 1.0 - t34 * t36 } else { 1.0 - t35 * t36 };
-        let t42: f64 = if s.q[0][2] >= 0.0 { t38 } else { -t40 };
-        let t43: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t44: f64 = if s.q[0][2] >= 0.0 { t38 } else { t40 };
-        let t45: f64 = if s.q[0][2] >= 0.0 { 1.0 - t34 * t39 } else { t35 * t39 - 1.0 };
-        let t46: f64 = 1.0 / (s.q[1][2] + 1.0);
-        let t47: f64 = 1.0 / (1.0 - s.q[1][2]);
-        let t48: f64 = s.q[1][0] * s.q[1][0];
-        let t49: f64 = s.q[1][0] * s.q[1][1];
-        let t50: f64 = -(t46 * t49);
-        let t51: f64 = s.q[1][1] * s.q[1][1];
-        let t52: f64 = t47 * t49;
-        let t53: f64 = if s.q[1][2] >= 0.0 { 1.0 - t46 * t48 } else { 1.0 - t47 * t48 };
-        let t54: f64 = if s.q[1][2] >= 0.0 { t50 } else { -t52 };
-        let t55: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
-        let t56: f64 = if s.q[1][2] >= 0.0 { t50 } else { t52 };
-        let t57: f64 = if s.q[1][2] >= 0.0 { 1.0 - t46 * t51 } else { t47 * t51 - 1.0 };
-        let t58: f64 = s.q[0][2] * t42 - s.q[0][1] * t43;
-        let t59: f64 = s.q[0][0] * t43 - s.q[0][2] * t41;
-        let t60: f64 = s.q[0][1] * t41 - s.q[0][0] * t42;
-        let t61: f64 = t39 + s.q[0][2] * t45;
-        let t62: f64 = -t37 - s.q[0][2] * t44;
-        let t63: f64 = s.q[0][1] * t44 - s.q[0][0] * t45;
-        let t64: f64 = s.q[1][2] * t54 - s.q[1][1] * t55;
-        let t65: f64 = s.q[1][0] * t55 - s.q[1][2] * t53;
-        let t66: f64 = s.q[1][1] * t53 - s.q[1][0] * t54;
-        let t67: f64 = t51 + s.q[1][2] * t57;
-        let t68: f64 = -t49 - s.q[1][2] * t56;
-        let t69: f64 = s.q[1][1] * t56 - s.q[1][0] * t57;
-        let t70: f64 = t9 * t9;
-        let t71: f64 = t4
+        let t18: f64 = k[17] * (t15 - k[12] * (t9 - s.r[0][2] * u.f));
+        let t19: f64 = k[17] * (t16 - k[12] * (t10 - s.r[1][2] * u.f));
+        let t20: f64 = k[17] * (t17 - k[12] * (t11 - s.r[2][2] * u.f));
+        let t21: f64 = k[18] * (-(k[14] * t12) - t15);
+        let t22: f64 = k[18] * (-(k[14] * t13) - t16);
+        let t23: f64 = k[18] * (-(k[14] * t14) - t17);
+        let t24: f64 = k[1] * s.big_omega[1];
+        let t25: f64 = k[2] * s.big_omega[2];
+        let t26: f64 = k[0] * s.big_omega[0] + t24 + t25;
+        let t27: f64 = k[3] * s.big_omega[0];
+        let t28: f64 = k[5] * s.big_omega[2];
+        let t29: f64 = t27 + k[4] * s.big_omega[1] + t28;
+        let t30: f64 = k[6] * s.big_omega[0];
+        let t31: f64 = k[7] * s.big_omega[1];
+        let t32: f64 = t30 + t31 + k[8] * s.big_omega[2];
+        let t33: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t34: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t35: f64 = s.q[0][0] * s.q[0][0];
+        let t36: f64 = s.q[0][0] * s.q[0][1];
+        let t37: f64 = -(t33 * t36);
+        let t38: f64 = s.q[0][1] * s.q[0][1];
+        let t39: f64 = t34 * t36;
+        let t40: f64 = if s.q[0][2] >= 0.0 { 1.0 - t33 * t35 } else { 1.0 - t34 * t35 };
+        let t41: f64 = if s.q[0][2] >= 0.0 { t37 } else { -t39 };
+        let t42: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t43: f64 = if s.q[0][2] >= 0.0 { t37 } else { t39 };
+        let t44: f64 = if s.q[0][2] >= 0.0 { 1.0 - t33 * t38 } else { t34 * t38 - 1.0 };
+        let t45: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t46: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t47: f64 = s.q[1][0] * s.q[1][0];
+        let t48: f64 = s.q[1][0] * s.q[1][1];
+        let t49: f64 = -(t45 * t48);
+        let t50: f64 = s.q[1][1] * s.q[1][1];
+        let t51: f64 = t46 * t48;
+        let t52: f64 = if s.q[1][2] >= 0.0 { 1.0 - t45 * t47 } else { 1.0 - t46 * t47 };
+        let t53: f64 = if s.q[1][2] >= 0.0 { t49 } else { -t51 };
+        let t54: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t55: f64 = if s.q[1][2] >= 0.0 { t49 } else { t51 };
+        let t56: f64 = if s.q[1][2] >= 0.0 { 1.0 - t45 * t50 } else { t46 * t50 - 1.0 };
+        let t57: f64 = s.q[0][2] * t41 - s.q[0][1] * t42;
+        let t58: f64 = s.q[0][0] * t42 - s.q[0][2] * t40;
+        let t59: f64 = s.q[0][1] * t40 - s.q[0][0] * t41;
+        let t60: f64 = t38 + s.q[0][2] * t44;
+        let t61: f64 = -t36 - s.q[0][2] * t43;
+        let t62: f64 = s.q[0][1] * t43 - s.q[0][0] * t44;
+        let t63: f64 = s.q[1][2] * t53 - s.q[1][1] * t54;
+        let t64: f64 = s.q[1][0] * t54 - s.q[1][2] * t52;
+        let t65: f64 = s.q[1][1] * t52 - s.q[1][0] * t53;
+        let t66: f64 = t50 + s.q[1][2] * t56;
+        let t67: f64 = -t48 - s.q[1][2] * t55;
+        let t68: f64 = s.q[1][1] * t55 - s.q[1][0] * t56;
+        let t69: f64 = t4
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t72: f64 = t9 * (t7 * t71);
-        let t73: f64 = k[18] * (t71 + t1 * t72);
-        let t74: f64 = s.q[0][0] * t73;
-        let t75: f64 = s.q[0][1] * t73;
-        let t76: f64 = s.q[0][2] * t73;
-        let t77: f64 = k[12] * (s.r[0][1] * u.f + t74);
-        let t78: f64 = k[12] * (s.r[1][1] * u.f + t75);
-        let t79: f64 = k[12] * (s.r[2][1] * u.f + t76);
-        let t80: f64 = s.q[1][0] * t72;
-        let t81: f64 = s.q[1][1] * t72;
-        let t82: f64 = s.q[1][2] * t72;
+        let t70: f64 = t8 * (t7 * t69);
+        out.state[19][6] = t70;
+        let t71: f64 = k[16] * (t69 + t1 * t70);
+        out.state[18][6] = t71;
+        let t72: f64 = s.q[0][0] * t71;
+        let t73: f64 = s.q[0][1] * t71;
+        let t74: f64 = s.q[0][2] * t71;
+        let t75: f64 = k[12] * (s.r[0][1] * u.f + t72);
+        out.state[0][6] = t75;
+        let t76: f64 = k[12] * (s.r[1][1] * u.f + t73);
+        out.state[1][6] = t76;
+        let t77: f64 = k[12] * (s.r[2][1] * u.f + t74);
+        out.state[2][6] = t77;
+        let t78: f64 = s.q[1][0] * t70;
+        let t79: f64 = s.q[1][1] * t70;
+        let t80: f64 = s.q[1][2] * t70;
+        let t81: f64 = k[13] * (t78 - t72);
+        let t82: f64 = k[13] * (t79 - t73);
         let t83: f64 = k[13] * (t80 - t74);
-        let t84: f64 = k[13] * (t81 - t75);
-        let t85: f64 = k[13] * (t82 - t76);
-        let t86: f64 = k[15] * (t83 - t77);
-        let t87: f64 = k[15] * (t84 - t78);
-        let t88: f64 = k[15] * (t85 - t79);
-        let t89: f64 = k[16] * (-(k[14] * t80) - t83);
-        let t90: f64 = k[16] * (-(k[14] * t81) - t84);
-        let t91: f64 = k[16] * (-(k[14] * t82) - t85);
-        let t92: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t93: f64 = t9 * (t7 * t92);
-        let t94: f64 = k[18] * (t92 + t1 * t93);
-        let t95: f64 = s.q[0][0] * t94;
-        let t96: f64 = s.q[0][1] * t94;
-        let t97: f64 = s.q[0][2] * t94;
-        let t98: f64 = k[12] * (t95 - s.r[0][0] * u.f);
-        let t99: f64 = k[12] * (t96 - s.r[1][0] * u.f);
-        let t100: f64 = k[12] * (t97 - s.r[2][0] * u.f);
-        let t101: f64 = s.q[1][0] * t93;
-        let t102: f64 = s.q[1][1] * t93;
-        let t103: f64 = s.q[1][2] * t93;
+        let t84: f64 = k[17] * (t81 - t75);
+        out.state[12][6] = t84;
+        let t85: f64 = k[17] * (t82 - t76);
+        out.state[13][6] = t85;
+        let t86: f64 = k[17] * (t83 - t77);
+        out.state[14][6] = t86;
+        let t87: f64 = k[18] * (-(k[14] * t78) - t81);
+        out.state[15][6] = t87;
+        let t88: f64 = k[18] * (-(k[14] * t79) - t82);
+        out.state[16][6] = t88;
+        let t89: f64 = k[18] * (-(k[14] * t80) - t83);
+        out.state[17][6] = t89;
+        out.state[6][6] = s.q[0][1] * t86 - s.q[0][2] * t85;
+        out.state[7][6] = s.q[0][2] * t84 - s.q[0][0] * t86;
+        out.state[8][6] = s.q[0][0] * t85 - s.q[0][1] * t84;
+        out.state[9][6] = s.q[1][1] * t89 - s.q[1][2] * t88;
+        out.state[10][6] = s.q[1][2] * t87 - s.q[1][0] * t89;
+        out.state[11][6] = s.q[1][0] * t88 - s.q[1][1] * t87;
+        let t90: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t91: f64 = t8 * (t7 * t90);
+        out.state[19][7] = t91;
+        let t92: f64 = k[16] * (t90 + t1 * t91);
+        out.state[18][7] = t92;
+        let t93: f64 = s.q[0][0] * t92;
+        let t94: f64 = s.q[0][1] * t92;
+        let t95: f64 = s.q[0][2] * t92;
+        let t96: f64 = k[12] * (t93 - s.r[0][0] * u.f);
+        out.state[0][7] = t96;
+        let t97: f64 = k[12] * (t94 - s.r[1][0] * u.f);
+        out.state[1][7] = t97;
+        let t98: f64 = k[12] * (t95 - s.r[2][0] * u.f);
+        out.state[2][7] = t98;
+        let t99: f64 = s.q[1][0] * t91;
+        let t100: f64 = s.q[1][1] * t91;
+        let t101: f64 = s.q[1][2] * t91;
+        let t102: f64 = k[13] * (t99 - t93);
+        let t103: f64 = k[13] * (t100 - t94);
         let t104: f64 = k[13] * (t101 - t95);
-        let t105: f64 = k[13] * (t102 - t96);
-        let t106: f64 = k[13] * (t103 - t97);
-        let t107: f64 = k[15] * (t104 - t98);
-        let t108: f64 = k[15] * (t105 - t99);
-        let t109: f64 = k[15] * (t106 - t100);
-        let t110: f64 = k[16] * (-(k[14] * t101) - t104);
-        let t111: f64 = k[16] * (-(k[14] * t102) - t105);
-        let t112: f64 = k[16] * (-(k[14] * t103) - t106);
-        let t113: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t114: f64 = t31 + t33 - k[0] * s.big_omega[2];
-        let t115: f64 = k[0] * s.big_omega[1] - (t28 + t30);
-        let t116: f64 = k[4] * s.big_omega[2] - (t32 + t33);
-        let t117: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t118: f64 = t25 + t27 - k[4] * s.big_omega[0];
-        let t119: f64 = t29 + t30 - k[8] * s.big_omega[1];
-        let t120: f64 = k[8] * s.big_omega[0] - (t26 + t27);
-        let t121: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        let t122: f64 = k[13] * (s.q[1][0] * t58 + s.q[1][1] * t59 + s.q[1][2] * t60);
-        let t123: f64 = s.omega[0][0] * (s.omega[0][2] * t42 - s.omega[0][1] * t43);
-        let t124: f64 = s.omega[0][1] * (s.omega[0][0] * t43 - s.omega[0][2] * t41);
-        let t125: f64 = s.omega[0][2] * (s.omega[0][1] * t41 - s.omega[0][0] * t42);
-        let t126: f64 = k[10] * (t123 + t123 + (t124 + t124) + (t125 + t125))
-            + t4 * (s.r[0][2] * t58 + s.r[1][2] * t59 + s.r[2][2] * t60);
-        let t127: f64 = k[18] * t122;
-        let t128: f64 = t9 * (t7 * t126 + t6 * t127) + t8 * (t70 * (t7 * t122 + t1 * t127));
-        let t129: f64 = k[18] * (t126 + (tension_1 * t122 + t1 * t128));
-        let t130: f64 = tension_0 * t58 + s.q[0][0] * t129;
-        let t131: f64 = tension_0 * t59 + s.q[0][1] * t129;
-        let t132: f64 = tension_0 * t60 + s.q[0][2] * t129;
+        let t105: f64 = k[17] * (t102 - t96);
+        out.state[12][7] = t105;
+        let t106: f64 = k[17] * (t103 - t97);
+        out.state[13][7] = t106;
+        let t107: f64 = k[17] * (t104 - t98);
+        out.state[14][7] = t107;
+        let t108: f64 = k[18] * (-(k[14] * t99) - t102);
+        out.state[15][7] = t108;
+        let t109: f64 = k[18] * (-(k[14] * t100) - t103);
+        out.state[16][7] = t109;
+        let t110: f64 = k[18] * (-(k[14] * t101) - t104);
+        out.state[17][7] = t110;
+        out.state[6][7] = s.q[0][1] * t107 - s.q[0][2] * t106;
+        out.state[7][7] = s.q[0][2] * t105 - s.q[0][0] * t107;
+        out.state[8][7] = s.q[0][0] * t106 - s.q[0][1] * t105;
+        out.state[9][7] = s.q[1][1] * t110 - s.q[1][2] * t109;
+        out.state[10][7] = s.q[1][2] * t108 - s.q[1][0] * t110;
+        out.state[11][7] = s.q[1][0] * t109 - s.q[1][1] * t108;
+        let t111: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t112: f64 = t30 + t32 - k[0] * s.big_omega[2];
+        let t113: f64 = k[0] * s.big_omega[1] - (t27 + t29);
+        out.state[3][9] = k[19] * t111 + k[20] * t112 + k[21] * t113;
+        out.state[4][9] = k[22] * t111 + k[23] * t112 + k[24] * t113;
+        out.state[5][9] = k[25] * t111 + k[26] * t112 + k[27] * t113;
+        let t114: f64 = k[4] * s.big_omega[2] - (t31 + t32);
+        let t115: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t116: f64 = t24 + t26 - k[4] * s.big_omega[0];
+        out.state[3][10] = k[19] * t114 + k[20] * t115 + k[21] * t116;
+        out.state[4][10] = k[22] * t114 + k[23] * t115 + k[24] * t116;
+        out.state[5][10] = k[25] * t114 + k[26] * t115 + k[27] * t116;
+        let t117: f64 = t28 + t29 - k[8] * s.big_omega[1];
+        let t118: f64 = k[8] * s.big_omega[0] - (t25 + t26);
+        let t119: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.state[3][11] = k[19] * t117 + k[20] * t118 + k[21] * t119;
+        out.state[4][11] = k[22] * t117 + k[23] * t118 + k[24] * t119;
+        out.state[5][11] = k[25] * t117 + k[26] * t118 + k[27] * t119;
+        let t120: f64 = k[13] * (s.q[1][0] * t57 + s.q[1][1] * t58 + s.q[1][2] * t59);
+        let t121: f64 = s.omega[0][0] * (s.omega[0][2] * t41 - s.omega[0][1] * t42);
+        let t122: f64 = s.omega[0][1] * (s.omega[0][0] * t42 - s.omega[0][2] * t40);
+        let t123: f64 = s.omega[0][2] * (s.omega[0][1] * t40 - s.omega[0][0] * t41);
+        let t124: f64 = k[10] * (t121 + t121 + (t122 + t122) + (t123 + t123))
+            + t4 * (s.r[0][2] * t57 + s.r[1][2] * t58 + s.r[2][2] * t59);
+        let t125: f64 = t124 + tension_1 * t120;
+        let t126: f64 = t8 * (tension_0 * t120 + t7 * t125);
+        out.state[19][12] = t126;
+        let t127: f64 = k[16] * (t125 + t1 * t126);
+        out.state[18][12] = t127;
+        let t128: f64 = tension_0 * t57 + s.q[0][0] * t127;
+        let t129: f64 = tension_0 * t58 + s.q[0][1] * t127;
+        let t130: f64 = tension_0 * t59 + s.q[0][2] * t127;
+        let t131: f64 = k[12] * t128;
+        out.state[0][12] = t131;
+        let t132: f64 = k[12] * t129;
+        out.state[1][12] = t132;
         let t133: f64 = k[12] * t130;
-        let t134: f64 = k[12] * t131;
-        let t135: f64 = k[12] * t132;
-        let t136: f64 = s.q[1][0] * t128;
-        let t137: f64 = s.q[1][1] * t128;
-        let t138: f64 = s.q[1][2] * t128;
+        out.state[2][12] = t133;
+        let t134: f64 = s.q[1][0] * t126;
+        let t135: f64 = s.q[1][1] * t126;
+        let t136: f64 = s.q[1][2] * t126;
+        let t137: f64 = k[13] * (t134 - t128);
+        let t138: f64 = k[13] * (t135 - t129);
         let t139: f64 = k[13] * (t136 - t130);
-        let t140: f64 = k[13] * (t137 - t131);
-        let t141: f64 = k[13] * (t138 - t132);
-        let t142: f64 = k[15] * (t139 - t133);
-        let t143: f64 = k[15] * (t140 - t134);
-        let t144: f64 = k[15] * (t141 - t135);
-        let t145: f64 = k[16] * (-(k[14] * t136) - t139);
-        let t146: f64 = k[16] * (-(k[14] * t137) - t140);
-        let t147: f64 = k[16] * (-(k[14] * t138) - t141);
-        let t148: f64 = k[13] * (s.q[1][0] * t61 + s.q[1][1] * t62 + s.q[1][2] * t63);
-        let t149: f64 = s.omega[0][0] * (s.omega[0][2] * t45 + s.q[0][1] * s.omega[0][1]);
-        let t150: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t44);
-        let t151: f64 = s.omega[0][2] * (s.omega[0][1] * t44 - s.omega[0][0] * t45);
-        let t152: f64 = k[10] * (t149 + t149 + (t150 + t150) + (t151 + t151))
-            + t4 * (s.r[0][2] * t61 + s.r[1][2] * t62 + s.r[2][2] * t63);
-        let t153: f64 = k[18] * t148;
-        let t154: f64 = t9 * (t7 * t152 + t6 * t153) + t8 * (t70 * (t7 * t148 + t1 * t153));
-        let t155: f64 = k[18] * (t152 + (tension_1 * t148 + t1 * t154));
-        let t156: f64 = tension_0 * t61 + s.q[0][0] * t155;
-        let t157: f64 = tension_0 * t62 + s.q[0][1] * t155;
-        let t158: f64 = tension_0 * t63 + s.q[0][2] * t155;
+        let t140: f64 = k[17] * (t137 - t131);
+        out.state[12][12] = t140;
+        let t141: f64 = k[17] * (t138 - t132);
+        out.state[13][12] = t141;
+        let t142: f64 = k[17] * (t139 - t133);
+        out.state[14][12] = t142;
+        let t143: f64 = k[18] * (-(k[14] * t134) - t137);
+        out.state[15][12] = t143;
+        let t144: f64 = k[18] * (-(k[14] * t135) - t138);
+        out.state[16][12] = t144;
+        let t145: f64 = k[18] * (-(k[14] * t136) - t139);
+        out.state[17][12] = t145;
+        out.state[6][12] = t20 * t58 + s.q[0][1] * t142 - (t19 * t59 + s.q[0][2] * t141);
+        out.state[7][12] = t18 * t59 + s.q[0][2] * t140 - (t20 * t57 + s.q[0][0] * t142);
+        out.state[8][12] = t19 * t57 + s.q[0][0] * t141 - (t18 * t58 + s.q[0][1] * t140);
+        out.state[9][12] = s.q[1][1] * t145 - s.q[1][2] * t144;
+        out.state[10][12] = s.q[1][2] * t143 - s.q[1][0] * t145;
+        out.state[11][12] = s.q[1][0] * t144 - s.q[1][1] * t143;
+        let t146: f64 = k[13] * (s.q[1][0] * t60 + s.q[1][1] * t61 + s.q[1][2] * t62);
+        let t147: f64 = s.omega[0][0] * (s.omega[0][2] * t44 + s.q[0][1] * s.omega[0][1]);
+        let t148: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t43);
+        let t149: f64 = s.omega[0][2] * (s.omega[0][1] * t43 - s.omega[0][0] * t44);
+        let t150: f64 = k[10] * (t147 + t147 + (t148 + t148) + (t149 + t149))
+            + t4 * (s.r[0][2] * t60 + s.r[1][2] * t61 + s.r[2][2] * t62);
+        let t151: f64 = t150 + tension_1 * t146;
+        let t152: f64 = t8 * (tension_0 * t146 + t7 * t151);
+        out.state[19][13] = t152;
+        let t153: f64 = k[16] * (t151 + t1 * t152);
+        out.state[18][13] = t153;
+        let t154: f64 = tension_0 * t60 + s.q[0][0] * t153;
+        let t155: f64 = tension_0 * t61 + s.q[0][1] * t153;
+        let t156: f64 = tension_0 * t62 + s.q[0][2] * t153;
+        let t157: f64 = k[12] * t154;
+        out.state[0][13] = t157;
+        let t158: f64 = k[12] * t155;
+        out.state[1][13] = t158;
         let t159: f64 = k[12] * t156;
-        let t160: f64 = k[12] * t157;
-        let t161: f64 = k[12] * t158;
-        let t162: f64 = s.q[1][0] * t154;
-        let t163: f64 = s.q[1][1] * t154;
-        let t164: f64 = s.q[1][2] * t154;
+        out.state[2][13] = t159;
+        let t160: f64 = s.q[1][0] * t152;
+        let t161: f64 = s.q[1][1] * t152;
+        let t162: f64 = s.q[1][2] * t152;
+        let t163: f64 = k[13] * (t160 - t154);
+        let t164: f64 = k[13] * (t161 - t155);
         let t165: f64 = k[13] * (t162 - t156);
-        let t166: f64 = k[13] * (t163 - t157);
-        let t167: f64 = k[13] * (t164 - t158);
-        let t168: f64 = k[15] * (t165 - t159);
-        let t169: f64 = k[15] * (t166 - t160);
-        let t170: f64 = k[15] * (t167 - t161);
-        let t171: f64 = k[16] * (-(k[14] * t162) - t165);
-        let t172: f64 = k[16] * (-(k[14] * t163) - t166);
-        let t173: f64 = k[16] * (-(k[14] * t164) - t167);
-        let t174: f64 = k[13] * (s.q[0][0] * t64 + s.q[0][1] * t65 + s.q[0][2] * t66);
-        let t175: f64 = s.omega[1][0] * (s.omega[1][2] * t54 - s.omega[1][1] * t55);
-        let t176: f64 = s.omega[1][1] * (s.omega[1][0] * t55 - s.omega[1][2] * t53);
-        let t177: f64 = s.omega[1][2] * (s.omega[1][1] * t53 - s.omega[1][0] * t54);
-        let t178: f64 = k[18] * t174;
-        let t179: f64 = t9 * (k[11] * (t175 + t175 + (t176 + t176) + (t177 + t177)) + t6 * t178)
-            + t8 * (t70 * (t7 * t174 + t1 * t178));
-        let t180: f64 = k[18] * (tension_1 * t174 + t1 * t179);
-        let t181: f64 = s.q[0][0] * t180;
-        let t182: f64 = s.q[0][1] * t180;
-        let t183: f64 = s.q[0][2] * t180;
+        let t166: f64 = k[17] * (t163 - t157);
+        out.state[12][13] = t166;
+        let t167: f64 = k[17] * (t164 - t158);
+        out.state[13][13] = t167;
+        let t168: f64 = k[17] * (t165 - t159);
+        out.state[14][13] = t168;
+        let t169: f64 = k[18] * (-(k[14] * t160) - t163);
+        out.state[15][13] = t169;
+        let t170: f64 = k[18] * (-(k[14] * t161) - t164);
+        out.state[16][13] = t170;
+        let t171: f64 = k[18] * (-(k[14] * t162) - t165);
+        out.state[17][13] = t171;
+        out.state[6][13] = t20 * t61 + s.q[0][1] * t168 - (t19 * t62 + s.q[0][2] * t167);
+        out.state[7][13] = t18 * t62 + s.q[0][2] * t166 - (t20 * t60 + s.q[0][0] * t168);
+        out.state[8][13] = t19 * t60 + s.q[0][0] * t167 - (t18 * t61 + s.q[0][1] * t166);
+        out.state[9][13] = s.q[1][1] * t171 - s.q[1][2] * t170;
+        out.state[10][13] = s.q[1][2] * t169 - s.q[1][0] * t171;
+        out.state[11][13] = s.q[1][0] * t170 - s.q[1][1] * t169;
+        let t172: f64 = k[13] * (s.q[0][0] * t63 + s.q[0][1] * t64 + s.q[0][2] * t65);
+        let t173: f64 = s.omega[1][0] * (s.omega[1][2] * t53 - s.omega[1][1] * t54);
+        let t174: f64 = s.omega[1][1] * (s.omega[1][0] * t54 - s.omega[1][2] * t52);
+        let t175: f64 = s.omega[1][2] * (s.omega[1][1] * t52 - s.omega[1][0] * t53);
+        let t176: f64 = tension_1 * t172;
+        let t177: f64 = t8
+            * (k[11] * (t173 + t173 + (t174 + t174) + (t175 + t175)) + tension_0 * t172 + t7 * t176);
+        out.state[19][14] = t177;
+        let t178: f64 = k[16] * (t176 + t1 * t177);
+        out.state[18][14] = t178;
+        let t179: f64 = s.q[0][0] * t178;
+        let t180: f64 = s.q[0][1] * t178;
+        let t181: f64 = s.q[0][2] * t178;
+        let t182: f64 = k[12] * t179;
+        out.state[0][14] = t182;
+        let t183: f64 = k[12] * t180;
+        out.state[1][14] = t183;
         let t184: f64 = k[12] * t181;
-        let t185: f64 = k[12] * t182;
-        let t186: f64 = k[12] * t183;
-        let t187: f64 = tension_1 * t64 + s.q[1][0] * t179;
-        let t188: f64 = tension_1 * t65 + s.q[1][1] * t179;
-        let t189: f64 = tension_1 * t66 + s.q[1][2] * t179;
+        out.state[2][14] = t184;
+        let t185: f64 = tension_1 * t63 + s.q[1][0] * t177;
+        let t186: f64 = tension_1 * t64 + s.q[1][1] * t177;
+        let t187: f64 = tension_1 * t65 + s.q[1][2] * t177;
+        let t188: f64 = k[13] * (t185 - t179);
+        let t189: f64 = k[13] * (t186 - t180);
         let t190: f64 = k[13] * (t187 - t181);
-        let t191: f64 = k[13] * (t188 - t182);
-        let t192: f64 = k[13] * (t189 - t183);
-        let t193: f64 = k[15] * (t190 - t184);
-        let t194: f64 = k[15] * (t191 - t185);
-        let t195: f64 = k[15] * (t192 - t186);
-        let t196: f64 = k[16] * (-(k[14] * t187) - t190);
-        let t197: f64 = k[16] * (-(k[14] * t188) - t191);
-        let t198: f64 = k[16] * (-(k[14] * t189) - t192);
-        let t199: f64 = k[13] * (s.q[0][0] * t67 + s.q[0][1] * t68 + s.q[0][2] * t69);
-        let t200: f64 = s.omega[1][0] * (s.omega[1][2] * t57 + s.q[1][1] * s.omega[1][1]);
-        let t201: f64 = s.omega[1][1] * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t56);
-        let t202: f64 = s.omega[1][2] * (s.omega[1][1] * t56 - s.omega[1][0] * t57);
-        let t203: f64 = k[18] * t199;
-        let t204: f64 = t9 * (k[11] * (t200 + t200 + (t201 + t201) + (t202 + t202)) + t6 * t203)
-            + t8 * (t70 * (t7 * t199 + t1 * t203));
-        let t205: f64 = k[18] * (tension_1 * t199 + t1 * t204);
-        let t206: f64 = s.q[0][0] * t205;
-        let t207: f64 = s.q[0][1] * t205;
-        let t208: f64 = s.q[0][2] * t205;
+        let t191: f64 = k[17] * (t188 - t182);
+        out.state[12][14] = t191;
+        let t192: f64 = k[17] * (t189 - t183);
+        out.state[13][14] = t192;
+        let t193: f64 = k[17] * (t190 - t184);
+        out.state[14][14] = t193;
+        let t194: f64 = k[18] * (-(k[14] * t185) - t188);
+        out.state[15][14] = t194;
+        let t195: f64 = k[18] * (-(k[14] * t186) - t189);
+        out.state[16][14] = t195;
+        let t196: f64 = k[18] * (-(k[14] * t187) - t190);
+        out.state[17][14] = t196;
+        out.state[6][14] = s.q[0][1] * t193 - s.q[0][2] * t192;
+        out.state[7][14] = s.q[0][2] * t191 - s.q[0][0] * t193;
+        out.state[8][14] = s.q[0][0] * t192 - s.q[0][1] * t191;
+        out.state[9][14] = t23 * t64 + s.q[1][1] * t196 - (t22 * t65 + s.q[1][2] * t195);
+        out.state[10][14] = t21 * t65 + s.q[1][2] * t194 - (t23 * t63 + s.q[1][0] * t196);
+        out.state[11][14] = t22 * t63 + s.q[1][0] * t195 - (t21 * t64 + s.q[1][1] * t194);
+        let t197: f64 = k[13] * (s.q[0][0] * t66 + s.q[0][1] * t67 + s.q[0][2] * t68);
+        let t198: f64 = s.omega[1][0] * (s.omega[1][2] * t56 + s.q[1][1] * s.omega[1][1]);
+        let t199: f64 = s.omega[1][1] * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t55);
+        let t200: f64 = s.omega[1][2] * (s.omega[1][1] * t55 - s.omega[1][0] * t56);
+        let t201: f64 = tension_1 * t197;
+        let t202: f64 = t8
+            * (k[11] * (t198 + t198 + (t199 + t199) + (t200 + t200)) + tension_0 * t197 + t7 * t201);
+        out.state[19][15] = t202;
+        let t203: f64 = k[16] * (t201 + t1 * t202);
+        out.state[18][15] = t203;
+        let t204: f64 = s.q[0][0] * t203;
+        let t205: f64 = s.q[0][1] * t203;
+        let t206: f64 = s.q[0][2] * t203;
+        let t207: f64 = k[12] * t204;
+        out.state[0][15] = t207;
+        let t208: f64 = k[12] * t205;
+        out.state[1][15] = t208;
         let t209: f64 = k[12] * t206;
-        let t210: f64 = k[12] * t207;
-        let t211: f64 = k[12] * t208;
-        let t212: f64 = tension_1 * t67 + s.q[1][0] * t204;
-        let t213: f64 = tension_1 * t68 + s.q[1][1] * t204;
-        let t214: f64 = tension_1 * t69 + s.q[1][2] * t204;
+        out.state[2][15] = t209;
+        let t210: f64 = tension_1 * t66 + s.q[1][0] * t202;
+        let t211: f64 = tension_1 * t67 + s.q[1][1] * t202;
+        let t212: f64 = tension_1 * t68 + s.q[1][2] * t202;
+        let t213: f64 = k[13] * (t210 - t204);
+        let t214: f64 = k[13] * (t211 - t205);
         let t215: f64 = k[13] * (t212 - t206);
-        let t216: f64 = k[13] * (t213 - t207);
-        let t217: f64 = k[13] * (t214 - t208);
-        let t218: f64 = k[15] * (t215 - t209);
-        let t219: f64 = k[15] * (t216 - t210);
-        let t220: f64 = k[15] * (t217 - t211);
-        let t221: f64 = k[16] * (-(k[14] * t212) - t215);
-        let t222: f64 = k[16] * (-(k[14] * t213) - t216);
-        let t223: f64 = k[16] * (-(k[14] * t214) - t217);
-        let t224: f64 = s.omega[0][0] * t41;
-        let t225: f64 = s.omega[0][1] * t42;
-        let t226: f64 = s.omega[0][2] * t43;
-        let t227: f64 = k[10] * (t224 + t224 + (t225 + t225) + (t226 + t226));
-        let t228: f64 = t9 * (t7 * t227);
-        let t229: f64 = k[18] * (t227 + t1 * t228);
-        let t230: f64 = s.q[0][0] * t229;
-        let t231: f64 = s.q[0][1] * t229;
-        let t232: f64 = s.q[0][2] * t229;
+        let t216: f64 = k[17] * (t213 - t207);
+        out.state[12][15] = t216;
+        let t217: f64 = k[17] * (t214 - t208);
+        out.state[13][15] = t217;
+        let t218: f64 = k[17] * (t215 - t209);
+        out.state[14][15] = t218;
+        let t219: f64 = k[18] * (-(k[14] * t210) - t213);
+        out.state[15][15] = t219;
+        let t220: f64 = k[18] * (-(k[14] * t211) - t214);
+        out.state[16][15] = t220;
+        let t221: f64 = k[18] * (-(k[14] * t212) - t215);
+        out.state[17][15] = t221;
+        out.state[6][15] = s.q[0][1] * t218 - s.q[0][2] * t217;
+        out.state[7][15] = s.q[0][2] * t216 - s.q[0][0] * t218;
+        out.state[8][15] = s.q[0][0] * t217 - s.q[0][1] * t216;
+        out.state[9][15] = t23 * t67 + s.q[1][1] * t221 - (t22 * t68 + s.q[1][2] * t220);
+        out.state[10][15] = t21 * t68 + s.q[1][2] * t219 - (t23 * t66 + s.q[1][0] * t221);
+        out.state[11][15] = t22 * t66 + s.q[1][0] * t220 - (t21 * t67 + s.q[1][1] * t219);
+        let t222: f64 = s.omega[0][0] * t40;
+        let t223: f64 = s.omega[0][1] * t41;
+        let t224: f64 = s.omega[0][2] * t42;
+        let t225: f64 = k[10] * (t222 + t222 + (t223 + t223) + (t224 + t224));
+        let t226: f64 = t8 * (t7 * t225);
+        out.state[19][16] = t226;
+        let t227: f64 = k[16] * (t225 + t1 * t226);
+        out.state[18][16] = t227;
+        let t228: f64 = s.q[0][0] * t227;
+        let t229: f64 = s.q[0][1] * t227;
+        let t230: f64 = s.q[0][2] * t227;
+        let t231: f64 = k[12] * t228;
+        out.state[0][16] = t231;
+        let t232: f64 = k[12] * t229;
+        out.state[1][16] = t232;
         let t233: f64 = k[12] * t230;
-        let t234: f64 = k[12] * t231;
-        let t235: f64 = k[12] * t232;
-        let t236: f64 = s.q[1][0] * t228;
-        let t237: f64 = s.q[1][1] * t228;
-        let t238: f64 = s.q[1][2] * t228;
+        out.state[2][16] = t233;
+        let t234: f64 = s.q[1][0] * t226;
+        let t235: f64 = s.q[1][1] * t226;
+        let t236: f64 = s.q[1][2] * t226;
+        let t237: f64 = k[13] * (t234 - t228);
+        let t238: f64 = k[13] * (t235 - t229);
         let t239: f64 = k[13] * (t236 - t230);
-        let t240: f64 = k[13] * (t237 - t231);
-        let t241: f64 = k[13] * (t238 - t232);
-        let t242: f64 = k[15] * (t239 - t233);
-        let t243: f64 = k[15] * (t240 - t234);
-        let t244: f64 = k[15] * (t241 - t235);
-        let t245: f64 = k[16] * (-(k[14] * t236) - t239);
-        let t246: f64 = k[16] * (-(k[14] * t237) - t240);
-        let t247: f64 = k[16] * (-(k[14] * t238) - t241);
-        let t248: f64 = s.omega[0][0] * t44;
-        let t249: f64 = s.omega[0][1] * t45;
-        let t250: f64 = s.q[0][1] * s.omega[0][2];
-        let t251: f64 = k[10] * (t248 + t248 + (t249 + t249) + (-t250 - t250));
-        let t252: f64 = t9 * (t7 * t251);
-        let t253: f64 = k[18] * (t251 + t1 * t252);
-        let t254: f64 = s.q[0][0] * t253;
-        let t255: f64 = s.q[0][1] * t253;
-        let t256: f64 = s.q[0][2] * t253;
+        let t240: f64 = k[17] * (t237 - t231);
+        out.state[12][16] = t240;
+        let t241: f64 = k[17] * (t238 - t232);
+        out.state[13][16] = t241;
+        let t242: f64 = k[17] * (t239 - t233);
+        out.state[14][16] = t242;
+        let t243: f64 = k[18] * (-(k[14] * t234) - t237);
+        out.state[15][16] = t243;
+        let t244: f64 = k[18] * (-(k[14] * t235) - t238);
+        out.state[16][16] = t244;
+        let t245: f64 = k[18] * (-(k[14] * t236) - t239);
+        out.state[17][16] = t245;
+        out.state[6][16] = s.q[0][1] * t242 - s.q[0][2] * t241;
+        out.state[7][16] = s.q[0][2] * t240 - s.q[0][0] * t242;
+        out.state[8][16] = s.q[0][0] * t241 - s.q[0][1] * t240;
+        out.state[9][16] = s.q[1][1] * t245 - s.q[1][2] * t244;
+        out.state[10][16] = s.q[1][2] * t243 - s.q[1][0] * t245;
+        out.state[11][16] = s.q[1][0] * t244 - s.q[1][1] * t243;
+        let t246: f64 = s.omega[0][0] * t43;
+        let t247: f64 = s.omega[0][1] * t44;
+        let t248: f64 = s.q[0][1] * s.omega[0][2];
+        let t249: f64 = k[10] * (t246 + t246 + (t247 + t247) + (-t248 - t248));
+        let t250: f64 = t8 * (t7 * t249);
+        out.state[19][17] = t250;
+        let t251: f64 = k[16] * (t249 + t1 * t250);
+        out.state[18][17] = t251;
+        let t252: f64 = s.q[0][0] * t251;
+        let t253: f64 = s.q[0][1] * t251;
+        let t254: f64 = s.q[0][2] * t251;
+        let t255: f64 = k[12] * t252;
+        out.state[0][17] = t255;
+        let t256: f64 = k[12] * t253;
+        out.state[1][17] = t256;
         let t257: f64 = k[12] * t254;
-        let t258: f64 = k[12] * t255;
-        let t259: f64 = k[12] * t256;
-        let t260: f64 = s.q[1][0] * t252;
-        let t261: f64 = s.q[1][1] * t252;
-        let t262: f64 = s.q[1][2] * t252;
+        out.state[2][17] = t257;
+        let t258: f64 = s.q[1][0] * t250;
+        let t259: f64 = s.q[1][1] * t250;
+        let t260: f64 = s.q[1][2] * t250;
+        let t261: f64 = k[13] * (t258 - t252);
+        let t262: f64 = k[13] * (t259 - t253);
         let t263: f64 = k[13] * (t260 - t254);
-        let t264: f64 = k[13] * (t261 - t255);
-        let t265: f64 = k[13] * (t262 - t256);
-        let t266: f64 = k[15] * (t263 - t257);
-        let t267: f64 = k[15] * (t264 - t258);
-        let t268: f64 = k[15] * (t265 - t259);
-        let t269: f64 = k[16] * (-(k[14] * t260) - t263);
-        let t270: f64 = k[16] * (-(k[14] * t261) - t264);
-        let t271: f64 = k[16] * (-(k[14] * t262) - t265);
-        let t272: f64 = s.omega[1][0] * t53;
-        let t273: f64 = s.omega[1][1] * t54;
-        let t274: f64 = s.omega[1][2] * t55;
-        let t275: f64 = t9 * (k[11] * (t272 + t272 + (t273 + t273) + (t274 + t274)));
-        let t276: f64 = k[18] * (t1 * t275);
-        let t277: f64 = s.q[0][0] * t276;
-        let t278: f64 = s.q[0][1] * t276;
-        let t279: f64 = s.q[0][2] * t276;
+        let t264: f64 = k[17] * (t261 - t255);
+        out.state[12][17] = t264;
+        let t265: f64 = k[17] * (t262 - t256);
+        out.state[13][17] = t265;
+        let t266: f64 = k[17] * (t263 - t257);
+        out.state[14][17] = t266;
+        let t267: f64 = k[18] * (-(k[14] * t258) - t261);
+        out.state[15][17] = t267;
+        let t268: f64 = k[18] * (-(k[14] * t259) - t262);
+        out.state[16][17] = t268;
+        let t269: f64 = k[18] * (-(k[14] * t260) - t263);
+        out.state[17][17] = t269;
+        out.state[6][17] = s.q[0][1] * t266 - s.q[0][2] * t265;
+        out.state[7][17] = s.q[0][2] * t264 - s.q[0][0] * t266;
+        out.state[8][17] = s.q[0][0] * t265 - s.q[0][1] * t264;
+        out.state[9][17] = s.q[1][1] * t269 - s.q[1][2] * t268;
+        out.state[10][17] = s.q[1][2] * t267 - s.q[1][0] * t269;
+        out.state[11][17] = s.q[1][0] * t268 - s.q[1][1] * t267;
+        let t270: f64 = s.omega[1][0] * t52;
+        let t271: f64 = s.omega[1][1] * t53;
+        let t272: f64 = s.omega[1][2] * t54;
+        let t273: f64 = t8 * (k[11] * (t270 + t270 + (t271 + t271) + (t272 + t272)));
+        out.state[19][18] = t273;
+        let t274: f64 = k[16] * (t1 * t273);
+        out.state[18][18] = t274;
+        let t275: f64 = s.q[0][0] * t274;
+        let t276: f64 = s.q[0][1] * t274;
+        let t277: f64 = s.q[0][2] * t274;
+        let t278: f64 = k[12] * t275;
+        out.state[0][18] = t278;
+        let t279: f64 = k[12] * t276;
+        out.state[1][18] = t279;
         let t280: f64 = k[12] * t277;
-        let t281: f64 = k[12] * t278;
-        let t282: f64 = k[12] * t279;
-        let t283: f64 = s.q[1][0] * t275;
-        let t284: f64 = s.q[1][1] * t275;
-        let t285: f64 = s.q[1][2] * t275;
+        out.state[2][18] = t280;
+        let t281: f64 = s.q[1][0] * t273;
+        let t282: f64 = s.q[1][1] * t273;
+        let t283: f64 = s.q[1][2] * t273;
+        let t284: f64 = k[13] * (t281 - t275);
+        let t285: f64 = k[13] * (t282 - t276);
         let t286: f64 = k[13] * (t283 - t277);
-        let t287: f64 = k[13] * (t284 - t278);
-        let t288: f64 = k[13] * (t285 - t279);
-        let t289: f64 = k[15] * (t286 - t280);
-        let t290: f64 = k[15] * (t287 - t281);
-        let t291: f64 = k[15] * (t288 - t282);
-        let t292: f64 = k[16] * (-(k[14] * t283) - t286);
-        let t293: f64 = k[16] * (-(k[14] * t284) - t287);
-        let t294: f64 = k[16] * (-(k[14] * t285) - t288);
-        let t295: f64 = s.omega[1][0] * t56;
-        let t296: f64 = s.omega[1][1] * t57;
-        let t297: f64 = s.q[1][1] * s.omega[1][2];
-        let t298: f64 = t9 * (k[11] * (t295 + t295 + (t296 + t296) + (-t297 - t297)));
-        let t299: f64 = k[18] * (t1 * t298);
-        let t300: f64 = s.q[0][0] * t299;
-        let t301: f64 = s.q[0][1] * t299;
-        let t302: f64 = s.q[0][2] * t299;
+        let t287: f64 = k[17] * (t284 - t278);
+        out.state[12][18] = t287;
+        let t288: f64 = k[17] * (t285 - t279);
+        out.state[13][18] = t288;
+        let t289: f64 = k[17] * (t286 - t280);
+        out.state[14][18] = t289;
+        let t290: f64 = k[18] * (-(k[14] * t281) - t284);
+        out.state[15][18] = t290;
+        let t291: f64 = k[18] * (-(k[14] * t282) - t285);
+        out.state[16][18] = t291;
+        let t292: f64 = k[18] * (-(k[14] * t283) - t286);
+        out.state[17][18] = t292;
+        out.state[6][18] = s.q[0][1] * t289 - s.q[0][2] * t288;
+        out.state[7][18] = s.q[0][2] * t287 - s.q[0][0] * t289;
+        out.state[8][18] = s.q[0][0] * t288 - s.q[0][1] * t287;
+        out.state[9][18] = s.q[1][1] * t292 - s.q[1][2] * t291;
+        out.state[10][18] = s.q[1][2] * t290 - s.q[1][0] * t292;
+        out.state[11][18] = s.q[1][0] * t291 - s.q[1][1] * t290;
+        let t293: f64 = s.omega[1][0] * t55;
+        let t294: f64 = s.omega[1][1] * t56;
+        let t295: f64 = s.q[1][1] * s.omega[1][2];
+        let t296: f64 = t8 * (k[11] * (t293 + t293 + (t294 + t294) + (-t295 - t295)));
+        out.state[19][19] = t296;
+        let t297: f64 = k[16] * (t1 * t296);
+        out.state[18][19] = t297;
+        let t298: f64 = s.q[0][0] * t297;
+        let t299: f64 = s.q[0][1] * t297;
+        let t300: f64 = s.q[0][2] * t297;
+        let t301: f64 = k[12] * t298;
+        out.state[0][19] = t301;
+        let t302: f64 = k[12] * t299;
+        out.state[1][19] = t302;
         let t303: f64 = k[12] * t300;
-        let t304: f64 = k[12] * t301;
-        let t305: f64 = k[12] * t302;
-        let t306: f64 = s.q[1][0] * t298;
-        let t307: f64 = s.q[1][1] * t298;
-        let t308: f64 = s.q[1][2] * t298;
+        out.state[2][19] = t303;
+        let t304: f64 = s.q[1][0] * t296;
+        let t305: f64 = s.q[1][1] * t296;
+        let t306: f64 = s.q[1][2] * t296;
+        let t307: f64 = k[13] * (t304 - t298);
+        let t308: f64 = k[13] * (t305 - t299);
         let t309: f64 = k[13] * (t306 - t300);
-        let t310: f64 = k[13] * (t307 - t301);
-        let t311: f64 = k[13] * (t308 - t302);
-        let t312: f64 = k[15] * (t309 - t303);
-        let t313: f64 = k[15] * (t310 - t304);
-        let t314: f64 = k[15] * (t311 - t305);
-        let t315: f64 = k[16] * (-(k[14] * t306) - t309);
-        let t316: f64 = k[16] * (-(k[14] * t307) - t310);
-        let t317: f64 = k[16] * (-(k[14] * t308) - t311);
-        let t318: f64 = k[12] * t5;
-        let t319: f64 = t9 * (t7 * t318);
-        let t320: f64 = k[18] * (t318 + t1 * t319);
-        let t321: f64 = s.q[0][0] * t320;
-        let t322: f64 = s.q[0][1] * t320;
-        let t323: f64 = s.q[0][2] * t320;
-        let t324: f64 = k[12] * (t321 - s.r[0][2]);
-        let t325: f64 = k[12] * (t322 - s.r[1][2]);
-        let t326: f64 = k[12] * (t323 - s.r[2][2]);
-        let t327: f64 = s.q[1][0] * t319;
-        let t328: f64 = s.q[1][1] * t319;
-        let t329: f64 = s.q[1][2] * t319;
+        let t310: f64 = k[17] * (t307 - t301);
+        out.state[12][19] = t310;
+        let t311: f64 = k[17] * (t308 - t302);
+        out.state[13][19] = t311;
+        let t312: f64 = k[17] * (t309 - t303);
+        out.state[14][19] = t312;
+        let t313: f64 = k[18] * (-(k[14] * t304) - t307);
+        out.state[15][19] = t313;
+        let t314: f64 = k[18] * (-(k[14] * t305) - t308);
+        out.state[16][19] = t314;
+        let t315: f64 = k[18] * (-(k[14] * t306) - t309);
+        out.state[17][19] = t315;
+        out.state[6][19] = s.q[0][1] * t312 - s.q[0][2] * t311;
+        out.state[7][19] = s.q[0][2] * t310 - s.q[0][0] * t312;
+        out.state[8][19] = s.q[0][0] * t311 - s.q[0][1] * t310;
+        out.state[9][19] = s.q[1][1] * t315 - s.q[1][2] * t314;
+        out.state[10][19] = s.q[1][2] * t313 - s.q[1][0] * t315;
+        out.state[11][19] = s.q[1][0] * t314 - s.q[1][1] * t313;
+        let t316: f64 = k[12] * t5;
+        let t317: f64 = t8 * (t7 * t316);
+        out.input[19][0] = t317;
+        let t318: f64 = k[16] * (t316 + t1 * t317);
+        out.input[18][0] = t318;
+        let t319: f64 = s.q[0][0] * t318;
+        let t320: f64 = s.q[0][1] * t318;
+        let t321: f64 = s.q[0][2] * t318;
+        let t322: f64 = k[12] * (t319 - s.r[0][2]);
+        out.input[0][0] = t322;
+        let t323: f64 = k[12] * (t320 - s.r[1][2]);
+        out.input[1][0] = t323;
+        let t324: f64 = k[12] * (t321 - s.r[2][2]);
+        out.input[2][0] = t324;
+        let t325: f64 = s.q[1][0] * t317;
+        let t326: f64 = s.q[1][1] * t317;
+        let t327: f64 = s.q[1][2] * t317;
+        let t328: f64 = k[13] * (t325 - t319);
+        let t329: f64 = k[13] * (t326 - t320);
         let t330: f64 = k[13] * (t327 - t321);
-        let t331: f64 = k[13] * (t328 - t322);
-        let t332: f64 = k[13] * (t329 - t323);
-        let t333: f64 = k[15] * (t330 - t324);
-        let t334: f64 = k[15] * (t331 - t325);
-        let t335: f64 = k[15] * (t332 - t326);
-        let t336: f64 = k[16] * (-(k[14] * t327) - t330);
-        let t337: f64 = k[16] * (-(k[14] * t328) - t331);
-        let t338: f64 = k[16] * (-(k[14] * t329) - t332);
-        out.state = [[0.0; STATE_DIM]; ACCEL_DIM];
-        out.input = [[0.0; INPUT_DIM]; ACCEL_DIM];
-        out.state[0][6] = t77;
-        out.state[0][7] = t98;
-        out.state[0][12] = t133;
-        out.state[0][13] = t159;
-        out.state[0][14] = t184;
-        out.state[0][15] = t209;
-        out.state[0][16] = t233;
-        out.state[0][17] = t257;
-        out.state[0][18] = t280;
-        out.state[0][19] = t303;
-        out.state[1][6] = t78;
-        out.state[1][7] = t99;
-        out.state[1][12] = t134;
-        out.state[1][13] = t160;
-        out.state[1][14] = t185;
-        out.state[1][15] = t210;
-        out.state[1][16] = t234;
-        out.state[1][17] = t258;
-        out.state[1][18] = t281;
-        out.state[1][19] = t304;
-        out.state[2][6] = t79;
-        out.state[2][7] = t100;
-        out.state[2][12] = t135;
-        out.state[2][13] = t161;
-        out.state[2][14] = t186;
-        out.state[2][15] = t211;
-        out.state[2][16] = t235;
-        out.state[2][17] = t259;
-        out.state[2][18] = t282;
-        out.state[2][19] = t305;
-        out.state[3][9] = k[19] * t113 + k[20] * t114 + k[21] * t115;
-        out.state[3][10] = k[19] * t116 + k[20] * t117 + k[21] * t118;
-        out.state[3][11] = k[19] * t119 + k[20] * t120 + k[21] * t121;
-        out.state[4][9] = k[22] * t113 + k[23] * t114 + k[24] * t115;
-        out.state[4][10] = k[22] * t116 + k[23] * t117 + k[24] * t118;
-        out.state[4][11] = k[22] * t119 + k[23] * t120 + k[24] * t121;
-        out.state[5][9] = k[25] * t113 + k[26] * t114 + k[27] * t115;
-        out.state[5][10] = k[25] * t116 + k[26] * t117 + k[27] * t118;
-        out.state[5][11] = k[25] * t119 + k[26] * t120 + k[27] * t121;
-        out.state[6][6] = s.q[0][1] * t88 - s.q[0][2] * t87;
-        out.state[6][7] = s.q[0][1] * t109 - s.q[0][2] * t108;
-        out.state[6][12] = t21 * t59 + s.q[0][1] * t144 - (t20 * t60 + s.q[0][2] * t143);
-        out.state[6][13] = t21 * t62 + s.q[0][1] * t170 - (t20 * t63 + s.q[0][2] * t169);
-        out.state[6][14] = s.q[0][1] * t195 - s.q[0][2] * t194;
-        out.state[6][15] = s.q[0][1] * t220 - s.q[0][2] * t219;
-        out.state[6][16] = s.q[0][1] * t244 - s.q[0][2] * t243;
-        out.state[6][17] = s.q[0][1] * t268 - s.q[0][2] * t267;
-        out.state[6][18] = s.q[0][1] * t291 - s.q[0][2] * t290;
-        out.state[6][19] = s.q[0][1] * t314 - s.q[0][2] * t313;
-        out.state[7][6] = s.q[0][2] * t86 - s.q[0][0] * t88;
-        out.state[7][7] = s.q[0][2] * t107 - s.q[0][0] * t109;
-        out.state[7][12] = t19 * t60 + s.q[0][2] * t142 - (t21 * t58 + s.q[0][0] * t144);
-        out.state[7][13] = t19 * t63 + s.q[0][2] * t168 - (t21 * t61 + s.q[0][0] * t170);
-        out.state[7][14] = s.q[0][2] * t193 - s.q[0][0] * t195;
-        out.state[7][15] = s.q[0][2] * t218 - s.q[0][0] * t220;
-        out.state[7][16] = s.q[0][2] * t242 - s.q[0][0] * t244;
-        out.state[7][17] = s.q[0][2] * t266 - s.q[0][0] * t268;
-        out.state[7][18] = s.q[0][2] * t289 - s.q[0][0] * t291;
-        out.state[7][19] = s.q[0][2] * t312 - s.q[0][0] * t314;
-        out.state[8][6] = s.q[0][0] * t87 - s.q[0][1] * t86;
-        out.state[8][7] = s.q[0][0] * t108 - s.q[0][1] * t107;
-        out.state[8][12] = t20 * t58 + s.q[0][0] * t143 - (t19 * t59 + s.q[0][1] * t142);
-        out.state[8][13] = t20 * t61 + s.q[0][0] * t169 - (t19 * t62 + s.q[0][1] * t168);
-        out.state[8][14] = s.q[0][0] * t194 - s.q[0][1] * t193;
-        out.state[8][15] = s.q[0][0] * t219 - s.q[0][1] * t218;
-        out.state[8][16] = s.q[0][0] * t243 - s.q[0][1] * t242;
-        out.state[8][17] = s.q[0][0] * t267 - s.q[0][1] * t266;
-        out.state[8][18] = s.q[0][0] * t290 - s.q[0][1] * t289;
-        out.state[8][19] = s.q[0][0] * t313 - s.q[0][1] * t312;
-        out.state[9][6] = s.q[1][1] * t91 - s.q[1][2] * t90;
-        out.state[9][7] = s.q[1][1] * t112 - s.q[1][2] * t111;
-        out.state[9][12] = s.q[1][1] * t147 - s.q[1][2] * t146;
-        out.state[9][13] = s.q[1][1] * t173 - s.q[1][2] * t172;
-        out.state[9][14] = t24 * t65 + s.q[1][1] * t198 - (t23 * t66 + s.q[1][2] * t197);
-        out.state[9][15] = t24 * t68 + s.q[1][1] * t223 - (t23 * t69 + s.q[1][2] * t222);
-        out.state[9][16] = s.q[1][1] * t247 - s.q[1][2] * t246;
-        out.state[9][17] = s.q[1][1] * t271 - s.q[1][2] * t270;
-        out.state[9][18] = s.q[1][1] * t294 - s.q[1][2] * t293;
-        out.state[9][19] = s.q[1][1] * t317 - s.q[1][2] * t316;
-        out.state[10][6] = s.q[1][2] * t89 - s.q[1][0] * t91;
-        out.state[10][7] = s.q[1][2] * t110 - s.q[1][0] * t112;
-        out.state[10][12] = s.q[1][2] * t145 - s.q[1][0] * t147;
-        out.state[10][13] = s.q[1][2] * t171 - s.q[1][0] * t173;
-        out.state[10][14] = t22 * t66 + s.q[1][2] * t196 - (t24 * t64 + s.q[1][0] * t198);
-        out.state[10][15] = t22 * t69 + s.q[1][2] * t221 - (t24 * t67 + s.q[1][0] * t223);
-        out.state[10][16] = s.q[1][2] * t245 - s.q[1][0] * t247;
-        out.state[10][17] = s.q[1][2] * t269 - s.q[1][0] * t271;
-        out.state[10][18] = s.q[1][2] * t292 - s.q[1][0] * t294;
-        out.state[10][19] = s.q[1][2] * t315 - s.q[1][0] * t317;
-        out.state[11][6] = s.q[1][0] * t90 - s.q[1][1] * t89;
-        out.state[11][7] = s.q[1][0] * t111 - s.q[1][1] * t110;
-        out.state[11][12] = s.q[1][0] * t146 - s.q[1][1] * t145;
-        out.state[11][13] = s.q[1][0] * t172 - s.q[1][1] * t171;
-        out.state[11][14] = t23 * t64 + s.q[1][0] * t197 - (t22 * t65 + s.q[1][1] * t196);
-        out.state[11][15] = t23 * t67 + s.q[1][0] * t222 - (t22 * t68 + s.q[1][1] * t221);
-        out.state[11][16] = s.q[1][0] * t246 - s.q[1][1] * t245;
-        out.state[11][17] = s.q[1][0] * t270 - s.q[1][1] * t269;
-        out.state[11][18] = s.q[1][0] * t293 - s.q[1][1] * t292;
-        out.state[11][19] = s.q[1][0] * t316 - s.q[1][1] * t315;
-        out.state[12][6] = t86;
-        out.state[12][7] = t107;
-        out.state[12][12] = t142;
-        out.state[12][13] = t168;
-        out.state[12][14] = t193;
-        out.state[12][15] = t218;
-        out.state[12][16] = t242;
-        out.state[12][17] = t266;
-        out.state[12][18] = t289;
-        out.state[12][19] = t312;
-        out.state[13][6] = t87;
-        out.state[13][7] = t108;
-        out.state[13][12] = t143;
-        out.state[13][13] = t169;
-        out.state[13][14] = t194;
-        out.state[13][15] = t219;
-        out.state[13][16] = t243;
-        out.state[13][17] = t267;
-        out.state[13][18] = t290;
-        out.state[13][19] = t313;
-        out.state[14][6] = t88;
-        out.state[14][7] = t109;
-        out.state[14][12] = t144;
-        out.state[14][13] = t170;
-        out.state[14][14] = t195;
-        out.state[14][15] = t220;
-        out.state[14][16] = t244;
-        out.state[14][17] = t268;
-        out.state[14][18] = t291;
-        out.state[14][19] = t314;
-        out.state[15][6] = t89;
-        out.state[15][7] = t110;
-        out.state[15][12] = t145;
-        out.state[15][13] = t171;
-        out.state[15][14] = t196;
-        out.state[15][15] = t221;
-        out.state[15][16] = t245;
-        out.state[15][17] = t269;
-        out.state[15][18] = t292;
-        out.state[15][19] = t315;
-        out.state[16][6] = t90;
-        out.state[16][7] = t111;
-        out.state[16][12] = t146;
-        out.state[16][13] = t172;
-        out.state[16][14] = t197;
-        out.state[16][15] = t222;
-        out.state[16][16] = t246;
-        out.state[16][17] = t270;
-        out.state[16][18] = t293;
-        out.state[16][19] = t316;
-        out.state[17][6] = t91;
-        out.state[17][7] = t112;
-        out.state[17][12] = t147;
-        out.state[17][13] = t173;
-        out.state[17][14] = t198;
-        out.state[17][15] = t223;
-        out.state[17][16] = t247;
-        out.state[17][17] = t271;
-        out.state[17][18] = t294;
-        out.state[17][19] = t317;
-        out.state[18][6] = t73;
-        out.state[18][7] = t94;
-        out.state[18][12] = t129;
-        out.state[18][13] = t155;
-        out.state[18][14] = t180;
-        out.state[18][15] = t205;
-        out.state[18][16] = t229;
-        out.state[18][17] = t253;
-        out.state[18][18] = t276;
-        out.state[18][19] = t299;
-        out.state[19][6] = t72;
-        out.state[19][7] = t93;
-        out.state[19][12] = t128;
-        out.state[19][13] = t154;
-        out.state[19][14] = t179;
-        out.state[19][15] = t204;
-        out.state[19][16] = t228;
-        out.state[19][17] = t252;
-        out.state[19][18] = t275;
-        out.state[19][19] = t298;
-        out.input[0][0] = t324;
-        out.input[1][0] = t325;
-        out.input[2][0] = t326;
+        let t331: f64 = k[17] * (t328 - t322);
+        out.input[12][0] = t331;
+        let t332: f64 = k[17] * (t329 - t323);
+        out.input[13][0] = t332;
+        let t333: f64 = k[17] * (t330 - t324);
+        out.input[14][0] = t333;
+        let t334: f64 = k[18] * (-(k[14] * t325) - t328);
+        out.input[15][0] = t334;
+        let t335: f64 = k[18] * (-(k[14] * t326) - t329);
+        out.input[16][0] = t335;
+        let t336: f64 = k[18] * (-(k[14] * t327) - t330);
+        out.input[17][0] = t336;
+        out.input[6][0] = s.q[0][1] * t333 - s.q[0][2] * t332;
+        out.input[7][0] = s.q[0][2] * t331 - s.q[0][0] * t333;
+        out.input[8][0] = s.q[0][0] * t332 - s.q[0][1] * t331;
+        out.input[9][0] = s.q[1][1] * t336 - s.q[1][2] * t335;
+        out.input[10][0] = s.q[1][2] * t334 - s.q[1][0] * t336;
+        out.input[11][0] = s.q[1][0] * t335 - s.q[1][1] * t334;
+        out.state[0][0] = 0.0;
+        out.state[0][1] = 0.0;
+        out.state[0][2] = 0.0;
+        out.state[0][3] = 0.0;
+        out.state[0][4] = 0.0;
+        out.state[0][5] = 0.0;
+        out.state[0][8] = 0.0;
+        out.state[0][9] = 0.0;
+        out.state[0][10] = 0.0;
+        out.state[0][11] = 0.0;
+        out.state[1][0] = 0.0;
+        out.state[1][1] = 0.0;
+        out.state[1][2] = 0.0;
+        out.state[1][3] = 0.0;
+        out.state[1][4] = 0.0;
+        out.state[1][5] = 0.0;
+        out.state[1][8] = 0.0;
+        out.state[1][9] = 0.0;
+        out.state[1][10] = 0.0;
+        out.state[1][11] = 0.0;
+        out.state[2][0] = 0.0;
+        out.state[2][1] = 0.0;
+        out.state[2][2] = 0.0;
+        out.state[2][3] = 0.0;
+        out.state[2][4] = 0.0;
+        out.state[2][5] = 0.0;
+        out.state[2][8] = 0.0;
+        out.state[2][9] = 0.0;
+        out.state[2][10] = 0.0;
+        out.state[2][11] = 0.0;
+        out.state[3][0] = 0.0;
+        out.state[3][1] = 0.0;
+        out.state[3][2] = 0.0;
+        out.state[3][3] = 0.0;
+        out.state[3][4] = 0.0;
+        out.state[3][5] = 0.0;
+        out.state[3][6] = 0.0;
+        out.state[3][7] = 0.0;
+        out.state[3][8] = 0.0;
+        out.state[3][12] = 0.0;
+        out.state[3][13] = 0.0;
+        out.state[3][14] = 0.0;
+        out.state[3][15] = 0.0;
+        out.state[3][16] = 0.0;
+        out.state[3][17] = 0.0;
+        out.state[3][18] = 0.0;
+        out.state[3][19] = 0.0;
+        out.state[4][0] = 0.0;
+        out.state[4][1] = 0.0;
+        out.state[4][2] = 0.0;
+        out.state[4][3] = 0.0;
+        out.state[4][4] = 0.0;
+        out.state[4][5] = 0.0;
+        out.state[4][6] = 0.0;
+        out.state[4][7] = 0.0;
+        out.state[4][8] = 0.0;
+        out.state[4][12] = 0.0;
+        out.state[4][13] = 0.0;
+        out.state[4][14] = 0.0;
+        out.state[4][15] = 0.0;
+        out.state[4][16] = 0.0;
+        out.state[4][17] = 0.0;
+        out.state[4][18] = 0.0;
+        out.state[4][19] = 0.0;
+        out.state[5][0] = 0.0;
+        out.state[5][1] = 0.0;
+        out.state[5][2] = 0.0;
+        out.state[5][3] = 0.0;
+        out.state[5][4] = 0.0;
+        out.state[5][5] = 0.0;
+        out.state[5][6] = 0.0;
+        out.state[5][7] = 0.0;
+        out.state[5][8] = 0.0;
+        out.state[5][12] = 0.0;
+        out.state[5][13] = 0.0;
+        out.state[5][14] = 0.0;
+        out.state[5][15] = 0.0;
+        out.state[5][16] = 0.0;
+        out.state[5][17] = 0.0;
+        out.state[5][18] = 0.0;
+        out.state[5][19] = 0.0;
+        out.state[6][0] = 0.0;
+        out.state[6][1] = 0.0;
+        out.state[6][2] = 0.0;
+        out.state[6][3] = 0.0;
+        out.state[6][4] = 0.0;
+        out.state[6][5] = 0.0;
+        out.state[6][8] = 0.0;
+        out.state[6][9] = 0.0;
+        out.state[6][10] = 0.0;
+        out.state[6][11] = 0.0;
+        out.state[7][0] = 0.0;
+        out.state[7][1] = 0.0;
+        out.state[7][2] = 0.0;
+        out.state[7][3] = 0.0;
+        out.state[7][4] = 0.0;
+        out.state[7][5] = 0.0;
+        out.state[7][8] = 0.0;
+        out.state[7][9] = 0.0;
+        out.state[7][10] = 0.0;
+        out.state[7][11] = 0.0;
+        out.state[8][0] = 0.0;
+        out.state[8][1] = 0.0;
+        out.state[8][2] = 0.0;
+        out.state[8][3] = 0.0;
+        out.state[8][4] = 0.0;
+        out.state[8][5] = 0.0;
+        out.state[8][8] = 0.0;
+        out.state[8][9] = 0.0;
+        out.state[8][10] = 0.0;
+        out.state[8][11] = 0.0;
+        out.state[9][0] = 0.0;
+        out.state[9][1] = 0.0;
+        out.state[9][2] = 0.0;
+        out.state[9][3] = 0.0;
+        out.state[9][4] = 0.0;
+        out.state[9][5] = 0.0;
+        out.state[9][8] = 0.0;
+        out.state[9][9] = 0.0;
+        out.state[9][10] = 0.0;
+        out.state[9][11] = 0.0;
+        out.state[10][0] = 0.0;
+        out.state[10][1] = 0.0;
+        out.state[10][2] = 0.0;
+        out.state[10][3] = 0.0;
+        out.state[10][4] = 0.0;
+        out.state[10][5] = 0.0;
+        out.state[10][8] = 0.0;
+        out.state[10][9] = 0.0;
+        out.state[10][10] = 0.0;
+        out.state[10][11] = 0.0;
+        out.state[11][0] = 0.0;
+        out.state[11][1] = 0.0;
+        out.state[11][2] = 0.0;
+        out.state[11][3] = 0.0;
+        out.state[11][4] = 0.0;
+        out.state[11][5] = 0.0;
+        out.state[11][8] = 0.0;
+        out.state[11][9] = 0.0;
+        out.state[11][10] = 0.0;
+        out.state[11][11] = 0.0;
+        out.state[12][0] = 0.0;
+        out.state[12][1] = 0.0;
+        out.state[12][2] = 0.0;
+        out.state[12][3] = 0.0;
+        out.state[12][4] = 0.0;
+        out.state[12][5] = 0.0;
+        out.state[12][8] = 0.0;
+        out.state[12][9] = 0.0;
+        out.state[12][10] = 0.0;
+        out.state[12][11] = 0.0;
+        out.state[13][0] = 0.0;
+        out.state[13][1] = 0.0;
+        out.state[13][2] = 0.0;
+        out.state[13][3] = 0.0;
+        out.state[13][4] = 0.0;
+        out.state[13][5] = 0.0;
+        out.state[13][8] = 0.0;
+        out.state[13][9] = 0.0;
+        out.state[13][10] = 0.0;
+        out.state[13][11] = 0.0;
+        out.state[14][0] = 0.0;
+        out.state[14][1] = 0.0;
+        out.state[14][2] = 0.0;
+        out.state[14][3] = 0.0;
+        out.state[14][4] = 0.0;
+        out.state[14][5] = 0.0;
+        out.state[14][8] = 0.0;
+        out.state[14][9] = 0.0;
+        out.state[14][10] = 0.0;
+        out.state[14][11] = 0.0;
+        out.state[15][0] = 0.0;
+        out.state[15][1] = 0.0;
+        out.state[15][2] = 0.0;
+        out.state[15][3] = 0.0;
+        out.state[15][4] = 0.0;
+        out.state[15][5] = 0.0;
+        out.state[15][8] = 0.0;
+        out.state[15][9] = 0.0;
+        out.state[15][10] = 0.0;
+        out.state[15][11] = 0.0;
+        out.state[16][0] = 0.0;
+        out.state[16][1] = 0.0;
+        out.state[16][2] = 0.0;
+        out.state[16][3] = 0.0;
+        out.state[16][4] = 0.0;
+        out.state[16][5] = 0.0;
+        out.state[16][8] = 0.0;
+        out.state[16][9] = 0.0;
+        out.state[16][10] = 0.0;
+        out.state[16][11] = 0.0;
+        out.state[17][0] = 0.0;
+        out.state[17][1] = 0.0;
+        out.state[17][2] = 0.0;
+        out.state[17][3] = 0.0;
+        out.state[17][4] = 0.0;
+        out.state[17][5] = 0.0;
+        out.state[17][8] = 0.0;
+        out.state[17][9] = 0.0;
+        out.state[17][10] = 0.0;
+        out.state[17][11] = 0.0;
+        out.state[18][0] = 0.0;
+        out.state[18][1] = 0.0;
+        out.state[18][2] = 0.0;
+        out.state[18][3] = 0.0;
+        out.state[18][4] = 0.0;
+        out.state[18][5] = 0.0;
+        out.state[18][8] = 0.0;
+        out.state[18][9] = 0.0;
+        out.state[18][10] = 0.0;
+        out.state[18][11] = 0.0;
+        out.state[19][0] = 0.0;
+        out.state[19][1] = 0.0;
+        out.state[19][2] = 0.0;
+        out.state[19][3] = 0.0;
+        out.state[19][4] = 0.0;
+        out.state[19][5] = 0.0;
+        out.state[19][8] = 0.0;
+        out.state[19][9] = 0.0;
+        out.state[19][10] = 0.0;
+        out.state[19][11] = 0.0;
+        out.input[0][1] = 0.0;
+        out.input[0][2] = 0.0;
+        out.input[0][3] = 0.0;
+        out.input[1][1] = 0.0;
+        out.input[1][2] = 0.0;
+        out.input[1][3] = 0.0;
+        out.input[2][1] = 0.0;
+        out.input[2][2] = 0.0;
+        out.input[2][3] = 0.0;
+        out.input[3][0] = 0.0;
         out.input[3][1] = k[19];
         out.input[3][2] = k[20];
         out.input[3][3] = k[21];
+        out.input[4][0] = 0.0;
         out.input[4][1] = k[22];
         out.input[4][2] = k[23];
         out.input[4][3] = k[24];
+        out.input[5][0] = 0.0;
         out.input[5][1] = k[25];
         out.input[5][2] = k[26];
         out.input[5][3] = k[27];
-        out.input[6][0] = s.q[0][1] * t335 - s.q[0][2] * t334;
-        out.input[7][0] = s.q[0][2] * t333 - s.q[0][0] * t335;
-        out.input[8][0] = s.q[0][0] * t334 - s.q[0][1] * t333;
-        out.input[9][0] = s.q[1][1] * t338 - s.q[1][2] * t337;
-        out.input[10][0] = s.q[1][2] * t336 - s.q[1][0] * t338;
-        out.input[11][0] = s.q[1][0] * t337 - s.q[1][1] * t336;
-        out.input[12][0] = t333;
-        out.input[13][0] = t334;
-        out.input[14][0] = t335;
-        out.input[15][0] = t336;
-        out.input[16][0] = t337;
-        out.input[17][0] = t338;
-        out.input[18][0] = t320;
-        out.input[19][0] = t319;
+        out.input[6][1] = 0.0;
+        out.input[6][2] = 0.0;
+        out.input[6][3] = 0.0;
+        out.input[7][1] = 0.0;
+        out.input[7][2] = 0.0;
+        out.input[7][3] = 0.0;
+        out.input[8][1] = 0.0;
+        out.input[8][2] = 0.0;
+        out.input[8][3] = 0.0;
+        out.input[9][1] = 0.0;
+        out.input[9][2] = 0.0;
+        out.input[9][3] = 0.0;
+        out.input[10][1] = 0.0;
+        out.input[10][2] = 0.0;
+        out.input[10][3] = 0.0;
+        out.input[11][1] = 0.0;
+        out.input[11][2] = 0.0;
+        out.input[11][3] = 0.0;
+        out.input[12][1] = 0.0;
+        out.input[12][2] = 0.0;
+        out.input[12][3] = 0.0;
+        out.input[13][1] = 0.0;
+        out.input[13][2] = 0.0;
+        out.input[13][3] = 0.0;
+        out.input[14][1] = 0.0;
+        out.input[14][2] = 0.0;
+        out.input[14][3] = 0.0;
+        out.input[15][1] = 0.0;
+        out.input[15][2] = 0.0;
+        out.input[15][3] = 0.0;
+        out.input[16][1] = 0.0;
+        out.input[16][2] = 0.0;
+        out.input[16][3] = 0.0;
+        out.input[17][1] = 0.0;
+        out.input[17][2] = 0.0;
+        out.input[17][3] = 0.0;
+        out.input[18][1] = 0.0;
+        out.input[18][2] = 0.0;
+        out.input[18][3] = 0.0;
+        out.input[19][1] = 0.0;
+        out.input[19][2] = 0.0;
+        out.input[19][3] = 0.0;
     }
     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
     /// coordinates (see the file header); at the hanging equilibrium this is the
@@ -1366,569 +1933,934 @@ impl Model {
         let t4: f64 = u.f * k[12];
         let t5: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t6: f64 = k[10] * t2 + t4 * t5;
-        let t7: f64 = t1 * k[18];
-        let t8: f64 = k[11] * t3 + t6 * t7;
-        let t9: f64 = 1.0 / (k[17] - t1 * t7);
-        let tension_1: f64 = t8 * t9;
-        let tension_0: f64 = k[18] * (t6 + t1 * tension_1);
-        let t10: f64 = s.q[0][0] * tension_0;
-        let t11: f64 = s.q[0][1] * tension_0;
-        let t12: f64 = s.q[0][2] * tension_0;
-        let t13: f64 = s.q[1][0] * tension_1;
-        let t14: f64 = s.q[1][1] * tension_1;
-        let t15: f64 = s.q[1][2] * tension_1;
+        let t7: f64 = t1 * k[16];
+        let t8: f64 = 1.0 / (k[15] - t1 * t7);
+        let tension_1: f64 = (k[11] * t3 + t6 * t7) * t8;
+        let tension_0: f64 = k[16] * (t6 + t1 * tension_1);
+        let t9: f64 = s.q[0][0] * tension_0;
+        let t10: f64 = s.q[0][1] * tension_0;
+        let t11: f64 = s.q[0][2] * tension_0;
+        let t12: f64 = s.q[1][0] * tension_1;
+        let t13: f64 = s.q[1][1] * tension_1;
+        let t14: f64 = s.q[1][2] * tension_1;
+        let t15: f64 = k[13] * (t12 - t9);
         let t16: f64 = k[13] * (t13 - t10);
         let t17: f64 = k[13] * (t14 - t11);
-        let t18: f64 = k[13] * (t15 - t12);
-        let t19: f64 = k[15] * (t16 - k[12] * (t10 - s.r[0][2] * u.f));
-        let t20: f64 = k[15] * (t17 - k[12] * (t11 - s.r[1][2] * u.f));
-        let t21: f64 = k[15] * (t18 - k[12] * (t12 - s.r[2][2] * u.f));
-        let t22: f64 = k[16] * (-(k[14] * t13) - t16);
-        let t23: f64 = k[16] * (-(k[14] * t14) - t17);
-        let t24: f64 = k[16] * (-(k[14] * t15) - t18);
-        let t25: f64 = s.q[0][1] * t21 - s.q[0][2] * t20;
-        let t26: f64 = s.q[0][2] * t19 - s.q[0][0] * t21;
-        let t27: f64 = s.q[0][0] * t20 - s.q[0][1] * t19;
-        let t28: f64 = s.q[1][1] * t24 - s.q[1][2] * t23;
-        let t29: f64 = s.q[1][2] * t22 - s.q[1][0] * t24;
-        let t30: f64 = s.q[1][0] * t23 - s.q[1][1] * t22;
-        let t31: f64 = k[1] * s.big_omega[1];
-        let t32: f64 = k[2] * s.big_omega[2];
-        let t33: f64 = k[0] * s.big_omega[0] + t31 + t32;
-        let t34: f64 = k[3] * s.big_omega[0];
-        let t35: f64 = k[5] * s.big_omega[2];
-        let t36: f64 = t34 + k[4] * s.big_omega[1] + t35;
-        let t37: f64 = k[6] * s.big_omega[0];
-        let t38: f64 = k[7] * s.big_omega[1];
-        let t39: f64 = t37 + t38 + k[8] * s.big_omega[2];
-        let t40: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t41: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t42: f64 = s.q[0][0] * s.q[0][0];
-        let t43: f64 = s.q[0][0] * s.q[0][1];
-        let t44: f64 = -(t40 * t43);
-        let t45: f64 = s.q[0][1] * s.q[0][1];
-        let t46: f64 = t41 * t43;
-        let t47: f64 = if s.q[0][2] >= 0.0 { 1.0 - t40 * t42 } else { 1.0 - t41 * t42 };
-        let t48: f64 = if s.q[0][2] >= 0.0 { t44 } else { -t46 };
-        let t49: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t50: f64 = if s.q[0][2] >= 0.0 { t44 } else { t46 };
-        let t51: f64 = if s.q[0][2] >= 0.0 { 1.0 - t40 * t45 } else { t41 * t45 - 1.0 };
-        let t52: f64 = 1.0 / (s.q[1][2] + 1.0);
-        let t53: f64 = 1.0 / (1.0 - s.q[1][2]);
-        let t54: f64 = s.q[1][0] * s.q[1][0];
-        let t55: f64 = s.q[1][0] * s.q[1][1];
-        let t56: f64 = -(t52 * t55);
-        let t57: f64 = s.q[1][1] * s.q[1][1];
-        let t58: f64 = t53 * t55;
-        let t59: f64 = if s.q[1][2] >= 0.0 { 1.0 - t52 * t54 } else { 1.0 - t53 * t54 };
-        let t60: f64 = if s.q[1][2] >= 0.0 { t56 } else { -t58 };
-        let t61: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
-        let t62: f64 = if s.q[1][2] >= 0.0 { t56 } else { t58 };
-        let t63: f64 = if s.q[1][2] >= 0.0 { 1.0 - t52 * t57 } else { t53 * t57 - 1.0 };
-        let t64: f64 = s.q[0][2] * t48 - s.q[0][1] * t49;
-        let t65: f64 = s.q[0][0] * t49 - s.q[0][2] * t47;
-        let t66: f64 = s.q[0][1] * t47 - s.q[0][0] * t48;
-        let t67: f64 = s.omega[0][2] * t48 - s.omega[0][1] * t49;
-        let t68: f64 = s.omega[0][0] * t49 - s.omega[0][2] * t47;
-        let t69: f64 = s.omega[0][1] * t47 - s.omega[0][0] * t48;
-        let t70: f64 = t45 + s.q[0][2] * t51;
-        let t71: f64 = -t43 - s.q[0][2] * t50;
-        let t72: f64 = s.q[0][1] * t50 - s.q[0][0] * t51;
-        let t73: f64 = s.omega[0][2] * t51 + s.q[0][1] * s.omega[0][1];
-        let t74: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t50;
-        let t75: f64 = s.omega[0][1] * t50 - s.omega[0][0] * t51;
-        let t76: f64 = s.q[1][2] * t60 - s.q[1][1] * t61;
-        let t77: f64 = s.q[1][0] * t61 - s.q[1][2] * t59;
-        let t78: f64 = s.q[1][1] * t59 - s.q[1][0] * t60;
-        let t79: f64 = s.omega[1][2] * t60 - s.omega[1][1] * t61;
-        let t80: f64 = s.omega[1][0] * t61 - s.omega[1][2] * t59;
-        let t81: f64 = s.omega[1][1] * t59 - s.omega[1][0] * t60;
-        let t82: f64 = t57 + s.q[1][2] * t63;
-        let t83: f64 = -t55 - s.q[1][2] * t62;
-        let t84: f64 = s.q[1][1] * t62 - s.q[1][0] * t63;
-        let t85: f64 = s.omega[1][2] * t63 + s.q[1][1] * s.omega[1][1];
-        let t86: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t62;
-        let t87: f64 = s.omega[1][1] * t62 - s.omega[1][0] * t63;
-        let t88: f64 = t9 * t9;
-        let t89: f64 = t4
+        let t18: f64 = k[17] * (t15 - k[12] * (t9 - s.r[0][2] * u.f));
+        let t19: f64 = k[17] * (t16 - k[12] * (t10 - s.r[1][2] * u.f));
+        let t20: f64 = k[17] * (t17 - k[12] * (t11 - s.r[2][2] * u.f));
+        let t21: f64 = k[18] * (-(k[14] * t12) - t15);
+        let t22: f64 = k[18] * (-(k[14] * t13) - t16);
+        let t23: f64 = k[18] * (-(k[14] * t14) - t17);
+        let t24: f64 = s.q[0][1] * t20 - s.q[0][2] * t19;
+        let t25: f64 = s.q[0][2] * t18 - s.q[0][0] * t20;
+        let t26: f64 = s.q[0][0] * t19 - s.q[0][1] * t18;
+        let t27: f64 = s.q[1][1] * t23 - s.q[1][2] * t22;
+        let t28: f64 = s.q[1][2] * t21 - s.q[1][0] * t23;
+        let t29: f64 = s.q[1][0] * t22 - s.q[1][1] * t21;
+        let t30: f64 = k[1] * s.big_omega[1];
+        let t31: f64 = k[2] * s.big_omega[2];
+        let t32: f64 = k[0] * s.big_omega[0] + t30 + t31;
+        let t33: f64 = k[3] * s.big_omega[0];
+        let t34: f64 = k[5] * s.big_omega[2];
+        let t35: f64 = t33 + k[4] * s.big_omega[1] + t34;
+        let t36: f64 = k[6] * s.big_omega[0];
+        let t37: f64 = k[7] * s.big_omega[1];
+        let t38: f64 = t36 + t37 + k[8] * s.big_omega[2];
+        let t39: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t40: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t41: f64 = s.q[0][0] * s.q[0][0];
+        let t42: f64 = s.q[0][0] * s.q[0][1];
+        let t43: f64 = -(t39 * t42);
+        let t44: f64 = s.q[0][1] * s.q[0][1];
+        let t45: f64 = t40 * t42;
+        let t46: f64 = if s.q[0][2] >= 0.0 { 1.0 - t39 * t41 } else { 1.0 - t40 * t41 };
+        let t47: f64 = if s.q[0][2] >= 0.0 { t43 } else { -t45 };
+        let t48: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t49: f64 = if s.q[0][2] >= 0.0 { t43 } else { t45 };
+        let t50: f64 = if s.q[0][2] >= 0.0 { 1.0 - t39 * t44 } else { t40 * t44 - 1.0 };
+        let t51: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t52: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t53: f64 = s.q[1][0] * s.q[1][0];
+        let t54: f64 = s.q[1][0] * s.q[1][1];
+        let t55: f64 = -(t51 * t54);
+        let t56: f64 = s.q[1][1] * s.q[1][1];
+        let t57: f64 = t52 * t54;
+        let t58: f64 = if s.q[1][2] >= 0.0 { 1.0 - t51 * t53 } else { 1.0 - t52 * t53 };
+        let t59: f64 = if s.q[1][2] >= 0.0 { t55 } else { -t57 };
+        let t60: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t61: f64 = if s.q[1][2] >= 0.0 { t55 } else { t57 };
+        let t62: f64 = if s.q[1][2] >= 0.0 { 1.0 - t51 * t56 } else { t52 * t56 - 1.0 };
+        let t63: f64 = s.q[0][2] * t47 - s.q[0][1] * t48;
+        let t64: f64 = s.q[0][0] * t48 - s.q[0][2] * t46;
+        let t65: f64 = s.q[0][1] * t46 - s.q[0][0] * t47;
+        let t66: f64 = s.omega[0][2] * t47 - s.omega[0][1] * t48;
+        let t67: f64 = s.omega[0][0] * t48 - s.omega[0][2] * t46;
+        let t68: f64 = s.omega[0][1] * t46 - s.omega[0][0] * t47;
+        let t69: f64 = t44 + s.q[0][2] * t50;
+        let t70: f64 = -t42 - s.q[0][2] * t49;
+        let t71: f64 = s.q[0][1] * t49 - s.q[0][0] * t50;
+        let t72: f64 = s.omega[0][2] * t50 + s.q[0][1] * s.omega[0][1];
+        let t73: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t49;
+        let t74: f64 = s.omega[0][1] * t49 - s.omega[0][0] * t50;
+        let t75: f64 = s.q[1][2] * t59 - s.q[1][1] * t60;
+        let t76: f64 = s.q[1][0] * t60 - s.q[1][2] * t58;
+        let t77: f64 = s.q[1][1] * t58 - s.q[1][0] * t59;
+        let t78: f64 = s.omega[1][2] * t59 - s.omega[1][1] * t60;
+        let t79: f64 = s.omega[1][0] * t60 - s.omega[1][2] * t58;
+        let t80: f64 = s.omega[1][1] * t58 - s.omega[1][0] * t59;
+        let t81: f64 = t56 + s.q[1][2] * t62;
+        let t82: f64 = -t54 - s.q[1][2] * t61;
+        let t83: f64 = s.q[1][1] * t61 - s.q[1][0] * t62;
+        let t84: f64 = s.omega[1][2] * t62 + s.q[1][1] * s.omega[1][1];
+        let t85: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t61;
+        let t86: f64 = s.omega[1][1] * t61 - s.omega[1][0] * t62;
+        let t87: f64 = t4
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t90: f64 = t9 * (t7 * t89);
-        let t91: f64 = k[18] * (t89 + t1 * t90);
-        let t92: f64 = s.q[0][0] * t91;
-        let t93: f64 = s.q[0][1] * t91;
-        let t94: f64 = s.q[0][2] * t91;
-        let t95: f64 = k[12] * (s.r[0][1] * u.f + t92);
-        let t96: f64 = k[12] * (s.r[1][1] * u.f + t93);
-        let t97: f64 = k[12] * (s.r[2][1] * u.f + t94);
-        let t98: f64 = s.q[1][0] * t90;
-        let t99: f64 = s.q[1][1] * t90;
-        let t100: f64 = s.q[1][2] * t90;
+        let t88: f64 = t8 * (t7 * t87);
+        let t89: f64 = k[16] * (t87 + t1 * t88);
+        let t90: f64 = s.q[0][0] * t89;
+        let t91: f64 = s.q[0][1] * t89;
+        let t92: f64 = s.q[0][2] * t89;
+        let t93: f64 = k[12] * (s.r[0][1] * u.f + t90);
+        out.a[3][6] = t93;
+        let t94: f64 = k[12] * (s.r[1][1] * u.f + t91);
+        out.a[4][6] = t94;
+        let t95: f64 = k[12] * (s.r[2][1] * u.f + t92);
+        out.a[5][6] = t95;
+        let t96: f64 = s.q[1][0] * t88;
+        let t97: f64 = s.q[1][1] * t88;
+        let t98: f64 = s.q[1][2] * t88;
+        let t99: f64 = k[13] * (t96 - t90);
+        let t100: f64 = k[13] * (t97 - t91);
         let t101: f64 = k[13] * (t98 - t92);
-        let t102: f64 = k[13] * (t99 - t93);
-        let t103: f64 = k[13] * (t100 - t94);
-        let t104: f64 = k[15] * (t101 - t95);
-        let t105: f64 = k[15] * (t102 - t96);
-        let t106: f64 = k[15] * (t103 - t97);
-        let t107: f64 = k[16] * (-(k[14] * t98) - t101);
-        let t108: f64 = k[16] * (-(k[14] * t99) - t102);
-        let t109: f64 = k[16] * (-(k[14] * t100) - t103);
-        let t110: f64 = s.q[0][1] * t106 - s.q[0][2] * t105;
-        let t111: f64 = s.q[0][2] * t104 - s.q[0][0] * t106;
-        let t112: f64 = s.q[0][0] * t105 - s.q[0][1] * t104;
-        let t113: f64 = s.q[1][1] * t109 - s.q[1][2] * t108;
-        let t114: f64 = s.q[1][2] * t107 - s.q[1][0] * t109;
-        let t115: f64 = s.q[1][0] * t108 - s.q[1][1] * t107;
-        let t116: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t117: f64 = t9 * (t7 * t116);
-        let t118: f64 = k[18] * (t116 + t1 * t117);
-        let t119: f64 = s.q[0][0] * t118;
-        let t120: f64 = s.q[0][1] * t118;
-        let t121: f64 = s.q[0][2] * t118;
-        let t122: f64 = k[12] * (t119 - s.r[0][0] * u.f);
-        let t123: f64 = k[12] * (t120 - s.r[1][0] * u.f);
-        let t124: f64 = k[12] * (t121 - s.r[2][0] * u.f);
-        let t125: f64 = s.q[1][0] * t117;
-        let t126: f64 = s.q[1][1] * t117;
-        let t127: f64 = s.q[1][2] * t117;
+        let t102: f64 = k[17] * (t99 - t93);
+        let t103: f64 = k[17] * (t100 - t94);
+        let t104: f64 = k[17] * (t101 - t95);
+        let t105: f64 = k[18] * (-(k[14] * t96) - t99);
+        let t106: f64 = k[18] * (-(k[14] * t97) - t100);
+        let t107: f64 = k[18] * (-(k[14] * t98) - t101);
+        let t108: f64 = s.q[0][1] * t104 - s.q[0][2] * t103;
+        let t109: f64 = s.q[0][2] * t102 - s.q[0][0] * t104;
+        let t110: f64 = s.q[0][0] * t103 - s.q[0][1] * t102;
+        let t111: f64 = s.q[1][1] * t107 - s.q[1][2] * t106;
+        let t112: f64 = s.q[1][2] * t105 - s.q[1][0] * t107;
+        let t113: f64 = s.q[1][0] * t106 - s.q[1][1] * t105;
+        let t114: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t115: f64 = t8 * (t7 * t114);
+        let t116: f64 = k[16] * (t114 + t1 * t115);
+        let t117: f64 = s.q[0][0] * t116;
+        let t118: f64 = s.q[0][1] * t116;
+        let t119: f64 = s.q[0][2] * t116;
+        let t120: f64 = k[12] * (t117 - s.r[0][0] * u.f);
+        out.a[3][7] = t120;
+        let t121: f64 = k[12] * (t118 - s.r[1][0] * u.f);
+        out.a[4][7] = t121;
+        let t122: f64 = k[12] * (t119 - s.r[2][0] * u.f);
+        out.a[5][7] = t122;
+        let t123: f64 = s.q[1][0] * t115;
+        let t124: f64 = s.q[1][1] * t115;
+        let t125: f64 = s.q[1][2] * t115;
+        let t126: f64 = k[13] * (t123 - t117);
+        let t127: f64 = k[13] * (t124 - t118);
         let t128: f64 = k[13] * (t125 - t119);
-        let t129: f64 = k[13] * (t126 - t120);
-        let t130: f64 = k[13] * (t127 - t121);
-        let t131: f64 = k[15] * (t128 - t122);
-        let t132: f64 = k[15] * (t129 - t123);
-        let t133: f64 = k[15] * (t130 - t124);
-        let t134: f64 = k[16] * (-(k[14] * t125) - t128);
-        let t135: f64 = k[16] * (-(k[14] * t126) - t129);
-        let t136: f64 = k[16] * (-(k[14] * t127) - t130);
-        let t137: f64 = s.q[0][1] * t133 - s.q[0][2] * t132;
-        let t138: f64 = s.q[0][2] * t131 - s.q[0][0] * t133;
-        let t139: f64 = s.q[0][0] * t132 - s.q[0][1] * t131;
-        let t140: f64 = s.q[1][1] * t136 - s.q[1][2] * t135;
-        let t141: f64 = s.q[1][2] * t134 - s.q[1][0] * t136;
-        let t142: f64 = s.q[1][0] * t135 - s.q[1][1] * t134;
-        let t143: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t144: f64 = t37 + t39 - k[0] * s.big_omega[2];
-        let t145: f64 = k[0] * s.big_omega[1] - (t34 + t36);
-        let t146: f64 = k[4] * s.big_omega[2] - (t38 + t39);
-        let t147: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t148: f64 = t31 + t33 - k[4] * s.big_omega[0];
-        let t149: f64 = t35 + t36 - k[8] * s.big_omega[1];
-        let t150: f64 = k[8] * s.big_omega[0] - (t32 + t33);
-        let t151: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        let t152: f64 = k[13] * (s.q[1][0] * t64 + s.q[1][1] * t65 + s.q[1][2] * t66);
-        let t153: f64 = s.omega[0][0] * t67;
-        let t154: f64 = s.omega[0][1] * t68;
-        let t155: f64 = s.omega[0][2] * t69;
-        let t156: f64 = k[10] * (t153 + t153 + (t154 + t154) + (t155 + t155))
-            + t4 * (s.r[0][2] * t64 + s.r[1][2] * t65 + s.r[2][2] * t66);
-        let t157: f64 = k[18] * t152;
-        let t158: f64 = t9 * (t7 * t156 + t6 * t157) + t8 * (t88 * (t7 * t152 + t1 * t157));
-        let t159: f64 = k[18] * (t156 + (tension_1 * t152 + t1 * t158));
-        let t160: f64 = tension_0 * t64 + s.q[0][0] * t159;
-        let t161: f64 = tension_0 * t65 + s.q[0][1] * t159;
-        let t162: f64 = tension_0 * t66 + s.q[0][2] * t159;
+        let t129: f64 = k[17] * (t126 - t120);
+        let t130: f64 = k[17] * (t127 - t121);
+        let t131: f64 = k[17] * (t128 - t122);
+        let t132: f64 = k[18] * (-(k[14] * t123) - t126);
+        let t133: f64 = k[18] * (-(k[14] * t124) - t127);
+        let t134: f64 = k[18] * (-(k[14] * t125) - t128);
+        let t135: f64 = s.q[0][1] * t131 - s.q[0][2] * t130;
+        let t136: f64 = s.q[0][2] * t129 - s.q[0][0] * t131;
+        let t137: f64 = s.q[0][0] * t130 - s.q[0][1] * t129;
+        let t138: f64 = s.q[1][1] * t134 - s.q[1][2] * t133;
+        let t139: f64 = s.q[1][2] * t132 - s.q[1][0] * t134;
+        let t140: f64 = s.q[1][0] * t133 - s.q[1][1] * t132;
+        let t141: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t142: f64 = t36 + t38 - k[0] * s.big_omega[2];
+        let t143: f64 = k[0] * s.big_omega[1] - (t33 + t35);
+        out.a[9][9] = k[19] * t141 + k[20] * t142 + k[21] * t143;
+        out.a[10][9] = k[22] * t141 + k[23] * t142 + k[24] * t143;
+        out.a[11][9] = k[25] * t141 + k[26] * t142 + k[27] * t143;
+        let t144: f64 = k[4] * s.big_omega[2] - (t37 + t38);
+        let t145: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t146: f64 = t30 + t32 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[19] * t144 + k[20] * t145 + k[21] * t146;
+        out.a[10][10] = k[22] * t144 + k[23] * t145 + k[24] * t146;
+        out.a[11][10] = k[25] * t144 + k[26] * t145 + k[27] * t146;
+        let t147: f64 = t34 + t35 - k[8] * s.big_omega[1];
+        let t148: f64 = k[8] * s.big_omega[0] - (t31 + t32);
+        let t149: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[19] * t147 + k[20] * t148 + k[21] * t149;
+        out.a[10][11] = k[22] * t147 + k[23] * t148 + k[24] * t149;
+        out.a[11][11] = k[25] * t147 + k[26] * t148 + k[27] * t149;
+        let t150: f64 = k[13] * (s.q[1][0] * t63 + s.q[1][1] * t64 + s.q[1][2] * t65);
+        let t151: f64 = s.omega[0][0] * t66;
+        let t152: f64 = s.omega[0][1] * t67;
+        let t153: f64 = s.omega[0][2] * t68;
+        let t154: f64 = k[10] * (t151 + t151 + (t152 + t152) + (t153 + t153))
+            + t4 * (s.r[0][2] * t63 + s.r[1][2] * t64 + s.r[2][2] * t65);
+        let t155: f64 = t154 + tension_1 * t150;
+        let t156: f64 = t8 * (tension_0 * t150 + t7 * t155);
+        let t157: f64 = k[16] * (t155 + t1 * t156);
+        let t158: f64 = tension_0 * t63 + s.q[0][0] * t157;
+        let t159: f64 = tension_0 * t64 + s.q[0][1] * t157;
+        let t160: f64 = tension_0 * t65 + s.q[0][2] * t157;
+        let t161: f64 = k[12] * t158;
+        out.a[3][12] = t161;
+        let t162: f64 = k[12] * t159;
+        out.a[4][12] = t162;
         let t163: f64 = k[12] * t160;
-        let t164: f64 = k[12] * t161;
-        let t165: f64 = k[12] * t162;
-        let t166: f64 = s.q[1][0] * t158;
-        let t167: f64 = s.q[1][1] * t158;
-        let t168: f64 = s.q[1][2] * t158;
+        out.a[5][12] = t163;
+        let t164: f64 = s.q[1][0] * t156;
+        let t165: f64 = s.q[1][1] * t156;
+        let t166: f64 = s.q[1][2] * t156;
+        let t167: f64 = k[13] * (t164 - t158);
+        let t168: f64 = k[13] * (t165 - t159);
         let t169: f64 = k[13] * (t166 - t160);
-        let t170: f64 = k[13] * (t167 - t161);
-        let t171: f64 = k[13] * (t168 - t162);
-        let t172: f64 = k[15] * (t169 - t163);
-        let t173: f64 = k[15] * (t170 - t164);
-        let t174: f64 = k[15] * (t171 - t165);
-        let t175: f64 = k[16] * (-(k[14] * t166) - t169);
-        let t176: f64 = k[16] * (-(k[14] * t167) - t170);
-        let t177: f64 = k[16] * (-(k[14] * t168) - t171);
-        let t178: f64 = t21 * t65 + s.q[0][1] * t174 - (t20 * t66 + s.q[0][2] * t173);
-        let t179: f64 = t19 * t66 + s.q[0][2] * t172 - (t21 * t64 + s.q[0][0] * t174);
-        let t180: f64 = t20 * t64 + s.q[0][0] * t173 - (t19 * t65 + s.q[0][1] * t172);
-        let t181: f64 = s.q[1][1] * t177 - s.q[1][2] * t176;
-        let t182: f64 = s.q[1][2] * t175 - s.q[1][0] * t177;
-        let t183: f64 = s.q[1][0] * t176 - s.q[1][1] * t175;
-        let t184: f64 = k[13] * (s.q[1][0] * t70 + s.q[1][1] * t71 + s.q[1][2] * t72);
-        let t185: f64 = s.omega[0][0] * t73;
-        let t186: f64 = s.omega[0][1] * t74;
-        let t187: f64 = s.omega[0][2] * t75;
-        let t188: f64 = k[10] * (t185 + t185 + (t186 + t186) + (t187 + t187))
-            + t4 * (s.r[0][2] * t70 + s.r[1][2] * t71 + s.r[2][2] * t72);
-        let t189: f64 = k[18] * t184;
-        let t190: f64 = t9 * (t7 * t188 + t6 * t189) + t8 * (t88 * (t7 * t184 + t1 * t189));
-        let t191: f64 = k[18] * (t188 + (tension_1 * t184 + t1 * t190));
-        let t192: f64 = tension_0 * t70 + s.q[0][0] * t191;
-        let t193: f64 = tension_0 * t71 + s.q[0][1] * t191;
-        let t194: f64 = tension_0 * t72 + s.q[0][2] * t191;
+        let t170: f64 = k[17] * (t167 - t161);
+        let t171: f64 = k[17] * (t168 - t162);
+        let t172: f64 = k[17] * (t169 - t163);
+        let t173: f64 = k[18] * (-(k[14] * t164) - t167);
+        let t174: f64 = k[18] * (-(k[14] * t165) - t168);
+        let t175: f64 = k[18] * (-(k[14] * t166) - t169);
+        let t176: f64 = t20 * t64 + s.q[0][1] * t172 - (t19 * t65 + s.q[0][2] * t171);
+        let t177: f64 = t18 * t65 + s.q[0][2] * t170 - (t20 * t63 + s.q[0][0] * t172);
+        let t178: f64 = t19 * t63 + s.q[0][0] * t171 - (t18 * t64 + s.q[0][1] * t170);
+        let t179: f64 = s.q[1][1] * t175 - s.q[1][2] * t174;
+        let t180: f64 = s.q[1][2] * t173 - s.q[1][0] * t175;
+        let t181: f64 = s.q[1][0] * t174 - s.q[1][1] * t173;
+        let t182: f64 = k[13] * (s.q[1][0] * t69 + s.q[1][1] * t70 + s.q[1][2] * t71);
+        let t183: f64 = s.omega[0][0] * t72;
+        let t184: f64 = s.omega[0][1] * t73;
+        let t185: f64 = s.omega[0][2] * t74;
+        let t186: f64 = k[10] * (t183 + t183 + (t184 + t184) + (t185 + t185))
+            + t4 * (s.r[0][2] * t69 + s.r[1][2] * t70 + s.r[2][2] * t71);
+        let t187: f64 = t186 + tension_1 * t182;
+        let t188: f64 = t8 * (tension_0 * t182 + t7 * t187);
+        let t189: f64 = k[16] * (t187 + t1 * t188);
+        let t190: f64 = tension_0 * t69 + s.q[0][0] * t189;
+        let t191: f64 = tension_0 * t70 + s.q[0][1] * t189;
+        let t192: f64 = tension_0 * t71 + s.q[0][2] * t189;
+        let t193: f64 = k[12] * t190;
+        out.a[3][13] = t193;
+        let t194: f64 = k[12] * t191;
+        out.a[4][13] = t194;
         let t195: f64 = k[12] * t192;
-        let t196: f64 = k[12] * t193;
-        let t197: f64 = k[12] * t194;
-        let t198: f64 = s.q[1][0] * t190;
-        let t199: f64 = s.q[1][1] * t190;
-        let t200: f64 = s.q[1][2] * t190;
+        out.a[5][13] = t195;
+        let t196: f64 = s.q[1][0] * t188;
+        let t197: f64 = s.q[1][1] * t188;
+        let t198: f64 = s.q[1][2] * t188;
+        let t199: f64 = k[13] * (t196 - t190);
+        let t200: f64 = k[13] * (t197 - t191);
         let t201: f64 = k[13] * (t198 - t192);
-        let t202: f64 = k[13] * (t199 - t193);
-        let t203: f64 = k[13] * (t200 - t194);
-        let t204: f64 = k[15] * (t201 - t195);
-        let t205: f64 = k[15] * (t202 - t196);
-        let t206: f64 = k[15] * (t203 - t197);
-        let t207: f64 = k[16] * (-(k[14] * t198) - t201);
-        let t208: f64 = k[16] * (-(k[14] * t199) - t202);
-        let t209: f64 = k[16] * (-(k[14] * t200) - t203);
-        let t210: f64 = t21 * t71 + s.q[0][1] * t206 - (t20 * t72 + s.q[0][2] * t205);
-        let t211: f64 = t19 * t72 + s.q[0][2] * t204 - (t21 * t70 + s.q[0][0] * t206);
-        let t212: f64 = t20 * t70 + s.q[0][0] * t205 - (t19 * t71 + s.q[0][1] * t204);
-        let t213: f64 = s.q[1][1] * t209 - s.q[1][2] * t208;
-        let t214: f64 = s.q[1][2] * t207 - s.q[1][0] * t209;
-        let t215: f64 = s.q[1][0] * t208 - s.q[1][1] * t207;
-        let t216: f64 = k[13] * (s.q[0][0] * t76 + s.q[0][1] * t77 + s.q[0][2] * t78);
-        let t217: f64 = s.omega[1][0] * t79;
-        let t218: f64 = s.omega[1][1] * t80;
-        let t219: f64 = s.omega[1][2] * t81;
-        let t220: f64 = k[18] * t216;
-        let t221: f64 = t9 * (k[11] * (t217 + t217 + (t218 + t218) + (t219 + t219)) + t6 * t220)
-            + t8 * (t88 * (t7 * t216 + t1 * t220));
-        let t222: f64 = k[18] * (tension_1 * t216 + t1 * t221);
-        let t223: f64 = s.q[0][0] * t222;
-        let t224: f64 = s.q[0][1] * t222;
-        let t225: f64 = s.q[0][2] * t222;
+        let t202: f64 = k[17] * (t199 - t193);
+        let t203: f64 = k[17] * (t200 - t194);
+        let t204: f64 = k[17] * (t201 - t195);
+        let t205: f64 = k[18] * (-(k[14] * t196) - t199);
+        let t206: f64 = k[18] * (-(k[14] * t197) - t200);
+        let t207: f64 = k[18] * (-(k[14] * t198) - t201);
+        let t208: f64 = t20 * t70 + s.q[0][1] * t204 - (t19 * t71 + s.q[0][2] * t203);
+        let t209: f64 = t18 * t71 + s.q[0][2] * t202 - (t20 * t69 + s.q[0][0] * t204);
+        let t210: f64 = t19 * t69 + s.q[0][0] * t203 - (t18 * t70 + s.q[0][1] * t202);
+        let t211: f64 = s.q[1][1] * t207 - s.q[1][2] * t206;
+        let t212: f64 = s.q[1][2] * t205 - s.q[1][0] * t207;
+        let t213: f64 = s.q[1][0] * t206 - s.q[1][1] * t205;
+        let t214: f64 = k[13] * (s.q[0][0] * t75 + s.q[0][1] * t76 + s.q[0][2] * t77);
+        let t215: f64 = s.omega[1][0] * t78;
+        let t216: f64 = s.omega[1][1] * t79;
+        let t217: f64 = s.omega[1][2] * t80;
+        let t218: f64 = tension_1 * t214;
+        let t219: f64 = t8
+            * (k[11] * (t215 + t215 + (t216 + t216) + (t217 + t217)) + tension_0 * t214 + t7 * t218);
+        let t220: f64 = k[16] * (t218 + t1 * t219);
+        let t221: f64 = s.q[0][0] * t220;
+        let t222: f64 = s.q[0][1] * t220;
+        let t223: f64 = s.q[0][2] * t220;
+        let t224: f64 = k[12] * t221;
+        out.a[3][14] = t224;
+        let t225: f64 = k[12] * t222;
+        out.a[4][14] = t225;
         let t226: f64 = k[12] * t223;
-        let t227: f64 = k[12] * t224;
-        let t228: f64 = k[12] * t225;
-        let t229: f64 = tension_1 * t76 + s.q[1][0] * t221;
-        let t230: f64 = tension_1 * t77 + s.q[1][1] * t221;
-        let t231: f64 = tension_1 * t78 + s.q[1][2] * t221;
+        out.a[5][14] = t226;
+        let t227: f64 = tension_1 * t75 + s.q[1][0] * t219;
+        let t228: f64 = tension_1 * t76 + s.q[1][1] * t219;
+        let t229: f64 = tension_1 * t77 + s.q[1][2] * t219;
+        let t230: f64 = k[13] * (t227 - t221);
+        let t231: f64 = k[13] * (t228 - t222);
         let t232: f64 = k[13] * (t229 - t223);
-        let t233: f64 = k[13] * (t230 - t224);
-        let t234: f64 = k[13] * (t231 - t225);
-        let t235: f64 = k[15] * (t232 - t226);
-        let t236: f64 = k[15] * (t233 - t227);
-        let t237: f64 = k[15] * (t234 - t228);
-        let t238: f64 = k[16] * (-(k[14] * t229) - t232);
-        let t239: f64 = k[16] * (-(k[14] * t230) - t233);
-        let t240: f64 = k[16] * (-(k[14] * t231) - t234);
-        let t241: f64 = s.q[0][1] * t237 - s.q[0][2] * t236;
-        let t242: f64 = s.q[0][2] * t235 - s.q[0][0] * t237;
-        let t243: f64 = s.q[0][0] * t236 - s.q[0][1] * t235;
-        let t244: f64 = t24 * t77 + s.q[1][1] * t240 - (t23 * t78 + s.q[1][2] * t239);
-        let t245: f64 = t22 * t78 + s.q[1][2] * t238 - (t24 * t76 + s.q[1][0] * t240);
-        let t246: f64 = t23 * t76 + s.q[1][0] * t239 - (t22 * t77 + s.q[1][1] * t238);
-        let t247: f64 = k[13] * (s.q[0][0] * t82 + s.q[0][1] * t83 + s.q[0][2] * t84);
-        let t248: f64 = s.omega[1][0] * t85;
-        let t249: f64 = s.omega[1][1] * t86;
-        let t250: f64 = s.omega[1][2] * t87;
-        let t251: f64 = k[18] * t247;
-        let t252: f64 = t9 * (k[11] * (t248 + t248 + (t249 + t249) + (t250 + t250)) + t6 * t251)
-            + t8 * (t88 * (t7 * t247 + t1 * t251));
-        let t253: f64 = k[18] * (tension_1 * t247 + t1 * t252);
-        let t254: f64 = s.q[0][0] * t253;
-        let t255: f64 = s.q[0][1] * t253;
-        let t256: f64 = s.q[0][2] * t253;
+        let t233: f64 = k[17] * (t230 - t224);
+        let t234: f64 = k[17] * (t231 - t225);
+        let t235: f64 = k[17] * (t232 - t226);
+        let t236: f64 = k[18] * (-(k[14] * t227) - t230);
+        let t237: f64 = k[18] * (-(k[14] * t228) - t231);
+        let t238: f64 = k[18] * (-(k[14] * t229) - t232);
+        let t239: f64 = s.q[0][1] * t235 - s.q[0][2] * t234;
+        let t240: f64 = s.q[0][2] * t233 - s.q[0][0] * t235;
+        let t241: f64 = s.q[0][0] * t234 - s.q[0][1] * t233;
+        let t242: f64 = t23 * t76 + s.q[1][1] * t238 - (t22 * t77 + s.q[1][2] * t237);
+        let t243: f64 = t21 * t77 + s.q[1][2] * t236 - (t23 * t75 + s.q[1][0] * t238);
+        let t244: f64 = t22 * t75 + s.q[1][0] * t237 - (t21 * t76 + s.q[1][1] * t236);
+        let t245: f64 = k[13] * (s.q[0][0] * t81 + s.q[0][1] * t82 + s.q[0][2] * t83);
+        let t246: f64 = s.omega[1][0] * t84;
+        let t247: f64 = s.omega[1][1] * t85;
+        let t248: f64 = s.omega[1][2] * t86;
+        let t249: f64 = tension_1 * t245;
+        let t250: f64 = t8
+            * (k[11] * (t246 + t246 + (t247 + t247) + (t248 + t248)) + tension_0 * t245 + t7 * t249);
+        let t251: f64 = k[16] * (t249 + t1 * t250);
+        let t252: f64 = s.q[0][0] * t251;
+        let t253: f64 = s.q[0][1] * t251;
+        let t254: f64 = s.q[0][2] * t251;
+        let t255: f64 = k[12] * t252;
+        out.a[3][15] = t255;
+        let t256: f64 = k[12] * t253;
+        out.a[4][15] = t256;
         let t257: f64 = k[12] * t254;
-        let t258: f64 = k[12] * t255;
-        let t259: f64 = k[12] * t256;
-        let t260: f64 = tension_1 * t82 + s.q[1][0] * t252;
-        let t261: f64 = tension_1 * t83 + s.q[1][1] * t252;
-        let t262: f64 = tension_1 * t84 + s.q[1][2] * t252;
+        out.a[5][15] = t257;
+        let t258: f64 = tension_1 * t81 + s.q[1][0] * t250;
+        let t259: f64 = tension_1 * t82 + s.q[1][1] * t250;
+        let t260: f64 = tension_1 * t83 + s.q[1][2] * t250;
+        let t261: f64 = k[13] * (t258 - t252);
+        let t262: f64 = k[13] * (t259 - t253);
         let t263: f64 = k[13] * (t260 - t254);
-        let t264: f64 = k[13] * (t261 - t255);
-        let t265: f64 = k[13] * (t262 - t256);
-        let t266: f64 = k[15] * (t263 - t257);
-        let t267: f64 = k[15] * (t264 - t258);
-        let t268: f64 = k[15] * (t265 - t259);
-        let t269: f64 = k[16] * (-(k[14] * t260) - t263);
-        let t270: f64 = k[16] * (-(k[14] * t261) - t264);
-        let t271: f64 = k[16] * (-(k[14] * t262) - t265);
-        let t272: f64 = s.q[0][1] * t268 - s.q[0][2] * t267;
-        let t273: f64 = s.q[0][2] * t266 - s.q[0][0] * t268;
-        let t274: f64 = s.q[0][0] * t267 - s.q[0][1] * t266;
-        let t275: f64 = t24 * t83 + s.q[1][1] * t271 - (t23 * t84 + s.q[1][2] * t270);
-        let t276: f64 = t22 * t84 + s.q[1][2] * t269 - (t24 * t82 + s.q[1][0] * t271);
-        let t277: f64 = t23 * t82 + s.q[1][0] * t270 - (t22 * t83 + s.q[1][1] * t269);
-        let t278: f64 = s.omega[0][0] * t47;
-        let t279: f64 = s.omega[0][1] * t48;
-        let t280: f64 = s.omega[0][2] * t49;
-        let t281: f64 = k[10] * (t278 + t278 + (t279 + t279) + (t280 + t280));
-        let t282: f64 = t9 * (t7 * t281);
-        let t283: f64 = k[18] * (t281 + t1 * t282);
-        let t284: f64 = s.q[0][0] * t283;
-        let t285: f64 = s.q[0][1] * t283;
-        let t286: f64 = s.q[0][2] * t283;
+        let t264: f64 = k[17] * (t261 - t255);
+        let t265: f64 = k[17] * (t262 - t256);
+        let t266: f64 = k[17] * (t263 - t257);
+        let t267: f64 = k[18] * (-(k[14] * t258) - t261);
+        let t268: f64 = k[18] * (-(k[14] * t259) - t262);
+        let t269: f64 = k[18] * (-(k[14] * t260) - t263);
+        let t270: f64 = s.q[0][1] * t266 - s.q[0][2] * t265;
+        let t271: f64 = s.q[0][2] * t264 - s.q[0][0] * t266;
+        let t272: f64 = s.q[0][0] * t265 - s.q[0][1] * t264;
+        let t273: f64 = t23 * t82 + s.q[1][1] * t269 - (t22 * t83 + s.q[1][2] * t268);
+        let t274: f64 = t21 * t83 + s.q[1][2] * t267 - (t23 * t81 + s.q[1][0] * t269);
+        let t275: f64 = t22 * t81 + s.q[1][0] * t268 - (t21 * t82 + s.q[1][1] * t267);
+        let t276: f64 = s.omega[0][0] * t46;
+        let t277: f64 = s.omega[0][1] * t47;
+        let t278: f64 = s.omega[0][2] * t48;
+        let t279: f64 = k[10] * (t276 + t276 + (t277 + t277) + (t278 + t278));
+        let t280: f64 = t8 * (t7 * t279);
+        let t281: f64 = k[16] * (t279 + t1 * t280);
+        let t282: f64 = s.q[0][0] * t281;
+        let t283: f64 = s.q[0][1] * t281;
+        let t284: f64 = s.q[0][2] * t281;
+        let t285: f64 = k[12] * t282;
+        out.a[3][16] = t285;
+        let t286: f64 = k[12] * t283;
+        out.a[4][16] = t286;
         let t287: f64 = k[12] * t284;
-        let t288: f64 = k[12] * t285;
-        let t289: f64 = k[12] * t286;
-        let t290: f64 = s.q[1][0] * t282;
-        let t291: f64 = s.q[1][1] * t282;
-        let t292: f64 = s.q[1][2] * t282;
+        out.a[5][16] = t287;
+        let t288: f64 = s.q[1][0] * t280;
+        let t289: f64 = s.q[1][1] * t280;
+        let t290: f64 = s.q[1][2] * t280;
+        let t291: f64 = k[13] * (t288 - t282);
+        let t292: f64 = k[13] * (t289 - t283);
         let t293: f64 = k[13] * (t290 - t284);
-        let t294: f64 = k[13] * (t291 - t285);
-        let t295: f64 = k[13] * (t292 - t286);
-        let t296: f64 = k[15] * (t293 - t287);
-        let t297: f64 = k[15] * (t294 - t288);
-        let t298: f64 = k[15] * (t295 - t289);
-        let t299: f64 = k[16] * (-(k[14] * t290) - t293);
-        let t300: f64 = k[16] * (-(k[14] * t291) - t294);
-        let t301: f64 = k[16] * (-(k[14] * t292) - t295);
-        let t302: f64 = s.q[0][1] * t298 - s.q[0][2] * t297;
-        let t303: f64 = s.q[0][2] * t296 - s.q[0][0] * t298;
-        let t304: f64 = s.q[0][0] * t297 - s.q[0][1] * t296;
-        let t305: f64 = s.q[1][1] * t301 - s.q[1][2] * t300;
-        let t306: f64 = s.q[1][2] * t299 - s.q[1][0] * t301;
-        let t307: f64 = s.q[1][0] * t300 - s.q[1][1] * t299;
-        let t308: f64 = s.omega[0][0] * t50;
-        let t309: f64 = s.omega[0][1] * t51;
-        let t310: f64 = s.q[0][1] * s.omega[0][2];
-        let t311: f64 = k[10] * (t308 + t308 + (t309 + t309) + (-t310 - t310));
-        let t312: f64 = t9 * (t7 * t311);
-        let t313: f64 = k[18] * (t311 + t1 * t312);
-        let t314: f64 = s.q[0][0] * t313;
-        let t315: f64 = s.q[0][1] * t313;
-        let t316: f64 = s.q[0][2] * t313;
+        let t294: f64 = k[17] * (t291 - t285);
+        let t295: f64 = k[17] * (t292 - t286);
+        let t296: f64 = k[17] * (t293 - t287);
+        let t297: f64 = k[18] * (-(k[14] * t288) - t291);
+        let t298: f64 = k[18] * (-(k[14] * t289) - t292);
+        let t299: f64 = k[18] * (-(k[14] * t290) - t293);
+        let t300: f64 = s.q[0][1] * t296 - s.q[0][2] * t295;
+        let t301: f64 = s.q[0][2] * t294 - s.q[0][0] * t296;
+        let t302: f64 = s.q[0][0] * t295 - s.q[0][1] * t294;
+        let t303: f64 = s.q[1][1] * t299 - s.q[1][2] * t298;
+        let t304: f64 = s.q[1][2] * t297 - s.q[1][0] * t299;
+        let t305: f64 = s.q[1][0] * t298 - s.q[1][1] * t297;
+        let t306: f64 = s.omega[0][0] * t49;
+        let t307: f64 = s.omega[0][1] * t50;
+        let t308: f64 = s.q[0][1] * s.omega[0][2];
+        let t309: f64 = k[10] * (t306 + t306 + (t307 + t307) + (-t308 - t308));
+        let t310: f64 = t8 * (t7 * t309);
+        let t311: f64 = k[16] * (t309 + t1 * t310);
+        let t312: f64 = s.q[0][0] * t311;
+        let t313: f64 = s.q[0][1] * t311;
+        let t314: f64 = s.q[0][2] * t311;
+        let t315: f64 = k[12] * t312;
+        out.a[3][17] = t315;
+        let t316: f64 = k[12] * t313;
+        out.a[4][17] = t316;
         let t317: f64 = k[12] * t314;
-        let t318: f64 = k[12] * t315;
-        let t319: f64 = k[12] * t316;
-        let t320: f64 = s.q[1][0] * t312;
-        let t321: f64 = s.q[1][1] * t312;
-        let t322: f64 = s.q[1][2] * t312;
+        out.a[5][17] = t317;
+        let t318: f64 = s.q[1][0] * t310;
+        let t319: f64 = s.q[1][1] * t310;
+        let t320: f64 = s.q[1][2] * t310;
+        let t321: f64 = k[13] * (t318 - t312);
+        let t322: f64 = k[13] * (t319 - t313);
         let t323: f64 = k[13] * (t320 - t314);
-        let t324: f64 = k[13] * (t321 - t315);
-        let t325: f64 = k[13] * (t322 - t316);
-        let t326: f64 = k[15] * (t323 - t317);
-        let t327: f64 = k[15] * (t324 - t318);
-        let t328: f64 = k[15] * (t325 - t319);
-        let t329: f64 = k[16] * (-(k[14] * t320) - t323);
-        let t330: f64 = k[16] * (-(k[14] * t321) - t324);
-        let t331: f64 = k[16] * (-(k[14] * t322) - t325);
-        let t332: f64 = s.q[0][1] * t328 - s.q[0][2] * t327;
-        let t333: f64 = s.q[0][2] * t326 - s.q[0][0] * t328;
-        let t334: f64 = s.q[0][0] * t327 - s.q[0][1] * t326;
-        let t335: f64 = s.q[1][1] * t331 - s.q[1][2] * t330;
-        let t336: f64 = s.q[1][2] * t329 - s.q[1][0] * t331;
-        let t337: f64 = s.q[1][0] * t330 - s.q[1][1] * t329;
-        let t338: f64 = s.omega[1][0] * t59;
-        let t339: f64 = s.omega[1][1] * t60;
-        let t340: f64 = s.omega[1][2] * t61;
-        let t341: f64 = t9 * (k[11] * (t338 + t338 + (t339 + t339) + (t340 + t340)));
-        let t342: f64 = k[18] * (t1 * t341);
-        let t343: f64 = s.q[0][0] * t342;
-        let t344: f64 = s.q[0][1] * t342;
-        let t345: f64 = s.q[0][2] * t342;
+        let t324: f64 = k[17] * (t321 - t315);
+        let t325: f64 = k[17] * (t322 - t316);
+        let t326: f64 = k[17] * (t323 - t317);
+        let t327: f64 = k[18] * (-(k[14] * t318) - t321);
+        let t328: f64 = k[18] * (-(k[14] * t319) - t322);
+        let t329: f64 = k[18] * (-(k[14] * t320) - t323);
+        let t330: f64 = s.q[0][1] * t326 - s.q[0][2] * t325;
+        let t331: f64 = s.q[0][2] * t324 - s.q[0][0] * t326;
+        let t332: f64 = s.q[0][0] * t325 - s.q[0][1] * t324;
+        let t333: f64 = s.q[1][1] * t329 - s.q[1][2] * t328;
+        let t334: f64 = s.q[1][2] * t327 - s.q[1][0] * t329;
+        let t335: f64 = s.q[1][0] * t328 - s.q[1][1] * t327;
+        let t336: f64 = s.omega[1][0] * t58;
+        let t337: f64 = s.omega[1][1] * t59;
+        let t338: f64 = s.omega[1][2] * t60;
+        let t339: f64 = t8 * (k[11] * (t336 + t336 + (t337 + t337) + (t338 + t338)));
+        let t340: f64 = k[16] * (t1 * t339);
+        let t341: f64 = s.q[0][0] * t340;
+        let t342: f64 = s.q[0][1] * t340;
+        let t343: f64 = s.q[0][2] * t340;
+        let t344: f64 = k[12] * t341;
+        out.a[3][18] = t344;
+        let t345: f64 = k[12] * t342;
+        out.a[4][18] = t345;
         let t346: f64 = k[12] * t343;
-        let t347: f64 = k[12] * t344;
-        let t348: f64 = k[12] * t345;
-        let t349: f64 = s.q[1][0] * t341;
-        let t350: f64 = s.q[1][1] * t341;
-        let t351: f64 = s.q[1][2] * t341;
+        out.a[5][18] = t346;
+        let t347: f64 = s.q[1][0] * t339;
+        let t348: f64 = s.q[1][1] * t339;
+        let t349: f64 = s.q[1][2] * t339;
+        let t350: f64 = k[13] * (t347 - t341);
+        let t351: f64 = k[13] * (t348 - t342);
         let t352: f64 = k[13] * (t349 - t343);
-        let t353: f64 = k[13] * (t350 - t344);
-        let t354: f64 = k[13] * (t351 - t345);
-        let t355: f64 = k[15] * (t352 - t346);
-        let t356: f64 = k[15] * (t353 - t347);
-        let t357: f64 = k[15] * (t354 - t348);
-        let t358: f64 = k[16] * (-(k[14] * t349) - t352);
-        let t359: f64 = k[16] * (-(k[14] * t350) - t353);
-        let t360: f64 = k[16] * (-(k[14] * t351) - t354);
-        let t361: f64 = s.q[0][1] * t357 - s.q[0][2] * t356;
-        let t362: f64 = s.q[0][2] * t355 - s.q[0][0] * t357;
-        let t363: f64 = s.q[0][0] * t356 - s.q[0][1] * t355;
-        let t364: f64 = s.q[1][1] * t360 - s.q[1][2] * t359;
-        let t365: f64 = s.q[1][2] * t358 - s.q[1][0] * t360;
-        let t366: f64 = s.q[1][0] * t359 - s.q[1][1] * t358;
-        let t367: f64 = s.omega[1][0] * t62;
-        let t368: f64 = s.omega[1][1] * t63;
-        let t369: f64 = s.q[1][1] * s.omega[1][2];
-        let t370: f64 = t9 * (k[11] * (t367 + t367 + (t368 + t368) + (-t369 - t369)));
-        let t371: f64 = k[18] * (t1 * t370);
-        let t372: f64 = s.q[0][0] * t371;
-        let t373: f64 = s.q[0][1] * t371;
-        let t374: f64 = s.q[0][2] * t371;
+        let t353: f64 = k[17] * (t350 - t344);
+        let t354: f64 = k[17] * (t351 - t345);
+        let t355: f64 = k[17] * (t352 - t346);
+        let t356: f64 = k[18] * (-(k[14] * t347) - t350);
+        let t357: f64 = k[18] * (-(k[14] * t348) - t351);
+        let t358: f64 = k[18] * (-(k[14] * t349) - t352);
+        let t359: f64 = s.q[0][1] * t355 - s.q[0][2] * t354;
+        let t360: f64 = s.q[0][2] * t353 - s.q[0][0] * t355;
+        let t361: f64 = s.q[0][0] * t354 - s.q[0][1] * t353;
+        let t362: f64 = s.q[1][1] * t358 - s.q[1][2] * t357;
+        let t363: f64 = s.q[1][2] * t356 - s.q[1][0] * t358;
+        let t364: f64 = s.q[1][0] * t357 - s.q[1][1] * t356;
+        let t365: f64 = s.omega[1][0] * t61;
+        let t366: f64 = s.omega[1][1] * t62;
+        let t367: f64 = s.q[1][1] * s.omega[1][2];
+        let t368: f64 = t8 * (k[11] * (t365 + t365 + (t366 + t366) + (-t367 - t367)));
+        let t369: f64 = k[16] * (t1 * t368);
+        let t370: f64 = s.q[0][0] * t369;
+        let t371: f64 = s.q[0][1] * t369;
+        let t372: f64 = s.q[0][2] * t369;
+        let t373: f64 = k[12] * t370;
+        out.a[3][19] = t373;
+        let t374: f64 = k[12] * t371;
+        out.a[4][19] = t374;
         let t375: f64 = k[12] * t372;
-        let t376: f64 = k[12] * t373;
-        let t377: f64 = k[12] * t374;
-        let t378: f64 = s.q[1][0] * t370;
-        let t379: f64 = s.q[1][1] * t370;
-        let t380: f64 = s.q[1][2] * t370;
+        out.a[5][19] = t375;
+        let t376: f64 = s.q[1][0] * t368;
+        let t377: f64 = s.q[1][1] * t368;
+        let t378: f64 = s.q[1][2] * t368;
+        let t379: f64 = k[13] * (t376 - t370);
+        let t380: f64 = k[13] * (t377 - t371);
         let t381: f64 = k[13] * (t378 - t372);
-        let t382: f64 = k[13] * (t379 - t373);
-        let t383: f64 = k[13] * (t380 - t374);
-        let t384: f64 = k[15] * (t381 - t375);
-        let t385: f64 = k[15] * (t382 - t376);
-        let t386: f64 = k[15] * (t383 - t377);
-        let t387: f64 = k[16] * (-(k[14] * t378) - t381);
-        let t388: f64 = k[16] * (-(k[14] * t379) - t382);
-        let t389: f64 = k[16] * (-(k[14] * t380) - t383);
-        let t390: f64 = s.q[0][1] * t386 - s.q[0][2] * t385;
-        let t391: f64 = s.q[0][2] * t384 - s.q[0][0] * t386;
-        let t392: f64 = s.q[0][0] * t385 - s.q[0][1] * t384;
-        let t393: f64 = s.q[1][1] * t389 - s.q[1][2] * t388;
-        let t394: f64 = s.q[1][2] * t387 - s.q[1][0] * t389;
-        let t395: f64 = s.q[1][0] * t388 - s.q[1][1] * t387;
-        let t396: f64 = k[12] * t5;
-        let t397: f64 = t9 * (t7 * t396);
-        let t398: f64 = k[18] * (t396 + t1 * t397);
-        let t399: f64 = s.q[0][0] * t398;
-        let t400: f64 = s.q[0][1] * t398;
-        let t401: f64 = s.q[0][2] * t398;
-        let t402: f64 = k[12] * (t399 - s.r[0][2]);
-        let t403: f64 = k[12] * (t400 - s.r[1][2]);
-        let t404: f64 = k[12] * (t401 - s.r[2][2]);
-        let t405: f64 = s.q[1][0] * t397;
-        let t406: f64 = s.q[1][1] * t397;
-        let t407: f64 = s.q[1][2] * t397;
+        let t382: f64 = k[17] * (t379 - t373);
+        let t383: f64 = k[17] * (t380 - t374);
+        let t384: f64 = k[17] * (t381 - t375);
+        let t385: f64 = k[18] * (-(k[14] * t376) - t379);
+        let t386: f64 = k[18] * (-(k[14] * t377) - t380);
+        let t387: f64 = k[18] * (-(k[14] * t378) - t381);
+        let t388: f64 = s.q[0][1] * t384 - s.q[0][2] * t383;
+        let t389: f64 = s.q[0][2] * t382 - s.q[0][0] * t384;
+        let t390: f64 = s.q[0][0] * t383 - s.q[0][1] * t382;
+        let t391: f64 = s.q[1][1] * t387 - s.q[1][2] * t386;
+        let t392: f64 = s.q[1][2] * t385 - s.q[1][0] * t387;
+        let t393: f64 = s.q[1][0] * t386 - s.q[1][1] * t385;
+        let t394: f64 = k[12] * t5;
+        let t395: f64 = t8 * (t7 * t394);
+        let t396: f64 = k[16] * (t394 + t1 * t395);
+        let t397: f64 = s.q[0][0] * t396;
+        let t398: f64 = s.q[0][1] * t396;
+        let t399: f64 = s.q[0][2] * t396;
+        let t400: f64 = k[12] * (t397 - s.r[0][2]);
+        out.b[3][0] = t400;
+        let t401: f64 = k[12] * (t398 - s.r[1][2]);
+        out.b[4][0] = t401;
+        let t402: f64 = k[12] * (t399 - s.r[2][2]);
+        out.b[5][0] = t402;
+        let t403: f64 = s.q[1][0] * t395;
+        let t404: f64 = s.q[1][1] * t395;
+        let t405: f64 = s.q[1][2] * t395;
+        let t406: f64 = k[13] * (t403 - t397);
+        let t407: f64 = k[13] * (t404 - t398);
         let t408: f64 = k[13] * (t405 - t399);
-        let t409: f64 = k[13] * (t406 - t400);
-        let t410: f64 = k[13] * (t407 - t401);
-        let t411: f64 = k[15] * (t408 - t402);
-        let t412: f64 = k[15] * (t409 - t403);
-        let t413: f64 = k[15] * (t410 - t404);
-        let t414: f64 = k[16] * (-(k[14] * t405) - t408);
-        let t415: f64 = k[16] * (-(k[14] * t406) - t409);
-        let t416: f64 = k[16] * (-(k[14] * t407) - t410);
-        let t417: f64 = s.q[0][1] * t413 - s.q[0][2] * t412;
-        let t418: f64 = s.q[0][2] * t411 - s.q[0][0] * t413;
-        let t419: f64 = s.q[0][0] * t412 - s.q[0][1] * t411;
-        let t420: f64 = s.q[1][1] * t416 - s.q[1][2] * t415;
-        let t421: f64 = s.q[1][2] * t414 - s.q[1][0] * t416;
-        let t422: f64 = s.q[1][0] * t415 - s.q[1][1] * t414;
-        let t423: f64 = s.big_omega[2] * 0.5;
-        let t424: f64 = s.big_omega[1] * 0.5;
-        let t425: f64 = s.big_omega[0] * 0.5;
-        let t426: f64 = t27 * t48 - t26 * t49 + 0.5 * (s.omega[0][1] * t69 - s.omega[0][2] * t68);
-        let t427: f64 = t25 * t49 - t27 * t47 + 0.5 * (s.omega[0][2] * t67 - s.omega[0][0] * t69);
-        let t428: f64 = t26 * t47 - t25 * t48 + 0.5 * (s.omega[0][0] * t68 - s.omega[0][1] * t67);
-        let t429: f64 = t27 * t51 + s.q[0][1] * t26
-            + 0.5 * (s.omega[0][1] * t75 - s.omega[0][2] * t74);
-        let t430: f64 = -(s.q[0][1] * t25) - t27 * t50
-            + 0.5 * (s.omega[0][2] * t73 - s.omega[0][0] * t75);
-        let t431: f64 = t26 * t50 - t25 * t51 + 0.5 * (s.omega[0][0] * t74 - s.omega[0][1] * t73);
-        let t432: f64 = t30 * t60 - t29 * t61 + 0.5 * (s.omega[1][1] * t81 - s.omega[1][2] * t80);
-        let t433: f64 = t28 * t61 - t30 * t59 + 0.5 * (s.omega[1][2] * t79 - s.omega[1][0] * t81);
-        let t434: f64 = t29 * t59 - t28 * t60 + 0.5 * (s.omega[1][0] * t80 - s.omega[1][1] * t79);
-        let t435: f64 = t30 * t63 + s.q[1][1] * t29
-            + 0.5 * (s.omega[1][1] * t87 - s.omega[1][2] * t86);
-        let t436: f64 = -(s.q[1][1] * t28) - t30 * t62
-            + 0.5 * (s.omega[1][2] * t85 - s.omega[1][0] * t87);
-        let t437: f64 = t29 * t62 - t28 * t63 + 0.5 * (s.omega[1][0] * t86 - s.omega[1][1] * t85);
-        out.a = [[0.0; STATE_DIM]; STATE_DIM];
-        out.b = [[0.0; INPUT_DIM]; STATE_DIM];
+        let t409: f64 = k[17] * (t406 - t400);
+        let t410: f64 = k[17] * (t407 - t401);
+        let t411: f64 = k[17] * (t408 - t402);
+        let t412: f64 = k[18] * (-(k[14] * t403) - t406);
+        let t413: f64 = k[18] * (-(k[14] * t404) - t407);
+        let t414: f64 = k[18] * (-(k[14] * t405) - t408);
+        let t415: f64 = s.q[0][1] * t411 - s.q[0][2] * t410;
+        let t416: f64 = s.q[0][2] * t409 - s.q[0][0] * t411;
+        let t417: f64 = s.q[0][0] * t410 - s.q[0][1] * t409;
+        let t418: f64 = s.q[1][1] * t414 - s.q[1][2] * t413;
+        let t419: f64 = s.q[1][2] * t412 - s.q[1][0] * t414;
+        let t420: f64 = s.q[1][0] * t413 - s.q[1][1] * t412;
+        let t421: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t421;
+        out.a[7][6] = -t421;
+        let t422: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t422;
+        out.a[6][8] = -t422;
+        let t423: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t423;
+        out.a[8][7] = -t423;
+        out.a[16][6] = t46 * t108 + t47 * t109 + t48 * t110;
+        out.a[16][7] = t46 * t135 + t47 * t136 + t48 * t137;
+        out.a[16][14] = t46 * t239 + t47 * t240 + t48 * t241;
+        out.a[16][15] = t46 * t270 + t47 * t271 + t48 * t272;
+        out.a[16][16] = t46 * t300 + t47 * t301 + t48 * t302;
+        out.a[16][17] = t46 * t330 + t47 * t331 + t48 * t332;
+        out.a[16][18] = t46 * t359 + t47 * t360 + t48 * t361;
+        out.a[16][19] = t46 * t388 + t47 * t389 + t48 * t390;
+        out.b[16][0] = t46 * t415 + t47 * t416 + t48 * t417;
+        let t424: f64 = t26 * t47 - t25 * t48 + 0.5 * (s.omega[0][1] * t68 - s.omega[0][2] * t67);
+        let t425: f64 = t24 * t48 - t26 * t46 + 0.5 * (s.omega[0][2] * t66 - s.omega[0][0] * t68);
+        let t426: f64 = t25 * t46 - t24 * t47 + 0.5 * (s.omega[0][0] * t67 - s.omega[0][1] * t66);
+        out.a[16][12] = t46 * t176 + t47 * t177 + t48 * t178
+            - (t46 * t424 + t47 * t425 + t48 * t426);
+        let t427: f64 = t26 * t50 + s.q[0][1] * t25
+            + 0.5 * (s.omega[0][1] * t74 - s.omega[0][2] * t73);
+        let t428: f64 = -(s.q[0][1] * t24) - t26 * t49
+            + 0.5 * (s.omega[0][2] * t72 - s.omega[0][0] * t74);
+        let t429: f64 = t25 * t49 - t24 * t50 + 0.5 * (s.omega[0][0] * t73 - s.omega[0][1] * t72);
+        out.a[16][13] = t46 * t208 + t47 * t209 + t48 * t210
+            - (t46 * t427 + t47 * t428 + t48 * t429);
+        out.a[17][6] = t49 * t108 + t50 * t109 - s.q[0][1] * t110;
+        out.a[17][7] = t49 * t135 + t50 * t136 - s.q[0][1] * t137;
+        out.a[17][14] = t49 * t239 + t50 * t240 - s.q[0][1] * t241;
+        out.a[17][15] = t49 * t270 + t50 * t271 - s.q[0][1] * t272;
+        out.a[17][16] = t49 * t300 + t50 * t301 - s.q[0][1] * t302;
+        out.a[17][17] = t49 * t330 + t50 * t331 - s.q[0][1] * t332;
+        out.a[17][18] = t49 * t359 + t50 * t360 - s.q[0][1] * t361;
+        out.a[17][19] = t49 * t388 + t50 * t389 - s.q[0][1] * t390;
+        out.b[17][0] = t49 * t415 + t50 * t416 - s.q[0][1] * t417;
+        out.a[17][12] = t49 * t176 + t50 * t177 - s.q[0][1] * t178
+            - (t49 * t424 + t50 * t425 - s.q[0][1] * t426);
+        out.a[17][13] = t49 * t208 + t50 * t209 - s.q[0][1] * t210
+            - (t49 * t427 + t50 * t428 - s.q[0][1] * t429);
+        out.a[18][6] = t58 * t111 + t59 * t112 + t60 * t113;
+        out.a[18][7] = t58 * t138 + t59 * t139 + t60 * t140;
+        out.a[18][12] = t58 * t179 + t59 * t180 + t60 * t181;
+        out.a[18][13] = t58 * t211 + t59 * t212 + t60 * t213;
+        out.a[18][16] = t58 * t303 + t59 * t304 + t60 * t305;
+        out.a[18][17] = t58 * t333 + t59 * t334 + t60 * t335;
+        out.a[18][18] = t58 * t362 + t59 * t363 + t60 * t364;
+        out.a[18][19] = t58 * t391 + t59 * t392 + t60 * t393;
+        out.b[18][0] = t58 * t418 + t59 * t419 + t60 * t420;
+        let t430: f64 = t29 * t59 - t28 * t60 + 0.5 * (s.omega[1][1] * t80 - s.omega[1][2] * t79);
+        let t431: f64 = t27 * t60 - t29 * t58 + 0.5 * (s.omega[1][2] * t78 - s.omega[1][0] * t80);
+        let t432: f64 = t28 * t58 - t27 * t59 + 0.5 * (s.omega[1][0] * t79 - s.omega[1][1] * t78);
+        out.a[18][14] = t58 * t242 + t59 * t243 + t60 * t244
+            - (t58 * t430 + t59 * t431 + t60 * t432);
+        let t433: f64 = t29 * t62 + s.q[1][1] * t28
+            + 0.5 * (s.omega[1][1] * t86 - s.omega[1][2] * t85);
+        let t434: f64 = -(s.q[1][1] * t27) - t29 * t61
+            + 0.5 * (s.omega[1][2] * t84 - s.omega[1][0] * t86);
+        let t435: f64 = t28 * t61 - t27 * t62 + 0.5 * (s.omega[1][0] * t85 - s.omega[1][1] * t84);
+        out.a[18][15] = t58 * t273 + t59 * t274 + t60 * t275
+            - (t58 * t433 + t59 * t434 + t60 * t435);
+        out.a[19][6] = t61 * t111 + t62 * t112 - s.q[1][1] * t113;
+        out.a[19][7] = t61 * t138 + t62 * t139 - s.q[1][1] * t140;
+        out.a[19][12] = t61 * t179 + t62 * t180 - s.q[1][1] * t181;
+        out.a[19][13] = t61 * t211 + t62 * t212 - s.q[1][1] * t213;
+        out.a[19][16] = t61 * t303 + t62 * t304 - s.q[1][1] * t305;
+        out.a[19][17] = t61 * t333 + t62 * t334 - s.q[1][1] * t335;
+        out.a[19][18] = t61 * t362 + t62 * t363 - s.q[1][1] * t364;
+        out.a[19][19] = t61 * t391 + t62 * t392 - s.q[1][1] * t393;
+        out.b[19][0] = t61 * t418 + t62 * t419 - s.q[1][1] * t420;
+        out.a[19][14] = t61 * t242 + t62 * t243 - s.q[1][1] * t244
+            - (t61 * t430 + t62 * t431 - s.q[1][1] * t432);
+        out.a[19][15] = t61 * t273 + t62 * t274 - s.q[1][1] * t275
+            - (t61 * t433 + t62 * t434 - s.q[1][1] * t435);
+        out.a[0][0] = 0.0;
+        out.a[0][1] = 0.0;
+        out.a[0][2] = 0.0;
         out.a[0][3] = 1.0;
+        out.a[0][4] = 0.0;
+        out.a[0][5] = 0.0;
+        out.a[0][6] = 0.0;
+        out.a[0][7] = 0.0;
+        out.a[0][8] = 0.0;
+        out.a[0][9] = 0.0;
+        out.a[0][10] = 0.0;
+        out.a[0][11] = 0.0;
+        out.a[0][12] = 0.0;
+        out.a[0][13] = 0.0;
+        out.a[0][14] = 0.0;
+        out.a[0][15] = 0.0;
+        out.a[0][16] = 0.0;
+        out.a[0][17] = 0.0;
+        out.a[0][18] = 0.0;
+        out.a[0][19] = 0.0;
+        out.a[1][0] = 0.0;
+        out.a[1][1] = 0.0;
+        out.a[1][2] = 0.0;
+        out.a[1][3] = 0.0;
         out.a[1][4] = 1.0;
+        out.a[1][5] = 0.0;
+        out.a[1][6] = 0.0;
+        out.a[1][7] = 0.0;
+        out.a[1][8] = 0.0;
+        out.a[1][9] = 0.0;
+        out.a[1][10] = 0.0;
+        out.a[1][11] = 0.0;
+        out.a[1][12] = 0.0;
+        out.a[1][13] = 0.0;
+        out.a[1][14] = 0.0;
+        out.a[1][15] = 0.0;
+        out.a[1][16] = 0.0;
+        out.a[1][17] = 0.0;
+        out.a[1][18] = 0.0;
+        out.a[1][19] = 0.0;
+        out.a[2][0] = 0.0;
+        out.a[2][1] = 0.0;
+        out.a[2][2] = 0.0;
+        out.a[2][3] = 0.0;
+        out.a[2][4] = 0.0;
         out.a[2][5] = 1.0;
-        out.a[3][6] = t95;
-        out.a[3][7] = t122;
-        out.a[3][12] = t163;
-        out.a[3][13] = t195;
-        out.a[3][14] = t226;
-        out.a[3][15] = t257;
-        out.a[3][16] = t287;
-        out.a[3][17] = t317;
-        out.a[3][18] = t346;
-        out.a[3][19] = t375;
-        out.a[4][6] = t96;
-        out.a[4][7] = t123;
-        out.a[4][12] = t164;
-        out.a[4][13] = t196;
-        out.a[4][14] = t227;
-        out.a[4][15] = t258;
-        out.a[4][16] = t288;
-        out.a[4][17] = t318;
-        out.a[4][18] = t347;
-        out.a[4][19] = t376;
-        out.a[5][6] = t97;
-        out.a[5][7] = t124;
-        out.a[5][12] = t165;
-        out.a[5][13] = t197;
-        out.a[5][14] = t228;
-        out.a[5][15] = t259;
-        out.a[5][16] = t289;
-        out.a[5][17] = t319;
-        out.a[5][18] = t348;
-        out.a[5][19] = t377;
-        out.a[6][7] = t423;
-        out.a[6][8] = -t424;
+        out.a[2][6] = 0.0;
+        out.a[2][7] = 0.0;
+        out.a[2][8] = 0.0;
+        out.a[2][9] = 0.0;
+        out.a[2][10] = 0.0;
+        out.a[2][11] = 0.0;
+        out.a[2][12] = 0.0;
+        out.a[2][13] = 0.0;
+        out.a[2][14] = 0.0;
+        out.a[2][15] = 0.0;
+        out.a[2][16] = 0.0;
+        out.a[2][17] = 0.0;
+        out.a[2][18] = 0.0;
+        out.a[2][19] = 0.0;
+        out.a[3][0] = 0.0;
+        out.a[3][1] = 0.0;
+        out.a[3][2] = 0.0;
+        out.a[3][3] = 0.0;
+        out.a[3][4] = 0.0;
+        out.a[3][5] = 0.0;
+        out.a[3][8] = 0.0;
+        out.a[3][9] = 0.0;
+        out.a[3][10] = 0.0;
+        out.a[3][11] = 0.0;
+        out.a[4][0] = 0.0;
+        out.a[4][1] = 0.0;
+        out.a[4][2] = 0.0;
+        out.a[4][3] = 0.0;
+        out.a[4][4] = 0.0;
+        out.a[4][5] = 0.0;
+        out.a[4][8] = 0.0;
+        out.a[4][9] = 0.0;
+        out.a[4][10] = 0.0;
+        out.a[4][11] = 0.0;
+        out.a[5][0] = 0.0;
+        out.a[5][1] = 0.0;
+        out.a[5][2] = 0.0;
+        out.a[5][3] = 0.0;
+        out.a[5][4] = 0.0;
+        out.a[5][5] = 0.0;
+        out.a[5][8] = 0.0;
+        out.a[5][9] = 0.0;
+        out.a[5][10] = 0.0;
+        out.a[5][11] = 0.0;
+        out.a[6][0] = 0.0;
+        out.a[6][1] = 0.0;
+        out.a[6][2] = 0.0;
+        out.a[6][3] = 0.0;
+        out.a[6][4] = 0.0;
+        out.a[6][5] = 0.0;
+        out.a[6][6] = 0.0;
         out.a[6][9] = 1.0;
-        out.a[7][6] = -t423;
-        out.a[7][8] = t425;
+        out.a[6][10] = 0.0;
+        out.a[6][11] = 0.0;
+        out.a[6][12] = 0.0;
+        out.a[6][13] = 0.0;
+        out.a[6][14] = 0.0;
+        out.a[6][15] = 0.0;
+        out.a[6][16] = 0.0;
+        out.a[6][17] = 0.0;
+        out.a[6][18] = 0.0;
+        out.a[6][19] = 0.0;
+        out.a[7][0] = 0.0;
+        out.a[7][1] = 0.0;
+        out.a[7][2] = 0.0;
+        out.a[7][3] = 0.0;
+        out.a[7][4] = 0.0;
+        out.a[7][5] = 0.0;
+        out.a[7][7] = 0.0;
+        out.a[7][9] = 0.0;
         out.a[7][10] = 1.0;
-        out.a[8][6] = t424;
-        out.a[8][7] = -t425;
+        out.a[7][11] = 0.0;
+        out.a[7][12] = 0.0;
+        out.a[7][13] = 0.0;
+        out.a[7][14] = 0.0;
+        out.a[7][15] = 0.0;
+        out.a[7][16] = 0.0;
+        out.a[7][17] = 0.0;
+        out.a[7][18] = 0.0;
+        out.a[7][19] = 0.0;
+        out.a[8][0] = 0.0;
+        out.a[8][1] = 0.0;
+        out.a[8][2] = 0.0;
+        out.a[8][3] = 0.0;
+        out.a[8][4] = 0.0;
+        out.a[8][5] = 0.0;
+        out.a[8][8] = 0.0;
+        out.a[8][9] = 0.0;
+        out.a[8][10] = 0.0;
         out.a[8][11] = 1.0;
-        out.a[9][9] = k[19] * t143 + k[20] * t144 + k[21] * t145;
-        out.a[9][10] = k[19] * t146 + k[20] * t147 + k[21] * t148;
-        out.a[9][11] = k[19] * t149 + k[20] * t150 + k[21] * t151;
-        out.a[10][9] = k[22] * t143 + k[23] * t144 + k[24] * t145;
-        out.a[10][10] = k[22] * t146 + k[23] * t147 + k[24] * t148;
-        out.a[10][11] = k[22] * t149 + k[23] * t150 + k[24] * t151;
-        out.a[11][9] = k[25] * t143 + k[26] * t144 + k[27] * t145;
-        out.a[11][10] = k[25] * t146 + k[26] * t147 + k[27] * t148;
-        out.a[11][11] = k[25] * t149 + k[26] * t150 + k[27] * t151;
+        out.a[8][12] = 0.0;
+        out.a[8][13] = 0.0;
+        out.a[8][14] = 0.0;
+        out.a[8][15] = 0.0;
+        out.a[8][16] = 0.0;
+        out.a[8][17] = 0.0;
+        out.a[8][18] = 0.0;
+        out.a[8][19] = 0.0;
+        out.a[9][0] = 0.0;
+        out.a[9][1] = 0.0;
+        out.a[9][2] = 0.0;
+        out.a[9][3] = 0.0;
+        out.a[9][4] = 0.0;
+        out.a[9][5] = 0.0;
+        out.a[9][6] = 0.0;
+        out.a[9][7] = 0.0;
+        out.a[9][8] = 0.0;
+        out.a[9][12] = 0.0;
+        out.a[9][13] = 0.0;
+        out.a[9][14] = 0.0;
+        out.a[9][15] = 0.0;
+        out.a[9][16] = 0.0;
+        out.a[9][17] = 0.0;
+        out.a[9][18] = 0.0;
+        out.a[9][19] = 0.0;
+        out.a[10][0] = 0.0;
+        out.a[10][1] = 0.0;
+        out.a[10][2] = 0.0;
+        out.a[10][3] = 0.0;
+        out.a[10][4] = 0.0;
+        out.a[10][5] = 0.0;
+        out.a[10][6] = 0.0;
+        out.a[10][7] = 0.0;
+        out.a[10][8] = 0.0;
+        out.a[10][12] = 0.0;
+        out.a[10][13] = 0.0;
+        out.a[10][14] = 0.0;
+        out.a[10][15] = 0.0;
+        out.a[10][16] = 0.0;
+        out.a[10][17] = 0.0;
+        out.a[10][18] = 0.0;
+        out.a[10][19] = 0.0;
+        out.a[11][0] = 0.0;
+        out.a[11][1] = 0.0;
+        out.a[11][2] = 0.0;
+        out.a[11][3] = 0.0;
+        out.a[11][4] = 0.0;
+        out.a[11][5] = 0.0;
+        out.a[11][6] = 0.0;
+        out.a[11][7] = 0.0;
+        out.a[11][8] = 0.0;
+        out.a[11][12] = 0.0;
+        out.a[11][13] = 0.0;
+        out.a[11][14] = 0.0;
+        out.a[11][15] = 0.0;
+        out.a[11][16] = 0.0;
+        out.a[11][17] = 0.0;
+        out.a[11][18] = 0.0;
+        out.a[11][19] = 0.0;
+        out.a[12][0] = 0.0;
+        out.a[12][1] = 0.0;
+        out.a[12][2] = 0.0;
+        out.a[12][3] = 0.0;
+        out.a[12][4] = 0.0;
+        out.a[12][5] = 0.0;
+        out.a[12][6] = 0.0;
+        out.a[12][7] = 0.0;
+        out.a[12][8] = 0.0;
+        out.a[12][9] = 0.0;
+        out.a[12][10] = 0.0;
+        out.a[12][11] = 0.0;
+        out.a[12][12] = 0.0;
+        out.a[12][13] = 0.0;
+        out.a[12][14] = 0.0;
+        out.a[12][15] = 0.0;
         out.a[12][16] = 1.0;
+        out.a[12][17] = 0.0;
+        out.a[12][18] = 0.0;
+        out.a[12][19] = 0.0;
+        out.a[13][0] = 0.0;
+        out.a[13][1] = 0.0;
+        out.a[13][2] = 0.0;
+        out.a[13][3] = 0.0;
+        out.a[13][4] = 0.0;
+        out.a[13][5] = 0.0;
+        out.a[13][6] = 0.0;
+        out.a[13][7] = 0.0;
+        out.a[13][8] = 0.0;
+        out.a[13][9] = 0.0;
+        out.a[13][10] = 0.0;
+        out.a[13][11] = 0.0;
+        out.a[13][12] = 0.0;
+        out.a[13][13] = 0.0;
+        out.a[13][14] = 0.0;
+        out.a[13][15] = 0.0;
+        out.a[13][16] = 0.0;
         out.a[13][17] = 1.0;
+        out.a[13][18] = 0.0;
+        out.a[13][19] = 0.0;
+        out.a[14][0] = 0.0;
+        out.a[14][1] = 0.0;
+        out.a[14][2] = 0.0;
+        out.a[14][3] = 0.0;
+        out.a[14][4] = 0.0;
+        out.a[14][5] = 0.0;
+        out.a[14][6] = 0.0;
+        out.a[14][7] = 0.0;
+        out.a[14][8] = 0.0;
+        out.a[14][9] = 0.0;
+        out.a[14][10] = 0.0;
+        out.a[14][11] = 0.0;
+        out.a[14][12] = 0.0;
+        out.a[14][13] = 0.0;
+        out.a[14][14] = 0.0;
+        out.a[14][15] = 0.0;
+        out.a[14][16] = 0.0;
+        out.a[14][17] = 0.0;
         out.a[14][18] = 1.0;
+        out.a[14][19] = 0.0;
+        out.a[15][0] = 0.0;
+        out.a[15][1] = 0.0;
+        out.a[15][2] = 0.0;
+        out.a[15][3] = 0.0;
+        out.a[15][4] = 0.0;
+        out.a[15][5] = 0.0;
+        out.a[15][6] = 0.0;
+        out.a[15][7] = 0.0;
+        out.a[15][8] = 0.0;
+        out.a[15][9] = 0.0;
+        out.a[15][10] = 0.0;
+        out.a[15][11] = 0.0;
+        out.a[15][12] = 0.0;
+        out.a[15][13] = 0.0;
+        out.a[15][14] = 0.0;
+        out.a[15][15] = 0.0;
+        out.a[15][16] = 0.0;
+        out.a[15][17] = 0.0;
+        out.a[15][18] = 0.0;
         out.a[15][19] = 1.0;
-        out.a[16][6] = t47 * t110 + t48 * t111 + t49 * t112;
-        out.a[16][7] = t47 * t137 + t48 * t138 + t49 * t139;
-        out.a[16][12] = t47 * t178 + t48 * t179 + t49 * t180
-            - (t47 * t426 + t48 * t427 + t49 * t428);
-        out.a[16][13] = t47 * t210 + t48 * t211 + t49 * t212
-            - (t47 * t429 + t48 * t430 + t49 * t431);
-        out.a[16][14] = t47 * t241 + t48 * t242 + t49 * t243;
-        out.a[16][15] = t47 * t272 + t48 * t273 + t49 * t274;
-        out.a[16][16] = t47 * t302 + t48 * t303 + t49 * t304;
-        out.a[16][17] = t47 * t332 + t48 * t333 + t49 * t334;
-        out.a[16][18] = t47 * t361 + t48 * t362 + t49 * t363;
-        out.a[16][19] = t47 * t390 + t48 * t391 + t49 * t392;
-        out.a[17][6] = t50 * t110 + t51 * t111 - s.q[0][1] * t112;
-        out.a[17][7] = t50 * t137 + t51 * t138 - s.q[0][1] * t139;
-        out.a[17][12] = t50 * t178 + t51 * t179 - s.q[0][1] * t180
-            - (t50 * t426 + t51 * t427 - s.q[0][1] * t428);
-        out.a[17][13] = t50 * t210 + t51 * t211 - s.q[0][1] * t212
-            - (t50 * t429 + t51 * t430 - s.q[0][1] * t431);
-        out.a[17][14] = t50 * t241 + t51 * t242 - s.q[0][1] * t243;
-        out.a[17][15] = t50 * t272 + t51 * t273 - s.q[0][1] * t274;
-        out.a[17][16] = t50 * t302 + t51 * t303 - s.q[0][1] * t304;
-        out.a[17][17] = t50 * t332 + t51 * t333 - s.q[0][1] * t334;
-        out.a[17][18] = t50 * t361 + t51 * t362 - s.q[0][1] * t363;
-        out.a[17][19] = t50 * t390 + t51 * t391 - s.q[0][1] * t392;
-        out.a[18][6] = t59 * t113 + t60 * t114 + t61 * t115;
-        out.a[18][7] = t59 * t140 + t60 * t141 + t61 * t142;
-        out.a[18][12] = t59 * t181 + t60 * t182 + t61 * t183;
-        out.a[18][13] = t59 * t213 + t60 * t214 + t61 * t215;
-        out.a[18][14] = t59 * t244 + t60 * t245 + t61 * t246
-            - (t59 * t432 + t60 * t433 + t61 * t434);
-        out.a[18][15] = t59 * t275 + t60 * t276 + t61 * t277
-            - (t59 * t435 + t60 * t436 + t61 * t437);
-        out.a[18][16] = t59 * t305 + t60 * t306 + t61 * t307;
-        out.a[18][17] = t59 * t335 + t60 * t336 + t61 * t337;
-        out.a[18][18] = t59 * t364 + t60 * t365 + t61 * t366;
-        out.a[18][19] = t59 * t393 + t60 * t394 + t61 * t395;
-        out.a[19][6] = t62 * t113 + t63 * t114 - s.q[1][1] * t115;
-        out.a[19][7] = t62 * t140 + t63 * t141 - s.q[1][1] * t142;
-        out.a[19][12] = t62 * t181 + t63 * t182 - s.q[1][1] * t183;
-        out.a[19][13] = t62 * t213 + t63 * t214 - s.q[1][1] * t215;
-        out.a[19][14] = t62 * t244 + t63 * t245 - s.q[1][1] * t246
-            - (t62 * t432 + t63 * t433 - s.q[1][1] * t434);
-        out.a[19][15] = t62 * t275 + t63 * t276 - s.q[1][1] * t277
-            - (t62 * t435 + t63 * t436 - s.q[1][1] * t437);
-        out.a[19][16] = t62 * t305 + t63 * t306 - s.q[1][1] * t307;
-        out.a[19][17] = t62 * t335 + t63 * t336 - s.q[1][1] * t337;
-        out.a[19][18] = t62 * t364 + t63 * t365 - s.q[1][1] * t366;
-        out.a[19][19] = t62 * t393 + t63 * t394 - s.q[1][1] * t395;
-        out.b[3][0] = t402;
-        out.b[4][0] = t403;
-        out.b[5][0] = t404;
+        out.a[16][0] = 0.0;
+        out.a[16][1] = 0.0;
+        out.a[16][2] = 0.0;
+        out.a[16][3] = 0.0;
+        out.a[16][4] = 0.0;
+        out.a[16][5] = 0.0;
+        out.a[16][8] = 0.0;
+        out.a[16][9] = 0.0;
+        out.a[16][10] = 0.0;
+        out.a[16][11] = 0.0;
+        out.a[17][0] = 0.0;
+        out.a[17][1] = 0.0;
+        out.a[17][2] = 0.0;
+        out.a[17][3] = 0.0;
+        out.a[17][4] = 0.0;
+        out.a[17][5] = 0.0;
+        out.a[17][8] = 0.0;
+        out.a[17][9] = 0.0;
+        out.a[17][10] = 0.0;
+        out.a[17][11] = 0.0;
+        out.a[18][0] = 0.0;
+        out.a[18][1] = 0.0;
+        out.a[18][2] = 0.0;
+        out.a[18][3] = 0.0;
+        out.a[18][4] = 0.0;
+        out.a[18][5] = 0.0;
+        out.a[18][8] = 0.0;
+        out.a[18][9] = 0.0;
+        out.a[18][10] = 0.0;
+        out.a[18][11] = 0.0;
+        out.a[19][0] = 0.0;
+        out.a[19][1] = 0.0;
+        out.a[19][2] = 0.0;
+        out.a[19][3] = 0.0;
+        out.a[19][4] = 0.0;
+        out.a[19][5] = 0.0;
+        out.a[19][8] = 0.0;
+        out.a[19][9] = 0.0;
+        out.a[19][10] = 0.0;
+        out.a[19][11] = 0.0;
+        out.b[0][0] = 0.0;
+        out.b[0][1] = 0.0;
+        out.b[0][2] = 0.0;
+        out.b[0][3] = 0.0;
+        out.b[1][0] = 0.0;
+        out.b[1][1] = 0.0;
+        out.b[1][2] = 0.0;
+        out.b[1][3] = 0.0;
+        out.b[2][0] = 0.0;
+        out.b[2][1] = 0.0;
+        out.b[2][2] = 0.0;
+        out.b[2][3] = 0.0;
+        out.b[3][1] = 0.0;
+        out.b[3][2] = 0.0;
+        out.b[3][3] = 0.0;
+        out.b[4][1] = 0.0;
+        out.b[4][2] = 0.0;
+        out.b[4][3] = 0.0;
+        out.b[5][1] = 0.0;
+        out.b[5][2] = 0.0;
+        out.b[5][3] = 0.0;
+        out.b[6][0] = 0.0;
+        out.b[6][1] = 0.0;
+        out.b[6][2] = 0.0;
+        out.b[6][3] = 0.0;
+        out.b[7][0] = 0.0;
+        out.b[7][1] = 0.0;
+        out.b[7][2] = 0.0;
+        out.b[7][3] = 0.0;
+        out.b[8][0] = 0.0;
+        out.b[8][1] = 0.0;
+        out.b[8][2] = 0.0;
+        out.b[8][3] = 0.0;
+        out.b[9][0] = 0.0;
         out.b[9][1] = k[19];
         out.b[9][2] = k[20];
         out.b[9][3] = k[21];
+        out.b[10][0] = 0.0;
         out.b[10][1] = k[22];
         out.b[10][2] = k[23];
         out.b[10][3] = k[24];
+        out.b[11][0] = 0.0;
         out.b[11][1] = k[25];
         out.b[11][2] = k[26];
         out.b[11][3] = k[27];
-        out.b[16][0] = t47 * t417 + t48 * t418 + t49 * t419;
-        out.b[17][0] = t50 * t417 + t51 * t418 - s.q[0][1] * t419;
-        out.b[18][0] = t59 * t420 + t60 * t421 + t61 * t422;
-        out.b[19][0] = t62 * t420 + t63 * t421 - s.q[1][1] * t422;
+        out.b[12][0] = 0.0;
+        out.b[12][1] = 0.0;
+        out.b[12][2] = 0.0;
+        out.b[12][3] = 0.0;
+        out.b[13][0] = 0.0;
+        out.b[13][1] = 0.0;
+        out.b[13][2] = 0.0;
+        out.b[13][3] = 0.0;
+        out.b[14][0] = 0.0;
+        out.b[14][1] = 0.0;
+        out.b[14][2] = 0.0;
+        out.b[14][3] = 0.0;
+        out.b[15][0] = 0.0;
+        out.b[15][1] = 0.0;
+        out.b[15][2] = 0.0;
+        out.b[15][3] = 0.0;
+        out.b[16][1] = 0.0;
+        out.b[16][2] = 0.0;
+        out.b[16][3] = 0.0;
+        out.b[17][1] = 0.0;
+        out.b[17][2] = 0.0;
+        out.b[17][3] = 0.0;
+        out.b[18][1] = 0.0;
+        out.b[18][2] = 0.0;
+        out.b[18][3] = 0.0;
+        out.b[19][1] = 0.0;
+        out.b[19][2] = 0.0;
+        out.b[19][3] = 0.0;
     }
     /// The geometric controller of Section IV (signs corrected, link feedback along
     /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
@@ -1943,8 +2875,8 @@ impl Model {
         let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
         let t4: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let t5: f64 = t1 * k[18];
-        let t6: f64 = 1.0 / (k[17] - t1 * t5);
+        let t5: f64 = t1 * k[16];
+        let t6: f64 = 1.0 / (k[15] - t1 * t5);
         let t7: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t8: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
@@ -1966,7 +2898,7 @@ impl Model {
         let t23: f64 = k[10] * t2 - t4 * t22;
         let t24: f64 = k[11] * t3 + t5 * t23;
         let t25: f64 = t6 * t24;
-        let t26: f64 = k[18] * (t23 + t1 * t25);
+        let t26: f64 = k[16] * (t23 + t1 * t25);
         let t27: f64 = s.q[0][0] * t26;
         let t28: f64 = s.q[0][1] * t26;
         let t29: f64 = s.q[0][2] * t26;
@@ -1979,12 +2911,12 @@ impl Model {
         let t36: f64 = k[13] * (t33 - t27);
         let t37: f64 = k[13] * (t34 - t28);
         let t38: f64 = k[13] * (t35 - t29);
-        let t39: f64 = k[15] * (t36 - t30);
-        let t40: f64 = k[15] * (t37 - t31);
-        let t41: f64 = k[15] * (t38 - t32);
-        let t42: f64 = k[16] * (-(k[14] * t33) - t36);
-        let t43: f64 = k[16] * (-(k[14] * t34) - t37);
-        let t44: f64 = k[16] * (-(k[14] * t35) - t38);
+        let t39: f64 = k[17] * (t36 - t30);
+        let t40: f64 = k[17] * (t37 - t31);
+        let t41: f64 = k[17] * (t38 - t32);
+        let t42: f64 = k[18] * (-(k[14] * t33) - t36);
+        let t43: f64 = k[18] * (-(k[14] * t34) - t37);
+        let t44: f64 = k[18] * (-(k[14] * t35) - t38);
         let t45: f64 = s.q[0][1] * t41 - s.q[0][2] * t40;
         let t46: f64 = s.q[0][2] * t39 - s.q[0][0] * t41;
         let t47: f64 = s.q[0][0] * t40 - s.q[0][1] * t39;
@@ -2019,7 +2951,7 @@ impl Model {
         let t69: f64 = s.omega[1][2] * t50;
         let t70: f64 = s.q[0][0] * t52 + s.r[0][2] * t11 + (s.q[0][1] * t53 + s.r[1][2] * t12)
             + (s.q[0][2] * t54 + s.r[2][2] * t13);
-        let t71: f64 = k[18] * t63;
+        let t71: f64 = k[16] * t63;
         let t72: f64 = s.omega[0][0] * t12 + s.q[0][1] * t45
             - (s.omega[0][1] * t11 + s.q[0][0] * t46);
         let t73: f64 = s.omega[1][0] * t17 + s.q[1][1] * t48
@@ -2028,9 +2960,9 @@ impl Model {
             + (t10 * t54 - s.r[2][2] * t55);
         let t75: f64 = k[10] * (t64 + t64 + (t65 + t65) + (t66 + t66))
             - (t22 * t70 + t4 * (k[12] * t74));
-        let t76: f64 = t24 * (t6 * t6 * (t5 * t63 + t1 * t71))
+        let t76: f64 = t24 * ((t5 * t63 + t1 * t71) * (t6 * t6))
             + t6 * (k[11] * (t67 + t67 + (t68 + t68) + (t69 + t69)) + (t23 * t71 + t5 * t75));
-        let t77: f64 = k[18] * (t75 + (t25 * t63 + t1 * t76));
+        let t77: f64 = k[16] * (t75 + (t25 * t63 + t1 * t76));
         let t78: f64 = t11 * t26 + s.q[0][0] * t77;
         let t79: f64 = t12 * t26 + s.q[0][1] * t77;
         let t80: f64 = t13 * t26 + s.q[0][2] * t77;
@@ -2043,12 +2975,12 @@ impl Model {
         let t87: f64 = k[13] * (t84 - t78);
         let t88: f64 = k[13] * (t85 - t79);
         let t89: f64 = k[13] * (t86 - t80);
-        let t90: f64 = k[15] * (t87 - t81);
-        let t91: f64 = k[15] * (t88 - t82);
-        let t92: f64 = k[15] * (t89 - t83);
-        let t93: f64 = k[16] * (-(k[14] * t84) - t87);
-        let t94: f64 = k[16] * (-(k[14] * t85) - t88);
-        let t95: f64 = k[16] * (-(k[14] * t86) - t89);
+        let t90: f64 = k[17] * (t87 - t81);
+        let t91: f64 = k[17] * (t88 - t82);
+        let t92: f64 = k[17] * (t89 - t83);
+        let t93: f64 = k[18] * (-(k[14] * t84) - t87);
+        let t94: f64 = k[18] * (-(k[14] * t85) - t88);
+        let t95: f64 = k[18] * (-(k[14] * t86) - t89);
         let t96: f64 = t11 * t40 + s.q[0][0] * t91 - (t12 * t39 + s.q[0][1] * t90);
         let t97: f64 = t16 * t43 + s.q[1][0] * t94 - (t17 * t42 + s.q[1][1] * t93);
         let t98: f64 = t12 * t47;
@@ -2287,9 +3219,30 @@ impl Model {
         }
     }
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
+    /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
     pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+        self.forward_dynamics_batch_body(s, u)
+    }
+    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
+    /// target: 256-bit instructions, bit-identical results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
+    /// it from code compiled without AVX2 is therefore `unsafe`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub fn forward_dynamics_batch_avx2(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+    ) -> AccelBatch {
+        self.forward_dynamics_batch_body(s, u)
+    }
+    /// The body of the batch entry points, inlined into each.
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
         let k = &self.k;
         let t1: Lanes = Lanes::splat(k[13])
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
@@ -2300,10 +3253,10 @@ impl Model {
         let t4: Lanes = u.f * Lanes::splat(k[12])
             * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let t5: Lanes = Lanes::splat(k[10]) * t2 + t4;
-        let t6: Lanes = t1 * Lanes::splat(k[18]);
+        let t6: Lanes = t1 * Lanes::splat(k[16]);
         let tension_1: Lanes = (Lanes::splat(k[11]) * t3 + t5 * t6)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[17]) - t1 * t6));
-        let tension_0: Lanes = Lanes::splat(k[18]) * (t5 + t1 * tension_1);
+            * (Lanes::splat(1.0) / (Lanes::splat(k[15]) - t1 * t6));
+        let tension_0: Lanes = Lanes::splat(k[16]) * (t5 + t1 * tension_1);
         let t7: Lanes = s.q[0][0] * tension_0;
         let t8: Lanes = s.q[0][1] * tension_0;
         let t9: Lanes = s.q[0][2] * tension_0;
@@ -2316,12 +3269,12 @@ impl Model {
         let t16: Lanes = Lanes::splat(k[13]) * (t13 - t7);
         let t17: Lanes = Lanes::splat(k[13]) * (t14 - t8);
         let t18: Lanes = Lanes::splat(k[13]) * (t15 - t9);
-        let t19: Lanes = Lanes::splat(k[15]) * (t16 - t10);
-        let t20: Lanes = Lanes::splat(k[15]) * (t17 - t11);
-        let t21: Lanes = Lanes::splat(k[15]) * (t18 - t12);
-        let t22: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t13) - t16);
-        let t23: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t14) - t17);
-        let t24: Lanes = Lanes::splat(k[16]) * (-(Lanes::splat(k[14]) * t15) - t18);
+        let t19: Lanes = Lanes::splat(k[17]) * (t16 - t10);
+        let t20: Lanes = Lanes::splat(k[17]) * (t17 - t11);
+        let t21: Lanes = Lanes::splat(k[17]) * (t18 - t12);
+        let t22: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t13) - t16);
+        let t23: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t14) - t17);
+        let t24: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t15) - t18);
         let t25: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
             + Lanes::splat(k[2]) * s.big_omega[2];
         let t26: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]

@@ -21,8 +21,8 @@
 // Parameters at run time: `Model::new(&Params)` validates them and precomputes 34 constants.
 // Operation counts per call:
 //   forward_dynamics: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
-//   jacobians: add 233, div 7, mul 1226, neg 69, select 15, sub 449 (1999 ops)
-//   linearize: add 407, div 7, mul 1643, neg 75, select 15, sub 554 (2701 ops)
+//   jacobians: add 221, div 7, mul 1193, neg 69, select 15, sub 449 (1954 ops)
+//   linearize: add 395, div 7, mul 1610, neg 75, select 15, sub 554 (2656 ops)
 //   control: add 332, div 3, mul 657, neg 21, select 32, sqrt 2, sub 179 (1226 ops)
 //   forward_dynamics_batch: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 
@@ -137,12 +137,12 @@ impl Model {
                 c2,
                 c3,
                 c4,
-                1.0 / p.li[0],
-                1.0 / p.li[1],
-                1.0 / p.li[2],
                 c2 + c3,
                 1.0 / (c1 + c2),
                 1.0 / (c3 + c4),
+                1.0 / p.li[0],
+                1.0 / p.li[1],
+                1.0 / p.li[2],
                 c5 * c8,
                 (p.j[0][2] * p.j[2][1] - p.j[0][1] * p.j[2][2]) * c8,
                 (p.j[0][1] * p.j[1][2] - p.j[0][2] * p.j[1][1]) * c8,
@@ -309,7 +309,7 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -324,55 +324,80 @@ impl core::ops::Add for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn add(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a += b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] + o.0[0],
+            self.0[1] + o.0[1],
+            self.0[2] + o.0[2],
+            self.0[3] + o.0[3],
+            self.0[4] + o.0[4],
+            self.0[5] + o.0[5],
+            self.0[6] + o.0[6],
+            self.0[7] + o.0[7],
+        ])
     }
 }
 impl core::ops::Sub for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn sub(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a -= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] - o.0[0],
+            self.0[1] - o.0[1],
+            self.0[2] - o.0[2],
+            self.0[3] - o.0[3],
+            self.0[4] - o.0[4],
+            self.0[5] - o.0[5],
+            self.0[6] - o.0[6],
+            self.0[7] - o.0[7],
+        ])
     }
 }
 impl core::ops::Mul for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn mul(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a *= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] * o.0[0],
+            self.0[1] * o.0[1],
+            self.0[2] * o.0[2],
+            self.0[3] * o.0[3],
+            self.0[4] * o.0[4],
+            self.0[5] * o.0[5],
+            self.0[6] * o.0[6],
+            self.0[7] * o.0[7],
+        ])
     }
 }
 impl core::ops::Div for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn div(self, o: Lanes) -> Lanes {
-        let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a /= b;
-        }
-        Lanes(r)
+        Lanes([
+            self.0[0] / o.0[0],
+            self.0[1] / o.0[1],
+            self.0[2] / o.0[2],
+            self.0[3] / o.0[3],
+            self.0[4] / o.0[4],
+            self.0[5] / o.0[5],
+            self.0[6] / o.0[6],
+            self.0[7] / o.0[7],
+        ])
     }
 }
 impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        let mut r = self.0;
-        for a in r.iter_mut() {
-            *a = -*a;
-        }
-        Lanes(r)
+        Lanes([
+            -self.0[0],
+            -self.0[1],
+            -self.0[2],
+            -self.0[3],
+            -self.0[4],
+            -self.0[5],
+            -self.0[6],
+            -self.0[7],
+        ])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -418,14 +443,68 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
-                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
-                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+                Lanes([
+                    states[0].x[0],
+                    states[1].x[0],
+                    states[2].x[0],
+                    states[3].x[0],
+                    states[4].x[0],
+                    states[5].x[0],
+                    states[6].x[0],
+                    states[7].x[0],
+                ]),
+                Lanes([
+                    states[0].x[1],
+                    states[1].x[1],
+                    states[2].x[1],
+                    states[3].x[1],
+                    states[4].x[1],
+                    states[5].x[1],
+                    states[6].x[1],
+                    states[7].x[1],
+                ]),
+                Lanes([
+                    states[0].x[2],
+                    states[1].x[2],
+                    states[2].x[2],
+                    states[3].x[2],
+                    states[4].x[2],
+                    states[5].x[2],
+                    states[6].x[2],
+                    states[7].x[2],
+                ]),
             ],
             v: [
-                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
-                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
-                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+                Lanes([
+                    states[0].v[0],
+                    states[1].v[0],
+                    states[2].v[0],
+                    states[3].v[0],
+                    states[4].v[0],
+                    states[5].v[0],
+                    states[6].v[0],
+                    states[7].v[0],
+                ]),
+                Lanes([
+                    states[0].v[1],
+                    states[1].v[1],
+                    states[2].v[1],
+                    states[3].v[1],
+                    states[4].v[1],
+                    states[5].v[1],
+                    states[6].v[1],
+                    states[7].v[1],
+                ]),
+                Lanes([
+                    states[0].v[2],
+                    states[1].v[2],
+                    states[2].v[2],
+                    states[3].v[2],
+                    states[4].v[2],
+                    states[5].v[2],
+                    states[6].v[2],
+                    states[7].v[2],
+                ]),
             ],
             r: [
                 [
@@ -434,18 +513,30 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
+                        states[4].r[0][0],
+                        states[5].r[0][0],
+                        states[6].r[0][0],
+                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
+                        states[4].r[0][1],
+                        states[5].r[0][1],
+                        states[6].r[0][1],
+                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
+                        states[4].r[0][2],
+                        states[5].r[0][2],
+                        states[6].r[0][2],
+                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -454,18 +545,30 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
+                        states[4].r[1][0],
+                        states[5].r[1][0],
+                        states[6].r[1][0],
+                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
+                        states[4].r[1][1],
+                        states[5].r[1][1],
+                        states[6].r[1][1],
+                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
+                        states[4].r[1][2],
+                        states[5].r[1][2],
+                        states[6].r[1][2],
+                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -474,18 +577,30 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
+                        states[4].r[2][0],
+                        states[5].r[2][0],
+                        states[6].r[2][0],
+                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
+                        states[4].r[2][1],
+                        states[5].r[2][1],
+                        states[6].r[2][1],
+                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
+                        states[4].r[2][2],
+                        states[5].r[2][2],
+                        states[6].r[2][2],
+                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -495,18 +610,30 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
+                    states[4].big_omega[0],
+                    states[5].big_omega[0],
+                    states[6].big_omega[0],
+                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
+                    states[4].big_omega[1],
+                    states[5].big_omega[1],
+                    states[6].big_omega[1],
+                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
+                    states[4].big_omega[2],
+                    states[5].big_omega[2],
+                    states[6].big_omega[2],
+                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -516,18 +643,30 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
+                        states[4].q[0][0],
+                        states[5].q[0][0],
+                        states[6].q[0][0],
+                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
+                        states[4].q[0][1],
+                        states[5].q[0][1],
+                        states[6].q[0][1],
+                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
+                        states[4].q[0][2],
+                        states[5].q[0][2],
+                        states[6].q[0][2],
+                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -536,18 +675,30 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
+                        states[4].q[1][0],
+                        states[5].q[1][0],
+                        states[6].q[1][0],
+                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
+                        states[4].q[1][1],
+                        states[5].q[1][1],
+                        states[6].q[1][1],
+                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
+                        states[4].q[1][2],
+                        states[5].q[1][2],
+                        states[6].q[1][2],
+                        states[7].q[1][2],
                     ]),
                 ],
                 [
@@ -556,18 +707,30 @@ impl StateBatch {
                         states[1].q[2][0],
                         states[2].q[2][0],
                         states[3].q[2][0],
+                        states[4].q[2][0],
+                        states[5].q[2][0],
+                        states[6].q[2][0],
+                        states[7].q[2][0],
                     ]),
                     Lanes([
                         states[0].q[2][1],
                         states[1].q[2][1],
                         states[2].q[2][1],
                         states[3].q[2][1],
+                        states[4].q[2][1],
+                        states[5].q[2][1],
+                        states[6].q[2][1],
+                        states[7].q[2][1],
                     ]),
                     Lanes([
                         states[0].q[2][2],
                         states[1].q[2][2],
                         states[2].q[2][2],
                         states[3].q[2][2],
+                        states[4].q[2][2],
+                        states[5].q[2][2],
+                        states[6].q[2][2],
+                        states[7].q[2][2],
                     ]),
                 ],
             ],
@@ -578,18 +741,30 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
+                        states[4].omega[0][0],
+                        states[5].omega[0][0],
+                        states[6].omega[0][0],
+                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
+                        states[4].omega[0][1],
+                        states[5].omega[0][1],
+                        states[6].omega[0][1],
+                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
+                        states[4].omega[0][2],
+                        states[5].omega[0][2],
+                        states[6].omega[0][2],
+                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -598,18 +773,30 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
+                        states[4].omega[1][0],
+                        states[5].omega[1][0],
+                        states[6].omega[1][0],
+                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
+                        states[4].omega[1][1],
+                        states[5].omega[1][1],
+                        states[6].omega[1][1],
+                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
+                        states[4].omega[1][2],
+                        states[5].omega[1][2],
+                        states[6].omega[1][2],
+                        states[7].omega[1][2],
                     ]),
                 ],
                 [
@@ -618,18 +805,30 @@ impl StateBatch {
                         states[1].omega[2][0],
                         states[2].omega[2][0],
                         states[3].omega[2][0],
+                        states[4].omega[2][0],
+                        states[5].omega[2][0],
+                        states[6].omega[2][0],
+                        states[7].omega[2][0],
                     ]),
                     Lanes([
                         states[0].omega[2][1],
                         states[1].omega[2][1],
                         states[2].omega[2][1],
                         states[3].omega[2][1],
+                        states[4].omega[2][1],
+                        states[5].omega[2][1],
+                        states[6].omega[2][1],
+                        states[7].omega[2][1],
                     ]),
                     Lanes([
                         states[0].omega[2][2],
                         states[1].omega[2][2],
                         states[2].omega[2][2],
                         states[3].omega[2][2],
+                        states[4].omega[2][2],
+                        states[5].omega[2][2],
+                        states[6].omega[2][2],
+                        states[7].omega[2][2],
                     ]),
                 ],
             ],
@@ -640,25 +839,46 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            f: Lanes([
+                inputs[0].f,
+                inputs[1].f,
+                inputs[2].f,
+                inputs[3].f,
+                inputs[4].f,
+                inputs[5].f,
+                inputs[6].f,
+                inputs[7].f,
+            ]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
+                    inputs[4].moment[0],
+                    inputs[5].moment[0],
+                    inputs[6].moment[0],
+                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
+                    inputs[4].moment[1],
+                    inputs[5].moment[1],
+                    inputs[6].moment[1],
+                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
+                    inputs[4].moment[2],
+                    inputs[5].moment[2],
+                    inputs[6].moment[2],
+                    inputs[7].moment[2],
                 ]),
             ],
         }
@@ -808,6 +1028,146 @@ impl AccelBatch {
                     self.tension[2].0[3],
                 ],
             },
+            Accel {
+                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[4],
+                    self.big_omega_dot[1].0[4],
+                    self.big_omega_dot[2].0[4],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[4],
+                        self.omega_dot[0][1].0[4],
+                        self.omega_dot[0][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[4],
+                        self.omega_dot[1][1].0[4],
+                        self.omega_dot[1][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[4],
+                        self.omega_dot[2][1].0[4],
+                        self.omega_dot[2][2].0[4],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
+                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
+                    [self.qdd[2][0].0[4], self.qdd[2][1].0[4], self.qdd[2][2].0[4]],
+                ],
+                tension: [
+                    self.tension[0].0[4],
+                    self.tension[1].0[4],
+                    self.tension[2].0[4],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[5],
+                    self.big_omega_dot[1].0[5],
+                    self.big_omega_dot[2].0[5],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[5],
+                        self.omega_dot[0][1].0[5],
+                        self.omega_dot[0][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[5],
+                        self.omega_dot[1][1].0[5],
+                        self.omega_dot[1][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[5],
+                        self.omega_dot[2][1].0[5],
+                        self.omega_dot[2][2].0[5],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
+                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
+                    [self.qdd[2][0].0[5], self.qdd[2][1].0[5], self.qdd[2][2].0[5]],
+                ],
+                tension: [
+                    self.tension[0].0[5],
+                    self.tension[1].0[5],
+                    self.tension[2].0[5],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[6],
+                    self.big_omega_dot[1].0[6],
+                    self.big_omega_dot[2].0[6],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[6],
+                        self.omega_dot[0][1].0[6],
+                        self.omega_dot[0][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[6],
+                        self.omega_dot[1][1].0[6],
+                        self.omega_dot[1][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[6],
+                        self.omega_dot[2][1].0[6],
+                        self.omega_dot[2][2].0[6],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
+                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
+                    [self.qdd[2][0].0[6], self.qdd[2][1].0[6], self.qdd[2][2].0[6]],
+                ],
+                tension: [
+                    self.tension[0].0[6],
+                    self.tension[1].0[6],
+                    self.tension[2].0[6],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[7],
+                    self.big_omega_dot[1].0[7],
+                    self.big_omega_dot[2].0[7],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[7],
+                        self.omega_dot[0][1].0[7],
+                        self.omega_dot[0][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[7],
+                        self.omega_dot[1][1].0[7],
+                        self.omega_dot[1][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[7],
+                        self.omega_dot[2][1].0[7],
+                        self.omega_dot[2][2].0[7],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
+                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
+                    [self.qdd[2][0].0[7], self.qdd[2][1].0[7], self.qdd[2][2].0[7]],
+                ],
+                tension: [
+                    self.tension[0].0[7],
+                    self.tension[1].0[7],
+                    self.tension[2].0[7],
+                ],
+            },
         ]
     }
 }
@@ -830,11 +1190,11 @@ impl Model {
         let t6: f64 = k[12] * t5;
         let t7: f64 = k[10] * t3
             + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t8: f64 = t1 * k[21];
-        let t9: f64 = t2 * k[22];
-        let tension_1: f64 = (k[11] * t4 + t7 * t8 + t6 * t9) * (1.0 / (k[20] - t1 * t8 - t2 * t9));
-        let tension_0: f64 = k[21] * (t7 + t1 * tension_1);
-        let tension_2: f64 = k[22] * (t6 + t2 * tension_1);
+        let t8: f64 = t1 * k[18];
+        let t9: f64 = t2 * k[19];
+        let tension_1: f64 = (k[11] * t4 + t7 * t8 + t6 * t9) * (1.0 / (k[17] - t1 * t8 - t2 * t9));
+        let tension_0: f64 = k[18] * (t7 + t1 * tension_1);
+        let tension_2: f64 = k[19] * (t6 + t2 * tension_1);
         let t10: f64 = s.q[0][0] * tension_0;
         let t11: f64 = s.q[0][1] * tension_0;
         let t12: f64 = s.q[0][2] * tension_0;
@@ -853,15 +1213,15 @@ impl Model {
         let t25: f64 = k[15] * (t22 - t16);
         let t26: f64 = k[15] * (t23 - t17);
         let t27: f64 = k[15] * (t24 - t18);
-        let t28: f64 = k[17] * (t19 - t13);
-        let t29: f64 = k[17] * (t20 - t14);
-        let t30: f64 = k[17] * (t21 - t15);
-        let t31: f64 = k[18] * (t25 - t19);
-        let t32: f64 = k[18] * (t26 - t20);
-        let t33: f64 = k[18] * (t27 - t21);
-        let t34: f64 = k[19] * (-(k[16] * t22) - t25);
-        let t35: f64 = k[19] * (-(k[16] * t23) - t26);
-        let t36: f64 = k[19] * (-(k[16] * t24) - t27);
+        let t28: f64 = k[20] * (t19 - t13);
+        let t29: f64 = k[20] * (t20 - t14);
+        let t30: f64 = k[20] * (t21 - t15);
+        let t31: f64 = k[21] * (t25 - t19);
+        let t32: f64 = k[21] * (t26 - t20);
+        let t33: f64 = k[21] * (t27 - t21);
+        let t34: f64 = k[22] * (-(k[16] * t22) - t25);
+        let t35: f64 = k[22] * (-(k[16] * t23) - t26);
+        let t36: f64 = k[22] * (-(k[16] * t24) - t27);
         let t37: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t38: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t39: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
@@ -915,305 +1275,440 @@ impl Model {
         let t7: f64 = u.f * k[13];
         let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t9: f64 = k[10] * t3 + t7 * t8;
-        let t10: f64 = t1 * k[21];
-        let t11: f64 = t2 * k[22];
-        let t12: f64 = k[11] * t4 + t9 * t10 + t6 * t11;
-        let t13: f64 = 1.0 / (k[20] - t1 * t10 - t2 * t11);
-        let tension_1: f64 = t12 * t13;
-        let tension_0: f64 = k[21] * (t9 + t1 * tension_1);
-        let tension_2: f64 = k[22] * (t6 + t2 * tension_1);
-        let t14: f64 = s.q[0][0] * tension_0;
-        let t15: f64 = s.q[0][1] * tension_0;
-        let t16: f64 = s.q[0][2] * tension_0;
-        let t17: f64 = s.q[1][0] * tension_1;
-        let t18: f64 = s.q[1][1] * tension_1;
-        let t19: f64 = s.q[1][2] * tension_1;
+        let t10: f64 = t1 * k[18];
+        let t11: f64 = t2 * k[19];
+        let t12: f64 = 1.0 / (k[17] - t1 * t10 - t2 * t11);
+        let tension_1: f64 = (k[11] * t4 + t9 * t10 + t6 * t11) * t12;
+        let tension_0: f64 = k[18] * (t9 + t1 * tension_1);
+        let tension_2: f64 = k[19] * (t6 + t2 * tension_1);
+        let t13: f64 = s.q[0][0] * tension_0;
+        let t14: f64 = s.q[0][1] * tension_0;
+        let t15: f64 = s.q[0][2] * tension_0;
+        let t16: f64 = s.q[1][0] * tension_1;
+        let t17: f64 = s.q[1][1] * tension_1;
+        let t18: f64 = s.q[1][2] * tension_1;
+        let t19: f64 = k[14] * (t16 - t13);
         let t20: f64 = k[14] * (t17 - t14);
         let t21: f64 = k[14] * (t18 - t15);
-        let t22: f64 = k[14] * (t19 - t16);
-        let t23: f64 = s.q[2][0] * tension_2;
-        let t24: f64 = s.q[2][1] * tension_2;
-        let t25: f64 = s.q[2][2] * tension_2;
+        let t22: f64 = s.q[2][0] * tension_2;
+        let t23: f64 = s.q[2][1] * tension_2;
+        let t24: f64 = s.q[2][2] * tension_2;
+        let t25: f64 = k[15] * (t22 - t16);
         let t26: f64 = k[15] * (t23 - t17);
         let t27: f64 = k[15] * (t24 - t18);
-        let t28: f64 = k[15] * (t25 - t19);
-        let t29: f64 = k[17] * (t20 - k[13] * (t14 - s.r[0][2] * u.f));
-        let t30: f64 = k[17] * (t21 - k[13] * (t15 - s.r[1][2] * u.f));
-        let t31: f64 = k[17] * (t22 - k[13] * (t16 - s.r[2][2] * u.f));
-        let t32: f64 = k[18] * (t26 - t20);
-        let t33: f64 = k[18] * (t27 - t21);
-        let t34: f64 = k[18] * (t28 - t22);
-        let t35: f64 = k[19] * (-(k[16] * t23) - t26);
-        let t36: f64 = k[19] * (-(k[16] * t24) - t27);
-        let t37: f64 = k[19] * (-(k[16] * t25) - t28);
-        let t38: f64 = k[1] * s.big_omega[1];
-        let t39: f64 = k[2] * s.big_omega[2];
-        let t40: f64 = k[0] * s.big_omega[0] + t38 + t39;
-        let t41: f64 = k[3] * s.big_omega[0];
-        let t42: f64 = k[5] * s.big_omega[2];
-        let t43: f64 = t41 + k[4] * s.big_omega[1] + t42;
-        let t44: f64 = k[6] * s.big_omega[0];
-        let t45: f64 = k[7] * s.big_omega[1];
-        let t46: f64 = t44 + t45 + k[8] * s.big_omega[2];
-        let t47: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t48: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t49: f64 = s.q[0][0] * s.q[0][0];
-        let t50: f64 = s.q[0][0] * s.q[0][1];
-        let t51: f64 = -(t47 * t50);
-        let t52: f64 = s.q[0][1] * s.q[0][1];
-        let t53: f64 = t48 * t50;
-        let t54: f64 = if s.q[0][2] >= 0.0 { 1.0 - t47 * t49 } else { 1.0 - t48 * t49 };
-        let t55: f64 = if s.q[0][2] >= 0.0 { t51 } else { -t53 };
-        let t56: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t57: f64 = if s.q[0][2] >= 0.0 { t51 } else { t53 };
-        let t58: f64 = if s.q[0][2] >= 0.0 { 1.0 - t47 * t52 } else { t48 * t52 - 1.0 };
-        let t59: f64 = 1.0 / (s.q[1][2] + 1.0);
-        let t60: f64 = 1.0 / (1.0 - s.q[1][2]);
-        let t61: f64 = s.q[1][0] * s.q[1][0];
-        let t62: f64 = s.q[1][0] * s.q[1][1];
-        let t63: f64 = -(t59 * t62);
-        let t64: f64 = s.q[1][1] * s.q[1][1];
-        let t65: f64 = t60 * t62;
-        let t66: f64 = if s.q[1][2] >= 0.0 { 1.0 - t59 * t61 } else { 1.0 - t60 * t61 };
-        let t67: f64 = if s.q[1][2] >= 0.0 { t63 } else { -t65 };
-        let t68: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
-        let t69: f64 = if s.q[1][2] >= 0.0 { t63 } else { t65 };
-        let t70: f64 = if s.q[1][2] >= 0.0 { 1.0 - t59 * t64 } else { t60 * t64 - 1.0 };
-        let t71: f64 = 1.0 / (s.q[2][2] + 1.0);
-        let t72: f64 = 1.0 / (1.0 - s.q[2][2]);
-        let t73: f64 = s.q[2][0] * s.q[2][0];
-        let t74: f64 = s.q[2][0] * s.q[2][1];
-        let t75: f64 = -(t71 * t74);
-        let t76: f64 = s.q[2][1] * s.q[2][1];
-        let t77: f64 = t72 * t74;
-        let t78: f64 = if s.q[2][2] >= 0.0 { 1.0 - t71 * t73 } else { 1.0 - t72 * t73 };
-        let t79: f64 = if s.q[2][2] >= 0.0 { t75 } else { -t77 };
-        let t80: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
-        let t81: f64 = if s.q[2][2] >= 0.0 { t75 } else { t77 };
-        let t82: f64 = if s.q[2][2] >= 0.0 { 1.0 - t71 * t76 } else { t72 * t76 - 1.0 };
-        let t83: f64 = s.q[0][2] * t55 - s.q[0][1] * t56;
-        let t84: f64 = s.q[0][0] * t56 - s.q[0][2] * t54;
-        let t85: f64 = s.q[0][1] * t54 - s.q[0][0] * t55;
-        let t86: f64 = t52 + s.q[0][2] * t58;
-        let t87: f64 = -t50 - s.q[0][2] * t57;
-        let t88: f64 = s.q[0][1] * t57 - s.q[0][0] * t58;
-        let t89: f64 = s.q[1][2] * t67 - s.q[1][1] * t68;
-        let t90: f64 = s.q[1][0] * t68 - s.q[1][2] * t66;
-        let t91: f64 = s.q[1][1] * t66 - s.q[1][0] * t67;
-        let t92: f64 = t64 + s.q[1][2] * t70;
-        let t93: f64 = -t62 - s.q[1][2] * t69;
-        let t94: f64 = s.q[1][1] * t69 - s.q[1][0] * t70;
-        let t95: f64 = s.q[2][2] * t79 - s.q[2][1] * t80;
-        let t96: f64 = s.q[2][0] * t80 - s.q[2][2] * t78;
-        let t97: f64 = s.q[2][1] * t78 - s.q[2][0] * t79;
-        let t98: f64 = t76 + s.q[2][2] * t82;
-        let t99: f64 = -t74 - s.q[2][2] * t81;
-        let t100: f64 = s.q[2][1] * t81 - s.q[2][0] * t82;
-        let t101: f64 = t13 * t13;
-        let t102: f64 = t7
+        let t28: f64 = k[20] * (t19 - k[13] * (t13 - s.r[0][2] * u.f));
+        let t29: f64 = k[20] * (t20 - k[13] * (t14 - s.r[1][2] * u.f));
+        let t30: f64 = k[20] * (t21 - k[13] * (t15 - s.r[2][2] * u.f));
+        let t31: f64 = k[21] * (t25 - t19);
+        let t32: f64 = k[21] * (t26 - t20);
+        let t33: f64 = k[21] * (t27 - t21);
+        let t34: f64 = k[22] * (-(k[16] * t22) - t25);
+        let t35: f64 = k[22] * (-(k[16] * t23) - t26);
+        let t36: f64 = k[22] * (-(k[16] * t24) - t27);
+        let t37: f64 = k[1] * s.big_omega[1];
+        let t38: f64 = k[2] * s.big_omega[2];
+        let t39: f64 = k[0] * s.big_omega[0] + t37 + t38;
+        let t40: f64 = k[3] * s.big_omega[0];
+        let t41: f64 = k[5] * s.big_omega[2];
+        let t42: f64 = t40 + k[4] * s.big_omega[1] + t41;
+        let t43: f64 = k[6] * s.big_omega[0];
+        let t44: f64 = k[7] * s.big_omega[1];
+        let t45: f64 = t43 + t44 + k[8] * s.big_omega[2];
+        let t46: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t47: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t48: f64 = s.q[0][0] * s.q[0][0];
+        let t49: f64 = s.q[0][0] * s.q[0][1];
+        let t50: f64 = -(t46 * t49);
+        let t51: f64 = s.q[0][1] * s.q[0][1];
+        let t52: f64 = t47 * t49;
+        let t53: f64 = if s.q[0][2] >= 0.0 { 1.0 - t46 * t48 } else { 1.0 - t47 * t48 };
+        let t54: f64 = if s.q[0][2] >= 0.0 { t50 } else { -t52 };
+        let t55: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t56: f64 = if s.q[0][2] >= 0.0 { t50 } else { t52 };
+        let t57: f64 = if s.q[0][2] >= 0.0 { 1.0 - t46 * t51 } else { t47 * t51 - 1.0 };
+        let t58: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t59: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t60: f64 = s.q[1][0] * s.q[1][0];
+        let t61: f64 = s.q[1][0] * s.q[1][1];
+        let t62: f64 = -(t58 * t61);
+        let t63: f64 = s.q[1][1] * s.q[1][1];
+        let t64: f64 = t59 * t61;
+        let t65: f64 = if s.q[1][2] >= 0.0 { 1.0 - t58 * t60 } else { 1.0 - t59 * t60 };
+        let t66: f64 = if s.q[1][2] >= 0.0 { t62 } else { -t64 };
+        let t67: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t68: f64 = if s.q[1][2] >= 0.0 { t62 } else { t64 };
+        let t69: f64 = if s.q[1][2] >= 0.0 { 1.0 - t58 * t63 } else { t59 * t63 - 1.0 };
+        let t70: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t71: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t72: f64 = s.q[2][0] * s.q[2][0];
+        let t73: f64 = s.q[2][0] * s.q[2][1];
+        let t74: f64 = -(t70 * t73);
+        let t75: f64 = s.q[2][1] * s.q[2][1];
+        let t76: f64 = t71 * t73;
+        let t77: f64 = if s.q[2][2] >= 0.0 { 1.0 - t70 * t72 } else { 1.0 - t71 * t72 };
+        let t78: f64 = if s.q[2][2] >= 0.0 { t74 } else { -t76 };
+        let t79: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t80: f64 = if s.q[2][2] >= 0.0 { t74 } else { t76 };
+        let t81: f64 = if s.q[2][2] >= 0.0 { 1.0 - t70 * t75 } else { t71 * t75 - 1.0 };
+        let t82: f64 = s.q[0][2] * t54 - s.q[0][1] * t55;
+        let t83: f64 = s.q[0][0] * t55 - s.q[0][2] * t53;
+        let t84: f64 = s.q[0][1] * t53 - s.q[0][0] * t54;
+        let t85: f64 = t51 + s.q[0][2] * t57;
+        let t86: f64 = -t49 - s.q[0][2] * t56;
+        let t87: f64 = s.q[0][1] * t56 - s.q[0][0] * t57;
+        let t88: f64 = s.q[1][2] * t66 - s.q[1][1] * t67;
+        let t89: f64 = s.q[1][0] * t67 - s.q[1][2] * t65;
+        let t90: f64 = s.q[1][1] * t65 - s.q[1][0] * t66;
+        let t91: f64 = t63 + s.q[1][2] * t69;
+        let t92: f64 = -t61 - s.q[1][2] * t68;
+        let t93: f64 = s.q[1][1] * t68 - s.q[1][0] * t69;
+        let t94: f64 = s.q[2][2] * t78 - s.q[2][1] * t79;
+        let t95: f64 = s.q[2][0] * t79 - s.q[2][2] * t77;
+        let t96: f64 = s.q[2][1] * t77 - s.q[2][0] * t78;
+        let t97: f64 = t75 + s.q[2][2] * t81;
+        let t98: f64 = -t73 - s.q[2][2] * t80;
+        let t99: f64 = s.q[2][1] * t80 - s.q[2][0] * t81;
+        let t100: f64 = t7
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t103: f64 = t13 * (t10 * t102);
-        let t104: f64 = k[21] * (t102 + t1 * t103);
-        let t105: f64 = k[22] * (t2 * t103);
-        let t106: f64 = s.q[0][0] * t104;
-        let t107: f64 = s.q[0][1] * t104;
-        let t108: f64 = s.q[0][2] * t104;
-        let t109: f64 = k[13] * (s.r[0][1] * u.f + t106);
-        let t110: f64 = k[13] * (s.r[1][1] * u.f + t107);
-        let t111: f64 = k[13] * (s.r[2][1] * u.f + t108);
-        let t112: f64 = s.q[1][0] * t103;
-        let t113: f64 = s.q[1][1] * t103;
-        let t114: f64 = s.q[1][2] * t103;
+        let t101: f64 = t12 * (t10 * t100);
+        out.state[25][6] = t101;
+        let t102: f64 = k[18] * (t100 + t1 * t101);
+        out.state[24][6] = t102;
+        let t103: f64 = k[19] * (t2 * t101);
+        out.state[26][6] = t103;
+        let t104: f64 = s.q[0][0] * t102;
+        let t105: f64 = s.q[0][1] * t102;
+        let t106: f64 = s.q[0][2] * t102;
+        let t107: f64 = k[13] * (s.r[0][1] * u.f + t104);
+        out.state[0][6] = t107;
+        let t108: f64 = k[13] * (s.r[1][1] * u.f + t105);
+        out.state[1][6] = t108;
+        let t109: f64 = k[13] * (s.r[2][1] * u.f + t106);
+        out.state[2][6] = t109;
+        let t110: f64 = s.q[1][0] * t101;
+        let t111: f64 = s.q[1][1] * t101;
+        let t112: f64 = s.q[1][2] * t101;
+        let t113: f64 = k[14] * (t110 - t104);
+        let t114: f64 = k[14] * (t111 - t105);
         let t115: f64 = k[14] * (t112 - t106);
-        let t116: f64 = k[14] * (t113 - t107);
-        let t117: f64 = k[14] * (t114 - t108);
-        let t118: f64 = s.q[2][0] * t105;
-        let t119: f64 = s.q[2][1] * t105;
-        let t120: f64 = s.q[2][2] * t105;
+        let t116: f64 = s.q[2][0] * t103;
+        let t117: f64 = s.q[2][1] * t103;
+        let t118: f64 = s.q[2][2] * t103;
+        let t119: f64 = k[15] * (t116 - t110);
+        let t120: f64 = k[15] * (t117 - t111);
         let t121: f64 = k[15] * (t118 - t112);
-        let t122: f64 = k[15] * (t119 - t113);
-        let t123: f64 = k[15] * (t120 - t114);
-        let t124: f64 = k[17] * (t115 - t109);
-        let t125: f64 = k[17] * (t116 - t110);
-        let t126: f64 = k[17] * (t117 - t111);
-        let t127: f64 = k[18] * (t121 - t115);
-        let t128: f64 = k[18] * (t122 - t116);
-        let t129: f64 = k[18] * (t123 - t117);
-        let t130: f64 = k[19] * (-(k[16] * t118) - t121);
-        let t131: f64 = k[19] * (-(k[16] * t119) - t122);
-        let t132: f64 = k[19] * (-(k[16] * t120) - t123);
-        let t133: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t134: f64 = t13 * (t10 * t133);
-        let t135: f64 = k[21] * (t133 + t1 * t134);
-        let t136: f64 = k[22] * (t2 * t134);
-        let t137: f64 = s.q[0][0] * t135;
-        let t138: f64 = s.q[0][1] * t135;
-        let t139: f64 = s.q[0][2] * t135;
-        let t140: f64 = k[13] * (t137 - s.r[0][0] * u.f);
-        let t141: f64 = k[13] * (t138 - s.r[1][0] * u.f);
-        let t142: f64 = k[13] * (t139 - s.r[2][0] * u.f);
-        let t143: f64 = s.q[1][0] * t134;
-        let t144: f64 = s.q[1][1] * t134;
-        let t145: f64 = s.q[1][2] * t134;
+        let t122: f64 = k[20] * (t113 - t107);
+        out.state[15][6] = t122;
+        let t123: f64 = k[20] * (t114 - t108);
+        out.state[16][6] = t123;
+        let t124: f64 = k[20] * (t115 - t109);
+        out.state[17][6] = t124;
+        let t125: f64 = k[21] * (t119 - t113);
+        out.state[18][6] = t125;
+        let t126: f64 = k[21] * (t120 - t114);
+        out.state[19][6] = t126;
+        let t127: f64 = k[21] * (t121 - t115);
+        out.state[20][6] = t127;
+        let t128: f64 = k[22] * (-(k[16] * t116) - t119);
+        out.state[21][6] = t128;
+        let t129: f64 = k[22] * (-(k[16] * t117) - t120);
+        out.state[22][6] = t129;
+        let t130: f64 = k[22] * (-(k[16] * t118) - t121);
+        out.state[23][6] = t130;
+        out.state[6][6] = s.q[0][1] * t124 - s.q[0][2] * t123;
+        out.state[7][6] = s.q[0][2] * t122 - s.q[0][0] * t124;
+        out.state[8][6] = s.q[0][0] * t123 - s.q[0][1] * t122;
+        out.state[9][6] = s.q[1][1] * t127 - s.q[1][2] * t126;
+        out.state[10][6] = s.q[1][2] * t125 - s.q[1][0] * t127;
+        out.state[11][6] = s.q[1][0] * t126 - s.q[1][1] * t125;
+        out.state[12][6] = s.q[2][1] * t130 - s.q[2][2] * t129;
+        out.state[13][6] = s.q[2][2] * t128 - s.q[2][0] * t130;
+        out.state[14][6] = s.q[2][0] * t129 - s.q[2][1] * t128;
+        let t131: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t132: f64 = t12 * (t10 * t131);
+        out.state[25][7] = t132;
+        let t133: f64 = k[18] * (t131 + t1 * t132);
+        out.state[24][7] = t133;
+        let t134: f64 = k[19] * (t2 * t132);
+        out.state[26][7] = t134;
+        let t135: f64 = s.q[0][0] * t133;
+        let t136: f64 = s.q[0][1] * t133;
+        let t137: f64 = s.q[0][2] * t133;
+        let t138: f64 = k[13] * (t135 - s.r[0][0] * u.f);
+        out.state[0][7] = t138;
+        let t139: f64 = k[13] * (t136 - s.r[1][0] * u.f);
+        out.state[1][7] = t139;
+        let t140: f64 = k[13] * (t137 - s.r[2][0] * u.f);
+        out.state[2][7] = t140;
+        let t141: f64 = s.q[1][0] * t132;
+        let t142: f64 = s.q[1][1] * t132;
+        let t143: f64 = s.q[1][2] * t132;
+        let t144: f64 = k[14] * (t141 - t135);
+        let t145: f64 = k[14] * (t142 - t136);
         let t146: f64 = k[14] * (t143 - t137);
-        let t147: f64 = k[14] * (t144 - t138);
-        let t148: f64 = k[14] * (t145 - t139);
-        let t149: f64 = s.q[2][0] * t136;
-        let t150: f64 = s.q[2][1] * t136;
-        let t151: f64 = s.q[2][2] * t136;
+        let t147: f64 = s.q[2][0] * t134;
+        let t148: f64 = s.q[2][1] * t134;
+        let t149: f64 = s.q[2][2] * t134;
+        let t150: f64 = k[15] * (t147 - t141);
+        let t151: f64 = k[15] * (t148 - t142);
         let t152: f64 = k[15] * (t149 - t143);
-        let t153: f64 = k[15] * (t150 - t144);
-        let t154: f64 = k[15] * (t151 - t145);
-        let t155: f64 = k[17] * (t146 - t140);
-        let t156: f64 = k[17] * (t147 - t141);
-        let t157: f64 = k[17] * (t148 - t142);
-        let t158: f64 = k[18] * (t152 - t146);
-        let t159: f64 = k[18] * (t153 - t147);
-        let t160: f64 = k[18] * (t154 - t148);
-        let t161: f64 = k[19] * (-(k[16] * t149) - t152);
-        let t162: f64 = k[19] * (-(k[16] * t150) - t153);
-        let t163: f64 = k[19] * (-(k[16] * t151) - t154);
-        let t164: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t165: f64 = t44 + t46 - k[0] * s.big_omega[2];
-        let t166: f64 = k[0] * s.big_omega[1] - (t41 + t43);
-        let t167: f64 = k[4] * s.big_omega[2] - (t45 + t46);
-        let t168: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t169: f64 = t38 + t40 - k[4] * s.big_omega[0];
-        let t170: f64 = t42 + t43 - k[8] * s.big_omega[1];
-        let t171: f64 = k[8] * s.big_omega[0] - (t39 + t40);
-        let t172: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        let t173: f64 = k[14] * (s.q[1][0] * t83 + s.q[1][1] * t84 + s.q[1][2] * t85);
-        let t174: f64 = s.omega[0][0] * (s.omega[0][2] * t55 - s.omega[0][1] * t56);
-        let t175: f64 = s.omega[0][1] * (s.omega[0][0] * t56 - s.omega[0][2] * t54);
-        let t176: f64 = s.omega[0][2] * (s.omega[0][1] * t54 - s.omega[0][0] * t55);
-        let t177: f64 = k[10] * (t174 + t174 + (t175 + t175) + (t176 + t176))
-            + t7 * (s.r[0][2] * t83 + s.r[1][2] * t84 + s.r[2][2] * t85);
-        let t178: f64 = k[21] * t173;
-        let t179: f64 = t13 * (t10 * t177 + t9 * t178) + t12 * (t101 * (t10 * t173 + t1 * t178));
-        let t180: f64 = k[21] * (t177 + (tension_1 * t173 + t1 * t179));
-        let t181: f64 = k[22] * (t2 * t179);
-        let t182: f64 = tension_0 * t83 + s.q[0][0] * t180;
-        let t183: f64 = tension_0 * t84 + s.q[0][1] * t180;
-        let t184: f64 = tension_0 * t85 + s.q[0][2] * t180;
+        let t153: f64 = k[20] * (t144 - t138);
+        out.state[15][7] = t153;
+        let t154: f64 = k[20] * (t145 - t139);
+        out.state[16][7] = t154;
+        let t155: f64 = k[20] * (t146 - t140);
+        out.state[17][7] = t155;
+        let t156: f64 = k[21] * (t150 - t144);
+        out.state[18][7] = t156;
+        let t157: f64 = k[21] * (t151 - t145);
+        out.state[19][7] = t157;
+        let t158: f64 = k[21] * (t152 - t146);
+        out.state[20][7] = t158;
+        let t159: f64 = k[22] * (-(k[16] * t147) - t150);
+        out.state[21][7] = t159;
+        let t160: f64 = k[22] * (-(k[16] * t148) - t151);
+        out.state[22][7] = t160;
+        let t161: f64 = k[22] * (-(k[16] * t149) - t152);
+        out.state[23][7] = t161;
+        out.state[6][7] = s.q[0][1] * t155 - s.q[0][2] * t154;
+        out.state[7][7] = s.q[0][2] * t153 - s.q[0][0] * t155;
+        out.state[8][7] = s.q[0][0] * t154 - s.q[0][1] * t153;
+        out.state[9][7] = s.q[1][1] * t158 - s.q[1][2] * t157;
+        out.state[10][7] = s.q[1][2] * t156 - s.q[1][0] * t158;
+        out.state[11][7] = s.q[1][0] * t157 - s.q[1][1] * t156;
+        out.state[12][7] = s.q[2][1] * t161 - s.q[2][2] * t160;
+        out.state[13][7] = s.q[2][2] * t159 - s.q[2][0] * t161;
+        out.state[14][7] = s.q[2][0] * t160 - s.q[2][1] * t159;
+        let t162: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t163: f64 = t43 + t45 - k[0] * s.big_omega[2];
+        let t164: f64 = k[0] * s.big_omega[1] - (t40 + t42);
+        out.state[3][9] = k[23] * t162 + k[24] * t163 + k[25] * t164;
+        out.state[4][9] = k[26] * t162 + k[27] * t163 + k[28] * t164;
+        out.state[5][9] = k[29] * t162 + k[30] * t163 + k[31] * t164;
+        let t165: f64 = k[4] * s.big_omega[2] - (t44 + t45);
+        let t166: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t167: f64 = t37 + t39 - k[4] * s.big_omega[0];
+        out.state[3][10] = k[23] * t165 + k[24] * t166 + k[25] * t167;
+        out.state[4][10] = k[26] * t165 + k[27] * t166 + k[28] * t167;
+        out.state[5][10] = k[29] * t165 + k[30] * t166 + k[31] * t167;
+        let t168: f64 = t41 + t42 - k[8] * s.big_omega[1];
+        let t169: f64 = k[8] * s.big_omega[0] - (t38 + t39);
+        let t170: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.state[3][11] = k[23] * t168 + k[24] * t169 + k[25] * t170;
+        out.state[4][11] = k[26] * t168 + k[27] * t169 + k[28] * t170;
+        out.state[5][11] = k[29] * t168 + k[30] * t169 + k[31] * t170;
+        let t171: f64 = k[14] * (s.q[1][0] * t82 + s.q[1][1] * t83 + s.q[1][2] * t84);
+        let t172: f64 = s.omega[0][0] * (s.omega[0][2] * t54 - s.omega[0][1] * t55);
+        let t173: f64 = s.omega[0][1] * (s.omega[0][0] * t55 - s.omega[0][2] * t53);
+        let t174: f64 = s.omega[0][2] * (s.omega[0][1] * t53 - s.omega[0][0] * t54);
+        let t175: f64 = k[10] * (t172 + t172 + (t173 + t173) + (t174 + t174))
+            + t7 * (s.r[0][2] * t82 + s.r[1][2] * t83 + s.r[2][2] * t84);
+        let t176: f64 = t175 + tension_1 * t171;
+        let t177: f64 = t12 * (tension_0 * t171 + t10 * t176);
+        out.state[25][12] = t177;
+        let t178: f64 = k[18] * (t176 + t1 * t177);
+        out.state[24][12] = t178;
+        let t179: f64 = k[19] * (t2 * t177);
+        out.state[26][12] = t179;
+        let t180: f64 = tension_0 * t82 + s.q[0][0] * t178;
+        let t181: f64 = tension_0 * t83 + s.q[0][1] * t178;
+        let t182: f64 = tension_0 * t84 + s.q[0][2] * t178;
+        let t183: f64 = k[13] * t180;
+        out.state[0][12] = t183;
+        let t184: f64 = k[13] * t181;
+        out.state[1][12] = t184;
         let t185: f64 = k[13] * t182;
-        let t186: f64 = k[13] * t183;
-        let t187: f64 = k[13] * t184;
-        let t188: f64 = s.q[1][0] * t179;
-        let t189: f64 = s.q[1][1] * t179;
-        let t190: f64 = s.q[1][2] * t179;
+        out.state[2][12] = t185;
+        let t186: f64 = s.q[1][0] * t177;
+        let t187: f64 = s.q[1][1] * t177;
+        let t188: f64 = s.q[1][2] * t177;
+        let t189: f64 = k[14] * (t186 - t180);
+        let t190: f64 = k[14] * (t187 - t181);
         let t191: f64 = k[14] * (t188 - t182);
-        let t192: f64 = k[14] * (t189 - t183);
-        let t193: f64 = k[14] * (t190 - t184);
-        let t194: f64 = s.q[2][0] * t181;
-        let t195: f64 = s.q[2][1] * t181;
-        let t196: f64 = s.q[2][2] * t181;
+        let t192: f64 = s.q[2][0] * t179;
+        let t193: f64 = s.q[2][1] * t179;
+        let t194: f64 = s.q[2][2] * t179;
+        let t195: f64 = k[15] * (t192 - t186);
+        let t196: f64 = k[15] * (t193 - t187);
         let t197: f64 = k[15] * (t194 - t188);
-        let t198: f64 = k[15] * (t195 - t189);
-        let t199: f64 = k[15] * (t196 - t190);
-        let t200: f64 = k[17] * (t191 - t185);
-        let t201: f64 = k[17] * (t192 - t186);
-        let t202: f64 = k[17] * (t193 - t187);
-        let t203: f64 = k[18] * (t197 - t191);
-        let t204: f64 = k[18] * (t198 - t192);
-        let t205: f64 = k[18] * (t199 - t193);
-        let t206: f64 = k[19] * (-(k[16] * t194) - t197);
-        let t207: f64 = k[19] * (-(k[16] * t195) - t198);
-        let t208: f64 = k[19] * (-(k[16] * t196) - t199);
-        let t209: f64 = k[14] * (s.q[1][0] * t86 + s.q[1][1] * t87 + s.q[1][2] * t88);
-        let t210: f64 = s.omega[0][0] * (s.omega[0][2] * t58 + s.q[0][1] * s.omega[0][1]);
-        let t211: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t57);
-        let t212: f64 = s.omega[0][2] * (s.omega[0][1] * t57 - s.omega[0][0] * t58);
-        let t213: f64 = k[10] * (t210 + t210 + (t211 + t211) + (t212 + t212))
-            + t7 * (s.r[0][2] * t86 + s.r[1][2] * t87 + s.r[2][2] * t88);
-        let t214: f64 = k[21] * t209;
-        let t215: f64 = t13 * (t10 * t213 + t9 * t214) + t12 * (t101 * (t10 * t209 + t1 * t214));
-        let t216: f64 = k[21] * (t213 + (tension_1 * t209 + t1 * t215));
-        let t217: f64 = k[22] * (t2 * t215);
-        let t218: f64 = tension_0 * t86 + s.q[0][0] * t216;
-        let t219: f64 = tension_0 * t87 + s.q[0][1] * t216;
-        let t220: f64 = tension_0 * t88 + s.q[0][2] * t216;
+        let t198: f64 = k[20] * (t189 - t183);
+        out.state[15][12] = t198;
+        let t199: f64 = k[20] * (t190 - t184);
+        out.state[16][12] = t199;
+        let t200: f64 = k[20] * (t191 - t185);
+        out.state[17][12] = t200;
+        let t201: f64 = k[21] * (t195 - t189);
+        out.state[18][12] = t201;
+        let t202: f64 = k[21] * (t196 - t190);
+        out.state[19][12] = t202;
+        let t203: f64 = k[21] * (t197 - t191);
+        out.state[20][12] = t203;
+        let t204: f64 = k[22] * (-(k[16] * t192) - t195);
+        out.state[21][12] = t204;
+        let t205: f64 = k[22] * (-(k[16] * t193) - t196);
+        out.state[22][12] = t205;
+        let t206: f64 = k[22] * (-(k[16] * t194) - t197);
+        out.state[23][12] = t206;
+        out.state[6][12] = t30 * t83 + s.q[0][1] * t200 - (t29 * t84 + s.q[0][2] * t199);
+        out.state[7][12] = t28 * t84 + s.q[0][2] * t198 - (t30 * t82 + s.q[0][0] * t200);
+        out.state[8][12] = t29 * t82 + s.q[0][0] * t199 - (t28 * t83 + s.q[0][1] * t198);
+        out.state[9][12] = s.q[1][1] * t203 - s.q[1][2] * t202;
+        out.state[10][12] = s.q[1][2] * t201 - s.q[1][0] * t203;
+        out.state[11][12] = s.q[1][0] * t202 - s.q[1][1] * t201;
+        out.state[12][12] = s.q[2][1] * t206 - s.q[2][2] * t205;
+        out.state[13][12] = s.q[2][2] * t204 - s.q[2][0] * t206;
+        out.state[14][12] = s.q[2][0] * t205 - s.q[2][1] * t204;
+        let t207: f64 = k[14] * (s.q[1][0] * t85 + s.q[1][1] * t86 + s.q[1][2] * t87);
+        let t208: f64 = s.omega[0][0] * (s.omega[0][2] * t57 + s.q[0][1] * s.omega[0][1]);
+        let t209: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t56);
+        let t210: f64 = s.omega[0][2] * (s.omega[0][1] * t56 - s.omega[0][0] * t57);
+        let t211: f64 = k[10] * (t208 + t208 + (t209 + t209) + (t210 + t210))
+            + t7 * (s.r[0][2] * t85 + s.r[1][2] * t86 + s.r[2][2] * t87);
+        let t212: f64 = t211 + tension_1 * t207;
+        let t213: f64 = t12 * (tension_0 * t207 + t10 * t212);
+        out.state[25][13] = t213;
+        let t214: f64 = k[18] * (t212 + t1 * t213);
+        out.state[24][13] = t214;
+        let t215: f64 = k[19] * (t2 * t213);
+        out.state[26][13] = t215;
+        let t216: f64 = tension_0 * t85 + s.q[0][0] * t214;
+        let t217: f64 = tension_0 * t86 + s.q[0][1] * t214;
+        let t218: f64 = tension_0 * t87 + s.q[0][2] * t214;
+        let t219: f64 = k[13] * t216;
+        out.state[0][13] = t219;
+        let t220: f64 = k[13] * t217;
+        out.state[1][13] = t220;
         let t221: f64 = k[13] * t218;
-        let t222: f64 = k[13] * t219;
-        let t223: f64 = k[13] * t220;
-        let t224: f64 = s.q[1][0] * t215;
-        let t225: f64 = s.q[1][1] * t215;
-        let t226: f64 = s.q[1][2] * t215;
+        out.state[2][13] = t221;
+        let t222: f64 = s.q[1][0] * t213;
+        let t223: f64 = s.q[1][1] * t213;
+        let t224: f64 = s.q[1][2] * t213;
+        let t225: f64 = k[14] * (t222 - t216);
+        let t226: f64 = k[14] * (t223 - t217);
         let t227: f64 = k[14] * (t224 - t218);
-        let t228: f64 = k[14] * (t225 - t219);
-        let t229: f64 = k[14] * (t226 - t220);
-        let t230: f64 = s.q[2][0] * t217;
-        let t231: f64 = s.q[2][1] * t217;
-        let t232: f64 = s.q[2][2] * t217;
+        let t228: f64 = s.q[2][0] * t215;
+        let t229: f64 = s.q[2][1] * t215;
+        let t230: f64 = s.q[2][2] * t215;
+        let t231: f64 = k[15] * (t228 - t222);
+        let t232: f64 = k[15] * (t229 - t223);
         let t233: f64 = k[15] * (t230 - t224);
-        let t234: f64 = k[15] * (t231 - t225);
-        let t235: f64 = k[15] * (t232 - t226);
-        let t236: f64 = k[17] * (t227 - t221);
-        let t237: f64 = k[17] * (t228 - t222);
-        let t238: f64 = k[17] * (t229 - t223);
-        let t239: f64 = k[18] * (t233 - t227);
-        let t240: f64 = k[18] * (t234 - t228);
-        let t241: f64 = k[18] * (t235 - t229);
-        let t242: f64 = k[19] * (-(k[16] * t230) - t233);
-        let t243: f64 = k[19] * (-(k[16] * t231) - t234);
-        let t244: f64 = k[19] * (-(k[16] * t232) - t235);
-        let t245: f64 = k[14] * (s.q[0][0] * t89 + s.q[0][1] * t90 + s.q[0][2] * t91);
-        let t246: f64 = k[15] * (s.q[2][0] * t89 + s.q[2][1] * t90 + s.q[2][2] * t91);
-        let t247: f64 = s.omega[1][0] * (s.omega[1][2] * t67 - s.omega[1][1] * t68);
-        let t248: f64 = s.omega[1][1] * (s.omega[1][0] * t68 - s.omega[1][2] * t66);
-        let t249: f64 = s.omega[1][2] * (s.omega[1][1] * t66 - s.omega[1][0] * t67);
-        let t250: f64 = k[21] * t245;
-        let t251: f64 = k[22] * t246;
-        let t252: f64 = t13 * (k[11] * (t247 + t247 + (t248 + t248) + (t249 + t249)) + t9 * t250 + t6 * t251)
-            - t12 * (t101 * (-(t10 * t245 + t1 * t250) - (t11 * t246 + t2 * t251)));
-        let t253: f64 = k[21] * (tension_1 * t245 + t1 * t252);
-        let t254: f64 = k[22] * (tension_1 * t246 + t2 * t252);
-        let t255: f64 = s.q[0][0] * t253;
-        let t256: f64 = s.q[0][1] * t253;
-        let t257: f64 = s.q[0][2] * t253;
+        let t234: f64 = k[20] * (t225 - t219);
+        out.state[15][13] = t234;
+        let t235: f64 = k[20] * (t226 - t220);
+        out.state[16][13] = t235;
+        let t236: f64 = k[20] * (t227 - t221);
+        out.state[17][13] = t236;
+        let t237: f64 = k[21] * (t231 - t225);
+        out.state[18][13] = t237;
+        let t238: f64 = k[21] * (t232 - t226);
+        out.state[19][13] = t238;
+        let t239: f64 = k[21] * (t233 - t227);
+        out.state[20][13] = t239;
+        let t240: f64 = k[22] * (-(k[16] * t228) - t231);
+        out.state[21][13] = t240;
+        let t241: f64 = k[22] * (-(k[16] * t229) - t232);
+        out.state[22][13] = t241;
+        let t242: f64 = k[22] * (-(k[16] * t230) - t233);
+        out.state[23][13] = t242;
+        out.state[6][13] = t30 * t86 + s.q[0][1] * t236 - (t29 * t87 + s.q[0][2] * t235);
+        out.state[7][13] = t28 * t87 + s.q[0][2] * t234 - (t30 * t85 + s.q[0][0] * t236);
+        out.state[8][13] = t29 * t85 + s.q[0][0] * t235 - (t28 * t86 + s.q[0][1] * t234);
+        out.state[9][13] = s.q[1][1] * t239 - s.q[1][2] * t238;
+        out.state[10][13] = s.q[1][2] * t237 - s.q[1][0] * t239;
+        out.state[11][13] = s.q[1][0] * t238 - s.q[1][1] * t237;
+        out.state[12][13] = s.q[2][1] * t242 - s.q[2][2] * t241;
+        out.state[13][13] = s.q[2][2] * t240 - s.q[2][0] * t242;
+        out.state[14][13] = s.q[2][0] * t241 - s.q[2][1] * t240;
+        let t243: f64 = k[14] * (s.q[0][0] * t88 + s.q[0][1] * t89 + s.q[0][2] * t90);
+        let t244: f64 = k[15] * (s.q[2][0] * t88 + s.q[2][1] * t89 + s.q[2][2] * t90);
+        let t245: f64 = s.omega[1][0] * (s.omega[1][2] * t66 - s.omega[1][1] * t67);
+        let t246: f64 = s.omega[1][1] * (s.omega[1][0] * t67 - s.omega[1][2] * t65);
+        let t247: f64 = s.omega[1][2] * (s.omega[1][1] * t65 - s.omega[1][0] * t66);
+        let t248: f64 = tension_1 * t243;
+        let t249: f64 = tension_1 * t244;
+        let t250: f64 = k[11] * (t245 + t245 + (t246 + t246) + (t247 + t247))
+            - (-(tension_0 * t243) - tension_2 * t244);
+        let t251: f64 = t12 * (t250 + t10 * t248 + t11 * t249);
+        out.state[25][14] = t251;
+        let t252: f64 = k[18] * (t248 + t1 * t251);
+        out.state[24][14] = t252;
+        let t253: f64 = k[19] * (t249 + t2 * t251);
+        out.state[26][14] = t253;
+        let t254: f64 = s.q[0][0] * t252;
+        let t255: f64 = s.q[0][1] * t252;
+        let t256: f64 = s.q[0][2] * t252;
+        let t257: f64 = k[13] * t254;
+        out.state[0][14] = t257;
         let t258: f64 = k[13] * t255;
+        out.state[1][14] = t258;
         let t259: f64 = k[13] * t256;
-        let t260: f64 = k[13] * t257;
-        let t261: f64 = tension_1 * t89 + s.q[1][0] * t252;
-        let t262: f64 = tension_1 * t90 + s.q[1][1] * t252;
-        let t263: f64 = tension_1 * t91 + s.q[1][2] * t252;
+        out.state[2][14] = t259;
+        let t260: f64 = tension_1 * t88 + s.q[1][0] * t251;
+        let t261: f64 = tension_1 * t89 + s.q[1][1] * t251;
+        let t262: f64 = tension_1 * t90 + s.q[1][2] * t251;
+        let t263: f64 = k[14] * (t260 - t254);
         let t264: f64 = k[14] * (t261 - t255);
         let t265: f64 = k[14] * (t262 - t256);
-        let t266: f64 = k[14] * (t263 - t257);
-        let t267: f64 = s.q[2][0] * t254;
-        let t268: f64 = s.q[2][1] * t254;
-        let t269: f64 = s.q[2][2] * t254;
+        let t266: f64 = s.q[2][0] * t253;
+        let t267: f64 = s.q[2][1] * t253;
+        let t268: f64 = s.q[2][2] * t253;
+        let t269: f64 = k[15] * (t266 - t260);
         let t270: f64 = k[15] * (t267 - t261);
         let t271: f64 = k[15] * (t268 - t262);
-        let t272: f64 = k[15] * (t269 - t263);
-        let t273: f64 = k[17] * (t264 - t258);
-        let t274: f64 = k[17] * (t265 - t259);
-        let t275: f64 = k[17] * (t266 - t260);
-        let t276: f64 = k[18] * (t270 - t264);
-        let t277: f64 = k[18] * (t271 - t265);
-        let t278: f64 = k[18] * (t272 - t266);
-        let t279: f64 = k[19] * (-(k[16] * t267) - t270);
-        let t280: f64 = k[19] * (-(k[16] * t268) - t271);
-        let t281: f64 = k[19] * (-(k[16] * t269) - t272);
-        let t282: f64 = k[14] * (s.q[0][0] * t92 + s.q[0][1] * t93 + s.q[0][2] * t94);
-        let t283: f64 = k[15] * (s.q[2][0] * t92 + s.q[2][1] * t93 + s.q[2][2] * t94);
-        let t284: f64 = s.omega[1][0] * (s.omega[1][2] * t70 + s.q[1][1] * s.omega[1][1]);
-        let t285: f64 = s.omega[1][1] * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t69);
-        let t286: f64 = s.omega[1][2] * (s.omega[1][1] * t69 - s.omega[1][0] * t70);
-        let t287: f64 = k[21] * t282;
-        let t288: f64 = k[22] * t283;
-        let t289: f64 = t13 * (k[11] * (t284 + t284 + (t285 + t285) + (t286 + t286)) + t9 * t287 + t6 * t288)
-            - t12 * (t101 * (-(t10 * t282 + t1 * t287) - (t11 * t283 + t2 * t288)));
-        let t290: f64 = k[21] * (tension_1 * t282 + t1 * t289);
-        let t291: f64 = k[22] * (tension_1 * t283 + t2 * t289);
+        let t272: f64 = k[20] * (t263 - t257);
+        out.state[15][14] = t272;
+        let t273: f64 = k[20] * (t264 - t258);
+        out.state[16][14] = t273;
+        let t274: f64 = k[20] * (t265 - t259);
+        out.state[17][14] = t274;
+        let t275: f64 = k[21] * (t269 - t263);
+        out.state[18][14] = t275;
+        let t276: f64 = k[21] * (t270 - t264);
+        out.state[19][14] = t276;
+        let t277: f64 = k[21] * (t271 - t265);
+        out.state[20][14] = t277;
+        let t278: f64 = k[22] * (-(k[16] * t266) - t269);
+        out.state[21][14] = t278;
+        let t279: f64 = k[22] * (-(k[16] * t267) - t270);
+        out.state[22][14] = t279;
+        let t280: f64 = k[22] * (-(k[16] * t268) - t271);
+        out.state[23][14] = t280;
+        out.state[6][14] = s.q[0][1] * t274 - s.q[0][2] * t273;
+        out.state[7][14] = s.q[0][2] * t272 - s.q[0][0] * t274;
+        out.state[8][14] = s.q[0][0] * t273 - s.q[0][1] * t272;
+        out.state[9][14] = t33 * t89 + s.q[1][1] * t277 - (t32 * t90 + s.q[1][2] * t276);
+        out.state[10][14] = t31 * t90 + s.q[1][2] * t275 - (t33 * t88 + s.q[1][0] * t277);
+        out.state[11][14] = t32 * t88 + s.q[1][0] * t276 - (t31 * t89 + s.q[1][1] * t275);
+        out.state[12][14] = s.q[2][1] * t280 - s.q[2][2] * t279;
+        out.state[13][14] = s.q[2][2] * t278 - s.q[2][0] * t280;
+        out.state[14][14] = s.q[2][0] * t279 - s.q[2][1] * t278;
+        let t281: f64 = k[14] * (s.q[0][0] * t91 + s.q[0][1] * t92 + s.q[0][2] * t93);
+        let t282: f64 = k[15] * (s.q[2][0] * t91 + s.q[2][1] * t92 + s.q[2][2] * t93);
+        let t283: f64 = s.omega[1][0] * (s.omega[1][2] * t69 + s.q[1][1] * s.omega[1][1]);
+        let t284: f64 = s.omega[1][1] * (-(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t68);
+        let t285: f64 = s.omega[1][2] * (s.omega[1][1] * t68 - s.omega[1][0] * t69);
+        let t286: f64 = tension_1 * t281;
+        let t287: f64 = tension_1 * t282;
+        let t288: f64 = k[11] * (t283 + t283 + (t284 + t284) + (t285 + t285))
+            - (-(tension_0 * t281) - tension_2 * t282);
+        let t289: f64 = t12 * (t288 + t10 * t286 + t11 * t287);
+        out.state[25][15] = t289;
+        let t290: f64 = k[18] * (t286 + t1 * t289);
+        out.state[24][15] = t290;
+        let t291: f64 = k[19] * (t287 + t2 * t289);
+        out.state[26][15] = t291;
         let t292: f64 = s.q[0][0] * t290;
         let t293: f64 = s.q[0][1] * t290;
         let t294: f64 = s.q[0][2] * t290;
         let t295: f64 = k[13] * t292;
+        out.state[0][15] = t295;
         let t296: f64 = k[13] * t293;
+        out.state[1][15] = t296;
         let t297: f64 = k[13] * t294;
-        let t298: f64 = tension_1 * t92 + s.q[1][0] * t289;
-        let t299: f64 = tension_1 * t93 + s.q[1][1] * t289;
-        let t300: f64 = tension_1 * t94 + s.q[1][2] * t289;
+        out.state[2][15] = t297;
+        let t298: f64 = tension_1 * t91 + s.q[1][0] * t289;
+        let t299: f64 = tension_1 * t92 + s.q[1][1] * t289;
+        let t300: f64 = tension_1 * t93 + s.q[1][2] * t289;
         let t301: f64 = k[14] * (t298 - t292);
         let t302: f64 = k[14] * (t299 - t293);
         let t303: f64 = k[14] * (t300 - t294);
@@ -1223,700 +1718,939 @@ impl Model {
         let t307: f64 = k[15] * (t304 - t298);
         let t308: f64 = k[15] * (t305 - t299);
         let t309: f64 = k[15] * (t306 - t300);
-        let t310: f64 = k[17] * (t301 - t295);
-        let t311: f64 = k[17] * (t302 - t296);
-        let t312: f64 = k[17] * (t303 - t297);
-        let t313: f64 = k[18] * (t307 - t301);
-        let t314: f64 = k[18] * (t308 - t302);
-        let t315: f64 = k[18] * (t309 - t303);
-        let t316: f64 = k[19] * (-(k[16] * t304) - t307);
-        let t317: f64 = k[19] * (-(k[16] * t305) - t308);
-        let t318: f64 = k[19] * (-(k[16] * t306) - t309);
-        let t319: f64 = k[15] * (s.q[1][0] * t95 + s.q[1][1] * t96 + s.q[1][2] * t97);
-        let t320: f64 = s.omega[2][0] * (s.omega[2][2] * t79 - s.omega[2][1] * t80);
-        let t321: f64 = s.omega[2][1] * (s.omega[2][0] * t80 - s.omega[2][2] * t78);
-        let t322: f64 = s.omega[2][2] * (s.omega[2][1] * t78 - s.omega[2][0] * t79);
-        let t323: f64 = k[12] * (t320 + t320 + (t321 + t321) + (t322 + t322));
-        let t324: f64 = k[22] * t319;
-        let t325: f64 = t13 * (t11 * t323 + t6 * t324) + t12 * (t101 * (t11 * t319 + t2 * t324));
-        let t326: f64 = k[21] * (t1 * t325);
-        let t327: f64 = k[22] * (t323 + (tension_1 * t319 + t2 * t325));
-        let t328: f64 = s.q[0][0] * t326;
-        let t329: f64 = s.q[0][1] * t326;
-        let t330: f64 = s.q[0][2] * t326;
+        let t310: f64 = k[20] * (t301 - t295);
+        out.state[15][15] = t310;
+        let t311: f64 = k[20] * (t302 - t296);
+        out.state[16][15] = t311;
+        let t312: f64 = k[20] * (t303 - t297);
+        out.state[17][15] = t312;
+        let t313: f64 = k[21] * (t307 - t301);
+        out.state[18][15] = t313;
+        let t314: f64 = k[21] * (t308 - t302);
+        out.state[19][15] = t314;
+        let t315: f64 = k[21] * (t309 - t303);
+        out.state[20][15] = t315;
+        let t316: f64 = k[22] * (-(k[16] * t304) - t307);
+        out.state[21][15] = t316;
+        let t317: f64 = k[22] * (-(k[16] * t305) - t308);
+        out.state[22][15] = t317;
+        let t318: f64 = k[22] * (-(k[16] * t306) - t309);
+        out.state[23][15] = t318;
+        out.state[6][15] = s.q[0][1] * t312 - s.q[0][2] * t311;
+        out.state[7][15] = s.q[0][2] * t310 - s.q[0][0] * t312;
+        out.state[8][15] = s.q[0][0] * t311 - s.q[0][1] * t310;
+        out.state[9][15] = t33 * t92 + s.q[1][1] * t315 - (t32 * t93 + s.q[1][2] * t314);
+        out.state[10][15] = t31 * t93 + s.q[1][2] * t313 - (t33 * t91 + s.q[1][0] * t315);
+        out.state[11][15] = t32 * t91 + s.q[1][0] * t314 - (t31 * t92 + s.q[1][1] * t313);
+        out.state[12][15] = s.q[2][1] * t318 - s.q[2][2] * t317;
+        out.state[13][15] = s.q[2][2] * t316 - s.q[2][0] * t318;
+        out.state[14][15] = s.q[2][0] * t317 - s.q[2][1] * t316;
+        let t319: f64 = k[15] * (s.q[1][0] * t94 + s.q[1][1] * t95 + s.q[1][2] * t96);
+        let t320: f64 = s.omega[2][0] * (s.omega[2][2] * t78 - s.omega[2][1] * t79);
+        let t321: f64 = s.omega[2][1] * (s.omega[2][0] * t79 - s.omega[2][2] * t77);
+        let t322: f64 = s.omega[2][2] * (s.omega[2][1] * t77 - s.omega[2][0] * t78);
+        let t323: f64 = k[12] * (t320 + t320 + (t321 + t321) + (t322 + t322)) + tension_1 * t319;
+        let t324: f64 = t12 * (tension_2 * t319 + t11 * t323);
+        out.state[25][16] = t324;
+        let t325: f64 = k[18] * (t1 * t324);
+        out.state[24][16] = t325;
+        let t326: f64 = k[19] * (t323 + t2 * t324);
+        out.state[26][16] = t326;
+        let t327: f64 = s.q[0][0] * t325;
+        let t328: f64 = s.q[0][1] * t325;
+        let t329: f64 = s.q[0][2] * t325;
+        let t330: f64 = k[13] * t327;
+        out.state[0][16] = t330;
         let t331: f64 = k[13] * t328;
+        out.state[1][16] = t331;
         let t332: f64 = k[13] * t329;
-        let t333: f64 = k[13] * t330;
-        let t334: f64 = s.q[1][0] * t325;
-        let t335: f64 = s.q[1][1] * t325;
-        let t336: f64 = s.q[1][2] * t325;
+        out.state[2][16] = t332;
+        let t333: f64 = s.q[1][0] * t324;
+        let t334: f64 = s.q[1][1] * t324;
+        let t335: f64 = s.q[1][2] * t324;
+        let t336: f64 = k[14] * (t333 - t327);
         let t337: f64 = k[14] * (t334 - t328);
         let t338: f64 = k[14] * (t335 - t329);
-        let t339: f64 = k[14] * (t336 - t330);
-        let t340: f64 = tension_2 * t95 + s.q[2][0] * t327;
-        let t341: f64 = tension_2 * t96 + s.q[2][1] * t327;
-        let t342: f64 = tension_2 * t97 + s.q[2][2] * t327;
+        let t339: f64 = tension_2 * t94 + s.q[2][0] * t326;
+        let t340: f64 = tension_2 * t95 + s.q[2][1] * t326;
+        let t341: f64 = tension_2 * t96 + s.q[2][2] * t326;
+        let t342: f64 = k[15] * (t339 - t333);
         let t343: f64 = k[15] * (t340 - t334);
         let t344: f64 = k[15] * (t341 - t335);
-        let t345: f64 = k[15] * (t342 - t336);
-        let t346: f64 = k[17] * (t337 - t331);
-        let t347: f64 = k[17] * (t338 - t332);
-        let t348: f64 = k[17] * (t339 - t333);
-        let t349: f64 = k[18] * (t343 - t337);
-        let t350: f64 = k[18] * (t344 - t338);
-        let t351: f64 = k[18] * (t345 - t339);
-        let t352: f64 = k[19] * (-(k[16] * t340) - t343);
-        let t353: f64 = k[19] * (-(k[16] * t341) - t344);
-        let t354: f64 = k[19] * (-(k[16] * t342) - t345);
-        let t355: f64 = k[15] * (s.q[1][0] * t98 + s.q[1][1] * t99 + s.q[1][2] * t100);
-        let t356: f64 = s.omega[2][0] * (s.omega[2][2] * t82 + s.q[2][1] * s.omega[2][1]);
-        let t357: f64 = s.omega[2][1] * (-(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t81);
-        let t358: f64 = s.omega[2][2] * (s.omega[2][1] * t81 - s.omega[2][0] * t82);
-        let t359: f64 = k[12] * (t356 + t356 + (t357 + t357) + (t358 + t358));
-        let t360: f64 = k[22] * t355;
-        let t361: f64 = t13 * (t11 * t359 + t6 * t360) + t12 * (t101 * (t11 * t355 + t2 * t360));
-        let t362: f64 = k[21] * (t1 * t361);
-        let t363: f64 = k[22] * (t359 + (tension_1 * t355 + t2 * t361));
-        let t364: f64 = s.q[0][0] * t362;
-        let t365: f64 = s.q[0][1] * t362;
-        let t366: f64 = s.q[0][2] * t362;
+        let t345: f64 = k[20] * (t336 - t330);
+        out.state[15][16] = t345;
+        let t346: f64 = k[20] * (t337 - t331);
+        out.state[16][16] = t346;
+        let t347: f64 = k[20] * (t338 - t332);
+        out.state[17][16] = t347;
+        let t348: f64 = k[21] * (t342 - t336);
+        out.state[18][16] = t348;
+        let t349: f64 = k[21] * (t343 - t337);
+        out.state[19][16] = t349;
+        let t350: f64 = k[21] * (t344 - t338);
+        out.state[20][16] = t350;
+        let t351: f64 = k[22] * (-(k[16] * t339) - t342);
+        out.state[21][16] = t351;
+        let t352: f64 = k[22] * (-(k[16] * t340) - t343);
+        out.state[22][16] = t352;
+        let t353: f64 = k[22] * (-(k[16] * t341) - t344);
+        out.state[23][16] = t353;
+        out.state[6][16] = s.q[0][1] * t347 - s.q[0][2] * t346;
+        out.state[7][16] = s.q[0][2] * t345 - s.q[0][0] * t347;
+        out.state[8][16] = s.q[0][0] * t346 - s.q[0][1] * t345;
+        out.state[9][16] = s.q[1][1] * t350 - s.q[1][2] * t349;
+        out.state[10][16] = s.q[1][2] * t348 - s.q[1][0] * t350;
+        out.state[11][16] = s.q[1][0] * t349 - s.q[1][1] * t348;
+        out.state[12][16] = t36 * t95 + s.q[2][1] * t353 - (t35 * t96 + s.q[2][2] * t352);
+        out.state[13][16] = t34 * t96 + s.q[2][2] * t351 - (t36 * t94 + s.q[2][0] * t353);
+        out.state[14][16] = t35 * t94 + s.q[2][0] * t352 - (t34 * t95 + s.q[2][1] * t351);
+        let t354: f64 = k[15] * (s.q[1][0] * t97 + s.q[1][1] * t98 + s.q[1][2] * t99);
+        let t355: f64 = s.omega[2][0] * (s.omega[2][2] * t81 + s.q[2][1] * s.omega[2][1]);
+        let t356: f64 = s.omega[2][1] * (-(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t80);
+        let t357: f64 = s.omega[2][2] * (s.omega[2][1] * t80 - s.omega[2][0] * t81);
+        let t358: f64 = k[12] * (t355 + t355 + (t356 + t356) + (t357 + t357)) + tension_1 * t354;
+        let t359: f64 = t12 * (tension_2 * t354 + t11 * t358);
+        out.state[25][17] = t359;
+        let t360: f64 = k[18] * (t1 * t359);
+        out.state[24][17] = t360;
+        let t361: f64 = k[19] * (t358 + t2 * t359);
+        out.state[26][17] = t361;
+        let t362: f64 = s.q[0][0] * t360;
+        let t363: f64 = s.q[0][1] * t360;
+        let t364: f64 = s.q[0][2] * t360;
+        let t365: f64 = k[13] * t362;
+        out.state[0][17] = t365;
+        let t366: f64 = k[13] * t363;
+        out.state[1][17] = t366;
         let t367: f64 = k[13] * t364;
-        let t368: f64 = k[13] * t365;
-        let t369: f64 = k[13] * t366;
-        let t370: f64 = s.q[1][0] * t361;
-        let t371: f64 = s.q[1][1] * t361;
-        let t372: f64 = s.q[1][2] * t361;
+        out.state[2][17] = t367;
+        let t368: f64 = s.q[1][0] * t359;
+        let t369: f64 = s.q[1][1] * t359;
+        let t370: f64 = s.q[1][2] * t359;
+        let t371: f64 = k[14] * (t368 - t362);
+        let t372: f64 = k[14] * (t369 - t363);
         let t373: f64 = k[14] * (t370 - t364);
-        let t374: f64 = k[14] * (t371 - t365);
-        let t375: f64 = k[14] * (t372 - t366);
-        let t376: f64 = tension_2 * t98 + s.q[2][0] * t363;
-        let t377: f64 = tension_2 * t99 + s.q[2][1] * t363;
-        let t378: f64 = tension_2 * t100 + s.q[2][2] * t363;
+        let t374: f64 = tension_2 * t97 + s.q[2][0] * t361;
+        let t375: f64 = tension_2 * t98 + s.q[2][1] * t361;
+        let t376: f64 = tension_2 * t99 + s.q[2][2] * t361;
+        let t377: f64 = k[15] * (t374 - t368);
+        let t378: f64 = k[15] * (t375 - t369);
         let t379: f64 = k[15] * (t376 - t370);
-        let t380: f64 = k[15] * (t377 - t371);
-        let t381: f64 = k[15] * (t378 - t372);
-        let t382: f64 = k[17] * (t373 - t367);
-        let t383: f64 = k[17] * (t374 - t368);
-        let t384: f64 = k[17] * (t375 - t369);
-        let t385: f64 = k[18] * (t379 - t373);
-        let t386: f64 = k[18] * (t380 - t374);
-        let t387: f64 = k[18] * (t381 - t375);
-        let t388: f64 = k[19] * (-(k[16] * t376) - t379);
-        let t389: f64 = k[19] * (-(k[16] * t377) - t380);
-        let t390: f64 = k[19] * (-(k[16] * t378) - t381);
-        let t391: f64 = s.omega[0][0] * t54;
-        let t392: f64 = s.omega[0][1] * t55;
-        let t393: f64 = s.omega[0][2] * t56;
-        let t394: f64 = k[10] * (t391 + t391 + (t392 + t392) + (t393 + t393));
-        let t395: f64 = t13 * (t10 * t394);
-        let t396: f64 = k[21] * (t394 + t1 * t395);
-        let t397: f64 = k[22] * (t2 * t395);
-        let t398: f64 = s.q[0][0] * t396;
-        let t399: f64 = s.q[0][1] * t396;
-        let t400: f64 = s.q[0][2] * t396;
+        let t380: f64 = k[20] * (t371 - t365);
+        out.state[15][17] = t380;
+        let t381: f64 = k[20] * (t372 - t366);
+        out.state[16][17] = t381;
+        let t382: f64 = k[20] * (t373 - t367);
+        out.state[17][17] = t382;
+        let t383: f64 = k[21] * (t377 - t371);
+        out.state[18][17] = t383;
+        let t384: f64 = k[21] * (t378 - t372);
+        out.state[19][17] = t384;
+        let t385: f64 = k[21] * (t379 - t373);
+        out.state[20][17] = t385;
+        let t386: f64 = k[22] * (-(k[16] * t374) - t377);
+        out.state[21][17] = t386;
+        let t387: f64 = k[22] * (-(k[16] * t375) - t378);
+        out.state[22][17] = t387;
+        let t388: f64 = k[22] * (-(k[16] * t376) - t379);
+        out.state[23][17] = t388;
+        out.state[6][17] = s.q[0][1] * t382 - s.q[0][2] * t381;
+        out.state[7][17] = s.q[0][2] * t380 - s.q[0][0] * t382;
+        out.state[8][17] = s.q[0][0] * t381 - s.q[0][1] * t380;
+        out.state[9][17] = s.q[1][1] * t385 - s.q[1][2] * t384;
+        out.state[10][17] = s.q[1][2] * t383 - s.q[1][0] * t385;
+        out.state[11][17] = s.q[1][0] * t384 - s.q[1][1] * t383;
+        out.state[12][17] = t36 * t98 + s.q[2][1] * t388 - (t35 * t99 + s.q[2][2] * t387);
+        out.state[13][17] = t34 * t99 + s.q[2][2] * t386 - (t36 * t97 + s.q[2][0] * t388);
+        out.state[14][17] = t35 * t97 + s.q[2][0] * t387 - (t34 * t98 + s.q[2][1] * t386);
+        let t389: f64 = s.omega[0][0] * t53;
+        let t390: f64 = s.omega[0][1] * t54;
+        let t391: f64 = s.omega[0][2] * t55;
+        let t392: f64 = k[10] * (t389 + t389 + (t390 + t390) + (t391 + t391));
+        let t393: f64 = t12 * (t10 * t392);
+        out.state[25][18] = t393;
+        let t394: f64 = k[18] * (t392 + t1 * t393);
+        out.state[24][18] = t394;
+        let t395: f64 = k[19] * (t2 * t393);
+        out.state[26][18] = t395;
+        let t396: f64 = s.q[0][0] * t394;
+        let t397: f64 = s.q[0][1] * t394;
+        let t398: f64 = s.q[0][2] * t394;
+        let t399: f64 = k[13] * t396;
+        out.state[0][18] = t399;
+        let t400: f64 = k[13] * t397;
+        out.state[1][18] = t400;
         let t401: f64 = k[13] * t398;
-        let t402: f64 = k[13] * t399;
-        let t403: f64 = k[13] * t400;
-        let t404: f64 = s.q[1][0] * t395;
-        let t405: f64 = s.q[1][1] * t395;
-        let t406: f64 = s.q[1][2] * t395;
+        out.state[2][18] = t401;
+        let t402: f64 = s.q[1][0] * t393;
+        let t403: f64 = s.q[1][1] * t393;
+        let t404: f64 = s.q[1][2] * t393;
+        let t405: f64 = k[14] * (t402 - t396);
+        let t406: f64 = k[14] * (t403 - t397);
         let t407: f64 = k[14] * (t404 - t398);
-        let t408: f64 = k[14] * (t405 - t399);
-        let t409: f64 = k[14] * (t406 - t400);
-        let t410: f64 = s.q[2][0] * t397;
-        let t411: f64 = s.q[2][1] * t397;
-        let t412: f64 = s.q[2][2] * t397;
+        let t408: f64 = s.q[2][0] * t395;
+        let t409: f64 = s.q[2][1] * t395;
+        let t410: f64 = s.q[2][2] * t395;
+        let t411: f64 = k[15] * (t408 - t402);
+        let t412: f64 = k[15] * (t409 - t403);
         let t413: f64 = k[15] * (t410 - t404);
-        let t414: f64 = k[15] * (t411 - t405);
-        let t415: f64 = k[15] * (t412 - t406);
-        let t416: f64 = k[17] * (t407 - t401);
-        let t417: f64 = k[17] * (t408 - t402);
-        let t418: f64 = k[17] * (t409 - t403);
-        let t419: f64 = k[18] * (t413 - t407);
-        let t420: f64 = k[18] * (t414 - t408);
-        let t421: f64 = k[18] * (t415 - t409);
-        let t422: f64 = k[19] * (-(k[16] * t410) - t413);
-        let t423: f64 = k[19] * (-(k[16] * t411) - t414);
-        let t424: f64 = k[19] * (-(k[16] * t412) - t415);
-        let t425: f64 = s.omega[0][0] * t57;
-        let t426: f64 = s.omega[0][1] * t58;
-        let t427: f64 = s.q[0][1] * s.omega[0][2];
-        let t428: f64 = k[10] * (t425 + t425 + (t426 + t426) + (-t427 - t427));
-        let t429: f64 = t13 * (t10 * t428);
-        let t430: f64 = k[21] * (t428 + t1 * t429);
-        let t431: f64 = k[22] * (t2 * t429);
-        let t432: f64 = s.q[0][0] * t430;
-        let t433: f64 = s.q[0][1] * t430;
-        let t434: f64 = s.q[0][2] * t430;
+        let t414: f64 = k[20] * (t405 - t399);
+        out.state[15][18] = t414;
+        let t415: f64 = k[20] * (t406 - t400);
+        out.state[16][18] = t415;
+        let t416: f64 = k[20] * (t407 - t401);
+        out.state[17][18] = t416;
+        let t417: f64 = k[21] * (t411 - t405);
+        out.state[18][18] = t417;
+        let t418: f64 = k[21] * (t412 - t406);
+        out.state[19][18] = t418;
+        let t419: f64 = k[21] * (t413 - t407);
+        out.state[20][18] = t419;
+        let t420: f64 = k[22] * (-(k[16] * t408) - t411);
+        out.state[21][18] = t420;
+        let t421: f64 = k[22] * (-(k[16] * t409) - t412);
+        out.state[22][18] = t421;
+        let t422: f64 = k[22] * (-(k[16] * t410) - t413);
+        out.state[23][18] = t422;
+        out.state[6][18] = s.q[0][1] * t416 - s.q[0][2] * t415;
+        out.state[7][18] = s.q[0][2] * t414 - s.q[0][0] * t416;
+        out.state[8][18] = s.q[0][0] * t415 - s.q[0][1] * t414;
+        out.state[9][18] = s.q[1][1] * t419 - s.q[1][2] * t418;
+        out.state[10][18] = s.q[1][2] * t417 - s.q[1][0] * t419;
+        out.state[11][18] = s.q[1][0] * t418 - s.q[1][1] * t417;
+        out.state[12][18] = s.q[2][1] * t422 - s.q[2][2] * t421;
+        out.state[13][18] = s.q[2][2] * t420 - s.q[2][0] * t422;
+        out.state[14][18] = s.q[2][0] * t421 - s.q[2][1] * t420;
+        let t423: f64 = s.omega[0][0] * t56;
+        let t424: f64 = s.omega[0][1] * t57;
+        let t425: f64 = s.q[0][1] * s.omega[0][2];
+        let t426: f64 = k[10] * (t423 + t423 + (t424 + t424) + (-t425 - t425));
+        let t427: f64 = t12 * (t10 * t426);
+        out.state[25][19] = t427;
+        let t428: f64 = k[18] * (t426 + t1 * t427);
+        out.state[24][19] = t428;
+        let t429: f64 = k[19] * (t2 * t427);
+        out.state[26][19] = t429;
+        let t430: f64 = s.q[0][0] * t428;
+        let t431: f64 = s.q[0][1] * t428;
+        let t432: f64 = s.q[0][2] * t428;
+        let t433: f64 = k[13] * t430;
+        out.state[0][19] = t433;
+        let t434: f64 = k[13] * t431;
+        out.state[1][19] = t434;
         let t435: f64 = k[13] * t432;
-        let t436: f64 = k[13] * t433;
-        let t437: f64 = k[13] * t434;
-        let t438: f64 = s.q[1][0] * t429;
-        let t439: f64 = s.q[1][1] * t429;
-        let t440: f64 = s.q[1][2] * t429;
+        out.state[2][19] = t435;
+        let t436: f64 = s.q[1][0] * t427;
+        let t437: f64 = s.q[1][1] * t427;
+        let t438: f64 = s.q[1][2] * t427;
+        let t439: f64 = k[14] * (t436 - t430);
+        let t440: f64 = k[14] * (t437 - t431);
         let t441: f64 = k[14] * (t438 - t432);
-        let t442: f64 = k[14] * (t439 - t433);
-        let t443: f64 = k[14] * (t440 - t434);
-        let t444: f64 = s.q[2][0] * t431;
-        let t445: f64 = s.q[2][1] * t431;
-        let t446: f64 = s.q[2][2] * t431;
+        let t442: f64 = s.q[2][0] * t429;
+        let t443: f64 = s.q[2][1] * t429;
+        let t444: f64 = s.q[2][2] * t429;
+        let t445: f64 = k[15] * (t442 - t436);
+        let t446: f64 = k[15] * (t443 - t437);
         let t447: f64 = k[15] * (t444 - t438);
-        let t448: f64 = k[15] * (t445 - t439);
-        let t449: f64 = k[15] * (t446 - t440);
-        let t450: f64 = k[17] * (t441 - t435);
-        let t451: f64 = k[17] * (t442 - t436);
-        let t452: f64 = k[17] * (t443 - t437);
-        let t453: f64 = k[18] * (t447 - t441);
-        let t454: f64 = k[18] * (t448 - t442);
-        let t455: f64 = k[18] * (t449 - t443);
-        let t456: f64 = k[19] * (-(k[16] * t444) - t447);
-        let t457: f64 = k[19] * (-(k[16] * t445) - t448);
-        let t458: f64 = k[19] * (-(k[16] * t446) - t449);
-        let t459: f64 = s.omega[1][0] * t66;
-        let t460: f64 = s.omega[1][1] * t67;
-        let t461: f64 = s.omega[1][2] * t68;
-        let t462: f64 = t13 * (k[11] * (t459 + t459 + (t460 + t460) + (t461 + t461)));
-        let t463: f64 = k[21] * (t1 * t462);
-        let t464: f64 = k[22] * (t2 * t462);
-        let t465: f64 = s.q[0][0] * t463;
-        let t466: f64 = s.q[0][1] * t463;
-        let t467: f64 = s.q[0][2] * t463;
+        let t448: f64 = k[20] * (t439 - t433);
+        out.state[15][19] = t448;
+        let t449: f64 = k[20] * (t440 - t434);
+        out.state[16][19] = t449;
+        let t450: f64 = k[20] * (t441 - t435);
+        out.state[17][19] = t450;
+        let t451: f64 = k[21] * (t445 - t439);
+        out.state[18][19] = t451;
+        let t452: f64 = k[21] * (t446 - t440);
+        out.state[19][19] = t452;
+        let t453: f64 = k[21] * (t447 - t441);
+        out.state[20][19] = t453;
+        let t454: f64 = k[22] * (-(k[16] * t442) - t445);
+        out.state[21][19] = t454;
+        let t455: f64 = k[22] * (-(k[16] * t443) - t446);
+        out.state[22][19] = t455;
+        let t456: f64 = k[22] * (-(k[16] * t444) - t447);
+        out.state[23][19] = t456;
+        out.state[6][19] = s.q[0][1] * t450 - s.q[0][2] * t449;
+        out.state[7][19] = s.q[0][2] * t448 - s.q[0][0] * t450;
+        out.state[8][19] = s.q[0][0] * t449 - s.q[0][1] * t448;
+        out.state[9][19] = s.q[1][1] * t453 - s.q[1][2] * t452;
+        out.state[10][19] = s.q[1][2] * t451 - s.q[1][0] * t453;
+        out.state[11][19] = s.q[1][0] * t452 - s.q[1][1] * t451;
+        out.state[12][19] = s.q[2][1] * t456 - s.q[2][2] * t455;
+        out.state[13][19] = s.q[2][2] * t454 - s.q[2][0] * t456;
+        out.state[14][19] = s.q[2][0] * t455 - s.q[2][1] * t454;
+        let t457: f64 = s.omega[1][0] * t65;
+        let t458: f64 = s.omega[1][1] * t66;
+        let t459: f64 = s.omega[1][2] * t67;
+        let t460: f64 = t12 * (k[11] * (t457 + t457 + (t458 + t458) + (t459 + t459)));
+        out.state[25][20] = t460;
+        let t461: f64 = k[18] * (t1 * t460);
+        out.state[24][20] = t461;
+        let t462: f64 = k[19] * (t2 * t460);
+        out.state[26][20] = t462;
+        let t463: f64 = s.q[0][0] * t461;
+        let t464: f64 = s.q[0][1] * t461;
+        let t465: f64 = s.q[0][2] * t461;
+        let t466: f64 = k[13] * t463;
+        out.state[0][20] = t466;
+        let t467: f64 = k[13] * t464;
+        out.state[1][20] = t467;
         let t468: f64 = k[13] * t465;
-        let t469: f64 = k[13] * t466;
-        let t470: f64 = k[13] * t467;
-        let t471: f64 = s.q[1][0] * t462;
-        let t472: f64 = s.q[1][1] * t462;
-        let t473: f64 = s.q[1][2] * t462;
+        out.state[2][20] = t468;
+        let t469: f64 = s.q[1][0] * t460;
+        let t470: f64 = s.q[1][1] * t460;
+        let t471: f64 = s.q[1][2] * t460;
+        let t472: f64 = k[14] * (t469 - t463);
+        let t473: f64 = k[14] * (t470 - t464);
         let t474: f64 = k[14] * (t471 - t465);
-        let t475: f64 = k[14] * (t472 - t466);
-        let t476: f64 = k[14] * (t473 - t467);
-        let t477: f64 = s.q[2][0] * t464;
-        let t478: f64 = s.q[2][1] * t464;
-        let t479: f64 = s.q[2][2] * t464;
+        let t475: f64 = s.q[2][0] * t462;
+        let t476: f64 = s.q[2][1] * t462;
+        let t477: f64 = s.q[2][2] * t462;
+        let t478: f64 = k[15] * (t475 - t469);
+        let t479: f64 = k[15] * (t476 - t470);
         let t480: f64 = k[15] * (t477 - t471);
-        let t481: f64 = k[15] * (t478 - t472);
-        let t482: f64 = k[15] * (t479 - t473);
-        let t483: f64 = k[17] * (t474 - t468);
-        let t484: f64 = k[17] * (t475 - t469);
-        let t485: f64 = k[17] * (t476 - t470);
-        let t486: f64 = k[18] * (t480 - t474);
-        let t487: f64 = k[18] * (t481 - t475);
-        let t488: f64 = k[18] * (t482 - t476);
-        let t489: f64 = k[19] * (-(k[16] * t477) - t480);
-        let t490: f64 = k[19] * (-(k[16] * t478) - t481);
-        let t491: f64 = k[19] * (-(k[16] * t479) - t482);
-        let t492: f64 = s.omega[1][0] * t69;
-        let t493: f64 = s.omega[1][1] * t70;
-        let t494: f64 = s.q[1][1] * s.omega[1][2];
-        let t495: f64 = t13 * (k[11] * (t492 + t492 + (t493 + t493) + (-t494 - t494)));
-        let t496: f64 = k[21] * (t1 * t495);
-        let t497: f64 = k[22] * (t2 * t495);
-        let t498: f64 = s.q[0][0] * t496;
-        let t499: f64 = s.q[0][1] * t496;
-        let t500: f64 = s.q[0][2] * t496;
+        let t481: f64 = k[20] * (t472 - t466);
+        out.state[15][20] = t481;
+        let t482: f64 = k[20] * (t473 - t467);
+        out.state[16][20] = t482;
+        let t483: f64 = k[20] * (t474 - t468);
+        out.state[17][20] = t483;
+        let t484: f64 = k[21] * (t478 - t472);
+        out.state[18][20] = t484;
+        let t485: f64 = k[21] * (t479 - t473);
+        out.state[19][20] = t485;
+        let t486: f64 = k[21] * (t480 - t474);
+        out.state[20][20] = t486;
+        let t487: f64 = k[22] * (-(k[16] * t475) - t478);
+        out.state[21][20] = t487;
+        let t488: f64 = k[22] * (-(k[16] * t476) - t479);
+        out.state[22][20] = t488;
+        let t489: f64 = k[22] * (-(k[16] * t477) - t480);
+        out.state[23][20] = t489;
+        out.state[6][20] = s.q[0][1] * t483 - s.q[0][2] * t482;
+        out.state[7][20] = s.q[0][2] * t481 - s.q[0][0] * t483;
+        out.state[8][20] = s.q[0][0] * t482 - s.q[0][1] * t481;
+        out.state[9][20] = s.q[1][1] * t486 - s.q[1][2] * t485;
+        out.state[10][20] = s.q[1][2] * t484 - s.q[1][0] * t486;
+        out.state[11][20] = s.q[1][0] * t485 - s.q[1][1] * t484;
+        out.state[12][20] = s.q[2][1] * t489 - s.q[2][2] * t488;
+        out.state[13][20] = s.q[2][2] * t487 - s.q[2][0] * t489;
+        out.state[14][20] = s.q[2][0] * t488 - s.q[2][1] * t487;
+        let t490: f64 = s.omega[1][0] * t68;
+        let t491: f64 = s.omega[1][1] * t69;
+        let t492: f64 = s.q[1][1] * s.omega[1][2];
+        let t493: f64 = t12 * (k[11] * (t490 + t490 + (t491 + t491) + (-t492 - t492)));
+        out.state[25][21] = t493;
+        let t494: f64 = k[18] * (t1 * t493);
+        out.state[24][21] = t494;
+        let t495: f64 = k[19] * (t2 * t493);
+        out.state[26][21] = t495;
+        let t496: f64 = s.q[0][0] * t494;
+        let t497: f64 = s.q[0][1] * t494;
+        let t498: f64 = s.q[0][2] * t494;
+        let t499: f64 = k[13] * t496;
+        out.state[0][21] = t499;
+        let t500: f64 = k[13] * t497;
+        out.state[1][21] = t500;
         let t501: f64 = k[13] * t498;
-        let t502: f64 = k[13] * t499;
-        let t503: f64 = k[13] * t500;
-        let t504: f64 = s.q[1][0] * t495;
-        let t505: f64 = s.q[1][1] * t495;
-        let t506: f64 = s.q[1][2] * t495;
+        out.state[2][21] = t501;
+        let t502: f64 = s.q[1][0] * t493;
+        let t503: f64 = s.q[1][1] * t493;
+        let t504: f64 = s.q[1][2] * t493;
+        let t505: f64 = k[14] * (t502 - t496);
+        let t506: f64 = k[14] * (t503 - t497);
         let t507: f64 = k[14] * (t504 - t498);
-        let t508: f64 = k[14] * (t505 - t499);
-        let t509: f64 = k[14] * (t506 - t500);
-        let t510: f64 = s.q[2][0] * t497;
-        let t511: f64 = s.q[2][1] * t497;
-        let t512: f64 = s.q[2][2] * t497;
+        let t508: f64 = s.q[2][0] * t495;
+        let t509: f64 = s.q[2][1] * t495;
+        let t510: f64 = s.q[2][2] * t495;
+        let t511: f64 = k[15] * (t508 - t502);
+        let t512: f64 = k[15] * (t509 - t503);
         let t513: f64 = k[15] * (t510 - t504);
-        let t514: f64 = k[15] * (t511 - t505);
-        let t515: f64 = k[15] * (t512 - t506);
-        let t516: f64 = k[17] * (t507 - t501);
-        let t517: f64 = k[17] * (t508 - t502);
-        let t518: f64 = k[17] * (t509 - t503);
-        let t519: f64 = k[18] * (t513 - t507);
-        let t520: f64 = k[18] * (t514 - t508);
-        let t521: f64 = k[18] * (t515 - t509);
-        let t522: f64 = k[19] * (-(k[16] * t510) - t513);
-        let t523: f64 = k[19] * (-(k[16] * t511) - t514);
-        let t524: f64 = k[19] * (-(k[16] * t512) - t515);
-        let t525: f64 = s.omega[2][0] * t78;
-        let t526: f64 = s.omega[2][1] * t79;
-        let t527: f64 = s.omega[2][2] * t80;
-        let t528: f64 = k[12] * (t525 + t525 + (t526 + t526) + (t527 + t527));
-        let t529: f64 = t13 * (t11 * t528);
-        let t530: f64 = k[21] * (t1 * t529);
-        let t531: f64 = k[22] * (t528 + t2 * t529);
-        let t532: f64 = s.q[0][0] * t530;
-        let t533: f64 = s.q[0][1] * t530;
-        let t534: f64 = s.q[0][2] * t530;
+        let t514: f64 = k[20] * (t505 - t499);
+        out.state[15][21] = t514;
+        let t515: f64 = k[20] * (t506 - t500);
+        out.state[16][21] = t515;
+        let t516: f64 = k[20] * (t507 - t501);
+        out.state[17][21] = t516;
+        let t517: f64 = k[21] * (t511 - t505);
+        out.state[18][21] = t517;
+        let t518: f64 = k[21] * (t512 - t506);
+        out.state[19][21] = t518;
+        let t519: f64 = k[21] * (t513 - t507);
+        out.state[20][21] = t519;
+        let t520: f64 = k[22] * (-(k[16] * t508) - t511);
+        out.state[21][21] = t520;
+        let t521: f64 = k[22] * (-(k[16] * t509) - t512);
+        out.state[22][21] = t521;
+        let t522: f64 = k[22] * (-(k[16] * t510) - t513);
+        out.state[23][21] = t522;
+        out.state[6][21] = s.q[0][1] * t516 - s.q[0][2] * t515;
+        out.state[7][21] = s.q[0][2] * t514 - s.q[0][0] * t516;
+        out.state[8][21] = s.q[0][0] * t515 - s.q[0][1] * t514;
+        out.state[9][21] = s.q[1][1] * t519 - s.q[1][2] * t518;
+        out.state[10][21] = s.q[1][2] * t517 - s.q[1][0] * t519;
+        out.state[11][21] = s.q[1][0] * t518 - s.q[1][1] * t517;
+        out.state[12][21] = s.q[2][1] * t522 - s.q[2][2] * t521;
+        out.state[13][21] = s.q[2][2] * t520 - s.q[2][0] * t522;
+        out.state[14][21] = s.q[2][0] * t521 - s.q[2][1] * t520;
+        let t523: f64 = s.omega[2][0] * t77;
+        let t524: f64 = s.omega[2][1] * t78;
+        let t525: f64 = s.omega[2][2] * t79;
+        let t526: f64 = k[12] * (t523 + t523 + (t524 + t524) + (t525 + t525));
+        let t527: f64 = t12 * (t11 * t526);
+        out.state[25][22] = t527;
+        let t528: f64 = k[18] * (t1 * t527);
+        out.state[24][22] = t528;
+        let t529: f64 = k[19] * (t526 + t2 * t527);
+        out.state[26][22] = t529;
+        let t530: f64 = s.q[0][0] * t528;
+        let t531: f64 = s.q[0][1] * t528;
+        let t532: f64 = s.q[0][2] * t528;
+        let t533: f64 = k[13] * t530;
+        out.state[0][22] = t533;
+        let t534: f64 = k[13] * t531;
+        out.state[1][22] = t534;
         let t535: f64 = k[13] * t532;
-        let t536: f64 = k[13] * t533;
-        let t537: f64 = k[13] * t534;
-        let t538: f64 = s.q[1][0] * t529;
-        let t539: f64 = s.q[1][1] * t529;
-        let t540: f64 = s.q[1][2] * t529;
+        out.state[2][22] = t535;
+        let t536: f64 = s.q[1][0] * t527;
+        let t537: f64 = s.q[1][1] * t527;
+        let t538: f64 = s.q[1][2] * t527;
+        let t539: f64 = k[14] * (t536 - t530);
+        let t540: f64 = k[14] * (t537 - t531);
         let t541: f64 = k[14] * (t538 - t532);
-        let t542: f64 = k[14] * (t539 - t533);
-        let t543: f64 = k[14] * (t540 - t534);
-        let t544: f64 = s.q[2][0] * t531;
-        let t545: f64 = s.q[2][1] * t531;
-        let t546: f64 = s.q[2][2] * t531;
+        let t542: f64 = s.q[2][0] * t529;
+        let t543: f64 = s.q[2][1] * t529;
+        let t544: f64 = s.q[2][2] * t529;
+        let t545: f64 = k[15] * (t542 - t536);
+        let t546: f64 = k[15] * (t543 - t537);
         let t547: f64 = k[15] * (t544 - t538);
-        let t548: f64 = k[15] * (t545 - t539);
-        let t549: f64 = k[15] * (t546 - t540);
-        let t550: f64 = k[17] * (t541 - t535);
-        let t551: f64 = k[17] * (t542 - t536);
-        let t552: f64 = k[17] * (t543 - t537);
-        let t553: f64 = k[18] * (t547 - t541);
-        let t554: f64 = k[18] * (t548 - t542);
-        let t555: f64 = k[18] * (t549 - t543);
-        let t556: f64 = k[19] * (-(k[16] * t544) - t547);
-        let t557: f64 = k[19] * (-(k[16] * t545) - t548);
-        let t558: f64 = k[19] * (-(k[16] * t546) - t549);
-        let t559: f64 = s.omega[2][0] * t81;
-        let t560: f64 = s.omega[2][1] * t82;
-        let t561: f64 = s.q[2][1] * s.omega[2][2];
-        let t562: f64 = k[12] * (t559 + t559 + (t560 + t560) + (-t561 - t561));
-        let t563: f64 = t13 * (t11 * t562);
-        let t564: f64 = k[21] * (t1 * t563);
-        let t565: f64 = k[22] * (t562 + t2 * t563);
-        let t566: f64 = s.q[0][0] * t564;
-        let t567: f64 = s.q[0][1] * t564;
-        let t568: f64 = s.q[0][2] * t564;
+        let t548: f64 = k[20] * (t539 - t533);
+        out.state[15][22] = t548;
+        let t549: f64 = k[20] * (t540 - t534);
+        out.state[16][22] = t549;
+        let t550: f64 = k[20] * (t541 - t535);
+        out.state[17][22] = t550;
+        let t551: f64 = k[21] * (t545 - t539);
+        out.state[18][22] = t551;
+        let t552: f64 = k[21] * (t546 - t540);
+        out.state[19][22] = t552;
+        let t553: f64 = k[21] * (t547 - t541);
+        out.state[20][22] = t553;
+        let t554: f64 = k[22] * (-(k[16] * t542) - t545);
+        out.state[21][22] = t554;
+        let t555: f64 = k[22] * (-(k[16] * t543) - t546);
+        out.state[22][22] = t555;
+        let t556: f64 = k[22] * (-(k[16] * t544) - t547);
+        out.state[23][22] = t556;
+        out.state[6][22] = s.q[0][1] * t550 - s.q[0][2] * t549;
+        out.state[7][22] = s.q[0][2] * t548 - s.q[0][0] * t550;
+        out.state[8][22] = s.q[0][0] * t549 - s.q[0][1] * t548;
+        out.state[9][22] = s.q[1][1] * t553 - s.q[1][2] * t552;
+        out.state[10][22] = s.q[1][2] * t551 - s.q[1][0] * t553;
+        out.state[11][22] = s.q[1][0] * t552 - s.q[1][1] * t551;
+        out.state[12][22] = s.q[2][1] * t556 - s.q[2][2] * t555;
+        out.state[13][22] = s.q[2][2] * t554 - s.q[2][0] * t556;
+        out.state[14][22] = s.q[2][0] * t555 - s.q[2][1] * t554;
+        let t557: f64 = s.omega[2][0] * t80;
+        let t558: f64 = s.omega[2][1] * t81;
+        let t559: f64 = s.q[2][1] * s.omega[2][2];
+        let t560: f64 = k[12] * (t557 + t557 + (t558 + t558) + (-t559 - t559));
+        let t561: f64 = t12 * (t11 * t560);
+        out.state[25][23] = t561;
+        let t562: f64 = k[18] * (t1 * t561);
+        out.state[24][23] = t562;
+        let t563: f64 = k[19] * (t560 + t2 * t561);
+        out.state[26][23] = t563;
+        let t564: f64 = s.q[0][0] * t562;
+        let t565: f64 = s.q[0][1] * t562;
+        let t566: f64 = s.q[0][2] * t562;
+        let t567: f64 = k[13] * t564;
+        out.state[0][23] = t567;
+        let t568: f64 = k[13] * t565;
+        out.state[1][23] = t568;
         let t569: f64 = k[13] * t566;
-        let t570: f64 = k[13] * t567;
-        let t571: f64 = k[13] * t568;
-        let t572: f64 = s.q[1][0] * t563;
-        let t573: f64 = s.q[1][1] * t563;
-        let t574: f64 = s.q[1][2] * t563;
+        out.state[2][23] = t569;
+        let t570: f64 = s.q[1][0] * t561;
+        let t571: f64 = s.q[1][1] * t561;
+        let t572: f64 = s.q[1][2] * t561;
+        let t573: f64 = k[14] * (t570 - t564);
+        let t574: f64 = k[14] * (t571 - t565);
         let t575: f64 = k[14] * (t572 - t566);
-        let t576: f64 = k[14] * (t573 - t567);
-        let t577: f64 = k[14] * (t574 - t568);
-        let t578: f64 = s.q[2][0] * t565;
-        let t579: f64 = s.q[2][1] * t565;
-        let t580: f64 = s.q[2][2] * t565;
+        let t576: f64 = s.q[2][0] * t563;
+        let t577: f64 = s.q[2][1] * t563;
+        let t578: f64 = s.q[2][2] * t563;
+        let t579: f64 = k[15] * (t576 - t570);
+        let t580: f64 = k[15] * (t577 - t571);
         let t581: f64 = k[15] * (t578 - t572);
-        let t582: f64 = k[15] * (t579 - t573);
-        let t583: f64 = k[15] * (t580 - t574);
-        let t584: f64 = k[17] * (t575 - t569);
-        let t585: f64 = k[17] * (t576 - t570);
-        let t586: f64 = k[17] * (t577 - t571);
-        let t587: f64 = k[18] * (t581 - t575);
-        let t588: f64 = k[18] * (t582 - t576);
-        let t589: f64 = k[18] * (t583 - t577);
-        let t590: f64 = k[19] * (-(k[16] * t578) - t581);
-        let t591: f64 = k[19] * (-(k[16] * t579) - t582);
-        let t592: f64 = k[19] * (-(k[16] * t580) - t583);
-        let t593: f64 = k[13] * t8;
-        let t594: f64 = t13 * (t10 * t593);
-        let t595: f64 = k[21] * (t593 + t1 * t594);
-        let t596: f64 = k[22] * (t2 * t594);
-        let t597: f64 = s.q[0][0] * t595;
-        let t598: f64 = s.q[0][1] * t595;
-        let t599: f64 = s.q[0][2] * t595;
-        let t600: f64 = k[13] * (t597 - s.r[0][2]);
-        let t601: f64 = k[13] * (t598 - s.r[1][2]);
-        let t602: f64 = k[13] * (t599 - s.r[2][2]);
-        let t603: f64 = s.q[1][0] * t594;
-        let t604: f64 = s.q[1][1] * t594;
-        let t605: f64 = s.q[1][2] * t594;
+        let t582: f64 = k[20] * (t573 - t567);
+        out.state[15][23] = t582;
+        let t583: f64 = k[20] * (t574 - t568);
+        out.state[16][23] = t583;
+        let t584: f64 = k[20] * (t575 - t569);
+        out.state[17][23] = t584;
+        let t585: f64 = k[21] * (t579 - t573);
+        out.state[18][23] = t585;
+        let t586: f64 = k[21] * (t580 - t574);
+        out.state[19][23] = t586;
+        let t587: f64 = k[21] * (t581 - t575);
+        out.state[20][23] = t587;
+        let t588: f64 = k[22] * (-(k[16] * t576) - t579);
+        out.state[21][23] = t588;
+        let t589: f64 = k[22] * (-(k[16] * t577) - t580);
+        out.state[22][23] = t589;
+        let t590: f64 = k[22] * (-(k[16] * t578) - t581);
+        out.state[23][23] = t590;
+        out.state[6][23] = s.q[0][1] * t584 - s.q[0][2] * t583;
+        out.state[7][23] = s.q[0][2] * t582 - s.q[0][0] * t584;
+        out.state[8][23] = s.q[0][0] * t583 - s.q[0][1] * t582;
+        out.state[9][23] = s.q[1][1] * t587 - s.q[1][2] * t586;
+        out.state[10][23] = s.q[1][2] * t585 - s.q[1][0] * t587;
+        out.state[11][23] = s.q[1][0] * t586 - s.q[1][1] * t585;
+        out.state[12][23] = s.q[2][1] * t590 - s.q[2][2] * t589;
+        out.state[13][23] = s.q[2][2] * t588 - s.q[2][0] * t590;
+        out.state[14][23] = s.q[2][0] * t589 - s.q[2][1] * t588;
+        let t591: f64 = k[13] * t8;
+        let t592: f64 = t12 * (t10 * t591);
+        out.input[25][0] = t592;
+        let t593: f64 = k[18] * (t591 + t1 * t592);
+        out.input[24][0] = t593;
+        let t594: f64 = k[19] * (t2 * t592);
+        out.input[26][0] = t594;
+        let t595: f64 = s.q[0][0] * t593;
+        let t596: f64 = s.q[0][1] * t593;
+        let t597: f64 = s.q[0][2] * t593;
+        let t598: f64 = k[13] * (t595 - s.r[0][2]);
+        out.input[0][0] = t598;
+        let t599: f64 = k[13] * (t596 - s.r[1][2]);
+        out.input[1][0] = t599;
+        let t600: f64 = k[13] * (t597 - s.r[2][2]);
+        out.input[2][0] = t600;
+        let t601: f64 = s.q[1][0] * t592;
+        let t602: f64 = s.q[1][1] * t592;
+        let t603: f64 = s.q[1][2] * t592;
+        let t604: f64 = k[14] * (t601 - t595);
+        let t605: f64 = k[14] * (t602 - t596);
         let t606: f64 = k[14] * (t603 - t597);
-        let t607: f64 = k[14] * (t604 - t598);
-        let t608: f64 = k[14] * (t605 - t599);
-        let t609: f64 = s.q[2][0] * t596;
-        let t610: f64 = s.q[2][1] * t596;
-        let t611: f64 = s.q[2][2] * t596;
+        let t607: f64 = s.q[2][0] * t594;
+        let t608: f64 = s.q[2][1] * t594;
+        let t609: f64 = s.q[2][2] * t594;
+        let t610: f64 = k[15] * (t607 - t601);
+        let t611: f64 = k[15] * (t608 - t602);
         let t612: f64 = k[15] * (t609 - t603);
-        let t613: f64 = k[15] * (t610 - t604);
-        let t614: f64 = k[15] * (t611 - t605);
-        let t615: f64 = k[17] * (t606 - t600);
-        let t616: f64 = k[17] * (t607 - t601);
-        let t617: f64 = k[17] * (t608 - t602);
-        let t618: f64 = k[18] * (t612 - t606);
-        let t619: f64 = k[18] * (t613 - t607);
-        let t620: f64 = k[18] * (t614 - t608);
-        let t621: f64 = k[19] * (-(k[16] * t609) - t612);
-        let t622: f64 = k[19] * (-(k[16] * t610) - t613);
-        let t623: f64 = k[19] * (-(k[16] * t611) - t614);
-        out.state = [[0.0; STATE_DIM]; ACCEL_DIM];
-        out.input = [[0.0; INPUT_DIM]; ACCEL_DIM];
-        out.state[0][6] = t109;
-        out.state[0][7] = t140;
-        out.state[0][12] = t185;
-        out.state[0][13] = t221;
-        out.state[0][14] = t258;
-        out.state[0][15] = t295;
-        out.state[0][16] = t331;
-        out.state[0][17] = t367;
-        out.state[0][18] = t401;
-        out.state[0][19] = t435;
-        out.state[0][20] = t468;
-        out.state[0][21] = t501;
-        out.state[0][22] = t535;
-        out.state[0][23] = t569;
-        out.state[1][6] = t110;
-        out.state[1][7] = t141;
-        out.state[1][12] = t186;
-        out.state[1][13] = t222;
-        out.state[1][14] = t259;
-        out.state[1][15] = t296;
-        out.state[1][16] = t332;
-        out.state[1][17] = t368;
-        out.state[1][18] = t402;
-        out.state[1][19] = t436;
-        out.state[1][20] = t469;
-        out.state[1][21] = t502;
-        out.state[1][22] = t536;
-        out.state[1][23] = t570;
-        out.state[2][6] = t111;
-        out.state[2][7] = t142;
-        out.state[2][12] = t187;
-        out.state[2][13] = t223;
-        out.state[2][14] = t260;
-        out.state[2][15] = t297;
-        out.state[2][16] = t333;
-        out.state[2][17] = t369;
-        out.state[2][18] = t403;
-        out.state[2][19] = t437;
-        out.state[2][20] = t470;
-        out.state[2][21] = t503;
-        out.state[2][22] = t537;
-        out.state[2][23] = t571;
-        out.state[3][9] = k[23] * t164 + k[24] * t165 + k[25] * t166;
-        out.state[3][10] = k[23] * t167 + k[24] * t168 + k[25] * t169;
-        out.state[3][11] = k[23] * t170 + k[24] * t171 + k[25] * t172;
-        out.state[4][9] = k[26] * t164 + k[27] * t165 + k[28] * t166;
-        out.state[4][10] = k[26] * t167 + k[27] * t168 + k[28] * t169;
-        out.state[4][11] = k[26] * t170 + k[27] * t171 + k[28] * t172;
-        out.state[5][9] = k[29] * t164 + k[30] * t165 + k[31] * t166;
-        out.state[5][10] = k[29] * t167 + k[30] * t168 + k[31] * t169;
-        out.state[5][11] = k[29] * t170 + k[30] * t171 + k[31] * t172;
-        out.state[6][6] = s.q[0][1] * t126 - s.q[0][2] * t125;
-        out.state[6][7] = s.q[0][1] * t157 - s.q[0][2] * t156;
-        out.state[6][12] = t31 * t84 + s.q[0][1] * t202 - (t30 * t85 + s.q[0][2] * t201);
-        out.state[6][13] = t31 * t87 + s.q[0][1] * t238 - (t30 * t88 + s.q[0][2] * t237);
-        out.state[6][14] = s.q[0][1] * t275 - s.q[0][2] * t274;
-        out.state[6][15] = s.q[0][1] * t312 - s.q[0][2] * t311;
-        out.state[6][16] = s.q[0][1] * t348 - s.q[0][2] * t347;
-        out.state[6][17] = s.q[0][1] * t384 - s.q[0][2] * t383;
-        out.state[6][18] = s.q[0][1] * t418 - s.q[0][2] * t417;
-        out.state[6][19] = s.q[0][1] * t452 - s.q[0][2] * t451;
-        out.state[6][20] = s.q[0][1] * t485 - s.q[0][2] * t484;
-        out.state[6][21] = s.q[0][1] * t518 - s.q[0][2] * t517;
-        out.state[6][22] = s.q[0][1] * t552 - s.q[0][2] * t551;
-        out.state[6][23] = s.q[0][1] * t586 - s.q[0][2] * t585;
-        out.state[7][6] = s.q[0][2] * t124 - s.q[0][0] * t126;
-        out.state[7][7] = s.q[0][2] * t155 - s.q[0][0] * t157;
-        out.state[7][12] = t29 * t85 + s.q[0][2] * t200 - (t31 * t83 + s.q[0][0] * t202);
-        out.state[7][13] = t29 * t88 + s.q[0][2] * t236 - (t31 * t86 + s.q[0][0] * t238);
-        out.state[7][14] = s.q[0][2] * t273 - s.q[0][0] * t275;
-        out.state[7][15] = s.q[0][2] * t310 - s.q[0][0] * t312;
-        out.state[7][16] = s.q[0][2] * t346 - s.q[0][0] * t348;
-        out.state[7][17] = s.q[0][2] * t382 - s.q[0][0] * t384;
-        out.state[7][18] = s.q[0][2] * t416 - s.q[0][0] * t418;
-        out.state[7][19] = s.q[0][2] * t450 - s.q[0][0] * t452;
-        out.state[7][20] = s.q[0][2] * t483 - s.q[0][0] * t485;
-        out.state[7][21] = s.q[0][2] * t516 - s.q[0][0] * t518;
-        out.state[7][22] = s.q[0][2] * t550 - s.q[0][0] * t552;
-        out.state[7][23] = s.q[0][2] * t584 - s.q[0][0] * t586;
-        out.state[8][6] = s.q[0][0] * t125 - s.q[0][1] * t124;
-        out.state[8][7] = s.q[0][0] * t156 - s.q[0][1] * t155;
-        out.state[8][12] = t30 * t83 + s.q[0][0] * t201 - (t29 * t84 + s.q[0][1] * t200);
-        out.state[8][13] = t30 * t86 + s.q[0][0] * t237 - (t29 * t87 + s.q[0][1] * t236);
-        out.state[8][14] = s.q[0][0] * t274 - s.q[0][1] * t273;
-        out.state[8][15] = s.q[0][0] * t311 - s.q[0][1] * t310;
-        out.state[8][16] = s.q[0][0] * t347 - s.q[0][1] * t346;
-        out.state[8][17] = s.q[0][0] * t383 - s.q[0][1] * t382;
-        out.state[8][18] = s.q[0][0] * t417 - s.q[0][1] * t416;
-        out.state[8][19] = s.q[0][0] * t451 - s.q[0][1] * t450;
-        out.state[8][20] = s.q[0][0] * t484 - s.q[0][1] * t483;
-        out.state[8][21] = s.q[0][0] * t517 - s.q[0][1] * t516;
-        out.state[8][22] = s.q[0][0] * t551 - s.q[0][1] * t550;
-        out.state[8][23] = s.q[0][0] * t585 - s.q[0][1] * t584;
-        out.state[9][6] = s.q[1][1] * t129 - s.q[1][2] * t128;
-        out.state[9][7] = s.q[1][1] * t160 - s.q[1][2] * t159;
-        out.state[9][12] = s.q[1][1] * t205 - s.q[1][2] * t204;
-        out.state[9][13] = s.q[1][1] * t241 - s.q[1][2] * t240;
-        out.state[9][14] = t34 * t90 + s.q[1][1] * t278 - (t33 * t91 + s.q[1][2] * t277);
-        out.state[9][15] = t34 * t93 + s.q[1][1] * t315 - (t33 * t94 + s.q[1][2] * t314);
-        out.state[9][16] = s.q[1][1] * t351 - s.q[1][2] * t350;
-        out.state[9][17] = s.q[1][1] * t387 - s.q[1][2] * t386;
-        out.state[9][18] = s.q[1][1] * t421 - s.q[1][2] * t420;
-        out.state[9][19] = s.q[1][1] * t455 - s.q[1][2] * t454;
-        out.state[9][20] = s.q[1][1] * t488 - s.q[1][2] * t487;
-        out.state[9][21] = s.q[1][1] * t521 - s.q[1][2] * t520;
-        out.state[9][22] = s.q[1][1] * t555 - s.q[1][2] * t554;
-        out.state[9][23] = s.q[1][1] * t589 - s.q[1][2] * t588;
-        out.state[10][6] = s.q[1][2] * t127 - s.q[1][0] * t129;
-        out.state[10][7] = s.q[1][2] * t158 - s.q[1][0] * t160;
-        out.state[10][12] = s.q[1][2] * t203 - s.q[1][0] * t205;
-        out.state[10][13] = s.q[1][2] * t239 - s.q[1][0] * t241;
-        out.state[10][14] = t32 * t91 + s.q[1][2] * t276 - (t34 * t89 + s.q[1][0] * t278);
-        out.state[10][15] = t32 * t94 + s.q[1][2] * t313 - (t34 * t92 + s.q[1][0] * t315);
-        out.state[10][16] = s.q[1][2] * t349 - s.q[1][0] * t351;
-        out.state[10][17] = s.q[1][2] * t385 - s.q[1][0] * t387;
-        out.state[10][18] = s.q[1][2] * t419 - s.q[1][0] * t421;
-        out.state[10][19] = s.q[1][2] * t453 - s.q[1][0] * t455;
-        out.state[10][20] = s.q[1][2] * t486 - s.q[1][0] * t488;
-        out.state[10][21] = s.q[1][2] * t519 - s.q[1][0] * t521;
-        out.state[10][22] = s.q[1][2] * t553 - s.q[1][0] * t555;
-        out.state[10][23] = s.q[1][2] * t587 - s.q[1][0] * t589;
-        out.state[11][6] = s.q[1][0] * t128 - s.q[1][1] * t127;
-        out.state[11][7] = s.q[1][0] * t159 - s.q[1][1] * t158;
-        out.state[11][12] = s.q[1][0] * t204 - s.q[1][1] * t203;
-        out.state[11][13] = s.q[1][0] * t240 - s.q[1][1] * t239;
-        out.state[11][14] = t33 * t89 + s.q[1][0] * t277 - (t32 * t90 + s.q[1][1] * t276);
-        out.state[11][15] = t33 * t92 + s.q[1][0] * t314 - (t32 * t93 + s.q[1][1] * t313);
-        out.state[11][16] = s.q[1][0] * t350 - s.q[1][1] * t349;
-        out.state[11][17] = s.q[1][0] * t386 - s.q[1][1] * t385;
-        out.state[11][18] = s.q[1][0] * t420 - s.q[1][1] * t419;
-        out.state[11][19] = s.q[1][0] * t454 - s.q[1][1] * t453;
-        out.state[11][20] = s.q[1][0] * t487 - s.q[1][1] * t486;
-        out.state[11][21] = s.q[1][0] * t520 - s.q[1][1] * t519;
-        out.state[11][22] = s.q[1][0] * t554 - s.q[1][1] * t553;
-        out.state[11][23] = s.q[1][0] * t588 - s.q[1][1] * t587;
-        out.state[12][6] = s.q[2][1] * t132 - s.q[2][2] * t131;
-        out.state[12][7] = s.q[2][1] * t163 - s.q[2][2] * t162;
-        out.state[12][12] = s.q[2][1] * t208 - s.q[2][2] * t207;
-        out.state[12][13] = s.q[2][1] * t244 - s.q[2][2] * t243;
-        out.state[12][14] = s.q[2][1] * t281 - s.q[2][2] * t280;
-        out.state[12][15] = s.q[2][1] * t318 - s.q[2][2] * t317;
-        out.state[12][16] = t37 * t96 + s.q[2][1] * t354 - (t36 * t97 + s.q[2][2] * t353);
-        out.state[12][17] = t37 * t99 + s.q[2][1] * t390 - (t36 * t100 + s.q[2][2] * t389);
-        out.state[12][18] = s.q[2][1] * t424 - s.q[2][2] * t423;
-        out.state[12][19] = s.q[2][1] * t458 - s.q[2][2] * t457;
-        out.state[12][20] = s.q[2][1] * t491 - s.q[2][2] * t490;
-        out.state[12][21] = s.q[2][1] * t524 - s.q[2][2] * t523;
-        out.state[12][22] = s.q[2][1] * t558 - s.q[2][2] * t557;
-        out.state[12][23] = s.q[2][1] * t592 - s.q[2][2] * t591;
-        out.state[13][6] = s.q[2][2] * t130 - s.q[2][0] * t132;
-        out.state[13][7] = s.q[2][2] * t161 - s.q[2][0] * t163;
-        out.state[13][12] = s.q[2][2] * t206 - s.q[2][0] * t208;
-        out.state[13][13] = s.q[2][2] * t242 - s.q[2][0] * t244;
-        out.state[13][14] = s.q[2][2] * t279 - s.q[2][0] * t281;
-        out.state[13][15] = s.q[2][2] * t316 - s.q[2][0] * t318;
-        out.state[13][16] = t35 * t97 + s.q[2][2] * t352 - (t37 * t95 + s.q[2][0] * t354);
-        out.state[13][17] = t35 * t100 + s.q[2][2] * t388 - (t37 * t98 + s.q[2][0] * t390);
-        out.state[13][18] = s.q[2][2] * t422 - s.q[2][0] * t424;
-        out.state[13][19] = s.q[2][2] * t456 - s.q[2][0] * t458;
-        out.state[13][20] = s.q[2][2] * t489 - s.q[2][0] * t491;
-        out.state[13][21] = s.q[2][2] * t522 - s.q[2][0] * t524;
-        out.state[13][22] = s.q[2][2] * t556 - s.q[2][0] * t558;
-        out.state[13][23] = s.q[2][2] * t590 - s.q[2][0] * t592;
-        out.state[14][6] = s.q[2][0] * t131 - s.q[2][1] * t130;
-        out.state[14][7] = s.q[2][0] * t162 - s.q[2][1] * t161;
-        out.state[14][12] = s.q[2][0] * t207 - s.q[2][1] * t206;
-        out.state[14][13] = s.q[2][0] * t243 - s.q[2][1] * t242;
-        out.state[14][14] = s.q[2][0] * t280 - s.q[2][1] * t279;
-        out.state[14][15] = s.q[2][0] * t317 - s.q[2][1] * t316;
-        out.state[14][16] = t36 * t95 + s.q[2][0] * t353 - (t35 * t96 + s.q[2][1] * t352);
-        out.state[14][17] = t36 * t98 + s.q[2][0] * t389 - (t35 * t99 + s.q[2][1] * t388);
-        out.state[14][18] = s.q[2][0] * t423 - s.q[2][1] * t422;
-        out.state[14][19] = s.q[2][0] * t457 - s.q[2][1] * t456;
-        out.state[14][20] = s.q[2][0] * t490 - s.q[2][1] * t489;
-        out.state[14][21] = s.q[2][0] * t523 - s.q[2][1] * t522;
-        out.state[14][22] = s.q[2][0] * t557 - s.q[2][1] * t556;
-        out.state[14][23] = s.q[2][0] * t591 - s.q[2][1] * t590;
-        out.state[15][6] = t124;
-        out.state[15][7] = t155;
-        out.state[15][12] = t200;
-        out.state[15][13] = t236;
-        out.state[15][14] = t273;
-        out.state[15][15] = t310;
-        out.state[15][16] = t346;
-        out.state[15][17] = t382;
-        out.state[15][18] = t416;
-        out.state[15][19] = t450;
-        out.state[15][20] = t483;
-        out.state[15][21] = t516;
-        out.state[15][22] = t550;
-        out.state[15][23] = t584;
-        out.state[16][6] = t125;
-        out.state[16][7] = t156;
-        out.state[16][12] = t201;
-        out.state[16][13] = t237;
-        out.state[16][14] = t274;
-        out.state[16][15] = t311;
-        out.state[16][16] = t347;
-        out.state[16][17] = t383;
-        out.state[16][18] = t417;
-        out.state[16][19] = t451;
-        out.state[16][20] = t484;
-        out.state[16][21] = t517;
-        out.state[16][22] = t551;
-        out.state[16][23] = t585;
-        out.state[17][6] = t126;
-        out.state[17][7] = t157;
-        out.state[17][12] = t202;
-        out.state[17][13] = t238;
-        out.state[17][14] = t275;
-        out.state[17][15] = t312;
-        out.state[17][16] = t348;
-        out.state[17][17] = t384;
-        out.state[17][18] = t418;
-        out.state[17][19] = t452;
-        out.state[17][20] = t485;
-        out.state[17][21] = t518;
-        out.state[17][22] = t552;
-        out.state[17][23] = t586;
-        out.state[18][6] = t127;
-        out.state[18][7] = t158;
-        out.state[18][12] = t203;
-        out.state[18][13] = t239;
-        out.state[18][14] = t276;
-        out.state[18][15] = t313;
-        out.state[18][16] = t349;
-        out.state[18][17] = t385;
-        out.state[18][18] = t419;
-        out.state[18][19] = t453;
-        out.state[18][20] = t486;
-        out.state[18][21] = t519;
-        out.state[18][22] = t553;
-        out.state[18][23] = t587;
-        out.state[19][6] = t128;
-        out.state[19][7] = t159;
-        out.state[19][12] = t204;
-        out.state[19][13] = t240;
-        out.state[19][14] = t277;
-        out.state[19][15] = t314;
-        out.state[19][16] = t350;
-        out.state[19][17] = t386;
-        out.state[19][18] = t420;
-        out.state[19][19] = t454;
-        out.state[19][20] = t487;
-        out.state[19][21] = t520;
-        out.state[19][22] = t554;
-        out.state[19][23] = t588;
-        out.state[20][6] = t129;
-        out.state[20][7] = t160;
-        out.state[20][12] = t205;
-        out.state[20][13] = t241;
-        out.state[20][14] = t278;
-        out.state[20][15] = t315;
-        out.state[20][16] = t351;
-        out.state[20][17] = t387;
-        out.state[20][18] = t421;
-        out.state[20][19] = t455;
-        out.state[20][20] = t488;
-        out.state[20][21] = t521;
-        out.state[20][22] = t555;
-        out.state[20][23] = t589;
-        out.state[21][6] = t130;
-        out.state[21][7] = t161;
-        out.state[21][12] = t206;
-        out.state[21][13] = t242;
-        out.state[21][14] = t279;
-        out.state[21][15] = t316;
-        out.state[21][16] = t352;
-        out.state[21][17] = t388;
-        out.state[21][18] = t422;
-        out.state[21][19] = t456;
-        out.state[21][20] = t489;
-        out.state[21][21] = t522;
-        out.state[21][22] = t556;
-        out.state[21][23] = t590;
-        out.state[22][6] = t131;
-        out.state[22][7] = t162;
-        out.state[22][12] = t207;
-        out.state[22][13] = t243;
-        out.state[22][14] = t280;
-        out.state[22][15] = t317;
-        out.state[22][16] = t353;
-        out.state[22][17] = t389;
-        out.state[22][18] = t423;
-        out.state[22][19] = t457;
-        out.state[22][20] = t490;
-        out.state[22][21] = t523;
-        out.state[22][22] = t557;
-        out.state[22][23] = t591;
-        out.state[23][6] = t132;
-        out.state[23][7] = t163;
-        out.state[23][12] = t208;
-        out.state[23][13] = t244;
-        out.state[23][14] = t281;
-        out.state[23][15] = t318;
-        out.state[23][16] = t354;
-        out.state[23][17] = t390;
-        out.state[23][18] = t424;
-        out.state[23][19] = t458;
-        out.state[23][20] = t491;
-        out.state[23][21] = t524;
-        out.state[23][22] = t558;
-        out.state[23][23] = t592;
-        out.state[24][6] = t104;
-        out.state[24][7] = t135;
-        out.state[24][12] = t180;
-        out.state[24][13] = t216;
-        out.state[24][14] = t253;
-        out.state[24][15] = t290;
-        out.state[24][16] = t326;
-        out.state[24][17] = t362;
-        out.state[24][18] = t396;
-        out.state[24][19] = t430;
-        out.state[24][20] = t463;
-        out.state[24][21] = t496;
-        out.state[24][22] = t530;
-        out.state[24][23] = t564;
-        out.state[25][6] = t103;
-        out.state[25][7] = t134;
-        out.state[25][12] = t179;
-        out.state[25][13] = t215;
-        out.state[25][14] = t252;
-        out.state[25][15] = t289;
-        out.state[25][16] = t325;
-        out.state[25][17] = t361;
-        out.state[25][18] = t395;
-        out.state[25][19] = t429;
-        out.state[25][20] = t462;
-        out.state[25][21] = t495;
-        out.state[25][22] = t529;
-        out.state[25][23] = t563;
-        out.state[26][6] = t105;
-        out.state[26][7] = t136;
-        out.state[26][12] = t181;
-        out.state[26][13] = t217;
-        out.state[26][14] = t254;
-        out.state[26][15] = t291;
-        out.state[26][16] = t327;
-        out.state[26][17] = t363;
-        out.state[26][18] = t397;
-        out.state[26][19] = t431;
-        out.state[26][20] = t464;
-        out.state[26][21] = t497;
-        out.state[26][22] = t531;
-        out.state[26][23] = t565;
-        out.input[0][0] = t600;
-        out.input[1][0] = t601;
-        out.input[2][0] = t602;
+        let t613: f64 = k[20] * (t604 - t598);
+        out.input[15][0] = t613;
+        let t614: f64 = k[20] * (t605 - t599);
+        out.input[16][0] = t614;
+        let t615: f64 = k[20] * (t606 - t600);
+        out.input[17][0] = t615;
+        let t616: f64 = k[21] * (t610 - t604);
+        out.input[18][0] = t616;
+        let t617: f64 = k[21] * (t611 - t605);
+        out.input[19][0] = t617;
+        let t618: f64 = k[21] * (t612 - t606);
+        out.input[20][0] = t618;
+        let t619: f64 = k[22] * (-(k[16] * t607) - t610);
+        out.input[21][0] = t619;
+        let t620: f64 = k[22] * (-(k[16] * t608) - t611);
+        out.input[22][0] = t620;
+        let t621: f64 = k[22] * (-(k[16] * t609) - t612);
+        out.input[23][0] = t621;
+        out.input[6][0] = s.q[0][1] * t615 - s.q[0][2] * t614;
+        out.input[7][0] = s.q[0][2] * t613 - s.q[0][0] * t615;
+        out.input[8][0] = s.q[0][0] * t614 - s.q[0][1] * t613;
+        out.input[9][0] = s.q[1][1] * t618 - s.q[1][2] * t617;
+        out.input[10][0] = s.q[1][2] * t616 - s.q[1][0] * t618;
+        out.input[11][0] = s.q[1][0] * t617 - s.q[1][1] * t616;
+        out.input[12][0] = s.q[2][1] * t621 - s.q[2][2] * t620;
+        out.input[13][0] = s.q[2][2] * t619 - s.q[2][0] * t621;
+        out.input[14][0] = s.q[2][0] * t620 - s.q[2][1] * t619;
+        out.state[0][0] = 0.0;
+        out.state[0][1] = 0.0;
+        out.state[0][2] = 0.0;
+        out.state[0][3] = 0.0;
+        out.state[0][4] = 0.0;
+        out.state[0][5] = 0.0;
+        out.state[0][8] = 0.0;
+        out.state[0][9] = 0.0;
+        out.state[0][10] = 0.0;
+        out.state[0][11] = 0.0;
+        out.state[1][0] = 0.0;
+        out.state[1][1] = 0.0;
+        out.state[1][2] = 0.0;
+        out.state[1][3] = 0.0;
+        out.state[1][4] = 0.0;
+        out.state[1][5] = 0.0;
+        out.state[1][8] = 0.0;
+        out.state[1][9] = 0.0;
+        out.state[1][10] = 0.0;
+        out.state[1][11] = 0.0;
+        out.state[2][0] = 0.0;
+        out.state[2][1] = 0.0;
+        out.state[2][2] = 0.0;
+        out.state[2][3] = 0.0;
+        out.state[2][4] = 0.0;
+        out.state[2][5] = 0.0;
+        out.state[2][8] = 0.0;
+        out.state[2][9] = 0.0;
+        out.state[2][10] = 0.0;
+        out.state[2][11] = 0.0;
+        out.state[3][0] = 0.0;
+        out.state[3][1] = 0.0;
+        out.state[3][2] = 0.0;
+        out.state[3][3] = 0.0;
+        out.state[3][4] = 0.0;
+        out.state[3][5] = 0.0;
+        out.state[3][6] = 0.0;
+        out.state[3][7] = 0.0;
+        out.state[3][8] = 0.0;
+        out.state[3][12] = 0.0;
+        out.state[3][13] = 0.0;
+        out.state[3][14] = 0.0;
+        out.state[3][15] = 0.0;
+        out.state[3][16] = 0.0;
+        out.state[3][17] = 0.0;
+        out.state[3][18] = 0.0;
+        out.state[3][19] = 0.0;
+        out.state[3][20] = 0.0;
+        out.state[3][21] = 0.0;
+        out.state[3][22] = 0.0;
+        out.state[3][23] = 0.0;
+        out.state[4][0] = 0.0;
+        out.state[4][1] = 0.0;
+        out.state[4][2] = 0.0;
+        out.state[4][3] = 0.0;
+        out.state[4][4] = 0.0;
+        out.state[4][5] = 0.0;
+        out.state[4][6] = 0.0;
+        out.state[4][7] = 0.0;
+        out.state[4][8] = 0.0;
+        out.state[4][12] = 0.0;
+        out.state[4][13] = 0.0;
+        out.state[4][14] = 0.0;
+        out.state[4][15] = 0.0;
+        out.state[4][16] = 0.0;
+        out.state[4][17] = 0.0;
+        out.state[4][18] = 0.0;
+        out.state[4][19] = 0.0;
+        out.state[4][20] = 0.0;
+        out.state[4][21] = 0.0;
+        out.state[4][22] = 0.0;
+        out.state[4][23] = 0.0;
+        out.state[5][0] = 0.0;
+        out.state[5][1] = 0.0;
+        out.state[5][2] = 0.0;
+        out.state[5][3] = 0.0;
+        out.state[5][4] = 0.0;
+        out.state[5][5] = 0.0;
+        out.state[5][6] = 0.0;
+        out.state[5][7] = 0.0;
+        out.state[5][8] = 0.0;
+        out.state[5][12] = 0.0;
+        out.state[5][13] = 0.0;
+        out.state[5][14] = 0.0;
+        out.state[5][15] = 0.0;
+        out.state[5][16] = 0.0;
+        out.state[5][17] = 0.0;
+        out.state[5][18] = 0.0;
+        out.state[5][19] = 0.0;
+        out.state[5][20] = 0.0;
+        out.state[5][21] = 0.0;
+        out.state[5][22] = 0.0;
+        out.state[5][23] = 0.0;
+        out.state[6][0] = 0.0;
+        out.state[6][1] = 0.0;
+        out.state[6][2] = 0.0;
+        out.state[6][3] = 0.0;
+        out.state[6][4] = 0.0;
+        out.state[6][5] = 0.0;
+        out.state[6][8] = 0.0;
+        out.state[6][9] = 0.0;
+        out.state[6][10] = 0.0;
+        out.state[6][11] = 0.0;
+        out.state[7][0] = 0.0;
+        out.state[7][1] = 0.0;
+        out.state[7][2] = 0.0;
+        out.state[7][3] = 0.0;
+        out.state[7][4] = 0.0;
+        out.state[7][5] = 0.0;
+        out.state[7][8] = 0.0;
+        out.state[7][9] = 0.0;
+        out.state[7][10] = 0.0;
+        out.state[7][11] = 0.0;
+        out.state[8][0] = 0.0;
+        out.state[8][1] = 0.0;
+        out.state[8][2] = 0.0;
+        out.state[8][3] = 0.0;
+        out.state[8][4] = 0.0;
+        out.state[8][5] = 0.0;
+        out.state[8][8] = 0.0;
+        out.state[8][9] = 0.0;
+        out.state[8][10] = 0.0;
+        out.state[8][11] = 0.0;
+        out.state[9][0] = 0.0;
+        out.state[9][1] = 0.0;
+        out.state[9][2] = 0.0;
+        out.state[9][3] = 0.0;
+        out.state[9][4] = 0.0;
+        out.state[9][5] = 0.0;
+        out.state[9][8] = 0.0;
+        out.state[9][9] = 0.0;
+        out.state[9][10] = 0.0;
+        out.state[9][11] = 0.0;
+        out.state[10][0] = 0.0;
+        out.state[10][1] = 0.0;
+        out.state[10][2] = 0.0;
+        out.state[10][3] = 0.0;
+        out.state[10][4] = 0.0;
+        out.state[10][5] = 0.0;
+        out.state[10][8] = 0.0;
+        out.state[10][9] = 0.0;
+        out.state[10][10] = 0.0;
+        out.state[10][11] = 0.0;
+        out.state[11][0] = 0.0;
+        out.state[11][1] = 0.0;
+        out.state[11][2] = 0.0;
+        out.state[11][3] = 0.0;
+        out.state[11][4] = 0.0;
+        out.state[11][5] = 0.0;
+        out.state[11][8] = 0.0;
+        out.state[11][9] = 0.0;
+        out.state[11][10] = 0.0;
+        out.state[11][11] = 0.0;
+        out.state[12][0] = 0.0;
+        out.state[12][1] = 0.0;
+        out.state[12][2] = 0.0;
+        out.state[12][3] = 0.0;
+        out.state[12][4] = 0.0;
+        out.state[12][5] = 0.0;
+        out.state[12][8] = 0.0;
+        out.state[12][9] = 0.0;
+        out.state[12][10] = 0.0;
+        out.state[12][11] = 0.0;
+        out.state[13][0] = 0.0;
+        out.state[13][1] = 0.0;
+        out.state[13][2] = 0.0;
+        out.state[13][3] = 0.0;
+        out.state[13][4] = 0.0;
+        out.state[13][5] = 0.0;
+        out.state[13][8] = 0.0;
+        out.state[13][9] = 0.0;
+        out.state[13][10] = 0.0;
+        out.state[13][11] = 0.0;
+        out.state[14][0] = 0.0;
+        out.state[14][1] = 0.0;
+        out.state[14][2] = 0.0;
+        out.state[14][3] = 0.0;
+        out.state[14][4] = 0.0;
+        out.state[14][5] = 0.0;
+        out.state[14][8] = 0.0;
+        out.state[14][9] = 0.0;
+        out.state[14][10] = 0.0;
+        out.state[14][11] = 0.0;
+        out.state[15][0] = 0.0;
+        out.state[15][1] = 0.0;
+        out.state[15][2] = 0.0;
+        out.state[15][3] = 0.0;
+        out.state[15][4] = 0.0;
+        out.state[15][5] = 0.0;
+        out.state[15][8] = 0.0;
+        out.state[15][9] = 0.0;
+        out.state[15][10] = 0.0;
+        out.state[15][11] = 0.0;
+        out.state[16][0] = 0.0;
+        out.state[16][1] = 0.0;
+        out.state[16][2] = 0.0;
+        out.state[16][3] = 0.0;
+        out.state[16][4] = 0.0;
+        out.state[16][5] = 0.0;
+        out.state[16][8] = 0.0;
+        out.state[16][9] = 0.0;
+        out.state[16][10] = 0.0;
+        out.state[16][11] = 0.0;
+        out.state[17][0] = 0.0;
+        out.state[17][1] = 0.0;
+        out.state[17][2] = 0.0;
+        out.state[17][3] = 0.0;
+        out.state[17][4] = 0.0;
+        out.state[17][5] = 0.0;
+        out.state[17][8] = 0.0;
+        out.state[17][9] = 0.0;
+        out.state[17][10] = 0.0;
+        out.state[17][11] = 0.0;
+        out.state[18][0] = 0.0;
+        out.state[18][1] = 0.0;
+        out.state[18][2] = 0.0;
+        out.state[18][3] = 0.0;
+        out.state[18][4] = 0.0;
+        out.state[18][5] = 0.0;
+        out.state[18][8] = 0.0;
+        out.state[18][9] = 0.0;
+        out.state[18][10] = 0.0;
+        out.state[18][11] = 0.0;
+        out.state[19][0] = 0.0;
+        out.state[19][1] = 0.0;
+        out.state[19][2] = 0.0;
+        out.state[19][3] = 0.0;
+        out.state[19][4] = 0.0;
+        out.state[19][5] = 0.0;
+        out.state[19][8] = 0.0;
+        out.state[19][9] = 0.0;
+        out.state[19][10] = 0.0;
+        out.state[19][11] = 0.0;
+        out.state[20][0] = 0.0;
+        out.state[20][1] = 0.0;
+        out.state[20][2] = 0.0;
+        out.state[20][3] = 0.0;
+        out.state[20][4] = 0.0;
+        out.state[20][5] = 0.0;
+        out.state[20][8] = 0.0;
+        out.state[20][9] = 0.0;
+        out.state[20][10] = 0.0;
+        out.state[20][11] = 0.0;
+        out.state[21][0] = 0.0;
+        out.state[21][1] = 0.0;
+        out.state[21][2] = 0.0;
+        out.state[21][3] = 0.0;
+        out.state[21][4] = 0.0;
+        out.state[21][5] = 0.0;
+        out.state[21][8] = 0.0;
+        out.state[21][9] = 0.0;
+        out.state[21][10] = 0.0;
+        out.state[21][11] = 0.0;
+        out.state[22][0] = 0.0;
+        out.state[22][1] = 0.0;
+        out.state[22][2] = 0.0;
+        out.state[22][3] = 0.0;
+        out.state[22][4] = 0.0;
+        out.state[22][5] = 0.0;
+        out.state[22][8] = 0.0;
+        out.state[22][9] = 0.0;
+        out.state[22][10] = 0.0;
+        out.state[22][11] = 0.0;
+        out.state[23][0] = 0.0;
+        out.state[23][1] = 0.0;
+        out.state[23][2] = 0.0;
+        out.state[23][3] = 0.0;
+        out.state[23][4] = 0.0;
+        out.state[23][5] = 0.0;
+        out.state[23][8] = 0.0;
+        out.state[23][9] = 0.0;
+        out.state[23][10] = 0.0;
+        out.state[23][11] = 0.0;
+        out.state[24][0] = 0.0;
+        out.state[24][1] = 0.0;
+        out.state[24][2] = 0.0;
+        out.state[24][3] = 0.0;
+        out.state[24][4] = 0.0;
+        out.state[24][5] = 0.0;
+        out.state[24][8] = 0.0;
+        out.state[24][9] = 0.0;
+        out.state[24][10] = 0.0;
+        out.state[24][11] = 0.0;
+        out.state[25][0] = 0.0;
+        out.state[25][1] = 0.0;
+        out.state[25][2] = 0.0;
+        out.state[25][3] = 0.0;
+        out.state[25][4] = 0.0;
+        out.state[25][5] = 0.0;
+        out.state[25][8] = 0.0;
+        out.state[25][9] = 0.0;
+        out.state[25][10] = 0.0;
+        out.state[25][11] = 0.0;
+        out.state[26][0] = 0.0;
+        out.state[26][1] = 0.0;
+        out.state[26][2] = 0.0;
+        out.state[26][3] = 0.0;
+        out.state[26][4] = 0.0;
+        out.state[26][5] = 0.0;
+        out.state[26][8] = 0.0;
+        out.state[26][9] = 0.0;
+        out.state[26][10] = 0.0;
+        out.state[26][11] = 0.0;
+        out.input[0][1] = 0.0;
+        out.input[0][2] = 0.0;
+        out.input[0][3] = 0.0;
+        out.input[1][1] = 0.0;
+        out.input[1][2] = 0.0;
+        out.input[1][3] = 0.0;
+        out.input[2][1] = 0.0;
+        out.input[2][2] = 0.0;
+        out.input[2][3] = 0.0;
+        out.input[3][0] = 0.0;
         out.input[3][1] = k[23];
         out.input[3][2] = k[24];
         out.input[3][3] = k[25];
+        out.input[4][0] = 0.0;
         out.input[4][1] = k[26];
         out.input[4][2] = k[27];
         out.input[4][3] = k[28];
+        out.input[5][0] = 0.0;
         out.input[5][1] = k[29];
         out.input[5][2] = k[30];
         out.input[5][3] = k[31];
-        out.input[6][0] = s.q[0][1] * t617 - s.q[0][2] * t616;
-        out.input[7][0] = s.q[0][2] * t615 - s.q[0][0] * t617;
-        out.input[8][0] = s.q[0][0] * t616 - s.q[0][1] * t615;
-        out.input[9][0] = s.q[1][1] * t620 - s.q[1][2] * t619;
-        out.input[10][0] = s.q[1][2] * t618 - s.q[1][0] * t620;
-        out.input[11][0] = s.q[1][0] * t619 - s.q[1][1] * t618;
-        out.input[12][0] = s.q[2][1] * t623 - s.q[2][2] * t622;
-        out.input[13][0] = s.q[2][2] * t621 - s.q[2][0] * t623;
-        out.input[14][0] = s.q[2][0] * t622 - s.q[2][1] * t621;
-        out.input[15][0] = t615;
-        out.input[16][0] = t616;
-        out.input[17][0] = t617;
-        out.input[18][0] = t618;
-        out.input[19][0] = t619;
-        out.input[20][0] = t620;
-        out.input[21][0] = t621;
-        out.input[22][0] = t622;
-        out.input[23][0] = t623;
-        out.input[24][0] = t595;
-        out.input[25][0] = t594;
-        out.input[26][0] = t596;
+        out.input[6][1] = 0.0;
+        out.input[6][2] = 0.0;
+        out.input[6][3] = 0.0;
+        out.input[7][1] = 0.0;
+        out.input[7][2] = 0.0;
+        out.input[7][3] = 0.0;
+        out.input[8][1] = 0.0;
+        out.input[8][2] = 0.0;
+        out.input[8][3] = 0.0;
+        out.input[9][1] = 0.0;
+        out.input[9][2] = 0.0;
+        out.input[9][3] = 0.0;
+        out.input[10][1] = 0.0;
+        out.input[10][2] = 0.0;
+        out.input[10][3] = 0.0;
+        out.input[11][1] = 0.0;
+        out.input[11][2] = 0.0;
+        out.input[11][3] = 0.0;
+        out.input[12][1] = 0.0;
+        out.input[12][2] = 0.0;
+        out.input[12][3] = 0.0;
+        out.input[13][1] = 0.0;
+        out.input[13][2] = 0.0;
+        out.input[13][3] = 0.0;
+        out.input[14][1] = 0.0;
+        out.input[14][2] = 0.0;
+        out.input[14][3] = 0.0;
+        out.input[15][1] = 0.0;
+        out.input[15][2] = 0.0;
+        out.input[15][3] = 0.0;
+        out.input[16][1] = 0.0;
+        out.input[16][2] = 0.0;
+        out.input[16][3] = 0.0;
+        out.input[17][1] = 0.0;
+        out.input[17][2] = 0.0;
+        out.input[17][3] = 0.0;
+        out.input[18][1] = 0.0;
+        out.input[18][2] = 0.0;
+        out.input[18][3] = 0.0;
+        out.input[19][1] = 0.0;
+        out.input[19][2] = 0.0;
+        out.input[19][3] = 0.0;
+        out.input[20][1] = 0.0;
+        out.input[20][2] = 0.0;
+        out.input[20][3] = 0.0;
+        out.input[21][1] = 0.0;
+        out.input[21][2] = 0.0;
+        out.input[21][3] = 0.0;
+        out.input[22][1] = 0.0;
+        out.input[22][2] = 0.0;
+        out.input[22][3] = 0.0;
+        out.input[23][1] = 0.0;
+        out.input[23][2] = 0.0;
+        out.input[23][3] = 0.0;
+        out.input[24][1] = 0.0;
+        out.input[24][2] = 0.0;
+        out.input[24][3] = 0.0;
+        out.input[25][1] = 0.0;
+        out.input[25][2] = 0.0;
+        out.input[25][3] = 0.0;
+        out.input[26][1] = 0.0;
+        out.input[26][2] = 0.0;
+        out.input[26][3] = 0.0;
     }
     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
     /// coordinates (see the file header); at the hanging equilibrium this is the
@@ -1938,377 +2672,404 @@ impl Model {
         let t7: f64 = u.f * k[13];
         let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t9: f64 = k[10] * t3 + t7 * t8;
-        let t10: f64 = t1 * k[21];
-        let t11: f64 = t2 * k[22];
-        let t12: f64 = k[11] * t4 + t9 * t10 + t6 * t11;
-        let t13: f64 = 1.0 / (k[20] - t1 * t10 - t2 * t11);
-        let tension_1: f64 = t12 * t13;
-        let tension_0: f64 = k[21] * (t9 + t1 * tension_1);
-        let tension_2: f64 = k[22] * (t6 + t2 * tension_1);
-        let t14: f64 = s.q[0][0] * tension_0;
-        let t15: f64 = s.q[0][1] * tension_0;
-        let t16: f64 = s.q[0][2] * tension_0;
-        let t17: f64 = s.q[1][0] * tension_1;
-        let t18: f64 = s.q[1][1] * tension_1;
-        let t19: f64 = s.q[1][2] * tension_1;
+        let t10: f64 = t1 * k[18];
+        let t11: f64 = t2 * k[19];
+        let t12: f64 = 1.0 / (k[17] - t1 * t10 - t2 * t11);
+        let tension_1: f64 = (k[11] * t4 + t9 * t10 + t6 * t11) * t12;
+        let tension_0: f64 = k[18] * (t9 + t1 * tension_1);
+        let tension_2: f64 = k[19] * (t6 + t2 * tension_1);
+        let t13: f64 = s.q[0][0] * tension_0;
+        let t14: f64 = s.q[0][1] * tension_0;
+        let t15: f64 = s.q[0][2] * tension_0;
+        let t16: f64 = s.q[1][0] * tension_1;
+        let t17: f64 = s.q[1][1] * tension_1;
+        let t18: f64 = s.q[1][2] * tension_1;
+        let t19: f64 = k[14] * (t16 - t13);
         let t20: f64 = k[14] * (t17 - t14);
         let t21: f64 = k[14] * (t18 - t15);
-        let t22: f64 = k[14] * (t19 - t16);
-        let t23: f64 = s.q[2][0] * tension_2;
-        let t24: f64 = s.q[2][1] * tension_2;
-        let t25: f64 = s.q[2][2] * tension_2;
+        let t22: f64 = s.q[2][0] * tension_2;
+        let t23: f64 = s.q[2][1] * tension_2;
+        let t24: f64 = s.q[2][2] * tension_2;
+        let t25: f64 = k[15] * (t22 - t16);
         let t26: f64 = k[15] * (t23 - t17);
         let t27: f64 = k[15] * (t24 - t18);
-        let t28: f64 = k[15] * (t25 - t19);
-        let t29: f64 = k[17] * (t20 - k[13] * (t14 - s.r[0][2] * u.f));
-        let t30: f64 = k[17] * (t21 - k[13] * (t15 - s.r[1][2] * u.f));
-        let t31: f64 = k[17] * (t22 - k[13] * (t16 - s.r[2][2] * u.f));
-        let t32: f64 = k[18] * (t26 - t20);
-        let t33: f64 = k[18] * (t27 - t21);
-        let t34: f64 = k[18] * (t28 - t22);
-        let t35: f64 = k[19] * (-(k[16] * t23) - t26);
-        let t36: f64 = k[19] * (-(k[16] * t24) - t27);
-        let t37: f64 = k[19] * (-(k[16] * t25) - t28);
-        let t38: f64 = s.q[0][1] * t31 - s.q[0][2] * t30;
-        let t39: f64 = s.q[0][2] * t29 - s.q[0][0] * t31;
-        let t40: f64 = s.q[0][0] * t30 - s.q[0][1] * t29;
-        let t41: f64 = s.q[1][1] * t34 - s.q[1][2] * t33;
-        let t42: f64 = s.q[1][2] * t32 - s.q[1][0] * t34;
-        let t43: f64 = s.q[1][0] * t33 - s.q[1][1] * t32;
-        let t44: f64 = s.q[2][1] * t37 - s.q[2][2] * t36;
-        let t45: f64 = s.q[2][2] * t35 - s.q[2][0] * t37;
-        let t46: f64 = s.q[2][0] * t36 - s.q[2][1] * t35;
-        let t47: f64 = k[1] * s.big_omega[1];
-        let t48: f64 = k[2] * s.big_omega[2];
-        let t49: f64 = k[0] * s.big_omega[0] + t47 + t48;
-        let t50: f64 = k[3] * s.big_omega[0];
-        let t51: f64 = k[5] * s.big_omega[2];
-        let t52: f64 = t50 + k[4] * s.big_omega[1] + t51;
-        let t53: f64 = k[6] * s.big_omega[0];
-        let t54: f64 = k[7] * s.big_omega[1];
-        let t55: f64 = t53 + t54 + k[8] * s.big_omega[2];
-        let t56: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t57: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t58: f64 = s.q[0][0] * s.q[0][0];
-        let t59: f64 = s.q[0][0] * s.q[0][1];
-        let t60: f64 = -(t56 * t59);
-        let t61: f64 = s.q[0][1] * s.q[0][1];
-        let t62: f64 = t57 * t59;
-        let t63: f64 = if s.q[0][2] >= 0.0 { 1.0 - t56 * t58 } else { 1.0 - t57 * t58 };
-        let t64: f64 = if s.q[0][2] >= 0.0 { t60 } else { -t62 };
-        let t65: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t66: f64 = if s.q[0][2] >= 0.0 { t60 } else { t62 };
-        let t67: f64 = if s.q[0][2] >= 0.0 { 1.0 - t56 * t61 } else { t57 * t61 - 1.0 };
-        let t68: f64 = 1.0 / (s.q[1][2] + 1.0);
-        let t69: f64 = 1.0 / (1.0 - s.q[1][2]);
-        let t70: f64 = s.q[1][0] * s.q[1][0];
-        let t71: f64 = s.q[1][0] * s.q[1][1];
-        let t72: f64 = -(t68 * t71);
-        let t73: f64 = s.q[1][1] * s.q[1][1];
-        let t74: f64 = t69 * t71;
-        let t75: f64 = if s.q[1][2] >= 0.0 { 1.0 - t68 * t70 } else { 1.0 - t69 * t70 };
-        let t76: f64 = if s.q[1][2] >= 0.0 { t72 } else { -t74 };
-        let t77: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
-        let t78: f64 = if s.q[1][2] >= 0.0 { t72 } else { t74 };
-        let t79: f64 = if s.q[1][2] >= 0.0 { 1.0 - t68 * t73 } else { t69 * t73 - 1.0 };
-        let t80: f64 = 1.0 / (s.q[2][2] + 1.0);
-        let t81: f64 = 1.0 / (1.0 - s.q[2][2]);
-        let t82: f64 = s.q[2][0] * s.q[2][0];
-        let t83: f64 = s.q[2][0] * s.q[2][1];
-        let t84: f64 = -(t80 * t83);
-        let t85: f64 = s.q[2][1] * s.q[2][1];
-        let t86: f64 = t81 * t83;
-        let t87: f64 = if s.q[2][2] >= 0.0 { 1.0 - t80 * t82 } else { 1.0 - t81 * t82 };
-        let t88: f64 = if s.q[2][2] >= 0.0 { t84 } else { -t86 };
-        let t89: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
-        let t90: f64 = if s.q[2][2] >= 0.0 { t84 } else { t86 };
-        let t91: f64 = if s.q[2][2] >= 0.0 { 1.0 - t80 * t85 } else { t81 * t85 - 1.0 };
-        let t92: f64 = s.q[0][2] * t64 - s.q[0][1] * t65;
-        let t93: f64 = s.q[0][0] * t65 - s.q[0][2] * t63;
-        let t94: f64 = s.q[0][1] * t63 - s.q[0][0] * t64;
-        let t95: f64 = s.omega[0][2] * t64 - s.omega[0][1] * t65;
-        let t96: f64 = s.omega[0][0] * t65 - s.omega[0][2] * t63;
-        let t97: f64 = s.omega[0][1] * t63 - s.omega[0][0] * t64;
-        let t98: f64 = t61 + s.q[0][2] * t67;
-        let t99: f64 = -t59 - s.q[0][2] * t66;
-        let t100: f64 = s.q[0][1] * t66 - s.q[0][0] * t67;
-        let t101: f64 = s.omega[0][2] * t67 + s.q[0][1] * s.omega[0][1];
-        let t102: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t66;
-        let t103: f64 = s.omega[0][1] * t66 - s.omega[0][0] * t67;
-        let t104: f64 = s.q[1][2] * t76 - s.q[1][1] * t77;
-        let t105: f64 = s.q[1][0] * t77 - s.q[1][2] * t75;
-        let t106: f64 = s.q[1][1] * t75 - s.q[1][0] * t76;
-        let t107: f64 = s.omega[1][2] * t76 - s.omega[1][1] * t77;
-        let t108: f64 = s.omega[1][0] * t77 - s.omega[1][2] * t75;
-        let t109: f64 = s.omega[1][1] * t75 - s.omega[1][0] * t76;
-        let t110: f64 = t73 + s.q[1][2] * t79;
-        let t111: f64 = -t71 - s.q[1][2] * t78;
-        let t112: f64 = s.q[1][1] * t78 - s.q[1][0] * t79;
-        let t113: f64 = s.omega[1][2] * t79 + s.q[1][1] * s.omega[1][1];
-        let t114: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t78;
-        let t115: f64 = s.omega[1][1] * t78 - s.omega[1][0] * t79;
-        let t116: f64 = s.q[2][2] * t88 - s.q[2][1] * t89;
-        let t117: f64 = s.q[2][0] * t89 - s.q[2][2] * t87;
-        let t118: f64 = s.q[2][1] * t87 - s.q[2][0] * t88;
-        let t119: f64 = s.omega[2][2] * t88 - s.omega[2][1] * t89;
-        let t120: f64 = s.omega[2][0] * t89 - s.omega[2][2] * t87;
-        let t121: f64 = s.omega[2][1] * t87 - s.omega[2][0] * t88;
-        let t122: f64 = t85 + s.q[2][2] * t91;
-        let t123: f64 = -t83 - s.q[2][2] * t90;
-        let t124: f64 = s.q[2][1] * t90 - s.q[2][0] * t91;
-        let t125: f64 = s.omega[2][2] * t91 + s.q[2][1] * s.omega[2][1];
-        let t126: f64 = -(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t90;
-        let t127: f64 = s.omega[2][1] * t90 - s.omega[2][0] * t91;
-        let t128: f64 = t13 * t13;
-        let t129: f64 = t7
+        let t28: f64 = k[20] * (t19 - k[13] * (t13 - s.r[0][2] * u.f));
+        let t29: f64 = k[20] * (t20 - k[13] * (t14 - s.r[1][2] * u.f));
+        let t30: f64 = k[20] * (t21 - k[13] * (t15 - s.r[2][2] * u.f));
+        let t31: f64 = k[21] * (t25 - t19);
+        let t32: f64 = k[21] * (t26 - t20);
+        let t33: f64 = k[21] * (t27 - t21);
+        let t34: f64 = k[22] * (-(k[16] * t22) - t25);
+        let t35: f64 = k[22] * (-(k[16] * t23) - t26);
+        let t36: f64 = k[22] * (-(k[16] * t24) - t27);
+        let t37: f64 = s.q[0][1] * t30 - s.q[0][2] * t29;
+        let t38: f64 = s.q[0][2] * t28 - s.q[0][0] * t30;
+        let t39: f64 = s.q[0][0] * t29 - s.q[0][1] * t28;
+        let t40: f64 = s.q[1][1] * t33 - s.q[1][2] * t32;
+        let t41: f64 = s.q[1][2] * t31 - s.q[1][0] * t33;
+        let t42: f64 = s.q[1][0] * t32 - s.q[1][1] * t31;
+        let t43: f64 = s.q[2][1] * t36 - s.q[2][2] * t35;
+        let t44: f64 = s.q[2][2] * t34 - s.q[2][0] * t36;
+        let t45: f64 = s.q[2][0] * t35 - s.q[2][1] * t34;
+        let t46: f64 = k[1] * s.big_omega[1];
+        let t47: f64 = k[2] * s.big_omega[2];
+        let t48: f64 = k[0] * s.big_omega[0] + t46 + t47;
+        let t49: f64 = k[3] * s.big_omega[0];
+        let t50: f64 = k[5] * s.big_omega[2];
+        let t51: f64 = t49 + k[4] * s.big_omega[1] + t50;
+        let t52: f64 = k[6] * s.big_omega[0];
+        let t53: f64 = k[7] * s.big_omega[1];
+        let t54: f64 = t52 + t53 + k[8] * s.big_omega[2];
+        let t55: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t56: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t57: f64 = s.q[0][0] * s.q[0][0];
+        let t58: f64 = s.q[0][0] * s.q[0][1];
+        let t59: f64 = -(t55 * t58);
+        let t60: f64 = s.q[0][1] * s.q[0][1];
+        let t61: f64 = t56 * t58;
+        let t62: f64 = if s.q[0][2] >= 0.0 { 1.0 - t55 * t57 } else { 1.0 - t56 * t57 };
+        let t63: f64 = if s.q[0][2] >= 0.0 { t59 } else { -t61 };
+        let t64: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t65: f64 = if s.q[0][2] >= 0.0 { t59 } else { t61 };
+        let t66: f64 = if s.q[0][2] >= 0.0 { 1.0 - t55 * t60 } else { t56 * t60 - 1.0 };
+        let t67: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t68: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t69: f64 = s.q[1][0] * s.q[1][0];
+        let t70: f64 = s.q[1][0] * s.q[1][1];
+        let t71: f64 = -(t67 * t70);
+        let t72: f64 = s.q[1][1] * s.q[1][1];
+        let t73: f64 = t68 * t70;
+        let t74: f64 = if s.q[1][2] >= 0.0 { 1.0 - t67 * t69 } else { 1.0 - t68 * t69 };
+        let t75: f64 = if s.q[1][2] >= 0.0 { t71 } else { -t73 };
+        let t76: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t77: f64 = if s.q[1][2] >= 0.0 { t71 } else { t73 };
+        let t78: f64 = if s.q[1][2] >= 0.0 { 1.0 - t67 * t72 } else { t68 * t72 - 1.0 };
+        let t79: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t80: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t81: f64 = s.q[2][0] * s.q[2][0];
+        let t82: f64 = s.q[2][0] * s.q[2][1];
+        let t83: f64 = -(t79 * t82);
+        let t84: f64 = s.q[2][1] * s.q[2][1];
+        let t85: f64 = t80 * t82;
+        let t86: f64 = if s.q[2][2] >= 0.0 { 1.0 - t79 * t81 } else { 1.0 - t80 * t81 };
+        let t87: f64 = if s.q[2][2] >= 0.0 { t83 } else { -t85 };
+        let t88: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t89: f64 = if s.q[2][2] >= 0.0 { t83 } else { t85 };
+        let t90: f64 = if s.q[2][2] >= 0.0 { 1.0 - t79 * t84 } else { t80 * t84 - 1.0 };
+        let t91: f64 = s.q[0][2] * t63 - s.q[0][1] * t64;
+        let t92: f64 = s.q[0][0] * t64 - s.q[0][2] * t62;
+        let t93: f64 = s.q[0][1] * t62 - s.q[0][0] * t63;
+        let t94: f64 = s.omega[0][2] * t63 - s.omega[0][1] * t64;
+        let t95: f64 = s.omega[0][0] * t64 - s.omega[0][2] * t62;
+        let t96: f64 = s.omega[0][1] * t62 - s.omega[0][0] * t63;
+        let t97: f64 = t60 + s.q[0][2] * t66;
+        let t98: f64 = -t58 - s.q[0][2] * t65;
+        let t99: f64 = s.q[0][1] * t65 - s.q[0][0] * t66;
+        let t100: f64 = s.omega[0][2] * t66 + s.q[0][1] * s.omega[0][1];
+        let t101: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t65;
+        let t102: f64 = s.omega[0][1] * t65 - s.omega[0][0] * t66;
+        let t103: f64 = s.q[1][2] * t75 - s.q[1][1] * t76;
+        let t104: f64 = s.q[1][0] * t76 - s.q[1][2] * t74;
+        let t105: f64 = s.q[1][1] * t74 - s.q[1][0] * t75;
+        let t106: f64 = s.omega[1][2] * t75 - s.omega[1][1] * t76;
+        let t107: f64 = s.omega[1][0] * t76 - s.omega[1][2] * t74;
+        let t108: f64 = s.omega[1][1] * t74 - s.omega[1][0] * t75;
+        let t109: f64 = t72 + s.q[1][2] * t78;
+        let t110: f64 = -t70 - s.q[1][2] * t77;
+        let t111: f64 = s.q[1][1] * t77 - s.q[1][0] * t78;
+        let t112: f64 = s.omega[1][2] * t78 + s.q[1][1] * s.omega[1][1];
+        let t113: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t77;
+        let t114: f64 = s.omega[1][1] * t77 - s.omega[1][0] * t78;
+        let t115: f64 = s.q[2][2] * t87 - s.q[2][1] * t88;
+        let t116: f64 = s.q[2][0] * t88 - s.q[2][2] * t86;
+        let t117: f64 = s.q[2][1] * t86 - s.q[2][0] * t87;
+        let t118: f64 = s.omega[2][2] * t87 - s.omega[2][1] * t88;
+        let t119: f64 = s.omega[2][0] * t88 - s.omega[2][2] * t86;
+        let t120: f64 = s.omega[2][1] * t86 - s.omega[2][0] * t87;
+        let t121: f64 = t84 + s.q[2][2] * t90;
+        let t122: f64 = -t82 - s.q[2][2] * t89;
+        let t123: f64 = s.q[2][1] * t89 - s.q[2][0] * t90;
+        let t124: f64 = s.omega[2][2] * t90 + s.q[2][1] * s.omega[2][1];
+        let t125: f64 = -(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t89;
+        let t126: f64 = s.omega[2][1] * t89 - s.omega[2][0] * t90;
+        let t127: f64 = t7
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t130: f64 = t13 * (t10 * t129);
-        let t131: f64 = k[21] * (t129 + t1 * t130);
-        let t132: f64 = k[22] * (t2 * t130);
-        let t133: f64 = s.q[0][0] * t131;
-        let t134: f64 = s.q[0][1] * t131;
-        let t135: f64 = s.q[0][2] * t131;
-        let t136: f64 = k[13] * (s.r[0][1] * u.f + t133);
-        let t137: f64 = k[13] * (s.r[1][1] * u.f + t134);
-        let t138: f64 = k[13] * (s.r[2][1] * u.f + t135);
-        let t139: f64 = s.q[1][0] * t130;
-        let t140: f64 = s.q[1][1] * t130;
-        let t141: f64 = s.q[1][2] * t130;
+        let t128: f64 = t12 * (t10 * t127);
+        let t129: f64 = k[18] * (t127 + t1 * t128);
+        let t130: f64 = k[19] * (t2 * t128);
+        let t131: f64 = s.q[0][0] * t129;
+        let t132: f64 = s.q[0][1] * t129;
+        let t133: f64 = s.q[0][2] * t129;
+        let t134: f64 = k[13] * (s.r[0][1] * u.f + t131);
+        out.a[3][6] = t134;
+        let t135: f64 = k[13] * (s.r[1][1] * u.f + t132);
+        out.a[4][6] = t135;
+        let t136: f64 = k[13] * (s.r[2][1] * u.f + t133);
+        out.a[5][6] = t136;
+        let t137: f64 = s.q[1][0] * t128;
+        let t138: f64 = s.q[1][1] * t128;
+        let t139: f64 = s.q[1][2] * t128;
+        let t140: f64 = k[14] * (t137 - t131);
+        let t141: f64 = k[14] * (t138 - t132);
         let t142: f64 = k[14] * (t139 - t133);
-        let t143: f64 = k[14] * (t140 - t134);
-        let t144: f64 = k[14] * (t141 - t135);
-        let t145: f64 = s.q[2][0] * t132;
-        let t146: f64 = s.q[2][1] * t132;
-        let t147: f64 = s.q[2][2] * t132;
+        let t143: f64 = s.q[2][0] * t130;
+        let t144: f64 = s.q[2][1] * t130;
+        let t145: f64 = s.q[2][2] * t130;
+        let t146: f64 = k[15] * (t143 - t137);
+        let t147: f64 = k[15] * (t144 - t138);
         let t148: f64 = k[15] * (t145 - t139);
-        let t149: f64 = k[15] * (t146 - t140);
-        let t150: f64 = k[15] * (t147 - t141);
-        let t151: f64 = k[17] * (t142 - t136);
-        let t152: f64 = k[17] * (t143 - t137);
-        let t153: f64 = k[17] * (t144 - t138);
-        let t154: f64 = k[18] * (t148 - t142);
-        let t155: f64 = k[18] * (t149 - t143);
-        let t156: f64 = k[18] * (t150 - t144);
-        let t157: f64 = k[19] * (-(k[16] * t145) - t148);
-        let t158: f64 = k[19] * (-(k[16] * t146) - t149);
-        let t159: f64 = k[19] * (-(k[16] * t147) - t150);
-        let t160: f64 = s.q[0][1] * t153 - s.q[0][2] * t152;
-        let t161: f64 = s.q[0][2] * t151 - s.q[0][0] * t153;
-        let t162: f64 = s.q[0][0] * t152 - s.q[0][1] * t151;
-        let t163: f64 = s.q[1][1] * t156 - s.q[1][2] * t155;
-        let t164: f64 = s.q[1][2] * t154 - s.q[1][0] * t156;
-        let t165: f64 = s.q[1][0] * t155 - s.q[1][1] * t154;
-        let t166: f64 = s.q[2][1] * t159 - s.q[2][2] * t158;
-        let t167: f64 = s.q[2][2] * t157 - s.q[2][0] * t159;
-        let t168: f64 = s.q[2][0] * t158 - s.q[2][1] * t157;
-        let t169: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t170: f64 = t13 * (t10 * t169);
-        let t171: f64 = k[21] * (t169 + t1 * t170);
-        let t172: f64 = k[22] * (t2 * t170);
-        let t173: f64 = s.q[0][0] * t171;
-        let t174: f64 = s.q[0][1] * t171;
-        let t175: f64 = s.q[0][2] * t171;
-        let t176: f64 = k[13] * (t173 - s.r[0][0] * u.f);
-        let t177: f64 = k[13] * (t174 - s.r[1][0] * u.f);
-        let t178: f64 = k[13] * (t175 - s.r[2][0] * u.f);
-        let t179: f64 = s.q[1][0] * t170;
-        let t180: f64 = s.q[1][1] * t170;
-        let t181: f64 = s.q[1][2] * t170;
+        let t149: f64 = k[20] * (t140 - t134);
+        let t150: f64 = k[20] * (t141 - t135);
+        let t151: f64 = k[20] * (t142 - t136);
+        let t152: f64 = k[21] * (t146 - t140);
+        let t153: f64 = k[21] * (t147 - t141);
+        let t154: f64 = k[21] * (t148 - t142);
+        let t155: f64 = k[22] * (-(k[16] * t143) - t146);
+        let t156: f64 = k[22] * (-(k[16] * t144) - t147);
+        let t157: f64 = k[22] * (-(k[16] * t145) - t148);
+        let t158: f64 = s.q[0][1] * t151 - s.q[0][2] * t150;
+        let t159: f64 = s.q[0][2] * t149 - s.q[0][0] * t151;
+        let t160: f64 = s.q[0][0] * t150 - s.q[0][1] * t149;
+        let t161: f64 = s.q[1][1] * t154 - s.q[1][2] * t153;
+        let t162: f64 = s.q[1][2] * t152 - s.q[1][0] * t154;
+        let t163: f64 = s.q[1][0] * t153 - s.q[1][1] * t152;
+        let t164: f64 = s.q[2][1] * t157 - s.q[2][2] * t156;
+        let t165: f64 = s.q[2][2] * t155 - s.q[2][0] * t157;
+        let t166: f64 = s.q[2][0] * t156 - s.q[2][1] * t155;
+        let t167: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t168: f64 = t12 * (t10 * t167);
+        let t169: f64 = k[18] * (t167 + t1 * t168);
+        let t170: f64 = k[19] * (t2 * t168);
+        let t171: f64 = s.q[0][0] * t169;
+        let t172: f64 = s.q[0][1] * t169;
+        let t173: f64 = s.q[0][2] * t169;
+        let t174: f64 = k[13] * (t171 - s.r[0][0] * u.f);
+        out.a[3][7] = t174;
+        let t175: f64 = k[13] * (t172 - s.r[1][0] * u.f);
+        out.a[4][7] = t175;
+        let t176: f64 = k[13] * (t173 - s.r[2][0] * u.f);
+        out.a[5][7] = t176;
+        let t177: f64 = s.q[1][0] * t168;
+        let t178: f64 = s.q[1][1] * t168;
+        let t179: f64 = s.q[1][2] * t168;
+        let t180: f64 = k[14] * (t177 - t171);
+        let t181: f64 = k[14] * (t178 - t172);
         let t182: f64 = k[14] * (t179 - t173);
-        let t183: f64 = k[14] * (t180 - t174);
-        let t184: f64 = k[14] * (t181 - t175);
-        let t185: f64 = s.q[2][0] * t172;
-        let t186: f64 = s.q[2][1] * t172;
-        let t187: f64 = s.q[2][2] * t172;
+        let t183: f64 = s.q[2][0] * t170;
+        let t184: f64 = s.q[2][1] * t170;
+        let t185: f64 = s.q[2][2] * t170;
+        let t186: f64 = k[15] * (t183 - t177);
+        let t187: f64 = k[15] * (t184 - t178);
         let t188: f64 = k[15] * (t185 - t179);
-        let t189: f64 = k[15] * (t186 - t180);
-        let t190: f64 = k[15] * (t187 - t181);
-        let t191: f64 = k[17] * (t182 - t176);
-        let t192: f64 = k[17] * (t183 - t177);
-        let t193: f64 = k[17] * (t184 - t178);
-        let t194: f64 = k[18] * (t188 - t182);
-        let t195: f64 = k[18] * (t189 - t183);
-        let t196: f64 = k[18] * (t190 - t184);
-        let t197: f64 = k[19] * (-(k[16] * t185) - t188);
-        let t198: f64 = k[19] * (-(k[16] * t186) - t189);
-        let t199: f64 = k[19] * (-(k[16] * t187) - t190);
-        let t200: f64 = s.q[0][1] * t193 - s.q[0][2] * t192;
-        let t201: f64 = s.q[0][2] * t191 - s.q[0][0] * t193;
-        let t202: f64 = s.q[0][0] * t192 - s.q[0][1] * t191;
-        let t203: f64 = s.q[1][1] * t196 - s.q[1][2] * t195;
-        let t204: f64 = s.q[1][2] * t194 - s.q[1][0] * t196;
-        let t205: f64 = s.q[1][0] * t195 - s.q[1][1] * t194;
-        let t206: f64 = s.q[2][1] * t199 - s.q[2][2] * t198;
-        let t207: f64 = s.q[2][2] * t197 - s.q[2][0] * t199;
-        let t208: f64 = s.q[2][0] * t198 - s.q[2][1] * t197;
-        let t209: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t210: f64 = t53 + t55 - k[0] * s.big_omega[2];
-        let t211: f64 = k[0] * s.big_omega[1] - (t50 + t52);
-        let t212: f64 = k[4] * s.big_omega[2] - (t54 + t55);
-        let t213: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t214: f64 = t47 + t49 - k[4] * s.big_omega[0];
-        let t215: f64 = t51 + t52 - k[8] * s.big_omega[1];
-        let t216: f64 = k[8] * s.big_omega[0] - (t48 + t49);
-        let t217: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        let t218: f64 = k[14] * (s.q[1][0] * t92 + s.q[1][1] * t93 + s.q[1][2] * t94);
-        let t219: f64 = s.omega[0][0] * t95;
-        let t220: f64 = s.omega[0][1] * t96;
-        let t221: f64 = s.omega[0][2] * t97;
-        let t222: f64 = k[10] * (t219 + t219 + (t220 + t220) + (t221 + t221))
-            + t7 * (s.r[0][2] * t92 + s.r[1][2] * t93 + s.r[2][2] * t94);
-        let t223: f64 = k[21] * t218;
-        let t224: f64 = t13 * (t10 * t222 + t9 * t223) + t12 * (t128 * (t10 * t218 + t1 * t223));
-        let t225: f64 = k[21] * (t222 + (tension_1 * t218 + t1 * t224));
-        let t226: f64 = k[22] * (t2 * t224);
-        let t227: f64 = tension_0 * t92 + s.q[0][0] * t225;
-        let t228: f64 = tension_0 * t93 + s.q[0][1] * t225;
-        let t229: f64 = tension_0 * t94 + s.q[0][2] * t225;
+        let t189: f64 = k[20] * (t180 - t174);
+        let t190: f64 = k[20] * (t181 - t175);
+        let t191: f64 = k[20] * (t182 - t176);
+        let t192: f64 = k[21] * (t186 - t180);
+        let t193: f64 = k[21] * (t187 - t181);
+        let t194: f64 = k[21] * (t188 - t182);
+        let t195: f64 = k[22] * (-(k[16] * t183) - t186);
+        let t196: f64 = k[22] * (-(k[16] * t184) - t187);
+        let t197: f64 = k[22] * (-(k[16] * t185) - t188);
+        let t198: f64 = s.q[0][1] * t191 - s.q[0][2] * t190;
+        let t199: f64 = s.q[0][2] * t189 - s.q[0][0] * t191;
+        let t200: f64 = s.q[0][0] * t190 - s.q[0][1] * t189;
+        let t201: f64 = s.q[1][1] * t194 - s.q[1][2] * t193;
+        let t202: f64 = s.q[1][2] * t192 - s.q[1][0] * t194;
+        let t203: f64 = s.q[1][0] * t193 - s.q[1][1] * t192;
+        let t204: f64 = s.q[2][1] * t197 - s.q[2][2] * t196;
+        let t205: f64 = s.q[2][2] * t195 - s.q[2][0] * t197;
+        let t206: f64 = s.q[2][0] * t196 - s.q[2][1] * t195;
+        let t207: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t208: f64 = t52 + t54 - k[0] * s.big_omega[2];
+        let t209: f64 = k[0] * s.big_omega[1] - (t49 + t51);
+        out.a[9][9] = k[23] * t207 + k[24] * t208 + k[25] * t209;
+        out.a[10][9] = k[26] * t207 + k[27] * t208 + k[28] * t209;
+        out.a[11][9] = k[29] * t207 + k[30] * t208 + k[31] * t209;
+        let t210: f64 = k[4] * s.big_omega[2] - (t53 + t54);
+        let t211: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t212: f64 = t46 + t48 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[23] * t210 + k[24] * t211 + k[25] * t212;
+        out.a[10][10] = k[26] * t210 + k[27] * t211 + k[28] * t212;
+        out.a[11][10] = k[29] * t210 + k[30] * t211 + k[31] * t212;
+        let t213: f64 = t50 + t51 - k[8] * s.big_omega[1];
+        let t214: f64 = k[8] * s.big_omega[0] - (t47 + t48);
+        let t215: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[23] * t213 + k[24] * t214 + k[25] * t215;
+        out.a[10][11] = k[26] * t213 + k[27] * t214 + k[28] * t215;
+        out.a[11][11] = k[29] * t213 + k[30] * t214 + k[31] * t215;
+        let t216: f64 = k[14] * (s.q[1][0] * t91 + s.q[1][1] * t92 + s.q[1][2] * t93);
+        let t217: f64 = s.omega[0][0] * t94;
+        let t218: f64 = s.omega[0][1] * t95;
+        let t219: f64 = s.omega[0][2] * t96;
+        let t220: f64 = k[10] * (t217 + t217 + (t218 + t218) + (t219 + t219))
+            + t7 * (s.r[0][2] * t91 + s.r[1][2] * t92 + s.r[2][2] * t93);
+        let t221: f64 = t220 + tension_1 * t216;
+        let t222: f64 = t12 * (tension_0 * t216 + t10 * t221);
+        let t223: f64 = k[18] * (t221 + t1 * t222);
+        let t224: f64 = k[19] * (t2 * t222);
+        let t225: f64 = tension_0 * t91 + s.q[0][0] * t223;
+        let t226: f64 = tension_0 * t92 + s.q[0][1] * t223;
+        let t227: f64 = tension_0 * t93 + s.q[0][2] * t223;
+        let t228: f64 = k[13] * t225;
+        out.a[3][12] = t228;
+        let t229: f64 = k[13] * t226;
+        out.a[4][12] = t229;
         let t230: f64 = k[13] * t227;
-        let t231: f64 = k[13] * t228;
-        let t232: f64 = k[13] * t229;
-        let t233: f64 = s.q[1][0] * t224;
-        let t234: f64 = s.q[1][1] * t224;
-        let t235: f64 = s.q[1][2] * t224;
+        out.a[5][12] = t230;
+        let t231: f64 = s.q[1][0] * t222;
+        let t232: f64 = s.q[1][1] * t222;
+        let t233: f64 = s.q[1][2] * t222;
+        let t234: f64 = k[14] * (t231 - t225);
+        let t235: f64 = k[14] * (t232 - t226);
         let t236: f64 = k[14] * (t233 - t227);
-        let t237: f64 = k[14] * (t234 - t228);
-        let t238: f64 = k[14] * (t235 - t229);
-        let t239: f64 = s.q[2][0] * t226;
-        let t240: f64 = s.q[2][1] * t226;
-        let t241: f64 = s.q[2][2] * t226;
+        let t237: f64 = s.q[2][0] * t224;
+        let t238: f64 = s.q[2][1] * t224;
+        let t239: f64 = s.q[2][2] * t224;
+        let t240: f64 = k[15] * (t237 - t231);
+        let t241: f64 = k[15] * (t238 - t232);
         let t242: f64 = k[15] * (t239 - t233);
-        let t243: f64 = k[15] * (t240 - t234);
-        let t244: f64 = k[15] * (t241 - t235);
-        let t245: f64 = k[17] * (t236 - t230);
-        let t246: f64 = k[17] * (t237 - t231);
-        let t247: f64 = k[17] * (t238 - t232);
-        let t248: f64 = k[18] * (t242 - t236);
-        let t249: f64 = k[18] * (t243 - t237);
-        let t250: f64 = k[18] * (t244 - t238);
-        let t251: f64 = k[19] * (-(k[16] * t239) - t242);
-        let t252: f64 = k[19] * (-(k[16] * t240) - t243);
-        let t253: f64 = k[19] * (-(k[16] * t241) - t244);
-        let t254: f64 = t31 * t93 + s.q[0][1] * t247 - (t30 * t94 + s.q[0][2] * t246);
-        let t255: f64 = t29 * t94 + s.q[0][2] * t245 - (t31 * t92 + s.q[0][0] * t247);
-        let t256: f64 = t30 * t92 + s.q[0][0] * t246 - (t29 * t93 + s.q[0][1] * t245);
-        let t257: f64 = s.q[1][1] * t250 - s.q[1][2] * t249;
-        let t258: f64 = s.q[1][2] * t248 - s.q[1][0] * t250;
-        let t259: f64 = s.q[1][0] * t249 - s.q[1][1] * t248;
-        let t260: f64 = s.q[2][1] * t253 - s.q[2][2] * t252;
-        let t261: f64 = s.q[2][2] * t251 - s.q[2][0] * t253;
-        let t262: f64 = s.q[2][0] * t252 - s.q[2][1] * t251;
-        let t263: f64 = k[14] * (s.q[1][0] * t98 + s.q[1][1] * t99 + s.q[1][2] * t100);
-        let t264: f64 = s.omega[0][0] * t101;
-        let t265: f64 = s.omega[0][1] * t102;
-        let t266: f64 = s.omega[0][2] * t103;
-        let t267: f64 = k[10] * (t264 + t264 + (t265 + t265) + (t266 + t266))
-            + t7 * (s.r[0][2] * t98 + s.r[1][2] * t99 + s.r[2][2] * t100);
-        let t268: f64 = k[21] * t263;
-        let t269: f64 = t13 * (t10 * t267 + t9 * t268) + t12 * (t128 * (t10 * t263 + t1 * t268));
-        let t270: f64 = k[21] * (t267 + (tension_1 * t263 + t1 * t269));
-        let t271: f64 = k[22] * (t2 * t269);
-        let t272: f64 = tension_0 * t98 + s.q[0][0] * t270;
-        let t273: f64 = tension_0 * t99 + s.q[0][1] * t270;
-        let t274: f64 = tension_0 * t100 + s.q[0][2] * t270;
+        let t243: f64 = k[20] * (t234 - t228);
+        let t244: f64 = k[20] * (t235 - t229);
+        let t245: f64 = k[20] * (t236 - t230);
+        let t246: f64 = k[21] * (t240 - t234);
+        let t247: f64 = k[21] * (t241 - t235);
+        let t248: f64 = k[21] * (t242 - t236);
+        let t249: f64 = k[22] * (-(k[16] * t237) - t240);
+        let t250: f64 = k[22] * (-(k[16] * t238) - t241);
+        let t251: f64 = k[22] * (-(k[16] * t239) - t242);
+        let t252: f64 = t30 * t92 + s.q[0][1] * t245 - (t29 * t93 + s.q[0][2] * t244);
+        let t253: f64 = t28 * t93 + s.q[0][2] * t243 - (t30 * t91 + s.q[0][0] * t245);
+        let t254: f64 = t29 * t91 + s.q[0][0] * t244 - (t28 * t92 + s.q[0][1] * t243);
+        let t255: f64 = s.q[1][1] * t248 - s.q[1][2] * t247;
+        let t256: f64 = s.q[1][2] * t246 - s.q[1][0] * t248;
+        let t257: f64 = s.q[1][0] * t247 - s.q[1][1] * t246;
+        let t258: f64 = s.q[2][1] * t251 - s.q[2][2] * t250;
+        let t259: f64 = s.q[2][2] * t249 - s.q[2][0] * t251;
+        let t260: f64 = s.q[2][0] * t250 - s.q[2][1] * t249;
+        let t261: f64 = k[14] * (s.q[1][0] * t97 + s.q[1][1] * t98 + s.q[1][2] * t99);
+        let t262: f64 = s.omega[0][0] * t100;
+        let t263: f64 = s.omega[0][1] * t101;
+        let t264: f64 = s.omega[0][2] * t102;
+        let t265: f64 = k[10] * (t262 + t262 + (t263 + t263) + (t264 + t264))
+            + t7 * (s.r[0][2] * t97 + s.r[1][2] * t98 + s.r[2][2] * t99);
+        let t266: f64 = t265 + tension_1 * t261;
+        let t267: f64 = t12 * (tension_0 * t261 + t10 * t266);
+        let t268: f64 = k[18] * (t266 + t1 * t267);
+        let t269: f64 = k[19] * (t2 * t267);
+        let t270: f64 = tension_0 * t97 + s.q[0][0] * t268;
+        let t271: f64 = tension_0 * t98 + s.q[0][1] * t268;
+        let t272: f64 = tension_0 * t99 + s.q[0][2] * t268;
+        let t273: f64 = k[13] * t270;
+        out.a[3][13] = t273;
+        let t274: f64 = k[13] * t271;
+        out.a[4][13] = t274;
         let t275: f64 = k[13] * t272;
-        let t276: f64 = k[13] * t273;
-        let t277: f64 = k[13] * t274;
-        let t278: f64 = s.q[1][0] * t269;
-        let t279: f64 = s.q[1][1] * t269;
-        let t280: f64 = s.q[1][2] * t269;
+        out.a[5][13] = t275;
+        let t276: f64 = s.q[1][0] * t267;
+        let t277: f64 = s.q[1][1] * t267;
+        let t278: f64 = s.q[1][2] * t267;
+        let t279: f64 = k[14] * (t276 - t270);
+        let t280: f64 = k[14] * (t277 - t271);
         let t281: f64 = k[14] * (t278 - t272);
-        let t282: f64 = k[14] * (t279 - t273);
-        let t283: f64 = k[14] * (t280 - t274);
-        let t284: f64 = s.q[2][0] * t271;
-        let t285: f64 = s.q[2][1] * t271;
-        let t286: f64 = s.q[2][2] * t271;
+        let t282: f64 = s.q[2][0] * t269;
+        let t283: f64 = s.q[2][1] * t269;
+        let t284: f64 = s.q[2][2] * t269;
+        let t285: f64 = k[15] * (t282 - t276);
+        let t286: f64 = k[15] * (t283 - t277);
         let t287: f64 = k[15] * (t284 - t278);
-        let t288: f64 = k[15] * (t285 - t279);
-        let t289: f64 = k[15] * (t286 - t280);
-        let t290: f64 = k[17] * (t281 - t275);
-        let t291: f64 = k[17] * (t282 - t276);
-        let t292: f64 = k[17] * (t283 - t277);
-        let t293: f64 = k[18] * (t287 - t281);
-        let t294: f64 = k[18] * (t288 - t282);
-        let t295: f64 = k[18] * (t289 - t283);
-        let t296: f64 = k[19] * (-(k[16] * t284) - t287);
-        let t297: f64 = k[19] * (-(k[16] * t285) - t288);
-        let t298: f64 = k[19] * (-(k[16] * t286) - t289);
-        let t299: f64 = t31 * t99 + s.q[0][1] * t292 - (t30 * t100 + s.q[0][2] * t291);
-        let t300: f64 = t29 * t100 + s.q[0][2] * t290 - (t31 * t98 + s.q[0][0] * t292);
-        let t301: f64 = t30 * t98 + s.q[0][0] * t291 - (t29 * t99 + s.q[0][1] * t290);
-        let t302: f64 = s.q[1][1] * t295 - s.q[1][2] * t294;
-        let t303: f64 = s.q[1][2] * t293 - s.q[1][0] * t295;
-        let t304: f64 = s.q[1][0] * t294 - s.q[1][1] * t293;
-        let t305: f64 = s.q[2][1] * t298 - s.q[2][2] * t297;
-        let t306: f64 = s.q[2][2] * t296 - s.q[2][0] * t298;
-        let t307: f64 = s.q[2][0] * t297 - s.q[2][1] * t296;
-        let t308: f64 = k[14] * (s.q[0][0] * t104 + s.q[0][1] * t105 + s.q[0][2] * t106);
-        let t309: f64 = k[15] * (s.q[2][0] * t104 + s.q[2][1] * t105 + s.q[2][2] * t106);
-        let t310: f64 = s.omega[1][0] * t107;
-        let t311: f64 = s.omega[1][1] * t108;
-        let t312: f64 = s.omega[1][2] * t109;
-        let t313: f64 = k[21] * t308;
-        let t314: f64 = k[22] * t309;
-        let t315: f64 = t13 * (k[11] * (t310 + t310 + (t311 + t311) + (t312 + t312)) + t9 * t313 + t6 * t314)
-            - t12 * (t128 * (-(t10 * t308 + t1 * t313) - (t11 * t309 + t2 * t314)));
-        let t316: f64 = k[21] * (tension_1 * t308 + t1 * t315);
-        let t317: f64 = k[22] * (tension_1 * t309 + t2 * t315);
-        let t318: f64 = s.q[0][0] * t316;
-        let t319: f64 = s.q[0][1] * t316;
-        let t320: f64 = s.q[0][2] * t316;
+        let t288: f64 = k[20] * (t279 - t273);
+        let t289: f64 = k[20] * (t280 - t274);
+        let t290: f64 = k[20] * (t281 - t275);
+        let t291: f64 = k[21] * (t285 - t279);
+        let t292: f64 = k[21] * (t286 - t280);
+        let t293: f64 = k[21] * (t287 - t281);
+        let t294: f64 = k[22] * (-(k[16] * t282) - t285);
+        let t295: f64 = k[22] * (-(k[16] * t283) - t286);
+        let t296: f64 = k[22] * (-(k[16] * t284) - t287);
+        let t297: f64 = t30 * t98 + s.q[0][1] * t290 - (t29 * t99 + s.q[0][2] * t289);
+        let t298: f64 = t28 * t99 + s.q[0][2] * t288 - (t30 * t97 + s.q[0][0] * t290);
+        let t299: f64 = t29 * t97 + s.q[0][0] * t289 - (t28 * t98 + s.q[0][1] * t288);
+        let t300: f64 = s.q[1][1] * t293 - s.q[1][2] * t292;
+        let t301: f64 = s.q[1][2] * t291 - s.q[1][0] * t293;
+        let t302: f64 = s.q[1][0] * t292 - s.q[1][1] * t291;
+        let t303: f64 = s.q[2][1] * t296 - s.q[2][2] * t295;
+        let t304: f64 = s.q[2][2] * t294 - s.q[2][0] * t296;
+        let t305: f64 = s.q[2][0] * t295 - s.q[2][1] * t294;
+        let t306: f64 = k[14] * (s.q[0][0] * t103 + s.q[0][1] * t104 + s.q[0][2] * t105);
+        let t307: f64 = k[15] * (s.q[2][0] * t103 + s.q[2][1] * t104 + s.q[2][2] * t105);
+        let t308: f64 = s.omega[1][0] * t106;
+        let t309: f64 = s.omega[1][1] * t107;
+        let t310: f64 = s.omega[1][2] * t108;
+        let t311: f64 = tension_1 * t306;
+        let t312: f64 = tension_1 * t307;
+        let t313: f64 = k[11] * (t308 + t308 + (t309 + t309) + (t310 + t310))
+            - (-(tension_0 * t306) - tension_2 * t307);
+        let t314: f64 = t12 * (t313 + t10 * t311 + t11 * t312);
+        let t315: f64 = k[18] * (t311 + t1 * t314);
+        let t316: f64 = k[19] * (t312 + t2 * t314);
+        let t317: f64 = s.q[0][0] * t315;
+        let t318: f64 = s.q[0][1] * t315;
+        let t319: f64 = s.q[0][2] * t315;
+        let t320: f64 = k[13] * t317;
+        out.a[3][14] = t320;
         let t321: f64 = k[13] * t318;
+        out.a[4][14] = t321;
         let t322: f64 = k[13] * t319;
-        let t323: f64 = k[13] * t320;
-        let t324: f64 = tension_1 * t104 + s.q[1][0] * t315;
-        let t325: f64 = tension_1 * t105 + s.q[1][1] * t315;
-        let t326: f64 = tension_1 * t106 + s.q[1][2] * t315;
+        out.a[5][14] = t322;
+        let t323: f64 = tension_1 * t103 + s.q[1][0] * t314;
+        let t324: f64 = tension_1 * t104 + s.q[1][1] * t314;
+        let t325: f64 = tension_1 * t105 + s.q[1][2] * t314;
+        let t326: f64 = k[14] * (t323 - t317);
         let t327: f64 = k[14] * (t324 - t318);
         let t328: f64 = k[14] * (t325 - t319);
-        let t329: f64 = k[14] * (t326 - t320);
-        let t330: f64 = s.q[2][0] * t317;
-        let t331: f64 = s.q[2][1] * t317;
-        let t332: f64 = s.q[2][2] * t317;
+        let t329: f64 = s.q[2][0] * t316;
+        let t330: f64 = s.q[2][1] * t316;
+        let t331: f64 = s.q[2][2] * t316;
+        let t332: f64 = k[15] * (t329 - t323);
         let t333: f64 = k[15] * (t330 - t324);
         let t334: f64 = k[15] * (t331 - t325);
-        let t335: f64 = k[15] * (t332 - t326);
-        let t336: f64 = k[17] * (t327 - t321);
-        let t337: f64 = k[17] * (t328 - t322);
-        let t338: f64 = k[17] * (t329 - t323);
-        let t339: f64 = k[18] * (t333 - t327);
-        let t340: f64 = k[18] * (t334 - t328);
-        let t341: f64 = k[18] * (t335 - t329);
-        let t342: f64 = k[19] * (-(k[16] * t330) - t333);
-        let t343: f64 = k[19] * (-(k[16] * t331) - t334);
-        let t344: f64 = k[19] * (-(k[16] * t332) - t335);
-        let t345: f64 = s.q[0][1] * t338 - s.q[0][2] * t337;
-        let t346: f64 = s.q[0][2] * t336 - s.q[0][0] * t338;
-        let t347: f64 = s.q[0][0] * t337 - s.q[0][1] * t336;
-        let t348: f64 = t34 * t105 + s.q[1][1] * t341 - (t33 * t106 + s.q[1][2] * t340);
-        let t349: f64 = t32 * t106 + s.q[1][2] * t339 - (t34 * t104 + s.q[1][0] * t341);
-        let t350: f64 = t33 * t104 + s.q[1][0] * t340 - (t32 * t105 + s.q[1][1] * t339);
-        let t351: f64 = s.q[2][1] * t344 - s.q[2][2] * t343;
-        let t352: f64 = s.q[2][2] * t342 - s.q[2][0] * t344;
-        let t353: f64 = s.q[2][0] * t343 - s.q[2][1] * t342;
-        let t354: f64 = k[14] * (s.q[0][0] * t110 + s.q[0][1] * t111 + s.q[0][2] * t112);
-        let t355: f64 = k[15] * (s.q[2][0] * t110 + s.q[2][1] * t111 + s.q[2][2] * t112);
-        let t356: f64 = s.omega[1][0] * t113;
-        let t357: f64 = s.omega[1][1] * t114;
-        let t358: f64 = s.omega[1][2] * t115;
-        let t359: f64 = k[21] * t354;
-        let t360: f64 = k[22] * t355;
-        let t361: f64 = t13 * (k[11] * (t356 + t356 + (t357 + t357) + (t358 + t358)) + t9 * t359 + t6 * t360)
-            - t12 * (t128 * (-(t10 * t354 + t1 * t359) - (t11 * t355 + t2 * t360)));
-        let t362: f64 = k[21] * (tension_1 * t354 + t1 * t361);
-        let t363: f64 = k[22] * (tension_1 * t355 + t2 * t361);
+        let t335: f64 = k[20] * (t326 - t320);
+        let t336: f64 = k[20] * (t327 - t321);
+        let t337: f64 = k[20] * (t328 - t322);
+        let t338: f64 = k[21] * (t332 - t326);
+        let t339: f64 = k[21] * (t333 - t327);
+        let t340: f64 = k[21] * (t334 - t328);
+        let t341: f64 = k[22] * (-(k[16] * t329) - t332);
+        let t342: f64 = k[22] * (-(k[16] * t330) - t333);
+        let t343: f64 = k[22] * (-(k[16] * t331) - t334);
+        let t344: f64 = s.q[0][1] * t337 - s.q[0][2] * t336;
+        let t345: f64 = s.q[0][2] * t335 - s.q[0][0] * t337;
+        let t346: f64 = s.q[0][0] * t336 - s.q[0][1] * t335;
+        let t347: f64 = t33 * t104 + s.q[1][1] * t340 - (t32 * t105 + s.q[1][2] * t339);
+        let t348: f64 = t31 * t105 + s.q[1][2] * t338 - (t33 * t103 + s.q[1][0] * t340);
+        let t349: f64 = t32 * t103 + s.q[1][0] * t339 - (t31 * t104 + s.q[1][1] * t338);
+        let t350: f64 = s.q[2][1] * t343 - s.q[2][2] * t342;
+        let t351: f64 = s.q[2][2] * t341 - s.q[2][0] * t343;
+        let t352: f64 = s.q[2][0] * t342 - s.q[2][1] * t341;
+        let t353: f64 = k[14] * (s.q[0][0] * t109 + s.q[0][1] * t110 + s.q[0][2] * t111);
+        let t354: f64 = k[15] * (s.q[2][0] * t109 + s.q[2][1] * t110 + s.q[2][2] * t111);
+        let t355: f64 = s.omega[1][0] * t112;
+        let t356: f64 = s.omega[1][1] * t113;
+        let t357: f64 = s.omega[1][2] * t114;
+        let t358: f64 = tension_1 * t353;
+        let t359: f64 = tension_1 * t354;
+        let t360: f64 = k[11] * (t355 + t355 + (t356 + t356) + (t357 + t357))
+            - (-(tension_0 * t353) - tension_2 * t354);
+        let t361: f64 = t12 * (t360 + t10 * t358 + t11 * t359);
+        let t362: f64 = k[18] * (t358 + t1 * t361);
+        let t363: f64 = k[19] * (t359 + t2 * t361);
         let t364: f64 = s.q[0][0] * t362;
         let t365: f64 = s.q[0][1] * t362;
         let t366: f64 = s.q[0][2] * t362;
         let t367: f64 = k[13] * t364;
+        out.a[3][15] = t367;
         let t368: f64 = k[13] * t365;
+        out.a[4][15] = t368;
         let t369: f64 = k[13] * t366;
-        let t370: f64 = tension_1 * t110 + s.q[1][0] * t361;
-        let t371: f64 = tension_1 * t111 + s.q[1][1] * t361;
-        let t372: f64 = tension_1 * t112 + s.q[1][2] * t361;
+        out.a[5][15] = t369;
+        let t370: f64 = tension_1 * t109 + s.q[1][0] * t361;
+        let t371: f64 = tension_1 * t110 + s.q[1][1] * t361;
+        let t372: f64 = tension_1 * t111 + s.q[1][2] * t361;
         let t373: f64 = k[14] * (t370 - t364);
         let t374: f64 = k[14] * (t371 - t365);
         let t375: f64 = k[14] * (t372 - t366);
@@ -2318,622 +3079,1092 @@ impl Model {
         let t379: f64 = k[15] * (t376 - t370);
         let t380: f64 = k[15] * (t377 - t371);
         let t381: f64 = k[15] * (t378 - t372);
-        let t382: f64 = k[17] * (t373 - t367);
-        let t383: f64 = k[17] * (t374 - t368);
-        let t384: f64 = k[17] * (t375 - t369);
-        let t385: f64 = k[18] * (t379 - t373);
-        let t386: f64 = k[18] * (t380 - t374);
-        let t387: f64 = k[18] * (t381 - t375);
-        let t388: f64 = k[19] * (-(k[16] * t376) - t379);
-        let t389: f64 = k[19] * (-(k[16] * t377) - t380);
-        let t390: f64 = k[19] * (-(k[16] * t378) - t381);
+        let t382: f64 = k[20] * (t373 - t367);
+        let t383: f64 = k[20] * (t374 - t368);
+        let t384: f64 = k[20] * (t375 - t369);
+        let t385: f64 = k[21] * (t379 - t373);
+        let t386: f64 = k[21] * (t380 - t374);
+        let t387: f64 = k[21] * (t381 - t375);
+        let t388: f64 = k[22] * (-(k[16] * t376) - t379);
+        let t389: f64 = k[22] * (-(k[16] * t377) - t380);
+        let t390: f64 = k[22] * (-(k[16] * t378) - t381);
         let t391: f64 = s.q[0][1] * t384 - s.q[0][2] * t383;
         let t392: f64 = s.q[0][2] * t382 - s.q[0][0] * t384;
         let t393: f64 = s.q[0][0] * t383 - s.q[0][1] * t382;
-        let t394: f64 = t34 * t111 + s.q[1][1] * t387 - (t33 * t112 + s.q[1][2] * t386);
-        let t395: f64 = t32 * t112 + s.q[1][2] * t385 - (t34 * t110 + s.q[1][0] * t387);
-        let t396: f64 = t33 * t110 + s.q[1][0] * t386 - (t32 * t111 + s.q[1][1] * t385);
+        let t394: f64 = t33 * t110 + s.q[1][1] * t387 - (t32 * t111 + s.q[1][2] * t386);
+        let t395: f64 = t31 * t111 + s.q[1][2] * t385 - (t33 * t109 + s.q[1][0] * t387);
+        let t396: f64 = t32 * t109 + s.q[1][0] * t386 - (t31 * t110 + s.q[1][1] * t385);
         let t397: f64 = s.q[2][1] * t390 - s.q[2][2] * t389;
         let t398: f64 = s.q[2][2] * t388 - s.q[2][0] * t390;
         let t399: f64 = s.q[2][0] * t389 - s.q[2][1] * t388;
-        let t400: f64 = k[15] * (s.q[1][0] * t116 + s.q[1][1] * t117 + s.q[1][2] * t118);
-        let t401: f64 = s.omega[2][0] * t119;
-        let t402: f64 = s.omega[2][1] * t120;
-        let t403: f64 = s.omega[2][2] * t121;
-        let t404: f64 = k[12] * (t401 + t401 + (t402 + t402) + (t403 + t403));
-        let t405: f64 = k[22] * t400;
-        let t406: f64 = t13 * (t11 * t404 + t6 * t405) + t12 * (t128 * (t11 * t400 + t2 * t405));
-        let t407: f64 = k[21] * (t1 * t406);
-        let t408: f64 = k[22] * (t404 + (tension_1 * t400 + t2 * t406));
-        let t409: f64 = s.q[0][0] * t407;
-        let t410: f64 = s.q[0][1] * t407;
-        let t411: f64 = s.q[0][2] * t407;
+        let t400: f64 = k[15] * (s.q[1][0] * t115 + s.q[1][1] * t116 + s.q[1][2] * t117);
+        let t401: f64 = s.omega[2][0] * t118;
+        let t402: f64 = s.omega[2][1] * t119;
+        let t403: f64 = s.omega[2][2] * t120;
+        let t404: f64 = k[12] * (t401 + t401 + (t402 + t402) + (t403 + t403)) + tension_1 * t400;
+        let t405: f64 = t12 * (tension_2 * t400 + t11 * t404);
+        let t406: f64 = k[18] * (t1 * t405);
+        let t407: f64 = k[19] * (t404 + t2 * t405);
+        let t408: f64 = s.q[0][0] * t406;
+        let t409: f64 = s.q[0][1] * t406;
+        let t410: f64 = s.q[0][2] * t406;
+        let t411: f64 = k[13] * t408;
+        out.a[3][16] = t411;
         let t412: f64 = k[13] * t409;
+        out.a[4][16] = t412;
         let t413: f64 = k[13] * t410;
-        let t414: f64 = k[13] * t411;
-        let t415: f64 = s.q[1][0] * t406;
-        let t416: f64 = s.q[1][1] * t406;
-        let t417: f64 = s.q[1][2] * t406;
+        out.a[5][16] = t413;
+        let t414: f64 = s.q[1][0] * t405;
+        let t415: f64 = s.q[1][1] * t405;
+        let t416: f64 = s.q[1][2] * t405;
+        let t417: f64 = k[14] * (t414 - t408);
         let t418: f64 = k[14] * (t415 - t409);
         let t419: f64 = k[14] * (t416 - t410);
-        let t420: f64 = k[14] * (t417 - t411);
-        let t421: f64 = tension_2 * t116 + s.q[2][0] * t408;
-        let t422: f64 = tension_2 * t117 + s.q[2][1] * t408;
-        let t423: f64 = tension_2 * t118 + s.q[2][2] * t408;
+        let t420: f64 = tension_2 * t115 + s.q[2][0] * t407;
+        let t421: f64 = tension_2 * t116 + s.q[2][1] * t407;
+        let t422: f64 = tension_2 * t117 + s.q[2][2] * t407;
+        let t423: f64 = k[15] * (t420 - t414);
         let t424: f64 = k[15] * (t421 - t415);
         let t425: f64 = k[15] * (t422 - t416);
-        let t426: f64 = k[15] * (t423 - t417);
-        let t427: f64 = k[17] * (t418 - t412);
-        let t428: f64 = k[17] * (t419 - t413);
-        let t429: f64 = k[17] * (t420 - t414);
-        let t430: f64 = k[18] * (t424 - t418);
-        let t431: f64 = k[18] * (t425 - t419);
-        let t432: f64 = k[18] * (t426 - t420);
-        let t433: f64 = k[19] * (-(k[16] * t421) - t424);
-        let t434: f64 = k[19] * (-(k[16] * t422) - t425);
-        let t435: f64 = k[19] * (-(k[16] * t423) - t426);
-        let t436: f64 = s.q[0][1] * t429 - s.q[0][2] * t428;
-        let t437: f64 = s.q[0][2] * t427 - s.q[0][0] * t429;
-        let t438: f64 = s.q[0][0] * t428 - s.q[0][1] * t427;
-        let t439: f64 = s.q[1][1] * t432 - s.q[1][2] * t431;
-        let t440: f64 = s.q[1][2] * t430 - s.q[1][0] * t432;
-        let t441: f64 = s.q[1][0] * t431 - s.q[1][1] * t430;
-        let t442: f64 = t37 * t117 + s.q[2][1] * t435 - (t36 * t118 + s.q[2][2] * t434);
-        let t443: f64 = t35 * t118 + s.q[2][2] * t433 - (t37 * t116 + s.q[2][0] * t435);
-        let t444: f64 = t36 * t116 + s.q[2][0] * t434 - (t35 * t117 + s.q[2][1] * t433);
-        let t445: f64 = k[15] * (s.q[1][0] * t122 + s.q[1][1] * t123 + s.q[1][2] * t124);
-        let t446: f64 = s.omega[2][0] * t125;
-        let t447: f64 = s.omega[2][1] * t126;
-        let t448: f64 = s.omega[2][2] * t127;
-        let t449: f64 = k[12] * (t446 + t446 + (t447 + t447) + (t448 + t448));
-        let t450: f64 = k[22] * t445;
-        let t451: f64 = t13 * (t11 * t449 + t6 * t450) + t12 * (t128 * (t11 * t445 + t2 * t450));
-        let t452: f64 = k[21] * (t1 * t451);
-        let t453: f64 = k[22] * (t449 + (tension_1 * t445 + t2 * t451));
-        let t454: f64 = s.q[0][0] * t452;
-        let t455: f64 = s.q[0][1] * t452;
-        let t456: f64 = s.q[0][2] * t452;
+        let t426: f64 = k[20] * (t417 - t411);
+        let t427: f64 = k[20] * (t418 - t412);
+        let t428: f64 = k[20] * (t419 - t413);
+        let t429: f64 = k[21] * (t423 - t417);
+        let t430: f64 = k[21] * (t424 - t418);
+        let t431: f64 = k[21] * (t425 - t419);
+        let t432: f64 = k[22] * (-(k[16] * t420) - t423);
+        let t433: f64 = k[22] * (-(k[16] * t421) - t424);
+        let t434: f64 = k[22] * (-(k[16] * t422) - t425);
+        let t435: f64 = s.q[0][1] * t428 - s.q[0][2] * t427;
+        let t436: f64 = s.q[0][2] * t426 - s.q[0][0] * t428;
+        let t437: f64 = s.q[0][0] * t427 - s.q[0][1] * t426;
+        let t438: f64 = s.q[1][1] * t431 - s.q[1][2] * t430;
+        let t439: f64 = s.q[1][2] * t429 - s.q[1][0] * t431;
+        let t440: f64 = s.q[1][0] * t430 - s.q[1][1] * t429;
+        let t441: f64 = t36 * t116 + s.q[2][1] * t434 - (t35 * t117 + s.q[2][2] * t433);
+        let t442: f64 = t34 * t117 + s.q[2][2] * t432 - (t36 * t115 + s.q[2][0] * t434);
+        let t443: f64 = t35 * t115 + s.q[2][0] * t433 - (t34 * t116 + s.q[2][1] * t432);
+        let t444: f64 = k[15] * (s.q[1][0] * t121 + s.q[1][1] * t122 + s.q[1][2] * t123);
+        let t445: f64 = s.omega[2][0] * t124;
+        let t446: f64 = s.omega[2][1] * t125;
+        let t447: f64 = s.omega[2][2] * t126;
+        let t448: f64 = k[12] * (t445 + t445 + (t446 + t446) + (t447 + t447)) + tension_1 * t444;
+        let t449: f64 = t12 * (tension_2 * t444 + t11 * t448);
+        let t450: f64 = k[18] * (t1 * t449);
+        let t451: f64 = k[19] * (t448 + t2 * t449);
+        let t452: f64 = s.q[0][0] * t450;
+        let t453: f64 = s.q[0][1] * t450;
+        let t454: f64 = s.q[0][2] * t450;
+        let t455: f64 = k[13] * t452;
+        out.a[3][17] = t455;
+        let t456: f64 = k[13] * t453;
+        out.a[4][17] = t456;
         let t457: f64 = k[13] * t454;
-        let t458: f64 = k[13] * t455;
-        let t459: f64 = k[13] * t456;
-        let t460: f64 = s.q[1][0] * t451;
-        let t461: f64 = s.q[1][1] * t451;
-        let t462: f64 = s.q[1][2] * t451;
+        out.a[5][17] = t457;
+        let t458: f64 = s.q[1][0] * t449;
+        let t459: f64 = s.q[1][1] * t449;
+        let t460: f64 = s.q[1][2] * t449;
+        let t461: f64 = k[14] * (t458 - t452);
+        let t462: f64 = k[14] * (t459 - t453);
         let t463: f64 = k[14] * (t460 - t454);
-        let t464: f64 = k[14] * (t461 - t455);
-        let t465: f64 = k[14] * (t462 - t456);
-        let t466: f64 = tension_2 * t122 + s.q[2][0] * t453;
-        let t467: f64 = tension_2 * t123 + s.q[2][1] * t453;
-        let t468: f64 = tension_2 * t124 + s.q[2][2] * t453;
+        let t464: f64 = tension_2 * t121 + s.q[2][0] * t451;
+        let t465: f64 = tension_2 * t122 + s.q[2][1] * t451;
+        let t466: f64 = tension_2 * t123 + s.q[2][2] * t451;
+        let t467: f64 = k[15] * (t464 - t458);
+        let t468: f64 = k[15] * (t465 - t459);
         let t469: f64 = k[15] * (t466 - t460);
-        let t470: f64 = k[15] * (t467 - t461);
-        let t471: f64 = k[15] * (t468 - t462);
-        let t472: f64 = k[17] * (t463 - t457);
-        let t473: f64 = k[17] * (t464 - t458);
-        let t474: f64 = k[17] * (t465 - t459);
-        let t475: f64 = k[18] * (t469 - t463);
-        let t476: f64 = k[18] * (t470 - t464);
-        let t477: f64 = k[18] * (t471 - t465);
-        let t478: f64 = k[19] * (-(k[16] * t466) - t469);
-        let t479: f64 = k[19] * (-(k[16] * t467) - t470);
-        let t480: f64 = k[19] * (-(k[16] * t468) - t471);
-        let t481: f64 = s.q[0][1] * t474 - s.q[0][2] * t473;
-        let t482: f64 = s.q[0][2] * t472 - s.q[0][0] * t474;
-        let t483: f64 = s.q[0][0] * t473 - s.q[0][1] * t472;
-        let t484: f64 = s.q[1][1] * t477 - s.q[1][2] * t476;
-        let t485: f64 = s.q[1][2] * t475 - s.q[1][0] * t477;
-        let t486: f64 = s.q[1][0] * t476 - s.q[1][1] * t475;
-        let t487: f64 = t37 * t123 + s.q[2][1] * t480 - (t36 * t124 + s.q[2][2] * t479);
-        let t488: f64 = t35 * t124 + s.q[2][2] * t478 - (t37 * t122 + s.q[2][0] * t480);
-        let t489: f64 = t36 * t122 + s.q[2][0] * t479 - (t35 * t123 + s.q[2][1] * t478);
-        let t490: f64 = s.omega[0][0] * t63;
-        let t491: f64 = s.omega[0][1] * t64;
-        let t492: f64 = s.omega[0][2] * t65;
-        let t493: f64 = k[10] * (t490 + t490 + (t491 + t491) + (t492 + t492));
-        let t494: f64 = t13 * (t10 * t493);
-        let t495: f64 = k[21] * (t493 + t1 * t494);
-        let t496: f64 = k[22] * (t2 * t494);
-        let t497: f64 = s.q[0][0] * t495;
-        let t498: f64 = s.q[0][1] * t495;
-        let t499: f64 = s.q[0][2] * t495;
+        let t470: f64 = k[20] * (t461 - t455);
+        let t471: f64 = k[20] * (t462 - t456);
+        let t472: f64 = k[20] * (t463 - t457);
+        let t473: f64 = k[21] * (t467 - t461);
+        let t474: f64 = k[21] * (t468 - t462);
+        let t475: f64 = k[21] * (t469 - t463);
+        let t476: f64 = k[22] * (-(k[16] * t464) - t467);
+        let t477: f64 = k[22] * (-(k[16] * t465) - t468);
+        let t478: f64 = k[22] * (-(k[16] * t466) - t469);
+        let t479: f64 = s.q[0][1] * t472 - s.q[0][2] * t471;
+        let t480: f64 = s.q[0][2] * t470 - s.q[0][0] * t472;
+        let t481: f64 = s.q[0][0] * t471 - s.q[0][1] * t470;
+        let t482: f64 = s.q[1][1] * t475 - s.q[1][2] * t474;
+        let t483: f64 = s.q[1][2] * t473 - s.q[1][0] * t475;
+        let t484: f64 = s.q[1][0] * t474 - s.q[1][1] * t473;
+        let t485: f64 = t36 * t122 + s.q[2][1] * t478 - (t35 * t123 + s.q[2][2] * t477);
+        let t486: f64 = t34 * t123 + s.q[2][2] * t476 - (t36 * t121 + s.q[2][0] * t478);
+        let t487: f64 = t35 * t121 + s.q[2][0] * t477 - (t34 * t122 + s.q[2][1] * t476);
+        let t488: f64 = s.omega[0][0] * t62;
+        let t489: f64 = s.omega[0][1] * t63;
+        let t490: f64 = s.omega[0][2] * t64;
+        let t491: f64 = k[10] * (t488 + t488 + (t489 + t489) + (t490 + t490));
+        let t492: f64 = t12 * (t10 * t491);
+        let t493: f64 = k[18] * (t491 + t1 * t492);
+        let t494: f64 = k[19] * (t2 * t492);
+        let t495: f64 = s.q[0][0] * t493;
+        let t496: f64 = s.q[0][1] * t493;
+        let t497: f64 = s.q[0][2] * t493;
+        let t498: f64 = k[13] * t495;
+        out.a[3][18] = t498;
+        let t499: f64 = k[13] * t496;
+        out.a[4][18] = t499;
         let t500: f64 = k[13] * t497;
-        let t501: f64 = k[13] * t498;
-        let t502: f64 = k[13] * t499;
-        let t503: f64 = s.q[1][0] * t494;
-        let t504: f64 = s.q[1][1] * t494;
-        let t505: f64 = s.q[1][2] * t494;
+        out.a[5][18] = t500;
+        let t501: f64 = s.q[1][0] * t492;
+        let t502: f64 = s.q[1][1] * t492;
+        let t503: f64 = s.q[1][2] * t492;
+        let t504: f64 = k[14] * (t501 - t495);
+        let t505: f64 = k[14] * (t502 - t496);
         let t506: f64 = k[14] * (t503 - t497);
-        let t507: f64 = k[14] * (t504 - t498);
-        let t508: f64 = k[14] * (t505 - t499);
-        let t509: f64 = s.q[2][0] * t496;
-        let t510: f64 = s.q[2][1] * t496;
-        let t511: f64 = s.q[2][2] * t496;
+        let t507: f64 = s.q[2][0] * t494;
+        let t508: f64 = s.q[2][1] * t494;
+        let t509: f64 = s.q[2][2] * t494;
+        let t510: f64 = k[15] * (t507 - t501);
+        let t511: f64 = k[15] * (t508 - t502);
         let t512: f64 = k[15] * (t509 - t503);
-        let t513: f64 = k[15] * (t510 - t504);
-        let t514: f64 = k[15] * (t511 - t505);
-        let t515: f64 = k[17] * (t506 - t500);
-        let t516: f64 = k[17] * (t507 - t501);
-        let t517: f64 = k[17] * (t508 - t502);
-        let t518: f64 = k[18] * (t512 - t506);
-        let t519: f64 = k[18] * (t513 - t507);
-        let t520: f64 = k[18] * (t514 - t508);
-        let t521: f64 = k[19] * (-(k[16] * t509) - t512);
-        let t522: f64 = k[19] * (-(k[16] * t510) - t513);
-        let t523: f64 = k[19] * (-(k[16] * t511) - t514);
-        let t524: f64 = s.q[0][1] * t517 - s.q[0][2] * t516;
-        let t525: f64 = s.q[0][2] * t515 - s.q[0][0] * t517;
-        let t526: f64 = s.q[0][0] * t516 - s.q[0][1] * t515;
-        let t527: f64 = s.q[1][1] * t520 - s.q[1][2] * t519;
-        let t528: f64 = s.q[1][2] * t518 - s.q[1][0] * t520;
-        let t529: f64 = s.q[1][0] * t519 - s.q[1][1] * t518;
-        let t530: f64 = s.q[2][1] * t523 - s.q[2][2] * t522;
-        let t531: f64 = s.q[2][2] * t521 - s.q[2][0] * t523;
-        let t532: f64 = s.q[2][0] * t522 - s.q[2][1] * t521;
-        let t533: f64 = s.omega[0][0] * t66;
-        let t534: f64 = s.omega[0][1] * t67;
-        let t535: f64 = s.q[0][1] * s.omega[0][2];
-        let t536: f64 = k[10] * (t533 + t533 + (t534 + t534) + (-t535 - t535));
-        let t537: f64 = t13 * (t10 * t536);
-        let t538: f64 = k[21] * (t536 + t1 * t537);
-        let t539: f64 = k[22] * (t2 * t537);
-        let t540: f64 = s.q[0][0] * t538;
-        let t541: f64 = s.q[0][1] * t538;
-        let t542: f64 = s.q[0][2] * t538;
+        let t513: f64 = k[20] * (t504 - t498);
+        let t514: f64 = k[20] * (t505 - t499);
+        let t515: f64 = k[20] * (t506 - t500);
+        let t516: f64 = k[21] * (t510 - t504);
+        let t517: f64 = k[21] * (t511 - t505);
+        let t518: f64 = k[21] * (t512 - t506);
+        let t519: f64 = k[22] * (-(k[16] * t507) - t510);
+        let t520: f64 = k[22] * (-(k[16] * t508) - t511);
+        let t521: f64 = k[22] * (-(k[16] * t509) - t512);
+        let t522: f64 = s.q[0][1] * t515 - s.q[0][2] * t514;
+        let t523: f64 = s.q[0][2] * t513 - s.q[0][0] * t515;
+        let t524: f64 = s.q[0][0] * t514 - s.q[0][1] * t513;
+        let t525: f64 = s.q[1][1] * t518 - s.q[1][2] * t517;
+        let t526: f64 = s.q[1][2] * t516 - s.q[1][0] * t518;
+        let t527: f64 = s.q[1][0] * t517 - s.q[1][1] * t516;
+        let t528: f64 = s.q[2][1] * t521 - s.q[2][2] * t520;
+        let t529: f64 = s.q[2][2] * t519 - s.q[2][0] * t521;
+        let t530: f64 = s.q[2][0] * t520 - s.q[2][1] * t519;
+        let t531: f64 = s.omega[0][0] * t65;
+        let t532: f64 = s.omega[0][1] * t66;
+        let t533: f64 = s.q[0][1] * s.omega[0][2];
+        let t534: f64 = k[10] * (t531 + t531 + (t532 + t532) + (-t533 - t533));
+        let t535: f64 = t12 * (t10 * t534);
+        let t536: f64 = k[18] * (t534 + t1 * t535);
+        let t537: f64 = k[19] * (t2 * t535);
+        let t538: f64 = s.q[0][0] * t536;
+        let t539: f64 = s.q[0][1] * t536;
+        let t540: f64 = s.q[0][2] * t536;
+        let t541: f64 = k[13] * t538;
+        out.a[3][19] = t541;
+        let t542: f64 = k[13] * t539;
+        out.a[4][19] = t542;
         let t543: f64 = k[13] * t540;
-        let t544: f64 = k[13] * t541;
-        let t545: f64 = k[13] * t542;
-        let t546: f64 = s.q[1][0] * t537;
-        let t547: f64 = s.q[1][1] * t537;
-        let t548: f64 = s.q[1][2] * t537;
+        out.a[5][19] = t543;
+        let t544: f64 = s.q[1][0] * t535;
+        let t545: f64 = s.q[1][1] * t535;
+        let t546: f64 = s.q[1][2] * t535;
+        let t547: f64 = k[14] * (t544 - t538);
+        let t548: f64 = k[14] * (t545 - t539);
         let t549: f64 = k[14] * (t546 - t540);
-        let t550: f64 = k[14] * (t547 - t541);
-        let t551: f64 = k[14] * (t548 - t542);
-        let t552: f64 = s.q[2][0] * t539;
-        let t553: f64 = s.q[2][1] * t539;
-        let t554: f64 = s.q[2][2] * t539;
+        let t550: f64 = s.q[2][0] * t537;
+        let t551: f64 = s.q[2][1] * t537;
+        let t552: f64 = s.q[2][2] * t537;
+        let t553: f64 = k[15] * (t550 - t544);
+        let t554: f64 = k[15] * (t551 - t545);
         let t555: f64 = k[15] * (t552 - t546);
-        let t556: f64 = k[15] * (t553 - t547);
-        let t557: f64 = k[15] * (t554 - t548);
-        let t558: f64 = k[17] * (t549 - t543);
-        let t559: f64 = k[17] * (t550 - t544);
-        let t560: f64 = k[17] * (t551 - t545);
-        let t561: f64 = k[18] * (t555 - t549);
-        let t562: f64 = k[18] * (t556 - t550);
-        let t563: f64 = k[18] * (t557 - t551);
-        let t564: f64 = k[19] * (-(k[16] * t552) - t555);
-        let t565: f64 = k[19] * (-(k[16] * t553) - t556);
-        let t566: f64 = k[19] * (-(k[16] * t554) - t557);
-        let t567: f64 = s.q[0][1] * t560 - s.q[0][2] * t559;
-        let t568: f64 = s.q[0][2] * t558 - s.q[0][0] * t560;
-        let t569: f64 = s.q[0][0] * t559 - s.q[0][1] * t558;
-        let t570: f64 = s.q[1][1] * t563 - s.q[1][2] * t562;
-        let t571: f64 = s.q[1][2] * t561 - s.q[1][0] * t563;
-        let t572: f64 = s.q[1][0] * t562 - s.q[1][1] * t561;
-        let t573: f64 = s.q[2][1] * t566 - s.q[2][2] * t565;
-        let t574: f64 = s.q[2][2] * t564 - s.q[2][0] * t566;
-        let t575: f64 = s.q[2][0] * t565 - s.q[2][1] * t564;
-        let t576: f64 = s.omega[1][0] * t75;
-        let t577: f64 = s.omega[1][1] * t76;
-        let t578: f64 = s.omega[1][2] * t77;
-        let t579: f64 = t13 * (k[11] * (t576 + t576 + (t577 + t577) + (t578 + t578)));
-        let t580: f64 = k[21] * (t1 * t579);
-        let t581: f64 = k[22] * (t2 * t579);
-        let t582: f64 = s.q[0][0] * t580;
-        let t583: f64 = s.q[0][1] * t580;
-        let t584: f64 = s.q[0][2] * t580;
+        let t556: f64 = k[20] * (t547 - t541);
+        let t557: f64 = k[20] * (t548 - t542);
+        let t558: f64 = k[20] * (t549 - t543);
+        let t559: f64 = k[21] * (t553 - t547);
+        let t560: f64 = k[21] * (t554 - t548);
+        let t561: f64 = k[21] * (t555 - t549);
+        let t562: f64 = k[22] * (-(k[16] * t550) - t553);
+        let t563: f64 = k[22] * (-(k[16] * t551) - t554);
+        let t564: f64 = k[22] * (-(k[16] * t552) - t555);
+        let t565: f64 = s.q[0][1] * t558 - s.q[0][2] * t557;
+        let t566: f64 = s.q[0][2] * t556 - s.q[0][0] * t558;
+        let t567: f64 = s.q[0][0] * t557 - s.q[0][1] * t556;
+        let t568: f64 = s.q[1][1] * t561 - s.q[1][2] * t560;
+        let t569: f64 = s.q[1][2] * t559 - s.q[1][0] * t561;
+        let t570: f64 = s.q[1][0] * t560 - s.q[1][1] * t559;
+        let t571: f64 = s.q[2][1] * t564 - s.q[2][2] * t563;
+        let t572: f64 = s.q[2][2] * t562 - s.q[2][0] * t564;
+        let t573: f64 = s.q[2][0] * t563 - s.q[2][1] * t562;
+        let t574: f64 = s.omega[1][0] * t74;
+        let t575: f64 = s.omega[1][1] * t75;
+        let t576: f64 = s.omega[1][2] * t76;
+        let t577: f64 = t12 * (k[11] * (t574 + t574 + (t575 + t575) + (t576 + t576)));
+        let t578: f64 = k[18] * (t1 * t577);
+        let t579: f64 = k[19] * (t2 * t577);
+        let t580: f64 = s.q[0][0] * t578;
+        let t581: f64 = s.q[0][1] * t578;
+        let t582: f64 = s.q[0][2] * t578;
+        let t583: f64 = k[13] * t580;
+        out.a[3][20] = t583;
+        let t584: f64 = k[13] * t581;
+        out.a[4][20] = t584;
         let t585: f64 = k[13] * t582;
-        let t586: f64 = k[13] * t583;
-        let t587: f64 = k[13] * t584;
-        let t588: f64 = s.q[1][0] * t579;
-        let t589: f64 = s.q[1][1] * t579;
-        let t590: f64 = s.q[1][2] * t579;
+        out.a[5][20] = t585;
+        let t586: f64 = s.q[1][0] * t577;
+        let t587: f64 = s.q[1][1] * t577;
+        let t588: f64 = s.q[1][2] * t577;
+        let t589: f64 = k[14] * (t586 - t580);
+        let t590: f64 = k[14] * (t587 - t581);
         let t591: f64 = k[14] * (t588 - t582);
-        let t592: f64 = k[14] * (t589 - t583);
-        let t593: f64 = k[14] * (t590 - t584);
-        let t594: f64 = s.q[2][0] * t581;
-        let t595: f64 = s.q[2][1] * t581;
-        let t596: f64 = s.q[2][2] * t581;
+        let t592: f64 = s.q[2][0] * t579;
+        let t593: f64 = s.q[2][1] * t579;
+        let t594: f64 = s.q[2][2] * t579;
+        let t595: f64 = k[15] * (t592 - t586);
+        let t596: f64 = k[15] * (t593 - t587);
         let t597: f64 = k[15] * (t594 - t588);
-        let t598: f64 = k[15] * (t595 - t589);
-        let t599: f64 = k[15] * (t596 - t590);
-        let t600: f64 = k[17] * (t591 - t585);
-        let t601: f64 = k[17] * (t592 - t586);
-        let t602: f64 = k[17] * (t593 - t587);
-        let t603: f64 = k[18] * (t597 - t591);
-        let t604: f64 = k[18] * (t598 - t592);
-        let t605: f64 = k[18] * (t599 - t593);
-        let t606: f64 = k[19] * (-(k[16] * t594) - t597);
-        let t607: f64 = k[19] * (-(k[16] * t595) - t598);
-        let t608: f64 = k[19] * (-(k[16] * t596) - t599);
-        let t609: f64 = s.q[0][1] * t602 - s.q[0][2] * t601;
-        let t610: f64 = s.q[0][2] * t600 - s.q[0][0] * t602;
-        let t611: f64 = s.q[0][0] * t601 - s.q[0][1] * t600;
-        let t612: f64 = s.q[1][1] * t605 - s.q[1][2] * t604;
-        let t613: f64 = s.q[1][2] * t603 - s.q[1][0] * t605;
-        let t614: f64 = s.q[1][0] * t604 - s.q[1][1] * t603;
-        let t615: f64 = s.q[2][1] * t608 - s.q[2][2] * t607;
-        let t616: f64 = s.q[2][2] * t606 - s.q[2][0] * t608;
-        let t617: f64 = s.q[2][0] * t607 - s.q[2][1] * t606;
-        let t618: f64 = s.omega[1][0] * t78;
-        let t619: f64 = s.omega[1][1] * t79;
-        let t620: f64 = s.q[1][1] * s.omega[1][2];
-        let t621: f64 = t13 * (k[11] * (t618 + t618 + (t619 + t619) + (-t620 - t620)));
-        let t622: f64 = k[21] * (t1 * t621);
-        let t623: f64 = k[22] * (t2 * t621);
-        let t624: f64 = s.q[0][0] * t622;
-        let t625: f64 = s.q[0][1] * t622;
-        let t626: f64 = s.q[0][2] * t622;
+        let t598: f64 = k[20] * (t589 - t583);
+        let t599: f64 = k[20] * (t590 - t584);
+        let t600: f64 = k[20] * (t591 - t585);
+        let t601: f64 = k[21] * (t595 - t589);
+        let t602: f64 = k[21] * (t596 - t590);
+        let t603: f64 = k[21] * (t597 - t591);
+        let t604: f64 = k[22] * (-(k[16] * t592) - t595);
+        let t605: f64 = k[22] * (-(k[16] * t593) - t596);
+        let t606: f64 = k[22] * (-(k[16] * t594) - t597);
+        let t607: f64 = s.q[0][1] * t600 - s.q[0][2] * t599;
+        let t608: f64 = s.q[0][2] * t598 - s.q[0][0] * t600;
+        let t609: f64 = s.q[0][0] * t599 - s.q[0][1] * t598;
+        let t610: f64 = s.q[1][1] * t603 - s.q[1][2] * t602;
+        let t611: f64 = s.q[1][2] * t601 - s.q[1][0] * t603;
+        let t612: f64 = s.q[1][0] * t602 - s.q[1][1] * t601;
+        let t613: f64 = s.q[2][1] * t606 - s.q[2][2] * t605;
+        let t614: f64 = s.q[2][2] * t604 - s.q[2][0] * t606;
+        let t615: f64 = s.q[2][0] * t605 - s.q[2][1] * t604;
+        let t616: f64 = s.omega[1][0] * t77;
+        let t617: f64 = s.omega[1][1] * t78;
+        let t618: f64 = s.q[1][1] * s.omega[1][2];
+        let t619: f64 = t12 * (k[11] * (t616 + t616 + (t617 + t617) + (-t618 - t618)));
+        let t620: f64 = k[18] * (t1 * t619);
+        let t621: f64 = k[19] * (t2 * t619);
+        let t622: f64 = s.q[0][0] * t620;
+        let t623: f64 = s.q[0][1] * t620;
+        let t624: f64 = s.q[0][2] * t620;
+        let t625: f64 = k[13] * t622;
+        out.a[3][21] = t625;
+        let t626: f64 = k[13] * t623;
+        out.a[4][21] = t626;
         let t627: f64 = k[13] * t624;
-        let t628: f64 = k[13] * t625;
-        let t629: f64 = k[13] * t626;
-        let t630: f64 = s.q[1][0] * t621;
-        let t631: f64 = s.q[1][1] * t621;
-        let t632: f64 = s.q[1][2] * t621;
+        out.a[5][21] = t627;
+        let t628: f64 = s.q[1][0] * t619;
+        let t629: f64 = s.q[1][1] * t619;
+        let t630: f64 = s.q[1][2] * t619;
+        let t631: f64 = k[14] * (t628 - t622);
+        let t632: f64 = k[14] * (t629 - t623);
         let t633: f64 = k[14] * (t630 - t624);
-        let t634: f64 = k[14] * (t631 - t625);
-        let t635: f64 = k[14] * (t632 - t626);
-        let t636: f64 = s.q[2][0] * t623;
-        let t637: f64 = s.q[2][1] * t623;
-        let t638: f64 = s.q[2][2] * t623;
+        let t634: f64 = s.q[2][0] * t621;
+        let t635: f64 = s.q[2][1] * t621;
+        let t636: f64 = s.q[2][2] * t621;
+        let t637: f64 = k[15] * (t634 - t628);
+        let t638: f64 = k[15] * (t635 - t629);
         let t639: f64 = k[15] * (t636 - t630);
-        let t640: f64 = k[15] * (t637 - t631);
-        let t641: f64 = k[15] * (t638 - t632);
-        let t642: f64 = k[17] * (t633 - t627);
-        let t643: f64 = k[17] * (t634 - t628);
-        let t644: f64 = k[17] * (t635 - t629);
-        let t645: f64 = k[18] * (t639 - t633);
-        let t646: f64 = k[18] * (t640 - t634);
-        let t647: f64 = k[18] * (t641 - t635);
-        let t648: f64 = k[19] * (-(k[16] * t636) - t639);
-        let t649: f64 = k[19] * (-(k[16] * t637) - t640);
-        let t650: f64 = k[19] * (-(k[16] * t638) - t641);
-        let t651: f64 = s.q[0][1] * t644 - s.q[0][2] * t643;
-        let t652: f64 = s.q[0][2] * t642 - s.q[0][0] * t644;
-        let t653: f64 = s.q[0][0] * t643 - s.q[0][1] * t642;
-        let t654: f64 = s.q[1][1] * t647 - s.q[1][2] * t646;
-        let t655: f64 = s.q[1][2] * t645 - s.q[1][0] * t647;
-        let t656: f64 = s.q[1][0] * t646 - s.q[1][1] * t645;
-        let t657: f64 = s.q[2][1] * t650 - s.q[2][2] * t649;
-        let t658: f64 = s.q[2][2] * t648 - s.q[2][0] * t650;
-        let t659: f64 = s.q[2][0] * t649 - s.q[2][1] * t648;
-        let t660: f64 = s.omega[2][0] * t87;
-        let t661: f64 = s.omega[2][1] * t88;
-        let t662: f64 = s.omega[2][2] * t89;
-        let t663: f64 = k[12] * (t660 + t660 + (t661 + t661) + (t662 + t662));
-        let t664: f64 = t13 * (t11 * t663);
-        let t665: f64 = k[21] * (t1 * t664);
-        let t666: f64 = k[22] * (t663 + t2 * t664);
-        let t667: f64 = s.q[0][0] * t665;
-        let t668: f64 = s.q[0][1] * t665;
-        let t669: f64 = s.q[0][2] * t665;
+        let t640: f64 = k[20] * (t631 - t625);
+        let t641: f64 = k[20] * (t632 - t626);
+        let t642: f64 = k[20] * (t633 - t627);
+        let t643: f64 = k[21] * (t637 - t631);
+        let t644: f64 = k[21] * (t638 - t632);
+        let t645: f64 = k[21] * (t639 - t633);
+        let t646: f64 = k[22] * (-(k[16] * t634) - t637);
+        let t647: f64 = k[22] * (-(k[16] * t635) - t638);
+        let t648: f64 = k[22] * (-(k[16] * t636) - t639);
+        let t649: f64 = s.q[0][1] * t642 - s.q[0][2] * t641;
+        let t650: f64 = s.q[0][2] * t640 - s.q[0][0] * t642;
+        let t651: f64 = s.q[0][0] * t641 - s.q[0][1] * t640;
+        let t652: f64 = s.q[1][1] * t645 - s.q[1][2] * t644;
+        let t653: f64 = s.q[1][2] * t643 - s.q[1][0] * t645;
+        let t654: f64 = s.q[1][0] * t644 - s.q[1][1] * t643;
+        let t655: f64 = s.q[2][1] * t648 - s.q[2][2] * t647;
+        let t656: f64 = s.q[2][2] * t646 - s.q[2][0] * t648;
+        let t657: f64 = s.q[2][0] * t647 - s.q[2][1] * t646;
+        let t658: f64 = s.omega[2][0] * t86;
+        let t659: f64 = s.omega[2][1] * t87;
+        let t660: f64 = s.omega[2][2] * t88;
+        let t661: f64 = k[12] * (t658 + t658 + (t659 + t659) + (t660 + t660));
+        let t662: f64 = t12 * (t11 * t661);
+        let t663: f64 = k[18] * (t1 * t662);
+        let t664: f64 = k[19] * (t661 + t2 * t662);
+        let t665: f64 = s.q[0][0] * t663;
+        let t666: f64 = s.q[0][1] * t663;
+        let t667: f64 = s.q[0][2] * t663;
+        let t668: f64 = k[13] * t665;
+        out.a[3][22] = t668;
+        let t669: f64 = k[13] * t666;
+        out.a[4][22] = t669;
         let t670: f64 = k[13] * t667;
-        let t671: f64 = k[13] * t668;
-        let t672: f64 = k[13] * t669;
-        let t673: f64 = s.q[1][0] * t664;
-        let t674: f64 = s.q[1][1] * t664;
-        let t675: f64 = s.q[1][2] * t664;
+        out.a[5][22] = t670;
+        let t671: f64 = s.q[1][0] * t662;
+        let t672: f64 = s.q[1][1] * t662;
+        let t673: f64 = s.q[1][2] * t662;
+        let t674: f64 = k[14] * (t671 - t665);
+        let t675: f64 = k[14] * (t672 - t666);
         let t676: f64 = k[14] * (t673 - t667);
-        let t677: f64 = k[14] * (t674 - t668);
-        let t678: f64 = k[14] * (t675 - t669);
-        let t679: f64 = s.q[2][0] * t666;
-        let t680: f64 = s.q[2][1] * t666;
-        let t681: f64 = s.q[2][2] * t666;
+        let t677: f64 = s.q[2][0] * t664;
+        let t678: f64 = s.q[2][1] * t664;
+        let t679: f64 = s.q[2][2] * t664;
+        let t680: f64 = k[15] * (t677 - t671);
+        let t681: f64 = k[15] * (t678 - t672);
         let t682: f64 = k[15] * (t679 - t673);
-        let t683: f64 = k[15] * (t680 - t674);
-        let t684: f64 = k[15] * (t681 - t675);
-        let t685: f64 = k[17] * (t676 - t670);
-        let t686: f64 = k[17] * (t677 - t671);
-        let t687: f64 = k[17] * (t678 - t672);
-        let t688: f64 = k[18] * (t682 - t676);
-        let t689: f64 = k[18] * (t683 - t677);
-        let t690: f64 = k[18] * (t684 - t678);
-        let t691: f64 = k[19] * (-(k[16] * t679) - t682);
-        let t692: f64 = k[19] * (-(k[16] * t680) - t683);
-        let t693: f64 = k[19] * (-(k[16] * t681) - t684);
-        let t694: f64 = s.q[0][1] * t687 - s.q[0][2] * t686;
-        let t695: f64 = s.q[0][2] * t685 - s.q[0][0] * t687;
-        let t696: f64 = s.q[0][0] * t686 - s.q[0][1] * t685;
-        let t697: f64 = s.q[1][1] * t690 - s.q[1][2] * t689;
-        let t698: f64 = s.q[1][2] * t688 - s.q[1][0] * t690;
-        let t699: f64 = s.q[1][0] * t689 - s.q[1][1] * t688;
-        let t700: f64 = s.q[2][1] * t693 - s.q[2][2] * t692;
-        let t701: f64 = s.q[2][2] * t691 - s.q[2][0] * t693;
-        let t702: f64 = s.q[2][0] * t692 - s.q[2][1] * t691;
-        let t703: f64 = s.omega[2][0] * t90;
-        let t704: f64 = s.omega[2][1] * t91;
-        let t705: f64 = s.q[2][1] * s.omega[2][2];
-        let t706: f64 = k[12] * (t703 + t703 + (t704 + t704) + (-t705 - t705));
-        let t707: f64 = t13 * (t11 * t706);
-        let t708: f64 = k[21] * (t1 * t707);
-        let t709: f64 = k[22] * (t706 + t2 * t707);
-        let t710: f64 = s.q[0][0] * t708;
-        let t711: f64 = s.q[0][1] * t708;
-        let t712: f64 = s.q[0][2] * t708;
+        let t683: f64 = k[20] * (t674 - t668);
+        let t684: f64 = k[20] * (t675 - t669);
+        let t685: f64 = k[20] * (t676 - t670);
+        let t686: f64 = k[21] * (t680 - t674);
+        let t687: f64 = k[21] * (t681 - t675);
+        let t688: f64 = k[21] * (t682 - t676);
+        let t689: f64 = k[22] * (-(k[16] * t677) - t680);
+        let t690: f64 = k[22] * (-(k[16] * t678) - t681);
+        let t691: f64 = k[22] * (-(k[16] * t679) - t682);
+        let t692: f64 = s.q[0][1] * t685 - s.q[0][2] * t684;
+        let t693: f64 = s.q[0][2] * t683 - s.q[0][0] * t685;
+        let t694: f64 = s.q[0][0] * t684 - s.q[0][1] * t683;
+        let t695: f64 = s.q[1][1] * t688 - s.q[1][2] * t687;
+        let t696: f64 = s.q[1][2] * t686 - s.q[1][0] * t688;
+        let t697: f64 = s.q[1][0] * t687 - s.q[1][1] * t686;
+        let t698: f64 = s.q[2][1] * t691 - s.q[2][2] * t690;
+        let t699: f64 = s.q[2][2] * t689 - s.q[2][0] * t691;
+        let t700: f64 = s.q[2][0] * t690 - s.q[2][1] * t689;
+        let t701: f64 = s.omega[2][0] * t89;
+        let t702: f64 = s.omega[2][1] * t90;
+        let t703: f64 = s.q[2][1] * s.omega[2][2];
+        let t704: f64 = k[12] * (t701 + t701 + (t702 + t702) + (-t703 - t703));
+        let t705: f64 = t12 * (t11 * t704);
+        let t706: f64 = k[18] * (t1 * t705);
+        let t707: f64 = k[19] * (t704 + t2 * t705);
+        let t708: f64 = s.q[0][0] * t706;
+        let t709: f64 = s.q[0][1] * t706;
+        let t710: f64 = s.q[0][2] * t706;
+        let t711: f64 = k[13] * t708;
+        out.a[3][23] = t711;
+        let t712: f64 = k[13] * t709;
+        out.a[4][23] = t712;
         let t713: f64 = k[13] * t710;
-        let t714: f64 = k[13] * t711;
-        let t715: f64 = k[13] * t712;
-        let t716: f64 = s.q[1][0] * t707;
-        let t717: f64 = s.q[1][1] * t707;
-        let t718: f64 = s.q[1][2] * t707;
+        out.a[5][23] = t713;
+        let t714: f64 = s.q[1][0] * t705;
+        let t715: f64 = s.q[1][1] * t705;
+        let t716: f64 = s.q[1][2] * t705;
+        let t717: f64 = k[14] * (t714 - t708);
+        let t718: f64 = k[14] * (t715 - t709);
         let t719: f64 = k[14] * (t716 - t710);
-        let t720: f64 = k[14] * (t717 - t711);
-        let t721: f64 = k[14] * (t718 - t712);
-        let t722: f64 = s.q[2][0] * t709;
-        let t723: f64 = s.q[2][1] * t709;
-        let t724: f64 = s.q[2][2] * t709;
+        let t720: f64 = s.q[2][0] * t707;
+        let t721: f64 = s.q[2][1] * t707;
+        let t722: f64 = s.q[2][2] * t707;
+        let t723: f64 = k[15] * (t720 - t714);
+        let t724: f64 = k[15] * (t721 - t715);
         let t725: f64 = k[15] * (t722 - t716);
-        let t726: f64 = k[15] * (t723 - t717);
-        let t727: f64 = k[15] * (t724 - t718);
-        let t728: f64 = k[17] * (t719 - t713);
-        let t729: f64 = k[17] * (t720 - t714);
-        let t730: f64 = k[17] * (t721 - t715);
-        let t731: f64 = k[18] * (t725 - t719);
-        let t732: f64 = k[18] * (t726 - t720);
-        let t733: f64 = k[18] * (t727 - t721);
-        let t734: f64 = k[19] * (-(k[16] * t722) - t725);
-        let t735: f64 = k[19] * (-(k[16] * t723) - t726);
-        let t736: f64 = k[19] * (-(k[16] * t724) - t727);
-        let t737: f64 = s.q[0][1] * t730 - s.q[0][2] * t729;
-        let t738: f64 = s.q[0][2] * t728 - s.q[0][0] * t730;
-        let t739: f64 = s.q[0][0] * t729 - s.q[0][1] * t728;
-        let t740: f64 = s.q[1][1] * t733 - s.q[1][2] * t732;
-        let t741: f64 = s.q[1][2] * t731 - s.q[1][0] * t733;
-        let t742: f64 = s.q[1][0] * t732 - s.q[1][1] * t731;
-        let t743: f64 = s.q[2][1] * t736 - s.q[2][2] * t735;
-        let t744: f64 = s.q[2][2] * t734 - s.q[2][0] * t736;
-        let t745: f64 = s.q[2][0] * t735 - s.q[2][1] * t734;
-        let t746: f64 = k[13] * t8;
-        let t747: f64 = t13 * (t10 * t746);
-        let t748: f64 = k[21] * (t746 + t1 * t747);
-        let t749: f64 = k[22] * (t2 * t747);
-        let t750: f64 = s.q[0][0] * t748;
-        let t751: f64 = s.q[0][1] * t748;
-        let t752: f64 = s.q[0][2] * t748;
-        let t753: f64 = k[13] * (t750 - s.r[0][2]);
-        let t754: f64 = k[13] * (t751 - s.r[1][2]);
-        let t755: f64 = k[13] * (t752 - s.r[2][2]);
-        let t756: f64 = s.q[1][0] * t747;
-        let t757: f64 = s.q[1][1] * t747;
-        let t758: f64 = s.q[1][2] * t747;
+        let t726: f64 = k[20] * (t717 - t711);
+        let t727: f64 = k[20] * (t718 - t712);
+        let t728: f64 = k[20] * (t719 - t713);
+        let t729: f64 = k[21] * (t723 - t717);
+        let t730: f64 = k[21] * (t724 - t718);
+        let t731: f64 = k[21] * (t725 - t719);
+        let t732: f64 = k[22] * (-(k[16] * t720) - t723);
+        let t733: f64 = k[22] * (-(k[16] * t721) - t724);
+        let t734: f64 = k[22] * (-(k[16] * t722) - t725);
+        let t735: f64 = s.q[0][1] * t728 - s.q[0][2] * t727;
+        let t736: f64 = s.q[0][2] * t726 - s.q[0][0] * t728;
+        let t737: f64 = s.q[0][0] * t727 - s.q[0][1] * t726;
+        let t738: f64 = s.q[1][1] * t731 - s.q[1][2] * t730;
+        let t739: f64 = s.q[1][2] * t729 - s.q[1][0] * t731;
+        let t740: f64 = s.q[1][0] * t730 - s.q[1][1] * t729;
+        let t741: f64 = s.q[2][1] * t734 - s.q[2][2] * t733;
+        let t742: f64 = s.q[2][2] * t732 - s.q[2][0] * t734;
+        let t743: f64 = s.q[2][0] * t733 - s.q[2][1] * t732;
+        let t744: f64 = k[13] * t8;
+        let t745: f64 = t12 * (t10 * t744);
+        let t746: f64 = k[18] * (t744 + t1 * t745);
+        let t747: f64 = k[19] * (t2 * t745);
+        let t748: f64 = s.q[0][0] * t746;
+        let t749: f64 = s.q[0][1] * t746;
+        let t750: f64 = s.q[0][2] * t746;
+        let t751: f64 = k[13] * (t748 - s.r[0][2]);
+        out.b[3][0] = t751;
+        let t752: f64 = k[13] * (t749 - s.r[1][2]);
+        out.b[4][0] = t752;
+        let t753: f64 = k[13] * (t750 - s.r[2][2]);
+        out.b[5][0] = t753;
+        let t754: f64 = s.q[1][0] * t745;
+        let t755: f64 = s.q[1][1] * t745;
+        let t756: f64 = s.q[1][2] * t745;
+        let t757: f64 = k[14] * (t754 - t748);
+        let t758: f64 = k[14] * (t755 - t749);
         let t759: f64 = k[14] * (t756 - t750);
-        let t760: f64 = k[14] * (t757 - t751);
-        let t761: f64 = k[14] * (t758 - t752);
-        let t762: f64 = s.q[2][0] * t749;
-        let t763: f64 = s.q[2][1] * t749;
-        let t764: f64 = s.q[2][2] * t749;
+        let t760: f64 = s.q[2][0] * t747;
+        let t761: f64 = s.q[2][1] * t747;
+        let t762: f64 = s.q[2][2] * t747;
+        let t763: f64 = k[15] * (t760 - t754);
+        let t764: f64 = k[15] * (t761 - t755);
         let t765: f64 = k[15] * (t762 - t756);
-        let t766: f64 = k[15] * (t763 - t757);
-        let t767: f64 = k[15] * (t764 - t758);
-        let t768: f64 = k[17] * (t759 - t753);
-        let t769: f64 = k[17] * (t760 - t754);
-        let t770: f64 = k[17] * (t761 - t755);
-        let t771: f64 = k[18] * (t765 - t759);
-        let t772: f64 = k[18] * (t766 - t760);
-        let t773: f64 = k[18] * (t767 - t761);
-        let t774: f64 = k[19] * (-(k[16] * t762) - t765);
-        let t775: f64 = k[19] * (-(k[16] * t763) - t766);
-        let t776: f64 = k[19] * (-(k[16] * t764) - t767);
-        let t777: f64 = s.q[0][1] * t770 - s.q[0][2] * t769;
-        let t778: f64 = s.q[0][2] * t768 - s.q[0][0] * t770;
-        let t779: f64 = s.q[0][0] * t769 - s.q[0][1] * t768;
-        let t780: f64 = s.q[1][1] * t773 - s.q[1][2] * t772;
-        let t781: f64 = s.q[1][2] * t771 - s.q[1][0] * t773;
-        let t782: f64 = s.q[1][0] * t772 - s.q[1][1] * t771;
-        let t783: f64 = s.q[2][1] * t776 - s.q[2][2] * t775;
-        let t784: f64 = s.q[2][2] * t774 - s.q[2][0] * t776;
-        let t785: f64 = s.q[2][0] * t775 - s.q[2][1] * t774;
-        let t786: f64 = s.big_omega[2] * 0.5;
-        let t787: f64 = s.big_omega[1] * 0.5;
-        let t788: f64 = s.big_omega[0] * 0.5;
-        let t789: f64 = t40 * t64 - t39 * t65 + 0.5 * (s.omega[0][1] * t97 - s.omega[0][2] * t96);
-        let t790: f64 = t38 * t65 - t40 * t63 + 0.5 * (s.omega[0][2] * t95 - s.omega[0][0] * t97);
-        let t791: f64 = t39 * t63 - t38 * t64 + 0.5 * (s.omega[0][0] * t96 - s.omega[0][1] * t95);
-        let t792: f64 = t40 * t67 + s.q[0][1] * t39
-            + 0.5 * (s.omega[0][1] * t103 - s.omega[0][2] * t102);
-        let t793: f64 = -(s.q[0][1] * t38) - t40 * t66
-            + 0.5 * (s.omega[0][2] * t101 - s.omega[0][0] * t103);
-        let t794: f64 = t39 * t66 - t38 * t67 + 0.5 * (s.omega[0][0] * t102 - s.omega[0][1] * t101);
-        let t795: f64 = t43 * t76 - t42 * t77 + 0.5 * (s.omega[1][1] * t109 - s.omega[1][2] * t108);
-        let t796: f64 = t41 * t77 - t43 * t75 + 0.5 * (s.omega[1][2] * t107 - s.omega[1][0] * t109);
-        let t797: f64 = t42 * t75 - t41 * t76 + 0.5 * (s.omega[1][0] * t108 - s.omega[1][1] * t107);
-        let t798: f64 = t43 * t79 + s.q[1][1] * t42
-            + 0.5 * (s.omega[1][1] * t115 - s.omega[1][2] * t114);
-        let t799: f64 = -(s.q[1][1] * t41) - t43 * t78
-            + 0.5 * (s.omega[1][2] * t113 - s.omega[1][0] * t115);
-        let t800: f64 = t42 * t78 - t41 * t79 + 0.5 * (s.omega[1][0] * t114 - s.omega[1][1] * t113);
-        let t801: f64 = t46 * t88 - t45 * t89 + 0.5 * (s.omega[2][1] * t121 - s.omega[2][2] * t120);
-        let t802: f64 = t44 * t89 - t46 * t87 + 0.5 * (s.omega[2][2] * t119 - s.omega[2][0] * t121);
-        let t803: f64 = t45 * t87 - t44 * t88 + 0.5 * (s.omega[2][0] * t120 - s.omega[2][1] * t119);
-        let t804: f64 = t46 * t91 + s.q[2][1] * t45
-            + 0.5 * (s.omega[2][1] * t127 - s.omega[2][2] * t126);
-        let t805: f64 = -(s.q[2][1] * t44) - t46 * t90
-            + 0.5 * (s.omega[2][2] * t125 - s.omega[2][0] * t127);
-        let t806: f64 = t45 * t90 - t44 * t91 + 0.5 * (s.omega[2][0] * t126 - s.omega[2][1] * t125);
-        out.a = [[0.0; STATE_DIM]; STATE_DIM];
-        out.b = [[0.0; INPUT_DIM]; STATE_DIM];
+        let t766: f64 = k[20] * (t757 - t751);
+        let t767: f64 = k[20] * (t758 - t752);
+        let t768: f64 = k[20] * (t759 - t753);
+        let t769: f64 = k[21] * (t763 - t757);
+        let t770: f64 = k[21] * (t764 - t758);
+        let t771: f64 = k[21] * (t765 - t759);
+        let t772: f64 = k[22] * (-(k[16] * t760) - t763);
+        let t773: f64 = k[22] * (-(k[16] * t761) - t764);
+        let t774: f64 = k[22] * (-(k[16] * t762) - t765);
+        let t775: f64 = s.q[0][1] * t768 - s.q[0][2] * t767;
+        let t776: f64 = s.q[0][2] * t766 - s.q[0][0] * t768;
+        let t777: f64 = s.q[0][0] * t767 - s.q[0][1] * t766;
+        let t778: f64 = s.q[1][1] * t771 - s.q[1][2] * t770;
+        let t779: f64 = s.q[1][2] * t769 - s.q[1][0] * t771;
+        let t780: f64 = s.q[1][0] * t770 - s.q[1][1] * t769;
+        let t781: f64 = s.q[2][1] * t774 - s.q[2][2] * t773;
+        let t782: f64 = s.q[2][2] * t772 - s.q[2][0] * t774;
+        let t783: f64 = s.q[2][0] * t773 - s.q[2][1] * t772;
+        let t784: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t784;
+        out.a[7][6] = -t784;
+        let t785: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t785;
+        out.a[6][8] = -t785;
+        let t786: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t786;
+        out.a[8][7] = -t786;
+        out.a[18][6] = t62 * t158 + t63 * t159 + t64 * t160;
+        out.a[18][7] = t62 * t198 + t63 * t199 + t64 * t200;
+        out.a[18][14] = t62 * t344 + t63 * t345 + t64 * t346;
+        out.a[18][15] = t62 * t391 + t63 * t392 + t64 * t393;
+        out.a[18][16] = t62 * t435 + t63 * t436 + t64 * t437;
+        out.a[18][17] = t62 * t479 + t63 * t480 + t64 * t481;
+        out.a[18][18] = t62 * t522 + t63 * t523 + t64 * t524;
+        out.a[18][19] = t62 * t565 + t63 * t566 + t64 * t567;
+        out.a[18][20] = t62 * t607 + t63 * t608 + t64 * t609;
+        out.a[18][21] = t62 * t649 + t63 * t650 + t64 * t651;
+        out.a[18][22] = t62 * t692 + t63 * t693 + t64 * t694;
+        out.a[18][23] = t62 * t735 + t63 * t736 + t64 * t737;
+        out.b[18][0] = t62 * t775 + t63 * t776 + t64 * t777;
+        let t787: f64 = t39 * t63 - t38 * t64 + 0.5 * (s.omega[0][1] * t96 - s.omega[0][2] * t95);
+        let t788: f64 = t37 * t64 - t39 * t62 + 0.5 * (s.omega[0][2] * t94 - s.omega[0][0] * t96);
+        let t789: f64 = t38 * t62 - t37 * t63 + 0.5 * (s.omega[0][0] * t95 - s.omega[0][1] * t94);
+        out.a[18][12] = t62 * t252 + t63 * t253 + t64 * t254
+            - (t62 * t787 + t63 * t788 + t64 * t789);
+        let t790: f64 = t39 * t66 + s.q[0][1] * t38
+            + 0.5 * (s.omega[0][1] * t102 - s.omega[0][2] * t101);
+        let t791: f64 = -(s.q[0][1] * t37) - t39 * t65
+            + 0.5 * (s.omega[0][2] * t100 - s.omega[0][0] * t102);
+        let t792: f64 = t38 * t65 - t37 * t66 + 0.5 * (s.omega[0][0] * t101 - s.omega[0][1] * t100);
+        out.a[18][13] = t62 * t297 + t63 * t298 + t64 * t299
+            - (t62 * t790 + t63 * t791 + t64 * t792);
+        out.a[19][6] = t65 * t158 + t66 * t159 - s.q[0][1] * t160;
+        out.a[19][7] = t65 * t198 + t66 * t199 - s.q[0][1] * t200;
+        out.a[19][14] = t65 * t344 + t66 * t345 - s.q[0][1] * t346;
+        out.a[19][15] = t65 * t391 + t66 * t392 - s.q[0][1] * t393;
+        out.a[19][16] = t65 * t435 + t66 * t436 - s.q[0][1] * t437;
+        out.a[19][17] = t65 * t479 + t66 * t480 - s.q[0][1] * t481;
+        out.a[19][18] = t65 * t522 + t66 * t523 - s.q[0][1] * t524;
+        out.a[19][19] = t65 * t565 + t66 * t566 - s.q[0][1] * t567;
+        out.a[19][20] = t65 * t607 + t66 * t608 - s.q[0][1] * t609;
+        out.a[19][21] = t65 * t649 + t66 * t650 - s.q[0][1] * t651;
+        out.a[19][22] = t65 * t692 + t66 * t693 - s.q[0][1] * t694;
+        out.a[19][23] = t65 * t735 + t66 * t736 - s.q[0][1] * t737;
+        out.b[19][0] = t65 * t775 + t66 * t776 - s.q[0][1] * t777;
+        out.a[19][12] = t65 * t252 + t66 * t253 - s.q[0][1] * t254
+            - (t65 * t787 + t66 * t788 - s.q[0][1] * t789);
+        out.a[19][13] = t65 * t297 + t66 * t298 - s.q[0][1] * t299
+            - (t65 * t790 + t66 * t791 - s.q[0][1] * t792);
+        out.a[20][6] = t74 * t161 + t75 * t162 + t76 * t163;
+        out.a[20][7] = t74 * t201 + t75 * t202 + t76 * t203;
+        out.a[20][12] = t74 * t255 + t75 * t256 + t76 * t257;
+        out.a[20][13] = t74 * t300 + t75 * t301 + t76 * t302;
+        out.a[20][16] = t74 * t438 + t75 * t439 + t76 * t440;
+        out.a[20][17] = t74 * t482 + t75 * t483 + t76 * t484;
+        out.a[20][18] = t74 * t525 + t75 * t526 + t76 * t527;
+        out.a[20][19] = t74 * t568 + t75 * t569 + t76 * t570;
+        out.a[20][20] = t74 * t610 + t75 * t611 + t76 * t612;
+        out.a[20][21] = t74 * t652 + t75 * t653 + t76 * t654;
+        out.a[20][22] = t74 * t695 + t75 * t696 + t76 * t697;
+        out.a[20][23] = t74 * t738 + t75 * t739 + t76 * t740;
+        out.b[20][0] = t74 * t778 + t75 * t779 + t76 * t780;
+        let t793: f64 = t42 * t75 - t41 * t76 + 0.5 * (s.omega[1][1] * t108 - s.omega[1][2] * t107);
+        let t794: f64 = t40 * t76 - t42 * t74 + 0.5 * (s.omega[1][2] * t106 - s.omega[1][0] * t108);
+        let t795: f64 = t41 * t74 - t40 * t75 + 0.5 * (s.omega[1][0] * t107 - s.omega[1][1] * t106);
+        out.a[20][14] = t74 * t347 + t75 * t348 + t76 * t349
+            - (t74 * t793 + t75 * t794 + t76 * t795);
+        let t796: f64 = t42 * t78 + s.q[1][1] * t41
+            + 0.5 * (s.omega[1][1] * t114 - s.omega[1][2] * t113);
+        let t797: f64 = -(s.q[1][1] * t40) - t42 * t77
+            + 0.5 * (s.omega[1][2] * t112 - s.omega[1][0] * t114);
+        let t798: f64 = t41 * t77 - t40 * t78 + 0.5 * (s.omega[1][0] * t113 - s.omega[1][1] * t112);
+        out.a[20][15] = t74 * t394 + t75 * t395 + t76 * t396
+            - (t74 * t796 + t75 * t797 + t76 * t798);
+        out.a[21][6] = t77 * t161 + t78 * t162 - s.q[1][1] * t163;
+        out.a[21][7] = t77 * t201 + t78 * t202 - s.q[1][1] * t203;
+        out.a[21][12] = t77 * t255 + t78 * t256 - s.q[1][1] * t257;
+        out.a[21][13] = t77 * t300 + t78 * t301 - s.q[1][1] * t302;
+        out.a[21][16] = t77 * t438 + t78 * t439 - s.q[1][1] * t440;
+        out.a[21][17] = t77 * t482 + t78 * t483 - s.q[1][1] * t484;
+        out.a[21][18] = t77 * t525 + t78 * t526 - s.q[1][1] * t527;
+        out.a[21][19] = t77 * t568 + t78 * t569 - s.q[1][1] * t570;
+        out.a[21][20] = t77 * t610 + t78 * t611 - s.q[1][1] * t612;
+        out.a[21][21] = t77 * t652 + t78 * t653 - s.q[1][1] * t654;
+        out.a[21][22] = t77 * t695 + t78 * t696 - s.q[1][1] * t697;
+        out.a[21][23] = t77 * t738 + t78 * t739 - s.q[1][1] * t740;
+        out.b[21][0] = t77 * t778 + t78 * t779 - s.q[1][1] * t780;
+        out.a[21][14] = t77 * t347 + t78 * t348 - s.q[1][1] * t349
+            - (t77 * t793 + t78 * t794 - s.q[1][1] * t795);
+        out.a[21][15] = t77 * t394 + t78 * t395 - s.q[1][1] * t396
+            - (t77 * t796 + t78 * t797 - s.q[1][1] * t798);
+        out.a[22][6] = t86 * t164 + t87 * t165 + t88 * t166;
+        out.a[22][7] = t86 * t204 + t87 * t205 + t88 * t206;
+        out.a[22][12] = t86 * t258 + t87 * t259 + t88 * t260;
+        out.a[22][13] = t86 * t303 + t87 * t304 + t88 * t305;
+        out.a[22][14] = t86 * t350 + t87 * t351 + t88 * t352;
+        out.a[22][15] = t86 * t397 + t87 * t398 + t88 * t399;
+        out.a[22][18] = t86 * t528 + t87 * t529 + t88 * t530;
+        out.a[22][19] = t86 * t571 + t87 * t572 + t88 * t573;
+        out.a[22][20] = t86 * t613 + t87 * t614 + t88 * t615;
+        out.a[22][21] = t86 * t655 + t87 * t656 + t88 * t657;
+        out.a[22][22] = t86 * t698 + t87 * t699 + t88 * t700;
+        out.a[22][23] = t86 * t741 + t87 * t742 + t88 * t743;
+        out.b[22][0] = t86 * t781 + t87 * t782 + t88 * t783;
+        let t799: f64 = t45 * t87 - t44 * t88 + 0.5 * (s.omega[2][1] * t120 - s.omega[2][2] * t119);
+        let t800: f64 = t43 * t88 - t45 * t86 + 0.5 * (s.omega[2][2] * t118 - s.omega[2][0] * t120);
+        let t801: f64 = t44 * t86 - t43 * t87 + 0.5 * (s.omega[2][0] * t119 - s.omega[2][1] * t118);
+        out.a[22][16] = t86 * t441 + t87 * t442 + t88 * t443
+            - (t86 * t799 + t87 * t800 + t88 * t801);
+        let t802: f64 = t45 * t90 + s.q[2][1] * t44
+            + 0.5 * (s.omega[2][1] * t126 - s.omega[2][2] * t125);
+        let t803: f64 = -(s.q[2][1] * t43) - t45 * t89
+            + 0.5 * (s.omega[2][2] * t124 - s.omega[2][0] * t126);
+        let t804: f64 = t44 * t89 - t43 * t90 + 0.5 * (s.omega[2][0] * t125 - s.omega[2][1] * t124);
+        out.a[22][17] = t86 * t485 + t87 * t486 + t88 * t487
+            - (t86 * t802 + t87 * t803 + t88 * t804);
+        out.a[23][6] = t89 * t164 + t90 * t165 - s.q[2][1] * t166;
+        out.a[23][7] = t89 * t204 + t90 * t205 - s.q[2][1] * t206;
+        out.a[23][12] = t89 * t258 + t90 * t259 - s.q[2][1] * t260;
+        out.a[23][13] = t89 * t303 + t90 * t304 - s.q[2][1] * t305;
+        out.a[23][14] = t89 * t350 + t90 * t351 - s.q[2][1] * t352;
+        out.a[23][15] = t89 * t397 + t90 * t398 - s.q[2][1] * t399;
+        out.a[23][18] = t89 * t528 + t90 * t529 - s.q[2][1] * t530;
+        out.a[23][19] = t89 * t571 + t90 * t572 - s.q[2][1] * t573;
+        out.a[23][20] = t89 * t613 + t90 * t614 - s.q[2][1] * t615;
+        out.a[23][21] = t89 * t655 + t90 * t656 - s.q[2][1] * t657;
+        out.a[23][22] = t89 * t698 + t90 * t699 - s.q[2][1] * t700;
+        out.a[23][23] = t89 * t741 + t90 * t742 - s.q[2][1] * t743;
+        out.b[23][0] = t89 * t781 + t90 * t782 - s.q[2][1] * t783;
+        out.a[23][16] = t89 * t441 + t90 * t442 - s.q[2][1] * t443
+            - (t89 * t799 + t90 * t800 - s.q[2][1] * t801);
+        out.a[23][17] = t89 * t485 + t90 * t486 - s.q[2][1] * t487
+            - (t89 * t802 + t90 * t803 - s.q[2][1] * t804);
+        out.a[0][0] = 0.0;
+        out.a[0][1] = 0.0;
+        out.a[0][2] = 0.0;
         out.a[0][3] = 1.0;
+        out.a[0][4] = 0.0;
+        out.a[0][5] = 0.0;
+        out.a[0][6] = 0.0;
+        out.a[0][7] = 0.0;
+        out.a[0][8] = 0.0;
+        out.a[0][9] = 0.0;
+        out.a[0][10] = 0.0;
+        out.a[0][11] = 0.0;
+        out.a[0][12] = 0.0;
+        out.a[0][13] = 0.0;
+        out.a[0][14] = 0.0;
+        out.a[0][15] = 0.0;
+        out.a[0][16] = 0.0;
+        out.a[0][17] = 0.0;
+        out.a[0][18] = 0.0;
+        out.a[0][19] = 0.0;
+        out.a[0][20] = 0.0;
+        out.a[0][21] = 0.0;
+        out.a[0][22] = 0.0;
+        out.a[0][23] = 0.0;
+        out.a[1][0] = 0.0;
+        out.a[1][1] = 0.0;
+        out.a[1][2] = 0.0;
+        out.a[1][3] = 0.0;
         out.a[1][4] = 1.0;
+        out.a[1][5] = 0.0;
+        out.a[1][6] = 0.0;
+        out.a[1][7] = 0.0;
+        out.a[1][8] = 0.0;
+        out.a[1][9] = 0.0;
+        out.a[1][10] = 0.0;
+        out.a[1][11] = 0.0;
+        out.a[1][12] = 0.0;
+        out.a[1][13] = 0.0;
+        out.a[1][14] = 0.0;
+        out.a[1][15] = 0.0;
+        out.a[1][16] = 0.0;
+        out.a[1][17] = 0.0;
+        out.a[1][18] = 0.0;
+        out.a[1][19] = 0.0;
+        out.a[1][20] = 0.0;
+        out.a[1][21] = 0.0;
+        out.a[1][22] = 0.0;
+        out.a[1][23] = 0.0;
+        out.a[2][0] = 0.0;
+        out.a[2][1] = 0.0;
+        out.a[2][2] = 0.0;
+        out.a[2][3] = 0.0;
+        out.a[2][4] = 0.0;
         out.a[2][5] = 1.0;
-        out.a[3][6] = t136;
-        out.a[3][7] = t176;
-        out.a[3][12] = t230;
-        out.a[3][13] = t275;
-        out.a[3][14] = t321;
-        out.a[3][15] = t367;
-        out.a[3][16] = t412;
-        out.a[3][17] = t457;
-        out.a[3][18] = t500;
-        out.a[3][19] = t543;
-        out.a[3][20] = t585;
-        out.a[3][21] = t627;
-        out.a[3][22] = t670;
-        out.a[3][23] = t713;
-        out.a[4][6] = t137;
-        out.a[4][7] = t177;
-        out.a[4][12] = t231;
-        out.a[4][13] = t276;
-        out.a[4][14] = t322;
-        out.a[4][15] = t368;
-        out.a[4][16] = t413;
-        out.a[4][17] = t458;
-        out.a[4][18] = t501;
-        out.a[4][19] = t544;
-        out.a[4][20] = t586;
-        out.a[4][21] = t628;
-        out.a[4][22] = t671;
-        out.a[4][23] = t714;
-        out.a[5][6] = t138;
-        out.a[5][7] = t178;
-        out.a[5][12] = t232;
-        out.a[5][13] = t277;
-        out.a[5][14] = t323;
-        out.a[5][15] = t369;
-        out.a[5][16] = t414;
-        out.a[5][17] = t459;
-        out.a[5][18] = t502;
-        out.a[5][19] = t545;
-        out.a[5][20] = t587;
-        out.a[5][21] = t629;
-        out.a[5][22] = t672;
-        out.a[5][23] = t715;
-        out.a[6][7] = t786;
-        out.a[6][8] = -t787;
+        out.a[2][6] = 0.0;
+        out.a[2][7] = 0.0;
+        out.a[2][8] = 0.0;
+        out.a[2][9] = 0.0;
+        out.a[2][10] = 0.0;
+        out.a[2][11] = 0.0;
+        out.a[2][12] = 0.0;
+        out.a[2][13] = 0.0;
+        out.a[2][14] = 0.0;
+        out.a[2][15] = 0.0;
+        out.a[2][16] = 0.0;
+        out.a[2][17] = 0.0;
+        out.a[2][18] = 0.0;
+        out.a[2][19] = 0.0;
+        out.a[2][20] = 0.0;
+        out.a[2][21] = 0.0;
+        out.a[2][22] = 0.0;
+        out.a[2][23] = 0.0;
+        out.a[3][0] = 0.0;
+        out.a[3][1] = 0.0;
+        out.a[3][2] = 0.0;
+        out.a[3][3] = 0.0;
+        out.a[3][4] = 0.0;
+        out.a[3][5] = 0.0;
+        out.a[3][8] = 0.0;
+        out.a[3][9] = 0.0;
+        out.a[3][10] = 0.0;
+        out.a[3][11] = 0.0;
+        out.a[4][0] = 0.0;
+        out.a[4][1] = 0.0;
+        out.a[4][2] = 0.0;
+        out.a[4][3] = 0.0;
+        out.a[4][4] = 0.0;
+        out.a[4][5] = 0.0;
+        out.a[4][8] = 0.0;
+        out.a[4][9] = 0.0;
+        out.a[4][10] = 0.0;
+        out.a[4][11] = 0.0;
+        out.a[5][0] = 0.0;
+        out.a[5][1] = 0.0;
+        out.a[5][2] = 0.0;
+        out.a[5][3] = 0.0;
+        out.a[5][4] = 0.0;
+        out.a[5][5] = 0.0;
+        out.a[5][8] = 0.0;
+        out.a[5][9] = 0.0;
+        out.a[5][10] = 0.0;
+        out.a[5][11] = 0.0;
+        out.a[6][0] = 0.0;
+        out.a[6][1] = 0.0;
+        out.a[6][2] = 0.0;
+        out.a[6][3] = 0.0;
+        out.a[6][4] = 0.0;
+        out.a[6][5] = 0.0;
+        out.a[6][6] = 0.0;
         out.a[6][9] = 1.0;
-        out.a[7][6] = -t786;
-        out.a[7][8] = t788;
+        out.a[6][10] = 0.0;
+        out.a[6][11] = 0.0;
+        out.a[6][12] = 0.0;
+        out.a[6][13] = 0.0;
+        out.a[6][14] = 0.0;
+        out.a[6][15] = 0.0;
+        out.a[6][16] = 0.0;
+        out.a[6][17] = 0.0;
+        out.a[6][18] = 0.0;
+        out.a[6][19] = 0.0;
+        out.a[6][20] = 0.0;
+        out.a[6][21] = 0.0;
+        out.a[6][22] = 0.0;
+        out.a[6][23] = 0.0;
+        out.a[7][0] = 0.0;
+        out.a[7][1] = 0.0;
+        out.a[7][2] = 0.0;
+        out.a[7][3] = 0.0;
+        out.a[7][4] = 0.0;
+        out.a[7][5] = 0.0;
+        out.a[7][7] = 0.0;
+        out.a[7][9] = 0.0;
         out.a[7][10] = 1.0;
-        out.a[8][6] = t787;
-        out.a[8][7] = -t788;
+        out.a[7][11] = 0.0;
+        out.a[7][12] = 0.0;
+        out.a[7][13] = 0.0;
+        out.a[7][14] = 0.0;
+        out.a[7][15] = 0.0;
+        out.a[7][16] = 0.0;
+        out.a[7][17] = 0.0;
+        out.a[7][18] = 0.0;
+        out.a[7][19] = 0.0;
+        out.a[7][20] = 0.0;
+        out.a[7][21] = 0.0;
+        out.a[7][22] = 0.0;
+        out.a[7][23] = 0.0;
+        out.a[8][0] = 0.0;
+        out.a[8][1] = 0.0;
+        out.a[8][2] = 0.0;
+        out.a[8][3] = 0.0;
+        out.a[8][4] = 0.0;
+        out.a[8][5] = 0.0;
+        out.a[8][8] = 0.0;
+        out.a[8][9] = 0.0;
+        out.a[8][10] = 0.0;
         out.a[8][11] = 1.0;
-        out.a[9][9] = k[23] * t209 + k[24] * t210 + k[25] * t211;
-        out.a[9][10] = k[23] * t212 + k[24] * t213 + k[25] * t214;
-        out.a[9][11] = k[23] * t215 + k[24] * t216 + k[25] * t217;
-        out.a[10][9] = k[26] * t209 + k[27] * t210 + k[28] * t211;
-        out.a[10][10] = k[26] * t212 + k[27] * t213 + k[28] * t214;
-        out.a[10][11] = k[26] * t215 + k[27] * t216 + k[28] * t217;
-        out.a[11][9] = k[29] * t209 + k[30] * t210 + k[31] * t211;
-        out.a[11][10] = k[29] * t212 + k[30] * t213 + k[31] * t214;
-        out.a[11][11] = k[29] * t215 + k[30] * t216 + k[31] * t217;
+        out.a[8][12] = 0.0;
+        out.a[8][13] = 0.0;
+        out.a[8][14] = 0.0;
+        out.a[8][15] = 0.0;
+        out.a[8][16] = 0.0;
+        out.a[8][17] = 0.0;
+        out.a[8][18] = 0.0;
+        out.a[8][19] = 0.0;
+        out.a[8][20] = 0.0;
+        out.a[8][21] = 0.0;
+        out.a[8][22] = 0.0;
+        out.a[8][23] = 0.0;
+        out.a[9][0] = 0.0;
+        out.a[9][1] = 0.0;
+        out.a[9][2] = 0.0;
+        out.a[9][3] = 0.0;
+        out.a[9][4] = 0.0;
+        out.a[9][5] = 0.0;
+        out.a[9][6] = 0.0;
+        out.a[9][7] = 0.0;
+        out.a[9][8] = 0.0;
+        out.a[9][12] = 0.0;
+        out.a[9][13] = 0.0;
+        out.a[9][14] = 0.0;
+        out.a[9][15] = 0.0;
+        out.a[9][16] = 0.0;
+        out.a[9][17] = 0.0;
+        out.a[9][18] = 0.0;
+        out.a[9][19] = 0.0;
+        out.a[9][20] = 0.0;
+        out.a[9][21] = 0.0;
+        out.a[9][22] = 0.0;
+        out.a[9][23] = 0.0;
+        out.a[10][0] = 0.0;
+        out.a[10][1] = 0.0;
+        out.a[10][2] = 0.0;
+        out.a[10][3] = 0.0;
+        out.a[10][4] = 0.0;
+        out.a[10][5] = 0.0;
+        out.a[10][6] = 0.0;
+        out.a[10][7] = 0.0;
+        out.a[10][8] = 0.0;
+        out.a[10][12] = 0.0;
+        out.a[10][13] = 0.0;
+        out.a[10][14] = 0.0;
+        out.a[10][15] = 0.0;
+        out.a[10][16] = 0.0;
+        out.a[10][17] = 0.0;
+        out.a[10][18] = 0.0;
+        out.a[10][19] = 0.0;
+        out.a[10][20] = 0.0;
+        out.a[10][21] = 0.0;
+        out.a[10][22] = 0.0;
+        out.a[10][23] = 0.0;
+        out.a[11][0] = 0.0;
+        out.a[11][1] = 0.0;
+        out.a[11][2] = 0.0;
+        out.a[11][3] = 0.0;
+        out.a[11][4] = 0.0;
+        out.a[11][5] = 0.0;
+        out.a[11][6] = 0.0;
+        out.a[11][7] = 0.0;
+        out.a[11][8] = 0.0;
+        out.a[11][12] = 0.0;
+        out.a[11][13] = 0.0;
+        out.a[11][14] = 0.0;
+        out.a[11][15] = 0.0;
+        out.a[11][16] = 0.0;
+        out.a[11][17] = 0.0;
+        out.a[11][18] = 0.0;
+        out.a[11][19] = 0.0;
+        out.a[11][20] = 0.0;
+        out.a[11][21] = 0.0;
+        out.a[11][22] = 0.0;
+        out.a[11][23] = 0.0;
+        out.a[12][0] = 0.0;
+        out.a[12][1] = 0.0;
+        out.a[12][2] = 0.0;
+        out.a[12][3] = 0.0;
+        out.a[12][4] = 0.0;
+        out.a[12][5] = 0.0;
+        out.a[12][6] = 0.0;
+        out.a[12][7] = 0.0;
+        out.a[12][8] = 0.0;
+        out.a[12][9] = 0.0;
+        out.a[12][10] = 0.0;
+        out.a[12][11] = 0.0;
+        out.a[12][12] = 0.0;
+        out.a[12][13] = 0.0;
+        out.a[12][14] = 0.0;
+        out.a[12][15] = 0.0;
+        out.a[12][16] = 0.0;
+        out.a[12][17] = 0.0;
         out.a[12][18] = 1.0;
+        out.a[12][19] = 0.0;
+        out.a[12][20] = 0.0;
+        out.a[12][21] = 0.0;
+        out.a[12][22] = 0.0;
+        out.a[12][23] = 0.0;
+        out.a[13][0] = 0.0;
+        out.a[13][1] = 0.0;
+        out.a[13][2] = 0.0;
+        out.a[13][3] = 0.0;
+        out.a[13][4] = 0.0;
+        out.a[13][5] = 0.0;
+        out.a[13][6] = 0.0;
+        out.a[13][7] = 0.0;
+        out.a[13][8] = 0.0;
+        out.a[13][9] = 0.0;
+        out.a[13][10] = 0.0;
+        out.a[13][11] = 0.0;
+        out.a[13][12] = 0.0;
+        out.a[13][13] = 0.0;
+        out.a[13][14] = 0.0;
+        out.a[13][15] = 0.0;
+        out.a[13][16] = 0.0;
+        out.a[13][17] = 0.0;
+        out.a[13][18] = 0.0;
         out.a[13][19] = 1.0;
+        out.a[13][20] = 0.0;
+        out.a[13][21] = 0.0;
+        out.a[13][22] = 0.0;
+        out.a[13][23] = 0.0;
+        out.a[14][0] = 0.0;
+        out.a[14][1] = 0.0;
+        out.a[14][2] = 0.0;
+        out.a[14][3] = 0.0;
+        out.a[14][4] = 0.0;
+        out.a[14][5] = 0.0;
+        out.a[14][6] = 0.0;
+        out.a[14][7] = 0.0;
+        out.a[14][8] = 0.0;
+        out.a[14][9] = 0.0;
+        out.a[14][10] = 0.0;
+        out.a[14][11] = 0.0;
+        out.a[14][12] = 0.0;
+        out.a[14][13] = 0.0;
+        out.a[14][14] = 0.0;
+        out.a[14][15] = 0.0;
+        out.a[14][16] = 0.0;
+        out.a[14][17] = 0.0;
+        out.a[14][18] = 0.0;
+        out.a[14][19] = 0.0;
         out.a[14][20] = 1.0;
+        out.a[14][21] = 0.0;
+        out.a[14][22] = 0.0;
+        out.a[14][23] = 0.0;
+        out.a[15][0] = 0.0;
+        out.a[15][1] = 0.0;
+        out.a[15][2] = 0.0;
+        out.a[15][3] = 0.0;
+        out.a[15][4] = 0.0;
+        out.a[15][5] = 0.0;
+        out.a[15][6] = 0.0;
+        out.a[15][7] = 0.0;
+        out.a[15][8] = 0.0;
+        out.a[15][9] = 0.0;
+        out.a[15][10] = 0.0;
+        out.a[15][11] = 0.0;
+        out.a[15][12] = 0.0;
+        out.a[15][13] = 0.0;
+        out.a[15][14] = 0.0;
+        out.a[15][15] = 0.0;
+        out.a[15][16] = 0.0;
+        out.a[15][17] = 0.0;
+        out.a[15][18] = 0.0;
+        out.a[15][19] = 0.0;
+        out.a[15][20] = 0.0;
         out.a[15][21] = 1.0;
+        out.a[15][22] = 0.0;
+        out.a[15][23] = 0.0;
+        out.a[16][0] = 0.0;
+        out.a[16][1] = 0.0;
+        out.a[16][2] = 0.0;
+        out.a[16][3] = 0.0;
+        out.a[16][4] = 0.0;
+        out.a[16][5] = 0.0;
+        out.a[16][6] = 0.0;
+        out.a[16][7] = 0.0;
+        out.a[16][8] = 0.0;
+        out.a[16][9] = 0.0;
+        out.a[16][10] = 0.0;
+        out.a[16][11] = 0.0;
+        out.a[16][12] = 0.0;
+        out.a[16][13] = 0.0;
+        out.a[16][14] = 0.0;
+        out.a[16][15] = 0.0;
+        out.a[16][16] = 0.0;
+        out.a[16][17] = 0.0;
+        out.a[16][18] = 0.0;
+        out.a[16][19] = 0.0;
+        out.a[16][20] = 0.0;
+        out.a[16][21] = 0.0;
         out.a[16][22] = 1.0;
+        out.a[16][23] = 0.0;
+        out.a[17][0] = 0.0;
+        out.a[17][1] = 0.0;
+        out.a[17][2] = 0.0;
+        out.a[17][3] = 0.0;
+        out.a[17][4] = 0.0;
+        out.a[17][5] = 0.0;
+        out.a[17][6] = 0.0;
+        out.a[17][7] = 0.0;
+        out.a[17][8] = 0.0;
+        out.a[17][9] = 0.0;
+        out.a[17][10] = 0.0;
+        out.a[17][11] = 0.0;
+        out.a[17][12] = 0.0;
+        out.a[17][13] = 0.0;
+        out.a[17][14] = 0.0;
+        out.a[17][15] = 0.0;
+        out.a[17][16] = 0.0;
+        out.a[17][17] = 0.0;
+        out.a[17][18] = 0.0;
+        out.a[17][19] = 0.0;
+        out.a[17][20] = 0.0;
+        out.a[17][21] = 0.0;
+        out.a[17][22] = 0.0;
         out.a[17][23] = 1.0;
-        out.a[18][6] = t63 * t160 + t64 * t161 + t65 * t162;
-        out.a[18][7] = t63 * t200 + t64 * t201 + t65 * t202;
-        out.a[18][12] = t63 * t254 + t64 * t255 + t65 * t256
-            - (t63 * t789 + t64 * t790 + t65 * t791);
-        out.a[18][13] = t63 * t299 + t64 * t300 + t65 * t301
-            - (t63 * t792 + t64 * t793 + t65 * t794);
-        out.a[18][14] = t63 * t345 + t64 * t346 + t65 * t347;
-        out.a[18][15] = t63 * t391 + t64 * t392 + t65 * t393;
-        out.a[18][16] = t63 * t436 + t64 * t437 + t65 * t438;
-        out.a[18][17] = t63 * t481 + t64 * t482 + t65 * t483;
-        out.a[18][18] = t63 * t524 + t64 * t525 + t65 * t526;
-        out.a[18][19] = t63 * t567 + t64 * t568 + t65 * t569;
-        out.a[18][20] = t63 * t609 + t64 * t610 + t65 * t611;
-        out.a[18][21] = t63 * t651 + t64 * t652 + t65 * t653;
-        out.a[18][22] = t63 * t694 + t64 * t695 + t65 * t696;
-        out.a[18][23] = t63 * t737 + t64 * t738 + t65 * t739;
-        out.a[19][6] = t66 * t160 + t67 * t161 - s.q[0][1] * t162;
-        out.a[19][7] = t66 * t200 + t67 * t201 - s.q[0][1] * t202;
-        out.a[19][12] = t66 * t254 + t67 * t255 - s.q[0][1] * t256
-            - (t66 * t789 + t67 * t790 - s.q[0][1] * t791);
-        out.a[19][13] = t66 * t299 + t67 * t300 - s.q[0][1] * t301
-            - (t66 * t792 + t67 * t793 - s.q[0][1] * t794);
-        out.a[19][14] = t66 * t345 + t67 * t346 - s.q[0][1] * t347;
-        out.a[19][15] = t66 * t391 + t67 * t392 - s.q[0][1] * t393;
-        out.a[19][16] = t66 * t436 + t67 * t437 - s.q[0][1] * t438;
-        out.a[19][17] = t66 * t481 + t67 * t482 - s.q[0][1] * t483;
-        out.a[19][18] = t66 * t524 + t67 * t525 - s.q[0][1] * t526;
-        out.a[19][19] = t66 * t567 + t67 * t568 - s.q[0][1] * t569;
-        out.a[19][20] = t66 * t609 + t67 * t610 - s.q[0][1] * t611;
-        out.a[19][21] = t66 * t651 + t67 * t652 - s.q[0][1] * t653;
-        out.a[19][22] = t66 * t694 + t67 * t695 - s.q[0][1] * t696;
-        out.a[19][23] = t66 * t737 + t67 * t738 - s.q[0][1] * t739;
-        out.a[20][6] = t75 * t163 + t76 * t164 + t77 * t165;
-        out.a[20][7] = t75 * t203 + t76 * t204 + t77 * t205;
-        out.a[20][12] = t75 * t257 + t76 * t258 + t77 * t259;
-        out.a[20][13] = t75 * t302 + t76 * t303 + t77 * t304;
-        out.a[20][14] = t75 * t348 + t76 * t349 + t77 * t350
-            - (t75 * t795 + t76 * t796 + t77 * t797);
-        out.a[20][15] = t75 * t394 + t76 * t395 + t77 * t396
-            - (t75 * t798 + t76 * t799 + t77 * t800);
-        out.a[20][16] = t75 * t439 + t76 * t440 + t77 * t441;
-        out.a[20][17] = t75 * t484 + t76 * t485 + t77 * t486;
-        out.a[20][18] = t75 * t527 + t76 * t528 + t77 * t529;
-        out.a[20][19] = t75 * t570 + t76 * t571 + t77 * t572;
-        out.a[20][20] = t75 * t612 + t76 * t613 + t77 * t614;
-        out.a[20][21] = t75 * t654 + t76 * t655 + t77 * t656;
-        out.a[20][22] = t75 * t697 + t76 * t698 + t77 * t699;
-        out.a[20][23] = t75 * t740 + t76 * t741 + t77 * t742;
-        out.a[21][6] = t78 * t163 + t79 * t164 - s.q[1][1] * t165;
-        out.a[21][7] = t78 * t203 + t79 * t204 - s.q[1][1] * t205;
-        out.a[21][12] = t78 * t257 + t79 * t258 - s.q[1][1] * t259;
-        out.a[21][13] = t78 * t302 + t79 * t303 - s.q[1][1] * t304;
-        out.a[21][14] = t78 * t348 + t79 * t349 - s.q[1][1] * t350
-            - (t78 * t795 + t79 * t796 - s.q[1][1] * t797);
-        out.a[21][15] = t78 * t394 + t79 * t395 - s.q[1][1] * t396
-            - (t78 * t798 + t79 * t799 - s.q[1][1] * t800);
-        out.a[21][16] = t78 * t439 + t79 * t440 - s.q[1][1] * t441;
-        out.a[21][17] = t78 * t484 + t79 * t485 - s.q[1][1] * t486;
-        out.a[21][18] = t78 * t527 + t79 * t528 - s.q[1][1] * t529;
-        out.a[21][19] = t78 * t570 + t79 * t571 - s.q[1][1] * t572;
-        out.a[21][20] = t78 * t612 + t79 * t613 - s.q[1][1] * t614;
-        out.a[21][21] = t78 * t654 + t79 * t655 - s.q[1][1] * t656;
-        out.a[21][22] = t78 * t697 + t79 * t698 - s.q[1][1] * t699;
-        out.a[21][23] = t78 * t740 + t79 * t741 - s.q[1][1] * t742;
-        out.a[22][6] = t87 * t166 + t88 * t167 + t89 * t168;
-        out.a[22][7] = t87 * t206 + t88 * t207 + t89 * t208;
-        out.a[22][12] = t87 * t260 + t88 * t261 + t89 * t262;
-        out.a[22][13] = t87 * t305 + t88 * t306 + t89 * t307;
-        out.a[22][14] = t87 * t351 + t88 * t352 + t89 * t353;
-        out.a[22][15] = t87 * t397 + t88 * t398 + t89 * t399;
-        out.a[22][16] = t87 * t442 + t88 * t443 + t89 * t444
-            - (t87 * t801 + t88 * t802 + t89 * t803);
-        out.a[22][17] = t87 * t487 + t88 * t488 + t89 * t489
-            - (t87 * t804 + t88 * t805 + t89 * t806);
-        out.a[22][18] = t87 * t530 + t88 * t531 + t89 * t532;
-        out.a[22][19] = t87 * t573 + t88 * t574 + t89 * t575;
-        out.a[22][20] = t87 * t615 + t88 * t616 + t89 * t617;
-        out.a[22][21] = t87 * t657 + t88 * t658 + t89 * t659;
-        out.a[22][22] = t87 * t700 + t88 * t701 + t89 * t702;
-        out.a[22][23] = t87 * t743 + t88 * t744 + t89 * t745;
-        out.a[23][6] = t90 * t166 + t91 * t167 - s.q[2][1] * t168;
-        out.a[23][7] = t90 * t206 + t91 * t207 - s.q[2][1] * t208;
-        out.a[23][12] = t90 * t260 + t91 * t261 - s.q[2][1] * t262;
-        out.a[23][13] = t90 * t305 + t91 * t306 - s.q[2][1] * t307;
-        out.a[23][14] = t90 * t351 + t91 * t352 - s.q[2][1] * t353;
-        out.a[23][15] = t90 * t397 + t91 * t398 - s.q[2][1] * t399;
-        out.a[23][16] = t90 * t442 + t91 * t443 - s.q[2][1] * t444
-            - (t90 * t801 + t91 * t802 - s.q[2][1] * t803);
-        out.a[23][17] = t90 * t487 + t91 * t488 - s.q[2][1] * t489
-            - (t90 * t804 + t91 * t805 - s.q[2][1] * t806);
-        out.a[23][18] = t90 * t530 + t91 * t531 - s.q[2][1] * t532;
-        out.a[23][19] = t90 * t573 + t91 * t574 - s.q[2][1] * t575;
-        out.a[23][20] = t90 * t615 + t91 * t616 - s.q[2][1] * t617;
-        out.a[23][21] = t90 * t657 + t91 * t658 - s.q[2][1] * t659;
-        out.a[23][22] = t90 * t700 + t91 * t701 - s.q[2][1] * t702;
-        out.a[23][23] = t90 * t743 + t91 * t744 - s.q[2][1] * t745;
-        out.b[3][0] = t753;
-        out.b[4][0] = t754;
-        out.b[5][0] = t755;
+        out.a[18][0] = 0.0;
+        out.a[18][1] = 0.0;
+        out.a[18][2] = 0.0;
+        out.a[18][3] = 0.0;
+        out.a[18][4] = 0.0;
+        out.a[18][5] = 0.0;
+        out.a[18][8] = 0.0;
+        out.a[18][9] = 0.0;
+        out.a[18][10] = 0.0;
+        out.a[18][11] = 0.0;
+        out.a[19][0] = 0.0;
+        out.a[19][1] = 0.0;
+        out.a[19][2] = 0.0;
+        out.a[19][3] = 0.0;
+        out.a[19][4] = 0.0;
+        out.a[19][5] = 0.0;
+        out.a[19][8] = 0.0;
+        out.a[19][9] = 0.0;
+        out.a[19][10] = 0.0;
+        out.a[19][11] = 0.0;
+        out.a[20][0] = 0.0;
+        out.a[20][1] = 0.0;
+        out.a[20][2] = 0.0;
+        out.a[20][3] = 0.0;
+        out.a[20][4] = 0.0;
+        out.a[20][5] = 0.0;
+        out.a[20][8] = 0.0;
+        out.a[20][9] = 0.0;
+        out.a[20][10] = 0.0;
+        out.a[20][11] = 0.0;
+        out.a[21][0] = 0.0;
+        out.a[21][1] = 0.0;
+        out.a[21][2] = 0.0;
+        out.a[21][3] = 0.0;
+        out.a[21][4] = 0.0;
+        out.a[21][5] = 0.0;
+        out.a[21][8] = 0.0;
+        out.a[21][9] = 0.0;
+        out.a[21][10] = 0.0;
+        out.a[21][11] = 0.0;
+        out.a[22][0] = 0.0;
+        out.a[22][1] = 0.0;
+        out.a[22][2] = 0.0;
+        out.a[22][3] = 0.0;
+        out.a[22][4] = 0.0;
+        out.a[22][5] = 0.0;
+        out.a[22][8] = 0.0;
+        out.a[22][9] = 0.0;
+        out.a[22][10] = 0.0;
+        out.a[22][11] = 0.0;
+        out.a[23][0] = 0.0;
+        out.a[23][1] = 0.0;
+        out.a[23][2] = 0.0;
+        out.a[23][3] = 0.0;
+        out.a[23][4] = 0.0;
+        out.a[23][5] = 0.0;
+        out.a[23][8] = 0.0;
+        out.a[23][9] = 0.0;
+        out.a[23][10] = 0.0;
+        out.a[23][11] = 0.0;
+        out.b[0][0] = 0.0;
+        out.b[0][1] = 0.0;
+        out.b[0][2] = 0.0;
+        out.b[0][3] = 0.0;
+        out.b[1][0] = 0.0;
+        out.b[1][1] = 0.0;
+        out.b[1][2] = 0.0;
+        out.b[1][3] = 0.0;
+        out.b[2][0] = 0.0;
+        out.b[2][1] = 0.0;
+        out.b[2][2] = 0.0;
+        out.b[2][3] = 0.0;
+        out.b[3][1] = 0.0;
+        out.b[3][2] = 0.0;
+        out.b[3][3] = 0.0;
+        out.b[4][1] = 0.0;
+        out.b[4][2] = 0.0;
+        out.b[4][3] = 0.0;
+        out.b[5][1] = 0.0;
+        out.b[5][2] = 0.0;
+        out.b[5][3] = 0.0;
+        out.b[6][0] = 0.0;
+        out.b[6][1] = 0.0;
+        out.b[6][2] = 0.0;
+        out.b[6][3] = 0.0;
+        out.b[7][0] = 0.0;
+        out.b[7][1] = 0.0;
+        out.b[7][2] = 0.0;
+        out.b[7][3] = 0.0;
+        out.b[8][0] = 0.0;
+        out.b[8][1] = 0.0;
+        out.b[8][2] = 0.0;
+        out.b[8][3] = 0.0;
+        out.b[9][0] = 0.0;
         out.b[9][1] = k[23];
         out.b[9][2] = k[24];
         out.b[9][3] = k[25];
+        out.b[10][0] = 0.0;
         out.b[10][1] = k[26];
         out.b[10][2] = k[27];
         out.b[10][3] = k[28];
+        out.b[11][0] = 0.0;
         out.b[11][1] = k[29];
         out.b[11][2] = k[30];
         out.b[11][3] = k[31];
-        out.b[18][0] = t63 * t777 + t64 * t778 + t65 * t779;
-        out.b[19][0] = t66 * t777 + t67 * t778 - s.q[0][1] * t779;
-        out.b[20][0] = t75 * t780 + t76 * t781 + t77 * t782;
-        out.b[21][0] = t78 * t780 + t79 * t781 - s.q[1][1] * t782;
-        out.b[22][0] = t87 * t783 + t88 * t784 + t89 * t785;
-        out.b[23][0] = t90 * t783 + t91 * t784 - s.q[2][1] * t785;
+        out.b[12][0] = 0.0;
+        out.b[12][1] = 0.0;
+        out.b[12][2] = 0.0;
+        out.b[12][3] = 0.0;
+        out.b[13][0] = 0.0;
+        out.b[13][1] = 0.0;
+        out.b[13][2] = 0.0;
+        out.b[13][3] = 0.0;
+        out.b[14][0] = 0.0;
+        out.b[14][1] = 0.0;
+        out.b[14][2] = 0.0;
+        out.b[14][3] = 0.0;
+        out.b[15][0] = 0.0;
+        out.b[15][1] = 0.0;
+        out.b[15][2] = 0.0;
+        out.b[15][3] = 0.0;
+        out.b[16][0] = 0.0;
+        out.b[16][1] = 0.0;
+        out.b[16][2] = 0.0;
+        out.b[16][3] = 0.0;
+        out.b[17][0] = 0.0;
+        out.b[17][1] = 0.0;
+        out.b[17][2] = 0.0;
+        out.b[17][3] = 0.0;
+        out.b[18][1] = 0.0;
+        out.b[18][2] = 0.0;
+        out.b[18][3] = 0.0;
+        out.b[19][1] = 0.0;
+        out.b[19][2] = 0.0;
+        out.b[19][3] = 0.0;
+        out.b[20][1] = 0.0;
+        out.b[20][2] = 0.0;
+        out.b[20][3] = 0.0;
+        out.b[21][1] = 0.0;
+        out.b[21][2] = 0.0;
+        out.b[21][3] = 0.0;
+        out.b[22][1] = 0.0;
+        out.b[22][2] = 0.0;
+        out.b[22][3] = 0.0;
+        out.b[23][1] = 0.0;
+        out.b[23][2] = 0.0;
+        out.b[23][3] = 0.0;
     }
     /// The geometric controller of Section IV (signs corrected, link feedback along
     /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
@@ -2953,9 +4184,9 @@ impl Model {
             + s.omega[2][2] * s.omega[2][2];
         let t6: f64 = k[12] * t5;
         let t7: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let t8: f64 = t1 * k[21];
-        let t9: f64 = t2 * k[22];
-        let t10: f64 = 1.0 / (k[20] - t1 * t8 - t2 * t9);
+        let t8: f64 = t1 * k[18];
+        let t9: f64 = t2 * k[19];
+        let t10: f64 = 1.0 / (k[17] - t1 * t8 - t2 * t9);
         let t11: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t12: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t13: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
@@ -2982,8 +4213,8 @@ impl Model {
         let t30: f64 = k[10] * t3 - t7 * t29;
         let t31: f64 = t6 * t9 + (k[11] * t4 + t8 * t30);
         let t32: f64 = t10 * t31;
-        let t33: f64 = k[21] * (t30 + t1 * t32);
-        let t34: f64 = k[22] * (t6 + t2 * t32);
+        let t33: f64 = k[18] * (t30 + t1 * t32);
+        let t34: f64 = k[19] * (t6 + t2 * t32);
         let t35: f64 = s.q[0][0] * t33;
         let t36: f64 = s.q[0][1] * t33;
         let t37: f64 = s.q[0][2] * t33;
@@ -3002,15 +4233,15 @@ impl Model {
         let t50: f64 = k[15] * (t47 - t41);
         let t51: f64 = k[15] * (t48 - t42);
         let t52: f64 = k[15] * (t49 - t43);
-        let t53: f64 = k[17] * (t44 - t38);
-        let t54: f64 = k[17] * (t45 - t39);
-        let t55: f64 = k[17] * (t46 - t40);
-        let t56: f64 = k[18] * (t50 - t44);
-        let t57: f64 = k[18] * (t51 - t45);
-        let t58: f64 = k[18] * (t52 - t46);
-        let t59: f64 = k[19] * (-(k[16] * t47) - t50);
-        let t60: f64 = k[19] * (-(k[16] * t48) - t51);
-        let t61: f64 = k[19] * (-(k[16] * t49) - t52);
+        let t53: f64 = k[20] * (t44 - t38);
+        let t54: f64 = k[20] * (t45 - t39);
+        let t55: f64 = k[20] * (t46 - t40);
+        let t56: f64 = k[21] * (t50 - t44);
+        let t57: f64 = k[21] * (t51 - t45);
+        let t58: f64 = k[21] * (t52 - t46);
+        let t59: f64 = k[22] * (-(k[16] * t47) - t50);
+        let t60: f64 = k[22] * (-(k[16] * t48) - t51);
+        let t61: f64 = k[22] * (-(k[16] * t49) - t52);
         let t62: f64 = s.q[0][1] * t55 - s.q[0][2] * t54;
         let t63: f64 = s.q[0][2] * t53 - s.q[0][0] * t55;
         let t64: f64 = s.q[0][0] * t54 - s.q[0][1] * t53;
@@ -3061,8 +4292,8 @@ impl Model {
         let t99: f64 = k[12] * (t96 + t96 + (t97 + t97) + (t98 + t98));
         let t100: f64 = s.q[0][0] * t72 + s.r[0][2] * t15 + (s.q[0][1] * t73 + s.r[1][2] * t16)
             + (s.q[0][2] * t74 + s.r[2][2] * t17);
-        let t101: f64 = k[21] * t87;
-        let t102: f64 = k[22] * t89;
+        let t101: f64 = k[18] * t87;
+        let t102: f64 = k[19] * t89;
         let t103: f64 = s.omega[0][0] * t16 + s.q[0][1] * t62
             - (s.omega[0][1] * t15 + s.q[0][0] * t63);
         let t104: f64 = s.omega[1][0] * t21 + s.q[1][1] * t65
@@ -3076,9 +4307,9 @@ impl Model {
         let t108: f64 = t9 * t99 + t6 * t102
             + (k[11] * (t93 + t93 + (t94 + t94) + (t95 + t95)) + (t30 * t101 + t8 * t107));
         let t109: f64 = t10 * t108
-            - t31 * (t10 * t10 * (-(t8 * t87 + t1 * t101) - (t9 * t89 + t2 * t102)));
-        let t110: f64 = k[21] * (t107 + (t32 * t87 + t1 * t109));
-        let t111: f64 = k[22] * (t99 + (t32 * t89 + t2 * t109));
+            - t31 * ((-(t8 * t87 + t1 * t101) - (t9 * t89 + t2 * t102)) * (t10 * t10));
+        let t110: f64 = k[18] * (t107 + (t32 * t87 + t1 * t109));
+        let t111: f64 = k[19] * (t99 + (t32 * t89 + t2 * t109));
         let t112: f64 = t15 * t33 + s.q[0][0] * t110;
         let t113: f64 = t16 * t33 + s.q[0][1] * t110;
         let t114: f64 = t17 * t33 + s.q[0][2] * t110;
@@ -3097,15 +4328,15 @@ impl Model {
         let t127: f64 = k[15] * (t124 - t118);
         let t128: f64 = k[15] * (t125 - t119);
         let t129: f64 = k[15] * (t126 - t120);
-        let t130: f64 = k[17] * (t121 - t115);
-        let t131: f64 = k[17] * (t122 - t116);
-        let t132: f64 = k[17] * (t123 - t117);
-        let t133: f64 = k[18] * (t127 - t121);
-        let t134: f64 = k[18] * (t128 - t122);
-        let t135: f64 = k[18] * (t129 - t123);
-        let t136: f64 = k[19] * (-(k[16] * t124) - t127);
-        let t137: f64 = k[19] * (-(k[16] * t125) - t128);
-        let t138: f64 = k[19] * (-(k[16] * t126) - t129);
+        let t130: f64 = k[20] * (t121 - t115);
+        let t131: f64 = k[20] * (t122 - t116);
+        let t132: f64 = k[20] * (t123 - t117);
+        let t133: f64 = k[21] * (t127 - t121);
+        let t134: f64 = k[21] * (t128 - t122);
+        let t135: f64 = k[21] * (t129 - t123);
+        let t136: f64 = k[22] * (-(k[16] * t124) - t127);
+        let t137: f64 = k[22] * (-(k[16] * t125) - t128);
+        let t138: f64 = k[22] * (-(k[16] * t126) - t129);
         let t139: f64 = t15 * t54 + s.q[0][0] * t131 - (t16 * t53 + s.q[0][1] * t130);
         let t140: f64 = t20 * t57 + s.q[1][0] * t134 - (t21 * t56 + s.q[1][1] * t133);
         let t141: f64 = t23 * t60 + s.q[2][0] * t137 - (t24 * t59 + s.q[2][1] * t136);
@@ -3358,9 +4589,30 @@ impl Model {
         }
     }
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
+    /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
     pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+        self.forward_dynamics_batch_body(s, u)
+    }
+    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
+    /// target: 256-bit instructions, bit-identical results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
+    /// it from code compiled without AVX2 is therefore `unsafe`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub fn forward_dynamics_batch_avx2(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+    ) -> AccelBatch {
+        self.forward_dynamics_batch_body(s, u)
+    }
+    /// The body of the batch entry points, inlined into each.
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
         let k = &self.k;
         let t1: Lanes = Lanes::splat(k[14])
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
@@ -3376,12 +4628,12 @@ impl Model {
         let t7: Lanes = u.f * Lanes::splat(k[13])
             * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let t8: Lanes = Lanes::splat(k[10]) * t3 + t7;
-        let t9: Lanes = t1 * Lanes::splat(k[21]);
-        let t10: Lanes = t2 * Lanes::splat(k[22]);
+        let t9: Lanes = t1 * Lanes::splat(k[18]);
+        let t10: Lanes = t2 * Lanes::splat(k[19]);
         let tension_1: Lanes = (Lanes::splat(k[11]) * t4 + t8 * t9 + t6 * t10)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[20]) - t1 * t9 - t2 * t10));
-        let tension_0: Lanes = Lanes::splat(k[21]) * (t8 + t1 * tension_1);
-        let tension_2: Lanes = Lanes::splat(k[22]) * (t6 + t2 * tension_1);
+            * (Lanes::splat(1.0) / (Lanes::splat(k[17]) - t1 * t9 - t2 * t10));
+        let tension_0: Lanes = Lanes::splat(k[18]) * (t8 + t1 * tension_1);
+        let tension_2: Lanes = Lanes::splat(k[19]) * (t6 + t2 * tension_1);
         let t11: Lanes = s.q[0][0] * tension_0;
         let t12: Lanes = s.q[0][1] * tension_0;
         let t13: Lanes = s.q[0][2] * tension_0;
@@ -3400,15 +4652,15 @@ impl Model {
         let t26: Lanes = Lanes::splat(k[15]) * (t23 - t17);
         let t27: Lanes = Lanes::splat(k[15]) * (t24 - t18);
         let t28: Lanes = Lanes::splat(k[15]) * (t25 - t19);
-        let t29: Lanes = Lanes::splat(k[17]) * (t20 - t14);
-        let t30: Lanes = Lanes::splat(k[17]) * (t21 - t15);
-        let t31: Lanes = Lanes::splat(k[17]) * (t22 - t16);
-        let t32: Lanes = Lanes::splat(k[18]) * (t26 - t20);
-        let t33: Lanes = Lanes::splat(k[18]) * (t27 - t21);
-        let t34: Lanes = Lanes::splat(k[18]) * (t28 - t22);
-        let t35: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t23) - t26);
-        let t36: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t24) - t27);
-        let t37: Lanes = Lanes::splat(k[19]) * (-(Lanes::splat(k[16]) * t25) - t28);
+        let t29: Lanes = Lanes::splat(k[20]) * (t20 - t14);
+        let t30: Lanes = Lanes::splat(k[20]) * (t21 - t15);
+        let t31: Lanes = Lanes::splat(k[20]) * (t22 - t16);
+        let t32: Lanes = Lanes::splat(k[21]) * (t26 - t20);
+        let t33: Lanes = Lanes::splat(k[21]) * (t27 - t21);
+        let t34: Lanes = Lanes::splat(k[21]) * (t28 - t22);
+        let t35: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t23) - t26);
+        let t36: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t24) - t27);
+        let t37: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t25) - t28);
         let t38: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
             + Lanes::splat(k[2]) * s.big_omega[2];
         let t39: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]

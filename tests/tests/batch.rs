@@ -1,5 +1,5 @@
-//! The batch (structure-of-arrays) entry point computes, lane by lane, exactly what the
-//! single-state function computes: the same operations in the same order, bit for bit.
+//! The batch (structure-of-arrays) entry points, portable and AVX2, compute lane by lane exactly
+//! what the single-state function computes: the same operations in the same order, bit for bit.
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
@@ -42,19 +42,27 @@ fn batch_lanes_equal_single_state_results_bitwise() {
             f: 5.0 + l as f64,
             moment: [0.01 * l as f64, -0.02, 0.003],
         });
-        let batch = model
-            .forward_dynamics_batch(
-                &m::StateBatch::from_states(&states),
-                &m::InputBatch::from_inputs(&inputs),
-            )
-            .to_accels();
-        for l in 0..m::LANES {
-            let single = model.forward_dynamics(&states[l], &inputs[l]);
-            let (a, b) = (single.to_array(), batch[l].to_array());
-            assert!(
-                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
-                "lane {l}"
-            );
+        let (sb, ib) = (
+            m::StateBatch::from_states(&states),
+            m::InputBatch::from_inputs(&inputs),
+        );
+        let mut batches = vec![("portable", model.forward_dynamics_batch(&sb, &ib))];
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            let avx2 = unsafe { model.forward_dynamics_batch_avx2(&sb, &ib) };
+            batches.push(("avx2", avx2));
+        }
+        for (name, batch) in batches {
+            let batch = batch.to_accels();
+            for l in 0..m::LANES {
+                let single = model.forward_dynamics(&states[l], &inputs[l]);
+                let (a, b) = (single.to_array(), batch[l].to_array());
+                assert!(
+                    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{name} lane {l}"
+                );
+            }
         }
     }
 }

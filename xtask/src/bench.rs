@@ -167,11 +167,11 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
     if let Some(lanes) = info.lanes {
         let per_state: Vec<Row> = rows
             .values()
-            .filter(|r| r.function == "forward_dynamics_batch")
+            .filter(|r| r.function.starts_with("forward_dynamics_batch"))
             .map(|r| {
                 let per = |v: Option<f64>| v.map(|x| x / lanes as f64);
                 Row {
-                    function: "forward_dynamics_batch_per_state".into(),
+                    function: format!("{}_per_state", r.function),
                     n: r.n,
                     median_ns: per(r.median_ns),
                     min_ns: per(r.min_ns),
@@ -535,8 +535,8 @@ fn print_table(rows: &[Row], lanes: Option<usize>) {
     }
     if let Some(l) = lanes {
         println!(
-            "(forward_dynamics_batch: one call evaluates {l} states; \
-             forward_dynamics_batch_per_state divides by {l})"
+            "(forward_dynamics_batch[_avx2]: one call evaluates {l} states; \
+             the _per_state rows divide by {l})"
         );
     }
 }
@@ -584,7 +584,11 @@ const PEERS: &[(&str, usize, &str, f64)] = &[
 ];
 
 fn print_summary(rows: &[Row], info: &ProbeInfo) {
-    for function in ["forward_dynamics", "forward_dynamics_batch_per_state"] {
+    for function in [
+        "forward_dynamics",
+        "forward_dynamics_batch_per_state",
+        "forward_dynamics_batch_avx2_per_state",
+    ] {
         let t = series(rows, function, |r| r.median_ns);
         if let Some((a, b, r2)) = linear_fit(&t) {
             println!("fit {function}: median = {a:.1} ns + {b:.2} ns * n (R^2 = {r2:.4})");
@@ -603,6 +607,21 @@ fn print_summary(rows: &[Row], info: &ProbeInfo) {
             println!("{function} n = {n}: {:.2}x {peer} ({ns} ns)", t / ns);
         }
     }
+    let median = |f: &str, n: usize| {
+        rows.iter()
+            .find(|r| r.function == f && r.n == n)
+            .and_then(|r| r.median_ns)
+    };
+    for batch in [
+        "forward_dynamics_batch_per_state",
+        "forward_dynamics_batch_avx2_per_state",
+    ] {
+        for n in [5, 50] {
+            if let (Some(b), Some(s)) = (median(batch, n), median("forward_dynamics", n)) {
+                println!("{batch} n = {n}: {:.2}x the single-state time", b / s);
+            }
+        }
+    }
     for (n, s) in &info.generated {
         println!("build.rs generated n = {n} in {s:.1} s (unoptimized build-script generator)");
     }
@@ -615,6 +634,10 @@ fn plot(rows: &[Row], path: &Path) -> Result<(), Error> {
     let lines: Vec<Line> = [
         ("forward_dynamics", RGBColor(31, 119, 180)),
         ("forward_dynamics_batch_per_state", RGBColor(23, 190, 207)),
+        (
+            "forward_dynamics_batch_avx2_per_state",
+            RGBColor(148, 103, 189),
+        ),
         ("jacobians", RGBColor(214, 39, 40)),
         ("fd_jacobians", RGBColor(255, 127, 14)),
         ("reference_dense", RGBColor(44, 160, 44)),

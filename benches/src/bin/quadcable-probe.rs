@@ -77,6 +77,8 @@ dynamics_probes!(links1 quadcable_probe_forward_dynamics_1 quadcable_probe_forwa
 dynamics_probes!(links2 quadcable_probe_forward_dynamics_2 quadcable_probe_forward_dynamics_batch_2);
 dynamics_probes!(links3 quadcable_probe_forward_dynamics_3 quadcable_probe_forward_dynamics_batch_3);
 dynamics_probes!(links5 quadcable_probe_forward_dynamics_5 quadcable_probe_forward_dynamics_batch_5);
+#[cfg(target_arch = "x86_64")]
+probe!(quadcable_probe_forward_dynamics_batch_avx2_5 links5 |w, i| w.forward_dynamics_batch_avx2(i));
 dynamics_probes!(links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forward_dynamics_batch_8);
 #[cfg(feature = "large-n")]
 dynamics_probes!(links16 quadcable_probe_forward_dynamics_16 quadcable_probe_forward_dynamics_batch_16);
@@ -144,6 +146,13 @@ fn probes() -> Vec<Probe> {
     list.extend(committed!(3 links3 quadcable_probe_forward_dynamics_3 quadcable_probe_forward_dynamics_batch_3 quadcable_probe_jacobians_3 quadcable_probe_linearize_3 quadcable_probe_control_3));
     list.extend(committed!(5 links5 quadcable_probe_forward_dynamics_5 quadcable_probe_forward_dynamics_batch_5 quadcable_probe_jacobians_5 quadcable_probe_linearize_5 quadcable_probe_control_5));
     list.extend(committed!(8 links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forward_dynamics_batch_8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quadcable_probe_control_8));
+    // Counted, not gated: it depends on the CPU having AVX2.
+    #[cfg(target_arch = "x86_64")]
+    list.push((
+        "forward_dynamics_batch_avx2",
+        5,
+        with!(links5, quadcable_probe_forward_dynamics_batch_avx2_5),
+    ));
     list.push((
         "fd_jacobians",
         5,

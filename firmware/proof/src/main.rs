@@ -31,6 +31,7 @@ const COVERED: &[&str] = &[
     "from_states",
     "from_inputs",
     "forward_dynamics_batch",
+    "forward_dynamics_batch_avx2",
     "to_accels",
     "forward_dynamics_flat",
     "jacobians_flat",
@@ -42,6 +43,22 @@ const COVERED: &[&str] = &[
     "tangent_len",
     "gains_len",
 ];
+
+/// Whether the CPU has AVX2 and the OS saves the AVX registers (cpuid and xgetbv, as
+/// `std::is_x86_feature_detected!` does; this binary has no std).
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    let leaf1 = __cpuid(1);
+    let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    // SAFETY: OSXSAVE is set, so xgetbv is enabled; XCR0 bits 1 and 2 are the SSE and AVX state.
+    let xcr0 = unsafe { _xgetbv(0) };
+    let leaf7 = __cpuid_count(7, 0);
+    xcr0 & 0b110 == 0b110 && leaf7.ebx & (1 << 5) != 0
+}
 
 /// `v`, through a volatile read: the optimizer must treat the result as unknown.
 #[inline(always)]
@@ -216,6 +233,22 @@ macro_rules! prove {
             .iter()
             .all(|a| same_bits(a.to_array().iter(), flat.iter()));
         sink(&accels);
+        // The AVX2 build of the batch (x86-64 only), when this CPU and OS support AVX2.
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU supports AVX2 and the OS saves the AVX state (`has_avx2`).
+            let avx2 = unsafe {
+                $model.forward_dynamics_batch_avx2(
+                    &$m::StateBatch::from_states(&states),
+                    &$m::InputBatch::from_inputs(&inputs),
+                )
+            };
+            ok &= avx2
+                .to_accels()
+                .iter()
+                .all(|a| same_bits(a.to_array().iter(), flat.iter()));
+            sink(&avx2);
+        }
         sink(&$m::Lanes::splat(opaque(1.0)));
         let mut jac = $m::Jacobians::ZERO;
         $model.jacobians(&state, &input, &mut jac);
