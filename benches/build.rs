@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use quadcable_codegen::{generate, Options};
+use quadcable_codegen::{generate, BakedParams, Options};
 
 /// Committed modules of `quadcable-generated` (their headers give the operation counts).
 const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
@@ -40,6 +40,28 @@ fn main() {
             .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
         for (name, count) in header_ops(&text) {
             ops.push((name, n, count));
+        }
+    }
+
+    // The 5-link module with the benchmark parameters baked in (what the peers' generated code
+    // is measured as): forward dynamics, batch and Jacobians.
+    let baked = generate(&Options {
+        baked: Some(BakedParams {
+            m: 0.5,
+            j: [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
+            g: 9.81,
+            mi: vec![0.1; 5],
+            li: vec![0.1; 5],
+        }),
+        command: "benches/build.rs (quadcable-bench), n = 5, parameters baked".into(),
+        ..Options::new(5)
+    })
+    .unwrap_or_else(|e| panic!("generating the baked n = 5 module: {e}"));
+    let (kept, _) = strip_methods(&baked.source, &["linearize", "control"]);
+    write(&out.join("baked5.rs"), &kept);
+    for f in &baked.stats {
+        if !["linearize", "control"].contains(&f.name.as_str()) {
+            ops.push((format!("{}_baked", f.name), 5, f.total()));
         }
     }
 

@@ -63,7 +63,7 @@ macro_rules! forward_dynamics_body {
     ($m:ident, $b:expr) => {{
         let w = qb::$m::Workload::new();
         let mut c = qb::Cursor::default();
-        $b.bench_local(move || w.forward_dynamics(c.step()));
+        $b.bench_local(move || black_box(&w.forward_dynamics(c.step())).xdd[0]);
     }};
 }
 
@@ -72,7 +72,7 @@ macro_rules! forward_dynamics_batch_body {
         let w = qb::$m::Workload::new();
         let mut c = qb::Cursor::default();
         $b.counter(divan::counter::ItemsCount::new(qb::$m::g::LANES))
-            .bench_local(move || w.forward_dynamics_batch(c.step()));
+            .bench_local(move || black_box(&w.forward_dynamics_batch(c.step())).xdd[0].0[0]);
     }};
 }
 
@@ -81,7 +81,7 @@ macro_rules! forward_dynamics_batch_avx2_body {
         let w = qb::$m::Workload::new();
         let mut c = qb::Cursor::default();
         $b.counter(divan::counter::ItemsCount::new(qb::$m::g::LANES))
-            .bench_local(move || w.forward_dynamics_batch_avx2(c.step()));
+            .bench_local(move || black_box(&w.forward_dynamics_batch_avx2(c.step())).is_some());
     }};
 }
 
@@ -130,8 +130,11 @@ macro_rules! control_body {
         let mut c = qb::Cursor::default();
         $b.bench_local(move || {
             let i = c.step();
-            w.model
-                .control(&qb::$m::GAINS, &qb::$m::TARGET, &w.states[i])
+            black_box(
+                &w.model
+                    .control(&qb::$m::GAINS, &qb::$m::TARGET, &w.states[i]),
+            )
+            .f
         });
     }};
 }
@@ -160,6 +163,25 @@ fn forward_dynamics_batch_avx2(b: Bencher, n: usize) {
 #[divan::bench(args = JACOBIANS, min_time = 1, sample_size = 16)]
 fn jacobians(b: Bencher, n: usize) {
     on_jacobians!(n, b, jacobians_body);
+}
+
+/// Forward dynamics of the 5-link module with the parameters baked in (as the peers measure).
+#[divan::bench(args = [5], min_time = 2, sample_size = 64)]
+fn forward_dynamics_baked(b: Bencher, _n: usize) {
+    forward_dynamics_body!(baked5, b);
+}
+
+/// The AVX2 batch of the baked 5-link module (time per call of `LANES` states).
+#[cfg(target_arch = "x86_64")]
+#[divan::bench(args = [5], min_time = 2, sample_size = 64)]
+fn forward_dynamics_batch_avx2_baked(b: Bencher, _n: usize) {
+    forward_dynamics_batch_avx2_body!(baked5, b);
+}
+
+/// Jacobians of the baked 5-link module.
+#[divan::bench(args = [5], min_time = 1, sample_size = 16)]
+fn jacobians_baked(b: Bencher, _n: usize) {
+    jacobians_body!(baked5, b);
 }
 
 /// Central differences of the generated forward dynamics through the tangent chart.

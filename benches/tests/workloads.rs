@@ -4,7 +4,7 @@
 //! makes `cargo test` build the `quadcable-probe` binary, which the CI gate then reuses.
 
 use nalgebra::Matrix3;
-use quadcable_bench::{links5, Ring, RING};
+use quadcable_bench::{baked5, links5, Ring, RING};
 
 #[test]
 fn ring_states_are_on_the_manifold() {
@@ -70,6 +70,36 @@ fn the_batch_workload_matches_the_single_state_one() {
             for (x, y) in a.to_array().iter().zip(single.iter()) {
                 assert!((x - y).abs() <= 1e-12 * y.abs().max(1.0));
             }
+        }
+    }
+}
+
+/// The baked module computes what the run-time-parameter module computes (the baked constants
+/// are folded at generation time, so agreement is to rounding, not bitwise).
+#[test]
+fn the_baked_module_matches_the_runtime_one() {
+    let (w, b) = (links5::Workload::new(), baked5::Workload::new());
+    let mut jw = Box::new(links5::g::Jacobians::ZERO);
+    let mut jb = Box::new(baked5::g::Jacobians::ZERO);
+    for i in (0..RING).step_by(8) {
+        let (x, y) = (
+            w.forward_dynamics(i).to_array(),
+            b.forward_dynamics(i).to_array(),
+        );
+        let scale = x.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for (p, q) in x.iter().zip(&y) {
+            assert!((p - q).abs() <= 1e-12 * scale, "state {i}: {p} vs {q}");
+        }
+        w.model.jacobians(&w.states[i], &w.inputs[i], &mut jw);
+        b.model.jacobians(&b.states[i], &b.inputs[i], &mut jb);
+        let pairs = jw.state.iter().flatten().zip(jb.state.iter().flatten());
+        let scale = jw
+            .state
+            .iter()
+            .flatten()
+            .fold(1.0f64, |m, v| m.max(v.abs()));
+        for (p, q) in pairs {
+            assert!((p - q).abs() <= 1e-12 * scale, "state {i}: {p} vs {q}");
         }
     }
 }

@@ -67,6 +67,11 @@ pub struct BenchArgs {
     /// Relative tolerance written by --bless.
     #[arg(long, default_value_t = 0.03)]
     tolerance: f64,
+    /// Also run the peers right after ours (benches/peers/run.py: SymForce-generated C++ and
+    /// CasADi SX-generated C of the same formulation, built with gcc), and print same-run
+    /// ratios. Needs `pip install -r benches/peers/requirements.txt`; adds about 7 minutes.
+    #[arg(long)]
+    peers: bool,
 }
 
 /// One row of the result.
@@ -186,14 +191,23 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
         }
     }
     let rows: Vec<Row> = rows.into_values().collect();
+    let peers = if args.peers && !args.instructions_only {
+        run_peers(&root, args.native)?
+    } else {
+        Vec::new()
+    };
 
     if args.json {
         for r in &rows {
             println!("{}", serde_json::to_string(r)?);
         }
+        for p in &peers {
+            println!("{}", serde_json::to_string(&p.raw)?);
+        }
     } else {
         print_table(&rows, info.lanes);
         print_summary(&rows, &info);
+        print_peers(&rows, &peers, args.native);
     }
     if !args.instructions_only {
         let path = target.join("bench").join("time-vs-n.svg");
@@ -570,7 +584,114 @@ fn series(rows: &[Row], function: &str, value: impl Fn(&Row) -> Option<f64>) -> 
         .collect()
 }
 
-/// Peer medians from issue 8: `(function, n, peer, ns)`.
+/// One timing of benches/peers/run.py.
+struct PeerRow {
+    peer: String,
+    function: String,
+    n: usize,
+    /// `baked` (parameters folded into literals) or `runtime`.
+    params: String,
+    /// `x86-64` (gcc's default target) or `native`.
+    target: String,
+    median_ns: f64,
+    /// The whole JSON object, for `--json`.
+    raw: Value,
+}
+
+/// Runs the peer harness and collects its timings (it checks each peer against the reference
+/// before timing it, and fails when one disagrees).
+fn run_peers(root: &Path, native: bool) -> Result<Vec<PeerRow>, Error> {
+    let script = root.join("benches").join("peers").join("run.py");
+    eprintln!("peers: python3 {}", script.display());
+    let mut c = Command::new("python3");
+    c.arg(&script).current_dir(root).stderr(Stdio::inherit());
+    if native {
+        c.arg("--native");
+    }
+    let out = c
+        .output()
+        .map_err(|e| format!("running python3 {}: {e}", script.display()))?;
+    if !out.status.success() {
+        return Err(format!(
+            "{} failed ({}); install the peers with `pip install -r benches/peers/requirements.txt`",
+            script.display(),
+            out.status
+        )
+        .into());
+    }
+    let mut rows = Vec::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let Ok(v) = serde_json::from_str::<Value>(line) else {
+            continue;
+        };
+        let text = |k: &str| v.get(k).and_then(Value::as_str).map(str::to_string);
+        let (Some(peer), Some(function), Some(params), Some(target)) = (
+            text("peer"),
+            text("function"),
+            text("params"),
+            text("target"),
+        ) else {
+            continue;
+        };
+        let (Some(n), Some(median_ns)) = (
+            v.get("n").and_then(Value::as_u64),
+            v.get("median_ns").and_then(Value::as_f64),
+        ) else {
+            continue;
+        };
+        rows.push(PeerRow {
+            peer,
+            function,
+            n: n as usize,
+            params,
+            target,
+            median_ns,
+            raw: v,
+        });
+    }
+    if rows.is_empty() {
+        return Err(format!("{} printed no timings", script.display()).into());
+    }
+    Ok(rows)
+}
+
+/// Same-run ratios: each of our functions against the peer computing the same thing.
+fn print_peers(rows: &[Row], peers: &[PeerRow], native: bool) {
+    if peers.is_empty() {
+        return;
+    }
+    let target = if native { "native" } else { "x86-64" };
+    println!("same run, peers built by gcc -O3 for {target}:");
+    // (ours, n, peer function, peer parameters)
+    let pairs = [
+        ("forward_dynamics", 5, "forward_dynamics", "runtime"),
+        ("forward_dynamics", 50, "forward_dynamics", "runtime"),
+        ("forward_dynamics_baked", 5, "forward_dynamics", "baked"),
+        ("jacobians_baked", 5, "jacobian_tangent", "baked"),
+        ("jacobians", 5, "jacobian_tangent", "baked"),
+    ];
+    for (ours, n, function, params) in pairs {
+        let Some(t) = rows
+            .iter()
+            .find(|r| r.function == ours && r.n == n)
+            .and_then(|r| r.median_ns)
+        else {
+            continue;
+        };
+        for p in peers.iter().filter(|p| {
+            p.function == function && p.n == n && p.params == params && p.target == target
+        }) {
+            println!(
+                "  {ours} n = {n}: {t:.1} ns = {:.2}x {} {function} ({params} parameters, {:.1} ns)",
+                t / p.median_ns,
+                p.peer,
+                p.median_ns
+            );
+        }
+    }
+}
+
+/// Peer medians quoted by issue 8, measured on another machine: `(function, n, peer, ns)`.
 const PEERS: &[(&str, usize, &str, f64)] = &[
     ("forward_dynamics", 5, "SymForce C++", 89.0),
     ("forward_dynamics", 5, "SymForce Rust", 117.0),
@@ -604,7 +725,10 @@ fn print_summary(rows: &[Row], info: &ProbeInfo) {
             .find(|r| r.function == *function && r.n == *n)
             .and_then(|r| r.median_ns);
         if let Some(t) = ours {
-            println!("{function} n = {n}: {:.2}x {peer} ({ns} ns)", t / ns);
+            println!(
+                "{function} n = {n}: {:.2}x {peer} ({ns} ns, issue 8's figure, another machine)",
+                t / ns
+            );
         }
     }
     let median = |f: &str, n: usize| {

@@ -24,7 +24,9 @@ macro_rules! probe {
             let mut c = Cursor::default();
             for _ in 0..calls {
                 let $i = c.step();
-                black_box($call);
+                // By reference: the result stays where the call wrote it (by value, black_box
+                // would add a copy of the whole output struct to every call).
+                black_box(&$call);
             }
         }
     };
@@ -79,6 +81,7 @@ dynamics_probes!(links3 quadcable_probe_forward_dynamics_3 quadcable_probe_forwa
 dynamics_probes!(links5 quadcable_probe_forward_dynamics_5 quadcable_probe_forward_dynamics_batch_5);
 #[cfg(target_arch = "x86_64")]
 probe!(quadcable_probe_forward_dynamics_batch_avx2_5 links5 |w, i| w.forward_dynamics_batch_avx2(i));
+probe!(quadcable_probe_forward_dynamics_baked_5 baked5 |w, i| w.forward_dynamics(i));
 dynamics_probes!(links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forward_dynamics_batch_8);
 #[cfg(feature = "large-n")]
 dynamics_probes!(links16 quadcable_probe_forward_dynamics_16 quadcable_probe_forward_dynamics_batch_16);
@@ -93,6 +96,18 @@ full_probes!(links2 quadcable_probe_jacobians_2 quadcable_probe_linearize_2 quad
 full_probes!(links3 quadcable_probe_jacobians_3 quadcable_probe_linearize_3 quadcable_probe_control_3);
 full_probes!(links5 quadcable_probe_jacobians_5 quadcable_probe_linearize_5 quadcable_probe_control_5);
 full_probes!(links8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quadcable_probe_control_8);
+
+#[no_mangle]
+#[inline(never)]
+fn quadcable_probe_jacobians_baked_5(w: &quadcable_bench::baked5::Workload, calls: usize) {
+    let mut c = Cursor::default();
+    let mut out = Box::new(quadcable_bench::baked5::g::Jacobians::ZERO);
+    for _ in 0..calls {
+        let i = c.step();
+        w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
+        black_box(&mut *out);
+    }
+}
 
 #[no_mangle]
 #[inline(never)]
@@ -152,6 +167,16 @@ fn probes() -> Vec<Probe> {
         "forward_dynamics_batch_avx2",
         5,
         with!(links5, quadcable_probe_forward_dynamics_batch_avx2_5),
+    ));
+    list.push((
+        "forward_dynamics_baked",
+        5,
+        with!(baked5, quadcable_probe_forward_dynamics_baked_5),
+    ));
+    list.push((
+        "jacobians_baked",
+        5,
+        with!(baked5, quadcable_probe_jacobians_baked_5),
     ));
     list.push((
         "fd_jacobians",
