@@ -676,6 +676,7 @@ pub fn emit_module(
     for (name, outputs) in &functions {
         let start = Instant::now();
         let targets = match *name {
+            "forward_dynamics" => Some(accel_targets(n)),
             "jacobians" => Some(matrix_targets(&[
                 ("out.state", adim, dim),
                 ("out.input", adim, 4),
@@ -692,36 +693,16 @@ pub fn emit_module(
         };
         let item = match *name {
             "forward_dynamics" => {
-                let o = &parse_all(&body.outputs)?;
-                let xdd = &o[0..3];
-                let wdot = &o[3..6];
-                let od: Vec<TokenStream> = (0..n)
-                    .map(|i| {
-                        let e = &o[6 + 3 * i..9 + 3 * i];
-                        quote! { [#(#e),*] }
-                    })
-                    .collect();
-                let qd: Vec<TokenStream> = (0..n)
-                    .map(|i| {
-                        let e = &o[6 + 3 * n + 3 * i..9 + 3 * n + 3 * i];
-                        quote! { [#(#e),*] }
-                    })
-                    .collect();
-                let ten = &o[6 + 6 * n..6 + 7 * n];
                 quote! {
                     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
                     /// (O(n) tension formulation, an unrolled tridiagonal solve).
                     #[allow(clippy::approx_constant, clippy::excessive_precision)]
                     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
                         #k_binding
+                        // Each output is stored as soon as it is computed (fewer values held live).
+                        let mut out = Accel::ZERO;
                         #lets
-                        Accel {
-                            xdd: [#(#xdd),*],
-                            big_omega_dot: [#(#wdot),*],
-                            omega_dot: [#(#od),*],
-                            qdd: [#(#qd),*],
-                            tension: [#(#ten),*],
-                        }
+                        out
                     }
                 }
             }
@@ -806,6 +787,8 @@ pub fn emit_module(
 
     // The batch entry point: the forward dynamics again, on `Lanes` (structure of arrays).
     let start = Instant::now();
+    // Returned as one struct literal: per-output stores into an `AccelBatch::ZERO` doubled the
+    // instruction count here (the scalar function gains from them).
     let batch = lane_sched.schedule(&t.accel, true, "t", None)?;
     let batch_item = {
         let lets = splices.marker(batch.lets.clone());
@@ -1187,6 +1170,15 @@ pub fn emit_module(
         }
 
         impl Accel {
+            /// All zeros (the starting value `Model::forward_dynamics` fills in).
+            pub const ZERO: Accel = Accel {
+                xdd: [0.0; 3],
+                big_omega_dot: [0.0; 3],
+                omega_dot: [[0.0; 3]; LINKS],
+                qdd: [[0.0; 3]; LINKS],
+                tension: [0.0; LINKS],
+            };
+
             /// The outputs as one array: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`,
             /// the row order of [`Jacobians`].
             pub fn to_array(&self) -> [Real; ACCEL_DIM] {
@@ -1343,6 +1335,22 @@ fn count_lines(source: &str, stats: &mut [FunctionStats]) {
             s.lines = end - start;
         }
     }
+}
+
+/// The place expressions of the fields of `Accel` or `AccelBatch` (`out.xdd[0]`, ...), in
+/// `Accel::to_array` order.
+fn accel_targets(n: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    for field in ["xdd", "big_omega_dot"] {
+        out.extend((0..3).map(|k| format!("out.{field}[{k}]")));
+    }
+    for field in ["omega_dot", "qdd"] {
+        for i in 0..n {
+            out.extend((0..3).map(|k| format!("out.{field}[{i}][{k}]")));
+        }
+    }
+    out.extend((0..n).map(|i| format!("out.tension[{i}]")));
+    out
 }
 
 /// The place expressions `name[r][c]` of row-major matrix blocks `(name, rows, cols)`, in order.

@@ -187,6 +187,14 @@ pub struct Accel {
     pub tension: [Real; LINKS],
 }
 impl Accel {
+    /// All zeros (the starting value `Model::forward_dynamics` fills in).
+    pub const ZERO: Accel = Accel {
+        xdd: [0.0; 3],
+        big_omega_dot: [0.0; 3],
+        omega_dot: [[0.0; 3]; LINKS],
+        qdd: [[0.0; 3]; LINKS],
+        tension: [0.0; LINKS],
+    };
     /// The outputs as one array: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`,
     /// the row order of [`Jacobians`].
     pub fn to_array(&self) -> [Real; ACCEL_DIM] {
@@ -895,43 +903,41 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
+        let mut out = Accel::ZERO;
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = k[10] * t1
             + u.f * k[11] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let tension_0: f64 = t2 * k[13];
+        out.tension[0] = tension_0;
         let t3: f64 = s.q[0][0] * tension_0;
         let t4: f64 = s.q[0][1] * tension_0;
         let t5: f64 = s.q[0][2] * tension_0;
         let t6: f64 = k[11] * (t3 - s.r[0][2] * u.f);
+        out.xdd[0] = t6;
         let t7: f64 = k[11] * (t4 - s.r[1][2] * u.f);
+        out.xdd[1] = t7;
         let t8: f64 = k[11] * (t5 - s.r[2][2] * u.f);
         let t9: f64 = k[14] * (-(k[12] * t3) - t6);
+        out.qdd[0][0] = t9;
         let t10: f64 = k[14] * (-(k[12] * t4) - t7);
+        out.qdd[0][1] = t10;
         let t11: f64 = k[14] * (-(k[12] * t5) - t8);
+        out.qdd[0][2] = t11;
+        out.omega_dot[0][0] = s.q[0][1] * t11 - s.q[0][2] * t10;
+        out.omega_dot[0][1] = s.q[0][2] * t9 - s.q[0][0] * t11;
+        out.omega_dot[0][2] = s.q[0][0] * t10 - s.q[0][1] * t9;
+        out.xdd[2] = k[9] + t8;
         let t12: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t13: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t14: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t15: f64 = u.moment[0] - (s.big_omega[1] * t14 - s.big_omega[2] * t13);
         let t16: f64 = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t14);
         let t17: f64 = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t12);
-        Accel {
-            xdd: [t6, t7, k[9] + t8],
-            big_omega_dot: [
-                t15 * k[15] + t16 * k[16] + t17 * k[17],
-                t15 * k[18] + t16 * k[19] + t17 * k[20],
-                t15 * k[21] + t16 * k[22] + t17 * k[23],
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t11 - s.q[0][2] * t10,
-                    s.q[0][2] * t9 - s.q[0][0] * t11,
-                    s.q[0][0] * t10 - s.q[0][1] * t9,
-                ],
-            ],
-            qdd: [[t9, t10, t11]],
-            tension: [tension_0],
-        }
+        out.big_omega_dot[0] = t15 * k[15] + t16 * k[16] + t17 * k[17];
+        out.big_omega_dot[1] = t15 * k[18] + t16 * k[19] + t17 * k[20];
+        out.big_omega_dot[2] = t15 * k[21] + t16 * k[22] + t17 * k[23];
+        out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
     /// with respect to the state tangent coordinates and the input.

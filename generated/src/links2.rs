@@ -192,6 +192,14 @@ pub struct Accel {
     pub tension: [Real; LINKS],
 }
 impl Accel {
+    /// All zeros (the starting value `Model::forward_dynamics` fills in).
+    pub const ZERO: Accel = Accel {
+        xdd: [0.0; 3],
+        big_omega_dot: [0.0; 3],
+        omega_dot: [[0.0; 3]; LINKS],
+        qdd: [[0.0; 3]; LINKS],
+        tension: [0.0; LINKS],
+    };
     /// The outputs as one array: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`,
     /// the row order of [`Jacobians`].
     pub fn to_array(&self) -> [Real; ACCEL_DIM] {
@@ -1028,6 +1036,7 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
+        let mut out = Accel::ZERO;
         let t1: f64 = k[13]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
         let t2: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
@@ -1038,12 +1047,16 @@ impl Model {
             + u.f * k[12] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let t5: f64 = t1 * k[16];
         let tension_1: f64 = (k[11] * t3 + t4 * t5) * (1.0 / (k[15] - t1 * t5));
+        out.tension[1] = tension_1;
         let tension_0: f64 = k[16] * (t4 + t1 * tension_1);
+        out.tension[0] = tension_0;
         let t6: f64 = s.q[0][0] * tension_0;
         let t7: f64 = s.q[0][1] * tension_0;
         let t8: f64 = s.q[0][2] * tension_0;
         let t9: f64 = k[12] * (t6 - s.r[0][2] * u.f);
+        out.xdd[0] = t9;
         let t10: f64 = k[12] * (t7 - s.r[1][2] * u.f);
+        out.xdd[1] = t10;
         let t11: f64 = k[12] * (t8 - s.r[2][2] * u.f);
         let t12: f64 = s.q[1][0] * tension_1;
         let t13: f64 = s.q[1][1] * tension_1;
@@ -1052,39 +1065,34 @@ impl Model {
         let t16: f64 = k[13] * (t13 - t7);
         let t17: f64 = k[13] * (t14 - t8);
         let t18: f64 = k[17] * (t15 - t9);
+        out.qdd[0][0] = t18;
         let t19: f64 = k[17] * (t16 - t10);
+        out.qdd[0][1] = t19;
         let t20: f64 = k[17] * (t17 - t11);
+        out.qdd[0][2] = t20;
         let t21: f64 = k[18] * (-(k[14] * t12) - t15);
+        out.qdd[1][0] = t21;
         let t22: f64 = k[18] * (-(k[14] * t13) - t16);
+        out.qdd[1][1] = t22;
         let t23: f64 = k[18] * (-(k[14] * t14) - t17);
+        out.qdd[1][2] = t23;
+        out.omega_dot[0][0] = s.q[0][1] * t20 - s.q[0][2] * t19;
+        out.omega_dot[0][1] = s.q[0][2] * t18 - s.q[0][0] * t20;
+        out.omega_dot[0][2] = s.q[0][0] * t19 - s.q[0][1] * t18;
+        out.omega_dot[1][0] = s.q[1][1] * t23 - s.q[1][2] * t22;
+        out.omega_dot[1][1] = s.q[1][2] * t21 - s.q[1][0] * t23;
+        out.omega_dot[1][2] = s.q[1][0] * t22 - s.q[1][1] * t21;
+        out.xdd[2] = k[9] + t11;
         let t24: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t25: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t26: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t27: f64 = u.moment[0] - (s.big_omega[1] * t26 - s.big_omega[2] * t25);
         let t28: f64 = u.moment[1] - (s.big_omega[2] * t24 - s.big_omega[0] * t26);
         let t29: f64 = u.moment[2] - (s.big_omega[0] * t25 - s.big_omega[1] * t24);
-        Accel {
-            xdd: [t9, t10, k[9] + t11],
-            big_omega_dot: [
-                t27 * k[19] + t28 * k[20] + t29 * k[21],
-                t27 * k[22] + t28 * k[23] + t29 * k[24],
-                t27 * k[25] + t28 * k[26] + t29 * k[27],
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t20 - s.q[0][2] * t19,
-                    s.q[0][2] * t18 - s.q[0][0] * t20,
-                    s.q[0][0] * t19 - s.q[0][1] * t18,
-                ],
-                [
-                    s.q[1][1] * t23 - s.q[1][2] * t22,
-                    s.q[1][2] * t21 - s.q[1][0] * t23,
-                    s.q[1][0] * t22 - s.q[1][1] * t21,
-                ],
-            ],
-            qdd: [[t18, t19, t20], [t21, t22, t23]],
-            tension: [tension_0, tension_1],
-        }
+        out.big_omega_dot[0] = t27 * k[19] + t28 * k[20] + t29 * k[21];
+        out.big_omega_dot[1] = t27 * k[22] + t28 * k[23] + t29 * k[24];
+        out.big_omega_dot[2] = t27 * k[25] + t28 * k[26] + t29 * k[27];
+        out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
     /// with respect to the state tangent coordinates and the input.

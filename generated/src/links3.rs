@@ -197,6 +197,14 @@ pub struct Accel {
     pub tension: [Real; LINKS],
 }
 impl Accel {
+    /// All zeros (the starting value `Model::forward_dynamics` fills in).
+    pub const ZERO: Accel = Accel {
+        xdd: [0.0; 3],
+        big_omega_dot: [0.0; 3],
+        omega_dot: [[0.0; 3]; LINKS],
+        qdd: [[0.0; 3]; LINKS],
+        tension: [0.0; LINKS],
+    };
     /// The outputs as one array: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`,
     /// the row order of [`Jacobians`].
     pub fn to_array(&self) -> [Real; ACCEL_DIM] {
@@ -1177,6 +1185,7 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
+        let mut out = Accel::ZERO;
         let t1: f64 = k[14]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
         let t2: f64 = k[15]
@@ -1193,13 +1202,18 @@ impl Model {
         let t8: f64 = t1 * k[18];
         let t9: f64 = t2 * k[19];
         let tension_1: f64 = (k[11] * t4 + t7 * t8 + t6 * t9) * (1.0 / (k[17] - t1 * t8 - t2 * t9));
+        out.tension[1] = tension_1;
         let tension_0: f64 = k[18] * (t7 + t1 * tension_1);
+        out.tension[0] = tension_0;
         let tension_2: f64 = k[19] * (t6 + t2 * tension_1);
+        out.tension[2] = tension_2;
         let t10: f64 = s.q[0][0] * tension_0;
         let t11: f64 = s.q[0][1] * tension_0;
         let t12: f64 = s.q[0][2] * tension_0;
         let t13: f64 = k[13] * (t10 - s.r[0][2] * u.f);
+        out.xdd[0] = t13;
         let t14: f64 = k[13] * (t11 - s.r[1][2] * u.f);
+        out.xdd[1] = t14;
         let t15: f64 = k[13] * (t12 - s.r[2][2] * u.f);
         let t16: f64 = s.q[1][0] * tension_1;
         let t17: f64 = s.q[1][1] * tension_1;
@@ -1214,47 +1228,43 @@ impl Model {
         let t26: f64 = k[15] * (t23 - t17);
         let t27: f64 = k[15] * (t24 - t18);
         let t28: f64 = k[20] * (t19 - t13);
+        out.qdd[0][0] = t28;
         let t29: f64 = k[20] * (t20 - t14);
+        out.qdd[0][1] = t29;
         let t30: f64 = k[20] * (t21 - t15);
+        out.qdd[0][2] = t30;
         let t31: f64 = k[21] * (t25 - t19);
+        out.qdd[1][0] = t31;
         let t32: f64 = k[21] * (t26 - t20);
+        out.qdd[1][1] = t32;
         let t33: f64 = k[21] * (t27 - t21);
+        out.qdd[1][2] = t33;
         let t34: f64 = k[22] * (-(k[16] * t22) - t25);
+        out.qdd[2][0] = t34;
         let t35: f64 = k[22] * (-(k[16] * t23) - t26);
+        out.qdd[2][1] = t35;
         let t36: f64 = k[22] * (-(k[16] * t24) - t27);
+        out.qdd[2][2] = t36;
+        out.omega_dot[0][0] = s.q[0][1] * t30 - s.q[0][2] * t29;
+        out.omega_dot[0][1] = s.q[0][2] * t28 - s.q[0][0] * t30;
+        out.omega_dot[0][2] = s.q[0][0] * t29 - s.q[0][1] * t28;
+        out.omega_dot[1][0] = s.q[1][1] * t33 - s.q[1][2] * t32;
+        out.omega_dot[1][1] = s.q[1][2] * t31 - s.q[1][0] * t33;
+        out.omega_dot[1][2] = s.q[1][0] * t32 - s.q[1][1] * t31;
+        out.omega_dot[2][0] = s.q[2][1] * t36 - s.q[2][2] * t35;
+        out.omega_dot[2][1] = s.q[2][2] * t34 - s.q[2][0] * t36;
+        out.omega_dot[2][2] = s.q[2][0] * t35 - s.q[2][1] * t34;
+        out.xdd[2] = k[9] + t15;
         let t37: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t38: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t39: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t40: f64 = u.moment[0] - (s.big_omega[1] * t39 - s.big_omega[2] * t38);
         let t41: f64 = u.moment[1] - (s.big_omega[2] * t37 - s.big_omega[0] * t39);
         let t42: f64 = u.moment[2] - (s.big_omega[0] * t38 - s.big_omega[1] * t37);
-        Accel {
-            xdd: [t13, t14, k[9] + t15],
-            big_omega_dot: [
-                t40 * k[23] + t41 * k[24] + t42 * k[25],
-                t40 * k[26] + t41 * k[27] + t42 * k[28],
-                t40 * k[29] + t41 * k[30] + t42 * k[31],
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t30 - s.q[0][2] * t29,
-                    s.q[0][2] * t28 - s.q[0][0] * t30,
-                    s.q[0][0] * t29 - s.q[0][1] * t28,
-                ],
-                [
-                    s.q[1][1] * t33 - s.q[1][2] * t32,
-                    s.q[1][2] * t31 - s.q[1][0] * t33,
-                    s.q[1][0] * t32 - s.q[1][1] * t31,
-                ],
-                [
-                    s.q[2][1] * t36 - s.q[2][2] * t35,
-                    s.q[2][2] * t34 - s.q[2][0] * t36,
-                    s.q[2][0] * t35 - s.q[2][1] * t34,
-                ],
-            ],
-            qdd: [[t28, t29, t30], [t31, t32, t33], [t34, t35, t36]],
-            tension: [tension_0, tension_1, tension_2],
-        }
+        out.big_omega_dot[0] = t40 * k[23] + t41 * k[24] + t42 * k[25];
+        out.big_omega_dot[1] = t40 * k[26] + t41 * k[27] + t42 * k[28];
+        out.big_omega_dot[2] = t40 * k[29] + t41 * k[30] + t42 * k[31];
+        out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
     /// with respect to the state tangent coordinates and the input.

@@ -207,6 +207,14 @@ pub struct Accel {
     pub tension: [Real; LINKS],
 }
 impl Accel {
+    /// All zeros (the starting value `Model::forward_dynamics` fills in).
+    pub const ZERO: Accel = Accel {
+        xdd: [0.0; 3],
+        big_omega_dot: [0.0; 3],
+        omega_dot: [[0.0; 3]; LINKS],
+        qdd: [[0.0; 3]; LINKS],
+        tension: [0.0; LINKS],
+    };
     /// The outputs as one array: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`,
     /// the row order of [`Jacobians`].
     pub fn to_array(&self) -> [Real; ACCEL_DIM] {
@@ -1427,6 +1435,7 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
+        let mut out = Accel::ZERO;
         let t1: f32 = k[16]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
         let t2: f32 = k[17]
@@ -1458,15 +1467,22 @@ impl Model {
         let t19: f32 = t3 * t17;
         let tension_2: f32 = (k[12] * t7 + t13 * t18 + t16 * t19)
             * (1.0 / (k[22] - t2 * t18 - t3 * t19));
+        out.tension[2] = tension_2;
         let tension_1: f32 = t14 * (t13 + t2 * tension_2);
+        out.tension[1] = tension_1;
         let tension_0: f32 = k[24] * (t11 + t1 * tension_1);
+        out.tension[0] = tension_0;
         let tension_3: f32 = t17 * (t16 + t3 * tension_2);
+        out.tension[3] = tension_3;
         let tension_4: f32 = k[25] * (t10 + t4 * tension_3);
+        out.tension[4] = tension_4;
         let t20: f32 = s.q[0][0] * tension_0;
         let t21: f32 = s.q[0][1] * tension_0;
         let t22: f32 = s.q[0][2] * tension_0;
         let t23: f32 = k[15] * (t20 - s.r[0][2] * u.f);
+        out.xdd[0] = t23;
         let t24: f32 = k[15] * (t21 - s.r[1][2] * u.f);
+        out.xdd[1] = t24;
         let t25: f32 = k[15] * (t22 - s.r[2][2] * u.f);
         let t26: f32 = s.q[1][0] * tension_1;
         let t27: f32 = s.q[1][1] * tension_1;
@@ -1493,69 +1509,61 @@ impl Model {
         let t48: f32 = k[19] * (t45 - t39);
         let t49: f32 = k[19] * (t46 - t40);
         let t50: f32 = k[26] * (t29 - t23);
+        out.qdd[0][0] = t50;
         let t51: f32 = k[26] * (t30 - t24);
+        out.qdd[0][1] = t51;
         let t52: f32 = k[26] * (t31 - t25);
+        out.qdd[0][2] = t52;
         let t53: f32 = k[27] * (t35 - t29);
+        out.qdd[1][0] = t53;
         let t54: f32 = k[27] * (t36 - t30);
+        out.qdd[1][1] = t54;
         let t55: f32 = k[27] * (t37 - t31);
+        out.qdd[1][2] = t55;
         let t56: f32 = k[28] * (t41 - t35);
+        out.qdd[2][0] = t56;
         let t57: f32 = k[28] * (t42 - t36);
+        out.qdd[2][1] = t57;
         let t58: f32 = k[28] * (t43 - t37);
+        out.qdd[2][2] = t58;
         let t59: f32 = k[29] * (t47 - t41);
+        out.qdd[3][0] = t59;
         let t60: f32 = k[29] * (t48 - t42);
+        out.qdd[3][1] = t60;
         let t61: f32 = k[29] * (t49 - t43);
+        out.qdd[3][2] = t61;
         let t62: f32 = k[30] * (-(k[20] * t44) - t47);
+        out.qdd[4][0] = t62;
         let t63: f32 = k[30] * (-(k[20] * t45) - t48);
+        out.qdd[4][1] = t63;
         let t64: f32 = k[30] * (-(k[20] * t46) - t49);
+        out.qdd[4][2] = t64;
+        out.omega_dot[0][0] = s.q[0][1] * t52 - s.q[0][2] * t51;
+        out.omega_dot[0][1] = s.q[0][2] * t50 - s.q[0][0] * t52;
+        out.omega_dot[0][2] = s.q[0][0] * t51 - s.q[0][1] * t50;
+        out.omega_dot[1][0] = s.q[1][1] * t55 - s.q[1][2] * t54;
+        out.omega_dot[1][1] = s.q[1][2] * t53 - s.q[1][0] * t55;
+        out.omega_dot[1][2] = s.q[1][0] * t54 - s.q[1][1] * t53;
+        out.omega_dot[2][0] = s.q[2][1] * t58 - s.q[2][2] * t57;
+        out.omega_dot[2][1] = s.q[2][2] * t56 - s.q[2][0] * t58;
+        out.omega_dot[2][2] = s.q[2][0] * t57 - s.q[2][1] * t56;
+        out.omega_dot[3][0] = s.q[3][1] * t61 - s.q[3][2] * t60;
+        out.omega_dot[3][1] = s.q[3][2] * t59 - s.q[3][0] * t61;
+        out.omega_dot[3][2] = s.q[3][0] * t60 - s.q[3][1] * t59;
+        out.omega_dot[4][0] = s.q[4][1] * t64 - s.q[4][2] * t63;
+        out.omega_dot[4][1] = s.q[4][2] * t62 - s.q[4][0] * t64;
+        out.omega_dot[4][2] = s.q[4][0] * t63 - s.q[4][1] * t62;
+        out.xdd[2] = k[9] + t25;
         let t65: f32 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t66: f32 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t67: f32 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t68: f32 = u.moment[0] - (s.big_omega[1] * t67 - s.big_omega[2] * t66);
         let t69: f32 = u.moment[1] - (s.big_omega[2] * t65 - s.big_omega[0] * t67);
         let t70: f32 = u.moment[2] - (s.big_omega[0] * t66 - s.big_omega[1] * t65);
-        Accel {
-            xdd: [t23, t24, k[9] + t25],
-            big_omega_dot: [
-                t68 * k[31] + t69 * k[32] + t70 * k[33],
-                t68 * k[34] + t69 * k[35] + t70 * k[36],
-                t68 * k[37] + t69 * k[38] + t70 * k[39],
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t52 - s.q[0][2] * t51,
-                    s.q[0][2] * t50 - s.q[0][0] * t52,
-                    s.q[0][0] * t51 - s.q[0][1] * t50,
-                ],
-                [
-                    s.q[1][1] * t55 - s.q[1][2] * t54,
-                    s.q[1][2] * t53 - s.q[1][0] * t55,
-                    s.q[1][0] * t54 - s.q[1][1] * t53,
-                ],
-                [
-                    s.q[2][1] * t58 - s.q[2][2] * t57,
-                    s.q[2][2] * t56 - s.q[2][0] * t58,
-                    s.q[2][0] * t57 - s.q[2][1] * t56,
-                ],
-                [
-                    s.q[3][1] * t61 - s.q[3][2] * t60,
-                    s.q[3][2] * t59 - s.q[3][0] * t61,
-                    s.q[3][0] * t60 - s.q[3][1] * t59,
-                ],
-                [
-                    s.q[4][1] * t64 - s.q[4][2] * t63,
-                    s.q[4][2] * t62 - s.q[4][0] * t64,
-                    s.q[4][0] * t63 - s.q[4][1] * t62,
-                ],
-            ],
-            qdd: [
-                [t50, t51, t52],
-                [t53, t54, t55],
-                [t56, t57, t58],
-                [t59, t60, t61],
-                [t62, t63, t64],
-            ],
-            tension: [tension_0, tension_1, tension_2, tension_3, tension_4],
-        }
+        out.big_omega_dot[0] = t68 * k[31] + t69 * k[32] + t70 * k[33];
+        out.big_omega_dot[1] = t68 * k[34] + t69 * k[35] + t70 * k[36];
+        out.big_omega_dot[2] = t68 * k[37] + t69 * k[38] + t70 * k[39];
+        out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
     /// with respect to the state tangent coordinates and the input.

@@ -223,6 +223,14 @@ pub struct Accel {
     pub tension: [Real; LINKS],
 }
 impl Accel {
+    /// All zeros (the starting value `Model::forward_dynamics` fills in).
+    pub const ZERO: Accel = Accel {
+        xdd: [0.0; 3],
+        big_omega_dot: [0.0; 3],
+        omega_dot: [[0.0; 3]; LINKS],
+        qdd: [[0.0; 3]; LINKS],
+        tension: [0.0; LINKS],
+    };
     /// The outputs as one array: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`,
     /// the row order of [`Jacobians`].
     pub fn to_array(&self) -> [Real; ACCEL_DIM] {
@@ -1803,6 +1811,7 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
+        let mut out = Accel::ZERO;
         let t1: f64 = k[19]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
         let t2: f64 = k[20]
@@ -1855,18 +1864,28 @@ impl Model {
         let t34: f64 = t5 * t32;
         let tension_4: f64 = (k[14] * t12 + t25 * t33 + t31 * t34)
             * (1.0 / (k[30] - t4 * t33 - t5 * t34));
+        out.tension[4] = tension_4;
         let tension_3: f64 = t26 * (t25 + t4 * tension_4);
+        out.tension[3] = tension_3;
         let tension_2: f64 = t23 * (t22 + t3 * tension_3);
+        out.tension[2] = tension_2;
         let tension_1: f64 = t20 * (t19 + t2 * tension_2);
+        out.tension[1] = tension_1;
         let tension_0: f64 = k[33] * (t17 + t1 * tension_1);
+        out.tension[0] = tension_0;
         let tension_5: f64 = t32 * (t31 + t5 * tension_4);
+        out.tension[5] = tension_5;
         let tension_6: f64 = t29 * (t28 + t6 * tension_5);
+        out.tension[6] = tension_6;
         let tension_7: f64 = k[34] * (t16 + t7 * tension_6);
+        out.tension[7] = tension_7;
         let t35: f64 = s.q[0][0] * tension_0;
         let t36: f64 = s.q[0][1] * tension_0;
         let t37: f64 = s.q[0][2] * tension_0;
         let t38: f64 = k[18] * (t35 - s.r[0][2] * u.f);
+        out.xdd[0] = t38;
         let t39: f64 = k[18] * (t36 - s.r[1][2] * u.f);
+        out.xdd[1] = t39;
         let t40: f64 = k[18] * (t37 - s.r[2][2] * u.f);
         let t41: f64 = s.q[1][0] * tension_1;
         let t42: f64 = s.q[1][1] * tension_1;
@@ -1911,105 +1930,88 @@ impl Model {
         let t81: f64 = k[25] * (t78 - t72);
         let t82: f64 = k[25] * (t79 - t73);
         let t83: f64 = k[35] * (t44 - t38);
+        out.qdd[0][0] = t83;
         let t84: f64 = k[35] * (t45 - t39);
+        out.qdd[0][1] = t84;
         let t85: f64 = k[35] * (t46 - t40);
+        out.qdd[0][2] = t85;
         let t86: f64 = k[36] * (t50 - t44);
+        out.qdd[1][0] = t86;
         let t87: f64 = k[36] * (t51 - t45);
+        out.qdd[1][1] = t87;
         let t88: f64 = k[36] * (t52 - t46);
+        out.qdd[1][2] = t88;
         let t89: f64 = k[37] * (t56 - t50);
+        out.qdd[2][0] = t89;
         let t90: f64 = k[37] * (t57 - t51);
+        out.qdd[2][1] = t90;
         let t91: f64 = k[37] * (t58 - t52);
+        out.qdd[2][2] = t91;
         let t92: f64 = k[38] * (t62 - t56);
+        out.qdd[3][0] = t92;
         let t93: f64 = k[38] * (t63 - t57);
+        out.qdd[3][1] = t93;
         let t94: f64 = k[38] * (t64 - t58);
+        out.qdd[3][2] = t94;
         let t95: f64 = k[39] * (t68 - t62);
+        out.qdd[4][0] = t95;
         let t96: f64 = k[39] * (t69 - t63);
+        out.qdd[4][1] = t96;
         let t97: f64 = k[39] * (t70 - t64);
+        out.qdd[4][2] = t97;
         let t98: f64 = k[40] * (t74 - t68);
+        out.qdd[5][0] = t98;
         let t99: f64 = k[40] * (t75 - t69);
+        out.qdd[5][1] = t99;
         let t100: f64 = k[40] * (t76 - t70);
+        out.qdd[5][2] = t100;
         let t101: f64 = k[41] * (t80 - t74);
+        out.qdd[6][0] = t101;
         let t102: f64 = k[41] * (t81 - t75);
+        out.qdd[6][1] = t102;
         let t103: f64 = k[41] * (t82 - t76);
+        out.qdd[6][2] = t103;
         let t104: f64 = k[42] * (-(k[26] * t77) - t80);
+        out.qdd[7][0] = t104;
         let t105: f64 = k[42] * (-(k[26] * t78) - t81);
+        out.qdd[7][1] = t105;
         let t106: f64 = k[42] * (-(k[26] * t79) - t82);
+        out.qdd[7][2] = t106;
+        out.omega_dot[0][0] = s.q[0][1] * t85 - s.q[0][2] * t84;
+        out.omega_dot[0][1] = s.q[0][2] * t83 - s.q[0][0] * t85;
+        out.omega_dot[0][2] = s.q[0][0] * t84 - s.q[0][1] * t83;
+        out.omega_dot[1][0] = s.q[1][1] * t88 - s.q[1][2] * t87;
+        out.omega_dot[1][1] = s.q[1][2] * t86 - s.q[1][0] * t88;
+        out.omega_dot[1][2] = s.q[1][0] * t87 - s.q[1][1] * t86;
+        out.omega_dot[2][0] = s.q[2][1] * t91 - s.q[2][2] * t90;
+        out.omega_dot[2][1] = s.q[2][2] * t89 - s.q[2][0] * t91;
+        out.omega_dot[2][2] = s.q[2][0] * t90 - s.q[2][1] * t89;
+        out.omega_dot[3][0] = s.q[3][1] * t94 - s.q[3][2] * t93;
+        out.omega_dot[3][1] = s.q[3][2] * t92 - s.q[3][0] * t94;
+        out.omega_dot[3][2] = s.q[3][0] * t93 - s.q[3][1] * t92;
+        out.omega_dot[4][0] = s.q[4][1] * t97 - s.q[4][2] * t96;
+        out.omega_dot[4][1] = s.q[4][2] * t95 - s.q[4][0] * t97;
+        out.omega_dot[4][2] = s.q[4][0] * t96 - s.q[4][1] * t95;
+        out.omega_dot[5][0] = s.q[5][1] * t100 - s.q[5][2] * t99;
+        out.omega_dot[5][1] = s.q[5][2] * t98 - s.q[5][0] * t100;
+        out.omega_dot[5][2] = s.q[5][0] * t99 - s.q[5][1] * t98;
+        out.omega_dot[6][0] = s.q[6][1] * t103 - s.q[6][2] * t102;
+        out.omega_dot[6][1] = s.q[6][2] * t101 - s.q[6][0] * t103;
+        out.omega_dot[6][2] = s.q[6][0] * t102 - s.q[6][1] * t101;
+        out.omega_dot[7][0] = s.q[7][1] * t106 - s.q[7][2] * t105;
+        out.omega_dot[7][1] = s.q[7][2] * t104 - s.q[7][0] * t106;
+        out.omega_dot[7][2] = s.q[7][0] * t105 - s.q[7][1] * t104;
+        out.xdd[2] = k[9] + t40;
         let t107: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t108: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t109: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
         let t110: f64 = u.moment[0] - (s.big_omega[1] * t109 - s.big_omega[2] * t108);
         let t111: f64 = u.moment[1] - (s.big_omega[2] * t107 - s.big_omega[0] * t109);
         let t112: f64 = u.moment[2] - (s.big_omega[0] * t108 - s.big_omega[1] * t107);
-        Accel {
-            xdd: [t38, t39, k[9] + t40],
-            big_omega_dot: [
-                t110 * k[43] + t111 * k[44] + t112 * k[45],
-                t110 * k[46] + t111 * k[47] + t112 * k[48],
-                t110 * k[49] + t111 * k[50] + t112 * k[51],
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t85 - s.q[0][2] * t84,
-                    s.q[0][2] * t83 - s.q[0][0] * t85,
-                    s.q[0][0] * t84 - s.q[0][1] * t83,
-                ],
-                [
-                    s.q[1][1] * t88 - s.q[1][2] * t87,
-                    s.q[1][2] * t86 - s.q[1][0] * t88,
-                    s.q[1][0] * t87 - s.q[1][1] * t86,
-                ],
-                [
-                    s.q[2][1] * t91 - s.q[2][2] * t90,
-                    s.q[2][2] * t89 - s.q[2][0] * t91,
-                    s.q[2][0] * t90 - s.q[2][1] * t89,
-                ],
-                [
-                    s.q[3][1] * t94 - s.q[3][2] * t93,
-                    s.q[3][2] * t92 - s.q[3][0] * t94,
-                    s.q[3][0] * t93 - s.q[3][1] * t92,
-                ],
-                [
-                    s.q[4][1] * t97 - s.q[4][2] * t96,
-                    s.q[4][2] * t95 - s.q[4][0] * t97,
-                    s.q[4][0] * t96 - s.q[4][1] * t95,
-                ],
-                [
-                    s.q[5][1] * t100 - s.q[5][2] * t99,
-                    s.q[5][2] * t98 - s.q[5][0] * t100,
-                    s.q[5][0] * t99 - s.q[5][1] * t98,
-                ],
-                [
-                    s.q[6][1] * t103 - s.q[6][2] * t102,
-                    s.q[6][2] * t101 - s.q[6][0] * t103,
-                    s.q[6][0] * t102 - s.q[6][1] * t101,
-                ],
-                [
-                    s.q[7][1] * t106 - s.q[7][2] * t105,
-                    s.q[7][2] * t104 - s.q[7][0] * t106,
-                    s.q[7][0] * t105 - s.q[7][1] * t104,
-                ],
-            ],
-            qdd: [
-                [t83, t84, t85],
-                [t86, t87, t88],
-                [t89, t90, t91],
-                [t92, t93, t94],
-                [t95, t96, t97],
-                [t98, t99, t100],
-                [t101, t102, t103],
-                [t104, t105, t106],
-            ],
-            tension: [
-                tension_0,
-                tension_1,
-                tension_2,
-                tension_3,
-                tension_4,
-                tension_5,
-                tension_6,
-                tension_7,
-            ],
-        }
+        out.big_omega_dot[0] = t110 * k[43] + t111 * k[44] + t112 * k[45];
+        out.big_omega_dot[1] = t110 * k[46] + t111 * k[47] + t112 * k[48];
+        out.big_omega_dot[2] = t110 * k[49] + t111 * k[50] + t112 * k[51];
+        out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
     /// with respect to the state tangent coordinates and the input.
