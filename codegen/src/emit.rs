@@ -849,8 +849,12 @@ pub fn emit_module(
         micros: start.elapsed().as_micros(),
     });
     fn_items.push(batch_item);
+    // Eight f64 lanes (two AVX2 registers per value: two independent dependency chains) pay off
+    // while the live set fits the registers; past n = 5 they spill, and four lanes are faster
+    // (docs/performance.md, batch rows).
     let lane_count = match scalar {
-        ScalarType::F64 => 8usize,
+        ScalarType::F64 if n <= 5 => 8usize,
+        ScalarType::F64 => 4usize,
         ScalarType::F32 => 8usize,
     };
     let lanes_n = proc_macro2::Literal::usize_unsuffixed(lane_count);
