@@ -108,7 +108,8 @@ struct BaselineCount {
 #[derive(Debug, Default)]
 struct ProbeInfo {
     ops: BTreeMap<(String, usize), usize>,
-    lanes: Option<usize>,
+    /// States per batch call, by `n` (the generator picks 8 or 4 `f64` lanes by link count).
+    lanes: BTreeMap<usize, usize>,
     generated: Vec<(usize, f64)>,
 }
 
@@ -169,13 +170,14 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
     for ((function, n), row) in rows.iter_mut() {
         row.ops = info.ops.get(&(function.clone(), *n)).copied();
     }
-    if let Some(lanes) = info.lanes {
+    {
         let per_state: Vec<Row> = rows
             .values()
             .filter(|r| r.function.starts_with("forward_dynamics_batch"))
-            .map(|r| {
+            .filter_map(|r| {
+                let lanes = *info.lanes.get(&r.n)?;
                 let per = |v: Option<f64>| v.map(|x| x / lanes as f64);
-                Row {
+                Some(Row {
                     function: format!("{}_per_state", r.function),
                     n: r.n,
                     median_ns: per(r.median_ns),
@@ -183,7 +185,7 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
                     max_ns: per(r.max_ns),
                     ops: r.ops,
                     instructions: per(r.instructions),
-                }
+                })
             })
             .collect();
         for r in per_state {
@@ -205,7 +207,7 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
             println!("{}", serde_json::to_string(&p.raw)?);
         }
     } else {
-        print_table(&rows, info.lanes);
+        print_table(&rows, &info.lanes);
         print_summary(&rows, &info);
         print_peers(&rows, &peers, args.native);
     }
@@ -433,8 +435,8 @@ fn probe_info(probe: &Path) -> Result<ProbeInfo, Error> {
             num("ops"),
         ) {
             info.ops.insert((f.to_string(), n), ops);
-        } else if let Some(l) = num("lanes") {
-            info.lanes = Some(l);
+        } else if let (Some(l), Some(n)) = (num("lanes"), num("n")) {
+            info.lanes.insert(n, l);
         } else if let (Some(n), Some(s)) =
             (num("generated"), v.get("seconds").and_then(Value::as_f64))
         {
@@ -528,7 +530,7 @@ fn fmt_ns(v: Option<f64>) -> String {
     }
 }
 
-fn print_table(rows: &[Row], lanes: Option<usize>) {
+fn print_table(rows: &[Row], lanes: &BTreeMap<usize, usize>) {
     println!(
         "{:<34} {:>3} {:>11} {:>11} {:>11} {:>8} {:>12}",
         "function", "n", "median", "min", "max", "ops", "instructions"
@@ -547,10 +549,15 @@ fn print_table(rows: &[Row], lanes: Option<usize>) {
             ins
         );
     }
-    if let Some(l) = lanes {
+    if !lanes.is_empty() {
+        let by_n: Vec<String> = lanes
+            .iter()
+            .map(|(n, l)| format!("{l} at n = {n}"))
+            .collect();
         println!(
-            "(forward_dynamics_batch[_avx2]: one call evaluates {l} states; \
-             the _per_state rows divide by {l})"
+            "(forward_dynamics_batch[_avx2]: one call evaluates LANES states, {}; \
+             the _per_state rows divide by it)",
+            by_n.join(", ")
         );
     }
 }

@@ -239,7 +239,25 @@ fn print_ops(out: &mut impl Write) -> std::io::Result<()> {
             "{{\"function\":\"{function}\",\"n\":{n},\"ops\":{ops}}}"
         )?;
     }
-    writeln!(out, "{{\"lanes\":{}}}", quadcable_bench::links5::g::LANES)?;
+    use quadcable_bench as qb;
+    #[allow(unused_mut)]
+    let mut lanes = vec![
+        (1, qb::links1::g::LANES),
+        (2, qb::links2::g::LANES),
+        (3, qb::links3::g::LANES),
+        (5, qb::links5::g::LANES),
+        (8, qb::links8::g::LANES),
+    ];
+    #[cfg(feature = "large-n")]
+    lanes.extend([
+        (16, qb::links16::g::LANES),
+        (32, qb::links32::g::LANES),
+        (50, qb::links50::g::LANES),
+        (64, qb::links64::g::LANES),
+    ]);
+    for (n, l) in lanes {
+        writeln!(out, "{{\"lanes\":{l},\"n\":{n}}}")?;
+    }
     for (n, seconds, emitted, kept) in stats::GENERATED {
         writeln!(
             out,
