@@ -5,8 +5,9 @@
 //! controller). At large `n` the Jacobian and linearization bodies are hundreds of thousands of
 //! lines of straight-line code that rustc compiles in superlinear time and memory (n = 16 in full:
 //! about 50 s and 2 GB; n = 32: over 14 CPU-minutes and 16 GiB), so this script deletes the
-//! methods the large-`n` benchmarks do not call ([`STRIPPED`]) from the emitted text before writing
-//! it. What remains is the generator's output, byte for byte (`docs/performance.md`).
+//! methods the large-`n` benchmarks do not call ([`STRIPPED`]; n = 20 keeps its Jacobians) from
+//! the emitted text before writing it. What remains is the generator's output, byte for byte
+//! (`docs/performance.md`).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -22,7 +23,14 @@ const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
 const STRIPPED: &[&str] = &["jacobians", "linearize", "control"];
 
 /// Large modules generated here, largest first (the longest job starts first).
-const LARGE: &[usize] = &[64, 50, 32, 16];
+const LARGE: &[usize] = &[64, 50, 32, 20, 16];
+
+/// Large modules that keep their Jacobians (n = 20, the Jacobian comparison: about 50 s
+/// and 3.5 GB of rustc since the Jacobian stores each entry where it is computed).
+const WITH_JACOBIANS: &[usize] = &[20];
+
+/// What is deleted from those.
+const STRIPPED_KEEP_JACOBIANS: &[&str] = &["linearize", "control"];
 
 /// One generated module: `(n, seconds, emitted bytes, kept bytes, ops per function)`.
 type Generated = (usize, f64, usize, usize, Vec<(String, usize)>);
@@ -106,7 +114,11 @@ fn generate_large(out: &Path) -> Vec<Generated> {
             scope.spawn(|| loop {
                 let next = queue.lock().map(|mut q| q.next().copied());
                 let Ok(Some(n)) = next else { break };
-                let strip = STRIPPED;
+                let strip = if WITH_JACOBIANS.contains(&n) {
+                    STRIPPED_KEEP_JACOBIANS
+                } else {
+                    STRIPPED
+                };
                 let t0 = Instant::now();
                 let opts = Options {
                     command: format!("benches/build.rs (quadcable-bench), n = {n}"),

@@ -17,11 +17,14 @@ const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
 
 /// Link counts with forward dynamics.
 #[cfg(feature = "large-n")]
-const DYNAMICS: &[usize] = &[1, 2, 3, 5, 8, 16, 32, 50, 64];
+const DYNAMICS: &[usize] = &[1, 2, 3, 5, 8, 16, 20, 32, 50, 64];
 #[cfg(not(feature = "large-n"))]
 const DYNAMICS: &[usize] = COMMITTED;
 
 /// Link counts with generated and finite-difference Jacobians.
+#[cfg(feature = "large-n")]
+const JACOBIANS: &[usize] = &[1, 2, 3, 5, 8, 20];
+#[cfg(not(feature = "large-n"))]
 const JACOBIANS: &[usize] = COMMITTED;
 
 /// Link counts of the reference dense solve.
@@ -45,7 +48,7 @@ macro_rules! on_dynamics {
             $n,
             $b,
             $body,
-            [links1, links2, links3, links5, links8, links16, links32, links50, links64]
+            [links1, links2, links3, links5, links8, links16, links20, links32, links50, links64]
         );
         #[cfg(not(feature = "large-n"))]
         on!($n, $b, $body, [links1, links2, links3, links5, links8]);
@@ -54,9 +57,17 @@ macro_rules! on_dynamics {
 
 /// `on!` over every module that has Jacobians.
 macro_rules! on_jacobians {
-    ($n:expr, $b:expr, $body:ident) => {
-        on!($n, $b, $body, [links1, links2, links3, links5, links8])
-    };
+    ($n:expr, $b:expr, $body:ident) => {{
+        #[cfg(feature = "large-n")]
+        on!(
+            $n,
+            $b,
+            $body,
+            [links1, links2, links3, links5, links8, links20]
+        );
+        #[cfg(not(feature = "large-n"))]
+        on!($n, $b, $body, [links1, links2, links3, links5, links8]);
+    }};
 }
 
 macro_rules! forward_dynamics_body {

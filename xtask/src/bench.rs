@@ -676,6 +676,7 @@ fn print_peers(rows: &[Row], peers: &[PeerRow], native: bool) {
         ("forward_dynamics_baked", 5, "forward_dynamics", "baked"),
         ("jacobians_baked", 5, "jacobian_tangent", "baked"),
         ("jacobians", 5, "jacobian_tangent", "baked"),
+        ("jacobians", 20, "jacobian_tangent", "baked"),
     ];
     for (ours, n, function, params) in pairs {
         let Some(t) = rows

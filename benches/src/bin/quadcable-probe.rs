@@ -86,6 +86,20 @@ dynamics_probes!(links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forwa
 #[cfg(feature = "large-n")]
 dynamics_probes!(links16 quadcable_probe_forward_dynamics_16 quadcable_probe_forward_dynamics_batch_16);
 #[cfg(feature = "large-n")]
+dynamics_probes!(links20 quadcable_probe_forward_dynamics_20 quadcable_probe_forward_dynamics_batch_20);
+#[cfg(feature = "large-n")]
+#[no_mangle]
+#[inline(never)]
+fn quadcable_probe_jacobians_20(w: &quadcable_bench::links20::Workload, calls: usize) {
+    let mut c = Cursor::default();
+    let mut out = Box::new(quadcable_bench::links20::g::Jacobians::ZERO);
+    for _ in 0..calls {
+        let i = c.step();
+        w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
+        black_box(&mut *out);
+    }
+}
+#[cfg(feature = "large-n")]
 dynamics_probes!(links32 quadcable_probe_forward_dynamics_32 quadcable_probe_forward_dynamics_batch_32);
 #[cfg(feature = "large-n")]
 dynamics_probes!(links50 quadcable_probe_forward_dynamics_50 quadcable_probe_forward_dynamics_batch_50);
@@ -195,6 +209,21 @@ fn probes() -> Vec<Probe> {
         ),
         (
             "forward_dynamics",
+            20,
+            with!(links20, quadcable_probe_forward_dynamics_20),
+        ),
+        (
+            "forward_dynamics_batch",
+            20,
+            with!(links20, quadcable_probe_forward_dynamics_batch_20),
+        ),
+        (
+            "jacobians",
+            20,
+            with!(links20, quadcable_probe_jacobians_20),
+        ),
+        (
+            "forward_dynamics",
             32,
             with!(links32, quadcable_probe_forward_dynamics_32),
         ),
@@ -251,6 +280,7 @@ fn print_ops(out: &mut impl Write) -> std::io::Result<()> {
     #[cfg(feature = "large-n")]
     lanes.extend([
         (16, qb::links16::g::LANES),
+        (20, qb::links20::g::LANES),
         (32, qb::links32::g::LANES),
         (50, qb::links50::g::LANES),
         (64, qb::links64::g::LANES),
