@@ -321,11 +321,11 @@ pub fn thomas<S: Scalar>(d: &[S], e: &[S], r: &[S]) -> Vec<S> {
     let mut x = vec![S::zero(); n];
     x[p] = rho * gamma.recip();
     for k in (0..p).rev() {
-        x[k] = (rt[k] - e[k] * x[k + 1]) * inv_t[k];
+        x[k] = rt[k] * inv_t[k] - (e[k] * inv_t[k]) * x[k + 1];
     }
     for k in p + 1..n {
         let j = k - p - 1;
-        x[k] = (rb[j] - e[k - 1] * x[k - 1]) * inv_b[j];
+        x[k] = rb[j] * inv_b[j] - (e[k - 1] * inv_b[j]) * x[k - 1];
     }
     x
 }

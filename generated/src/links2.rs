@@ -21,8 +21,8 @@
 // Parameters at run time: `Model::new(&Params)` validates them and precomputes 30 constants.
 // Operation counts per call:
 //   forward_dynamics: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
-//   jacobians: add 157, div 5, mul 677, neg 49, select 10, sub 227 (1125 ops)
-//   linearize: add 249, div 5, mul 908, neg 54, select 10, sub 289 (1515 ops)
+//   jacobians: add 157, div 5, mul 675, neg 49, select 10, sub 227 (1123 ops)
+//   linearize: add 249, div 5, mul 906, neg 54, select 10, sub 289 (1513 ops)
 //   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
 //   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
@@ -1048,7 +1048,7 @@ impl Model {
         let t5: f64 = t1 * k[16];
         let tension_1: f64 = (k[11] * t3 + t4 * t5) * (1.0 / (k[15] - t1 * t5));
         out.tension[1] = tension_1;
-        let tension_0: f64 = k[16] * (t4 + t1 * tension_1);
+        let tension_0: f64 = t4 * k[16] + t5 * tension_1;
         out.tension[0] = tension_0;
         let t6: f64 = s.q[0][0] * tension_0;
         let t7: f64 = s.q[0][1] * tension_0;
@@ -1111,7 +1111,7 @@ impl Model {
         let t7: f64 = t1 * k[16];
         let t8: f64 = 1.0 / (k[15] - t1 * t7);
         let tension_1: f64 = (k[11] * t3 + t6 * t7) * t8;
-        let tension_0: f64 = k[16] * (t6 + t1 * tension_1);
+        let tension_0: f64 = t6 * k[16] + t7 * tension_1;
         let t9: f64 = s.q[0][0] * tension_0;
         let t10: f64 = s.q[0][1] * tension_0;
         let t11: f64 = s.q[0][2] * tension_0;
@@ -1176,7 +1176,7 @@ impl Model {
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
         let t70: f64 = t8 * (t7 * t69);
         out.state[19][6] = t70;
-        let t71: f64 = k[16] * (t69 + t1 * t70);
+        let t71: f64 = k[16] * t69 + t7 * t70;
         out.state[18][6] = t71;
         let t72: f64 = s.q[0][0] * t71;
         let t73: f64 = s.q[0][1] * t71;
@@ -1214,7 +1214,7 @@ impl Model {
         let t90: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t91: f64 = t8 * (t7 * t90);
         out.state[19][7] = t91;
-        let t92: f64 = k[16] * (t90 + t1 * t91);
+        let t92: f64 = k[16] * t90 + t7 * t91;
         out.state[18][7] = t92;
         let t93: f64 = s.q[0][0] * t92;
         let t94: f64 = s.q[0][1] * t92;
@@ -1276,7 +1276,7 @@ impl Model {
         let t125: f64 = t124 + tension_1 * t120;
         let t126: f64 = t8 * (tension_0 * t120 + t7 * t125);
         out.state[19][12] = t126;
-        let t127: f64 = k[16] * (t125 + t1 * t126);
+        let t127: f64 = k[16] * t125 + t7 * t126;
         out.state[18][12] = t127;
         let t128: f64 = tension_0 * t57 + s.q[0][0] * t127;
         let t129: f64 = tension_0 * t58 + s.q[0][1] * t127;
@@ -1320,7 +1320,7 @@ impl Model {
         let t151: f64 = t150 + tension_1 * t146;
         let t152: f64 = t8 * (tension_0 * t146 + t7 * t151);
         out.state[19][13] = t152;
-        let t153: f64 = k[16] * (t151 + t1 * t152);
+        let t153: f64 = k[16] * t151 + t7 * t152;
         out.state[18][13] = t153;
         let t154: f64 = tension_0 * t60 + s.q[0][0] * t153;
         let t155: f64 = tension_0 * t61 + s.q[0][1] * t153;
@@ -1363,7 +1363,7 @@ impl Model {
         let t177: f64 = t8
             * (k[11] * (t173 + t173 + (t174 + t174) + (t175 + t175)) + tension_0 * t172 + t7 * t176);
         out.state[19][14] = t177;
-        let t178: f64 = k[16] * (t176 + t1 * t177);
+        let t178: f64 = k[16] * t176 + t7 * t177;
         out.state[18][14] = t178;
         let t179: f64 = s.q[0][0] * t178;
         let t180: f64 = s.q[0][1] * t178;
@@ -1406,7 +1406,7 @@ impl Model {
         let t202: f64 = t8
             * (k[11] * (t198 + t198 + (t199 + t199) + (t200 + t200)) + tension_0 * t197 + t7 * t201);
         out.state[19][15] = t202;
-        let t203: f64 = k[16] * (t201 + t1 * t202);
+        let t203: f64 = k[16] * t201 + t7 * t202;
         out.state[18][15] = t203;
         let t204: f64 = s.q[0][0] * t203;
         let t205: f64 = s.q[0][1] * t203;
@@ -1447,7 +1447,7 @@ impl Model {
         let t225: f64 = k[10] * (t222 + t222 + (t223 + t223) + (t224 + t224));
         let t226: f64 = t8 * (t7 * t225);
         out.state[19][16] = t226;
-        let t227: f64 = k[16] * (t225 + t1 * t226);
+        let t227: f64 = k[16] * t225 + t7 * t226;
         out.state[18][16] = t227;
         let t228: f64 = s.q[0][0] * t227;
         let t229: f64 = s.q[0][1] * t227;
@@ -1488,7 +1488,7 @@ impl Model {
         let t249: f64 = k[10] * (t246 + t246 + (t247 + t247) + (-t248 - t248));
         let t250: f64 = t8 * (t7 * t249);
         out.state[19][17] = t250;
-        let t251: f64 = k[16] * (t249 + t1 * t250);
+        let t251: f64 = k[16] * t249 + t7 * t250;
         out.state[18][17] = t251;
         let t252: f64 = s.q[0][0] * t251;
         let t253: f64 = s.q[0][1] * t251;
@@ -1528,7 +1528,7 @@ impl Model {
         let t272: f64 = s.omega[1][2] * t54;
         let t273: f64 = t8 * (k[11] * (t270 + t270 + (t271 + t271) + (t272 + t272)));
         out.state[19][18] = t273;
-        let t274: f64 = k[16] * (t1 * t273);
+        let t274: f64 = t7 * t273;
         out.state[18][18] = t274;
         let t275: f64 = s.q[0][0] * t274;
         let t276: f64 = s.q[0][1] * t274;
@@ -1568,7 +1568,7 @@ impl Model {
         let t295: f64 = s.q[1][1] * s.omega[1][2];
         let t296: f64 = t8 * (k[11] * (t293 + t293 + (t294 + t294) + (-t295 - t295)));
         out.state[19][19] = t296;
-        let t297: f64 = k[16] * (t1 * t296);
+        let t297: f64 = t7 * t296;
         out.state[18][19] = t297;
         let t298: f64 = s.q[0][0] * t297;
         let t299: f64 = s.q[0][1] * t297;
@@ -1606,7 +1606,7 @@ impl Model {
         let t316: f64 = k[12] * t5;
         let t317: f64 = t8 * (t7 * t316);
         out.input[19][0] = t317;
-        let t318: f64 = k[16] * (t316 + t1 * t317);
+        let t318: f64 = k[16] * t316 + t7 * t317;
         out.input[18][0] = t318;
         let t319: f64 = s.q[0][0] * t318;
         let t320: f64 = s.q[0][1] * t318;
@@ -1944,7 +1944,7 @@ impl Model {
         let t7: f64 = t1 * k[16];
         let t8: f64 = 1.0 / (k[15] - t1 * t7);
         let tension_1: f64 = (k[11] * t3 + t6 * t7) * t8;
-        let tension_0: f64 = k[16] * (t6 + t1 * tension_1);
+        let tension_0: f64 = t6 * k[16] + t7 * tension_1;
         let t9: f64 = s.q[0][0] * tension_0;
         let t10: f64 = s.q[0][1] * tension_0;
         let t11: f64 = s.q[0][2] * tension_0;
@@ -2026,7 +2026,7 @@ impl Model {
         let t87: f64 = t4
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
         let t88: f64 = t8 * (t7 * t87);
-        let t89: f64 = k[16] * (t87 + t1 * t88);
+        let t89: f64 = k[16] * t87 + t7 * t88;
         let t90: f64 = s.q[0][0] * t89;
         let t91: f64 = s.q[0][1] * t89;
         let t92: f64 = s.q[0][2] * t89;
@@ -2056,7 +2056,7 @@ impl Model {
         let t113: f64 = s.q[1][0] * t106 - s.q[1][1] * t105;
         let t114: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t115: f64 = t8 * (t7 * t114);
-        let t116: f64 = k[16] * (t114 + t1 * t115);
+        let t116: f64 = k[16] * t114 + t7 * t115;
         let t117: f64 = s.q[0][0] * t116;
         let t118: f64 = s.q[0][1] * t116;
         let t119: f64 = s.q[0][2] * t116;
@@ -2110,7 +2110,7 @@ impl Model {
             + t4 * (s.r[0][2] * t63 + s.r[1][2] * t64 + s.r[2][2] * t65);
         let t155: f64 = t154 + tension_1 * t150;
         let t156: f64 = t8 * (tension_0 * t150 + t7 * t155);
-        let t157: f64 = k[16] * (t155 + t1 * t156);
+        let t157: f64 = k[16] * t155 + t7 * t156;
         let t158: f64 = tension_0 * t63 + s.q[0][0] * t157;
         let t159: f64 = tension_0 * t64 + s.q[0][1] * t157;
         let t160: f64 = tension_0 * t65 + s.q[0][2] * t157;
@@ -2146,7 +2146,7 @@ impl Model {
             + t4 * (s.r[0][2] * t69 + s.r[1][2] * t70 + s.r[2][2] * t71);
         let t187: f64 = t186 + tension_1 * t182;
         let t188: f64 = t8 * (tension_0 * t182 + t7 * t187);
-        let t189: f64 = k[16] * (t187 + t1 * t188);
+        let t189: f64 = k[16] * t187 + t7 * t188;
         let t190: f64 = tension_0 * t69 + s.q[0][0] * t189;
         let t191: f64 = tension_0 * t70 + s.q[0][1] * t189;
         let t192: f64 = tension_0 * t71 + s.q[0][2] * t189;
@@ -2181,7 +2181,7 @@ impl Model {
         let t218: f64 = tension_1 * t214;
         let t219: f64 = t8
             * (k[11] * (t215 + t215 + (t216 + t216) + (t217 + t217)) + tension_0 * t214 + t7 * t218);
-        let t220: f64 = k[16] * (t218 + t1 * t219);
+        let t220: f64 = k[16] * t218 + t7 * t219;
         let t221: f64 = s.q[0][0] * t220;
         let t222: f64 = s.q[0][1] * t220;
         let t223: f64 = s.q[0][2] * t220;
@@ -2216,7 +2216,7 @@ impl Model {
         let t249: f64 = tension_1 * t245;
         let t250: f64 = t8
             * (k[11] * (t246 + t246 + (t247 + t247) + (t248 + t248)) + tension_0 * t245 + t7 * t249);
-        let t251: f64 = k[16] * (t249 + t1 * t250);
+        let t251: f64 = k[16] * t249 + t7 * t250;
         let t252: f64 = s.q[0][0] * t251;
         let t253: f64 = s.q[0][1] * t251;
         let t254: f64 = s.q[0][2] * t251;
@@ -2249,7 +2249,7 @@ impl Model {
         let t278: f64 = s.omega[0][2] * t48;
         let t279: f64 = k[10] * (t276 + t276 + (t277 + t277) + (t278 + t278));
         let t280: f64 = t8 * (t7 * t279);
-        let t281: f64 = k[16] * (t279 + t1 * t280);
+        let t281: f64 = k[16] * t279 + t7 * t280;
         let t282: f64 = s.q[0][0] * t281;
         let t283: f64 = s.q[0][1] * t281;
         let t284: f64 = s.q[0][2] * t281;
@@ -2282,7 +2282,7 @@ impl Model {
         let t308: f64 = s.q[0][1] * s.omega[0][2];
         let t309: f64 = k[10] * (t306 + t306 + (t307 + t307) + (-t308 - t308));
         let t310: f64 = t8 * (t7 * t309);
-        let t311: f64 = k[16] * (t309 + t1 * t310);
+        let t311: f64 = k[16] * t309 + t7 * t310;
         let t312: f64 = s.q[0][0] * t311;
         let t313: f64 = s.q[0][1] * t311;
         let t314: f64 = s.q[0][2] * t311;
@@ -2314,7 +2314,7 @@ impl Model {
         let t337: f64 = s.omega[1][1] * t59;
         let t338: f64 = s.omega[1][2] * t60;
         let t339: f64 = t8 * (k[11] * (t336 + t336 + (t337 + t337) + (t338 + t338)));
-        let t340: f64 = k[16] * (t1 * t339);
+        let t340: f64 = t7 * t339;
         let t341: f64 = s.q[0][0] * t340;
         let t342: f64 = s.q[0][1] * t340;
         let t343: f64 = s.q[0][2] * t340;
@@ -2346,7 +2346,7 @@ impl Model {
         let t366: f64 = s.omega[1][1] * t62;
         let t367: f64 = s.q[1][1] * s.omega[1][2];
         let t368: f64 = t8 * (k[11] * (t365 + t365 + (t366 + t366) + (-t367 - t367)));
-        let t369: f64 = k[16] * (t1 * t368);
+        let t369: f64 = t7 * t368;
         let t370: f64 = s.q[0][0] * t369;
         let t371: f64 = s.q[0][1] * t369;
         let t372: f64 = s.q[0][2] * t369;
@@ -2376,7 +2376,7 @@ impl Model {
         let t393: f64 = s.q[1][0] * t386 - s.q[1][1] * t385;
         let t394: f64 = k[12] * t5;
         let t395: f64 = t8 * (t7 * t394);
-        let t396: f64 = k[16] * (t394 + t1 * t395);
+        let t396: f64 = k[16] * t394 + t7 * t395;
         let t397: f64 = s.q[0][0] * t396;
         let t398: f64 = s.q[0][1] * t396;
         let t399: f64 = s.q[0][2] * t396;
@@ -2906,7 +2906,7 @@ impl Model {
         let t23: f64 = k[10] * t2 - t4 * t22;
         let t24: f64 = k[11] * t3 + t5 * t23;
         let t25: f64 = t6 * t24;
-        let t26: f64 = k[16] * (t23 + t1 * t25);
+        let t26: f64 = k[16] * t23 + t5 * t25;
         let t27: f64 = s.q[0][0] * t26;
         let t28: f64 = s.q[0][1] * t26;
         let t29: f64 = s.q[0][2] * t26;
@@ -2970,7 +2970,7 @@ impl Model {
             - (t22 * t70 + t4 * (k[12] * t74));
         let t76: f64 = t24 * ((t5 * t63 + t1 * t71) * (t6 * t6))
             + t6 * (k[11] * (t67 + t67 + (t68 + t68) + (t69 + t69)) + (t23 * t71 + t5 * t75));
-        let t77: f64 = k[16] * (t75 + (t25 * t63 + t1 * t76));
+        let t77: f64 = k[16] * t75 + (t25 * t71 + t5 * t76);
         let t78: f64 = t11 * t26 + s.q[0][0] * t77;
         let t79: f64 = t12 * t26 + s.q[0][1] * t77;
         let t80: f64 = t13 * t26 + s.q[0][2] * t77;
@@ -3264,7 +3264,7 @@ impl Model {
         let t6: Lanes = t1 * Lanes::splat(k[16]);
         let tension_1: Lanes = (Lanes::splat(k[11]) * t3 + t5 * t6)
             * (Lanes::splat(1.0) / (Lanes::splat(k[15]) - t1 * t6));
-        let tension_0: Lanes = Lanes::splat(k[16]) * (t5 + t1 * tension_1);
+        let tension_0: Lanes = t5 * Lanes::splat(k[16]) + t6 * tension_1;
         let t7: Lanes = s.q[0][0] * tension_0;
         let t8: Lanes = s.q[0][1] * tension_0;
         let t9: Lanes = s.q[0][2] * tension_0;

@@ -21,8 +21,8 @@
 // Parameters at run time: `Model::new(&Params)` validates them and precomputes 34 constants.
 // Operation counts per call:
 //   forward_dynamics: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
-//   jacobians: add 221, div 7, mul 1193, neg 69, select 15, sub 449 (1954 ops)
-//   linearize: add 395, div 7, mul 1610, neg 75, select 15, sub 554 (2656 ops)
+//   jacobians: add 221, div 7, mul 1178, neg 69, select 15, sub 449 (1939 ops)
+//   linearize: add 395, div 7, mul 1595, neg 75, select 15, sub 554 (2641 ops)
 //   control: add 332, div 3, mul 657, neg 21, select 32, sqrt 2, sub 179 (1226 ops)
 //   forward_dynamics_batch: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 
@@ -1203,9 +1203,9 @@ impl Model {
         let t9: f64 = t2 * k[19];
         let tension_1: f64 = (k[11] * t4 + t7 * t8 + t6 * t9) * (1.0 / (k[17] - t1 * t8 - t2 * t9));
         out.tension[1] = tension_1;
-        let tension_0: f64 = k[18] * (t7 + t1 * tension_1);
+        let tension_0: f64 = t7 * k[18] + t8 * tension_1;
         out.tension[0] = tension_0;
-        let tension_2: f64 = k[19] * (t6 + t2 * tension_1);
+        let tension_2: f64 = t6 * k[19] + t9 * tension_1;
         out.tension[2] = tension_2;
         let t10: f64 = s.q[0][0] * tension_0;
         let t11: f64 = s.q[0][1] * tension_0;
@@ -1289,8 +1289,8 @@ impl Model {
         let t11: f64 = t2 * k[19];
         let t12: f64 = 1.0 / (k[17] - t1 * t10 - t2 * t11);
         let tension_1: f64 = (k[11] * t4 + t9 * t10 + t6 * t11) * t12;
-        let tension_0: f64 = k[18] * (t9 + t1 * tension_1);
-        let tension_2: f64 = k[19] * (t6 + t2 * tension_1);
+        let tension_0: f64 = t9 * k[18] + t10 * tension_1;
+        let tension_2: f64 = t6 * k[19] + t11 * tension_1;
         let t13: f64 = s.q[0][0] * tension_0;
         let t14: f64 = s.q[0][1] * tension_0;
         let t15: f64 = s.q[0][2] * tension_0;
@@ -1382,9 +1382,9 @@ impl Model {
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
         let t101: f64 = t12 * (t10 * t100);
         out.state[25][6] = t101;
-        let t102: f64 = k[18] * (t100 + t1 * t101);
+        let t102: f64 = k[18] * t100 + t10 * t101;
         out.state[24][6] = t102;
-        let t103: f64 = k[19] * (t2 * t101);
+        let t103: f64 = t11 * t101;
         out.state[26][6] = t103;
         let t104: f64 = s.q[0][0] * t102;
         let t105: f64 = s.q[0][1] * t102;
@@ -1437,9 +1437,9 @@ impl Model {
         let t131: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t132: f64 = t12 * (t10 * t131);
         out.state[25][7] = t132;
-        let t133: f64 = k[18] * (t131 + t1 * t132);
+        let t133: f64 = k[18] * t131 + t10 * t132;
         out.state[24][7] = t133;
-        let t134: f64 = k[19] * (t2 * t132);
+        let t134: f64 = t11 * t132;
         out.state[26][7] = t134;
         let t135: f64 = s.q[0][0] * t133;
         let t136: f64 = s.q[0][1] * t133;
@@ -1516,9 +1516,9 @@ impl Model {
         let t176: f64 = t175 + tension_1 * t171;
         let t177: f64 = t12 * (tension_0 * t171 + t10 * t176);
         out.state[25][12] = t177;
-        let t178: f64 = k[18] * (t176 + t1 * t177);
+        let t178: f64 = k[18] * t176 + t10 * t177;
         out.state[24][12] = t178;
-        let t179: f64 = k[19] * (t2 * t177);
+        let t179: f64 = t11 * t177;
         out.state[26][12] = t179;
         let t180: f64 = tension_0 * t82 + s.q[0][0] * t178;
         let t181: f64 = tension_0 * t83 + s.q[0][1] * t178;
@@ -1577,9 +1577,9 @@ impl Model {
         let t212: f64 = t211 + tension_1 * t207;
         let t213: f64 = t12 * (tension_0 * t207 + t10 * t212);
         out.state[25][13] = t213;
-        let t214: f64 = k[18] * (t212 + t1 * t213);
+        let t214: f64 = k[18] * t212 + t10 * t213;
         out.state[24][13] = t214;
-        let t215: f64 = k[19] * (t2 * t213);
+        let t215: f64 = t11 * t213;
         out.state[26][13] = t215;
         let t216: f64 = tension_0 * t85 + s.q[0][0] * t214;
         let t217: f64 = tension_0 * t86 + s.q[0][1] * t214;
@@ -1640,9 +1640,9 @@ impl Model {
             - (-(tension_0 * t243) - tension_2 * t244);
         let t251: f64 = t12 * (t250 + t10 * t248 + t11 * t249);
         out.state[25][14] = t251;
-        let t252: f64 = k[18] * (t248 + t1 * t251);
+        let t252: f64 = k[18] * t248 + t10 * t251;
         out.state[24][14] = t252;
-        let t253: f64 = k[19] * (t249 + t2 * t251);
+        let t253: f64 = k[19] * t249 + t11 * t251;
         out.state[26][14] = t253;
         let t254: f64 = s.q[0][0] * t252;
         let t255: f64 = s.q[0][1] * t252;
@@ -1703,9 +1703,9 @@ impl Model {
             - (-(tension_0 * t281) - tension_2 * t282);
         let t289: f64 = t12 * (t288 + t10 * t286 + t11 * t287);
         out.state[25][15] = t289;
-        let t290: f64 = k[18] * (t286 + t1 * t289);
+        let t290: f64 = k[18] * t286 + t10 * t289;
         out.state[24][15] = t290;
-        let t291: f64 = k[19] * (t287 + t2 * t289);
+        let t291: f64 = k[19] * t287 + t11 * t289;
         out.state[26][15] = t291;
         let t292: f64 = s.q[0][0] * t290;
         let t293: f64 = s.q[0][1] * t290;
@@ -1762,9 +1762,9 @@ impl Model {
         let t323: f64 = k[12] * (t320 + t320 + (t321 + t321) + (t322 + t322)) + tension_1 * t319;
         let t324: f64 = t12 * (tension_2 * t319 + t11 * t323);
         out.state[25][16] = t324;
-        let t325: f64 = k[18] * (t1 * t324);
+        let t325: f64 = t10 * t324;
         out.state[24][16] = t325;
-        let t326: f64 = k[19] * (t323 + t2 * t324);
+        let t326: f64 = k[19] * t323 + t11 * t324;
         out.state[26][16] = t326;
         let t327: f64 = s.q[0][0] * t325;
         let t328: f64 = s.q[0][1] * t325;
@@ -1821,9 +1821,9 @@ impl Model {
         let t358: f64 = k[12] * (t355 + t355 + (t356 + t356) + (t357 + t357)) + tension_1 * t354;
         let t359: f64 = t12 * (tension_2 * t354 + t11 * t358);
         out.state[25][17] = t359;
-        let t360: f64 = k[18] * (t1 * t359);
+        let t360: f64 = t10 * t359;
         out.state[24][17] = t360;
-        let t361: f64 = k[19] * (t358 + t2 * t359);
+        let t361: f64 = k[19] * t358 + t11 * t359;
         out.state[26][17] = t361;
         let t362: f64 = s.q[0][0] * t360;
         let t363: f64 = s.q[0][1] * t360;
@@ -1879,9 +1879,9 @@ impl Model {
         let t392: f64 = k[10] * (t389 + t389 + (t390 + t390) + (t391 + t391));
         let t393: f64 = t12 * (t10 * t392);
         out.state[25][18] = t393;
-        let t394: f64 = k[18] * (t392 + t1 * t393);
+        let t394: f64 = k[18] * t392 + t10 * t393;
         out.state[24][18] = t394;
-        let t395: f64 = k[19] * (t2 * t393);
+        let t395: f64 = t11 * t393;
         out.state[26][18] = t395;
         let t396: f64 = s.q[0][0] * t394;
         let t397: f64 = s.q[0][1] * t394;
@@ -1937,9 +1937,9 @@ impl Model {
         let t426: f64 = k[10] * (t423 + t423 + (t424 + t424) + (-t425 - t425));
         let t427: f64 = t12 * (t10 * t426);
         out.state[25][19] = t427;
-        let t428: f64 = k[18] * (t426 + t1 * t427);
+        let t428: f64 = k[18] * t426 + t10 * t427;
         out.state[24][19] = t428;
-        let t429: f64 = k[19] * (t2 * t427);
+        let t429: f64 = t11 * t427;
         out.state[26][19] = t429;
         let t430: f64 = s.q[0][0] * t428;
         let t431: f64 = s.q[0][1] * t428;
@@ -1994,9 +1994,9 @@ impl Model {
         let t459: f64 = s.omega[1][2] * t67;
         let t460: f64 = t12 * (k[11] * (t457 + t457 + (t458 + t458) + (t459 + t459)));
         out.state[25][20] = t460;
-        let t461: f64 = k[18] * (t1 * t460);
+        let t461: f64 = t10 * t460;
         out.state[24][20] = t461;
-        let t462: f64 = k[19] * (t2 * t460);
+        let t462: f64 = t11 * t460;
         out.state[26][20] = t462;
         let t463: f64 = s.q[0][0] * t461;
         let t464: f64 = s.q[0][1] * t461;
@@ -2051,9 +2051,9 @@ impl Model {
         let t492: f64 = s.q[1][1] * s.omega[1][2];
         let t493: f64 = t12 * (k[11] * (t490 + t490 + (t491 + t491) + (-t492 - t492)));
         out.state[25][21] = t493;
-        let t494: f64 = k[18] * (t1 * t493);
+        let t494: f64 = t10 * t493;
         out.state[24][21] = t494;
-        let t495: f64 = k[19] * (t2 * t493);
+        let t495: f64 = t11 * t493;
         out.state[26][21] = t495;
         let t496: f64 = s.q[0][0] * t494;
         let t497: f64 = s.q[0][1] * t494;
@@ -2109,9 +2109,9 @@ impl Model {
         let t526: f64 = k[12] * (t523 + t523 + (t524 + t524) + (t525 + t525));
         let t527: f64 = t12 * (t11 * t526);
         out.state[25][22] = t527;
-        let t528: f64 = k[18] * (t1 * t527);
+        let t528: f64 = t10 * t527;
         out.state[24][22] = t528;
-        let t529: f64 = k[19] * (t526 + t2 * t527);
+        let t529: f64 = k[19] * t526 + t11 * t527;
         out.state[26][22] = t529;
         let t530: f64 = s.q[0][0] * t528;
         let t531: f64 = s.q[0][1] * t528;
@@ -2167,9 +2167,9 @@ impl Model {
         let t560: f64 = k[12] * (t557 + t557 + (t558 + t558) + (-t559 - t559));
         let t561: f64 = t12 * (t11 * t560);
         out.state[25][23] = t561;
-        let t562: f64 = k[18] * (t1 * t561);
+        let t562: f64 = t10 * t561;
         out.state[24][23] = t562;
-        let t563: f64 = k[19] * (t560 + t2 * t561);
+        let t563: f64 = k[19] * t560 + t11 * t561;
         out.state[26][23] = t563;
         let t564: f64 = s.q[0][0] * t562;
         let t565: f64 = s.q[0][1] * t562;
@@ -2222,9 +2222,9 @@ impl Model {
         let t591: f64 = k[13] * t8;
         let t592: f64 = t12 * (t10 * t591);
         out.input[25][0] = t592;
-        let t593: f64 = k[18] * (t591 + t1 * t592);
+        let t593: f64 = k[18] * t591 + t10 * t592;
         out.input[24][0] = t593;
-        let t594: f64 = k[19] * (t2 * t592);
+        let t594: f64 = t11 * t592;
         out.input[26][0] = t594;
         let t595: f64 = s.q[0][0] * t593;
         let t596: f64 = s.q[0][1] * t593;
@@ -2686,8 +2686,8 @@ impl Model {
         let t11: f64 = t2 * k[19];
         let t12: f64 = 1.0 / (k[17] - t1 * t10 - t2 * t11);
         let tension_1: f64 = (k[11] * t4 + t9 * t10 + t6 * t11) * t12;
-        let tension_0: f64 = k[18] * (t9 + t1 * tension_1);
-        let tension_2: f64 = k[19] * (t6 + t2 * tension_1);
+        let tension_0: f64 = t9 * k[18] + t10 * tension_1;
+        let tension_2: f64 = t6 * k[19] + t11 * tension_1;
         let t13: f64 = s.q[0][0] * tension_0;
         let t14: f64 = s.q[0][1] * tension_0;
         let t15: f64 = s.q[0][2] * tension_0;
@@ -2805,8 +2805,8 @@ impl Model {
         let t127: f64 = t7
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
         let t128: f64 = t12 * (t10 * t127);
-        let t129: f64 = k[18] * (t127 + t1 * t128);
-        let t130: f64 = k[19] * (t2 * t128);
+        let t129: f64 = k[18] * t127 + t10 * t128;
+        let t130: f64 = t11 * t128;
         let t131: f64 = s.q[0][0] * t129;
         let t132: f64 = s.q[0][1] * t129;
         let t133: f64 = s.q[0][2] * t129;
@@ -2848,8 +2848,8 @@ impl Model {
         let t166: f64 = s.q[2][0] * t156 - s.q[2][1] * t155;
         let t167: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t168: f64 = t12 * (t10 * t167);
-        let t169: f64 = k[18] * (t167 + t1 * t168);
-        let t170: f64 = k[19] * (t2 * t168);
+        let t169: f64 = k[18] * t167 + t10 * t168;
+        let t170: f64 = t11 * t168;
         let t171: f64 = s.q[0][0] * t169;
         let t172: f64 = s.q[0][1] * t169;
         let t173: f64 = s.q[0][2] * t169;
@@ -2915,8 +2915,8 @@ impl Model {
             + t7 * (s.r[0][2] * t91 + s.r[1][2] * t92 + s.r[2][2] * t93);
         let t221: f64 = t220 + tension_1 * t216;
         let t222: f64 = t12 * (tension_0 * t216 + t10 * t221);
-        let t223: f64 = k[18] * (t221 + t1 * t222);
-        let t224: f64 = k[19] * (t2 * t222);
+        let t223: f64 = k[18] * t221 + t10 * t222;
+        let t224: f64 = t11 * t222;
         let t225: f64 = tension_0 * t91 + s.q[0][0] * t223;
         let t226: f64 = tension_0 * t92 + s.q[0][1] * t223;
         let t227: f64 = tension_0 * t93 + s.q[0][2] * t223;
@@ -2964,8 +2964,8 @@ impl Model {
             + t7 * (s.r[0][2] * t97 + s.r[1][2] * t98 + s.r[2][2] * t99);
         let t266: f64 = t265 + tension_1 * t261;
         let t267: f64 = t12 * (tension_0 * t261 + t10 * t266);
-        let t268: f64 = k[18] * (t266 + t1 * t267);
-        let t269: f64 = k[19] * (t2 * t267);
+        let t268: f64 = k[18] * t266 + t10 * t267;
+        let t269: f64 = t11 * t267;
         let t270: f64 = tension_0 * t97 + s.q[0][0] * t268;
         let t271: f64 = tension_0 * t98 + s.q[0][1] * t268;
         let t272: f64 = tension_0 * t99 + s.q[0][2] * t268;
@@ -3015,8 +3015,8 @@ impl Model {
         let t313: f64 = k[11] * (t308 + t308 + (t309 + t309) + (t310 + t310))
             - (-(tension_0 * t306) - tension_2 * t307);
         let t314: f64 = t12 * (t313 + t10 * t311 + t11 * t312);
-        let t315: f64 = k[18] * (t311 + t1 * t314);
-        let t316: f64 = k[19] * (t312 + t2 * t314);
+        let t315: f64 = k[18] * t311 + t10 * t314;
+        let t316: f64 = k[19] * t312 + t11 * t314;
         let t317: f64 = s.q[0][0] * t315;
         let t318: f64 = s.q[0][1] * t315;
         let t319: f64 = s.q[0][2] * t315;
@@ -3066,8 +3066,8 @@ impl Model {
         let t360: f64 = k[11] * (t355 + t355 + (t356 + t356) + (t357 + t357))
             - (-(tension_0 * t353) - tension_2 * t354);
         let t361: f64 = t12 * (t360 + t10 * t358 + t11 * t359);
-        let t362: f64 = k[18] * (t358 + t1 * t361);
-        let t363: f64 = k[19] * (t359 + t2 * t361);
+        let t362: f64 = k[18] * t358 + t10 * t361;
+        let t363: f64 = k[19] * t359 + t11 * t361;
         let t364: f64 = s.q[0][0] * t362;
         let t365: f64 = s.q[0][1] * t362;
         let t366: f64 = s.q[0][2] * t362;
@@ -3113,8 +3113,8 @@ impl Model {
         let t403: f64 = s.omega[2][2] * t120;
         let t404: f64 = k[12] * (t401 + t401 + (t402 + t402) + (t403 + t403)) + tension_1 * t400;
         let t405: f64 = t12 * (tension_2 * t400 + t11 * t404);
-        let t406: f64 = k[18] * (t1 * t405);
-        let t407: f64 = k[19] * (t404 + t2 * t405);
+        let t406: f64 = t10 * t405;
+        let t407: f64 = k[19] * t404 + t11 * t405;
         let t408: f64 = s.q[0][0] * t406;
         let t409: f64 = s.q[0][1] * t406;
         let t410: f64 = s.q[0][2] * t406;
@@ -3160,8 +3160,8 @@ impl Model {
         let t447: f64 = s.omega[2][2] * t126;
         let t448: f64 = k[12] * (t445 + t445 + (t446 + t446) + (t447 + t447)) + tension_1 * t444;
         let t449: f64 = t12 * (tension_2 * t444 + t11 * t448);
-        let t450: f64 = k[18] * (t1 * t449);
-        let t451: f64 = k[19] * (t448 + t2 * t449);
+        let t450: f64 = t10 * t449;
+        let t451: f64 = k[19] * t448 + t11 * t449;
         let t452: f64 = s.q[0][0] * t450;
         let t453: f64 = s.q[0][1] * t450;
         let t454: f64 = s.q[0][2] * t450;
@@ -3206,8 +3206,8 @@ impl Model {
         let t490: f64 = s.omega[0][2] * t64;
         let t491: f64 = k[10] * (t488 + t488 + (t489 + t489) + (t490 + t490));
         let t492: f64 = t12 * (t10 * t491);
-        let t493: f64 = k[18] * (t491 + t1 * t492);
-        let t494: f64 = k[19] * (t2 * t492);
+        let t493: f64 = k[18] * t491 + t10 * t492;
+        let t494: f64 = t11 * t492;
         let t495: f64 = s.q[0][0] * t493;
         let t496: f64 = s.q[0][1] * t493;
         let t497: f64 = s.q[0][2] * t493;
@@ -3252,8 +3252,8 @@ impl Model {
         let t533: f64 = s.q[0][1] * s.omega[0][2];
         let t534: f64 = k[10] * (t531 + t531 + (t532 + t532) + (-t533 - t533));
         let t535: f64 = t12 * (t10 * t534);
-        let t536: f64 = k[18] * (t534 + t1 * t535);
-        let t537: f64 = k[19] * (t2 * t535);
+        let t536: f64 = k[18] * t534 + t10 * t535;
+        let t537: f64 = t11 * t535;
         let t538: f64 = s.q[0][0] * t536;
         let t539: f64 = s.q[0][1] * t536;
         let t540: f64 = s.q[0][2] * t536;
@@ -3297,8 +3297,8 @@ impl Model {
         let t575: f64 = s.omega[1][1] * t75;
         let t576: f64 = s.omega[1][2] * t76;
         let t577: f64 = t12 * (k[11] * (t574 + t574 + (t575 + t575) + (t576 + t576)));
-        let t578: f64 = k[18] * (t1 * t577);
-        let t579: f64 = k[19] * (t2 * t577);
+        let t578: f64 = t10 * t577;
+        let t579: f64 = t11 * t577;
         let t580: f64 = s.q[0][0] * t578;
         let t581: f64 = s.q[0][1] * t578;
         let t582: f64 = s.q[0][2] * t578;
@@ -3342,8 +3342,8 @@ impl Model {
         let t617: f64 = s.omega[1][1] * t78;
         let t618: f64 = s.q[1][1] * s.omega[1][2];
         let t619: f64 = t12 * (k[11] * (t616 + t616 + (t617 + t617) + (-t618 - t618)));
-        let t620: f64 = k[18] * (t1 * t619);
-        let t621: f64 = k[19] * (t2 * t619);
+        let t620: f64 = t10 * t619;
+        let t621: f64 = t11 * t619;
         let t622: f64 = s.q[0][0] * t620;
         let t623: f64 = s.q[0][1] * t620;
         let t624: f64 = s.q[0][2] * t620;
@@ -3388,8 +3388,8 @@ impl Model {
         let t660: f64 = s.omega[2][2] * t88;
         let t661: f64 = k[12] * (t658 + t658 + (t659 + t659) + (t660 + t660));
         let t662: f64 = t12 * (t11 * t661);
-        let t663: f64 = k[18] * (t1 * t662);
-        let t664: f64 = k[19] * (t661 + t2 * t662);
+        let t663: f64 = t10 * t662;
+        let t664: f64 = k[19] * t661 + t11 * t662;
         let t665: f64 = s.q[0][0] * t663;
         let t666: f64 = s.q[0][1] * t663;
         let t667: f64 = s.q[0][2] * t663;
@@ -3434,8 +3434,8 @@ impl Model {
         let t703: f64 = s.q[2][1] * s.omega[2][2];
         let t704: f64 = k[12] * (t701 + t701 + (t702 + t702) + (-t703 - t703));
         let t705: f64 = t12 * (t11 * t704);
-        let t706: f64 = k[18] * (t1 * t705);
-        let t707: f64 = k[19] * (t704 + t2 * t705);
+        let t706: f64 = t10 * t705;
+        let t707: f64 = k[19] * t704 + t11 * t705;
         let t708: f64 = s.q[0][0] * t706;
         let t709: f64 = s.q[0][1] * t706;
         let t710: f64 = s.q[0][2] * t706;
@@ -3477,8 +3477,8 @@ impl Model {
         let t743: f64 = s.q[2][0] * t733 - s.q[2][1] * t732;
         let t744: f64 = k[13] * t8;
         let t745: f64 = t12 * (t10 * t744);
-        let t746: f64 = k[18] * (t744 + t1 * t745);
-        let t747: f64 = k[19] * (t2 * t745);
+        let t746: f64 = k[18] * t744 + t10 * t745;
+        let t747: f64 = t11 * t745;
         let t748: f64 = s.q[0][0] * t746;
         let t749: f64 = s.q[0][1] * t746;
         let t750: f64 = s.q[0][2] * t746;
@@ -4223,8 +4223,8 @@ impl Model {
         let t30: f64 = k[10] * t3 - t7 * t29;
         let t31: f64 = t6 * t9 + (k[11] * t4 + t8 * t30);
         let t32: f64 = t10 * t31;
-        let t33: f64 = k[18] * (t30 + t1 * t32);
-        let t34: f64 = k[19] * (t6 + t2 * t32);
+        let t33: f64 = k[18] * t30 + t8 * t32;
+        let t34: f64 = t6 * k[19] + t9 * t32;
         let t35: f64 = s.q[0][0] * t33;
         let t36: f64 = s.q[0][1] * t33;
         let t37: f64 = s.q[0][2] * t33;
@@ -4318,8 +4318,8 @@ impl Model {
             + (k[11] * (t93 + t93 + (t94 + t94) + (t95 + t95)) + (t30 * t101 + t8 * t107));
         let t109: f64 = t10 * t108
             - t31 * ((-(t8 * t87 + t1 * t101) - (t9 * t89 + t2 * t102)) * (t10 * t10));
-        let t110: f64 = k[18] * (t107 + (t32 * t87 + t1 * t109));
-        let t111: f64 = k[19] * (t99 + (t32 * t89 + t2 * t109));
+        let t110: f64 = k[18] * t107 + (t32 * t101 + t8 * t109);
+        let t111: f64 = k[19] * t99 + (t32 * t102 + t9 * t109);
         let t112: f64 = t15 * t33 + s.q[0][0] * t110;
         let t113: f64 = t16 * t33 + s.q[0][1] * t110;
         let t114: f64 = t17 * t33 + s.q[0][2] * t110;
@@ -4642,8 +4642,8 @@ impl Model {
         let t10: Lanes = t2 * Lanes::splat(k[19]);
         let tension_1: Lanes = (Lanes::splat(k[11]) * t4 + t8 * t9 + t6 * t10)
             * (Lanes::splat(1.0) / (Lanes::splat(k[17]) - t1 * t9 - t2 * t10));
-        let tension_0: Lanes = Lanes::splat(k[18]) * (t8 + t1 * tension_1);
-        let tension_2: Lanes = Lanes::splat(k[19]) * (t6 + t2 * tension_1);
+        let tension_0: Lanes = t8 * Lanes::splat(k[18]) + t9 * tension_1;
+        let tension_2: Lanes = t6 * Lanes::splat(k[19]) + t10 * tension_1;
         let t11: Lanes = s.q[0][0] * tension_0;
         let t12: Lanes = s.q[0][1] * tension_0;
         let t13: Lanes = s.q[0][2] * tension_0;

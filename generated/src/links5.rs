@@ -21,8 +21,8 @@
 // Parameters at run time: `Model::new(&Params)` validates them and precomputes 42 constants.
 // Operation counts per call:
 //   forward_dynamics: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
-//   jacobians: add 360, div 13, mul 2644, neg 109, select 25, sub 1109 (4260 ops)
-//   linearize: add 770, div 13, mul 3577, neg 117, select 25, sub 1324 (5826 ops)
+//   jacobians: add 360, div 13, mul 2590, neg 109, select 25, sub 1109 (4206 ops)
+//   linearize: add 770, div 13, mul 3523, neg 117, select 25, sub 1324 (5772 ops)
 //   control: add 456, div 5, mul 891, neg 21, select 32, sqrt 2, sub 233 (1640 ops)
 //   forward_dynamics_batch: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 
@@ -1468,13 +1468,13 @@ impl Model {
         let tension_2: f64 = (k[12] * t7 + t13 * t18 + t16 * t19)
             * (1.0 / (k[22] - t2 * t18 - t3 * t19));
         out.tension[2] = tension_2;
-        let tension_1: f64 = t14 * (t13 + t2 * tension_2);
+        let tension_1: f64 = t13 * t14 + t18 * tension_2;
         out.tension[1] = tension_1;
-        let tension_0: f64 = k[24] * (t11 + t1 * tension_1);
+        let tension_0: f64 = t11 * k[24] + t12 * tension_1;
         out.tension[0] = tension_0;
-        let tension_3: f64 = t17 * (t16 + t3 * tension_2);
+        let tension_3: f64 = t16 * t17 + t19 * tension_2;
         out.tension[3] = tension_3;
-        let tension_4: f64 = k[25] * (t10 + t4 * tension_3);
+        let tension_4: f64 = t10 * k[25] + t15 * tension_3;
         out.tension[4] = tension_4;
         let t20: f64 = s.q[0][0] * tension_0;
         let t21: f64 = s.q[0][1] * tension_0;
@@ -1602,10 +1602,10 @@ impl Model {
         let t21: f64 = t3 * t19;
         let t22: f64 = 1.0 / (k[22] - t2 * t20 - t3 * t21);
         let tension_2: f64 = (k[12] * t7 + t15 * t20 + t18 * t21) * t22;
-        let tension_1: f64 = t16 * (t15 + t2 * tension_2);
-        let tension_0: f64 = k[24] * (t13 + t1 * tension_1);
-        let tension_3: f64 = t19 * (t18 + t3 * tension_2);
-        let tension_4: f64 = k[25] * (t10 + t4 * tension_3);
+        let tension_1: f64 = t15 * t16 + t20 * tension_2;
+        let tension_0: f64 = t13 * k[24] + t14 * tension_1;
+        let tension_3: f64 = t18 * t19 + t21 * tension_2;
+        let tension_4: f64 = t10 * k[25] + t17 * tension_3;
         let t23: f64 = s.q[0][0] * tension_0;
         let t24: f64 = s.q[0][1] * tension_0;
         let t25: f64 = s.q[0][2] * tension_0;
@@ -1752,13 +1752,13 @@ impl Model {
         let t165: f64 = t14 * t164;
         let t166: f64 = t22 * (t20 * t165);
         out.state[38][6] = t166;
-        let t167: f64 = t16 * (t165 + t2 * t166);
+        let t167: f64 = t16 * t165 + t20 * t166;
         out.state[37][6] = t167;
-        let t168: f64 = k[24] * (t164 + t1 * t167);
+        let t168: f64 = k[24] * t164 + t14 * t167;
         out.state[36][6] = t168;
-        let t169: f64 = t19 * (t3 * t166);
+        let t169: f64 = t21 * t166;
         out.state[39][6] = t169;
-        let t170: f64 = k[25] * (t4 * t169);
+        let t170: f64 = t17 * t169;
         out.state[40][6] = t170;
         let t171: f64 = s.q[0][0] * t168;
         let t172: f64 = s.q[0][1] * t168;
@@ -1843,13 +1843,13 @@ impl Model {
         let t217: f64 = t14 * t216;
         let t218: f64 = t22 * (t20 * t217);
         out.state[38][7] = t218;
-        let t219: f64 = t16 * (t217 + t2 * t218);
+        let t219: f64 = t16 * t217 + t20 * t218;
         out.state[37][7] = t219;
-        let t220: f64 = k[24] * (t216 + t1 * t219);
+        let t220: f64 = k[24] * t216 + t14 * t219;
         out.state[36][7] = t220;
-        let t221: f64 = t19 * (t3 * t218);
+        let t221: f64 = t21 * t218;
         out.state[39][7] = t221;
-        let t222: f64 = k[25] * (t4 * t221);
+        let t222: f64 = t17 * t221;
         out.state[40][7] = t222;
         let t223: f64 = s.q[0][0] * t220;
         let t224: f64 = s.q[0][1] * t220;
@@ -1957,13 +1957,13 @@ impl Model {
         let t283: f64 = tension_0 * t277 + t14 * t282;
         let t284: f64 = t22 * (t20 * t283);
         out.state[38][12] = t284;
-        let t285: f64 = t16 * (t283 + t2 * t284);
+        let t285: f64 = t16 * t283 + t20 * t284;
         out.state[37][12] = t285;
-        let t286: f64 = k[24] * (t282 + t1 * t285);
+        let t286: f64 = k[24] * t282 + t14 * t285;
         out.state[36][12] = t286;
-        let t287: f64 = t19 * (t3 * t284);
+        let t287: f64 = t21 * t284;
         out.state[39][12] = t287;
-        let t288: f64 = k[25] * (t4 * t287);
+        let t288: f64 = t17 * t287;
         out.state[40][12] = t288;
         let t289: f64 = tension_0 * t134 + s.q[0][0] * t286;
         let t290: f64 = tension_0 * t135 + s.q[0][1] * t286;
@@ -2053,13 +2053,13 @@ impl Model {
         let t340: f64 = tension_0 * t334 + t14 * t339;
         let t341: f64 = t22 * (t20 * t340);
         out.state[38][13] = t341;
-        let t342: f64 = t16 * (t340 + t2 * t341);
+        let t342: f64 = t16 * t340 + t20 * t341;
         out.state[37][13] = t342;
-        let t343: f64 = k[24] * (t339 + t1 * t342);
+        let t343: f64 = k[24] * t339 + t14 * t342;
         out.state[36][13] = t343;
-        let t344: f64 = t19 * (t3 * t341);
+        let t344: f64 = t21 * t341;
         out.state[39][13] = t344;
-        let t345: f64 = k[25] * (t4 * t344);
+        let t345: f64 = t17 * t344;
         out.state[40][13] = t345;
         let t346: f64 = tension_0 * t137 + s.q[0][0] * t343;
         let t347: f64 = tension_0 * t138 + s.q[0][1] * t343;
@@ -2150,13 +2150,13 @@ impl Model {
         let t398: f64 = t397 + t14 * t396;
         let t399: f64 = t22 * (tension_1 * t392 + t20 * t398);
         out.state[38][14] = t399;
-        let t400: f64 = t16 * (t398 + t2 * t399);
+        let t400: f64 = t16 * t398 + t20 * t399;
         out.state[37][14] = t400;
-        let t401: f64 = k[24] * (t396 + t1 * t400);
+        let t401: f64 = k[24] * t396 + t14 * t400;
         out.state[36][14] = t401;
-        let t402: f64 = t19 * (t3 * t399);
+        let t402: f64 = t21 * t399;
         out.state[39][14] = t402;
-        let t403: f64 = k[25] * (t4 * t402);
+        let t403: f64 = t17 * t402;
         out.state[40][14] = t403;
         let t404: f64 = s.q[0][0] * t401;
         let t405: f64 = s.q[0][1] * t401;
@@ -2247,13 +2247,13 @@ impl Model {
         let t456: f64 = t455 + t14 * t454;
         let t457: f64 = t22 * (tension_1 * t450 + t20 * t456);
         out.state[38][15] = t457;
-        let t458: f64 = t16 * (t456 + t2 * t457);
+        let t458: f64 = t16 * t456 + t20 * t457;
         out.state[37][15] = t458;
-        let t459: f64 = k[24] * (t454 + t1 * t458);
+        let t459: f64 = k[24] * t454 + t14 * t458;
         out.state[36][15] = t459;
-        let t460: f64 = t19 * (t3 * t457);
+        let t460: f64 = t21 * t457;
         out.state[39][15] = t460;
-        let t461: f64 = k[25] * (t4 * t460);
+        let t461: f64 = t17 * t460;
         out.state[40][15] = t461;
         let t462: f64 = s.q[0][0] * t459;
         let t463: f64 = s.q[0][1] * t459;
@@ -2344,13 +2344,13 @@ impl Model {
             - (-(tension_1 * t507) - tension_3 * t508);
         let t515: f64 = t22 * (t514 + t20 * t512 + t21 * t513);
         out.state[38][16] = t515;
-        let t516: f64 = t16 * (t512 + t2 * t515);
+        let t516: f64 = t16 * t512 + t20 * t515;
         out.state[37][16] = t516;
-        let t517: f64 = k[24] * (t1 * t516);
+        let t517: f64 = t14 * t516;
         out.state[36][16] = t517;
-        let t518: f64 = t19 * (t513 + t3 * t515);
+        let t518: f64 = t19 * t513 + t21 * t515;
         out.state[39][16] = t518;
-        let t519: f64 = k[25] * (t4 * t518);
+        let t519: f64 = t17 * t518;
         out.state[40][16] = t519;
         let t520: f64 = s.q[0][0] * t517;
         let t521: f64 = s.q[0][1] * t517;
@@ -2441,13 +2441,13 @@ impl Model {
             - (-(tension_1 * t565) - tension_3 * t566);
         let t573: f64 = t22 * (t572 + t20 * t570 + t21 * t571);
         out.state[38][17] = t573;
-        let t574: f64 = t16 * (t570 + t2 * t573);
+        let t574: f64 = t16 * t570 + t20 * t573;
         out.state[37][17] = t574;
-        let t575: f64 = k[24] * (t1 * t574);
+        let t575: f64 = t14 * t574;
         out.state[36][17] = t575;
-        let t576: f64 = t19 * (t571 + t3 * t573);
+        let t576: f64 = t19 * t571 + t21 * t573;
         out.state[39][17] = t576;
-        let t577: f64 = k[25] * (t4 * t576);
+        let t577: f64 = t17 * t576;
         out.state[40][17] = t577;
         let t578: f64 = s.q[0][0] * t575;
         let t579: f64 = s.q[0][1] * t575;
@@ -2538,13 +2538,13 @@ impl Model {
         let t630: f64 = t629 + t17 * t628;
         let t631: f64 = t22 * (tension_3 * t623 + t21 * t630);
         out.state[38][18] = t631;
-        let t632: f64 = t16 * (t2 * t631);
+        let t632: f64 = t20 * t631;
         out.state[37][18] = t632;
-        let t633: f64 = k[24] * (t1 * t632);
+        let t633: f64 = t14 * t632;
         out.state[36][18] = t633;
-        let t634: f64 = t19 * (t630 + t3 * t631);
+        let t634: f64 = t19 * t630 + t21 * t631;
         out.state[39][18] = t634;
-        let t635: f64 = k[25] * (t628 + t4 * t634);
+        let t635: f64 = k[25] * t628 + t17 * t634;
         out.state[40][18] = t635;
         let t636: f64 = s.q[0][0] * t633;
         let t637: f64 = s.q[0][1] * t633;
@@ -2635,13 +2635,13 @@ impl Model {
         let t688: f64 = t687 + t17 * t686;
         let t689: f64 = t22 * (tension_3 * t681 + t21 * t688);
         out.state[38][19] = t689;
-        let t690: f64 = t16 * (t2 * t689);
+        let t690: f64 = t20 * t689;
         out.state[37][19] = t690;
-        let t691: f64 = k[24] * (t1 * t690);
+        let t691: f64 = t14 * t690;
         out.state[36][19] = t691;
-        let t692: f64 = t19 * (t688 + t3 * t689);
+        let t692: f64 = t19 * t688 + t21 * t689;
         out.state[39][19] = t692;
-        let t693: f64 = k[25] * (t686 + t4 * t692);
+        let t693: f64 = k[25] * t686 + t17 * t692;
         out.state[40][19] = t693;
         let t694: f64 = s.q[0][0] * t691;
         let t695: f64 = s.q[0][1] * t691;
@@ -2729,13 +2729,13 @@ impl Model {
         let t744: f64 = tension_4 * t739 + t17 * t743;
         let t745: f64 = t22 * (t21 * t744);
         out.state[38][20] = t745;
-        let t746: f64 = t16 * (t2 * t745);
+        let t746: f64 = t20 * t745;
         out.state[37][20] = t746;
-        let t747: f64 = k[24] * (t1 * t746);
+        let t747: f64 = t14 * t746;
         out.state[36][20] = t747;
-        let t748: f64 = t19 * (t744 + t3 * t745);
+        let t748: f64 = t19 * t744 + t21 * t745;
         out.state[39][20] = t748;
-        let t749: f64 = k[25] * (t743 + t4 * t748);
+        let t749: f64 = k[25] * t743 + t17 * t748;
         out.state[40][20] = t749;
         let t750: f64 = s.q[0][0] * t747;
         let t751: f64 = s.q[0][1] * t747;
@@ -2823,13 +2823,13 @@ impl Model {
         let t800: f64 = tension_4 * t795 + t17 * t799;
         let t801: f64 = t22 * (t21 * t800);
         out.state[38][21] = t801;
-        let t802: f64 = t16 * (t2 * t801);
+        let t802: f64 = t20 * t801;
         out.state[37][21] = t802;
-        let t803: f64 = k[24] * (t1 * t802);
+        let t803: f64 = t14 * t802;
         out.state[36][21] = t803;
-        let t804: f64 = t19 * (t800 + t3 * t801);
+        let t804: f64 = t19 * t800 + t21 * t801;
         out.state[39][21] = t804;
-        let t805: f64 = k[25] * (t799 + t4 * t804);
+        let t805: f64 = k[25] * t799 + t17 * t804;
         out.state[40][21] = t805;
         let t806: f64 = s.q[0][0] * t803;
         let t807: f64 = s.q[0][1] * t803;
@@ -2916,13 +2916,13 @@ impl Model {
         let t855: f64 = t14 * t854;
         let t856: f64 = t22 * (t20 * t855);
         out.state[38][22] = t856;
-        let t857: f64 = t16 * (t855 + t2 * t856);
+        let t857: f64 = t16 * t855 + t20 * t856;
         out.state[37][22] = t857;
-        let t858: f64 = k[24] * (t854 + t1 * t857);
+        let t858: f64 = k[24] * t854 + t14 * t857;
         out.state[36][22] = t858;
-        let t859: f64 = t19 * (t3 * t856);
+        let t859: f64 = t21 * t856;
         out.state[39][22] = t859;
-        let t860: f64 = k[25] * (t4 * t859);
+        let t860: f64 = t17 * t859;
         out.state[40][22] = t860;
         let t861: f64 = s.q[0][0] * t858;
         let t862: f64 = s.q[0][1] * t858;
@@ -3009,13 +3009,13 @@ impl Model {
         let t910: f64 = t14 * t909;
         let t911: f64 = t22 * (t20 * t910);
         out.state[38][23] = t911;
-        let t912: f64 = t16 * (t910 + t2 * t911);
+        let t912: f64 = t16 * t910 + t20 * t911;
         out.state[37][23] = t912;
-        let t913: f64 = k[24] * (t909 + t1 * t912);
+        let t913: f64 = k[24] * t909 + t14 * t912;
         out.state[36][23] = t913;
-        let t914: f64 = t19 * (t3 * t911);
+        let t914: f64 = t21 * t911;
         out.state[39][23] = t914;
-        let t915: f64 = k[25] * (t4 * t914);
+        let t915: f64 = t17 * t914;
         out.state[40][23] = t915;
         let t916: f64 = s.q[0][0] * t913;
         let t917: f64 = s.q[0][1] * t913;
@@ -3101,13 +3101,13 @@ impl Model {
         let t964: f64 = k[11] * (t961 + t961 + (t962 + t962) + (t963 + t963));
         let t965: f64 = t22 * (t20 * t964);
         out.state[38][24] = t965;
-        let t966: f64 = t16 * (t964 + t2 * t965);
+        let t966: f64 = t16 * t964 + t20 * t965;
         out.state[37][24] = t966;
-        let t967: f64 = k[24] * (t1 * t966);
+        let t967: f64 = t14 * t966;
         out.state[36][24] = t967;
-        let t968: f64 = t19 * (t3 * t965);
+        let t968: f64 = t21 * t965;
         out.state[39][24] = t968;
-        let t969: f64 = k[25] * (t4 * t968);
+        let t969: f64 = t17 * t968;
         out.state[40][24] = t969;
         let t970: f64 = s.q[0][0] * t967;
         let t971: f64 = s.q[0][1] * t967;
@@ -3193,13 +3193,13 @@ impl Model {
         let t1018: f64 = k[11] * (t1015 + t1015 + (t1016 + t1016) + (-t1017 - t1017));
         let t1019: f64 = t22 * (t20 * t1018);
         out.state[38][25] = t1019;
-        let t1020: f64 = t16 * (t1018 + t2 * t1019);
+        let t1020: f64 = t16 * t1018 + t20 * t1019;
         out.state[37][25] = t1020;
-        let t1021: f64 = k[24] * (t1 * t1020);
+        let t1021: f64 = t14 * t1020;
         out.state[36][25] = t1021;
-        let t1022: f64 = t19 * (t3 * t1019);
+        let t1022: f64 = t21 * t1019;
         out.state[39][25] = t1022;
-        let t1023: f64 = k[25] * (t4 * t1022);
+        let t1023: f64 = t17 * t1022;
         out.state[40][25] = t1023;
         let t1024: f64 = s.q[0][0] * t1021;
         let t1025: f64 = s.q[0][1] * t1021;
@@ -3284,13 +3284,13 @@ impl Model {
         let t1071: f64 = s.omega[2][2] * t107;
         let t1072: f64 = t22 * (k[12] * (t1069 + t1069 + (t1070 + t1070) + (t1071 + t1071)));
         out.state[38][26] = t1072;
-        let t1073: f64 = t16 * (t2 * t1072);
+        let t1073: f64 = t20 * t1072;
         out.state[37][26] = t1073;
-        let t1074: f64 = k[24] * (t1 * t1073);
+        let t1074: f64 = t14 * t1073;
         out.state[36][26] = t1074;
-        let t1075: f64 = t19 * (t3 * t1072);
+        let t1075: f64 = t21 * t1072;
         out.state[39][26] = t1075;
-        let t1076: f64 = k[25] * (t4 * t1075);
+        let t1076: f64 = t17 * t1075;
         out.state[40][26] = t1076;
         let t1077: f64 = s.q[0][0] * t1074;
         let t1078: f64 = s.q[0][1] * t1074;
@@ -3375,13 +3375,13 @@ impl Model {
         let t1124: f64 = s.q[2][1] * s.omega[2][2];
         let t1125: f64 = t22 * (k[12] * (t1122 + t1122 + (t1123 + t1123) + (-t1124 - t1124)));
         out.state[38][27] = t1125;
-        let t1126: f64 = t16 * (t2 * t1125);
+        let t1126: f64 = t20 * t1125;
         out.state[37][27] = t1126;
-        let t1127: f64 = k[24] * (t1 * t1126);
+        let t1127: f64 = t14 * t1126;
         out.state[36][27] = t1127;
-        let t1128: f64 = t19 * (t3 * t1125);
+        let t1128: f64 = t21 * t1125;
         out.state[39][27] = t1128;
-        let t1129: f64 = k[25] * (t4 * t1128);
+        let t1129: f64 = t17 * t1128;
         out.state[40][27] = t1129;
         let t1130: f64 = s.q[0][0] * t1127;
         let t1131: f64 = s.q[0][1] * t1127;
@@ -3467,13 +3467,13 @@ impl Model {
         let t1178: f64 = k[13] * (t1175 + t1175 + (t1176 + t1176) + (t1177 + t1177));
         let t1179: f64 = t22 * (t21 * t1178);
         out.state[38][28] = t1179;
-        let t1180: f64 = t16 * (t2 * t1179);
+        let t1180: f64 = t20 * t1179;
         out.state[37][28] = t1180;
-        let t1181: f64 = k[24] * (t1 * t1180);
+        let t1181: f64 = t14 * t1180;
         out.state[36][28] = t1181;
-        let t1182: f64 = t19 * (t1178 + t3 * t1179);
+        let t1182: f64 = t19 * t1178 + t21 * t1179;
         out.state[39][28] = t1182;
-        let t1183: f64 = k[25] * (t4 * t1182);
+        let t1183: f64 = t17 * t1182;
         out.state[40][28] = t1183;
         let t1184: f64 = s.q[0][0] * t1181;
         let t1185: f64 = s.q[0][1] * t1181;
@@ -3559,13 +3559,13 @@ impl Model {
         let t1232: f64 = k[13] * (t1229 + t1229 + (t1230 + t1230) + (-t1231 - t1231));
         let t1233: f64 = t22 * (t21 * t1232);
         out.state[38][29] = t1233;
-        let t1234: f64 = t16 * (t2 * t1233);
+        let t1234: f64 = t20 * t1233;
         out.state[37][29] = t1234;
-        let t1235: f64 = k[24] * (t1 * t1234);
+        let t1235: f64 = t14 * t1234;
         out.state[36][29] = t1235;
-        let t1236: f64 = t19 * (t1232 + t3 * t1233);
+        let t1236: f64 = t19 * t1232 + t21 * t1233;
         out.state[39][29] = t1236;
-        let t1237: f64 = k[25] * (t4 * t1236);
+        let t1237: f64 = t17 * t1236;
         out.state[40][29] = t1237;
         let t1238: f64 = s.q[0][0] * t1235;
         let t1239: f64 = s.q[0][1] * t1235;
@@ -3652,13 +3652,13 @@ impl Model {
         let t1287: f64 = t17 * t1286;
         let t1288: f64 = t22 * (t21 * t1287);
         out.state[38][30] = t1288;
-        let t1289: f64 = t16 * (t2 * t1288);
+        let t1289: f64 = t20 * t1288;
         out.state[37][30] = t1289;
-        let t1290: f64 = k[24] * (t1 * t1289);
+        let t1290: f64 = t14 * t1289;
         out.state[36][30] = t1290;
-        let t1291: f64 = t19 * (t1287 + t3 * t1288);
+        let t1291: f64 = t19 * t1287 + t21 * t1288;
         out.state[39][30] = t1291;
-        let t1292: f64 = k[25] * (t1286 + t4 * t1291);
+        let t1292: f64 = k[25] * t1286 + t17 * t1291;
         out.state[40][30] = t1292;
         let t1293: f64 = s.q[0][0] * t1290;
         let t1294: f64 = s.q[0][1] * t1290;
@@ -3745,13 +3745,13 @@ impl Model {
         let t1342: f64 = t17 * t1341;
         let t1343: f64 = t22 * (t21 * t1342);
         out.state[38][31] = t1343;
-        let t1344: f64 = t16 * (t2 * t1343);
+        let t1344: f64 = t20 * t1343;
         out.state[37][31] = t1344;
-        let t1345: f64 = k[24] * (t1 * t1344);
+        let t1345: f64 = t14 * t1344;
         out.state[36][31] = t1345;
-        let t1346: f64 = t19 * (t1342 + t3 * t1343);
+        let t1346: f64 = t19 * t1342 + t21 * t1343;
         out.state[39][31] = t1346;
-        let t1347: f64 = k[25] * (t1341 + t4 * t1346);
+        let t1347: f64 = k[25] * t1341 + t17 * t1346;
         out.state[40][31] = t1347;
         let t1348: f64 = s.q[0][0] * t1345;
         let t1349: f64 = s.q[0][1] * t1345;
@@ -3835,13 +3835,13 @@ impl Model {
         let t1394: f64 = t14 * t1393;
         let t1395: f64 = t22 * (t20 * t1394);
         out.input[38][0] = t1395;
-        let t1396: f64 = t16 * (t1394 + t2 * t1395);
+        let t1396: f64 = t16 * t1394 + t20 * t1395;
         out.input[37][0] = t1396;
-        let t1397: f64 = k[24] * (t1393 + t1 * t1396);
+        let t1397: f64 = k[24] * t1393 + t14 * t1396;
         out.input[36][0] = t1397;
-        let t1398: f64 = t19 * (t3 * t1395);
+        let t1398: f64 = t21 * t1395;
         out.input[39][0] = t1398;
-        let t1399: f64 = k[25] * (t4 * t1398);
+        let t1399: f64 = t17 * t1398;
         out.input[40][0] = t1399;
         let t1400: f64 = s.q[0][0] * t1397;
         let t1401: f64 = s.q[0][1] * t1397;
@@ -4553,10 +4553,10 @@ impl Model {
         let t21: f64 = t3 * t19;
         let t22: f64 = 1.0 / (k[22] - t2 * t20 - t3 * t21);
         let tension_2: f64 = (k[12] * t7 + t15 * t20 + t18 * t21) * t22;
-        let tension_1: f64 = t16 * (t15 + t2 * tension_2);
-        let tension_0: f64 = k[24] * (t13 + t1 * tension_1);
-        let tension_3: f64 = t19 * (t18 + t3 * tension_2);
-        let tension_4: f64 = k[25] * (t10 + t4 * tension_3);
+        let tension_1: f64 = t15 * t16 + t20 * tension_2;
+        let tension_0: f64 = t13 * k[24] + t14 * tension_1;
+        let tension_3: f64 = t18 * t19 + t21 * tension_2;
+        let tension_4: f64 = t10 * k[25] + t17 * tension_3;
         let t23: f64 = s.q[0][0] * tension_0;
         let t24: f64 = s.q[0][1] * tension_0;
         let t25: f64 = s.q[0][2] * tension_0;
@@ -4747,10 +4747,10 @@ impl Model {
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
         let t210: f64 = t14 * t209;
         let t211: f64 = t22 * (t20 * t210);
-        let t212: f64 = t16 * (t210 + t2 * t211);
-        let t213: f64 = k[24] * (t209 + t1 * t212);
-        let t214: f64 = t19 * (t3 * t211);
-        let t215: f64 = k[25] * (t4 * t214);
+        let t212: f64 = t16 * t210 + t20 * t211;
+        let t213: f64 = k[24] * t209 + t14 * t212;
+        let t214: f64 = t21 * t211;
+        let t215: f64 = t17 * t214;
         let t216: f64 = s.q[0][0] * t213;
         let t217: f64 = s.q[0][1] * t213;
         let t218: f64 = s.q[0][2] * t213;
@@ -4818,10 +4818,10 @@ impl Model {
             * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
         let t277: f64 = t14 * t276;
         let t278: f64 = t22 * (t20 * t277);
-        let t279: f64 = t16 * (t277 + t2 * t278);
-        let t280: f64 = k[24] * (t276 + t1 * t279);
-        let t281: f64 = t19 * (t3 * t278);
-        let t282: f64 = k[25] * (t4 * t281);
+        let t279: f64 = t16 * t277 + t20 * t278;
+        let t280: f64 = k[24] * t276 + t14 * t279;
+        let t281: f64 = t21 * t278;
+        let t282: f64 = t17 * t281;
         let t283: f64 = s.q[0][0] * t280;
         let t284: f64 = s.q[0][1] * t280;
         let t285: f64 = s.q[0][2] * t280;
@@ -4912,10 +4912,10 @@ impl Model {
         let t357: f64 = t356 + tension_1 * t352;
         let t358: f64 = tension_0 * t352 + t14 * t357;
         let t359: f64 = t22 * (t20 * t358);
-        let t360: f64 = t16 * (t358 + t2 * t359);
-        let t361: f64 = k[24] * (t357 + t1 * t360);
-        let t362: f64 = t19 * (t3 * t359);
-        let t363: f64 = k[25] * (t4 * t362);
+        let t360: f64 = t16 * t358 + t20 * t359;
+        let t361: f64 = k[24] * t357 + t14 * t360;
+        let t362: f64 = t21 * t359;
+        let t363: f64 = t17 * t362;
         let t364: f64 = tension_0 * t149 + s.q[0][0] * t361;
         let t365: f64 = tension_0 * t150 + s.q[0][1] * t361;
         let t366: f64 = tension_0 * t151 + s.q[0][2] * t361;
@@ -4988,10 +4988,10 @@ impl Model {
         let t429: f64 = t428 + tension_1 * t424;
         let t430: f64 = tension_0 * t424 + t14 * t429;
         let t431: f64 = t22 * (t20 * t430);
-        let t432: f64 = t16 * (t430 + t2 * t431);
-        let t433: f64 = k[24] * (t429 + t1 * t432);
-        let t434: f64 = t19 * (t3 * t431);
-        let t435: f64 = k[25] * (t4 * t434);
+        let t432: f64 = t16 * t430 + t20 * t431;
+        let t433: f64 = k[24] * t429 + t14 * t432;
+        let t434: f64 = t21 * t431;
+        let t435: f64 = t17 * t434;
         let t436: f64 = tension_0 * t155 + s.q[0][0] * t433;
         let t437: f64 = tension_0 * t156 + s.q[0][1] * t433;
         let t438: f64 = tension_0 * t157 + s.q[0][2] * t433;
@@ -5065,10 +5065,10 @@ impl Model {
             - (-(tension_0 * t496) - tension_2 * t497);
         let t503: f64 = t502 + t14 * t501;
         let t504: f64 = t22 * (tension_1 * t497 + t20 * t503);
-        let t505: f64 = t16 * (t503 + t2 * t504);
-        let t506: f64 = k[24] * (t501 + t1 * t505);
-        let t507: f64 = t19 * (t3 * t504);
-        let t508: f64 = k[25] * (t4 * t507);
+        let t505: f64 = t16 * t503 + t20 * t504;
+        let t506: f64 = k[24] * t501 + t14 * t505;
+        let t507: f64 = t21 * t504;
+        let t508: f64 = t17 * t507;
         let t509: f64 = s.q[0][0] * t506;
         let t510: f64 = s.q[0][1] * t506;
         let t511: f64 = s.q[0][2] * t506;
@@ -5142,10 +5142,10 @@ impl Model {
             - (-(tension_0 * t569) - tension_2 * t570);
         let t576: f64 = t575 + t14 * t574;
         let t577: f64 = t22 * (tension_1 * t570 + t20 * t576);
-        let t578: f64 = t16 * (t576 + t2 * t577);
-        let t579: f64 = k[24] * (t574 + t1 * t578);
-        let t580: f64 = t19 * (t3 * t577);
-        let t581: f64 = k[25] * (t4 * t580);
+        let t578: f64 = t16 * t576 + t20 * t577;
+        let t579: f64 = k[24] * t574 + t14 * t578;
+        let t580: f64 = t21 * t577;
+        let t581: f64 = t17 * t580;
         let t582: f64 = s.q[0][0] * t579;
         let t583: f64 = s.q[0][1] * t579;
         let t584: f64 = s.q[0][2] * t579;
@@ -5219,10 +5219,10 @@ impl Model {
         let t649: f64 = k[12] * (t644 + t644 + (t645 + t645) + (t646 + t646))
             - (-(tension_1 * t642) - tension_3 * t643);
         let t650: f64 = t22 * (t649 + t20 * t647 + t21 * t648);
-        let t651: f64 = t16 * (t647 + t2 * t650);
-        let t652: f64 = k[24] * (t1 * t651);
-        let t653: f64 = t19 * (t648 + t3 * t650);
-        let t654: f64 = k[25] * (t4 * t653);
+        let t651: f64 = t16 * t647 + t20 * t650;
+        let t652: f64 = t14 * t651;
+        let t653: f64 = t19 * t648 + t21 * t650;
+        let t654: f64 = t17 * t653;
         let t655: f64 = s.q[0][0] * t652;
         let t656: f64 = s.q[0][1] * t652;
         let t657: f64 = s.q[0][2] * t652;
@@ -5296,10 +5296,10 @@ impl Model {
         let t722: f64 = k[12] * (t717 + t717 + (t718 + t718) + (t719 + t719))
             - (-(tension_1 * t715) - tension_3 * t716);
         let t723: f64 = t22 * (t722 + t20 * t720 + t21 * t721);
-        let t724: f64 = t16 * (t720 + t2 * t723);
-        let t725: f64 = k[24] * (t1 * t724);
-        let t726: f64 = t19 * (t721 + t3 * t723);
-        let t727: f64 = k[25] * (t4 * t726);
+        let t724: f64 = t16 * t720 + t20 * t723;
+        let t725: f64 = t14 * t724;
+        let t726: f64 = t19 * t721 + t21 * t723;
+        let t727: f64 = t17 * t726;
         let t728: f64 = s.q[0][0] * t725;
         let t729: f64 = s.q[0][1] * t725;
         let t730: f64 = s.q[0][2] * t725;
@@ -5373,10 +5373,10 @@ impl Model {
             - (-(tension_2 * t788) - tension_4 * t789);
         let t795: f64 = t794 + t17 * t793;
         let t796: f64 = t22 * (tension_3 * t788 + t21 * t795);
-        let t797: f64 = t16 * (t2 * t796);
-        let t798: f64 = k[24] * (t1 * t797);
-        let t799: f64 = t19 * (t795 + t3 * t796);
-        let t800: f64 = k[25] * (t793 + t4 * t799);
+        let t797: f64 = t20 * t796;
+        let t798: f64 = t14 * t797;
+        let t799: f64 = t19 * t795 + t21 * t796;
+        let t800: f64 = k[25] * t793 + t17 * t799;
         let t801: f64 = s.q[0][0] * t798;
         let t802: f64 = s.q[0][1] * t798;
         let t803: f64 = s.q[0][2] * t798;
@@ -5450,10 +5450,10 @@ impl Model {
             - (-(tension_2 * t861) - tension_4 * t862);
         let t868: f64 = t867 + t17 * t866;
         let t869: f64 = t22 * (tension_3 * t861 + t21 * t868);
-        let t870: f64 = t16 * (t2 * t869);
-        let t871: f64 = k[24] * (t1 * t870);
-        let t872: f64 = t19 * (t868 + t3 * t869);
-        let t873: f64 = k[25] * (t866 + t4 * t872);
+        let t870: f64 = t20 * t869;
+        let t871: f64 = t14 * t870;
+        let t872: f64 = t19 * t868 + t21 * t869;
+        let t873: f64 = k[25] * t866 + t17 * t872;
         let t874: f64 = s.q[0][0] * t871;
         let t875: f64 = s.q[0][1] * t871;
         let t876: f64 = s.q[0][2] * t871;
@@ -5524,10 +5524,10 @@ impl Model {
         let t938: f64 = k[14] * (t935 + t935 + (t936 + t936) + (t937 + t937)) + tension_3 * t934;
         let t939: f64 = tension_4 * t934 + t17 * t938;
         let t940: f64 = t22 * (t21 * t939);
-        let t941: f64 = t16 * (t2 * t940);
-        let t942: f64 = k[24] * (t1 * t941);
-        let t943: f64 = t19 * (t939 + t3 * t940);
-        let t944: f64 = k[25] * (t938 + t4 * t943);
+        let t941: f64 = t20 * t940;
+        let t942: f64 = t14 * t941;
+        let t943: f64 = t19 * t939 + t21 * t940;
+        let t944: f64 = k[25] * t938 + t17 * t943;
         let t945: f64 = s.q[0][0] * t942;
         let t946: f64 = s.q[0][1] * t942;
         let t947: f64 = s.q[0][2] * t942;
@@ -5599,10 +5599,10 @@ impl Model {
             + tension_3 * t1005;
         let t1010: f64 = tension_4 * t1005 + t17 * t1009;
         let t1011: f64 = t22 * (t21 * t1010);
-        let t1012: f64 = t16 * (t2 * t1011);
-        let t1013: f64 = k[24] * (t1 * t1012);
-        let t1014: f64 = t19 * (t1010 + t3 * t1011);
-        let t1015: f64 = k[25] * (t1009 + t4 * t1014);
+        let t1012: f64 = t20 * t1011;
+        let t1013: f64 = t14 * t1012;
+        let t1014: f64 = t19 * t1010 + t21 * t1011;
+        let t1015: f64 = k[25] * t1009 + t17 * t1014;
         let t1016: f64 = s.q[0][0] * t1013;
         let t1017: f64 = s.q[0][1] * t1013;
         let t1018: f64 = s.q[0][2] * t1013;
@@ -5672,10 +5672,10 @@ impl Model {
         let t1079: f64 = k[10] * (t1076 + t1076 + (t1077 + t1077) + (t1078 + t1078));
         let t1080: f64 = t14 * t1079;
         let t1081: f64 = t22 * (t20 * t1080);
-        let t1082: f64 = t16 * (t1080 + t2 * t1081);
-        let t1083: f64 = k[24] * (t1079 + t1 * t1082);
-        let t1084: f64 = t19 * (t3 * t1081);
-        let t1085: f64 = k[25] * (t4 * t1084);
+        let t1082: f64 = t16 * t1080 + t20 * t1081;
+        let t1083: f64 = k[24] * t1079 + t14 * t1082;
+        let t1084: f64 = t21 * t1081;
+        let t1085: f64 = t17 * t1084;
         let t1086: f64 = s.q[0][0] * t1083;
         let t1087: f64 = s.q[0][1] * t1083;
         let t1088: f64 = s.q[0][2] * t1083;
@@ -5745,10 +5745,10 @@ impl Model {
         let t1149: f64 = k[10] * (t1146 + t1146 + (t1147 + t1147) + (-t1148 - t1148));
         let t1150: f64 = t14 * t1149;
         let t1151: f64 = t22 * (t20 * t1150);
-        let t1152: f64 = t16 * (t1150 + t2 * t1151);
-        let t1153: f64 = k[24] * (t1149 + t1 * t1152);
-        let t1154: f64 = t19 * (t3 * t1151);
-        let t1155: f64 = k[25] * (t4 * t1154);
+        let t1152: f64 = t16 * t1150 + t20 * t1151;
+        let t1153: f64 = k[24] * t1149 + t14 * t1152;
+        let t1154: f64 = t21 * t1151;
+        let t1155: f64 = t17 * t1154;
         let t1156: f64 = s.q[0][0] * t1153;
         let t1157: f64 = s.q[0][1] * t1153;
         let t1158: f64 = s.q[0][2] * t1153;
@@ -5817,10 +5817,10 @@ impl Model {
         let t1218: f64 = s.omega[1][2] * t110;
         let t1219: f64 = k[11] * (t1216 + t1216 + (t1217 + t1217) + (t1218 + t1218));
         let t1220: f64 = t22 * (t20 * t1219);
-        let t1221: f64 = t16 * (t1219 + t2 * t1220);
-        let t1222: f64 = k[24] * (t1 * t1221);
-        let t1223: f64 = t19 * (t3 * t1220);
-        let t1224: f64 = k[25] * (t4 * t1223);
+        let t1221: f64 = t16 * t1219 + t20 * t1220;
+        let t1222: f64 = t14 * t1221;
+        let t1223: f64 = t21 * t1220;
+        let t1224: f64 = t17 * t1223;
         let t1225: f64 = s.q[0][0] * t1222;
         let t1226: f64 = s.q[0][1] * t1222;
         let t1227: f64 = s.q[0][2] * t1222;
@@ -5889,10 +5889,10 @@ impl Model {
         let t1287: f64 = s.q[1][1] * s.omega[1][2];
         let t1288: f64 = k[11] * (t1285 + t1285 + (t1286 + t1286) + (-t1287 - t1287));
         let t1289: f64 = t22 * (t20 * t1288);
-        let t1290: f64 = t16 * (t1288 + t2 * t1289);
-        let t1291: f64 = k[24] * (t1 * t1290);
-        let t1292: f64 = t19 * (t3 * t1289);
-        let t1293: f64 = k[25] * (t4 * t1292);
+        let t1290: f64 = t16 * t1288 + t20 * t1289;
+        let t1291: f64 = t14 * t1290;
+        let t1292: f64 = t21 * t1289;
+        let t1293: f64 = t17 * t1292;
         let t1294: f64 = s.q[0][0] * t1291;
         let t1295: f64 = s.q[0][1] * t1291;
         let t1296: f64 = s.q[0][2] * t1291;
@@ -5960,10 +5960,10 @@ impl Model {
         let t1355: f64 = s.omega[2][1] * t121;
         let t1356: f64 = s.omega[2][2] * t122;
         let t1357: f64 = t22 * (k[12] * (t1354 + t1354 + (t1355 + t1355) + (t1356 + t1356)));
-        let t1358: f64 = t16 * (t2 * t1357);
-        let t1359: f64 = k[24] * (t1 * t1358);
-        let t1360: f64 = t19 * (t3 * t1357);
-        let t1361: f64 = k[25] * (t4 * t1360);
+        let t1358: f64 = t20 * t1357;
+        let t1359: f64 = t14 * t1358;
+        let t1360: f64 = t21 * t1357;
+        let t1361: f64 = t17 * t1360;
         let t1362: f64 = s.q[0][0] * t1359;
         let t1363: f64 = s.q[0][1] * t1359;
         let t1364: f64 = s.q[0][2] * t1359;
@@ -6031,10 +6031,10 @@ impl Model {
         let t1423: f64 = s.omega[2][1] * t124;
         let t1424: f64 = s.q[2][1] * s.omega[2][2];
         let t1425: f64 = t22 * (k[12] * (t1422 + t1422 + (t1423 + t1423) + (-t1424 - t1424)));
-        let t1426: f64 = t16 * (t2 * t1425);
-        let t1427: f64 = k[24] * (t1 * t1426);
-        let t1428: f64 = t19 * (t3 * t1425);
-        let t1429: f64 = k[25] * (t4 * t1428);
+        let t1426: f64 = t20 * t1425;
+        let t1427: f64 = t14 * t1426;
+        let t1428: f64 = t21 * t1425;
+        let t1429: f64 = t17 * t1428;
         let t1430: f64 = s.q[0][0] * t1427;
         let t1431: f64 = s.q[0][1] * t1427;
         let t1432: f64 = s.q[0][2] * t1427;
@@ -6103,10 +6103,10 @@ impl Model {
         let t1492: f64 = s.omega[3][2] * t134;
         let t1493: f64 = k[13] * (t1490 + t1490 + (t1491 + t1491) + (t1492 + t1492));
         let t1494: f64 = t22 * (t21 * t1493);
-        let t1495: f64 = t16 * (t2 * t1494);
-        let t1496: f64 = k[24] * (t1 * t1495);
-        let t1497: f64 = t19 * (t1493 + t3 * t1494);
-        let t1498: f64 = k[25] * (t4 * t1497);
+        let t1495: f64 = t20 * t1494;
+        let t1496: f64 = t14 * t1495;
+        let t1497: f64 = t19 * t1493 + t21 * t1494;
+        let t1498: f64 = t17 * t1497;
         let t1499: f64 = s.q[0][0] * t1496;
         let t1500: f64 = s.q[0][1] * t1496;
         let t1501: f64 = s.q[0][2] * t1496;
@@ -6175,10 +6175,10 @@ impl Model {
         let t1561: f64 = s.q[3][1] * s.omega[3][2];
         let t1562: f64 = k[13] * (t1559 + t1559 + (t1560 + t1560) + (-t1561 - t1561));
         let t1563: f64 = t22 * (t21 * t1562);
-        let t1564: f64 = t16 * (t2 * t1563);
-        let t1565: f64 = k[24] * (t1 * t1564);
-        let t1566: f64 = t19 * (t1562 + t3 * t1563);
-        let t1567: f64 = k[25] * (t4 * t1566);
+        let t1564: f64 = t20 * t1563;
+        let t1565: f64 = t14 * t1564;
+        let t1566: f64 = t19 * t1562 + t21 * t1563;
+        let t1567: f64 = t17 * t1566;
         let t1568: f64 = s.q[0][0] * t1565;
         let t1569: f64 = s.q[0][1] * t1565;
         let t1570: f64 = s.q[0][2] * t1565;
@@ -6248,10 +6248,10 @@ impl Model {
         let t1631: f64 = k[14] * (t1628 + t1628 + (t1629 + t1629) + (t1630 + t1630));
         let t1632: f64 = t17 * t1631;
         let t1633: f64 = t22 * (t21 * t1632);
-        let t1634: f64 = t16 * (t2 * t1633);
-        let t1635: f64 = k[24] * (t1 * t1634);
-        let t1636: f64 = t19 * (t1632 + t3 * t1633);
-        let t1637: f64 = k[25] * (t1631 + t4 * t1636);
+        let t1634: f64 = t20 * t1633;
+        let t1635: f64 = t14 * t1634;
+        let t1636: f64 = t19 * t1632 + t21 * t1633;
+        let t1637: f64 = k[25] * t1631 + t17 * t1636;
         let t1638: f64 = s.q[0][0] * t1635;
         let t1639: f64 = s.q[0][1] * t1635;
         let t1640: f64 = s.q[0][2] * t1635;
@@ -6321,10 +6321,10 @@ impl Model {
         let t1701: f64 = k[14] * (t1698 + t1698 + (t1699 + t1699) + (-t1700 - t1700));
         let t1702: f64 = t17 * t1701;
         let t1703: f64 = t22 * (t21 * t1702);
-        let t1704: f64 = t16 * (t2 * t1703);
-        let t1705: f64 = k[24] * (t1 * t1704);
-        let t1706: f64 = t19 * (t1702 + t3 * t1703);
-        let t1707: f64 = k[25] * (t1701 + t4 * t1706);
+        let t1704: f64 = t20 * t1703;
+        let t1705: f64 = t14 * t1704;
+        let t1706: f64 = t19 * t1702 + t21 * t1703;
+        let t1707: f64 = k[25] * t1701 + t17 * t1706;
         let t1708: f64 = s.q[0][0] * t1705;
         let t1709: f64 = s.q[0][1] * t1705;
         let t1710: f64 = s.q[0][2] * t1705;
@@ -6391,10 +6391,10 @@ impl Model {
         let t1768: f64 = k[15] * t12;
         let t1769: f64 = t14 * t1768;
         let t1770: f64 = t22 * (t20 * t1769);
-        let t1771: f64 = t16 * (t1769 + t2 * t1770);
-        let t1772: f64 = k[24] * (t1768 + t1 * t1771);
-        let t1773: f64 = t19 * (t3 * t1770);
-        let t1774: f64 = k[25] * (t4 * t1773);
+        let t1771: f64 = t16 * t1769 + t20 * t1770;
+        let t1772: f64 = k[24] * t1768 + t14 * t1771;
+        let t1773: f64 = t21 * t1770;
+        let t1774: f64 = t17 * t1773;
         let t1775: f64 = s.q[0][0] * t1772;
         let t1776: f64 = s.q[0][1] * t1772;
         let t1777: f64 = s.q[0][2] * t1772;
@@ -7694,475 +7694,473 @@ impl Model {
         let t48: f64 = k[11] * t6 + t12 * t47;
         let t49: f64 = t15 * t18 + (k[12] * t7 + t17 * t48);
         let t50: f64 = t19 * t49;
-        let t51: f64 = t48 + t2 * t50;
-        let t52: f64 = t13 * t51;
-        let t53: f64 = k[24] * (t47 + t1 * t52);
-        let t54: f64 = t15 + t3 * t50;
-        let t55: f64 = t16 * t54;
-        let t56: f64 = k[25] * (t10 + t4 * t55);
-        let t57: f64 = s.q[0][0] * t53;
-        let t58: f64 = s.q[0][1] * t53;
-        let t59: f64 = s.q[0][2] * t53;
-        let t60: f64 = k[15] * (s.r[0][2] * t45 + t57);
-        let t61: f64 = k[15] * (s.r[1][2] * t45 + t58);
-        let t62: f64 = k[15] * (s.r[2][2] * t45 + t59);
-        let t63: f64 = s.q[1][0] * t52;
-        let t64: f64 = s.q[1][1] * t52;
-        let t65: f64 = s.q[1][2] * t52;
+        let t51: f64 = t13 * t48 + t17 * t50;
+        let t52: f64 = k[24] * t47 + t12 * t51;
+        let t53: f64 = t15 * t16 + t18 * t50;
+        let t54: f64 = t10 * k[25] + t14 * t53;
+        let t55: f64 = s.q[0][0] * t52;
+        let t56: f64 = s.q[0][1] * t52;
+        let t57: f64 = s.q[0][2] * t52;
+        let t58: f64 = k[15] * (s.r[0][2] * t45 + t55);
+        let t59: f64 = k[15] * (s.r[1][2] * t45 + t56);
+        let t60: f64 = k[15] * (s.r[2][2] * t45 + t57);
+        let t61: f64 = s.q[1][0] * t51;
+        let t62: f64 = s.q[1][1] * t51;
+        let t63: f64 = s.q[1][2] * t51;
+        let t64: f64 = k[16] * (t61 - t55);
+        let t65: f64 = k[16] * (t62 - t56);
         let t66: f64 = k[16] * (t63 - t57);
-        let t67: f64 = k[16] * (t64 - t58);
-        let t68: f64 = k[16] * (t65 - t59);
-        let t69: f64 = s.q[2][0] * t50;
-        let t70: f64 = s.q[2][1] * t50;
-        let t71: f64 = s.q[2][2] * t50;
+        let t67: f64 = s.q[2][0] * t50;
+        let t68: f64 = s.q[2][1] * t50;
+        let t69: f64 = s.q[2][2] * t50;
+        let t70: f64 = k[17] * (t67 - t61);
+        let t71: f64 = k[17] * (t68 - t62);
         let t72: f64 = k[17] * (t69 - t63);
-        let t73: f64 = k[17] * (t70 - t64);
-        let t74: f64 = k[17] * (t71 - t65);
-        let t75: f64 = s.q[3][0] * t55;
-        let t76: f64 = s.q[3][1] * t55;
-        let t77: f64 = s.q[3][2] * t55;
+        let t73: f64 = s.q[3][0] * t53;
+        let t74: f64 = s.q[3][1] * t53;
+        let t75: f64 = s.q[3][2] * t53;
+        let t76: f64 = k[18] * (t73 - t67);
+        let t77: f64 = k[18] * (t74 - t68);
         let t78: f64 = k[18] * (t75 - t69);
-        let t79: f64 = k[18] * (t76 - t70);
-        let t80: f64 = k[18] * (t77 - t71);
-        let t81: f64 = s.q[4][0] * t56;
-        let t82: f64 = s.q[4][1] * t56;
-        let t83: f64 = s.q[4][2] * t56;
+        let t79: f64 = s.q[4][0] * t54;
+        let t80: f64 = s.q[4][1] * t54;
+        let t81: f64 = s.q[4][2] * t54;
+        let t82: f64 = k[19] * (t79 - t73);
+        let t83: f64 = k[19] * (t80 - t74);
         let t84: f64 = k[19] * (t81 - t75);
-        let t85: f64 = k[19] * (t82 - t76);
-        let t86: f64 = k[19] * (t83 - t77);
+        let t85: f64 = k[26] * (t64 - t58);
+        let t86: f64 = k[26] * (t65 - t59);
         let t87: f64 = k[26] * (t66 - t60);
-        let t88: f64 = k[26] * (t67 - t61);
-        let t89: f64 = k[26] * (t68 - t62);
+        let t88: f64 = k[27] * (t70 - t64);
+        let t89: f64 = k[27] * (t71 - t65);
         let t90: f64 = k[27] * (t72 - t66);
-        let t91: f64 = k[27] * (t73 - t67);
-        let t92: f64 = k[27] * (t74 - t68);
+        let t91: f64 = k[28] * (t76 - t70);
+        let t92: f64 = k[28] * (t77 - t71);
         let t93: f64 = k[28] * (t78 - t72);
-        let t94: f64 = k[28] * (t79 - t73);
-        let t95: f64 = k[28] * (t80 - t74);
+        let t94: f64 = k[29] * (t82 - t76);
+        let t95: f64 = k[29] * (t83 - t77);
         let t96: f64 = k[29] * (t84 - t78);
-        let t97: f64 = k[29] * (t85 - t79);
-        let t98: f64 = k[29] * (t86 - t80);
+        let t97: f64 = k[30] * (-(k[20] * t79) - t82);
+        let t98: f64 = k[30] * (-(k[20] * t80) - t83);
         let t99: f64 = k[30] * (-(k[20] * t81) - t84);
-        let t100: f64 = k[30] * (-(k[20] * t82) - t85);
-        let t101: f64 = k[30] * (-(k[20] * t83) - t86);
-        let t102: f64 = s.q[0][1] * t89 - s.q[0][2] * t88;
-        let t103: f64 = s.q[0][2] * t87 - s.q[0][0] * t89;
-        let t104: f64 = s.q[0][0] * t88 - s.q[0][1] * t87;
-        let t105: f64 = s.q[1][1] * t92 - s.q[1][2] * t91;
-        let t106: f64 = s.q[1][2] * t90 - s.q[1][0] * t92;
-        let t107: f64 = s.q[1][0] * t91 - s.q[1][1] * t90;
-        let t108: f64 = s.q[2][1] * t95 - s.q[2][2] * t94;
-        let t109: f64 = s.q[2][2] * t93 - s.q[2][0] * t95;
-        let t110: f64 = s.q[2][0] * t94 - s.q[2][1] * t93;
-        let t111: f64 = s.q[3][1] * t98 - s.q[3][2] * t97;
-        let t112: f64 = s.q[3][2] * t96 - s.q[3][0] * t98;
-        let t113: f64 = s.q[3][0] * t97 - s.q[3][1] * t96;
-        let t114: f64 = s.q[4][1] * t101 - s.q[4][2] * t100;
-        let t115: f64 = s.q[4][2] * t99 - s.q[4][0] * t101;
-        let t116: f64 = s.q[4][0] * t100 - s.q[4][1] * t99;
-        let t117: f64 = k[9] + t62;
-        let t118: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t119: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t120: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
-        let t121: f64 = s.v[2] * gains.k_x + gains.k_v * t117;
-        let t122: f64 = s.omega[0][1] * t26 + s.q[0][2] * t103
-            - (s.omega[0][2] * t25 + s.q[0][1] * t104);
-        let t123: f64 = s.omega[0][2] * t24 + s.q[0][0] * t104
-            - (s.omega[0][0] * t26 + s.q[0][2] * t102);
-        let t124: f64 = s.omega[1][1] * t31 + s.q[1][2] * t106
-            - (s.omega[1][2] * t30 + s.q[1][1] * t107);
-        let t125: f64 = s.omega[1][2] * t29 + s.q[1][0] * t107
-            - (s.omega[1][0] * t31 + s.q[1][2] * t105);
-        let t126: f64 = gains.k_q[0] * t24 + gains.k_omega[0] * t122
-            - (s.v[0] * gains.k_x + gains.k_v * t60)
-            + (gains.k_q[1] * t29 + gains.k_omega[1] * t124);
-        let t127: f64 = gains.k_q[0] * t25 + gains.k_omega[0] * t123
-            - (s.v[1] * gains.k_x + gains.k_v * t61)
-            + (gains.k_q[1] * t30 + gains.k_omega[1] * t125);
-        let t128: f64 = s.omega[2][1] * t34 + s.q[2][2] * t109
-            - (s.omega[2][2] * t33 + s.q[2][1] * t110);
-        let t129: f64 = s.omega[2][2] * t32 + s.q[2][0] * t110
-            - (s.omega[2][0] * t34 + s.q[2][2] * t108);
-        let t130: f64 = s.omega[3][1] * t39 + s.q[3][2] * t112
-            - (s.omega[3][2] * t38 + s.q[3][1] * t113);
-        let t131: f64 = s.omega[3][2] * t37 + s.q[3][0] * t113
-            - (s.omega[3][0] * t39 + s.q[3][2] * t111);
-        let t132: f64 = t126 + (gains.k_q[2] * t32 + gains.k_omega[2] * t128)
-            + (gains.k_q[3] * t37 + gains.k_omega[3] * t130);
-        let t133: f64 = t127 + (gains.k_q[2] * t33 + gains.k_omega[2] * t129)
-            + (gains.k_q[3] * t38 + gains.k_omega[3] * t131);
-        let t134: f64 = s.omega[4][1] * t42 + s.q[4][2] * t115
-            - (s.omega[4][2] * t41 + s.q[4][1] * t116);
-        let t135: f64 = s.omega[4][2] * t40 + s.q[4][0] * t116
-            - (s.omega[4][0] * t42 + s.q[4][2] * t114);
-        let t136: f64 = t132 + (gains.k_q[4] * t40 + gains.k_omega[4] * t134);
-        let t137: f64 = t133 + (gains.k_q[4] * t41 + gains.k_omega[4] * t135);
-        let t138: f64 = s.q[1][0] * t24 + s.q[0][0] * t29 + (s.q[1][1] * t25 + s.q[0][1] * t30)
+        let t100: f64 = s.q[0][1] * t87 - s.q[0][2] * t86;
+        let t101: f64 = s.q[0][2] * t85 - s.q[0][0] * t87;
+        let t102: f64 = s.q[0][0] * t86 - s.q[0][1] * t85;
+        let t103: f64 = s.q[1][1] * t90 - s.q[1][2] * t89;
+        let t104: f64 = s.q[1][2] * t88 - s.q[1][0] * t90;
+        let t105: f64 = s.q[1][0] * t89 - s.q[1][1] * t88;
+        let t106: f64 = s.q[2][1] * t93 - s.q[2][2] * t92;
+        let t107: f64 = s.q[2][2] * t91 - s.q[2][0] * t93;
+        let t108: f64 = s.q[2][0] * t92 - s.q[2][1] * t91;
+        let t109: f64 = s.q[3][1] * t96 - s.q[3][2] * t95;
+        let t110: f64 = s.q[3][2] * t94 - s.q[3][0] * t96;
+        let t111: f64 = s.q[3][0] * t95 - s.q[3][1] * t94;
+        let t112: f64 = s.q[4][1] * t99 - s.q[4][2] * t98;
+        let t113: f64 = s.q[4][2] * t97 - s.q[4][0] * t99;
+        let t114: f64 = s.q[4][0] * t98 - s.q[4][1] * t97;
+        let t115: f64 = k[9] + t60;
+        let t116: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t117: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t118: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t119: f64 = s.v[2] * gains.k_x + gains.k_v * t115;
+        let t120: f64 = s.omega[0][1] * t26 + s.q[0][2] * t101
+            - (s.omega[0][2] * t25 + s.q[0][1] * t102);
+        let t121: f64 = s.omega[0][2] * t24 + s.q[0][0] * t102
+            - (s.omega[0][0] * t26 + s.q[0][2] * t100);
+        let t122: f64 = s.omega[1][1] * t31 + s.q[1][2] * t104
+            - (s.omega[1][2] * t30 + s.q[1][1] * t105);
+        let t123: f64 = s.omega[1][2] * t29 + s.q[1][0] * t105
+            - (s.omega[1][0] * t31 + s.q[1][2] * t103);
+        let t124: f64 = gains.k_q[0] * t24 + gains.k_omega[0] * t120
+            - (s.v[0] * gains.k_x + gains.k_v * t58)
+            + (gains.k_q[1] * t29 + gains.k_omega[1] * t122);
+        let t125: f64 = gains.k_q[0] * t25 + gains.k_omega[0] * t121
+            - (s.v[1] * gains.k_x + gains.k_v * t59)
+            + (gains.k_q[1] * t30 + gains.k_omega[1] * t123);
+        let t126: f64 = s.omega[2][1] * t34 + s.q[2][2] * t107
+            - (s.omega[2][2] * t33 + s.q[2][1] * t108);
+        let t127: f64 = s.omega[2][2] * t32 + s.q[2][0] * t108
+            - (s.omega[2][0] * t34 + s.q[2][2] * t106);
+        let t128: f64 = s.omega[3][1] * t39 + s.q[3][2] * t110
+            - (s.omega[3][2] * t38 + s.q[3][1] * t111);
+        let t129: f64 = s.omega[3][2] * t37 + s.q[3][0] * t111
+            - (s.omega[3][0] * t39 + s.q[3][2] * t109);
+        let t130: f64 = t124 + (gains.k_q[2] * t32 + gains.k_omega[2] * t126)
+            + (gains.k_q[3] * t37 + gains.k_omega[3] * t128);
+        let t131: f64 = t125 + (gains.k_q[2] * t33 + gains.k_omega[2] * t127)
+            + (gains.k_q[3] * t38 + gains.k_omega[3] * t129);
+        let t132: f64 = s.omega[4][1] * t42 + s.q[4][2] * t113
+            - (s.omega[4][2] * t41 + s.q[4][1] * t114);
+        let t133: f64 = s.omega[4][2] * t40 + s.q[4][0] * t114
+            - (s.omega[4][0] * t42 + s.q[4][2] * t112);
+        let t134: f64 = t130 + (gains.k_q[4] * t40 + gains.k_omega[4] * t132);
+        let t135: f64 = t131 + (gains.k_q[4] * t41 + gains.k_omega[4] * t133);
+        let t136: f64 = s.q[1][0] * t24 + s.q[0][0] * t29 + (s.q[1][1] * t25 + s.q[0][1] * t30)
             + (s.q[1][2] * t26 + s.q[0][2] * t31);
-        let t139: f64 = k[16] * t138;
-        let t140: f64 = s.q[2][0] * t29 + s.q[1][0] * t32 + (s.q[2][1] * t30 + s.q[1][1] * t33)
+        let t137: f64 = k[16] * t136;
+        let t138: f64 = s.q[2][0] * t29 + s.q[1][0] * t32 + (s.q[2][1] * t30 + s.q[1][1] * t33)
             + (s.q[2][2] * t31 + s.q[1][2] * t34);
-        let t141: f64 = k[17] * t140;
-        let t142: f64 = s.q[3][0] * t32 + s.q[2][0] * t37 + (s.q[3][1] * t33 + s.q[2][1] * t38)
+        let t139: f64 = k[17] * t138;
+        let t140: f64 = s.q[3][0] * t32 + s.q[2][0] * t37 + (s.q[3][1] * t33 + s.q[2][1] * t38)
             + (s.q[3][2] * t34 + s.q[2][2] * t39);
-        let t143: f64 = k[18] * t142;
-        let t144: f64 = s.q[4][0] * t37 + s.q[3][0] * t40 + (s.q[4][1] * t38 + s.q[3][1] * t41)
+        let t141: f64 = k[18] * t140;
+        let t142: f64 = s.q[4][0] * t37 + s.q[3][0] * t40 + (s.q[4][1] * t38 + s.q[3][1] * t41)
             + (s.q[4][2] * t39 + s.q[3][2] * t42);
-        let t145: f64 = k[19] * t144;
-        let t146: f64 = s.omega[0][0] * t102;
-        let t147: f64 = s.omega[0][1] * t103;
-        let t148: f64 = s.omega[0][2] * t104;
-        let t149: f64 = s.omega[1][0] * t105;
-        let t150: f64 = s.omega[1][1] * t106;
-        let t151: f64 = s.omega[1][2] * t107;
-        let t152: f64 = s.omega[2][0] * t108;
-        let t153: f64 = s.omega[2][1] * t109;
-        let t154: f64 = s.omega[2][2] * t110;
-        let t155: f64 = s.omega[3][0] * t111;
-        let t156: f64 = s.omega[3][1] * t112;
-        let t157: f64 = s.omega[3][2] * t113;
-        let t158: f64 = s.omega[4][0] * t114;
-        let t159: f64 = s.omega[4][1] * t115;
-        let t160: f64 = s.omega[4][2] * t116;
-        let t161: f64 = k[14] * (t158 + t158 + (t159 + t159) + (t160 + t160));
-        let t162: f64 = s.q[0][0] * t118 + s.r[0][2] * t24 + (s.q[0][1] * t119 + s.r[1][2] * t25)
-            + (s.q[0][2] * t120 + s.r[2][2] * t26);
-        let t163: f64 = k[24] * t139;
-        let t164: f64 = (t12 * t139 + t1 * t163) * (t13 * t13);
-        let t165: f64 = k[25] * t145;
-        let t166: f64 = k[13] * (t155 + t155 + (t156 + t156) + (t157 + t157))
-            + (t14 * t161 + t10 * t165);
-        let t167: f64 = (t14 * t145 + t4 * t165) * (t16 * t16);
-        let t168: f64 = t13 * t141 + t2 * t164;
-        let t169: f64 = t16 * t143 + t3 * t167;
-        let t170: f64 = s.omega[0][0] * t25 + s.q[0][1] * t102
-            - (s.omega[0][1] * t24 + s.q[0][0] * t103);
-        let t171: f64 = s.omega[1][0] * t30 + s.q[1][1] * t105
-            - (s.omega[1][1] * t29 + s.q[1][0] * t106);
-        let t172: f64 = s.omega[2][0] * t33 + s.q[2][1] * t108
-            - (s.omega[2][1] * t32 + s.q[2][0] * t109);
-        let t173: f64 = s.omega[3][0] * t38 + s.q[3][1] * t111
-            - (s.omega[3][1] * t37 + s.q[3][0] * t112);
-        let t174: f64 = s.omega[4][0] * t41 + s.q[4][1] * t114
-            - (s.omega[4][1] * t40 + s.q[4][0] * t115);
-        let t175: f64 = t43 * t118 + s.r[0][2] * t136 + (t44 * t119 + s.r[1][2] * t137)
-            + (t23 * t120 - s.r[2][2] * t121);
-        let t176: f64 = k[10] * (t146 + t146 + (t147 + t147) + (t148 + t148))
-            - (t46 * t162 + t11 * (k[15] * t175));
-        let t177: f64 = k[11] * (t149 + t149 + (t150 + t150) + (t151 + t151))
-            + (t47 * t163 + t12 * t176);
-        let t178: f64 = t18 * t166 + t15 * t169
-            + (k[12] * (t152 + t152 + (t153 + t153) + (t154 + t154)) + (t48 * t168 + t17 * t177));
-        let t179: f64 = t19 * t178
-            - t49 * ((-(t17 * t141 + t2 * t168) - (t18 * t143 + t3 * t169)) * (t19 * t19));
-        let t180: f64 = t51 * t164 + t13 * (t177 + (t50 * t141 + t2 * t179));
-        let t181: f64 = k[24] * (t176 + (t52 * t139 + t1 * t180));
-        let t182: f64 = t54 * t167 + t16 * (t166 + (t50 * t143 + t3 * t179));
-        let t183: f64 = k[25] * (t161 + (t55 * t145 + t4 * t182));
-        let t184: f64 = t24 * t53 + s.q[0][0] * t181;
-        let t185: f64 = t25 * t53 + s.q[0][1] * t181;
-        let t186: f64 = t26 * t53 + s.q[0][2] * t181;
-        let t187: f64 = k[15] * (t45 * t118 + s.r[0][2] * t175 + t184);
-        let t188: f64 = k[15] * (t45 * t119 + s.r[1][2] * t175 + t185);
-        let t189: f64 = k[15] * (t45 * t120 + s.r[2][2] * t175 + t186);
-        let t190: f64 = t29 * t52 + s.q[1][0] * t180;
-        let t191: f64 = t30 * t52 + s.q[1][1] * t180;
-        let t192: f64 = t31 * t52 + s.q[1][2] * t180;
+        let t143: f64 = k[19] * t142;
+        let t144: f64 = s.omega[0][0] * t100;
+        let t145: f64 = s.omega[0][1] * t101;
+        let t146: f64 = s.omega[0][2] * t102;
+        let t147: f64 = s.omega[1][0] * t103;
+        let t148: f64 = s.omega[1][1] * t104;
+        let t149: f64 = s.omega[1][2] * t105;
+        let t150: f64 = s.omega[2][0] * t106;
+        let t151: f64 = s.omega[2][1] * t107;
+        let t152: f64 = s.omega[2][2] * t108;
+        let t153: f64 = s.omega[3][0] * t109;
+        let t154: f64 = s.omega[3][1] * t110;
+        let t155: f64 = s.omega[3][2] * t111;
+        let t156: f64 = s.omega[4][0] * t112;
+        let t157: f64 = s.omega[4][1] * t113;
+        let t158: f64 = s.omega[4][2] * t114;
+        let t159: f64 = k[14] * (t156 + t156 + (t157 + t157) + (t158 + t158));
+        let t160: f64 = s.q[0][0] * t116 + s.r[0][2] * t24 + (s.q[0][1] * t117 + s.r[1][2] * t25)
+            + (s.q[0][2] * t118 + s.r[2][2] * t26);
+        let t161: f64 = k[24] * t137;
+        let t162: f64 = (t12 * t137 + t1 * t161) * (t13 * t13);
+        let t163: f64 = k[25] * t143;
+        let t164: f64 = k[13] * (t153 + t153 + (t154 + t154) + (t155 + t155))
+            + (t14 * t159 + t10 * t163);
+        let t165: f64 = (t14 * t143 + t4 * t163) * (t16 * t16);
+        let t166: f64 = t13 * t139 + t2 * t162;
+        let t167: f64 = t16 * t141 + t3 * t165;
+        let t168: f64 = s.omega[0][0] * t25 + s.q[0][1] * t100
+            - (s.omega[0][1] * t24 + s.q[0][0] * t101);
+        let t169: f64 = s.omega[1][0] * t30 + s.q[1][1] * t103
+            - (s.omega[1][1] * t29 + s.q[1][0] * t104);
+        let t170: f64 = s.omega[2][0] * t33 + s.q[2][1] * t106
+            - (s.omega[2][1] * t32 + s.q[2][0] * t107);
+        let t171: f64 = s.omega[3][0] * t38 + s.q[3][1] * t109
+            - (s.omega[3][1] * t37 + s.q[3][0] * t110);
+        let t172: f64 = s.omega[4][0] * t41 + s.q[4][1] * t112
+            - (s.omega[4][1] * t40 + s.q[4][0] * t113);
+        let t173: f64 = t43 * t116 + s.r[0][2] * t134 + (t44 * t117 + s.r[1][2] * t135)
+            + (t23 * t118 - s.r[2][2] * t119);
+        let t174: f64 = k[10] * (t144 + t144 + (t145 + t145) + (t146 + t146))
+            - (t46 * t160 + t11 * (k[15] * t173));
+        let t175: f64 = k[11] * (t147 + t147 + (t148 + t148) + (t149 + t149))
+            + (t47 * t161 + t12 * t174);
+        let t176: f64 = t18 * t164 + t15 * t167
+            + (k[12] * (t150 + t150 + (t151 + t151) + (t152 + t152)) + (t48 * t166 + t17 * t175));
+        let t177: f64 = t19 * t176
+            - t49 * ((-(t17 * t139 + t2 * t166) - (t18 * t141 + t3 * t167)) * (t19 * t19));
+        let t178: f64 = t48 * t162 + t13 * t175 + (t50 * t166 + t17 * t177);
+        let t179: f64 = k[24] * t174 + (t51 * t161 + t12 * t178);
+        let t180: f64 = t16 * t164 + t15 * t165 + (t50 * t167 + t18 * t177);
+        let t181: f64 = k[25] * t159 + (t53 * t163 + t14 * t180);
+        let t182: f64 = t24 * t52 + s.q[0][0] * t179;
+        let t183: f64 = t25 * t52 + s.q[0][1] * t179;
+        let t184: f64 = t26 * t52 + s.q[0][2] * t179;
+        let t185: f64 = k[15] * (t45 * t116 + s.r[0][2] * t173 + t182);
+        let t186: f64 = k[15] * (t45 * t117 + s.r[1][2] * t173 + t183);
+        let t187: f64 = k[15] * (t45 * t118 + s.r[2][2] * t173 + t184);
+        let t188: f64 = t29 * t51 + s.q[1][0] * t178;
+        let t189: f64 = t30 * t51 + s.q[1][1] * t178;
+        let t190: f64 = t31 * t51 + s.q[1][2] * t178;
+        let t191: f64 = k[16] * (t188 - t182);
+        let t192: f64 = k[16] * (t189 - t183);
         let t193: f64 = k[16] * (t190 - t184);
-        let t194: f64 = k[16] * (t191 - t185);
-        let t195: f64 = k[16] * (t192 - t186);
-        let t196: f64 = t32 * t50 + s.q[2][0] * t179;
-        let t197: f64 = t33 * t50 + s.q[2][1] * t179;
-        let t198: f64 = t34 * t50 + s.q[2][2] * t179;
+        let t194: f64 = t32 * t50 + s.q[2][0] * t177;
+        let t195: f64 = t33 * t50 + s.q[2][1] * t177;
+        let t196: f64 = t34 * t50 + s.q[2][2] * t177;
+        let t197: f64 = k[17] * (t194 - t188);
+        let t198: f64 = k[17] * (t195 - t189);
         let t199: f64 = k[17] * (t196 - t190);
-        let t200: f64 = k[17] * (t197 - t191);
-        let t201: f64 = k[17] * (t198 - t192);
-        let t202: f64 = t37 * t55 + s.q[3][0] * t182;
-        let t203: f64 = t38 * t55 + s.q[3][1] * t182;
-        let t204: f64 = t39 * t55 + s.q[3][2] * t182;
+        let t200: f64 = t37 * t53 + s.q[3][0] * t180;
+        let t201: f64 = t38 * t53 + s.q[3][1] * t180;
+        let t202: f64 = t39 * t53 + s.q[3][2] * t180;
+        let t203: f64 = k[18] * (t200 - t194);
+        let t204: f64 = k[18] * (t201 - t195);
         let t205: f64 = k[18] * (t202 - t196);
-        let t206: f64 = k[18] * (t203 - t197);
-        let t207: f64 = k[18] * (t204 - t198);
-        let t208: f64 = t40 * t56 + s.q[4][0] * t183;
-        let t209: f64 = t41 * t56 + s.q[4][1] * t183;
-        let t210: f64 = t42 * t56 + s.q[4][2] * t183;
+        let t206: f64 = t40 * t54 + s.q[4][0] * t181;
+        let t207: f64 = t41 * t54 + s.q[4][1] * t181;
+        let t208: f64 = t42 * t54 + s.q[4][2] * t181;
+        let t209: f64 = k[19] * (t206 - t200);
+        let t210: f64 = k[19] * (t207 - t201);
         let t211: f64 = k[19] * (t208 - t202);
-        let t212: f64 = k[19] * (t209 - t203);
-        let t213: f64 = k[19] * (t210 - t204);
+        let t212: f64 = k[26] * (t191 - t185);
+        let t213: f64 = k[26] * (t192 - t186);
         let t214: f64 = k[26] * (t193 - t187);
-        let t215: f64 = k[26] * (t194 - t188);
-        let t216: f64 = k[26] * (t195 - t189);
+        let t215: f64 = k[27] * (t197 - t191);
+        let t216: f64 = k[27] * (t198 - t192);
         let t217: f64 = k[27] * (t199 - t193);
-        let t218: f64 = k[27] * (t200 - t194);
-        let t219: f64 = k[27] * (t201 - t195);
+        let t218: f64 = k[28] * (t203 - t197);
+        let t219: f64 = k[28] * (t204 - t198);
         let t220: f64 = k[28] * (t205 - t199);
-        let t221: f64 = k[28] * (t206 - t200);
-        let t222: f64 = k[28] * (t207 - t201);
+        let t221: f64 = k[29] * (t209 - t203);
+        let t222: f64 = k[29] * (t210 - t204);
         let t223: f64 = k[29] * (t211 - t205);
-        let t224: f64 = k[29] * (t212 - t206);
-        let t225: f64 = k[29] * (t213 - t207);
+        let t224: f64 = k[30] * (-(k[20] * t206) - t209);
+        let t225: f64 = k[30] * (-(k[20] * t207) - t210);
         let t226: f64 = k[30] * (-(k[20] * t208) - t211);
-        let t227: f64 = k[30] * (-(k[20] * t209) - t212);
-        let t228: f64 = k[30] * (-(k[20] * t210) - t213);
-        let t229: f64 = t24 * t88 + s.q[0][0] * t215 - (t25 * t87 + s.q[0][1] * t214);
-        let t230: f64 = t29 * t91 + s.q[1][0] * t218 - (t30 * t90 + s.q[1][1] * t217);
-        let t231: f64 = t32 * t94 + s.q[2][0] * t221 - (t33 * t93 + s.q[2][1] * t220);
-        let t232: f64 = t37 * t97 + s.q[3][0] * t224 - (t38 * t96 + s.q[3][1] * t223);
-        let t233: f64 = t40 * t100 + s.q[4][0] * t227 - (t41 * t99 + s.q[4][1] * t226);
-        let t234: f64 = t25 * t104;
-        let t235: f64 = t30 * t107;
-        let t236: f64 = t33 * t110;
-        let t237: f64 = t38 * t113;
-        let t238: f64 = t41 * t116;
-        let t239: f64 = gains.k_x * t117 + gains.k_v * t189;
-        let t240: f64 = t26 * t103;
-        let t241: f64 = t240 + s.omega[0][1] * t170
-            + (t240 + s.q[0][2] * (t26 * t87 + s.q[0][2] * t214 - (t24 * t89 + s.q[0][0] * t216)));
-        let t242: f64 = t24 * t104;
-        let t243: f64 = t26 * t102;
-        let t244: f64 = t243 + s.omega[0][0] * t170
-            + (t243 + s.q[0][2] * (t25 * t89 + s.q[0][1] * t216 - (t26 * t88 + s.q[0][2] * t215)));
-        let t245: f64 = gains.k_q[0] * t122
-            + gains.k_omega[0] * (t241 - (t234 + s.omega[0][2] * t123 + (t234 + s.q[0][1] * t229)));
-        let t246: f64 = gains.k_q[0] * t123
-            + gains.k_omega[0] * (t242 + s.omega[0][2] * t122 + (t242 + s.q[0][0] * t229) - t244);
-        let t247: f64 = t31 * t106;
-        let t248: f64 = t247 + s.omega[1][1] * t171
-            + (t247 + s.q[1][2] * (t31 * t90 + s.q[1][2] * t217 - (t29 * t92 + s.q[1][0] * t219)));
-        let t249: f64 = t29 * t107;
-        let t250: f64 = t31 * t105;
-        let t251: f64 = t250 + s.omega[1][0] * t171
-            + (t250 + s.q[1][2] * (t30 * t92 + s.q[1][1] * t219 - (t31 * t91 + s.q[1][2] * t218)));
-        let t252: f64 = gains.k_q[1] * t124
-            + gains.k_omega[1] * (t248 - (t235 + s.omega[1][2] * t125 + (t235 + s.q[1][1] * t230)));
-        let t253: f64 = gains.k_q[1] * t125
-            + gains.k_omega[1] * (t249 + s.omega[1][2] * t124 + (t249 + s.q[1][0] * t230) - t251);
-        let t254: f64 = t34 * t109;
-        let t255: f64 = t254 + s.omega[2][1] * t172
-            + (t254 + s.q[2][2] * (t34 * t93 + s.q[2][2] * t220 - (t32 * t95 + s.q[2][0] * t222)));
-        let t256: f64 = t32 * t110;
-        let t257: f64 = t34 * t108;
-        let t258: f64 = t257 + s.omega[2][0] * t172
-            + (t257 + s.q[2][2] * (t33 * t95 + s.q[2][1] * t222 - (t34 * t94 + s.q[2][2] * t221)));
-        let t259: f64 = gains.k_q[2] * t128
-            + gains.k_omega[2] * (t255 - (t236 + s.omega[2][2] * t129 + (t236 + s.q[2][1] * t231)));
-        let t260: f64 = gains.k_q[2] * t129
-            + gains.k_omega[2] * (t256 + s.omega[2][2] * t128 + (t256 + s.q[2][0] * t231) - t258);
-        let t261: f64 = t39 * t112;
-        let t262: f64 = t261 + s.omega[3][1] * t173
-            + (t261 + s.q[3][2] * (t39 * t96 + s.q[3][2] * t223 - (t37 * t98 + s.q[3][0] * t225)));
-        let t263: f64 = t37 * t113;
-        let t264: f64 = t39 * t111;
-        let t265: f64 = t264 + s.omega[3][0] * t173
-            + (t264 + s.q[3][2] * (t38 * t98 + s.q[3][1] * t225 - (t39 * t97 + s.q[3][2] * t224)));
-        let t266: f64 = gains.k_q[3] * t130
-            + gains.k_omega[3] * (t262 - (t237 + s.omega[3][2] * t131 + (t237 + s.q[3][1] * t232)));
-        let t267: f64 = gains.k_q[3] * t131
-            + gains.k_omega[3] * (t263 + s.omega[3][2] * t130 + (t263 + s.q[3][0] * t232) - t265);
-        let t268: f64 = t42 * t115;
-        let t269: f64 = t268 + s.omega[4][1] * t174
-            + (t268 + s.q[4][2] * (t42 * t99 + s.q[4][2] * t226 - (t40 * t101 + s.q[4][0] * t228)));
-        let t270: f64 = t40 * t116;
-        let t271: f64 = t42 * t114;
-        let t272: f64 = t271 + s.omega[4][0] * t174
-            + (t271 + s.q[4][2] * (t41 * t101 + s.q[4][1] * t228 - (t42 * t100 + s.q[4][2] * t227)));
-        let t273: f64 = gains.k_q[4] * t134
-            + gains.k_omega[4] * (t269 - (t238 + s.omega[4][2] * t135 + (t238 + s.q[4][1] * t233)));
-        let t274: f64 = gains.k_q[4] * t135
-            + gains.k_omega[4] * (t270 + s.omega[4][2] * t134 + (t270 + s.q[4][0] * t233) - t272);
-        let t275: f64 = t245 - (gains.k_x * t60 + gains.k_v * t187) + t252 + t259 + t266 + t273;
-        let t276: f64 = t246 - (gains.k_x * t61 + gains.k_v * t188) + t253 + t260 + t267 + t274;
-        let t277: f64 = t43 * t43 + t44 * t44 + t23 * t23;
-        let t278: f64 = 1.0 / sqrt(t277);
-        let t279: f64 = t43 * t278;
-        let t280: f64 = t44 * t278;
-        let t281: f64 = t23 * t278;
-        let t282: f64 = target.b1d[1] * t281 - target.b1d[2] * t280;
-        let t283: f64 = target.b1d[2] * t279 - target.b1d[0] * t281;
-        let t284: f64 = target.b1d[0] * t280 - target.b1d[1] * t279;
-        let t285: f64 = t282 * t282 + t283 * t283 + t284 * t284;
-        let t286: f64 = 1.0 / sqrt(t285);
-        let t287: f64 = t282 * t286;
-        let t288: f64 = t283 * t286;
-        let t289: f64 = t284 * t286;
-        let t290: f64 = t280 * t289 - t281 * t288;
-        let t291: f64 = t281 * t287 - t279 * t289;
-        let t292: f64 = t279 * t288 - t280 * t287;
-        let t293: f64 = t43 * t136;
-        let t294: f64 = t44 * t137;
-        let t295: f64 = t23 * t121;
-        let t296: f64 = t293 + t293 + (t294 + t294) + (-t295 - t295);
-        let t297: f64 = 0.5 * t278;
+        let t227: f64 = t24 * t86 + s.q[0][0] * t213 - (t25 * t85 + s.q[0][1] * t212);
+        let t228: f64 = t29 * t89 + s.q[1][0] * t216 - (t30 * t88 + s.q[1][1] * t215);
+        let t229: f64 = t32 * t92 + s.q[2][0] * t219 - (t33 * t91 + s.q[2][1] * t218);
+        let t230: f64 = t37 * t95 + s.q[3][0] * t222 - (t38 * t94 + s.q[3][1] * t221);
+        let t231: f64 = t40 * t98 + s.q[4][0] * t225 - (t41 * t97 + s.q[4][1] * t224);
+        let t232: f64 = t25 * t102;
+        let t233: f64 = t30 * t105;
+        let t234: f64 = t33 * t108;
+        let t235: f64 = t38 * t111;
+        let t236: f64 = t41 * t114;
+        let t237: f64 = gains.k_x * t115 + gains.k_v * t187;
+        let t238: f64 = t26 * t101;
+        let t239: f64 = t238 + s.omega[0][1] * t168
+            + (t238 + s.q[0][2] * (t26 * t85 + s.q[0][2] * t212 - (t24 * t87 + s.q[0][0] * t214)));
+        let t240: f64 = t24 * t102;
+        let t241: f64 = t26 * t100;
+        let t242: f64 = t241 + s.omega[0][0] * t168
+            + (t241 + s.q[0][2] * (t25 * t87 + s.q[0][1] * t214 - (t26 * t86 + s.q[0][2] * t213)));
+        let t243: f64 = gains.k_q[0] * t120
+            + gains.k_omega[0] * (t239 - (t232 + s.omega[0][2] * t121 + (t232 + s.q[0][1] * t227)));
+        let t244: f64 = gains.k_q[0] * t121
+            + gains.k_omega[0] * (t240 + s.omega[0][2] * t120 + (t240 + s.q[0][0] * t227) - t242);
+        let t245: f64 = t31 * t104;
+        let t246: f64 = t245 + s.omega[1][1] * t169
+            + (t245 + s.q[1][2] * (t31 * t88 + s.q[1][2] * t215 - (t29 * t90 + s.q[1][0] * t217)));
+        let t247: f64 = t29 * t105;
+        let t248: f64 = t31 * t103;
+        let t249: f64 = t248 + s.omega[1][0] * t169
+            + (t248 + s.q[1][2] * (t30 * t90 + s.q[1][1] * t217 - (t31 * t89 + s.q[1][2] * t216)));
+        let t250: f64 = gains.k_q[1] * t122
+            + gains.k_omega[1] * (t246 - (t233 + s.omega[1][2] * t123 + (t233 + s.q[1][1] * t228)));
+        let t251: f64 = gains.k_q[1] * t123
+            + gains.k_omega[1] * (t247 + s.omega[1][2] * t122 + (t247 + s.q[1][0] * t228) - t249);
+        let t252: f64 = t34 * t107;
+        let t253: f64 = t252 + s.omega[2][1] * t170
+            + (t252 + s.q[2][2] * (t34 * t91 + s.q[2][2] * t218 - (t32 * t93 + s.q[2][0] * t220)));
+        let t254: f64 = t32 * t108;
+        let t255: f64 = t34 * t106;
+        let t256: f64 = t255 + s.omega[2][0] * t170
+            + (t255 + s.q[2][2] * (t33 * t93 + s.q[2][1] * t220 - (t34 * t92 + s.q[2][2] * t219)));
+        let t257: f64 = gains.k_q[2] * t126
+            + gains.k_omega[2] * (t253 - (t234 + s.omega[2][2] * t127 + (t234 + s.q[2][1] * t229)));
+        let t258: f64 = gains.k_q[2] * t127
+            + gains.k_omega[2] * (t254 + s.omega[2][2] * t126 + (t254 + s.q[2][0] * t229) - t256);
+        let t259: f64 = t39 * t110;
+        let t260: f64 = t259 + s.omega[3][1] * t171
+            + (t259 + s.q[3][2] * (t39 * t94 + s.q[3][2] * t221 - (t37 * t96 + s.q[3][0] * t223)));
+        let t261: f64 = t37 * t111;
+        let t262: f64 = t39 * t109;
+        let t263: f64 = t262 + s.omega[3][0] * t171
+            + (t262 + s.q[3][2] * (t38 * t96 + s.q[3][1] * t223 - (t39 * t95 + s.q[3][2] * t222)));
+        let t264: f64 = gains.k_q[3] * t128
+            + gains.k_omega[3] * (t260 - (t235 + s.omega[3][2] * t129 + (t235 + s.q[3][1] * t230)));
+        let t265: f64 = gains.k_q[3] * t129
+            + gains.k_omega[3] * (t261 + s.omega[3][2] * t128 + (t261 + s.q[3][0] * t230) - t263);
+        let t266: f64 = t42 * t113;
+        let t267: f64 = t266 + s.omega[4][1] * t172
+            + (t266 + s.q[4][2] * (t42 * t97 + s.q[4][2] * t224 - (t40 * t99 + s.q[4][0] * t226)));
+        let t268: f64 = t40 * t114;
+        let t269: f64 = t42 * t112;
+        let t270: f64 = t269 + s.omega[4][0] * t172
+            + (t269 + s.q[4][2] * (t41 * t99 + s.q[4][1] * t226 - (t42 * t98 + s.q[4][2] * t225)));
+        let t271: f64 = gains.k_q[4] * t132
+            + gains.k_omega[4] * (t267 - (t236 + s.omega[4][2] * t133 + (t236 + s.q[4][1] * t231)));
+        let t272: f64 = gains.k_q[4] * t133
+            + gains.k_omega[4] * (t268 + s.omega[4][2] * t132 + (t268 + s.q[4][0] * t231) - t270);
+        let t273: f64 = t243 - (gains.k_x * t58 + gains.k_v * t185) + t250 + t257 + t264 + t271;
+        let t274: f64 = t244 - (gains.k_x * t59 + gains.k_v * t186) + t251 + t258 + t265 + t272;
+        let t275: f64 = t43 * t43 + t44 * t44 + t23 * t23;
+        let t276: f64 = 1.0 / sqrt(t275);
+        let t277: f64 = t43 * t276;
+        let t278: f64 = t44 * t276;
+        let t279: f64 = t23 * t276;
+        let t280: f64 = target.b1d[1] * t279 - target.b1d[2] * t278;
+        let t281: f64 = target.b1d[2] * t277 - target.b1d[0] * t279;
+        let t282: f64 = target.b1d[0] * t278 - target.b1d[1] * t277;
+        let t283: f64 = t280 * t280 + t281 * t281 + t282 * t282;
+        let t284: f64 = 1.0 / sqrt(t283);
+        let t285: f64 = t280 * t284;
+        let t286: f64 = t281 * t284;
+        let t287: f64 = t282 * t284;
+        let t288: f64 = t278 * t287 - t279 * t286;
+        let t289: f64 = t279 * t285 - t277 * t287;
+        let t290: f64 = t277 * t286 - t278 * t285;
+        let t291: f64 = t43 * t134;
+        let t292: f64 = t44 * t135;
+        let t293: f64 = t23 * t119;
+        let t294: f64 = t291 + t291 + (t292 + t292) + (-t293 - t293);
+        let t295: f64 = 0.5 * t276;
+        let t296: f64 = t294 * t295;
+        let t297: f64 = t276 * t276;
         let t298: f64 = t296 * t297;
-        let t299: f64 = t278 * t278;
-        let t300: f64 = t298 * t299;
-        let t301: f64 = t136 * t278;
-        let t302: f64 = t43 * t300;
-        let t303: f64 = t301 - t302;
-        let t304: f64 = t302 - t301;
-        let t305: f64 = t137 * t278;
-        let t306: f64 = t44 * t300;
-        let t307: f64 = t305 - t306;
-        let t308: f64 = t306 - t305;
-        let t309: f64 = t121 * t278;
-        let t310: f64 = t23 * t300;
-        let t311: f64 = -t309 - t310;
-        let t312: f64 = t309 + t310;
-        let t313: f64 = target.b1d[1] * t311 - target.b1d[2] * t307;
-        let t314: f64 = target.b1d[2] * t303 - target.b1d[0] * t311;
-        let t315: f64 = target.b1d[0] * t307 - target.b1d[1] * t303;
+        let t299: f64 = t134 * t276;
+        let t300: f64 = t43 * t298;
+        let t301: f64 = t299 - t300;
+        let t302: f64 = t300 - t299;
+        let t303: f64 = t135 * t276;
+        let t304: f64 = t44 * t298;
+        let t305: f64 = t303 - t304;
+        let t306: f64 = t304 - t303;
+        let t307: f64 = t119 * t276;
+        let t308: f64 = t23 * t298;
+        let t309: f64 = -t307 - t308;
+        let t310: f64 = t307 + t308;
+        let t311: f64 = target.b1d[1] * t309 - target.b1d[2] * t305;
+        let t312: f64 = target.b1d[2] * t301 - target.b1d[0] * t309;
+        let t313: f64 = target.b1d[0] * t305 - target.b1d[1] * t301;
+        let t314: f64 = t280 * t311;
+        let t315: f64 = t281 * t312;
         let t316: f64 = t282 * t313;
-        let t317: f64 = t283 * t314;
-        let t318: f64 = t284 * t315;
-        let t319: f64 = t316 + t316 + (t317 + t317) + (t318 + t318);
-        let t320: f64 = 0.5 * t286;
+        let t317: f64 = t314 + t314 + (t315 + t315) + (t316 + t316);
+        let t318: f64 = 0.5 * t284;
+        let t319: f64 = t317 * t318;
+        let t320: f64 = t284 * t284;
         let t321: f64 = t319 * t320;
-        let t322: f64 = t286 * t286;
-        let t323: f64 = t321 * t322;
-        let t324: f64 = t286 * t313 - t282 * t323;
-        let t325: f64 = t286 * t314 - t283 * t323;
-        let t326: f64 = t286 * t315 - t284 * t323;
-        let t327: f64 = t289 * t307 + t280 * t326 - (t288 * t311 + t281 * t325);
-        let t328: f64 = t287 * t311 + t281 * t324 - (t289 * t303 + t279 * t326);
-        let t329: f64 = t288 * t303 + t279 * t325 - (t287 * t307 + t280 * t324);
+        let t322: f64 = t284 * t311 - t280 * t321;
+        let t323: f64 = t284 * t312 - t281 * t321;
+        let t324: f64 = t284 * t313 - t282 * t321;
+        let t325: f64 = t287 * t305 + t278 * t324 - (t286 * t309 + t279 * t323);
+        let t326: f64 = t285 * t309 + t279 * t322 - (t287 * t301 + t277 * t324);
+        let t327: f64 = t286 * t301 + t277 * t323 - (t285 * t305 + t278 * t322);
+        let t328: f64 = 0.5
+            * (-(t277 * t322) - t278 * t323 - t279 * t324 - (t285 * t302 + t286 * t306 + t287 * t310));
+        let t329: f64 = 0.5
+            * (t288 * t302 + t289 * t306 + t290 * t310 - (-(t277 * t325) - t278 * t326 - t279 * t327));
         let t330: f64 = 0.5
-            * (-(t279 * t324) - t280 * t325 - t281 * t326 - (t287 * t304 + t288 * t308 + t289 * t312));
-        let t331: f64 = 0.5
-            * (t290 * t304 + t291 * t308 + t292 * t312 - (-(t279 * t327) - t280 * t328 - t281 * t329));
-        let t332: f64 = 0.5
-            * (t287 * t327 + t288 * t328 + t289 * t329 - (t290 * t324 + t291 * t325 + t292 * t326));
-        let t333: f64 = t136 * t136 + t43 * t275;
-        let t334: f64 = t137 * t137 + t44 * t276;
-        let t335: f64 = t121 * t121;
-        let t336: f64 = t23 * t239;
-        let t337: f64 = t278 * t300;
-        let t338: f64 = t299
-            * (t297 * (t333 + t333 + (t334 + t334) + (t335 - t336 - (t336 - t335))) - t296 * (0.5 * t300));
-        let t339: f64 = t338 + t298 * (-t337 - t337);
-        let t340: f64 = t136 * t300;
-        let t341: f64 = t275 * t278 - t340;
-        let t342: f64 = t340 + t43 * t339;
-        let t343: f64 = t341 - t342;
-        let t344: f64 = t342 - t341;
-        let t345: f64 = t137 * t300;
-        let t346: f64 = t276 * t278 - t345;
-        let t347: f64 = t345 + t44 * t339;
-        let t348: f64 = t346 - t347;
-        let t349: f64 = t347 - t346;
-        let t350: f64 = t239 * t278;
-        let t351: f64 = t121 * t300;
-        let t352: f64 = t23 * t339 - t351;
-        let t353: f64 = t351 - t350 - t352;
-        let t354: f64 = t350 - t351 + t352;
-        let t355: f64 = target.b1d[1] * t353 - target.b1d[2] * t348;
-        let t356: f64 = target.b1d[2] * t343 - target.b1d[0] * t353;
-        let t357: f64 = target.b1d[0] * t348 - target.b1d[1] * t343;
+            * (t285 * t325 + t286 * t326 + t287 * t327 - (t288 * t322 + t289 * t323 + t290 * t324));
+        let t331: f64 = t134 * t134 + t43 * t273;
+        let t332: f64 = t135 * t135 + t44 * t274;
+        let t333: f64 = t119 * t119;
+        let t334: f64 = t23 * t237;
+        let t335: f64 = t276 * t298;
+        let t336: f64 = t297
+            * (t295 * (t331 + t331 + (t332 + t332) + (t333 - t334 - (t334 - t333))) - t294 * (0.5 * t298));
+        let t337: f64 = t336 + t296 * (-t335 - t335);
+        let t338: f64 = t134 * t298;
+        let t339: f64 = t273 * t276 - t338;
+        let t340: f64 = t338 + t43 * t337;
+        let t341: f64 = t339 - t340;
+        let t342: f64 = t340 - t339;
+        let t343: f64 = t135 * t298;
+        let t344: f64 = t274 * t276 - t343;
+        let t345: f64 = t343 + t44 * t337;
+        let t346: f64 = t344 - t345;
+        let t347: f64 = t345 - t344;
+        let t348: f64 = t237 * t276;
+        let t349: f64 = t119 * t298;
+        let t350: f64 = t23 * t337 - t349;
+        let t351: f64 = t349 - t348 - t350;
+        let t352: f64 = t348 - t349 + t350;
+        let t353: f64 = target.b1d[1] * t351 - target.b1d[2] * t346;
+        let t354: f64 = target.b1d[2] * t341 - target.b1d[0] * t351;
+        let t355: f64 = target.b1d[0] * t346 - target.b1d[1] * t341;
+        let t356: f64 = t311 * t311 + t280 * t353;
+        let t357: f64 = t312 * t312 + t281 * t354;
         let t358: f64 = t313 * t313 + t282 * t355;
-        let t359: f64 = t314 * t314 + t283 * t356;
-        let t360: f64 = t315 * t315 + t284 * t357;
-        let t361: f64 = t286 * t323;
-        let t362: f64 = t322 * (t320 * (t358 + t358 + (t359 + t359) + (t360 + t360)) - t319 * (0.5 * t323))
-            + t321 * (-t361 - t361);
-        let t363: f64 = t313 * t323;
-        let t364: f64 = t286 * t355 - t363 - (t363 + t282 * t362);
-        let t365: f64 = t314 * t323;
-        let t366: f64 = t286 * t356 - t365 - (t365 + t283 * t362);
-        let t367: f64 = t315 * t323;
-        let t368: f64 = t286 * t357 - t367 - (t367 + t284 * t362);
-        let t369: f64 = t311 * t325;
-        let t370: f64 = t307 * t326;
-        let t371: f64 = t370 + t289 * t348 + (t370 + t280 * t368)
-            - (t369 + t288 * t353 + (t369 + t281 * t366));
-        let t372: f64 = t303 * t326;
-        let t373: f64 = t311 * t324;
-        let t374: f64 = t373 + t287 * t353 + (t373 + t281 * t364)
-            - (t372 + t289 * t343 + (t372 + t279 * t368));
-        let t375: f64 = t307 * t324;
-        let t376: f64 = t303 * t325;
-        let t377: f64 = t376 + t288 * t343 + (t376 + t279 * t366)
-            - (t375 + t287 * t348 + (t375 + t280 * t364));
+        let t359: f64 = t284 * t321;
+        let t360: f64 = t320 * (t318 * (t356 + t356 + (t357 + t357) + (t358 + t358)) - t317 * (0.5 * t321))
+            + t319 * (-t359 - t359);
+        let t361: f64 = t311 * t321;
+        let t362: f64 = t284 * t353 - t361 - (t361 + t280 * t360);
+        let t363: f64 = t312 * t321;
+        let t364: f64 = t284 * t354 - t363 - (t363 + t281 * t360);
+        let t365: f64 = t313 * t321;
+        let t366: f64 = t284 * t355 - t365 - (t365 + t282 * t360);
+        let t367: f64 = t309 * t323;
+        let t368: f64 = t305 * t324;
+        let t369: f64 = t368 + t287 * t346 + (t368 + t278 * t366)
+            - (t367 + t286 * t351 + (t367 + t279 * t364));
+        let t370: f64 = t301 * t324;
+        let t371: f64 = t309 * t322;
+        let t372: f64 = t371 + t285 * t351 + (t371 + t279 * t362)
+            - (t370 + t287 * t341 + (t370 + t277 * t366));
+        let t373: f64 = t305 * t322;
+        let t374: f64 = t301 * t323;
+        let t375: f64 = t374 + t286 * t341 + (t374 + t277 * t364)
+            - (t373 + t285 * t346 + (t373 + t278 * t362));
+        let t376: f64 = t322 * t325;
+        let t377: f64 = t323 * t326;
         let t378: f64 = t324 * t327;
-        let t379: f64 = t325 * t328;
-        let t380: f64 = t326 * t329;
-        let t381: f64 = -(t303 * t324 + t279 * t364) - (t307 * t325 + t280 * t366)
-            - (t311 * t326 + t281 * t368)
-            - (t304 * t324 + t287 * t344 + (t308 * t325 + t288 * t349) + (t312 * t326 + t289 * t354));
-        let t382: f64 = t304 * t327 + t290 * t344 + (t308 * t328 + t291 * t349)
-            + (t312 * t329 + t292 * t354)
-            - (-(t303 * t327 + t279 * t371) - (t307 * t328 + t280 * t374) - (t311 * t329 + t281 * t377));
-        let t383: f64 = t378 + t287 * t371 + (t379 + t288 * t374) + (t380 + t289 * t377)
-            - (t378 + t290 * t364 + (t379 + t291 * t366) + (t380 + t292 * t368));
-        let t384: f64 = t277 - k[41];
-        let t385: f64 = t285 - 1e-12;
-        let t386: f64 = if t385 >= 0.0 { t290 } else { s.r[0][0] };
-        let t387: f64 = if t384 >= 0.0 { t386 } else { s.r[0][0] };
-        let t388: f64 = if t385 >= 0.0 { t287 } else { s.r[0][1] };
-        let t389: f64 = if t384 >= 0.0 { t388 } else { s.r[0][1] };
-        let t390: f64 = if t385 >= 0.0 { -t279 } else { s.r[0][2] };
-        let t391: f64 = if t384 >= 0.0 { t390 } else { s.r[0][2] };
-        let t392: f64 = if t385 >= 0.0 { t291 } else { s.r[1][0] };
-        let t393: f64 = if t384 >= 0.0 { t392 } else { s.r[1][0] };
-        let t394: f64 = if t385 >= 0.0 { t288 } else { s.r[1][1] };
-        let t395: f64 = if t384 >= 0.0 { t394 } else { s.r[1][1] };
-        let t396: f64 = if t385 >= 0.0 { -t280 } else { s.r[1][2] };
-        let t397: f64 = if t384 >= 0.0 { t396 } else { s.r[1][2] };
-        let t398: f64 = if t385 >= 0.0 { t292 } else { s.r[2][0] };
-        let t399: f64 = if t384 >= 0.0 { t398 } else { s.r[2][0] };
-        let t400: f64 = if t385 >= 0.0 { t289 } else { s.r[2][1] };
-        let t401: f64 = if t384 >= 0.0 { t400 } else { s.r[2][1] };
-        let t402: f64 = if t385 >= 0.0 { -t281 } else { s.r[2][2] };
-        let t403: f64 = if t384 >= 0.0 { t402 } else { s.r[2][2] };
-        let t404: f64 = if t385 >= 0.0 { t330 } else { 0.0 };
-        let t405: f64 = if t384 >= 0.0 { t404 } else { 0.0 };
-        let t406: f64 = if t385 >= 0.0 { t331 } else { 0.0 };
-        let t407: f64 = if t384 >= 0.0 { t406 } else { 0.0 };
-        let t408: f64 = if t385 >= 0.0 { t332 } else { 0.0 };
-        let t409: f64 = if t384 >= 0.0 { t408 } else { 0.0 };
-        let t410: f64 = if t385 >= 0.0 { 0.5 * t381 } else { 0.0 };
-        let t411: f64 = if t384 >= 0.0 { t410 } else { 0.0 };
-        let t412: f64 = if t385 >= 0.0 { 0.5 * t382 } else { 0.0 };
-        let t413: f64 = if t384 >= 0.0 { t412 } else { 0.0 };
-        let t414: f64 = if t385 >= 0.0 { 0.5 * t383 } else { 0.0 };
-        let t415: f64 = if t384 >= 0.0 { t414 } else { 0.0 };
-        let t416: f64 = if t385 >= 0.0 { 0.0 } else { 2.0 };
-        let t417: f64 = if t384 >= 0.0 { t416 } else { 1.0 };
-        let t418: f64 = s.r[0][0] * t387 + s.r[1][0] * t393 + s.r[2][0] * t399;
-        let t419: f64 = s.r[0][1] * t387 + s.r[1][1] * t393 + s.r[2][1] * t399;
-        let t420: f64 = s.r[0][2] * t387 + s.r[1][2] * t393 + s.r[2][2] * t399;
-        let t421: f64 = s.r[0][0] * t389 + s.r[1][0] * t395 + s.r[2][0] * t401;
-        let t422: f64 = s.r[0][1] * t389 + s.r[1][1] * t395 + s.r[2][1] * t401;
-        let t423: f64 = s.r[0][2] * t389 + s.r[1][2] * t395 + s.r[2][2] * t401;
-        let t424: f64 = s.r[0][0] * t391 + s.r[1][0] * t397 + s.r[2][0] * t403;
-        let t425: f64 = s.r[0][1] * t391 + s.r[1][1] * t397 + s.r[2][1] * t403;
-        let t426: f64 = s.r[0][2] * t391 + s.r[1][2] * t397 + s.r[2][2] * t403;
-        let t427: f64 = 0.5 * (t425 - t423);
-        let t428: f64 = 0.5 * (t420 - t424);
-        let t429: f64 = 0.5 * (t421 - t419);
-        let t430: f64 = t405 * t418 + t407 * t421 + t409 * t424;
-        let t431: f64 = t405 * t419 + t407 * t422 + t409 * t425;
-        let t432: f64 = t405 * t420 + t407 * t423 + t409 * t426;
-        let t433: f64 = s.big_omega[0] - t430;
-        let t434: f64 = s.big_omega[1] - t431;
-        let t435: f64 = s.big_omega[2] - t432;
-        let t436: f64 = s.big_omega[1] * t432 - s.big_omega[2] * t431
-            - (t411 * t418 + t413 * t421 + t415 * t424);
-        let t437: f64 = s.big_omega[2] * t430 - s.big_omega[0] * t432
-            - (t411 * t419 + t413 * t422 + t415 * t425);
-        let t438: f64 = s.big_omega[0] * t431 - s.big_omega[1] * t430
-            - (t411 * t420 + t413 * t423 + t415 * t426);
-        let t439: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
+        let t379: f64 = -(t301 * t322 + t277 * t362) - (t305 * t323 + t278 * t364)
+            - (t309 * t324 + t279 * t366)
+            - (t302 * t322 + t285 * t342 + (t306 * t323 + t286 * t347) + (t310 * t324 + t287 * t352));
+        let t380: f64 = t302 * t325 + t288 * t342 + (t306 * t326 + t289 * t347)
+            + (t310 * t327 + t290 * t352)
+            - (-(t301 * t325 + t277 * t369) - (t305 * t326 + t278 * t372) - (t309 * t327 + t279 * t375));
+        let t381: f64 = t376 + t285 * t369 + (t377 + t286 * t372) + (t378 + t287 * t375)
+            - (t376 + t288 * t362 + (t377 + t289 * t364) + (t378 + t290 * t366));
+        let t382: f64 = t275 - k[41];
+        let t383: f64 = t283 - 1e-12;
+        let t384: f64 = if t383 >= 0.0 { t288 } else { s.r[0][0] };
+        let t385: f64 = if t382 >= 0.0 { t384 } else { s.r[0][0] };
+        let t386: f64 = if t383 >= 0.0 { t285 } else { s.r[0][1] };
+        let t387: f64 = if t382 >= 0.0 { t386 } else { s.r[0][1] };
+        let t388: f64 = if t383 >= 0.0 { -t277 } else { s.r[0][2] };
+        let t389: f64 = if t382 >= 0.0 { t388 } else { s.r[0][2] };
+        let t390: f64 = if t383 >= 0.0 { t289 } else { s.r[1][0] };
+        let t391: f64 = if t382 >= 0.0 { t390 } else { s.r[1][0] };
+        let t392: f64 = if t383 >= 0.0 { t286 } else { s.r[1][1] };
+        let t393: f64 = if t382 >= 0.0 { t392 } else { s.r[1][1] };
+        let t394: f64 = if t383 >= 0.0 { -t278 } else { s.r[1][2] };
+        let t395: f64 = if t382 >= 0.0 { t394 } else { s.r[1][2] };
+        let t396: f64 = if t383 >= 0.0 { t290 } else { s.r[2][0] };
+        let t397: f64 = if t382 >= 0.0 { t396 } else { s.r[2][0] };
+        let t398: f64 = if t383 >= 0.0 { t287 } else { s.r[2][1] };
+        let t399: f64 = if t382 >= 0.0 { t398 } else { s.r[2][1] };
+        let t400: f64 = if t383 >= 0.0 { -t279 } else { s.r[2][2] };
+        let t401: f64 = if t382 >= 0.0 { t400 } else { s.r[2][2] };
+        let t402: f64 = if t383 >= 0.0 { t328 } else { 0.0 };
+        let t403: f64 = if t382 >= 0.0 { t402 } else { 0.0 };
+        let t404: f64 = if t383 >= 0.0 { t329 } else { 0.0 };
+        let t405: f64 = if t382 >= 0.0 { t404 } else { 0.0 };
+        let t406: f64 = if t383 >= 0.0 { t330 } else { 0.0 };
+        let t407: f64 = if t382 >= 0.0 { t406 } else { 0.0 };
+        let t408: f64 = if t383 >= 0.0 { 0.5 * t379 } else { 0.0 };
+        let t409: f64 = if t382 >= 0.0 { t408 } else { 0.0 };
+        let t410: f64 = if t383 >= 0.0 { 0.5 * t380 } else { 0.0 };
+        let t411: f64 = if t382 >= 0.0 { t410 } else { 0.0 };
+        let t412: f64 = if t383 >= 0.0 { 0.5 * t381 } else { 0.0 };
+        let t413: f64 = if t382 >= 0.0 { t412 } else { 0.0 };
+        let t414: f64 = if t383 >= 0.0 { 0.0 } else { 2.0 };
+        let t415: f64 = if t382 >= 0.0 { t414 } else { 1.0 };
+        let t416: f64 = s.r[0][0] * t385 + s.r[1][0] * t391 + s.r[2][0] * t397;
+        let t417: f64 = s.r[0][1] * t385 + s.r[1][1] * t391 + s.r[2][1] * t397;
+        let t418: f64 = s.r[0][2] * t385 + s.r[1][2] * t391 + s.r[2][2] * t397;
+        let t419: f64 = s.r[0][0] * t387 + s.r[1][0] * t393 + s.r[2][0] * t399;
+        let t420: f64 = s.r[0][1] * t387 + s.r[1][1] * t393 + s.r[2][1] * t399;
+        let t421: f64 = s.r[0][2] * t387 + s.r[1][2] * t393 + s.r[2][2] * t399;
+        let t422: f64 = s.r[0][0] * t389 + s.r[1][0] * t395 + s.r[2][0] * t401;
+        let t423: f64 = s.r[0][1] * t389 + s.r[1][1] * t395 + s.r[2][1] * t401;
+        let t424: f64 = s.r[0][2] * t389 + s.r[1][2] * t395 + s.r[2][2] * t401;
+        let t425: f64 = 0.5 * (t423 - t421);
+        let t426: f64 = 0.5 * (t418 - t422);
+        let t427: f64 = 0.5 * (t419 - t417);
+        let t428: f64 = t403 * t416 + t405 * t419 + t407 * t422;
+        let t429: f64 = t403 * t417 + t405 * t420 + t407 * t423;
+        let t430: f64 = t403 * t418 + t405 * t421 + t407 * t424;
+        let t431: f64 = s.big_omega[0] - t428;
+        let t432: f64 = s.big_omega[1] - t429;
+        let t433: f64 = s.big_omega[2] - t430;
+        let t434: f64 = s.big_omega[1] * t430 - s.big_omega[2] * t429
+            - (t409 * t416 + t411 * t419 + t413 * t422);
+        let t435: f64 = s.big_omega[2] * t428 - s.big_omega[0] * t430
+            - (t409 * t417 + t411 * t420 + t413 * t423);
+        let t436: f64 = s.big_omega[0] * t429 - s.big_omega[1] * t428
+            - (t409 * t418 + t411 * t421 + t413 * t424);
+        let t437: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
+            - (gains.k_r * t425 + gains.k_big_omega * t431);
+        let t438: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
+            - (gains.k_r * t426 + gains.k_big_omega * t432);
+        let t439: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
             - (gains.k_r * t427 + gains.k_big_omega * t433);
-        let t440: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
-            - (gains.k_r * t428 + gains.k_big_omega * t434);
-        let t441: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
-            - (gains.k_r * t429 + gains.k_big_omega * t435);
-        let code: Real = t417;
+        let code: Real = t415;
         Control {
             f: -t45,
             moment: [
-                t439 - (k[0] * t436 + k[1] * t437 + k[2] * t438),
-                t440 - (k[3] * t436 + k[4] * t437 + k[5] * t438),
-                t441 - (k[6] * t436 + k[7] * t437 + k[8] * t438),
+                t437 - (k[0] * t434 + k[1] * t435 + k[2] * t436),
+                t438 - (k[3] * t434 + k[4] * t435 + k[5] * t436),
+                t439 - (k[6] * t434 + k[7] * t435 + k[8] * t436),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -8172,13 +8170,13 @@ impl Model {
                 ControlStatus::Ok
             },
             a: [t43, t44, t23],
-            a_dot: [t136, t137, -t121],
-            a_ddot: [t275, t276, -t239],
-            r_c: [[t387, t389, t391], [t393, t395, t397], [t399, t401, t403]],
-            big_omega_c: [t405, t407, t409],
-            big_omega_c_dot: [t411, t413, t415],
-            e_r: [t427, t428, t429],
-            e_big_omega: [t433, t434, t435],
+            a_dot: [t134, t135, -t119],
+            a_ddot: [t273, t274, -t237],
+            r_c: [[t385, t387, t389], [t391, t393, t395], [t397, t399, t401]],
+            big_omega_c: [t403, t405, t407],
+            big_omega_c_dot: [t409, t411, t413],
+            e_r: [t425, t426, t427],
+            e_big_omega: [t431, t432, t433],
         }
     }
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
@@ -8239,10 +8237,10 @@ impl Model {
         let t20: Lanes = t3 * t18;
         let tension_2: Lanes = (Lanes::splat(k[12]) * t7 + t14 * t19 + t17 * t20)
             * (Lanes::splat(1.0) / (Lanes::splat(k[22]) - t2 * t19 - t3 * t20));
-        let tension_1: Lanes = t15 * (t14 + t2 * tension_2);
-        let tension_0: Lanes = Lanes::splat(k[24]) * (t12 + t1 * tension_1);
-        let tension_3: Lanes = t18 * (t17 + t3 * tension_2);
-        let tension_4: Lanes = Lanes::splat(k[25]) * (t10 + t4 * tension_3);
+        let tension_1: Lanes = t14 * t15 + t19 * tension_2;
+        let tension_0: Lanes = t12 * Lanes::splat(k[24]) + t13 * tension_1;
+        let tension_3: Lanes = t17 * t18 + t20 * tension_2;
+        let tension_4: Lanes = t10 * Lanes::splat(k[25]) + t16 * tension_3;
         let t21: Lanes = s.q[0][0] * tension_0;
         let t22: Lanes = s.q[0][1] * tension_0;
         let t23: Lanes = s.q[0][2] * tension_0;

@@ -21,8 +21,8 @@
 // Parameters at run time: `Model::new(&Params)` validates them and precomputes 54 constants.
 // Operation counts per call:
 //   forward_dynamics: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
-//   jacobians: add 586, div 22, mul 5858, neg 169, select 40, sub 2639 (9314 ops)
-//   linearize: add 1530, div 22, mul 7925, neg 180, select 40, sub 3079 (12776 ops)
+//   jacobians: add 586, div 22, mul 5703, neg 169, select 40, sub 2639 (9159 ops)
+//   linearize: add 1530, div 22, mul 7770, neg 180, select 40, sub 3079 (12621 ops)
 //   control: add 642, div 8, mul 1242, neg 21, select 32, sqrt 2, sub 314 (2261 ops)
 //   forward_dynamics_batch: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 
@@ -1245,19 +1245,19 @@ impl Model {
         let tension_4: f64 = (k[14] * t12 + t25 * t33 + t31 * t34)
             * (1.0 / (k[30] - t4 * t33 - t5 * t34));
         out.tension[4] = tension_4;
-        let tension_3: f64 = t26 * (t25 + t4 * tension_4);
+        let tension_3: f64 = t25 * t26 + t33 * tension_4;
         out.tension[3] = tension_3;
-        let tension_2: f64 = t23 * (t22 + t3 * tension_3);
+        let tension_2: f64 = t22 * t23 + t24 * tension_3;
         out.tension[2] = tension_2;
-        let tension_1: f64 = t20 * (t19 + t2 * tension_2);
+        let tension_1: f64 = t19 * t20 + t21 * tension_2;
         out.tension[1] = tension_1;
-        let tension_0: f64 = k[33] * (t17 + t1 * tension_1);
+        let tension_0: f64 = t17 * k[33] + t18 * tension_1;
         out.tension[0] = tension_0;
-        let tension_5: f64 = t32 * (t31 + t5 * tension_4);
+        let tension_5: f64 = t31 * t32 + t34 * tension_4;
         out.tension[5] = tension_5;
-        let tension_6: f64 = t29 * (t28 + t6 * tension_5);
+        let tension_6: f64 = t28 * t29 + t30 * tension_5;
         out.tension[6] = tension_6;
-        let tension_7: f64 = k[34] * (t16 + t7 * tension_6);
+        let tension_7: f64 = t16 * k[34] + t27 * tension_6;
         out.tension[7] = tension_7;
         let t35: f64 = s.q[0][0] * tension_0;
         let t36: f64 = s.q[0][1] * tension_0;
@@ -1451,13 +1451,13 @@ impl Model {
         let t36: f64 = t5 * t34;
         let t37: f64 = 1.0 / (k[30] - t4 * t35 - t5 * t36);
         let tension_4: f64 = (k[14] * t12 + t27 * t35 + t33 * t36) * t37;
-        let tension_3: f64 = t28 * (t27 + t4 * tension_4);
-        let tension_2: f64 = t25 * (t24 + t3 * tension_3);
-        let tension_1: f64 = t22 * (t21 + t2 * tension_2);
-        let tension_0: f64 = k[33] * (t19 + t1 * tension_1);
-        let tension_5: f64 = t34 * (t33 + t5 * tension_4);
-        let tension_6: f64 = t31 * (t30 + t6 * tension_5);
-        let tension_7: f64 = k[34] * (t16 + t7 * tension_6);
+        let tension_3: f64 = t27 * t28 + t35 * tension_4;
+        let tension_2: f64 = t24 * t25 + t26 * tension_3;
+        let tension_1: f64 = t21 * t22 + t23 * tension_2;
+        let tension_0: f64 = t19 * k[33] + t20 * tension_1;
+        let tension_5: f64 = t33 * t34 + t36 * tension_4;
+        let tension_6: f64 = t30 * t31 + t32 * tension_5;
+        let tension_7: f64 = t16 * k[34] + t29 * tension_6;
         let t38: f64 = s.q[0][0] * tension_0;
         let t39: f64 = s.q[0][1] * tension_0;
         let t40: f64 = s.q[0][2] * tension_0;
@@ -1687,19 +1687,19 @@ impl Model {
         let t263: f64 = t26 * t262;
         let t264: f64 = t37 * (t35 * t263);
         out.state[58][6] = t264;
-        let t265: f64 = t28 * (t263 + t4 * t264);
+        let t265: f64 = t28 * t263 + t35 * t264;
         out.state[57][6] = t265;
-        let t266: f64 = t25 * (t262 + t3 * t265);
+        let t266: f64 = t25 * t262 + t26 * t265;
         out.state[56][6] = t266;
-        let t267: f64 = t22 * (t261 + t2 * t266);
+        let t267: f64 = t22 * t261 + t23 * t266;
         out.state[55][6] = t267;
-        let t268: f64 = k[33] * (t260 + t1 * t267);
+        let t268: f64 = k[33] * t260 + t20 * t267;
         out.state[54][6] = t268;
-        let t269: f64 = t34 * (t5 * t264);
+        let t269: f64 = t36 * t264;
         out.state[59][6] = t269;
-        let t270: f64 = t31 * (t6 * t269);
+        let t270: f64 = t32 * t269;
         out.state[60][6] = t270;
-        let t271: f64 = k[34] * (t7 * t270);
+        let t271: f64 = t29 * t270;
         out.state[61][6] = t271;
         let t272: f64 = s.q[0][0] * t268;
         let t273: f64 = s.q[0][1] * t268;
@@ -1831,19 +1831,19 @@ impl Model {
         let t347: f64 = t26 * t346;
         let t348: f64 = t37 * (t35 * t347);
         out.state[58][7] = t348;
-        let t349: f64 = t28 * (t347 + t4 * t348);
+        let t349: f64 = t28 * t347 + t35 * t348;
         out.state[57][7] = t349;
-        let t350: f64 = t25 * (t346 + t3 * t349);
+        let t350: f64 = t25 * t346 + t26 * t349;
         out.state[56][7] = t350;
-        let t351: f64 = t22 * (t345 + t2 * t350);
+        let t351: f64 = t22 * t345 + t23 * t350;
         out.state[55][7] = t351;
-        let t352: f64 = k[33] * (t344 + t1 * t351);
+        let t352: f64 = k[33] * t344 + t20 * t351;
         out.state[54][7] = t352;
-        let t353: f64 = t34 * (t5 * t348);
+        let t353: f64 = t36 * t348;
         out.state[59][7] = t353;
-        let t354: f64 = t31 * (t6 * t353);
+        let t354: f64 = t32 * t353;
         out.state[60][7] = t354;
-        let t355: f64 = k[34] * (t7 * t354);
+        let t355: f64 = t29 * t354;
         out.state[61][7] = t355;
         let t356: f64 = s.q[0][0] * t352;
         let t357: f64 = s.q[0][1] * t352;
@@ -1998,19 +1998,19 @@ impl Model {
         let t445: f64 = t26 * t444;
         let t446: f64 = t37 * (t35 * t445);
         out.state[58][12] = t446;
-        let t447: f64 = t28 * (t445 + t4 * t446);
+        let t447: f64 = t28 * t445 + t35 * t446;
         out.state[57][12] = t447;
-        let t448: f64 = t25 * (t444 + t3 * t447);
+        let t448: f64 = t25 * t444 + t26 * t447;
         out.state[56][12] = t448;
-        let t449: f64 = t22 * (t443 + t2 * t448);
+        let t449: f64 = t22 * t443 + t23 * t448;
         out.state[55][12] = t449;
-        let t450: f64 = k[33] * (t442 + t1 * t449);
+        let t450: f64 = k[33] * t442 + t20 * t449;
         out.state[54][12] = t450;
-        let t451: f64 = t34 * (t5 * t446);
+        let t451: f64 = t36 * t446;
         out.state[59][12] = t451;
-        let t452: f64 = t31 * (t6 * t451);
+        let t452: f64 = t32 * t451;
         out.state[60][12] = t452;
-        let t453: f64 = k[34] * (t7 * t452);
+        let t453: f64 = t29 * t452;
         out.state[61][12] = t453;
         let t454: f64 = tension_0 * t212 + s.q[0][0] * t450;
         let t455: f64 = tension_0 * t213 + s.q[0][1] * t450;
@@ -2147,19 +2147,19 @@ impl Model {
         let t534: f64 = t26 * t533;
         let t535: f64 = t37 * (t35 * t534);
         out.state[58][13] = t535;
-        let t536: f64 = t28 * (t534 + t4 * t535);
+        let t536: f64 = t28 * t534 + t35 * t535;
         out.state[57][13] = t536;
-        let t537: f64 = t25 * (t533 + t3 * t536);
+        let t537: f64 = t25 * t533 + t26 * t536;
         out.state[56][13] = t537;
-        let t538: f64 = t22 * (t532 + t2 * t537);
+        let t538: f64 = t22 * t532 + t23 * t537;
         out.state[55][13] = t538;
-        let t539: f64 = k[33] * (t531 + t1 * t538);
+        let t539: f64 = k[33] * t531 + t20 * t538;
         out.state[54][13] = t539;
-        let t540: f64 = t34 * (t5 * t535);
+        let t540: f64 = t36 * t535;
         out.state[59][13] = t540;
-        let t541: f64 = t31 * (t6 * t540);
+        let t541: f64 = t32 * t540;
         out.state[60][13] = t541;
-        let t542: f64 = k[34] * (t7 * t541);
+        let t542: f64 = t29 * t541;
         out.state[61][13] = t542;
         let t543: f64 = tension_0 * t215 + s.q[0][0] * t539;
         let t544: f64 = tension_0 * t216 + s.q[0][1] * t539;
@@ -2297,19 +2297,19 @@ impl Model {
         let t624: f64 = t26 * t623;
         let t625: f64 = t37 * (t35 * t624);
         out.state[58][14] = t625;
-        let t626: f64 = t28 * (t624 + t4 * t625);
+        let t626: f64 = t28 * t624 + t35 * t625;
         out.state[57][14] = t626;
-        let t627: f64 = t25 * (t623 + t3 * t626);
+        let t627: f64 = t25 * t623 + t26 * t626;
         out.state[56][14] = t627;
-        let t628: f64 = t22 * (t622 + t2 * t627);
+        let t628: f64 = t22 * t622 + t23 * t627;
         out.state[55][14] = t628;
-        let t629: f64 = k[33] * (t620 + t1 * t628);
+        let t629: f64 = k[33] * t620 + t20 * t628;
         out.state[54][14] = t629;
-        let t630: f64 = t34 * (t5 * t625);
+        let t630: f64 = t36 * t625;
         out.state[59][14] = t630;
-        let t631: f64 = t31 * (t6 * t630);
+        let t631: f64 = t32 * t630;
         out.state[60][14] = t631;
-        let t632: f64 = k[34] * (t7 * t631);
+        let t632: f64 = t29 * t631;
         out.state[61][14] = t632;
         let t633: f64 = s.q[0][0] * t629;
         let t634: f64 = s.q[0][1] * t629;
@@ -2447,19 +2447,19 @@ impl Model {
         let t714: f64 = t26 * t713;
         let t715: f64 = t37 * (t35 * t714);
         out.state[58][15] = t715;
-        let t716: f64 = t28 * (t714 + t4 * t715);
+        let t716: f64 = t28 * t714 + t35 * t715;
         out.state[57][15] = t716;
-        let t717: f64 = t25 * (t713 + t3 * t716);
+        let t717: f64 = t25 * t713 + t26 * t716;
         out.state[56][15] = t717;
-        let t718: f64 = t22 * (t712 + t2 * t717);
+        let t718: f64 = t22 * t712 + t23 * t717;
         out.state[55][15] = t718;
-        let t719: f64 = k[33] * (t710 + t1 * t718);
+        let t719: f64 = k[33] * t710 + t20 * t718;
         out.state[54][15] = t719;
-        let t720: f64 = t34 * (t5 * t715);
+        let t720: f64 = t36 * t715;
         out.state[59][15] = t720;
-        let t721: f64 = t31 * (t6 * t720);
+        let t721: f64 = t32 * t720;
         out.state[60][15] = t721;
-        let t722: f64 = k[34] * (t7 * t721);
+        let t722: f64 = t29 * t721;
         out.state[61][15] = t722;
         let t723: f64 = s.q[0][0] * t719;
         let t724: f64 = s.q[0][1] * t719;
@@ -2596,19 +2596,19 @@ impl Model {
         let t803: f64 = tension_2 * t796 + t26 * t802;
         let t804: f64 = t37 * (t35 * t803);
         out.state[58][16] = t804;
-        let t805: f64 = t28 * (t803 + t4 * t804);
+        let t805: f64 = t28 * t803 + t35 * t804;
         out.state[57][16] = t805;
-        let t806: f64 = t25 * (t802 + t3 * t805);
+        let t806: f64 = t25 * t802 + t26 * t805;
         out.state[56][16] = t806;
-        let t807: f64 = t22 * (t800 + t2 * t806);
+        let t807: f64 = t22 * t800 + t23 * t806;
         out.state[55][16] = t807;
-        let t808: f64 = k[33] * (t1 * t807);
+        let t808: f64 = t20 * t807;
         out.state[54][16] = t808;
-        let t809: f64 = t34 * (t5 * t804);
+        let t809: f64 = t36 * t804;
         out.state[59][16] = t809;
-        let t810: f64 = t31 * (t6 * t809);
+        let t810: f64 = t32 * t809;
         out.state[60][16] = t810;
-        let t811: f64 = k[34] * (t7 * t810);
+        let t811: f64 = t29 * t810;
         out.state[61][16] = t811;
         let t812: f64 = s.q[0][0] * t808;
         let t813: f64 = s.q[0][1] * t808;
@@ -2745,19 +2745,19 @@ impl Model {
         let t892: f64 = tension_2 * t885 + t26 * t891;
         let t893: f64 = t37 * (t35 * t892);
         out.state[58][17] = t893;
-        let t894: f64 = t28 * (t892 + t4 * t893);
+        let t894: f64 = t28 * t892 + t35 * t893;
         out.state[57][17] = t894;
-        let t895: f64 = t25 * (t891 + t3 * t894);
+        let t895: f64 = t25 * t891 + t26 * t894;
         out.state[56][17] = t895;
-        let t896: f64 = t22 * (t889 + t2 * t895);
+        let t896: f64 = t22 * t889 + t23 * t895;
         out.state[55][17] = t896;
-        let t897: f64 = k[33] * (t1 * t896);
+        let t897: f64 = t20 * t896;
         out.state[54][17] = t897;
-        let t898: f64 = t34 * (t5 * t893);
+        let t898: f64 = t36 * t893;
         out.state[59][17] = t898;
-        let t899: f64 = t31 * (t6 * t898);
+        let t899: f64 = t32 * t898;
         out.state[60][17] = t899;
-        let t900: f64 = k[34] * (t7 * t899);
+        let t900: f64 = t29 * t899;
         out.state[61][17] = t900;
         let t901: f64 = s.q[0][0] * t897;
         let t902: f64 = s.q[0][1] * t897;
@@ -2893,19 +2893,19 @@ impl Model {
         let t980: f64 = t979 + t26 * t978;
         let t981: f64 = t37 * (tension_3 * t974 + t35 * t980);
         out.state[58][18] = t981;
-        let t982: f64 = t28 * (t980 + t4 * t981);
+        let t982: f64 = t28 * t980 + t35 * t981;
         out.state[57][18] = t982;
-        let t983: f64 = t25 * (t978 + t3 * t982);
+        let t983: f64 = t25 * t978 + t26 * t982;
         out.state[56][18] = t983;
-        let t984: f64 = t22 * (t2 * t983);
+        let t984: f64 = t23 * t983;
         out.state[55][18] = t984;
-        let t985: f64 = k[33] * (t1 * t984);
+        let t985: f64 = t20 * t984;
         out.state[54][18] = t985;
-        let t986: f64 = t34 * (t5 * t981);
+        let t986: f64 = t36 * t981;
         out.state[59][18] = t986;
-        let t987: f64 = t31 * (t6 * t986);
+        let t987: f64 = t32 * t986;
         out.state[60][18] = t987;
-        let t988: f64 = k[34] * (t7 * t987);
+        let t988: f64 = t29 * t987;
         out.state[61][18] = t988;
         let t989: f64 = s.q[0][0] * t985;
         let t990: f64 = s.q[0][1] * t985;
@@ -3041,19 +3041,19 @@ impl Model {
         let t1068: f64 = t1067 + t26 * t1066;
         let t1069: f64 = t37 * (tension_3 * t1062 + t35 * t1068);
         out.state[58][19] = t1069;
-        let t1070: f64 = t28 * (t1068 + t4 * t1069);
+        let t1070: f64 = t28 * t1068 + t35 * t1069;
         out.state[57][19] = t1070;
-        let t1071: f64 = t25 * (t1066 + t3 * t1070);
+        let t1071: f64 = t25 * t1066 + t26 * t1070;
         out.state[56][19] = t1071;
-        let t1072: f64 = t22 * (t2 * t1071);
+        let t1072: f64 = t23 * t1071;
         out.state[55][19] = t1072;
-        let t1073: f64 = k[33] * (t1 * t1072);
+        let t1073: f64 = t20 * t1072;
         out.state[54][19] = t1073;
-        let t1074: f64 = t34 * (t5 * t1069);
+        let t1074: f64 = t36 * t1069;
         out.state[59][19] = t1074;
-        let t1075: f64 = t31 * (t6 * t1074);
+        let t1075: f64 = t32 * t1074;
         out.state[60][19] = t1075;
-        let t1076: f64 = k[34] * (t7 * t1075);
+        let t1076: f64 = t29 * t1075;
         out.state[61][19] = t1076;
         let t1077: f64 = s.q[0][0] * t1073;
         let t1078: f64 = s.q[0][1] * t1073;
@@ -3189,19 +3189,19 @@ impl Model {
             - (-(tension_3 * t1149) - tension_5 * t1150);
         let t1157: f64 = t37 * (t1156 + t35 * t1154 + t36 * t1155);
         out.state[58][20] = t1157;
-        let t1158: f64 = t28 * (t1154 + t4 * t1157);
+        let t1158: f64 = t28 * t1154 + t35 * t1157;
         out.state[57][20] = t1158;
-        let t1159: f64 = t25 * (t3 * t1158);
+        let t1159: f64 = t26 * t1158;
         out.state[56][20] = t1159;
-        let t1160: f64 = t22 * (t2 * t1159);
+        let t1160: f64 = t23 * t1159;
         out.state[55][20] = t1160;
-        let t1161: f64 = k[33] * (t1 * t1160);
+        let t1161: f64 = t20 * t1160;
         out.state[54][20] = t1161;
-        let t1162: f64 = t34 * (t1155 + t5 * t1157);
+        let t1162: f64 = t34 * t1155 + t36 * t1157;
         out.state[59][20] = t1162;
-        let t1163: f64 = t31 * (t6 * t1162);
+        let t1163: f64 = t32 * t1162;
         out.state[60][20] = t1163;
-        let t1164: f64 = k[34] * (t7 * t1163);
+        let t1164: f64 = t29 * t1163;
         out.state[61][20] = t1164;
         let t1165: f64 = s.q[0][0] * t1161;
         let t1166: f64 = s.q[0][1] * t1161;
@@ -3337,19 +3337,19 @@ impl Model {
             - (-(tension_3 * t1237) - tension_5 * t1238);
         let t1245: f64 = t37 * (t1244 + t35 * t1242 + t36 * t1243);
         out.state[58][21] = t1245;
-        let t1246: f64 = t28 * (t1242 + t4 * t1245);
+        let t1246: f64 = t28 * t1242 + t35 * t1245;
         out.state[57][21] = t1246;
-        let t1247: f64 = t25 * (t3 * t1246);
+        let t1247: f64 = t26 * t1246;
         out.state[56][21] = t1247;
-        let t1248: f64 = t22 * (t2 * t1247);
+        let t1248: f64 = t23 * t1247;
         out.state[55][21] = t1248;
-        let t1249: f64 = k[33] * (t1 * t1248);
+        let t1249: f64 = t20 * t1248;
         out.state[54][21] = t1249;
-        let t1250: f64 = t34 * (t1243 + t5 * t1245);
+        let t1250: f64 = t34 * t1243 + t36 * t1245;
         out.state[59][21] = t1250;
-        let t1251: f64 = t31 * (t6 * t1250);
+        let t1251: f64 = t32 * t1250;
         out.state[60][21] = t1251;
-        let t1252: f64 = k[34] * (t7 * t1251);
+        let t1252: f64 = t29 * t1251;
         out.state[61][21] = t1252;
         let t1253: f64 = s.q[0][0] * t1249;
         let t1254: f64 = s.q[0][1] * t1249;
@@ -3485,19 +3485,19 @@ impl Model {
         let t1332: f64 = t1331 + t32 * t1330;
         let t1333: f64 = t37 * (tension_5 * t1325 + t36 * t1332);
         out.state[58][22] = t1333;
-        let t1334: f64 = t28 * (t4 * t1333);
+        let t1334: f64 = t35 * t1333;
         out.state[57][22] = t1334;
-        let t1335: f64 = t25 * (t3 * t1334);
+        let t1335: f64 = t26 * t1334;
         out.state[56][22] = t1335;
-        let t1336: f64 = t22 * (t2 * t1335);
+        let t1336: f64 = t23 * t1335;
         out.state[55][22] = t1336;
-        let t1337: f64 = k[33] * (t1 * t1336);
+        let t1337: f64 = t20 * t1336;
         out.state[54][22] = t1337;
-        let t1338: f64 = t34 * (t1332 + t5 * t1333);
+        let t1338: f64 = t34 * t1332 + t36 * t1333;
         out.state[59][22] = t1338;
-        let t1339: f64 = t31 * (t1330 + t6 * t1338);
+        let t1339: f64 = t31 * t1330 + t32 * t1338;
         out.state[60][22] = t1339;
-        let t1340: f64 = k[34] * (t7 * t1339);
+        let t1340: f64 = t29 * t1339;
         out.state[61][22] = t1340;
         let t1341: f64 = s.q[0][0] * t1337;
         let t1342: f64 = s.q[0][1] * t1337;
@@ -3633,19 +3633,19 @@ impl Model {
         let t1420: f64 = t1419 + t32 * t1418;
         let t1421: f64 = t37 * (tension_5 * t1413 + t36 * t1420);
         out.state[58][23] = t1421;
-        let t1422: f64 = t28 * (t4 * t1421);
+        let t1422: f64 = t35 * t1421;
         out.state[57][23] = t1422;
-        let t1423: f64 = t25 * (t3 * t1422);
+        let t1423: f64 = t26 * t1422;
         out.state[56][23] = t1423;
-        let t1424: f64 = t22 * (t2 * t1423);
+        let t1424: f64 = t23 * t1423;
         out.state[55][23] = t1424;
-        let t1425: f64 = k[33] * (t1 * t1424);
+        let t1425: f64 = t20 * t1424;
         out.state[54][23] = t1425;
-        let t1426: f64 = t34 * (t1420 + t5 * t1421);
+        let t1426: f64 = t34 * t1420 + t36 * t1421;
         out.state[59][23] = t1426;
-        let t1427: f64 = t31 * (t1418 + t6 * t1426);
+        let t1427: f64 = t31 * t1418 + t32 * t1426;
         out.state[60][23] = t1427;
-        let t1428: f64 = k[34] * (t7 * t1427);
+        let t1428: f64 = t29 * t1427;
         out.state[61][23] = t1428;
         let t1429: f64 = s.q[0][0] * t1425;
         let t1430: f64 = s.q[0][1] * t1425;
@@ -3782,19 +3782,19 @@ impl Model {
         let t1509: f64 = tension_6 * t1501 + t32 * t1508;
         let t1510: f64 = t37 * (t36 * t1509);
         out.state[58][24] = t1510;
-        let t1511: f64 = t28 * (t4 * t1510);
+        let t1511: f64 = t35 * t1510;
         out.state[57][24] = t1511;
-        let t1512: f64 = t25 * (t3 * t1511);
+        let t1512: f64 = t26 * t1511;
         out.state[56][24] = t1512;
-        let t1513: f64 = t22 * (t2 * t1512);
+        let t1513: f64 = t23 * t1512;
         out.state[55][24] = t1513;
-        let t1514: f64 = k[33] * (t1 * t1513);
+        let t1514: f64 = t20 * t1513;
         out.state[54][24] = t1514;
-        let t1515: f64 = t34 * (t1509 + t5 * t1510);
+        let t1515: f64 = t34 * t1509 + t36 * t1510;
         out.state[59][24] = t1515;
-        let t1516: f64 = t31 * (t1508 + t6 * t1515);
+        let t1516: f64 = t31 * t1508 + t32 * t1515;
         out.state[60][24] = t1516;
-        let t1517: f64 = k[34] * (t1506 + t7 * t1516);
+        let t1517: f64 = k[34] * t1506 + t29 * t1516;
         out.state[61][24] = t1517;
         let t1518: f64 = s.q[0][0] * t1514;
         let t1519: f64 = s.q[0][1] * t1514;
@@ -3931,19 +3931,19 @@ impl Model {
         let t1598: f64 = tension_6 * t1590 + t32 * t1597;
         let t1599: f64 = t37 * (t36 * t1598);
         out.state[58][25] = t1599;
-        let t1600: f64 = t28 * (t4 * t1599);
+        let t1600: f64 = t35 * t1599;
         out.state[57][25] = t1600;
-        let t1601: f64 = t25 * (t3 * t1600);
+        let t1601: f64 = t26 * t1600;
         out.state[56][25] = t1601;
-        let t1602: f64 = t22 * (t2 * t1601);
+        let t1602: f64 = t23 * t1601;
         out.state[55][25] = t1602;
-        let t1603: f64 = k[33] * (t1 * t1602);
+        let t1603: f64 = t20 * t1602;
         out.state[54][25] = t1603;
-        let t1604: f64 = t34 * (t1598 + t5 * t1599);
+        let t1604: f64 = t34 * t1598 + t36 * t1599;
         out.state[59][25] = t1604;
-        let t1605: f64 = t31 * (t1597 + t6 * t1604);
+        let t1605: f64 = t31 * t1597 + t32 * t1604;
         out.state[60][25] = t1605;
-        let t1606: f64 = k[34] * (t1595 + t7 * t1605);
+        let t1606: f64 = k[34] * t1595 + t29 * t1605;
         out.state[61][25] = t1606;
         let t1607: f64 = s.q[0][0] * t1603;
         let t1608: f64 = s.q[0][1] * t1603;
@@ -4078,19 +4078,19 @@ impl Model {
         let t1685: f64 = t32 * t1684;
         let t1686: f64 = t37 * (t36 * t1685);
         out.state[58][26] = t1686;
-        let t1687: f64 = t28 * (t4 * t1686);
+        let t1687: f64 = t35 * t1686;
         out.state[57][26] = t1687;
-        let t1688: f64 = t25 * (t3 * t1687);
+        let t1688: f64 = t26 * t1687;
         out.state[56][26] = t1688;
-        let t1689: f64 = t22 * (t2 * t1688);
+        let t1689: f64 = t23 * t1688;
         out.state[55][26] = t1689;
-        let t1690: f64 = k[33] * (t1 * t1689);
+        let t1690: f64 = t20 * t1689;
         out.state[54][26] = t1690;
-        let t1691: f64 = t34 * (t1685 + t5 * t1686);
+        let t1691: f64 = t34 * t1685 + t36 * t1686;
         out.state[59][26] = t1691;
-        let t1692: f64 = t31 * (t1684 + t6 * t1691);
+        let t1692: f64 = t31 * t1684 + t32 * t1691;
         out.state[60][26] = t1692;
-        let t1693: f64 = k[34] * (t1683 + t7 * t1692);
+        let t1693: f64 = k[34] * t1683 + t29 * t1692;
         out.state[61][26] = t1693;
         let t1694: f64 = s.q[0][0] * t1690;
         let t1695: f64 = s.q[0][1] * t1690;
@@ -4225,19 +4225,19 @@ impl Model {
         let t1772: f64 = t32 * t1771;
         let t1773: f64 = t37 * (t36 * t1772);
         out.state[58][27] = t1773;
-        let t1774: f64 = t28 * (t4 * t1773);
+        let t1774: f64 = t35 * t1773;
         out.state[57][27] = t1774;
-        let t1775: f64 = t25 * (t3 * t1774);
+        let t1775: f64 = t26 * t1774;
         out.state[56][27] = t1775;
-        let t1776: f64 = t22 * (t2 * t1775);
+        let t1776: f64 = t23 * t1775;
         out.state[55][27] = t1776;
-        let t1777: f64 = k[33] * (t1 * t1776);
+        let t1777: f64 = t20 * t1776;
         out.state[54][27] = t1777;
-        let t1778: f64 = t34 * (t1772 + t5 * t1773);
+        let t1778: f64 = t34 * t1772 + t36 * t1773;
         out.state[59][27] = t1778;
-        let t1779: f64 = t31 * (t1771 + t6 * t1778);
+        let t1779: f64 = t31 * t1771 + t32 * t1778;
         out.state[60][27] = t1779;
-        let t1780: f64 = k[34] * (t1770 + t7 * t1779);
+        let t1780: f64 = k[34] * t1770 + t29 * t1779;
         out.state[61][27] = t1780;
         let t1781: f64 = s.q[0][0] * t1777;
         let t1782: f64 = s.q[0][1] * t1777;
@@ -4371,19 +4371,19 @@ impl Model {
         let t1859: f64 = t26 * t1858;
         let t1860: f64 = t37 * (t35 * t1859);
         out.state[58][28] = t1860;
-        let t1861: f64 = t28 * (t1859 + t4 * t1860);
+        let t1861: f64 = t28 * t1859 + t35 * t1860;
         out.state[57][28] = t1861;
-        let t1862: f64 = t25 * (t1858 + t3 * t1861);
+        let t1862: f64 = t25 * t1858 + t26 * t1861;
         out.state[56][28] = t1862;
-        let t1863: f64 = t22 * (t1857 + t2 * t1862);
+        let t1863: f64 = t22 * t1857 + t23 * t1862;
         out.state[55][28] = t1863;
-        let t1864: f64 = k[33] * (t1856 + t1 * t1863);
+        let t1864: f64 = k[33] * t1856 + t20 * t1863;
         out.state[54][28] = t1864;
-        let t1865: f64 = t34 * (t5 * t1860);
+        let t1865: f64 = t36 * t1860;
         out.state[59][28] = t1865;
-        let t1866: f64 = t31 * (t6 * t1865);
+        let t1866: f64 = t32 * t1865;
         out.state[60][28] = t1866;
-        let t1867: f64 = k[34] * (t7 * t1866);
+        let t1867: f64 = t29 * t1866;
         out.state[61][28] = t1867;
         let t1868: f64 = s.q[0][0] * t1864;
         let t1869: f64 = s.q[0][1] * t1864;
@@ -4517,19 +4517,19 @@ impl Model {
         let t1946: f64 = t26 * t1945;
         let t1947: f64 = t37 * (t35 * t1946);
         out.state[58][29] = t1947;
-        let t1948: f64 = t28 * (t1946 + t4 * t1947);
+        let t1948: f64 = t28 * t1946 + t35 * t1947;
         out.state[57][29] = t1948;
-        let t1949: f64 = t25 * (t1945 + t3 * t1948);
+        let t1949: f64 = t25 * t1945 + t26 * t1948;
         out.state[56][29] = t1949;
-        let t1950: f64 = t22 * (t1944 + t2 * t1949);
+        let t1950: f64 = t22 * t1944 + t23 * t1949;
         out.state[55][29] = t1950;
-        let t1951: f64 = k[33] * (t1943 + t1 * t1950);
+        let t1951: f64 = k[33] * t1943 + t20 * t1950;
         out.state[54][29] = t1951;
-        let t1952: f64 = t34 * (t5 * t1947);
+        let t1952: f64 = t36 * t1947;
         out.state[59][29] = t1952;
-        let t1953: f64 = t31 * (t6 * t1952);
+        let t1953: f64 = t32 * t1952;
         out.state[60][29] = t1953;
-        let t1954: f64 = k[34] * (t7 * t1953);
+        let t1954: f64 = t29 * t1953;
         out.state[61][29] = t1954;
         let t1955: f64 = s.q[0][0] * t1951;
         let t1956: f64 = s.q[0][1] * t1951;
@@ -4662,19 +4662,19 @@ impl Model {
         let t2032: f64 = t26 * t2031;
         let t2033: f64 = t37 * (t35 * t2032);
         out.state[58][30] = t2033;
-        let t2034: f64 = t28 * (t2032 + t4 * t2033);
+        let t2034: f64 = t28 * t2032 + t35 * t2033;
         out.state[57][30] = t2034;
-        let t2035: f64 = t25 * (t2031 + t3 * t2034);
+        let t2035: f64 = t25 * t2031 + t26 * t2034;
         out.state[56][30] = t2035;
-        let t2036: f64 = t22 * (t2030 + t2 * t2035);
+        let t2036: f64 = t22 * t2030 + t23 * t2035;
         out.state[55][30] = t2036;
-        let t2037: f64 = k[33] * (t1 * t2036);
+        let t2037: f64 = t20 * t2036;
         out.state[54][30] = t2037;
-        let t2038: f64 = t34 * (t5 * t2033);
+        let t2038: f64 = t36 * t2033;
         out.state[59][30] = t2038;
-        let t2039: f64 = t31 * (t6 * t2038);
+        let t2039: f64 = t32 * t2038;
         out.state[60][30] = t2039;
-        let t2040: f64 = k[34] * (t7 * t2039);
+        let t2040: f64 = t29 * t2039;
         out.state[61][30] = t2040;
         let t2041: f64 = s.q[0][0] * t2037;
         let t2042: f64 = s.q[0][1] * t2037;
@@ -4807,19 +4807,19 @@ impl Model {
         let t2118: f64 = t26 * t2117;
         let t2119: f64 = t37 * (t35 * t2118);
         out.state[58][31] = t2119;
-        let t2120: f64 = t28 * (t2118 + t4 * t2119);
+        let t2120: f64 = t28 * t2118 + t35 * t2119;
         out.state[57][31] = t2120;
-        let t2121: f64 = t25 * (t2117 + t3 * t2120);
+        let t2121: f64 = t25 * t2117 + t26 * t2120;
         out.state[56][31] = t2121;
-        let t2122: f64 = t22 * (t2116 + t2 * t2121);
+        let t2122: f64 = t22 * t2116 + t23 * t2121;
         out.state[55][31] = t2122;
-        let t2123: f64 = k[33] * (t1 * t2122);
+        let t2123: f64 = t20 * t2122;
         out.state[54][31] = t2123;
-        let t2124: f64 = t34 * (t5 * t2119);
+        let t2124: f64 = t36 * t2119;
         out.state[59][31] = t2124;
-        let t2125: f64 = t31 * (t6 * t2124);
+        let t2125: f64 = t32 * t2124;
         out.state[60][31] = t2125;
-        let t2126: f64 = k[34] * (t7 * t2125);
+        let t2126: f64 = t29 * t2125;
         out.state[61][31] = t2126;
         let t2127: f64 = s.q[0][0] * t2123;
         let t2128: f64 = s.q[0][1] * t2123;
@@ -4951,19 +4951,19 @@ impl Model {
         let t2203: f64 = t26 * t2202;
         let t2204: f64 = t37 * (t35 * t2203);
         out.state[58][32] = t2204;
-        let t2205: f64 = t28 * (t2203 + t4 * t2204);
+        let t2205: f64 = t28 * t2203 + t35 * t2204;
         out.state[57][32] = t2205;
-        let t2206: f64 = t25 * (t2202 + t3 * t2205);
+        let t2206: f64 = t25 * t2202 + t26 * t2205;
         out.state[56][32] = t2206;
-        let t2207: f64 = t22 * (t2 * t2206);
+        let t2207: f64 = t23 * t2206;
         out.state[55][32] = t2207;
-        let t2208: f64 = k[33] * (t1 * t2207);
+        let t2208: f64 = t20 * t2207;
         out.state[54][32] = t2208;
-        let t2209: f64 = t34 * (t5 * t2204);
+        let t2209: f64 = t36 * t2204;
         out.state[59][32] = t2209;
-        let t2210: f64 = t31 * (t6 * t2209);
+        let t2210: f64 = t32 * t2209;
         out.state[60][32] = t2210;
-        let t2211: f64 = k[34] * (t7 * t2210);
+        let t2211: f64 = t29 * t2210;
         out.state[61][32] = t2211;
         let t2212: f64 = s.q[0][0] * t2208;
         let t2213: f64 = s.q[0][1] * t2208;
@@ -5095,19 +5095,19 @@ impl Model {
         let t2288: f64 = t26 * t2287;
         let t2289: f64 = t37 * (t35 * t2288);
         out.state[58][33] = t2289;
-        let t2290: f64 = t28 * (t2288 + t4 * t2289);
+        let t2290: f64 = t28 * t2288 + t35 * t2289;
         out.state[57][33] = t2290;
-        let t2291: f64 = t25 * (t2287 + t3 * t2290);
+        let t2291: f64 = t25 * t2287 + t26 * t2290;
         out.state[56][33] = t2291;
-        let t2292: f64 = t22 * (t2 * t2291);
+        let t2292: f64 = t23 * t2291;
         out.state[55][33] = t2292;
-        let t2293: f64 = k[33] * (t1 * t2292);
+        let t2293: f64 = t20 * t2292;
         out.state[54][33] = t2293;
-        let t2294: f64 = t34 * (t5 * t2289);
+        let t2294: f64 = t36 * t2289;
         out.state[59][33] = t2294;
-        let t2295: f64 = t31 * (t6 * t2294);
+        let t2295: f64 = t32 * t2294;
         out.state[60][33] = t2295;
-        let t2296: f64 = k[34] * (t7 * t2295);
+        let t2296: f64 = t29 * t2295;
         out.state[61][33] = t2296;
         let t2297: f64 = s.q[0][0] * t2293;
         let t2298: f64 = s.q[0][1] * t2293;
@@ -5238,19 +5238,19 @@ impl Model {
         let t2372: f64 = k[13] * (t2369 + t2369 + (t2370 + t2370) + (t2371 + t2371));
         let t2373: f64 = t37 * (t35 * t2372);
         out.state[58][34] = t2373;
-        let t2374: f64 = t28 * (t2372 + t4 * t2373);
+        let t2374: f64 = t28 * t2372 + t35 * t2373;
         out.state[57][34] = t2374;
-        let t2375: f64 = t25 * (t3 * t2374);
+        let t2375: f64 = t26 * t2374;
         out.state[56][34] = t2375;
-        let t2376: f64 = t22 * (t2 * t2375);
+        let t2376: f64 = t23 * t2375;
         out.state[55][34] = t2376;
-        let t2377: f64 = k[33] * (t1 * t2376);
+        let t2377: f64 = t20 * t2376;
         out.state[54][34] = t2377;
-        let t2378: f64 = t34 * (t5 * t2373);
+        let t2378: f64 = t36 * t2373;
         out.state[59][34] = t2378;
-        let t2379: f64 = t31 * (t6 * t2378);
+        let t2379: f64 = t32 * t2378;
         out.state[60][34] = t2379;
-        let t2380: f64 = k[34] * (t7 * t2379);
+        let t2380: f64 = t29 * t2379;
         out.state[61][34] = t2380;
         let t2381: f64 = s.q[0][0] * t2377;
         let t2382: f64 = s.q[0][1] * t2377;
@@ -5381,19 +5381,19 @@ impl Model {
         let t2456: f64 = k[13] * (t2453 + t2453 + (t2454 + t2454) + (-t2455 - t2455));
         let t2457: f64 = t37 * (t35 * t2456);
         out.state[58][35] = t2457;
-        let t2458: f64 = t28 * (t2456 + t4 * t2457);
+        let t2458: f64 = t28 * t2456 + t35 * t2457;
         out.state[57][35] = t2458;
-        let t2459: f64 = t25 * (t3 * t2458);
+        let t2459: f64 = t26 * t2458;
         out.state[56][35] = t2459;
-        let t2460: f64 = t22 * (t2 * t2459);
+        let t2460: f64 = t23 * t2459;
         out.state[55][35] = t2460;
-        let t2461: f64 = k[33] * (t1 * t2460);
+        let t2461: f64 = t20 * t2460;
         out.state[54][35] = t2461;
-        let t2462: f64 = t34 * (t5 * t2457);
+        let t2462: f64 = t36 * t2457;
         out.state[59][35] = t2462;
-        let t2463: f64 = t31 * (t6 * t2462);
+        let t2463: f64 = t32 * t2462;
         out.state[60][35] = t2463;
-        let t2464: f64 = k[34] * (t7 * t2463);
+        let t2464: f64 = t29 * t2463;
         out.state[61][35] = t2464;
         let t2465: f64 = s.q[0][0] * t2461;
         let t2466: f64 = s.q[0][1] * t2461;
@@ -5523,19 +5523,19 @@ impl Model {
         let t2539: f64 = s.omega[4][2] * t173;
         let t2540: f64 = t37 * (k[14] * (t2537 + t2537 + (t2538 + t2538) + (t2539 + t2539)));
         out.state[58][36] = t2540;
-        let t2541: f64 = t28 * (t4 * t2540);
+        let t2541: f64 = t35 * t2540;
         out.state[57][36] = t2541;
-        let t2542: f64 = t25 * (t3 * t2541);
+        let t2542: f64 = t26 * t2541;
         out.state[56][36] = t2542;
-        let t2543: f64 = t22 * (t2 * t2542);
+        let t2543: f64 = t23 * t2542;
         out.state[55][36] = t2543;
-        let t2544: f64 = k[33] * (t1 * t2543);
+        let t2544: f64 = t20 * t2543;
         out.state[54][36] = t2544;
-        let t2545: f64 = t34 * (t5 * t2540);
+        let t2545: f64 = t36 * t2540;
         out.state[59][36] = t2545;
-        let t2546: f64 = t31 * (t6 * t2545);
+        let t2546: f64 = t32 * t2545;
         out.state[60][36] = t2546;
-        let t2547: f64 = k[34] * (t7 * t2546);
+        let t2547: f64 = t29 * t2546;
         out.state[61][36] = t2547;
         let t2548: f64 = s.q[0][0] * t2544;
         let t2549: f64 = s.q[0][1] * t2544;
@@ -5665,19 +5665,19 @@ impl Model {
         let t2622: f64 = s.q[4][1] * s.omega[4][2];
         let t2623: f64 = t37 * (k[14] * (t2620 + t2620 + (t2621 + t2621) + (-t2622 - t2622)));
         out.state[58][37] = t2623;
-        let t2624: f64 = t28 * (t4 * t2623);
+        let t2624: f64 = t35 * t2623;
         out.state[57][37] = t2624;
-        let t2625: f64 = t25 * (t3 * t2624);
+        let t2625: f64 = t26 * t2624;
         out.state[56][37] = t2625;
-        let t2626: f64 = t22 * (t2 * t2625);
+        let t2626: f64 = t23 * t2625;
         out.state[55][37] = t2626;
-        let t2627: f64 = k[33] * (t1 * t2626);
+        let t2627: f64 = t20 * t2626;
         out.state[54][37] = t2627;
-        let t2628: f64 = t34 * (t5 * t2623);
+        let t2628: f64 = t36 * t2623;
         out.state[59][37] = t2628;
-        let t2629: f64 = t31 * (t6 * t2628);
+        let t2629: f64 = t32 * t2628;
         out.state[60][37] = t2629;
-        let t2630: f64 = k[34] * (t7 * t2629);
+        let t2630: f64 = t29 * t2629;
         out.state[61][37] = t2630;
         let t2631: f64 = s.q[0][0] * t2627;
         let t2632: f64 = s.q[0][1] * t2627;
@@ -5808,19 +5808,19 @@ impl Model {
         let t2706: f64 = k[15] * (t2703 + t2703 + (t2704 + t2704) + (t2705 + t2705));
         let t2707: f64 = t37 * (t36 * t2706);
         out.state[58][38] = t2707;
-        let t2708: f64 = t28 * (t4 * t2707);
+        let t2708: f64 = t35 * t2707;
         out.state[57][38] = t2708;
-        let t2709: f64 = t25 * (t3 * t2708);
+        let t2709: f64 = t26 * t2708;
         out.state[56][38] = t2709;
-        let t2710: f64 = t22 * (t2 * t2709);
+        let t2710: f64 = t23 * t2709;
         out.state[55][38] = t2710;
-        let t2711: f64 = k[33] * (t1 * t2710);
+        let t2711: f64 = t20 * t2710;
         out.state[54][38] = t2711;
-        let t2712: f64 = t34 * (t2706 + t5 * t2707);
+        let t2712: f64 = t34 * t2706 + t36 * t2707;
         out.state[59][38] = t2712;
-        let t2713: f64 = t31 * (t6 * t2712);
+        let t2713: f64 = t32 * t2712;
         out.state[60][38] = t2713;
-        let t2714: f64 = k[34] * (t7 * t2713);
+        let t2714: f64 = t29 * t2713;
         out.state[61][38] = t2714;
         let t2715: f64 = s.q[0][0] * t2711;
         let t2716: f64 = s.q[0][1] * t2711;
@@ -5951,19 +5951,19 @@ impl Model {
         let t2790: f64 = k[15] * (t2787 + t2787 + (t2788 + t2788) + (-t2789 - t2789));
         let t2791: f64 = t37 * (t36 * t2790);
         out.state[58][39] = t2791;
-        let t2792: f64 = t28 * (t4 * t2791);
+        let t2792: f64 = t35 * t2791;
         out.state[57][39] = t2792;
-        let t2793: f64 = t25 * (t3 * t2792);
+        let t2793: f64 = t26 * t2792;
         out.state[56][39] = t2793;
-        let t2794: f64 = t22 * (t2 * t2793);
+        let t2794: f64 = t23 * t2793;
         out.state[55][39] = t2794;
-        let t2795: f64 = k[33] * (t1 * t2794);
+        let t2795: f64 = t20 * t2794;
         out.state[54][39] = t2795;
-        let t2796: f64 = t34 * (t2790 + t5 * t2791);
+        let t2796: f64 = t34 * t2790 + t36 * t2791;
         out.state[59][39] = t2796;
-        let t2797: f64 = t31 * (t6 * t2796);
+        let t2797: f64 = t32 * t2796;
         out.state[60][39] = t2797;
-        let t2798: f64 = k[34] * (t7 * t2797);
+        let t2798: f64 = t29 * t2797;
         out.state[61][39] = t2798;
         let t2799: f64 = s.q[0][0] * t2795;
         let t2800: f64 = s.q[0][1] * t2795;
@@ -6095,19 +6095,19 @@ impl Model {
         let t2875: f64 = t32 * t2874;
         let t2876: f64 = t37 * (t36 * t2875);
         out.state[58][40] = t2876;
-        let t2877: f64 = t28 * (t4 * t2876);
+        let t2877: f64 = t35 * t2876;
         out.state[57][40] = t2877;
-        let t2878: f64 = t25 * (t3 * t2877);
+        let t2878: f64 = t26 * t2877;
         out.state[56][40] = t2878;
-        let t2879: f64 = t22 * (t2 * t2878);
+        let t2879: f64 = t23 * t2878;
         out.state[55][40] = t2879;
-        let t2880: f64 = k[33] * (t1 * t2879);
+        let t2880: f64 = t20 * t2879;
         out.state[54][40] = t2880;
-        let t2881: f64 = t34 * (t2875 + t5 * t2876);
+        let t2881: f64 = t34 * t2875 + t36 * t2876;
         out.state[59][40] = t2881;
-        let t2882: f64 = t31 * (t2874 + t6 * t2881);
+        let t2882: f64 = t31 * t2874 + t32 * t2881;
         out.state[60][40] = t2882;
-        let t2883: f64 = k[34] * (t7 * t2882);
+        let t2883: f64 = t29 * t2882;
         out.state[61][40] = t2883;
         let t2884: f64 = s.q[0][0] * t2880;
         let t2885: f64 = s.q[0][1] * t2880;
@@ -6239,19 +6239,19 @@ impl Model {
         let t2960: f64 = t32 * t2959;
         let t2961: f64 = t37 * (t36 * t2960);
         out.state[58][41] = t2961;
-        let t2962: f64 = t28 * (t4 * t2961);
+        let t2962: f64 = t35 * t2961;
         out.state[57][41] = t2962;
-        let t2963: f64 = t25 * (t3 * t2962);
+        let t2963: f64 = t26 * t2962;
         out.state[56][41] = t2963;
-        let t2964: f64 = t22 * (t2 * t2963);
+        let t2964: f64 = t23 * t2963;
         out.state[55][41] = t2964;
-        let t2965: f64 = k[33] * (t1 * t2964);
+        let t2965: f64 = t20 * t2964;
         out.state[54][41] = t2965;
-        let t2966: f64 = t34 * (t2960 + t5 * t2961);
+        let t2966: f64 = t34 * t2960 + t36 * t2961;
         out.state[59][41] = t2966;
-        let t2967: f64 = t31 * (t2959 + t6 * t2966);
+        let t2967: f64 = t31 * t2959 + t32 * t2966;
         out.state[60][41] = t2967;
-        let t2968: f64 = k[34] * (t7 * t2967);
+        let t2968: f64 = t29 * t2967;
         out.state[61][41] = t2968;
         let t2969: f64 = s.q[0][0] * t2965;
         let t2970: f64 = s.q[0][1] * t2965;
@@ -6384,19 +6384,19 @@ impl Model {
         let t3046: f64 = t32 * t3045;
         let t3047: f64 = t37 * (t36 * t3046);
         out.state[58][42] = t3047;
-        let t3048: f64 = t28 * (t4 * t3047);
+        let t3048: f64 = t35 * t3047;
         out.state[57][42] = t3048;
-        let t3049: f64 = t25 * (t3 * t3048);
+        let t3049: f64 = t26 * t3048;
         out.state[56][42] = t3049;
-        let t3050: f64 = t22 * (t2 * t3049);
+        let t3050: f64 = t23 * t3049;
         out.state[55][42] = t3050;
-        let t3051: f64 = k[33] * (t1 * t3050);
+        let t3051: f64 = t20 * t3050;
         out.state[54][42] = t3051;
-        let t3052: f64 = t34 * (t3046 + t5 * t3047);
+        let t3052: f64 = t34 * t3046 + t36 * t3047;
         out.state[59][42] = t3052;
-        let t3053: f64 = t31 * (t3045 + t6 * t3052);
+        let t3053: f64 = t31 * t3045 + t32 * t3052;
         out.state[60][42] = t3053;
-        let t3054: f64 = k[34] * (t3044 + t7 * t3053);
+        let t3054: f64 = k[34] * t3044 + t29 * t3053;
         out.state[61][42] = t3054;
         let t3055: f64 = s.q[0][0] * t3051;
         let t3056: f64 = s.q[0][1] * t3051;
@@ -6529,19 +6529,19 @@ impl Model {
         let t3132: f64 = t32 * t3131;
         let t3133: f64 = t37 * (t36 * t3132);
         out.state[58][43] = t3133;
-        let t3134: f64 = t28 * (t4 * t3133);
+        let t3134: f64 = t35 * t3133;
         out.state[57][43] = t3134;
-        let t3135: f64 = t25 * (t3 * t3134);
+        let t3135: f64 = t26 * t3134;
         out.state[56][43] = t3135;
-        let t3136: f64 = t22 * (t2 * t3135);
+        let t3136: f64 = t23 * t3135;
         out.state[55][43] = t3136;
-        let t3137: f64 = k[33] * (t1 * t3136);
+        let t3137: f64 = t20 * t3136;
         out.state[54][43] = t3137;
-        let t3138: f64 = t34 * (t3132 + t5 * t3133);
+        let t3138: f64 = t34 * t3132 + t36 * t3133;
         out.state[59][43] = t3138;
-        let t3139: f64 = t31 * (t3131 + t6 * t3138);
+        let t3139: f64 = t31 * t3131 + t32 * t3138;
         out.state[60][43] = t3139;
-        let t3140: f64 = k[34] * (t3130 + t7 * t3139);
+        let t3140: f64 = k[34] * t3130 + t29 * t3139;
         out.state[61][43] = t3140;
         let t3141: f64 = s.q[0][0] * t3137;
         let t3142: f64 = s.q[0][1] * t3137;
@@ -6672,19 +6672,19 @@ impl Model {
         let t3216: f64 = t26 * t3215;
         let t3217: f64 = t37 * (t35 * t3216);
         out.input[58][0] = t3217;
-        let t3218: f64 = t28 * (t3216 + t4 * t3217);
+        let t3218: f64 = t28 * t3216 + t35 * t3217;
         out.input[57][0] = t3218;
-        let t3219: f64 = t25 * (t3215 + t3 * t3218);
+        let t3219: f64 = t25 * t3215 + t26 * t3218;
         out.input[56][0] = t3219;
-        let t3220: f64 = t22 * (t3214 + t2 * t3219);
+        let t3220: f64 = t22 * t3214 + t23 * t3219;
         out.input[55][0] = t3220;
-        let t3221: f64 = k[33] * (t3213 + t1 * t3220);
+        let t3221: f64 = k[33] * t3213 + t20 * t3220;
         out.input[54][0] = t3221;
-        let t3222: f64 = t34 * (t5 * t3217);
+        let t3222: f64 = t36 * t3217;
         out.input[59][0] = t3222;
-        let t3223: f64 = t31 * (t6 * t3222);
+        let t3223: f64 = t32 * t3222;
         out.input[60][0] = t3223;
-        let t3224: f64 = k[34] * (t7 * t3223);
+        let t3224: f64 = t29 * t3223;
         out.input[61][0] = t3224;
         let t3225: f64 = s.q[0][0] * t3221;
         let t3226: f64 = s.q[0][1] * t3221;
@@ -7771,13 +7771,13 @@ impl Model {
         let t36: f64 = t5 * t34;
         let t37: f64 = 1.0 / (k[30] - t4 * t35 - t5 * t36);
         let tension_4: f64 = (k[14] * t12 + t27 * t35 + t33 * t36) * t37;
-        let tension_3: f64 = t28 * (t27 + t4 * tension_4);
-        let tension_2: f64 = t25 * (t24 + t3 * tension_3);
-        let tension_1: f64 = t22 * (t21 + t2 * tension_2);
-        let tension_0: f64 = k[33] * (t19 + t1 * tension_1);
-        let tension_5: f64 = t34 * (t33 + t5 * tension_4);
-        let tension_6: f64 = t31 * (t30 + t6 * tension_5);
-        let tension_7: f64 = k[34] * (t16 + t7 * tension_6);
+        let tension_3: f64 = t27 * t28 + t35 * tension_4;
+        let tension_2: f64 = t24 * t25 + t26 * tension_3;
+        let tension_1: f64 = t21 * t22 + t23 * tension_2;
+        let tension_0: f64 = t19 * k[33] + t20 * tension_1;
+        let tension_5: f64 = t33 * t34 + t36 * tension_4;
+        let tension_6: f64 = t30 * t31 + t32 * tension_5;
+        let tension_7: f64 = t16 * k[34] + t29 * tension_6;
         let t38: f64 = s.q[0][0] * tension_0;
         let t39: f64 = s.q[0][1] * tension_0;
         let t40: f64 = s.q[0][2] * tension_0;
@@ -8078,13 +8078,13 @@ impl Model {
         let t334: f64 = t23 * t333;
         let t335: f64 = t26 * t334;
         let t336: f64 = t37 * (t35 * t335);
-        let t337: f64 = t28 * (t335 + t4 * t336);
-        let t338: f64 = t25 * (t334 + t3 * t337);
-        let t339: f64 = t22 * (t333 + t2 * t338);
-        let t340: f64 = k[33] * (t332 + t1 * t339);
-        let t341: f64 = t34 * (t5 * t336);
-        let t342: f64 = t31 * (t6 * t341);
-        let t343: f64 = k[34] * (t7 * t342);
+        let t337: f64 = t28 * t335 + t35 * t336;
+        let t338: f64 = t25 * t334 + t26 * t337;
+        let t339: f64 = t22 * t333 + t23 * t338;
+        let t340: f64 = k[33] * t332 + t20 * t339;
+        let t341: f64 = t36 * t336;
+        let t342: f64 = t32 * t341;
+        let t343: f64 = t29 * t342;
         let t344: f64 = s.q[0][0] * t340;
         let t345: f64 = s.q[0][1] * t340;
         let t346: f64 = s.q[0][2] * t340;
@@ -8190,13 +8190,13 @@ impl Model {
         let t442: f64 = t23 * t441;
         let t443: f64 = t26 * t442;
         let t444: f64 = t37 * (t35 * t443);
-        let t445: f64 = t28 * (t443 + t4 * t444);
-        let t446: f64 = t25 * (t442 + t3 * t445);
-        let t447: f64 = t22 * (t441 + t2 * t446);
-        let t448: f64 = k[33] * (t440 + t1 * t447);
-        let t449: f64 = t34 * (t5 * t444);
-        let t450: f64 = t31 * (t6 * t449);
-        let t451: f64 = k[34] * (t7 * t450);
+        let t445: f64 = t28 * t443 + t35 * t444;
+        let t446: f64 = t25 * t442 + t26 * t445;
+        let t447: f64 = t22 * t441 + t23 * t446;
+        let t448: f64 = k[33] * t440 + t20 * t447;
+        let t449: f64 = t36 * t444;
+        let t450: f64 = t32 * t449;
+        let t451: f64 = t29 * t450;
         let t452: f64 = s.q[0][0] * t448;
         let t453: f64 = s.q[0][1] * t448;
         let t454: f64 = s.q[0][2] * t448;
@@ -8325,13 +8325,13 @@ impl Model {
         let t564: f64 = t23 * t563;
         let t565: f64 = t26 * t564;
         let t566: f64 = t37 * (t35 * t565);
-        let t567: f64 = t28 * (t565 + t4 * t566);
-        let t568: f64 = t25 * (t564 + t3 * t567);
-        let t569: f64 = t22 * (t563 + t2 * t568);
-        let t570: f64 = k[33] * (t562 + t1 * t569);
-        let t571: f64 = t34 * (t5 * t566);
-        let t572: f64 = t31 * (t6 * t571);
-        let t573: f64 = k[34] * (t7 * t572);
+        let t567: f64 = t28 * t565 + t35 * t566;
+        let t568: f64 = t25 * t564 + t26 * t567;
+        let t569: f64 = t22 * t563 + t23 * t568;
+        let t570: f64 = k[33] * t562 + t20 * t569;
+        let t571: f64 = t36 * t566;
+        let t572: f64 = t32 * t571;
+        let t573: f64 = t29 * t572;
         let t574: f64 = tension_0 * t236 + s.q[0][0] * t570;
         let t575: f64 = tension_0 * t237 + s.q[0][1] * t570;
         let t576: f64 = tension_0 * t238 + s.q[0][2] * t570;
@@ -8442,13 +8442,13 @@ impl Model {
         let t677: f64 = t23 * t676;
         let t678: f64 = t26 * t677;
         let t679: f64 = t37 * (t35 * t678);
-        let t680: f64 = t28 * (t678 + t4 * t679);
-        let t681: f64 = t25 * (t677 + t3 * t680);
-        let t682: f64 = t22 * (t676 + t2 * t681);
-        let t683: f64 = k[33] * (t675 + t1 * t682);
-        let t684: f64 = t34 * (t5 * t679);
-        let t685: f64 = t31 * (t6 * t684);
-        let t686: f64 = k[34] * (t7 * t685);
+        let t680: f64 = t28 * t678 + t35 * t679;
+        let t681: f64 = t25 * t677 + t26 * t680;
+        let t682: f64 = t22 * t676 + t23 * t681;
+        let t683: f64 = k[33] * t675 + t20 * t682;
+        let t684: f64 = t36 * t679;
+        let t685: f64 = t32 * t684;
+        let t686: f64 = t29 * t685;
         let t687: f64 = tension_0 * t242 + s.q[0][0] * t683;
         let t688: f64 = tension_0 * t243 + s.q[0][1] * t683;
         let t689: f64 = tension_0 * t244 + s.q[0][2] * t683;
@@ -8560,13 +8560,13 @@ impl Model {
         let t791: f64 = tension_1 * t784 + t23 * t790;
         let t792: f64 = t26 * t791;
         let t793: f64 = t37 * (t35 * t792);
-        let t794: f64 = t28 * (t792 + t4 * t793);
-        let t795: f64 = t25 * (t791 + t3 * t794);
-        let t796: f64 = t22 * (t790 + t2 * t795);
-        let t797: f64 = k[33] * (t788 + t1 * t796);
-        let t798: f64 = t34 * (t5 * t793);
-        let t799: f64 = t31 * (t6 * t798);
-        let t800: f64 = k[34] * (t7 * t799);
+        let t794: f64 = t28 * t792 + t35 * t793;
+        let t795: f64 = t25 * t791 + t26 * t794;
+        let t796: f64 = t22 * t790 + t23 * t795;
+        let t797: f64 = k[33] * t788 + t20 * t796;
+        let t798: f64 = t36 * t793;
+        let t799: f64 = t32 * t798;
+        let t800: f64 = t29 * t799;
         let t801: f64 = s.q[0][0] * t797;
         let t802: f64 = s.q[0][1] * t797;
         let t803: f64 = s.q[0][2] * t797;
@@ -8678,13 +8678,13 @@ impl Model {
         let t905: f64 = tension_1 * t898 + t23 * t904;
         let t906: f64 = t26 * t905;
         let t907: f64 = t37 * (t35 * t906);
-        let t908: f64 = t28 * (t906 + t4 * t907);
-        let t909: f64 = t25 * (t905 + t3 * t908);
-        let t910: f64 = t22 * (t904 + t2 * t909);
-        let t911: f64 = k[33] * (t902 + t1 * t910);
-        let t912: f64 = t34 * (t5 * t907);
-        let t913: f64 = t31 * (t6 * t912);
-        let t914: f64 = k[34] * (t7 * t913);
+        let t908: f64 = t28 * t906 + t35 * t907;
+        let t909: f64 = t25 * t905 + t26 * t908;
+        let t910: f64 = t22 * t904 + t23 * t909;
+        let t911: f64 = k[33] * t902 + t20 * t910;
+        let t912: f64 = t36 * t907;
+        let t913: f64 = t32 * t912;
+        let t914: f64 = t29 * t913;
         let t915: f64 = s.q[0][0] * t911;
         let t916: f64 = s.q[0][1] * t911;
         let t917: f64 = s.q[0][2] * t911;
@@ -8795,13 +8795,13 @@ impl Model {
         let t1018: f64 = t1017 + t23 * t1016;
         let t1019: f64 = tension_2 * t1012 + t26 * t1018;
         let t1020: f64 = t37 * (t35 * t1019);
-        let t1021: f64 = t28 * (t1019 + t4 * t1020);
-        let t1022: f64 = t25 * (t1018 + t3 * t1021);
-        let t1023: f64 = t22 * (t1016 + t2 * t1022);
-        let t1024: f64 = k[33] * (t1 * t1023);
-        let t1025: f64 = t34 * (t5 * t1020);
-        let t1026: f64 = t31 * (t6 * t1025);
-        let t1027: f64 = k[34] * (t7 * t1026);
+        let t1021: f64 = t28 * t1019 + t35 * t1020;
+        let t1022: f64 = t25 * t1018 + t26 * t1021;
+        let t1023: f64 = t22 * t1016 + t23 * t1022;
+        let t1024: f64 = t20 * t1023;
+        let t1025: f64 = t36 * t1020;
+        let t1026: f64 = t32 * t1025;
+        let t1027: f64 = t29 * t1026;
         let t1028: f64 = s.q[0][0] * t1024;
         let t1029: f64 = s.q[0][1] * t1024;
         let t1030: f64 = s.q[0][2] * t1024;
@@ -8912,13 +8912,13 @@ impl Model {
         let t1131: f64 = t1130 + t23 * t1129;
         let t1132: f64 = tension_2 * t1125 + t26 * t1131;
         let t1133: f64 = t37 * (t35 * t1132);
-        let t1134: f64 = t28 * (t1132 + t4 * t1133);
-        let t1135: f64 = t25 * (t1131 + t3 * t1134);
-        let t1136: f64 = t22 * (t1129 + t2 * t1135);
-        let t1137: f64 = k[33] * (t1 * t1136);
-        let t1138: f64 = t34 * (t5 * t1133);
-        let t1139: f64 = t31 * (t6 * t1138);
-        let t1140: f64 = k[34] * (t7 * t1139);
+        let t1134: f64 = t28 * t1132 + t35 * t1133;
+        let t1135: f64 = t25 * t1131 + t26 * t1134;
+        let t1136: f64 = t22 * t1129 + t23 * t1135;
+        let t1137: f64 = t20 * t1136;
+        let t1138: f64 = t36 * t1133;
+        let t1139: f64 = t32 * t1138;
+        let t1140: f64 = t29 * t1139;
         let t1141: f64 = s.q[0][0] * t1137;
         let t1142: f64 = s.q[0][1] * t1137;
         let t1143: f64 = s.q[0][2] * t1137;
@@ -9028,13 +9028,13 @@ impl Model {
             - (-(tension_2 * t1237) - tension_4 * t1238);
         let t1244: f64 = t1243 + t26 * t1242;
         let t1245: f64 = t37 * (tension_3 * t1238 + t35 * t1244);
-        let t1246: f64 = t28 * (t1244 + t4 * t1245);
-        let t1247: f64 = t25 * (t1242 + t3 * t1246);
-        let t1248: f64 = t22 * (t2 * t1247);
-        let t1249: f64 = k[33] * (t1 * t1248);
-        let t1250: f64 = t34 * (t5 * t1245);
-        let t1251: f64 = t31 * (t6 * t1250);
-        let t1252: f64 = k[34] * (t7 * t1251);
+        let t1246: f64 = t28 * t1244 + t35 * t1245;
+        let t1247: f64 = t25 * t1242 + t26 * t1246;
+        let t1248: f64 = t23 * t1247;
+        let t1249: f64 = t20 * t1248;
+        let t1250: f64 = t36 * t1245;
+        let t1251: f64 = t32 * t1250;
+        let t1252: f64 = t29 * t1251;
         let t1253: f64 = s.q[0][0] * t1249;
         let t1254: f64 = s.q[0][1] * t1249;
         let t1255: f64 = s.q[0][2] * t1249;
@@ -9144,13 +9144,13 @@ impl Model {
             - (-(tension_2 * t1349) - tension_4 * t1350);
         let t1356: f64 = t1355 + t26 * t1354;
         let t1357: f64 = t37 * (tension_3 * t1350 + t35 * t1356);
-        let t1358: f64 = t28 * (t1356 + t4 * t1357);
-        let t1359: f64 = t25 * (t1354 + t3 * t1358);
-        let t1360: f64 = t22 * (t2 * t1359);
-        let t1361: f64 = k[33] * (t1 * t1360);
-        let t1362: f64 = t34 * (t5 * t1357);
-        let t1363: f64 = t31 * (t6 * t1362);
-        let t1364: f64 = k[34] * (t7 * t1363);
+        let t1358: f64 = t28 * t1356 + t35 * t1357;
+        let t1359: f64 = t25 * t1354 + t26 * t1358;
+        let t1360: f64 = t23 * t1359;
+        let t1361: f64 = t20 * t1360;
+        let t1362: f64 = t36 * t1357;
+        let t1363: f64 = t32 * t1362;
+        let t1364: f64 = t29 * t1363;
         let t1365: f64 = s.q[0][0] * t1361;
         let t1366: f64 = s.q[0][1] * t1361;
         let t1367: f64 = s.q[0][2] * t1361;
@@ -9260,13 +9260,13 @@ impl Model {
         let t1468: f64 = k[14] * (t1463 + t1463 + (t1464 + t1464) + (t1465 + t1465))
             - (-(tension_3 * t1461) - tension_5 * t1462);
         let t1469: f64 = t37 * (t1468 + t35 * t1466 + t36 * t1467);
-        let t1470: f64 = t28 * (t1466 + t4 * t1469);
-        let t1471: f64 = t25 * (t3 * t1470);
-        let t1472: f64 = t22 * (t2 * t1471);
-        let t1473: f64 = k[33] * (t1 * t1472);
-        let t1474: f64 = t34 * (t1467 + t5 * t1469);
-        let t1475: f64 = t31 * (t6 * t1474);
-        let t1476: f64 = k[34] * (t7 * t1475);
+        let t1470: f64 = t28 * t1466 + t35 * t1469;
+        let t1471: f64 = t26 * t1470;
+        let t1472: f64 = t23 * t1471;
+        let t1473: f64 = t20 * t1472;
+        let t1474: f64 = t34 * t1467 + t36 * t1469;
+        let t1475: f64 = t32 * t1474;
+        let t1476: f64 = t29 * t1475;
         let t1477: f64 = s.q[0][0] * t1473;
         let t1478: f64 = s.q[0][1] * t1473;
         let t1479: f64 = s.q[0][2] * t1473;
@@ -9376,13 +9376,13 @@ impl Model {
         let t1580: f64 = k[14] * (t1575 + t1575 + (t1576 + t1576) + (t1577 + t1577))
             - (-(tension_3 * t1573) - tension_5 * t1574);
         let t1581: f64 = t37 * (t1580 + t35 * t1578 + t36 * t1579);
-        let t1582: f64 = t28 * (t1578 + t4 * t1581);
-        let t1583: f64 = t25 * (t3 * t1582);
-        let t1584: f64 = t22 * (t2 * t1583);
-        let t1585: f64 = k[33] * (t1 * t1584);
-        let t1586: f64 = t34 * (t1579 + t5 * t1581);
-        let t1587: f64 = t31 * (t6 * t1586);
-        let t1588: f64 = k[34] * (t7 * t1587);
+        let t1582: f64 = t28 * t1578 + t35 * t1581;
+        let t1583: f64 = t26 * t1582;
+        let t1584: f64 = t23 * t1583;
+        let t1585: f64 = t20 * t1584;
+        let t1586: f64 = t34 * t1579 + t36 * t1581;
+        let t1587: f64 = t32 * t1586;
+        let t1588: f64 = t29 * t1587;
         let t1589: f64 = s.q[0][0] * t1585;
         let t1590: f64 = s.q[0][1] * t1585;
         let t1591: f64 = s.q[0][2] * t1585;
@@ -9492,13 +9492,13 @@ impl Model {
             - (-(tension_4 * t1685) - tension_6 * t1686);
         let t1692: f64 = t1691 + t32 * t1690;
         let t1693: f64 = t37 * (tension_5 * t1685 + t36 * t1692);
-        let t1694: f64 = t28 * (t4 * t1693);
-        let t1695: f64 = t25 * (t3 * t1694);
-        let t1696: f64 = t22 * (t2 * t1695);
-        let t1697: f64 = k[33] * (t1 * t1696);
-        let t1698: f64 = t34 * (t1692 + t5 * t1693);
-        let t1699: f64 = t31 * (t1690 + t6 * t1698);
-        let t1700: f64 = k[34] * (t7 * t1699);
+        let t1694: f64 = t35 * t1693;
+        let t1695: f64 = t26 * t1694;
+        let t1696: f64 = t23 * t1695;
+        let t1697: f64 = t20 * t1696;
+        let t1698: f64 = t34 * t1692 + t36 * t1693;
+        let t1699: f64 = t31 * t1690 + t32 * t1698;
+        let t1700: f64 = t29 * t1699;
         let t1701: f64 = s.q[0][0] * t1697;
         let t1702: f64 = s.q[0][1] * t1697;
         let t1703: f64 = s.q[0][2] * t1697;
@@ -9608,13 +9608,13 @@ impl Model {
             - (-(tension_4 * t1797) - tension_6 * t1798);
         let t1804: f64 = t1803 + t32 * t1802;
         let t1805: f64 = t37 * (tension_5 * t1797 + t36 * t1804);
-        let t1806: f64 = t28 * (t4 * t1805);
-        let t1807: f64 = t25 * (t3 * t1806);
-        let t1808: f64 = t22 * (t2 * t1807);
-        let t1809: f64 = k[33] * (t1 * t1808);
-        let t1810: f64 = t34 * (t1804 + t5 * t1805);
-        let t1811: f64 = t31 * (t1802 + t6 * t1810);
-        let t1812: f64 = k[34] * (t7 * t1811);
+        let t1806: f64 = t35 * t1805;
+        let t1807: f64 = t26 * t1806;
+        let t1808: f64 = t23 * t1807;
+        let t1809: f64 = t20 * t1808;
+        let t1810: f64 = t34 * t1804 + t36 * t1805;
+        let t1811: f64 = t31 * t1802 + t32 * t1810;
+        let t1812: f64 = t29 * t1811;
         let t1813: f64 = s.q[0][0] * t1809;
         let t1814: f64 = s.q[0][1] * t1809;
         let t1815: f64 = s.q[0][2] * t1809;
@@ -9725,13 +9725,13 @@ impl Model {
         let t1916: f64 = t1915 + t29 * t1914;
         let t1917: f64 = tension_6 * t1909 + t32 * t1916;
         let t1918: f64 = t37 * (t36 * t1917);
-        let t1919: f64 = t28 * (t4 * t1918);
-        let t1920: f64 = t25 * (t3 * t1919);
-        let t1921: f64 = t22 * (t2 * t1920);
-        let t1922: f64 = k[33] * (t1 * t1921);
-        let t1923: f64 = t34 * (t1917 + t5 * t1918);
-        let t1924: f64 = t31 * (t1916 + t6 * t1923);
-        let t1925: f64 = k[34] * (t1914 + t7 * t1924);
+        let t1919: f64 = t35 * t1918;
+        let t1920: f64 = t26 * t1919;
+        let t1921: f64 = t23 * t1920;
+        let t1922: f64 = t20 * t1921;
+        let t1923: f64 = t34 * t1917 + t36 * t1918;
+        let t1924: f64 = t31 * t1916 + t32 * t1923;
+        let t1925: f64 = k[34] * t1914 + t29 * t1924;
         let t1926: f64 = s.q[0][0] * t1922;
         let t1927: f64 = s.q[0][1] * t1922;
         let t1928: f64 = s.q[0][2] * t1922;
@@ -9842,13 +9842,13 @@ impl Model {
         let t2029: f64 = t2028 + t29 * t2027;
         let t2030: f64 = tension_6 * t2022 + t32 * t2029;
         let t2031: f64 = t37 * (t36 * t2030);
-        let t2032: f64 = t28 * (t4 * t2031);
-        let t2033: f64 = t25 * (t3 * t2032);
-        let t2034: f64 = t22 * (t2 * t2033);
-        let t2035: f64 = k[33] * (t1 * t2034);
-        let t2036: f64 = t34 * (t2030 + t5 * t2031);
-        let t2037: f64 = t31 * (t2029 + t6 * t2036);
-        let t2038: f64 = k[34] * (t2027 + t7 * t2037);
+        let t2032: f64 = t35 * t2031;
+        let t2033: f64 = t26 * t2032;
+        let t2034: f64 = t23 * t2033;
+        let t2035: f64 = t20 * t2034;
+        let t2036: f64 = t34 * t2030 + t36 * t2031;
+        let t2037: f64 = t31 * t2029 + t32 * t2036;
+        let t2038: f64 = k[34] * t2027 + t29 * t2037;
         let t2039: f64 = s.q[0][0] * t2035;
         let t2040: f64 = s.q[0][1] * t2035;
         let t2041: f64 = s.q[0][2] * t2035;
@@ -9957,13 +9957,13 @@ impl Model {
         let t2140: f64 = tension_7 * t2135 + t29 * t2139;
         let t2141: f64 = t32 * t2140;
         let t2142: f64 = t37 * (t36 * t2141);
-        let t2143: f64 = t28 * (t4 * t2142);
-        let t2144: f64 = t25 * (t3 * t2143);
-        let t2145: f64 = t22 * (t2 * t2144);
-        let t2146: f64 = k[33] * (t1 * t2145);
-        let t2147: f64 = t34 * (t2141 + t5 * t2142);
-        let t2148: f64 = t31 * (t2140 + t6 * t2147);
-        let t2149: f64 = k[34] * (t2139 + t7 * t2148);
+        let t2143: f64 = t35 * t2142;
+        let t2144: f64 = t26 * t2143;
+        let t2145: f64 = t23 * t2144;
+        let t2146: f64 = t20 * t2145;
+        let t2147: f64 = t34 * t2141 + t36 * t2142;
+        let t2148: f64 = t31 * t2140 + t32 * t2147;
+        let t2149: f64 = k[34] * t2139 + t29 * t2148;
         let t2150: f64 = s.q[0][0] * t2146;
         let t2151: f64 = s.q[0][1] * t2146;
         let t2152: f64 = s.q[0][2] * t2146;
@@ -10072,13 +10072,13 @@ impl Model {
         let t2251: f64 = tension_7 * t2246 + t29 * t2250;
         let t2252: f64 = t32 * t2251;
         let t2253: f64 = t37 * (t36 * t2252);
-        let t2254: f64 = t28 * (t4 * t2253);
-        let t2255: f64 = t25 * (t3 * t2254);
-        let t2256: f64 = t22 * (t2 * t2255);
-        let t2257: f64 = k[33] * (t1 * t2256);
-        let t2258: f64 = t34 * (t2252 + t5 * t2253);
-        let t2259: f64 = t31 * (t2251 + t6 * t2258);
-        let t2260: f64 = k[34] * (t2250 + t7 * t2259);
+        let t2254: f64 = t35 * t2253;
+        let t2255: f64 = t26 * t2254;
+        let t2256: f64 = t23 * t2255;
+        let t2257: f64 = t20 * t2256;
+        let t2258: f64 = t34 * t2252 + t36 * t2253;
+        let t2259: f64 = t31 * t2251 + t32 * t2258;
+        let t2260: f64 = k[34] * t2250 + t29 * t2259;
         let t2261: f64 = s.q[0][0] * t2257;
         let t2262: f64 = s.q[0][1] * t2257;
         let t2263: f64 = s.q[0][2] * t2257;
@@ -10186,13 +10186,13 @@ impl Model {
         let t2362: f64 = t23 * t2361;
         let t2363: f64 = t26 * t2362;
         let t2364: f64 = t37 * (t35 * t2363);
-        let t2365: f64 = t28 * (t2363 + t4 * t2364);
-        let t2366: f64 = t25 * (t2362 + t3 * t2365);
-        let t2367: f64 = t22 * (t2361 + t2 * t2366);
-        let t2368: f64 = k[33] * (t2360 + t1 * t2367);
-        let t2369: f64 = t34 * (t5 * t2364);
-        let t2370: f64 = t31 * (t6 * t2369);
-        let t2371: f64 = k[34] * (t7 * t2370);
+        let t2365: f64 = t28 * t2363 + t35 * t2364;
+        let t2366: f64 = t25 * t2362 + t26 * t2365;
+        let t2367: f64 = t22 * t2361 + t23 * t2366;
+        let t2368: f64 = k[33] * t2360 + t20 * t2367;
+        let t2369: f64 = t36 * t2364;
+        let t2370: f64 = t32 * t2369;
+        let t2371: f64 = t29 * t2370;
         let t2372: f64 = s.q[0][0] * t2368;
         let t2373: f64 = s.q[0][1] * t2368;
         let t2374: f64 = s.q[0][2] * t2368;
@@ -10300,13 +10300,13 @@ impl Model {
         let t2473: f64 = t23 * t2472;
         let t2474: f64 = t26 * t2473;
         let t2475: f64 = t37 * (t35 * t2474);
-        let t2476: f64 = t28 * (t2474 + t4 * t2475);
-        let t2477: f64 = t25 * (t2473 + t3 * t2476);
-        let t2478: f64 = t22 * (t2472 + t2 * t2477);
-        let t2479: f64 = k[33] * (t2471 + t1 * t2478);
-        let t2480: f64 = t34 * (t5 * t2475);
-        let t2481: f64 = t31 * (t6 * t2480);
-        let t2482: f64 = k[34] * (t7 * t2481);
+        let t2476: f64 = t28 * t2474 + t35 * t2475;
+        let t2477: f64 = t25 * t2473 + t26 * t2476;
+        let t2478: f64 = t22 * t2472 + t23 * t2477;
+        let t2479: f64 = k[33] * t2471 + t20 * t2478;
+        let t2480: f64 = t36 * t2475;
+        let t2481: f64 = t32 * t2480;
+        let t2482: f64 = t29 * t2481;
         let t2483: f64 = s.q[0][0] * t2479;
         let t2484: f64 = s.q[0][1] * t2479;
         let t2485: f64 = s.q[0][2] * t2479;
@@ -10413,13 +10413,13 @@ impl Model {
         let t2583: f64 = t23 * t2582;
         let t2584: f64 = t26 * t2583;
         let t2585: f64 = t37 * (t35 * t2584);
-        let t2586: f64 = t28 * (t2584 + t4 * t2585);
-        let t2587: f64 = t25 * (t2583 + t3 * t2586);
-        let t2588: f64 = t22 * (t2582 + t2 * t2587);
-        let t2589: f64 = k[33] * (t1 * t2588);
-        let t2590: f64 = t34 * (t5 * t2585);
-        let t2591: f64 = t31 * (t6 * t2590);
-        let t2592: f64 = k[34] * (t7 * t2591);
+        let t2586: f64 = t28 * t2584 + t35 * t2585;
+        let t2587: f64 = t25 * t2583 + t26 * t2586;
+        let t2588: f64 = t22 * t2582 + t23 * t2587;
+        let t2589: f64 = t20 * t2588;
+        let t2590: f64 = t36 * t2585;
+        let t2591: f64 = t32 * t2590;
+        let t2592: f64 = t29 * t2591;
         let t2593: f64 = s.q[0][0] * t2589;
         let t2594: f64 = s.q[0][1] * t2589;
         let t2595: f64 = s.q[0][2] * t2589;
@@ -10526,13 +10526,13 @@ impl Model {
         let t2693: f64 = t23 * t2692;
         let t2694: f64 = t26 * t2693;
         let t2695: f64 = t37 * (t35 * t2694);
-        let t2696: f64 = t28 * (t2694 + t4 * t2695);
-        let t2697: f64 = t25 * (t2693 + t3 * t2696);
-        let t2698: f64 = t22 * (t2692 + t2 * t2697);
-        let t2699: f64 = k[33] * (t1 * t2698);
-        let t2700: f64 = t34 * (t5 * t2695);
-        let t2701: f64 = t31 * (t6 * t2700);
-        let t2702: f64 = k[34] * (t7 * t2701);
+        let t2696: f64 = t28 * t2694 + t35 * t2695;
+        let t2697: f64 = t25 * t2693 + t26 * t2696;
+        let t2698: f64 = t22 * t2692 + t23 * t2697;
+        let t2699: f64 = t20 * t2698;
+        let t2700: f64 = t36 * t2695;
+        let t2701: f64 = t32 * t2700;
+        let t2702: f64 = t29 * t2701;
         let t2703: f64 = s.q[0][0] * t2699;
         let t2704: f64 = s.q[0][1] * t2699;
         let t2705: f64 = s.q[0][2] * t2699;
@@ -10638,13 +10638,13 @@ impl Model {
         let t2802: f64 = k[12] * (t2799 + t2799 + (t2800 + t2800) + (t2801 + t2801));
         let t2803: f64 = t26 * t2802;
         let t2804: f64 = t37 * (t35 * t2803);
-        let t2805: f64 = t28 * (t2803 + t4 * t2804);
-        let t2806: f64 = t25 * (t2802 + t3 * t2805);
-        let t2807: f64 = t22 * (t2 * t2806);
-        let t2808: f64 = k[33] * (t1 * t2807);
-        let t2809: f64 = t34 * (t5 * t2804);
-        let t2810: f64 = t31 * (t6 * t2809);
-        let t2811: f64 = k[34] * (t7 * t2810);
+        let t2805: f64 = t28 * t2803 + t35 * t2804;
+        let t2806: f64 = t25 * t2802 + t26 * t2805;
+        let t2807: f64 = t23 * t2806;
+        let t2808: f64 = t20 * t2807;
+        let t2809: f64 = t36 * t2804;
+        let t2810: f64 = t32 * t2809;
+        let t2811: f64 = t29 * t2810;
         let t2812: f64 = s.q[0][0] * t2808;
         let t2813: f64 = s.q[0][1] * t2808;
         let t2814: f64 = s.q[0][2] * t2808;
@@ -10750,13 +10750,13 @@ impl Model {
         let t2911: f64 = k[12] * (t2908 + t2908 + (t2909 + t2909) + (-t2910 - t2910));
         let t2912: f64 = t26 * t2911;
         let t2913: f64 = t37 * (t35 * t2912);
-        let t2914: f64 = t28 * (t2912 + t4 * t2913);
-        let t2915: f64 = t25 * (t2911 + t3 * t2914);
-        let t2916: f64 = t22 * (t2 * t2915);
-        let t2917: f64 = k[33] * (t1 * t2916);
-        let t2918: f64 = t34 * (t5 * t2913);
-        let t2919: f64 = t31 * (t6 * t2918);
-        let t2920: f64 = k[34] * (t7 * t2919);
+        let t2914: f64 = t28 * t2912 + t35 * t2913;
+        let t2915: f64 = t25 * t2911 + t26 * t2914;
+        let t2916: f64 = t23 * t2915;
+        let t2917: f64 = t20 * t2916;
+        let t2918: f64 = t36 * t2913;
+        let t2919: f64 = t32 * t2918;
+        let t2920: f64 = t29 * t2919;
         let t2921: f64 = s.q[0][0] * t2917;
         let t2922: f64 = s.q[0][1] * t2917;
         let t2923: f64 = s.q[0][2] * t2917;
@@ -10861,13 +10861,13 @@ impl Model {
         let t3019: f64 = s.omega[3][2] * t185;
         let t3020: f64 = k[13] * (t3017 + t3017 + (t3018 + t3018) + (t3019 + t3019));
         let t3021: f64 = t37 * (t35 * t3020);
-        let t3022: f64 = t28 * (t3020 + t4 * t3021);
-        let t3023: f64 = t25 * (t3 * t3022);
-        let t3024: f64 = t22 * (t2 * t3023);
-        let t3025: f64 = k[33] * (t1 * t3024);
-        let t3026: f64 = t34 * (t5 * t3021);
-        let t3027: f64 = t31 * (t6 * t3026);
-        let t3028: f64 = k[34] * (t7 * t3027);
+        let t3022: f64 = t28 * t3020 + t35 * t3021;
+        let t3023: f64 = t26 * t3022;
+        let t3024: f64 = t23 * t3023;
+        let t3025: f64 = t20 * t3024;
+        let t3026: f64 = t36 * t3021;
+        let t3027: f64 = t32 * t3026;
+        let t3028: f64 = t29 * t3027;
         let t3029: f64 = s.q[0][0] * t3025;
         let t3030: f64 = s.q[0][1] * t3025;
         let t3031: f64 = s.q[0][2] * t3025;
@@ -10972,13 +10972,13 @@ impl Model {
         let t3127: f64 = s.q[3][1] * s.omega[3][2];
         let t3128: f64 = k[13] * (t3125 + t3125 + (t3126 + t3126) + (-t3127 - t3127));
         let t3129: f64 = t37 * (t35 * t3128);
-        let t3130: f64 = t28 * (t3128 + t4 * t3129);
-        let t3131: f64 = t25 * (t3 * t3130);
-        let t3132: f64 = t22 * (t2 * t3131);
-        let t3133: f64 = k[33] * (t1 * t3132);
-        let t3134: f64 = t34 * (t5 * t3129);
-        let t3135: f64 = t31 * (t6 * t3134);
-        let t3136: f64 = k[34] * (t7 * t3135);
+        let t3130: f64 = t28 * t3128 + t35 * t3129;
+        let t3131: f64 = t26 * t3130;
+        let t3132: f64 = t23 * t3131;
+        let t3133: f64 = t20 * t3132;
+        let t3134: f64 = t36 * t3129;
+        let t3135: f64 = t32 * t3134;
+        let t3136: f64 = t29 * t3135;
         let t3137: f64 = s.q[0][0] * t3133;
         let t3138: f64 = s.q[0][1] * t3133;
         let t3139: f64 = s.q[0][2] * t3133;
@@ -11082,13 +11082,13 @@ impl Model {
         let t3234: f64 = s.omega[4][1] * t196;
         let t3235: f64 = s.omega[4][2] * t197;
         let t3236: f64 = t37 * (k[14] * (t3233 + t3233 + (t3234 + t3234) + (t3235 + t3235)));
-        let t3237: f64 = t28 * (t4 * t3236);
-        let t3238: f64 = t25 * (t3 * t3237);
-        let t3239: f64 = t22 * (t2 * t3238);
-        let t3240: f64 = k[33] * (t1 * t3239);
-        let t3241: f64 = t34 * (t5 * t3236);
-        let t3242: f64 = t31 * (t6 * t3241);
-        let t3243: f64 = k[34] * (t7 * t3242);
+        let t3237: f64 = t35 * t3236;
+        let t3238: f64 = t26 * t3237;
+        let t3239: f64 = t23 * t3238;
+        let t3240: f64 = t20 * t3239;
+        let t3241: f64 = t36 * t3236;
+        let t3242: f64 = t32 * t3241;
+        let t3243: f64 = t29 * t3242;
         let t3244: f64 = s.q[0][0] * t3240;
         let t3245: f64 = s.q[0][1] * t3240;
         let t3246: f64 = s.q[0][2] * t3240;
@@ -11192,13 +11192,13 @@ impl Model {
         let t3341: f64 = s.omega[4][1] * t199;
         let t3342: f64 = s.q[4][1] * s.omega[4][2];
         let t3343: f64 = t37 * (k[14] * (t3340 + t3340 + (t3341 + t3341) + (-t3342 - t3342)));
-        let t3344: f64 = t28 * (t4 * t3343);
-        let t3345: f64 = t25 * (t3 * t3344);
-        let t3346: f64 = t22 * (t2 * t3345);
-        let t3347: f64 = k[33] * (t1 * t3346);
-        let t3348: f64 = t34 * (t5 * t3343);
-        let t3349: f64 = t31 * (t6 * t3348);
-        let t3350: f64 = k[34] * (t7 * t3349);
+        let t3344: f64 = t35 * t3343;
+        let t3345: f64 = t26 * t3344;
+        let t3346: f64 = t23 * t3345;
+        let t3347: f64 = t20 * t3346;
+        let t3348: f64 = t36 * t3343;
+        let t3349: f64 = t32 * t3348;
+        let t3350: f64 = t29 * t3349;
         let t3351: f64 = s.q[0][0] * t3347;
         let t3352: f64 = s.q[0][1] * t3347;
         let t3353: f64 = s.q[0][2] * t3347;
@@ -11303,13 +11303,13 @@ impl Model {
         let t3449: f64 = s.omega[5][2] * t209;
         let t3450: f64 = k[15] * (t3447 + t3447 + (t3448 + t3448) + (t3449 + t3449));
         let t3451: f64 = t37 * (t36 * t3450);
-        let t3452: f64 = t28 * (t4 * t3451);
-        let t3453: f64 = t25 * (t3 * t3452);
-        let t3454: f64 = t22 * (t2 * t3453);
-        let t3455: f64 = k[33] * (t1 * t3454);
-        let t3456: f64 = t34 * (t3450 + t5 * t3451);
-        let t3457: f64 = t31 * (t6 * t3456);
-        let t3458: f64 = k[34] * (t7 * t3457);
+        let t3452: f64 = t35 * t3451;
+        let t3453: f64 = t26 * t3452;
+        let t3454: f64 = t23 * t3453;
+        let t3455: f64 = t20 * t3454;
+        let t3456: f64 = t34 * t3450 + t36 * t3451;
+        let t3457: f64 = t32 * t3456;
+        let t3458: f64 = t29 * t3457;
         let t3459: f64 = s.q[0][0] * t3455;
         let t3460: f64 = s.q[0][1] * t3455;
         let t3461: f64 = s.q[0][2] * t3455;
@@ -11414,13 +11414,13 @@ impl Model {
         let t3557: f64 = s.q[5][1] * s.omega[5][2];
         let t3558: f64 = k[15] * (t3555 + t3555 + (t3556 + t3556) + (-t3557 - t3557));
         let t3559: f64 = t37 * (t36 * t3558);
-        let t3560: f64 = t28 * (t4 * t3559);
-        let t3561: f64 = t25 * (t3 * t3560);
-        let t3562: f64 = t22 * (t2 * t3561);
-        let t3563: f64 = k[33] * (t1 * t3562);
-        let t3564: f64 = t34 * (t3558 + t5 * t3559);
-        let t3565: f64 = t31 * (t6 * t3564);
-        let t3566: f64 = k[34] * (t7 * t3565);
+        let t3560: f64 = t35 * t3559;
+        let t3561: f64 = t26 * t3560;
+        let t3562: f64 = t23 * t3561;
+        let t3563: f64 = t20 * t3562;
+        let t3564: f64 = t34 * t3558 + t36 * t3559;
+        let t3565: f64 = t32 * t3564;
+        let t3566: f64 = t29 * t3565;
         let t3567: f64 = s.q[0][0] * t3563;
         let t3568: f64 = s.q[0][1] * t3563;
         let t3569: f64 = s.q[0][2] * t3563;
@@ -11526,13 +11526,13 @@ impl Model {
         let t3666: f64 = k[16] * (t3663 + t3663 + (t3664 + t3664) + (t3665 + t3665));
         let t3667: f64 = t32 * t3666;
         let t3668: f64 = t37 * (t36 * t3667);
-        let t3669: f64 = t28 * (t4 * t3668);
-        let t3670: f64 = t25 * (t3 * t3669);
-        let t3671: f64 = t22 * (t2 * t3670);
-        let t3672: f64 = k[33] * (t1 * t3671);
-        let t3673: f64 = t34 * (t3667 + t5 * t3668);
-        let t3674: f64 = t31 * (t3666 + t6 * t3673);
-        let t3675: f64 = k[34] * (t7 * t3674);
+        let t3669: f64 = t35 * t3668;
+        let t3670: f64 = t26 * t3669;
+        let t3671: f64 = t23 * t3670;
+        let t3672: f64 = t20 * t3671;
+        let t3673: f64 = t34 * t3667 + t36 * t3668;
+        let t3674: f64 = t31 * t3666 + t32 * t3673;
+        let t3675: f64 = t29 * t3674;
         let t3676: f64 = s.q[0][0] * t3672;
         let t3677: f64 = s.q[0][1] * t3672;
         let t3678: f64 = s.q[0][2] * t3672;
@@ -11638,13 +11638,13 @@ impl Model {
         let t3775: f64 = k[16] * (t3772 + t3772 + (t3773 + t3773) + (-t3774 - t3774));
         let t3776: f64 = t32 * t3775;
         let t3777: f64 = t37 * (t36 * t3776);
-        let t3778: f64 = t28 * (t4 * t3777);
-        let t3779: f64 = t25 * (t3 * t3778);
-        let t3780: f64 = t22 * (t2 * t3779);
-        let t3781: f64 = k[33] * (t1 * t3780);
-        let t3782: f64 = t34 * (t3776 + t5 * t3777);
-        let t3783: f64 = t31 * (t3775 + t6 * t3782);
-        let t3784: f64 = k[34] * (t7 * t3783);
+        let t3778: f64 = t35 * t3777;
+        let t3779: f64 = t26 * t3778;
+        let t3780: f64 = t23 * t3779;
+        let t3781: f64 = t20 * t3780;
+        let t3782: f64 = t34 * t3776 + t36 * t3777;
+        let t3783: f64 = t31 * t3775 + t32 * t3782;
+        let t3784: f64 = t29 * t3783;
         let t3785: f64 = s.q[0][0] * t3781;
         let t3786: f64 = s.q[0][1] * t3781;
         let t3787: f64 = s.q[0][2] * t3781;
@@ -11751,13 +11751,13 @@ impl Model {
         let t3885: f64 = t29 * t3884;
         let t3886: f64 = t32 * t3885;
         let t3887: f64 = t37 * (t36 * t3886);
-        let t3888: f64 = t28 * (t4 * t3887);
-        let t3889: f64 = t25 * (t3 * t3888);
-        let t3890: f64 = t22 * (t2 * t3889);
-        let t3891: f64 = k[33] * (t1 * t3890);
-        let t3892: f64 = t34 * (t3886 + t5 * t3887);
-        let t3893: f64 = t31 * (t3885 + t6 * t3892);
-        let t3894: f64 = k[34] * (t3884 + t7 * t3893);
+        let t3888: f64 = t35 * t3887;
+        let t3889: f64 = t26 * t3888;
+        let t3890: f64 = t23 * t3889;
+        let t3891: f64 = t20 * t3890;
+        let t3892: f64 = t34 * t3886 + t36 * t3887;
+        let t3893: f64 = t31 * t3885 + t32 * t3892;
+        let t3894: f64 = k[34] * t3884 + t29 * t3893;
         let t3895: f64 = s.q[0][0] * t3891;
         let t3896: f64 = s.q[0][1] * t3891;
         let t3897: f64 = s.q[0][2] * t3891;
@@ -11864,13 +11864,13 @@ impl Model {
         let t3995: f64 = t29 * t3994;
         let t3996: f64 = t32 * t3995;
         let t3997: f64 = t37 * (t36 * t3996);
-        let t3998: f64 = t28 * (t4 * t3997);
-        let t3999: f64 = t25 * (t3 * t3998);
-        let t4000: f64 = t22 * (t2 * t3999);
-        let t4001: f64 = k[33] * (t1 * t4000);
-        let t4002: f64 = t34 * (t3996 + t5 * t3997);
-        let t4003: f64 = t31 * (t3995 + t6 * t4002);
-        let t4004: f64 = k[34] * (t3994 + t7 * t4003);
+        let t3998: f64 = t35 * t3997;
+        let t3999: f64 = t26 * t3998;
+        let t4000: f64 = t23 * t3999;
+        let t4001: f64 = t20 * t4000;
+        let t4002: f64 = t34 * t3996 + t36 * t3997;
+        let t4003: f64 = t31 * t3995 + t32 * t4002;
+        let t4004: f64 = k[34] * t3994 + t29 * t4003;
         let t4005: f64 = s.q[0][0] * t4001;
         let t4006: f64 = s.q[0][1] * t4001;
         let t4007: f64 = s.q[0][2] * t4001;
@@ -11975,13 +11975,13 @@ impl Model {
         let t4103: f64 = t23 * t4102;
         let t4104: f64 = t26 * t4103;
         let t4105: f64 = t37 * (t35 * t4104);
-        let t4106: f64 = t28 * (t4104 + t4 * t4105);
-        let t4107: f64 = t25 * (t4103 + t3 * t4106);
-        let t4108: f64 = t22 * (t4102 + t2 * t4107);
-        let t4109: f64 = k[33] * (t4101 + t1 * t4108);
-        let t4110: f64 = t34 * (t5 * t4105);
-        let t4111: f64 = t31 * (t6 * t4110);
-        let t4112: f64 = k[34] * (t7 * t4111);
+        let t4106: f64 = t28 * t4104 + t35 * t4105;
+        let t4107: f64 = t25 * t4103 + t26 * t4106;
+        let t4108: f64 = t22 * t4102 + t23 * t4107;
+        let t4109: f64 = k[33] * t4101 + t20 * t4108;
+        let t4110: f64 = t36 * t4105;
+        let t4111: f64 = t32 * t4110;
+        let t4112: f64 = t29 * t4111;
         let t4113: f64 = s.q[0][0] * t4109;
         let t4114: f64 = s.q[0][1] * t4109;
         let t4115: f64 = s.q[0][2] * t4109;
@@ -14334,642 +14334,637 @@ impl Model {
         let t76: f64 = k[13] * t11 + t22 * t75;
         let t77: f64 = t28 * t31 + (k[14] * t12 + t30 * t76);
         let t78: f64 = t32 * t77;
-        let t79: f64 = t76 + t4 * t78;
-        let t80: f64 = t23 * t79;
-        let t81: f64 = t75 + t3 * t80;
-        let t82: f64 = t21 * t81;
-        let t83: f64 = t74 + t2 * t82;
-        let t84: f64 = t19 * t83;
-        let t85: f64 = k[33] * (t73 + t1 * t84);
-        let t86: f64 = t28 + t5 * t78;
-        let t87: f64 = t29 * t86;
-        let t88: f64 = t25 + t6 * t87;
-        let t89: f64 = t26 * t88;
-        let t90: f64 = k[34] * (t16 + t7 * t89);
-        let t91: f64 = s.q[0][0] * t85;
-        let t92: f64 = s.q[0][1] * t85;
-        let t93: f64 = s.q[0][2] * t85;
-        let t94: f64 = k[18] * (s.r[0][2] * t71 + t91);
-        let t95: f64 = k[18] * (s.r[1][2] * t71 + t92);
-        let t96: f64 = k[18] * (s.r[2][2] * t71 + t93);
-        let t97: f64 = s.q[1][0] * t84;
-        let t98: f64 = s.q[1][1] * t84;
-        let t99: f64 = s.q[1][2] * t84;
-        let t100: f64 = k[19] * (t97 - t91);
-        let t101: f64 = k[19] * (t98 - t92);
-        let t102: f64 = k[19] * (t99 - t93);
-        let t103: f64 = s.q[2][0] * t82;
-        let t104: f64 = s.q[2][1] * t82;
-        let t105: f64 = s.q[2][2] * t82;
-        let t106: f64 = k[20] * (t103 - t97);
-        let t107: f64 = k[20] * (t104 - t98);
-        let t108: f64 = k[20] * (t105 - t99);
-        let t109: f64 = s.q[3][0] * t80;
-        let t110: f64 = s.q[3][1] * t80;
-        let t111: f64 = s.q[3][2] * t80;
-        let t112: f64 = k[21] * (t109 - t103);
-        let t113: f64 = k[21] * (t110 - t104);
-        let t114: f64 = k[21] * (t111 - t105);
-        let t115: f64 = s.q[4][0] * t78;
-        let t116: f64 = s.q[4][1] * t78;
-        let t117: f64 = s.q[4][2] * t78;
-        let t118: f64 = k[22] * (t115 - t109);
-        let t119: f64 = k[22] * (t116 - t110);
-        let t120: f64 = k[22] * (t117 - t111);
-        let t121: f64 = s.q[5][0] * t87;
-        let t122: f64 = s.q[5][1] * t87;
-        let t123: f64 = s.q[5][2] * t87;
-        let t124: f64 = k[23] * (t121 - t115);
-        let t125: f64 = k[23] * (t122 - t116);
-        let t126: f64 = k[23] * (t123 - t117);
-        let t127: f64 = s.q[6][0] * t89;
-        let t128: f64 = s.q[6][1] * t89;
-        let t129: f64 = s.q[6][2] * t89;
-        let t130: f64 = k[24] * (t127 - t121);
-        let t131: f64 = k[24] * (t128 - t122);
-        let t132: f64 = k[24] * (t129 - t123);
-        let t133: f64 = s.q[7][0] * t90;
-        let t134: f64 = s.q[7][1] * t90;
-        let t135: f64 = s.q[7][2] * t90;
-        let t136: f64 = k[25] * (t133 - t127);
-        let t137: f64 = k[25] * (t134 - t128);
-        let t138: f64 = k[25] * (t135 - t129);
-        let t139: f64 = k[35] * (t100 - t94);
-        let t140: f64 = k[35] * (t101 - t95);
-        let t141: f64 = k[35] * (t102 - t96);
-        let t142: f64 = k[36] * (t106 - t100);
-        let t143: f64 = k[36] * (t107 - t101);
-        let t144: f64 = k[36] * (t108 - t102);
-        let t145: f64 = k[37] * (t112 - t106);
-        let t146: f64 = k[37] * (t113 - t107);
-        let t147: f64 = k[37] * (t114 - t108);
-        let t148: f64 = k[38] * (t118 - t112);
-        let t149: f64 = k[38] * (t119 - t113);
-        let t150: f64 = k[38] * (t120 - t114);
-        let t151: f64 = k[39] * (t124 - t118);
-        let t152: f64 = k[39] * (t125 - t119);
-        let t153: f64 = k[39] * (t126 - t120);
-        let t154: f64 = k[40] * (t130 - t124);
-        let t155: f64 = k[40] * (t131 - t125);
-        let t156: f64 = k[40] * (t132 - t126);
-        let t157: f64 = k[41] * (t136 - t130);
-        let t158: f64 = k[41] * (t137 - t131);
-        let t159: f64 = k[41] * (t138 - t132);
-        let t160: f64 = k[42] * (-(k[26] * t133) - t136);
-        let t161: f64 = k[42] * (-(k[26] * t134) - t137);
-        let t162: f64 = k[42] * (-(k[26] * t135) - t138);
-        let t163: f64 = s.q[0][1] * t141 - s.q[0][2] * t140;
-        let t164: f64 = s.q[0][2] * t139 - s.q[0][0] * t141;
-        let t165: f64 = s.q[0][0] * t140 - s.q[0][1] * t139;
-        let t166: f64 = s.q[1][1] * t144 - s.q[1][2] * t143;
-        let t167: f64 = s.q[1][2] * t142 - s.q[1][0] * t144;
-        let t168: f64 = s.q[1][0] * t143 - s.q[1][1] * t142;
-        let t169: f64 = s.q[2][1] * t147 - s.q[2][2] * t146;
-        let t170: f64 = s.q[2][2] * t145 - s.q[2][0] * t147;
-        let t171: f64 = s.q[2][0] * t146 - s.q[2][1] * t145;
-        let t172: f64 = s.q[3][1] * t150 - s.q[3][2] * t149;
-        let t173: f64 = s.q[3][2] * t148 - s.q[3][0] * t150;
-        let t174: f64 = s.q[3][0] * t149 - s.q[3][1] * t148;
-        let t175: f64 = s.q[4][1] * t153 - s.q[4][2] * t152;
-        let t176: f64 = s.q[4][2] * t151 - s.q[4][0] * t153;
-        let t177: f64 = s.q[4][0] * t152 - s.q[4][1] * t151;
-        let t178: f64 = s.q[5][1] * t156 - s.q[5][2] * t155;
-        let t179: f64 = s.q[5][2] * t154 - s.q[5][0] * t156;
-        let t180: f64 = s.q[5][0] * t155 - s.q[5][1] * t154;
-        let t181: f64 = s.q[6][1] * t159 - s.q[6][2] * t158;
-        let t182: f64 = s.q[6][2] * t157 - s.q[6][0] * t159;
-        let t183: f64 = s.q[6][0] * t158 - s.q[6][1] * t157;
-        let t184: f64 = s.q[7][1] * t162 - s.q[7][2] * t161;
-        let t185: f64 = s.q[7][2] * t160 - s.q[7][0] * t162;
-        let t186: f64 = s.q[7][0] * t161 - s.q[7][1] * t160;
-        let t187: f64 = k[9] + t96;
-        let t188: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t189: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t190: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
-        let t191: f64 = s.v[2] * gains.k_x + gains.k_v * t187;
-        let t192: f64 = s.omega[0][1] * t39 + s.q[0][2] * t164
-            - (s.omega[0][2] * t38 + s.q[0][1] * t165);
-        let t193: f64 = s.omega[0][2] * t37 + s.q[0][0] * t165
-            - (s.omega[0][0] * t39 + s.q[0][2] * t163);
-        let t194: f64 = s.omega[1][1] * t44 + s.q[1][2] * t167
-            - (s.omega[1][2] * t43 + s.q[1][1] * t168);
-        let t195: f64 = s.omega[1][2] * t42 + s.q[1][0] * t168
-            - (s.omega[1][0] * t44 + s.q[1][2] * t166);
-        let t196: f64 = gains.k_q[0] * t37 + gains.k_omega[0] * t192
-            - (s.v[0] * gains.k_x + gains.k_v * t94)
-            + (gains.k_q[1] * t42 + gains.k_omega[1] * t194);
-        let t197: f64 = gains.k_q[0] * t38 + gains.k_omega[0] * t193
-            - (s.v[1] * gains.k_x + gains.k_v * t95)
-            + (gains.k_q[1] * t43 + gains.k_omega[1] * t195);
-        let t198: f64 = s.omega[2][1] * t47 + s.q[2][2] * t170
-            - (s.omega[2][2] * t46 + s.q[2][1] * t171);
-        let t199: f64 = s.omega[2][2] * t45 + s.q[2][0] * t171
-            - (s.omega[2][0] * t47 + s.q[2][2] * t169);
-        let t200: f64 = s.omega[3][1] * t52 + s.q[3][2] * t173
-            - (s.omega[3][2] * t51 + s.q[3][1] * t174);
-        let t201: f64 = s.omega[3][2] * t50 + s.q[3][0] * t174
-            - (s.omega[3][0] * t52 + s.q[3][2] * t172);
-        let t202: f64 = t196 + (gains.k_q[2] * t45 + gains.k_omega[2] * t198)
-            + (gains.k_q[3] * t50 + gains.k_omega[3] * t200);
-        let t203: f64 = t197 + (gains.k_q[2] * t46 + gains.k_omega[2] * t199)
-            + (gains.k_q[3] * t51 + gains.k_omega[3] * t201);
-        let t204: f64 = s.omega[4][1] * t55 + s.q[4][2] * t176
-            - (s.omega[4][2] * t54 + s.q[4][1] * t177);
-        let t205: f64 = s.omega[4][2] * t53 + s.q[4][0] * t177
-            - (s.omega[4][0] * t55 + s.q[4][2] * t175);
-        let t206: f64 = s.omega[5][1] * t60 + s.q[5][2] * t179
-            - (s.omega[5][2] * t59 + s.q[5][1] * t180);
-        let t207: f64 = s.omega[5][2] * t58 + s.q[5][0] * t180
-            - (s.omega[5][0] * t60 + s.q[5][2] * t178);
-        let t208: f64 = t202 + (gains.k_q[4] * t53 + gains.k_omega[4] * t204)
-            + (gains.k_q[5] * t58 + gains.k_omega[5] * t206);
-        let t209: f64 = t203 + (gains.k_q[4] * t54 + gains.k_omega[4] * t205)
-            + (gains.k_q[5] * t59 + gains.k_omega[5] * t207);
-        let t210: f64 = s.omega[6][1] * t63 + s.q[6][2] * t182
-            - (s.omega[6][2] * t62 + s.q[6][1] * t183);
-        let t211: f64 = s.omega[6][2] * t61 + s.q[6][0] * t183
-            - (s.omega[6][0] * t63 + s.q[6][2] * t181);
-        let t212: f64 = s.omega[7][1] * t68 + s.q[7][2] * t185
-            - (s.omega[7][2] * t67 + s.q[7][1] * t186);
-        let t213: f64 = s.omega[7][2] * t66 + s.q[7][0] * t186
-            - (s.omega[7][0] * t68 + s.q[7][2] * t184);
-        let t214: f64 = t208 + (gains.k_q[6] * t61 + gains.k_omega[6] * t210)
-            + (gains.k_q[7] * t66 + gains.k_omega[7] * t212);
-        let t215: f64 = t209 + (gains.k_q[6] * t62 + gains.k_omega[6] * t211)
-            + (gains.k_q[7] * t67 + gains.k_omega[7] * t213);
-        let t216: f64 = s.q[1][0] * t37 + s.q[0][0] * t42 + (s.q[1][1] * t38 + s.q[0][1] * t43)
+        let t79: f64 = t23 * t76 + t30 * t78;
+        let t80: f64 = t21 * t75 + t22 * t79;
+        let t81: f64 = t19 * t74 + t20 * t80;
+        let t82: f64 = k[33] * t73 + t18 * t81;
+        let t83: f64 = t28 * t29 + t31 * t78;
+        let t84: f64 = t25 * t26 + t27 * t83;
+        let t85: f64 = t16 * k[34] + t24 * t84;
+        let t86: f64 = s.q[0][0] * t82;
+        let t87: f64 = s.q[0][1] * t82;
+        let t88: f64 = s.q[0][2] * t82;
+        let t89: f64 = k[18] * (s.r[0][2] * t71 + t86);
+        let t90: f64 = k[18] * (s.r[1][2] * t71 + t87);
+        let t91: f64 = k[18] * (s.r[2][2] * t71 + t88);
+        let t92: f64 = s.q[1][0] * t81;
+        let t93: f64 = s.q[1][1] * t81;
+        let t94: f64 = s.q[1][2] * t81;
+        let t95: f64 = k[19] * (t92 - t86);
+        let t96: f64 = k[19] * (t93 - t87);
+        let t97: f64 = k[19] * (t94 - t88);
+        let t98: f64 = s.q[2][0] * t80;
+        let t99: f64 = s.q[2][1] * t80;
+        let t100: f64 = s.q[2][2] * t80;
+        let t101: f64 = k[20] * (t98 - t92);
+        let t102: f64 = k[20] * (t99 - t93);
+        let t103: f64 = k[20] * (t100 - t94);
+        let t104: f64 = s.q[3][0] * t79;
+        let t105: f64 = s.q[3][1] * t79;
+        let t106: f64 = s.q[3][2] * t79;
+        let t107: f64 = k[21] * (t104 - t98);
+        let t108: f64 = k[21] * (t105 - t99);
+        let t109: f64 = k[21] * (t106 - t100);
+        let t110: f64 = s.q[4][0] * t78;
+        let t111: f64 = s.q[4][1] * t78;
+        let t112: f64 = s.q[4][2] * t78;
+        let t113: f64 = k[22] * (t110 - t104);
+        let t114: f64 = k[22] * (t111 - t105);
+        let t115: f64 = k[22] * (t112 - t106);
+        let t116: f64 = s.q[5][0] * t83;
+        let t117: f64 = s.q[5][1] * t83;
+        let t118: f64 = s.q[5][2] * t83;
+        let t119: f64 = k[23] * (t116 - t110);
+        let t120: f64 = k[23] * (t117 - t111);
+        let t121: f64 = k[23] * (t118 - t112);
+        let t122: f64 = s.q[6][0] * t84;
+        let t123: f64 = s.q[6][1] * t84;
+        let t124: f64 = s.q[6][2] * t84;
+        let t125: f64 = k[24] * (t122 - t116);
+        let t126: f64 = k[24] * (t123 - t117);
+        let t127: f64 = k[24] * (t124 - t118);
+        let t128: f64 = s.q[7][0] * t85;
+        let t129: f64 = s.q[7][1] * t85;
+        let t130: f64 = s.q[7][2] * t85;
+        let t131: f64 = k[25] * (t128 - t122);
+        let t132: f64 = k[25] * (t129 - t123);
+        let t133: f64 = k[25] * (t130 - t124);
+        let t134: f64 = k[35] * (t95 - t89);
+        let t135: f64 = k[35] * (t96 - t90);
+        let t136: f64 = k[35] * (t97 - t91);
+        let t137: f64 = k[36] * (t101 - t95);
+        let t138: f64 = k[36] * (t102 - t96);
+        let t139: f64 = k[36] * (t103 - t97);
+        let t140: f64 = k[37] * (t107 - t101);
+        let t141: f64 = k[37] * (t108 - t102);
+        let t142: f64 = k[37] * (t109 - t103);
+        let t143: f64 = k[38] * (t113 - t107);
+        let t144: f64 = k[38] * (t114 - t108);
+        let t145: f64 = k[38] * (t115 - t109);
+        let t146: f64 = k[39] * (t119 - t113);
+        let t147: f64 = k[39] * (t120 - t114);
+        let t148: f64 = k[39] * (t121 - t115);
+        let t149: f64 = k[40] * (t125 - t119);
+        let t150: f64 = k[40] * (t126 - t120);
+        let t151: f64 = k[40] * (t127 - t121);
+        let t152: f64 = k[41] * (t131 - t125);
+        let t153: f64 = k[41] * (t132 - t126);
+        let t154: f64 = k[41] * (t133 - t127);
+        let t155: f64 = k[42] * (-(k[26] * t128) - t131);
+        let t156: f64 = k[42] * (-(k[26] * t129) - t132);
+        let t157: f64 = k[42] * (-(k[26] * t130) - t133);
+        let t158: f64 = s.q[0][1] * t136 - s.q[0][2] * t135;
+        let t159: f64 = s.q[0][2] * t134 - s.q[0][0] * t136;
+        let t160: f64 = s.q[0][0] * t135 - s.q[0][1] * t134;
+        let t161: f64 = s.q[1][1] * t139 - s.q[1][2] * t138;
+        let t162: f64 = s.q[1][2] * t137 - s.q[1][0] * t139;
+        let t163: f64 = s.q[1][0] * t138 - s.q[1][1] * t137;
+        let t164: f64 = s.q[2][1] * t142 - s.q[2][2] * t141;
+        let t165: f64 = s.q[2][2] * t140 - s.q[2][0] * t142;
+        let t166: f64 = s.q[2][0] * t141 - s.q[2][1] * t140;
+        let t167: f64 = s.q[3][1] * t145 - s.q[3][2] * t144;
+        let t168: f64 = s.q[3][2] * t143 - s.q[3][0] * t145;
+        let t169: f64 = s.q[3][0] * t144 - s.q[3][1] * t143;
+        let t170: f64 = s.q[4][1] * t148 - s.q[4][2] * t147;
+        let t171: f64 = s.q[4][2] * t146 - s.q[4][0] * t148;
+        let t172: f64 = s.q[4][0] * t147 - s.q[4][1] * t146;
+        let t173: f64 = s.q[5][1] * t151 - s.q[5][2] * t150;
+        let t174: f64 = s.q[5][2] * t149 - s.q[5][0] * t151;
+        let t175: f64 = s.q[5][0] * t150 - s.q[5][1] * t149;
+        let t176: f64 = s.q[6][1] * t154 - s.q[6][2] * t153;
+        let t177: f64 = s.q[6][2] * t152 - s.q[6][0] * t154;
+        let t178: f64 = s.q[6][0] * t153 - s.q[6][1] * t152;
+        let t179: f64 = s.q[7][1] * t157 - s.q[7][2] * t156;
+        let t180: f64 = s.q[7][2] * t155 - s.q[7][0] * t157;
+        let t181: f64 = s.q[7][0] * t156 - s.q[7][1] * t155;
+        let t182: f64 = k[9] + t91;
+        let t183: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t184: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t185: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t186: f64 = s.v[2] * gains.k_x + gains.k_v * t182;
+        let t187: f64 = s.omega[0][1] * t39 + s.q[0][2] * t159
+            - (s.omega[0][2] * t38 + s.q[0][1] * t160);
+        let t188: f64 = s.omega[0][2] * t37 + s.q[0][0] * t160
+            - (s.omega[0][0] * t39 + s.q[0][2] * t158);
+        let t189: f64 = s.omega[1][1] * t44 + s.q[1][2] * t162
+            - (s.omega[1][2] * t43 + s.q[1][1] * t163);
+        let t190: f64 = s.omega[1][2] * t42 + s.q[1][0] * t163
+            - (s.omega[1][0] * t44 + s.q[1][2] * t161);
+        let t191: f64 = gains.k_q[0] * t37 + gains.k_omega[0] * t187
+            - (s.v[0] * gains.k_x + gains.k_v * t89)
+            + (gains.k_q[1] * t42 + gains.k_omega[1] * t189);
+        let t192: f64 = gains.k_q[0] * t38 + gains.k_omega[0] * t188
+            - (s.v[1] * gains.k_x + gains.k_v * t90)
+            + (gains.k_q[1] * t43 + gains.k_omega[1] * t190);
+        let t193: f64 = s.omega[2][1] * t47 + s.q[2][2] * t165
+            - (s.omega[2][2] * t46 + s.q[2][1] * t166);
+        let t194: f64 = s.omega[2][2] * t45 + s.q[2][0] * t166
+            - (s.omega[2][0] * t47 + s.q[2][2] * t164);
+        let t195: f64 = s.omega[3][1] * t52 + s.q[3][2] * t168
+            - (s.omega[3][2] * t51 + s.q[3][1] * t169);
+        let t196: f64 = s.omega[3][2] * t50 + s.q[3][0] * t169
+            - (s.omega[3][0] * t52 + s.q[3][2] * t167);
+        let t197: f64 = t191 + (gains.k_q[2] * t45 + gains.k_omega[2] * t193)
+            + (gains.k_q[3] * t50 + gains.k_omega[3] * t195);
+        let t198: f64 = t192 + (gains.k_q[2] * t46 + gains.k_omega[2] * t194)
+            + (gains.k_q[3] * t51 + gains.k_omega[3] * t196);
+        let t199: f64 = s.omega[4][1] * t55 + s.q[4][2] * t171
+            - (s.omega[4][2] * t54 + s.q[4][1] * t172);
+        let t200: f64 = s.omega[4][2] * t53 + s.q[4][0] * t172
+            - (s.omega[4][0] * t55 + s.q[4][2] * t170);
+        let t201: f64 = s.omega[5][1] * t60 + s.q[5][2] * t174
+            - (s.omega[5][2] * t59 + s.q[5][1] * t175);
+        let t202: f64 = s.omega[5][2] * t58 + s.q[5][0] * t175
+            - (s.omega[5][0] * t60 + s.q[5][2] * t173);
+        let t203: f64 = t197 + (gains.k_q[4] * t53 + gains.k_omega[4] * t199)
+            + (gains.k_q[5] * t58 + gains.k_omega[5] * t201);
+        let t204: f64 = t198 + (gains.k_q[4] * t54 + gains.k_omega[4] * t200)
+            + (gains.k_q[5] * t59 + gains.k_omega[5] * t202);
+        let t205: f64 = s.omega[6][1] * t63 + s.q[6][2] * t177
+            - (s.omega[6][2] * t62 + s.q[6][1] * t178);
+        let t206: f64 = s.omega[6][2] * t61 + s.q[6][0] * t178
+            - (s.omega[6][0] * t63 + s.q[6][2] * t176);
+        let t207: f64 = s.omega[7][1] * t68 + s.q[7][2] * t180
+            - (s.omega[7][2] * t67 + s.q[7][1] * t181);
+        let t208: f64 = s.omega[7][2] * t66 + s.q[7][0] * t181
+            - (s.omega[7][0] * t68 + s.q[7][2] * t179);
+        let t209: f64 = t203 + (gains.k_q[6] * t61 + gains.k_omega[6] * t205)
+            + (gains.k_q[7] * t66 + gains.k_omega[7] * t207);
+        let t210: f64 = t204 + (gains.k_q[6] * t62 + gains.k_omega[6] * t206)
+            + (gains.k_q[7] * t67 + gains.k_omega[7] * t208);
+        let t211: f64 = s.q[1][0] * t37 + s.q[0][0] * t42 + (s.q[1][1] * t38 + s.q[0][1] * t43)
             + (s.q[1][2] * t39 + s.q[0][2] * t44);
-        let t217: f64 = k[19] * t216;
-        let t218: f64 = s.q[2][0] * t42 + s.q[1][0] * t45 + (s.q[2][1] * t43 + s.q[1][1] * t46)
+        let t212: f64 = k[19] * t211;
+        let t213: f64 = s.q[2][0] * t42 + s.q[1][0] * t45 + (s.q[2][1] * t43 + s.q[1][1] * t46)
             + (s.q[2][2] * t44 + s.q[1][2] * t47);
-        let t219: f64 = k[20] * t218;
-        let t220: f64 = s.q[3][0] * t45 + s.q[2][0] * t50 + (s.q[3][1] * t46 + s.q[2][1] * t51)
+        let t214: f64 = k[20] * t213;
+        let t215: f64 = s.q[3][0] * t45 + s.q[2][0] * t50 + (s.q[3][1] * t46 + s.q[2][1] * t51)
             + (s.q[3][2] * t47 + s.q[2][2] * t52);
-        let t221: f64 = k[21] * t220;
-        let t222: f64 = s.q[4][0] * t50 + s.q[3][0] * t53 + (s.q[4][1] * t51 + s.q[3][1] * t54)
+        let t216: f64 = k[21] * t215;
+        let t217: f64 = s.q[4][0] * t50 + s.q[3][0] * t53 + (s.q[4][1] * t51 + s.q[3][1] * t54)
             + (s.q[4][2] * t52 + s.q[3][2] * t55);
-        let t223: f64 = k[22] * t222;
-        let t224: f64 = s.q[5][0] * t53 + s.q[4][0] * t58 + (s.q[5][1] * t54 + s.q[4][1] * t59)
+        let t218: f64 = k[22] * t217;
+        let t219: f64 = s.q[5][0] * t53 + s.q[4][0] * t58 + (s.q[5][1] * t54 + s.q[4][1] * t59)
             + (s.q[5][2] * t55 + s.q[4][2] * t60);
-        let t225: f64 = k[23] * t224;
-        let t226: f64 = s.q[6][0] * t58 + s.q[5][0] * t61 + (s.q[6][1] * t59 + s.q[5][1] * t62)
+        let t220: f64 = k[23] * t219;
+        let t221: f64 = s.q[6][0] * t58 + s.q[5][0] * t61 + (s.q[6][1] * t59 + s.q[5][1] * t62)
             + (s.q[6][2] * t60 + s.q[5][2] * t63);
-        let t227: f64 = k[24] * t226;
-        let t228: f64 = s.q[7][0] * t61 + s.q[6][0] * t66 + (s.q[7][1] * t62 + s.q[6][1] * t67)
+        let t222: f64 = k[24] * t221;
+        let t223: f64 = s.q[7][0] * t61 + s.q[6][0] * t66 + (s.q[7][1] * t62 + s.q[6][1] * t67)
             + (s.q[7][2] * t63 + s.q[6][2] * t68);
-        let t229: f64 = k[25] * t228;
-        let t230: f64 = s.omega[0][0] * t163;
-        let t231: f64 = s.omega[0][1] * t164;
-        let t232: f64 = s.omega[0][2] * t165;
-        let t233: f64 = s.omega[1][0] * t166;
-        let t234: f64 = s.omega[1][1] * t167;
-        let t235: f64 = s.omega[1][2] * t168;
-        let t236: f64 = s.omega[2][0] * t169;
-        let t237: f64 = s.omega[2][1] * t170;
-        let t238: f64 = s.omega[2][2] * t171;
-        let t239: f64 = s.omega[3][0] * t172;
-        let t240: f64 = s.omega[3][1] * t173;
-        let t241: f64 = s.omega[3][2] * t174;
-        let t242: f64 = s.omega[4][0] * t175;
-        let t243: f64 = s.omega[4][1] * t176;
-        let t244: f64 = s.omega[4][2] * t177;
-        let t245: f64 = s.omega[5][0] * t178;
-        let t246: f64 = s.omega[5][1] * t179;
-        let t247: f64 = s.omega[5][2] * t180;
-        let t248: f64 = s.omega[6][0] * t181;
-        let t249: f64 = s.omega[6][1] * t182;
-        let t250: f64 = s.omega[6][2] * t183;
-        let t251: f64 = s.omega[7][0] * t184;
-        let t252: f64 = s.omega[7][1] * t185;
-        let t253: f64 = s.omega[7][2] * t186;
-        let t254: f64 = k[17] * (t251 + t251 + (t252 + t252) + (t253 + t253));
-        let t255: f64 = s.q[0][0] * t188 + s.r[0][2] * t37 + (s.q[0][1] * t189 + s.r[1][2] * t38)
-            + (s.q[0][2] * t190 + s.r[2][2] * t39);
-        let t256: f64 = k[33] * t217;
-        let t257: f64 = (t18 * t217 + t1 * t256) * (t19 * t19);
-        let t258: f64 = t19 * t219 + t2 * t257;
-        let t259: f64 = (t20 * t219 + t2 * t258) * (t21 * t21);
-        let t260: f64 = t21 * t221 + t3 * t259;
-        let t261: f64 = (t22 * t221 + t3 * t260) * (t23 * t23);
-        let t262: f64 = k[34] * t229;
-        let t263: f64 = k[16] * (t248 + t248 + (t249 + t249) + (t250 + t250))
-            + (t24 * t254 + t16 * t262);
-        let t264: f64 = (t24 * t229 + t7 * t262) * (t26 * t26);
-        let t265: f64 = t26 * t227 + t6 * t264;
-        let t266: f64 = k[15] * (t245 + t245 + (t246 + t246) + (t247 + t247))
-            + (t27 * t263 + t25 * t265);
-        let t267: f64 = (t27 * t227 + t6 * t265) * (t29 * t29);
-        let t268: f64 = t23 * t223 + t4 * t261;
-        let t269: f64 = t29 * t225 + t5 * t267;
-        let t270: f64 = s.omega[0][0] * t38 + s.q[0][1] * t163
-            - (s.omega[0][1] * t37 + s.q[0][0] * t164);
-        let t271: f64 = s.omega[1][0] * t43 + s.q[1][1] * t166
-            - (s.omega[1][1] * t42 + s.q[1][0] * t167);
-        let t272: f64 = s.omega[2][0] * t46 + s.q[2][1] * t169
-            - (s.omega[2][1] * t45 + s.q[2][0] * t170);
-        let t273: f64 = s.omega[3][0] * t51 + s.q[3][1] * t172
-            - (s.omega[3][1] * t50 + s.q[3][0] * t173);
-        let t274: f64 = s.omega[4][0] * t54 + s.q[4][1] * t175
-            - (s.omega[4][1] * t53 + s.q[4][0] * t176);
-        let t275: f64 = s.omega[5][0] * t59 + s.q[5][1] * t178
-            - (s.omega[5][1] * t58 + s.q[5][0] * t179);
-        let t276: f64 = s.omega[6][0] * t62 + s.q[6][1] * t181
-            - (s.omega[6][1] * t61 + s.q[6][0] * t182);
-        let t277: f64 = s.omega[7][0] * t67 + s.q[7][1] * t184
-            - (s.omega[7][1] * t66 + s.q[7][0] * t185);
-        let t278: f64 = t69 * t188 + s.r[0][2] * t214 + (t70 * t189 + s.r[1][2] * t215)
-            + (t36 * t190 - s.r[2][2] * t191);
-        let t279: f64 = k[10] * (t230 + t230 + (t231 + t231) + (t232 + t232))
-            - (t72 * t255 + t17 * (k[18] * t278));
-        let t280: f64 = k[11] * (t233 + t233 + (t234 + t234) + (t235 + t235))
-            + (t73 * t256 + t18 * t279);
-        let t281: f64 = k[12] * (t236 + t236 + (t237 + t237) + (t238 + t238))
-            + (t74 * t258 + t20 * t280);
-        let t282: f64 = k[13] * (t239 + t239 + (t240 + t240) + (t241 + t241))
-            + (t75 * t260 + t22 * t281);
-        let t283: f64 = t31 * t266 + t28 * t269
-            + (k[14] * (t242 + t242 + (t243 + t243) + (t244 + t244)) + (t76 * t268 + t30 * t282));
-        let t284: f64 = t32 * t283
-            - t77 * ((-(t30 * t223 + t4 * t268) - (t31 * t225 + t5 * t269)) * (t32 * t32));
-        let t285: f64 = t79 * t261 + t23 * (t282 + (t78 * t223 + t4 * t284));
-        let t286: f64 = t81 * t259 + t21 * (t281 + (t80 * t221 + t3 * t285));
-        let t287: f64 = t83 * t257 + t19 * (t280 + (t82 * t219 + t2 * t286));
-        let t288: f64 = k[33] * (t279 + (t84 * t217 + t1 * t287));
-        let t289: f64 = t86 * t267 + t29 * (t266 + (t78 * t225 + t5 * t284));
-        let t290: f64 = t88 * t264 + t26 * (t263 + (t87 * t227 + t6 * t289));
-        let t291: f64 = k[34] * (t254 + (t89 * t229 + t7 * t290));
-        let t292: f64 = t37 * t85 + s.q[0][0] * t288;
-        let t293: f64 = t38 * t85 + s.q[0][1] * t288;
-        let t294: f64 = t39 * t85 + s.q[0][2] * t288;
-        let t295: f64 = k[18] * (t71 * t188 + s.r[0][2] * t278 + t292);
-        let t296: f64 = k[18] * (t71 * t189 + s.r[1][2] * t278 + t293);
-        let t297: f64 = k[18] * (t71 * t190 + s.r[2][2] * t278 + t294);
-        let t298: f64 = t42 * t84 + s.q[1][0] * t287;
-        let t299: f64 = t43 * t84 + s.q[1][1] * t287;
-        let t300: f64 = t44 * t84 + s.q[1][2] * t287;
-        let t301: f64 = k[19] * (t298 - t292);
-        let t302: f64 = k[19] * (t299 - t293);
-        let t303: f64 = k[19] * (t300 - t294);
-        let t304: f64 = t45 * t82 + s.q[2][0] * t286;
-        let t305: f64 = t46 * t82 + s.q[2][1] * t286;
-        let t306: f64 = t47 * t82 + s.q[2][2] * t286;
-        let t307: f64 = k[20] * (t304 - t298);
-        let t308: f64 = k[20] * (t305 - t299);
-        let t309: f64 = k[20] * (t306 - t300);
-        let t310: f64 = t50 * t80 + s.q[3][0] * t285;
-        let t311: f64 = t51 * t80 + s.q[3][1] * t285;
-        let t312: f64 = t52 * t80 + s.q[3][2] * t285;
-        let t313: f64 = k[21] * (t310 - t304);
-        let t314: f64 = k[21] * (t311 - t305);
-        let t315: f64 = k[21] * (t312 - t306);
-        let t316: f64 = t53 * t78 + s.q[4][0] * t284;
-        let t317: f64 = t54 * t78 + s.q[4][1] * t284;
-        let t318: f64 = t55 * t78 + s.q[4][2] * t284;
-        let t319: f64 = k[22] * (t316 - t310);
-        let t320: f64 = k[22] * (t317 - t311);
-        let t321: f64 = k[22] * (t318 - t312);
-        let t322: f64 = t58 * t87 + s.q[5][0] * t289;
-        let t323: f64 = t59 * t87 + s.q[5][1] * t289;
-        let t324: f64 = t60 * t87 + s.q[5][2] * t289;
-        let t325: f64 = k[23] * (t322 - t316);
-        let t326: f64 = k[23] * (t323 - t317);
-        let t327: f64 = k[23] * (t324 - t318);
-        let t328: f64 = t61 * t89 + s.q[6][0] * t290;
-        let t329: f64 = t62 * t89 + s.q[6][1] * t290;
-        let t330: f64 = t63 * t89 + s.q[6][2] * t290;
-        let t331: f64 = k[24] * (t328 - t322);
-        let t332: f64 = k[24] * (t329 - t323);
-        let t333: f64 = k[24] * (t330 - t324);
-        let t334: f64 = t66 * t90 + s.q[7][0] * t291;
-        let t335: f64 = t67 * t90 + s.q[7][1] * t291;
-        let t336: f64 = t68 * t90 + s.q[7][2] * t291;
-        let t337: f64 = k[25] * (t334 - t328);
-        let t338: f64 = k[25] * (t335 - t329);
-        let t339: f64 = k[25] * (t336 - t330);
-        let t340: f64 = k[35] * (t301 - t295);
-        let t341: f64 = k[35] * (t302 - t296);
-        let t342: f64 = k[35] * (t303 - t297);
-        let t343: f64 = k[36] * (t307 - t301);
-        let t344: f64 = k[36] * (t308 - t302);
-        let t345: f64 = k[36] * (t309 - t303);
-        let t346: f64 = k[37] * (t313 - t307);
-        let t347: f64 = k[37] * (t314 - t308);
-        let t348: f64 = k[37] * (t315 - t309);
-        let t349: f64 = k[38] * (t319 - t313);
-        let t350: f64 = k[38] * (t320 - t314);
-        let t351: f64 = k[38] * (t321 - t315);
-        let t352: f64 = k[39] * (t325 - t319);
-        let t353: f64 = k[39] * (t326 - t320);
-        let t354: f64 = k[39] * (t327 - t321);
-        let t355: f64 = k[40] * (t331 - t325);
-        let t356: f64 = k[40] * (t332 - t326);
-        let t357: f64 = k[40] * (t333 - t327);
-        let t358: f64 = k[41] * (t337 - t331);
-        let t359: f64 = k[41] * (t338 - t332);
-        let t360: f64 = k[41] * (t339 - t333);
-        let t361: f64 = k[42] * (-(k[26] * t334) - t337);
-        let t362: f64 = k[42] * (-(k[26] * t335) - t338);
-        let t363: f64 = k[42] * (-(k[26] * t336) - t339);
-        let t364: f64 = t37 * t140 + s.q[0][0] * t341 - (t38 * t139 + s.q[0][1] * t340);
-        let t365: f64 = t42 * t143 + s.q[1][0] * t344 - (t43 * t142 + s.q[1][1] * t343);
-        let t366: f64 = t45 * t146 + s.q[2][0] * t347 - (t46 * t145 + s.q[2][1] * t346);
-        let t367: f64 = t50 * t149 + s.q[3][0] * t350 - (t51 * t148 + s.q[3][1] * t349);
-        let t368: f64 = t53 * t152 + s.q[4][0] * t353 - (t54 * t151 + s.q[4][1] * t352);
-        let t369: f64 = t58 * t155 + s.q[5][0] * t356 - (t59 * t154 + s.q[5][1] * t355);
-        let t370: f64 = t61 * t158 + s.q[6][0] * t359 - (t62 * t157 + s.q[6][1] * t358);
-        let t371: f64 = t66 * t161 + s.q[7][0] * t362 - (t67 * t160 + s.q[7][1] * t361);
-        let t372: f64 = t38 * t165;
-        let t373: f64 = t43 * t168;
-        let t374: f64 = t46 * t171;
-        let t375: f64 = t51 * t174;
-        let t376: f64 = t54 * t177;
-        let t377: f64 = t59 * t180;
-        let t378: f64 = t62 * t183;
-        let t379: f64 = t67 * t186;
-        let t380: f64 = gains.k_x * t187 + gains.k_v * t297;
-        let t381: f64 = t39 * t164;
-        let t382: f64 = t381 + s.omega[0][1] * t270
-            + (t381 + s.q[0][2] * (t39 * t139 + s.q[0][2] * t340 - (t37 * t141 + s.q[0][0] * t342)));
-        let t383: f64 = t37 * t165;
-        let t384: f64 = t39 * t163;
-        let t385: f64 = t384 + s.omega[0][0] * t270
-            + (t384 + s.q[0][2] * (t38 * t141 + s.q[0][1] * t342 - (t39 * t140 + s.q[0][2] * t341)));
-        let t386: f64 = gains.k_q[0] * t192
-            + gains.k_omega[0] * (t382 - (t372 + s.omega[0][2] * t193 + (t372 + s.q[0][1] * t364)));
-        let t387: f64 = gains.k_q[0] * t193
-            + gains.k_omega[0] * (t383 + s.omega[0][2] * t192 + (t383 + s.q[0][0] * t364) - t385);
-        let t388: f64 = t44 * t167;
-        let t389: f64 = t388 + s.omega[1][1] * t271
-            + (t388 + s.q[1][2] * (t44 * t142 + s.q[1][2] * t343 - (t42 * t144 + s.q[1][0] * t345)));
-        let t390: f64 = t42 * t168;
-        let t391: f64 = t44 * t166;
-        let t392: f64 = t391 + s.omega[1][0] * t271
-            + (t391 + s.q[1][2] * (t43 * t144 + s.q[1][1] * t345 - (t44 * t143 + s.q[1][2] * t344)));
-        let t393: f64 = gains.k_q[1] * t194
-            + gains.k_omega[1] * (t389 - (t373 + s.omega[1][2] * t195 + (t373 + s.q[1][1] * t365)));
-        let t394: f64 = gains.k_q[1] * t195
-            + gains.k_omega[1] * (t390 + s.omega[1][2] * t194 + (t390 + s.q[1][0] * t365) - t392);
-        let t395: f64 = t47 * t170;
-        let t396: f64 = t395 + s.omega[2][1] * t272
-            + (t395 + s.q[2][2] * (t47 * t145 + s.q[2][2] * t346 - (t45 * t147 + s.q[2][0] * t348)));
-        let t397: f64 = t45 * t171;
-        let t398: f64 = t47 * t169;
-        let t399: f64 = t398 + s.omega[2][0] * t272
-            + (t398 + s.q[2][2] * (t46 * t147 + s.q[2][1] * t348 - (t47 * t146 + s.q[2][2] * t347)));
-        let t400: f64 = gains.k_q[2] * t198
-            + gains.k_omega[2] * (t396 - (t374 + s.omega[2][2] * t199 + (t374 + s.q[2][1] * t366)));
-        let t401: f64 = gains.k_q[2] * t199
-            + gains.k_omega[2] * (t397 + s.omega[2][2] * t198 + (t397 + s.q[2][0] * t366) - t399);
-        let t402: f64 = t52 * t173;
-        let t403: f64 = t402 + s.omega[3][1] * t273
-            + (t402 + s.q[3][2] * (t52 * t148 + s.q[3][2] * t349 - (t50 * t150 + s.q[3][0] * t351)));
-        let t404: f64 = t50 * t174;
-        let t405: f64 = t52 * t172;
-        let t406: f64 = t405 + s.omega[3][0] * t273
-            + (t405 + s.q[3][2] * (t51 * t150 + s.q[3][1] * t351 - (t52 * t149 + s.q[3][2] * t350)));
-        let t407: f64 = gains.k_q[3] * t200
-            + gains.k_omega[3] * (t403 - (t375 + s.omega[3][2] * t201 + (t375 + s.q[3][1] * t367)));
-        let t408: f64 = gains.k_q[3] * t201
-            + gains.k_omega[3] * (t404 + s.omega[3][2] * t200 + (t404 + s.q[3][0] * t367) - t406);
-        let t409: f64 = t55 * t176;
-        let t410: f64 = t409 + s.omega[4][1] * t274
-            + (t409 + s.q[4][2] * (t55 * t151 + s.q[4][2] * t352 - (t53 * t153 + s.q[4][0] * t354)));
-        let t411: f64 = t53 * t177;
-        let t412: f64 = t55 * t175;
-        let t413: f64 = t412 + s.omega[4][0] * t274
-            + (t412 + s.q[4][2] * (t54 * t153 + s.q[4][1] * t354 - (t55 * t152 + s.q[4][2] * t353)));
-        let t414: f64 = gains.k_q[4] * t204
-            + gains.k_omega[4] * (t410 - (t376 + s.omega[4][2] * t205 + (t376 + s.q[4][1] * t368)));
-        let t415: f64 = gains.k_q[4] * t205
-            + gains.k_omega[4] * (t411 + s.omega[4][2] * t204 + (t411 + s.q[4][0] * t368) - t413);
-        let t416: f64 = t60 * t179;
-        let t417: f64 = t416 + s.omega[5][1] * t275
-            + (t416 + s.q[5][2] * (t60 * t154 + s.q[5][2] * t355 - (t58 * t156 + s.q[5][0] * t357)));
-        let t418: f64 = t58 * t180;
-        let t419: f64 = t60 * t178;
-        let t420: f64 = t419 + s.omega[5][0] * t275
-            + (t419 + s.q[5][2] * (t59 * t156 + s.q[5][1] * t357 - (t60 * t155 + s.q[5][2] * t356)));
-        let t421: f64 = gains.k_q[5] * t206
-            + gains.k_omega[5] * (t417 - (t377 + s.omega[5][2] * t207 + (t377 + s.q[5][1] * t369)));
-        let t422: f64 = gains.k_q[5] * t207
-            + gains.k_omega[5] * (t418 + s.omega[5][2] * t206 + (t418 + s.q[5][0] * t369) - t420);
-        let t423: f64 = t63 * t182;
-        let t424: f64 = t423 + s.omega[6][1] * t276
-            + (t423 + s.q[6][2] * (t63 * t157 + s.q[6][2] * t358 - (t61 * t159 + s.q[6][0] * t360)));
-        let t425: f64 = t61 * t183;
-        let t426: f64 = t63 * t181;
-        let t427: f64 = t426 + s.omega[6][0] * t276
-            + (t426 + s.q[6][2] * (t62 * t159 + s.q[6][1] * t360 - (t63 * t158 + s.q[6][2] * t359)));
-        let t428: f64 = gains.k_q[6] * t210
-            + gains.k_omega[6] * (t424 - (t378 + s.omega[6][2] * t211 + (t378 + s.q[6][1] * t370)));
-        let t429: f64 = gains.k_q[6] * t211
-            + gains.k_omega[6] * (t425 + s.omega[6][2] * t210 + (t425 + s.q[6][0] * t370) - t427);
-        let t430: f64 = t68 * t185;
-        let t431: f64 = t430 + s.omega[7][1] * t277
-            + (t430 + s.q[7][2] * (t68 * t160 + s.q[7][2] * t361 - (t66 * t162 + s.q[7][0] * t363)));
-        let t432: f64 = t66 * t186;
-        let t433: f64 = t68 * t184;
-        let t434: f64 = t433 + s.omega[7][0] * t277
-            + (t433 + s.q[7][2] * (t67 * t162 + s.q[7][1] * t363 - (t68 * t161 + s.q[7][2] * t362)));
-        let t435: f64 = gains.k_q[7] * t212
-            + gains.k_omega[7] * (t431 - (t379 + s.omega[7][2] * t213 + (t379 + s.q[7][1] * t371)));
-        let t436: f64 = gains.k_q[7] * t213
-            + gains.k_omega[7] * (t432 + s.omega[7][2] * t212 + (t432 + s.q[7][0] * t371) - t434);
-        let t437: f64 = t386 - (gains.k_x * t94 + gains.k_v * t295) + t393 + t400 + t407 + t414
-            + t421 + t428 + t435;
-        let t438: f64 = t387 - (gains.k_x * t95 + gains.k_v * t296) + t394 + t401 + t408 + t415
-            + t422 + t429 + t436;
-        let t439: f64 = t69 * t69 + t70 * t70 + t36 * t36;
-        let t440: f64 = 1.0 / sqrt(t439);
-        let t441: f64 = t69 * t440;
-        let t442: f64 = t70 * t440;
-        let t443: f64 = t36 * t440;
-        let t444: f64 = target.b1d[1] * t443 - target.b1d[2] * t442;
-        let t445: f64 = target.b1d[2] * t441 - target.b1d[0] * t443;
-        let t446: f64 = target.b1d[0] * t442 - target.b1d[1] * t441;
-        let t447: f64 = t444 * t444 + t445 * t445 + t446 * t446;
-        let t448: f64 = 1.0 / sqrt(t447);
-        let t449: f64 = t444 * t448;
-        let t450: f64 = t445 * t448;
-        let t451: f64 = t446 * t448;
-        let t452: f64 = t442 * t451 - t443 * t450;
-        let t453: f64 = t443 * t449 - t441 * t451;
-        let t454: f64 = t441 * t450 - t442 * t449;
-        let t455: f64 = t69 * t214;
-        let t456: f64 = t70 * t215;
-        let t457: f64 = t36 * t191;
-        let t458: f64 = t455 + t455 + (t456 + t456) + (-t457 - t457);
-        let t459: f64 = 0.5 * t440;
-        let t460: f64 = t458 * t459;
-        let t461: f64 = t440 * t440;
-        let t462: f64 = t460 * t461;
-        let t463: f64 = t214 * t440;
-        let t464: f64 = t69 * t462;
-        let t465: f64 = t463 - t464;
-        let t466: f64 = t464 - t463;
-        let t467: f64 = t215 * t440;
-        let t468: f64 = t70 * t462;
-        let t469: f64 = t467 - t468;
-        let t470: f64 = t468 - t467;
-        let t471: f64 = t191 * t440;
-        let t472: f64 = t36 * t462;
-        let t473: f64 = -t471 - t472;
-        let t474: f64 = t471 + t472;
-        let t475: f64 = target.b1d[1] * t473 - target.b1d[2] * t469;
-        let t476: f64 = target.b1d[2] * t465 - target.b1d[0] * t473;
-        let t477: f64 = target.b1d[0] * t469 - target.b1d[1] * t465;
-        let t478: f64 = t444 * t475;
-        let t479: f64 = t445 * t476;
-        let t480: f64 = t446 * t477;
-        let t481: f64 = t478 + t478 + (t479 + t479) + (t480 + t480);
-        let t482: f64 = 0.5 * t448;
-        let t483: f64 = t481 * t482;
-        let t484: f64 = t448 * t448;
-        let t485: f64 = t483 * t484;
-        let t486: f64 = t448 * t475 - t444 * t485;
-        let t487: f64 = t448 * t476 - t445 * t485;
-        let t488: f64 = t448 * t477 - t446 * t485;
-        let t489: f64 = t451 * t469 + t442 * t488 - (t450 * t473 + t443 * t487);
-        let t490: f64 = t449 * t473 + t443 * t486 - (t451 * t465 + t441 * t488);
-        let t491: f64 = t450 * t465 + t441 * t487 - (t449 * t469 + t442 * t486);
-        let t492: f64 = 0.5
-            * (-(t441 * t486) - t442 * t487 - t443 * t488 - (t449 * t466 + t450 * t470 + t451 * t474));
-        let t493: f64 = 0.5
-            * (t452 * t466 + t453 * t470 + t454 * t474 - (-(t441 * t489) - t442 * t490 - t443 * t491));
-        let t494: f64 = 0.5
-            * (t449 * t489 + t450 * t490 + t451 * t491 - (t452 * t486 + t453 * t487 + t454 * t488));
-        let t495: f64 = t214 * t214 + t69 * t437;
-        let t496: f64 = t215 * t215 + t70 * t438;
-        let t497: f64 = t191 * t191;
-        let t498: f64 = t36 * t380;
-        let t499: f64 = t440 * t462;
-        let t500: f64 = t461
-            * (t459 * (t495 + t495 + (t496 + t496) + (t497 - t498 - (t498 - t497))) - t458 * (0.5 * t462));
-        let t501: f64 = t500 + t460 * (-t499 - t499);
-        let t502: f64 = t214 * t462;
-        let t503: f64 = t437 * t440 - t502;
-        let t504: f64 = t502 + t69 * t501;
+        let t224: f64 = k[25] * t223;
+        let t225: f64 = s.omega[0][0] * t158;
+        let t226: f64 = s.omega[0][1] * t159;
+        let t227: f64 = s.omega[0][2] * t160;
+        let t228: f64 = s.omega[1][0] * t161;
+        let t229: f64 = s.omega[1][1] * t162;
+        let t230: f64 = s.omega[1][2] * t163;
+        let t231: f64 = s.omega[2][0] * t164;
+        let t232: f64 = s.omega[2][1] * t165;
+        let t233: f64 = s.omega[2][2] * t166;
+        let t234: f64 = s.omega[3][0] * t167;
+        let t235: f64 = s.omega[3][1] * t168;
+        let t236: f64 = s.omega[3][2] * t169;
+        let t237: f64 = s.omega[4][0] * t170;
+        let t238: f64 = s.omega[4][1] * t171;
+        let t239: f64 = s.omega[4][2] * t172;
+        let t240: f64 = s.omega[5][0] * t173;
+        let t241: f64 = s.omega[5][1] * t174;
+        let t242: f64 = s.omega[5][2] * t175;
+        let t243: f64 = s.omega[6][0] * t176;
+        let t244: f64 = s.omega[6][1] * t177;
+        let t245: f64 = s.omega[6][2] * t178;
+        let t246: f64 = s.omega[7][0] * t179;
+        let t247: f64 = s.omega[7][1] * t180;
+        let t248: f64 = s.omega[7][2] * t181;
+        let t249: f64 = k[17] * (t246 + t246 + (t247 + t247) + (t248 + t248));
+        let t250: f64 = s.q[0][0] * t183 + s.r[0][2] * t37 + (s.q[0][1] * t184 + s.r[1][2] * t38)
+            + (s.q[0][2] * t185 + s.r[2][2] * t39);
+        let t251: f64 = k[33] * t212;
+        let t252: f64 = (t18 * t212 + t1 * t251) * (t19 * t19);
+        let t253: f64 = t19 * t214 + t2 * t252;
+        let t254: f64 = (t20 * t214 + t2 * t253) * (t21 * t21);
+        let t255: f64 = t21 * t216 + t3 * t254;
+        let t256: f64 = (t22 * t216 + t3 * t255) * (t23 * t23);
+        let t257: f64 = k[34] * t224;
+        let t258: f64 = k[16] * (t243 + t243 + (t244 + t244) + (t245 + t245))
+            + (t24 * t249 + t16 * t257);
+        let t259: f64 = (t24 * t224 + t7 * t257) * (t26 * t26);
+        let t260: f64 = t26 * t222 + t6 * t259;
+        let t261: f64 = k[15] * (t240 + t240 + (t241 + t241) + (t242 + t242))
+            + (t27 * t258 + t25 * t260);
+        let t262: f64 = (t27 * t222 + t6 * t260) * (t29 * t29);
+        let t263: f64 = t23 * t218 + t4 * t256;
+        let t264: f64 = t29 * t220 + t5 * t262;
+        let t265: f64 = s.omega[0][0] * t38 + s.q[0][1] * t158
+            - (s.omega[0][1] * t37 + s.q[0][0] * t159);
+        let t266: f64 = s.omega[1][0] * t43 + s.q[1][1] * t161
+            - (s.omega[1][1] * t42 + s.q[1][0] * t162);
+        let t267: f64 = s.omega[2][0] * t46 + s.q[2][1] * t164
+            - (s.omega[2][1] * t45 + s.q[2][0] * t165);
+        let t268: f64 = s.omega[3][0] * t51 + s.q[3][1] * t167
+            - (s.omega[3][1] * t50 + s.q[3][0] * t168);
+        let t269: f64 = s.omega[4][0] * t54 + s.q[4][1] * t170
+            - (s.omega[4][1] * t53 + s.q[4][0] * t171);
+        let t270: f64 = s.omega[5][0] * t59 + s.q[5][1] * t173
+            - (s.omega[5][1] * t58 + s.q[5][0] * t174);
+        let t271: f64 = s.omega[6][0] * t62 + s.q[6][1] * t176
+            - (s.omega[6][1] * t61 + s.q[6][0] * t177);
+        let t272: f64 = s.omega[7][0] * t67 + s.q[7][1] * t179
+            - (s.omega[7][1] * t66 + s.q[7][0] * t180);
+        let t273: f64 = t69 * t183 + s.r[0][2] * t209 + (t70 * t184 + s.r[1][2] * t210)
+            + (t36 * t185 - s.r[2][2] * t186);
+        let t274: f64 = k[10] * (t225 + t225 + (t226 + t226) + (t227 + t227))
+            - (t72 * t250 + t17 * (k[18] * t273));
+        let t275: f64 = k[11] * (t228 + t228 + (t229 + t229) + (t230 + t230))
+            + (t73 * t251 + t18 * t274);
+        let t276: f64 = k[12] * (t231 + t231 + (t232 + t232) + (t233 + t233))
+            + (t74 * t253 + t20 * t275);
+        let t277: f64 = k[13] * (t234 + t234 + (t235 + t235) + (t236 + t236))
+            + (t75 * t255 + t22 * t276);
+        let t278: f64 = t31 * t261 + t28 * t264
+            + (k[14] * (t237 + t237 + (t238 + t238) + (t239 + t239)) + (t76 * t263 + t30 * t277));
+        let t279: f64 = t32 * t278
+            - t77 * ((-(t30 * t218 + t4 * t263) - (t31 * t220 + t5 * t264)) * (t32 * t32));
+        let t280: f64 = t76 * t256 + t23 * t277 + (t78 * t263 + t30 * t279);
+        let t281: f64 = t75 * t254 + t21 * t276 + (t79 * t255 + t22 * t280);
+        let t282: f64 = t74 * t252 + t19 * t275 + (t80 * t253 + t20 * t281);
+        let t283: f64 = k[33] * t274 + (t81 * t251 + t18 * t282);
+        let t284: f64 = t29 * t261 + t28 * t262 + (t78 * t264 + t31 * t279);
+        let t285: f64 = t26 * t258 + t25 * t259 + (t83 * t260 + t27 * t284);
+        let t286: f64 = k[34] * t249 + (t84 * t257 + t24 * t285);
+        let t287: f64 = t37 * t82 + s.q[0][0] * t283;
+        let t288: f64 = t38 * t82 + s.q[0][1] * t283;
+        let t289: f64 = t39 * t82 + s.q[0][2] * t283;
+        let t290: f64 = k[18] * (t71 * t183 + s.r[0][2] * t273 + t287);
+        let t291: f64 = k[18] * (t71 * t184 + s.r[1][2] * t273 + t288);
+        let t292: f64 = k[18] * (t71 * t185 + s.r[2][2] * t273 + t289);
+        let t293: f64 = t42 * t81 + s.q[1][0] * t282;
+        let t294: f64 = t43 * t81 + s.q[1][1] * t282;
+        let t295: f64 = t44 * t81 + s.q[1][2] * t282;
+        let t296: f64 = k[19] * (t293 - t287);
+        let t297: f64 = k[19] * (t294 - t288);
+        let t298: f64 = k[19] * (t295 - t289);
+        let t299: f64 = t45 * t80 + s.q[2][0] * t281;
+        let t300: f64 = t46 * t80 + s.q[2][1] * t281;
+        let t301: f64 = t47 * t80 + s.q[2][2] * t281;
+        let t302: f64 = k[20] * (t299 - t293);
+        let t303: f64 = k[20] * (t300 - t294);
+        let t304: f64 = k[20] * (t301 - t295);
+        let t305: f64 = t50 * t79 + s.q[3][0] * t280;
+        let t306: f64 = t51 * t79 + s.q[3][1] * t280;
+        let t307: f64 = t52 * t79 + s.q[3][2] * t280;
+        let t308: f64 = k[21] * (t305 - t299);
+        let t309: f64 = k[21] * (t306 - t300);
+        let t310: f64 = k[21] * (t307 - t301);
+        let t311: f64 = t53 * t78 + s.q[4][0] * t279;
+        let t312: f64 = t54 * t78 + s.q[4][1] * t279;
+        let t313: f64 = t55 * t78 + s.q[4][2] * t279;
+        let t314: f64 = k[22] * (t311 - t305);
+        let t315: f64 = k[22] * (t312 - t306);
+        let t316: f64 = k[22] * (t313 - t307);
+        let t317: f64 = t58 * t83 + s.q[5][0] * t284;
+        let t318: f64 = t59 * t83 + s.q[5][1] * t284;
+        let t319: f64 = t60 * t83 + s.q[5][2] * t284;
+        let t320: f64 = k[23] * (t317 - t311);
+        let t321: f64 = k[23] * (t318 - t312);
+        let t322: f64 = k[23] * (t319 - t313);
+        let t323: f64 = t61 * t84 + s.q[6][0] * t285;
+        let t324: f64 = t62 * t84 + s.q[6][1] * t285;
+        let t325: f64 = t63 * t84 + s.q[6][2] * t285;
+        let t326: f64 = k[24] * (t323 - t317);
+        let t327: f64 = k[24] * (t324 - t318);
+        let t328: f64 = k[24] * (t325 - t319);
+        let t329: f64 = t66 * t85 + s.q[7][0] * t286;
+        let t330: f64 = t67 * t85 + s.q[7][1] * t286;
+        let t331: f64 = t68 * t85 + s.q[7][2] * t286;
+        let t332: f64 = k[25] * (t329 - t323);
+        let t333: f64 = k[25] * (t330 - t324);
+        let t334: f64 = k[25] * (t331 - t325);
+        let t335: f64 = k[35] * (t296 - t290);
+        let t336: f64 = k[35] * (t297 - t291);
+        let t337: f64 = k[35] * (t298 - t292);
+        let t338: f64 = k[36] * (t302 - t296);
+        let t339: f64 = k[36] * (t303 - t297);
+        let t340: f64 = k[36] * (t304 - t298);
+        let t341: f64 = k[37] * (t308 - t302);
+        let t342: f64 = k[37] * (t309 - t303);
+        let t343: f64 = k[37] * (t310 - t304);
+        let t344: f64 = k[38] * (t314 - t308);
+        let t345: f64 = k[38] * (t315 - t309);
+        let t346: f64 = k[38] * (t316 - t310);
+        let t347: f64 = k[39] * (t320 - t314);
+        let t348: f64 = k[39] * (t321 - t315);
+        let t349: f64 = k[39] * (t322 - t316);
+        let t350: f64 = k[40] * (t326 - t320);
+        let t351: f64 = k[40] * (t327 - t321);
+        let t352: f64 = k[40] * (t328 - t322);
+        let t353: f64 = k[41] * (t332 - t326);
+        let t354: f64 = k[41] * (t333 - t327);
+        let t355: f64 = k[41] * (t334 - t328);
+        let t356: f64 = k[42] * (-(k[26] * t329) - t332);
+        let t357: f64 = k[42] * (-(k[26] * t330) - t333);
+        let t358: f64 = k[42] * (-(k[26] * t331) - t334);
+        let t359: f64 = t37 * t135 + s.q[0][0] * t336 - (t38 * t134 + s.q[0][1] * t335);
+        let t360: f64 = t42 * t138 + s.q[1][0] * t339 - (t43 * t137 + s.q[1][1] * t338);
+        let t361: f64 = t45 * t141 + s.q[2][0] * t342 - (t46 * t140 + s.q[2][1] * t341);
+        let t362: f64 = t50 * t144 + s.q[3][0] * t345 - (t51 * t143 + s.q[3][1] * t344);
+        let t363: f64 = t53 * t147 + s.q[4][0] * t348 - (t54 * t146 + s.q[4][1] * t347);
+        let t364: f64 = t58 * t150 + s.q[5][0] * t351 - (t59 * t149 + s.q[5][1] * t350);
+        let t365: f64 = t61 * t153 + s.q[6][0] * t354 - (t62 * t152 + s.q[6][1] * t353);
+        let t366: f64 = t66 * t156 + s.q[7][0] * t357 - (t67 * t155 + s.q[7][1] * t356);
+        let t367: f64 = t38 * t160;
+        let t368: f64 = t43 * t163;
+        let t369: f64 = t46 * t166;
+        let t370: f64 = t51 * t169;
+        let t371: f64 = t54 * t172;
+        let t372: f64 = t59 * t175;
+        let t373: f64 = t62 * t178;
+        let t374: f64 = t67 * t181;
+        let t375: f64 = gains.k_x * t182 + gains.k_v * t292;
+        let t376: f64 = t39 * t159;
+        let t377: f64 = t376 + s.omega[0][1] * t265
+            + (t376 + s.q[0][2] * (t39 * t134 + s.q[0][2] * t335 - (t37 * t136 + s.q[0][0] * t337)));
+        let t378: f64 = t37 * t160;
+        let t379: f64 = t39 * t158;
+        let t380: f64 = t379 + s.omega[0][0] * t265
+            + (t379 + s.q[0][2] * (t38 * t136 + s.q[0][1] * t337 - (t39 * t135 + s.q[0][2] * t336)));
+        let t381: f64 = gains.k_q[0] * t187
+            + gains.k_omega[0] * (t377 - (t367 + s.omega[0][2] * t188 + (t367 + s.q[0][1] * t359)));
+        let t382: f64 = gains.k_q[0] * t188
+            + gains.k_omega[0] * (t378 + s.omega[0][2] * t187 + (t378 + s.q[0][0] * t359) - t380);
+        let t383: f64 = t44 * t162;
+        let t384: f64 = t383 + s.omega[1][1] * t266
+            + (t383 + s.q[1][2] * (t44 * t137 + s.q[1][2] * t338 - (t42 * t139 + s.q[1][0] * t340)));
+        let t385: f64 = t42 * t163;
+        let t386: f64 = t44 * t161;
+        let t387: f64 = t386 + s.omega[1][0] * t266
+            + (t386 + s.q[1][2] * (t43 * t139 + s.q[1][1] * t340 - (t44 * t138 + s.q[1][2] * t339)));
+        let t388: f64 = gains.k_q[1] * t189
+            + gains.k_omega[1] * (t384 - (t368 + s.omega[1][2] * t190 + (t368 + s.q[1][1] * t360)));
+        let t389: f64 = gains.k_q[1] * t190
+            + gains.k_omega[1] * (t385 + s.omega[1][2] * t189 + (t385 + s.q[1][0] * t360) - t387);
+        let t390: f64 = t47 * t165;
+        let t391: f64 = t390 + s.omega[2][1] * t267
+            + (t390 + s.q[2][2] * (t47 * t140 + s.q[2][2] * t341 - (t45 * t142 + s.q[2][0] * t343)));
+        let t392: f64 = t45 * t166;
+        let t393: f64 = t47 * t164;
+        let t394: f64 = t393 + s.omega[2][0] * t267
+            + (t393 + s.q[2][2] * (t46 * t142 + s.q[2][1] * t343 - (t47 * t141 + s.q[2][2] * t342)));
+        let t395: f64 = gains.k_q[2] * t193
+            + gains.k_omega[2] * (t391 - (t369 + s.omega[2][2] * t194 + (t369 + s.q[2][1] * t361)));
+        let t396: f64 = gains.k_q[2] * t194
+            + gains.k_omega[2] * (t392 + s.omega[2][2] * t193 + (t392 + s.q[2][0] * t361) - t394);
+        let t397: f64 = t52 * t168;
+        let t398: f64 = t397 + s.omega[3][1] * t268
+            + (t397 + s.q[3][2] * (t52 * t143 + s.q[3][2] * t344 - (t50 * t145 + s.q[3][0] * t346)));
+        let t399: f64 = t50 * t169;
+        let t400: f64 = t52 * t167;
+        let t401: f64 = t400 + s.omega[3][0] * t268
+            + (t400 + s.q[3][2] * (t51 * t145 + s.q[3][1] * t346 - (t52 * t144 + s.q[3][2] * t345)));
+        let t402: f64 = gains.k_q[3] * t195
+            + gains.k_omega[3] * (t398 - (t370 + s.omega[3][2] * t196 + (t370 + s.q[3][1] * t362)));
+        let t403: f64 = gains.k_q[3] * t196
+            + gains.k_omega[3] * (t399 + s.omega[3][2] * t195 + (t399 + s.q[3][0] * t362) - t401);
+        let t404: f64 = t55 * t171;
+        let t405: f64 = t404 + s.omega[4][1] * t269
+            + (t404 + s.q[4][2] * (t55 * t146 + s.q[4][2] * t347 - (t53 * t148 + s.q[4][0] * t349)));
+        let t406: f64 = t53 * t172;
+        let t407: f64 = t55 * t170;
+        let t408: f64 = t407 + s.omega[4][0] * t269
+            + (t407 + s.q[4][2] * (t54 * t148 + s.q[4][1] * t349 - (t55 * t147 + s.q[4][2] * t348)));
+        let t409: f64 = gains.k_q[4] * t199
+            + gains.k_omega[4] * (t405 - (t371 + s.omega[4][2] * t200 + (t371 + s.q[4][1] * t363)));
+        let t410: f64 = gains.k_q[4] * t200
+            + gains.k_omega[4] * (t406 + s.omega[4][2] * t199 + (t406 + s.q[4][0] * t363) - t408);
+        let t411: f64 = t60 * t174;
+        let t412: f64 = t411 + s.omega[5][1] * t270
+            + (t411 + s.q[5][2] * (t60 * t149 + s.q[5][2] * t350 - (t58 * t151 + s.q[5][0] * t352)));
+        let t413: f64 = t58 * t175;
+        let t414: f64 = t60 * t173;
+        let t415: f64 = t414 + s.omega[5][0] * t270
+            + (t414 + s.q[5][2] * (t59 * t151 + s.q[5][1] * t352 - (t60 * t150 + s.q[5][2] * t351)));
+        let t416: f64 = gains.k_q[5] * t201
+            + gains.k_omega[5] * (t412 - (t372 + s.omega[5][2] * t202 + (t372 + s.q[5][1] * t364)));
+        let t417: f64 = gains.k_q[5] * t202
+            + gains.k_omega[5] * (t413 + s.omega[5][2] * t201 + (t413 + s.q[5][0] * t364) - t415);
+        let t418: f64 = t63 * t177;
+        let t419: f64 = t418 + s.omega[6][1] * t271
+            + (t418 + s.q[6][2] * (t63 * t152 + s.q[6][2] * t353 - (t61 * t154 + s.q[6][0] * t355)));
+        let t420: f64 = t61 * t178;
+        let t421: f64 = t63 * t176;
+        let t422: f64 = t421 + s.omega[6][0] * t271
+            + (t421 + s.q[6][2] * (t62 * t154 + s.q[6][1] * t355 - (t63 * t153 + s.q[6][2] * t354)));
+        let t423: f64 = gains.k_q[6] * t205
+            + gains.k_omega[6] * (t419 - (t373 + s.omega[6][2] * t206 + (t373 + s.q[6][1] * t365)));
+        let t424: f64 = gains.k_q[6] * t206
+            + gains.k_omega[6] * (t420 + s.omega[6][2] * t205 + (t420 + s.q[6][0] * t365) - t422);
+        let t425: f64 = t68 * t180;
+        let t426: f64 = t425 + s.omega[7][1] * t272
+            + (t425 + s.q[7][2] * (t68 * t155 + s.q[7][2] * t356 - (t66 * t157 + s.q[7][0] * t358)));
+        let t427: f64 = t66 * t181;
+        let t428: f64 = t68 * t179;
+        let t429: f64 = t428 + s.omega[7][0] * t272
+            + (t428 + s.q[7][2] * (t67 * t157 + s.q[7][1] * t358 - (t68 * t156 + s.q[7][2] * t357)));
+        let t430: f64 = gains.k_q[7] * t207
+            + gains.k_omega[7] * (t426 - (t374 + s.omega[7][2] * t208 + (t374 + s.q[7][1] * t366)));
+        let t431: f64 = gains.k_q[7] * t208
+            + gains.k_omega[7] * (t427 + s.omega[7][2] * t207 + (t427 + s.q[7][0] * t366) - t429);
+        let t432: f64 = t381 - (gains.k_x * t89 + gains.k_v * t290) + t388 + t395 + t402 + t409
+            + t416 + t423 + t430;
+        let t433: f64 = t382 - (gains.k_x * t90 + gains.k_v * t291) + t389 + t396 + t403 + t410
+            + t417 + t424 + t431;
+        let t434: f64 = t69 * t69 + t70 * t70 + t36 * t36;
+        let t435: f64 = 1.0 / sqrt(t434);
+        let t436: f64 = t69 * t435;
+        let t437: f64 = t70 * t435;
+        let t438: f64 = t36 * t435;
+        let t439: f64 = target.b1d[1] * t438 - target.b1d[2] * t437;
+        let t440: f64 = target.b1d[2] * t436 - target.b1d[0] * t438;
+        let t441: f64 = target.b1d[0] * t437 - target.b1d[1] * t436;
+        let t442: f64 = t439 * t439 + t440 * t440 + t441 * t441;
+        let t443: f64 = 1.0 / sqrt(t442);
+        let t444: f64 = t439 * t443;
+        let t445: f64 = t440 * t443;
+        let t446: f64 = t441 * t443;
+        let t447: f64 = t437 * t446 - t438 * t445;
+        let t448: f64 = t438 * t444 - t436 * t446;
+        let t449: f64 = t436 * t445 - t437 * t444;
+        let t450: f64 = t69 * t209;
+        let t451: f64 = t70 * t210;
+        let t452: f64 = t36 * t186;
+        let t453: f64 = t450 + t450 + (t451 + t451) + (-t452 - t452);
+        let t454: f64 = 0.5 * t435;
+        let t455: f64 = t453 * t454;
+        let t456: f64 = t435 * t435;
+        let t457: f64 = t455 * t456;
+        let t458: f64 = t209 * t435;
+        let t459: f64 = t69 * t457;
+        let t460: f64 = t458 - t459;
+        let t461: f64 = t459 - t458;
+        let t462: f64 = t210 * t435;
+        let t463: f64 = t70 * t457;
+        let t464: f64 = t462 - t463;
+        let t465: f64 = t463 - t462;
+        let t466: f64 = t186 * t435;
+        let t467: f64 = t36 * t457;
+        let t468: f64 = -t466 - t467;
+        let t469: f64 = t466 + t467;
+        let t470: f64 = target.b1d[1] * t468 - target.b1d[2] * t464;
+        let t471: f64 = target.b1d[2] * t460 - target.b1d[0] * t468;
+        let t472: f64 = target.b1d[0] * t464 - target.b1d[1] * t460;
+        let t473: f64 = t439 * t470;
+        let t474: f64 = t440 * t471;
+        let t475: f64 = t441 * t472;
+        let t476: f64 = t473 + t473 + (t474 + t474) + (t475 + t475);
+        let t477: f64 = 0.5 * t443;
+        let t478: f64 = t476 * t477;
+        let t479: f64 = t443 * t443;
+        let t480: f64 = t478 * t479;
+        let t481: f64 = t443 * t470 - t439 * t480;
+        let t482: f64 = t443 * t471 - t440 * t480;
+        let t483: f64 = t443 * t472 - t441 * t480;
+        let t484: f64 = t446 * t464 + t437 * t483 - (t445 * t468 + t438 * t482);
+        let t485: f64 = t444 * t468 + t438 * t481 - (t446 * t460 + t436 * t483);
+        let t486: f64 = t445 * t460 + t436 * t482 - (t444 * t464 + t437 * t481);
+        let t487: f64 = 0.5
+            * (-(t436 * t481) - t437 * t482 - t438 * t483 - (t444 * t461 + t445 * t465 + t446 * t469));
+        let t488: f64 = 0.5
+            * (t447 * t461 + t448 * t465 + t449 * t469 - (-(t436 * t484) - t437 * t485 - t438 * t486));
+        let t489: f64 = 0.5
+            * (t444 * t484 + t445 * t485 + t446 * t486 - (t447 * t481 + t448 * t482 + t449 * t483));
+        let t490: f64 = t209 * t209 + t69 * t432;
+        let t491: f64 = t210 * t210 + t70 * t433;
+        let t492: f64 = t186 * t186;
+        let t493: f64 = t36 * t375;
+        let t494: f64 = t435 * t457;
+        let t495: f64 = t456
+            * (t454 * (t490 + t490 + (t491 + t491) + (t492 - t493 - (t493 - t492))) - t453 * (0.5 * t457));
+        let t496: f64 = t495 + t455 * (-t494 - t494);
+        let t497: f64 = t209 * t457;
+        let t498: f64 = t432 * t435 - t497;
+        let t499: f64 = t497 + t69 * t496;
+        let t500: f64 = t498 - t499;
+        let t501: f64 = t499 - t498;
+        let t502: f64 = t210 * t457;
+        let t503: f64 = t433 * t435 - t502;
+        let t504: f64 = t502 + t70 * t496;
         let t505: f64 = t503 - t504;
         let t506: f64 = t504 - t503;
-        let t507: f64 = t215 * t462;
-        let t508: f64 = t438 * t440 - t507;
-        let t509: f64 = t507 + t70 * t501;
-        let t510: f64 = t508 - t509;
-        let t511: f64 = t509 - t508;
-        let t512: f64 = t380 * t440;
-        let t513: f64 = t191 * t462;
-        let t514: f64 = t36 * t501 - t513;
-        let t515: f64 = t513 - t512 - t514;
-        let t516: f64 = t512 - t513 + t514;
-        let t517: f64 = target.b1d[1] * t515 - target.b1d[2] * t510;
-        let t518: f64 = target.b1d[2] * t505 - target.b1d[0] * t515;
-        let t519: f64 = target.b1d[0] * t510 - target.b1d[1] * t505;
-        let t520: f64 = t475 * t475 + t444 * t517;
-        let t521: f64 = t476 * t476 + t445 * t518;
-        let t522: f64 = t477 * t477 + t446 * t519;
-        let t523: f64 = t448 * t485;
-        let t524: f64 = t484 * (t482 * (t520 + t520 + (t521 + t521) + (t522 + t522)) - t481 * (0.5 * t485))
-            + t483 * (-t523 - t523);
-        let t525: f64 = t475 * t485;
-        let t526: f64 = t448 * t517 - t525 - (t525 + t444 * t524);
-        let t527: f64 = t476 * t485;
-        let t528: f64 = t448 * t518 - t527 - (t527 + t445 * t524);
-        let t529: f64 = t477 * t485;
-        let t530: f64 = t448 * t519 - t529 - (t529 + t446 * t524);
-        let t531: f64 = t473 * t487;
-        let t532: f64 = t469 * t488;
-        let t533: f64 = t532 + t451 * t510 + (t532 + t442 * t530)
-            - (t531 + t450 * t515 + (t531 + t443 * t528));
-        let t534: f64 = t465 * t488;
-        let t535: f64 = t473 * t486;
-        let t536: f64 = t535 + t449 * t515 + (t535 + t443 * t526)
-            - (t534 + t451 * t505 + (t534 + t441 * t530));
-        let t537: f64 = t469 * t486;
-        let t538: f64 = t465 * t487;
-        let t539: f64 = t538 + t450 * t505 + (t538 + t441 * t528)
-            - (t537 + t449 * t510 + (t537 + t442 * t526));
-        let t540: f64 = t486 * t489;
-        let t541: f64 = t487 * t490;
-        let t542: f64 = t488 * t491;
-        let t543: f64 = -(t465 * t486 + t441 * t526) - (t469 * t487 + t442 * t528)
-            - (t473 * t488 + t443 * t530)
-            - (t466 * t486 + t449 * t506 + (t470 * t487 + t450 * t511) + (t474 * t488 + t451 * t516));
-        let t544: f64 = t466 * t489 + t452 * t506 + (t470 * t490 + t453 * t511)
-            + (t474 * t491 + t454 * t516)
-            - (-(t465 * t489 + t441 * t533) - (t469 * t490 + t442 * t536) - (t473 * t491 + t443 * t539));
-        let t545: f64 = t540 + t449 * t533 + (t541 + t450 * t536) + (t542 + t451 * t539)
-            - (t540 + t452 * t526 + (t541 + t453 * t528) + (t542 + t454 * t530));
-        let t546: f64 = t439 - k[53];
-        let t547: f64 = t447 - 1e-12;
-        let t548: f64 = if t547 >= 0.0 { t452 } else { s.r[0][0] };
-        let t549: f64 = if t546 >= 0.0 { t548 } else { s.r[0][0] };
-        let t550: f64 = if t547 >= 0.0 { t449 } else { s.r[0][1] };
-        let t551: f64 = if t546 >= 0.0 { t550 } else { s.r[0][1] };
-        let t552: f64 = if t547 >= 0.0 { -t441 } else { s.r[0][2] };
-        let t553: f64 = if t546 >= 0.0 { t552 } else { s.r[0][2] };
-        let t554: f64 = if t547 >= 0.0 { t453 } else { s.r[1][0] };
-        let t555: f64 = if t546 >= 0.0 { t554 } else { s.r[1][0] };
-        let t556: f64 = if t547 >= 0.0 { t450 } else { s.r[1][1] };
-        let t557: f64 = if t546 >= 0.0 { t556 } else { s.r[1][1] };
-        let t558: f64 = if t547 >= 0.0 { -t442 } else { s.r[1][2] };
-        let t559: f64 = if t546 >= 0.0 { t558 } else { s.r[1][2] };
-        let t560: f64 = if t547 >= 0.0 { t454 } else { s.r[2][0] };
-        let t561: f64 = if t546 >= 0.0 { t560 } else { s.r[2][0] };
-        let t562: f64 = if t547 >= 0.0 { t451 } else { s.r[2][1] };
-        let t563: f64 = if t546 >= 0.0 { t562 } else { s.r[2][1] };
-        let t564: f64 = if t547 >= 0.0 { -t443 } else { s.r[2][2] };
-        let t565: f64 = if t546 >= 0.0 { t564 } else { s.r[2][2] };
-        let t566: f64 = if t547 >= 0.0 { t492 } else { 0.0 };
-        let t567: f64 = if t546 >= 0.0 { t566 } else { 0.0 };
-        let t568: f64 = if t547 >= 0.0 { t493 } else { 0.0 };
-        let t569: f64 = if t546 >= 0.0 { t568 } else { 0.0 };
-        let t570: f64 = if t547 >= 0.0 { t494 } else { 0.0 };
-        let t571: f64 = if t546 >= 0.0 { t570 } else { 0.0 };
-        let t572: f64 = if t547 >= 0.0 { 0.5 * t543 } else { 0.0 };
-        let t573: f64 = if t546 >= 0.0 { t572 } else { 0.0 };
-        let t574: f64 = if t547 >= 0.0 { 0.5 * t544 } else { 0.0 };
-        let t575: f64 = if t546 >= 0.0 { t574 } else { 0.0 };
-        let t576: f64 = if t547 >= 0.0 { 0.5 * t545 } else { 0.0 };
-        let t577: f64 = if t546 >= 0.0 { t576 } else { 0.0 };
-        let t578: f64 = if t547 >= 0.0 { 0.0 } else { 2.0 };
-        let t579: f64 = if t546 >= 0.0 { t578 } else { 1.0 };
-        let t580: f64 = s.r[0][0] * t549 + s.r[1][0] * t555 + s.r[2][0] * t561;
-        let t581: f64 = s.r[0][1] * t549 + s.r[1][1] * t555 + s.r[2][1] * t561;
-        let t582: f64 = s.r[0][2] * t549 + s.r[1][2] * t555 + s.r[2][2] * t561;
-        let t583: f64 = s.r[0][0] * t551 + s.r[1][0] * t557 + s.r[2][0] * t563;
-        let t584: f64 = s.r[0][1] * t551 + s.r[1][1] * t557 + s.r[2][1] * t563;
-        let t585: f64 = s.r[0][2] * t551 + s.r[1][2] * t557 + s.r[2][2] * t563;
-        let t586: f64 = s.r[0][0] * t553 + s.r[1][0] * t559 + s.r[2][0] * t565;
-        let t587: f64 = s.r[0][1] * t553 + s.r[1][1] * t559 + s.r[2][1] * t565;
-        let t588: f64 = s.r[0][2] * t553 + s.r[1][2] * t559 + s.r[2][2] * t565;
-        let t589: f64 = 0.5 * (t587 - t585);
-        let t590: f64 = 0.5 * (t582 - t586);
-        let t591: f64 = 0.5 * (t583 - t581);
-        let t592: f64 = t567 * t580 + t569 * t583 + t571 * t586;
-        let t593: f64 = t567 * t581 + t569 * t584 + t571 * t587;
-        let t594: f64 = t567 * t582 + t569 * t585 + t571 * t588;
-        let t595: f64 = s.big_omega[0] - t592;
-        let t596: f64 = s.big_omega[1] - t593;
-        let t597: f64 = s.big_omega[2] - t594;
-        let t598: f64 = s.big_omega[1] * t594 - s.big_omega[2] * t593
-            - (t573 * t580 + t575 * t583 + t577 * t586);
-        let t599: f64 = s.big_omega[2] * t592 - s.big_omega[0] * t594
-            - (t573 * t581 + t575 * t584 + t577 * t587);
-        let t600: f64 = s.big_omega[0] * t593 - s.big_omega[1] * t592
-            - (t573 * t582 + t575 * t585 + t577 * t588);
-        let t601: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
-            - (gains.k_r * t589 + gains.k_big_omega * t595);
-        let t602: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
-            - (gains.k_r * t590 + gains.k_big_omega * t596);
-        let t603: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
-            - (gains.k_r * t591 + gains.k_big_omega * t597);
-        let code: Real = t579;
+        let t507: f64 = t375 * t435;
+        let t508: f64 = t186 * t457;
+        let t509: f64 = t36 * t496 - t508;
+        let t510: f64 = t508 - t507 - t509;
+        let t511: f64 = t507 - t508 + t509;
+        let t512: f64 = target.b1d[1] * t510 - target.b1d[2] * t505;
+        let t513: f64 = target.b1d[2] * t500 - target.b1d[0] * t510;
+        let t514: f64 = target.b1d[0] * t505 - target.b1d[1] * t500;
+        let t515: f64 = t470 * t470 + t439 * t512;
+        let t516: f64 = t471 * t471 + t440 * t513;
+        let t517: f64 = t472 * t472 + t441 * t514;
+        let t518: f64 = t443 * t480;
+        let t519: f64 = t479 * (t477 * (t515 + t515 + (t516 + t516) + (t517 + t517)) - t476 * (0.5 * t480))
+            + t478 * (-t518 - t518);
+        let t520: f64 = t470 * t480;
+        let t521: f64 = t443 * t512 - t520 - (t520 + t439 * t519);
+        let t522: f64 = t471 * t480;
+        let t523: f64 = t443 * t513 - t522 - (t522 + t440 * t519);
+        let t524: f64 = t472 * t480;
+        let t525: f64 = t443 * t514 - t524 - (t524 + t441 * t519);
+        let t526: f64 = t468 * t482;
+        let t527: f64 = t464 * t483;
+        let t528: f64 = t527 + t446 * t505 + (t527 + t437 * t525)
+            - (t526 + t445 * t510 + (t526 + t438 * t523));
+        let t529: f64 = t460 * t483;
+        let t530: f64 = t468 * t481;
+        let t531: f64 = t530 + t444 * t510 + (t530 + t438 * t521)
+            - (t529 + t446 * t500 + (t529 + t436 * t525));
+        let t532: f64 = t464 * t481;
+        let t533: f64 = t460 * t482;
+        let t534: f64 = t533 + t445 * t500 + (t533 + t436 * t523)
+            - (t532 + t444 * t505 + (t532 + t437 * t521));
+        let t535: f64 = t481 * t484;
+        let t536: f64 = t482 * t485;
+        let t537: f64 = t483 * t486;
+        let t538: f64 = -(t460 * t481 + t436 * t521) - (t464 * t482 + t437 * t523)
+            - (t468 * t483 + t438 * t525)
+            - (t461 * t481 + t444 * t501 + (t465 * t482 + t445 * t506) + (t469 * t483 + t446 * t511));
+        let t539: f64 = t461 * t484 + t447 * t501 + (t465 * t485 + t448 * t506)
+            + (t469 * t486 + t449 * t511)
+            - (-(t460 * t484 + t436 * t528) - (t464 * t485 + t437 * t531) - (t468 * t486 + t438 * t534));
+        let t540: f64 = t535 + t444 * t528 + (t536 + t445 * t531) + (t537 + t446 * t534)
+            - (t535 + t447 * t521 + (t536 + t448 * t523) + (t537 + t449 * t525));
+        let t541: f64 = t434 - k[53];
+        let t542: f64 = t442 - 1e-12;
+        let t543: f64 = if t542 >= 0.0 { t447 } else { s.r[0][0] };
+        let t544: f64 = if t541 >= 0.0 { t543 } else { s.r[0][0] };
+        let t545: f64 = if t542 >= 0.0 { t444 } else { s.r[0][1] };
+        let t546: f64 = if t541 >= 0.0 { t545 } else { s.r[0][1] };
+        let t547: f64 = if t542 >= 0.0 { -t436 } else { s.r[0][2] };
+        let t548: f64 = if t541 >= 0.0 { t547 } else { s.r[0][2] };
+        let t549: f64 = if t542 >= 0.0 { t448 } else { s.r[1][0] };
+        let t550: f64 = if t541 >= 0.0 { t549 } else { s.r[1][0] };
+        let t551: f64 = if t542 >= 0.0 { t445 } else { s.r[1][1] };
+        let t552: f64 = if t541 >= 0.0 { t551 } else { s.r[1][1] };
+        let t553: f64 = if t542 >= 0.0 { -t437 } else { s.r[1][2] };
+        let t554: f64 = if t541 >= 0.0 { t553 } else { s.r[1][2] };
+        let t555: f64 = if t542 >= 0.0 { t449 } else { s.r[2][0] };
+        let t556: f64 = if t541 >= 0.0 { t555 } else { s.r[2][0] };
+        let t557: f64 = if t542 >= 0.0 { t446 } else { s.r[2][1] };
+        let t558: f64 = if t541 >= 0.0 { t557 } else { s.r[2][1] };
+        let t559: f64 = if t542 >= 0.0 { -t438 } else { s.r[2][2] };
+        let t560: f64 = if t541 >= 0.0 { t559 } else { s.r[2][2] };
+        let t561: f64 = if t542 >= 0.0 { t487 } else { 0.0 };
+        let t562: f64 = if t541 >= 0.0 { t561 } else { 0.0 };
+        let t563: f64 = if t542 >= 0.0 { t488 } else { 0.0 };
+        let t564: f64 = if t541 >= 0.0 { t563 } else { 0.0 };
+        let t565: f64 = if t542 >= 0.0 { t489 } else { 0.0 };
+        let t566: f64 = if t541 >= 0.0 { t565 } else { 0.0 };
+        let t567: f64 = if t542 >= 0.0 { 0.5 * t538 } else { 0.0 };
+        let t568: f64 = if t541 >= 0.0 { t567 } else { 0.0 };
+        let t569: f64 = if t542 >= 0.0 { 0.5 * t539 } else { 0.0 };
+        let t570: f64 = if t541 >= 0.0 { t569 } else { 0.0 };
+        let t571: f64 = if t542 >= 0.0 { 0.5 * t540 } else { 0.0 };
+        let t572: f64 = if t541 >= 0.0 { t571 } else { 0.0 };
+        let t573: f64 = if t542 >= 0.0 { 0.0 } else { 2.0 };
+        let t574: f64 = if t541 >= 0.0 { t573 } else { 1.0 };
+        let t575: f64 = s.r[0][0] * t544 + s.r[1][0] * t550 + s.r[2][0] * t556;
+        let t576: f64 = s.r[0][1] * t544 + s.r[1][1] * t550 + s.r[2][1] * t556;
+        let t577: f64 = s.r[0][2] * t544 + s.r[1][2] * t550 + s.r[2][2] * t556;
+        let t578: f64 = s.r[0][0] * t546 + s.r[1][0] * t552 + s.r[2][0] * t558;
+        let t579: f64 = s.r[0][1] * t546 + s.r[1][1] * t552 + s.r[2][1] * t558;
+        let t580: f64 = s.r[0][2] * t546 + s.r[1][2] * t552 + s.r[2][2] * t558;
+        let t581: f64 = s.r[0][0] * t548 + s.r[1][0] * t554 + s.r[2][0] * t560;
+        let t582: f64 = s.r[0][1] * t548 + s.r[1][1] * t554 + s.r[2][1] * t560;
+        let t583: f64 = s.r[0][2] * t548 + s.r[1][2] * t554 + s.r[2][2] * t560;
+        let t584: f64 = 0.5 * (t582 - t580);
+        let t585: f64 = 0.5 * (t577 - t581);
+        let t586: f64 = 0.5 * (t578 - t576);
+        let t587: f64 = t562 * t575 + t564 * t578 + t566 * t581;
+        let t588: f64 = t562 * t576 + t564 * t579 + t566 * t582;
+        let t589: f64 = t562 * t577 + t564 * t580 + t566 * t583;
+        let t590: f64 = s.big_omega[0] - t587;
+        let t591: f64 = s.big_omega[1] - t588;
+        let t592: f64 = s.big_omega[2] - t589;
+        let t593: f64 = s.big_omega[1] * t589 - s.big_omega[2] * t588
+            - (t568 * t575 + t570 * t578 + t572 * t581);
+        let t594: f64 = s.big_omega[2] * t587 - s.big_omega[0] * t589
+            - (t568 * t576 + t570 * t579 + t572 * t582);
+        let t595: f64 = s.big_omega[0] * t588 - s.big_omega[1] * t587
+            - (t568 * t577 + t570 * t580 + t572 * t583);
+        let t596: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
+            - (gains.k_r * t584 + gains.k_big_omega * t590);
+        let t597: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
+            - (gains.k_r * t585 + gains.k_big_omega * t591);
+        let t598: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
+            - (gains.k_r * t586 + gains.k_big_omega * t592);
+        let code: Real = t574;
         Control {
             f: -t71,
             moment: [
-                t601 - (k[0] * t598 + k[1] * t599 + k[2] * t600),
-                t602 - (k[3] * t598 + k[4] * t599 + k[5] * t600),
-                t603 - (k[6] * t598 + k[7] * t599 + k[8] * t600),
+                t596 - (k[0] * t593 + k[1] * t594 + k[2] * t595),
+                t597 - (k[3] * t593 + k[4] * t594 + k[5] * t595),
+                t598 - (k[6] * t593 + k[7] * t594 + k[8] * t595),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -14979,13 +14974,13 @@ impl Model {
                 ControlStatus::Ok
             },
             a: [t69, t70, t36],
-            a_dot: [t214, t215, -t191],
-            a_ddot: [t437, t438, -t380],
-            r_c: [[t549, t551, t553], [t555, t557, t559], [t561, t563, t565]],
-            big_omega_c: [t567, t569, t571],
-            big_omega_c_dot: [t573, t575, t577],
-            e_r: [t589, t590, t591],
-            e_big_omega: [t595, t596, t597],
+            a_dot: [t209, t210, -t186],
+            a_ddot: [t432, t433, -t375],
+            r_c: [[t544, t546, t548], [t550, t552, t554], [t556, t558, t560]],
+            big_omega_c: [t562, t564, t566],
+            big_omega_c_dot: [t568, t570, t572],
+            e_r: [t584, t585, t586],
+            e_big_omega: [t590, t591, t592],
         }
     }
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
@@ -15067,13 +15062,13 @@ impl Model {
         let t35: Lanes = t5 * t33;
         let tension_4: Lanes = (Lanes::splat(k[14]) * t12 + t26 * t34 + t32 * t35)
             * (Lanes::splat(1.0) / (Lanes::splat(k[30]) - t4 * t34 - t5 * t35));
-        let tension_3: Lanes = t27 * (t26 + t4 * tension_4);
-        let tension_2: Lanes = t24 * (t23 + t3 * tension_3);
-        let tension_1: Lanes = t21 * (t20 + t2 * tension_2);
-        let tension_0: Lanes = Lanes::splat(k[33]) * (t18 + t1 * tension_1);
-        let tension_5: Lanes = t33 * (t32 + t5 * tension_4);
-        let tension_6: Lanes = t30 * (t29 + t6 * tension_5);
-        let tension_7: Lanes = Lanes::splat(k[34]) * (t16 + t7 * tension_6);
+        let tension_3: Lanes = t26 * t27 + t34 * tension_4;
+        let tension_2: Lanes = t23 * t24 + t25 * tension_3;
+        let tension_1: Lanes = t20 * t21 + t22 * tension_2;
+        let tension_0: Lanes = t18 * Lanes::splat(k[33]) + t19 * tension_1;
+        let tension_5: Lanes = t32 * t33 + t35 * tension_4;
+        let tension_6: Lanes = t29 * t30 + t31 * tension_5;
+        let tension_7: Lanes = t16 * Lanes::splat(k[34]) + t28 * tension_6;
         let t36: Lanes = s.q[0][0] * tension_0;
         let t37: Lanes = s.q[0][1] * tension_0;
         let t38: Lanes = s.q[0][2] * tension_0;
