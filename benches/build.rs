@@ -23,6 +23,16 @@ const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
 const STRIPPED: &[&str] = &["jacobians", "linearize", "control"];
 
 /// Large modules generated here, largest first (the longest job starts first).
+/// The parameters baked into the n = 5 module (`m, J, g, m_i, l_i`): the benchmark parameters,
+/// `quadcable_verify::linear::paper_params`, which `baked5::Model::new` checks against.
+const BAKED5: (f64, [[f64; 3]; 3], f64, f64, f64) = (
+    0.5,
+    [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
+    9.81,
+    0.1,
+    0.1,
+);
+
 const LARGE: &[usize] = &[64, 50, 32, 20, 16];
 
 /// Large modules that keep their Jacobians (n = 20, the issue's Jacobian comparison: about 50 s
@@ -53,13 +63,14 @@ fn main() {
 
     // The 5-link module with the benchmark parameters baked in (what the peers' generated code
     // is measured as): forward dynamics, batch and Jacobians.
+    let (m, j, g, mi, li) = BAKED5;
     let baked = generate(&Options {
         baked: Some(BakedParams {
-            m: 0.5,
-            j: [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
-            g: 9.81,
-            mi: vec![0.1; 5],
-            li: vec![0.1; 5],
+            m,
+            j,
+            g,
+            mi: vec![mi; 5],
+            li: vec![li; 5],
         }),
         command: "benches/build.rs (quadcable-bench), n = 5, parameters baked".into(),
         ..Options::new(5)
@@ -101,6 +112,11 @@ fn main() {
         let _ = writeln!(s, "    ({n}, {secs:.3}, {full}, {kept}),");
     }
     s.push_str("];\n");
+    let _ = writeln!(
+        s,
+        "/// `(m, J, g, m_i, l_i)` baked into `baked5.rs`.\n\
+         pub const BAKED5: (f64, [[f64; 3]; 3], f64, f64, f64) = {BAKED5:?};"
+    );
     write(&out.join("stats.rs"), &s);
 }
 

@@ -78,22 +78,28 @@ macro_rules! forward_dynamics_body {
     }};
 }
 
-macro_rules! forward_dynamics_batch_body {
-    ($m:ident, $b:expr) => {{
+/// A batch entry point (`$method` of the workload) over the ring, counted in states.
+macro_rules! batch_body {
+    ($m:ident, $b:expr, $method:ident) => {{
         let w = qb::$m::Workload::new();
         let mut c = qb::Cursor::default();
         $b.counter(divan::counter::ItemsCount::new(qb::$m::g::LANES))
-            .bench_local(move || black_box(&w.forward_dynamics_batch(c.step())).xdd[0].0[0]);
+            .bench_local(move || {
+                black_box(&w.$method(c.step()));
+            });
     }};
 }
 
+macro_rules! forward_dynamics_batch_body {
+    ($m:ident, $b:expr) => {
+        batch_body!($m, $b, forward_dynamics_batch)
+    };
+}
+
 macro_rules! forward_dynamics_batch_avx2_body {
-    ($m:ident, $b:expr) => {{
-        let w = qb::$m::Workload::new();
-        let mut c = qb::Cursor::default();
-        $b.counter(divan::counter::ItemsCount::new(qb::$m::g::LANES))
-            .bench_local(move || black_box(&w.forward_dynamics_batch_avx2(c.step())).is_some());
-    }};
+    ($m:ident, $b:expr) => {
+        batch_body!($m, $b, forward_dynamics_batch_avx2)
+    };
 }
 
 macro_rules! jacobians_body {

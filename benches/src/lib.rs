@@ -436,16 +436,13 @@ pub mod baked {
         impl Model {
             /// The baked model, if `p` are the parameters it was baked with.
             pub fn new(p: &Params) -> Result<Model, &'static str> {
+                let (m, j, g, mi, li) = crate::stats::BAKED5;
                 let baked = Params {
-                    m: 0.5,
-                    j: [
-                        [0.557e-2, 0.0, 0.0],
-                        [0.0, 0.557e-2, 0.0],
-                        [0.0, 0.0, 1.05e-2],
-                    ],
-                    g: 9.81,
-                    mi: [0.1; LINKS],
-                    li: [0.1; LINKS],
+                    m,
+                    j,
+                    g,
+                    mi: [mi; LINKS],
+                    li: [li; LINKS],
                 };
                 if *p == baked {
                     Ok(Model(inner::Model::new()))

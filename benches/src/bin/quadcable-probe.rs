@@ -40,13 +40,13 @@ macro_rules! dynamics_probes {
     };
 }
 
-/// Probes of the functions of the committed modules (the outputs are written into a buffer
-/// that lives across calls, as a caller would keep it).
-macro_rules! full_probes {
-    ($m:ident $jac:ident $lin:ident $ctl:ident) => {
+/// The Jacobian probe `$name` of module `$m` (the output buffer lives across calls, as a caller
+/// would keep it).
+macro_rules! jacobians_probe {
+    ($name:ident $m:ident) => {
         #[no_mangle]
         #[inline(never)]
-        fn $jac(w: &quadcable_bench::$m::Workload, calls: usize) {
+        fn $name(w: &quadcable_bench::$m::Workload, calls: usize) {
             let mut c = Cursor::default();
             let mut out = Box::new(quadcable_bench::$m::g::Jacobians::ZERO);
             for _ in 0..calls {
@@ -55,6 +55,14 @@ macro_rules! full_probes {
                 black_box(&mut *out);
             }
         }
+    };
+}
+
+/// Probes of the functions of the committed modules (the outputs are written into a buffer
+/// that lives across calls, as a caller would keep it).
+macro_rules! full_probes {
+    ($m:ident $jac:ident $lin:ident $ctl:ident) => {
+        jacobians_probe!($jac $m);
 
         #[no_mangle]
         #[inline(never)]
@@ -88,17 +96,7 @@ dynamics_probes!(links16 quadcable_probe_forward_dynamics_16 quadcable_probe_for
 #[cfg(feature = "large-n")]
 dynamics_probes!(links20 quadcable_probe_forward_dynamics_20 quadcable_probe_forward_dynamics_batch_20);
 #[cfg(feature = "large-n")]
-#[no_mangle]
-#[inline(never)]
-fn quadcable_probe_jacobians_20(w: &quadcable_bench::links20::Workload, calls: usize) {
-    let mut c = Cursor::default();
-    let mut out = Box::new(quadcable_bench::links20::g::Jacobians::ZERO);
-    for _ in 0..calls {
-        let i = c.step();
-        w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
-        black_box(&mut *out);
-    }
-}
+jacobians_probe!(quadcable_probe_jacobians_20 links20);
 #[cfg(feature = "large-n")]
 dynamics_probes!(links32 quadcable_probe_forward_dynamics_32 quadcable_probe_forward_dynamics_batch_32);
 #[cfg(feature = "large-n")]
@@ -111,17 +109,7 @@ full_probes!(links3 quadcable_probe_jacobians_3 quadcable_probe_linearize_3 quad
 full_probes!(links5 quadcable_probe_jacobians_5 quadcable_probe_linearize_5 quadcable_probe_control_5);
 full_probes!(links8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quadcable_probe_control_8);
 
-#[no_mangle]
-#[inline(never)]
-fn quadcable_probe_jacobians_baked_5(w: &quadcable_bench::baked5::Workload, calls: usize) {
-    let mut c = Cursor::default();
-    let mut out = Box::new(quadcable_bench::baked5::g::Jacobians::ZERO);
-    for _ in 0..calls {
-        let i = c.step();
-        w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
-        black_box(&mut *out);
-    }
-}
+jacobians_probe!(quadcable_probe_jacobians_baked_5 baked5);
 
 #[no_mangle]
 #[inline(never)]
