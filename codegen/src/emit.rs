@@ -77,7 +77,7 @@ pub struct EmittedModule {
 struct Body {
     /// `let name: Type = expr;`, one per bound node, in schedule order (unindented).
     lets: Vec<String>,
-    /// The printed expression of each output.
+    /// The printed expression of each output (empty when they were stored through targets).
     outputs: Vec<String>,
     ops: BTreeMap<&'static str, usize>,
     uses_k: bool,
@@ -311,16 +311,20 @@ impl Scheduler<'_> {
                 }
             }
         }
-        if let Some(targets) = targets {
-            for (k, o) in outputs.iter().enumerate() {
-                if !stored[k] {
-                    body.lets
-                        .push(format!("{} = {};", targets[k], text[o.index()].0));
+        match targets {
+            Some(targets) => {
+                for (k, o) in outputs.iter().enumerate() {
+                    if !stored[k] {
+                        body.lets
+                            .push(format!("{} = {};", targets[k], text[o.index()].0));
+                    }
                 }
             }
-        }
-        for o in outputs {
-            body.outputs.push(text[o.index()].0.clone());
+            None => {
+                for o in outputs {
+                    body.outputs.push(text[o.index()].0.clone());
+                }
+            }
         }
         Ok(body)
     }
