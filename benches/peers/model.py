@@ -16,10 +16,13 @@ Flat layouts used by every peer (double arrays):
 - output (6 + 7n): `[xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each),
   T_1..n]` (the order of `Accel::flatten`).
 
-Parameters are either Python floats (then every parameter-only subexpression is folded at trace
-time, the counterpart of the hoisting into `Model::new` of ours, plus the peer's extra freedom to
-exploit zeros of `J`), or symbols of a runtime parameter vector that holds exactly the
-parameter-only quantities ours precomputes (`derived_params`, layout in `PARAM_LAYOUT`).
+Parameters come in three variants (`VARIANTS`, `traced_params`): Python floats (`baked`: every
+parameter-only subexpression is folded at trace time, the counterpart of the hoisting into
+`Model::new` of ours, plus the peer's extra freedom to exploit zeros of `J`); symbols of a
+runtime parameter vector that holds exactly the parameter-only quantities ours precomputes
+(`runtime`: `derived_params`, layout in `param_layout`); or symbols of the physical parameters
+`[m, J (9), g, m_1..m_n, l_1..l_n]` with `derived_params` traced on them, so that the
+reciprocals, `K_ii` and `J^-1` are computed in every call (`raw`, `raw_param_vector`).
 """
 
 import math
@@ -53,37 +56,61 @@ def raw_params(n):
     }
 
 
-def inverse3(j):
-    """3x3 inverse by cofactors (as `la::inverse`), in floats."""
+def _float_recip(x):
+    return 1.0 / x
+
+
+def inverse3(j, recip=_float_recip):
+    """3x3 inverse by cofactors (as `la::inverse`): the adjugate times one reciprocal of the
+    determinant. Generic over the scalar (floats by default; `recip` is the scalar's 1/x)."""
     c = [[0.0] * 3 for _ in range(3)]
     for r in range(3):
         for k in range(3):
             r1, r2 = [i for i in range(3) if i != r]
             k1, k2 = [i for i in range(3) if i != k]
-            minor = j[r1][k1] * j[r2][k2] - j[r1][k2] * j[r2][k1]
-            c[r][k] = minor if (r + k) % 2 == 0 else -minor
-    det = sum(j[0][k] * c[0][k] for k in range(3))
-    return [[c[k][r] / det for k in range(3)] for r in range(3)]
+            minor = sub(mul(j[r1][k1], j[r2][k2]), mul(j[r1][k2], j[r2][k1]))
+            c[r][k] = minor if (r + k) % 2 == 0 else neg(minor)
+    det = add(add(mul(j[0][0], c[0][0]), mul(j[0][1], c[0][1])), mul(j[0][2], c[0][2]))
+    inv_det = recip(det)
+    return [[mul(c[k][r], inv_det) for k in range(3)] for r in range(3)]
 
 
-def derived_params(p):
-    """The parameter-only quantities (floats) that the model uses: what ours hoists."""
+def derived_params(p, recip=_float_recip):
+    """The parameter-only quantities the model uses (what ours hoists into `Model::new`), from
+    the physical parameters `p` (`raw_params` layout). Generic over the scalar: with floats (the
+    default) this is the hoisting done once; with symbols of a per-call vector
+    (`params_from_raw_vector`) it is the same formulas evaluated inside the traced function,
+    at every call (the `raw` variant)."""
     n = len(p["mi"])
-    inv_m = 1.0 / p["m"]
-    inv_mi = [1.0 / m for m in p["mi"]]
+    inv_m = recip(p["m"])
+    inv_mi = [recip(m) for m in p["mi"]]
     inv_prev = [inv_m] + inv_mi[:-1]
-    diag = [inv_prev[i] + inv_mi[i] for i in range(n)]
+    diag = [add(inv_prev[i], inv_mi[i]) for i in range(n)]
     return {
         "inv_m": inv_m,
         "g": p["g"],
         "inv_mi": inv_mi,
         "li": list(p["li"]),
-        "inv_li": [1.0 / l for l in p["li"]],
+        "inv_li": [recip(l) for l in p["li"]],
         "diag": diag,
-        "inv_diag": [1.0 / d for d in diag],
+        "inv_diag": [recip(d) for d in diag],
         "J": [row[:] for row in p["J"]],
-        "Jinv": inverse3(p["J"]),
+        "Jinv": inverse3(p["J"], recip),
     }
+
+
+# The per-call parameter vector of the `raw` variant: the physical parameters as the case JSON
+# has them, `[m, J (9, row-major), g, m_1..m_n, l_1..l_n]`.
+def raw_param_vector(p):
+    out = [p["m"]] + [x for row in p["J"] for x in row] + [p["g"]] + list(p["mi"]) + list(p["li"])
+    return np.array(out, dtype=float)
+
+
+def raw_params_from_vector(pv, n):
+    """`raw_params`-shaped dict whose entries are elements of a symbolic raw vector `pv`."""
+    v = [pv[i] for i in range(11 + 2 * n)]
+    return {"m": v[0], "J": [v[1:4], v[4:7], v[7:10]], "g": v[10],
+            "mi": v[11:11 + n], "li": v[11 + n:11 + 2 * n]}
 
 
 def param_layout(n):
@@ -120,6 +147,35 @@ def params_from_vector(pv, n):
         else:
             d[name] = vals
     return d
+
+
+# --- the three parameter variants ------------------------------------------------------------
+
+VARIANTS = ("baked", "runtime", "raw")
+
+
+def param_values(variant, n):
+    """The per-call parameter vector the generated function takes (empty when baked)."""
+    if variant == "baked":
+        return np.zeros(0)
+    if variant == "runtime":
+        return param_vector(derived_params(raw_params(n)), n)
+    if variant == "raw":
+        return raw_param_vector(raw_params(n))
+    raise ValueError(variant)
+
+
+def traced_params(variant, n, pv, recip):
+    """The `P` of `forward_dynamics` when tracing: floats (`baked`, `pv` unused), the symbols
+    of the runtime vector (`runtime`), or `derived_params` traced on the symbols of the raw
+    vector (`raw`: 1/m, 1/m_i, K_ii, 1/K_ii, 1/l_i and J^-1 by cofactors in every call)."""
+    if variant == "baked":
+        return derived_params(raw_params(n))
+    if variant == "runtime":
+        return params_from_vector(pv, n)
+    if variant == "raw":
+        return derived_params(raw_params_from_vector(pv, n), recip)
+    raise ValueError(variant)
 
 
 def unpack_state(s, n):
@@ -176,6 +232,10 @@ def sub(a, b):
     if _is_num(a, 0.0):
         return -b
     return a - b
+
+
+def neg(a):
+    return 0.0 if _is_num(a, 0.0) else -a
 
 
 def dot(a, b):

@@ -1,6 +1,7 @@
 """CasADi SX peer: the model of model.py traced into an SX graph, generated to C.
 
-Functions (all take `s` (18 + 6n), `u` (4) and, in the runtime-parameter variant, `p`):
+Functions (all take `s` (18 + 6n), `u` (4) and, in the `runtime` and `raw` parameter variants,
+`p`; see model.traced_params):
 
 - `forward_dynamics`: the 6 + 7n outputs of model.forward_dynamics.
 - `jacobian_ambient`: `casadi.jacobian(out, vertcat(s, u))`, the derivative of all 6 + 7n outputs
@@ -19,11 +20,12 @@ import casadi as ca
 import model as M
 
 
-def _params(n, runtime):
-    if runtime:
-        pv = ca.SX.sym("p", len(M.param_vector(M.derived_params(M.raw_params(n)), n)))
-        return pv, M.params_from_vector([pv[i] for i in range(pv.shape[0])], n)
-    return None, M.derived_params(M.raw_params(n))
+def _params(n, variant):
+    """(symbolic parameter vector or None, the model's P) for `variant` (model.VARIANTS)."""
+    if variant == "baked":
+        return None, M.traced_params(variant, n, None, None)
+    pv = ca.SX.sym("p", len(M.param_values(variant, n)))
+    return pv, M.traced_params(variant, n, [pv[i] for i in range(pv.shape[0])], lambda x: 1 / x)
 
 
 def _fd(P, s_elems, u_elems, n):
@@ -64,11 +66,12 @@ def _chart_first_order(s, n, delta):
     return M.pack_state(out)
 
 
-def build(n, kind, runtime, cse=True):
-    """Returns (casadi.Function, info) for one generated function."""
+def build(n, kind, variant, cse=True):
+    """Returns (casadi.Function, info) for one generated function; `variant` is one of
+    model.VARIANTS (`baked`, `runtime`, `raw`)."""
     s = ca.SX.sym("s", M.state_dim(n))
     u = ca.SX.sym("u", 4)
-    pv, P = _params(n, runtime)
+    pv, P = _params(n, variant)
     ue = [u[i] for i in range(4)]
     if kind == "forward_dynamics":
         out = ca.vertcat(*_fd(P, [s[i] for i in range(s.shape[0])], ue, n))
@@ -86,8 +89,8 @@ def build(n, kind, runtime, cse=True):
         raise ValueError(kind)
     if cse:
         out = ca.cse(out)
-    ins = [s, u] + ([pv] if runtime else [])
-    name = f"casadi_{kind}_n{n}" + ("_rt" if runtime else "")
+    ins = [s, u] + ([pv] if pv is not None else [])
+    name = f"casadi_{kind}_n{n}" + {"baked": "", "runtime": "_rt", "raw": "_raw"}[variant]
     f = ca.Function(name, ins, [out])
     rows, cols = out.sparsity().get_triplet()
     info = {

@@ -2,7 +2,8 @@
 with the `symforce.codegen` C++ backend.
 
 `forward_dynamics`: inputs `s` (Matrix (18 + 6n) x 1), `u` (Matrix 4 x 1) and, in the
-runtime-parameter variant, `p`; output `out` (Matrix (6 + 7n) x 1) through an output pointer
+`runtime` and `raw` parameter variants, `p` (model.traced_params); output `out`
+(Matrix (6 + 7n) x 1) through an output pointer
 (`Eigen::Matrix<Scalar, 6 + 7n, 1>* const out`), in the flat order of model.py. SymForce runs
 its own common-subexpression elimination (`sf.cse`) before printing.
 """
@@ -21,22 +22,24 @@ from symforce.values import Values  # noqa: E402
 import model as M  # noqa: E402
 
 
-def build(n, runtime):
+def build(n, variant):
+    """(Codegen, info) for forward_dynamics; `variant` is one of model.VARIANTS."""
     ns = M.state_dim(n)
     s = type(sf.Matrix(ns, 1)).symbolic("s")
     u = type(sf.Matrix(4, 1)).symbolic("u")
     inputs = Values(s=s, u=u)
+    runtime = variant != "baked"
+    npar = len(M.param_values(variant, n))
     if runtime:
-        npar = len(M.param_vector(M.derived_params(M.raw_params(n)), n))
         pv = type(sf.Matrix(npar, 1)).symbolic("p")
         inputs["p"] = pv
-        P = M.params_from_vector([pv[i] for i in range(npar)], n)
+        P = M.traced_params(variant, n, [pv[i] for i in range(npar)], lambda x: 1 / x)
     else:
-        P = M.derived_params(M.raw_params(n))
+        P = M.traced_params(variant, n, None, None)
     st = M.unpack_state([s[i] for i in range(ns)], n)
     out = M.forward_dynamics(P, st, u[0], [u[1], u[2], u[3]], lambda x: 1 / x)
     outputs = Values(out=sf.Matrix([[sf.S(x)] for x in out]))
-    name = f"symforce_forward_dynamics_n{n}" + ("_rt" if runtime else "")
+    name = f"symforce_forward_dynamics_n{n}" + {"baked": "", "runtime": "_rt", "raw": "_raw"}[variant]
     config = codegen.CppConfig(zero_epsilon_behavior=ZeroEpsilonBehavior.ALLOW)
     cg = codegen.Codegen(inputs=inputs, outputs=outputs, config=config, name=name)
     info = {"name": name, "n_in": 3 if runtime else 2, "shape": [M.accel_dim(n), 1],

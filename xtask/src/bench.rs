@@ -596,7 +596,9 @@ struct PeerRow {
     peer: String,
     function: String,
     n: usize,
-    /// `baked` (parameters folded into literals) or `runtime`.
+    /// `baked` (parameters folded into literals), `runtime` (the parameter-only quantities ours
+    /// hoists, passed per call) or `raw` (the physical parameters passed per call; Pinocchio's
+    /// rows are `runtime`: its model holds them as data).
     params: String,
     /// `x86-64` (gcc's default target) or `native`.
     target: String,
@@ -668,16 +670,23 @@ fn print_peers(rows: &[Row], peers: &[PeerRow], native: bool) {
         return;
     }
     let target = if native { "native" } else { "x86-64" };
-    println!("same run, peers built by gcc -O3 for {target}:");
+    println!("same run, peers built by gcc -O3 for {target} (ratio = ours / peer):");
     // (ours, n, peer function, peer parameters)
-    let pairs = [
-        ("forward_dynamics", 5, "forward_dynamics", "runtime"),
-        ("forward_dynamics", 50, "forward_dynamics", "runtime"),
-        ("forward_dynamics_baked", 5, "forward_dynamics", "baked"),
-        ("jacobians_baked", 5, "jacobian_tangent", "baked"),
-        ("jacobians", 5, "jacobian_tangent", "baked"),
-        ("jacobians", 20, "jacobian_tangent", "baked"),
-    ];
+    let mut pairs = Vec::new();
+    for n in [5, 50] {
+        for params in ["runtime", "raw"] {
+            pairs.push(("forward_dynamics", n, "forward_dynamics", params));
+        }
+        pairs.push(("forward_dynamics", n, "aba", "runtime"));
+    }
+    pairs.push(("forward_dynamics_baked", 5, "forward_dynamics", "baked"));
+    pairs.push(("jacobians_baked", 5, "jacobian_tangent", "baked"));
+    for n in [5, 20] {
+        for params in ["baked", "raw"] {
+            pairs.push(("jacobians", n, "jacobian_tangent", params));
+        }
+        pairs.push(("jacobians", n, "aba_derivatives", "runtime"));
+    }
     for (ours, n, function, params) in pairs {
         let Some(t) = rows
             .iter()
@@ -689,13 +698,37 @@ fn print_peers(rows: &[Row], peers: &[PeerRow], native: bool) {
         for p in peers.iter().filter(|p| {
             p.function == function && p.n == n && p.params == params && p.target == target
         }) {
+            // Pinocchio's rows are timed even when its result is off the reference (ABA's
+            // rounding error on long chains); say so next to the ratio.
+            let check = match p.raw.get("check").and_then(Value::as_str) {
+                Some(c) if c.starts_with("failed") => format!(
+                    ", CHECK FAILED: error {:.2e} vs the reference",
+                    p.raw
+                        .get("max_abs_rel_err_vs_reference")
+                        .and_then(Value::as_f64)
+                        .unwrap_or(f64::NAN)
+                ),
+                _ => String::new(),
+            };
             println!(
-                "  {ours} n = {n}: {t:.1} ns = {:.2}x {} {function} ({params} parameters, {:.1} ns)",
+                "  {ours} n = {n}: {t:.1} ns = {:.2}x {} {function} [{params}: {}] ({:.1} ns{check})",
                 t / p.median_ns,
                 p.peer,
+                params_label(&p.peer, params),
                 p.median_ns
             );
         }
+    }
+}
+
+/// What a peer's parameter variant means (benches/peers/README.md).
+fn params_label(peer: &str, params: &str) -> &'static str {
+    match (peer, params) {
+        (_, "baked") => "parameters folded into literals",
+        ("pinocchio_cpp", _) => "parameters are model data; no tension rows",
+        (_, "runtime") => "per call: the parameter-only quantities ours hoists",
+        (_, "raw") => "per call: m, J, g, m_i, l_i; reciprocals, K_ii, J^-1 in every call",
+        _ => "?",
     }
 }
 
