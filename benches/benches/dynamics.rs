@@ -78,67 +78,60 @@ macro_rules! forward_dynamics_body {
     }};
 }
 
-/// A batch entry point (`$method` of the workload) over the ring, counted in states.
-macro_rules! batch_body {
-    ($m:ident, $b:expr, $method:ident) => {{
-        let w = qb::$m::Workload::new();
+/// Times `$call`, which writes into `$out`, a buffer of type `$ty` that lives across calls as a
+/// caller would keep it; `$lanes` states per call.
+macro_rules! buffer_body {
+    ($m:ident, $b:expr, $ty:ident, $lanes:expr, |$w:ident, $i:ident, $out:ident| $call:expr) => {{
+        let $w = qb::$m::Workload::new();
         let mut c = qb::Cursor::default();
-        $b.counter(divan::counter::ItemsCount::new(qb::$m::g::LANES))
+        let mut $out = Box::new(qb::$m::g::$ty::ZERO);
+        $b.counter(divan::counter::ItemsCount::new($lanes))
             .bench_local(move || {
-                black_box(&w.$method(c.step()));
+                let $i = c.step();
+                $call;
+                black_box(&mut *$out);
             });
     }};
 }
 
 macro_rules! forward_dynamics_batch_body {
     ($m:ident, $b:expr) => {
-        batch_body!($m, $b, forward_dynamics_batch)
+        buffer_body!($m, $b, AccelBatch, qb::$m::g::LANES, |w, i, out| {
+            w.forward_dynamics_batch(i, &mut out)
+        })
     };
 }
 
 macro_rules! forward_dynamics_batch_avx2_body {
     ($m:ident, $b:expr) => {
-        batch_body!($m, $b, forward_dynamics_batch_avx2)
+        buffer_body!($m, $b, AccelBatch, qb::$m::g::LANES, |w, i, out| {
+            w.forward_dynamics_batch_avx2(i, &mut out)
+        })
     };
 }
 
 macro_rules! jacobians_body {
-    ($m:ident, $b:expr) => {{
-        let w = qb::$m::Workload::new();
-        let mut c = qb::Cursor::default();
-        let mut out = Box::new(qb::$m::g::Jacobians::ZERO);
-        $b.bench_local(move || {
-            let i = c.step();
-            w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
-            black_box(&mut *out);
-        });
-    }};
+    ($m:ident, $b:expr) => {
+        buffer_body!($m, $b, Jacobians, 1usize, |w, i, out| {
+            w.model.jacobians(&w.states[i], &w.inputs[i], &mut out)
+        })
+    };
 }
 
 macro_rules! fd_jacobians_body {
-    ($m:ident, $b:expr) => {{
-        let w = qb::$m::Workload::new();
-        let mut c = qb::Cursor::default();
-        let mut out = Box::new(qb::$m::g::Jacobians::ZERO);
-        $b.bench_local(move || {
-            let i = c.step();
-            qb::$m::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out);
-            black_box(&mut *out);
-        });
-    }};
+    ($m:ident, $b:expr) => {
+        buffer_body!($m, $b, Jacobians, 1usize, |w, i, out| {
+            qb::$m::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out)
+        })
+    };
 }
 
 macro_rules! linearize_body {
-    ($m:ident, $b:expr) => {{
-        let w = qb::$m::Workload::new();
-        let mut c = qb::Cursor::default();
-        let mut out = Box::new(qb::$m::g::Linearization::ZERO);
-        $b.bench_local(move || {
-            let i = c.step();
-            w.model.linearize(&w.states[i], &w.inputs[i], &mut out);
-            black_box(&mut *out);
-        });
-    }};
+    ($m:ident, $b:expr) => {
+        buffer_body!($m, $b, Linearization, 1usize, |w, i, out| {
+            w.model.linearize(&w.states[i], &w.inputs[i], &mut out)
+        })
+    };
 }
 
 macro_rules! control_body {

@@ -222,24 +222,25 @@ macro_rules! cable {
             /// Batch forward dynamics of ring states `LANES j .. LANES (j + 1)`, for
             /// `j = i % (RING / LANES)`.
             #[inline(always)]
-            pub fn forward_dynamics_batch(&self, i: usize) -> g::AccelBatch {
+            pub fn forward_dynamics_batch(&self, i: usize, out: &mut g::AccelBatch) {
                 let j = i % ($crate::RING / g::LANES);
                 self.model
-                    .forward_dynamics_batch(&self.state_batches[j], &self.input_batches[j])
+                    .forward_dynamics_batch(&self.state_batches[j], &self.input_batches[j], out)
             }
 
             /// [`Workload::forward_dynamics_batch`] through the AVX2 entry point, dispatched
             /// at run time as a caller would (`None` without AVX2).
             #[cfg(target_arch = "x86_64")]
             #[inline(always)]
-            pub fn forward_dynamics_batch_avx2(&self, i: usize) -> Option<g::AccelBatch> {
+            pub fn forward_dynamics_batch_avx2(&self, i: usize, out: &mut g::AccelBatch) -> bool {
                 if !std::is_x86_feature_detected!("avx2") {
-                    return None;
+                    return false;
                 }
                 let j = i % ($crate::RING / g::LANES);
                 let (s, u) = (&self.state_batches[j], &self.input_batches[j]);
                 // SAFETY: the CPU has AVX2 (checked just above).
-                Some(unsafe { self.model.forward_dynamics_batch_avx2(s, u) })
+                unsafe { self.model.forward_dynamics_batch_avx2(s, u, out) };
+                true
             }
         }
 
@@ -457,8 +458,13 @@ pub mod baked {
             }
             /// The generated batch entry point.
             #[inline(always)]
-            pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
-                self.0.forward_dynamics_batch(s, u)
+            pub fn forward_dynamics_batch(
+                &self,
+                s: &StateBatch,
+                u: &InputBatch,
+                out: &mut AccelBatch,
+            ) {
+                self.0.forward_dynamics_batch(s, u, out)
             }
             /// The generated AVX2 batch entry point.
             ///
@@ -470,9 +476,10 @@ pub mod baked {
                 &self,
                 s: &StateBatch,
                 u: &InputBatch,
-            ) -> AccelBatch {
+                out: &mut AccelBatch,
+            ) {
                 // SAFETY: forwarded from the caller.
-                unsafe { self.0.forward_dynamics_batch_avx2(s, u) }
+                unsafe { self.0.forward_dynamics_batch_avx2(s, u, out) }
             }
             /// The generated Jacobians.
             #[inline(always)]

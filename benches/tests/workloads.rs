@@ -64,7 +64,9 @@ fn the_batch_workload_matches_the_single_state_one() {
     let w = links5::Workload::new();
     let lanes = links5::g::LANES;
     for j in [0, 1, RING / lanes - 1] {
-        let batch = w.forward_dynamics_batch(j).to_accels();
+        let mut out = links5::g::AccelBatch::ZERO;
+        w.forward_dynamics_batch(j, &mut out);
+        let batch = out.to_accels();
         for (l, a) in batch.iter().enumerate() {
             let single = w.forward_dynamics(j * lanes + l).to_array();
             for (x, y) in a.to_array().iter().zip(single.iter()) {

@@ -129,6 +129,7 @@ impl Scheduler<'_> {
         runtime: bool,
         prefix: &str,
         targets: Option<&[String]>,
+        visit: Visit,
     ) -> Result<Body, GenError> {
         let g = self.g;
         // Output indices of each node, for the stores of `targets`.
@@ -170,11 +171,16 @@ impl Scheduler<'_> {
         };
         let mut counter = 0usize;
         let mut used_names: HashMap<String, usize> = HashMap::default();
-        for i in 0..g.len() {
-            let id = ExprId(i as u32);
-            if !live[i] {
-                continue;
+        let order: Vec<usize> = match visit {
+            Visit::Trace => (0..g.len()).filter(|&i| live[i]).collect(),
+            Visit::Outputs => post_order(g, outputs, &stop),
+            Visit::Permuted(p) => {
+                let visit: Vec<ExprId> = p.iter().map(|&k| outputs[k]).collect();
+                post_order(g, &visit, &stop)
             }
+        };
+        for i in order {
+            let id = ExprId(i as u32);
             let node = g.node(id);
             if let Node::Const(bits) = node {
                 text[i] = self.literal(f64::from_bits(bits))?;
@@ -569,7 +575,7 @@ pub fn emit_module(
 
     // Model::new: validation, then the hoisted parameter-only values.
     let mut splices = Splices::default();
-    let pre = sched.schedule(&hoisted_list, false, "c", None)?;
+    let pre = sched.schedule(&hoisted_list, false, "c", None, Visit::Trace)?;
     let pre_lets = splices.marker(pre.lets.clone());
     let pre_out = parse_all(&pre.outputs)?;
     let model_items = if baked.is_some() {
@@ -688,7 +694,14 @@ pub fn emit_module(
             "linearize" => Some(matrix_targets(&[("out.a", dim, dim), ("out.b", dim, 4)])),
             _ => None,
         };
-        let body = sched.schedule(outputs, true, "t", targets.as_deref())?;
+        // The statement order that measured fewest instructions (docs/generator.md).
+        let linearize_order = column_major(&[(dim, dim), (dim, 4)]);
+        let visit = match *name {
+            "jacobians" | "control" => Visit::Trace,
+            "linearize" => Visit::Permuted(&linearize_order),
+            _ => Visit::Outputs,
+        };
+        let body = sched.schedule(outputs, true, "t", targets.as_deref(), visit)?;
         let lets = splices.marker(body.lets.clone());
         let k_binding = if body.uses_k {
             quote! { let k = &self.k; }
@@ -791,31 +804,24 @@ pub fn emit_module(
 
     // The batch entry point: the forward dynamics again, on `Lanes` (structure of arrays).
     let start = Instant::now();
-    // Returned as one struct literal: per-output stores into an `AccelBatch::ZERO` doubled the
-    // instruction count here (the scalar function gains from them).
-    let batch = lane_sched.schedule(&t.accel, true, "t", None)?;
+    // Written through `out` (each output stored where it is computed): returning a struct
+    // literal held every output live to the end and copied it from the stack (docs/performance.md).
+    let batch =
+        lane_sched.schedule(&t.accel, true, "t", Some(&accel_targets(n)), Visit::Outputs)?;
     let batch_item = {
         let lets = splices.marker(batch.lets.clone());
-        let o = &parse_all(&batch.outputs)?;
         let k_binding = if batch.uses_k {
             quote! { let k = &self.k; }
         } else {
             quote! {}
         };
-        let v = |a: usize| {
-            let e = &o[a..a + 3];
-            quote! { [#(#e),*] }
-        };
-        let (xdd, wdot) = (v(0), v(3));
-        let od: Vec<TokenStream> = (0..n).map(|i| v(6 + 3 * i)).collect();
-        let qd: Vec<TokenStream> = (0..n).map(|i| v(6 + 3 * n + 3 * i)).collect();
-        let ten = &o[6 + 6 * n..6 + 7 * n];
         quote! {
             /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
             /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
             /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-            pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
-                self.forward_dynamics_batch_body(s, u)
+            /// Every field of `out` is overwritten.
+            pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                self.forward_dynamics_batch_body(s, u, out)
             }
 
             /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
@@ -826,23 +832,16 @@ pub fn emit_module(
             /// it from code compiled without AVX2 is therefore `unsafe`.
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
-            pub fn forward_dynamics_batch_avx2(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
-                self.forward_dynamics_batch_body(s, u)
+            pub fn forward_dynamics_batch_avx2(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                self.forward_dynamics_batch_body(s, u, out)
             }
 
             /// The body of the batch entry points, inlined into each.
             #[inline(always)]
             #[allow(clippy::approx_constant, clippy::excessive_precision)]
-            fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+            fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
                 #k_binding
                 #lets
-                AccelBatch {
-                    xdd: #xdd,
-                    big_omega_dot: #wdot,
-                    omega_dot: [#(#od),*],
-                    qdd: [#(#qd),*],
-                    tension: [#(#ten),*],
-                }
             }
         }
     };
@@ -853,11 +852,10 @@ pub fn emit_module(
         micros: start.elapsed().as_micros(),
     });
     fn_items.push(batch_item);
-    // Eight f64 lanes (two AVX2 registers per value: two independent dependency chains) pay off
-    // while the live set fits the registers; past n = 5 they spill, and four lanes are faster
-    // (docs/performance.md, batch rows).
+    // One AVX2 register per value (4 f64, 8 f32). Eight f64 lanes (two registers, two
+    // independent chains) were as fast at their best but moved by up to 40 % from one process to
+    // the next (docs/performance.md, batch rows).
     let lane_count = match scalar {
-        ScalarType::F64 if n <= 5 => 8usize,
         ScalarType::F64 => 4usize,
         ScalarType::F32 => 8usize,
     };
@@ -1026,6 +1024,15 @@ pub fn emit_module(
         }
 
         impl AccelBatch {
+            /// All zeros: a buffer for [`Model::forward_dynamics_batch`] to fill in.
+            pub const ZERO: AccelBatch = AccelBatch {
+                xdd: [Lanes::splat(0.0); 3],
+                big_omega_dot: [Lanes::splat(0.0); 3],
+                omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
+                qdd: [[Lanes::splat(0.0); 3]; LINKS],
+                tension: [Lanes::splat(0.0); LINKS],
+            };
+
             /// Unpacks the batch into one [`Accel`] per state.
             pub fn to_accels(&self) -> [Accel; LANES] {
                 [#(#unpack),*]
@@ -1345,6 +1352,54 @@ fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     }
 }
 
+/// The order in which [`Scheduler::schedule`] emits the statements.
+#[derive(Clone, Copy)]
+enum Visit<'a> {
+    /// Trace order: the order in which the model created the nodes.
+    Trace,
+    /// Depth first from each output in turn ([`post_order`]).
+    Outputs,
+    /// Depth first from the outputs taken in this order (indices into the outputs).
+    Permuted(&'a [usize]),
+}
+
+/// The nodes that `outputs` need, each right after the last of its operands, in the depth-first
+/// post-order of the outputs (operands left to right): a value is computed just before its first
+/// use, not in trace order, which keeps fewer values live (LLVM keeps straight-line source order).
+fn post_order(g: &Graph, outputs: &[ExprId], stop: &dyn Fn(ExprId) -> bool) -> Vec<usize> {
+    let mut seen = vec![false; g.len()];
+    let mut order = Vec::new();
+    // (node, children pushed yet)
+    let mut stack: Vec<(ExprId, bool)> = Vec::new();
+    for &o in outputs {
+        stack.push((o, false));
+        while let Some((id, expanded)) = stack.pop() {
+            if expanded {
+                order.push(id.index());
+                continue;
+            }
+            if seen[id.index()] {
+                continue;
+            }
+            seen[id.index()] = true;
+            stack.push((id, true));
+            if !stop(id) {
+                let (mut ops, mut k) = ([ExprId(0); 3], 0);
+                for c in g.node(id).children() {
+                    ops[k] = c;
+                    k += 1;
+                }
+                for &c in ops[..k].iter().rev() {
+                    if !seen[c.index()] {
+                        stack.push((c, false));
+                    }
+                }
+            }
+        }
+    }
+    order
+}
+
 /// The place expressions of the fields of `Accel` or `AccelBatch` (`out.xdd[0]`, ...), in
 /// `Accel::to_array` order.
 fn accel_targets(n: usize) -> Vec<String> {
@@ -1358,6 +1413,20 @@ fn accel_targets(n: usize) -> Vec<String> {
         }
     }
     out.extend((0..n).map(|i| format!("out.tension[{i}]")));
+    out
+}
+
+/// Indices into the row-major entries of consecutive matrix blocks `(rows, cols)`, column by
+/// column within each block.
+fn column_major(blocks: &[(usize, usize)]) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut offset = 0;
+    for &(rows, cols) in blocks {
+        for c in 0..cols {
+            out.extend((0..rows).map(|r| offset + r * cols + c));
+        }
+        offset += rows * cols;
+    }
     out
 }
 

@@ -307,7 +307,7 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 8;
+pub const LANES: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -327,10 +327,6 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
-            self.0[4] + o.0[4],
-            self.0[5] + o.0[5],
-            self.0[6] + o.0[6],
-            self.0[7] + o.0[7],
         ])
     }
 }
@@ -343,10 +339,6 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
-            self.0[4] - o.0[4],
-            self.0[5] - o.0[5],
-            self.0[6] - o.0[6],
-            self.0[7] - o.0[7],
         ])
     }
 }
@@ -359,10 +351,6 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
-            self.0[4] * o.0[4],
-            self.0[5] * o.0[5],
-            self.0[6] * o.0[6],
-            self.0[7] * o.0[7],
         ])
     }
 }
@@ -375,10 +363,6 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
-            self.0[4] / o.0[4],
-            self.0[5] / o.0[5],
-            self.0[6] / o.0[6],
-            self.0[7] / o.0[7],
         ])
     }
 }
@@ -386,16 +370,7 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([
-            -self.0[0],
-            -self.0[1],
-            -self.0[2],
-            -self.0[3],
-            -self.0[4],
-            -self.0[5],
-            -self.0[6],
-            -self.0[7],
-        ])
+        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -441,68 +416,14 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([
-                    states[0].x[0],
-                    states[1].x[0],
-                    states[2].x[0],
-                    states[3].x[0],
-                    states[4].x[0],
-                    states[5].x[0],
-                    states[6].x[0],
-                    states[7].x[0],
-                ]),
-                Lanes([
-                    states[0].x[1],
-                    states[1].x[1],
-                    states[2].x[1],
-                    states[3].x[1],
-                    states[4].x[1],
-                    states[5].x[1],
-                    states[6].x[1],
-                    states[7].x[1],
-                ]),
-                Lanes([
-                    states[0].x[2],
-                    states[1].x[2],
-                    states[2].x[2],
-                    states[3].x[2],
-                    states[4].x[2],
-                    states[5].x[2],
-                    states[6].x[2],
-                    states[7].x[2],
-                ]),
+                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
+                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
+                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
             ],
             v: [
-                Lanes([
-                    states[0].v[0],
-                    states[1].v[0],
-                    states[2].v[0],
-                    states[3].v[0],
-                    states[4].v[0],
-                    states[5].v[0],
-                    states[6].v[0],
-                    states[7].v[0],
-                ]),
-                Lanes([
-                    states[0].v[1],
-                    states[1].v[1],
-                    states[2].v[1],
-                    states[3].v[1],
-                    states[4].v[1],
-                    states[5].v[1],
-                    states[6].v[1],
-                    states[7].v[1],
-                ]),
-                Lanes([
-                    states[0].v[2],
-                    states[1].v[2],
-                    states[2].v[2],
-                    states[3].v[2],
-                    states[4].v[2],
-                    states[5].v[2],
-                    states[6].v[2],
-                    states[7].v[2],
-                ]),
+                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
+                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
+                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
             ],
             r: [
                 [
@@ -511,30 +432,18 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
-                        states[4].r[0][0],
-                        states[5].r[0][0],
-                        states[6].r[0][0],
-                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
-                        states[4].r[0][1],
-                        states[5].r[0][1],
-                        states[6].r[0][1],
-                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
-                        states[4].r[0][2],
-                        states[5].r[0][2],
-                        states[6].r[0][2],
-                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -543,30 +452,18 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
-                        states[4].r[1][0],
-                        states[5].r[1][0],
-                        states[6].r[1][0],
-                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
-                        states[4].r[1][1],
-                        states[5].r[1][1],
-                        states[6].r[1][1],
-                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
-                        states[4].r[1][2],
-                        states[5].r[1][2],
-                        states[6].r[1][2],
-                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -575,30 +472,18 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
-                        states[4].r[2][0],
-                        states[5].r[2][0],
-                        states[6].r[2][0],
-                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
-                        states[4].r[2][1],
-                        states[5].r[2][1],
-                        states[6].r[2][1],
-                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
-                        states[4].r[2][2],
-                        states[5].r[2][2],
-                        states[6].r[2][2],
-                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -608,30 +493,18 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -641,30 +514,18 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
-                        states[4].q[0][0],
-                        states[5].q[0][0],
-                        states[6].q[0][0],
-                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
-                        states[4].q[0][1],
-                        states[5].q[0][1],
-                        states[6].q[0][1],
-                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
-                        states[4].q[0][2],
-                        states[5].q[0][2],
-                        states[6].q[0][2],
-                        states[7].q[0][2],
                     ]),
                 ],
             ],
@@ -675,30 +536,18 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
-                        states[4].omega[0][0],
-                        states[5].omega[0][0],
-                        states[6].omega[0][0],
-                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
-                        states[4].omega[0][1],
-                        states[5].omega[0][1],
-                        states[6].omega[0][1],
-                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
-                        states[4].omega[0][2],
-                        states[5].omega[0][2],
-                        states[6].omega[0][2],
-                        states[7].omega[0][2],
                     ]),
                 ],
             ],
@@ -709,52 +558,39 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([
-                inputs[0].f,
-                inputs[1].f,
-                inputs[2].f,
-                inputs[3].f,
-                inputs[4].f,
-                inputs[5].f,
-                inputs[6].f,
-                inputs[7].f,
-            ]),
+            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
-                    inputs[4].moment[0],
-                    inputs[5].moment[0],
-                    inputs[6].moment[0],
-                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
-                    inputs[4].moment[1],
-                    inputs[5].moment[1],
-                    inputs[6].moment[1],
-                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
-                    inputs[4].moment[2],
-                    inputs[5].moment[2],
-                    inputs[6].moment[2],
-                    inputs[7].moment[2],
                 ]),
             ],
         }
     }
 }
 impl AccelBatch {
+    /// All zeros: a buffer for [`Model::forward_dynamics_batch`] to fill in.
+    pub const ZERO: AccelBatch = AccelBatch {
+        xdd: [Lanes::splat(0.0); 3],
+        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
+        qdd: [[Lanes::splat(0.0); 3]; LINKS],
+        tension: [Lanes::splat(0.0); LINKS],
+    };
     /// Unpacks the batch into one [`Accel`] per state.
     pub fn to_accels(&self) -> [Accel; LANES] {
         [
@@ -826,74 +662,6 @@ impl AccelBatch {
                 qdd: [[self.qdd[0][0].0[3], self.qdd[0][1].0[3], self.qdd[0][2].0[3]]],
                 tension: [self.tension[0].0[3]],
             },
-            Accel {
-                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[4],
-                        self.omega_dot[0][1].0[4],
-                        self.omega_dot[0][2].0[4],
-                    ],
-                ],
-                qdd: [[self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]]],
-                tension: [self.tension[0].0[4]],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[5],
-                        self.omega_dot[0][1].0[5],
-                        self.omega_dot[0][2].0[5],
-                    ],
-                ],
-                qdd: [[self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]]],
-                tension: [self.tension[0].0[5]],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[6],
-                        self.omega_dot[0][1].0[6],
-                        self.omega_dot[0][2].0[6],
-                    ],
-                ],
-                qdd: [[self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]]],
-                tension: [self.tension[0].0[6]],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[7],
-                        self.omega_dot[0][1].0[7],
-                        self.omega_dot[0][2].0[7],
-                    ],
-                ],
-                qdd: [[self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]]],
-                tension: [self.tension[0].0[7]],
-            },
         ]
     }
 }
@@ -911,32 +679,32 @@ impl Model {
         let tension_0: f64 = t2 * k[13];
         out.tension[0] = tension_0;
         let t3: f64 = s.q[0][0] * tension_0;
-        let t4: f64 = s.q[0][1] * tension_0;
-        let t5: f64 = s.q[0][2] * tension_0;
-        let t6: f64 = k[11] * (t3 - s.r[0][2] * u.f);
-        out.xdd[0] = t6;
-        let t7: f64 = k[11] * (t4 - s.r[1][2] * u.f);
-        out.xdd[1] = t7;
-        let t8: f64 = k[11] * (t5 - s.r[2][2] * u.f);
-        let t9: f64 = k[14] * (-(k[12] * t3) - t6);
-        out.qdd[0][0] = t9;
-        let t10: f64 = k[14] * (-(k[12] * t4) - t7);
-        out.qdd[0][1] = t10;
-        let t11: f64 = k[14] * (-(k[12] * t5) - t8);
-        out.qdd[0][2] = t11;
-        out.omega_dot[0][0] = s.q[0][1] * t11 - s.q[0][2] * t10;
-        out.omega_dot[0][1] = s.q[0][2] * t9 - s.q[0][0] * t11;
-        out.omega_dot[0][2] = s.q[0][0] * t10 - s.q[0][1] * t9;
+        let t4: f64 = k[11] * (t3 - s.r[0][2] * u.f);
+        out.xdd[0] = t4;
+        let t5: f64 = s.q[0][1] * tension_0;
+        let t6: f64 = k[11] * (t5 - s.r[1][2] * u.f);
+        out.xdd[1] = t6;
+        let t7: f64 = s.q[0][2] * tension_0;
+        let t8: f64 = k[11] * (t7 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t8;
+        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t10: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t11: f64 = u.moment[0] - (s.big_omega[1] * t9 - s.big_omega[2] * t10);
         let t12: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t13: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t14: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t15: f64 = u.moment[0] - (s.big_omega[1] * t14 - s.big_omega[2] * t13);
-        let t16: f64 = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t14);
-        let t17: f64 = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t12);
-        out.big_omega_dot[0] = t15 * k[15] + t16 * k[16] + t17 * k[17];
-        out.big_omega_dot[1] = t15 * k[18] + t16 * k[19] + t17 * k[20];
-        out.big_omega_dot[2] = t15 * k[21] + t16 * k[22] + t17 * k[23];
+        let t13: f64 = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t9);
+        let t14: f64 = u.moment[2] - (s.big_omega[0] * t10 - s.big_omega[1] * t12);
+        out.big_omega_dot[0] = t11 * k[15] + t13 * k[16] + t14 * k[17];
+        out.big_omega_dot[1] = t11 * k[18] + t13 * k[19] + t14 * k[20];
+        out.big_omega_dot[2] = t11 * k[21] + t13 * k[22] + t14 * k[23];
+        let t15: f64 = k[14] * (-(k[12] * t7) - t8);
+        out.qdd[0][2] = t15;
+        let t16: f64 = k[14] * (-(k[12] * t5) - t6);
+        out.qdd[0][1] = t16;
+        out.omega_dot[0][0] = s.q[0][1] * t15 - s.q[0][2] * t16;
+        let t17: f64 = k[14] * (-(k[12] * t3) - t4);
+        out.qdd[0][0] = t17;
+        out.omega_dot[0][1] = s.q[0][2] * t17 - s.q[0][0] * t15;
+        out.omega_dot[0][2] = s.q[0][0] * t16 - s.q[0][1] * t17;
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -1346,235 +1114,235 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
         let k = &self.k;
-        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = u.f * k[11];
-        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[13];
-        let t4: f64 = s.q[0][0] * tension_0;
-        let t5: f64 = s.q[0][1] * tension_0;
-        let t6: f64 = s.q[0][2] * tension_0;
-        let t7: f64 = k[14] * (-(k[12] * t4) - k[11] * (t4 - s.r[0][2] * u.f));
-        let t8: f64 = k[14] * (-(k[12] * t5) - k[11] * (t5 - s.r[1][2] * u.f));
-        let t9: f64 = k[14] * (-(k[12] * t6) - k[11] * (t6 - s.r[2][2] * u.f));
-        let t10: f64 = s.q[0][1] * t9 - s.q[0][2] * t8;
-        let t11: f64 = s.q[0][2] * t7 - s.q[0][0] * t9;
-        let t12: f64 = s.q[0][0] * t8 - s.q[0][1] * t7;
-        let t13: f64 = k[1] * s.big_omega[1];
-        let t14: f64 = k[2] * s.big_omega[2];
-        let t15: f64 = k[0] * s.big_omega[0] + t13 + t14;
-        let t16: f64 = k[3] * s.big_omega[0];
-        let t17: f64 = k[5] * s.big_omega[2];
-        let t18: f64 = t16 + k[4] * s.big_omega[1] + t17;
-        let t19: f64 = k[6] * s.big_omega[0];
-        let t20: f64 = k[7] * s.big_omega[1];
-        let t21: f64 = t19 + t20 + k[8] * s.big_omega[2];
-        let t22: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t23: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t24: f64 = s.q[0][0] * s.q[0][0];
-        let t25: f64 = s.q[0][0] * s.q[0][1];
-        let t26: f64 = -(t22 * t25);
+        let t1: f64 = u.f * k[11];
+        let t2: f64 = k[13]
+            * (t1 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
+        let t3: f64 = s.q[0][0] * t2;
+        let t4: f64 = k[11] * (s.r[0][1] * u.f + t3);
+        out.a[3][6] = t4;
+        let t5: f64 = s.q[0][1] * t2;
+        let t6: f64 = k[11] * (s.r[1][1] * u.f + t5);
+        out.a[4][6] = t6;
+        let t7: f64 = s.q[0][2] * t2;
+        let t8: f64 = k[11] * (s.r[2][1] * u.f + t7);
+        out.a[5][6] = t8;
+        let t9: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t9;
+        out.a[7][6] = -t9;
+        let t10: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t10;
+        let t11: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t12: f64 = s.q[0][0] * s.q[0][0];
+        let t13: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t14: f64 = if s.q[0][2] >= 0.0 { 1.0 - t11 * t12 } else { 1.0 - t13 * t12 };
+        let t15: f64 = k[14] * (-(k[12] * t7) - t8);
+        let t16: f64 = k[14] * (-(k[12] * t5) - t6);
+        let t17: f64 = s.q[0][1] * t15 - s.q[0][2] * t16;
+        let t18: f64 = s.q[0][0] * s.q[0][1];
+        let t19: f64 = -(t11 * t18);
+        let t20: f64 = t13 * t18;
+        let t21: f64 = if s.q[0][2] >= 0.0 { t19 } else { -t20 };
+        let t22: f64 = k[14] * (-(k[12] * t3) - t4);
+        let t23: f64 = s.q[0][2] * t22 - s.q[0][0] * t15;
+        let t24: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t25: f64 = s.q[0][0] * t16 - s.q[0][1] * t22;
+        out.a[14][6] = t14 * t17 + t21 * t23 + t24 * t25;
+        let t26: f64 = if s.q[0][2] >= 0.0 { t19 } else { t20 };
         let t27: f64 = s.q[0][1] * s.q[0][1];
-        let t28: f64 = t23 * t25;
-        let t29: f64 = if s.q[0][2] >= 0.0 { 1.0 - t22 * t24 } else { 1.0 - t23 * t24 };
-        let t30: f64 = if s.q[0][2] >= 0.0 { t26 } else { -t28 };
-        let t31: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t32: f64 = if s.q[0][2] >= 0.0 { t26 } else { t28 };
-        let t33: f64 = if s.q[0][2] >= 0.0 { 1.0 - t22 * t27 } else { t23 * t27 - 1.0 };
-        let t34: f64 = s.q[0][2] * t30 - s.q[0][1] * t31;
-        let t35: f64 = s.q[0][0] * t31 - s.q[0][2] * t29;
-        let t36: f64 = s.q[0][1] * t29 - s.q[0][0] * t30;
-        let t37: f64 = s.omega[0][2] * t30 - s.omega[0][1] * t31;
-        let t38: f64 = s.omega[0][0] * t31 - s.omega[0][2] * t29;
-        let t39: f64 = s.omega[0][1] * t29 - s.omega[0][0] * t30;
-        let t40: f64 = t27 + s.q[0][2] * t33;
-        let t41: f64 = -t25 - s.q[0][2] * t32;
-        let t42: f64 = s.q[0][1] * t32 - s.q[0][0] * t33;
-        let t43: f64 = s.omega[0][2] * t33 + s.q[0][1] * s.omega[0][1];
-        let t44: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t32;
-        let t45: f64 = s.omega[0][1] * t32 - s.omega[0][0] * t33;
-        let t46: f64 = k[13]
-            * (t2 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
-        let t47: f64 = s.q[0][0] * t46;
-        let t48: f64 = s.q[0][1] * t46;
-        let t49: f64 = s.q[0][2] * t46;
-        let t50: f64 = k[11] * (s.r[0][1] * u.f + t47);
-        out.a[3][6] = t50;
-        let t51: f64 = k[11] * (s.r[1][1] * u.f + t48);
-        out.a[4][6] = t51;
-        let t52: f64 = k[11] * (s.r[2][1] * u.f + t49);
-        out.a[5][6] = t52;
-        let t53: f64 = k[14] * (-(k[12] * t47) - t50);
-        let t54: f64 = k[14] * (-(k[12] * t48) - t51);
-        let t55: f64 = k[14] * (-(k[12] * t49) - t52);
-        let t56: f64 = s.q[0][1] * t55 - s.q[0][2] * t54;
-        let t57: f64 = s.q[0][2] * t53 - s.q[0][0] * t55;
-        let t58: f64 = s.q[0][0] * t54 - s.q[0][1] * t53;
-        let t59: f64 = k[13]
-            * (t2 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
-        let t60: f64 = s.q[0][0] * t59;
-        let t61: f64 = s.q[0][1] * t59;
-        let t62: f64 = s.q[0][2] * t59;
-        let t63: f64 = k[11] * (t60 - s.r[0][0] * u.f);
-        out.a[3][7] = t63;
-        let t64: f64 = k[11] * (t61 - s.r[1][0] * u.f);
-        out.a[4][7] = t64;
-        let t65: f64 = k[11] * (t62 - s.r[2][0] * u.f);
-        out.a[5][7] = t65;
-        let t66: f64 = k[14] * (-(k[12] * t60) - t63);
-        let t67: f64 = k[14] * (-(k[12] * t61) - t64);
-        let t68: f64 = k[14] * (-(k[12] * t62) - t65);
-        let t69: f64 = s.q[0][1] * t68 - s.q[0][2] * t67;
-        let t70: f64 = s.q[0][2] * t66 - s.q[0][0] * t68;
-        let t71: f64 = s.q[0][0] * t67 - s.q[0][1] * t66;
-        let t72: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t73: f64 = t19 + t21 - k[0] * s.big_omega[2];
-        let t74: f64 = k[0] * s.big_omega[1] - (t16 + t18);
-        out.a[9][9] = k[15] * t72 + k[16] * t73 + k[17] * t74;
-        out.a[10][9] = k[18] * t72 + k[19] * t73 + k[20] * t74;
-        out.a[11][9] = k[21] * t72 + k[22] * t73 + k[23] * t74;
-        let t75: f64 = k[4] * s.big_omega[2] - (t20 + t21);
-        let t76: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t77: f64 = t13 + t15 - k[4] * s.big_omega[0];
-        out.a[9][10] = k[15] * t75 + k[16] * t76 + k[17] * t77;
-        out.a[10][10] = k[18] * t75 + k[19] * t76 + k[20] * t77;
-        out.a[11][10] = k[21] * t75 + k[22] * t76 + k[23] * t77;
-        let t78: f64 = t17 + t18 - k[8] * s.big_omega[1];
-        let t79: f64 = k[8] * s.big_omega[0] - (t14 + t15);
-        let t80: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        out.a[9][11] = k[15] * t78 + k[16] * t79 + k[17] * t80;
-        out.a[10][11] = k[18] * t78 + k[19] * t79 + k[20] * t80;
-        out.a[11][11] = k[21] * t78 + k[22] * t79 + k[23] * t80;
-        let t81: f64 = s.omega[0][0] * t37;
-        let t82: f64 = s.omega[0][1] * t38;
-        let t83: f64 = s.omega[0][2] * t39;
-        let t84: f64 = k[10] * (t81 + t81 + (t82 + t82) + (t83 + t83))
-            + t2 * (s.r[0][2] * t34 + s.r[1][2] * t35 + s.r[2][2] * t36);
-        let t85: f64 = k[13] * t84;
-        let t86: f64 = tension_0 * t34 + s.q[0][0] * t85;
-        let t87: f64 = tension_0 * t35 + s.q[0][1] * t85;
-        let t88: f64 = tension_0 * t36 + s.q[0][2] * t85;
-        let t89: f64 = k[11] * t86;
-        out.a[3][12] = t89;
-        let t90: f64 = k[11] * t87;
-        out.a[4][12] = t90;
-        let t91: f64 = k[11] * t88;
-        out.a[5][12] = t91;
-        let t92: f64 = k[14] * (-(k[12] * t86) - t89);
-        let t93: f64 = k[14] * (-(k[12] * t87) - t90);
-        let t94: f64 = k[14] * (-(k[12] * t88) - t91);
-        let t95: f64 = t9 * t35 + s.q[0][1] * t94 - (t8 * t36 + s.q[0][2] * t93);
-        let t96: f64 = t7 * t36 + s.q[0][2] * t92 - (t9 * t34 + s.q[0][0] * t94);
-        let t97: f64 = t8 * t34 + s.q[0][0] * t93 - (t7 * t35 + s.q[0][1] * t92);
-        let t98: f64 = s.omega[0][0] * t43;
-        let t99: f64 = s.omega[0][1] * t44;
-        let t100: f64 = s.omega[0][2] * t45;
-        let t101: f64 = k[10] * (t98 + t98 + (t99 + t99) + (t100 + t100))
-            + t2 * (s.r[0][2] * t40 + s.r[1][2] * t41 + s.r[2][2] * t42);
-        let t102: f64 = k[13] * t101;
-        let t103: f64 = tension_0 * t40 + s.q[0][0] * t102;
-        let t104: f64 = tension_0 * t41 + s.q[0][1] * t102;
-        let t105: f64 = tension_0 * t42 + s.q[0][2] * t102;
-        let t106: f64 = k[11] * t103;
-        out.a[3][13] = t106;
-        let t107: f64 = k[11] * t104;
-        out.a[4][13] = t107;
-        let t108: f64 = k[11] * t105;
-        out.a[5][13] = t108;
-        let t109: f64 = k[14] * (-(k[12] * t103) - t106);
-        let t110: f64 = k[14] * (-(k[12] * t104) - t107);
-        let t111: f64 = k[14] * (-(k[12] * t105) - t108);
-        let t112: f64 = t9 * t41 + s.q[0][1] * t111 - (t8 * t42 + s.q[0][2] * t110);
-        let t113: f64 = t7 * t42 + s.q[0][2] * t109 - (t9 * t40 + s.q[0][0] * t111);
-        let t114: f64 = t8 * t40 + s.q[0][0] * t110 - (t7 * t41 + s.q[0][1] * t109);
-        let t115: f64 = s.omega[0][0] * t29;
-        let t116: f64 = s.omega[0][1] * t30;
-        let t117: f64 = s.omega[0][2] * t31;
-        let t118: f64 = k[13] * (k[10] * (t115 + t115 + (t116 + t116) + (t117 + t117)));
-        let t119: f64 = s.q[0][0] * t118;
-        let t120: f64 = s.q[0][1] * t118;
-        let t121: f64 = s.q[0][2] * t118;
-        let t122: f64 = k[11] * t119;
-        out.a[3][14] = t122;
-        let t123: f64 = k[11] * t120;
-        out.a[4][14] = t123;
-        let t124: f64 = k[11] * t121;
-        out.a[5][14] = t124;
-        let t125: f64 = k[14] * (-(k[12] * t119) - t122);
-        let t126: f64 = k[14] * (-(k[12] * t120) - t123);
-        let t127: f64 = k[14] * (-(k[12] * t121) - t124);
-        let t128: f64 = s.q[0][1] * t127 - s.q[0][2] * t126;
-        let t129: f64 = s.q[0][2] * t125 - s.q[0][0] * t127;
-        let t130: f64 = s.q[0][0] * t126 - s.q[0][1] * t125;
-        let t131: f64 = s.omega[0][0] * t32;
-        let t132: f64 = s.omega[0][1] * t33;
-        let t133: f64 = s.q[0][1] * s.omega[0][2];
-        let t134: f64 = k[13] * (k[10] * (t131 + t131 + (t132 + t132) + (-t133 - t133)));
-        let t135: f64 = s.q[0][0] * t134;
-        let t136: f64 = s.q[0][1] * t134;
-        let t137: f64 = s.q[0][2] * t134;
-        let t138: f64 = k[11] * t135;
-        out.a[3][15] = t138;
-        let t139: f64 = k[11] * t136;
-        out.a[4][15] = t139;
-        let t140: f64 = k[11] * t137;
-        out.a[5][15] = t140;
-        let t141: f64 = k[14] * (-(k[12] * t135) - t138);
-        let t142: f64 = k[14] * (-(k[12] * t136) - t139);
-        let t143: f64 = k[14] * (-(k[12] * t137) - t140);
-        let t144: f64 = s.q[0][1] * t143 - s.q[0][2] * t142;
-        let t145: f64 = s.q[0][2] * t141 - s.q[0][0] * t143;
-        let t146: f64 = s.q[0][0] * t142 - s.q[0][1] * t141;
-        let t147: f64 = k[13] * (k[11] * t3);
-        let t148: f64 = s.q[0][0] * t147;
-        let t149: f64 = s.q[0][1] * t147;
-        let t150: f64 = s.q[0][2] * t147;
-        let t151: f64 = k[11] * (t148 - s.r[0][2]);
-        out.b[3][0] = t151;
-        let t152: f64 = k[11] * (t149 - s.r[1][2]);
-        out.b[4][0] = t152;
-        let t153: f64 = k[11] * (t150 - s.r[2][2]);
-        out.b[5][0] = t153;
-        let t154: f64 = k[14] * (-(k[12] * t148) - t151);
-        let t155: f64 = k[14] * (-(k[12] * t149) - t152);
-        let t156: f64 = k[14] * (-(k[12] * t150) - t153);
-        let t157: f64 = s.q[0][1] * t156 - s.q[0][2] * t155;
-        let t158: f64 = s.q[0][2] * t154 - s.q[0][0] * t156;
-        let t159: f64 = s.q[0][0] * t155 - s.q[0][1] * t154;
-        let t160: f64 = s.big_omega[2] * 0.5;
-        out.a[6][7] = t160;
-        out.a[7][6] = -t160;
-        let t161: f64 = s.big_omega[1] * 0.5;
-        out.a[8][6] = t161;
-        out.a[6][8] = -t161;
-        let t162: f64 = s.big_omega[0] * 0.5;
-        out.a[7][8] = t162;
-        out.a[8][7] = -t162;
-        out.a[14][6] = t29 * t56 + t30 * t57 + t31 * t58;
-        out.a[14][7] = t29 * t69 + t30 * t70 + t31 * t71;
-        out.a[14][14] = t29 * t128 + t30 * t129 + t31 * t130;
-        out.a[14][15] = t29 * t144 + t30 * t145 + t31 * t146;
-        out.b[14][0] = t29 * t157 + t30 * t158 + t31 * t159;
-        let t163: f64 = t12 * t30 - t11 * t31 + 0.5 * (s.omega[0][1] * t39 - s.omega[0][2] * t38);
-        let t164: f64 = t10 * t31 - t12 * t29 + 0.5 * (s.omega[0][2] * t37 - s.omega[0][0] * t39);
-        let t165: f64 = t11 * t29 - t10 * t30 + 0.5 * (s.omega[0][0] * t38 - s.omega[0][1] * t37);
-        out.a[14][12] = t29 * t95 + t30 * t96 + t31 * t97 - (t29 * t163 + t30 * t164 + t31 * t165);
-        let t166: f64 = t12 * t33 + s.q[0][1] * t11
-            + 0.5 * (s.omega[0][1] * t45 - s.omega[0][2] * t44);
-        let t167: f64 = -(s.q[0][1] * t10) - t12 * t32
-            + 0.5 * (s.omega[0][2] * t43 - s.omega[0][0] * t45);
-        let t168: f64 = t11 * t32 - t10 * t33 + 0.5 * (s.omega[0][0] * t44 - s.omega[0][1] * t43);
-        out.a[14][13] = t29 * t112 + t30 * t113 + t31 * t114
-            - (t29 * t166 + t30 * t167 + t31 * t168);
-        out.a[15][6] = t32 * t56 + t33 * t57 - s.q[0][1] * t58;
-        out.a[15][7] = t32 * t69 + t33 * t70 - s.q[0][1] * t71;
-        out.a[15][14] = t32 * t128 + t33 * t129 - s.q[0][1] * t130;
-        out.a[15][15] = t32 * t144 + t33 * t145 - s.q[0][1] * t146;
-        out.b[15][0] = t32 * t157 + t33 * t158 - s.q[0][1] * t159;
-        out.a[15][12] = t32 * t95 + t33 * t96 - s.q[0][1] * t97
-            - (t32 * t163 + t33 * t164 - s.q[0][1] * t165);
-        out.a[15][13] = t32 * t112 + t33 * t113 - s.q[0][1] * t114
-            - (t32 * t166 + t33 * t167 - s.q[0][1] * t168);
+        let t28: f64 = if s.q[0][2] >= 0.0 { 1.0 - t11 * t27 } else { t13 * t27 - 1.0 };
+        out.a[15][6] = t26 * t17 + t28 * t23 - s.q[0][1] * t25;
+        let t29: f64 = k[13]
+            * (t1 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
+        let t30: f64 = s.q[0][0] * t29;
+        let t31: f64 = k[11] * (t30 - s.r[0][0] * u.f);
+        out.a[3][7] = t31;
+        let t32: f64 = s.q[0][1] * t29;
+        let t33: f64 = k[11] * (t32 - s.r[1][0] * u.f);
+        out.a[4][7] = t33;
+        let t34: f64 = s.q[0][2] * t29;
+        let t35: f64 = k[11] * (t34 - s.r[2][0] * u.f);
+        out.a[5][7] = t35;
+        let t36: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t36;
+        out.a[8][7] = -t36;
+        let t37: f64 = k[14] * (-(k[12] * t34) - t35);
+        let t38: f64 = k[14] * (-(k[12] * t32) - t33);
+        let t39: f64 = s.q[0][1] * t37 - s.q[0][2] * t38;
+        let t40: f64 = k[14] * (-(k[12] * t30) - t31);
+        let t41: f64 = s.q[0][2] * t40 - s.q[0][0] * t37;
+        let t42: f64 = s.q[0][0] * t38 - s.q[0][1] * t40;
+        out.a[14][7] = t14 * t39 + t21 * t41 + t24 * t42;
+        out.a[15][7] = t26 * t39 + t28 * t41 - s.q[0][1] * t42;
+        out.a[6][8] = -t10;
+        let t43: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t44: f64 = k[6] * s.big_omega[0];
+        let t45: f64 = k[7] * s.big_omega[1];
+        let t46: f64 = t44 + t45 + k[8] * s.big_omega[2];
+        let t47: f64 = t44 + t46 - k[0] * s.big_omega[2];
+        let t48: f64 = k[3] * s.big_omega[0];
+        let t49: f64 = k[5] * s.big_omega[2];
+        let t50: f64 = t48 + k[4] * s.big_omega[1] + t49;
+        let t51: f64 = k[0] * s.big_omega[1] - (t48 + t50);
+        out.a[9][9] = k[15] * t43 + k[16] * t47 + k[17] * t51;
+        out.a[10][9] = k[18] * t43 + k[19] * t47 + k[20] * t51;
+        out.a[11][9] = k[21] * t43 + k[22] * t47 + k[23] * t51;
+        let t52: f64 = k[4] * s.big_omega[2] - (t45 + t46);
+        let t53: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t54: f64 = k[1] * s.big_omega[1];
+        let t55: f64 = k[2] * s.big_omega[2];
+        let t56: f64 = k[0] * s.big_omega[0] + t54 + t55;
+        let t57: f64 = t54 + t56 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[15] * t52 + k[16] * t53 + k[17] * t57;
+        out.a[10][10] = k[18] * t52 + k[19] * t53 + k[20] * t57;
+        out.a[11][10] = k[21] * t52 + k[22] * t53 + k[23] * t57;
+        let t58: f64 = t49 + t50 - k[8] * s.big_omega[1];
+        let t59: f64 = k[8] * s.big_omega[0] - (t55 + t56);
+        let t60: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[15] * t58 + k[16] * t59 + k[17] * t60;
+        out.a[10][11] = k[18] * t58 + k[19] * t59 + k[20] * t60;
+        out.a[11][11] = k[21] * t58 + k[22] * t59 + k[23] * t60;
+        let t61: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t62: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let tension_0: f64 = (k[10] * t61 + t1 * t62) * k[13];
+        let t63: f64 = s.q[0][2] * t21 - s.q[0][1] * t24;
+        let t64: f64 = s.omega[0][2] * t21 - s.omega[0][1] * t24;
+        let t65: f64 = s.omega[0][0] * t64;
+        let t66: f64 = s.omega[0][0] * t24 - s.omega[0][2] * t14;
+        let t67: f64 = s.omega[0][1] * t66;
+        let t68: f64 = s.omega[0][1] * t14 - s.omega[0][0] * t21;
+        let t69: f64 = s.omega[0][2] * t68;
+        let t70: f64 = s.q[0][0] * t24 - s.q[0][2] * t14;
+        let t71: f64 = s.q[0][1] * t14 - s.q[0][0] * t21;
+        let t72: f64 = k[10] * (t65 + t65 + (t67 + t67) + (t69 + t69))
+            + t1 * (s.r[0][2] * t63 + s.r[1][2] * t70 + s.r[2][2] * t71);
+        let t73: f64 = k[13] * t72;
+        let t74: f64 = tension_0 * t63 + s.q[0][0] * t73;
+        let t75: f64 = k[11] * t74;
+        out.a[3][12] = t75;
+        let t76: f64 = tension_0 * t70 + s.q[0][1] * t73;
+        let t77: f64 = k[11] * t76;
+        out.a[4][12] = t77;
+        let t78: f64 = tension_0 * t71 + s.q[0][2] * t73;
+        let t79: f64 = k[11] * t78;
+        out.a[5][12] = t79;
+        let t80: f64 = s.q[0][2] * tension_0;
+        let t81: f64 = k[14] * (-(k[12] * t80) - k[11] * (t80 - s.r[2][2] * u.f));
+        let t82: f64 = k[14] * (-(k[12] * t78) - t79);
+        let t83: f64 = s.q[0][1] * tension_0;
+        let t84: f64 = k[14] * (-(k[12] * t83) - k[11] * (t83 - s.r[1][2] * u.f));
+        let t85: f64 = k[14] * (-(k[12] * t76) - t77);
+        let t86: f64 = t81 * t70 + s.q[0][1] * t82 - (t84 * t71 + s.q[0][2] * t85);
+        let t87: f64 = s.q[0][0] * tension_0;
+        let t88: f64 = k[14] * (-(k[12] * t87) - k[11] * (t87 - s.r[0][2] * u.f));
+        let t89: f64 = k[14] * (-(k[12] * t74) - t75);
+        let t90: f64 = t88 * t71 + s.q[0][2] * t89 - (t81 * t63 + s.q[0][0] * t82);
+        let t91: f64 = t84 * t63 + s.q[0][0] * t85 - (t88 * t70 + s.q[0][1] * t89);
+        let t92: f64 = s.q[0][0] * t84 - s.q[0][1] * t88;
+        let t93: f64 = s.q[0][2] * t88 - s.q[0][0] * t81;
+        let t94: f64 = t92 * t21 - t93 * t24 + 0.5 * (s.omega[0][1] * t68 - s.omega[0][2] * t66);
+        let t95: f64 = s.q[0][1] * t81 - s.q[0][2] * t84;
+        let t96: f64 = t95 * t24 - t92 * t14 + 0.5 * (s.omega[0][2] * t64 - s.omega[0][0] * t68);
+        let t97: f64 = t93 * t14 - t95 * t21 + 0.5 * (s.omega[0][0] * t66 - s.omega[0][1] * t64);
+        out.a[14][12] = t14 * t86 + t21 * t90 + t24 * t91 - (t14 * t94 + t21 * t96 + t24 * t97);
+        out.a[15][12] = t26 * t86 + t28 * t90 - s.q[0][1] * t91
+            - (t26 * t94 + t28 * t96 - s.q[0][1] * t97);
+        let t98: f64 = t27 + s.q[0][2] * t28;
+        let t99: f64 = s.omega[0][2] * t28 + s.q[0][1] * s.omega[0][1];
+        let t100: f64 = s.omega[0][0] * t99;
+        let t101: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t26;
+        let t102: f64 = s.omega[0][1] * t101;
+        let t103: f64 = s.omega[0][1] * t26 - s.omega[0][0] * t28;
+        let t104: f64 = s.omega[0][2] * t103;
+        let t105: f64 = -t18 - s.q[0][2] * t26;
+        let t106: f64 = s.q[0][1] * t26 - s.q[0][0] * t28;
+        let t107: f64 = k[10] * (t100 + t100 + (t102 + t102) + (t104 + t104))
+            + t1 * (s.r[0][2] * t98 + s.r[1][2] * t105 + s.r[2][2] * t106);
+        let t108: f64 = k[13] * t107;
+        let t109: f64 = tension_0 * t98 + s.q[0][0] * t108;
+        let t110: f64 = k[11] * t109;
+        out.a[3][13] = t110;
+        let t111: f64 = tension_0 * t105 + s.q[0][1] * t108;
+        let t112: f64 = k[11] * t111;
+        out.a[4][13] = t112;
+        let t113: f64 = tension_0 * t106 + s.q[0][2] * t108;
+        let t114: f64 = k[11] * t113;
+        out.a[5][13] = t114;
+        let t115: f64 = k[14] * (-(k[12] * t113) - t114);
+        let t116: f64 = k[14] * (-(k[12] * t111) - t112);
+        let t117: f64 = t81 * t105 + s.q[0][1] * t115 - (t84 * t106 + s.q[0][2] * t116);
+        let t118: f64 = k[14] * (-(k[12] * t109) - t110);
+        let t119: f64 = t88 * t106 + s.q[0][2] * t118 - (t81 * t98 + s.q[0][0] * t115);
+        let t120: f64 = t84 * t98 + s.q[0][0] * t116 - (t88 * t105 + s.q[0][1] * t118);
+        let t121: f64 = t92 * t28 + s.q[0][1] * t93
+            + 0.5 * (s.omega[0][1] * t103 - s.omega[0][2] * t101);
+        let t122: f64 = -(s.q[0][1] * t95) - t92 * t26
+            + 0.5 * (s.omega[0][2] * t99 - s.omega[0][0] * t103);
+        let t123: f64 = t93 * t26 - t95 * t28 + 0.5 * (s.omega[0][0] * t101 - s.omega[0][1] * t99);
+        out.a[14][13] = t14 * t117 + t21 * t119 + t24 * t120
+            - (t14 * t121 + t21 * t122 + t24 * t123);
+        out.a[15][13] = t26 * t117 + t28 * t119 - s.q[0][1] * t120
+            - (t26 * t121 + t28 * t122 - s.q[0][1] * t123);
+        let t124: f64 = s.omega[0][0] * t14;
+        let t125: f64 = s.omega[0][1] * t21;
+        let t126: f64 = s.omega[0][2] * t24;
+        let t127: f64 = k[13] * (k[10] * (t124 + t124 + (t125 + t125) + (t126 + t126)));
+        let t128: f64 = s.q[0][0] * t127;
+        let t129: f64 = k[11] * t128;
+        out.a[3][14] = t129;
+        let t130: f64 = s.q[0][1] * t127;
+        let t131: f64 = k[11] * t130;
+        out.a[4][14] = t131;
+        let t132: f64 = s.q[0][2] * t127;
+        let t133: f64 = k[11] * t132;
+        out.a[5][14] = t133;
+        let t134: f64 = k[14] * (-(k[12] * t132) - t133);
+        let t135: f64 = k[14] * (-(k[12] * t130) - t131);
+        let t136: f64 = s.q[0][1] * t134 - s.q[0][2] * t135;
+        let t137: f64 = k[14] * (-(k[12] * t128) - t129);
+        let t138: f64 = s.q[0][2] * t137 - s.q[0][0] * t134;
+        let t139: f64 = s.q[0][0] * t135 - s.q[0][1] * t137;
+        out.a[14][14] = t14 * t136 + t21 * t138 + t24 * t139;
+        out.a[15][14] = t26 * t136 + t28 * t138 - s.q[0][1] * t139;
+        let t140: f64 = s.omega[0][0] * t26;
+        let t141: f64 = s.omega[0][1] * t28;
+        let t142: f64 = s.q[0][1] * s.omega[0][2];
+        let t143: f64 = k[13] * (k[10] * (t140 + t140 + (t141 + t141) + (-t142 - t142)));
+        let t144: f64 = s.q[0][0] * t143;
+        let t145: f64 = k[11] * t144;
+        out.a[3][15] = t145;
+        let t146: f64 = s.q[0][1] * t143;
+        let t147: f64 = k[11] * t146;
+        out.a[4][15] = t147;
+        let t148: f64 = s.q[0][2] * t143;
+        let t149: f64 = k[11] * t148;
+        out.a[5][15] = t149;
+        let t150: f64 = k[14] * (-(k[12] * t148) - t149);
+        let t151: f64 = k[14] * (-(k[12] * t146) - t147);
+        let t152: f64 = s.q[0][1] * t150 - s.q[0][2] * t151;
+        let t153: f64 = k[14] * (-(k[12] * t144) - t145);
+        let t154: f64 = s.q[0][2] * t153 - s.q[0][0] * t150;
+        let t155: f64 = s.q[0][0] * t151 - s.q[0][1] * t153;
+        out.a[14][15] = t14 * t152 + t21 * t154 + t24 * t155;
+        out.a[15][15] = t26 * t152 + t28 * t154 - s.q[0][1] * t155;
+        let t156: f64 = k[13] * (k[11] * t62);
+        let t157: f64 = s.q[0][0] * t156;
+        let t158: f64 = k[11] * (t157 - s.r[0][2]);
+        out.b[3][0] = t158;
+        let t159: f64 = s.q[0][1] * t156;
+        let t160: f64 = k[11] * (t159 - s.r[1][2]);
+        out.b[4][0] = t160;
+        let t161: f64 = s.q[0][2] * t156;
+        let t162: f64 = k[11] * (t161 - s.r[2][2]);
+        out.b[5][0] = t162;
+        let t163: f64 = k[14] * (-(k[12] * t161) - t162);
+        let t164: f64 = k[14] * (-(k[12] * t159) - t160);
+        let t165: f64 = s.q[0][1] * t163 - s.q[0][2] * t164;
+        let t166: f64 = k[14] * (-(k[12] * t157) - t158);
+        let t167: f64 = s.q[0][2] * t166 - s.q[0][0] * t163;
+        let t168: f64 = s.q[0][0] * t164 - s.q[0][1] * t166;
+        out.b[14][0] = t14 * t165 + t21 * t167 + t24 * t168;
+        out.b[15][0] = t26 * t165 + t28 * t167 - s.q[0][1] * t168;
         out.a[0][0] = 0.0;
         out.a[0][1] = 0.0;
         out.a[0][2] = 0.0;
@@ -2144,8 +1912,14 @@ impl Model {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+    /// Every field of `out` is overwritten.
+    pub fn forward_dynamics_batch(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
     /// target: 256-bit instructions, bit-identical results.
@@ -2159,56 +1933,58 @@ impl Model {
         &self,
         s: &StateBatch,
         u: &InputBatch,
-    ) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// The body of the batch entry points, inlined into each.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+    fn forward_dynamics_batch_body(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
         let k = &self.k;
         let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: Lanes = u.f * Lanes::splat(k[11])
             * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let tension_0: Lanes = (Lanes::splat(k[10]) * t1 + t2) * Lanes::splat(k[13]);
+        out.tension[0] = tension_0;
         let t3: Lanes = s.q[0][0] * tension_0;
-        let t4: Lanes = s.q[0][1] * tension_0;
-        let t5: Lanes = s.q[0][2] * tension_0;
-        let t6: Lanes = Lanes::splat(k[11]) * (t3 - s.r[0][2] * u.f);
-        let t7: Lanes = Lanes::splat(k[11]) * (t4 - s.r[1][2] * u.f);
-        let t8: Lanes = Lanes::splat(k[11]) * (t5 - s.r[2][2] * u.f);
-        let t9: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t3) - t6);
-        let t10: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t4) - t7);
-        let t11: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t5) - t8);
+        let t4: Lanes = Lanes::splat(k[11]) * (t3 - s.r[0][2] * u.f);
+        out.xdd[0] = t4;
+        let t5: Lanes = s.q[0][1] * tension_0;
+        let t6: Lanes = Lanes::splat(k[11]) * (t5 - s.r[1][2] * u.f);
+        out.xdd[1] = t6;
+        let t7: Lanes = s.q[0][2] * tension_0;
+        let t8: Lanes = Lanes::splat(k[11]) * (t7 - s.r[2][2] * u.f);
+        out.xdd[2] = Lanes::splat(k[9]) + t8;
+        let t9: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
+            + Lanes::splat(k[8]) * s.big_omega[2];
+        let t10: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
+            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t11: Lanes = u.moment[0] - (s.big_omega[1] * t9 - s.big_omega[2] * t10);
         let t12: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
             + Lanes::splat(k[2]) * s.big_omega[2];
-        let t13: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t14: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
-            + Lanes::splat(k[8]) * s.big_omega[2];
-        let t15: Lanes = u.moment[0] - (s.big_omega[1] * t14 - s.big_omega[2] * t13);
-        let t16: Lanes = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t14);
-        let t17: Lanes = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t12);
-        AccelBatch {
-            xdd: [t6, t7, Lanes::splat(k[9]) + t8],
-            big_omega_dot: [
-                t15 * Lanes::splat(k[15]) + t16 * Lanes::splat(k[16])
-                    + t17 * Lanes::splat(k[17]),
-                t15 * Lanes::splat(k[18]) + t16 * Lanes::splat(k[19])
-                    + t17 * Lanes::splat(k[20]),
-                t15 * Lanes::splat(k[21]) + t16 * Lanes::splat(k[22])
-                    + t17 * Lanes::splat(k[23]),
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t11 - s.q[0][2] * t10,
-                    s.q[0][2] * t9 - s.q[0][0] * t11,
-                    s.q[0][0] * t10 - s.q[0][1] * t9,
-                ],
-            ],
-            qdd: [[t9, t10, t11]],
-            tension: [tension_0],
-        }
+        let t13: Lanes = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t9);
+        let t14: Lanes = u.moment[2] - (s.big_omega[0] * t10 - s.big_omega[1] * t12);
+        out.big_omega_dot[0] = t11 * Lanes::splat(k[15]) + t13 * Lanes::splat(k[16])
+            + t14 * Lanes::splat(k[17]);
+        out.big_omega_dot[1] = t11 * Lanes::splat(k[18]) + t13 * Lanes::splat(k[19])
+            + t14 * Lanes::splat(k[20]);
+        out.big_omega_dot[2] = t11 * Lanes::splat(k[21]) + t13 * Lanes::splat(k[22])
+            + t14 * Lanes::splat(k[23]);
+        let t15: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t7) - t8);
+        out.qdd[0][2] = t15;
+        let t16: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t5) - t6);
+        out.qdd[0][1] = t16;
+        out.omega_dot[0][0] = s.q[0][1] * t15 - s.q[0][2] * t16;
+        let t17: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t3) - t4);
+        out.qdd[0][0] = t17;
+        out.omega_dot[0][1] = s.q[0][2] * t17 - s.q[0][0] * t15;
+        out.omega_dot[0][2] = s.q[0][0] * t16 - s.q[0][1] * t17;
     }
 }

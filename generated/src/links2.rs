@@ -312,7 +312,7 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 8;
+pub const LANES: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -332,10 +332,6 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
-            self.0[4] + o.0[4],
-            self.0[5] + o.0[5],
-            self.0[6] + o.0[6],
-            self.0[7] + o.0[7],
         ])
     }
 }
@@ -348,10 +344,6 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
-            self.0[4] - o.0[4],
-            self.0[5] - o.0[5],
-            self.0[6] - o.0[6],
-            self.0[7] - o.0[7],
         ])
     }
 }
@@ -364,10 +356,6 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
-            self.0[4] * o.0[4],
-            self.0[5] * o.0[5],
-            self.0[6] * o.0[6],
-            self.0[7] * o.0[7],
         ])
     }
 }
@@ -380,10 +368,6 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
-            self.0[4] / o.0[4],
-            self.0[5] / o.0[5],
-            self.0[6] / o.0[6],
-            self.0[7] / o.0[7],
         ])
     }
 }
@@ -391,16 +375,7 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([
-            -self.0[0],
-            -self.0[1],
-            -self.0[2],
-            -self.0[3],
-            -self.0[4],
-            -self.0[5],
-            -self.0[6],
-            -self.0[7],
-        ])
+        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -446,68 +421,14 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([
-                    states[0].x[0],
-                    states[1].x[0],
-                    states[2].x[0],
-                    states[3].x[0],
-                    states[4].x[0],
-                    states[5].x[0],
-                    states[6].x[0],
-                    states[7].x[0],
-                ]),
-                Lanes([
-                    states[0].x[1],
-                    states[1].x[1],
-                    states[2].x[1],
-                    states[3].x[1],
-                    states[4].x[1],
-                    states[5].x[1],
-                    states[6].x[1],
-                    states[7].x[1],
-                ]),
-                Lanes([
-                    states[0].x[2],
-                    states[1].x[2],
-                    states[2].x[2],
-                    states[3].x[2],
-                    states[4].x[2],
-                    states[5].x[2],
-                    states[6].x[2],
-                    states[7].x[2],
-                ]),
+                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
+                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
+                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
             ],
             v: [
-                Lanes([
-                    states[0].v[0],
-                    states[1].v[0],
-                    states[2].v[0],
-                    states[3].v[0],
-                    states[4].v[0],
-                    states[5].v[0],
-                    states[6].v[0],
-                    states[7].v[0],
-                ]),
-                Lanes([
-                    states[0].v[1],
-                    states[1].v[1],
-                    states[2].v[1],
-                    states[3].v[1],
-                    states[4].v[1],
-                    states[5].v[1],
-                    states[6].v[1],
-                    states[7].v[1],
-                ]),
-                Lanes([
-                    states[0].v[2],
-                    states[1].v[2],
-                    states[2].v[2],
-                    states[3].v[2],
-                    states[4].v[2],
-                    states[5].v[2],
-                    states[6].v[2],
-                    states[7].v[2],
-                ]),
+                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
+                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
+                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
             ],
             r: [
                 [
@@ -516,30 +437,18 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
-                        states[4].r[0][0],
-                        states[5].r[0][0],
-                        states[6].r[0][0],
-                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
-                        states[4].r[0][1],
-                        states[5].r[0][1],
-                        states[6].r[0][1],
-                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
-                        states[4].r[0][2],
-                        states[5].r[0][2],
-                        states[6].r[0][2],
-                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -548,30 +457,18 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
-                        states[4].r[1][0],
-                        states[5].r[1][0],
-                        states[6].r[1][0],
-                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
-                        states[4].r[1][1],
-                        states[5].r[1][1],
-                        states[6].r[1][1],
-                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
-                        states[4].r[1][2],
-                        states[5].r[1][2],
-                        states[6].r[1][2],
-                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -580,30 +477,18 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
-                        states[4].r[2][0],
-                        states[5].r[2][0],
-                        states[6].r[2][0],
-                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
-                        states[4].r[2][1],
-                        states[5].r[2][1],
-                        states[6].r[2][1],
-                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
-                        states[4].r[2][2],
-                        states[5].r[2][2],
-                        states[6].r[2][2],
-                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -613,30 +498,18 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -646,30 +519,18 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
-                        states[4].q[0][0],
-                        states[5].q[0][0],
-                        states[6].q[0][0],
-                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
-                        states[4].q[0][1],
-                        states[5].q[0][1],
-                        states[6].q[0][1],
-                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
-                        states[4].q[0][2],
-                        states[5].q[0][2],
-                        states[6].q[0][2],
-                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -678,30 +539,18 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
-                        states[4].q[1][0],
-                        states[5].q[1][0],
-                        states[6].q[1][0],
-                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
-                        states[4].q[1][1],
-                        states[5].q[1][1],
-                        states[6].q[1][1],
-                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
-                        states[4].q[1][2],
-                        states[5].q[1][2],
-                        states[6].q[1][2],
-                        states[7].q[1][2],
                     ]),
                 ],
             ],
@@ -712,30 +561,18 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
-                        states[4].omega[0][0],
-                        states[5].omega[0][0],
-                        states[6].omega[0][0],
-                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
-                        states[4].omega[0][1],
-                        states[5].omega[0][1],
-                        states[6].omega[0][1],
-                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
-                        states[4].omega[0][2],
-                        states[5].omega[0][2],
-                        states[6].omega[0][2],
-                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -744,30 +581,18 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
-                        states[4].omega[1][0],
-                        states[5].omega[1][0],
-                        states[6].omega[1][0],
-                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
-                        states[4].omega[1][1],
-                        states[5].omega[1][1],
-                        states[6].omega[1][1],
-                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
-                        states[4].omega[1][2],
-                        states[5].omega[1][2],
-                        states[6].omega[1][2],
-                        states[7].omega[1][2],
                     ]),
                 ],
             ],
@@ -778,52 +603,39 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([
-                inputs[0].f,
-                inputs[1].f,
-                inputs[2].f,
-                inputs[3].f,
-                inputs[4].f,
-                inputs[5].f,
-                inputs[6].f,
-                inputs[7].f,
-            ]),
+            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
-                    inputs[4].moment[0],
-                    inputs[5].moment[0],
-                    inputs[6].moment[0],
-                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
-                    inputs[4].moment[1],
-                    inputs[5].moment[1],
-                    inputs[6].moment[1],
-                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
-                    inputs[4].moment[2],
-                    inputs[5].moment[2],
-                    inputs[6].moment[2],
-                    inputs[7].moment[2],
                 ]),
             ],
         }
     }
 }
 impl AccelBatch {
+    /// All zeros: a buffer for [`Model::forward_dynamics_batch`] to fill in.
+    pub const ZERO: AccelBatch = AccelBatch {
+        xdd: [Lanes::splat(0.0); 3],
+        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
+        qdd: [[Lanes::splat(0.0); 3]; LINKS],
+        tension: [Lanes::splat(0.0); LINKS],
+    };
     /// Unpacks the batch into one [`Accel`] per state.
     pub fn to_accels(&self) -> [Accel; LANES] {
         [
@@ -927,106 +739,6 @@ impl AccelBatch {
                 ],
                 tension: [self.tension[0].0[3], self.tension[1].0[3]],
             },
-            Accel {
-                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[4],
-                        self.omega_dot[0][1].0[4],
-                        self.omega_dot[0][2].0[4],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[4],
-                        self.omega_dot[1][1].0[4],
-                        self.omega_dot[1][2].0[4],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
-                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
-                ],
-                tension: [self.tension[0].0[4], self.tension[1].0[4]],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[5],
-                        self.omega_dot[0][1].0[5],
-                        self.omega_dot[0][2].0[5],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[5],
-                        self.omega_dot[1][1].0[5],
-                        self.omega_dot[1][2].0[5],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
-                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
-                ],
-                tension: [self.tension[0].0[5], self.tension[1].0[5]],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[6],
-                        self.omega_dot[0][1].0[6],
-                        self.omega_dot[0][2].0[6],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[6],
-                        self.omega_dot[1][1].0[6],
-                        self.omega_dot[1][2].0[6],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
-                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
-                ],
-                tension: [self.tension[0].0[6], self.tension[1].0[6]],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[7],
-                        self.omega_dot[0][1].0[7],
-                        self.omega_dot[0][2].0[7],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[7],
-                        self.omega_dot[1][1].0[7],
-                        self.omega_dot[1][2].0[7],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
-                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
-                ],
-                tension: [self.tension[0].0[7], self.tension[1].0[7]],
-            },
         ]
     }
 }
@@ -1037,61 +749,61 @@ impl Model {
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
         let mut out = Accel::ZERO;
-        let t1: f64 = k[13]
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t4: f64 = k[10] * t2
+        let t2: f64 = k[10] * t1
             + u.f * k[12] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t5: f64 = t1 * k[16];
-        let tension_1: f64 = (k[11] * t3 + t4 * t5) * (1.0 / (k[15] - t1 * t5));
+        let t3: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t4: f64 = t3 * k[16];
+        let t5: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let tension_1: f64 = (k[11] * t5 + t2 * t4) * (1.0 / (k[15] - t3 * t4));
         out.tension[1] = tension_1;
-        let tension_0: f64 = t4 * k[16] + t5 * tension_1;
+        let tension_0: f64 = t2 * k[16] + t4 * tension_1;
         out.tension[0] = tension_0;
         let t6: f64 = s.q[0][0] * tension_0;
-        let t7: f64 = s.q[0][1] * tension_0;
-        let t8: f64 = s.q[0][2] * tension_0;
-        let t9: f64 = k[12] * (t6 - s.r[0][2] * u.f);
-        out.xdd[0] = t9;
-        let t10: f64 = k[12] * (t7 - s.r[1][2] * u.f);
-        out.xdd[1] = t10;
-        let t11: f64 = k[12] * (t8 - s.r[2][2] * u.f);
-        let t12: f64 = s.q[1][0] * tension_1;
-        let t13: f64 = s.q[1][1] * tension_1;
-        let t14: f64 = s.q[1][2] * tension_1;
-        let t15: f64 = k[13] * (t12 - t6);
-        let t16: f64 = k[13] * (t13 - t7);
-        let t17: f64 = k[13] * (t14 - t8);
-        let t18: f64 = k[17] * (t15 - t9);
-        out.qdd[0][0] = t18;
-        let t19: f64 = k[17] * (t16 - t10);
-        out.qdd[0][1] = t19;
-        let t20: f64 = k[17] * (t17 - t11);
-        out.qdd[0][2] = t20;
-        let t21: f64 = k[18] * (-(k[14] * t12) - t15);
-        out.qdd[1][0] = t21;
-        let t22: f64 = k[18] * (-(k[14] * t13) - t16);
-        out.qdd[1][1] = t22;
-        let t23: f64 = k[18] * (-(k[14] * t14) - t17);
-        out.qdd[1][2] = t23;
-        out.omega_dot[0][0] = s.q[0][1] * t20 - s.q[0][2] * t19;
-        out.omega_dot[0][1] = s.q[0][2] * t18 - s.q[0][0] * t20;
-        out.omega_dot[0][2] = s.q[0][0] * t19 - s.q[0][1] * t18;
-        out.omega_dot[1][0] = s.q[1][1] * t23 - s.q[1][2] * t22;
-        out.omega_dot[1][1] = s.q[1][2] * t21 - s.q[1][0] * t23;
-        out.omega_dot[1][2] = s.q[1][0] * t22 - s.q[1][1] * t21;
+        let t7: f64 = k[12] * (t6 - s.r[0][2] * u.f);
+        out.xdd[0] = t7;
+        let t8: f64 = s.q[0][1] * tension_0;
+        let t9: f64 = k[12] * (t8 - s.r[1][2] * u.f);
+        out.xdd[1] = t9;
+        let t10: f64 = s.q[0][2] * tension_0;
+        let t11: f64 = k[12] * (t10 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t11;
-        let t24: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t25: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t26: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t27: f64 = u.moment[0] - (s.big_omega[1] * t26 - s.big_omega[2] * t25);
-        let t28: f64 = u.moment[1] - (s.big_omega[2] * t24 - s.big_omega[0] * t26);
-        let t29: f64 = u.moment[2] - (s.big_omega[0] * t25 - s.big_omega[1] * t24);
-        out.big_omega_dot[0] = t27 * k[19] + t28 * k[20] + t29 * k[21];
-        out.big_omega_dot[1] = t27 * k[22] + t28 * k[23] + t29 * k[24];
-        out.big_omega_dot[2] = t27 * k[25] + t28 * k[26] + t29 * k[27];
+        let t12: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t13: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t14: f64 = u.moment[0] - (s.big_omega[1] * t12 - s.big_omega[2] * t13);
+        let t15: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t16: f64 = u.moment[1] - (s.big_omega[2] * t15 - s.big_omega[0] * t12);
+        let t17: f64 = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t15);
+        out.big_omega_dot[0] = t14 * k[19] + t16 * k[20] + t17 * k[21];
+        out.big_omega_dot[1] = t14 * k[22] + t16 * k[23] + t17 * k[24];
+        out.big_omega_dot[2] = t14 * k[25] + t16 * k[26] + t17 * k[27];
+        let t18: f64 = s.q[1][2] * tension_1;
+        let t19: f64 = k[13] * (t18 - t10);
+        let t20: f64 = k[17] * (t19 - t11);
+        out.qdd[0][2] = t20;
+        let t21: f64 = s.q[1][1] * tension_1;
+        let t22: f64 = k[13] * (t21 - t8);
+        let t23: f64 = k[17] * (t22 - t9);
+        out.qdd[0][1] = t23;
+        out.omega_dot[0][0] = s.q[0][1] * t20 - s.q[0][2] * t23;
+        let t24: f64 = s.q[1][0] * tension_1;
+        let t25: f64 = k[13] * (t24 - t6);
+        let t26: f64 = k[17] * (t25 - t7);
+        out.qdd[0][0] = t26;
+        out.omega_dot[0][1] = s.q[0][2] * t26 - s.q[0][0] * t20;
+        out.omega_dot[0][2] = s.q[0][0] * t23 - s.q[0][1] * t26;
+        let t27: f64 = k[18] * (-(k[14] * t18) - t19);
+        out.qdd[1][2] = t27;
+        let t28: f64 = k[18] * (-(k[14] * t21) - t22);
+        out.qdd[1][1] = t28;
+        out.omega_dot[1][0] = s.q[1][1] * t27 - s.q[1][2] * t28;
+        let t29: f64 = k[18] * (-(k[14] * t24) - t25);
+        out.qdd[1][0] = t29;
+        out.omega_dot[1][1] = s.q[1][2] * t29 - s.q[1][0] * t27;
+        out.omega_dot[1][2] = s.q[1][0] * t28 - s.q[1][1] * t29;
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -1932,555 +1644,563 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
         let k = &self.k;
-        let t1: f64 = k[13]
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t4: f64 = u.f * k[12];
-        let t5: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let t6: f64 = k[10] * t2 + t4 * t5;
-        let t7: f64 = t1 * k[16];
-        let t8: f64 = 1.0 / (k[15] - t1 * t7);
-        let tension_1: f64 = (k[11] * t3 + t6 * t7) * t8;
-        let tension_0: f64 = t6 * k[16] + t7 * tension_1;
-        let t9: f64 = s.q[0][0] * tension_0;
-        let t10: f64 = s.q[0][1] * tension_0;
-        let t11: f64 = s.q[0][2] * tension_0;
-        let t12: f64 = s.q[1][0] * tension_1;
-        let t13: f64 = s.q[1][1] * tension_1;
-        let t14: f64 = s.q[1][2] * tension_1;
-        let t15: f64 = k[13] * (t12 - t9);
-        let t16: f64 = k[13] * (t13 - t10);
-        let t17: f64 = k[13] * (t14 - t11);
-        let t18: f64 = k[17] * (t15 - k[12] * (t9 - s.r[0][2] * u.f));
-        let t19: f64 = k[17] * (t16 - k[12] * (t10 - s.r[1][2] * u.f));
-        let t20: f64 = k[17] * (t17 - k[12] * (t11 - s.r[2][2] * u.f));
-        let t21: f64 = k[18] * (-(k[14] * t12) - t15);
-        let t22: f64 = k[18] * (-(k[14] * t13) - t16);
-        let t23: f64 = k[18] * (-(k[14] * t14) - t17);
-        let t24: f64 = s.q[0][1] * t20 - s.q[0][2] * t19;
-        let t25: f64 = s.q[0][2] * t18 - s.q[0][0] * t20;
-        let t26: f64 = s.q[0][0] * t19 - s.q[0][1] * t18;
-        let t27: f64 = s.q[1][1] * t23 - s.q[1][2] * t22;
-        let t28: f64 = s.q[1][2] * t21 - s.q[1][0] * t23;
-        let t29: f64 = s.q[1][0] * t22 - s.q[1][1] * t21;
-        let t30: f64 = k[1] * s.big_omega[1];
-        let t31: f64 = k[2] * s.big_omega[2];
-        let t32: f64 = k[0] * s.big_omega[0] + t30 + t31;
-        let t33: f64 = k[3] * s.big_omega[0];
-        let t34: f64 = k[5] * s.big_omega[2];
-        let t35: f64 = t33 + k[4] * s.big_omega[1] + t34;
-        let t36: f64 = k[6] * s.big_omega[0];
-        let t37: f64 = k[7] * s.big_omega[1];
-        let t38: f64 = t36 + t37 + k[8] * s.big_omega[2];
-        let t39: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t40: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t41: f64 = s.q[0][0] * s.q[0][0];
-        let t42: f64 = s.q[0][0] * s.q[0][1];
-        let t43: f64 = -(t39 * t42);
-        let t44: f64 = s.q[0][1] * s.q[0][1];
-        let t45: f64 = t40 * t42;
-        let t46: f64 = if s.q[0][2] >= 0.0 { 1.0 - t39 * t41 } else { 1.0 - t40 * t41 };
-        let t47: f64 = if s.q[0][2] >= 0.0 { t43 } else { -t45 };
-        let t48: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t49: f64 = if s.q[0][2] >= 0.0 { t43 } else { t45 };
-        let t50: f64 = if s.q[0][2] >= 0.0 { 1.0 - t39 * t44 } else { t40 * t44 - 1.0 };
-        let t51: f64 = 1.0 / (s.q[1][2] + 1.0);
-        let t52: f64 = 1.0 / (1.0 - s.q[1][2]);
-        let t53: f64 = s.q[1][0] * s.q[1][0];
-        let t54: f64 = s.q[1][0] * s.q[1][1];
-        let t55: f64 = -(t51 * t54);
-        let t56: f64 = s.q[1][1] * s.q[1][1];
-        let t57: f64 = t52 * t54;
-        let t58: f64 = if s.q[1][2] >= 0.0 { 1.0 - t51 * t53 } else { 1.0 - t52 * t53 };
-        let t59: f64 = if s.q[1][2] >= 0.0 { t55 } else { -t57 };
-        let t60: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
-        let t61: f64 = if s.q[1][2] >= 0.0 { t55 } else { t57 };
-        let t62: f64 = if s.q[1][2] >= 0.0 { 1.0 - t51 * t56 } else { t52 * t56 - 1.0 };
-        let t63: f64 = s.q[0][2] * t47 - s.q[0][1] * t48;
-        let t64: f64 = s.q[0][0] * t48 - s.q[0][2] * t46;
-        let t65: f64 = s.q[0][1] * t46 - s.q[0][0] * t47;
-        let t66: f64 = s.omega[0][2] * t47 - s.omega[0][1] * t48;
-        let t67: f64 = s.omega[0][0] * t48 - s.omega[0][2] * t46;
-        let t68: f64 = s.omega[0][1] * t46 - s.omega[0][0] * t47;
-        let t69: f64 = t44 + s.q[0][2] * t50;
-        let t70: f64 = -t42 - s.q[0][2] * t49;
-        let t71: f64 = s.q[0][1] * t49 - s.q[0][0] * t50;
-        let t72: f64 = s.omega[0][2] * t50 + s.q[0][1] * s.omega[0][1];
-        let t73: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t49;
-        let t74: f64 = s.omega[0][1] * t49 - s.omega[0][0] * t50;
-        let t75: f64 = s.q[1][2] * t59 - s.q[1][1] * t60;
-        let t76: f64 = s.q[1][0] * t60 - s.q[1][2] * t58;
-        let t77: f64 = s.q[1][1] * t58 - s.q[1][0] * t59;
-        let t78: f64 = s.omega[1][2] * t59 - s.omega[1][1] * t60;
-        let t79: f64 = s.omega[1][0] * t60 - s.omega[1][2] * t58;
-        let t80: f64 = s.omega[1][1] * t58 - s.omega[1][0] * t59;
-        let t81: f64 = t56 + s.q[1][2] * t62;
-        let t82: f64 = -t54 - s.q[1][2] * t61;
-        let t83: f64 = s.q[1][1] * t61 - s.q[1][0] * t62;
-        let t84: f64 = s.omega[1][2] * t62 + s.q[1][1] * s.omega[1][1];
-        let t85: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t61;
-        let t86: f64 = s.omega[1][1] * t61 - s.omega[1][0] * t62;
-        let t87: f64 = t4
+        let t1: f64 = u.f * k[12];
+        let t2: f64 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t88: f64 = t8 * (t7 * t87);
-        let t89: f64 = k[16] * t87 + t7 * t88;
-        let t90: f64 = s.q[0][0] * t89;
-        let t91: f64 = s.q[0][1] * t89;
-        let t92: f64 = s.q[0][2] * t89;
-        let t93: f64 = k[12] * (s.r[0][1] * u.f + t90);
-        out.a[3][6] = t93;
-        let t94: f64 = k[12] * (s.r[1][1] * u.f + t91);
-        out.a[4][6] = t94;
-        let t95: f64 = k[12] * (s.r[2][1] * u.f + t92);
-        out.a[5][6] = t95;
-        let t96: f64 = s.q[1][0] * t88;
-        let t97: f64 = s.q[1][1] * t88;
-        let t98: f64 = s.q[1][2] * t88;
-        let t99: f64 = k[13] * (t96 - t90);
-        let t100: f64 = k[13] * (t97 - t91);
-        let t101: f64 = k[13] * (t98 - t92);
-        let t102: f64 = k[17] * (t99 - t93);
-        let t103: f64 = k[17] * (t100 - t94);
-        let t104: f64 = k[17] * (t101 - t95);
-        let t105: f64 = k[18] * (-(k[14] * t96) - t99);
-        let t106: f64 = k[18] * (-(k[14] * t97) - t100);
-        let t107: f64 = k[18] * (-(k[14] * t98) - t101);
-        let t108: f64 = s.q[0][1] * t104 - s.q[0][2] * t103;
-        let t109: f64 = s.q[0][2] * t102 - s.q[0][0] * t104;
-        let t110: f64 = s.q[0][0] * t103 - s.q[0][1] * t102;
-        let t111: f64 = s.q[1][1] * t107 - s.q[1][2] * t106;
-        let t112: f64 = s.q[1][2] * t105 - s.q[1][0] * t107;
-        let t113: f64 = s.q[1][0] * t106 - s.q[1][1] * t105;
-        let t114: f64 = t4 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t115: f64 = t8 * (t7 * t114);
-        let t116: f64 = k[16] * t114 + t7 * t115;
-        let t117: f64 = s.q[0][0] * t116;
-        let t118: f64 = s.q[0][1] * t116;
-        let t119: f64 = s.q[0][2] * t116;
-        let t120: f64 = k[12] * (t117 - s.r[0][0] * u.f);
-        out.a[3][7] = t120;
-        let t121: f64 = k[12] * (t118 - s.r[1][0] * u.f);
-        out.a[4][7] = t121;
-        let t122: f64 = k[12] * (t119 - s.r[2][0] * u.f);
-        out.a[5][7] = t122;
-        let t123: f64 = s.q[1][0] * t115;
-        let t124: f64 = s.q[1][1] * t115;
-        let t125: f64 = s.q[1][2] * t115;
-        let t126: f64 = k[13] * (t123 - t117);
-        let t127: f64 = k[13] * (t124 - t118);
-        let t128: f64 = k[13] * (t125 - t119);
-        let t129: f64 = k[17] * (t126 - t120);
-        let t130: f64 = k[17] * (t127 - t121);
-        let t131: f64 = k[17] * (t128 - t122);
-        let t132: f64 = k[18] * (-(k[14] * t123) - t126);
-        let t133: f64 = k[18] * (-(k[14] * t124) - t127);
-        let t134: f64 = k[18] * (-(k[14] * t125) - t128);
-        let t135: f64 = s.q[0][1] * t131 - s.q[0][2] * t130;
-        let t136: f64 = s.q[0][2] * t129 - s.q[0][0] * t131;
-        let t137: f64 = s.q[0][0] * t130 - s.q[0][1] * t129;
-        let t138: f64 = s.q[1][1] * t134 - s.q[1][2] * t133;
-        let t139: f64 = s.q[1][2] * t132 - s.q[1][0] * t134;
-        let t140: f64 = s.q[1][0] * t133 - s.q[1][1] * t132;
-        let t141: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t142: f64 = t36 + t38 - k[0] * s.big_omega[2];
-        let t143: f64 = k[0] * s.big_omega[1] - (t33 + t35);
-        out.a[9][9] = k[19] * t141 + k[20] * t142 + k[21] * t143;
-        out.a[10][9] = k[22] * t141 + k[23] * t142 + k[24] * t143;
-        out.a[11][9] = k[25] * t141 + k[26] * t142 + k[27] * t143;
-        let t144: f64 = k[4] * s.big_omega[2] - (t37 + t38);
-        let t145: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t146: f64 = t30 + t32 - k[4] * s.big_omega[0];
-        out.a[9][10] = k[19] * t144 + k[20] * t145 + k[21] * t146;
-        out.a[10][10] = k[22] * t144 + k[23] * t145 + k[24] * t146;
-        out.a[11][10] = k[25] * t144 + k[26] * t145 + k[27] * t146;
-        let t147: f64 = t34 + t35 - k[8] * s.big_omega[1];
-        let t148: f64 = k[8] * s.big_omega[0] - (t31 + t32);
-        let t149: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        out.a[9][11] = k[19] * t147 + k[20] * t148 + k[21] * t149;
-        out.a[10][11] = k[22] * t147 + k[23] * t148 + k[24] * t149;
-        out.a[11][11] = k[25] * t147 + k[26] * t148 + k[27] * t149;
-        let t150: f64 = k[13] * (s.q[1][0] * t63 + s.q[1][1] * t64 + s.q[1][2] * t65);
-        let t151: f64 = s.omega[0][0] * t66;
-        let t152: f64 = s.omega[0][1] * t67;
-        let t153: f64 = s.omega[0][2] * t68;
-        let t154: f64 = k[10] * (t151 + t151 + (t152 + t152) + (t153 + t153))
-            + t4 * (s.r[0][2] * t63 + s.r[1][2] * t64 + s.r[2][2] * t65);
-        let t155: f64 = t154 + tension_1 * t150;
-        let t156: f64 = t8 * (tension_0 * t150 + t7 * t155);
-        let t157: f64 = k[16] * t155 + t7 * t156;
-        let t158: f64 = tension_0 * t63 + s.q[0][0] * t157;
-        let t159: f64 = tension_0 * t64 + s.q[0][1] * t157;
-        let t160: f64 = tension_0 * t65 + s.q[0][2] * t157;
-        let t161: f64 = k[12] * t158;
-        out.a[3][12] = t161;
-        let t162: f64 = k[12] * t159;
-        out.a[4][12] = t162;
-        let t163: f64 = k[12] * t160;
-        out.a[5][12] = t163;
-        let t164: f64 = s.q[1][0] * t156;
-        let t165: f64 = s.q[1][1] * t156;
-        let t166: f64 = s.q[1][2] * t156;
-        let t167: f64 = k[13] * (t164 - t158);
-        let t168: f64 = k[13] * (t165 - t159);
-        let t169: f64 = k[13] * (t166 - t160);
-        let t170: f64 = k[17] * (t167 - t161);
-        let t171: f64 = k[17] * (t168 - t162);
-        let t172: f64 = k[17] * (t169 - t163);
-        let t173: f64 = k[18] * (-(k[14] * t164) - t167);
-        let t174: f64 = k[18] * (-(k[14] * t165) - t168);
-        let t175: f64 = k[18] * (-(k[14] * t166) - t169);
-        let t176: f64 = t20 * t64 + s.q[0][1] * t172 - (t19 * t65 + s.q[0][2] * t171);
-        let t177: f64 = t18 * t65 + s.q[0][2] * t170 - (t20 * t63 + s.q[0][0] * t172);
-        let t178: f64 = t19 * t63 + s.q[0][0] * t171 - (t18 * t64 + s.q[0][1] * t170);
-        let t179: f64 = s.q[1][1] * t175 - s.q[1][2] * t174;
-        let t180: f64 = s.q[1][2] * t173 - s.q[1][0] * t175;
-        let t181: f64 = s.q[1][0] * t174 - s.q[1][1] * t173;
-        let t182: f64 = k[13] * (s.q[1][0] * t69 + s.q[1][1] * t70 + s.q[1][2] * t71);
-        let t183: f64 = s.omega[0][0] * t72;
-        let t184: f64 = s.omega[0][1] * t73;
-        let t185: f64 = s.omega[0][2] * t74;
-        let t186: f64 = k[10] * (t183 + t183 + (t184 + t184) + (t185 + t185))
-            + t4 * (s.r[0][2] * t69 + s.r[1][2] * t70 + s.r[2][2] * t71);
-        let t187: f64 = t186 + tension_1 * t182;
-        let t188: f64 = t8 * (tension_0 * t182 + t7 * t187);
-        let t189: f64 = k[16] * t187 + t7 * t188;
-        let t190: f64 = tension_0 * t69 + s.q[0][0] * t189;
-        let t191: f64 = tension_0 * t70 + s.q[0][1] * t189;
-        let t192: f64 = tension_0 * t71 + s.q[0][2] * t189;
-        let t193: f64 = k[12] * t190;
-        out.a[3][13] = t193;
-        let t194: f64 = k[12] * t191;
-        out.a[4][13] = t194;
-        let t195: f64 = k[12] * t192;
-        out.a[5][13] = t195;
-        let t196: f64 = s.q[1][0] * t188;
-        let t197: f64 = s.q[1][1] * t188;
-        let t198: f64 = s.q[1][2] * t188;
-        let t199: f64 = k[13] * (t196 - t190);
-        let t200: f64 = k[13] * (t197 - t191);
-        let t201: f64 = k[13] * (t198 - t192);
-        let t202: f64 = k[17] * (t199 - t193);
-        let t203: f64 = k[17] * (t200 - t194);
-        let t204: f64 = k[17] * (t201 - t195);
-        let t205: f64 = k[18] * (-(k[14] * t196) - t199);
-        let t206: f64 = k[18] * (-(k[14] * t197) - t200);
-        let t207: f64 = k[18] * (-(k[14] * t198) - t201);
-        let t208: f64 = t20 * t70 + s.q[0][1] * t204 - (t19 * t71 + s.q[0][2] * t203);
-        let t209: f64 = t18 * t71 + s.q[0][2] * t202 - (t20 * t69 + s.q[0][0] * t204);
-        let t210: f64 = t19 * t69 + s.q[0][0] * t203 - (t18 * t70 + s.q[0][1] * t202);
-        let t211: f64 = s.q[1][1] * t207 - s.q[1][2] * t206;
-        let t212: f64 = s.q[1][2] * t205 - s.q[1][0] * t207;
-        let t213: f64 = s.q[1][0] * t206 - s.q[1][1] * t205;
-        let t214: f64 = k[13] * (s.q[0][0] * t75 + s.q[0][1] * t76 + s.q[0][2] * t77);
-        let t215: f64 = s.omega[1][0] * t78;
-        let t216: f64 = s.omega[1][1] * t79;
-        let t217: f64 = s.omega[1][2] * t80;
-        let t218: f64 = tension_1 * t214;
-        let t219: f64 = t8
-            * (k[11] * (t215 + t215 + (t216 + t216) + (t217 + t217)) + tension_0 * t214 + t7 * t218);
-        let t220: f64 = k[16] * t218 + t7 * t219;
-        let t221: f64 = s.q[0][0] * t220;
-        let t222: f64 = s.q[0][1] * t220;
-        let t223: f64 = s.q[0][2] * t220;
-        let t224: f64 = k[12] * t221;
-        out.a[3][14] = t224;
-        let t225: f64 = k[12] * t222;
-        out.a[4][14] = t225;
-        let t226: f64 = k[12] * t223;
-        out.a[5][14] = t226;
-        let t227: f64 = tension_1 * t75 + s.q[1][0] * t219;
-        let t228: f64 = tension_1 * t76 + s.q[1][1] * t219;
-        let t229: f64 = tension_1 * t77 + s.q[1][2] * t219;
-        let t230: f64 = k[13] * (t227 - t221);
-        let t231: f64 = k[13] * (t228 - t222);
-        let t232: f64 = k[13] * (t229 - t223);
-        let t233: f64 = k[17] * (t230 - t224);
-        let t234: f64 = k[17] * (t231 - t225);
-        let t235: f64 = k[17] * (t232 - t226);
-        let t236: f64 = k[18] * (-(k[14] * t227) - t230);
-        let t237: f64 = k[18] * (-(k[14] * t228) - t231);
-        let t238: f64 = k[18] * (-(k[14] * t229) - t232);
-        let t239: f64 = s.q[0][1] * t235 - s.q[0][2] * t234;
-        let t240: f64 = s.q[0][2] * t233 - s.q[0][0] * t235;
-        let t241: f64 = s.q[0][0] * t234 - s.q[0][1] * t233;
-        let t242: f64 = t23 * t76 + s.q[1][1] * t238 - (t22 * t77 + s.q[1][2] * t237);
-        let t243: f64 = t21 * t77 + s.q[1][2] * t236 - (t23 * t75 + s.q[1][0] * t238);
-        let t244: f64 = t22 * t75 + s.q[1][0] * t237 - (t21 * t76 + s.q[1][1] * t236);
-        let t245: f64 = k[13] * (s.q[0][0] * t81 + s.q[0][1] * t82 + s.q[0][2] * t83);
-        let t246: f64 = s.omega[1][0] * t84;
-        let t247: f64 = s.omega[1][1] * t85;
-        let t248: f64 = s.omega[1][2] * t86;
-        let t249: f64 = tension_1 * t245;
-        let t250: f64 = t8
-            * (k[11] * (t246 + t246 + (t247 + t247) + (t248 + t248)) + tension_0 * t245 + t7 * t249);
-        let t251: f64 = k[16] * t249 + t7 * t250;
-        let t252: f64 = s.q[0][0] * t251;
-        let t253: f64 = s.q[0][1] * t251;
-        let t254: f64 = s.q[0][2] * t251;
-        let t255: f64 = k[12] * t252;
-        out.a[3][15] = t255;
-        let t256: f64 = k[12] * t253;
-        out.a[4][15] = t256;
-        let t257: f64 = k[12] * t254;
-        out.a[5][15] = t257;
-        let t258: f64 = tension_1 * t81 + s.q[1][0] * t250;
-        let t259: f64 = tension_1 * t82 + s.q[1][1] * t250;
-        let t260: f64 = tension_1 * t83 + s.q[1][2] * t250;
-        let t261: f64 = k[13] * (t258 - t252);
-        let t262: f64 = k[13] * (t259 - t253);
-        let t263: f64 = k[13] * (t260 - t254);
-        let t264: f64 = k[17] * (t261 - t255);
-        let t265: f64 = k[17] * (t262 - t256);
-        let t266: f64 = k[17] * (t263 - t257);
-        let t267: f64 = k[18] * (-(k[14] * t258) - t261);
-        let t268: f64 = k[18] * (-(k[14] * t259) - t262);
-        let t269: f64 = k[18] * (-(k[14] * t260) - t263);
-        let t270: f64 = s.q[0][1] * t266 - s.q[0][2] * t265;
-        let t271: f64 = s.q[0][2] * t264 - s.q[0][0] * t266;
-        let t272: f64 = s.q[0][0] * t265 - s.q[0][1] * t264;
-        let t273: f64 = t23 * t82 + s.q[1][1] * t269 - (t22 * t83 + s.q[1][2] * t268);
-        let t274: f64 = t21 * t83 + s.q[1][2] * t267 - (t23 * t81 + s.q[1][0] * t269);
-        let t275: f64 = t22 * t81 + s.q[1][0] * t268 - (t21 * t82 + s.q[1][1] * t267);
-        let t276: f64 = s.omega[0][0] * t46;
-        let t277: f64 = s.omega[0][1] * t47;
-        let t278: f64 = s.omega[0][2] * t48;
-        let t279: f64 = k[10] * (t276 + t276 + (t277 + t277) + (t278 + t278));
-        let t280: f64 = t8 * (t7 * t279);
-        let t281: f64 = k[16] * t279 + t7 * t280;
-        let t282: f64 = s.q[0][0] * t281;
-        let t283: f64 = s.q[0][1] * t281;
-        let t284: f64 = s.q[0][2] * t281;
-        let t285: f64 = k[12] * t282;
-        out.a[3][16] = t285;
-        let t286: f64 = k[12] * t283;
-        out.a[4][16] = t286;
-        let t287: f64 = k[12] * t284;
-        out.a[5][16] = t287;
-        let t288: f64 = s.q[1][0] * t280;
-        let t289: f64 = s.q[1][1] * t280;
-        let t290: f64 = s.q[1][2] * t280;
-        let t291: f64 = k[13] * (t288 - t282);
-        let t292: f64 = k[13] * (t289 - t283);
-        let t293: f64 = k[13] * (t290 - t284);
-        let t294: f64 = k[17] * (t291 - t285);
-        let t295: f64 = k[17] * (t292 - t286);
-        let t296: f64 = k[17] * (t293 - t287);
-        let t297: f64 = k[18] * (-(k[14] * t288) - t291);
-        let t298: f64 = k[18] * (-(k[14] * t289) - t292);
-        let t299: f64 = k[18] * (-(k[14] * t290) - t293);
-        let t300: f64 = s.q[0][1] * t296 - s.q[0][2] * t295;
-        let t301: f64 = s.q[0][2] * t294 - s.q[0][0] * t296;
-        let t302: f64 = s.q[0][0] * t295 - s.q[0][1] * t294;
-        let t303: f64 = s.q[1][1] * t299 - s.q[1][2] * t298;
-        let t304: f64 = s.q[1][2] * t297 - s.q[1][0] * t299;
-        let t305: f64 = s.q[1][0] * t298 - s.q[1][1] * t297;
-        let t306: f64 = s.omega[0][0] * t49;
-        let t307: f64 = s.omega[0][1] * t50;
-        let t308: f64 = s.q[0][1] * s.omega[0][2];
-        let t309: f64 = k[10] * (t306 + t306 + (t307 + t307) + (-t308 - t308));
-        let t310: f64 = t8 * (t7 * t309);
-        let t311: f64 = k[16] * t309 + t7 * t310;
-        let t312: f64 = s.q[0][0] * t311;
-        let t313: f64 = s.q[0][1] * t311;
-        let t314: f64 = s.q[0][2] * t311;
-        let t315: f64 = k[12] * t312;
-        out.a[3][17] = t315;
-        let t316: f64 = k[12] * t313;
-        out.a[4][17] = t316;
-        let t317: f64 = k[12] * t314;
-        out.a[5][17] = t317;
-        let t318: f64 = s.q[1][0] * t310;
-        let t319: f64 = s.q[1][1] * t310;
-        let t320: f64 = s.q[1][2] * t310;
-        let t321: f64 = k[13] * (t318 - t312);
-        let t322: f64 = k[13] * (t319 - t313);
-        let t323: f64 = k[13] * (t320 - t314);
-        let t324: f64 = k[17] * (t321 - t315);
-        let t325: f64 = k[17] * (t322 - t316);
-        let t326: f64 = k[17] * (t323 - t317);
-        let t327: f64 = k[18] * (-(k[14] * t318) - t321);
-        let t328: f64 = k[18] * (-(k[14] * t319) - t322);
-        let t329: f64 = k[18] * (-(k[14] * t320) - t323);
-        let t330: f64 = s.q[0][1] * t326 - s.q[0][2] * t325;
-        let t331: f64 = s.q[0][2] * t324 - s.q[0][0] * t326;
-        let t332: f64 = s.q[0][0] * t325 - s.q[0][1] * t324;
-        let t333: f64 = s.q[1][1] * t329 - s.q[1][2] * t328;
-        let t334: f64 = s.q[1][2] * t327 - s.q[1][0] * t329;
-        let t335: f64 = s.q[1][0] * t328 - s.q[1][1] * t327;
-        let t336: f64 = s.omega[1][0] * t58;
-        let t337: f64 = s.omega[1][1] * t59;
-        let t338: f64 = s.omega[1][2] * t60;
-        let t339: f64 = t8 * (k[11] * (t336 + t336 + (t337 + t337) + (t338 + t338)));
-        let t340: f64 = t7 * t339;
-        let t341: f64 = s.q[0][0] * t340;
-        let t342: f64 = s.q[0][1] * t340;
-        let t343: f64 = s.q[0][2] * t340;
-        let t344: f64 = k[12] * t341;
-        out.a[3][18] = t344;
-        let t345: f64 = k[12] * t342;
-        out.a[4][18] = t345;
-        let t346: f64 = k[12] * t343;
-        out.a[5][18] = t346;
-        let t347: f64 = s.q[1][0] * t339;
-        let t348: f64 = s.q[1][1] * t339;
-        let t349: f64 = s.q[1][2] * t339;
-        let t350: f64 = k[13] * (t347 - t341);
-        let t351: f64 = k[13] * (t348 - t342);
-        let t352: f64 = k[13] * (t349 - t343);
-        let t353: f64 = k[17] * (t350 - t344);
-        let t354: f64 = k[17] * (t351 - t345);
-        let t355: f64 = k[17] * (t352 - t346);
-        let t356: f64 = k[18] * (-(k[14] * t347) - t350);
-        let t357: f64 = k[18] * (-(k[14] * t348) - t351);
-        let t358: f64 = k[18] * (-(k[14] * t349) - t352);
-        let t359: f64 = s.q[0][1] * t355 - s.q[0][2] * t354;
-        let t360: f64 = s.q[0][2] * t353 - s.q[0][0] * t355;
-        let t361: f64 = s.q[0][0] * t354 - s.q[0][1] * t353;
-        let t362: f64 = s.q[1][1] * t358 - s.q[1][2] * t357;
-        let t363: f64 = s.q[1][2] * t356 - s.q[1][0] * t358;
-        let t364: f64 = s.q[1][0] * t357 - s.q[1][1] * t356;
-        let t365: f64 = s.omega[1][0] * t61;
-        let t366: f64 = s.omega[1][1] * t62;
-        let t367: f64 = s.q[1][1] * s.omega[1][2];
-        let t368: f64 = t8 * (k[11] * (t365 + t365 + (t366 + t366) + (-t367 - t367)));
-        let t369: f64 = t7 * t368;
-        let t370: f64 = s.q[0][0] * t369;
-        let t371: f64 = s.q[0][1] * t369;
-        let t372: f64 = s.q[0][2] * t369;
-        let t373: f64 = k[12] * t370;
-        out.a[3][19] = t373;
-        let t374: f64 = k[12] * t371;
-        out.a[4][19] = t374;
-        let t375: f64 = k[12] * t372;
-        out.a[5][19] = t375;
-        let t376: f64 = s.q[1][0] * t368;
-        let t377: f64 = s.q[1][1] * t368;
-        let t378: f64 = s.q[1][2] * t368;
-        let t379: f64 = k[13] * (t376 - t370);
-        let t380: f64 = k[13] * (t377 - t371);
-        let t381: f64 = k[13] * (t378 - t372);
-        let t382: f64 = k[17] * (t379 - t373);
-        let t383: f64 = k[17] * (t380 - t374);
-        let t384: f64 = k[17] * (t381 - t375);
-        let t385: f64 = k[18] * (-(k[14] * t376) - t379);
-        let t386: f64 = k[18] * (-(k[14] * t377) - t380);
-        let t387: f64 = k[18] * (-(k[14] * t378) - t381);
-        let t388: f64 = s.q[0][1] * t384 - s.q[0][2] * t383;
-        let t389: f64 = s.q[0][2] * t382 - s.q[0][0] * t384;
-        let t390: f64 = s.q[0][0] * t383 - s.q[0][1] * t382;
-        let t391: f64 = s.q[1][1] * t387 - s.q[1][2] * t386;
-        let t392: f64 = s.q[1][2] * t385 - s.q[1][0] * t387;
-        let t393: f64 = s.q[1][0] * t386 - s.q[1][1] * t385;
-        let t394: f64 = k[12] * t5;
-        let t395: f64 = t8 * (t7 * t394);
-        let t396: f64 = k[16] * t394 + t7 * t395;
-        let t397: f64 = s.q[0][0] * t396;
-        let t398: f64 = s.q[0][1] * t396;
-        let t399: f64 = s.q[0][2] * t396;
-        let t400: f64 = k[12] * (t397 - s.r[0][2]);
-        out.b[3][0] = t400;
-        let t401: f64 = k[12] * (t398 - s.r[1][2]);
-        out.b[4][0] = t401;
-        let t402: f64 = k[12] * (t399 - s.r[2][2]);
-        out.b[5][0] = t402;
-        let t403: f64 = s.q[1][0] * t395;
-        let t404: f64 = s.q[1][1] * t395;
-        let t405: f64 = s.q[1][2] * t395;
-        let t406: f64 = k[13] * (t403 - t397);
-        let t407: f64 = k[13] * (t404 - t398);
-        let t408: f64 = k[13] * (t405 - t399);
-        let t409: f64 = k[17] * (t406 - t400);
-        let t410: f64 = k[17] * (t407 - t401);
-        let t411: f64 = k[17] * (t408 - t402);
-        let t412: f64 = k[18] * (-(k[14] * t403) - t406);
-        let t413: f64 = k[18] * (-(k[14] * t404) - t407);
-        let t414: f64 = k[18] * (-(k[14] * t405) - t408);
-        let t415: f64 = s.q[0][1] * t411 - s.q[0][2] * t410;
-        let t416: f64 = s.q[0][2] * t409 - s.q[0][0] * t411;
-        let t417: f64 = s.q[0][0] * t410 - s.q[0][1] * t409;
-        let t418: f64 = s.q[1][1] * t414 - s.q[1][2] * t413;
-        let t419: f64 = s.q[1][2] * t412 - s.q[1][0] * t414;
-        let t420: f64 = s.q[1][0] * t413 - s.q[1][1] * t412;
-        let t421: f64 = s.big_omega[2] * 0.5;
-        out.a[6][7] = t421;
-        out.a[7][6] = -t421;
-        let t422: f64 = s.big_omega[1] * 0.5;
-        out.a[8][6] = t422;
-        out.a[6][8] = -t422;
-        let t423: f64 = s.big_omega[0] * 0.5;
-        out.a[7][8] = t423;
-        out.a[8][7] = -t423;
-        out.a[16][6] = t46 * t108 + t47 * t109 + t48 * t110;
-        out.a[16][7] = t46 * t135 + t47 * t136 + t48 * t137;
-        out.a[16][14] = t46 * t239 + t47 * t240 + t48 * t241;
-        out.a[16][15] = t46 * t270 + t47 * t271 + t48 * t272;
-        out.a[16][16] = t46 * t300 + t47 * t301 + t48 * t302;
-        out.a[16][17] = t46 * t330 + t47 * t331 + t48 * t332;
-        out.a[16][18] = t46 * t359 + t47 * t360 + t48 * t361;
-        out.a[16][19] = t46 * t388 + t47 * t389 + t48 * t390;
-        out.b[16][0] = t46 * t415 + t47 * t416 + t48 * t417;
-        let t424: f64 = t26 * t47 - t25 * t48 + 0.5 * (s.omega[0][1] * t68 - s.omega[0][2] * t67);
-        let t425: f64 = t24 * t48 - t26 * t46 + 0.5 * (s.omega[0][2] * t66 - s.omega[0][0] * t68);
-        let t426: f64 = t25 * t46 - t24 * t47 + 0.5 * (s.omega[0][0] * t67 - s.omega[0][1] * t66);
-        out.a[16][12] = t46 * t176 + t47 * t177 + t48 * t178
-            - (t46 * t424 + t47 * t425 + t48 * t426);
-        let t427: f64 = t26 * t50 + s.q[0][1] * t25
-            + 0.5 * (s.omega[0][1] * t74 - s.omega[0][2] * t73);
-        let t428: f64 = -(s.q[0][1] * t24) - t26 * t49
-            + 0.5 * (s.omega[0][2] * t72 - s.omega[0][0] * t74);
-        let t429: f64 = t25 * t49 - t24 * t50 + 0.5 * (s.omega[0][0] * t73 - s.omega[0][1] * t72);
-        out.a[16][13] = t46 * t208 + t47 * t209 + t48 * t210
-            - (t46 * t427 + t47 * t428 + t48 * t429);
-        out.a[17][6] = t49 * t108 + t50 * t109 - s.q[0][1] * t110;
-        out.a[17][7] = t49 * t135 + t50 * t136 - s.q[0][1] * t137;
-        out.a[17][14] = t49 * t239 + t50 * t240 - s.q[0][1] * t241;
-        out.a[17][15] = t49 * t270 + t50 * t271 - s.q[0][1] * t272;
-        out.a[17][16] = t49 * t300 + t50 * t301 - s.q[0][1] * t302;
-        out.a[17][17] = t49 * t330 + t50 * t331 - s.q[0][1] * t332;
-        out.a[17][18] = t49 * t359 + t50 * t360 - s.q[0][1] * t361;
-        out.a[17][19] = t49 * t388 + t50 * t389 - s.q[0][1] * t390;
-        out.b[17][0] = t49 * t415 + t50 * t416 - s.q[0][1] * t417;
-        out.a[17][12] = t49 * t176 + t50 * t177 - s.q[0][1] * t178
-            - (t49 * t424 + t50 * t425 - s.q[0][1] * t426);
-        out.a[17][13] = t49 * t208 + t50 * t209 - s.q[0][1] * t210
-            - (t49 * t427 + t50 * t428 - s.q[0][1] * t429);
-        out.a[18][6] = t58 * t111 + t59 * t112 + t60 * t113;
-        out.a[18][7] = t58 * t138 + t59 * t139 + t60 * t140;
-        out.a[18][12] = t58 * t179 + t59 * t180 + t60 * t181;
-        out.a[18][13] = t58 * t211 + t59 * t212 + t60 * t213;
-        out.a[18][16] = t58 * t303 + t59 * t304 + t60 * t305;
-        out.a[18][17] = t58 * t333 + t59 * t334 + t60 * t335;
-        out.a[18][18] = t58 * t362 + t59 * t363 + t60 * t364;
-        out.a[18][19] = t58 * t391 + t59 * t392 + t60 * t393;
-        out.b[18][0] = t58 * t418 + t59 * t419 + t60 * t420;
-        let t430: f64 = t29 * t59 - t28 * t60 + 0.5 * (s.omega[1][1] * t80 - s.omega[1][2] * t79);
-        let t431: f64 = t27 * t60 - t29 * t58 + 0.5 * (s.omega[1][2] * t78 - s.omega[1][0] * t80);
-        let t432: f64 = t28 * t58 - t27 * t59 + 0.5 * (s.omega[1][0] * t79 - s.omega[1][1] * t78);
-        out.a[18][14] = t58 * t242 + t59 * t243 + t60 * t244
-            - (t58 * t430 + t59 * t431 + t60 * t432);
-        let t433: f64 = t29 * t62 + s.q[1][1] * t28
-            + 0.5 * (s.omega[1][1] * t86 - s.omega[1][2] * t85);
-        let t434: f64 = -(s.q[1][1] * t27) - t29 * t61
-            + 0.5 * (s.omega[1][2] * t84 - s.omega[1][0] * t86);
-        let t435: f64 = t28 * t61 - t27 * t62 + 0.5 * (s.omega[1][0] * t85 - s.omega[1][1] * t84);
-        out.a[18][15] = t58 * t273 + t59 * t274 + t60 * t275
-            - (t58 * t433 + t59 * t434 + t60 * t435);
-        out.a[19][6] = t61 * t111 + t62 * t112 - s.q[1][1] * t113;
-        out.a[19][7] = t61 * t138 + t62 * t139 - s.q[1][1] * t140;
-        out.a[19][12] = t61 * t179 + t62 * t180 - s.q[1][1] * t181;
-        out.a[19][13] = t61 * t211 + t62 * t212 - s.q[1][1] * t213;
-        out.a[19][16] = t61 * t303 + t62 * t304 - s.q[1][1] * t305;
-        out.a[19][17] = t61 * t333 + t62 * t334 - s.q[1][1] * t335;
-        out.a[19][18] = t61 * t362 + t62 * t363 - s.q[1][1] * t364;
-        out.a[19][19] = t61 * t391 + t62 * t392 - s.q[1][1] * t393;
-        out.b[19][0] = t61 * t418 + t62 * t419 - s.q[1][1] * t420;
-        out.a[19][14] = t61 * t242 + t62 * t243 - s.q[1][1] * t244
-            - (t61 * t430 + t62 * t431 - s.q[1][1] * t432);
-        out.a[19][15] = t61 * t273 + t62 * t274 - s.q[1][1] * t275
-            - (t61 * t433 + t62 * t434 - s.q[1][1] * t435);
+        let t3: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t4: f64 = t3 * k[16];
+        let t5: f64 = 1.0 / (k[15] - t3 * t4);
+        let t6: f64 = t5 * (t4 * t2);
+        let t7: f64 = k[16] * t2 + t4 * t6;
+        let t8: f64 = s.q[0][0] * t7;
+        let t9: f64 = k[12] * (s.r[0][1] * u.f + t8);
+        out.a[3][6] = t9;
+        let t10: f64 = s.q[0][1] * t7;
+        let t11: f64 = k[12] * (s.r[1][1] * u.f + t10);
+        out.a[4][6] = t11;
+        let t12: f64 = s.q[0][2] * t7;
+        let t13: f64 = k[12] * (s.r[2][1] * u.f + t12);
+        out.a[5][6] = t13;
+        let t14: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t14;
+        out.a[7][6] = -t14;
+        let t15: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t15;
+        let t16: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t17: f64 = s.q[0][0] * s.q[0][0];
+        let t18: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t19: f64 = if s.q[0][2] >= 0.0 { 1.0 - t16 * t17 } else { 1.0 - t18 * t17 };
+        let t20: f64 = s.q[1][2] * t6;
+        let t21: f64 = k[13] * (t20 - t12);
+        let t22: f64 = k[17] * (t21 - t13);
+        let t23: f64 = s.q[1][1] * t6;
+        let t24: f64 = k[13] * (t23 - t10);
+        let t25: f64 = k[17] * (t24 - t11);
+        let t26: f64 = s.q[0][1] * t22 - s.q[0][2] * t25;
+        let t27: f64 = s.q[0][0] * s.q[0][1];
+        let t28: f64 = -(t16 * t27);
+        let t29: f64 = t18 * t27;
+        let t30: f64 = if s.q[0][2] >= 0.0 { t28 } else { -t29 };
+        let t31: f64 = s.q[1][0] * t6;
+        let t32: f64 = k[13] * (t31 - t8);
+        let t33: f64 = k[17] * (t32 - t9);
+        let t34: f64 = s.q[0][2] * t33 - s.q[0][0] * t22;
+        let t35: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t36: f64 = s.q[0][0] * t25 - s.q[0][1] * t33;
+        out.a[16][6] = t19 * t26 + t30 * t34 + t35 * t36;
+        let t37: f64 = if s.q[0][2] >= 0.0 { t28 } else { t29 };
+        let t38: f64 = s.q[0][1] * s.q[0][1];
+        let t39: f64 = if s.q[0][2] >= 0.0 { 1.0 - t16 * t38 } else { t18 * t38 - 1.0 };
+        out.a[17][6] = t37 * t26 + t39 * t34 - s.q[0][1] * t36;
+        let t40: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t41: f64 = s.q[1][0] * s.q[1][0];
+        let t42: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t43: f64 = if s.q[1][2] >= 0.0 { 1.0 - t40 * t41 } else { 1.0 - t42 * t41 };
+        let t44: f64 = k[18] * (-(k[14] * t20) - t21);
+        let t45: f64 = k[18] * (-(k[14] * t23) - t24);
+        let t46: f64 = s.q[1][1] * t44 - s.q[1][2] * t45;
+        let t47: f64 = s.q[1][0] * s.q[1][1];
+        let t48: f64 = -(t40 * t47);
+        let t49: f64 = t42 * t47;
+        let t50: f64 = if s.q[1][2] >= 0.0 { t48 } else { -t49 };
+        let t51: f64 = k[18] * (-(k[14] * t31) - t32);
+        let t52: f64 = s.q[1][2] * t51 - s.q[1][0] * t44;
+        let t53: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t54: f64 = s.q[1][0] * t45 - s.q[1][1] * t51;
+        out.a[18][6] = t43 * t46 + t50 * t52 + t53 * t54;
+        let t55: f64 = if s.q[1][2] >= 0.0 { t48 } else { t49 };
+        let t56: f64 = s.q[1][1] * s.q[1][1];
+        let t57: f64 = if s.q[1][2] >= 0.0 { 1.0 - t40 * t56 } else { t42 * t56 - 1.0 };
+        out.a[19][6] = t55 * t46 + t57 * t52 - s.q[1][1] * t54;
+        let t58: f64 = t1 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t59: f64 = t5 * (t4 * t58);
+        let t60: f64 = k[16] * t58 + t4 * t59;
+        let t61: f64 = s.q[0][0] * t60;
+        let t62: f64 = k[12] * (t61 - s.r[0][0] * u.f);
+        out.a[3][7] = t62;
+        let t63: f64 = s.q[0][1] * t60;
+        let t64: f64 = k[12] * (t63 - s.r[1][0] * u.f);
+        out.a[4][7] = t64;
+        let t65: f64 = s.q[0][2] * t60;
+        let t66: f64 = k[12] * (t65 - s.r[2][0] * u.f);
+        out.a[5][7] = t66;
+        let t67: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t67;
+        out.a[8][7] = -t67;
+        let t68: f64 = s.q[1][2] * t59;
+        let t69: f64 = k[13] * (t68 - t65);
+        let t70: f64 = k[17] * (t69 - t66);
+        let t71: f64 = s.q[1][1] * t59;
+        let t72: f64 = k[13] * (t71 - t63);
+        let t73: f64 = k[17] * (t72 - t64);
+        let t74: f64 = s.q[0][1] * t70 - s.q[0][2] * t73;
+        let t75: f64 = s.q[1][0] * t59;
+        let t76: f64 = k[13] * (t75 - t61);
+        let t77: f64 = k[17] * (t76 - t62);
+        let t78: f64 = s.q[0][2] * t77 - s.q[0][0] * t70;
+        let t79: f64 = s.q[0][0] * t73 - s.q[0][1] * t77;
+        out.a[16][7] = t19 * t74 + t30 * t78 + t35 * t79;
+        out.a[17][7] = t37 * t74 + t39 * t78 - s.q[0][1] * t79;
+        let t80: f64 = k[18] * (-(k[14] * t68) - t69);
+        let t81: f64 = k[18] * (-(k[14] * t71) - t72);
+        let t82: f64 = s.q[1][1] * t80 - s.q[1][2] * t81;
+        let t83: f64 = k[18] * (-(k[14] * t75) - t76);
+        let t84: f64 = s.q[1][2] * t83 - s.q[1][0] * t80;
+        let t85: f64 = s.q[1][0] * t81 - s.q[1][1] * t83;
+        out.a[18][7] = t43 * t82 + t50 * t84 + t53 * t85;
+        out.a[19][7] = t55 * t82 + t57 * t84 - s.q[1][1] * t85;
+        out.a[6][8] = -t15;
+        let t86: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t87: f64 = k[6] * s.big_omega[0];
+        let t88: f64 = k[7] * s.big_omega[1];
+        let t89: f64 = t87 + t88 + k[8] * s.big_omega[2];
+        let t90: f64 = t87 + t89 - k[0] * s.big_omega[2];
+        let t91: f64 = k[3] * s.big_omega[0];
+        let t92: f64 = k[5] * s.big_omega[2];
+        let t93: f64 = t91 + k[4] * s.big_omega[1] + t92;
+        let t94: f64 = k[0] * s.big_omega[1] - (t91 + t93);
+        out.a[9][9] = k[19] * t86 + k[20] * t90 + k[21] * t94;
+        out.a[10][9] = k[22] * t86 + k[23] * t90 + k[24] * t94;
+        out.a[11][9] = k[25] * t86 + k[26] * t90 + k[27] * t94;
+        let t95: f64 = k[4] * s.big_omega[2] - (t88 + t89);
+        let t96: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t97: f64 = k[1] * s.big_omega[1];
+        let t98: f64 = k[2] * s.big_omega[2];
+        let t99: f64 = k[0] * s.big_omega[0] + t97 + t98;
+        let t100: f64 = t97 + t99 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[19] * t95 + k[20] * t96 + k[21] * t100;
+        out.a[10][10] = k[22] * t95 + k[23] * t96 + k[24] * t100;
+        out.a[11][10] = k[25] * t95 + k[26] * t96 + k[27] * t100;
+        let t101: f64 = t92 + t93 - k[8] * s.big_omega[1];
+        let t102: f64 = k[8] * s.big_omega[0] - (t98 + t99);
+        let t103: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[19] * t101 + k[20] * t102 + k[21] * t103;
+        out.a[10][11] = k[22] * t101 + k[23] * t102 + k[24] * t103;
+        out.a[11][11] = k[25] * t101 + k[26] * t102 + k[27] * t103;
+        let t104: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t105: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t106: f64 = k[10] * t104 + t1 * t105;
+        let t107: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let tension_1: f64 = (k[11] * t107 + t106 * t4) * t5;
+        let tension_0: f64 = t106 * k[16] + t4 * tension_1;
+        let t108: f64 = s.q[0][2] * t30 - s.q[0][1] * t35;
+        let t109: f64 = s.omega[0][2] * t30 - s.omega[0][1] * t35;
+        let t110: f64 = s.omega[0][0] * t109;
+        let t111: f64 = s.omega[0][0] * t35 - s.omega[0][2] * t19;
+        let t112: f64 = s.omega[0][1] * t111;
+        let t113: f64 = s.omega[0][1] * t19 - s.omega[0][0] * t30;
+        let t114: f64 = s.omega[0][2] * t113;
+        let t115: f64 = s.q[0][0] * t35 - s.q[0][2] * t19;
+        let t116: f64 = s.q[0][1] * t19 - s.q[0][0] * t30;
+        let t117: f64 = k[10] * (t110 + t110 + (t112 + t112) + (t114 + t114))
+            + t1 * (s.r[0][2] * t108 + s.r[1][2] * t115 + s.r[2][2] * t116);
+        let t118: f64 = k[13] * (s.q[1][0] * t108 + s.q[1][1] * t115 + s.q[1][2] * t116);
+        let t119: f64 = t117 + tension_1 * t118;
+        let t120: f64 = t5 * (tension_0 * t118 + t4 * t119);
+        let t121: f64 = k[16] * t119 + t4 * t120;
+        let t122: f64 = tension_0 * t108 + s.q[0][0] * t121;
+        let t123: f64 = k[12] * t122;
+        out.a[3][12] = t123;
+        let t124: f64 = tension_0 * t115 + s.q[0][1] * t121;
+        let t125: f64 = k[12] * t124;
+        out.a[4][12] = t125;
+        let t126: f64 = tension_0 * t116 + s.q[0][2] * t121;
+        let t127: f64 = k[12] * t126;
+        out.a[5][12] = t127;
+        let t128: f64 = s.q[1][2] * tension_1;
+        let t129: f64 = s.q[0][2] * tension_0;
+        let t130: f64 = k[13] * (t128 - t129);
+        let t131: f64 = k[17] * (t130 - k[12] * (t129 - s.r[2][2] * u.f));
+        let t132: f64 = s.q[1][2] * t120;
+        let t133: f64 = k[13] * (t132 - t126);
+        let t134: f64 = k[17] * (t133 - t127);
+        let t135: f64 = s.q[1][1] * tension_1;
+        let t136: f64 = s.q[0][1] * tension_0;
+        let t137: f64 = k[13] * (t135 - t136);
+        let t138: f64 = k[17] * (t137 - k[12] * (t136 - s.r[1][2] * u.f));
+        let t139: f64 = s.q[1][1] * t120;
+        let t140: f64 = k[13] * (t139 - t124);
+        let t141: f64 = k[17] * (t140 - t125);
+        let t142: f64 = t131 * t115 + s.q[0][1] * t134 - (t138 * t116 + s.q[0][2] * t141);
+        let t143: f64 = s.q[1][0] * tension_1;
+        let t144: f64 = s.q[0][0] * tension_0;
+        let t145: f64 = k[13] * (t143 - t144);
+        let t146: f64 = k[17] * (t145 - k[12] * (t144 - s.r[0][2] * u.f));
+        let t147: f64 = s.q[1][0] * t120;
+        let t148: f64 = k[13] * (t147 - t122);
+        let t149: f64 = k[17] * (t148 - t123);
+        let t150: f64 = t146 * t116 + s.q[0][2] * t149 - (t131 * t108 + s.q[0][0] * t134);
+        let t151: f64 = t138 * t108 + s.q[0][0] * t141 - (t146 * t115 + s.q[0][1] * t149);
+        let t152: f64 = s.q[0][0] * t138 - s.q[0][1] * t146;
+        let t153: f64 = s.q[0][2] * t146 - s.q[0][0] * t131;
+        let t154: f64 = t152 * t30 - t153 * t35
+            + 0.5 * (s.omega[0][1] * t113 - s.omega[0][2] * t111);
+        let t155: f64 = s.q[0][1] * t131 - s.q[0][2] * t138;
+        let t156: f64 = t155 * t35 - t152 * t19
+            + 0.5 * (s.omega[0][2] * t109 - s.omega[0][0] * t113);
+        let t157: f64 = t153 * t19 - t155 * t30
+            + 0.5 * (s.omega[0][0] * t111 - s.omega[0][1] * t109);
+        out.a[16][12] = t19 * t142 + t30 * t150 + t35 * t151
+            - (t19 * t154 + t30 * t156 + t35 * t157);
+        out.a[17][12] = t37 * t142 + t39 * t150 - s.q[0][1] * t151
+            - (t37 * t154 + t39 * t156 - s.q[0][1] * t157);
+        let t158: f64 = k[18] * (-(k[14] * t132) - t133);
+        let t159: f64 = k[18] * (-(k[14] * t139) - t140);
+        let t160: f64 = s.q[1][1] * t158 - s.q[1][2] * t159;
+        let t161: f64 = k[18] * (-(k[14] * t147) - t148);
+        let t162: f64 = s.q[1][2] * t161 - s.q[1][0] * t158;
+        let t163: f64 = s.q[1][0] * t159 - s.q[1][1] * t161;
+        out.a[18][12] = t43 * t160 + t50 * t162 + t53 * t163;
+        out.a[19][12] = t55 * t160 + t57 * t162 - s.q[1][1] * t163;
+        let t164: f64 = t38 + s.q[0][2] * t39;
+        let t165: f64 = s.omega[0][2] * t39 + s.q[0][1] * s.omega[0][1];
+        let t166: f64 = s.omega[0][0] * t165;
+        let t167: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t37;
+        let t168: f64 = s.omega[0][1] * t167;
+        let t169: f64 = s.omega[0][1] * t37 - s.omega[0][0] * t39;
+        let t170: f64 = s.omega[0][2] * t169;
+        let t171: f64 = -t27 - s.q[0][2] * t37;
+        let t172: f64 = s.q[0][1] * t37 - s.q[0][0] * t39;
+        let t173: f64 = k[10] * (t166 + t166 + (t168 + t168) + (t170 + t170))
+            + t1 * (s.r[0][2] * t164 + s.r[1][2] * t171 + s.r[2][2] * t172);
+        let t174: f64 = k[13] * (s.q[1][0] * t164 + s.q[1][1] * t171 + s.q[1][2] * t172);
+        let t175: f64 = t173 + tension_1 * t174;
+        let t176: f64 = t5 * (tension_0 * t174 + t4 * t175);
+        let t177: f64 = k[16] * t175 + t4 * t176;
+        let t178: f64 = tension_0 * t164 + s.q[0][0] * t177;
+        let t179: f64 = k[12] * t178;
+        out.a[3][13] = t179;
+        let t180: f64 = tension_0 * t171 + s.q[0][1] * t177;
+        let t181: f64 = k[12] * t180;
+        out.a[4][13] = t181;
+        let t182: f64 = tension_0 * t172 + s.q[0][2] * t177;
+        let t183: f64 = k[12] * t182;
+        out.a[5][13] = t183;
+        let t184: f64 = s.q[1][2] * t176;
+        let t185: f64 = k[13] * (t184 - t182);
+        let t186: f64 = k[17] * (t185 - t183);
+        let t187: f64 = s.q[1][1] * t176;
+        let t188: f64 = k[13] * (t187 - t180);
+        let t189: f64 = k[17] * (t188 - t181);
+        let t190: f64 = t131 * t171 + s.q[0][1] * t186 - (t138 * t172 + s.q[0][2] * t189);
+        let t191: f64 = s.q[1][0] * t176;
+        let t192: f64 = k[13] * (t191 - t178);
+        let t193: f64 = k[17] * (t192 - t179);
+        let t194: f64 = t146 * t172 + s.q[0][2] * t193 - (t131 * t164 + s.q[0][0] * t186);
+        let t195: f64 = t138 * t164 + s.q[0][0] * t189 - (t146 * t171 + s.q[0][1] * t193);
+        let t196: f64 = t152 * t39 + s.q[0][1] * t153
+            + 0.5 * (s.omega[0][1] * t169 - s.omega[0][2] * t167);
+        let t197: f64 = -(s.q[0][1] * t155) - t152 * t37
+            + 0.5 * (s.omega[0][2] * t165 - s.omega[0][0] * t169);
+        let t198: f64 = t153 * t37 - t155 * t39
+            + 0.5 * (s.omega[0][0] * t167 - s.omega[0][1] * t165);
+        out.a[16][13] = t19 * t190 + t30 * t194 + t35 * t195
+            - (t19 * t196 + t30 * t197 + t35 * t198);
+        out.a[17][13] = t37 * t190 + t39 * t194 - s.q[0][1] * t195
+            - (t37 * t196 + t39 * t197 - s.q[0][1] * t198);
+        let t199: f64 = k[18] * (-(k[14] * t184) - t185);
+        let t200: f64 = k[18] * (-(k[14] * t187) - t188);
+        let t201: f64 = s.q[1][1] * t199 - s.q[1][2] * t200;
+        let t202: f64 = k[18] * (-(k[14] * t191) - t192);
+        let t203: f64 = s.q[1][2] * t202 - s.q[1][0] * t199;
+        let t204: f64 = s.q[1][0] * t200 - s.q[1][1] * t202;
+        out.a[18][13] = t43 * t201 + t50 * t203 + t53 * t204;
+        out.a[19][13] = t55 * t201 + t57 * t203 - s.q[1][1] * t204;
+        let t205: f64 = s.q[1][2] * t50 - s.q[1][1] * t53;
+        let t206: f64 = s.q[1][0] * t53 - s.q[1][2] * t43;
+        let t207: f64 = s.q[1][1] * t43 - s.q[1][0] * t50;
+        let t208: f64 = k[13] * (s.q[0][0] * t205 + s.q[0][1] * t206 + s.q[0][2] * t207);
+        let t209: f64 = tension_1 * t208;
+        let t210: f64 = s.omega[1][2] * t50 - s.omega[1][1] * t53;
+        let t211: f64 = s.omega[1][0] * t210;
+        let t212: f64 = s.omega[1][0] * t53 - s.omega[1][2] * t43;
+        let t213: f64 = s.omega[1][1] * t212;
+        let t214: f64 = s.omega[1][1] * t43 - s.omega[1][0] * t50;
+        let t215: f64 = s.omega[1][2] * t214;
+        let t216: f64 = t5
+            * (k[11] * (t211 + t211 + (t213 + t213) + (t215 + t215)) + tension_0 * t208 + t4 * t209);
+        let t217: f64 = k[16] * t209 + t4 * t216;
+        let t218: f64 = s.q[0][0] * t217;
+        let t219: f64 = k[12] * t218;
+        out.a[3][14] = t219;
+        let t220: f64 = s.q[0][1] * t217;
+        let t221: f64 = k[12] * t220;
+        out.a[4][14] = t221;
+        let t222: f64 = s.q[0][2] * t217;
+        let t223: f64 = k[12] * t222;
+        out.a[5][14] = t223;
+        let t224: f64 = tension_1 * t207 + s.q[1][2] * t216;
+        let t225: f64 = k[13] * (t224 - t222);
+        let t226: f64 = k[17] * (t225 - t223);
+        let t227: f64 = tension_1 * t206 + s.q[1][1] * t216;
+        let t228: f64 = k[13] * (t227 - t220);
+        let t229: f64 = k[17] * (t228 - t221);
+        let t230: f64 = s.q[0][1] * t226 - s.q[0][2] * t229;
+        let t231: f64 = tension_1 * t205 + s.q[1][0] * t216;
+        let t232: f64 = k[13] * (t231 - t218);
+        let t233: f64 = k[17] * (t232 - t219);
+        let t234: f64 = s.q[0][2] * t233 - s.q[0][0] * t226;
+        let t235: f64 = s.q[0][0] * t229 - s.q[0][1] * t233;
+        out.a[16][14] = t19 * t230 + t30 * t234 + t35 * t235;
+        out.a[17][14] = t37 * t230 + t39 * t234 - s.q[0][1] * t235;
+        let t236: f64 = k[18] * (-(k[14] * t128) - t130);
+        let t237: f64 = k[18] * (-(k[14] * t224) - t225);
+        let t238: f64 = k[18] * (-(k[14] * t135) - t137);
+        let t239: f64 = k[18] * (-(k[14] * t227) - t228);
+        let t240: f64 = t236 * t206 + s.q[1][1] * t237 - (t238 * t207 + s.q[1][2] * t239);
+        let t241: f64 = k[18] * (-(k[14] * t143) - t145);
+        let t242: f64 = k[18] * (-(k[14] * t231) - t232);
+        let t243: f64 = t241 * t207 + s.q[1][2] * t242 - (t236 * t205 + s.q[1][0] * t237);
+        let t244: f64 = t238 * t205 + s.q[1][0] * t239 - (t241 * t206 + s.q[1][1] * t242);
+        let t245: f64 = s.q[1][0] * t238 - s.q[1][1] * t241;
+        let t246: f64 = s.q[1][2] * t241 - s.q[1][0] * t236;
+        let t247: f64 = t245 * t50 - t246 * t53
+            + 0.5 * (s.omega[1][1] * t214 - s.omega[1][2] * t212);
+        let t248: f64 = s.q[1][1] * t236 - s.q[1][2] * t238;
+        let t249: f64 = t248 * t53 - t245 * t43
+            + 0.5 * (s.omega[1][2] * t210 - s.omega[1][0] * t214);
+        let t250: f64 = t246 * t43 - t248 * t50
+            + 0.5 * (s.omega[1][0] * t212 - s.omega[1][1] * t210);
+        out.a[18][14] = t43 * t240 + t50 * t243 + t53 * t244
+            - (t43 * t247 + t50 * t249 + t53 * t250);
+        out.a[19][14] = t55 * t240 + t57 * t243 - s.q[1][1] * t244
+            - (t55 * t247 + t57 * t249 - s.q[1][1] * t250);
+        let t251: f64 = t56 + s.q[1][2] * t57;
+        let t252: f64 = -t47 - s.q[1][2] * t55;
+        let t253: f64 = s.q[1][1] * t55 - s.q[1][0] * t57;
+        let t254: f64 = k[13] * (s.q[0][0] * t251 + s.q[0][1] * t252 + s.q[0][2] * t253);
+        let t255: f64 = tension_1 * t254;
+        let t256: f64 = s.omega[1][2] * t57 + s.q[1][1] * s.omega[1][1];
+        let t257: f64 = s.omega[1][0] * t256;
+        let t258: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t55;
+        let t259: f64 = s.omega[1][1] * t258;
+        let t260: f64 = s.omega[1][1] * t55 - s.omega[1][0] * t57;
+        let t261: f64 = s.omega[1][2] * t260;
+        let t262: f64 = t5
+            * (k[11] * (t257 + t257 + (t259 + t259) + (t261 + t261)) + tension_0 * t254 + t4 * t255);
+        let t263: f64 = k[16] * t255 + t4 * t262;
+        let t264: f64 = s.q[0][0] * t263;
+        let t265: f64 = k[12] * t264;
+        out.a[3][15] = t265;
+        let t266: f64 = s.q[0][1] * t263;
+        let t267: f64 = k[12] * t266;
+        out.a[4][15] = t267;
+        let t268: f64 = s.q[0][2] * t263;
+        let t269: f64 = k[12] * t268;
+        out.a[5][15] = t269;
+        let t270: f64 = tension_1 * t253 + s.q[1][2] * t262;
+        let t271: f64 = k[13] * (t270 - t268);
+        let t272: f64 = k[17] * (t271 - t269);
+        let t273: f64 = tension_1 * t252 + s.q[1][1] * t262;
+        let t274: f64 = k[13] * (t273 - t266);
+        let t275: f64 = k[17] * (t274 - t267);
+        let t276: f64 = s.q[0][1] * t272 - s.q[0][2] * t275;
+        let t277: f64 = tension_1 * t251 + s.q[1][0] * t262;
+        let t278: f64 = k[13] * (t277 - t264);
+        let t279: f64 = k[17] * (t278 - t265);
+        let t280: f64 = s.q[0][2] * t279 - s.q[0][0] * t272;
+        let t281: f64 = s.q[0][0] * t275 - s.q[0][1] * t279;
+        out.a[16][15] = t19 * t276 + t30 * t280 + t35 * t281;
+        out.a[17][15] = t37 * t276 + t39 * t280 - s.q[0][1] * t281;
+        let t282: f64 = k[18] * (-(k[14] * t270) - t271);
+        let t283: f64 = k[18] * (-(k[14] * t273) - t274);
+        let t284: f64 = t236 * t252 + s.q[1][1] * t282 - (t238 * t253 + s.q[1][2] * t283);
+        let t285: f64 = k[18] * (-(k[14] * t277) - t278);
+        let t286: f64 = t241 * t253 + s.q[1][2] * t285 - (t236 * t251 + s.q[1][0] * t282);
+        let t287: f64 = t238 * t251 + s.q[1][0] * t283 - (t241 * t252 + s.q[1][1] * t285);
+        let t288: f64 = t245 * t57 + s.q[1][1] * t246
+            + 0.5 * (s.omega[1][1] * t260 - s.omega[1][2] * t258);
+        let t289: f64 = -(s.q[1][1] * t248) - t245 * t55
+            + 0.5 * (s.omega[1][2] * t256 - s.omega[1][0] * t260);
+        let t290: f64 = t246 * t55 - t248 * t57
+            + 0.5 * (s.omega[1][0] * t258 - s.omega[1][1] * t256);
+        out.a[18][15] = t43 * t284 + t50 * t286 + t53 * t287
+            - (t43 * t288 + t50 * t289 + t53 * t290);
+        out.a[19][15] = t55 * t284 + t57 * t286 - s.q[1][1] * t287
+            - (t55 * t288 + t57 * t289 - s.q[1][1] * t290);
+        let t291: f64 = s.omega[0][0] * t19;
+        let t292: f64 = s.omega[0][1] * t30;
+        let t293: f64 = s.omega[0][2] * t35;
+        let t294: f64 = k[10] * (t291 + t291 + (t292 + t292) + (t293 + t293));
+        let t295: f64 = t5 * (t4 * t294);
+        let t296: f64 = k[16] * t294 + t4 * t295;
+        let t297: f64 = s.q[0][0] * t296;
+        let t298: f64 = k[12] * t297;
+        out.a[3][16] = t298;
+        let t299: f64 = s.q[0][1] * t296;
+        let t300: f64 = k[12] * t299;
+        out.a[4][16] = t300;
+        let t301: f64 = s.q[0][2] * t296;
+        let t302: f64 = k[12] * t301;
+        out.a[5][16] = t302;
+        let t303: f64 = s.q[1][2] * t295;
+        let t304: f64 = k[13] * (t303 - t301);
+        let t305: f64 = k[17] * (t304 - t302);
+        let t306: f64 = s.q[1][1] * t295;
+        let t307: f64 = k[13] * (t306 - t299);
+        let t308: f64 = k[17] * (t307 - t300);
+        let t309: f64 = s.q[0][1] * t305 - s.q[0][2] * t308;
+        let t310: f64 = s.q[1][0] * t295;
+        let t311: f64 = k[13] * (t310 - t297);
+        let t312: f64 = k[17] * (t311 - t298);
+        let t313: f64 = s.q[0][2] * t312 - s.q[0][0] * t305;
+        let t314: f64 = s.q[0][0] * t308 - s.q[0][1] * t312;
+        out.a[16][16] = t19 * t309 + t30 * t313 + t35 * t314;
+        out.a[17][16] = t37 * t309 + t39 * t313 - s.q[0][1] * t314;
+        let t315: f64 = k[18] * (-(k[14] * t303) - t304);
+        let t316: f64 = k[18] * (-(k[14] * t306) - t307);
+        let t317: f64 = s.q[1][1] * t315 - s.q[1][2] * t316;
+        let t318: f64 = k[18] * (-(k[14] * t310) - t311);
+        let t319: f64 = s.q[1][2] * t318 - s.q[1][0] * t315;
+        let t320: f64 = s.q[1][0] * t316 - s.q[1][1] * t318;
+        out.a[18][16] = t43 * t317 + t50 * t319 + t53 * t320;
+        out.a[19][16] = t55 * t317 + t57 * t319 - s.q[1][1] * t320;
+        let t321: f64 = s.omega[0][0] * t37;
+        let t322: f64 = s.omega[0][1] * t39;
+        let t323: f64 = s.q[0][1] * s.omega[0][2];
+        let t324: f64 = k[10] * (t321 + t321 + (t322 + t322) + (-t323 - t323));
+        let t325: f64 = t5 * (t4 * t324);
+        let t326: f64 = k[16] * t324 + t4 * t325;
+        let t327: f64 = s.q[0][0] * t326;
+        let t328: f64 = k[12] * t327;
+        out.a[3][17] = t328;
+        let t329: f64 = s.q[0][1] * t326;
+        let t330: f64 = k[12] * t329;
+        out.a[4][17] = t330;
+        let t331: f64 = s.q[0][2] * t326;
+        let t332: f64 = k[12] * t331;
+        out.a[5][17] = t332;
+        let t333: f64 = s.q[1][2] * t325;
+        let t334: f64 = k[13] * (t333 - t331);
+        let t335: f64 = k[17] * (t334 - t332);
+        let t336: f64 = s.q[1][1] * t325;
+        let t337: f64 = k[13] * (t336 - t329);
+        let t338: f64 = k[17] * (t337 - t330);
+        let t339: f64 = s.q[0][1] * t335 - s.q[0][2] * t338;
+        let t340: f64 = s.q[1][0] * t325;
+        let t341: f64 = k[13] * (t340 - t327);
+        let t342: f64 = k[17] * (t341 - t328);
+        let t343: f64 = s.q[0][2] * t342 - s.q[0][0] * t335;
+        let t344: f64 = s.q[0][0] * t338 - s.q[0][1] * t342;
+        out.a[16][17] = t19 * t339 + t30 * t343 + t35 * t344;
+        out.a[17][17] = t37 * t339 + t39 * t343 - s.q[0][1] * t344;
+        let t345: f64 = k[18] * (-(k[14] * t333) - t334);
+        let t346: f64 = k[18] * (-(k[14] * t336) - t337);
+        let t347: f64 = s.q[1][1] * t345 - s.q[1][2] * t346;
+        let t348: f64 = k[18] * (-(k[14] * t340) - t341);
+        let t349: f64 = s.q[1][2] * t348 - s.q[1][0] * t345;
+        let t350: f64 = s.q[1][0] * t346 - s.q[1][1] * t348;
+        out.a[18][17] = t43 * t347 + t50 * t349 + t53 * t350;
+        out.a[19][17] = t55 * t347 + t57 * t349 - s.q[1][1] * t350;
+        let t351: f64 = s.omega[1][0] * t43;
+        let t352: f64 = s.omega[1][1] * t50;
+        let t353: f64 = s.omega[1][2] * t53;
+        let t354: f64 = t5 * (k[11] * (t351 + t351 + (t352 + t352) + (t353 + t353)));
+        let t355: f64 = t4 * t354;
+        let t356: f64 = s.q[0][0] * t355;
+        let t357: f64 = k[12] * t356;
+        out.a[3][18] = t357;
+        let t358: f64 = s.q[0][1] * t355;
+        let t359: f64 = k[12] * t358;
+        out.a[4][18] = t359;
+        let t360: f64 = s.q[0][2] * t355;
+        let t361: f64 = k[12] * t360;
+        out.a[5][18] = t361;
+        let t362: f64 = s.q[1][2] * t354;
+        let t363: f64 = k[13] * (t362 - t360);
+        let t364: f64 = k[17] * (t363 - t361);
+        let t365: f64 = s.q[1][1] * t354;
+        let t366: f64 = k[13] * (t365 - t358);
+        let t367: f64 = k[17] * (t366 - t359);
+        let t368: f64 = s.q[0][1] * t364 - s.q[0][2] * t367;
+        let t369: f64 = s.q[1][0] * t354;
+        let t370: f64 = k[13] * (t369 - t356);
+        let t371: f64 = k[17] * (t370 - t357);
+        let t372: f64 = s.q[0][2] * t371 - s.q[0][0] * t364;
+        let t373: f64 = s.q[0][0] * t367 - s.q[0][1] * t371;
+        out.a[16][18] = t19 * t368 + t30 * t372 + t35 * t373;
+        out.a[17][18] = t37 * t368 + t39 * t372 - s.q[0][1] * t373;
+        let t374: f64 = k[18] * (-(k[14] * t362) - t363);
+        let t375: f64 = k[18] * (-(k[14] * t365) - t366);
+        let t376: f64 = s.q[1][1] * t374 - s.q[1][2] * t375;
+        let t377: f64 = k[18] * (-(k[14] * t369) - t370);
+        let t378: f64 = s.q[1][2] * t377 - s.q[1][0] * t374;
+        let t379: f64 = s.q[1][0] * t375 - s.q[1][1] * t377;
+        out.a[18][18] = t43 * t376 + t50 * t378 + t53 * t379;
+        out.a[19][18] = t55 * t376 + t57 * t378 - s.q[1][1] * t379;
+        let t380: f64 = s.omega[1][0] * t55;
+        let t381: f64 = s.omega[1][1] * t57;
+        let t382: f64 = s.q[1][1] * s.omega[1][2];
+        let t383: f64 = t5 * (k[11] * (t380 + t380 + (t381 + t381) + (-t382 - t382)));
+        let t384: f64 = t4 * t383;
+        let t385: f64 = s.q[0][0] * t384;
+        let t386: f64 = k[12] * t385;
+        out.a[3][19] = t386;
+        let t387: f64 = s.q[0][1] * t384;
+        let t388: f64 = k[12] * t387;
+        out.a[4][19] = t388;
+        let t389: f64 = s.q[0][2] * t384;
+        let t390: f64 = k[12] * t389;
+        out.a[5][19] = t390;
+        let t391: f64 = s.q[1][2] * t383;
+        let t392: f64 = k[13] * (t391 - t389);
+        let t393: f64 = k[17] * (t392 - t390);
+        let t394: f64 = s.q[1][1] * t383;
+        let t395: f64 = k[13] * (t394 - t387);
+        let t396: f64 = k[17] * (t395 - t388);
+        let t397: f64 = s.q[0][1] * t393 - s.q[0][2] * t396;
+        let t398: f64 = s.q[1][0] * t383;
+        let t399: f64 = k[13] * (t398 - t385);
+        let t400: f64 = k[17] * (t399 - t386);
+        let t401: f64 = s.q[0][2] * t400 - s.q[0][0] * t393;
+        let t402: f64 = s.q[0][0] * t396 - s.q[0][1] * t400;
+        out.a[16][19] = t19 * t397 + t30 * t401 + t35 * t402;
+        out.a[17][19] = t37 * t397 + t39 * t401 - s.q[0][1] * t402;
+        let t403: f64 = k[18] * (-(k[14] * t391) - t392);
+        let t404: f64 = k[18] * (-(k[14] * t394) - t395);
+        let t405: f64 = s.q[1][1] * t403 - s.q[1][2] * t404;
+        let t406: f64 = k[18] * (-(k[14] * t398) - t399);
+        let t407: f64 = s.q[1][2] * t406 - s.q[1][0] * t403;
+        let t408: f64 = s.q[1][0] * t404 - s.q[1][1] * t406;
+        out.a[18][19] = t43 * t405 + t50 * t407 + t53 * t408;
+        out.a[19][19] = t55 * t405 + t57 * t407 - s.q[1][1] * t408;
+        let t409: f64 = k[12] * t105;
+        let t410: f64 = t5 * (t4 * t409);
+        let t411: f64 = k[16] * t409 + t4 * t410;
+        let t412: f64 = s.q[0][0] * t411;
+        let t413: f64 = k[12] * (t412 - s.r[0][2]);
+        out.b[3][0] = t413;
+        let t414: f64 = s.q[0][1] * t411;
+        let t415: f64 = k[12] * (t414 - s.r[1][2]);
+        out.b[4][0] = t415;
+        let t416: f64 = s.q[0][2] * t411;
+        let t417: f64 = k[12] * (t416 - s.r[2][2]);
+        out.b[5][0] = t417;
+        let t418: f64 = s.q[1][2] * t410;
+        let t419: f64 = k[13] * (t418 - t416);
+        let t420: f64 = k[17] * (t419 - t417);
+        let t421: f64 = s.q[1][1] * t410;
+        let t422: f64 = k[13] * (t421 - t414);
+        let t423: f64 = k[17] * (t422 - t415);
+        let t424: f64 = s.q[0][1] * t420 - s.q[0][2] * t423;
+        let t425: f64 = s.q[1][0] * t410;
+        let t426: f64 = k[13] * (t425 - t412);
+        let t427: f64 = k[17] * (t426 - t413);
+        let t428: f64 = s.q[0][2] * t427 - s.q[0][0] * t420;
+        let t429: f64 = s.q[0][0] * t423 - s.q[0][1] * t427;
+        out.b[16][0] = t19 * t424 + t30 * t428 + t35 * t429;
+        out.b[17][0] = t37 * t424 + t39 * t428 - s.q[0][1] * t429;
+        let t430: f64 = k[18] * (-(k[14] * t418) - t419);
+        let t431: f64 = k[18] * (-(k[14] * t421) - t422);
+        let t432: f64 = s.q[1][1] * t430 - s.q[1][2] * t431;
+        let t433: f64 = k[18] * (-(k[14] * t425) - t426);
+        let t434: f64 = s.q[1][2] * t433 - s.q[1][0] * t430;
+        let t435: f64 = s.q[1][0] * t431 - s.q[1][1] * t433;
+        out.b[18][0] = t43 * t432 + t50 * t434 + t53 * t435;
+        out.b[19][0] = t55 * t432 + t57 * t434 - s.q[1][1] * t435;
         out.a[0][0] = 0.0;
         out.a[0][1] = 0.0;
         out.a[0][2] = 0.0;
@@ -3229,8 +2949,14 @@ impl Model {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+    /// Every field of `out` is overwritten.
+    pub fn forward_dynamics_batch(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
     /// target: 256-bit instructions, bit-identical results.
@@ -3244,78 +2970,82 @@ impl Model {
         &self,
         s: &StateBatch,
         u: &InputBatch,
-    ) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// The body of the batch entry points, inlined into each.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+    fn forward_dynamics_batch_body(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
         let k = &self.k;
-        let t1: Lanes = Lanes::splat(k[13])
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+        let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t3: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t4: Lanes = u.f * Lanes::splat(k[12])
+        let t2: Lanes = u.f * Lanes::splat(k[12])
             * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t5: Lanes = Lanes::splat(k[10]) * t2 + t4;
-        let t6: Lanes = t1 * Lanes::splat(k[16]);
-        let tension_1: Lanes = (Lanes::splat(k[11]) * t3 + t5 * t6)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[15]) - t1 * t6));
-        let tension_0: Lanes = t5 * Lanes::splat(k[16]) + t6 * tension_1;
+        let t3: Lanes = Lanes::splat(k[10]) * t1 + t2;
+        let t4: Lanes = Lanes::splat(k[13])
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t5: Lanes = t4 * Lanes::splat(k[16]);
+        let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let tension_1: Lanes = (Lanes::splat(k[11]) * t6 + t3 * t5)
+            * (Lanes::splat(1.0) / (Lanes::splat(k[15]) - t4 * t5));
+        out.tension[1] = tension_1;
+        let tension_0: Lanes = t3 * Lanes::splat(k[16]) + t5 * tension_1;
+        out.tension[0] = tension_0;
         let t7: Lanes = s.q[0][0] * tension_0;
-        let t8: Lanes = s.q[0][1] * tension_0;
-        let t9: Lanes = s.q[0][2] * tension_0;
-        let t10: Lanes = Lanes::splat(k[12]) * (t7 - s.r[0][2] * u.f);
-        let t11: Lanes = Lanes::splat(k[12]) * (t8 - s.r[1][2] * u.f);
-        let t12: Lanes = Lanes::splat(k[12]) * (t9 - s.r[2][2] * u.f);
-        let t13: Lanes = s.q[1][0] * tension_1;
-        let t14: Lanes = s.q[1][1] * tension_1;
-        let t15: Lanes = s.q[1][2] * tension_1;
-        let t16: Lanes = Lanes::splat(k[13]) * (t13 - t7);
-        let t17: Lanes = Lanes::splat(k[13]) * (t14 - t8);
-        let t18: Lanes = Lanes::splat(k[13]) * (t15 - t9);
-        let t19: Lanes = Lanes::splat(k[17]) * (t16 - t10);
-        let t20: Lanes = Lanes::splat(k[17]) * (t17 - t11);
-        let t21: Lanes = Lanes::splat(k[17]) * (t18 - t12);
-        let t22: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t13) - t16);
-        let t23: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t14) - t17);
-        let t24: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t15) - t18);
-        let t25: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
-        let t26: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t27: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
+        let t8: Lanes = Lanes::splat(k[12]) * (t7 - s.r[0][2] * u.f);
+        out.xdd[0] = t8;
+        let t9: Lanes = s.q[0][1] * tension_0;
+        let t10: Lanes = Lanes::splat(k[12]) * (t9 - s.r[1][2] * u.f);
+        out.xdd[1] = t10;
+        let t11: Lanes = s.q[0][2] * tension_0;
+        let t12: Lanes = Lanes::splat(k[12]) * (t11 - s.r[2][2] * u.f);
+        out.xdd[2] = Lanes::splat(k[9]) + t12;
+        let t13: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
             + Lanes::splat(k[8]) * s.big_omega[2];
-        let t28: Lanes = u.moment[0] - (s.big_omega[1] * t27 - s.big_omega[2] * t26);
-        let t29: Lanes = u.moment[1] - (s.big_omega[2] * t25 - s.big_omega[0] * t27);
-        let t30: Lanes = u.moment[2] - (s.big_omega[0] * t26 - s.big_omega[1] * t25);
-        AccelBatch {
-            xdd: [t10, t11, Lanes::splat(k[9]) + t12],
-            big_omega_dot: [
-                t28 * Lanes::splat(k[19]) + t29 * Lanes::splat(k[20])
-                    + t30 * Lanes::splat(k[21]),
-                t28 * Lanes::splat(k[22]) + t29 * Lanes::splat(k[23])
-                    + t30 * Lanes::splat(k[24]),
-                t28 * Lanes::splat(k[25]) + t29 * Lanes::splat(k[26])
-                    + t30 * Lanes::splat(k[27]),
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t21 - s.q[0][2] * t20,
-                    s.q[0][2] * t19 - s.q[0][0] * t21,
-                    s.q[0][0] * t20 - s.q[0][1] * t19,
-                ],
-                [
-                    s.q[1][1] * t24 - s.q[1][2] * t23,
-                    s.q[1][2] * t22 - s.q[1][0] * t24,
-                    s.q[1][0] * t23 - s.q[1][1] * t22,
-                ],
-            ],
-            qdd: [[t19, t20, t21], [t22, t23, t24]],
-            tension: [tension_0, tension_1],
-        }
+        let t14: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
+            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t15: Lanes = u.moment[0] - (s.big_omega[1] * t13 - s.big_omega[2] * t14);
+        let t16: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
+            + Lanes::splat(k[2]) * s.big_omega[2];
+        let t17: Lanes = u.moment[1] - (s.big_omega[2] * t16 - s.big_omega[0] * t13);
+        let t18: Lanes = u.moment[2] - (s.big_omega[0] * t14 - s.big_omega[1] * t16);
+        out.big_omega_dot[0] = t15 * Lanes::splat(k[19]) + t17 * Lanes::splat(k[20])
+            + t18 * Lanes::splat(k[21]);
+        out.big_omega_dot[1] = t15 * Lanes::splat(k[22]) + t17 * Lanes::splat(k[23])
+            + t18 * Lanes::splat(k[24]);
+        out.big_omega_dot[2] = t15 * Lanes::splat(k[25]) + t17 * Lanes::splat(k[26])
+            + t18 * Lanes::splat(k[27]);
+        let t19: Lanes = s.q[1][2] * tension_1;
+        let t20: Lanes = Lanes::splat(k[13]) * (t19 - t11);
+        let t21: Lanes = Lanes::splat(k[17]) * (t20 - t12);
+        out.qdd[0][2] = t21;
+        let t22: Lanes = s.q[1][1] * tension_1;
+        let t23: Lanes = Lanes::splat(k[13]) * (t22 - t9);
+        let t24: Lanes = Lanes::splat(k[17]) * (t23 - t10);
+        out.qdd[0][1] = t24;
+        out.omega_dot[0][0] = s.q[0][1] * t21 - s.q[0][2] * t24;
+        let t25: Lanes = s.q[1][0] * tension_1;
+        let t26: Lanes = Lanes::splat(k[13]) * (t25 - t7);
+        let t27: Lanes = Lanes::splat(k[17]) * (t26 - t8);
+        out.qdd[0][0] = t27;
+        out.omega_dot[0][1] = s.q[0][2] * t27 - s.q[0][0] * t21;
+        out.omega_dot[0][2] = s.q[0][0] * t24 - s.q[0][1] * t27;
+        let t28: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t19) - t20);
+        out.qdd[1][2] = t28;
+        let t29: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t22) - t23);
+        out.qdd[1][1] = t29;
+        out.omega_dot[1][0] = s.q[1][1] * t28 - s.q[1][2] * t29;
+        let t30: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t25) - t26);
+        out.qdd[1][0] = t30;
+        out.omega_dot[1][1] = s.q[1][2] * t30 - s.q[1][0] * t28;
+        out.omega_dot[1][2] = s.q[1][0] * t29 - s.q[1][1] * t30;
     }
 }

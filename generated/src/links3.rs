@@ -317,7 +317,7 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 8;
+pub const LANES: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -337,10 +337,6 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
-            self.0[4] + o.0[4],
-            self.0[5] + o.0[5],
-            self.0[6] + o.0[6],
-            self.0[7] + o.0[7],
         ])
     }
 }
@@ -353,10 +349,6 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
-            self.0[4] - o.0[4],
-            self.0[5] - o.0[5],
-            self.0[6] - o.0[6],
-            self.0[7] - o.0[7],
         ])
     }
 }
@@ -369,10 +361,6 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
-            self.0[4] * o.0[4],
-            self.0[5] * o.0[5],
-            self.0[6] * o.0[6],
-            self.0[7] * o.0[7],
         ])
     }
 }
@@ -385,10 +373,6 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
-            self.0[4] / o.0[4],
-            self.0[5] / o.0[5],
-            self.0[6] / o.0[6],
-            self.0[7] / o.0[7],
         ])
     }
 }
@@ -396,16 +380,7 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([
-            -self.0[0],
-            -self.0[1],
-            -self.0[2],
-            -self.0[3],
-            -self.0[4],
-            -self.0[5],
-            -self.0[6],
-            -self.0[7],
-        ])
+        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -451,68 +426,14 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([
-                    states[0].x[0],
-                    states[1].x[0],
-                    states[2].x[0],
-                    states[3].x[0],
-                    states[4].x[0],
-                    states[5].x[0],
-                    states[6].x[0],
-                    states[7].x[0],
-                ]),
-                Lanes([
-                    states[0].x[1],
-                    states[1].x[1],
-                    states[2].x[1],
-                    states[3].x[1],
-                    states[4].x[1],
-                    states[5].x[1],
-                    states[6].x[1],
-                    states[7].x[1],
-                ]),
-                Lanes([
-                    states[0].x[2],
-                    states[1].x[2],
-                    states[2].x[2],
-                    states[3].x[2],
-                    states[4].x[2],
-                    states[5].x[2],
-                    states[6].x[2],
-                    states[7].x[2],
-                ]),
+                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
+                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
+                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
             ],
             v: [
-                Lanes([
-                    states[0].v[0],
-                    states[1].v[0],
-                    states[2].v[0],
-                    states[3].v[0],
-                    states[4].v[0],
-                    states[5].v[0],
-                    states[6].v[0],
-                    states[7].v[0],
-                ]),
-                Lanes([
-                    states[0].v[1],
-                    states[1].v[1],
-                    states[2].v[1],
-                    states[3].v[1],
-                    states[4].v[1],
-                    states[5].v[1],
-                    states[6].v[1],
-                    states[7].v[1],
-                ]),
-                Lanes([
-                    states[0].v[2],
-                    states[1].v[2],
-                    states[2].v[2],
-                    states[3].v[2],
-                    states[4].v[2],
-                    states[5].v[2],
-                    states[6].v[2],
-                    states[7].v[2],
-                ]),
+                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
+                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
+                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
             ],
             r: [
                 [
@@ -521,30 +442,18 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
-                        states[4].r[0][0],
-                        states[5].r[0][0],
-                        states[6].r[0][0],
-                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
-                        states[4].r[0][1],
-                        states[5].r[0][1],
-                        states[6].r[0][1],
-                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
-                        states[4].r[0][2],
-                        states[5].r[0][2],
-                        states[6].r[0][2],
-                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -553,30 +462,18 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
-                        states[4].r[1][0],
-                        states[5].r[1][0],
-                        states[6].r[1][0],
-                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
-                        states[4].r[1][1],
-                        states[5].r[1][1],
-                        states[6].r[1][1],
-                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
-                        states[4].r[1][2],
-                        states[5].r[1][2],
-                        states[6].r[1][2],
-                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -585,30 +482,18 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
-                        states[4].r[2][0],
-                        states[5].r[2][0],
-                        states[6].r[2][0],
-                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
-                        states[4].r[2][1],
-                        states[5].r[2][1],
-                        states[6].r[2][1],
-                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
-                        states[4].r[2][2],
-                        states[5].r[2][2],
-                        states[6].r[2][2],
-                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -618,30 +503,18 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -651,30 +524,18 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
-                        states[4].q[0][0],
-                        states[5].q[0][0],
-                        states[6].q[0][0],
-                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
-                        states[4].q[0][1],
-                        states[5].q[0][1],
-                        states[6].q[0][1],
-                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
-                        states[4].q[0][2],
-                        states[5].q[0][2],
-                        states[6].q[0][2],
-                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -683,30 +544,18 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
-                        states[4].q[1][0],
-                        states[5].q[1][0],
-                        states[6].q[1][0],
-                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
-                        states[4].q[1][1],
-                        states[5].q[1][1],
-                        states[6].q[1][1],
-                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
-                        states[4].q[1][2],
-                        states[5].q[1][2],
-                        states[6].q[1][2],
-                        states[7].q[1][2],
                     ]),
                 ],
                 [
@@ -715,30 +564,18 @@ impl StateBatch {
                         states[1].q[2][0],
                         states[2].q[2][0],
                         states[3].q[2][0],
-                        states[4].q[2][0],
-                        states[5].q[2][0],
-                        states[6].q[2][0],
-                        states[7].q[2][0],
                     ]),
                     Lanes([
                         states[0].q[2][1],
                         states[1].q[2][1],
                         states[2].q[2][1],
                         states[3].q[2][1],
-                        states[4].q[2][1],
-                        states[5].q[2][1],
-                        states[6].q[2][1],
-                        states[7].q[2][1],
                     ]),
                     Lanes([
                         states[0].q[2][2],
                         states[1].q[2][2],
                         states[2].q[2][2],
                         states[3].q[2][2],
-                        states[4].q[2][2],
-                        states[5].q[2][2],
-                        states[6].q[2][2],
-                        states[7].q[2][2],
                     ]),
                 ],
             ],
@@ -749,30 +586,18 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
-                        states[4].omega[0][0],
-                        states[5].omega[0][0],
-                        states[6].omega[0][0],
-                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
-                        states[4].omega[0][1],
-                        states[5].omega[0][1],
-                        states[6].omega[0][1],
-                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
-                        states[4].omega[0][2],
-                        states[5].omega[0][2],
-                        states[6].omega[0][2],
-                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -781,30 +606,18 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
-                        states[4].omega[1][0],
-                        states[5].omega[1][0],
-                        states[6].omega[1][0],
-                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
-                        states[4].omega[1][1],
-                        states[5].omega[1][1],
-                        states[6].omega[1][1],
-                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
-                        states[4].omega[1][2],
-                        states[5].omega[1][2],
-                        states[6].omega[1][2],
-                        states[7].omega[1][2],
                     ]),
                 ],
                 [
@@ -813,30 +626,18 @@ impl StateBatch {
                         states[1].omega[2][0],
                         states[2].omega[2][0],
                         states[3].omega[2][0],
-                        states[4].omega[2][0],
-                        states[5].omega[2][0],
-                        states[6].omega[2][0],
-                        states[7].omega[2][0],
                     ]),
                     Lanes([
                         states[0].omega[2][1],
                         states[1].omega[2][1],
                         states[2].omega[2][1],
                         states[3].omega[2][1],
-                        states[4].omega[2][1],
-                        states[5].omega[2][1],
-                        states[6].omega[2][1],
-                        states[7].omega[2][1],
                     ]),
                     Lanes([
                         states[0].omega[2][2],
                         states[1].omega[2][2],
                         states[2].omega[2][2],
                         states[3].omega[2][2],
-                        states[4].omega[2][2],
-                        states[5].omega[2][2],
-                        states[6].omega[2][2],
-                        states[7].omega[2][2],
                     ]),
                 ],
             ],
@@ -847,52 +648,39 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([
-                inputs[0].f,
-                inputs[1].f,
-                inputs[2].f,
-                inputs[3].f,
-                inputs[4].f,
-                inputs[5].f,
-                inputs[6].f,
-                inputs[7].f,
-            ]),
+            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
-                    inputs[4].moment[0],
-                    inputs[5].moment[0],
-                    inputs[6].moment[0],
-                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
-                    inputs[4].moment[1],
-                    inputs[5].moment[1],
-                    inputs[6].moment[1],
-                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
-                    inputs[4].moment[2],
-                    inputs[5].moment[2],
-                    inputs[6].moment[2],
-                    inputs[7].moment[2],
                 ]),
             ],
         }
     }
 }
 impl AccelBatch {
+    /// All zeros: a buffer for [`Model::forward_dynamics_batch`] to fill in.
+    pub const ZERO: AccelBatch = AccelBatch {
+        xdd: [Lanes::splat(0.0); 3],
+        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
+        qdd: [[Lanes::splat(0.0); 3]; LINKS],
+        tension: [Lanes::splat(0.0); LINKS],
+    };
     /// Unpacks the batch into one [`Accel`] per state.
     pub fn to_accels(&self) -> [Accel; LANES] {
         [
@@ -1036,146 +824,6 @@ impl AccelBatch {
                     self.tension[2].0[3],
                 ],
             },
-            Accel {
-                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[4],
-                        self.omega_dot[0][1].0[4],
-                        self.omega_dot[0][2].0[4],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[4],
-                        self.omega_dot[1][1].0[4],
-                        self.omega_dot[1][2].0[4],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[4],
-                        self.omega_dot[2][1].0[4],
-                        self.omega_dot[2][2].0[4],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
-                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
-                    [self.qdd[2][0].0[4], self.qdd[2][1].0[4], self.qdd[2][2].0[4]],
-                ],
-                tension: [
-                    self.tension[0].0[4],
-                    self.tension[1].0[4],
-                    self.tension[2].0[4],
-                ],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[5],
-                        self.omega_dot[0][1].0[5],
-                        self.omega_dot[0][2].0[5],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[5],
-                        self.omega_dot[1][1].0[5],
-                        self.omega_dot[1][2].0[5],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[5],
-                        self.omega_dot[2][1].0[5],
-                        self.omega_dot[2][2].0[5],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
-                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
-                    [self.qdd[2][0].0[5], self.qdd[2][1].0[5], self.qdd[2][2].0[5]],
-                ],
-                tension: [
-                    self.tension[0].0[5],
-                    self.tension[1].0[5],
-                    self.tension[2].0[5],
-                ],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[6],
-                        self.omega_dot[0][1].0[6],
-                        self.omega_dot[0][2].0[6],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[6],
-                        self.omega_dot[1][1].0[6],
-                        self.omega_dot[1][2].0[6],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[6],
-                        self.omega_dot[2][1].0[6],
-                        self.omega_dot[2][2].0[6],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
-                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
-                    [self.qdd[2][0].0[6], self.qdd[2][1].0[6], self.qdd[2][2].0[6]],
-                ],
-                tension: [
-                    self.tension[0].0[6],
-                    self.tension[1].0[6],
-                    self.tension[2].0[6],
-                ],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[7],
-                        self.omega_dot[0][1].0[7],
-                        self.omega_dot[0][2].0[7],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[7],
-                        self.omega_dot[1][1].0[7],
-                        self.omega_dot[1][2].0[7],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[7],
-                        self.omega_dot[2][1].0[7],
-                        self.omega_dot[2][2].0[7],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
-                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
-                    [self.qdd[2][0].0[7], self.qdd[2][1].0[7], self.qdd[2][2].0[7]],
-                ],
-                tension: [
-                    self.tension[0].0[7],
-                    self.tension[1].0[7],
-                    self.tension[2].0[7],
-                ],
-            },
         ]
     }
 }
@@ -1186,84 +834,84 @@ impl Model {
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
         let mut out = Accel::ZERO;
-        let t1: f64 = k[14]
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: f64 = k[15]
-            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t3: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t4: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t5: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t6: f64 = k[12] * t5;
-        let t7: f64 = k[10] * t3
+        let t2: f64 = k[10] * t1
             + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t8: f64 = t1 * k[18];
-        let t9: f64 = t2 * k[19];
-        let tension_1: f64 = (k[11] * t4 + t7 * t8 + t6 * t9) * (1.0 / (k[17] - t1 * t8 - t2 * t9));
+        let t3: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t4: f64 = t3 * k[18];
+        let t5: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t6: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t7: f64 = k[12] * t6;
+        let t8: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t9: f64 = t8 * k[19];
+        let tension_1: f64 = (k[11] * t5 + t2 * t4 + t7 * t9) * (1.0 / (k[17] - t3 * t4 - t8 * t9));
         out.tension[1] = tension_1;
-        let tension_0: f64 = t7 * k[18] + t8 * tension_1;
+        let tension_0: f64 = t2 * k[18] + t4 * tension_1;
         out.tension[0] = tension_0;
-        let tension_2: f64 = t6 * k[19] + t9 * tension_1;
-        out.tension[2] = tension_2;
         let t10: f64 = s.q[0][0] * tension_0;
-        let t11: f64 = s.q[0][1] * tension_0;
-        let t12: f64 = s.q[0][2] * tension_0;
-        let t13: f64 = k[13] * (t10 - s.r[0][2] * u.f);
-        out.xdd[0] = t13;
-        let t14: f64 = k[13] * (t11 - s.r[1][2] * u.f);
-        out.xdd[1] = t14;
-        let t15: f64 = k[13] * (t12 - s.r[2][2] * u.f);
-        let t16: f64 = s.q[1][0] * tension_1;
-        let t17: f64 = s.q[1][1] * tension_1;
-        let t18: f64 = s.q[1][2] * tension_1;
-        let t19: f64 = k[14] * (t16 - t10);
-        let t20: f64 = k[14] * (t17 - t11);
-        let t21: f64 = k[14] * (t18 - t12);
-        let t22: f64 = s.q[2][0] * tension_2;
-        let t23: f64 = s.q[2][1] * tension_2;
-        let t24: f64 = s.q[2][2] * tension_2;
-        let t25: f64 = k[15] * (t22 - t16);
-        let t26: f64 = k[15] * (t23 - t17);
-        let t27: f64 = k[15] * (t24 - t18);
-        let t28: f64 = k[20] * (t19 - t13);
-        out.qdd[0][0] = t28;
-        let t29: f64 = k[20] * (t20 - t14);
-        out.qdd[0][1] = t29;
-        let t30: f64 = k[20] * (t21 - t15);
-        out.qdd[0][2] = t30;
-        let t31: f64 = k[21] * (t25 - t19);
-        out.qdd[1][0] = t31;
-        let t32: f64 = k[21] * (t26 - t20);
-        out.qdd[1][1] = t32;
-        let t33: f64 = k[21] * (t27 - t21);
-        out.qdd[1][2] = t33;
-        let t34: f64 = k[22] * (-(k[16] * t22) - t25);
-        out.qdd[2][0] = t34;
-        let t35: f64 = k[22] * (-(k[16] * t23) - t26);
-        out.qdd[2][1] = t35;
-        let t36: f64 = k[22] * (-(k[16] * t24) - t27);
-        out.qdd[2][2] = t36;
-        out.omega_dot[0][0] = s.q[0][1] * t30 - s.q[0][2] * t29;
-        out.omega_dot[0][1] = s.q[0][2] * t28 - s.q[0][0] * t30;
-        out.omega_dot[0][2] = s.q[0][0] * t29 - s.q[0][1] * t28;
-        out.omega_dot[1][0] = s.q[1][1] * t33 - s.q[1][2] * t32;
-        out.omega_dot[1][1] = s.q[1][2] * t31 - s.q[1][0] * t33;
-        out.omega_dot[1][2] = s.q[1][0] * t32 - s.q[1][1] * t31;
-        out.omega_dot[2][0] = s.q[2][1] * t36 - s.q[2][2] * t35;
-        out.omega_dot[2][1] = s.q[2][2] * t34 - s.q[2][0] * t36;
-        out.omega_dot[2][2] = s.q[2][0] * t35 - s.q[2][1] * t34;
+        let t11: f64 = k[13] * (t10 - s.r[0][2] * u.f);
+        out.xdd[0] = t11;
+        let t12: f64 = s.q[0][1] * tension_0;
+        let t13: f64 = k[13] * (t12 - s.r[1][2] * u.f);
+        out.xdd[1] = t13;
+        let t14: f64 = s.q[0][2] * tension_0;
+        let t15: f64 = k[13] * (t14 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t15;
-        let t37: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t38: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t39: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t40: f64 = u.moment[0] - (s.big_omega[1] * t39 - s.big_omega[2] * t38);
-        let t41: f64 = u.moment[1] - (s.big_omega[2] * t37 - s.big_omega[0] * t39);
-        let t42: f64 = u.moment[2] - (s.big_omega[0] * t38 - s.big_omega[1] * t37);
-        out.big_omega_dot[0] = t40 * k[23] + t41 * k[24] + t42 * k[25];
-        out.big_omega_dot[1] = t40 * k[26] + t41 * k[27] + t42 * k[28];
-        out.big_omega_dot[2] = t40 * k[29] + t41 * k[30] + t42 * k[31];
+        let t16: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t17: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t18: f64 = u.moment[0] - (s.big_omega[1] * t16 - s.big_omega[2] * t17);
+        let t19: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t20: f64 = u.moment[1] - (s.big_omega[2] * t19 - s.big_omega[0] * t16);
+        let t21: f64 = u.moment[2] - (s.big_omega[0] * t17 - s.big_omega[1] * t19);
+        out.big_omega_dot[0] = t18 * k[23] + t20 * k[24] + t21 * k[25];
+        out.big_omega_dot[1] = t18 * k[26] + t20 * k[27] + t21 * k[28];
+        out.big_omega_dot[2] = t18 * k[29] + t20 * k[30] + t21 * k[31];
+        let t22: f64 = s.q[1][2] * tension_1;
+        let t23: f64 = k[14] * (t22 - t14);
+        let t24: f64 = k[20] * (t23 - t15);
+        out.qdd[0][2] = t24;
+        let t25: f64 = s.q[1][1] * tension_1;
+        let t26: f64 = k[14] * (t25 - t12);
+        let t27: f64 = k[20] * (t26 - t13);
+        out.qdd[0][1] = t27;
+        out.omega_dot[0][0] = s.q[0][1] * t24 - s.q[0][2] * t27;
+        let t28: f64 = s.q[1][0] * tension_1;
+        let t29: f64 = k[14] * (t28 - t10);
+        let t30: f64 = k[20] * (t29 - t11);
+        out.qdd[0][0] = t30;
+        out.omega_dot[0][1] = s.q[0][2] * t30 - s.q[0][0] * t24;
+        out.omega_dot[0][2] = s.q[0][0] * t27 - s.q[0][1] * t30;
+        let tension_2: f64 = t7 * k[19] + t9 * tension_1;
+        out.tension[2] = tension_2;
+        let t31: f64 = s.q[2][2] * tension_2;
+        let t32: f64 = k[15] * (t31 - t22);
+        let t33: f64 = k[21] * (t32 - t23);
+        out.qdd[1][2] = t33;
+        let t34: f64 = s.q[2][1] * tension_2;
+        let t35: f64 = k[15] * (t34 - t25);
+        let t36: f64 = k[21] * (t35 - t26);
+        out.qdd[1][1] = t36;
+        out.omega_dot[1][0] = s.q[1][1] * t33 - s.q[1][2] * t36;
+        let t37: f64 = s.q[2][0] * tension_2;
+        let t38: f64 = k[15] * (t37 - t28);
+        let t39: f64 = k[21] * (t38 - t29);
+        out.qdd[1][0] = t39;
+        out.omega_dot[1][1] = s.q[1][2] * t39 - s.q[1][0] * t33;
+        out.omega_dot[1][2] = s.q[1][0] * t36 - s.q[1][1] * t39;
+        let t40: f64 = k[22] * (-(k[16] * t31) - t32);
+        out.qdd[2][2] = t40;
+        let t41: f64 = k[22] * (-(k[16] * t34) - t35);
+        out.qdd[2][1] = t41;
+        out.omega_dot[2][0] = s.q[2][1] * t40 - s.q[2][2] * t41;
+        let t42: f64 = k[22] * (-(k[16] * t37) - t38);
+        out.qdd[2][0] = t42;
+        out.omega_dot[2][1] = s.q[2][2] * t42 - s.q[2][0] * t40;
+        out.omega_dot[2][2] = s.q[2][0] * t41 - s.q[2][1] * t42;
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -2668,991 +2316,1003 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
         let k = &self.k;
-        let t1: f64 = k[14]
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: f64 = k[15]
-            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t3: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t4: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t5: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t6: f64 = k[12] * t5;
-        let t7: f64 = u.f * k[13];
-        let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let t9: f64 = k[10] * t3 + t7 * t8;
-        let t10: f64 = t1 * k[18];
-        let t11: f64 = t2 * k[19];
-        let t12: f64 = 1.0 / (k[17] - t1 * t10 - t2 * t11);
-        let tension_1: f64 = (k[11] * t4 + t9 * t10 + t6 * t11) * t12;
-        let tension_0: f64 = t9 * k[18] + t10 * tension_1;
-        let tension_2: f64 = t6 * k[19] + t11 * tension_1;
-        let t13: f64 = s.q[0][0] * tension_0;
-        let t14: f64 = s.q[0][1] * tension_0;
-        let t15: f64 = s.q[0][2] * tension_0;
-        let t16: f64 = s.q[1][0] * tension_1;
-        let t17: f64 = s.q[1][1] * tension_1;
-        let t18: f64 = s.q[1][2] * tension_1;
-        let t19: f64 = k[14] * (t16 - t13);
-        let t20: f64 = k[14] * (t17 - t14);
-        let t21: f64 = k[14] * (t18 - t15);
-        let t22: f64 = s.q[2][0] * tension_2;
-        let t23: f64 = s.q[2][1] * tension_2;
-        let t24: f64 = s.q[2][2] * tension_2;
-        let t25: f64 = k[15] * (t22 - t16);
-        let t26: f64 = k[15] * (t23 - t17);
-        let t27: f64 = k[15] * (t24 - t18);
-        let t28: f64 = k[20] * (t19 - k[13] * (t13 - s.r[0][2] * u.f));
-        let t29: f64 = k[20] * (t20 - k[13] * (t14 - s.r[1][2] * u.f));
-        let t30: f64 = k[20] * (t21 - k[13] * (t15 - s.r[2][2] * u.f));
-        let t31: f64 = k[21] * (t25 - t19);
-        let t32: f64 = k[21] * (t26 - t20);
-        let t33: f64 = k[21] * (t27 - t21);
-        let t34: f64 = k[22] * (-(k[16] * t22) - t25);
-        let t35: f64 = k[22] * (-(k[16] * t23) - t26);
-        let t36: f64 = k[22] * (-(k[16] * t24) - t27);
-        let t37: f64 = s.q[0][1] * t30 - s.q[0][2] * t29;
-        let t38: f64 = s.q[0][2] * t28 - s.q[0][0] * t30;
-        let t39: f64 = s.q[0][0] * t29 - s.q[0][1] * t28;
-        let t40: f64 = s.q[1][1] * t33 - s.q[1][2] * t32;
-        let t41: f64 = s.q[1][2] * t31 - s.q[1][0] * t33;
-        let t42: f64 = s.q[1][0] * t32 - s.q[1][1] * t31;
-        let t43: f64 = s.q[2][1] * t36 - s.q[2][2] * t35;
-        let t44: f64 = s.q[2][2] * t34 - s.q[2][0] * t36;
-        let t45: f64 = s.q[2][0] * t35 - s.q[2][1] * t34;
-        let t46: f64 = k[1] * s.big_omega[1];
-        let t47: f64 = k[2] * s.big_omega[2];
-        let t48: f64 = k[0] * s.big_omega[0] + t46 + t47;
-        let t49: f64 = k[3] * s.big_omega[0];
-        let t50: f64 = k[5] * s.big_omega[2];
-        let t51: f64 = t49 + k[4] * s.big_omega[1] + t50;
-        let t52: f64 = k[6] * s.big_omega[0];
-        let t53: f64 = k[7] * s.big_omega[1];
-        let t54: f64 = t52 + t53 + k[8] * s.big_omega[2];
-        let t55: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t56: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t57: f64 = s.q[0][0] * s.q[0][0];
-        let t58: f64 = s.q[0][0] * s.q[0][1];
-        let t59: f64 = -(t55 * t58);
-        let t60: f64 = s.q[0][1] * s.q[0][1];
-        let t61: f64 = t56 * t58;
-        let t62: f64 = if s.q[0][2] >= 0.0 { 1.0 - t55 * t57 } else { 1.0 - t56 * t57 };
-        let t63: f64 = if s.q[0][2] >= 0.0 { t59 } else { -t61 };
-        let t64: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t65: f64 = if s.q[0][2] >= 0.0 { t59 } else { t61 };
-        let t66: f64 = if s.q[0][2] >= 0.0 { 1.0 - t55 * t60 } else { t56 * t60 - 1.0 };
-        let t67: f64 = 1.0 / (s.q[1][2] + 1.0);
-        let t68: f64 = 1.0 / (1.0 - s.q[1][2]);
-        let t69: f64 = s.q[1][0] * s.q[1][0];
-        let t70: f64 = s.q[1][0] * s.q[1][1];
-        let t71: f64 = -(t67 * t70);
-        let t72: f64 = s.q[1][1] * s.q[1][1];
-        let t73: f64 = t68 * t70;
-        let t74: f64 = if s.q[1][2] >= 0.0 { 1.0 - t67 * t69 } else { 1.0 - t68 * t69 };
-        let t75: f64 = if s.q[1][2] >= 0.0 { t71 } else { -t73 };
-        let t76: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
-        let t77: f64 = if s.q[1][2] >= 0.0 { t71 } else { t73 };
-        let t78: f64 = if s.q[1][2] >= 0.0 { 1.0 - t67 * t72 } else { t68 * t72 - 1.0 };
-        let t79: f64 = 1.0 / (s.q[2][2] + 1.0);
-        let t80: f64 = 1.0 / (1.0 - s.q[2][2]);
-        let t81: f64 = s.q[2][0] * s.q[2][0];
-        let t82: f64 = s.q[2][0] * s.q[2][1];
-        let t83: f64 = -(t79 * t82);
-        let t84: f64 = s.q[2][1] * s.q[2][1];
-        let t85: f64 = t80 * t82;
-        let t86: f64 = if s.q[2][2] >= 0.0 { 1.0 - t79 * t81 } else { 1.0 - t80 * t81 };
-        let t87: f64 = if s.q[2][2] >= 0.0 { t83 } else { -t85 };
-        let t88: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
-        let t89: f64 = if s.q[2][2] >= 0.0 { t83 } else { t85 };
-        let t90: f64 = if s.q[2][2] >= 0.0 { 1.0 - t79 * t84 } else { t80 * t84 - 1.0 };
-        let t91: f64 = s.q[0][2] * t63 - s.q[0][1] * t64;
-        let t92: f64 = s.q[0][0] * t64 - s.q[0][2] * t62;
-        let t93: f64 = s.q[0][1] * t62 - s.q[0][0] * t63;
-        let t94: f64 = s.omega[0][2] * t63 - s.omega[0][1] * t64;
-        let t95: f64 = s.omega[0][0] * t64 - s.omega[0][2] * t62;
-        let t96: f64 = s.omega[0][1] * t62 - s.omega[0][0] * t63;
-        let t97: f64 = t60 + s.q[0][2] * t66;
-        let t98: f64 = -t58 - s.q[0][2] * t65;
-        let t99: f64 = s.q[0][1] * t65 - s.q[0][0] * t66;
-        let t100: f64 = s.omega[0][2] * t66 + s.q[0][1] * s.omega[0][1];
-        let t101: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t65;
-        let t102: f64 = s.omega[0][1] * t65 - s.omega[0][0] * t66;
-        let t103: f64 = s.q[1][2] * t75 - s.q[1][1] * t76;
-        let t104: f64 = s.q[1][0] * t76 - s.q[1][2] * t74;
-        let t105: f64 = s.q[1][1] * t74 - s.q[1][0] * t75;
-        let t106: f64 = s.omega[1][2] * t75 - s.omega[1][1] * t76;
-        let t107: f64 = s.omega[1][0] * t76 - s.omega[1][2] * t74;
-        let t108: f64 = s.omega[1][1] * t74 - s.omega[1][0] * t75;
-        let t109: f64 = t72 + s.q[1][2] * t78;
-        let t110: f64 = -t70 - s.q[1][2] * t77;
-        let t111: f64 = s.q[1][1] * t77 - s.q[1][0] * t78;
-        let t112: f64 = s.omega[1][2] * t78 + s.q[1][1] * s.omega[1][1];
-        let t113: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t77;
-        let t114: f64 = s.omega[1][1] * t77 - s.omega[1][0] * t78;
-        let t115: f64 = s.q[2][2] * t87 - s.q[2][1] * t88;
-        let t116: f64 = s.q[2][0] * t88 - s.q[2][2] * t86;
-        let t117: f64 = s.q[2][1] * t86 - s.q[2][0] * t87;
-        let t118: f64 = s.omega[2][2] * t87 - s.omega[2][1] * t88;
-        let t119: f64 = s.omega[2][0] * t88 - s.omega[2][2] * t86;
-        let t120: f64 = s.omega[2][1] * t86 - s.omega[2][0] * t87;
-        let t121: f64 = t84 + s.q[2][2] * t90;
-        let t122: f64 = -t82 - s.q[2][2] * t89;
-        let t123: f64 = s.q[2][1] * t89 - s.q[2][0] * t90;
-        let t124: f64 = s.omega[2][2] * t90 + s.q[2][1] * s.omega[2][1];
-        let t125: f64 = -(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t89;
-        let t126: f64 = s.omega[2][1] * t89 - s.omega[2][0] * t90;
-        let t127: f64 = t7
+        let t1: f64 = u.f * k[13];
+        let t2: f64 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t128: f64 = t12 * (t10 * t127);
-        let t129: f64 = k[18] * t127 + t10 * t128;
-        let t130: f64 = t11 * t128;
-        let t131: f64 = s.q[0][0] * t129;
-        let t132: f64 = s.q[0][1] * t129;
-        let t133: f64 = s.q[0][2] * t129;
-        let t134: f64 = k[13] * (s.r[0][1] * u.f + t131);
-        out.a[3][6] = t134;
-        let t135: f64 = k[13] * (s.r[1][1] * u.f + t132);
-        out.a[4][6] = t135;
-        let t136: f64 = k[13] * (s.r[2][1] * u.f + t133);
-        out.a[5][6] = t136;
-        let t137: f64 = s.q[1][0] * t128;
-        let t138: f64 = s.q[1][1] * t128;
-        let t139: f64 = s.q[1][2] * t128;
-        let t140: f64 = k[14] * (t137 - t131);
-        let t141: f64 = k[14] * (t138 - t132);
-        let t142: f64 = k[14] * (t139 - t133);
-        let t143: f64 = s.q[2][0] * t130;
-        let t144: f64 = s.q[2][1] * t130;
-        let t145: f64 = s.q[2][2] * t130;
-        let t146: f64 = k[15] * (t143 - t137);
-        let t147: f64 = k[15] * (t144 - t138);
-        let t148: f64 = k[15] * (t145 - t139);
-        let t149: f64 = k[20] * (t140 - t134);
-        let t150: f64 = k[20] * (t141 - t135);
-        let t151: f64 = k[20] * (t142 - t136);
-        let t152: f64 = k[21] * (t146 - t140);
-        let t153: f64 = k[21] * (t147 - t141);
-        let t154: f64 = k[21] * (t148 - t142);
-        let t155: f64 = k[22] * (-(k[16] * t143) - t146);
-        let t156: f64 = k[22] * (-(k[16] * t144) - t147);
-        let t157: f64 = k[22] * (-(k[16] * t145) - t148);
-        let t158: f64 = s.q[0][1] * t151 - s.q[0][2] * t150;
-        let t159: f64 = s.q[0][2] * t149 - s.q[0][0] * t151;
-        let t160: f64 = s.q[0][0] * t150 - s.q[0][1] * t149;
-        let t161: f64 = s.q[1][1] * t154 - s.q[1][2] * t153;
-        let t162: f64 = s.q[1][2] * t152 - s.q[1][0] * t154;
-        let t163: f64 = s.q[1][0] * t153 - s.q[1][1] * t152;
-        let t164: f64 = s.q[2][1] * t157 - s.q[2][2] * t156;
-        let t165: f64 = s.q[2][2] * t155 - s.q[2][0] * t157;
-        let t166: f64 = s.q[2][0] * t156 - s.q[2][1] * t155;
-        let t167: f64 = t7 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t168: f64 = t12 * (t10 * t167);
-        let t169: f64 = k[18] * t167 + t10 * t168;
-        let t170: f64 = t11 * t168;
-        let t171: f64 = s.q[0][0] * t169;
-        let t172: f64 = s.q[0][1] * t169;
-        let t173: f64 = s.q[0][2] * t169;
-        let t174: f64 = k[13] * (t171 - s.r[0][0] * u.f);
-        out.a[3][7] = t174;
-        let t175: f64 = k[13] * (t172 - s.r[1][0] * u.f);
-        out.a[4][7] = t175;
-        let t176: f64 = k[13] * (t173 - s.r[2][0] * u.f);
-        out.a[5][7] = t176;
-        let t177: f64 = s.q[1][0] * t168;
-        let t178: f64 = s.q[1][1] * t168;
-        let t179: f64 = s.q[1][2] * t168;
-        let t180: f64 = k[14] * (t177 - t171);
-        let t181: f64 = k[14] * (t178 - t172);
-        let t182: f64 = k[14] * (t179 - t173);
-        let t183: f64 = s.q[2][0] * t170;
-        let t184: f64 = s.q[2][1] * t170;
-        let t185: f64 = s.q[2][2] * t170;
-        let t186: f64 = k[15] * (t183 - t177);
-        let t187: f64 = k[15] * (t184 - t178);
-        let t188: f64 = k[15] * (t185 - t179);
-        let t189: f64 = k[20] * (t180 - t174);
-        let t190: f64 = k[20] * (t181 - t175);
-        let t191: f64 = k[20] * (t182 - t176);
-        let t192: f64 = k[21] * (t186 - t180);
-        let t193: f64 = k[21] * (t187 - t181);
-        let t194: f64 = k[21] * (t188 - t182);
-        let t195: f64 = k[22] * (-(k[16] * t183) - t186);
-        let t196: f64 = k[22] * (-(k[16] * t184) - t187);
-        let t197: f64 = k[22] * (-(k[16] * t185) - t188);
-        let t198: f64 = s.q[0][1] * t191 - s.q[0][2] * t190;
-        let t199: f64 = s.q[0][2] * t189 - s.q[0][0] * t191;
-        let t200: f64 = s.q[0][0] * t190 - s.q[0][1] * t189;
-        let t201: f64 = s.q[1][1] * t194 - s.q[1][2] * t193;
-        let t202: f64 = s.q[1][2] * t192 - s.q[1][0] * t194;
-        let t203: f64 = s.q[1][0] * t193 - s.q[1][1] * t192;
-        let t204: f64 = s.q[2][1] * t197 - s.q[2][2] * t196;
-        let t205: f64 = s.q[2][2] * t195 - s.q[2][0] * t197;
-        let t206: f64 = s.q[2][0] * t196 - s.q[2][1] * t195;
-        let t207: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t208: f64 = t52 + t54 - k[0] * s.big_omega[2];
-        let t209: f64 = k[0] * s.big_omega[1] - (t49 + t51);
-        out.a[9][9] = k[23] * t207 + k[24] * t208 + k[25] * t209;
-        out.a[10][9] = k[26] * t207 + k[27] * t208 + k[28] * t209;
-        out.a[11][9] = k[29] * t207 + k[30] * t208 + k[31] * t209;
-        let t210: f64 = k[4] * s.big_omega[2] - (t53 + t54);
-        let t211: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t212: f64 = t46 + t48 - k[4] * s.big_omega[0];
-        out.a[9][10] = k[23] * t210 + k[24] * t211 + k[25] * t212;
-        out.a[10][10] = k[26] * t210 + k[27] * t211 + k[28] * t212;
-        out.a[11][10] = k[29] * t210 + k[30] * t211 + k[31] * t212;
-        let t213: f64 = t50 + t51 - k[8] * s.big_omega[1];
-        let t214: f64 = k[8] * s.big_omega[0] - (t47 + t48);
-        let t215: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        out.a[9][11] = k[23] * t213 + k[24] * t214 + k[25] * t215;
-        out.a[10][11] = k[26] * t213 + k[27] * t214 + k[28] * t215;
-        out.a[11][11] = k[29] * t213 + k[30] * t214 + k[31] * t215;
-        let t216: f64 = k[14] * (s.q[1][0] * t91 + s.q[1][1] * t92 + s.q[1][2] * t93);
-        let t217: f64 = s.omega[0][0] * t94;
-        let t218: f64 = s.omega[0][1] * t95;
-        let t219: f64 = s.omega[0][2] * t96;
-        let t220: f64 = k[10] * (t217 + t217 + (t218 + t218) + (t219 + t219))
-            + t7 * (s.r[0][2] * t91 + s.r[1][2] * t92 + s.r[2][2] * t93);
-        let t221: f64 = t220 + tension_1 * t216;
-        let t222: f64 = t12 * (tension_0 * t216 + t10 * t221);
-        let t223: f64 = k[18] * t221 + t10 * t222;
-        let t224: f64 = t11 * t222;
-        let t225: f64 = tension_0 * t91 + s.q[0][0] * t223;
-        let t226: f64 = tension_0 * t92 + s.q[0][1] * t223;
-        let t227: f64 = tension_0 * t93 + s.q[0][2] * t223;
-        let t228: f64 = k[13] * t225;
-        out.a[3][12] = t228;
-        let t229: f64 = k[13] * t226;
-        out.a[4][12] = t229;
-        let t230: f64 = k[13] * t227;
-        out.a[5][12] = t230;
-        let t231: f64 = s.q[1][0] * t222;
-        let t232: f64 = s.q[1][1] * t222;
-        let t233: f64 = s.q[1][2] * t222;
-        let t234: f64 = k[14] * (t231 - t225);
-        let t235: f64 = k[14] * (t232 - t226);
-        let t236: f64 = k[14] * (t233 - t227);
-        let t237: f64 = s.q[2][0] * t224;
-        let t238: f64 = s.q[2][1] * t224;
-        let t239: f64 = s.q[2][2] * t224;
-        let t240: f64 = k[15] * (t237 - t231);
-        let t241: f64 = k[15] * (t238 - t232);
-        let t242: f64 = k[15] * (t239 - t233);
-        let t243: f64 = k[20] * (t234 - t228);
-        let t244: f64 = k[20] * (t235 - t229);
-        let t245: f64 = k[20] * (t236 - t230);
-        let t246: f64 = k[21] * (t240 - t234);
-        let t247: f64 = k[21] * (t241 - t235);
-        let t248: f64 = k[21] * (t242 - t236);
-        let t249: f64 = k[22] * (-(k[16] * t237) - t240);
-        let t250: f64 = k[22] * (-(k[16] * t238) - t241);
-        let t251: f64 = k[22] * (-(k[16] * t239) - t242);
-        let t252: f64 = t30 * t92 + s.q[0][1] * t245 - (t29 * t93 + s.q[0][2] * t244);
-        let t253: f64 = t28 * t93 + s.q[0][2] * t243 - (t30 * t91 + s.q[0][0] * t245);
-        let t254: f64 = t29 * t91 + s.q[0][0] * t244 - (t28 * t92 + s.q[0][1] * t243);
-        let t255: f64 = s.q[1][1] * t248 - s.q[1][2] * t247;
-        let t256: f64 = s.q[1][2] * t246 - s.q[1][0] * t248;
-        let t257: f64 = s.q[1][0] * t247 - s.q[1][1] * t246;
-        let t258: f64 = s.q[2][1] * t251 - s.q[2][2] * t250;
-        let t259: f64 = s.q[2][2] * t249 - s.q[2][0] * t251;
-        let t260: f64 = s.q[2][0] * t250 - s.q[2][1] * t249;
-        let t261: f64 = k[14] * (s.q[1][0] * t97 + s.q[1][1] * t98 + s.q[1][2] * t99);
-        let t262: f64 = s.omega[0][0] * t100;
-        let t263: f64 = s.omega[0][1] * t101;
-        let t264: f64 = s.omega[0][2] * t102;
-        let t265: f64 = k[10] * (t262 + t262 + (t263 + t263) + (t264 + t264))
-            + t7 * (s.r[0][2] * t97 + s.r[1][2] * t98 + s.r[2][2] * t99);
-        let t266: f64 = t265 + tension_1 * t261;
-        let t267: f64 = t12 * (tension_0 * t261 + t10 * t266);
-        let t268: f64 = k[18] * t266 + t10 * t267;
-        let t269: f64 = t11 * t267;
-        let t270: f64 = tension_0 * t97 + s.q[0][0] * t268;
-        let t271: f64 = tension_0 * t98 + s.q[0][1] * t268;
-        let t272: f64 = tension_0 * t99 + s.q[0][2] * t268;
-        let t273: f64 = k[13] * t270;
-        out.a[3][13] = t273;
-        let t274: f64 = k[13] * t271;
-        out.a[4][13] = t274;
-        let t275: f64 = k[13] * t272;
-        out.a[5][13] = t275;
-        let t276: f64 = s.q[1][0] * t267;
-        let t277: f64 = s.q[1][1] * t267;
-        let t278: f64 = s.q[1][2] * t267;
-        let t279: f64 = k[14] * (t276 - t270);
-        let t280: f64 = k[14] * (t277 - t271);
-        let t281: f64 = k[14] * (t278 - t272);
-        let t282: f64 = s.q[2][0] * t269;
-        let t283: f64 = s.q[2][1] * t269;
-        let t284: f64 = s.q[2][2] * t269;
-        let t285: f64 = k[15] * (t282 - t276);
-        let t286: f64 = k[15] * (t283 - t277);
-        let t287: f64 = k[15] * (t284 - t278);
-        let t288: f64 = k[20] * (t279 - t273);
-        let t289: f64 = k[20] * (t280 - t274);
-        let t290: f64 = k[20] * (t281 - t275);
-        let t291: f64 = k[21] * (t285 - t279);
-        let t292: f64 = k[21] * (t286 - t280);
-        let t293: f64 = k[21] * (t287 - t281);
-        let t294: f64 = k[22] * (-(k[16] * t282) - t285);
-        let t295: f64 = k[22] * (-(k[16] * t283) - t286);
-        let t296: f64 = k[22] * (-(k[16] * t284) - t287);
-        let t297: f64 = t30 * t98 + s.q[0][1] * t290 - (t29 * t99 + s.q[0][2] * t289);
-        let t298: f64 = t28 * t99 + s.q[0][2] * t288 - (t30 * t97 + s.q[0][0] * t290);
-        let t299: f64 = t29 * t97 + s.q[0][0] * t289 - (t28 * t98 + s.q[0][1] * t288);
-        let t300: f64 = s.q[1][1] * t293 - s.q[1][2] * t292;
-        let t301: f64 = s.q[1][2] * t291 - s.q[1][0] * t293;
-        let t302: f64 = s.q[1][0] * t292 - s.q[1][1] * t291;
-        let t303: f64 = s.q[2][1] * t296 - s.q[2][2] * t295;
-        let t304: f64 = s.q[2][2] * t294 - s.q[2][0] * t296;
-        let t305: f64 = s.q[2][0] * t295 - s.q[2][1] * t294;
-        let t306: f64 = k[14] * (s.q[0][0] * t103 + s.q[0][1] * t104 + s.q[0][2] * t105);
-        let t307: f64 = k[15] * (s.q[2][0] * t103 + s.q[2][1] * t104 + s.q[2][2] * t105);
-        let t308: f64 = s.omega[1][0] * t106;
-        let t309: f64 = s.omega[1][1] * t107;
-        let t310: f64 = s.omega[1][2] * t108;
-        let t311: f64 = tension_1 * t306;
-        let t312: f64 = tension_1 * t307;
-        let t313: f64 = k[11] * (t308 + t308 + (t309 + t309) + (t310 + t310))
-            - (-(tension_0 * t306) - tension_2 * t307);
-        let t314: f64 = t12 * (t313 + t10 * t311 + t11 * t312);
-        let t315: f64 = k[18] * t311 + t10 * t314;
-        let t316: f64 = k[19] * t312 + t11 * t314;
-        let t317: f64 = s.q[0][0] * t315;
-        let t318: f64 = s.q[0][1] * t315;
-        let t319: f64 = s.q[0][2] * t315;
-        let t320: f64 = k[13] * t317;
-        out.a[3][14] = t320;
-        let t321: f64 = k[13] * t318;
-        out.a[4][14] = t321;
-        let t322: f64 = k[13] * t319;
-        out.a[5][14] = t322;
-        let t323: f64 = tension_1 * t103 + s.q[1][0] * t314;
-        let t324: f64 = tension_1 * t104 + s.q[1][1] * t314;
-        let t325: f64 = tension_1 * t105 + s.q[1][2] * t314;
-        let t326: f64 = k[14] * (t323 - t317);
-        let t327: f64 = k[14] * (t324 - t318);
-        let t328: f64 = k[14] * (t325 - t319);
-        let t329: f64 = s.q[2][0] * t316;
-        let t330: f64 = s.q[2][1] * t316;
-        let t331: f64 = s.q[2][2] * t316;
-        let t332: f64 = k[15] * (t329 - t323);
-        let t333: f64 = k[15] * (t330 - t324);
-        let t334: f64 = k[15] * (t331 - t325);
-        let t335: f64 = k[20] * (t326 - t320);
-        let t336: f64 = k[20] * (t327 - t321);
-        let t337: f64 = k[20] * (t328 - t322);
-        let t338: f64 = k[21] * (t332 - t326);
-        let t339: f64 = k[21] * (t333 - t327);
-        let t340: f64 = k[21] * (t334 - t328);
-        let t341: f64 = k[22] * (-(k[16] * t329) - t332);
-        let t342: f64 = k[22] * (-(k[16] * t330) - t333);
-        let t343: f64 = k[22] * (-(k[16] * t331) - t334);
-        let t344: f64 = s.q[0][1] * t337 - s.q[0][2] * t336;
-        let t345: f64 = s.q[0][2] * t335 - s.q[0][0] * t337;
-        let t346: f64 = s.q[0][0] * t336 - s.q[0][1] * t335;
-        let t347: f64 = t33 * t104 + s.q[1][1] * t340 - (t32 * t105 + s.q[1][2] * t339);
-        let t348: f64 = t31 * t105 + s.q[1][2] * t338 - (t33 * t103 + s.q[1][0] * t340);
-        let t349: f64 = t32 * t103 + s.q[1][0] * t339 - (t31 * t104 + s.q[1][1] * t338);
-        let t350: f64 = s.q[2][1] * t343 - s.q[2][2] * t342;
-        let t351: f64 = s.q[2][2] * t341 - s.q[2][0] * t343;
-        let t352: f64 = s.q[2][0] * t342 - s.q[2][1] * t341;
-        let t353: f64 = k[14] * (s.q[0][0] * t109 + s.q[0][1] * t110 + s.q[0][2] * t111);
-        let t354: f64 = k[15] * (s.q[2][0] * t109 + s.q[2][1] * t110 + s.q[2][2] * t111);
-        let t355: f64 = s.omega[1][0] * t112;
-        let t356: f64 = s.omega[1][1] * t113;
-        let t357: f64 = s.omega[1][2] * t114;
-        let t358: f64 = tension_1 * t353;
-        let t359: f64 = tension_1 * t354;
-        let t360: f64 = k[11] * (t355 + t355 + (t356 + t356) + (t357 + t357))
-            - (-(tension_0 * t353) - tension_2 * t354);
-        let t361: f64 = t12 * (t360 + t10 * t358 + t11 * t359);
-        let t362: f64 = k[18] * t358 + t10 * t361;
-        let t363: f64 = k[19] * t359 + t11 * t361;
-        let t364: f64 = s.q[0][0] * t362;
-        let t365: f64 = s.q[0][1] * t362;
-        let t366: f64 = s.q[0][2] * t362;
-        let t367: f64 = k[13] * t364;
-        out.a[3][15] = t367;
-        let t368: f64 = k[13] * t365;
-        out.a[4][15] = t368;
-        let t369: f64 = k[13] * t366;
-        out.a[5][15] = t369;
-        let t370: f64 = tension_1 * t109 + s.q[1][0] * t361;
-        let t371: f64 = tension_1 * t110 + s.q[1][1] * t361;
-        let t372: f64 = tension_1 * t111 + s.q[1][2] * t361;
-        let t373: f64 = k[14] * (t370 - t364);
-        let t374: f64 = k[14] * (t371 - t365);
-        let t375: f64 = k[14] * (t372 - t366);
-        let t376: f64 = s.q[2][0] * t363;
-        let t377: f64 = s.q[2][1] * t363;
-        let t378: f64 = s.q[2][2] * t363;
-        let t379: f64 = k[15] * (t376 - t370);
-        let t380: f64 = k[15] * (t377 - t371);
-        let t381: f64 = k[15] * (t378 - t372);
-        let t382: f64 = k[20] * (t373 - t367);
-        let t383: f64 = k[20] * (t374 - t368);
-        let t384: f64 = k[20] * (t375 - t369);
-        let t385: f64 = k[21] * (t379 - t373);
-        let t386: f64 = k[21] * (t380 - t374);
-        let t387: f64 = k[21] * (t381 - t375);
-        let t388: f64 = k[22] * (-(k[16] * t376) - t379);
-        let t389: f64 = k[22] * (-(k[16] * t377) - t380);
-        let t390: f64 = k[22] * (-(k[16] * t378) - t381);
-        let t391: f64 = s.q[0][1] * t384 - s.q[0][2] * t383;
-        let t392: f64 = s.q[0][2] * t382 - s.q[0][0] * t384;
-        let t393: f64 = s.q[0][0] * t383 - s.q[0][1] * t382;
-        let t394: f64 = t33 * t110 + s.q[1][1] * t387 - (t32 * t111 + s.q[1][2] * t386);
-        let t395: f64 = t31 * t111 + s.q[1][2] * t385 - (t33 * t109 + s.q[1][0] * t387);
-        let t396: f64 = t32 * t109 + s.q[1][0] * t386 - (t31 * t110 + s.q[1][1] * t385);
-        let t397: f64 = s.q[2][1] * t390 - s.q[2][2] * t389;
-        let t398: f64 = s.q[2][2] * t388 - s.q[2][0] * t390;
-        let t399: f64 = s.q[2][0] * t389 - s.q[2][1] * t388;
-        let t400: f64 = k[15] * (s.q[1][0] * t115 + s.q[1][1] * t116 + s.q[1][2] * t117);
-        let t401: f64 = s.omega[2][0] * t118;
-        let t402: f64 = s.omega[2][1] * t119;
-        let t403: f64 = s.omega[2][2] * t120;
-        let t404: f64 = k[12] * (t401 + t401 + (t402 + t402) + (t403 + t403)) + tension_1 * t400;
-        let t405: f64 = t12 * (tension_2 * t400 + t11 * t404);
-        let t406: f64 = t10 * t405;
-        let t407: f64 = k[19] * t404 + t11 * t405;
-        let t408: f64 = s.q[0][0] * t406;
-        let t409: f64 = s.q[0][1] * t406;
-        let t410: f64 = s.q[0][2] * t406;
-        let t411: f64 = k[13] * t408;
+        let t3: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t4: f64 = t3 * k[18];
+        let t5: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t6: f64 = t5 * k[19];
+        let t7: f64 = 1.0 / (k[17] - t3 * t4 - t5 * t6);
+        let t8: f64 = t7 * (t4 * t2);
+        let t9: f64 = k[18] * t2 + t4 * t8;
+        let t10: f64 = s.q[0][0] * t9;
+        let t11: f64 = k[13] * (s.r[0][1] * u.f + t10);
+        out.a[3][6] = t11;
+        let t12: f64 = s.q[0][1] * t9;
+        let t13: f64 = k[13] * (s.r[1][1] * u.f + t12);
+        out.a[4][6] = t13;
+        let t14: f64 = s.q[0][2] * t9;
+        let t15: f64 = k[13] * (s.r[2][1] * u.f + t14);
+        out.a[5][6] = t15;
+        let t16: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t16;
+        out.a[7][6] = -t16;
+        let t17: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t17;
+        let t18: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t19: f64 = s.q[0][0] * s.q[0][0];
+        let t20: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t21: f64 = if s.q[0][2] >= 0.0 { 1.0 - t18 * t19 } else { 1.0 - t20 * t19 };
+        let t22: f64 = s.q[1][2] * t8;
+        let t23: f64 = k[14] * (t22 - t14);
+        let t24: f64 = k[20] * (t23 - t15);
+        let t25: f64 = s.q[1][1] * t8;
+        let t26: f64 = k[14] * (t25 - t12);
+        let t27: f64 = k[20] * (t26 - t13);
+        let t28: f64 = s.q[0][1] * t24 - s.q[0][2] * t27;
+        let t29: f64 = s.q[0][0] * s.q[0][1];
+        let t30: f64 = -(t18 * t29);
+        let t31: f64 = t20 * t29;
+        let t32: f64 = if s.q[0][2] >= 0.0 { t30 } else { -t31 };
+        let t33: f64 = s.q[1][0] * t8;
+        let t34: f64 = k[14] * (t33 - t10);
+        let t35: f64 = k[20] * (t34 - t11);
+        let t36: f64 = s.q[0][2] * t35 - s.q[0][0] * t24;
+        let t37: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t38: f64 = s.q[0][0] * t27 - s.q[0][1] * t35;
+        out.a[18][6] = t21 * t28 + t32 * t36 + t37 * t38;
+        let t39: f64 = if s.q[0][2] >= 0.0 { t30 } else { t31 };
+        let t40: f64 = s.q[0][1] * s.q[0][1];
+        let t41: f64 = if s.q[0][2] >= 0.0 { 1.0 - t18 * t40 } else { t20 * t40 - 1.0 };
+        out.a[19][6] = t39 * t28 + t41 * t36 - s.q[0][1] * t38;
+        let t42: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t43: f64 = s.q[1][0] * s.q[1][0];
+        let t44: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t45: f64 = if s.q[1][2] >= 0.0 { 1.0 - t42 * t43 } else { 1.0 - t44 * t43 };
+        let t46: f64 = t6 * t8;
+        let t47: f64 = s.q[2][2] * t46;
+        let t48: f64 = k[15] * (t47 - t22);
+        let t49: f64 = k[21] * (t48 - t23);
+        let t50: f64 = s.q[2][1] * t46;
+        let t51: f64 = k[15] * (t50 - t25);
+        let t52: f64 = k[21] * (t51 - t26);
+        let t53: f64 = s.q[1][1] * t49 - s.q[1][2] * t52;
+        let t54: f64 = s.q[1][0] * s.q[1][1];
+        let t55: f64 = -(t42 * t54);
+        let t56: f64 = t44 * t54;
+        let t57: f64 = if s.q[1][2] >= 0.0 { t55 } else { -t56 };
+        let t58: f64 = s.q[2][0] * t46;
+        let t59: f64 = k[15] * (t58 - t33);
+        let t60: f64 = k[21] * (t59 - t34);
+        let t61: f64 = s.q[1][2] * t60 - s.q[1][0] * t49;
+        let t62: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t63: f64 = s.q[1][0] * t52 - s.q[1][1] * t60;
+        out.a[20][6] = t45 * t53 + t57 * t61 + t62 * t63;
+        let t64: f64 = if s.q[1][2] >= 0.0 { t55 } else { t56 };
+        let t65: f64 = s.q[1][1] * s.q[1][1];
+        let t66: f64 = if s.q[1][2] >= 0.0 { 1.0 - t42 * t65 } else { t44 * t65 - 1.0 };
+        out.a[21][6] = t64 * t53 + t66 * t61 - s.q[1][1] * t63;
+        let t67: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t68: f64 = s.q[2][0] * s.q[2][0];
+        let t69: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t70: f64 = if s.q[2][2] >= 0.0 { 1.0 - t67 * t68 } else { 1.0 - t69 * t68 };
+        let t71: f64 = k[22] * (-(k[16] * t47) - t48);
+        let t72: f64 = k[22] * (-(k[16] * t50) - t51);
+        let t73: f64 = s.q[2][1] * t71 - s.q[2][2] * t72;
+        let t74: f64 = s.q[2][0] * s.q[2][1];
+        let t75: f64 = -(t67 * t74);
+        let t76: f64 = t69 * t74;
+        let t77: f64 = if s.q[2][2] >= 0.0 { t75 } else { -t76 };
+        let t78: f64 = k[22] * (-(k[16] * t58) - t59);
+        let t79: f64 = s.q[2][2] * t78 - s.q[2][0] * t71;
+        let t80: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t81: f64 = s.q[2][0] * t72 - s.q[2][1] * t78;
+        out.a[22][6] = t70 * t73 + t77 * t79 + t80 * t81;
+        let t82: f64 = if s.q[2][2] >= 0.0 { t75 } else { t76 };
+        let t83: f64 = s.q[2][1] * s.q[2][1];
+        let t84: f64 = if s.q[2][2] >= 0.0 { 1.0 - t67 * t83 } else { t69 * t83 - 1.0 };
+        out.a[23][6] = t82 * t73 + t84 * t79 - s.q[2][1] * t81;
+        let t85: f64 = t1 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t86: f64 = t7 * (t4 * t85);
+        let t87: f64 = k[18] * t85 + t4 * t86;
+        let t88: f64 = s.q[0][0] * t87;
+        let t89: f64 = k[13] * (t88 - s.r[0][0] * u.f);
+        out.a[3][7] = t89;
+        let t90: f64 = s.q[0][1] * t87;
+        let t91: f64 = k[13] * (t90 - s.r[1][0] * u.f);
+        out.a[4][7] = t91;
+        let t92: f64 = s.q[0][2] * t87;
+        let t93: f64 = k[13] * (t92 - s.r[2][0] * u.f);
+        out.a[5][7] = t93;
+        let t94: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t94;
+        out.a[8][7] = -t94;
+        let t95: f64 = s.q[1][2] * t86;
+        let t96: f64 = k[14] * (t95 - t92);
+        let t97: f64 = k[20] * (t96 - t93);
+        let t98: f64 = s.q[1][1] * t86;
+        let t99: f64 = k[14] * (t98 - t90);
+        let t100: f64 = k[20] * (t99 - t91);
+        let t101: f64 = s.q[0][1] * t97 - s.q[0][2] * t100;
+        let t102: f64 = s.q[1][0] * t86;
+        let t103: f64 = k[14] * (t102 - t88);
+        let t104: f64 = k[20] * (t103 - t89);
+        let t105: f64 = s.q[0][2] * t104 - s.q[0][0] * t97;
+        let t106: f64 = s.q[0][0] * t100 - s.q[0][1] * t104;
+        out.a[18][7] = t21 * t101 + t32 * t105 + t37 * t106;
+        out.a[19][7] = t39 * t101 + t41 * t105 - s.q[0][1] * t106;
+        let t107: f64 = t6 * t86;
+        let t108: f64 = s.q[2][2] * t107;
+        let t109: f64 = k[15] * (t108 - t95);
+        let t110: f64 = k[21] * (t109 - t96);
+        let t111: f64 = s.q[2][1] * t107;
+        let t112: f64 = k[15] * (t111 - t98);
+        let t113: f64 = k[21] * (t112 - t99);
+        let t114: f64 = s.q[1][1] * t110 - s.q[1][2] * t113;
+        let t115: f64 = s.q[2][0] * t107;
+        let t116: f64 = k[15] * (t115 - t102);
+        let t117: f64 = k[21] * (t116 - t103);
+        let t118: f64 = s.q[1][2] * t117 - s.q[1][0] * t110;
+        let t119: f64 = s.q[1][0] * t113 - s.q[1][1] * t117;
+        out.a[20][7] = t45 * t114 + t57 * t118 + t62 * t119;
+        out.a[21][7] = t64 * t114 + t66 * t118 - s.q[1][1] * t119;
+        let t120: f64 = k[22] * (-(k[16] * t108) - t109);
+        let t121: f64 = k[22] * (-(k[16] * t111) - t112);
+        let t122: f64 = s.q[2][1] * t120 - s.q[2][2] * t121;
+        let t123: f64 = k[22] * (-(k[16] * t115) - t116);
+        let t124: f64 = s.q[2][2] * t123 - s.q[2][0] * t120;
+        let t125: f64 = s.q[2][0] * t121 - s.q[2][1] * t123;
+        out.a[22][7] = t70 * t122 + t77 * t124 + t80 * t125;
+        out.a[23][7] = t82 * t122 + t84 * t124 - s.q[2][1] * t125;
+        out.a[6][8] = -t17;
+        let t126: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t127: f64 = k[6] * s.big_omega[0];
+        let t128: f64 = k[7] * s.big_omega[1];
+        let t129: f64 = t127 + t128 + k[8] * s.big_omega[2];
+        let t130: f64 = t127 + t129 - k[0] * s.big_omega[2];
+        let t131: f64 = k[3] * s.big_omega[0];
+        let t132: f64 = k[5] * s.big_omega[2];
+        let t133: f64 = t131 + k[4] * s.big_omega[1] + t132;
+        let t134: f64 = k[0] * s.big_omega[1] - (t131 + t133);
+        out.a[9][9] = k[23] * t126 + k[24] * t130 + k[25] * t134;
+        out.a[10][9] = k[26] * t126 + k[27] * t130 + k[28] * t134;
+        out.a[11][9] = k[29] * t126 + k[30] * t130 + k[31] * t134;
+        let t135: f64 = k[4] * s.big_omega[2] - (t128 + t129);
+        let t136: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t137: f64 = k[1] * s.big_omega[1];
+        let t138: f64 = k[2] * s.big_omega[2];
+        let t139: f64 = k[0] * s.big_omega[0] + t137 + t138;
+        let t140: f64 = t137 + t139 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[23] * t135 + k[24] * t136 + k[25] * t140;
+        out.a[10][10] = k[26] * t135 + k[27] * t136 + k[28] * t140;
+        out.a[11][10] = k[29] * t135 + k[30] * t136 + k[31] * t140;
+        let t141: f64 = t132 + t133 - k[8] * s.big_omega[1];
+        let t142: f64 = k[8] * s.big_omega[0] - (t138 + t139);
+        let t143: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[23] * t141 + k[24] * t142 + k[25] * t143;
+        out.a[10][11] = k[26] * t141 + k[27] * t142 + k[28] * t143;
+        out.a[11][11] = k[29] * t141 + k[30] * t142 + k[31] * t143;
+        let t144: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t145: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t146: f64 = k[10] * t144 + t1 * t145;
+        let t147: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t148: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t149: f64 = k[12] * t148;
+        let tension_1: f64 = (k[11] * t147 + t146 * t4 + t149 * t6) * t7;
+        let tension_0: f64 = t146 * k[18] + t4 * tension_1;
+        let t150: f64 = s.q[0][2] * t32 - s.q[0][1] * t37;
+        let t151: f64 = s.omega[0][2] * t32 - s.omega[0][1] * t37;
+        let t152: f64 = s.omega[0][0] * t151;
+        let t153: f64 = s.omega[0][0] * t37 - s.omega[0][2] * t21;
+        let t154: f64 = s.omega[0][1] * t153;
+        let t155: f64 = s.omega[0][1] * t21 - s.omega[0][0] * t32;
+        let t156: f64 = s.omega[0][2] * t155;
+        let t157: f64 = s.q[0][0] * t37 - s.q[0][2] * t21;
+        let t158: f64 = s.q[0][1] * t21 - s.q[0][0] * t32;
+        let t159: f64 = k[10] * (t152 + t152 + (t154 + t154) + (t156 + t156))
+            + t1 * (s.r[0][2] * t150 + s.r[1][2] * t157 + s.r[2][2] * t158);
+        let t160: f64 = k[14] * (s.q[1][0] * t150 + s.q[1][1] * t157 + s.q[1][2] * t158);
+        let t161: f64 = t159 + tension_1 * t160;
+        let t162: f64 = t7 * (tension_0 * t160 + t4 * t161);
+        let t163: f64 = k[18] * t161 + t4 * t162;
+        let t164: f64 = tension_0 * t150 + s.q[0][0] * t163;
+        let t165: f64 = k[13] * t164;
+        out.a[3][12] = t165;
+        let t166: f64 = tension_0 * t157 + s.q[0][1] * t163;
+        let t167: f64 = k[13] * t166;
+        out.a[4][12] = t167;
+        let t168: f64 = tension_0 * t158 + s.q[0][2] * t163;
+        let t169: f64 = k[13] * t168;
+        out.a[5][12] = t169;
+        let t170: f64 = s.q[1][2] * tension_1;
+        let t171: f64 = s.q[0][2] * tension_0;
+        let t172: f64 = k[14] * (t170 - t171);
+        let t173: f64 = k[20] * (t172 - k[13] * (t171 - s.r[2][2] * u.f));
+        let t174: f64 = s.q[1][2] * t162;
+        let t175: f64 = k[14] * (t174 - t168);
+        let t176: f64 = k[20] * (t175 - t169);
+        let t177: f64 = s.q[1][1] * tension_1;
+        let t178: f64 = s.q[0][1] * tension_0;
+        let t179: f64 = k[14] * (t177 - t178);
+        let t180: f64 = k[20] * (t179 - k[13] * (t178 - s.r[1][2] * u.f));
+        let t181: f64 = s.q[1][1] * t162;
+        let t182: f64 = k[14] * (t181 - t166);
+        let t183: f64 = k[20] * (t182 - t167);
+        let t184: f64 = t173 * t157 + s.q[0][1] * t176 - (t180 * t158 + s.q[0][2] * t183);
+        let t185: f64 = s.q[1][0] * tension_1;
+        let t186: f64 = s.q[0][0] * tension_0;
+        let t187: f64 = k[14] * (t185 - t186);
+        let t188: f64 = k[20] * (t187 - k[13] * (t186 - s.r[0][2] * u.f));
+        let t189: f64 = s.q[1][0] * t162;
+        let t190: f64 = k[14] * (t189 - t164);
+        let t191: f64 = k[20] * (t190 - t165);
+        let t192: f64 = t188 * t158 + s.q[0][2] * t191 - (t173 * t150 + s.q[0][0] * t176);
+        let t193: f64 = t180 * t150 + s.q[0][0] * t183 - (t188 * t157 + s.q[0][1] * t191);
+        let t194: f64 = s.q[0][0] * t180 - s.q[0][1] * t188;
+        let t195: f64 = s.q[0][2] * t188 - s.q[0][0] * t173;
+        let t196: f64 = t194 * t32 - t195 * t37
+            + 0.5 * (s.omega[0][1] * t155 - s.omega[0][2] * t153);
+        let t197: f64 = s.q[0][1] * t173 - s.q[0][2] * t180;
+        let t198: f64 = t197 * t37 - t194 * t21
+            + 0.5 * (s.omega[0][2] * t151 - s.omega[0][0] * t155);
+        let t199: f64 = t195 * t21 - t197 * t32
+            + 0.5 * (s.omega[0][0] * t153 - s.omega[0][1] * t151);
+        out.a[18][12] = t21 * t184 + t32 * t192 + t37 * t193
+            - (t21 * t196 + t32 * t198 + t37 * t199);
+        out.a[19][12] = t39 * t184 + t41 * t192 - s.q[0][1] * t193
+            - (t39 * t196 + t41 * t198 - s.q[0][1] * t199);
+        let t200: f64 = t6 * t162;
+        let t201: f64 = s.q[2][2] * t200;
+        let t202: f64 = k[15] * (t201 - t174);
+        let t203: f64 = k[21] * (t202 - t175);
+        let t204: f64 = s.q[2][1] * t200;
+        let t205: f64 = k[15] * (t204 - t181);
+        let t206: f64 = k[21] * (t205 - t182);
+        let t207: f64 = s.q[1][1] * t203 - s.q[1][2] * t206;
+        let t208: f64 = s.q[2][0] * t200;
+        let t209: f64 = k[15] * (t208 - t189);
+        let t210: f64 = k[21] * (t209 - t190);
+        let t211: f64 = s.q[1][2] * t210 - s.q[1][0] * t203;
+        let t212: f64 = s.q[1][0] * t206 - s.q[1][1] * t210;
+        out.a[20][12] = t45 * t207 + t57 * t211 + t62 * t212;
+        out.a[21][12] = t64 * t207 + t66 * t211 - s.q[1][1] * t212;
+        let t213: f64 = k[22] * (-(k[16] * t201) - t202);
+        let t214: f64 = k[22] * (-(k[16] * t204) - t205);
+        let t215: f64 = s.q[2][1] * t213 - s.q[2][2] * t214;
+        let t216: f64 = k[22] * (-(k[16] * t208) - t209);
+        let t217: f64 = s.q[2][2] * t216 - s.q[2][0] * t213;
+        let t218: f64 = s.q[2][0] * t214 - s.q[2][1] * t216;
+        out.a[22][12] = t70 * t215 + t77 * t217 + t80 * t218;
+        out.a[23][12] = t82 * t215 + t84 * t217 - s.q[2][1] * t218;
+        let t219: f64 = t40 + s.q[0][2] * t41;
+        let t220: f64 = s.omega[0][2] * t41 + s.q[0][1] * s.omega[0][1];
+        let t221: f64 = s.omega[0][0] * t220;
+        let t222: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t39;
+        let t223: f64 = s.omega[0][1] * t222;
+        let t224: f64 = s.omega[0][1] * t39 - s.omega[0][0] * t41;
+        let t225: f64 = s.omega[0][2] * t224;
+        let t226: f64 = -t29 - s.q[0][2] * t39;
+        let t227: f64 = s.q[0][1] * t39 - s.q[0][0] * t41;
+        let t228: f64 = k[10] * (t221 + t221 + (t223 + t223) + (t225 + t225))
+            + t1 * (s.r[0][2] * t219 + s.r[1][2] * t226 + s.r[2][2] * t227);
+        let t229: f64 = k[14] * (s.q[1][0] * t219 + s.q[1][1] * t226 + s.q[1][2] * t227);
+        let t230: f64 = t228 + tension_1 * t229;
+        let t231: f64 = t7 * (tension_0 * t229 + t4 * t230);
+        let t232: f64 = k[18] * t230 + t4 * t231;
+        let t233: f64 = tension_0 * t219 + s.q[0][0] * t232;
+        let t234: f64 = k[13] * t233;
+        out.a[3][13] = t234;
+        let t235: f64 = tension_0 * t226 + s.q[0][1] * t232;
+        let t236: f64 = k[13] * t235;
+        out.a[4][13] = t236;
+        let t237: f64 = tension_0 * t227 + s.q[0][2] * t232;
+        let t238: f64 = k[13] * t237;
+        out.a[5][13] = t238;
+        let t239: f64 = s.q[1][2] * t231;
+        let t240: f64 = k[14] * (t239 - t237);
+        let t241: f64 = k[20] * (t240 - t238);
+        let t242: f64 = s.q[1][1] * t231;
+        let t243: f64 = k[14] * (t242 - t235);
+        let t244: f64 = k[20] * (t243 - t236);
+        let t245: f64 = t173 * t226 + s.q[0][1] * t241 - (t180 * t227 + s.q[0][2] * t244);
+        let t246: f64 = s.q[1][0] * t231;
+        let t247: f64 = k[14] * (t246 - t233);
+        let t248: f64 = k[20] * (t247 - t234);
+        let t249: f64 = t188 * t227 + s.q[0][2] * t248 - (t173 * t219 + s.q[0][0] * t241);
+        let t250: f64 = t180 * t219 + s.q[0][0] * t244 - (t188 * t226 + s.q[0][1] * t248);
+        let t251: f64 = t194 * t41 + s.q[0][1] * t195
+            + 0.5 * (s.omega[0][1] * t224 - s.omega[0][2] * t222);
+        let t252: f64 = -(s.q[0][1] * t197) - t194 * t39
+            + 0.5 * (s.omega[0][2] * t220 - s.omega[0][0] * t224);
+        let t253: f64 = t195 * t39 - t197 * t41
+            + 0.5 * (s.omega[0][0] * t222 - s.omega[0][1] * t220);
+        out.a[18][13] = t21 * t245 + t32 * t249 + t37 * t250
+            - (t21 * t251 + t32 * t252 + t37 * t253);
+        out.a[19][13] = t39 * t245 + t41 * t249 - s.q[0][1] * t250
+            - (t39 * t251 + t41 * t252 - s.q[0][1] * t253);
+        let t254: f64 = t6 * t231;
+        let t255: f64 = s.q[2][2] * t254;
+        let t256: f64 = k[15] * (t255 - t239);
+        let t257: f64 = k[21] * (t256 - t240);
+        let t258: f64 = s.q[2][1] * t254;
+        let t259: f64 = k[15] * (t258 - t242);
+        let t260: f64 = k[21] * (t259 - t243);
+        let t261: f64 = s.q[1][1] * t257 - s.q[1][2] * t260;
+        let t262: f64 = s.q[2][0] * t254;
+        let t263: f64 = k[15] * (t262 - t246);
+        let t264: f64 = k[21] * (t263 - t247);
+        let t265: f64 = s.q[1][2] * t264 - s.q[1][0] * t257;
+        let t266: f64 = s.q[1][0] * t260 - s.q[1][1] * t264;
+        out.a[20][13] = t45 * t261 + t57 * t265 + t62 * t266;
+        out.a[21][13] = t64 * t261 + t66 * t265 - s.q[1][1] * t266;
+        let t267: f64 = k[22] * (-(k[16] * t255) - t256);
+        let t268: f64 = k[22] * (-(k[16] * t258) - t259);
+        let t269: f64 = s.q[2][1] * t267 - s.q[2][2] * t268;
+        let t270: f64 = k[22] * (-(k[16] * t262) - t263);
+        let t271: f64 = s.q[2][2] * t270 - s.q[2][0] * t267;
+        let t272: f64 = s.q[2][0] * t268 - s.q[2][1] * t270;
+        out.a[22][13] = t70 * t269 + t77 * t271 + t80 * t272;
+        out.a[23][13] = t82 * t269 + t84 * t271 - s.q[2][1] * t272;
+        let t273: f64 = s.q[1][2] * t57 - s.q[1][1] * t62;
+        let t274: f64 = s.q[1][0] * t62 - s.q[1][2] * t45;
+        let t275: f64 = s.q[1][1] * t45 - s.q[1][0] * t57;
+        let t276: f64 = k[14] * (s.q[0][0] * t273 + s.q[0][1] * t274 + s.q[0][2] * t275);
+        let t277: f64 = tension_1 * t276;
+        let t278: f64 = s.omega[1][2] * t57 - s.omega[1][1] * t62;
+        let t279: f64 = s.omega[1][0] * t278;
+        let t280: f64 = s.omega[1][0] * t62 - s.omega[1][2] * t45;
+        let t281: f64 = s.omega[1][1] * t280;
+        let t282: f64 = s.omega[1][1] * t45 - s.omega[1][0] * t57;
+        let t283: f64 = s.omega[1][2] * t282;
+        let tension_2: f64 = t149 * k[19] + t6 * tension_1;
+        let t284: f64 = k[15] * (s.q[2][0] * t273 + s.q[2][1] * t274 + s.q[2][2] * t275);
+        let t285: f64 = k[11] * (t279 + t279 + (t281 + t281) + (t283 + t283))
+            - (-(tension_0 * t276) - tension_2 * t284);
+        let t286: f64 = tension_1 * t284;
+        let t287: f64 = t7 * (t285 + t4 * t277 + t6 * t286);
+        let t288: f64 = k[18] * t277 + t4 * t287;
+        let t289: f64 = s.q[0][0] * t288;
+        let t290: f64 = k[13] * t289;
+        out.a[3][14] = t290;
+        let t291: f64 = s.q[0][1] * t288;
+        let t292: f64 = k[13] * t291;
+        out.a[4][14] = t292;
+        let t293: f64 = s.q[0][2] * t288;
+        let t294: f64 = k[13] * t293;
+        out.a[5][14] = t294;
+        let t295: f64 = tension_1 * t275 + s.q[1][2] * t287;
+        let t296: f64 = k[14] * (t295 - t293);
+        let t297: f64 = k[20] * (t296 - t294);
+        let t298: f64 = tension_1 * t274 + s.q[1][1] * t287;
+        let t299: f64 = k[14] * (t298 - t291);
+        let t300: f64 = k[20] * (t299 - t292);
+        let t301: f64 = s.q[0][1] * t297 - s.q[0][2] * t300;
+        let t302: f64 = tension_1 * t273 + s.q[1][0] * t287;
+        let t303: f64 = k[14] * (t302 - t289);
+        let t304: f64 = k[20] * (t303 - t290);
+        let t305: f64 = s.q[0][2] * t304 - s.q[0][0] * t297;
+        let t306: f64 = s.q[0][0] * t300 - s.q[0][1] * t304;
+        out.a[18][14] = t21 * t301 + t32 * t305 + t37 * t306;
+        out.a[19][14] = t39 * t301 + t41 * t305 - s.q[0][1] * t306;
+        let t307: f64 = s.q[2][2] * tension_2;
+        let t308: f64 = k[15] * (t307 - t170);
+        let t309: f64 = k[21] * (t308 - t172);
+        let t310: f64 = k[19] * t286 + t6 * t287;
+        let t311: f64 = s.q[2][2] * t310;
+        let t312: f64 = k[15] * (t311 - t295);
+        let t313: f64 = k[21] * (t312 - t296);
+        let t314: f64 = s.q[2][1] * tension_2;
+        let t315: f64 = k[15] * (t314 - t177);
+        let t316: f64 = k[21] * (t315 - t179);
+        let t317: f64 = s.q[2][1] * t310;
+        let t318: f64 = k[15] * (t317 - t298);
+        let t319: f64 = k[21] * (t318 - t299);
+        let t320: f64 = t309 * t274 + s.q[1][1] * t313 - (t316 * t275 + s.q[1][2] * t319);
+        let t321: f64 = s.q[2][0] * tension_2;
+        let t322: f64 = k[15] * (t321 - t185);
+        let t323: f64 = k[21] * (t322 - t187);
+        let t324: f64 = s.q[2][0] * t310;
+        let t325: f64 = k[15] * (t324 - t302);
+        let t326: f64 = k[21] * (t325 - t303);
+        let t327: f64 = t323 * t275 + s.q[1][2] * t326 - (t309 * t273 + s.q[1][0] * t313);
+        let t328: f64 = t316 * t273 + s.q[1][0] * t319 - (t323 * t274 + s.q[1][1] * t326);
+        let t329: f64 = s.q[1][0] * t316 - s.q[1][1] * t323;
+        let t330: f64 = s.q[1][2] * t323 - s.q[1][0] * t309;
+        let t331: f64 = t329 * t57 - t330 * t62
+            + 0.5 * (s.omega[1][1] * t282 - s.omega[1][2] * t280);
+        let t332: f64 = s.q[1][1] * t309 - s.q[1][2] * t316;
+        let t333: f64 = t332 * t62 - t329 * t45
+            + 0.5 * (s.omega[1][2] * t278 - s.omega[1][0] * t282);
+        let t334: f64 = t330 * t45 - t332 * t57
+            + 0.5 * (s.omega[1][0] * t280 - s.omega[1][1] * t278);
+        out.a[20][14] = t45 * t320 + t57 * t327 + t62 * t328
+            - (t45 * t331 + t57 * t333 + t62 * t334);
+        out.a[21][14] = t64 * t320 + t66 * t327 - s.q[1][1] * t328
+            - (t64 * t331 + t66 * t333 - s.q[1][1] * t334);
+        let t335: f64 = k[22] * (-(k[16] * t311) - t312);
+        let t336: f64 = k[22] * (-(k[16] * t317) - t318);
+        let t337: f64 = s.q[2][1] * t335 - s.q[2][2] * t336;
+        let t338: f64 = k[22] * (-(k[16] * t324) - t325);
+        let t339: f64 = s.q[2][2] * t338 - s.q[2][0] * t335;
+        let t340: f64 = s.q[2][0] * t336 - s.q[2][1] * t338;
+        out.a[22][14] = t70 * t337 + t77 * t339 + t80 * t340;
+        out.a[23][14] = t82 * t337 + t84 * t339 - s.q[2][1] * t340;
+        let t341: f64 = t65 + s.q[1][2] * t66;
+        let t342: f64 = -t54 - s.q[1][2] * t64;
+        let t343: f64 = s.q[1][1] * t64 - s.q[1][0] * t66;
+        let t344: f64 = k[14] * (s.q[0][0] * t341 + s.q[0][1] * t342 + s.q[0][2] * t343);
+        let t345: f64 = tension_1 * t344;
+        let t346: f64 = s.omega[1][2] * t66 + s.q[1][1] * s.omega[1][1];
+        let t347: f64 = s.omega[1][0] * t346;
+        let t348: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t64;
+        let t349: f64 = s.omega[1][1] * t348;
+        let t350: f64 = s.omega[1][1] * t64 - s.omega[1][0] * t66;
+        let t351: f64 = s.omega[1][2] * t350;
+        let t352: f64 = k[15] * (s.q[2][0] * t341 + s.q[2][1] * t342 + s.q[2][2] * t343);
+        let t353: f64 = k[11] * (t347 + t347 + (t349 + t349) + (t351 + t351))
+            - (-(tension_0 * t344) - tension_2 * t352);
+        let t354: f64 = tension_1 * t352;
+        let t355: f64 = t7 * (t353 + t4 * t345 + t6 * t354);
+        let t356: f64 = k[18] * t345 + t4 * t355;
+        let t357: f64 = s.q[0][0] * t356;
+        let t358: f64 = k[13] * t357;
+        out.a[3][15] = t358;
+        let t359: f64 = s.q[0][1] * t356;
+        let t360: f64 = k[13] * t359;
+        out.a[4][15] = t360;
+        let t361: f64 = s.q[0][2] * t356;
+        let t362: f64 = k[13] * t361;
+        out.a[5][15] = t362;
+        let t363: f64 = tension_1 * t343 + s.q[1][2] * t355;
+        let t364: f64 = k[14] * (t363 - t361);
+        let t365: f64 = k[20] * (t364 - t362);
+        let t366: f64 = tension_1 * t342 + s.q[1][1] * t355;
+        let t367: f64 = k[14] * (t366 - t359);
+        let t368: f64 = k[20] * (t367 - t360);
+        let t369: f64 = s.q[0][1] * t365 - s.q[0][2] * t368;
+        let t370: f64 = tension_1 * t341 + s.q[1][0] * t355;
+        let t371: f64 = k[14] * (t370 - t357);
+        let t372: f64 = k[20] * (t371 - t358);
+        let t373: f64 = s.q[0][2] * t372 - s.q[0][0] * t365;
+        let t374: f64 = s.q[0][0] * t368 - s.q[0][1] * t372;
+        out.a[18][15] = t21 * t369 + t32 * t373 + t37 * t374;
+        out.a[19][15] = t39 * t369 + t41 * t373 - s.q[0][1] * t374;
+        let t375: f64 = k[19] * t354 + t6 * t355;
+        let t376: f64 = s.q[2][2] * t375;
+        let t377: f64 = k[15] * (t376 - t363);
+        let t378: f64 = k[21] * (t377 - t364);
+        let t379: f64 = s.q[2][1] * t375;
+        let t380: f64 = k[15] * (t379 - t366);
+        let t381: f64 = k[21] * (t380 - t367);
+        let t382: f64 = t309 * t342 + s.q[1][1] * t378 - (t316 * t343 + s.q[1][2] * t381);
+        let t383: f64 = s.q[2][0] * t375;
+        let t384: f64 = k[15] * (t383 - t370);
+        let t385: f64 = k[21] * (t384 - t371);
+        let t386: f64 = t323 * t343 + s.q[1][2] * t385 - (t309 * t341 + s.q[1][0] * t378);
+        let t387: f64 = t316 * t341 + s.q[1][0] * t381 - (t323 * t342 + s.q[1][1] * t385);
+        let t388: f64 = t329 * t66 + s.q[1][1] * t330
+            + 0.5 * (s.omega[1][1] * t350 - s.omega[1][2] * t348);
+        let t389: f64 = -(s.q[1][1] * t332) - t329 * t64
+            + 0.5 * (s.omega[1][2] * t346 - s.omega[1][0] * t350);
+        let t390: f64 = t330 * t64 - t332 * t66
+            + 0.5 * (s.omega[1][0] * t348 - s.omega[1][1] * t346);
+        out.a[20][15] = t45 * t382 + t57 * t386 + t62 * t387
+            - (t45 * t388 + t57 * t389 + t62 * t390);
+        out.a[21][15] = t64 * t382 + t66 * t386 - s.q[1][1] * t387
+            - (t64 * t388 + t66 * t389 - s.q[1][1] * t390);
+        let t391: f64 = k[22] * (-(k[16] * t376) - t377);
+        let t392: f64 = k[22] * (-(k[16] * t379) - t380);
+        let t393: f64 = s.q[2][1] * t391 - s.q[2][2] * t392;
+        let t394: f64 = k[22] * (-(k[16] * t383) - t384);
+        let t395: f64 = s.q[2][2] * t394 - s.q[2][0] * t391;
+        let t396: f64 = s.q[2][0] * t392 - s.q[2][1] * t394;
+        out.a[22][15] = t70 * t393 + t77 * t395 + t80 * t396;
+        out.a[23][15] = t82 * t393 + t84 * t395 - s.q[2][1] * t396;
+        let t397: f64 = s.q[2][2] * t77 - s.q[2][1] * t80;
+        let t398: f64 = s.q[2][0] * t80 - s.q[2][2] * t70;
+        let t399: f64 = s.q[2][1] * t70 - s.q[2][0] * t77;
+        let t400: f64 = k[15] * (s.q[1][0] * t397 + s.q[1][1] * t398 + s.q[1][2] * t399);
+        let t401: f64 = s.omega[2][2] * t77 - s.omega[2][1] * t80;
+        let t402: f64 = s.omega[2][0] * t401;
+        let t403: f64 = s.omega[2][0] * t80 - s.omega[2][2] * t70;
+        let t404: f64 = s.omega[2][1] * t403;
+        let t405: f64 = s.omega[2][1] * t70 - s.omega[2][0] * t77;
+        let t406: f64 = s.omega[2][2] * t405;
+        let t407: f64 = k[12] * (t402 + t402 + (t404 + t404) + (t406 + t406)) + tension_1 * t400;
+        let t408: f64 = t7 * (tension_2 * t400 + t6 * t407);
+        let t409: f64 = t4 * t408;
+        let t410: f64 = s.q[0][0] * t409;
+        let t411: f64 = k[13] * t410;
         out.a[3][16] = t411;
-        let t412: f64 = k[13] * t409;
-        out.a[4][16] = t412;
-        let t413: f64 = k[13] * t410;
-        out.a[5][16] = t413;
-        let t414: f64 = s.q[1][0] * t405;
-        let t415: f64 = s.q[1][1] * t405;
-        let t416: f64 = s.q[1][2] * t405;
-        let t417: f64 = k[14] * (t414 - t408);
-        let t418: f64 = k[14] * (t415 - t409);
-        let t419: f64 = k[14] * (t416 - t410);
-        let t420: f64 = tension_2 * t115 + s.q[2][0] * t407;
-        let t421: f64 = tension_2 * t116 + s.q[2][1] * t407;
-        let t422: f64 = tension_2 * t117 + s.q[2][2] * t407;
-        let t423: f64 = k[15] * (t420 - t414);
-        let t424: f64 = k[15] * (t421 - t415);
-        let t425: f64 = k[15] * (t422 - t416);
-        let t426: f64 = k[20] * (t417 - t411);
-        let t427: f64 = k[20] * (t418 - t412);
-        let t428: f64 = k[20] * (t419 - t413);
-        let t429: f64 = k[21] * (t423 - t417);
-        let t430: f64 = k[21] * (t424 - t418);
-        let t431: f64 = k[21] * (t425 - t419);
-        let t432: f64 = k[22] * (-(k[16] * t420) - t423);
-        let t433: f64 = k[22] * (-(k[16] * t421) - t424);
-        let t434: f64 = k[22] * (-(k[16] * t422) - t425);
-        let t435: f64 = s.q[0][1] * t428 - s.q[0][2] * t427;
-        let t436: f64 = s.q[0][2] * t426 - s.q[0][0] * t428;
-        let t437: f64 = s.q[0][0] * t427 - s.q[0][1] * t426;
-        let t438: f64 = s.q[1][1] * t431 - s.q[1][2] * t430;
-        let t439: f64 = s.q[1][2] * t429 - s.q[1][0] * t431;
-        let t440: f64 = s.q[1][0] * t430 - s.q[1][1] * t429;
-        let t441: f64 = t36 * t116 + s.q[2][1] * t434 - (t35 * t117 + s.q[2][2] * t433);
-        let t442: f64 = t34 * t117 + s.q[2][2] * t432 - (t36 * t115 + s.q[2][0] * t434);
-        let t443: f64 = t35 * t115 + s.q[2][0] * t433 - (t34 * t116 + s.q[2][1] * t432);
-        let t444: f64 = k[15] * (s.q[1][0] * t121 + s.q[1][1] * t122 + s.q[1][2] * t123);
-        let t445: f64 = s.omega[2][0] * t124;
-        let t446: f64 = s.omega[2][1] * t125;
-        let t447: f64 = s.omega[2][2] * t126;
-        let t448: f64 = k[12] * (t445 + t445 + (t446 + t446) + (t447 + t447)) + tension_1 * t444;
-        let t449: f64 = t12 * (tension_2 * t444 + t11 * t448);
-        let t450: f64 = t10 * t449;
-        let t451: f64 = k[19] * t448 + t11 * t449;
-        let t452: f64 = s.q[0][0] * t450;
-        let t453: f64 = s.q[0][1] * t450;
-        let t454: f64 = s.q[0][2] * t450;
-        let t455: f64 = k[13] * t452;
-        out.a[3][17] = t455;
-        let t456: f64 = k[13] * t453;
-        out.a[4][17] = t456;
-        let t457: f64 = k[13] * t454;
-        out.a[5][17] = t457;
-        let t458: f64 = s.q[1][0] * t449;
-        let t459: f64 = s.q[1][1] * t449;
-        let t460: f64 = s.q[1][2] * t449;
-        let t461: f64 = k[14] * (t458 - t452);
-        let t462: f64 = k[14] * (t459 - t453);
-        let t463: f64 = k[14] * (t460 - t454);
-        let t464: f64 = tension_2 * t121 + s.q[2][0] * t451;
-        let t465: f64 = tension_2 * t122 + s.q[2][1] * t451;
-        let t466: f64 = tension_2 * t123 + s.q[2][2] * t451;
-        let t467: f64 = k[15] * (t464 - t458);
-        let t468: f64 = k[15] * (t465 - t459);
-        let t469: f64 = k[15] * (t466 - t460);
-        let t470: f64 = k[20] * (t461 - t455);
-        let t471: f64 = k[20] * (t462 - t456);
-        let t472: f64 = k[20] * (t463 - t457);
-        let t473: f64 = k[21] * (t467 - t461);
-        let t474: f64 = k[21] * (t468 - t462);
-        let t475: f64 = k[21] * (t469 - t463);
-        let t476: f64 = k[22] * (-(k[16] * t464) - t467);
-        let t477: f64 = k[22] * (-(k[16] * t465) - t468);
-        let t478: f64 = k[22] * (-(k[16] * t466) - t469);
-        let t479: f64 = s.q[0][1] * t472 - s.q[0][2] * t471;
-        let t480: f64 = s.q[0][2] * t470 - s.q[0][0] * t472;
-        let t481: f64 = s.q[0][0] * t471 - s.q[0][1] * t470;
-        let t482: f64 = s.q[1][1] * t475 - s.q[1][2] * t474;
-        let t483: f64 = s.q[1][2] * t473 - s.q[1][0] * t475;
-        let t484: f64 = s.q[1][0] * t474 - s.q[1][1] * t473;
-        let t485: f64 = t36 * t122 + s.q[2][1] * t478 - (t35 * t123 + s.q[2][2] * t477);
-        let t486: f64 = t34 * t123 + s.q[2][2] * t476 - (t36 * t121 + s.q[2][0] * t478);
-        let t487: f64 = t35 * t121 + s.q[2][0] * t477 - (t34 * t122 + s.q[2][1] * t476);
-        let t488: f64 = s.omega[0][0] * t62;
-        let t489: f64 = s.omega[0][1] * t63;
-        let t490: f64 = s.omega[0][2] * t64;
-        let t491: f64 = k[10] * (t488 + t488 + (t489 + t489) + (t490 + t490));
-        let t492: f64 = t12 * (t10 * t491);
-        let t493: f64 = k[18] * t491 + t10 * t492;
-        let t494: f64 = t11 * t492;
-        let t495: f64 = s.q[0][0] * t493;
-        let t496: f64 = s.q[0][1] * t493;
-        let t497: f64 = s.q[0][2] * t493;
-        let t498: f64 = k[13] * t495;
-        out.a[3][18] = t498;
-        let t499: f64 = k[13] * t496;
-        out.a[4][18] = t499;
-        let t500: f64 = k[13] * t497;
-        out.a[5][18] = t500;
-        let t501: f64 = s.q[1][0] * t492;
-        let t502: f64 = s.q[1][1] * t492;
-        let t503: f64 = s.q[1][2] * t492;
-        let t504: f64 = k[14] * (t501 - t495);
-        let t505: f64 = k[14] * (t502 - t496);
-        let t506: f64 = k[14] * (t503 - t497);
-        let t507: f64 = s.q[2][0] * t494;
-        let t508: f64 = s.q[2][1] * t494;
-        let t509: f64 = s.q[2][2] * t494;
-        let t510: f64 = k[15] * (t507 - t501);
-        let t511: f64 = k[15] * (t508 - t502);
-        let t512: f64 = k[15] * (t509 - t503);
-        let t513: f64 = k[20] * (t504 - t498);
-        let t514: f64 = k[20] * (t505 - t499);
-        let t515: f64 = k[20] * (t506 - t500);
-        let t516: f64 = k[21] * (t510 - t504);
-        let t517: f64 = k[21] * (t511 - t505);
-        let t518: f64 = k[21] * (t512 - t506);
-        let t519: f64 = k[22] * (-(k[16] * t507) - t510);
-        let t520: f64 = k[22] * (-(k[16] * t508) - t511);
-        let t521: f64 = k[22] * (-(k[16] * t509) - t512);
-        let t522: f64 = s.q[0][1] * t515 - s.q[0][2] * t514;
-        let t523: f64 = s.q[0][2] * t513 - s.q[0][0] * t515;
-        let t524: f64 = s.q[0][0] * t514 - s.q[0][1] * t513;
-        let t525: f64 = s.q[1][1] * t518 - s.q[1][2] * t517;
-        let t526: f64 = s.q[1][2] * t516 - s.q[1][0] * t518;
-        let t527: f64 = s.q[1][0] * t517 - s.q[1][1] * t516;
-        let t528: f64 = s.q[2][1] * t521 - s.q[2][2] * t520;
-        let t529: f64 = s.q[2][2] * t519 - s.q[2][0] * t521;
-        let t530: f64 = s.q[2][0] * t520 - s.q[2][1] * t519;
-        let t531: f64 = s.omega[0][0] * t65;
-        let t532: f64 = s.omega[0][1] * t66;
-        let t533: f64 = s.q[0][1] * s.omega[0][2];
-        let t534: f64 = k[10] * (t531 + t531 + (t532 + t532) + (-t533 - t533));
-        let t535: f64 = t12 * (t10 * t534);
-        let t536: f64 = k[18] * t534 + t10 * t535;
-        let t537: f64 = t11 * t535;
-        let t538: f64 = s.q[0][0] * t536;
-        let t539: f64 = s.q[0][1] * t536;
-        let t540: f64 = s.q[0][2] * t536;
-        let t541: f64 = k[13] * t538;
-        out.a[3][19] = t541;
-        let t542: f64 = k[13] * t539;
-        out.a[4][19] = t542;
-        let t543: f64 = k[13] * t540;
-        out.a[5][19] = t543;
-        let t544: f64 = s.q[1][0] * t535;
-        let t545: f64 = s.q[1][1] * t535;
-        let t546: f64 = s.q[1][2] * t535;
-        let t547: f64 = k[14] * (t544 - t538);
-        let t548: f64 = k[14] * (t545 - t539);
-        let t549: f64 = k[14] * (t546 - t540);
-        let t550: f64 = s.q[2][0] * t537;
-        let t551: f64 = s.q[2][1] * t537;
-        let t552: f64 = s.q[2][2] * t537;
-        let t553: f64 = k[15] * (t550 - t544);
-        let t554: f64 = k[15] * (t551 - t545);
-        let t555: f64 = k[15] * (t552 - t546);
-        let t556: f64 = k[20] * (t547 - t541);
-        let t557: f64 = k[20] * (t548 - t542);
-        let t558: f64 = k[20] * (t549 - t543);
-        let t559: f64 = k[21] * (t553 - t547);
-        let t560: f64 = k[21] * (t554 - t548);
-        let t561: f64 = k[21] * (t555 - t549);
-        let t562: f64 = k[22] * (-(k[16] * t550) - t553);
-        let t563: f64 = k[22] * (-(k[16] * t551) - t554);
-        let t564: f64 = k[22] * (-(k[16] * t552) - t555);
-        let t565: f64 = s.q[0][1] * t558 - s.q[0][2] * t557;
-        let t566: f64 = s.q[0][2] * t556 - s.q[0][0] * t558;
-        let t567: f64 = s.q[0][0] * t557 - s.q[0][1] * t556;
-        let t568: f64 = s.q[1][1] * t561 - s.q[1][2] * t560;
-        let t569: f64 = s.q[1][2] * t559 - s.q[1][0] * t561;
-        let t570: f64 = s.q[1][0] * t560 - s.q[1][1] * t559;
-        let t571: f64 = s.q[2][1] * t564 - s.q[2][2] * t563;
-        let t572: f64 = s.q[2][2] * t562 - s.q[2][0] * t564;
-        let t573: f64 = s.q[2][0] * t563 - s.q[2][1] * t562;
-        let t574: f64 = s.omega[1][0] * t74;
-        let t575: f64 = s.omega[1][1] * t75;
-        let t576: f64 = s.omega[1][2] * t76;
-        let t577: f64 = t12 * (k[11] * (t574 + t574 + (t575 + t575) + (t576 + t576)));
-        let t578: f64 = t10 * t577;
-        let t579: f64 = t11 * t577;
-        let t580: f64 = s.q[0][0] * t578;
-        let t581: f64 = s.q[0][1] * t578;
-        let t582: f64 = s.q[0][2] * t578;
-        let t583: f64 = k[13] * t580;
-        out.a[3][20] = t583;
-        let t584: f64 = k[13] * t581;
-        out.a[4][20] = t584;
-        let t585: f64 = k[13] * t582;
-        out.a[5][20] = t585;
-        let t586: f64 = s.q[1][0] * t577;
-        let t587: f64 = s.q[1][1] * t577;
-        let t588: f64 = s.q[1][2] * t577;
-        let t589: f64 = k[14] * (t586 - t580);
-        let t590: f64 = k[14] * (t587 - t581);
-        let t591: f64 = k[14] * (t588 - t582);
-        let t592: f64 = s.q[2][0] * t579;
-        let t593: f64 = s.q[2][1] * t579;
-        let t594: f64 = s.q[2][2] * t579;
-        let t595: f64 = k[15] * (t592 - t586);
-        let t596: f64 = k[15] * (t593 - t587);
-        let t597: f64 = k[15] * (t594 - t588);
-        let t598: f64 = k[20] * (t589 - t583);
-        let t599: f64 = k[20] * (t590 - t584);
-        let t600: f64 = k[20] * (t591 - t585);
-        let t601: f64 = k[21] * (t595 - t589);
-        let t602: f64 = k[21] * (t596 - t590);
-        let t603: f64 = k[21] * (t597 - t591);
-        let t604: f64 = k[22] * (-(k[16] * t592) - t595);
-        let t605: f64 = k[22] * (-(k[16] * t593) - t596);
-        let t606: f64 = k[22] * (-(k[16] * t594) - t597);
-        let t607: f64 = s.q[0][1] * t600 - s.q[0][2] * t599;
-        let t608: f64 = s.q[0][2] * t598 - s.q[0][0] * t600;
-        let t609: f64 = s.q[0][0] * t599 - s.q[0][1] * t598;
-        let t610: f64 = s.q[1][1] * t603 - s.q[1][2] * t602;
-        let t611: f64 = s.q[1][2] * t601 - s.q[1][0] * t603;
-        let t612: f64 = s.q[1][0] * t602 - s.q[1][1] * t601;
-        let t613: f64 = s.q[2][1] * t606 - s.q[2][2] * t605;
-        let t614: f64 = s.q[2][2] * t604 - s.q[2][0] * t606;
-        let t615: f64 = s.q[2][0] * t605 - s.q[2][1] * t604;
-        let t616: f64 = s.omega[1][0] * t77;
-        let t617: f64 = s.omega[1][1] * t78;
-        let t618: f64 = s.q[1][1] * s.omega[1][2];
-        let t619: f64 = t12 * (k[11] * (t616 + t616 + (t617 + t617) + (-t618 - t618)));
-        let t620: f64 = t10 * t619;
-        let t621: f64 = t11 * t619;
-        let t622: f64 = s.q[0][0] * t620;
-        let t623: f64 = s.q[0][1] * t620;
-        let t624: f64 = s.q[0][2] * t620;
-        let t625: f64 = k[13] * t622;
-        out.a[3][21] = t625;
-        let t626: f64 = k[13] * t623;
-        out.a[4][21] = t626;
-        let t627: f64 = k[13] * t624;
-        out.a[5][21] = t627;
-        let t628: f64 = s.q[1][0] * t619;
-        let t629: f64 = s.q[1][1] * t619;
-        let t630: f64 = s.q[1][2] * t619;
-        let t631: f64 = k[14] * (t628 - t622);
-        let t632: f64 = k[14] * (t629 - t623);
-        let t633: f64 = k[14] * (t630 - t624);
-        let t634: f64 = s.q[2][0] * t621;
-        let t635: f64 = s.q[2][1] * t621;
-        let t636: f64 = s.q[2][2] * t621;
-        let t637: f64 = k[15] * (t634 - t628);
-        let t638: f64 = k[15] * (t635 - t629);
-        let t639: f64 = k[15] * (t636 - t630);
-        let t640: f64 = k[20] * (t631 - t625);
-        let t641: f64 = k[20] * (t632 - t626);
-        let t642: f64 = k[20] * (t633 - t627);
-        let t643: f64 = k[21] * (t637 - t631);
-        let t644: f64 = k[21] * (t638 - t632);
-        let t645: f64 = k[21] * (t639 - t633);
-        let t646: f64 = k[22] * (-(k[16] * t634) - t637);
-        let t647: f64 = k[22] * (-(k[16] * t635) - t638);
-        let t648: f64 = k[22] * (-(k[16] * t636) - t639);
-        let t649: f64 = s.q[0][1] * t642 - s.q[0][2] * t641;
-        let t650: f64 = s.q[0][2] * t640 - s.q[0][0] * t642;
-        let t651: f64 = s.q[0][0] * t641 - s.q[0][1] * t640;
-        let t652: f64 = s.q[1][1] * t645 - s.q[1][2] * t644;
-        let t653: f64 = s.q[1][2] * t643 - s.q[1][0] * t645;
-        let t654: f64 = s.q[1][0] * t644 - s.q[1][1] * t643;
-        let t655: f64 = s.q[2][1] * t648 - s.q[2][2] * t647;
-        let t656: f64 = s.q[2][2] * t646 - s.q[2][0] * t648;
-        let t657: f64 = s.q[2][0] * t647 - s.q[2][1] * t646;
-        let t658: f64 = s.omega[2][0] * t86;
-        let t659: f64 = s.omega[2][1] * t87;
-        let t660: f64 = s.omega[2][2] * t88;
-        let t661: f64 = k[12] * (t658 + t658 + (t659 + t659) + (t660 + t660));
-        let t662: f64 = t12 * (t11 * t661);
-        let t663: f64 = t10 * t662;
-        let t664: f64 = k[19] * t661 + t11 * t662;
-        let t665: f64 = s.q[0][0] * t663;
-        let t666: f64 = s.q[0][1] * t663;
-        let t667: f64 = s.q[0][2] * t663;
-        let t668: f64 = k[13] * t665;
-        out.a[3][22] = t668;
-        let t669: f64 = k[13] * t666;
-        out.a[4][22] = t669;
-        let t670: f64 = k[13] * t667;
-        out.a[5][22] = t670;
-        let t671: f64 = s.q[1][0] * t662;
-        let t672: f64 = s.q[1][1] * t662;
-        let t673: f64 = s.q[1][2] * t662;
-        let t674: f64 = k[14] * (t671 - t665);
-        let t675: f64 = k[14] * (t672 - t666);
-        let t676: f64 = k[14] * (t673 - t667);
-        let t677: f64 = s.q[2][0] * t664;
-        let t678: f64 = s.q[2][1] * t664;
-        let t679: f64 = s.q[2][2] * t664;
-        let t680: f64 = k[15] * (t677 - t671);
-        let t681: f64 = k[15] * (t678 - t672);
-        let t682: f64 = k[15] * (t679 - t673);
-        let t683: f64 = k[20] * (t674 - t668);
-        let t684: f64 = k[20] * (t675 - t669);
-        let t685: f64 = k[20] * (t676 - t670);
-        let t686: f64 = k[21] * (t680 - t674);
-        let t687: f64 = k[21] * (t681 - t675);
-        let t688: f64 = k[21] * (t682 - t676);
-        let t689: f64 = k[22] * (-(k[16] * t677) - t680);
-        let t690: f64 = k[22] * (-(k[16] * t678) - t681);
-        let t691: f64 = k[22] * (-(k[16] * t679) - t682);
-        let t692: f64 = s.q[0][1] * t685 - s.q[0][2] * t684;
-        let t693: f64 = s.q[0][2] * t683 - s.q[0][0] * t685;
-        let t694: f64 = s.q[0][0] * t684 - s.q[0][1] * t683;
-        let t695: f64 = s.q[1][1] * t688 - s.q[1][2] * t687;
-        let t696: f64 = s.q[1][2] * t686 - s.q[1][0] * t688;
-        let t697: f64 = s.q[1][0] * t687 - s.q[1][1] * t686;
-        let t698: f64 = s.q[2][1] * t691 - s.q[2][2] * t690;
-        let t699: f64 = s.q[2][2] * t689 - s.q[2][0] * t691;
-        let t700: f64 = s.q[2][0] * t690 - s.q[2][1] * t689;
-        let t701: f64 = s.omega[2][0] * t89;
-        let t702: f64 = s.omega[2][1] * t90;
-        let t703: f64 = s.q[2][1] * s.omega[2][2];
-        let t704: f64 = k[12] * (t701 + t701 + (t702 + t702) + (-t703 - t703));
-        let t705: f64 = t12 * (t11 * t704);
-        let t706: f64 = t10 * t705;
-        let t707: f64 = k[19] * t704 + t11 * t705;
-        let t708: f64 = s.q[0][0] * t706;
-        let t709: f64 = s.q[0][1] * t706;
-        let t710: f64 = s.q[0][2] * t706;
-        let t711: f64 = k[13] * t708;
-        out.a[3][23] = t711;
-        let t712: f64 = k[13] * t709;
-        out.a[4][23] = t712;
-        let t713: f64 = k[13] * t710;
-        out.a[5][23] = t713;
-        let t714: f64 = s.q[1][0] * t705;
-        let t715: f64 = s.q[1][1] * t705;
-        let t716: f64 = s.q[1][2] * t705;
-        let t717: f64 = k[14] * (t714 - t708);
-        let t718: f64 = k[14] * (t715 - t709);
-        let t719: f64 = k[14] * (t716 - t710);
-        let t720: f64 = s.q[2][0] * t707;
-        let t721: f64 = s.q[2][1] * t707;
-        let t722: f64 = s.q[2][2] * t707;
-        let t723: f64 = k[15] * (t720 - t714);
-        let t724: f64 = k[15] * (t721 - t715);
-        let t725: f64 = k[15] * (t722 - t716);
-        let t726: f64 = k[20] * (t717 - t711);
-        let t727: f64 = k[20] * (t718 - t712);
-        let t728: f64 = k[20] * (t719 - t713);
-        let t729: f64 = k[21] * (t723 - t717);
-        let t730: f64 = k[21] * (t724 - t718);
-        let t731: f64 = k[21] * (t725 - t719);
-        let t732: f64 = k[22] * (-(k[16] * t720) - t723);
-        let t733: f64 = k[22] * (-(k[16] * t721) - t724);
-        let t734: f64 = k[22] * (-(k[16] * t722) - t725);
-        let t735: f64 = s.q[0][1] * t728 - s.q[0][2] * t727;
-        let t736: f64 = s.q[0][2] * t726 - s.q[0][0] * t728;
-        let t737: f64 = s.q[0][0] * t727 - s.q[0][1] * t726;
-        let t738: f64 = s.q[1][1] * t731 - s.q[1][2] * t730;
-        let t739: f64 = s.q[1][2] * t729 - s.q[1][0] * t731;
-        let t740: f64 = s.q[1][0] * t730 - s.q[1][1] * t729;
-        let t741: f64 = s.q[2][1] * t734 - s.q[2][2] * t733;
-        let t742: f64 = s.q[2][2] * t732 - s.q[2][0] * t734;
-        let t743: f64 = s.q[2][0] * t733 - s.q[2][1] * t732;
-        let t744: f64 = k[13] * t8;
-        let t745: f64 = t12 * (t10 * t744);
-        let t746: f64 = k[18] * t744 + t10 * t745;
-        let t747: f64 = t11 * t745;
-        let t748: f64 = s.q[0][0] * t746;
-        let t749: f64 = s.q[0][1] * t746;
-        let t750: f64 = s.q[0][2] * t746;
-        let t751: f64 = k[13] * (t748 - s.r[0][2]);
-        out.b[3][0] = t751;
-        let t752: f64 = k[13] * (t749 - s.r[1][2]);
-        out.b[4][0] = t752;
-        let t753: f64 = k[13] * (t750 - s.r[2][2]);
-        out.b[5][0] = t753;
-        let t754: f64 = s.q[1][0] * t745;
-        let t755: f64 = s.q[1][1] * t745;
-        let t756: f64 = s.q[1][2] * t745;
-        let t757: f64 = k[14] * (t754 - t748);
-        let t758: f64 = k[14] * (t755 - t749);
-        let t759: f64 = k[14] * (t756 - t750);
-        let t760: f64 = s.q[2][0] * t747;
-        let t761: f64 = s.q[2][1] * t747;
-        let t762: f64 = s.q[2][2] * t747;
-        let t763: f64 = k[15] * (t760 - t754);
-        let t764: f64 = k[15] * (t761 - t755);
-        let t765: f64 = k[15] * (t762 - t756);
-        let t766: f64 = k[20] * (t757 - t751);
-        let t767: f64 = k[20] * (t758 - t752);
-        let t768: f64 = k[20] * (t759 - t753);
-        let t769: f64 = k[21] * (t763 - t757);
-        let t770: f64 = k[21] * (t764 - t758);
-        let t771: f64 = k[21] * (t765 - t759);
-        let t772: f64 = k[22] * (-(k[16] * t760) - t763);
-        let t773: f64 = k[22] * (-(k[16] * t761) - t764);
-        let t774: f64 = k[22] * (-(k[16] * t762) - t765);
-        let t775: f64 = s.q[0][1] * t768 - s.q[0][2] * t767;
-        let t776: f64 = s.q[0][2] * t766 - s.q[0][0] * t768;
-        let t777: f64 = s.q[0][0] * t767 - s.q[0][1] * t766;
-        let t778: f64 = s.q[1][1] * t771 - s.q[1][2] * t770;
-        let t779: f64 = s.q[1][2] * t769 - s.q[1][0] * t771;
-        let t780: f64 = s.q[1][0] * t770 - s.q[1][1] * t769;
-        let t781: f64 = s.q[2][1] * t774 - s.q[2][2] * t773;
-        let t782: f64 = s.q[2][2] * t772 - s.q[2][0] * t774;
-        let t783: f64 = s.q[2][0] * t773 - s.q[2][1] * t772;
-        let t784: f64 = s.big_omega[2] * 0.5;
-        out.a[6][7] = t784;
-        out.a[7][6] = -t784;
-        let t785: f64 = s.big_omega[1] * 0.5;
-        out.a[8][6] = t785;
-        out.a[6][8] = -t785;
-        let t786: f64 = s.big_omega[0] * 0.5;
-        out.a[7][8] = t786;
-        out.a[8][7] = -t786;
-        out.a[18][6] = t62 * t158 + t63 * t159 + t64 * t160;
-        out.a[18][7] = t62 * t198 + t63 * t199 + t64 * t200;
-        out.a[18][14] = t62 * t344 + t63 * t345 + t64 * t346;
-        out.a[18][15] = t62 * t391 + t63 * t392 + t64 * t393;
-        out.a[18][16] = t62 * t435 + t63 * t436 + t64 * t437;
-        out.a[18][17] = t62 * t479 + t63 * t480 + t64 * t481;
-        out.a[18][18] = t62 * t522 + t63 * t523 + t64 * t524;
-        out.a[18][19] = t62 * t565 + t63 * t566 + t64 * t567;
-        out.a[18][20] = t62 * t607 + t63 * t608 + t64 * t609;
-        out.a[18][21] = t62 * t649 + t63 * t650 + t64 * t651;
-        out.a[18][22] = t62 * t692 + t63 * t693 + t64 * t694;
-        out.a[18][23] = t62 * t735 + t63 * t736 + t64 * t737;
-        out.b[18][0] = t62 * t775 + t63 * t776 + t64 * t777;
-        let t787: f64 = t39 * t63 - t38 * t64 + 0.5 * (s.omega[0][1] * t96 - s.omega[0][2] * t95);
-        let t788: f64 = t37 * t64 - t39 * t62 + 0.5 * (s.omega[0][2] * t94 - s.omega[0][0] * t96);
-        let t789: f64 = t38 * t62 - t37 * t63 + 0.5 * (s.omega[0][0] * t95 - s.omega[0][1] * t94);
-        out.a[18][12] = t62 * t252 + t63 * t253 + t64 * t254
-            - (t62 * t787 + t63 * t788 + t64 * t789);
-        let t790: f64 = t39 * t66 + s.q[0][1] * t38
-            + 0.5 * (s.omega[0][1] * t102 - s.omega[0][2] * t101);
-        let t791: f64 = -(s.q[0][1] * t37) - t39 * t65
-            + 0.5 * (s.omega[0][2] * t100 - s.omega[0][0] * t102);
-        let t792: f64 = t38 * t65 - t37 * t66 + 0.5 * (s.omega[0][0] * t101 - s.omega[0][1] * t100);
-        out.a[18][13] = t62 * t297 + t63 * t298 + t64 * t299
-            - (t62 * t790 + t63 * t791 + t64 * t792);
-        out.a[19][6] = t65 * t158 + t66 * t159 - s.q[0][1] * t160;
-        out.a[19][7] = t65 * t198 + t66 * t199 - s.q[0][1] * t200;
-        out.a[19][14] = t65 * t344 + t66 * t345 - s.q[0][1] * t346;
-        out.a[19][15] = t65 * t391 + t66 * t392 - s.q[0][1] * t393;
-        out.a[19][16] = t65 * t435 + t66 * t436 - s.q[0][1] * t437;
-        out.a[19][17] = t65 * t479 + t66 * t480 - s.q[0][1] * t481;
-        out.a[19][18] = t65 * t522 + t66 * t523 - s.q[0][1] * t524;
-        out.a[19][19] = t65 * t565 + t66 * t566 - s.q[0][1] * t567;
-        out.a[19][20] = t65 * t607 + t66 * t608 - s.q[0][1] * t609;
-        out.a[19][21] = t65 * t649 + t66 * t650 - s.q[0][1] * t651;
-        out.a[19][22] = t65 * t692 + t66 * t693 - s.q[0][1] * t694;
-        out.a[19][23] = t65 * t735 + t66 * t736 - s.q[0][1] * t737;
-        out.b[19][0] = t65 * t775 + t66 * t776 - s.q[0][1] * t777;
-        out.a[19][12] = t65 * t252 + t66 * t253 - s.q[0][1] * t254
-            - (t65 * t787 + t66 * t788 - s.q[0][1] * t789);
-        out.a[19][13] = t65 * t297 + t66 * t298 - s.q[0][1] * t299
-            - (t65 * t790 + t66 * t791 - s.q[0][1] * t792);
-        out.a[20][6] = t74 * t161 + t75 * t162 + t76 * t163;
-        out.a[20][7] = t74 * t201 + t75 * t202 + t76 * t203;
-        out.a[20][12] = t74 * t255 + t75 * t256 + t76 * t257;
-        out.a[20][13] = t74 * t300 + t75 * t301 + t76 * t302;
-        out.a[20][16] = t74 * t438 + t75 * t439 + t76 * t440;
-        out.a[20][17] = t74 * t482 + t75 * t483 + t76 * t484;
-        out.a[20][18] = t74 * t525 + t75 * t526 + t76 * t527;
-        out.a[20][19] = t74 * t568 + t75 * t569 + t76 * t570;
-        out.a[20][20] = t74 * t610 + t75 * t611 + t76 * t612;
-        out.a[20][21] = t74 * t652 + t75 * t653 + t76 * t654;
-        out.a[20][22] = t74 * t695 + t75 * t696 + t76 * t697;
-        out.a[20][23] = t74 * t738 + t75 * t739 + t76 * t740;
-        out.b[20][0] = t74 * t778 + t75 * t779 + t76 * t780;
-        let t793: f64 = t42 * t75 - t41 * t76 + 0.5 * (s.omega[1][1] * t108 - s.omega[1][2] * t107);
-        let t794: f64 = t40 * t76 - t42 * t74 + 0.5 * (s.omega[1][2] * t106 - s.omega[1][0] * t108);
-        let t795: f64 = t41 * t74 - t40 * t75 + 0.5 * (s.omega[1][0] * t107 - s.omega[1][1] * t106);
-        out.a[20][14] = t74 * t347 + t75 * t348 + t76 * t349
-            - (t74 * t793 + t75 * t794 + t76 * t795);
-        let t796: f64 = t42 * t78 + s.q[1][1] * t41
-            + 0.5 * (s.omega[1][1] * t114 - s.omega[1][2] * t113);
-        let t797: f64 = -(s.q[1][1] * t40) - t42 * t77
-            + 0.5 * (s.omega[1][2] * t112 - s.omega[1][0] * t114);
-        let t798: f64 = t41 * t77 - t40 * t78 + 0.5 * (s.omega[1][0] * t113 - s.omega[1][1] * t112);
-        out.a[20][15] = t74 * t394 + t75 * t395 + t76 * t396
-            - (t74 * t796 + t75 * t797 + t76 * t798);
-        out.a[21][6] = t77 * t161 + t78 * t162 - s.q[1][1] * t163;
-        out.a[21][7] = t77 * t201 + t78 * t202 - s.q[1][1] * t203;
-        out.a[21][12] = t77 * t255 + t78 * t256 - s.q[1][1] * t257;
-        out.a[21][13] = t77 * t300 + t78 * t301 - s.q[1][1] * t302;
-        out.a[21][16] = t77 * t438 + t78 * t439 - s.q[1][1] * t440;
-        out.a[21][17] = t77 * t482 + t78 * t483 - s.q[1][1] * t484;
-        out.a[21][18] = t77 * t525 + t78 * t526 - s.q[1][1] * t527;
-        out.a[21][19] = t77 * t568 + t78 * t569 - s.q[1][1] * t570;
-        out.a[21][20] = t77 * t610 + t78 * t611 - s.q[1][1] * t612;
-        out.a[21][21] = t77 * t652 + t78 * t653 - s.q[1][1] * t654;
-        out.a[21][22] = t77 * t695 + t78 * t696 - s.q[1][1] * t697;
-        out.a[21][23] = t77 * t738 + t78 * t739 - s.q[1][1] * t740;
-        out.b[21][0] = t77 * t778 + t78 * t779 - s.q[1][1] * t780;
-        out.a[21][14] = t77 * t347 + t78 * t348 - s.q[1][1] * t349
-            - (t77 * t793 + t78 * t794 - s.q[1][1] * t795);
-        out.a[21][15] = t77 * t394 + t78 * t395 - s.q[1][1] * t396
-            - (t77 * t796 + t78 * t797 - s.q[1][1] * t798);
-        out.a[22][6] = t86 * t164 + t87 * t165 + t88 * t166;
-        out.a[22][7] = t86 * t204 + t87 * t205 + t88 * t206;
-        out.a[22][12] = t86 * t258 + t87 * t259 + t88 * t260;
-        out.a[22][13] = t86 * t303 + t87 * t304 + t88 * t305;
-        out.a[22][14] = t86 * t350 + t87 * t351 + t88 * t352;
-        out.a[22][15] = t86 * t397 + t87 * t398 + t88 * t399;
-        out.a[22][18] = t86 * t528 + t87 * t529 + t88 * t530;
-        out.a[22][19] = t86 * t571 + t87 * t572 + t88 * t573;
-        out.a[22][20] = t86 * t613 + t87 * t614 + t88 * t615;
-        out.a[22][21] = t86 * t655 + t87 * t656 + t88 * t657;
-        out.a[22][22] = t86 * t698 + t87 * t699 + t88 * t700;
-        out.a[22][23] = t86 * t741 + t87 * t742 + t88 * t743;
-        out.b[22][0] = t86 * t781 + t87 * t782 + t88 * t783;
-        let t799: f64 = t45 * t87 - t44 * t88 + 0.5 * (s.omega[2][1] * t120 - s.omega[2][2] * t119);
-        let t800: f64 = t43 * t88 - t45 * t86 + 0.5 * (s.omega[2][2] * t118 - s.omega[2][0] * t120);
-        let t801: f64 = t44 * t86 - t43 * t87 + 0.5 * (s.omega[2][0] * t119 - s.omega[2][1] * t118);
-        out.a[22][16] = t86 * t441 + t87 * t442 + t88 * t443
-            - (t86 * t799 + t87 * t800 + t88 * t801);
-        let t802: f64 = t45 * t90 + s.q[2][1] * t44
-            + 0.5 * (s.omega[2][1] * t126 - s.omega[2][2] * t125);
-        let t803: f64 = -(s.q[2][1] * t43) - t45 * t89
-            + 0.5 * (s.omega[2][2] * t124 - s.omega[2][0] * t126);
-        let t804: f64 = t44 * t89 - t43 * t90 + 0.5 * (s.omega[2][0] * t125 - s.omega[2][1] * t124);
-        out.a[22][17] = t86 * t485 + t87 * t486 + t88 * t487
-            - (t86 * t802 + t87 * t803 + t88 * t804);
-        out.a[23][6] = t89 * t164 + t90 * t165 - s.q[2][1] * t166;
-        out.a[23][7] = t89 * t204 + t90 * t205 - s.q[2][1] * t206;
-        out.a[23][12] = t89 * t258 + t90 * t259 - s.q[2][1] * t260;
-        out.a[23][13] = t89 * t303 + t90 * t304 - s.q[2][1] * t305;
-        out.a[23][14] = t89 * t350 + t90 * t351 - s.q[2][1] * t352;
-        out.a[23][15] = t89 * t397 + t90 * t398 - s.q[2][1] * t399;
-        out.a[23][18] = t89 * t528 + t90 * t529 - s.q[2][1] * t530;
-        out.a[23][19] = t89 * t571 + t90 * t572 - s.q[2][1] * t573;
-        out.a[23][20] = t89 * t613 + t90 * t614 - s.q[2][1] * t615;
-        out.a[23][21] = t89 * t655 + t90 * t656 - s.q[2][1] * t657;
-        out.a[23][22] = t89 * t698 + t90 * t699 - s.q[2][1] * t700;
-        out.a[23][23] = t89 * t741 + t90 * t742 - s.q[2][1] * t743;
-        out.b[23][0] = t89 * t781 + t90 * t782 - s.q[2][1] * t783;
-        out.a[23][16] = t89 * t441 + t90 * t442 - s.q[2][1] * t443
-            - (t89 * t799 + t90 * t800 - s.q[2][1] * t801);
-        out.a[23][17] = t89 * t485 + t90 * t486 - s.q[2][1] * t487
-            - (t89 * t802 + t90 * t803 - s.q[2][1] * t804);
+        let t412: f64 = s.q[0][1] * t409;
+        let t413: f64 = k[13] * t412;
+        out.a[4][16] = t413;
+        let t414: f64 = s.q[0][2] * t409;
+        let t415: f64 = k[13] * t414;
+        out.a[5][16] = t415;
+        let t416: f64 = s.q[1][2] * t408;
+        let t417: f64 = k[14] * (t416 - t414);
+        let t418: f64 = k[20] * (t417 - t415);
+        let t419: f64 = s.q[1][1] * t408;
+        let t420: f64 = k[14] * (t419 - t412);
+        let t421: f64 = k[20] * (t420 - t413);
+        let t422: f64 = s.q[0][1] * t418 - s.q[0][2] * t421;
+        let t423: f64 = s.q[1][0] * t408;
+        let t424: f64 = k[14] * (t423 - t410);
+        let t425: f64 = k[20] * (t424 - t411);
+        let t426: f64 = s.q[0][2] * t425 - s.q[0][0] * t418;
+        let t427: f64 = s.q[0][0] * t421 - s.q[0][1] * t425;
+        out.a[18][16] = t21 * t422 + t32 * t426 + t37 * t427;
+        out.a[19][16] = t39 * t422 + t41 * t426 - s.q[0][1] * t427;
+        let t428: f64 = k[19] * t407 + t6 * t408;
+        let t429: f64 = tension_2 * t399 + s.q[2][2] * t428;
+        let t430: f64 = k[15] * (t429 - t416);
+        let t431: f64 = k[21] * (t430 - t417);
+        let t432: f64 = tension_2 * t398 + s.q[2][1] * t428;
+        let t433: f64 = k[15] * (t432 - t419);
+        let t434: f64 = k[21] * (t433 - t420);
+        let t435: f64 = s.q[1][1] * t431 - s.q[1][2] * t434;
+        let t436: f64 = tension_2 * t397 + s.q[2][0] * t428;
+        let t437: f64 = k[15] * (t436 - t423);
+        let t438: f64 = k[21] * (t437 - t424);
+        let t439: f64 = s.q[1][2] * t438 - s.q[1][0] * t431;
+        let t440: f64 = s.q[1][0] * t434 - s.q[1][1] * t438;
+        out.a[20][16] = t45 * t435 + t57 * t439 + t62 * t440;
+        out.a[21][16] = t64 * t435 + t66 * t439 - s.q[1][1] * t440;
+        let t441: f64 = k[22] * (-(k[16] * t307) - t308);
+        let t442: f64 = k[22] * (-(k[16] * t429) - t430);
+        let t443: f64 = k[22] * (-(k[16] * t314) - t315);
+        let t444: f64 = k[22] * (-(k[16] * t432) - t433);
+        let t445: f64 = t441 * t398 + s.q[2][1] * t442 - (t443 * t399 + s.q[2][2] * t444);
+        let t446: f64 = k[22] * (-(k[16] * t321) - t322);
+        let t447: f64 = k[22] * (-(k[16] * t436) - t437);
+        let t448: f64 = t446 * t399 + s.q[2][2] * t447 - (t441 * t397 + s.q[2][0] * t442);
+        let t449: f64 = t443 * t397 + s.q[2][0] * t444 - (t446 * t398 + s.q[2][1] * t447);
+        let t450: f64 = s.q[2][0] * t443 - s.q[2][1] * t446;
+        let t451: f64 = s.q[2][2] * t446 - s.q[2][0] * t441;
+        let t452: f64 = t450 * t77 - t451 * t80
+            + 0.5 * (s.omega[2][1] * t405 - s.omega[2][2] * t403);
+        let t453: f64 = s.q[2][1] * t441 - s.q[2][2] * t443;
+        let t454: f64 = t453 * t80 - t450 * t70
+            + 0.5 * (s.omega[2][2] * t401 - s.omega[2][0] * t405);
+        let t455: f64 = t451 * t70 - t453 * t77
+            + 0.5 * (s.omega[2][0] * t403 - s.omega[2][1] * t401);
+        out.a[22][16] = t70 * t445 + t77 * t448 + t80 * t449
+            - (t70 * t452 + t77 * t454 + t80 * t455);
+        out.a[23][16] = t82 * t445 + t84 * t448 - s.q[2][1] * t449
+            - (t82 * t452 + t84 * t454 - s.q[2][1] * t455);
+        let t456: f64 = t83 + s.q[2][2] * t84;
+        let t457: f64 = -t74 - s.q[2][2] * t82;
+        let t458: f64 = s.q[2][1] * t82 - s.q[2][0] * t84;
+        let t459: f64 = k[15] * (s.q[1][0] * t456 + s.q[1][1] * t457 + s.q[1][2] * t458);
+        let t460: f64 = s.omega[2][2] * t84 + s.q[2][1] * s.omega[2][1];
+        let t461: f64 = s.omega[2][0] * t460;
+        let t462: f64 = -(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t82;
+        let t463: f64 = s.omega[2][1] * t462;
+        let t464: f64 = s.omega[2][1] * t82 - s.omega[2][0] * t84;
+        let t465: f64 = s.omega[2][2] * t464;
+        let t466: f64 = k[12] * (t461 + t461 + (t463 + t463) + (t465 + t465)) + tension_1 * t459;
+        let t467: f64 = t7 * (tension_2 * t459 + t6 * t466);
+        let t468: f64 = t4 * t467;
+        let t469: f64 = s.q[0][0] * t468;
+        let t470: f64 = k[13] * t469;
+        out.a[3][17] = t470;
+        let t471: f64 = s.q[0][1] * t468;
+        let t472: f64 = k[13] * t471;
+        out.a[4][17] = t472;
+        let t473: f64 = s.q[0][2] * t468;
+        let t474: f64 = k[13] * t473;
+        out.a[5][17] = t474;
+        let t475: f64 = s.q[1][2] * t467;
+        let t476: f64 = k[14] * (t475 - t473);
+        let t477: f64 = k[20] * (t476 - t474);
+        let t478: f64 = s.q[1][1] * t467;
+        let t479: f64 = k[14] * (t478 - t471);
+        let t480: f64 = k[20] * (t479 - t472);
+        let t481: f64 = s.q[0][1] * t477 - s.q[0][2] * t480;
+        let t482: f64 = s.q[1][0] * t467;
+        let t483: f64 = k[14] * (t482 - t469);
+        let t484: f64 = k[20] * (t483 - t470);
+        let t485: f64 = s.q[0][2] * t484 - s.q[0][0] * t477;
+        let t486: f64 = s.q[0][0] * t480 - s.q[0][1] * t484;
+        out.a[18][17] = t21 * t481 + t32 * t485 + t37 * t486;
+        out.a[19][17] = t39 * t481 + t41 * t485 - s.q[0][1] * t486;
+        let t487: f64 = k[19] * t466 + t6 * t467;
+        let t488: f64 = tension_2 * t458 + s.q[2][2] * t487;
+        let t489: f64 = k[15] * (t488 - t475);
+        let t490: f64 = k[21] * (t489 - t476);
+        let t491: f64 = tension_2 * t457 + s.q[2][1] * t487;
+        let t492: f64 = k[15] * (t491 - t478);
+        let t493: f64 = k[21] * (t492 - t479);
+        let t494: f64 = s.q[1][1] * t490 - s.q[1][2] * t493;
+        let t495: f64 = tension_2 * t456 + s.q[2][0] * t487;
+        let t496: f64 = k[15] * (t495 - t482);
+        let t497: f64 = k[21] * (t496 - t483);
+        let t498: f64 = s.q[1][2] * t497 - s.q[1][0] * t490;
+        let t499: f64 = s.q[1][0] * t493 - s.q[1][1] * t497;
+        out.a[20][17] = t45 * t494 + t57 * t498 + t62 * t499;
+        out.a[21][17] = t64 * t494 + t66 * t498 - s.q[1][1] * t499;
+        let t500: f64 = k[22] * (-(k[16] * t488) - t489);
+        let t501: f64 = k[22] * (-(k[16] * t491) - t492);
+        let t502: f64 = t441 * t457 + s.q[2][1] * t500 - (t443 * t458 + s.q[2][2] * t501);
+        let t503: f64 = k[22] * (-(k[16] * t495) - t496);
+        let t504: f64 = t446 * t458 + s.q[2][2] * t503 - (t441 * t456 + s.q[2][0] * t500);
+        let t505: f64 = t443 * t456 + s.q[2][0] * t501 - (t446 * t457 + s.q[2][1] * t503);
+        let t506: f64 = t450 * t84 + s.q[2][1] * t451
+            + 0.5 * (s.omega[2][1] * t464 - s.omega[2][2] * t462);
+        let t507: f64 = -(s.q[2][1] * t453) - t450 * t82
+            + 0.5 * (s.omega[2][2] * t460 - s.omega[2][0] * t464);
+        let t508: f64 = t451 * t82 - t453 * t84
+            + 0.5 * (s.omega[2][0] * t462 - s.omega[2][1] * t460);
+        out.a[22][17] = t70 * t502 + t77 * t504 + t80 * t505
+            - (t70 * t506 + t77 * t507 + t80 * t508);
+        out.a[23][17] = t82 * t502 + t84 * t504 - s.q[2][1] * t505
+            - (t82 * t506 + t84 * t507 - s.q[2][1] * t508);
+        let t509: f64 = s.omega[0][0] * t21;
+        let t510: f64 = s.omega[0][1] * t32;
+        let t511: f64 = s.omega[0][2] * t37;
+        let t512: f64 = k[10] * (t509 + t509 + (t510 + t510) + (t511 + t511));
+        let t513: f64 = t7 * (t4 * t512);
+        let t514: f64 = k[18] * t512 + t4 * t513;
+        let t515: f64 = s.q[0][0] * t514;
+        let t516: f64 = k[13] * t515;
+        out.a[3][18] = t516;
+        let t517: f64 = s.q[0][1] * t514;
+        let t518: f64 = k[13] * t517;
+        out.a[4][18] = t518;
+        let t519: f64 = s.q[0][2] * t514;
+        let t520: f64 = k[13] * t519;
+        out.a[5][18] = t520;
+        let t521: f64 = s.q[1][2] * t513;
+        let t522: f64 = k[14] * (t521 - t519);
+        let t523: f64 = k[20] * (t522 - t520);
+        let t524: f64 = s.q[1][1] * t513;
+        let t525: f64 = k[14] * (t524 - t517);
+        let t526: f64 = k[20] * (t525 - t518);
+        let t527: f64 = s.q[0][1] * t523 - s.q[0][2] * t526;
+        let t528: f64 = s.q[1][0] * t513;
+        let t529: f64 = k[14] * (t528 - t515);
+        let t530: f64 = k[20] * (t529 - t516);
+        let t531: f64 = s.q[0][2] * t530 - s.q[0][0] * t523;
+        let t532: f64 = s.q[0][0] * t526 - s.q[0][1] * t530;
+        out.a[18][18] = t21 * t527 + t32 * t531 + t37 * t532;
+        out.a[19][18] = t39 * t527 + t41 * t531 - s.q[0][1] * t532;
+        let t533: f64 = t6 * t513;
+        let t534: f64 = s.q[2][2] * t533;
+        let t535: f64 = k[15] * (t534 - t521);
+        let t536: f64 = k[21] * (t535 - t522);
+        let t537: f64 = s.q[2][1] * t533;
+        let t538: f64 = k[15] * (t537 - t524);
+        let t539: f64 = k[21] * (t538 - t525);
+        let t540: f64 = s.q[1][1] * t536 - s.q[1][2] * t539;
+        let t541: f64 = s.q[2][0] * t533;
+        let t542: f64 = k[15] * (t541 - t528);
+        let t543: f64 = k[21] * (t542 - t529);
+        let t544: f64 = s.q[1][2] * t543 - s.q[1][0] * t536;
+        let t545: f64 = s.q[1][0] * t539 - s.q[1][1] * t543;
+        out.a[20][18] = t45 * t540 + t57 * t544 + t62 * t545;
+        out.a[21][18] = t64 * t540 + t66 * t544 - s.q[1][1] * t545;
+        let t546: f64 = k[22] * (-(k[16] * t534) - t535);
+        let t547: f64 = k[22] * (-(k[16] * t537) - t538);
+        let t548: f64 = s.q[2][1] * t546 - s.q[2][2] * t547;
+        let t549: f64 = k[22] * (-(k[16] * t541) - t542);
+        let t550: f64 = s.q[2][2] * t549 - s.q[2][0] * t546;
+        let t551: f64 = s.q[2][0] * t547 - s.q[2][1] * t549;
+        out.a[22][18] = t70 * t548 + t77 * t550 + t80 * t551;
+        out.a[23][18] = t82 * t548 + t84 * t550 - s.q[2][1] * t551;
+        let t552: f64 = s.omega[0][0] * t39;
+        let t553: f64 = s.omega[0][1] * t41;
+        let t554: f64 = s.q[0][1] * s.omega[0][2];
+        let t555: f64 = k[10] * (t552 + t552 + (t553 + t553) + (-t554 - t554));
+        let t556: f64 = t7 * (t4 * t555);
+        let t557: f64 = k[18] * t555 + t4 * t556;
+        let t558: f64 = s.q[0][0] * t557;
+        let t559: f64 = k[13] * t558;
+        out.a[3][19] = t559;
+        let t560: f64 = s.q[0][1] * t557;
+        let t561: f64 = k[13] * t560;
+        out.a[4][19] = t561;
+        let t562: f64 = s.q[0][2] * t557;
+        let t563: f64 = k[13] * t562;
+        out.a[5][19] = t563;
+        let t564: f64 = s.q[1][2] * t556;
+        let t565: f64 = k[14] * (t564 - t562);
+        let t566: f64 = k[20] * (t565 - t563);
+        let t567: f64 = s.q[1][1] * t556;
+        let t568: f64 = k[14] * (t567 - t560);
+        let t569: f64 = k[20] * (t568 - t561);
+        let t570: f64 = s.q[0][1] * t566 - s.q[0][2] * t569;
+        let t571: f64 = s.q[1][0] * t556;
+        let t572: f64 = k[14] * (t571 - t558);
+        let t573: f64 = k[20] * (t572 - t559);
+        let t574: f64 = s.q[0][2] * t573 - s.q[0][0] * t566;
+        let t575: f64 = s.q[0][0] * t569 - s.q[0][1] * t573;
+        out.a[18][19] = t21 * t570 + t32 * t574 + t37 * t575;
+        out.a[19][19] = t39 * t570 + t41 * t574 - s.q[0][1] * t575;
+        let t576: f64 = t6 * t556;
+        let t577: f64 = s.q[2][2] * t576;
+        let t578: f64 = k[15] * (t577 - t564);
+        let t579: f64 = k[21] * (t578 - t565);
+        let t580: f64 = s.q[2][1] * t576;
+        let t581: f64 = k[15] * (t580 - t567);
+        let t582: f64 = k[21] * (t581 - t568);
+        let t583: f64 = s.q[1][1] * t579 - s.q[1][2] * t582;
+        let t584: f64 = s.q[2][0] * t576;
+        let t585: f64 = k[15] * (t584 - t571);
+        let t586: f64 = k[21] * (t585 - t572);
+        let t587: f64 = s.q[1][2] * t586 - s.q[1][0] * t579;
+        let t588: f64 = s.q[1][0] * t582 - s.q[1][1] * t586;
+        out.a[20][19] = t45 * t583 + t57 * t587 + t62 * t588;
+        out.a[21][19] = t64 * t583 + t66 * t587 - s.q[1][1] * t588;
+        let t589: f64 = k[22] * (-(k[16] * t577) - t578);
+        let t590: f64 = k[22] * (-(k[16] * t580) - t581);
+        let t591: f64 = s.q[2][1] * t589 - s.q[2][2] * t590;
+        let t592: f64 = k[22] * (-(k[16] * t584) - t585);
+        let t593: f64 = s.q[2][2] * t592 - s.q[2][0] * t589;
+        let t594: f64 = s.q[2][0] * t590 - s.q[2][1] * t592;
+        out.a[22][19] = t70 * t591 + t77 * t593 + t80 * t594;
+        out.a[23][19] = t82 * t591 + t84 * t593 - s.q[2][1] * t594;
+        let t595: f64 = s.omega[1][0] * t45;
+        let t596: f64 = s.omega[1][1] * t57;
+        let t597: f64 = s.omega[1][2] * t62;
+        let t598: f64 = t7 * (k[11] * (t595 + t595 + (t596 + t596) + (t597 + t597)));
+        let t599: f64 = t4 * t598;
+        let t600: f64 = s.q[0][0] * t599;
+        let t601: f64 = k[13] * t600;
+        out.a[3][20] = t601;
+        let t602: f64 = s.q[0][1] * t599;
+        let t603: f64 = k[13] * t602;
+        out.a[4][20] = t603;
+        let t604: f64 = s.q[0][2] * t599;
+        let t605: f64 = k[13] * t604;
+        out.a[5][20] = t605;
+        let t606: f64 = s.q[1][2] * t598;
+        let t607: f64 = k[14] * (t606 - t604);
+        let t608: f64 = k[20] * (t607 - t605);
+        let t609: f64 = s.q[1][1] * t598;
+        let t610: f64 = k[14] * (t609 - t602);
+        let t611: f64 = k[20] * (t610 - t603);
+        let t612: f64 = s.q[0][1] * t608 - s.q[0][2] * t611;
+        let t613: f64 = s.q[1][0] * t598;
+        let t614: f64 = k[14] * (t613 - t600);
+        let t615: f64 = k[20] * (t614 - t601);
+        let t616: f64 = s.q[0][2] * t615 - s.q[0][0] * t608;
+        let t617: f64 = s.q[0][0] * t611 - s.q[0][1] * t615;
+        out.a[18][20] = t21 * t612 + t32 * t616 + t37 * t617;
+        out.a[19][20] = t39 * t612 + t41 * t616 - s.q[0][1] * t617;
+        let t618: f64 = t6 * t598;
+        let t619: f64 = s.q[2][2] * t618;
+        let t620: f64 = k[15] * (t619 - t606);
+        let t621: f64 = k[21] * (t620 - t607);
+        let t622: f64 = s.q[2][1] * t618;
+        let t623: f64 = k[15] * (t622 - t609);
+        let t624: f64 = k[21] * (t623 - t610);
+        let t625: f64 = s.q[1][1] * t621 - s.q[1][2] * t624;
+        let t626: f64 = s.q[2][0] * t618;
+        let t627: f64 = k[15] * (t626 - t613);
+        let t628: f64 = k[21] * (t627 - t614);
+        let t629: f64 = s.q[1][2] * t628 - s.q[1][0] * t621;
+        let t630: f64 = s.q[1][0] * t624 - s.q[1][1] * t628;
+        out.a[20][20] = t45 * t625 + t57 * t629 + t62 * t630;
+        out.a[21][20] = t64 * t625 + t66 * t629 - s.q[1][1] * t630;
+        let t631: f64 = k[22] * (-(k[16] * t619) - t620);
+        let t632: f64 = k[22] * (-(k[16] * t622) - t623);
+        let t633: f64 = s.q[2][1] * t631 - s.q[2][2] * t632;
+        let t634: f64 = k[22] * (-(k[16] * t626) - t627);
+        let t635: f64 = s.q[2][2] * t634 - s.q[2][0] * t631;
+        let t636: f64 = s.q[2][0] * t632 - s.q[2][1] * t634;
+        out.a[22][20] = t70 * t633 + t77 * t635 + t80 * t636;
+        out.a[23][20] = t82 * t633 + t84 * t635 - s.q[2][1] * t636;
+        let t637: f64 = s.omega[1][0] * t64;
+        let t638: f64 = s.omega[1][1] * t66;
+        let t639: f64 = s.q[1][1] * s.omega[1][2];
+        let t640: f64 = t7 * (k[11] * (t637 + t637 + (t638 + t638) + (-t639 - t639)));
+        let t641: f64 = t4 * t640;
+        let t642: f64 = s.q[0][0] * t641;
+        let t643: f64 = k[13] * t642;
+        out.a[3][21] = t643;
+        let t644: f64 = s.q[0][1] * t641;
+        let t645: f64 = k[13] * t644;
+        out.a[4][21] = t645;
+        let t646: f64 = s.q[0][2] * t641;
+        let t647: f64 = k[13] * t646;
+        out.a[5][21] = t647;
+        let t648: f64 = s.q[1][2] * t640;
+        let t649: f64 = k[14] * (t648 - t646);
+        let t650: f64 = k[20] * (t649 - t647);
+        let t651: f64 = s.q[1][1] * t640;
+        let t652: f64 = k[14] * (t651 - t644);
+        let t653: f64 = k[20] * (t652 - t645);
+        let t654: f64 = s.q[0][1] * t650 - s.q[0][2] * t653;
+        let t655: f64 = s.q[1][0] * t640;
+        let t656: f64 = k[14] * (t655 - t642);
+        let t657: f64 = k[20] * (t656 - t643);
+        let t658: f64 = s.q[0][2] * t657 - s.q[0][0] * t650;
+        let t659: f64 = s.q[0][0] * t653 - s.q[0][1] * t657;
+        out.a[18][21] = t21 * t654 + t32 * t658 + t37 * t659;
+        out.a[19][21] = t39 * t654 + t41 * t658 - s.q[0][1] * t659;
+        let t660: f64 = t6 * t640;
+        let t661: f64 = s.q[2][2] * t660;
+        let t662: f64 = k[15] * (t661 - t648);
+        let t663: f64 = k[21] * (t662 - t649);
+        let t664: f64 = s.q[2][1] * t660;
+        let t665: f64 = k[15] * (t664 - t651);
+        let t666: f64 = k[21] * (t665 - t652);
+        let t667: f64 = s.q[1][1] * t663 - s.q[1][2] * t666;
+        let t668: f64 = s.q[2][0] * t660;
+        let t669: f64 = k[15] * (t668 - t655);
+        let t670: f64 = k[21] * (t669 - t656);
+        let t671: f64 = s.q[1][2] * t670 - s.q[1][0] * t663;
+        let t672: f64 = s.q[1][0] * t666 - s.q[1][1] * t670;
+        out.a[20][21] = t45 * t667 + t57 * t671 + t62 * t672;
+        out.a[21][21] = t64 * t667 + t66 * t671 - s.q[1][1] * t672;
+        let t673: f64 = k[22] * (-(k[16] * t661) - t662);
+        let t674: f64 = k[22] * (-(k[16] * t664) - t665);
+        let t675: f64 = s.q[2][1] * t673 - s.q[2][2] * t674;
+        let t676: f64 = k[22] * (-(k[16] * t668) - t669);
+        let t677: f64 = s.q[2][2] * t676 - s.q[2][0] * t673;
+        let t678: f64 = s.q[2][0] * t674 - s.q[2][1] * t676;
+        out.a[22][21] = t70 * t675 + t77 * t677 + t80 * t678;
+        out.a[23][21] = t82 * t675 + t84 * t677 - s.q[2][1] * t678;
+        let t679: f64 = s.omega[2][0] * t70;
+        let t680: f64 = s.omega[2][1] * t77;
+        let t681: f64 = s.omega[2][2] * t80;
+        let t682: f64 = k[12] * (t679 + t679 + (t680 + t680) + (t681 + t681));
+        let t683: f64 = t7 * (t6 * t682);
+        let t684: f64 = t4 * t683;
+        let t685: f64 = s.q[0][0] * t684;
+        let t686: f64 = k[13] * t685;
+        out.a[3][22] = t686;
+        let t687: f64 = s.q[0][1] * t684;
+        let t688: f64 = k[13] * t687;
+        out.a[4][22] = t688;
+        let t689: f64 = s.q[0][2] * t684;
+        let t690: f64 = k[13] * t689;
+        out.a[5][22] = t690;
+        let t691: f64 = s.q[1][2] * t683;
+        let t692: f64 = k[14] * (t691 - t689);
+        let t693: f64 = k[20] * (t692 - t690);
+        let t694: f64 = s.q[1][1] * t683;
+        let t695: f64 = k[14] * (t694 - t687);
+        let t696: f64 = k[20] * (t695 - t688);
+        let t697: f64 = s.q[0][1] * t693 - s.q[0][2] * t696;
+        let t698: f64 = s.q[1][0] * t683;
+        let t699: f64 = k[14] * (t698 - t685);
+        let t700: f64 = k[20] * (t699 - t686);
+        let t701: f64 = s.q[0][2] * t700 - s.q[0][0] * t693;
+        let t702: f64 = s.q[0][0] * t696 - s.q[0][1] * t700;
+        out.a[18][22] = t21 * t697 + t32 * t701 + t37 * t702;
+        out.a[19][22] = t39 * t697 + t41 * t701 - s.q[0][1] * t702;
+        let t703: f64 = k[19] * t682 + t6 * t683;
+        let t704: f64 = s.q[2][2] * t703;
+        let t705: f64 = k[15] * (t704 - t691);
+        let t706: f64 = k[21] * (t705 - t692);
+        let t707: f64 = s.q[2][1] * t703;
+        let t708: f64 = k[15] * (t707 - t694);
+        let t709: f64 = k[21] * (t708 - t695);
+        let t710: f64 = s.q[1][1] * t706 - s.q[1][2] * t709;
+        let t711: f64 = s.q[2][0] * t703;
+        let t712: f64 = k[15] * (t711 - t698);
+        let t713: f64 = k[21] * (t712 - t699);
+        let t714: f64 = s.q[1][2] * t713 - s.q[1][0] * t706;
+        let t715: f64 = s.q[1][0] * t709 - s.q[1][1] * t713;
+        out.a[20][22] = t45 * t710 + t57 * t714 + t62 * t715;
+        out.a[21][22] = t64 * t710 + t66 * t714 - s.q[1][1] * t715;
+        let t716: f64 = k[22] * (-(k[16] * t704) - t705);
+        let t717: f64 = k[22] * (-(k[16] * t707) - t708);
+        let t718: f64 = s.q[2][1] * t716 - s.q[2][2] * t717;
+        let t719: f64 = k[22] * (-(k[16] * t711) - t712);
+        let t720: f64 = s.q[2][2] * t719 - s.q[2][0] * t716;
+        let t721: f64 = s.q[2][0] * t717 - s.q[2][1] * t719;
+        out.a[22][22] = t70 * t718 + t77 * t720 + t80 * t721;
+        out.a[23][22] = t82 * t718 + t84 * t720 - s.q[2][1] * t721;
+        let t722: f64 = s.omega[2][0] * t82;
+        let t723: f64 = s.omega[2][1] * t84;
+        let t724: f64 = s.q[2][1] * s.omega[2][2];
+        let t725: f64 = k[12] * (t722 + t722 + (t723 + t723) + (-t724 - t724));
+        let t726: f64 = t7 * (t6 * t725);
+        let t727: f64 = t4 * t726;
+        let t728: f64 = s.q[0][0] * t727;
+        let t729: f64 = k[13] * t728;
+        out.a[3][23] = t729;
+        let t730: f64 = s.q[0][1] * t727;
+        let t731: f64 = k[13] * t730;
+        out.a[4][23] = t731;
+        let t732: f64 = s.q[0][2] * t727;
+        let t733: f64 = k[13] * t732;
+        out.a[5][23] = t733;
+        let t734: f64 = s.q[1][2] * t726;
+        let t735: f64 = k[14] * (t734 - t732);
+        let t736: f64 = k[20] * (t735 - t733);
+        let t737: f64 = s.q[1][1] * t726;
+        let t738: f64 = k[14] * (t737 - t730);
+        let t739: f64 = k[20] * (t738 - t731);
+        let t740: f64 = s.q[0][1] * t736 - s.q[0][2] * t739;
+        let t741: f64 = s.q[1][0] * t726;
+        let t742: f64 = k[14] * (t741 - t728);
+        let t743: f64 = k[20] * (t742 - t729);
+        let t744: f64 = s.q[0][2] * t743 - s.q[0][0] * t736;
+        let t745: f64 = s.q[0][0] * t739 - s.q[0][1] * t743;
+        out.a[18][23] = t21 * t740 + t32 * t744 + t37 * t745;
+        out.a[19][23] = t39 * t740 + t41 * t744 - s.q[0][1] * t745;
+        let t746: f64 = k[19] * t725 + t6 * t726;
+        let t747: f64 = s.q[2][2] * t746;
+        let t748: f64 = k[15] * (t747 - t734);
+        let t749: f64 = k[21] * (t748 - t735);
+        let t750: f64 = s.q[2][1] * t746;
+        let t751: f64 = k[15] * (t750 - t737);
+        let t752: f64 = k[21] * (t751 - t738);
+        let t753: f64 = s.q[1][1] * t749 - s.q[1][2] * t752;
+        let t754: f64 = s.q[2][0] * t746;
+        let t755: f64 = k[15] * (t754 - t741);
+        let t756: f64 = k[21] * (t755 - t742);
+        let t757: f64 = s.q[1][2] * t756 - s.q[1][0] * t749;
+        let t758: f64 = s.q[1][0] * t752 - s.q[1][1] * t756;
+        out.a[20][23] = t45 * t753 + t57 * t757 + t62 * t758;
+        out.a[21][23] = t64 * t753 + t66 * t757 - s.q[1][1] * t758;
+        let t759: f64 = k[22] * (-(k[16] * t747) - t748);
+        let t760: f64 = k[22] * (-(k[16] * t750) - t751);
+        let t761: f64 = s.q[2][1] * t759 - s.q[2][2] * t760;
+        let t762: f64 = k[22] * (-(k[16] * t754) - t755);
+        let t763: f64 = s.q[2][2] * t762 - s.q[2][0] * t759;
+        let t764: f64 = s.q[2][0] * t760 - s.q[2][1] * t762;
+        out.a[22][23] = t70 * t761 + t77 * t763 + t80 * t764;
+        out.a[23][23] = t82 * t761 + t84 * t763 - s.q[2][1] * t764;
+        let t765: f64 = k[13] * t145;
+        let t766: f64 = t7 * (t4 * t765);
+        let t767: f64 = k[18] * t765 + t4 * t766;
+        let t768: f64 = s.q[0][0] * t767;
+        let t769: f64 = k[13] * (t768 - s.r[0][2]);
+        out.b[3][0] = t769;
+        let t770: f64 = s.q[0][1] * t767;
+        let t771: f64 = k[13] * (t770 - s.r[1][2]);
+        out.b[4][0] = t771;
+        let t772: f64 = s.q[0][2] * t767;
+        let t773: f64 = k[13] * (t772 - s.r[2][2]);
+        out.b[5][0] = t773;
+        let t774: f64 = s.q[1][2] * t766;
+        let t775: f64 = k[14] * (t774 - t772);
+        let t776: f64 = k[20] * (t775 - t773);
+        let t777: f64 = s.q[1][1] * t766;
+        let t778: f64 = k[14] * (t777 - t770);
+        let t779: f64 = k[20] * (t778 - t771);
+        let t780: f64 = s.q[0][1] * t776 - s.q[0][2] * t779;
+        let t781: f64 = s.q[1][0] * t766;
+        let t782: f64 = k[14] * (t781 - t768);
+        let t783: f64 = k[20] * (t782 - t769);
+        let t784: f64 = s.q[0][2] * t783 - s.q[0][0] * t776;
+        let t785: f64 = s.q[0][0] * t779 - s.q[0][1] * t783;
+        out.b[18][0] = t21 * t780 + t32 * t784 + t37 * t785;
+        out.b[19][0] = t39 * t780 + t41 * t784 - s.q[0][1] * t785;
+        let t786: f64 = t6 * t766;
+        let t787: f64 = s.q[2][2] * t786;
+        let t788: f64 = k[15] * (t787 - t774);
+        let t789: f64 = k[21] * (t788 - t775);
+        let t790: f64 = s.q[2][1] * t786;
+        let t791: f64 = k[15] * (t790 - t777);
+        let t792: f64 = k[21] * (t791 - t778);
+        let t793: f64 = s.q[1][1] * t789 - s.q[1][2] * t792;
+        let t794: f64 = s.q[2][0] * t786;
+        let t795: f64 = k[15] * (t794 - t781);
+        let t796: f64 = k[21] * (t795 - t782);
+        let t797: f64 = s.q[1][2] * t796 - s.q[1][0] * t789;
+        let t798: f64 = s.q[1][0] * t792 - s.q[1][1] * t796;
+        out.b[20][0] = t45 * t793 + t57 * t797 + t62 * t798;
+        out.b[21][0] = t64 * t793 + t66 * t797 - s.q[1][1] * t798;
+        let t799: f64 = k[22] * (-(k[16] * t787) - t788);
+        let t800: f64 = k[22] * (-(k[16] * t790) - t791);
+        let t801: f64 = s.q[2][1] * t799 - s.q[2][2] * t800;
+        let t802: f64 = k[22] * (-(k[16] * t794) - t795);
+        let t803: f64 = s.q[2][2] * t802 - s.q[2][0] * t799;
+        let t804: f64 = s.q[2][0] * t800 - s.q[2][1] * t802;
+        out.b[22][0] = t70 * t801 + t77 * t803 + t80 * t804;
+        out.b[23][0] = t82 * t801 + t84 * t803 - s.q[2][1] * t804;
         out.a[0][0] = 0.0;
         out.a[0][1] = 0.0;
         out.a[0][2] = 0.0;
@@ -4601,8 +4261,14 @@ impl Model {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+    /// Every field of `out` is overwritten.
+    pub fn forward_dynamics_batch(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
     /// target: 256-bit instructions, bit-identical results.
@@ -4616,99 +4282,105 @@ impl Model {
         &self,
         s: &StateBatch,
         u: &InputBatch,
-    ) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// The body of the batch entry points, inlined into each.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+    fn forward_dynamics_batch_body(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
         let k = &self.k;
-        let t1: Lanes = Lanes::splat(k[14])
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: Lanes = Lanes::splat(k[15])
-            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t3: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+        let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t4: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t5: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t6: Lanes = Lanes::splat(k[12]) * t5;
-        let t7: Lanes = u.f * Lanes::splat(k[13])
+        let t2: Lanes = u.f * Lanes::splat(k[13])
             * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t8: Lanes = Lanes::splat(k[10]) * t3 + t7;
-        let t9: Lanes = t1 * Lanes::splat(k[18]);
-        let t10: Lanes = t2 * Lanes::splat(k[19]);
-        let tension_1: Lanes = (Lanes::splat(k[11]) * t4 + t8 * t9 + t6 * t10)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[17]) - t1 * t9 - t2 * t10));
-        let tension_0: Lanes = t8 * Lanes::splat(k[18]) + t9 * tension_1;
-        let tension_2: Lanes = t6 * Lanes::splat(k[19]) + t10 * tension_1;
+        let t3: Lanes = Lanes::splat(k[10]) * t1 + t2;
+        let t4: Lanes = Lanes::splat(k[14])
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t5: Lanes = t4 * Lanes::splat(k[18]);
+        let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t7: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t8: Lanes = Lanes::splat(k[12]) * t7;
+        let t9: Lanes = Lanes::splat(k[15])
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t10: Lanes = t9 * Lanes::splat(k[19]);
+        let tension_1: Lanes = (Lanes::splat(k[11]) * t6 + t3 * t5 + t8 * t10)
+            * (Lanes::splat(1.0) / (Lanes::splat(k[17]) - t4 * t5 - t9 * t10));
+        out.tension[1] = tension_1;
+        let tension_0: Lanes = t3 * Lanes::splat(k[18]) + t5 * tension_1;
+        out.tension[0] = tension_0;
         let t11: Lanes = s.q[0][0] * tension_0;
-        let t12: Lanes = s.q[0][1] * tension_0;
-        let t13: Lanes = s.q[0][2] * tension_0;
-        let t14: Lanes = Lanes::splat(k[13]) * (t11 - s.r[0][2] * u.f);
-        let t15: Lanes = Lanes::splat(k[13]) * (t12 - s.r[1][2] * u.f);
-        let t16: Lanes = Lanes::splat(k[13]) * (t13 - s.r[2][2] * u.f);
-        let t17: Lanes = s.q[1][0] * tension_1;
-        let t18: Lanes = s.q[1][1] * tension_1;
-        let t19: Lanes = s.q[1][2] * tension_1;
-        let t20: Lanes = Lanes::splat(k[14]) * (t17 - t11);
-        let t21: Lanes = Lanes::splat(k[14]) * (t18 - t12);
-        let t22: Lanes = Lanes::splat(k[14]) * (t19 - t13);
-        let t23: Lanes = s.q[2][0] * tension_2;
-        let t24: Lanes = s.q[2][1] * tension_2;
-        let t25: Lanes = s.q[2][2] * tension_2;
-        let t26: Lanes = Lanes::splat(k[15]) * (t23 - t17);
-        let t27: Lanes = Lanes::splat(k[15]) * (t24 - t18);
-        let t28: Lanes = Lanes::splat(k[15]) * (t25 - t19);
-        let t29: Lanes = Lanes::splat(k[20]) * (t20 - t14);
-        let t30: Lanes = Lanes::splat(k[20]) * (t21 - t15);
-        let t31: Lanes = Lanes::splat(k[20]) * (t22 - t16);
-        let t32: Lanes = Lanes::splat(k[21]) * (t26 - t20);
-        let t33: Lanes = Lanes::splat(k[21]) * (t27 - t21);
-        let t34: Lanes = Lanes::splat(k[21]) * (t28 - t22);
-        let t35: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t23) - t26);
-        let t36: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t24) - t27);
-        let t37: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t25) - t28);
-        let t38: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
-        let t39: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t40: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
+        let t12: Lanes = Lanes::splat(k[13]) * (t11 - s.r[0][2] * u.f);
+        out.xdd[0] = t12;
+        let t13: Lanes = s.q[0][1] * tension_0;
+        let t14: Lanes = Lanes::splat(k[13]) * (t13 - s.r[1][2] * u.f);
+        out.xdd[1] = t14;
+        let t15: Lanes = s.q[0][2] * tension_0;
+        let t16: Lanes = Lanes::splat(k[13]) * (t15 - s.r[2][2] * u.f);
+        out.xdd[2] = Lanes::splat(k[9]) + t16;
+        let t17: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
             + Lanes::splat(k[8]) * s.big_omega[2];
-        let t41: Lanes = u.moment[0] - (s.big_omega[1] * t40 - s.big_omega[2] * t39);
-        let t42: Lanes = u.moment[1] - (s.big_omega[2] * t38 - s.big_omega[0] * t40);
-        let t43: Lanes = u.moment[2] - (s.big_omega[0] * t39 - s.big_omega[1] * t38);
-        AccelBatch {
-            xdd: [t14, t15, Lanes::splat(k[9]) + t16],
-            big_omega_dot: [
-                t41 * Lanes::splat(k[23]) + t42 * Lanes::splat(k[24])
-                    + t43 * Lanes::splat(k[25]),
-                t41 * Lanes::splat(k[26]) + t42 * Lanes::splat(k[27])
-                    + t43 * Lanes::splat(k[28]),
-                t41 * Lanes::splat(k[29]) + t42 * Lanes::splat(k[30])
-                    + t43 * Lanes::splat(k[31]),
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t31 - s.q[0][2] * t30,
-                    s.q[0][2] * t29 - s.q[0][0] * t31,
-                    s.q[0][0] * t30 - s.q[0][1] * t29,
-                ],
-                [
-                    s.q[1][1] * t34 - s.q[1][2] * t33,
-                    s.q[1][2] * t32 - s.q[1][0] * t34,
-                    s.q[1][0] * t33 - s.q[1][1] * t32,
-                ],
-                [
-                    s.q[2][1] * t37 - s.q[2][2] * t36,
-                    s.q[2][2] * t35 - s.q[2][0] * t37,
-                    s.q[2][0] * t36 - s.q[2][1] * t35,
-                ],
-            ],
-            qdd: [[t29, t30, t31], [t32, t33, t34], [t35, t36, t37]],
-            tension: [tension_0, tension_1, tension_2],
-        }
+        let t18: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
+            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t19: Lanes = u.moment[0] - (s.big_omega[1] * t17 - s.big_omega[2] * t18);
+        let t20: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
+            + Lanes::splat(k[2]) * s.big_omega[2];
+        let t21: Lanes = u.moment[1] - (s.big_omega[2] * t20 - s.big_omega[0] * t17);
+        let t22: Lanes = u.moment[2] - (s.big_omega[0] * t18 - s.big_omega[1] * t20);
+        out.big_omega_dot[0] = t19 * Lanes::splat(k[23]) + t21 * Lanes::splat(k[24])
+            + t22 * Lanes::splat(k[25]);
+        out.big_omega_dot[1] = t19 * Lanes::splat(k[26]) + t21 * Lanes::splat(k[27])
+            + t22 * Lanes::splat(k[28]);
+        out.big_omega_dot[2] = t19 * Lanes::splat(k[29]) + t21 * Lanes::splat(k[30])
+            + t22 * Lanes::splat(k[31]);
+        let t23: Lanes = s.q[1][2] * tension_1;
+        let t24: Lanes = Lanes::splat(k[14]) * (t23 - t15);
+        let t25: Lanes = Lanes::splat(k[20]) * (t24 - t16);
+        out.qdd[0][2] = t25;
+        let t26: Lanes = s.q[1][1] * tension_1;
+        let t27: Lanes = Lanes::splat(k[14]) * (t26 - t13);
+        let t28: Lanes = Lanes::splat(k[20]) * (t27 - t14);
+        out.qdd[0][1] = t28;
+        out.omega_dot[0][0] = s.q[0][1] * t25 - s.q[0][2] * t28;
+        let t29: Lanes = s.q[1][0] * tension_1;
+        let t30: Lanes = Lanes::splat(k[14]) * (t29 - t11);
+        let t31: Lanes = Lanes::splat(k[20]) * (t30 - t12);
+        out.qdd[0][0] = t31;
+        out.omega_dot[0][1] = s.q[0][2] * t31 - s.q[0][0] * t25;
+        out.omega_dot[0][2] = s.q[0][0] * t28 - s.q[0][1] * t31;
+        let tension_2: Lanes = t8 * Lanes::splat(k[19]) + t10 * tension_1;
+        out.tension[2] = tension_2;
+        let t32: Lanes = s.q[2][2] * tension_2;
+        let t33: Lanes = Lanes::splat(k[15]) * (t32 - t23);
+        let t34: Lanes = Lanes::splat(k[21]) * (t33 - t24);
+        out.qdd[1][2] = t34;
+        let t35: Lanes = s.q[2][1] * tension_2;
+        let t36: Lanes = Lanes::splat(k[15]) * (t35 - t26);
+        let t37: Lanes = Lanes::splat(k[21]) * (t36 - t27);
+        out.qdd[1][1] = t37;
+        out.omega_dot[1][0] = s.q[1][1] * t34 - s.q[1][2] * t37;
+        let t38: Lanes = s.q[2][0] * tension_2;
+        let t39: Lanes = Lanes::splat(k[15]) * (t38 - t29);
+        let t40: Lanes = Lanes::splat(k[21]) * (t39 - t30);
+        out.qdd[1][0] = t40;
+        out.omega_dot[1][1] = s.q[1][2] * t40 - s.q[1][0] * t34;
+        out.omega_dot[1][2] = s.q[1][0] * t37 - s.q[1][1] * t40;
+        let t41: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t32) - t33);
+        out.qdd[2][2] = t41;
+        let t42: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t35) - t36);
+        out.qdd[2][1] = t42;
+        out.omega_dot[2][0] = s.q[2][1] * t41 - s.q[2][2] * t42;
+        let t43: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t38) - t39);
+        out.qdd[2][0] = t43;
+        out.omega_dot[2][1] = s.q[2][2] * t43 - s.q[2][0] * t41;
+        out.omega_dot[2][2] = s.q[2][0] * t42 - s.q[2][1] * t43;
     }
 }

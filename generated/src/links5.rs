@@ -327,7 +327,7 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 8;
+pub const LANES: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -347,10 +347,6 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
-            self.0[4] + o.0[4],
-            self.0[5] + o.0[5],
-            self.0[6] + o.0[6],
-            self.0[7] + o.0[7],
         ])
     }
 }
@@ -363,10 +359,6 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
-            self.0[4] - o.0[4],
-            self.0[5] - o.0[5],
-            self.0[6] - o.0[6],
-            self.0[7] - o.0[7],
         ])
     }
 }
@@ -379,10 +371,6 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
-            self.0[4] * o.0[4],
-            self.0[5] * o.0[5],
-            self.0[6] * o.0[6],
-            self.0[7] * o.0[7],
         ])
     }
 }
@@ -395,10 +383,6 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
-            self.0[4] / o.0[4],
-            self.0[5] / o.0[5],
-            self.0[6] / o.0[6],
-            self.0[7] / o.0[7],
         ])
     }
 }
@@ -406,16 +390,7 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([
-            -self.0[0],
-            -self.0[1],
-            -self.0[2],
-            -self.0[3],
-            -self.0[4],
-            -self.0[5],
-            -self.0[6],
-            -self.0[7],
-        ])
+        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -461,68 +436,14 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([
-                    states[0].x[0],
-                    states[1].x[0],
-                    states[2].x[0],
-                    states[3].x[0],
-                    states[4].x[0],
-                    states[5].x[0],
-                    states[6].x[0],
-                    states[7].x[0],
-                ]),
-                Lanes([
-                    states[0].x[1],
-                    states[1].x[1],
-                    states[2].x[1],
-                    states[3].x[1],
-                    states[4].x[1],
-                    states[5].x[1],
-                    states[6].x[1],
-                    states[7].x[1],
-                ]),
-                Lanes([
-                    states[0].x[2],
-                    states[1].x[2],
-                    states[2].x[2],
-                    states[3].x[2],
-                    states[4].x[2],
-                    states[5].x[2],
-                    states[6].x[2],
-                    states[7].x[2],
-                ]),
+                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
+                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
+                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
             ],
             v: [
-                Lanes([
-                    states[0].v[0],
-                    states[1].v[0],
-                    states[2].v[0],
-                    states[3].v[0],
-                    states[4].v[0],
-                    states[5].v[0],
-                    states[6].v[0],
-                    states[7].v[0],
-                ]),
-                Lanes([
-                    states[0].v[1],
-                    states[1].v[1],
-                    states[2].v[1],
-                    states[3].v[1],
-                    states[4].v[1],
-                    states[5].v[1],
-                    states[6].v[1],
-                    states[7].v[1],
-                ]),
-                Lanes([
-                    states[0].v[2],
-                    states[1].v[2],
-                    states[2].v[2],
-                    states[3].v[2],
-                    states[4].v[2],
-                    states[5].v[2],
-                    states[6].v[2],
-                    states[7].v[2],
-                ]),
+                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
+                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
+                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
             ],
             r: [
                 [
@@ -531,30 +452,18 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
-                        states[4].r[0][0],
-                        states[5].r[0][0],
-                        states[6].r[0][0],
-                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
-                        states[4].r[0][1],
-                        states[5].r[0][1],
-                        states[6].r[0][1],
-                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
-                        states[4].r[0][2],
-                        states[5].r[0][2],
-                        states[6].r[0][2],
-                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -563,30 +472,18 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
-                        states[4].r[1][0],
-                        states[5].r[1][0],
-                        states[6].r[1][0],
-                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
-                        states[4].r[1][1],
-                        states[5].r[1][1],
-                        states[6].r[1][1],
-                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
-                        states[4].r[1][2],
-                        states[5].r[1][2],
-                        states[6].r[1][2],
-                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -595,30 +492,18 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
-                        states[4].r[2][0],
-                        states[5].r[2][0],
-                        states[6].r[2][0],
-                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
-                        states[4].r[2][1],
-                        states[5].r[2][1],
-                        states[6].r[2][1],
-                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
-                        states[4].r[2][2],
-                        states[5].r[2][2],
-                        states[6].r[2][2],
-                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -628,30 +513,18 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -661,30 +534,18 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
-                        states[4].q[0][0],
-                        states[5].q[0][0],
-                        states[6].q[0][0],
-                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
-                        states[4].q[0][1],
-                        states[5].q[0][1],
-                        states[6].q[0][1],
-                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
-                        states[4].q[0][2],
-                        states[5].q[0][2],
-                        states[6].q[0][2],
-                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -693,30 +554,18 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
-                        states[4].q[1][0],
-                        states[5].q[1][0],
-                        states[6].q[1][0],
-                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
-                        states[4].q[1][1],
-                        states[5].q[1][1],
-                        states[6].q[1][1],
-                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
-                        states[4].q[1][2],
-                        states[5].q[1][2],
-                        states[6].q[1][2],
-                        states[7].q[1][2],
                     ]),
                 ],
                 [
@@ -725,30 +574,18 @@ impl StateBatch {
                         states[1].q[2][0],
                         states[2].q[2][0],
                         states[3].q[2][0],
-                        states[4].q[2][0],
-                        states[5].q[2][0],
-                        states[6].q[2][0],
-                        states[7].q[2][0],
                     ]),
                     Lanes([
                         states[0].q[2][1],
                         states[1].q[2][1],
                         states[2].q[2][1],
                         states[3].q[2][1],
-                        states[4].q[2][1],
-                        states[5].q[2][1],
-                        states[6].q[2][1],
-                        states[7].q[2][1],
                     ]),
                     Lanes([
                         states[0].q[2][2],
                         states[1].q[2][2],
                         states[2].q[2][2],
                         states[3].q[2][2],
-                        states[4].q[2][2],
-                        states[5].q[2][2],
-                        states[6].q[2][2],
-                        states[7].q[2][2],
                     ]),
                 ],
                 [
@@ -757,30 +594,18 @@ impl StateBatch {
                         states[1].q[3][0],
                         states[2].q[3][0],
                         states[3].q[3][0],
-                        states[4].q[3][0],
-                        states[5].q[3][0],
-                        states[6].q[3][0],
-                        states[7].q[3][0],
                     ]),
                     Lanes([
                         states[0].q[3][1],
                         states[1].q[3][1],
                         states[2].q[3][1],
                         states[3].q[3][1],
-                        states[4].q[3][1],
-                        states[5].q[3][1],
-                        states[6].q[3][1],
-                        states[7].q[3][1],
                     ]),
                     Lanes([
                         states[0].q[3][2],
                         states[1].q[3][2],
                         states[2].q[3][2],
                         states[3].q[3][2],
-                        states[4].q[3][2],
-                        states[5].q[3][2],
-                        states[6].q[3][2],
-                        states[7].q[3][2],
                     ]),
                 ],
                 [
@@ -789,30 +614,18 @@ impl StateBatch {
                         states[1].q[4][0],
                         states[2].q[4][0],
                         states[3].q[4][0],
-                        states[4].q[4][0],
-                        states[5].q[4][0],
-                        states[6].q[4][0],
-                        states[7].q[4][0],
                     ]),
                     Lanes([
                         states[0].q[4][1],
                         states[1].q[4][1],
                         states[2].q[4][1],
                         states[3].q[4][1],
-                        states[4].q[4][1],
-                        states[5].q[4][1],
-                        states[6].q[4][1],
-                        states[7].q[4][1],
                     ]),
                     Lanes([
                         states[0].q[4][2],
                         states[1].q[4][2],
                         states[2].q[4][2],
                         states[3].q[4][2],
-                        states[4].q[4][2],
-                        states[5].q[4][2],
-                        states[6].q[4][2],
-                        states[7].q[4][2],
                     ]),
                 ],
             ],
@@ -823,30 +636,18 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
-                        states[4].omega[0][0],
-                        states[5].omega[0][0],
-                        states[6].omega[0][0],
-                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
-                        states[4].omega[0][1],
-                        states[5].omega[0][1],
-                        states[6].omega[0][1],
-                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
-                        states[4].omega[0][2],
-                        states[5].omega[0][2],
-                        states[6].omega[0][2],
-                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -855,30 +656,18 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
-                        states[4].omega[1][0],
-                        states[5].omega[1][0],
-                        states[6].omega[1][0],
-                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
-                        states[4].omega[1][1],
-                        states[5].omega[1][1],
-                        states[6].omega[1][1],
-                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
-                        states[4].omega[1][2],
-                        states[5].omega[1][2],
-                        states[6].omega[1][2],
-                        states[7].omega[1][2],
                     ]),
                 ],
                 [
@@ -887,30 +676,18 @@ impl StateBatch {
                         states[1].omega[2][0],
                         states[2].omega[2][0],
                         states[3].omega[2][0],
-                        states[4].omega[2][0],
-                        states[5].omega[2][0],
-                        states[6].omega[2][0],
-                        states[7].omega[2][0],
                     ]),
                     Lanes([
                         states[0].omega[2][1],
                         states[1].omega[2][1],
                         states[2].omega[2][1],
                         states[3].omega[2][1],
-                        states[4].omega[2][1],
-                        states[5].omega[2][1],
-                        states[6].omega[2][1],
-                        states[7].omega[2][1],
                     ]),
                     Lanes([
                         states[0].omega[2][2],
                         states[1].omega[2][2],
                         states[2].omega[2][2],
                         states[3].omega[2][2],
-                        states[4].omega[2][2],
-                        states[5].omega[2][2],
-                        states[6].omega[2][2],
-                        states[7].omega[2][2],
                     ]),
                 ],
                 [
@@ -919,30 +696,18 @@ impl StateBatch {
                         states[1].omega[3][0],
                         states[2].omega[3][0],
                         states[3].omega[3][0],
-                        states[4].omega[3][0],
-                        states[5].omega[3][0],
-                        states[6].omega[3][0],
-                        states[7].omega[3][0],
                     ]),
                     Lanes([
                         states[0].omega[3][1],
                         states[1].omega[3][1],
                         states[2].omega[3][1],
                         states[3].omega[3][1],
-                        states[4].omega[3][1],
-                        states[5].omega[3][1],
-                        states[6].omega[3][1],
-                        states[7].omega[3][1],
                     ]),
                     Lanes([
                         states[0].omega[3][2],
                         states[1].omega[3][2],
                         states[2].omega[3][2],
                         states[3].omega[3][2],
-                        states[4].omega[3][2],
-                        states[5].omega[3][2],
-                        states[6].omega[3][2],
-                        states[7].omega[3][2],
                     ]),
                 ],
                 [
@@ -951,30 +716,18 @@ impl StateBatch {
                         states[1].omega[4][0],
                         states[2].omega[4][0],
                         states[3].omega[4][0],
-                        states[4].omega[4][0],
-                        states[5].omega[4][0],
-                        states[6].omega[4][0],
-                        states[7].omega[4][0],
                     ]),
                     Lanes([
                         states[0].omega[4][1],
                         states[1].omega[4][1],
                         states[2].omega[4][1],
                         states[3].omega[4][1],
-                        states[4].omega[4][1],
-                        states[5].omega[4][1],
-                        states[6].omega[4][1],
-                        states[7].omega[4][1],
                     ]),
                     Lanes([
                         states[0].omega[4][2],
                         states[1].omega[4][2],
                         states[2].omega[4][2],
                         states[3].omega[4][2],
-                        states[4].omega[4][2],
-                        states[5].omega[4][2],
-                        states[6].omega[4][2],
-                        states[7].omega[4][2],
                     ]),
                 ],
             ],
@@ -985,52 +738,39 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([
-                inputs[0].f,
-                inputs[1].f,
-                inputs[2].f,
-                inputs[3].f,
-                inputs[4].f,
-                inputs[5].f,
-                inputs[6].f,
-                inputs[7].f,
-            ]),
+            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
-                    inputs[4].moment[0],
-                    inputs[5].moment[0],
-                    inputs[6].moment[0],
-                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
-                    inputs[4].moment[1],
-                    inputs[5].moment[1],
-                    inputs[6].moment[1],
-                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
-                    inputs[4].moment[2],
-                    inputs[5].moment[2],
-                    inputs[6].moment[2],
-                    inputs[7].moment[2],
                 ]),
             ],
         }
     }
 }
 impl AccelBatch {
+    /// All zeros: a buffer for [`Model::forward_dynamics_batch`] to fill in.
+    pub const ZERO: AccelBatch = AccelBatch {
+        xdd: [Lanes::splat(0.0); 3],
+        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
+        qdd: [[Lanes::splat(0.0); 3]; LINKS],
+        tension: [Lanes::splat(0.0); LINKS],
+    };
     /// Unpacks the batch into one [`Accel`] per state.
     pub fn to_accels(&self) -> [Accel; LANES] {
         [
@@ -1230,202 +970,6 @@ impl AccelBatch {
                     self.tension[4].0[3],
                 ],
             },
-            Accel {
-                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[4],
-                        self.omega_dot[0][1].0[4],
-                        self.omega_dot[0][2].0[4],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[4],
-                        self.omega_dot[1][1].0[4],
-                        self.omega_dot[1][2].0[4],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[4],
-                        self.omega_dot[2][1].0[4],
-                        self.omega_dot[2][2].0[4],
-                    ],
-                    [
-                        self.omega_dot[3][0].0[4],
-                        self.omega_dot[3][1].0[4],
-                        self.omega_dot[3][2].0[4],
-                    ],
-                    [
-                        self.omega_dot[4][0].0[4],
-                        self.omega_dot[4][1].0[4],
-                        self.omega_dot[4][2].0[4],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
-                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
-                    [self.qdd[2][0].0[4], self.qdd[2][1].0[4], self.qdd[2][2].0[4]],
-                    [self.qdd[3][0].0[4], self.qdd[3][1].0[4], self.qdd[3][2].0[4]],
-                    [self.qdd[4][0].0[4], self.qdd[4][1].0[4], self.qdd[4][2].0[4]],
-                ],
-                tension: [
-                    self.tension[0].0[4],
-                    self.tension[1].0[4],
-                    self.tension[2].0[4],
-                    self.tension[3].0[4],
-                    self.tension[4].0[4],
-                ],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[5],
-                        self.omega_dot[0][1].0[5],
-                        self.omega_dot[0][2].0[5],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[5],
-                        self.omega_dot[1][1].0[5],
-                        self.omega_dot[1][2].0[5],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[5],
-                        self.omega_dot[2][1].0[5],
-                        self.omega_dot[2][2].0[5],
-                    ],
-                    [
-                        self.omega_dot[3][0].0[5],
-                        self.omega_dot[3][1].0[5],
-                        self.omega_dot[3][2].0[5],
-                    ],
-                    [
-                        self.omega_dot[4][0].0[5],
-                        self.omega_dot[4][1].0[5],
-                        self.omega_dot[4][2].0[5],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
-                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
-                    [self.qdd[2][0].0[5], self.qdd[2][1].0[5], self.qdd[2][2].0[5]],
-                    [self.qdd[3][0].0[5], self.qdd[3][1].0[5], self.qdd[3][2].0[5]],
-                    [self.qdd[4][0].0[5], self.qdd[4][1].0[5], self.qdd[4][2].0[5]],
-                ],
-                tension: [
-                    self.tension[0].0[5],
-                    self.tension[1].0[5],
-                    self.tension[2].0[5],
-                    self.tension[3].0[5],
-                    self.tension[4].0[5],
-                ],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[6],
-                        self.omega_dot[0][1].0[6],
-                        self.omega_dot[0][2].0[6],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[6],
-                        self.omega_dot[1][1].0[6],
-                        self.omega_dot[1][2].0[6],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[6],
-                        self.omega_dot[2][1].0[6],
-                        self.omega_dot[2][2].0[6],
-                    ],
-                    [
-                        self.omega_dot[3][0].0[6],
-                        self.omega_dot[3][1].0[6],
-                        self.omega_dot[3][2].0[6],
-                    ],
-                    [
-                        self.omega_dot[4][0].0[6],
-                        self.omega_dot[4][1].0[6],
-                        self.omega_dot[4][2].0[6],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
-                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
-                    [self.qdd[2][0].0[6], self.qdd[2][1].0[6], self.qdd[2][2].0[6]],
-                    [self.qdd[3][0].0[6], self.qdd[3][1].0[6], self.qdd[3][2].0[6]],
-                    [self.qdd[4][0].0[6], self.qdd[4][1].0[6], self.qdd[4][2].0[6]],
-                ],
-                tension: [
-                    self.tension[0].0[6],
-                    self.tension[1].0[6],
-                    self.tension[2].0[6],
-                    self.tension[3].0[6],
-                    self.tension[4].0[6],
-                ],
-            },
-            Accel {
-                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
-                ],
-                omega_dot: [
-                    [
-                        self.omega_dot[0][0].0[7],
-                        self.omega_dot[0][1].0[7],
-                        self.omega_dot[0][2].0[7],
-                    ],
-                    [
-                        self.omega_dot[1][0].0[7],
-                        self.omega_dot[1][1].0[7],
-                        self.omega_dot[1][2].0[7],
-                    ],
-                    [
-                        self.omega_dot[2][0].0[7],
-                        self.omega_dot[2][1].0[7],
-                        self.omega_dot[2][2].0[7],
-                    ],
-                    [
-                        self.omega_dot[3][0].0[7],
-                        self.omega_dot[3][1].0[7],
-                        self.omega_dot[3][2].0[7],
-                    ],
-                    [
-                        self.omega_dot[4][0].0[7],
-                        self.omega_dot[4][1].0[7],
-                        self.omega_dot[4][2].0[7],
-                    ],
-                ],
-                qdd: [
-                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
-                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
-                    [self.qdd[2][0].0[7], self.qdd[2][1].0[7], self.qdd[2][2].0[7]],
-                    [self.qdd[3][0].0[7], self.qdd[3][1].0[7], self.qdd[3][2].0[7]],
-                    [self.qdd[4][0].0[7], self.qdd[4][1].0[7], self.qdd[4][2].0[7]],
-                ],
-                tension: [
-                    self.tension[0].0[7],
-                    self.tension[1].0[7],
-                    self.tension[2].0[7],
-                    self.tension[3].0[7],
-                    self.tension[4].0[7],
-                ],
-            },
         ]
     }
 }
@@ -1436,133 +980,133 @@ impl Model {
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
         let mut out = Accel::ZERO;
-        let t1: f64 = k[16]
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: f64 = k[17]
-            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t3: f64 = k[18]
-            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
-        let t4: f64 = k[19]
-            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
-        let t5: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t6: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t7: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t8: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
-            + s.omega[3][2] * s.omega[3][2];
-        let t9: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
-            + s.omega[4][2] * s.omega[4][2];
-        let t10: f64 = k[14] * t9;
-        let t11: f64 = k[10] * t5
+        let t2: f64 = k[10] * t1
             + u.f * k[15] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t12: f64 = t1 * k[24];
-        let t13: f64 = k[11] * t6 + t11 * t12;
-        let t14: f64 = 1.0 / (k[21] - t1 * t12);
-        let t15: f64 = t4 * k[25];
-        let t16: f64 = k[13] * t8 + t10 * t15;
-        let t17: f64 = 1.0 / (k[23] - t4 * t15);
-        let t18: f64 = t2 * t14;
-        let t19: f64 = t3 * t17;
-        let tension_2: f64 = (k[12] * t7 + t13 * t18 + t16 * t19)
-            * (1.0 / (k[22] - t2 * t18 - t3 * t19));
+        let t3: f64 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t4: f64 = t3 * k[24];
+        let t5: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t6: f64 = k[11] * t5 + t2 * t4;
+        let t7: f64 = 1.0 / (k[21] - t3 * t4);
+        let t8: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t9: f64 = t8 * t7;
+        let t10: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t11: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t12: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t13: f64 = k[14] * t12;
+        let t14: f64 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t15: f64 = t14 * k[25];
+        let t16: f64 = k[13] * t11 + t13 * t15;
+        let t17: f64 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t18: f64 = 1.0 / (k[23] - t14 * t15);
+        let t19: f64 = t17 * t18;
+        let tension_2: f64 = (k[12] * t10 + t6 * t9 + t16 * t19)
+            * (1.0 / (k[22] - t8 * t9 - t17 * t19));
         out.tension[2] = tension_2;
-        let tension_1: f64 = t13 * t14 + t18 * tension_2;
+        let tension_1: f64 = t6 * t7 + t9 * tension_2;
         out.tension[1] = tension_1;
-        let tension_0: f64 = t11 * k[24] + t12 * tension_1;
+        let tension_0: f64 = t2 * k[24] + t4 * tension_1;
         out.tension[0] = tension_0;
-        let tension_3: f64 = t16 * t17 + t19 * tension_2;
-        out.tension[3] = tension_3;
-        let tension_4: f64 = t10 * k[25] + t15 * tension_3;
-        out.tension[4] = tension_4;
         let t20: f64 = s.q[0][0] * tension_0;
-        let t21: f64 = s.q[0][1] * tension_0;
-        let t22: f64 = s.q[0][2] * tension_0;
-        let t23: f64 = k[15] * (t20 - s.r[0][2] * u.f);
-        out.xdd[0] = t23;
-        let t24: f64 = k[15] * (t21 - s.r[1][2] * u.f);
-        out.xdd[1] = t24;
-        let t25: f64 = k[15] * (t22 - s.r[2][2] * u.f);
-        let t26: f64 = s.q[1][0] * tension_1;
-        let t27: f64 = s.q[1][1] * tension_1;
-        let t28: f64 = s.q[1][2] * tension_1;
-        let t29: f64 = k[16] * (t26 - t20);
-        let t30: f64 = k[16] * (t27 - t21);
-        let t31: f64 = k[16] * (t28 - t22);
-        let t32: f64 = s.q[2][0] * tension_2;
-        let t33: f64 = s.q[2][1] * tension_2;
-        let t34: f64 = s.q[2][2] * tension_2;
-        let t35: f64 = k[17] * (t32 - t26);
-        let t36: f64 = k[17] * (t33 - t27);
-        let t37: f64 = k[17] * (t34 - t28);
-        let t38: f64 = s.q[3][0] * tension_3;
-        let t39: f64 = s.q[3][1] * tension_3;
-        let t40: f64 = s.q[3][2] * tension_3;
-        let t41: f64 = k[18] * (t38 - t32);
-        let t42: f64 = k[18] * (t39 - t33);
-        let t43: f64 = k[18] * (t40 - t34);
-        let t44: f64 = s.q[4][0] * tension_4;
-        let t45: f64 = s.q[4][1] * tension_4;
-        let t46: f64 = s.q[4][2] * tension_4;
-        let t47: f64 = k[19] * (t44 - t38);
-        let t48: f64 = k[19] * (t45 - t39);
-        let t49: f64 = k[19] * (t46 - t40);
-        let t50: f64 = k[26] * (t29 - t23);
-        out.qdd[0][0] = t50;
-        let t51: f64 = k[26] * (t30 - t24);
-        out.qdd[0][1] = t51;
-        let t52: f64 = k[26] * (t31 - t25);
-        out.qdd[0][2] = t52;
-        let t53: f64 = k[27] * (t35 - t29);
-        out.qdd[1][0] = t53;
-        let t54: f64 = k[27] * (t36 - t30);
-        out.qdd[1][1] = t54;
-        let t55: f64 = k[27] * (t37 - t31);
-        out.qdd[1][2] = t55;
-        let t56: f64 = k[28] * (t41 - t35);
-        out.qdd[2][0] = t56;
-        let t57: f64 = k[28] * (t42 - t36);
-        out.qdd[2][1] = t57;
-        let t58: f64 = k[28] * (t43 - t37);
-        out.qdd[2][2] = t58;
-        let t59: f64 = k[29] * (t47 - t41);
-        out.qdd[3][0] = t59;
-        let t60: f64 = k[29] * (t48 - t42);
-        out.qdd[3][1] = t60;
-        let t61: f64 = k[29] * (t49 - t43);
-        out.qdd[3][2] = t61;
-        let t62: f64 = k[30] * (-(k[20] * t44) - t47);
-        out.qdd[4][0] = t62;
-        let t63: f64 = k[30] * (-(k[20] * t45) - t48);
-        out.qdd[4][1] = t63;
-        let t64: f64 = k[30] * (-(k[20] * t46) - t49);
-        out.qdd[4][2] = t64;
-        out.omega_dot[0][0] = s.q[0][1] * t52 - s.q[0][2] * t51;
-        out.omega_dot[0][1] = s.q[0][2] * t50 - s.q[0][0] * t52;
-        out.omega_dot[0][2] = s.q[0][0] * t51 - s.q[0][1] * t50;
-        out.omega_dot[1][0] = s.q[1][1] * t55 - s.q[1][2] * t54;
-        out.omega_dot[1][1] = s.q[1][2] * t53 - s.q[1][0] * t55;
-        out.omega_dot[1][2] = s.q[1][0] * t54 - s.q[1][1] * t53;
-        out.omega_dot[2][0] = s.q[2][1] * t58 - s.q[2][2] * t57;
-        out.omega_dot[2][1] = s.q[2][2] * t56 - s.q[2][0] * t58;
-        out.omega_dot[2][2] = s.q[2][0] * t57 - s.q[2][1] * t56;
-        out.omega_dot[3][0] = s.q[3][1] * t61 - s.q[3][2] * t60;
-        out.omega_dot[3][1] = s.q[3][2] * t59 - s.q[3][0] * t61;
-        out.omega_dot[3][2] = s.q[3][0] * t60 - s.q[3][1] * t59;
-        out.omega_dot[4][0] = s.q[4][1] * t64 - s.q[4][2] * t63;
-        out.omega_dot[4][1] = s.q[4][2] * t62 - s.q[4][0] * t64;
-        out.omega_dot[4][2] = s.q[4][0] * t63 - s.q[4][1] * t62;
+        let t21: f64 = k[15] * (t20 - s.r[0][2] * u.f);
+        out.xdd[0] = t21;
+        let t22: f64 = s.q[0][1] * tension_0;
+        let t23: f64 = k[15] * (t22 - s.r[1][2] * u.f);
+        out.xdd[1] = t23;
+        let t24: f64 = s.q[0][2] * tension_0;
+        let t25: f64 = k[15] * (t24 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t25;
-        let t65: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t66: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t67: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t68: f64 = u.moment[0] - (s.big_omega[1] * t67 - s.big_omega[2] * t66);
-        let t69: f64 = u.moment[1] - (s.big_omega[2] * t65 - s.big_omega[0] * t67);
-        let t70: f64 = u.moment[2] - (s.big_omega[0] * t66 - s.big_omega[1] * t65);
-        out.big_omega_dot[0] = t68 * k[31] + t69 * k[32] + t70 * k[33];
-        out.big_omega_dot[1] = t68 * k[34] + t69 * k[35] + t70 * k[36];
-        out.big_omega_dot[2] = t68 * k[37] + t69 * k[38] + t70 * k[39];
+        let t26: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t27: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t28: f64 = u.moment[0] - (s.big_omega[1] * t26 - s.big_omega[2] * t27);
+        let t29: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t30: f64 = u.moment[1] - (s.big_omega[2] * t29 - s.big_omega[0] * t26);
+        let t31: f64 = u.moment[2] - (s.big_omega[0] * t27 - s.big_omega[1] * t29);
+        out.big_omega_dot[0] = t28 * k[31] + t30 * k[32] + t31 * k[33];
+        out.big_omega_dot[1] = t28 * k[34] + t30 * k[35] + t31 * k[36];
+        out.big_omega_dot[2] = t28 * k[37] + t30 * k[38] + t31 * k[39];
+        let t32: f64 = s.q[1][2] * tension_1;
+        let t33: f64 = k[16] * (t32 - t24);
+        let t34: f64 = k[26] * (t33 - t25);
+        out.qdd[0][2] = t34;
+        let t35: f64 = s.q[1][1] * tension_1;
+        let t36: f64 = k[16] * (t35 - t22);
+        let t37: f64 = k[26] * (t36 - t23);
+        out.qdd[0][1] = t37;
+        out.omega_dot[0][0] = s.q[0][1] * t34 - s.q[0][2] * t37;
+        let t38: f64 = s.q[1][0] * tension_1;
+        let t39: f64 = k[16] * (t38 - t20);
+        let t40: f64 = k[26] * (t39 - t21);
+        out.qdd[0][0] = t40;
+        out.omega_dot[0][1] = s.q[0][2] * t40 - s.q[0][0] * t34;
+        out.omega_dot[0][2] = s.q[0][0] * t37 - s.q[0][1] * t40;
+        let t41: f64 = s.q[2][2] * tension_2;
+        let t42: f64 = k[17] * (t41 - t32);
+        let t43: f64 = k[27] * (t42 - t33);
+        out.qdd[1][2] = t43;
+        let t44: f64 = s.q[2][1] * tension_2;
+        let t45: f64 = k[17] * (t44 - t35);
+        let t46: f64 = k[27] * (t45 - t36);
+        out.qdd[1][1] = t46;
+        out.omega_dot[1][0] = s.q[1][1] * t43 - s.q[1][2] * t46;
+        let t47: f64 = s.q[2][0] * tension_2;
+        let t48: f64 = k[17] * (t47 - t38);
+        let t49: f64 = k[27] * (t48 - t39);
+        out.qdd[1][0] = t49;
+        out.omega_dot[1][1] = s.q[1][2] * t49 - s.q[1][0] * t43;
+        out.omega_dot[1][2] = s.q[1][0] * t46 - s.q[1][1] * t49;
+        let tension_3: f64 = t16 * t18 + t19 * tension_2;
+        out.tension[3] = tension_3;
+        let t50: f64 = s.q[3][2] * tension_3;
+        let t51: f64 = k[18] * (t50 - t41);
+        let t52: f64 = k[28] * (t51 - t42);
+        out.qdd[2][2] = t52;
+        let t53: f64 = s.q[3][1] * tension_3;
+        let t54: f64 = k[18] * (t53 - t44);
+        let t55: f64 = k[28] * (t54 - t45);
+        out.qdd[2][1] = t55;
+        out.omega_dot[2][0] = s.q[2][1] * t52 - s.q[2][2] * t55;
+        let t56: f64 = s.q[3][0] * tension_3;
+        let t57: f64 = k[18] * (t56 - t47);
+        let t58: f64 = k[28] * (t57 - t48);
+        out.qdd[2][0] = t58;
+        out.omega_dot[2][1] = s.q[2][2] * t58 - s.q[2][0] * t52;
+        out.omega_dot[2][2] = s.q[2][0] * t55 - s.q[2][1] * t58;
+        let tension_4: f64 = t13 * k[25] + t15 * tension_3;
+        out.tension[4] = tension_4;
+        let t59: f64 = s.q[4][2] * tension_4;
+        let t60: f64 = k[19] * (t59 - t50);
+        let t61: f64 = k[29] * (t60 - t51);
+        out.qdd[3][2] = t61;
+        let t62: f64 = s.q[4][1] * tension_4;
+        let t63: f64 = k[19] * (t62 - t53);
+        let t64: f64 = k[29] * (t63 - t54);
+        out.qdd[3][1] = t64;
+        out.omega_dot[3][0] = s.q[3][1] * t61 - s.q[3][2] * t64;
+        let t65: f64 = s.q[4][0] * tension_4;
+        let t66: f64 = k[19] * (t65 - t56);
+        let t67: f64 = k[29] * (t66 - t57);
+        out.qdd[3][0] = t67;
+        out.omega_dot[3][1] = s.q[3][2] * t67 - s.q[3][0] * t61;
+        out.omega_dot[3][2] = s.q[3][0] * t64 - s.q[3][1] * t67;
+        let t68: f64 = k[30] * (-(k[20] * t59) - t60);
+        out.qdd[4][2] = t68;
+        let t69: f64 = k[30] * (-(k[20] * t62) - t63);
+        out.qdd[4][1] = t69;
+        out.omega_dot[4][0] = s.q[4][1] * t68 - s.q[4][2] * t69;
+        let t70: f64 = k[30] * (-(k[20] * t65) - t66);
+        out.qdd[4][0] = t70;
+        out.omega_dot[4][1] = s.q[4][2] * t70 - s.q[4][0] * t68;
+        out.omega_dot[4][2] = s.q[4][0] * t69 - s.q[4][1] * t70;
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -4521,2269 +4065,2265 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
         let k = &self.k;
-        let t1: f64 = k[16]
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: f64 = k[17]
-            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t3: f64 = k[18]
-            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
-        let t4: f64 = k[19]
-            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
-        let t5: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t6: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t7: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t8: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
-            + s.omega[3][2] * s.omega[3][2];
-        let t9: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
-            + s.omega[4][2] * s.omega[4][2];
-        let t10: f64 = k[14] * t9;
-        let t11: f64 = u.f * k[15];
-        let t12: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let t13: f64 = k[10] * t5 + t11 * t12;
-        let t14: f64 = t1 * k[24];
-        let t15: f64 = k[11] * t6 + t13 * t14;
-        let t16: f64 = 1.0 / (k[21] - t1 * t14);
-        let t17: f64 = t4 * k[25];
-        let t18: f64 = k[13] * t8 + t10 * t17;
-        let t19: f64 = 1.0 / (k[23] - t4 * t17);
-        let t20: f64 = t2 * t16;
-        let t21: f64 = t3 * t19;
-        let t22: f64 = 1.0 / (k[22] - t2 * t20 - t3 * t21);
-        let tension_2: f64 = (k[12] * t7 + t15 * t20 + t18 * t21) * t22;
-        let tension_1: f64 = t15 * t16 + t20 * tension_2;
-        let tension_0: f64 = t13 * k[24] + t14 * tension_1;
-        let tension_3: f64 = t18 * t19 + t21 * tension_2;
-        let tension_4: f64 = t10 * k[25] + t17 * tension_3;
-        let t23: f64 = s.q[0][0] * tension_0;
-        let t24: f64 = s.q[0][1] * tension_0;
-        let t25: f64 = s.q[0][2] * tension_0;
-        let t26: f64 = s.q[1][0] * tension_1;
-        let t27: f64 = s.q[1][1] * tension_1;
-        let t28: f64 = s.q[1][2] * tension_1;
-        let t29: f64 = k[16] * (t26 - t23);
-        let t30: f64 = k[16] * (t27 - t24);
-        let t31: f64 = k[16] * (t28 - t25);
-        let t32: f64 = s.q[2][0] * tension_2;
-        let t33: f64 = s.q[2][1] * tension_2;
-        let t34: f64 = s.q[2][2] * tension_2;
-        let t35: f64 = k[17] * (t32 - t26);
-        let t36: f64 = k[17] * (t33 - t27);
-        let t37: f64 = k[17] * (t34 - t28);
-        let t38: f64 = s.q[3][0] * tension_3;
-        let t39: f64 = s.q[3][1] * tension_3;
-        let t40: f64 = s.q[3][2] * tension_3;
-        let t41: f64 = k[18] * (t38 - t32);
-        let t42: f64 = k[18] * (t39 - t33);
-        let t43: f64 = k[18] * (t40 - t34);
-        let t44: f64 = s.q[4][0] * tension_4;
-        let t45: f64 = s.q[4][1] * tension_4;
-        let t46: f64 = s.q[4][2] * tension_4;
-        let t47: f64 = k[19] * (t44 - t38);
-        let t48: f64 = k[19] * (t45 - t39);
-        let t49: f64 = k[19] * (t46 - t40);
-        let t50: f64 = k[26] * (t29 - k[15] * (t23 - s.r[0][2] * u.f));
-        let t51: f64 = k[26] * (t30 - k[15] * (t24 - s.r[1][2] * u.f));
-        let t52: f64 = k[26] * (t31 - k[15] * (t25 - s.r[2][2] * u.f));
-        let t53: f64 = k[27] * (t35 - t29);
-        let t54: f64 = k[27] * (t36 - t30);
-        let t55: f64 = k[27] * (t37 - t31);
-        let t56: f64 = k[28] * (t41 - t35);
-        let t57: f64 = k[28] * (t42 - t36);
-        let t58: f64 = k[28] * (t43 - t37);
-        let t59: f64 = k[29] * (t47 - t41);
-        let t60: f64 = k[29] * (t48 - t42);
-        let t61: f64 = k[29] * (t49 - t43);
-        let t62: f64 = k[30] * (-(k[20] * t44) - t47);
-        let t63: f64 = k[30] * (-(k[20] * t45) - t48);
-        let t64: f64 = k[30] * (-(k[20] * t46) - t49);
-        let t65: f64 = s.q[0][1] * t52 - s.q[0][2] * t51;
-        let t66: f64 = s.q[0][2] * t50 - s.q[0][0] * t52;
-        let t67: f64 = s.q[0][0] * t51 - s.q[0][1] * t50;
-        let t68: f64 = s.q[1][1] * t55 - s.q[1][2] * t54;
-        let t69: f64 = s.q[1][2] * t53 - s.q[1][0] * t55;
-        let t70: f64 = s.q[1][0] * t54 - s.q[1][1] * t53;
-        let t71: f64 = s.q[2][1] * t58 - s.q[2][2] * t57;
-        let t72: f64 = s.q[2][2] * t56 - s.q[2][0] * t58;
-        let t73: f64 = s.q[2][0] * t57 - s.q[2][1] * t56;
-        let t74: f64 = s.q[3][1] * t61 - s.q[3][2] * t60;
-        let t75: f64 = s.q[3][2] * t59 - s.q[3][0] * t61;
-        let t76: f64 = s.q[3][0] * t60 - s.q[3][1] * t59;
-        let t77: f64 = s.q[4][1] * t64 - s.q[4][2] * t63;
-        let t78: f64 = s.q[4][2] * t62 - s.q[4][0] * t64;
-        let t79: f64 = s.q[4][0] * t63 - s.q[4][1] * t62;
-        let t80: f64 = k[1] * s.big_omega[1];
-        let t81: f64 = k[2] * s.big_omega[2];
-        let t82: f64 = k[0] * s.big_omega[0] + t80 + t81;
-        let t83: f64 = k[3] * s.big_omega[0];
-        let t84: f64 = k[5] * s.big_omega[2];
-        let t85: f64 = t83 + k[4] * s.big_omega[1] + t84;
-        let t86: f64 = k[6] * s.big_omega[0];
-        let t87: f64 = k[7] * s.big_omega[1];
-        let t88: f64 = t86 + t87 + k[8] * s.big_omega[2];
-        let t89: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t90: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t91: f64 = s.q[0][0] * s.q[0][0];
-        let t92: f64 = s.q[0][0] * s.q[0][1];
-        let t93: f64 = -(t89 * t92);
-        let t94: f64 = s.q[0][1] * s.q[0][1];
-        let t95: f64 = t90 * t92;
-        let t96: f64 = if s.q[0][2] >= 0.0 { 1.0 - t89 * t91 } else { 1.0 - t90 * t91 };
-        let t97: f64 = if s.q[0][2] >= 0.0 { t93 } else { -t95 };
-        let t98: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t99: f64 = if s.q[0][2] >= 0.0 { t93 } else { t95 };
-        let t100: f64 = if s.q[0][2] >= 0.0 { 1.0 - t89 * t94 } else { t90 * t94 - 1.0 };
-        let t101: f64 = 1.0 / (s.q[1][2] + 1.0);
-        let t102: f64 = 1.0 / (1.0 - s.q[1][2]);
-        let t103: f64 = s.q[1][0] * s.q[1][0];
-        let t104: f64 = s.q[1][0] * s.q[1][1];
-        let t105: f64 = -(t101 * t104);
-        let t106: f64 = s.q[1][1] * s.q[1][1];
-        let t107: f64 = t102 * t104;
-        let t108: f64 = if s.q[1][2] >= 0.0 { 1.0 - t101 * t103 } else { 1.0 - t102 * t103 };
-        let t109: f64 = if s.q[1][2] >= 0.0 { t105 } else { -t107 };
-        let t110: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
-        let t111: f64 = if s.q[1][2] >= 0.0 { t105 } else { t107 };
-        let t112: f64 = if s.q[1][2] >= 0.0 { 1.0 - t101 * t106 } else { t102 * t106 - 1.0 };
-        let t113: f64 = 1.0 / (s.q[2][2] + 1.0);
-        let t114: f64 = 1.0 / (1.0 - s.q[2][2]);
-        let t115: f64 = s.q[2][0] * s.q[2][0];
-        let t116: f64 = s.q[2][0] * s.q[2][1];
-        let t117: f64 = -(t113 * t116);
-        let t118: f64 = s.q[2][1] * s.q[2][1];
-        let t119: f64 = t114 * t116;
-        let t120: f64 = if s.q[2][2] >= 0.0 { 1.0 - t113 * t115 } else { 1.0 - t114 * t115 };
-        let t121: f64 = if s.q[2][2] >= 0.0 { t117 } else { -t119 };
-        let t122: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
-        let t123: f64 = if s.q[2][2] >= 0.0 { t117 } else { t119 };
-        let t124: f64 = if s.q[2][2] >= 0.0 { 1.0 - t113 * t118 } else { t114 * t118 - 1.0 };
-        let t125: f64 = 1.0 / (s.q[3][2] + 1.0);
-        let t126: f64 = 1.0 / (1.0 - s.q[3][2]);
-        let t127: f64 = s.q[3][0] * s.q[3][0];
-        let t128: f64 = s.q[3][0] * s.q[3][1];
-        let t129: f64 = -(t125 * t128);
-        let t130: f64 = s.q[3][1] * s.q[3][1];
-        let t131: f64 = t126 * t128;
-        let t132: f64 = if s.q[3][2] >= 0.0 { 1.0 - t125 * t127 } else { 1.0 - t126 * t127 };
-        let t133: f64 = if s.q[3][2] >= 0.0 { t129 } else { -t131 };
-        let t134: f64 = if s.q[3][2] >= 0.0 { -s.q[3][0] } else { s.q[3][0] };
-        let t135: f64 = if s.q[3][2] >= 0.0 { t129 } else { t131 };
-        let t136: f64 = if s.q[3][2] >= 0.0 { 1.0 - t125 * t130 } else { t126 * t130 - 1.0 };
-        let t137: f64 = 1.0 / (s.q[4][2] + 1.0);
-        let t138: f64 = 1.0 / (1.0 - s.q[4][2]);
-        let t139: f64 = s.q[4][0] * s.q[4][0];
-        let t140: f64 = s.q[4][0] * s.q[4][1];
-        let t141: f64 = -(t137 * t140);
-        let t142: f64 = s.q[4][1] * s.q[4][1];
-        let t143: f64 = t138 * t140;
-        let t144: f64 = if s.q[4][2] >= 0.0 { 1.0 - t137 * t139 } else { 1.0 - t138 * t139 };
-        let t145: f64 = if s.q[4][2] >= 0.0 { t141 } else { -t143 };
-        let t146: f64 = if s.q[4][2] >= 0.0 { -s.q[4][0] } else { s.q[4][0] };
-        let t147: f64 = if s.q[4][2] >= 0.0 { t141 } else { t143 };
-        let t148: f64 = if s.q[4][2] >= 0.0 { 1.0 - t137 * t142 } else { t138 * t142 - 1.0 };
-        let t149: f64 = s.q[0][2] * t97 - s.q[0][1] * t98;
-        let t150: f64 = s.q[0][0] * t98 - s.q[0][2] * t96;
-        let t151: f64 = s.q[0][1] * t96 - s.q[0][0] * t97;
-        let t152: f64 = s.omega[0][2] * t97 - s.omega[0][1] * t98;
-        let t153: f64 = s.omega[0][0] * t98 - s.omega[0][2] * t96;
-        let t154: f64 = s.omega[0][1] * t96 - s.omega[0][0] * t97;
-        let t155: f64 = t94 + s.q[0][2] * t100;
-        let t156: f64 = -t92 - s.q[0][2] * t99;
-        let t157: f64 = s.q[0][1] * t99 - s.q[0][0] * t100;
-        let t158: f64 = s.omega[0][2] * t100 + s.q[0][1] * s.omega[0][1];
-        let t159: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t99;
-        let t160: f64 = s.omega[0][1] * t99 - s.omega[0][0] * t100;
-        let t161: f64 = s.q[1][2] * t109 - s.q[1][1] * t110;
-        let t162: f64 = s.q[1][0] * t110 - s.q[1][2] * t108;
-        let t163: f64 = s.q[1][1] * t108 - s.q[1][0] * t109;
-        let t164: f64 = s.omega[1][2] * t109 - s.omega[1][1] * t110;
-        let t165: f64 = s.omega[1][0] * t110 - s.omega[1][2] * t108;
-        let t166: f64 = s.omega[1][1] * t108 - s.omega[1][0] * t109;
-        let t167: f64 = t106 + s.q[1][2] * t112;
-        let t168: f64 = -t104 - s.q[1][2] * t111;
-        let t169: f64 = s.q[1][1] * t111 - s.q[1][0] * t112;
-        let t170: f64 = s.omega[1][2] * t112 + s.q[1][1] * s.omega[1][1];
-        let t171: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t111;
-        let t172: f64 = s.omega[1][1] * t111 - s.omega[1][0] * t112;
-        let t173: f64 = s.q[2][2] * t121 - s.q[2][1] * t122;
-        let t174: f64 = s.q[2][0] * t122 - s.q[2][2] * t120;
-        let t175: f64 = s.q[2][1] * t120 - s.q[2][0] * t121;
-        let t176: f64 = s.omega[2][2] * t121 - s.omega[2][1] * t122;
-        let t177: f64 = s.omega[2][0] * t122 - s.omega[2][2] * t120;
-        let t178: f64 = s.omega[2][1] * t120 - s.omega[2][0] * t121;
-        let t179: f64 = t118 + s.q[2][2] * t124;
-        let t180: f64 = -t116 - s.q[2][2] * t123;
-        let t181: f64 = s.q[2][1] * t123 - s.q[2][0] * t124;
-        let t182: f64 = s.omega[2][2] * t124 + s.q[2][1] * s.omega[2][1];
-        let t183: f64 = -(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t123;
-        let t184: f64 = s.omega[2][1] * t123 - s.omega[2][0] * t124;
-        let t185: f64 = s.q[3][2] * t133 - s.q[3][1] * t134;
-        let t186: f64 = s.q[3][0] * t134 - s.q[3][2] * t132;
-        let t187: f64 = s.q[3][1] * t132 - s.q[3][0] * t133;
-        let t188: f64 = s.omega[3][2] * t133 - s.omega[3][1] * t134;
-        let t189: f64 = s.omega[3][0] * t134 - s.omega[3][2] * t132;
-        let t190: f64 = s.omega[3][1] * t132 - s.omega[3][0] * t133;
-        let t191: f64 = t130 + s.q[3][2] * t136;
-        let t192: f64 = -t128 - s.q[3][2] * t135;
-        let t193: f64 = s.q[3][1] * t135 - s.q[3][0] * t136;
-        let t194: f64 = s.omega[3][2] * t136 + s.q[3][1] * s.omega[3][1];
-        let t195: f64 = -(s.q[3][1] * s.omega[3][0]) - s.omega[3][2] * t135;
-        let t196: f64 = s.omega[3][1] * t135 - s.omega[3][0] * t136;
-        let t197: f64 = s.q[4][2] * t145 - s.q[4][1] * t146;
-        let t198: f64 = s.q[4][0] * t146 - s.q[4][2] * t144;
-        let t199: f64 = s.q[4][1] * t144 - s.q[4][0] * t145;
-        let t200: f64 = s.omega[4][2] * t145 - s.omega[4][1] * t146;
-        let t201: f64 = s.omega[4][0] * t146 - s.omega[4][2] * t144;
-        let t202: f64 = s.omega[4][1] * t144 - s.omega[4][0] * t145;
-        let t203: f64 = t142 + s.q[4][2] * t148;
-        let t204: f64 = -t140 - s.q[4][2] * t147;
-        let t205: f64 = s.q[4][1] * t147 - s.q[4][0] * t148;
-        let t206: f64 = s.omega[4][2] * t148 + s.q[4][1] * s.omega[4][1];
-        let t207: f64 = -(s.q[4][1] * s.omega[4][0]) - s.omega[4][2] * t147;
-        let t208: f64 = s.omega[4][1] * t147 - s.omega[4][0] * t148;
-        let t209: f64 = t11
+        let t1: f64 = u.f * k[15];
+        let t2: f64 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
-        let t210: f64 = t14 * t209;
-        let t211: f64 = t22 * (t20 * t210);
-        let t212: f64 = t16 * t210 + t20 * t211;
-        let t213: f64 = k[24] * t209 + t14 * t212;
-        let t214: f64 = t21 * t211;
-        let t215: f64 = t17 * t214;
-        let t216: f64 = s.q[0][0] * t213;
-        let t217: f64 = s.q[0][1] * t213;
-        let t218: f64 = s.q[0][2] * t213;
-        let t219: f64 = k[15] * (s.r[0][1] * u.f + t216);
-        out.a[3][6] = t219;
-        let t220: f64 = k[15] * (s.r[1][1] * u.f + t217);
-        out.a[4][6] = t220;
-        let t221: f64 = k[15] * (s.r[2][1] * u.f + t218);
-        out.a[5][6] = t221;
-        let t222: f64 = s.q[1][0] * t212;
-        let t223: f64 = s.q[1][1] * t212;
-        let t224: f64 = s.q[1][2] * t212;
-        let t225: f64 = k[16] * (t222 - t216);
-        let t226: f64 = k[16] * (t223 - t217);
-        let t227: f64 = k[16] * (t224 - t218);
-        let t228: f64 = s.q[2][0] * t211;
-        let t229: f64 = s.q[2][1] * t211;
-        let t230: f64 = s.q[2][2] * t211;
-        let t231: f64 = k[17] * (t228 - t222);
-        let t232: f64 = k[17] * (t229 - t223);
-        let t233: f64 = k[17] * (t230 - t224);
-        let t234: f64 = s.q[3][0] * t214;
-        let t235: f64 = s.q[3][1] * t214;
-        let t236: f64 = s.q[3][2] * t214;
-        let t237: f64 = k[18] * (t234 - t228);
-        let t238: f64 = k[18] * (t235 - t229);
-        let t239: f64 = k[18] * (t236 - t230);
-        let t240: f64 = s.q[4][0] * t215;
-        let t241: f64 = s.q[4][1] * t215;
-        let t242: f64 = s.q[4][2] * t215;
-        let t243: f64 = k[19] * (t240 - t234);
-        let t244: f64 = k[19] * (t241 - t235);
-        let t245: f64 = k[19] * (t242 - t236);
-        let t246: f64 = k[26] * (t225 - t219);
-        let t247: f64 = k[26] * (t226 - t220);
-        let t248: f64 = k[26] * (t227 - t221);
-        let t249: f64 = k[27] * (t231 - t225);
-        let t250: f64 = k[27] * (t232 - t226);
-        let t251: f64 = k[27] * (t233 - t227);
-        let t252: f64 = k[28] * (t237 - t231);
-        let t253: f64 = k[28] * (t238 - t232);
-        let t254: f64 = k[28] * (t239 - t233);
-        let t255: f64 = k[29] * (t243 - t237);
-        let t256: f64 = k[29] * (t244 - t238);
-        let t257: f64 = k[29] * (t245 - t239);
-        let t258: f64 = k[30] * (-(k[20] * t240) - t243);
-        let t259: f64 = k[30] * (-(k[20] * t241) - t244);
-        let t260: f64 = k[30] * (-(k[20] * t242) - t245);
-        let t261: f64 = s.q[0][1] * t248 - s.q[0][2] * t247;
-        let t262: f64 = s.q[0][2] * t246 - s.q[0][0] * t248;
-        let t263: f64 = s.q[0][0] * t247 - s.q[0][1] * t246;
-        let t264: f64 = s.q[1][1] * t251 - s.q[1][2] * t250;
-        let t265: f64 = s.q[1][2] * t249 - s.q[1][0] * t251;
-        let t266: f64 = s.q[1][0] * t250 - s.q[1][1] * t249;
-        let t267: f64 = s.q[2][1] * t254 - s.q[2][2] * t253;
-        let t268: f64 = s.q[2][2] * t252 - s.q[2][0] * t254;
-        let t269: f64 = s.q[2][0] * t253 - s.q[2][1] * t252;
-        let t270: f64 = s.q[3][1] * t257 - s.q[3][2] * t256;
-        let t271: f64 = s.q[3][2] * t255 - s.q[3][0] * t257;
-        let t272: f64 = s.q[3][0] * t256 - s.q[3][1] * t255;
-        let t273: f64 = s.q[4][1] * t260 - s.q[4][2] * t259;
-        let t274: f64 = s.q[4][2] * t258 - s.q[4][0] * t260;
-        let t275: f64 = s.q[4][0] * t259 - s.q[4][1] * t258;
-        let t276: f64 = t11
-            * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
-        let t277: f64 = t14 * t276;
-        let t278: f64 = t22 * (t20 * t277);
-        let t279: f64 = t16 * t277 + t20 * t278;
-        let t280: f64 = k[24] * t276 + t14 * t279;
-        let t281: f64 = t21 * t278;
-        let t282: f64 = t17 * t281;
-        let t283: f64 = s.q[0][0] * t280;
-        let t284: f64 = s.q[0][1] * t280;
-        let t285: f64 = s.q[0][2] * t280;
-        let t286: f64 = k[15] * (t283 - s.r[0][0] * u.f);
-        out.a[3][7] = t286;
-        let t287: f64 = k[15] * (t284 - s.r[1][0] * u.f);
-        out.a[4][7] = t287;
-        let t288: f64 = k[15] * (t285 - s.r[2][0] * u.f);
-        out.a[5][7] = t288;
-        let t289: f64 = s.q[1][0] * t279;
-        let t290: f64 = s.q[1][1] * t279;
-        let t291: f64 = s.q[1][2] * t279;
-        let t292: f64 = k[16] * (t289 - t283);
-        let t293: f64 = k[16] * (t290 - t284);
-        let t294: f64 = k[16] * (t291 - t285);
-        let t295: f64 = s.q[2][0] * t278;
-        let t296: f64 = s.q[2][1] * t278;
-        let t297: f64 = s.q[2][2] * t278;
-        let t298: f64 = k[17] * (t295 - t289);
-        let t299: f64 = k[17] * (t296 - t290);
-        let t300: f64 = k[17] * (t297 - t291);
-        let t301: f64 = s.q[3][0] * t281;
-        let t302: f64 = s.q[3][1] * t281;
-        let t303: f64 = s.q[3][2] * t281;
-        let t304: f64 = k[18] * (t301 - t295);
-        let t305: f64 = k[18] * (t302 - t296);
-        let t306: f64 = k[18] * (t303 - t297);
-        let t307: f64 = s.q[4][0] * t282;
-        let t308: f64 = s.q[4][1] * t282;
-        let t309: f64 = s.q[4][2] * t282;
-        let t310: f64 = k[19] * (t307 - t301);
-        let t311: f64 = k[19] * (t308 - t302);
-        let t312: f64 = k[19] * (t309 - t303);
-        let t313: f64 = k[26] * (t292 - t286);
-        let t314: f64 = k[26] * (t293 - t287);
-        let t315: f64 = k[26] * (t294 - t288);
-        let t316: f64 = k[27] * (t298 - t292);
-        let t317: f64 = k[27] * (t299 - t293);
-        let t318: f64 = k[27] * (t300 - t294);
-        let t319: f64 = k[28] * (t304 - t298);
-        let t320: f64 = k[28] * (t305 - t299);
-        let t321: f64 = k[28] * (t306 - t300);
-        let t322: f64 = k[29] * (t310 - t304);
-        let t323: f64 = k[29] * (t311 - t305);
-        let t324: f64 = k[29] * (t312 - t306);
-        let t325: f64 = k[30] * (-(k[20] * t307) - t310);
-        let t326: f64 = k[30] * (-(k[20] * t308) - t311);
-        let t327: f64 = k[30] * (-(k[20] * t309) - t312);
-        let t328: f64 = s.q[0][1] * t315 - s.q[0][2] * t314;
-        let t329: f64 = s.q[0][2] * t313 - s.q[0][0] * t315;
-        let t330: f64 = s.q[0][0] * t314 - s.q[0][1] * t313;
-        let t331: f64 = s.q[1][1] * t318 - s.q[1][2] * t317;
-        let t332: f64 = s.q[1][2] * t316 - s.q[1][0] * t318;
-        let t333: f64 = s.q[1][0] * t317 - s.q[1][1] * t316;
-        let t334: f64 = s.q[2][1] * t321 - s.q[2][2] * t320;
-        let t335: f64 = s.q[2][2] * t319 - s.q[2][0] * t321;
-        let t336: f64 = s.q[2][0] * t320 - s.q[2][1] * t319;
-        let t337: f64 = s.q[3][1] * t324 - s.q[3][2] * t323;
-        let t338: f64 = s.q[3][2] * t322 - s.q[3][0] * t324;
-        let t339: f64 = s.q[3][0] * t323 - s.q[3][1] * t322;
-        let t340: f64 = s.q[4][1] * t327 - s.q[4][2] * t326;
-        let t341: f64 = s.q[4][2] * t325 - s.q[4][0] * t327;
-        let t342: f64 = s.q[4][0] * t326 - s.q[4][1] * t325;
-        let t343: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t344: f64 = t86 + t88 - k[0] * s.big_omega[2];
-        let t345: f64 = k[0] * s.big_omega[1] - (t83 + t85);
-        out.a[9][9] = k[31] * t343 + k[32] * t344 + k[33] * t345;
-        out.a[10][9] = k[34] * t343 + k[35] * t344 + k[36] * t345;
-        out.a[11][9] = k[37] * t343 + k[38] * t344 + k[39] * t345;
-        let t346: f64 = k[4] * s.big_omega[2] - (t87 + t88);
-        let t347: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t348: f64 = t80 + t82 - k[4] * s.big_omega[0];
-        out.a[9][10] = k[31] * t346 + k[32] * t347 + k[33] * t348;
-        out.a[10][10] = k[34] * t346 + k[35] * t347 + k[36] * t348;
-        out.a[11][10] = k[37] * t346 + k[38] * t347 + k[39] * t348;
-        let t349: f64 = t84 + t85 - k[8] * s.big_omega[1];
-        let t350: f64 = k[8] * s.big_omega[0] - (t81 + t82);
-        let t351: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        out.a[9][11] = k[31] * t349 + k[32] * t350 + k[33] * t351;
-        out.a[10][11] = k[34] * t349 + k[35] * t350 + k[36] * t351;
-        out.a[11][11] = k[37] * t349 + k[38] * t350 + k[39] * t351;
-        let t352: f64 = k[16] * (s.q[1][0] * t149 + s.q[1][1] * t150 + s.q[1][2] * t151);
-        let t353: f64 = s.omega[0][0] * t152;
-        let t354: f64 = s.omega[0][1] * t153;
-        let t355: f64 = s.omega[0][2] * t154;
-        let t356: f64 = k[10] * (t353 + t353 + (t354 + t354) + (t355 + t355))
-            + t11 * (s.r[0][2] * t149 + s.r[1][2] * t150 + s.r[2][2] * t151);
-        let t357: f64 = t356 + tension_1 * t352;
-        let t358: f64 = tension_0 * t352 + t14 * t357;
-        let t359: f64 = t22 * (t20 * t358);
-        let t360: f64 = t16 * t358 + t20 * t359;
-        let t361: f64 = k[24] * t357 + t14 * t360;
-        let t362: f64 = t21 * t359;
-        let t363: f64 = t17 * t362;
-        let t364: f64 = tension_0 * t149 + s.q[0][0] * t361;
-        let t365: f64 = tension_0 * t150 + s.q[0][1] * t361;
-        let t366: f64 = tension_0 * t151 + s.q[0][2] * t361;
-        let t367: f64 = k[15] * t364;
-        out.a[3][12] = t367;
-        let t368: f64 = k[15] * t365;
-        out.a[4][12] = t368;
-        let t369: f64 = k[15] * t366;
-        out.a[5][12] = t369;
-        let t370: f64 = s.q[1][0] * t360;
-        let t371: f64 = s.q[1][1] * t360;
-        let t372: f64 = s.q[1][2] * t360;
-        let t373: f64 = k[16] * (t370 - t364);
-        let t374: f64 = k[16] * (t371 - t365);
-        let t375: f64 = k[16] * (t372 - t366);
-        let t376: f64 = s.q[2][0] * t359;
-        let t377: f64 = s.q[2][1] * t359;
-        let t378: f64 = s.q[2][2] * t359;
-        let t379: f64 = k[17] * (t376 - t370);
-        let t380: f64 = k[17] * (t377 - t371);
-        let t381: f64 = k[17] * (t378 - t372);
-        let t382: f64 = s.q[3][0] * t362;
-        let t383: f64 = s.q[3][1] * t362;
-        let t384: f64 = s.q[3][2] * t362;
-        let t385: f64 = k[18] * (t382 - t376);
-        let t386: f64 = k[18] * (t383 - t377);
-        let t387: f64 = k[18] * (t384 - t378);
-        let t388: f64 = s.q[4][0] * t363;
-        let t389: f64 = s.q[4][1] * t363;
-        let t390: f64 = s.q[4][2] * t363;
-        let t391: f64 = k[19] * (t388 - t382);
-        let t392: f64 = k[19] * (t389 - t383);
-        let t393: f64 = k[19] * (t390 - t384);
-        let t394: f64 = k[26] * (t373 - t367);
-        let t395: f64 = k[26] * (t374 - t368);
-        let t396: f64 = k[26] * (t375 - t369);
-        let t397: f64 = k[27] * (t379 - t373);
-        let t398: f64 = k[27] * (t380 - t374);
-        let t399: f64 = k[27] * (t381 - t375);
-        let t400: f64 = k[28] * (t385 - t379);
-        let t401: f64 = k[28] * (t386 - t380);
-        let t402: f64 = k[28] * (t387 - t381);
-        let t403: f64 = k[29] * (t391 - t385);
-        let t404: f64 = k[29] * (t392 - t386);
-        let t405: f64 = k[29] * (t393 - t387);
-        let t406: f64 = k[30] * (-(k[20] * t388) - t391);
-        let t407: f64 = k[30] * (-(k[20] * t389) - t392);
-        let t408: f64 = k[30] * (-(k[20] * t390) - t393);
-        let t409: f64 = t52 * t150 + s.q[0][1] * t396 - (t51 * t151 + s.q[0][2] * t395);
-        let t410: f64 = t50 * t151 + s.q[0][2] * t394 - (t52 * t149 + s.q[0][0] * t396);
-        let t411: f64 = t51 * t149 + s.q[0][0] * t395 - (t50 * t150 + s.q[0][1] * t394);
-        let t412: f64 = s.q[1][1] * t399 - s.q[1][2] * t398;
-        let t413: f64 = s.q[1][2] * t397 - s.q[1][0] * t399;
-        let t414: f64 = s.q[1][0] * t398 - s.q[1][1] * t397;
-        let t415: f64 = s.q[2][1] * t402 - s.q[2][2] * t401;
-        let t416: f64 = s.q[2][2] * t400 - s.q[2][0] * t402;
-        let t417: f64 = s.q[2][0] * t401 - s.q[2][1] * t400;
-        let t418: f64 = s.q[3][1] * t405 - s.q[3][2] * t404;
-        let t419: f64 = s.q[3][2] * t403 - s.q[3][0] * t405;
-        let t420: f64 = s.q[3][0] * t404 - s.q[3][1] * t403;
-        let t421: f64 = s.q[4][1] * t408 - s.q[4][2] * t407;
-        let t422: f64 = s.q[4][2] * t406 - s.q[4][0] * t408;
-        let t423: f64 = s.q[4][0] * t407 - s.q[4][1] * t406;
-        let t424: f64 = k[16] * (s.q[1][0] * t155 + s.q[1][1] * t156 + s.q[1][2] * t157);
-        let t425: f64 = s.omega[0][0] * t158;
-        let t426: f64 = s.omega[0][1] * t159;
-        let t427: f64 = s.omega[0][2] * t160;
-        let t428: f64 = k[10] * (t425 + t425 + (t426 + t426) + (t427 + t427))
-            + t11 * (s.r[0][2] * t155 + s.r[1][2] * t156 + s.r[2][2] * t157);
-        let t429: f64 = t428 + tension_1 * t424;
-        let t430: f64 = tension_0 * t424 + t14 * t429;
-        let t431: f64 = t22 * (t20 * t430);
-        let t432: f64 = t16 * t430 + t20 * t431;
-        let t433: f64 = k[24] * t429 + t14 * t432;
-        let t434: f64 = t21 * t431;
-        let t435: f64 = t17 * t434;
-        let t436: f64 = tension_0 * t155 + s.q[0][0] * t433;
-        let t437: f64 = tension_0 * t156 + s.q[0][1] * t433;
-        let t438: f64 = tension_0 * t157 + s.q[0][2] * t433;
-        let t439: f64 = k[15] * t436;
-        out.a[3][13] = t439;
-        let t440: f64 = k[15] * t437;
-        out.a[4][13] = t440;
-        let t441: f64 = k[15] * t438;
-        out.a[5][13] = t441;
-        let t442: f64 = s.q[1][0] * t432;
-        let t443: f64 = s.q[1][1] * t432;
-        let t444: f64 = s.q[1][2] * t432;
-        let t445: f64 = k[16] * (t442 - t436);
-        let t446: f64 = k[16] * (t443 - t437);
-        let t447: f64 = k[16] * (t444 - t438);
-        let t448: f64 = s.q[2][0] * t431;
-        let t449: f64 = s.q[2][1] * t431;
-        let t450: f64 = s.q[2][2] * t431;
-        let t451: f64 = k[17] * (t448 - t442);
-        let t452: f64 = k[17] * (t449 - t443);
-        let t453: f64 = k[17] * (t450 - t444);
-        let t454: f64 = s.q[3][0] * t434;
-        let t455: f64 = s.q[3][1] * t434;
-        let t456: f64 = s.q[3][2] * t434;
-        let t457: f64 = k[18] * (t454 - t448);
-        let t458: f64 = k[18] * (t455 - t449);
-        let t459: f64 = k[18] * (t456 - t450);
-        let t460: f64 = s.q[4][0] * t435;
-        let t461: f64 = s.q[4][1] * t435;
-        let t462: f64 = s.q[4][2] * t435;
-        let t463: f64 = k[19] * (t460 - t454);
-        let t464: f64 = k[19] * (t461 - t455);
-        let t465: f64 = k[19] * (t462 - t456);
-        let t466: f64 = k[26] * (t445 - t439);
-        let t467: f64 = k[26] * (t446 - t440);
-        let t468: f64 = k[26] * (t447 - t441);
-        let t469: f64 = k[27] * (t451 - t445);
-        let t470: f64 = k[27] * (t452 - t446);
-        let t471: f64 = k[27] * (t453 - t447);
-        let t472: f64 = k[28] * (t457 - t451);
-        let t473: f64 = k[28] * (t458 - t452);
-        let t474: f64 = k[28] * (t459 - t453);
-        let t475: f64 = k[29] * (t463 - t457);
-        let t476: f64 = k[29] * (t464 - t458);
-        let t477: f64 = k[29] * (t465 - t459);
-        let t478: f64 = k[30] * (-(k[20] * t460) - t463);
-        let t479: f64 = k[30] * (-(k[20] * t461) - t464);
-        let t480: f64 = k[30] * (-(k[20] * t462) - t465);
-        let t481: f64 = t52 * t156 + s.q[0][1] * t468 - (t51 * t157 + s.q[0][2] * t467);
-        let t482: f64 = t50 * t157 + s.q[0][2] * t466 - (t52 * t155 + s.q[0][0] * t468);
-        let t483: f64 = t51 * t155 + s.q[0][0] * t467 - (t50 * t156 + s.q[0][1] * t466);
-        let t484: f64 = s.q[1][1] * t471 - s.q[1][2] * t470;
-        let t485: f64 = s.q[1][2] * t469 - s.q[1][0] * t471;
-        let t486: f64 = s.q[1][0] * t470 - s.q[1][1] * t469;
-        let t487: f64 = s.q[2][1] * t474 - s.q[2][2] * t473;
-        let t488: f64 = s.q[2][2] * t472 - s.q[2][0] * t474;
-        let t489: f64 = s.q[2][0] * t473 - s.q[2][1] * t472;
-        let t490: f64 = s.q[3][1] * t477 - s.q[3][2] * t476;
-        let t491: f64 = s.q[3][2] * t475 - s.q[3][0] * t477;
-        let t492: f64 = s.q[3][0] * t476 - s.q[3][1] * t475;
-        let t493: f64 = s.q[4][1] * t480 - s.q[4][2] * t479;
-        let t494: f64 = s.q[4][2] * t478 - s.q[4][0] * t480;
-        let t495: f64 = s.q[4][0] * t479 - s.q[4][1] * t478;
-        let t496: f64 = k[16] * (s.q[0][0] * t161 + s.q[0][1] * t162 + s.q[0][2] * t163);
-        let t497: f64 = k[17] * (s.q[2][0] * t161 + s.q[2][1] * t162 + s.q[2][2] * t163);
-        let t498: f64 = s.omega[1][0] * t164;
-        let t499: f64 = s.omega[1][1] * t165;
-        let t500: f64 = s.omega[1][2] * t166;
-        let t501: f64 = tension_1 * t496;
-        let t502: f64 = k[11] * (t498 + t498 + (t499 + t499) + (t500 + t500))
-            - (-(tension_0 * t496) - tension_2 * t497);
-        let t503: f64 = t502 + t14 * t501;
-        let t504: f64 = t22 * (tension_1 * t497 + t20 * t503);
-        let t505: f64 = t16 * t503 + t20 * t504;
-        let t506: f64 = k[24] * t501 + t14 * t505;
-        let t507: f64 = t21 * t504;
-        let t508: f64 = t17 * t507;
-        let t509: f64 = s.q[0][0] * t506;
-        let t510: f64 = s.q[0][1] * t506;
-        let t511: f64 = s.q[0][2] * t506;
-        let t512: f64 = k[15] * t509;
-        out.a[3][14] = t512;
-        let t513: f64 = k[15] * t510;
-        out.a[4][14] = t513;
-        let t514: f64 = k[15] * t511;
-        out.a[5][14] = t514;
-        let t515: f64 = tension_1 * t161 + s.q[1][0] * t505;
-        let t516: f64 = tension_1 * t162 + s.q[1][1] * t505;
-        let t517: f64 = tension_1 * t163 + s.q[1][2] * t505;
-        let t518: f64 = k[16] * (t515 - t509);
-        let t519: f64 = k[16] * (t516 - t510);
-        let t520: f64 = k[16] * (t517 - t511);
-        let t521: f64 = s.q[2][0] * t504;
-        let t522: f64 = s.q[2][1] * t504;
-        let t523: f64 = s.q[2][2] * t504;
-        let t524: f64 = k[17] * (t521 - t515);
-        let t525: f64 = k[17] * (t522 - t516);
-        let t526: f64 = k[17] * (t523 - t517);
-        let t527: f64 = s.q[3][0] * t507;
-        let t528: f64 = s.q[3][1] * t507;
-        let t529: f64 = s.q[3][2] * t507;
-        let t530: f64 = k[18] * (t527 - t521);
-        let t531: f64 = k[18] * (t528 - t522);
-        let t532: f64 = k[18] * (t529 - t523);
-        let t533: f64 = s.q[4][0] * t508;
-        let t534: f64 = s.q[4][1] * t508;
-        let t535: f64 = s.q[4][2] * t508;
-        let t536: f64 = k[19] * (t533 - t527);
-        let t537: f64 = k[19] * (t534 - t528);
-        let t538: f64 = k[19] * (t535 - t529);
-        let t539: f64 = k[26] * (t518 - t512);
-        let t540: f64 = k[26] * (t519 - t513);
-        let t541: f64 = k[26] * (t520 - t514);
-        let t542: f64 = k[27] * (t524 - t518);
-        let t543: f64 = k[27] * (t525 - t519);
-        let t544: f64 = k[27] * (t526 - t520);
-        let t545: f64 = k[28] * (t530 - t524);
-        let t546: f64 = k[28] * (t531 - t525);
-        let t547: f64 = k[28] * (t532 - t526);
-        let t548: f64 = k[29] * (t536 - t530);
-        let t549: f64 = k[29] * (t537 - t531);
-        let t550: f64 = k[29] * (t538 - t532);
-        let t551: f64 = k[30] * (-(k[20] * t533) - t536);
-        let t552: f64 = k[30] * (-(k[20] * t534) - t537);
-        let t553: f64 = k[30] * (-(k[20] * t535) - t538);
-        let t554: f64 = s.q[0][1] * t541 - s.q[0][2] * t540;
-        let t555: f64 = s.q[0][2] * t539 - s.q[0][0] * t541;
-        let t556: f64 = s.q[0][0] * t540 - s.q[0][1] * t539;
-        let t557: f64 = t55 * t162 + s.q[1][1] * t544 - (t54 * t163 + s.q[1][2] * t543);
-        let t558: f64 = t53 * t163 + s.q[1][2] * t542 - (t55 * t161 + s.q[1][0] * t544);
-        let t559: f64 = t54 * t161 + s.q[1][0] * t543 - (t53 * t162 + s.q[1][1] * t542);
-        let t560: f64 = s.q[2][1] * t547 - s.q[2][2] * t546;
-        let t561: f64 = s.q[2][2] * t545 - s.q[2][0] * t547;
-        let t562: f64 = s.q[2][0] * t546 - s.q[2][1] * t545;
-        let t563: f64 = s.q[3][1] * t550 - s.q[3][2] * t549;
-        let t564: f64 = s.q[3][2] * t548 - s.q[3][0] * t550;
-        let t565: f64 = s.q[3][0] * t549 - s.q[3][1] * t548;
-        let t566: f64 = s.q[4][1] * t553 - s.q[4][2] * t552;
-        let t567: f64 = s.q[4][2] * t551 - s.q[4][0] * t553;
-        let t568: f64 = s.q[4][0] * t552 - s.q[4][1] * t551;
-        let t569: f64 = k[16] * (s.q[0][0] * t167 + s.q[0][1] * t168 + s.q[0][2] * t169);
-        let t570: f64 = k[17] * (s.q[2][0] * t167 + s.q[2][1] * t168 + s.q[2][2] * t169);
-        let t571: f64 = s.omega[1][0] * t170;
-        let t572: f64 = s.omega[1][1] * t171;
-        let t573: f64 = s.omega[1][2] * t172;
-        let t574: f64 = tension_1 * t569;
-        let t575: f64 = k[11] * (t571 + t571 + (t572 + t572) + (t573 + t573))
-            - (-(tension_0 * t569) - tension_2 * t570);
-        let t576: f64 = t575 + t14 * t574;
-        let t577: f64 = t22 * (tension_1 * t570 + t20 * t576);
-        let t578: f64 = t16 * t576 + t20 * t577;
-        let t579: f64 = k[24] * t574 + t14 * t578;
-        let t580: f64 = t21 * t577;
-        let t581: f64 = t17 * t580;
-        let t582: f64 = s.q[0][0] * t579;
-        let t583: f64 = s.q[0][1] * t579;
-        let t584: f64 = s.q[0][2] * t579;
-        let t585: f64 = k[15] * t582;
-        out.a[3][15] = t585;
-        let t586: f64 = k[15] * t583;
-        out.a[4][15] = t586;
-        let t587: f64 = k[15] * t584;
-        out.a[5][15] = t587;
-        let t588: f64 = tension_1 * t167 + s.q[1][0] * t578;
-        let t589: f64 = tension_1 * t168 + s.q[1][1] * t578;
-        let t590: f64 = tension_1 * t169 + s.q[1][2] * t578;
-        let t591: f64 = k[16] * (t588 - t582);
-        let t592: f64 = k[16] * (t589 - t583);
-        let t593: f64 = k[16] * (t590 - t584);
-        let t594: f64 = s.q[2][0] * t577;
-        let t595: f64 = s.q[2][1] * t577;
-        let t596: f64 = s.q[2][2] * t577;
-        let t597: f64 = k[17] * (t594 - t588);
-        let t598: f64 = k[17] * (t595 - t589);
-        let t599: f64 = k[17] * (t596 - t590);
-        let t600: f64 = s.q[3][0] * t580;
-        let t601: f64 = s.q[3][1] * t580;
-        let t602: f64 = s.q[3][2] * t580;
-        let t603: f64 = k[18] * (t600 - t594);
-        let t604: f64 = k[18] * (t601 - t595);
-        let t605: f64 = k[18] * (t602 - t596);
-        let t606: f64 = s.q[4][0] * t581;
-        let t607: f64 = s.q[4][1] * t581;
-        let t608: f64 = s.q[4][2] * t581;
-        let t609: f64 = k[19] * (t606 - t600);
-        let t610: f64 = k[19] * (t607 - t601);
-        let t611: f64 = k[19] * (t608 - t602);
-        let t612: f64 = k[26] * (t591 - t585);
-        let t613: f64 = k[26] * (t592 - t586);
-        let t614: f64 = k[26] * (t593 - t587);
-        let t615: f64 = k[27] * (t597 - t591);
-        let t616: f64 = k[27] * (t598 - t592);
-        let t617: f64 = k[27] * (t599 - t593);
-        let t618: f64 = k[28] * (t603 - t597);
-        let t619: f64 = k[28] * (t604 - t598);
-        let t620: f64 = k[28] * (t605 - t599);
-        let t621: f64 = k[29] * (t609 - t603);
-        let t622: f64 = k[29] * (t610 - t604);
-        let t623: f64 = k[29] * (t611 - t605);
-        let t624: f64 = k[30] * (-(k[20] * t606) - t609);
-        let t625: f64 = k[30] * (-(k[20] * t607) - t610);
-        let t626: f64 = k[30] * (-(k[20] * t608) - t611);
-        let t627: f64 = s.q[0][1] * t614 - s.q[0][2] * t613;
-        let t628: f64 = s.q[0][2] * t612 - s.q[0][0] * t614;
-        let t629: f64 = s.q[0][0] * t613 - s.q[0][1] * t612;
-        let t630: f64 = t55 * t168 + s.q[1][1] * t617 - (t54 * t169 + s.q[1][2] * t616);
-        let t631: f64 = t53 * t169 + s.q[1][2] * t615 - (t55 * t167 + s.q[1][0] * t617);
-        let t632: f64 = t54 * t167 + s.q[1][0] * t616 - (t53 * t168 + s.q[1][1] * t615);
-        let t633: f64 = s.q[2][1] * t620 - s.q[2][2] * t619;
-        let t634: f64 = s.q[2][2] * t618 - s.q[2][0] * t620;
-        let t635: f64 = s.q[2][0] * t619 - s.q[2][1] * t618;
-        let t636: f64 = s.q[3][1] * t623 - s.q[3][2] * t622;
-        let t637: f64 = s.q[3][2] * t621 - s.q[3][0] * t623;
-        let t638: f64 = s.q[3][0] * t622 - s.q[3][1] * t621;
-        let t639: f64 = s.q[4][1] * t626 - s.q[4][2] * t625;
-        let t640: f64 = s.q[4][2] * t624 - s.q[4][0] * t626;
-        let t641: f64 = s.q[4][0] * t625 - s.q[4][1] * t624;
-        let t642: f64 = k[17] * (s.q[1][0] * t173 + s.q[1][1] * t174 + s.q[1][2] * t175);
-        let t643: f64 = k[18] * (s.q[3][0] * t173 + s.q[3][1] * t174 + s.q[3][2] * t175);
-        let t644: f64 = s.omega[2][0] * t176;
-        let t645: f64 = s.omega[2][1] * t177;
-        let t646: f64 = s.omega[2][2] * t178;
-        let t647: f64 = tension_2 * t642;
-        let t648: f64 = tension_2 * t643;
-        let t649: f64 = k[12] * (t644 + t644 + (t645 + t645) + (t646 + t646))
-            - (-(tension_1 * t642) - tension_3 * t643);
-        let t650: f64 = t22 * (t649 + t20 * t647 + t21 * t648);
-        let t651: f64 = t16 * t647 + t20 * t650;
-        let t652: f64 = t14 * t651;
-        let t653: f64 = t19 * t648 + t21 * t650;
-        let t654: f64 = t17 * t653;
-        let t655: f64 = s.q[0][0] * t652;
-        let t656: f64 = s.q[0][1] * t652;
-        let t657: f64 = s.q[0][2] * t652;
-        let t658: f64 = k[15] * t655;
-        out.a[3][16] = t658;
-        let t659: f64 = k[15] * t656;
-        out.a[4][16] = t659;
-        let t660: f64 = k[15] * t657;
-        out.a[5][16] = t660;
-        let t661: f64 = s.q[1][0] * t651;
-        let t662: f64 = s.q[1][1] * t651;
-        let t663: f64 = s.q[1][2] * t651;
-        let t664: f64 = k[16] * (t661 - t655);
-        let t665: f64 = k[16] * (t662 - t656);
-        let t666: f64 = k[16] * (t663 - t657);
-        let t667: f64 = tension_2 * t173 + s.q[2][0] * t650;
-        let t668: f64 = tension_2 * t174 + s.q[2][1] * t650;
-        let t669: f64 = tension_2 * t175 + s.q[2][2] * t650;
-        let t670: f64 = k[17] * (t667 - t661);
-        let t671: f64 = k[17] * (t668 - t662);
-        let t672: f64 = k[17] * (t669 - t663);
-        let t673: f64 = s.q[3][0] * t653;
-        let t674: f64 = s.q[3][1] * t653;
-        let t675: f64 = s.q[3][2] * t653;
-        let t676: f64 = k[18] * (t673 - t667);
-        let t677: f64 = k[18] * (t674 - t668);
-        let t678: f64 = k[18] * (t675 - t669);
-        let t679: f64 = s.q[4][0] * t654;
-        let t680: f64 = s.q[4][1] * t654;
-        let t681: f64 = s.q[4][2] * t654;
-        let t682: f64 = k[19] * (t679 - t673);
-        let t683: f64 = k[19] * (t680 - t674);
-        let t684: f64 = k[19] * (t681 - t675);
-        let t685: f64 = k[26] * (t664 - t658);
-        let t686: f64 = k[26] * (t665 - t659);
-        let t687: f64 = k[26] * (t666 - t660);
-        let t688: f64 = k[27] * (t670 - t664);
-        let t689: f64 = k[27] * (t671 - t665);
-        let t690: f64 = k[27] * (t672 - t666);
-        let t691: f64 = k[28] * (t676 - t670);
-        let t692: f64 = k[28] * (t677 - t671);
-        let t693: f64 = k[28] * (t678 - t672);
-        let t694: f64 = k[29] * (t682 - t676);
-        let t695: f64 = k[29] * (t683 - t677);
-        let t696: f64 = k[29] * (t684 - t678);
-        let t697: f64 = k[30] * (-(k[20] * t679) - t682);
-        let t698: f64 = k[30] * (-(k[20] * t680) - t683);
-        let t699: f64 = k[30] * (-(k[20] * t681) - t684);
-        let t700: f64 = s.q[0][1] * t687 - s.q[0][2] * t686;
-        let t701: f64 = s.q[0][2] * t685 - s.q[0][0] * t687;
-        let t702: f64 = s.q[0][0] * t686 - s.q[0][1] * t685;
-        let t703: f64 = s.q[1][1] * t690 - s.q[1][2] * t689;
-        let t704: f64 = s.q[1][2] * t688 - s.q[1][0] * t690;
-        let t705: f64 = s.q[1][0] * t689 - s.q[1][1] * t688;
-        let t706: f64 = t58 * t174 + s.q[2][1] * t693 - (t57 * t175 + s.q[2][2] * t692);
-        let t707: f64 = t56 * t175 + s.q[2][2] * t691 - (t58 * t173 + s.q[2][0] * t693);
-        let t708: f64 = t57 * t173 + s.q[2][0] * t692 - (t56 * t174 + s.q[2][1] * t691);
-        let t709: f64 = s.q[3][1] * t696 - s.q[3][2] * t695;
-        let t710: f64 = s.q[3][2] * t694 - s.q[3][0] * t696;
-        let t711: f64 = s.q[3][0] * t695 - s.q[3][1] * t694;
-        let t712: f64 = s.q[4][1] * t699 - s.q[4][2] * t698;
-        let t713: f64 = s.q[4][2] * t697 - s.q[4][0] * t699;
-        let t714: f64 = s.q[4][0] * t698 - s.q[4][1] * t697;
-        let t715: f64 = k[17] * (s.q[1][0] * t179 + s.q[1][1] * t180 + s.q[1][2] * t181);
-        let t716: f64 = k[18] * (s.q[3][0] * t179 + s.q[3][1] * t180 + s.q[3][2] * t181);
-        let t717: f64 = s.omega[2][0] * t182;
-        let t718: f64 = s.omega[2][1] * t183;
-        let t719: f64 = s.omega[2][2] * t184;
-        let t720: f64 = tension_2 * t715;
-        let t721: f64 = tension_2 * t716;
-        let t722: f64 = k[12] * (t717 + t717 + (t718 + t718) + (t719 + t719))
-            - (-(tension_1 * t715) - tension_3 * t716);
-        let t723: f64 = t22 * (t722 + t20 * t720 + t21 * t721);
-        let t724: f64 = t16 * t720 + t20 * t723;
-        let t725: f64 = t14 * t724;
-        let t726: f64 = t19 * t721 + t21 * t723;
-        let t727: f64 = t17 * t726;
-        let t728: f64 = s.q[0][0] * t725;
-        let t729: f64 = s.q[0][1] * t725;
-        let t730: f64 = s.q[0][2] * t725;
-        let t731: f64 = k[15] * t728;
-        out.a[3][17] = t731;
-        let t732: f64 = k[15] * t729;
-        out.a[4][17] = t732;
-        let t733: f64 = k[15] * t730;
-        out.a[5][17] = t733;
-        let t734: f64 = s.q[1][0] * t724;
-        let t735: f64 = s.q[1][1] * t724;
-        let t736: f64 = s.q[1][2] * t724;
-        let t737: f64 = k[16] * (t734 - t728);
-        let t738: f64 = k[16] * (t735 - t729);
-        let t739: f64 = k[16] * (t736 - t730);
-        let t740: f64 = tension_2 * t179 + s.q[2][0] * t723;
-        let t741: f64 = tension_2 * t180 + s.q[2][1] * t723;
-        let t742: f64 = tension_2 * t181 + s.q[2][2] * t723;
-        let t743: f64 = k[17] * (t740 - t734);
-        let t744: f64 = k[17] * (t741 - t735);
-        let t745: f64 = k[17] * (t742 - t736);
-        let t746: f64 = s.q[3][0] * t726;
-        let t747: f64 = s.q[3][1] * t726;
-        let t748: f64 = s.q[3][2] * t726;
-        let t749: f64 = k[18] * (t746 - t740);
-        let t750: f64 = k[18] * (t747 - t741);
-        let t751: f64 = k[18] * (t748 - t742);
-        let t752: f64 = s.q[4][0] * t727;
-        let t753: f64 = s.q[4][1] * t727;
-        let t754: f64 = s.q[4][2] * t727;
-        let t755: f64 = k[19] * (t752 - t746);
-        let t756: f64 = k[19] * (t753 - t747);
-        let t757: f64 = k[19] * (t754 - t748);
-        let t758: f64 = k[26] * (t737 - t731);
-        let t759: f64 = k[26] * (t738 - t732);
-        let t760: f64 = k[26] * (t739 - t733);
-        let t761: f64 = k[27] * (t743 - t737);
-        let t762: f64 = k[27] * (t744 - t738);
-        let t763: f64 = k[27] * (t745 - t739);
-        let t764: f64 = k[28] * (t749 - t743);
-        let t765: f64 = k[28] * (t750 - t744);
-        let t766: f64 = k[28] * (t751 - t745);
-        let t767: f64 = k[29] * (t755 - t749);
-        let t768: f64 = k[29] * (t756 - t750);
-        let t769: f64 = k[29] * (t757 - t751);
-        let t770: f64 = k[30] * (-(k[20] * t752) - t755);
-        let t771: f64 = k[30] * (-(k[20] * t753) - t756);
-        let t772: f64 = k[30] * (-(k[20] * t754) - t757);
-        let t773: f64 = s.q[0][1] * t760 - s.q[0][2] * t759;
-        let t774: f64 = s.q[0][2] * t758 - s.q[0][0] * t760;
-        let t775: f64 = s.q[0][0] * t759 - s.q[0][1] * t758;
-        let t776: f64 = s.q[1][1] * t763 - s.q[1][2] * t762;
-        let t777: f64 = s.q[1][2] * t761 - s.q[1][0] * t763;
-        let t778: f64 = s.q[1][0] * t762 - s.q[1][1] * t761;
-        let t779: f64 = t58 * t180 + s.q[2][1] * t766 - (t57 * t181 + s.q[2][2] * t765);
-        let t780: f64 = t56 * t181 + s.q[2][2] * t764 - (t58 * t179 + s.q[2][0] * t766);
-        let t781: f64 = t57 * t179 + s.q[2][0] * t765 - (t56 * t180 + s.q[2][1] * t764);
-        let t782: f64 = s.q[3][1] * t769 - s.q[3][2] * t768;
-        let t783: f64 = s.q[3][2] * t767 - s.q[3][0] * t769;
-        let t784: f64 = s.q[3][0] * t768 - s.q[3][1] * t767;
-        let t785: f64 = s.q[4][1] * t772 - s.q[4][2] * t771;
-        let t786: f64 = s.q[4][2] * t770 - s.q[4][0] * t772;
-        let t787: f64 = s.q[4][0] * t771 - s.q[4][1] * t770;
-        let t788: f64 = k[18] * (s.q[2][0] * t185 + s.q[2][1] * t186 + s.q[2][2] * t187);
-        let t789: f64 = k[19] * (s.q[4][0] * t185 + s.q[4][1] * t186 + s.q[4][2] * t187);
-        let t790: f64 = s.omega[3][0] * t188;
-        let t791: f64 = s.omega[3][1] * t189;
-        let t792: f64 = s.omega[3][2] * t190;
-        let t793: f64 = tension_3 * t789;
-        let t794: f64 = k[13] * (t790 + t790 + (t791 + t791) + (t792 + t792))
-            - (-(tension_2 * t788) - tension_4 * t789);
-        let t795: f64 = t794 + t17 * t793;
-        let t796: f64 = t22 * (tension_3 * t788 + t21 * t795);
-        let t797: f64 = t20 * t796;
-        let t798: f64 = t14 * t797;
-        let t799: f64 = t19 * t795 + t21 * t796;
-        let t800: f64 = k[25] * t793 + t17 * t799;
-        let t801: f64 = s.q[0][0] * t798;
-        let t802: f64 = s.q[0][1] * t798;
-        let t803: f64 = s.q[0][2] * t798;
-        let t804: f64 = k[15] * t801;
-        out.a[3][18] = t804;
-        let t805: f64 = k[15] * t802;
-        out.a[4][18] = t805;
-        let t806: f64 = k[15] * t803;
-        out.a[5][18] = t806;
-        let t807: f64 = s.q[1][0] * t797;
-        let t808: f64 = s.q[1][1] * t797;
-        let t809: f64 = s.q[1][2] * t797;
-        let t810: f64 = k[16] * (t807 - t801);
-        let t811: f64 = k[16] * (t808 - t802);
-        let t812: f64 = k[16] * (t809 - t803);
-        let t813: f64 = s.q[2][0] * t796;
-        let t814: f64 = s.q[2][1] * t796;
-        let t815: f64 = s.q[2][2] * t796;
-        let t816: f64 = k[17] * (t813 - t807);
-        let t817: f64 = k[17] * (t814 - t808);
-        let t818: f64 = k[17] * (t815 - t809);
-        let t819: f64 = tension_3 * t185 + s.q[3][0] * t799;
-        let t820: f64 = tension_3 * t186 + s.q[3][1] * t799;
-        let t821: f64 = tension_3 * t187 + s.q[3][2] * t799;
-        let t822: f64 = k[18] * (t819 - t813);
-        let t823: f64 = k[18] * (t820 - t814);
-        let t824: f64 = k[18] * (t821 - t815);
-        let t825: f64 = s.q[4][0] * t800;
-        let t826: f64 = s.q[4][1] * t800;
-        let t827: f64 = s.q[4][2] * t800;
-        let t828: f64 = k[19] * (t825 - t819);
-        let t829: f64 = k[19] * (t826 - t820);
-        let t830: f64 = k[19] * (t827 - t821);
-        let t831: f64 = k[26] * (t810 - t804);
-        let t832: f64 = k[26] * (t811 - t805);
-        let t833: f64 = k[26] * (t812 - t806);
-        let t834: f64 = k[27] * (t816 - t810);
-        let t835: f64 = k[27] * (t817 - t811);
-        let t836: f64 = k[27] * (t818 - t812);
-        let t837: f64 = k[28] * (t822 - t816);
-        let t838: f64 = k[28] * (t823 - t817);
-        let t839: f64 = k[28] * (t824 - t818);
-        let t840: f64 = k[29] * (t828 - t822);
-        let t841: f64 = k[29] * (t829 - t823);
-        let t842: f64 = k[29] * (t830 - t824);
-        let t843: f64 = k[30] * (-(k[20] * t825) - t828);
-        let t844: f64 = k[30] * (-(k[20] * t826) - t829);
-        let t845: f64 = k[30] * (-(k[20] * t827) - t830);
-        let t846: f64 = s.q[0][1] * t833 - s.q[0][2] * t832;
-        let t847: f64 = s.q[0][2] * t831 - s.q[0][0] * t833;
-        let t848: f64 = s.q[0][0] * t832 - s.q[0][1] * t831;
-        let t849: f64 = s.q[1][1] * t836 - s.q[1][2] * t835;
-        let t850: f64 = s.q[1][2] * t834 - s.q[1][0] * t836;
-        let t851: f64 = s.q[1][0] * t835 - s.q[1][1] * t834;
-        let t852: f64 = s.q[2][1] * t839 - s.q[2][2] * t838;
-        let t853: f64 = s.q[2][2] * t837 - s.q[2][0] * t839;
-        let t854: f64 = s.q[2][0] * t838 - s.q[2][1] * t837;
-        let t855: f64 = t61 * t186 + s.q[3][1] * t842 - (t60 * t187 + s.q[3][2] * t841);
-        let t856: f64 = t59 * t187 + s.q[3][2] * t840 - (t61 * t185 + s.q[3][0] * t842);
-        let t857: f64 = t60 * t185 + s.q[3][0] * t841 - (t59 * t186 + s.q[3][1] * t840);
-        let t858: f64 = s.q[4][1] * t845 - s.q[4][2] * t844;
-        let t859: f64 = s.q[4][2] * t843 - s.q[4][0] * t845;
-        let t860: f64 = s.q[4][0] * t844 - s.q[4][1] * t843;
-        let t861: f64 = k[18] * (s.q[2][0] * t191 + s.q[2][1] * t192 + s.q[2][2] * t193);
-        let t862: f64 = k[19] * (s.q[4][0] * t191 + s.q[4][1] * t192 + s.q[4][2] * t193);
-        let t863: f64 = s.omega[3][0] * t194;
-        let t864: f64 = s.omega[3][1] * t195;
-        let t865: f64 = s.omega[3][2] * t196;
-        let t866: f64 = tension_3 * t862;
-        let t867: f64 = k[13] * (t863 + t863 + (t864 + t864) + (t865 + t865))
-            - (-(tension_2 * t861) - tension_4 * t862);
-        let t868: f64 = t867 + t17 * t866;
-        let t869: f64 = t22 * (tension_3 * t861 + t21 * t868);
-        let t870: f64 = t20 * t869;
-        let t871: f64 = t14 * t870;
-        let t872: f64 = t19 * t868 + t21 * t869;
-        let t873: f64 = k[25] * t866 + t17 * t872;
-        let t874: f64 = s.q[0][0] * t871;
-        let t875: f64 = s.q[0][1] * t871;
-        let t876: f64 = s.q[0][2] * t871;
-        let t877: f64 = k[15] * t874;
-        out.a[3][19] = t877;
-        let t878: f64 = k[15] * t875;
-        out.a[4][19] = t878;
-        let t879: f64 = k[15] * t876;
-        out.a[5][19] = t879;
-        let t880: f64 = s.q[1][0] * t870;
-        let t881: f64 = s.q[1][1] * t870;
-        let t882: f64 = s.q[1][2] * t870;
-        let t883: f64 = k[16] * (t880 - t874);
-        let t884: f64 = k[16] * (t881 - t875);
-        let t885: f64 = k[16] * (t882 - t876);
-        let t886: f64 = s.q[2][0] * t869;
-        let t887: f64 = s.q[2][1] * t869;
-        let t888: f64 = s.q[2][2] * t869;
-        let t889: f64 = k[17] * (t886 - t880);
-        let t890: f64 = k[17] * (t887 - t881);
-        let t891: f64 = k[17] * (t888 - t882);
-        let t892: f64 = tension_3 * t191 + s.q[3][0] * t872;
-        let t893: f64 = tension_3 * t192 + s.q[3][1] * t872;
-        let t894: f64 = tension_3 * t193 + s.q[3][2] * t872;
-        let t895: f64 = k[18] * (t892 - t886);
-        let t896: f64 = k[18] * (t893 - t887);
-        let t897: f64 = k[18] * (t894 - t888);
-        let t898: f64 = s.q[4][0] * t873;
-        let t899: f64 = s.q[4][1] * t873;
-        let t900: f64 = s.q[4][2] * t873;
-        let t901: f64 = k[19] * (t898 - t892);
-        let t902: f64 = k[19] * (t899 - t893);
-        let t903: f64 = k[19] * (t900 - t894);
-        let t904: f64 = k[26] * (t883 - t877);
-        let t905: f64 = k[26] * (t884 - t878);
-        let t906: f64 = k[26] * (t885 - t879);
-        let t907: f64 = k[27] * (t889 - t883);
-        let t908: f64 = k[27] * (t890 - t884);
-        let t909: f64 = k[27] * (t891 - t885);
-        let t910: f64 = k[28] * (t895 - t889);
-        let t911: f64 = k[28] * (t896 - t890);
-        let t912: f64 = k[28] * (t897 - t891);
-        let t913: f64 = k[29] * (t901 - t895);
-        let t914: f64 = k[29] * (t902 - t896);
-        let t915: f64 = k[29] * (t903 - t897);
-        let t916: f64 = k[30] * (-(k[20] * t898) - t901);
-        let t917: f64 = k[30] * (-(k[20] * t899) - t902);
-        let t918: f64 = k[30] * (-(k[20] * t900) - t903);
-        let t919: f64 = s.q[0][1] * t906 - s.q[0][2] * t905;
-        let t920: f64 = s.q[0][2] * t904 - s.q[0][0] * t906;
-        let t921: f64 = s.q[0][0] * t905 - s.q[0][1] * t904;
-        let t922: f64 = s.q[1][1] * t909 - s.q[1][2] * t908;
-        let t923: f64 = s.q[1][2] * t907 - s.q[1][0] * t909;
-        let t924: f64 = s.q[1][0] * t908 - s.q[1][1] * t907;
-        let t925: f64 = s.q[2][1] * t912 - s.q[2][2] * t911;
-        let t926: f64 = s.q[2][2] * t910 - s.q[2][0] * t912;
-        let t927: f64 = s.q[2][0] * t911 - s.q[2][1] * t910;
-        let t928: f64 = t61 * t192 + s.q[3][1] * t915 - (t60 * t193 + s.q[3][2] * t914);
-        let t929: f64 = t59 * t193 + s.q[3][2] * t913 - (t61 * t191 + s.q[3][0] * t915);
-        let t930: f64 = t60 * t191 + s.q[3][0] * t914 - (t59 * t192 + s.q[3][1] * t913);
-        let t931: f64 = s.q[4][1] * t918 - s.q[4][2] * t917;
-        let t932: f64 = s.q[4][2] * t916 - s.q[4][0] * t918;
-        let t933: f64 = s.q[4][0] * t917 - s.q[4][1] * t916;
-        let t934: f64 = k[19] * (s.q[3][0] * t197 + s.q[3][1] * t198 + s.q[3][2] * t199);
-        let t935: f64 = s.omega[4][0] * t200;
-        let t936: f64 = s.omega[4][1] * t201;
-        let t937: f64 = s.omega[4][2] * t202;
-        let t938: f64 = k[14] * (t935 + t935 + (t936 + t936) + (t937 + t937)) + tension_3 * t934;
-        let t939: f64 = tension_4 * t934 + t17 * t938;
-        let t940: f64 = t22 * (t21 * t939);
-        let t941: f64 = t20 * t940;
-        let t942: f64 = t14 * t941;
-        let t943: f64 = t19 * t939 + t21 * t940;
-        let t944: f64 = k[25] * t938 + t17 * t943;
-        let t945: f64 = s.q[0][0] * t942;
-        let t946: f64 = s.q[0][1] * t942;
-        let t947: f64 = s.q[0][2] * t942;
-        let t948: f64 = k[15] * t945;
-        out.a[3][20] = t948;
-        let t949: f64 = k[15] * t946;
-        out.a[4][20] = t949;
-        let t950: f64 = k[15] * t947;
-        out.a[5][20] = t950;
-        let t951: f64 = s.q[1][0] * t941;
-        let t952: f64 = s.q[1][1] * t941;
-        let t953: f64 = s.q[1][2] * t941;
-        let t954: f64 = k[16] * (t951 - t945);
-        let t955: f64 = k[16] * (t952 - t946);
-        let t956: f64 = k[16] * (t953 - t947);
-        let t957: f64 = s.q[2][0] * t940;
-        let t958: f64 = s.q[2][1] * t940;
-        let t959: f64 = s.q[2][2] * t940;
-        let t960: f64 = k[17] * (t957 - t951);
-        let t961: f64 = k[17] * (t958 - t952);
-        let t962: f64 = k[17] * (t959 - t953);
-        let t963: f64 = s.q[3][0] * t943;
-        let t964: f64 = s.q[3][1] * t943;
-        let t965: f64 = s.q[3][2] * t943;
-        let t966: f64 = k[18] * (t963 - t957);
-        let t967: f64 = k[18] * (t964 - t958);
-        let t968: f64 = k[18] * (t965 - t959);
-        let t969: f64 = tension_4 * t197 + s.q[4][0] * t944;
-        let t970: f64 = tension_4 * t198 + s.q[4][1] * t944;
-        let t971: f64 = tension_4 * t199 + s.q[4][2] * t944;
-        let t972: f64 = k[19] * (t969 - t963);
-        let t973: f64 = k[19] * (t970 - t964);
-        let t974: f64 = k[19] * (t971 - t965);
-        let t975: f64 = k[26] * (t954 - t948);
-        let t976: f64 = k[26] * (t955 - t949);
-        let t977: f64 = k[26] * (t956 - t950);
-        let t978: f64 = k[27] * (t960 - t954);
-        let t979: f64 = k[27] * (t961 - t955);
-        let t980: f64 = k[27] * (t962 - t956);
-        let t981: f64 = k[28] * (t966 - t960);
-        let t982: f64 = k[28] * (t967 - t961);
-        let t983: f64 = k[28] * (t968 - t962);
-        let t984: f64 = k[29] * (t972 - t966);
-        let t985: f64 = k[29] * (t973 - t967);
-        let t986: f64 = k[29] * (t974 - t968);
-        let t987: f64 = k[30] * (-(k[20] * t969) - t972);
-        let t988: f64 = k[30] * (-(k[20] * t970) - t973);
-        let t989: f64 = k[30] * (-(k[20] * t971) - t974);
-        let t990: f64 = s.q[0][1] * t977 - s.q[0][2] * t976;
-        let t991: f64 = s.q[0][2] * t975 - s.q[0][0] * t977;
-        let t992: f64 = s.q[0][0] * t976 - s.q[0][1] * t975;
-        let t993: f64 = s.q[1][1] * t980 - s.q[1][2] * t979;
-        let t994: f64 = s.q[1][2] * t978 - s.q[1][0] * t980;
-        let t995: f64 = s.q[1][0] * t979 - s.q[1][1] * t978;
-        let t996: f64 = s.q[2][1] * t983 - s.q[2][2] * t982;
-        let t997: f64 = s.q[2][2] * t981 - s.q[2][0] * t983;
-        let t998: f64 = s.q[2][0] * t982 - s.q[2][1] * t981;
-        let t999: f64 = s.q[3][1] * t986 - s.q[3][2] * t985;
-        let t1000: f64 = s.q[3][2] * t984 - s.q[3][0] * t986;
-        let t1001: f64 = s.q[3][0] * t985 - s.q[3][1] * t984;
-        let t1002: f64 = t64 * t198 + s.q[4][1] * t989 - (t63 * t199 + s.q[4][2] * t988);
-        let t1003: f64 = t62 * t199 + s.q[4][2] * t987 - (t64 * t197 + s.q[4][0] * t989);
-        let t1004: f64 = t63 * t197 + s.q[4][0] * t988 - (t62 * t198 + s.q[4][1] * t987);
-        let t1005: f64 = k[19] * (s.q[3][0] * t203 + s.q[3][1] * t204 + s.q[3][2] * t205);
-        let t1006: f64 = s.omega[4][0] * t206;
-        let t1007: f64 = s.omega[4][1] * t207;
-        let t1008: f64 = s.omega[4][2] * t208;
-        let t1009: f64 = k[14] * (t1006 + t1006 + (t1007 + t1007) + (t1008 + t1008))
-            + tension_3 * t1005;
-        let t1010: f64 = tension_4 * t1005 + t17 * t1009;
-        let t1011: f64 = t22 * (t21 * t1010);
-        let t1012: f64 = t20 * t1011;
-        let t1013: f64 = t14 * t1012;
-        let t1014: f64 = t19 * t1010 + t21 * t1011;
-        let t1015: f64 = k[25] * t1009 + t17 * t1014;
-        let t1016: f64 = s.q[0][0] * t1013;
-        let t1017: f64 = s.q[0][1] * t1013;
-        let t1018: f64 = s.q[0][2] * t1013;
-        let t1019: f64 = k[15] * t1016;
-        out.a[3][21] = t1019;
-        let t1020: f64 = k[15] * t1017;
-        out.a[4][21] = t1020;
-        let t1021: f64 = k[15] * t1018;
-        out.a[5][21] = t1021;
-        let t1022: f64 = s.q[1][0] * t1012;
-        let t1023: f64 = s.q[1][1] * t1012;
-        let t1024: f64 = s.q[1][2] * t1012;
-        let t1025: f64 = k[16] * (t1022 - t1016);
-        let t1026: f64 = k[16] * (t1023 - t1017);
-        let t1027: f64 = k[16] * (t1024 - t1018);
-        let t1028: f64 = s.q[2][0] * t1011;
-        let t1029: f64 = s.q[2][1] * t1011;
-        let t1030: f64 = s.q[2][2] * t1011;
-        let t1031: f64 = k[17] * (t1028 - t1022);
-        let t1032: f64 = k[17] * (t1029 - t1023);
-        let t1033: f64 = k[17] * (t1030 - t1024);
-        let t1034: f64 = s.q[3][0] * t1014;
-        let t1035: f64 = s.q[3][1] * t1014;
-        let t1036: f64 = s.q[3][2] * t1014;
-        let t1037: f64 = k[18] * (t1034 - t1028);
-        let t1038: f64 = k[18] * (t1035 - t1029);
-        let t1039: f64 = k[18] * (t1036 - t1030);
-        let t1040: f64 = tension_4 * t203 + s.q[4][0] * t1015;
-        let t1041: f64 = tension_4 * t204 + s.q[4][1] * t1015;
-        let t1042: f64 = tension_4 * t205 + s.q[4][2] * t1015;
-        let t1043: f64 = k[19] * (t1040 - t1034);
-        let t1044: f64 = k[19] * (t1041 - t1035);
-        let t1045: f64 = k[19] * (t1042 - t1036);
-        let t1046: f64 = k[26] * (t1025 - t1019);
-        let t1047: f64 = k[26] * (t1026 - t1020);
-        let t1048: f64 = k[26] * (t1027 - t1021);
-        let t1049: f64 = k[27] * (t1031 - t1025);
-        let t1050: f64 = k[27] * (t1032 - t1026);
-        let t1051: f64 = k[27] * (t1033 - t1027);
-        let t1052: f64 = k[28] * (t1037 - t1031);
-        let t1053: f64 = k[28] * (t1038 - t1032);
-        let t1054: f64 = k[28] * (t1039 - t1033);
-        let t1055: f64 = k[29] * (t1043 - t1037);
-        let t1056: f64 = k[29] * (t1044 - t1038);
-        let t1057: f64 = k[29] * (t1045 - t1039);
-        let t1058: f64 = k[30] * (-(k[20] * t1040) - t1043);
-        let t1059: f64 = k[30] * (-(k[20] * t1041) - t1044);
-        let t1060: f64 = k[30] * (-(k[20] * t1042) - t1045);
-        let t1061: f64 = s.q[0][1] * t1048 - s.q[0][2] * t1047;
-        let t1062: f64 = s.q[0][2] * t1046 - s.q[0][0] * t1048;
-        let t1063: f64 = s.q[0][0] * t1047 - s.q[0][1] * t1046;
-        let t1064: f64 = s.q[1][1] * t1051 - s.q[1][2] * t1050;
-        let t1065: f64 = s.q[1][2] * t1049 - s.q[1][0] * t1051;
-        let t1066: f64 = s.q[1][0] * t1050 - s.q[1][1] * t1049;
-        let t1067: f64 = s.q[2][1] * t1054 - s.q[2][2] * t1053;
-        let t1068: f64 = s.q[2][2] * t1052 - s.q[2][0] * t1054;
-        let t1069: f64 = s.q[2][0] * t1053 - s.q[2][1] * t1052;
-        let t1070: f64 = s.q[3][1] * t1057 - s.q[3][2] * t1056;
-        let t1071: f64 = s.q[3][2] * t1055 - s.q[3][0] * t1057;
-        let t1072: f64 = s.q[3][0] * t1056 - s.q[3][1] * t1055;
-        let t1073: f64 = t64 * t204 + s.q[4][1] * t1060 - (t63 * t205 + s.q[4][2] * t1059);
-        let t1074: f64 = t62 * t205 + s.q[4][2] * t1058 - (t64 * t203 + s.q[4][0] * t1060);
-        let t1075: f64 = t63 * t203 + s.q[4][0] * t1059 - (t62 * t204 + s.q[4][1] * t1058);
-        let t1076: f64 = s.omega[0][0] * t96;
-        let t1077: f64 = s.omega[0][1] * t97;
-        let t1078: f64 = s.omega[0][2] * t98;
-        let t1079: f64 = k[10] * (t1076 + t1076 + (t1077 + t1077) + (t1078 + t1078));
-        let t1080: f64 = t14 * t1079;
-        let t1081: f64 = t22 * (t20 * t1080);
-        let t1082: f64 = t16 * t1080 + t20 * t1081;
-        let t1083: f64 = k[24] * t1079 + t14 * t1082;
-        let t1084: f64 = t21 * t1081;
-        let t1085: f64 = t17 * t1084;
-        let t1086: f64 = s.q[0][0] * t1083;
-        let t1087: f64 = s.q[0][1] * t1083;
-        let t1088: f64 = s.q[0][2] * t1083;
-        let t1089: f64 = k[15] * t1086;
-        out.a[3][22] = t1089;
-        let t1090: f64 = k[15] * t1087;
-        out.a[4][22] = t1090;
-        let t1091: f64 = k[15] * t1088;
-        out.a[5][22] = t1091;
-        let t1092: f64 = s.q[1][0] * t1082;
-        let t1093: f64 = s.q[1][1] * t1082;
-        let t1094: f64 = s.q[1][2] * t1082;
-        let t1095: f64 = k[16] * (t1092 - t1086);
-        let t1096: f64 = k[16] * (t1093 - t1087);
-        let t1097: f64 = k[16] * (t1094 - t1088);
-        let t1098: f64 = s.q[2][0] * t1081;
-        let t1099: f64 = s.q[2][1] * t1081;
-        let t1100: f64 = s.q[2][2] * t1081;
-        let t1101: f64 = k[17] * (t1098 - t1092);
-        let t1102: f64 = k[17] * (t1099 - t1093);
-        let t1103: f64 = k[17] * (t1100 - t1094);
-        let t1104: f64 = s.q[3][0] * t1084;
-        let t1105: f64 = s.q[3][1] * t1084;
-        let t1106: f64 = s.q[3][2] * t1084;
-        let t1107: f64 = k[18] * (t1104 - t1098);
-        let t1108: f64 = k[18] * (t1105 - t1099);
-        let t1109: f64 = k[18] * (t1106 - t1100);
-        let t1110: f64 = s.q[4][0] * t1085;
-        let t1111: f64 = s.q[4][1] * t1085;
-        let t1112: f64 = s.q[4][2] * t1085;
-        let t1113: f64 = k[19] * (t1110 - t1104);
-        let t1114: f64 = k[19] * (t1111 - t1105);
-        let t1115: f64 = k[19] * (t1112 - t1106);
-        let t1116: f64 = k[26] * (t1095 - t1089);
-        let t1117: f64 = k[26] * (t1096 - t1090);
-        let t1118: f64 = k[26] * (t1097 - t1091);
-        let t1119: f64 = k[27] * (t1101 - t1095);
-        let t1120: f64 = k[27] * (t1102 - t1096);
-        let t1121: f64 = k[27] * (t1103 - t1097);
-        let t1122: f64 = k[28] * (t1107 - t1101);
-        let t1123: f64 = k[28] * (t1108 - t1102);
-        let t1124: f64 = k[28] * (t1109 - t1103);
-        let t1125: f64 = k[29] * (t1113 - t1107);
-        let t1126: f64 = k[29] * (t1114 - t1108);
-        let t1127: f64 = k[29] * (t1115 - t1109);
-        let t1128: f64 = k[30] * (-(k[20] * t1110) - t1113);
-        let t1129: f64 = k[30] * (-(k[20] * t1111) - t1114);
-        let t1130: f64 = k[30] * (-(k[20] * t1112) - t1115);
-        let t1131: f64 = s.q[0][1] * t1118 - s.q[0][2] * t1117;
-        let t1132: f64 = s.q[0][2] * t1116 - s.q[0][0] * t1118;
-        let t1133: f64 = s.q[0][0] * t1117 - s.q[0][1] * t1116;
-        let t1134: f64 = s.q[1][1] * t1121 - s.q[1][2] * t1120;
-        let t1135: f64 = s.q[1][2] * t1119 - s.q[1][0] * t1121;
-        let t1136: f64 = s.q[1][0] * t1120 - s.q[1][1] * t1119;
-        let t1137: f64 = s.q[2][1] * t1124 - s.q[2][2] * t1123;
-        let t1138: f64 = s.q[2][2] * t1122 - s.q[2][0] * t1124;
-        let t1139: f64 = s.q[2][0] * t1123 - s.q[2][1] * t1122;
-        let t1140: f64 = s.q[3][1] * t1127 - s.q[3][2] * t1126;
-        let t1141: f64 = s.q[3][2] * t1125 - s.q[3][0] * t1127;
-        let t1142: f64 = s.q[3][0] * t1126 - s.q[3][1] * t1125;
-        let t1143: f64 = s.q[4][1] * t1130 - s.q[4][2] * t1129;
-        let t1144: f64 = s.q[4][2] * t1128 - s.q[4][0] * t1130;
-        let t1145: f64 = s.q[4][0] * t1129 - s.q[4][1] * t1128;
-        let t1146: f64 = s.omega[0][0] * t99;
-        let t1147: f64 = s.omega[0][1] * t100;
-        let t1148: f64 = s.q[0][1] * s.omega[0][2];
-        let t1149: f64 = k[10] * (t1146 + t1146 + (t1147 + t1147) + (-t1148 - t1148));
-        let t1150: f64 = t14 * t1149;
-        let t1151: f64 = t22 * (t20 * t1150);
-        let t1152: f64 = t16 * t1150 + t20 * t1151;
-        let t1153: f64 = k[24] * t1149 + t14 * t1152;
-        let t1154: f64 = t21 * t1151;
-        let t1155: f64 = t17 * t1154;
-        let t1156: f64 = s.q[0][0] * t1153;
-        let t1157: f64 = s.q[0][1] * t1153;
-        let t1158: f64 = s.q[0][2] * t1153;
-        let t1159: f64 = k[15] * t1156;
-        out.a[3][23] = t1159;
-        let t1160: f64 = k[15] * t1157;
-        out.a[4][23] = t1160;
-        let t1161: f64 = k[15] * t1158;
-        out.a[5][23] = t1161;
-        let t1162: f64 = s.q[1][0] * t1152;
-        let t1163: f64 = s.q[1][1] * t1152;
-        let t1164: f64 = s.q[1][2] * t1152;
-        let t1165: f64 = k[16] * (t1162 - t1156);
-        let t1166: f64 = k[16] * (t1163 - t1157);
-        let t1167: f64 = k[16] * (t1164 - t1158);
-        let t1168: f64 = s.q[2][0] * t1151;
-        let t1169: f64 = s.q[2][1] * t1151;
-        let t1170: f64 = s.q[2][2] * t1151;
-        let t1171: f64 = k[17] * (t1168 - t1162);
-        let t1172: f64 = k[17] * (t1169 - t1163);
-        let t1173: f64 = k[17] * (t1170 - t1164);
-        let t1174: f64 = s.q[3][0] * t1154;
-        let t1175: f64 = s.q[3][1] * t1154;
-        let t1176: f64 = s.q[3][2] * t1154;
-        let t1177: f64 = k[18] * (t1174 - t1168);
-        let t1178: f64 = k[18] * (t1175 - t1169);
-        let t1179: f64 = k[18] * (t1176 - t1170);
-        let t1180: f64 = s.q[4][0] * t1155;
-        let t1181: f64 = s.q[4][1] * t1155;
-        let t1182: f64 = s.q[4][2] * t1155;
-        let t1183: f64 = k[19] * (t1180 - t1174);
-        let t1184: f64 = k[19] * (t1181 - t1175);
-        let t1185: f64 = k[19] * (t1182 - t1176);
-        let t1186: f64 = k[26] * (t1165 - t1159);
-        let t1187: f64 = k[26] * (t1166 - t1160);
-        let t1188: f64 = k[26] * (t1167 - t1161);
-        let t1189: f64 = k[27] * (t1171 - t1165);
-        let t1190: f64 = k[27] * (t1172 - t1166);
-        let t1191: f64 = k[27] * (t1173 - t1167);
-        let t1192: f64 = k[28] * (t1177 - t1171);
-        let t1193: f64 = k[28] * (t1178 - t1172);
-        let t1194: f64 = k[28] * (t1179 - t1173);
-        let t1195: f64 = k[29] * (t1183 - t1177);
-        let t1196: f64 = k[29] * (t1184 - t1178);
-        let t1197: f64 = k[29] * (t1185 - t1179);
-        let t1198: f64 = k[30] * (-(k[20] * t1180) - t1183);
-        let t1199: f64 = k[30] * (-(k[20] * t1181) - t1184);
-        let t1200: f64 = k[30] * (-(k[20] * t1182) - t1185);
-        let t1201: f64 = s.q[0][1] * t1188 - s.q[0][2] * t1187;
-        let t1202: f64 = s.q[0][2] * t1186 - s.q[0][0] * t1188;
-        let t1203: f64 = s.q[0][0] * t1187 - s.q[0][1] * t1186;
-        let t1204: f64 = s.q[1][1] * t1191 - s.q[1][2] * t1190;
-        let t1205: f64 = s.q[1][2] * t1189 - s.q[1][0] * t1191;
-        let t1206: f64 = s.q[1][0] * t1190 - s.q[1][1] * t1189;
-        let t1207: f64 = s.q[2][1] * t1194 - s.q[2][2] * t1193;
-        let t1208: f64 = s.q[2][2] * t1192 - s.q[2][0] * t1194;
-        let t1209: f64 = s.q[2][0] * t1193 - s.q[2][1] * t1192;
-        let t1210: f64 = s.q[3][1] * t1197 - s.q[3][2] * t1196;
-        let t1211: f64 = s.q[3][2] * t1195 - s.q[3][0] * t1197;
-        let t1212: f64 = s.q[3][0] * t1196 - s.q[3][1] * t1195;
-        let t1213: f64 = s.q[4][1] * t1200 - s.q[4][2] * t1199;
-        let t1214: f64 = s.q[4][2] * t1198 - s.q[4][0] * t1200;
-        let t1215: f64 = s.q[4][0] * t1199 - s.q[4][1] * t1198;
-        let t1216: f64 = s.omega[1][0] * t108;
-        let t1217: f64 = s.omega[1][1] * t109;
-        let t1218: f64 = s.omega[1][2] * t110;
-        let t1219: f64 = k[11] * (t1216 + t1216 + (t1217 + t1217) + (t1218 + t1218));
-        let t1220: f64 = t22 * (t20 * t1219);
-        let t1221: f64 = t16 * t1219 + t20 * t1220;
-        let t1222: f64 = t14 * t1221;
-        let t1223: f64 = t21 * t1220;
-        let t1224: f64 = t17 * t1223;
-        let t1225: f64 = s.q[0][0] * t1222;
-        let t1226: f64 = s.q[0][1] * t1222;
-        let t1227: f64 = s.q[0][2] * t1222;
-        let t1228: f64 = k[15] * t1225;
-        out.a[3][24] = t1228;
-        let t1229: f64 = k[15] * t1226;
-        out.a[4][24] = t1229;
-        let t1230: f64 = k[15] * t1227;
-        out.a[5][24] = t1230;
-        let t1231: f64 = s.q[1][0] * t1221;
-        let t1232: f64 = s.q[1][1] * t1221;
-        let t1233: f64 = s.q[1][2] * t1221;
-        let t1234: f64 = k[16] * (t1231 - t1225);
-        let t1235: f64 = k[16] * (t1232 - t1226);
-        let t1236: f64 = k[16] * (t1233 - t1227);
-        let t1237: f64 = s.q[2][0] * t1220;
-        let t1238: f64 = s.q[2][1] * t1220;
-        let t1239: f64 = s.q[2][2] * t1220;
-        let t1240: f64 = k[17] * (t1237 - t1231);
-        let t1241: f64 = k[17] * (t1238 - t1232);
-        let t1242: f64 = k[17] * (t1239 - t1233);
-        let t1243: f64 = s.q[3][0] * t1223;
-        let t1244: f64 = s.q[3][1] * t1223;
-        let t1245: f64 = s.q[3][2] * t1223;
-        let t1246: f64 = k[18] * (t1243 - t1237);
-        let t1247: f64 = k[18] * (t1244 - t1238);
-        let t1248: f64 = k[18] * (t1245 - t1239);
-        let t1249: f64 = s.q[4][0] * t1224;
-        let t1250: f64 = s.q[4][1] * t1224;
-        let t1251: f64 = s.q[4][2] * t1224;
-        let t1252: f64 = k[19] * (t1249 - t1243);
-        let t1253: f64 = k[19] * (t1250 - t1244);
-        let t1254: f64 = k[19] * (t1251 - t1245);
-        let t1255: f64 = k[26] * (t1234 - t1228);
-        let t1256: f64 = k[26] * (t1235 - t1229);
-        let t1257: f64 = k[26] * (t1236 - t1230);
-        let t1258: f64 = k[27] * (t1240 - t1234);
-        let t1259: f64 = k[27] * (t1241 - t1235);
-        let t1260: f64 = k[27] * (t1242 - t1236);
-        let t1261: f64 = k[28] * (t1246 - t1240);
-        let t1262: f64 = k[28] * (t1247 - t1241);
-        let t1263: f64 = k[28] * (t1248 - t1242);
-        let t1264: f64 = k[29] * (t1252 - t1246);
-        let t1265: f64 = k[29] * (t1253 - t1247);
-        let t1266: f64 = k[29] * (t1254 - t1248);
-        let t1267: f64 = k[30] * (-(k[20] * t1249) - t1252);
-        let t1268: f64 = k[30] * (-(k[20] * t1250) - t1253);
-        let t1269: f64 = k[30] * (-(k[20] * t1251) - t1254);
-        let t1270: f64 = s.q[0][1] * t1257 - s.q[0][2] * t1256;
-        let t1271: f64 = s.q[0][2] * t1255 - s.q[0][0] * t1257;
-        let t1272: f64 = s.q[0][0] * t1256 - s.q[0][1] * t1255;
-        let t1273: f64 = s.q[1][1] * t1260 - s.q[1][2] * t1259;
-        let t1274: f64 = s.q[1][2] * t1258 - s.q[1][0] * t1260;
-        let t1275: f64 = s.q[1][0] * t1259 - s.q[1][1] * t1258;
-        let t1276: f64 = s.q[2][1] * t1263 - s.q[2][2] * t1262;
-        let t1277: f64 = s.q[2][2] * t1261 - s.q[2][0] * t1263;
-        let t1278: f64 = s.q[2][0] * t1262 - s.q[2][1] * t1261;
-        let t1279: f64 = s.q[3][1] * t1266 - s.q[3][2] * t1265;
-        let t1280: f64 = s.q[3][2] * t1264 - s.q[3][0] * t1266;
-        let t1281: f64 = s.q[3][0] * t1265 - s.q[3][1] * t1264;
-        let t1282: f64 = s.q[4][1] * t1269 - s.q[4][2] * t1268;
-        let t1283: f64 = s.q[4][2] * t1267 - s.q[4][0] * t1269;
-        let t1284: f64 = s.q[4][0] * t1268 - s.q[4][1] * t1267;
-        let t1285: f64 = s.omega[1][0] * t111;
-        let t1286: f64 = s.omega[1][1] * t112;
-        let t1287: f64 = s.q[1][1] * s.omega[1][2];
-        let t1288: f64 = k[11] * (t1285 + t1285 + (t1286 + t1286) + (-t1287 - t1287));
-        let t1289: f64 = t22 * (t20 * t1288);
-        let t1290: f64 = t16 * t1288 + t20 * t1289;
-        let t1291: f64 = t14 * t1290;
-        let t1292: f64 = t21 * t1289;
-        let t1293: f64 = t17 * t1292;
-        let t1294: f64 = s.q[0][0] * t1291;
-        let t1295: f64 = s.q[0][1] * t1291;
-        let t1296: f64 = s.q[0][2] * t1291;
-        let t1297: f64 = k[15] * t1294;
-        out.a[3][25] = t1297;
-        let t1298: f64 = k[15] * t1295;
-        out.a[4][25] = t1298;
-        let t1299: f64 = k[15] * t1296;
-        out.a[5][25] = t1299;
-        let t1300: f64 = s.q[1][0] * t1290;
-        let t1301: f64 = s.q[1][1] * t1290;
-        let t1302: f64 = s.q[1][2] * t1290;
-        let t1303: f64 = k[16] * (t1300 - t1294);
-        let t1304: f64 = k[16] * (t1301 - t1295);
-        let t1305: f64 = k[16] * (t1302 - t1296);
-        let t1306: f64 = s.q[2][0] * t1289;
-        let t1307: f64 = s.q[2][1] * t1289;
-        let t1308: f64 = s.q[2][2] * t1289;
-        let t1309: f64 = k[17] * (t1306 - t1300);
-        let t1310: f64 = k[17] * (t1307 - t1301);
-        let t1311: f64 = k[17] * (t1308 - t1302);
-        let t1312: f64 = s.q[3][0] * t1292;
-        let t1313: f64 = s.q[3][1] * t1292;
-        let t1314: f64 = s.q[3][2] * t1292;
-        let t1315: f64 = k[18] * (t1312 - t1306);
-        let t1316: f64 = k[18] * (t1313 - t1307);
-        let t1317: f64 = k[18] * (t1314 - t1308);
-        let t1318: f64 = s.q[4][0] * t1293;
-        let t1319: f64 = s.q[4][1] * t1293;
-        let t1320: f64 = s.q[4][2] * t1293;
-        let t1321: f64 = k[19] * (t1318 - t1312);
-        let t1322: f64 = k[19] * (t1319 - t1313);
-        let t1323: f64 = k[19] * (t1320 - t1314);
-        let t1324: f64 = k[26] * (t1303 - t1297);
-        let t1325: f64 = k[26] * (t1304 - t1298);
-        let t1326: f64 = k[26] * (t1305 - t1299);
-        let t1327: f64 = k[27] * (t1309 - t1303);
-        let t1328: f64 = k[27] * (t1310 - t1304);
-        let t1329: f64 = k[27] * (t1311 - t1305);
-        let t1330: f64 = k[28] * (t1315 - t1309);
-        let t1331: f64 = k[28] * (t1316 - t1310);
-        let t1332: f64 = k[28] * (t1317 - t1311);
-        let t1333: f64 = k[29] * (t1321 - t1315);
-        let t1334: f64 = k[29] * (t1322 - t1316);
-        let t1335: f64 = k[29] * (t1323 - t1317);
-        let t1336: f64 = k[30] * (-(k[20] * t1318) - t1321);
-        let t1337: f64 = k[30] * (-(k[20] * t1319) - t1322);
-        let t1338: f64 = k[30] * (-(k[20] * t1320) - t1323);
-        let t1339: f64 = s.q[0][1] * t1326 - s.q[0][2] * t1325;
-        let t1340: f64 = s.q[0][2] * t1324 - s.q[0][0] * t1326;
-        let t1341: f64 = s.q[0][0] * t1325 - s.q[0][1] * t1324;
-        let t1342: f64 = s.q[1][1] * t1329 - s.q[1][2] * t1328;
-        let t1343: f64 = s.q[1][2] * t1327 - s.q[1][0] * t1329;
-        let t1344: f64 = s.q[1][0] * t1328 - s.q[1][1] * t1327;
-        let t1345: f64 = s.q[2][1] * t1332 - s.q[2][2] * t1331;
-        let t1346: f64 = s.q[2][2] * t1330 - s.q[2][0] * t1332;
-        let t1347: f64 = s.q[2][0] * t1331 - s.q[2][1] * t1330;
-        let t1348: f64 = s.q[3][1] * t1335 - s.q[3][2] * t1334;
-        let t1349: f64 = s.q[3][2] * t1333 - s.q[3][0] * t1335;
-        let t1350: f64 = s.q[3][0] * t1334 - s.q[3][1] * t1333;
-        let t1351: f64 = s.q[4][1] * t1338 - s.q[4][2] * t1337;
-        let t1352: f64 = s.q[4][2] * t1336 - s.q[4][0] * t1338;
-        let t1353: f64 = s.q[4][0] * t1337 - s.q[4][1] * t1336;
-        let t1354: f64 = s.omega[2][0] * t120;
-        let t1355: f64 = s.omega[2][1] * t121;
-        let t1356: f64 = s.omega[2][2] * t122;
-        let t1357: f64 = t22 * (k[12] * (t1354 + t1354 + (t1355 + t1355) + (t1356 + t1356)));
-        let t1358: f64 = t20 * t1357;
-        let t1359: f64 = t14 * t1358;
-        let t1360: f64 = t21 * t1357;
-        let t1361: f64 = t17 * t1360;
-        let t1362: f64 = s.q[0][0] * t1359;
-        let t1363: f64 = s.q[0][1] * t1359;
-        let t1364: f64 = s.q[0][2] * t1359;
-        let t1365: f64 = k[15] * t1362;
-        out.a[3][26] = t1365;
-        let t1366: f64 = k[15] * t1363;
-        out.a[4][26] = t1366;
-        let t1367: f64 = k[15] * t1364;
-        out.a[5][26] = t1367;
-        let t1368: f64 = s.q[1][0] * t1358;
-        let t1369: f64 = s.q[1][1] * t1358;
-        let t1370: f64 = s.q[1][2] * t1358;
-        let t1371: f64 = k[16] * (t1368 - t1362);
-        let t1372: f64 = k[16] * (t1369 - t1363);
-        let t1373: f64 = k[16] * (t1370 - t1364);
-        let t1374: f64 = s.q[2][0] * t1357;
-        let t1375: f64 = s.q[2][1] * t1357;
-        let t1376: f64 = s.q[2][2] * t1357;
-        let t1377: f64 = k[17] * (t1374 - t1368);
-        let t1378: f64 = k[17] * (t1375 - t1369);
-        let t1379: f64 = k[17] * (t1376 - t1370);
-        let t1380: f64 = s.q[3][0] * t1360;
-        let t1381: f64 = s.q[3][1] * t1360;
-        let t1382: f64 = s.q[3][2] * t1360;
-        let t1383: f64 = k[18] * (t1380 - t1374);
-        let t1384: f64 = k[18] * (t1381 - t1375);
-        let t1385: f64 = k[18] * (t1382 - t1376);
-        let t1386: f64 = s.q[4][0] * t1361;
-        let t1387: f64 = s.q[4][1] * t1361;
-        let t1388: f64 = s.q[4][2] * t1361;
-        let t1389: f64 = k[19] * (t1386 - t1380);
-        let t1390: f64 = k[19] * (t1387 - t1381);
-        let t1391: f64 = k[19] * (t1388 - t1382);
-        let t1392: f64 = k[26] * (t1371 - t1365);
-        let t1393: f64 = k[26] * (t1372 - t1366);
-        let t1394: f64 = k[26] * (t1373 - t1367);
-        let t1395: f64 = k[27] * (t1377 - t1371);
-        let t1396: f64 = k[27] * (t1378 - t1372);
-        let t1397: f64 = k[27] * (t1379 - t1373);
-        let t1398: f64 = k[28] * (t1383 - t1377);
-        let t1399: f64 = k[28] * (t1384 - t1378);
-        let t1400: f64 = k[28] * (t1385 - t1379);
-        let t1401: f64 = k[29] * (t1389 - t1383);
-        let t1402: f64 = k[29] * (t1390 - t1384);
-        let t1403: f64 = k[29] * (t1391 - t1385);
-        let t1404: f64 = k[30] * (-(k[20] * t1386) - t1389);
-        let t1405: f64 = k[30] * (-(k[20] * t1387) - t1390);
-        let t1406: f64 = k[30] * (-(k[20] * t1388) - t1391);
-        let t1407: f64 = s.q[0][1] * t1394 - s.q[0][2] * t1393;
-        let t1408: f64 = s.q[0][2] * t1392 - s.q[0][0] * t1394;
-        let t1409: f64 = s.q[0][0] * t1393 - s.q[0][1] * t1392;
-        let t1410: f64 = s.q[1][1] * t1397 - s.q[1][2] * t1396;
-        let t1411: f64 = s.q[1][2] * t1395 - s.q[1][0] * t1397;
-        let t1412: f64 = s.q[1][0] * t1396 - s.q[1][1] * t1395;
-        let t1413: f64 = s.q[2][1] * t1400 - s.q[2][2] * t1399;
-        let t1414: f64 = s.q[2][2] * t1398 - s.q[2][0] * t1400;
-        let t1415: f64 = s.q[2][0] * t1399 - s.q[2][1] * t1398;
-        let t1416: f64 = s.q[3][1] * t1403 - s.q[3][2] * t1402;
-        let t1417: f64 = s.q[3][2] * t1401 - s.q[3][0] * t1403;
-        let t1418: f64 = s.q[3][0] * t1402 - s.q[3][1] * t1401;
-        let t1419: f64 = s.q[4][1] * t1406 - s.q[4][2] * t1405;
-        let t1420: f64 = s.q[4][2] * t1404 - s.q[4][0] * t1406;
-        let t1421: f64 = s.q[4][0] * t1405 - s.q[4][1] * t1404;
-        let t1422: f64 = s.omega[2][0] * t123;
-        let t1423: f64 = s.omega[2][1] * t124;
-        let t1424: f64 = s.q[2][1] * s.omega[2][2];
-        let t1425: f64 = t22 * (k[12] * (t1422 + t1422 + (t1423 + t1423) + (-t1424 - t1424)));
-        let t1426: f64 = t20 * t1425;
-        let t1427: f64 = t14 * t1426;
-        let t1428: f64 = t21 * t1425;
-        let t1429: f64 = t17 * t1428;
-        let t1430: f64 = s.q[0][0] * t1427;
-        let t1431: f64 = s.q[0][1] * t1427;
-        let t1432: f64 = s.q[0][2] * t1427;
-        let t1433: f64 = k[15] * t1430;
-        out.a[3][27] = t1433;
-        let t1434: f64 = k[15] * t1431;
-        out.a[4][27] = t1434;
-        let t1435: f64 = k[15] * t1432;
-        out.a[5][27] = t1435;
-        let t1436: f64 = s.q[1][0] * t1426;
-        let t1437: f64 = s.q[1][1] * t1426;
-        let t1438: f64 = s.q[1][2] * t1426;
-        let t1439: f64 = k[16] * (t1436 - t1430);
-        let t1440: f64 = k[16] * (t1437 - t1431);
-        let t1441: f64 = k[16] * (t1438 - t1432);
-        let t1442: f64 = s.q[2][0] * t1425;
-        let t1443: f64 = s.q[2][1] * t1425;
-        let t1444: f64 = s.q[2][2] * t1425;
-        let t1445: f64 = k[17] * (t1442 - t1436);
-        let t1446: f64 = k[17] * (t1443 - t1437);
-        let t1447: f64 = k[17] * (t1444 - t1438);
-        let t1448: f64 = s.q[3][0] * t1428;
-        let t1449: f64 = s.q[3][1] * t1428;
-        let t1450: f64 = s.q[3][2] * t1428;
-        let t1451: f64 = k[18] * (t1448 - t1442);
-        let t1452: f64 = k[18] * (t1449 - t1443);
-        let t1453: f64 = k[18] * (t1450 - t1444);
-        let t1454: f64 = s.q[4][0] * t1429;
-        let t1455: f64 = s.q[4][1] * t1429;
-        let t1456: f64 = s.q[4][2] * t1429;
-        let t1457: f64 = k[19] * (t1454 - t1448);
-        let t1458: f64 = k[19] * (t1455 - t1449);
-        let t1459: f64 = k[19] * (t1456 - t1450);
-        let t1460: f64 = k[26] * (t1439 - t1433);
-        let t1461: f64 = k[26] * (t1440 - t1434);
-        let t1462: f64 = k[26] * (t1441 - t1435);
-        let t1463: f64 = k[27] * (t1445 - t1439);
-        let t1464: f64 = k[27] * (t1446 - t1440);
-        let t1465: f64 = k[27] * (t1447 - t1441);
-        let t1466: f64 = k[28] * (t1451 - t1445);
-        let t1467: f64 = k[28] * (t1452 - t1446);
-        let t1468: f64 = k[28] * (t1453 - t1447);
-        let t1469: f64 = k[29] * (t1457 - t1451);
-        let t1470: f64 = k[29] * (t1458 - t1452);
-        let t1471: f64 = k[29] * (t1459 - t1453);
-        let t1472: f64 = k[30] * (-(k[20] * t1454) - t1457);
-        let t1473: f64 = k[30] * (-(k[20] * t1455) - t1458);
-        let t1474: f64 = k[30] * (-(k[20] * t1456) - t1459);
-        let t1475: f64 = s.q[0][1] * t1462 - s.q[0][2] * t1461;
-        let t1476: f64 = s.q[0][2] * t1460 - s.q[0][0] * t1462;
-        let t1477: f64 = s.q[0][0] * t1461 - s.q[0][1] * t1460;
-        let t1478: f64 = s.q[1][1] * t1465 - s.q[1][2] * t1464;
-        let t1479: f64 = s.q[1][2] * t1463 - s.q[1][0] * t1465;
-        let t1480: f64 = s.q[1][0] * t1464 - s.q[1][1] * t1463;
-        let t1481: f64 = s.q[2][1] * t1468 - s.q[2][2] * t1467;
-        let t1482: f64 = s.q[2][2] * t1466 - s.q[2][0] * t1468;
-        let t1483: f64 = s.q[2][0] * t1467 - s.q[2][1] * t1466;
-        let t1484: f64 = s.q[3][1] * t1471 - s.q[3][2] * t1470;
-        let t1485: f64 = s.q[3][2] * t1469 - s.q[3][0] * t1471;
-        let t1486: f64 = s.q[3][0] * t1470 - s.q[3][1] * t1469;
-        let t1487: f64 = s.q[4][1] * t1474 - s.q[4][2] * t1473;
-        let t1488: f64 = s.q[4][2] * t1472 - s.q[4][0] * t1474;
-        let t1489: f64 = s.q[4][0] * t1473 - s.q[4][1] * t1472;
-        let t1490: f64 = s.omega[3][0] * t132;
-        let t1491: f64 = s.omega[3][1] * t133;
-        let t1492: f64 = s.omega[3][2] * t134;
-        let t1493: f64 = k[13] * (t1490 + t1490 + (t1491 + t1491) + (t1492 + t1492));
-        let t1494: f64 = t22 * (t21 * t1493);
-        let t1495: f64 = t20 * t1494;
-        let t1496: f64 = t14 * t1495;
-        let t1497: f64 = t19 * t1493 + t21 * t1494;
-        let t1498: f64 = t17 * t1497;
-        let t1499: f64 = s.q[0][0] * t1496;
-        let t1500: f64 = s.q[0][1] * t1496;
-        let t1501: f64 = s.q[0][2] * t1496;
-        let t1502: f64 = k[15] * t1499;
-        out.a[3][28] = t1502;
-        let t1503: f64 = k[15] * t1500;
-        out.a[4][28] = t1503;
-        let t1504: f64 = k[15] * t1501;
-        out.a[5][28] = t1504;
-        let t1505: f64 = s.q[1][0] * t1495;
-        let t1506: f64 = s.q[1][1] * t1495;
-        let t1507: f64 = s.q[1][2] * t1495;
-        let t1508: f64 = k[16] * (t1505 - t1499);
-        let t1509: f64 = k[16] * (t1506 - t1500);
-        let t1510: f64 = k[16] * (t1507 - t1501);
-        let t1511: f64 = s.q[2][0] * t1494;
-        let t1512: f64 = s.q[2][1] * t1494;
-        let t1513: f64 = s.q[2][2] * t1494;
-        let t1514: f64 = k[17] * (t1511 - t1505);
-        let t1515: f64 = k[17] * (t1512 - t1506);
-        let t1516: f64 = k[17] * (t1513 - t1507);
-        let t1517: f64 = s.q[3][0] * t1497;
-        let t1518: f64 = s.q[3][1] * t1497;
-        let t1519: f64 = s.q[3][2] * t1497;
-        let t1520: f64 = k[18] * (t1517 - t1511);
-        let t1521: f64 = k[18] * (t1518 - t1512);
-        let t1522: f64 = k[18] * (t1519 - t1513);
-        let t1523: f64 = s.q[4][0] * t1498;
-        let t1524: f64 = s.q[4][1] * t1498;
-        let t1525: f64 = s.q[4][2] * t1498;
-        let t1526: f64 = k[19] * (t1523 - t1517);
-        let t1527: f64 = k[19] * (t1524 - t1518);
-        let t1528: f64 = k[19] * (t1525 - t1519);
-        let t1529: f64 = k[26] * (t1508 - t1502);
-        let t1530: f64 = k[26] * (t1509 - t1503);
-        let t1531: f64 = k[26] * (t1510 - t1504);
-        let t1532: f64 = k[27] * (t1514 - t1508);
-        let t1533: f64 = k[27] * (t1515 - t1509);
-        let t1534: f64 = k[27] * (t1516 - t1510);
-        let t1535: f64 = k[28] * (t1520 - t1514);
-        let t1536: f64 = k[28] * (t1521 - t1515);
-        let t1537: f64 = k[28] * (t1522 - t1516);
-        let t1538: f64 = k[29] * (t1526 - t1520);
-        let t1539: f64 = k[29] * (t1527 - t1521);
-        let t1540: f64 = k[29] * (t1528 - t1522);
-        let t1541: f64 = k[30] * (-(k[20] * t1523) - t1526);
-        let t1542: f64 = k[30] * (-(k[20] * t1524) - t1527);
-        let t1543: f64 = k[30] * (-(k[20] * t1525) - t1528);
-        let t1544: f64 = s.q[0][1] * t1531 - s.q[0][2] * t1530;
-        let t1545: f64 = s.q[0][2] * t1529 - s.q[0][0] * t1531;
-        let t1546: f64 = s.q[0][0] * t1530 - s.q[0][1] * t1529;
-        let t1547: f64 = s.q[1][1] * t1534 - s.q[1][2] * t1533;
-        let t1548: f64 = s.q[1][2] * t1532 - s.q[1][0] * t1534;
-        let t1549: f64 = s.q[1][0] * t1533 - s.q[1][1] * t1532;
-        let t1550: f64 = s.q[2][1] * t1537 - s.q[2][2] * t1536;
-        let t1551: f64 = s.q[2][2] * t1535 - s.q[2][0] * t1537;
-        let t1552: f64 = s.q[2][0] * t1536 - s.q[2][1] * t1535;
-        let t1553: f64 = s.q[3][1] * t1540 - s.q[3][2] * t1539;
-        let t1554: f64 = s.q[3][2] * t1538 - s.q[3][0] * t1540;
-        let t1555: f64 = s.q[3][0] * t1539 - s.q[3][1] * t1538;
-        let t1556: f64 = s.q[4][1] * t1543 - s.q[4][2] * t1542;
-        let t1557: f64 = s.q[4][2] * t1541 - s.q[4][0] * t1543;
-        let t1558: f64 = s.q[4][0] * t1542 - s.q[4][1] * t1541;
-        let t1559: f64 = s.omega[3][0] * t135;
-        let t1560: f64 = s.omega[3][1] * t136;
-        let t1561: f64 = s.q[3][1] * s.omega[3][2];
-        let t1562: f64 = k[13] * (t1559 + t1559 + (t1560 + t1560) + (-t1561 - t1561));
-        let t1563: f64 = t22 * (t21 * t1562);
-        let t1564: f64 = t20 * t1563;
-        let t1565: f64 = t14 * t1564;
-        let t1566: f64 = t19 * t1562 + t21 * t1563;
-        let t1567: f64 = t17 * t1566;
-        let t1568: f64 = s.q[0][0] * t1565;
-        let t1569: f64 = s.q[0][1] * t1565;
-        let t1570: f64 = s.q[0][2] * t1565;
-        let t1571: f64 = k[15] * t1568;
-        out.a[3][29] = t1571;
-        let t1572: f64 = k[15] * t1569;
-        out.a[4][29] = t1572;
-        let t1573: f64 = k[15] * t1570;
-        out.a[5][29] = t1573;
-        let t1574: f64 = s.q[1][0] * t1564;
-        let t1575: f64 = s.q[1][1] * t1564;
-        let t1576: f64 = s.q[1][2] * t1564;
-        let t1577: f64 = k[16] * (t1574 - t1568);
-        let t1578: f64 = k[16] * (t1575 - t1569);
-        let t1579: f64 = k[16] * (t1576 - t1570);
-        let t1580: f64 = s.q[2][0] * t1563;
-        let t1581: f64 = s.q[2][1] * t1563;
-        let t1582: f64 = s.q[2][2] * t1563;
-        let t1583: f64 = k[17] * (t1580 - t1574);
-        let t1584: f64 = k[17] * (t1581 - t1575);
-        let t1585: f64 = k[17] * (t1582 - t1576);
-        let t1586: f64 = s.q[3][0] * t1566;
-        let t1587: f64 = s.q[3][1] * t1566;
-        let t1588: f64 = s.q[3][2] * t1566;
-        let t1589: f64 = k[18] * (t1586 - t1580);
-        let t1590: f64 = k[18] * (t1587 - t1581);
-        let t1591: f64 = k[18] * (t1588 - t1582);
-        let t1592: f64 = s.q[4][0] * t1567;
-        let t1593: f64 = s.q[4][1] * t1567;
-        let t1594: f64 = s.q[4][2] * t1567;
-        let t1595: f64 = k[19] * (t1592 - t1586);
-        let t1596: f64 = k[19] * (t1593 - t1587);
-        let t1597: f64 = k[19] * (t1594 - t1588);
-        let t1598: f64 = k[26] * (t1577 - t1571);
-        let t1599: f64 = k[26] * (t1578 - t1572);
-        let t1600: f64 = k[26] * (t1579 - t1573);
-        let t1601: f64 = k[27] * (t1583 - t1577);
-        let t1602: f64 = k[27] * (t1584 - t1578);
-        let t1603: f64 = k[27] * (t1585 - t1579);
-        let t1604: f64 = k[28] * (t1589 - t1583);
-        let t1605: f64 = k[28] * (t1590 - t1584);
-        let t1606: f64 = k[28] * (t1591 - t1585);
-        let t1607: f64 = k[29] * (t1595 - t1589);
-        let t1608: f64 = k[29] * (t1596 - t1590);
-        let t1609: f64 = k[29] * (t1597 - t1591);
-        let t1610: f64 = k[30] * (-(k[20] * t1592) - t1595);
-        let t1611: f64 = k[30] * (-(k[20] * t1593) - t1596);
-        let t1612: f64 = k[30] * (-(k[20] * t1594) - t1597);
-        let t1613: f64 = s.q[0][1] * t1600 - s.q[0][2] * t1599;
-        let t1614: f64 = s.q[0][2] * t1598 - s.q[0][0] * t1600;
-        let t1615: f64 = s.q[0][0] * t1599 - s.q[0][1] * t1598;
-        let t1616: f64 = s.q[1][1] * t1603 - s.q[1][2] * t1602;
-        let t1617: f64 = s.q[1][2] * t1601 - s.q[1][0] * t1603;
-        let t1618: f64 = s.q[1][0] * t1602 - s.q[1][1] * t1601;
-        let t1619: f64 = s.q[2][1] * t1606 - s.q[2][2] * t1605;
-        let t1620: f64 = s.q[2][2] * t1604 - s.q[2][0] * t1606;
-        let t1621: f64 = s.q[2][0] * t1605 - s.q[2][1] * t1604;
-        let t1622: f64 = s.q[3][1] * t1609 - s.q[3][2] * t1608;
-        let t1623: f64 = s.q[3][2] * t1607 - s.q[3][0] * t1609;
-        let t1624: f64 = s.q[3][0] * t1608 - s.q[3][1] * t1607;
-        let t1625: f64 = s.q[4][1] * t1612 - s.q[4][2] * t1611;
-        let t1626: f64 = s.q[4][2] * t1610 - s.q[4][0] * t1612;
-        let t1627: f64 = s.q[4][0] * t1611 - s.q[4][1] * t1610;
-        let t1628: f64 = s.omega[4][0] * t144;
-        let t1629: f64 = s.omega[4][1] * t145;
-        let t1630: f64 = s.omega[4][2] * t146;
-        let t1631: f64 = k[14] * (t1628 + t1628 + (t1629 + t1629) + (t1630 + t1630));
-        let t1632: f64 = t17 * t1631;
-        let t1633: f64 = t22 * (t21 * t1632);
-        let t1634: f64 = t20 * t1633;
-        let t1635: f64 = t14 * t1634;
-        let t1636: f64 = t19 * t1632 + t21 * t1633;
-        let t1637: f64 = k[25] * t1631 + t17 * t1636;
-        let t1638: f64 = s.q[0][0] * t1635;
-        let t1639: f64 = s.q[0][1] * t1635;
-        let t1640: f64 = s.q[0][2] * t1635;
-        let t1641: f64 = k[15] * t1638;
-        out.a[3][30] = t1641;
-        let t1642: f64 = k[15] * t1639;
-        out.a[4][30] = t1642;
-        let t1643: f64 = k[15] * t1640;
-        out.a[5][30] = t1643;
-        let t1644: f64 = s.q[1][0] * t1634;
-        let t1645: f64 = s.q[1][1] * t1634;
-        let t1646: f64 = s.q[1][2] * t1634;
-        let t1647: f64 = k[16] * (t1644 - t1638);
-        let t1648: f64 = k[16] * (t1645 - t1639);
-        let t1649: f64 = k[16] * (t1646 - t1640);
-        let t1650: f64 = s.q[2][0] * t1633;
-        let t1651: f64 = s.q[2][1] * t1633;
-        let t1652: f64 = s.q[2][2] * t1633;
-        let t1653: f64 = k[17] * (t1650 - t1644);
-        let t1654: f64 = k[17] * (t1651 - t1645);
-        let t1655: f64 = k[17] * (t1652 - t1646);
-        let t1656: f64 = s.q[3][0] * t1636;
-        let t1657: f64 = s.q[3][1] * t1636;
-        let t1658: f64 = s.q[3][2] * t1636;
-        let t1659: f64 = k[18] * (t1656 - t1650);
-        let t1660: f64 = k[18] * (t1657 - t1651);
-        let t1661: f64 = k[18] * (t1658 - t1652);
-        let t1662: f64 = s.q[4][0] * t1637;
-        let t1663: f64 = s.q[4][1] * t1637;
-        let t1664: f64 = s.q[4][2] * t1637;
-        let t1665: f64 = k[19] * (t1662 - t1656);
-        let t1666: f64 = k[19] * (t1663 - t1657);
-        let t1667: f64 = k[19] * (t1664 - t1658);
-        let t1668: f64 = k[26] * (t1647 - t1641);
-        let t1669: f64 = k[26] * (t1648 - t1642);
-        let t1670: f64 = k[26] * (t1649 - t1643);
-        let t1671: f64 = k[27] * (t1653 - t1647);
-        let t1672: f64 = k[27] * (t1654 - t1648);
-        let t1673: f64 = k[27] * (t1655 - t1649);
-        let t1674: f64 = k[28] * (t1659 - t1653);
-        let t1675: f64 = k[28] * (t1660 - t1654);
-        let t1676: f64 = k[28] * (t1661 - t1655);
-        let t1677: f64 = k[29] * (t1665 - t1659);
-        let t1678: f64 = k[29] * (t1666 - t1660);
-        let t1679: f64 = k[29] * (t1667 - t1661);
-        let t1680: f64 = k[30] * (-(k[20] * t1662) - t1665);
-        let t1681: f64 = k[30] * (-(k[20] * t1663) - t1666);
-        let t1682: f64 = k[30] * (-(k[20] * t1664) - t1667);
-        let t1683: f64 = s.q[0][1] * t1670 - s.q[0][2] * t1669;
-        let t1684: f64 = s.q[0][2] * t1668 - s.q[0][0] * t1670;
-        let t1685: f64 = s.q[0][0] * t1669 - s.q[0][1] * t1668;
-        let t1686: f64 = s.q[1][1] * t1673 - s.q[1][2] * t1672;
-        let t1687: f64 = s.q[1][2] * t1671 - s.q[1][0] * t1673;
-        let t1688: f64 = s.q[1][0] * t1672 - s.q[1][1] * t1671;
-        let t1689: f64 = s.q[2][1] * t1676 - s.q[2][2] * t1675;
-        let t1690: f64 = s.q[2][2] * t1674 - s.q[2][0] * t1676;
-        let t1691: f64 = s.q[2][0] * t1675 - s.q[2][1] * t1674;
-        let t1692: f64 = s.q[3][1] * t1679 - s.q[3][2] * t1678;
-        let t1693: f64 = s.q[3][2] * t1677 - s.q[3][0] * t1679;
-        let t1694: f64 = s.q[3][0] * t1678 - s.q[3][1] * t1677;
-        let t1695: f64 = s.q[4][1] * t1682 - s.q[4][2] * t1681;
-        let t1696: f64 = s.q[4][2] * t1680 - s.q[4][0] * t1682;
-        let t1697: f64 = s.q[4][0] * t1681 - s.q[4][1] * t1680;
-        let t1698: f64 = s.omega[4][0] * t147;
-        let t1699: f64 = s.omega[4][1] * t148;
-        let t1700: f64 = s.q[4][1] * s.omega[4][2];
-        let t1701: f64 = k[14] * (t1698 + t1698 + (t1699 + t1699) + (-t1700 - t1700));
-        let t1702: f64 = t17 * t1701;
-        let t1703: f64 = t22 * (t21 * t1702);
-        let t1704: f64 = t20 * t1703;
-        let t1705: f64 = t14 * t1704;
-        let t1706: f64 = t19 * t1702 + t21 * t1703;
-        let t1707: f64 = k[25] * t1701 + t17 * t1706;
-        let t1708: f64 = s.q[0][0] * t1705;
-        let t1709: f64 = s.q[0][1] * t1705;
-        let t1710: f64 = s.q[0][2] * t1705;
-        let t1711: f64 = k[15] * t1708;
-        out.a[3][31] = t1711;
-        let t1712: f64 = k[15] * t1709;
-        out.a[4][31] = t1712;
-        let t1713: f64 = k[15] * t1710;
-        out.a[5][31] = t1713;
-        let t1714: f64 = s.q[1][0] * t1704;
-        let t1715: f64 = s.q[1][1] * t1704;
-        let t1716: f64 = s.q[1][2] * t1704;
-        let t1717: f64 = k[16] * (t1714 - t1708);
-        let t1718: f64 = k[16] * (t1715 - t1709);
-        let t1719: f64 = k[16] * (t1716 - t1710);
-        let t1720: f64 = s.q[2][0] * t1703;
-        let t1721: f64 = s.q[2][1] * t1703;
-        let t1722: f64 = s.q[2][2] * t1703;
-        let t1723: f64 = k[17] * (t1720 - t1714);
-        let t1724: f64 = k[17] * (t1721 - t1715);
-        let t1725: f64 = k[17] * (t1722 - t1716);
-        let t1726: f64 = s.q[3][0] * t1706;
-        let t1727: f64 = s.q[3][1] * t1706;
-        let t1728: f64 = s.q[3][2] * t1706;
-        let t1729: f64 = k[18] * (t1726 - t1720);
-        let t1730: f64 = k[18] * (t1727 - t1721);
-        let t1731: f64 = k[18] * (t1728 - t1722);
-        let t1732: f64 = s.q[4][0] * t1707;
-        let t1733: f64 = s.q[4][1] * t1707;
-        let t1734: f64 = s.q[4][2] * t1707;
-        let t1735: f64 = k[19] * (t1732 - t1726);
-        let t1736: f64 = k[19] * (t1733 - t1727);
-        let t1737: f64 = k[19] * (t1734 - t1728);
-        let t1738: f64 = k[26] * (t1717 - t1711);
-        let t1739: f64 = k[26] * (t1718 - t1712);
-        let t1740: f64 = k[26] * (t1719 - t1713);
-        let t1741: f64 = k[27] * (t1723 - t1717);
-        let t1742: f64 = k[27] * (t1724 - t1718);
-        let t1743: f64 = k[27] * (t1725 - t1719);
-        let t1744: f64 = k[28] * (t1729 - t1723);
-        let t1745: f64 = k[28] * (t1730 - t1724);
-        let t1746: f64 = k[28] * (t1731 - t1725);
-        let t1747: f64 = k[29] * (t1735 - t1729);
-        let t1748: f64 = k[29] * (t1736 - t1730);
-        let t1749: f64 = k[29] * (t1737 - t1731);
-        let t1750: f64 = k[30] * (-(k[20] * t1732) - t1735);
-        let t1751: f64 = k[30] * (-(k[20] * t1733) - t1736);
-        let t1752: f64 = k[30] * (-(k[20] * t1734) - t1737);
-        let t1753: f64 = s.q[0][1] * t1740 - s.q[0][2] * t1739;
-        let t1754: f64 = s.q[0][2] * t1738 - s.q[0][0] * t1740;
-        let t1755: f64 = s.q[0][0] * t1739 - s.q[0][1] * t1738;
-        let t1756: f64 = s.q[1][1] * t1743 - s.q[1][2] * t1742;
-        let t1757: f64 = s.q[1][2] * t1741 - s.q[1][0] * t1743;
-        let t1758: f64 = s.q[1][0] * t1742 - s.q[1][1] * t1741;
-        let t1759: f64 = s.q[2][1] * t1746 - s.q[2][2] * t1745;
-        let t1760: f64 = s.q[2][2] * t1744 - s.q[2][0] * t1746;
-        let t1761: f64 = s.q[2][0] * t1745 - s.q[2][1] * t1744;
-        let t1762: f64 = s.q[3][1] * t1749 - s.q[3][2] * t1748;
-        let t1763: f64 = s.q[3][2] * t1747 - s.q[3][0] * t1749;
-        let t1764: f64 = s.q[3][0] * t1748 - s.q[3][1] * t1747;
-        let t1765: f64 = s.q[4][1] * t1752 - s.q[4][2] * t1751;
-        let t1766: f64 = s.q[4][2] * t1750 - s.q[4][0] * t1752;
-        let t1767: f64 = s.q[4][0] * t1751 - s.q[4][1] * t1750;
-        let t1768: f64 = k[15] * t12;
-        let t1769: f64 = t14 * t1768;
-        let t1770: f64 = t22 * (t20 * t1769);
-        let t1771: f64 = t16 * t1769 + t20 * t1770;
-        let t1772: f64 = k[24] * t1768 + t14 * t1771;
-        let t1773: f64 = t21 * t1770;
-        let t1774: f64 = t17 * t1773;
-        let t1775: f64 = s.q[0][0] * t1772;
-        let t1776: f64 = s.q[0][1] * t1772;
-        let t1777: f64 = s.q[0][2] * t1772;
-        let t1778: f64 = k[15] * (t1775 - s.r[0][2]);
-        out.b[3][0] = t1778;
-        let t1779: f64 = k[15] * (t1776 - s.r[1][2]);
-        out.b[4][0] = t1779;
-        let t1780: f64 = k[15] * (t1777 - s.r[2][2]);
-        out.b[5][0] = t1780;
-        let t1781: f64 = s.q[1][0] * t1771;
-        let t1782: f64 = s.q[1][1] * t1771;
-        let t1783: f64 = s.q[1][2] * t1771;
-        let t1784: f64 = k[16] * (t1781 - t1775);
-        let t1785: f64 = k[16] * (t1782 - t1776);
-        let t1786: f64 = k[16] * (t1783 - t1777);
-        let t1787: f64 = s.q[2][0] * t1770;
-        let t1788: f64 = s.q[2][1] * t1770;
-        let t1789: f64 = s.q[2][2] * t1770;
-        let t1790: f64 = k[17] * (t1787 - t1781);
-        let t1791: f64 = k[17] * (t1788 - t1782);
-        let t1792: f64 = k[17] * (t1789 - t1783);
-        let t1793: f64 = s.q[3][0] * t1773;
-        let t1794: f64 = s.q[3][1] * t1773;
-        let t1795: f64 = s.q[3][2] * t1773;
-        let t1796: f64 = k[18] * (t1793 - t1787);
-        let t1797: f64 = k[18] * (t1794 - t1788);
-        let t1798: f64 = k[18] * (t1795 - t1789);
-        let t1799: f64 = s.q[4][0] * t1774;
-        let t1800: f64 = s.q[4][1] * t1774;
-        let t1801: f64 = s.q[4][2] * t1774;
-        let t1802: f64 = k[19] * (t1799 - t1793);
-        let t1803: f64 = k[19] * (t1800 - t1794);
-        let t1804: f64 = k[19] * (t1801 - t1795);
-        let t1805: f64 = k[26] * (t1784 - t1778);
-        let t1806: f64 = k[26] * (t1785 - t1779);
-        let t1807: f64 = k[26] * (t1786 - t1780);
-        let t1808: f64 = k[27] * (t1790 - t1784);
-        let t1809: f64 = k[27] * (t1791 - t1785);
-        let t1810: f64 = k[27] * (t1792 - t1786);
-        let t1811: f64 = k[28] * (t1796 - t1790);
-        let t1812: f64 = k[28] * (t1797 - t1791);
-        let t1813: f64 = k[28] * (t1798 - t1792);
-        let t1814: f64 = k[29] * (t1802 - t1796);
-        let t1815: f64 = k[29] * (t1803 - t1797);
-        let t1816: f64 = k[29] * (t1804 - t1798);
-        let t1817: f64 = k[30] * (-(k[20] * t1799) - t1802);
-        let t1818: f64 = k[30] * (-(k[20] * t1800) - t1803);
-        let t1819: f64 = k[30] * (-(k[20] * t1801) - t1804);
-        let t1820: f64 = s.q[0][1] * t1807 - s.q[0][2] * t1806;
-        let t1821: f64 = s.q[0][2] * t1805 - s.q[0][0] * t1807;
-        let t1822: f64 = s.q[0][0] * t1806 - s.q[0][1] * t1805;
-        let t1823: f64 = s.q[1][1] * t1810 - s.q[1][2] * t1809;
-        let t1824: f64 = s.q[1][2] * t1808 - s.q[1][0] * t1810;
-        let t1825: f64 = s.q[1][0] * t1809 - s.q[1][1] * t1808;
-        let t1826: f64 = s.q[2][1] * t1813 - s.q[2][2] * t1812;
-        let t1827: f64 = s.q[2][2] * t1811 - s.q[2][0] * t1813;
-        let t1828: f64 = s.q[2][0] * t1812 - s.q[2][1] * t1811;
-        let t1829: f64 = s.q[3][1] * t1816 - s.q[3][2] * t1815;
-        let t1830: f64 = s.q[3][2] * t1814 - s.q[3][0] * t1816;
-        let t1831: f64 = s.q[3][0] * t1815 - s.q[3][1] * t1814;
-        let t1832: f64 = s.q[4][1] * t1819 - s.q[4][2] * t1818;
-        let t1833: f64 = s.q[4][2] * t1817 - s.q[4][0] * t1819;
-        let t1834: f64 = s.q[4][0] * t1818 - s.q[4][1] * t1817;
-        let t1835: f64 = s.big_omega[2] * 0.5;
-        out.a[6][7] = t1835;
-        out.a[7][6] = -t1835;
-        let t1836: f64 = s.big_omega[1] * 0.5;
-        out.a[8][6] = t1836;
-        out.a[6][8] = -t1836;
-        let t1837: f64 = s.big_omega[0] * 0.5;
-        out.a[7][8] = t1837;
-        out.a[8][7] = -t1837;
-        out.a[22][6] = t96 * t261 + t97 * t262 + t98 * t263;
-        out.a[22][7] = t96 * t328 + t97 * t329 + t98 * t330;
-        out.a[22][14] = t96 * t554 + t97 * t555 + t98 * t556;
-        out.a[22][15] = t96 * t627 + t97 * t628 + t98 * t629;
-        out.a[22][16] = t96 * t700 + t97 * t701 + t98 * t702;
-        out.a[22][17] = t96 * t773 + t97 * t774 + t98 * t775;
-        out.a[22][18] = t96 * t846 + t97 * t847 + t98 * t848;
-        out.a[22][19] = t96 * t919 + t97 * t920 + t98 * t921;
-        out.a[22][20] = t96 * t990 + t97 * t991 + t98 * t992;
-        out.a[22][21] = t96 * t1061 + t97 * t1062 + t98 * t1063;
-        out.a[22][22] = t96 * t1131 + t97 * t1132 + t98 * t1133;
-        out.a[22][23] = t96 * t1201 + t97 * t1202 + t98 * t1203;
-        out.a[22][24] = t96 * t1270 + t97 * t1271 + t98 * t1272;
-        out.a[22][25] = t96 * t1339 + t97 * t1340 + t98 * t1341;
-        out.a[22][26] = t96 * t1407 + t97 * t1408 + t98 * t1409;
-        out.a[22][27] = t96 * t1475 + t97 * t1476 + t98 * t1477;
-        out.a[22][28] = t96 * t1544 + t97 * t1545 + t98 * t1546;
-        out.a[22][29] = t96 * t1613 + t97 * t1614 + t98 * t1615;
-        out.a[22][30] = t96 * t1683 + t97 * t1684 + t98 * t1685;
-        out.a[22][31] = t96 * t1753 + t97 * t1754 + t98 * t1755;
-        out.b[22][0] = t96 * t1820 + t97 * t1821 + t98 * t1822;
-        let t1838: f64 = t67 * t97 - t66 * t98 + 0.5 * (s.omega[0][1] * t154 - s.omega[0][2] * t153);
-        let t1839: f64 = t65 * t98 - t67 * t96 + 0.5 * (s.omega[0][2] * t152 - s.omega[0][0] * t154);
-        let t1840: f64 = t66 * t96 - t65 * t97 + 0.5 * (s.omega[0][0] * t153 - s.omega[0][1] * t152);
-        out.a[22][12] = t96 * t409 + t97 * t410 + t98 * t411
-            - (t96 * t1838 + t97 * t1839 + t98 * t1840);
-        let t1841: f64 = t67 * t100 + s.q[0][1] * t66
-            + 0.5 * (s.omega[0][1] * t160 - s.omega[0][2] * t159);
-        let t1842: f64 = -(s.q[0][1] * t65) - t67 * t99
-            + 0.5 * (s.omega[0][2] * t158 - s.omega[0][0] * t160);
-        let t1843: f64 = t66 * t99 - t65 * t100
-            + 0.5 * (s.omega[0][0] * t159 - s.omega[0][1] * t158);
-        out.a[22][13] = t96 * t481 + t97 * t482 + t98 * t483
-            - (t96 * t1841 + t97 * t1842 + t98 * t1843);
-        out.a[23][6] = t99 * t261 + t100 * t262 - s.q[0][1] * t263;
-        out.a[23][7] = t99 * t328 + t100 * t329 - s.q[0][1] * t330;
-        out.a[23][14] = t99 * t554 + t100 * t555 - s.q[0][1] * t556;
-        out.a[23][15] = t99 * t627 + t100 * t628 - s.q[0][1] * t629;
-        out.a[23][16] = t99 * t700 + t100 * t701 - s.q[0][1] * t702;
-        out.a[23][17] = t99 * t773 + t100 * t774 - s.q[0][1] * t775;
-        out.a[23][18] = t99 * t846 + t100 * t847 - s.q[0][1] * t848;
-        out.a[23][19] = t99 * t919 + t100 * t920 - s.q[0][1] * t921;
-        out.a[23][20] = t99 * t990 + t100 * t991 - s.q[0][1] * t992;
-        out.a[23][21] = t99 * t1061 + t100 * t1062 - s.q[0][1] * t1063;
-        out.a[23][22] = t99 * t1131 + t100 * t1132 - s.q[0][1] * t1133;
-        out.a[23][23] = t99 * t1201 + t100 * t1202 - s.q[0][1] * t1203;
-        out.a[23][24] = t99 * t1270 + t100 * t1271 - s.q[0][1] * t1272;
-        out.a[23][25] = t99 * t1339 + t100 * t1340 - s.q[0][1] * t1341;
-        out.a[23][26] = t99 * t1407 + t100 * t1408 - s.q[0][1] * t1409;
-        out.a[23][27] = t99 * t1475 + t100 * t1476 - s.q[0][1] * t1477;
-        out.a[23][28] = t99 * t1544 + t100 * t1545 - s.q[0][1] * t1546;
-        out.a[23][29] = t99 * t1613 + t100 * t1614 - s.q[0][1] * t1615;
-        out.a[23][30] = t99 * t1683 + t100 * t1684 - s.q[0][1] * t1685;
-        out.a[23][31] = t99 * t1753 + t100 * t1754 - s.q[0][1] * t1755;
-        out.b[23][0] = t99 * t1820 + t100 * t1821 - s.q[0][1] * t1822;
-        let t1844: f64 = t99 * t409 + t100 * t410 - s.q[0][1] * t411
-            - (t99 * t1838 + t100 * t1839 - s.q[0][1] * t1840);
-        out.a[23][12] = t1844;
-        let t1845: f64 = t99 * t481 + t100 * t482 - s.q[0][1] * t483
-            - (t99 * t1841 + t100 * t1842 - s.q[0][1] * t1843);
-        out.a[23][13] = t1845;
-        out.a[24][6] = t108 * t264 + t109 * t265 + t110 * t266;
-        out.a[24][7] = t108 * t331 + t109 * t332 + t110 * t333;
-        out.a[24][12] = t108 * t412 + t109 * t413 + t110 * t414;
-        out.a[24][13] = t108 * t484 + t109 * t485 + t110 * t486;
-        out.a[24][16] = t108 * t703 + t109 * t704 + t110 * t705;
-        out.a[24][17] = t108 * t776 + t109 * t777 + t110 * t778;
-        out.a[24][18] = t108 * t849 + t109 * t850 + t110 * t851;
-        out.a[24][19] = t108 * t922 + t109 * t923 + t110 * t924;
-        out.a[24][20] = t108 * t993 + t109 * t994 + t110 * t995;
-        out.a[24][21] = t108 * t1064 + t109 * t1065 + t110 * t1066;
-        out.a[24][22] = t108 * t1134 + t109 * t1135 + t110 * t1136;
-        out.a[24][23] = t108 * t1204 + t109 * t1205 + t110 * t1206;
-        out.a[24][24] = t108 * t1273 + t109 * t1274 + t110 * t1275;
-        out.a[24][25] = t108 * t1342 + t109 * t1343 + t110 * t1344;
-        out.a[24][26] = t108 * t1410 + t109 * t1411 + t110 * t1412;
-        out.a[24][27] = t108 * t1478 + t109 * t1479 + t110 * t1480;
-        out.a[24][28] = t108 * t1547 + t109 * t1548 + t110 * t1549;
-        out.a[24][29] = t108 * t1616 + t109 * t1617 + t110 * t1618;
-        out.a[24][30] = t108 * t1686 + t109 * t1687 + t110 * t1688;
-        out.a[24][31] = t108 * t1756 + t109 * t1757 + t110 * t1758;
-        out.b[24][0] = t108 * t1823 + t109 * t1824 + t110 * t1825;
-        let t1846: f64 = t70 * t109 - t69 * t110
-            + 0.5 * (s.omega[1][1] * t166 - s.omega[1][2] * t165);
-        let t1847: f64 = t68 * t110 - t70 * t108
-            + 0.5 * (s.omega[1][2] * t164 - s.omega[1][0] * t166);
-        let t1848: f64 = t69 * t108 - t68 * t109
-            + 0.5 * (s.omega[1][0] * t165 - s.omega[1][1] * t164);
-        out.a[24][14] = t108 * t557 + t109 * t558 + t110 * t559
-            - (t108 * t1846 + t109 * t1847 + t110 * t1848);
-        let t1849: f64 = t70 * t112 + s.q[1][1] * t69
-            + 0.5 * (s.omega[1][1] * t172 - s.omega[1][2] * t171);
-        let t1850: f64 = -(s.q[1][1] * t68) - t70 * t111
-            + 0.5 * (s.omega[1][2] * t170 - s.omega[1][0] * t172);
-        let t1851: f64 = t69 * t111 - t68 * t112
-            + 0.5 * (s.omega[1][0] * t171 - s.omega[1][1] * t170);
-        out.a[24][15] = t108 * t630 + t109 * t631 + t110 * t632
-            - (t108 * t1849 + t109 * t1850 + t110 * t1851);
-        out.a[25][6] = t111 * t264 + t112 * t265 - s.q[1][1] * t266;
-        out.a[25][7] = t111 * t331 + t112 * t332 - s.q[1][1] * t333;
-        out.a[25][12] = t111 * t412 + t112 * t413 - s.q[1][1] * t414;
-        out.a[25][13] = t111 * t484 + t112 * t485 - s.q[1][1] * t486;
-        out.a[25][16] = t111 * t703 + t112 * t704 - s.q[1][1] * t705;
-        out.a[25][17] = t111 * t776 + t112 * t777 - s.q[1][1] * t778;
-        out.a[25][18] = t111 * t849 + t112 * t850 - s.q[1][1] * t851;
-        out.a[25][19] = t111 * t922 + t112 * t923 - s.q[1][1] * t924;
-        out.a[25][20] = t111 * t993 + t112 * t994 - s.q[1][1] * t995;
-        out.a[25][21] = t111 * t1064 + t112 * t1065 - s.q[1][1] * t1066;
-        out.a[25][22] = t111 * t1134 + t112 * t1135 - s.q[1][1] * t1136;
-        out.a[25][23] = t111 * t1204 + t112 * t1205 - s.q[1][1] * t1206;
-        out.a[25][24] = t111 * t1273 + t112 * t1274 - s.q[1][1] * t1275;
-        out.a[25][25] = t111 * t1342 + t112 * t1343 - s.q[1][1] * t1344;
-        out.a[25][26] = t111 * t1410 + t112 * t1411 - s.q[1][1] * t1412;
-        out.a[25][27] = t111 * t1478 + t112 * t1479 - s.q[1][1] * t1480;
-        out.a[25][28] = t111 * t1547 + t112 * t1548 - s.q[1][1] * t1549;
-        out.a[25][29] = t111 * t1616 + t112 * t1617 - s.q[1][1] * t1618;
-        out.a[25][30] = t111 * t1686 + t112 * t1687 - s.q[1][1] * t1688;
-        out.a[25][31] = t111 * t1756 + t112 * t1757 - s.q[1][1] * t1758;
-        out.b[25][0] = t111 * t1823 + t112 * t1824 - s.q[1][1] * t1825;
-        let t1852: f64 = t111 * t557 + t112 * t558 - s.q[1][1] * t559
-            - (t111 * t1846 + t112 * t1847 - s.q[1][1] * t1848);
-        out.a[25][14] = t1852;
-        let t1853: f64 = t111 * t630 + t112 * t631 - s.q[1][1] * t632
-            - (t111 * t1849 + t112 * t1850 - s.q[1][1] * t1851);
-        out.a[25][15] = t1853;
-        out.a[26][6] = t120 * t267 + t121 * t268 + t122 * t269;
-        out.a[26][7] = t120 * t334 + t121 * t335 + t122 * t336;
-        out.a[26][12] = t120 * t415 + t121 * t416 + t122 * t417;
-        out.a[26][13] = t120 * t487 + t121 * t488 + t122 * t489;
-        out.a[26][14] = t120 * t560 + t121 * t561 + t122 * t562;
-        out.a[26][15] = t120 * t633 + t121 * t634 + t122 * t635;
-        out.a[26][18] = t120 * t852 + t121 * t853 + t122 * t854;
-        out.a[26][19] = t120 * t925 + t121 * t926 + t122 * t927;
-        out.a[26][20] = t120 * t996 + t121 * t997 + t122 * t998;
-        out.a[26][21] = t120 * t1067 + t121 * t1068 + t122 * t1069;
-        out.a[26][22] = t120 * t1137 + t121 * t1138 + t122 * t1139;
-        out.a[26][23] = t120 * t1207 + t121 * t1208 + t122 * t1209;
-        out.a[26][24] = t120 * t1276 + t121 * t1277 + t122 * t1278;
-        out.a[26][25] = t120 * t1345 + t121 * t1346 + t122 * t1347;
-        out.a[26][26] = t120 * t1413 + t121 * t1414 + t122 * t1415;
-        out.a[26][27] = t120 * t1481 + t121 * t1482 + t122 * t1483;
-        out.a[26][28] = t120 * t1550 + t121 * t1551 + t122 * t1552;
-        out.a[26][29] = t120 * t1619 + t121 * t1620 + t122 * t1621;
-        out.a[26][30] = t120 * t1689 + t121 * t1690 + t122 * t1691;
-        out.a[26][31] = t120 * t1759 + t121 * t1760 + t122 * t1761;
-        out.b[26][0] = t120 * t1826 + t121 * t1827 + t122 * t1828;
-        let t1854: f64 = t73 * t121 - t72 * t122
-            + 0.5 * (s.omega[2][1] * t178 - s.omega[2][2] * t177);
-        let t1855: f64 = t71 * t122 - t73 * t120
-            + 0.5 * (s.omega[2][2] * t176 - s.omega[2][0] * t178);
-        let t1856: f64 = t72 * t120 - t71 * t121
-            + 0.5 * (s.omega[2][0] * t177 - s.omega[2][1] * t176);
-        out.a[26][16] = t120 * t706 + t121 * t707 + t122 * t708
-            - (t120 * t1854 + t121 * t1855 + t122 * t1856);
-        let t1857: f64 = t73 * t124 + s.q[2][1] * t72
-            + 0.5 * (s.omega[2][1] * t184 - s.omega[2][2] * t183);
-        let t1858: f64 = -(s.q[2][1] * t71) - t73 * t123
-            + 0.5 * (s.omega[2][2] * t182 - s.omega[2][0] * t184);
-        let t1859: f64 = t72 * t123 - t71 * t124
-            + 0.5 * (s.omega[2][0] * t183 - s.omega[2][1] * t182);
-        out.a[26][17] = t120 * t779 + t121 * t780 + t122 * t781
-            - (t120 * t1857 + t121 * t1858 + t122 * t1859);
-        out.a[27][6] = t123 * t267 + t124 * t268 - s.q[2][1] * t269;
-        out.a[27][7] = t123 * t334 + t124 * t335 - s.q[2][1] * t336;
-        out.a[27][12] = t123 * t415 + t124 * t416 - s.q[2][1] * t417;
-        out.a[27][13] = t123 * t487 + t124 * t488 - s.q[2][1] * t489;
-        out.a[27][14] = t123 * t560 + t124 * t561 - s.q[2][1] * t562;
-        out.a[27][15] = t123 * t633 + t124 * t634 - s.q[2][1] * t635;
-        out.a[27][18] = t123 * t852 + t124 * t853 - s.q[2][1] * t854;
-        out.a[27][19] = t123 * t925 + t124 * t926 - s.q[2][1] * t927;
-        out.a[27][20] = t123 * t996 + t124 * t997 - s.q[2][1] * t998;
-        out.a[27][21] = t123 * t1067 + t124 * t1068 - s.q[2][1] * t1069;
-        out.a[27][22] = t123 * t1137 + t124 * t1138 - s.q[2][1] * t1139;
-        out.a[27][23] = t123 * t1207 + t124 * t1208 - s.q[2][1] * t1209;
-        out.a[27][24] = t123 * t1276 + t124 * t1277 - s.q[2][1] * t1278;
-        out.a[27][25] = t123 * t1345 + t124 * t1346 - s.q[2][1] * t1347;
-        out.a[27][26] = t123 * t1413 + t124 * t1414 - s.q[2][1] * t1415;
-        out.a[27][27] = t123 * t1481 + t124 * t1482 - s.q[2][1] * t1483;
-        out.a[27][28] = t123 * t1550 + t124 * t1551 - s.q[2][1] * t1552;
-        out.a[27][29] = t123 * t1619 + t124 * t1620 - s.q[2][1] * t1621;
-        out.a[27][30] = t123 * t1689 + t124 * t1690 - s.q[2][1] * t1691;
-        out.a[27][31] = t123 * t1759 + t124 * t1760 - s.q[2][1] * t1761;
-        out.b[27][0] = t123 * t1826 + t124 * t1827 - s.q[2][1] * t1828;
-        let t1860: f64 = t123 * t706 + t124 * t707 - s.q[2][1] * t708
-            - (t123 * t1854 + t124 * t1855 - s.q[2][1] * t1856);
-        out.a[27][16] = t1860;
-        let t1861: f64 = t123 * t779 + t124 * t780 - s.q[2][1] * t781
-            - (t123 * t1857 + t124 * t1858 - s.q[2][1] * t1859);
-        out.a[27][17] = t1861;
-        out.a[28][6] = t132 * t270 + t133 * t271 + t134 * t272;
-        out.a[28][7] = t132 * t337 + t133 * t338 + t134 * t339;
-        out.a[28][12] = t132 * t418 + t133 * t419 + t134 * t420;
-        out.a[28][13] = t132 * t490 + t133 * t491 + t134 * t492;
-        out.a[28][14] = t132 * t563 + t133 * t564 + t134 * t565;
-        out.a[28][15] = t132 * t636 + t133 * t637 + t134 * t638;
-        out.a[28][16] = t132 * t709 + t133 * t710 + t134 * t711;
-        out.a[28][17] = t132 * t782 + t133 * t783 + t134 * t784;
-        out.a[28][20] = t132 * t999 + t133 * t1000 + t134 * t1001;
-        out.a[28][21] = t132 * t1070 + t133 * t1071 + t134 * t1072;
-        out.a[28][22] = t132 * t1140 + t133 * t1141 + t134 * t1142;
-        out.a[28][23] = t132 * t1210 + t133 * t1211 + t134 * t1212;
-        out.a[28][24] = t132 * t1279 + t133 * t1280 + t134 * t1281;
-        out.a[28][25] = t132 * t1348 + t133 * t1349 + t134 * t1350;
-        out.a[28][26] = t132 * t1416 + t133 * t1417 + t134 * t1418;
-        out.a[28][27] = t132 * t1484 + t133 * t1485 + t134 * t1486;
-        out.a[28][28] = t132 * t1553 + t133 * t1554 + t134 * t1555;
-        out.a[28][29] = t132 * t1622 + t133 * t1623 + t134 * t1624;
-        out.a[28][30] = t132 * t1692 + t133 * t1693 + t134 * t1694;
-        out.a[28][31] = t132 * t1762 + t133 * t1763 + t134 * t1764;
-        out.b[28][0] = t132 * t1829 + t133 * t1830 + t134 * t1831;
-        let t1862: f64 = t76 * t133 - t75 * t134
-            + 0.5 * (s.omega[3][1] * t190 - s.omega[3][2] * t189);
-        let t1863: f64 = t74 * t134 - t76 * t132
-            + 0.5 * (s.omega[3][2] * t188 - s.omega[3][0] * t190);
-        let t1864: f64 = t75 * t132 - t74 * t133
-            + 0.5 * (s.omega[3][0] * t189 - s.omega[3][1] * t188);
-        out.a[28][18] = t132 * t855 + t133 * t856 + t134 * t857
-            - (t132 * t1862 + t133 * t1863 + t134 * t1864);
-        let t1865: f64 = t76 * t136 + s.q[3][1] * t75
-            + 0.5 * (s.omega[3][1] * t196 - s.omega[3][2] * t195);
-        let t1866: f64 = -(s.q[3][1] * t74) - t76 * t135
-            + 0.5 * (s.omega[3][2] * t194 - s.omega[3][0] * t196);
-        let t1867: f64 = t75 * t135 - t74 * t136
-            + 0.5 * (s.omega[3][0] * t195 - s.omega[3][1] * t194);
-        out.a[28][19] = t132 * t928 + t133 * t929 + t134 * t930
-            - (t132 * t1865 + t133 * t1866 + t134 * t1867);
-        out.a[29][6] = t135 * t270 + t136 * t271 - s.q[3][1] * t272;
-        out.a[29][7] = t135 * t337 + t136 * t338 - s.q[3][1] * t339;
-        out.a[29][12] = t135 * t418 + t136 * t419 - s.q[3][1] * t420;
-        out.a[29][13] = t135 * t490 + t136 * t491 - s.q[3][1] * t492;
-        out.a[29][14] = t135 * t563 + t136 * t564 - s.q[3][1] * t565;
-        out.a[29][15] = t135 * t636 + t136 * t637 - s.q[3][1] * t638;
-        out.a[29][16] = t135 * t709 + t136 * t710 - s.q[3][1] * t711;
-        out.a[29][17] = t135 * t782 + t136 * t783 - s.q[3][1] * t784;
-        out.a[29][20] = t135 * t999 + t136 * t1000 - s.q[3][1] * t1001;
-        out.a[29][21] = t135 * t1070 + t136 * t1071 - s.q[3][1] * t1072;
-        out.a[29][22] = t135 * t1140 + t136 * t1141 - s.q[3][1] * t1142;
-        out.a[29][23] = t135 * t1210 + t136 * t1211 - s.q[3][1] * t1212;
-        out.a[29][24] = t135 * t1279 + t136 * t1280 - s.q[3][1] * t1281;
-        out.a[29][25] = t135 * t1348 + t136 * t1349 - s.q[3][1] * t1350;
-        out.a[29][26] = t135 * t1416 + t136 * t1417 - s.q[3][1] * t1418;
-        out.a[29][27] = t135 * t1484 + t136 * t1485 - s.q[3][1] * t1486;
-        out.a[29][28] = t135 * t1553 + t136 * t1554 - s.q[3][1] * t1555;
-        out.a[29][29] = t135 * t1622 + t136 * t1623 - s.q[3][1] * t1624;
-        out.a[29][30] = t135 * t1692 + t136 * t1693 - s.q[3][1] * t1694;
-        out.a[29][31] = t135 * t1762 + t136 * t1763 - s.q[3][1] * t1764;
-        out.b[29][0] = t135 * t1829 + t136 * t1830 - s.q[3][1] * t1831;
-        let t1868: f64 = t135 * t855 + t136 * t856 - s.q[3][1] * t857
-            - (t135 * t1862 + t136 * t1863 - s.q[3][1] * t1864);
-        out.a[29][18] = t1868;
-        let t1869: f64 = t135 * t928 + t136 * t929 - s.q[3][1] * t930
-            - (t135 * t1865 + t136 * t1866 - s.q[3][1] * t1867);
-        out.a[29][19] = t1869;
-        out.a[30][6] = t144 * t273 + t145 * t274 + t146 * t275;
-        out.a[30][7] = t144 * t340 + t145 * t341 + t146 * t342;
-        out.a[30][12] = t144 * t421 + t145 * t422 + t146 * t423;
-        out.a[30][13] = t144 * t493 + t145 * t494 + t146 * t495;
-        out.a[30][14] = t144 * t566 + t145 * t567 + t146 * t568;
-        out.a[30][15] = t144 * t639 + t145 * t640 + t146 * t641;
-        out.a[30][16] = t144 * t712 + t145 * t713 + t146 * t714;
-        out.a[30][17] = t144 * t785 + t145 * t786 + t146 * t787;
-        out.a[30][18] = t144 * t858 + t145 * t859 + t146 * t860;
-        out.a[30][19] = t144 * t931 + t145 * t932 + t146 * t933;
-        out.a[30][22] = t144 * t1143 + t145 * t1144 + t146 * t1145;
-        out.a[30][23] = t144 * t1213 + t145 * t1214 + t146 * t1215;
-        out.a[30][24] = t144 * t1282 + t145 * t1283 + t146 * t1284;
-        out.a[30][25] = t144 * t1351 + t145 * t1352 + t146 * t1353;
-        out.a[30][26] = t144 * t1419 + t145 * t1420 + t146 * t1421;
-        out.a[30][27] = t144 * t1487 + t145 * t1488 + t146 * t1489;
-        out.a[30][28] = t144 * t1556 + t145 * t1557 + t146 * t1558;
-        out.a[30][29] = t144 * t1625 + t145 * t1626 + t146 * t1627;
-        out.a[30][30] = t144 * t1695 + t145 * t1696 + t146 * t1697;
-        out.a[30][31] = t144 * t1765 + t145 * t1766 + t146 * t1767;
-        out.b[30][0] = t144 * t1832 + t145 * t1833 + t146 * t1834;
-        let t1870: f64 = t79 * t145 - t78 * t146
-            + 0.5 * (s.omega[4][1] * t202 - s.omega[4][2] * t201);
-        let t1871: f64 = t77 * t146 - t79 * t144
-            + 0.5 * (s.omega[4][2] * t200 - s.omega[4][0] * t202);
-        let t1872: f64 = t78 * t144 - t77 * t145
-            + 0.5 * (s.omega[4][0] * t201 - s.omega[4][1] * t200);
-        out.a[30][20] = t144 * t1002 + t145 * t1003 + t146 * t1004
-            - (t144 * t1870 + t145 * t1871 + t146 * t1872);
-        let t1873: f64 = t79 * t148 + s.q[4][1] * t78
-            + 0.5 * (s.omega[4][1] * t208 - s.omega[4][2] * t207);
-        let t1874: f64 = -(s.q[4][1] * t77) - t79 * t147
-            + 0.5 * (s.omega[4][2] * t206 - s.omega[4][0] * t208);
-        let t1875: f64 = t78 * t147 - t77 * t148
-            + 0.5 * (s.omega[4][0] * t207 - s.omega[4][1] * t206);
-        out.a[30][21] = t144 * t1073 + t145 * t1074 + t146 * t1075
-            - (t144 * t1873 + t145 * t1874 + t146 * t1875);
-        out.a[31][6] = t147 * t273 + t148 * t274 - s.q[4][1] * t275;
-        out.a[31][7] = t147 * t340 + t148 * t341 - s.q[4][1] * t342;
-        out.a[31][12] = t147 * t421 + t148 * t422 - s.q[4][1] * t423;
-        out.a[31][13] = t147 * t493 + t148 * t494 - s.q[4][1] * t495;
-        out.a[31][14] = t147 * t566 + t148 * t567 - s.q[4][1] * t568;
-        out.a[31][15] = t147 * t639 + t148 * t640 - s.q[4][1] * t641;
-        out.a[31][16] = t147 * t712 + t148 * t713 - s.q[4][1] * t714;
-        out.a[31][17] = t147 * t785 + t148 * t786 - s.q[4][1] * t787;
-        out.a[31][18] = t147 * t858 + t148 * t859 - s.q[4][1] * t860;
-        out.a[31][19] = t147 * t931 + t148 * t932 - s.q[4][1] * t933;
-        out.a[31][22] = t147 * t1143 + t148 * t1144 - s.q[4][1] * t1145;
-        out.a[31][23] = t147 * t1213 + t148 * t1214 - s.q[4][1] * t1215;
-        out.a[31][24] = t147 * t1282 + t148 * t1283 - s.q[4][1] * t1284;
-        out.a[31][25] = t147 * t1351 + t148 * t1352 - s.q[4][1] * t1353;
-        out.a[31][26] = t147 * t1419 + t148 * t1420 - s.q[4][1] * t1421;
-        out.a[31][27] = t147 * t1487 + t148 * t1488 - s.q[4][1] * t1489;
-        out.a[31][28] = t147 * t1556 + t148 * t1557 - s.q[4][1] * t1558;
-        out.a[31][29] = t147 * t1625 + t148 * t1626 - s.q[4][1] * t1627;
-        out.a[31][30] = t147 * t1695 + t148 * t1696 - s.q[4][1] * t1697;
-        out.a[31][31] = t147 * t1765 + t148 * t1766 - s.q[4][1] * t1767;
-        out.b[31][0] = t147 * t1832 + t148 * t1833 - s.q[4][1] * t1834;
-        let t1876: f64 = t147 * t1002 + t148 * t1003 - s.q[4][1] * t1004
-            - (t147 * t1870 + t148 * t1871 - s.q[4][1] * t1872);
-        out.a[31][20] = t1876;
-        let t1877: f64 = t147 * t1073 + t148 * t1074 - s.q[4][1] * t1075
-            - (t147 * t1873 + t148 * t1874 - s.q[4][1] * t1875);
-        out.a[31][21] = t1877;
+        let t3: f64 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t4: f64 = t3 * k[24];
+        let t5: f64 = 1.0 / (k[21] - t3 * t4);
+        let t6: f64 = t4 * t2;
+        let t7: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t8: f64 = t7 * t5;
+        let t9: f64 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t10: f64 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t11: f64 = t10 * k[25];
+        let t12: f64 = 1.0 / (k[23] - t10 * t11);
+        let t13: f64 = t9 * t12;
+        let t14: f64 = 1.0 / (k[22] - t7 * t8 - t9 * t13);
+        let t15: f64 = t14 * (t8 * t6);
+        let t16: f64 = t5 * t6 + t8 * t15;
+        let t17: f64 = k[24] * t2 + t4 * t16;
+        let t18: f64 = s.q[0][0] * t17;
+        let t19: f64 = k[15] * (s.r[0][1] * u.f + t18);
+        out.a[3][6] = t19;
+        let t20: f64 = s.q[0][1] * t17;
+        let t21: f64 = k[15] * (s.r[1][1] * u.f + t20);
+        out.a[4][6] = t21;
+        let t22: f64 = s.q[0][2] * t17;
+        let t23: f64 = k[15] * (s.r[2][1] * u.f + t22);
+        out.a[5][6] = t23;
+        let t24: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t24;
+        out.a[7][6] = -t24;
+        let t25: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t25;
+        let t26: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t27: f64 = s.q[0][0] * s.q[0][0];
+        let t28: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t29: f64 = if s.q[0][2] >= 0.0 { 1.0 - t26 * t27 } else { 1.0 - t28 * t27 };
+        let t30: f64 = s.q[1][2] * t16;
+        let t31: f64 = k[16] * (t30 - t22);
+        let t32: f64 = k[26] * (t31 - t23);
+        let t33: f64 = s.q[1][1] * t16;
+        let t34: f64 = k[16] * (t33 - t20);
+        let t35: f64 = k[26] * (t34 - t21);
+        let t36: f64 = s.q[0][1] * t32 - s.q[0][2] * t35;
+        let t37: f64 = s.q[0][0] * s.q[0][1];
+        let t38: f64 = -(t26 * t37);
+        let t39: f64 = t28 * t37;
+        let t40: f64 = if s.q[0][2] >= 0.0 { t38 } else { -t39 };
+        let t41: f64 = s.q[1][0] * t16;
+        let t42: f64 = k[16] * (t41 - t18);
+        let t43: f64 = k[26] * (t42 - t19);
+        let t44: f64 = s.q[0][2] * t43 - s.q[0][0] * t32;
+        let t45: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t46: f64 = s.q[0][0] * t35 - s.q[0][1] * t43;
+        out.a[22][6] = t29 * t36 + t40 * t44 + t45 * t46;
+        let t47: f64 = if s.q[0][2] >= 0.0 { t38 } else { t39 };
+        let t48: f64 = s.q[0][1] * s.q[0][1];
+        let t49: f64 = if s.q[0][2] >= 0.0 { 1.0 - t26 * t48 } else { t28 * t48 - 1.0 };
+        out.a[23][6] = t47 * t36 + t49 * t44 - s.q[0][1] * t46;
+        let t50: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t51: f64 = s.q[1][0] * s.q[1][0];
+        let t52: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t53: f64 = if s.q[1][2] >= 0.0 { 1.0 - t50 * t51 } else { 1.0 - t52 * t51 };
+        let t54: f64 = s.q[2][2] * t15;
+        let t55: f64 = k[17] * (t54 - t30);
+        let t56: f64 = k[27] * (t55 - t31);
+        let t57: f64 = s.q[2][1] * t15;
+        let t58: f64 = k[17] * (t57 - t33);
+        let t59: f64 = k[27] * (t58 - t34);
+        let t60: f64 = s.q[1][1] * t56 - s.q[1][2] * t59;
+        let t61: f64 = s.q[1][0] * s.q[1][1];
+        let t62: f64 = -(t50 * t61);
+        let t63: f64 = t52 * t61;
+        let t64: f64 = if s.q[1][2] >= 0.0 { t62 } else { -t63 };
+        let t65: f64 = s.q[2][0] * t15;
+        let t66: f64 = k[17] * (t65 - t41);
+        let t67: f64 = k[27] * (t66 - t42);
+        let t68: f64 = s.q[1][2] * t67 - s.q[1][0] * t56;
+        let t69: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t70: f64 = s.q[1][0] * t59 - s.q[1][1] * t67;
+        out.a[24][6] = t53 * t60 + t64 * t68 + t69 * t70;
+        let t71: f64 = if s.q[1][2] >= 0.0 { t62 } else { t63 };
+        let t72: f64 = s.q[1][1] * s.q[1][1];
+        let t73: f64 = if s.q[1][2] >= 0.0 { 1.0 - t50 * t72 } else { t52 * t72 - 1.0 };
+        out.a[25][6] = t71 * t60 + t73 * t68 - s.q[1][1] * t70;
+        let t74: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t75: f64 = s.q[2][0] * s.q[2][0];
+        let t76: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t77: f64 = if s.q[2][2] >= 0.0 { 1.0 - t74 * t75 } else { 1.0 - t76 * t75 };
+        let t78: f64 = t13 * t15;
+        let t79: f64 = s.q[3][2] * t78;
+        let t80: f64 = k[18] * (t79 - t54);
+        let t81: f64 = k[28] * (t80 - t55);
+        let t82: f64 = s.q[3][1] * t78;
+        let t83: f64 = k[18] * (t82 - t57);
+        let t84: f64 = k[28] * (t83 - t58);
+        let t85: f64 = s.q[2][1] * t81 - s.q[2][2] * t84;
+        let t86: f64 = s.q[2][0] * s.q[2][1];
+        let t87: f64 = -(t74 * t86);
+        let t88: f64 = t76 * t86;
+        let t89: f64 = if s.q[2][2] >= 0.0 { t87 } else { -t88 };
+        let t90: f64 = s.q[3][0] * t78;
+        let t91: f64 = k[18] * (t90 - t65);
+        let t92: f64 = k[28] * (t91 - t66);
+        let t93: f64 = s.q[2][2] * t92 - s.q[2][0] * t81;
+        let t94: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t95: f64 = s.q[2][0] * t84 - s.q[2][1] * t92;
+        out.a[26][6] = t77 * t85 + t89 * t93 + t94 * t95;
+        let t96: f64 = if s.q[2][2] >= 0.0 { t87 } else { t88 };
+        let t97: f64 = s.q[2][1] * s.q[2][1];
+        let t98: f64 = if s.q[2][2] >= 0.0 { 1.0 - t74 * t97 } else { t76 * t97 - 1.0 };
+        out.a[27][6] = t96 * t85 + t98 * t93 - s.q[2][1] * t95;
+        let t99: f64 = 1.0 / (s.q[3][2] + 1.0);
+        let t100: f64 = s.q[3][0] * s.q[3][0];
+        let t101: f64 = 1.0 / (1.0 - s.q[3][2]);
+        let t102: f64 = if s.q[3][2] >= 0.0 { 1.0 - t99 * t100 } else { 1.0 - t101 * t100 };
+        let t103: f64 = t11 * t78;
+        let t104: f64 = s.q[4][2] * t103;
+        let t105: f64 = k[19] * (t104 - t79);
+        let t106: f64 = k[29] * (t105 - t80);
+        let t107: f64 = s.q[4][1] * t103;
+        let t108: f64 = k[19] * (t107 - t82);
+        let t109: f64 = k[29] * (t108 - t83);
+        let t110: f64 = s.q[3][1] * t106 - s.q[3][2] * t109;
+        let t111: f64 = s.q[3][0] * s.q[3][1];
+        let t112: f64 = -(t99 * t111);
+        let t113: f64 = t101 * t111;
+        let t114: f64 = if s.q[3][2] >= 0.0 { t112 } else { -t113 };
+        let t115: f64 = s.q[4][0] * t103;
+        let t116: f64 = k[19] * (t115 - t90);
+        let t117: f64 = k[29] * (t116 - t91);
+        let t118: f64 = s.q[3][2] * t117 - s.q[3][0] * t106;
+        let t119: f64 = if s.q[3][2] >= 0.0 { -s.q[3][0] } else { s.q[3][0] };
+        let t120: f64 = s.q[3][0] * t109 - s.q[3][1] * t117;
+        out.a[28][6] = t102 * t110 + t114 * t118 + t119 * t120;
+        let t121: f64 = if s.q[3][2] >= 0.0 { t112 } else { t113 };
+        let t122: f64 = s.q[3][1] * s.q[3][1];
+        let t123: f64 = if s.q[3][2] >= 0.0 { 1.0 - t99 * t122 } else { t101 * t122 - 1.0 };
+        out.a[29][6] = t121 * t110 + t123 * t118 - s.q[3][1] * t120;
+        let t124: f64 = 1.0 / (s.q[4][2] + 1.0);
+        let t125: f64 = s.q[4][0] * s.q[4][0];
+        let t126: f64 = 1.0 / (1.0 - s.q[4][2]);
+        let t127: f64 = if s.q[4][2] >= 0.0 { 1.0 - t124 * t125 } else { 1.0 - t126 * t125 };
+        let t128: f64 = k[30] * (-(k[20] * t104) - t105);
+        let t129: f64 = k[30] * (-(k[20] * t107) - t108);
+        let t130: f64 = s.q[4][1] * t128 - s.q[4][2] * t129;
+        let t131: f64 = s.q[4][0] * s.q[4][1];
+        let t132: f64 = -(t124 * t131);
+        let t133: f64 = t126 * t131;
+        let t134: f64 = if s.q[4][2] >= 0.0 { t132 } else { -t133 };
+        let t135: f64 = k[30] * (-(k[20] * t115) - t116);
+        let t136: f64 = s.q[4][2] * t135 - s.q[4][0] * t128;
+        let t137: f64 = if s.q[4][2] >= 0.0 { -s.q[4][0] } else { s.q[4][0] };
+        let t138: f64 = s.q[4][0] * t129 - s.q[4][1] * t135;
+        out.a[30][6] = t127 * t130 + t134 * t136 + t137 * t138;
+        let t139: f64 = if s.q[4][2] >= 0.0 { t132 } else { t133 };
+        let t140: f64 = s.q[4][1] * s.q[4][1];
+        let t141: f64 = if s.q[4][2] >= 0.0 { 1.0 - t124 * t140 } else { t126 * t140 - 1.0 };
+        out.a[31][6] = t139 * t130 + t141 * t136 - s.q[4][1] * t138;
+        let t142: f64 = t1 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]);
+        let t143: f64 = t4 * t142;
+        let t144: f64 = t14 * (t8 * t143);
+        let t145: f64 = t5 * t143 + t8 * t144;
+        let t146: f64 = k[24] * t142 + t4 * t145;
+        let t147: f64 = s.q[0][0] * t146;
+        let t148: f64 = k[15] * (t147 - s.r[0][0] * u.f);
+        out.a[3][7] = t148;
+        let t149: f64 = s.q[0][1] * t146;
+        let t150: f64 = k[15] * (t149 - s.r[1][0] * u.f);
+        out.a[4][7] = t150;
+        let t151: f64 = s.q[0][2] * t146;
+        let t152: f64 = k[15] * (t151 - s.r[2][0] * u.f);
+        out.a[5][7] = t152;
+        let t153: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t153;
+        out.a[8][7] = -t153;
+        let t154: f64 = s.q[1][2] * t145;
+        let t155: f64 = k[16] * (t154 - t151);
+        let t156: f64 = k[26] * (t155 - t152);
+        let t157: f64 = s.q[1][1] * t145;
+        let t158: f64 = k[16] * (t157 - t149);
+        let t159: f64 = k[26] * (t158 - t150);
+        let t160: f64 = s.q[0][1] * t156 - s.q[0][2] * t159;
+        let t161: f64 = s.q[1][0] * t145;
+        let t162: f64 = k[16] * (t161 - t147);
+        let t163: f64 = k[26] * (t162 - t148);
+        let t164: f64 = s.q[0][2] * t163 - s.q[0][0] * t156;
+        let t165: f64 = s.q[0][0] * t159 - s.q[0][1] * t163;
+        out.a[22][7] = t29 * t160 + t40 * t164 + t45 * t165;
+        out.a[23][7] = t47 * t160 + t49 * t164 - s.q[0][1] * t165;
+        let t166: f64 = s.q[2][2] * t144;
+        let t167: f64 = k[17] * (t166 - t154);
+        let t168: f64 = k[27] * (t167 - t155);
+        let t169: f64 = s.q[2][1] * t144;
+        let t170: f64 = k[17] * (t169 - t157);
+        let t171: f64 = k[27] * (t170 - t158);
+        let t172: f64 = s.q[1][1] * t168 - s.q[1][2] * t171;
+        let t173: f64 = s.q[2][0] * t144;
+        let t174: f64 = k[17] * (t173 - t161);
+        let t175: f64 = k[27] * (t174 - t162);
+        let t176: f64 = s.q[1][2] * t175 - s.q[1][0] * t168;
+        let t177: f64 = s.q[1][0] * t171 - s.q[1][1] * t175;
+        out.a[24][7] = t53 * t172 + t64 * t176 + t69 * t177;
+        out.a[25][7] = t71 * t172 + t73 * t176 - s.q[1][1] * t177;
+        let t178: f64 = t13 * t144;
+        let t179: f64 = s.q[3][2] * t178;
+        let t180: f64 = k[18] * (t179 - t166);
+        let t181: f64 = k[28] * (t180 - t167);
+        let t182: f64 = s.q[3][1] * t178;
+        let t183: f64 = k[18] * (t182 - t169);
+        let t184: f64 = k[28] * (t183 - t170);
+        let t185: f64 = s.q[2][1] * t181 - s.q[2][2] * t184;
+        let t186: f64 = s.q[3][0] * t178;
+        let t187: f64 = k[18] * (t186 - t173);
+        let t188: f64 = k[28] * (t187 - t174);
+        let t189: f64 = s.q[2][2] * t188 - s.q[2][0] * t181;
+        let t190: f64 = s.q[2][0] * t184 - s.q[2][1] * t188;
+        out.a[26][7] = t77 * t185 + t89 * t189 + t94 * t190;
+        out.a[27][7] = t96 * t185 + t98 * t189 - s.q[2][1] * t190;
+        let t191: f64 = t11 * t178;
+        let t192: f64 = s.q[4][2] * t191;
+        let t193: f64 = k[19] * (t192 - t179);
+        let t194: f64 = k[29] * (t193 - t180);
+        let t195: f64 = s.q[4][1] * t191;
+        let t196: f64 = k[19] * (t195 - t182);
+        let t197: f64 = k[29] * (t196 - t183);
+        let t198: f64 = s.q[3][1] * t194 - s.q[3][2] * t197;
+        let t199: f64 = s.q[4][0] * t191;
+        let t200: f64 = k[19] * (t199 - t186);
+        let t201: f64 = k[29] * (t200 - t187);
+        let t202: f64 = s.q[3][2] * t201 - s.q[3][0] * t194;
+        let t203: f64 = s.q[3][0] * t197 - s.q[3][1] * t201;
+        out.a[28][7] = t102 * t198 + t114 * t202 + t119 * t203;
+        out.a[29][7] = t121 * t198 + t123 * t202 - s.q[3][1] * t203;
+        let t204: f64 = k[30] * (-(k[20] * t192) - t193);
+        let t205: f64 = k[30] * (-(k[20] * t195) - t196);
+        let t206: f64 = s.q[4][1] * t204 - s.q[4][2] * t205;
+        let t207: f64 = k[30] * (-(k[20] * t199) - t200);
+        let t208: f64 = s.q[4][2] * t207 - s.q[4][0] * t204;
+        let t209: f64 = s.q[4][0] * t205 - s.q[4][1] * t207;
+        out.a[30][7] = t127 * t206 + t134 * t208 + t137 * t209;
+        out.a[31][7] = t139 * t206 + t141 * t208 - s.q[4][1] * t209;
+        out.a[6][8] = -t25;
+        let t210: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t211: f64 = k[6] * s.big_omega[0];
+        let t212: f64 = k[7] * s.big_omega[1];
+        let t213: f64 = t211 + t212 + k[8] * s.big_omega[2];
+        let t214: f64 = t211 + t213 - k[0] * s.big_omega[2];
+        let t215: f64 = k[3] * s.big_omega[0];
+        let t216: f64 = k[5] * s.big_omega[2];
+        let t217: f64 = t215 + k[4] * s.big_omega[1] + t216;
+        let t218: f64 = k[0] * s.big_omega[1] - (t215 + t217);
+        out.a[9][9] = k[31] * t210 + k[32] * t214 + k[33] * t218;
+        out.a[10][9] = k[34] * t210 + k[35] * t214 + k[36] * t218;
+        out.a[11][9] = k[37] * t210 + k[38] * t214 + k[39] * t218;
+        let t219: f64 = k[4] * s.big_omega[2] - (t212 + t213);
+        let t220: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t221: f64 = k[1] * s.big_omega[1];
+        let t222: f64 = k[2] * s.big_omega[2];
+        let t223: f64 = k[0] * s.big_omega[0] + t221 + t222;
+        let t224: f64 = t221 + t223 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[31] * t219 + k[32] * t220 + k[33] * t224;
+        out.a[10][10] = k[34] * t219 + k[35] * t220 + k[36] * t224;
+        out.a[11][10] = k[37] * t219 + k[38] * t220 + k[39] * t224;
+        let t225: f64 = t216 + t217 - k[8] * s.big_omega[1];
+        let t226: f64 = k[8] * s.big_omega[0] - (t222 + t223);
+        let t227: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[31] * t225 + k[32] * t226 + k[33] * t227;
+        out.a[10][11] = k[34] * t225 + k[35] * t226 + k[36] * t227;
+        out.a[11][11] = k[37] * t225 + k[38] * t226 + k[39] * t227;
+        let t228: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t229: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t230: f64 = k[10] * t228 + t1 * t229;
+        let t231: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t232: f64 = k[11] * t231 + t230 * t4;
+        let t233: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t234: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t235: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t236: f64 = k[14] * t235;
+        let t237: f64 = k[13] * t234 + t236 * t11;
+        let tension_2: f64 = (k[12] * t233 + t232 * t8 + t237 * t13) * t14;
+        let tension_1: f64 = t232 * t5 + t8 * tension_2;
+        let tension_0: f64 = t230 * k[24] + t4 * tension_1;
+        let t238: f64 = s.q[0][2] * t40 - s.q[0][1] * t45;
+        let t239: f64 = s.omega[0][2] * t40 - s.omega[0][1] * t45;
+        let t240: f64 = s.omega[0][0] * t239;
+        let t241: f64 = s.omega[0][0] * t45 - s.omega[0][2] * t29;
+        let t242: f64 = s.omega[0][1] * t241;
+        let t243: f64 = s.omega[0][1] * t29 - s.omega[0][0] * t40;
+        let t244: f64 = s.omega[0][2] * t243;
+        let t245: f64 = s.q[0][0] * t45 - s.q[0][2] * t29;
+        let t246: f64 = s.q[0][1] * t29 - s.q[0][0] * t40;
+        let t247: f64 = k[10] * (t240 + t240 + (t242 + t242) + (t244 + t244))
+            + t1 * (s.r[0][2] * t238 + s.r[1][2] * t245 + s.r[2][2] * t246);
+        let t248: f64 = k[16] * (s.q[1][0] * t238 + s.q[1][1] * t245 + s.q[1][2] * t246);
+        let t249: f64 = t247 + tension_1 * t248;
+        let t250: f64 = tension_0 * t248 + t4 * t249;
+        let t251: f64 = t14 * (t8 * t250);
+        let t252: f64 = t5 * t250 + t8 * t251;
+        let t253: f64 = k[24] * t249 + t4 * t252;
+        let t254: f64 = tension_0 * t238 + s.q[0][0] * t253;
+        let t255: f64 = k[15] * t254;
+        out.a[3][12] = t255;
+        let t256: f64 = tension_0 * t245 + s.q[0][1] * t253;
+        let t257: f64 = k[15] * t256;
+        out.a[4][12] = t257;
+        let t258: f64 = tension_0 * t246 + s.q[0][2] * t253;
+        let t259: f64 = k[15] * t258;
+        out.a[5][12] = t259;
+        let t260: f64 = s.q[1][2] * tension_1;
+        let t261: f64 = s.q[0][2] * tension_0;
+        let t262: f64 = k[16] * (t260 - t261);
+        let t263: f64 = k[26] * (t262 - k[15] * (t261 - s.r[2][2] * u.f));
+        let t264: f64 = s.q[1][2] * t252;
+        let t265: f64 = k[16] * (t264 - t258);
+        let t266: f64 = k[26] * (t265 - t259);
+        let t267: f64 = s.q[1][1] * tension_1;
+        let t268: f64 = s.q[0][1] * tension_0;
+        let t269: f64 = k[16] * (t267 - t268);
+        let t270: f64 = k[26] * (t269 - k[15] * (t268 - s.r[1][2] * u.f));
+        let t271: f64 = s.q[1][1] * t252;
+        let t272: f64 = k[16] * (t271 - t256);
+        let t273: f64 = k[26] * (t272 - t257);
+        let t274: f64 = t263 * t245 + s.q[0][1] * t266 - (t270 * t246 + s.q[0][2] * t273);
+        let t275: f64 = s.q[1][0] * tension_1;
+        let t276: f64 = s.q[0][0] * tension_0;
+        let t277: f64 = k[16] * (t275 - t276);
+        let t278: f64 = k[26] * (t277 - k[15] * (t276 - s.r[0][2] * u.f));
+        let t279: f64 = s.q[1][0] * t252;
+        let t280: f64 = k[16] * (t279 - t254);
+        let t281: f64 = k[26] * (t280 - t255);
+        let t282: f64 = t278 * t246 + s.q[0][2] * t281 - (t263 * t238 + s.q[0][0] * t266);
+        let t283: f64 = t270 * t238 + s.q[0][0] * t273 - (t278 * t245 + s.q[0][1] * t281);
+        let t284: f64 = s.q[0][0] * t270 - s.q[0][1] * t278;
+        let t285: f64 = s.q[0][2] * t278 - s.q[0][0] * t263;
+        let t286: f64 = t284 * t40 - t285 * t45
+            + 0.5 * (s.omega[0][1] * t243 - s.omega[0][2] * t241);
+        let t287: f64 = s.q[0][1] * t263 - s.q[0][2] * t270;
+        let t288: f64 = t287 * t45 - t284 * t29
+            + 0.5 * (s.omega[0][2] * t239 - s.omega[0][0] * t243);
+        let t289: f64 = t285 * t29 - t287 * t40
+            + 0.5 * (s.omega[0][0] * t241 - s.omega[0][1] * t239);
+        out.a[22][12] = t29 * t274 + t40 * t282 + t45 * t283
+            - (t29 * t286 + t40 * t288 + t45 * t289);
+        out.a[23][12] = t47 * t274 + t49 * t282 - s.q[0][1] * t283
+            - (t47 * t286 + t49 * t288 - s.q[0][1] * t289);
+        let t290: f64 = s.q[2][2] * t251;
+        let t291: f64 = k[17] * (t290 - t264);
+        let t292: f64 = k[27] * (t291 - t265);
+        let t293: f64 = s.q[2][1] * t251;
+        let t294: f64 = k[17] * (t293 - t271);
+        let t295: f64 = k[27] * (t294 - t272);
+        let t296: f64 = s.q[1][1] * t292 - s.q[1][2] * t295;
+        let t297: f64 = s.q[2][0] * t251;
+        let t298: f64 = k[17] * (t297 - t279);
+        let t299: f64 = k[27] * (t298 - t280);
+        let t300: f64 = s.q[1][2] * t299 - s.q[1][0] * t292;
+        let t301: f64 = s.q[1][0] * t295 - s.q[1][1] * t299;
+        out.a[24][12] = t53 * t296 + t64 * t300 + t69 * t301;
+        out.a[25][12] = t71 * t296 + t73 * t300 - s.q[1][1] * t301;
+        let t302: f64 = t13 * t251;
+        let t303: f64 = s.q[3][2] * t302;
+        let t304: f64 = k[18] * (t303 - t290);
+        let t305: f64 = k[28] * (t304 - t291);
+        let t306: f64 = s.q[3][1] * t302;
+        let t307: f64 = k[18] * (t306 - t293);
+        let t308: f64 = k[28] * (t307 - t294);
+        let t309: f64 = s.q[2][1] * t305 - s.q[2][2] * t308;
+        let t310: f64 = s.q[3][0] * t302;
+        let t311: f64 = k[18] * (t310 - t297);
+        let t312: f64 = k[28] * (t311 - t298);
+        let t313: f64 = s.q[2][2] * t312 - s.q[2][0] * t305;
+        let t314: f64 = s.q[2][0] * t308 - s.q[2][1] * t312;
+        out.a[26][12] = t77 * t309 + t89 * t313 + t94 * t314;
+        out.a[27][12] = t96 * t309 + t98 * t313 - s.q[2][1] * t314;
+        let t315: f64 = t11 * t302;
+        let t316: f64 = s.q[4][2] * t315;
+        let t317: f64 = k[19] * (t316 - t303);
+        let t318: f64 = k[29] * (t317 - t304);
+        let t319: f64 = s.q[4][1] * t315;
+        let t320: f64 = k[19] * (t319 - t306);
+        let t321: f64 = k[29] * (t320 - t307);
+        let t322: f64 = s.q[3][1] * t318 - s.q[3][2] * t321;
+        let t323: f64 = s.q[4][0] * t315;
+        let t324: f64 = k[19] * (t323 - t310);
+        let t325: f64 = k[29] * (t324 - t311);
+        let t326: f64 = s.q[3][2] * t325 - s.q[3][0] * t318;
+        let t327: f64 = s.q[3][0] * t321 - s.q[3][1] * t325;
+        out.a[28][12] = t102 * t322 + t114 * t326 + t119 * t327;
+        out.a[29][12] = t121 * t322 + t123 * t326 - s.q[3][1] * t327;
+        let t328: f64 = k[30] * (-(k[20] * t316) - t317);
+        let t329: f64 = k[30] * (-(k[20] * t319) - t320);
+        let t330: f64 = s.q[4][1] * t328 - s.q[4][2] * t329;
+        let t331: f64 = k[30] * (-(k[20] * t323) - t324);
+        let t332: f64 = s.q[4][2] * t331 - s.q[4][0] * t328;
+        let t333: f64 = s.q[4][0] * t329 - s.q[4][1] * t331;
+        out.a[30][12] = t127 * t330 + t134 * t332 + t137 * t333;
+        out.a[31][12] = t139 * t330 + t141 * t332 - s.q[4][1] * t333;
+        let t334: f64 = t48 + s.q[0][2] * t49;
+        let t335: f64 = s.omega[0][2] * t49 + s.q[0][1] * s.omega[0][1];
+        let t336: f64 = s.omega[0][0] * t335;
+        let t337: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t47;
+        let t338: f64 = s.omega[0][1] * t337;
+        let t339: f64 = s.omega[0][1] * t47 - s.omega[0][0] * t49;
+        let t340: f64 = s.omega[0][2] * t339;
+        let t341: f64 = -t37 - s.q[0][2] * t47;
+        let t342: f64 = s.q[0][1] * t47 - s.q[0][0] * t49;
+        let t343: f64 = k[10] * (t336 + t336 + (t338 + t338) + (t340 + t340))
+            + t1 * (s.r[0][2] * t334 + s.r[1][2] * t341 + s.r[2][2] * t342);
+        let t344: f64 = k[16] * (s.q[1][0] * t334 + s.q[1][1] * t341 + s.q[1][2] * t342);
+        let t345: f64 = t343 + tension_1 * t344;
+        let t346: f64 = tension_0 * t344 + t4 * t345;
+        let t347: f64 = t14 * (t8 * t346);
+        let t348: f64 = t5 * t346 + t8 * t347;
+        let t349: f64 = k[24] * t345 + t4 * t348;
+        let t350: f64 = tension_0 * t334 + s.q[0][0] * t349;
+        let t351: f64 = k[15] * t350;
+        out.a[3][13] = t351;
+        let t352: f64 = tension_0 * t341 + s.q[0][1] * t349;
+        let t353: f64 = k[15] * t352;
+        out.a[4][13] = t353;
+        let t354: f64 = tension_0 * t342 + s.q[0][2] * t349;
+        let t355: f64 = k[15] * t354;
+        out.a[5][13] = t355;
+        let t356: f64 = s.q[1][2] * t348;
+        let t357: f64 = k[16] * (t356 - t354);
+        let t358: f64 = k[26] * (t357 - t355);
+        let t359: f64 = s.q[1][1] * t348;
+        let t360: f64 = k[16] * (t359 - t352);
+        let t361: f64 = k[26] * (t360 - t353);
+        let t362: f64 = t263 * t341 + s.q[0][1] * t358 - (t270 * t342 + s.q[0][2] * t361);
+        let t363: f64 = s.q[1][0] * t348;
+        let t364: f64 = k[16] * (t363 - t350);
+        let t365: f64 = k[26] * (t364 - t351);
+        let t366: f64 = t278 * t342 + s.q[0][2] * t365 - (t263 * t334 + s.q[0][0] * t358);
+        let t367: f64 = t270 * t334 + s.q[0][0] * t361 - (t278 * t341 + s.q[0][1] * t365);
+        let t368: f64 = t284 * t49 + s.q[0][1] * t285
+            + 0.5 * (s.omega[0][1] * t339 - s.omega[0][2] * t337);
+        let t369: f64 = -(s.q[0][1] * t287) - t284 * t47
+            + 0.5 * (s.omega[0][2] * t335 - s.omega[0][0] * t339);
+        let t370: f64 = t285 * t47 - t287 * t49
+            + 0.5 * (s.omega[0][0] * t337 - s.omega[0][1] * t335);
+        out.a[22][13] = t29 * t362 + t40 * t366 + t45 * t367
+            - (t29 * t368 + t40 * t369 + t45 * t370);
+        out.a[23][13] = t47 * t362 + t49 * t366 - s.q[0][1] * t367
+            - (t47 * t368 + t49 * t369 - s.q[0][1] * t370);
+        let t371: f64 = s.q[2][2] * t347;
+        let t372: f64 = k[17] * (t371 - t356);
+        let t373: f64 = k[27] * (t372 - t357);
+        let t374: f64 = s.q[2][1] * t347;
+        let t375: f64 = k[17] * (t374 - t359);
+        let t376: f64 = k[27] * (t375 - t360);
+        let t377: f64 = s.q[1][1] * t373 - s.q[1][2] * t376;
+        let t378: f64 = s.q[2][0] * t347;
+        let t379: f64 = k[17] * (t378 - t363);
+        let t380: f64 = k[27] * (t379 - t364);
+        let t381: f64 = s.q[1][2] * t380 - s.q[1][0] * t373;
+        let t382: f64 = s.q[1][0] * t376 - s.q[1][1] * t380;
+        out.a[24][13] = t53 * t377 + t64 * t381 + t69 * t382;
+        out.a[25][13] = t71 * t377 + t73 * t381 - s.q[1][1] * t382;
+        let t383: f64 = t13 * t347;
+        let t384: f64 = s.q[3][2] * t383;
+        let t385: f64 = k[18] * (t384 - t371);
+        let t386: f64 = k[28] * (t385 - t372);
+        let t387: f64 = s.q[3][1] * t383;
+        let t388: f64 = k[18] * (t387 - t374);
+        let t389: f64 = k[28] * (t388 - t375);
+        let t390: f64 = s.q[2][1] * t386 - s.q[2][2] * t389;
+        let t391: f64 = s.q[3][0] * t383;
+        let t392: f64 = k[18] * (t391 - t378);
+        let t393: f64 = k[28] * (t392 - t379);
+        let t394: f64 = s.q[2][2] * t393 - s.q[2][0] * t386;
+        let t395: f64 = s.q[2][0] * t389 - s.q[2][1] * t393;
+        out.a[26][13] = t77 * t390 + t89 * t394 + t94 * t395;
+        out.a[27][13] = t96 * t390 + t98 * t394 - s.q[2][1] * t395;
+        let t396: f64 = t11 * t383;
+        let t397: f64 = s.q[4][2] * t396;
+        let t398: f64 = k[19] * (t397 - t384);
+        let t399: f64 = k[29] * (t398 - t385);
+        let t400: f64 = s.q[4][1] * t396;
+        let t401: f64 = k[19] * (t400 - t387);
+        let t402: f64 = k[29] * (t401 - t388);
+        let t403: f64 = s.q[3][1] * t399 - s.q[3][2] * t402;
+        let t404: f64 = s.q[4][0] * t396;
+        let t405: f64 = k[19] * (t404 - t391);
+        let t406: f64 = k[29] * (t405 - t392);
+        let t407: f64 = s.q[3][2] * t406 - s.q[3][0] * t399;
+        let t408: f64 = s.q[3][0] * t402 - s.q[3][1] * t406;
+        out.a[28][13] = t102 * t403 + t114 * t407 + t119 * t408;
+        out.a[29][13] = t121 * t403 + t123 * t407 - s.q[3][1] * t408;
+        let t409: f64 = k[30] * (-(k[20] * t397) - t398);
+        let t410: f64 = k[30] * (-(k[20] * t400) - t401);
+        let t411: f64 = s.q[4][1] * t409 - s.q[4][2] * t410;
+        let t412: f64 = k[30] * (-(k[20] * t404) - t405);
+        let t413: f64 = s.q[4][2] * t412 - s.q[4][0] * t409;
+        let t414: f64 = s.q[4][0] * t410 - s.q[4][1] * t412;
+        out.a[30][13] = t127 * t411 + t134 * t413 + t137 * t414;
+        out.a[31][13] = t139 * t411 + t141 * t413 - s.q[4][1] * t414;
+        let t415: f64 = s.q[1][2] * t64 - s.q[1][1] * t69;
+        let t416: f64 = s.q[1][0] * t69 - s.q[1][2] * t53;
+        let t417: f64 = s.q[1][1] * t53 - s.q[1][0] * t64;
+        let t418: f64 = k[16] * (s.q[0][0] * t415 + s.q[0][1] * t416 + s.q[0][2] * t417);
+        let t419: f64 = tension_1 * t418;
+        let t420: f64 = s.omega[1][2] * t64 - s.omega[1][1] * t69;
+        let t421: f64 = s.omega[1][0] * t420;
+        let t422: f64 = s.omega[1][0] * t69 - s.omega[1][2] * t53;
+        let t423: f64 = s.omega[1][1] * t422;
+        let t424: f64 = s.omega[1][1] * t53 - s.omega[1][0] * t64;
+        let t425: f64 = s.omega[1][2] * t424;
+        let t426: f64 = k[17] * (s.q[2][0] * t415 + s.q[2][1] * t416 + s.q[2][2] * t417);
+        let t427: f64 = k[11] * (t421 + t421 + (t423 + t423) + (t425 + t425))
+            - (-(tension_0 * t418) - tension_2 * t426);
+        let t428: f64 = t427 + t4 * t419;
+        let t429: f64 = t14 * (tension_1 * t426 + t8 * t428);
+        let t430: f64 = t5 * t428 + t8 * t429;
+        let t431: f64 = k[24] * t419 + t4 * t430;
+        let t432: f64 = s.q[0][0] * t431;
+        let t433: f64 = k[15] * t432;
+        out.a[3][14] = t433;
+        let t434: f64 = s.q[0][1] * t431;
+        let t435: f64 = k[15] * t434;
+        out.a[4][14] = t435;
+        let t436: f64 = s.q[0][2] * t431;
+        let t437: f64 = k[15] * t436;
+        out.a[5][14] = t437;
+        let t438: f64 = tension_1 * t417 + s.q[1][2] * t430;
+        let t439: f64 = k[16] * (t438 - t436);
+        let t440: f64 = k[26] * (t439 - t437);
+        let t441: f64 = tension_1 * t416 + s.q[1][1] * t430;
+        let t442: f64 = k[16] * (t441 - t434);
+        let t443: f64 = k[26] * (t442 - t435);
+        let t444: f64 = s.q[0][1] * t440 - s.q[0][2] * t443;
+        let t445: f64 = tension_1 * t415 + s.q[1][0] * t430;
+        let t446: f64 = k[16] * (t445 - t432);
+        let t447: f64 = k[26] * (t446 - t433);
+        let t448: f64 = s.q[0][2] * t447 - s.q[0][0] * t440;
+        let t449: f64 = s.q[0][0] * t443 - s.q[0][1] * t447;
+        out.a[22][14] = t29 * t444 + t40 * t448 + t45 * t449;
+        out.a[23][14] = t47 * t444 + t49 * t448 - s.q[0][1] * t449;
+        let t450: f64 = s.q[2][2] * tension_2;
+        let t451: f64 = k[17] * (t450 - t260);
+        let t452: f64 = k[27] * (t451 - t262);
+        let t453: f64 = s.q[2][2] * t429;
+        let t454: f64 = k[17] * (t453 - t438);
+        let t455: f64 = k[27] * (t454 - t439);
+        let t456: f64 = s.q[2][1] * tension_2;
+        let t457: f64 = k[17] * (t456 - t267);
+        let t458: f64 = k[27] * (t457 - t269);
+        let t459: f64 = s.q[2][1] * t429;
+        let t460: f64 = k[17] * (t459 - t441);
+        let t461: f64 = k[27] * (t460 - t442);
+        let t462: f64 = t452 * t416 + s.q[1][1] * t455 - (t458 * t417 + s.q[1][2] * t461);
+        let t463: f64 = s.q[2][0] * tension_2;
+        let t464: f64 = k[17] * (t463 - t275);
+        let t465: f64 = k[27] * (t464 - t277);
+        let t466: f64 = s.q[2][0] * t429;
+        let t467: f64 = k[17] * (t466 - t445);
+        let t468: f64 = k[27] * (t467 - t446);
+        let t469: f64 = t465 * t417 + s.q[1][2] * t468 - (t452 * t415 + s.q[1][0] * t455);
+        let t470: f64 = t458 * t415 + s.q[1][0] * t461 - (t465 * t416 + s.q[1][1] * t468);
+        let t471: f64 = s.q[1][0] * t458 - s.q[1][1] * t465;
+        let t472: f64 = s.q[1][2] * t465 - s.q[1][0] * t452;
+        let t473: f64 = t471 * t64 - t472 * t69
+            + 0.5 * (s.omega[1][1] * t424 - s.omega[1][2] * t422);
+        let t474: f64 = s.q[1][1] * t452 - s.q[1][2] * t458;
+        let t475: f64 = t474 * t69 - t471 * t53
+            + 0.5 * (s.omega[1][2] * t420 - s.omega[1][0] * t424);
+        let t476: f64 = t472 * t53 - t474 * t64
+            + 0.5 * (s.omega[1][0] * t422 - s.omega[1][1] * t420);
+        out.a[24][14] = t53 * t462 + t64 * t469 + t69 * t470
+            - (t53 * t473 + t64 * t475 + t69 * t476);
+        out.a[25][14] = t71 * t462 + t73 * t469 - s.q[1][1] * t470
+            - (t71 * t473 + t73 * t475 - s.q[1][1] * t476);
+        let t477: f64 = t13 * t429;
+        let t478: f64 = s.q[3][2] * t477;
+        let t479: f64 = k[18] * (t478 - t453);
+        let t480: f64 = k[28] * (t479 - t454);
+        let t481: f64 = s.q[3][1] * t477;
+        let t482: f64 = k[18] * (t481 - t459);
+        let t483: f64 = k[28] * (t482 - t460);
+        let t484: f64 = s.q[2][1] * t480 - s.q[2][2] * t483;
+        let t485: f64 = s.q[3][0] * t477;
+        let t486: f64 = k[18] * (t485 - t466);
+        let t487: f64 = k[28] * (t486 - t467);
+        let t488: f64 = s.q[2][2] * t487 - s.q[2][0] * t480;
+        let t489: f64 = s.q[2][0] * t483 - s.q[2][1] * t487;
+        out.a[26][14] = t77 * t484 + t89 * t488 + t94 * t489;
+        out.a[27][14] = t96 * t484 + t98 * t488 - s.q[2][1] * t489;
+        let t490: f64 = t11 * t477;
+        let t491: f64 = s.q[4][2] * t490;
+        let t492: f64 = k[19] * (t491 - t478);
+        let t493: f64 = k[29] * (t492 - t479);
+        let t494: f64 = s.q[4][1] * t490;
+        let t495: f64 = k[19] * (t494 - t481);
+        let t496: f64 = k[29] * (t495 - t482);
+        let t497: f64 = s.q[3][1] * t493 - s.q[3][2] * t496;
+        let t498: f64 = s.q[4][0] * t490;
+        let t499: f64 = k[19] * (t498 - t485);
+        let t500: f64 = k[29] * (t499 - t486);
+        let t501: f64 = s.q[3][2] * t500 - s.q[3][0] * t493;
+        let t502: f64 = s.q[3][0] * t496 - s.q[3][1] * t500;
+        out.a[28][14] = t102 * t497 + t114 * t501 + t119 * t502;
+        out.a[29][14] = t121 * t497 + t123 * t501 - s.q[3][1] * t502;
+        let t503: f64 = k[30] * (-(k[20] * t491) - t492);
+        let t504: f64 = k[30] * (-(k[20] * t494) - t495);
+        let t505: f64 = s.q[4][1] * t503 - s.q[4][2] * t504;
+        let t506: f64 = k[30] * (-(k[20] * t498) - t499);
+        let t507: f64 = s.q[4][2] * t506 - s.q[4][0] * t503;
+        let t508: f64 = s.q[4][0] * t504 - s.q[4][1] * t506;
+        out.a[30][14] = t127 * t505 + t134 * t507 + t137 * t508;
+        out.a[31][14] = t139 * t505 + t141 * t507 - s.q[4][1] * t508;
+        let t509: f64 = t72 + s.q[1][2] * t73;
+        let t510: f64 = -t61 - s.q[1][2] * t71;
+        let t511: f64 = s.q[1][1] * t71 - s.q[1][0] * t73;
+        let t512: f64 = k[16] * (s.q[0][0] * t509 + s.q[0][1] * t510 + s.q[0][2] * t511);
+        let t513: f64 = tension_1 * t512;
+        let t514: f64 = s.omega[1][2] * t73 + s.q[1][1] * s.omega[1][1];
+        let t515: f64 = s.omega[1][0] * t514;
+        let t516: f64 = -(s.q[1][1] * s.omega[1][0]) - s.omega[1][2] * t71;
+        let t517: f64 = s.omega[1][1] * t516;
+        let t518: f64 = s.omega[1][1] * t71 - s.omega[1][0] * t73;
+        let t519: f64 = s.omega[1][2] * t518;
+        let t520: f64 = k[17] * (s.q[2][0] * t509 + s.q[2][1] * t510 + s.q[2][2] * t511);
+        let t521: f64 = k[11] * (t515 + t515 + (t517 + t517) + (t519 + t519))
+            - (-(tension_0 * t512) - tension_2 * t520);
+        let t522: f64 = t521 + t4 * t513;
+        let t523: f64 = t14 * (tension_1 * t520 + t8 * t522);
+        let t524: f64 = t5 * t522 + t8 * t523;
+        let t525: f64 = k[24] * t513 + t4 * t524;
+        let t526: f64 = s.q[0][0] * t525;
+        let t527: f64 = k[15] * t526;
+        out.a[3][15] = t527;
+        let t528: f64 = s.q[0][1] * t525;
+        let t529: f64 = k[15] * t528;
+        out.a[4][15] = t529;
+        let t530: f64 = s.q[0][2] * t525;
+        let t531: f64 = k[15] * t530;
+        out.a[5][15] = t531;
+        let t532: f64 = tension_1 * t511 + s.q[1][2] * t524;
+        let t533: f64 = k[16] * (t532 - t530);
+        let t534: f64 = k[26] * (t533 - t531);
+        let t535: f64 = tension_1 * t510 + s.q[1][1] * t524;
+        let t536: f64 = k[16] * (t535 - t528);
+        let t537: f64 = k[26] * (t536 - t529);
+        let t538: f64 = s.q[0][1] * t534 - s.q[0][2] * t537;
+        let t539: f64 = tension_1 * t509 + s.q[1][0] * t524;
+        let t540: f64 = k[16] * (t539 - t526);
+        let t541: f64 = k[26] * (t540 - t527);
+        let t542: f64 = s.q[0][2] * t541 - s.q[0][0] * t534;
+        let t543: f64 = s.q[0][0] * t537 - s.q[0][1] * t541;
+        out.a[22][15] = t29 * t538 + t40 * t542 + t45 * t543;
+        out.a[23][15] = t47 * t538 + t49 * t542 - s.q[0][1] * t543;
+        let t544: f64 = s.q[2][2] * t523;
+        let t545: f64 = k[17] * (t544 - t532);
+        let t546: f64 = k[27] * (t545 - t533);
+        let t547: f64 = s.q[2][1] * t523;
+        let t548: f64 = k[17] * (t547 - t535);
+        let t549: f64 = k[27] * (t548 - t536);
+        let t550: f64 = t452 * t510 + s.q[1][1] * t546 - (t458 * t511 + s.q[1][2] * t549);
+        let t551: f64 = s.q[2][0] * t523;
+        let t552: f64 = k[17] * (t551 - t539);
+        let t553: f64 = k[27] * (t552 - t540);
+        let t554: f64 = t465 * t511 + s.q[1][2] * t553 - (t452 * t509 + s.q[1][0] * t546);
+        let t555: f64 = t458 * t509 + s.q[1][0] * t549 - (t465 * t510 + s.q[1][1] * t553);
+        let t556: f64 = t471 * t73 + s.q[1][1] * t472
+            + 0.5 * (s.omega[1][1] * t518 - s.omega[1][2] * t516);
+        let t557: f64 = -(s.q[1][1] * t474) - t471 * t71
+            + 0.5 * (s.omega[1][2] * t514 - s.omega[1][0] * t518);
+        let t558: f64 = t472 * t71 - t474 * t73
+            + 0.5 * (s.omega[1][0] * t516 - s.omega[1][1] * t514);
+        out.a[24][15] = t53 * t550 + t64 * t554 + t69 * t555
+            - (t53 * t556 + t64 * t557 + t69 * t558);
+        out.a[25][15] = t71 * t550 + t73 * t554 - s.q[1][1] * t555
+            - (t71 * t556 + t73 * t557 - s.q[1][1] * t558);
+        let t559: f64 = t13 * t523;
+        let t560: f64 = s.q[3][2] * t559;
+        let t561: f64 = k[18] * (t560 - t544);
+        let t562: f64 = k[28] * (t561 - t545);
+        let t563: f64 = s.q[3][1] * t559;
+        let t564: f64 = k[18] * (t563 - t547);
+        let t565: f64 = k[28] * (t564 - t548);
+        let t566: f64 = s.q[2][1] * t562 - s.q[2][2] * t565;
+        let t567: f64 = s.q[3][0] * t559;
+        let t568: f64 = k[18] * (t567 - t551);
+        let t569: f64 = k[28] * (t568 - t552);
+        let t570: f64 = s.q[2][2] * t569 - s.q[2][0] * t562;
+        let t571: f64 = s.q[2][0] * t565 - s.q[2][1] * t569;
+        out.a[26][15] = t77 * t566 + t89 * t570 + t94 * t571;
+        out.a[27][15] = t96 * t566 + t98 * t570 - s.q[2][1] * t571;
+        let t572: f64 = t11 * t559;
+        let t573: f64 = s.q[4][2] * t572;
+        let t574: f64 = k[19] * (t573 - t560);
+        let t575: f64 = k[29] * (t574 - t561);
+        let t576: f64 = s.q[4][1] * t572;
+        let t577: f64 = k[19] * (t576 - t563);
+        let t578: f64 = k[29] * (t577 - t564);
+        let t579: f64 = s.q[3][1] * t575 - s.q[3][2] * t578;
+        let t580: f64 = s.q[4][0] * t572;
+        let t581: f64 = k[19] * (t580 - t567);
+        let t582: f64 = k[29] * (t581 - t568);
+        let t583: f64 = s.q[3][2] * t582 - s.q[3][0] * t575;
+        let t584: f64 = s.q[3][0] * t578 - s.q[3][1] * t582;
+        out.a[28][15] = t102 * t579 + t114 * t583 + t119 * t584;
+        out.a[29][15] = t121 * t579 + t123 * t583 - s.q[3][1] * t584;
+        let t585: f64 = k[30] * (-(k[20] * t573) - t574);
+        let t586: f64 = k[30] * (-(k[20] * t576) - t577);
+        let t587: f64 = s.q[4][1] * t585 - s.q[4][2] * t586;
+        let t588: f64 = k[30] * (-(k[20] * t580) - t581);
+        let t589: f64 = s.q[4][2] * t588 - s.q[4][0] * t585;
+        let t590: f64 = s.q[4][0] * t586 - s.q[4][1] * t588;
+        out.a[30][15] = t127 * t587 + t134 * t589 + t137 * t590;
+        out.a[31][15] = t139 * t587 + t141 * t589 - s.q[4][1] * t590;
+        let t591: f64 = s.q[2][2] * t89 - s.q[2][1] * t94;
+        let t592: f64 = s.q[2][0] * t94 - s.q[2][2] * t77;
+        let t593: f64 = s.q[2][1] * t77 - s.q[2][0] * t89;
+        let t594: f64 = k[17] * (s.q[1][0] * t591 + s.q[1][1] * t592 + s.q[1][2] * t593);
+        let t595: f64 = tension_2 * t594;
+        let t596: f64 = s.omega[2][2] * t89 - s.omega[2][1] * t94;
+        let t597: f64 = s.omega[2][0] * t596;
+        let t598: f64 = s.omega[2][0] * t94 - s.omega[2][2] * t77;
+        let t599: f64 = s.omega[2][1] * t598;
+        let t600: f64 = s.omega[2][1] * t77 - s.omega[2][0] * t89;
+        let t601: f64 = s.omega[2][2] * t600;
+        let tension_3: f64 = t237 * t12 + t13 * tension_2;
+        let t602: f64 = k[18] * (s.q[3][0] * t591 + s.q[3][1] * t592 + s.q[3][2] * t593);
+        let t603: f64 = k[12] * (t597 + t597 + (t599 + t599) + (t601 + t601))
+            - (-(tension_1 * t594) - tension_3 * t602);
+        let t604: f64 = tension_2 * t602;
+        let t605: f64 = t14 * (t603 + t8 * t595 + t13 * t604);
+        let t606: f64 = t5 * t595 + t8 * t605;
+        let t607: f64 = t4 * t606;
+        let t608: f64 = s.q[0][0] * t607;
+        let t609: f64 = k[15] * t608;
+        out.a[3][16] = t609;
+        let t610: f64 = s.q[0][1] * t607;
+        let t611: f64 = k[15] * t610;
+        out.a[4][16] = t611;
+        let t612: f64 = s.q[0][2] * t607;
+        let t613: f64 = k[15] * t612;
+        out.a[5][16] = t613;
+        let t614: f64 = s.q[1][2] * t606;
+        let t615: f64 = k[16] * (t614 - t612);
+        let t616: f64 = k[26] * (t615 - t613);
+        let t617: f64 = s.q[1][1] * t606;
+        let t618: f64 = k[16] * (t617 - t610);
+        let t619: f64 = k[26] * (t618 - t611);
+        let t620: f64 = s.q[0][1] * t616 - s.q[0][2] * t619;
+        let t621: f64 = s.q[1][0] * t606;
+        let t622: f64 = k[16] * (t621 - t608);
+        let t623: f64 = k[26] * (t622 - t609);
+        let t624: f64 = s.q[0][2] * t623 - s.q[0][0] * t616;
+        let t625: f64 = s.q[0][0] * t619 - s.q[0][1] * t623;
+        out.a[22][16] = t29 * t620 + t40 * t624 + t45 * t625;
+        out.a[23][16] = t47 * t620 + t49 * t624 - s.q[0][1] * t625;
+        let t626: f64 = tension_2 * t593 + s.q[2][2] * t605;
+        let t627: f64 = k[17] * (t626 - t614);
+        let t628: f64 = k[27] * (t627 - t615);
+        let t629: f64 = tension_2 * t592 + s.q[2][1] * t605;
+        let t630: f64 = k[17] * (t629 - t617);
+        let t631: f64 = k[27] * (t630 - t618);
+        let t632: f64 = s.q[1][1] * t628 - s.q[1][2] * t631;
+        let t633: f64 = tension_2 * t591 + s.q[2][0] * t605;
+        let t634: f64 = k[17] * (t633 - t621);
+        let t635: f64 = k[27] * (t634 - t622);
+        let t636: f64 = s.q[1][2] * t635 - s.q[1][0] * t628;
+        let t637: f64 = s.q[1][0] * t631 - s.q[1][1] * t635;
+        out.a[24][16] = t53 * t632 + t64 * t636 + t69 * t637;
+        out.a[25][16] = t71 * t632 + t73 * t636 - s.q[1][1] * t637;
+        let t638: f64 = s.q[3][2] * tension_3;
+        let t639: f64 = k[18] * (t638 - t450);
+        let t640: f64 = k[28] * (t639 - t451);
+        let t641: f64 = t12 * t604 + t13 * t605;
+        let t642: f64 = s.q[3][2] * t641;
+        let t643: f64 = k[18] * (t642 - t626);
+        let t644: f64 = k[28] * (t643 - t627);
+        let t645: f64 = s.q[3][1] * tension_3;
+        let t646: f64 = k[18] * (t645 - t456);
+        let t647: f64 = k[28] * (t646 - t457);
+        let t648: f64 = s.q[3][1] * t641;
+        let t649: f64 = k[18] * (t648 - t629);
+        let t650: f64 = k[28] * (t649 - t630);
+        let t651: f64 = t640 * t592 + s.q[2][1] * t644 - (t647 * t593 + s.q[2][2] * t650);
+        let t652: f64 = s.q[3][0] * tension_3;
+        let t653: f64 = k[18] * (t652 - t463);
+        let t654: f64 = k[28] * (t653 - t464);
+        let t655: f64 = s.q[3][0] * t641;
+        let t656: f64 = k[18] * (t655 - t633);
+        let t657: f64 = k[28] * (t656 - t634);
+        let t658: f64 = t654 * t593 + s.q[2][2] * t657 - (t640 * t591 + s.q[2][0] * t644);
+        let t659: f64 = t647 * t591 + s.q[2][0] * t650 - (t654 * t592 + s.q[2][1] * t657);
+        let t660: f64 = s.q[2][0] * t647 - s.q[2][1] * t654;
+        let t661: f64 = s.q[2][2] * t654 - s.q[2][0] * t640;
+        let t662: f64 = t660 * t89 - t661 * t94
+            + 0.5 * (s.omega[2][1] * t600 - s.omega[2][2] * t598);
+        let t663: f64 = s.q[2][1] * t640 - s.q[2][2] * t647;
+        let t664: f64 = t663 * t94 - t660 * t77
+            + 0.5 * (s.omega[2][2] * t596 - s.omega[2][0] * t600);
+        let t665: f64 = t661 * t77 - t663 * t89
+            + 0.5 * (s.omega[2][0] * t598 - s.omega[2][1] * t596);
+        out.a[26][16] = t77 * t651 + t89 * t658 + t94 * t659
+            - (t77 * t662 + t89 * t664 + t94 * t665);
+        out.a[27][16] = t96 * t651 + t98 * t658 - s.q[2][1] * t659
+            - (t96 * t662 + t98 * t664 - s.q[2][1] * t665);
+        let t666: f64 = t11 * t641;
+        let t667: f64 = s.q[4][2] * t666;
+        let t668: f64 = k[19] * (t667 - t642);
+        let t669: f64 = k[29] * (t668 - t643);
+        let t670: f64 = s.q[4][1] * t666;
+        let t671: f64 = k[19] * (t670 - t648);
+        let t672: f64 = k[29] * (t671 - t649);
+        let t673: f64 = s.q[3][1] * t669 - s.q[3][2] * t672;
+        let t674: f64 = s.q[4][0] * t666;
+        let t675: f64 = k[19] * (t674 - t655);
+        let t676: f64 = k[29] * (t675 - t656);
+        let t677: f64 = s.q[3][2] * t676 - s.q[3][0] * t669;
+        let t678: f64 = s.q[3][0] * t672 - s.q[3][1] * t676;
+        out.a[28][16] = t102 * t673 + t114 * t677 + t119 * t678;
+        out.a[29][16] = t121 * t673 + t123 * t677 - s.q[3][1] * t678;
+        let t679: f64 = k[30] * (-(k[20] * t667) - t668);
+        let t680: f64 = k[30] * (-(k[20] * t670) - t671);
+        let t681: f64 = s.q[4][1] * t679 - s.q[4][2] * t680;
+        let t682: f64 = k[30] * (-(k[20] * t674) - t675);
+        let t683: f64 = s.q[4][2] * t682 - s.q[4][0] * t679;
+        let t684: f64 = s.q[4][0] * t680 - s.q[4][1] * t682;
+        out.a[30][16] = t127 * t681 + t134 * t683 + t137 * t684;
+        out.a[31][16] = t139 * t681 + t141 * t683 - s.q[4][1] * t684;
+        let t685: f64 = t97 + s.q[2][2] * t98;
+        let t686: f64 = -t86 - s.q[2][2] * t96;
+        let t687: f64 = s.q[2][1] * t96 - s.q[2][0] * t98;
+        let t688: f64 = k[17] * (s.q[1][0] * t685 + s.q[1][1] * t686 + s.q[1][2] * t687);
+        let t689: f64 = tension_2 * t688;
+        let t690: f64 = s.omega[2][2] * t98 + s.q[2][1] * s.omega[2][1];
+        let t691: f64 = s.omega[2][0] * t690;
+        let t692: f64 = -(s.q[2][1] * s.omega[2][0]) - s.omega[2][2] * t96;
+        let t693: f64 = s.omega[2][1] * t692;
+        let t694: f64 = s.omega[2][1] * t96 - s.omega[2][0] * t98;
+        let t695: f64 = s.omega[2][2] * t694;
+        let t696: f64 = k[18] * (s.q[3][0] * t685 + s.q[3][1] * t686 + s.q[3][2] * t687);
+        let t697: f64 = k[12] * (t691 + t691 + (t693 + t693) + (t695 + t695))
+            - (-(tension_1 * t688) - tension_3 * t696);
+        let t698: f64 = tension_2 * t696;
+        let t699: f64 = t14 * (t697 + t8 * t689 + t13 * t698);
+        let t700: f64 = t5 * t689 + t8 * t699;
+        let t701: f64 = t4 * t700;
+        let t702: f64 = s.q[0][0] * t701;
+        let t703: f64 = k[15] * t702;
+        out.a[3][17] = t703;
+        let t704: f64 = s.q[0][1] * t701;
+        let t705: f64 = k[15] * t704;
+        out.a[4][17] = t705;
+        let t706: f64 = s.q[0][2] * t701;
+        let t707: f64 = k[15] * t706;
+        out.a[5][17] = t707;
+        let t708: f64 = s.q[1][2] * t700;
+        let t709: f64 = k[16] * (t708 - t706);
+        let t710: f64 = k[26] * (t709 - t707);
+        let t711: f64 = s.q[1][1] * t700;
+        let t712: f64 = k[16] * (t711 - t704);
+        let t713: f64 = k[26] * (t712 - t705);
+        let t714: f64 = s.q[0][1] * t710 - s.q[0][2] * t713;
+        let t715: f64 = s.q[1][0] * t700;
+        let t716: f64 = k[16] * (t715 - t702);
+        let t717: f64 = k[26] * (t716 - t703);
+        let t718: f64 = s.q[0][2] * t717 - s.q[0][0] * t710;
+        let t719: f64 = s.q[0][0] * t713 - s.q[0][1] * t717;
+        out.a[22][17] = t29 * t714 + t40 * t718 + t45 * t719;
+        out.a[23][17] = t47 * t714 + t49 * t718 - s.q[0][1] * t719;
+        let t720: f64 = tension_2 * t687 + s.q[2][2] * t699;
+        let t721: f64 = k[17] * (t720 - t708);
+        let t722: f64 = k[27] * (t721 - t709);
+        let t723: f64 = tension_2 * t686 + s.q[2][1] * t699;
+        let t724: f64 = k[17] * (t723 - t711);
+        let t725: f64 = k[27] * (t724 - t712);
+        let t726: f64 = s.q[1][1] * t722 - s.q[1][2] * t725;
+        let t727: f64 = tension_2 * t685 + s.q[2][0] * t699;
+        let t728: f64 = k[17] * (t727 - t715);
+        let t729: f64 = k[27] * (t728 - t716);
+        let t730: f64 = s.q[1][2] * t729 - s.q[1][0] * t722;
+        let t731: f64 = s.q[1][0] * t725 - s.q[1][1] * t729;
+        out.a[24][17] = t53 * t726 + t64 * t730 + t69 * t731;
+        out.a[25][17] = t71 * t726 + t73 * t730 - s.q[1][1] * t731;
+        let t732: f64 = t12 * t698 + t13 * t699;
+        let t733: f64 = s.q[3][2] * t732;
+        let t734: f64 = k[18] * (t733 - t720);
+        let t735: f64 = k[28] * (t734 - t721);
+        let t736: f64 = s.q[3][1] * t732;
+        let t737: f64 = k[18] * (t736 - t723);
+        let t738: f64 = k[28] * (t737 - t724);
+        let t739: f64 = t640 * t686 + s.q[2][1] * t735 - (t647 * t687 + s.q[2][2] * t738);
+        let t740: f64 = s.q[3][0] * t732;
+        let t741: f64 = k[18] * (t740 - t727);
+        let t742: f64 = k[28] * (t741 - t728);
+        let t743: f64 = t654 * t687 + s.q[2][2] * t742 - (t640 * t685 + s.q[2][0] * t735);
+        let t744: f64 = t647 * t685 + s.q[2][0] * t738 - (t654 * t686 + s.q[2][1] * t742);
+        let t745: f64 = t660 * t98 + s.q[2][1] * t661
+            + 0.5 * (s.omega[2][1] * t694 - s.omega[2][2] * t692);
+        let t746: f64 = -(s.q[2][1] * t663) - t660 * t96
+            + 0.5 * (s.omega[2][2] * t690 - s.omega[2][0] * t694);
+        let t747: f64 = t661 * t96 - t663 * t98
+            + 0.5 * (s.omega[2][0] * t692 - s.omega[2][1] * t690);
+        out.a[26][17] = t77 * t739 + t89 * t743 + t94 * t744
+            - (t77 * t745 + t89 * t746 + t94 * t747);
+        out.a[27][17] = t96 * t739 + t98 * t743 - s.q[2][1] * t744
+            - (t96 * t745 + t98 * t746 - s.q[2][1] * t747);
+        let t748: f64 = t11 * t732;
+        let t749: f64 = s.q[4][2] * t748;
+        let t750: f64 = k[19] * (t749 - t733);
+        let t751: f64 = k[29] * (t750 - t734);
+        let t752: f64 = s.q[4][1] * t748;
+        let t753: f64 = k[19] * (t752 - t736);
+        let t754: f64 = k[29] * (t753 - t737);
+        let t755: f64 = s.q[3][1] * t751 - s.q[3][2] * t754;
+        let t756: f64 = s.q[4][0] * t748;
+        let t757: f64 = k[19] * (t756 - t740);
+        let t758: f64 = k[29] * (t757 - t741);
+        let t759: f64 = s.q[3][2] * t758 - s.q[3][0] * t751;
+        let t760: f64 = s.q[3][0] * t754 - s.q[3][1] * t758;
+        out.a[28][17] = t102 * t755 + t114 * t759 + t119 * t760;
+        out.a[29][17] = t121 * t755 + t123 * t759 - s.q[3][1] * t760;
+        let t761: f64 = k[30] * (-(k[20] * t749) - t750);
+        let t762: f64 = k[30] * (-(k[20] * t752) - t753);
+        let t763: f64 = s.q[4][1] * t761 - s.q[4][2] * t762;
+        let t764: f64 = k[30] * (-(k[20] * t756) - t757);
+        let t765: f64 = s.q[4][2] * t764 - s.q[4][0] * t761;
+        let t766: f64 = s.q[4][0] * t762 - s.q[4][1] * t764;
+        out.a[30][17] = t127 * t763 + t134 * t765 + t137 * t766;
+        out.a[31][17] = t139 * t763 + t141 * t765 - s.q[4][1] * t766;
+        let t767: f64 = s.q[3][2] * t114 - s.q[3][1] * t119;
+        let t768: f64 = s.q[3][0] * t119 - s.q[3][2] * t102;
+        let t769: f64 = s.q[3][1] * t102 - s.q[3][0] * t114;
+        let t770: f64 = k[18] * (s.q[2][0] * t767 + s.q[2][1] * t768 + s.q[2][2] * t769);
+        let t771: f64 = s.omega[3][2] * t114 - s.omega[3][1] * t119;
+        let t772: f64 = s.omega[3][0] * t771;
+        let t773: f64 = s.omega[3][0] * t119 - s.omega[3][2] * t102;
+        let t774: f64 = s.omega[3][1] * t773;
+        let t775: f64 = s.omega[3][1] * t102 - s.omega[3][0] * t114;
+        let t776: f64 = s.omega[3][2] * t775;
+        let tension_4: f64 = t236 * k[25] + t11 * tension_3;
+        let t777: f64 = k[19] * (s.q[4][0] * t767 + s.q[4][1] * t768 + s.q[4][2] * t769);
+        let t778: f64 = k[13] * (t772 + t772 + (t774 + t774) + (t776 + t776))
+            - (-(tension_2 * t770) - tension_4 * t777);
+        let t779: f64 = tension_3 * t777;
+        let t780: f64 = t778 + t11 * t779;
+        let t781: f64 = t14 * (tension_3 * t770 + t13 * t780);
+        let t782: f64 = t8 * t781;
+        let t783: f64 = t4 * t782;
+        let t784: f64 = s.q[0][0] * t783;
+        let t785: f64 = k[15] * t784;
+        out.a[3][18] = t785;
+        let t786: f64 = s.q[0][1] * t783;
+        let t787: f64 = k[15] * t786;
+        out.a[4][18] = t787;
+        let t788: f64 = s.q[0][2] * t783;
+        let t789: f64 = k[15] * t788;
+        out.a[5][18] = t789;
+        let t790: f64 = s.q[1][2] * t782;
+        let t791: f64 = k[16] * (t790 - t788);
+        let t792: f64 = k[26] * (t791 - t789);
+        let t793: f64 = s.q[1][1] * t782;
+        let t794: f64 = k[16] * (t793 - t786);
+        let t795: f64 = k[26] * (t794 - t787);
+        let t796: f64 = s.q[0][1] * t792 - s.q[0][2] * t795;
+        let t797: f64 = s.q[1][0] * t782;
+        let t798: f64 = k[16] * (t797 - t784);
+        let t799: f64 = k[26] * (t798 - t785);
+        let t800: f64 = s.q[0][2] * t799 - s.q[0][0] * t792;
+        let t801: f64 = s.q[0][0] * t795 - s.q[0][1] * t799;
+        out.a[22][18] = t29 * t796 + t40 * t800 + t45 * t801;
+        out.a[23][18] = t47 * t796 + t49 * t800 - s.q[0][1] * t801;
+        let t802: f64 = s.q[2][2] * t781;
+        let t803: f64 = k[17] * (t802 - t790);
+        let t804: f64 = k[27] * (t803 - t791);
+        let t805: f64 = s.q[2][1] * t781;
+        let t806: f64 = k[17] * (t805 - t793);
+        let t807: f64 = k[27] * (t806 - t794);
+        let t808: f64 = s.q[1][1] * t804 - s.q[1][2] * t807;
+        let t809: f64 = s.q[2][0] * t781;
+        let t810: f64 = k[17] * (t809 - t797);
+        let t811: f64 = k[27] * (t810 - t798);
+        let t812: f64 = s.q[1][2] * t811 - s.q[1][0] * t804;
+        let t813: f64 = s.q[1][0] * t807 - s.q[1][1] * t811;
+        out.a[24][18] = t53 * t808 + t64 * t812 + t69 * t813;
+        out.a[25][18] = t71 * t808 + t73 * t812 - s.q[1][1] * t813;
+        let t814: f64 = t12 * t780 + t13 * t781;
+        let t815: f64 = tension_3 * t769 + s.q[3][2] * t814;
+        let t816: f64 = k[18] * (t815 - t802);
+        let t817: f64 = k[28] * (t816 - t803);
+        let t818: f64 = tension_3 * t768 + s.q[3][1] * t814;
+        let t819: f64 = k[18] * (t818 - t805);
+        let t820: f64 = k[28] * (t819 - t806);
+        let t821: f64 = s.q[2][1] * t817 - s.q[2][2] * t820;
+        let t822: f64 = tension_3 * t767 + s.q[3][0] * t814;
+        let t823: f64 = k[18] * (t822 - t809);
+        let t824: f64 = k[28] * (t823 - t810);
+        let t825: f64 = s.q[2][2] * t824 - s.q[2][0] * t817;
+        let t826: f64 = s.q[2][0] * t820 - s.q[2][1] * t824;
+        out.a[26][18] = t77 * t821 + t89 * t825 + t94 * t826;
+        out.a[27][18] = t96 * t821 + t98 * t825 - s.q[2][1] * t826;
+        let t827: f64 = s.q[4][2] * tension_4;
+        let t828: f64 = k[19] * (t827 - t638);
+        let t829: f64 = k[29] * (t828 - t639);
+        let t830: f64 = k[25] * t779 + t11 * t814;
+        let t831: f64 = s.q[4][2] * t830;
+        let t832: f64 = k[19] * (t831 - t815);
+        let t833: f64 = k[29] * (t832 - t816);
+        let t834: f64 = s.q[4][1] * tension_4;
+        let t835: f64 = k[19] * (t834 - t645);
+        let t836: f64 = k[29] * (t835 - t646);
+        let t837: f64 = s.q[4][1] * t830;
+        let t838: f64 = k[19] * (t837 - t818);
+        let t839: f64 = k[29] * (t838 - t819);
+        let t840: f64 = t829 * t768 + s.q[3][1] * t833 - (t836 * t769 + s.q[3][2] * t839);
+        let t841: f64 = s.q[4][0] * tension_4;
+        let t842: f64 = k[19] * (t841 - t652);
+        let t843: f64 = k[29] * (t842 - t653);
+        let t844: f64 = s.q[4][0] * t830;
+        let t845: f64 = k[19] * (t844 - t822);
+        let t846: f64 = k[29] * (t845 - t823);
+        let t847: f64 = t843 * t769 + s.q[3][2] * t846 - (t829 * t767 + s.q[3][0] * t833);
+        let t848: f64 = t836 * t767 + s.q[3][0] * t839 - (t843 * t768 + s.q[3][1] * t846);
+        let t849: f64 = s.q[3][0] * t836 - s.q[3][1] * t843;
+        let t850: f64 = s.q[3][2] * t843 - s.q[3][0] * t829;
+        let t851: f64 = t849 * t114 - t850 * t119
+            + 0.5 * (s.omega[3][1] * t775 - s.omega[3][2] * t773);
+        let t852: f64 = s.q[3][1] * t829 - s.q[3][2] * t836;
+        let t853: f64 = t852 * t119 - t849 * t102
+            + 0.5 * (s.omega[3][2] * t771 - s.omega[3][0] * t775);
+        let t854: f64 = t850 * t102 - t852 * t114
+            + 0.5 * (s.omega[3][0] * t773 - s.omega[3][1] * t771);
+        out.a[28][18] = t102 * t840 + t114 * t847 + t119 * t848
+            - (t102 * t851 + t114 * t853 + t119 * t854);
+        let t855: f64 = t121 * t840 + t123 * t847 - s.q[3][1] * t848
+            - (t121 * t851 + t123 * t853 - s.q[3][1] * t854);
+        out.a[29][18] = t855;
+        let t856: f64 = k[30] * (-(k[20] * t831) - t832);
+        let t857: f64 = k[30] * (-(k[20] * t837) - t838);
+        let t858: f64 = s.q[4][1] * t856 - s.q[4][2] * t857;
+        let t859: f64 = k[30] * (-(k[20] * t844) - t845);
+        let t860: f64 = s.q[4][2] * t859 - s.q[4][0] * t856;
+        let t861: f64 = s.q[4][0] * t857 - s.q[4][1] * t859;
+        out.a[30][18] = t127 * t858 + t134 * t860 + t137 * t861;
+        out.a[31][18] = t139 * t858 + t141 * t860 - s.q[4][1] * t861;
+        let t862: f64 = t122 + s.q[3][2] * t123;
+        let t863: f64 = -t111 - s.q[3][2] * t121;
+        let t864: f64 = s.q[3][1] * t121 - s.q[3][0] * t123;
+        let t865: f64 = k[18] * (s.q[2][0] * t862 + s.q[2][1] * t863 + s.q[2][2] * t864);
+        let t866: f64 = s.omega[3][2] * t123 + s.q[3][1] * s.omega[3][1];
+        let t867: f64 = s.omega[3][0] * t866;
+        let t868: f64 = -(s.q[3][1] * s.omega[3][0]) - s.omega[3][2] * t121;
+        let t869: f64 = s.omega[3][1] * t868;
+        let t870: f64 = s.omega[3][1] * t121 - s.omega[3][0] * t123;
+        let t871: f64 = s.omega[3][2] * t870;
+        let t872: f64 = k[19] * (s.q[4][0] * t862 + s.q[4][1] * t863 + s.q[4][2] * t864);
+        let t873: f64 = k[13] * (t867 + t867 + (t869 + t869) + (t871 + t871))
+            - (-(tension_2 * t865) - tension_4 * t872);
+        let t874: f64 = tension_3 * t872;
+        let t875: f64 = t873 + t11 * t874;
+        let t876: f64 = t14 * (tension_3 * t865 + t13 * t875);
+        let t877: f64 = t8 * t876;
+        let t878: f64 = t4 * t877;
+        let t879: f64 = s.q[0][0] * t878;
+        let t880: f64 = k[15] * t879;
+        out.a[3][19] = t880;
+        let t881: f64 = s.q[0][1] * t878;
+        let t882: f64 = k[15] * t881;
+        out.a[4][19] = t882;
+        let t883: f64 = s.q[0][2] * t878;
+        let t884: f64 = k[15] * t883;
+        out.a[5][19] = t884;
+        let t885: f64 = s.q[1][2] * t877;
+        let t886: f64 = k[16] * (t885 - t883);
+        let t887: f64 = k[26] * (t886 - t884);
+        let t888: f64 = s.q[1][1] * t877;
+        let t889: f64 = k[16] * (t888 - t881);
+        let t890: f64 = k[26] * (t889 - t882);
+        let t891: f64 = s.q[0][1] * t887 - s.q[0][2] * t890;
+        let t892: f64 = s.q[1][0] * t877;
+        let t893: f64 = k[16] * (t892 - t879);
+        let t894: f64 = k[26] * (t893 - t880);
+        let t895: f64 = s.q[0][2] * t894 - s.q[0][0] * t887;
+        let t896: f64 = s.q[0][0] * t890 - s.q[0][1] * t894;
+        out.a[22][19] = t29 * t891 + t40 * t895 + t45 * t896;
+        out.a[23][19] = t47 * t891 + t49 * t895 - s.q[0][1] * t896;
+        let t897: f64 = s.q[2][2] * t876;
+        let t898: f64 = k[17] * (t897 - t885);
+        let t899: f64 = k[27] * (t898 - t886);
+        let t900: f64 = s.q[2][1] * t876;
+        let t901: f64 = k[17] * (t900 - t888);
+        let t902: f64 = k[27] * (t901 - t889);
+        let t903: f64 = s.q[1][1] * t899 - s.q[1][2] * t902;
+        let t904: f64 = s.q[2][0] * t876;
+        let t905: f64 = k[17] * (t904 - t892);
+        let t906: f64 = k[27] * (t905 - t893);
+        let t907: f64 = s.q[1][2] * t906 - s.q[1][0] * t899;
+        let t908: f64 = s.q[1][0] * t902 - s.q[1][1] * t906;
+        out.a[24][19] = t53 * t903 + t64 * t907 + t69 * t908;
+        out.a[25][19] = t71 * t903 + t73 * t907 - s.q[1][1] * t908;
+        let t909: f64 = t12 * t875 + t13 * t876;
+        let t910: f64 = tension_3 * t864 + s.q[3][2] * t909;
+        let t911: f64 = k[18] * (t910 - t897);
+        let t912: f64 = k[28] * (t911 - t898);
+        let t913: f64 = tension_3 * t863 + s.q[3][1] * t909;
+        let t914: f64 = k[18] * (t913 - t900);
+        let t915: f64 = k[28] * (t914 - t901);
+        let t916: f64 = s.q[2][1] * t912 - s.q[2][2] * t915;
+        let t917: f64 = tension_3 * t862 + s.q[3][0] * t909;
+        let t918: f64 = k[18] * (t917 - t904);
+        let t919: f64 = k[28] * (t918 - t905);
+        let t920: f64 = s.q[2][2] * t919 - s.q[2][0] * t912;
+        let t921: f64 = s.q[2][0] * t915 - s.q[2][1] * t919;
+        out.a[26][19] = t77 * t916 + t89 * t920 + t94 * t921;
+        out.a[27][19] = t96 * t916 + t98 * t920 - s.q[2][1] * t921;
+        let t922: f64 = k[25] * t874 + t11 * t909;
+        let t923: f64 = s.q[4][2] * t922;
+        let t924: f64 = k[19] * (t923 - t910);
+        let t925: f64 = k[29] * (t924 - t911);
+        let t926: f64 = s.q[4][1] * t922;
+        let t927: f64 = k[19] * (t926 - t913);
+        let t928: f64 = k[29] * (t927 - t914);
+        let t929: f64 = t829 * t863 + s.q[3][1] * t925 - (t836 * t864 + s.q[3][2] * t928);
+        let t930: f64 = s.q[4][0] * t922;
+        let t931: f64 = k[19] * (t930 - t917);
+        let t932: f64 = k[29] * (t931 - t918);
+        let t933: f64 = t843 * t864 + s.q[3][2] * t932 - (t829 * t862 + s.q[3][0] * t925);
+        let t934: f64 = t836 * t862 + s.q[3][0] * t928 - (t843 * t863 + s.q[3][1] * t932);
+        let t935: f64 = t849 * t123 + s.q[3][1] * t850
+            + 0.5 * (s.omega[3][1] * t870 - s.omega[3][2] * t868);
+        let t936: f64 = -(s.q[3][1] * t852) - t849 * t121
+            + 0.5 * (s.omega[3][2] * t866 - s.omega[3][0] * t870);
+        let t937: f64 = t850 * t121 - t852 * t123
+            + 0.5 * (s.omega[3][0] * t868 - s.omega[3][1] * t866);
+        out.a[28][19] = t102 * t929 + t114 * t933 + t119 * t934
+            - (t102 * t935 + t114 * t936 + t119 * t937);
+        let t938: f64 = t121 * t929 + t123 * t933 - s.q[3][1] * t934
+            - (t121 * t935 + t123 * t936 - s.q[3][1] * t937);
+        out.a[29][19] = t938;
+        let t939: f64 = k[30] * (-(k[20] * t923) - t924);
+        let t940: f64 = k[30] * (-(k[20] * t926) - t927);
+        let t941: f64 = s.q[4][1] * t939 - s.q[4][2] * t940;
+        let t942: f64 = k[30] * (-(k[20] * t930) - t931);
+        let t943: f64 = s.q[4][2] * t942 - s.q[4][0] * t939;
+        let t944: f64 = s.q[4][0] * t940 - s.q[4][1] * t942;
+        out.a[30][19] = t127 * t941 + t134 * t943 + t137 * t944;
+        out.a[31][19] = t139 * t941 + t141 * t943 - s.q[4][1] * t944;
+        let t945: f64 = s.q[4][2] * t134 - s.q[4][1] * t137;
+        let t946: f64 = s.q[4][0] * t137 - s.q[4][2] * t127;
+        let t947: f64 = s.q[4][1] * t127 - s.q[4][0] * t134;
+        let t948: f64 = k[19] * (s.q[3][0] * t945 + s.q[3][1] * t946 + s.q[3][2] * t947);
+        let t949: f64 = s.omega[4][2] * t134 - s.omega[4][1] * t137;
+        let t950: f64 = s.omega[4][0] * t949;
+        let t951: f64 = s.omega[4][0] * t137 - s.omega[4][2] * t127;
+        let t952: f64 = s.omega[4][1] * t951;
+        let t953: f64 = s.omega[4][1] * t127 - s.omega[4][0] * t134;
+        let t954: f64 = s.omega[4][2] * t953;
+        let t955: f64 = k[14] * (t950 + t950 + (t952 + t952) + (t954 + t954)) + tension_3 * t948;
+        let t956: f64 = tension_4 * t948 + t11 * t955;
+        let t957: f64 = t14 * (t13 * t956);
+        let t958: f64 = t8 * t957;
+        let t959: f64 = t4 * t958;
+        let t960: f64 = s.q[0][0] * t959;
+        let t961: f64 = k[15] * t960;
+        out.a[3][20] = t961;
+        let t962: f64 = s.q[0][1] * t959;
+        let t963: f64 = k[15] * t962;
+        out.a[4][20] = t963;
+        let t964: f64 = s.q[0][2] * t959;
+        let t965: f64 = k[15] * t964;
+        out.a[5][20] = t965;
+        let t966: f64 = s.q[1][2] * t958;
+        let t967: f64 = k[16] * (t966 - t964);
+        let t968: f64 = k[26] * (t967 - t965);
+        let t969: f64 = s.q[1][1] * t958;
+        let t970: f64 = k[16] * (t969 - t962);
+        let t971: f64 = k[26] * (t970 - t963);
+        let t972: f64 = s.q[0][1] * t968 - s.q[0][2] * t971;
+        let t973: f64 = s.q[1][0] * t958;
+        let t974: f64 = k[16] * (t973 - t960);
+        let t975: f64 = k[26] * (t974 - t961);
+        let t976: f64 = s.q[0][2] * t975 - s.q[0][0] * t968;
+        let t977: f64 = s.q[0][0] * t971 - s.q[0][1] * t975;
+        out.a[22][20] = t29 * t972 + t40 * t976 + t45 * t977;
+        out.a[23][20] = t47 * t972 + t49 * t976 - s.q[0][1] * t977;
+        let t978: f64 = s.q[2][2] * t957;
+        let t979: f64 = k[17] * (t978 - t966);
+        let t980: f64 = k[27] * (t979 - t967);
+        let t981: f64 = s.q[2][1] * t957;
+        let t982: f64 = k[17] * (t981 - t969);
+        let t983: f64 = k[27] * (t982 - t970);
+        let t984: f64 = s.q[1][1] * t980 - s.q[1][2] * t983;
+        let t985: f64 = s.q[2][0] * t957;
+        let t986: f64 = k[17] * (t985 - t973);
+        let t987: f64 = k[27] * (t986 - t974);
+        let t988: f64 = s.q[1][2] * t987 - s.q[1][0] * t980;
+        let t989: f64 = s.q[1][0] * t983 - s.q[1][1] * t987;
+        out.a[24][20] = t53 * t984 + t64 * t988 + t69 * t989;
+        out.a[25][20] = t71 * t984 + t73 * t988 - s.q[1][1] * t989;
+        let t990: f64 = t12 * t956 + t13 * t957;
+        let t991: f64 = s.q[3][2] * t990;
+        let t992: f64 = k[18] * (t991 - t978);
+        let t993: f64 = k[28] * (t992 - t979);
+        let t994: f64 = s.q[3][1] * t990;
+        let t995: f64 = k[18] * (t994 - t981);
+        let t996: f64 = k[28] * (t995 - t982);
+        let t997: f64 = s.q[2][1] * t993 - s.q[2][2] * t996;
+        let t998: f64 = s.q[3][0] * t990;
+        let t999: f64 = k[18] * (t998 - t985);
+        let t1000: f64 = k[28] * (t999 - t986);
+        let t1001: f64 = s.q[2][2] * t1000 - s.q[2][0] * t993;
+        let t1002: f64 = s.q[2][0] * t996 - s.q[2][1] * t1000;
+        out.a[26][20] = t77 * t997 + t89 * t1001 + t94 * t1002;
+        out.a[27][20] = t96 * t997 + t98 * t1001 - s.q[2][1] * t1002;
+        let t1003: f64 = k[25] * t955 + t11 * t990;
+        let t1004: f64 = tension_4 * t947 + s.q[4][2] * t1003;
+        let t1005: f64 = k[19] * (t1004 - t991);
+        let t1006: f64 = k[29] * (t1005 - t992);
+        let t1007: f64 = tension_4 * t946 + s.q[4][1] * t1003;
+        let t1008: f64 = k[19] * (t1007 - t994);
+        let t1009: f64 = k[29] * (t1008 - t995);
+        let t1010: f64 = s.q[3][1] * t1006 - s.q[3][2] * t1009;
+        let t1011: f64 = tension_4 * t945 + s.q[4][0] * t1003;
+        let t1012: f64 = k[19] * (t1011 - t998);
+        let t1013: f64 = k[29] * (t1012 - t999);
+        let t1014: f64 = s.q[3][2] * t1013 - s.q[3][0] * t1006;
+        let t1015: f64 = s.q[3][0] * t1009 - s.q[3][1] * t1013;
+        out.a[28][20] = t102 * t1010 + t114 * t1014 + t119 * t1015;
+        out.a[29][20] = t121 * t1010 + t123 * t1014 - s.q[3][1] * t1015;
+        let t1016: f64 = k[30] * (-(k[20] * t827) - t828);
+        let t1017: f64 = k[30] * (-(k[20] * t1004) - t1005);
+        let t1018: f64 = k[30] * (-(k[20] * t834) - t835);
+        let t1019: f64 = k[30] * (-(k[20] * t1007) - t1008);
+        let t1020: f64 = t1016 * t946 + s.q[4][1] * t1017 - (t1018 * t947 + s.q[4][2] * t1019);
+        let t1021: f64 = k[30] * (-(k[20] * t841) - t842);
+        let t1022: f64 = k[30] * (-(k[20] * t1011) - t1012);
+        let t1023: f64 = t1021 * t947 + s.q[4][2] * t1022 - (t1016 * t945 + s.q[4][0] * t1017);
+        let t1024: f64 = t1018 * t945 + s.q[4][0] * t1019 - (t1021 * t946 + s.q[4][1] * t1022);
+        let t1025: f64 = s.q[4][0] * t1018 - s.q[4][1] * t1021;
+        let t1026: f64 = s.q[4][2] * t1021 - s.q[4][0] * t1016;
+        let t1027: f64 = t1025 * t134 - t1026 * t137
+            + 0.5 * (s.omega[4][1] * t953 - s.omega[4][2] * t951);
+        let t1028: f64 = s.q[4][1] * t1016 - s.q[4][2] * t1018;
+        let t1029: f64 = t1028 * t137 - t1025 * t127
+            + 0.5 * (s.omega[4][2] * t949 - s.omega[4][0] * t953);
+        let t1030: f64 = t1026 * t127 - t1028 * t134
+            + 0.5 * (s.omega[4][0] * t951 - s.omega[4][1] * t949);
+        out.a[30][20] = t127 * t1020 + t134 * t1023 + t137 * t1024
+            - (t127 * t1027 + t134 * t1029 + t137 * t1030);
+        let t1031: f64 = t139 * t1020 + t141 * t1023 - s.q[4][1] * t1024
+            - (t139 * t1027 + t141 * t1029 - s.q[4][1] * t1030);
+        out.a[31][20] = t1031;
+        let t1032: f64 = t140 + s.q[4][2] * t141;
+        let t1033: f64 = -t131 - s.q[4][2] * t139;
+        let t1034: f64 = s.q[4][1] * t139 - s.q[4][0] * t141;
+        let t1035: f64 = k[19] * (s.q[3][0] * t1032 + s.q[3][1] * t1033 + s.q[3][2] * t1034);
+        let t1036: f64 = s.omega[4][2] * t141 + s.q[4][1] * s.omega[4][1];
+        let t1037: f64 = s.omega[4][0] * t1036;
+        let t1038: f64 = -(s.q[4][1] * s.omega[4][0]) - s.omega[4][2] * t139;
+        let t1039: f64 = s.omega[4][1] * t1038;
+        let t1040: f64 = s.omega[4][1] * t139 - s.omega[4][0] * t141;
+        let t1041: f64 = s.omega[4][2] * t1040;
+        let t1042: f64 = k[14] * (t1037 + t1037 + (t1039 + t1039) + (t1041 + t1041))
+            + tension_3 * t1035;
+        let t1043: f64 = tension_4 * t1035 + t11 * t1042;
+        let t1044: f64 = t14 * (t13 * t1043);
+        let t1045: f64 = t8 * t1044;
+        let t1046: f64 = t4 * t1045;
+        let t1047: f64 = s.q[0][0] * t1046;
+        let t1048: f64 = k[15] * t1047;
+        out.a[3][21] = t1048;
+        let t1049: f64 = s.q[0][1] * t1046;
+        let t1050: f64 = k[15] * t1049;
+        out.a[4][21] = t1050;
+        let t1051: f64 = s.q[0][2] * t1046;
+        let t1052: f64 = k[15] * t1051;
+        out.a[5][21] = t1052;
+        let t1053: f64 = s.q[1][2] * t1045;
+        let t1054: f64 = k[16] * (t1053 - t1051);
+        let t1055: f64 = k[26] * (t1054 - t1052);
+        let t1056: f64 = s.q[1][1] * t1045;
+        let t1057: f64 = k[16] * (t1056 - t1049);
+        let t1058: f64 = k[26] * (t1057 - t1050);
+        let t1059: f64 = s.q[0][1] * t1055 - s.q[0][2] * t1058;
+        let t1060: f64 = s.q[1][0] * t1045;
+        let t1061: f64 = k[16] * (t1060 - t1047);
+        let t1062: f64 = k[26] * (t1061 - t1048);
+        let t1063: f64 = s.q[0][2] * t1062 - s.q[0][0] * t1055;
+        let t1064: f64 = s.q[0][0] * t1058 - s.q[0][1] * t1062;
+        out.a[22][21] = t29 * t1059 + t40 * t1063 + t45 * t1064;
+        out.a[23][21] = t47 * t1059 + t49 * t1063 - s.q[0][1] * t1064;
+        let t1065: f64 = s.q[2][2] * t1044;
+        let t1066: f64 = k[17] * (t1065 - t1053);
+        let t1067: f64 = k[27] * (t1066 - t1054);
+        let t1068: f64 = s.q[2][1] * t1044;
+        let t1069: f64 = k[17] * (t1068 - t1056);
+        let t1070: f64 = k[27] * (t1069 - t1057);
+        let t1071: f64 = s.q[1][1] * t1067 - s.q[1][2] * t1070;
+        let t1072: f64 = s.q[2][0] * t1044;
+        let t1073: f64 = k[17] * (t1072 - t1060);
+        let t1074: f64 = k[27] * (t1073 - t1061);
+        let t1075: f64 = s.q[1][2] * t1074 - s.q[1][0] * t1067;
+        let t1076: f64 = s.q[1][0] * t1070 - s.q[1][1] * t1074;
+        out.a[24][21] = t53 * t1071 + t64 * t1075 + t69 * t1076;
+        out.a[25][21] = t71 * t1071 + t73 * t1075 - s.q[1][1] * t1076;
+        let t1077: f64 = t12 * t1043 + t13 * t1044;
+        let t1078: f64 = s.q[3][2] * t1077;
+        let t1079: f64 = k[18] * (t1078 - t1065);
+        let t1080: f64 = k[28] * (t1079 - t1066);
+        let t1081: f64 = s.q[3][1] * t1077;
+        let t1082: f64 = k[18] * (t1081 - t1068);
+        let t1083: f64 = k[28] * (t1082 - t1069);
+        let t1084: f64 = s.q[2][1] * t1080 - s.q[2][2] * t1083;
+        let t1085: f64 = s.q[3][0] * t1077;
+        let t1086: f64 = k[18] * (t1085 - t1072);
+        let t1087: f64 = k[28] * (t1086 - t1073);
+        let t1088: f64 = s.q[2][2] * t1087 - s.q[2][0] * t1080;
+        let t1089: f64 = s.q[2][0] * t1083 - s.q[2][1] * t1087;
+        out.a[26][21] = t77 * t1084 + t89 * t1088 + t94 * t1089;
+        out.a[27][21] = t96 * t1084 + t98 * t1088 - s.q[2][1] * t1089;
+        let t1090: f64 = k[25] * t1042 + t11 * t1077;
+        let t1091: f64 = tension_4 * t1034 + s.q[4][2] * t1090;
+        let t1092: f64 = k[19] * (t1091 - t1078);
+        let t1093: f64 = k[29] * (t1092 - t1079);
+        let t1094: f64 = tension_4 * t1033 + s.q[4][1] * t1090;
+        let t1095: f64 = k[19] * (t1094 - t1081);
+        let t1096: f64 = k[29] * (t1095 - t1082);
+        let t1097: f64 = s.q[3][1] * t1093 - s.q[3][2] * t1096;
+        let t1098: f64 = tension_4 * t1032 + s.q[4][0] * t1090;
+        let t1099: f64 = k[19] * (t1098 - t1085);
+        let t1100: f64 = k[29] * (t1099 - t1086);
+        let t1101: f64 = s.q[3][2] * t1100 - s.q[3][0] * t1093;
+        let t1102: f64 = s.q[3][0] * t1096 - s.q[3][1] * t1100;
+        out.a[28][21] = t102 * t1097 + t114 * t1101 + t119 * t1102;
+        out.a[29][21] = t121 * t1097 + t123 * t1101 - s.q[3][1] * t1102;
+        let t1103: f64 = k[30] * (-(k[20] * t1091) - t1092);
+        let t1104: f64 = k[30] * (-(k[20] * t1094) - t1095);
+        let t1105: f64 = t1016 * t1033 + s.q[4][1] * t1103 - (t1018 * t1034 + s.q[4][2] * t1104);
+        let t1106: f64 = k[30] * (-(k[20] * t1098) - t1099);
+        let t1107: f64 = t1021 * t1034 + s.q[4][2] * t1106 - (t1016 * t1032 + s.q[4][0] * t1103);
+        let t1108: f64 = t1018 * t1032 + s.q[4][0] * t1104 - (t1021 * t1033 + s.q[4][1] * t1106);
+        let t1109: f64 = t1025 * t141 + s.q[4][1] * t1026
+            + 0.5 * (s.omega[4][1] * t1040 - s.omega[4][2] * t1038);
+        let t1110: f64 = -(s.q[4][1] * t1028) - t1025 * t139
+            + 0.5 * (s.omega[4][2] * t1036 - s.omega[4][0] * t1040);
+        let t1111: f64 = t1026 * t139 - t1028 * t141
+            + 0.5 * (s.omega[4][0] * t1038 - s.omega[4][1] * t1036);
+        out.a[30][21] = t127 * t1105 + t134 * t1107 + t137 * t1108
+            - (t127 * t1109 + t134 * t1110 + t137 * t1111);
+        let t1112: f64 = t139 * t1105 + t141 * t1107 - s.q[4][1] * t1108
+            - (t139 * t1109 + t141 * t1110 - s.q[4][1] * t1111);
+        out.a[31][21] = t1112;
+        let t1113: f64 = s.omega[0][0] * t29;
+        let t1114: f64 = s.omega[0][1] * t40;
+        let t1115: f64 = s.omega[0][2] * t45;
+        let t1116: f64 = k[10] * (t1113 + t1113 + (t1114 + t1114) + (t1115 + t1115));
+        let t1117: f64 = t4 * t1116;
+        let t1118: f64 = t14 * (t8 * t1117);
+        let t1119: f64 = t5 * t1117 + t8 * t1118;
+        let t1120: f64 = k[24] * t1116 + t4 * t1119;
+        let t1121: f64 = s.q[0][0] * t1120;
+        let t1122: f64 = k[15] * t1121;
+        out.a[3][22] = t1122;
+        let t1123: f64 = s.q[0][1] * t1120;
+        let t1124: f64 = k[15] * t1123;
+        out.a[4][22] = t1124;
+        let t1125: f64 = s.q[0][2] * t1120;
+        let t1126: f64 = k[15] * t1125;
+        out.a[5][22] = t1126;
+        let t1127: f64 = s.q[1][2] * t1119;
+        let t1128: f64 = k[16] * (t1127 - t1125);
+        let t1129: f64 = k[26] * (t1128 - t1126);
+        let t1130: f64 = s.q[1][1] * t1119;
+        let t1131: f64 = k[16] * (t1130 - t1123);
+        let t1132: f64 = k[26] * (t1131 - t1124);
+        let t1133: f64 = s.q[0][1] * t1129 - s.q[0][2] * t1132;
+        let t1134: f64 = s.q[1][0] * t1119;
+        let t1135: f64 = k[16] * (t1134 - t1121);
+        let t1136: f64 = k[26] * (t1135 - t1122);
+        let t1137: f64 = s.q[0][2] * t1136 - s.q[0][0] * t1129;
+        let t1138: f64 = s.q[0][0] * t1132 - s.q[0][1] * t1136;
+        out.a[22][22] = t29 * t1133 + t40 * t1137 + t45 * t1138;
+        out.a[23][22] = t47 * t1133 + t49 * t1137 - s.q[0][1] * t1138;
+        let t1139: f64 = s.q[2][2] * t1118;
+        let t1140: f64 = k[17] * (t1139 - t1127);
+        let t1141: f64 = k[27] * (t1140 - t1128);
+        let t1142: f64 = s.q[2][1] * t1118;
+        let t1143: f64 = k[17] * (t1142 - t1130);
+        let t1144: f64 = k[27] * (t1143 - t1131);
+        let t1145: f64 = s.q[1][1] * t1141 - s.q[1][2] * t1144;
+        let t1146: f64 = s.q[2][0] * t1118;
+        let t1147: f64 = k[17] * (t1146 - t1134);
+        let t1148: f64 = k[27] * (t1147 - t1135);
+        let t1149: f64 = s.q[1][2] * t1148 - s.q[1][0] * t1141;
+        let t1150: f64 = s.q[1][0] * t1144 - s.q[1][1] * t1148;
+        out.a[24][22] = t53 * t1145 + t64 * t1149 + t69 * t1150;
+        out.a[25][22] = t71 * t1145 + t73 * t1149 - s.q[1][1] * t1150;
+        let t1151: f64 = t13 * t1118;
+        let t1152: f64 = s.q[3][2] * t1151;
+        let t1153: f64 = k[18] * (t1152 - t1139);
+        let t1154: f64 = k[28] * (t1153 - t1140);
+        let t1155: f64 = s.q[3][1] * t1151;
+        let t1156: f64 = k[18] * (t1155 - t1142);
+        let t1157: f64 = k[28] * (t1156 - t1143);
+        let t1158: f64 = s.q[2][1] * t1154 - s.q[2][2] * t1157;
+        let t1159: f64 = s.q[3][0] * t1151;
+        let t1160: f64 = k[18] * (t1159 - t1146);
+        let t1161: f64 = k[28] * (t1160 - t1147);
+        let t1162: f64 = s.q[2][2] * t1161 - s.q[2][0] * t1154;
+        let t1163: f64 = s.q[2][0] * t1157 - s.q[2][1] * t1161;
+        out.a[26][22] = t77 * t1158 + t89 * t1162 + t94 * t1163;
+        out.a[27][22] = t96 * t1158 + t98 * t1162 - s.q[2][1] * t1163;
+        let t1164: f64 = t11 * t1151;
+        let t1165: f64 = s.q[4][2] * t1164;
+        let t1166: f64 = k[19] * (t1165 - t1152);
+        let t1167: f64 = k[29] * (t1166 - t1153);
+        let t1168: f64 = s.q[4][1] * t1164;
+        let t1169: f64 = k[19] * (t1168 - t1155);
+        let t1170: f64 = k[29] * (t1169 - t1156);
+        let t1171: f64 = s.q[3][1] * t1167 - s.q[3][2] * t1170;
+        let t1172: f64 = s.q[4][0] * t1164;
+        let t1173: f64 = k[19] * (t1172 - t1159);
+        let t1174: f64 = k[29] * (t1173 - t1160);
+        let t1175: f64 = s.q[3][2] * t1174 - s.q[3][0] * t1167;
+        let t1176: f64 = s.q[3][0] * t1170 - s.q[3][1] * t1174;
+        out.a[28][22] = t102 * t1171 + t114 * t1175 + t119 * t1176;
+        out.a[29][22] = t121 * t1171 + t123 * t1175 - s.q[3][1] * t1176;
+        let t1177: f64 = k[30] * (-(k[20] * t1165) - t1166);
+        let t1178: f64 = k[30] * (-(k[20] * t1168) - t1169);
+        let t1179: f64 = s.q[4][1] * t1177 - s.q[4][2] * t1178;
+        let t1180: f64 = k[30] * (-(k[20] * t1172) - t1173);
+        let t1181: f64 = s.q[4][2] * t1180 - s.q[4][0] * t1177;
+        let t1182: f64 = s.q[4][0] * t1178 - s.q[4][1] * t1180;
+        out.a[30][22] = t127 * t1179 + t134 * t1181 + t137 * t1182;
+        out.a[31][22] = t139 * t1179 + t141 * t1181 - s.q[4][1] * t1182;
+        let t1183: f64 = s.omega[0][0] * t47;
+        let t1184: f64 = s.omega[0][1] * t49;
+        let t1185: f64 = s.q[0][1] * s.omega[0][2];
+        let t1186: f64 = k[10] * (t1183 + t1183 + (t1184 + t1184) + (-t1185 - t1185));
+        let t1187: f64 = t4 * t1186;
+        let t1188: f64 = t14 * (t8 * t1187);
+        let t1189: f64 = t5 * t1187 + t8 * t1188;
+        let t1190: f64 = k[24] * t1186 + t4 * t1189;
+        let t1191: f64 = s.q[0][0] * t1190;
+        let t1192: f64 = k[15] * t1191;
+        out.a[3][23] = t1192;
+        let t1193: f64 = s.q[0][1] * t1190;
+        let t1194: f64 = k[15] * t1193;
+        out.a[4][23] = t1194;
+        let t1195: f64 = s.q[0][2] * t1190;
+        let t1196: f64 = k[15] * t1195;
+        out.a[5][23] = t1196;
+        let t1197: f64 = s.q[1][2] * t1189;
+        let t1198: f64 = k[16] * (t1197 - t1195);
+        let t1199: f64 = k[26] * (t1198 - t1196);
+        let t1200: f64 = s.q[1][1] * t1189;
+        let t1201: f64 = k[16] * (t1200 - t1193);
+        let t1202: f64 = k[26] * (t1201 - t1194);
+        let t1203: f64 = s.q[0][1] * t1199 - s.q[0][2] * t1202;
+        let t1204: f64 = s.q[1][0] * t1189;
+        let t1205: f64 = k[16] * (t1204 - t1191);
+        let t1206: f64 = k[26] * (t1205 - t1192);
+        let t1207: f64 = s.q[0][2] * t1206 - s.q[0][0] * t1199;
+        let t1208: f64 = s.q[0][0] * t1202 - s.q[0][1] * t1206;
+        out.a[22][23] = t29 * t1203 + t40 * t1207 + t45 * t1208;
+        out.a[23][23] = t47 * t1203 + t49 * t1207 - s.q[0][1] * t1208;
+        let t1209: f64 = s.q[2][2] * t1188;
+        let t1210: f64 = k[17] * (t1209 - t1197);
+        let t1211: f64 = k[27] * (t1210 - t1198);
+        let t1212: f64 = s.q[2][1] * t1188;
+        let t1213: f64 = k[17] * (t1212 - t1200);
+        let t1214: f64 = k[27] * (t1213 - t1201);
+        let t1215: f64 = s.q[1][1] * t1211 - s.q[1][2] * t1214;
+        let t1216: f64 = s.q[2][0] * t1188;
+        let t1217: f64 = k[17] * (t1216 - t1204);
+        let t1218: f64 = k[27] * (t1217 - t1205);
+        let t1219: f64 = s.q[1][2] * t1218 - s.q[1][0] * t1211;
+        let t1220: f64 = s.q[1][0] * t1214 - s.q[1][1] * t1218;
+        out.a[24][23] = t53 * t1215 + t64 * t1219 + t69 * t1220;
+        out.a[25][23] = t71 * t1215 + t73 * t1219 - s.q[1][1] * t1220;
+        let t1221: f64 = t13 * t1188;
+        let t1222: f64 = s.q[3][2] * t1221;
+        let t1223: f64 = k[18] * (t1222 - t1209);
+        let t1224: f64 = k[28] * (t1223 - t1210);
+        let t1225: f64 = s.q[3][1] * t1221;
+        let t1226: f64 = k[18] * (t1225 - t1212);
+        let t1227: f64 = k[28] * (t1226 - t1213);
+        let t1228: f64 = s.q[2][1] * t1224 - s.q[2][2] * t1227;
+        let t1229: f64 = s.q[3][0] * t1221;
+        let t1230: f64 = k[18] * (t1229 - t1216);
+        let t1231: f64 = k[28] * (t1230 - t1217);
+        let t1232: f64 = s.q[2][2] * t1231 - s.q[2][0] * t1224;
+        let t1233: f64 = s.q[2][0] * t1227 - s.q[2][1] * t1231;
+        out.a[26][23] = t77 * t1228 + t89 * t1232 + t94 * t1233;
+        out.a[27][23] = t96 * t1228 + t98 * t1232 - s.q[2][1] * t1233;
+        let t1234: f64 = t11 * t1221;
+        let t1235: f64 = s.q[4][2] * t1234;
+        let t1236: f64 = k[19] * (t1235 - t1222);
+        let t1237: f64 = k[29] * (t1236 - t1223);
+        let t1238: f64 = s.q[4][1] * t1234;
+        let t1239: f64 = k[19] * (t1238 - t1225);
+        let t1240: f64 = k[29] * (t1239 - t1226);
+        let t1241: f64 = s.q[3][1] * t1237 - s.q[3][2] * t1240;
+        let t1242: f64 = s.q[4][0] * t1234;
+        let t1243: f64 = k[19] * (t1242 - t1229);
+        let t1244: f64 = k[29] * (t1243 - t1230);
+        let t1245: f64 = s.q[3][2] * t1244 - s.q[3][0] * t1237;
+        let t1246: f64 = s.q[3][0] * t1240 - s.q[3][1] * t1244;
+        out.a[28][23] = t102 * t1241 + t114 * t1245 + t119 * t1246;
+        out.a[29][23] = t121 * t1241 + t123 * t1245 - s.q[3][1] * t1246;
+        let t1247: f64 = k[30] * (-(k[20] * t1235) - t1236);
+        let t1248: f64 = k[30] * (-(k[20] * t1238) - t1239);
+        let t1249: f64 = s.q[4][1] * t1247 - s.q[4][2] * t1248;
+        let t1250: f64 = k[30] * (-(k[20] * t1242) - t1243);
+        let t1251: f64 = s.q[4][2] * t1250 - s.q[4][0] * t1247;
+        let t1252: f64 = s.q[4][0] * t1248 - s.q[4][1] * t1250;
+        out.a[30][23] = t127 * t1249 + t134 * t1251 + t137 * t1252;
+        out.a[31][23] = t139 * t1249 + t141 * t1251 - s.q[4][1] * t1252;
+        let t1253: f64 = s.omega[1][0] * t53;
+        let t1254: f64 = s.omega[1][1] * t64;
+        let t1255: f64 = s.omega[1][2] * t69;
+        let t1256: f64 = k[11] * (t1253 + t1253 + (t1254 + t1254) + (t1255 + t1255));
+        let t1257: f64 = t14 * (t8 * t1256);
+        let t1258: f64 = t5 * t1256 + t8 * t1257;
+        let t1259: f64 = t4 * t1258;
+        let t1260: f64 = s.q[0][0] * t1259;
+        let t1261: f64 = k[15] * t1260;
+        out.a[3][24] = t1261;
+        let t1262: f64 = s.q[0][1] * t1259;
+        let t1263: f64 = k[15] * t1262;
+        out.a[4][24] = t1263;
+        let t1264: f64 = s.q[0][2] * t1259;
+        let t1265: f64 = k[15] * t1264;
+        out.a[5][24] = t1265;
+        let t1266: f64 = s.q[1][2] * t1258;
+        let t1267: f64 = k[16] * (t1266 - t1264);
+        let t1268: f64 = k[26] * (t1267 - t1265);
+        let t1269: f64 = s.q[1][1] * t1258;
+        let t1270: f64 = k[16] * (t1269 - t1262);
+        let t1271: f64 = k[26] * (t1270 - t1263);
+        let t1272: f64 = s.q[0][1] * t1268 - s.q[0][2] * t1271;
+        let t1273: f64 = s.q[1][0] * t1258;
+        let t1274: f64 = k[16] * (t1273 - t1260);
+        let t1275: f64 = k[26] * (t1274 - t1261);
+        let t1276: f64 = s.q[0][2] * t1275 - s.q[0][0] * t1268;
+        let t1277: f64 = s.q[0][0] * t1271 - s.q[0][1] * t1275;
+        out.a[22][24] = t29 * t1272 + t40 * t1276 + t45 * t1277;
+        out.a[23][24] = t47 * t1272 + t49 * t1276 - s.q[0][1] * t1277;
+        let t1278: f64 = s.q[2][2] * t1257;
+        let t1279: f64 = k[17] * (t1278 - t1266);
+        let t1280: f64 = k[27] * (t1279 - t1267);
+        let t1281: f64 = s.q[2][1] * t1257;
+        let t1282: f64 = k[17] * (t1281 - t1269);
+        let t1283: f64 = k[27] * (t1282 - t1270);
+        let t1284: f64 = s.q[1][1] * t1280 - s.q[1][2] * t1283;
+        let t1285: f64 = s.q[2][0] * t1257;
+        let t1286: f64 = k[17] * (t1285 - t1273);
+        let t1287: f64 = k[27] * (t1286 - t1274);
+        let t1288: f64 = s.q[1][2] * t1287 - s.q[1][0] * t1280;
+        let t1289: f64 = s.q[1][0] * t1283 - s.q[1][1] * t1287;
+        out.a[24][24] = t53 * t1284 + t64 * t1288 + t69 * t1289;
+        out.a[25][24] = t71 * t1284 + t73 * t1288 - s.q[1][1] * t1289;
+        let t1290: f64 = t13 * t1257;
+        let t1291: f64 = s.q[3][2] * t1290;
+        let t1292: f64 = k[18] * (t1291 - t1278);
+        let t1293: f64 = k[28] * (t1292 - t1279);
+        let t1294: f64 = s.q[3][1] * t1290;
+        let t1295: f64 = k[18] * (t1294 - t1281);
+        let t1296: f64 = k[28] * (t1295 - t1282);
+        let t1297: f64 = s.q[2][1] * t1293 - s.q[2][2] * t1296;
+        let t1298: f64 = s.q[3][0] * t1290;
+        let t1299: f64 = k[18] * (t1298 - t1285);
+        let t1300: f64 = k[28] * (t1299 - t1286);
+        let t1301: f64 = s.q[2][2] * t1300 - s.q[2][0] * t1293;
+        let t1302: f64 = s.q[2][0] * t1296 - s.q[2][1] * t1300;
+        out.a[26][24] = t77 * t1297 + t89 * t1301 + t94 * t1302;
+        out.a[27][24] = t96 * t1297 + t98 * t1301 - s.q[2][1] * t1302;
+        let t1303: f64 = t11 * t1290;
+        let t1304: f64 = s.q[4][2] * t1303;
+        let t1305: f64 = k[19] * (t1304 - t1291);
+        let t1306: f64 = k[29] * (t1305 - t1292);
+        let t1307: f64 = s.q[4][1] * t1303;
+        let t1308: f64 = k[19] * (t1307 - t1294);
+        let t1309: f64 = k[29] * (t1308 - t1295);
+        let t1310: f64 = s.q[3][1] * t1306 - s.q[3][2] * t1309;
+        let t1311: f64 = s.q[4][0] * t1303;
+        let t1312: f64 = k[19] * (t1311 - t1298);
+        let t1313: f64 = k[29] * (t1312 - t1299);
+        let t1314: f64 = s.q[3][2] * t1313 - s.q[3][0] * t1306;
+        let t1315: f64 = s.q[3][0] * t1309 - s.q[3][1] * t1313;
+        out.a[28][24] = t102 * t1310 + t114 * t1314 + t119 * t1315;
+        out.a[29][24] = t121 * t1310 + t123 * t1314 - s.q[3][1] * t1315;
+        let t1316: f64 = k[30] * (-(k[20] * t1304) - t1305);
+        let t1317: f64 = k[30] * (-(k[20] * t1307) - t1308);
+        let t1318: f64 = s.q[4][1] * t1316 - s.q[4][2] * t1317;
+        let t1319: f64 = k[30] * (-(k[20] * t1311) - t1312);
+        let t1320: f64 = s.q[4][2] * t1319 - s.q[4][0] * t1316;
+        let t1321: f64 = s.q[4][0] * t1317 - s.q[4][1] * t1319;
+        out.a[30][24] = t127 * t1318 + t134 * t1320 + t137 * t1321;
+        out.a[31][24] = t139 * t1318 + t141 * t1320 - s.q[4][1] * t1321;
+        let t1322: f64 = s.omega[1][0] * t71;
+        let t1323: f64 = s.omega[1][1] * t73;
+        let t1324: f64 = s.q[1][1] * s.omega[1][2];
+        let t1325: f64 = k[11] * (t1322 + t1322 + (t1323 + t1323) + (-t1324 - t1324));
+        let t1326: f64 = t14 * (t8 * t1325);
+        let t1327: f64 = t5 * t1325 + t8 * t1326;
+        let t1328: f64 = t4 * t1327;
+        let t1329: f64 = s.q[0][0] * t1328;
+        let t1330: f64 = k[15] * t1329;
+        out.a[3][25] = t1330;
+        let t1331: f64 = s.q[0][1] * t1328;
+        let t1332: f64 = k[15] * t1331;
+        out.a[4][25] = t1332;
+        let t1333: f64 = s.q[0][2] * t1328;
+        let t1334: f64 = k[15] * t1333;
+        out.a[5][25] = t1334;
+        let t1335: f64 = s.q[1][2] * t1327;
+        let t1336: f64 = k[16] * (t1335 - t1333);
+        let t1337: f64 = k[26] * (t1336 - t1334);
+        let t1338: f64 = s.q[1][1] * t1327;
+        let t1339: f64 = k[16] * (t1338 - t1331);
+        let t1340: f64 = k[26] * (t1339 - t1332);
+        let t1341: f64 = s.q[0][1] * t1337 - s.q[0][2] * t1340;
+        let t1342: f64 = s.q[1][0] * t1327;
+        let t1343: f64 = k[16] * (t1342 - t1329);
+        let t1344: f64 = k[26] * (t1343 - t1330);
+        let t1345: f64 = s.q[0][2] * t1344 - s.q[0][0] * t1337;
+        let t1346: f64 = s.q[0][0] * t1340 - s.q[0][1] * t1344;
+        out.a[22][25] = t29 * t1341 + t40 * t1345 + t45 * t1346;
+        out.a[23][25] = t47 * t1341 + t49 * t1345 - s.q[0][1] * t1346;
+        let t1347: f64 = s.q[2][2] * t1326;
+        let t1348: f64 = k[17] * (t1347 - t1335);
+        let t1349: f64 = k[27] * (t1348 - t1336);
+        let t1350: f64 = s.q[2][1] * t1326;
+        let t1351: f64 = k[17] * (t1350 - t1338);
+        let t1352: f64 = k[27] * (t1351 - t1339);
+        let t1353: f64 = s.q[1][1] * t1349 - s.q[1][2] * t1352;
+        let t1354: f64 = s.q[2][0] * t1326;
+        let t1355: f64 = k[17] * (t1354 - t1342);
+        let t1356: f64 = k[27] * (t1355 - t1343);
+        let t1357: f64 = s.q[1][2] * t1356 - s.q[1][0] * t1349;
+        let t1358: f64 = s.q[1][0] * t1352 - s.q[1][1] * t1356;
+        out.a[24][25] = t53 * t1353 + t64 * t1357 + t69 * t1358;
+        out.a[25][25] = t71 * t1353 + t73 * t1357 - s.q[1][1] * t1358;
+        let t1359: f64 = t13 * t1326;
+        let t1360: f64 = s.q[3][2] * t1359;
+        let t1361: f64 = k[18] * (t1360 - t1347);
+        let t1362: f64 = k[28] * (t1361 - t1348);
+        let t1363: f64 = s.q[3][1] * t1359;
+        let t1364: f64 = k[18] * (t1363 - t1350);
+        let t1365: f64 = k[28] * (t1364 - t1351);
+        let t1366: f64 = s.q[2][1] * t1362 - s.q[2][2] * t1365;
+        let t1367: f64 = s.q[3][0] * t1359;
+        let t1368: f64 = k[18] * (t1367 - t1354);
+        let t1369: f64 = k[28] * (t1368 - t1355);
+        let t1370: f64 = s.q[2][2] * t1369 - s.q[2][0] * t1362;
+        let t1371: f64 = s.q[2][0] * t1365 - s.q[2][1] * t1369;
+        out.a[26][25] = t77 * t1366 + t89 * t1370 + t94 * t1371;
+        out.a[27][25] = t96 * t1366 + t98 * t1370 - s.q[2][1] * t1371;
+        let t1372: f64 = t11 * t1359;
+        let t1373: f64 = s.q[4][2] * t1372;
+        let t1374: f64 = k[19] * (t1373 - t1360);
+        let t1375: f64 = k[29] * (t1374 - t1361);
+        let t1376: f64 = s.q[4][1] * t1372;
+        let t1377: f64 = k[19] * (t1376 - t1363);
+        let t1378: f64 = k[29] * (t1377 - t1364);
+        let t1379: f64 = s.q[3][1] * t1375 - s.q[3][2] * t1378;
+        let t1380: f64 = s.q[4][0] * t1372;
+        let t1381: f64 = k[19] * (t1380 - t1367);
+        let t1382: f64 = k[29] * (t1381 - t1368);
+        let t1383: f64 = s.q[3][2] * t1382 - s.q[3][0] * t1375;
+        let t1384: f64 = s.q[3][0] * t1378 - s.q[3][1] * t1382;
+        out.a[28][25] = t102 * t1379 + t114 * t1383 + t119 * t1384;
+        out.a[29][25] = t121 * t1379 + t123 * t1383 - s.q[3][1] * t1384;
+        let t1385: f64 = k[30] * (-(k[20] * t1373) - t1374);
+        let t1386: f64 = k[30] * (-(k[20] * t1376) - t1377);
+        let t1387: f64 = s.q[4][1] * t1385 - s.q[4][2] * t1386;
+        let t1388: f64 = k[30] * (-(k[20] * t1380) - t1381);
+        let t1389: f64 = s.q[4][2] * t1388 - s.q[4][0] * t1385;
+        let t1390: f64 = s.q[4][0] * t1386 - s.q[4][1] * t1388;
+        out.a[30][25] = t127 * t1387 + t134 * t1389 + t137 * t1390;
+        out.a[31][25] = t139 * t1387 + t141 * t1389 - s.q[4][1] * t1390;
+        let t1391: f64 = s.omega[2][0] * t77;
+        let t1392: f64 = s.omega[2][1] * t89;
+        let t1393: f64 = s.omega[2][2] * t94;
+        let t1394: f64 = t14 * (k[12] * (t1391 + t1391 + (t1392 + t1392) + (t1393 + t1393)));
+        let t1395: f64 = t8 * t1394;
+        let t1396: f64 = t4 * t1395;
+        let t1397: f64 = s.q[0][0] * t1396;
+        let t1398: f64 = k[15] * t1397;
+        out.a[3][26] = t1398;
+        let t1399: f64 = s.q[0][1] * t1396;
+        let t1400: f64 = k[15] * t1399;
+        out.a[4][26] = t1400;
+        let t1401: f64 = s.q[0][2] * t1396;
+        let t1402: f64 = k[15] * t1401;
+        out.a[5][26] = t1402;
+        let t1403: f64 = s.q[1][2] * t1395;
+        let t1404: f64 = k[16] * (t1403 - t1401);
+        let t1405: f64 = k[26] * (t1404 - t1402);
+        let t1406: f64 = s.q[1][1] * t1395;
+        let t1407: f64 = k[16] * (t1406 - t1399);
+        let t1408: f64 = k[26] * (t1407 - t1400);
+        let t1409: f64 = s.q[0][1] * t1405 - s.q[0][2] * t1408;
+        let t1410: f64 = s.q[1][0] * t1395;
+        let t1411: f64 = k[16] * (t1410 - t1397);
+        let t1412: f64 = k[26] * (t1411 - t1398);
+        let t1413: f64 = s.q[0][2] * t1412 - s.q[0][0] * t1405;
+        let t1414: f64 = s.q[0][0] * t1408 - s.q[0][1] * t1412;
+        out.a[22][26] = t29 * t1409 + t40 * t1413 + t45 * t1414;
+        out.a[23][26] = t47 * t1409 + t49 * t1413 - s.q[0][1] * t1414;
+        let t1415: f64 = s.q[2][2] * t1394;
+        let t1416: f64 = k[17] * (t1415 - t1403);
+        let t1417: f64 = k[27] * (t1416 - t1404);
+        let t1418: f64 = s.q[2][1] * t1394;
+        let t1419: f64 = k[17] * (t1418 - t1406);
+        let t1420: f64 = k[27] * (t1419 - t1407);
+        let t1421: f64 = s.q[1][1] * t1417 - s.q[1][2] * t1420;
+        let t1422: f64 = s.q[2][0] * t1394;
+        let t1423: f64 = k[17] * (t1422 - t1410);
+        let t1424: f64 = k[27] * (t1423 - t1411);
+        let t1425: f64 = s.q[1][2] * t1424 - s.q[1][0] * t1417;
+        let t1426: f64 = s.q[1][0] * t1420 - s.q[1][1] * t1424;
+        out.a[24][26] = t53 * t1421 + t64 * t1425 + t69 * t1426;
+        out.a[25][26] = t71 * t1421 + t73 * t1425 - s.q[1][1] * t1426;
+        let t1427: f64 = t13 * t1394;
+        let t1428: f64 = s.q[3][2] * t1427;
+        let t1429: f64 = k[18] * (t1428 - t1415);
+        let t1430: f64 = k[28] * (t1429 - t1416);
+        let t1431: f64 = s.q[3][1] * t1427;
+        let t1432: f64 = k[18] * (t1431 - t1418);
+        let t1433: f64 = k[28] * (t1432 - t1419);
+        let t1434: f64 = s.q[2][1] * t1430 - s.q[2][2] * t1433;
+        let t1435: f64 = s.q[3][0] * t1427;
+        let t1436: f64 = k[18] * (t1435 - t1422);
+        let t1437: f64 = k[28] * (t1436 - t1423);
+        let t1438: f64 = s.q[2][2] * t1437 - s.q[2][0] * t1430;
+        let t1439: f64 = s.q[2][0] * t1433 - s.q[2][1] * t1437;
+        out.a[26][26] = t77 * t1434 + t89 * t1438 + t94 * t1439;
+        out.a[27][26] = t96 * t1434 + t98 * t1438 - s.q[2][1] * t1439;
+        let t1440: f64 = t11 * t1427;
+        let t1441: f64 = s.q[4][2] * t1440;
+        let t1442: f64 = k[19] * (t1441 - t1428);
+        let t1443: f64 = k[29] * (t1442 - t1429);
+        let t1444: f64 = s.q[4][1] * t1440;
+        let t1445: f64 = k[19] * (t1444 - t1431);
+        let t1446: f64 = k[29] * (t1445 - t1432);
+        let t1447: f64 = s.q[3][1] * t1443 - s.q[3][2] * t1446;
+        let t1448: f64 = s.q[4][0] * t1440;
+        let t1449: f64 = k[19] * (t1448 - t1435);
+        let t1450: f64 = k[29] * (t1449 - t1436);
+        let t1451: f64 = s.q[3][2] * t1450 - s.q[3][0] * t1443;
+        let t1452: f64 = s.q[3][0] * t1446 - s.q[3][1] * t1450;
+        out.a[28][26] = t102 * t1447 + t114 * t1451 + t119 * t1452;
+        out.a[29][26] = t121 * t1447 + t123 * t1451 - s.q[3][1] * t1452;
+        let t1453: f64 = k[30] * (-(k[20] * t1441) - t1442);
+        let t1454: f64 = k[30] * (-(k[20] * t1444) - t1445);
+        let t1455: f64 = s.q[4][1] * t1453 - s.q[4][2] * t1454;
+        let t1456: f64 = k[30] * (-(k[20] * t1448) - t1449);
+        let t1457: f64 = s.q[4][2] * t1456 - s.q[4][0] * t1453;
+        let t1458: f64 = s.q[4][0] * t1454 - s.q[4][1] * t1456;
+        out.a[30][26] = t127 * t1455 + t134 * t1457 + t137 * t1458;
+        out.a[31][26] = t139 * t1455 + t141 * t1457 - s.q[4][1] * t1458;
+        let t1459: f64 = s.omega[2][0] * t96;
+        let t1460: f64 = s.omega[2][1] * t98;
+        let t1461: f64 = s.q[2][1] * s.omega[2][2];
+        let t1462: f64 = t14 * (k[12] * (t1459 + t1459 + (t1460 + t1460) + (-t1461 - t1461)));
+        let t1463: f64 = t8 * t1462;
+        let t1464: f64 = t4 * t1463;
+        let t1465: f64 = s.q[0][0] * t1464;
+        let t1466: f64 = k[15] * t1465;
+        out.a[3][27] = t1466;
+        let t1467: f64 = s.q[0][1] * t1464;
+        let t1468: f64 = k[15] * t1467;
+        out.a[4][27] = t1468;
+        let t1469: f64 = s.q[0][2] * t1464;
+        let t1470: f64 = k[15] * t1469;
+        out.a[5][27] = t1470;
+        let t1471: f64 = s.q[1][2] * t1463;
+        let t1472: f64 = k[16] * (t1471 - t1469);
+        let t1473: f64 = k[26] * (t1472 - t1470);
+        let t1474: f64 = s.q[1][1] * t1463;
+        let t1475: f64 = k[16] * (t1474 - t1467);
+        let t1476: f64 = k[26] * (t1475 - t1468);
+        let t1477: f64 = s.q[0][1] * t1473 - s.q[0][2] * t1476;
+        let t1478: f64 = s.q[1][0] * t1463;
+        let t1479: f64 = k[16] * (t1478 - t1465);
+        let t1480: f64 = k[26] * (t1479 - t1466);
+        let t1481: f64 = s.q[0][2] * t1480 - s.q[0][0] * t1473;
+        let t1482: f64 = s.q[0][0] * t1476 - s.q[0][1] * t1480;
+        out.a[22][27] = t29 * t1477 + t40 * t1481 + t45 * t1482;
+        out.a[23][27] = t47 * t1477 + t49 * t1481 - s.q[0][1] * t1482;
+        let t1483: f64 = s.q[2][2] * t1462;
+        let t1484: f64 = k[17] * (t1483 - t1471);
+        let t1485: f64 = k[27] * (t1484 - t1472);
+        let t1486: f64 = s.q[2][1] * t1462;
+        let t1487: f64 = k[17] * (t1486 - t1474);
+        let t1488: f64 = k[27] * (t1487 - t1475);
+        let t1489: f64 = s.q[1][1] * t1485 - s.q[1][2] * t1488;
+        let t1490: f64 = s.q[2][0] * t1462;
+        let t1491: f64 = k[17] * (t1490 - t1478);
+        let t1492: f64 = k[27] * (t1491 - t1479);
+        let t1493: f64 = s.q[1][2] * t1492 - s.q[1][0] * t1485;
+        let t1494: f64 = s.q[1][0] * t1488 - s.q[1][1] * t1492;
+        out.a[24][27] = t53 * t1489 + t64 * t1493 + t69 * t1494;
+        out.a[25][27] = t71 * t1489 + t73 * t1493 - s.q[1][1] * t1494;
+        let t1495: f64 = t13 * t1462;
+        let t1496: f64 = s.q[3][2] * t1495;
+        let t1497: f64 = k[18] * (t1496 - t1483);
+        let t1498: f64 = k[28] * (t1497 - t1484);
+        let t1499: f64 = s.q[3][1] * t1495;
+        let t1500: f64 = k[18] * (t1499 - t1486);
+        let t1501: f64 = k[28] * (t1500 - t1487);
+        let t1502: f64 = s.q[2][1] * t1498 - s.q[2][2] * t1501;
+        let t1503: f64 = s.q[3][0] * t1495;
+        let t1504: f64 = k[18] * (t1503 - t1490);
+        let t1505: f64 = k[28] * (t1504 - t1491);
+        let t1506: f64 = s.q[2][2] * t1505 - s.q[2][0] * t1498;
+        let t1507: f64 = s.q[2][0] * t1501 - s.q[2][1] * t1505;
+        out.a[26][27] = t77 * t1502 + t89 * t1506 + t94 * t1507;
+        out.a[27][27] = t96 * t1502 + t98 * t1506 - s.q[2][1] * t1507;
+        let t1508: f64 = t11 * t1495;
+        let t1509: f64 = s.q[4][2] * t1508;
+        let t1510: f64 = k[19] * (t1509 - t1496);
+        let t1511: f64 = k[29] * (t1510 - t1497);
+        let t1512: f64 = s.q[4][1] * t1508;
+        let t1513: f64 = k[19] * (t1512 - t1499);
+        let t1514: f64 = k[29] * (t1513 - t1500);
+        let t1515: f64 = s.q[3][1] * t1511 - s.q[3][2] * t1514;
+        let t1516: f64 = s.q[4][0] * t1508;
+        let t1517: f64 = k[19] * (t1516 - t1503);
+        let t1518: f64 = k[29] * (t1517 - t1504);
+        let t1519: f64 = s.q[3][2] * t1518 - s.q[3][0] * t1511;
+        let t1520: f64 = s.q[3][0] * t1514 - s.q[3][1] * t1518;
+        out.a[28][27] = t102 * t1515 + t114 * t1519 + t119 * t1520;
+        out.a[29][27] = t121 * t1515 + t123 * t1519 - s.q[3][1] * t1520;
+        let t1521: f64 = k[30] * (-(k[20] * t1509) - t1510);
+        let t1522: f64 = k[30] * (-(k[20] * t1512) - t1513);
+        let t1523: f64 = s.q[4][1] * t1521 - s.q[4][2] * t1522;
+        let t1524: f64 = k[30] * (-(k[20] * t1516) - t1517);
+        let t1525: f64 = s.q[4][2] * t1524 - s.q[4][0] * t1521;
+        let t1526: f64 = s.q[4][0] * t1522 - s.q[4][1] * t1524;
+        out.a[30][27] = t127 * t1523 + t134 * t1525 + t137 * t1526;
+        out.a[31][27] = t139 * t1523 + t141 * t1525 - s.q[4][1] * t1526;
+        let t1527: f64 = s.omega[3][0] * t102;
+        let t1528: f64 = s.omega[3][1] * t114;
+        let t1529: f64 = s.omega[3][2] * t119;
+        let t1530: f64 = k[13] * (t1527 + t1527 + (t1528 + t1528) + (t1529 + t1529));
+        let t1531: f64 = t14 * (t13 * t1530);
+        let t1532: f64 = t8 * t1531;
+        let t1533: f64 = t4 * t1532;
+        let t1534: f64 = s.q[0][0] * t1533;
+        let t1535: f64 = k[15] * t1534;
+        out.a[3][28] = t1535;
+        let t1536: f64 = s.q[0][1] * t1533;
+        let t1537: f64 = k[15] * t1536;
+        out.a[4][28] = t1537;
+        let t1538: f64 = s.q[0][2] * t1533;
+        let t1539: f64 = k[15] * t1538;
+        out.a[5][28] = t1539;
+        let t1540: f64 = s.q[1][2] * t1532;
+        let t1541: f64 = k[16] * (t1540 - t1538);
+        let t1542: f64 = k[26] * (t1541 - t1539);
+        let t1543: f64 = s.q[1][1] * t1532;
+        let t1544: f64 = k[16] * (t1543 - t1536);
+        let t1545: f64 = k[26] * (t1544 - t1537);
+        let t1546: f64 = s.q[0][1] * t1542 - s.q[0][2] * t1545;
+        let t1547: f64 = s.q[1][0] * t1532;
+        let t1548: f64 = k[16] * (t1547 - t1534);
+        let t1549: f64 = k[26] * (t1548 - t1535);
+        let t1550: f64 = s.q[0][2] * t1549 - s.q[0][0] * t1542;
+        let t1551: f64 = s.q[0][0] * t1545 - s.q[0][1] * t1549;
+        out.a[22][28] = t29 * t1546 + t40 * t1550 + t45 * t1551;
+        out.a[23][28] = t47 * t1546 + t49 * t1550 - s.q[0][1] * t1551;
+        let t1552: f64 = s.q[2][2] * t1531;
+        let t1553: f64 = k[17] * (t1552 - t1540);
+        let t1554: f64 = k[27] * (t1553 - t1541);
+        let t1555: f64 = s.q[2][1] * t1531;
+        let t1556: f64 = k[17] * (t1555 - t1543);
+        let t1557: f64 = k[27] * (t1556 - t1544);
+        let t1558: f64 = s.q[1][1] * t1554 - s.q[1][2] * t1557;
+        let t1559: f64 = s.q[2][0] * t1531;
+        let t1560: f64 = k[17] * (t1559 - t1547);
+        let t1561: f64 = k[27] * (t1560 - t1548);
+        let t1562: f64 = s.q[1][2] * t1561 - s.q[1][0] * t1554;
+        let t1563: f64 = s.q[1][0] * t1557 - s.q[1][1] * t1561;
+        out.a[24][28] = t53 * t1558 + t64 * t1562 + t69 * t1563;
+        out.a[25][28] = t71 * t1558 + t73 * t1562 - s.q[1][1] * t1563;
+        let t1564: f64 = t12 * t1530 + t13 * t1531;
+        let t1565: f64 = s.q[3][2] * t1564;
+        let t1566: f64 = k[18] * (t1565 - t1552);
+        let t1567: f64 = k[28] * (t1566 - t1553);
+        let t1568: f64 = s.q[3][1] * t1564;
+        let t1569: f64 = k[18] * (t1568 - t1555);
+        let t1570: f64 = k[28] * (t1569 - t1556);
+        let t1571: f64 = s.q[2][1] * t1567 - s.q[2][2] * t1570;
+        let t1572: f64 = s.q[3][0] * t1564;
+        let t1573: f64 = k[18] * (t1572 - t1559);
+        let t1574: f64 = k[28] * (t1573 - t1560);
+        let t1575: f64 = s.q[2][2] * t1574 - s.q[2][0] * t1567;
+        let t1576: f64 = s.q[2][0] * t1570 - s.q[2][1] * t1574;
+        out.a[26][28] = t77 * t1571 + t89 * t1575 + t94 * t1576;
+        out.a[27][28] = t96 * t1571 + t98 * t1575 - s.q[2][1] * t1576;
+        let t1577: f64 = t11 * t1564;
+        let t1578: f64 = s.q[4][2] * t1577;
+        let t1579: f64 = k[19] * (t1578 - t1565);
+        let t1580: f64 = k[29] * (t1579 - t1566);
+        let t1581: f64 = s.q[4][1] * t1577;
+        let t1582: f64 = k[19] * (t1581 - t1568);
+        let t1583: f64 = k[29] * (t1582 - t1569);
+        let t1584: f64 = s.q[3][1] * t1580 - s.q[3][2] * t1583;
+        let t1585: f64 = s.q[4][0] * t1577;
+        let t1586: f64 = k[19] * (t1585 - t1572);
+        let t1587: f64 = k[29] * (t1586 - t1573);
+        let t1588: f64 = s.q[3][2] * t1587 - s.q[3][0] * t1580;
+        let t1589: f64 = s.q[3][0] * t1583 - s.q[3][1] * t1587;
+        out.a[28][28] = t102 * t1584 + t114 * t1588 + t119 * t1589;
+        out.a[29][28] = t121 * t1584 + t123 * t1588 - s.q[3][1] * t1589;
+        let t1590: f64 = k[30] * (-(k[20] * t1578) - t1579);
+        let t1591: f64 = k[30] * (-(k[20] * t1581) - t1582);
+        let t1592: f64 = s.q[4][1] * t1590 - s.q[4][2] * t1591;
+        let t1593: f64 = k[30] * (-(k[20] * t1585) - t1586);
+        let t1594: f64 = s.q[4][2] * t1593 - s.q[4][0] * t1590;
+        let t1595: f64 = s.q[4][0] * t1591 - s.q[4][1] * t1593;
+        out.a[30][28] = t127 * t1592 + t134 * t1594 + t137 * t1595;
+        out.a[31][28] = t139 * t1592 + t141 * t1594 - s.q[4][1] * t1595;
+        let t1596: f64 = s.omega[3][0] * t121;
+        let t1597: f64 = s.omega[3][1] * t123;
+        let t1598: f64 = s.q[3][1] * s.omega[3][2];
+        let t1599: f64 = k[13] * (t1596 + t1596 + (t1597 + t1597) + (-t1598 - t1598));
+        let t1600: f64 = t14 * (t13 * t1599);
+        let t1601: f64 = t8 * t1600;
+        let t1602: f64 = t4 * t1601;
+        let t1603: f64 = s.q[0][0] * t1602;
+        let t1604: f64 = k[15] * t1603;
+        out.a[3][29] = t1604;
+        let t1605: f64 = s.q[0][1] * t1602;
+        let t1606: f64 = k[15] * t1605;
+        out.a[4][29] = t1606;
+        let t1607: f64 = s.q[0][2] * t1602;
+        let t1608: f64 = k[15] * t1607;
+        out.a[5][29] = t1608;
+        let t1609: f64 = s.q[1][2] * t1601;
+        let t1610: f64 = k[16] * (t1609 - t1607);
+        let t1611: f64 = k[26] * (t1610 - t1608);
+        let t1612: f64 = s.q[1][1] * t1601;
+        let t1613: f64 = k[16] * (t1612 - t1605);
+        let t1614: f64 = k[26] * (t1613 - t1606);
+        let t1615: f64 = s.q[0][1] * t1611 - s.q[0][2] * t1614;
+        let t1616: f64 = s.q[1][0] * t1601;
+        let t1617: f64 = k[16] * (t1616 - t1603);
+        let t1618: f64 = k[26] * (t1617 - t1604);
+        let t1619: f64 = s.q[0][2] * t1618 - s.q[0][0] * t1611;
+        let t1620: f64 = s.q[0][0] * t1614 - s.q[0][1] * t1618;
+        out.a[22][29] = t29 * t1615 + t40 * t1619 + t45 * t1620;
+        out.a[23][29] = t47 * t1615 + t49 * t1619 - s.q[0][1] * t1620;
+        let t1621: f64 = s.q[2][2] * t1600;
+        let t1622: f64 = k[17] * (t1621 - t1609);
+        let t1623: f64 = k[27] * (t1622 - t1610);
+        let t1624: f64 = s.q[2][1] * t1600;
+        let t1625: f64 = k[17] * (t1624 - t1612);
+        let t1626: f64 = k[27] * (t1625 - t1613);
+        let t1627: f64 = s.q[1][1] * t1623 - s.q[1][2] * t1626;
+        let t1628: f64 = s.q[2][0] * t1600;
+        let t1629: f64 = k[17] * (t1628 - t1616);
+        let t1630: f64 = k[27] * (t1629 - t1617);
+        let t1631: f64 = s.q[1][2] * t1630 - s.q[1][0] * t1623;
+        let t1632: f64 = s.q[1][0] * t1626 - s.q[1][1] * t1630;
+        out.a[24][29] = t53 * t1627 + t64 * t1631 + t69 * t1632;
+        out.a[25][29] = t71 * t1627 + t73 * t1631 - s.q[1][1] * t1632;
+        let t1633: f64 = t12 * t1599 + t13 * t1600;
+        let t1634: f64 = s.q[3][2] * t1633;
+        let t1635: f64 = k[18] * (t1634 - t1621);
+        let t1636: f64 = k[28] * (t1635 - t1622);
+        let t1637: f64 = s.q[3][1] * t1633;
+        let t1638: f64 = k[18] * (t1637 - t1624);
+        let t1639: f64 = k[28] * (t1638 - t1625);
+        let t1640: f64 = s.q[2][1] * t1636 - s.q[2][2] * t1639;
+        let t1641: f64 = s.q[3][0] * t1633;
+        let t1642: f64 = k[18] * (t1641 - t1628);
+        let t1643: f64 = k[28] * (t1642 - t1629);
+        let t1644: f64 = s.q[2][2] * t1643 - s.q[2][0] * t1636;
+        let t1645: f64 = s.q[2][0] * t1639 - s.q[2][1] * t1643;
+        out.a[26][29] = t77 * t1640 + t89 * t1644 + t94 * t1645;
+        out.a[27][29] = t96 * t1640 + t98 * t1644 - s.q[2][1] * t1645;
+        let t1646: f64 = t11 * t1633;
+        let t1647: f64 = s.q[4][2] * t1646;
+        let t1648: f64 = k[19] * (t1647 - t1634);
+        let t1649: f64 = k[29] * (t1648 - t1635);
+        let t1650: f64 = s.q[4][1] * t1646;
+        let t1651: f64 = k[19] * (t1650 - t1637);
+        let t1652: f64 = k[29] * (t1651 - t1638);
+        let t1653: f64 = s.q[3][1] * t1649 - s.q[3][2] * t1652;
+        let t1654: f64 = s.q[4][0] * t1646;
+        let t1655: f64 = k[19] * (t1654 - t1641);
+        let t1656: f64 = k[29] * (t1655 - t1642);
+        let t1657: f64 = s.q[3][2] * t1656 - s.q[3][0] * t1649;
+        let t1658: f64 = s.q[3][0] * t1652 - s.q[3][1] * t1656;
+        out.a[28][29] = t102 * t1653 + t114 * t1657 + t119 * t1658;
+        out.a[29][29] = t121 * t1653 + t123 * t1657 - s.q[3][1] * t1658;
+        let t1659: f64 = k[30] * (-(k[20] * t1647) - t1648);
+        let t1660: f64 = k[30] * (-(k[20] * t1650) - t1651);
+        let t1661: f64 = s.q[4][1] * t1659 - s.q[4][2] * t1660;
+        let t1662: f64 = k[30] * (-(k[20] * t1654) - t1655);
+        let t1663: f64 = s.q[4][2] * t1662 - s.q[4][0] * t1659;
+        let t1664: f64 = s.q[4][0] * t1660 - s.q[4][1] * t1662;
+        out.a[30][29] = t127 * t1661 + t134 * t1663 + t137 * t1664;
+        out.a[31][29] = t139 * t1661 + t141 * t1663 - s.q[4][1] * t1664;
+        let t1665: f64 = s.omega[4][0] * t127;
+        let t1666: f64 = s.omega[4][1] * t134;
+        let t1667: f64 = s.omega[4][2] * t137;
+        let t1668: f64 = k[14] * (t1665 + t1665 + (t1666 + t1666) + (t1667 + t1667));
+        let t1669: f64 = t11 * t1668;
+        let t1670: f64 = t14 * (t13 * t1669);
+        let t1671: f64 = t8 * t1670;
+        let t1672: f64 = t4 * t1671;
+        let t1673: f64 = s.q[0][0] * t1672;
+        let t1674: f64 = k[15] * t1673;
+        out.a[3][30] = t1674;
+        let t1675: f64 = s.q[0][1] * t1672;
+        let t1676: f64 = k[15] * t1675;
+        out.a[4][30] = t1676;
+        let t1677: f64 = s.q[0][2] * t1672;
+        let t1678: f64 = k[15] * t1677;
+        out.a[5][30] = t1678;
+        let t1679: f64 = s.q[1][2] * t1671;
+        let t1680: f64 = k[16] * (t1679 - t1677);
+        let t1681: f64 = k[26] * (t1680 - t1678);
+        let t1682: f64 = s.q[1][1] * t1671;
+        let t1683: f64 = k[16] * (t1682 - t1675);
+        let t1684: f64 = k[26] * (t1683 - t1676);
+        let t1685: f64 = s.q[0][1] * t1681 - s.q[0][2] * t1684;
+        let t1686: f64 = s.q[1][0] * t1671;
+        let t1687: f64 = k[16] * (t1686 - t1673);
+        let t1688: f64 = k[26] * (t1687 - t1674);
+        let t1689: f64 = s.q[0][2] * t1688 - s.q[0][0] * t1681;
+        let t1690: f64 = s.q[0][0] * t1684 - s.q[0][1] * t1688;
+        out.a[22][30] = t29 * t1685 + t40 * t1689 + t45 * t1690;
+        out.a[23][30] = t47 * t1685 + t49 * t1689 - s.q[0][1] * t1690;
+        let t1691: f64 = s.q[2][2] * t1670;
+        let t1692: f64 = k[17] * (t1691 - t1679);
+        let t1693: f64 = k[27] * (t1692 - t1680);
+        let t1694: f64 = s.q[2][1] * t1670;
+        let t1695: f64 = k[17] * (t1694 - t1682);
+        let t1696: f64 = k[27] * (t1695 - t1683);
+        let t1697: f64 = s.q[1][1] * t1693 - s.q[1][2] * t1696;
+        let t1698: f64 = s.q[2][0] * t1670;
+        let t1699: f64 = k[17] * (t1698 - t1686);
+        let t1700: f64 = k[27] * (t1699 - t1687);
+        let t1701: f64 = s.q[1][2] * t1700 - s.q[1][0] * t1693;
+        let t1702: f64 = s.q[1][0] * t1696 - s.q[1][1] * t1700;
+        out.a[24][30] = t53 * t1697 + t64 * t1701 + t69 * t1702;
+        out.a[25][30] = t71 * t1697 + t73 * t1701 - s.q[1][1] * t1702;
+        let t1703: f64 = t12 * t1669 + t13 * t1670;
+        let t1704: f64 = s.q[3][2] * t1703;
+        let t1705: f64 = k[18] * (t1704 - t1691);
+        let t1706: f64 = k[28] * (t1705 - t1692);
+        let t1707: f64 = s.q[3][1] * t1703;
+        let t1708: f64 = k[18] * (t1707 - t1694);
+        let t1709: f64 = k[28] * (t1708 - t1695);
+        let t1710: f64 = s.q[2][1] * t1706 - s.q[2][2] * t1709;
+        let t1711: f64 = s.q[3][0] * t1703;
+        let t1712: f64 = k[18] * (t1711 - t1698);
+        let t1713: f64 = k[28] * (t1712 - t1699);
+        let t1714: f64 = s.q[2][2] * t1713 - s.q[2][0] * t1706;
+        let t1715: f64 = s.q[2][0] * t1709 - s.q[2][1] * t1713;
+        out.a[26][30] = t77 * t1710 + t89 * t1714 + t94 * t1715;
+        out.a[27][30] = t96 * t1710 + t98 * t1714 - s.q[2][1] * t1715;
+        let t1716: f64 = k[25] * t1668 + t11 * t1703;
+        let t1717: f64 = s.q[4][2] * t1716;
+        let t1718: f64 = k[19] * (t1717 - t1704);
+        let t1719: f64 = k[29] * (t1718 - t1705);
+        let t1720: f64 = s.q[4][1] * t1716;
+        let t1721: f64 = k[19] * (t1720 - t1707);
+        let t1722: f64 = k[29] * (t1721 - t1708);
+        let t1723: f64 = s.q[3][1] * t1719 - s.q[3][2] * t1722;
+        let t1724: f64 = s.q[4][0] * t1716;
+        let t1725: f64 = k[19] * (t1724 - t1711);
+        let t1726: f64 = k[29] * (t1725 - t1712);
+        let t1727: f64 = s.q[3][2] * t1726 - s.q[3][0] * t1719;
+        let t1728: f64 = s.q[3][0] * t1722 - s.q[3][1] * t1726;
+        out.a[28][30] = t102 * t1723 + t114 * t1727 + t119 * t1728;
+        out.a[29][30] = t121 * t1723 + t123 * t1727 - s.q[3][1] * t1728;
+        let t1729: f64 = k[30] * (-(k[20] * t1717) - t1718);
+        let t1730: f64 = k[30] * (-(k[20] * t1720) - t1721);
+        let t1731: f64 = s.q[4][1] * t1729 - s.q[4][2] * t1730;
+        let t1732: f64 = k[30] * (-(k[20] * t1724) - t1725);
+        let t1733: f64 = s.q[4][2] * t1732 - s.q[4][0] * t1729;
+        let t1734: f64 = s.q[4][0] * t1730 - s.q[4][1] * t1732;
+        out.a[30][30] = t127 * t1731 + t134 * t1733 + t137 * t1734;
+        out.a[31][30] = t139 * t1731 + t141 * t1733 - s.q[4][1] * t1734;
+        let t1735: f64 = s.omega[4][0] * t139;
+        let t1736: f64 = s.omega[4][1] * t141;
+        let t1737: f64 = s.q[4][1] * s.omega[4][2];
+        let t1738: f64 = k[14] * (t1735 + t1735 + (t1736 + t1736) + (-t1737 - t1737));
+        let t1739: f64 = t11 * t1738;
+        let t1740: f64 = t14 * (t13 * t1739);
+        let t1741: f64 = t8 * t1740;
+        let t1742: f64 = t4 * t1741;
+        let t1743: f64 = s.q[0][0] * t1742;
+        let t1744: f64 = k[15] * t1743;
+        out.a[3][31] = t1744;
+        let t1745: f64 = s.q[0][1] * t1742;
+        let t1746: f64 = k[15] * t1745;
+        out.a[4][31] = t1746;
+        let t1747: f64 = s.q[0][2] * t1742;
+        let t1748: f64 = k[15] * t1747;
+        out.a[5][31] = t1748;
+        let t1749: f64 = s.q[1][2] * t1741;
+        let t1750: f64 = k[16] * (t1749 - t1747);
+        let t1751: f64 = k[26] * (t1750 - t1748);
+        let t1752: f64 = s.q[1][1] * t1741;
+        let t1753: f64 = k[16] * (t1752 - t1745);
+        let t1754: f64 = k[26] * (t1753 - t1746);
+        let t1755: f64 = s.q[0][1] * t1751 - s.q[0][2] * t1754;
+        let t1756: f64 = s.q[1][0] * t1741;
+        let t1757: f64 = k[16] * (t1756 - t1743);
+        let t1758: f64 = k[26] * (t1757 - t1744);
+        let t1759: f64 = s.q[0][2] * t1758 - s.q[0][0] * t1751;
+        let t1760: f64 = s.q[0][0] * t1754 - s.q[0][1] * t1758;
+        out.a[22][31] = t29 * t1755 + t40 * t1759 + t45 * t1760;
+        out.a[23][31] = t47 * t1755 + t49 * t1759 - s.q[0][1] * t1760;
+        let t1761: f64 = s.q[2][2] * t1740;
+        let t1762: f64 = k[17] * (t1761 - t1749);
+        let t1763: f64 = k[27] * (t1762 - t1750);
+        let t1764: f64 = s.q[2][1] * t1740;
+        let t1765: f64 = k[17] * (t1764 - t1752);
+        let t1766: f64 = k[27] * (t1765 - t1753);
+        let t1767: f64 = s.q[1][1] * t1763 - s.q[1][2] * t1766;
+        let t1768: f64 = s.q[2][0] * t1740;
+        let t1769: f64 = k[17] * (t1768 - t1756);
+        let t1770: f64 = k[27] * (t1769 - t1757);
+        let t1771: f64 = s.q[1][2] * t1770 - s.q[1][0] * t1763;
+        let t1772: f64 = s.q[1][0] * t1766 - s.q[1][1] * t1770;
+        out.a[24][31] = t53 * t1767 + t64 * t1771 + t69 * t1772;
+        out.a[25][31] = t71 * t1767 + t73 * t1771 - s.q[1][1] * t1772;
+        let t1773: f64 = t12 * t1739 + t13 * t1740;
+        let t1774: f64 = s.q[3][2] * t1773;
+        let t1775: f64 = k[18] * (t1774 - t1761);
+        let t1776: f64 = k[28] * (t1775 - t1762);
+        let t1777: f64 = s.q[3][1] * t1773;
+        let t1778: f64 = k[18] * (t1777 - t1764);
+        let t1779: f64 = k[28] * (t1778 - t1765);
+        let t1780: f64 = s.q[2][1] * t1776 - s.q[2][2] * t1779;
+        let t1781: f64 = s.q[3][0] * t1773;
+        let t1782: f64 = k[18] * (t1781 - t1768);
+        let t1783: f64 = k[28] * (t1782 - t1769);
+        let t1784: f64 = s.q[2][2] * t1783 - s.q[2][0] * t1776;
+        let t1785: f64 = s.q[2][0] * t1779 - s.q[2][1] * t1783;
+        out.a[26][31] = t77 * t1780 + t89 * t1784 + t94 * t1785;
+        out.a[27][31] = t96 * t1780 + t98 * t1784 - s.q[2][1] * t1785;
+        let t1786: f64 = k[25] * t1738 + t11 * t1773;
+        let t1787: f64 = s.q[4][2] * t1786;
+        let t1788: f64 = k[19] * (t1787 - t1774);
+        let t1789: f64 = k[29] * (t1788 - t1775);
+        let t1790: f64 = s.q[4][1] * t1786;
+        let t1791: f64 = k[19] * (t1790 - t1777);
+        let t1792: f64 = k[29] * (t1791 - t1778);
+        let t1793: f64 = s.q[3][1] * t1789 - s.q[3][2] * t1792;
+        let t1794: f64 = s.q[4][0] * t1786;
+        let t1795: f64 = k[19] * (t1794 - t1781);
+        let t1796: f64 = k[29] * (t1795 - t1782);
+        let t1797: f64 = s.q[3][2] * t1796 - s.q[3][0] * t1789;
+        let t1798: f64 = s.q[3][0] * t1792 - s.q[3][1] * t1796;
+        out.a[28][31] = t102 * t1793 + t114 * t1797 + t119 * t1798;
+        out.a[29][31] = t121 * t1793 + t123 * t1797 - s.q[3][1] * t1798;
+        let t1799: f64 = k[30] * (-(k[20] * t1787) - t1788);
+        let t1800: f64 = k[30] * (-(k[20] * t1790) - t1791);
+        let t1801: f64 = s.q[4][1] * t1799 - s.q[4][2] * t1800;
+        let t1802: f64 = k[30] * (-(k[20] * t1794) - t1795);
+        let t1803: f64 = s.q[4][2] * t1802 - s.q[4][0] * t1799;
+        let t1804: f64 = s.q[4][0] * t1800 - s.q[4][1] * t1802;
+        out.a[30][31] = t127 * t1801 + t134 * t1803 + t137 * t1804;
+        out.a[31][31] = t139 * t1801 + t141 * t1803 - s.q[4][1] * t1804;
+        let t1805: f64 = k[15] * t229;
+        let t1806: f64 = t4 * t1805;
+        let t1807: f64 = t14 * (t8 * t1806);
+        let t1808: f64 = t5 * t1806 + t8 * t1807;
+        let t1809: f64 = k[24] * t1805 + t4 * t1808;
+        let t1810: f64 = s.q[0][0] * t1809;
+        let t1811: f64 = k[15] * (t1810 - s.r[0][2]);
+        out.b[3][0] = t1811;
+        let t1812: f64 = s.q[0][1] * t1809;
+        let t1813: f64 = k[15] * (t1812 - s.r[1][2]);
+        out.b[4][0] = t1813;
+        let t1814: f64 = s.q[0][2] * t1809;
+        let t1815: f64 = k[15] * (t1814 - s.r[2][2]);
+        out.b[5][0] = t1815;
+        let t1816: f64 = s.q[1][2] * t1808;
+        let t1817: f64 = k[16] * (t1816 - t1814);
+        let t1818: f64 = k[26] * (t1817 - t1815);
+        let t1819: f64 = s.q[1][1] * t1808;
+        let t1820: f64 = k[16] * (t1819 - t1812);
+        let t1821: f64 = k[26] * (t1820 - t1813);
+        let t1822: f64 = s.q[0][1] * t1818 - s.q[0][2] * t1821;
+        let t1823: f64 = s.q[1][0] * t1808;
+        let t1824: f64 = k[16] * (t1823 - t1810);
+        let t1825: f64 = k[26] * (t1824 - t1811);
+        let t1826: f64 = s.q[0][2] * t1825 - s.q[0][0] * t1818;
+        let t1827: f64 = s.q[0][0] * t1821 - s.q[0][1] * t1825;
+        out.b[22][0] = t29 * t1822 + t40 * t1826 + t45 * t1827;
+        out.b[23][0] = t47 * t1822 + t49 * t1826 - s.q[0][1] * t1827;
+        let t1828: f64 = s.q[2][2] * t1807;
+        let t1829: f64 = k[17] * (t1828 - t1816);
+        let t1830: f64 = k[27] * (t1829 - t1817);
+        let t1831: f64 = s.q[2][1] * t1807;
+        let t1832: f64 = k[17] * (t1831 - t1819);
+        let t1833: f64 = k[27] * (t1832 - t1820);
+        let t1834: f64 = s.q[1][1] * t1830 - s.q[1][2] * t1833;
+        let t1835: f64 = s.q[2][0] * t1807;
+        let t1836: f64 = k[17] * (t1835 - t1823);
+        let t1837: f64 = k[27] * (t1836 - t1824);
+        let t1838: f64 = s.q[1][2] * t1837 - s.q[1][0] * t1830;
+        let t1839: f64 = s.q[1][0] * t1833 - s.q[1][1] * t1837;
+        out.b[24][0] = t53 * t1834 + t64 * t1838 + t69 * t1839;
+        out.b[25][0] = t71 * t1834 + t73 * t1838 - s.q[1][1] * t1839;
+        let t1840: f64 = t13 * t1807;
+        let t1841: f64 = s.q[3][2] * t1840;
+        let t1842: f64 = k[18] * (t1841 - t1828);
+        let t1843: f64 = k[28] * (t1842 - t1829);
+        let t1844: f64 = s.q[3][1] * t1840;
+        let t1845: f64 = k[18] * (t1844 - t1831);
+        let t1846: f64 = k[28] * (t1845 - t1832);
+        let t1847: f64 = s.q[2][1] * t1843 - s.q[2][2] * t1846;
+        let t1848: f64 = s.q[3][0] * t1840;
+        let t1849: f64 = k[18] * (t1848 - t1835);
+        let t1850: f64 = k[28] * (t1849 - t1836);
+        let t1851: f64 = s.q[2][2] * t1850 - s.q[2][0] * t1843;
+        let t1852: f64 = s.q[2][0] * t1846 - s.q[2][1] * t1850;
+        out.b[26][0] = t77 * t1847 + t89 * t1851 + t94 * t1852;
+        out.b[27][0] = t96 * t1847 + t98 * t1851 - s.q[2][1] * t1852;
+        let t1853: f64 = t11 * t1840;
+        let t1854: f64 = s.q[4][2] * t1853;
+        let t1855: f64 = k[19] * (t1854 - t1841);
+        let t1856: f64 = k[29] * (t1855 - t1842);
+        let t1857: f64 = s.q[4][1] * t1853;
+        let t1858: f64 = k[19] * (t1857 - t1844);
+        let t1859: f64 = k[29] * (t1858 - t1845);
+        let t1860: f64 = s.q[3][1] * t1856 - s.q[3][2] * t1859;
+        let t1861: f64 = s.q[4][0] * t1853;
+        let t1862: f64 = k[19] * (t1861 - t1848);
+        let t1863: f64 = k[29] * (t1862 - t1849);
+        let t1864: f64 = s.q[3][2] * t1863 - s.q[3][0] * t1856;
+        let t1865: f64 = s.q[3][0] * t1859 - s.q[3][1] * t1863;
+        out.b[28][0] = t102 * t1860 + t114 * t1864 + t119 * t1865;
+        out.b[29][0] = t121 * t1860 + t123 * t1864 - s.q[3][1] * t1865;
+        let t1866: f64 = k[30] * (-(k[20] * t1854) - t1855);
+        let t1867: f64 = k[30] * (-(k[20] * t1857) - t1858);
+        let t1868: f64 = s.q[4][1] * t1866 - s.q[4][2] * t1867;
+        let t1869: f64 = k[30] * (-(k[20] * t1861) - t1862);
+        let t1870: f64 = s.q[4][2] * t1869 - s.q[4][0] * t1866;
+        let t1871: f64 = s.q[4][0] * t1867 - s.q[4][1] * t1869;
+        out.b[30][0] = t127 * t1868 + t134 * t1870 + t137 * t1871;
+        out.b[31][0] = t139 * t1868 + t141 * t1870 - s.q[4][1] * t1871;
         out.a[0][0] = 0.0;
         out.a[0][1] = 0.0;
         out.a[0][2] = 0.0;
@@ -8182,8 +7722,14 @@ impl Model {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+    /// Every field of `out` is overwritten.
+    pub fn forward_dynamics_batch(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
     /// target: 256-bit instructions, bit-identical results.
@@ -8197,149 +7743,153 @@ impl Model {
         &self,
         s: &StateBatch,
         u: &InputBatch,
-    ) -> AccelBatch {
-        self.forward_dynamics_batch_body(s, u)
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_batch_body(s, u, out)
     }
     /// The body of the batch entry points, inlined into each.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch) -> AccelBatch {
+    fn forward_dynamics_batch_body(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
         let k = &self.k;
-        let t1: Lanes = Lanes::splat(k[16])
-            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t2: Lanes = Lanes::splat(k[17])
-            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t3: Lanes = Lanes::splat(k[18])
-            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
-        let t4: Lanes = Lanes::splat(k[19])
-            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
-        let t5: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+        let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
+        let t2: Lanes = u.f * Lanes::splat(k[15])
+            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t3: Lanes = Lanes::splat(k[10]) * t1 + t2;
+        let t4: Lanes = Lanes::splat(k[16])
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t5: Lanes = t4 * Lanes::splat(k[24]);
         let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
-        let t7: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+        let t7: Lanes = Lanes::splat(k[11]) * t6 + t3 * t5;
+        let t8: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[21]) - t4 * t5);
+        let t9: Lanes = Lanes::splat(k[17])
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t10: Lanes = t9 * t8;
+        let t11: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
             + s.omega[2][2] * s.omega[2][2];
-        let t8: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+        let t12: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
             + s.omega[3][2] * s.omega[3][2];
-        let t9: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+        let t13: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
             + s.omega[4][2] * s.omega[4][2];
-        let t10: Lanes = Lanes::splat(k[14]) * t9;
-        let t11: Lanes = u.f * Lanes::splat(k[15])
-            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t12: Lanes = Lanes::splat(k[10]) * t5 + t11;
-        let t13: Lanes = t1 * Lanes::splat(k[24]);
-        let t14: Lanes = Lanes::splat(k[11]) * t6 + t12 * t13;
-        let t15: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[21]) - t1 * t13);
-        let t16: Lanes = t4 * Lanes::splat(k[25]);
-        let t17: Lanes = Lanes::splat(k[13]) * t8 + t10 * t16;
-        let t18: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[23]) - t4 * t16);
-        let t19: Lanes = t2 * t15;
-        let t20: Lanes = t3 * t18;
-        let tension_2: Lanes = (Lanes::splat(k[12]) * t7 + t14 * t19 + t17 * t20)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[22]) - t2 * t19 - t3 * t20));
-        let tension_1: Lanes = t14 * t15 + t19 * tension_2;
-        let tension_0: Lanes = t12 * Lanes::splat(k[24]) + t13 * tension_1;
-        let tension_3: Lanes = t17 * t18 + t20 * tension_2;
-        let tension_4: Lanes = t10 * Lanes::splat(k[25]) + t16 * tension_3;
+        let t14: Lanes = Lanes::splat(k[14]) * t13;
+        let t15: Lanes = Lanes::splat(k[19])
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t16: Lanes = t15 * Lanes::splat(k[25]);
+        let t17: Lanes = Lanes::splat(k[13]) * t12 + t14 * t16;
+        let t18: Lanes = Lanes::splat(k[18])
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t19: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[23]) - t15 * t16);
+        let t20: Lanes = t18 * t19;
+        let tension_2: Lanes = (Lanes::splat(k[12]) * t11 + t7 * t10 + t17 * t20)
+            * (Lanes::splat(1.0) / (Lanes::splat(k[22]) - t9 * t10 - t18 * t20));
+        out.tension[2] = tension_2;
+        let tension_1: Lanes = t7 * t8 + t10 * tension_2;
+        out.tension[1] = tension_1;
+        let tension_0: Lanes = t3 * Lanes::splat(k[24]) + t5 * tension_1;
+        out.tension[0] = tension_0;
         let t21: Lanes = s.q[0][0] * tension_0;
-        let t22: Lanes = s.q[0][1] * tension_0;
-        let t23: Lanes = s.q[0][2] * tension_0;
-        let t24: Lanes = Lanes::splat(k[15]) * (t21 - s.r[0][2] * u.f);
-        let t25: Lanes = Lanes::splat(k[15]) * (t22 - s.r[1][2] * u.f);
-        let t26: Lanes = Lanes::splat(k[15]) * (t23 - s.r[2][2] * u.f);
-        let t27: Lanes = s.q[1][0] * tension_1;
-        let t28: Lanes = s.q[1][1] * tension_1;
-        let t29: Lanes = s.q[1][2] * tension_1;
-        let t30: Lanes = Lanes::splat(k[16]) * (t27 - t21);
-        let t31: Lanes = Lanes::splat(k[16]) * (t28 - t22);
-        let t32: Lanes = Lanes::splat(k[16]) * (t29 - t23);
-        let t33: Lanes = s.q[2][0] * tension_2;
-        let t34: Lanes = s.q[2][1] * tension_2;
-        let t35: Lanes = s.q[2][2] * tension_2;
-        let t36: Lanes = Lanes::splat(k[17]) * (t33 - t27);
-        let t37: Lanes = Lanes::splat(k[17]) * (t34 - t28);
-        let t38: Lanes = Lanes::splat(k[17]) * (t35 - t29);
-        let t39: Lanes = s.q[3][0] * tension_3;
-        let t40: Lanes = s.q[3][1] * tension_3;
-        let t41: Lanes = s.q[3][2] * tension_3;
-        let t42: Lanes = Lanes::splat(k[18]) * (t39 - t33);
-        let t43: Lanes = Lanes::splat(k[18]) * (t40 - t34);
-        let t44: Lanes = Lanes::splat(k[18]) * (t41 - t35);
-        let t45: Lanes = s.q[4][0] * tension_4;
-        let t46: Lanes = s.q[4][1] * tension_4;
-        let t47: Lanes = s.q[4][2] * tension_4;
-        let t48: Lanes = Lanes::splat(k[19]) * (t45 - t39);
-        let t49: Lanes = Lanes::splat(k[19]) * (t46 - t40);
-        let t50: Lanes = Lanes::splat(k[19]) * (t47 - t41);
-        let t51: Lanes = Lanes::splat(k[26]) * (t30 - t24);
-        let t52: Lanes = Lanes::splat(k[26]) * (t31 - t25);
-        let t53: Lanes = Lanes::splat(k[26]) * (t32 - t26);
-        let t54: Lanes = Lanes::splat(k[27]) * (t36 - t30);
-        let t55: Lanes = Lanes::splat(k[27]) * (t37 - t31);
-        let t56: Lanes = Lanes::splat(k[27]) * (t38 - t32);
-        let t57: Lanes = Lanes::splat(k[28]) * (t42 - t36);
-        let t58: Lanes = Lanes::splat(k[28]) * (t43 - t37);
-        let t59: Lanes = Lanes::splat(k[28]) * (t44 - t38);
-        let t60: Lanes = Lanes::splat(k[29]) * (t48 - t42);
-        let t61: Lanes = Lanes::splat(k[29]) * (t49 - t43);
-        let t62: Lanes = Lanes::splat(k[29]) * (t50 - t44);
-        let t63: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t45) - t48);
-        let t64: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t46) - t49);
-        let t65: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t47) - t50);
-        let t66: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
-        let t67: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t68: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
+        let t22: Lanes = Lanes::splat(k[15]) * (t21 - s.r[0][2] * u.f);
+        out.xdd[0] = t22;
+        let t23: Lanes = s.q[0][1] * tension_0;
+        let t24: Lanes = Lanes::splat(k[15]) * (t23 - s.r[1][2] * u.f);
+        out.xdd[1] = t24;
+        let t25: Lanes = s.q[0][2] * tension_0;
+        let t26: Lanes = Lanes::splat(k[15]) * (t25 - s.r[2][2] * u.f);
+        out.xdd[2] = Lanes::splat(k[9]) + t26;
+        let t27: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
             + Lanes::splat(k[8]) * s.big_omega[2];
-        let t69: Lanes = u.moment[0] - (s.big_omega[1] * t68 - s.big_omega[2] * t67);
-        let t70: Lanes = u.moment[1] - (s.big_omega[2] * t66 - s.big_omega[0] * t68);
-        let t71: Lanes = u.moment[2] - (s.big_omega[0] * t67 - s.big_omega[1] * t66);
-        AccelBatch {
-            xdd: [t24, t25, Lanes::splat(k[9]) + t26],
-            big_omega_dot: [
-                t69 * Lanes::splat(k[31]) + t70 * Lanes::splat(k[32])
-                    + t71 * Lanes::splat(k[33]),
-                t69 * Lanes::splat(k[34]) + t70 * Lanes::splat(k[35])
-                    + t71 * Lanes::splat(k[36]),
-                t69 * Lanes::splat(k[37]) + t70 * Lanes::splat(k[38])
-                    + t71 * Lanes::splat(k[39]),
-            ],
-            omega_dot: [
-                [
-                    s.q[0][1] * t53 - s.q[0][2] * t52,
-                    s.q[0][2] * t51 - s.q[0][0] * t53,
-                    s.q[0][0] * t52 - s.q[0][1] * t51,
-                ],
-                [
-                    s.q[1][1] * t56 - s.q[1][2] * t55,
-                    s.q[1][2] * t54 - s.q[1][0] * t56,
-                    s.q[1][0] * t55 - s.q[1][1] * t54,
-                ],
-                [
-                    s.q[2][1] * t59 - s.q[2][2] * t58,
-                    s.q[2][2] * t57 - s.q[2][0] * t59,
-                    s.q[2][0] * t58 - s.q[2][1] * t57,
-                ],
-                [
-                    s.q[3][1] * t62 - s.q[3][2] * t61,
-                    s.q[3][2] * t60 - s.q[3][0] * t62,
-                    s.q[3][0] * t61 - s.q[3][1] * t60,
-                ],
-                [
-                    s.q[4][1] * t65 - s.q[4][2] * t64,
-                    s.q[4][2] * t63 - s.q[4][0] * t65,
-                    s.q[4][0] * t64 - s.q[4][1] * t63,
-                ],
-            ],
-            qdd: [
-                [t51, t52, t53],
-                [t54, t55, t56],
-                [t57, t58, t59],
-                [t60, t61, t62],
-                [t63, t64, t65],
-            ],
-            tension: [tension_0, tension_1, tension_2, tension_3, tension_4],
-        }
+        let t28: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
+            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t29: Lanes = u.moment[0] - (s.big_omega[1] * t27 - s.big_omega[2] * t28);
+        let t30: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
+            + Lanes::splat(k[2]) * s.big_omega[2];
+        let t31: Lanes = u.moment[1] - (s.big_omega[2] * t30 - s.big_omega[0] * t27);
+        let t32: Lanes = u.moment[2] - (s.big_omega[0] * t28 - s.big_omega[1] * t30);
+        out.big_omega_dot[0] = t29 * Lanes::splat(k[31]) + t31 * Lanes::splat(k[32])
+            + t32 * Lanes::splat(k[33]);
+        out.big_omega_dot[1] = t29 * Lanes::splat(k[34]) + t31 * Lanes::splat(k[35])
+            + t32 * Lanes::splat(k[36]);
+        out.big_omega_dot[2] = t29 * Lanes::splat(k[37]) + t31 * Lanes::splat(k[38])
+            + t32 * Lanes::splat(k[39]);
+        let t33: Lanes = s.q[1][2] * tension_1;
+        let t34: Lanes = Lanes::splat(k[16]) * (t33 - t25);
+        let t35: Lanes = Lanes::splat(k[26]) * (t34 - t26);
+        out.qdd[0][2] = t35;
+        let t36: Lanes = s.q[1][1] * tension_1;
+        let t37: Lanes = Lanes::splat(k[16]) * (t36 - t23);
+        let t38: Lanes = Lanes::splat(k[26]) * (t37 - t24);
+        out.qdd[0][1] = t38;
+        out.omega_dot[0][0] = s.q[0][1] * t35 - s.q[0][2] * t38;
+        let t39: Lanes = s.q[1][0] * tension_1;
+        let t40: Lanes = Lanes::splat(k[16]) * (t39 - t21);
+        let t41: Lanes = Lanes::splat(k[26]) * (t40 - t22);
+        out.qdd[0][0] = t41;
+        out.omega_dot[0][1] = s.q[0][2] * t41 - s.q[0][0] * t35;
+        out.omega_dot[0][2] = s.q[0][0] * t38 - s.q[0][1] * t41;
+        let t42: Lanes = s.q[2][2] * tension_2;
+        let t43: Lanes = Lanes::splat(k[17]) * (t42 - t33);
+        let t44: Lanes = Lanes::splat(k[27]) * (t43 - t34);
+        out.qdd[1][2] = t44;
+        let t45: Lanes = s.q[2][1] * tension_2;
+        let t46: Lanes = Lanes::splat(k[17]) * (t45 - t36);
+        let t47: Lanes = Lanes::splat(k[27]) * (t46 - t37);
+        out.qdd[1][1] = t47;
+        out.omega_dot[1][0] = s.q[1][1] * t44 - s.q[1][2] * t47;
+        let t48: Lanes = s.q[2][0] * tension_2;
+        let t49: Lanes = Lanes::splat(k[17]) * (t48 - t39);
+        let t50: Lanes = Lanes::splat(k[27]) * (t49 - t40);
+        out.qdd[1][0] = t50;
+        out.omega_dot[1][1] = s.q[1][2] * t50 - s.q[1][0] * t44;
+        out.omega_dot[1][2] = s.q[1][0] * t47 - s.q[1][1] * t50;
+        let tension_3: Lanes = t17 * t19 + t20 * tension_2;
+        out.tension[3] = tension_3;
+        let t51: Lanes = s.q[3][2] * tension_3;
+        let t52: Lanes = Lanes::splat(k[18]) * (t51 - t42);
+        let t53: Lanes = Lanes::splat(k[28]) * (t52 - t43);
+        out.qdd[2][2] = t53;
+        let t54: Lanes = s.q[3][1] * tension_3;
+        let t55: Lanes = Lanes::splat(k[18]) * (t54 - t45);
+        let t56: Lanes = Lanes::splat(k[28]) * (t55 - t46);
+        out.qdd[2][1] = t56;
+        out.omega_dot[2][0] = s.q[2][1] * t53 - s.q[2][2] * t56;
+        let t57: Lanes = s.q[3][0] * tension_3;
+        let t58: Lanes = Lanes::splat(k[18]) * (t57 - t48);
+        let t59: Lanes = Lanes::splat(k[28]) * (t58 - t49);
+        out.qdd[2][0] = t59;
+        out.omega_dot[2][1] = s.q[2][2] * t59 - s.q[2][0] * t53;
+        out.omega_dot[2][2] = s.q[2][0] * t56 - s.q[2][1] * t59;
+        let tension_4: Lanes = t14 * Lanes::splat(k[25]) + t16 * tension_3;
+        out.tension[4] = tension_4;
+        let t60: Lanes = s.q[4][2] * tension_4;
+        let t61: Lanes = Lanes::splat(k[19]) * (t60 - t51);
+        let t62: Lanes = Lanes::splat(k[29]) * (t61 - t52);
+        out.qdd[3][2] = t62;
+        let t63: Lanes = s.q[4][1] * tension_4;
+        let t64: Lanes = Lanes::splat(k[19]) * (t63 - t54);
+        let t65: Lanes = Lanes::splat(k[29]) * (t64 - t55);
+        out.qdd[3][1] = t65;
+        out.omega_dot[3][0] = s.q[3][1] * t62 - s.q[3][2] * t65;
+        let t66: Lanes = s.q[4][0] * tension_4;
+        let t67: Lanes = Lanes::splat(k[19]) * (t66 - t57);
+        let t68: Lanes = Lanes::splat(k[29]) * (t67 - t58);
+        out.qdd[3][0] = t68;
+        out.omega_dot[3][1] = s.q[3][2] * t68 - s.q[3][0] * t62;
+        out.omega_dot[3][2] = s.q[3][0] * t65 - s.q[3][1] * t68;
+        let t69: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t60) - t61);
+        out.qdd[4][2] = t69;
+        let t70: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t63) - t64);
+        out.qdd[4][1] = t70;
+        out.omega_dot[4][0] = s.q[4][1] * t69 - s.q[4][2] * t70;
+        let t71: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t66) - t67);
+        out.qdd[4][0] = t71;
+        out.omega_dot[4][1] = s.q[4][2] * t71 - s.q[4][0] * t69;
+        out.omega_dot[4][2] = s.q[4][0] * t70 - s.q[4][1] * t71;
     }
 }

@@ -32,50 +32,44 @@ macro_rules! probe {
     };
 }
 
+/// Defines a probe `$name` whose call writes into `$out`, a buffer of type `$ty` that lives
+/// across calls, as a caller would keep it.
+macro_rules! buffer_probe {
+    ($name:ident $m:ident $ty:ident |$w:ident, $i:ident, $out:ident| $call:expr) => {
+        #[no_mangle]
+        #[inline(never)]
+        fn $name($w: &quadcable_bench::$m::Workload, calls: usize) {
+            let mut c = Cursor::default();
+            let mut $out = Box::new(quadcable_bench::$m::g::$ty::ZERO);
+            for _ in 0..calls {
+                let $i = c.step();
+                $call;
+                black_box(&mut *$out);
+            }
+        }
+    };
+}
+
 /// Probes of the functions every module has.
 macro_rules! dynamics_probes {
     ($m:ident $fd:ident $batch:ident) => {
         probe!($fd $m |w, i| w.forward_dynamics(i));
-        probe!($batch $m |w, i| w.forward_dynamics_batch(i));
+        buffer_probe!($batch $m AccelBatch |w, i, out| w.forward_dynamics_batch(i, &mut out));
     };
 }
 
-/// The Jacobian probe `$name` of module `$m` (the output buffer lives across calls, as a caller
-/// would keep it).
+/// The Jacobian probe `$name` of module `$m`.
 macro_rules! jacobians_probe {
     ($name:ident $m:ident) => {
-        #[no_mangle]
-        #[inline(never)]
-        fn $name(w: &quadcable_bench::$m::Workload, calls: usize) {
-            let mut c = Cursor::default();
-            let mut out = Box::new(quadcable_bench::$m::g::Jacobians::ZERO);
-            for _ in 0..calls {
-                let i = c.step();
-                w.model.jacobians(&w.states[i], &w.inputs[i], &mut out);
-                black_box(&mut *out);
-            }
-        }
+        buffer_probe!($name $m Jacobians |w, i, out| w.model.jacobians(&w.states[i], &w.inputs[i], &mut out));
     };
 }
 
-/// Probes of the functions of the committed modules (the outputs are written into a buffer
-/// that lives across calls, as a caller would keep it).
+/// Probes of the functions of the committed modules.
 macro_rules! full_probes {
     ($m:ident $jac:ident $lin:ident $ctl:ident) => {
         jacobians_probe!($jac $m);
-
-        #[no_mangle]
-        #[inline(never)]
-        fn $lin(w: &quadcable_bench::$m::Workload, calls: usize) {
-            let mut c = Cursor::default();
-            let mut out = Box::new(quadcable_bench::$m::g::Linearization::ZERO);
-            for _ in 0..calls {
-                let i = c.step();
-                w.model.linearize(&w.states[i], &w.inputs[i], &mut out);
-                black_box(&mut *out);
-            }
-        }
-
+        buffer_probe!($lin $m Linearization |w, i, out| w.model.linearize(&w.states[i], &w.inputs[i], &mut out));
         probe!($ctl $m |w, i| {
             use quadcable_bench::$m::{GAINS, TARGET};
             w.model.control(&GAINS, &TARGET, &w.states[i])
@@ -88,7 +82,7 @@ dynamics_probes!(links2 quadcable_probe_forward_dynamics_2 quadcable_probe_forwa
 dynamics_probes!(links3 quadcable_probe_forward_dynamics_3 quadcable_probe_forward_dynamics_batch_3);
 dynamics_probes!(links5 quadcable_probe_forward_dynamics_5 quadcable_probe_forward_dynamics_batch_5);
 #[cfg(target_arch = "x86_64")]
-probe!(quadcable_probe_forward_dynamics_batch_avx2_5 links5 |w, i| w.forward_dynamics_batch_avx2(i));
+buffer_probe!(quadcable_probe_forward_dynamics_batch_avx2_5 links5 AccelBatch |w, i, out| w.forward_dynamics_batch_avx2(i, &mut out));
 probe!(quadcable_probe_forward_dynamics_baked_5 baked5 |w, i| w.forward_dynamics(i));
 dynamics_probes!(links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forward_dynamics_batch_8);
 #[cfg(feature = "large-n")]
@@ -111,17 +105,9 @@ full_probes!(links8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quad
 
 jacobians_probe!(quadcable_probe_jacobians_baked_5 baked5);
 
-#[no_mangle]
-#[inline(never)]
-fn quadcable_probe_fd_jacobians_5(w: &quadcable_bench::links5::Workload, calls: usize) {
-    let mut c = Cursor::default();
-    let mut out = Box::new(quadcable_bench::links5::g::Jacobians::ZERO);
-    for _ in 0..calls {
-        let i = c.step();
-        quadcable_bench::links5::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out);
-        black_box(&mut *out);
-    }
-}
+buffer_probe!(quadcable_probe_fd_jacobians_5 links5 Jacobians |w, i, out| {
+    quadcable_bench::links5::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out)
+});
 
 #[no_mangle]
 #[inline(never)]

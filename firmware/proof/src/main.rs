@@ -224,9 +224,11 @@ macro_rules! prove {
         // The batch entry point: every lane gives the bits of the single-state call.
         let states = opaque([state; $m::LANES]);
         let inputs = opaque([input; $m::LANES]);
-        let batch = $model.forward_dynamics_batch(
+        let mut batch = $m::AccelBatch::ZERO;
+        $model.forward_dynamics_batch(
             &$m::StateBatch::from_states(&states),
             &$m::InputBatch::from_inputs(&inputs),
+            &mut batch,
         );
         let accels = batch.to_accels();
         ok &= accels
@@ -237,10 +239,12 @@ macro_rules! prove {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU supports AVX2 and the OS saves the AVX state (`has_avx2`).
-            let avx2 = unsafe {
+            let mut avx2 = $m::AccelBatch::ZERO;
+            unsafe {
                 $model.forward_dynamics_batch_avx2(
                     &$m::StateBatch::from_states(&states),
                     &$m::InputBatch::from_inputs(&inputs),
+                    &mut avx2,
                 )
             };
             ok &= avx2
