@@ -69,8 +69,14 @@ def params(n, eps_rel, kind):
     return list(M.raw_param_vector(M.raw_params(n))) + [eps_rel, float(kind)]
 
 
+_FAILED = {}
+
+
 def build(outdir, native):
-    """Compiles (or reuses) the harness; returns (binary, seconds spent compiling, error or None)."""
+    """Compiles (or reuses) the harness; returns (binary, seconds spent compiling, error or None).
+    A failed compile is not retried in the same run."""
+    if native in _FAILED:
+        return None, 0.0, _FAILED[native]
     p = prefix()
     flags = ["-O3"] + (["-march=native"] if native else [])
     cmd = (["g++", "-std=c++17"] + flags + DEFINES + ["-I", str(p / "include"),
@@ -84,6 +90,7 @@ def build(outdir, native):
     full = cmd + ["-o", str(binary), f"-Wl,-rpath,{p / 'lib'}", f"-L{p / 'lib'}", "-lm"]
     r = subprocess.run(full, capture_output=True, text=True)
     if r.returncode != 0:
-        return None, time.time() - t0, f"compile failed: {' '.join(full)}\n{r.stderr[-3000:]}"
+        _FAILED[native] = f"compile failed: {' '.join(full)}\n{r.stderr[-3000:]}"
+        return None, time.time() - t0, _FAILED[native]
     stamp.write_text(key)
     return binary, time.time() - t0, None

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Peer harness: generate, compile, check and time the peers (CasADi SX -> C, SymForce -> C++).
+"""Peer harness: generate, compile, check and time the peers (CasADi SX -> C, SymForce -> C++,
+Pinocchio's ABA in C++).
 
     pip install -r benches/peers/requirements.txt
-    python3 benches/peers/run.py [--quick] [--native] [--peers casadi,symforce] [--only SUBSTR]
+    python3 benches/peers/run.py [--quick] [--native] [--peers casadi,symforce,pinocchio]
+                                 [--params baked,runtime,raw] [--only SUBSTR]
 
 Everything is built under target/peers/ (never in the source tree). For each n, a ring of 256
 random on-manifold states is written both as a binary ring file (read by the C harness) and as a
@@ -10,8 +12,12 @@ case-JSON array evaluated by `cargo xtask eval --impl reference`. Each peer func
 with the harness, evaluated on the whole ring and compared with the reference (forward dynamics:
 max over entries of |a - b| / max(|b|, 1) <= 1e-9; Jacobians: against Richardson-extrapolated
 central differences of the reference through the tangent chart, <= 1e-6, and the ambient one also
-against differences of the peer's own forward dynamics). Then it is timed. One JSON object per
-line on stdout; the process exits non-zero, naming the check, if any check fails.
+against differences of the peer's own forward dynamics). Then it is timed. The generated peers
+come in three parameter variants (model.VARIANTS: baked, runtime, raw; README.md). Pinocchio
+(harness_pinocchio.cc) is checked the same way, plus its model by crba + LDLT; its own rounding
+errors on long chains flag the row instead of failing the run (README.md), and a missing
+Pinocchio is reported as `SKIPPED pinocchio: <reason>`. One JSON object per line on stdout; the
+process exits non-zero, naming the check, if any check fails.
 """
 
 import argparse
