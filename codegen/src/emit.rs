@@ -694,10 +694,13 @@ pub fn emit_module(
             "linearize" => Some(matrix_targets(&[("out.a", dim, dim), ("out.b", dim, 4)])),
             _ => None,
         };
-        // The statement order that measured fewest instructions (docs/generator.md).
+        // The statement order that measured fewest instructions (docs/generator.md): for the
+        // Jacobians trace order up to n = 5 (n = 5: 5383 against 6330 depth first), depth first
+        // beyond (n = 8: 16429 against 14830; n = 20: 121760 against 89250).
         let linearize_order = column_major(&[(dim, dim), (dim, 4)]);
         let visit = match *name {
-            "jacobians" | "control" => Visit::Trace,
+            "jacobians" if n <= 5 => Visit::Trace,
+            "control" => Visit::Trace,
             "linearize" => Visit::Permuted(&linearize_order),
             _ => Visit::Outputs,
         };
