@@ -608,7 +608,9 @@ struct PeerRow {
 }
 
 /// Runs the peer harness and collects its timings (it checks each peer against the reference
-/// before timing it, and fails when one disagrees).
+/// before timing it, and fails when one disagrees; Pinocchio's rows whose result is off are
+/// timed and flagged with `"check": "failed ..."` instead, and a missing Pinocchio is skipped
+/// with a message on stderr).
 fn run_peers(root: &Path, native: bool) -> Result<Vec<PeerRow>, Error> {
     let script = root.join("benches").join("peers").join("run.py");
     eprintln!("peers: python3 {}", script.display());
