@@ -168,6 +168,8 @@ macro_rules! cable {
         pub struct Workload {
             /// The model of [`params`]($crate::params).
             pub model: g::Model,
+            /// Its batch form (`Model::batch`).
+            pub batch: g::BatchModel,
             /// The ring's states.
             pub states: Vec<g::State>,
             /// The ring's inputs.
@@ -205,6 +207,7 @@ macro_rules! cable {
                     .map(|c| g::InputBatch::from_inputs(&::core::array::from_fn(|l| c[l])))
                     .collect();
                 Workload {
+                    batch: model.batch(),
                     model,
                     states,
                     inputs,
@@ -224,7 +227,7 @@ macro_rules! cable {
             #[inline(always)]
             pub fn forward_dynamics_batch(&self, i: usize, out: &mut g::AccelBatch) {
                 let j = i % ($crate::RING / g::LANES);
-                self.model
+                self.batch
                     .forward_dynamics_batch(&self.state_batches[j], &self.input_batches[j], out)
             }
 
@@ -239,7 +242,7 @@ macro_rules! cable {
                 let j = i % ($crate::RING / g::LANES);
                 let (s, u) = (&self.state_batches[j], &self.input_batches[j]);
                 // SAFETY: the CPU has AVX2 (checked just above).
-                unsafe { self.model.forward_dynamics_batch_avx2(s, u, out) };
+                unsafe { self.batch.forward_dynamics_batch_avx2(s, u, out) };
                 true
             }
         }
@@ -411,8 +414,8 @@ pub mod baked {
             include!(concat!(env!("OUT_DIR"), "/baked5.rs"));
         }
         pub use inner::{
-            Accel, AccelBatch, Input, InputBatch, Jacobians, Lanes, Real, State, StateBatch,
-            ACCEL_DIM, INPUT_DIM, LANES, LINKS, STATE_DIM,
+            Accel, AccelBatch, BatchModel, Input, InputBatch, Jacobians, Lanes, Real, State,
+            StateBatch, ACCEL_DIM, INPUT_DIM, LANES, LINKS, STATE_DIM,
         };
 
         /// The run-time parameters the other modules take; here only checked against the
@@ -456,30 +459,9 @@ pub mod baked {
             pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
                 self.0.forward_dynamics(s, u)
             }
-            /// The generated batch entry point.
-            #[inline(always)]
-            pub fn forward_dynamics_batch(
-                &self,
-                s: &StateBatch,
-                u: &InputBatch,
-                out: &mut AccelBatch,
-            ) {
-                self.0.forward_dynamics_batch(s, u, out)
-            }
-            /// The generated AVX2 batch entry point.
-            ///
-            /// # Safety
-            /// The CPU must support AVX2.
-            #[cfg(target_arch = "x86_64")]
-            #[inline(always)]
-            pub unsafe fn forward_dynamics_batch_avx2(
-                &self,
-                s: &StateBatch,
-                u: &InputBatch,
-                out: &mut AccelBatch,
-            ) {
-                // SAFETY: forwarded from the caller.
-                unsafe { self.0.forward_dynamics_batch_avx2(s, u, out) }
+            /// The generated batch form of the model.
+            pub fn batch(&self) -> BatchModel {
+                self.0.batch()
             }
             /// The generated Jacobians.
             #[inline(always)]

@@ -189,12 +189,8 @@ impl Scheduler<'_> {
             if runtime {
                 if let Some(&k) = self.hoisted.get(&id) {
                     body.uses_k = true;
-                    let k = if self.lanes {
-                        format!("Lanes::splat(k[{k}])")
-                    } else {
-                        format!("k[{k}]")
-                    };
-                    text[i] = (k, PREC_ATOM);
+                    // On lanes, `k` is `BatchModel::k`: already one `Lanes` per quantity.
+                    text[i] = (format!("k[{k}]"), PREC_ATOM);
                     continue;
                 }
             }
@@ -827,8 +823,8 @@ pub fn emit_module(
                 self.forward_dynamics_batch_body(s, u, out)
             }
 
-            /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
-            /// target: 256-bit instructions, bit-identical results.
+            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
+            /// build target: 256-bit instructions, bit-identical results.
             ///
             /// # Safety
             /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -854,7 +850,7 @@ pub fn emit_module(
         lines: 0,
         micros: start.elapsed().as_micros(),
     });
-    fn_items.push(batch_item);
+    let batch_items = vec![batch_item];
     // One AVX2 register per value (4 f64, 8 f32). Eight f64 lanes (two registers, two
     // independent chains) were as fast at their best but moved by up to 40 % from one process to
     // the next (docs/performance.md, batch rows).
@@ -1319,6 +1315,25 @@ pub fn emit_module(
 
         impl Model {
             #(#fn_items)*
+
+            /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
+            /// once here, not at every call.
+            pub fn batch(&self) -> BatchModel {
+                BatchModel {
+                    k: core::array::from_fn(|i| Lanes::splat(self.k[i])),
+                }
+            }
+        }
+
+        /// A [`Model`] for the batch entry points ([`Model::batch`]): its parameter-only
+        /// quantities, one [`Lanes`] each.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct BatchModel {
+            k: [Lanes; #nk],
+        }
+
+        impl BatchModel {
+            #(#batch_items)*
         }
     };
     let file: syn::File = syn::parse2(tokens)

@@ -1909,6 +1909,21 @@ impl Model {
             e_big_omega: [t217, t218, t219],
         }
     }
+    /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
+    /// once here, not at every call.
+    pub fn batch(&self) -> BatchModel {
+        BatchModel {
+            k: core::array::from_fn(|i| Lanes::splat(self.k[i])),
+        }
+    }
+}
+/// A [`Model`] for the batch entry points ([`Model::batch`]): its parameter-only
+/// quantities, one [`Lanes`] each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatchModel {
+    k: [Lanes; 26],
+}
+impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
@@ -1921,8 +1936,8 @@ impl Model {
     ) {
         self.forward_dynamics_batch_body(s, u, out)
     }
-    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
-    /// target: 256-bit instructions, bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
+    /// build target: 256-bit instructions, bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -1949,40 +1964,34 @@ impl Model {
         let k = &self.k;
         let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: Lanes = u.f * Lanes::splat(k[11])
-            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let tension_0: Lanes = (Lanes::splat(k[10]) * t1 + t2) * Lanes::splat(k[13]);
+        let t2: Lanes = k[10] * t1
+            + u.f * k[11] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let tension_0: Lanes = t2 * k[13];
         out.tension[0] = tension_0;
         let t3: Lanes = s.q[0][0] * tension_0;
-        let t4: Lanes = Lanes::splat(k[11]) * (t3 - s.r[0][2] * u.f);
+        let t4: Lanes = k[11] * (t3 - s.r[0][2] * u.f);
         out.xdd[0] = t4;
         let t5: Lanes = s.q[0][1] * tension_0;
-        let t6: Lanes = Lanes::splat(k[11]) * (t5 - s.r[1][2] * u.f);
+        let t6: Lanes = k[11] * (t5 - s.r[1][2] * u.f);
         out.xdd[1] = t6;
         let t7: Lanes = s.q[0][2] * tension_0;
-        let t8: Lanes = Lanes::splat(k[11]) * (t7 - s.r[2][2] * u.f);
-        out.xdd[2] = Lanes::splat(k[9]) + t8;
-        let t9: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
-            + Lanes::splat(k[8]) * s.big_omega[2];
-        let t10: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
+        let t8: Lanes = k[11] * (t7 - s.r[2][2] * u.f);
+        out.xdd[2] = k[9] + t8;
+        let t9: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t10: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
         let t11: Lanes = u.moment[0] - (s.big_omega[1] * t9 - s.big_omega[2] * t10);
-        let t12: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
+        let t12: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
         let t13: Lanes = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t9);
         let t14: Lanes = u.moment[2] - (s.big_omega[0] * t10 - s.big_omega[1] * t12);
-        out.big_omega_dot[0] = t11 * Lanes::splat(k[15]) + t13 * Lanes::splat(k[16])
-            + t14 * Lanes::splat(k[17]);
-        out.big_omega_dot[1] = t11 * Lanes::splat(k[18]) + t13 * Lanes::splat(k[19])
-            + t14 * Lanes::splat(k[20]);
-        out.big_omega_dot[2] = t11 * Lanes::splat(k[21]) + t13 * Lanes::splat(k[22])
-            + t14 * Lanes::splat(k[23]);
-        let t15: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t7) - t8);
+        out.big_omega_dot[0] = t11 * k[15] + t13 * k[16] + t14 * k[17];
+        out.big_omega_dot[1] = t11 * k[18] + t13 * k[19] + t14 * k[20];
+        out.big_omega_dot[2] = t11 * k[21] + t13 * k[22] + t14 * k[23];
+        let t15: Lanes = k[14] * (-(k[12] * t7) - t8);
         out.qdd[0][2] = t15;
-        let t16: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t5) - t6);
+        let t16: Lanes = k[14] * (-(k[12] * t5) - t6);
         out.qdd[0][1] = t16;
         out.omega_dot[0][0] = s.q[0][1] * t15 - s.q[0][2] * t16;
-        let t17: Lanes = Lanes::splat(k[14]) * (-(Lanes::splat(k[12]) * t3) - t4);
+        let t17: Lanes = k[14] * (-(k[12] * t3) - t4);
         out.qdd[0][0] = t17;
         out.omega_dot[0][1] = s.q[0][2] * t17 - s.q[0][0] * t15;
         out.omega_dot[0][2] = s.q[0][0] * t16 - s.q[0][1] * t17;

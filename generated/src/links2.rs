@@ -2946,6 +2946,21 @@ impl Model {
             e_big_omega: [t273, t274, t275],
         }
     }
+    /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
+    /// once here, not at every call.
+    pub fn batch(&self) -> BatchModel {
+        BatchModel {
+            k: core::array::from_fn(|i| Lanes::splat(self.k[i])),
+        }
+    }
+}
+/// A [`Model`] for the batch entry points ([`Model::batch`]): its parameter-only
+/// quantities, one [`Lanes`] each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatchModel {
+    k: [Lanes; 30],
+}
+impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
@@ -2958,8 +2973,8 @@ impl Model {
     ) {
         self.forward_dynamics_batch_body(s, u, out)
     }
-    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
-    /// target: 256-bit instructions, bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
+    /// build target: 256-bit instructions, bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -2986,66 +3001,58 @@ impl Model {
         let k = &self.k;
         let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: Lanes = u.f * Lanes::splat(k[12])
-            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t3: Lanes = Lanes::splat(k[10]) * t1 + t2;
-        let t4: Lanes = Lanes::splat(k[13])
+        let t2: Lanes = k[10] * t1
+            + u.f * k[12] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t3: Lanes = k[13]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t5: Lanes = t4 * Lanes::splat(k[16]);
-        let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+        let t4: Lanes = t3 * k[16];
+        let t5: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
-        let tension_1: Lanes = (Lanes::splat(k[11]) * t6 + t3 * t5)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[15]) - t4 * t5));
+        let tension_1: Lanes = (k[11] * t5 + t2 * t4) * (Lanes::splat(1.0) / (k[15] - t3 * t4));
         out.tension[1] = tension_1;
-        let tension_0: Lanes = t3 * Lanes::splat(k[16]) + t5 * tension_1;
+        let tension_0: Lanes = t2 * k[16] + t4 * tension_1;
         out.tension[0] = tension_0;
-        let t7: Lanes = s.q[0][0] * tension_0;
-        let t8: Lanes = Lanes::splat(k[12]) * (t7 - s.r[0][2] * u.f);
-        out.xdd[0] = t8;
-        let t9: Lanes = s.q[0][1] * tension_0;
-        let t10: Lanes = Lanes::splat(k[12]) * (t9 - s.r[1][2] * u.f);
-        out.xdd[1] = t10;
-        let t11: Lanes = s.q[0][2] * tension_0;
-        let t12: Lanes = Lanes::splat(k[12]) * (t11 - s.r[2][2] * u.f);
-        out.xdd[2] = Lanes::splat(k[9]) + t12;
-        let t13: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
-            + Lanes::splat(k[8]) * s.big_omega[2];
-        let t14: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t15: Lanes = u.moment[0] - (s.big_omega[1] * t13 - s.big_omega[2] * t14);
-        let t16: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
-        let t17: Lanes = u.moment[1] - (s.big_omega[2] * t16 - s.big_omega[0] * t13);
-        let t18: Lanes = u.moment[2] - (s.big_omega[0] * t14 - s.big_omega[1] * t16);
-        out.big_omega_dot[0] = t15 * Lanes::splat(k[19]) + t17 * Lanes::splat(k[20])
-            + t18 * Lanes::splat(k[21]);
-        out.big_omega_dot[1] = t15 * Lanes::splat(k[22]) + t17 * Lanes::splat(k[23])
-            + t18 * Lanes::splat(k[24]);
-        out.big_omega_dot[2] = t15 * Lanes::splat(k[25]) + t17 * Lanes::splat(k[26])
-            + t18 * Lanes::splat(k[27]);
-        let t19: Lanes = s.q[1][2] * tension_1;
-        let t20: Lanes = Lanes::splat(k[13]) * (t19 - t11);
-        let t21: Lanes = Lanes::splat(k[17]) * (t20 - t12);
-        out.qdd[0][2] = t21;
-        let t22: Lanes = s.q[1][1] * tension_1;
-        let t23: Lanes = Lanes::splat(k[13]) * (t22 - t9);
-        let t24: Lanes = Lanes::splat(k[17]) * (t23 - t10);
-        out.qdd[0][1] = t24;
-        out.omega_dot[0][0] = s.q[0][1] * t21 - s.q[0][2] * t24;
-        let t25: Lanes = s.q[1][0] * tension_1;
-        let t26: Lanes = Lanes::splat(k[13]) * (t25 - t7);
-        let t27: Lanes = Lanes::splat(k[17]) * (t26 - t8);
-        out.qdd[0][0] = t27;
-        out.omega_dot[0][1] = s.q[0][2] * t27 - s.q[0][0] * t21;
-        out.omega_dot[0][2] = s.q[0][0] * t24 - s.q[0][1] * t27;
-        let t28: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t19) - t20);
-        out.qdd[1][2] = t28;
-        let t29: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t22) - t23);
-        out.qdd[1][1] = t29;
-        out.omega_dot[1][0] = s.q[1][1] * t28 - s.q[1][2] * t29;
-        let t30: Lanes = Lanes::splat(k[18]) * (-(Lanes::splat(k[14]) * t25) - t26);
-        out.qdd[1][0] = t30;
-        out.omega_dot[1][1] = s.q[1][2] * t30 - s.q[1][0] * t28;
-        out.omega_dot[1][2] = s.q[1][0] * t29 - s.q[1][1] * t30;
+        let t6: Lanes = s.q[0][0] * tension_0;
+        let t7: Lanes = k[12] * (t6 - s.r[0][2] * u.f);
+        out.xdd[0] = t7;
+        let t8: Lanes = s.q[0][1] * tension_0;
+        let t9: Lanes = k[12] * (t8 - s.r[1][2] * u.f);
+        out.xdd[1] = t9;
+        let t10: Lanes = s.q[0][2] * tension_0;
+        let t11: Lanes = k[12] * (t10 - s.r[2][2] * u.f);
+        out.xdd[2] = k[9] + t11;
+        let t12: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t13: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t14: Lanes = u.moment[0] - (s.big_omega[1] * t12 - s.big_omega[2] * t13);
+        let t15: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t16: Lanes = u.moment[1] - (s.big_omega[2] * t15 - s.big_omega[0] * t12);
+        let t17: Lanes = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t15);
+        out.big_omega_dot[0] = t14 * k[19] + t16 * k[20] + t17 * k[21];
+        out.big_omega_dot[1] = t14 * k[22] + t16 * k[23] + t17 * k[24];
+        out.big_omega_dot[2] = t14 * k[25] + t16 * k[26] + t17 * k[27];
+        let t18: Lanes = s.q[1][2] * tension_1;
+        let t19: Lanes = k[13] * (t18 - t10);
+        let t20: Lanes = k[17] * (t19 - t11);
+        out.qdd[0][2] = t20;
+        let t21: Lanes = s.q[1][1] * tension_1;
+        let t22: Lanes = k[13] * (t21 - t8);
+        let t23: Lanes = k[17] * (t22 - t9);
+        out.qdd[0][1] = t23;
+        out.omega_dot[0][0] = s.q[0][1] * t20 - s.q[0][2] * t23;
+        let t24: Lanes = s.q[1][0] * tension_1;
+        let t25: Lanes = k[13] * (t24 - t6);
+        let t26: Lanes = k[17] * (t25 - t7);
+        out.qdd[0][0] = t26;
+        out.omega_dot[0][1] = s.q[0][2] * t26 - s.q[0][0] * t20;
+        out.omega_dot[0][2] = s.q[0][0] * t23 - s.q[0][1] * t26;
+        let t27: Lanes = k[18] * (-(k[14] * t18) - t19);
+        out.qdd[1][2] = t27;
+        let t28: Lanes = k[18] * (-(k[14] * t21) - t22);
+        out.qdd[1][1] = t28;
+        out.omega_dot[1][0] = s.q[1][1] * t27 - s.q[1][2] * t28;
+        let t29: Lanes = k[18] * (-(k[14] * t24) - t25);
+        out.qdd[1][0] = t29;
+        out.omega_dot[1][1] = s.q[1][2] * t29 - s.q[1][0] * t27;
+        out.omega_dot[1][2] = s.q[1][0] * t28 - s.q[1][1] * t29;
     }
 }

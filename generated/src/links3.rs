@@ -4258,6 +4258,21 @@ impl Model {
             e_big_omega: [t325, t326, t327],
         }
     }
+    /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
+    /// once here, not at every call.
+    pub fn batch(&self) -> BatchModel {
+        BatchModel {
+            k: core::array::from_fn(|i| Lanes::splat(self.k[i])),
+        }
+    }
+}
+/// A [`Model`] for the batch entry points ([`Model::batch`]): its parameter-only
+/// quantities, one [`Lanes`] each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatchModel {
+    k: [Lanes; 34],
+}
+impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
@@ -4270,8 +4285,8 @@ impl Model {
     ) {
         self.forward_dynamics_batch_body(s, u, out)
     }
-    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
-    /// target: 256-bit instructions, bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
+    /// build target: 256-bit instructions, bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -4298,89 +4313,82 @@ impl Model {
         let k = &self.k;
         let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: Lanes = u.f * Lanes::splat(k[13])
-            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t3: Lanes = Lanes::splat(k[10]) * t1 + t2;
-        let t4: Lanes = Lanes::splat(k[14])
+        let t2: Lanes = k[10] * t1
+            + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t3: Lanes = k[14]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t5: Lanes = t4 * Lanes::splat(k[18]);
-        let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+        let t4: Lanes = t3 * k[18];
+        let t5: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
-        let t7: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+        let t6: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
             + s.omega[2][2] * s.omega[2][2];
-        let t8: Lanes = Lanes::splat(k[12]) * t7;
-        let t9: Lanes = Lanes::splat(k[15])
+        let t7: Lanes = k[12] * t6;
+        let t8: Lanes = k[15]
             * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t10: Lanes = t9 * Lanes::splat(k[19]);
-        let tension_1: Lanes = (Lanes::splat(k[11]) * t6 + t3 * t5 + t8 * t10)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[17]) - t4 * t5 - t9 * t10));
+        let t9: Lanes = t8 * k[19];
+        let tension_1: Lanes = (k[11] * t5 + t2 * t4 + t7 * t9)
+            * (Lanes::splat(1.0) / (k[17] - t3 * t4 - t8 * t9));
         out.tension[1] = tension_1;
-        let tension_0: Lanes = t3 * Lanes::splat(k[18]) + t5 * tension_1;
+        let tension_0: Lanes = t2 * k[18] + t4 * tension_1;
         out.tension[0] = tension_0;
-        let t11: Lanes = s.q[0][0] * tension_0;
-        let t12: Lanes = Lanes::splat(k[13]) * (t11 - s.r[0][2] * u.f);
-        out.xdd[0] = t12;
-        let t13: Lanes = s.q[0][1] * tension_0;
-        let t14: Lanes = Lanes::splat(k[13]) * (t13 - s.r[1][2] * u.f);
-        out.xdd[1] = t14;
-        let t15: Lanes = s.q[0][2] * tension_0;
-        let t16: Lanes = Lanes::splat(k[13]) * (t15 - s.r[2][2] * u.f);
-        out.xdd[2] = Lanes::splat(k[9]) + t16;
-        let t17: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
-            + Lanes::splat(k[8]) * s.big_omega[2];
-        let t18: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t19: Lanes = u.moment[0] - (s.big_omega[1] * t17 - s.big_omega[2] * t18);
-        let t20: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
-        let t21: Lanes = u.moment[1] - (s.big_omega[2] * t20 - s.big_omega[0] * t17);
-        let t22: Lanes = u.moment[2] - (s.big_omega[0] * t18 - s.big_omega[1] * t20);
-        out.big_omega_dot[0] = t19 * Lanes::splat(k[23]) + t21 * Lanes::splat(k[24])
-            + t22 * Lanes::splat(k[25]);
-        out.big_omega_dot[1] = t19 * Lanes::splat(k[26]) + t21 * Lanes::splat(k[27])
-            + t22 * Lanes::splat(k[28]);
-        out.big_omega_dot[2] = t19 * Lanes::splat(k[29]) + t21 * Lanes::splat(k[30])
-            + t22 * Lanes::splat(k[31]);
-        let t23: Lanes = s.q[1][2] * tension_1;
-        let t24: Lanes = Lanes::splat(k[14]) * (t23 - t15);
-        let t25: Lanes = Lanes::splat(k[20]) * (t24 - t16);
-        out.qdd[0][2] = t25;
-        let t26: Lanes = s.q[1][1] * tension_1;
-        let t27: Lanes = Lanes::splat(k[14]) * (t26 - t13);
-        let t28: Lanes = Lanes::splat(k[20]) * (t27 - t14);
-        out.qdd[0][1] = t28;
-        out.omega_dot[0][0] = s.q[0][1] * t25 - s.q[0][2] * t28;
-        let t29: Lanes = s.q[1][0] * tension_1;
-        let t30: Lanes = Lanes::splat(k[14]) * (t29 - t11);
-        let t31: Lanes = Lanes::splat(k[20]) * (t30 - t12);
-        out.qdd[0][0] = t31;
-        out.omega_dot[0][1] = s.q[0][2] * t31 - s.q[0][0] * t25;
-        out.omega_dot[0][2] = s.q[0][0] * t28 - s.q[0][1] * t31;
-        let tension_2: Lanes = t8 * Lanes::splat(k[19]) + t10 * tension_1;
+        let t10: Lanes = s.q[0][0] * tension_0;
+        let t11: Lanes = k[13] * (t10 - s.r[0][2] * u.f);
+        out.xdd[0] = t11;
+        let t12: Lanes = s.q[0][1] * tension_0;
+        let t13: Lanes = k[13] * (t12 - s.r[1][2] * u.f);
+        out.xdd[1] = t13;
+        let t14: Lanes = s.q[0][2] * tension_0;
+        let t15: Lanes = k[13] * (t14 - s.r[2][2] * u.f);
+        out.xdd[2] = k[9] + t15;
+        let t16: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t17: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t18: Lanes = u.moment[0] - (s.big_omega[1] * t16 - s.big_omega[2] * t17);
+        let t19: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t20: Lanes = u.moment[1] - (s.big_omega[2] * t19 - s.big_omega[0] * t16);
+        let t21: Lanes = u.moment[2] - (s.big_omega[0] * t17 - s.big_omega[1] * t19);
+        out.big_omega_dot[0] = t18 * k[23] + t20 * k[24] + t21 * k[25];
+        out.big_omega_dot[1] = t18 * k[26] + t20 * k[27] + t21 * k[28];
+        out.big_omega_dot[2] = t18 * k[29] + t20 * k[30] + t21 * k[31];
+        let t22: Lanes = s.q[1][2] * tension_1;
+        let t23: Lanes = k[14] * (t22 - t14);
+        let t24: Lanes = k[20] * (t23 - t15);
+        out.qdd[0][2] = t24;
+        let t25: Lanes = s.q[1][1] * tension_1;
+        let t26: Lanes = k[14] * (t25 - t12);
+        let t27: Lanes = k[20] * (t26 - t13);
+        out.qdd[0][1] = t27;
+        out.omega_dot[0][0] = s.q[0][1] * t24 - s.q[0][2] * t27;
+        let t28: Lanes = s.q[1][0] * tension_1;
+        let t29: Lanes = k[14] * (t28 - t10);
+        let t30: Lanes = k[20] * (t29 - t11);
+        out.qdd[0][0] = t30;
+        out.omega_dot[0][1] = s.q[0][2] * t30 - s.q[0][0] * t24;
+        out.omega_dot[0][2] = s.q[0][0] * t27 - s.q[0][1] * t30;
+        let tension_2: Lanes = t7 * k[19] + t9 * tension_1;
         out.tension[2] = tension_2;
-        let t32: Lanes = s.q[2][2] * tension_2;
-        let t33: Lanes = Lanes::splat(k[15]) * (t32 - t23);
-        let t34: Lanes = Lanes::splat(k[21]) * (t33 - t24);
-        out.qdd[1][2] = t34;
-        let t35: Lanes = s.q[2][1] * tension_2;
-        let t36: Lanes = Lanes::splat(k[15]) * (t35 - t26);
-        let t37: Lanes = Lanes::splat(k[21]) * (t36 - t27);
-        out.qdd[1][1] = t37;
-        out.omega_dot[1][0] = s.q[1][1] * t34 - s.q[1][2] * t37;
-        let t38: Lanes = s.q[2][0] * tension_2;
-        let t39: Lanes = Lanes::splat(k[15]) * (t38 - t29);
-        let t40: Lanes = Lanes::splat(k[21]) * (t39 - t30);
-        out.qdd[1][0] = t40;
-        out.omega_dot[1][1] = s.q[1][2] * t40 - s.q[1][0] * t34;
-        out.omega_dot[1][2] = s.q[1][0] * t37 - s.q[1][1] * t40;
-        let t41: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t32) - t33);
-        out.qdd[2][2] = t41;
-        let t42: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t35) - t36);
-        out.qdd[2][1] = t42;
-        out.omega_dot[2][0] = s.q[2][1] * t41 - s.q[2][2] * t42;
-        let t43: Lanes = Lanes::splat(k[22]) * (-(Lanes::splat(k[16]) * t38) - t39);
-        out.qdd[2][0] = t43;
-        out.omega_dot[2][1] = s.q[2][2] * t43 - s.q[2][0] * t41;
-        out.omega_dot[2][2] = s.q[2][0] * t42 - s.q[2][1] * t43;
+        let t31: Lanes = s.q[2][2] * tension_2;
+        let t32: Lanes = k[15] * (t31 - t22);
+        let t33: Lanes = k[21] * (t32 - t23);
+        out.qdd[1][2] = t33;
+        let t34: Lanes = s.q[2][1] * tension_2;
+        let t35: Lanes = k[15] * (t34 - t25);
+        let t36: Lanes = k[21] * (t35 - t26);
+        out.qdd[1][1] = t36;
+        out.omega_dot[1][0] = s.q[1][1] * t33 - s.q[1][2] * t36;
+        let t37: Lanes = s.q[2][0] * tension_2;
+        let t38: Lanes = k[15] * (t37 - t28);
+        let t39: Lanes = k[21] * (t38 - t29);
+        out.qdd[1][0] = t39;
+        out.omega_dot[1][1] = s.q[1][2] * t39 - s.q[1][0] * t33;
+        out.omega_dot[1][2] = s.q[1][0] * t36 - s.q[1][1] * t39;
+        let t40: Lanes = k[22] * (-(k[16] * t31) - t32);
+        out.qdd[2][2] = t40;
+        let t41: Lanes = k[22] * (-(k[16] * t34) - t35);
+        out.qdd[2][1] = t41;
+        out.omega_dot[2][0] = s.q[2][1] * t40 - s.q[2][2] * t41;
+        let t42: Lanes = k[22] * (-(k[16] * t37) - t38);
+        out.qdd[2][0] = t42;
+        out.omega_dot[2][1] = s.q[2][2] * t42 - s.q[2][0] * t40;
+        out.omega_dot[2][2] = s.q[2][0] * t41 - s.q[2][1] * t42;
     }
 }

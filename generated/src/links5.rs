@@ -7719,6 +7719,21 @@ impl Model {
             e_big_omega: [t431, t432, t433],
         }
     }
+    /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
+    /// once here, not at every call.
+    pub fn batch(&self) -> BatchModel {
+        BatchModel {
+            k: core::array::from_fn(|i| Lanes::splat(self.k[i])),
+        }
+    }
+}
+/// A [`Model`] for the batch entry points ([`Model::batch`]): its parameter-only
+/// quantities, one [`Lanes`] each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatchModel {
+    k: [Lanes; 42],
+}
+impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
@@ -7731,8 +7746,8 @@ impl Model {
     ) {
         self.forward_dynamics_batch_body(s, u, out)
     }
-    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
-    /// target: 256-bit instructions, bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
+    /// build target: 256-bit instructions, bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -7759,137 +7774,130 @@ impl Model {
         let k = &self.k;
         let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: Lanes = u.f * Lanes::splat(k[15])
-            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t3: Lanes = Lanes::splat(k[10]) * t1 + t2;
-        let t4: Lanes = Lanes::splat(k[16])
+        let t2: Lanes = k[10] * t1
+            + u.f * k[15] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t3: Lanes = k[16]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t5: Lanes = t4 * Lanes::splat(k[24]);
-        let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+        let t4: Lanes = t3 * k[24];
+        let t5: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
-        let t7: Lanes = Lanes::splat(k[11]) * t6 + t3 * t5;
-        let t8: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[21]) - t4 * t5);
-        let t9: Lanes = Lanes::splat(k[17])
+        let t6: Lanes = k[11] * t5 + t2 * t4;
+        let t7: Lanes = Lanes::splat(1.0) / (k[21] - t3 * t4);
+        let t8: Lanes = k[17]
             * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t10: Lanes = t9 * t8;
-        let t11: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+        let t9: Lanes = t8 * t7;
+        let t10: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
             + s.omega[2][2] * s.omega[2][2];
-        let t12: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+        let t11: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
             + s.omega[3][2] * s.omega[3][2];
-        let t13: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+        let t12: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
             + s.omega[4][2] * s.omega[4][2];
-        let t14: Lanes = Lanes::splat(k[14]) * t13;
-        let t15: Lanes = Lanes::splat(k[19])
+        let t13: Lanes = k[14] * t12;
+        let t14: Lanes = k[19]
             * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
-        let t16: Lanes = t15 * Lanes::splat(k[25]);
-        let t17: Lanes = Lanes::splat(k[13]) * t12 + t14 * t16;
-        let t18: Lanes = Lanes::splat(k[18])
+        let t15: Lanes = t14 * k[25];
+        let t16: Lanes = k[13] * t11 + t13 * t15;
+        let t17: Lanes = k[18]
             * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
-        let t19: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[23]) - t15 * t16);
-        let t20: Lanes = t18 * t19;
-        let tension_2: Lanes = (Lanes::splat(k[12]) * t11 + t7 * t10 + t17 * t20)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[22]) - t9 * t10 - t18 * t20));
+        let t18: Lanes = Lanes::splat(1.0) / (k[23] - t14 * t15);
+        let t19: Lanes = t17 * t18;
+        let tension_2: Lanes = (k[12] * t10 + t6 * t9 + t16 * t19)
+            * (Lanes::splat(1.0) / (k[22] - t8 * t9 - t17 * t19));
         out.tension[2] = tension_2;
-        let tension_1: Lanes = t7 * t8 + t10 * tension_2;
+        let tension_1: Lanes = t6 * t7 + t9 * tension_2;
         out.tension[1] = tension_1;
-        let tension_0: Lanes = t3 * Lanes::splat(k[24]) + t5 * tension_1;
+        let tension_0: Lanes = t2 * k[24] + t4 * tension_1;
         out.tension[0] = tension_0;
-        let t21: Lanes = s.q[0][0] * tension_0;
-        let t22: Lanes = Lanes::splat(k[15]) * (t21 - s.r[0][2] * u.f);
-        out.xdd[0] = t22;
-        let t23: Lanes = s.q[0][1] * tension_0;
-        let t24: Lanes = Lanes::splat(k[15]) * (t23 - s.r[1][2] * u.f);
-        out.xdd[1] = t24;
-        let t25: Lanes = s.q[0][2] * tension_0;
-        let t26: Lanes = Lanes::splat(k[15]) * (t25 - s.r[2][2] * u.f);
-        out.xdd[2] = Lanes::splat(k[9]) + t26;
-        let t27: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
-            + Lanes::splat(k[8]) * s.big_omega[2];
-        let t28: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t29: Lanes = u.moment[0] - (s.big_omega[1] * t27 - s.big_omega[2] * t28);
-        let t30: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
-        let t31: Lanes = u.moment[1] - (s.big_omega[2] * t30 - s.big_omega[0] * t27);
-        let t32: Lanes = u.moment[2] - (s.big_omega[0] * t28 - s.big_omega[1] * t30);
-        out.big_omega_dot[0] = t29 * Lanes::splat(k[31]) + t31 * Lanes::splat(k[32])
-            + t32 * Lanes::splat(k[33]);
-        out.big_omega_dot[1] = t29 * Lanes::splat(k[34]) + t31 * Lanes::splat(k[35])
-            + t32 * Lanes::splat(k[36]);
-        out.big_omega_dot[2] = t29 * Lanes::splat(k[37]) + t31 * Lanes::splat(k[38])
-            + t32 * Lanes::splat(k[39]);
-        let t33: Lanes = s.q[1][2] * tension_1;
-        let t34: Lanes = Lanes::splat(k[16]) * (t33 - t25);
-        let t35: Lanes = Lanes::splat(k[26]) * (t34 - t26);
-        out.qdd[0][2] = t35;
-        let t36: Lanes = s.q[1][1] * tension_1;
-        let t37: Lanes = Lanes::splat(k[16]) * (t36 - t23);
-        let t38: Lanes = Lanes::splat(k[26]) * (t37 - t24);
-        out.qdd[0][1] = t38;
-        out.omega_dot[0][0] = s.q[0][1] * t35 - s.q[0][2] * t38;
-        let t39: Lanes = s.q[1][0] * tension_1;
-        let t40: Lanes = Lanes::splat(k[16]) * (t39 - t21);
-        let t41: Lanes = Lanes::splat(k[26]) * (t40 - t22);
-        out.qdd[0][0] = t41;
-        out.omega_dot[0][1] = s.q[0][2] * t41 - s.q[0][0] * t35;
-        out.omega_dot[0][2] = s.q[0][0] * t38 - s.q[0][1] * t41;
-        let t42: Lanes = s.q[2][2] * tension_2;
-        let t43: Lanes = Lanes::splat(k[17]) * (t42 - t33);
-        let t44: Lanes = Lanes::splat(k[27]) * (t43 - t34);
-        out.qdd[1][2] = t44;
-        let t45: Lanes = s.q[2][1] * tension_2;
-        let t46: Lanes = Lanes::splat(k[17]) * (t45 - t36);
-        let t47: Lanes = Lanes::splat(k[27]) * (t46 - t37);
-        out.qdd[1][1] = t47;
-        out.omega_dot[1][0] = s.q[1][1] * t44 - s.q[1][2] * t47;
-        let t48: Lanes = s.q[2][0] * tension_2;
-        let t49: Lanes = Lanes::splat(k[17]) * (t48 - t39);
-        let t50: Lanes = Lanes::splat(k[27]) * (t49 - t40);
-        out.qdd[1][0] = t50;
-        out.omega_dot[1][1] = s.q[1][2] * t50 - s.q[1][0] * t44;
-        out.omega_dot[1][2] = s.q[1][0] * t47 - s.q[1][1] * t50;
-        let tension_3: Lanes = t17 * t19 + t20 * tension_2;
+        let t20: Lanes = s.q[0][0] * tension_0;
+        let t21: Lanes = k[15] * (t20 - s.r[0][2] * u.f);
+        out.xdd[0] = t21;
+        let t22: Lanes = s.q[0][1] * tension_0;
+        let t23: Lanes = k[15] * (t22 - s.r[1][2] * u.f);
+        out.xdd[1] = t23;
+        let t24: Lanes = s.q[0][2] * tension_0;
+        let t25: Lanes = k[15] * (t24 - s.r[2][2] * u.f);
+        out.xdd[2] = k[9] + t25;
+        let t26: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t27: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t28: Lanes = u.moment[0] - (s.big_omega[1] * t26 - s.big_omega[2] * t27);
+        let t29: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t30: Lanes = u.moment[1] - (s.big_omega[2] * t29 - s.big_omega[0] * t26);
+        let t31: Lanes = u.moment[2] - (s.big_omega[0] * t27 - s.big_omega[1] * t29);
+        out.big_omega_dot[0] = t28 * k[31] + t30 * k[32] + t31 * k[33];
+        out.big_omega_dot[1] = t28 * k[34] + t30 * k[35] + t31 * k[36];
+        out.big_omega_dot[2] = t28 * k[37] + t30 * k[38] + t31 * k[39];
+        let t32: Lanes = s.q[1][2] * tension_1;
+        let t33: Lanes = k[16] * (t32 - t24);
+        let t34: Lanes = k[26] * (t33 - t25);
+        out.qdd[0][2] = t34;
+        let t35: Lanes = s.q[1][1] * tension_1;
+        let t36: Lanes = k[16] * (t35 - t22);
+        let t37: Lanes = k[26] * (t36 - t23);
+        out.qdd[0][1] = t37;
+        out.omega_dot[0][0] = s.q[0][1] * t34 - s.q[0][2] * t37;
+        let t38: Lanes = s.q[1][0] * tension_1;
+        let t39: Lanes = k[16] * (t38 - t20);
+        let t40: Lanes = k[26] * (t39 - t21);
+        out.qdd[0][0] = t40;
+        out.omega_dot[0][1] = s.q[0][2] * t40 - s.q[0][0] * t34;
+        out.omega_dot[0][2] = s.q[0][0] * t37 - s.q[0][1] * t40;
+        let t41: Lanes = s.q[2][2] * tension_2;
+        let t42: Lanes = k[17] * (t41 - t32);
+        let t43: Lanes = k[27] * (t42 - t33);
+        out.qdd[1][2] = t43;
+        let t44: Lanes = s.q[2][1] * tension_2;
+        let t45: Lanes = k[17] * (t44 - t35);
+        let t46: Lanes = k[27] * (t45 - t36);
+        out.qdd[1][1] = t46;
+        out.omega_dot[1][0] = s.q[1][1] * t43 - s.q[1][2] * t46;
+        let t47: Lanes = s.q[2][0] * tension_2;
+        let t48: Lanes = k[17] * (t47 - t38);
+        let t49: Lanes = k[27] * (t48 - t39);
+        out.qdd[1][0] = t49;
+        out.omega_dot[1][1] = s.q[1][2] * t49 - s.q[1][0] * t43;
+        out.omega_dot[1][2] = s.q[1][0] * t46 - s.q[1][1] * t49;
+        let tension_3: Lanes = t16 * t18 + t19 * tension_2;
         out.tension[3] = tension_3;
-        let t51: Lanes = s.q[3][2] * tension_3;
-        let t52: Lanes = Lanes::splat(k[18]) * (t51 - t42);
-        let t53: Lanes = Lanes::splat(k[28]) * (t52 - t43);
-        out.qdd[2][2] = t53;
-        let t54: Lanes = s.q[3][1] * tension_3;
-        let t55: Lanes = Lanes::splat(k[18]) * (t54 - t45);
-        let t56: Lanes = Lanes::splat(k[28]) * (t55 - t46);
-        out.qdd[2][1] = t56;
-        out.omega_dot[2][0] = s.q[2][1] * t53 - s.q[2][2] * t56;
-        let t57: Lanes = s.q[3][0] * tension_3;
-        let t58: Lanes = Lanes::splat(k[18]) * (t57 - t48);
-        let t59: Lanes = Lanes::splat(k[28]) * (t58 - t49);
-        out.qdd[2][0] = t59;
-        out.omega_dot[2][1] = s.q[2][2] * t59 - s.q[2][0] * t53;
-        out.omega_dot[2][2] = s.q[2][0] * t56 - s.q[2][1] * t59;
-        let tension_4: Lanes = t14 * Lanes::splat(k[25]) + t16 * tension_3;
+        let t50: Lanes = s.q[3][2] * tension_3;
+        let t51: Lanes = k[18] * (t50 - t41);
+        let t52: Lanes = k[28] * (t51 - t42);
+        out.qdd[2][2] = t52;
+        let t53: Lanes = s.q[3][1] * tension_3;
+        let t54: Lanes = k[18] * (t53 - t44);
+        let t55: Lanes = k[28] * (t54 - t45);
+        out.qdd[2][1] = t55;
+        out.omega_dot[2][0] = s.q[2][1] * t52 - s.q[2][2] * t55;
+        let t56: Lanes = s.q[3][0] * tension_3;
+        let t57: Lanes = k[18] * (t56 - t47);
+        let t58: Lanes = k[28] * (t57 - t48);
+        out.qdd[2][0] = t58;
+        out.omega_dot[2][1] = s.q[2][2] * t58 - s.q[2][0] * t52;
+        out.omega_dot[2][2] = s.q[2][0] * t55 - s.q[2][1] * t58;
+        let tension_4: Lanes = t13 * k[25] + t15 * tension_3;
         out.tension[4] = tension_4;
-        let t60: Lanes = s.q[4][2] * tension_4;
-        let t61: Lanes = Lanes::splat(k[19]) * (t60 - t51);
-        let t62: Lanes = Lanes::splat(k[29]) * (t61 - t52);
-        out.qdd[3][2] = t62;
-        let t63: Lanes = s.q[4][1] * tension_4;
-        let t64: Lanes = Lanes::splat(k[19]) * (t63 - t54);
-        let t65: Lanes = Lanes::splat(k[29]) * (t64 - t55);
-        out.qdd[3][1] = t65;
-        out.omega_dot[3][0] = s.q[3][1] * t62 - s.q[3][2] * t65;
-        let t66: Lanes = s.q[4][0] * tension_4;
-        let t67: Lanes = Lanes::splat(k[19]) * (t66 - t57);
-        let t68: Lanes = Lanes::splat(k[29]) * (t67 - t58);
-        out.qdd[3][0] = t68;
-        out.omega_dot[3][1] = s.q[3][2] * t68 - s.q[3][0] * t62;
-        out.omega_dot[3][2] = s.q[3][0] * t65 - s.q[3][1] * t68;
-        let t69: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t60) - t61);
-        out.qdd[4][2] = t69;
-        let t70: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t63) - t64);
-        out.qdd[4][1] = t70;
-        out.omega_dot[4][0] = s.q[4][1] * t69 - s.q[4][2] * t70;
-        let t71: Lanes = Lanes::splat(k[30]) * (-(Lanes::splat(k[20]) * t66) - t67);
-        out.qdd[4][0] = t71;
-        out.omega_dot[4][1] = s.q[4][2] * t71 - s.q[4][0] * t69;
-        out.omega_dot[4][2] = s.q[4][0] * t70 - s.q[4][1] * t71;
+        let t59: Lanes = s.q[4][2] * tension_4;
+        let t60: Lanes = k[19] * (t59 - t50);
+        let t61: Lanes = k[29] * (t60 - t51);
+        out.qdd[3][2] = t61;
+        let t62: Lanes = s.q[4][1] * tension_4;
+        let t63: Lanes = k[19] * (t62 - t53);
+        let t64: Lanes = k[29] * (t63 - t54);
+        out.qdd[3][1] = t64;
+        out.omega_dot[3][0] = s.q[3][1] * t61 - s.q[3][2] * t64;
+        let t65: Lanes = s.q[4][0] * tension_4;
+        let t66: Lanes = k[19] * (t65 - t56);
+        let t67: Lanes = k[29] * (t66 - t57);
+        out.qdd[3][0] = t67;
+        out.omega_dot[3][1] = s.q[3][2] * t67 - s.q[3][0] * t61;
+        out.omega_dot[3][2] = s.q[3][0] * t64 - s.q[3][1] * t67;
+        let t68: Lanes = k[30] * (-(k[20] * t59) - t60);
+        out.qdd[4][2] = t68;
+        let t69: Lanes = k[30] * (-(k[20] * t62) - t63);
+        out.qdd[4][1] = t69;
+        out.omega_dot[4][0] = s.q[4][1] * t68 - s.q[4][2] * t69;
+        let t70: Lanes = k[30] * (-(k[20] * t65) - t66);
+        out.qdd[4][0] = t70;
+        out.omega_dot[4][1] = s.q[4][2] * t70 - s.q[4][0] * t68;
+        out.omega_dot[4][2] = s.q[4][0] * t69 - s.q[4][1] * t70;
     }
 }

@@ -14983,6 +14983,21 @@ impl Model {
             e_big_omega: [t590, t591, t592],
         }
     }
+    /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
+    /// once here, not at every call.
+    pub fn batch(&self) -> BatchModel {
+        BatchModel {
+            k: core::array::from_fn(|i| Lanes::splat(self.k[i])),
+        }
+    }
+}
+/// A [`Model`] for the batch entry points ([`Model::batch`]): its parameter-only
+/// quantities, one [`Lanes`] each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatchModel {
+    k: [Lanes; 54],
+}
+impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
     /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
@@ -14995,8 +15010,8 @@ impl Model {
     ) {
         self.forward_dynamics_batch_body(s, u, out)
     }
-    /// [`Model::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the build
-    /// target: 256-bit instructions, bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
+    /// build target: 256-bit instructions, bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -15023,209 +15038,202 @@ impl Model {
         let k = &self.k;
         let t1: Lanes = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: Lanes = u.f * Lanes::splat(k[18])
-            * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t3: Lanes = Lanes::splat(k[10]) * t1 + t2;
-        let t4: Lanes = Lanes::splat(k[19])
+        let t2: Lanes = k[10] * t1
+            + u.f * k[18] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t3: Lanes = k[19]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t5: Lanes = t4 * Lanes::splat(k[33]);
-        let t6: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+        let t4: Lanes = t3 * k[33];
+        let t5: Lanes = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
             + s.omega[1][2] * s.omega[1][2];
-        let t7: Lanes = Lanes::splat(k[11]) * t6 + t3 * t5;
-        let t8: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[27]) - t4 * t5);
-        let t9: Lanes = Lanes::splat(k[20])
+        let t6: Lanes = k[11] * t5 + t2 * t4;
+        let t7: Lanes = Lanes::splat(1.0) / (k[27] - t3 * t4);
+        let t8: Lanes = k[20]
             * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t10: Lanes = t9 * t8;
-        let t11: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+        let t9: Lanes = t8 * t7;
+        let t10: Lanes = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
             + s.omega[2][2] * s.omega[2][2];
-        let t12: Lanes = Lanes::splat(k[12]) * t11 + t7 * t10;
-        let t13: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[28]) - t9 * t10);
-        let t14: Lanes = Lanes::splat(k[21])
+        let t11: Lanes = k[12] * t10 + t6 * t9;
+        let t12: Lanes = Lanes::splat(1.0) / (k[28] - t8 * t9);
+        let t13: Lanes = k[21]
             * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
-        let t15: Lanes = t14 * t13;
-        let t16: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+        let t14: Lanes = t13 * t12;
+        let t15: Lanes = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
             + s.omega[3][2] * s.omega[3][2];
-        let t17: Lanes = Lanes::splat(k[13]) * t16 + t12 * t15;
-        let t18: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[29]) - t14 * t15);
-        let t19: Lanes = Lanes::splat(k[22])
+        let t16: Lanes = k[13] * t15 + t11 * t14;
+        let t17: Lanes = Lanes::splat(1.0) / (k[29] - t13 * t14);
+        let t18: Lanes = k[22]
             * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
-        let t20: Lanes = t19 * t18;
-        let t21: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+        let t19: Lanes = t18 * t17;
+        let t20: Lanes = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
             + s.omega[4][2] * s.omega[4][2];
-        let t22: Lanes = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+        let t21: Lanes = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
             + s.omega[5][2] * s.omega[5][2];
-        let t23: Lanes = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+        let t22: Lanes = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
             + s.omega[6][2] * s.omega[6][2];
-        let t24: Lanes = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+        let t23: Lanes = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
             + s.omega[7][2] * s.omega[7][2];
-        let t25: Lanes = Lanes::splat(k[17]) * t24;
-        let t26: Lanes = Lanes::splat(k[25])
+        let t24: Lanes = k[17] * t23;
+        let t25: Lanes = k[25]
             * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
-        let t27: Lanes = t26 * Lanes::splat(k[34]);
-        let t28: Lanes = Lanes::splat(k[16]) * t23 + t25 * t27;
-        let t29: Lanes = Lanes::splat(k[24])
+        let t26: Lanes = t25 * k[34];
+        let t27: Lanes = k[16] * t22 + t24 * t26;
+        let t28: Lanes = k[24]
             * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
-        let t30: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[32]) - t26 * t27);
-        let t31: Lanes = t29 * t30;
-        let t32: Lanes = Lanes::splat(k[15]) * t22 + t28 * t31;
-        let t33: Lanes = Lanes::splat(k[23])
+        let t29: Lanes = Lanes::splat(1.0) / (k[32] - t25 * t26);
+        let t30: Lanes = t28 * t29;
+        let t31: Lanes = k[15] * t21 + t27 * t30;
+        let t32: Lanes = k[23]
             * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
-        let t34: Lanes = Lanes::splat(1.0) / (Lanes::splat(k[31]) - t29 * t31);
-        let t35: Lanes = t33 * t34;
-        let tension_4: Lanes = (Lanes::splat(k[14]) * t21 + t17 * t20 + t32 * t35)
-            * (Lanes::splat(1.0) / (Lanes::splat(k[30]) - t19 * t20 - t33 * t35));
+        let t33: Lanes = Lanes::splat(1.0) / (k[31] - t28 * t30);
+        let t34: Lanes = t32 * t33;
+        let tension_4: Lanes = (k[14] * t20 + t16 * t19 + t31 * t34)
+            * (Lanes::splat(1.0) / (k[30] - t18 * t19 - t32 * t34));
         out.tension[4] = tension_4;
-        let tension_3: Lanes = t17 * t18 + t20 * tension_4;
+        let tension_3: Lanes = t16 * t17 + t19 * tension_4;
         out.tension[3] = tension_3;
-        let tension_2: Lanes = t12 * t13 + t15 * tension_3;
+        let tension_2: Lanes = t11 * t12 + t14 * tension_3;
         out.tension[2] = tension_2;
-        let tension_1: Lanes = t7 * t8 + t10 * tension_2;
+        let tension_1: Lanes = t6 * t7 + t9 * tension_2;
         out.tension[1] = tension_1;
-        let tension_0: Lanes = t3 * Lanes::splat(k[33]) + t5 * tension_1;
+        let tension_0: Lanes = t2 * k[33] + t4 * tension_1;
         out.tension[0] = tension_0;
-        let t36: Lanes = s.q[0][0] * tension_0;
-        let t37: Lanes = Lanes::splat(k[18]) * (t36 - s.r[0][2] * u.f);
-        out.xdd[0] = t37;
-        let t38: Lanes = s.q[0][1] * tension_0;
-        let t39: Lanes = Lanes::splat(k[18]) * (t38 - s.r[1][2] * u.f);
-        out.xdd[1] = t39;
-        let t40: Lanes = s.q[0][2] * tension_0;
-        let t41: Lanes = Lanes::splat(k[18]) * (t40 - s.r[2][2] * u.f);
-        out.xdd[2] = Lanes::splat(k[9]) + t41;
-        let t42: Lanes = Lanes::splat(k[6]) * s.big_omega[0] + Lanes::splat(k[7]) * s.big_omega[1]
-            + Lanes::splat(k[8]) * s.big_omega[2];
-        let t43: Lanes = Lanes::splat(k[3]) * s.big_omega[0] + Lanes::splat(k[4]) * s.big_omega[1]
-            + Lanes::splat(k[5]) * s.big_omega[2];
-        let t44: Lanes = u.moment[0] - (s.big_omega[1] * t42 - s.big_omega[2] * t43);
-        let t45: Lanes = Lanes::splat(k[0]) * s.big_omega[0] + Lanes::splat(k[1]) * s.big_omega[1]
-            + Lanes::splat(k[2]) * s.big_omega[2];
-        let t46: Lanes = u.moment[1] - (s.big_omega[2] * t45 - s.big_omega[0] * t42);
-        let t47: Lanes = u.moment[2] - (s.big_omega[0] * t43 - s.big_omega[1] * t45);
-        out.big_omega_dot[0] = t44 * Lanes::splat(k[43]) + t46 * Lanes::splat(k[44])
-            + t47 * Lanes::splat(k[45]);
-        out.big_omega_dot[1] = t44 * Lanes::splat(k[46]) + t46 * Lanes::splat(k[47])
-            + t47 * Lanes::splat(k[48]);
-        out.big_omega_dot[2] = t44 * Lanes::splat(k[49]) + t46 * Lanes::splat(k[50])
-            + t47 * Lanes::splat(k[51]);
-        let t48: Lanes = s.q[1][2] * tension_1;
-        let t49: Lanes = Lanes::splat(k[19]) * (t48 - t40);
-        let t50: Lanes = Lanes::splat(k[35]) * (t49 - t41);
-        out.qdd[0][2] = t50;
-        let t51: Lanes = s.q[1][1] * tension_1;
-        let t52: Lanes = Lanes::splat(k[19]) * (t51 - t38);
-        let t53: Lanes = Lanes::splat(k[35]) * (t52 - t39);
-        out.qdd[0][1] = t53;
-        out.omega_dot[0][0] = s.q[0][1] * t50 - s.q[0][2] * t53;
-        let t54: Lanes = s.q[1][0] * tension_1;
-        let t55: Lanes = Lanes::splat(k[19]) * (t54 - t36);
-        let t56: Lanes = Lanes::splat(k[35]) * (t55 - t37);
-        out.qdd[0][0] = t56;
-        out.omega_dot[0][1] = s.q[0][2] * t56 - s.q[0][0] * t50;
-        out.omega_dot[0][2] = s.q[0][0] * t53 - s.q[0][1] * t56;
-        let t57: Lanes = s.q[2][2] * tension_2;
-        let t58: Lanes = Lanes::splat(k[20]) * (t57 - t48);
-        let t59: Lanes = Lanes::splat(k[36]) * (t58 - t49);
-        out.qdd[1][2] = t59;
-        let t60: Lanes = s.q[2][1] * tension_2;
-        let t61: Lanes = Lanes::splat(k[20]) * (t60 - t51);
-        let t62: Lanes = Lanes::splat(k[36]) * (t61 - t52);
-        out.qdd[1][1] = t62;
-        out.omega_dot[1][0] = s.q[1][1] * t59 - s.q[1][2] * t62;
-        let t63: Lanes = s.q[2][0] * tension_2;
-        let t64: Lanes = Lanes::splat(k[20]) * (t63 - t54);
-        let t65: Lanes = Lanes::splat(k[36]) * (t64 - t55);
-        out.qdd[1][0] = t65;
-        out.omega_dot[1][1] = s.q[1][2] * t65 - s.q[1][0] * t59;
-        out.omega_dot[1][2] = s.q[1][0] * t62 - s.q[1][1] * t65;
-        let t66: Lanes = s.q[3][2] * tension_3;
-        let t67: Lanes = Lanes::splat(k[21]) * (t66 - t57);
-        let t68: Lanes = Lanes::splat(k[37]) * (t67 - t58);
-        out.qdd[2][2] = t68;
-        let t69: Lanes = s.q[3][1] * tension_3;
-        let t70: Lanes = Lanes::splat(k[21]) * (t69 - t60);
-        let t71: Lanes = Lanes::splat(k[37]) * (t70 - t61);
-        out.qdd[2][1] = t71;
-        out.omega_dot[2][0] = s.q[2][1] * t68 - s.q[2][2] * t71;
-        let t72: Lanes = s.q[3][0] * tension_3;
-        let t73: Lanes = Lanes::splat(k[21]) * (t72 - t63);
-        let t74: Lanes = Lanes::splat(k[37]) * (t73 - t64);
-        out.qdd[2][0] = t74;
-        out.omega_dot[2][1] = s.q[2][2] * t74 - s.q[2][0] * t68;
-        out.omega_dot[2][2] = s.q[2][0] * t71 - s.q[2][1] * t74;
-        let t75: Lanes = s.q[4][2] * tension_4;
-        let t76: Lanes = Lanes::splat(k[22]) * (t75 - t66);
-        let t77: Lanes = Lanes::splat(k[38]) * (t76 - t67);
-        out.qdd[3][2] = t77;
-        let t78: Lanes = s.q[4][1] * tension_4;
-        let t79: Lanes = Lanes::splat(k[22]) * (t78 - t69);
-        let t80: Lanes = Lanes::splat(k[38]) * (t79 - t70);
-        out.qdd[3][1] = t80;
-        out.omega_dot[3][0] = s.q[3][1] * t77 - s.q[3][2] * t80;
-        let t81: Lanes = s.q[4][0] * tension_4;
-        let t82: Lanes = Lanes::splat(k[22]) * (t81 - t72);
-        let t83: Lanes = Lanes::splat(k[38]) * (t82 - t73);
-        out.qdd[3][0] = t83;
-        out.omega_dot[3][1] = s.q[3][2] * t83 - s.q[3][0] * t77;
-        out.omega_dot[3][2] = s.q[3][0] * t80 - s.q[3][1] * t83;
-        let tension_5: Lanes = t32 * t34 + t35 * tension_4;
+        let t35: Lanes = s.q[0][0] * tension_0;
+        let t36: Lanes = k[18] * (t35 - s.r[0][2] * u.f);
+        out.xdd[0] = t36;
+        let t37: Lanes = s.q[0][1] * tension_0;
+        let t38: Lanes = k[18] * (t37 - s.r[1][2] * u.f);
+        out.xdd[1] = t38;
+        let t39: Lanes = s.q[0][2] * tension_0;
+        let t40: Lanes = k[18] * (t39 - s.r[2][2] * u.f);
+        out.xdd[2] = k[9] + t40;
+        let t41: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t42: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t43: Lanes = u.moment[0] - (s.big_omega[1] * t41 - s.big_omega[2] * t42);
+        let t44: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t45: Lanes = u.moment[1] - (s.big_omega[2] * t44 - s.big_omega[0] * t41);
+        let t46: Lanes = u.moment[2] - (s.big_omega[0] * t42 - s.big_omega[1] * t44);
+        out.big_omega_dot[0] = t43 * k[43] + t45 * k[44] + t46 * k[45];
+        out.big_omega_dot[1] = t43 * k[46] + t45 * k[47] + t46 * k[48];
+        out.big_omega_dot[2] = t43 * k[49] + t45 * k[50] + t46 * k[51];
+        let t47: Lanes = s.q[1][2] * tension_1;
+        let t48: Lanes = k[19] * (t47 - t39);
+        let t49: Lanes = k[35] * (t48 - t40);
+        out.qdd[0][2] = t49;
+        let t50: Lanes = s.q[1][1] * tension_1;
+        let t51: Lanes = k[19] * (t50 - t37);
+        let t52: Lanes = k[35] * (t51 - t38);
+        out.qdd[0][1] = t52;
+        out.omega_dot[0][0] = s.q[0][1] * t49 - s.q[0][2] * t52;
+        let t53: Lanes = s.q[1][0] * tension_1;
+        let t54: Lanes = k[19] * (t53 - t35);
+        let t55: Lanes = k[35] * (t54 - t36);
+        out.qdd[0][0] = t55;
+        out.omega_dot[0][1] = s.q[0][2] * t55 - s.q[0][0] * t49;
+        out.omega_dot[0][2] = s.q[0][0] * t52 - s.q[0][1] * t55;
+        let t56: Lanes = s.q[2][2] * tension_2;
+        let t57: Lanes = k[20] * (t56 - t47);
+        let t58: Lanes = k[36] * (t57 - t48);
+        out.qdd[1][2] = t58;
+        let t59: Lanes = s.q[2][1] * tension_2;
+        let t60: Lanes = k[20] * (t59 - t50);
+        let t61: Lanes = k[36] * (t60 - t51);
+        out.qdd[1][1] = t61;
+        out.omega_dot[1][0] = s.q[1][1] * t58 - s.q[1][2] * t61;
+        let t62: Lanes = s.q[2][0] * tension_2;
+        let t63: Lanes = k[20] * (t62 - t53);
+        let t64: Lanes = k[36] * (t63 - t54);
+        out.qdd[1][0] = t64;
+        out.omega_dot[1][1] = s.q[1][2] * t64 - s.q[1][0] * t58;
+        out.omega_dot[1][2] = s.q[1][0] * t61 - s.q[1][1] * t64;
+        let t65: Lanes = s.q[3][2] * tension_3;
+        let t66: Lanes = k[21] * (t65 - t56);
+        let t67: Lanes = k[37] * (t66 - t57);
+        out.qdd[2][2] = t67;
+        let t68: Lanes = s.q[3][1] * tension_3;
+        let t69: Lanes = k[21] * (t68 - t59);
+        let t70: Lanes = k[37] * (t69 - t60);
+        out.qdd[2][1] = t70;
+        out.omega_dot[2][0] = s.q[2][1] * t67 - s.q[2][2] * t70;
+        let t71: Lanes = s.q[3][0] * tension_3;
+        let t72: Lanes = k[21] * (t71 - t62);
+        let t73: Lanes = k[37] * (t72 - t63);
+        out.qdd[2][0] = t73;
+        out.omega_dot[2][1] = s.q[2][2] * t73 - s.q[2][0] * t67;
+        out.omega_dot[2][2] = s.q[2][0] * t70 - s.q[2][1] * t73;
+        let t74: Lanes = s.q[4][2] * tension_4;
+        let t75: Lanes = k[22] * (t74 - t65);
+        let t76: Lanes = k[38] * (t75 - t66);
+        out.qdd[3][2] = t76;
+        let t77: Lanes = s.q[4][1] * tension_4;
+        let t78: Lanes = k[22] * (t77 - t68);
+        let t79: Lanes = k[38] * (t78 - t69);
+        out.qdd[3][1] = t79;
+        out.omega_dot[3][0] = s.q[3][1] * t76 - s.q[3][2] * t79;
+        let t80: Lanes = s.q[4][0] * tension_4;
+        let t81: Lanes = k[22] * (t80 - t71);
+        let t82: Lanes = k[38] * (t81 - t72);
+        out.qdd[3][0] = t82;
+        out.omega_dot[3][1] = s.q[3][2] * t82 - s.q[3][0] * t76;
+        out.omega_dot[3][2] = s.q[3][0] * t79 - s.q[3][1] * t82;
+        let tension_5: Lanes = t31 * t33 + t34 * tension_4;
         out.tension[5] = tension_5;
-        let t84: Lanes = s.q[5][2] * tension_5;
-        let t85: Lanes = Lanes::splat(k[23]) * (t84 - t75);
-        let t86: Lanes = Lanes::splat(k[39]) * (t85 - t76);
-        out.qdd[4][2] = t86;
-        let t87: Lanes = s.q[5][1] * tension_5;
-        let t88: Lanes = Lanes::splat(k[23]) * (t87 - t78);
-        let t89: Lanes = Lanes::splat(k[39]) * (t88 - t79);
-        out.qdd[4][1] = t89;
-        out.omega_dot[4][0] = s.q[4][1] * t86 - s.q[4][2] * t89;
-        let t90: Lanes = s.q[5][0] * tension_5;
-        let t91: Lanes = Lanes::splat(k[23]) * (t90 - t81);
-        let t92: Lanes = Lanes::splat(k[39]) * (t91 - t82);
-        out.qdd[4][0] = t92;
-        out.omega_dot[4][1] = s.q[4][2] * t92 - s.q[4][0] * t86;
-        out.omega_dot[4][2] = s.q[4][0] * t89 - s.q[4][1] * t92;
-        let tension_6: Lanes = t28 * t30 + t31 * tension_5;
+        let t83: Lanes = s.q[5][2] * tension_5;
+        let t84: Lanes = k[23] * (t83 - t74);
+        let t85: Lanes = k[39] * (t84 - t75);
+        out.qdd[4][2] = t85;
+        let t86: Lanes = s.q[5][1] * tension_5;
+        let t87: Lanes = k[23] * (t86 - t77);
+        let t88: Lanes = k[39] * (t87 - t78);
+        out.qdd[4][1] = t88;
+        out.omega_dot[4][0] = s.q[4][1] * t85 - s.q[4][2] * t88;
+        let t89: Lanes = s.q[5][0] * tension_5;
+        let t90: Lanes = k[23] * (t89 - t80);
+        let t91: Lanes = k[39] * (t90 - t81);
+        out.qdd[4][0] = t91;
+        out.omega_dot[4][1] = s.q[4][2] * t91 - s.q[4][0] * t85;
+        out.omega_dot[4][2] = s.q[4][0] * t88 - s.q[4][1] * t91;
+        let tension_6: Lanes = t27 * t29 + t30 * tension_5;
         out.tension[6] = tension_6;
-        let t93: Lanes = s.q[6][2] * tension_6;
-        let t94: Lanes = Lanes::splat(k[24]) * (t93 - t84);
-        let t95: Lanes = Lanes::splat(k[40]) * (t94 - t85);
-        out.qdd[5][2] = t95;
-        let t96: Lanes = s.q[6][1] * tension_6;
-        let t97: Lanes = Lanes::splat(k[24]) * (t96 - t87);
-        let t98: Lanes = Lanes::splat(k[40]) * (t97 - t88);
-        out.qdd[5][1] = t98;
-        out.omega_dot[5][0] = s.q[5][1] * t95 - s.q[5][2] * t98;
-        let t99: Lanes = s.q[6][0] * tension_6;
-        let t100: Lanes = Lanes::splat(k[24]) * (t99 - t90);
-        let t101: Lanes = Lanes::splat(k[40]) * (t100 - t91);
-        out.qdd[5][0] = t101;
-        out.omega_dot[5][1] = s.q[5][2] * t101 - s.q[5][0] * t95;
-        out.omega_dot[5][2] = s.q[5][0] * t98 - s.q[5][1] * t101;
-        let tension_7: Lanes = t25 * Lanes::splat(k[34]) + t27 * tension_6;
+        let t92: Lanes = s.q[6][2] * tension_6;
+        let t93: Lanes = k[24] * (t92 - t83);
+        let t94: Lanes = k[40] * (t93 - t84);
+        out.qdd[5][2] = t94;
+        let t95: Lanes = s.q[6][1] * tension_6;
+        let t96: Lanes = k[24] * (t95 - t86);
+        let t97: Lanes = k[40] * (t96 - t87);
+        out.qdd[5][1] = t97;
+        out.omega_dot[5][0] = s.q[5][1] * t94 - s.q[5][2] * t97;
+        let t98: Lanes = s.q[6][0] * tension_6;
+        let t99: Lanes = k[24] * (t98 - t89);
+        let t100: Lanes = k[40] * (t99 - t90);
+        out.qdd[5][0] = t100;
+        out.omega_dot[5][1] = s.q[5][2] * t100 - s.q[5][0] * t94;
+        out.omega_dot[5][2] = s.q[5][0] * t97 - s.q[5][1] * t100;
+        let tension_7: Lanes = t24 * k[34] + t26 * tension_6;
         out.tension[7] = tension_7;
-        let t102: Lanes = s.q[7][2] * tension_7;
-        let t103: Lanes = Lanes::splat(k[25]) * (t102 - t93);
-        let t104: Lanes = Lanes::splat(k[41]) * (t103 - t94);
-        out.qdd[6][2] = t104;
-        let t105: Lanes = s.q[7][1] * tension_7;
-        let t106: Lanes = Lanes::splat(k[25]) * (t105 - t96);
-        let t107: Lanes = Lanes::splat(k[41]) * (t106 - t97);
-        out.qdd[6][1] = t107;
-        out.omega_dot[6][0] = s.q[6][1] * t104 - s.q[6][2] * t107;
-        let t108: Lanes = s.q[7][0] * tension_7;
-        let t109: Lanes = Lanes::splat(k[25]) * (t108 - t99);
-        let t110: Lanes = Lanes::splat(k[41]) * (t109 - t100);
-        out.qdd[6][0] = t110;
-        out.omega_dot[6][1] = s.q[6][2] * t110 - s.q[6][0] * t104;
-        out.omega_dot[6][2] = s.q[6][0] * t107 - s.q[6][1] * t110;
-        let t111: Lanes = Lanes::splat(k[42]) * (-(Lanes::splat(k[26]) * t102) - t103);
-        out.qdd[7][2] = t111;
-        let t112: Lanes = Lanes::splat(k[42]) * (-(Lanes::splat(k[26]) * t105) - t106);
-        out.qdd[7][1] = t112;
-        out.omega_dot[7][0] = s.q[7][1] * t111 - s.q[7][2] * t112;
-        let t113: Lanes = Lanes::splat(k[42]) * (-(Lanes::splat(k[26]) * t108) - t109);
-        out.qdd[7][0] = t113;
-        out.omega_dot[7][1] = s.q[7][2] * t113 - s.q[7][0] * t111;
-        out.omega_dot[7][2] = s.q[7][0] * t112 - s.q[7][1] * t113;
+        let t101: Lanes = s.q[7][2] * tension_7;
+        let t102: Lanes = k[25] * (t101 - t92);
+        let t103: Lanes = k[41] * (t102 - t93);
+        out.qdd[6][2] = t103;
+        let t104: Lanes = s.q[7][1] * tension_7;
+        let t105: Lanes = k[25] * (t104 - t95);
+        let t106: Lanes = k[41] * (t105 - t96);
+        out.qdd[6][1] = t106;
+        out.omega_dot[6][0] = s.q[6][1] * t103 - s.q[6][2] * t106;
+        let t107: Lanes = s.q[7][0] * tension_7;
+        let t108: Lanes = k[25] * (t107 - t98);
+        let t109: Lanes = k[41] * (t108 - t99);
+        out.qdd[6][0] = t109;
+        out.omega_dot[6][1] = s.q[6][2] * t109 - s.q[6][0] * t103;
+        out.omega_dot[6][2] = s.q[6][0] * t106 - s.q[6][1] * t109;
+        let t110: Lanes = k[42] * (-(k[26] * t101) - t102);
+        out.qdd[7][2] = t110;
+        let t111: Lanes = k[42] * (-(k[26] * t104) - t105);
+        out.qdd[7][1] = t111;
+        out.omega_dot[7][0] = s.q[7][1] * t110 - s.q[7][2] * t111;
+        let t112: Lanes = k[42] * (-(k[26] * t107) - t108);
+        out.qdd[7][0] = t112;
+        out.omega_dot[7][1] = s.q[7][2] * t112 - s.q[7][0] * t110;
+        out.omega_dot[7][2] = s.q[7][0] * t111 - s.q[7][1] * t112;
     }
 }

@@ -49,14 +49,20 @@ fn batch_lanes_equal_single_state_results_bitwise() {
         // Buffers that are not zero, so a field the batch forgets to write shows.
         let mut portable = m::AccelBatch::ZERO;
         portable.tension[0] = m::Lanes::splat(f64::NAN);
-        model.forward_dynamics_batch(&sb, &ib, &mut portable);
+        model
+            .batch()
+            .forward_dynamics_batch(&sb, &ib, &mut portable);
         let mut batches = vec![("portable", portable)];
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
             let mut avx2 = m::AccelBatch::ZERO;
             avx2.xdd[2] = m::Lanes::splat(f64::NAN);
             // SAFETY: the CPU has AVX2.
-            unsafe { model.forward_dynamics_batch_avx2(&sb, &ib, &mut avx2) };
+            unsafe {
+                model
+                    .batch()
+                    .forward_dynamics_batch_avx2(&sb, &ib, &mut avx2)
+            };
             batches.push(("avx2", avx2));
         }
         for (name, batch) in batches {

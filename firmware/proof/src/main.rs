@@ -30,6 +30,7 @@ const COVERED: &[&str] = &[
     "splat",
     "from_states",
     "from_inputs",
+    "batch",
     "forward_dynamics_batch",
     "forward_dynamics_batch_avx2",
     "to_accels",
@@ -225,7 +226,7 @@ macro_rules! prove {
         let states = opaque([state; $m::LANES]);
         let inputs = opaque([input; $m::LANES]);
         let mut batch = $m::AccelBatch::ZERO;
-        $model.forward_dynamics_batch(
+        $model.batch().forward_dynamics_batch(
             &$m::StateBatch::from_states(&states),
             &$m::InputBatch::from_inputs(&inputs),
             &mut batch,
@@ -241,7 +242,7 @@ macro_rules! prove {
             // SAFETY: the CPU supports AVX2 and the OS saves the AVX state (`has_avx2`).
             let mut avx2 = $m::AccelBatch::ZERO;
             unsafe {
-                $model.forward_dynamics_batch_avx2(
+                $model.batch().forward_dynamics_batch_avx2(
                     &$m::StateBatch::from_states(&states),
                     &$m::InputBatch::from_inputs(&inputs),
                     &mut avx2,
