@@ -67,9 +67,10 @@ pub struct BenchArgs {
     /// Relative tolerance written by --bless.
     #[arg(long, default_value_t = 0.03)]
     tolerance: f64,
-    /// Also run the peers right after ours (benches/peers/run.py: SymForce-generated C++ and
-    /// CasADi SX-generated C of the same formulation, built with gcc), and print same-run
-    /// ratios. Needs `pip install -r benches/peers/requirements.txt`; adds about 7 minutes.
+    /// Also run the peers right after ours (benches/peers/run.py: SymForce-generated C++,
+    /// CasADi SX-generated C of the same formulation and Pinocchio's ABA, built with gcc), and
+    /// print same-run ratios. Needs `pip install -r benches/peers/requirements.txt`; adds about
+    /// 10 minutes (plus 4 to 6 minutes the first time, to compile the Pinocchio harness).
     #[arg(long)]
     peers: bool,
 }
