@@ -198,85 +198,90 @@ impl Scheduler<'_> {
                 text[i] = (g.symbols()[s as usize].name.clone(), PREC_ATOM);
                 continue;
             }
-            let text_cell = std::cell::RefCell::new(&mut text);
-            let t = |e: ExprId| -> (String, u8) {
-                let mut text = text_cell.borrow_mut();
-                let slot = &mut text[e.index()];
-                if uses[e.index()] == 1 {
-                    std::mem::take(slot)
-                } else {
-                    slot.clone()
-                }
-            };
-            let left = |e: ExprId, p: u8| {
-                let (s, q) = t(e);
-                if q < p {
-                    format!("({s})")
-                } else {
-                    s
-                }
-            };
-            let right = |e: ExprId, p: u8| {
-                let (s, q) = t(e);
-                if q <= p {
-                    format!("({s})")
-                } else {
-                    s
-                }
-            };
-            let call = |f: &str, e: ExprId| format!("{f}({})", t(e).0);
-            let (expr, prec) = match node {
-                Node::Add(a, b) => (
-                    format!("{} + {}", left(a, PREC_ADD), right(b, PREC_ADD)),
-                    PREC_ADD,
-                ),
-                Node::Sub(a, b) => (
-                    format!("{} - {}", left(a, PREC_ADD), right(b, PREC_ADD)),
-                    PREC_ADD,
-                ),
-                Node::Mul(a, b) => (
-                    format!("{} * {}", left(a, PREC_MUL), right(b, PREC_MUL)),
-                    PREC_MUL,
-                ),
-                Node::Div(a, b) => (
-                    format!("{} / {}", left(a, PREC_MUL), right(b, PREC_MUL)),
-                    PREC_MUL,
-                ),
-                Node::Recip(a) if self.lanes => (
-                    format!("Lanes::splat(1.0) / {}", right(a, PREC_MUL)),
-                    PREC_MUL,
-                ),
-                Node::Recip(a) => (format!("1.0 / {}", right(a, PREC_MUL)), PREC_MUL),
-                Node::Neg(a) => {
-                    let (s, q) = t(a);
-                    let s = if q < PREC_UNARY || s.starts_with('-') {
-                        format!("({s})")
+            // The expression is written into one string; operands are copied from their slots
+            // (no clone or parenthesized copy each), and single-use slots are freed after.
+            let (expr, prec) = {
+                let text = &text;
+                let q = |e: ExprId| text[e.index()].1;
+                let op = |out: &mut String, e: ExprId, wrap: bool| {
+                    let s = &text[e.index()].0;
+                    if wrap {
+                        out.push('(');
+                        out.push_str(s);
+                        out.push(')');
                     } else {
-                        s
-                    };
-                    (format!("-{s}"), PREC_UNARY)
+                        out.push_str(s);
+                    }
+                };
+                // `a sym b` with left-associative precedence `p`.
+                let binary = |a: ExprId, sym: &str, b: ExprId, p: u8| {
+                    let mut out = String::with_capacity(
+                        text[a.index()].0.len() + text[b.index()].0.len() + 7,
+                    );
+                    op(&mut out, a, q(a) < p);
+                    out.push_str(sym);
+                    op(&mut out, b, q(b) <= p);
+                    (out, p)
+                };
+                let call = |f: &str, a: ExprId| {
+                    let mut out = String::with_capacity(f.len() + text[a.index()].0.len() + 2);
+                    out.push_str(f);
+                    out.push('(');
+                    op(&mut out, a, false);
+                    out.push(')');
+                    (out, PREC_ATOM)
+                };
+                match node {
+                    Node::Add(a, b) => binary(a, " + ", b, PREC_ADD),
+                    Node::Sub(a, b) => binary(a, " - ", b, PREC_ADD),
+                    Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
+                    Node::Div(a, b) => binary(a, " / ", b, PREC_MUL),
+                    Node::Recip(a) => {
+                        let mut out = String::from(if self.lanes {
+                            "Lanes::splat(1.0) / "
+                        } else {
+                            "1.0 / "
+                        });
+                        op(&mut out, a, q(a) <= PREC_MUL);
+                        (out, PREC_MUL)
+                    }
+                    Node::Neg(a) => {
+                        let mut out = String::from("-");
+                        op(
+                            &mut out,
+                            a,
+                            q(a) < PREC_UNARY || text[a.index()].0.starts_with('-'),
+                        );
+                        (out, PREC_UNARY)
+                    }
+                    Node::Sqrt(a) => call(if self.lanes { "Lanes::sqrt" } else { "sqrt" }, a),
+                    Node::Sin(a) => call(if self.lanes { "Lanes::sin" } else { "sin" }, a),
+                    Node::Cos(a) => call(if self.lanes { "Lanes::cos" } else { "cos" }, a),
+                    Node::Select(c, a, b) => {
+                        let (s, m, e) = if self.lanes {
+                            ("Lanes::select(", ", ", ")")
+                        } else {
+                            ("if ", " >= 0.0 { ", " } else { ")
+                        };
+                        let mut out = String::from(s);
+                        op(&mut out, c, false);
+                        out.push_str(m);
+                        op(&mut out, a, false);
+                        out.push_str(e);
+                        op(&mut out, b, false);
+                        if !self.lanes {
+                            out.push_str(" }");
+                        }
+                        (out, 0)
+                    }
+                    Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
                 }
-                Node::Sqrt(a) if self.lanes => (call("Lanes::sqrt", a), PREC_ATOM),
-                Node::Sin(a) if self.lanes => (call("Lanes::sin", a), PREC_ATOM),
-                Node::Cos(a) if self.lanes => (call("Lanes::cos", a), PREC_ATOM),
-                Node::Select(c, a, b) if self.lanes => (
-                    format!("Lanes::select({}, {}, {})", t(c).0, t(a).0, t(b).0),
-                    0,
-                ),
-                Node::Sqrt(a) => (call("sqrt", a), PREC_ATOM),
-                Node::Sin(a) => (call("sin", a), PREC_ATOM),
-                Node::Cos(a) => (call("cos", a), PREC_ATOM),
-                Node::Select(c, a, b) => (
-                    format!(
-                        "if {} >= 0.0 {{ {} }} else {{ {} }}",
-                        t(c).0,
-                        t(a).0,
-                        t(b).0
-                    ),
-                    0,
-                ),
-                Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
             };
+            for c in node.children() {
+                if uses[c.index()] == 1 {
+                    text[c.index()] = (String::new(), 0);
+                }
+            }
             *body.ops.entry(node.kind_name()).or_insert(0) += 1;
             let named = self.names.get(&id);
             let bind = uses[i] > 1 || named.is_some() || prec == 0 || expr.len() > MAX_INLINE;
@@ -422,8 +427,11 @@ fn top_level_ops(e: &str) -> Vec<(usize, u8)> {
 /// of the lowest precedence present when it is wider than [`MARGIN`] (continuation lines indented
 /// four more), the way prettyplease breaks binary expressions.
 fn push_wrapped(out: &mut String, indent: usize, stmt: &str) {
+    if indent + stmt.len() <= MARGIN {
+        return push_line(out, indent, &[stmt]);
+    }
     match stmt.find(" = ") {
-        Some(eq) if indent + stmt.len() > MARGIN => {
+        Some(eq) => {
             let expr = stmt[eq + 3..].strip_suffix(';').unwrap_or(&stmt[eq + 3..]);
             wrap_expr(out, indent, &stmt[..eq + 3], expr, ";");
         }
