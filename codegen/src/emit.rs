@@ -122,7 +122,8 @@ impl Scheduler<'_> {
     /// With `targets` (one place expression per output, e.g. `out.state[3][4]`), each output is
     /// stored right where it is computed, `target = value;`, in among the `let`s: a matrix of
     /// outputs then never has to be held live (spilled) until the end of the function. Outputs that
-    /// are literals, symbols or `k[..]` are stored last, in output order.
+    /// are literals, symbols or `k[..]` are stored last, in output order. `visit` chooses the
+    /// statement order ([`Visit`]).
     fn schedule(
         &self,
         outputs: &[ExprId],
