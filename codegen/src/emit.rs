@@ -581,7 +581,7 @@ pub fn emit_module(
     // Model::new: validation, then the hoisted parameter-only values.
     let mut splices = Splices::default();
     let pre = sched.schedule(&hoisted_list, false, "c", None, Visit::Trace)?;
-    let pre_lets = splices.marker(pre.lets.clone());
+    let pre_lets = splices.marker(pre.lets);
     let pre_out = parse_all(&pre.outputs)?;
     let model_items = if baked.is_some() {
         quote! {
@@ -688,6 +688,7 @@ pub fn emit_module(
     };
 
     let mut fn_items = Vec::new();
+    let linearize_order = column_major(&[(dim, dim), (dim, 4)]);
     for (name, outputs) in &functions {
         let start = Instant::now();
         let targets = match *name {
@@ -702,7 +703,6 @@ pub fn emit_module(
         // The statement order that measured fewest instructions (docs/generator.md): for the
         // Jacobians trace order up to n = 5 (n = 5: 5383 against 6330 depth first), depth first
         // beyond (n = 8: 16429 against 14830; n = 20: 121760 against 89250).
-        let linearize_order = column_major(&[(dim, dim), (dim, 4)]);
         let visit = match *name {
             "jacobians" if n <= 5 => Visit::Trace,
             "control" => Visit::Trace,
@@ -710,7 +710,7 @@ pub fn emit_module(
             _ => Visit::Outputs,
         };
         let body = sched.schedule(outputs, true, "t", targets.as_deref(), visit)?;
-        let lets = splices.marker(body.lets.clone());
+        let lets = splices.marker(body.lets);
         let k_binding = if body.uses_k {
             quote! { let k = &self.k; }
         } else {
@@ -817,7 +817,7 @@ pub fn emit_module(
     let batch =
         lane_sched.schedule(&t.accel, true, "t", Some(&accel_targets(n)), Visit::Outputs)?;
     let batch_item = {
-        let lets = splices.marker(batch.lets.clone());
+        let lets = splices.marker(batch.lets);
         let k_binding = if batch.uses_k {
             quote! { let k = &self.k; }
         } else {
@@ -859,7 +859,6 @@ pub fn emit_module(
         lines: 0,
         micros: start.elapsed().as_micros(),
     });
-    let batch_items = vec![batch_item];
     // One AVX2 register per value (4 f64, 8 f32). Eight f64 lanes (two registers, two
     // independent chains) were as fast at their best but moved by up to 40 % from one process to
     // the next (docs/performance.md, batch rows).
@@ -1342,7 +1341,7 @@ pub fn emit_module(
         }
 
         impl BatchModel {
-            #(#batch_items)*
+            #batch_item
         }
     };
     let file: syn::File = syn::parse2(tokens)
