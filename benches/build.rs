@@ -39,7 +39,7 @@ const LARGE: &[usize] = &[64, 50, 32, 20, 16];
 /// and 3.5 GB of rustc since the Jacobian stores each entry where it is computed).
 const WITH_JACOBIANS: &[usize] = &[20];
 
-/// What is deleted from those.
+/// What is deleted from those (and from the baked n = 5 module).
 const STRIPPED_KEEP_JACOBIANS: &[&str] = &["linearize", "control"];
 
 /// One generated module: `(n, seconds, emitted bytes, kept bytes, ops per function)`.
@@ -76,10 +76,10 @@ fn main() {
         ..Options::new(5)
     })
     .unwrap_or_else(|e| panic!("generating the baked n = 5 module: {e}"));
-    let (kept, _) = strip_methods(&baked.source, &["linearize", "control"]);
+    let (kept, _) = strip_methods(&baked.source, STRIPPED_KEEP_JACOBIANS);
     write(&out.join("baked5.rs"), &kept);
     for f in &baked.stats {
-        if !["linearize", "control"].contains(&f.name.as_str()) {
+        if !STRIPPED_KEEP_JACOBIANS.contains(&f.name.as_str()) {
             ops.push((format!("{}_baked", f.name), 5, f.total()));
         }
     }

@@ -162,7 +162,7 @@ fn forward_dynamics_batch(b: Bencher, n: usize) {
 }
 
 /// The batch entry point compiled for AVX2, dispatched at run time (time per call; returns
-/// `None` at once on a CPU without AVX2).
+/// `false` at once on a CPU without AVX2).
 #[cfg(target_arch = "x86_64")]
 #[divan::bench(args = DYNAMICS, min_time = 2, sample_size = 64)]
 fn forward_dynamics_batch_avx2(b: Bencher, n: usize) {

@@ -232,7 +232,7 @@ macro_rules! cable {
             }
 
             /// [`Workload::forward_dynamics_batch`] through the AVX2 entry point, dispatched
-            /// at run time as a caller would (`None` without AVX2).
+            /// at run time as a caller would (returns `false`, writing nothing, without AVX2).
             #[cfg(target_arch = "x86_64")]
             #[inline(always)]
             pub fn forward_dynamics_batch_avx2(&self, i: usize, out: &mut g::AccelBatch) -> bool {

@@ -109,7 +109,7 @@ struct BaselineCount {
 #[derive(Debug, Default)]
 struct ProbeInfo {
     ops: BTreeMap<(String, usize), usize>,
-    /// States per batch call, by `n` (the generator picks 8 or 4 `f64` lanes by link count).
+    /// States per batch call, by `n`, as the probe reports them (`LANES` of each module).
     lanes: BTreeMap<usize, usize>,
     generated: Vec<(usize, f64)>,
 }

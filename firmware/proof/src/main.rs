@@ -225,12 +225,13 @@ macro_rules! prove {
         // The batch entry point: every lane gives the bits of the single-state call.
         let states = opaque([state; $m::LANES]);
         let inputs = opaque([input; $m::LANES]);
-        let mut batch = $m::AccelBatch::ZERO;
-        $model.batch().forward_dynamics_batch(
-            &$m::StateBatch::from_states(&states),
-            &$m::InputBatch::from_inputs(&inputs),
-            &mut batch,
+        let batch_model = $model.batch();
+        let (state_batch, input_batch) = (
+            $m::StateBatch::from_states(&states),
+            $m::InputBatch::from_inputs(&inputs),
         );
+        let mut batch = $m::AccelBatch::ZERO;
+        batch_model.forward_dynamics_batch(&state_batch, &input_batch, &mut batch);
         let accels = batch.to_accels();
         ok &= accels
             .iter()
@@ -241,13 +242,7 @@ macro_rules! prove {
         if has_avx2() {
             // SAFETY: the CPU supports AVX2 and the OS saves the AVX state (`has_avx2`).
             let mut avx2 = $m::AccelBatch::ZERO;
-            unsafe {
-                $model.batch().forward_dynamics_batch_avx2(
-                    &$m::StateBatch::from_states(&states),
-                    &$m::InputBatch::from_inputs(&inputs),
-                    &mut avx2,
-                )
-            };
+            unsafe { batch_model.forward_dynamics_batch_avx2(&state_batch, &input_batch, &mut avx2) };
             ok &= avx2
                 .to_accels()
                 .iter()
