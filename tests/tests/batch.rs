@@ -29,6 +29,16 @@ fn batch_lanes_equal_single_state_results_bitwise() {
         li: [0.1; 5],
     };
     let model = m::Model::new(&p).expect("valid");
+    let batch_model = model.batch();
+    // Every field NaN, so a field the batch forgets to write fails the bitwise comparison.
+    let nan = m::Lanes::splat(f64::NAN);
+    let unwritten = m::AccelBatch {
+        xdd: [nan; 3],
+        big_omega_dot: [nan; 3],
+        omega_dot: [[nan; 3]; m::LINKS],
+        qdd: [[nan; 3]; m::LINKS],
+        tension: [nan; m::LINKS],
+    };
     for _ in 0..64 {
         let states: [m::State; m::LANES] = core::array::from_fn(|_| {
             to_state(
@@ -46,23 +56,14 @@ fn batch_lanes_equal_single_state_results_bitwise() {
             m::StateBatch::from_states(&states),
             m::InputBatch::from_inputs(&inputs),
         );
-        // Buffers that are not zero, so a field the batch forgets to write shows.
-        let mut portable = m::AccelBatch::ZERO;
-        portable.tension[0] = m::Lanes::splat(f64::NAN);
-        model
-            .batch()
-            .forward_dynamics_batch(&sb, &ib, &mut portable);
+        let mut portable = unwritten;
+        batch_model.forward_dynamics_batch(&sb, &ib, &mut portable);
         let mut batches = vec![("portable", portable)];
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
-            let mut avx2 = m::AccelBatch::ZERO;
-            avx2.xdd[2] = m::Lanes::splat(f64::NAN);
+            let mut avx2 = unwritten;
             // SAFETY: the CPU has AVX2.
-            unsafe {
-                model
-                    .batch()
-                    .forward_dynamics_batch_avx2(&sb, &ib, &mut avx2)
-            };
+            unsafe { batch_model.forward_dynamics_batch_avx2(&sb, &ib, &mut avx2) };
             batches.push(("avx2", avx2));
         }
         for (name, batch) in batches {
