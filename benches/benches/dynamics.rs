@@ -110,6 +110,14 @@ macro_rules! forward_dynamics_batch_avx2_body {
     };
 }
 
+macro_rules! forward_dynamics_batch_avx512_body {
+    ($m:ident, $b:expr) => {
+        buffer_body!($m, $b, AccelBatch, qb::$m::g::LANES, |w, i, out| {
+            w.forward_dynamics_batch_avx512(i, &mut out)
+        })
+    };
+}
+
 macro_rules! jacobians_body {
     ($m:ident, $b:expr) => {
         buffer_body!($m, $b, Jacobians, 1usize, |w, i, out| {
@@ -167,6 +175,14 @@ fn forward_dynamics_batch(b: Bencher, n: usize) {
 #[divan::bench(args = DYNAMICS, min_time = 2, sample_size = 64)]
 fn forward_dynamics_batch_avx2(b: Bencher, n: usize) {
     on_dynamics!(n, b, forward_dynamics_batch_avx2_body);
+}
+
+/// The batch entry point compiled for AVX-512F, dispatched at run time (time per call; returns
+/// `false` at once on a CPU without AVX-512F).
+#[cfg(target_arch = "x86_64")]
+#[divan::bench(args = DYNAMICS, min_time = 2, sample_size = 64)]
+fn forward_dynamics_batch_avx512(b: Bencher, n: usize) {
+    on_dynamics!(n, b, forward_dynamics_batch_avx512_body);
 }
 
 /// Generated Jacobians of the accelerations and tensions w.r.t. state tangent and input.

@@ -245,6 +245,21 @@ macro_rules! cable {
                 unsafe { self.batch.forward_dynamics_batch_avx2(s, u, out) };
                 true
             }
+
+            /// [`Workload::forward_dynamics_batch`] through the AVX-512 entry point, dispatched
+            /// at run time (returns `false`, writing nothing, without AVX-512F).
+            #[cfg(target_arch = "x86_64")]
+            #[inline(always)]
+            pub fn forward_dynamics_batch_avx512(&self, i: usize, out: &mut g::AccelBatch) -> bool {
+                if !std::is_x86_feature_detected!("avx512f") {
+                    return false;
+                }
+                let j = i % ($crate::RING / g::LANES);
+                let (s, u) = (&self.state_batches[j], &self.input_batches[j]);
+                // SAFETY: the CPU has AVX-512F (checked just above).
+                unsafe { self.batch.forward_dynamics_batch_avx512(s, u, out) };
+                true
+            }
         }
 
         impl Default for Workload {

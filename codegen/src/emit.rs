@@ -89,8 +89,35 @@ struct Scheduler<'a> {
     /// Hoisted parameter-only node -> index in `Model::k`.
     hoisted: &'a HashMap<ExprId, usize>,
     names: &'a HashMap<ExprId, String>,
-    /// Emit for `Lanes` (one value per state of a batch) instead of `Real`.
-    lanes: bool,
+    /// Emit for a lane type (one value per state of a batch) instead of `Real`.
+    lanes: Option<LaneKind>,
+}
+
+/// The lane type a batch body is written on.
+#[derive(Clone, Copy)]
+enum LaneKind {
+    /// `Lanes`: every state of the batch (one AVX-512 register of `f64`).
+    Full,
+    /// `Half`: half of them, `H` (a const generic of the body) choosing which; its inputs are
+    /// read with `.half::<H>()` and its outputs written with `.set_half::<H>(..)`.
+    Half,
+}
+
+impl LaneKind {
+    fn ty(self) -> &'static str {
+        match self {
+            LaneKind::Full => "Lanes",
+            LaneKind::Half => "Half",
+        }
+    }
+
+    /// How a `Lanes` place (a batch field or `k[..]`) is read.
+    fn read(self, place: &str) -> String {
+        match self {
+            LaneKind::Full => place.to_string(),
+            LaneKind::Half => format!("{place}.half::<H>()"),
+        }
+    }
 }
 
 const PREC_ADD: u8 = 1;
@@ -101,6 +128,22 @@ const PREC_ATOM: u8 = 4;
 const MAX_INLINE: usize = 90;
 
 impl Scheduler<'_> {
+    /// `place = value;`, or on halves the write of half `H` of the `Lanes` place.
+    fn store(&self, place: &str, value: &str) -> String {
+        match self.lanes {
+            Some(LaneKind::Half) => format!("{place}.set_half::<H>({value});"),
+            _ => format!("{place} = {value};"),
+        }
+    }
+
+    /// The name of the elementary function `f` on this body's value type.
+    fn lane_fn(&self, f: &str) -> String {
+        match self.lanes {
+            Some(l) => format!("{}::{f}", l.ty()),
+            None => f.to_string(),
+        }
+    }
+
     fn literal(&self, c: f64) -> Result<(String, u8), GenError> {
         if !c.is_finite() {
             return Err(GenError::NonFiniteConstant(c));
@@ -109,8 +152,8 @@ impl Scheduler<'_> {
             ScalarType::F64 => format!("{c:?}"),
             ScalarType::F32 => format!("{:?}", c as f32),
         };
-        if self.lanes {
-            return Ok((format!("Lanes::splat({text})"), PREC_ATOM));
+        if let Some(l) = self.lanes {
+            return Ok((format!("{}::splat({text})", l.ty()), PREC_ATOM));
         }
         let prec = if c < 0.0 { PREC_UNARY } else { PREC_ATOM };
         Ok((text, prec))
@@ -179,6 +222,7 @@ impl Scheduler<'_> {
                 let visit: Vec<ExprId> = p.iter().map(|&k| outputs[k]).collect();
                 post_order(g, &visit, &stop)
             }
+            Visit::Latency(width) => list_order(g, outputs, &stop, width),
         };
         for i in order {
             let id = ExprId(i as u32);
@@ -191,12 +235,20 @@ impl Scheduler<'_> {
                 if let Some(&k) = self.hoisted.get(&id) {
                     body.uses_k = true;
                     // On lanes, `k` is `BatchModel::k`: already one `Lanes` per quantity.
-                    text[i] = (format!("k[{k}]"), PREC_ATOM);
+                    let place = format!("k[{k}]");
+                    text[i] = match self.lanes {
+                        Some(l) => (l.read(&place), PREC_ATOM),
+                        None => (place, PREC_ATOM),
+                    };
                     continue;
                 }
             }
             if let Node::Symbol(s) = node {
-                text[i] = (g.symbols()[s as usize].name.clone(), PREC_ATOM);
+                let name = &g.symbols()[s as usize].name;
+                text[i] = match self.lanes {
+                    Some(l) => (l.read(name), PREC_ATOM),
+                    None => (name.clone(), PREC_ATOM),
+                };
                 continue;
             }
             // The expression is written into one string; operands are copied from their slots
@@ -238,11 +290,10 @@ impl Scheduler<'_> {
                     Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
                     Node::Div(a, b) => binary(a, " / ", b, PREC_MUL),
                     Node::Recip(a) => {
-                        let mut out = String::from(if self.lanes {
-                            "Lanes::splat(1.0) / "
-                        } else {
-                            "1.0 / "
-                        });
+                        let mut out = match self.lanes {
+                            Some(l) => format!("{}::splat(1.0) / ", l.ty()),
+                            None => String::from("1.0 / "),
+                        };
                         op(&mut out, a, q(a) <= PREC_MUL);
                         (out, PREC_MUL)
                     }
@@ -255,22 +306,21 @@ impl Scheduler<'_> {
                         );
                         (out, PREC_UNARY)
                     }
-                    Node::Sqrt(a) => call(if self.lanes { "Lanes::sqrt" } else { "sqrt" }, a),
-                    Node::Sin(a) => call(if self.lanes { "Lanes::sin" } else { "sin" }, a),
-                    Node::Cos(a) => call(if self.lanes { "Lanes::cos" } else { "cos" }, a),
+                    Node::Sqrt(a) => call(&self.lane_fn("sqrt"), a),
+                    Node::Sin(a) => call(&self.lane_fn("sin"), a),
+                    Node::Cos(a) => call(&self.lane_fn("cos"), a),
                     Node::Select(c, a, b) => {
-                        let (s, m, e) = if self.lanes {
-                            ("Lanes::select(", ", ", ")")
-                        } else {
-                            ("if ", " >= 0.0 { ", " } else { ")
+                        let (s, m, e) = match self.lanes {
+                            Some(l) => (format!("{}::select(", l.ty()), ", ", ")"),
+                            None => ("if ".to_string(), " >= 0.0 { ", " } else { "),
                         };
-                        let mut out = String::from(s);
+                        let mut out = s;
                         op(&mut out, c, false);
                         out.push_str(m);
                         op(&mut out, a, false);
                         out.push_str(e);
                         op(&mut out, b, false);
-                        if !self.lanes {
+                        if self.lanes.is_none() {
                             out.push_str(" }");
                         }
                         (out, 0)
@@ -302,10 +352,9 @@ impl Scheduler<'_> {
                         format!("{prefix}{counter}")
                     }
                 };
-                let ty = if self.lanes {
-                    "Lanes"
-                } else {
-                    self.scalar.name()
+                let ty = match self.lanes {
+                    Some(l) => l.ty(),
+                    None => self.scalar.name(),
                 };
                 body.lets.push(format!("let {name}: {ty} = {expr};"));
                 text[i] = (name, PREC_ATOM);
@@ -314,7 +363,7 @@ impl Scheduler<'_> {
             }
             if let (Some(targets), Some(ks)) = (targets, stored_at.get(&id)) {
                 for &k in ks {
-                    body.lets.push(format!("{} = {};", targets[k], text[i].0));
+                    body.lets.push(self.store(&targets[k], &text[i].0));
                     stored[k] = true;
                 }
             }
@@ -323,8 +372,7 @@ impl Scheduler<'_> {
             Some(targets) => {
                 for (k, o) in outputs.iter().enumerate() {
                     if !stored[k] {
-                        body.lets
-                            .push(format!("{} = {};", targets[k], text[o.index()].0));
+                        body.lets.push(self.store(&targets[k], &text[o.index()].0));
                     }
                 }
             }
@@ -567,10 +615,14 @@ pub fn emit_module(
         scalar,
         hoisted: &hoisted,
         names: &names,
-        lanes: false,
+        lanes: None,
     };
     let lane_sched = Scheduler {
-        lanes: true,
+        lanes: Some(LaneKind::Full),
+        ..sched
+    };
+    let half_sched = Scheduler {
+        lanes: Some(LaneKind::Half),
         ..sched
     };
     let ty = format_ident!("{}", scalar.name());
@@ -700,11 +752,15 @@ pub fn emit_module(
             "linearize" => Some(matrix_targets(&[("out.a", dim, dim), ("out.b", dim, 4)])),
             _ => None,
         };
-        // The statement order that measured fewest instructions (docs/generator.md): for the
-        // Jacobians trace order up to n = 5 (n = 5: 5383 against 6330 depth first), depth first
-        // beyond (n = 8: 16429 against 14830; n = 20: 121760 against 89250).
+        // The statement order that measured fastest (docs/generator.md). The forward dynamics
+        // is latency bound: list-scheduled (n = 5: 40.5 against 42.9 ns depth first; n = 50:
+        // 376 against 505 ns). The Jacobians have independent work enough, and list
+        // scheduling doubled their instructions (spills): trace order up to n = 5 (n = 5: 5383
+        // instructions against 6330 depth first), depth first beyond (n = 20: 121760 against
+        // 89250).
         let visit = match *name {
             "jacobians" if n <= 5 => Visit::Trace,
+            "forward_dynamics" => Visit::Latency(2),
             "control" => Visit::Trace,
             "linearize" => Visit::Permuted(&linearize_order),
             _ => Visit::Outputs,
@@ -810,30 +866,44 @@ pub fn emit_module(
         fn_items.push(item);
     }
 
-    // The batch entry point: the forward dynamics again, on `Lanes` (structure of arrays).
+    // The batch entry points: the forward dynamics again, on lanes (structure of arrays), once on
+    // `Lanes` (every state: one AVX-512 register of `f64`) and once on `Half` (half the states:
+    // one AVX2 register), which the SSE2 and AVX2 entry points run twice.
     let start = Instant::now();
     // Written through `out` (each output stored where it is computed): returning a struct
     // literal held every output live to the end and copied it from the stack (docs/performance.md).
-    let batch =
-        lane_sched.schedule(&t.accel, true, "t", Some(&accel_targets(n)), Visit::Outputs)?;
+    let targets = accel_targets(n);
+    let full = lane_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
+    let half = half_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
+    let batch_ops = full.ops.clone();
     let batch_item = {
-        let lets = splices.marker(batch.lets);
-        let k_binding = if batch.uses_k {
-            quote! { let k = &self.k; }
-        } else {
-            quote! {}
+        let k_binding = |uses_k: bool| {
+            if uses_k {
+                quote! { let k = &self.k; }
+            } else {
+                quote! {}
+            }
         };
+        let (full_k, half_k) = (k_binding(full.uses_k), k_binding(half.uses_k));
+        let full_lets = splices.marker(full.lets);
+        let half_lets = splices.marker(half.lets);
         quote! {
             /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-            /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
-            /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-            /// Every field of `out` is overwritten.
+            /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
+            /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
+            /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
+            /// field of `out` is overwritten.
             pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                self.forward_dynamics_batch_body(s, u, out)
+                if cfg!(all(target_arch = "x86_64", target_feature = "avx512f")) {
+                    self.forward_dynamics_lanes(s, u, out)
+                } else {
+                    self.forward_dynamics_half::<0>(s, u, out);
+                    self.forward_dynamics_half::<1>(s, u, out);
+                }
             }
 
             /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-            /// build target: 256-bit instructions, bit-identical results.
+            /// build target: one 256-bit register per [`Half`], bit-identical results.
             ///
             /// # Safety
             /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -841,90 +911,131 @@ pub fn emit_module(
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
             pub fn forward_dynamics_batch_avx2(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                self.forward_dynamics_batch_body(s, u, out)
+                self.forward_dynamics_half::<0>(s, u, out);
+                self.forward_dynamics_half::<1>(s, u, out);
             }
 
-            /// The body of the batch entry points, inlined into each.
+            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
+            /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+            ///
+            /// # Safety
+            /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
+            /// calling it from code compiled without AVX-512F is therefore `unsafe`.
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            pub fn forward_dynamics_batch_avx512(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                self.forward_dynamics_lanes(s, u, out)
+            }
+
+            /// The batch body on all the lanes, inlined into the entry points.
             #[inline(always)]
             #[allow(clippy::approx_constant, clippy::excessive_precision)]
-            fn forward_dynamics_batch_body(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                #k_binding
-                #lets
+            fn forward_dynamics_lanes(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                #full_k
+                #full_lets
+            }
+
+            /// The batch body on half `H` of the lanes (`H` = 0 or 1), inlined into the entry
+            /// points.
+            #[inline(always)]
+            #[allow(clippy::approx_constant, clippy::excessive_precision)]
+            fn forward_dynamics_half<const H: usize>(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                #half_k
+                #half_lets
             }
         }
     };
     stats.push(FunctionStats {
         name: "forward_dynamics_batch".to_string(),
-        ops: batch.ops.clone(),
+        ops: batch_ops.clone(),
         lines: 0,
         micros: start.elapsed().as_micros(),
     });
-    // One AVX2 register per value (4 f64, 8 f32). Eight f64 lanes (two registers, two
-    // independent chains) were as fast at their best but moved by up to 40 % from one process to
-    // the next (docs/performance.md, batch rows).
+    // One AVX-512 register of lanes (8 f64, 16 f32), two AVX2 halves. Four f64 lanes on AVX2
+    // reached only 0.30x the single-state time per state; the AVX-512 body keeps 8 states in
+    // flight per instruction (docs/performance.md, batch rows).
     let lane_count = match scalar {
-        ScalarType::F64 => 4usize,
-        ScalarType::F32 => 8usize,
+        ScalarType::F64 => 8usize,
+        ScalarType::F32 => 16usize,
     };
     let lanes_n = proc_macro2::Literal::usize_unsuffixed(lane_count);
-    let mut lane_helpers = Vec::new();
-    // Lane-wise operations spelled out lane by lane (no loops for LLVM to rotate and unroll: the
-    // batch body has thousands of them), so the vectorizer sees independent scalar operations.
-    let lanes_lit: Vec<proc_macro2::Literal> = (0..lane_count)
-        .map(proc_macro2::Literal::usize_unsuffixed)
-        .collect();
-    let lane_fn = |name: &str, f: &TokenStream| {
-        let ident = format_ident!("{}", name);
-        let l = &lanes_lit;
-        quote! {
-            #[inline(always)]
-            #[allow(dead_code)]
-            fn #ident(self) -> Lanes {
-                Lanes([#(#f(self.0[#l])),*])
-            }
-        }
-    };
+    let half_n = proc_macro2::Literal::usize_unsuffixed(lane_count / 2);
     let (sqrt_fn, sin_fn, cos_fn) = match scalar {
         ScalarType::F64 => (quote!(libm::sqrt), quote!(libm::sin), quote!(libm::cos)),
         ScalarType::F32 => (quote!(libm::sqrtf), quote!(libm::sinf), quote!(libm::cosf)),
     };
-    for (name, f) in [("sqrt", &sqrt_fn), ("sin", &sin_fn), ("cos", &cos_fn)] {
-        if batch.ops.contains_key(name) {
-            lane_helpers.push(lane_fn(name, f));
-        }
-    }
-    if batch.ops.contains_key("select") {
-        let l = &lanes_lit;
-        lane_helpers.push(quote! {
-            /// Lane-wise `if c >= 0 { a } else { b }`, as the scalar code.
-            #[inline(always)]
-            fn select(c: Lanes, a: Lanes, b: Lanes) -> Lanes {
-                Lanes([#(if c.0[#l] >= 0.0 { a.0[#l] } else { b.0[#l] }),*])
+    // The arithmetic of a lane type `ty` of `count` lanes, spelled out lane by lane (no loops for
+    // LLVM to rotate and unroll: the batch body has thousands of them), so the vectorizer sees
+    // independent scalar operations. Helpers only for the operations the body uses.
+    let lane_arith = |ty: &proc_macro2::Ident, count: usize| -> (Vec<TokenStream>, TokenStream) {
+        let l: Vec<proc_macro2::Literal> = (0..count)
+            .map(proc_macro2::Literal::usize_unsuffixed)
+            .collect();
+        let mut helpers = Vec::new();
+        for (name, f) in [("sqrt", &sqrt_fn), ("sin", &sin_fn), ("cos", &cos_fn)] {
+            if batch_ops.contains_key(name) {
+                let ident = format_ident!("{}", name);
+                helpers.push(quote! {
+                    #[inline(always)]
+                    fn #ident(self) -> #ty {
+                        #ty([#(#f(self.0[#l])),*])
+                    }
+                });
             }
-        });
-    }
-    let lane_ops: Vec<TokenStream> = [
-        ("Add", "add", quote!(+)),
-        ("Sub", "sub", quote!(-)),
-        ("Mul", "mul", quote!(*)),
-        ("Div", "div", quote!(/)),
-    ]
-    .iter()
-    .map(|(tr, m, op)| {
-        let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
-        let l = &lanes_lit;
-        quote! {
-            impl core::ops::#tr for Lanes {
-                type Output = Lanes;
+        }
+        if batch_ops.contains_key("select") {
+            helpers.push(quote! {
+                /// Lane-wise `if c >= 0 { a } else { b }`, as the scalar code.
                 #[inline(always)]
-                fn #m(self, o: Lanes) -> Lanes {
-                    Lanes([#(self.0[#l] #op o.0[#l]),*])
+                fn select(c: #ty, a: #ty, b: #ty) -> #ty {
+                    #ty([#(if c.0[#l] >= 0.0 { a.0[#l] } else { b.0[#l] }),*])
+                }
+            });
+        }
+        let ops: Vec<TokenStream> = [
+            ("Add", "add", quote!(+)),
+            ("Sub", "sub", quote!(-)),
+            ("Mul", "mul", quote!(*)),
+            ("Div", "div", quote!(/)),
+        ]
+        .iter()
+        .map(|(tr, m, op)| {
+            let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
+            quote! {
+                impl core::ops::#tr for #ty {
+                    type Output = #ty;
+                    #[inline(always)]
+                    fn #m(self, o: #ty) -> #ty {
+                        #ty([#(self.0[#l] #op o.0[#l]),*])
+                    }
                 }
             }
-        }
-    })
-    .collect();
-    let neg_lanes = &lanes_lit;
+        })
+        .chain(std::iter::once(quote! {
+            impl core::ops::Neg for #ty {
+                type Output = #ty;
+                #[inline(always)]
+                fn neg(self) -> #ty {
+                    #ty([#(-self.0[#l]),*])
+                }
+            }
+        }))
+        .collect();
+        (helpers, quote! { #(#ops)* })
+    };
+    let (lanes_ty, half_ty) = (format_ident!("Lanes"), format_ident!("Half"));
+    let (lane_helpers, lane_ops) = lane_arith(&lanes_ty, lane_count);
+    let (half_helpers, half_ops) = lane_arith(&half_ty, lane_count / 2);
+    // `Lanes::half` / `set_half`, with literal indices for each half.
+    let half_lits = |h: usize| -> Vec<proc_macro2::Literal> {
+        (0..lane_count / 2)
+            .map(|l| proc_macro2::Literal::usize_unsuffixed(h * lane_count / 2 + l))
+            .collect()
+    };
+    let (lo, hi) = (half_lits(0), half_lits(1));
+    let hl: Vec<proc_macro2::Literal> = (0..lane_count / 2)
+        .map(proc_macro2::Literal::usize_unsuffixed)
+        .collect();
     // Packing and unpacking, unrolled with literal indices (closures over a lane index would
     // keep bounds checks, i.e. panic paths, in the binary).
     let lit = proc_macro2::Literal::usize_unsuffixed;
@@ -1049,6 +1160,8 @@ pub fn emit_module(
     let lane_items = quote! {
         /// Number of states the batch entry points evaluate at once.
         pub const LANES: usize = #lanes_n;
+        /// Number of states in a [`Half`] of a batch.
+        pub const HALF: usize = #half_n;
 
         /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
         #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1060,18 +1173,48 @@ pub fn emit_module(
             pub const fn splat(v: Real) -> Lanes {
                 Lanes([v; LANES])
             }
+
+            /// Lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1).
+            #[inline(always)]
+            pub fn half<const H: usize>(&self) -> Half {
+                const { assert!(H < 2, "a batch has two halves") };
+                if H == 0 {
+                    Half([#(self.0[#lo]),*])
+                } else {
+                    Half([#(self.0[#hi]),*])
+                }
+            }
+
+            /// Overwrites lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1) with `v`.
+            #[inline(always)]
+            pub fn set_half<const H: usize>(&mut self, v: Half) {
+                const { assert!(H < 2, "a batch has two halves") };
+                if H == 0 {
+                    #(self.0[#lo] = v.0[#hl];)*
+                } else {
+                    #(self.0[#hi] = v.0[#hl];)*
+                }
+            }
             #(#lane_helpers)*
         }
 
-        #(#lane_ops)*
+        #lane_ops
 
-        impl core::ops::Neg for Lanes {
-            type Output = Lanes;
+        /// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
+        /// and AVX2 entry points.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Half(pub [Real; HALF]);
+
+        impl Half {
+            /// The same value in every lane.
             #[inline(always)]
-            fn neg(self) -> Lanes {
-                Lanes([#(-self.0[#neg_lanes]),*])
+            pub const fn splat(v: Real) -> Half {
+                Half([v; HALF])
             }
+            #(#half_helpers)*
         }
+
+        #half_ops
 
         /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
         #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1387,6 +1530,99 @@ enum Visit<'a> {
     Outputs,
     /// Depth first from the outputs taken in this order (indices into the outputs).
     Permuted(&'a [usize]),
+    /// List-scheduled by latency ([`list_order`]), this many operations per cycle.
+    Latency(usize),
+}
+
+/// Latency in cycles the list scheduler assumes for `node` (x86-64, Zen/Skylake class).
+fn latency(node: Node) -> u32 {
+    match node {
+        Node::Const(_) | Node::Symbol(_) => 0,
+        Node::Neg(_) | Node::Select(..) => 1,
+        Node::Add(..) | Node::Sub(..) | Node::Mul(..) => 3,
+        Node::Div(..) | Node::Recip(_) => 13,
+        Node::Sqrt(_) => 20,
+        Node::Sin(_) | Node::Cos(_) => 40,
+    }
+}
+
+/// The nodes `outputs` need in list-scheduling order: a simulated machine issues up to `width`
+/// operations per cycle, each once its operands are done ([`latency`]), the one with the longest
+/// path to an output first. Long chains (the tension sweep) start early and independent work fills
+/// their latency, so the straight-line order already interleaves what the CPU's scheduling window
+/// is too small to find. Leaves (symbols, constants, `k[..]`) come first; they print nothing.
+fn list_order(
+    g: &Graph,
+    outputs: &[ExprId],
+    stop: &dyn Fn(ExprId) -> bool,
+    width: usize,
+) -> Vec<usize> {
+    let len = g.len();
+    let mut live = vec![false; len];
+    for o in outputs {
+        live[o.index()] = true;
+    }
+    // Distinct consumers of each node, and how many distinct operands each node waits for.
+    let mut consumers: Vec<Vec<usize>> = vec![Vec::new(); len];
+    let mut pending = vec![0usize; len];
+    for i in (0..len).rev() {
+        if !live[i] || stop(ExprId(i as u32)) {
+            continue;
+        }
+        for c in g.node(ExprId(i as u32)).children() {
+            live[c.index()] = true;
+            if !consumers[c.index()].contains(&i) {
+                consumers[c.index()].push(i);
+                pending[i] += 1;
+            }
+        }
+    }
+    // Longest latency path from each node to an output, its own latency included (operands have
+    // lower indices than their consumers).
+    let mut height = vec![0u32; len];
+    for i in (0..len).rev().filter(|&i| live[i]) {
+        let below = consumers[i].iter().map(|&c| height[c]).max().unwrap_or(0);
+        height[i] = latency(g.node(ExprId(i as u32))) + below;
+    }
+    let mut order = Vec::with_capacity(len);
+    let mut done_at = vec![0u32; len];
+    // Nodes whose operands are all issued, with the cycle their last operand is done.
+    let mut waiting: Vec<(u32, usize)> = Vec::new();
+    // Leaves first, at cycle 0; then each cycle the `width` highest ready nodes.
+    let mut picked: Vec<usize> = (0..len).filter(|&i| live[i] && pending[i] == 0).collect();
+    let mut cycle = 0u32;
+    loop {
+        for &i in &picked {
+            order.push(i);
+            done_at[i] = cycle + latency(g.node(ExprId(i as u32)));
+            for &c in &consumers[i] {
+                pending[c] -= 1;
+                if pending[c] == 0 {
+                    let operands = g.node(ExprId(c as u32)).children();
+                    let at = operands.map(|x| done_at[x.index()]).max().unwrap_or(0);
+                    waiting.push((at, c));
+                }
+            }
+        }
+        picked.clear();
+        let Some(next) = waiting.iter().map(|&(at, _)| at).min() else {
+            break;
+        };
+        cycle = next.max(cycle + 1);
+        while picked.len() < width {
+            let best = waiting
+                .iter()
+                .enumerate()
+                .filter(|(_, &(at, _))| at <= cycle)
+                .max_by_key(|(_, &(_, i))| (height[i], std::cmp::Reverse(i)))
+                .map(|(k, _)| k);
+            match best {
+                Some(k) => picked.push(waiting.swap_remove(k).1),
+                None => break,
+            }
+        }
+    }
+    order
 }
 
 /// The nodes that `outputs` need, each right after the last of its operands, in the depth-first

@@ -307,7 +307,9 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
+/// Number of states in a [`Half`] of a batch.
+pub const HALF: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -316,6 +318,32 @@ impl Lanes {
     #[inline(always)]
     pub const fn splat(v: Real) -> Lanes {
         Lanes([v; LANES])
+    }
+    /// Lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1).
+    #[inline(always)]
+    pub fn half<const H: usize>(&self) -> Half {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            Half([self.0[0], self.0[1], self.0[2], self.0[3]])
+        } else {
+            Half([self.0[4], self.0[5], self.0[6], self.0[7]])
+        }
+    }
+    /// Overwrites lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1) with `v`.
+    #[inline(always)]
+    pub fn set_half<const H: usize>(&mut self, v: Half) {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            self.0[0] = v.0[0];
+            self.0[1] = v.0[1];
+            self.0[2] = v.0[2];
+            self.0[3] = v.0[3];
+        } else {
+            self.0[4] = v.0[0];
+            self.0[5] = v.0[1];
+            self.0[6] = v.0[2];
+            self.0[7] = v.0[3];
+        }
     }
 }
 impl core::ops::Add for Lanes {
@@ -327,6 +355,10 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
+            self.0[4] + o.0[4],
+            self.0[5] + o.0[5],
+            self.0[6] + o.0[6],
+            self.0[7] + o.0[7],
         ])
     }
 }
@@ -339,6 +371,10 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
+            self.0[4] - o.0[4],
+            self.0[5] - o.0[5],
+            self.0[6] - o.0[6],
+            self.0[7] - o.0[7],
         ])
     }
 }
@@ -351,6 +387,10 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
+            self.0[4] * o.0[4],
+            self.0[5] * o.0[5],
+            self.0[6] * o.0[6],
+            self.0[7] * o.0[7],
         ])
     }
 }
@@ -363,6 +403,10 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
+            self.0[4] / o.0[4],
+            self.0[5] / o.0[5],
+            self.0[6] / o.0[6],
+            self.0[7] / o.0[7],
         ])
     }
 }
@@ -370,7 +414,82 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
+        Lanes([
+            -self.0[0],
+            -self.0[1],
+            -self.0[2],
+            -self.0[3],
+            -self.0[4],
+            -self.0[5],
+            -self.0[6],
+            -self.0[7],
+        ])
+    }
+}
+/// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
+/// and AVX2 entry points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Half(pub [Real; HALF]);
+impl Half {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Half {
+        Half([v; HALF])
+    }
+}
+impl core::ops::Add for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn add(self, o: Half) -> Half {
+        Half([
+            self.0[0] + o.0[0],
+            self.0[1] + o.0[1],
+            self.0[2] + o.0[2],
+            self.0[3] + o.0[3],
+        ])
+    }
+}
+impl core::ops::Sub for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn sub(self, o: Half) -> Half {
+        Half([
+            self.0[0] - o.0[0],
+            self.0[1] - o.0[1],
+            self.0[2] - o.0[2],
+            self.0[3] - o.0[3],
+        ])
+    }
+}
+impl core::ops::Mul for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn mul(self, o: Half) -> Half {
+        Half([
+            self.0[0] * o.0[0],
+            self.0[1] * o.0[1],
+            self.0[2] * o.0[2],
+            self.0[3] * o.0[3],
+        ])
+    }
+}
+impl core::ops::Div for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn div(self, o: Half) -> Half {
+        Half([
+            self.0[0] / o.0[0],
+            self.0[1] / o.0[1],
+            self.0[2] / o.0[2],
+            self.0[3] / o.0[3],
+        ])
+    }
+}
+impl core::ops::Neg for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn neg(self) -> Half {
+        Half([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -416,14 +535,68 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
-                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
-                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+                Lanes([
+                    states[0].x[0],
+                    states[1].x[0],
+                    states[2].x[0],
+                    states[3].x[0],
+                    states[4].x[0],
+                    states[5].x[0],
+                    states[6].x[0],
+                    states[7].x[0],
+                ]),
+                Lanes([
+                    states[0].x[1],
+                    states[1].x[1],
+                    states[2].x[1],
+                    states[3].x[1],
+                    states[4].x[1],
+                    states[5].x[1],
+                    states[6].x[1],
+                    states[7].x[1],
+                ]),
+                Lanes([
+                    states[0].x[2],
+                    states[1].x[2],
+                    states[2].x[2],
+                    states[3].x[2],
+                    states[4].x[2],
+                    states[5].x[2],
+                    states[6].x[2],
+                    states[7].x[2],
+                ]),
             ],
             v: [
-                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
-                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
-                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+                Lanes([
+                    states[0].v[0],
+                    states[1].v[0],
+                    states[2].v[0],
+                    states[3].v[0],
+                    states[4].v[0],
+                    states[5].v[0],
+                    states[6].v[0],
+                    states[7].v[0],
+                ]),
+                Lanes([
+                    states[0].v[1],
+                    states[1].v[1],
+                    states[2].v[1],
+                    states[3].v[1],
+                    states[4].v[1],
+                    states[5].v[1],
+                    states[6].v[1],
+                    states[7].v[1],
+                ]),
+                Lanes([
+                    states[0].v[2],
+                    states[1].v[2],
+                    states[2].v[2],
+                    states[3].v[2],
+                    states[4].v[2],
+                    states[5].v[2],
+                    states[6].v[2],
+                    states[7].v[2],
+                ]),
             ],
             r: [
                 [
@@ -432,18 +605,30 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
+                        states[4].r[0][0],
+                        states[5].r[0][0],
+                        states[6].r[0][0],
+                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
+                        states[4].r[0][1],
+                        states[5].r[0][1],
+                        states[6].r[0][1],
+                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
+                        states[4].r[0][2],
+                        states[5].r[0][2],
+                        states[6].r[0][2],
+                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -452,18 +637,30 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
+                        states[4].r[1][0],
+                        states[5].r[1][0],
+                        states[6].r[1][0],
+                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
+                        states[4].r[1][1],
+                        states[5].r[1][1],
+                        states[6].r[1][1],
+                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
+                        states[4].r[1][2],
+                        states[5].r[1][2],
+                        states[6].r[1][2],
+                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -472,18 +669,30 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
+                        states[4].r[2][0],
+                        states[5].r[2][0],
+                        states[6].r[2][0],
+                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
+                        states[4].r[2][1],
+                        states[5].r[2][1],
+                        states[6].r[2][1],
+                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
+                        states[4].r[2][2],
+                        states[5].r[2][2],
+                        states[6].r[2][2],
+                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -493,18 +702,30 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
+                    states[4].big_omega[0],
+                    states[5].big_omega[0],
+                    states[6].big_omega[0],
+                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
+                    states[4].big_omega[1],
+                    states[5].big_omega[1],
+                    states[6].big_omega[1],
+                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
+                    states[4].big_omega[2],
+                    states[5].big_omega[2],
+                    states[6].big_omega[2],
+                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -514,18 +735,30 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
+                        states[4].q[0][0],
+                        states[5].q[0][0],
+                        states[6].q[0][0],
+                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
+                        states[4].q[0][1],
+                        states[5].q[0][1],
+                        states[6].q[0][1],
+                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
+                        states[4].q[0][2],
+                        states[5].q[0][2],
+                        states[6].q[0][2],
+                        states[7].q[0][2],
                     ]),
                 ],
             ],
@@ -536,18 +769,30 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
+                        states[4].omega[0][0],
+                        states[5].omega[0][0],
+                        states[6].omega[0][0],
+                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
+                        states[4].omega[0][1],
+                        states[5].omega[0][1],
+                        states[6].omega[0][1],
+                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
+                        states[4].omega[0][2],
+                        states[5].omega[0][2],
+                        states[6].omega[0][2],
+                        states[7].omega[0][2],
                     ]),
                 ],
             ],
@@ -558,25 +803,46 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            f: Lanes([
+                inputs[0].f,
+                inputs[1].f,
+                inputs[2].f,
+                inputs[3].f,
+                inputs[4].f,
+                inputs[5].f,
+                inputs[6].f,
+                inputs[7].f,
+            ]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
+                    inputs[4].moment[0],
+                    inputs[5].moment[0],
+                    inputs[6].moment[0],
+                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
+                    inputs[4].moment[1],
+                    inputs[5].moment[1],
+                    inputs[6].moment[1],
+                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
+                    inputs[4].moment[2],
+                    inputs[5].moment[2],
+                    inputs[6].moment[2],
+                    inputs[7].moment[2],
                 ]),
             ],
         }
@@ -662,6 +928,74 @@ impl AccelBatch {
                 qdd: [[self.qdd[0][0].0[3], self.qdd[0][1].0[3], self.qdd[0][2].0[3]]],
                 tension: [self.tension[0].0[3]],
             },
+            Accel {
+                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[4],
+                    self.big_omega_dot[1].0[4],
+                    self.big_omega_dot[2].0[4],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[4],
+                        self.omega_dot[0][1].0[4],
+                        self.omega_dot[0][2].0[4],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]]],
+                tension: [self.tension[0].0[4]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[5],
+                    self.big_omega_dot[1].0[5],
+                    self.big_omega_dot[2].0[5],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[5],
+                        self.omega_dot[0][1].0[5],
+                        self.omega_dot[0][2].0[5],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]]],
+                tension: [self.tension[0].0[5]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[6],
+                    self.big_omega_dot[1].0[6],
+                    self.big_omega_dot[2].0[6],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[6],
+                        self.omega_dot[0][1].0[6],
+                        self.omega_dot[0][2].0[6],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]]],
+                tension: [self.tension[0].0[6]],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[7],
+                    self.big_omega_dot[1].0[7],
+                    self.big_omega_dot[2].0[7],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[7],
+                        self.omega_dot[0][1].0[7],
+                        self.omega_dot[0][2].0[7],
+                    ],
+                ],
+                qdd: [[self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]]],
+                tension: [self.tension[0].0[7]],
+            },
         ]
     }
 }
@@ -674,37 +1008,37 @@ impl Model {
         let mut out = Accel::ZERO;
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = k[10] * t1
+        let t2: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t3: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t4: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t5: f64 = k[10] * t1
             + u.f * k[11] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let tension_0: f64 = t2 * k[13];
+        let tension_0: f64 = t5 * k[13];
         out.tension[0] = tension_0;
-        let t3: f64 = s.q[0][0] * tension_0;
-        let t4: f64 = k[11] * (t3 - s.r[0][2] * u.f);
-        out.xdd[0] = t4;
-        let t5: f64 = s.q[0][1] * tension_0;
-        let t6: f64 = k[11] * (t5 - s.r[1][2] * u.f);
-        out.xdd[1] = t6;
-        let t7: f64 = s.q[0][2] * tension_0;
-        let t8: f64 = k[11] * (t7 - s.r[2][2] * u.f);
-        out.xdd[2] = k[9] + t8;
-        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t10: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t11: f64 = u.moment[0] - (s.big_omega[1] * t9 - s.big_omega[2] * t10);
-        let t12: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t13: f64 = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t9);
-        let t14: f64 = u.moment[2] - (s.big_omega[0] * t10 - s.big_omega[1] * t12);
-        out.big_omega_dot[0] = t11 * k[15] + t13 * k[16] + t14 * k[17];
-        out.big_omega_dot[1] = t11 * k[18] + t13 * k[19] + t14 * k[20];
-        out.big_omega_dot[2] = t11 * k[21] + t13 * k[22] + t14 * k[23];
-        let t15: f64 = k[14] * (-(k[12] * t7) - t8);
-        out.qdd[0][2] = t15;
-        let t16: f64 = k[14] * (-(k[12] * t5) - t6);
+        let t6: f64 = u.moment[0] - (s.big_omega[1] * t4 - s.big_omega[2] * t3);
+        let t7: f64 = s.q[0][0] * tension_0;
+        let t8: f64 = s.q[0][1] * tension_0;
+        let t9: f64 = s.q[0][2] * tension_0;
+        let t10: f64 = u.moment[1] - (s.big_omega[2] * t2 - s.big_omega[0] * t4);
+        let t11: f64 = u.moment[2] - (s.big_omega[0] * t3 - s.big_omega[1] * t2);
+        let t12: f64 = k[11] * (t7 - s.r[0][2] * u.f);
+        out.xdd[0] = t12;
+        let t13: f64 = k[11] * (t8 - s.r[1][2] * u.f);
+        out.xdd[1] = t13;
+        let t14: f64 = k[11] * (t9 - s.r[2][2] * u.f);
+        let t15: f64 = k[14] * (-(k[12] * t7) - t12);
+        out.qdd[0][0] = t15;
+        let t16: f64 = k[14] * (-(k[12] * t8) - t13);
         out.qdd[0][1] = t16;
-        out.omega_dot[0][0] = s.q[0][1] * t15 - s.q[0][2] * t16;
-        let t17: f64 = k[14] * (-(k[12] * t3) - t4);
-        out.qdd[0][0] = t17;
-        out.omega_dot[0][1] = s.q[0][2] * t17 - s.q[0][0] * t15;
-        out.omega_dot[0][2] = s.q[0][0] * t16 - s.q[0][1] * t17;
+        let t17: f64 = k[14] * (-(k[12] * t9) - t14);
+        out.qdd[0][2] = t17;
+        out.omega_dot[0][0] = s.q[0][1] * t17 - s.q[0][2] * t16;
+        out.omega_dot[0][1] = s.q[0][2] * t15 - s.q[0][0] * t17;
+        out.omega_dot[0][2] = s.q[0][0] * t16 - s.q[0][1] * t15;
+        out.xdd[2] = k[9] + t14;
+        out.big_omega_dot[0] = t6 * k[15] + t10 * k[16] + t11 * k[17];
+        out.big_omega_dot[1] = t6 * k[18] + t10 * k[19] + t11 * k[20];
+        out.big_omega_dot[2] = t6 * k[21] + t10 * k[22] + t11 * k[23];
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -1925,19 +2259,25 @@ pub struct BatchModel {
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
-    /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    /// Every field of `out` is overwritten.
+    /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
+    /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
+    /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
+    /// field of `out` is overwritten.
     pub fn forward_dynamics_batch(
         &self,
         s: &StateBatch,
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        if cfg!(all(target_arch = "x86_64", target_feature = "avx512f")) {
+            self.forward_dynamics_lanes(s, u, out)
+        } else {
+            self.forward_dynamics_half::<0>(s, u, out);
+            self.forward_dynamics_half::<1>(s, u, out);
+        }
     }
     /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-    /// build target: 256-bit instructions, bit-identical results.
+    /// build target: one 256-bit register per [`Half`], bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -1950,12 +2290,29 @@ impl BatchModel {
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        self.forward_dynamics_half::<0>(s, u, out);
+        self.forward_dynamics_half::<1>(s, u, out);
     }
-    /// The body of the batch entry points, inlined into each.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
+    /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
+    /// calling it from code compiled without AVX-512F is therefore `unsafe`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub fn forward_dynamics_batch_avx512(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_lanes(s, u, out)
+    }
+    /// The batch body on all the lanes, inlined into the entry points.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(
+    fn forward_dynamics_lanes(
         &self,
         s: &StateBatch,
         u: &InputBatch,
@@ -1995,5 +2352,61 @@ impl BatchModel {
         out.qdd[0][0] = t17;
         out.omega_dot[0][1] = s.q[0][2] * t17 - s.q[0][0] * t15;
         out.omega_dot[0][2] = s.q[0][0] * t16 - s.q[0][1] * t17;
+    }
+    /// The batch body on half `H` of the lanes (`H` = 0 or 1), inlined into the entry
+    /// points.
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    fn forward_dynamics_half<const H: usize>(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        let k = &self.k;
+        let t1: Half = s.omega[0][0].half::<H>() * s.omega[0][0].half::<H>()
+            + s.omega[0][1].half::<H>() * s.omega[0][1].half::<H>();
+        let t2: Half = s.r[0][2].half::<H>() * s.q[0][0].half::<H>()
+            + s.r[1][2].half::<H>() * s.q[0][1].half::<H>();
+        let t3: Half = k[10].half::<H>() * (t1 + s.omega[0][2].half::<H>() * s.omega[0][2].half::<H>())
+            + u.f.half::<H>() * k[11].half::<H>() * (t2 + s.r[2][2].half::<H>() * s.q[0][2].half::<H>());
+        let tension_0: Half = t3 * k[13].half::<H>();
+        out.tension[0].set_half::<H>(tension_0);
+        let t4: Half = s.q[0][0].half::<H>() * tension_0;
+        let t5: Half = k[11].half::<H>() * (t4 - s.r[0][2].half::<H>() * u.f.half::<H>());
+        out.xdd[0].set_half::<H>(t5);
+        let t6: Half = s.q[0][1].half::<H>() * tension_0;
+        let t7: Half = k[11].half::<H>() * (t6 - s.r[1][2].half::<H>() * u.f.half::<H>());
+        out.xdd[1].set_half::<H>(t7);
+        let t8: Half = s.q[0][2].half::<H>() * tension_0;
+        let t9: Half = k[11].half::<H>() * (t8 - s.r[2][2].half::<H>() * u.f.half::<H>());
+        out.xdd[2].set_half::<H>(k[9].half::<H>() + t9);
+        let t10: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
+            + k[7].half::<H>() * s.big_omega[1].half::<H>();
+        let t11: Half = t10 + k[8].half::<H>() * s.big_omega[2].half::<H>();
+        let t12: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
+            + k[4].half::<H>() * s.big_omega[1].half::<H>();
+        let t13: Half = t12 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t14: Half = u.moment[0].half::<H>()
+            - (s.big_omega[1].half::<H>() * t11 - s.big_omega[2].half::<H>() * t13);
+        let t15: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
+            + k[1].half::<H>() * s.big_omega[1].half::<H>();
+        let t16: Half = t15 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+        let t17: Half = u.moment[1].half::<H>()
+            - (s.big_omega[2].half::<H>() * t16 - s.big_omega[0].half::<H>() * t11);
+        let t18: Half = u.moment[2].half::<H>()
+            - (s.big_omega[0].half::<H>() * t13 - s.big_omega[1].half::<H>() * t16);
+        out.big_omega_dot[0].set_half::<H>(t14 * k[15].half::<H>() + t17 * k[16].half::<H>() + t18 * k[17].half::<H>());
+        out.big_omega_dot[1].set_half::<H>(t14 * k[18].half::<H>() + t17 * k[19].half::<H>() + t18 * k[20].half::<H>());
+        out.big_omega_dot[2].set_half::<H>(t14 * k[21].half::<H>() + t17 * k[22].half::<H>() + t18 * k[23].half::<H>());
+        let t19: Half = k[14].half::<H>() * (-(k[12].half::<H>() * t8) - t9);
+        out.qdd[0][2].set_half::<H>(t19);
+        let t20: Half = k[14].half::<H>() * (-(k[12].half::<H>() * t6) - t7);
+        out.qdd[0][1].set_half::<H>(t20);
+        out.omega_dot[0][0].set_half::<H>(s.q[0][1].half::<H>() * t19 - s.q[0][2].half::<H>() * t20);
+        let t21: Half = k[14].half::<H>() * (-(k[12].half::<H>() * t4) - t5);
+        out.qdd[0][0].set_half::<H>(t21);
+        out.omega_dot[0][1].set_half::<H>(s.q[0][2].half::<H>() * t21 - s.q[0][0].half::<H>() * t19);
+        out.omega_dot[0][2].set_half::<H>(s.q[0][0].half::<H>() * t20 - s.q[0][1].half::<H>() * t21);
     }
 }

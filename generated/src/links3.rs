@@ -317,7 +317,9 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
+/// Number of states in a [`Half`] of a batch.
+pub const HALF: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -326,6 +328,32 @@ impl Lanes {
     #[inline(always)]
     pub const fn splat(v: Real) -> Lanes {
         Lanes([v; LANES])
+    }
+    /// Lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1).
+    #[inline(always)]
+    pub fn half<const H: usize>(&self) -> Half {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            Half([self.0[0], self.0[1], self.0[2], self.0[3]])
+        } else {
+            Half([self.0[4], self.0[5], self.0[6], self.0[7]])
+        }
+    }
+    /// Overwrites lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1) with `v`.
+    #[inline(always)]
+    pub fn set_half<const H: usize>(&mut self, v: Half) {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            self.0[0] = v.0[0];
+            self.0[1] = v.0[1];
+            self.0[2] = v.0[2];
+            self.0[3] = v.0[3];
+        } else {
+            self.0[4] = v.0[0];
+            self.0[5] = v.0[1];
+            self.0[6] = v.0[2];
+            self.0[7] = v.0[3];
+        }
     }
 }
 impl core::ops::Add for Lanes {
@@ -337,6 +365,10 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
+            self.0[4] + o.0[4],
+            self.0[5] + o.0[5],
+            self.0[6] + o.0[6],
+            self.0[7] + o.0[7],
         ])
     }
 }
@@ -349,6 +381,10 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
+            self.0[4] - o.0[4],
+            self.0[5] - o.0[5],
+            self.0[6] - o.0[6],
+            self.0[7] - o.0[7],
         ])
     }
 }
@@ -361,6 +397,10 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
+            self.0[4] * o.0[4],
+            self.0[5] * o.0[5],
+            self.0[6] * o.0[6],
+            self.0[7] * o.0[7],
         ])
     }
 }
@@ -373,6 +413,10 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
+            self.0[4] / o.0[4],
+            self.0[5] / o.0[5],
+            self.0[6] / o.0[6],
+            self.0[7] / o.0[7],
         ])
     }
 }
@@ -380,7 +424,82 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
+        Lanes([
+            -self.0[0],
+            -self.0[1],
+            -self.0[2],
+            -self.0[3],
+            -self.0[4],
+            -self.0[5],
+            -self.0[6],
+            -self.0[7],
+        ])
+    }
+}
+/// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
+/// and AVX2 entry points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Half(pub [Real; HALF]);
+impl Half {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Half {
+        Half([v; HALF])
+    }
+}
+impl core::ops::Add for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn add(self, o: Half) -> Half {
+        Half([
+            self.0[0] + o.0[0],
+            self.0[1] + o.0[1],
+            self.0[2] + o.0[2],
+            self.0[3] + o.0[3],
+        ])
+    }
+}
+impl core::ops::Sub for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn sub(self, o: Half) -> Half {
+        Half([
+            self.0[0] - o.0[0],
+            self.0[1] - o.0[1],
+            self.0[2] - o.0[2],
+            self.0[3] - o.0[3],
+        ])
+    }
+}
+impl core::ops::Mul for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn mul(self, o: Half) -> Half {
+        Half([
+            self.0[0] * o.0[0],
+            self.0[1] * o.0[1],
+            self.0[2] * o.0[2],
+            self.0[3] * o.0[3],
+        ])
+    }
+}
+impl core::ops::Div for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn div(self, o: Half) -> Half {
+        Half([
+            self.0[0] / o.0[0],
+            self.0[1] / o.0[1],
+            self.0[2] / o.0[2],
+            self.0[3] / o.0[3],
+        ])
+    }
+}
+impl core::ops::Neg for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn neg(self) -> Half {
+        Half([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -426,14 +545,68 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
-                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
-                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+                Lanes([
+                    states[0].x[0],
+                    states[1].x[0],
+                    states[2].x[0],
+                    states[3].x[0],
+                    states[4].x[0],
+                    states[5].x[0],
+                    states[6].x[0],
+                    states[7].x[0],
+                ]),
+                Lanes([
+                    states[0].x[1],
+                    states[1].x[1],
+                    states[2].x[1],
+                    states[3].x[1],
+                    states[4].x[1],
+                    states[5].x[1],
+                    states[6].x[1],
+                    states[7].x[1],
+                ]),
+                Lanes([
+                    states[0].x[2],
+                    states[1].x[2],
+                    states[2].x[2],
+                    states[3].x[2],
+                    states[4].x[2],
+                    states[5].x[2],
+                    states[6].x[2],
+                    states[7].x[2],
+                ]),
             ],
             v: [
-                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
-                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
-                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+                Lanes([
+                    states[0].v[0],
+                    states[1].v[0],
+                    states[2].v[0],
+                    states[3].v[0],
+                    states[4].v[0],
+                    states[5].v[0],
+                    states[6].v[0],
+                    states[7].v[0],
+                ]),
+                Lanes([
+                    states[0].v[1],
+                    states[1].v[1],
+                    states[2].v[1],
+                    states[3].v[1],
+                    states[4].v[1],
+                    states[5].v[1],
+                    states[6].v[1],
+                    states[7].v[1],
+                ]),
+                Lanes([
+                    states[0].v[2],
+                    states[1].v[2],
+                    states[2].v[2],
+                    states[3].v[2],
+                    states[4].v[2],
+                    states[5].v[2],
+                    states[6].v[2],
+                    states[7].v[2],
+                ]),
             ],
             r: [
                 [
@@ -442,18 +615,30 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
+                        states[4].r[0][0],
+                        states[5].r[0][0],
+                        states[6].r[0][0],
+                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
+                        states[4].r[0][1],
+                        states[5].r[0][1],
+                        states[6].r[0][1],
+                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
+                        states[4].r[0][2],
+                        states[5].r[0][2],
+                        states[6].r[0][2],
+                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -462,18 +647,30 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
+                        states[4].r[1][0],
+                        states[5].r[1][0],
+                        states[6].r[1][0],
+                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
+                        states[4].r[1][1],
+                        states[5].r[1][1],
+                        states[6].r[1][1],
+                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
+                        states[4].r[1][2],
+                        states[5].r[1][2],
+                        states[6].r[1][2],
+                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -482,18 +679,30 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
+                        states[4].r[2][0],
+                        states[5].r[2][0],
+                        states[6].r[2][0],
+                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
+                        states[4].r[2][1],
+                        states[5].r[2][1],
+                        states[6].r[2][1],
+                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
+                        states[4].r[2][2],
+                        states[5].r[2][2],
+                        states[6].r[2][2],
+                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -503,18 +712,30 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
+                    states[4].big_omega[0],
+                    states[5].big_omega[0],
+                    states[6].big_omega[0],
+                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
+                    states[4].big_omega[1],
+                    states[5].big_omega[1],
+                    states[6].big_omega[1],
+                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
+                    states[4].big_omega[2],
+                    states[5].big_omega[2],
+                    states[6].big_omega[2],
+                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -524,18 +745,30 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
+                        states[4].q[0][0],
+                        states[5].q[0][0],
+                        states[6].q[0][0],
+                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
+                        states[4].q[0][1],
+                        states[5].q[0][1],
+                        states[6].q[0][1],
+                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
+                        states[4].q[0][2],
+                        states[5].q[0][2],
+                        states[6].q[0][2],
+                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -544,18 +777,30 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
+                        states[4].q[1][0],
+                        states[5].q[1][0],
+                        states[6].q[1][0],
+                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
+                        states[4].q[1][1],
+                        states[5].q[1][1],
+                        states[6].q[1][1],
+                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
+                        states[4].q[1][2],
+                        states[5].q[1][2],
+                        states[6].q[1][2],
+                        states[7].q[1][2],
                     ]),
                 ],
                 [
@@ -564,18 +809,30 @@ impl StateBatch {
                         states[1].q[2][0],
                         states[2].q[2][0],
                         states[3].q[2][0],
+                        states[4].q[2][0],
+                        states[5].q[2][0],
+                        states[6].q[2][0],
+                        states[7].q[2][0],
                     ]),
                     Lanes([
                         states[0].q[2][1],
                         states[1].q[2][1],
                         states[2].q[2][1],
                         states[3].q[2][1],
+                        states[4].q[2][1],
+                        states[5].q[2][1],
+                        states[6].q[2][1],
+                        states[7].q[2][1],
                     ]),
                     Lanes([
                         states[0].q[2][2],
                         states[1].q[2][2],
                         states[2].q[2][2],
                         states[3].q[2][2],
+                        states[4].q[2][2],
+                        states[5].q[2][2],
+                        states[6].q[2][2],
+                        states[7].q[2][2],
                     ]),
                 ],
             ],
@@ -586,18 +843,30 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
+                        states[4].omega[0][0],
+                        states[5].omega[0][0],
+                        states[6].omega[0][0],
+                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
+                        states[4].omega[0][1],
+                        states[5].omega[0][1],
+                        states[6].omega[0][1],
+                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
+                        states[4].omega[0][2],
+                        states[5].omega[0][2],
+                        states[6].omega[0][2],
+                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -606,18 +875,30 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
+                        states[4].omega[1][0],
+                        states[5].omega[1][0],
+                        states[6].omega[1][0],
+                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
+                        states[4].omega[1][1],
+                        states[5].omega[1][1],
+                        states[6].omega[1][1],
+                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
+                        states[4].omega[1][2],
+                        states[5].omega[1][2],
+                        states[6].omega[1][2],
+                        states[7].omega[1][2],
                     ]),
                 ],
                 [
@@ -626,18 +907,30 @@ impl StateBatch {
                         states[1].omega[2][0],
                         states[2].omega[2][0],
                         states[3].omega[2][0],
+                        states[4].omega[2][0],
+                        states[5].omega[2][0],
+                        states[6].omega[2][0],
+                        states[7].omega[2][0],
                     ]),
                     Lanes([
                         states[0].omega[2][1],
                         states[1].omega[2][1],
                         states[2].omega[2][1],
                         states[3].omega[2][1],
+                        states[4].omega[2][1],
+                        states[5].omega[2][1],
+                        states[6].omega[2][1],
+                        states[7].omega[2][1],
                     ]),
                     Lanes([
                         states[0].omega[2][2],
                         states[1].omega[2][2],
                         states[2].omega[2][2],
                         states[3].omega[2][2],
+                        states[4].omega[2][2],
+                        states[5].omega[2][2],
+                        states[6].omega[2][2],
+                        states[7].omega[2][2],
                     ]),
                 ],
             ],
@@ -648,25 +941,46 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            f: Lanes([
+                inputs[0].f,
+                inputs[1].f,
+                inputs[2].f,
+                inputs[3].f,
+                inputs[4].f,
+                inputs[5].f,
+                inputs[6].f,
+                inputs[7].f,
+            ]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
+                    inputs[4].moment[0],
+                    inputs[5].moment[0],
+                    inputs[6].moment[0],
+                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
+                    inputs[4].moment[1],
+                    inputs[5].moment[1],
+                    inputs[6].moment[1],
+                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
+                    inputs[4].moment[2],
+                    inputs[5].moment[2],
+                    inputs[6].moment[2],
+                    inputs[7].moment[2],
                 ]),
             ],
         }
@@ -824,6 +1138,146 @@ impl AccelBatch {
                     self.tension[2].0[3],
                 ],
             },
+            Accel {
+                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[4],
+                    self.big_omega_dot[1].0[4],
+                    self.big_omega_dot[2].0[4],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[4],
+                        self.omega_dot[0][1].0[4],
+                        self.omega_dot[0][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[4],
+                        self.omega_dot[1][1].0[4],
+                        self.omega_dot[1][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[4],
+                        self.omega_dot[2][1].0[4],
+                        self.omega_dot[2][2].0[4],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
+                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
+                    [self.qdd[2][0].0[4], self.qdd[2][1].0[4], self.qdd[2][2].0[4]],
+                ],
+                tension: [
+                    self.tension[0].0[4],
+                    self.tension[1].0[4],
+                    self.tension[2].0[4],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[5],
+                    self.big_omega_dot[1].0[5],
+                    self.big_omega_dot[2].0[5],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[5],
+                        self.omega_dot[0][1].0[5],
+                        self.omega_dot[0][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[5],
+                        self.omega_dot[1][1].0[5],
+                        self.omega_dot[1][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[5],
+                        self.omega_dot[2][1].0[5],
+                        self.omega_dot[2][2].0[5],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
+                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
+                    [self.qdd[2][0].0[5], self.qdd[2][1].0[5], self.qdd[2][2].0[5]],
+                ],
+                tension: [
+                    self.tension[0].0[5],
+                    self.tension[1].0[5],
+                    self.tension[2].0[5],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[6],
+                    self.big_omega_dot[1].0[6],
+                    self.big_omega_dot[2].0[6],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[6],
+                        self.omega_dot[0][1].0[6],
+                        self.omega_dot[0][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[6],
+                        self.omega_dot[1][1].0[6],
+                        self.omega_dot[1][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[6],
+                        self.omega_dot[2][1].0[6],
+                        self.omega_dot[2][2].0[6],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
+                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
+                    [self.qdd[2][0].0[6], self.qdd[2][1].0[6], self.qdd[2][2].0[6]],
+                ],
+                tension: [
+                    self.tension[0].0[6],
+                    self.tension[1].0[6],
+                    self.tension[2].0[6],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[7],
+                    self.big_omega_dot[1].0[7],
+                    self.big_omega_dot[2].0[7],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[7],
+                        self.omega_dot[0][1].0[7],
+                        self.omega_dot[0][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[7],
+                        self.omega_dot[1][1].0[7],
+                        self.omega_dot[1][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[7],
+                        self.omega_dot[2][1].0[7],
+                        self.omega_dot[2][2].0[7],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
+                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
+                    [self.qdd[2][0].0[7], self.qdd[2][1].0[7], self.qdd[2][2].0[7]],
+                ],
+                tension: [
+                    self.tension[0].0[7],
+                    self.tension[1].0[7],
+                    self.tension[2].0[7],
+                ],
+            },
         ]
     }
 }
@@ -836,82 +1290,82 @@ impl Model {
         let mut out = Accel::ZERO;
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = k[10] * t1
-            + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t3: f64 = k[14]
+        let t2: f64 = k[14]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t4: f64 = t3 * k[18];
-        let t5: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t6: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t7: f64 = k[12] * t6;
-        let t8: f64 = k[15]
+        let t3: f64 = k[15]
             * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t9: f64 = t8 * k[19];
-        let tension_1: f64 = (k[11] * t5 + t2 * t4 + t7 * t9) * (1.0 / (k[17] - t3 * t4 - t8 * t9));
+        let t4: f64 = t2 * k[18];
+        let t5: f64 = t3 * k[19];
+        let t6: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t7: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t8: f64 = k[10] * t1
+            + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t9: f64 = k[12] * t7;
+        let t10: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t11: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t12: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let tension_1: f64 = (k[11] * t6 + t8 * t4 + t9 * t5) * (1.0 / (k[17] - t2 * t4 - t3 * t5));
         out.tension[1] = tension_1;
-        let tension_0: f64 = t2 * k[18] + t4 * tension_1;
+        let t13: f64 = s.q[1][0] * tension_1;
+        let t14: f64 = s.q[1][1] * tension_1;
+        let t15: f64 = s.q[1][2] * tension_1;
+        let t16: f64 = u.moment[0] - (s.big_omega[1] * t12 - s.big_omega[2] * t11);
+        let tension_0: f64 = t8 * k[18] + t4 * tension_1;
         out.tension[0] = tension_0;
-        let t10: f64 = s.q[0][0] * tension_0;
-        let t11: f64 = k[13] * (t10 - s.r[0][2] * u.f);
-        out.xdd[0] = t11;
-        let t12: f64 = s.q[0][1] * tension_0;
-        let t13: f64 = k[13] * (t12 - s.r[1][2] * u.f);
-        out.xdd[1] = t13;
-        let t14: f64 = s.q[0][2] * tension_0;
-        let t15: f64 = k[13] * (t14 - s.r[2][2] * u.f);
-        out.xdd[2] = k[9] + t15;
-        let t16: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t17: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t18: f64 = u.moment[0] - (s.big_omega[1] * t16 - s.big_omega[2] * t17);
-        let t19: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t20: f64 = u.moment[1] - (s.big_omega[2] * t19 - s.big_omega[0] * t16);
-        let t21: f64 = u.moment[2] - (s.big_omega[0] * t17 - s.big_omega[1] * t19);
-        out.big_omega_dot[0] = t18 * k[23] + t20 * k[24] + t21 * k[25];
-        out.big_omega_dot[1] = t18 * k[26] + t20 * k[27] + t21 * k[28];
-        out.big_omega_dot[2] = t18 * k[29] + t20 * k[30] + t21 * k[31];
-        let t22: f64 = s.q[1][2] * tension_1;
-        let t23: f64 = k[14] * (t22 - t14);
-        let t24: f64 = k[20] * (t23 - t15);
-        out.qdd[0][2] = t24;
-        let t25: f64 = s.q[1][1] * tension_1;
-        let t26: f64 = k[14] * (t25 - t12);
-        let t27: f64 = k[20] * (t26 - t13);
-        out.qdd[0][1] = t27;
-        out.omega_dot[0][0] = s.q[0][1] * t24 - s.q[0][2] * t27;
-        let t28: f64 = s.q[1][0] * tension_1;
-        let t29: f64 = k[14] * (t28 - t10);
-        let t30: f64 = k[20] * (t29 - t11);
-        out.qdd[0][0] = t30;
-        out.omega_dot[0][1] = s.q[0][2] * t30 - s.q[0][0] * t24;
-        out.omega_dot[0][2] = s.q[0][0] * t27 - s.q[0][1] * t30;
-        let tension_2: f64 = t7 * k[19] + t9 * tension_1;
+        let tension_2: f64 = t9 * k[19] + t5 * tension_1;
         out.tension[2] = tension_2;
-        let t31: f64 = s.q[2][2] * tension_2;
-        let t32: f64 = k[15] * (t31 - t22);
-        let t33: f64 = k[21] * (t32 - t23);
-        out.qdd[1][2] = t33;
-        let t34: f64 = s.q[2][1] * tension_2;
-        let t35: f64 = k[15] * (t34 - t25);
-        let t36: f64 = k[21] * (t35 - t26);
-        out.qdd[1][1] = t36;
-        out.omega_dot[1][0] = s.q[1][1] * t33 - s.q[1][2] * t36;
-        let t37: f64 = s.q[2][0] * tension_2;
-        let t38: f64 = k[15] * (t37 - t28);
-        let t39: f64 = k[21] * (t38 - t29);
-        out.qdd[1][0] = t39;
-        out.omega_dot[1][1] = s.q[1][2] * t39 - s.q[1][0] * t33;
-        out.omega_dot[1][2] = s.q[1][0] * t36 - s.q[1][1] * t39;
-        let t40: f64 = k[22] * (-(k[16] * t31) - t32);
-        out.qdd[2][2] = t40;
-        let t41: f64 = k[22] * (-(k[16] * t34) - t35);
+        let t17: f64 = u.moment[1] - (s.big_omega[2] * t10 - s.big_omega[0] * t12);
+        let t18: f64 = u.moment[2] - (s.big_omega[0] * t11 - s.big_omega[1] * t10);
+        let t19: f64 = s.q[0][0] * tension_0;
+        let t20: f64 = s.q[0][1] * tension_0;
+        let t21: f64 = s.q[0][2] * tension_0;
+        let t22: f64 = s.q[2][0] * tension_2;
+        let t23: f64 = s.q[2][1] * tension_2;
+        let t24: f64 = s.q[2][2] * tension_2;
+        let t25: f64 = k[13] * (t19 - s.r[0][2] * u.f);
+        out.xdd[0] = t25;
+        let t26: f64 = k[13] * (t20 - s.r[1][2] * u.f);
+        out.xdd[1] = t26;
+        let t27: f64 = k[13] * (t21 - s.r[2][2] * u.f);
+        let t28: f64 = k[14] * (t13 - t19);
+        let t29: f64 = k[14] * (t14 - t20);
+        let t30: f64 = k[14] * (t15 - t21);
+        let t31: f64 = k[15] * (t22 - t13);
+        let t32: f64 = k[15] * (t23 - t14);
+        let t33: f64 = k[15] * (t24 - t15);
+        let t34: f64 = k[20] * (t28 - t25);
+        out.qdd[0][0] = t34;
+        let t35: f64 = k[20] * (t29 - t26);
+        out.qdd[0][1] = t35;
+        let t36: f64 = k[20] * (t30 - t27);
+        out.qdd[0][2] = t36;
+        let t37: f64 = k[21] * (t31 - t28);
+        out.qdd[1][0] = t37;
+        let t38: f64 = k[21] * (t32 - t29);
+        out.qdd[1][1] = t38;
+        let t39: f64 = k[21] * (t33 - t30);
+        out.qdd[1][2] = t39;
+        let t40: f64 = k[22] * (-(k[16] * t22) - t31);
+        out.qdd[2][0] = t40;
+        let t41: f64 = k[22] * (-(k[16] * t23) - t32);
         out.qdd[2][1] = t41;
-        out.omega_dot[2][0] = s.q[2][1] * t40 - s.q[2][2] * t41;
-        let t42: f64 = k[22] * (-(k[16] * t37) - t38);
-        out.qdd[2][0] = t42;
-        out.omega_dot[2][1] = s.q[2][2] * t42 - s.q[2][0] * t40;
-        out.omega_dot[2][2] = s.q[2][0] * t41 - s.q[2][1] * t42;
+        let t42: f64 = k[22] * (-(k[16] * t24) - t33);
+        out.qdd[2][2] = t42;
+        out.omega_dot[0][0] = s.q[0][1] * t36 - s.q[0][2] * t35;
+        out.omega_dot[0][1] = s.q[0][2] * t34 - s.q[0][0] * t36;
+        out.omega_dot[0][2] = s.q[0][0] * t35 - s.q[0][1] * t34;
+        out.omega_dot[1][0] = s.q[1][1] * t39 - s.q[1][2] * t38;
+        out.omega_dot[1][1] = s.q[1][2] * t37 - s.q[1][0] * t39;
+        out.omega_dot[1][2] = s.q[1][0] * t38 - s.q[1][1] * t37;
+        out.omega_dot[2][0] = s.q[2][1] * t42 - s.q[2][2] * t41;
+        out.omega_dot[2][1] = s.q[2][2] * t40 - s.q[2][0] * t42;
+        out.omega_dot[2][2] = s.q[2][0] * t41 - s.q[2][1] * t40;
+        out.xdd[2] = k[9] + t27;
+        out.big_omega_dot[0] = t16 * k[23] + t17 * k[24] + t18 * k[25];
+        out.big_omega_dot[1] = t16 * k[26] + t17 * k[27] + t18 * k[28];
+        out.big_omega_dot[2] = t16 * k[29] + t17 * k[30] + t18 * k[31];
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -4274,19 +4728,25 @@ pub struct BatchModel {
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
-    /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    /// Every field of `out` is overwritten.
+    /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
+    /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
+    /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
+    /// field of `out` is overwritten.
     pub fn forward_dynamics_batch(
         &self,
         s: &StateBatch,
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        if cfg!(all(target_arch = "x86_64", target_feature = "avx512f")) {
+            self.forward_dynamics_lanes(s, u, out)
+        } else {
+            self.forward_dynamics_half::<0>(s, u, out);
+            self.forward_dynamics_half::<1>(s, u, out);
+        }
     }
     /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-    /// build target: 256-bit instructions, bit-identical results.
+    /// build target: one 256-bit register per [`Half`], bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -4299,12 +4759,29 @@ impl BatchModel {
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        self.forward_dynamics_half::<0>(s, u, out);
+        self.forward_dynamics_half::<1>(s, u, out);
     }
-    /// The body of the batch entry points, inlined into each.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
+    /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
+    /// calling it from code compiled without AVX-512F is therefore `unsafe`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub fn forward_dynamics_batch_avx512(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_lanes(s, u, out)
+    }
+    /// The batch body on all the lanes, inlined into the entry points.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(
+    fn forward_dynamics_lanes(
         &self,
         s: &StateBatch,
         u: &InputBatch,
@@ -4390,5 +4867,111 @@ impl BatchModel {
         out.qdd[2][0] = t42;
         out.omega_dot[2][1] = s.q[2][2] * t42 - s.q[2][0] * t40;
         out.omega_dot[2][2] = s.q[2][0] * t41 - s.q[2][1] * t42;
+    }
+    /// The batch body on half `H` of the lanes (`H` = 0 or 1), inlined into the entry
+    /// points.
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    fn forward_dynamics_half<const H: usize>(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        let k = &self.k;
+        let t1: Half = s.omega[0][0].half::<H>() * s.omega[0][0].half::<H>()
+            + s.omega[0][1].half::<H>() * s.omega[0][1].half::<H>();
+        let t2: Half = s.r[0][2].half::<H>() * s.q[0][0].half::<H>()
+            + s.r[1][2].half::<H>() * s.q[0][1].half::<H>();
+        let t3: Half = k[10].half::<H>() * (t1 + s.omega[0][2].half::<H>() * s.omega[0][2].half::<H>())
+            + u.f.half::<H>() * k[13].half::<H>() * (t2 + s.r[2][2].half::<H>() * s.q[0][2].half::<H>());
+        let t4: Half = s.q[0][0].half::<H>() * s.q[1][0].half::<H>()
+            + s.q[0][1].half::<H>() * s.q[1][1].half::<H>();
+        let t5: Half = k[14].half::<H>() * (t4 + s.q[0][2].half::<H>() * s.q[1][2].half::<H>());
+        let t6: Half = t5 * k[18].half::<H>();
+        let t7: Half = s.omega[1][0].half::<H>() * s.omega[1][0].half::<H>()
+            + s.omega[1][1].half::<H>() * s.omega[1][1].half::<H>();
+        let t8: Half = s.omega[2][0].half::<H>() * s.omega[2][0].half::<H>()
+            + s.omega[2][1].half::<H>() * s.omega[2][1].half::<H>();
+        let t9: Half = k[12].half::<H>()
+            * (t8 + s.omega[2][2].half::<H>() * s.omega[2][2].half::<H>());
+        let t10: Half = s.q[1][0].half::<H>() * s.q[2][0].half::<H>()
+            + s.q[1][1].half::<H>() * s.q[2][1].half::<H>();
+        let t11: Half = k[15].half::<H>() * (t10 + s.q[1][2].half::<H>() * s.q[2][2].half::<H>());
+        let t12: Half = t11 * k[19].half::<H>();
+        let t13: Half = k[11].half::<H>() * (t7 + s.omega[1][2].half::<H>() * s.omega[1][2].half::<H>())
+            + t3 * t6 + t9 * t12;
+        let tension_1: Half = t13 * (Half::splat(1.0) / (k[17].half::<H>() - t5 * t6 - t11 * t12));
+        out.tension[1].set_half::<H>(tension_1);
+        let tension_0: Half = t3 * k[18].half::<H>() + t6 * tension_1;
+        out.tension[0].set_half::<H>(tension_0);
+        let t14: Half = s.q[0][0].half::<H>() * tension_0;
+        let t15: Half = k[13].half::<H>() * (t14 - s.r[0][2].half::<H>() * u.f.half::<H>());
+        out.xdd[0].set_half::<H>(t15);
+        let t16: Half = s.q[0][1].half::<H>() * tension_0;
+        let t17: Half = k[13].half::<H>() * (t16 - s.r[1][2].half::<H>() * u.f.half::<H>());
+        out.xdd[1].set_half::<H>(t17);
+        let t18: Half = s.q[0][2].half::<H>() * tension_0;
+        let t19: Half = k[13].half::<H>() * (t18 - s.r[2][2].half::<H>() * u.f.half::<H>());
+        out.xdd[2].set_half::<H>(k[9].half::<H>() + t19);
+        let t20: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
+            + k[7].half::<H>() * s.big_omega[1].half::<H>();
+        let t21: Half = t20 + k[8].half::<H>() * s.big_omega[2].half::<H>();
+        let t22: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
+            + k[4].half::<H>() * s.big_omega[1].half::<H>();
+        let t23: Half = t22 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t24: Half = u.moment[0].half::<H>()
+            - (s.big_omega[1].half::<H>() * t21 - s.big_omega[2].half::<H>() * t23);
+        let t25: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
+            + k[1].half::<H>() * s.big_omega[1].half::<H>();
+        let t26: Half = t25 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+        let t27: Half = u.moment[1].half::<H>()
+            - (s.big_omega[2].half::<H>() * t26 - s.big_omega[0].half::<H>() * t21);
+        let t28: Half = u.moment[2].half::<H>()
+            - (s.big_omega[0].half::<H>() * t23 - s.big_omega[1].half::<H>() * t26);
+        out.big_omega_dot[0].set_half::<H>(t24 * k[23].half::<H>() + t27 * k[24].half::<H>() + t28 * k[25].half::<H>());
+        out.big_omega_dot[1].set_half::<H>(t24 * k[26].half::<H>() + t27 * k[27].half::<H>() + t28 * k[28].half::<H>());
+        out.big_omega_dot[2].set_half::<H>(t24 * k[29].half::<H>() + t27 * k[30].half::<H>() + t28 * k[31].half::<H>());
+        let t29: Half = s.q[1][2].half::<H>() * tension_1;
+        let t30: Half = k[14].half::<H>() * (t29 - t18);
+        let t31: Half = k[20].half::<H>() * (t30 - t19);
+        out.qdd[0][2].set_half::<H>(t31);
+        let t32: Half = s.q[1][1].half::<H>() * tension_1;
+        let t33: Half = k[14].half::<H>() * (t32 - t16);
+        let t34: Half = k[20].half::<H>() * (t33 - t17);
+        out.qdd[0][1].set_half::<H>(t34);
+        out.omega_dot[0][0].set_half::<H>(s.q[0][1].half::<H>() * t31 - s.q[0][2].half::<H>() * t34);
+        let t35: Half = s.q[1][0].half::<H>() * tension_1;
+        let t36: Half = k[14].half::<H>() * (t35 - t14);
+        let t37: Half = k[20].half::<H>() * (t36 - t15);
+        out.qdd[0][0].set_half::<H>(t37);
+        out.omega_dot[0][1].set_half::<H>(s.q[0][2].half::<H>() * t37 - s.q[0][0].half::<H>() * t31);
+        out.omega_dot[0][2].set_half::<H>(s.q[0][0].half::<H>() * t34 - s.q[0][1].half::<H>() * t37);
+        let tension_2: Half = t9 * k[19].half::<H>() + t12 * tension_1;
+        out.tension[2].set_half::<H>(tension_2);
+        let t38: Half = s.q[2][2].half::<H>() * tension_2;
+        let t39: Half = k[15].half::<H>() * (t38 - t29);
+        let t40: Half = k[21].half::<H>() * (t39 - t30);
+        out.qdd[1][2].set_half::<H>(t40);
+        let t41: Half = s.q[2][1].half::<H>() * tension_2;
+        let t42: Half = k[15].half::<H>() * (t41 - t32);
+        let t43: Half = k[21].half::<H>() * (t42 - t33);
+        out.qdd[1][1].set_half::<H>(t43);
+        out.omega_dot[1][0].set_half::<H>(s.q[1][1].half::<H>() * t40 - s.q[1][2].half::<H>() * t43);
+        let t44: Half = s.q[2][0].half::<H>() * tension_2;
+        let t45: Half = k[15].half::<H>() * (t44 - t35);
+        let t46: Half = k[21].half::<H>() * (t45 - t36);
+        out.qdd[1][0].set_half::<H>(t46);
+        out.omega_dot[1][1].set_half::<H>(s.q[1][2].half::<H>() * t46 - s.q[1][0].half::<H>() * t40);
+        out.omega_dot[1][2].set_half::<H>(s.q[1][0].half::<H>() * t43 - s.q[1][1].half::<H>() * t46);
+        let t47: Half = k[22].half::<H>() * (-(k[16].half::<H>() * t38) - t39);
+        out.qdd[2][2].set_half::<H>(t47);
+        let t48: Half = k[22].half::<H>() * (-(k[16].half::<H>() * t41) - t42);
+        out.qdd[2][1].set_half::<H>(t48);
+        out.omega_dot[2][0].set_half::<H>(s.q[2][1].half::<H>() * t47 - s.q[2][2].half::<H>() * t48);
+        let t49: Half = k[22].half::<H>() * (-(k[16].half::<H>() * t44) - t45);
+        out.qdd[2][0].set_half::<H>(t49);
+        out.omega_dot[2][1].set_half::<H>(s.q[2][2].half::<H>() * t49 - s.q[2][0].half::<H>() * t47);
+        out.omega_dot[2][2].set_half::<H>(s.q[2][0].half::<H>() * t48 - s.q[2][1].half::<H>() * t49);
     }
 }

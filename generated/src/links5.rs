@@ -327,7 +327,9 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
+/// Number of states in a [`Half`] of a batch.
+pub const HALF: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -336,6 +338,32 @@ impl Lanes {
     #[inline(always)]
     pub const fn splat(v: Real) -> Lanes {
         Lanes([v; LANES])
+    }
+    /// Lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1).
+    #[inline(always)]
+    pub fn half<const H: usize>(&self) -> Half {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            Half([self.0[0], self.0[1], self.0[2], self.0[3]])
+        } else {
+            Half([self.0[4], self.0[5], self.0[6], self.0[7]])
+        }
+    }
+    /// Overwrites lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1) with `v`.
+    #[inline(always)]
+    pub fn set_half<const H: usize>(&mut self, v: Half) {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            self.0[0] = v.0[0];
+            self.0[1] = v.0[1];
+            self.0[2] = v.0[2];
+            self.0[3] = v.0[3];
+        } else {
+            self.0[4] = v.0[0];
+            self.0[5] = v.0[1];
+            self.0[6] = v.0[2];
+            self.0[7] = v.0[3];
+        }
     }
 }
 impl core::ops::Add for Lanes {
@@ -347,6 +375,10 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
+            self.0[4] + o.0[4],
+            self.0[5] + o.0[5],
+            self.0[6] + o.0[6],
+            self.0[7] + o.0[7],
         ])
     }
 }
@@ -359,6 +391,10 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
+            self.0[4] - o.0[4],
+            self.0[5] - o.0[5],
+            self.0[6] - o.0[6],
+            self.0[7] - o.0[7],
         ])
     }
 }
@@ -371,6 +407,10 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
+            self.0[4] * o.0[4],
+            self.0[5] * o.0[5],
+            self.0[6] * o.0[6],
+            self.0[7] * o.0[7],
         ])
     }
 }
@@ -383,6 +423,10 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
+            self.0[4] / o.0[4],
+            self.0[5] / o.0[5],
+            self.0[6] / o.0[6],
+            self.0[7] / o.0[7],
         ])
     }
 }
@@ -390,7 +434,82 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
+        Lanes([
+            -self.0[0],
+            -self.0[1],
+            -self.0[2],
+            -self.0[3],
+            -self.0[4],
+            -self.0[5],
+            -self.0[6],
+            -self.0[7],
+        ])
+    }
+}
+/// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
+/// and AVX2 entry points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Half(pub [Real; HALF]);
+impl Half {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Half {
+        Half([v; HALF])
+    }
+}
+impl core::ops::Add for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn add(self, o: Half) -> Half {
+        Half([
+            self.0[0] + o.0[0],
+            self.0[1] + o.0[1],
+            self.0[2] + o.0[2],
+            self.0[3] + o.0[3],
+        ])
+    }
+}
+impl core::ops::Sub for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn sub(self, o: Half) -> Half {
+        Half([
+            self.0[0] - o.0[0],
+            self.0[1] - o.0[1],
+            self.0[2] - o.0[2],
+            self.0[3] - o.0[3],
+        ])
+    }
+}
+impl core::ops::Mul for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn mul(self, o: Half) -> Half {
+        Half([
+            self.0[0] * o.0[0],
+            self.0[1] * o.0[1],
+            self.0[2] * o.0[2],
+            self.0[3] * o.0[3],
+        ])
+    }
+}
+impl core::ops::Div for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn div(self, o: Half) -> Half {
+        Half([
+            self.0[0] / o.0[0],
+            self.0[1] / o.0[1],
+            self.0[2] / o.0[2],
+            self.0[3] / o.0[3],
+        ])
+    }
+}
+impl core::ops::Neg for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn neg(self) -> Half {
+        Half([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -436,14 +555,68 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
-                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
-                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+                Lanes([
+                    states[0].x[0],
+                    states[1].x[0],
+                    states[2].x[0],
+                    states[3].x[0],
+                    states[4].x[0],
+                    states[5].x[0],
+                    states[6].x[0],
+                    states[7].x[0],
+                ]),
+                Lanes([
+                    states[0].x[1],
+                    states[1].x[1],
+                    states[2].x[1],
+                    states[3].x[1],
+                    states[4].x[1],
+                    states[5].x[1],
+                    states[6].x[1],
+                    states[7].x[1],
+                ]),
+                Lanes([
+                    states[0].x[2],
+                    states[1].x[2],
+                    states[2].x[2],
+                    states[3].x[2],
+                    states[4].x[2],
+                    states[5].x[2],
+                    states[6].x[2],
+                    states[7].x[2],
+                ]),
             ],
             v: [
-                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
-                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
-                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+                Lanes([
+                    states[0].v[0],
+                    states[1].v[0],
+                    states[2].v[0],
+                    states[3].v[0],
+                    states[4].v[0],
+                    states[5].v[0],
+                    states[6].v[0],
+                    states[7].v[0],
+                ]),
+                Lanes([
+                    states[0].v[1],
+                    states[1].v[1],
+                    states[2].v[1],
+                    states[3].v[1],
+                    states[4].v[1],
+                    states[5].v[1],
+                    states[6].v[1],
+                    states[7].v[1],
+                ]),
+                Lanes([
+                    states[0].v[2],
+                    states[1].v[2],
+                    states[2].v[2],
+                    states[3].v[2],
+                    states[4].v[2],
+                    states[5].v[2],
+                    states[6].v[2],
+                    states[7].v[2],
+                ]),
             ],
             r: [
                 [
@@ -452,18 +625,30 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
+                        states[4].r[0][0],
+                        states[5].r[0][0],
+                        states[6].r[0][0],
+                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
+                        states[4].r[0][1],
+                        states[5].r[0][1],
+                        states[6].r[0][1],
+                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
+                        states[4].r[0][2],
+                        states[5].r[0][2],
+                        states[6].r[0][2],
+                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -472,18 +657,30 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
+                        states[4].r[1][0],
+                        states[5].r[1][0],
+                        states[6].r[1][0],
+                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
+                        states[4].r[1][1],
+                        states[5].r[1][1],
+                        states[6].r[1][1],
+                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
+                        states[4].r[1][2],
+                        states[5].r[1][2],
+                        states[6].r[1][2],
+                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -492,18 +689,30 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
+                        states[4].r[2][0],
+                        states[5].r[2][0],
+                        states[6].r[2][0],
+                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
+                        states[4].r[2][1],
+                        states[5].r[2][1],
+                        states[6].r[2][1],
+                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
+                        states[4].r[2][2],
+                        states[5].r[2][2],
+                        states[6].r[2][2],
+                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -513,18 +722,30 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
+                    states[4].big_omega[0],
+                    states[5].big_omega[0],
+                    states[6].big_omega[0],
+                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
+                    states[4].big_omega[1],
+                    states[5].big_omega[1],
+                    states[6].big_omega[1],
+                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
+                    states[4].big_omega[2],
+                    states[5].big_omega[2],
+                    states[6].big_omega[2],
+                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -534,18 +755,30 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
+                        states[4].q[0][0],
+                        states[5].q[0][0],
+                        states[6].q[0][0],
+                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
+                        states[4].q[0][1],
+                        states[5].q[0][1],
+                        states[6].q[0][1],
+                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
+                        states[4].q[0][2],
+                        states[5].q[0][2],
+                        states[6].q[0][2],
+                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -554,18 +787,30 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
+                        states[4].q[1][0],
+                        states[5].q[1][0],
+                        states[6].q[1][0],
+                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
+                        states[4].q[1][1],
+                        states[5].q[1][1],
+                        states[6].q[1][1],
+                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
+                        states[4].q[1][2],
+                        states[5].q[1][2],
+                        states[6].q[1][2],
+                        states[7].q[1][2],
                     ]),
                 ],
                 [
@@ -574,18 +819,30 @@ impl StateBatch {
                         states[1].q[2][0],
                         states[2].q[2][0],
                         states[3].q[2][0],
+                        states[4].q[2][0],
+                        states[5].q[2][0],
+                        states[6].q[2][0],
+                        states[7].q[2][0],
                     ]),
                     Lanes([
                         states[0].q[2][1],
                         states[1].q[2][1],
                         states[2].q[2][1],
                         states[3].q[2][1],
+                        states[4].q[2][1],
+                        states[5].q[2][1],
+                        states[6].q[2][1],
+                        states[7].q[2][1],
                     ]),
                     Lanes([
                         states[0].q[2][2],
                         states[1].q[2][2],
                         states[2].q[2][2],
                         states[3].q[2][2],
+                        states[4].q[2][2],
+                        states[5].q[2][2],
+                        states[6].q[2][2],
+                        states[7].q[2][2],
                     ]),
                 ],
                 [
@@ -594,18 +851,30 @@ impl StateBatch {
                         states[1].q[3][0],
                         states[2].q[3][0],
                         states[3].q[3][0],
+                        states[4].q[3][0],
+                        states[5].q[3][0],
+                        states[6].q[3][0],
+                        states[7].q[3][0],
                     ]),
                     Lanes([
                         states[0].q[3][1],
                         states[1].q[3][1],
                         states[2].q[3][1],
                         states[3].q[3][1],
+                        states[4].q[3][1],
+                        states[5].q[3][1],
+                        states[6].q[3][1],
+                        states[7].q[3][1],
                     ]),
                     Lanes([
                         states[0].q[3][2],
                         states[1].q[3][2],
                         states[2].q[3][2],
                         states[3].q[3][2],
+                        states[4].q[3][2],
+                        states[5].q[3][2],
+                        states[6].q[3][2],
+                        states[7].q[3][2],
                     ]),
                 ],
                 [
@@ -614,18 +883,30 @@ impl StateBatch {
                         states[1].q[4][0],
                         states[2].q[4][0],
                         states[3].q[4][0],
+                        states[4].q[4][0],
+                        states[5].q[4][0],
+                        states[6].q[4][0],
+                        states[7].q[4][0],
                     ]),
                     Lanes([
                         states[0].q[4][1],
                         states[1].q[4][1],
                         states[2].q[4][1],
                         states[3].q[4][1],
+                        states[4].q[4][1],
+                        states[5].q[4][1],
+                        states[6].q[4][1],
+                        states[7].q[4][1],
                     ]),
                     Lanes([
                         states[0].q[4][2],
                         states[1].q[4][2],
                         states[2].q[4][2],
                         states[3].q[4][2],
+                        states[4].q[4][2],
+                        states[5].q[4][2],
+                        states[6].q[4][2],
+                        states[7].q[4][2],
                     ]),
                 ],
             ],
@@ -636,18 +917,30 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
+                        states[4].omega[0][0],
+                        states[5].omega[0][0],
+                        states[6].omega[0][0],
+                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
+                        states[4].omega[0][1],
+                        states[5].omega[0][1],
+                        states[6].omega[0][1],
+                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
+                        states[4].omega[0][2],
+                        states[5].omega[0][2],
+                        states[6].omega[0][2],
+                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -656,18 +949,30 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
+                        states[4].omega[1][0],
+                        states[5].omega[1][0],
+                        states[6].omega[1][0],
+                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
+                        states[4].omega[1][1],
+                        states[5].omega[1][1],
+                        states[6].omega[1][1],
+                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
+                        states[4].omega[1][2],
+                        states[5].omega[1][2],
+                        states[6].omega[1][2],
+                        states[7].omega[1][2],
                     ]),
                 ],
                 [
@@ -676,18 +981,30 @@ impl StateBatch {
                         states[1].omega[2][0],
                         states[2].omega[2][0],
                         states[3].omega[2][0],
+                        states[4].omega[2][0],
+                        states[5].omega[2][0],
+                        states[6].omega[2][0],
+                        states[7].omega[2][0],
                     ]),
                     Lanes([
                         states[0].omega[2][1],
                         states[1].omega[2][1],
                         states[2].omega[2][1],
                         states[3].omega[2][1],
+                        states[4].omega[2][1],
+                        states[5].omega[2][1],
+                        states[6].omega[2][1],
+                        states[7].omega[2][1],
                     ]),
                     Lanes([
                         states[0].omega[2][2],
                         states[1].omega[2][2],
                         states[2].omega[2][2],
                         states[3].omega[2][2],
+                        states[4].omega[2][2],
+                        states[5].omega[2][2],
+                        states[6].omega[2][2],
+                        states[7].omega[2][2],
                     ]),
                 ],
                 [
@@ -696,18 +1013,30 @@ impl StateBatch {
                         states[1].omega[3][0],
                         states[2].omega[3][0],
                         states[3].omega[3][0],
+                        states[4].omega[3][0],
+                        states[5].omega[3][0],
+                        states[6].omega[3][0],
+                        states[7].omega[3][0],
                     ]),
                     Lanes([
                         states[0].omega[3][1],
                         states[1].omega[3][1],
                         states[2].omega[3][1],
                         states[3].omega[3][1],
+                        states[4].omega[3][1],
+                        states[5].omega[3][1],
+                        states[6].omega[3][1],
+                        states[7].omega[3][1],
                     ]),
                     Lanes([
                         states[0].omega[3][2],
                         states[1].omega[3][2],
                         states[2].omega[3][2],
                         states[3].omega[3][2],
+                        states[4].omega[3][2],
+                        states[5].omega[3][2],
+                        states[6].omega[3][2],
+                        states[7].omega[3][2],
                     ]),
                 ],
                 [
@@ -716,18 +1045,30 @@ impl StateBatch {
                         states[1].omega[4][0],
                         states[2].omega[4][0],
                         states[3].omega[4][0],
+                        states[4].omega[4][0],
+                        states[5].omega[4][0],
+                        states[6].omega[4][0],
+                        states[7].omega[4][0],
                     ]),
                     Lanes([
                         states[0].omega[4][1],
                         states[1].omega[4][1],
                         states[2].omega[4][1],
                         states[3].omega[4][1],
+                        states[4].omega[4][1],
+                        states[5].omega[4][1],
+                        states[6].omega[4][1],
+                        states[7].omega[4][1],
                     ]),
                     Lanes([
                         states[0].omega[4][2],
                         states[1].omega[4][2],
                         states[2].omega[4][2],
                         states[3].omega[4][2],
+                        states[4].omega[4][2],
+                        states[5].omega[4][2],
+                        states[6].omega[4][2],
+                        states[7].omega[4][2],
                     ]),
                 ],
             ],
@@ -738,25 +1079,46 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            f: Lanes([
+                inputs[0].f,
+                inputs[1].f,
+                inputs[2].f,
+                inputs[3].f,
+                inputs[4].f,
+                inputs[5].f,
+                inputs[6].f,
+                inputs[7].f,
+            ]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
+                    inputs[4].moment[0],
+                    inputs[5].moment[0],
+                    inputs[6].moment[0],
+                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
+                    inputs[4].moment[1],
+                    inputs[5].moment[1],
+                    inputs[6].moment[1],
+                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
+                    inputs[4].moment[2],
+                    inputs[5].moment[2],
+                    inputs[6].moment[2],
+                    inputs[7].moment[2],
                 ]),
             ],
         }
@@ -970,6 +1332,202 @@ impl AccelBatch {
                     self.tension[4].0[3],
                 ],
             },
+            Accel {
+                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[4],
+                    self.big_omega_dot[1].0[4],
+                    self.big_omega_dot[2].0[4],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[4],
+                        self.omega_dot[0][1].0[4],
+                        self.omega_dot[0][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[4],
+                        self.omega_dot[1][1].0[4],
+                        self.omega_dot[1][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[4],
+                        self.omega_dot[2][1].0[4],
+                        self.omega_dot[2][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[4],
+                        self.omega_dot[3][1].0[4],
+                        self.omega_dot[3][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[4],
+                        self.omega_dot[4][1].0[4],
+                        self.omega_dot[4][2].0[4],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
+                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
+                    [self.qdd[2][0].0[4], self.qdd[2][1].0[4], self.qdd[2][2].0[4]],
+                    [self.qdd[3][0].0[4], self.qdd[3][1].0[4], self.qdd[3][2].0[4]],
+                    [self.qdd[4][0].0[4], self.qdd[4][1].0[4], self.qdd[4][2].0[4]],
+                ],
+                tension: [
+                    self.tension[0].0[4],
+                    self.tension[1].0[4],
+                    self.tension[2].0[4],
+                    self.tension[3].0[4],
+                    self.tension[4].0[4],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[5],
+                    self.big_omega_dot[1].0[5],
+                    self.big_omega_dot[2].0[5],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[5],
+                        self.omega_dot[0][1].0[5],
+                        self.omega_dot[0][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[5],
+                        self.omega_dot[1][1].0[5],
+                        self.omega_dot[1][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[5],
+                        self.omega_dot[2][1].0[5],
+                        self.omega_dot[2][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[5],
+                        self.omega_dot[3][1].0[5],
+                        self.omega_dot[3][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[5],
+                        self.omega_dot[4][1].0[5],
+                        self.omega_dot[4][2].0[5],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
+                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
+                    [self.qdd[2][0].0[5], self.qdd[2][1].0[5], self.qdd[2][2].0[5]],
+                    [self.qdd[3][0].0[5], self.qdd[3][1].0[5], self.qdd[3][2].0[5]],
+                    [self.qdd[4][0].0[5], self.qdd[4][1].0[5], self.qdd[4][2].0[5]],
+                ],
+                tension: [
+                    self.tension[0].0[5],
+                    self.tension[1].0[5],
+                    self.tension[2].0[5],
+                    self.tension[3].0[5],
+                    self.tension[4].0[5],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[6],
+                    self.big_omega_dot[1].0[6],
+                    self.big_omega_dot[2].0[6],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[6],
+                        self.omega_dot[0][1].0[6],
+                        self.omega_dot[0][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[6],
+                        self.omega_dot[1][1].0[6],
+                        self.omega_dot[1][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[6],
+                        self.omega_dot[2][1].0[6],
+                        self.omega_dot[2][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[6],
+                        self.omega_dot[3][1].0[6],
+                        self.omega_dot[3][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[6],
+                        self.omega_dot[4][1].0[6],
+                        self.omega_dot[4][2].0[6],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
+                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
+                    [self.qdd[2][0].0[6], self.qdd[2][1].0[6], self.qdd[2][2].0[6]],
+                    [self.qdd[3][0].0[6], self.qdd[3][1].0[6], self.qdd[3][2].0[6]],
+                    [self.qdd[4][0].0[6], self.qdd[4][1].0[6], self.qdd[4][2].0[6]],
+                ],
+                tension: [
+                    self.tension[0].0[6],
+                    self.tension[1].0[6],
+                    self.tension[2].0[6],
+                    self.tension[3].0[6],
+                    self.tension[4].0[6],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[7],
+                    self.big_omega_dot[1].0[7],
+                    self.big_omega_dot[2].0[7],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[7],
+                        self.omega_dot[0][1].0[7],
+                        self.omega_dot[0][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[7],
+                        self.omega_dot[1][1].0[7],
+                        self.omega_dot[1][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[7],
+                        self.omega_dot[2][1].0[7],
+                        self.omega_dot[2][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[7],
+                        self.omega_dot[3][1].0[7],
+                        self.omega_dot[3][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[7],
+                        self.omega_dot[4][1].0[7],
+                        self.omega_dot[4][2].0[7],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
+                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
+                    [self.qdd[2][0].0[7], self.qdd[2][1].0[7], self.qdd[2][2].0[7]],
+                    [self.qdd[3][0].0[7], self.qdd[3][1].0[7], self.qdd[3][2].0[7]],
+                    [self.qdd[4][0].0[7], self.qdd[4][1].0[7], self.qdd[4][2].0[7]],
+                ],
+                tension: [
+                    self.tension[0].0[7],
+                    self.tension[1].0[7],
+                    self.tension[2].0[7],
+                    self.tension[3].0[7],
+                    self.tension[4].0[7],
+                ],
+            },
         ]
     }
 }
@@ -980,133 +1538,133 @@ impl Model {
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
         let mut out = Accel::ZERO;
-        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = k[10] * t1
-            + u.f * k[15] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t3: f64 = k[16]
+        let t1: f64 = k[16]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t4: f64 = t3 * k[24];
-        let t5: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t6: f64 = k[11] * t5 + t2 * t4;
-        let t7: f64 = 1.0 / (k[21] - t3 * t4);
-        let t8: f64 = k[17]
-            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t9: f64 = t8 * t7;
-        let t10: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t11: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
-            + s.omega[3][2] * s.omega[3][2];
-        let t12: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
-            + s.omega[4][2] * s.omega[4][2];
-        let t13: f64 = k[14] * t12;
-        let t14: f64 = k[19]
+        let t2: f64 = k[19]
             * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
-        let t15: f64 = t14 * k[25];
-        let t16: f64 = k[13] * t11 + t13 * t15;
-        let t17: f64 = k[18]
+        let t3: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t4: f64 = t1 * k[24];
+        let t5: f64 = t2 * k[25];
+        let t6: f64 = k[18]
             * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
-        let t18: f64 = 1.0 / (k[23] - t14 * t15);
-        let t19: f64 = t17 * t18;
-        let tension_2: f64 = (k[12] * t10 + t6 * t9 + t16 * t19)
-            * (1.0 / (k[22] - t8 * t9 - t17 * t19));
+        let t7: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t8: f64 = 1.0 / (k[21] - t1 * t4);
+        let t9: f64 = 1.0 / (k[23] - t2 * t5);
+        let t10: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t11: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t12: f64 = k[10] * t7
+            + u.f * k[15] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t13: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t14: f64 = k[14] * t11;
+        let t15: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t16: f64 = k[11] * t10 + t12 * t4;
+        let t17: f64 = t3 * t8;
+        let t18: f64 = t6 * t9;
+        let t19: f64 = k[13] * t13 + t14 * t5;
+        let t20: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t21: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t22: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let tension_2: f64 = (k[12] * t15 + t16 * t17 + t19 * t18)
+            * (1.0 / (k[22] - t3 * t17 - t6 * t18));
         out.tension[2] = tension_2;
-        let tension_1: f64 = t6 * t7 + t9 * tension_2;
+        let t23: f64 = u.moment[0] - (s.big_omega[1] * t22 - s.big_omega[2] * t21);
+        let t24: f64 = u.moment[1] - (s.big_omega[2] * t20 - s.big_omega[0] * t22);
+        let t25: f64 = u.moment[2] - (s.big_omega[0] * t21 - s.big_omega[1] * t20);
+        let t26: f64 = s.q[2][0] * tension_2;
+        let t27: f64 = s.q[2][1] * tension_2;
+        let t28: f64 = s.q[2][2] * tension_2;
+        let tension_1: f64 = t16 * t8 + t17 * tension_2;
         out.tension[1] = tension_1;
-        let tension_0: f64 = t2 * k[24] + t4 * tension_1;
-        out.tension[0] = tension_0;
-        let t20: f64 = s.q[0][0] * tension_0;
-        let t21: f64 = k[15] * (t20 - s.r[0][2] * u.f);
-        out.xdd[0] = t21;
-        let t22: f64 = s.q[0][1] * tension_0;
-        let t23: f64 = k[15] * (t22 - s.r[1][2] * u.f);
-        out.xdd[1] = t23;
-        let t24: f64 = s.q[0][2] * tension_0;
-        let t25: f64 = k[15] * (t24 - s.r[2][2] * u.f);
-        out.xdd[2] = k[9] + t25;
-        let t26: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t27: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t28: f64 = u.moment[0] - (s.big_omega[1] * t26 - s.big_omega[2] * t27);
-        let t29: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t30: f64 = u.moment[1] - (s.big_omega[2] * t29 - s.big_omega[0] * t26);
-        let t31: f64 = u.moment[2] - (s.big_omega[0] * t27 - s.big_omega[1] * t29);
-        out.big_omega_dot[0] = t28 * k[31] + t30 * k[32] + t31 * k[33];
-        out.big_omega_dot[1] = t28 * k[34] + t30 * k[35] + t31 * k[36];
-        out.big_omega_dot[2] = t28 * k[37] + t30 * k[38] + t31 * k[39];
-        let t32: f64 = s.q[1][2] * tension_1;
-        let t33: f64 = k[16] * (t32 - t24);
-        let t34: f64 = k[26] * (t33 - t25);
-        out.qdd[0][2] = t34;
-        let t35: f64 = s.q[1][1] * tension_1;
-        let t36: f64 = k[16] * (t35 - t22);
-        let t37: f64 = k[26] * (t36 - t23);
-        out.qdd[0][1] = t37;
-        out.omega_dot[0][0] = s.q[0][1] * t34 - s.q[0][2] * t37;
-        let t38: f64 = s.q[1][0] * tension_1;
-        let t39: f64 = k[16] * (t38 - t20);
-        let t40: f64 = k[26] * (t39 - t21);
-        out.qdd[0][0] = t40;
-        out.omega_dot[0][1] = s.q[0][2] * t40 - s.q[0][0] * t34;
-        out.omega_dot[0][2] = s.q[0][0] * t37 - s.q[0][1] * t40;
-        let t41: f64 = s.q[2][2] * tension_2;
-        let t42: f64 = k[17] * (t41 - t32);
-        let t43: f64 = k[27] * (t42 - t33);
-        out.qdd[1][2] = t43;
-        let t44: f64 = s.q[2][1] * tension_2;
-        let t45: f64 = k[17] * (t44 - t35);
-        let t46: f64 = k[27] * (t45 - t36);
-        out.qdd[1][1] = t46;
-        out.omega_dot[1][0] = s.q[1][1] * t43 - s.q[1][2] * t46;
-        let t47: f64 = s.q[2][0] * tension_2;
-        let t48: f64 = k[17] * (t47 - t38);
-        let t49: f64 = k[27] * (t48 - t39);
-        out.qdd[1][0] = t49;
-        out.omega_dot[1][1] = s.q[1][2] * t49 - s.q[1][0] * t43;
-        out.omega_dot[1][2] = s.q[1][0] * t46 - s.q[1][1] * t49;
-        let tension_3: f64 = t16 * t18 + t19 * tension_2;
+        let tension_3: f64 = t19 * t9 + t18 * tension_2;
         out.tension[3] = tension_3;
-        let t50: f64 = s.q[3][2] * tension_3;
-        let t51: f64 = k[18] * (t50 - t41);
-        let t52: f64 = k[28] * (t51 - t42);
-        out.qdd[2][2] = t52;
-        let t53: f64 = s.q[3][1] * tension_3;
-        let t54: f64 = k[18] * (t53 - t44);
-        let t55: f64 = k[28] * (t54 - t45);
-        out.qdd[2][1] = t55;
-        out.omega_dot[2][0] = s.q[2][1] * t52 - s.q[2][2] * t55;
-        let t56: f64 = s.q[3][0] * tension_3;
-        let t57: f64 = k[18] * (t56 - t47);
-        let t58: f64 = k[28] * (t57 - t48);
-        out.qdd[2][0] = t58;
-        out.omega_dot[2][1] = s.q[2][2] * t58 - s.q[2][0] * t52;
-        out.omega_dot[2][2] = s.q[2][0] * t55 - s.q[2][1] * t58;
-        let tension_4: f64 = t13 * k[25] + t15 * tension_3;
+        let t29: f64 = s.q[1][0] * tension_1;
+        let t30: f64 = s.q[1][1] * tension_1;
+        let t31: f64 = s.q[1][2] * tension_1;
+        let t32: f64 = s.q[3][0] * tension_3;
+        let tension_0: f64 = t12 * k[24] + t4 * tension_1;
+        out.tension[0] = tension_0;
+        let tension_4: f64 = t14 * k[25] + t5 * tension_3;
         out.tension[4] = tension_4;
-        let t59: f64 = s.q[4][2] * tension_4;
-        let t60: f64 = k[19] * (t59 - t50);
-        let t61: f64 = k[29] * (t60 - t51);
-        out.qdd[3][2] = t61;
-        let t62: f64 = s.q[4][1] * tension_4;
-        let t63: f64 = k[19] * (t62 - t53);
-        let t64: f64 = k[29] * (t63 - t54);
-        out.qdd[3][1] = t64;
-        out.omega_dot[3][0] = s.q[3][1] * t61 - s.q[3][2] * t64;
-        let t65: f64 = s.q[4][0] * tension_4;
-        let t66: f64 = k[19] * (t65 - t56);
-        let t67: f64 = k[29] * (t66 - t57);
-        out.qdd[3][0] = t67;
-        out.omega_dot[3][1] = s.q[3][2] * t67 - s.q[3][0] * t61;
-        out.omega_dot[3][2] = s.q[3][0] * t64 - s.q[3][1] * t67;
-        let t68: f64 = k[30] * (-(k[20] * t59) - t60);
-        out.qdd[4][2] = t68;
-        let t69: f64 = k[30] * (-(k[20] * t62) - t63);
+        let t33: f64 = s.q[3][1] * tension_3;
+        let t34: f64 = s.q[3][2] * tension_3;
+        let t35: f64 = s.q[0][0] * tension_0;
+        let t36: f64 = s.q[0][1] * tension_0;
+        let t37: f64 = s.q[0][2] * tension_0;
+        let t38: f64 = s.q[4][0] * tension_4;
+        let t39: f64 = s.q[4][1] * tension_4;
+        let t40: f64 = s.q[4][2] * tension_4;
+        let t41: f64 = k[15] * (t35 - s.r[0][2] * u.f);
+        out.xdd[0] = t41;
+        let t42: f64 = k[15] * (t36 - s.r[1][2] * u.f);
+        out.xdd[1] = t42;
+        let t43: f64 = k[15] * (t37 - s.r[2][2] * u.f);
+        let t44: f64 = k[16] * (t29 - t35);
+        let t45: f64 = k[16] * (t30 - t36);
+        let t46: f64 = k[16] * (t31 - t37);
+        let t47: f64 = k[17] * (t26 - t29);
+        let t48: f64 = k[17] * (t27 - t30);
+        let t49: f64 = k[17] * (t28 - t31);
+        let t50: f64 = k[18] * (t32 - t26);
+        let t51: f64 = k[18] * (t33 - t27);
+        let t52: f64 = k[18] * (t34 - t28);
+        let t53: f64 = k[19] * (t38 - t32);
+        let t54: f64 = k[19] * (t39 - t33);
+        let t55: f64 = k[19] * (t40 - t34);
+        let t56: f64 = k[26] * (t44 - t41);
+        out.qdd[0][0] = t56;
+        let t57: f64 = k[26] * (t45 - t42);
+        out.qdd[0][1] = t57;
+        let t58: f64 = k[26] * (t46 - t43);
+        out.qdd[0][2] = t58;
+        let t59: f64 = k[27] * (t47 - t44);
+        out.qdd[1][0] = t59;
+        let t60: f64 = k[27] * (t48 - t45);
+        out.qdd[1][1] = t60;
+        let t61: f64 = k[27] * (t49 - t46);
+        out.qdd[1][2] = t61;
+        let t62: f64 = k[28] * (t50 - t47);
+        out.qdd[2][0] = t62;
+        let t63: f64 = k[28] * (t51 - t48);
+        out.qdd[2][1] = t63;
+        let t64: f64 = k[28] * (t52 - t49);
+        out.qdd[2][2] = t64;
+        let t65: f64 = k[29] * (t53 - t50);
+        out.qdd[3][0] = t65;
+        let t66: f64 = k[29] * (t54 - t51);
+        out.qdd[3][1] = t66;
+        let t67: f64 = k[29] * (t55 - t52);
+        out.qdd[3][2] = t67;
+        let t68: f64 = k[30] * (-(k[20] * t38) - t53);
+        out.qdd[4][0] = t68;
+        let t69: f64 = k[30] * (-(k[20] * t39) - t54);
         out.qdd[4][1] = t69;
-        out.omega_dot[4][0] = s.q[4][1] * t68 - s.q[4][2] * t69;
-        let t70: f64 = k[30] * (-(k[20] * t65) - t66);
-        out.qdd[4][0] = t70;
-        out.omega_dot[4][1] = s.q[4][2] * t70 - s.q[4][0] * t68;
-        out.omega_dot[4][2] = s.q[4][0] * t69 - s.q[4][1] * t70;
+        let t70: f64 = k[30] * (-(k[20] * t40) - t55);
+        out.qdd[4][2] = t70;
+        out.omega_dot[0][0] = s.q[0][1] * t58 - s.q[0][2] * t57;
+        out.omega_dot[0][1] = s.q[0][2] * t56 - s.q[0][0] * t58;
+        out.omega_dot[0][2] = s.q[0][0] * t57 - s.q[0][1] * t56;
+        out.omega_dot[1][0] = s.q[1][1] * t61 - s.q[1][2] * t60;
+        out.omega_dot[1][1] = s.q[1][2] * t59 - s.q[1][0] * t61;
+        out.omega_dot[1][2] = s.q[1][0] * t60 - s.q[1][1] * t59;
+        out.omega_dot[2][0] = s.q[2][1] * t64 - s.q[2][2] * t63;
+        out.omega_dot[2][1] = s.q[2][2] * t62 - s.q[2][0] * t64;
+        out.omega_dot[2][2] = s.q[2][0] * t63 - s.q[2][1] * t62;
+        out.omega_dot[3][0] = s.q[3][1] * t67 - s.q[3][2] * t66;
+        out.omega_dot[3][1] = s.q[3][2] * t65 - s.q[3][0] * t67;
+        out.omega_dot[3][2] = s.q[3][0] * t66 - s.q[3][1] * t65;
+        out.omega_dot[4][0] = s.q[4][1] * t70 - s.q[4][2] * t69;
+        out.omega_dot[4][1] = s.q[4][2] * t68 - s.q[4][0] * t70;
+        out.omega_dot[4][2] = s.q[4][0] * t69 - s.q[4][1] * t68;
+        out.xdd[2] = k[9] + t43;
+        out.big_omega_dot[0] = t23 * k[31] + t24 * k[32] + t25 * k[33];
+        out.big_omega_dot[1] = t23 * k[34] + t24 * k[35] + t25 * k[36];
+        out.big_omega_dot[2] = t23 * k[37] + t24 * k[38] + t25 * k[39];
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -7735,19 +8293,25 @@ pub struct BatchModel {
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
-    /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    /// Every field of `out` is overwritten.
+    /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
+    /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
+    /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
+    /// field of `out` is overwritten.
     pub fn forward_dynamics_batch(
         &self,
         s: &StateBatch,
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        if cfg!(all(target_arch = "x86_64", target_feature = "avx512f")) {
+            self.forward_dynamics_lanes(s, u, out)
+        } else {
+            self.forward_dynamics_half::<0>(s, u, out);
+            self.forward_dynamics_half::<1>(s, u, out);
+        }
     }
     /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-    /// build target: 256-bit instructions, bit-identical results.
+    /// build target: one 256-bit register per [`Half`], bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -7760,12 +8324,29 @@ impl BatchModel {
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        self.forward_dynamics_half::<0>(s, u, out);
+        self.forward_dynamics_half::<1>(s, u, out);
     }
-    /// The body of the batch entry points, inlined into each.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
+    /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
+    /// calling it from code compiled without AVX-512F is therefore `unsafe`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub fn forward_dynamics_batch_avx512(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_lanes(s, u, out)
+    }
+    /// The batch body on all the lanes, inlined into the entry points.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(
+    fn forward_dynamics_lanes(
         &self,
         s: &StateBatch,
         u: &InputBatch,
@@ -7899,5 +8480,164 @@ impl BatchModel {
         out.qdd[4][0] = t70;
         out.omega_dot[4][1] = s.q[4][2] * t70 - s.q[4][0] * t68;
         out.omega_dot[4][2] = s.q[4][0] * t69 - s.q[4][1] * t70;
+    }
+    /// The batch body on half `H` of the lanes (`H` = 0 or 1), inlined into the entry
+    /// points.
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    fn forward_dynamics_half<const H: usize>(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        let k = &self.k;
+        let t1: Half = s.omega[0][0].half::<H>() * s.omega[0][0].half::<H>()
+            + s.omega[0][1].half::<H>() * s.omega[0][1].half::<H>();
+        let t2: Half = s.r[0][2].half::<H>() * s.q[0][0].half::<H>()
+            + s.r[1][2].half::<H>() * s.q[0][1].half::<H>();
+        let t3: Half = k[10].half::<H>() * (t1 + s.omega[0][2].half::<H>() * s.omega[0][2].half::<H>())
+            + u.f.half::<H>() * k[15].half::<H>() * (t2 + s.r[2][2].half::<H>() * s.q[0][2].half::<H>());
+        let t4: Half = s.q[0][0].half::<H>() * s.q[1][0].half::<H>()
+            + s.q[0][1].half::<H>() * s.q[1][1].half::<H>();
+        let t5: Half = k[16].half::<H>() * (t4 + s.q[0][2].half::<H>() * s.q[1][2].half::<H>());
+        let t6: Half = t5 * k[24].half::<H>();
+        let t7: Half = s.omega[1][0].half::<H>() * s.omega[1][0].half::<H>()
+            + s.omega[1][1].half::<H>() * s.omega[1][1].half::<H>();
+        let t8: Half = k[11].half::<H>() * (t7 + s.omega[1][2].half::<H>() * s.omega[1][2].half::<H>())
+            + t3 * t6;
+        let t9: Half = Half::splat(1.0) / (k[21].half::<H>() - t5 * t6);
+        let t10: Half = s.q[1][0].half::<H>() * s.q[2][0].half::<H>()
+            + s.q[1][1].half::<H>() * s.q[2][1].half::<H>();
+        let t11: Half = k[17].half::<H>() * (t10 + s.q[1][2].half::<H>() * s.q[2][2].half::<H>());
+        let t12: Half = t11 * t9;
+        let t13: Half = s.omega[2][0].half::<H>() * s.omega[2][0].half::<H>()
+            + s.omega[2][1].half::<H>() * s.omega[2][1].half::<H>();
+        let t14: Half = k[12].half::<H>() * (t13 + s.omega[2][2].half::<H>() * s.omega[2][2].half::<H>())
+            + t8 * t12;
+        let t15: Half = s.omega[3][0].half::<H>() * s.omega[3][0].half::<H>()
+            + s.omega[3][1].half::<H>() * s.omega[3][1].half::<H>();
+        let t16: Half = s.omega[4][0].half::<H>() * s.omega[4][0].half::<H>()
+            + s.omega[4][1].half::<H>() * s.omega[4][1].half::<H>();
+        let t17: Half = k[14].half::<H>()
+            * (t16 + s.omega[4][2].half::<H>() * s.omega[4][2].half::<H>());
+        let t18: Half = s.q[3][0].half::<H>() * s.q[4][0].half::<H>()
+            + s.q[3][1].half::<H>() * s.q[4][1].half::<H>();
+        let t19: Half = k[19].half::<H>() * (t18 + s.q[3][2].half::<H>() * s.q[4][2].half::<H>());
+        let t20: Half = t19 * k[25].half::<H>();
+        let t21: Half = k[13].half::<H>() * (t15 + s.omega[3][2].half::<H>() * s.omega[3][2].half::<H>())
+            + t17 * t20;
+        let t22: Half = s.q[2][0].half::<H>() * s.q[3][0].half::<H>()
+            + s.q[2][1].half::<H>() * s.q[3][1].half::<H>();
+        let t23: Half = k[18].half::<H>() * (t22 + s.q[2][2].half::<H>() * s.q[3][2].half::<H>());
+        let t24: Half = Half::splat(1.0) / (k[23].half::<H>() - t19 * t20);
+        let t25: Half = t23 * t24;
+        let tension_2: Half = (t14 + t21 * t25)
+            * (Half::splat(1.0) / (k[22].half::<H>() - t11 * t12 - t23 * t25));
+        out.tension[2].set_half::<H>(tension_2);
+        let tension_1: Half = t8 * t9 + t12 * tension_2;
+        out.tension[1].set_half::<H>(tension_1);
+        let tension_0: Half = t3 * k[24].half::<H>() + t6 * tension_1;
+        out.tension[0].set_half::<H>(tension_0);
+        let t26: Half = s.q[0][0].half::<H>() * tension_0;
+        let t27: Half = k[15].half::<H>() * (t26 - s.r[0][2].half::<H>() * u.f.half::<H>());
+        out.xdd[0].set_half::<H>(t27);
+        let t28: Half = s.q[0][1].half::<H>() * tension_0;
+        let t29: Half = k[15].half::<H>() * (t28 - s.r[1][2].half::<H>() * u.f.half::<H>());
+        out.xdd[1].set_half::<H>(t29);
+        let t30: Half = s.q[0][2].half::<H>() * tension_0;
+        let t31: Half = k[15].half::<H>() * (t30 - s.r[2][2].half::<H>() * u.f.half::<H>());
+        out.xdd[2].set_half::<H>(k[9].half::<H>() + t31);
+        let t32: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
+            + k[7].half::<H>() * s.big_omega[1].half::<H>();
+        let t33: Half = t32 + k[8].half::<H>() * s.big_omega[2].half::<H>();
+        let t34: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
+            + k[4].half::<H>() * s.big_omega[1].half::<H>();
+        let t35: Half = t34 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t36: Half = u.moment[0].half::<H>()
+            - (s.big_omega[1].half::<H>() * t33 - s.big_omega[2].half::<H>() * t35);
+        let t37: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
+            + k[1].half::<H>() * s.big_omega[1].half::<H>();
+        let t38: Half = t37 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+        let t39: Half = u.moment[1].half::<H>()
+            - (s.big_omega[2].half::<H>() * t38 - s.big_omega[0].half::<H>() * t33);
+        let t40: Half = u.moment[2].half::<H>()
+            - (s.big_omega[0].half::<H>() * t35 - s.big_omega[1].half::<H>() * t38);
+        out.big_omega_dot[0].set_half::<H>(t36 * k[31].half::<H>() + t39 * k[32].half::<H>() + t40 * k[33].half::<H>());
+        out.big_omega_dot[1].set_half::<H>(t36 * k[34].half::<H>() + t39 * k[35].half::<H>() + t40 * k[36].half::<H>());
+        out.big_omega_dot[2].set_half::<H>(t36 * k[37].half::<H>() + t39 * k[38].half::<H>() + t40 * k[39].half::<H>());
+        let t41: Half = s.q[1][2].half::<H>() * tension_1;
+        let t42: Half = k[16].half::<H>() * (t41 - t30);
+        let t43: Half = k[26].half::<H>() * (t42 - t31);
+        out.qdd[0][2].set_half::<H>(t43);
+        let t44: Half = s.q[1][1].half::<H>() * tension_1;
+        let t45: Half = k[16].half::<H>() * (t44 - t28);
+        let t46: Half = k[26].half::<H>() * (t45 - t29);
+        out.qdd[0][1].set_half::<H>(t46);
+        out.omega_dot[0][0].set_half::<H>(s.q[0][1].half::<H>() * t43 - s.q[0][2].half::<H>() * t46);
+        let t47: Half = s.q[1][0].half::<H>() * tension_1;
+        let t48: Half = k[16].half::<H>() * (t47 - t26);
+        let t49: Half = k[26].half::<H>() * (t48 - t27);
+        out.qdd[0][0].set_half::<H>(t49);
+        out.omega_dot[0][1].set_half::<H>(s.q[0][2].half::<H>() * t49 - s.q[0][0].half::<H>() * t43);
+        out.omega_dot[0][2].set_half::<H>(s.q[0][0].half::<H>() * t46 - s.q[0][1].half::<H>() * t49);
+        let t50: Half = s.q[2][2].half::<H>() * tension_2;
+        let t51: Half = k[17].half::<H>() * (t50 - t41);
+        let t52: Half = k[27].half::<H>() * (t51 - t42);
+        out.qdd[1][2].set_half::<H>(t52);
+        let t53: Half = s.q[2][1].half::<H>() * tension_2;
+        let t54: Half = k[17].half::<H>() * (t53 - t44);
+        let t55: Half = k[27].half::<H>() * (t54 - t45);
+        out.qdd[1][1].set_half::<H>(t55);
+        out.omega_dot[1][0].set_half::<H>(s.q[1][1].half::<H>() * t52 - s.q[1][2].half::<H>() * t55);
+        let t56: Half = s.q[2][0].half::<H>() * tension_2;
+        let t57: Half = k[17].half::<H>() * (t56 - t47);
+        let t58: Half = k[27].half::<H>() * (t57 - t48);
+        out.qdd[1][0].set_half::<H>(t58);
+        out.omega_dot[1][1].set_half::<H>(s.q[1][2].half::<H>() * t58 - s.q[1][0].half::<H>() * t52);
+        out.omega_dot[1][2].set_half::<H>(s.q[1][0].half::<H>() * t55 - s.q[1][1].half::<H>() * t58);
+        let tension_3: Half = t21 * t24 + t25 * tension_2;
+        out.tension[3].set_half::<H>(tension_3);
+        let t59: Half = s.q[3][2].half::<H>() * tension_3;
+        let t60: Half = k[18].half::<H>() * (t59 - t50);
+        let t61: Half = k[28].half::<H>() * (t60 - t51);
+        out.qdd[2][2].set_half::<H>(t61);
+        let t62: Half = s.q[3][1].half::<H>() * tension_3;
+        let t63: Half = k[18].half::<H>() * (t62 - t53);
+        let t64: Half = k[28].half::<H>() * (t63 - t54);
+        out.qdd[2][1].set_half::<H>(t64);
+        out.omega_dot[2][0].set_half::<H>(s.q[2][1].half::<H>() * t61 - s.q[2][2].half::<H>() * t64);
+        let t65: Half = s.q[3][0].half::<H>() * tension_3;
+        let t66: Half = k[18].half::<H>() * (t65 - t56);
+        let t67: Half = k[28].half::<H>() * (t66 - t57);
+        out.qdd[2][0].set_half::<H>(t67);
+        out.omega_dot[2][1].set_half::<H>(s.q[2][2].half::<H>() * t67 - s.q[2][0].half::<H>() * t61);
+        out.omega_dot[2][2].set_half::<H>(s.q[2][0].half::<H>() * t64 - s.q[2][1].half::<H>() * t67);
+        let tension_4: Half = t17 * k[25].half::<H>() + t20 * tension_3;
+        out.tension[4].set_half::<H>(tension_4);
+        let t68: Half = s.q[4][2].half::<H>() * tension_4;
+        let t69: Half = k[19].half::<H>() * (t68 - t59);
+        let t70: Half = k[29].half::<H>() * (t69 - t60);
+        out.qdd[3][2].set_half::<H>(t70);
+        let t71: Half = s.q[4][1].half::<H>() * tension_4;
+        let t72: Half = k[19].half::<H>() * (t71 - t62);
+        let t73: Half = k[29].half::<H>() * (t72 - t63);
+        out.qdd[3][1].set_half::<H>(t73);
+        out.omega_dot[3][0].set_half::<H>(s.q[3][1].half::<H>() * t70 - s.q[3][2].half::<H>() * t73);
+        let t74: Half = s.q[4][0].half::<H>() * tension_4;
+        let t75: Half = k[19].half::<H>() * (t74 - t65);
+        let t76: Half = k[29].half::<H>() * (t75 - t66);
+        out.qdd[3][0].set_half::<H>(t76);
+        out.omega_dot[3][1].set_half::<H>(s.q[3][2].half::<H>() * t76 - s.q[3][0].half::<H>() * t70);
+        out.omega_dot[3][2].set_half::<H>(s.q[3][0].half::<H>() * t73 - s.q[3][1].half::<H>() * t76);
+        let t77: Half = k[30].half::<H>() * (-(k[20].half::<H>() * t68) - t69);
+        out.qdd[4][2].set_half::<H>(t77);
+        let t78: Half = k[30].half::<H>() * (-(k[20].half::<H>() * t71) - t72);
+        out.qdd[4][1].set_half::<H>(t78);
+        out.omega_dot[4][0].set_half::<H>(s.q[4][1].half::<H>() * t77 - s.q[4][2].half::<H>() * t78);
+        let t79: Half = k[30].half::<H>() * (-(k[20].half::<H>() * t74) - t75);
+        out.qdd[4][0].set_half::<H>(t79);
+        out.omega_dot[4][1].set_half::<H>(s.q[4][2].half::<H>() * t79 - s.q[4][0].half::<H>() * t77);
+        out.omega_dot[4][2].set_half::<H>(s.q[4][0].half::<H>() * t78 - s.q[4][1].half::<H>() * t79);
     }
 }

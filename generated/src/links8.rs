@@ -343,7 +343,9 @@ pub struct Control {
     pub e_big_omega: [Real; 3],
 }
 /// Number of states the batch entry points evaluate at once.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
+/// Number of states in a [`Half`] of a batch.
+pub const HALF: usize = 4;
 /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes(pub [Real; LANES]);
@@ -352,6 +354,32 @@ impl Lanes {
     #[inline(always)]
     pub const fn splat(v: Real) -> Lanes {
         Lanes([v; LANES])
+    }
+    /// Lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1).
+    #[inline(always)]
+    pub fn half<const H: usize>(&self) -> Half {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            Half([self.0[0], self.0[1], self.0[2], self.0[3]])
+        } else {
+            Half([self.0[4], self.0[5], self.0[6], self.0[7]])
+        }
+    }
+    /// Overwrites lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1) with `v`.
+    #[inline(always)]
+    pub fn set_half<const H: usize>(&mut self, v: Half) {
+        const { assert!(H < 2, "a batch has two halves") };
+        if H == 0 {
+            self.0[0] = v.0[0];
+            self.0[1] = v.0[1];
+            self.0[2] = v.0[2];
+            self.0[3] = v.0[3];
+        } else {
+            self.0[4] = v.0[0];
+            self.0[5] = v.0[1];
+            self.0[6] = v.0[2];
+            self.0[7] = v.0[3];
+        }
     }
 }
 impl core::ops::Add for Lanes {
@@ -363,6 +391,10 @@ impl core::ops::Add for Lanes {
             self.0[1] + o.0[1],
             self.0[2] + o.0[2],
             self.0[3] + o.0[3],
+            self.0[4] + o.0[4],
+            self.0[5] + o.0[5],
+            self.0[6] + o.0[6],
+            self.0[7] + o.0[7],
         ])
     }
 }
@@ -375,6 +407,10 @@ impl core::ops::Sub for Lanes {
             self.0[1] - o.0[1],
             self.0[2] - o.0[2],
             self.0[3] - o.0[3],
+            self.0[4] - o.0[4],
+            self.0[5] - o.0[5],
+            self.0[6] - o.0[6],
+            self.0[7] - o.0[7],
         ])
     }
 }
@@ -387,6 +423,10 @@ impl core::ops::Mul for Lanes {
             self.0[1] * o.0[1],
             self.0[2] * o.0[2],
             self.0[3] * o.0[3],
+            self.0[4] * o.0[4],
+            self.0[5] * o.0[5],
+            self.0[6] * o.0[6],
+            self.0[7] * o.0[7],
         ])
     }
 }
@@ -399,6 +439,10 @@ impl core::ops::Div for Lanes {
             self.0[1] / o.0[1],
             self.0[2] / o.0[2],
             self.0[3] / o.0[3],
+            self.0[4] / o.0[4],
+            self.0[5] / o.0[5],
+            self.0[6] / o.0[6],
+            self.0[7] / o.0[7],
         ])
     }
 }
@@ -406,7 +450,82 @@ impl core::ops::Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        Lanes([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
+        Lanes([
+            -self.0[0],
+            -self.0[1],
+            -self.0[2],
+            -self.0[3],
+            -self.0[4],
+            -self.0[5],
+            -self.0[6],
+            -self.0[7],
+        ])
+    }
+}
+/// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
+/// and AVX2 entry points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Half(pub [Real; HALF]);
+impl Half {
+    /// The same value in every lane.
+    #[inline(always)]
+    pub const fn splat(v: Real) -> Half {
+        Half([v; HALF])
+    }
+}
+impl core::ops::Add for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn add(self, o: Half) -> Half {
+        Half([
+            self.0[0] + o.0[0],
+            self.0[1] + o.0[1],
+            self.0[2] + o.0[2],
+            self.0[3] + o.0[3],
+        ])
+    }
+}
+impl core::ops::Sub for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn sub(self, o: Half) -> Half {
+        Half([
+            self.0[0] - o.0[0],
+            self.0[1] - o.0[1],
+            self.0[2] - o.0[2],
+            self.0[3] - o.0[3],
+        ])
+    }
+}
+impl core::ops::Mul for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn mul(self, o: Half) -> Half {
+        Half([
+            self.0[0] * o.0[0],
+            self.0[1] * o.0[1],
+            self.0[2] * o.0[2],
+            self.0[3] * o.0[3],
+        ])
+    }
+}
+impl core::ops::Div for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn div(self, o: Half) -> Half {
+        Half([
+            self.0[0] / o.0[0],
+            self.0[1] / o.0[1],
+            self.0[2] / o.0[2],
+            self.0[3] / o.0[3],
+        ])
+    }
+}
+impl core::ops::Neg for Half {
+    type Output = Half;
+    #[inline(always)]
+    fn neg(self) -> Half {
+        Half([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
@@ -452,14 +571,68 @@ impl StateBatch {
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
             x: [
-                Lanes([states[0].x[0], states[1].x[0], states[2].x[0], states[3].x[0]]),
-                Lanes([states[0].x[1], states[1].x[1], states[2].x[1], states[3].x[1]]),
-                Lanes([states[0].x[2], states[1].x[2], states[2].x[2], states[3].x[2]]),
+                Lanes([
+                    states[0].x[0],
+                    states[1].x[0],
+                    states[2].x[0],
+                    states[3].x[0],
+                    states[4].x[0],
+                    states[5].x[0],
+                    states[6].x[0],
+                    states[7].x[0],
+                ]),
+                Lanes([
+                    states[0].x[1],
+                    states[1].x[1],
+                    states[2].x[1],
+                    states[3].x[1],
+                    states[4].x[1],
+                    states[5].x[1],
+                    states[6].x[1],
+                    states[7].x[1],
+                ]),
+                Lanes([
+                    states[0].x[2],
+                    states[1].x[2],
+                    states[2].x[2],
+                    states[3].x[2],
+                    states[4].x[2],
+                    states[5].x[2],
+                    states[6].x[2],
+                    states[7].x[2],
+                ]),
             ],
             v: [
-                Lanes([states[0].v[0], states[1].v[0], states[2].v[0], states[3].v[0]]),
-                Lanes([states[0].v[1], states[1].v[1], states[2].v[1], states[3].v[1]]),
-                Lanes([states[0].v[2], states[1].v[2], states[2].v[2], states[3].v[2]]),
+                Lanes([
+                    states[0].v[0],
+                    states[1].v[0],
+                    states[2].v[0],
+                    states[3].v[0],
+                    states[4].v[0],
+                    states[5].v[0],
+                    states[6].v[0],
+                    states[7].v[0],
+                ]),
+                Lanes([
+                    states[0].v[1],
+                    states[1].v[1],
+                    states[2].v[1],
+                    states[3].v[1],
+                    states[4].v[1],
+                    states[5].v[1],
+                    states[6].v[1],
+                    states[7].v[1],
+                ]),
+                Lanes([
+                    states[0].v[2],
+                    states[1].v[2],
+                    states[2].v[2],
+                    states[3].v[2],
+                    states[4].v[2],
+                    states[5].v[2],
+                    states[6].v[2],
+                    states[7].v[2],
+                ]),
             ],
             r: [
                 [
@@ -468,18 +641,30 @@ impl StateBatch {
                         states[1].r[0][0],
                         states[2].r[0][0],
                         states[3].r[0][0],
+                        states[4].r[0][0],
+                        states[5].r[0][0],
+                        states[6].r[0][0],
+                        states[7].r[0][0],
                     ]),
                     Lanes([
                         states[0].r[0][1],
                         states[1].r[0][1],
                         states[2].r[0][1],
                         states[3].r[0][1],
+                        states[4].r[0][1],
+                        states[5].r[0][1],
+                        states[6].r[0][1],
+                        states[7].r[0][1],
                     ]),
                     Lanes([
                         states[0].r[0][2],
                         states[1].r[0][2],
                         states[2].r[0][2],
                         states[3].r[0][2],
+                        states[4].r[0][2],
+                        states[5].r[0][2],
+                        states[6].r[0][2],
+                        states[7].r[0][2],
                     ]),
                 ],
                 [
@@ -488,18 +673,30 @@ impl StateBatch {
                         states[1].r[1][0],
                         states[2].r[1][0],
                         states[3].r[1][0],
+                        states[4].r[1][0],
+                        states[5].r[1][0],
+                        states[6].r[1][0],
+                        states[7].r[1][0],
                     ]),
                     Lanes([
                         states[0].r[1][1],
                         states[1].r[1][1],
                         states[2].r[1][1],
                         states[3].r[1][1],
+                        states[4].r[1][1],
+                        states[5].r[1][1],
+                        states[6].r[1][1],
+                        states[7].r[1][1],
                     ]),
                     Lanes([
                         states[0].r[1][2],
                         states[1].r[1][2],
                         states[2].r[1][2],
                         states[3].r[1][2],
+                        states[4].r[1][2],
+                        states[5].r[1][2],
+                        states[6].r[1][2],
+                        states[7].r[1][2],
                     ]),
                 ],
                 [
@@ -508,18 +705,30 @@ impl StateBatch {
                         states[1].r[2][0],
                         states[2].r[2][0],
                         states[3].r[2][0],
+                        states[4].r[2][0],
+                        states[5].r[2][0],
+                        states[6].r[2][0],
+                        states[7].r[2][0],
                     ]),
                     Lanes([
                         states[0].r[2][1],
                         states[1].r[2][1],
                         states[2].r[2][1],
                         states[3].r[2][1],
+                        states[4].r[2][1],
+                        states[5].r[2][1],
+                        states[6].r[2][1],
+                        states[7].r[2][1],
                     ]),
                     Lanes([
                         states[0].r[2][2],
                         states[1].r[2][2],
                         states[2].r[2][2],
                         states[3].r[2][2],
+                        states[4].r[2][2],
+                        states[5].r[2][2],
+                        states[6].r[2][2],
+                        states[7].r[2][2],
                     ]),
                 ],
             ],
@@ -529,18 +738,30 @@ impl StateBatch {
                     states[1].big_omega[0],
                     states[2].big_omega[0],
                     states[3].big_omega[0],
+                    states[4].big_omega[0],
+                    states[5].big_omega[0],
+                    states[6].big_omega[0],
+                    states[7].big_omega[0],
                 ]),
                 Lanes([
                     states[0].big_omega[1],
                     states[1].big_omega[1],
                     states[2].big_omega[1],
                     states[3].big_omega[1],
+                    states[4].big_omega[1],
+                    states[5].big_omega[1],
+                    states[6].big_omega[1],
+                    states[7].big_omega[1],
                 ]),
                 Lanes([
                     states[0].big_omega[2],
                     states[1].big_omega[2],
                     states[2].big_omega[2],
                     states[3].big_omega[2],
+                    states[4].big_omega[2],
+                    states[5].big_omega[2],
+                    states[6].big_omega[2],
+                    states[7].big_omega[2],
                 ]),
             ],
             q: [
@@ -550,18 +771,30 @@ impl StateBatch {
                         states[1].q[0][0],
                         states[2].q[0][0],
                         states[3].q[0][0],
+                        states[4].q[0][0],
+                        states[5].q[0][0],
+                        states[6].q[0][0],
+                        states[7].q[0][0],
                     ]),
                     Lanes([
                         states[0].q[0][1],
                         states[1].q[0][1],
                         states[2].q[0][1],
                         states[3].q[0][1],
+                        states[4].q[0][1],
+                        states[5].q[0][1],
+                        states[6].q[0][1],
+                        states[7].q[0][1],
                     ]),
                     Lanes([
                         states[0].q[0][2],
                         states[1].q[0][2],
                         states[2].q[0][2],
                         states[3].q[0][2],
+                        states[4].q[0][2],
+                        states[5].q[0][2],
+                        states[6].q[0][2],
+                        states[7].q[0][2],
                     ]),
                 ],
                 [
@@ -570,18 +803,30 @@ impl StateBatch {
                         states[1].q[1][0],
                         states[2].q[1][0],
                         states[3].q[1][0],
+                        states[4].q[1][0],
+                        states[5].q[1][0],
+                        states[6].q[1][0],
+                        states[7].q[1][0],
                     ]),
                     Lanes([
                         states[0].q[1][1],
                         states[1].q[1][1],
                         states[2].q[1][1],
                         states[3].q[1][1],
+                        states[4].q[1][1],
+                        states[5].q[1][1],
+                        states[6].q[1][1],
+                        states[7].q[1][1],
                     ]),
                     Lanes([
                         states[0].q[1][2],
                         states[1].q[1][2],
                         states[2].q[1][2],
                         states[3].q[1][2],
+                        states[4].q[1][2],
+                        states[5].q[1][2],
+                        states[6].q[1][2],
+                        states[7].q[1][2],
                     ]),
                 ],
                 [
@@ -590,18 +835,30 @@ impl StateBatch {
                         states[1].q[2][0],
                         states[2].q[2][0],
                         states[3].q[2][0],
+                        states[4].q[2][0],
+                        states[5].q[2][0],
+                        states[6].q[2][0],
+                        states[7].q[2][0],
                     ]),
                     Lanes([
                         states[0].q[2][1],
                         states[1].q[2][1],
                         states[2].q[2][1],
                         states[3].q[2][1],
+                        states[4].q[2][1],
+                        states[5].q[2][1],
+                        states[6].q[2][1],
+                        states[7].q[2][1],
                     ]),
                     Lanes([
                         states[0].q[2][2],
                         states[1].q[2][2],
                         states[2].q[2][2],
                         states[3].q[2][2],
+                        states[4].q[2][2],
+                        states[5].q[2][2],
+                        states[6].q[2][2],
+                        states[7].q[2][2],
                     ]),
                 ],
                 [
@@ -610,18 +867,30 @@ impl StateBatch {
                         states[1].q[3][0],
                         states[2].q[3][0],
                         states[3].q[3][0],
+                        states[4].q[3][0],
+                        states[5].q[3][0],
+                        states[6].q[3][0],
+                        states[7].q[3][0],
                     ]),
                     Lanes([
                         states[0].q[3][1],
                         states[1].q[3][1],
                         states[2].q[3][1],
                         states[3].q[3][1],
+                        states[4].q[3][1],
+                        states[5].q[3][1],
+                        states[6].q[3][1],
+                        states[7].q[3][1],
                     ]),
                     Lanes([
                         states[0].q[3][2],
                         states[1].q[3][2],
                         states[2].q[3][2],
                         states[3].q[3][2],
+                        states[4].q[3][2],
+                        states[5].q[3][2],
+                        states[6].q[3][2],
+                        states[7].q[3][2],
                     ]),
                 ],
                 [
@@ -630,18 +899,30 @@ impl StateBatch {
                         states[1].q[4][0],
                         states[2].q[4][0],
                         states[3].q[4][0],
+                        states[4].q[4][0],
+                        states[5].q[4][0],
+                        states[6].q[4][0],
+                        states[7].q[4][0],
                     ]),
                     Lanes([
                         states[0].q[4][1],
                         states[1].q[4][1],
                         states[2].q[4][1],
                         states[3].q[4][1],
+                        states[4].q[4][1],
+                        states[5].q[4][1],
+                        states[6].q[4][1],
+                        states[7].q[4][1],
                     ]),
                     Lanes([
                         states[0].q[4][2],
                         states[1].q[4][2],
                         states[2].q[4][2],
                         states[3].q[4][2],
+                        states[4].q[4][2],
+                        states[5].q[4][2],
+                        states[6].q[4][2],
+                        states[7].q[4][2],
                     ]),
                 ],
                 [
@@ -650,18 +931,30 @@ impl StateBatch {
                         states[1].q[5][0],
                         states[2].q[5][0],
                         states[3].q[5][0],
+                        states[4].q[5][0],
+                        states[5].q[5][0],
+                        states[6].q[5][0],
+                        states[7].q[5][0],
                     ]),
                     Lanes([
                         states[0].q[5][1],
                         states[1].q[5][1],
                         states[2].q[5][1],
                         states[3].q[5][1],
+                        states[4].q[5][1],
+                        states[5].q[5][1],
+                        states[6].q[5][1],
+                        states[7].q[5][1],
                     ]),
                     Lanes([
                         states[0].q[5][2],
                         states[1].q[5][2],
                         states[2].q[5][2],
                         states[3].q[5][2],
+                        states[4].q[5][2],
+                        states[5].q[5][2],
+                        states[6].q[5][2],
+                        states[7].q[5][2],
                     ]),
                 ],
                 [
@@ -670,18 +963,30 @@ impl StateBatch {
                         states[1].q[6][0],
                         states[2].q[6][0],
                         states[3].q[6][0],
+                        states[4].q[6][0],
+                        states[5].q[6][0],
+                        states[6].q[6][0],
+                        states[7].q[6][0],
                     ]),
                     Lanes([
                         states[0].q[6][1],
                         states[1].q[6][1],
                         states[2].q[6][1],
                         states[3].q[6][1],
+                        states[4].q[6][1],
+                        states[5].q[6][1],
+                        states[6].q[6][1],
+                        states[7].q[6][1],
                     ]),
                     Lanes([
                         states[0].q[6][2],
                         states[1].q[6][2],
                         states[2].q[6][2],
                         states[3].q[6][2],
+                        states[4].q[6][2],
+                        states[5].q[6][2],
+                        states[6].q[6][2],
+                        states[7].q[6][2],
                     ]),
                 ],
                 [
@@ -690,18 +995,30 @@ impl StateBatch {
                         states[1].q[7][0],
                         states[2].q[7][0],
                         states[3].q[7][0],
+                        states[4].q[7][0],
+                        states[5].q[7][0],
+                        states[6].q[7][0],
+                        states[7].q[7][0],
                     ]),
                     Lanes([
                         states[0].q[7][1],
                         states[1].q[7][1],
                         states[2].q[7][1],
                         states[3].q[7][1],
+                        states[4].q[7][1],
+                        states[5].q[7][1],
+                        states[6].q[7][1],
+                        states[7].q[7][1],
                     ]),
                     Lanes([
                         states[0].q[7][2],
                         states[1].q[7][2],
                         states[2].q[7][2],
                         states[3].q[7][2],
+                        states[4].q[7][2],
+                        states[5].q[7][2],
+                        states[6].q[7][2],
+                        states[7].q[7][2],
                     ]),
                 ],
             ],
@@ -712,18 +1029,30 @@ impl StateBatch {
                         states[1].omega[0][0],
                         states[2].omega[0][0],
                         states[3].omega[0][0],
+                        states[4].omega[0][0],
+                        states[5].omega[0][0],
+                        states[6].omega[0][0],
+                        states[7].omega[0][0],
                     ]),
                     Lanes([
                         states[0].omega[0][1],
                         states[1].omega[0][1],
                         states[2].omega[0][1],
                         states[3].omega[0][1],
+                        states[4].omega[0][1],
+                        states[5].omega[0][1],
+                        states[6].omega[0][1],
+                        states[7].omega[0][1],
                     ]),
                     Lanes([
                         states[0].omega[0][2],
                         states[1].omega[0][2],
                         states[2].omega[0][2],
                         states[3].omega[0][2],
+                        states[4].omega[0][2],
+                        states[5].omega[0][2],
+                        states[6].omega[0][2],
+                        states[7].omega[0][2],
                     ]),
                 ],
                 [
@@ -732,18 +1061,30 @@ impl StateBatch {
                         states[1].omega[1][0],
                         states[2].omega[1][0],
                         states[3].omega[1][0],
+                        states[4].omega[1][0],
+                        states[5].omega[1][0],
+                        states[6].omega[1][0],
+                        states[7].omega[1][0],
                     ]),
                     Lanes([
                         states[0].omega[1][1],
                         states[1].omega[1][1],
                         states[2].omega[1][1],
                         states[3].omega[1][1],
+                        states[4].omega[1][1],
+                        states[5].omega[1][1],
+                        states[6].omega[1][1],
+                        states[7].omega[1][1],
                     ]),
                     Lanes([
                         states[0].omega[1][2],
                         states[1].omega[1][2],
                         states[2].omega[1][2],
                         states[3].omega[1][2],
+                        states[4].omega[1][2],
+                        states[5].omega[1][2],
+                        states[6].omega[1][2],
+                        states[7].omega[1][2],
                     ]),
                 ],
                 [
@@ -752,18 +1093,30 @@ impl StateBatch {
                         states[1].omega[2][0],
                         states[2].omega[2][0],
                         states[3].omega[2][0],
+                        states[4].omega[2][0],
+                        states[5].omega[2][0],
+                        states[6].omega[2][0],
+                        states[7].omega[2][0],
                     ]),
                     Lanes([
                         states[0].omega[2][1],
                         states[1].omega[2][1],
                         states[2].omega[2][1],
                         states[3].omega[2][1],
+                        states[4].omega[2][1],
+                        states[5].omega[2][1],
+                        states[6].omega[2][1],
+                        states[7].omega[2][1],
                     ]),
                     Lanes([
                         states[0].omega[2][2],
                         states[1].omega[2][2],
                         states[2].omega[2][2],
                         states[3].omega[2][2],
+                        states[4].omega[2][2],
+                        states[5].omega[2][2],
+                        states[6].omega[2][2],
+                        states[7].omega[2][2],
                     ]),
                 ],
                 [
@@ -772,18 +1125,30 @@ impl StateBatch {
                         states[1].omega[3][0],
                         states[2].omega[3][0],
                         states[3].omega[3][0],
+                        states[4].omega[3][0],
+                        states[5].omega[3][0],
+                        states[6].omega[3][0],
+                        states[7].omega[3][0],
                     ]),
                     Lanes([
                         states[0].omega[3][1],
                         states[1].omega[3][1],
                         states[2].omega[3][1],
                         states[3].omega[3][1],
+                        states[4].omega[3][1],
+                        states[5].omega[3][1],
+                        states[6].omega[3][1],
+                        states[7].omega[3][1],
                     ]),
                     Lanes([
                         states[0].omega[3][2],
                         states[1].omega[3][2],
                         states[2].omega[3][2],
                         states[3].omega[3][2],
+                        states[4].omega[3][2],
+                        states[5].omega[3][2],
+                        states[6].omega[3][2],
+                        states[7].omega[3][2],
                     ]),
                 ],
                 [
@@ -792,18 +1157,30 @@ impl StateBatch {
                         states[1].omega[4][0],
                         states[2].omega[4][0],
                         states[3].omega[4][0],
+                        states[4].omega[4][0],
+                        states[5].omega[4][0],
+                        states[6].omega[4][0],
+                        states[7].omega[4][0],
                     ]),
                     Lanes([
                         states[0].omega[4][1],
                         states[1].omega[4][1],
                         states[2].omega[4][1],
                         states[3].omega[4][1],
+                        states[4].omega[4][1],
+                        states[5].omega[4][1],
+                        states[6].omega[4][1],
+                        states[7].omega[4][1],
                     ]),
                     Lanes([
                         states[0].omega[4][2],
                         states[1].omega[4][2],
                         states[2].omega[4][2],
                         states[3].omega[4][2],
+                        states[4].omega[4][2],
+                        states[5].omega[4][2],
+                        states[6].omega[4][2],
+                        states[7].omega[4][2],
                     ]),
                 ],
                 [
@@ -812,18 +1189,30 @@ impl StateBatch {
                         states[1].omega[5][0],
                         states[2].omega[5][0],
                         states[3].omega[5][0],
+                        states[4].omega[5][0],
+                        states[5].omega[5][0],
+                        states[6].omega[5][0],
+                        states[7].omega[5][0],
                     ]),
                     Lanes([
                         states[0].omega[5][1],
                         states[1].omega[5][1],
                         states[2].omega[5][1],
                         states[3].omega[5][1],
+                        states[4].omega[5][1],
+                        states[5].omega[5][1],
+                        states[6].omega[5][1],
+                        states[7].omega[5][1],
                     ]),
                     Lanes([
                         states[0].omega[5][2],
                         states[1].omega[5][2],
                         states[2].omega[5][2],
                         states[3].omega[5][2],
+                        states[4].omega[5][2],
+                        states[5].omega[5][2],
+                        states[6].omega[5][2],
+                        states[7].omega[5][2],
                     ]),
                 ],
                 [
@@ -832,18 +1221,30 @@ impl StateBatch {
                         states[1].omega[6][0],
                         states[2].omega[6][0],
                         states[3].omega[6][0],
+                        states[4].omega[6][0],
+                        states[5].omega[6][0],
+                        states[6].omega[6][0],
+                        states[7].omega[6][0],
                     ]),
                     Lanes([
                         states[0].omega[6][1],
                         states[1].omega[6][1],
                         states[2].omega[6][1],
                         states[3].omega[6][1],
+                        states[4].omega[6][1],
+                        states[5].omega[6][1],
+                        states[6].omega[6][1],
+                        states[7].omega[6][1],
                     ]),
                     Lanes([
                         states[0].omega[6][2],
                         states[1].omega[6][2],
                         states[2].omega[6][2],
                         states[3].omega[6][2],
+                        states[4].omega[6][2],
+                        states[5].omega[6][2],
+                        states[6].omega[6][2],
+                        states[7].omega[6][2],
                     ]),
                 ],
                 [
@@ -852,18 +1253,30 @@ impl StateBatch {
                         states[1].omega[7][0],
                         states[2].omega[7][0],
                         states[3].omega[7][0],
+                        states[4].omega[7][0],
+                        states[5].omega[7][0],
+                        states[6].omega[7][0],
+                        states[7].omega[7][0],
                     ]),
                     Lanes([
                         states[0].omega[7][1],
                         states[1].omega[7][1],
                         states[2].omega[7][1],
                         states[3].omega[7][1],
+                        states[4].omega[7][1],
+                        states[5].omega[7][1],
+                        states[6].omega[7][1],
+                        states[7].omega[7][1],
                     ]),
                     Lanes([
                         states[0].omega[7][2],
                         states[1].omega[7][2],
                         states[2].omega[7][2],
                         states[3].omega[7][2],
+                        states[4].omega[7][2],
+                        states[5].omega[7][2],
+                        states[6].omega[7][2],
+                        states[7].omega[7][2],
                     ]),
                 ],
             ],
@@ -874,25 +1287,46 @@ impl InputBatch {
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
-            f: Lanes([inputs[0].f, inputs[1].f, inputs[2].f, inputs[3].f]),
+            f: Lanes([
+                inputs[0].f,
+                inputs[1].f,
+                inputs[2].f,
+                inputs[3].f,
+                inputs[4].f,
+                inputs[5].f,
+                inputs[6].f,
+                inputs[7].f,
+            ]),
             moment: [
                 Lanes([
                     inputs[0].moment[0],
                     inputs[1].moment[0],
                     inputs[2].moment[0],
                     inputs[3].moment[0],
+                    inputs[4].moment[0],
+                    inputs[5].moment[0],
+                    inputs[6].moment[0],
+                    inputs[7].moment[0],
                 ]),
                 Lanes([
                     inputs[0].moment[1],
                     inputs[1].moment[1],
                     inputs[2].moment[1],
                     inputs[3].moment[1],
+                    inputs[4].moment[1],
+                    inputs[5].moment[1],
+                    inputs[6].moment[1],
+                    inputs[7].moment[1],
                 ]),
                 Lanes([
                     inputs[0].moment[2],
                     inputs[1].moment[2],
                     inputs[2].moment[2],
                     inputs[3].moment[2],
+                    inputs[4].moment[2],
+                    inputs[5].moment[2],
+                    inputs[6].moment[2],
+                    inputs[7].moment[2],
                 ]),
             ],
         }
@@ -1190,6 +1624,286 @@ impl AccelBatch {
                     self.tension[7].0[3],
                 ],
             },
+            Accel {
+                xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[4],
+                    self.big_omega_dot[1].0[4],
+                    self.big_omega_dot[2].0[4],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[4],
+                        self.omega_dot[0][1].0[4],
+                        self.omega_dot[0][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[4],
+                        self.omega_dot[1][1].0[4],
+                        self.omega_dot[1][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[4],
+                        self.omega_dot[2][1].0[4],
+                        self.omega_dot[2][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[4],
+                        self.omega_dot[3][1].0[4],
+                        self.omega_dot[3][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[4],
+                        self.omega_dot[4][1].0[4],
+                        self.omega_dot[4][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[5][0].0[4],
+                        self.omega_dot[5][1].0[4],
+                        self.omega_dot[5][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[6][0].0[4],
+                        self.omega_dot[6][1].0[4],
+                        self.omega_dot[6][2].0[4],
+                    ],
+                    [
+                        self.omega_dot[7][0].0[4],
+                        self.omega_dot[7][1].0[4],
+                        self.omega_dot[7][2].0[4],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[4], self.qdd[0][1].0[4], self.qdd[0][2].0[4]],
+                    [self.qdd[1][0].0[4], self.qdd[1][1].0[4], self.qdd[1][2].0[4]],
+                    [self.qdd[2][0].0[4], self.qdd[2][1].0[4], self.qdd[2][2].0[4]],
+                    [self.qdd[3][0].0[4], self.qdd[3][1].0[4], self.qdd[3][2].0[4]],
+                    [self.qdd[4][0].0[4], self.qdd[4][1].0[4], self.qdd[4][2].0[4]],
+                    [self.qdd[5][0].0[4], self.qdd[5][1].0[4], self.qdd[5][2].0[4]],
+                    [self.qdd[6][0].0[4], self.qdd[6][1].0[4], self.qdd[6][2].0[4]],
+                    [self.qdd[7][0].0[4], self.qdd[7][1].0[4], self.qdd[7][2].0[4]],
+                ],
+                tension: [
+                    self.tension[0].0[4],
+                    self.tension[1].0[4],
+                    self.tension[2].0[4],
+                    self.tension[3].0[4],
+                    self.tension[4].0[4],
+                    self.tension[5].0[4],
+                    self.tension[6].0[4],
+                    self.tension[7].0[4],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[5],
+                    self.big_omega_dot[1].0[5],
+                    self.big_omega_dot[2].0[5],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[5],
+                        self.omega_dot[0][1].0[5],
+                        self.omega_dot[0][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[5],
+                        self.omega_dot[1][1].0[5],
+                        self.omega_dot[1][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[5],
+                        self.omega_dot[2][1].0[5],
+                        self.omega_dot[2][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[5],
+                        self.omega_dot[3][1].0[5],
+                        self.omega_dot[3][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[5],
+                        self.omega_dot[4][1].0[5],
+                        self.omega_dot[4][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[5][0].0[5],
+                        self.omega_dot[5][1].0[5],
+                        self.omega_dot[5][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[6][0].0[5],
+                        self.omega_dot[6][1].0[5],
+                        self.omega_dot[6][2].0[5],
+                    ],
+                    [
+                        self.omega_dot[7][0].0[5],
+                        self.omega_dot[7][1].0[5],
+                        self.omega_dot[7][2].0[5],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[5], self.qdd[0][1].0[5], self.qdd[0][2].0[5]],
+                    [self.qdd[1][0].0[5], self.qdd[1][1].0[5], self.qdd[1][2].0[5]],
+                    [self.qdd[2][0].0[5], self.qdd[2][1].0[5], self.qdd[2][2].0[5]],
+                    [self.qdd[3][0].0[5], self.qdd[3][1].0[5], self.qdd[3][2].0[5]],
+                    [self.qdd[4][0].0[5], self.qdd[4][1].0[5], self.qdd[4][2].0[5]],
+                    [self.qdd[5][0].0[5], self.qdd[5][1].0[5], self.qdd[5][2].0[5]],
+                    [self.qdd[6][0].0[5], self.qdd[6][1].0[5], self.qdd[6][2].0[5]],
+                    [self.qdd[7][0].0[5], self.qdd[7][1].0[5], self.qdd[7][2].0[5]],
+                ],
+                tension: [
+                    self.tension[0].0[5],
+                    self.tension[1].0[5],
+                    self.tension[2].0[5],
+                    self.tension[3].0[5],
+                    self.tension[4].0[5],
+                    self.tension[5].0[5],
+                    self.tension[6].0[5],
+                    self.tension[7].0[5],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[6],
+                    self.big_omega_dot[1].0[6],
+                    self.big_omega_dot[2].0[6],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[6],
+                        self.omega_dot[0][1].0[6],
+                        self.omega_dot[0][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[6],
+                        self.omega_dot[1][1].0[6],
+                        self.omega_dot[1][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[6],
+                        self.omega_dot[2][1].0[6],
+                        self.omega_dot[2][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[6],
+                        self.omega_dot[3][1].0[6],
+                        self.omega_dot[3][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[6],
+                        self.omega_dot[4][1].0[6],
+                        self.omega_dot[4][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[5][0].0[6],
+                        self.omega_dot[5][1].0[6],
+                        self.omega_dot[5][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[6][0].0[6],
+                        self.omega_dot[6][1].0[6],
+                        self.omega_dot[6][2].0[6],
+                    ],
+                    [
+                        self.omega_dot[7][0].0[6],
+                        self.omega_dot[7][1].0[6],
+                        self.omega_dot[7][2].0[6],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[6], self.qdd[0][1].0[6], self.qdd[0][2].0[6]],
+                    [self.qdd[1][0].0[6], self.qdd[1][1].0[6], self.qdd[1][2].0[6]],
+                    [self.qdd[2][0].0[6], self.qdd[2][1].0[6], self.qdd[2][2].0[6]],
+                    [self.qdd[3][0].0[6], self.qdd[3][1].0[6], self.qdd[3][2].0[6]],
+                    [self.qdd[4][0].0[6], self.qdd[4][1].0[6], self.qdd[4][2].0[6]],
+                    [self.qdd[5][0].0[6], self.qdd[5][1].0[6], self.qdd[5][2].0[6]],
+                    [self.qdd[6][0].0[6], self.qdd[6][1].0[6], self.qdd[6][2].0[6]],
+                    [self.qdd[7][0].0[6], self.qdd[7][1].0[6], self.qdd[7][2].0[6]],
+                ],
+                tension: [
+                    self.tension[0].0[6],
+                    self.tension[1].0[6],
+                    self.tension[2].0[6],
+                    self.tension[3].0[6],
+                    self.tension[4].0[6],
+                    self.tension[5].0[6],
+                    self.tension[6].0[6],
+                    self.tension[7].0[6],
+                ],
+            },
+            Accel {
+                xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
+                big_omega_dot: [
+                    self.big_omega_dot[0].0[7],
+                    self.big_omega_dot[1].0[7],
+                    self.big_omega_dot[2].0[7],
+                ],
+                omega_dot: [
+                    [
+                        self.omega_dot[0][0].0[7],
+                        self.omega_dot[0][1].0[7],
+                        self.omega_dot[0][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[1][0].0[7],
+                        self.omega_dot[1][1].0[7],
+                        self.omega_dot[1][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[2][0].0[7],
+                        self.omega_dot[2][1].0[7],
+                        self.omega_dot[2][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[3][0].0[7],
+                        self.omega_dot[3][1].0[7],
+                        self.omega_dot[3][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[4][0].0[7],
+                        self.omega_dot[4][1].0[7],
+                        self.omega_dot[4][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[5][0].0[7],
+                        self.omega_dot[5][1].0[7],
+                        self.omega_dot[5][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[6][0].0[7],
+                        self.omega_dot[6][1].0[7],
+                        self.omega_dot[6][2].0[7],
+                    ],
+                    [
+                        self.omega_dot[7][0].0[7],
+                        self.omega_dot[7][1].0[7],
+                        self.omega_dot[7][2].0[7],
+                    ],
+                ],
+                qdd: [
+                    [self.qdd[0][0].0[7], self.qdd[0][1].0[7], self.qdd[0][2].0[7]],
+                    [self.qdd[1][0].0[7], self.qdd[1][1].0[7], self.qdd[1][2].0[7]],
+                    [self.qdd[2][0].0[7], self.qdd[2][1].0[7], self.qdd[2][2].0[7]],
+                    [self.qdd[3][0].0[7], self.qdd[3][1].0[7], self.qdd[3][2].0[7]],
+                    [self.qdd[4][0].0[7], self.qdd[4][1].0[7], self.qdd[4][2].0[7]],
+                    [self.qdd[5][0].0[7], self.qdd[5][1].0[7], self.qdd[5][2].0[7]],
+                    [self.qdd[6][0].0[7], self.qdd[6][1].0[7], self.qdd[6][2].0[7]],
+                    [self.qdd[7][0].0[7], self.qdd[7][1].0[7], self.qdd[7][2].0[7]],
+                ],
+                tension: [
+                    self.tension[0].0[7],
+                    self.tension[1].0[7],
+                    self.tension[2].0[7],
+                    self.tension[3].0[7],
+                    self.tension[4].0[7],
+                    self.tension[5].0[7],
+                    self.tension[6].0[7],
+                    self.tension[7].0[7],
+                ],
+            },
         ]
     }
 }
@@ -1200,205 +1914,205 @@ impl Model {
     pub fn forward_dynamics(&self, s: &State, u: &Input) -> Accel {
         let k = &self.k;
         let mut out = Accel::ZERO;
-        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = k[10] * t1
-            + u.f * k[18] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t3: f64 = k[19]
+        let t1: f64 = k[19]
             * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
-        let t4: f64 = t3 * k[33];
-        let t5: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
-            + s.omega[1][2] * s.omega[1][2];
-        let t6: f64 = k[11] * t5 + t2 * t4;
-        let t7: f64 = 1.0 / (k[27] - t3 * t4);
-        let t8: f64 = k[20]
+        let t2: f64 = k[20]
             * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
-        let t9: f64 = t8 * t7;
-        let t10: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
-            + s.omega[2][2] * s.omega[2][2];
-        let t11: f64 = k[12] * t10 + t6 * t9;
-        let t12: f64 = 1.0 / (k[28] - t8 * t9);
-        let t13: f64 = k[21]
+        let t3: f64 = k[25]
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t4: f64 = t1 * k[33];
+        let t5: f64 = t3 * k[34];
+        let t6: f64 = k[21]
             * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
-        let t14: f64 = t13 * t12;
-        let t15: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
-            + s.omega[3][2] * s.omega[3][2];
-        let t16: f64 = k[13] * t15 + t11 * t14;
-        let t17: f64 = 1.0 / (k[29] - t13 * t14);
-        let t18: f64 = k[22]
+        let t7: f64 = k[24]
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t8: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t9: f64 = 1.0 / (k[27] - t1 * t4);
+        let t10: f64 = 1.0 / (k[32] - t3 * t5);
+        let t11: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t12: f64 = k[10] * t8
+            + u.f * k[18] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t13: f64 = k[22]
             * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
-        let t19: f64 = t18 * t17;
-        let t20: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
-            + s.omega[4][2] * s.omega[4][2];
-        let t21: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
-            + s.omega[5][2] * s.omega[5][2];
+        let t14: f64 = t2 * t9;
+        let t15: f64 = t7 * t10;
+        let t16: f64 = k[23]
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t17: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t18: f64 = 1.0 / (k[28] - t2 * t14);
+        let t19: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t20: f64 = 1.0 / (k[31] - t7 * t15);
+        let t21: f64 = k[11] * t11 + t12 * t4;
         let t22: f64 = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
             + s.omega[6][2] * s.omega[6][2];
-        let t23: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
-            + s.omega[7][2] * s.omega[7][2];
-        let t24: f64 = k[17] * t23;
-        let t25: f64 = k[25]
-            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
-        let t26: f64 = t25 * k[34];
-        let t27: f64 = k[16] * t22 + t24 * t26;
-        let t28: f64 = k[24]
-            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
-        let t29: f64 = 1.0 / (k[32] - t25 * t26);
-        let t30: f64 = t28 * t29;
-        let t31: f64 = k[15] * t21 + t27 * t30;
-        let t32: f64 = k[23]
-            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
-        let t33: f64 = 1.0 / (k[31] - t28 * t30);
-        let t34: f64 = t32 * t33;
-        let tension_4: f64 = (k[14] * t20 + t16 * t19 + t31 * t34)
-            * (1.0 / (k[30] - t18 * t19 - t32 * t34));
+        let t23: f64 = k[17] * t19;
+        let t24: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t25: f64 = k[12] * t17 + t21 * t14;
+        let t26: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t27: f64 = k[16] * t22 + t23 * t5;
+        let t28: f64 = t6 * t18;
+        let t29: f64 = t16 * t20;
+        let t30: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t31: f64 = k[15] * t26 + t27 * t15;
+        let t32: f64 = k[13] * t24 + t25 * t28;
+        let t33: f64 = 1.0 / (k[29] - t6 * t28);
+        let t34: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t35: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t36: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t37: f64 = t13 * t33;
+        let t38: f64 = u.moment[0] - (s.big_omega[1] * t36 - s.big_omega[2] * t35);
+        let t39: f64 = u.moment[1] - (s.big_omega[2] * t34 - s.big_omega[0] * t36);
+        let t40: f64 = u.moment[2] - (s.big_omega[0] * t35 - s.big_omega[1] * t34);
+        out.big_omega_dot[0] = t38 * k[43] + t39 * k[44] + t40 * k[45];
+        out.big_omega_dot[1] = t38 * k[46] + t39 * k[47] + t40 * k[48];
+        out.big_omega_dot[2] = t38 * k[49] + t39 * k[50] + t40 * k[51];
+        let tension_4: f64 = (k[14] * t30 + t32 * t37 + t31 * t29)
+            * (1.0 / (k[30] - t13 * t37 - t16 * t29));
         out.tension[4] = tension_4;
-        let tension_3: f64 = t16 * t17 + t19 * tension_4;
+        let t41: f64 = s.q[4][0] * tension_4;
+        let t42: f64 = s.q[4][1] * tension_4;
+        let t43: f64 = s.q[4][2] * tension_4;
+        let tension_3: f64 = t32 * t33 + t37 * tension_4;
         out.tension[3] = tension_3;
-        let tension_2: f64 = t11 * t12 + t14 * tension_3;
-        out.tension[2] = tension_2;
-        let tension_1: f64 = t6 * t7 + t9 * tension_2;
-        out.tension[1] = tension_1;
-        let tension_0: f64 = t2 * k[33] + t4 * tension_1;
-        out.tension[0] = tension_0;
-        let t35: f64 = s.q[0][0] * tension_0;
-        let t36: f64 = k[18] * (t35 - s.r[0][2] * u.f);
-        out.xdd[0] = t36;
-        let t37: f64 = s.q[0][1] * tension_0;
-        let t38: f64 = k[18] * (t37 - s.r[1][2] * u.f);
-        out.xdd[1] = t38;
-        let t39: f64 = s.q[0][2] * tension_0;
-        let t40: f64 = k[18] * (t39 - s.r[2][2] * u.f);
-        out.xdd[2] = k[9] + t40;
-        let t41: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t42: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t43: f64 = u.moment[0] - (s.big_omega[1] * t41 - s.big_omega[2] * t42);
-        let t44: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t45: f64 = u.moment[1] - (s.big_omega[2] * t44 - s.big_omega[0] * t41);
-        let t46: f64 = u.moment[2] - (s.big_omega[0] * t42 - s.big_omega[1] * t44);
-        out.big_omega_dot[0] = t43 * k[43] + t45 * k[44] + t46 * k[45];
-        out.big_omega_dot[1] = t43 * k[46] + t45 * k[47] + t46 * k[48];
-        out.big_omega_dot[2] = t43 * k[49] + t45 * k[50] + t46 * k[51];
-        let t47: f64 = s.q[1][2] * tension_1;
-        let t48: f64 = k[19] * (t47 - t39);
-        let t49: f64 = k[35] * (t48 - t40);
-        out.qdd[0][2] = t49;
-        let t50: f64 = s.q[1][1] * tension_1;
-        let t51: f64 = k[19] * (t50 - t37);
-        let t52: f64 = k[35] * (t51 - t38);
-        out.qdd[0][1] = t52;
-        out.omega_dot[0][0] = s.q[0][1] * t49 - s.q[0][2] * t52;
-        let t53: f64 = s.q[1][0] * tension_1;
-        let t54: f64 = k[19] * (t53 - t35);
-        let t55: f64 = k[35] * (t54 - t36);
-        out.qdd[0][0] = t55;
-        out.omega_dot[0][1] = s.q[0][2] * t55 - s.q[0][0] * t49;
-        out.omega_dot[0][2] = s.q[0][0] * t52 - s.q[0][1] * t55;
-        let t56: f64 = s.q[2][2] * tension_2;
-        let t57: f64 = k[20] * (t56 - t47);
-        let t58: f64 = k[36] * (t57 - t48);
-        out.qdd[1][2] = t58;
-        let t59: f64 = s.q[2][1] * tension_2;
-        let t60: f64 = k[20] * (t59 - t50);
-        let t61: f64 = k[36] * (t60 - t51);
-        out.qdd[1][1] = t61;
-        out.omega_dot[1][0] = s.q[1][1] * t58 - s.q[1][2] * t61;
-        let t62: f64 = s.q[2][0] * tension_2;
-        let t63: f64 = k[20] * (t62 - t53);
-        let t64: f64 = k[36] * (t63 - t54);
-        out.qdd[1][0] = t64;
-        out.omega_dot[1][1] = s.q[1][2] * t64 - s.q[1][0] * t58;
-        out.omega_dot[1][2] = s.q[1][0] * t61 - s.q[1][1] * t64;
-        let t65: f64 = s.q[3][2] * tension_3;
-        let t66: f64 = k[21] * (t65 - t56);
-        let t67: f64 = k[37] * (t66 - t57);
-        out.qdd[2][2] = t67;
-        let t68: f64 = s.q[3][1] * tension_3;
-        let t69: f64 = k[21] * (t68 - t59);
-        let t70: f64 = k[37] * (t69 - t60);
-        out.qdd[2][1] = t70;
-        out.omega_dot[2][0] = s.q[2][1] * t67 - s.q[2][2] * t70;
-        let t71: f64 = s.q[3][0] * tension_3;
-        let t72: f64 = k[21] * (t71 - t62);
-        let t73: f64 = k[37] * (t72 - t63);
-        out.qdd[2][0] = t73;
-        out.omega_dot[2][1] = s.q[2][2] * t73 - s.q[2][0] * t67;
-        out.omega_dot[2][2] = s.q[2][0] * t70 - s.q[2][1] * t73;
-        let t74: f64 = s.q[4][2] * tension_4;
-        let t75: f64 = k[22] * (t74 - t65);
-        let t76: f64 = k[38] * (t75 - t66);
-        out.qdd[3][2] = t76;
-        let t77: f64 = s.q[4][1] * tension_4;
-        let t78: f64 = k[22] * (t77 - t68);
-        let t79: f64 = k[38] * (t78 - t69);
-        out.qdd[3][1] = t79;
-        out.omega_dot[3][0] = s.q[3][1] * t76 - s.q[3][2] * t79;
-        let t80: f64 = s.q[4][0] * tension_4;
-        let t81: f64 = k[22] * (t80 - t71);
-        let t82: f64 = k[38] * (t81 - t72);
-        out.qdd[3][0] = t82;
-        out.omega_dot[3][1] = s.q[3][2] * t82 - s.q[3][0] * t76;
-        out.omega_dot[3][2] = s.q[3][0] * t79 - s.q[3][1] * t82;
-        let tension_5: f64 = t31 * t33 + t34 * tension_4;
+        let tension_5: f64 = t31 * t20 + t29 * tension_4;
         out.tension[5] = tension_5;
-        let t83: f64 = s.q[5][2] * tension_5;
-        let t84: f64 = k[23] * (t83 - t74);
-        let t85: f64 = k[39] * (t84 - t75);
-        out.qdd[4][2] = t85;
-        let t86: f64 = s.q[5][1] * tension_5;
-        let t87: f64 = k[23] * (t86 - t77);
-        let t88: f64 = k[39] * (t87 - t78);
-        out.qdd[4][1] = t88;
-        out.omega_dot[4][0] = s.q[4][1] * t85 - s.q[4][2] * t88;
-        let t89: f64 = s.q[5][0] * tension_5;
-        let t90: f64 = k[23] * (t89 - t80);
-        let t91: f64 = k[39] * (t90 - t81);
-        out.qdd[4][0] = t91;
-        out.omega_dot[4][1] = s.q[4][2] * t91 - s.q[4][0] * t85;
-        out.omega_dot[4][2] = s.q[4][0] * t88 - s.q[4][1] * t91;
-        let tension_6: f64 = t27 * t29 + t30 * tension_5;
+        let t44: f64 = s.q[3][0] * tension_3;
+        let t45: f64 = s.q[3][1] * tension_3;
+        let t46: f64 = s.q[3][2] * tension_3;
+        let t47: f64 = s.q[5][0] * tension_5;
+        let tension_2: f64 = t25 * t18 + t28 * tension_3;
+        out.tension[2] = tension_2;
+        let tension_6: f64 = t27 * t10 + t15 * tension_5;
         out.tension[6] = tension_6;
-        let t92: f64 = s.q[6][2] * tension_6;
-        let t93: f64 = k[24] * (t92 - t83);
-        let t94: f64 = k[40] * (t93 - t84);
-        out.qdd[5][2] = t94;
-        let t95: f64 = s.q[6][1] * tension_6;
-        let t96: f64 = k[24] * (t95 - t86);
-        let t97: f64 = k[40] * (t96 - t87);
-        out.qdd[5][1] = t97;
-        out.omega_dot[5][0] = s.q[5][1] * t94 - s.q[5][2] * t97;
-        let t98: f64 = s.q[6][0] * tension_6;
-        let t99: f64 = k[24] * (t98 - t89);
-        let t100: f64 = k[40] * (t99 - t90);
-        out.qdd[5][0] = t100;
-        out.omega_dot[5][1] = s.q[5][2] * t100 - s.q[5][0] * t94;
-        out.omega_dot[5][2] = s.q[5][0] * t97 - s.q[5][1] * t100;
-        let tension_7: f64 = t24 * k[34] + t26 * tension_6;
+        let t48: f64 = s.q[5][1] * tension_5;
+        let t49: f64 = s.q[5][2] * tension_5;
+        let t50: f64 = s.q[2][0] * tension_2;
+        let t51: f64 = s.q[2][1] * tension_2;
+        let t52: f64 = s.q[2][2] * tension_2;
+        let t53: f64 = s.q[6][0] * tension_6;
+        let tension_1: f64 = t21 * t9 + t14 * tension_2;
+        out.tension[1] = tension_1;
+        let tension_7: f64 = t23 * k[34] + t5 * tension_6;
         out.tension[7] = tension_7;
-        let t101: f64 = s.q[7][2] * tension_7;
-        let t102: f64 = k[25] * (t101 - t92);
-        let t103: f64 = k[41] * (t102 - t93);
-        out.qdd[6][2] = t103;
-        let t104: f64 = s.q[7][1] * tension_7;
-        let t105: f64 = k[25] * (t104 - t95);
-        let t106: f64 = k[41] * (t105 - t96);
-        out.qdd[6][1] = t106;
-        out.omega_dot[6][0] = s.q[6][1] * t103 - s.q[6][2] * t106;
-        let t107: f64 = s.q[7][0] * tension_7;
-        let t108: f64 = k[25] * (t107 - t98);
-        let t109: f64 = k[41] * (t108 - t99);
-        out.qdd[6][0] = t109;
-        out.omega_dot[6][1] = s.q[6][2] * t109 - s.q[6][0] * t103;
-        out.omega_dot[6][2] = s.q[6][0] * t106 - s.q[6][1] * t109;
-        let t110: f64 = k[42] * (-(k[26] * t101) - t102);
-        out.qdd[7][2] = t110;
-        let t111: f64 = k[42] * (-(k[26] * t104) - t105);
+        let t54: f64 = s.q[6][1] * tension_6;
+        let t55: f64 = s.q[6][2] * tension_6;
+        let t56: f64 = s.q[1][0] * tension_1;
+        let t57: f64 = s.q[1][1] * tension_1;
+        let t58: f64 = s.q[1][2] * tension_1;
+        let t59: f64 = s.q[7][0] * tension_7;
+        let t60: f64 = s.q[7][1] * tension_7;
+        let tension_0: f64 = t12 * k[33] + t4 * tension_1;
+        out.tension[0] = tension_0;
+        let t61: f64 = s.q[7][2] * tension_7;
+        let t62: f64 = s.q[0][0] * tension_0;
+        let t63: f64 = s.q[0][1] * tension_0;
+        let t64: f64 = s.q[0][2] * tension_0;
+        let t65: f64 = k[18] * (t62 - s.r[0][2] * u.f);
+        out.xdd[0] = t65;
+        let t66: f64 = k[18] * (t63 - s.r[1][2] * u.f);
+        out.xdd[1] = t66;
+        let t67: f64 = k[18] * (t64 - s.r[2][2] * u.f);
+        let t68: f64 = k[19] * (t56 - t62);
+        let t69: f64 = k[19] * (t57 - t63);
+        let t70: f64 = k[19] * (t58 - t64);
+        let t71: f64 = k[20] * (t50 - t56);
+        let t72: f64 = k[20] * (t51 - t57);
+        let t73: f64 = k[20] * (t52 - t58);
+        let t74: f64 = k[21] * (t44 - t50);
+        let t75: f64 = k[21] * (t45 - t51);
+        let t76: f64 = k[21] * (t46 - t52);
+        let t77: f64 = k[22] * (t41 - t44);
+        let t78: f64 = k[22] * (t42 - t45);
+        let t79: f64 = k[22] * (t43 - t46);
+        let t80: f64 = k[23] * (t47 - t41);
+        let t81: f64 = k[23] * (t48 - t42);
+        let t82: f64 = k[23] * (t49 - t43);
+        let t83: f64 = k[24] * (t53 - t47);
+        let t84: f64 = k[24] * (t54 - t48);
+        let t85: f64 = k[24] * (t55 - t49);
+        let t86: f64 = k[25] * (t59 - t53);
+        let t87: f64 = k[25] * (t60 - t54);
+        let t88: f64 = k[25] * (t61 - t55);
+        let t89: f64 = k[35] * (t68 - t65);
+        out.qdd[0][0] = t89;
+        let t90: f64 = k[35] * (t69 - t66);
+        out.qdd[0][1] = t90;
+        let t91: f64 = k[35] * (t70 - t67);
+        out.qdd[0][2] = t91;
+        let t92: f64 = k[36] * (t71 - t68);
+        out.qdd[1][0] = t92;
+        let t93: f64 = k[36] * (t72 - t69);
+        out.qdd[1][1] = t93;
+        let t94: f64 = k[36] * (t73 - t70);
+        out.qdd[1][2] = t94;
+        let t95: f64 = k[37] * (t74 - t71);
+        out.qdd[2][0] = t95;
+        let t96: f64 = k[37] * (t75 - t72);
+        out.qdd[2][1] = t96;
+        let t97: f64 = k[37] * (t76 - t73);
+        out.qdd[2][2] = t97;
+        let t98: f64 = k[38] * (t77 - t74);
+        out.qdd[3][0] = t98;
+        let t99: f64 = k[38] * (t78 - t75);
+        out.qdd[3][1] = t99;
+        let t100: f64 = k[38] * (t79 - t76);
+        out.qdd[3][2] = t100;
+        let t101: f64 = k[39] * (t80 - t77);
+        out.qdd[4][0] = t101;
+        let t102: f64 = k[39] * (t81 - t78);
+        out.qdd[4][1] = t102;
+        let t103: f64 = k[39] * (t82 - t79);
+        out.qdd[4][2] = t103;
+        let t104: f64 = k[40] * (t83 - t80);
+        out.qdd[5][0] = t104;
+        let t105: f64 = k[40] * (t84 - t81);
+        out.qdd[5][1] = t105;
+        let t106: f64 = k[40] * (t85 - t82);
+        out.qdd[5][2] = t106;
+        let t107: f64 = k[41] * (t86 - t83);
+        out.qdd[6][0] = t107;
+        let t108: f64 = k[41] * (t87 - t84);
+        out.qdd[6][1] = t108;
+        let t109: f64 = k[41] * (t88 - t85);
+        out.qdd[6][2] = t109;
+        let t110: f64 = k[42] * (-(k[26] * t59) - t86);
+        out.qdd[7][0] = t110;
+        let t111: f64 = k[42] * (-(k[26] * t60) - t87);
         out.qdd[7][1] = t111;
-        out.omega_dot[7][0] = s.q[7][1] * t110 - s.q[7][2] * t111;
-        let t112: f64 = k[42] * (-(k[26] * t107) - t108);
-        out.qdd[7][0] = t112;
-        out.omega_dot[7][1] = s.q[7][2] * t112 - s.q[7][0] * t110;
-        out.omega_dot[7][2] = s.q[7][0] * t111 - s.q[7][1] * t112;
+        let t112: f64 = k[42] * (-(k[26] * t61) - t88);
+        out.qdd[7][2] = t112;
+        out.omega_dot[0][0] = s.q[0][1] * t91 - s.q[0][2] * t90;
+        out.omega_dot[0][1] = s.q[0][2] * t89 - s.q[0][0] * t91;
+        out.omega_dot[0][2] = s.q[0][0] * t90 - s.q[0][1] * t89;
+        out.omega_dot[1][0] = s.q[1][1] * t94 - s.q[1][2] * t93;
+        out.omega_dot[1][1] = s.q[1][2] * t92 - s.q[1][0] * t94;
+        out.omega_dot[1][2] = s.q[1][0] * t93 - s.q[1][1] * t92;
+        out.omega_dot[2][0] = s.q[2][1] * t97 - s.q[2][2] * t96;
+        out.omega_dot[2][1] = s.q[2][2] * t95 - s.q[2][0] * t97;
+        out.omega_dot[2][2] = s.q[2][0] * t96 - s.q[2][1] * t95;
+        out.omega_dot[3][0] = s.q[3][1] * t100 - s.q[3][2] * t99;
+        out.omega_dot[3][1] = s.q[3][2] * t98 - s.q[3][0] * t100;
+        out.omega_dot[3][2] = s.q[3][0] * t99 - s.q[3][1] * t98;
+        out.omega_dot[4][0] = s.q[4][1] * t103 - s.q[4][2] * t102;
+        out.omega_dot[4][1] = s.q[4][2] * t101 - s.q[4][0] * t103;
+        out.omega_dot[4][2] = s.q[4][0] * t102 - s.q[4][1] * t101;
+        out.omega_dot[5][0] = s.q[5][1] * t106 - s.q[5][2] * t105;
+        out.omega_dot[5][1] = s.q[5][2] * t104 - s.q[5][0] * t106;
+        out.omega_dot[5][2] = s.q[5][0] * t105 - s.q[5][1] * t104;
+        out.omega_dot[6][0] = s.q[6][1] * t109 - s.q[6][2] * t108;
+        out.omega_dot[6][1] = s.q[6][2] * t107 - s.q[6][0] * t109;
+        out.omega_dot[6][2] = s.q[6][0] * t108 - s.q[6][1] * t107;
+        out.omega_dot[7][0] = s.q[7][1] * t112 - s.q[7][2] * t111;
+        out.omega_dot[7][1] = s.q[7][2] * t110 - s.q[7][0] * t112;
+        out.omega_dot[7][2] = s.q[7][0] * t111 - s.q[7][1] * t110;
+        out.xdd[2] = k[9] + t67;
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -14999,19 +15713,25 @@ pub struct BatchModel {
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-    /// arrays: the same straight-line code on [`Lanes`], which LLVM vectorizes for the
-    /// target's SIMD width (2 `f64` per SSE2 register on the default x86-64 target).
-    /// Every field of `out` is overwritten.
+    /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
+    /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
+    /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
+    /// field of `out` is overwritten.
     pub fn forward_dynamics_batch(
         &self,
         s: &StateBatch,
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        if cfg!(all(target_arch = "x86_64", target_feature = "avx512f")) {
+            self.forward_dynamics_lanes(s, u, out)
+        } else {
+            self.forward_dynamics_half::<0>(s, u, out);
+            self.forward_dynamics_half::<1>(s, u, out);
+        }
     }
     /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-    /// build target: 256-bit instructions, bit-identical results.
+    /// build target: one 256-bit register per [`Half`], bit-identical results.
     ///
     /// # Safety
     /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
@@ -15024,12 +15744,29 @@ impl BatchModel {
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_batch_body(s, u, out)
+        self.forward_dynamics_half::<0>(s, u, out);
+        self.forward_dynamics_half::<1>(s, u, out);
     }
-    /// The body of the batch entry points, inlined into each.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
+    /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
+    /// calling it from code compiled without AVX-512F is therefore `unsafe`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    pub fn forward_dynamics_batch_avx512(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        self.forward_dynamics_lanes(s, u, out)
+    }
+    /// The batch body on all the lanes, inlined into the entry points.
     #[inline(always)]
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
-    fn forward_dynamics_batch_body(
+    fn forward_dynamics_lanes(
         &self,
         s: &StateBatch,
         u: &InputBatch,
@@ -15235,5 +15972,242 @@ impl BatchModel {
         out.qdd[7][0] = t112;
         out.omega_dot[7][1] = s.q[7][2] * t112 - s.q[7][0] * t110;
         out.omega_dot[7][2] = s.q[7][0] * t111 - s.q[7][1] * t112;
+    }
+    /// The batch body on half `H` of the lanes (`H` = 0 or 1), inlined into the entry
+    /// points.
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    fn forward_dynamics_half<const H: usize>(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        let k = &self.k;
+        let t1: Half = s.omega[0][0].half::<H>() * s.omega[0][0].half::<H>()
+            + s.omega[0][1].half::<H>() * s.omega[0][1].half::<H>();
+        let t2: Half = s.r[0][2].half::<H>() * s.q[0][0].half::<H>()
+            + s.r[1][2].half::<H>() * s.q[0][1].half::<H>();
+        let t3: Half = k[10].half::<H>() * (t1 + s.omega[0][2].half::<H>() * s.omega[0][2].half::<H>())
+            + u.f.half::<H>() * k[18].half::<H>() * (t2 + s.r[2][2].half::<H>() * s.q[0][2].half::<H>());
+        let t4: Half = s.q[0][0].half::<H>() * s.q[1][0].half::<H>()
+            + s.q[0][1].half::<H>() * s.q[1][1].half::<H>();
+        let t5: Half = k[19].half::<H>() * (t4 + s.q[0][2].half::<H>() * s.q[1][2].half::<H>());
+        let t6: Half = t5 * k[33].half::<H>();
+        let t7: Half = s.omega[1][0].half::<H>() * s.omega[1][0].half::<H>()
+            + s.omega[1][1].half::<H>() * s.omega[1][1].half::<H>();
+        let t8: Half = k[11].half::<H>() * (t7 + s.omega[1][2].half::<H>() * s.omega[1][2].half::<H>())
+            + t3 * t6;
+        let t9: Half = Half::splat(1.0) / (k[27].half::<H>() - t5 * t6);
+        let t10: Half = s.q[1][0].half::<H>() * s.q[2][0].half::<H>()
+            + s.q[1][1].half::<H>() * s.q[2][1].half::<H>();
+        let t11: Half = k[20].half::<H>() * (t10 + s.q[1][2].half::<H>() * s.q[2][2].half::<H>());
+        let t12: Half = t11 * t9;
+        let t13: Half = s.omega[2][0].half::<H>() * s.omega[2][0].half::<H>()
+            + s.omega[2][1].half::<H>() * s.omega[2][1].half::<H>();
+        let t14: Half = k[12].half::<H>() * (t13 + s.omega[2][2].half::<H>() * s.omega[2][2].half::<H>())
+            + t8 * t12;
+        let t15: Half = Half::splat(1.0) / (k[28].half::<H>() - t11 * t12);
+        let t16: Half = s.q[2][0].half::<H>() * s.q[3][0].half::<H>()
+            + s.q[2][1].half::<H>() * s.q[3][1].half::<H>();
+        let t17: Half = k[21].half::<H>() * (t16 + s.q[2][2].half::<H>() * s.q[3][2].half::<H>());
+        let t18: Half = t17 * t15;
+        let t19: Half = s.omega[3][0].half::<H>() * s.omega[3][0].half::<H>()
+            + s.omega[3][1].half::<H>() * s.omega[3][1].half::<H>();
+        let t20: Half = k[13].half::<H>() * (t19 + s.omega[3][2].half::<H>() * s.omega[3][2].half::<H>())
+            + t14 * t18;
+        let t21: Half = Half::splat(1.0) / (k[29].half::<H>() - t17 * t18);
+        let t22: Half = s.q[3][0].half::<H>() * s.q[4][0].half::<H>()
+            + s.q[3][1].half::<H>() * s.q[4][1].half::<H>();
+        let t23: Half = k[22].half::<H>() * (t22 + s.q[3][2].half::<H>() * s.q[4][2].half::<H>());
+        let t24: Half = t23 * t21;
+        let t25: Half = s.omega[4][0].half::<H>() * s.omega[4][0].half::<H>()
+            + s.omega[4][1].half::<H>() * s.omega[4][1].half::<H>();
+        let t26: Half = k[14].half::<H>() * (t25 + s.omega[4][2].half::<H>() * s.omega[4][2].half::<H>())
+            + t20 * t24;
+        let t27: Half = s.omega[5][0].half::<H>() * s.omega[5][0].half::<H>()
+            + s.omega[5][1].half::<H>() * s.omega[5][1].half::<H>();
+        let t28: Half = s.omega[6][0].half::<H>() * s.omega[6][0].half::<H>()
+            + s.omega[6][1].half::<H>() * s.omega[6][1].half::<H>();
+        let t29: Half = s.omega[7][0].half::<H>() * s.omega[7][0].half::<H>()
+            + s.omega[7][1].half::<H>() * s.omega[7][1].half::<H>();
+        let t30: Half = k[17].half::<H>()
+            * (t29 + s.omega[7][2].half::<H>() * s.omega[7][2].half::<H>());
+        let t31: Half = s.q[6][0].half::<H>() * s.q[7][0].half::<H>()
+            + s.q[6][1].half::<H>() * s.q[7][1].half::<H>();
+        let t32: Half = k[25].half::<H>() * (t31 + s.q[6][2].half::<H>() * s.q[7][2].half::<H>());
+        let t33: Half = t32 * k[34].half::<H>();
+        let t34: Half = k[16].half::<H>() * (t28 + s.omega[6][2].half::<H>() * s.omega[6][2].half::<H>())
+            + t30 * t33;
+        let t35: Half = s.q[5][0].half::<H>() * s.q[6][0].half::<H>()
+            + s.q[5][1].half::<H>() * s.q[6][1].half::<H>();
+        let t36: Half = k[24].half::<H>() * (t35 + s.q[5][2].half::<H>() * s.q[6][2].half::<H>());
+        let t37: Half = Half::splat(1.0) / (k[32].half::<H>() - t32 * t33);
+        let t38: Half = t36 * t37;
+        let t39: Half = k[15].half::<H>() * (t27 + s.omega[5][2].half::<H>() * s.omega[5][2].half::<H>())
+            + t34 * t38;
+        let t40: Half = s.q[4][0].half::<H>() * s.q[5][0].half::<H>()
+            + s.q[4][1].half::<H>() * s.q[5][1].half::<H>();
+        let t41: Half = k[23].half::<H>() * (t40 + s.q[4][2].half::<H>() * s.q[5][2].half::<H>());
+        let t42: Half = Half::splat(1.0) / (k[31].half::<H>() - t36 * t38);
+        let t43: Half = t41 * t42;
+        let tension_4: Half = (t26 + t39 * t43)
+            * (Half::splat(1.0) / (k[30].half::<H>() - t23 * t24 - t41 * t43));
+        out.tension[4].set_half::<H>(tension_4);
+        let tension_3: Half = t20 * t21 + t24 * tension_4;
+        out.tension[3].set_half::<H>(tension_3);
+        let tension_2: Half = t14 * t15 + t18 * tension_3;
+        out.tension[2].set_half::<H>(tension_2);
+        let tension_1: Half = t8 * t9 + t12 * tension_2;
+        out.tension[1].set_half::<H>(tension_1);
+        let tension_0: Half = t3 * k[33].half::<H>() + t6 * tension_1;
+        out.tension[0].set_half::<H>(tension_0);
+        let t44: Half = s.q[0][0].half::<H>() * tension_0;
+        let t45: Half = k[18].half::<H>() * (t44 - s.r[0][2].half::<H>() * u.f.half::<H>());
+        out.xdd[0].set_half::<H>(t45);
+        let t46: Half = s.q[0][1].half::<H>() * tension_0;
+        let t47: Half = k[18].half::<H>() * (t46 - s.r[1][2].half::<H>() * u.f.half::<H>());
+        out.xdd[1].set_half::<H>(t47);
+        let t48: Half = s.q[0][2].half::<H>() * tension_0;
+        let t49: Half = k[18].half::<H>() * (t48 - s.r[2][2].half::<H>() * u.f.half::<H>());
+        out.xdd[2].set_half::<H>(k[9].half::<H>() + t49);
+        let t50: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
+            + k[7].half::<H>() * s.big_omega[1].half::<H>();
+        let t51: Half = t50 + k[8].half::<H>() * s.big_omega[2].half::<H>();
+        let t52: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
+            + k[4].half::<H>() * s.big_omega[1].half::<H>();
+        let t53: Half = t52 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t54: Half = u.moment[0].half::<H>()
+            - (s.big_omega[1].half::<H>() * t51 - s.big_omega[2].half::<H>() * t53);
+        let t55: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
+            + k[1].half::<H>() * s.big_omega[1].half::<H>();
+        let t56: Half = t55 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+        let t57: Half = u.moment[1].half::<H>()
+            - (s.big_omega[2].half::<H>() * t56 - s.big_omega[0].half::<H>() * t51);
+        let t58: Half = u.moment[2].half::<H>()
+            - (s.big_omega[0].half::<H>() * t53 - s.big_omega[1].half::<H>() * t56);
+        out.big_omega_dot[0].set_half::<H>(t54 * k[43].half::<H>() + t57 * k[44].half::<H>() + t58 * k[45].half::<H>());
+        out.big_omega_dot[1].set_half::<H>(t54 * k[46].half::<H>() + t57 * k[47].half::<H>() + t58 * k[48].half::<H>());
+        out.big_omega_dot[2].set_half::<H>(t54 * k[49].half::<H>() + t57 * k[50].half::<H>() + t58 * k[51].half::<H>());
+        let t59: Half = s.q[1][2].half::<H>() * tension_1;
+        let t60: Half = k[19].half::<H>() * (t59 - t48);
+        let t61: Half = k[35].half::<H>() * (t60 - t49);
+        out.qdd[0][2].set_half::<H>(t61);
+        let t62: Half = s.q[1][1].half::<H>() * tension_1;
+        let t63: Half = k[19].half::<H>() * (t62 - t46);
+        let t64: Half = k[35].half::<H>() * (t63 - t47);
+        out.qdd[0][1].set_half::<H>(t64);
+        out.omega_dot[0][0].set_half::<H>(s.q[0][1].half::<H>() * t61 - s.q[0][2].half::<H>() * t64);
+        let t65: Half = s.q[1][0].half::<H>() * tension_1;
+        let t66: Half = k[19].half::<H>() * (t65 - t44);
+        let t67: Half = k[35].half::<H>() * (t66 - t45);
+        out.qdd[0][0].set_half::<H>(t67);
+        out.omega_dot[0][1].set_half::<H>(s.q[0][2].half::<H>() * t67 - s.q[0][0].half::<H>() * t61);
+        out.omega_dot[0][2].set_half::<H>(s.q[0][0].half::<H>() * t64 - s.q[0][1].half::<H>() * t67);
+        let t68: Half = s.q[2][2].half::<H>() * tension_2;
+        let t69: Half = k[20].half::<H>() * (t68 - t59);
+        let t70: Half = k[36].half::<H>() * (t69 - t60);
+        out.qdd[1][2].set_half::<H>(t70);
+        let t71: Half = s.q[2][1].half::<H>() * tension_2;
+        let t72: Half = k[20].half::<H>() * (t71 - t62);
+        let t73: Half = k[36].half::<H>() * (t72 - t63);
+        out.qdd[1][1].set_half::<H>(t73);
+        out.omega_dot[1][0].set_half::<H>(s.q[1][1].half::<H>() * t70 - s.q[1][2].half::<H>() * t73);
+        let t74: Half = s.q[2][0].half::<H>() * tension_2;
+        let t75: Half = k[20].half::<H>() * (t74 - t65);
+        let t76: Half = k[36].half::<H>() * (t75 - t66);
+        out.qdd[1][0].set_half::<H>(t76);
+        out.omega_dot[1][1].set_half::<H>(s.q[1][2].half::<H>() * t76 - s.q[1][0].half::<H>() * t70);
+        out.omega_dot[1][2].set_half::<H>(s.q[1][0].half::<H>() * t73 - s.q[1][1].half::<H>() * t76);
+        let t77: Half = s.q[3][2].half::<H>() * tension_3;
+        let t78: Half = k[21].half::<H>() * (t77 - t68);
+        let t79: Half = k[37].half::<H>() * (t78 - t69);
+        out.qdd[2][2].set_half::<H>(t79);
+        let t80: Half = s.q[3][1].half::<H>() * tension_3;
+        let t81: Half = k[21].half::<H>() * (t80 - t71);
+        let t82: Half = k[37].half::<H>() * (t81 - t72);
+        out.qdd[2][1].set_half::<H>(t82);
+        out.omega_dot[2][0].set_half::<H>(s.q[2][1].half::<H>() * t79 - s.q[2][2].half::<H>() * t82);
+        let t83: Half = s.q[3][0].half::<H>() * tension_3;
+        let t84: Half = k[21].half::<H>() * (t83 - t74);
+        let t85: Half = k[37].half::<H>() * (t84 - t75);
+        out.qdd[2][0].set_half::<H>(t85);
+        out.omega_dot[2][1].set_half::<H>(s.q[2][2].half::<H>() * t85 - s.q[2][0].half::<H>() * t79);
+        out.omega_dot[2][2].set_half::<H>(s.q[2][0].half::<H>() * t82 - s.q[2][1].half::<H>() * t85);
+        let t86: Half = s.q[4][2].half::<H>() * tension_4;
+        let t87: Half = k[22].half::<H>() * (t86 - t77);
+        let t88: Half = k[38].half::<H>() * (t87 - t78);
+        out.qdd[3][2].set_half::<H>(t88);
+        let t89: Half = s.q[4][1].half::<H>() * tension_4;
+        let t90: Half = k[22].half::<H>() * (t89 - t80);
+        let t91: Half = k[38].half::<H>() * (t90 - t81);
+        out.qdd[3][1].set_half::<H>(t91);
+        out.omega_dot[3][0].set_half::<H>(s.q[3][1].half::<H>() * t88 - s.q[3][2].half::<H>() * t91);
+        let t92: Half = s.q[4][0].half::<H>() * tension_4;
+        let t93: Half = k[22].half::<H>() * (t92 - t83);
+        let t94: Half = k[38].half::<H>() * (t93 - t84);
+        out.qdd[3][0].set_half::<H>(t94);
+        out.omega_dot[3][1].set_half::<H>(s.q[3][2].half::<H>() * t94 - s.q[3][0].half::<H>() * t88);
+        out.omega_dot[3][2].set_half::<H>(s.q[3][0].half::<H>() * t91 - s.q[3][1].half::<H>() * t94);
+        let tension_5: Half = t39 * t42 + t43 * tension_4;
+        out.tension[5].set_half::<H>(tension_5);
+        let t95: Half = s.q[5][2].half::<H>() * tension_5;
+        let t96: Half = k[23].half::<H>() * (t95 - t86);
+        let t97: Half = k[39].half::<H>() * (t96 - t87);
+        out.qdd[4][2].set_half::<H>(t97);
+        let t98: Half = s.q[5][1].half::<H>() * tension_5;
+        let t99: Half = k[23].half::<H>() * (t98 - t89);
+        let t100: Half = k[39].half::<H>() * (t99 - t90);
+        out.qdd[4][1].set_half::<H>(t100);
+        out.omega_dot[4][0].set_half::<H>(s.q[4][1].half::<H>() * t97 - s.q[4][2].half::<H>() * t100);
+        let t101: Half = s.q[5][0].half::<H>() * tension_5;
+        let t102: Half = k[23].half::<H>() * (t101 - t92);
+        let t103: Half = k[39].half::<H>() * (t102 - t93);
+        out.qdd[4][0].set_half::<H>(t103);
+        out.omega_dot[4][1].set_half::<H>(s.q[4][2].half::<H>() * t103 - s.q[4][0].half::<H>() * t97);
+        out.omega_dot[4][2].set_half::<H>(s.q[4][0].half::<H>() * t100 - s.q[4][1].half::<H>() * t103);
+        let tension_6: Half = t34 * t37 + t38 * tension_5;
+        out.tension[6].set_half::<H>(tension_6);
+        let t104: Half = s.q[6][2].half::<H>() * tension_6;
+        let t105: Half = k[24].half::<H>() * (t104 - t95);
+        let t106: Half = k[40].half::<H>() * (t105 - t96);
+        out.qdd[5][2].set_half::<H>(t106);
+        let t107: Half = s.q[6][1].half::<H>() * tension_6;
+        let t108: Half = k[24].half::<H>() * (t107 - t98);
+        let t109: Half = k[40].half::<H>() * (t108 - t99);
+        out.qdd[5][1].set_half::<H>(t109);
+        out.omega_dot[5][0].set_half::<H>(s.q[5][1].half::<H>() * t106 - s.q[5][2].half::<H>() * t109);
+        let t110: Half = s.q[6][0].half::<H>() * tension_6;
+        let t111: Half = k[24].half::<H>() * (t110 - t101);
+        let t112: Half = k[40].half::<H>() * (t111 - t102);
+        out.qdd[5][0].set_half::<H>(t112);
+        out.omega_dot[5][1].set_half::<H>(s.q[5][2].half::<H>() * t112 - s.q[5][0].half::<H>() * t106);
+        out.omega_dot[5][2].set_half::<H>(s.q[5][0].half::<H>() * t109 - s.q[5][1].half::<H>() * t112);
+        let tension_7: Half = t30 * k[34].half::<H>() + t33 * tension_6;
+        out.tension[7].set_half::<H>(tension_7);
+        let t113: Half = s.q[7][2].half::<H>() * tension_7;
+        let t114: Half = k[25].half::<H>() * (t113 - t104);
+        let t115: Half = k[41].half::<H>() * (t114 - t105);
+        out.qdd[6][2].set_half::<H>(t115);
+        let t116: Half = s.q[7][1].half::<H>() * tension_7;
+        let t117: Half = k[25].half::<H>() * (t116 - t107);
+        let t118: Half = k[41].half::<H>() * (t117 - t108);
+        out.qdd[6][1].set_half::<H>(t118);
+        out.omega_dot[6][0].set_half::<H>(s.q[6][1].half::<H>() * t115 - s.q[6][2].half::<H>() * t118);
+        let t119: Half = s.q[7][0].half::<H>() * tension_7;
+        let t120: Half = k[25].half::<H>() * (t119 - t110);
+        let t121: Half = k[41].half::<H>() * (t120 - t111);
+        out.qdd[6][0].set_half::<H>(t121);
+        out.omega_dot[6][1].set_half::<H>(s.q[6][2].half::<H>() * t121 - s.q[6][0].half::<H>() * t115);
+        out.omega_dot[6][2].set_half::<H>(s.q[6][0].half::<H>() * t118 - s.q[6][1].half::<H>() * t121);
+        let t122: Half = k[42].half::<H>() * (-(k[26].half::<H>() * t113) - t114);
+        out.qdd[7][2].set_half::<H>(t122);
+        let t123: Half = k[42].half::<H>() * (-(k[26].half::<H>() * t116) - t117);
+        out.qdd[7][1].set_half::<H>(t123);
+        out.omega_dot[7][0].set_half::<H>(s.q[7][1].half::<H>() * t122 - s.q[7][2].half::<H>() * t123);
+        let t124: Half = k[42].half::<H>() * (-(k[26].half::<H>() * t119) - t120);
+        out.qdd[7][0].set_half::<H>(t124);
+        out.omega_dot[7][1].set_half::<H>(s.q[7][2].half::<H>() * t124 - s.q[7][0].half::<H>() * t122);
+        out.omega_dot[7][2].set_half::<H>(s.q[7][0].half::<H>() * t123 - s.q[7][1].half::<H>() * t124);
     }
 }

@@ -1,5 +1,6 @@
-//! The batch (structure-of-arrays) entry points, portable and AVX2, compute lane by lane exactly
-//! what the single-state function computes: the same operations in the same order, bit for bit.
+//! The batch (structure-of-arrays) entry points, portable, AVX2 and AVX-512, compute lane by lane
+//! exactly what the single-state function computes: the same operations in the same order, bit
+//! for bit.
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
@@ -66,6 +67,13 @@ fn batch_lanes_equal_single_state_results_bitwise() {
             unsafe { batch_model.forward_dynamics_batch_avx2(&sb, &ib, &mut avx2) };
             batches.push(("avx2", avx2));
         }
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx512f") {
+            let mut avx512 = unwritten;
+            // SAFETY: the CPU has AVX-512F.
+            unsafe { batch_model.forward_dynamics_batch_avx512(&sb, &ib, &mut avx512) };
+            batches.push(("avx512", avx512));
+        }
         for (name, batch) in batches {
             let batch = batch.to_accels();
             for l in 0..m::LANES {
@@ -78,4 +86,17 @@ fn batch_lanes_equal_single_state_results_bitwise() {
             }
         }
     }
+}
+
+#[test]
+fn halves_read_and_write_their_own_lanes() {
+    let lanes = m::Lanes(core::array::from_fn(|l| l as f64));
+    assert_eq!(m::LANES, 2 * m::HALF);
+    assert_eq!(lanes.half::<0>().0[..], lanes.0[..m::HALF]);
+    assert_eq!(lanes.half::<1>().0[..], lanes.0[m::HALF..]);
+    let mut swapped = lanes;
+    swapped.set_half::<0>(lanes.half::<1>());
+    swapped.set_half::<1>(lanes.half::<0>());
+    assert_eq!(swapped.0[..m::HALF], lanes.0[m::HALF..]);
+    assert_eq!(swapped.0[m::HALF..], lanes.0[..m::HALF]);
 }

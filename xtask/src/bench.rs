@@ -151,6 +151,13 @@ pub fn run(args: BenchArgs) -> Result<(), Error> {
     let mut rows: BTreeMap<(String, usize), Row> = BTreeMap::new();
     if !args.instructions_only {
         for r in build.divan(args.min_time, &args.filters)? {
+            if let Some(feature) = missing_feature(&r.function) {
+                eprintln!(
+                    "note: {}: this CPU has no {feature}; row dropped",
+                    r.function
+                );
+                continue;
+            }
             rows.insert((r.function.clone(), r.n), r);
         }
     }
@@ -350,6 +357,25 @@ impl Build {
             );
         }
         Ok(rows)
+    }
+}
+
+/// The CPU feature a `_avx2` / `_avx512` benchmark needs, when this CPU lacks it: such a
+/// benchmark returns at once without it, and its time means nothing.
+fn missing_feature(function: &str) -> Option<&'static str> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if function.contains("_avx512") && !std::is_x86_feature_detected!("avx512f") {
+            return Some("AVX-512F");
+        }
+        if function.contains("_avx2") && !std::is_x86_feature_detected!("avx2") {
+            return Some("AVX2");
+        }
+        None
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        (function.contains("_avx512") || function.contains("_avx2")).then_some("x86-64 SIMD")
     }
 }
 
@@ -556,7 +582,7 @@ fn print_table(rows: &[Row], lanes: &BTreeMap<usize, usize>) {
             .map(|(n, l)| format!("{l} at n = {n}"))
             .collect();
         println!(
-            "(forward_dynamics_batch[_avx2]: one call evaluates LANES states, {}; \
+            "(forward_dynamics_batch[_avx2|_avx512]: one call evaluates LANES states, {}; \
              the _per_state rows divide by it)",
             by_n.join(", ")
         );
@@ -753,6 +779,7 @@ fn print_summary(rows: &[Row], info: &ProbeInfo) {
         "forward_dynamics",
         "forward_dynamics_batch_per_state",
         "forward_dynamics_batch_avx2_per_state",
+        "forward_dynamics_batch_avx512_per_state",
     ] {
         let t = series(rows, function, |r| r.median_ns);
         if let Some((a, b, r2)) = linear_fit(&t) {
@@ -783,6 +810,7 @@ fn print_summary(rows: &[Row], info: &ProbeInfo) {
     for batch in [
         "forward_dynamics_batch_per_state",
         "forward_dynamics_batch_avx2_per_state",
+        "forward_dynamics_batch_avx512_per_state",
     ] {
         for n in [5, 50] {
             if let (Some(b), Some(s)) = (median(batch, n), median("forward_dynamics", n)) {
@@ -805,6 +833,10 @@ fn plot(rows: &[Row], path: &Path) -> Result<(), Error> {
         (
             "forward_dynamics_batch_avx2_per_state",
             RGBColor(148, 103, 189),
+        ),
+        (
+            "forward_dynamics_batch_avx512_per_state",
+            RGBColor(140, 86, 75),
         ),
         ("jacobians", RGBColor(214, 39, 40)),
         ("fd_jacobians", RGBColor(255, 127, 14)),

@@ -33,6 +33,9 @@ const COVERED: &[&str] = &[
     "batch",
     "forward_dynamics_batch",
     "forward_dynamics_batch_avx2",
+    "forward_dynamics_batch_avx512",
+    "half",
+    "set_half",
     "to_accels",
     "forward_dynamics_flat",
     "jacobians_flat",
@@ -59,6 +62,19 @@ fn has_avx2() -> bool {
     let xcr0 = unsafe { _xgetbv(0) };
     let leaf7 = __cpuid_count(7, 0);
     xcr0 & 0b110 == 0b110 && leaf7.ebx & (1 << 5) != 0
+}
+
+/// Whether the CPU has AVX-512F and the OS saves the opmask and ZMM registers (XCR0 bits 5 to 7,
+/// on top of what [`has_avx2`] checks).
+#[cfg(target_arch = "x86_64")]
+fn has_avx512f() -> bool {
+    use core::arch::x86_64::{__cpuid_count, _xgetbv};
+    if !has_avx2() {
+        return false;
+    }
+    // SAFETY: `has_avx2` found OSXSAVE set, so xgetbv is enabled.
+    let xcr0 = unsafe { _xgetbv(0) };
+    xcr0 & 0b1110_0000 == 0b1110_0000 && __cpuid_count(7, 0).ebx & (1 << 16) != 0
 }
 
 /// `v`, through a volatile read: the optimizer must treat the result as unknown.
@@ -249,7 +265,27 @@ macro_rules! prove {
                 .all(|a| same_bits(a.to_array().iter(), flat.iter()));
             sink(&avx2);
         }
-        sink(&$m::Lanes::splat(opaque(1.0)));
+        // The AVX-512 build of the batch, likewise.
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512f() {
+            // SAFETY: the CPU supports AVX-512F and the OS saves its state (`has_avx512f`).
+            let mut avx512 = $m::AccelBatch::ZERO;
+            unsafe {
+                batch_model.forward_dynamics_batch_avx512(&state_batch, &input_batch, &mut avx512)
+            };
+            ok &= avx512
+                .to_accels()
+                .iter()
+                .all(|a| same_bits(a.to_array().iter(), flat.iter()));
+            sink(&avx512);
+        }
+        // The halves of a batch field, read and written back.
+        let mut lanes = $m::Lanes::splat(opaque(1.0));
+        let (lo, hi) = (lanes.half::<0>(), lanes.half::<1>());
+        lanes.set_half::<0>(hi);
+        lanes.set_half::<1>(lo);
+        sink(&$m::Half::splat(opaque(1.0)));
+        sink(&lanes);
         let mut jac = $m::Jacobians::ZERO;
         $model.jacobians(&state, &input, &mut jac);
         ok &= finite(jac.state.iter().flatten()) && finite(jac.input.iter().flatten());
