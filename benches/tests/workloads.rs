@@ -4,7 +4,7 @@
 //! makes `cargo test` build the `quadcable-probe` binary, which the CI gate then reuses.
 
 use nalgebra::Matrix3;
-use quadcable_bench::{baked5, links5, Ring, RING};
+use quadcable_bench::{baked5, links1, links5, links8, Ring, RING};
 
 #[test]
 fn ring_states_are_on_the_manifold() {
@@ -59,20 +59,53 @@ fn finite_differences_match_the_generated_jacobians() {
     }
 }
 
-#[test]
-fn the_batch_workload_matches_the_single_state_one() {
-    let w = links5::Workload::new();
-    let lanes = links5::g::LANES;
-    for j in [0, 1, RING / lanes - 1] {
-        let mut out = links5::g::AccelBatch::ZERO;
-        w.forward_dynamics_batch(j, &mut out);
-        let batch = out.to_accels();
-        for (l, a) in batch.iter().enumerate() {
-            let single = w.forward_dynamics(j * lanes + l).to_array();
-            for (x, y) in a.to_array().iter().zip(single.iter()) {
-                assert!((x - y).abs() <= 1e-12 * y.abs().max(1.0));
+/// Every batch entry point of `$m`, on three batches of the ring, gives the single-state bits
+/// (at large n the batch runs the single-state code lane by lane; below, vectorized bodies).
+macro_rules! check_batches {
+    ($m:ident) => {{
+        let w = $m::Workload::new();
+        let lanes = $m::g::LANES;
+        for j in [0, 1, RING / lanes - 1] {
+            let mut outs = vec![("portable", $m::g::AccelBatch::ZERO)];
+            w.forward_dynamics_batch(j, &mut outs[0].1);
+            #[cfg(target_arch = "x86_64")]
+            {
+                let mut out = $m::g::AccelBatch::ZERO;
+                if w.forward_dynamics_batch_avx2(j, &mut out) {
+                    outs.push(("avx2", out));
+                }
+                let mut out = $m::g::AccelBatch::ZERO;
+                if w.forward_dynamics_batch_avx512(j, &mut out) {
+                    outs.push(("avx512", out));
+                }
+            }
+            for (name, out) in outs {
+                for (l, a) in out.to_accels().iter().enumerate() {
+                    let single = w.forward_dynamics(j * lanes + l).to_array();
+                    let same = a
+                        .to_array()
+                        .iter()
+                        .zip(single.iter())
+                        .all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "n = {}, {name}, batch {j}, lane {l}", $m::g::LINKS);
+                }
             }
         }
+    }};
+}
+
+#[test]
+fn the_batch_workload_matches_the_single_state_one() {
+    check_batches!(links1);
+    check_batches!(links5);
+    check_batches!(links8);
+    #[cfg(feature = "large-n")]
+    {
+        use quadcable_bench::{links16, links32, links50, links64};
+        check_batches!(links16);
+        check_batches!(links32);
+        check_batches!(links50);
+        check_batches!(links64);
     }
 }
 

@@ -93,6 +93,12 @@ struct Scheduler<'a> {
     lanes: Option<LaneKind>,
 }
 
+/// Link counts up to which the batch entry points run a vectorized lane body. Beyond, LLVM's SLP
+/// vectorizer stops at its recursion depth along the tension sweep and leaves most of the body
+/// scalar, slower per state than the single-state code (n = 32: 318 against 232 ns; n = 50: 573
+/// against 387 ns, AVX-512), so the batch runs `Model::forward_dynamics` lane by lane.
+const MAX_VECTOR_BATCH_LINKS: usize = 24;
+
 /// The lane type a batch body is written on.
 #[derive(Clone, Copy)]
 enum LaneKind {
@@ -101,21 +107,28 @@ enum LaneKind {
     /// `Half`: half of them, `H` (a const generic of the body) choosing which; its inputs are
     /// read with `.half::<H>()` and its outputs written with `.set_half::<H>(..)`.
     Half,
+    /// Scalar code on lane `l` (a parameter of the body) of the batch fields, for link counts
+    /// the vectorizer gives up on ([`MAX_VECTOR_BATCH_LINKS`]).
+    One,
 }
 
 impl LaneKind {
-    fn ty(self) -> &'static str {
+    /// The SIMD value type, `None` for scalar code on one lane.
+    fn vector(self) -> Option<&'static str> {
         match self {
-            LaneKind::Full => "Lanes",
-            LaneKind::Half => "Half",
+            LaneKind::Full => Some("Lanes"),
+            LaneKind::Half => Some("Half"),
+            LaneKind::One => None,
         }
     }
 
-    /// How a `Lanes` place (a batch field or `k[..]`) is read.
-    fn read(self, place: &str) -> String {
+    /// How a `Lanes` place is read: a batch field, or `k[..]` (`splatted`, every lane the same).
+    fn read(self, place: &str, splatted: bool) -> String {
         match self {
             LaneKind::Full => place.to_string(),
             LaneKind::Half => format!("{place}.half::<H>()"),
+            LaneKind::One if splatted => format!("{place}.0[0]"),
+            LaneKind::One => format!("{place}.0[l]"),
         }
     }
 }
@@ -132,14 +145,20 @@ impl Scheduler<'_> {
     fn store(&self, place: &str, value: &str) -> String {
         match self.lanes {
             Some(LaneKind::Half) => format!("{place}.set_half::<H>({value});"),
+            Some(LaneKind::One) => format!("{place}.0[l] = {value};"),
             _ => format!("{place} = {value};"),
         }
     }
 
+    /// The SIMD value type of this body, `None` for scalar code.
+    fn vector(&self) -> Option<&'static str> {
+        self.lanes.and_then(LaneKind::vector)
+    }
+
     /// The name of the elementary function `f` on this body's value type.
     fn lane_fn(&self, f: &str) -> String {
-        match self.lanes {
-            Some(l) => format!("{}::{f}", l.ty()),
+        match self.vector() {
+            Some(ty) => format!("{ty}::{f}"),
             None => f.to_string(),
         }
     }
@@ -152,8 +171,8 @@ impl Scheduler<'_> {
             ScalarType::F64 => format!("{c:?}"),
             ScalarType::F32 => format!("{:?}", c as f32),
         };
-        if let Some(l) = self.lanes {
-            return Ok((format!("{}::splat({text})", l.ty()), PREC_ATOM));
+        if let Some(ty) = self.vector() {
+            return Ok((format!("{ty}::splat({text})"), PREC_ATOM));
         }
         let prec = if c < 0.0 { PREC_UNARY } else { PREC_ATOM };
         Ok((text, prec))
@@ -237,7 +256,7 @@ impl Scheduler<'_> {
                     // On lanes, `k` is `BatchModel::k`: already one `Lanes` per quantity.
                     let place = format!("k[{k}]");
                     text[i] = match self.lanes {
-                        Some(l) => (l.read(&place), PREC_ATOM),
+                        Some(l) => (l.read(&place, true), PREC_ATOM),
                         None => (place, PREC_ATOM),
                     };
                     continue;
@@ -246,7 +265,7 @@ impl Scheduler<'_> {
             if let Node::Symbol(s) = node {
                 let name = &g.symbols()[s as usize].name;
                 text[i] = match self.lanes {
-                    Some(l) => (l.read(name), PREC_ATOM),
+                    Some(l) => (l.read(name, false), PREC_ATOM),
                     None => (name.clone(), PREC_ATOM),
                 };
                 continue;
@@ -290,8 +309,8 @@ impl Scheduler<'_> {
                     Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
                     Node::Div(a, b) => binary(a, " / ", b, PREC_MUL),
                     Node::Recip(a) => {
-                        let mut out = match self.lanes {
-                            Some(l) => format!("{}::splat(1.0) / ", l.ty()),
+                        let mut out = match self.vector() {
+                            Some(ty) => format!("{ty}::splat(1.0) / "),
                             None => String::from("1.0 / "),
                         };
                         op(&mut out, a, q(a) <= PREC_MUL);
@@ -310,8 +329,8 @@ impl Scheduler<'_> {
                     Node::Sin(a) => call(&self.lane_fn("sin"), a),
                     Node::Cos(a) => call(&self.lane_fn("cos"), a),
                     Node::Select(c, a, b) => {
-                        let (s, m, e) = match self.lanes {
-                            Some(l) => (format!("{}::select(", l.ty()), ", ", ")"),
+                        let (s, m, e) = match self.vector() {
+                            Some(ty) => (format!("{ty}::select("), ", ", ")"),
                             None => ("if ".to_string(), " >= 0.0 { ", " } else { "),
                         };
                         let mut out = s;
@@ -320,7 +339,7 @@ impl Scheduler<'_> {
                         op(&mut out, a, false);
                         out.push_str(e);
                         op(&mut out, b, false);
-                        if self.lanes.is_none() {
+                        if self.vector().is_none() {
                             out.push_str(" }");
                         }
                         (out, 0)
@@ -352,10 +371,7 @@ impl Scheduler<'_> {
                         format!("{prefix}{counter}")
                     }
                 };
-                let ty = match self.lanes {
-                    Some(l) => l.ty(),
-                    None => self.scalar.name(),
-                };
+                let ty = self.vector().unwrap_or(self.scalar.name());
                 body.lets.push(format!("let {name}: {ty} = {expr};"));
                 text[i] = (name, PREC_ATOM);
             } else {
@@ -873,10 +889,87 @@ pub fn emit_module(
     // Written through `out` (each output stored where it is computed): returning a struct
     // literal held every output live to the end and copied it from the stack (docs/performance.md).
     let targets = accel_targets(n);
-    let full = lane_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
-    let half = half_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
+    let lane_bodies = n <= MAX_VECTOR_BATCH_LINKS;
+    let (full, half) = if lane_bodies {
+        (
+            lane_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?,
+            half_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?,
+        )
+    } else {
+        // Scalar code on one lane of the batch fields, list-scheduled as `forward_dynamics`;
+        // `half` stays empty.
+        let one = Scheduler {
+            lanes: Some(LaneKind::One),
+            ..sched
+        };
+        let body = one.schedule(&t.accel, true, "t", Some(&targets), Visit::Latency(2))?;
+        let none = Body {
+            lets: Vec::new(),
+            outputs: Vec::new(),
+            ops: BTreeMap::new(),
+            uses_k: false,
+        };
+        (body, none)
+    };
     let batch_ops = full.ops.clone();
-    let batch_item = {
+    let lane_count = match scalar {
+        ScalarType::F64 => 8usize,
+        ScalarType::F32 => 16usize,
+    };
+    let batch_item = if !lane_bodies {
+        let k_binding = if full.uses_k {
+            quote! { let k = &self.k; }
+        } else {
+            quote! {}
+        };
+        let one_lets = splices.marker(full.lets);
+        quote! {
+            /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
+            /// arrays. At this link count LLVM's SLP vectorizer would leave most of a lane body
+            /// scalar (docs/generator.md), so each lane runs scalar code, read from and written to
+            /// the batch fields in place. Every field of `out` is overwritten.
+            pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                for l in 0..LANES {
+                    self.forward_dynamics_lane(l, s, u, out);
+                }
+            }
+
+            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled.
+            ///
+            /// # Safety
+            /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`).
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            pub fn forward_dynamics_batch_avx2(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                for l in 0..LANES {
+                    self.forward_dynamics_lane(l, s, u, out);
+                }
+            }
+
+            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled.
+            ///
+            /// # Safety
+            /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`).
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            pub fn forward_dynamics_batch_avx512(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                for l in 0..LANES {
+                    self.forward_dynamics_lane(l, s, u, out);
+                }
+            }
+
+            /// The single-state code on lane `l` of the batch (nothing for `l >= LANES`).
+            #[inline(always)]
+            #[allow(clippy::approx_constant, clippy::excessive_precision)]
+            fn forward_dynamics_lane(&self, l: usize, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                if l >= LANES {
+                    return;
+                }
+                #k_binding
+                #one_lets
+            }
+        }
+    } else {
         let k_binding = |uses_k: bool| {
             if uses_k {
                 quote! { let k = &self.k; }
@@ -951,13 +1044,9 @@ pub fn emit_module(
         lines: 0,
         micros: start.elapsed().as_micros(),
     });
-    // One AVX-512 register of lanes (8 f64, 16 f32), two AVX2 halves. Four f64 lanes on AVX2
-    // reached only 0.30x the single-state time per state; the AVX-512 body keeps 8 states in
-    // flight per instruction (docs/performance.md, batch rows).
-    let lane_count = match scalar {
-        ScalarType::F64 => 8usize,
-        ScalarType::F32 => 16usize,
-    };
+    // One AVX-512 register of lanes (8 f64, 16 f32), two AVX2 halves (`lane_count` above). Four
+    // f64 lanes on AVX2 reached only 0.30x the single-state time per state; the AVX-512 body
+    // keeps 8 states in flight per instruction (docs/performance.md, batch rows).
     let lanes_n = proc_macro2::Literal::usize_unsuffixed(lane_count);
     let half_n = proc_macro2::Literal::usize_unsuffixed(lane_count / 2);
     let (sqrt_fn, sin_fn, cos_fn) = match scalar {
@@ -1116,8 +1205,72 @@ pub fn emit_module(
             }
         })
         .collect();
+    // The inverse packings (lane `l` of each field), and the batch of `LANES` accelerations.
+    let pick3 = |l: &proc_macro2::Literal, v: TokenStream| {
+        quote! { [#v[0].0[#l], #v[1].0[#l], #v[2].0[#l]] }
+    };
+    let to_states: Vec<TokenStream> = (0..lane_count)
+        .map(|l| {
+            let l = lit(l);
+            let (x, v, w) = (
+                pick3(&l, quote!(self.x)),
+                pick3(&l, quote!(self.v)),
+                pick3(&l, quote!(self.big_omega)),
+            );
+            let r: Vec<TokenStream> = (0..3)
+                .map(|a| {
+                    let a = lit(a);
+                    pick3(&l, quote! { self.r[#a] })
+                })
+                .collect();
+            let link = |field: TokenStream| -> Vec<TokenStream> {
+                (0..n)
+                    .map(|i| {
+                        let i = lit(i);
+                        pick3(&l, quote! { self.#field[#i] })
+                    })
+                    .collect()
+            };
+            let (q, o) = (link(quote!(q)), link(quote!(omega)));
+            quote! {
+                State { x: #x, v: #v, r: [#(#r),*], big_omega: #w, q: [#(#q),*], omega: [#(#o),*] }
+            }
+        })
+        .collect();
+    let to_inputs: Vec<TokenStream> = (0..lane_count)
+        .map(|l| {
+            let l = lit(l);
+            let m = pick3(&l, quote!(self.moment));
+            quote! { Input { f: self.f.0[#l], moment: #m } }
+        })
+        .collect();
+    let acc = quote!(accels);
+    let acc_link = |field: TokenStream| -> Vec<TokenStream> {
+        (0..n)
+            .map(|i| {
+                let i = lit(i);
+                gather3(&acc, quote! { .#field[#i] })
+            })
+            .collect()
+    };
+    let (a_xdd, a_wdot) = (
+        gather3(&acc, quote!(.xdd)),
+        gather3(&acc, quote!(.big_omega_dot)),
+    );
+    let (a_od, a_qd) = (acc_link(quote!(omega_dot)), acc_link(quote!(qdd)));
+    let a_ten: Vec<TokenStream> = (0..n)
+        .map(|i| {
+            let i = lit(i);
+            gather(&acc, quote! { .tension[#i] })
+        })
+        .collect();
     let pack_items = quote! {
         impl StateBatch {
+            /// Unpacks the batch into one [`State`] per lane.
+            pub fn to_states(&self) -> [State; LANES] {
+                [#(#to_states),*]
+            }
+
             /// Packs `LANES` states.
             pub fn from_states(states: &[State; LANES]) -> StateBatch {
                 StateBatch {
@@ -1132,6 +1285,11 @@ pub fn emit_module(
         }
 
         impl InputBatch {
+            /// Unpacks the batch into one [`Input`] per lane.
+            pub fn to_inputs(&self) -> [Input; LANES] {
+                [#(#to_inputs),*]
+            }
+
             /// Packs `LANES` inputs.
             pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
                 InputBatch {
@@ -1150,6 +1308,17 @@ pub fn emit_module(
                 qdd: [[Lanes::splat(0.0); 3]; LINKS],
                 tension: [Lanes::splat(0.0); LINKS],
             };
+
+            /// Packs `LANES` accelerations.
+            pub fn from_accels(accels: &[Accel; LANES]) -> AccelBatch {
+                AccelBatch {
+                    xdd: #a_xdd,
+                    big_omega_dot: #a_wdot,
+                    omega_dot: [#(#a_od),*],
+                    qdd: [#(#a_qd),*],
+                    tension: [#(#a_ten),*],
+                }
+            }
 
             /// Unpacks the batch into one [`Accel`] per state.
             pub fn to_accels(&self) -> [Accel; LANES] {

@@ -531,6 +531,155 @@ pub struct AccelBatch {
     pub tension: [Lanes; LINKS],
 }
 impl StateBatch {
+    /// Unpacks the batch into one [`State`] per lane.
+    pub fn to_states(&self) -> [State; LANES] {
+        [
+            State {
+                x: [self.x[0].0[0], self.x[1].0[0], self.x[2].0[0]],
+                v: [self.v[0].0[0], self.v[1].0[0], self.v[2].0[0]],
+                r: [
+                    [self.r[0][0].0[0], self.r[0][1].0[0], self.r[0][2].0[0]],
+                    [self.r[1][0].0[0], self.r[1][1].0[0], self.r[1][2].0[0]],
+                    [self.r[2][0].0[0], self.r[2][1].0[0], self.r[2][2].0[0]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[0],
+                    self.big_omega[1].0[0],
+                    self.big_omega[2].0[0],
+                ],
+                q: [[self.q[0][0].0[0], self.q[0][1].0[0], self.q[0][2].0[0]]],
+                omega: [
+                    [self.omega[0][0].0[0], self.omega[0][1].0[0], self.omega[0][2].0[0]],
+                ],
+            },
+            State {
+                x: [self.x[0].0[1], self.x[1].0[1], self.x[2].0[1]],
+                v: [self.v[0].0[1], self.v[1].0[1], self.v[2].0[1]],
+                r: [
+                    [self.r[0][0].0[1], self.r[0][1].0[1], self.r[0][2].0[1]],
+                    [self.r[1][0].0[1], self.r[1][1].0[1], self.r[1][2].0[1]],
+                    [self.r[2][0].0[1], self.r[2][1].0[1], self.r[2][2].0[1]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[1],
+                    self.big_omega[1].0[1],
+                    self.big_omega[2].0[1],
+                ],
+                q: [[self.q[0][0].0[1], self.q[0][1].0[1], self.q[0][2].0[1]]],
+                omega: [
+                    [self.omega[0][0].0[1], self.omega[0][1].0[1], self.omega[0][2].0[1]],
+                ],
+            },
+            State {
+                x: [self.x[0].0[2], self.x[1].0[2], self.x[2].0[2]],
+                v: [self.v[0].0[2], self.v[1].0[2], self.v[2].0[2]],
+                r: [
+                    [self.r[0][0].0[2], self.r[0][1].0[2], self.r[0][2].0[2]],
+                    [self.r[1][0].0[2], self.r[1][1].0[2], self.r[1][2].0[2]],
+                    [self.r[2][0].0[2], self.r[2][1].0[2], self.r[2][2].0[2]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[2],
+                    self.big_omega[1].0[2],
+                    self.big_omega[2].0[2],
+                ],
+                q: [[self.q[0][0].0[2], self.q[0][1].0[2], self.q[0][2].0[2]]],
+                omega: [
+                    [self.omega[0][0].0[2], self.omega[0][1].0[2], self.omega[0][2].0[2]],
+                ],
+            },
+            State {
+                x: [self.x[0].0[3], self.x[1].0[3], self.x[2].0[3]],
+                v: [self.v[0].0[3], self.v[1].0[3], self.v[2].0[3]],
+                r: [
+                    [self.r[0][0].0[3], self.r[0][1].0[3], self.r[0][2].0[3]],
+                    [self.r[1][0].0[3], self.r[1][1].0[3], self.r[1][2].0[3]],
+                    [self.r[2][0].0[3], self.r[2][1].0[3], self.r[2][2].0[3]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[3],
+                    self.big_omega[1].0[3],
+                    self.big_omega[2].0[3],
+                ],
+                q: [[self.q[0][0].0[3], self.q[0][1].0[3], self.q[0][2].0[3]]],
+                omega: [
+                    [self.omega[0][0].0[3], self.omega[0][1].0[3], self.omega[0][2].0[3]],
+                ],
+            },
+            State {
+                x: [self.x[0].0[4], self.x[1].0[4], self.x[2].0[4]],
+                v: [self.v[0].0[4], self.v[1].0[4], self.v[2].0[4]],
+                r: [
+                    [self.r[0][0].0[4], self.r[0][1].0[4], self.r[0][2].0[4]],
+                    [self.r[1][0].0[4], self.r[1][1].0[4], self.r[1][2].0[4]],
+                    [self.r[2][0].0[4], self.r[2][1].0[4], self.r[2][2].0[4]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[4],
+                    self.big_omega[1].0[4],
+                    self.big_omega[2].0[4],
+                ],
+                q: [[self.q[0][0].0[4], self.q[0][1].0[4], self.q[0][2].0[4]]],
+                omega: [
+                    [self.omega[0][0].0[4], self.omega[0][1].0[4], self.omega[0][2].0[4]],
+                ],
+            },
+            State {
+                x: [self.x[0].0[5], self.x[1].0[5], self.x[2].0[5]],
+                v: [self.v[0].0[5], self.v[1].0[5], self.v[2].0[5]],
+                r: [
+                    [self.r[0][0].0[5], self.r[0][1].0[5], self.r[0][2].0[5]],
+                    [self.r[1][0].0[5], self.r[1][1].0[5], self.r[1][2].0[5]],
+                    [self.r[2][0].0[5], self.r[2][1].0[5], self.r[2][2].0[5]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[5],
+                    self.big_omega[1].0[5],
+                    self.big_omega[2].0[5],
+                ],
+                q: [[self.q[0][0].0[5], self.q[0][1].0[5], self.q[0][2].0[5]]],
+                omega: [
+                    [self.omega[0][0].0[5], self.omega[0][1].0[5], self.omega[0][2].0[5]],
+                ],
+            },
+            State {
+                x: [self.x[0].0[6], self.x[1].0[6], self.x[2].0[6]],
+                v: [self.v[0].0[6], self.v[1].0[6], self.v[2].0[6]],
+                r: [
+                    [self.r[0][0].0[6], self.r[0][1].0[6], self.r[0][2].0[6]],
+                    [self.r[1][0].0[6], self.r[1][1].0[6], self.r[1][2].0[6]],
+                    [self.r[2][0].0[6], self.r[2][1].0[6], self.r[2][2].0[6]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[6],
+                    self.big_omega[1].0[6],
+                    self.big_omega[2].0[6],
+                ],
+                q: [[self.q[0][0].0[6], self.q[0][1].0[6], self.q[0][2].0[6]]],
+                omega: [
+                    [self.omega[0][0].0[6], self.omega[0][1].0[6], self.omega[0][2].0[6]],
+                ],
+            },
+            State {
+                x: [self.x[0].0[7], self.x[1].0[7], self.x[2].0[7]],
+                v: [self.v[0].0[7], self.v[1].0[7], self.v[2].0[7]],
+                r: [
+                    [self.r[0][0].0[7], self.r[0][1].0[7], self.r[0][2].0[7]],
+                    [self.r[1][0].0[7], self.r[1][1].0[7], self.r[1][2].0[7]],
+                    [self.r[2][0].0[7], self.r[2][1].0[7], self.r[2][2].0[7]],
+                ],
+                big_omega: [
+                    self.big_omega[0].0[7],
+                    self.big_omega[1].0[7],
+                    self.big_omega[2].0[7],
+                ],
+                q: [[self.q[0][0].0[7], self.q[0][1].0[7], self.q[0][2].0[7]]],
+                omega: [
+                    [self.omega[0][0].0[7], self.omega[0][1].0[7], self.omega[0][2].0[7]],
+                ],
+            },
+        ]
+    }
     /// Packs `LANES` states.
     pub fn from_states(states: &[State; LANES]) -> StateBatch {
         StateBatch {
@@ -800,6 +949,43 @@ impl StateBatch {
     }
 }
 impl InputBatch {
+    /// Unpacks the batch into one [`Input`] per lane.
+    pub fn to_inputs(&self) -> [Input; LANES] {
+        [
+            Input {
+                f: self.f.0[0],
+                moment: [self.moment[0].0[0], self.moment[1].0[0], self.moment[2].0[0]],
+            },
+            Input {
+                f: self.f.0[1],
+                moment: [self.moment[0].0[1], self.moment[1].0[1], self.moment[2].0[1]],
+            },
+            Input {
+                f: self.f.0[2],
+                moment: [self.moment[0].0[2], self.moment[1].0[2], self.moment[2].0[2]],
+            },
+            Input {
+                f: self.f.0[3],
+                moment: [self.moment[0].0[3], self.moment[1].0[3], self.moment[2].0[3]],
+            },
+            Input {
+                f: self.f.0[4],
+                moment: [self.moment[0].0[4], self.moment[1].0[4], self.moment[2].0[4]],
+            },
+            Input {
+                f: self.f.0[5],
+                moment: [self.moment[0].0[5], self.moment[1].0[5], self.moment[2].0[5]],
+            },
+            Input {
+                f: self.f.0[6],
+                moment: [self.moment[0].0[6], self.moment[1].0[6], self.moment[2].0[6]],
+            },
+            Input {
+                f: self.f.0[7],
+                moment: [self.moment[0].0[7], self.moment[1].0[7], self.moment[2].0[7]],
+            },
+        ]
+    }
     /// Packs `LANES` inputs.
     pub fn from_inputs(inputs: &[Input; LANES]) -> InputBatch {
         InputBatch {
@@ -857,6 +1043,155 @@ impl AccelBatch {
         qdd: [[Lanes::splat(0.0); 3]; LINKS],
         tension: [Lanes::splat(0.0); LINKS],
     };
+    /// Packs `LANES` accelerations.
+    pub fn from_accels(accels: &[Accel; LANES]) -> AccelBatch {
+        AccelBatch {
+            xdd: [
+                Lanes([
+                    accels[0].xdd[0],
+                    accels[1].xdd[0],
+                    accels[2].xdd[0],
+                    accels[3].xdd[0],
+                    accels[4].xdd[0],
+                    accels[5].xdd[0],
+                    accels[6].xdd[0],
+                    accels[7].xdd[0],
+                ]),
+                Lanes([
+                    accels[0].xdd[1],
+                    accels[1].xdd[1],
+                    accels[2].xdd[1],
+                    accels[3].xdd[1],
+                    accels[4].xdd[1],
+                    accels[5].xdd[1],
+                    accels[6].xdd[1],
+                    accels[7].xdd[1],
+                ]),
+                Lanes([
+                    accels[0].xdd[2],
+                    accels[1].xdd[2],
+                    accels[2].xdd[2],
+                    accels[3].xdd[2],
+                    accels[4].xdd[2],
+                    accels[5].xdd[2],
+                    accels[6].xdd[2],
+                    accels[7].xdd[2],
+                ]),
+            ],
+            big_omega_dot: [
+                Lanes([
+                    accels[0].big_omega_dot[0],
+                    accels[1].big_omega_dot[0],
+                    accels[2].big_omega_dot[0],
+                    accels[3].big_omega_dot[0],
+                    accels[4].big_omega_dot[0],
+                    accels[5].big_omega_dot[0],
+                    accels[6].big_omega_dot[0],
+                    accels[7].big_omega_dot[0],
+                ]),
+                Lanes([
+                    accels[0].big_omega_dot[1],
+                    accels[1].big_omega_dot[1],
+                    accels[2].big_omega_dot[1],
+                    accels[3].big_omega_dot[1],
+                    accels[4].big_omega_dot[1],
+                    accels[5].big_omega_dot[1],
+                    accels[6].big_omega_dot[1],
+                    accels[7].big_omega_dot[1],
+                ]),
+                Lanes([
+                    accels[0].big_omega_dot[2],
+                    accels[1].big_omega_dot[2],
+                    accels[2].big_omega_dot[2],
+                    accels[3].big_omega_dot[2],
+                    accels[4].big_omega_dot[2],
+                    accels[5].big_omega_dot[2],
+                    accels[6].big_omega_dot[2],
+                    accels[7].big_omega_dot[2],
+                ]),
+            ],
+            omega_dot: [
+                [
+                    Lanes([
+                        accels[0].omega_dot[0][0],
+                        accels[1].omega_dot[0][0],
+                        accels[2].omega_dot[0][0],
+                        accels[3].omega_dot[0][0],
+                        accels[4].omega_dot[0][0],
+                        accels[5].omega_dot[0][0],
+                        accels[6].omega_dot[0][0],
+                        accels[7].omega_dot[0][0],
+                    ]),
+                    Lanes([
+                        accels[0].omega_dot[0][1],
+                        accels[1].omega_dot[0][1],
+                        accels[2].omega_dot[0][1],
+                        accels[3].omega_dot[0][1],
+                        accels[4].omega_dot[0][1],
+                        accels[5].omega_dot[0][1],
+                        accels[6].omega_dot[0][1],
+                        accels[7].omega_dot[0][1],
+                    ]),
+                    Lanes([
+                        accels[0].omega_dot[0][2],
+                        accels[1].omega_dot[0][2],
+                        accels[2].omega_dot[0][2],
+                        accels[3].omega_dot[0][2],
+                        accels[4].omega_dot[0][2],
+                        accels[5].omega_dot[0][2],
+                        accels[6].omega_dot[0][2],
+                        accels[7].omega_dot[0][2],
+                    ]),
+                ],
+            ],
+            qdd: [
+                [
+                    Lanes([
+                        accels[0].qdd[0][0],
+                        accels[1].qdd[0][0],
+                        accels[2].qdd[0][0],
+                        accels[3].qdd[0][0],
+                        accels[4].qdd[0][0],
+                        accels[5].qdd[0][0],
+                        accels[6].qdd[0][0],
+                        accels[7].qdd[0][0],
+                    ]),
+                    Lanes([
+                        accels[0].qdd[0][1],
+                        accels[1].qdd[0][1],
+                        accels[2].qdd[0][1],
+                        accels[3].qdd[0][1],
+                        accels[4].qdd[0][1],
+                        accels[5].qdd[0][1],
+                        accels[6].qdd[0][1],
+                        accels[7].qdd[0][1],
+                    ]),
+                    Lanes([
+                        accels[0].qdd[0][2],
+                        accels[1].qdd[0][2],
+                        accels[2].qdd[0][2],
+                        accels[3].qdd[0][2],
+                        accels[4].qdd[0][2],
+                        accels[5].qdd[0][2],
+                        accels[6].qdd[0][2],
+                        accels[7].qdd[0][2],
+                    ]),
+                ],
+            ],
+            tension: [
+                Lanes([
+                    accels[0].tension[0],
+                    accels[1].tension[0],
+                    accels[2].tension[0],
+                    accels[3].tension[0],
+                    accels[4].tension[0],
+                    accels[5].tension[0],
+                    accels[6].tension[0],
+                    accels[7].tension[0],
+                ]),
+            ],
+        }
+    }
     /// Unpacks the batch into one [`Accel`] per state.
     pub fn to_accels(&self) -> [Accel; LANES] {
         [

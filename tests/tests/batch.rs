@@ -100,3 +100,35 @@ fn halves_read_and_write_their_own_lanes() {
     assert_eq!(swapped.0[..m::HALF], lanes.0[m::HALF..]);
     assert_eq!(swapped.0[m::HALF..], lanes.0[..m::HALF]);
 }
+
+#[test]
+fn packing_round_trips() {
+    let mut runner = TestRunner::deterministic();
+    let states: [m::State; m::LANES] = core::array::from_fn(|_| {
+        to_state(
+            &strategies::state(5)
+                .new_tree(&mut runner)
+                .expect("strategy")
+                .current(),
+        )
+    });
+    let inputs: [m::Input; m::LANES] = core::array::from_fn(|l| m::Input {
+        f: l as f64,
+        moment: [1.0 + l as f64, 2.0, 3.0],
+    });
+    assert_eq!(m::StateBatch::from_states(&states).to_states(), states);
+    assert_eq!(m::InputBatch::from_inputs(&inputs).to_inputs(), inputs);
+    // Distinct values in every lane and field.
+    let accels: [m::Accel; m::LANES] = core::array::from_fn(|l| {
+        let v = |k: usize| (100 * l + k) as f64;
+        let v3 = |k: usize| [v(k), v(k + 1), v(k + 2)];
+        m::Accel {
+            xdd: v3(0),
+            big_omega_dot: v3(3),
+            omega_dot: core::array::from_fn(|i| v3(6 + 3 * i)),
+            qdd: core::array::from_fn(|i| v3(6 + 3 * m::LINKS + 3 * i)),
+            tension: core::array::from_fn(|i| v(6 + 6 * m::LINKS + i)),
+        }
+    });
+    assert_eq!(m::AccelBatch::from_accels(&accels).to_accels(), accels);
+}

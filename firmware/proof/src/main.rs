@@ -37,6 +37,9 @@ const COVERED: &[&str] = &[
     "half",
     "set_half",
     "to_accels",
+    "to_states",
+    "to_inputs",
+    "from_accels",
     "forward_dynamics_flat",
     "jacobians_flat",
     "linearize_flat",
@@ -279,6 +282,9 @@ macro_rules! prove {
                 .all(|a| same_bits(a.to_array().iter(), flat.iter()));
             sink(&avx512);
         }
+        // The inverse packings give back what was packed.
+        ok &= state_batch.to_states() == states && input_batch.to_inputs() == inputs;
+        ok &= $m::AccelBatch::from_accels(&accels) == batch;
         // The halves of a batch field, read and written back.
         let mut lanes = $m::Lanes::splat(opaque(1.0));
         let (lo, hi) = (lanes.half::<0>(), lanes.half::<1>());
