@@ -59,8 +59,7 @@ fn finite_differences_match_the_generated_jacobians() {
     }
 }
 
-/// Every batch entry point of `$m`, on three batches of the ring, gives the single-state bits
-/// (at large n the batch runs the single-state code lane by lane; below, vectorized bodies).
+/// Every batch entry point of `$m`, on three batches of the ring, gives the single-state bits.
 macro_rules! check_batches {
     ($m:ident) => {{
         let w = $m::Workload::new();

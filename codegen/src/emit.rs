@@ -93,12 +93,6 @@ struct Scheduler<'a> {
     lanes: Option<LaneKind>,
 }
 
-/// Link counts up to which the batch entry points run a vectorized lane body. Beyond, LLVM's SLP
-/// vectorizer stops at its recursion depth along the tension sweep and leaves most of the body
-/// scalar, slower per state than the single-state code (n = 32: 318 against 232 ns; n = 50: 573
-/// against 387 ns, AVX-512), so the batch runs `Model::forward_dynamics` lane by lane.
-const MAX_VECTOR_BATCH_LINKS: usize = 24;
-
 /// The lane type a batch body is written on.
 #[derive(Clone, Copy)]
 enum LaneKind {
@@ -107,28 +101,21 @@ enum LaneKind {
     /// `Half`: half of them, `H` (a const generic of the body) choosing which; its inputs are
     /// read with `.half::<H>()` and its outputs written with `.set_half::<H>(..)`.
     Half,
-    /// Scalar code on lane `l` (a parameter of the body) of the batch fields, for link counts
-    /// the vectorizer gives up on ([`MAX_VECTOR_BATCH_LINKS`]).
-    One,
 }
 
 impl LaneKind {
-    /// The SIMD value type, `None` for scalar code on one lane.
-    fn vector(self) -> Option<&'static str> {
+    fn ty(self) -> &'static str {
         match self {
-            LaneKind::Full => Some("Lanes"),
-            LaneKind::Half => Some("Half"),
-            LaneKind::One => None,
+            LaneKind::Full => "Lanes",
+            LaneKind::Half => "Half",
         }
     }
 
-    /// How a `Lanes` place is read: a batch field, or `k[..]` (`splatted`, every lane the same).
-    fn read(self, place: &str, splatted: bool) -> String {
+    /// How a `Lanes` place (a batch field or `k[..]`) is read.
+    fn read(self, place: &str) -> String {
         match self {
             LaneKind::Full => place.to_string(),
             LaneKind::Half => format!("{place}.half::<H>()"),
-            LaneKind::One if splatted => format!("{place}.0[0]"),
-            LaneKind::One => format!("{place}.0[l]"),
         }
     }
 }
@@ -145,20 +132,14 @@ impl Scheduler<'_> {
     fn store(&self, place: &str, value: &str) -> String {
         match self.lanes {
             Some(LaneKind::Half) => format!("{place}.set_half::<H>({value});"),
-            Some(LaneKind::One) => format!("{place}.0[l] = {value};"),
             _ => format!("{place} = {value};"),
         }
     }
 
-    /// The SIMD value type of this body, `None` for scalar code.
-    fn vector(&self) -> Option<&'static str> {
-        self.lanes.and_then(LaneKind::vector)
-    }
-
     /// The name of the elementary function `f` on this body's value type.
     fn lane_fn(&self, f: &str) -> String {
-        match self.vector() {
-            Some(ty) => format!("{ty}::{f}"),
+        match self.lanes {
+            Some(l) => format!("{}::{f}", l.ty()),
             None => f.to_string(),
         }
     }
@@ -171,8 +152,8 @@ impl Scheduler<'_> {
             ScalarType::F64 => format!("{c:?}"),
             ScalarType::F32 => format!("{:?}", c as f32),
         };
-        if let Some(ty) = self.vector() {
-            return Ok((format!("{ty}::splat({text})"), PREC_ATOM));
+        if let Some(l) = self.lanes {
+            return Ok((format!("{}::splat({text})", l.ty()), PREC_ATOM));
         }
         let prec = if c < 0.0 { PREC_UNARY } else { PREC_ATOM };
         Ok((text, prec))
@@ -256,7 +237,7 @@ impl Scheduler<'_> {
                     // On lanes, `k` is `BatchModel::k`: already one `Lanes` per quantity.
                     let place = format!("k[{k}]");
                     text[i] = match self.lanes {
-                        Some(l) => (l.read(&place, true), PREC_ATOM),
+                        Some(l) => (l.read(&place), PREC_ATOM),
                         None => (place, PREC_ATOM),
                     };
                     continue;
@@ -265,7 +246,7 @@ impl Scheduler<'_> {
             if let Node::Symbol(s) = node {
                 let name = &g.symbols()[s as usize].name;
                 text[i] = match self.lanes {
-                    Some(l) => (l.read(name, false), PREC_ATOM),
+                    Some(l) => (l.read(name), PREC_ATOM),
                     None => (name.clone(), PREC_ATOM),
                 };
                 continue;
@@ -309,8 +290,8 @@ impl Scheduler<'_> {
                     Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
                     Node::Div(a, b) => binary(a, " / ", b, PREC_MUL),
                     Node::Recip(a) => {
-                        let mut out = match self.vector() {
-                            Some(ty) => format!("{ty}::splat(1.0) / "),
+                        let mut out = match self.lanes {
+                            Some(l) => format!("{}::splat(1.0) / ", l.ty()),
                             None => String::from("1.0 / "),
                         };
                         op(&mut out, a, q(a) <= PREC_MUL);
@@ -329,8 +310,8 @@ impl Scheduler<'_> {
                     Node::Sin(a) => call(&self.lane_fn("sin"), a),
                     Node::Cos(a) => call(&self.lane_fn("cos"), a),
                     Node::Select(c, a, b) => {
-                        let (s, m, e) = match self.vector() {
-                            Some(ty) => (format!("{ty}::select("), ", ", ")"),
+                        let (s, m, e) = match self.lanes {
+                            Some(l) => (format!("{}::select(", l.ty()), ", ", ")"),
                             None => ("if ".to_string(), " >= 0.0 { ", " } else { "),
                         };
                         let mut out = s;
@@ -339,7 +320,7 @@ impl Scheduler<'_> {
                         op(&mut out, a, false);
                         out.push_str(e);
                         op(&mut out, b, false);
-                        if self.vector().is_none() {
+                        if self.lanes.is_none() {
                             out.push_str(" }");
                         }
                         (out, 0)
@@ -371,7 +352,10 @@ impl Scheduler<'_> {
                         format!("{prefix}{counter}")
                     }
                 };
-                let ty = self.vector().unwrap_or(self.scalar.name());
+                let ty = match self.lanes {
+                    Some(l) => l.ty(),
+                    None => self.scalar.name(),
+                };
                 body.lets.push(format!("let {name}: {ty} = {expr};"));
                 text[i] = (name, PREC_ATOM);
             } else {
@@ -889,87 +873,10 @@ pub fn emit_module(
     // Written through `out` (each output stored where it is computed): returning a struct
     // literal held every output live to the end and copied it from the stack (docs/performance.md).
     let targets = accel_targets(n);
-    let lane_bodies = n <= MAX_VECTOR_BATCH_LINKS;
-    let (full, half) = if lane_bodies {
-        (
-            lane_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?,
-            half_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?,
-        )
-    } else {
-        // Scalar code on one lane of the batch fields, list-scheduled as `forward_dynamics`;
-        // `half` stays empty.
-        let one = Scheduler {
-            lanes: Some(LaneKind::One),
-            ..sched
-        };
-        let body = one.schedule(&t.accel, true, "t", Some(&targets), Visit::Latency(2))?;
-        let none = Body {
-            lets: Vec::new(),
-            outputs: Vec::new(),
-            ops: BTreeMap::new(),
-            uses_k: false,
-        };
-        (body, none)
-    };
+    let full = lane_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
+    let half = half_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
     let batch_ops = full.ops.clone();
-    let lane_count = match scalar {
-        ScalarType::F64 => 8usize,
-        ScalarType::F32 => 16usize,
-    };
-    let batch_item = if !lane_bodies {
-        let k_binding = if full.uses_k {
-            quote! { let k = &self.k; }
-        } else {
-            quote! {}
-        };
-        let one_lets = splices.marker(full.lets);
-        quote! {
-            /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
-            /// arrays. At this link count LLVM's SLP vectorizer would leave most of a lane body
-            /// scalar (docs/generator.md), so each lane runs scalar code, read from and written to
-            /// the batch fields in place. Every field of `out` is overwritten.
-            pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                for l in 0..LANES {
-                    self.forward_dynamics_lane(l, s, u, out);
-                }
-            }
-
-            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled.
-            ///
-            /// # Safety
-            /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`).
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            pub fn forward_dynamics_batch_avx2(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                for l in 0..LANES {
-                    self.forward_dynamics_lane(l, s, u, out);
-                }
-            }
-
-            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled.
-            ///
-            /// # Safety
-            /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`).
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx512f")]
-            pub fn forward_dynamics_batch_avx512(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                for l in 0..LANES {
-                    self.forward_dynamics_lane(l, s, u, out);
-                }
-            }
-
-            /// The single-state code on lane `l` of the batch (nothing for `l >= LANES`).
-            #[inline(always)]
-            #[allow(clippy::approx_constant, clippy::excessive_precision)]
-            fn forward_dynamics_lane(&self, l: usize, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                if l >= LANES {
-                    return;
-                }
-                #k_binding
-                #one_lets
-            }
-        }
-    } else {
+    let batch_item = {
         let k_binding = |uses_k: bool| {
             if uses_k {
                 quote! { let k = &self.k; }
@@ -1044,9 +951,13 @@ pub fn emit_module(
         lines: 0,
         micros: start.elapsed().as_micros(),
     });
-    // One AVX-512 register of lanes (8 f64, 16 f32), two AVX2 halves (`lane_count` above). Four
-    // f64 lanes on AVX2 reached only 0.30x the single-state time per state; the AVX-512 body
-    // keeps 8 states in flight per instruction (docs/performance.md, batch rows).
+    // One AVX-512 register of lanes (8 f64, 16 f32), two AVX2 halves. Four f64 lanes on AVX2
+    // reached only 0.30x the single-state time per state; the AVX-512 body keeps 8 states in
+    // flight per instruction (docs/performance.md, batch rows).
+    let lane_count = match scalar {
+        ScalarType::F64 => 8usize,
+        ScalarType::F32 => 16usize,
+    };
     let lanes_n = proc_macro2::Literal::usize_unsuffixed(lane_count);
     let half_n = proc_macro2::Literal::usize_unsuffixed(lane_count / 2);
     let (sqrt_fn, sin_fn, cos_fn) = match scalar {
