@@ -1860,9 +1860,40 @@ fn header(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::expr::SymbolKind;
 
     fn squeeze(s: &str) -> String {
         s.split_whitespace().collect::<Vec<_>>().join(" ")
+    }
+
+    /// The list order has every needed node once, each after its operands, and starts the long
+    /// chain (a division and what depends on it) before independent short work.
+    #[test]
+    fn list_order_is_topological_and_starts_the_critical_path() {
+        let mut g = Graph::new();
+        let (a, b) = (
+            g.symbol("a", SymbolKind::Runtime),
+            g.symbol("b", SymbolKind::Runtime),
+        );
+        // Short work created first: (a + b) * a.
+        let sum = g.intern(Node::Add(a, b));
+        let short = g.intern(Node::Mul(sum, a));
+        // The long chain: (1 / b) * b - a.
+        let recip = g.intern(Node::Recip(b));
+        let prod = g.intern(Node::Mul(recip, b));
+        let long = g.intern(Node::Sub(prod, a));
+        let unused = g.intern(Node::Mul(a, a));
+        let is_leaf = |id: ExprId| matches!(g.node(id), Node::Symbol(_) | Node::Const(_));
+        let order = list_order(&g, &[short, long], &is_leaf, 1);
+        let pos = |id: ExprId| order.iter().position(|&i| i == id.index());
+        assert_eq!(order.len(), 7, "{order:?}");
+        assert!(pos(unused).is_none());
+        for &i in &order {
+            for c in g.node(ExprId(i as u32)).children() {
+                assert!(pos(c) < pos(ExprId(i as u32)), "{order:?}");
+            }
+        }
+        assert!(pos(recip) < pos(sum), "the division first: {order:?}");
     }
 
     /// Wrapping changes only whitespace, keeps to the margin where an operator allows it, and
