@@ -222,13 +222,19 @@ macro_rules! cable {
                 self.model.forward_dynamics(&self.states[i], &self.inputs[i])
             }
 
-            /// Batch forward dynamics of ring states `LANES j .. LANES (j + 1)`, for
+            /// The packed ring states `LANES j .. LANES (j + 1)` and their inputs, for
             /// `j = i % (RING / LANES)`.
             #[inline(always)]
-            pub fn forward_dynamics_batch(&self, i: usize, out: &mut g::AccelBatch) {
+            fn batch_at(&self, i: usize) -> (&g::StateBatch, &g::InputBatch) {
                 let j = i % ($crate::RING / g::LANES);
-                self.batch
-                    .forward_dynamics_batch(&self.state_batches[j], &self.input_batches[j], out)
+                (&self.state_batches[j], &self.input_batches[j])
+            }
+
+            /// Batch forward dynamics of the batch [`Workload::batch_at`] `i`.
+            #[inline(always)]
+            pub fn forward_dynamics_batch(&self, i: usize, out: &mut g::AccelBatch) {
+                let (s, u) = self.batch_at(i);
+                self.batch.forward_dynamics_batch(s, u, out)
             }
 
             /// [`Workload::forward_dynamics_batch`] through the AVX2 entry point, dispatched
@@ -239,8 +245,7 @@ macro_rules! cable {
                 if !std::is_x86_feature_detected!("avx2") {
                     return false;
                 }
-                let j = i % ($crate::RING / g::LANES);
-                let (s, u) = (&self.state_batches[j], &self.input_batches[j]);
+                let (s, u) = self.batch_at(i);
                 // SAFETY: the CPU has AVX2 (checked just above).
                 unsafe { self.batch.forward_dynamics_batch_avx2(s, u, out) };
                 true
@@ -254,8 +259,7 @@ macro_rules! cable {
                 if !std::is_x86_feature_detected!("avx512f") {
                     return false;
                 }
-                let j = i % ($crate::RING / g::LANES);
-                let (s, u) = (&self.state_batches[j], &self.input_batches[j]);
+                let (s, u) = self.batch_at(i);
                 // SAFETY: the CPU has AVX-512F (checked just above).
                 unsafe { self.batch.forward_dynamics_batch_avx512(s, u, out) };
                 true

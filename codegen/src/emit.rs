@@ -83,6 +83,17 @@ struct Body {
     uses_k: bool,
 }
 
+impl Body {
+    /// `let k = &self.k;` when the body reads the precomputed quantities, else nothing.
+    fn k_binding(&self) -> TokenStream {
+        if self.uses_k {
+            quote! { let k = &self.k; }
+        } else {
+            quote! {}
+        }
+    }
+}
+
 struct Scheduler<'a> {
     g: &'a Graph,
     scalar: ScalarType,
@@ -766,12 +777,8 @@ pub fn emit_module(
             _ => Visit::Outputs,
         };
         let body = sched.schedule(outputs, true, "t", targets.as_deref(), visit)?;
+        let k_binding = body.k_binding();
         let lets = splices.marker(body.lets);
-        let k_binding = if body.uses_k {
-            quote! { let k = &self.k; }
-        } else {
-            quote! {}
-        };
         let item = match *name {
             "forward_dynamics" => {
                 quote! {
@@ -877,14 +884,7 @@ pub fn emit_module(
     let half = half_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
     let batch_ops = full.ops.clone();
     let batch_item = {
-        let k_binding = |uses_k: bool| {
-            if uses_k {
-                quote! { let k = &self.k; }
-            } else {
-                quote! {}
-            }
-        };
-        let (full_k, half_k) = (k_binding(full.uses_k), k_binding(half.uses_k));
+        let (full_k, half_k) = (full.k_binding(), half.k_binding());
         let full_lets = splices.marker(full.lets);
         let half_lets = splices.marker(half.lets);
         quote! {
@@ -1026,16 +1026,16 @@ pub fn emit_module(
     let (lanes_ty, half_ty) = (format_ident!("Lanes"), format_ident!("Half"));
     let (lane_helpers, lane_ops) = lane_arith(&lanes_ty, lane_count);
     let (half_helpers, half_ops) = lane_arith(&half_ty, lane_count / 2);
-    // `Lanes::half` / `set_half`, with literal indices for each half.
-    let half_lits = |h: usize| -> Vec<proc_macro2::Literal> {
-        (0..lane_count / 2)
-            .map(|l| proc_macro2::Literal::usize_unsuffixed(h * lane_count / 2 + l))
-            .collect()
+    // `Lanes::half` / `set_half`, with literal indices: lanes of the low and high half, and of a
+    // `Half`.
+    let lits = |range: std::ops::Range<usize>| -> Vec<proc_macro2::Literal> {
+        range.map(proc_macro2::Literal::usize_unsuffixed).collect()
     };
-    let (lo, hi) = (half_lits(0), half_lits(1));
-    let hl: Vec<proc_macro2::Literal> = (0..lane_count / 2)
-        .map(proc_macro2::Literal::usize_unsuffixed)
-        .collect();
+    let (lo, hi, hl) = (
+        lits(0..lane_count / 2),
+        lits(lane_count / 2..lane_count),
+        lits(0..lane_count / 2),
+    );
     // Packing and unpacking, unrolled with literal indices (closures over a lane index would
     // keep bounds checks, i.e. panic paths, in the binary).
     let lit = proc_macro2::Literal::usize_unsuffixed;
