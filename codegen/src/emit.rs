@@ -81,6 +81,8 @@ struct Body {
     outputs: Vec<String>,
     ops: BTreeMap<&'static str, usize>,
     uses_k: bool,
+    /// The names (or literals, places) of [`Scheduler::keep`], in order.
+    kept: Vec<String>,
 }
 
 impl Body {
@@ -102,6 +104,11 @@ struct Scheduler<'a> {
     names: &'a HashMap<ExprId, String>,
     /// Emit for a lane type (one value per state of a batch) instead of `Real`.
     lanes: Option<LaneKind>,
+    /// On pairs: the scalar values computed before the pair body (their names), which it
+    /// reads splatted; every other symbol it reads is a seed, already a `Pair`.
+    given: Option<&'a HashMap<ExprId, String>>,
+    /// Nodes to bind and return the names of ([`Body::kept`]), for a later pair body.
+    keep: &'a [ExprId],
 }
 
 /// The lane type a batch body is written on.
@@ -112,6 +119,9 @@ enum LaneKind {
     /// `Half`: half of them, `H` (a const generic of the body) choosing which; its inputs are
     /// read with `.half::<H>()` and its outputs written with `.set_half::<H>(..)`.
     Half,
+    /// `Pair`: two neighbouring Jacobian columns ([`crate::system::PairedColumns`]); outputs
+    /// are written with `.store(&mut row, column)`.
+    Pair,
 }
 
 impl LaneKind {
@@ -119,13 +129,14 @@ impl LaneKind {
         match self {
             LaneKind::Full => "Lanes",
             LaneKind::Half => "Half",
+            LaneKind::Pair => "Pair",
         }
     }
 
     /// How a `Lanes` place (a batch field or `k[..]`) is read.
     fn read(self, place: &str) -> String {
         match self {
-            LaneKind::Full => place.to_string(),
+            LaneKind::Full | LaneKind::Pair => place.to_string(),
             LaneKind::Half => format!("{place}.half::<H>()"),
         }
     }
@@ -143,6 +154,7 @@ impl Scheduler<'_> {
     fn store(&self, place: &str, value: &str) -> String {
         match self.lanes {
             Some(LaneKind::Half) => format!("{place}.set_half::<H>({value});"),
+            Some(LaneKind::Pair) => format!("Pair::store({value}, {place});"),
             _ => format!("{place} = {value};"),
         }
     }
@@ -195,15 +207,21 @@ impl Scheduler<'_> {
             }
         }
         let mut stored = vec![false; outputs.len()];
+        let given = |id: ExprId| self.given.is_some_and(|m| m.contains_key(&id));
         let stop = |id: ExprId| -> bool {
             matches!(g.node(id), Node::Const(_) | Node::Symbol(_))
                 || (runtime && self.hoisted.contains_key(&id))
+                || given(id)
         };
         let mut live = vec![false; g.len()];
         let mut uses = vec![0usize; g.len()];
-        for o in outputs {
+        for o in outputs.iter().chain(self.keep) {
             live[o.index()] = true;
             uses[o.index()] += 1;
+        }
+        let mut kept = vec![false; g.len()];
+        for k in self.keep {
+            kept[k.index()] = true;
         }
         for i in (0..g.len()).rev() {
             let id = ExprId(i as u32);
@@ -223,14 +241,22 @@ impl Scheduler<'_> {
             outputs: Vec::new(),
             ops: BTreeMap::new(),
             uses_k: false,
+            kept: Vec::new(),
         };
         let mut counter = 0usize;
         let mut used_names: HashMap<String, usize> = HashMap::default();
         let order: Vec<usize> = match visit {
             Visit::Trace => (0..g.len()).filter(|&i| live[i]).collect(),
-            Visit::Outputs => post_order(g, outputs, &stop),
+            Visit::Outputs => {
+                let visit: Vec<ExprId> = outputs.iter().chain(self.keep).copied().collect();
+                post_order(g, &visit, &stop)
+            }
             Visit::Permuted(p) => {
-                let visit: Vec<ExprId> = p.iter().map(|&k| outputs[k]).collect();
+                let visit: Vec<ExprId> = p
+                    .iter()
+                    .map(|&k| outputs[k])
+                    .chain(self.keep.iter().copied())
+                    .collect();
                 post_order(g, &visit, &stop)
             }
             Visit::Latency(width) => list_order(g, outputs, &stop, width),
@@ -238,6 +264,10 @@ impl Scheduler<'_> {
         for i in order {
             let id = ExprId(i as u32);
             let node = g.node(id);
+            if let Some(name) = self.given.and_then(|m| m.get(&id)) {
+                text[i] = (format!("Pair::splat({name})"), PREC_ATOM);
+                continue;
+            }
             if let Node::Const(bits) = node {
                 text[i] = self.literal(f64::from_bits(bits))?;
                 continue;
@@ -321,17 +351,30 @@ impl Scheduler<'_> {
                     Node::Sin(a) => call(&self.lane_fn("sin"), a),
                     Node::Cos(a) => call(&self.lane_fn("cos"), a),
                     Node::Select(c, a, b) => {
+                        // On pairs the condition is a scalar (the seeds enter only the branches).
+                        let scalar_if = matches!(self.lanes, None | Some(LaneKind::Pair));
                         let (s, m, e) = match self.lanes {
-                            Some(l) => (format!("{}::select(", l.ty()), ", ", ")"),
-                            None => ("if ".to_string(), " >= 0.0 { ", " } else { "),
+                            Some(l) if !scalar_if => (format!("{}::select(", l.ty()), ", ", ")"),
+                            _ => ("if ".to_string(), " >= 0.0 { ", " } else { "),
                         };
                         let mut out = s;
-                        op(&mut out, c, false);
+                        if self.lanes.is_some() && scalar_if {
+                            match self.given.and_then(|m| m.get(&c)) {
+                                Some(name) => out.push_str(name),
+                                None => {
+                                    return Err(GenError::Internal(
+                                        "a pair body's select depends on its seeds".into(),
+                                    ))
+                                }
+                            }
+                        } else {
+                            op(&mut out, c, false);
+                        }
                         out.push_str(m);
                         op(&mut out, a, false);
                         out.push_str(e);
                         op(&mut out, b, false);
-                        if self.lanes.is_none() {
+                        if scalar_if {
                             out.push_str(" }");
                         }
                         (out, 0)
@@ -346,7 +389,8 @@ impl Scheduler<'_> {
             }
             *body.ops.entry(node.kind_name()).or_insert(0) += 1;
             let named = self.names.get(&id);
-            let bind = uses[i] > 1 || named.is_some() || prec == 0 || expr.len() > MAX_INLINE;
+            let bind =
+                uses[i] > 1 || named.is_some() || prec == 0 || expr.len() > MAX_INLINE || kept[i];
             if bind {
                 let name = match named {
                     Some(base) => {
@@ -379,13 +423,22 @@ impl Scheduler<'_> {
                 }
             }
         }
+        body.kept = self
+            .keep
+            .iter()
+            .map(|k| text[k.index()].0.clone())
+            .collect();
         match targets {
             Some(targets) => {
-                for (k, o) in outputs.iter().enumerate() {
-                    if !stored[k] {
-                        body.lets.push(self.store(&targets[k], &text[o.index()].0));
-                    }
-                }
+                // Constants and inputs first: a zero stored last pairs, in a vector store, with a
+                // neighbour computed early, which then stays live (spilled) to the end.
+                let first: Vec<String> = outputs
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| !stored[k])
+                    .map(|(k, o)| self.store(&targets[k], &text[o.index()].0))
+                    .collect();
+                body.lets.splice(0..0, first);
             }
             None => {
                 for o in outputs {
@@ -604,9 +657,21 @@ pub fn emit_module(
         ("linearize", [flat(&t.a), flat(&t.b)].concat()),
         ("control", t.control.clone()),
     ];
+    // The f64 Jacobians compute each link's paired columns on `Pair`s (docs/generator.md).
+    let paired = scalar == ScalarType::F64;
+    let pair_nodes: Vec<ExprId> = if paired {
+        t.jac_pairs
+            .iter()
+            .flat_map(|p| p.rows.iter().chain(p.seeds.iter().flat_map(|(_, l)| l)))
+            .copied()
+            .collect()
+    } else {
+        Vec::new()
+    };
     let all: Vec<ExprId> = functions
         .iter()
         .flat_map(|(_, o)| o.iter().copied())
+        .chain(pair_nodes)
         .collect();
     let hoisted_list = hoist(&t.graph, &all);
     let hoisted: HashMap<ExprId, usize> = hoisted_list
@@ -627,6 +692,8 @@ pub fn emit_module(
         hoisted: &hoisted,
         names: &names,
         lanes: None,
+        given: None,
+        keep: &[],
     };
     let lane_sched = Scheduler {
         lanes: Some(LaneKind::Full),
@@ -752,6 +819,7 @@ pub fn emit_module(
 
     let mut fn_items = Vec::new();
     let linearize_order = column_major(&[(dim, dim), (dim, 4)]);
+    let jacobian_order = column_pairs(&[(adim, dim), (adim, 4)]);
     for (name, outputs) in &functions {
         let start = Instant::now();
         let targets = match *name {
@@ -770,13 +838,17 @@ pub fn emit_module(
         // instructions against 6330 depth first), depth first beyond (n = 20: 121760 against
         // 89250).
         let visit = match *name {
-            "jacobians" if n <= 5 => Visit::Trace,
+            "jacobians" => Visit::Permuted(&jacobian_order),
             "forward_dynamics" => Visit::Latency(2),
             "control" => Visit::Trace,
             "linearize" => Visit::Permuted(&linearize_order),
             _ => Visit::Outputs,
         };
-        let body = sched.schedule(outputs, true, "t", targets.as_deref(), visit)?;
+        let body = if *name == "jacobians" && paired {
+            paired_jacobians(&sched, t)?
+        } else {
+            sched.schedule(outputs, true, "t", targets.as_deref(), visit)?
+        };
         let k_binding = body.k_binding();
         let lets = splices.marker(body.lets);
         let item = match *name {
@@ -1024,6 +1096,11 @@ pub fn emit_module(
         (helpers, quote! { #(#ops)* })
     };
     let (lanes_ty, half_ty) = (format_ident!("Lanes"), format_ident!("Half"));
+    let pair_items = if paired {
+        pair_type(&lane_arith(&format_ident!("Pair"), 2).1)
+    } else {
+        quote! {}
+    };
     let (lane_helpers, lane_ops) = lane_arith(&lanes_ty, lane_count);
     let (half_helpers, half_ops) = lane_arith(&half_ty, lane_count / 2);
     // `Lanes::half` / `set_half`, with literal indices: lanes of the low and high half, and of a
@@ -1544,6 +1621,8 @@ pub fn emit_module(
 
         #lane_items
 
+        #pair_items
+
         impl Model {
             #(#fn_items)*
 
@@ -1772,6 +1851,251 @@ fn column_major(blocks: &[(usize, usize)]) -> Vec<usize> {
     out
 }
 
+/// `Pair`, the value type of the paired Jacobian columns: an SSE2 register on x86-64 (always
+/// present there), two `f64` elsewhere (`portable_ops`, lane by lane). Bit-identical to scalar
+/// code either way: the same IEEE operations, and negation flips the sign bit as `-x` does.
+fn pair_type(portable_ops: &TokenStream) -> TokenStream {
+    let x86_ops: Vec<TokenStream> = [
+        ("Add", "add", "_mm_add_pd"),
+        ("Sub", "sub", "_mm_sub_pd"),
+        ("Mul", "mul", "_mm_mul_pd"),
+        ("Div", "div", "_mm_div_pd"),
+    ]
+    .iter()
+    .map(|(tr, m, f)| {
+        let (tr, m, f) = (
+            format_ident!("{}", tr),
+            format_ident!("{}", m),
+            format_ident!("{}", f),
+        );
+        quote! {
+            #[cfg(target_arch = "x86_64")]
+            impl core::ops::#tr for Pair {
+                type Output = Pair;
+                #[inline(always)]
+                fn #m(self, o: Pair) -> Pair {
+                    // SAFETY: SSE2 is part of the x86-64 baseline.
+                    Pair(unsafe { core::arch::x86_64::#f(self.0, o.0) })
+                }
+            }
+        }
+    })
+    .collect();
+    quote! {
+        /// Two neighbouring Jacobian columns computed at once: one SSE2 register on x86-64.
+        #[cfg(target_arch = "x86_64")]
+        #[derive(Clone, Copy)]
+        struct Pair(core::arch::x86_64::__m128d);
+
+        #[cfg(target_arch = "x86_64")]
+        impl Pair {
+            /// `(a, b)`: `a` for the first column, `b` for the second.
+            #[inline(always)]
+            fn new(a: Real, b: Real) -> Pair {
+                // SAFETY: SSE2 is part of the x86-64 baseline.
+                Pair(unsafe { core::arch::x86_64::_mm_set_pd(b, a) })
+            }
+
+            /// The same value in both lanes.
+            #[inline(always)]
+            fn splat(v: Real) -> Pair {
+                // SAFETY: SSE2 is part of the x86-64 baseline.
+                Pair(unsafe { core::arch::x86_64::_mm_set1_pd(v) })
+            }
+
+            /// Writes the lanes to `row[c]` and `row[c + 1]`.
+            #[inline(always)]
+            fn store<const N: usize>(self, row: &mut [Real; N], c: usize) {
+                let mut v = [0.0; 2];
+                // SAFETY: SSE2 is part of the x86-64 baseline; `v` has room for two `f64`.
+                unsafe { core::arch::x86_64::_mm_storeu_pd(v.as_mut_ptr(), self.0) };
+                row[c] = v[0];
+                row[c + 1] = v[1];
+            }
+        }
+
+        #(#x86_ops)*
+
+        #[cfg(target_arch = "x86_64")]
+        impl core::ops::Neg for Pair {
+            type Output = Pair;
+            #[inline(always)]
+            fn neg(self) -> Pair {
+                // SAFETY: SSE2 is part of the x86-64 baseline.
+                Pair(unsafe {
+                    use core::arch::x86_64::{_mm_set1_pd, _mm_xor_pd};
+                    _mm_xor_pd(self.0, _mm_set1_pd(-0.0))
+                })
+            }
+        }
+
+        /// Two neighbouring Jacobian columns computed at once, lane by lane.
+        #[cfg(not(target_arch = "x86_64"))]
+        #[derive(Clone, Copy)]
+        struct Pair([Real; 2]);
+
+        #[cfg(not(target_arch = "x86_64"))]
+        impl Pair {
+            /// `(a, b)`: `a` for the first column, `b` for the second.
+            #[inline(always)]
+            fn new(a: Real, b: Real) -> Pair {
+                Pair([a, b])
+            }
+
+            /// The same value in both lanes.
+            #[inline(always)]
+            fn splat(v: Real) -> Pair {
+                Pair([v; 2])
+            }
+
+            /// Writes the lanes to `row[c]` and `row[c + 1]`.
+            #[inline(always)]
+            fn store<const N: usize>(self, row: &mut [Real; N], c: usize) {
+                row[c] = self.0[0];
+                row[c + 1] = self.0[1];
+            }
+        }
+
+        #[cfg(not(target_arch = "x86_64"))]
+        const _: () = {
+            #portable_ops
+        };
+    }
+}
+
+/// The Jacobians with the paired columns on `Pair`s: first the scalar part (the other columns,
+/// the input Jacobian and every scalar value the pairs read), then each pair of columns, its
+/// seeds packed from the scalar values (`let dq: [Pair; 3] = [Pair::new(..), ..];`).
+fn paired_jacobians(sched: &Scheduler, t: &Traced) -> Result<Body, GenError> {
+    let g = &t.graph;
+    let (dim, adim) = crate::system::dims(t.n);
+    let mut is_paired = vec![false; dim];
+    for p in &t.jac_pairs {
+        is_paired[p.column] = true;
+        is_paired[p.column + 1] = true;
+    }
+    let (mut outputs, mut targets) = (Vec::new(), Vec::new());
+    for c in (0..dim).filter(|&c| !is_paired[c]) {
+        for r in 0..adim {
+            outputs.push(t.jac_state[r][c]);
+            targets.push(format!("out.state[{r}][{c}]"));
+        }
+    }
+    for c in 0..4 {
+        for r in 0..adim {
+            outputs.push(t.jac_input[r][c]);
+            targets.push(format!("out.input[{r}][{c}]"));
+        }
+    }
+    // Lane nodes depend on a seed; the pair bodies read the scalar nodes at their frontier.
+    let mut lane = vec![false; g.len()];
+    for p in &t.jac_pairs {
+        for (s, _) in &p.seeds {
+            lane[s.index()] = true;
+        }
+    }
+    for i in 0..g.len() {
+        if !lane[i] {
+            lane[i] = g.node(ExprId(i as u32)).children().any(|c| lane[c.index()]);
+        }
+    }
+    let mut keep = Vec::new();
+    let mut seen = vec![false; g.len()];
+    let mut visit = |e: ExprId, keep: &mut Vec<ExprId>, stack: &mut Vec<ExprId>| {
+        if !seen[e.index()] {
+            seen[e.index()] = true;
+            if lane[e.index()] {
+                stack.push(e);
+            } else if !matches!(g.node(e), Node::Const(_)) {
+                keep.push(e);
+            }
+        }
+    };
+    for p in &t.jac_pairs {
+        let mut stack = Vec::new();
+        for &r in &p.rows {
+            visit(r, &mut keep, &mut stack);
+        }
+        for (_, l) in &p.seeds {
+            visit(l[0], &mut keep, &mut stack);
+            visit(l[1], &mut keep, &mut stack);
+        }
+        while let Some(e) = stack.pop() {
+            for c in g.node(e).children() {
+                visit(c, &mut keep, &mut stack);
+            }
+        }
+    }
+    let scalar = Scheduler {
+        keep: &keep,
+        ..*sched
+    };
+    let mut body = scalar.schedule(&outputs, true, "t", Some(&targets), Visit::Outputs)?;
+    let given: HashMap<ExprId, String> = keep.iter().copied().zip(body.kept.drain(..)).collect();
+    let pair = Scheduler {
+        lanes: Some(LaneKind::Pair),
+        given: Some(&given),
+        ..*sched
+    };
+    for p in &t.jac_pairs {
+        let targets: Vec<String> = (0..adim)
+            .map(|r| format!("&mut out.state[{r}], {}", p.column))
+            .collect();
+        let rows = pair.schedule(&p.rows, true, "v", Some(&targets), Visit::Outputs)?;
+        // The seeds, `dq[k]` and `dw[k]` symbols, as arrays of `Pair`s.
+        let mut arrays: BTreeMap<&str, Vec<String>> = BTreeMap::new();
+        for (s, l) in &p.seeds {
+            let Node::Symbol(k) = g.node(*s) else {
+                return Err(GenError::Internal("a pair seed is not a symbol".into()));
+            };
+            let name = &g.symbols()[k as usize].name;
+            let base = name.split('[').next().unwrap_or(name);
+            let lanes = [l[0], l[1]].map(|e| match given.get(&e) {
+                Some(v) => Ok(v.clone()),
+                None => sched
+                    .literal(g.constant_value(e).unwrap_or(f64::NAN))
+                    .map(|t| t.0),
+            });
+            let [a, b] = lanes;
+            arrays
+                .entry(base)
+                .or_default()
+                .push(format!("Pair::new({}, {})", a?, b?));
+        }
+        for (base, values) in arrays {
+            if rows.lets.iter().any(|l| l.contains(&format!("{base}["))) {
+                body.lets.push(format!(
+                    "let {base}: [Pair; {}] = [{}];",
+                    values.len(),
+                    values.join(", ")
+                ));
+            }
+        }
+        body.lets.extend(rows.lets);
+        for (k, v) in rows.ops {
+            *body.ops.entry(k).or_insert(0) += v;
+        }
+        body.uses_k |= rows.uses_k;
+    }
+    Ok(body)
+}
+
+/// Output indices of row-major blocks `(rows, cols)` two columns at a time, row by row
+/// (`(0, c), (0, c + 1), (1, c), ...`): neighbours in memory are computed together.
+fn column_pairs(blocks: &[(usize, usize)]) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut offset = 0;
+    for &(rows, cols) in blocks {
+        for c in (0..cols).step_by(2) {
+            for r in 0..rows {
+                out.extend((c..cols.min(c + 2)).map(|c| offset + r * cols + c));
+            }
+        }
+        offset += rows * cols;
+    }
+    out
+}
+
 /// The place expressions `name[r][c]` of row-major matrix blocks `(name, rows, cols)`, in order.
 fn matrix_targets(blocks: &[(&str, usize, usize)]) -> Vec<String> {
     let mut out = Vec::new();
@@ -1850,6 +2174,12 @@ fn header(
         }
     }
     let _ = writeln!(h, "// Operation counts per call:");
+    if scalar == ScalarType::F64 {
+        let _ = writeln!(
+            h,
+            "//   (jacobians: an operation on a `Pair`, two columns at once, counts once)"
+        );
+    }
     for s in stats {
         let _ = writeln!(h, "//   {}: {} ({} ops)", s.name, s.summary(), s.total());
     }

@@ -38,6 +38,8 @@ pub struct Traced {
     pub jac_state: Vec<Vec<ExprId>>,
     /// `d accel / d input`, `accel_dim x 4`.
     pub jac_input: Vec<Vec<ExprId>>,
+    /// The columns of `jac_state` that are emitted two at a time ([`PairedColumns`]).
+    pub jac_pairs: Vec<PairedColumns>,
     /// Linearized error dynamics `A`, `tangent_dim x tangent_dim`.
     pub a: Vec<Vec<ExprId>>,
     /// Input matrix `B`, `tangent_dim x 4`.
@@ -53,6 +55,18 @@ pub struct Traced {
     pub inputs: [Vec<ExprId>; 3],
 }
 
+/// Two neighbouring columns `column`, `column + 1` of `jac_state` as one expression per row of
+/// symbolic seeds: the same operations on two lanes, which the emitter writes as SIMD pairs.
+#[derive(Clone, Debug)]
+pub struct PairedColumns {
+    /// The first of the two columns.
+    pub column: usize,
+    /// Each seed symbol with its value in the two columns.
+    pub seeds: Vec<(ExprId, [ExprId; 2])>,
+    /// The two columns' entries, one expression per output row, in terms of the seeds.
+    pub rows: Vec<ExprId>,
+}
+
 /// Symbols are named by their access path in the emitted code (`s.x[0]`, `p.mi[2]`).
 fn v3(path: &str, kind: SymbolKind) -> V3<Sym> {
     [0, 1, 2].map(|k| Sym::symbol(&format!("{path}[{k}]"), kind))
@@ -66,13 +80,14 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
 /// deliberate error (verification of the checks only).
 pub fn trace(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
     let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
-    let (accel, jac_state, jac_input, a, b, names, inputs, control) = traced;
+    let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, control) = traced;
     Traced {
         graph,
         n,
         accel,
         jac_state,
         jac_input,
+        jac_pairs,
         a,
         b,
         names,
@@ -211,8 +226,7 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>) -> Vec<Expr
 type Matrix = Vec<Vec<ExprId>>;
 type Parts = (
     Vec<ExprId>,
-    Matrix,
-    Matrix,
+    (Matrix, Matrix, Vec<PairedColumns>),
     Matrix,
     Matrix,
     Vec<(ExprId, String)>,
@@ -352,6 +366,35 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
     };
     let mut jac_state = jvp_cols(&columns);
     let jac_input = jvp_cols(&input_columns);
+
+    // Each link's two `xi` columns, and its two `domega` columns, differ only in the basis
+    // vector of their seeds: traced once with symbolic seeds `dq`, `dw` (the columns' values are
+    // the lanes), they become one computation on pairs.
+    let (dq, dw) = (v3("dq", Runtime), v3("dw", Runtime));
+    let mut jac_pairs = Vec::with_capacity(2 * n);
+    for i in 0..n {
+        let (q, w) = (state.q[i], state.omega[i]);
+        let pick = |p: usize| if p == 0 { bases[i].0 } else { bases[i].1 };
+        let xi = |v: V3<Sym>| {
+            [0, 1, 2].map(|k| [id(la::cross(pick(0), v)[k]), id(la::cross(pick(1), v)[k])])
+        };
+        let (sq, sw) = (xi(q), xi(w));
+        let mut seeds = Vec::new();
+        let mut moves = Vec::new();
+        for k in 0..3 {
+            moves.push((id(q[k]), id(dq[k])));
+            moves.push((id(w[k]), id(dw[k])));
+            seeds.push((id(dq[k]), sq[k]));
+            seeds.push((id(dw[k]), sw[k]));
+        }
+        jac_pairs.push(paired(12 + 2 * i, seeds, jvp_cols(&[moves])));
+        let moves: Vec<(ExprId, ExprId)> = (0..3).map(|k| (id(w[k]), id(dw[k]))).collect();
+        let seeds = (0..3)
+            .map(|k| (id(dw[k]), [id(pick(0)[k]), id(pick(1)[k])]))
+            .collect();
+        jac_pairs.push(paired(12 + 2 * n + 2 * i, seeds, jvp_cols(&[moves])));
+    }
+
     if fault == Fault::TransposedJacobianBlock {
         for r in 0..3 {
             for c in 0..r {
@@ -386,7 +429,17 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         .collect();
     let inputs = [flat_params, flat_state, flat_input];
     let control = trace_control(n, &params, &state);
-    (accel, jac_state, jac_input, a, b, names, inputs, control)
+    let jacobians = (jac_state, jac_input, jac_pairs);
+    (accel, jacobians, a, b, names, inputs, control)
+}
+
+/// The paired columns from `column` whose rows `rows` (one column) are traced on the seeds.
+fn paired(column: usize, seeds: Vec<(ExprId, [ExprId; 2])>, rows: Matrix) -> PairedColumns {
+    PairedColumns {
+        column,
+        seeds,
+        rows: rows.into_iter().map(|r| r[0]).collect(),
+    }
 }
 
 fn transpose(cols: &[Vec<ExprId>], rows: usize) -> Matrix {
@@ -476,4 +529,75 @@ fn linearization(
 /// Tangent and output dimensions for `n` links.
 pub fn dims(n: usize) -> (usize, usize) {
     (tangent_dim(n), accel_dim(n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expr::Node;
+
+    /// Symbol values for the flat `params`, `state` and `input` of `t`.
+    fn values(t: &Traced, flat: [&[f64]; 3]) -> Vec<f64> {
+        let mut v = vec![0.0; t.graph.symbols().len()];
+        for (ids, given) in t.inputs.iter().zip(flat) {
+            for (id, x) in ids.iter().zip(given) {
+                if let Node::Symbol(k) = t.graph.node(*id) {
+                    v[k as usize] = *x;
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn paired_columns_evaluate_to_their_two_columns() {
+        for n in [1, 2, 5] {
+            let t = trace(n, None, Fault::None);
+            let mut params = vec![0.6, 0.01, 0.0, 0.0, 0.0, 0.012, 0.0, 0.0, 0.0, 0.02, 9.81];
+            params.extend((0..n).map(|i| 0.1 + 0.02 * i as f64));
+            params.extend((0..n).map(|i| 0.2 + 0.05 * i as f64));
+            let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+            let mut state = vec![0.1, -0.2, 0.3, 0.5, 0.1, -0.4];
+            state.extend([c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0, 0.2, -0.7, 0.4]);
+            let qs: Vec<[f64; 3]> = (0..n)
+                .map(|i| {
+                    let (a, b) = (0.4 + 0.5 * i as f64, 2.5 - 1.1 * i as f64);
+                    // Both hemispheres: the basis is piecewise.
+                    let z = if i % 2 == 0 { a.cos() } else { -a.cos() };
+                    [a.sin() * b.cos(), a.sin() * b.sin(), z]
+                })
+                .collect();
+            let ws: Vec<[f64; 3]> = qs
+                .iter()
+                .enumerate()
+                .map(|(i, q)| la::cross(*q, [0.3, -0.8 + 0.1 * i as f64, 0.5]))
+                .collect();
+            state.extend(qs.iter().flatten());
+            state.extend(ws.iter().flatten());
+            let mut v = values(&t, [&params, &state, &[7.0, 0.01, -0.02, 0.03]]);
+            let g = &t.graph;
+            assert_eq!(t.jac_pairs.len(), 2 * n);
+            for p in &t.jac_pairs {
+                for lane in 0..2 {
+                    let seeds: Vec<ExprId> = p.seeds.iter().map(|(_, l)| l[lane]).collect();
+                    for ((sym, _), x) in p.seeds.iter().zip(g.eval(&seeds, &v)) {
+                        if let Node::Symbol(k) = g.node(*sym) {
+                            v[k as usize] = x;
+                        }
+                    }
+                    let column: Vec<ExprId> =
+                        t.jac_state.iter().map(|r| r[p.column + lane]).collect();
+                    let (want, got) = (g.eval(&column, &v), g.eval(&p.rows, &v));
+                    for (r, (w, x)) in want.iter().zip(&got).enumerate() {
+                        let tol = 1e-12 * (1.0 + w.abs());
+                        assert!(
+                            (w - x).abs() <= tol,
+                            "n = {n}, column {}, row {r}: {w} against {x}",
+                            p.column + lane
+                        );
+                    }
+                }
+            }
+        }
+    }
 }

@@ -20,8 +20,9 @@
 //
 // Parameters at run time: `Model::new(&Params)` validates them and precomputes 26 constants.
 // Operation counts per call:
+//   (jacobians: an operation on a `Pair`, two columns at once, counts once)
 //   forward_dynamics: add 18, mul 55, neg 3, sub 15 (91 ops)
-//   jacobians: add 86, div 2, mul 294, neg 31, select 5, sub 81 (499 ops)
+//   jacobians: add 65, div 2, mul 235, neg 25, select 5, sub 68 (400 ops)
 //   linearize: add 120, div 2, mul 387, neg 35, select 5, sub 108 (657 ops)
 //   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 123 (819 ops)
 //   forward_dynamics_batch: add 18, mul 55, neg 3, sub 15 (91 ops)
@@ -1334,6 +1335,135 @@ impl AccelBatch {
         ]
     }
 }
+/// Two neighbouring Jacobian columns computed at once: one SSE2 register on x86-64.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Pair(core::arch::x86_64::__m128d);
+#[cfg(target_arch = "x86_64")]
+impl Pair {
+    /// `(a, b)`: `a` for the first column, `b` for the second.
+    #[inline(always)]
+    fn new(a: Real, b: Real) -> Pair {
+        Pair(unsafe { core::arch::x86_64::_mm_set_pd(b, a) })
+    }
+    /// The same value in both lanes.
+    #[inline(always)]
+    fn splat(v: Real) -> Pair {
+        Pair(unsafe { core::arch::x86_64::_mm_set1_pd(v) })
+    }
+    /// Writes the lanes to `row[c]` and `row[c + 1]`.
+    #[inline(always)]
+    fn store<const N: usize>(self, row: &mut [Real; N], c: usize) {
+        let mut v = [0.0; 2];
+        unsafe { core::arch::x86_64::_mm_storeu_pd(v.as_mut_ptr(), self.0) };
+        row[c] = v[0];
+        row[c + 1] = v[1];
+    }
+}
+#[cfg(target_arch = "x86_64")]
+impl core::ops::Add for Pair {
+    type Output = Pair;
+    #[inline(always)]
+    fn add(self, o: Pair) -> Pair {
+        Pair(unsafe { core::arch::x86_64::_mm_add_pd(self.0, o.0) })
+    }
+}
+#[cfg(target_arch = "x86_64")]
+impl core::ops::Sub for Pair {
+    type Output = Pair;
+    #[inline(always)]
+    fn sub(self, o: Pair) -> Pair {
+        Pair(unsafe { core::arch::x86_64::_mm_sub_pd(self.0, o.0) })
+    }
+}
+#[cfg(target_arch = "x86_64")]
+impl core::ops::Mul for Pair {
+    type Output = Pair;
+    #[inline(always)]
+    fn mul(self, o: Pair) -> Pair {
+        Pair(unsafe { core::arch::x86_64::_mm_mul_pd(self.0, o.0) })
+    }
+}
+#[cfg(target_arch = "x86_64")]
+impl core::ops::Div for Pair {
+    type Output = Pair;
+    #[inline(always)]
+    fn div(self, o: Pair) -> Pair {
+        Pair(unsafe { core::arch::x86_64::_mm_div_pd(self.0, o.0) })
+    }
+}
+#[cfg(target_arch = "x86_64")]
+impl core::ops::Neg for Pair {
+    type Output = Pair;
+    #[inline(always)]
+    fn neg(self) -> Pair {
+        Pair(unsafe {
+            use core::arch::x86_64::{_mm_set1_pd, _mm_xor_pd};
+            _mm_xor_pd(self.0, _mm_set1_pd(-0.0))
+        })
+    }
+}
+/// Two neighbouring Jacobian columns computed at once, lane by lane.
+#[cfg(not(target_arch = "x86_64"))]
+#[derive(Clone, Copy)]
+struct Pair([Real; 2]);
+#[cfg(not(target_arch = "x86_64"))]
+impl Pair {
+    /// `(a, b)`: `a` for the first column, `b` for the second.
+    #[inline(always)]
+    fn new(a: Real, b: Real) -> Pair {
+        Pair([a, b])
+    }
+    /// The same value in both lanes.
+    #[inline(always)]
+    fn splat(v: Real) -> Pair {
+        Pair([v; 2])
+    }
+    /// Writes the lanes to `row[c]` and `row[c + 1]`.
+    #[inline(always)]
+    fn store<const N: usize>(self, row: &mut [Real; N], c: usize) {
+        row[c] = self.0[0];
+        row[c + 1] = self.0[1];
+    }
+}
+#[cfg(not(target_arch = "x86_64"))]
+const _: () = {
+    impl core::ops::Add for Pair {
+        type Output = Pair;
+        #[inline(always)]
+        fn add(self, o: Pair) -> Pair {
+            Pair([self.0[0] + o.0[0], self.0[1] + o.0[1]])
+        }
+    }
+    impl core::ops::Sub for Pair {
+        type Output = Pair;
+        #[inline(always)]
+        fn sub(self, o: Pair) -> Pair {
+            Pair([self.0[0] - o.0[0], self.0[1] - o.0[1]])
+        }
+    }
+    impl core::ops::Mul for Pair {
+        type Output = Pair;
+        #[inline(always)]
+        fn mul(self, o: Pair) -> Pair {
+            Pair([self.0[0] * o.0[0], self.0[1] * o.0[1]])
+        }
+    }
+    impl core::ops::Div for Pair {
+        type Output = Pair;
+        #[inline(always)]
+        fn div(self, o: Pair) -> Pair {
+            Pair([self.0[0] / o.0[0], self.0[1] / o.0[1]])
+        }
+    }
+    impl core::ops::Neg for Pair {
+        type Output = Pair;
+        #[inline(always)]
+        fn neg(self) -> Pair {
+            Pair([-self.0[0], -self.0[1]])
+        }
+    }
+};
 impl Model {
     /// Forward dynamics: accelerations and link tensions at state `s` under input `u`
     /// (O(n) tension formulation, an unrolled tridiagonal solve).
@@ -1381,401 +1511,364 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
         let k = &self.k;
-        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = u.f * k[11];
-        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let tension_0: f64 = (k[10] * t1 + t2 * t3) * k[13];
-        let t4: f64 = s.q[0][0] * tension_0;
-        let t5: f64 = s.q[0][1] * tension_0;
-        let t6: f64 = s.q[0][2] * tension_0;
-        let t7: f64 = k[14] * (-(k[12] * t4) - k[11] * (t4 - s.r[0][2] * u.f));
-        let t8: f64 = k[14] * (-(k[12] * t5) - k[11] * (t5 - s.r[1][2] * u.f));
-        let t9: f64 = k[14] * (-(k[12] * t6) - k[11] * (t6 - s.r[2][2] * u.f));
-        let t10: f64 = k[1] * s.big_omega[1];
-        let t11: f64 = k[2] * s.big_omega[2];
-        let t12: f64 = k[0] * s.big_omega[0] + t10 + t11;
-        let t13: f64 = k[3] * s.big_omega[0];
-        let t14: f64 = k[5] * s.big_omega[2];
-        let t15: f64 = t13 + k[4] * s.big_omega[1] + t14;
-        let t16: f64 = k[6] * s.big_omega[0];
-        let t17: f64 = k[7] * s.big_omega[1];
-        let t18: f64 = t16 + t17 + k[8] * s.big_omega[2];
-        let t19: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t20: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t21: f64 = s.q[0][0] * s.q[0][0];
-        let t22: f64 = s.q[0][0] * s.q[0][1];
-        let t23: f64 = -(t19 * t22);
-        let t24: f64 = s.q[0][1] * s.q[0][1];
-        let t25: f64 = t20 * t22;
-        let t26: f64 = if s.q[0][2] >= 0.0 { 1.0 - t19 * t21 } else { 1.0 - t20 * t21 };
-        let t27: f64 = if s.q[0][2] >= 0.0 { t23 } else { -t25 };
-        let t28: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t29: f64 = if s.q[0][2] >= 0.0 { t23 } else { t25 };
-        let t30: f64 = if s.q[0][2] >= 0.0 { 1.0 - t19 * t24 } else { t20 * t24 - 1.0 };
-        let t31: f64 = s.q[0][2] * t27 - s.q[0][1] * t28;
-        let t32: f64 = s.q[0][0] * t28 - s.q[0][2] * t26;
-        let t33: f64 = s.q[0][1] * t26 - s.q[0][0] * t27;
-        let t34: f64 = t24 + s.q[0][2] * t30;
-        let t35: f64 = -t22 - s.q[0][2] * t29;
-        let t36: f64 = s.q[0][1] * t29 - s.q[0][0] * t30;
-        let t37: f64 = k[13]
-            * (t2 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
-        out.state[12][6] = t37;
-        let t38: f64 = s.q[0][0] * t37;
-        let t39: f64 = s.q[0][1] * t37;
-        let t40: f64 = s.q[0][2] * t37;
-        let t41: f64 = k[11] * (s.r[0][1] * u.f + t38);
-        out.state[0][6] = t41;
-        let t42: f64 = k[11] * (s.r[1][1] * u.f + t39);
-        out.state[1][6] = t42;
-        let t43: f64 = k[11] * (s.r[2][1] * u.f + t40);
-        out.state[2][6] = t43;
-        let t44: f64 = k[14] * (-(k[12] * t38) - t41);
-        out.state[9][6] = t44;
-        let t45: f64 = k[14] * (-(k[12] * t39) - t42);
-        out.state[10][6] = t45;
-        let t46: f64 = k[14] * (-(k[12] * t40) - t43);
-        out.state[11][6] = t46;
-        out.state[6][6] = s.q[0][1] * t46 - s.q[0][2] * t45;
-        out.state[7][6] = s.q[0][2] * t44 - s.q[0][0] * t46;
-        out.state[8][6] = s.q[0][0] * t45 - s.q[0][1] * t44;
-        let t47: f64 = k[13]
-            * (t2 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
-        out.state[12][7] = t47;
-        let t48: f64 = s.q[0][0] * t47;
-        let t49: f64 = s.q[0][1] * t47;
-        let t50: f64 = s.q[0][2] * t47;
-        let t51: f64 = k[11] * (t48 - s.r[0][0] * u.f);
-        out.state[0][7] = t51;
-        let t52: f64 = k[11] * (t49 - s.r[1][0] * u.f);
-        out.state[1][7] = t52;
-        let t53: f64 = k[11] * (t50 - s.r[2][0] * u.f);
-        out.state[2][7] = t53;
-        let t54: f64 = k[14] * (-(k[12] * t48) - t51);
-        out.state[9][7] = t54;
-        let t55: f64 = k[14] * (-(k[12] * t49) - t52);
-        out.state[10][7] = t55;
-        let t56: f64 = k[14] * (-(k[12] * t50) - t53);
-        out.state[11][7] = t56;
-        out.state[6][7] = s.q[0][1] * t56 - s.q[0][2] * t55;
-        out.state[7][7] = s.q[0][2] * t54 - s.q[0][0] * t56;
-        out.state[8][7] = s.q[0][0] * t55 - s.q[0][1] * t54;
-        let t57: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t58: f64 = t16 + t18 - k[0] * s.big_omega[2];
-        let t59: f64 = k[0] * s.big_omega[1] - (t13 + t15);
-        out.state[3][9] = k[15] * t57 + k[16] * t58 + k[17] * t59;
-        out.state[4][9] = k[18] * t57 + k[19] * t58 + k[20] * t59;
-        out.state[5][9] = k[21] * t57 + k[22] * t58 + k[23] * t59;
-        let t60: f64 = k[4] * s.big_omega[2] - (t17 + t18);
-        let t61: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t62: f64 = t10 + t12 - k[4] * s.big_omega[0];
-        out.state[3][10] = k[15] * t60 + k[16] * t61 + k[17] * t62;
-        out.state[4][10] = k[18] * t60 + k[19] * t61 + k[20] * t62;
-        out.state[5][10] = k[21] * t60 + k[22] * t61 + k[23] * t62;
-        let t63: f64 = t14 + t15 - k[8] * s.big_omega[1];
-        let t64: f64 = k[8] * s.big_omega[0] - (t11 + t12);
-        let t65: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        out.state[3][11] = k[15] * t63 + k[16] * t64 + k[17] * t65;
-        out.state[4][11] = k[18] * t63 + k[19] * t64 + k[20] * t65;
-        out.state[5][11] = k[21] * t63 + k[22] * t64 + k[23] * t65;
-        let t66: f64 = s.omega[0][0] * (s.omega[0][2] * t27 - s.omega[0][1] * t28);
-        let t67: f64 = s.omega[0][1] * (s.omega[0][0] * t28 - s.omega[0][2] * t26);
-        let t68: f64 = s.omega[0][2] * (s.omega[0][1] * t26 - s.omega[0][0] * t27);
-        let t69: f64 = k[10] * (t66 + t66 + (t67 + t67) + (t68 + t68))
-            + t2 * (s.r[0][2] * t31 + s.r[1][2] * t32 + s.r[2][2] * t33);
-        let t70: f64 = k[13] * t69;
-        out.state[12][12] = t70;
-        let t71: f64 = tension_0 * t31 + s.q[0][0] * t70;
-        let t72: f64 = tension_0 * t32 + s.q[0][1] * t70;
-        let t73: f64 = tension_0 * t33 + s.q[0][2] * t70;
-        let t74: f64 = k[11] * t71;
-        out.state[0][12] = t74;
-        let t75: f64 = k[11] * t72;
-        out.state[1][12] = t75;
-        let t76: f64 = k[11] * t73;
-        out.state[2][12] = t76;
-        let t77: f64 = k[14] * (-(k[12] * t71) - t74);
-        out.state[9][12] = t77;
-        let t78: f64 = k[14] * (-(k[12] * t72) - t75);
-        out.state[10][12] = t78;
-        let t79: f64 = k[14] * (-(k[12] * t73) - t76);
-        out.state[11][12] = t79;
-        out.state[6][12] = t9 * t32 + s.q[0][1] * t79 - (t8 * t33 + s.q[0][2] * t78);
-        out.state[7][12] = t7 * t33 + s.q[0][2] * t77 - (t9 * t31 + s.q[0][0] * t79);
-        out.state[8][12] = t8 * t31 + s.q[0][0] * t78 - (t7 * t32 + s.q[0][1] * t77);
-        let t80: f64 = s.omega[0][0] * (s.omega[0][2] * t30 + s.q[0][1] * s.omega[0][1]);
-        let t81: f64 = s.omega[0][1] * (-(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t29);
-        let t82: f64 = s.omega[0][2] * (s.omega[0][1] * t29 - s.omega[0][0] * t30);
-        let t83: f64 = k[10] * (t80 + t80 + (t81 + t81) + (t82 + t82))
-            + t2 * (s.r[0][2] * t34 + s.r[1][2] * t35 + s.r[2][2] * t36);
-        let t84: f64 = k[13] * t83;
-        out.state[12][13] = t84;
-        let t85: f64 = tension_0 * t34 + s.q[0][0] * t84;
-        let t86: f64 = tension_0 * t35 + s.q[0][1] * t84;
-        let t87: f64 = tension_0 * t36 + s.q[0][2] * t84;
-        let t88: f64 = k[11] * t85;
-        out.state[0][13] = t88;
-        let t89: f64 = k[11] * t86;
-        out.state[1][13] = t89;
-        let t90: f64 = k[11] * t87;
-        out.state[2][13] = t90;
-        let t91: f64 = k[14] * (-(k[12] * t85) - t88);
-        out.state[9][13] = t91;
-        let t92: f64 = k[14] * (-(k[12] * t86) - t89);
-        out.state[10][13] = t92;
-        let t93: f64 = k[14] * (-(k[12] * t87) - t90);
-        out.state[11][13] = t93;
-        out.state[6][13] = t9 * t35 + s.q[0][1] * t93 - (t8 * t36 + s.q[0][2] * t92);
-        out.state[7][13] = t7 * t36 + s.q[0][2] * t91 - (t9 * t34 + s.q[0][0] * t93);
-        out.state[8][13] = t8 * t34 + s.q[0][0] * t92 - (t7 * t35 + s.q[0][1] * t91);
-        let t94: f64 = s.omega[0][0] * t26;
-        let t95: f64 = s.omega[0][1] * t27;
-        let t96: f64 = s.omega[0][2] * t28;
-        let t97: f64 = k[13] * (k[10] * (t94 + t94 + (t95 + t95) + (t96 + t96)));
-        out.state[12][14] = t97;
-        let t98: f64 = s.q[0][0] * t97;
-        let t99: f64 = s.q[0][1] * t97;
-        let t100: f64 = s.q[0][2] * t97;
-        let t101: f64 = k[11] * t98;
-        out.state[0][14] = t101;
-        let t102: f64 = k[11] * t99;
-        out.state[1][14] = t102;
-        let t103: f64 = k[11] * t100;
-        out.state[2][14] = t103;
-        let t104: f64 = k[14] * (-(k[12] * t98) - t101);
-        out.state[9][14] = t104;
-        let t105: f64 = k[14] * (-(k[12] * t99) - t102);
-        out.state[10][14] = t105;
-        let t106: f64 = k[14] * (-(k[12] * t100) - t103);
-        out.state[11][14] = t106;
-        out.state[6][14] = s.q[0][1] * t106 - s.q[0][2] * t105;
-        out.state[7][14] = s.q[0][2] * t104 - s.q[0][0] * t106;
-        out.state[8][14] = s.q[0][0] * t105 - s.q[0][1] * t104;
-        let t107: f64 = s.omega[0][0] * t29;
-        let t108: f64 = s.omega[0][1] * t30;
-        let t109: f64 = s.q[0][1] * s.omega[0][2];
-        let t110: f64 = k[13] * (k[10] * (t107 + t107 + (t108 + t108) + (-t109 - t109)));
-        out.state[12][15] = t110;
-        let t111: f64 = s.q[0][0] * t110;
-        let t112: f64 = s.q[0][1] * t110;
-        let t113: f64 = s.q[0][2] * t110;
-        let t114: f64 = k[11] * t111;
-        out.state[0][15] = t114;
-        let t115: f64 = k[11] * t112;
-        out.state[1][15] = t115;
-        let t116: f64 = k[11] * t113;
-        out.state[2][15] = t116;
-        let t117: f64 = k[14] * (-(k[12] * t111) - t114);
-        out.state[9][15] = t117;
-        let t118: f64 = k[14] * (-(k[12] * t112) - t115);
-        out.state[10][15] = t118;
-        let t119: f64 = k[14] * (-(k[12] * t113) - t116);
-        out.state[11][15] = t119;
-        out.state[6][15] = s.q[0][1] * t119 - s.q[0][2] * t118;
-        out.state[7][15] = s.q[0][2] * t117 - s.q[0][0] * t119;
-        out.state[8][15] = s.q[0][0] * t118 - s.q[0][1] * t117;
-        let t120: f64 = k[13] * (k[11] * t3);
-        out.input[12][0] = t120;
-        let t121: f64 = s.q[0][0] * t120;
-        let t122: f64 = s.q[0][1] * t120;
-        let t123: f64 = s.q[0][2] * t120;
-        let t124: f64 = k[11] * (t121 - s.r[0][2]);
-        out.input[0][0] = t124;
-        let t125: f64 = k[11] * (t122 - s.r[1][2]);
-        out.input[1][0] = t125;
-        let t126: f64 = k[11] * (t123 - s.r[2][2]);
-        out.input[2][0] = t126;
-        let t127: f64 = k[14] * (-(k[12] * t121) - t124);
-        out.input[9][0] = t127;
-        let t128: f64 = k[14] * (-(k[12] * t122) - t125);
-        out.input[10][0] = t128;
-        let t129: f64 = k[14] * (-(k[12] * t123) - t126);
-        out.input[11][0] = t129;
-        out.input[6][0] = s.q[0][1] * t129 - s.q[0][2] * t128;
-        out.input[7][0] = s.q[0][2] * t127 - s.q[0][0] * t129;
-        out.input[8][0] = s.q[0][0] * t128 - s.q[0][1] * t127;
         out.state[0][0] = 0.0;
-        out.state[0][1] = 0.0;
-        out.state[0][2] = 0.0;
-        out.state[0][3] = 0.0;
-        out.state[0][4] = 0.0;
-        out.state[0][5] = 0.0;
-        out.state[0][8] = 0.0;
-        out.state[0][9] = 0.0;
-        out.state[0][10] = 0.0;
-        out.state[0][11] = 0.0;
         out.state[1][0] = 0.0;
-        out.state[1][1] = 0.0;
-        out.state[1][2] = 0.0;
-        out.state[1][3] = 0.0;
-        out.state[1][4] = 0.0;
-        out.state[1][5] = 0.0;
-        out.state[1][8] = 0.0;
-        out.state[1][9] = 0.0;
-        out.state[1][10] = 0.0;
-        out.state[1][11] = 0.0;
         out.state[2][0] = 0.0;
-        out.state[2][1] = 0.0;
-        out.state[2][2] = 0.0;
-        out.state[2][3] = 0.0;
-        out.state[2][4] = 0.0;
-        out.state[2][5] = 0.0;
-        out.state[2][8] = 0.0;
-        out.state[2][9] = 0.0;
-        out.state[2][10] = 0.0;
-        out.state[2][11] = 0.0;
         out.state[3][0] = 0.0;
-        out.state[3][1] = 0.0;
-        out.state[3][2] = 0.0;
-        out.state[3][3] = 0.0;
-        out.state[3][4] = 0.0;
-        out.state[3][5] = 0.0;
-        out.state[3][6] = 0.0;
-        out.state[3][7] = 0.0;
-        out.state[3][8] = 0.0;
-        out.state[3][12] = 0.0;
-        out.state[3][13] = 0.0;
-        out.state[3][14] = 0.0;
-        out.state[3][15] = 0.0;
         out.state[4][0] = 0.0;
-        out.state[4][1] = 0.0;
-        out.state[4][2] = 0.0;
-        out.state[4][3] = 0.0;
-        out.state[4][4] = 0.0;
-        out.state[4][5] = 0.0;
-        out.state[4][6] = 0.0;
-        out.state[4][7] = 0.0;
-        out.state[4][8] = 0.0;
-        out.state[4][12] = 0.0;
-        out.state[4][13] = 0.0;
-        out.state[4][14] = 0.0;
-        out.state[4][15] = 0.0;
         out.state[5][0] = 0.0;
-        out.state[5][1] = 0.0;
-        out.state[5][2] = 0.0;
-        out.state[5][3] = 0.0;
-        out.state[5][4] = 0.0;
-        out.state[5][5] = 0.0;
-        out.state[5][6] = 0.0;
-        out.state[5][7] = 0.0;
-        out.state[5][8] = 0.0;
-        out.state[5][12] = 0.0;
-        out.state[5][13] = 0.0;
-        out.state[5][14] = 0.0;
-        out.state[5][15] = 0.0;
         out.state[6][0] = 0.0;
-        out.state[6][1] = 0.0;
-        out.state[6][2] = 0.0;
-        out.state[6][3] = 0.0;
-        out.state[6][4] = 0.0;
-        out.state[6][5] = 0.0;
-        out.state[6][8] = 0.0;
-        out.state[6][9] = 0.0;
-        out.state[6][10] = 0.0;
-        out.state[6][11] = 0.0;
         out.state[7][0] = 0.0;
-        out.state[7][1] = 0.0;
-        out.state[7][2] = 0.0;
-        out.state[7][3] = 0.0;
-        out.state[7][4] = 0.0;
-        out.state[7][5] = 0.0;
-        out.state[7][8] = 0.0;
-        out.state[7][9] = 0.0;
-        out.state[7][10] = 0.0;
-        out.state[7][11] = 0.0;
         out.state[8][0] = 0.0;
-        out.state[8][1] = 0.0;
-        out.state[8][2] = 0.0;
-        out.state[8][3] = 0.0;
-        out.state[8][4] = 0.0;
-        out.state[8][5] = 0.0;
-        out.state[8][8] = 0.0;
-        out.state[8][9] = 0.0;
-        out.state[8][10] = 0.0;
-        out.state[8][11] = 0.0;
         out.state[9][0] = 0.0;
-        out.state[9][1] = 0.0;
-        out.state[9][2] = 0.0;
-        out.state[9][3] = 0.0;
-        out.state[9][4] = 0.0;
-        out.state[9][5] = 0.0;
-        out.state[9][8] = 0.0;
-        out.state[9][9] = 0.0;
-        out.state[9][10] = 0.0;
-        out.state[9][11] = 0.0;
         out.state[10][0] = 0.0;
-        out.state[10][1] = 0.0;
-        out.state[10][2] = 0.0;
-        out.state[10][3] = 0.0;
-        out.state[10][4] = 0.0;
-        out.state[10][5] = 0.0;
-        out.state[10][8] = 0.0;
-        out.state[10][9] = 0.0;
-        out.state[10][10] = 0.0;
-        out.state[10][11] = 0.0;
         out.state[11][0] = 0.0;
-        out.state[11][1] = 0.0;
-        out.state[11][2] = 0.0;
-        out.state[11][3] = 0.0;
-        out.state[11][4] = 0.0;
-        out.state[11][5] = 0.0;
-        out.state[11][8] = 0.0;
-        out.state[11][9] = 0.0;
-        out.state[11][10] = 0.0;
-        out.state[11][11] = 0.0;
         out.state[12][0] = 0.0;
+        out.state[0][1] = 0.0;
+        out.state[1][1] = 0.0;
+        out.state[2][1] = 0.0;
+        out.state[3][1] = 0.0;
+        out.state[4][1] = 0.0;
+        out.state[5][1] = 0.0;
+        out.state[6][1] = 0.0;
+        out.state[7][1] = 0.0;
+        out.state[8][1] = 0.0;
+        out.state[9][1] = 0.0;
+        out.state[10][1] = 0.0;
+        out.state[11][1] = 0.0;
         out.state[12][1] = 0.0;
+        out.state[0][2] = 0.0;
+        out.state[1][2] = 0.0;
+        out.state[2][2] = 0.0;
+        out.state[3][2] = 0.0;
+        out.state[4][2] = 0.0;
+        out.state[5][2] = 0.0;
+        out.state[6][2] = 0.0;
+        out.state[7][2] = 0.0;
+        out.state[8][2] = 0.0;
+        out.state[9][2] = 0.0;
+        out.state[10][2] = 0.0;
+        out.state[11][2] = 0.0;
         out.state[12][2] = 0.0;
+        out.state[0][3] = 0.0;
+        out.state[1][3] = 0.0;
+        out.state[2][3] = 0.0;
+        out.state[3][3] = 0.0;
+        out.state[4][3] = 0.0;
+        out.state[5][3] = 0.0;
+        out.state[6][3] = 0.0;
+        out.state[7][3] = 0.0;
+        out.state[8][3] = 0.0;
+        out.state[9][3] = 0.0;
+        out.state[10][3] = 0.0;
+        out.state[11][3] = 0.0;
         out.state[12][3] = 0.0;
+        out.state[0][4] = 0.0;
+        out.state[1][4] = 0.0;
+        out.state[2][4] = 0.0;
+        out.state[3][4] = 0.0;
+        out.state[4][4] = 0.0;
+        out.state[5][4] = 0.0;
+        out.state[6][4] = 0.0;
+        out.state[7][4] = 0.0;
+        out.state[8][4] = 0.0;
+        out.state[9][4] = 0.0;
+        out.state[10][4] = 0.0;
+        out.state[11][4] = 0.0;
         out.state[12][4] = 0.0;
+        out.state[0][5] = 0.0;
+        out.state[1][5] = 0.0;
+        out.state[2][5] = 0.0;
+        out.state[3][5] = 0.0;
+        out.state[4][5] = 0.0;
+        out.state[5][5] = 0.0;
+        out.state[6][5] = 0.0;
+        out.state[7][5] = 0.0;
+        out.state[8][5] = 0.0;
+        out.state[9][5] = 0.0;
+        out.state[10][5] = 0.0;
+        out.state[11][5] = 0.0;
         out.state[12][5] = 0.0;
+        out.state[3][6] = 0.0;
+        out.state[4][6] = 0.0;
+        out.state[5][6] = 0.0;
+        out.state[3][7] = 0.0;
+        out.state[4][7] = 0.0;
+        out.state[5][7] = 0.0;
+        out.state[0][8] = 0.0;
+        out.state[1][8] = 0.0;
+        out.state[2][8] = 0.0;
+        out.state[3][8] = 0.0;
+        out.state[4][8] = 0.0;
+        out.state[5][8] = 0.0;
+        out.state[6][8] = 0.0;
+        out.state[7][8] = 0.0;
+        out.state[8][8] = 0.0;
+        out.state[9][8] = 0.0;
+        out.state[10][8] = 0.0;
+        out.state[11][8] = 0.0;
         out.state[12][8] = 0.0;
+        out.state[0][9] = 0.0;
+        out.state[1][9] = 0.0;
+        out.state[2][9] = 0.0;
+        out.state[6][9] = 0.0;
+        out.state[7][9] = 0.0;
+        out.state[8][9] = 0.0;
+        out.state[9][9] = 0.0;
+        out.state[10][9] = 0.0;
+        out.state[11][9] = 0.0;
         out.state[12][9] = 0.0;
+        out.state[0][10] = 0.0;
+        out.state[1][10] = 0.0;
+        out.state[2][10] = 0.0;
+        out.state[6][10] = 0.0;
+        out.state[7][10] = 0.0;
+        out.state[8][10] = 0.0;
+        out.state[9][10] = 0.0;
+        out.state[10][10] = 0.0;
+        out.state[11][10] = 0.0;
         out.state[12][10] = 0.0;
+        out.state[0][11] = 0.0;
+        out.state[1][11] = 0.0;
+        out.state[2][11] = 0.0;
+        out.state[6][11] = 0.0;
+        out.state[7][11] = 0.0;
+        out.state[8][11] = 0.0;
+        out.state[9][11] = 0.0;
+        out.state[10][11] = 0.0;
+        out.state[11][11] = 0.0;
         out.state[12][11] = 0.0;
-        out.input[0][1] = 0.0;
-        out.input[0][2] = 0.0;
-        out.input[0][3] = 0.0;
-        out.input[1][1] = 0.0;
-        out.input[1][2] = 0.0;
-        out.input[1][3] = 0.0;
-        out.input[2][1] = 0.0;
-        out.input[2][2] = 0.0;
-        out.input[2][3] = 0.0;
         out.input[3][0] = 0.0;
-        out.input[3][1] = k[15];
-        out.input[3][2] = k[16];
-        out.input[3][3] = k[17];
         out.input[4][0] = 0.0;
-        out.input[4][1] = k[18];
-        out.input[4][2] = k[19];
-        out.input[4][3] = k[20];
         out.input[5][0] = 0.0;
+        out.input[0][1] = 0.0;
+        out.input[1][1] = 0.0;
+        out.input[2][1] = 0.0;
+        out.input[3][1] = k[15];
+        out.input[4][1] = k[18];
         out.input[5][1] = k[21];
-        out.input[5][2] = k[22];
-        out.input[5][3] = k[23];
         out.input[6][1] = 0.0;
-        out.input[6][2] = 0.0;
-        out.input[6][3] = 0.0;
         out.input[7][1] = 0.0;
-        out.input[7][2] = 0.0;
-        out.input[7][3] = 0.0;
         out.input[8][1] = 0.0;
-        out.input[8][2] = 0.0;
-        out.input[8][3] = 0.0;
         out.input[9][1] = 0.0;
-        out.input[9][2] = 0.0;
-        out.input[9][3] = 0.0;
         out.input[10][1] = 0.0;
-        out.input[10][2] = 0.0;
-        out.input[10][3] = 0.0;
         out.input[11][1] = 0.0;
-        out.input[11][2] = 0.0;
-        out.input[11][3] = 0.0;
         out.input[12][1] = 0.0;
+        out.input[0][2] = 0.0;
+        out.input[1][2] = 0.0;
+        out.input[2][2] = 0.0;
+        out.input[3][2] = k[16];
+        out.input[4][2] = k[19];
+        out.input[5][2] = k[22];
+        out.input[6][2] = 0.0;
+        out.input[7][2] = 0.0;
+        out.input[8][2] = 0.0;
+        out.input[9][2] = 0.0;
+        out.input[10][2] = 0.0;
+        out.input[11][2] = 0.0;
         out.input[12][2] = 0.0;
+        out.input[0][3] = 0.0;
+        out.input[1][3] = 0.0;
+        out.input[2][3] = 0.0;
+        out.input[3][3] = k[17];
+        out.input[4][3] = k[20];
+        out.input[5][3] = k[23];
+        out.input[6][3] = 0.0;
+        out.input[7][3] = 0.0;
+        out.input[8][3] = 0.0;
+        out.input[9][3] = 0.0;
+        out.input[10][3] = 0.0;
+        out.input[11][3] = 0.0;
         out.input[12][3] = 0.0;
+        let t1: f64 = u.f * k[11];
+        let t2: f64 = k[13]
+            * (t1 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
+        out.state[12][6] = t2;
+        let t3: f64 = s.q[0][0] * t2;
+        let t4: f64 = k[11] * (s.r[0][1] * u.f + t3);
+        out.state[0][6] = t4;
+        let t5: f64 = s.q[0][1] * t2;
+        let t6: f64 = k[11] * (s.r[1][1] * u.f + t5);
+        out.state[1][6] = t6;
+        let t7: f64 = s.q[0][2] * t2;
+        let t8: f64 = k[11] * (s.r[2][1] * u.f + t7);
+        out.state[2][6] = t8;
+        let t9: f64 = k[14] * (-(k[12] * t7) - t8);
+        out.state[11][6] = t9;
+        let t10: f64 = k[14] * (-(k[12] * t5) - t6);
+        out.state[10][6] = t10;
+        out.state[6][6] = s.q[0][1] * t9 - s.q[0][2] * t10;
+        let t11: f64 = k[14] * (-(k[12] * t3) - t4);
+        out.state[9][6] = t11;
+        out.state[7][6] = s.q[0][2] * t11 - s.q[0][0] * t9;
+        out.state[8][6] = s.q[0][0] * t10 - s.q[0][1] * t11;
+        let t12: f64 = k[13]
+            * (t1 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
+        out.state[12][7] = t12;
+        let t13: f64 = s.q[0][0] * t12;
+        let t14: f64 = k[11] * (t13 - s.r[0][0] * u.f);
+        out.state[0][7] = t14;
+        let t15: f64 = s.q[0][1] * t12;
+        let t16: f64 = k[11] * (t15 - s.r[1][0] * u.f);
+        out.state[1][7] = t16;
+        let t17: f64 = s.q[0][2] * t12;
+        let t18: f64 = k[11] * (t17 - s.r[2][0] * u.f);
+        out.state[2][7] = t18;
+        let t19: f64 = k[14] * (-(k[12] * t17) - t18);
+        out.state[11][7] = t19;
+        let t20: f64 = k[14] * (-(k[12] * t15) - t16);
+        out.state[10][7] = t20;
+        out.state[6][7] = s.q[0][1] * t19 - s.q[0][2] * t20;
+        let t21: f64 = k[14] * (-(k[12] * t13) - t14);
+        out.state[9][7] = t21;
+        out.state[7][7] = s.q[0][2] * t21 - s.q[0][0] * t19;
+        out.state[8][7] = s.q[0][0] * t20 - s.q[0][1] * t21;
+        let t22: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t23: f64 = k[6] * s.big_omega[0];
+        let t24: f64 = k[7] * s.big_omega[1];
+        let t25: f64 = t23 + t24 + k[8] * s.big_omega[2];
+        let t26: f64 = t23 + t25 - k[0] * s.big_omega[2];
+        let t27: f64 = k[3] * s.big_omega[0];
+        let t28: f64 = k[5] * s.big_omega[2];
+        let t29: f64 = t27 + k[4] * s.big_omega[1] + t28;
+        let t30: f64 = k[0] * s.big_omega[1] - (t27 + t29);
+        out.state[3][9] = k[15] * t22 + k[16] * t26 + k[17] * t30;
+        out.state[4][9] = k[18] * t22 + k[19] * t26 + k[20] * t30;
+        out.state[5][9] = k[21] * t22 + k[22] * t26 + k[23] * t30;
+        let t31: f64 = k[4] * s.big_omega[2] - (t24 + t25);
+        let t32: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t33: f64 = k[1] * s.big_omega[1];
+        let t34: f64 = k[2] * s.big_omega[2];
+        let t35: f64 = k[0] * s.big_omega[0] + t33 + t34;
+        let t36: f64 = t33 + t35 - k[4] * s.big_omega[0];
+        out.state[3][10] = k[15] * t31 + k[16] * t32 + k[17] * t36;
+        out.state[4][10] = k[18] * t31 + k[19] * t32 + k[20] * t36;
+        out.state[5][10] = k[21] * t31 + k[22] * t32 + k[23] * t36;
+        let t37: f64 = t28 + t29 - k[8] * s.big_omega[1];
+        let t38: f64 = k[8] * s.big_omega[0] - (t34 + t35);
+        let t39: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.state[3][11] = k[15] * t37 + k[16] * t38 + k[17] * t39;
+        out.state[4][11] = k[18] * t37 + k[19] * t38 + k[20] * t39;
+        out.state[5][11] = k[21] * t37 + k[22] * t38 + k[23] * t39;
+        let t40: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t41: f64 = k[13] * (k[11] * t40);
+        out.input[12][0] = t41;
+        let t42: f64 = s.q[0][0] * t41;
+        let t43: f64 = k[11] * (t42 - s.r[0][2]);
+        out.input[0][0] = t43;
+        let t44: f64 = s.q[0][1] * t41;
+        let t45: f64 = k[11] * (t44 - s.r[1][2]);
+        out.input[1][0] = t45;
+        let t46: f64 = s.q[0][2] * t41;
+        let t47: f64 = k[11] * (t46 - s.r[2][2]);
+        out.input[2][0] = t47;
+        let t48: f64 = k[14] * (-(k[12] * t46) - t47);
+        out.input[11][0] = t48;
+        let t49: f64 = k[14] * (-(k[12] * t44) - t45);
+        out.input[10][0] = t49;
+        out.input[6][0] = s.q[0][1] * t48 - s.q[0][2] * t49;
+        let t50: f64 = k[14] * (-(k[12] * t42) - t43);
+        out.input[9][0] = t50;
+        out.input[7][0] = s.q[0][2] * t50 - s.q[0][0] * t48;
+        out.input[8][0] = s.q[0][0] * t49 - s.q[0][1] * t50;
+        let t51: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t52: f64 = s.q[0][0] * s.q[0][1];
+        let t53: f64 = -(t51 * t52);
+        let t54: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t55: f64 = t54 * t52;
+        let t56: f64 = if s.q[0][2] >= 0.0 { t53 } else { -t55 };
+        let t57: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t58: f64 = s.q[0][2] * t56 - s.q[0][1] * t57;
+        let t59: f64 = s.q[0][1] * s.q[0][1];
+        let t60: f64 = if s.q[0][2] >= 0.0 { 1.0 - t51 * t59 } else { t54 * t59 - 1.0 };
+        let t61: f64 = t59 + s.q[0][2] * t60;
+        let t62: f64 = s.omega[0][2] * t56 - s.omega[0][1] * t57;
+        let t63: f64 = s.omega[0][2] * t60 + s.q[0][1] * s.omega[0][1];
+        let t64: f64 = s.q[0][0] * s.q[0][0];
+        let t65: f64 = if s.q[0][2] >= 0.0 { 1.0 - t51 * t64 } else { 1.0 - t54 * t64 };
+        let t66: f64 = s.q[0][0] * t57 - s.q[0][2] * t65;
+        let t67: f64 = if s.q[0][2] >= 0.0 { t53 } else { t55 };
+        let t68: f64 = -t52 - s.q[0][2] * t67;
+        let t69: f64 = s.omega[0][0] * t57 - s.omega[0][2] * t65;
+        let t70: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t67;
+        let t71: f64 = s.q[0][1] * t65 - s.q[0][0] * t56;
+        let t72: f64 = s.q[0][1] * t67 - s.q[0][0] * t60;
+        let t73: f64 = s.omega[0][1] * t65 - s.omega[0][0] * t56;
+        let t74: f64 = s.omega[0][1] * t67 - s.omega[0][0] * t60;
+        let t75: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let tension_0: f64 = (k[10] * t75 + t1 * t40) * k[13];
+        let t76: f64 = s.q[0][0] * tension_0;
+        let t77: f64 = k[14] * (-(k[12] * t76) - k[11] * (t76 - s.r[0][2] * u.f));
+        let t78: f64 = s.q[0][1] * tension_0;
+        let t79: f64 = k[14] * (-(k[12] * t78) - k[11] * (t78 - s.r[1][2] * u.f));
+        let t80: f64 = s.q[0][2] * tension_0;
+        let t81: f64 = k[14] * (-(k[12] * t80) - k[11] * (t80 - s.r[2][2] * u.f));
+        let t82: f64 = -s.q[0][1];
+        let dq: [Pair; 3] = [Pair::new(t58, t61), Pair::new(t66, t68), Pair::new(t71, t72)];
+        let dw: [Pair; 3] = [Pair::new(t62, t63), Pair::new(t69, t70), Pair::new(t73, t74)];
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
+        let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
+        let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
+        let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
+        let v4: Pair = Pair::splat(s.r[0][2]) * dq[0] + Pair::splat(s.r[1][2]) * dq[1]
+            + Pair::splat(s.r[2][2]) * dq[2];
+        let v5: Pair = Pair::splat(k[13])
+            * (Pair::splat(k[10]) * (v1 + v1 + (v2 + v2) + (v3 + v3)) + Pair::splat(t1) * v4);
+        Pair::store(v5, &mut out.state[12], 12);
+        let v6: Pair = Pair::splat(tension_0) * dq[0] + Pair::splat(s.q[0][0]) * v5;
+        let v7: Pair = Pair::splat(k[11]) * v6;
+        Pair::store(v7, &mut out.state[0], 12);
+        let v8: Pair = Pair::splat(tension_0) * dq[1] + Pair::splat(s.q[0][1]) * v5;
+        let v9: Pair = Pair::splat(k[11]) * v8;
+        Pair::store(v9, &mut out.state[1], 12);
+        let v10: Pair = Pair::splat(tension_0) * dq[2] + Pair::splat(s.q[0][2]) * v5;
+        let v11: Pair = Pair::splat(k[11]) * v10;
+        Pair::store(v11, &mut out.state[2], 12);
+        let v12: Pair = Pair::splat(k[14]) * (-(Pair::splat(k[12]) * v10) - v11);
+        Pair::store(v12, &mut out.state[11], 12);
+        let v13: Pair = Pair::splat(k[14]) * (-(Pair::splat(k[12]) * v8) - v9);
+        Pair::store(v13, &mut out.state[10], 12);
+        let v14: Pair = Pair::splat(t81) * dq[1] + Pair::splat(s.q[0][1]) * v12
+            - (Pair::splat(t79) * dq[2] + Pair::splat(s.q[0][2]) * v13);
+        Pair::store(v14, &mut out.state[6], 12);
+        let v15: Pair = Pair::splat(k[14]) * (-(Pair::splat(k[12]) * v6) - v7);
+        Pair::store(v15, &mut out.state[9], 12);
+        let v16: Pair = Pair::splat(t77) * dq[2] + Pair::splat(s.q[0][2]) * v15
+            - (Pair::splat(t81) * dq[0] + Pair::splat(s.q[0][0]) * v12);
+        Pair::store(v16, &mut out.state[7], 12);
+        let v17: Pair = Pair::splat(t79) * dq[0] + Pair::splat(s.q[0][0]) * v13
+            - (Pair::splat(t77) * dq[1] + Pair::splat(s.q[0][1]) * v15);
+        Pair::store(v17, &mut out.state[8], 12);
+        let dw: [Pair; 3] = [Pair::new(t65, t67), Pair::new(t56, t60), Pair::new(t57, t82)];
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
+        let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
+        let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
+        let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
+        let v4: Pair = Pair::splat(k[13]) * (Pair::splat(k[10]) * (v1 + v1 + (v2 + v2) + (v3 + v3)));
+        Pair::store(v4, &mut out.state[12], 14);
+        let v5: Pair = Pair::splat(s.q[0][0]) * v4;
+        let v6: Pair = Pair::splat(k[11]) * v5;
+        Pair::store(v6, &mut out.state[0], 14);
+        let v7: Pair = Pair::splat(s.q[0][1]) * v4;
+        let v8: Pair = Pair::splat(k[11]) * v7;
+        Pair::store(v8, &mut out.state[1], 14);
+        let v9: Pair = Pair::splat(s.q[0][2]) * v4;
+        let v10: Pair = Pair::splat(k[11]) * v9;
+        Pair::store(v10, &mut out.state[2], 14);
+        let v11: Pair = Pair::splat(k[14]) * (-(Pair::splat(k[12]) * v9) - v10);
+        Pair::store(v11, &mut out.state[11], 14);
+        let v12: Pair = Pair::splat(k[14]) * (-(Pair::splat(k[12]) * v7) - v8);
+        Pair::store(v12, &mut out.state[10], 14);
+        Pair::store(Pair::splat(s.q[0][1]) * v11 - Pair::splat(s.q[0][2]) * v12, &mut out.state[6], 14);
+        let v13: Pair = Pair::splat(k[14]) * (-(Pair::splat(k[12]) * v5) - v6);
+        Pair::store(v13, &mut out.state[9], 14);
+        Pair::store(Pair::splat(s.q[0][2]) * v13 - Pair::splat(s.q[0][0]) * v11, &mut out.state[7], 14);
+        Pair::store(Pair::splat(s.q[0][0]) * v12 - Pair::splat(s.q[0][1]) * v13, &mut out.state[8], 14);
     }
     /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
     /// coordinates (see the file header); at the hanging equilibrium this is the
@@ -1783,235 +1876,6 @@ impl Model {
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn linearize(&self, s: &State, u: &Input, out: &mut Linearization) {
         let k = &self.k;
-        let t1: f64 = u.f * k[11];
-        let t2: f64 = k[13]
-            * (t1 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
-        let t3: f64 = s.q[0][0] * t2;
-        let t4: f64 = k[11] * (s.r[0][1] * u.f + t3);
-        out.a[3][6] = t4;
-        let t5: f64 = s.q[0][1] * t2;
-        let t6: f64 = k[11] * (s.r[1][1] * u.f + t5);
-        out.a[4][6] = t6;
-        let t7: f64 = s.q[0][2] * t2;
-        let t8: f64 = k[11] * (s.r[2][1] * u.f + t7);
-        out.a[5][6] = t8;
-        let t9: f64 = s.big_omega[2] * 0.5;
-        out.a[6][7] = t9;
-        out.a[7][6] = -t9;
-        let t10: f64 = s.big_omega[1] * 0.5;
-        out.a[8][6] = t10;
-        let t11: f64 = 1.0 / (s.q[0][2] + 1.0);
-        let t12: f64 = s.q[0][0] * s.q[0][0];
-        let t13: f64 = 1.0 / (1.0 - s.q[0][2]);
-        let t14: f64 = if s.q[0][2] >= 0.0 { 1.0 - t11 * t12 } else { 1.0 - t13 * t12 };
-        let t15: f64 = k[14] * (-(k[12] * t7) - t8);
-        let t16: f64 = k[14] * (-(k[12] * t5) - t6);
-        let t17: f64 = s.q[0][1] * t15 - s.q[0][2] * t16;
-        let t18: f64 = s.q[0][0] * s.q[0][1];
-        let t19: f64 = -(t11 * t18);
-        let t20: f64 = t13 * t18;
-        let t21: f64 = if s.q[0][2] >= 0.0 { t19 } else { -t20 };
-        let t22: f64 = k[14] * (-(k[12] * t3) - t4);
-        let t23: f64 = s.q[0][2] * t22 - s.q[0][0] * t15;
-        let t24: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
-        let t25: f64 = s.q[0][0] * t16 - s.q[0][1] * t22;
-        out.a[14][6] = t14 * t17 + t21 * t23 + t24 * t25;
-        let t26: f64 = if s.q[0][2] >= 0.0 { t19 } else { t20 };
-        let t27: f64 = s.q[0][1] * s.q[0][1];
-        let t28: f64 = if s.q[0][2] >= 0.0 { 1.0 - t11 * t27 } else { t13 * t27 - 1.0 };
-        out.a[15][6] = t26 * t17 + t28 * t23 - s.q[0][1] * t25;
-        let t29: f64 = k[13]
-            * (t1 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
-        let t30: f64 = s.q[0][0] * t29;
-        let t31: f64 = k[11] * (t30 - s.r[0][0] * u.f);
-        out.a[3][7] = t31;
-        let t32: f64 = s.q[0][1] * t29;
-        let t33: f64 = k[11] * (t32 - s.r[1][0] * u.f);
-        out.a[4][7] = t33;
-        let t34: f64 = s.q[0][2] * t29;
-        let t35: f64 = k[11] * (t34 - s.r[2][0] * u.f);
-        out.a[5][7] = t35;
-        let t36: f64 = s.big_omega[0] * 0.5;
-        out.a[7][8] = t36;
-        out.a[8][7] = -t36;
-        let t37: f64 = k[14] * (-(k[12] * t34) - t35);
-        let t38: f64 = k[14] * (-(k[12] * t32) - t33);
-        let t39: f64 = s.q[0][1] * t37 - s.q[0][2] * t38;
-        let t40: f64 = k[14] * (-(k[12] * t30) - t31);
-        let t41: f64 = s.q[0][2] * t40 - s.q[0][0] * t37;
-        let t42: f64 = s.q[0][0] * t38 - s.q[0][1] * t40;
-        out.a[14][7] = t14 * t39 + t21 * t41 + t24 * t42;
-        out.a[15][7] = t26 * t39 + t28 * t41 - s.q[0][1] * t42;
-        out.a[6][8] = -t10;
-        let t43: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t44: f64 = k[6] * s.big_omega[0];
-        let t45: f64 = k[7] * s.big_omega[1];
-        let t46: f64 = t44 + t45 + k[8] * s.big_omega[2];
-        let t47: f64 = t44 + t46 - k[0] * s.big_omega[2];
-        let t48: f64 = k[3] * s.big_omega[0];
-        let t49: f64 = k[5] * s.big_omega[2];
-        let t50: f64 = t48 + k[4] * s.big_omega[1] + t49;
-        let t51: f64 = k[0] * s.big_omega[1] - (t48 + t50);
-        out.a[9][9] = k[15] * t43 + k[16] * t47 + k[17] * t51;
-        out.a[10][9] = k[18] * t43 + k[19] * t47 + k[20] * t51;
-        out.a[11][9] = k[21] * t43 + k[22] * t47 + k[23] * t51;
-        let t52: f64 = k[4] * s.big_omega[2] - (t45 + t46);
-        let t53: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t54: f64 = k[1] * s.big_omega[1];
-        let t55: f64 = k[2] * s.big_omega[2];
-        let t56: f64 = k[0] * s.big_omega[0] + t54 + t55;
-        let t57: f64 = t54 + t56 - k[4] * s.big_omega[0];
-        out.a[9][10] = k[15] * t52 + k[16] * t53 + k[17] * t57;
-        out.a[10][10] = k[18] * t52 + k[19] * t53 + k[20] * t57;
-        out.a[11][10] = k[21] * t52 + k[22] * t53 + k[23] * t57;
-        let t58: f64 = t49 + t50 - k[8] * s.big_omega[1];
-        let t59: f64 = k[8] * s.big_omega[0] - (t55 + t56);
-        let t60: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
-        out.a[9][11] = k[15] * t58 + k[16] * t59 + k[17] * t60;
-        out.a[10][11] = k[18] * t58 + k[19] * t59 + k[20] * t60;
-        out.a[11][11] = k[21] * t58 + k[22] * t59 + k[23] * t60;
-        let t61: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
-            + s.omega[0][2] * s.omega[0][2];
-        let t62: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let tension_0: f64 = (k[10] * t61 + t1 * t62) * k[13];
-        let t63: f64 = s.q[0][2] * t21 - s.q[0][1] * t24;
-        let t64: f64 = s.omega[0][2] * t21 - s.omega[0][1] * t24;
-        let t65: f64 = s.omega[0][0] * t64;
-        let t66: f64 = s.omega[0][0] * t24 - s.omega[0][2] * t14;
-        let t67: f64 = s.omega[0][1] * t66;
-        let t68: f64 = s.omega[0][1] * t14 - s.omega[0][0] * t21;
-        let t69: f64 = s.omega[0][2] * t68;
-        let t70: f64 = s.q[0][0] * t24 - s.q[0][2] * t14;
-        let t71: f64 = s.q[0][1] * t14 - s.q[0][0] * t21;
-        let t72: f64 = k[10] * (t65 + t65 + (t67 + t67) + (t69 + t69))
-            + t1 * (s.r[0][2] * t63 + s.r[1][2] * t70 + s.r[2][2] * t71);
-        let t73: f64 = k[13] * t72;
-        let t74: f64 = tension_0 * t63 + s.q[0][0] * t73;
-        let t75: f64 = k[11] * t74;
-        out.a[3][12] = t75;
-        let t76: f64 = tension_0 * t70 + s.q[0][1] * t73;
-        let t77: f64 = k[11] * t76;
-        out.a[4][12] = t77;
-        let t78: f64 = tension_0 * t71 + s.q[0][2] * t73;
-        let t79: f64 = k[11] * t78;
-        out.a[5][12] = t79;
-        let t80: f64 = s.q[0][2] * tension_0;
-        let t81: f64 = k[14] * (-(k[12] * t80) - k[11] * (t80 - s.r[2][2] * u.f));
-        let t82: f64 = k[14] * (-(k[12] * t78) - t79);
-        let t83: f64 = s.q[0][1] * tension_0;
-        let t84: f64 = k[14] * (-(k[12] * t83) - k[11] * (t83 - s.r[1][2] * u.f));
-        let t85: f64 = k[14] * (-(k[12] * t76) - t77);
-        let t86: f64 = t81 * t70 + s.q[0][1] * t82 - (t84 * t71 + s.q[0][2] * t85);
-        let t87: f64 = s.q[0][0] * tension_0;
-        let t88: f64 = k[14] * (-(k[12] * t87) - k[11] * (t87 - s.r[0][2] * u.f));
-        let t89: f64 = k[14] * (-(k[12] * t74) - t75);
-        let t90: f64 = t88 * t71 + s.q[0][2] * t89 - (t81 * t63 + s.q[0][0] * t82);
-        let t91: f64 = t84 * t63 + s.q[0][0] * t85 - (t88 * t70 + s.q[0][1] * t89);
-        let t92: f64 = s.q[0][0] * t84 - s.q[0][1] * t88;
-        let t93: f64 = s.q[0][2] * t88 - s.q[0][0] * t81;
-        let t94: f64 = t92 * t21 - t93 * t24 + 0.5 * (s.omega[0][1] * t68 - s.omega[0][2] * t66);
-        let t95: f64 = s.q[0][1] * t81 - s.q[0][2] * t84;
-        let t96: f64 = t95 * t24 - t92 * t14 + 0.5 * (s.omega[0][2] * t64 - s.omega[0][0] * t68);
-        let t97: f64 = t93 * t14 - t95 * t21 + 0.5 * (s.omega[0][0] * t66 - s.omega[0][1] * t64);
-        out.a[14][12] = t14 * t86 + t21 * t90 + t24 * t91 - (t14 * t94 + t21 * t96 + t24 * t97);
-        out.a[15][12] = t26 * t86 + t28 * t90 - s.q[0][1] * t91
-            - (t26 * t94 + t28 * t96 - s.q[0][1] * t97);
-        let t98: f64 = t27 + s.q[0][2] * t28;
-        let t99: f64 = s.omega[0][2] * t28 + s.q[0][1] * s.omega[0][1];
-        let t100: f64 = s.omega[0][0] * t99;
-        let t101: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t26;
-        let t102: f64 = s.omega[0][1] * t101;
-        let t103: f64 = s.omega[0][1] * t26 - s.omega[0][0] * t28;
-        let t104: f64 = s.omega[0][2] * t103;
-        let t105: f64 = -t18 - s.q[0][2] * t26;
-        let t106: f64 = s.q[0][1] * t26 - s.q[0][0] * t28;
-        let t107: f64 = k[10] * (t100 + t100 + (t102 + t102) + (t104 + t104))
-            + t1 * (s.r[0][2] * t98 + s.r[1][2] * t105 + s.r[2][2] * t106);
-        let t108: f64 = k[13] * t107;
-        let t109: f64 = tension_0 * t98 + s.q[0][0] * t108;
-        let t110: f64 = k[11] * t109;
-        out.a[3][13] = t110;
-        let t111: f64 = tension_0 * t105 + s.q[0][1] * t108;
-        let t112: f64 = k[11] * t111;
-        out.a[4][13] = t112;
-        let t113: f64 = tension_0 * t106 + s.q[0][2] * t108;
-        let t114: f64 = k[11] * t113;
-        out.a[5][13] = t114;
-        let t115: f64 = k[14] * (-(k[12] * t113) - t114);
-        let t116: f64 = k[14] * (-(k[12] * t111) - t112);
-        let t117: f64 = t81 * t105 + s.q[0][1] * t115 - (t84 * t106 + s.q[0][2] * t116);
-        let t118: f64 = k[14] * (-(k[12] * t109) - t110);
-        let t119: f64 = t88 * t106 + s.q[0][2] * t118 - (t81 * t98 + s.q[0][0] * t115);
-        let t120: f64 = t84 * t98 + s.q[0][0] * t116 - (t88 * t105 + s.q[0][1] * t118);
-        let t121: f64 = t92 * t28 + s.q[0][1] * t93
-            + 0.5 * (s.omega[0][1] * t103 - s.omega[0][2] * t101);
-        let t122: f64 = -(s.q[0][1] * t95) - t92 * t26
-            + 0.5 * (s.omega[0][2] * t99 - s.omega[0][0] * t103);
-        let t123: f64 = t93 * t26 - t95 * t28 + 0.5 * (s.omega[0][0] * t101 - s.omega[0][1] * t99);
-        out.a[14][13] = t14 * t117 + t21 * t119 + t24 * t120
-            - (t14 * t121 + t21 * t122 + t24 * t123);
-        out.a[15][13] = t26 * t117 + t28 * t119 - s.q[0][1] * t120
-            - (t26 * t121 + t28 * t122 - s.q[0][1] * t123);
-        let t124: f64 = s.omega[0][0] * t14;
-        let t125: f64 = s.omega[0][1] * t21;
-        let t126: f64 = s.omega[0][2] * t24;
-        let t127: f64 = k[13] * (k[10] * (t124 + t124 + (t125 + t125) + (t126 + t126)));
-        let t128: f64 = s.q[0][0] * t127;
-        let t129: f64 = k[11] * t128;
-        out.a[3][14] = t129;
-        let t130: f64 = s.q[0][1] * t127;
-        let t131: f64 = k[11] * t130;
-        out.a[4][14] = t131;
-        let t132: f64 = s.q[0][2] * t127;
-        let t133: f64 = k[11] * t132;
-        out.a[5][14] = t133;
-        let t134: f64 = k[14] * (-(k[12] * t132) - t133);
-        let t135: f64 = k[14] * (-(k[12] * t130) - t131);
-        let t136: f64 = s.q[0][1] * t134 - s.q[0][2] * t135;
-        let t137: f64 = k[14] * (-(k[12] * t128) - t129);
-        let t138: f64 = s.q[0][2] * t137 - s.q[0][0] * t134;
-        let t139: f64 = s.q[0][0] * t135 - s.q[0][1] * t137;
-        out.a[14][14] = t14 * t136 + t21 * t138 + t24 * t139;
-        out.a[15][14] = t26 * t136 + t28 * t138 - s.q[0][1] * t139;
-        let t140: f64 = s.omega[0][0] * t26;
-        let t141: f64 = s.omega[0][1] * t28;
-        let t142: f64 = s.q[0][1] * s.omega[0][2];
-        let t143: f64 = k[13] * (k[10] * (t140 + t140 + (t141 + t141) + (-t142 - t142)));
-        let t144: f64 = s.q[0][0] * t143;
-        let t145: f64 = k[11] * t144;
-        out.a[3][15] = t145;
-        let t146: f64 = s.q[0][1] * t143;
-        let t147: f64 = k[11] * t146;
-        out.a[4][15] = t147;
-        let t148: f64 = s.q[0][2] * t143;
-        let t149: f64 = k[11] * t148;
-        out.a[5][15] = t149;
-        let t150: f64 = k[14] * (-(k[12] * t148) - t149);
-        let t151: f64 = k[14] * (-(k[12] * t146) - t147);
-        let t152: f64 = s.q[0][1] * t150 - s.q[0][2] * t151;
-        let t153: f64 = k[14] * (-(k[12] * t144) - t145);
-        let t154: f64 = s.q[0][2] * t153 - s.q[0][0] * t150;
-        let t155: f64 = s.q[0][0] * t151 - s.q[0][1] * t153;
-        out.a[14][15] = t14 * t152 + t21 * t154 + t24 * t155;
-        out.a[15][15] = t26 * t152 + t28 * t154 - s.q[0][1] * t155;
-        let t156: f64 = k[13] * (k[11] * t62);
-        let t157: f64 = s.q[0][0] * t156;
-        let t158: f64 = k[11] * (t157 - s.r[0][2]);
-        out.b[3][0] = t158;
-        let t159: f64 = s.q[0][1] * t156;
-        let t160: f64 = k[11] * (t159 - s.r[1][2]);
-        out.b[4][0] = t160;
-        let t161: f64 = s.q[0][2] * t156;
-        let t162: f64 = k[11] * (t161 - s.r[2][2]);
-        out.b[5][0] = t162;
-        let t163: f64 = k[14] * (-(k[12] * t161) - t162);
-        let t164: f64 = k[14] * (-(k[12] * t159) - t160);
-        let t165: f64 = s.q[0][1] * t163 - s.q[0][2] * t164;
-        let t166: f64 = k[14] * (-(k[12] * t157) - t158);
-        let t167: f64 = s.q[0][2] * t166 - s.q[0][0] * t163;
-        let t168: f64 = s.q[0][0] * t164 - s.q[0][1] * t166;
-        out.b[14][0] = t14 * t165 + t21 * t167 + t24 * t168;
-        out.b[15][0] = t26 * t165 + t28 * t167 - s.q[0][1] * t168;
         out.a[0][0] = 0.0;
         out.a[0][1] = 0.0;
         out.a[0][2] = 0.0;
@@ -2282,6 +2146,235 @@ impl Model {
         out.b[15][1] = 0.0;
         out.b[15][2] = 0.0;
         out.b[15][3] = 0.0;
+        let t1: f64 = u.f * k[11];
+        let t2: f64 = k[13]
+            * (t1 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
+        let t3: f64 = s.q[0][0] * t2;
+        let t4: f64 = k[11] * (s.r[0][1] * u.f + t3);
+        out.a[3][6] = t4;
+        let t5: f64 = s.q[0][1] * t2;
+        let t6: f64 = k[11] * (s.r[1][1] * u.f + t5);
+        out.a[4][6] = t6;
+        let t7: f64 = s.q[0][2] * t2;
+        let t8: f64 = k[11] * (s.r[2][1] * u.f + t7);
+        out.a[5][6] = t8;
+        let t9: f64 = s.big_omega[2] * 0.5;
+        out.a[6][7] = t9;
+        out.a[7][6] = -t9;
+        let t10: f64 = s.big_omega[1] * 0.5;
+        out.a[8][6] = t10;
+        let t11: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t12: f64 = s.q[0][0] * s.q[0][0];
+        let t13: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t14: f64 = if s.q[0][2] >= 0.0 { 1.0 - t11 * t12 } else { 1.0 - t13 * t12 };
+        let t15: f64 = k[14] * (-(k[12] * t7) - t8);
+        let t16: f64 = k[14] * (-(k[12] * t5) - t6);
+        let t17: f64 = s.q[0][1] * t15 - s.q[0][2] * t16;
+        let t18: f64 = s.q[0][0] * s.q[0][1];
+        let t19: f64 = -(t11 * t18);
+        let t20: f64 = t13 * t18;
+        let t21: f64 = if s.q[0][2] >= 0.0 { t19 } else { -t20 };
+        let t22: f64 = k[14] * (-(k[12] * t3) - t4);
+        let t23: f64 = s.q[0][2] * t22 - s.q[0][0] * t15;
+        let t24: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t25: f64 = s.q[0][0] * t16 - s.q[0][1] * t22;
+        out.a[14][6] = t14 * t17 + t21 * t23 + t24 * t25;
+        let t26: f64 = if s.q[0][2] >= 0.0 { t19 } else { t20 };
+        let t27: f64 = s.q[0][1] * s.q[0][1];
+        let t28: f64 = if s.q[0][2] >= 0.0 { 1.0 - t11 * t27 } else { t13 * t27 - 1.0 };
+        out.a[15][6] = t26 * t17 + t28 * t23 - s.q[0][1] * t25;
+        let t29: f64 = k[13]
+            * (t1 * (s.r[0][0] * s.q[0][0] + s.r[1][0] * s.q[0][1] + s.r[2][0] * s.q[0][2]));
+        let t30: f64 = s.q[0][0] * t29;
+        let t31: f64 = k[11] * (t30 - s.r[0][0] * u.f);
+        out.a[3][7] = t31;
+        let t32: f64 = s.q[0][1] * t29;
+        let t33: f64 = k[11] * (t32 - s.r[1][0] * u.f);
+        out.a[4][7] = t33;
+        let t34: f64 = s.q[0][2] * t29;
+        let t35: f64 = k[11] * (t34 - s.r[2][0] * u.f);
+        out.a[5][7] = t35;
+        let t36: f64 = s.big_omega[0] * 0.5;
+        out.a[7][8] = t36;
+        out.a[8][7] = -t36;
+        let t37: f64 = k[14] * (-(k[12] * t34) - t35);
+        let t38: f64 = k[14] * (-(k[12] * t32) - t33);
+        let t39: f64 = s.q[0][1] * t37 - s.q[0][2] * t38;
+        let t40: f64 = k[14] * (-(k[12] * t30) - t31);
+        let t41: f64 = s.q[0][2] * t40 - s.q[0][0] * t37;
+        let t42: f64 = s.q[0][0] * t38 - s.q[0][1] * t40;
+        out.a[14][7] = t14 * t39 + t21 * t41 + t24 * t42;
+        out.a[15][7] = t26 * t39 + t28 * t41 - s.q[0][1] * t42;
+        out.a[6][8] = -t10;
+        let t43: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
+        let t44: f64 = k[6] * s.big_omega[0];
+        let t45: f64 = k[7] * s.big_omega[1];
+        let t46: f64 = t44 + t45 + k[8] * s.big_omega[2];
+        let t47: f64 = t44 + t46 - k[0] * s.big_omega[2];
+        let t48: f64 = k[3] * s.big_omega[0];
+        let t49: f64 = k[5] * s.big_omega[2];
+        let t50: f64 = t48 + k[4] * s.big_omega[1] + t49;
+        let t51: f64 = k[0] * s.big_omega[1] - (t48 + t50);
+        out.a[9][9] = k[15] * t43 + k[16] * t47 + k[17] * t51;
+        out.a[10][9] = k[18] * t43 + k[19] * t47 + k[20] * t51;
+        out.a[11][9] = k[21] * t43 + k[22] * t47 + k[23] * t51;
+        let t52: f64 = k[4] * s.big_omega[2] - (t45 + t46);
+        let t53: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
+        let t54: f64 = k[1] * s.big_omega[1];
+        let t55: f64 = k[2] * s.big_omega[2];
+        let t56: f64 = k[0] * s.big_omega[0] + t54 + t55;
+        let t57: f64 = t54 + t56 - k[4] * s.big_omega[0];
+        out.a[9][10] = k[15] * t52 + k[16] * t53 + k[17] * t57;
+        out.a[10][10] = k[18] * t52 + k[19] * t53 + k[20] * t57;
+        out.a[11][10] = k[21] * t52 + k[22] * t53 + k[23] * t57;
+        let t58: f64 = t49 + t50 - k[8] * s.big_omega[1];
+        let t59: f64 = k[8] * s.big_omega[0] - (t55 + t56);
+        let t60: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        out.a[9][11] = k[15] * t58 + k[16] * t59 + k[17] * t60;
+        out.a[10][11] = k[18] * t58 + k[19] * t59 + k[20] * t60;
+        out.a[11][11] = k[21] * t58 + k[22] * t59 + k[23] * t60;
+        let t61: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t62: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let tension_0: f64 = (k[10] * t61 + t1 * t62) * k[13];
+        let t63: f64 = s.q[0][2] * t21 - s.q[0][1] * t24;
+        let t64: f64 = s.omega[0][2] * t21 - s.omega[0][1] * t24;
+        let t65: f64 = s.omega[0][0] * t64;
+        let t66: f64 = s.omega[0][0] * t24 - s.omega[0][2] * t14;
+        let t67: f64 = s.omega[0][1] * t66;
+        let t68: f64 = s.omega[0][1] * t14 - s.omega[0][0] * t21;
+        let t69: f64 = s.omega[0][2] * t68;
+        let t70: f64 = s.q[0][0] * t24 - s.q[0][2] * t14;
+        let t71: f64 = s.q[0][1] * t14 - s.q[0][0] * t21;
+        let t72: f64 = k[10] * (t65 + t65 + (t67 + t67) + (t69 + t69))
+            + t1 * (s.r[0][2] * t63 + s.r[1][2] * t70 + s.r[2][2] * t71);
+        let t73: f64 = k[13] * t72;
+        let t74: f64 = tension_0 * t63 + s.q[0][0] * t73;
+        let t75: f64 = k[11] * t74;
+        out.a[3][12] = t75;
+        let t76: f64 = tension_0 * t70 + s.q[0][1] * t73;
+        let t77: f64 = k[11] * t76;
+        out.a[4][12] = t77;
+        let t78: f64 = tension_0 * t71 + s.q[0][2] * t73;
+        let t79: f64 = k[11] * t78;
+        out.a[5][12] = t79;
+        let t80: f64 = s.q[0][2] * tension_0;
+        let t81: f64 = k[14] * (-(k[12] * t80) - k[11] * (t80 - s.r[2][2] * u.f));
+        let t82: f64 = k[14] * (-(k[12] * t78) - t79);
+        let t83: f64 = s.q[0][1] * tension_0;
+        let t84: f64 = k[14] * (-(k[12] * t83) - k[11] * (t83 - s.r[1][2] * u.f));
+        let t85: f64 = k[14] * (-(k[12] * t76) - t77);
+        let t86: f64 = t81 * t70 + s.q[0][1] * t82 - (t84 * t71 + s.q[0][2] * t85);
+        let t87: f64 = s.q[0][0] * tension_0;
+        let t88: f64 = k[14] * (-(k[12] * t87) - k[11] * (t87 - s.r[0][2] * u.f));
+        let t89: f64 = k[14] * (-(k[12] * t74) - t75);
+        let t90: f64 = t88 * t71 + s.q[0][2] * t89 - (t81 * t63 + s.q[0][0] * t82);
+        let t91: f64 = t84 * t63 + s.q[0][0] * t85 - (t88 * t70 + s.q[0][1] * t89);
+        let t92: f64 = s.q[0][0] * t84 - s.q[0][1] * t88;
+        let t93: f64 = s.q[0][2] * t88 - s.q[0][0] * t81;
+        let t94: f64 = t92 * t21 - t93 * t24 + 0.5 * (s.omega[0][1] * t68 - s.omega[0][2] * t66);
+        let t95: f64 = s.q[0][1] * t81 - s.q[0][2] * t84;
+        let t96: f64 = t95 * t24 - t92 * t14 + 0.5 * (s.omega[0][2] * t64 - s.omega[0][0] * t68);
+        let t97: f64 = t93 * t14 - t95 * t21 + 0.5 * (s.omega[0][0] * t66 - s.omega[0][1] * t64);
+        out.a[14][12] = t14 * t86 + t21 * t90 + t24 * t91 - (t14 * t94 + t21 * t96 + t24 * t97);
+        out.a[15][12] = t26 * t86 + t28 * t90 - s.q[0][1] * t91
+            - (t26 * t94 + t28 * t96 - s.q[0][1] * t97);
+        let t98: f64 = t27 + s.q[0][2] * t28;
+        let t99: f64 = s.omega[0][2] * t28 + s.q[0][1] * s.omega[0][1];
+        let t100: f64 = s.omega[0][0] * t99;
+        let t101: f64 = -(s.q[0][1] * s.omega[0][0]) - s.omega[0][2] * t26;
+        let t102: f64 = s.omega[0][1] * t101;
+        let t103: f64 = s.omega[0][1] * t26 - s.omega[0][0] * t28;
+        let t104: f64 = s.omega[0][2] * t103;
+        let t105: f64 = -t18 - s.q[0][2] * t26;
+        let t106: f64 = s.q[0][1] * t26 - s.q[0][0] * t28;
+        let t107: f64 = k[10] * (t100 + t100 + (t102 + t102) + (t104 + t104))
+            + t1 * (s.r[0][2] * t98 + s.r[1][2] * t105 + s.r[2][2] * t106);
+        let t108: f64 = k[13] * t107;
+        let t109: f64 = tension_0 * t98 + s.q[0][0] * t108;
+        let t110: f64 = k[11] * t109;
+        out.a[3][13] = t110;
+        let t111: f64 = tension_0 * t105 + s.q[0][1] * t108;
+        let t112: f64 = k[11] * t111;
+        out.a[4][13] = t112;
+        let t113: f64 = tension_0 * t106 + s.q[0][2] * t108;
+        let t114: f64 = k[11] * t113;
+        out.a[5][13] = t114;
+        let t115: f64 = k[14] * (-(k[12] * t113) - t114);
+        let t116: f64 = k[14] * (-(k[12] * t111) - t112);
+        let t117: f64 = t81 * t105 + s.q[0][1] * t115 - (t84 * t106 + s.q[0][2] * t116);
+        let t118: f64 = k[14] * (-(k[12] * t109) - t110);
+        let t119: f64 = t88 * t106 + s.q[0][2] * t118 - (t81 * t98 + s.q[0][0] * t115);
+        let t120: f64 = t84 * t98 + s.q[0][0] * t116 - (t88 * t105 + s.q[0][1] * t118);
+        let t121: f64 = t92 * t28 + s.q[0][1] * t93
+            + 0.5 * (s.omega[0][1] * t103 - s.omega[0][2] * t101);
+        let t122: f64 = -(s.q[0][1] * t95) - t92 * t26
+            + 0.5 * (s.omega[0][2] * t99 - s.omega[0][0] * t103);
+        let t123: f64 = t93 * t26 - t95 * t28 + 0.5 * (s.omega[0][0] * t101 - s.omega[0][1] * t99);
+        out.a[14][13] = t14 * t117 + t21 * t119 + t24 * t120
+            - (t14 * t121 + t21 * t122 + t24 * t123);
+        out.a[15][13] = t26 * t117 + t28 * t119 - s.q[0][1] * t120
+            - (t26 * t121 + t28 * t122 - s.q[0][1] * t123);
+        let t124: f64 = s.omega[0][0] * t14;
+        let t125: f64 = s.omega[0][1] * t21;
+        let t126: f64 = s.omega[0][2] * t24;
+        let t127: f64 = k[13] * (k[10] * (t124 + t124 + (t125 + t125) + (t126 + t126)));
+        let t128: f64 = s.q[0][0] * t127;
+        let t129: f64 = k[11] * t128;
+        out.a[3][14] = t129;
+        let t130: f64 = s.q[0][1] * t127;
+        let t131: f64 = k[11] * t130;
+        out.a[4][14] = t131;
+        let t132: f64 = s.q[0][2] * t127;
+        let t133: f64 = k[11] * t132;
+        out.a[5][14] = t133;
+        let t134: f64 = k[14] * (-(k[12] * t132) - t133);
+        let t135: f64 = k[14] * (-(k[12] * t130) - t131);
+        let t136: f64 = s.q[0][1] * t134 - s.q[0][2] * t135;
+        let t137: f64 = k[14] * (-(k[12] * t128) - t129);
+        let t138: f64 = s.q[0][2] * t137 - s.q[0][0] * t134;
+        let t139: f64 = s.q[0][0] * t135 - s.q[0][1] * t137;
+        out.a[14][14] = t14 * t136 + t21 * t138 + t24 * t139;
+        out.a[15][14] = t26 * t136 + t28 * t138 - s.q[0][1] * t139;
+        let t140: f64 = s.omega[0][0] * t26;
+        let t141: f64 = s.omega[0][1] * t28;
+        let t142: f64 = s.q[0][1] * s.omega[0][2];
+        let t143: f64 = k[13] * (k[10] * (t140 + t140 + (t141 + t141) + (-t142 - t142)));
+        let t144: f64 = s.q[0][0] * t143;
+        let t145: f64 = k[11] * t144;
+        out.a[3][15] = t145;
+        let t146: f64 = s.q[0][1] * t143;
+        let t147: f64 = k[11] * t146;
+        out.a[4][15] = t147;
+        let t148: f64 = s.q[0][2] * t143;
+        let t149: f64 = k[11] * t148;
+        out.a[5][15] = t149;
+        let t150: f64 = k[14] * (-(k[12] * t148) - t149);
+        let t151: f64 = k[14] * (-(k[12] * t146) - t147);
+        let t152: f64 = s.q[0][1] * t150 - s.q[0][2] * t151;
+        let t153: f64 = k[14] * (-(k[12] * t144) - t145);
+        let t154: f64 = s.q[0][2] * t153 - s.q[0][0] * t150;
+        let t155: f64 = s.q[0][0] * t151 - s.q[0][1] * t153;
+        out.a[14][15] = t14 * t152 + t21 * t154 + t24 * t155;
+        out.a[15][15] = t26 * t152 + t28 * t154 - s.q[0][1] * t155;
+        let t156: f64 = k[13] * (k[11] * t62);
+        let t157: f64 = s.q[0][0] * t156;
+        let t158: f64 = k[11] * (t157 - s.r[0][2]);
+        out.b[3][0] = t158;
+        let t159: f64 = s.q[0][1] * t156;
+        let t160: f64 = k[11] * (t159 - s.r[1][2]);
+        out.b[4][0] = t160;
+        let t161: f64 = s.q[0][2] * t156;
+        let t162: f64 = k[11] * (t161 - s.r[2][2]);
+        out.b[5][0] = t162;
+        let t163: f64 = k[14] * (-(k[12] * t161) - t162);
+        let t164: f64 = k[14] * (-(k[12] * t159) - t160);
+        let t165: f64 = s.q[0][1] * t163 - s.q[0][2] * t164;
+        let t166: f64 = k[14] * (-(k[12] * t157) - t158);
+        let t167: f64 = s.q[0][2] * t166 - s.q[0][0] * t163;
+        let t168: f64 = s.q[0][0] * t164 - s.q[0][1] * t166;
+        out.b[14][0] = t14 * t165 + t21 * t167 + t24 * t168;
+        out.b[15][0] = t26 * t165 + t28 * t167 - s.q[0][1] * t168;
     }
     /// The geometric controller of Section IV (signs corrected, link feedback along
     /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
