@@ -20,7 +20,7 @@ use quadcable_codegen::{generate, BakedParams, Options};
 const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
 
 /// Methods deleted from the large modules: everything but the forward dynamics (scalar and batch).
-const STRIPPED: &[&str] = &["jacobians", "linearize", "control"];
+const STRIPPED: &[&str] = &["jacobians", "jacobians_nonzeros", "linearize", "control"];
 
 /// Large modules generated here, largest first (the longest job starts first).
 /// The parameters baked into the n = 5 module (`m, J, g, m_i, l_i`): the benchmark parameters,

@@ -118,7 +118,18 @@ macro_rules! forward_dynamics_batch_avx512_body {
     };
 }
 
+/// The structural nonzeros into a reused buffer: the same work as the peers' sparse outputs.
 macro_rules! jacobians_body {
+    ($m:ident, $b:expr) => {
+        buffer_body!($m, $b, Jacobians, 1usize, |w, i, out| {
+            w.model
+                .jacobians_nonzeros(&w.states[i], &w.inputs[i], &mut out)
+        })
+    };
+}
+
+/// Every entry overwritten (`Model::jacobians`).
+macro_rules! jacobians_full_body {
     ($m:ident, $b:expr) => {
         buffer_body!($m, $b, Jacobians, 1usize, |w, i, out| {
             w.model.jacobians(&w.states[i], &w.inputs[i], &mut out)
@@ -185,10 +196,17 @@ fn forward_dynamics_batch_avx512(b: Bencher, n: usize) {
     on_dynamics!(n, b, forward_dynamics_batch_avx512_body);
 }
 
-/// Generated Jacobians of the accelerations and tensions w.r.t. state tangent and input.
+/// Generated Jacobians of the accelerations and tensions w.r.t. state tangent and input: the
+/// structural nonzeros (`Model::jacobians_nonzeros`) into a reused buffer, as the peers write.
 #[divan::bench(args = JACOBIANS, min_time = 1, sample_size = 16)]
 fn jacobians(b: Bencher, n: usize) {
     on_jacobians!(n, b, jacobians_body);
+}
+
+/// The generated Jacobians with every entry of the output written (zeros included).
+#[divan::bench(args = JACOBIANS, min_time = 1, sample_size = 16)]
+fn jacobians_full(b: Bencher, n: usize) {
+    on_jacobians!(n, b, jacobians_full_body);
 }
 
 /// Forward dynamics of the 5-link module with the parameters baked in (as the peers measure).

@@ -487,6 +487,11 @@ pub mod baked {
             pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
                 self.0.jacobians(s, u, out)
             }
+            /// The generated Jacobians, structural nonzeros only.
+            #[inline(always)]
+            pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
+                self.0.jacobians_nonzeros(s, u, out)
+            }
         }
     }
 }

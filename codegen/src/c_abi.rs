@@ -393,7 +393,7 @@ fn rust_wrappers(spec: &CAbiSpec) -> Result<String, GenError> {
             // SAFETY: non-null; the caller guarantees the lengths.
             let (s, u) = unsafe { (load_state(state), load_input(input)) };
             let mut jac = model::Jacobians::ZERO;
-            model.jacobians(&s, &u, &mut jac);
+            model.jacobians_nonzeros(&s, &u, &mut jac);
             // SAFETY: the caller guarantees JAC_STATE_LEN and JAC_INPUT_LEN writable values.
             unsafe {
                 store(jac.state.iter().flatten(), jac_state);

@@ -194,7 +194,7 @@ pub fn emit_lib(modules: &[ModuleSpec]) -> Result<CrateFiles, GenError> {
                         return Err(FlatError::BadLength("jac_input", #ki, jac_input.len()));
                     }
                     let mut jac = #m::Jacobians::ZERO;
-                    model.jacobians(&state, &input, &mut jac);
+                    model.jacobians_nonzeros(&state, &input, &mut jac);
                     copy_rows(jac.state.iter().flatten(), jac_state);
                     copy_rows(jac.input.iter().flatten(), jac_input);
                     Ok(())

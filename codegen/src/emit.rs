@@ -83,6 +83,8 @@ struct Body {
     uses_k: bool,
     /// The names (or literals, places) of [`Scheduler::keep`], in order.
     kept: Vec<String>,
+    /// With [`Scheduler::skip_zeros`]: the stores of the zero outputs left out of `lets`.
+    zeros: Vec<String>,
 }
 
 impl Body {
@@ -109,6 +111,8 @@ struct Scheduler<'a> {
     given: Option<&'a HashMap<ExprId, String>>,
     /// Nodes to bind and return the names of ([`Body::kept`]), for a later pair body.
     keep: &'a [ExprId],
+    /// Store no output that is the constant zero (a sparse output into a zeroed buffer).
+    skip_zeros: bool,
 }
 
 /// The lane type a batch body is written on.
@@ -242,6 +246,7 @@ impl Scheduler<'_> {
             ops: BTreeMap::new(),
             uses_k: false,
             kept: Vec::new(),
+            zeros: Vec::new(),
         };
         let mut counter = 0usize;
         let mut used_names: HashMap<String, usize> = HashMap::default();
@@ -432,12 +437,15 @@ impl Scheduler<'_> {
             Some(targets) => {
                 // Constants and inputs first: a zero stored last pairs, in a vector store, with a
                 // neighbour computed early, which then stays live (spilled) to the end.
-                let first: Vec<String> = outputs
-                    .iter()
-                    .enumerate()
-                    .filter(|&(k, _)| !stored[k])
-                    .map(|(k, o)| self.store(&targets[k], &text[o.index()].0))
-                    .collect();
+                let mut first = Vec::new();
+                for (k, o) in outputs.iter().enumerate().filter(|&(k, _)| !stored[k]) {
+                    let store = self.store(&targets[k], &text[o.index()].0);
+                    if self.skip_zeros && g.constant_value(*o) == Some(0.0) {
+                        body.zeros.push(store);
+                    } else {
+                        first.push(store);
+                    }
+                }
                 body.lets.splice(0..0, first);
             }
             None => {
@@ -694,6 +702,7 @@ pub fn emit_module(
         lanes: None,
         given: None,
         keep: &[],
+        skip_zeros: false,
     };
     let lane_sched = Scheduler {
         lanes: Some(LaneKind::Full),
@@ -844,10 +853,14 @@ pub fn emit_module(
             "linearize" => Visit::Permuted(&linearize_order),
             _ => Visit::Outputs,
         };
+        let sparse = Scheduler {
+            skip_zeros: *name == "jacobians",
+            ..sched
+        };
         let body = if *name == "jacobians" && paired {
-            paired_jacobians(&sched, t)?
+            paired_jacobians(&sparse, t)?
         } else {
-            sched.schedule(outputs, true, "t", targets.as_deref(), visit)?
+            sparse.schedule(outputs, true, "t", targets.as_deref(), visit)?
         };
         let k_binding = body.k_binding();
         let lets = splices.marker(body.lets);
@@ -867,11 +880,24 @@ pub fn emit_module(
                 }
             }
             "jacobians" => {
+                let zeros = splices.marker(body.zeros);
                 quote! {
                     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
-                    /// with respect to the state tangent coordinates and the input.
-                    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                    /// with respect to the state tangent coordinates and the input. Every entry
+                    /// of `out` is overwritten.
                     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
+                        // The structural zeros, then the rest.
+                        #zeros
+                        self.jacobians_nonzeros(s, u, out);
+                    }
+
+                    /// [`Model::jacobians`] writing only the structural nonzeros, as sparse
+                    /// outputs do: the entries zero at every state (the `dx` and `dv` columns,
+                    /// most of the `dOmega` and `dM` ones) are left as they are, so `out` must
+                    /// start as [`Jacobians::ZERO`] or hold an earlier result of this module.
+                    #[inline(never)]
+                    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+                    pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
                         #k_binding
                         #lets
                     }
@@ -2042,8 +2068,15 @@ fn paired_jacobians(sched: &Scheduler, t: &Traced) -> Result<Body, GenError> {
             .map(|r| format!("&mut out.state[{r}], {}", p.column))
             .collect();
         let rows = pair.schedule(&p.rows, true, "v", Some(&targets), Visit::Outputs)?;
-        // The seeds, `dq[k]` and `dw[k]` symbols, as arrays of `Pair`s.
-        let mut arrays: BTreeMap<&str, Vec<String>> = BTreeMap::new();
+        // The seeds the rows read (`dq[k]`, `dw[k]` symbols), as arrays of `Pair`s.
+        let mut reached: std::collections::HashSet<ExprId> = Default::default();
+        let mut stack: Vec<ExprId> = p.rows.iter().copied().filter(|r| lane[r.index()]).collect();
+        while let Some(e) = stack.pop() {
+            if reached.insert(e) {
+                stack.extend(g.node(e).children().filter(|c| lane[c.index()]));
+            }
+        }
+        let mut arrays: BTreeMap<&str, (bool, Vec<String>)> = BTreeMap::new();
         for (s, l) in &p.seeds {
             let Node::Symbol(k) = g.node(*s) else {
                 return Err(GenError::Internal("a pair seed is not a symbol".into()));
@@ -2057,13 +2090,12 @@ fn paired_jacobians(sched: &Scheduler, t: &Traced) -> Result<Body, GenError> {
                     .map(|t| t.0),
             });
             let [a, b] = lanes;
-            arrays
-                .entry(base)
-                .or_default()
-                .push(format!("Pair::new({}, {})", a?, b?));
+            let array = arrays.entry(base).or_default();
+            array.0 |= reached.contains(s);
+            array.1.push(format!("Pair::new({}, {})", a?, b?));
         }
-        for (base, values) in arrays {
-            if rows.lets.iter().any(|l| l.contains(&format!("{base}["))) {
+        for (base, (used, values)) in arrays {
+            if used {
                 body.lets.push(format!(
                     "let {base}: [Pair; {}] = [{}];",
                     values.len(),
@@ -2072,6 +2104,7 @@ fn paired_jacobians(sched: &Scheduler, t: &Traced) -> Result<Body, GenError> {
             }
         }
         body.lets.extend(rows.lets);
+        body.zeros.extend(rows.zeros);
         for (k, v) in rows.ops {
             *body.ops.entry(k).or_insert(0) += v;
         }

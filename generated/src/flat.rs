@@ -581,7 +581,7 @@ pub fn jacobians_flat(
                 return Err(FlatError::BadLength("jac_input", 52, jac_input.len()));
             }
             let mut jac = links1::Jacobians::ZERO;
-            model.jacobians(&state, &input, &mut jac);
+            model.jacobians_nonzeros(&state, &input, &mut jac);
             copy_rows(jac.state.iter().flatten(), jac_state);
             copy_rows(jac.input.iter().flatten(), jac_input);
             Ok(())
@@ -595,7 +595,7 @@ pub fn jacobians_flat(
                 return Err(FlatError::BadLength("jac_input", 80, jac_input.len()));
             }
             let mut jac = links2::Jacobians::ZERO;
-            model.jacobians(&state, &input, &mut jac);
+            model.jacobians_nonzeros(&state, &input, &mut jac);
             copy_rows(jac.state.iter().flatten(), jac_state);
             copy_rows(jac.input.iter().flatten(), jac_input);
             Ok(())
@@ -609,7 +609,7 @@ pub fn jacobians_flat(
                 return Err(FlatError::BadLength("jac_input", 108, jac_input.len()));
             }
             let mut jac = links3::Jacobians::ZERO;
-            model.jacobians(&state, &input, &mut jac);
+            model.jacobians_nonzeros(&state, &input, &mut jac);
             copy_rows(jac.state.iter().flatten(), jac_state);
             copy_rows(jac.input.iter().flatten(), jac_input);
             Ok(())
@@ -623,7 +623,7 @@ pub fn jacobians_flat(
                 return Err(FlatError::BadLength("jac_input", 164, jac_input.len()));
             }
             let mut jac = links5::Jacobians::ZERO;
-            model.jacobians(&state, &input, &mut jac);
+            model.jacobians_nonzeros(&state, &input, &mut jac);
             copy_rows(jac.state.iter().flatten(), jac_state);
             copy_rows(jac.input.iter().flatten(), jac_input);
             Ok(())
@@ -637,7 +637,7 @@ pub fn jacobians_flat(
                 return Err(FlatError::BadLength("jac_input", 248, jac_input.len()));
             }
             let mut jac = links8::Jacobians::ZERO;
-            model.jacobians(&state, &input, &mut jac);
+            model.jacobians_nonzeros(&state, &input, &mut jac);
             copy_rows(jac.state.iter().flatten(), jac_state);
             copy_rows(jac.input.iter().flatten(), jac_input);
             Ok(())

@@ -1507,10 +1507,9 @@ impl Model {
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
-    /// with respect to the state tangent coordinates and the input.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// with respect to the state tangent coordinates and the input. Every entry
+    /// of `out` is overwritten.
     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
-        let k = &self.k;
         out.state[0][0] = 0.0;
         out.state[1][0] = 0.0;
         out.state[2][0] = 0.0;
@@ -1644,9 +1643,6 @@ impl Model {
         out.input[0][1] = 0.0;
         out.input[1][1] = 0.0;
         out.input[2][1] = 0.0;
-        out.input[3][1] = k[15];
-        out.input[4][1] = k[18];
-        out.input[5][1] = k[21];
         out.input[6][1] = 0.0;
         out.input[7][1] = 0.0;
         out.input[8][1] = 0.0;
@@ -1657,9 +1653,6 @@ impl Model {
         out.input[0][2] = 0.0;
         out.input[1][2] = 0.0;
         out.input[2][2] = 0.0;
-        out.input[3][2] = k[16];
-        out.input[4][2] = k[19];
-        out.input[5][2] = k[22];
         out.input[6][2] = 0.0;
         out.input[7][2] = 0.0;
         out.input[8][2] = 0.0;
@@ -1670,9 +1663,6 @@ impl Model {
         out.input[0][3] = 0.0;
         out.input[1][3] = 0.0;
         out.input[2][3] = 0.0;
-        out.input[3][3] = k[17];
-        out.input[4][3] = k[20];
-        out.input[5][3] = k[23];
         out.input[6][3] = 0.0;
         out.input[7][3] = 0.0;
         out.input[8][3] = 0.0;
@@ -1680,6 +1670,31 @@ impl Model {
         out.input[10][3] = 0.0;
         out.input[11][3] = 0.0;
         out.input[12][3] = 0.0;
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
+        self.jacobians_nonzeros(s, u, out);
+    }
+    /// [`Model::jacobians`] writing only the structural nonzeros, as sparse
+    /// outputs do: the entries zero at every state (the `dx` and `dv` columns,
+    /// most of the `dOmega` and `dM` ones) are left as they are, so `out` must
+    /// start as [`Jacobians::ZERO`] or hold an earlier result of this module.
+    #[inline(never)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
+        let k = &self.k;
+        out.input[3][1] = k[15];
+        out.input[4][1] = k[18];
+        out.input[5][1] = k[21];
+        out.input[3][2] = k[16];
+        out.input[4][2] = k[19];
+        out.input[5][2] = k[22];
+        out.input[3][3] = k[17];
+        out.input[4][3] = k[20];
+        out.input[5][3] = k[23];
         let t1: f64 = u.f * k[11];
         let t2: f64 = k[13]
             * (t1 * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]));
@@ -1807,9 +1822,6 @@ impl Model {
         let t82: f64 = -s.q[0][1];
         let dq: [Pair; 3] = [Pair::new(t58, t61), Pair::new(t66, t68), Pair::new(t71, t72)];
         let dw: [Pair; 3] = [Pair::new(t62, t63), Pair::new(t69, t70), Pair::new(t73, t74)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -1843,9 +1855,6 @@ impl Model {
             - (Pair::splat(t77) * dq[1] + Pair::splat(s.q[0][1]) * v15);
         Pair::store(v17, &mut out.state[8], 12);
         let dw: [Pair; 3] = [Pair::new(t65, t67), Pair::new(t56, t60), Pair::new(t57, t82)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];

@@ -1800,10 +1800,9 @@ impl Model {
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
-    /// with respect to the state tangent coordinates and the input.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// with respect to the state tangent coordinates and the input. Every entry
+    /// of `out` is overwritten.
     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
-        let k = &self.k;
         out.state[0][0] = 0.0;
         out.state[1][0] = 0.0;
         out.state[2][0] = 0.0;
@@ -2007,9 +2006,6 @@ impl Model {
         out.input[0][1] = 0.0;
         out.input[1][1] = 0.0;
         out.input[2][1] = 0.0;
-        out.input[3][1] = k[19];
-        out.input[4][1] = k[22];
-        out.input[5][1] = k[25];
         out.input[6][1] = 0.0;
         out.input[7][1] = 0.0;
         out.input[8][1] = 0.0;
@@ -2027,9 +2023,6 @@ impl Model {
         out.input[0][2] = 0.0;
         out.input[1][2] = 0.0;
         out.input[2][2] = 0.0;
-        out.input[3][2] = k[20];
-        out.input[4][2] = k[23];
-        out.input[5][2] = k[26];
         out.input[6][2] = 0.0;
         out.input[7][2] = 0.0;
         out.input[8][2] = 0.0;
@@ -2047,9 +2040,6 @@ impl Model {
         out.input[0][3] = 0.0;
         out.input[1][3] = 0.0;
         out.input[2][3] = 0.0;
-        out.input[3][3] = k[21];
-        out.input[4][3] = k[24];
-        out.input[5][3] = k[27];
         out.input[6][3] = 0.0;
         out.input[7][3] = 0.0;
         out.input[8][3] = 0.0;
@@ -2064,6 +2054,37 @@ impl Model {
         out.input[17][3] = 0.0;
         out.input[18][3] = 0.0;
         out.input[19][3] = 0.0;
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
+        self.jacobians_nonzeros(s, u, out);
+    }
+    /// [`Model::jacobians`] writing only the structural nonzeros, as sparse
+    /// outputs do: the entries zero at every state (the `dx` and `dv` columns,
+    /// most of the `dOmega` and `dM` ones) are left as they are, so `out` must
+    /// start as [`Jacobians::ZERO`] or hold an earlier result of this module.
+    #[inline(never)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
+        let k = &self.k;
+        out.input[3][1] = k[19];
+        out.input[4][1] = k[22];
+        out.input[5][1] = k[25];
+        out.input[3][2] = k[20];
+        out.input[4][2] = k[23];
+        out.input[5][2] = k[26];
+        out.input[3][3] = k[21];
+        out.input[4][3] = k[24];
+        out.input[5][3] = k[27];
         let t1: f64 = u.f * k[12];
         let t2: f64 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
@@ -2286,9 +2307,6 @@ impl Model {
         let t154: f64 = -s.q[1][1];
         let dq: [Pair; 3] = [Pair::new(t94, t97), Pair::new(t102, t104), Pair::new(t107, t108)];
         let dw: [Pair; 3] = [Pair::new(t98, t99), Pair::new(t105, t106), Pair::new(t109, t110)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -2343,9 +2361,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[1][2]) * v30 - Pair::splat(s.q[1][0]) * v28, &mut out.state[10], 12);
         Pair::store(Pair::splat(s.q[1][0]) * v29 - Pair::splat(s.q[1][1]) * v30, &mut out.state[11], 12);
         let dw: [Pair; 3] = [Pair::new(t101, t103), Pair::new(t92, t96), Pair::new(t93, t126)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -2389,9 +2404,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[1][0]) * v23 - Pair::splat(s.q[1][1]) * v24, &mut out.state[11], 16);
         let dq: [Pair; 3] = [Pair::new(t134, t137), Pair::new(t142, t144), Pair::new(t147, t148)];
         let dw: [Pair; 3] = [Pair::new(t138, t139), Pair::new(t145, t146), Pair::new(t149, t150)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
         let v1: Pair = Pair::splat(s.q[0][0]) * dq[0] + Pair::splat(s.q[0][1]) * dq[1]
             + Pair::splat(s.q[0][2]) * dq[2];
         let v2: Pair = Pair::splat(k[13]) * v1;
@@ -2445,9 +2457,6 @@ impl Model {
             - (Pair::splat(t151) * dq[1] + Pair::splat(s.q[1][1]) * v28);
         Pair::store(v30, &mut out.state[11], 14);
         let dw: [Pair; 3] = [Pair::new(t141, t143), Pair::new(t132, t136), Pair::new(t133, t154)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
         let v1: Pair = Pair::splat(s.omega[1][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[1][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[1][2]) * dw[2];

@@ -2094,10 +2094,9 @@ impl Model {
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
-    /// with respect to the state tangent coordinates and the input.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// with respect to the state tangent coordinates and the input. Every entry
+    /// of `out` is overwritten.
     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
-        let k = &self.k;
         out.state[0][0] = 0.0;
         out.state[1][0] = 0.0;
         out.state[2][0] = 0.0;
@@ -2371,9 +2370,6 @@ impl Model {
         out.input[0][1] = 0.0;
         out.input[1][1] = 0.0;
         out.input[2][1] = 0.0;
-        out.input[3][1] = k[23];
-        out.input[4][1] = k[26];
-        out.input[5][1] = k[29];
         out.input[6][1] = 0.0;
         out.input[7][1] = 0.0;
         out.input[8][1] = 0.0;
@@ -2398,9 +2394,6 @@ impl Model {
         out.input[0][2] = 0.0;
         out.input[1][2] = 0.0;
         out.input[2][2] = 0.0;
-        out.input[3][2] = k[24];
-        out.input[4][2] = k[27];
-        out.input[5][2] = k[30];
         out.input[6][2] = 0.0;
         out.input[7][2] = 0.0;
         out.input[8][2] = 0.0;
@@ -2425,9 +2418,6 @@ impl Model {
         out.input[0][3] = 0.0;
         out.input[1][3] = 0.0;
         out.input[2][3] = 0.0;
-        out.input[3][3] = k[25];
-        out.input[4][3] = k[28];
-        out.input[5][3] = k[31];
         out.input[6][3] = 0.0;
         out.input[7][3] = 0.0;
         out.input[8][3] = 0.0;
@@ -2449,6 +2439,43 @@ impl Model {
         out.input[24][3] = 0.0;
         out.input[25][3] = 0.0;
         out.input[26][3] = 0.0;
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 22);
+        self.jacobians_nonzeros(s, u, out);
+    }
+    /// [`Model::jacobians`] writing only the structural nonzeros, as sparse
+    /// outputs do: the entries zero at every state (the `dx` and `dv` columns,
+    /// most of the `dOmega` and `dM` ones) are left as they are, so `out` must
+    /// start as [`Jacobians::ZERO`] or hold an earlier result of this module.
+    #[inline(never)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
+        let k = &self.k;
+        out.input[3][1] = k[23];
+        out.input[4][1] = k[26];
+        out.input[5][1] = k[29];
+        out.input[3][2] = k[24];
+        out.input[4][2] = k[27];
+        out.input[5][2] = k[30];
+        out.input[3][3] = k[25];
+        out.input[4][3] = k[28];
+        out.input[5][3] = k[31];
         let t1: f64 = u.f * k[13];
         let t2: f64 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
@@ -2763,9 +2790,6 @@ impl Model {
         let t222: f64 = -s.q[2][1];
         let dq: [Pair; 3] = [Pair::new(t126, t129), Pair::new(t134, t136), Pair::new(t139, t140)];
         let dw: [Pair; 3] = [Pair::new(t130, t131), Pair::new(t137, t138), Pair::new(t141, t142)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -2837,9 +2861,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[2][2]) * v40 - Pair::splat(s.q[2][0]) * v38, &mut out.state[13], 12);
         Pair::store(Pair::splat(s.q[2][0]) * v39 - Pair::splat(s.q[2][1]) * v40, &mut out.state[14], 12);
         let dw: [Pair; 3] = [Pair::new(t133, t135), Pair::new(t124, t128), Pair::new(t125, t160)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -2900,9 +2921,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[2][0]) * v33 - Pair::splat(s.q[2][1]) * v34, &mut out.state[14], 18);
         let dq: [Pair; 3] = [Pair::new(t168, t171), Pair::new(t176, t178), Pair::new(t181, t182)];
         let dw: [Pair; 3] = [Pair::new(t172, t173), Pair::new(t179, t180), Pair::new(t183, t184)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
         let v1: Pair = Pair::splat(s.q[0][0]) * dq[0] + Pair::splat(s.q[0][1]) * dq[1]
             + Pair::splat(s.q[0][2]) * dq[2];
         let v2: Pair = Pair::splat(k[14]) * v1;
@@ -2977,9 +2995,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[2][2]) * v43 - Pair::splat(s.q[2][0]) * v41, &mut out.state[13], 14);
         Pair::store(Pair::splat(s.q[2][0]) * v42 - Pair::splat(s.q[2][1]) * v43, &mut out.state[14], 14);
         let dw: [Pair; 3] = [Pair::new(t175, t177), Pair::new(t166, t170), Pair::new(t167, t194)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 20);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 20);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 20);
         let v1: Pair = Pair::splat(s.omega[1][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[1][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[1][2]) * dw[2];
@@ -3039,9 +3054,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[2][0]) * v32 - Pair::splat(s.q[2][1]) * v33, &mut out.state[14], 20);
         let dq: [Pair; 3] = [Pair::new(t202, t205), Pair::new(t210, t212), Pair::new(t215, t216)];
         let dw: [Pair; 3] = [Pair::new(t206, t207), Pair::new(t213, t214), Pair::new(t217, t218)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
         let v1: Pair = Pair::splat(s.q[1][0]) * dq[0] + Pair::splat(s.q[1][1]) * dq[1]
             + Pair::splat(s.q[1][2]) * dq[2];
         let v2: Pair = Pair::splat(k[15]) * v1;
@@ -3111,9 +3123,6 @@ impl Model {
             - (Pair::splat(t219) * dq[1] + Pair::splat(s.q[2][1]) * v37);
         Pair::store(v39, &mut out.state[14], 16);
         let dw: [Pair; 3] = [Pair::new(t209, t211), Pair::new(t200, t204), Pair::new(t201, t222)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 22);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 22);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 22);
         let v1: Pair = Pair::splat(s.omega[2][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[2][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[2][2]) * dw[2];

@@ -2637,10 +2637,9 @@ impl Model {
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
-    /// with respect to the state tangent coordinates and the input.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// with respect to the state tangent coordinates and the input. Every entry
+    /// of `out` is overwritten.
     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
-        let k = &self.k;
         out.state[0][0] = 0.0;
         out.state[1][0] = 0.0;
         out.state[2][0] = 0.0;
@@ -3054,9 +3053,6 @@ impl Model {
         out.input[0][1] = 0.0;
         out.input[1][1] = 0.0;
         out.input[2][1] = 0.0;
-        out.input[3][1] = k[31];
-        out.input[4][1] = k[34];
-        out.input[5][1] = k[37];
         out.input[6][1] = 0.0;
         out.input[7][1] = 0.0;
         out.input[8][1] = 0.0;
@@ -3095,9 +3091,6 @@ impl Model {
         out.input[0][2] = 0.0;
         out.input[1][2] = 0.0;
         out.input[2][2] = 0.0;
-        out.input[3][2] = k[32];
-        out.input[4][2] = k[35];
-        out.input[5][2] = k[38];
         out.input[6][2] = 0.0;
         out.input[7][2] = 0.0;
         out.input[8][2] = 0.0;
@@ -3136,9 +3129,6 @@ impl Model {
         out.input[0][3] = 0.0;
         out.input[1][3] = 0.0;
         out.input[2][3] = 0.0;
-        out.input[3][3] = k[33];
-        out.input[4][3] = k[36];
-        out.input[5][3] = k[39];
         out.input[6][3] = 0.0;
         out.input[7][3] = 0.0;
         out.input[8][3] = 0.0;
@@ -3174,6 +3164,55 @@ impl Model {
         out.input[38][3] = 0.0;
         out.input[39][3] = 0.0;
         out.input[40][3] = 0.0;
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 24);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 24);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 24);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 26);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 26);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 26);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 28);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 28);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 28);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 30);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 30);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 30);
+        self.jacobians_nonzeros(s, u, out);
+    }
+    /// [`Model::jacobians`] writing only the structural nonzeros, as sparse
+    /// outputs do: the entries zero at every state (the `dx` and `dv` columns,
+    /// most of the `dOmega` and `dM` ones) are left as they are, so `out` must
+    /// start as [`Jacobians::ZERO`] or hold an earlier result of this module.
+    #[inline(never)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
+        let k = &self.k;
+        out.input[3][1] = k[31];
+        out.input[4][1] = k[34];
+        out.input[5][1] = k[37];
+        out.input[3][2] = k[32];
+        out.input[4][2] = k[35];
+        out.input[5][2] = k[38];
+        out.input[3][3] = k[33];
+        out.input[4][3] = k[36];
+        out.input[5][3] = k[39];
         let t1: f64 = u.f * k[15];
         let t2: f64 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
@@ -3677,9 +3716,6 @@ impl Model {
         let t363: f64 = -s.q[4][1];
         let dq: [Pair; 3] = [Pair::new(t195, t198), Pair::new(t203, t205), Pair::new(t208, t209)];
         let dw: [Pair; 3] = [Pair::new(t199, t200), Pair::new(t206, t207), Pair::new(t210, t211)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -3786,9 +3822,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][2]) * v61 - Pair::splat(s.q[4][0]) * v59, &mut out.state[19], 12);
         Pair::store(Pair::splat(s.q[4][0]) * v60 - Pair::splat(s.q[4][1]) * v61, &mut out.state[20], 12);
         let dw: [Pair; 3] = [Pair::new(t202, t204), Pair::new(t193, t197), Pair::new(t194, t233)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 22);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 22);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 22);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -3884,9 +3917,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][0]) * v54 - Pair::splat(s.q[4][1]) * v55, &mut out.state[20], 22);
         let dq: [Pair; 3] = [Pair::new(t241, t244), Pair::new(t249, t251), Pair::new(t254, t255)];
         let dw: [Pair; 3] = [Pair::new(t245, t246), Pair::new(t252, t253), Pair::new(t256, t257)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
         let v1: Pair = Pair::splat(s.q[0][0]) * dq[0] + Pair::splat(s.q[0][1]) * dq[1]
             + Pair::splat(s.q[0][2]) * dq[2];
         let v2: Pair = Pair::splat(k[16]) * v1;
@@ -3995,9 +4025,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][2]) * v63 - Pair::splat(s.q[4][0]) * v61, &mut out.state[19], 14);
         Pair::store(Pair::splat(s.q[4][0]) * v62 - Pair::splat(s.q[4][1]) * v63, &mut out.state[20], 14);
         let dw: [Pair; 3] = [Pair::new(t248, t250), Pair::new(t239, t243), Pair::new(t240, t267)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 24);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 24);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 24);
         let v1: Pair = Pair::splat(s.omega[1][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[1][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[1][2]) * dw[2];
@@ -4092,9 +4119,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][0]) * v53 - Pair::splat(s.q[4][1]) * v54, &mut out.state[20], 24);
         let dq: [Pair; 3] = [Pair::new(t275, t278), Pair::new(t283, t285), Pair::new(t288, t289)];
         let dw: [Pair; 3] = [Pair::new(t279, t280), Pair::new(t286, t287), Pair::new(t290, t291)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
         let v1: Pair = Pair::splat(s.q[1][0]) * dq[0] + Pair::splat(s.q[1][1]) * dq[1]
             + Pair::splat(s.q[1][2]) * dq[2];
         let v2: Pair = Pair::splat(k[17]) * v1;
@@ -4203,9 +4227,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][2]) * v63 - Pair::splat(s.q[4][0]) * v61, &mut out.state[19], 16);
         Pair::store(Pair::splat(s.q[4][0]) * v62 - Pair::splat(s.q[4][1]) * v63, &mut out.state[20], 16);
         let dw: [Pair; 3] = [Pair::new(t282, t284), Pair::new(t273, t277), Pair::new(t274, t301)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 26);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 26);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 26);
         let v1: Pair = Pair::splat(s.omega[2][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[2][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[2][2]) * dw[2];
@@ -4299,9 +4320,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][0]) * v52 - Pair::splat(s.q[4][1]) * v53, &mut out.state[20], 26);
         let dq: [Pair; 3] = [Pair::new(t309, t312), Pair::new(t317, t319), Pair::new(t322, t323)];
         let dw: [Pair; 3] = [Pair::new(t313, t314), Pair::new(t320, t321), Pair::new(t324, t325)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
         let v1: Pair = Pair::splat(s.q[2][0]) * dq[0] + Pair::splat(s.q[2][1]) * dq[1]
             + Pair::splat(s.q[2][2]) * dq[2];
         let v2: Pair = Pair::splat(k[18]) * v1;
@@ -4410,9 +4428,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][2]) * v63 - Pair::splat(s.q[4][0]) * v61, &mut out.state[19], 18);
         Pair::store(Pair::splat(s.q[4][0]) * v62 - Pair::splat(s.q[4][1]) * v63, &mut out.state[20], 18);
         let dw: [Pair; 3] = [Pair::new(t316, t318), Pair::new(t307, t311), Pair::new(t308, t335)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 28);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 28);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 28);
         let v1: Pair = Pair::splat(s.omega[3][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[3][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[3][2]) * dw[2];
@@ -4507,9 +4522,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[4][0]) * v53 - Pair::splat(s.q[4][1]) * v54, &mut out.state[20], 28);
         let dq: [Pair; 3] = [Pair::new(t343, t346), Pair::new(t351, t353), Pair::new(t356, t357)];
         let dw: [Pair; 3] = [Pair::new(t347, t348), Pair::new(t354, t355), Pair::new(t358, t359)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 20);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 20);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 20);
         let v1: Pair = Pair::splat(s.q[3][0]) * dq[0] + Pair::splat(s.q[3][1]) * dq[1]
             + Pair::splat(s.q[3][2]) * dq[2];
         let v2: Pair = Pair::splat(k[19]) * v1;
@@ -4614,9 +4626,6 @@ impl Model {
             - (Pair::splat(t360) * dq[1] + Pair::splat(s.q[4][1]) * v58);
         Pair::store(v60, &mut out.state[20], 20);
         let dw: [Pair; 3] = [Pair::new(t350, t352), Pair::new(t341, t345), Pair::new(t342, t363)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 30);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 30);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 30);
         let v1: Pair = Pair::splat(s.omega[4][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[4][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[4][2]) * dw[2];

@@ -4166,10 +4166,9 @@ impl Model {
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
-    /// with respect to the state tangent coordinates and the input.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// with respect to the state tangent coordinates and the input. Every entry
+    /// of `out` is overwritten.
     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
-        let k = &self.k;
         out.state[0][0] = 0.0;
         out.state[0][1] = 0.0;
         out.state[0][2] = 0.0;
@@ -4647,17 +4646,8 @@ impl Model {
         out.input[2][2] = 0.0;
         out.input[2][3] = 0.0;
         out.input[3][0] = 0.0;
-        out.input[3][1] = k[31];
-        out.input[3][2] = k[32];
-        out.input[3][3] = k[33];
         out.input[4][0] = 0.0;
-        out.input[4][1] = k[34];
-        out.input[4][2] = k[35];
-        out.input[4][3] = k[36];
         out.input[5][0] = 0.0;
-        out.input[5][1] = k[37];
-        out.input[5][2] = k[38];
-        out.input[5][3] = k[39];
         out.input[6][1] = 0.0;
         out.input[6][2] = 0.0;
         out.input[6][3] = 0.0;
@@ -4763,6 +4753,25 @@ impl Model {
         out.input[40][1] = 0.0;
         out.input[40][2] = 0.0;
         out.input[40][3] = 0.0;
+        self.jacobians_nonzeros(s, u, out);
+    }
+    /// [`Model::jacobians`] writing only the structural nonzeros, as sparse
+    /// outputs do: the entries zero at every state (the `dx` and `dv` columns,
+    /// most of the `dOmega` and `dM` ones) are left as they are, so `out` must
+    /// start as [`Jacobians::ZERO`] or hold an earlier result of this module.
+    #[inline(never)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
+        let k = &self.k;
+        out.input[3][1] = k[31];
+        out.input[3][2] = k[32];
+        out.input[3][3] = k[33];
+        out.input[4][1] = k[34];
+        out.input[4][2] = k[35];
+        out.input[4][3] = k[36];
+        out.input[5][1] = k[37];
+        out.input[5][2] = k[38];
+        out.input[5][3] = k[39];
         let t1: f32 = u.f * k[15];
         let t2: f32 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);

@@ -3451,10 +3451,9 @@ impl Model {
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
-    /// with respect to the state tangent coordinates and the input.
-    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    /// with respect to the state tangent coordinates and the input. Every entry
+    /// of `out` is overwritten.
     pub fn jacobians(&self, s: &State, u: &Input, out: &mut Jacobians) {
-        let k = &self.k;
         out.state[0][0] = 0.0;
         out.state[1][0] = 0.0;
         out.state[2][0] = 0.0;
@@ -4078,9 +4077,6 @@ impl Model {
         out.input[0][1] = 0.0;
         out.input[1][1] = 0.0;
         out.input[2][1] = 0.0;
-        out.input[3][1] = k[43];
-        out.input[4][1] = k[46];
-        out.input[5][1] = k[49];
         out.input[6][1] = 0.0;
         out.input[7][1] = 0.0;
         out.input[8][1] = 0.0;
@@ -4140,9 +4136,6 @@ impl Model {
         out.input[0][2] = 0.0;
         out.input[1][2] = 0.0;
         out.input[2][2] = 0.0;
-        out.input[3][2] = k[44];
-        out.input[4][2] = k[47];
-        out.input[5][2] = k[50];
         out.input[6][2] = 0.0;
         out.input[7][2] = 0.0;
         out.input[8][2] = 0.0;
@@ -4202,9 +4195,6 @@ impl Model {
         out.input[0][3] = 0.0;
         out.input[1][3] = 0.0;
         out.input[2][3] = 0.0;
-        out.input[3][3] = k[45];
-        out.input[4][3] = k[48];
-        out.input[5][3] = k[51];
         out.input[6][3] = 0.0;
         out.input[7][3] = 0.0;
         out.input[8][3] = 0.0;
@@ -4261,6 +4251,73 @@ impl Model {
         out.input[59][3] = 0.0;
         out.input[60][3] = 0.0;
         out.input[61][3] = 0.0;
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 28);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 28);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 28);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 30);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 30);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 30);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 32);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 32);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 32);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 34);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 34);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 34);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 20);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 36);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 36);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 36);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 22);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 38);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 38);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 38);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 24);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 24);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 24);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 40);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 40);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 40);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 26);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 26);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 26);
+        Pair::store(Pair::splat(0.0), &mut out.state[3], 42);
+        Pair::store(Pair::splat(0.0), &mut out.state[4], 42);
+        Pair::store(Pair::splat(0.0), &mut out.state[5], 42);
+        self.jacobians_nonzeros(s, u, out);
+    }
+    /// [`Model::jacobians`] writing only the structural nonzeros, as sparse
+    /// outputs do: the entries zero at every state (the `dx` and `dv` columns,
+    /// most of the `dOmega` and `dM` ones) are left as they are, so `out` must
+    /// start as [`Jacobians::ZERO`] or hold an earlier result of this module.
+    #[inline(never)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn jacobians_nonzeros(&self, s: &State, u: &Input, out: &mut Jacobians) {
+        let k = &self.k;
+        out.input[3][1] = k[43];
+        out.input[4][1] = k[46];
+        out.input[5][1] = k[49];
+        out.input[3][2] = k[44];
+        out.input[4][2] = k[47];
+        out.input[5][2] = k[50];
+        out.input[3][3] = k[45];
+        out.input[4][3] = k[48];
+        out.input[5][3] = k[51];
         let t1: f64 = u.f * k[18];
         let t2: f64 = t1
             * (-(s.r[0][1] * s.q[0][0]) - s.r[1][1] * s.q[0][1] - s.r[2][1] * s.q[0][2]);
@@ -5049,9 +5106,6 @@ impl Model {
         let t576: f64 = -s.q[7][1];
         let dq: [Pair; 3] = [Pair::new(t300, t303), Pair::new(t308, t310), Pair::new(t313, t314)];
         let dw: [Pair; 3] = [Pair::new(t304, t305), Pair::new(t311, t312), Pair::new(t315, t316)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 12);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 12);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -5211,9 +5265,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][2]) * v93 - Pair::splat(s.q[7][0]) * v91, &mut out.state[28], 12);
         Pair::store(Pair::splat(s.q[7][0]) * v92 - Pair::splat(s.q[7][1]) * v93, &mut out.state[29], 12);
         let dw: [Pair; 3] = [Pair::new(t307, t309), Pair::new(t298, t302), Pair::new(t299, t344)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 28);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 28);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 28);
         let v1: Pair = Pair::splat(s.omega[0][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[0][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[0][2]) * dw[2];
@@ -5362,9 +5413,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][0]) * v86 - Pair::splat(s.q[7][1]) * v87, &mut out.state[29], 28);
         let dq: [Pair; 3] = [Pair::new(t352, t355), Pair::new(t360, t362), Pair::new(t365, t366)];
         let dw: [Pair; 3] = [Pair::new(t356, t357), Pair::new(t363, t364), Pair::new(t367, t368)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 14);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 14);
         let v1: Pair = Pair::splat(s.q[0][0]) * dq[0] + Pair::splat(s.q[0][1]) * dq[1]
             + Pair::splat(s.q[0][2]) * dq[2];
         let v2: Pair = Pair::splat(k[19]) * v1;
@@ -5526,9 +5574,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][2]) * v95 - Pair::splat(s.q[7][0]) * v93, &mut out.state[28], 14);
         Pair::store(Pair::splat(s.q[7][0]) * v94 - Pair::splat(s.q[7][1]) * v95, &mut out.state[29], 14);
         let dw: [Pair; 3] = [Pair::new(t359, t361), Pair::new(t350, t354), Pair::new(t351, t378)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 30);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 30);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 30);
         let v1: Pair = Pair::splat(s.omega[1][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[1][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[1][2]) * dw[2];
@@ -5676,9 +5721,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][0]) * v85 - Pair::splat(s.q[7][1]) * v86, &mut out.state[29], 30);
         let dq: [Pair; 3] = [Pair::new(t386, t389), Pair::new(t394, t396), Pair::new(t399, t400)];
         let dw: [Pair; 3] = [Pair::new(t390, t391), Pair::new(t397, t398), Pair::new(t401, t402)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 16);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 16);
         let v1: Pair = Pair::splat(s.q[1][0]) * dq[0] + Pair::splat(s.q[1][1]) * dq[1]
             + Pair::splat(s.q[1][2]) * dq[2];
         let v2: Pair = Pair::splat(k[20]) * v1;
@@ -5839,9 +5881,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][2]) * v94 - Pair::splat(s.q[7][0]) * v92, &mut out.state[28], 16);
         Pair::store(Pair::splat(s.q[7][0]) * v93 - Pair::splat(s.q[7][1]) * v94, &mut out.state[29], 16);
         let dw: [Pair; 3] = [Pair::new(t393, t395), Pair::new(t384, t388), Pair::new(t385, t412)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 32);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 32);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 32);
         let v1: Pair = Pair::splat(s.omega[2][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[2][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[2][2]) * dw[2];
@@ -5988,9 +6027,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][0]) * v84 - Pair::splat(s.q[7][1]) * v85, &mut out.state[29], 32);
         let dq: [Pair; 3] = [Pair::new(t420, t423), Pair::new(t428, t430), Pair::new(t433, t434)];
         let dw: [Pair; 3] = [Pair::new(t424, t425), Pair::new(t431, t432), Pair::new(t435, t436)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 18);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 18);
         let v1: Pair = Pair::splat(s.q[2][0]) * dq[0] + Pair::splat(s.q[2][1]) * dq[1]
             + Pair::splat(s.q[2][2]) * dq[2];
         let v2: Pair = Pair::splat(k[21]) * v1;
@@ -6150,9 +6186,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][2]) * v93 - Pair::splat(s.q[7][0]) * v91, &mut out.state[28], 18);
         Pair::store(Pair::splat(s.q[7][0]) * v92 - Pair::splat(s.q[7][1]) * v93, &mut out.state[29], 18);
         let dw: [Pair; 3] = [Pair::new(t427, t429), Pair::new(t418, t422), Pair::new(t419, t446)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 34);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 34);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 34);
         let v1: Pair = Pair::splat(s.omega[3][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[3][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[3][2]) * dw[2];
@@ -6298,9 +6331,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][0]) * v83 - Pair::splat(s.q[7][1]) * v84, &mut out.state[29], 34);
         let dq: [Pair; 3] = [Pair::new(t454, t457), Pair::new(t462, t464), Pair::new(t467, t468)];
         let dw: [Pair; 3] = [Pair::new(t458, t459), Pair::new(t465, t466), Pair::new(t469, t470)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 20);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 20);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 20);
         let v1: Pair = Pair::splat(s.q[3][0]) * dq[0] + Pair::splat(s.q[3][1]) * dq[1]
             + Pair::splat(s.q[3][2]) * dq[2];
         let v2: Pair = Pair::splat(k[22]) * v1;
@@ -6460,9 +6490,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][2]) * v93 - Pair::splat(s.q[7][0]) * v91, &mut out.state[28], 20);
         Pair::store(Pair::splat(s.q[7][0]) * v92 - Pair::splat(s.q[7][1]) * v93, &mut out.state[29], 20);
         let dw: [Pair; 3] = [Pair::new(t461, t463), Pair::new(t452, t456), Pair::new(t453, t480)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 36);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 36);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 36);
         let v1: Pair = Pair::splat(s.omega[4][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[4][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[4][2]) * dw[2];
@@ -6607,9 +6634,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][0]) * v82 - Pair::splat(s.q[7][1]) * v83, &mut out.state[29], 36);
         let dq: [Pair; 3] = [Pair::new(t488, t491), Pair::new(t496, t498), Pair::new(t501, t502)];
         let dw: [Pair; 3] = [Pair::new(t492, t493), Pair::new(t499, t500), Pair::new(t503, t504)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 22);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 22);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 22);
         let v1: Pair = Pair::splat(s.q[4][0]) * dq[0] + Pair::splat(s.q[4][1]) * dq[1]
             + Pair::splat(s.q[4][2]) * dq[2];
         let v2: Pair = Pair::splat(k[23]) * v1;
@@ -6769,9 +6793,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][2]) * v93 - Pair::splat(s.q[7][0]) * v91, &mut out.state[28], 22);
         Pair::store(Pair::splat(s.q[7][0]) * v92 - Pair::splat(s.q[7][1]) * v93, &mut out.state[29], 22);
         let dw: [Pair; 3] = [Pair::new(t495, t497), Pair::new(t486, t490), Pair::new(t487, t514)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 38);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 38);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 38);
         let v1: Pair = Pair::splat(s.omega[5][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[5][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[5][2]) * dw[2];
@@ -6917,9 +6938,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][0]) * v83 - Pair::splat(s.q[7][1]) * v84, &mut out.state[29], 38);
         let dq: [Pair; 3] = [Pair::new(t522, t525), Pair::new(t530, t532), Pair::new(t535, t536)];
         let dw: [Pair; 3] = [Pair::new(t526, t527), Pair::new(t533, t534), Pair::new(t537, t538)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 24);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 24);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 24);
         let v1: Pair = Pair::splat(s.q[5][0]) * dq[0] + Pair::splat(s.q[5][1]) * dq[1]
             + Pair::splat(s.q[5][2]) * dq[2];
         let v2: Pair = Pair::splat(k[24]) * v1;
@@ -7080,9 +7098,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][2]) * v94 - Pair::splat(s.q[7][0]) * v92, &mut out.state[28], 24);
         Pair::store(Pair::splat(s.q[7][0]) * v93 - Pair::splat(s.q[7][1]) * v94, &mut out.state[29], 24);
         let dw: [Pair; 3] = [Pair::new(t529, t531), Pair::new(t520, t524), Pair::new(t521, t548)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 40);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 40);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 40);
         let v1: Pair = Pair::splat(s.omega[6][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[6][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[6][2]) * dw[2];
@@ -7229,9 +7244,6 @@ impl Model {
         Pair::store(Pair::splat(s.q[7][0]) * v84 - Pair::splat(s.q[7][1]) * v85, &mut out.state[29], 40);
         let dq: [Pair; 3] = [Pair::new(t556, t559), Pair::new(t564, t566), Pair::new(t569, t570)];
         let dw: [Pair; 3] = [Pair::new(t560, t561), Pair::new(t567, t568), Pair::new(t571, t572)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 26);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 26);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 26);
         let v1: Pair = Pair::splat(s.q[6][0]) * dq[0] + Pair::splat(s.q[6][1]) * dq[1]
             + Pair::splat(s.q[6][2]) * dq[2];
         let v2: Pair = Pair::splat(k[25]) * v1;
@@ -7388,9 +7400,6 @@ impl Model {
             - (Pair::splat(t573) * dq[1] + Pair::splat(s.q[7][1]) * v89);
         Pair::store(v91, &mut out.state[29], 26);
         let dw: [Pair; 3] = [Pair::new(t563, t565), Pair::new(t554, t558), Pair::new(t555, t576)];
-        Pair::store(Pair::splat(0.0), &mut out.state[3], 42);
-        Pair::store(Pair::splat(0.0), &mut out.state[4], 42);
-        Pair::store(Pair::splat(0.0), &mut out.state[5], 42);
         let v1: Pair = Pair::splat(s.omega[7][0]) * dw[0];
         let v2: Pair = Pair::splat(s.omega[7][1]) * dw[1];
         let v3: Pair = Pair::splat(s.omega[7][2]) * dw[2];

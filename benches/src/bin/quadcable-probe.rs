@@ -58,10 +58,10 @@ macro_rules! dynamics_probes {
     };
 }
 
-/// The Jacobian probe `$name` of module `$m`.
+/// The Jacobian probe `$name` of module `$m`: the structural nonzeros, as the `jacobians` bench.
 macro_rules! jacobians_probe {
     ($name:ident $m:ident) => {
-        buffer_probe!($name $m Jacobians |w, i, out| w.model.jacobians(&w.states[i], &w.inputs[i], &mut out));
+        buffer_probe!($name $m Jacobians |w, i, out| w.model.jacobians_nonzeros(&w.states[i], &w.inputs[i], &mut out));
     };
 }
 

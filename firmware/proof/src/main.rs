@@ -25,6 +25,7 @@ const COVERED: &[&str] = &[
     "to_array",
     "forward_dynamics",
     "jacobians",
+    "jacobians_nonzeros",
     "linearize",
     "control",
     "splat",
@@ -295,6 +296,10 @@ macro_rules! prove {
         let mut jac = $m::Jacobians::ZERO;
         $model.jacobians(&state, &input, &mut jac);
         ok &= finite(jac.state.iter().flatten()) && finite(jac.input.iter().flatten());
+        // The nonzeros only, into the buffer of the full call: the same entries again.
+        let full = jac;
+        $model.jacobians_nonzeros(&state, &input, &mut jac);
+        ok &= jac == full;
         sink(&jac);
         let mut lin = $m::Linearization::ZERO;
         $model.linearize(&state, &input, &mut lin);
