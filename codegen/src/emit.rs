@@ -98,6 +98,55 @@ impl Body {
     }
 }
 
+/// Per-node values of a body, `T::default()` where nothing was written: a vector over the
+/// graph for the large bodies, a map for the pair bodies, which reach a few hundred nodes of a
+/// graph of millions (a vector each made the n = 50 Jacobians take 0.7 s).
+enum NodeMap<T> {
+    Dense(Vec<T>),
+    Sparse(HashMap<usize, T>, T),
+}
+
+impl<T: Default + Clone + PartialEq> NodeMap<T> {
+    fn new(sparse: bool, len: usize) -> Self {
+        if sparse {
+            NodeMap::Sparse(HashMap::default(), T::default())
+        } else {
+            NodeMap::Dense(vec![T::default(); len])
+        }
+    }
+
+    /// The nodes written, in increasing order.
+    fn keys(&self) -> Vec<usize> {
+        match self {
+            NodeMap::Dense(v) => (0..v.len()).filter(|&i| v[i] != T::default()).collect(),
+            NodeMap::Sparse(m, _) => {
+                let mut k: Vec<usize> = m.keys().copied().collect();
+                k.sort_unstable();
+                k
+            }
+        }
+    }
+}
+
+impl<T> std::ops::Index<usize> for NodeMap<T> {
+    type Output = T;
+    fn index(&self, i: usize) -> &T {
+        match self {
+            NodeMap::Dense(v) => &v[i],
+            NodeMap::Sparse(m, zero) => m.get(&i).unwrap_or(zero),
+        }
+    }
+}
+
+impl<T: Default> std::ops::IndexMut<usize> for NodeMap<T> {
+    fn index_mut(&mut self, i: usize) -> &mut T {
+        match self {
+            NodeMap::Dense(v) => &mut v[i],
+            NodeMap::Sparse(m, _) => m.entry(i).or_default(),
+        }
+    }
+}
+
 struct Scheduler<'a> {
     g: &'a Graph,
     scalar: ScalarType,
@@ -217,29 +266,35 @@ impl Scheduler<'_> {
                 || (runtime && self.hoisted.contains_key(&id))
                 || given(id)
         };
-        let mut live = vec![false; g.len()];
-        let mut uses = vec![0usize; g.len()];
-        for o in outputs.iter().chain(self.keep) {
-            live[o.index()] = true;
+        // Uses of each node the body needs (its key set is the live set), found depth first: a
+        // pair body reaches a few hundred nodes of a graph of millions.
+        let sparse = self.given.is_some();
+        let mut uses = NodeMap::<usize>::new(sparse, g.len());
+        let mut stack: Vec<ExprId> = Vec::new();
+        for &o in outputs.iter().chain(self.keep) {
             uses[o.index()] += 1;
+            if uses[o.index()] == 1 {
+                stack.push(o);
+            }
         }
-        let mut kept = vec![false; g.len()];
-        for k in self.keep {
-            kept[k.index()] = true;
-        }
-        for i in (0..g.len()).rev() {
-            let id = ExprId(i as u32);
-            if !live[i] || stop(id) {
+        while let Some(id) = stack.pop() {
+            if stop(id) {
                 continue;
             }
             for c in g.node(id).children() {
-                live[c.index()] = true;
                 uses[c.index()] += 1;
+                if uses[c.index()] == 1 {
+                    stack.push(c);
+                }
             }
+        }
+        let mut kept = NodeMap::<bool>::new(sparse, g.len());
+        for k in self.keep {
+            kept[k.index()] = true;
         }
         // Printed form of each scheduled node; an inlined single-use expression is moved into its
         // consumer, everything else (names, symbols, literals) is cloned.
-        let mut text: Vec<(String, u8)> = vec![(String::new(), 0); g.len()];
+        let mut text = NodeMap::<(String, u8)>::new(sparse, g.len());
         let mut body = Body {
             lets: Vec::new(),
             outputs: Vec::new(),
@@ -251,7 +306,7 @@ impl Scheduler<'_> {
         let mut counter = 0usize;
         let mut used_names: HashMap<String, usize> = HashMap::default();
         let order: Vec<usize> = match visit {
-            Visit::Trace => (0..g.len()).filter(|&i| live[i]).collect(),
+            Visit::Trace => uses.keys(),
             Visit::Outputs => {
                 let visit: Vec<ExprId> = outputs.iter().chain(self.keep).copied().collect();
                 post_order(g, &visit, &stop)
