@@ -1743,14 +1743,13 @@ pub fn emit_module(
 fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     let lines: Vec<&str> = source.lines().collect();
     for s in stats.iter_mut() {
-        // A method whose work is in a private `_body` (the batch entry points) counts the body.
-        let heads = [
-            format!("    fn {}_body(", s.name),
-            format!("    pub fn {}(", s.name),
-        ];
-        let found = heads
-            .iter()
-            .find_map(|h| lines.iter().position(|l| l.starts_with(h.as_str())));
+        // A method whose work is in another counts that one.
+        let head = match s.name.as_str() {
+            "forward_dynamics_batch" => "    fn forward_dynamics_lanes(".to_string(),
+            "jacobians" => "    pub fn jacobians_nonzeros(".to_string(),
+            name => format!("    pub fn {name}("),
+        };
+        let found = lines.iter().position(|l| l.starts_with(head.as_str()));
         if let Some(start) = found {
             let end = lines[start..]
                 .iter()
