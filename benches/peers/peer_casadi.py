@@ -12,7 +12,7 @@ Functions (all take `s` (18 + 6n), `u` (4) and, in the `runtime` and `raw` param
   (docs/generator.md, 12 + 4n state + 4 input: `[dx, dv, eta, dOmega, xi_i (2 each),
   domega_i (2 each), df, dM]`), i.e. `jacobian(out(phi(s, delta)), delta)` at `delta = 0` with
   the first-order chart `R (I + hat eta)`, `q + xi x q`, `omega + w + xi x omega`; the same
-  (6 + 7n) x (16 + 4n) matrix as ours `Model::jacobians` (nonzeros only).
+  (6 + 7n) x (16 + 4n) matrix as ours `Model::jacobians_nonzeros` (nonzeros only).
 """
 
 import casadi as ca
