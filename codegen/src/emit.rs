@@ -898,9 +898,9 @@ pub fn emit_module(
         // The statement order that measured fastest (docs/generator.md). The forward dynamics
         // is latency bound: list-scheduled (n = 5: 40.5 against 42.9 ns depth first; n = 50:
         // 376 against 505 ns). The Jacobians have independent work enough, and list
-        // scheduling doubled their instructions (spills): trace order up to n = 5 (n = 5: 5383
-        // instructions against 6330 depth first), depth first beyond (n = 20: 121760 against
-        // 89250).
+        // scheduling doubled their instructions (spills); the scalar ones (`f32`) go depth first
+        // two columns at a time, neighbours in memory together (`f64` n = 8 before the paired
+        // columns: 1.38 against 1.69 us row by row), the paired ones column by column.
         let visit = match *name {
             "jacobians" => Visit::Permuted(&jacobian_order),
             "forward_dynamics" => Visit::Latency(2),
