@@ -1369,7 +1369,7 @@ pub fn emit_module(
         }
 
         impl AccelBatch {
-            /// All zeros: a buffer for [`Model::forward_dynamics_batch`] to fill in.
+            /// All zeros: a buffer for [`BatchModel::forward_dynamics_batch`] to fill in.
             pub const ZERO: AccelBatch = AccelBatch {
                 xdd: [Lanes::splat(0.0); 3],
                 big_omega_dot: [Lanes::splat(0.0); 3],
@@ -1612,7 +1612,8 @@ pub fn emit_module(
         }
 
         impl Jacobians {
-            /// All zeros, a starting value for [`Model::jacobians`].
+            /// All zeros: the starting value of a buffer for [`Model::jacobians_nonzeros`], which
+            /// writes only the entries that are not zero at every state.
             pub const ZERO: Jacobians = Jacobians {
                 state: [[0.0; STATE_DIM]; ACCEL_DIM],
                 input: [[0.0; INPUT_DIM]; ACCEL_DIM],
