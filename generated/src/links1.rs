@@ -1337,6 +1337,8 @@ impl AccelBatch {
     }
 }
 /// Two neighbouring Jacobian columns computed at once: one SSE2 register on x86-64.
+/// Safety of the `unsafe` blocks of its methods: they call SSE2 intrinsics, which every
+/// x86-64 CPU has (the target's baseline), and `store` writes two `f64` into `[f64; 2]`.
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
 struct Pair(core::arch::x86_64::__m128d);
