@@ -17,7 +17,7 @@ use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 
 use crate::expr::{ExprId, Graph, Node};
-use crate::system::{BakedParams, Traced};
+use crate::system::{BakedParams, PairedColumns, Traced};
 use crate::GenError;
 
 /// Floating-point type of the emitted code.
@@ -720,12 +720,16 @@ pub fn emit_module(
         ("linearize", [flat(&t.a), flat(&t.b)].concat()),
         ("control", t.control.clone()),
     ];
-    // The f64 Jacobians compute each link's paired columns on `Pair`s (docs/generator.md).
+    // The f64 Jacobians and linearization compute each link's paired columns on `Pair`s
+    // (docs/generator.md).
     let paired = scalar == ScalarType::F64;
     let pair_nodes: Vec<ExprId> = if paired {
         t.jac_pairs
             .iter()
-            .flat_map(|p| p.rows.iter().chain(p.seeds.iter().flat_map(|(_, l)| l)))
+            .flat_map(|p| {
+                let lanes = p.seeds.iter().flat_map(|(_, l)| l);
+                p.rows.iter().chain(&p.lin_rows).chain(lanes)
+            })
             .copied()
             .collect()
     } else {
@@ -912,10 +916,28 @@ pub fn emit_module(
             skip_zeros: *name == "jacobians",
             ..sched
         };
-        let body = if *name == "jacobians" && paired {
-            paired_jacobians(&sparse, t)?
-        } else {
-            sparse.schedule(outputs, true, "t", targets.as_deref(), visit)?
+        let body = match *name {
+            "jacobians" if paired => paired_matrix(
+                &sparse,
+                t,
+                &PairedMatrix {
+                    state: &t.jac_state,
+                    input: &t.jac_input,
+                    names: ("out.state", "out.input"),
+                    rows: |p| &p.rows,
+                },
+            )?,
+            "linearize" if paired => paired_matrix(
+                &sparse,
+                t,
+                &PairedMatrix {
+                    state: &t.a,
+                    input: &t.b,
+                    names: ("out.a", "out.b"),
+                    rows: |p| &p.lin_rows,
+                },
+            )?,
+            _ => sparse.schedule(outputs, true, "t", targets.as_deref(), visit)?,
         };
         let k_binding = body.k_binding();
         let lets = splices.marker(body.lets);
@@ -2046,31 +2068,39 @@ fn pair_type(portable_ops: &TokenStream) -> TokenStream {
     }
 }
 
-/// The Jacobians with the paired columns on `Pair`s: first the scalar part (the other columns,
-/// the input Jacobian and every scalar value the pairs read), then each pair of columns, its
-/// seeds packed from the scalar values (`let dq: [Pair; 3] = [Pair::new(..), ..];`).
-fn paired_jacobians(sched: &Scheduler, t: &Traced) -> Result<Body, GenError> {
+/// A matrix function with paired columns: the state-tangent block (`state`, stored as
+/// `{names.0}[r][c]`), the input block (`input`, `{names.1}[r][c]`, scalar), and which rows of
+/// each [`PairedColumns`] are its paired columns.
+struct PairedMatrix<'a> {
+    state: &'a [Vec<ExprId>],
+    input: &'a [Vec<ExprId>],
+    names: (&'a str, &'a str),
+    rows: fn(&PairedColumns) -> &[ExprId],
+}
+
+/// A matrix function with the paired columns on `Pair`s: first the scalar part (the other
+/// columns, the input block and every scalar value the pairs read), then each pair of columns,
+/// its lane symbols packed from the scalar values (`let dq: [Pair; 3] = [Pair::new(..), ..];`).
+fn paired_matrix(sched: &Scheduler, t: &Traced, m: &PairedMatrix) -> Result<Body, GenError> {
     let g = &t.graph;
-    let (dim, adim) = crate::system::dims(t.n);
+    let (dim, nrows) = (crate::system::dims(t.n).0, m.state.len());
     let mut is_paired = vec![false; dim];
     for p in &t.jac_pairs {
         is_paired[p.column] = true;
         is_paired[p.column + 1] = true;
     }
     let (mut outputs, mut targets) = (Vec::new(), Vec::new());
-    for c in (0..dim).filter(|&c| !is_paired[c]) {
-        for r in 0..adim {
-            outputs.push(t.jac_state[r][c]);
-            targets.push(format!("out.state[{r}][{c}]"));
+    let columns = (0..dim)
+        .filter(|&c| !is_paired[c])
+        .map(|c| (m.state, m.names.0, c));
+    for (block, name, c) in columns.chain((0..4).map(|c| (m.input, m.names.1, c))) {
+        for (r, row) in block.iter().enumerate() {
+            outputs.push(row[c]);
+            targets.push(format!("{name}[{r}][{c}]"));
         }
     }
-    for c in 0..4 {
-        for r in 0..adim {
-            outputs.push(t.jac_input[r][c]);
-            targets.push(format!("out.input[{r}][{c}]"));
-        }
-    }
-    // Lane nodes depend on a seed; the pair bodies read the scalar nodes at their frontier.
+    // Lane nodes depend on a lane symbol; the pair bodies read the scalar nodes at their
+    // frontier, and the lanes of the symbols they reach.
     let mut lane = vec![false; g.len()];
     for p in &t.jac_pairs {
         for (s, _) in &p.seeds {
@@ -2084,30 +2114,29 @@ fn paired_jacobians(sched: &Scheduler, t: &Traced) -> Result<Body, GenError> {
     }
     let mut keep = Vec::new();
     let mut seen = vec![false; g.len()];
-    let mut visit = |e: ExprId, keep: &mut Vec<ExprId>, stack: &mut Vec<ExprId>| {
-        if !seen[e.index()] {
-            seen[e.index()] = true;
+    let mut reached: Vec<std::collections::HashSet<ExprId>> = Vec::new();
+    for p in &t.jac_pairs {
+        let mut pair_lanes = std::collections::HashSet::default();
+        let mut stack: Vec<ExprId> = (m.rows)(p).to_vec();
+        while let Some(e) = stack.pop() {
             if lane[e.index()] {
-                stack.push(e);
-            } else if !matches!(g.node(e), Node::Const(_)) {
+                if pair_lanes.insert(e) {
+                    stack.extend(g.node(e).children());
+                }
+            } else if !seen[e.index()] && !matches!(g.node(e), Node::Const(_)) {
+                seen[e.index()] = true;
                 keep.push(e);
             }
         }
-    };
-    for p in &t.jac_pairs {
-        let mut stack = Vec::new();
-        for &r in &p.rows {
-            visit(r, &mut keep, &mut stack);
-        }
-        for (_, l) in &p.seeds {
-            visit(l[0], &mut keep, &mut stack);
-            visit(l[1], &mut keep, &mut stack);
-        }
-        while let Some(e) = stack.pop() {
-            for c in g.node(e).children() {
-                visit(c, &mut keep, &mut stack);
+        for (_, l) in p.seeds.iter().filter(|(s, _)| pair_lanes.contains(s)) {
+            for &e in l {
+                if !seen[e.index()] && !matches!(g.node(e), Node::Const(_)) {
+                    seen[e.index()] = true;
+                    keep.push(e);
+                }
             }
         }
+        reached.push(pair_lanes);
     }
     let scalar = Scheduler {
         keep: &keep,
@@ -2120,19 +2149,12 @@ fn paired_jacobians(sched: &Scheduler, t: &Traced) -> Result<Body, GenError> {
         given: Some(&given),
         ..*sched
     };
-    for p in &t.jac_pairs {
-        let targets: Vec<String> = (0..adim)
-            .map(|r| format!("&mut out.state[{r}], {}", p.column))
+    for (p, reached) in t.jac_pairs.iter().zip(&reached) {
+        let targets: Vec<String> = (0..nrows)
+            .map(|r| format!("&mut {}[{r}], {}", m.names.0, p.column))
             .collect();
-        let rows = pair.schedule(&p.rows, true, "v", Some(&targets), Visit::Outputs)?;
-        // The seeds the rows read (`dq[k]`, `dw[k]` symbols), as arrays of `Pair`s.
-        let mut reached: std::collections::HashSet<ExprId> = Default::default();
-        let mut stack: Vec<ExprId> = p.rows.iter().copied().filter(|r| lane[r.index()]).collect();
-        while let Some(e) = stack.pop() {
-            if reached.insert(e) {
-                stack.extend(g.node(e).children().filter(|c| lane[c.index()]));
-            }
-        }
+        let rows = pair.schedule((m.rows)(p), true, "v", Some(&targets), Visit::Outputs)?;
+        // The lane symbols the rows read (`dq[k]`, `dw[k]`, ...), as arrays of `Pair`s.
         let mut arrays: BTreeMap<&str, (bool, Vec<String>)> = BTreeMap::new();
         for (s, l) in &p.seeds {
             let Node::Symbol(k) = g.node(*s) else {

@@ -65,6 +65,8 @@ pub struct PairedColumns {
     pub seeds: Vec<(ExprId, [ExprId; 2])>,
     /// The two columns' entries, one expression per output row, in terms of the seeds.
     pub rows: Vec<ExprId>,
+    /// The same two columns of the linearization `A`, one expression per tangent row.
+    pub lin_rows: Vec<ExprId>,
 }
 
 /// Symbols are named by their access path in the emitted code (`s.x[0]`, `p.mi[2]`).
@@ -406,6 +408,31 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
     }
 
     let (a, b) = linearization(n, &state, &acc, &bases, &jac_state, &jac_input, fault);
+    // The paired columns of `A`: what tells the two apart beyond the Jacobian is the basis
+    // vector of an `xi` column and the unit of a `domega` column, lane symbols `lb` and `le`.
+    let (lb, le) = (
+        v3("lb", Runtime),
+        [0, 1].map(|k| Sym::symbol(&format!("le[{k}]"), Runtime)),
+    );
+    for p in &mut jac_pairs {
+        let i = (p.column - 12) % (2 * n) / 2;
+        let kind = if p.column < 12 + 2 * n {
+            let (b1, b2) = bases[i];
+            p.seeds
+                .extend((0..3).map(|k| (id(lb[k]), [id(b1[k]), id(b2[k])])));
+            Column::Swing(i, lb)
+        } else {
+            let (one, zero) = (id(Sym::one()), id(Sym::zero()));
+            p.seeds.push((id(le[0]), [one, zero]));
+            p.seeds.push((id(le[1]), [zero, one]));
+            Column::LinkRate(i, le)
+        };
+        let jac: Vec<Sym> = p.rows.iter().map(|&r| Sym(r)).collect();
+        p.lin_rows = linearization_column(n, &state, &acc, &bases, &jac, kind, fault)
+            .into_iter()
+            .map(|s| s.id())
+            .collect();
+    }
     let flat_params: Vec<ExprId> = std::iter::once(params.m)
         .chain(params.j.iter().flatten().copied())
         .chain([params.g])
@@ -439,6 +466,7 @@ fn paired(column: usize, seeds: Vec<(ExprId, [ExprId; 2])>, rows: Matrix) -> Pai
         column,
         seeds,
         rows: rows.into_iter().map(|r| r[0]).collect(),
+        lin_rows: Vec::new(),
     }
 }
 
@@ -448,7 +476,102 @@ fn transpose(cols: &[Vec<ExprId>], rows: usize) -> Matrix {
         .collect()
 }
 
-/// Assembles `(A, B)` of the chart-pulled-back vector field at `delta = 0` (docs/generator.md).
+/// What column `c` of `A` has besides the pulled-back Jacobian column (docs/generator.md).
+#[derive(Clone, Copy)]
+enum Column {
+    /// `dv_k`: `d(dx)/dt = dv`.
+    Velocity(usize),
+    /// `eta_k`: column `k` of `-hat(Omega) / 2` in `d(eta)/dt`.
+    Attitude(usize),
+    /// `dOmega_k`: `d(eta)/dt = Omega + dOmega + ...`.
+    BodyRate(usize),
+    /// Link `i`'s `xi` along the basis vector `b`: the transport terms of `d(domega_i)/dt`.
+    Swing(usize, V3<Sym>),
+    /// Link `i`'s `domega` along its basis vector `p`: `d(xi_i)/dt = omega_i + domega_i`, with
+    /// `unit[p'] = [p' = p]`.
+    LinkRate(usize, [Sym; 2]),
+    /// Nothing else (`dx`, the input).
+    Plain,
+}
+
+impl Column {
+    /// The kind of state tangent column `c` for `n` links with bases `bases`.
+    fn of(c: usize, n: usize, bases: &[(V3<Sym>, V3<Sym>)]) -> Column {
+        let (xi0, dw0) = (12, 12 + 2 * n);
+        let unit = |p: usize| [0, 1].map(|q| if q == p { Sym::one() } else { Sym::zero() });
+        match c {
+            3..=5 => Column::Velocity(c - 3),
+            6..=8 => Column::Attitude(c - 6),
+            9..=11 => Column::BodyRate(c - 9),
+            c if c >= dw0 => Column::LinkRate((c - dw0) / 2, unit((c - dw0) % 2)),
+            c if c >= xi0 => {
+                let (i, kq) = ((c - xi0) / 2, (c - xi0) % 2);
+                Column::Swing(i, if kq == 0 { bases[i].0 } else { bases[i].1 })
+            }
+            _ => Column::Plain,
+        }
+    }
+}
+
+/// Column `col` of `A` (or of `B`, with [`Column::Plain`]) of the chart-pulled-back vector field
+/// at `delta = 0`, from the Jacobian column `jac` of the outputs (docs/generator.md). To first
+/// order: `d(dx)/dt = dv`, `d(dv)/dt = xdd`, `d(eta)/dt = Omega + dOmega - Omega x eta / 2`,
+/// `d(dOmega)/dt = Omega_dot`, `d(xi)/dt = omega + domega`, and `d(domega)/dt = exp(-xi)
+/// omega_dot + (d/dt exp(-xi)) omega` in the basis.
+#[allow(clippy::too_many_arguments)]
+fn linearization_column(
+    n: usize,
+    state: &State<Sym>,
+    acc: &model::Accel<Sym>,
+    bases: &[(V3<Sym>, V3<Sym>)],
+    jac: &[Sym],
+    col: Column,
+    fault: Fault,
+) -> Vec<Sym> {
+    let mut a = vec![Sym::zero(); tangent_dim(n)];
+    let (xi0, dw0) = (12, 12 + 2 * n);
+    let half = Sym::from_f64(0.5);
+    a[3..6].copy_from_slice(&jac[0..3]);
+    a[9..12].copy_from_slice(&jac[3..6]);
+    for (i, &(b1, b2)) in bases.iter().enumerate() {
+        for (p, bp) in [b1, b2].into_iter().enumerate() {
+            a[dw0 + 2 * i + p] = la::dot(bp, [0, 1, 2].map(|k| jac[6 + 3 * i + k]));
+        }
+    }
+    match col {
+        Column::Velocity(k) => a[k] = Sym::one(),
+        Column::Attitude(c) => {
+            let transport = if fault == Fault::WrongChartTerm {
+                Sym::one()
+            } else {
+                half
+            };
+            let hat_w = la::hat(state.omega_body);
+            for r in 0..3 {
+                a[6 + r] = -(transport * hat_w[r][c]);
+            }
+        }
+        Column::BodyRate(k) => a[6 + k] = Sym::one(),
+        Column::LinkRate(i, unit) => {
+            a[xi0 + 2 * i] = unit[0];
+            a[xi0 + 2 * i + 1] = unit[1];
+        }
+        Column::Swing(i, bk) => {
+            let wi = state.omega[i];
+            let transport = la::cross(bk, acc.omega_dot[i]);
+            let spin = la::scale(half, la::cross(wi, la::cross(bk, wi)));
+            let (b1, b2) = bases[i];
+            for (p, bp) in [b1, b2].into_iter().enumerate() {
+                let row = dw0 + 2 * i + p;
+                a[row] = a[row] - la::dot(bp, la::add(transport, spin));
+            }
+        }
+        Column::Plain => {}
+    }
+    a
+}
+
+/// Assembles `(A, B)` column by column ([`linearization_column`]).
 fn linearization(
     n: usize,
     state: &State<Sym>,
@@ -458,72 +581,21 @@ fn linearization(
     jac_input: &Matrix,
     fault: Fault,
 ) -> (Matrix, Matrix) {
-    let dim = tangent_dim(n);
-    let zero = Sym::zero();
-    let mut a = vec![vec![zero; dim]; dim];
-    let mut b = vec![vec![zero; 4]; dim];
-    let sym = |e: ExprId| Sym(e);
-    let (xi0, dw0) = (12, 12 + 2 * n);
-    for k in 0..3 {
-        // d(dx)/dt = dv
-        a[k][3 + k] = Sym::one();
-        // d(dv)/dt = xdd(phi(delta)); d(dOmega)/dt = Omega_dot(phi(delta))
-        for c in 0..dim {
-            a[3 + k][c] = sym(jac_state[k][c]);
-            a[9 + k][c] = sym(jac_state[3 + k][c]);
-        }
-        for c in 0..4 {
-            b[3 + k][c] = sym(jac_input[k][c]);
-            b[9 + k][c] = sym(jac_input[3 + k][c]);
-        }
-        // d(eta)/dt = J_r(eta)^-1 (Omega + dOmega) = Omega + dOmega - Omega x eta / 2 + O(2)
-        a[6 + k][9 + k] = Sym::one();
-    }
-    let w = state.omega_body;
-    let half = Sym::from_f64(0.5);
-    let transport = if fault == Fault::WrongChartTerm {
-        Sym::one()
-    } else {
-        half
-    };
-    let hat_w = la::hat(w);
-    for r in 0..3 {
-        for c in 0..3 {
-            a[6 + r][6 + c] = -(transport * hat_w[r][c]);
-        }
-    }
-    for i in 0..n {
-        let (b1, b2) = bases[i];
-        let basis = [b1, b2];
-        let wi = state.omega[i];
-        let wdot = acc.omega_dot[i];
-        for p in 0..2 {
-            // d(xi)/dt = omega + domega + O(2)
-            a[xi0 + 2 * i + p][dw0 + 2 * i + p] = Sym::one();
-            // d(domega)/dt = exp(-xi) omega_dot + (d/dt exp(-xi)) omega, to first order
-            let row = dw0 + 2 * i + p;
-            for c in 0..dim {
-                let col = [0, 1, 2].map(|k| sym(jac_state[6 + 3 * i + k][c]));
-                a[row][c] = la::dot(basis[p], col);
-            }
-            for c in 0..4 {
-                let col = [0, 1, 2].map(|k| sym(jac_input[6 + 3 * i + k][c]));
-                b[row][c] = la::dot(basis[p], col);
-            }
-            for (kq, bk) in basis.iter().enumerate() {
-                let transport = la::cross(*bk, wdot);
-                let spin = la::scale(half, la::cross(wi, la::cross(*bk, wi)));
-                let c = xi0 + 2 * i + kq;
-                a[row][c] = a[row][c] - la::dot(basis[p], la::add(transport, spin));
-            }
-        }
-    }
-    let ids = |m: Vec<Vec<Sym>>| {
-        m.into_iter()
-            .map(|r| r.into_iter().map(|s| s.id()).collect())
+    let column = |jac: &Matrix, c: usize, kind: Column| -> Vec<ExprId> {
+        let j: Vec<Sym> = jac.iter().map(|r| Sym(r[c])).collect();
+        linearization_column(n, state, acc, bases, &j, kind, fault)
+            .into_iter()
+            .map(|s| s.id())
             .collect()
     };
-    (ids(a), ids(b))
+    let dim = tangent_dim(n);
+    let a: Vec<Vec<ExprId>> = (0..dim)
+        .map(|c| column(jac_state, c, Column::of(c, n, bases)))
+        .collect();
+    let b: Vec<Vec<ExprId>> = (0..4)
+        .map(|c| column(jac_input, c, Column::Plain))
+        .collect();
+    (transpose(&a, dim), transpose(&b, dim))
 }
 
 /// Tangent and output dimensions for `n` links.
@@ -585,16 +657,19 @@ mod tests {
                             v[k as usize] = x;
                         }
                     }
-                    let column: Vec<ExprId> =
-                        t.jac_state.iter().map(|r| r[p.column + lane]).collect();
-                    let (want, got) = (g.eval(&column, &v), g.eval(&p.rows, &v));
-                    for (r, (w, x)) in want.iter().zip(&got).enumerate() {
-                        let tol = 1e-12 * (1.0 + w.abs());
-                        assert!(
-                            (w - x).abs() <= tol,
-                            "n = {n}, column {}, row {r}: {w} against {x}",
-                            p.column + lane
-                        );
+                    for (matrix, rows) in [(&t.jac_state, &p.rows), (&t.a, &p.lin_rows)] {
+                        let column: Vec<ExprId> =
+                            matrix.iter().map(|r| r[p.column + lane]).collect();
+                        let (want, got) = (g.eval(&column, &v), g.eval(rows, &v));
+                        assert_eq!(want.len(), got.len());
+                        for (r, (w, x)) in want.iter().zip(&got).enumerate() {
+                            let tol = 1e-12 * (1.0 + w.abs());
+                            assert!(
+                                (w - x).abs() <= tol,
+                                "n = {n}, column {}, row {r}: {w} against {x}",
+                                p.column + lane
+                            );
+                        }
                     }
                 }
             }
