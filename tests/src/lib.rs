@@ -5,6 +5,24 @@ use quadcable_verify::case::{flat_input, flat_params, flat_state};
 pub use quadcable_verify::checks::natural_scales;
 use quadcable_verify::{Input, Params, State};
 
+/// A `quadcable_verify::State` as the `State` of the generated module `$m` (an ident under
+/// `quadcable_generated`) with scalar type `$real`.
+#[macro_export]
+macro_rules! generated_state {
+    ($m:ident, $real:ty, $s:expr) => {{
+        let s: &quadcable_verify::State = $s;
+        let v = |v: &nalgebra::Vector3<f64>| [v.x as $real, v.y as $real, v.z as $real];
+        quadcable_generated::$m::State {
+            x: v(&s.x),
+            v: v(&s.v),
+            r: core::array::from_fn(|a| core::array::from_fn(|b| s.r[(a, b)] as $real)),
+            big_omega: v(&s.omega_body),
+            q: core::array::from_fn(|i| v(&s.q[i])),
+            omega: core::array::from_fn(|i| v(&s.omega[i])),
+        }
+    }};
+}
+
 /// Forward-dynamics outputs of the generated module for `n = p.links()`, flattened as
 /// `[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`.
 pub fn generated_accel(p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
@@ -157,14 +175,7 @@ impl GeneratedF32 {
             li: arr5(&p.li),
         };
         let model = m::Model::new(&params).map_err(|e| format!("{e:?}"))?;
-        let state = m::State {
-            x: v3(&s.x),
-            v: v3(&s.v),
-            r: core::array::from_fn(|a| core::array::from_fn(|b| s.r[(a, b)] as f32)),
-            big_omega: v3(&s.omega_body),
-            q: core::array::from_fn(|i| v3(&s.q[i])),
-            omega: core::array::from_fn(|i| v3(&s.omega[i])),
-        };
+        let state = generated_state!(links5_f32, f32, s);
         let input = m::Input {
             f: u.f as f32,
             moment: v3(&u.m),

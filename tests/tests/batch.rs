@@ -8,15 +8,7 @@ use quadcable_generated::links5 as m;
 use quadcable_verify::strategies;
 
 fn to_state(s: &quadcable_verify::State) -> m::State {
-    let v = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
-    m::State {
-        x: v(&s.x),
-        v: v(&s.v),
-        r: core::array::from_fn(|a| core::array::from_fn(|b| s.r[(a, b)])),
-        big_omega: v(&s.omega_body),
-        q: core::array::from_fn(|i| v(&s.q[i])),
-        omega: core::array::from_fn(|i| v(&s.omega[i])),
-    }
+    quadcable_tests::generated_state!(links5, f64, s)
 }
 
 #[test]

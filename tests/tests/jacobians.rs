@@ -27,15 +27,7 @@ macro_rules! full_and_nonzeros_agree {
                     .new_tree(&mut runner)
                     .expect("strategy")
                     .current();
-                let v = |v: &nalgebra::Vector3<f64>| [v.x as $real, v.y as $real, v.z as $real];
-                let state = m::State {
-                    x: v(&s.x),
-                    v: v(&s.v),
-                    r: core::array::from_fn(|a| core::array::from_fn(|b| s.r[(a, b)] as $real)),
-                    big_omega: v(&s.omega_body),
-                    q: core::array::from_fn(|i| v(&s.q[i])),
-                    omega: core::array::from_fn(|i| v(&s.omega[i])),
-                };
+                let state = quadcable_tests::generated_state!($m, $real, &s);
                 let input = m::Input {
                     f: 5.0 + k as $real,
                     moment: [0.01, -0.02 * k as $real, 0.003],
