@@ -411,30 +411,28 @@ impl Scheduler<'_> {
                     Node::Sin(a) => call(&self.lane_fn("sin"), a),
                     Node::Cos(a) => call(&self.lane_fn("cos"), a),
                     Node::Select(c, a, b) => {
-                        // On pairs the condition is a scalar (the seeds enter only the branches).
-                        let scalar_if = matches!(self.lanes, None | Some(LaneKind::Pair));
+                        // Lane-wise on a batch; an `if` on a scalar condition otherwise, on pairs
+                        // the scalar value named in the scalar part (seeds enter only branches).
+                        let lane_wise = matches!(self.lanes, Some(LaneKind::Full | LaneKind::Half));
                         let (s, m, e) = match self.lanes {
-                            Some(l) if !scalar_if => (format!("{}::select(", l.ty()), ", ", ")"),
+                            Some(l) if lane_wise => (format!("{}::select(", l.ty()), ", ", ")"),
                             _ => ("if ".to_string(), " >= 0.0 { ", " } else { "),
                         };
                         let mut out = s;
-                        if self.lanes.is_some() && scalar_if {
-                            match self.given.and_then(|m| m.get(&c)) {
-                                Some(name) => out.push_str(name),
-                                None => {
-                                    return Err(GenError::Internal(
-                                        "a pair body's select depends on its seeds".into(),
-                                    ))
-                                }
+                        match (self.lanes, self.given.and_then(|m| m.get(&c))) {
+                            (Some(LaneKind::Pair), Some(name)) => out.push_str(name),
+                            (Some(LaneKind::Pair), None) => {
+                                return Err(GenError::Internal(
+                                    "a pair body's select depends on its seeds".into(),
+                                ))
                             }
-                        } else {
-                            op(&mut out, c, false);
+                            _ => op(&mut out, c, false),
                         }
                         out.push_str(m);
                         op(&mut out, a, false);
                         out.push_str(e);
                         op(&mut out, b, false);
-                        if scalar_if {
+                        if !lane_wise {
                             out.push_str(" }");
                         }
                         (out, 0)
@@ -912,13 +910,14 @@ pub fn emit_module(
             "linearize" => Visit::Permuted(&linearize_order),
             _ => Visit::Outputs,
         };
-        let sparse = Scheduler {
+        // The Jacobians leave their structural zeros to `jacobians` (Model::jacobians_nonzeros).
+        let fn_sched = Scheduler {
             skip_zeros: *name == "jacobians",
             ..sched
         };
         let body = match *name {
             "jacobians" if paired => paired_matrix(
-                &sparse,
+                &fn_sched,
                 t,
                 &PairedMatrix {
                     state: &t.jac_state,
@@ -928,7 +927,7 @@ pub fn emit_module(
                 },
             )?,
             "linearize" if paired => paired_matrix(
-                &sparse,
+                &fn_sched,
                 t,
                 &PairedMatrix {
                     state: &t.a,
@@ -937,7 +936,7 @@ pub fn emit_module(
                     rows: |p| &p.lin_rows,
                 },
             )?,
-            _ => sparse.schedule(outputs, true, "t", targets.as_deref(), visit)?,
+            _ => fn_sched.schedule(outputs, true, "t", targets.as_deref(), visit)?,
         };
         let k_binding = body.k_binding();
         let lets = splices.marker(body.lets);
@@ -2114,27 +2113,26 @@ fn paired_matrix(sched: &Scheduler, t: &Traced, m: &PairedMatrix) -> Result<Body
     }
     let mut keep = Vec::new();
     let mut seen = vec![false; g.len()];
+    // A scalar value a pair body reads: computed (and named) in the scalar part, once.
+    let mut frontier = |e: ExprId| {
+        if !seen[e.index()] && !matches!(g.node(e), Node::Const(_)) {
+            seen[e.index()] = true;
+            keep.push(e);
+        }
+    };
     let mut reached: Vec<std::collections::HashSet<ExprId>> = Vec::new();
     for p in &t.jac_pairs {
         let mut pair_lanes = std::collections::HashSet::default();
         let mut stack: Vec<ExprId> = (m.rows)(p).to_vec();
         while let Some(e) = stack.pop() {
-            if lane[e.index()] {
-                if pair_lanes.insert(e) {
-                    stack.extend(g.node(e).children());
-                }
-            } else if !seen[e.index()] && !matches!(g.node(e), Node::Const(_)) {
-                seen[e.index()] = true;
-                keep.push(e);
+            if !lane[e.index()] {
+                frontier(e);
+            } else if pair_lanes.insert(e) {
+                stack.extend(g.node(e).children());
             }
         }
         for (_, l) in p.seeds.iter().filter(|(s, _)| pair_lanes.contains(s)) {
-            for &e in l {
-                if !seen[e.index()] && !matches!(g.node(e), Node::Const(_)) {
-                    seen[e.index()] = true;
-                    keep.push(e);
-                }
-            }
+            l.iter().for_each(|&e| frontier(e));
         }
         reached.push(pair_lanes);
     }

@@ -374,11 +374,12 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
     // the lanes), they become one computation on pairs.
     let (dq, dw) = (v3("dq", Runtime), v3("dw", Runtime));
     let mut jac_pairs = Vec::with_capacity(2 * n);
-    for i in 0..n {
+    for (i, &(b1, b2)) in bases.iter().enumerate() {
         let (q, w) = (state.q[i], state.omega[i]);
-        let pick = |p: usize| if p == 0 { bases[i].0 } else { bases[i].1 };
+        // The two columns' seeds of a link vector v along xi: b1 x v and b2 x v.
         let xi = |v: V3<Sym>| {
-            [0, 1, 2].map(|k| [id(la::cross(pick(0), v)[k]), id(la::cross(pick(1), v)[k])])
+            let (c1, c2) = (la::cross(b1, v), la::cross(b2, v));
+            [0, 1, 2].map(|k| [id(c1[k]), id(c2[k])])
         };
         let (sq, sw) = (xi(q), xi(w));
         let mut seeds = Vec::new();
@@ -392,7 +393,7 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         jac_pairs.push(paired(12 + 2 * i, seeds, jvp_cols(&[moves])));
         let moves: Vec<(ExprId, ExprId)> = (0..3).map(|k| (id(w[k]), id(dw[k]))).collect();
         let seeds = (0..3)
-            .map(|k| (id(dw[k]), [id(pick(0)[k]), id(pick(1)[k])]))
+            .map(|k| (id(dw[k]), [id(b1[k]), id(b2[k])]))
             .collect();
         jac_pairs.push(paired(12 + 2 * n + 2 * i, seeds, jvp_cols(&[moves])));
     }
