@@ -238,15 +238,16 @@ macro_rules! cable {
             }
 
             /// [`Workload::forward_dynamics_batch`] through the AVX2 entry point, dispatched
-            /// at run time as a caller would (returns `false`, writing nothing, without AVX2).
+            /// at run time as a caller would (returns `false`, writing nothing, without AVX2
+            /// and FMA).
             #[cfg(target_arch = "x86_64")]
             #[inline(always)]
             pub fn forward_dynamics_batch_avx2(&self, i: usize, out: &mut g::AccelBatch) -> bool {
-                if !std::is_x86_feature_detected!("avx2") {
+                if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
                     return false;
                 }
                 let (s, u) = self.batch_at(i);
-                // SAFETY: the CPU has AVX2 (checked just above).
+                // SAFETY: the CPU has AVX2 and FMA (checked just above).
                 unsafe { self.batch.forward_dynamics_batch_avx2(s, u, out) };
                 true
             }

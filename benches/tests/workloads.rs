@@ -59,34 +59,50 @@ fn finite_differences_match_the_generated_jacobians() {
     }
 }
 
-/// Every batch entry point of `$m`, on three batches of the ring, gives the single-state bits.
+/// Whether `a` is `b` to within `1e-11` of the largest entry of `b` (the fused batch entry points
+/// round each multiply-add once).
+fn close(a: &[f64], b: &[f64]) -> bool {
+    let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-11 * scale)
+}
+
+/// On three batches of the ring, the portable batch entry point of `$m` gives the single-state
+/// bits; the fused (AVX2, AVX-512) ones agree with each other bit for bit and with the single
+/// state to rounding.
 macro_rules! check_batches {
     ($m:ident) => {{
         let w = $m::Workload::new();
         let lanes = $m::g::LANES;
         for j in [0, 1, RING / lanes - 1] {
-            let mut outs = vec![("portable", $m::g::AccelBatch::ZERO)];
-            w.forward_dynamics_batch(j, &mut outs[0].1);
+            let mut portable = $m::g::AccelBatch::ZERO;
+            w.forward_dynamics_batch(j, &mut portable);
+            let mut fused = Vec::new();
             #[cfg(target_arch = "x86_64")]
             {
                 let mut out = $m::g::AccelBatch::ZERO;
                 if w.forward_dynamics_batch_avx2(j, &mut out) {
-                    outs.push(("avx2", out));
+                    fused.push(("avx2", out));
                 }
                 let mut out = $m::g::AccelBatch::ZERO;
                 if w.forward_dynamics_batch_avx512(j, &mut out) {
-                    outs.push(("avx512", out));
+                    fused.push(("avx512", out));
                 }
             }
-            for (name, out) in outs {
-                for (l, a) in out.to_accels().iter().enumerate() {
-                    let single = w.forward_dynamics(j * lanes + l).to_array();
-                    let same = a
-                        .to_array()
-                        .iter()
-                        .zip(single.iter())
-                        .all(|(x, y)| x.to_bits() == y.to_bits());
-                    assert!(same, "n = {}, {name}, batch {j}, lane {l}", $m::g::LINKS);
+            if let [(_, a), (_, b)] = &fused[..] {
+                assert!(a == b, "n = {}: avx2 and avx512 differ", $m::g::LINKS);
+            }
+            let n = $m::g::LINKS;
+            for (l, a) in portable.to_accels().iter().enumerate() {
+                let single = w.forward_dynamics(j * lanes + l).to_array();
+                let same = a
+                    .to_array()
+                    .iter()
+                    .zip(single.iter())
+                    .all(|(x, y)| x.to_bits() == y.to_bits());
+                assert!(same, "n = {n}, portable, batch {j}, lane {l}");
+                for (name, out) in &fused {
+                    let a = out.to_accels()[l].to_array();
+                    assert!(close(&a, &single), "n = {n}, {name}, batch {j}, lane {l}");
                 }
             }
         }

@@ -162,6 +162,9 @@ struct Scheduler<'a> {
     keep: &'a [ExprId],
     /// Store no output that is the constant zero (a sparse output into a zeroed buffer).
     skip_zeros: bool,
+    /// On lanes: fuse each single-use product into the sum or difference that reads it
+    /// (`mul_add`, `mul_sub`, `neg_mul_add`: one rounding, for entry points compiled with FMA).
+    fused: bool,
 }
 
 /// The lane type a batch body is written on.
@@ -305,6 +308,8 @@ impl Scheduler<'_> {
         };
         let mut counter = 0usize;
         let mut used_names: HashMap<String, usize> = HashMap::default();
+        // With `fused`: the operands of each single-use product still printed inline.
+        let mut products: HashMap<usize, (String, String)> = HashMap::default();
         let order: Vec<usize> = match visit {
             Visit::Trace => uses.keys(),
             Visit::Outputs => {
@@ -385,7 +390,26 @@ impl Scheduler<'_> {
                     out.push(')');
                     (out, PREC_ATOM)
                 };
+                let fuse = |f: &str, (x, y): &(String, String), c: ExprId| {
+                    let mut out = format!("F::{f}({x}, {y}, ");
+                    op(&mut out, c, false);
+                    out.push(')');
+                    (out, PREC_ATOM)
+                };
+                let product = |e: ExprId| products.get(&e.index());
                 match node {
+                    Node::Add(a, b) if product(b).is_some() => {
+                        fuse("mul_add", product(b).unwrap(), a)
+                    }
+                    Node::Add(a, b) if product(a).is_some() => {
+                        fuse("mul_add", product(a).unwrap(), b)
+                    }
+                    Node::Sub(a, b) if product(b).is_some() => {
+                        fuse("neg_mul_add", product(b).unwrap(), a)
+                    }
+                    Node::Sub(a, b) if product(a).is_some() => {
+                        fuse("mul_sub", product(a).unwrap(), b)
+                    }
                     Node::Add(a, b) => binary(a, " + ", b, PREC_ADD),
                     Node::Sub(a, b) => binary(a, " - ", b, PREC_ADD),
                     Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
@@ -440,15 +464,24 @@ impl Scheduler<'_> {
                     Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
                 }
             };
+            if self.fused && matches!(node, Node::Add(..) | Node::Sub(..)) {
+                for c in node.children() {
+                    products.remove(&c.index());
+                }
+            }
+            let named = self.names.get(&id);
+            let bind =
+                uses[i] > 1 || named.is_some() || prec == 0 || expr.len() > MAX_INLINE || kept[i];
+            if let (true, false, Node::Mul(a, b)) = (self.fused, bind, node) {
+                let parts = (text[a.index()].0.clone(), text[b.index()].0.clone());
+                products.insert(i, parts);
+            }
             for c in node.children() {
                 if uses[c.index()] == 1 {
                     text[c.index()] = (String::new(), 0);
                 }
             }
             *body.ops.entry(node.kind_name()).or_insert(0) += 1;
-            let named = self.names.get(&id);
-            let bind =
-                uses[i] > 1 || named.is_some() || prec == 0 || expr.len() > MAX_INLINE || kept[i];
             if bind {
                 let name = match named {
                     Some(base) => {
@@ -760,6 +793,7 @@ pub fn emit_module(
         given: None,
         keep: &[],
         skip_zeros: false,
+        fused: false,
     };
     let lane_sched = Scheduler {
         lanes: Some(LaneKind::Full),
@@ -1047,26 +1081,49 @@ pub fn emit_module(
         fn_items.push(item);
     }
 
-    // The batch entry points: the forward dynamics again, on lanes (structure of arrays), once on
-    // `Lanes` (every state: one AVX-512 register of `f64`) and once on `Half` (half the states:
-    // one AVX2 register), which the SSE2 and AVX2 entry points run twice.
+    // The batch entry points: the forward dynamics again, on lanes (structure of arrays): on
+    // `Lanes` (every state), on `Half` (half the states, which the default entry point runs twice),
+    // and on `Lanes` with fused multiply-adds for the AVX2 and AVX-512 entry points.
     let start = Instant::now();
     // Written through `out` (each output stored where it is computed): returning a struct
     // literal held every output live to the end and copied it from the stack (docs/performance.md).
     let targets = accel_targets(n);
     let full = lane_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
     let half = half_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
+    let fused_sched = Scheduler {
+        fused: true,
+        ..lane_sched
+    };
+    let fused = fused_sched.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs)?;
     let batch_ops = full.ops.clone();
+    let fused_fns: Vec<&str>;
     let batch_item = {
-        let (full_k, half_k) = (full.k_binding(), half.k_binding());
+        let (full_k, half_k, fused_k) = (full.k_binding(), half.k_binding(), fused.k_binding());
         let full_lets = splices.marker(full.lets);
         let half_lets = splices.marker(half.lets);
+        fused_fns = ["mul_add", "mul_sub", "neg_mul_add"]
+            .into_iter()
+            .filter(|f| fused.lets.iter().any(|l| l.contains(&format!("F::{f}("))))
+            .collect();
+        // Formatted by prettyplease, which breaks the nested calls (the splicer breaks only
+        // at operators).
+        let fused_lets = parse_all(&fused.lets)?;
+        // Through splices, which keep the comments that `quote!` drops.
+        let mut entry = |features: &str, imp: &str| {
+            splices.marker(vec![
+                "realign_frame();".to_string(),
+                format!("// SAFETY: compiled with {features}, the instructions `{imp}` uses."),
+                format!("unsafe {{ self.forward_dynamics_fused::<{imp}>(s, u, out) }}"),
+            ])
+        };
+        let avx2_body = entry("AVX2 and FMA", "Fma256");
+        let avx512_body = entry("AVX-512F", "Fma512");
         quote! {
             /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
             /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
-            /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
-            /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
-            /// field of `out` is overwritten.
+            /// SIMD width, with bit-identical results. Built for AVX-512 it runs on all the lanes at
+            /// once; otherwise on each [`Half`] in turn (2 `f64` per SSE2 register on the default
+            /// x86-64 target). Every field of `out` is overwritten.
             pub fn forward_dynamics_batch(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
                 if cfg!(all(target_arch = "x86_64", target_feature = "avx512f")) {
                     self.forward_dynamics_lanes(s, u, out)
@@ -1076,21 +1133,24 @@ pub fn emit_module(
                 }
             }
 
-            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-            /// build target: one 256-bit register per [`Half`], bit-identical results.
+            /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 and FMA enabled (x86-64-v3),
+            /// whatever the build target: two 256-bit registers per [`Lanes`], each product fused
+            /// into the sum that reads it (rounded once, so the last bits differ from
+            /// [`Model::forward_dynamics`]).
             ///
             /// # Safety
-            /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
-            /// it from code compiled without AVX2 is therefore `unsafe`.
+            /// The CPU must support AVX2 and FMA (check with `is_x86_feature_detected!("avx2")`
+            /// and `is_x86_feature_detected!("fma")`); calling it from code compiled without them
+            /// is therefore `unsafe`.
             #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
+            #[target_feature(enable = "avx2,fma")]
             pub fn forward_dynamics_batch_avx2(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                self.forward_dynamics_half::<0>(s, u, out);
-                self.forward_dynamics_half::<1>(s, u, out);
+                #avx2_body
             }
 
             /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
-            /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+            /// build target: one 512-bit register per [`Lanes`], with fused multiply-adds as
+            /// [`BatchModel::forward_dynamics_batch_avx2`] (bit-identical to it).
             ///
             /// # Safety
             /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
@@ -1098,7 +1158,7 @@ pub fn emit_module(
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx512f")]
             pub fn forward_dynamics_batch_avx512(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
-                self.forward_dynamics_lanes(s, u, out)
+                #avx512_body
             }
 
             /// The batch body on all the lanes, inlined into the entry points.
@@ -1117,6 +1177,22 @@ pub fn emit_module(
                 #half_k
                 #half_lets
             }
+
+            /// The batch body on all the lanes with each single-use product fused into the sum
+            /// or difference that reads it, inlined into the entry points.
+            ///
+            /// # Safety
+            /// The CPU must support the instructions `F` uses, and the caller be compiled with
+            /// them.
+            #[cfg(target_arch = "x86_64")]
+            #[inline(always)]
+            #[allow(clippy::approx_constant, clippy::excessive_precision)]
+            unsafe fn forward_dynamics_fused<F: Fused>(&self, s: &StateBatch, u: &InputBatch, out: &mut AccelBatch) {
+                #fused_k
+                unsafe {
+                    #(#fused_lets)*
+                }
+            }
         }
     };
     stats.push(FunctionStats {
@@ -1125,9 +1201,9 @@ pub fn emit_module(
         lines: 0,
         micros: start.elapsed().as_micros(),
     });
-    // One AVX-512 register of lanes (8 f64, 16 f32), two AVX2 halves. Four f64 lanes on AVX2
-    // reached only 0.30x the single-state time per state; the AVX-512 body keeps 8 states in
-    // flight per instruction (docs/performance.md, batch rows).
+    // One AVX-512 register of lanes (8 f64, 16 f32), two AVX2 registers. Four f64 lanes on AVX2
+    // reached only 0.30x the single-state time per state: eight keep two states' independent
+    // work beside every operation of the dependency chain (docs/performance.md, batch rows).
     let lane_count = match scalar {
         ScalarType::F64 => 8usize,
         ScalarType::F32 => 16usize,
@@ -1416,14 +1492,18 @@ pub fn emit_module(
             }
         }
     };
+    let fused_items = fused_arith(scalar, lane_count, &fused_fns);
     let lane_items = quote! {
         /// Number of states the batch entry points evaluate at once.
         pub const LANES: usize = #lanes_n;
         /// Number of states in a [`Half`] of a batch.
         pub const HALF: usize = #half_n;
 
-        /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+        /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. One
+        /// cache line, aligned as one, so that no vector load or store of a batch field splits
+        /// across two lines.
         #[derive(Clone, Copy, Debug, PartialEq)]
+        #[repr(C, align(64))]
         pub struct Lanes(pub [Real; LANES]);
 
         impl Lanes {
@@ -1459,8 +1539,8 @@ pub fn emit_module(
 
         #lane_ops
 
-        /// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
-        /// and AVX2 entry points.
+        /// Half the lanes of a batch (`HALF` values, one AVX2 register), the unit of the default
+        /// entry point unless it is built for AVX-512.
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct Half(pub [Real; HALF]);
 
@@ -1472,6 +1552,7 @@ pub fn emit_module(
             }
             #(#half_helpers)*
         }
+        #fused_items
 
         #half_ops
 
@@ -1759,6 +1840,109 @@ pub fn emit_module(
         body
     );
     Ok(EmittedModule { source, stats })
+}
+
+/// The x86-64 items of the fused batch body: the `Fused` operations it uses (`fns`) on 256-bit
+/// (AVX2 and FMA) and 512-bit (AVX-512F) registers, and `realign_frame`.
+fn fused_arith(scalar: ScalarType, lanes: usize, fns: &[&str]) -> TokenStream {
+    let (suffix, reg256, reg512) = match scalar {
+        ScalarType::F64 => ("pd", format_ident!("__m256d"), format_ident!("__m512d")),
+        ScalarType::F32 => ("ps", format_ident!("__m256"), format_ident!("__m512")),
+    };
+    let per256 = lanes / 2;
+    let docs = |f: &str| match f {
+        "mul_add" => " `a * b + c`, rounded once.",
+        "mul_sub" => " `a * b - c`, rounded once.",
+        _ => " `c - a * b`, rounded once.",
+    };
+    let intrinsic = |f: &str| match f {
+        "mul_add" => "fmadd",
+        "mul_sub" => "fmsub",
+        _ => "fnmadd",
+    };
+    let (mut decls, mut imp256, mut imp512) = (Vec::new(), Vec::new(), Vec::new());
+    for &f in fns {
+        let (name, doc) = (format_ident!("{}", f), docs(f));
+        let i256 = format_ident!("_mm256_{}_{}", intrinsic(f), suffix);
+        let i512 = format_ident!("_mm512_{}_{}", intrinsic(f), suffix);
+        decls.push(quote! {
+            #[doc = #doc]
+            ///
+            /// # Safety
+            /// The CPU must support the implementation's instructions.
+            unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
+        });
+        imp256.push(quote! {
+            /// Sound where the CPU has FMA: the transmutes are between types of one size with
+            /// no invalid bit patterns.
+            #[inline(always)]
+            unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+                use core::arch::x86_64::{#reg256, #i256};
+                use core::mem::transmute;
+                type Regs = [#reg256; 2];
+                unsafe {
+                    let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
+                    let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
+                    let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
+                    let r: Regs = [#i256(a0, b0, c0), #i256(a1, b1, c1)];
+                    Lanes(transmute::<Regs, [Real; LANES]>(r))
+                }
+            }
+        });
+        imp512.push(quote! {
+            /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
+            /// with no invalid bit patterns.
+            #[inline(always)]
+            unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+                use core::arch::x86_64::{#reg512, #i512};
+                use core::mem::transmute;
+                unsafe {
+                    let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], #reg512>(v.0));
+                    Lanes(transmute::<#reg512, [Real; LANES]>(#i512(a, b, c)))
+                }
+            }
+        });
+    }
+    let doc256 =
+        format!(" [`Fused`] on two 256-bit registers of {per256} lanes each (AVX2 and FMA).");
+    quote! {
+        /// Fused multiply-adds on [`Lanes`], for the batch body of the entry points compiled
+        /// with FMA.
+        #[cfg(target_arch = "x86_64")]
+        trait Fused {
+            #(#decls)*
+        }
+
+        #[doc = #doc256]
+        #[cfg(target_arch = "x86_64")]
+        struct Fma256;
+
+        #[cfg(target_arch = "x86_64")]
+        impl Fused for Fma256 {
+            #(#imp256)*
+        }
+
+        /// [`Fused`] on one 512-bit register (AVX-512F).
+        #[cfg(target_arch = "x86_64")]
+        struct Fma512;
+
+        #[cfg(target_arch = "x86_64")]
+        impl Fused for Fma512 {
+            #(#imp512)*
+        }
+
+        /// Makes the entry point it is inlined into realign its stack frame to 64 bytes, so
+        /// that its spilled vector registers never straddle a cache line: unaligned, the AVX2
+        /// batch took 76 to 139 ns per call depending on the process (docs/performance.md).
+        #[cfg(target_arch = "x86_64")]
+        #[inline(always)]
+        fn realign_frame() {
+            #[repr(align(64))]
+            #[allow(dead_code)] // only its alignment matters
+            struct Line([u8; 64]);
+            core::hint::black_box(&mut Line([0; 64]));
+        }
+    }
 }
 
 /// Lines of each method in the formatted `impl Model` (from `pub fn name(` to its closing brace).

@@ -312,8 +312,11 @@ pub struct Control {
 pub const LANES: usize = 8;
 /// Number of states in a [`Half`] of a batch.
 pub const HALF: usize = 4;
-/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. One
+/// cache line, aligned as one, so that no vector load or store of a batch field splits
+/// across two lines.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
 pub struct Lanes(pub [Real; LANES]);
 impl Lanes {
     /// The same value in every lane.
@@ -428,8 +431,8 @@ impl core::ops::Neg for Lanes {
         ])
     }
 }
-/// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
-/// and AVX2 entry points.
+/// Half the lanes of a batch (`HALF` values, one AVX2 register), the unit of the default
+/// entry point unless it is built for AVX-512.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Half(pub [Real; HALF]);
 impl Half {
@@ -438,6 +441,96 @@ impl Half {
     pub const fn splat(v: Real) -> Half {
         Half([v; HALF])
     }
+}
+/// Fused multiply-adds on [`Lanes`], for the batch body of the entry points compiled
+/// with FMA.
+#[cfg(target_arch = "x86_64")]
+trait Fused {
+    /// `a * b + c`, rounded once.
+    ///
+    /// # Safety
+    /// The CPU must support the implementation's instructions.
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
+    /// `c - a * b`, rounded once.
+    ///
+    /// # Safety
+    /// The CPU must support the implementation's instructions.
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
+}
+/// [`Fused`] on two 256-bit registers of 4 lanes each (AVX2 and FMA).
+#[cfg(target_arch = "x86_64")]
+struct Fma256;
+#[cfg(target_arch = "x86_64")]
+impl Fused for Fma256 {
+    /// Sound where the CPU has FMA: the transmutes are between types of one size with
+    /// no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m256d, _mm256_fmadd_pd};
+        use core::mem::transmute;
+        type Regs = [__m256d; 2];
+        unsafe {
+            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
+            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [_mm256_fmadd_pd(a0, b0, c0), _mm256_fmadd_pd(a1, b1, c1)];
+            Lanes(transmute::<Regs, [Real; LANES]>(r))
+        }
+    }
+    /// Sound where the CPU has FMA: the transmutes are between types of one size with
+    /// no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m256d, _mm256_fnmadd_pd};
+        use core::mem::transmute;
+        type Regs = [__m256d; 2];
+        unsafe {
+            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
+            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [_mm256_fnmadd_pd(a0, b0, c0), _mm256_fnmadd_pd(a1, b1, c1)];
+            Lanes(transmute::<Regs, [Real; LANES]>(r))
+        }
+    }
+}
+/// [`Fused`] on one 512-bit register (AVX-512F).
+#[cfg(target_arch = "x86_64")]
+struct Fma512;
+#[cfg(target_arch = "x86_64")]
+impl Fused for Fma512 {
+    /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
+    /// with no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m512d, _mm512_fmadd_pd};
+        use core::mem::transmute;
+        unsafe {
+            let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], __m512d>(v.0));
+            Lanes(transmute::<__m512d, [Real; LANES]>(_mm512_fmadd_pd(a, b, c)))
+        }
+    }
+    /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
+    /// with no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m512d, _mm512_fnmadd_pd};
+        use core::mem::transmute;
+        unsafe {
+            let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], __m512d>(v.0));
+            Lanes(transmute::<__m512d, [Real; LANES]>(_mm512_fnmadd_pd(a, b, c)))
+        }
+    }
+}
+/// Makes the entry point it is inlined into realign its stack frame to 64 bytes, so
+/// that its spilled vector registers never straddle a cache line: unaligned, the AVX2
+/// batch took 76 to 139 ns per call depending on the process (docs/performance.md).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn realign_frame() {
+    #[repr(align(64))]
+    #[allow(dead_code)]
+    struct Line([u8; 64]);
+    core::hint::black_box(&mut Line([0; 64]));
 }
 impl core::ops::Add for Half {
     type Output = Half;
@@ -2647,9 +2740,9 @@ pub struct BatchModel {
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
-    /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
-    /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
-    /// field of `out` is overwritten.
+    /// SIMD width, with bit-identical results. Built for AVX-512 it runs on all the lanes at
+    /// once; otherwise on each [`Half`] in turn (2 `f64` per SSE2 register on the default
+    /// x86-64 target). Every field of `out` is overwritten.
     pub fn forward_dynamics_batch(
         &self,
         s: &StateBatch,
@@ -2663,25 +2756,30 @@ impl BatchModel {
             self.forward_dynamics_half::<1>(s, u, out);
         }
     }
-    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-    /// build target: one 256-bit register per [`Half`], bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 and FMA enabled (x86-64-v3),
+    /// whatever the build target: two 256-bit registers per [`Lanes`], each product fused
+    /// into the sum that reads it (rounded once, so the last bits differ from
+    /// [`Model::forward_dynamics`]).
     ///
     /// # Safety
-    /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
-    /// it from code compiled without AVX2 is therefore `unsafe`.
+    /// The CPU must support AVX2 and FMA (check with `is_x86_feature_detected!("avx2")`
+    /// and `is_x86_feature_detected!("fma")`); calling it from code compiled without them
+    /// is therefore `unsafe`.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub fn forward_dynamics_batch_avx2(
         &self,
         s: &StateBatch,
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_half::<0>(s, u, out);
-        self.forward_dynamics_half::<1>(s, u, out);
+        realign_frame();
+        // SAFETY: compiled with AVX2 and FMA, the instructions `Fma256` uses.
+        unsafe { self.forward_dynamics_fused::<Fma256>(s, u, out) }
     }
     /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
-    /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+    /// build target: one 512-bit register per [`Lanes`], with fused multiply-adds as
+    /// [`BatchModel::forward_dynamics_batch_avx2`] (bit-identical to it).
     ///
     /// # Safety
     /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
@@ -2694,7 +2792,9 @@ impl BatchModel {
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_lanes(s, u, out)
+        realign_frame();
+        // SAFETY: compiled with AVX-512F, the instructions `Fma512` uses.
+        unsafe { self.forward_dynamics_fused::<Fma512>(s, u, out) }
     }
     /// The batch body on all the lanes, inlined into the entry points.
     #[inline(always)]
@@ -2795,5 +2895,91 @@ impl BatchModel {
         out.qdd[0][0].set_half::<H>(t21);
         out.omega_dot[0][1].set_half::<H>(s.q[0][2].half::<H>() * t21 - s.q[0][0].half::<H>() * t19);
         out.omega_dot[0][2].set_half::<H>(s.q[0][0].half::<H>() * t20 - s.q[0][1].half::<H>() * t21);
+    }
+    /// The batch body on all the lanes with each single-use product fused into the sum
+    /// or difference that reads it, inlined into the entry points.
+    ///
+    /// # Safety
+    /// The CPU must support the instructions `F` uses, and the caller be compiled with
+    /// them.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    unsafe fn forward_dynamics_fused<F: Fused>(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        let k = &self.k;
+        unsafe {
+            let t1: Lanes = F::mul_add(
+                s.omega[0][2],
+                s.omega[0][2],
+                F::mul_add(s.omega[0][1], s.omega[0][1], s.omega[0][0] * s.omega[0][0]),
+            );
+            let t2: Lanes = u.f * k[11]
+                * F::mul_add(
+                    s.r[2][2],
+                    s.q[0][2],
+                    F::mul_add(s.r[1][2], s.q[0][1], s.r[0][2] * s.q[0][0]),
+                );
+            let tension_0: Lanes = F::mul_add(k[10], t1, t2) * k[13];
+            out.tension[0] = tension_0;
+            let t3: Lanes = s.q[0][0] * tension_0;
+            let t4: Lanes = k[11] * F::neg_mul_add(s.r[0][2], u.f, t3);
+            out.xdd[0] = t4;
+            let t5: Lanes = s.q[0][1] * tension_0;
+            let t6: Lanes = k[11] * F::neg_mul_add(s.r[1][2], u.f, t5);
+            out.xdd[1] = t6;
+            let t7: Lanes = s.q[0][2] * tension_0;
+            let t8: Lanes = k[11] * F::neg_mul_add(s.r[2][2], u.f, t7);
+            out.xdd[2] = k[9] + t8;
+            let t9: Lanes = F::mul_add(
+                k[8],
+                s.big_omega[2],
+                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+            );
+            let t10: Lanes = F::mul_add(
+                k[5],
+                s.big_omega[2],
+                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+            );
+            let t11: Lanes = u.moment[0]
+                - F::neg_mul_add(s.big_omega[2], t10, s.big_omega[1] * t9);
+            let t12: Lanes = F::mul_add(
+                k[2],
+                s.big_omega[2],
+                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+            );
+            let t13: Lanes = u.moment[1]
+                - F::neg_mul_add(s.big_omega[0], t9, s.big_omega[2] * t12);
+            let t14: Lanes = u.moment[2]
+                - F::neg_mul_add(s.big_omega[1], t12, s.big_omega[0] * t10);
+            out.big_omega_dot[0] = F::mul_add(
+                t14,
+                k[17],
+                F::mul_add(t13, k[16], t11 * k[15]),
+            );
+            out.big_omega_dot[1] = F::mul_add(
+                t14,
+                k[20],
+                F::mul_add(t13, k[19], t11 * k[18]),
+            );
+            out.big_omega_dot[2] = F::mul_add(
+                t14,
+                k[23],
+                F::mul_add(t13, k[22], t11 * k[21]),
+            );
+            let t15: Lanes = k[14] * (-(k[12] * t7) - t8);
+            out.qdd[0][2] = t15;
+            let t16: Lanes = k[14] * (-(k[12] * t5) - t6);
+            out.qdd[0][1] = t16;
+            out.omega_dot[0][0] = F::neg_mul_add(s.q[0][2], t16, s.q[0][1] * t15);
+            let t17: Lanes = k[14] * (-(k[12] * t3) - t4);
+            out.qdd[0][0] = t17;
+            out.omega_dot[0][1] = F::neg_mul_add(s.q[0][0], t15, s.q[0][2] * t17);
+            out.omega_dot[0][2] = F::neg_mul_add(s.q[0][1], t17, s.q[0][0] * t16);
+        }
     }
 }

@@ -322,8 +322,11 @@ pub struct Control {
 pub const LANES: usize = 8;
 /// Number of states in a [`Half`] of a batch.
 pub const HALF: usize = 4;
-/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. One
+/// cache line, aligned as one, so that no vector load or store of a batch field splits
+/// across two lines.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
 pub struct Lanes(pub [Real; LANES]);
 impl Lanes {
     /// The same value in every lane.
@@ -438,8 +441,8 @@ impl core::ops::Neg for Lanes {
         ])
     }
 }
-/// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
-/// and AVX2 entry points.
+/// Half the lanes of a batch (`HALF` values, one AVX2 register), the unit of the default
+/// entry point unless it is built for AVX-512.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Half(pub [Real; HALF]);
 impl Half {
@@ -448,6 +451,96 @@ impl Half {
     pub const fn splat(v: Real) -> Half {
         Half([v; HALF])
     }
+}
+/// Fused multiply-adds on [`Lanes`], for the batch body of the entry points compiled
+/// with FMA.
+#[cfg(target_arch = "x86_64")]
+trait Fused {
+    /// `a * b + c`, rounded once.
+    ///
+    /// # Safety
+    /// The CPU must support the implementation's instructions.
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
+    /// `c - a * b`, rounded once.
+    ///
+    /// # Safety
+    /// The CPU must support the implementation's instructions.
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
+}
+/// [`Fused`] on two 256-bit registers of 4 lanes each (AVX2 and FMA).
+#[cfg(target_arch = "x86_64")]
+struct Fma256;
+#[cfg(target_arch = "x86_64")]
+impl Fused for Fma256 {
+    /// Sound where the CPU has FMA: the transmutes are between types of one size with
+    /// no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m256d, _mm256_fmadd_pd};
+        use core::mem::transmute;
+        type Regs = [__m256d; 2];
+        unsafe {
+            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
+            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [_mm256_fmadd_pd(a0, b0, c0), _mm256_fmadd_pd(a1, b1, c1)];
+            Lanes(transmute::<Regs, [Real; LANES]>(r))
+        }
+    }
+    /// Sound where the CPU has FMA: the transmutes are between types of one size with
+    /// no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m256d, _mm256_fnmadd_pd};
+        use core::mem::transmute;
+        type Regs = [__m256d; 2];
+        unsafe {
+            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
+            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [_mm256_fnmadd_pd(a0, b0, c0), _mm256_fnmadd_pd(a1, b1, c1)];
+            Lanes(transmute::<Regs, [Real; LANES]>(r))
+        }
+    }
+}
+/// [`Fused`] on one 512-bit register (AVX-512F).
+#[cfg(target_arch = "x86_64")]
+struct Fma512;
+#[cfg(target_arch = "x86_64")]
+impl Fused for Fma512 {
+    /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
+    /// with no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m512d, _mm512_fmadd_pd};
+        use core::mem::transmute;
+        unsafe {
+            let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], __m512d>(v.0));
+            Lanes(transmute::<__m512d, [Real; LANES]>(_mm512_fmadd_pd(a, b, c)))
+        }
+    }
+    /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
+    /// with no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m512d, _mm512_fnmadd_pd};
+        use core::mem::transmute;
+        unsafe {
+            let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], __m512d>(v.0));
+            Lanes(transmute::<__m512d, [Real; LANES]>(_mm512_fnmadd_pd(a, b, c)))
+        }
+    }
+}
+/// Makes the entry point it is inlined into realign its stack frame to 64 bytes, so
+/// that its spilled vector registers never straddle a cache line: unaligned, the AVX2
+/// batch took 76 to 139 ns per call depending on the process (docs/performance.md).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn realign_frame() {
+    #[repr(align(64))]
+    #[allow(dead_code)]
+    struct Line([u8; 64]);
+    core::hint::black_box(&mut Line([0; 64]));
 }
 impl core::ops::Add for Half {
     type Output = Half;
@@ -4771,9 +4864,9 @@ pub struct BatchModel {
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
-    /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
-    /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
-    /// field of `out` is overwritten.
+    /// SIMD width, with bit-identical results. Built for AVX-512 it runs on all the lanes at
+    /// once; otherwise on each [`Half`] in turn (2 `f64` per SSE2 register on the default
+    /// x86-64 target). Every field of `out` is overwritten.
     pub fn forward_dynamics_batch(
         &self,
         s: &StateBatch,
@@ -4787,25 +4880,30 @@ impl BatchModel {
             self.forward_dynamics_half::<1>(s, u, out);
         }
     }
-    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-    /// build target: one 256-bit register per [`Half`], bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 and FMA enabled (x86-64-v3),
+    /// whatever the build target: two 256-bit registers per [`Lanes`], each product fused
+    /// into the sum that reads it (rounded once, so the last bits differ from
+    /// [`Model::forward_dynamics`]).
     ///
     /// # Safety
-    /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
-    /// it from code compiled without AVX2 is therefore `unsafe`.
+    /// The CPU must support AVX2 and FMA (check with `is_x86_feature_detected!("avx2")`
+    /// and `is_x86_feature_detected!("fma")`); calling it from code compiled without them
+    /// is therefore `unsafe`.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub fn forward_dynamics_batch_avx2(
         &self,
         s: &StateBatch,
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_half::<0>(s, u, out);
-        self.forward_dynamics_half::<1>(s, u, out);
+        realign_frame();
+        // SAFETY: compiled with AVX2 and FMA, the instructions `Fma256` uses.
+        unsafe { self.forward_dynamics_fused::<Fma256>(s, u, out) }
     }
     /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
-    /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+    /// build target: one 512-bit register per [`Lanes`], with fused multiply-adds as
+    /// [`BatchModel::forward_dynamics_batch_avx2`] (bit-identical to it).
     ///
     /// # Safety
     /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
@@ -4818,7 +4916,9 @@ impl BatchModel {
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_lanes(s, u, out)
+        realign_frame();
+        // SAFETY: compiled with AVX-512F, the instructions `Fma512` uses.
+        unsafe { self.forward_dynamics_fused::<Fma512>(s, u, out) }
     }
     /// The batch body on all the lanes, inlined into the entry points.
     #[inline(always)]
@@ -5015,5 +5115,153 @@ impl BatchModel {
         out.qdd[2][0].set_half::<H>(t49);
         out.omega_dot[2][1].set_half::<H>(s.q[2][2].half::<H>() * t49 - s.q[2][0].half::<H>() * t47);
         out.omega_dot[2][2].set_half::<H>(s.q[2][0].half::<H>() * t48 - s.q[2][1].half::<H>() * t49);
+    }
+    /// The batch body on all the lanes with each single-use product fused into the sum
+    /// or difference that reads it, inlined into the entry points.
+    ///
+    /// # Safety
+    /// The CPU must support the instructions `F` uses, and the caller be compiled with
+    /// them.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    unsafe fn forward_dynamics_fused<F: Fused>(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        let k = &self.k;
+        unsafe {
+            let t1: Lanes = F::mul_add(
+                s.omega[0][2],
+                s.omega[0][2],
+                F::mul_add(s.omega[0][1], s.omega[0][1], s.omega[0][0] * s.omega[0][0]),
+            );
+            let t2: Lanes = u.f * k[13]
+                * F::mul_add(
+                    s.r[2][2],
+                    s.q[0][2],
+                    F::mul_add(s.r[1][2], s.q[0][1], s.r[0][2] * s.q[0][0]),
+                );
+            let t3: Lanes = F::mul_add(k[10], t1, t2);
+            let t4: Lanes = k[14]
+                * F::mul_add(
+                    s.q[0][2],
+                    s.q[1][2],
+                    F::mul_add(s.q[0][1], s.q[1][1], s.q[0][0] * s.q[1][0]),
+                );
+            let t5: Lanes = t4 * k[18];
+            let t6: Lanes = F::mul_add(
+                s.omega[1][2],
+                s.omega[1][2],
+                F::mul_add(s.omega[1][1], s.omega[1][1], s.omega[1][0] * s.omega[1][0]),
+            );
+            let t7: Lanes = F::mul_add(
+                s.omega[2][2],
+                s.omega[2][2],
+                F::mul_add(s.omega[2][1], s.omega[2][1], s.omega[2][0] * s.omega[2][0]),
+            );
+            let t8: Lanes = k[12] * t7;
+            let t9: Lanes = k[15]
+                * F::mul_add(
+                    s.q[1][2],
+                    s.q[2][2],
+                    F::mul_add(s.q[1][1], s.q[2][1], s.q[1][0] * s.q[2][0]),
+                );
+            let t10: Lanes = t9 * k[19];
+            let tension_1: Lanes = F::mul_add(t8, t10, F::mul_add(t3, t5, k[11] * t6))
+                * (Lanes::splat(1.0)
+                    / F::neg_mul_add(t9, t10, F::neg_mul_add(t4, t5, k[17])));
+            out.tension[1] = tension_1;
+            let tension_0: Lanes = F::mul_add(t5, tension_1, t3 * k[18]);
+            out.tension[0] = tension_0;
+            let t11: Lanes = s.q[0][0] * tension_0;
+            let t12: Lanes = k[13] * F::neg_mul_add(s.r[0][2], u.f, t11);
+            out.xdd[0] = t12;
+            let t13: Lanes = s.q[0][1] * tension_0;
+            let t14: Lanes = k[13] * F::neg_mul_add(s.r[1][2], u.f, t13);
+            out.xdd[1] = t14;
+            let t15: Lanes = s.q[0][2] * tension_0;
+            let t16: Lanes = k[13] * F::neg_mul_add(s.r[2][2], u.f, t15);
+            out.xdd[2] = k[9] + t16;
+            let t17: Lanes = F::mul_add(
+                k[8],
+                s.big_omega[2],
+                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+            );
+            let t18: Lanes = F::mul_add(
+                k[5],
+                s.big_omega[2],
+                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+            );
+            let t19: Lanes = u.moment[0]
+                - F::neg_mul_add(s.big_omega[2], t18, s.big_omega[1] * t17);
+            let t20: Lanes = F::mul_add(
+                k[2],
+                s.big_omega[2],
+                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+            );
+            let t21: Lanes = u.moment[1]
+                - F::neg_mul_add(s.big_omega[0], t17, s.big_omega[2] * t20);
+            let t22: Lanes = u.moment[2]
+                - F::neg_mul_add(s.big_omega[1], t20, s.big_omega[0] * t18);
+            out.big_omega_dot[0] = F::mul_add(
+                t22,
+                k[25],
+                F::mul_add(t21, k[24], t19 * k[23]),
+            );
+            out.big_omega_dot[1] = F::mul_add(
+                t22,
+                k[28],
+                F::mul_add(t21, k[27], t19 * k[26]),
+            );
+            out.big_omega_dot[2] = F::mul_add(
+                t22,
+                k[31],
+                F::mul_add(t21, k[30], t19 * k[29]),
+            );
+            let t23: Lanes = s.q[1][2] * tension_1;
+            let t24: Lanes = k[14] * (t23 - t15);
+            let t25: Lanes = k[20] * (t24 - t16);
+            out.qdd[0][2] = t25;
+            let t26: Lanes = s.q[1][1] * tension_1;
+            let t27: Lanes = k[14] * (t26 - t13);
+            let t28: Lanes = k[20] * (t27 - t14);
+            out.qdd[0][1] = t28;
+            out.omega_dot[0][0] = F::neg_mul_add(s.q[0][2], t28, s.q[0][1] * t25);
+            let t29: Lanes = s.q[1][0] * tension_1;
+            let t30: Lanes = k[14] * (t29 - t11);
+            let t31: Lanes = k[20] * (t30 - t12);
+            out.qdd[0][0] = t31;
+            out.omega_dot[0][1] = F::neg_mul_add(s.q[0][0], t25, s.q[0][2] * t31);
+            out.omega_dot[0][2] = F::neg_mul_add(s.q[0][1], t31, s.q[0][0] * t28);
+            let tension_2: Lanes = F::mul_add(t10, tension_1, t8 * k[19]);
+            out.tension[2] = tension_2;
+            let t32: Lanes = s.q[2][2] * tension_2;
+            let t33: Lanes = k[15] * (t32 - t23);
+            let t34: Lanes = k[21] * (t33 - t24);
+            out.qdd[1][2] = t34;
+            let t35: Lanes = s.q[2][1] * tension_2;
+            let t36: Lanes = k[15] * (t35 - t26);
+            let t37: Lanes = k[21] * (t36 - t27);
+            out.qdd[1][1] = t37;
+            out.omega_dot[1][0] = F::neg_mul_add(s.q[1][2], t37, s.q[1][1] * t34);
+            let t38: Lanes = s.q[2][0] * tension_2;
+            let t39: Lanes = k[15] * (t38 - t29);
+            let t40: Lanes = k[21] * (t39 - t30);
+            out.qdd[1][0] = t40;
+            out.omega_dot[1][1] = F::neg_mul_add(s.q[1][0], t34, s.q[1][2] * t40);
+            out.omega_dot[1][2] = F::neg_mul_add(s.q[1][1], t40, s.q[1][0] * t37);
+            let t41: Lanes = k[22] * (-(k[16] * t32) - t33);
+            out.qdd[2][2] = t41;
+            let t42: Lanes = k[22] * (-(k[16] * t35) - t36);
+            out.qdd[2][1] = t42;
+            out.omega_dot[2][0] = F::neg_mul_add(s.q[2][2], t42, s.q[2][1] * t41);
+            let t43: Lanes = k[22] * (-(k[16] * t38) - t39);
+            out.qdd[2][0] = t43;
+            out.omega_dot[2][1] = F::neg_mul_add(s.q[2][0], t41, s.q[2][2] * t43);
+            out.omega_dot[2][2] = F::neg_mul_add(s.q[2][1], t43, s.q[2][0] * t42);
+        }
     }
 }

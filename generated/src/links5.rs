@@ -332,8 +332,11 @@ pub struct Control {
 pub const LANES: usize = 8;
 /// Number of states in a [`Half`] of a batch.
 pub const HALF: usize = 4;
-/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD.
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. One
+/// cache line, aligned as one, so that no vector load or store of a batch field splits
+/// across two lines.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
 pub struct Lanes(pub [Real; LANES]);
 impl Lanes {
     /// The same value in every lane.
@@ -448,8 +451,8 @@ impl core::ops::Neg for Lanes {
         ])
     }
 }
-/// Half the lanes of a batch: one AVX2 register (`HALF` values), the unit of the SSE2
-/// and AVX2 entry points.
+/// Half the lanes of a batch (`HALF` values, one AVX2 register), the unit of the default
+/// entry point unless it is built for AVX-512.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Half(pub [Real; HALF]);
 impl Half {
@@ -458,6 +461,96 @@ impl Half {
     pub const fn splat(v: Real) -> Half {
         Half([v; HALF])
     }
+}
+/// Fused multiply-adds on [`Lanes`], for the batch body of the entry points compiled
+/// with FMA.
+#[cfg(target_arch = "x86_64")]
+trait Fused {
+    /// `a * b + c`, rounded once.
+    ///
+    /// # Safety
+    /// The CPU must support the implementation's instructions.
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
+    /// `c - a * b`, rounded once.
+    ///
+    /// # Safety
+    /// The CPU must support the implementation's instructions.
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
+}
+/// [`Fused`] on two 256-bit registers of 4 lanes each (AVX2 and FMA).
+#[cfg(target_arch = "x86_64")]
+struct Fma256;
+#[cfg(target_arch = "x86_64")]
+impl Fused for Fma256 {
+    /// Sound where the CPU has FMA: the transmutes are between types of one size with
+    /// no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m256d, _mm256_fmadd_pd};
+        use core::mem::transmute;
+        type Regs = [__m256d; 2];
+        unsafe {
+            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
+            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [_mm256_fmadd_pd(a0, b0, c0), _mm256_fmadd_pd(a1, b1, c1)];
+            Lanes(transmute::<Regs, [Real; LANES]>(r))
+        }
+    }
+    /// Sound where the CPU has FMA: the transmutes are between types of one size with
+    /// no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m256d, _mm256_fnmadd_pd};
+        use core::mem::transmute;
+        type Regs = [__m256d; 2];
+        unsafe {
+            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
+            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [_mm256_fnmadd_pd(a0, b0, c0), _mm256_fnmadd_pd(a1, b1, c1)];
+            Lanes(transmute::<Regs, [Real; LANES]>(r))
+        }
+    }
+}
+/// [`Fused`] on one 512-bit register (AVX-512F).
+#[cfg(target_arch = "x86_64")]
+struct Fma512;
+#[cfg(target_arch = "x86_64")]
+impl Fused for Fma512 {
+    /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
+    /// with no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m512d, _mm512_fmadd_pd};
+        use core::mem::transmute;
+        unsafe {
+            let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], __m512d>(v.0));
+            Lanes(transmute::<__m512d, [Real; LANES]>(_mm512_fmadd_pd(a, b, c)))
+        }
+    }
+    /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
+    /// with no invalid bit patterns.
+    #[inline(always)]
+    unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
+        use core::arch::x86_64::{__m512d, _mm512_fnmadd_pd};
+        use core::mem::transmute;
+        unsafe {
+            let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], __m512d>(v.0));
+            Lanes(transmute::<__m512d, [Real; LANES]>(_mm512_fnmadd_pd(a, b, c)))
+        }
+    }
+}
+/// Makes the entry point it is inlined into realign its stack frame to 64 bytes, so
+/// that its spilled vector registers never straddle a cache line: unaligned, the AVX2
+/// batch took 76 to 139 ns per call depending on the process (docs/performance.md).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn realign_frame() {
+    #[repr(align(64))]
+    #[allow(dead_code)]
+    struct Line([u8; 64]);
+    core::hint::black_box(&mut Line([0; 64]));
 }
 impl core::ops::Add for Half {
     type Output = Half;
@@ -7416,9 +7509,9 @@ pub struct BatchModel {
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of
     /// arrays: the same straight-line code on lanes, which LLVM vectorizes for the target's
-    /// SIMD width. Built for AVX-512 it runs on all the lanes at once; otherwise on each
-    /// [`Half`] in turn (2 `f64` per SSE2 register on the default x86-64 target). Every
-    /// field of `out` is overwritten.
+    /// SIMD width, with bit-identical results. Built for AVX-512 it runs on all the lanes at
+    /// once; otherwise on each [`Half`] in turn (2 `f64` per SSE2 register on the default
+    /// x86-64 target). Every field of `out` is overwritten.
     pub fn forward_dynamics_batch(
         &self,
         s: &StateBatch,
@@ -7432,25 +7525,30 @@ impl BatchModel {
             self.forward_dynamics_half::<1>(s, u, out);
         }
     }
-    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 enabled, whatever the
-    /// build target: one 256-bit register per [`Half`], bit-identical results.
+    /// [`BatchModel::forward_dynamics_batch`] compiled with AVX2 and FMA enabled (x86-64-v3),
+    /// whatever the build target: two 256-bit registers per [`Lanes`], each product fused
+    /// into the sum that reads it (rounded once, so the last bits differ from
+    /// [`Model::forward_dynamics`]).
     ///
     /// # Safety
-    /// The CPU must support AVX2 (check with `is_x86_feature_detected!("avx2")`); calling
-    /// it from code compiled without AVX2 is therefore `unsafe`.
+    /// The CPU must support AVX2 and FMA (check with `is_x86_feature_detected!("avx2")`
+    /// and `is_x86_feature_detected!("fma")`); calling it from code compiled without them
+    /// is therefore `unsafe`.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub fn forward_dynamics_batch_avx2(
         &self,
         s: &StateBatch,
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_half::<0>(s, u, out);
-        self.forward_dynamics_half::<1>(s, u, out);
+        realign_frame();
+        // SAFETY: compiled with AVX2 and FMA, the instructions `Fma256` uses.
+        unsafe { self.forward_dynamics_fused::<Fma256>(s, u, out) }
     }
     /// [`BatchModel::forward_dynamics_batch`] compiled with AVX-512F enabled, whatever the
-    /// build target: one 512-bit register per [`Lanes`], bit-identical results.
+    /// build target: one 512-bit register per [`Lanes`], with fused multiply-adds as
+    /// [`BatchModel::forward_dynamics_batch_avx2`] (bit-identical to it).
     ///
     /// # Safety
     /// The CPU must support AVX-512F (check with `is_x86_feature_detected!("avx512f")`);
@@ -7463,7 +7561,9 @@ impl BatchModel {
         u: &InputBatch,
         out: &mut AccelBatch,
     ) {
-        self.forward_dynamics_lanes(s, u, out)
+        realign_frame();
+        // SAFETY: compiled with AVX-512F, the instructions `Fma512` uses.
+        unsafe { self.forward_dynamics_fused::<Fma512>(s, u, out) }
     }
     /// The batch body on all the lanes, inlined into the entry points.
     #[inline(always)]
@@ -7761,5 +7861,215 @@ impl BatchModel {
         out.qdd[4][0].set_half::<H>(t79);
         out.omega_dot[4][1].set_half::<H>(s.q[4][2].half::<H>() * t79 - s.q[4][0].half::<H>() * t77);
         out.omega_dot[4][2].set_half::<H>(s.q[4][0].half::<H>() * t78 - s.q[4][1].half::<H>() * t79);
+    }
+    /// The batch body on all the lanes with each single-use product fused into the sum
+    /// or difference that reads it, inlined into the entry points.
+    ///
+    /// # Safety
+    /// The CPU must support the instructions `F` uses, and the caller be compiled with
+    /// them.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    unsafe fn forward_dynamics_fused<F: Fused>(
+        &self,
+        s: &StateBatch,
+        u: &InputBatch,
+        out: &mut AccelBatch,
+    ) {
+        let k = &self.k;
+        unsafe {
+            let t1: Lanes = F::mul_add(
+                s.omega[0][2],
+                s.omega[0][2],
+                F::mul_add(s.omega[0][1], s.omega[0][1], s.omega[0][0] * s.omega[0][0]),
+            );
+            let t2: Lanes = u.f * k[15]
+                * F::mul_add(
+                    s.r[2][2],
+                    s.q[0][2],
+                    F::mul_add(s.r[1][2], s.q[0][1], s.r[0][2] * s.q[0][0]),
+                );
+            let t3: Lanes = F::mul_add(k[10], t1, t2);
+            let t4: Lanes = k[16]
+                * F::mul_add(
+                    s.q[0][2],
+                    s.q[1][2],
+                    F::mul_add(s.q[0][1], s.q[1][1], s.q[0][0] * s.q[1][0]),
+                );
+            let t5: Lanes = t4 * k[24];
+            let t6: Lanes = F::mul_add(
+                s.omega[1][2],
+                s.omega[1][2],
+                F::mul_add(s.omega[1][1], s.omega[1][1], s.omega[1][0] * s.omega[1][0]),
+            );
+            let t7: Lanes = F::mul_add(t3, t5, k[11] * t6);
+            let t8: Lanes = Lanes::splat(1.0) / F::neg_mul_add(t4, t5, k[21]);
+            let t9: Lanes = k[17]
+                * F::mul_add(
+                    s.q[1][2],
+                    s.q[2][2],
+                    F::mul_add(s.q[1][1], s.q[2][1], s.q[1][0] * s.q[2][0]),
+                );
+            let t10: Lanes = t9 * t8;
+            let t11: Lanes = F::mul_add(
+                s.omega[2][2],
+                s.omega[2][2],
+                F::mul_add(s.omega[2][1], s.omega[2][1], s.omega[2][0] * s.omega[2][0]),
+            );
+            let t12: Lanes = F::mul_add(
+                s.omega[3][2],
+                s.omega[3][2],
+                F::mul_add(s.omega[3][1], s.omega[3][1], s.omega[3][0] * s.omega[3][0]),
+            );
+            let t13: Lanes = F::mul_add(
+                s.omega[4][2],
+                s.omega[4][2],
+                F::mul_add(s.omega[4][1], s.omega[4][1], s.omega[4][0] * s.omega[4][0]),
+            );
+            let t14: Lanes = k[14] * t13;
+            let t15: Lanes = k[19]
+                * F::mul_add(
+                    s.q[3][2],
+                    s.q[4][2],
+                    F::mul_add(s.q[3][1], s.q[4][1], s.q[3][0] * s.q[4][0]),
+                );
+            let t16: Lanes = t15 * k[25];
+            let t17: Lanes = F::mul_add(t14, t16, k[13] * t12);
+            let t18: Lanes = k[18]
+                * F::mul_add(
+                    s.q[2][2],
+                    s.q[3][2],
+                    F::mul_add(s.q[2][1], s.q[3][1], s.q[2][0] * s.q[3][0]),
+                );
+            let t19: Lanes = Lanes::splat(1.0) / F::neg_mul_add(t15, t16, k[23]);
+            let t20: Lanes = t18 * t19;
+            let tension_2: Lanes = F::mul_add(t17, t20, F::mul_add(t7, t10, k[12] * t11))
+                * (Lanes::splat(1.0)
+                    / F::neg_mul_add(t18, t20, F::neg_mul_add(t9, t10, k[22])));
+            out.tension[2] = tension_2;
+            let tension_1: Lanes = F::mul_add(t10, tension_2, t7 * t8);
+            out.tension[1] = tension_1;
+            let tension_0: Lanes = F::mul_add(t5, tension_1, t3 * k[24]);
+            out.tension[0] = tension_0;
+            let t21: Lanes = s.q[0][0] * tension_0;
+            let t22: Lanes = k[15] * F::neg_mul_add(s.r[0][2], u.f, t21);
+            out.xdd[0] = t22;
+            let t23: Lanes = s.q[0][1] * tension_0;
+            let t24: Lanes = k[15] * F::neg_mul_add(s.r[1][2], u.f, t23);
+            out.xdd[1] = t24;
+            let t25: Lanes = s.q[0][2] * tension_0;
+            let t26: Lanes = k[15] * F::neg_mul_add(s.r[2][2], u.f, t25);
+            out.xdd[2] = k[9] + t26;
+            let t27: Lanes = F::mul_add(
+                k[8],
+                s.big_omega[2],
+                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+            );
+            let t28: Lanes = F::mul_add(
+                k[5],
+                s.big_omega[2],
+                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+            );
+            let t29: Lanes = u.moment[0]
+                - F::neg_mul_add(s.big_omega[2], t28, s.big_omega[1] * t27);
+            let t30: Lanes = F::mul_add(
+                k[2],
+                s.big_omega[2],
+                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+            );
+            let t31: Lanes = u.moment[1]
+                - F::neg_mul_add(s.big_omega[0], t27, s.big_omega[2] * t30);
+            let t32: Lanes = u.moment[2]
+                - F::neg_mul_add(s.big_omega[1], t30, s.big_omega[0] * t28);
+            out.big_omega_dot[0] = F::mul_add(
+                t32,
+                k[33],
+                F::mul_add(t31, k[32], t29 * k[31]),
+            );
+            out.big_omega_dot[1] = F::mul_add(
+                t32,
+                k[36],
+                F::mul_add(t31, k[35], t29 * k[34]),
+            );
+            out.big_omega_dot[2] = F::mul_add(
+                t32,
+                k[39],
+                F::mul_add(t31, k[38], t29 * k[37]),
+            );
+            let t33: Lanes = s.q[1][2] * tension_1;
+            let t34: Lanes = k[16] * (t33 - t25);
+            let t35: Lanes = k[26] * (t34 - t26);
+            out.qdd[0][2] = t35;
+            let t36: Lanes = s.q[1][1] * tension_1;
+            let t37: Lanes = k[16] * (t36 - t23);
+            let t38: Lanes = k[26] * (t37 - t24);
+            out.qdd[0][1] = t38;
+            out.omega_dot[0][0] = F::neg_mul_add(s.q[0][2], t38, s.q[0][1] * t35);
+            let t39: Lanes = s.q[1][0] * tension_1;
+            let t40: Lanes = k[16] * (t39 - t21);
+            let t41: Lanes = k[26] * (t40 - t22);
+            out.qdd[0][0] = t41;
+            out.omega_dot[0][1] = F::neg_mul_add(s.q[0][0], t35, s.q[0][2] * t41);
+            out.omega_dot[0][2] = F::neg_mul_add(s.q[0][1], t41, s.q[0][0] * t38);
+            let t42: Lanes = s.q[2][2] * tension_2;
+            let t43: Lanes = k[17] * (t42 - t33);
+            let t44: Lanes = k[27] * (t43 - t34);
+            out.qdd[1][2] = t44;
+            let t45: Lanes = s.q[2][1] * tension_2;
+            let t46: Lanes = k[17] * (t45 - t36);
+            let t47: Lanes = k[27] * (t46 - t37);
+            out.qdd[1][1] = t47;
+            out.omega_dot[1][0] = F::neg_mul_add(s.q[1][2], t47, s.q[1][1] * t44);
+            let t48: Lanes = s.q[2][0] * tension_2;
+            let t49: Lanes = k[17] * (t48 - t39);
+            let t50: Lanes = k[27] * (t49 - t40);
+            out.qdd[1][0] = t50;
+            out.omega_dot[1][1] = F::neg_mul_add(s.q[1][0], t44, s.q[1][2] * t50);
+            out.omega_dot[1][2] = F::neg_mul_add(s.q[1][1], t50, s.q[1][0] * t47);
+            let tension_3: Lanes = F::mul_add(t20, tension_2, t17 * t19);
+            out.tension[3] = tension_3;
+            let t51: Lanes = s.q[3][2] * tension_3;
+            let t52: Lanes = k[18] * (t51 - t42);
+            let t53: Lanes = k[28] * (t52 - t43);
+            out.qdd[2][2] = t53;
+            let t54: Lanes = s.q[3][1] * tension_3;
+            let t55: Lanes = k[18] * (t54 - t45);
+            let t56: Lanes = k[28] * (t55 - t46);
+            out.qdd[2][1] = t56;
+            out.omega_dot[2][0] = F::neg_mul_add(s.q[2][2], t56, s.q[2][1] * t53);
+            let t57: Lanes = s.q[3][0] * tension_3;
+            let t58: Lanes = k[18] * (t57 - t48);
+            let t59: Lanes = k[28] * (t58 - t49);
+            out.qdd[2][0] = t59;
+            out.omega_dot[2][1] = F::neg_mul_add(s.q[2][0], t53, s.q[2][2] * t59);
+            out.omega_dot[2][2] = F::neg_mul_add(s.q[2][1], t59, s.q[2][0] * t56);
+            let tension_4: Lanes = F::mul_add(t16, tension_3, t14 * k[25]);
+            out.tension[4] = tension_4;
+            let t60: Lanes = s.q[4][2] * tension_4;
+            let t61: Lanes = k[19] * (t60 - t51);
+            let t62: Lanes = k[29] * (t61 - t52);
+            out.qdd[3][2] = t62;
+            let t63: Lanes = s.q[4][1] * tension_4;
+            let t64: Lanes = k[19] * (t63 - t54);
+            let t65: Lanes = k[29] * (t64 - t55);
+            out.qdd[3][1] = t65;
+            out.omega_dot[3][0] = F::neg_mul_add(s.q[3][2], t65, s.q[3][1] * t62);
+            let t66: Lanes = s.q[4][0] * tension_4;
+            let t67: Lanes = k[19] * (t66 - t57);
+            let t68: Lanes = k[29] * (t67 - t58);
+            out.qdd[3][0] = t68;
+            out.omega_dot[3][1] = F::neg_mul_add(s.q[3][0], t62, s.q[3][2] * t68);
+            out.omega_dot[3][2] = F::neg_mul_add(s.q[3][1], t68, s.q[3][0] * t65);
+            let t69: Lanes = k[30] * (-(k[20] * t60) - t61);
+            out.qdd[4][2] = t69;
+            let t70: Lanes = k[30] * (-(k[20] * t63) - t64);
+            out.qdd[4][1] = t70;
+            out.omega_dot[4][0] = F::neg_mul_add(s.q[4][2], t70, s.q[4][1] * t69);
+            let t71: Lanes = k[30] * (-(k[20] * t66) - t67);
+            out.qdd[4][0] = t71;
+            out.omega_dot[4][1] = F::neg_mul_add(s.q[4][0], t69, s.q[4][2] * t71);
+            out.omega_dot[4][2] = F::neg_mul_add(s.q[4][1], t71, s.q[4][0] * t70);
+        }
     }
 }

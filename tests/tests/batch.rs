@@ -1,6 +1,7 @@
-//! The batch (structure-of-arrays) entry points, portable, AVX2 and AVX-512, compute lane by lane
-//! exactly what the single-state function computes: the same operations in the same order, bit
-//! for bit.
+//! The batch (structure-of-arrays) entry points compute lane by lane what the single-state
+//! function computes: the portable one bit for bit (the same operations in the same order), the
+//! AVX2 and AVX-512 ones with fused multiply-adds, bit for bit like each other and to rounding
+//! like the single state.
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
@@ -11,8 +12,14 @@ fn to_state(s: &quadcable_verify::State) -> m::State {
     quadcable_tests::generated_state!(links5, f64, s)
 }
 
+/// Whether `a` is `b` to within `1e-11` of the largest entry of `b`.
+fn close(a: &[f64], b: &[f64]) -> bool {
+    let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-11 * scale)
+}
+
 #[test]
-fn batch_lanes_equal_single_state_results_bitwise() {
+fn batch_lanes_equal_single_state_results() {
     let mut runner = TestRunner::deterministic();
     let p = m::Params {
         m: 0.5,
@@ -32,6 +39,7 @@ fn batch_lanes_equal_single_state_results_bitwise() {
         qdd: [[nan; 3]; m::LINKS],
         tension: [nan; m::LINKS],
     };
+    let mut rounded_apart = false;
     for _ in 0..64 {
         let states: [m::State; m::LANES] = core::array::from_fn(|_| {
             to_state(
@@ -51,32 +59,46 @@ fn batch_lanes_equal_single_state_results_bitwise() {
         );
         let mut portable = unwritten;
         batch_model.forward_dynamics_batch(&sb, &ib, &mut portable);
-        let mut batches = vec![("portable", portable)];
+        let mut fused = Vec::new();
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             let mut avx2 = unwritten;
-            // SAFETY: the CPU has AVX2.
+            // SAFETY: the CPU has AVX2 and FMA.
             unsafe { batch_model.forward_dynamics_batch_avx2(&sb, &ib, &mut avx2) };
-            batches.push(("avx2", avx2));
+            fused.push(("avx2", avx2.to_accels()));
         }
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx512f") {
             let mut avx512 = unwritten;
             // SAFETY: the CPU has AVX-512F.
             unsafe { batch_model.forward_dynamics_batch_avx512(&sb, &ib, &mut avx512) };
-            batches.push(("avx512", avx512));
+            fused.push(("avx512", avx512.to_accels()));
         }
-        for (name, batch) in batches {
-            let batch = batch.to_accels();
-            for l in 0..m::LANES {
-                let single = model.forward_dynamics(&states[l], &inputs[l]);
-                let (a, b) = (single.to_array(), batch[l].to_array());
+        let bits = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        let portable = portable.to_accels();
+        for l in 0..m::LANES {
+            let single = model.forward_dynamics(&states[l], &inputs[l]).to_array();
+            assert!(bits(&single, &portable[l].to_array()), "portable lane {l}");
+            for (name, batch) in &fused {
+                let b = batch[l].to_array();
+                assert!(close(&b, &single), "{name} lane {l}");
+                rounded_apart |= !bits(&b, &single);
+            }
+            if let [(_, a), (_, b)] = &fused[..] {
                 assert!(
-                    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
-                    "{name} lane {l}"
+                    bits(&a[l].to_array(), &b[l].to_array()),
+                    "avx2, avx512 lane {l}"
                 );
             }
         }
+    }
+    // The fused entry points really fuse: somewhere over 512 states a last bit differs.
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        assert!(
+            rounded_apart,
+            "the AVX2 batch gave the unfused bits everywhere"
+        );
     }
 }
 

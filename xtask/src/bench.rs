@@ -368,8 +368,10 @@ fn missing_feature(function: &str) -> Option<&'static str> {
         if function.contains("_avx512") && !std::is_x86_feature_detected!("avx512f") {
             return Some("AVX-512F");
         }
-        if function.contains("_avx2") && !std::is_x86_feature_detected!("avx2") {
-            return Some("AVX2");
+        if function.contains("_avx2")
+            && !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"))
+        {
+            return Some("AVX2 and FMA");
         }
         None
     }

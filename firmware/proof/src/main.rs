@@ -52,14 +52,15 @@ const COVERED: &[&str] = &[
     "gains_len",
 ];
 
-/// Whether the CPU has AVX2 and the OS saves the AVX registers (cpuid and xgetbv, as
+/// Whether the CPU has AVX2 and FMA and the OS saves the AVX registers (cpuid and xgetbv, as
 /// `std::is_x86_feature_detected!` does; this binary has no std).
 #[cfg(target_arch = "x86_64")]
-fn has_avx2() -> bool {
+fn has_avx2_fma() -> bool {
     use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
     let leaf1 = __cpuid(1);
     let (osxsave, avx) = (leaf1.ecx & (1 << 27) != 0, leaf1.ecx & (1 << 28) != 0);
-    if !(osxsave && avx) {
+    let fma = leaf1.ecx & (1 << 12) != 0;
+    if !(osxsave && avx && fma) {
         return false;
     }
     // SAFETY: OSXSAVE is set, so xgetbv is enabled; XCR0 bits 1 and 2 are the SSE and AVX state.
@@ -69,14 +70,14 @@ fn has_avx2() -> bool {
 }
 
 /// Whether the CPU has AVX-512F and the OS saves the opmask and ZMM registers (XCR0 bits 5 to 7,
-/// on top of what [`has_avx2`] checks).
+/// on top of what [`has_avx2_fma`] checks).
 #[cfg(target_arch = "x86_64")]
 fn has_avx512f() -> bool {
     use core::arch::x86_64::{__cpuid_count, _xgetbv};
-    if !has_avx2() {
+    if !has_avx2_fma() {
         return false;
     }
-    // SAFETY: `has_avx2` found OSXSAVE set, so xgetbv is enabled.
+    // SAFETY: `has_avx2_fma` found OSXSAVE set, so xgetbv is enabled.
     let xcr0 = unsafe { _xgetbv(0) };
     xcr0 & 0b1110_0000 == 0b1110_0000 && __cpuid_count(7, 0).ebx & (1 << 16) != 0
 }
@@ -109,6 +110,17 @@ fn same_bits<'a, R: 'a + Copy + Into<f64>>(
         b.next()
             .is_some_and(|y| (*x).into().to_bits() == (*y).into().to_bits())
     }) && b.next().is_none()
+}
+
+/// Whether `a` is `b` to within `1e-4` of `b`'s largest entry (or of 1): a fused entry point's
+/// rounding, in `f32` as in `f64`.
+fn equal_to_rounding<R: Copy + Into<f64>>(a: &[R], b: &[R]) -> bool {
+    let scale = b.iter().fold(1.0f64, |m, y| m.max((*y).into().abs()));
+    a.len() == b.len()
+        && a
+            .iter()
+            .zip(b)
+            .all(|(x, y)| ((*x).into() - (*y).into()).abs() <= 1e-4 * scale)
 }
 
 /// Quadrotor mass, inertia diagonal, gravity, link mass and length of the proof's parameters.
@@ -257,16 +269,17 @@ macro_rules! prove {
             .iter()
             .all(|a| same_bits(a.to_array().iter(), flat.iter()));
         sink(&accels);
-        // The AVX2 build of the batch (x86-64 only), when this CPU and OS support AVX2.
+        // The AVX2 build of the batch (x86-64 only), when this CPU and OS support AVX2 and FMA:
+        // fused multiply-adds, so equal to rounding.
         #[cfg(target_arch = "x86_64")]
-        if has_avx2() {
-            // SAFETY: the CPU supports AVX2 and the OS saves the AVX state (`has_avx2`).
+        if has_avx2_fma() {
+            // SAFETY: the CPU supports AVX2 and FMA and the OS saves the AVX state.
             let mut avx2 = $m::AccelBatch::ZERO;
             unsafe { batch_model.forward_dynamics_batch_avx2(&state_batch, &input_batch, &mut avx2) };
             ok &= avx2
                 .to_accels()
                 .iter()
-                .all(|a| same_bits(a.to_array().iter(), flat.iter()));
+                .all(|a| equal_to_rounding(&a.to_array(), &flat));
             sink(&avx2);
         }
         // The AVX-512 build of the batch, likewise.
@@ -280,7 +293,7 @@ macro_rules! prove {
             ok &= avx512
                 .to_accels()
                 .iter()
-                .all(|a| same_bits(a.to_array().iter(), flat.iter()));
+                .all(|a| equal_to_rounding(&a.to_array(), &flat));
             sink(&avx512);
         }
         // The inverse packings give back what was packed.
