@@ -317,11 +317,13 @@ pub struct Control {
 pub const LANES: usize = 8;
 /// Number of states in a [`Half`] of a batch.
 pub const HALF: usize = 4;
-/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. One
-/// cache line, aligned as one, so that no vector load or store of a batch field splits
-/// across two lines.
+/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. On
+/// x86-64 one cache line, aligned as one, so that no vector load or store of a batch field
+/// splits across two lines (elsewhere the alignment of `Real`: a Cortex-M frame holding
+/// a batch would have to be realigned).
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
+#[repr(C)]
+#[cfg_attr(target_arch = "x86_64", repr(align(64)))]
 pub struct Lanes(pub [Real; LANES]);
 impl Lanes {
     /// The same value in every lane.

@@ -114,6 +114,7 @@ fn same_bits<'a, R: 'a + Copy + Into<f64>>(
 
 /// Whether `a` is `b` to within `1e-4` of `b`'s largest entry (or of 1): a fused entry point's
 /// rounding, in `f32` as in `f64`.
+#[cfg(target_arch = "x86_64")]
 fn equal_to_rounding<R: Copy + Into<f64>>(a: &[R], b: &[R]) -> bool {
     let scale = b.iter().fold(1.0f64, |m, y| m.max((*y).into().abs()));
     a.len() == b.len()
