@@ -118,8 +118,7 @@ fn same_bits<'a, R: 'a + Copy + Into<f64>>(
 fn equal_to_rounding<R: Copy + Into<f64>>(a: &[R], b: &[R]) -> bool {
     let scale = b.iter().fold(1.0f64, |m, y| m.max((*y).into().abs()));
     a.len() == b.len()
-        && a
-            .iter()
+        && a.iter()
             .zip(b)
             .all(|(x, y)| ((*x).into() - (*y).into()).abs() <= 1e-4 * scale)
 }
