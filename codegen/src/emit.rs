@@ -397,71 +397,74 @@ impl Scheduler<'_> {
                     (out, PREC_ATOM)
                 };
                 let product = |e: ExprId| products.get(&e.index());
-                match node {
-                    Node::Add(a, b) if product(b).is_some() => {
-                        fuse("mul_add", product(b).unwrap(), a)
-                    }
-                    Node::Add(a, b) if product(a).is_some() => {
-                        fuse("mul_add", product(a).unwrap(), b)
-                    }
-                    Node::Sub(a, b) if product(b).is_some() => {
-                        fuse("neg_mul_add", product(b).unwrap(), a)
-                    }
-                    Node::Sub(a, b) if product(a).is_some() => {
-                        fuse("mul_sub", product(a).unwrap(), b)
-                    }
-                    Node::Add(a, b) => binary(a, " + ", b, PREC_ADD),
-                    Node::Sub(a, b) => binary(a, " - ", b, PREC_ADD),
-                    Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
-                    Node::Div(a, b) => binary(a, " / ", b, PREC_MUL),
-                    Node::Recip(a) => {
-                        let mut out = match self.lanes {
-                            Some(l) => format!("{}::splat(1.0) / ", l.ty()),
-                            None => String::from("1.0 / "),
-                        };
-                        op(&mut out, a, q(a) <= PREC_MUL);
-                        (out, PREC_MUL)
-                    }
-                    Node::Neg(a) => {
-                        let mut out = String::from("-");
-                        op(
-                            &mut out,
-                            a,
-                            q(a) < PREC_UNARY || text[a.index()].0.starts_with('-'),
-                        );
-                        (out, PREC_UNARY)
-                    }
-                    Node::Sqrt(a) => call(&self.lane_fn("sqrt"), a),
-                    Node::Sin(a) => call(&self.lane_fn("sin"), a),
-                    Node::Cos(a) => call(&self.lane_fn("cos"), a),
-                    Node::Select(c, a, b) => {
-                        // Lane-wise on a batch; an `if` on a scalar condition otherwise, on pairs
-                        // the scalar value named in the scalar part (seeds enter only branches).
-                        let lane_wise = matches!(self.lanes, Some(LaneKind::Full | LaneKind::Half));
-                        let (s, m, e) = match self.lanes {
-                            Some(l) if lane_wise => (format!("{}::select(", l.ty()), ", ", ")"),
-                            _ => ("if ".to_string(), " >= 0.0 { ", " } else { "),
-                        };
-                        let mut out = s;
-                        match (self.lanes, self.given.and_then(|m| m.get(&c))) {
-                            (Some(LaneKind::Pair), Some(name)) => out.push_str(name),
-                            (Some(LaneKind::Pair), None) => {
-                                return Err(GenError::Internal(
-                                    "a pair body's select depends on its seeds".into(),
-                                ))
+                // `a + x y`, `x y + b`, `a - x y`, `x y - b`: the product on the right first.
+                let fusion = match node {
+                    Node::Add(a, b) => product(b)
+                        .map(|p| ("mul_add", p, a))
+                        .or_else(|| product(a).map(|p| ("mul_add", p, b))),
+                    Node::Sub(a, b) => product(b)
+                        .map(|p| ("neg_mul_add", p, a))
+                        .or_else(|| product(a).map(|p| ("mul_sub", p, b))),
+                    _ => None,
+                };
+                if let Some((f, p, c)) = fusion {
+                    fuse(f, p, c)
+                } else {
+                    match node {
+                        Node::Add(a, b) => binary(a, " + ", b, PREC_ADD),
+                        Node::Sub(a, b) => binary(a, " - ", b, PREC_ADD),
+                        Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
+                        Node::Div(a, b) => binary(a, " / ", b, PREC_MUL),
+                        Node::Recip(a) => {
+                            let mut out = match self.lanes {
+                                Some(l) => format!("{}::splat(1.0) / ", l.ty()),
+                                None => String::from("1.0 / "),
+                            };
+                            op(&mut out, a, q(a) <= PREC_MUL);
+                            (out, PREC_MUL)
+                        }
+                        Node::Neg(a) => {
+                            let mut out = String::from("-");
+                            op(
+                                &mut out,
+                                a,
+                                q(a) < PREC_UNARY || text[a.index()].0.starts_with('-'),
+                            );
+                            (out, PREC_UNARY)
+                        }
+                        Node::Sqrt(a) => call(&self.lane_fn("sqrt"), a),
+                        Node::Sin(a) => call(&self.lane_fn("sin"), a),
+                        Node::Cos(a) => call(&self.lane_fn("cos"), a),
+                        Node::Select(c, a, b) => {
+                            // Lane-wise on a batch; an `if` on a scalar condition otherwise, on pairs
+                            // the scalar value named in the scalar part (seeds enter only branches).
+                            let lane_wise =
+                                matches!(self.lanes, Some(LaneKind::Full | LaneKind::Half));
+                            let (s, m, e) = match self.lanes {
+                                Some(l) if lane_wise => (format!("{}::select(", l.ty()), ", ", ")"),
+                                _ => ("if ".to_string(), " >= 0.0 { ", " } else { "),
+                            };
+                            let mut out = s;
+                            match (self.lanes, self.given.and_then(|m| m.get(&c))) {
+                                (Some(LaneKind::Pair), Some(name)) => out.push_str(name),
+                                (Some(LaneKind::Pair), None) => {
+                                    return Err(GenError::Internal(
+                                        "a pair body's select depends on its seeds".into(),
+                                    ))
+                                }
+                                _ => op(&mut out, c, false),
                             }
-                            _ => op(&mut out, c, false),
+                            out.push_str(m);
+                            op(&mut out, a, false);
+                            out.push_str(e);
+                            op(&mut out, b, false);
+                            if !lane_wise {
+                                out.push_str(" }");
+                            }
+                            (out, 0)
                         }
-                        out.push_str(m);
-                        op(&mut out, a, false);
-                        out.push_str(e);
-                        op(&mut out, b, false);
-                        if !lane_wise {
-                            out.push_str(" }");
-                        }
-                        (out, 0)
+                        Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
                     }
-                    Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
                 }
             };
             if self.fused && matches!(node, Node::Add(..) | Node::Sub(..)) {
