@@ -1283,7 +1283,8 @@ pub fn emit_module(
         quote! {}
     };
     let (lane_helpers, lane_ops) = lane_arith(&lanes_ty, lane_count);
-    let (half_helpers, half_ops) = lane_arith(&half_ty, lane_count / 2);
+    let (half_helpers, half_portable_ops) = lane_arith(&half_ty, lane_count / 2);
+    let half_ops = half_sse2_ops(scalar, &half_portable_ops);
     // `Lanes::half` / `set_half`, with literal indices: lanes of the low and high half, and of a
     // `Half`.
     let lits = |range: std::ops::Range<usize>| -> Vec<proc_macro2::Literal> {
@@ -1845,6 +1846,68 @@ pub fn emit_module(
         body
     );
     Ok(EmittedModule { source, stats })
+}
+
+/// The arithmetic of `Half`: on x86-64 on two SSE2 registers, with the same IEEE operations as
+/// the lane-by-lane `portable` form elsewhere (so the bits are the same), written as vector
+/// operations because LLVM's SLP vectorizer stops following long chains of scalar ones (the
+/// unfused batch body at n >= 16 stayed mostly scalar).
+fn half_sse2_ops(scalar: ScalarType, portable: &TokenStream) -> TokenStream {
+    let (suffix, reg) = match scalar {
+        ScalarType::F64 => ("pd", format_ident!("__m128d")),
+        ScalarType::F32 => ("ps", format_ident!("__m128")),
+    };
+    let ops: Vec<TokenStream> = [
+        ("Add", "add"),
+        ("Sub", "sub"),
+        ("Mul", "mul"),
+        ("Div", "div"),
+    ]
+    .iter()
+    .map(|(tr, m)| {
+        let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
+        let f = format_ident!("_mm_{}_{}", m, suffix);
+        quote! {
+            impl core::ops::#tr for Half {
+                type Output = Half;
+                #[inline(always)]
+                fn #m(self, o: Half) -> Half {
+                    use core::arch::x86_64::{#reg, #f};
+                    use core::mem::transmute;
+                    type Regs = [#reg; 2];
+                    // SAFETY: SSE2 is part of the x86-64 baseline; `[Real; HALF]` and two
+                    // 128-bit registers have one size and no invalid bit patterns.
+                    unsafe {
+                        let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
+                        let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
+                        Half(transmute::<Regs, [Real; HALF]>([#f(a0, b0), #f(a1, b1)]))
+                    }
+                }
+            }
+        }
+    })
+    .collect();
+    quote! {
+        #[cfg(target_arch = "x86_64")]
+        mod half_sse2 {
+            use super::{Half, Real, HALF};
+            #(#ops)*
+
+            impl core::ops::Neg for Half {
+                type Output = Half;
+                #[inline(always)]
+                fn neg(self) -> Half {
+                    Half(self.0.map(|v| -v))
+                }
+            }
+        }
+
+        #[cfg(not(target_arch = "x86_64"))]
+        mod half_portable {
+            use super::Half;
+            #portable
+        }
+    }
 }
 
 /// The x86-64 items of the fused batch body: the `Fused` operations it uses (`fns`) on 256-bit

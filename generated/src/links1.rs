@@ -534,59 +534,150 @@ fn realign_frame() {
     struct Line([u8; 64]);
     core::hint::black_box(&mut Line([0; 64]));
 }
-impl core::ops::Add for Half {
-    type Output = Half;
-    #[inline(always)]
-    fn add(self, o: Half) -> Half {
-        Half([
-            self.0[0] + o.0[0],
-            self.0[1] + o.0[1],
-            self.0[2] + o.0[2],
-            self.0[3] + o.0[3],
-        ])
+#[cfg(target_arch = "x86_64")]
+mod half_sse2 {
+    use super::{Half, Real, HALF};
+    impl core::ops::Add for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn add(self, o: Half) -> Half {
+            use core::arch::x86_64::{__m128d, _mm_add_pd};
+            use core::mem::transmute;
+            type Regs = [__m128d; 2];
+            unsafe {
+                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
+                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
+                Half(
+                    transmute::<
+                        Regs,
+                        [Real; HALF],
+                    >([_mm_add_pd(a0, b0), _mm_add_pd(a1, b1)]),
+                )
+            }
+        }
+    }
+    impl core::ops::Sub for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn sub(self, o: Half) -> Half {
+            use core::arch::x86_64::{__m128d, _mm_sub_pd};
+            use core::mem::transmute;
+            type Regs = [__m128d; 2];
+            unsafe {
+                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
+                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
+                Half(
+                    transmute::<
+                        Regs,
+                        [Real; HALF],
+                    >([_mm_sub_pd(a0, b0), _mm_sub_pd(a1, b1)]),
+                )
+            }
+        }
+    }
+    impl core::ops::Mul for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn mul(self, o: Half) -> Half {
+            use core::arch::x86_64::{__m128d, _mm_mul_pd};
+            use core::mem::transmute;
+            type Regs = [__m128d; 2];
+            unsafe {
+                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
+                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
+                Half(
+                    transmute::<
+                        Regs,
+                        [Real; HALF],
+                    >([_mm_mul_pd(a0, b0), _mm_mul_pd(a1, b1)]),
+                )
+            }
+        }
+    }
+    impl core::ops::Div for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn div(self, o: Half) -> Half {
+            use core::arch::x86_64::{__m128d, _mm_div_pd};
+            use core::mem::transmute;
+            type Regs = [__m128d; 2];
+            unsafe {
+                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
+                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
+                Half(
+                    transmute::<
+                        Regs,
+                        [Real; HALF],
+                    >([_mm_div_pd(a0, b0), _mm_div_pd(a1, b1)]),
+                )
+            }
+        }
+    }
+    impl core::ops::Neg for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn neg(self) -> Half {
+            Half(self.0.map(|v| -v))
+        }
     }
 }
-impl core::ops::Sub for Half {
-    type Output = Half;
-    #[inline(always)]
-    fn sub(self, o: Half) -> Half {
-        Half([
-            self.0[0] - o.0[0],
-            self.0[1] - o.0[1],
-            self.0[2] - o.0[2],
-            self.0[3] - o.0[3],
-        ])
+#[cfg(not(target_arch = "x86_64"))]
+mod half_portable {
+    use super::Half;
+    impl core::ops::Add for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn add(self, o: Half) -> Half {
+            Half([
+                self.0[0] + o.0[0],
+                self.0[1] + o.0[1],
+                self.0[2] + o.0[2],
+                self.0[3] + o.0[3],
+            ])
+        }
     }
-}
-impl core::ops::Mul for Half {
-    type Output = Half;
-    #[inline(always)]
-    fn mul(self, o: Half) -> Half {
-        Half([
-            self.0[0] * o.0[0],
-            self.0[1] * o.0[1],
-            self.0[2] * o.0[2],
-            self.0[3] * o.0[3],
-        ])
+    impl core::ops::Sub for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn sub(self, o: Half) -> Half {
+            Half([
+                self.0[0] - o.0[0],
+                self.0[1] - o.0[1],
+                self.0[2] - o.0[2],
+                self.0[3] - o.0[3],
+            ])
+        }
     }
-}
-impl core::ops::Div for Half {
-    type Output = Half;
-    #[inline(always)]
-    fn div(self, o: Half) -> Half {
-        Half([
-            self.0[0] / o.0[0],
-            self.0[1] / o.0[1],
-            self.0[2] / o.0[2],
-            self.0[3] / o.0[3],
-        ])
+    impl core::ops::Mul for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn mul(self, o: Half) -> Half {
+            Half([
+                self.0[0] * o.0[0],
+                self.0[1] * o.0[1],
+                self.0[2] * o.0[2],
+                self.0[3] * o.0[3],
+            ])
+        }
     }
-}
-impl core::ops::Neg for Half {
-    type Output = Half;
-    #[inline(always)]
-    fn neg(self) -> Half {
-        Half([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
+    impl core::ops::Div for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn div(self, o: Half) -> Half {
+            Half([
+                self.0[0] / o.0[0],
+                self.0[1] / o.0[1],
+                self.0[2] / o.0[2],
+                self.0[3] / o.0[3],
+            ])
+        }
+    }
+    impl core::ops::Neg for Half {
+        type Output = Half;
+        #[inline(always)]
+        fn neg(self) -> Half {
+            Half([-self.0[0], -self.0[1], -self.0[2], -self.0[3]])
+        }
     }
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
