@@ -79,6 +79,7 @@ struct Body {
     lets: Vec<String>,
     /// The printed expression of each output (empty when they were stored through targets).
     outputs: Vec<String>,
+    /// Operations by kind; in a fused body also how many became each fused form (`mul_add`..).
     ops: BTreeMap<&'static str, usize>,
     uses_k: bool,
     /// The names (or literals, places) of [`Scheduler::keep`], in order.
@@ -359,7 +360,7 @@ impl Scheduler<'_> {
             }
             // The expression is written into one string; operands are copied from their slots
             // (no clone or parenthesized copy each), and single-use slots are freed after.
-            let (expr, prec) = {
+            let (expr, prec, fused_as) = {
                 let text = &text;
                 let q = |e: ExprId| text[e.index()].1;
                 let op = |out: &mut String, e: ExprId, wrap: bool| {
@@ -408,9 +409,10 @@ impl Scheduler<'_> {
                     _ => None,
                 };
                 if let Some((f, p, c)) = fusion {
-                    fuse(f, p, c)
+                    let (e, q) = fuse(f, p, c);
+                    (e, q, Some(f))
                 } else {
-                    match node {
+                    let (e, q) = match node {
                         Node::Add(a, b) => binary(a, " + ", b, PREC_ADD),
                         Node::Sub(a, b) => binary(a, " - ", b, PREC_ADD),
                         Node::Mul(a, b) => binary(a, " * ", b, PREC_MUL),
@@ -464,7 +466,8 @@ impl Scheduler<'_> {
                             (out, 0)
                         }
                         Node::Const(_) | Node::Symbol(_) => unreachable!("handled above"),
-                    }
+                    };
+                    (e, q, None)
                 }
             };
             if self.fused && matches!(node, Node::Add(..) | Node::Sub(..)) {
@@ -485,6 +488,9 @@ impl Scheduler<'_> {
                 }
             }
             *body.ops.entry(node.kind_name()).or_insert(0) += 1;
+            if let Some(f) = fused_as {
+                *body.ops.entry(f).or_insert(0) += 1;
+            }
             if bind {
                 let name = match named {
                     Some(base) => {
@@ -1106,7 +1112,7 @@ pub fn emit_module(
         let half_lets = splices.marker(half.lets);
         fused_fns = ["mul_add", "mul_sub", "neg_mul_add"]
             .into_iter()
-            .filter(|f| fused.lets.iter().any(|l| l.contains(&format!("F::{f}("))))
+            .filter(|f| fused.ops.contains_key(f))
             .collect();
         // Formatted by prettyplease, which breaks the nested calls (the splicer breaks only
         // at operators).
@@ -1848,6 +1854,36 @@ pub fn emit_module(
     Ok(EmittedModule { source, stats })
 }
 
+/// The body of a lane-type method that applies the x86-64 intrinsic `f` to two registers `reg` at
+/// a time: each of `operands` (of type `ty`, `[Real; len]` inside) split into its two halves,
+/// `f` on the low halves and on the high halves, the result joined back into a `ty`. The caller
+/// states why `f` may be called (the transmutes are between types of one size with no invalid
+/// bit patterns).
+fn on_two_registers(
+    ty: &proc_macro2::Ident,
+    len: &proc_macro2::Ident,
+    reg: &proc_macro2::Ident,
+    f: &proc_macro2::Ident,
+    operands: &[TokenStream],
+) -> TokenStream {
+    let lo: Vec<_> = (0..operands.len())
+        .map(|k| format_ident!("lo{}", k))
+        .collect();
+    let hi: Vec<_> = (0..operands.len())
+        .map(|k| format_ident!("hi{}", k))
+        .collect();
+    quote! {
+        use core::arch::x86_64::{#reg, #f};
+        use core::mem::transmute;
+        type Regs = [#reg; 2];
+        unsafe {
+            #(let [#lo, #hi] = transmute::<[Real; #len], Regs>(#operands.0);)*
+            let r: Regs = [#f(#(#lo),*), #f(#(#hi),*)];
+            #ty(transmute::<Regs, [Real; #len]>(r))
+        }
+    }
+}
+
 /// The arithmetic of `Half`: on x86-64 on two SSE2 registers, with the same IEEE operations as
 /// the lane-by-lane `portable` form elsewhere (so the bits are the same), written as vector
 /// operations because LLVM's SLP vectorizer stops following long chains of scalar ones (the
@@ -1857,6 +1893,7 @@ fn half_sse2_ops(scalar: ScalarType, portable: &TokenStream) -> TokenStream {
         ScalarType::F64 => ("pd", format_ident!("__m128d")),
         ScalarType::F32 => ("ps", format_ident!("__m128")),
     };
+    let (half, half_len) = (format_ident!("Half"), format_ident!("HALF"));
     let ops: Vec<TokenStream> = [
         ("Add", "add"),
         ("Sub", "sub"),
@@ -1867,21 +1904,15 @@ fn half_sse2_ops(scalar: ScalarType, portable: &TokenStream) -> TokenStream {
     .map(|(tr, m)| {
         let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
         let f = format_ident!("_mm_{}_{}", m, suffix);
+        let body = on_two_registers(&half, &half_len, &reg, &f, &[quote!(self), quote!(o)]);
         quote! {
             impl core::ops::#tr for Half {
                 type Output = Half;
+                /// Sound: SSE2 is part of the x86-64 baseline (the transmutes are between types
+                /// of one size with no invalid bit patterns).
                 #[inline(always)]
                 fn #m(self, o: Half) -> Half {
-                    use core::arch::x86_64::{#reg, #f};
-                    use core::mem::transmute;
-                    type Regs = [#reg; 2];
-                    // SAFETY: SSE2 is part of the x86-64 baseline; `[Real; HALF]` and two
-                    // 128-bit registers have one size and no invalid bit patterns.
-                    unsafe {
-                        let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
-                        let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
-                        Half(transmute::<Regs, [Real; HALF]>([#f(a0, b0), #f(a1, b1)]))
-                    }
+                    #body
                 }
             }
         }
@@ -1940,21 +1971,19 @@ fn fused_arith(scalar: ScalarType, lanes: usize, fns: &[&str]) -> TokenStream {
             /// The CPU must support the implementation's instructions.
             unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
         });
+        let body = on_two_registers(
+            &format_ident!("Lanes"),
+            &format_ident!("LANES"),
+            &reg256,
+            &i256,
+            &[quote!(a), quote!(b), quote!(c)],
+        );
         imp256.push(quote! {
-            /// Sound where the CPU has FMA: the transmutes are between types of one size with
-            /// no invalid bit patterns.
+            /// Sound where the CPU has FMA (the transmutes are between types of one size with
+            /// no invalid bit patterns).
             #[inline(always)]
             unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
-                use core::arch::x86_64::{#reg256, #i256};
-                use core::mem::transmute;
-                type Regs = [#reg256; 2];
-                unsafe {
-                    let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
-                    let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
-                    let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
-                    let r: Regs = [#i256(a0, b0, c0), #i256(a1, b1, c1)];
-                    Lanes(transmute::<Regs, [Real; LANES]>(r))
-                }
+                #body
             }
         });
         imp512.push(quote! {

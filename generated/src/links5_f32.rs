@@ -549,33 +549,39 @@ trait Fused {
 struct Fma256;
 #[cfg(target_arch = "x86_64")]
 impl Fused for Fma256 {
-    /// Sound where the CPU has FMA: the transmutes are between types of one size with
-    /// no invalid bit patterns.
+    /// Sound where the CPU has FMA (the transmutes are between types of one size with
+    /// no invalid bit patterns).
     #[inline(always)]
     unsafe fn mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
         use core::arch::x86_64::{__m256, _mm256_fmadd_ps};
         use core::mem::transmute;
         type Regs = [__m256; 2];
         unsafe {
-            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
-            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
-            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
-            let r: Regs = [_mm256_fmadd_ps(a0, b0, c0), _mm256_fmadd_ps(a1, b1, c1)];
+            let [lo0, hi0] = transmute::<[Real; LANES], Regs>(a.0);
+            let [lo1, hi1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [lo2, hi2] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [
+                _mm256_fmadd_ps(lo0, lo1, lo2),
+                _mm256_fmadd_ps(hi0, hi1, hi2),
+            ];
             Lanes(transmute::<Regs, [Real; LANES]>(r))
         }
     }
-    /// Sound where the CPU has FMA: the transmutes are between types of one size with
-    /// no invalid bit patterns.
+    /// Sound where the CPU has FMA (the transmutes are between types of one size with
+    /// no invalid bit patterns).
     #[inline(always)]
     unsafe fn neg_mul_add(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
         use core::arch::x86_64::{__m256, _mm256_fnmadd_ps};
         use core::mem::transmute;
         type Regs = [__m256; 2];
         unsafe {
-            let [a0, a1] = transmute::<[Real; LANES], Regs>(a.0);
-            let [b0, b1] = transmute::<[Real; LANES], Regs>(b.0);
-            let [c0, c1] = transmute::<[Real; LANES], Regs>(c.0);
-            let r: Regs = [_mm256_fnmadd_ps(a0, b0, c0), _mm256_fnmadd_ps(a1, b1, c1)];
+            let [lo0, hi0] = transmute::<[Real; LANES], Regs>(a.0);
+            let [lo1, hi1] = transmute::<[Real; LANES], Regs>(b.0);
+            let [lo2, hi2] = transmute::<[Real; LANES], Regs>(c.0);
+            let r: Regs = [
+                _mm256_fnmadd_ps(lo0, lo1, lo2),
+                _mm256_fnmadd_ps(hi0, hi1, hi2),
+            ];
             Lanes(transmute::<Regs, [Real; LANES]>(r))
         }
     }
@@ -624,77 +630,69 @@ mod half_sse2 {
     use super::{Half, Real, HALF};
     impl core::ops::Add for Half {
         type Output = Half;
+        /// Sound: SSE2 is part of the x86-64 baseline (the transmutes are between types
+        /// of one size with no invalid bit patterns).
         #[inline(always)]
         fn add(self, o: Half) -> Half {
             use core::arch::x86_64::{__m128, _mm_add_ps};
             use core::mem::transmute;
             type Regs = [__m128; 2];
             unsafe {
-                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
-                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
-                Half(
-                    transmute::<
-                        Regs,
-                        [Real; HALF],
-                    >([_mm_add_ps(a0, b0), _mm_add_ps(a1, b1)]),
-                )
+                let [lo0, hi0] = transmute::<[Real; HALF], Regs>(self.0);
+                let [lo1, hi1] = transmute::<[Real; HALF], Regs>(o.0);
+                let r: Regs = [_mm_add_ps(lo0, lo1), _mm_add_ps(hi0, hi1)];
+                Half(transmute::<Regs, [Real; HALF]>(r))
             }
         }
     }
     impl core::ops::Sub for Half {
         type Output = Half;
+        /// Sound: SSE2 is part of the x86-64 baseline (the transmutes are between types
+        /// of one size with no invalid bit patterns).
         #[inline(always)]
         fn sub(self, o: Half) -> Half {
             use core::arch::x86_64::{__m128, _mm_sub_ps};
             use core::mem::transmute;
             type Regs = [__m128; 2];
             unsafe {
-                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
-                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
-                Half(
-                    transmute::<
-                        Regs,
-                        [Real; HALF],
-                    >([_mm_sub_ps(a0, b0), _mm_sub_ps(a1, b1)]),
-                )
+                let [lo0, hi0] = transmute::<[Real; HALF], Regs>(self.0);
+                let [lo1, hi1] = transmute::<[Real; HALF], Regs>(o.0);
+                let r: Regs = [_mm_sub_ps(lo0, lo1), _mm_sub_ps(hi0, hi1)];
+                Half(transmute::<Regs, [Real; HALF]>(r))
             }
         }
     }
     impl core::ops::Mul for Half {
         type Output = Half;
+        /// Sound: SSE2 is part of the x86-64 baseline (the transmutes are between types
+        /// of one size with no invalid bit patterns).
         #[inline(always)]
         fn mul(self, o: Half) -> Half {
             use core::arch::x86_64::{__m128, _mm_mul_ps};
             use core::mem::transmute;
             type Regs = [__m128; 2];
             unsafe {
-                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
-                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
-                Half(
-                    transmute::<
-                        Regs,
-                        [Real; HALF],
-                    >([_mm_mul_ps(a0, b0), _mm_mul_ps(a1, b1)]),
-                )
+                let [lo0, hi0] = transmute::<[Real; HALF], Regs>(self.0);
+                let [lo1, hi1] = transmute::<[Real; HALF], Regs>(o.0);
+                let r: Regs = [_mm_mul_ps(lo0, lo1), _mm_mul_ps(hi0, hi1)];
+                Half(transmute::<Regs, [Real; HALF]>(r))
             }
         }
     }
     impl core::ops::Div for Half {
         type Output = Half;
+        /// Sound: SSE2 is part of the x86-64 baseline (the transmutes are between types
+        /// of one size with no invalid bit patterns).
         #[inline(always)]
         fn div(self, o: Half) -> Half {
             use core::arch::x86_64::{__m128, _mm_div_ps};
             use core::mem::transmute;
             type Regs = [__m128; 2];
             unsafe {
-                let [a0, a1] = transmute::<[Real; HALF], Regs>(self.0);
-                let [b0, b1] = transmute::<[Real; HALF], Regs>(o.0);
-                Half(
-                    transmute::<
-                        Regs,
-                        [Real; HALF],
-                    >([_mm_div_ps(a0, b0), _mm_div_ps(a1, b1)]),
-                )
+                let [lo0, hi0] = transmute::<[Real; HALF], Regs>(self.0);
+                let [lo1, hi1] = transmute::<[Real; HALF], Regs>(o.0);
+                let r: Regs = [_mm_div_ps(lo0, lo1), _mm_div_ps(hi0, hi1)];
+                Half(transmute::<Regs, [Real; HALF]>(r))
             }
         }
     }
