@@ -23,6 +23,7 @@ pub mod crate_lib;
 pub mod diff;
 pub mod emit;
 pub mod expr;
+mod fault;
 pub mod interp;
 pub mod model;
 pub mod scalar;
@@ -32,7 +33,8 @@ use std::path::Path;
 
 pub use emit::{EmittedModule, FunctionStats, ScalarType};
 pub use expr::{ExprId, Graph, Node, Sym, SymbolKind};
-pub use model::Fault;
+#[cfg(feature = "faults")]
+pub use fault::Fault;
 pub use scalar::Scalar;
 pub use system::BakedParams;
 
@@ -84,8 +86,6 @@ pub struct Options {
     pub baked: Option<BakedParams>,
     /// The command written in the header as the way to regenerate the file.
     pub command: String,
-    /// A seeded fault, for checking the checks; [`Fault::None`] for real code.
-    pub fault: Fault,
 }
 
 impl Options {
@@ -96,49 +96,21 @@ impl Options {
             scalar: ScalarType::F64,
             baked: None,
             command: format!("cargo xtask gen --links {links}"),
-            fault: Fault::None,
         }
     }
 }
 
-/// Validates the baked parameters against `n`.
+/// Validates the baked parameters against `n` by the one rule of `quadcable-params`.
 fn check_baked(b: &BakedParams, n: usize) -> Result<(), GenError> {
-    let bad = |msg: String| Err(GenError::BakedParams(msg));
     if b.mi.len() != n || b.li.len() != n {
-        return bad(format!(
+        return Err(GenError::BakedParams(format!(
             "expected {n} link masses and lengths, got {} and {}",
             b.mi.len(),
             b.li.len()
-        ));
+        )));
     }
-    let all = [b.m, b.g]
-        .into_iter()
-        .chain(b.j.iter().flatten().copied())
-        .chain(b.mi.iter().copied())
-        .chain(b.li.iter().copied());
-    if let Some(v) = all.clone().find(|v| !v.is_finite()) {
-        return bad(format!("non-finite value {v}"));
-    }
-    if b.m <= 0.0 {
-        return bad(format!("m = {} must be positive", b.m));
-    }
-    if let Some((i, v)) = b.mi.iter().enumerate().find(|(_, v)| **v <= 0.0) {
-        return bad(format!("mi[{i}] = {v} must be positive"));
-    }
-    if let Some((i, v)) = b.li.iter().enumerate().find(|(_, v)| **v <= 0.0) {
-        return bad(format!("li[{i}] = {v} must be positive"));
-    }
-    let j = &b.j;
-    let scale = j[0][0].abs() + j[1][1].abs() + j[2][2].abs();
-    let asym = (j[0][1] - j[1][0]).abs() + (j[0][2] - j[2][0]).abs() + (j[1][2] - j[2][1]).abs();
-    let minor2 = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-    let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
-        - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
-        + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
-    if asym > 1e-9 * scale || j[0][0] <= 0.0 || minor2 <= 0.0 || det <= 0.0 {
-        return bad(format!("J = {j:?} is not symmetric positive definite"));
-    }
-    Ok(())
+    quadcable_params::check(b.m, &b.j, b.g, &b.mi, &b.li)
+        .map_err(|fault| GenError::BakedParams(format!("{fault} (J = {:?})", b.j)))
 }
 
 /// Traces and emits one module.
@@ -150,7 +122,7 @@ pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
     if let Some(b) = &opts.baked {
         check_baked(b, n)?;
     }
-    let traced = system::trace(n, opts.baked.as_ref(), opts.fault);
+    let traced = system::trace(n, opts.baked.as_ref());
     emit::emit_module(&traced, opts.scalar, opts.baked.as_ref(), &opts.command)
 }
 

@@ -5,6 +5,7 @@
 //! give a symmetric positive-definite tridiagonal system in the tensions (see docs/paper-notes.md),
 //! solved by an unrolled twisted factorization (from both ends) with one reciprocal per pivot.
 
+use crate::fault::Fault;
 use crate::scalar::{la, Scalar, M3, V3};
 
 /// Physical parameters (see `shared/formats/case-json.md`).
@@ -76,49 +77,13 @@ impl<S: Scalar> Accel<S> {
     }
 }
 
-/// A deliberate error, traced on request so that the verification suite can show it rejects
-/// wrong code (seeded-fault detection). [`Fault::None`] is the model.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Fault {
-    /// The correct model.
-    #[default]
-    None,
-    /// A flipped sign: the centripetal term `l_n |omega_n|^2` of the last tension equation.
-    FlippedSign,
-    /// A dropped term: the gyroscopic moment `Omega x J Omega` of eq. (Wdot).
-    DroppedTerm,
-    /// A swapped link index: the quadrotor is pulled along the last link instead of the first
-    /// (no fault for `n = 1`).
-    SwappedLinkIndex,
-    /// A wrong mass: the last diagonal entry of the tension system (the analogue of one `M_ij`)
-    /// uses `m_{n-1} + m_n` (or `m + m_1` for `n = 1`) in place of `m_n`.
-    WrongMass,
-    /// A transposed Jacobian block: `d Omega_dot / d dOmega` is emitted transposed.
-    TransposedJacobianBlock,
-    /// A wrong chart term: the attitude transport `-Omega x eta / 2` of the linearization loses
-    /// its factor 1/2.
-    WrongChartTerm,
-}
-
-impl Fault {
-    /// Every seeded fault (not [`Fault::None`]).
-    pub const ALL: [Fault; 6] = [
-        Fault::FlippedSign,
-        Fault::DroppedTerm,
-        Fault::SwappedLinkIndex,
-        Fault::WrongMass,
-        Fault::TransposedJacobianBlock,
-        Fault::WrongChartTerm,
-    ];
-}
-
 /// Forward dynamics: accelerations and link tensions.
 pub fn forward_dynamics<S: Scalar>(p: &Params<S>, s: &State<S>, u: &Input<S>) -> Accel<S> {
     forward_dynamics_with(p, s, u, Fault::None)
 }
 
 /// [`forward_dynamics`] with an optional seeded fault.
-pub fn forward_dynamics_with<S: Scalar>(
+pub(crate) fn forward_dynamics_with<S: Scalar>(
     p: &Params<S>,
     s: &State<S>,
     u: &Input<S>,
@@ -142,7 +107,7 @@ pub struct TensionSystem<S> {
 }
 
 /// Assembles the tension system at `s` under `u`.
-pub fn tension_system<S: Scalar>(
+pub(crate) fn tension_system<S: Scalar>(
     p: &Params<S>,
     s: &State<S>,
     u: &Input<S>,
@@ -193,7 +158,7 @@ pub fn tension_matvec<S: Scalar>(diag: &[S], off: &[S], x: &[S]) -> Vec<S> {
 
 /// The accelerations given the link tensions: Newton on each point mass, then
 /// `q_ddot_i = (a_i - a_(i-1)) / l_i` and `omega_dot_i = q_i x q_ddot_i`.
-pub fn accelerations<S: Scalar>(
+pub(crate) fn accelerations<S: Scalar>(
     p: &Params<S>,
     s: &State<S>,
     u: &Input<S>,

@@ -7,7 +7,8 @@
 //! `domega_i` are 2-vectors in the basis of [`model::tangent_basis`]. Input tangent: `[df, dM]`.
 
 use crate::expr::{with_graph, ExprId, Graph, Sym, SymbolKind};
-use crate::model::{self, accel_dim, tangent_dim, Fault, Input, Params, State};
+use crate::fault::Fault;
+use crate::model::{self, accel_dim, tangent_dim, Input, Params, State};
 use crate::scalar::{la, Scalar, V3};
 
 /// Numeric parameter values folded into the generated code (`--bake`).
@@ -78,9 +79,18 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
     [0, 1, 2].map(|a| [0, 1, 2].map(|b| Sym::symbol(&format!("{path}[{a}][{b}]"), kind)))
 }
 
-/// Traces the module for `n` links; parameters are symbols unless `baked`; `fault` seeds a
-/// deliberate error (verification of the checks only).
-pub fn trace(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
+/// Traces the module for `n` links; parameters are symbols unless `baked`.
+pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
+    trace_seeded(n, baked, Fault::None)
+}
+
+/// [`trace`] with a seeded fault (`faults` feature: for the checks of the checks only).
+#[cfg(feature = "faults")]
+pub fn trace_with_fault(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
+    trace_seeded(n, baked, fault)
+}
+
+fn trace_seeded(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
     let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
     let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, control) = traced;
     Traced {
@@ -625,7 +635,7 @@ mod tests {
     #[test]
     fn paired_columns_evaluate_to_their_two_columns() {
         for n in [1, 2, 5] {
-            let t = trace(n, None, Fault::None);
+            let t = trace(n, None);
             let mut params = vec![0.6, 0.01, 0.0, 0.0, 0.0, 0.012, 0.0, 0.0, 0.0, 0.02, 9.81];
             params.extend((0..n).map(|i| 0.1 + 0.02 * i as f64));
             params.extend((0..n).map(|i| 0.2 + 0.05 * i as f64));

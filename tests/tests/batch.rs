@@ -9,7 +9,7 @@ use quadcable_generated::links5 as m;
 use quadcable_verify::strategies;
 
 fn to_state(s: &quadcable_verify::State) -> m::State {
-    quadcable_tests::generated_state!(links5, f64, s)
+    quadcable_cli::generated_state!(links5, f64, s)
 }
 
 /// Whether `a` is `b` to within `1e-11` of the largest entry of `b`.

@@ -2,7 +2,7 @@
 //! `f64` reference, bounded at flight states, and where it breaks down (documented in
 //! docs/generator.md).
 
-use quadcable_tests::GeneratedF32;
+use quadcable_cli::subjects::GeneratedF32;
 use quadcable_verify::checks::{check_f32_flight, sample_cases, Subject, F32_FLIGHT_TOL};
 use quadcable_verify::{case::flat_out, dense};
 

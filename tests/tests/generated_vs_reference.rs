@@ -6,8 +6,8 @@
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, TestRunner};
+use quadcable_cli::subjects::{generated_accel, Generated};
 use quadcable_generated::AVAILABLE_LINKS;
-use quadcable_tests::{generated_accel, Generated};
 use quadcable_verify::checks::{check_forward_dynamics, natural_scales};
 use quadcable_verify::strategies;
 

@@ -27,7 +27,7 @@ macro_rules! full_and_nonzeros_agree {
                     .new_tree(&mut runner)
                     .expect("strategy")
                     .current();
-                let state = quadcable_tests::generated_state!($m, $real, &s);
+                let state = quadcable_cli::generated_state!($m, $real, &s);
                 let input = m::Input {
                     f: 5.0 + k as $real,
                     moment: [0.01, -0.02 * k as $real, 0.003],

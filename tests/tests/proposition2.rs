@@ -4,8 +4,8 @@
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
+use quadcable_cli::subjects::Generated;
 use quadcable_generated::AVAILABLE_LINKS;
-use quadcable_tests::Generated;
 use quadcable_verify::checks::check_proposition2;
 use quadcable_verify::{linear, strategies};
 

@@ -2,8 +2,8 @@
 //! deliberately wrong variants, and the verification suite must reject every one of them, while
 //! accepting the correct trace evaluated the same way.
 
+use quadcable_cli::subjects::Interpreted;
 use quadcable_codegen::Fault;
-use quadcable_tests::Interpreted;
 use quadcable_verify::checks::run_all;
 
 const CASES: usize = 32;
@@ -12,7 +12,7 @@ const SEED: u64 = 20261214;
 #[test]
 fn the_correct_trace_passes_every_check() {
     for n in [1, 3] {
-        let rows = run_all(&Interpreted::new(n, Fault::None), CASES, SEED);
+        let rows = run_all(&Interpreted::new(n), CASES, SEED);
         for r in &rows {
             assert!(r.passed, "n = {n}: {} failed: {:?}", r.function, r.failure);
         }
@@ -24,7 +24,7 @@ fn every_seeded_fault_is_detected() {
     let n = 3;
     let mut detected = Vec::new();
     for fault in Fault::ALL {
-        let rows = run_all(&Interpreted::new(n, fault), CASES, SEED);
+        let rows = run_all(&Interpreted::with_fault(n, fault), CASES, SEED);
         let failing: Vec<&str> = rows
             .iter()
             .filter(|r| !r.passed)

@@ -13,7 +13,7 @@ use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::gen::project_root;
+use crate::paths::project_root;
 
 type Error = Box<dyn std::error::Error>;
 

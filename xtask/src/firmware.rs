@@ -6,11 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 
-use quadcable_codegen::c_abi::{emit_c_abi, CAbiSpec};
 use quadcable_codegen::crate_lib::ModuleSpec;
-use quadcable_codegen::{ensure_file_contents, MAX_LINKS};
+use quadcable_codegen::MAX_LINKS;
 
-use crate::gen::project_root;
+use crate::gen::c_abi::write_c_abi_files;
+use crate::paths::project_root;
 
 /// Exit code when the cross-compilation target is not installed and cannot be installed.
 pub const EXIT_SKIPPED: u8 = 2;
@@ -95,40 +95,6 @@ pub fn run(args: FirmwareArgs) -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-/// Writes `<module>_capi.rs` and `quadcable_<module>.h` for `spec` into `dir` (the C ABI of
-/// `cargo xtask gen --c-header`); `command` is the module's own generating command.
-pub fn write_c_abi(spec: ModuleSpec, baked: bool, command: &str, dir: &Path) -> Result<(), Error> {
-    for (path, lines, changed) in write_c_abi_files(spec, baked, command, dir)? {
-        println!(
-            "{} ({lines} lines, {})",
-            path.display(),
-            if changed { "written" } else { "unchanged" }
-        );
-    }
-    Ok(())
-}
-
-/// Writes the two C ABI files; (path, lines, whether it changed) of each.
-fn write_c_abi_files(
-    spec: ModuleSpec,
-    baked: bool,
-    command: &str,
-    dir: &Path,
-) -> Result<Vec<(PathBuf, usize, bool)>, Error> {
-    let abi = emit_c_abi(&CAbiSpec {
-        module: spec,
-        baked,
-        command: format!("{command} --c-header"),
-    })?;
-    let mut written = Vec::new();
-    for (file, text) in [(&abi.rust_file, &abi.rust), (&abi.header_file, &abi.header)] {
-        let path = dir.join(file);
-        let changed = ensure_file_contents(&path, text, false, command)?;
-        written.push((path, text.lines().count(), changed));
-    }
-    Ok(written)
 }
 
 /// The modules present in generated/src, sorted.
@@ -659,109 +625,26 @@ fn cross_report(args: &FirmwareArgs) -> Result<Outcome, Error> {
     Ok(Outcome::Done)
 }
 
-/// `cargo xtask firmware --c-vectors FILE --cases ...`: reference vectors for tests/c.
-#[cfg(feature = "generated")]
+/// `cargo xtask firmware --c-vectors FILE --cases ...`: the reference vectors of tests/c, written
+/// by the `quadcable-c-vectors` binary of the tests crate (it links the reference and the
+/// generated code, which this task runner never does).
 fn c_vectors(cases: &[PathBuf], out: &Path) -> Result<(), Error> {
-    use std::fmt::Write as _;
-
-    use quadcable_verify::case::{flat_input, flat_params, flat_state, parse_case_document};
-    use quadcable_verify::dense;
-
-    if cases.is_empty() {
-        return Err("--c-vectors needs at least one --cases FILE".into());
+    let status = crate::forward::cargo_run("quadcable-tests", "quadcable-c-vectors")
+        .arg(out)
+        .args(cases)
+        .status()
+        .map_err(|e| format!("cannot run cargo for quadcable-c-vectors: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("quadcable-c-vectors failed ({status})").into())
     }
-    let line = |text: &mut String, key: &str, values: &[f64]| {
-        let _ = write!(text, "{key} {}", values.len());
-        for v in values {
-            // `{:e}` prints the shortest string that reads back to the same f64.
-            let _ = write!(text, " {v:e}");
-        }
-        text.push('\n');
-    };
-    let mut text = String::from(
-        "# quadcable C ABI test vectors: `cargo xtask firmware --c-vectors`. Per case: the\n\
-         # inputs, the natural scales of the outputs, the reference forward dynamics (dense\n\
-         # eq. (ELwm) solve of quadcable-verify) and the generated Rust outputs (flat, f64).\n",
-    );
-    let mut count = 0usize;
-    for file in cases {
-        let json = std::fs::read_to_string(file)
-            .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
-        let doc = parse_case_document(&json).map_err(|e| format!("{}: {e}", file.display()))?;
-        for (k, case) in doc.cases().iter().enumerate() {
-            let (p, s, u) = (&case.params, &case.state, &case.input);
-            let n = p.links();
-            let where_ = || format!("{} case {k} (n = {n})", file.display());
-            if !quadcable_generated::AVAILABLE_LINKS.contains(&n) {
-                return Err(format!("{}: no generated f64 module", where_()).into());
-            }
-            let reference = dense::forward_dynamics(p, s, u)
-                .map_err(|e| format!("{}: reference failed: {e}", where_()))?;
-            let generated = quadcable_tests::generated_accel(p, s, u)
-                .map_err(|e| format!("{}: generated code refused it: {e}", where_()))?;
-            let (js, ju) = quadcable_tests::generated_jacobians(p, s, u)
-                .map_err(|e| format!("{}: generated Jacobians failed: {e}", where_()))?;
-            let d = quadcable_generated::tangent_len(n);
-            let (mut a, mut b) = (vec![0.0; d * d], vec![0.0; d * 4]);
-            quadcable_generated::linearize_flat(
-                n,
-                &flat_params(p),
-                &flat_state(s),
-                &flat_input(u),
-                &mut a,
-                &mut b,
-            )
-            .map_err(|e| format!("{}: generated linearization failed: {e:?}", where_()))?;
-            let _ = writeln!(text, "case {count} {n} {}:{k}", file.display());
-            line(&mut text, "params", &flat_params(p));
-            line(&mut text, "state", &flat_state(s));
-            line(&mut text, "input", &flat_input(u));
-            line(&mut text, "scales", &quadcable_tests::natural_scales(p));
-            line(
-                &mut text,
-                "accel_ref",
-                &quadcable_verify::case::flat_out(&reference),
-            );
-            line(&mut text, "accel_gen", &generated);
-            line(&mut text, "jac_state_gen", &js);
-            line(&mut text, "jac_input_gen", &ju);
-            line(&mut text, "a_gen", &a);
-            line(&mut text, "b_gen", &b);
-            text.push_str("end\n");
-            count += 1;
-        }
-    }
-    std::fs::write(out, text).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-    println!("{} ({count} cases)", out.display());
-    Ok(())
-}
-
-/// Without the generated crate there are no generated outputs to compare the C ABI with.
-#[cfg(not(feature = "generated"))]
-fn c_vectors(_cases: &[PathBuf], _out: &Path) -> Result<(), Error> {
-    Err("--c-vectors needs xtask's `generated` feature (the default)".into())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use quadcable_codegen::ScalarType;
-
-    #[test]
-    fn c_abi_files_are_written_next_to_the_module() {
-        let dir = std::env::temp_dir().join(format!("quadcable-capi-test-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let spec = ModuleSpec {
-            links: 2,
-            scalar: ScalarType::F32,
-        };
-        write_c_abi(spec, false, "cargo xtask gen --links 2 --scalar f32", &dir).unwrap();
-        let rust = std::fs::read_to_string(dir.join("links2_f32_capi.rs")).unwrap();
-        let header = std::fs::read_to_string(dir.join("quadcable_links2_f32.h")).unwrap();
-        assert!(rust.contains("`cargo xtask gen --links 2 --scalar f32 --c-header`"));
-        assert!(header.contains("int quadcable_links2_f32_jacobians("));
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
 
     #[test]
     fn the_proof_calls_every_generated_function() {

@@ -1,10 +1,10 @@
-//! `cargo xtask verify`: runs the cross-checks of `quadcable_verify::checks` against the
+//! `quadcable verify` (and `cargo xtask verify`): runs the cross-checks of `quadcable_verify::checks` against the
 //! committed generated modules (or a freshly traced `N`) and prints the table a user reads before
 //! flashing regenerated code.
 
 use quadcable_verify::checks::{run_all, CheckRow, Subject};
 
-/// Arguments of `cargo xtask verify`.
+/// Arguments of `quadcable verify`.
 #[derive(clap::Args, Debug)]
 pub struct VerifyArgs {
     /// Verify only this link count (1..=64); without a compiled module it is traced afresh and
@@ -23,35 +23,34 @@ pub struct VerifyArgs {
     json: bool,
 }
 
-/// Runs `cargo xtask verify`.
+/// Runs `quadcable verify`.
 pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
     if args.cases == 0 {
         return Err("--cases must be at least 1".into());
     }
     let available = quadcable_generated::AVAILABLE_LINKS;
-    let subjects: Vec<(Box<dyn Subject>, &str)> =
-        match args.links {
-            Some(n) if n == 0 || n > quadcable_codegen::MAX_LINKS => {
-                return Err(format!(
-                    "--links must be in 1..={}, got {n}",
-                    quadcable_codegen::MAX_LINKS
-                )
-                .into())
-            }
-            Some(n) if available.contains(&n) => {
-                vec![(Box::new(quadcable_tests::Generated { n }), "compiled")]
-            }
-            Some(n) => vec![(
-            Box::new(quadcable_tests::Interpreted::new(n, quadcable_codegen::Fault::None)),
+    let subjects: Vec<(Box<dyn Subject>, &str)> = match args.links {
+        Some(n) if n == 0 || n > quadcable_codegen::MAX_LINKS => {
+            return Err(format!(
+                "--links must be in 1..={}, got {n}",
+                quadcable_codegen::MAX_LINKS
+            )
+            .into())
+        }
+        Some(n) if available.contains(&n) => {
+            vec![(Box::new(crate::subjects::Generated { n }), "compiled")]
+        }
+        Some(n) => vec![(
+            Box::new(crate::subjects::Interpreted::new(n)),
             "traced and interpreted (no compiled module; `cargo xtask gen --links N` makes one)",
         )],
-            None => available
-                .iter()
-                .map(|&n| -> (Box<dyn Subject>, &str) {
-                    (Box::new(quadcable_tests::Generated { n }), "compiled")
-                })
-                .collect(),
-        };
+        None => available
+            .iter()
+            .map(|&n| -> (Box<dyn Subject>, &str) {
+                (Box::new(crate::subjects::Generated { n }), "compiled")
+            })
+            .collect(),
+    };
     let mut rows: Vec<CheckRow> = Vec::new();
     for (subject, how) in &subjects {
         if !args.json {
@@ -64,7 +63,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             eprintln!("checking n = 5 (f32, compiled) at flight states ...");
         }
         rows.push(quadcable_verify::checks::check_f32_flight(
-            &quadcable_tests::GeneratedF32,
+            &crate::subjects::GeneratedF32,
             args.cases * 4,
             args.seed,
         ));

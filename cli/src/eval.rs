@@ -1,4 +1,4 @@
-//! `cargo xtask eval`: evaluates the forward dynamics of cases in the case-JSON format
+//! `quadcable eval` (and `cargo xtask eval`): evaluates the forward dynamics of cases in the case-JSON format
 //! (`shared/formats/case-json.md`) with the reference model or the generated code, and prints
 //! the results as JSON.
 //!
@@ -50,7 +50,7 @@ const AFTER_SHORT_HELP: &str = "\
 FILE holds one case or an array of cases; the output is one result object, or an array of
 results in the same order. See --help for the fields and the validation rules.";
 
-/// Arguments of `cargo xtask eval`.
+/// Arguments of `quadcable eval`.
 #[derive(clap::Args, Debug)]
 #[command(after_help = AFTER_SHORT_HELP, after_long_help = AFTER_HELP)]
 pub struct EvalArgs {
@@ -89,12 +89,9 @@ fn eval_reference(case: &Case, formulation: Formulation) -> Result<Accel, String
     result.map_err(|e| e.to_string())
 }
 
-/// Link counts with a compiled generated module (none when xtask is built without it).
+/// Link counts with a compiled generated module.
 fn generated_links() -> &'static [usize] {
-    #[cfg(feature = "generated")]
-    return quadcable_generated::AVAILABLE_LINKS;
-    #[cfg(not(feature = "generated"))]
-    return &[];
+    quadcable_generated::AVAILABLE_LINKS
 }
 
 fn available_text() -> String {
@@ -116,18 +113,15 @@ fn eval_generated(case: &Case) -> Result<Accel, String> {
     let state = flat_state(&case.state);
     let input = flat_input(&case.input);
     let mut out = vec![0.0; flat_out_len(n)];
-    #[cfg(feature = "generated")]
     quadcable_generated::forward_dynamics_flat(n, &params, &state, &input, &mut out)
         .map_err(|e| format!("generated code refused the case: {e:?}"))?;
-    #[cfg(not(feature = "generated"))]
-    let _ = (&params, &state, &input, &mut out);
     let accel = accel_from_flat(n, &out)
         .ok_or_else(|| format!("generated output has the wrong length for n = {n}"))?;
     check_finite_accel(&accel).map_err(|e| e.to_string())?;
     Ok(accel)
 }
 
-/// Runs `cargo xtask eval`: parse and validate every case, evaluate every case, then print.
+/// Runs `quadcable eval`: parse and validate every case, evaluate every case, then print.
 pub fn run(args: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     let text = read_input(&args.file)?;
     let doc = parse_case_document(&text)?;

@@ -1,4 +1,4 @@
-//! `cargo xtask sim`: closed-loop simulation of a scenario with the structure-preserving
+//! `quadcable sim` (and `cargo xtask sim`): closed-loop simulation of a scenario with the structure-preserving
 //! integrator of `quadcable-sim` (CSV trajectory, SVG figures, summary table or JSON).
 
 use std::path::PathBuf;
@@ -34,7 +34,7 @@ pub enum ImplArg {
     Reference,
 }
 
-/// Arguments of `cargo xtask sim`.
+/// Arguments of `quadcable sim`.
 #[derive(clap::Args, Debug)]
 #[command(after_long_help = AFTER_HELP)]
 pub struct SimArgs {

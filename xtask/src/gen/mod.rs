@@ -1,6 +1,8 @@
 //! `cargo xtask gen`: emits link-count-specialized modules into `generated/src` (or `--out DIR`)
 //! and keeps `generated/src/lib.rs` listing them; `--check` fails on stale committed files.
 
+pub mod c_abi;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -67,18 +69,6 @@ pub struct GenArgs {
     /// `quadcable_<module>.h`. Needs --links N.
     #[arg(long)]
     c_header: bool,
-}
-
-/// The workspace root (the parent of this crate's folder).
-pub fn project_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."))
-}
-
-fn generated_src() -> PathBuf {
-    project_root().join("generated").join("src")
 }
 
 /// Modules present as files in generated/src.
@@ -179,7 +169,6 @@ fn emit_one(
         scalar: spec.scalar,
         baked,
         command: command.clone(),
-        fault: quadcable_codegen::Fault::None,
     };
     let module = quadcable_codegen::generate(&opts)?;
     let path = dir.join(format!("{}.rs", spec.name()));
@@ -254,12 +243,12 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
         let spec = ModuleSpec { links, scalar };
         emit_one(spec, baked, command.clone(), dir, false)?;
         if args.c_header {
-            crate::firmware::write_c_abi(spec, args.bake.is_some(), &command, dir)?;
+            c_abi::write_c_abi(spec, args.bake.is_some(), &command, dir)?;
         }
         return Ok(());
     }
 
-    let dir = generated_src();
+    let dir = crate::paths::generated_src();
     let mut set = existing_modules(&dir)?;
     let targets: Vec<ModuleSpec> = match args.links {
         Some(links) if !args.check => vec![ModuleSpec { links, scalar }],
@@ -275,7 +264,7 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
     for &spec in &targets {
         emit_one(spec, None, spec.command(), &dir, args.check)?;
         if args.c_header {
-            crate::firmware::write_c_abi(spec, false, &spec.command(), &dir)?;
+            c_abi::write_c_abi(spec, false, &spec.command(), &dir)?;
         }
     }
     let files = emit_lib(&set)?;

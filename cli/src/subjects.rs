@@ -1,5 +1,6 @@
-//! Cross-check helpers shared by the integration tests: the generated code through its flat entry
-//! points, the reference through `quadcable-verify`, and the error metric with natural scales.
+//! The subjects of the checks of `quadcable_verify::checks`: the compiled generated modules
+//! through their flat entry points, the committed `f32` module, and a freshly traced module run by
+//! the generator's interpreter (link counts without a compiled module, seeded faults).
 
 use quadcable_verify::case::{flat_input, flat_params, flat_state};
 pub use quadcable_verify::checks::natural_scales;
@@ -101,10 +102,18 @@ pub struct Interpreted {
 }
 
 impl Interpreted {
-    /// Traces `n` links with the given seeded fault (`Fault::None` for the real model).
-    pub fn new(n: usize, fault: quadcable_codegen::Fault) -> Interpreted {
+    /// Traces the model for `n` links.
+    pub fn new(n: usize) -> Interpreted {
         Interpreted {
-            traced: quadcable_codegen::system::trace(n, None, fault),
+            traced: quadcable_codegen::system::trace(n, None),
+        }
+    }
+
+    /// Traces `n` links with a seeded fault (the `faults` feature).
+    #[cfg(feature = "faults")]
+    pub fn with_fault(n: usize, fault: quadcable_codegen::Fault) -> Interpreted {
+        Interpreted {
+            traced: quadcable_codegen::system::trace_with_fault(n, None, fault),
         }
     }
 

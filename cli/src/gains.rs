@@ -1,4 +1,4 @@
-//! `cargo xtask gains`: the linearized model of Proposition 2, PBH controllability, closed-loop
+//! `quadcable gains` (and `cargo xtask gains`): the linearized model of Proposition 2, PBH controllability, closed-loop
 //! spectra of the printed and the adopted link-feedback forms, the full linearization with the
 //! attitude loop, and LQR gains (`docs/paper-notes.md, "Controller"`).
 
@@ -40,7 +40,7 @@ Link-feedback forms (d_i = C^T (q_i - e3), the link's horizontal displacement):
   displacement_follow  du = +k_q d_i + k_w d_i_dot   (adopted)
 each with du = -k_x dx - k_v dx_dot + ..., du = u + M00 g e3 (e3 down).";
 
-/// Arguments of `cargo xtask gains`.
+/// Arguments of `quadcable gains`.
 #[derive(clap::Args, Debug)]
 #[command(after_long_help = AFTER_HELP)]
 pub struct GainsArgs {

@@ -1,0 +1,9 @@
+//! The `quadcable` command line as a library: one module per command (argument types and `run`),
+//! and the subjects that put the generated code and the generator's interpreter behind the
+//! checks of `quadcable-verify` (also used by the integration tests in `tests/`).
+
+pub mod eval;
+pub mod gains;
+pub mod sim;
+pub mod subjects;
+pub mod verify;

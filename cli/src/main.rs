@@ -1,0 +1,55 @@
+//! `quadcable`: the user command line. Evaluates cases, verifies the generated code, analyses
+//! gains and simulates scenarios, on the user's own files from any folder. `cargo xtask eval`,
+//! `verify`, `gains` and `sim` run this binary.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use quadcable_cli::{eval, gains, sim, verify};
+
+#[derive(Parser)]
+#[command(
+    name = "quadcable",
+    version,
+    about = "quadcable: verified quadrotor-with-cable dynamics"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate the forward dynamics of cases in the case-JSON format.
+    Eval(eval::EvalArgs),
+    /// Cross-check the generated code against the reference model and physical laws.
+    Verify(verify::VerifyArgs),
+    /// Linearized model, controllability, closed-loop spectrum and LQR gains.
+    Gains(gains::GainsArgs),
+    /// Closed-loop simulation of a scenario: trajectory CSV, the paper's figures, summary.
+    Sim(sim::SimArgs),
+}
+
+fn main() -> ExitCode {
+    // Die quietly on a closed pipe (`quadcable eval case.json | head`), as Unix tools do,
+    // instead of panicking inside `println!`.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(args) => eval::run(args),
+        Command::Verify(args) => verify::run(args),
+        Command::Gains(args) => gains::run(args),
+        Command::Sim(args) => sim::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::FAILURE
+        }
+    }
+}
