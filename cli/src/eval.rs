@@ -1,5 +1,5 @@
 //! `quadcable eval` (and `cargo xtask eval`): evaluates the forward dynamics of cases in the case-JSON format
-//! (`shared/formats/case-json.md`) with the reference model or the generated code, and prints
+//! (`docs/case-json.md`) with the reference model or the generated code, and prints
 //! the results as JSON.
 //!
 //! All cases are read and validated, and all are evaluated, before anything is printed: a file

@@ -8,7 +8,7 @@
 use crate::fault::Fault;
 use crate::scalar::{la, Scalar, M3, V3};
 
-/// Physical parameters (see `shared/formats/case-json.md`).
+/// Physical parameters (see `docs/case-json.md`).
 #[derive(Clone, Debug)]
 pub struct Params<S> {
     /// Quadrotor mass `m`.

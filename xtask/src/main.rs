@@ -2,6 +2,7 @@
 //! `verify`, `gains` and `sim` are the user commands of the `quadcable` binary (crate
 //! `quadcable-cli`), which this runs with the same arguments, stdout and exit code.
 
+mod arch;
 mod bench;
 mod firmware;
 mod forward;
@@ -27,6 +28,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Cross-build for Cortex-M: code size, stack, the no-panic link proof, C ABI test vectors.
     Firmware(firmware::FirmwareArgs),
+    /// Check the crate graph against the rules of docs/architecture.md (exit 1 on a forbidden
+    /// arrow).
+    Arch(arch::ArchArgs),
     /// Evaluate the forward dynamics of cases in the case-JSON format (`quadcable eval`).
     #[command(disable_help_flag = true)]
     Eval(forward::Forward),
@@ -48,6 +52,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Gen(args) => gen::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Arch(args) => arch::run(args),
         Command::Firmware(args) => return firmware::run(args),
         Command::Eval(args) => return args.run("eval"),
         Command::Verify(args) => return args.run("verify"),

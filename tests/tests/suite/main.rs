@@ -1,0 +1,13 @@
+//! The integration tests of the generated code, in one test binary (one link of the generated
+//! crate instead of one per file): each module checks one emitted function or property against
+//! the reference model, the generator's interpreter or a law it must satisfy.
+
+mod batch;
+mod controller;
+mod controller_vs_reference;
+mod f32_accuracy;
+mod generated_vs_reference;
+mod jacobians;
+mod params_validation;
+mod proposition2;
+mod seeded_faults;
