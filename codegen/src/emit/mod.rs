@@ -1,0 +1,311 @@
+//! The Rust emitter: schedules a traced graph into straight-line code. The module's items are
+//! built with quote and formatted by prettyplease; the straight-line bodies (hundreds of
+//! thousands of lines at large `n`) are printed as text and spliced into the formatted skeleton,
+//! wrapped at 100 columns, which keeps generation time linear in the size of the code.
+//!
+//! Parameter-only subexpressions (inverse masses, the constant diagonal of the tension system,
+//! `J^-1`) are hoisted into `Model::new`, computed once per parameter set; everything else is
+//! emitted as SSA `let` bindings, with single-use short expressions inlined.
+//!
+//! Layout: this driver; [`schedule`](self) (which nodes a body needs, bound or inlined, where
+//! outputs are stored) with `order` (statement orders); `text` (splices and wrapping); `api` (the
+//! fixed types), `params` (`Model::new`), `functions` (the entry points on one state), `paired`
+//! (the `Pair` columns), `batch` (the batch bodies and entry points), `runtime` (the lane types),
+//! `header`.
+
+mod api;
+mod batch;
+mod functions;
+mod header;
+mod order;
+mod paired;
+mod params;
+mod runtime;
+mod schedule;
+mod text;
+
+use std::collections::BTreeMap;
+
+use proc_macro2::TokenStream;
+use quote::quote;
+use rustc_hash::FxHashMap as HashMap;
+
+use crate::expr::ExprId;
+use crate::system::{BakedParams, Traced};
+use crate::GenError;
+use schedule::{hoist, Scheduler, Visit};
+use text::{parse_all, Splices};
+
+/// Floating-point type of the emitted code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScalarType {
+    /// `f32`, for FPUs without double precision.
+    F32,
+    /// `f64`, the default.
+    F64,
+}
+
+impl ScalarType {
+    /// The Rust type name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScalarType::F32 => "f32",
+            ScalarType::F64 => "f64",
+        }
+    }
+}
+
+/// The functions of an emitted module, each scheduled from the traced outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum FnKind {
+    /// `Model::forward_dynamics`: accelerations and tensions.
+    ForwardDynamics,
+    /// `Model::jacobians` (and `jacobians_nonzeros`): derivatives along the tangent coordinates.
+    Jacobians,
+    /// `Model::linearize`: the linearized error dynamics `A`, `B`.
+    Linearize,
+    /// `Model::control`: the geometric controller.
+    Control,
+    /// `BatchModel::forward_dynamics_batch` and its AVX2 and AVX-512 forms.
+    ForwardDynamicsBatch,
+}
+
+impl FnKind {
+    /// The functions on one state, in the order the module lists them.
+    pub const SCALAR: [FnKind; 4] = [
+        FnKind::ForwardDynamics,
+        FnKind::Jacobians,
+        FnKind::Linearize,
+        FnKind::Control,
+    ];
+
+    /// The name of the function (the entry point a caller calls).
+    pub fn name(self) -> &'static str {
+        match self {
+            FnKind::ForwardDynamics => "forward_dynamics",
+            FnKind::Jacobians => "jacobians",
+            FnKind::Linearize => "linearize",
+            FnKind::Control => "control",
+            FnKind::ForwardDynamicsBatch => "forward_dynamics_batch",
+        }
+    }
+
+    /// The method whose body holds the work (the one [`FunctionStats::lines`] counts).
+    fn body_method(self) -> &'static str {
+        match self {
+            FnKind::Jacobians => "jacobians_nonzeros",
+            FnKind::ForwardDynamicsBatch => "forward_dynamics_lanes",
+            other => other.name(),
+        }
+    }
+}
+
+/// Operation counts and size of one emitted function.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FunctionStats {
+    /// Function name ([`FnKind::name`]).
+    pub name: String,
+    /// Which function.
+    pub kind: FnKind,
+    /// Operations by kind (`add`, `sub`, `mul`, `div`, `neg`, `sqrt`, `select`, ...).
+    pub ops: BTreeMap<&'static str, usize>,
+    /// Lines of formatted code of the function.
+    pub lines: usize,
+    /// Time spent scheduling and printing it (not stable; not part of the emitted file).
+    pub micros: u128,
+}
+
+impl FunctionStats {
+    /// Total number of arithmetic operations.
+    pub fn total(&self) -> usize {
+        self.ops.values().sum()
+    }
+
+    /// `add 12, mul 30, ...` in a fixed order.
+    pub fn summary(&self) -> String {
+        let parts: Vec<String> = self.ops.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        parts.join(", ")
+    }
+}
+
+/// One emitted module and its statistics.
+#[derive(Clone, Debug)]
+pub struct EmittedModule {
+    /// The formatted source, header included.
+    pub source: String,
+    /// Per-function statistics.
+    pub stats: Vec<FunctionStats>,
+}
+
+/// What the parts of the emitter share about one module.
+struct Module<'a> {
+    t: &'a Traced,
+    scalar: ScalarType,
+    /// Whether the matrix functions compute their paired columns on `Pair`s (`f64`).
+    paired: bool,
+    /// The hoisted parameter-only nodes, in the order of `Model::k`.
+    hoisted_list: Vec<ExprId>,
+    hoisted: HashMap<ExprId, usize>,
+    names: HashMap<ExprId, String>,
+}
+
+impl<'a> Module<'a> {
+    fn new(t: &'a Traced, scalar: ScalarType) -> Self {
+        // The f64 Jacobians and linearization compute each link's paired columns on `Pair`s
+        // (docs/generator.md).
+        let paired = scalar == ScalarType::F64;
+        let mut m = Module {
+            t,
+            scalar,
+            paired,
+            hoisted_list: Vec::new(),
+            hoisted: HashMap::default(),
+            names: HashMap::default(),
+        };
+        let pair_nodes = t.jac_pairs.iter().filter(|_| paired).flat_map(|p| {
+            let lanes = p.seeds.iter().flat_map(|(_, l)| l);
+            p.rows.iter().chain(&p.lin_rows).chain(lanes).copied()
+        });
+        let all: Vec<ExprId> = FnKind::SCALAR
+            .iter()
+            .flat_map(|&k| functions::outputs(&m, k))
+            .chain(pair_nodes)
+            .collect();
+        m.hoisted_list = hoist(&t.graph, &all);
+        m.hoisted = m
+            .hoisted_list
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| (id, i))
+            .collect();
+        for (id, name) in &t.names {
+            m.names.entry(*id).or_insert_with(|| name.clone());
+        }
+        m
+    }
+
+    /// The scheduler of a scalar body of this module.
+    fn scheduler(&self) -> Scheduler<'_> {
+        Scheduler {
+            g: &self.t.graph,
+            scalar: self.scalar,
+            hoisted: &self.hoisted,
+            names: &self.names,
+            lanes: None,
+            given: None,
+            keep: &[],
+            skip_zeros: false,
+            fused: false,
+        }
+    }
+}
+
+/// Emits the module source for a traced system.
+pub fn emit_module(
+    t: &Traced,
+    scalar: ScalarType,
+    baked: Option<&BakedParams>,
+    command: &str,
+) -> Result<EmittedModule, GenError> {
+    let m = Module::new(t, scalar);
+    let mut splices = Splices::default();
+
+    // Model::new: validation, then the hoisted parameter-only values.
+    let pre = m
+        .scheduler()
+        .schedule(&m.hoisted_list, false, "c", None, Visit::Trace)?;
+    let pre_out = parse_all(&pre.outputs)?;
+    let pre_lets = splices.marker(pre.lets);
+    let nk = m.hoisted_list.len();
+    let model_items = params::model_items(baked.is_some(), nk, &pre_lets, &pre_out);
+
+    let (fn_items, mut stats) = functions::scalar_methods(&m, &mut splices)?;
+    let batch = batch::batch_methods(&m, &mut splices)?;
+    let (lane_items, pair_items) =
+        runtime::lane_items(scalar, &batch.stats.ops, &batch.fused_fns, m.paired);
+    stats.push(batch.stats);
+    let helpers = scalar_helpers(scalar, |k| {
+        stats.iter().any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
+    });
+
+    let constants = api::constants(t.n, scalar);
+    let types = api::types();
+    let batch_types = batch::batch_types();
+    let pack_items = batch::pack_items(t.n, runtime::lane_count(scalar));
+    let batch_constructor = batch::batch_constructor();
+    let batch_model = batch::batch_model(nk, &batch.methods);
+    let tokens = quote! {
+        #constants
+
+        #(#helpers)*
+
+        #model_items
+
+        #types
+
+        #lane_items
+
+        #batch_types
+
+        #pack_items
+
+        #pair_items
+
+        impl Model {
+            #(#fn_items)*
+
+            #batch_constructor
+        }
+
+        #batch_model
+    };
+    let file: syn::File = syn::parse2(tokens)
+        .map_err(|e| GenError::Internal(format!("emitted module does not parse: {e}")))?;
+    let body = splices.apply(&prettyplease::unparse(&file))?;
+    count_lines(&body, &mut stats);
+    let source = format!(
+        "{}{}",
+        header::header(t, scalar, baked, command, &stats, nk),
+        body
+    );
+    Ok(EmittedModule { source, stats })
+}
+
+/// `sqrt`, `sin`, `cos` on `Real` (libm), those that `uses` says a body calls.
+fn scalar_helpers(scalar: ScalarType, uses: impl Fn(&str) -> bool) -> Vec<TokenStream> {
+    let (sqrt_fn, sin_fn, cos_fn) = match scalar {
+        ScalarType::F64 => (quote!(libm::sqrt), quote!(libm::sin), quote!(libm::cos)),
+        ScalarType::F32 => (quote!(libm::sqrtf), quote!(libm::sinf), quote!(libm::cosf)),
+    };
+    let mut helpers = Vec::new();
+    if uses("sqrt") {
+        helpers.push(quote! { #[inline(always)] fn sqrt(x: Real) -> Real { #sqrt_fn(x) } });
+    }
+    if uses("sin") {
+        helpers.push(quote! { #[inline(always)] fn sin(x: Real) -> Real { #sin_fn(x) } });
+    }
+    if uses("cos") {
+        helpers.push(quote! { #[inline(always)] fn cos(x: Real) -> Real { #cos_fn(x) } });
+    }
+    helpers
+}
+
+/// Lines of each method in the formatted `impl Model` (from `pub fn name(` to its closing brace).
+fn count_lines(source: &str, stats: &mut [FunctionStats]) {
+    let lines: Vec<&str> = source.lines().collect();
+    for s in stats.iter_mut() {
+        // A method whose work is in another counts that one.
+        let head = match s.kind {
+            FnKind::ForwardDynamicsBatch => format!("    fn {}(", s.kind.body_method()),
+            kind => format!("    pub fn {}(", kind.body_method()),
+        };
+        let found = lines.iter().position(|l| l.starts_with(head.as_str()));
+        if let Some(start) = found {
+            let end = lines[start..]
+                .iter()
+                .position(|l| *l == "    }")
+                .map_or(lines.len(), |k| start + k + 1);
+            s.lines = end - start;
+        }
+    }
+}
