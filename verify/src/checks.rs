@@ -8,7 +8,8 @@
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
-use crate::case::{flat_out, CaseJson};
+use crate::case::flat::flat_out;
+use crate::case::json::{Case, CaseJson};
 use crate::chart::ChartError;
 use crate::energy;
 use crate::model::{Accel, Input, Params, State};
@@ -88,7 +89,7 @@ pub fn sample_cases(n: usize, count: usize, seed: u64) -> Vec<(Params, State, In
 }
 
 fn case_json(p: &Params, s: &State, u: &Input) -> String {
-    let case = crate::case::Case {
+    let case = Case {
         params: p.clone(),
         state: s.clone(),
         input: *u,

@@ -5,14 +5,14 @@
 //! The solution is that of eq. (ELwm) at the nearest point of the manifold (`q_i / |q_i|`,
 //! `omega_i` without its `q_i` component; see [`solve_elwm`]), which is smooth nearby and keeps
 //! `|q_i|` and `q_i . omega_i` invariant, so integrators may call this slightly off the manifold;
-//! callers that read user input check it with [`crate::case::validate`]. Accuracy: `xdd` and
+//! callers that read user input check it with [`crate::case::validation::validate`]. Accuracy: `xdd` and
 //! `omega_dot_i` are correctly rounded in all tests (docs/paper-notes.md).
 
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use nalgebra::{Matrix3, Vector3};
 
-use crate::case::{check_finite_accel, check_structure, ModelError};
+use crate::case::validation::{check_finite_accel, check_structure, ModelError};
 use crate::model::{Accel, Input, Params, State};
 
 /// The inertia values of eq. (Mij): `M00 = m + sum m_i`, `M0i = S_i l_i`, `Mij = S_max(i,j) l_i l_j`

@@ -3,11 +3,12 @@
 //!
 //! Each quantity is given in the paper's form (eqs. (KE), (PE) with the inertia values of eq.
 //! (Mij)) and, for cross-checking, as a plain sum over the point masses. The functions assume
-//! consistent lengths of `mi`, `li`, `q`, `omega` (as [`crate::case::check_structure`] ensures)
+//! consistent lengths of `mi`, `li`, `q`, `omega` (as [`crate::case::validation::check_structure`] ensures)
 //! and may panic otherwise.
 
 use nalgebra::Vector3;
 
+use crate::case::results::{EnergyJson, Extras};
 use crate::dense::InertiaValues;
 use crate::model::{Accel, Input, Params, State};
 
@@ -146,4 +147,23 @@ pub fn momentum_rate_from_accel(p: &Params, a: &Accel) -> Vector3<f64> {
         out += iv.m0(i) * qdd;
     }
     out
+}
+
+// The result format's extras are computed here, so the format (`case`) does not depend on the
+// model code.
+impl Extras {
+    /// Computes the extras of a state (this module's [`energy`], [`linear_momentum`] and
+    /// [`payload_position`]).
+    pub fn compute(p: &Params, s: &State) -> Self {
+        let e = energy(p, s);
+        Self {
+            energy: EnergyJson {
+                kinetic: e.kinetic,
+                potential: e.potential,
+                total: e.total,
+            },
+            momentum: linear_momentum(p, s),
+            payload_position: payload_position(p, s),
+        }
+    }
 }

@@ -19,7 +19,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::case::{validate, ValidationError};
+use crate::case::validation::{validate, ValidationError};
 use crate::dense::InertiaValues;
 use crate::model::{Input, Params, State};
 
@@ -99,7 +99,7 @@ pub fn hanging_state(n: usize) -> State {
     }
 }
 
-/// Validates parameters for the analysis: [`crate::case::validate`] at the hanging equilibrium
+/// Validates parameters for the analysis: [`crate::case::validation::validate`] at the hanging equilibrium
 /// (finite numbers, `m, m_i, l_i > 0`, `g >= 0`, `J` SPD, matching lengths) and `1 <= n <= 64`.
 pub fn check_params(p: &Params) -> Result<(), ValidationError> {
     let n = p.mi.len();

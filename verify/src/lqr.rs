@@ -16,7 +16,7 @@ use faer::{Mat, Side};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::case::ValidationError;
+use crate::case::validation::ValidationError;
 use crate::linear::{
     invalid, json_field, json_number, json_numbers, numerical, Gains, LinearError, LinkFeedback,
     Prop2, Spectrum, StateSpace,

@@ -10,7 +10,7 @@
 
 use nalgebra::Vector3;
 
-use crate::case::{check_finite_accel, check_structure, ModelError};
+use crate::case::validation::{check_finite_accel, check_structure, ModelError};
 use crate::model::{Accel, Input, Params, State};
 
 /// Solves the symmetric tridiagonal system with diagonal `d`, off-diagonal `e` (`e[i]` couples

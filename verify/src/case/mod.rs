@@ -1,0 +1,30 @@
+//! The case-JSON exchange format (`docs/case-json.md`) and everything around it, one file per
+//! part:
+//!
+//! - [`validation`]: the typed errors, the structural checks of every forward-dynamics call and
+//!   the full validation of a case (parameters by `quadcable_params`, then the state);
+//! - [`json`]: the serde types of the format and the path-aware, validating reader;
+//! - [`results`]: the result of one case (`xdd`, ..., `tension`, and the extras);
+//! - [`flat`]: the flat slice layouts of the generated entry points.
+//!
+//! Every public item is re-exported here, so `case::parse_cases`, `case::validate`, ... name the
+//! same items as `case::json::parse_cases`, `case::validation::validate`, ...
+
+pub mod flat;
+pub mod json;
+pub mod results;
+pub mod validation;
+
+pub use flat::{
+    accel_from_flat, flat_input, flat_out, flat_out_len, flat_params, flat_params_len, flat_state,
+    flat_state_len, FLAT_INPUT_LEN,
+};
+pub use json::{
+    parse_case_document, parse_cases, Case, CaseDocument, CaseError, CaseJson, InputJson,
+    ParamsJson, StateJson,
+};
+pub use results::{result_json, EnergyJson, Extras, ResultJson};
+pub use validation::{
+    check_finite_accel, check_structure, validate, ModelError, ValidationError, ROTATION_TOL,
+    SYMMETRY_TOL, TANGENT_TOL, UNIT_TOL,
+};

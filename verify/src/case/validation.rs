@@ -1,0 +1,297 @@
+//! Validation of cases: the typed errors ([`ValidationError`], [`ModelError`]), the structural
+//! checks every forward-dynamics evaluation makes ([`check_structure`]), the full validation of a
+//! case as the format requires ([`validate`]), and the finiteness check of results.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use crate::model::{Accel, Input, Params, State};
+
+/// Tolerance on `| |q_i| - 1 |` accepted by [`validate`].
+pub const UNIT_TOL: f64 = 1e-9;
+/// Tolerance on `|q_i . omega_i| / max(1, |omega_i|)` accepted by [`validate`].
+pub const TANGENT_TOL: f64 = 1e-9;
+/// Tolerance on `||R^T R - I||_F` accepted by [`validate`].
+pub const ROTATION_TOL: f64 = 1e-9;
+/// Relative tolerance on the asymmetry of `J`, `max |J_ij - J_ji| / max |J_ij|`, accepted by [`validate`].
+pub const SYMMETRY_TOL: f64 = 1e-9;
+
+// ---------------------------------------------------------------------------------------------
+// Errors
+// ---------------------------------------------------------------------------------------------
+
+/// A refused input: the field (case-JSON path, e.g. `state.q[2]`), its value as text, and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{field} = {value}: {reason}")]
+pub struct ValidationError {
+    /// Path of the field in the case-JSON vocabulary, e.g. `params.J[0][1]` or `state.q[2]`.
+    pub field: String,
+    /// The offending value, as text.
+    pub value: String,
+    /// Why the value is refused.
+    pub reason: String,
+}
+
+impl ValidationError {
+    pub(crate) fn new(
+        field: impl Into<String>,
+        value: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
+        Self {
+            field: field.into(),
+            value: value.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Failure of a forward-dynamics evaluation (either formulation).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// The input is structurally unusable (no links, mismatched lengths, non-finite numbers,
+    /// non-positive masses or lengths).
+    #[error("invalid input: {0}")]
+    Invalid(#[from] ValidationError),
+    /// A linear system of the formulation is singular to working precision.
+    #[error("singular system: {what}")]
+    Singular {
+        /// Which system (e.g. `J`, `ELwm matrix`, `tension tridiagonal`).
+        what: String,
+    },
+    /// The computation produced a non-finite output (overflow).
+    #[error("non-finite result in {field}")]
+    NonFiniteResult {
+        /// Output field (result-JSON name, e.g. `qdd[3]`).
+        field: String,
+    },
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validation
+// ---------------------------------------------------------------------------------------------
+
+fn fmt_vec(v: &Vector3<f64>) -> String {
+    format!("[{}, {}, {}]", v[0], v[1], v[2])
+}
+
+fn fmt_mat(m: &Matrix3<f64>) -> String {
+    let row = |i: usize| format!("[{}, {}, {}]", m[(i, 0)], m[(i, 1)], m[(i, 2)]);
+    format!("[{}, {}, {}]", row(0), row(1), row(2))
+}
+
+fn finite_scalar(field: &str, x: f64) -> Result<(), ValidationError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(ValidationError::new(
+            field,
+            x.to_string(),
+            "not a finite number",
+        ))
+    }
+}
+
+fn finite_vec(field: &str, v: &Vector3<f64>) -> Result<(), ValidationError> {
+    for k in 0..3 {
+        if !v[k].is_finite() {
+            return Err(ValidationError::new(
+                format!("{field}[{k}]"),
+                v[k].to_string(),
+                "not a finite number",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn finite_mat(field: &str, m: &Matrix3<f64>) -> Result<(), ValidationError> {
+    for r in 0..3 {
+        for c in 0..3 {
+            if !m[(r, c)].is_finite() {
+                return Err(ValidationError::new(
+                    format!("{field}[{r}][{c}]"),
+                    m[(r, c)].to_string(),
+                    "not a finite number",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn positive(field: &str, x: f64) -> Result<(), ValidationError> {
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(ValidationError::new(
+            field,
+            x.to_string(),
+            "must be positive",
+        ))
+    }
+}
+
+/// Structural checks every forward-dynamics call makes: `n >= 1`, matching lengths of `mi`, `li`,
+/// `q`, `omega`, all numbers finite, `m, m_i, l_i > 0`.
+///
+/// It does not check the manifold constraints (`|q_i| = 1`, `q_i . omega_i = 0`, `R` in SO(3)) or
+/// `J` SPD: integrators evaluate the dynamics slightly off the manifold (see [`validate`]).
+pub fn check_structure(p: &Params, s: &State, u: &Input) -> Result<(), ValidationError> {
+    let n = p.mi.len();
+    if n == 0 {
+        return Err(ValidationError::new(
+            "params.mi",
+            "[]",
+            "n = 0: at least one link is required",
+        ));
+    }
+    let lens = [
+        ("params.li", p.li.len()),
+        ("state.q", s.q.len()),
+        ("state.omega", s.omega.len()),
+    ];
+    for (field, len) in lens {
+        if len != n {
+            return Err(ValidationError::new(
+                field,
+                format!("({len} entries)"),
+                format!("has {len} entries but params.mi has {n} (n = {n})"),
+            ));
+        }
+    }
+    finite_scalar("params.m", p.m)?;
+    finite_mat("params.J", &p.j)?;
+    finite_scalar("params.g", p.g)?;
+    for (i, &x) in p.mi.iter().enumerate() {
+        finite_scalar(&format!("params.mi[{i}]"), x)?;
+    }
+    for (i, &x) in p.li.iter().enumerate() {
+        finite_scalar(&format!("params.li[{i}]"), x)?;
+    }
+    finite_vec("state.x", &s.x)?;
+    finite_vec("state.v", &s.v)?;
+    finite_mat("state.R", &s.r)?;
+    finite_vec("state.Omega", &s.omega_body)?;
+    for (i, q) in s.q.iter().enumerate() {
+        finite_vec(&format!("state.q[{i}]"), q)?;
+    }
+    for (i, w) in s.omega.iter().enumerate() {
+        finite_vec(&format!("state.omega[{i}]"), w)?;
+    }
+    finite_scalar("input.f", u.f)?;
+    finite_vec("input.M", &u.m)?;
+    positive("params.m", p.m)?;
+    for (i, &x) in p.mi.iter().enumerate() {
+        positive(&format!("params.mi[{i}]"), x)?;
+    }
+    for (i, &x) in p.li.iter().enumerate() {
+        positive(&format!("params.li[{i}]"), x)?;
+    }
+    Ok(())
+}
+
+/// Full validation of a case, as the format requires: [`check_structure`], plus `g >= 0`,
+/// `J` symmetric (relative [`SYMMETRY_TOL`]) and positive definite, `R` in SO(3)
+/// (`||R^T R - I||_F <= ROTATION_TOL`, `det R > 0`), `| |q_i| - 1 | <= UNIT_TOL` and
+/// `|q_i . omega_i| <= TANGENT_TOL * max(1, |omega_i|)`.
+///
+/// Decisions: any `n >= 1` is accepted (the CLI contract is `1..=64`, the model has no upper
+/// limit); `g = 0` is accepted (no gravity), negative `g` is refused (`e3` points down by
+/// convention); any finite thrust `f` is accepted, negative included (the paper has `f` in R).
+pub fn validate(p: &Params, s: &State, u: &Input) -> Result<(), ValidationError> {
+    check_structure(p, s, u)?;
+    if p.g < 0.0 {
+        return Err(ValidationError::new(
+            "params.g",
+            p.g.to_string(),
+            "must be >= 0 (gravity is +g e3, e3 pointing down)",
+        ));
+    }
+    // J symmetric positive definite.
+    let jmax = p.j.amax();
+    let asym = (p.j - p.j.transpose()).amax();
+    if asym > SYMMETRY_TOL * jmax {
+        return Err(ValidationError::new(
+            "params.J",
+            fmt_mat(&p.j),
+            format!("not symmetric: max |J_ij - J_ji| = {asym:e} > {SYMMETRY_TOL:e} * max |J_ij|"),
+        ));
+    }
+    let sym = (p.j + p.j.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(sym).eigenvalues;
+    let lmin = eig.min();
+    if lmin.is_nan() || lmin <= 0.0 {
+        return Err(ValidationError::new(
+            "params.J",
+            fmt_mat(&p.j),
+            format!("not positive definite: smallest eigenvalue {lmin:e}"),
+        ));
+    }
+    // R in SO(3).
+    let orth = (s.r.transpose() * s.r - Matrix3::identity()).norm();
+    if orth > ROTATION_TOL {
+        return Err(ValidationError::new(
+            "state.R",
+            fmt_mat(&s.r),
+            format!("not orthogonal: ||R^T R - I||_F = {orth:e} > {ROTATION_TOL:e}"),
+        ));
+    }
+    let det = s.r.determinant();
+    if det.is_nan() || det <= 0.0 {
+        return Err(ValidationError::new(
+            "state.R",
+            fmt_mat(&s.r),
+            format!("not a rotation: det R = {det} (a reflection)"),
+        ));
+    }
+    for (i, (q, w)) in s.q.iter().zip(&s.omega).enumerate() {
+        let nq = q.norm();
+        if (nq - 1.0).abs() > UNIT_TOL {
+            return Err(ValidationError::new(
+                format!("state.q[{i}]"),
+                fmt_vec(q),
+                format!("|q_i| = {nq} is not 1 (tolerance {UNIT_TOL:e})"),
+            ));
+        }
+        let dot = q.dot(w);
+        let scale = w.norm().max(1.0);
+        if dot.abs() > TANGENT_TOL * scale {
+            return Err(ValidationError::new(
+                format!("state.omega[{i}]"),
+                fmt_vec(w),
+                format!(
+                    "not perpendicular to q_i: q_i . omega_i = {dot:e} \
+                     (tolerance {TANGENT_TOL:e} * max(1, |omega_i|))"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that every output is finite, naming the first one that is not.
+pub fn check_finite_accel(a: &Accel) -> Result<(), ModelError> {
+    let bad = |field: String| Err(ModelError::NonFiniteResult { field });
+    if a.xdd.iter().any(|x| !x.is_finite()) {
+        return bad("xdd".into());
+    }
+    if a.omega_dot_body.iter().any(|x| !x.is_finite()) {
+        return bad("Omega_dot".into());
+    }
+    for (i, w) in a.omega_dot.iter().enumerate() {
+        if w.iter().any(|x| !x.is_finite()) {
+            return bad(format!("omega_dot[{i}]"));
+        }
+    }
+    for (i, q) in a.qdd.iter().enumerate() {
+        if q.iter().any(|x| !x.is_finite()) {
+            return bad(format!("qdd[{i}]"));
+        }
+    }
+    for (i, t) in a.tension.iter().enumerate() {
+        if !t.is_finite() {
+            return bad(format!("tension[{i}]"));
+        }
+    }
+    Ok(())
+}
