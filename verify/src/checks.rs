@@ -12,6 +12,7 @@ use crate::case::flat::flat_out;
 use crate::case::json::{Case, CaseJson};
 use crate::chart::ChartError;
 use crate::energy;
+use crate::linear::prop2::{paper_params, Prop2};
 use crate::model::{Accel, Input, Params, State};
 use crate::numdiff::{self, NumJacobian, Options};
 use crate::{dense, strategies};
@@ -476,7 +477,7 @@ pub fn run_all(subject: &dyn Subject, cases: usize, seed: u64) -> Vec<CheckRow> 
     let sample = sample_cases(n, cases.max(1), seed);
     let few = &sample[..(cases / 8).clamp(2, sample.len())];
     let mut rows = check_forward_dynamics(subject, &sample);
-    let mut params = vec![crate::linear::paper_params(n)];
+    let mut params = vec![paper_params(n)];
     params.extend(few.iter().map(|(p, _, _)| p.clone()));
     rows.push(check_proposition2(subject, &params));
     rows.push(check_jacobians(subject, few));
@@ -542,7 +543,7 @@ pub fn check_f32_flight(subject: &dyn Subject, cases: usize, seed: u64) -> Check
 pub const PROPOSITION2_TOL: f64 = 1e-9;
 
 /// At the hanging equilibrium (`R = I`, `q_i = e3`, `f = M00 g`) the subject's linearization
-/// must reduce to the paper's Proposition 2 ([`crate::linear::Prop2`]): in the `(dx, xi)` and
+/// must reduce to the paper's Proposition 2 ([`Prop2`]): in the `(dx, xi)` and
 /// `(dv, domega)` blocks `[0 I; -M^-1 G 0]`, the thrust column `M^-1 [I; 0] (-e3)`, the attitude
 /// coupling `M^-1 [I; 0] M00 g hat(e3)`, and `eta_dot = dOmega`, `dOmega_dot = J^-1 dM`.
 pub fn check_proposition2(subject: &dyn Subject, params: &[Params]) -> CheckRow {
@@ -550,7 +551,7 @@ pub fn check_proposition2(subject: &dyn Subject, params: &[Params]) -> CheckRow 
     let mut tally = Tally::new();
     for p in params {
         let (s, u) = strategies::hanging_equilibrium(p);
-        let space = match crate::linear::Prop2::new(p).and_then(|m| Ok((m.state_space()?, m))) {
+        let space = match Prop2::new(p).and_then(|m| Ok((m.state_space()?, m))) {
             Ok(v) => v,
             Err(e) => {
                 tally.error(format!("Proposition 2 failed: {e}"));

@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::chart::{hat, log_so3, vee};
 use crate::dense;
-use crate::linear::{AttitudeGains, Gains, LinkFeedback};
+use crate::linear::feedback::{AttitudeGains, Gains, LinkFeedback};
 use crate::model::{Input, Params, State};
 
 /// The flat gains layout of the generated crate:

@@ -17,10 +17,11 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use crate::case::validation::ValidationError;
-use crate::linear::{
-    invalid, json_field, json_number, json_numbers, numerical, Gains, LinearError, LinkFeedback,
-    Prop2, Spectrum, StateSpace,
-};
+use crate::linear::error::{finite, invalid, numerical, LinearError};
+use crate::linear::feedback::{gain_matrix, Gains, LinkFeedback};
+use crate::linear::json::{json_field, json_number, json_numbers};
+use crate::linear::prop2::{Prop2, StateSpace};
+use crate::linear::spectra::Spectrum;
 
 /// Largest number of sign-function iterations.
 pub const MAX_SIGN_ITERATIONS: usize = 100;
@@ -57,7 +58,7 @@ fn inverse_logdet(z: &Mat<f64>, what: &str, hint: &str) -> Result<(Mat<f64>, f64
         logdet += d.abs().ln();
     }
     let inv = lu.inverse();
-    crate::linear::finite(&inv, what)?;
+    finite(&inv, what)?;
     Ok((inv, logdet))
 }
 
@@ -95,7 +96,7 @@ fn check_shapes(a: &Mat<f64>, b: &Mat<f64>, q: &Mat<f64>, r: &Mat<f64>) -> Resul
         )));
     }
     for (m, what) in [(a, "A"), (b, "B"), (q, "Q"), (r, "R")] {
-        crate::linear::finite(m, what)?;
+        finite(m, what)?;
     }
     let asym =
         |m: &Mat<f64>| (m - transpose(m)).norm_max() <= 1e-12 * m.norm_max().max(f64::MIN_POSITIVE);
@@ -136,8 +137,8 @@ pub fn lyapunov(a: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>, LinearError> {
             q.ncols()
         )));
     }
-    crate::linear::finite(a, "A")?;
-    crate::linear::finite(q, "Q")?;
+    finite(a, "A")?;
+    finite(q, "Q")?;
     let mut e = a.clone();
     let mut y = q.clone();
     let mut scale = true;
@@ -171,7 +172,7 @@ pub fn lyapunov(a: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>, LinearError> {
         ));
     }
     let x = &y * 0.5;
-    crate::linear::finite(&x, "Lyapunov solution")?;
+    finite(&x, "Lyapunov solution")?;
     Ok(x)
 }
 
@@ -337,7 +338,7 @@ pub fn care(
         }
     });
     let p = lhs.qr().solve_lstsq(&rhs);
-    crate::linear::finite(&p, "CARE solution")?;
+    finite(&p, "CARE solution")?;
     let mut p = symmetrize(&p);
     let mut residual = riccati_residual(a, b, q, r, &p)?;
     // Polish.
@@ -390,7 +391,7 @@ pub fn care_newton_kleinman(
             a.nrows()
         )));
     }
-    crate::linear::finite(k0, "initial gain")?;
+    finite(k0, "initial gain")?;
     let start = Spectrum::of(&(a - b * k0))?;
     if !start.is_stable() {
         return Err(numerical(
@@ -594,7 +595,7 @@ pub fn fit_structure(
             2 * d
         )));
     }
-    crate::linear::finite(k, "gain")?;
+    finite(k, "gain")?;
     let s = form.block();
     let proj = |c0: usize| -> f64 {
         let mut num = 0.0;
@@ -614,7 +615,7 @@ pub fn fit_structure(
         k_omega: (0..n).map(|i| proj(d + 3 + 2 * i)).collect(),
     };
     let (kz, kvz) = (k[(2, 2)], k[(2, d + 2)]);
-    let mut fit = crate::linear::gain_matrix(n, &gains, form)?;
+    let mut fit = gain_matrix(n, &gains, form)?;
     fit[(2, 2)] = kz;
     fit[(2, d + 2)] = kvz;
     let scale = k.norm_l2();

@@ -181,7 +181,7 @@ pub fn near_folded_state(n: usize) -> impl Strategy<Value = State> {
 pub fn hanging_equilibrium(p: &Params) -> (State, Input) {
     let total = p.m + p.mi.iter().sum::<f64>();
     (
-        crate::linear::hanging_state(p.links()),
+        crate::linear::prop2::hanging_state(p.links()),
         Input {
             f: total * p.g,
             m: Vector3::zeros(),
