@@ -24,7 +24,7 @@ use quadcable_verify::control::moment;
 use quadcable_verify::linear::{AttitudeGains, Gains};
 use quadcable_verify::{Params, State};
 
-use crate::plant::{Command, CommandStatus};
+use crate::command::{Command, CommandStatus};
 
 /// Ratio `|A| / (M00 g)` below which the thrust direction is undefined (as in the generated code).
 pub const MIN_THRUST_RATIO: f64 = 1e-6;

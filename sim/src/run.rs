@@ -13,8 +13,9 @@ use crate::error::SimError;
 use crate::integrator::{
     error_norm, lie_velocity, rkmk_step, step_factor, ManifoldError, DOPRI5, RK4,
 };
+use crate::command::{Command, CommandStatus};
 use crate::lie::LieState;
-use crate::plant::{ClosedLoop, Command, CommandStatus, Controller, Evaluation};
+use crate::plant::{ClosedLoop, Controller, Evaluation};
 use crate::scenario::{Method, Scenario};
 
 /// Default spacing of the reported samples (s).
