@@ -3,7 +3,9 @@
 //! checks of `quadcable-verify` (also used by the integration tests in `tests/`).
 
 pub mod eval;
+pub mod figures;
 pub mod gains;
+pub mod progress;
 pub mod sim;
 pub mod subjects;
 pub mod verify;

@@ -1,10 +1,21 @@
-//! `quadcable sim` (and `cargo xtask sim`): closed-loop simulation of a scenario with the structure-preserving
-//! integrator of `quadcable-sim` (CSV trajectory, SVG figures, summary table or JSON).
+//! `quadcable sim` (and `cargo xtask sim`): closed-loop simulation of a scenario with the
+//! structure-preserving integrator of `quadcable-sim`. The library runs the scenario and formats
+//! the CSV, the JSON report and the table; this module writes the files (each to a temporary
+//! name in the output directory, then renamed, so a reader never sees a half-written file), the
+//! figures ([`crate::figures`]) and the progress bar ([`crate::progress`]).
 
-use std::path::PathBuf;
+use std::ffi::OsStr;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use quadcable_sim::plant::Implementation;
-use quadcable_sim::report::{self, SimOptions};
+use quadcable_sim::report::{self, Runs, SimOptions};
+use quadcable_sim::scenario::Scenario;
+use quadcable_sim::SimError;
+
+use crate::figures::{self, FigureError};
+use crate::progress::Bar;
 
 const AFTER_HELP: &str = "\
 SCENARIO is a committed name (paper-n5: Section V, five links; experiment-n1: Section VI in
@@ -15,15 +26,17 @@ k_R_over_eps2, k_Omega_over_eps}, \"x_d\", \"b1d\", \"t_final\", optional \"cont
 (\"generated\" | \"reference\"), \"dt\" (fixed-step RKMK4; without it the adaptive RKMK-DP5(4)
 with \"rtol\", \"atol\"), \"record_every\", \"snapshot_times\" (docs/simulation.md).
 
-Writes to DIR (default target/sim/NAME): trajectory.csv (and trajectory-<controller>.csv for the
-comparison), fig2a-position.svg, fig2b-link-errors.svg, fig2c-angular-velocity.svg,
-fig2d-force.svg (the paper's Fig. 2), fig3-snapshots.svg (Fig. 3), tensions.svg,
-fig6-deflection.svg (with a comparison: Fig. 6) and summary.json. Prints the summary table, or
-with --json one JSON object {summary: {final_position_error, final_e_q, final_e_omega,
-final_e_R, min_tension, max_tension, settling_time}, samples: [{t, position_error, e_q,
-e_omega, e_R, tension_min, tension_max, f}, ...], comparison?}. Settling time: the last time
-|x - x_d| is above 2% of its peak over the run (null if still above at t_final). A minimum
-tension <= 0 (slack cable) is reported as a warning. Exit code 1 on any error.";
+Writes to DIR (default: target/sim/NAME of the workspace when run by cargo, as cargo xtask sim
+does; else quadcable-sim/NAME in the current folder): trajectory.csv (and
+trajectory-<controller>.csv for the comparison), fig2a-position.svg, fig2b-link-errors.svg,
+fig2c-angular-velocity.svg, fig2d-force.svg (the paper's Fig. 2), fig3-snapshots.svg (Fig. 3),
+tensions.svg, fig6-deflection.svg (with a comparison: Fig. 6) and summary.json. Prints the
+summary table, or with --json one JSON object {summary: {final_position_error, final_e_q,
+final_e_omega, final_e_R, min_tension, max_tension, settling_time}, samples: [{t,
+position_error, e_q, e_omega, e_R, tension_min, tension_max, f}, ...], comparison?}. Settling
+time: the last time |x - x_d| is above 2% of its peak over the run (null if still above at
+t_final). A minimum tension <= 0 (slack cable) is reported as a warning. Exit code 1 on any
+error.";
 
 /// Which implementation runs the dynamics and the proposed controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -38,13 +51,15 @@ pub enum ImplArg {
 #[derive(clap::Args, Debug)]
 #[command(after_long_help = AFTER_HELP)]
 pub struct SimArgs {
-    /// A committed scenario name (paper-n5, experiment-n1) or a path to a scenario file.
+    /// A committed scenario name (paper-n5, experiment-n1) or a path to a scenario file
+    /// (relative to the current folder).
     #[arg(value_name = "SCENARIO")]
     pub scenario: String,
     /// Duration in seconds (overrides the scenario's t_final).
     #[arg(long, value_name = "T")]
     pub t_final: Option<f64>,
-    /// Output directory for the CSV and SVG files (default target/sim/NAME).
+    /// Output directory for the CSV and SVG files (default target/sim/NAME of the workspace when
+    /// run by cargo, else quadcable-sim/NAME in the current folder).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Print one JSON object (summary and samples) instead of the table.
@@ -61,25 +76,401 @@ pub struct SimArgs {
     pub dt: Option<f64>,
 }
 
+/// Everything that can stop `quadcable sim`.
+#[derive(Debug, thiserror::Error)]
+pub enum SimCommandError {
+    /// The scenario, an option or the simulation failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// An output file or directory could not be written.
+    #[error("cannot write {}: {source}", path.display())]
+    Output {
+        /// The path.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A figure could not be drawn.
+    #[error(transparent)]
+    Figure(#[from] FigureError),
+}
+
+/// What `quadcable sim` does: the scenario and its overrides, where the files go, what it prints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimCommand {
+    /// The scenario and the overrides of its settings.
+    pub options: SimOptions,
+    /// Output directory ([`default_out_dir`] when `None`).
+    pub out: Option<PathBuf>,
+    /// Print one JSON object instead of the table.
+    pub json: bool,
+    /// Draw a progress bar when standard error is a terminal and the run takes a moment.
+    pub progress: bool,
+}
+
+impl SimCommand {
+    /// The command for a scenario with every default, writing to `out`, without progress bar.
+    pub fn new(scenario: impl Into<String>, out: Option<PathBuf>) -> Self {
+        SimCommand {
+            options: SimOptions::new(scenario),
+            out,
+            json: false,
+            progress: false,
+        }
+    }
+}
+
+/// What the command produced.
+#[derive(Debug)]
+pub struct SimOutput {
+    /// Text for standard output (the table, or the JSON object).
+    pub stdout: String,
+    /// Warnings for standard error.
+    pub warnings: Vec<String>,
+    /// Files written, in order.
+    pub files: Vec<PathBuf>,
+    /// The scenario as run (overrides applied).
+    pub scenario: Scenario,
+    /// The runs.
+    pub runs: Runs,
+}
+
+/// The folder, under the current one, of the default output directories when not run by cargo.
+pub const DEFAULT_OUT_FOLDER: &str = "quadcable-sim";
+
+/// The default output directory of scenario `name`: `target/sim/NAME` of the workspace when
+/// cargo runs this binary (`cargo xtask sim`, `cargo run`, the CLI's tests: cargo sets
+/// `CARGO_PKG_NAME` and `CARGO_MANIFEST_DIR` for the run), else `quadcable-sim/NAME` in the
+/// current folder (an installed `quadcable`, run from anywhere).
+pub fn default_out_dir(name: &str) -> PathBuf {
+    default_out_dir_with(
+        std::env::var_os("CARGO_PKG_NAME").as_deref(),
+        std::env::var_os("CARGO_MANIFEST_DIR").as_deref(),
+        name,
+    )
+}
+
+/// [`default_out_dir`] with the environment given: the package cargo runs and its folder.
+fn default_out_dir_with(
+    package: Option<&OsStr>,
+    manifest_dir: Option<&OsStr>,
+    name: &str,
+) -> PathBuf {
+    let workspace = match (package, manifest_dir) {
+        (Some(p), Some(dir)) if p == env!("CARGO_PKG_NAME") => Path::new(dir).parent(),
+        _ => None,
+    };
+    match workspace {
+        Some(root) => root.join("target").join("sim").join(name),
+        None => Path::new(DEFAULT_OUT_FOLDER).join(name),
+    }
+}
+
+/// Writes `bytes` to `dir/name` through a temporary file and a rename.
+pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, SimCommandError> {
+    let path = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+    let out = |source| SimCommandError::Output {
+        path: path.clone(),
+        source,
+    };
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(out(e));
+    }
+    std::fs::rename(&tmp, &path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        out(e)
+    })?;
+    Ok(path)
+}
+
+/// Runs `quadcable sim`: simulate, write the files, format the report.
+pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
+    let opts = &cmd.options;
+    let s = report::prepare(opts)?;
+    let dir = cmd.out.clone().unwrap_or_else(|| default_out_dir(&s.name));
+    std::fs::create_dir_all(&dir).map_err(|source| SimCommandError::Output {
+        path: dir.clone(),
+        source,
+    })?;
+
+    let start = Instant::now();
+    let runs = {
+        let mut bar = Bar::new(cmd.progress);
+        report::run(&s, opts.sample_every, &mut |p| {
+            bar.update(p.controller.name(), p.fraction())
+        })?
+    };
+    let wall = start.elapsed();
+
+    let mut files = Vec::new();
+    let primary = &runs.primary;
+    files.push(write_atomic(
+        &dir,
+        "trajectory.csv",
+        report::trajectory_csv(primary).as_bytes(),
+    )?);
+    if let Some(c) = &runs.comparison {
+        let name = format!("trajectory-{}.csv", c.controller.name());
+        files.push(write_atomic(
+            &dir,
+            &name,
+            report::trajectory_csv(c).as_bytes(),
+        )?);
+    }
+    let svgs: Vec<(&str, String)> = vec![
+        ("fig2a-position.svg", figures::position(primary)?),
+        ("fig2b-link-errors.svg", figures::link_errors(primary)?),
+        (
+            "fig2c-angular-velocity.svg",
+            figures::angular_velocity(primary)?,
+        ),
+        ("fig2d-force.svg", figures::force(primary)?),
+        (
+            "fig3-snapshots.svg",
+            figures::snapshots(primary, &s.params.li)?,
+        ),
+        ("tensions.svg", figures::tensions(primary)?),
+    ];
+    for (name, svg) in svgs {
+        files.push(write_atomic(&dir, name, svg.as_bytes())?);
+    }
+    if let Some([first, second]) = runs.comparison_pair() {
+        let svg = figures::deflection_comparison(first, second)?;
+        files.push(write_atomic(&dir, "fig6-deflection.svg", svg.as_bytes())?);
+    }
+    let summary = report::report_json(&s, opts.sample_every, &runs, &files);
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_else(|_| summary.to_string());
+    files.push(write_atomic(&dir, "summary.json", text.as_bytes())?);
+
+    let warnings = runs.warnings();
+    let stdout = if cmd.json {
+        let report = report::report_json(&s, opts.sample_every, &runs, &files);
+        format!("{report}\n")
+    } else {
+        let mut t = report::summary_table(&s, &runs, wall);
+        let _ = writeln!(t, "files in {}:", dir.display());
+        for f in &files {
+            if let Some(name) = f.file_name() {
+                let _ = writeln!(t, "  {}", name.to_string_lossy());
+            }
+        }
+        t
+    };
+    Ok(SimOutput {
+        stdout,
+        warnings,
+        files,
+        scenario: s,
+        runs,
+    })
+}
+
 /// Runs the command: prints the table or the JSON on stdout, warnings on stderr.
 pub fn run(args: SimArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let opts = SimOptions {
-        scenario: args.scenario,
-        t_final: args.t_final,
+    let cmd = SimCommand {
+        options: SimOptions {
+            scenario: args.scenario,
+            t_final: args.t_final,
+            sample_every: args.sample_every,
+            implementation: args.implementation.map(|i| match i {
+                ImplArg::Generated => Implementation::Generated,
+                ImplArg::Reference => Implementation::Reference,
+            }),
+            dt: args.dt,
+        },
         out: args.out,
         json: args.json,
-        sample_every: args.sample_every,
-        implementation: args.implementation.map(|i| match i {
-            ImplArg::Generated => Implementation::Generated,
-            ImplArg::Reference => Implementation::Reference,
-        }),
-        dt: args.dt,
         progress: true,
     };
-    let out = report::run(&opts)?;
+    let out = execute(&cmd)?;
     for w in &out.warnings {
         eprintln!("warning: {w}");
     }
     print!("{}", out.stdout);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadcable_sim::plant::Controller;
+    use serde_json::Value;
+
+    /// A scratch folder under the system's temporary folder, removed when dropped.
+    struct Scratch(PathBuf);
+
+    impl Scratch {
+        fn new(tag: &str) -> Self {
+            let dir = std::env::temp_dir()
+                .join(format!("quadcable-cli-sim-{}-{tag}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).expect("scratch folder");
+            Scratch(dir)
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .expect("dir")
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn every_file_is_written_whole_and_the_json_is_the_summary() {
+        let scratch = Scratch::new("json");
+        let mut cmd = SimCommand::new("paper-n5", Some(scratch.0.clone()));
+        cmd.options.t_final = Some(1.05);
+        cmd.options.sample_every = 0.25;
+        cmd.json = true;
+        let out = execute(&cmd).expect("run");
+        let order = [
+            "trajectory.csv",
+            "fig2a-position.svg",
+            "fig2b-link-errors.svg",
+            "fig2c-angular-velocity.svg",
+            "fig2d-force.svg",
+            "fig3-snapshots.svg",
+            "tensions.svg",
+            "summary.json",
+        ];
+        let written: Vec<PathBuf> = order.iter().map(|f| scratch.0.join(f)).collect();
+        assert_eq!(out.files, written);
+        // Every file is there, whole; no temporary file is left behind.
+        let mut expected: Vec<String> = order.iter().map(|f| f.to_string()).collect();
+        expected.sort();
+        assert_eq!(names(&scratch.0), expected);
+        for f in &out.files {
+            assert!(std::fs::metadata(f).expect("file").len() > 0, "{f:?}");
+        }
+        let csv = std::fs::read_to_string(&written[0]).expect("csv");
+        assert_eq!(csv, report::trajectory_csv(&out.runs.primary));
+        // stdout is one JSON line; summary.json the same report, pretty, without itself in
+        // `files`.
+        assert!(out.stdout.ends_with("}\n") && out.stdout.lines().count() == 1);
+        let printed: Value = serde_json::from_str(&out.stdout).expect("one JSON object");
+        let mut saved: Value =
+            serde_json::from_str(&std::fs::read_to_string(&written[7]).expect("summary.json"))
+                .expect("json");
+        let listed = |v: &Value| -> Vec<String> {
+            v["files"]
+                .as_array()
+                .map(|a| {
+                    a.iter()
+                        .filter_map(|f| f.as_str().map(String::from))
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        let all: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+        assert_eq!(listed(&printed), all);
+        assert_eq!(listed(&saved), all[..7].to_vec());
+        saved["files"] = printed["files"].clone();
+        assert_eq!(saved, printed);
+        assert_eq!(printed["samples"].as_array().map(Vec::len), Some(6));
+        assert!(out.warnings.is_empty(), "{:?}", out.warnings);
+    }
+
+    #[test]
+    fn the_comparison_writes_its_trajectory_and_fig6() {
+        let scratch = Scratch::new("experiment");
+        let mut cmd = SimCommand::new("experiment-n1", Some(scratch.0.clone()));
+        cmd.options.t_final = Some(2.0);
+        let out = execute(&cmd).expect("run");
+        assert!(
+            out.stdout.contains("baseline (Case I)") && out.stdout.contains("proposed (Case II)")
+        );
+        assert!(out.stdout.contains("settling time"));
+        assert!(scratch.0.join("fig6-deflection.svg").is_file());
+        assert!(scratch.0.join("trajectory-baseline.csv").is_file());
+        assert_eq!(
+            out.runs.comparison.as_ref().map(|c| c.controller),
+            Some(Controller::Baseline)
+        );
+        let v: Value = serde_json::from_str(
+            &std::fs::read_to_string(scratch.0.join("summary.json")).expect("summary.json"),
+        )
+        .expect("json");
+        assert_eq!(v["comparison"]["controller"], "baseline");
+        assert!(v["comparison"]["samples"]
+            .as_array()
+            .is_some_and(|a| a.len() == 21));
+        // The table ends with the folder and every file written, in order.
+        let listing = format!("files in {}:", scratch.0.display());
+        let tail: Vec<&str> = out
+            .stdout
+            .lines()
+            .skip_while(|l| *l != listing)
+            .skip(1)
+            .map(str::trim)
+            .collect();
+        let files: Vec<String> = out
+            .files
+            .iter()
+            .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect();
+        assert_eq!(tail, files);
+        assert_eq!(files.len(), 10);
+    }
+
+    #[test]
+    fn an_unwritable_output_directory_is_a_clear_error() {
+        let scratch = Scratch::new("unwritable");
+        let file = scratch.0.join("a-file");
+        std::fs::write(&file, "x").expect("write");
+        let mut cmd = SimCommand::new("paper-n5", Some(file.join("sub")));
+        cmd.options.t_final = Some(0.01);
+        match execute(&cmd) {
+            Err(SimCommandError::Output { path, .. }) => assert_eq!(path, file.join("sub")),
+            other => panic!("expected an output error, got {other:?}"),
+        }
+        let msg = execute(&cmd)
+            .map(|_| ())
+            .expect_err("unwritable")
+            .to_string();
+        assert!(
+            msg.starts_with("cannot write") && msg.contains("a-file"),
+            "{msg}"
+        );
+        // A bad option is refused before anything is written.
+        let fresh = scratch.0.join("fresh");
+        let mut cmd = SimCommand::new("paper-n5", Some(fresh.clone()));
+        cmd.options.sample_every = 0.0;
+        let msg = execute(&cmd).map(|_| ()).expect_err("bad").to_string();
+        assert!(msg.contains("--sample-every"), "{msg}");
+        assert!(!fresh.exists());
+    }
+
+    #[test]
+    fn the_default_output_is_the_workspace_under_cargo_else_the_current_folder() {
+        let manifest = Path::new("/src/quadcable/cli");
+        let ours = OsStr::new(env!("CARGO_PKG_NAME"));
+        assert_eq!(
+            default_out_dir_with(Some(ours), Some(manifest.as_os_str()), "paper-n5"),
+            Path::new("/src/quadcable/target/sim/paper-n5")
+        );
+        let local = Path::new("quadcable-sim").join("paper-n5");
+        // An installed binary: no cargo around it.
+        assert_eq!(default_out_dir_with(None, None, "paper-n5"), local);
+        // Run by cargo for another package (a build script, another crate's tests).
+        assert_eq!(
+            default_out_dir_with(
+                Some(OsStr::new("other")),
+                Some(manifest.as_os_str()),
+                "paper-n5"
+            ),
+            local
+        );
+        assert_eq!(default_out_dir_with(Some(ours), None, "paper-n5"), local);
+    }
 }

@@ -1,11 +1,10 @@
-//! The crate's error type.
-
-use std::path::PathBuf;
+//! The crate's error type. Writing files and drawing figures are the command line's, and so are
+//! their errors.
 
 use crate::plant::EvalError;
 use crate::scenario::ScenarioError;
 
-/// Everything that can stop a simulation command.
+/// Everything that can stop a simulation.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// The scenario was refused (names the field).
@@ -44,22 +43,6 @@ pub enum SimError {
         /// Its value as text.
         value: String,
         /// Why.
-        reason: String,
-    },
-    /// An output file or directory could not be written.
-    #[error("cannot write {}: {source}", path.display())]
-    Output {
-        /// The path.
-        path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// A figure could not be drawn.
-    #[error("cannot draw {name}: {reason}")]
-    Figure {
-        /// Figure file name.
-        name: String,
-        /// The drawing backend's error.
         reason: String,
     },
 }

@@ -6,9 +6,28 @@
 //!   `q_i . omega_i = 0` to rounding by construction (fixed-step order 4, adaptive 5(4)).
 //! - [`command`]: the controller's output; [`baseline`]: the payload-blind SE(3) controller of
 //!   the experiment's Case I; [`plant`]: the closed loop through the generated flat entry points
-//!   or the reference model (plant -> baseline -> command: no import circle).
-//! - [`scenario`]: scenario files; [`run`]: the driver, samples and summary;
-//!   [`linear`]: the closed-loop spectrum at hover; [`report`], [`figures`]: `cargo xtask sim`.
+//!   or the reference model.
+//! - [`scenario`]: scenario files (the committed ones embedded); [`run`]: the driver, samples,
+//!   summary and the measures the figures plot; [`linear`]: the closed-loop spectrum at hover;
+//!   [`report`]: the runs of `quadcable sim` with a progress observer, the CSV, the JSON report
+//!   and the summary table.
+//!
+//! The library computes and formats; it writes no file and draws neither figures nor progress
+//! bars (the `quadcable` command line does, from [`run::Trajectory`] and [`report::Progress`]).
+//!
+//! The module graph has no cycle; each module imports only those listed after it:
+//!
+//! ```text
+//! report     -> run, scenario, plant, error
+//! linear     -> plant
+//! run        -> integrator, lie, plant, command, scenario, error
+//! error      -> plant, scenario
+//! scenario   -> plant
+//! plant      -> baseline, command
+//! baseline   -> command
+//! integrator -> lie
+//! command, lie: none
+//! ```
 //!
 //! `docs/simulation.md` documents the method, the scenarios and the measured figures.
 
@@ -17,7 +36,6 @@
 pub mod baseline;
 pub mod command;
 mod error;
-pub mod figures;
 pub mod integrator;
 pub mod lie;
 pub mod linear;

@@ -1,42 +1,35 @@
-//! `cargo xtask sim`: runs a scenario (and its comparison controller), writes the trajectory CSV,
-//! the SVG figures and `summary.json`, and formats the summary table or the JSON report.
+//! The report of `quadcable sim`: the options a run takes, the runs of a scenario (its
+//! controller and its comparison controller) with a progress observer, and the text the command
+//! prints and writes: the trajectory CSV, the JSON report (`--json`, `summary.json`), the summary
+//! table and the warnings.
 //!
-//! Files are written to a temporary name in the output directory and renamed into place, so a
-//! reader never sees a half-written file.
+//! Nothing here writes a file, draws a figure or a progress bar: the command line does that with
+//! these data (`cli/src/sim.rs`, `cli/src/figures.rs`, `cli/src/progress.rs`).
 
 use std::fmt::Write as _;
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::path::PathBuf;
+use std::time::Duration;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{json, Value};
 
 use crate::error::SimError;
-use crate::figures;
 use crate::plant::{Controller, Implementation};
 use crate::run::{run_scenario, RunConfig, Trajectory, DEFAULT_SAMPLE_EVERY, SETTLING_FRACTION};
 use crate::scenario::{load, Method, Scenario};
 
-/// Options of `cargo xtask sim`.
+/// What `quadcable sim` runs: the scenario and the overrides of its settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimOptions {
-    /// A committed scenario name or a path to a scenario file.
+    /// A committed scenario name or a path to a scenario file (relative to the current folder).
     pub scenario: String,
     /// Overrides the scenario's `t_final`.
     pub t_final: Option<f64>,
-    /// Output directory (default `target/sim/NAME` in the workspace).
-    pub out: Option<PathBuf>,
-    /// Print one JSON object instead of the table.
-    pub json: bool,
     /// Spacing of the reported samples (s).
     pub sample_every: f64,
     /// Overrides the scenario's implementation.
     pub implementation: Option<Implementation>,
     /// Overrides the integration method with fixed-step RKMK4 at this step.
     pub dt: Option<f64>,
-    /// Draw a progress bar when stderr is a terminal and the run takes more than a moment.
-    pub progress: bool,
 }
 
 impl SimOptions {
@@ -45,31 +38,11 @@ impl SimOptions {
         SimOptions {
             scenario: scenario.into(),
             t_final: None,
-            out: None,
-            json: false,
             sample_every: DEFAULT_SAMPLE_EVERY,
             implementation: None,
             dt: None,
-            progress: false,
         }
     }
-}
-
-/// What a command produced.
-#[derive(Clone, Debug)]
-pub struct SimOutput {
-    /// Text for standard output (the table, or the JSON object).
-    pub stdout: String,
-    /// Warnings for standard error.
-    pub warnings: Vec<String>,
-    /// Files written.
-    pub files: Vec<PathBuf>,
-    /// The scenario as run (overrides applied).
-    pub scenario: Scenario,
-    /// The main run.
-    pub primary: Trajectory,
-    /// The comparison run, if the scenario has one.
-    pub comparison: Option<Trajectory>,
 }
 
 fn option_err(name: &str, value: f64, reason: &str) -> SimError {
@@ -80,32 +53,138 @@ fn option_err(name: &str, value: f64, reason: &str) -> SimError {
     }
 }
 
-/// The default output directory: `target/sim/NAME` in the workspace.
-pub fn default_out_dir(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("target")
-        .join("sim")
-        .join(name)
+/// Loads the scenario of `opts` and applies the overrides, refusing a bad option with an error
+/// that names it.
+pub fn prepare(opts: &SimOptions) -> Result<Scenario, SimError> {
+    if !(opts.sample_every.is_finite() && opts.sample_every > 0.0) {
+        return Err(option_err(
+            "--sample-every",
+            opts.sample_every,
+            "must be a positive number of seconds",
+        ));
+    }
+    let mut s = load(&opts.scenario)?;
+    if let Some(t) = opts.t_final {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(option_err(
+                "--t-final",
+                t,
+                "must be a positive number of seconds",
+            ));
+        }
+        s.t_final = t;
+    }
+    if let Some(dt) = opts.dt {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(option_err(
+                "--dt",
+                dt,
+                "must be a positive number of seconds",
+            ));
+        }
+        s.method = Method::Rkmk4 { dt };
+    }
+    if let Method::Rkmk4 { dt } = s.method {
+        if dt > s.t_final {
+            return Err(option_err(
+                "dt",
+                dt,
+                &format!("is longer than t_final = {}", s.t_final),
+            ));
+        }
+    }
+    if let Some(i) = opts.implementation {
+        s.implementation = i;
+    }
+    Ok(s)
 }
 
-/// Writes `bytes` to `dir/name` through a temporary file and a rename.
-pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, SimError> {
-    let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
-    let out = |source| SimError::Output {
-        path: path.clone(),
-        source,
-    };
-    if let Err(e) = std::fs::write(&tmp, bytes) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(out(e));
+/// How far the runs of a scenario have got; passed to the observer of [`run`] after every
+/// accepted step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// The controller of the run in progress.
+    pub controller: Controller,
+    /// Simulated time done, over all runs of the scenario (s).
+    pub done: f64,
+    /// Simulated time of all runs together (s).
+    pub total: f64,
+}
+
+impl Progress {
+    /// The fraction done, `0` to `1`.
+    pub fn fraction(&self) -> f64 {
+        self.done / self.total.max(1e-12)
     }
-    std::fs::rename(&tmp, &path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        out(e)
-    })?;
-    Ok(path)
+}
+
+/// The runs of a scenario: its controller and, if it has one, its comparison controller from the
+/// same start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Runs {
+    /// The run of the scenario's `controller`.
+    pub primary: Trajectory,
+    /// The run of its `compare_controller`.
+    pub comparison: Option<Trajectory>,
+}
+
+impl Runs {
+    /// The runs, the primary first.
+    pub fn all(&self) -> Vec<&Trajectory> {
+        let mut runs = vec![&self.primary];
+        runs.extend(self.comparison.as_ref());
+        runs
+    }
+
+    /// The two runs of Fig. 6 with their labels, Case I (the baseline) first; `None` without a
+    /// comparison.
+    pub fn comparison_pair(&self) -> Option<[(&'static str, &Trajectory); 2]> {
+        let c = self.comparison.as_ref()?;
+        let p = &self.primary;
+        let (a, b) = match c.controller {
+            Controller::Baseline => (c, p),
+            _ => (p, c),
+        };
+        Some([(case_label(a.controller), a), (case_label(b.controller), b)])
+    }
+
+    /// The warnings of every run (slack cable, controller fall-backs).
+    pub fn warnings(&self) -> Vec<String> {
+        self.all().into_iter().flat_map(warnings).collect()
+    }
+}
+
+/// Runs the scenario's controller and then its comparison controller (if any), each over
+/// `[0, s.t_final]` with samples every `sample_every` s. `progress` is called after every
+/// accepted step of either run.
+pub fn run(
+    s: &Scenario,
+    sample_every: f64,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Runs, SimError> {
+    let cfg = RunConfig::from_scenario(s, sample_every);
+    let runs = 1.0 + f64::from(u8::from(s.compare.is_some()));
+    let total = runs * s.t_final;
+    let mut phase = |controller: Controller, offset: f64| {
+        let t_final = s.t_final;
+        let mut observe = |t: f64| {
+            progress(Progress {
+                controller,
+                done: offset + t.min(t_final),
+                total,
+            })
+        };
+        run_scenario(s, controller, &cfg, &mut observe)
+    };
+    let primary = phase(s.controller, 0.0)?;
+    let comparison = match s.compare {
+        Some(c) => Some(phase(c, s.t_final)?),
+        None => None,
+    };
+    Ok(Runs {
+        primary,
+        comparison,
+    })
 }
 
 /// The trajectory as CSV: time, state, command, tensions and the error measures.
@@ -183,14 +262,10 @@ fn run_json(tr: &Trajectory) -> Value {
 }
 
 /// The `--json` report: `summary` and `samples` of the main run at the top level, the
-/// comparison run (if any) under `comparison`.
-pub fn report_json(
-    s: &Scenario,
-    sample_every: f64,
-    primary: &Trajectory,
-    cmp: Option<&Trajectory>,
-    files: &[PathBuf],
-) -> Value {
+/// comparison run (if any) under `comparison`, and the files written.
+pub fn report_json(s: &Scenario, sample_every: f64, runs: &Runs, files: &[PathBuf]) -> Value {
+    let primary = &runs.primary;
+    let cmp = runs.comparison.as_ref();
     let mut v = json!({
         "scenario": s.name,
         "n": s.params.links(),
@@ -221,7 +296,8 @@ fn fmt_opt(v: Option<f64>, unit: &str) -> String {
     }
 }
 
-fn case_label(c: Controller) -> &'static str {
+/// The label of a controller in a comparison (the paper's cases).
+pub fn case_label(c: Controller) -> &'static str {
     match c {
         Controller::Proposed => "proposed (Case II)",
         Controller::Baseline => "baseline (Case I)",
@@ -229,8 +305,9 @@ fn case_label(c: Controller) -> &'static str {
     }
 }
 
-/// The summary table.
-pub fn summary_table(s: &Scenario, runs: &[&Trajectory], wall: Duration) -> String {
+/// The summary table; `wall` is the wall time of the runs.
+pub fn summary_table(s: &Scenario, runs: &Runs, wall: Duration) -> String {
+    let runs = runs.all();
     let mut t = String::new();
     let _ = writeln!(
         t,
@@ -241,7 +318,7 @@ pub fn summary_table(s: &Scenario, runs: &[&Trajectory], wall: Duration) -> Stri
         s.method.describe(),
         s.t_final
     );
-    for tr in runs {
+    for tr in &runs {
         let st = &tr.stats;
         let _ = writeln!(
             t,
@@ -330,208 +407,4 @@ fn warnings(tr: &Trajectory) -> Vec<String> {
         ));
     }
     w
-}
-
-struct Progress {
-    bar: Option<ProgressBar>,
-    start: Instant,
-    shown: bool,
-    t_final: f64,
-    offset: f64,
-    total: f64,
-}
-
-impl Progress {
-    fn new(enabled: bool, total: f64) -> Self {
-        let bar = (enabled && std::io::stderr().is_terminal()).then(|| {
-            let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::hidden());
-            if let Ok(style) = ProgressStyle::with_template(
-                "{msg} [{bar:40.cyan/blue}] {percent:>3}% {elapsed_precise} (eta {eta})",
-            ) {
-                bar.set_style(style.progress_chars("=> "));
-            }
-            bar
-        });
-        Progress {
-            bar,
-            start: Instant::now(),
-            shown: false,
-            t_final: 1.0,
-            offset: 0.0,
-            total,
-        }
-    }
-
-    fn phase(&mut self, label: &str, offset: f64, t_final: f64) {
-        self.offset = offset;
-        self.t_final = t_final;
-        if let Some(b) = &self.bar {
-            b.set_message(label.to_string());
-        }
-    }
-
-    fn update(&mut self, t: f64) {
-        let Some(bar) = &self.bar else { return };
-        if !self.shown && self.start.elapsed() > Duration::from_millis(300) {
-            bar.set_draw_target(ProgressDrawTarget::stderr());
-            self.shown = true;
-        }
-        let frac = (self.offset + t.min(self.t_final)) / self.total.max(1e-12);
-        bar.set_position((1000.0 * frac).round() as u64);
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
-    }
-}
-
-/// Runs `cargo xtask sim` with `opts`: simulate, write the files, format the report.
-pub fn run(opts: &SimOptions) -> Result<SimOutput, SimError> {
-    if !(opts.sample_every.is_finite() && opts.sample_every > 0.0) {
-        return Err(option_err(
-            "--sample-every",
-            opts.sample_every,
-            "must be a positive number of seconds",
-        ));
-    }
-    let mut s = load(&opts.scenario)?;
-    if let Some(t) = opts.t_final {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(option_err(
-                "--t-final",
-                t,
-                "must be a positive number of seconds",
-            ));
-        }
-        s.t_final = t;
-    }
-    if let Some(dt) = opts.dt {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(option_err(
-                "--dt",
-                dt,
-                "must be a positive number of seconds",
-            ));
-        }
-        s.method = Method::Rkmk4 { dt };
-    }
-    if let Method::Rkmk4 { dt } = s.method {
-        if dt > s.t_final {
-            return Err(option_err(
-                "dt",
-                dt,
-                &format!("is longer than t_final = {}", s.t_final),
-            ));
-        }
-    }
-    if let Some(i) = opts.implementation {
-        s.implementation = i;
-    }
-    let dir = opts.out.clone().unwrap_or_else(|| default_out_dir(&s.name));
-    std::fs::create_dir_all(&dir).map_err(|source| SimError::Output {
-        path: dir.clone(),
-        source,
-    })?;
-
-    let cfg = RunConfig::from_scenario(&s, opts.sample_every);
-    let start = Instant::now();
-    let runs = 1.0 + f64::from(u8::from(s.compare.is_some()));
-    let mut progress = Progress::new(opts.progress, runs * s.t_final);
-    progress.phase(s.controller.name(), 0.0, s.t_final);
-    let primary = run_scenario(&s, s.controller, &cfg, &mut |t| progress.update(t));
-    let primary = match primary {
-        Ok(p) => p,
-        Err(e) => {
-            progress.finish();
-            return Err(e);
-        }
-    };
-    let comparison = match s.compare {
-        Some(c) => {
-            progress.phase(c.name(), s.t_final, s.t_final);
-            let r = run_scenario(&s, c, &cfg, &mut |t| progress.update(t));
-            progress.finish();
-            Some(r?)
-        }
-        None => {
-            progress.finish();
-            None
-        }
-    };
-    let wall = start.elapsed();
-
-    let mut files = Vec::new();
-    files.push(write_atomic(
-        &dir,
-        "trajectory.csv",
-        trajectory_csv(&primary).as_bytes(),
-    )?);
-    if let Some(c) = &comparison {
-        let name = format!("trajectory-{}.csv", c.controller.name());
-        files.push(write_atomic(&dir, &name, trajectory_csv(c).as_bytes())?);
-    }
-    let svgs: Vec<(&str, String)> = vec![
-        ("fig2a-position.svg", figures::position(&primary)?),
-        ("fig2b-link-errors.svg", figures::link_errors(&primary)?),
-        (
-            "fig2c-angular-velocity.svg",
-            figures::angular_velocity(&primary)?,
-        ),
-        ("fig2d-force.svg", figures::force(&primary)?),
-        (
-            "fig3-snapshots.svg",
-            figures::snapshots(&primary, &s.params.li)?,
-        ),
-        ("tensions.svg", figures::tensions(&primary)?),
-    ];
-    for (name, svg) in svgs {
-        files.push(write_atomic(&dir, name, svg.as_bytes())?);
-    }
-    if let Some(c) = &comparison {
-        let (first, second) = match (c.controller, primary.controller) {
-            (Controller::Baseline, _) => (
-                (case_label(c.controller), c),
-                (case_label(primary.controller), &primary),
-            ),
-            _ => (
-                (case_label(primary.controller), &primary),
-                (case_label(c.controller), c),
-            ),
-        };
-        let svg = figures::deflection_comparison(first, second)?;
-        files.push(write_atomic(&dir, "fig6-deflection.svg", svg.as_bytes())?);
-    }
-    let report = report_json(&s, opts.sample_every, &primary, comparison.as_ref(), &files);
-    let text = serde_json::to_string_pretty(&report).unwrap_or_else(|_| report.to_string());
-    files.push(write_atomic(&dir, "summary.json", text.as_bytes())?);
-
-    let mut warn = warnings(&primary);
-    if let Some(c) = &comparison {
-        warn.extend(warnings(c));
-    }
-    let stdout = if opts.json {
-        let report = report_json(&s, opts.sample_every, &primary, comparison.as_ref(), &files);
-        format!("{report}\n")
-    } else {
-        let mut runs: Vec<&Trajectory> = vec![&primary];
-        runs.extend(comparison.as_ref());
-        let mut t = summary_table(&s, &runs, wall);
-        let _ = writeln!(t, "files in {}:", dir.display());
-        for f in &files {
-            if let Some(name) = f.file_name() {
-                let _ = writeln!(t, "  {}", name.to_string_lossy());
-            }
-        }
-        t
-    };
-    Ok(SimOutput {
-        stdout,
-        warnings: warn,
-        files,
-        scenario: s,
-        primary,
-        comparison,
-    })
 }

@@ -1,6 +1,6 @@
 //! The simulation driver: integrates a closed loop from an initial state, records the
-//! trajectory on a time grid, and reduces it to the samples and the summary of
-//! `cargo xtask sim`.
+//! trajectory on a time grid, and reduces it to the samples and the summary of `quadcable sim`;
+//! the measures the figures plot (`e_q`, `e_omega`, the link deflection).
 
 use std::cell::Cell;
 
@@ -9,11 +9,11 @@ use quadcable_verify::energy::total_energy;
 use quadcable_verify::State;
 use serde::Serialize;
 
+use crate::command::{Command, CommandStatus};
 use crate::error::SimError;
 use crate::integrator::{
     error_norm, lie_velocity, rkmk_step, step_factor, ManifoldError, DOPRI5, RK4,
 };
-use crate::command::{Command, CommandStatus};
 use crate::lie::LieState;
 use crate::plant::{ClosedLoop, Controller, Evaluation};
 use crate::scenario::{Method, Scenario};
@@ -155,6 +155,18 @@ pub struct Trajectory {
     pub settling_band: f64,
 }
 
+impl Trajectory {
+    /// The records at the snapshot times (Fig. 3), in time order.
+    pub fn snapshots(&self) -> impl Iterator<Item = &Record> {
+        self.records.iter().filter(|r| r.snapshot)
+    }
+
+    /// The last recorded time (s).
+    pub fn t_end(&self) -> Option<f64> {
+        self.records.last().map(|r| r.t)
+    }
+}
+
 /// An output time and what it is for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Event {
@@ -224,6 +236,13 @@ pub fn e_q(s: &State) -> f64 {
 /// `sum_i |omega_i|`.
 pub fn e_omega(s: &State) -> f64 {
     s.omega.iter().map(|w| w.norm()).sum()
+}
+
+/// The deflection angle of a link from the vertical, `acos(q_i . e3)` in degrees, computed as
+/// `atan2(|q_i x e3|, q_i . e3)` (accurate for small angles too).
+pub fn deflection_deg(q: &Vector3<f64>) -> f64 {
+    let e3 = Vector3::z();
+    q.cross(&e3).norm().atan2(q.dot(&e3)).to_degrees()
 }
 
 fn min_max(v: &[f64]) -> (f64, f64) {

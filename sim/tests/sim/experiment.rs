@@ -3,10 +3,11 @@
 //! geometric SE(3) controller with the total mass (Case I), and each run decays at the rate of
 //! the slowest eigenvalue of its own closed loop.
 
-use quadcable_sim::figures::deflection_deg;
 use quadcable_sim::linear::numerical_spectrum;
 use quadcable_sim::plant::{ClosedLoop, Controller};
-use quadcable_sim::run::{envelope_decay_rate, run_scenario, RunConfig, Trajectory};
+use quadcable_sim::run::{
+    deflection_deg, envelope_decay_rate, run_scenario, RunConfig, Trajectory,
+};
 use quadcable_sim::scenario::load;
 
 fn deflection(tr: &Trajectory) -> (Vec<f64>, Vec<f64>) {

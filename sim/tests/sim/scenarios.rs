@@ -1,9 +1,14 @@
-//! Scenario files and the `cargo xtask sim` command (through `quadcable_sim::report::run`):
-//! malformed scenarios name the field, the JSON report has the documented shape, output files
-//! are written whole, an unwritable output directory is a clear error.
+//! Scenario files and the report of `quadcable sim` (`quadcable_sim::report`): malformed
+//! scenarios name the field, bad options name the option, the JSON report and the CSV have the
+//! documented shape, the comparison report shows both cases. (That the files are written whole
+//! and an unwritable output directory is a clear error is tested in `cli/src/sim.rs`.)
+
+use std::time::Duration;
 
 use quadcable_sim::plant::{Controller, Implementation};
-use quadcable_sim::report::{run, SimOptions};
+use quadcable_sim::report::{
+    prepare, report_json, run, summary_table, trajectory_csv, Runs, SimOptions,
+};
 use quadcable_sim::scenario::{load, parse_scenario, Method, COMMITTED, PAPER_SNAPSHOT_TIMES};
 use quadcable_sim::SimError;
 use serde_json::Value;
@@ -111,6 +116,12 @@ fn malformed_scenarios_name_the_field() {
     assert_eq!(e.field, "(document)");
 }
 
+/// `prepare`, then `run` without observer.
+fn simulate(opts: &SimOptions) -> Result<Runs, SimError> {
+    let s = prepare(opts)?;
+    run(&s, opts.sample_every, &mut |_| {})
+}
+
 #[test]
 fn a_link_count_without_a_generated_module_is_a_clear_error() {
     let mut v = paper();
@@ -135,8 +146,7 @@ fn a_link_count_without_a_generated_module_is_a_clear_error() {
     let path = dir.path().join("n4.json");
     std::fs::write(&path, v.to_string()).expect("write");
     let mut opts = SimOptions::new(path.to_string_lossy());
-    opts.out = Some(dir.path().join("out"));
-    let err = run(&opts).expect_err("no n = 4 module");
+    let err = simulate(&opts).expect_err("no n = 4 module");
     let msg = err.to_string();
     assert!(
         msg.contains("n = 4") && msg.contains("--impl reference"),
@@ -144,20 +154,33 @@ fn a_link_count_without_a_generated_module_is_a_clear_error() {
     );
     // The reference serves any n.
     opts.implementation = Some(Implementation::Reference);
-    let out = run(&opts).expect("reference run");
-    assert_eq!(out.primary.records.last().map(|r| r.t), Some(0.01));
+    let runs = simulate(&opts).expect("reference run");
+    assert_eq!(runs.primary.t_end(), Some(0.01));
 }
 
 #[test]
-fn json_report_has_the_documented_shape() {
-    let dir = tempfile::tempdir().expect("tempdir");
+fn json_report_and_csv_have_the_documented_shape() {
     let mut opts = SimOptions::new("paper-n5");
     opts.t_final = Some(1.05);
     opts.sample_every = 0.25;
-    opts.json = true;
-    opts.out = Some(dir.path().to_path_buf());
-    let out = run(&opts).expect("run");
-    let v: Value = serde_json::from_str(&out.stdout).expect("one JSON object");
+    let s = prepare(&opts).expect("options");
+    let mut seen = Vec::new();
+    let runs = run(&s, opts.sample_every, &mut |p| seen.push(p)).expect("run");
+    // The observer sees every accepted step, up to the end.
+    assert_eq!(seen.len(), runs.primary.stats.steps);
+    assert!(seen.windows(2).all(|w| w[0].done <= w[1].done));
+    assert_eq!(
+        seen.last().map(|p| (p.fraction(), p.controller)),
+        Some((1.0, Controller::Proposed))
+    );
+    let files = vec![std::path::PathBuf::from("out/trajectory.csv")];
+    let v = report_json(&s, opts.sample_every, &runs, &files);
+    // What `--json` prints is this value on one line.
+    let v: Value = serde_json::from_str(&format!("{v}")).expect("one JSON object");
+    assert_eq!(v["files"], serde_json::json!(["out/trajectory.csv"]));
+    assert_eq!(v["scenario"], "paper-n5");
+    assert_eq!(v["n"], 5);
+    assert!(v.get("comparison").is_none());
     let summary = v["summary"].as_object().expect("summary");
     for key in [
         "final_position_error",
@@ -192,25 +215,7 @@ fn json_report_has_the_documented_shape() {
     );
     // The last sample is the summary's final state.
     assert_eq!(samples[5]["e_q"], summary["final_e_q"]);
-    // Every file is there, whole; no temporary file is left behind.
-    let names: Vec<String> = std::fs::read_dir(dir.path())
-        .expect("dir")
-        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
-        .collect();
-    for f in [
-        "trajectory.csv",
-        "fig2a-position.svg",
-        "fig2b-link-errors.svg",
-        "fig2c-angular-velocity.svg",
-        "fig2d-force.svg",
-        "fig3-snapshots.svg",
-        "tensions.svg",
-        "summary.json",
-    ] {
-        assert!(names.iter().any(|n| n == f), "missing {f} in {names:?}");
-    }
-    assert!(!names.iter().any(|n| n.starts_with('.')), "{names:?}");
-    let csv = std::fs::read_to_string(dir.path().join("trajectory.csv")).expect("csv");
+    let csv = trajectory_csv(&runs.primary);
     let header = csv.lines().next().unwrap_or_default();
     assert!(
         header.starts_with("t,x1,x2,x3,v1") && header.contains("T5") && header.ends_with("energy")
@@ -220,67 +225,83 @@ fn json_report_has_the_documented_shape() {
         1 + 106,
         "records every 0.01 s (the snapshot times are on the grid)"
     );
-    let svg = std::fs::read_to_string(dir.path().join("fig3-snapshots.svg")).expect("svg");
-    assert!(svg.starts_with("<svg") && svg.contains("t = 0.42") && !svg.contains("t = 10"));
+    let columns = header.split(',').count();
+    assert!(csv.lines().all(|l| l.split(',').count() == columns));
 }
 
 #[test]
 fn experiment_report_compares_the_two_cases() {
-    let dir = tempfile::tempdir().expect("tempdir");
     let mut opts = SimOptions::new("experiment-n1");
     opts.t_final = Some(2.0);
-    opts.out = Some(dir.path().to_path_buf());
-    let out = run(&opts).expect("run");
-    assert!(out.stdout.contains("baseline (Case I)") && out.stdout.contains("proposed (Case II)"));
-    assert!(out.stdout.contains("settling time"));
-    assert!(dir.path().join("fig6-deflection.svg").is_file());
-    assert!(dir.path().join("trajectory-baseline.csv").is_file());
-    let v: Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("summary.json")).expect("summary.json"),
-    )
-    .expect("json");
+    let s = prepare(&opts).expect("options");
+    let mut controllers = Vec::new();
+    let runs = run(&s, opts.sample_every, &mut |p| {
+        if controllers.last() != Some(&p.controller) {
+            controllers.push(p.controller);
+        }
+    })
+    .expect("run");
+    // The comparison run follows the primary one; progress counts both.
+    assert_eq!(
+        controllers,
+        vec![Controller::Proposed, Controller::Baseline]
+    );
+    let table = summary_table(&s, &runs, Duration::from_millis(10));
+    assert!(table.contains("baseline (Case I)") && table.contains("proposed (Case II)"));
+    assert!(table.contains("settling time") && table.contains("wall time 0.01 s"));
+    // Fig. 6 shows Case I above Case II.
+    let pair = runs.comparison_pair().expect("a comparison");
+    assert_eq!(
+        pair.map(|(label, tr)| (label, tr.controller)),
+        [
+            ("baseline (Case I)", Controller::Baseline),
+            ("proposed (Case II)", Controller::Proposed)
+        ]
+    );
+    let v = report_json(&s, opts.sample_every, &runs, &[]);
     assert_eq!(v["comparison"]["controller"], "baseline");
     assert!(v["comparison"]["samples"]
         .as_array()
         .is_some_and(|a| a.len() == 21));
+    assert!(v["comparison"]["settling_band"].is_number());
 }
 
 #[test]
-fn bad_options_and_unwritable_output_are_clear_errors() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let file = dir.path().join("a-file");
-    std::fs::write(&file, "x").expect("write");
+fn bad_options_are_clear_errors() {
     let mut opts = SimOptions::new("paper-n5");
     opts.t_final = Some(0.01);
-    opts.out = Some(file.join("sub"));
-    match run(&opts) {
-        Err(SimError::Output { path, .. }) => assert_eq!(path, file.join("sub")),
-        other => panic!("expected an output error, got {other:?}"),
-    }
-    let msg = run(&opts).map(|_| ()).expect_err("unwritable").to_string();
-    assert!(
-        msg.starts_with("cannot write") && msg.contains("a-file"),
-        "{msg}"
-    );
-
-    opts.out = Some(dir.path().join("ok"));
+    assert!(prepare(&opts).is_ok());
     opts.sample_every = 0.0;
-    assert!(run(&opts)
+    assert!(prepare(&opts)
         .map(|_| ())
         .expect_err("bad")
         .to_string()
         .contains("--sample-every"));
     opts.sample_every = 0.1;
     opts.t_final = Some(-1.0);
-    assert!(run(&opts)
+    assert!(prepare(&opts)
         .map(|_| ())
         .expect_err("bad")
         .to_string()
         .contains("--t-final"));
     opts.t_final = Some(1e-4);
-    assert!(run(&opts)
+    assert!(prepare(&opts)
         .map(|_| ())
         .expect_err("bad")
         .to_string()
         .contains("dt"));
+    opts.t_final = Some(0.01);
+    opts.dt = Some(f64::NAN);
+    assert!(prepare(&opts)
+        .map(|_| ())
+        .expect_err("bad")
+        .to_string()
+        .contains("--dt"));
+    opts.dt = Some(0.002);
+    opts.implementation = Some(Implementation::Reference);
+    let s = prepare(&opts).expect("overrides");
+    assert_eq!(
+        (s.method, s.implementation, s.t_final),
+        (Method::Rkmk4 { dt: 0.002 }, Implementation::Reference, 0.01)
+    );
 }

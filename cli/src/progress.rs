@@ -1,0 +1,104 @@
+//! The progress bar of the commands (indicatif), on standard error. A command's library reports
+//! how far it has got (`quadcable_sim::report::Progress` for `quadcable sim`); the bar is drawn
+//! here, the same way for every command: only when standard error is a terminal, and only once
+//! the work has taken more than [`SHOW_AFTER`], so quick runs and redirected output stay clean.
+//! The bar is cleared when it is dropped.
+
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// How long a command runs before its bar appears.
+pub const SHOW_AFTER: Duration = Duration::from_millis(300);
+
+/// Positions of the bar (the fraction done is rounded to one of them).
+const STEPS: u64 = 1000;
+
+/// A progress bar: a label and the fraction done.
+pub struct Bar {
+    bar: Option<ProgressBar>,
+    start: Instant,
+    shown: bool,
+    label: String,
+}
+
+impl Bar {
+    /// A bar, drawn only if `enabled` and standard error is a terminal.
+    pub fn new(enabled: bool) -> Self {
+        let bar = (enabled && std::io::stderr().is_terminal()).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(STEPS), ProgressDrawTarget::hidden());
+            if let Ok(style) = ProgressStyle::with_template(
+                "{msg} [{bar:40.cyan/blue}] {percent:>3}% {elapsed_precise} (eta {eta})",
+            ) {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar
+        });
+        Bar {
+            bar,
+            start: Instant::now(),
+            shown: false,
+            label: String::new(),
+        }
+    }
+
+    /// Whether the bar is drawn at all (enabled, on a terminal).
+    pub fn is_active(&self) -> bool {
+        self.bar.is_some()
+    }
+
+    /// Shows `label` and the fraction done (`0` to `1`).
+    pub fn update(&mut self, label: &str, fraction: f64) {
+        let Some(bar) = &self.bar else { return };
+        if self.label != label {
+            label.clone_into(&mut self.label);
+            bar.set_message(self.label.clone());
+        }
+        if !self.shown && self.start.elapsed() > SHOW_AFTER {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
+        bar.set_position(position(fraction));
+    }
+}
+
+impl Drop for Bar {
+    fn drop(&mut self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// The bar position of a fraction done, clamped to the bar.
+fn position(fraction: f64) -> u64 {
+    if fraction.is_nan() {
+        return 0;
+    }
+    (STEPS as f64 * fraction.clamp(0.0, 1.0)).round() as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fractions_map_onto_the_bar_and_are_clamped() {
+        assert_eq!(position(0.0), 0);
+        assert_eq!(position(0.5), 500);
+        assert_eq!(position(0.12345), 123);
+        assert_eq!(position(1.0), STEPS);
+        assert_eq!(position(1.7), STEPS);
+        assert_eq!(position(-0.2), 0);
+        assert_eq!(position(f64::NAN), 0);
+    }
+
+    #[test]
+    fn a_disabled_bar_draws_nothing() {
+        let mut bar = Bar::new(false);
+        assert!(!bar.is_active());
+        bar.update("proposed", 0.5);
+        assert!(bar.label.is_empty() && !bar.shown);
+    }
+}

@@ -1,0 +1,15 @@
+//! The integration tests of `quadcable-sim`, in one test binary (one link instead of four):
+//!
+//! - [`integrator`]: the RKMK integrators keep the manifold, their drift and their orders;
+//! - [`paper`]: Section V (`paper-n5`): convergence at the slowest eigenvalue, the error of the
+//!   samples, reference against generated;
+//! - [`experiment`]: Section VI (`experiment-n1`): Case II against Case I;
+//! - [`scenarios`]: scenario files, the options and the report of `quadcable sim`.
+//!
+//! The files and figures the command writes are tested with the code that writes them, in the
+//! `quadcable` command line (`cli/src/sim.rs`, `cli/src/figures.rs`).
+
+mod experiment;
+mod integrator;
+mod paper;
+mod scenarios;
