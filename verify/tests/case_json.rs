@@ -218,6 +218,108 @@ fn j_not_spd() {
     assert_eq!(e.field, "params.J");
 }
 
+/// The parameter rule is `quadcable_params::check`'s (the rule of `--bake` and the emitted
+/// `Model::new`): on both sides of every boundary the reference gives its verdict, and a refusal
+/// names the field. `check_structure` (every forward-dynamics call) refuses only non-positive
+/// masses and lengths; `g` and `J` are left to `validate`.
+#[test]
+fn parameters_are_decided_by_quadcable_params() {
+    use nalgebra::Matrix3;
+    use quadcable_params::INERTIA_SYMMETRY_TOL;
+    use quadcable_verify::case::{check_structure, validate};
+    use quadcable_verify::linear::{hanging_state, paper_params};
+    use quadcable_verify::{Input, Params};
+
+    let j0 = [[0.557, 0.0, 0.0], [0.0, 0.557, 0.0], [0.0, 0.0, 1.05]];
+    let with_j = |j: [[f64; 3]; 3]| Params {
+        j: Matrix3::from_fn(|a, b| j[a][b]),
+        ..paper_params(2)
+    };
+    let mut sets: Vec<(Params, Option<&str>, bool)> = vec![
+        (with_j(j0), None, false),
+        (
+            Params {
+                m: 0.0,
+                ..with_j(j0)
+            },
+            Some("params.m"),
+            true,
+        ),
+        (
+            Params {
+                mi: vec![0.1, -0.1],
+                ..with_j(j0)
+            },
+            Some("params.mi[1]"),
+            true,
+        ),
+        (
+            Params {
+                li: vec![0.0, 0.1],
+                ..with_j(j0)
+            },
+            Some("params.li[0]"),
+            true,
+        ),
+        (
+            Params {
+                g: 0.0,
+                ..with_j(j0)
+            },
+            None,
+            false,
+        ),
+        (
+            Params {
+                g: -1e-12,
+                ..with_j(j0)
+            },
+            Some("params.g"),
+            false,
+        ),
+    ];
+    for (factor, ok) in [(0.5, true), (2.0, false)] {
+        let mut j = j0;
+        j[0][1] = factor * INERTIA_SYMMETRY_TOL * 1.05;
+        sets.push((with_j(j), (!ok).then_some("params.J"), false));
+    }
+    let indefinite = [[1.0, 1.5, 0.0], [1.5, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let singular = [[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let barely = [
+        [1.0, 1.0 - 1e-9, 0.0],
+        [1.0 - 1e-9, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let tiny_negative = [[1e-2, 0.0, 0.0], [0.0, 1e-2, 0.0], [0.0, 0.0, -1e-14]];
+    sets.push((with_j(indefinite), Some("params.J"), false));
+    sets.push((with_j(singular), Some("params.J"), false));
+    sets.push((with_j(barely), None, false));
+    sets.push((with_j(tiny_negative), Some("params.J"), false));
+    let u = Input {
+        f: 0.0,
+        m: nalgebra::Vector3::zeros(),
+    };
+    for (p, refused_at, structural) in &sets {
+        let s = hanging_state(2);
+        let j = [0, 1, 2].map(|a| [p.j[(a, 0)], p.j[(a, 1)], p.j[(a, 2)]]);
+        let rule = quadcable_params::check(p.m, &j, p.g, &p.mi, &p.li);
+        let got = validate(p, &s, &u);
+        assert_eq!(got.is_ok(), rule.is_ok(), "{p:?}: {got:?} vs {rule:?}");
+        assert_eq!(
+            got.as_ref().err().map(|e| e.field.as_str()),
+            *refused_at,
+            "{p:?}"
+        );
+        assert_eq!(check_structure(p, &s, &u).is_err(), *structural, "{p:?}");
+    }
+    let e = validate(&with_j(indefinite), &hanging_state(2), &u).expect_err("indefinite");
+    assert!(
+        e.reason.contains("not positive definite") && e.reason.contains("leading principal minors"),
+        "{e}"
+    );
+    assert!(e.reason.contains("[1.000e0, -1.250e0, -1.250e0]"), "{e}");
+}
+
 #[test]
 fn non_positive_masses_and_lengths() {
     let e = err_in_second(|v| v["params"]["mi"][1] = json!(-0.1));

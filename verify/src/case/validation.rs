@@ -2,7 +2,8 @@
 //! checks every forward-dynamics evaluation makes ([`check_structure`]), the full validation of a
 //! case as the format requires ([`validate`]), and the finiteness check of results.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
+use quadcable_params::ParamsFault;
 
 use crate::model::{Accel, Input, Params, State};
 
@@ -12,8 +13,9 @@ pub const UNIT_TOL: f64 = 1e-9;
 pub const TANGENT_TOL: f64 = 1e-9;
 /// Tolerance on `||R^T R - I||_F` accepted by [`validate`].
 pub const ROTATION_TOL: f64 = 1e-9;
-/// Relative tolerance on the asymmetry of `J`, `max |J_ij - J_ji| / max |J_ij|`, accepted by [`validate`].
-pub const SYMMETRY_TOL: f64 = 1e-9;
+/// Relative tolerance on the asymmetry of `J`, `max |J_ij - J_ji| / max |J_ij|`, accepted by
+/// [`validate`]: the one tolerance of `quadcable_params`, which decides.
+pub use quadcable_params::INERTIA_SYMMETRY_TOL as SYMMETRY_TOL;
 
 // ---------------------------------------------------------------------------------------------
 // Errors
@@ -119,20 +121,58 @@ fn finite_mat(field: &str, m: &Matrix3<f64>) -> Result<(), ValidationError> {
     Ok(())
 }
 
-fn positive(field: &str, x: f64) -> Result<(), ValidationError> {
-    if x > 0.0 {
-        Ok(())
-    } else {
-        Err(ValidationError::new(
-            field,
-            x.to_string(),
-            "must be positive",
-        ))
+/// `J` as an array of rows, the layout of `quadcable_params`.
+fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
+}
+
+/// The refusal of `quadcable_params` as a field-named error with the offending value.
+fn params_error(p: &Params, fault: ParamsFault) -> ValidationError {
+    let positive =
+        |field: String, x: f64| ValidationError::new(field, x.to_string(), "must be positive");
+    match fault {
+        ParamsFault::LinkCount => ValidationError::new(
+            "params.li",
+            format!("({} entries)", p.li.len()),
+            format!("{fault} (params.mi has {})", p.mi.len()),
+        ),
+        ParamsFault::NonFinite => {
+            ValidationError::new("params", "(a parameter)", fault.to_string())
+        }
+        ParamsFault::QuadrotorMass => positive("params.m".into(), p.m),
+        ParamsFault::LinkMass(i) => positive(format!("params.mi[{i}]"), p.mi[i]),
+        ParamsFault::LinkLength(i) => positive(format!("params.li[{i}]"), p.li[i]),
+        ParamsFault::Gravity => ValidationError::new(
+            "params.g",
+            p.g.to_string(),
+            "must be >= 0 (gravity is +g e3, e3 pointing down)",
+        ),
+        ParamsFault::InertiaAsymmetric => {
+            let asym = quadcable_params::inertia_asymmetry(&rows(&p.j));
+            ValidationError::new(
+                "params.J",
+                fmt_mat(&p.j),
+                format!(
+                    "not symmetric: max |J_ij - J_ji| = {asym:e} > {SYMMETRY_TOL:e} * max |J_ij|"
+                ),
+            )
+        }
+        ParamsFault::InertiaIndefinite => {
+            let [a, b, c] = quadcable_params::inertia_minors(&rows(&p.j));
+            ValidationError::new(
+                "params.J",
+                fmt_mat(&p.j),
+                format!(
+                    "not positive definite: the leading principal minors of (J + J^T) / 2 are \
+                     [{a:.3e}, {b:.3e}, {c:.3e}] (Sylvester's criterion: all must be positive)"
+                ),
+            )
+        }
     }
 }
 
 /// Structural checks every forward-dynamics call makes: `n >= 1`, matching lengths of `mi`, `li`,
-/// `q`, `omega`, all numbers finite, `m, m_i, l_i > 0`.
+/// `q`, `omega`, all numbers finite, `m, m_i, l_i > 0` (decided by `quadcable_params::check`).
 ///
 /// It does not check the manifold constraints (`|q_i| = 1`, `q_i . omega_i = 0`, `R` in SO(3)) or
 /// `J` SPD: integrators evaluate the dynamics slightly off the manifold (see [`validate`]).
@@ -180,18 +220,22 @@ pub fn check_structure(p: &Params, s: &State, u: &Input) -> Result<(), Validatio
     }
     finite_scalar("input.f", u.f)?;
     finite_vec("input.M", &u.m)?;
-    positive("params.m", p.m)?;
-    for (i, &x) in p.mi.iter().enumerate() {
-        positive(&format!("params.mi[{i}]"), x)?;
+    // Positivity of m, m_i, l_i, decided by the shared rule. Its first rules (lengths,
+    // finiteness) hold here; `g` and `J` are left to `validate`: integrators evaluate the
+    // dynamics for any finite `g` and `J`.
+    match quadcable_params::check(p.m, &rows(&p.j), p.g, &p.mi, &p.li) {
+        Ok(())
+        | Err(
+            ParamsFault::Gravity | ParamsFault::InertiaAsymmetric | ParamsFault::InertiaIndefinite,
+        ) => Ok(()),
+        Err(fault) => Err(params_error(p, fault)),
     }
-    for (i, &x) in p.li.iter().enumerate() {
-        positive(&format!("params.li[{i}]"), x)?;
-    }
-    Ok(())
 }
 
 /// Full validation of a case, as the format requires: [`check_structure`], plus `g >= 0`,
-/// `J` symmetric (relative [`SYMMETRY_TOL`]) and positive definite, `R` in SO(3)
+/// `J` symmetric (relative [`SYMMETRY_TOL`]) and positive definite (the leading principal minors
+/// of `(J + J^T) / 2` positive), all three decided by `quadcable_params::check`, the rule the
+/// generator's `--bake` and the emitted `Model::new` apply too; then `R` in SO(3)
 /// (`||R^T R - I||_F <= ROTATION_TOL`, `det R > 0`), `| |q_i| - 1 | <= UNIT_TOL` and
 /// `|q_i . omega_i| <= TANGENT_TOL * max(1, |omega_i|)`.
 ///
@@ -200,33 +244,9 @@ pub fn check_structure(p: &Params, s: &State, u: &Input) -> Result<(), Validatio
 /// convention); any finite thrust `f` is accepted, negative included (the paper has `f` in R).
 pub fn validate(p: &Params, s: &State, u: &Input) -> Result<(), ValidationError> {
     check_structure(p, s, u)?;
-    if p.g < 0.0 {
-        return Err(ValidationError::new(
-            "params.g",
-            p.g.to_string(),
-            "must be >= 0 (gravity is +g e3, e3 pointing down)",
-        ));
-    }
-    // J symmetric positive definite.
-    let jmax = p.j.amax();
-    let asym = (p.j - p.j.transpose()).amax();
-    if asym > SYMMETRY_TOL * jmax {
-        return Err(ValidationError::new(
-            "params.J",
-            fmt_mat(&p.j),
-            format!("not symmetric: max |J_ij - J_ji| = {asym:e} > {SYMMETRY_TOL:e} * max |J_ij|"),
-        ));
-    }
-    let sym = (p.j + p.j.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(sym).eigenvalues;
-    let lmin = eig.min();
-    if lmin.is_nan() || lmin <= 0.0 {
-        return Err(ValidationError::new(
-            "params.J",
-            fmt_mat(&p.j),
-            format!("not positive definite: smallest eigenvalue {lmin:e}"),
-        ));
-    }
+    // The parameters: positivity, g >= 0, J symmetric and positive definite, by the shared rule.
+    quadcable_params::check(p.m, &rows(&p.j), p.g, &p.mi, &p.li)
+        .map_err(|fault| params_error(p, fault))?;
     // R in SO(3).
     let orth = (s.r.transpose() * s.r - Matrix3::identity()).norm();
     if orth > ROTATION_TOL {
