@@ -1,6 +1,8 @@
-//! `quadcable gains` (and `cargo xtask gains`): the linearized model of Proposition 2, PBH controllability, closed-loop
-//! spectra of the printed and the adopted link-feedback forms, the full linearization with the
-//! attitude loop, and LQR gains (`docs/paper-notes.md, "Controller"`).
+//! `quadcable gains` (and `cargo xtask gains`): the linearized model of Proposition 2, PBH
+//! controllability, closed-loop spectra of the printed and the adopted link-feedback forms, the
+//! full linearization with the attitude loop, and LQR gains (`docs/paper-notes.md,
+//! "Controller"`). The analysis is `quadcable_verify::gains`; this module reads the files and
+//! renders the tables and the JSON.
 
 use std::path::{Path, PathBuf};
 
@@ -8,12 +10,11 @@ use serde::Serialize;
 use serde_json::{json, Map, Value};
 
 use quadcable_verify::case::{parse_cases, ParamsJson};
+use quadcable_verify::gains::{FormSpectrum, GainsAnalysis, GainsError};
 use quadcable_verify::linear::{
-    full_closed_loop, gains_from_json, pbh, reduced_closed_loop, AttitudeFeedforward,
-    AttitudeGains, Controllability, Gains, LinkFeedback, Mode, Prop2, Spectrum, MAX_LINKS,
-    PBH_REL_TOL,
+    gains_from_json, AttitudeGains, Controllability, Gains, LinkFeedback, Mode, Spectrum, MAX_LINKS,
 };
-use quadcable_verify::lqr::{lqr, CareSolution, StructureFit, Weights};
+use quadcable_verify::lqr::Weights;
 use quadcable_verify::Params;
 
 /// The paper's example, shipped with the project (params, printed gains, example LQR weights).
@@ -167,47 +168,16 @@ fn weights_from_text(text: &str, source: &str, n: usize) -> Result<Weights, Erro
 }
 
 // ---------------------------------------------------------------------------------------------
-// Analysis
+// Analysis: the files, read in order, and the steps of `quadcable_verify::gains`
 // ---------------------------------------------------------------------------------------------
 
-/// Closed loop of one link-feedback form.
-#[derive(Clone, Debug)]
-struct FormReport {
-    form: LinkFeedback,
-    spectrum: Spectrum,
-}
-
-/// Everything the command reports.
+/// The analysis and where its inputs came from.
 #[derive(Clone, Debug)]
 struct Report {
-    links: usize,
-    params: Params,
+    analysis: GainsAnalysis,
     params_source: String,
-    m00: f64,
-    controllability: Controllability,
-    open_loop: Spectrum,
-    gains: Option<GainsReport>,
-    lqr: Option<LqrReport>,
-}
-
-#[derive(Clone, Debug)]
-struct GainsReport {
-    source: String,
-    gains: Gains,
-    attitude: Option<AttitudeGains>,
-    forms: Vec<FormReport>,
-    /// Full linearization with the attitude loop, adopted form: (exact feedforward, none).
-    full: Option<(Spectrum, Spectrum)>,
-}
-
-#[derive(Clone, Debug)]
-struct LqrReport {
-    source: String,
-    q_diag: Vec<f64>,
-    r_diag: Vec<f64>,
-    solution: CareSolution,
-    adopted_fit: StructureFit,
-    printed_fit: StructureFit,
+    gains_source: Option<String>,
+    lqr_source: Option<String>,
 }
 
 fn analyse(args: &GainsArgs) -> Result<Report, Error> {
@@ -230,10 +200,12 @@ fn analyse(args: &GainsArgs) -> Result<Report, Error> {
         )
         .into());
     }
-    let model = Prop2::new(&params).map_err(|e| format!("{params_source}: {e}"))?;
-    let ss = model.state_space()?;
-    let controllability = pbh(&ss.a, &ss.b, PBH_REL_TOL)?;
-    let open_loop = Spectrum::of(&ss.a)?;
+    let mut analysis = GainsAnalysis::new(params).map_err(|e| -> Error {
+        match e {
+            GainsError::Params(e) => format!("{params_source}: {e}").into(),
+            GainsError::Numerical(e) => e.into(),
+        }
+    })?;
 
     let gains_input = match &args.gains {
         Some(path) => {
@@ -246,76 +218,27 @@ fn analyse(args: &GainsArgs) -> Result<Report, Error> {
         )),
         None => None,
     };
-    let gains = match gains_input {
-        Some(((gains, attitude), source)) => {
-            let forms = LinkFeedback::ALL
-                .iter()
-                .map(|&form| {
-                    let cl = reduced_closed_loop(&model, &gains, form)?;
-                    Ok(FormReport {
-                        form,
-                        spectrum: Spectrum::of(&cl)?,
-                    })
-                })
-                .collect::<Result<Vec<_>, Error>>()?;
-            let full = match &attitude {
-                Some(att) => {
-                    let exact = full_closed_loop(
-                        &model,
-                        &gains,
-                        LinkFeedback::ADOPTED,
-                        att,
-                        AttitudeFeedforward::Exact,
-                    )?;
-                    let none = full_closed_loop(
-                        &model,
-                        &gains,
-                        LinkFeedback::ADOPTED,
-                        att,
-                        AttitudeFeedforward::None,
-                    )?;
-                    Some((Spectrum::of(&exact)?, Spectrum::of(&none)?))
-                }
-                None => None,
-            };
-            Some(GainsReport {
-                source,
-                gains,
-                attitude,
-                forms,
-                full,
-            })
-        }
-        None => None,
-    };
+    let mut gains_source = None;
+    if let Some(((gains, attitude), source)) = gains_input {
+        analysis = analysis.with_gains(gains, attitude)?;
+        gains_source = Some(source);
+    }
 
-    let lqr_report = match &args.lqr {
-        Some(path) => {
-            let source = path.display().to_string();
-            let w = weights_from_text(&read_file(path)?, &source, n)?;
-            let res =
-                lqr(&model, &w).map_err(|e| format!("LQR with weights from {source}: {e}"))?;
-            Some(LqrReport {
-                source,
-                q_diag: (0..w.q.nrows()).map(|i| w.q[(i, i)]).collect(),
-                r_diag: (0..w.r.nrows()).map(|i| w.r[(i, i)]).collect(),
-                solution: res.solution,
-                adopted_fit: res.adopted_fit,
-                printed_fit: res.printed_fit,
-            })
-        }
-        None => None,
-    };
+    let mut lqr_source = None;
+    if let Some(path) = &args.lqr {
+        let source = path.display().to_string();
+        let w = weights_from_text(&read_file(path)?, &source, n)?;
+        analysis = analysis
+            .with_lqr(&w)
+            .map_err(|e| format!("LQR with weights from {source}: {e}"))?;
+        lqr_source = Some(source);
+    }
 
     Ok(Report {
-        links: n,
-        m00: model.m00,
-        params,
+        analysis,
         params_source,
-        controllability,
-        open_loop,
-        gains,
-        lqr: lqr_report,
+        gains_source,
+        lqr_source,
     })
 }
 
@@ -366,29 +289,30 @@ fn form_description(form: LinkFeedback) -> &'static str {
 }
 
 fn report_json(r: &Report) -> Value {
+    let a = &r.analysis;
     let mut out = Map::new();
-    out.insert("links".into(), json!(r.links));
-    out.insert("state_dimension".into(), json!(6 + 4 * r.links));
+    out.insert("links".into(), json!(a.links()));
+    out.insert("state_dimension".into(), json!(6 + 4 * a.links()));
     out.insert("params_source".into(), json!(r.params_source));
-    out.insert("params".into(), to_value(&params_json(&r.params)));
-    out.insert("M00".into(), json!(r.m00));
-    let mut ctrl = to_value(&r.controllability);
+    out.insert("params".into(), to_value(&params_json(&a.params)));
+    out.insert("M00".into(), json!(a.model.m00));
+    let mut ctrl = to_value(&a.controllability);
     if let Value::Object(o) = &mut ctrl {
         o.insert(
             "controllable".into(),
-            json!(r.controllability.is_controllable()),
+            json!(a.controllability.is_controllable()),
         );
     }
     out.insert("controllability".into(), ctrl);
-    out.insert("open_loop".into(), spectrum_json(&r.open_loop));
+    out.insert("open_loop".into(), spectrum_json(&a.open_loop));
     out.insert("adopted_form".into(), json!(LinkFeedback::ADOPTED.name()));
-    if let Some(g) = &r.gains {
+    if let Some(g) = &a.gains {
         let mut gains = to_value(&g.gains);
         if let (Value::Object(o), Some(a)) = (&mut gains, &g.attitude) {
             o.insert("k_R_over_eps2".into(), json!(a.k_r_over_eps2));
             o.insert("k_Omega_over_eps".into(), json!(a.k_omega_over_eps));
         }
-        out.insert("gains_source".into(), json!(g.source));
+        out.insert("gains_source".into(), json!(r.gains_source));
         out.insert("gains".into(), gains);
         let mut cl = Map::new();
         for f in &g.forms {
@@ -400,23 +324,23 @@ fn report_json(r: &Report) -> Value {
             cl.insert(f.form.name().into(), s);
         }
         out.insert("closed_loop".into(), Value::Object(cl));
-        if let Some((exact, none)) = &g.full {
+        if let Some(full) = &g.full {
             out.insert(
                 "full_with_attitude".into(),
                 json!({
                     "form": LinkFeedback::ADOPTED.name(),
                     "state": "[dx, C^T xi_i, dx_dot, C^T xi_dot_i, eta, Omega], R = I + hat(eta)",
-                    "exact_feedforward": spectrum_json(exact),
-                    "no_feedforward": spectrum_json(none),
+                    "exact_feedforward": spectrum_json(&full.exact),
+                    "no_feedforward": spectrum_json(&full.no_feedforward),
                 }),
             );
         }
     }
-    if let Some(l) = &r.lqr {
+    if let Some(l) = &a.lqr {
         out.insert(
             "lqr".into(),
             json!({
-                "source": l.source,
+                "source": r.lqr_source,
                 "Q_diag": l.q_diag,
                 "R_diag": l.r_diag,
                 "K": matrix_rows(&l.solution.k),
@@ -506,12 +430,13 @@ fn render_spectrum(out: &mut String, s: &Spectrum, indent: &str) {
 }
 
 fn render_text(r: &Report) -> String {
+    let a = &r.analysis;
     let mut out = String::new();
-    let p = &r.params;
+    let p = &a.params;
     out.push_str(&format!(
         "Linearized simplified model (Proposition 2): n = {} links, state [dx, C^T xi_i, dx_dot, C^T xi_dot_i], dimension {}\n",
-        r.links,
-        6 + 4 * r.links
+        a.links(),
+        6 + 4 * a.links()
     ));
     out.push_str(&format!("  parameters: {}\n", r.params_source));
     out.push_str(&format!(
@@ -521,11 +446,11 @@ fn render_text(r: &Report) -> String {
         p.j[(1, 1)],
         p.j[(2, 2)],
         p.g,
-        r.m00,
+        a.model.m00,
         fmt_list_compact(&p.mi),
         fmt_list_compact(&p.li)
     ));
-    match &r.controllability {
+    match &a.controllability {
         Controllability::Controllable { weakest, tol } => out.push_str(&format!(
             "Controllability (PBH, rank [A - lambda I, B] by SVD, relative tolerance {tol:e}): controllable\n  weakest eigenvalue {} with sigma_min/sigma_max = {:.3e}\n",
             weakest.eigenvalue,
@@ -538,13 +463,14 @@ fn render_text(r: &Report) -> String {
     }
     out.push_str(&format!(
         "Open loop: max Re = {}, {} modes\n",
-        fmt_g(r.open_loop.max_real),
-        r.open_loop.modes.len()
+        fmt_g(a.open_loop.max_real),
+        a.open_loop.modes.len()
     ));
-    match &r.gains {
+    match &a.gains {
         None => out.push_str("\nNo gains given (--gains FILE; the paper's gains are the default for --links 5 only).\n"),
         Some(g) => {
-            out.push_str(&format!("\nGains ({}):\n", g.source));
+            let source = r.gains_source.as_deref().unwrap_or_default();
+            out.push_str(&format!("\nGains ({source}):\n"));
             out.push_str(&format!(
                 "  k_x = {}, k_v = {}\n  k_q = {}\n  k_omega = {}\n",
                 g.gains.k_x,
@@ -558,7 +484,7 @@ fn render_text(r: &Report) -> String {
                     a.k_r_over_eps2, a.k_omega_over_eps
                 ));
             }
-            let show = |out: &mut String, f: &FormReport, title: &str| {
+            let show = |out: &mut String, f: &FormSpectrum, title: &str| {
                 out.push_str(&format!("\nClosed loop, {title}: {}\n", form_description(f.form)));
                 render_spectrum(out, &f.spectrum, "  ");
             };
@@ -584,7 +510,8 @@ fn render_text(r: &Report) -> String {
                     ));
                 }
             }
-            if let Some((exact, none)) = &g.full {
+            if let Some(full) = &g.full {
+                let (exact, none) = (&full.exact, &full.no_feedforward);
                 out.push_str(&format!(
                     "\nFull linearization with the attitude loop (adopted form; state adds eta, Omega; dimension {}):\n",
                     exact.eigenvalues.len()
@@ -601,9 +528,10 @@ fn render_text(r: &Report) -> String {
             }
         }
     }
-    if let Some(l) = &r.lqr {
+    if let Some(l) = &a.lqr {
         let s = &l.solution;
-        out.push_str(&format!("\nLQR (weights from {}):\n", l.source));
+        let source = r.lqr_source.as_deref().unwrap_or_default();
+        out.push_str(&format!("\nLQR (weights from {source}):\n"));
         out.push_str(&format!(
             "  Q_diag = {}\n  R_diag = {}\n",
             fmt_list_compact(&l.q_diag),
@@ -704,28 +632,23 @@ mod tests {
         assert!(Cli::try_parse_from(["gains", "--links", "five"]).is_err());
     }
 
+    // The analysis itself is tested in `quadcable_verify::gains`; here the defaults, the order of
+    // the inputs and the rendering.
     #[test]
-    fn default_n5_analyses_the_paper_example() {
+    fn default_n5_renders_the_paper_example() {
         let r = analyse(&args(&["--links", "5"])).expect("analysis");
-        assert!(r.controllability.is_controllable());
-        let g = r.gains.as_ref().expect("default gains for n = 5");
+        let g = r.analysis.gains.as_ref().expect("default gains for n = 5");
         assert_eq!(g.gains, Gains::paper_n5());
-        let adopted = g
-            .forms
-            .iter()
-            .find(|f| f.form == LinkFeedback::ADOPTED)
-            .expect("adopted");
-        let printed = g
-            .forms
-            .iter()
-            .find(|f| f.form == LinkFeedback::AsPrinted)
-            .expect("printed");
-        assert!(adopted.spectrum.is_stable());
-        assert!(!printed.spectrum.is_stable());
+        assert_eq!(g.attitude, Some(AttitudeGains::paper()));
         assert!(g.full.is_some());
+        let source = "data/paper-example-n5.json (the paper's printed gains)";
+        assert_eq!(r.gains_source.as_deref(), Some(source));
         let text = render_text(&r);
         assert!(text.contains("adopted link feedback"));
+        assert!(text.contains(&format!("Gains ({source}):")));
+        assert!(text.contains("Full linearization with the attitude loop"));
         let v = report_json(&r);
+        assert_eq!(v["gains_source"], json!(source));
         assert_eq!(
             v["closed_loop"]["displacement_follow"]["stable"],
             json!(true)
@@ -877,12 +800,13 @@ mod tests {
             "--json",
         ]))
         .expect("lqr");
-        let l = r.lqr.as_ref().expect("lqr report");
-        assert!(l.solution.spectrum.is_stable());
-        assert!(l.solution.residual < 1e-12);
-        assert!(l.adopted_fit.fits);
-        assert!(r.gains.is_none());
+        assert!(r.analysis.lqr.is_some());
+        assert!(r.analysis.gains.is_none());
         let v = report_json(&r);
         assert_eq!(v["lqr"]["K"].as_array().map(Vec::len), Some(3));
+        assert_eq!(v["lqr"]["source"], json!(w.display().to_string()));
+        assert_eq!(v["lqr"]["Q_diag"], json!(vec![1.0; 10]));
+        assert!(v.get("gains").is_none());
+        assert!(render_text(&r).contains(&format!("LQR (weights from {}):", w.display())));
     }
 }

@@ -11,6 +11,7 @@ pub mod checks;
 pub mod control;
 pub mod dense;
 pub mod energy;
+pub mod gains;
 pub mod linear;
 pub mod lqr;
 pub mod model;
