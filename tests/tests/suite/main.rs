@@ -11,3 +11,4 @@ mod jacobians;
 mod params_validation;
 mod proposition2;
 mod seeded_faults;
+mod sim_reference;
