@@ -7,6 +7,7 @@
 pub mod ambient;
 pub mod case;
 pub mod chart;
+#[cfg(feature = "strategies")]
 pub mod checks;
 pub mod control;
 pub mod dense;
@@ -17,6 +18,7 @@ pub mod lqr;
 pub mod model;
 pub mod newton_euler;
 pub mod numdiff;
+#[cfg(feature = "strategies")]
 pub mod strategies;
 
 pub use model::{Accel, Input, Params, State};
