@@ -31,7 +31,7 @@ pub mod system;
 
 use std::path::Path;
 
-pub use emit::{EmittedModule, FunctionStats, ScalarType};
+pub use emit::{EmittedModule, FnKind, FunctionStats, Runtime, ScalarType};
 pub use expr::{ExprId, Graph, Node, Sym, SymbolKind};
 #[cfg(feature = "faults")]
 pub use fault::Fault;
@@ -86,6 +86,9 @@ pub struct Options {
     pub baked: Option<BakedParams>,
     /// The command written in the header as the way to regenerate the file.
     pub command: String,
+    /// Where the module finds its runtime (the lane types): inlined, a self-contained file (the
+    /// default), or the generated crate's shared `runtime` module.
+    pub runtime: Runtime,
 }
 
 impl Options {
@@ -96,6 +99,7 @@ impl Options {
             scalar: ScalarType::F64,
             baked: None,
             command: format!("cargo xtask gen --links {links}"),
+            runtime: Runtime::Inline,
         }
     }
 }
@@ -123,7 +127,7 @@ pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
         check_baked(b, n)?;
     }
     let traced = system::trace(n, opts.baked.as_ref());
-    emit::emit_module(&traced, opts.scalar, opts.baked.as_ref(), &opts.command)
+    emit::emit_module(&traced, opts)
 }
 
 /// Writes `contents` to `path` unless it already holds exactly that; in `check` mode a difference

@@ -7,9 +7,10 @@
 //! rigid links: forward dynamics (O(n) tension formulation), tangent-space Jacobians and the
 //! linearized error dynamics. `no_std`, no allocation, no panics; depends only on `libm`.
 //!
-//! Each `linksN` module is self-contained (it can be `include!`d from a build script's
-//! output). The flat functions dispatch on `n` at run time, for tools; firmware calls the
-//! modules.
+//! The `linksN` modules share one runtime (their lane types and SIMD wrappers);
+//! `quadcable_codegen::generate` emits the same module with its own copy, one
+//! self-contained file that a build script's output can `include!`. The flat functions
+//! dispatch on `n` at run time, for tools; firmware calls the modules.
 /// Dynamics, Jacobians and linearization for 1 link(s), `f64` (`cargo xtask gen --links 1`).
 #[rustfmt::skip]
 pub mod links1;
@@ -28,6 +29,12 @@ pub mod links5;
 /// Dynamics, Jacobians and linearization for 8 link(s), `f64` (`cargo xtask gen --links 8`).
 #[rustfmt::skip]
 pub mod links8;
+/// The runtime the modules share (their lane types and SIMD wrappers, quadcable-codegen's
+/// hand-written `emit/runtime`), once per scalar type.
+mod runtime {
+    pub mod f32;
+    pub mod f64;
+}
 #[rustfmt::skip]
 mod flat;
 pub use flat::*;

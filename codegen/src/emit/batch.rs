@@ -16,8 +16,6 @@ use crate::GenError;
 pub(super) struct BatchItems {
     /// The methods of `impl BatchModel`.
     pub methods: TokenStream,
-    /// The fused forms the fused body uses (`mul_add`, `mul_sub`, `neg_mul_add`).
-    pub fused_fns: Vec<&'static str>,
     /// Operations of one evaluation of the body, by kind.
     pub stats: FunctionStats,
 }
@@ -43,10 +41,15 @@ pub(super) fn batch_methods(m: &Module, splices: &mut Splices) -> Result<BatchIt
     let (full_k, half_k, fused_k) = (full.k_binding(), half.k_binding(), fused.k_binding());
     let full_lets = splices.marker(full.lets);
     let half_lets = splices.marker(half.lets);
-    let fused_fns: Vec<&'static str> = ["mul_add", "mul_sub", "neg_mul_add"]
+    // The runtime's lane types have the arithmetic of the forward dynamics only.
+    if let Some(op) = ["sqrt", "sin", "cos", "select"]
         .into_iter()
-        .filter(|f| fused.ops.contains_key(f))
-        .collect();
+        .find(|op| full.ops.contains_key(op))
+    {
+        return Err(GenError::Internal(format!(
+            "the batch body needs `{op}` on lanes, which the runtime (emit/runtime) lacks"
+        )));
+    }
     // Formatted by prettyplease, which breaks the nested calls (the splicer breaks only
     // at operators).
     let fused_lets = parse_all(&fused.lets)?;
@@ -143,11 +146,7 @@ pub(super) fn batch_methods(m: &Module, splices: &mut Splices) -> Result<BatchIt
         lines: 0,
         micros: start.elapsed().as_micros(),
     };
-    Ok(BatchItems {
-        methods,
-        fused_fns,
-        stats,
-    })
+    Ok(BatchItems { methods, stats })
 }
 
 /// `Model::batch`, the method that makes the batch form of a model.

@@ -10,8 +10,8 @@
 //! Layout: this driver; [`schedule`](self) (which nodes a body needs, bound or inlined, where
 //! outputs are stored) with `order` (statement orders); `text` (splices and wrapping); `api` (the
 //! fixed types), `params` (`Model::new`), `functions` (the entry points on one state), `paired`
-//! (the `Pair` columns), `batch` (the batch bodies and entry points), `runtime` (the lane types),
-//! `header`.
+//! (the `Pair` columns), `batch` (the batch bodies and entry points), `runtime` (where a module
+//! finds the hand-written lane types of `runtime/`), `header`.
 
 mod api;
 mod batch;
@@ -31,10 +31,13 @@ use quote::quote;
 use rustc_hash::FxHashMap as HashMap;
 
 use crate::expr::ExprId;
-use crate::system::{BakedParams, Traced};
+use crate::system::Traced;
 use crate::GenError;
 use schedule::{hoist, Scheduler, Visit};
 use text::{parse_all, Splices};
+
+pub use runtime::{crate_files as runtime_files, crate_module as runtime_module, Runtime};
+pub(crate) use text::normalize_newlines;
 
 /// Floating-point type of the emitted code.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -201,12 +204,8 @@ impl<'a> Module<'a> {
 }
 
 /// Emits the module source for a traced system.
-pub fn emit_module(
-    t: &Traced,
-    scalar: ScalarType,
-    baked: Option<&BakedParams>,
-    command: &str,
-) -> Result<EmittedModule, GenError> {
+pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, GenError> {
+    let (scalar, baked) = (opts.scalar, opts.baked.as_ref());
     let m = Module::new(t, scalar);
     let mut splices = Splices::default();
 
@@ -221,9 +220,8 @@ pub fn emit_module(
 
     let (fn_items, mut stats) = functions::scalar_methods(&m, &mut splices)?;
     let batch = batch::batch_methods(&m, &mut splices)?;
-    let (lane_items, pair_items) =
-        runtime::lane_items(scalar, &batch.stats.ops, &batch.fused_fns, m.paired);
     stats.push(batch.stats);
+    let imports = runtime::imports(opts.runtime, scalar, m.paired);
     let helpers = scalar_helpers(scalar, |k| {
         stats.iter().any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
     });
@@ -235,6 +233,8 @@ pub fn emit_module(
     let batch_constructor = batch::batch_constructor();
     let batch_model = batch::batch_model(nk, &batch.methods);
     let tokens = quote! {
+        #imports
+
         #constants
 
         #(#helpers)*
@@ -243,13 +243,9 @@ pub fn emit_module(
 
         #types
 
-        #lane_items
-
         #batch_types
 
         #pack_items
-
-        #pair_items
 
         impl Model {
             #(#fn_items)*
@@ -263,10 +259,13 @@ pub fn emit_module(
         .map_err(|e| GenError::Internal(format!("emitted module does not parse: {e}")))?;
     let body = splices.apply(&prettyplease::unparse(&file))?;
     count_lines(&body, &mut stats);
+    let runtime = match opts.runtime {
+        Runtime::Inline => runtime::inline(scalar)?,
+        Runtime::Crate => String::new(),
+    };
     let source = format!(
-        "{}{}",
-        header::header(t, scalar, baked, command, &stats, nk),
-        body
+        "{}{body}{runtime}",
+        header::header(t, scalar, baked, &opts.command, &stats, nk),
     );
     Ok(EmittedModule { source, stats })
 }

@@ -1,17 +1,50 @@
-//! The lane types of the batch and pair bodies (`Lanes`, `Half`, `Fused`, `Pair`) and their
-//! arithmetic.
-
-use std::collections::BTreeMap;
+//! The runtime of the emitted modules: the lane types of the batch bodies (`Lanes`, `Half`), the
+//! fused multiply-adds of the AVX2 and AVX-512 entry points (`Fused`, `Fma256`, `Fma512`,
+//! `realign_frame`) and the paired Jacobian columns (`Pair`).
+//!
+//! It is ordinary Rust, in `runtime/`, written once for both scalar types: `f64.rs` and `f32.rs`
+//! set `Real`, the lane counts, the lane-by-lane helpers and the x86-64 intrinsics, and mount the
+//! shared files with `#[path]`. rustfmt and clippy read it through the test `tests/runtime.rs`,
+//! which mounts both and checks the arithmetic. A module finds it in one of two places
+//! ([`Runtime`]): inlined as a private module at the end of the file (standalone, the default: the
+//! file is self-contained, for a build script's `include!`), or in the `runtime` module of the
+//! crate, which [`crate_files`] writes once for all the modules of the generated crate.
 
 use proc_macro2::TokenStream;
-use quote::{format_ident, quote};
+use quote::quote;
 
 use super::ScalarType;
+use crate::GenError;
+
+/// Where an emitted module finds its runtime.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Runtime {
+    /// The module carries its own copy, a private module at its end: one self-contained file
+    /// (for `include!` from a build script's output).
+    #[default]
+    Inline,
+    /// The module uses `crate::runtime::<scalar>`, written once per crate by
+    /// [`crate::crate_lib::emit_lib`] (the generated crate).
+    Crate,
+}
+
+/// The runtime sources, by file name.
+const FILES: &[(&str, &str)] = &[
+    ("f32.rs", include_str!("runtime/f32.rs")),
+    ("f64.rs", include_str!("runtime/f64.rs")),
+    ("fused.rs", include_str!("runtime/fused.rs")),
+    ("lanes.rs", include_str!("runtime/lanes.rs")),
+    ("pair.rs", include_str!("runtime/pair.rs")),
+    ("sse2.rs", include_str!("runtime/sse2.rs")),
+];
+
+/// The name of the private module that holds an inlined runtime.
+const INLINE_MODULE: &str = "quadcable_runtime";
 
 /// States per batch: one AVX-512 register of lanes (8 f64, 16 f32), two AVX2 registers. Four f64
 /// lanes on AVX2 reached only 0.30x the single-state time per state: eight keep two states'
 /// independent work beside every operation of the dependency chain (docs/performance.md, batch
-/// rows).
+/// rows). `runtime/f64.rs` and `runtime/f32.rs` state the same counts as `LANES`.
 pub(super) fn lane_count(scalar: ScalarType) -> usize {
     match scalar {
         ScalarType::F64 => 8,
@@ -19,468 +52,230 @@ pub(super) fn lane_count(scalar: ScalarType) -> usize {
     }
 }
 
-/// The lane types and their arithmetic for a module on `scalar`, whose batch body uses the
-/// operations `batch_ops` and the fused forms `fused_fns`, with `Pair` when `paired`.
-pub(super) fn lane_items(
-    scalar: ScalarType,
-    batch_ops: &BTreeMap<&'static str, usize>,
-    fused_fns: &[&str],
-    paired: bool,
-) -> (TokenStream, TokenStream) {
-    let lane_count = lane_count(scalar);
-    let lanes_n = proc_macro2::Literal::usize_unsuffixed(lane_count);
-    let half_n = proc_macro2::Literal::usize_unsuffixed(lane_count / 2);
-    let (sqrt_fn, sin_fn, cos_fn) = match scalar {
-        ScalarType::F64 => (quote!(libm::sqrt), quote!(libm::sin), quote!(libm::cos)),
-        ScalarType::F32 => (quote!(libm::sqrtf), quote!(libm::sinf), quote!(libm::cosf)),
-    };
-    // The arithmetic of a lane type `ty` of `count` lanes, spelled out lane by lane (no loops for
-    // LLVM to rotate and unroll: the batch body has thousands of them), so the vectorizer sees
-    // independent scalar operations. Helpers only for the operations the body uses.
-    let lane_arith = |ty: &proc_macro2::Ident, count: usize| -> (Vec<TokenStream>, TokenStream) {
-        let l: Vec<proc_macro2::Literal> = (0..count)
-            .map(proc_macro2::Literal::usize_unsuffixed)
-            .collect();
-        let mut helpers = Vec::new();
-        for (name, f) in [("sqrt", &sqrt_fn), ("sin", &sin_fn), ("cos", &cos_fn)] {
-            if batch_ops.contains_key(name) {
-                let ident = format_ident!("{}", name);
-                helpers.push(quote! {
-                    #[inline(always)]
-                    fn #ident(self) -> #ty {
-                        #ty([#(#f(self.0[#l])),*])
-                    }
-                });
-            }
-        }
-        if batch_ops.contains_key("select") {
-            helpers.push(quote! {
-                /// Lane-wise `if c >= 0 { a } else { b }`, as the scalar code.
-                #[inline(always)]
-                fn select(c: #ty, a: #ty, b: #ty) -> #ty {
-                    #ty([#(if c.0[#l] >= 0.0 { a.0[#l] } else { b.0[#l] }),*])
-                }
-            });
-        }
-        let ops: Vec<TokenStream> = [
-            ("Add", "add", quote!(+)),
-            ("Sub", "sub", quote!(-)),
-            ("Mul", "mul", quote!(*)),
-            ("Div", "div", quote!(/)),
-        ]
+fn source(file: &str) -> Result<&'static str, GenError> {
+    FILES
         .iter()
-        .map(|(tr, m, op)| {
-            let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
-            quote! {
-                impl core::ops::#tr for #ty {
-                    type Output = #ty;
-                    #[inline(always)]
-                    fn #m(self, o: #ty) -> #ty {
-                        #ty([#(self.0[#l] #op o.0[#l]),*])
-                    }
-                }
+        .find(|(name, _)| *name == file)
+        .map(|(_, text)| *text)
+        .ok_or_else(|| GenError::Internal(format!("no runtime file `{file}`")))
+}
+
+/// The file that instantiates the runtime on `scalar`.
+fn scalar_file(scalar: ScalarType) -> String {
+    format!("{}.rs", scalar.name())
+}
+
+/// A module mounted from another file: `#[path = "FILE"]`, maybe more attributes, then
+/// `mod NAME;` (or `pub mod NAME;`).
+struct Mount<'a> {
+    /// Line of the `#[path]` attribute.
+    path_line: usize,
+    /// Line of the `mod` item.
+    mod_line: usize,
+    file: &'a str,
+}
+
+/// The mounts of `text`, in order.
+fn mounts(text: &str) -> Result<Vec<Mount<'_>>, GenError> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut found = Vec::new();
+    for (k, line) in lines.iter().enumerate() {
+        let Some(rest) = line.trim().strip_prefix("#[path = \"") else {
+            continue;
+        };
+        let file = rest
+            .strip_suffix("\"]")
+            .ok_or_else(|| GenError::Internal(format!("malformed runtime mount `{line}`")))?;
+        let mod_line = (k + 1..lines.len())
+            .find(|&j| !lines[j].trim_start().starts_with("#["))
+            .filter(|&j| {
+                let item = lines[j].trim();
+                item.strip_prefix("pub ")
+                    .unwrap_or(item)
+                    .starts_with("mod ")
+                    && item.ends_with(';')
+            })
+            .ok_or_else(|| GenError::Internal(format!("`{line}` mounts no `mod NAME;`")))?;
+        found.push(Mount {
+            path_line: k,
+            mod_line,
+            file,
+        });
+    }
+    Ok(found)
+}
+
+/// Appends `text` to `out`, each non-empty line indented by `indent` spaces (the runtime has no
+/// string literal that spans lines, so this changes no value).
+fn push_indented(out: &mut String, text: &str, indent: usize) {
+    for line in text.lines() {
+        if !line.is_empty() {
+            out.extend(std::iter::repeat_n(' ', indent));
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+}
+
+/// `text` with every mounted file inlined (`mod NAME { .. }`, the file's text inside), at
+/// `indent`.
+fn inline_mounts(out: &mut String, text: &str, indent: usize) -> Result<(), GenError> {
+    let mounts = mounts(text)?;
+    for (k, line) in text.lines().enumerate() {
+        if mounts.iter().any(|m| m.path_line == k) {
+            continue;
+        }
+        match mounts.iter().find(|m| m.mod_line == k) {
+            Some(m) => {
+                let head = line.trim_end().trim_end_matches(';');
+                push_indented(out, &format!("{head} {{"), indent);
+                inline_mounts(out, source(m.file)?, indent + 4)?;
+                push_indented(out, "}", indent);
             }
-        })
-        .chain(std::iter::once(quote! {
-            impl core::ops::Neg for #ty {
-                type Output = #ty;
-                #[inline(always)]
-                fn neg(self) -> #ty {
-                    #ty([#(-self.0[#l]),*])
-                }
-            }
-        }))
-        .collect();
-        (helpers, quote! { #(#ops)* })
+            None => push_indented(out, line, indent),
+        }
+    }
+    Ok(())
+}
+
+/// The runtime on `scalar` as the private module at the end of a standalone module.
+pub(super) fn inline(scalar: ScalarType) -> Result<String, GenError> {
+    // A comment, not a doc comment: the module's own documentation is the inner one of the
+    // scalar file.
+    let mut out = String::from(
+        "\n// The runtime of this module: quadcable-codegen's hand-written `emit/runtime` on the \
+         module's\n// scalar type (its lane types and SIMD wrappers). The modules of the \
+         quadcable-generated crate\n// share one copy instead.\n",
+    );
+    out.push_str(&format!("mod {INLINE_MODULE} {{\n"));
+    inline_mounts(&mut out, source(&scalar_file(scalar))?, 4)?;
+    out.push_str("}\n");
+    Ok(out)
+}
+
+/// The `use` items through which a module on `scalar` reads its runtime (with `Pair` when
+/// `paired`).
+pub(super) fn imports(runtime: Runtime, scalar: ScalarType, paired: bool) -> TokenStream {
+    let path = match runtime {
+        Runtime::Inline => {
+            let m = quote::format_ident!("{}", INLINE_MODULE);
+            quote!(self::#m)
+        }
+        Runtime::Crate => {
+            let s = quote::format_ident!("{}", scalar.name());
+            quote!(crate::runtime::#s)
+        }
     };
-    let (lanes_ty, half_ty) = (format_ident!("Lanes"), format_ident!("Half"));
-    let pair_items = if paired {
-        pair_type(&lane_arith(&format_ident!("Pair"), 2).1)
+    let pair = if paired {
+        quote! { use #path::Pair; }
     } else {
         quote! {}
     };
-    let (lane_helpers, lane_ops) = lane_arith(&lanes_ty, lane_count);
-    let (half_helpers, half_portable_ops) = lane_arith(&half_ty, lane_count / 2);
-    let half_ops = half_sse2_ops(scalar, &half_portable_ops);
-    // `Lanes::half` / `set_half`, with literal indices: lanes of the low and high half, and of a
-    // `Half`.
-    let lits = |range: std::ops::Range<usize>| -> Vec<proc_macro2::Literal> {
-        range.map(proc_macro2::Literal::usize_unsuffixed).collect()
-    };
-    let (lo, hi, hl) = (
-        lits(0..lane_count / 2),
-        lits(lane_count / 2..lane_count),
-        lits(0..lane_count / 2),
-    );
-    let fused_items = fused_arith(scalar, lane_count, fused_fns);
-    let lane_items = quote! {
-        /// Number of states the batch entry points evaluate at once.
-        pub const LANES: usize = #lanes_n;
-        /// Number of states in a [`Half`] of a batch.
-        pub const HALF: usize = #half_n;
-
-        /// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. On
-        /// x86-64 one cache line, aligned as one, so that no vector load or store of a batch field
-        /// splits across two lines (elsewhere the alignment of `Real`: a Cortex-M frame holding
-        /// a batch would have to be realigned).
-        #[derive(Clone, Copy, Debug, PartialEq)]
-        #[repr(C)]
-        #[cfg_attr(target_arch = "x86_64", repr(align(64)))]
-        pub struct Lanes(pub [Real; LANES]);
-
-        impl Lanes {
-            /// The same value in every lane.
-            #[inline(always)]
-            pub const fn splat(v: Real) -> Lanes {
-                Lanes([v; LANES])
-            }
-
-            /// Lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1).
-            #[inline(always)]
-            pub fn half<const H: usize>(&self) -> Half {
-                const { assert!(H < 2, "a batch has two halves") };
-                if H == 0 {
-                    Half([#(self.0[#lo]),*])
-                } else {
-                    Half([#(self.0[#hi]),*])
-                }
-            }
-
-            /// Overwrites lanes `H HALF .. (H + 1) HALF` (`H` = 0 or 1) with `v`.
-            #[inline(always)]
-            pub fn set_half<const H: usize>(&mut self, v: Half) {
-                const { assert!(H < 2, "a batch has two halves") };
-                if H == 0 {
-                    #(self.0[#lo] = v.0[#hl];)*
-                } else {
-                    #(self.0[#hi] = v.0[#hl];)*
-                }
-            }
-            #(#lane_helpers)*
-        }
-
-        #lane_ops
-
-        /// Half the lanes of a batch (`HALF` values, one AVX2 register), the unit of the default
-        /// entry point unless it is built for AVX-512.
-        #[derive(Clone, Copy, Debug, PartialEq)]
-        pub struct Half(pub [Real; HALF]);
-
-        impl Half {
-            /// The same value in every lane.
-            #[inline(always)]
-            pub const fn splat(v: Real) -> Half {
-                Half([v; HALF])
-            }
-            #(#half_helpers)*
-        }
-        #fused_items
-
-        #half_ops
-
-    };
-
-    (lane_items, pair_items)
-}
-
-/// The body of a lane-type method that applies the x86-64 intrinsic `f` to two registers `reg` at
-/// a time: each of `operands` (of type `ty`, `[Real; len]` inside) split into its two halves,
-/// `f` on the low halves and on the high halves, the result joined back into a `ty`. The caller
-/// states why `f` may be called (the transmutes are between types of one size with no invalid
-/// bit patterns).
-fn on_two_registers(
-    ty: &proc_macro2::Ident,
-    len: &proc_macro2::Ident,
-    reg: &proc_macro2::Ident,
-    f: &proc_macro2::Ident,
-    operands: &[TokenStream],
-) -> TokenStream {
-    let lo: Vec<_> = (0..operands.len())
-        .map(|k| format_ident!("lo{}", k))
-        .collect();
-    let hi: Vec<_> = (0..operands.len())
-        .map(|k| format_ident!("hi{}", k))
-        .collect();
     quote! {
-        use core::arch::x86_64::{#reg, #f};
-        use core::mem::transmute;
-        type Regs = [#reg; 2];
-        unsafe {
-            #(let [#lo, #hi] = transmute::<[Real; #len], Regs>(#operands.0);)*
-            let r: Regs = [#f(#(#lo),*), #f(#(#hi),*)];
-            #ty(transmute::<Regs, [Real; #len]>(r))
-        }
-    }
-}
-
-/// The arithmetic of `Half`: on x86-64 on two SSE2 registers, with the same IEEE operations as
-/// the lane-by-lane `portable` form elsewhere (so the bits are the same), written as vector
-/// operations because LLVM's SLP vectorizer stops following long chains of scalar ones (the
-/// unfused batch body at n >= 16 stayed mostly scalar).
-fn half_sse2_ops(scalar: ScalarType, portable: &TokenStream) -> TokenStream {
-    let (suffix, reg) = match scalar {
-        ScalarType::F64 => ("pd", format_ident!("__m128d")),
-        ScalarType::F32 => ("ps", format_ident!("__m128")),
-    };
-    let (half, half_len) = (format_ident!("Half"), format_ident!("HALF"));
-    let ops: Vec<TokenStream> = [
-        ("Add", "add"),
-        ("Sub", "sub"),
-        ("Mul", "mul"),
-        ("Div", "div"),
-    ]
-    .iter()
-    .map(|(tr, m)| {
-        let (tr, m) = (format_ident!("{}", tr), format_ident!("{}", m));
-        let f = format_ident!("_mm_{}_{}", m, suffix);
-        let body = on_two_registers(&half, &half_len, &reg, &f, &[quote!(self), quote!(o)]);
-        quote! {
-            impl core::ops::#tr for Half {
-                type Output = Half;
-                /// Sound: SSE2 is part of the x86-64 baseline (the transmutes are between types
-                /// of one size with no invalid bit patterns).
-                #[inline(always)]
-                fn #m(self, o: Half) -> Half {
-                    #body
-                }
-            }
-        }
-    })
-    .collect();
-    quote! {
+        pub use #path::{Half, Lanes, HALF, LANES};
         #[cfg(target_arch = "x86_64")]
-        mod half_sse2 {
-            use super::{Half, Real, HALF};
-            #(#ops)*
+        use #path::{realign_frame, Fma256, Fma512, Fused};
+        #pair
+    }
+}
 
-            impl core::ops::Neg for Half {
-                type Output = Half;
-                #[inline(always)]
-                fn neg(self) -> Half {
-                    Half(self.0.map(|v| -v))
-                }
-            }
-        }
+/// The files of the crate's `runtime` module for modules on `scalars`: (path below `src/`, text),
+/// each scalar file and the files it mounts, verbatim under a header.
+pub fn crate_files(scalars: &[ScalarType]) -> Result<Vec<(String, String)>, GenError> {
+    let mut files: Vec<String> = Vec::new();
+    for &s in scalars {
+        let file = scalar_file(s);
+        let mounted = mounts(source(&file)?)?;
+        files.extend(mounted.iter().map(|m| m.file.to_string()));
+        files.push(file);
+    }
+    files.sort();
+    files.dedup();
+    files
+        .into_iter()
+        .map(|file| {
+            let header = format!(
+                "// @generated by `cargo xtask gen` (quadcable-codegen): its runtime source \
+                 `{file}`, verbatim.\n// Do not edit by hand; `cargo xtask gen --check` fails \
+                 when this copy is stale.\n\n"
+            );
+            Ok((
+                format!("runtime/{file}"),
+                format!("{header}{}", source(&file)?),
+            ))
+        })
+        .collect()
+}
 
-        #[cfg(not(target_arch = "x86_64"))]
-        mod half_portable {
-            use super::Half;
-            #portable
+/// The declaration of the crate's `runtime` module in `lib.rs`, for modules on `scalars`.
+pub fn crate_module(scalars: &[ScalarType]) -> TokenStream {
+    let mut names: Vec<&str> = scalars.iter().map(|s| s.name()).collect();
+    names.sort_unstable();
+    names.dedup();
+    let names = names.into_iter().map(|n| quote::format_ident!("{}", n));
+    quote! {
+        /// The runtime the modules share (their lane types and SIMD wrappers, quadcable-codegen's
+        /// hand-written `emit/runtime`), once per scalar type.
+        mod runtime {
+            #(pub mod #names;)*
         }
     }
 }
 
-/// The x86-64 items of the fused batch body: the `Fused` operations it uses (`fns`) on 256-bit
-/// (AVX2 and FMA) and 512-bit (AVX-512F) registers, and `realign_frame`.
-fn fused_arith(scalar: ScalarType, lanes: usize, fns: &[&str]) -> TokenStream {
-    let (suffix, reg256, reg512) = match scalar {
-        ScalarType::F64 => ("pd", format_ident!("__m256d"), format_ident!("__m512d")),
-        ScalarType::F32 => ("ps", format_ident!("__m256"), format_ident!("__m512")),
-    };
-    let per256 = lanes / 2;
-    let docs = |f: &str| match f {
-        "mul_add" => " `a * b + c`, rounded once.",
-        "mul_sub" => " `a * b - c`, rounded once.",
-        _ => " `c - a * b`, rounded once.",
-    };
-    let intrinsic = |f: &str| match f {
-        "mul_add" => "fmadd",
-        "mul_sub" => "fmsub",
-        _ => "fnmadd",
-    };
-    let (mut decls, mut imp256, mut imp512) = (Vec::new(), Vec::new(), Vec::new());
-    for &f in fns {
-        let (name, doc) = (format_ident!("{}", f), docs(f));
-        let i256 = format_ident!("_mm256_{}_{}", intrinsic(f), suffix);
-        let i512 = format_ident!("_mm512_{}_{}", intrinsic(f), suffix);
-        decls.push(quote! {
-            #[doc = #doc]
-            ///
-            /// # Safety
-            /// The CPU must support the implementation's instructions.
-            unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes;
-        });
-        let body = on_two_registers(
-            &format_ident!("Lanes"),
-            &format_ident!("LANES"),
-            &reg256,
-            &i256,
-            &[quote!(a), quote!(b), quote!(c)],
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Inlining keeps every line of the scalar file and of each mounted file, drops only the
+    /// `#[path]` attributes, and turns each `mod NAME;` into a block.
+    #[test]
+    fn inlining_replaces_each_mount_by_its_file() {
+        for scalar in [ScalarType::F64, ScalarType::F32] {
+            let text = inline(scalar).unwrap();
+            assert!(!text.contains("#[path"), "{text}");
+            assert!(text.contains("\n    pub mod lanes {\n"), "{text}");
+            let lanes = source("lanes.rs").unwrap();
+            for line in lanes.lines().filter(|l| !l.is_empty()) {
+                assert!(text.contains(&format!("        {line}\n")), "{line}");
+            }
+            assert_eq!(text.contains("pub struct Pair"), scalar == ScalarType::F64);
+            let opens = text.matches('{').count();
+            assert_eq!(opens, text.matches('}').count());
+        }
+    }
+
+    #[test]
+    fn crate_files_are_the_sources_under_a_header() {
+        let files = crate_files(&[ScalarType::F32, ScalarType::F64]).unwrap();
+        let names: Vec<&str> = files.iter().map(|(p, _)| p.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "runtime/f32.rs",
+                "runtime/f64.rs",
+                "runtime/fused.rs",
+                "runtime/lanes.rs",
+                "runtime/pair.rs",
+                "runtime/sse2.rs"
+            ]
         );
-        imp256.push(quote! {
-            /// Sound where the CPU has FMA (the transmutes are between types of one size with
-            /// no invalid bit patterns).
-            #[inline(always)]
-            unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
-                #body
-            }
-        });
-        imp512.push(quote! {
-            /// Sound where the CPU has AVX-512F: the transmutes are between types of one size
-            /// with no invalid bit patterns.
-            #[inline(always)]
-            unsafe fn #name(a: Lanes, b: Lanes, c: Lanes) -> Lanes {
-                use core::arch::x86_64::{#reg512, #i512};
-                use core::mem::transmute;
-                unsafe {
-                    let [a, b, c] = [a, b, c].map(|v| transmute::<[Real; LANES], #reg512>(v.0));
-                    Lanes(transmute::<#reg512, [Real; LANES]>(#i512(a, b, c)))
-                }
-            }
-        });
+        for (path, text) in &files {
+            let file = path.trim_start_matches("runtime/");
+            assert!(text.starts_with("// @generated"));
+            assert!(text.ends_with(source(file).unwrap()));
+        }
+        // `Pair` is mounted by the f64 runtime only.
+        let f32_only = crate_files(&[ScalarType::F32]).unwrap();
+        assert!(f32_only.iter().all(|(p, _)| p != "runtime/pair.rs"));
     }
-    let doc256 =
-        format!(" [`Fused`] on two 256-bit registers of {per256} lanes each (AVX2 and FMA).");
-    quote! {
-        /// Fused multiply-adds on [`Lanes`], for the batch body of the entry points compiled
-        /// with FMA.
-        #[cfg(target_arch = "x86_64")]
-        trait Fused {
-            #(#decls)*
-        }
 
-        #[doc = #doc256]
-        #[cfg(target_arch = "x86_64")]
-        struct Fma256;
-
-        #[cfg(target_arch = "x86_64")]
-        impl Fused for Fma256 {
-            #(#imp256)*
-        }
-
-        /// [`Fused`] on one 512-bit register (AVX-512F).
-        #[cfg(target_arch = "x86_64")]
-        struct Fma512;
-
-        #[cfg(target_arch = "x86_64")]
-        impl Fused for Fma512 {
-            #(#imp512)*
-        }
-
-        /// Makes the entry point it is inlined into realign its stack frame to 64 bytes, so
-        /// that its spilled vector registers never straddle a cache line: unaligned, the AVX2
-        /// batch took 76 to 139 ns per call depending on the process (docs/performance.md).
-        #[cfg(target_arch = "x86_64")]
-        #[inline(always)]
-        fn realign_frame() {
-            #[repr(align(64))]
-            #[allow(dead_code)] // only its alignment matters
-            struct Line([u8; 64]);
-            core::hint::black_box(&mut Line([0; 64]));
-        }
-    }
-}
-
-/// `Pair`, the value type of the paired Jacobian columns: an SSE2 register on x86-64 (always
-/// present there), two `f64` elsewhere (`portable_ops`, lane by lane). Bit-identical to scalar
-/// code either way: the same IEEE operations, and negation flips the sign bit as `-x` does.
-fn pair_type(portable_ops: &TokenStream) -> TokenStream {
-    let x86_ops: Vec<TokenStream> = [
-        ("Add", "add", "_mm_add_pd"),
-        ("Sub", "sub", "_mm_sub_pd"),
-        ("Mul", "mul", "_mm_mul_pd"),
-        ("Div", "div", "_mm_div_pd"),
-    ]
-    .iter()
-    .map(|(tr, m, f)| {
-        let (tr, m, f) = (
-            format_ident!("{}", tr),
-            format_ident!("{}", m),
-            format_ident!("{}", f),
+    #[test]
+    fn a_mount_without_its_module_is_an_error() {
+        assert!(mounts("#[path = \"lanes.rs\"]\nfn f() {}\n").is_err());
+        let ok = mounts("#[path = \"a.rs\"]\n#[cfg(test)]\npub mod a;\n").unwrap();
+        assert_eq!(
+            (ok[0].path_line, ok[0].mod_line, ok[0].file),
+            (0, 2, "a.rs")
         );
-        quote! {
-            #[cfg(target_arch = "x86_64")]
-            impl core::ops::#tr for Pair {
-                type Output = Pair;
-                #[inline(always)]
-                fn #m(self, o: Pair) -> Pair {
-                    // SAFETY: SSE2 is part of the x86-64 baseline.
-                    Pair(unsafe { core::arch::x86_64::#f(self.0, o.0) })
-                }
-            }
-        }
-    })
-    .collect();
-    quote! {
-        /// Two neighbouring Jacobian columns computed at once: one SSE2 register on x86-64.
-        /// Safety of the `unsafe` blocks of its methods: they call SSE2 intrinsics, which every
-        /// x86-64 CPU has (the target's baseline), and `store` writes two `f64` into `[f64; 2]`.
-        #[cfg(target_arch = "x86_64")]
-        #[derive(Clone, Copy)]
-        struct Pair(core::arch::x86_64::__m128d);
-
-        #[cfg(target_arch = "x86_64")]
-        impl Pair {
-            /// `(a, b)`: `a` for the first column, `b` for the second.
-            #[inline(always)]
-            fn new(a: Real, b: Real) -> Pair {
-                // SAFETY: SSE2 is part of the x86-64 baseline.
-                Pair(unsafe { core::arch::x86_64::_mm_set_pd(b, a) })
-            }
-
-            /// The same value in both lanes.
-            #[inline(always)]
-            fn splat(v: Real) -> Pair {
-                // SAFETY: SSE2 is part of the x86-64 baseline.
-                Pair(unsafe { core::arch::x86_64::_mm_set1_pd(v) })
-            }
-
-            /// Writes the lanes to `row[c]` and `row[c + 1]`.
-            #[inline(always)]
-            fn store<const N: usize>(self, row: &mut [Real; N], c: usize) {
-                let mut v = [0.0; 2];
-                // SAFETY: SSE2 is part of the x86-64 baseline; `v` has room for two `f64`.
-                unsafe { core::arch::x86_64::_mm_storeu_pd(v.as_mut_ptr(), self.0) };
-                row[c] = v[0];
-                row[c + 1] = v[1];
-            }
-        }
-
-        #(#x86_ops)*
-
-        #[cfg(target_arch = "x86_64")]
-        impl core::ops::Neg for Pair {
-            type Output = Pair;
-            #[inline(always)]
-            fn neg(self) -> Pair {
-                // SAFETY: SSE2 is part of the x86-64 baseline.
-                Pair(unsafe {
-                    use core::arch::x86_64::{_mm_set1_pd, _mm_xor_pd};
-                    _mm_xor_pd(self.0, _mm_set1_pd(-0.0))
-                })
-            }
-        }
-
-        /// Two neighbouring Jacobian columns computed at once, lane by lane.
-        #[cfg(not(target_arch = "x86_64"))]
-        #[derive(Clone, Copy)]
-        struct Pair([Real; 2]);
-
-        #[cfg(not(target_arch = "x86_64"))]
-        impl Pair {
-            /// `(a, b)`: `a` for the first column, `b` for the second.
-            #[inline(always)]
-            fn new(a: Real, b: Real) -> Pair {
-                Pair([a, b])
-            }
-
-            /// The same value in both lanes.
-            #[inline(always)]
-            fn splat(v: Real) -> Pair {
-                Pair([v; 2])
-            }
-
-            /// Writes the lanes to `row[c]` and `row[c + 1]`.
-            #[inline(always)]
-            fn store<const N: usize>(self, row: &mut [Real; N], c: usize) {
-                row[c] = self.0[0];
-                row[c + 1] = self.0[1];
-            }
-        }
-
-        #[cfg(not(target_arch = "x86_64"))]
-        const _: () = {
-            #portable_ops
-        };
     }
 }

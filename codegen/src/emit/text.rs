@@ -166,6 +166,14 @@ fn wrap_expr(out: &mut String, indent: usize, head: &str, expr: &str, tail: &str
     push_line(out, line_indent, &[&line, tail]);
 }
 
+/// `\r\n` and `\r` as `\n`, and exactly one newline at the end.
+pub(crate) fn normalize_newlines(text: &str) -> String {
+    let mut out = text.replace("\r\n", "\n").replace('\r', "\n");
+    out.truncate(out.trim_end_matches('\n').len());
+    out.push('\n');
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use quadcable_codegen::crate_lib::{emit_lib, ModuleSpec};
-use quadcable_codegen::{ensure_file_contents, BakedParams, Options, ScalarType, MAX_LINKS};
+use quadcable_codegen::{
+    ensure_file_contents, BakedParams, Options, Runtime, ScalarType, MAX_LINKS,
+};
 
 /// Modules committed in `generated/src`, regenerated and checked on every run.
 pub const COMMITTED: &[ModuleSpec] = &[
@@ -161,6 +163,7 @@ fn emit_one(
     baked: Option<BakedParams>,
     command: String,
     dir: &Path,
+    runtime: Runtime,
     check: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let start = Instant::now();
@@ -169,6 +172,7 @@ fn emit_one(
         scalar: spec.scalar,
         baked,
         command: command.clone(),
+        runtime,
     };
     let module = quadcable_codegen::generate(&opts)?;
     let path = dir.join(format!("{}.rs", spec.name()));
@@ -241,7 +245,7 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         command.push_str(&format!(" --out {}", dir.display()));
         let spec = ModuleSpec { links, scalar };
-        emit_one(spec, baked, command.clone(), dir, false)?;
+        emit_one(spec, baked, command.clone(), dir, Runtime::Inline, false)?;
         if args.c_header {
             c_abi::write_c_abi(spec, args.bake.is_some(), &command, dir)?;
         }
@@ -262,17 +266,21 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
     targets.sort();
     targets.dedup();
     for &spec in &targets {
-        emit_one(spec, None, spec.command(), &dir, args.check)?;
+        emit_one(spec, None, spec.command(), &dir, Runtime::Crate, args.check)?;
         if args.c_header {
             c_abi::write_c_abi(spec, false, &spec.command(), &dir)?;
         }
     }
     let files = emit_lib(&set)?;
-    let flat_path = dir.join("flat.rs");
-    ensure_file_contents(&flat_path, &files.flat, args.check, "cargo xtask gen")?;
-    let lib_path = dir.join("lib.rs");
-    ensure_file_contents(&lib_path, &files.lib, args.check, "cargo xtask gen")?;
-    println!("{} ({} modules)", lib_path.display(), set.len());
+    for (file, text) in files.files() {
+        let path = dir.join(file);
+        if let Some(parent) = path.parent().filter(|_| !args.check) {
+            std::fs::create_dir_all(parent)
+                .map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+        }
+        ensure_file_contents(&path, text, args.check, "cargo xtask gen")?;
+    }
+    println!("{} ({} modules)", dir.join("lib.rs").display(), set.len());
     Ok(())
 }
 
