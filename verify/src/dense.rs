@@ -5,8 +5,8 @@
 //! The solution is that of eq. (ELwm) at the nearest point of the manifold (`q_i / |q_i|`,
 //! `omega_i` without its `q_i` component; see [`solve_elwm`]), which is smooth nearby and keeps
 //! `|q_i|` and `q_i . omega_i` invariant, so integrators may call this slightly off the manifold;
-//! callers that read user input check it with [`crate::case::validation::validate`]. Accuracy: `xdd` and
-//! `omega_dot_i` are correctly rounded in all tests (docs/paper-notes.md).
+//! callers that read user input check it with [`crate::case::validation::validate`]. Accuracy:
+//! `xdd` and `omega_dot_i` are correctly rounded in all tests (docs/paper-notes.md).
 
 use faer::linalg::solvers::Solve;
 use faer::Mat;

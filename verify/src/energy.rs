@@ -3,8 +3,8 @@
 //!
 //! Each quantity is given in the paper's form (eqs. (KE), (PE) with the inertia values of eq.
 //! (Mij)) and, for cross-checking, as a plain sum over the point masses. The functions assume
-//! consistent lengths of `mi`, `li`, `q`, `omega` (as [`crate::case::validation::check_structure`] ensures)
-//! and may panic otherwise.
+//! consistent lengths of `mi`, `li`, `q`, `omega` (as
+//! [`crate::case::validation::check_structure`] ensures) and may panic otherwise.
 
 use nalgebra::Vector3;
 

@@ -2,7 +2,58 @@
 //! (Goodarzi, Lee, Lee), and the numerical tools that check the generated code against it.
 //!
 //! Nothing here depends on the generator (`quadcable-codegen`): a check that shares code with its
-//! subject proves nothing.
+//! subject proves nothing. The parameter rule is `quadcable-params`'s, shared with the generator
+//! on purpose (an input guard, not model code).
+//!
+//! # Layout
+//!
+//! - the model: [`model`] (types), [`dense`] (eq. (ELwm), the reference), [`newton_euler`] (the
+//!   tension formulation), [`energy`], [`ambient`] (the flow in ambient coordinates), [`control`]
+//!   (the reference controller);
+//! - the case-JSON format: [`case`] (`validation`, `json`, `results`, `flat`);
+//! - tangent coordinates and numerical derivatives: [`chart`], [`numdiff`];
+//! - the linear analysis: [`linear`] (`prop2`, `feedback`, `spectra`, `pbh`, `json`, `error`),
+//!   [`lqr`], and [`gains`], the analysis of `quadcable gains` as plain data;
+//! - with the cargo feature `strategies`: `strategies` (proptest strategies) and `checks` (the
+//!   cross-checks, which draw their cases from the strategies).
+//!
+//! # Module graph
+//!
+//! `a -> b c` says that the code of `a` uses `b` and `c`. A node is a file; `case` and `linear`
+//! are folders whose `mod.rs` only declares the files and re-exports their items (`case::validate`
+//! is `case::validation::validate`); inside this crate code names the defining file, so the graph
+//! below is the whole truth. It has no circle, neither between files nor between the top-level
+//! modules. Unit-test modules are not counted. The test `module_graph` of `tests/reference`
+//! compares this list with the `crate::` and `super::` paths of the sources (an indented line
+//! continues the one above).
+//!
+//! ```text
+//! model            ->
+//! ambient          -> model
+//! chart            -> model
+//! case::validation -> model
+//! case::json       -> case::validation model
+//! case::results    -> model
+//! case::flat       -> model
+//! dense            -> case::validation model
+//! newton_euler     -> case::validation model
+//! energy           -> case::results dense model
+//! numdiff          -> chart model
+//! linear::error    -> case::validation
+//! linear::json     -> case::validation linear::error
+//! linear::spectra  -> linear::error
+//! linear::pbh      -> linear::error linear::spectra
+//! linear::prop2    -> case::validation dense linear::error model
+//! linear::feedback -> case::validation linear::error linear::json linear::prop2
+//! lqr              -> case::validation linear::error linear::feedback linear::json
+//!                     linear::prop2 linear::spectra
+//! control          -> ambient chart dense linear::feedback model
+//! gains            -> linear::error linear::feedback linear::pbh linear::prop2 linear::spectra
+//!                     lqr model
+//! strategies       -> chart linear::prop2 model
+//! checks           -> ambient case::flat case::json chart dense energy linear::prop2 model
+//!                     numdiff strategies
+//! ```
 
 pub mod ambient;
 pub mod case;

@@ -37,8 +37,8 @@ pub fn hanging_state(n: usize) -> State {
     }
 }
 
-/// Validates parameters for the analysis: [`crate::case::validation::validate`] at the hanging equilibrium
-/// (finite numbers, `m, m_i, l_i > 0`, `g >= 0`, `J` SPD, matching lengths) and `1 <= n <= 64`.
+/// Validates parameters for the analysis: [`validate`] at the hanging equilibrium (finite
+/// numbers, `m, m_i, l_i > 0`, `g >= 0`, `J` SPD, matching lengths) and `1 <= n <= 64`.
 pub fn check_params(p: &Params) -> Result<(), ValidationError> {
     let n = p.mi.len();
     if n > MAX_LINKS {

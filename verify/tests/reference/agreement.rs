@@ -10,10 +10,9 @@
 //! alternate in sign, and a fold mass's acceleration is their small difference
 //! (docs/paper-notes.md).
 
-mod common;
-
-use common::hp::newton_euler_dd_opt;
-use common::{random_case, scaled_errors, Errors, Rng, Shape};
+use crate::common;
+use crate::common::hp::newton_euler_dd_opt;
+use crate::common::{random_case, scaled_errors, Errors, Rng, Shape};
 use proptest::prelude::*;
 use quadcable_verify::case::validate;
 use quadcable_verify::{dense, newton_euler, strategies, Accel, Input, Params, State};

@@ -6,9 +6,8 @@
 //! `q_i . omega_i` invariant in continuous time, so the trajectory stays on the manifold up to
 //! the integration error; the drift of `|q_i|` is checked too.
 
-mod common;
-
-use common::{random_params, random_state, Rng, Shape};
+use crate::common;
+use crate::common::{random_params, random_state, Rng, Shape};
 use nalgebra::{Matrix3, Vector3};
 use quadcable_verify::case::ModelError;
 use quadcable_verify::{dense, energy, newton_euler, Accel, Input, Params, State};

@@ -5,9 +5,8 @@
 // Index loops mirror the sums of the printed equations.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::{random_case, random_params, random_state, Rng, Shape};
+use crate::common;
+use crate::common::{random_case, random_params, random_state, Rng, Shape};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use quadcable_verify::case::ModelError;
 use quadcable_verify::dense::{elwm_residual, elwm_system, InertiaValues};
