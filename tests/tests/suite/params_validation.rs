@@ -108,10 +108,8 @@ fn random_parameter_sets_get_the_same_verdict() {
     let (accepted, refused) = (Cell::new(0), Cell::new(0));
     runner
         .run(&strategy, |(mut j, asym, (ms, m), (ls, g))| {
-            for a in 0..3 {
-                for b in 0..a {
-                    j[a][b] = j[b][a] * (1.0 + asym);
-                }
+            for (a, b) in [(1, 0), (2, 0), (2, 1)] {
+                j[a][b] = j[b][a] * (1.0 + asym);
             }
             let v = verdicts(ms * m, j, g, [0.1, 0.2], [ls.max(0.0) + 0.3, 0.4]);
             prop_assert!(
