@@ -19,7 +19,7 @@
 //!
 //! # Module graph
 //!
-//! `a -> b c` says that the code of `a` uses `b` and `c`. A node is a file; `case` and `linear`
+//! `a -> b c` says that the code of `a` uses `b` and `c`. A node is a file; `case`, `linear` and `checks`
 //! are folders whose `mod.rs` only declares the files and re-exports their items (`case::validate`
 //! is `case::validation::validate`); inside this crate code names the defining file, so the graph
 //! below is the whole truth. It has no circle, neither between files nor between the top-level
@@ -51,8 +51,15 @@
 //! gains            -> linear::error linear::feedback linear::pbh linear::prop2 linear::spectra
 //!                     lqr model
 //! strategies       -> chart linear::prop2 model
-//! checks           -> ambient case::flat case::json chart dense energy linear::prop2 model
-//!                     numdiff strategies
+//! checks::subject  -> model strategies
+//! checks::row      -> case::json model
+//! checks::dynamics -> case::flat checks::row checks::subject dense model
+//! checks::jacobians -> case::flat chart checks::row checks::subject dense model numdiff
+//! checks::energy   -> ambient chart checks::row checks::subject energy model
+//! checks::f32      -> case::flat checks::row checks::subject dense strategies
+//! checks::proposition2 -> chart checks::row checks::subject linear::prop2 model strategies
+//! checks::suite    -> checks::dynamics checks::energy checks::jacobians checks::proposition2
+//!                     checks::row checks::subject linear::prop2
 //! ```
 
 pub mod ambient;

@@ -1,0 +1,32 @@
+//! The cross-checks run by `quadcable verify` (and `cargo xtask verify`) and the test suite,
+//! against any implementation of the dynamics (a [`Subject`]): compiled generated code, an
+//! interpreted trace, a seeded fault. Each check draws on-manifold cases from
+//! [`crate::strategies`] with a fixed seed, compares the subject with the reference (or with a
+//! physical law) and returns a [`CheckRow`]: the worst and median error, the tolerance and the
+//! verdict, and the first failing case as case JSON. One file a part:
+//!
+//! - [`subject`]: what is checked ([`Subject`]), the natural scales, the case sets;
+//! - [`row`]: what a check returns ([`CheckRow`]) and the tally that builds it;
+//! - one file a check: [`dynamics`] (forward dynamics, tensions), [`jacobians`] (Jacobians,
+//!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`];
+//! - [`suite`]: the checks of the dynamics together.
+//!
+//! Every public item is re-exported here.
+
+pub mod dynamics;
+pub mod energy;
+pub mod f32;
+pub mod jacobians;
+pub mod proposition2;
+pub mod row;
+pub mod subject;
+pub mod suite;
+
+pub use dynamics::{check_forward_dynamics, DYNAMICS_TOL};
+pub use energy::{check_energy, CONSTRAINT_TOL, ENERGY_TOL};
+pub use f32::{check_f32_flight, F32_FLIGHT_TOL};
+pub use jacobians::{check_jacobians, check_linearization};
+pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
+pub use row::CheckRow;
+pub use subject::{natural_scales, sample_cases, Subject};
+pub use suite::run_all;

@@ -1,0 +1,54 @@
+//! What a check runs: the [`Subject`] under test, the natural scales of its outputs, and the
+//! deterministic case sets.
+
+use proptest::strategy::{Strategy, ValueTree};
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+use crate::model::{Input, Params, State};
+use crate::strategies;
+
+/// An implementation of the dynamics under test, in the generated crate's flat layouts.
+pub trait Subject {
+    /// Number of links it is specialized for.
+    fn links(&self) -> usize;
+    /// `[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`.
+    fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String>;
+    /// `(d accel / d state-tangent, d accel / d input)`, row-major.
+    fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String>;
+    /// `(A, B)` of the linearized error dynamics, row-major.
+    fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String>;
+}
+
+/// Natural scale of each output row: `g` for `xdd`, `1 rad/s^2` for `Omega_dot`, `g / l_i` for
+/// the link terms, `g sum m_i` for tensions (errors are measured against `max(|ref|, scale)`).
+pub fn natural_scales(p: &Params) -> Vec<f64> {
+    let n = p.links();
+    let mut s = vec![p.g.max(1.0); 3];
+    s.extend([1.0; 3]);
+    for _ in 0..2 {
+        for i in 0..n {
+            s.extend([p.g.max(1.0) / p.li[i]; 3]);
+        }
+    }
+    let total: f64 = p.mi.iter().sum();
+    s.extend(std::iter::repeat_n(p.g.max(1.0) * total, n));
+    s
+}
+
+/// Deterministic cases for `n` links: generic, nearly folded and equilibrium states.
+pub fn sample_cases(n: usize, count: usize, seed: u64) -> Vec<(Params, State, Input)> {
+    let mut bytes = [0u8; 32];
+    bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    bytes[8..16].copy_from_slice(&(n as u64).to_le_bytes());
+    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &bytes);
+    let mut runner = TestRunner::new_with_rng(Config::default(), rng);
+    let strategy = strategies::case(n..=n);
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        match strategy.new_tree(&mut runner) {
+            Ok(tree) => out.push(tree.current()),
+            Err(_) => break,
+        }
+    }
+    out
+}
