@@ -1,0 +1,59 @@
+//! A freshly traced module run by the generator's interpreter.
+
+use quadcable_verify::case::{flat_input, flat_params, flat_state};
+use quadcable_verify::{Input, Params, State};
+
+/// A freshly traced module evaluated by the graph interpreter: link counts without a compiled
+/// module, and seeded faults.
+pub struct Interpreted {
+    traced: quadcable_codegen::system::Traced,
+}
+
+impl Interpreted {
+    /// Traces the model for `n` links.
+    pub fn new(n: usize) -> Interpreted {
+        Interpreted {
+            traced: quadcable_codegen::system::trace(n, None),
+        }
+    }
+
+    /// Traces `n` links with a seeded fault (the `faults` feature).
+    #[cfg(feature = "faults")]
+    pub fn with_fault(n: usize, fault: quadcable_codegen::Fault) -> Interpreted {
+        Interpreted {
+            traced: quadcable_codegen::system::trace_with_fault(n, None, fault),
+        }
+    }
+
+    fn eval(
+        &self,
+        p: &Params,
+        s: &State,
+        u: &Input,
+    ) -> Result<quadcable_codegen::interp::Evaluation, String> {
+        quadcable_codegen::interp::evaluate(
+            &self.traced,
+            &flat_params(p),
+            &flat_state(s),
+            &flat_input(u),
+        )
+        .map_err(|e| e.to_string())
+    }
+}
+
+impl quadcable_verify::checks::Subject for Interpreted {
+    fn links(&self) -> usize {
+        self.traced.n
+    }
+    fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
+        Ok(self.eval(p, s, u)?.accel)
+    }
+    fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let e = self.eval(p, s, u)?;
+        Ok((e.jac_state, e.jac_input))
+    }
+    fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let e = self.eval(p, s, u)?;
+        Ok((e.a, e.b))
+    }
+}
