@@ -26,17 +26,66 @@ pub enum Fault {
     /// A wrong chart term: the attitude transport `-Omega x eta / 2` of the linearization loses
     /// its factor 1/2.
     WrongChartTerm,
+    /// One term off by 1e-6 of itself: the gyroscopic moment `Omega x J Omega` of eq. (Wdot)
+    /// scaled by `1 + 1e-6`.
+    GyroscopicScaled,
+    /// One term off by 1e-6 of itself: the centripetal term `l_1 |omega_1|^2` of the first
+    /// tension equation scaled by `1 + 1e-6`.
+    CentripetalScaled,
+    /// A chart factor off by 1e-4: the attitude transport `-Omega x eta / 2` of the
+    /// linearization uses `(1 + 1e-4) / 2`.
+    ChartFactorOff,
+    /// A feed-forward term that vanishes at hover: eq. (Mi) loses `J hat(Omega) R^T R_c Omega_c`
+    /// (zero when the quadrotor does not rotate or the commanded attitude is still).
+    FeedForwardDropped,
 }
 
 #[cfg_attr(not(feature = "faults"), allow(dead_code))]
 impl Fault {
     /// Every seeded fault (not [`Fault::None`]).
-    pub const ALL: [Fault; 6] = [
+    pub const ALL: [Fault; 10] = [
         Fault::FlippedSign,
         Fault::DroppedTerm,
         Fault::SwappedLinkIndex,
         Fault::WrongMass,
         Fault::TransposedJacobianBlock,
         Fault::WrongChartTerm,
+        Fault::GyroscopicScaled,
+        Fault::CentripetalScaled,
+        Fault::ChartFactorOff,
+        Fault::FeedForwardDropped,
     ];
+
+    /// The row of `quadcable verify` (its `function` column) that owns this fault: the check
+    /// that must reject it, whatever the other rows say.
+    pub const fn owner(self) -> &'static str {
+        match self {
+            Fault::None => "",
+            Fault::FlippedSign | Fault::CentripetalScaled => "tensions",
+            Fault::DroppedTerm
+            | Fault::SwappedLinkIndex
+            | Fault::WrongMass
+            | Fault::GyroscopicScaled => "forward_dynamics",
+            Fault::TransposedJacobianBlock => "jacobians",
+            Fault::WrongChartTerm | Fault::ChartFactorOff => "linearize",
+            Fault::FeedForwardDropped => "control: attitude law",
+        }
+    }
+
+    /// A short name (`flipped_sign`, ...), as the detection table prints it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Fault::None => "none",
+            Fault::FlippedSign => "flipped_sign",
+            Fault::DroppedTerm => "dropped_term",
+            Fault::SwappedLinkIndex => "swapped_link_index",
+            Fault::WrongMass => "wrong_mass",
+            Fault::TransposedJacobianBlock => "transposed_jacobian_block",
+            Fault::WrongChartTerm => "wrong_chart_term",
+            Fault::GyroscopicScaled => "gyroscopic_1e-6",
+            Fault::CentripetalScaled => "centripetal_1e-6",
+            Fault::ChartFactorOff => "chart_factor_1e-4",
+            Fault::FeedForwardDropped => "feed_forward_vanishing_at_hover",
+        }
+    }
 }

@@ -135,6 +135,9 @@ pub(crate) fn tension_system<S: Scalar>(
     if fault == Fault::FlippedSign {
         rhs[n - 1] = -rhs[n - 1];
     }
+    if fault == Fault::CentripetalScaled {
+        rhs[0] = rhs[0] * S::from_f64(1.0 + 1e-6);
+    }
     rhs[0] = rhs[0] + inv_m * u.f * la::dot(s.q[0], re3);
     TensionSystem { diag, off, rhs }
 }
@@ -207,29 +210,41 @@ pub(crate) fn accelerations<S: Scalar>(
 
     Accel {
         xdd,
-        omega_dot_body: attitude_dynamics(
-            &p.j,
-            s.omega_body,
-            u.moment,
-            fault != Fault::DroppedTerm,
-        ),
+        omega_dot_body: attitude_dynamics(&p.j, s.omega_body, u.moment, gyroscopic(fault)),
         omega_dot,
         qdd,
         tension,
     }
 }
 
-/// `Omega_dot = J^-1 (M - Omega x J Omega)`, eq. (Wdot); `gyroscopic = false` only for a fault.
-pub fn attitude_dynamics<S: Scalar>(
+/// The factor of the gyroscopic moment: 1, or a seeded fault's.
+fn gyroscopic(fault: Fault) -> Option<f64> {
+    match fault {
+        Fault::DroppedTerm => None,
+        Fault::GyroscopicScaled => Some(1.0 + 1e-6),
+        _ => Some(1.0),
+    }
+}
+
+/// `Omega_dot = J^-1 (M - c Omega x J Omega)`, eq. (Wdot); `gyroscopic` is `c = 1` but for a
+/// seeded fault (`None` drops the term).
+fn attitude_dynamics<S: Scalar>(
     j: &M3<S>,
     omega: V3<S>,
     moment: V3<S>,
-    gyroscopic: bool,
+    gyroscopic: Option<f64>,
 ) -> V3<S> {
-    let rhs = if gyroscopic {
-        la::sub(moment, la::cross(omega, la::mat_vec(j, omega)))
-    } else {
-        moment
+    let rhs = match gyroscopic {
+        None => moment,
+        Some(c) => {
+            let w_jw = la::cross(omega, la::mat_vec(j, omega));
+            let w_jw = if c == 1.0 {
+                w_jw
+            } else {
+                la::scale(S::from_f64(c), w_jw)
+            };
+            la::sub(moment, w_jw)
+        }
     };
     la::mat_vec(&la::inverse(j), rhs)
 }

@@ -129,7 +129,7 @@ pub const MIN_THRUST_RATIO: f64 = 1e-6;
 pub const MIN_HEADING_SINE: f64 = 1e-6;
 
 /// Traces the geometric controller of Section IV with the exact feed-forward terms.
-fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>) -> Vec<ExprId> {
+fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
     use crate::control::{self, Gains, LinkFeedback, Target};
     use SymbolKind::Runtime;
     let gains = Gains {
@@ -212,7 +212,7 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>) -> Vec<Expr
         Sym::select(c_heading, zero, Sym::from_f64(2.0)),
         Sym::one(),
     );
-    let (m, e_r, e_w) = control::moment(
+    let (mut m, e_r, e_w) = control::moment(
         &params.j,
         &gains,
         &state.r,
@@ -221,6 +221,12 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>) -> Vec<Expr
         wc_safe,
         wc_dot_safe,
     );
+    if fault == Fault::FeedForwardDropped {
+        // Adds back `J hat(Omega) R^T R_c Omega_c`, which eq. (Mi) subtracts.
+        let rt_rc = la::mat_mul(&control::transpose(&state.r), &rc_safe);
+        let w_wc = la::cross(state.omega_body, la::mat_vec(&rt_rc, wc_safe));
+        m = la::add(m, la::mat_vec(&params.j, w_wc));
+    }
     let mut out = vec![f];
     out.extend(m);
     out.push(status);
@@ -466,7 +472,7 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         .map(|s| s.id())
         .collect();
     let inputs = [flat_params, flat_state, flat_input];
-    let control = trace_control(n, &params, &state);
+    let control = trace_control(n, &params, &state, fault);
     let jacobians = (jac_state, jac_input, jac_pairs);
     (accel, jacobians, a, b, names, inputs, control)
 }
@@ -552,10 +558,10 @@ fn linearization_column(
     match col {
         Column::Velocity(k) => a[k] = Sym::one(),
         Column::Attitude(c) => {
-            let transport = if fault == Fault::WrongChartTerm {
-                Sym::one()
-            } else {
-                half
+            let transport = match fault {
+                Fault::WrongChartTerm => Sym::one(),
+                Fault::ChartFactorOff => Sym::from_f64(0.5 * (1.0 + 1e-4)),
+                _ => half,
             };
             let hat_w = la::hat(state.omega_body);
             for r in 0..3 {
