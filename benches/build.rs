@@ -72,7 +72,6 @@ fn main() {
             mi: vec![mi; 5],
             li: vec![li; 5],
         }),
-        command: "benches/build.rs (quadcable-bench), n = 5, parameters baked".into(),
         ..Options::new(5)
     })
     .unwrap_or_else(|e| panic!("generating the baked n = 5 module: {e}"));
@@ -136,11 +135,8 @@ fn generate_large(out: &Path) -> Vec<Generated> {
                     STRIPPED
                 };
                 let t0 = Instant::now();
-                let opts = Options {
-                    command: format!("benches/build.rs (quadcable-bench), n = {n}"),
-                    ..Options::new(n)
-                };
-                let module = generate(&opts).unwrap_or_else(|e| panic!("generating n = {n}: {e}"));
+                let module = generate(&Options::new(n))
+                    .unwrap_or_else(|e| panic!("generating n = {n}: {e}"));
                 let secs = t0.elapsed().as_secs_f64();
                 let (kept, missing) = strip_methods(&module.source, strip);
                 for name in missing {

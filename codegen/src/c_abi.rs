@@ -11,7 +11,7 @@ use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::crate_lib::ModuleSpec;
-use crate::emit::ScalarType;
+use crate::emit::{normalize_newlines, ScalarType};
 use crate::model::{accel_dim, tangent_dim};
 use crate::GenError;
 
@@ -125,9 +125,9 @@ pub fn emit_c_abi(spec: &CAbiSpec) -> Result<CAbi, GenError> {
     let rust = rust_wrappers(spec)?;
     Ok(CAbi {
         rust_file: format!("{name}_capi.rs"),
-        rust,
+        rust: normalize_newlines(&rust),
         header_file: format!("quadcable_{name}.h"),
-        header: c_header(spec),
+        header: normalize_newlines(&c_header(spec)),
     })
 }
 

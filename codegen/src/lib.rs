@@ -31,7 +31,7 @@ pub mod system;
 
 use std::path::Path;
 
-pub use emit::{EmittedModule, FnKind, FunctionStats, Runtime, ScalarType};
+pub use emit::{EmittedModule, FnKind, FunctionStats, Origin, Runtime, ScalarType};
 pub use expr::{ExprId, Graph, Node, Sym, SymbolKind};
 #[cfg(feature = "faults")]
 pub use fault::Fault;
@@ -84,21 +84,21 @@ pub struct Options {
     pub scalar: ScalarType,
     /// Parameters folded into constants, or `None` for a run-time `Params` struct.
     pub baked: Option<BakedParams>,
-    /// The command written in the header as the way to regenerate the file.
-    pub command: String,
+    /// How the file is made again, as its header says (a build script by default).
+    pub origin: Origin,
     /// Where the module finds its runtime (the lane types): inlined, a self-contained file (the
     /// default), or the generated crate's shared `runtime` module.
     pub runtime: Runtime,
 }
 
 impl Options {
-    /// `f64`, run-time parameters, the default `cargo xtask gen --links n` command.
+    /// `f64`, run-time parameters, written by a build script, self-contained.
     pub fn new(links: usize) -> Options {
         Options {
             links,
             scalar: ScalarType::F64,
             baked: None,
-            command: format!("cargo xtask gen --links {links}"),
+            origin: Origin::BuildScript,
             runtime: Runtime::Inline,
         }
     }

@@ -9,10 +9,7 @@ use quadcable_codegen::{generate, BakedParams, Options, ScalarType};
 
 fn main() {
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    let runtime = Options {
-        command: "build.rs of examples/buildrs-firmware".into(),
-        ..Options::new(3)
-    };
+    let runtime = Options::new(3);
     let baked = Options {
         scalar: ScalarType::F32,
         baked: Some(BakedParams {

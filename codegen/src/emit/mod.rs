@@ -36,6 +36,7 @@ use crate::GenError;
 use schedule::{hoist, Scheduler, Visit};
 use text::{parse_all, Splices};
 
+pub use header::Origin;
 pub use runtime::{crate_files as runtime_files, crate_module as runtime_module, Runtime};
 pub(crate) use text::normalize_newlines;
 
@@ -263,10 +264,16 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
         Runtime::Inline => runtime::inline(scalar)?,
         Runtime::Crate => String::new(),
     };
-    let source = format!(
-        "{}{body}{runtime}",
-        header::header(t, scalar, baked, &opts.command, &stats, nk),
-    );
+    let header = header::header(&header::HeaderInfo {
+        t,
+        scalar,
+        baked,
+        origin: &opts.origin,
+        runtime: opts.runtime,
+        stats: &stats,
+        nk,
+    });
+    let source = normalize_newlines(&format!("{header}{body}{runtime}"));
     Ok(EmittedModule { source, stats })
 }
 

@@ -154,26 +154,30 @@ pub(super) fn inline(scalar: ScalarType) -> Result<String, GenError> {
 }
 
 /// The `use` items through which a module on `scalar` reads its runtime (with `Pair` when
-/// `paired`).
+/// `paired`). Inlined, they may go unused: a file `include!`d into a private module re-exports
+/// `Lanes` to no one, which is no fault of the file (its own unused items are dead code, which
+/// such a module allows).
 pub(super) fn imports(runtime: Runtime, scalar: ScalarType, paired: bool) -> TokenStream {
-    let path = match runtime {
+    let (path, allow) = match runtime {
         Runtime::Inline => {
             let m = quote::format_ident!("{}", INLINE_MODULE);
-            quote!(self::#m)
+            (quote!(self::#m), quote!(#[allow(unused_imports)]))
         }
         Runtime::Crate => {
             let s = quote::format_ident!("{}", scalar.name());
-            quote!(crate::runtime::#s)
+            (quote!(crate::runtime::#s), quote!())
         }
     };
     let pair = if paired {
-        quote! { use #path::Pair; }
+        quote! { #allow use #path::Pair; }
     } else {
         quote! {}
     };
     quote! {
+        #allow
         pub use #path::{Half, Lanes, HALF, LANES};
         #[cfg(target_arch = "x86_64")]
+        #allow
         use #path::{realign_frame, Fma256, Fma512, Fused};
         #pair
     }

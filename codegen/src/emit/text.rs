@@ -250,4 +250,10 @@ mod tests {
         let _ = lost.marker(vec!["x;".into()]);
         assert!(lost.apply("fn f() {}\n").is_err());
     }
+
+    #[test]
+    fn newlines_become_one_kind_and_one_at_the_end() {
+        assert_eq!(normalize_newlines("a\r\nb\rc\n\n\n"), "a\nb\nc\n");
+        assert_eq!(normalize_newlines("a"), "a\n");
+    }
 }

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use quadcable_codegen::crate_lib::{emit_lib, ModuleSpec};
 use quadcable_codegen::{
-    ensure_file_contents, BakedParams, Options, Runtime, ScalarType, MAX_LINKS,
+    ensure_file_contents, BakedParams, Options, Origin, Runtime, ScalarType, MAX_LINKS,
 };
 
 /// Modules committed in `generated/src`, regenerated and checked on every run.
@@ -158,6 +158,9 @@ fn read_baked(path: &Path) -> Result<BakedParams, Box<dyn std::error::Error>> {
     })
 }
 
+/// Emits one module into `dir`. `command` regenerates it; it names no path (the header of the
+/// file quotes it): a committed module with the crate's shared runtime, or a self-contained one
+/// elsewhere (`--out`).
 fn emit_one(
     spec: ModuleSpec,
     baked: Option<BakedParams>,
@@ -167,11 +170,15 @@ fn emit_one(
     check: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let start = Instant::now();
+    let origin = match runtime {
+        Runtime::Crate => Origin::Committed(command.clone()),
+        Runtime::Inline => Origin::Command(command.clone()),
+    };
     let opts = Options {
         links: spec.links,
         scalar: spec.scalar,
         baked,
-        command: command.clone(),
+        origin,
         runtime,
     };
     let module = quadcable_codegen::generate(&opts)?;
@@ -236,14 +243,17 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create output folder {}: {e}", dir.display()))?;
         let baked = args.bake.as_deref().map(read_baked).transpose()?;
+        // No path in the command the headers quote: the bake file by its name, the output
+        // folder as `<dir>`, so a file is the same wherever it is generated.
         let mut command = format!("cargo xtask gen --links {links}");
         if scalar == ScalarType::F32 {
             command.push_str(" --scalar f32");
         }
         if let Some(b) = &args.bake {
-            command.push_str(&format!(" --bake {}", b.display()));
+            let name = b.file_name().unwrap_or(b.as_os_str()).to_string_lossy();
+            command.push_str(&format!(" --bake {name}"));
         }
-        command.push_str(&format!(" --out {}", dir.display()));
+        command.push_str(" --out <dir>");
         let spec = ModuleSpec { links, scalar };
         emit_one(spec, baked, command.clone(), dir, Runtime::Inline, false)?;
         if args.c_header {
@@ -380,6 +390,9 @@ mod tests {
             "baked modules take no parameters"
         );
         assert!(text.contains("Parameters baked in: m = 0.5"));
+        // The header names the bake file, not its path, and not the output folder.
+        assert!(text.contains("--bake params.json --out <dir>`"));
+        assert!(!text.contains(&*dir.to_string_lossy()));
         // A wrong link count in the bake file is an error naming it.
         let args = GenArgs {
             links: Some(3),
