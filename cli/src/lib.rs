@@ -3,6 +3,8 @@
 //! checks of `quadcable-verify` (also used by the integration tests in `tests/`).
 
 pub mod eval;
+#[cfg(feature = "faults")]
+pub mod faults;
 pub mod figures;
 pub mod gains;
 pub mod progress;

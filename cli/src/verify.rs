@@ -21,12 +21,22 @@ pub struct VerifyArgs {
     /// Print one JSON object per row instead of a table.
     #[arg(long)]
     json: bool,
+    /// Instead of the committed modules, trace every seeded fault of the generator and print
+    /// the detection table (fault, owning check, caught by, margin); fails unless each fault is
+    /// rejected by the check that owns it.
+    #[cfg(feature = "faults")]
+    #[arg(long, conflicts_with = "links")]
+    seeded_faults: bool,
 }
 
 /// Runs `quadcable verify`.
 pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
     if args.cases == 0 {
         return Err("--cases must be at least 1".into());
+    }
+    #[cfg(feature = "faults")]
+    if args.seeded_faults {
+        return crate::faults::run(args.cases, args.seed, args.json);
     }
     let available = quadcable_generated::AVAILABLE_LINKS;
     let subjects: Vec<(Box<dyn Subject>, &str)> = match args.links {

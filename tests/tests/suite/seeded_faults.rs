@@ -1,7 +1,10 @@
 //! A check that cannot catch a wrong answer is not a check: the generator is asked for
-//! deliberately wrong variants, and the verification suite must reject every one of them, while
-//! accepting the correct trace evaluated the same way.
+//! deliberately wrong variants (six O(1) faults and four subtle ones: a term off by 1e-6 of
+//! itself, a chart factor off by 1e-4, a feed-forward term that vanishes at hover), and each must
+//! be rejected by the check that owns it (`Fault::owner`), not merely by some row, while the
+//! correct trace evaluated the same way passes every check.
 
+use quadcable_cli::faults::{detection, fault_rows, FAULT_LINKS};
 use quadcable_cli::subjects::Interpreted;
 use quadcable_codegen::Fault;
 use quadcable_verify::checks::run_all;
@@ -11,7 +14,7 @@ const SEED: u64 = 20261214;
 
 #[test]
 fn the_correct_trace_passes_every_check() {
-    for n in [1, 3] {
+    for n in [1, FAULT_LINKS] {
         let rows = run_all(&Interpreted::new(n), CASES, SEED);
         for r in &rows {
             assert!(r.passed, "n = {n}: {} failed: {:?}", r.function, r.failure);
@@ -20,22 +23,17 @@ fn the_correct_trace_passes_every_check() {
 }
 
 #[test]
-fn every_seeded_fault_is_detected() {
-    let n = 3;
-    let mut detected = Vec::new();
+fn every_seeded_fault_is_rejected_by_its_owner() {
+    let mut escaped = Vec::new();
     for fault in Fault::ALL {
-        let rows = run_all(&Interpreted::with_fault(n, fault), CASES, SEED);
-        let failing: Vec<&str> = rows
-            .iter()
-            .filter(|r| !r.passed)
-            .map(|r| r.function.as_str())
-            .collect();
-        eprintln!("{fault:?}: rejected by {failing:?}");
-
-        if !failing.is_empty() {
-            detected.push(fault);
+        let d = detection(fault, &fault_rows(fault, CASES, SEED));
+        eprintln!(
+            "{:<32} owner {:<22} margin {:?}, rejected by {:?}",
+            d.fault, d.owner, d.margin, d.caught_by
+        );
+        if !d.caught_by_owner {
+            escaped.push(d.fault);
         }
     }
-    eprintln!("detection rate: {}/{}", detected.len(), Fault::ALL.len());
-    assert_eq!(detected.len(), Fault::ALL.len(), "undetected faults");
+    assert!(escaped.is_empty(), "escaped their owning check: {escaped:?}");
 }
