@@ -1,14 +1,63 @@
 //! `quadcable verify --seeded-faults`: the checks are shown to bite. Each seeded fault of the
-//! generator (`quadcable_codegen::Fault`) is traced, run through every check by the interpreter,
-//! and must be rejected by the check that owns it ([`Fault::owner`]), not merely by some row.
+//! generator (`quadcable_codegen::Fault`) is traced and run through every check by the
+//! interpreter; each seeded fault of the simulator's integrator
+//! (`quadcable_sim::fault::IntegratorFault`) is run through the simulator rows. Each must be
+//! rejected by the check that owns it ([`Seeded::owner`]), not merely by some row.
 //! The table gives, per fault, its owner, every row that rejected it, and the owner's margin
 //! (its worst error over its tolerance: above 1 is a rejection).
 
 use quadcable_codegen::Fault;
+use quadcable_sim::fault::{with_fault, IntegratorFault};
 use quadcable_verify::checks::{run_all, CheckRow};
 use serde::Serialize;
 
-use crate::subjects::Interpreted;
+use crate::subjects::{simulator_rows, Interpreted};
+
+/// A seeded fault of the generator or of the simulator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Seeded {
+    /// A fault traced into the generator's model, linearization or controller.
+    Generator(Fault),
+    /// A fault of the simulator's integrator.
+    Integrator(IntegratorFault),
+}
+
+impl Seeded {
+    /// Every seeded fault, the generator's first.
+    pub fn all() -> Vec<Seeded> {
+        let generator = Fault::ALL.into_iter().map(Seeded::Generator);
+        generator
+            .chain(IntegratorFault::ALL.into_iter().map(Seeded::Integrator))
+            .collect()
+    }
+
+    /// Its name in the table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Seeded::Generator(f) => f.name(),
+            Seeded::Integrator(f) => f.name(),
+        }
+    }
+
+    /// The row (`function` of `quadcable verify`) that must reject it.
+    pub fn owner(self) -> &'static str {
+        match self {
+            Seeded::Generator(f) => f.owner(),
+            Seeded::Integrator(_) => "simulator (closed loop)",
+        }
+    }
+
+    /// The rows of every check that can see it, with the fault active.
+    pub fn rows(self, cases: usize, seed: u64) -> Vec<CheckRow> {
+        match self {
+            Seeded::Generator(fault) => {
+                let subject = Interpreted::with_fault(FAULT_LINKS, fault);
+                run_all(&subject, cases, seed)
+            }
+            Seeded::Integrator(fault) => with_fault(fault, simulator_rows),
+        }
+    }
+}
 
 /// Link count of the traced faults: the smallest at which every fault exists
 /// (`SwappedLinkIndex` needs two links) and the chain has an interior link.
@@ -32,23 +81,14 @@ pub struct Detection {
 
 /// Runs every seeded fault through the checks (`cases` cases, seed `seed`).
 pub fn detections(cases: usize, seed: u64) -> Vec<Detection> {
-    Fault::ALL
-        .iter()
-        .map(|&fault| {
-            let rows = fault_rows(fault, cases, seed);
-            detection(fault, &rows)
-        })
+    Seeded::all()
+        .into_iter()
+        .map(|fault| detection(fault, &fault.rows(cases, seed)))
         .collect()
 }
 
-/// The rows of every check on the faulty trace.
-pub fn fault_rows(fault: Fault, cases: usize, seed: u64) -> Vec<CheckRow> {
-    let subject = Interpreted::with_fault(FAULT_LINKS, fault);
-    run_all(&subject, cases, seed)
-}
-
-/// The verdict on one fault from the rows its trace produced.
-pub fn detection(fault: Fault, rows: &[CheckRow]) -> Detection {
+/// The verdict on one fault from the rows it produced.
+pub fn detection(fault: Seeded, rows: &[CheckRow]) -> Detection {
     let owner = fault.owner();
     let own = rows.iter().find(|r| r.function == owner);
     Detection {
@@ -81,13 +121,13 @@ pub fn run(cases: usize, seed: u64, json: bool) -> Result<(), Box<dyn std::error
         }
     } else {
         println!(
-            "{:<32} {:<22} {:<6} {:>10}  caught by",
-            "fault (n = 3)", "owning check", "owner", "margin"
+            "{:<32} {:<24} {:<6} {:>10}  caught by",
+            "fault", "owning check", "owner", "margin"
         );
         for d in &table {
             let margin = d.margin.map_or("-".to_string(), |m| format!("{m:.2e}"));
             println!(
-                "{:<32} {:<22} {:<6} {:>10}  {}",
+                "{:<32} {:<24} {:<6} {:>10}  {}",
                 d.fault,
                 d.owner,
                 if d.caught_by_owner { "yes" } else { "NO" },
@@ -105,6 +145,10 @@ pub fn run(cases: usize, seed: u64, json: bool) -> Result<(), Box<dyn std::error
     if caught == table.len() {
         Ok(())
     } else {
-        Err(format!("{} seeded fault(s) escaped their owning check", table.len() - caught).into())
+        Err(format!(
+            "{} seeded fault(s) escaped their owning check",
+            table.len() - caught
+        )
+        .into())
     }
 }

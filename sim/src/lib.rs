@@ -26,7 +26,8 @@
 //! plant      -> baseline, command
 //! baseline   -> command
 //! integrator -> lie
-//! command, lie: none
+//! lie        -> fault (feature "faults")
+//! command, fault: none
 //! ```
 //!
 //! `docs/simulation.md` documents the method, the scenarios and the measured figures.
@@ -36,6 +37,8 @@
 pub mod baseline;
 pub mod command;
 mod error;
+#[cfg(feature = "faults")]
+pub mod fault;
 pub mod integrator;
 pub mod lie;
 pub mod linear;

@@ -117,7 +117,7 @@ impl LieState {
         LieState {
             x: self.x + v3(theta, 0),
             v: self.v + v3(theta, 3),
-            r: self.r * exp_so3(&v3(theta, 6)),
+            r: attitude_update(&self.r, &exp_so3(&v3(theta, 6))),
             omega_body: self.omega_body + v3(theta, 9),
             frames: (0..n)
                 .map(|i| self.frames[i] * exp_so3(&v3(theta, idx_frame(i))))
@@ -216,4 +216,13 @@ mod tests {
         let closed = (1.0 - 0.5 * t * (0.5 * t).cos() / (0.5 * t).sin()) / t2;
         assert!((closed - dexpinv_coefficient(t2 * 0.999_999)).abs() < 1e-9);
     }
+}
+
+/// The body-frame attitude update `R exp(hat(theta))` (or a seeded fault's).
+fn attitude_update(r: &Matrix3<f64>, exp: &Matrix3<f64>) -> Matrix3<f64> {
+    #[cfg(feature = "faults")]
+    if crate::fault::active() == crate::fault::IntegratorFault::LeftAttitudeUpdate {
+        return exp * r;
+    }
+    r * exp
 }

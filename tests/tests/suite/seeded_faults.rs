@@ -1,12 +1,12 @@
 //! A check that cannot catch a wrong answer is not a check: the generator is asked for
 //! deliberately wrong variants (six O(1) faults and four subtle ones: a term off by 1e-6 of
-//! itself, a chart factor off by 1e-4, a feed-forward term that vanishes at hover), and each must
+//! itself, a chart factor off by 1e-4, a feed-forward term that vanishes at hover) and the simulator for an integrator that applies
+//! the attitude increment in the wrong frame; each must
 //! be rejected by the check that owns it (`Fault::owner`), not merely by some row, while the
 //! correct trace evaluated the same way passes every check.
 
-use quadcable_cli::faults::{detection, fault_rows, FAULT_LINKS};
+use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
 use quadcable_cli::subjects::Interpreted;
-use quadcable_codegen::Fault;
 use quadcable_verify::checks::run_all;
 
 const CASES: usize = 32;
@@ -25,8 +25,8 @@ fn the_correct_trace_passes_every_check() {
 #[test]
 fn every_seeded_fault_is_rejected_by_its_owner() {
     let mut escaped = Vec::new();
-    for fault in Fault::ALL {
-        let d = detection(fault, &fault_rows(fault, CASES, SEED));
+    for fault in Seeded::all() {
+        let d = detection(fault, &fault.rows(CASES, SEED));
         eprintln!(
             "{:<32} owner {:<22} margin {:?}, rejected by {:?}",
             d.fault, d.owner, d.margin, d.caught_by
@@ -35,5 +35,8 @@ fn every_seeded_fault_is_rejected_by_its_owner() {
             escaped.push(d.fault);
         }
     }
-    assert!(escaped.is_empty(), "escaped their owning check: {escaped:?}");
+    assert!(
+        escaped.is_empty(),
+        "escaped their owning check: {escaped:?}"
+    );
 }
