@@ -48,6 +48,11 @@ pub const STATUS_CODES: &[(&str, i32, &str)] = &[
         -6,
         "J is not symmetric positive definite; nothing was written",
     ),
+    (
+        "QUADCABLE_ERR_GRAVITY",
+        -7,
+        "g is negative; nothing was written",
+    ),
 ];
 
 /// What to emit the C ABI for.
@@ -205,6 +210,7 @@ fn rust_wrappers(spec: &CAbiSpec) -> Result<String, GenError> {
                         model::ParamsError::QuadrotorMass => QUADCABLE_ERR_QUADROTOR_MASS,
                         model::ParamsError::LinkMass(_) => QUADCABLE_ERR_LINK_MASS,
                         model::ParamsError::LinkLength(_) => QUADCABLE_ERR_LINK_LENGTH,
+                        model::ParamsError::Gravity => QUADCABLE_ERR_GRAVITY,
                         model::ParamsError::Inertia => QUADCABLE_ERR_INERTIA,
                     }
                 }
@@ -485,9 +491,11 @@ fn c_header(spec: &CAbiSpec) -> String {
             format!(
                 " *   params[{upper}_PARAMS_LEN = {}]: m, J (3x3, row-major, body frame), g,\n\
                  *       m_1..m_n (link point masses, m_n the payload), l_1..l_n (link lengths).\n\
-                 *       Validated on every call (finite, m, m_i, l_i > 0, J symmetric positive\n\
+                 *       Validated on every call by the rule of quadcable-params (finite; m, m_i,\n\
+                 *       l_i > 0; g >= 0; J symmetric to {tol:e} of its largest entry, positive\n\
                  *       definite); the parameter-only constants are recomputed on every call.\n",
-                lay.params
+                lay.params,
+                tol = quadcable_params::INERTIA_SYMMETRY_TOL,
             ),
             format!(
                 "/** Length of the params array: m, J (9, row-major), g, m_1..m_n, l_1..l_n. */\n\
@@ -637,6 +645,11 @@ mod tests {
         ] {
             assert!(h.contains(needle), "header lacks {needle:?}:\n{h}");
         }
+        assert!(h.contains("#define QUADCABLE_ERR_GRAVITY (-7)"));
+        assert!(h.contains("J symmetric to 1e-9 of its largest entry"));
+        assert!(abi
+            .rust
+            .contains("model::ParamsError::Gravity => QUADCABLE_ERR_GRAVITY"));
         // The status codes of the header and of the Rust wrappers are the same table.
         for (name, value, _) in STATUS_CODES {
             assert!(abi

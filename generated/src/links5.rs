@@ -54,7 +54,7 @@ pub struct Params {
     pub m: Real,
     /// Quadrotor inertia `J` in the body frame, rows; symmetric positive definite.
     pub j: [[Real; 3]; 3],
-    /// Gravity acceleration along `+e3` (down).
+    /// Gravity acceleration along `+e3` (down), not negative.
     pub g: Real,
     /// Link point masses `m_i`; `m_n` is the payload.
     pub mi: [Real; LINKS],
@@ -72,7 +72,9 @@ pub enum ParamsError {
     LinkMass(usize),
     /// The length of link `i` (0-based) is not positive.
     LinkLength(usize),
-    /// `J` is not symmetric positive definite.
+    /// `g` is negative (gravity is `+g e3`, `e3` down; `g = 0` is free fall).
+    Gravity,
+    /// `J` is not symmetric (to `1e-9` of its largest entry) or its symmetric part is not positive definite.
     Inertia,
 }
 /// Parameter-dependent constants computed once per parameter set.
@@ -81,7 +83,8 @@ pub struct Model {
     k: [Real; 42],
 }
 impl Model {
-    /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
+    /// Validates `p` by the rule of quadcable-params (its checks in its order, the first
+    /// failure reported) and precomputes every parameter-only quantity (inverse masses,
     /// the constant diagonal of the tension system, `J^-1`).
     pub fn new(p: &Params) -> Result<Model, ParamsError> {
         let finite = |v: Real| v.is_finite();
@@ -100,15 +103,10 @@ impl Model {
         if let Some(i) = p.li.iter().position(|&v| v <= 0.0) {
             return Err(ParamsError::LinkLength(i));
         }
-        let j = &p.j;
-        let scale = j[0][0].abs() + j[1][1].abs() + j[2][2].abs();
-        let asym = (j[0][1] - j[1][0]).abs() + (j[0][2] - j[2][0]).abs()
-            + (j[1][2] - j[2][1]).abs();
-        let minor2 = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
-            - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
-            + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
-        if asym > 1e-6 * scale || j[0][0] <= 0.0 || minor2 <= 0.0 || det <= 0.0 {
+        if p.g < 0.0 {
+            return Err(ParamsError::Gravity);
+        }
+        if !inertia_is_valid(&p.j) {
             return Err(ParamsError::Inertia);
         }
         Ok(Model::from_valid(p))
@@ -174,6 +172,32 @@ impl Model {
             ],
         }
     }
+}
+/// Whether `J` is symmetric (`max |J_ab - J_ba| <= tol max |J_ab|`) and its symmetric
+/// part positive definite (Sylvester's criterion), by the rule of quadcable-params.
+fn inertia_is_valid(j: &[[Real; 3]; 3]) -> bool {
+    let j: [[f64; 3]; 3] = *j;
+    let d01 = (j[0][1] - j[1][0]).abs();
+    let d02 = (j[0][2] - j[2][0]).abs();
+    let d12 = (j[1][2] - j[2][1]).abs();
+    let asymmetry = d01.max(d02).max(d12);
+    let mut scale = 0.0_f64;
+    for row in &j {
+        for v in row {
+            scale = scale.max(v.abs());
+        }
+    }
+    if asymmetry > 1e-9 * scale {
+        return false;
+    }
+    let s01 = 0.5 * (j[0][1] + j[1][0]);
+    let s02 = 0.5 * (j[0][2] + j[2][0]);
+    let s12 = 0.5 * (j[1][2] + j[2][1]);
+    let (s00, s11, s22) = (j[0][0], j[1][1], j[2][2]);
+    let minor2 = s00 * s11 - s01 * s01;
+    let det = s00 * (s11 * s22 - s12 * s12) - s01 * (s01 * s22 - s12 * s02)
+        + s02 * (s01 * s12 - s11 * s02);
+    s00 > 0.0 && minor2 > 0.0 && det > 0.0
 }
 /// State: position, velocity, attitude, body rate, link directions and link rates.
 #[derive(Clone, Copy, Debug, PartialEq)]

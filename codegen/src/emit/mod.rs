@@ -217,7 +217,7 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
     let pre_out = parse_all(&pre.outputs)?;
     let pre_lets = splices.marker(pre.lets);
     let nk = m.hoisted_list.len();
-    let model_items = params::model_items(baked.is_some(), nk, &pre_lets, &pre_out);
+    let model_items = params::model_items(scalar, baked.is_some(), nk, &pre_lets, &pre_out)?;
 
     let (fn_items, mut stats) = functions::scalar_methods(&m, &mut splices)?;
     let batch = batch::batch_methods(&m, &mut splices)?;

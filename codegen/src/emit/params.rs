@@ -5,19 +5,24 @@
 use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
+use super::text::parse_expr;
+use super::ScalarType;
+use crate::GenError;
+
 /// `Model` and its constructor: `pre_lets` and `pre_out` compute the hoisted values `k`.
 pub(super) fn model_items(
+    scalar: ScalarType,
     baked: bool,
     nk: usize,
     pre_lets: &TokenStream,
     pre_out: &[TokenStream],
-) -> TokenStream {
+) -> Result<TokenStream, GenError> {
     let nk = Literal::usize_unsuffixed(nk);
     if baked {
-        return baked_model(&nk, pre_lets, pre_out);
+        return Ok(baked_model(&nk, pre_lets, pre_out));
     }
-    let params = params_types();
-    quote! {
+    let (params, inertia) = (params_types(), inertia_check(scalar)?);
+    Ok(quote! {
         #params
 
         /// Parameter-dependent constants computed once per parameter set.
@@ -27,7 +32,8 @@ pub(super) fn model_items(
         }
 
         impl Model {
-            /// Validates `p` and precomputes every parameter-only quantity (inverse masses,
+            /// Validates `p` by the rule of quadcable-params (its checks in its order, the first
+            /// failure reported) and precomputes every parameter-only quantity (inverse masses,
             /// the constant diagonal of the tension system, `J^-1`).
             pub fn new(p: &Params) -> Result<Model, ParamsError> {
                 let finite = |v: Real| v.is_finite();
@@ -47,14 +53,10 @@ pub(super) fn model_items(
                 if let Some(i) = p.li.iter().position(|&v| v <= 0.0) {
                     return Err(ParamsError::LinkLength(i));
                 }
-                let j = &p.j;
-                let scale = j[0][0].abs() + j[1][1].abs() + j[2][2].abs();
-                let asym = (j[0][1] - j[1][0]).abs() + (j[0][2] - j[2][0]).abs() + (j[1][2] - j[2][1]).abs();
-                let minor2 = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-                let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1])
-                    - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
-                    + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
-                if asym > 1e-6 * scale || j[0][0] <= 0.0 || minor2 <= 0.0 || det <= 0.0 {
+                if p.g < 0.0 {
+                    return Err(ParamsError::Gravity);
+                }
+                if !inertia_is_valid(&p.j) {
                     return Err(ParamsError::Inertia);
                 }
                 Ok(Model::from_valid(p))
@@ -66,11 +68,59 @@ pub(super) fn model_items(
                 Model { k: [#(#pre_out),*] }
             }
         }
-    }
+
+        #inertia
+    })
+}
+
+/// `inertia_is_valid`: rules 4 and 5 of quadcable-params (`check_inertia`), with the same
+/// operations in the same order, in `f64` (an `f32` entry converts exactly), and its tolerance
+/// `INERTIA_SYMMETRY_TOL` as a literal: the emitted `Model::new`, `--bake` and the reference
+/// accept and refuse the same `J`.
+fn inertia_check(scalar: ScalarType) -> Result<TokenStream, GenError> {
+    // `{:e}` prints the shortest form that reads back as the same `f64` (`1e-9`).
+    let tol = parse_expr(&format!("{:e}", quadcable_params::INERTIA_SYMMETRY_TOL))?;
+    let to_f64 = match scalar {
+        ScalarType::F64 => quote! { *j },
+        ScalarType::F32 => quote! { j.map(|row| row.map(f64::from)) },
+    };
+    Ok(quote! {
+        /// Whether `J` is symmetric (`max |J_ab - J_ba| <= tol max |J_ab|`) and its symmetric
+        /// part positive definite (Sylvester's criterion), by the rule of quadcable-params.
+        fn inertia_is_valid(j: &[[Real; 3]; 3]) -> bool {
+            let j: [[f64; 3]; 3] = #to_f64;
+            let d01 = (j[0][1] - j[1][0]).abs();
+            let d02 = (j[0][2] - j[2][0]).abs();
+            let d12 = (j[1][2] - j[2][1]).abs();
+            let asymmetry = d01.max(d02).max(d12);
+            let mut scale = 0.0_f64;
+            for row in &j {
+                for v in row {
+                    scale = scale.max(v.abs());
+                }
+            }
+            if asymmetry > #tol * scale {
+                return false;
+            }
+            let s01 = 0.5 * (j[0][1] + j[1][0]);
+            let s02 = 0.5 * (j[0][2] + j[2][0]);
+            let s12 = 0.5 * (j[1][2] + j[2][1]);
+            let (s00, s11, s22) = (j[0][0], j[1][1], j[2][2]);
+            let minor2 = s00 * s11 - s01 * s01;
+            let det = s00 * (s11 * s22 - s12 * s12) - s01 * (s01 * s22 - s12 * s02)
+                + s02 * (s01 * s12 - s11 * s02);
+            s00 > 0.0 && minor2 > 0.0 && det > 0.0
+        }
+    })
 }
 
 /// `Params` and `ParamsError`.
 fn params_types() -> TokenStream {
+    let inertia_doc = format!(
+        " `J` is not symmetric (to `{:e}` of its largest entry) or its symmetric part is not \
+         positive definite.",
+        quadcable_params::INERTIA_SYMMETRY_TOL
+    );
     quote! {
         /// Physical parameters of the quadrotor and the cable (SI units).
         #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,7 +129,7 @@ fn params_types() -> TokenStream {
             pub m: Real,
             /// Quadrotor inertia `J` in the body frame, rows; symmetric positive definite.
             pub j: [[Real; 3]; 3],
-            /// Gravity acceleration along `+e3` (down).
+            /// Gravity acceleration along `+e3` (down), not negative.
             pub g: Real,
             /// Link point masses `m_i`; `m_n` is the payload.
             pub mi: [Real; LINKS],
@@ -98,7 +148,9 @@ fn params_types() -> TokenStream {
             LinkMass(usize),
             /// The length of link `i` (0-based) is not positive.
             LinkLength(usize),
-            /// `J` is not symmetric positive definite.
+            /// `g` is negative (gravity is `+g e3`, `e3` down; `g = 0` is free fall).
+            Gravity,
+            #[doc = #inertia_doc]
             Inertia,
         }
     }
