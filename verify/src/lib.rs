@@ -14,7 +14,8 @@
 //! - tangent coordinates and numerical derivatives: [`chart`], [`numdiff`];
 //! - the linear analysis: [`linear`] (`prop2`, `feedback`, `spectra`, `pbh`, `json`, `error`),
 //!   [`lqr`], and [`gains`], the analysis of `quadcable gains` as plain data;
-//! - with the cargo feature `strategies`: `strategies` (proptest strategies) and `checks` (the
+//! - with the cargo feature `strategies`: `strategies` (proptest strategies), `hp` (the dynamics
+//!   and its Jacobians in double-double, ground truth of the near-folded checks) and `checks` (the
 //!   cross-checks, which draw their cases from the strategies).
 //!
 //! # Module graph
@@ -51,15 +52,17 @@
 //! gains            -> linear::error linear::feedback linear::pbh linear::prop2 linear::spectra
 //!                     lqr model
 //! strategies       -> chart linear::prop2 model
+//! hp               -> chart model numdiff
 //! checks::subject  -> model strategies
 //! checks::row      -> case::json model
 //! checks::dynamics -> case::flat checks::row checks::subject dense model
-//! checks::jacobians -> case::flat chart checks::row checks::subject dense model numdiff
+//! checks::jacobians -> case::flat chart checks::row checks::subject dense hp model numdiff
 //! checks::energy   -> ambient chart checks::row checks::subject energy model
 //! checks::f32      -> case::flat checks::row checks::subject dense strategies
 //! checks::proposition2 -> chart checks::row checks::subject linear::prop2 model strategies
-//! checks::suite    -> checks::dynamics checks::energy checks::jacobians checks::proposition2
-//!                     checks::row checks::subject linear::prop2
+//! checks::suite    -> case::json checks::dynamics checks::energy checks::jacobians
+//!                     checks::proposition2 checks::row checks::subject linear::prop2 model
+//!                     strategies
 //! ```
 
 pub mod ambient;
@@ -71,6 +74,8 @@ pub mod control;
 pub mod dense;
 pub mod energy;
 pub mod gains;
+#[cfg(feature = "strategies")]
+pub mod hp;
 pub mod linear;
 pub mod lqr;
 pub mod model;

@@ -6,8 +6,15 @@ use super::subject::{natural_scales, Subject};
 use crate::case::flat::flat_out;
 use crate::chart::ChartError;
 use crate::dense;
+use crate::hp;
 use crate::model::{Accel, Input, Params, State};
 use crate::numdiff::{self, NumJacobian, Options};
+
+/// The difference `|gen - num|` [`check_jacobians`] allows at entry `(r, c)`:
+/// `8 est + rel (|num| + row scale)`.
+fn allowed(num: &NumJacobian, r: usize, c: usize, scale: f64, rel: f64) -> f64 {
+    8.0 * num.error[(r, c)] + rel * (num.value[(r, c)].abs() + scale)
+}
 
 /// Largest `|gen - num| / (8 err + rel (|num| + row scale))` over the matrix, with its entry.
 fn normalized(gen: &[f64], num: &NumJacobian, scales: &[f64], rel: f64) -> (f64, usize, usize) {
@@ -15,15 +22,39 @@ fn normalized(gen: &[f64], num: &NumJacobian, scales: &[f64], rel: f64) -> (f64,
     let mut worst = (0.0, 0, 0);
     for r in 0..num.value.nrows() {
         for c in 0..cols {
-            let (g, v, e) = (gen[r * cols + c], num.value[(r, c)], num.error[(r, c)]);
-            let allowed = 8.0 * e + rel * (v.abs() + scales[r]);
-            let x = (g - v).abs() / allowed;
+            let (g, v) = (gen[r * cols + c], num.value[(r, c)]);
+            let x = (g - v).abs() / allowed(num, r, c, scales[r], rel);
             if x.is_nan() || x > worst.0 {
                 worst = (x, r, c);
             }
         }
     }
     worst
+}
+
+/// Richardson central differences of the dense reference through the chart, with their error
+/// estimates (output floors at the natural scales): the reference of [`check_jacobians`].
+fn dense_differences(
+    p: &Params,
+    s: &State,
+    u: &Input,
+) -> Result<(NumJacobian, NumJacobian), ChartError> {
+    let opts = Options {
+        output_floor: natural_scales(p),
+        ..Options::default()
+    };
+    let f = |s: &State, u: &Input| -> Result<Vec<f64>, ChartError> {
+        dense::forward_dynamics(p, s, u)
+            .map(|a| flat_out(&a))
+            .map_err(|_| ChartError::NonFinite {
+                coordinate: None,
+                output: 0,
+            })
+    };
+    Ok((
+        numdiff::try_jacobian_state(f, s, u, &opts)?,
+        numdiff::try_jacobian_input(f, s, u, &opts)?,
+    ))
 }
 
 /// Tangent-space Jacobians against Richardson central differences of the reference through the
@@ -33,21 +64,7 @@ pub fn check_jacobians(subject: &dyn Subject, cases: &[(Params, State, Input)]) 
     let mut tally = Tally::new();
     for (p, s, u) in cases {
         let scales = natural_scales(p);
-        let opts = Options {
-            output_floor: scales.clone(),
-            ..Options::default()
-        };
-        let f = |s: &State, u: &Input| -> Result<Vec<f64>, ChartError> {
-            dense::forward_dynamics(p, s, u)
-                .map(|a| flat_out(&a))
-                .map_err(|_| ChartError::NonFinite {
-                    coordinate: None,
-                    output: 0,
-                })
-        };
-        let num = numdiff::try_jacobian_state(f, s, u, &opts)
-            .and_then(|js| Ok((js, numdiff::try_jacobian_input(f, s, u, &opts)?)));
-        let (num_s, num_u) = match num {
+        let (num_s, num_u) = match dense_differences(p, s, u) {
             Ok(v) => v,
             Err(e) => {
                 tally.error(format!("numerical Jacobian failed: {e}"));
@@ -102,6 +119,114 @@ pub fn check_jacobians(subject: &dyn Subject, cases: &[(Params, State, Input)]) 
     )
 }
 
+/// Error of the Jacobians allowed against the double-double reference ([`crate::hp`]) at nearly
+/// folded states, relative to `max(|ref|, natural scale of the row)`.
+pub const NEAR_FOLDED_JACOBIAN_TOL: f64 = 1e-9;
+
+/// The double-double difference must be converged far below the tolerance: its own error
+/// estimate, on the same scale, may be at most this fraction of [`NEAR_FOLDED_JACOBIAN_TOL`].
+const HP_ESTIMATE_FRACTION: f64 = 1e-3;
+
+/// Largest `|gen - ref| / max(|ref|, row scale)` over the matrix with its entry, and the largest
+/// error estimate of the reference on the same scale.
+fn natural(gen: &[f64], reference: &NumJacobian, scales: &[f64]) -> (f64, usize, usize, f64) {
+    let cols = reference.value.ncols();
+    let mut worst = (0.0, 0, 0, 0.0f64);
+    for r in 0..reference.value.nrows() {
+        for c in 0..cols {
+            let v = reference.value[(r, c)];
+            let scale = v.abs().max(scales[r]);
+            let x = (gen[r * cols + c] - v).abs() / scale;
+            if x.is_nan() || x > worst.0 {
+                (worst.0, worst.1, worst.2) = (x, r, c);
+            }
+            worst.3 = worst.3.max(reference.error[(r, c)] / scale);
+        }
+    }
+    worst
+}
+
+/// Tangent-space Jacobians against the double-double reference ([`crate::hp::jacobians`]:
+/// central differences of the double-double Newton–Euler dynamics through the chart, at the
+/// state projected onto the manifold), error relative to `max(|ref|, natural scale of the row)`,
+/// tolerance [`NEAR_FOLDED_JACOBIAN_TOL`]. Meant for nearly folded states
+/// ([`super::subject::near_folded_cases`]), where the f64 differences of [`check_jacobians`] are
+/// noisy and their error estimate leaves the most slack; a case whose reference is not converged
+/// (estimate above a thousandth of the tolerance) is an error, not a pass.
+pub fn check_jacobians_near_folded(
+    subject: &dyn Subject,
+    cases: &[(Params, State, Input)],
+) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for (p, s, u) in cases {
+        let (ref_s, ref_u) = match hp::jacobians(p, s, u) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!(
+                    "double-double Jacobian failed: {e}; case {}",
+                    case_json(p, s, u)
+                ));
+                continue;
+            }
+        };
+        let (js, ju) = match subject.jacobians(p, s, u) {
+            Ok(v) if v.0.len() == ref_s.value.len() && v.1.len() == ref_u.value.len() => v,
+            Ok(_) => {
+                tally.error("Jacobians of the wrong size".to_string());
+                continue;
+            }
+            Err(e) => {
+                tally.error(format!("subject failed: {e}; case {}", case_json(p, s, u)));
+                continue;
+            }
+        };
+        let scales = natural_scales(p);
+        let a = natural(&js, &ref_s, &scales);
+        let b = natural(&ju, &ref_u, &scales);
+        let estimate = a.3.max(b.3);
+        if estimate.is_nan() || estimate > HP_ESTIMATE_FRACTION * NEAR_FOLDED_JACOBIAN_TOL {
+            tally.error(format!(
+                "double-double reference not converged (estimate {estimate:e}); case {}",
+                case_json(p, s, u)
+            ));
+            continue;
+        }
+        let (x, what, r, c, g, v) = if a.0 >= b.0 {
+            let cols = ref_s.value.ncols();
+            (
+                a.0,
+                "state",
+                a.1,
+                a.2,
+                js[a.1 * cols + a.2],
+                ref_s.value[(a.1, a.2)],
+            )
+        } else {
+            (
+                b.0,
+                "input",
+                b.1,
+                b.2,
+                ju[b.1 * 4 + b.2],
+                ref_u.value[(b.1, b.2)],
+            )
+        };
+        tally.record(x, NEAR_FOLDED_JACOBIAN_TOL, || {
+            format!(
+                "d/d{what}[{r}][{c}]: {g} vs double-double {v}; case {}",
+                case_json(p, s, u)
+            )
+        });
+    }
+    tally.row(
+        "jacobians (near-folded)",
+        n,
+        NEAR_FOLDED_JACOBIAN_TOL,
+        "|gen - dd| / max(|dd|, row scale), near-folded states",
+    )
+}
+
 /// The linearization `(A, B)` against the numerical linearization of the reference's vector
 /// field pulled back through the chart (normalized like [`check_jacobians`]).
 pub fn check_linearization(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> CheckRow {
@@ -151,4 +276,137 @@ pub fn check_linearization(subject: &dyn Subject, cases: &[(Params, State, Input
         1.0,
         "|gen - num| / (8 est + 1e-7 (|num| + row max))",
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::checks::subject::{near_folded_cases, sample_cases};
+
+    /// A row-major copy of `m`.
+    fn row_major(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
+        (0..m.nrows())
+            .flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)]))
+            .collect()
+    }
+
+    /// The entry of the state Jacobian `gen` (`|entry| >= 1e-2` of its row scale) where
+    /// [`check_jacobians`] leaves the most room relative to the entry, if an error of `rel` of
+    /// the entry fits in that room.
+    fn loosest_entry(
+        p: &Params,
+        s: &State,
+        u: &Input,
+        gen: &[f64],
+        rel: f64,
+    ) -> Option<(usize, usize)> {
+        let (num, _) = dense_differences(p, s, u).ok()?;
+        let scales = natural_scales(p);
+        let cols = num.value.ncols();
+        let mut best: Option<(f64, usize, usize)> = None;
+        for r in 0..num.value.nrows() {
+            for c in 0..cols {
+                let g = gen[r * cols + c];
+                if g.abs() < 1e-2 * scales[r] {
+                    continue;
+                }
+                let room = allowed(&num, r, c, scales[r], 1e-9) - (g - num.value[(r, c)]).abs();
+                if best.is_none_or(|b| room / g.abs() > b.0) {
+                    best = Some((room / g.abs(), r, c));
+                }
+            }
+        }
+        best.filter(|b| b.0 >= rel).map(|b| (b.1, b.2))
+    }
+
+    /// Jacobians of the double-double reference rounded to f64; with `bump`, at each case where
+    /// it fits in [`check_jacobians`]'s room, the loosest entry ([`loosest_entry`]) scaled by
+    /// `1 + bump`.
+    struct Reference {
+        n: usize,
+        bump: Option<f64>,
+    }
+
+    impl Subject for Reference {
+        fn links(&self) -> usize {
+            self.n
+        }
+        fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
+            dense::forward_dynamics(p, s, u)
+                .map(|a| flat_out(&a))
+                .map_err(|e| e.to_string())
+        }
+        fn jacobians(
+            &self,
+            p: &Params,
+            s: &State,
+            u: &Input,
+        ) -> Result<(Vec<f64>, Vec<f64>), String> {
+            let (js, ju) = hp::jacobians(p, s, u).map_err(|e| e.to_string())?;
+            let (mut gs, gu) = (row_major(&js.value), row_major(&ju.value));
+            if let Some(rel) = self.bump {
+                if let Some((r, c)) = loosest_entry(p, s, u, &gs, rel) {
+                    gs[r * js.value.ncols() + c] *= 1.0 + rel;
+                }
+            }
+            Ok((gs, gu))
+        }
+        fn linearize(
+            &self,
+            _: &Params,
+            _: &State,
+            _: &Input,
+        ) -> Result<(Vec<f64>, Vec<f64>), String> {
+            Err("no linearization in this test".to_string())
+        }
+    }
+
+    /// The double-double Jacobians pass the f64 row (an independent formulation, the dense
+    /// eq. (ELwm), through the f64 chart) at generic and near-folded states: same chart, same
+    /// layout, within the f64 differences' own estimate.
+    #[test]
+    fn the_double_double_reference_passes_the_dense_row() {
+        for n in [1, 2, 3, 5] {
+            let exact = Reference { n, bump: None };
+            for cases in [sample_cases(n, 8, 3), near_folded_cases(n, 8, 3)] {
+                let row = check_jacobians(&exact, &cases);
+                assert!(row.passed, "n = {n}: {row:?}");
+                // And it is its own reference to the last bit.
+                let own = check_jacobians_near_folded(&exact, &cases);
+                assert!(own.passed && own.max_error == 0.0, "n = {n}: {own:?}");
+            }
+        }
+    }
+
+    /// An error of 1e-6 of one Jacobian entry, put where the f64 row's estimate leaves the most
+    /// room at nearly folded states, passes that row and is rejected by the near-folded row.
+    #[test]
+    fn a_1e_6_error_hidden_in_the_old_slack_is_rejected_near_folds() {
+        let n = 8;
+        let cases = near_folded_cases(n, 16, 1);
+        let hidden = Reference {
+            n,
+            bump: Some(1e-6),
+        };
+        let bumped = cases
+            .iter()
+            .filter(|(p, s, u)| {
+                let (js, _) = hp::jacobians(p, s, u).expect("double-double Jacobians");
+                loosest_entry(p, s, u, &row_major(&js.value), 1e-6).is_some()
+            })
+            .count();
+        let old = check_jacobians(&hidden, &cases);
+        let new = check_jacobians_near_folded(&hidden, &cases);
+        eprintln!(
+            "{bumped} of {} cases carry the error; old row {:.3e} (tol 1), near-folded row {:.3e} \
+             (tol {NEAR_FOLDED_JACOBIAN_TOL:e})",
+            cases.len(),
+            old.max_error,
+            new.max_error
+        );
+        assert!(bumped >= 4, "only {bumped} cases leave room for the error");
+        assert!(old.passed, "{old:?}");
+        assert!(!new.passed, "{new:?}");
+        assert!(new.max_error >= 10.0 * NEAR_FOLDED_JACOBIAN_TOL, "{new:?}");
+    }
 }

@@ -9,7 +9,8 @@
 //! - [`row`]: what a check returns ([`CheckRow`]) and the tally that builds it;
 //! - one file a check: [`dynamics`] (forward dynamics, tensions), [`jacobians`] (Jacobians,
 //!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`];
-//! - [`suite`]: the checks of the dynamics together.
+//! - [`suite`]: the checks of the dynamics together ([`Suite`]: case sets from several seeds,
+//!   and every failing case of a run as case JSON).
 //!
 //! Every public item is re-exported here.
 
@@ -25,8 +26,10 @@ pub mod suite;
 pub use dynamics::{check_forward_dynamics, DYNAMICS_TOL};
 pub use energy::{check_energy, CONSTRAINT_TOL, ENERGY_TOL};
 pub use f32::{check_f32_flight, F32_FLIGHT_TOL};
-pub use jacobians::{check_jacobians, check_linearization};
+pub use jacobians::{
+    check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
+};
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
 pub use row::CheckRow;
-pub use subject::{natural_scales, sample_cases, Subject};
-pub use suite::run_all;
+pub use subject::{natural_scales, near_folded_cases, sample_cases, Subject};
+pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};

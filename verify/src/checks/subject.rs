@@ -37,12 +37,29 @@ pub fn natural_scales(p: &Params) -> Vec<f64> {
 
 /// Deterministic cases for `n` links: generic, nearly folded and equilibrium states.
 pub fn sample_cases(n: usize, count: usize, seed: u64) -> Vec<(Params, State, Input)> {
+    draw(strategies::case(n..=n), n, count, seed, 0)
+}
+
+/// Deterministic nearly folded cases for `n` links: parameters from [`strategies::params_n`],
+/// states from [`strategies::near_folded_state`] (every `q_{i+1}` within 1e-3 to 0.1 rad of
+/// `-q_i`; generic for `n = 1`), inputs from [`strategies::input_for`]. A stream of its own: the
+/// cases are not those of [`sample_cases`] with the same seed.
+pub fn near_folded_cases(n: usize, count: usize, seed: u64) -> Vec<(Params, State, Input)> {
+    let strategy = strategies::params_n(n).prop_flat_map(move |p| {
+        (strategies::near_folded_state(n), strategies::input_for(&p))
+            .prop_map(move |(s, u)| (p.clone(), s, u))
+    });
+    draw(strategy, n, count, seed, 1)
+}
+
+/// `count` values of `strategy` from the ChaCha stream keyed by `(seed, n, stream)`.
+fn draw<S: Strategy>(strategy: S, n: usize, count: usize, seed: u64, stream: u64) -> Vec<S::Value> {
     let mut bytes = [0u8; 32];
     bytes[..8].copy_from_slice(&seed.to_le_bytes());
     bytes[8..16].copy_from_slice(&(n as u64).to_le_bytes());
+    bytes[16..24].copy_from_slice(&stream.to_le_bytes());
     let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &bytes);
     let mut runner = TestRunner::new_with_rng(Config::default(), rng);
-    let strategy = strategies::case(n..=n);
     let mut out = Vec::with_capacity(count);
     while out.len() < count {
         match strategy.new_tree(&mut runner) {

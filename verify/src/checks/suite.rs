@@ -1,24 +1,443 @@
-//! The checks of the dynamics run together, as `quadcable verify` runs them per link count.
+//! The checks of the dynamics run together, as `quadcable verify` runs them per link count: the
+//! case sets of a [`Suite`] (drawn from one or more seeds), its rows, and every case that failed
+//! a row ([`FailingCase`]), for the case files `quadcable verify` keeps.
 
 use super::dynamics::check_forward_dynamics;
 use super::energy::check_energy;
-use super::jacobians::{check_jacobians, check_linearization};
+use super::jacobians::{check_jacobians, check_jacobians_near_folded, check_linearization};
 use super::proposition2::check_proposition2;
 use super::row::CheckRow;
-use super::subject::{sample_cases, Subject};
+use super::subject::{near_folded_cases, sample_cases, Subject};
+use crate::case::json::{Case, CaseJson};
 use crate::linear::prop2::paper_params;
+use crate::model::{Input, Params, State};
+use crate::strategies::hanging_equilibrium;
 
-/// Every check, with `cases` random cases for the dynamics and fewer for the costlier ones.
+/// Fewest cases, per seed, of every costly check (Jacobians, near-folded Jacobians,
+/// linearization, energy and constraints, Proposition 2 beside the paper's parameters).
+pub const MIN_COSTLY_CASES: usize = 16;
+
+/// Cases per seed of the costly checks when the forward dynamics gets `cases`: a quarter of them,
+/// at least [`MIN_COSTLY_CASES`].
+pub fn costly_cases(cases: usize) -> usize {
+    (cases / 4).max(MIN_COSTLY_CASES)
+}
+
+type Drawn = (Params, State, Input);
+
+/// One check of the suite: which function runs on which case set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Part {
+    /// Forward dynamics and tensions on the sample.
+    Dynamics,
+    /// Proposition 2 at the hanging equilibrium of the paper's and the costly cases' parameters.
+    Proposition2,
+    /// Jacobians against f64 differences of the dense reference, costly cases.
+    Jacobians,
+    /// Jacobians against the double-double reference, near-folded cases.
+    NearFolded,
+    /// The linearization, costly cases.
+    Linearization,
+    /// Energy and constraints along the flow, costly cases.
+    Energy,
+}
+
+const PARTS: [Part; 6] = [
+    Part::Dynamics,
+    Part::Proposition2,
+    Part::Jacobians,
+    Part::NearFolded,
+    Part::Linearization,
+    Part::Energy,
+];
+
+/// The case sets of every check for one link count, drawn from each seed in turn: `cases` random
+/// cases ([`sample_cases`]) for the forward dynamics, the first [`costly_cases`] of them for the
+/// costly checks, as many near-folded cases ([`near_folded_cases`]), and for Proposition 2 the
+/// paper's parameters and those of the costly cases.
+#[derive(Clone, Debug)]
+pub struct Suite {
+    n: usize,
+    seeds: Vec<u64>,
+    sample: Vec<Drawn>,
+    costly: Vec<Drawn>,
+    folded: Vec<Drawn>,
+    params: Vec<Params>,
+}
+
+/// The rows of one run of a [`Suite`], in order, and which check made each (for
+/// [`Suite::failing_cases`]).
+#[derive(Clone, Debug)]
+pub struct SuiteRun {
+    /// The rows of the verification table.
+    pub rows: Vec<CheckRow>,
+    parts: Vec<Part>,
+}
+
+/// One case that failed a row: the row, the check's account of the failure, and the case in the
+/// case-JSON format (`quadcable eval` reads it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FailingCase {
+    /// The row's `function`.
+    pub function: String,
+    /// Number of links.
+    pub n: usize,
+    /// What went wrong (the check's message for this case alone).
+    pub what: String,
+    /// The case: the one the check's message names when it names one (the energy check's
+    /// initial state with zero input, say), else the case drawn.
+    pub case: CaseJson,
+}
+
+impl Suite {
+    /// The case sets for `n` links, `cases` forward-dynamics cases per seed, drawn from every
+    /// distinct seed of `seeds` in order.
+    pub fn new(n: usize, cases: usize, seeds: &[u64]) -> Suite {
+        let mut distinct: Vec<u64> = Vec::with_capacity(seeds.len());
+        for &s in seeds {
+            if !distinct.contains(&s) {
+                distinct.push(s);
+            }
+        }
+        let (cases, costly) = (cases.max(1), costly_cases(cases));
+        let mut suite = Suite {
+            n,
+            seeds: distinct,
+            sample: Vec::new(),
+            costly: Vec::new(),
+            folded: Vec::new(),
+            params: vec![paper_params(n)],
+        };
+        for &seed in &suite.seeds {
+            let drawn = sample_cases(n, cases.max(costly), seed);
+            suite
+                .sample
+                .extend_from_slice(&drawn[..cases.min(drawn.len())]);
+            suite
+                .costly
+                .extend_from_slice(&drawn[..costly.min(drawn.len())]);
+            suite.folded.extend(near_folded_cases(n, costly, seed));
+        }
+        suite
+            .params
+            .extend(suite.costly.iter().map(|(p, _, _)| p.clone()));
+        suite
+    }
+
+    /// The distinct seeds the cases were drawn from, in order.
+    pub fn seeds(&self) -> &[u64] {
+        &self.seeds
+    }
+
+    /// Runs every check on `subject` (which must have the suite's link count).
+    pub fn run(&self, subject: &dyn Subject) -> SuiteRun {
+        let mut run = SuiteRun {
+            rows: Vec::new(),
+            parts: Vec::new(),
+        };
+        for part in PARTS {
+            let rows = self.check(part, subject, None);
+            run.parts.extend(std::iter::repeat_n(part, rows.len()));
+            run.rows.extend(rows);
+        }
+        run
+    }
+
+    /// Every case that fails a failed row of `run` (a run of this suite on `subject`): each case
+    /// of the row's check is checked alone again, and those whose row fails are returned with the
+    /// check's message. Nothing is rerun for a passing row.
+    pub fn failing_cases(&self, subject: &dyn Subject, run: &SuiteRun) -> Vec<FailingCase> {
+        let mut out = Vec::new();
+        for part in PARTS {
+            let failed: Vec<&str> = run
+                .rows
+                .iter()
+                .zip(&run.parts)
+                .filter(|(r, p)| **p == part && !r.passed)
+                .map(|(r, _)| r.function.as_str())
+                .collect();
+            if failed.is_empty() {
+                continue;
+            }
+            for k in 0..self.count(part) {
+                for row in self.check(part, subject, Some(k)) {
+                    if row.passed || !failed.contains(&row.function.as_str()) {
+                        continue;
+                    }
+                    let what = row.failure.clone().unwrap_or_default();
+                    let case = case_in(&what).unwrap_or_else(|| self.drawn(part, k));
+                    out.push(FailingCase {
+                        function: row.function,
+                        n: self.n,
+                        what,
+                        case,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    fn count(&self, part: Part) -> usize {
+        match part {
+            Part::Dynamics => self.sample.len(),
+            Part::Proposition2 => self.params.len(),
+            Part::Jacobians | Part::Linearization | Part::Energy => self.costly.len(),
+            Part::NearFolded => self.folded.len(),
+        }
+    }
+
+    /// Case `k` of `part`'s set in the case-JSON format.
+    fn drawn(&self, part: Part, k: usize) -> CaseJson {
+        let (params, state, input) = match part {
+            Part::Dynamics => self.sample[k].clone(),
+            Part::Proposition2 => {
+                let (s, u) = hanging_equilibrium(&self.params[k]);
+                (self.params[k].clone(), s, u)
+            }
+            Part::Jacobians | Part::Linearization | Part::Energy => self.costly[k].clone(),
+            Part::NearFolded => self.folded[k].clone(),
+        };
+        Case {
+            params,
+            state,
+            input,
+        }
+        .to_json()
+    }
+
+    /// The rows of `part` on its whole case set, or on its case `only` alone.
+    fn check(&self, part: Part, subject: &dyn Subject, only: Option<usize>) -> Vec<CheckRow> {
+        fn pick<T>(all: &[T], only: Option<usize>) -> &[T] {
+            match only {
+                Some(k) => &all[k..=k],
+                None => all,
+            }
+        }
+        match part {
+            Part::Dynamics => check_forward_dynamics(subject, pick(&self.sample, only)),
+            Part::Proposition2 => vec![check_proposition2(subject, pick(&self.params, only))],
+            Part::Jacobians => vec![check_jacobians(subject, pick(&self.costly, only))],
+            Part::NearFolded => vec![check_jacobians_near_folded(
+                subject,
+                pick(&self.folded, only),
+            )],
+            Part::Linearization => vec![check_linearization(subject, pick(&self.costly, only))],
+            Part::Energy => check_energy(subject, pick(&self.costly, only)),
+        }
+    }
+}
+
+impl FailingCase {
+    /// The first failing case of a row from its `failure` message (the case JSON the checks
+    /// append to it); `None` for a passing row or a message without a case.
+    pub fn of_row(row: &CheckRow) -> Option<FailingCase> {
+        let what = row.failure.as_ref().filter(|_| !row.passed)?;
+        Some(FailingCase {
+            function: row.function.clone(),
+            n: row.n,
+            what: what.clone(),
+            case: case_in(what)?,
+        })
+    }
+
+    /// The file name of the `k`-th failing case of its row: `<function>-n<n>-<k>.json`, the
+    /// function's name lower-cased with every run of other characters than letters and digits
+    /// made one `-` (`jacobians-near-folded-n5-0.json`).
+    pub fn file_name(&self, k: usize) -> String {
+        let mut slug = String::new();
+        for ch in self.function.chars() {
+            if ch.is_ascii_alphanumeric() {
+                slug.push(ch.to_ascii_lowercase());
+            } else if !slug.is_empty() && !slug.ends_with('-') {
+                slug.push('-');
+            }
+        }
+        let slug = slug.trim_end_matches('-');
+        format!("{slug}-n{}-{k}.json", self.n)
+    }
+}
+
+/// The first case-JSON object embedded in `text` (the checks end their messages with one).
+fn case_in(text: &str) -> Option<CaseJson> {
+    text.match_indices('{').find_map(|(i, _)| {
+        serde_json::Deserializer::from_str(&text[i..])
+            .into_iter::<CaseJson>()
+            .next()
+            .and_then(Result::ok)
+    })
+}
+
+/// Every check on `cases` random cases drawn from `seed` (a [`Suite`] of one seed); the costly
+/// checks get [`costly_cases`] of them.
 pub fn run_all(subject: &dyn Subject, cases: usize, seed: u64) -> Vec<CheckRow> {
-    let n = subject.links();
-    let sample = sample_cases(n, cases.max(1), seed);
-    let few = &sample[..(cases / 8).clamp(2, sample.len())];
-    let mut rows = check_forward_dynamics(subject, &sample);
-    let mut params = vec![paper_params(n)];
-    params.extend(few.iter().map(|(p, _, _)| p.clone()));
-    rows.push(check_proposition2(subject, &params));
-    rows.push(check_jacobians(subject, few));
-    rows.push(check_linearization(subject, &few[..few.len().min(4)]));
-    rows.extend(check_energy(subject, few));
-    rows
+    Suite::new(subject.links(), cases, &[seed])
+        .run(subject)
+        .rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::flat::flat_out;
+    use crate::case::json::parse_case_document;
+    use crate::chart::ChartError;
+    use crate::{dense, hp, numdiff};
+
+    /// The references as a subject: dense forward dynamics, double-double Jacobians, the
+    /// numerical linearization of the dense vector field; with `fault`, `xdd[0]` is off by
+    /// `1e-6 g` wherever `x[0] > 0`.
+    struct Reference {
+        n: usize,
+        fault: bool,
+    }
+
+    fn row_major(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
+        (0..m.nrows())
+            .flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)]))
+            .collect()
+    }
+
+    impl Subject for Reference {
+        fn links(&self) -> usize {
+            self.n
+        }
+        fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
+            let mut a = dense::forward_dynamics(p, s, u)
+                .map(|a| flat_out(&a))
+                .map_err(|e| e.to_string())?;
+            if self.fault && s.x[0] > 0.0 {
+                a[0] += 1e-6 * p.g;
+            }
+            Ok(a)
+        }
+        fn jacobians(
+            &self,
+            p: &Params,
+            s: &State,
+            u: &Input,
+        ) -> Result<(Vec<f64>, Vec<f64>), String> {
+            let (js, ju) = hp::jacobians(p, s, u).map_err(|e| e.to_string())?;
+            Ok((row_major(&js.value), row_major(&ju.value)))
+        }
+        fn linearize(
+            &self,
+            p: &Params,
+            s: &State,
+            u: &Input,
+        ) -> Result<(Vec<f64>, Vec<f64>), String> {
+            let model = |s: &State, u: &Input| {
+                dense::forward_dynamics(p, s, u).map_err(|_| ChartError::NonFinite {
+                    coordinate: None,
+                    output: 0,
+                })
+            };
+            let (a, b) = numdiff::linearization(model, s, u, &numdiff::Options::default())
+                .map_err(|e| e.to_string())?;
+            Ok((row_major(&a.value), row_major(&b.value)))
+        }
+    }
+
+    fn row<'a>(run: &'a SuiteRun, function: &str) -> &'a CheckRow {
+        run.rows
+            .iter()
+            .find(|r| r.function == function)
+            .unwrap_or_else(|| panic!("no row {function}"))
+    }
+
+    #[test]
+    fn every_seed_adds_its_cases_and_repeated_seeds_count_once() {
+        let suite = Suite::new(2, 8, &[1, 2, 1]);
+        assert_eq!(suite.seeds(), &[1, 2]);
+        let run = suite.run(&Reference { n: 2, fault: false });
+        let cases = |f: &str| row(&run, f).cases;
+        assert_eq!(cases("forward_dynamics"), 16);
+        for f in [
+            "jacobians",
+            "jacobians (near-folded)",
+            "linearize",
+            "energy (f = 0, M = 0)",
+            "constraints (f = 0, M = 0)",
+        ] {
+            assert_eq!(cases(f), 2 * MIN_COSTLY_CASES, "{f}");
+        }
+        assert_eq!(cases("proposition 2"), 1 + 2 * MIN_COSTLY_CASES);
+        // The first seed's cases are those of a suite of that seed alone.
+        let alone = Suite::new(2, 8, &[1]);
+        assert_eq!(alone.sample[..], suite.sample[..8]);
+        assert_eq!(alone.folded[..], suite.folded[..MIN_COSTLY_CASES]);
+        // The reference passes, so there is no failing case to keep.
+        for r in &run.rows {
+            assert!(r.passed, "{r:?}");
+        }
+        assert!(suite
+            .failing_cases(&Reference { n: 2, fault: false }, &run)
+            .is_empty());
+    }
+
+    #[test]
+    fn every_failing_case_is_returned_as_case_json() {
+        let (n, subject) = (2, Reference { n: 2, fault: true });
+        let suite = Suite::new(n, 24, &[5]);
+        let run = suite.run(&subject);
+        assert!(!row(&run, "forward_dynamics").passed);
+        let failing = suite.failing_cases(&subject, &run);
+        let dynamics: Vec<&FailingCase> = failing
+            .iter()
+            .filter(|f| f.function == "forward_dynamics")
+            .collect();
+        let expected: Vec<CaseJson> = suite
+            .sample
+            .iter()
+            .filter(|(_, s, _)| s.x[0] > 0.0)
+            .map(|(p, s, u)| {
+                Case {
+                    params: p.clone(),
+                    state: s.clone(),
+                    input: *u,
+                }
+                .to_json()
+            })
+            .collect();
+        assert!(!expected.is_empty());
+        let got: Vec<CaseJson> = dynamics.iter().map(|f| f.case.clone()).collect();
+        assert_eq!(got, expected);
+        for f in &failing {
+            assert_eq!(f.n, n);
+            assert!(!f.what.is_empty());
+            // What `quadcable eval` reads.
+            let text = serde_json::to_string_pretty(&f.case).expect("serializable");
+            let doc = parse_case_document(&text).expect("a valid case file");
+            assert_eq!(doc.cases().len(), 1);
+        }
+        // Only failed rows are rerun: the Jacobians pass and contribute nothing.
+        assert!(row(&run, "jacobians").passed);
+        assert!(failing.iter().all(|f| !f.function.starts_with("jacobians")));
+        // The row's own first failure gives the first failing case.
+        let first = FailingCase::of_row(row(&run, "forward_dynamics")).expect("a case");
+        assert_eq!(first.case, expected[0]);
+        assert_eq!(first.file_name(0), "forward-dynamics-n2-0.json");
+    }
+
+    #[test]
+    fn file_names_are_plain() {
+        let case = |function: &str| FailingCase {
+            function: function.to_string(),
+            n: 5,
+            what: String::new(),
+            case: Suite::new(5, 1, &[1]).drawn(Part::Dynamics, 0),
+        };
+        assert_eq!(
+            case("jacobians (near-folded)").file_name(3),
+            "jacobians-near-folded-n5-3.json"
+        );
+        assert_eq!(
+            case("energy (f = 0, M = 0)").file_name(0),
+            "energy-f-0-m-0-n5-0.json"
+        );
+        assert_eq!(
+            case("proposition 2").file_name(1),
+            "proposition-2-n5-1.json"
+        );
+    }
 }

@@ -11,11 +11,10 @@
 //! (docs/paper-notes.md).
 
 use crate::common;
-use crate::common::hp::newton_euler_dd_opt;
 use crate::common::{random_case, scaled_errors, Errors, Rng, Shape};
 use proptest::prelude::*;
 use quadcable_verify::case::validate;
-use quadcable_verify::{dense, newton_euler, strategies, Accel, Input, Params, State};
+use quadcable_verify::{dense, hp, newton_euler, strategies, Accel, Input, Params, State};
 
 /// Required agreement between the formulations.
 const TOL: f64 = 1e-11;
@@ -51,7 +50,7 @@ fn sweep(seed: u64, cases: usize, n_of: impl Fn(&mut Rng) -> usize, shape: Shape
         let (a, b) = both(&p, &s, &u);
         out.agreement.merge(&scaled_errors(&p, &s, &u, &a, &b));
         // Truth: Newton-Euler in double-double at the state projected onto the manifold.
-        let t = newton_euler_dd_opt(&p, &s, &u, a.omega_dot_body, true);
+        let t = hp::forward_dynamics(&p, &s, &u);
         out.dense_truth.merge(&scaled_errors(&p, &s, &u, &t, &a));
         out.ne_truth.merge(&scaled_errors(&p, &s, &u, &t, &b));
     }

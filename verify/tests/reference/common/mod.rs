@@ -264,5 +264,3 @@ pub fn scaled_errors(p: &Params, s: &State, u: &Input, a: &Accel, b: &Accel) -> 
     }
     e
 }
-
-pub mod hp;
