@@ -2,7 +2,9 @@
 //! committed generated modules (or a freshly traced `N`) and prints the table a user reads before
 //! flashing regenerated code.
 
-use quadcable_verify::checks::{run_all, CheckRow, Subject};
+use std::path::{Path, PathBuf};
+
+use quadcable_verify::checks::{CheckRow, FailingCase, Subject, Suite};
 
 /// Arguments of `quadcable verify`.
 #[derive(clap::Args, Debug)]
@@ -11,13 +13,25 @@ pub struct VerifyArgs {
     /// interpreted.
     #[arg(long)]
     links: Option<usize>,
-    /// Random cases for the forward dynamics (an eighth of them, at least 2, for the costlier
-    /// Jacobian, linearization and energy checks).
+    /// Random cases for the forward dynamics, per seed (a quarter of them, at least 16, for the
+    /// costlier Proposition 2, Jacobian, near-folded Jacobian, linearization and energy checks).
     #[arg(long, default_value_t = 64)]
     cases: usize,
-    /// Seed of the case generator.
+    /// Seed of the case generator: the fixed seed, which every check draws its cases from, the
+    /// same in every run unless given.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// A second seed the checks of the dynamics (forward dynamics to energy) also draw as many
+    /// cases from; without it one is drawn from the clock. Both seeds are printed on stderr:
+    /// `--seed S --random-seed R` reruns a run exactly.
+    #[arg(long, value_name = "R")]
+    random_seed: Option<u64>,
+    /// Folder every failing case is written to, one case-JSON file each
+    /// (`<function>-n<n>-<k>.json`, read by `quadcable eval`); default `target/verify-failures`
+    /// of the workspace when cargo runs quadcable, else `quadcable-verify-failures` in the
+    /// current folder. Nothing is written when every check passes.
+    #[arg(long, value_name = "DIR")]
+    failures: Option<PathBuf>,
     /// Print one JSON object per row instead of a table.
     #[arg(long)]
     json: bool,
@@ -61,12 +75,28 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             })
             .collect(),
     };
+    let random_seed = args.random_seed.unwrap_or_else(clock_seed);
+    let seeds = [args.seed, random_seed];
+    eprintln!(
+        "seeds: {} (fixed) and {random_seed} ({}); rerun with --seed {} --random-seed {random_seed}",
+        args.seed,
+        if args.random_seed.is_some() {
+            "given"
+        } else {
+            "drawn from the clock"
+        },
+        args.seed
+    );
     let mut rows: Vec<CheckRow> = Vec::new();
+    let mut failing: Vec<FailingCase> = Vec::new();
     for (subject, how) in &subjects {
         if !args.json {
             eprintln!("checking n = {} ({how}) ...", subject.links());
         }
-        rows.extend(run_all(subject.as_ref(), args.cases, args.seed));
+        let suite = Suite::new(subject.links(), args.cases, &seeds);
+        let run = suite.run(subject.as_ref());
+        failing.extend(suite.failing_cases(subject.as_ref(), &run));
+        rows.extend(run.rows);
     }
     if args.links.is_none_or(|n| n == 5) {
         if !args.json {
@@ -89,6 +119,22 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
     if failed.is_empty() {
         Ok(())
     } else {
+        let dir = args.failures.clone().unwrap_or_else(default_failures_dir);
+        match keep_failures(&dir, &with_first_failures(failing, &rows)) {
+            Ok(files) if files.is_empty() => {
+                eprintln!("no failing row names a case to keep");
+            }
+            Ok(files) => {
+                eprintln!(
+                    "kept {} failing case(s) as case JSON (quadcable eval FILE reads one):",
+                    files.len()
+                );
+                for f in &files {
+                    eprintln!("  {}", f.display());
+                }
+            }
+            Err(e) => eprintln!("could not keep the failing cases in {}: {e}", dir.display()),
+        }
         for r in &failed {
             eprintln!(
                 "FAIL {} (n = {}): {}",
@@ -99,6 +145,68 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         Err(format!("{} of {} checks failed", failed.len(), rows.len()).into())
     }
+}
+
+/// A seed from the clock (nanoseconds since the epoch through the splitmix64 finalizer, 32 bits
+/// so that it is short to type).
+fn clock_seed() -> u64 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let mut z = nanos.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    (z ^ (z >> 31)) >> 32
+}
+
+/// The folder failing cases are kept in by default: `target/verify-failures` of the workspace
+/// when cargo runs this binary (it sets `CARGO_PKG_NAME` and `CARGO_MANIFEST_DIR`), else
+/// `quadcable-verify-failures` in the current folder.
+fn default_failures_dir() -> PathBuf {
+    let ours = std::env::var_os("CARGO_PKG_NAME").is_some_and(|p| p == env!("CARGO_PKG_NAME"));
+    match std::env::var_os("CARGO_MANIFEST_DIR") {
+        Some(dir) if ours => match Path::new(&dir).parent() {
+            Some(root) => root.join("target").join("verify-failures"),
+            None => PathBuf::from("quadcable-verify-failures"),
+        },
+        _ => PathBuf::from("quadcable-verify-failures"),
+    }
+}
+
+/// `failing` (every failing case of the suites' rows) completed by the first failing case of
+/// each other failed row that names one (rows outside the suites keep only their first).
+fn with_first_failures(mut failing: Vec<FailingCase>, rows: &[CheckRow]) -> Vec<FailingCase> {
+    for r in rows.iter().filter(|r| !r.passed) {
+        if !failing
+            .iter()
+            .any(|f| f.function == r.function && f.n == r.n)
+        {
+            failing.extend(FailingCase::of_row(r));
+        }
+    }
+    failing
+}
+
+/// Writes each failing case to `dir` as `<function>-n<n>-<k>.json` (`k` counts the cases of
+/// one row from 0; an older file of the same name is replaced) and returns the paths; creates
+/// `dir` only when there is something to write.
+fn keep_failures(dir: &Path, failing: &[FailingCase]) -> std::io::Result<Vec<PathBuf>> {
+    let mut files = Vec::with_capacity(failing.len());
+    for (i, f) in failing.iter().enumerate() {
+        if i == 0 {
+            std::fs::create_dir_all(dir)?;
+        }
+        let k = failing[..i]
+            .iter()
+            .filter(|g| g.function == f.function && g.n == f.n)
+            .count();
+        let path = dir.join(f.file_name(k));
+        let mut text = serde_json::to_string_pretty(&f.case).map_err(std::io::Error::other)?;
+        text.push('\n');
+        std::fs::write(&path, text)?;
+        files.push(path);
+    }
+    Ok(files)
 }
 
 fn print_table(rows: &[CheckRow]) {
@@ -118,5 +226,115 @@ fn print_table(rows: &[CheckRow]) {
             if r.passed { "pass" } else { "FAIL" },
             r.metric
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::subjects::Generated;
+    use clap::Parser;
+    use quadcable_verify::case::parse_case_document;
+    use quadcable_verify::{Input, Params, State};
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: VerifyArgs,
+    }
+
+    /// The compiled module with `xdd[0]` off by `1e-6 g` wherever `x[0] > 0`.
+    struct Off(Generated);
+
+    impl Subject for Off {
+        fn links(&self) -> usize {
+            self.0.links()
+        }
+        fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
+            let mut a = self.0.accel(p, s, u)?;
+            if s.x[0] > 0.0 {
+                a[0] += 1e-6 * p.g;
+            }
+            Ok(a)
+        }
+        fn jacobians(
+            &self,
+            p: &Params,
+            s: &State,
+            u: &Input,
+        ) -> Result<(Vec<f64>, Vec<f64>), String> {
+            self.0.jacobians(p, s, u)
+        }
+        fn linearize(
+            &self,
+            p: &Params,
+            s: &State,
+            u: &Input,
+        ) -> Result<(Vec<f64>, Vec<f64>), String> {
+            self.0.linearize(p, s, u)
+        }
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!(
+            "quadcable-verify-failures-{}-{name}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    #[test]
+    fn every_failing_case_is_kept_as_a_case_file() {
+        let dir = scratch("failing");
+        let subject = Off(Generated { n: 1 });
+        let suite = Suite::new(1, 16, &[1, 2]);
+        let run = suite.run(&subject);
+        let failing = with_first_failures(suite.failing_cases(&subject, &run), &run.rows);
+        let files = keep_failures(&dir, &failing).expect("written");
+        let dynamics: Vec<&PathBuf> = files
+            .iter()
+            .filter(|f| {
+                f.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with("forward-dynamics-n1-"))
+            })
+            .collect();
+        assert!(dynamics.len() >= 2, "{files:?}");
+        for (k, path) in dynamics.iter().enumerate() {
+            assert_eq!(path, &&dir.join(format!("forward-dynamics-n1-{k}.json")));
+            // What `quadcable eval` reads, and a case the subject gets wrong.
+            let text = std::fs::read_to_string(path).expect("readable");
+            let doc = parse_case_document(&text).expect("a case file");
+            let case = &doc.cases()[0];
+            assert!(case.state.x[0] > 0.0);
+            let reference =
+                quadcable_verify::dense::forward_dynamics(&case.params, &case.state, &case.input)
+                    .expect("reference");
+            let got = subject
+                .accel(&case.params, &case.state, &case.input)
+                .expect("subject");
+            assert!((got[0] - reference.xdd[0]).abs() > 1e-7 * case.params.g);
+        }
+        std::fs::remove_dir_all(&dir).expect("removed");
+    }
+
+    #[test]
+    fn a_passing_run_writes_nothing() {
+        let dir = scratch("passing");
+        let cli = Cli::try_parse_from([
+            "verify",
+            "--links",
+            "1",
+            "--cases",
+            "4",
+            "--random-seed",
+            "2",
+            "--json",
+            "--failures",
+            dir.to_str().expect("utf-8"),
+        ])
+        .expect("arguments");
+        run(cli.args).expect("every check passes");
+        assert!(!dir.exists());
     }
 }
