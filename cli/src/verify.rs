@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use quadcable_verify::checks::{CheckRow, FailingCase, Subject, Suite};
+use quadcable_verify::checks::{is_skipped, CheckRow, FailingCase, Subject, Suite};
 
 /// Arguments of `quadcable verify`.
 #[derive(clap::Args, Debug)]
@@ -97,6 +97,14 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         let run = suite.run(subject.as_ref());
         failing.extend(suite.failing_cases(subject.as_ref(), &run));
         rows.extend(run.rows);
+        if available.contains(&subject.links()) {
+            rows.extend(crate::subjects::entry_point_rows(
+                subject.links(),
+                "f64",
+                args.cases,
+                args.seed,
+            )?);
+        }
     }
     if args.links.is_none_or(|n| n == 5) {
         if !args.json {
@@ -107,6 +115,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             args.cases * 4,
             args.seed,
         ));
+        rows.extend(crate::subjects::f32_rows(args.cases, args.seed)?);
     }
     if args.json {
         for r in &rows {
@@ -116,7 +125,21 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         print_table(&rows);
     }
     let failed: Vec<&CheckRow> = rows.iter().filter(|r| !r.passed).collect();
+    // A row that could not run here (a SIMD path the CPU lacks) is neither a pass nor a failure.
+    let skipped: Vec<&CheckRow> = rows.iter().filter(|r| is_skipped(r)).collect();
+    let mut reasons: Vec<&str> = skipped.iter().map(|r| r.metric).collect();
+    reasons.dedup();
     if failed.is_empty() {
+        eprintln!(
+            "{} of {} checks passed{}",
+            rows.len() - skipped.len(),
+            rows.len(),
+            if skipped.is_empty() {
+                String::new()
+            } else {
+                format!("; {} not run ({})", skipped.len(), reasons.join("; "))
+            }
+        );
         Ok(())
     } else {
         let dir = args.failures.clone().unwrap_or_else(default_failures_dir);
@@ -143,7 +166,13 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
                 r.failure.as_deref().unwrap_or("no case evaluated")
             );
         }
-        Err(format!("{} of {} checks failed", failed.len(), rows.len()).into())
+        Err(format!(
+            "{} of {} checks failed ({} not run)",
+            failed.len(),
+            rows.len(),
+            skipped.len()
+        )
+        .into())
     }
 }
 
@@ -210,20 +239,27 @@ fn keep_failures(dir: &Path, failing: &[FailingCase]) -> std::io::Result<Vec<Pat
 }
 
 fn print_table(rows: &[CheckRow]) {
+    let w = rows.iter().map(|r| r.function.len()).fold(24, usize::max);
     println!(
-        "{:<24} {:>3} {:>6} {:>11} {:>11} {:>9}  verdict  metric",
+        "{:<w$} {:>3} {:>6} {:>11} {:>11} {:>9}  verdict  metric",
         "function", "n", "cases", "max err", "median err", "tolerance"
     );
     for r in rows {
         println!(
-            "{:<24} {:>3} {:>6} {:>11.3e} {:>11.3e} {:>9.1e}  {:<7}  {}",
+            "{:<w$} {:>3} {:>6} {:>11.3e} {:>11.3e} {:>9.1e}  {:<7}  {}",
             r.function,
             r.n,
             r.cases,
             r.max_error,
             r.median_error,
             r.tolerance,
-            if r.passed { "pass" } else { "FAIL" },
+            if is_skipped(r) {
+                "skip"
+            } else if r.passed {
+                "pass"
+            } else {
+                "FAIL"
+            },
             r.metric
         );
     }

@@ -58,7 +58,11 @@
 //! checks::dynamics -> case::flat checks::row checks::subject dense model
 //! checks::jacobians -> case::flat chart checks::row checks::subject dense hp model numdiff
 //! checks::energy   -> ambient chart checks::row checks::subject energy model
-//! checks::f32      -> case::flat checks::row checks::subject dense strategies
+//! checks::f32      -> case::flat checks::row checks::subject dense model strategies
+//! checks::consistency -> checks::row
+//! checks::nonzeros -> checks::consistency checks::row model
+//! checks::batch    -> checks::consistency checks::row checks::subject model
+//! checks::c_abi    -> checks::consistency checks::row model
 //! checks::proposition2 -> chart checks::row checks::subject linear::prop2 model strategies
 //! checks::suite    -> case::json checks::dynamics checks::energy checks::jacobians
 //!                     checks::proposition2 checks::row checks::subject linear::prop2 model

@@ -1,47 +1,25 @@
 //! The committed single-precision module.
 
+use quadcable_verify::checks::{
+    check_f32_jacobians, check_f32_linearization, check_f32_near_folded, CheckRow, JacobiansFn,
+    JacobiansSubject,
+};
 use quadcable_verify::{Input, Params, State};
+
+use super::generated::jacobians_over_nan;
 
 /// The committed single-precision 5-link module, evaluated from `f64` data.
 pub struct GeneratedF32;
 
+type Parts = (
+    quadcable_generated::links5_f32::Model,
+    quadcable_generated::links5_f32::State,
+    quadcable_generated::links5_f32::Input,
+);
+
 impl GeneratedF32 {
-    fn parts(
-        p: &Params,
-        s: &State,
-        u: &Input,
-    ) -> Result<
-        (
-            quadcable_generated::links5_f32::Model,
-            quadcable_generated::links5_f32::State,
-            quadcable_generated::links5_f32::Input,
-        ),
-        String,
-    > {
-        use quadcable_generated::links5_f32 as m;
-        if p.links() != m::LINKS {
-            return Err(format!(
-                "the f32 module has {} links, not {}",
-                m::LINKS,
-                p.links()
-            ));
-        }
-        let v3 = |v: &nalgebra::Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
-        let arr5 = |v: &[f64]| core::array::from_fn(|i| v[i] as f32);
-        let params = m::Params {
-            m: p.m as f32,
-            j: core::array::from_fn(|a| core::array::from_fn(|b| p.j[(a, b)] as f32)),
-            g: p.g as f32,
-            mi: arr5(&p.mi),
-            li: arr5(&p.li),
-        };
-        let model = m::Model::new(&params).map_err(|e| format!("{e:?}"))?;
-        let state = crate::generated_state!(links5_f32, f32, s);
-        let input = m::Input {
-            f: u.f as f32,
-            moment: v3(&u.m),
-        };
-        Ok((model, state, input))
+    fn parts(p: &Params, s: &State, u: &Input) -> Result<Parts, String> {
+        crate::generated_parts!(links5_f32, f32, p, s, u)
     }
 }
 
@@ -68,4 +46,38 @@ impl quadcable_verify::checks::Subject for GeneratedF32 {
         let flat = |m: &[f32]| m.iter().map(|&v| v as f64).collect();
         Ok((flat(l.a.as_flattened()), flat(l.b.as_flattened())))
     }
+}
+
+impl JacobiansSubject for GeneratedF32 {
+    fn links(&self) -> usize {
+        quadcable_generated::links5_f32::LINKS
+    }
+    fn scalar(&self) -> &'static str {
+        "f32"
+    }
+    fn jacobians_over_nan(
+        &self,
+        which: JacobiansFn,
+        p: &Params,
+        s: &State,
+        u: &Input,
+    ) -> Result<(Vec<f64>, Vec<f64>), String> {
+        jacobians_over_nan!(links5_f32, f32, which, p, s, u)
+    }
+}
+
+/// The rows of the committed single-precision module beside its flight-state forward dynamics
+/// (`check_f32_flight`): the forward dynamics at nearly folded states and the Jacobians and the
+/// linearization against the `f64` module `links5` at flight states (`4 * cases` each), then its
+/// entry points checked against one another ([`super::entry_point_rows`], `cases`).
+pub fn f32_rows(cases: usize, seed: u64) -> Result<Vec<CheckRow>, String> {
+    let n = quadcable_generated::links5_f32::LINKS;
+    let reference = super::Generated { n };
+    let mut rows = vec![
+        check_f32_near_folded(&GeneratedF32, 4 * cases, seed),
+        check_f32_jacobians(&GeneratedF32, &reference, 4 * cases, seed),
+        check_f32_linearization(&GeneratedF32, &reference, 4 * cases, seed),
+    ];
+    rows.extend(super::entry_point_rows(n, "f32", cases, seed)?);
+    Ok(rows)
 }

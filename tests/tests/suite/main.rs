@@ -5,6 +5,7 @@
 mod batch;
 mod controller;
 mod controller_vs_reference;
+mod entry_points;
 mod f32_accuracy;
 mod generated_vs_reference;
 mod jacobians;

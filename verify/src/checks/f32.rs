@@ -1,52 +1,158 @@
-//! Single precision against the reference at flight states.
+//! Single precision: the forward dynamics against the reference at flight states and at nearly
+//! folded states (separate bounds), and the Jacobians and the linearization against an `f64`
+//! module's at flight states.
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 use super::row::{case_json, relative, CheckRow, Tally};
-use super::subject::{natural_scales, Subject};
+use super::subject::{natural_scales, near_folded_cases, Subject};
 use crate::case::flat::flat_out;
 use crate::dense;
+use crate::model::{Input, Params, State};
 use crate::strategies;
 
-/// Relative error (natural scales) allowed for single-precision forward dynamics at flight states.
+/// Relative error (natural scales) allowed for single-precision forward dynamics at flight states
+/// ([`strategies::flight_case`]). Measured by `tests/tests/suite/f32_accuracy.rs` (seed 7): over
+/// 2000 cases median 4.4e-7, maximum 1.6e-5; over 100000 cases median 4.3e-7, 99th percentile
+/// 5.4e-6, 99.99th 2.4e-5, maximum 3.7e-5.
 pub const F32_FLIGHT_TOL: f64 = 5e-5;
 
-/// Error distribution of a single-precision subject's forward dynamics against the reference at
-/// flight states ([`strategies::flight_case`]): one row with max and median, tolerance
-/// [`F32_FLIGHT_TOL`], and the 99th percentile in the metric text.
-pub fn check_f32_flight(subject: &dyn Subject, cases: usize, seed: u64) -> CheckRow {
-    let n = subject.links();
+/// Relative error (natural scales) allowed for single-precision forward dynamics at nearly folded
+/// states ([`strategies::near_folded_state`]: each link within 1e-3 to 0.1 rad of folding back on
+/// the one before, [`near_folded_cases`]). The link accelerations are differences of large,
+/// nearly opposite terms there, and `f32` keeps about three digits: over 100000 cases (seed 7)
+/// the error had median 1.3e-5, 99th percentile 2.8e-4 and maximum 2.0e-3; 100000 cases of
+/// another stream of the same strategy reached 1.7e-3 at the 99.99th percentile and 3.5e-3 at
+/// most. The bound is 2.9 times the largest seen.
+pub const F32_NEAR_FOLDED_TOL: f64 = 1e-2;
+
+/// Relative error allowed for the single-precision Jacobians against the `f64` module's at flight
+/// states: `|f32 - f64| / max(largest |f64| of the row, natural scale of the output)` over the
+/// state and the input Jacobian (each row of each matrix on its own). An entry is a sum of terms
+/// of the size of the row's largest entries, so that is the scale its rounding error has
+/// (relative to the entry itself, small entries of large rows lose up to 4e-3; relative to the
+/// natural scale alone one case of 100000 reached 5.6e-4). Over 100000 cases (seed 7): median
+/// 5.1e-7, 99th percentile 4.3e-6, 99.99th 2.3e-5, maximum 3.7e-5; the bound is 5.4 times that.
+pub const F32_JACOBIANS_TOL: f64 = 2e-4;
+
+/// Relative error allowed for the single-precision linearization against the `f64` module's at
+/// flight states: `|f32 - f64| / max(largest |f64| of the row, 1)` over `A` and `B` (the scale of
+/// `check_linearization`). Over 100000 cases (seed 7): median 4.8e-7, 99th percentile 3.8e-6,
+/// 99.99th 2.2e-5, maximum 4.4e-5; the bound is 4.5 times that.
+pub const F32_LINEARIZE_TOL: f64 = 2e-4;
+
+/// A deterministic runner for `seed`.
+fn runner(seed: u64) -> TestRunner {
     let mut bytes = [0u8; 32];
     bytes[..8].copy_from_slice(&seed.to_le_bytes());
-    let mut runner = TestRunner::new_with_rng(
+    TestRunner::new_with_rng(
         Config::default(),
         TestRng::from_seed(RngAlgorithm::ChaCha, &bytes),
-    );
-    let strategy = strategies::flight_case(n);
+    )
+}
+
+/// `cases` draws of `strategy` with `seed`.
+fn draw<S>(strategy: S, cases: usize, seed: u64) -> Vec<(Params, State, Input)>
+where
+    S: Strategy<Value = (Params, State, Input)>,
+{
+    let mut runner = runner(seed);
+    (0..cases)
+        .map_while(|_| strategy.new_tree(&mut runner).ok().map(|t| t.current()))
+        .collect()
+}
+
+/// A row of this file with the error of every case (in case order), for measuring the
+/// distribution the tolerances are chosen from.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    /// The row `quadcable verify` prints.
+    pub row: CheckRow,
+    /// The error of each case that was evaluated (the row's metric).
+    pub errors: Vec<f64>,
+}
+
+impl Measured {
+    /// The `q`-quantile (`0 <= q <= 1`) of the errors, the smallest error that at least a
+    /// fraction `q` of the cases do not exceed (NaN first: sorted by total order); 0 without case.
+    pub fn quantile(&self, q: f64) -> f64 {
+        let mut e = self.errors.clone();
+        e.sort_by(f64::total_cmp);
+        let k = ((q * e.len() as f64).ceil() as usize).clamp(1, e.len().max(1)) - 1;
+        e.get(k).copied().unwrap_or(0.0)
+    }
+}
+
+/// What a single-precision row compares.
+#[derive(Clone, Copy)]
+pub enum F32Check<'a> {
+    /// Forward dynamics against the reference at flight states ([`F32_FLIGHT_TOL`]).
+    Flight,
+    /// Forward dynamics against the reference at nearly folded states ([`F32_NEAR_FOLDED_TOL`]).
+    NearFolded,
+    /// Jacobians against an `f64` module's at flight states ([`F32_JACOBIANS_TOL`]).
+    Jacobians(&'a dyn Subject),
+    /// The linearization against an `f64` module's at flight states ([`F32_LINEARIZE_TOL`]).
+    Linearize(&'a dyn Subject),
+}
+
+/// Runs `check` on `cases` cases drawn with `seed`: the row and every case's error.
+pub fn measure_f32(check: F32Check, subject: &dyn Subject, cases: usize, seed: u64) -> Measured {
+    let n = subject.links();
+    match check {
+        F32Check::Flight => forward_row(
+            subject,
+            &draw(strategies::flight_case(n), cases, seed),
+            "forward_dynamics (f32)",
+            F32_FLIGHT_TOL,
+            "|gen - ref| / max(|ref|, natural scale), flight states",
+        ),
+        F32Check::NearFolded => forward_row(
+            subject,
+            &near_folded_cases(n, cases, seed),
+            "forward_dynamics (f32, near-folded)",
+            F32_NEAR_FOLDED_TOL,
+            "|gen - ref| / max(|ref|, natural scale), near-folded states",
+        ),
+        F32Check::Jacobians(reference) => {
+            derivative_row(subject, reference, Derivative::Jacobians, cases, seed)
+        }
+        F32Check::Linearize(reference) => {
+            derivative_row(subject, reference, Derivative::Linearize, cases, seed)
+        }
+    }
+}
+
+/// The forward dynamics of `subject` against the reference on `cases`.
+fn forward_row(
+    subject: &dyn Subject,
+    cases: &[(Params, State, Input)],
+    function: &str,
+    tol: f64,
+    metric: &'static str,
+) -> Measured {
     let mut tally = Tally::new();
-    for _ in 0..cases {
-        let Ok(tree) = strategy.new_tree(&mut runner) else {
-            break;
-        };
-        let (p, s, u) = tree.current();
-        let reference = match dense::forward_dynamics(&p, &s, &u) {
+    let mut errors = Vec::with_capacity(cases.len());
+    for (p, s, u) in cases {
+        let reference = match dense::forward_dynamics(p, s, u) {
             Ok(a) => flat_out(&a),
             Err(e) => {
                 tally.error(format!("reference failed: {e}"));
                 continue;
             }
         };
-        match subject.accel(&p, &s, &u) {
+        match subject.accel(p, s, u) {
             Ok(got) if got.len() == reference.len() => {
-                let scales = natural_scales(&p);
+                let scales = natural_scales(p);
                 let (err, row) = relative(&got, &reference, &scales, 0..got.len());
-                tally.record(err, F32_FLIGHT_TOL, || {
+                errors.push(err);
+                tally.record(err, tol, || {
                     format!(
                         "row {row}: {} vs {}; case {}",
                         got[row],
                         reference[row],
-                        case_json(&p, &s, &u)
+                        case_json(p, s, u)
                     )
                 });
             }
@@ -54,10 +160,158 @@ pub fn check_f32_flight(subject: &dyn Subject, cases: usize, seed: u64) -> Check
             Err(e) => tally.error(e),
         }
     }
-    tally.row(
-        "forward_dynamics (f32)",
-        n,
-        F32_FLIGHT_TOL,
-        "|gen - ref| / max(|ref|, natural scale), flight states",
-    )
+    Measured {
+        row: tally.row(function, subject.links(), tol, metric),
+        errors,
+    }
+}
+
+/// Error distribution of a single-precision subject's forward dynamics against the reference at
+/// flight states ([`strategies::flight_case`]): one row with max and median, tolerance
+/// [`F32_FLIGHT_TOL`].
+pub fn check_f32_flight(subject: &dyn Subject, cases: usize, seed: u64) -> CheckRow {
+    measure_f32(F32Check::Flight, subject, cases, seed).row
+}
+
+/// The same at nearly folded states ([`strategies::near_folded_state`]), tolerance
+/// [`F32_NEAR_FOLDED_TOL`].
+pub fn check_f32_near_folded(subject: &dyn Subject, cases: usize, seed: u64) -> CheckRow {
+    measure_f32(F32Check::NearFolded, subject, cases, seed).row
+}
+
+/// Worst `|got - want| / max(|want|, scales[row])` over a row-major matrix with `cols` columns,
+/// with its entry.
+fn worst_entry(got: &[f64], want: &[f64], cols: usize, scales: &[f64]) -> (f64, usize) {
+    got.iter()
+        .zip(want)
+        .enumerate()
+        .map(|(i, (g, w))| ((g - w).abs() / w.abs().max(scales[i / cols]), i))
+        .fold(
+            (0.0, 0),
+            |acc, e| if e.0.is_nan() || e.0 > acc.0 { e } else { acc },
+        )
+}
+
+/// Which derivative two subjects are compared on.
+#[derive(Clone, Copy)]
+enum Derivative {
+    Jacobians,
+    Linearize,
+}
+
+/// `subject` (single precision) against `reference` (an `f64` module) on `what` at flight states.
+fn derivative_row(
+    subject: &dyn Subject,
+    reference: &dyn Subject,
+    what: Derivative,
+    cases: usize,
+    seed: u64,
+) -> Measured {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    let mut errors = Vec::new();
+    let tol = match what {
+        Derivative::Jacobians => F32_JACOBIANS_TOL,
+        Derivative::Linearize => F32_LINEARIZE_TOL,
+    };
+    if reference.links() != n {
+        tally.error(format!(
+            "the reference has {} links, the subject {n}",
+            reference.links()
+        ));
+    }
+    for (p, s, u) in draw(strategies::flight_case(n), cases, seed) {
+        let call = |m: &dyn Subject| match what {
+            Derivative::Jacobians => m.jacobians(&p, &s, &u),
+            Derivative::Linearize => m.linearize(&p, &s, &u),
+        };
+        let ((gs, gi), (ws, wi)) = match (call(subject), call(reference)) {
+            (Ok(g), Ok(w))
+                if g.0.len() == w.0.len() && g.1.len() == w.1.len() && !w.1.is_empty() =>
+            {
+                (g, w)
+            }
+            (Ok(_), Ok(_)) => {
+                tally.error("subject and reference differ in size".to_string());
+                continue;
+            }
+            (Err(e), _) => {
+                tally.error(format!("subject failed: {e}"));
+                continue;
+            }
+            (_, Err(e)) => {
+                tally.error(format!("reference failed: {e}"));
+                continue;
+            }
+        };
+        let rows = wi.len() / 4;
+        let cols = ws.len() / rows;
+        // The largest |f64 entry| of each row, at least the row's floor: the natural scale of
+        // the output for the Jacobians, 1 for the linearization (as in `check_linearization`).
+        let floors = match what {
+            Derivative::Jacobians => natural_scales(&p),
+            Derivative::Linearize => vec![1.0; rows],
+        };
+        let row_max = |m: &[f64], c: usize| -> Vec<f64> {
+            m.chunks(c)
+                .zip(&floors)
+                .map(|(r, &floor)| r.iter().fold(floor, |a, v| a.max(v.abs())))
+                .collect()
+        };
+        let (scales_s, scales_i) = (row_max(&ws, cols), row_max(&wi, 4));
+        let a = worst_entry(&gs, &ws, cols, &scales_s);
+        let b = worst_entry(&gi, &wi, 4, &scales_i);
+        let (err, name, i, c, g, w) = if a.0.is_nan() || a.0 >= b.0 {
+            (a.0, "state", a.1, cols, gs[a.1], ws[a.1])
+        } else {
+            (b.0, "input", b.1, 4, gi[b.1], wi[b.1])
+        };
+        errors.push(err);
+        tally.record(err, tol, || {
+            format!(
+                "{name}[{}][{}]: f32 {g:e} vs f64 {w:e}; case {}",
+                i / c,
+                i % c,
+                case_json(&p, &s, &u)
+            )
+        });
+    }
+    let row = match what {
+        Derivative::Jacobians => tally.row(
+            "jacobians (f32)",
+            n,
+            tol,
+            "|f32 - f64| / max(row max |f64|, natural scale), flight states",
+        ),
+        Derivative::Linearize => tally.row(
+            "linearize (f32)",
+            n,
+            tol,
+            "|f32 - f64| / max(row max |f64|, 1), flight states",
+        ),
+    };
+    Measured { row, errors }
+}
+
+/// The Jacobians of a single-precision subject against those of `reference`, an `f64` module with
+/// the same link count (itself checked against numerical derivatives of the reference by
+/// [`super::jacobians::check_jacobians`]), at flight states; tolerance [`F32_JACOBIANS_TOL`].
+pub fn check_f32_jacobians(
+    subject: &dyn Subject,
+    reference: &dyn Subject,
+    cases: usize,
+    seed: u64,
+) -> CheckRow {
+    measure_f32(F32Check::Jacobians(reference), subject, cases, seed).row
+}
+
+/// The linearization of a single-precision subject against that of `reference` (an `f64` module)
+/// at flight states; tolerance [`F32_LINEARIZE_TOL`].
+pub fn check_f32_linearization(
+    subject: &dyn Subject,
+    reference: &dyn Subject,
+    cases: usize,
+    seed: u64,
+) -> CheckRow {
+    measure_f32(F32Check::Linearize(reference), subject, cases, seed).row
 }

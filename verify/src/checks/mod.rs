@@ -8,27 +8,45 @@
 //! - [`subject`]: what is checked ([`Subject`]), the natural scales, the case sets;
 //! - [`row`]: what a check returns ([`CheckRow`]) and the tally that builds it;
 //! - one file a check: [`dynamics`] (forward dynamics, tensions), [`jacobians`] (Jacobians,
-//!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`];
+//!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`]
+//!   (single precision at flight and nearly folded states, its Jacobians and linearization
+//!   against `f64`);
+//! - the checks of a module's entry points against one another, each with its own subject trait:
+//!   [`nonzeros`] (`jacobians_nonzeros` against `jacobians`), [`batch`] (every batch path against
+//!   the single state), [`c_abi`] (the C ABI against the Rust API), and what they share,
+//!   [`consistency`] (bitwise comparison, skipped rows);
 //! - [`suite`]: the checks of the dynamics together ([`Suite`]: case sets from several seeds,
 //!   and every failing case of a run as case JSON).
 //!
 //! Every public item is re-exported here.
 
+pub mod batch;
+pub mod c_abi;
+pub mod consistency;
 pub mod dynamics;
 pub mod energy;
 pub mod f32;
 pub mod jacobians;
+pub mod nonzeros;
 pub mod proposition2;
 pub mod row;
 pub mod subject;
 pub mod suite;
 
+pub use batch::{check_batch, BatchPath, BatchSubject, FUSED_BATCH_EPSILONS};
+pub use c_abi::{check_c_abi, AbiValues, CAbiSubject};
+pub use consistency::{is_skipped, skipped_row};
 pub use dynamics::{check_forward_dynamics, DYNAMICS_TOL};
 pub use energy::{check_energy, CONSTRAINT_TOL, ENERGY_TOL};
-pub use f32::{check_f32_flight, F32_FLIGHT_TOL};
+pub use f32::{
+    check_f32_flight, check_f32_jacobians, check_f32_linearization, check_f32_near_folded,
+    measure_f32, F32Check, Measured, F32_FLIGHT_TOL, F32_JACOBIANS_TOL, F32_LINEARIZE_TOL,
+    F32_NEAR_FOLDED_TOL,
+};
 pub use jacobians::{
     check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
 };
+pub use nonzeros::{check_jacobians_nonzeros, JacobiansFn, JacobiansSubject};
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
 pub use row::CheckRow;
 pub use subject::{natural_scales, near_folded_cases, sample_cases, Subject};
