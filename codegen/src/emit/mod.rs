@@ -7,11 +7,12 @@
 //! `J^-1`) are hoisted into `Model::new`, computed once per parameter set; everything else is
 //! emitted as SSA `let` bindings, with single-use short expressions inlined.
 //!
-//! Layout: this driver; [`schedule`](self) (which nodes a body needs, bound or inlined, where
-//! outputs are stored) with `order` (statement orders); `text` (splices and wrapping); `api` (the
-//! fixed types), `params` (`Model::new`), `functions` (the entry points on one state), `paired`
-//! (the `Pair` columns), `batch` (the batch bodies and entry points), `runtime` (where a module
-//! finds the hand-written lane types of `runtime/`), `header`.
+//! Layout: this driver (and [`FnKind`], the functions a module has); `schedule` (which nodes a
+//! body needs, bound or inlined, where outputs are stored) with `order` (statement orders);
+//! `text` (splices, wrapping, newlines); `api` (the fixed types), `params` (`Model::new`),
+//! `functions` (the entry points on one state), `paired` (the `Pair` columns), `batch` (the batch
+//! bodies and entry points), `runtime` (where a module finds the hand-written lane types of
+//! `runtime/`), `header` (and [`Origin`]).
 
 mod api;
 mod batch;
