@@ -105,6 +105,13 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
                 args.seed,
             )?);
         }
+        if available.contains(&subject.links()) {
+            rows.extend(crate::subjects::control_rows(
+                subject.links(),
+                args.cases,
+                args.seed,
+            ));
+        }
     }
     if args.links.is_none_or(|n| n == 5) {
         if !args.json {
@@ -116,6 +123,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             args.seed,
         ));
         rows.extend(crate::subjects::f32_rows(args.cases, args.seed)?);
+        rows.extend(crate::subjects::control_rows_f32(args.cases, args.seed));
     }
     if args.json {
         for r in &rows {

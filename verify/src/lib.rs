@@ -55,6 +55,8 @@
 //! hp               -> chart model numdiff
 //! checks::subject  -> model strategies
 //! checks::row      -> case::json model
+//! checks::control  -> ambient chart checks::row control dense linear::feedback linear::prop2 model
+//!                     strategies
 //! checks::dynamics -> case::flat checks::row checks::subject dense model
 //! checks::jacobians -> case::flat chart checks::row checks::subject dense hp model numdiff
 //! checks::energy   -> ambient chart checks::row checks::subject energy model

@@ -1,9 +1,9 @@
 //! The subjects of the checks of `quadcable_verify::checks`: the compiled generated modules
 //! through their flat entry points, the committed `f32` module, and a freshly traced module run by
-//! the generator's interpreter (link counts without a compiled module, seeded faults); the entry
-//! points of each module checked against one another: the batch paths (`batch`), the C ABI
-//! (`capi`, wrappers emitted by `build.rs`), `jacobians_nonzeros` (on `Generated` and
-//! `GeneratedF32`).
+//! the generator's interpreter (link counts without a compiled module, seeded faults); the
+//! compiled controllers for the control check (`control`); the entry points of each module
+//! checked against one another: the batch paths (`batch`), the C ABI (`capi`, wrappers emitted by
+//! `build.rs`), `jacobians_nonzeros` (on `Generated` and `GeneratedF32`).
 
 // The macros `with_f64_module!` and `for_each_module!` over the committed modules, written by
 // build.rs from generated/src/lib.rs (before the modules that use them).
@@ -11,12 +11,16 @@ include!(concat!(env!("OUT_DIR"), "/committed_modules.rs"));
 
 pub mod batch;
 mod capi;
+mod control;
 mod f32;
 mod generated;
 mod interpreted;
 
 pub use batch::GeneratedBatch;
 pub use capi::GeneratedCApi;
+pub use control::{
+    control_case_count, control_rows, control_rows_f32, GeneratedControl, GeneratedControlF32,
+};
 pub use f32::{f32_rows, GeneratedF32};
 pub use generated::{entry_point_rows, generated_accel, generated_jacobians, Generated};
 pub use interpreted::Interpreted;

@@ -3,6 +3,7 @@
 //! the reference model, the generator's interpreter or a law it must satisfy.
 
 mod batch;
+mod control_laws;
 mod controller;
 mod controller_vs_reference;
 mod entry_points;

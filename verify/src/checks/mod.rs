@@ -10,7 +10,8 @@
 //! - one file a check: [`dynamics`] (forward dynamics, tensions), [`jacobians`] (Jacobians,
 //!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`]
 //!   (single precision at flight and nearly folded states, its Jacobians and linearization
-//!   against `f64`);
+//!   against `f64`), [`control`] (the controller against the laws it must satisfy, a
+//!   [`ControlSubject`]);
 //! - the checks of a module's entry points against one another, each with its own subject trait:
 //!   [`nonzeros`] (`jacobians_nonzeros` against `jacobians`), [`batch`] (every batch path against
 //!   the single state), [`c_abi`] (the C ABI against the Rust API), and what they share,
@@ -23,6 +24,7 @@
 pub mod batch;
 pub mod c_abi;
 pub mod consistency;
+pub mod control;
 pub mod dynamics;
 pub mod energy;
 pub mod f32;
@@ -36,6 +38,10 @@ pub mod suite;
 pub use batch::{check_batch, BatchPath, BatchSubject, FUSED_BATCH_EPSILONS};
 pub use c_abi::{check_c_abi, AbiValues, CAbiSubject};
 pub use consistency::{is_skipped, skipped_row};
+pub use control::{
+    check_control, check_control_cases, check_hover, control_cases, flight_control_cases,
+    hover_cases, Bounds, ControlCase, ControlOutput, ControlStatus, ControlSubject,
+};
 pub use dynamics::{check_forward_dynamics, DYNAMICS_TOL};
 pub use energy::{check_energy, CONSTRAINT_TOL, ENERGY_TOL};
 pub use f32::{
