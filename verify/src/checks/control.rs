@@ -440,7 +440,7 @@ fn sample(s: &State, out: &ControlOutput) -> [f64; SAMPLE] {
     v
 }
 
-/// First and second derivatives at 0 of the sampled quantities, fourth order.
+/// First and second derivatives at 0 of the sampled quantities (eighth order, [`stencil`]).
 #[derive(Clone, Copy)]
 struct Derivatives {
     d1: [f64; SAMPLE],
@@ -528,7 +528,7 @@ fn numerical(c: &ControlCase, out: &ControlOutput, d: &Derivatives) -> Numerical
     }
 }
 
-/// The scales the errors are measured on, from the fine derivatives.
+/// The scales the errors are measured on, from the numerical derivatives.
 struct Scales {
     /// `|J| (1 rad/s^2 + |Omega_dot| + |d/dt (R^T R_c Omega_c)|) + |k_R e_R| + |k_Omega e_Omega|`.
     moment: f64,
