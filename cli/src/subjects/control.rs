@@ -27,7 +27,8 @@ fn status(code: f64) -> ControlStatus {
 }
 
 /// The flat output `[f, M(3), status, A(3), A_dot(3), A_ddot(3), R_c (9, rows), Omega_c(3),
-/// Omega_c_dot(3), e_R(3), e_Omega(3)]` as a [`ControlOutput`].
+/// Omega_c_dot(3), e_R(3), e_Omega(3)]` as a [`ControlOutput`] (the layout of `control_flat` and
+/// of the interpreter's `evaluate_control`).
 pub(super) fn decode(out: &[f64; quadcable_generated::CONTROL_LEN]) -> ControlOutput {
     let v = |k: usize| Vector3::new(out[k], out[k + 1], out[k + 2]);
     ControlOutput {
