@@ -8,10 +8,10 @@
 
 use quadcable_codegen::Fault;
 use quadcable_sim::fault::{with_fault, IntegratorFault};
-use quadcable_verify::checks::{run_all, CheckRow};
+use quadcable_verify::checks::{check_control, run_all, CheckRow};
 use serde::Serialize;
 
-use crate::subjects::{simulator_rows, Interpreted};
+use crate::subjects::{control_case_count, simulator_rows, Interpreted};
 
 /// A seeded fault of the generator or of the simulator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -52,7 +52,9 @@ impl Seeded {
         match self {
             Seeded::Generator(fault) => {
                 let subject = Interpreted::with_fault(FAULT_LINKS, fault);
-                run_all(&subject, cases, seed)
+                let mut rows = run_all(&subject, cases, seed);
+                rows.extend(check_control(&subject, control_case_count(cases), seed));
+                rows
             }
             Seeded::Integrator(fault) => with_fault(fault, simulator_rows),
         }

@@ -115,6 +115,10 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     if args.links.is_none_or(|n| n == 5) {
         if !args.json {
+            eprintln!("checking the simulator (n = 5) against an independent reference ...");
+        }
+        rows.extend(crate::subjects::simulator_rows());
+        if !args.json {
             eprintln!("checking n = 5 (f32, compiled) at flight states ...");
         }
         rows.push(quadcable_verify::checks::check_f32_flight(

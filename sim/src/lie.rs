@@ -195,6 +195,15 @@ pub fn dexpinv_all(n: usize, theta: &[f64], k: &mut [f64]) {
     }
 }
 
+/// The body-frame attitude update `R exp(hat(theta))` (or a seeded fault's).
+fn attitude_update(r: &Matrix3<f64>, exp: &Matrix3<f64>) -> Matrix3<f64> {
+    #[cfg(feature = "faults")]
+    if crate::fault::active() == crate::fault::IntegratorFault::LeftAttitudeUpdate {
+        return exp * r;
+    }
+    r * exp
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -216,13 +225,4 @@ mod tests {
         let closed = (1.0 - 0.5 * t * (0.5 * t).cos() / (0.5 * t).sin()) / t2;
         assert!((closed - dexpinv_coefficient(t2 * 0.999_999)).abs() < 1e-9);
     }
-}
-
-/// The body-frame attitude update `R exp(hat(theta))` (or a seeded fault's).
-fn attitude_update(r: &Matrix3<f64>, exp: &Matrix3<f64>) -> Matrix3<f64> {
-    #[cfg(feature = "faults")]
-    if crate::fault::active() == crate::fault::IntegratorFault::LeftAttitudeUpdate {
-        return exp * r;
-    }
-    r * exp
 }

@@ -66,6 +66,7 @@
 //! checks::batch    -> checks::consistency checks::row checks::subject model
 //! checks::c_abi    -> checks::consistency checks::row model
 //! checks::proposition2 -> chart checks::row checks::subject linear::prop2 model strategies
+//! checks::simulator -> ambient chart checks::row dense model
 //! checks::suite    -> case::json checks::dynamics checks::energy checks::jacobians
 //!                     checks::proposition2 checks::row checks::subject linear::prop2 model
 //!                     strategies

@@ -57,3 +57,33 @@ impl quadcable_verify::checks::Subject for Interpreted {
         Ok((e.a, e.b))
     }
 }
+
+impl quadcable_verify::checks::ControlSubject for Interpreted {
+    fn links(&self) -> usize {
+        self.traced.n
+    }
+
+    fn control(
+        &self,
+        p: &Params,
+        gains: &quadcable_verify::linear::Gains,
+        att: &quadcable_verify::linear::AttitudeGains,
+        x_d: &nalgebra::Vector3<f64>,
+        b1d: &nalgebra::Vector3<f64>,
+        s: &State,
+    ) -> Result<quadcable_verify::checks::ControlOutput, String> {
+        let target = [x_d.x, x_d.y, x_d.z, b1d.x, b1d.y, b1d.z];
+        let out = quadcable_codegen::interp::evaluate_control(
+            &self.traced,
+            &flat_params(p),
+            &flat_state(s),
+            &quadcable_verify::control::flat_gains(gains, att),
+            &target,
+        )
+        .map_err(|e| e.to_string())?;
+        let out: [f64; quadcable_generated::CONTROL_LEN] = out
+            .try_into()
+            .map_err(|v: Vec<f64>| format!("{} controller outputs", v.len()))?;
+        Ok(super::control::decode(&out))
+    }
+}

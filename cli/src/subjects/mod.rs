@@ -15,6 +15,7 @@ mod control;
 mod f32;
 mod generated;
 mod interpreted;
+mod simulator;
 
 pub use batch::GeneratedBatch;
 pub use capi::GeneratedCApi;
@@ -25,3 +26,4 @@ pub use f32::{f32_rows, GeneratedF32};
 pub use generated::{entry_point_rows, generated_accel, generated_jacobians, Generated};
 pub use interpreted::Interpreted;
 pub use quadcable_verify::checks::natural_scales;
+pub use simulator::{simulator_rows, SimSubject, SIM_CHECK_DT, SIM_CHECK_T};

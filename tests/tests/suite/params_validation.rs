@@ -88,15 +88,16 @@ fn the_boundaries_are_the_same_everywhere() {
 
 #[test]
 fn random_parameter_sets_get_the_same_verdict() {
-    // Entries of J drawn so that roughly half the sets fail symmetry or definiteness.
-    let entry = -0.4..1.0f64;
-    let asym = prop_oneof![
-        Just(0.0),
-        (-3.0..3.0f64).prop_map(|k| k * INERTIA_SYMMETRY_TOL)
-    ];
-    let sign = prop_oneof![Just(1.0), Just(-1.0), Just(0.0)];
+    // Drawn so that a fair share of the sets is accepted and the rest fails one rule or another:
+    // a positive diagonal with off-diagonal entries large enough for indefinite J, asymmetries
+    // on both sides of the tolerance, masses of either sign, negative g.
+    let diag = 0.2..1.0f64;
+    let off = -0.3..0.3f64;
+    let j_entries = (proptest::array::uniform3(diag), proptest::array::uniform3(off));
+    let asym = prop_oneof![Just(0.0), (-3.0..3.0f64).prop_map(|k| k * INERTIA_SYMMETRY_TOL)];
+    let sign = prop_oneof![3 => Just(1.0), 1 => Just(-1.0), 1 => Just(0.0)];
     let strategy = (
-        proptest::array::uniform3(proptest::array::uniform3(entry)),
+        j_entries.prop_map(|(d, o)| [[d[0], o[0], o[1]], [0.0, d[1], o[2]], [0.0, 0.0, d[2]]]),
         asym,
         (sign.clone(), 0.1..2.0f64),
         (sign, -1.0..10.0f64),

@@ -12,6 +12,7 @@
 //!   (single precision at flight and nearly folded states, its Jacobians and linearization
 //!   against `f64`), [`control`] (the controller against the laws it must satisfy, a
 //!   [`ControlSubject`]);
+//! - [`simulator`]: the simulator against an independent trajectory reference;
 //! - the checks of a module's entry points against one another, each with its own subject trait:
 //!   [`nonzeros`] (`jacobians_nonzeros` against `jacobians`), [`batch`] (every batch path against
 //!   the single state), [`c_abi`] (the C ABI against the Rust API), and what they share,
@@ -32,6 +33,7 @@ pub mod jacobians;
 pub mod nonzeros;
 pub mod proposition2;
 pub mod row;
+pub mod simulator;
 pub mod subject;
 pub mod suite;
 
@@ -55,5 +57,6 @@ pub use jacobians::{
 pub use nonzeros::{check_jacobians_nonzeros, JacobiansFn, JacobiansSubject};
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
 pub use row::CheckRow;
+pub use simulator::{check_simulator, Simulator};
 pub use subject::{natural_scales, near_folded_cases, sample_cases, Subject};
 pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};

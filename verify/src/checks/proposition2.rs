@@ -80,14 +80,32 @@ pub fn check_proposition2(subject: &dyn Subject, params: &[Params]) -> CheckRow 
             }
         }
         let (err, at) = worst;
-        tally.record(err, PROPOSITION2_TOL, || {
-            format!("{at}; params {}", case_json(p, &s, &u))
+        // The closed form inverts `M` in f64: it is itself only good to about (3 + 2n) cond(M) eps
+        // (the forward error bound of the Cholesky solve), which exceeds the tolerance for light
+        // links on a long cable (with random seeds, 2% of runs at n = 8 failed at 1.3e-9 to
+        // 3.5e-9 while the generated code matched the double-double reference to 4e-14). The
+        // allowance grows with the conditioning, never below the tolerance.
+        let size = (3 + 2 * n) as f64;
+        let allowed = PROPOSITION2_TOL.max(16.0 * size * condition(&model) * f64::EPSILON);
+        tally.record(err / allowed, 1.0, || {
+            format!(
+                "{at}: error {err:e}, allowed {allowed:e}; params {}",
+                case_json(p, &s, &u)
+            )
         });
     }
     tally.row(
         "proposition 2",
         n,
-        PROPOSITION2_TOL,
-        "|gen - closed form| / (1 + |closed form|) at hanging equilibria",
+        1.0,
+        "|gen - closed form| / (1 + |closed form|) / max(1e-9, 16 (3+2n) cond(M) eps), at hanging equilibria",
     )
+}
+
+/// The 2-norm condition number of Proposition 2's symmetric positive definite `M`.
+fn condition(model: &Prop2) -> f64 {
+    let k = model.mass.nrows();
+    let m = nalgebra::DMatrix::from_fn(k, k, |r, c| model.mass[(r, c)]);
+    let eig = m.symmetric_eigenvalues();
+    eig.max() / eig.min()
 }
