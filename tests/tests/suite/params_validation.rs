@@ -93,8 +93,14 @@ fn random_parameter_sets_get_the_same_verdict() {
     // on both sides of the tolerance, masses of either sign, negative g.
     let diag = 0.2..1.0f64;
     let off = -0.3..0.3f64;
-    let j_entries = (proptest::array::uniform3(diag), proptest::array::uniform3(off));
-    let asym = prop_oneof![Just(0.0), (-3.0..3.0f64).prop_map(|k| k * INERTIA_SYMMETRY_TOL)];
+    let j_entries = (
+        proptest::array::uniform3(diag),
+        proptest::array::uniform3(off),
+    );
+    let asym = prop_oneof![
+        Just(0.0),
+        (-3.0..3.0f64).prop_map(|k| k * INERTIA_SYMMETRY_TOL)
+    ];
     let sign = prop_oneof![3 => Just(1.0), 1 => Just(-1.0), 1 => Just(0.0)];
     let strategy = (
         j_entries.prop_map(|(d, o)| [[d[0], o[0], o[1]], [0.0, d[1], o[2]], [0.0, 0.0, d[2]]]),

@@ -37,25 +37,42 @@ pub fn check_energy(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> 
             .abs()
             .max(energy::kinetic_energy(p, &s))
             .max(p.g * (p.m + p.mi.iter().sum::<f64>()) * p.li.iter().sum::<f64>());
+        // The same 0.05 s at two steps: the fine run's own integration error is about
+        // |E_coarse - E_fine| / 15 (RK4 is of order 4), so only the drift beyond three times that
+        // estimate is charged to the subject. A subject that does not conserve energy drifts
+        // alike at both steps and keeps its whole drift.
         let (dt, steps) = (1e-4, 500);
+        let mut ends = Vec::new();
         let mut failed = None;
-        for _ in 0..steps {
-            match rk4_step(subject, p, &s, &zero, dt) {
-                Ok(next) => s = next,
-                Err(e) => {
-                    failed = Some(e);
-                    break;
+        for refine in [1, 2] {
+            let mut y = s.clone();
+            for _ in 0..steps * refine {
+                match rk4_step(subject, p, &y, &zero, dt / refine as f64) {
+                    Ok(next) => y = next,
+                    Err(e) => {
+                        failed = Some(e);
+                        break;
+                    }
                 }
             }
+            ends.push(y);
         }
         if let Some(e) = failed {
             tally.error(format!("subject failed along the trajectory: {e}"));
             continue;
         }
-        let drift = (energy::total_energy(p, &s) - e0).abs() / scale;
-        tally.record(drift, ENERGY_TOL, || {
+        let (e_coarse, e_fine) = (
+            energy::total_energy(p, &ends[0]),
+            energy::total_energy(p, &ends[1]),
+        );
+        let s = ends.swap_remove(1);
+        let estimate = (e_coarse - e_fine).abs() / 15.0 / scale;
+        let drift = (e_fine - e0).abs() / scale;
+        let excess = (drift - 3.0 * estimate).max(0.0);
+        tally.record(excess, ENERGY_TOL, || {
             format!(
-                "energy drift {drift:e} over {} s; initial case {}",
+                "energy drift {drift:e} over {} s, integration error estimate {estimate:e}; \
+                 initial case {}",
                 dt * steps as f64,
                 case_json(p, s0, &zero)
             )
@@ -83,7 +100,7 @@ pub fn check_energy(subject: &dyn Subject, cases: &[(Params, State, Input)]) -> 
             "energy (f = 0, M = 0)",
             n,
             ENERGY_TOL,
-            "|E(t) - E(0)| / energy scale, t = 0.05 s",
+            "(|E(t) - E(0)| - 3 RK4 error est.) / energy scale, t = 0.05 s",
         ),
         constraints.row(
             "constraints (f = 0, M = 0)",
