@@ -3,8 +3,13 @@
 //!
 //! Layout: [`expr`] (graph, folding, the tracing scalar [`Sym`]), [`diff`] (symbolic forward-mode
 //! differentiation), [`scalar`] (the [`Scalar`] trait), [`model`] (the one source of the
-//! algorithm), [`system`] (traces dynamics, Jacobians and linearization), [`emit`] (Rust code),
-//! [`crate_lib`] (the `generated` crate's `lib.rs`).
+//! algorithm), [`control`] (the paper's controller, written once), [`system`] (traces dynamics,
+//! Jacobians, linearization and controller), [`emit`] (the Rust emitter: driver, scheduling,
+//! text, API items, batch bodies, header, and the hand-written runtime in `emit/runtime/`),
+//! [`crate_lib`] (the `generated` crate's `lib.rs`, `flat.rs` and `runtime/`), [`c_abi`] (the
+//! `extern "C"` wrappers and header), [`interp`] (an interpreter of traces, for the checks). The
+//! parameter rule of `--bake` is `quadcable-params`'s. Seeded faults (`Fault`,
+//! `system::trace_with_fault`) exist only with the `faults` feature, which only the checks enable.
 //!
 //! Use from a `build.rs`:
 //! ```no_run
