@@ -15,6 +15,7 @@
 //! the algebra at `Y0`; first-same-as-last, so an accepted step costs six evaluations).
 
 use nalgebra::{Matrix3, Vector3};
+use quadcable_verify::ambient::axpy;
 use quadcable_verify::chart::hat;
 use quadcable_verify::{Accel, State};
 
@@ -268,22 +269,6 @@ fn ambient_rate(s: &State, a: &Accel) -> State {
         omega_body: a.omega_dot_body,
         q: s.q.iter().zip(&s.omega).map(|(q, w)| w.cross(q)).collect(),
         omega: a.omega_dot.clone(),
-    }
-}
-
-fn axpy(s: &State, h: f64, d: &State) -> State {
-    State {
-        x: s.x + d.x * h,
-        v: s.v + d.v * h,
-        r: s.r + d.r * h,
-        omega_body: s.omega_body + d.omega_body * h,
-        q: s.q.iter().zip(&d.q).map(|(a, b)| a + b * h).collect(),
-        omega: s
-            .omega
-            .iter()
-            .zip(&d.omega)
-            .map(|(a, b)| a + b * h)
-            .collect(),
     }
 }
 
