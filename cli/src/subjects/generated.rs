@@ -124,6 +124,27 @@ pub fn generated_jacobians(
     Ok((js, ju))
 }
 
+/// Generated linearized error dynamics `(A, B)`, row-major.
+pub fn generated_linearization(
+    p: &Params,
+    s: &State,
+    u: &Input,
+) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let n = p.links();
+    let d = quadcable_generated::tangent_len(n);
+    let (mut a, mut b) = (vec![0.0; d * d], vec![0.0; d * 4]);
+    quadcable_generated::linearize_flat(
+        n,
+        &flat_params(p),
+        &flat_state(s),
+        &flat_input(u),
+        &mut a,
+        &mut b,
+    )
+    .map_err(|e| format!("{e:?}"))?;
+    Ok((a, b))
+}
+
 /// The compiled generated module for `n` links, through the flat entry points.
 pub struct Generated {
     /// Number of links.
@@ -141,19 +162,7 @@ impl quadcable_verify::checks::Subject for Generated {
         generated_jacobians(p, s, u)
     }
     fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
-        let n = p.links();
-        let d = quadcable_generated::tangent_len(n);
-        let (mut a, mut b) = (vec![0.0; d * d], vec![0.0; d * 4]);
-        quadcable_generated::linearize_flat(
-            n,
-            &flat_params(p),
-            &flat_state(s),
-            &flat_input(u),
-            &mut a,
-            &mut b,
-        )
-        .map_err(|e| format!("{e:?}"))?;
-        Ok((a, b))
+        generated_linearization(p, s, u)
     }
 }
 

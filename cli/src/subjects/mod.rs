@@ -23,7 +23,9 @@ pub use control::{
     control_case_count, control_rows, control_rows_f32, GeneratedControl, GeneratedControlF32,
 };
 pub use f32::{f32_rows, GeneratedF32};
-pub use generated::{entry_point_rows, generated_accel, generated_jacobians, Generated};
+pub use generated::{
+    entry_point_rows, generated_accel, generated_jacobians, generated_linearization, Generated,
+};
 pub use interpreted::Interpreted;
 pub use quadcable_verify::checks::natural_scales;
 pub use simulator::{simulator_rows, SimSubject, SIM_CHECK_DT, SIM_CHECK_T};

@@ -6,7 +6,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use quadcable_cli::subjects::{generated_accel, generated_jacobians, natural_scales};
+use quadcable_cli::subjects::{
+    generated_accel, generated_jacobians, generated_linearization, natural_scales,
+};
 use quadcable_verify::case::{flat_input, flat_params, flat_state, parse_case_document};
 use quadcable_verify::dense;
 
@@ -63,17 +65,8 @@ fn c_vectors(cases: &[PathBuf], out: &Path) -> Result<(), Error> {
                 .map_err(|e| format!("{}: generated code refused it: {e}", where_()))?;
             let (js, ju) = generated_jacobians(p, s, u)
                 .map_err(|e| format!("{}: generated Jacobians failed: {e}", where_()))?;
-            let d = quadcable_generated::tangent_len(n);
-            let (mut a, mut b) = (vec![0.0; d * d], vec![0.0; d * 4]);
-            quadcable_generated::linearize_flat(
-                n,
-                &flat_params(p),
-                &flat_state(s),
-                &flat_input(u),
-                &mut a,
-                &mut b,
-            )
-            .map_err(|e| format!("{}: generated linearization failed: {e:?}", where_()))?;
+            let (a, b) = generated_linearization(p, s, u)
+                .map_err(|e| format!("{}: generated linearization failed: {e}", where_()))?;
             let _ = writeln!(text, "case {count} {n} {}:{k}", file.display());
             line(&mut text, "params", &flat_params(p));
             line(&mut text, "state", &flat_state(s));
