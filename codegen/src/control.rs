@@ -154,3 +154,68 @@ pub fn moment<S: Scalar>(
     );
     (m, e_r, e_w)
 }
+
+/// What the tracking controller follows (the flat map's reference): quadrotor position
+/// derivatives `0..3`, link directions with derivatives `0..3`, the ideal force `A = -f R e3`
+/// with derivatives `0..2` and the heading with derivatives `0..2` (raw derivatives).
+#[derive(Clone, Debug)]
+pub struct Reference<S> {
+    /// `x_0, x_0', x_0'', x_0'''`.
+    pub x: [V3<S>; 4],
+    /// Per link, `q_i, q_i', q_i'', q_i'''`.
+    pub q: Vec<[V3<S>; 4]>,
+    /// `A, A', A''`.
+    pub a: [V3<S>; 3],
+    /// `b1d, b1d', b1d''`.
+    pub b1d: [V3<S>; 3],
+}
+
+impl<S: Scalar> Reference<S> {
+    /// The set point as a constant reference: hovering at `x_d` with every link hanging
+    /// (`q_i = e3`), `A = -M00 g e3`, heading `b1d`; every derivative zero.
+    pub fn hover(p: &Params<S>, target: &Target<S>) -> Reference<S> {
+        let (zero, one) = (S::zero(), S::one());
+        let z = [zero; 3];
+        let m00 = p.mi.iter().fold(p.m, |acc, &mi| acc + mi);
+        Reference {
+            x: [target.x_d, z, z, z],
+            q: vec![[[zero, zero, one], z, z, z]; p.mi.len()],
+            a: [[zero, zero, -(m00 * p.g)], z, z],
+            b1d: [target.b1d, z, z],
+        }
+    }
+
+    /// `[x jets 0..3, q_i jets 0..3 (link-major), A jets 0..2, b1d jets 0..2]`, `30 + 12 n`.
+    pub fn flatten(&self) -> Vec<S> {
+        let mut out: Vec<S> = self.x.iter().flatten().copied().collect();
+        out.extend(self.q.iter().flatten().flatten());
+        out.extend(self.a.iter().flatten());
+        out.extend(self.b1d.iter().flatten());
+        out
+    }
+}
+
+/// The ideal force of the tracking controller: eq. (A) about the reference,
+/// `A = A_ref - k_x e_x - k_v e_v + sum_i [k_q_i P (q_i - q_i,ref) + k_omega_i P (omega_i x q_i
+/// - q_i,ref')]` with `P = I - e3 e3^T`. At [`Reference::hover`] it is [`ideal_force`] with
+/// [`LinkFeedback::Deflection`], operation for operation.
+pub fn tracking_force<S: Scalar>(
+    gains: &Gains<S>,
+    reference: &Reference<S>,
+    s: &State<S>,
+) -> V3<S> {
+    let ex = la::sub(s.x, reference.x[0]);
+    let ev = la::sub(s.v, reference.x[1]);
+    let mut a = la::sub(
+        reference.a[0],
+        la::add(la::scale(gains.k_x, ex), la::scale(gains.k_v, ev)),
+    );
+    for i in 0..s.q.len() {
+        let (q, r) = (s.q[i], &reference.q[i]);
+        let dir = la::scale(gains.k_q[i], horizontal(la::sub(q, r[0])));
+        let qdot = la::cross(s.omega[i], q);
+        let rate = la::scale(gains.k_omega[i], horizontal(la::sub(qdot, r[1])));
+        a = la::add(a, la::add(dir, rate));
+    }
+    a
+}

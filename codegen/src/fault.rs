@@ -38,6 +38,14 @@ pub enum Fault {
     /// A feed-forward term that vanishes at hover: eq. (Mi) loses `J hat(Omega) R^T R_c Omega_c`
     /// (zero when the quadrotor does not rotate or the commanded attitude is still).
     FeedForwardDropped,
+    /// One term of one jet recurrence at order 2 dropped in the flat map: `s_1 q_1` in the
+    /// division `q_n = F_n / |F_n|` of the last link (zero at hover, where `s_1 = 0`).
+    FlatJetTerm,
+    /// The flat map's Newton law of link 1 uses `m_1 (1 + 1e-6)`.
+    FlatLinkMass,
+    /// The tracking controller's time seed `ref.q[i][1] -> ref.q[i][2]` missing from its
+    /// derivatives (zero when the reference links do not accelerate).
+    TrackingTimeSeedDropped,
 }
 
 #[cfg_attr(not(feature = "faults"), allow(dead_code))]
@@ -56,6 +64,14 @@ impl Fault {
         Fault::FeedForwardDropped,
     ];
 
+    /// The seeded faults of the flat map and the tracking controller, kept apart from [`Fault::ALL`]
+    /// until the rows that own them exist in `quadcable verify`.
+    pub const FLAT: [Fault; 3] = [
+        Fault::FlatJetTerm,
+        Fault::FlatLinkMass,
+        Fault::TrackingTimeSeedDropped,
+    ];
+
     /// The row of `quadcable verify` (its `function` column) that owns this fault: the check
     /// that must reject it, whatever the other rows say.
     pub const fn owner(self) -> &'static str {
@@ -69,6 +85,9 @@ impl Fault {
             Fault::TransposedJacobianBlock => "jacobians",
             Fault::WrongChartTerm | Fault::ChartFactorOff => "linearize",
             Fault::FeedForwardDropped => "control: attitude law",
+            Fault::FlatJetTerm => "flat_map",
+            Fault::FlatLinkMass => "flat_residual",
+            Fault::TrackingTimeSeedDropped => "tracking: attitude law",
         }
     }
 
@@ -86,6 +105,9 @@ impl Fault {
             Fault::CentripetalScaled => "centripetal_1e-6",
             Fault::ChartFactorOff => "chart_factor_1e-4",
             Fault::FeedForwardDropped => "feed_forward_vanishing_at_hover",
+            Fault::FlatJetTerm => "flat_jet_term",
+            Fault::FlatLinkMass => "flat_link_mass_1e-6",
+            Fault::TrackingTimeSeedDropped => "tracking_time_seed_dropped",
         }
     }
 }

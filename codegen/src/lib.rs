@@ -29,6 +29,7 @@ pub mod diff;
 pub mod emit;
 pub mod expr;
 mod fault;
+pub mod flat;
 pub mod interp;
 pub mod model;
 pub mod scalar;
