@@ -39,6 +39,7 @@
 //! dense            -> case::validation model
 //! newton_euler     -> case::validation model
 //! energy           -> case::results dense model
+//! flat             -> case::flat chart model
 //! numdiff          -> chart model
 //! linear::error    -> case::validation
 //! linear::json     -> case::validation linear::error
@@ -80,6 +81,7 @@ pub mod checks;
 pub mod control;
 pub mod dense;
 pub mod energy;
+pub mod flat;
 pub mod gains;
 #[cfg(feature = "strategies")]
 pub mod hp;
