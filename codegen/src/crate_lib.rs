@@ -67,6 +67,7 @@ impl ModuleSpec {
 fn flat_parts(n: usize) -> TokenStream {
     let m = format_ident!("links{}", n);
     let parts = format_ident!("links{}_parts", n);
+    let model_fn = format_ident!("links{}_model", n);
     let (pl, sl) = (
         proc_macro2::Literal::usize_unsuffixed(11 + 2 * n),
         proc_macro2::Literal::usize_unsuffixed(18 + 6 * n),
@@ -95,22 +96,26 @@ fn flat_parts(n: usize) -> TokenStream {
     let q: Vec<TokenStream> = (0..n).map(|i| v3(&s, 18 + 3 * i)).collect();
     let om: Vec<TokenStream> = (0..n).map(|i| v3(&s, 18 + 3 * n + 3 * i)).collect();
     quote! {
+        fn #model_fn(params: &[f64]) -> Result<#m::Model, FlatError> {
+            let p: &[f64; #pl] = params
+                .try_into()
+                .map_err(|_| FlatError::BadLength("params", #pl, params.len()))?;
+            let params = #m::Params { m: p[0], j: #j, g: p[10], mi: [#(#mi),*], li: [#(#li),*] };
+            #m::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+        }
+
         fn #parts(
             params: &[f64],
             state: &[f64],
             input: &[f64],
         ) -> Result<(#m::Model, #m::State, #m::Input), FlatError> {
-            let p: &[f64; #pl] = params
-                .try_into()
-                .map_err(|_| FlatError::BadLength("params", #pl, params.len()))?;
+            let model = #model_fn(params)?;
             let s: &[f64; #sl] = state
                 .try_into()
                 .map_err(|_| FlatError::BadLength("state", #sl, state.len()))?;
             let u: &[f64; 4] = input
                 .try_into()
                 .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
-            let params = #m::Params { m: p[0], j: #j, g: p[10], mi: [#(#mi),*], li: [#(#li),*] };
-            let model = #m::Model::new(&params).map_err(|_| FlatError::InvalidParams)?;
             let state = #m::State { x: #x, v: #v, r: #r, big_omega: #w, q: [#(#q),*], omega: [#(#om),*] };
             let input = #m::Input { f: u[0], moment: [u[1], u[2], u[3]] };
             Ok((model, state, input))
@@ -342,6 +347,69 @@ fn control_arm(n: usize) -> TokenStream {
     )
 }
 
+fn flat_map_arm(n: usize) -> TokenStream {
+    let m = format_ident!("links{}", n);
+    let model_fn = format_ident!("links{}_model", n);
+    let lit = proc_macro2::Literal::usize_unsuffixed;
+    let order = crate::flat::flat_order(n);
+    let (pl, ol) = (lit(3 * (order + 1)), lit(crate::flat::flat_map_len(n)));
+    let v3 = |name: &str, o: usize| {
+        let a = format_ident!("{}", name);
+        let (i, j, k) = (lit(o), lit(o + 1), lit(o + 2));
+        quote!([#a[#i], #a[#j], #a[#k]])
+    };
+    let payload: Vec<TokenStream> = (0..=order).map(|k| v3("pl", 3 * k)).collect();
+    let heading: Vec<TokenStream> = (0..3).map(|k| v3("hd", 3 * k)).collect();
+    let n_lit = lit(n);
+    quote! {
+        #n_lit => {
+            let model = #model_fn(params)?;
+            let pl: &[f64; #pl] = payload
+                .try_into()
+                .map_err(|_| FlatError::BadLength("payload", #pl, payload.len()))?;
+            let hd: &[f64; 9] = b1d
+                .try_into()
+                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
+            let got = out.len();
+            let out: &mut [f64; #ol] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", #ol, got))?;
+            let jets = #m::FlatInput { payload: [#(#payload),*], b1d: [#(#heading),*] };
+            let (flat, status) = model.flat_map_with_status(&jets);
+            let code = match status {
+                Ok(()) => 0.0,
+                Err(#m::FlatMapError::ThrustDegenerate) => 1.0,
+                Err(#m::FlatMapError::HeadingDegenerate) => 2.0,
+                Err(#m::FlatMapError::Slack { link }) => 3.0 + link as f64,
+            };
+            let (s, r) = (&flat.state, &flat.reference);
+            let (head, f) = ([code], [flat.input.f]);
+            let values = head
+                .iter()
+                .chain(s.x.iter())
+                .chain(s.v.iter())
+                .chain(s.r.iter().flatten())
+                .chain(s.big_omega.iter())
+                .chain(s.q.iter().flatten())
+                .chain(s.omega.iter().flatten())
+                .chain(f.iter())
+                .chain(flat.input.moment.iter())
+                .chain(flat.tension.iter())
+                .chain(flat.big_omega_dot.iter())
+                .chain(r.x.iter().flatten())
+                .chain(r.q.iter().flatten().flatten())
+                .chain(r.a.iter().flatten())
+                .chain(r.b1d.iter().flatten());
+            copy_rows(values, out);
+            status.map_err(|e| match e {
+                #m::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
+                #m::FlatMapError::HeadingDegenerate => FlatError::HeadingDegenerate,
+                #m::FlatMapError::Slack { link } => FlatError::Slack(link),
+            })
+        }
+    }
+}
+
 /// `flat.rs` for the `f64` modules of `f64s` links.
 fn flat_tokens(f64s: &[usize]) -> TokenStream {
     let parts: Vec<TokenStream> = f64s.iter().map(|&n| flat_parts(n)).collect();
@@ -352,7 +420,47 @@ fn flat_tokens(f64s: &[usize]) -> TokenStream {
     let arms = |f: fn(usize) -> TokenStream| f64s.iter().map(|&n| f(n)).collect::<Vec<_>>();
     let (fd_arms, jac_arms) = (arms(forward_dynamics_arm), arms(jacobians_arm));
     let (lin_arms, control_arms) = (arms(linearize_arm), arms(control_arm));
+    let flat_map_arms = arms(flat_map_arm);
     quote! {
+        /// Order of the payload jet the flat map reads for `n` links.
+        pub const fn flat_order(n: usize) -> usize {
+            2 * n + 4
+        }
+
+        /// Length of the flat payload slice: `[x_n, x_n', ..., x_n^(2n+4)]`, 3 values each.
+        pub const fn payload_jets_len(n: usize) -> usize {
+            3 * (2 * n + 5)
+        }
+
+        /// Length of the flat reference slice: `[x jets 0..3 (12), q_i jets 0..3 link-major (12 n),
+        /// A jets 0..2 (9), b1d jets 0..2 (9)]`.
+        pub const fn reference_len(n: usize) -> usize {
+            30 + 12 * n
+        }
+
+        /// Length of the flat map's output: `[status, state (state_len), f, M(3), T_1..n,
+        /// Omega_dot(3), reference (reference_len)]`; the reference starts at `26 + 7 n`.
+        pub const fn flat_map_len(n: usize) -> usize {
+            56 + 19 * n
+        }
+
+        /// The flat map through flat slices (`b1d = [b1d, b1d', b1d'']`), dispatched on `n`. It
+        /// writes all of `out`, status included (0 ok, 1 thrust degenerate, 2 heading
+        /// degenerate, `3 + i` link `i` slack; finite stand-ins where a check failed), then
+        /// returns the error of a nonzero status.
+        pub fn flat_map_flat(
+            n: usize,
+            params: &[f64],
+            payload: &[f64],
+            b1d: &[f64],
+            out: &mut [f64],
+        ) -> Result<(), FlatError> {
+            match n {
+                #(#flat_map_arms)*
+                _ => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+
         /// Length of the flat controller output: `[f, M(3), status, A(3), A_dot(3), A_ddot(3),
         /// R_c (9, rows), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3)]`; status 0 ok,
         /// 1 thrust degenerate, 2 heading degenerate.
@@ -392,6 +500,12 @@ fn flat_tokens(f64s: &[usize]) -> TokenStream {
             BadLength(&'static str, usize, usize),
             /// The parameters are not physical (non-finite, non-positive mass or length, `J` not SPD).
             InvalidParams,
+            /// The flat map: link `i` (0-based) would be slack.
+            Slack(usize),
+            /// The flat map: the thrust vanishes.
+            ThrustDegenerate,
+            /// The flat map: the heading is along `b3` (or zero).
+            HeadingDegenerate,
         }
 
         /// Length of the flat parameter slice: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.

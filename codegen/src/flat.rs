@@ -443,7 +443,7 @@ pub(crate) fn flat_map_with<S: Scalar>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// `F(t) = (1 + t^2) (cos t, sin t, 0)`: `|F| = 1 + t^2`, `F / |F| = (cos t, sin t, 0)`.
@@ -739,6 +739,69 @@ mod tests {
             let (jets, operator) = (jet_ops(n), operator_ops(n));
             println!("n = {n}: jets {jets} ops, time-derivative operator {operator} ops");
             assert!(jets < operator, "n = {n}: jets {jets} against {operator}");
+        }
+    }
+
+    /// Lissajous payload derivatives `x^(k)` at `t` and a turning heading.
+    pub(crate) fn lissajous(n: usize, t: f64) -> (Vec<V3<f64>>, [V3<f64>; 3]) {
+        let (amp, freq, phase) = ([0.4, 0.3, 0.2], [1.1, 1.7, 0.9], [0.1, 0.5, -0.3]);
+        let payload = (0..=flat_order(n))
+            .map(|k| {
+                [0, 1, 2].map(|c| {
+                    let arg = freq[c] * t + phase[c] + k as f64 * std::f64::consts::FRAC_PI_2;
+                    let base = if k == 0 { [0.1, -0.2, -1.0][c] } else { 0.0 };
+                    base + amp[c] * freq[c].powi(k as i32) * arg.sin()
+                })
+            })
+            .collect();
+        let (psi, rate) = (0.3 + 0.4 * t, 0.4);
+        let b1d = [
+            [psi.cos(), psi.sin(), 0.0],
+            [-rate * psi.sin(), rate * psi.cos(), 0.0],
+            [-rate * rate * psi.cos(), -rate * rate * psi.sin(), 0.0],
+        ];
+        (payload, b1d)
+    }
+
+    /// On a moving trajectory, the forward dynamics at the flat state under the flat inputs
+    /// reproduces the jets' accelerations, tensions and `Omega_dot`.
+    #[test]
+    fn forward_dynamics_at_the_flat_state_follows_the_jets() {
+        for n in [1, 2, 3, 5] {
+            let p = params(n);
+            let (payload, b1d) = lissajous(n, 0.7);
+            let out = flat_map(&p, &payload, &b1d);
+            assert_eq!(out.status, STATUS_OK);
+            let acc = crate::model::forward_dynamics(&p, &out.state, &out.input);
+            let close = |a: f64, b: f64, what: &str| {
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "n = {n}, {what}: {a} against {b}"
+                );
+            };
+            for c in 0..3 {
+                close(acc.xdd[c], out.reference.x[2][c], "xdd");
+                close(acc.omega_dot_body[c], out.omega_dot_body[c], "Omega_dot");
+                for i in 0..n {
+                    close(acc.qdd[i][c], out.reference.q[i][2][c], "qdd");
+                }
+            }
+            for i in 0..n {
+                close(acc.tension[i], out.tension[i], "tension");
+            }
+            // R in SO(3), b3 along the thrust, b1 in the plane of b1d and b3.
+            let r = out.state.r;
+            let rtr = la::mat_mul(&crate::control::transpose(&r), &r);
+            for a in 0..3 {
+                for b in 0..3 {
+                    close(rtr[a][b], if a == b { 1.0 } else { 0.0 }, "R^T R");
+                }
+            }
+            let re3 = [r[0][2], r[1][2], r[2][2]];
+            let a0 = out.reference.a[0];
+            for c in 0..3 {
+                close(-out.input.f * re3[c], a0[c], "A = -f R e3");
+            }
         }
     }
 }

@@ -93,6 +93,57 @@ fn symbol_values(
     Ok(values)
 }
 
+/// Sets the symbols named by `named` (a name the trace does not read has no symbol: skipped).
+fn set_named(t: &Traced, values: &mut [f64], named: Vec<(String, f64)>) {
+    for (name, v) in named {
+        if let Some(k) = t.graph.symbols().iter().position(|s| s.name == name) {
+            values[k] = v;
+        }
+    }
+}
+
+fn check_length(what: &'static str, expected: usize, got: &[f64]) -> Result<(), InterpError> {
+    if got.len() == expected {
+        Ok(())
+    } else {
+        Err(InterpError::Length {
+            what,
+            expected,
+            got: got.len(),
+        })
+    }
+}
+
+/// The flat map of `t` ([`Traced::flat`], `56 + 19 n` values, the status first) at the flat
+/// parameters, the payload jets `[x_n, x_n', ..., x_n^(2n+4)]` and the heading jets
+/// `[b1d, b1d', b1d'']`, the layouts of the generated `flat_map_flat`.
+pub fn evaluate_flat_map(
+    t: &Traced,
+    params: &[f64],
+    payload: &[f64],
+    b1d: &[f64],
+) -> Result<Vec<f64>, InterpError> {
+    let n = t.n;
+    let order = crate::flat::flat_order(n);
+    check_length("payload", 3 * (order + 1), payload)?;
+    check_length("b1d", 9, b1d)?;
+    let state = vec![0.0; 18 + 6 * n];
+    let mut values = symbol_values(t, params, &state, &[0.0; 4])?;
+    let mut named = Vec::new();
+    for k in 0..=order {
+        for c in 0..3 {
+            named.push((format!("jets.payload[{k}][{c}]"), payload[3 * k + c]));
+        }
+    }
+    for k in 0..3 {
+        for c in 0..3 {
+            named.push((format!("jets.b1d[{k}][{c}]"), b1d[3 * k + c]));
+        }
+    }
+    set_named(t, &mut values, named);
+    Ok(t.graph.eval(&t.flat, &values))
+}
+
 /// The controller outputs of `t` (the layout of [`Traced::control`]) at the flat parameters and
 /// state, with flat gains `[k_x, k_v, k_q_i, k_omega_i, k_R/eps^2, k_Omega/eps]` and target
 /// `[x_d, b1d]`, the layouts of the generated `control_flat`.
@@ -139,4 +190,51 @@ pub fn evaluate_control(
         }
     }
     Ok(t.graph.eval(&t.control, &values))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flat_params(n: usize) -> Vec<f64> {
+        let mut p = vec![
+            0.6, 0.01, 0.001, 0.0, 0.001, 0.012, 0.0, 0.0, 0.0, 0.02, 9.81,
+        ];
+        p.extend((0..n).map(|i| 0.1 + 0.02 * i as f64));
+        p.extend((0..n).map(|i| 0.2 + 0.05 * i as f64));
+        p
+    }
+
+    /// The interpreted trace of the flat map equals the model evaluated in `f64`.
+    #[test]
+    fn flat_map_trace_evaluates_to_the_model() {
+        for n in [1, 3] {
+            let t = crate::system::trace(n, None);
+            let pv = flat_params(n);
+            let (payload, b1d) = crate::flat::tests::lissajous(n, 0.4);
+            let flat: Vec<f64> = payload.iter().flatten().copied().collect();
+            let heading: Vec<f64> = b1d.iter().flatten().copied().collect();
+            let got = evaluate_flat_map(&t, &pv, &flat, &heading).expect("lengths");
+            let p = crate::model::Params {
+                m: pv[0],
+                j: [
+                    [pv[1], pv[2], pv[3]],
+                    [pv[4], pv[5], pv[6]],
+                    [pv[7], pv[8], pv[9]],
+                ],
+                g: pv[10],
+                mi: pv[11..11 + n].to_vec(),
+                li: pv[11 + n..].to_vec(),
+            };
+            let want = crate::flat::flat_map(&p, &payload, &b1d).flatten();
+            assert_eq!(got.len(), crate::flat::flat_map_len(n));
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert!(
+                    (g - w).abs() <= 1e-12 * (1.0 + w.abs()),
+                    "n = {n}, [{k}]: {g} against {w}"
+                );
+            }
+            assert!(evaluate_flat_map(&t, &pv, &flat[1..], &heading).is_err());
+        }
+    }
 }

@@ -50,6 +50,10 @@ pub struct Traced {
     /// Controller outputs `[f, M(3), status, A(3), A_dot(3), A_ddot(3), R_c (9, rows),
     /// Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3)]` (see [`CONTROL_LAYOUT`]).
     pub control: Vec<ExprId>,
+    /// Flat map outputs `[status, state (18 + 6n), f, M(3), T_1..n, Omega_dot(3), reference
+    /// (30 + 12n)]`, `56 + 19n` values ([`crate::flat::FlatMap::flatten`]); the inputs are the
+    /// symbols `jets.payload[k][c]` (`k = 0..2n+4`) and `jets.b1d[k][c]` (`k = 0..2`).
+    pub flat: Vec<ExprId>,
     /// The input nodes in the flat layouts of the generated crate's `flat.rs`: parameters
     /// `[m, J, g, m_i, l_i]` (constants when baked), state `[x, v, R, Omega, q_i, omega_i]`,
     /// input `[f, M]`.
@@ -92,7 +96,7 @@ pub fn trace_with_fault(n: usize, baked: Option<&BakedParams>, fault: Fault) -> 
 
 fn trace_seeded(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
     let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
-    let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, control) = traced;
+    let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, (control, flat)) = traced;
     Traced {
         graph,
         n,
@@ -104,6 +108,7 @@ fn trace_seeded(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
         b,
         names,
         control,
+        flat,
         inputs,
     }
 }
@@ -241,6 +246,20 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Faul
     out.into_iter().map(|s| s.id()).collect()
 }
 
+/// Traces the flat map ([`crate::flat`]) on the symbols of `FlatInput`.
+fn trace_flat(n: usize, params: &Params<Sym>, fault: Fault) -> Vec<ExprId> {
+    use SymbolKind::Runtime;
+    let payload: Vec<V3<Sym>> = (0..=crate::flat::flat_order(n))
+        .map(|k| v3(&format!("jets.payload[{k}]"), Runtime))
+        .collect();
+    let b1d = [0, 1, 2].map(|k| v3(&format!("jets.b1d[{k}]"), Runtime));
+    crate::flat::flat_map_with(params, &payload, &b1d, fault)
+        .flatten()
+        .into_iter()
+        .map(|s| s.id())
+        .collect()
+}
+
 type Matrix = Vec<Vec<ExprId>>;
 type Parts = (
     Vec<ExprId>,
@@ -249,7 +268,7 @@ type Parts = (
     Matrix,
     Vec<(ExprId, String)>,
     [Vec<ExprId>; 3],
-    Vec<ExprId>,
+    (Vec<ExprId>, Vec<ExprId>),
 );
 
 fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts {
@@ -473,8 +492,9 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         .collect();
     let inputs = [flat_params, flat_state, flat_input];
     let control = trace_control(n, &params, &state, fault);
+    let flat = trace_flat(n, &params, fault);
     let jacobians = (jac_state, jac_input, jac_pairs);
-    (accel, jacobians, a, b, names, inputs, control)
+    (accel, jacobians, a, b, names, inputs, (control, flat))
 }
 
 /// The paired columns from `column` whose rows `rows` (one column) are traced on the seeds.

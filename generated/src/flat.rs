@@ -3,6 +3,382 @@
 
 use crate::*;
 
+/// Order of the payload jet the flat map reads for `n` links.
+pub const fn flat_order(n: usize) -> usize {
+    2 * n + 4
+}
+/// Length of the flat payload slice: `[x_n, x_n', ..., x_n^(2n+4)]`, 3 values each.
+pub const fn payload_jets_len(n: usize) -> usize {
+    3 * (2 * n + 5)
+}
+/// Length of the flat reference slice: `[x jets 0..3 (12), q_i jets 0..3 link-major (12 n),
+/// A jets 0..2 (9), b1d jets 0..2 (9)]`.
+pub const fn reference_len(n: usize) -> usize {
+    30 + 12 * n
+}
+/// Length of the flat map's output: `[status, state (state_len), f, M(3), T_1..n,
+/// Omega_dot(3), reference (reference_len)]`; the reference starts at `26 + 7 n`.
+pub const fn flat_map_len(n: usize) -> usize {
+    56 + 19 * n
+}
+/// The flat map through flat slices (`b1d = [b1d, b1d', b1d'']`), dispatched on `n`. It
+/// writes all of `out`, status included (0 ok, 1 thrust degenerate, 2 heading
+/// degenerate, `3 + i` link `i` slack; finite stand-ins where a check failed), then
+/// returns the error of a nonzero status.
+pub fn flat_map_flat(
+    n: usize,
+    params: &[f64],
+    payload: &[f64],
+    b1d: &[f64],
+    out: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            let model = links1_model(params)?;
+            let pl: &[f64; 21] = payload
+                .try_into()
+                .map_err(|_| FlatError::BadLength("payload", 21, payload.len()))?;
+            let hd: &[f64; 9] = b1d
+                .try_into()
+                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
+            let got = out.len();
+            let out: &mut [f64; 75] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", 75, got))?;
+            let jets = links1::FlatInput {
+                payload: [
+                    [pl[0], pl[1], pl[2]],
+                    [pl[3], pl[4], pl[5]],
+                    [pl[6], pl[7], pl[8]],
+                    [pl[9], pl[10], pl[11]],
+                    [pl[12], pl[13], pl[14]],
+                    [pl[15], pl[16], pl[17]],
+                    [pl[18], pl[19], pl[20]],
+                ],
+                b1d: [
+                    [hd[0], hd[1], hd[2]],
+                    [hd[3], hd[4], hd[5]],
+                    [hd[6], hd[7], hd[8]],
+                ],
+            };
+            let (flat, status) = model.flat_map_with_status(&jets);
+            let code = match status {
+                Ok(()) => 0.0,
+                Err(links1::FlatMapError::ThrustDegenerate) => 1.0,
+                Err(links1::FlatMapError::HeadingDegenerate) => 2.0,
+                Err(links1::FlatMapError::Slack { link }) => 3.0 + link as f64,
+            };
+            let (s, r) = (&flat.state, &flat.reference);
+            let (head, f) = ([code], [flat.input.f]);
+            let values = head
+                .iter()
+                .chain(s.x.iter())
+                .chain(s.v.iter())
+                .chain(s.r.iter().flatten())
+                .chain(s.big_omega.iter())
+                .chain(s.q.iter().flatten())
+                .chain(s.omega.iter().flatten())
+                .chain(f.iter())
+                .chain(flat.input.moment.iter())
+                .chain(flat.tension.iter())
+                .chain(flat.big_omega_dot.iter())
+                .chain(r.x.iter().flatten())
+                .chain(r.q.iter().flatten().flatten())
+                .chain(r.a.iter().flatten())
+                .chain(r.b1d.iter().flatten());
+            copy_rows(values, out);
+            status
+                .map_err(|e| match e {
+                    links1::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
+                    links1::FlatMapError::HeadingDegenerate => {
+                        FlatError::HeadingDegenerate
+                    }
+                    links1::FlatMapError::Slack { link } => FlatError::Slack(link),
+                })
+        }
+        2 => {
+            let model = links2_model(params)?;
+            let pl: &[f64; 27] = payload
+                .try_into()
+                .map_err(|_| FlatError::BadLength("payload", 27, payload.len()))?;
+            let hd: &[f64; 9] = b1d
+                .try_into()
+                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
+            let got = out.len();
+            let out: &mut [f64; 94] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", 94, got))?;
+            let jets = links2::FlatInput {
+                payload: [
+                    [pl[0], pl[1], pl[2]],
+                    [pl[3], pl[4], pl[5]],
+                    [pl[6], pl[7], pl[8]],
+                    [pl[9], pl[10], pl[11]],
+                    [pl[12], pl[13], pl[14]],
+                    [pl[15], pl[16], pl[17]],
+                    [pl[18], pl[19], pl[20]],
+                    [pl[21], pl[22], pl[23]],
+                    [pl[24], pl[25], pl[26]],
+                ],
+                b1d: [
+                    [hd[0], hd[1], hd[2]],
+                    [hd[3], hd[4], hd[5]],
+                    [hd[6], hd[7], hd[8]],
+                ],
+            };
+            let (flat, status) = model.flat_map_with_status(&jets);
+            let code = match status {
+                Ok(()) => 0.0,
+                Err(links2::FlatMapError::ThrustDegenerate) => 1.0,
+                Err(links2::FlatMapError::HeadingDegenerate) => 2.0,
+                Err(links2::FlatMapError::Slack { link }) => 3.0 + link as f64,
+            };
+            let (s, r) = (&flat.state, &flat.reference);
+            let (head, f) = ([code], [flat.input.f]);
+            let values = head
+                .iter()
+                .chain(s.x.iter())
+                .chain(s.v.iter())
+                .chain(s.r.iter().flatten())
+                .chain(s.big_omega.iter())
+                .chain(s.q.iter().flatten())
+                .chain(s.omega.iter().flatten())
+                .chain(f.iter())
+                .chain(flat.input.moment.iter())
+                .chain(flat.tension.iter())
+                .chain(flat.big_omega_dot.iter())
+                .chain(r.x.iter().flatten())
+                .chain(r.q.iter().flatten().flatten())
+                .chain(r.a.iter().flatten())
+                .chain(r.b1d.iter().flatten());
+            copy_rows(values, out);
+            status
+                .map_err(|e| match e {
+                    links2::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
+                    links2::FlatMapError::HeadingDegenerate => {
+                        FlatError::HeadingDegenerate
+                    }
+                    links2::FlatMapError::Slack { link } => FlatError::Slack(link),
+                })
+        }
+        3 => {
+            let model = links3_model(params)?;
+            let pl: &[f64; 33] = payload
+                .try_into()
+                .map_err(|_| FlatError::BadLength("payload", 33, payload.len()))?;
+            let hd: &[f64; 9] = b1d
+                .try_into()
+                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
+            let got = out.len();
+            let out: &mut [f64; 113] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", 113, got))?;
+            let jets = links3::FlatInput {
+                payload: [
+                    [pl[0], pl[1], pl[2]],
+                    [pl[3], pl[4], pl[5]],
+                    [pl[6], pl[7], pl[8]],
+                    [pl[9], pl[10], pl[11]],
+                    [pl[12], pl[13], pl[14]],
+                    [pl[15], pl[16], pl[17]],
+                    [pl[18], pl[19], pl[20]],
+                    [pl[21], pl[22], pl[23]],
+                    [pl[24], pl[25], pl[26]],
+                    [pl[27], pl[28], pl[29]],
+                    [pl[30], pl[31], pl[32]],
+                ],
+                b1d: [
+                    [hd[0], hd[1], hd[2]],
+                    [hd[3], hd[4], hd[5]],
+                    [hd[6], hd[7], hd[8]],
+                ],
+            };
+            let (flat, status) = model.flat_map_with_status(&jets);
+            let code = match status {
+                Ok(()) => 0.0,
+                Err(links3::FlatMapError::ThrustDegenerate) => 1.0,
+                Err(links3::FlatMapError::HeadingDegenerate) => 2.0,
+                Err(links3::FlatMapError::Slack { link }) => 3.0 + link as f64,
+            };
+            let (s, r) = (&flat.state, &flat.reference);
+            let (head, f) = ([code], [flat.input.f]);
+            let values = head
+                .iter()
+                .chain(s.x.iter())
+                .chain(s.v.iter())
+                .chain(s.r.iter().flatten())
+                .chain(s.big_omega.iter())
+                .chain(s.q.iter().flatten())
+                .chain(s.omega.iter().flatten())
+                .chain(f.iter())
+                .chain(flat.input.moment.iter())
+                .chain(flat.tension.iter())
+                .chain(flat.big_omega_dot.iter())
+                .chain(r.x.iter().flatten())
+                .chain(r.q.iter().flatten().flatten())
+                .chain(r.a.iter().flatten())
+                .chain(r.b1d.iter().flatten());
+            copy_rows(values, out);
+            status
+                .map_err(|e| match e {
+                    links3::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
+                    links3::FlatMapError::HeadingDegenerate => {
+                        FlatError::HeadingDegenerate
+                    }
+                    links3::FlatMapError::Slack { link } => FlatError::Slack(link),
+                })
+        }
+        5 => {
+            let model = links5_model(params)?;
+            let pl: &[f64; 45] = payload
+                .try_into()
+                .map_err(|_| FlatError::BadLength("payload", 45, payload.len()))?;
+            let hd: &[f64; 9] = b1d
+                .try_into()
+                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
+            let got = out.len();
+            let out: &mut [f64; 151] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", 151, got))?;
+            let jets = links5::FlatInput {
+                payload: [
+                    [pl[0], pl[1], pl[2]],
+                    [pl[3], pl[4], pl[5]],
+                    [pl[6], pl[7], pl[8]],
+                    [pl[9], pl[10], pl[11]],
+                    [pl[12], pl[13], pl[14]],
+                    [pl[15], pl[16], pl[17]],
+                    [pl[18], pl[19], pl[20]],
+                    [pl[21], pl[22], pl[23]],
+                    [pl[24], pl[25], pl[26]],
+                    [pl[27], pl[28], pl[29]],
+                    [pl[30], pl[31], pl[32]],
+                    [pl[33], pl[34], pl[35]],
+                    [pl[36], pl[37], pl[38]],
+                    [pl[39], pl[40], pl[41]],
+                    [pl[42], pl[43], pl[44]],
+                ],
+                b1d: [
+                    [hd[0], hd[1], hd[2]],
+                    [hd[3], hd[4], hd[5]],
+                    [hd[6], hd[7], hd[8]],
+                ],
+            };
+            let (flat, status) = model.flat_map_with_status(&jets);
+            let code = match status {
+                Ok(()) => 0.0,
+                Err(links5::FlatMapError::ThrustDegenerate) => 1.0,
+                Err(links5::FlatMapError::HeadingDegenerate) => 2.0,
+                Err(links5::FlatMapError::Slack { link }) => 3.0 + link as f64,
+            };
+            let (s, r) = (&flat.state, &flat.reference);
+            let (head, f) = ([code], [flat.input.f]);
+            let values = head
+                .iter()
+                .chain(s.x.iter())
+                .chain(s.v.iter())
+                .chain(s.r.iter().flatten())
+                .chain(s.big_omega.iter())
+                .chain(s.q.iter().flatten())
+                .chain(s.omega.iter().flatten())
+                .chain(f.iter())
+                .chain(flat.input.moment.iter())
+                .chain(flat.tension.iter())
+                .chain(flat.big_omega_dot.iter())
+                .chain(r.x.iter().flatten())
+                .chain(r.q.iter().flatten().flatten())
+                .chain(r.a.iter().flatten())
+                .chain(r.b1d.iter().flatten());
+            copy_rows(values, out);
+            status
+                .map_err(|e| match e {
+                    links5::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
+                    links5::FlatMapError::HeadingDegenerate => {
+                        FlatError::HeadingDegenerate
+                    }
+                    links5::FlatMapError::Slack { link } => FlatError::Slack(link),
+                })
+        }
+        8 => {
+            let model = links8_model(params)?;
+            let pl: &[f64; 63] = payload
+                .try_into()
+                .map_err(|_| FlatError::BadLength("payload", 63, payload.len()))?;
+            let hd: &[f64; 9] = b1d
+                .try_into()
+                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
+            let got = out.len();
+            let out: &mut [f64; 208] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", 208, got))?;
+            let jets = links8::FlatInput {
+                payload: [
+                    [pl[0], pl[1], pl[2]],
+                    [pl[3], pl[4], pl[5]],
+                    [pl[6], pl[7], pl[8]],
+                    [pl[9], pl[10], pl[11]],
+                    [pl[12], pl[13], pl[14]],
+                    [pl[15], pl[16], pl[17]],
+                    [pl[18], pl[19], pl[20]],
+                    [pl[21], pl[22], pl[23]],
+                    [pl[24], pl[25], pl[26]],
+                    [pl[27], pl[28], pl[29]],
+                    [pl[30], pl[31], pl[32]],
+                    [pl[33], pl[34], pl[35]],
+                    [pl[36], pl[37], pl[38]],
+                    [pl[39], pl[40], pl[41]],
+                    [pl[42], pl[43], pl[44]],
+                    [pl[45], pl[46], pl[47]],
+                    [pl[48], pl[49], pl[50]],
+                    [pl[51], pl[52], pl[53]],
+                    [pl[54], pl[55], pl[56]],
+                    [pl[57], pl[58], pl[59]],
+                    [pl[60], pl[61], pl[62]],
+                ],
+                b1d: [
+                    [hd[0], hd[1], hd[2]],
+                    [hd[3], hd[4], hd[5]],
+                    [hd[6], hd[7], hd[8]],
+                ],
+            };
+            let (flat, status) = model.flat_map_with_status(&jets);
+            let code = match status {
+                Ok(()) => 0.0,
+                Err(links8::FlatMapError::ThrustDegenerate) => 1.0,
+                Err(links8::FlatMapError::HeadingDegenerate) => 2.0,
+                Err(links8::FlatMapError::Slack { link }) => 3.0 + link as f64,
+            };
+            let (s, r) = (&flat.state, &flat.reference);
+            let (head, f) = ([code], [flat.input.f]);
+            let values = head
+                .iter()
+                .chain(s.x.iter())
+                .chain(s.v.iter())
+                .chain(s.r.iter().flatten())
+                .chain(s.big_omega.iter())
+                .chain(s.q.iter().flatten())
+                .chain(s.omega.iter().flatten())
+                .chain(f.iter())
+                .chain(flat.input.moment.iter())
+                .chain(flat.tension.iter())
+                .chain(flat.big_omega_dot.iter())
+                .chain(r.x.iter().flatten())
+                .chain(r.q.iter().flatten().flatten())
+                .chain(r.a.iter().flatten())
+                .chain(r.b1d.iter().flatten());
+            copy_rows(values, out);
+            status
+                .map_err(|e| match e {
+                    links8::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
+                    links8::FlatMapError::HeadingDegenerate => {
+                        FlatError::HeadingDegenerate
+                    }
+                    links8::FlatMapError::Slack { link } => FlatError::Slack(link),
+                })
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
 /// Length of the flat controller output: `[f, M(3), status, A(3), A_dot(3), A_ddot(3),
 /// R_c (9, rows), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3)]`; status 0 ok,
 /// 1 thrust degenerate, 2 heading degenerate.
@@ -272,6 +648,12 @@ pub enum FlatError {
     BadLength(&'static str, usize, usize),
     /// The parameters are not physical (non-finite, non-positive mass or length, `J` not SPD).
     InvalidParams,
+    /// The flat map: link `i` (0-based) would be slack.
+    Slack(usize),
+    /// The flat map: the thrust vanishes.
+    ThrustDegenerate,
+    /// The flat map: the heading is along `b3` (or zero).
+    HeadingDegenerate,
 }
 /// Length of the flat parameter slice: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
 pub const fn params_len(n: usize) -> usize {
@@ -294,20 +676,10 @@ fn copy_rows<'a>(values: impl Iterator<Item = &'a f64>, out: &mut [f64]) {
         *slot = *v;
     }
 }
-fn links1_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links1::Model, links1::State, links1::Input), FlatError> {
+fn links1_model(params: &[f64]) -> Result<links1::Model, FlatError> {
     let p: &[f64; 13] = params
         .try_into()
         .map_err(|_| FlatError::BadLength("params", 13, params.len()))?;
-    let s: &[f64; 24] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 24, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let params = links1::Params {
         m: p[0],
         j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
@@ -315,7 +687,20 @@ fn links1_parts(
         mi: [p[11]],
         li: [p[12]],
     };
-    let model = links1::Model::new(&params).map_err(|_| FlatError::InvalidParams)?;
+    links1::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+}
+fn links1_parts(
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+) -> Result<(links1::Model, links1::State, links1::Input), FlatError> {
+    let model = links1_model(params)?;
+    let s: &[f64; 24] = state
+        .try_into()
+        .map_err(|_| FlatError::BadLength("state", 24, state.len()))?;
+    let u: &[f64; 4] = input
+        .try_into()
+        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let state = links1::State {
         x: [s[0], s[1], s[2]],
         v: [s[3], s[4], s[5]],
@@ -330,20 +715,10 @@ fn links1_parts(
     };
     Ok((model, state, input))
 }
-fn links2_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links2::Model, links2::State, links2::Input), FlatError> {
+fn links2_model(params: &[f64]) -> Result<links2::Model, FlatError> {
     let p: &[f64; 15] = params
         .try_into()
         .map_err(|_| FlatError::BadLength("params", 15, params.len()))?;
-    let s: &[f64; 30] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 30, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let params = links2::Params {
         m: p[0],
         j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
@@ -351,7 +726,20 @@ fn links2_parts(
         mi: [p[11], p[12]],
         li: [p[13], p[14]],
     };
-    let model = links2::Model::new(&params).map_err(|_| FlatError::InvalidParams)?;
+    links2::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+}
+fn links2_parts(
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+) -> Result<(links2::Model, links2::State, links2::Input), FlatError> {
+    let model = links2_model(params)?;
+    let s: &[f64; 30] = state
+        .try_into()
+        .map_err(|_| FlatError::BadLength("state", 30, state.len()))?;
+    let u: &[f64; 4] = input
+        .try_into()
+        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let state = links2::State {
         x: [s[0], s[1], s[2]],
         v: [s[3], s[4], s[5]],
@@ -366,20 +754,10 @@ fn links2_parts(
     };
     Ok((model, state, input))
 }
-fn links3_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links3::Model, links3::State, links3::Input), FlatError> {
+fn links3_model(params: &[f64]) -> Result<links3::Model, FlatError> {
     let p: &[f64; 17] = params
         .try_into()
         .map_err(|_| FlatError::BadLength("params", 17, params.len()))?;
-    let s: &[f64; 36] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 36, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let params = links3::Params {
         m: p[0],
         j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
@@ -387,7 +765,20 @@ fn links3_parts(
         mi: [p[11], p[12], p[13]],
         li: [p[14], p[15], p[16]],
     };
-    let model = links3::Model::new(&params).map_err(|_| FlatError::InvalidParams)?;
+    links3::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+}
+fn links3_parts(
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+) -> Result<(links3::Model, links3::State, links3::Input), FlatError> {
+    let model = links3_model(params)?;
+    let s: &[f64; 36] = state
+        .try_into()
+        .map_err(|_| FlatError::BadLength("state", 36, state.len()))?;
+    let u: &[f64; 4] = input
+        .try_into()
+        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let state = links3::State {
         x: [s[0], s[1], s[2]],
         v: [s[3], s[4], s[5]],
@@ -402,20 +793,10 @@ fn links3_parts(
     };
     Ok((model, state, input))
 }
-fn links5_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links5::Model, links5::State, links5::Input), FlatError> {
+fn links5_model(params: &[f64]) -> Result<links5::Model, FlatError> {
     let p: &[f64; 21] = params
         .try_into()
         .map_err(|_| FlatError::BadLength("params", 21, params.len()))?;
-    let s: &[f64; 48] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 48, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let params = links5::Params {
         m: p[0],
         j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
@@ -423,7 +804,20 @@ fn links5_parts(
         mi: [p[11], p[12], p[13], p[14], p[15]],
         li: [p[16], p[17], p[18], p[19], p[20]],
     };
-    let model = links5::Model::new(&params).map_err(|_| FlatError::InvalidParams)?;
+    links5::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+}
+fn links5_parts(
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+) -> Result<(links5::Model, links5::State, links5::Input), FlatError> {
+    let model = links5_model(params)?;
+    let s: &[f64; 48] = state
+        .try_into()
+        .map_err(|_| FlatError::BadLength("state", 48, state.len()))?;
+    let u: &[f64; 4] = input
+        .try_into()
+        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let state = links5::State {
         x: [s[0], s[1], s[2]],
         v: [s[3], s[4], s[5]],
@@ -450,20 +844,10 @@ fn links5_parts(
     };
     Ok((model, state, input))
 }
-fn links8_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links8::Model, links8::State, links8::Input), FlatError> {
+fn links8_model(params: &[f64]) -> Result<links8::Model, FlatError> {
     let p: &[f64; 27] = params
         .try_into()
         .map_err(|_| FlatError::BadLength("params", 27, params.len()))?;
-    let s: &[f64; 66] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 66, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let params = links8::Params {
         m: p[0],
         j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
@@ -471,7 +855,20 @@ fn links8_parts(
         mi: [p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18]],
         li: [p[19], p[20], p[21], p[22], p[23], p[24], p[25], p[26]],
     };
-    let model = links8::Model::new(&params).map_err(|_| FlatError::InvalidParams)?;
+    links8::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+}
+fn links8_parts(
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+) -> Result<(links8::Model, links8::State, links8::Input), FlatError> {
+    let model = links8_model(params)?;
+    let s: &[f64; 66] = state
+        .try_into()
+        .map_err(|_| FlatError::BadLength("state", 66, state.len()))?;
+    let u: &[f64; 4] = input
+        .try_into()
+        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
     let state = links8::State {
         x: [s[0], s[1], s[2]],
         v: [s[3], s[4], s[5]],

@@ -20,13 +20,17 @@
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
 // Parameters at run time: `Model::new(&Params)` validates them by the rule of quadcable-params
-// and precomputes 26 constants.
+// and precomputes 37 constants.
+// The flat map is on Taylor-mode jets (normalized Taylor coefficients, Cauchy and division recurrences,
+//   each quantity to the order it needs); a time-derivative operator (repeated jvp) traced 800,
+//   1548, 2955 runtime operations at n = 1, 2, 3 against the jets' 645, 1023, 1593.
 // Operation counts per call:
 //   (jacobians: an operation on a `Pair`, two columns at once, counts once)
 //   forward_dynamics: add 18, mul 55, neg 3, sub 15 (91 ops)
 //   jacobians: add 65, div 2, mul 235, neg 25, select 5, sub 68 (400 ops)
 //   linearize: add 86, div 2, mul 301, neg 28, select 5, sub 88 (510 ops)
 //   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 123 (819 ops)
+//   flat_map: add 111, div 3, mul 388, neg 12, select 9, sqrt 3, sub 119 (645 ops)
 //   forward_dynamics_batch: add 18, mul 55, neg 3, sub 15 (91 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -41,6 +45,8 @@ pub const STATE_DIM: usize = 16;
 pub const INPUT_DIM: usize = 4;
 /// Number of forward-dynamics outputs, `6 + 7 n`.
 pub const ACCEL_DIM: usize = 13;
+/// Order of the payload jet the flat map reads, `2 n + 4`.
+pub const FLAT_ORDER: usize = 6;
 /// The scalar type of this module.
 pub type Real = f64;
 #[inline(always)]
@@ -80,7 +86,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 26],
+    k: [Real; 37],
 }
 impl Model {
     /// Validates `p` by the rule of quadcable-params (its checks in its order, the first
@@ -121,6 +127,7 @@ impl Model {
         let c6: f64 = 1.0 / (p.j[0][0] * c3 + p.j[0][1] * c4 + p.j[0][2] * c5);
         let c7: f64 = p.m + p.mi[0];
         let c8: f64 = p.g * (c7 * 1e-6);
+        let c9: f64 = p.g * (p.mi[0] * 1e-6);
         Model {
             k: [
                 p.j[0][0],
@@ -149,6 +156,17 @@ impl Model {
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c6,
                 -(p.g * c7),
                 c8 * c8,
+                p.mi[0] * -2.0,
+                p.g * p.mi[0],
+                p.mi[0] * -6.0,
+                p.mi[0] * -12.0,
+                p.mi[0] * -20.0,
+                p.mi[0] * -30.0,
+                c9 * c9,
+                p.m * -2.0,
+                p.m * p.g,
+                p.m * -6.0,
+                p.m * -12.0,
             ],
         }
     }
@@ -337,6 +355,56 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// What the flat map reads: the payload position's derivatives and the heading's
+/// (raw derivatives, not Taylor coefficients).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatInput {
+    /// `x_n, x_n', ..., x_n^(2n+4)`: the payload (the last point mass).
+    pub payload: [[Real; 3]; FLAT_ORDER + 1],
+    /// `b1d, b1d', b1d''`: the desired heading (any length but zero, not along `b3`).
+    pub b1d: [[Real; 3]; 3],
+}
+/// What the tracking controller follows: the quadrotor position's derivatives `0..3`,
+/// the link directions' `0..3`, the ideal force `A = -f R e3`'s `0..2` and the
+/// heading's `0..2` (raw derivatives; [`Model::flat_map`] computes them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// `x, x', x'', x'''` of the quadrotor.
+    pub x: [[Real; 3]; 4],
+    /// Per link, `q_i, q_i', q_i'', q_i'''`.
+    pub q: [[[Real; 3]; 4]; LINKS],
+    /// `A, A', A''`, `A = -f R e3` the force of the thrust.
+    pub a: [[Real; 3]; 3],
+    /// `b1d, b1d', b1d''`.
+    pub b1d: [[Real; 3]; 3],
+}
+/// The flat map's outputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flat {
+    /// The state on the trajectory.
+    pub state: State,
+    /// The inputs that keep it there: `f = |W|`, `M = J Omega_dot + Omega x J Omega`.
+    pub input: Input,
+    /// Link tensions `T_i = |F_i|`.
+    pub tension: [Real; LINKS],
+    /// `Omega_dot = vee(R^T R'')`.
+    pub big_omega_dot: [Real; 3],
+    /// The reference of [`Model::track`].
+    pub reference: Reference,
+}
+/// Why the trajectory has no flat state (thresholds relative to the weight carried).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatMapError {
+    /// Link `link` (0-based) would be slack: `|F_i| < 1e-6 (sum_{j>=i} m_j) g`.
+    Slack {
+        /// The link, 0-based.
+        link: usize,
+    },
+    /// The thrust vanishes: `|W| < 1e-6 (m + sum m_i) g`.
+    ThrustDegenerate,
+    /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
+    HeadingDegenerate,
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -2343,6 +2411,254 @@ impl Model {
             e_big_omega: [t217, t218, t219],
         }
     }
+    /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
+    /// the tensions and the tracking controller's reference from the payload's jets and
+    /// the heading's; an error for a slack link, a vanishing thrust or a heading along
+    /// `b3` (checked in that order, the link with the largest index first).
+    pub fn flat_map(&self, jets: &FlatInput) -> Result<Flat, FlatMapError> {
+        let (flat, status) = self.flat_map_with_status(jets);
+        status.map(|()| flat)
+    }
+    /// [`Model::flat_map`] with the values even when a check fails: a failed norm is
+    /// replaced by 1 in every denominator, so they are finite (and meaningless).
+    /// Taylor-mode jets, each quantity to the order it needs (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn flat_map_with_status(
+        &self,
+        jets: &FlatInput,
+    ) -> (Flat, Result<(), FlatMapError>) {
+        let k = &self.k;
+        let t1: f64 = 0.5 * jets.payload[2][0];
+        let t2: f64 = 0.5 * jets.payload[2][1];
+        let t3: f64 = 0.5 * jets.payload[2][2];
+        let t4: f64 = jets.payload[3][0] * 0.16666666666666666;
+        let t5: f64 = jets.payload[3][1] * 0.16666666666666666;
+        let t6: f64 = jets.payload[3][2] * 0.16666666666666666;
+        let t7: f64 = jets.payload[4][0] * 0.041666666666666664;
+        let t8: f64 = jets.payload[4][1] * 0.041666666666666664;
+        let t9: f64 = jets.payload[4][2] * 0.041666666666666664;
+        let t10: f64 = t1 * k[26];
+        let t11: f64 = t2 * k[26];
+        let t12: f64 = t3 * k[26] + k[27];
+        let t13: f64 = t4 * k[28];
+        let t14: f64 = t5 * k[28];
+        let t15: f64 = t6 * k[28];
+        let t16: f64 = t7 * k[29];
+        let t17: f64 = t8 * k[29];
+        let t18: f64 = t9 * k[29];
+        let t19: f64 = jets.payload[5][0] * 0.008333333333333333 * k[30];
+        let t20: f64 = jets.payload[5][1] * 0.008333333333333333 * k[30];
+        let t21: f64 = jets.payload[5][2] * 0.008333333333333333 * k[30];
+        let t22: f64 = jets.payload[6][0] * 0.001388888888888889 * k[31];
+        let t23: f64 = jets.payload[6][1] * 0.001388888888888889 * k[31];
+        let t24: f64 = jets.payload[6][2] * 0.001388888888888889 * k[31];
+        let t25: f64 = t10 * t10 + t11 * t11 + t12 * t12;
+        let t26: f64 = t16 * t16 + t17 * t17 + t18 * t18
+            + 2.0 * (t10 * t22 + t11 * t23 + t12 * t24 + (t13 * t19 + t14 * t20 + t15 * t21));
+        let t27: f64 = sqrt(t25);
+        let t28: f64 = if -t25 >= 0.0 { -1.0 } else { t25 - k[32] };
+        let t29: f64 = if t28 >= 0.0 { t27 } else { 1.0 };
+        let t30: f64 = 1.0 / t29;
+        let t31: f64 = 0.5 * t30;
+        let t32: f64 = 2.0 * (t10 * t13 + t11 * t14 + t12 * t15) * t31;
+        let t33: f64 = t31
+            * (t13 * t13 + t14 * t14 + t15 * t15 + 2.0 * (t10 * t16 + t11 * t17 + t12 * t18) - t32 * t32);
+        let t34: f64 = 2.0 * (t10 * t19 + t11 * t20 + t12 * t21 + (t13 * t16 + t14 * t17 + t15 * t18))
+            - 2.0 * (t32 * t33);
+        let t35: f64 = t31 * t34;
+        let t36: f64 = t31 * (t26 - (t33 * t33 + 2.0 * (t32 * t35)));
+        let t37: f64 = t10 * t30;
+        let t38: f64 = t11 * t30;
+        let t39: f64 = t12 * t30;
+        let t40: f64 = t30 * (t13 - t32 * t37);
+        let t41: f64 = t30 * (t14 - t32 * t38);
+        let t42: f64 = t30 * (t15 - t32 * t39);
+        let t43: f64 = t30 * (t16 - t32 * t40 - t33 * t37);
+        let t44: f64 = t30 * (t17 - t32 * t41 - t33 * t38);
+        let t45: f64 = t30 * (t18 - t32 * t42 - t33 * t39);
+        let t46: f64 = t30 * (t19 - t32 * t43 - t33 * t40 - t35 * t37);
+        let t47: f64 = t30 * (t20 - t32 * t44 - t33 * t41 - t35 * t38);
+        let t48: f64 = t30 * (t21 - t32 * t45 - t33 * t42 - t35 * t39);
+        let t49: f64 = jets.payload[0][0] - k[10] * t37;
+        let t50: f64 = jets.payload[0][1] - k[10] * t38;
+        let t51: f64 = jets.payload[0][2] - k[10] * t39;
+        let t52: f64 = jets.payload[1][0] - k[10] * t40;
+        let t53: f64 = jets.payload[1][1] - k[10] * t41;
+        let t54: f64 = jets.payload[1][2] - k[10] * t42;
+        let t55: f64 = t1 - k[10] * t43;
+        let t56: f64 = t2 - k[10] * t44;
+        let t57: f64 = t3 - k[10] * t45;
+        let t58: f64 = t4 - k[10] * t46;
+        let t59: f64 = t5 - k[10] * t47;
+        let t60: f64 = t6 - k[10] * t48;
+        let t61: f64 = t10 + t55 * k[33];
+        let t62: f64 = t11 + t56 * k[33];
+        let t63: f64 = t12 + (t57 * k[33] + k[34]);
+        let t64: f64 = t13 + t58 * k[35];
+        let t65: f64 = t14 + t59 * k[35];
+        let t66: f64 = t15 + t60 * k[35];
+        let t67: f64 = t16
+            + (t7 - k[10] * (t30 * (t22 - t32 * t46 - t33 * t43 - t35 * t40 - t36 * t37))) * k[36];
+        let t68: f64 = t17
+            + (t8 - k[10] * (t30 * (t23 - t32 * t47 - t33 * t44 - t35 * t41 - t36 * t38))) * k[36];
+        let t69: f64 = t18
+            + (t9 - k[10] * (t30 * (t24 - t32 * t48 - t33 * t45 - t35 * t42 - t36 * t39))) * k[36];
+        let t70: f64 = t61 * t61 + t62 * t62 + t63 * t63;
+        let t71: f64 = sqrt(t70);
+        let t72: f64 = if -t70 >= 0.0 { -1.0 } else { t70 - k[25] };
+        let t73: f64 = if t72 >= 0.0 { t71 } else { 1.0 };
+        let t74: f64 = 1.0 / t73;
+        let t75: f64 = 0.5 * t74;
+        let t76: f64 = 2.0 * (t61 * t64 + t62 * t65 + t63 * t66) * t75;
+        let t77: f64 = t75
+            * (t64 * t64 + t65 * t65 + t66 * t66 + 2.0 * (t61 * t67 + t62 * t68 + t63 * t69) - t76 * t76);
+        let t78: f64 = t61 * t74;
+        let t79: f64 = t62 * t74;
+        let t80: f64 = t63 * t74;
+        let t81: f64 = t74 * (t64 - t76 * t78);
+        let t82: f64 = t74 * (t65 - t76 * t79);
+        let t83: f64 = t74 * (t66 - t76 * t80);
+        let t84: f64 = t74 * (t67 - t76 * t81 - t77 * t78);
+        let t85: f64 = t74 * (t68 - t76 * t82 - t77 * t79);
+        let t86: f64 = t74 * (t69 - t76 * t83 - t77 * t80);
+        let t87: f64 = 0.5 * jets.b1d[2][0];
+        let t88: f64 = 0.5 * jets.b1d[2][1];
+        let t89: f64 = 0.5 * jets.b1d[2][2];
+        let t90: f64 = jets.b1d[0][2] * t79 - jets.b1d[0][1] * t80;
+        let t91: f64 = jets.b1d[0][0] * t80 - jets.b1d[0][2] * t78;
+        let t92: f64 = jets.b1d[0][1] * t78 - jets.b1d[0][0] * t79;
+        let t93: f64 = jets.b1d[1][2] * t79 - jets.b1d[1][1] * t80
+            + (jets.b1d[0][2] * t82 - jets.b1d[0][1] * t83);
+        let t94: f64 = jets.b1d[1][0] * t80 - jets.b1d[1][2] * t78
+            + (jets.b1d[0][0] * t83 - jets.b1d[0][2] * t81);
+        let t95: f64 = jets.b1d[1][1] * t78 - jets.b1d[1][0] * t79
+            + (jets.b1d[0][1] * t81 - jets.b1d[0][0] * t82);
+        let t96: f64 = jets.b1d[0][2] * t85 - jets.b1d[0][1] * t86
+            + (t79 * t89 - t80 * t88 + (jets.b1d[1][2] * t82 - jets.b1d[1][1] * t83));
+        let t97: f64 = jets.b1d[0][0] * t86 - jets.b1d[0][2] * t84
+            + (t80 * t87 - t78 * t89 + (jets.b1d[1][0] * t83 - jets.b1d[1][2] * t81));
+        let t98: f64 = jets.b1d[0][1] * t84 - jets.b1d[0][0] * t85
+            + (t78 * t88 - t79 * t87 + (jets.b1d[1][1] * t81 - jets.b1d[1][0] * t82));
+        let t99: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+            + jets.b1d[0][2] * jets.b1d[0][2];
+        let t100: f64 = t90 * t90 + t91 * t91 + t92 * t92;
+        let t101: f64 = if -t100 >= 0.0 { -1.0 } else { t100 - 1e-12 * t99 };
+        let t102: f64 = if t101 >= 0.0 { sqrt(t100) } else { 1.0 };
+        let t103: f64 = 1.0 / t102;
+        let t104: f64 = 0.5 * t103;
+        let t105: f64 = 2.0 * (t90 * t93 + t91 * t94 + t92 * t95) * t104;
+        let t106: f64 = t93 * t93 + t94 * t94 + t95 * t95
+            + 2.0 * (t90 * t96 + t91 * t97 + t92 * t98) - t105 * t105;
+        let t107: f64 = t104 * t106;
+        let t108: f64 = t90 * t103;
+        let t109: f64 = t91 * t103;
+        let t110: f64 = t92 * t103;
+        let t111: f64 = t103 * (t93 - t105 * t108);
+        let t112: f64 = t103 * (t94 - t105 * t109);
+        let t113: f64 = t103 * (t95 - t105 * t110);
+        let t114: f64 = t103 * (t96 - t105 * t111 - t107 * t108);
+        let t115: f64 = t103 * (t97 - t105 * t112 - t107 * t109);
+        let t116: f64 = t103 * (t98 - t105 * t113 - t107 * t110);
+        let t117: f64 = t80 * t109 - t79 * t110;
+        let t118: f64 = t78 * t110 - t80 * t108;
+        let t119: f64 = t79 * t108 - t78 * t109;
+        let t120: f64 = t83 * t109 - t82 * t110 + (t80 * t112 - t79 * t113);
+        let t121: f64 = t81 * t110 - t83 * t108 + (t78 * t113 - t80 * t111);
+        let t122: f64 = t82 * t108 - t81 * t109 + (t79 * t111 - t78 * t112);
+        let t123: f64 = 2.0
+            * (t80 * t115 - t79 * t116 + (t86 * t109 - t85 * t110 + (t83 * t112 - t82 * t113)));
+        let t124: f64 = 2.0
+            * (t78 * t116 - t80 * t114 + (t84 * t110 - t86 * t108 + (t81 * t113 - t83 * t111)));
+        let t125: f64 = 2.0
+            * (t79 * t114 - t78 * t115 + (t85 * t108 - t84 * t109 + (t82 * t111 - t81 * t112)));
+        let t126: f64 = 2.0 * t114;
+        let t127: f64 = 2.0 * t115;
+        let t128: f64 = 2.0 * t116;
+        let t129: f64 = 2.0 * t84;
+        let t130: f64 = 2.0 * t85;
+        let t131: f64 = 2.0 * t86;
+        let t132: f64 = 0.5
+            * (t78 * t111 + t79 * t112 + t80 * t113 - (t81 * t108 + t82 * t109 + t83 * t110));
+        let t133: f64 = 0.5
+            * (t81 * t117 + t82 * t118 + t83 * t119 - (t78 * t120 + t79 * t121 + t80 * t122));
+        let t134: f64 = 0.5
+            * (t108 * t120 + t109 * t121 + t110 * t122 - (t111 * t117 + t112 * t118 + t113 * t119));
+        let t135: f64 = 0.5
+            * (t78 * t126 + t79 * t127 + t80 * t128 - (t108 * t129 + t109 * t130 + t110 * t131));
+        let t136: f64 = 0.5
+            * (t117 * t129 + t118 * t130 + t119 * t131 - (t78 * t123 + t79 * t124 + t80 * t125));
+        let t137: f64 = 0.5
+            * (t108 * t123 + t109 * t124 + t110 * t125 - (t117 * t126 + t118 * t127 + t119 * t128));
+        let t138: f64 = k[0] * t132 + k[1] * t133 + k[2] * t134;
+        let t139: f64 = k[3] * t132 + k[4] * t133 + k[5] * t134;
+        let t140: f64 = k[6] * t132 + k[7] * t133 + k[8] * t134;
+        let t141: f64 = if t101 >= 0.0 { 0.0 } else { 2.0 };
+        let t142: f64 = if t72 >= 0.0 { t141 } else { 1.0 };
+        let t143: f64 = if t28 >= 0.0 { t142 } else { 3.0 };
+        let code: Real = t143;
+        let flat = Flat {
+            state: State {
+                x: [t49, t50, t51],
+                v: [t52, t53, t54],
+                r: [[t117, t108, t78], [t118, t109, t79], [t119, t110, t80]],
+                big_omega: [t132, t133, t134],
+                q: [[t37, t38, t39]],
+                omega: [
+                    [t38 * t42 - t39 * t41, t39 * t40 - t37 * t42, t37 * t41 - t38 * t40],
+                ],
+            },
+            input: Input {
+                f: t71,
+                moment: [
+                    k[0] * t135 + k[1] * t136 + k[2] * t137
+                        + (t133 * t140 - t134 * t139),
+                    k[3] * t135 + k[4] * t136 + k[5] * t137
+                        + (t134 * t138 - t132 * t140),
+                    k[6] * t135 + k[7] * t136 + k[8] * t137 + (t132 * t139 - t133 * t138),
+                ],
+            },
+            tension: [t27],
+            big_omega_dot: [t135, t136, t137],
+            reference: Reference {
+                x: [
+                    [t49, t50, t51],
+                    [t52, t53, t54],
+                    [2.0 * t55, 2.0 * t56, 2.0 * t57],
+                    [t58 * 6.0, t59 * 6.0, t60 * 6.0],
+                ],
+                q: [
+                    [
+                        [t37, t38, t39],
+                        [t40, t41, t42],
+                        [2.0 * t43, 2.0 * t44, 2.0 * t45],
+                        [t46 * 6.0, t47 * 6.0, t48 * 6.0],
+                    ],
+                ],
+                a: [
+                    [-t61, -t62, -t63],
+                    [-t64, -t65, -t66],
+                    [-(2.0 * t67), -(2.0 * t68), -(2.0 * t69)],
+                ],
+                b1d: [
+                    [jets.b1d[0][0], jets.b1d[0][1], jets.b1d[0][2]],
+                    [jets.b1d[1][0], jets.b1d[1][1], jets.b1d[1][2]],
+                    [jets.b1d[2][0], jets.b1d[2][1], jets.b1d[2][2]],
+                ],
+            },
+        };
+        let status = if code >= 2.5 {
+            Err(FlatMapError::Slack {
+                link: (code - 2.5) as usize,
+            })
+        } else if code >= 1.5 {
+            Err(FlatMapError::HeadingDegenerate)
+        } else if code >= 0.5 {
+            Err(FlatMapError::ThrustDegenerate)
+        } else {
+            Ok(())
+        };
+        (flat, status)
+    }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.
     pub fn batch(&self) -> BatchModel {
@@ -2355,7 +2671,7 @@ impl Model {
 /// quantities, one [`Lanes`] each.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BatchModel {
-    k: [Lanes; 26],
+    k: [Lanes; 37],
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of

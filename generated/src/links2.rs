@@ -20,13 +20,17 @@
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
 // Parameters at run time: `Model::new(&Params)` validates them by the rule of quadcable-params
-// and precomputes 30 constants.
+// and precomputes 50 constants.
+// The flat map is on Taylor-mode jets (normalized Taylor coefficients, Cauchy and division recurrences,
+//   each quantity to the order it needs); a time-derivative operator (repeated jvp) traced 800,
+//   1548, 2955 runtime operations at n = 1, 2, 3 against the jets' 645, 1023, 1593.
 // Operation counts per call:
 //   (jacobians: an operation on a `Pair`, two columns at once, counts once)
 //   forward_dynamics: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 //   jacobians: add 107, div 5, mul 479, neg 37, select 10, sub 165 (803 ops)
 //   linearize: add 161, div 5, mul 632, neg 40, select 10, sub 209 (1057 ops)
 //   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
+//   flat_map: add 172, div 4, mul 606, neg 13, select 12, sqrt 4, sub 212 (1023 ops)
 //   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -41,6 +45,8 @@ pub const STATE_DIM: usize = 20;
 pub const INPUT_DIM: usize = 4;
 /// Number of forward-dynamics outputs, `6 + 7 n`.
 pub const ACCEL_DIM: usize = 20;
+/// Order of the payload jet the flat map reads, `2 n + 4`.
+pub const FLAT_ORDER: usize = 8;
 /// The scalar type of this module.
 pub type Real = f64;
 #[inline(always)]
@@ -80,7 +86,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 30],
+    k: [Real; 50],
 }
 impl Model {
     /// Validates `p` by the rule of quadcable-params (its checks in its order, the first
@@ -122,6 +128,8 @@ impl Model {
         let c7: f64 = 1.0 / (p.j[0][0] * c4 + p.j[0][1] * c5 + p.j[0][2] * c6);
         let c8: f64 = p.mi[1] + (p.m + p.mi[0]);
         let c9: f64 = p.g * (c8 * 1e-6);
+        let c10: f64 = p.g * (p.mi[1] * 1e-6);
+        let c11: f64 = p.g * (1e-6 * (p.mi[0] + p.mi[1]));
         Model {
             k: [
                 p.j[0][0],
@@ -154,6 +162,26 @@ impl Model {
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c7,
                 -(p.g * c8),
                 c9 * c9,
+                p.mi[1] * -2.0,
+                p.g * p.mi[1],
+                p.mi[1] * -6.0,
+                p.mi[1] * -12.0,
+                p.mi[1] * -20.0,
+                p.mi[1] * -30.0,
+                p.mi[1] * -42.0,
+                p.mi[1] * -56.0,
+                c10 * c10,
+                p.mi[0] * -2.0,
+                p.g * p.mi[0],
+                p.mi[0] * -6.0,
+                p.mi[0] * -12.0,
+                p.mi[0] * -20.0,
+                p.mi[0] * -30.0,
+                c11 * c11,
+                p.m * -2.0,
+                p.m * p.g,
+                p.m * -6.0,
+                p.m * -12.0,
             ],
         }
     }
@@ -342,6 +370,56 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// What the flat map reads: the payload position's derivatives and the heading's
+/// (raw derivatives, not Taylor coefficients).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatInput {
+    /// `x_n, x_n', ..., x_n^(2n+4)`: the payload (the last point mass).
+    pub payload: [[Real; 3]; FLAT_ORDER + 1],
+    /// `b1d, b1d', b1d''`: the desired heading (any length but zero, not along `b3`).
+    pub b1d: [[Real; 3]; 3],
+}
+/// What the tracking controller follows: the quadrotor position's derivatives `0..3`,
+/// the link directions' `0..3`, the ideal force `A = -f R e3`'s `0..2` and the
+/// heading's `0..2` (raw derivatives; [`Model::flat_map`] computes them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// `x, x', x'', x'''` of the quadrotor.
+    pub x: [[Real; 3]; 4],
+    /// Per link, `q_i, q_i', q_i'', q_i'''`.
+    pub q: [[[Real; 3]; 4]; LINKS],
+    /// `A, A', A''`, `A = -f R e3` the force of the thrust.
+    pub a: [[Real; 3]; 3],
+    /// `b1d, b1d', b1d''`.
+    pub b1d: [[Real; 3]; 3],
+}
+/// The flat map's outputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flat {
+    /// The state on the trajectory.
+    pub state: State,
+    /// The inputs that keep it there: `f = |W|`, `M = J Omega_dot + Omega x J Omega`.
+    pub input: Input,
+    /// Link tensions `T_i = |F_i|`.
+    pub tension: [Real; LINKS],
+    /// `Omega_dot = vee(R^T R'')`.
+    pub big_omega_dot: [Real; 3],
+    /// The reference of [`Model::track`].
+    pub reference: Reference,
+}
+/// Why the trajectory has no flat state (thresholds relative to the weight carried).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatMapError {
+    /// Link `link` (0-based) would be slack: `|F_i| < 1e-6 (sum_{j>=i} m_j) g`.
+    Slack {
+        /// The link, 0-based.
+        link: usize,
+    },
+    /// The thrust vanishes: `|W| < 1e-6 (m + sum m_i) g`.
+    ThrustDegenerate,
+    /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
+    HeadingDegenerate,
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -3338,6 +3416,354 @@ impl Model {
             e_big_omega: [t273, t274, t275],
         }
     }
+    /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
+    /// the tensions and the tracking controller's reference from the payload's jets and
+    /// the heading's; an error for a slack link, a vanishing thrust or a heading along
+    /// `b3` (checked in that order, the link with the largest index first).
+    pub fn flat_map(&self, jets: &FlatInput) -> Result<Flat, FlatMapError> {
+        let (flat, status) = self.flat_map_with_status(jets);
+        status.map(|()| flat)
+    }
+    /// [`Model::flat_map`] with the values even when a check fails: a failed norm is
+    /// replaced by 1 in every denominator, so they are finite (and meaningless).
+    /// Taylor-mode jets, each quantity to the order it needs (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn flat_map_with_status(
+        &self,
+        jets: &FlatInput,
+    ) -> (Flat, Result<(), FlatMapError>) {
+        let k = &self.k;
+        let t1: f64 = 0.5 * jets.payload[2][0];
+        let t2: f64 = 0.5 * jets.payload[2][1];
+        let t3: f64 = 0.5 * jets.payload[2][2];
+        let t4: f64 = jets.payload[3][0] * 0.16666666666666666;
+        let t5: f64 = jets.payload[3][1] * 0.16666666666666666;
+        let t6: f64 = jets.payload[3][2] * 0.16666666666666666;
+        let t7: f64 = jets.payload[4][0] * 0.041666666666666664;
+        let t8: f64 = jets.payload[4][1] * 0.041666666666666664;
+        let t9: f64 = jets.payload[4][2] * 0.041666666666666664;
+        let t10: f64 = jets.payload[5][0] * 0.008333333333333333;
+        let t11: f64 = jets.payload[5][1] * 0.008333333333333333;
+        let t12: f64 = jets.payload[5][2] * 0.008333333333333333;
+        let t13: f64 = jets.payload[6][0] * 0.001388888888888889;
+        let t14: f64 = jets.payload[6][1] * 0.001388888888888889;
+        let t15: f64 = jets.payload[6][2] * 0.001388888888888889;
+        let t16: f64 = t1 * k[30];
+        let t17: f64 = t2 * k[30];
+        let t18: f64 = t3 * k[30] + k[31];
+        let t19: f64 = t4 * k[32];
+        let t20: f64 = t5 * k[32];
+        let t21: f64 = t6 * k[32];
+        let t22: f64 = t7 * k[33];
+        let t23: f64 = t8 * k[33];
+        let t24: f64 = t9 * k[33];
+        let t25: f64 = t10 * k[34];
+        let t26: f64 = t11 * k[34];
+        let t27: f64 = t12 * k[34];
+        let t28: f64 = t13 * k[35];
+        let t29: f64 = t14 * k[35];
+        let t30: f64 = t15 * k[35];
+        let t31: f64 = jets.payload[7][0] * 0.0001984126984126984 * k[36];
+        let t32: f64 = jets.payload[7][1] * 0.0001984126984126984 * k[36];
+        let t33: f64 = jets.payload[7][2] * 0.0001984126984126984 * k[36];
+        let t34: f64 = jets.payload[8][0] * 2.48015873015873e-5 * k[37];
+        let t35: f64 = jets.payload[8][1] * 2.48015873015873e-5 * k[37];
+        let t36: f64 = jets.payload[8][2] * 2.48015873015873e-5 * k[37];
+        let t37: f64 = t16 * t16 + t17 * t17 + t18 * t18;
+        let t38: f64 = t22 * t22 + t23 * t23 + t24 * t24
+            + 2.0 * (t16 * t28 + t17 * t29 + t18 * t30 + (t19 * t25 + t20 * t26 + t21 * t27));
+        let t39: f64 = t22 * t25 + t23 * t26 + t24 * t27
+            + (t16 * t31 + t17 * t32 + t18 * t33 + (t19 * t28 + t20 * t29 + t21 * t30));
+        let t40: f64 = t22 * t28 + t23 * t29 + t24 * t30
+            + (t16 * t34 + t17 * t35 + t18 * t36 + (t19 * t31 + t20 * t32 + t21 * t33));
+        let t41: f64 = sqrt(t37);
+        let t42: f64 = if -t37 >= 0.0 { -1.0 } else { t37 - k[38] };
+        let t43: f64 = if t42 >= 0.0 { t41 } else { 1.0 };
+        let t44: f64 = 1.0 / t43;
+        let t45: f64 = 0.5 * t44;
+        let t46: f64 = 2.0 * (t16 * t19 + t17 * t20 + t18 * t21) * t45;
+        let t47: f64 = t45
+            * (t19 * t19 + t20 * t20 + t21 * t21 + 2.0 * (t16 * t22 + t17 * t23 + t18 * t24) - t46 * t46);
+        let t48: f64 = 2.0 * (t16 * t25 + t17 * t26 + t18 * t27 + (t19 * t22 + t20 * t23 + t21 * t24))
+            - 2.0 * (t46 * t47);
+        let t49: f64 = t45 * t48;
+        let t50: f64 = t45 * (t38 - (t47 * t47 + 2.0 * (t46 * t49)));
+        let t51: f64 = t45 * (2.0 * t39 - 2.0 * (t46 * t50 + t47 * t49));
+        let t52: f64 = t25 * t25 + t26 * t26 + t27 * t27 + 2.0 * t40
+            - (t49 * t49 + 2.0 * (t46 * t51 + t47 * t50));
+        let t53: f64 = t45 * t52;
+        let t54: f64 = t16 * t44;
+        let t55: f64 = t17 * t44;
+        let t56: f64 = t18 * t44;
+        let t57: f64 = t44 * (t19 - t46 * t54);
+        let t58: f64 = t44 * (t20 - t46 * t55);
+        let t59: f64 = t44 * (t21 - t46 * t56);
+        let t60: f64 = t44 * (t22 - t46 * t57 - t47 * t54);
+        let t61: f64 = t44 * (t23 - t46 * t58 - t47 * t55);
+        let t62: f64 = t44 * (t24 - t46 * t59 - t47 * t56);
+        let t63: f64 = t44 * (t25 - t46 * t60 - t47 * t57 - t49 * t54);
+        let t64: f64 = t44 * (t26 - t46 * t61 - t47 * t58 - t49 * t55);
+        let t65: f64 = t44 * (t27 - t46 * t62 - t47 * t59 - t49 * t56);
+        let t66: f64 = t44 * (t28 - t46 * t63 - t47 * t60 - t49 * t57 - t50 * t54);
+        let t67: f64 = t44 * (t29 - t46 * t64 - t47 * t61 - t49 * t58 - t50 * t55);
+        let t68: f64 = t44 * (t30 - t46 * t65 - t47 * t62 - t49 * t59 - t50 * t56);
+        let t69: f64 = t44 * (t31 - t46 * t66 - t47 * t63 - t49 * t60 - t50 * t57 - t51 * t54);
+        let t70: f64 = t44 * (t32 - t46 * t67 - t47 * t64 - t49 * t61 - t50 * t58 - t51 * t55);
+        let t71: f64 = t44 * (t33 - t46 * t68 - t47 * t65 - t49 * t62 - t50 * t59 - t51 * t56);
+        let t72: f64 = k[11]
+            * (t44 * (t34 - t46 * t69 - t47 * t66 - t49 * t63 - t50 * t60 - t51 * t57 - t53 * t54));
+        let t73: f64 = k[11]
+            * (t44 * (t35 - t46 * t70 - t47 * t67 - t49 * t64 - t50 * t61 - t51 * t58 - t53 * t55));
+        let t74: f64 = k[11]
+            * (t44 * (t36 - t46 * t71 - t47 * t68 - t49 * t65 - t50 * t62 - t51 * t59 - t53 * t56));
+        let t75: f64 = t1 - k[11] * t60;
+        let t76: f64 = t2 - k[11] * t61;
+        let t77: f64 = t3 - k[11] * t62;
+        let t78: f64 = t4 - k[11] * t63;
+        let t79: f64 = t5 - k[11] * t64;
+        let t80: f64 = t6 - k[11] * t65;
+        let t81: f64 = t7 - k[11] * t66;
+        let t82: f64 = t8 - k[11] * t67;
+        let t83: f64 = t9 - k[11] * t68;
+        let t84: f64 = t16 + t75 * k[39];
+        let t85: f64 = t17 + t76 * k[39];
+        let t86: f64 = t18 + (t77 * k[39] + k[40]);
+        let t87: f64 = t19 + t78 * k[41];
+        let t88: f64 = t20 + t79 * k[41];
+        let t89: f64 = t21 + t80 * k[41];
+        let t90: f64 = t22 + t81 * k[42];
+        let t91: f64 = t23 + t82 * k[42];
+        let t92: f64 = t24 + t83 * k[42];
+        let t93: f64 = t25 + (t10 - k[11] * t69) * k[43];
+        let t94: f64 = t26 + (t11 - k[11] * t70) * k[43];
+        let t95: f64 = t27 + (t12 - k[11] * t71) * k[43];
+        let t96: f64 = t28 + (t13 - t72) * k[44];
+        let t97: f64 = t29 + (t14 - t73) * k[44];
+        let t98: f64 = t30 + (t15 - t74) * k[44];
+        let t99: f64 = t84 * t84 + t85 * t85 + t86 * t86;
+        let t100: f64 = t90 * t90 + t91 * t91 + t92 * t92
+            + 2.0 * (t84 * t96 + t85 * t97 + t86 * t98 + (t87 * t93 + t88 * t94 + t89 * t95));
+        let t101: f64 = sqrt(t99);
+        let t102: f64 = if -t99 >= 0.0 { -1.0 } else { t99 - k[45] };
+        let t103: f64 = if t102 >= 0.0 { t101 } else { 1.0 };
+        let t104: f64 = 1.0 / t103;
+        let t105: f64 = 0.5 * t104;
+        let t106: f64 = 2.0 * (t84 * t87 + t85 * t88 + t86 * t89) * t105;
+        let t107: f64 = t87 * t87 + t88 * t88 + t89 * t89
+            + 2.0 * (t84 * t90 + t85 * t91 + t86 * t92) - t106 * t106;
+        let t108: f64 = t105 * t107;
+        let t109: f64 = 2.0 * (t84 * t93 + t85 * t94 + t86 * t95 + (t87 * t90 + t88 * t91 + t89 * t92))
+            - 2.0 * (t106 * t108);
+        let t110: f64 = t105 * t109;
+        let t111: f64 = t105 * (t100 - (t108 * t108 + 2.0 * (t106 * t110)));
+        let t112: f64 = t84 * t104;
+        let t113: f64 = t85 * t104;
+        let t114: f64 = t86 * t104;
+        let t115: f64 = t104 * (t87 - t106 * t112);
+        let t116: f64 = t104 * (t88 - t106 * t113);
+        let t117: f64 = t104 * (t89 - t106 * t114);
+        let t118: f64 = t104 * (t90 - t106 * t115 - t108 * t112);
+        let t119: f64 = t104 * (t91 - t106 * t116 - t108 * t113);
+        let t120: f64 = t104 * (t92 - t106 * t117 - t108 * t114);
+        let t121: f64 = t104 * (t93 - t106 * t118 - t108 * t115 - t110 * t112);
+        let t122: f64 = t104 * (t94 - t106 * t119 - t108 * t116 - t110 * t113);
+        let t123: f64 = t104 * (t95 - t106 * t120 - t108 * t117 - t110 * t114);
+        let t124: f64 = jets.payload[0][0] - k[11] * t54 - k[10] * t112;
+        let t125: f64 = jets.payload[0][1] - k[11] * t55 - k[10] * t113;
+        let t126: f64 = jets.payload[0][2] - k[11] * t56 - k[10] * t114;
+        let t127: f64 = jets.payload[1][0] - k[11] * t57 - k[10] * t115;
+        let t128: f64 = jets.payload[1][1] - k[11] * t58 - k[10] * t116;
+        let t129: f64 = jets.payload[1][2] - k[11] * t59 - k[10] * t117;
+        let t130: f64 = t75 - k[10] * t118;
+        let t131: f64 = t76 - k[10] * t119;
+        let t132: f64 = t77 - k[10] * t120;
+        let t133: f64 = t78 - k[10] * t121;
+        let t134: f64 = t79 - k[10] * t122;
+        let t135: f64 = t80 - k[10] * t123;
+        let t136: f64 = (t81 - k[10] * (t104 * (t96 - t106 * t121 - t108 * t118 - t110 * t115 - t111 * t112)))
+            * k[49];
+        let t137: f64 = (t82 - k[10] * (t104 * (t97 - t106 * t122 - t108 * t119 - t110 * t116 - t111 * t113)))
+            * k[49];
+        let t138: f64 = (t83 - k[10] * (t104 * (t98 - t106 * t123 - t108 * t120 - t110 * t117 - t111 * t114)))
+            * k[49];
+        let t139: f64 = t84 + t130 * k[46];
+        let t140: f64 = t85 + t131 * k[46];
+        let t141: f64 = t86 + (t132 * k[46] + k[47]);
+        let t142: f64 = t87 + t133 * k[48];
+        let t143: f64 = t88 + t134 * k[48];
+        let t144: f64 = t89 + t135 * k[48];
+        let t145: f64 = t90 + t136;
+        let t146: f64 = t91 + t137;
+        let t147: f64 = t92 + t138;
+        let t148: f64 = t139 * t139 + t140 * t140 + t141 * t141;
+        let t149: f64 = sqrt(t148);
+        let t150: f64 = if -t148 >= 0.0 { -1.0 } else { t148 - k[29] };
+        let t151: f64 = if t150 >= 0.0 { t149 } else { 1.0 };
+        let t152: f64 = 1.0 / t151;
+        let t153: f64 = 0.5 * t152;
+        let t154: f64 = 2.0 * (t139 * t142 + t140 * t143 + t141 * t144) * t153;
+        let t155: f64 = t142 * t142 + t143 * t143 + t144 * t144
+            + 2.0 * (t139 * t145 + t140 * t146 + t141 * t147) - t154 * t154;
+        let t156: f64 = t153 * t155;
+        let t157: f64 = t139 * t152;
+        let t158: f64 = t140 * t152;
+        let t159: f64 = t141 * t152;
+        let t160: f64 = t152 * (t142 - t154 * t157);
+        let t161: f64 = t152 * (t143 - t154 * t158);
+        let t162: f64 = t152 * (t144 - t154 * t159);
+        let t163: f64 = t152 * (t145 - t154 * t160 - t156 * t157);
+        let t164: f64 = t152 * (t146 - t154 * t161 - t156 * t158);
+        let t165: f64 = t152 * (t147 - t154 * t162 - t156 * t159);
+        let t166: f64 = 0.5 * jets.b1d[2][0];
+        let t167: f64 = 0.5 * jets.b1d[2][1];
+        let t168: f64 = 0.5 * jets.b1d[2][2];
+        let t169: f64 = jets.b1d[0][2] * t158 - jets.b1d[0][1] * t159;
+        let t170: f64 = jets.b1d[0][0] * t159 - jets.b1d[0][2] * t157;
+        let t171: f64 = jets.b1d[0][1] * t157 - jets.b1d[0][0] * t158;
+        let t172: f64 = jets.b1d[1][2] * t158 - jets.b1d[1][1] * t159
+            + (jets.b1d[0][2] * t161 - jets.b1d[0][1] * t162);
+        let t173: f64 = jets.b1d[1][0] * t159 - jets.b1d[1][2] * t157
+            + (jets.b1d[0][0] * t162 - jets.b1d[0][2] * t160);
+        let t174: f64 = jets.b1d[1][1] * t157 - jets.b1d[1][0] * t158
+            + (jets.b1d[0][1] * t160 - jets.b1d[0][0] * t161);
+        let t175: f64 = jets.b1d[0][2] * t164 - jets.b1d[0][1] * t165
+            + (t158 * t168 - t159 * t167 + (jets.b1d[1][2] * t161 - jets.b1d[1][1] * t162));
+        let t176: f64 = jets.b1d[0][0] * t165 - jets.b1d[0][2] * t163
+            + (t159 * t166 - t157 * t168 + (jets.b1d[1][0] * t162 - jets.b1d[1][2] * t160));
+        let t177: f64 = jets.b1d[0][1] * t163 - jets.b1d[0][0] * t164
+            + (t157 * t167 - t158 * t166 + (jets.b1d[1][1] * t160 - jets.b1d[1][0] * t161));
+        let t178: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+            + jets.b1d[0][2] * jets.b1d[0][2];
+        let t179: f64 = t169 * t169 + t170 * t170 + t171 * t171;
+        let t180: f64 = if -t179 >= 0.0 { -1.0 } else { t179 - 1e-12 * t178 };
+        let t181: f64 = if t180 >= 0.0 { sqrt(t179) } else { 1.0 };
+        let t182: f64 = 1.0 / t181;
+        let t183: f64 = 0.5 * t182;
+        let t184: f64 = 2.0 * (t169 * t172 + t170 * t173 + t171 * t174) * t183;
+        let t185: f64 = t172 * t172 + t173 * t173 + t174 * t174
+            + 2.0 * (t169 * t175 + t170 * t176 + t171 * t177) - t184 * t184;
+        let t186: f64 = t183 * t185;
+        let t187: f64 = t169 * t182;
+        let t188: f64 = t170 * t182;
+        let t189: f64 = t171 * t182;
+        let t190: f64 = t182 * (t172 - t184 * t187);
+        let t191: f64 = t182 * (t173 - t184 * t188);
+        let t192: f64 = t182 * (t174 - t184 * t189);
+        let t193: f64 = t182 * (t175 - t184 * t190 - t186 * t187);
+        let t194: f64 = t182 * (t176 - t184 * t191 - t186 * t188);
+        let t195: f64 = t182 * (t177 - t184 * t192 - t186 * t189);
+        let t196: f64 = t159 * t188 - t158 * t189;
+        let t197: f64 = t157 * t189 - t159 * t187;
+        let t198: f64 = t158 * t187 - t157 * t188;
+        let t199: f64 = t162 * t188 - t161 * t189 + (t159 * t191 - t158 * t192);
+        let t200: f64 = t160 * t189 - t162 * t187 + (t157 * t192 - t159 * t190);
+        let t201: f64 = t161 * t187 - t160 * t188 + (t158 * t190 - t157 * t191);
+        let t202: f64 = 2.0
+            * (t159 * t194 - t158 * t195 + (t165 * t188 - t164 * t189 + (t162 * t191 - t161 * t192)));
+        let t203: f64 = 2.0
+            * (t157 * t195 - t159 * t193 + (t163 * t189 - t165 * t187 + (t160 * t192 - t162 * t190)));
+        let t204: f64 = 2.0
+            * (t158 * t193 - t157 * t194 + (t164 * t187 - t163 * t188 + (t161 * t190 - t160 * t191)));
+        let t205: f64 = 2.0 * t193;
+        let t206: f64 = 2.0 * t194;
+        let t207: f64 = 2.0 * t195;
+        let t208: f64 = 2.0 * t163;
+        let t209: f64 = 2.0 * t164;
+        let t210: f64 = 2.0 * t165;
+        let t211: f64 = 0.5
+            * (t157 * t190 + t158 * t191 + t159 * t192 - (t160 * t187 + t161 * t188 + t162 * t189));
+        let t212: f64 = 0.5
+            * (t160 * t196 + t161 * t197 + t162 * t198 - (t157 * t199 + t158 * t200 + t159 * t201));
+        let t213: f64 = 0.5
+            * (t187 * t199 + t188 * t200 + t189 * t201 - (t190 * t196 + t191 * t197 + t192 * t198));
+        let t214: f64 = 0.5
+            * (t157 * t205 + t158 * t206 + t159 * t207 - (t187 * t208 + t188 * t209 + t189 * t210));
+        let t215: f64 = 0.5
+            * (t196 * t208 + t197 * t209 + t198 * t210 - (t157 * t202 + t158 * t203 + t159 * t204));
+        let t216: f64 = 0.5
+            * (t187 * t202 + t188 * t203 + t189 * t204 - (t196 * t205 + t197 * t206 + t198 * t207));
+        let t217: f64 = k[0] * t211 + k[1] * t212 + k[2] * t213;
+        let t218: f64 = k[3] * t211 + k[4] * t212 + k[5] * t213;
+        let t219: f64 = k[6] * t211 + k[7] * t212 + k[8] * t213;
+        let t220: f64 = if t180 >= 0.0 { 0.0 } else { 2.0 };
+        let t221: f64 = if t150 >= 0.0 { t220 } else { 1.0 };
+        let t222: f64 = if t102 >= 0.0 { t221 } else { 3.0 };
+        let t223: f64 = if t42 >= 0.0 { t222 } else { 4.0 };
+        let code: Real = t223;
+        let flat = Flat {
+            state: State {
+                x: [t124, t125, t126],
+                v: [t127, t128, t129],
+                r: [[t196, t187, t157], [t197, t188, t158], [t198, t189, t159]],
+                big_omega: [t211, t212, t213],
+                q: [[t112, t113, t114], [t54, t55, t56]],
+                omega: [
+                    [
+                        t113 * t117 - t114 * t116,
+                        t114 * t115 - t112 * t117,
+                        t112 * t116 - t113 * t115,
+                    ],
+                    [t55 * t59 - t56 * t58, t56 * t57 - t54 * t59, t54 * t58 - t55 * t57],
+                ],
+            },
+            input: Input {
+                f: t149,
+                moment: [
+                    k[0] * t214 + k[1] * t215 + k[2] * t216
+                        + (t212 * t219 - t213 * t218),
+                    k[3] * t214 + k[4] * t215 + k[5] * t216
+                        + (t213 * t217 - t211 * t219),
+                    k[6] * t214 + k[7] * t215 + k[8] * t216 + (t211 * t218 - t212 * t217),
+                ],
+            },
+            tension: [t101, t41],
+            big_omega_dot: [t214, t215, t216],
+            reference: Reference {
+                x: [
+                    [t124, t125, t126],
+                    [t127, t128, t129],
+                    [2.0 * t130, 2.0 * t131, 2.0 * t132],
+                    [t133 * 6.0, t134 * 6.0, t135 * 6.0],
+                ],
+                q: [
+                    [
+                        [t112, t113, t114],
+                        [t115, t116, t117],
+                        [2.0 * t118, 2.0 * t119, 2.0 * t120],
+                        [t121 * 6.0, t122 * 6.0, t123 * 6.0],
+                    ],
+                    [
+                        [t54, t55, t56],
+                        [t57, t58, t59],
+                        [2.0 * t60, 2.0 * t61, 2.0 * t62],
+                        [t63 * 6.0, t64 * 6.0, t65 * 6.0],
+                    ],
+                ],
+                a: [
+                    [-t139, -t140, -t141],
+                    [-t142, -t143, -t144],
+                    [-(2.0 * t145), -(2.0 * t146), -(2.0 * t147)],
+                ],
+                b1d: [
+                    [jets.b1d[0][0], jets.b1d[0][1], jets.b1d[0][2]],
+                    [jets.b1d[1][0], jets.b1d[1][1], jets.b1d[1][2]],
+                    [jets.b1d[2][0], jets.b1d[2][1], jets.b1d[2][2]],
+                ],
+            },
+        };
+        let status = if code >= 2.5 {
+            Err(FlatMapError::Slack {
+                link: (code - 2.5) as usize,
+            })
+        } else if code >= 1.5 {
+            Err(FlatMapError::HeadingDegenerate)
+        } else if code >= 0.5 {
+            Err(FlatMapError::ThrustDegenerate)
+        } else {
+            Ok(())
+        };
+        (flat, status)
+    }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.
     pub fn batch(&self) -> BatchModel {
@@ -3350,7 +3776,7 @@ impl Model {
 /// quantities, one [`Lanes`] each.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BatchModel {
-    k: [Lanes; 30],
+    k: [Lanes; 50],
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of

@@ -20,13 +20,17 @@
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
 // Parameters at run time: `Model::new(&Params)` validates them by the rule of quadcable-params
-// and precomputes 34 constants.
+// and precomputes 65 constants.
+// The flat map is on Taylor-mode jets (normalized Taylor coefficients, Cauchy and division recurrences,
+//   each quantity to the order it needs); a time-derivative operator (repeated jvp) traced 800,
+//   1548, 2955 runtime operations at n = 1, 2, 3 against the jets' 645, 1023, 1593.
 // Operation counts per call:
 //   (jacobians: an operation on a `Pair`, two columns at once, counts once)
 //   forward_dynamics: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 //   jacobians: add 144, div 7, mul 781, neg 50, select 15, sub 300 (1297 ops)
 //   linearize: add 243, div 7, mul 1045, neg 53, select 15, sub 372 (1735 ops)
 //   control: add 332, div 3, mul 657, neg 21, select 32, sqrt 2, sub 179 (1226 ops)
+//   flat_map: add 269, div 5, mul 927, neg 14, select 15, sqrt 5, sub 358 (1593 ops)
 //   forward_dynamics_batch: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -41,6 +45,8 @@ pub const STATE_DIM: usize = 24;
 pub const INPUT_DIM: usize = 4;
 /// Number of forward-dynamics outputs, `6 + 7 n`.
 pub const ACCEL_DIM: usize = 27;
+/// Order of the payload jet the flat map reads, `2 n + 4`.
+pub const FLAT_ORDER: usize = 10;
 /// The scalar type of this module.
 pub type Real = f64;
 #[inline(always)]
@@ -80,7 +86,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 34],
+    k: [Real; 65],
 }
 impl Model {
     /// Validates `p` by the rule of quadcable-params (its checks in its order, the first
@@ -123,6 +129,10 @@ impl Model {
         let c8: f64 = 1.0 / (p.j[0][0] * c5 + p.j[0][1] * c6 + p.j[0][2] * c7);
         let c9: f64 = p.mi[2] + (p.mi[1] + (p.m + p.mi[0]));
         let c10: f64 = p.g * (c9 * 1e-6);
+        let c11: f64 = p.g * (p.mi[2] * 1e-6);
+        let c12: f64 = p.mi[1] + p.mi[2];
+        let c13: f64 = p.g * (1e-6 * c12);
+        let c14: f64 = p.g * (1e-6 * (p.mi[0] + c12));
         Model {
             k: [
                 p.j[0][0],
@@ -159,6 +169,37 @@ impl Model {
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c8,
                 -(p.g * c9),
                 c10 * c10,
+                p.mi[2] * -2.0,
+                p.g * p.mi[2],
+                p.mi[2] * -6.0,
+                p.mi[2] * -12.0,
+                p.mi[2] * -20.0,
+                p.mi[2] * -30.0,
+                p.mi[2] * -42.0,
+                p.mi[2] * -56.0,
+                p.mi[2] * -72.0,
+                p.mi[2] * -90.0,
+                c11 * c11,
+                p.mi[1] * -2.0,
+                p.g * p.mi[1],
+                p.mi[1] * -6.0,
+                p.mi[1] * -12.0,
+                p.mi[1] * -20.0,
+                p.mi[1] * -30.0,
+                p.mi[1] * -42.0,
+                p.mi[1] * -56.0,
+                c13 * c13,
+                p.mi[0] * -2.0,
+                p.g * p.mi[0],
+                p.mi[0] * -6.0,
+                p.mi[0] * -12.0,
+                p.mi[0] * -20.0,
+                p.mi[0] * -30.0,
+                c14 * c14,
+                p.m * -2.0,
+                p.m * p.g,
+                p.m * -6.0,
+                p.m * -12.0,
             ],
         }
     }
@@ -347,6 +388,56 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// What the flat map reads: the payload position's derivatives and the heading's
+/// (raw derivatives, not Taylor coefficients).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatInput {
+    /// `x_n, x_n', ..., x_n^(2n+4)`: the payload (the last point mass).
+    pub payload: [[Real; 3]; FLAT_ORDER + 1],
+    /// `b1d, b1d', b1d''`: the desired heading (any length but zero, not along `b3`).
+    pub b1d: [[Real; 3]; 3],
+}
+/// What the tracking controller follows: the quadrotor position's derivatives `0..3`,
+/// the link directions' `0..3`, the ideal force `A = -f R e3`'s `0..2` and the
+/// heading's `0..2` (raw derivatives; [`Model::flat_map`] computes them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// `x, x', x'', x'''` of the quadrotor.
+    pub x: [[Real; 3]; 4],
+    /// Per link, `q_i, q_i', q_i'', q_i'''`.
+    pub q: [[[Real; 3]; 4]; LINKS],
+    /// `A, A', A''`, `A = -f R e3` the force of the thrust.
+    pub a: [[Real; 3]; 3],
+    /// `b1d, b1d', b1d''`.
+    pub b1d: [[Real; 3]; 3],
+}
+/// The flat map's outputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flat {
+    /// The state on the trajectory.
+    pub state: State,
+    /// The inputs that keep it there: `f = |W|`, `M = J Omega_dot + Omega x J Omega`.
+    pub input: Input,
+    /// Link tensions `T_i = |F_i|`.
+    pub tension: [Real; LINKS],
+    /// `Omega_dot = vee(R^T R'')`.
+    pub big_omega_dot: [Real; 3],
+    /// The reference of [`Model::track`].
+    pub reference: Reference,
+}
+/// Why the trajectory has no flat state (thresholds relative to the weight carried).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatMapError {
+    /// Link `link` (0-based) would be slack: `|F_i| < 1e-6 (sum_{j>=i} m_j) g`.
+    Slack {
+        /// The link, 0-based.
+        link: usize,
+    },
+    /// The thrust vanishes: `|W| < 1e-6 (m + sum m_i) g`.
+    ThrustDegenerate,
+    /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
+    HeadingDegenerate,
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -4467,6 +4558,490 @@ impl Model {
             e_big_omega: [t325, t326, t327],
         }
     }
+    /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
+    /// the tensions and the tracking controller's reference from the payload's jets and
+    /// the heading's; an error for a slack link, a vanishing thrust or a heading along
+    /// `b3` (checked in that order, the link with the largest index first).
+    pub fn flat_map(&self, jets: &FlatInput) -> Result<Flat, FlatMapError> {
+        let (flat, status) = self.flat_map_with_status(jets);
+        status.map(|()| flat)
+    }
+    /// [`Model::flat_map`] with the values even when a check fails: a failed norm is
+    /// replaced by 1 in every denominator, so they are finite (and meaningless).
+    /// Taylor-mode jets, each quantity to the order it needs (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn flat_map_with_status(
+        &self,
+        jets: &FlatInput,
+    ) -> (Flat, Result<(), FlatMapError>) {
+        let k = &self.k;
+        let t1: f64 = 0.5 * jets.payload[2][0];
+        let t2: f64 = 0.5 * jets.payload[2][1];
+        let t3: f64 = 0.5 * jets.payload[2][2];
+        let t4: f64 = jets.payload[3][0] * 0.16666666666666666;
+        let t5: f64 = jets.payload[3][1] * 0.16666666666666666;
+        let t6: f64 = jets.payload[3][2] * 0.16666666666666666;
+        let t7: f64 = jets.payload[4][0] * 0.041666666666666664;
+        let t8: f64 = jets.payload[4][1] * 0.041666666666666664;
+        let t9: f64 = jets.payload[4][2] * 0.041666666666666664;
+        let t10: f64 = jets.payload[5][0] * 0.008333333333333333;
+        let t11: f64 = jets.payload[5][1] * 0.008333333333333333;
+        let t12: f64 = jets.payload[5][2] * 0.008333333333333333;
+        let t13: f64 = jets.payload[6][0] * 0.001388888888888889;
+        let t14: f64 = jets.payload[6][1] * 0.001388888888888889;
+        let t15: f64 = jets.payload[6][2] * 0.001388888888888889;
+        let t16: f64 = jets.payload[7][0] * 0.0001984126984126984;
+        let t17: f64 = jets.payload[7][1] * 0.0001984126984126984;
+        let t18: f64 = jets.payload[7][2] * 0.0001984126984126984;
+        let t19: f64 = jets.payload[8][0] * 2.48015873015873e-5;
+        let t20: f64 = jets.payload[8][1] * 2.48015873015873e-5;
+        let t21: f64 = jets.payload[8][2] * 2.48015873015873e-5;
+        let t22: f64 = t1 * k[34];
+        let t23: f64 = t2 * k[34];
+        let t24: f64 = t3 * k[34] + k[35];
+        let t25: f64 = t4 * k[36];
+        let t26: f64 = t5 * k[36];
+        let t27: f64 = t6 * k[36];
+        let t28: f64 = t7 * k[37];
+        let t29: f64 = t8 * k[37];
+        let t30: f64 = t9 * k[37];
+        let t31: f64 = t10 * k[38];
+        let t32: f64 = t11 * k[38];
+        let t33: f64 = t12 * k[38];
+        let t34: f64 = t13 * k[39];
+        let t35: f64 = t14 * k[39];
+        let t36: f64 = t15 * k[39];
+        let t37: f64 = t16 * k[40];
+        let t38: f64 = t17 * k[40];
+        let t39: f64 = t18 * k[40];
+        let t40: f64 = t19 * k[41];
+        let t41: f64 = t20 * k[41];
+        let t42: f64 = t21 * k[41];
+        let t43: f64 = jets.payload[9][0] * 2.7557319223985893e-6 * k[42];
+        let t44: f64 = jets.payload[9][1] * 2.7557319223985893e-6 * k[42];
+        let t45: f64 = jets.payload[9][2] * 2.7557319223985893e-6 * k[42];
+        let t46: f64 = jets.payload[10][0] * 2.755731922398589e-7 * k[43];
+        let t47: f64 = jets.payload[10][1] * 2.755731922398589e-7 * k[43];
+        let t48: f64 = jets.payload[10][2] * 2.755731922398589e-7 * k[43];
+        let t49: f64 = t22 * t22 + t23 * t23 + t24 * t24;
+        let t50: f64 = t28 * t28 + t29 * t29 + t30 * t30
+            + 2.0 * (t22 * t34 + t23 * t35 + t24 * t36 + (t25 * t31 + t26 * t32 + t27 * t33));
+        let t51: f64 = t28 * t31 + t29 * t32 + t30 * t33
+            + (t22 * t37 + t23 * t38 + t24 * t39 + (t25 * t34 + t26 * t35 + t27 * t36));
+        let t52: f64 = t28 * t34 + t29 * t35 + t30 * t36
+            + (t22 * t40 + t23 * t41 + t24 * t42 + (t25 * t37 + t26 * t38 + t27 * t39));
+        let t53: f64 = t28 * t37 + t29 * t38 + t30 * t39
+            + (t22 * t43 + t23 * t44 + t24 * t45 + (t25 * t40 + t26 * t41 + t27 * t42));
+        let t54: f64 = t28 * t40 + t29 * t41 + t30 * t42
+            + (t22 * t46 + t23 * t47 + t24 * t48 + (t25 * t43 + t26 * t44 + t27 * t45));
+        let t55: f64 = sqrt(t49);
+        let t56: f64 = if -t49 >= 0.0 { -1.0 } else { t49 - k[44] };
+        let t57: f64 = if t56 >= 0.0 { t55 } else { 1.0 };
+        let t58: f64 = 1.0 / t57;
+        let t59: f64 = 0.5 * t58;
+        let t60: f64 = 2.0 * (t22 * t25 + t23 * t26 + t24 * t27) * t59;
+        let t61: f64 = t59
+            * (t25 * t25 + t26 * t26 + t27 * t27 + 2.0 * (t22 * t28 + t23 * t29 + t24 * t30) - t60 * t60);
+        let t62: f64 = 2.0 * (t22 * t31 + t23 * t32 + t24 * t33 + (t25 * t28 + t26 * t29 + t27 * t30))
+            - 2.0 * (t60 * t61);
+        let t63: f64 = t59 * t62;
+        let t64: f64 = t59 * (t50 - (t61 * t61 + 2.0 * (t60 * t63)));
+        let t65: f64 = t59 * (2.0 * t51 - 2.0 * (t60 * t64 + t61 * t63));
+        let t66: f64 = t31 * t31 + t32 * t32 + t33 * t33 + 2.0 * t52
+            - (t63 * t63 + 2.0 * (t60 * t65 + t61 * t64));
+        let t67: f64 = t59 * t66;
+        let t68: f64 = 2.0 * (t31 * t34 + t32 * t35 + t33 * t36 + t53)
+            - 2.0 * (t63 * t64 + (t60 * t67 + t61 * t65));
+        let t69: f64 = t59 * t68;
+        let t70: f64 = t34 * t34 + t35 * t35 + t36 * t36
+            + 2.0 * (t31 * t37 + t32 * t38 + t33 * t39 + t54)
+            - (t64 * t64 + 2.0 * (t63 * t65 + (t60 * t69 + t61 * t67)));
+        let t71: f64 = t59 * t70;
+        let t72: f64 = t22 * t58;
+        let t73: f64 = t23 * t58;
+        let t74: f64 = t24 * t58;
+        let t75: f64 = t58 * (t25 - t60 * t72);
+        let t76: f64 = t58 * (t26 - t60 * t73);
+        let t77: f64 = t58 * (t27 - t60 * t74);
+        let t78: f64 = t58 * (t28 - t60 * t75 - t61 * t72);
+        let t79: f64 = t58 * (t29 - t60 * t76 - t61 * t73);
+        let t80: f64 = t58 * (t30 - t60 * t77 - t61 * t74);
+        let t81: f64 = t58 * (t31 - t60 * t78 - t61 * t75 - t63 * t72);
+        let t82: f64 = t58 * (t32 - t60 * t79 - t61 * t76 - t63 * t73);
+        let t83: f64 = t58 * (t33 - t60 * t80 - t61 * t77 - t63 * t74);
+        let t84: f64 = t58 * (t34 - t60 * t81 - t61 * t78 - t63 * t75 - t64 * t72);
+        let t85: f64 = t58 * (t35 - t60 * t82 - t61 * t79 - t63 * t76 - t64 * t73);
+        let t86: f64 = t58 * (t36 - t60 * t83 - t61 * t80 - t63 * t77 - t64 * t74);
+        let t87: f64 = t58 * (t37 - t60 * t84 - t61 * t81 - t63 * t78 - t64 * t75 - t65 * t72);
+        let t88: f64 = t58 * (t38 - t60 * t85 - t61 * t82 - t63 * t79 - t64 * t76 - t65 * t73);
+        let t89: f64 = t58 * (t39 - t60 * t86 - t61 * t83 - t63 * t80 - t64 * t77 - t65 * t74);
+        let t90: f64 = t58
+            * (t40 - t60 * t87 - t61 * t84 - t63 * t81 - t64 * t78 - t65 * t75 - t67 * t72);
+        let t91: f64 = t58
+            * (t41 - t60 * t88 - t61 * t85 - t63 * t82 - t64 * t79 - t65 * t76 - t67 * t73);
+        let t92: f64 = t58
+            * (t42 - t60 * t89 - t61 * t86 - t63 * t83 - t64 * t80 - t65 * t77 - t67 * t74);
+        let t93: f64 = t58
+            * (t43 - t60 * t90 - t61 * t87 - t63 * t84 - t64 * t81 - t65 * t78 - t67 * t75 - t69 * t72);
+        let t94: f64 = t58
+            * (t44 - t60 * t91 - t61 * t88 - t63 * t85 - t64 * t82 - t65 * t79 - t67 * t76 - t69 * t73);
+        let t95: f64 = t58
+            * (t45 - t60 * t92 - t61 * t89 - t63 * t86 - t64 * t83 - t65 * t80 - t67 * t77 - t69 * t74);
+        let t96: f64 = t46 - t60 * t93 - t61 * t90 - t63 * t87 - t64 * t84 - t65 * t81 - t67 * t78
+            - t69 * t75 - t71 * t72;
+        let t97: f64 = t47 - t60 * t94 - t61 * t91 - t63 * t88 - t64 * t85 - t65 * t82 - t67 * t79
+            - t69 * t76 - t71 * t73;
+        let t98: f64 = t48 - t60 * t95 - t61 * t92 - t63 * t89 - t64 * t86 - t65 * t83 - t67 * t80
+            - t69 * t77 - t71 * t74;
+        let t99: f64 = t1 - k[12] * t78;
+        let t100: f64 = t2 - k[12] * t79;
+        let t101: f64 = t3 - k[12] * t80;
+        let t102: f64 = t4 - k[12] * t81;
+        let t103: f64 = t5 - k[12] * t82;
+        let t104: f64 = t6 - k[12] * t83;
+        let t105: f64 = t7 - k[12] * t84;
+        let t106: f64 = t8 - k[12] * t85;
+        let t107: f64 = t9 - k[12] * t86;
+        let t108: f64 = t10 - k[12] * t87;
+        let t109: f64 = t11 - k[12] * t88;
+        let t110: f64 = t12 - k[12] * t89;
+        let t111: f64 = t13 - k[12] * t90;
+        let t112: f64 = t14 - k[12] * t91;
+        let t113: f64 = t15 - k[12] * t92;
+        let t114: f64 = t22 + t99 * k[45];
+        let t115: f64 = t23 + t100 * k[45];
+        let t116: f64 = t24 + (t101 * k[45] + k[46]);
+        let t117: f64 = t25 + t102 * k[47];
+        let t118: f64 = t26 + t103 * k[47];
+        let t119: f64 = t27 + t104 * k[47];
+        let t120: f64 = t28 + t105 * k[48];
+        let t121: f64 = t29 + t106 * k[48];
+        let t122: f64 = t30 + t107 * k[48];
+        let t123: f64 = t31 + t108 * k[49];
+        let t124: f64 = t32 + t109 * k[49];
+        let t125: f64 = t33 + t110 * k[49];
+        let t126: f64 = t34 + t111 * k[50];
+        let t127: f64 = t35 + t112 * k[50];
+        let t128: f64 = t36 + t113 * k[50];
+        let t129: f64 = t37 + (t16 - k[12] * t93) * k[51];
+        let t130: f64 = t38 + (t17 - k[12] * t94) * k[51];
+        let t131: f64 = t39 + (t18 - k[12] * t95) * k[51];
+        let t132: f64 = t40 + (t19 - k[12] * (t58 * t96)) * k[52];
+        let t133: f64 = t41 + (t20 - k[12] * (t58 * t97)) * k[52];
+        let t134: f64 = t42 + (t21 - k[12] * (t58 * t98)) * k[52];
+        let t135: f64 = t114 * t114 + t115 * t115 + t116 * t116;
+        let t136: f64 = 2.0
+            * (t114 * t123 + t115 * t124 + t116 * t125 + (t117 * t120 + t118 * t121 + t119 * t122));
+        let t137: f64 = 2.0
+            * (t114 * t126 + t115 * t127 + t116 * t128 + (t117 * t123 + t118 * t124 + t119 * t125));
+        let t138: f64 = t120 * t123 + t121 * t124 + t122 * t125
+            + (t114 * t129 + t115 * t130 + t116 * t131 + (t117 * t126 + t118 * t127 + t119 * t128));
+        let t139: f64 = t120 * t126 + t121 * t127 + t122 * t128
+            + (t114 * t132 + t115 * t133 + t116 * t134 + (t117 * t129 + t118 * t130 + t119 * t131));
+        let t140: f64 = sqrt(t135);
+        let t141: f64 = if -t135 >= 0.0 { -1.0 } else { t135 - k[53] };
+        let t142: f64 = if t141 >= 0.0 { t140 } else { 1.0 };
+        let t143: f64 = 1.0 / t142;
+        let t144: f64 = 0.5 * t143;
+        let t145: f64 = 2.0 * (t114 * t117 + t115 * t118 + t116 * t119) * t144;
+        let t146: f64 = t117 * t117 + t118 * t118 + t119 * t119
+            + 2.0 * (t114 * t120 + t115 * t121 + t116 * t122) - t145 * t145;
+        let t147: f64 = t144 * t146;
+        let t148: f64 = t144 * (t136 - 2.0 * (t145 * t147));
+        let t149: f64 = t144
+            * (t120 * t120 + t121 * t121 + t122 * t122 + t137 - (t147 * t147 + 2.0 * (t145 * t148)));
+        let t150: f64 = t144 * (2.0 * t138 - 2.0 * (t145 * t149 + t147 * t148));
+        let t151: f64 = t123 * t123 + t124 * t124 + t125 * t125 + 2.0 * t139
+            - (t148 * t148 + 2.0 * (t145 * t150 + t147 * t149));
+        let t152: f64 = t144 * t151;
+        let t153: f64 = t114 * t143;
+        let t154: f64 = t115 * t143;
+        let t155: f64 = t116 * t143;
+        let t156: f64 = t143 * (t117 - t145 * t153);
+        let t157: f64 = t143 * (t118 - t145 * t154);
+        let t158: f64 = t143 * (t119 - t145 * t155);
+        let t159: f64 = t143 * (t120 - t145 * t156 - t147 * t153);
+        let t160: f64 = t143 * (t121 - t145 * t157 - t147 * t154);
+        let t161: f64 = t143 * (t122 - t145 * t158 - t147 * t155);
+        let t162: f64 = t143 * (t123 - t145 * t159 - t147 * t156 - t148 * t153);
+        let t163: f64 = t143 * (t124 - t145 * t160 - t147 * t157 - t148 * t154);
+        let t164: f64 = t143 * (t125 - t145 * t161 - t147 * t158 - t148 * t155);
+        let t165: f64 = t143 * (t126 - t145 * t162 - t147 * t159 - t148 * t156 - t149 * t153);
+        let t166: f64 = t143 * (t127 - t145 * t163 - t147 * t160 - t148 * t157 - t149 * t154);
+        let t167: f64 = t143 * (t128 - t145 * t164 - t147 * t161 - t148 * t158 - t149 * t155);
+        let t168: f64 = t143
+            * (t129 - t145 * t165 - t147 * t162 - t148 * t159 - t149 * t156 - t150 * t153);
+        let t169: f64 = t143
+            * (t130 - t145 * t166 - t147 * t163 - t148 * t160 - t149 * t157 - t150 * t154);
+        let t170: f64 = t143
+            * (t131 - t145 * t167 - t147 * t164 - t148 * t161 - t149 * t158 - t150 * t155);
+        let t171: f64 = t143
+            * (t132 - t145 * t168 - t147 * t165 - t148 * t162 - t149 * t159 - t150 * t156 - t152 * t153);
+        let t172: f64 = t143
+            * (t133 - t145 * t169 - t147 * t166 - t148 * t163 - t149 * t160 - t150 * t157 - t152 * t154);
+        let t173: f64 = t143
+            * (t134 - t145 * t170 - t147 * t167 - t148 * t164 - t149 * t161 - t150 * t158 - t152 * t155);
+        let t174: f64 = t99 - k[11] * t159;
+        let t175: f64 = t100 - k[11] * t160;
+        let t176: f64 = t101 - k[11] * t161;
+        let t177: f64 = t102 - k[11] * t162;
+        let t178: f64 = t103 - k[11] * t163;
+        let t179: f64 = t104 - k[11] * t164;
+        let t180: f64 = t105 - k[11] * t165;
+        let t181: f64 = t106 - k[11] * t166;
+        let t182: f64 = t107 - k[11] * t167;
+        let t183: f64 = t114 + t174 * k[54];
+        let t184: f64 = t115 + t175 * k[54];
+        let t185: f64 = t116 + (t176 * k[54] + k[55]);
+        let t186: f64 = t117 + t177 * k[56];
+        let t187: f64 = t118 + t178 * k[56];
+        let t188: f64 = t119 + t179 * k[56];
+        let t189: f64 = t120 + t180 * k[57];
+        let t190: f64 = t121 + t181 * k[57];
+        let t191: f64 = t122 + t182 * k[57];
+        let t192: f64 = t123 + (t108 - k[11] * t168) * k[58];
+        let t193: f64 = t124 + (t109 - k[11] * t169) * k[58];
+        let t194: f64 = t125 + (t110 - k[11] * t170) * k[58];
+        let t195: f64 = t126 + (t111 - k[11] * t171) * k[59];
+        let t196: f64 = t127 + (t112 - k[11] * t172) * k[59];
+        let t197: f64 = t128 + (t113 - k[11] * t173) * k[59];
+        let t198: f64 = t183 * t183 + t184 * t184 + t185 * t185;
+        let t199: f64 = 2.0
+            * (t183 * t192 + t184 * t193 + t185 * t194 + (t186 * t189 + t187 * t190 + t188 * t191));
+        let t200: f64 = 2.0
+            * (t183 * t195 + t184 * t196 + t185 * t197 + (t186 * t192 + t187 * t193 + t188 * t194));
+        let t201: f64 = sqrt(t198);
+        let t202: f64 = if -t198 >= 0.0 { -1.0 } else { t198 - k[60] };
+        let t203: f64 = if t202 >= 0.0 { t201 } else { 1.0 };
+        let t204: f64 = 1.0 / t203;
+        let t205: f64 = 0.5 * t204;
+        let t206: f64 = 2.0 * (t183 * t186 + t184 * t187 + t185 * t188) * t205;
+        let t207: f64 = t186 * t186 + t187 * t187 + t188 * t188
+            + 2.0 * (t183 * t189 + t184 * t190 + t185 * t191) - t206 * t206;
+        let t208: f64 = t205 * t207;
+        let t209: f64 = t205 * (t199 - 2.0 * (t206 * t208));
+        let t210: f64 = t205
+            * (t189 * t189 + t190 * t190 + t191 * t191 + t200 - (t208 * t208 + 2.0 * (t206 * t209)));
+        let t211: f64 = t183 * t204;
+        let t212: f64 = t184 * t204;
+        let t213: f64 = t185 * t204;
+        let t214: f64 = t204 * (t186 - t206 * t211);
+        let t215: f64 = t204 * (t187 - t206 * t212);
+        let t216: f64 = t204 * (t188 - t206 * t213);
+        let t217: f64 = t204 * (t189 - t206 * t214 - t208 * t211);
+        let t218: f64 = t204 * (t190 - t206 * t215 - t208 * t212);
+        let t219: f64 = t204 * (t191 - t206 * t216 - t208 * t213);
+        let t220: f64 = t204 * (t192 - t206 * t217 - t208 * t214 - t209 * t211);
+        let t221: f64 = t204 * (t193 - t206 * t218 - t208 * t215 - t209 * t212);
+        let t222: f64 = t204 * (t194 - t206 * t219 - t208 * t216 - t209 * t213);
+        let t223: f64 = jets.payload[0][0] - k[12] * t72 - k[11] * t153 - k[10] * t211;
+        let t224: f64 = jets.payload[0][1] - k[12] * t73 - k[11] * t154 - k[10] * t212;
+        let t225: f64 = jets.payload[0][2] - k[12] * t74 - k[11] * t155 - k[10] * t213;
+        let t226: f64 = jets.payload[1][0] - k[12] * t75 - k[11] * t156 - k[10] * t214;
+        let t227: f64 = jets.payload[1][1] - k[12] * t76 - k[11] * t157 - k[10] * t215;
+        let t228: f64 = jets.payload[1][2] - k[12] * t77 - k[11] * t158 - k[10] * t216;
+        let t229: f64 = t174 - k[10] * t217;
+        let t230: f64 = t175 - k[10] * t218;
+        let t231: f64 = t176 - k[10] * t219;
+        let t232: f64 = t177 - k[10] * t220;
+        let t233: f64 = t178 - k[10] * t221;
+        let t234: f64 = t179 - k[10] * t222;
+        let t235: f64 = (t180 - k[10] * (t204 * (t195 - t206 * t220 - t208 * t217 - t209 * t214 - t210 * t211)))
+            * k[64];
+        let t236: f64 = (t181 - k[10] * (t204 * (t196 - t206 * t221 - t208 * t218 - t209 * t215 - t210 * t212)))
+            * k[64];
+        let t237: f64 = (t182 - k[10] * (t204 * (t197 - t206 * t222 - t208 * t219 - t209 * t216 - t210 * t213)))
+            * k[64];
+        let t238: f64 = t183 + t229 * k[61];
+        let t239: f64 = t184 + t230 * k[61];
+        let t240: f64 = t185 + (t231 * k[61] + k[62]);
+        let t241: f64 = t186 + t232 * k[63];
+        let t242: f64 = t187 + t233 * k[63];
+        let t243: f64 = t188 + t234 * k[63];
+        let t244: f64 = t189 + t235;
+        let t245: f64 = t190 + t236;
+        let t246: f64 = t191 + t237;
+        let t247: f64 = t238 * t238 + t239 * t239 + t240 * t240;
+        let t248: f64 = sqrt(t247);
+        let t249: f64 = if -t247 >= 0.0 { -1.0 } else { t247 - k[33] };
+        let t250: f64 = if t249 >= 0.0 { t248 } else { 1.0 };
+        let t251: f64 = 1.0 / t250;
+        let t252: f64 = 0.5 * t251;
+        let t253: f64 = 2.0 * (t238 * t241 + t239 * t242 + t240 * t243) * t252;
+        let t254: f64 = t241 * t241 + t242 * t242 + t243 * t243
+            + 2.0 * (t238 * t244 + t239 * t245 + t240 * t246) - t253 * t253;
+        let t255: f64 = t252 * t254;
+        let t256: f64 = t238 * t251;
+        let t257: f64 = t239 * t251;
+        let t258: f64 = t240 * t251;
+        let t259: f64 = t251 * (t241 - t253 * t256);
+        let t260: f64 = t251 * (t242 - t253 * t257);
+        let t261: f64 = t251 * (t243 - t253 * t258);
+        let t262: f64 = t251 * (t244 - t253 * t259 - t255 * t256);
+        let t263: f64 = t251 * (t245 - t253 * t260 - t255 * t257);
+        let t264: f64 = t251 * (t246 - t253 * t261 - t255 * t258);
+        let t265: f64 = 0.5 * jets.b1d[2][0];
+        let t266: f64 = 0.5 * jets.b1d[2][1];
+        let t267: f64 = 0.5 * jets.b1d[2][2];
+        let t268: f64 = jets.b1d[0][2] * t257 - jets.b1d[0][1] * t258;
+        let t269: f64 = jets.b1d[0][0] * t258 - jets.b1d[0][2] * t256;
+        let t270: f64 = jets.b1d[0][1] * t256 - jets.b1d[0][0] * t257;
+        let t271: f64 = jets.b1d[1][2] * t257 - jets.b1d[1][1] * t258
+            + (jets.b1d[0][2] * t260 - jets.b1d[0][1] * t261);
+        let t272: f64 = jets.b1d[1][0] * t258 - jets.b1d[1][2] * t256
+            + (jets.b1d[0][0] * t261 - jets.b1d[0][2] * t259);
+        let t273: f64 = jets.b1d[1][1] * t256 - jets.b1d[1][0] * t257
+            + (jets.b1d[0][1] * t259 - jets.b1d[0][0] * t260);
+        let t274: f64 = jets.b1d[0][2] * t263 - jets.b1d[0][1] * t264
+            + (t257 * t267 - t258 * t266 + (jets.b1d[1][2] * t260 - jets.b1d[1][1] * t261));
+        let t275: f64 = jets.b1d[0][0] * t264 - jets.b1d[0][2] * t262
+            + (t258 * t265 - t256 * t267 + (jets.b1d[1][0] * t261 - jets.b1d[1][2] * t259));
+        let t276: f64 = jets.b1d[0][1] * t262 - jets.b1d[0][0] * t263
+            + (t256 * t266 - t257 * t265 + (jets.b1d[1][1] * t259 - jets.b1d[1][0] * t260));
+        let t277: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+            + jets.b1d[0][2] * jets.b1d[0][2];
+        let t278: f64 = t268 * t268 + t269 * t269 + t270 * t270;
+        let t279: f64 = if -t278 >= 0.0 { -1.0 } else { t278 - 1e-12 * t277 };
+        let t280: f64 = if t279 >= 0.0 { sqrt(t278) } else { 1.0 };
+        let t281: f64 = 1.0 / t280;
+        let t282: f64 = 0.5 * t281;
+        let t283: f64 = 2.0 * (t268 * t271 + t269 * t272 + t270 * t273) * t282;
+        let t284: f64 = t271 * t271 + t272 * t272 + t273 * t273
+            + 2.0 * (t268 * t274 + t269 * t275 + t270 * t276) - t283 * t283;
+        let t285: f64 = t282 * t284;
+        let t286: f64 = t268 * t281;
+        let t287: f64 = t269 * t281;
+        let t288: f64 = t270 * t281;
+        let t289: f64 = t281 * (t271 - t283 * t286);
+        let t290: f64 = t281 * (t272 - t283 * t287);
+        let t291: f64 = t281 * (t273 - t283 * t288);
+        let t292: f64 = t281 * (t274 - t283 * t289 - t285 * t286);
+        let t293: f64 = t281 * (t275 - t283 * t290 - t285 * t287);
+        let t294: f64 = t281 * (t276 - t283 * t291 - t285 * t288);
+        let t295: f64 = t258 * t287 - t257 * t288;
+        let t296: f64 = t256 * t288 - t258 * t286;
+        let t297: f64 = t257 * t286 - t256 * t287;
+        let t298: f64 = t261 * t287 - t260 * t288 + (t258 * t290 - t257 * t291);
+        let t299: f64 = t259 * t288 - t261 * t286 + (t256 * t291 - t258 * t289);
+        let t300: f64 = t260 * t286 - t259 * t287 + (t257 * t289 - t256 * t290);
+        let t301: f64 = 2.0
+            * (t258 * t293 - t257 * t294 + (t264 * t287 - t263 * t288 + (t261 * t290 - t260 * t291)));
+        let t302: f64 = 2.0
+            * (t256 * t294 - t258 * t292 + (t262 * t288 - t264 * t286 + (t259 * t291 - t261 * t289)));
+        let t303: f64 = 2.0
+            * (t257 * t292 - t256 * t293 + (t263 * t286 - t262 * t287 + (t260 * t289 - t259 * t290)));
+        let t304: f64 = 2.0 * t292;
+        let t305: f64 = 2.0 * t293;
+        let t306: f64 = 2.0 * t294;
+        let t307: f64 = 2.0 * t262;
+        let t308: f64 = 2.0 * t263;
+        let t309: f64 = 2.0 * t264;
+        let t310: f64 = 0.5
+            * (t256 * t289 + t257 * t290 + t258 * t291 - (t259 * t286 + t260 * t287 + t261 * t288));
+        let t311: f64 = 0.5
+            * (t259 * t295 + t260 * t296 + t261 * t297 - (t256 * t298 + t257 * t299 + t258 * t300));
+        let t312: f64 = 0.5
+            * (t286 * t298 + t287 * t299 + t288 * t300 - (t289 * t295 + t290 * t296 + t291 * t297));
+        let t313: f64 = 0.5
+            * (t256 * t304 + t257 * t305 + t258 * t306 - (t286 * t307 + t287 * t308 + t288 * t309));
+        let t314: f64 = 0.5
+            * (t295 * t307 + t296 * t308 + t297 * t309 - (t256 * t301 + t257 * t302 + t258 * t303));
+        let t315: f64 = 0.5
+            * (t286 * t301 + t287 * t302 + t288 * t303 - (t295 * t304 + t296 * t305 + t297 * t306));
+        let t316: f64 = k[0] * t310 + k[1] * t311 + k[2] * t312;
+        let t317: f64 = k[3] * t310 + k[4] * t311 + k[5] * t312;
+        let t318: f64 = k[6] * t310 + k[7] * t311 + k[8] * t312;
+        let t319: f64 = if t279 >= 0.0 { 0.0 } else { 2.0 };
+        let t320: f64 = if t249 >= 0.0 { t319 } else { 1.0 };
+        let t321: f64 = if t202 >= 0.0 { t320 } else { 3.0 };
+        let t322: f64 = if t141 >= 0.0 { t321 } else { 4.0 };
+        let t323: f64 = if t56 >= 0.0 { t322 } else { 5.0 };
+        let code: Real = t323;
+        let flat = Flat {
+            state: State {
+                x: [t223, t224, t225],
+                v: [t226, t227, t228],
+                r: [[t295, t286, t256], [t296, t287, t257], [t297, t288, t258]],
+                big_omega: [t310, t311, t312],
+                q: [[t211, t212, t213], [t153, t154, t155], [t72, t73, t74]],
+                omega: [
+                    [
+                        t212 * t216 - t213 * t215,
+                        t213 * t214 - t211 * t216,
+                        t211 * t215 - t212 * t214,
+                    ],
+                    [
+                        t154 * t158 - t155 * t157,
+                        t155 * t156 - t153 * t158,
+                        t153 * t157 - t154 * t156,
+                    ],
+                    [t73 * t77 - t74 * t76, t74 * t75 - t72 * t77, t72 * t76 - t73 * t75],
+                ],
+            },
+            input: Input {
+                f: t248,
+                moment: [
+                    k[0] * t313 + k[1] * t314 + k[2] * t315
+                        + (t311 * t318 - t312 * t317),
+                    k[3] * t313 + k[4] * t314 + k[5] * t315
+                        + (t312 * t316 - t310 * t318),
+                    k[6] * t313 + k[7] * t314 + k[8] * t315 + (t310 * t317 - t311 * t316),
+                ],
+            },
+            tension: [t201, t140, t55],
+            big_omega_dot: [t313, t314, t315],
+            reference: Reference {
+                x: [
+                    [t223, t224, t225],
+                    [t226, t227, t228],
+                    [2.0 * t229, 2.0 * t230, 2.0 * t231],
+                    [t232 * 6.0, t233 * 6.0, t234 * 6.0],
+                ],
+                q: [
+                    [
+                        [t211, t212, t213],
+                        [t214, t215, t216],
+                        [2.0 * t217, 2.0 * t218, 2.0 * t219],
+                        [t220 * 6.0, t221 * 6.0, t222 * 6.0],
+                    ],
+                    [
+                        [t153, t154, t155],
+                        [t156, t157, t158],
+                        [2.0 * t159, 2.0 * t160, 2.0 * t161],
+                        [t162 * 6.0, t163 * 6.0, t164 * 6.0],
+                    ],
+                    [
+                        [t72, t73, t74],
+                        [t75, t76, t77],
+                        [2.0 * t78, 2.0 * t79, 2.0 * t80],
+                        [t81 * 6.0, t82 * 6.0, t83 * 6.0],
+                    ],
+                ],
+                a: [
+                    [-t238, -t239, -t240],
+                    [-t241, -t242, -t243],
+                    [-(2.0 * t244), -(2.0 * t245), -(2.0 * t246)],
+                ],
+                b1d: [
+                    [jets.b1d[0][0], jets.b1d[0][1], jets.b1d[0][2]],
+                    [jets.b1d[1][0], jets.b1d[1][1], jets.b1d[1][2]],
+                    [jets.b1d[2][0], jets.b1d[2][1], jets.b1d[2][2]],
+                ],
+            },
+        };
+        let status = if code >= 2.5 {
+            Err(FlatMapError::Slack {
+                link: (code - 2.5) as usize,
+            })
+        } else if code >= 1.5 {
+            Err(FlatMapError::HeadingDegenerate)
+        } else if code >= 0.5 {
+            Err(FlatMapError::ThrustDegenerate)
+        } else {
+            Ok(())
+        };
+        (flat, status)
+    }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.
     pub fn batch(&self) -> BatchModel {
@@ -4479,7 +5054,7 @@ impl Model {
 /// quantities, one [`Lanes`] each.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BatchModel {
-    k: [Lanes; 34],
+    k: [Lanes; 65],
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of

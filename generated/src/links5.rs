@@ -20,13 +20,17 @@
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
 // Parameters at run time: `Model::new(&Params)` validates them by the rule of quadcable-params
-// and precomputes 42 constants.
+// and precomputes 101 constants.
+// The flat map is on Taylor-mode jets (normalized Taylor coefficients, Cauchy and division recurrences,
+//   each quantity to the order it needs); a time-derivative operator (repeated jvp) traced 800,
+//   1548, 2955 runtime operations at n = 1, 2, 3 against the jets' 645, 1023, 1593.
 // Operation counts per call:
 //   (jacobians: an operation on a `Pair`, two columns at once, counts once)
 //   forward_dynamics: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 //   jacobians: add 225, div 13, mul 1591, neg 76, select 25, sub 678 (2608 ops)
 //   linearize: add 450, div 13, mul 2149, neg 79, select 25, sub 818 (3534 ops)
 //   control: add 456, div 5, mul 891, neg 21, select 32, sqrt 2, sub 233 (1640 ops)
+//   flat_map: add 603, div 7, mul 1958, neg 16, select 21, sqrt 7, sub 857 (3469 ops)
 //   forward_dynamics_batch: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -41,6 +45,8 @@ pub const STATE_DIM: usize = 32;
 pub const INPUT_DIM: usize = 4;
 /// Number of forward-dynamics outputs, `6 + 7 n`.
 pub const ACCEL_DIM: usize = 41;
+/// Order of the payload jet the flat map reads, `2 n + 4`.
+pub const FLAT_ORDER: usize = 14;
 /// The scalar type of this module.
 pub type Real = f64;
 #[inline(always)]
@@ -80,7 +86,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 42],
+    k: [Real; 101],
 }
 impl Model {
     /// Validates `p` by the rule of quadcable-params (its checks in its order, the first
@@ -125,6 +131,14 @@ impl Model {
         let c10: f64 = 1.0 / (p.j[0][0] * c7 + p.j[0][1] * c8 + p.j[0][2] * c9);
         let c11: f64 = p.mi[4] + (p.mi[3] + (p.mi[2] + (p.mi[1] + (p.m + p.mi[0]))));
         let c12: f64 = p.g * (c11 * 1e-6);
+        let c13: f64 = p.g * (p.mi[4] * 1e-6);
+        let c14: f64 = p.mi[3] + p.mi[4];
+        let c15: f64 = p.g * (1e-6 * c14);
+        let c16: f64 = p.mi[2] + c14;
+        let c17: f64 = p.g * (1e-6 * c16);
+        let c18: f64 = p.mi[1] + c16;
+        let c19: f64 = p.g * (1e-6 * c18);
+        let c20: f64 = p.g * (1e-6 * (p.mi[0] + c18));
         Model {
             k: [
                 p.j[0][0],
@@ -169,6 +183,65 @@ impl Model {
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c10,
                 -(p.g * c11),
                 c12 * c12,
+                p.mi[4] * -2.0,
+                p.g * p.mi[4],
+                p.mi[4] * -6.0,
+                p.mi[4] * -12.0,
+                p.mi[4] * -20.0,
+                p.mi[4] * -30.0,
+                p.mi[4] * -42.0,
+                p.mi[4] * -56.0,
+                p.mi[4] * -72.0,
+                p.mi[4] * -90.0,
+                p.mi[4] * -110.0,
+                p.mi[4] * -132.0,
+                p.mi[4] * -156.0,
+                p.mi[4] * -182.0,
+                c13 * c13,
+                p.mi[3] * -2.0,
+                p.g * p.mi[3],
+                p.mi[3] * -6.0,
+                p.mi[3] * -12.0,
+                p.mi[3] * -20.0,
+                p.mi[3] * -30.0,
+                p.mi[3] * -42.0,
+                p.mi[3] * -56.0,
+                p.mi[3] * -72.0,
+                p.mi[3] * -90.0,
+                p.mi[3] * -110.0,
+                p.mi[3] * -132.0,
+                c15 * c15,
+                p.mi[2] * -2.0,
+                p.g * p.mi[2],
+                p.mi[2] * -6.0,
+                p.mi[2] * -12.0,
+                p.mi[2] * -20.0,
+                p.mi[2] * -30.0,
+                p.mi[2] * -42.0,
+                p.mi[2] * -56.0,
+                p.mi[2] * -72.0,
+                p.mi[2] * -90.0,
+                c17 * c17,
+                p.mi[1] * -2.0,
+                p.g * p.mi[1],
+                p.mi[1] * -6.0,
+                p.mi[1] * -12.0,
+                p.mi[1] * -20.0,
+                p.mi[1] * -30.0,
+                p.mi[1] * -42.0,
+                p.mi[1] * -56.0,
+                c19 * c19,
+                p.mi[0] * -2.0,
+                p.g * p.mi[0],
+                p.mi[0] * -6.0,
+                p.mi[0] * -12.0,
+                p.mi[0] * -20.0,
+                p.mi[0] * -30.0,
+                c20 * c20,
+                p.m * -2.0,
+                p.m * p.g,
+                p.m * -6.0,
+                p.m * -12.0,
             ],
         }
     }
@@ -357,6 +430,56 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// What the flat map reads: the payload position's derivatives and the heading's
+/// (raw derivatives, not Taylor coefficients).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatInput {
+    /// `x_n, x_n', ..., x_n^(2n+4)`: the payload (the last point mass).
+    pub payload: [[Real; 3]; FLAT_ORDER + 1],
+    /// `b1d, b1d', b1d''`: the desired heading (any length but zero, not along `b3`).
+    pub b1d: [[Real; 3]; 3],
+}
+/// What the tracking controller follows: the quadrotor position's derivatives `0..3`,
+/// the link directions' `0..3`, the ideal force `A = -f R e3`'s `0..2` and the
+/// heading's `0..2` (raw derivatives; [`Model::flat_map`] computes them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// `x, x', x'', x'''` of the quadrotor.
+    pub x: [[Real; 3]; 4],
+    /// Per link, `q_i, q_i', q_i'', q_i'''`.
+    pub q: [[[Real; 3]; 4]; LINKS],
+    /// `A, A', A''`, `A = -f R e3` the force of the thrust.
+    pub a: [[Real; 3]; 3],
+    /// `b1d, b1d', b1d''`.
+    pub b1d: [[Real; 3]; 3],
+}
+/// The flat map's outputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flat {
+    /// The state on the trajectory.
+    pub state: State,
+    /// The inputs that keep it there: `f = |W|`, `M = J Omega_dot + Omega x J Omega`.
+    pub input: Input,
+    /// Link tensions `T_i = |F_i|`.
+    pub tension: [Real; LINKS],
+    /// `Omega_dot = vee(R^T R'')`.
+    pub big_omega_dot: [Real; 3],
+    /// The reference of [`Model::track`].
+    pub reference: Reference,
+}
+/// Why the trajectory has no flat state (thresholds relative to the weight carried).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatMapError {
+    /// Link `link` (0-based) would be slack: `|F_i| < 1e-6 (sum_{j>=i} m_j) g`.
+    Slack {
+        /// The link, 0-based.
+        link: usize,
+    },
+    /// The thrust vanishes: `|W| < 1e-6 (m + sum m_i) g`.
+    ThrustDegenerate,
+    /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
+    HeadingDegenerate,
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -7112,6 +7235,921 @@ impl Model {
             e_big_omega: [t431, t432, t433],
         }
     }
+    /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
+    /// the tensions and the tracking controller's reference from the payload's jets and
+    /// the heading's; an error for a slack link, a vanishing thrust or a heading along
+    /// `b3` (checked in that order, the link with the largest index first).
+    pub fn flat_map(&self, jets: &FlatInput) -> Result<Flat, FlatMapError> {
+        let (flat, status) = self.flat_map_with_status(jets);
+        status.map(|()| flat)
+    }
+    /// [`Model::flat_map`] with the values even when a check fails: a failed norm is
+    /// replaced by 1 in every denominator, so they are finite (and meaningless).
+    /// Taylor-mode jets, each quantity to the order it needs (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn flat_map_with_status(
+        &self,
+        jets: &FlatInput,
+    ) -> (Flat, Result<(), FlatMapError>) {
+        let k = &self.k;
+        let t1: f64 = 0.5 * jets.payload[2][0];
+        let t2: f64 = 0.5 * jets.payload[2][1];
+        let t3: f64 = 0.5 * jets.payload[2][2];
+        let t4: f64 = jets.payload[3][0] * 0.16666666666666666;
+        let t5: f64 = jets.payload[3][1] * 0.16666666666666666;
+        let t6: f64 = jets.payload[3][2] * 0.16666666666666666;
+        let t7: f64 = jets.payload[4][0] * 0.041666666666666664;
+        let t8: f64 = jets.payload[4][1] * 0.041666666666666664;
+        let t9: f64 = jets.payload[4][2] * 0.041666666666666664;
+        let t10: f64 = jets.payload[5][0] * 0.008333333333333333;
+        let t11: f64 = jets.payload[5][1] * 0.008333333333333333;
+        let t12: f64 = jets.payload[5][2] * 0.008333333333333333;
+        let t13: f64 = jets.payload[6][0] * 0.001388888888888889;
+        let t14: f64 = jets.payload[6][1] * 0.001388888888888889;
+        let t15: f64 = jets.payload[6][2] * 0.001388888888888889;
+        let t16: f64 = jets.payload[7][0] * 0.0001984126984126984;
+        let t17: f64 = jets.payload[7][1] * 0.0001984126984126984;
+        let t18: f64 = jets.payload[7][2] * 0.0001984126984126984;
+        let t19: f64 = jets.payload[8][0] * 2.48015873015873e-5;
+        let t20: f64 = jets.payload[8][1] * 2.48015873015873e-5;
+        let t21: f64 = jets.payload[8][2] * 2.48015873015873e-5;
+        let t22: f64 = jets.payload[9][0] * 2.7557319223985893e-6;
+        let t23: f64 = jets.payload[9][1] * 2.7557319223985893e-6;
+        let t24: f64 = jets.payload[9][2] * 2.7557319223985893e-6;
+        let t25: f64 = jets.payload[10][0] * 2.755731922398589e-7;
+        let t26: f64 = jets.payload[10][1] * 2.755731922398589e-7;
+        let t27: f64 = jets.payload[10][2] * 2.755731922398589e-7;
+        let t28: f64 = jets.payload[11][0] * 2.505210838544172e-8;
+        let t29: f64 = jets.payload[11][1] * 2.505210838544172e-8;
+        let t30: f64 = jets.payload[11][2] * 2.505210838544172e-8;
+        let t31: f64 = jets.payload[12][0] * 2.08767569878681e-9;
+        let t32: f64 = jets.payload[12][1] * 2.08767569878681e-9;
+        let t33: f64 = jets.payload[12][2] * 2.08767569878681e-9;
+        let t34: f64 = t1 * k[42];
+        let t35: f64 = t2 * k[42];
+        let t36: f64 = t3 * k[42] + k[43];
+        let t37: f64 = t4 * k[44];
+        let t38: f64 = t5 * k[44];
+        let t39: f64 = t6 * k[44];
+        let t40: f64 = t7 * k[45];
+        let t41: f64 = t8 * k[45];
+        let t42: f64 = t9 * k[45];
+        let t43: f64 = t10 * k[46];
+        let t44: f64 = t11 * k[46];
+        let t45: f64 = t12 * k[46];
+        let t46: f64 = t13 * k[47];
+        let t47: f64 = t14 * k[47];
+        let t48: f64 = t15 * k[47];
+        let t49: f64 = t16 * k[48];
+        let t50: f64 = t17 * k[48];
+        let t51: f64 = t18 * k[48];
+        let t52: f64 = t19 * k[49];
+        let t53: f64 = t20 * k[49];
+        let t54: f64 = t21 * k[49];
+        let t55: f64 = t22 * k[50];
+        let t56: f64 = t23 * k[50];
+        let t57: f64 = t24 * k[50];
+        let t58: f64 = t25 * k[51];
+        let t59: f64 = t26 * k[51];
+        let t60: f64 = t27 * k[51];
+        let t61: f64 = t28 * k[52];
+        let t62: f64 = t29 * k[52];
+        let t63: f64 = t30 * k[52];
+        let t64: f64 = t31 * k[53];
+        let t65: f64 = t32 * k[53];
+        let t66: f64 = t33 * k[53];
+        let t67: f64 = jets.payload[13][0] * 1.6059043836821613e-10 * k[54];
+        let t68: f64 = jets.payload[13][1] * 1.6059043836821613e-10 * k[54];
+        let t69: f64 = jets.payload[13][2] * 1.6059043836821613e-10 * k[54];
+        let t70: f64 = jets.payload[14][0] * 1.1470745597729725e-11 * k[55];
+        let t71: f64 = jets.payload[14][1] * 1.1470745597729725e-11 * k[55];
+        let t72: f64 = jets.payload[14][2] * 1.1470745597729725e-11 * k[55];
+        let t73: f64 = t34 * t34 + t35 * t35 + t36 * t36;
+        let t74: f64 = t40 * t40 + t41 * t41 + t42 * t42
+            + 2.0 * (t34 * t46 + t35 * t47 + t36 * t48 + (t37 * t43 + t38 * t44 + t39 * t45));
+        let t75: f64 = t40 * t43 + t41 * t44 + t42 * t45
+            + (t34 * t49 + t35 * t50 + t36 * t51 + (t37 * t46 + t38 * t47 + t39 * t48));
+        let t76: f64 = t40 * t46 + t41 * t47 + t42 * t48
+            + (t34 * t52 + t35 * t53 + t36 * t54 + (t37 * t49 + t38 * t50 + t39 * t51));
+        let t77: f64 = t40 * t49 + t41 * t50 + t42 * t51
+            + (t34 * t55 + t35 * t56 + t36 * t57 + (t37 * t52 + t38 * t53 + t39 * t54));
+        let t78: f64 = t40 * t52 + t41 * t53 + t42 * t54
+            + (t34 * t58 + t35 * t59 + t36 * t60 + (t37 * t55 + t38 * t56 + t39 * t57));
+        let t79: f64 = t40 * t55 + t41 * t56 + t42 * t57
+            + (t34 * t61 + t35 * t62 + t36 * t63 + (t37 * t58 + t38 * t59 + t39 * t60));
+        let t80: f64 = t40 * t58 + t41 * t59 + t42 * t60
+            + (t34 * t64 + t35 * t65 + t36 * t66 + (t37 * t61 + t38 * t62 + t39 * t63));
+        let t81: f64 = t49 * t49 + t50 * t50 + t51 * t51
+            + 2.0 * (t46 * t52 + t47 * t53 + t48 * t54 + (t43 * t55 + t44 * t56 + t45 * t57 + t80));
+        let t82: f64 = t40 * t61 + t41 * t62 + t42 * t63
+            + (t34 * t67 + t35 * t68 + t36 * t69 + (t37 * t64 + t38 * t65 + t39 * t66));
+        let t83: f64 = t49 * t52 + t50 * t53 + t51 * t54
+            + (t46 * t55 + t47 * t56 + t48 * t57 + (t43 * t58 + t44 * t59 + t45 * t60 + t82));
+        let t84: f64 = t40 * t64 + t41 * t65 + t42 * t66
+            + (t34 * t70 + t35 * t71 + t36 * t72 + (t37 * t67 + t38 * t68 + t39 * t69));
+        let t85: f64 = t49 * t55 + t50 * t56 + t51 * t57
+            + (t46 * t58 + t47 * t59 + t48 * t60 + (t43 * t61 + t44 * t62 + t45 * t63 + t84));
+        let t86: f64 = sqrt(t73);
+        let t87: f64 = if -t73 >= 0.0 { -1.0 } else { t73 - k[56] };
+        let t88: f64 = if t87 >= 0.0 { t86 } else { 1.0 };
+        let t89: f64 = 1.0 / t88;
+        let t90: f64 = 0.5 * t89;
+        let t91: f64 = 2.0 * (t34 * t37 + t35 * t38 + t36 * t39) * t90;
+        let t92: f64 = t90
+            * (t37 * t37 + t38 * t38 + t39 * t39 + 2.0 * (t34 * t40 + t35 * t41 + t36 * t42) - t91 * t91);
+        let t93: f64 = 2.0 * (t34 * t43 + t35 * t44 + t36 * t45 + (t37 * t40 + t38 * t41 + t39 * t42))
+            - 2.0 * (t91 * t92);
+        let t94: f64 = t90 * t93;
+        let t95: f64 = t90 * (t74 - (t92 * t92 + 2.0 * (t91 * t94)));
+        let t96: f64 = t90 * (2.0 * t75 - 2.0 * (t91 * t95 + t92 * t94));
+        let t97: f64 = t43 * t43 + t44 * t44 + t45 * t45 + 2.0 * t76
+            - (t94 * t94 + 2.0 * (t91 * t96 + t92 * t95));
+        let t98: f64 = t90 * t97;
+        let t99: f64 = 2.0 * (t43 * t46 + t44 * t47 + t45 * t48 + t77)
+            - 2.0 * (t94 * t95 + (t91 * t98 + t92 * t96));
+        let t100: f64 = t90 * t99;
+        let t101: f64 = t46 * t46 + t47 * t47 + t48 * t48
+            + 2.0 * (t43 * t49 + t44 * t50 + t45 * t51 + t78)
+            - (t95 * t95 + 2.0 * (t94 * t96 + (t91 * t100 + t92 * t98)));
+        let t102: f64 = t90 * t101;
+        let t103: f64 = 2.0 * (t46 * t49 + t47 * t50 + t48 * t51 + (t43 * t52 + t44 * t53 + t45 * t54 + t79))
+            - 2.0 * (t95 * t96 + (t94 * t98 + (t91 * t102 + t92 * t100)));
+        let t104: f64 = t90 * t103;
+        let t105: f64 = t90
+            * (t81 - (t96 * t96 + 2.0 * (t95 * t98 + (t94 * t100 + (t91 * t104 + t92 * t102)))));
+        let t106: f64 = t90
+            * (2.0 * t83 - 2.0 * (t96 * t98 + (t95 * t100 + (t94 * t102 + (t91 * t105 + t92 * t104)))));
+        let t107: f64 = t52 * t52 + t53 * t53 + t54 * t54 + 2.0 * t85
+            - (t98 * t98 + 2.0 * (t96 * t100 + (t95 * t102 + (t94 * t104 + (t91 * t106 + t92 * t105)))));
+        let t108: f64 = t90 * t107;
+        let t109: f64 = t34 * t89;
+        let t110: f64 = t35 * t89;
+        let t111: f64 = t36 * t89;
+        let t112: f64 = t89 * (t37 - t91 * t109);
+        let t113: f64 = t89 * (t38 - t91 * t110);
+        let t114: f64 = t89 * (t39 - t91 * t111);
+        let t115: f64 = t89 * (t40 - t91 * t112 - t92 * t109);
+        let t116: f64 = t89 * (t41 - t91 * t113 - t92 * t110);
+        let t117: f64 = t89 * (t42 - t91 * t114 - t92 * t111);
+        let t118: f64 = t89 * (t43 - t91 * t115 - t92 * t112 - t94 * t109);
+        let t119: f64 = t89 * (t44 - t91 * t116 - t92 * t113 - t94 * t110);
+        let t120: f64 = t89 * (t45 - t91 * t117 - t92 * t114 - t94 * t111);
+        let t121: f64 = t89 * (t46 - t91 * t118 - t92 * t115 - t94 * t112 - t95 * t109);
+        let t122: f64 = t89 * (t47 - t91 * t119 - t92 * t116 - t94 * t113 - t95 * t110);
+        let t123: f64 = t89 * (t48 - t91 * t120 - t92 * t117 - t94 * t114 - t95 * t111);
+        let t124: f64 = t89 * (t49 - t91 * t121 - t92 * t118 - t94 * t115 - t95 * t112 - t96 * t109);
+        let t125: f64 = t89 * (t50 - t91 * t122 - t92 * t119 - t94 * t116 - t95 * t113 - t96 * t110);
+        let t126: f64 = t89 * (t51 - t91 * t123 - t92 * t120 - t94 * t117 - t95 * t114 - t96 * t111);
+        let t127: f64 = t89
+            * (t52 - t91 * t124 - t92 * t121 - t94 * t118 - t95 * t115 - t96 * t112 - t98 * t109);
+        let t128: f64 = t89
+            * (t53 - t91 * t125 - t92 * t122 - t94 * t119 - t95 * t116 - t96 * t113 - t98 * t110);
+        let t129: f64 = t89
+            * (t54 - t91 * t126 - t92 * t123 - t94 * t120 - t95 * t117 - t96 * t114 - t98 * t111);
+        let t130: f64 = t55 - t91 * t127 - t92 * t124 - t94 * t121 - t95 * t118 - t96 * t115
+            - t98 * t112 - t100 * t109;
+        let t131: f64 = t56 - t91 * t128 - t92 * t125 - t94 * t122 - t95 * t119 - t96 * t116
+            - t98 * t113 - t100 * t110;
+        let t132: f64 = t57 - t91 * t129 - t92 * t126 - t94 * t123 - t95 * t120 - t96 * t117
+            - t98 * t114 - t100 * t111;
+        let t133: f64 = t89 * t130;
+        let t134: f64 = t89 * t131;
+        let t135: f64 = t89 * t132;
+        let t136: f64 = t58 - t91 * t133 - t92 * t127 - t94 * t124 - t95 * t121 - t96 * t118
+            - t98 * t115 - t100 * t112;
+        let t137: f64 = t59 - t91 * t134 - t92 * t128 - t94 * t125 - t95 * t122 - t96 * t119
+            - t98 * t116 - t100 * t113;
+        let t138: f64 = t60 - t91 * t135 - t92 * t129 - t94 * t126 - t95 * t123 - t96 * t120
+            - t98 * t117 - t100 * t114;
+        let t139: f64 = t89 * (t136 - t102 * t109);
+        let t140: f64 = t89 * (t137 - t102 * t110);
+        let t141: f64 = t89 * (t138 - t102 * t111);
+        let t142: f64 = t61 - t91 * t139 - t92 * t133 - t94 * t127 - t95 * t124 - t96 * t121
+            - t98 * t118 - t100 * t115;
+        let t143: f64 = t62 - t91 * t140 - t92 * t134 - t94 * t128 - t95 * t125 - t96 * t122
+            - t98 * t119 - t100 * t116;
+        let t144: f64 = t63 - t91 * t141 - t92 * t135 - t94 * t129 - t95 * t126 - t96 * t123
+            - t98 * t120 - t100 * t117;
+        let t145: f64 = t89 * (t142 - t102 * t112 - t104 * t109);
+        let t146: f64 = t89 * (t143 - t102 * t113 - t104 * t110);
+        let t147: f64 = t89 * (t144 - t102 * t114 - t104 * t111);
+        let t148: f64 = t64 - t91 * t145 - t92 * t139 - t94 * t133 - t95 * t127 - t96 * t124
+            - t98 * t121 - t100 * t118;
+        let t149: f64 = t65 - t91 * t146 - t92 * t140 - t94 * t134 - t95 * t128 - t96 * t125
+            - t98 * t122 - t100 * t119;
+        let t150: f64 = t66 - t91 * t147 - t92 * t141 - t94 * t135 - t95 * t129 - t96 * t126
+            - t98 * t123 - t100 * t120;
+        let t151: f64 = t89 * (t148 - t102 * t115 - t104 * t112 - t105 * t109);
+        let t152: f64 = t89 * (t149 - t102 * t116 - t104 * t113 - t105 * t110);
+        let t153: f64 = t89 * (t150 - t102 * t117 - t104 * t114 - t105 * t111);
+        let t154: f64 = t67 - t91 * t151 - t92 * t145 - t94 * t139 - t95 * t133 - t96 * t127
+            - t98 * t124 - t100 * t121;
+        let t155: f64 = t68 - t91 * t152 - t92 * t146 - t94 * t140 - t95 * t134 - t96 * t128
+            - t98 * t125 - t100 * t122;
+        let t156: f64 = t69 - t91 * t153 - t92 * t147 - t94 * t141 - t95 * t135 - t96 * t129
+            - t98 * t126 - t100 * t123;
+        let t157: f64 = t89 * (t154 - t102 * t118 - t104 * t115 - t105 * t112 - t106 * t109);
+        let t158: f64 = t89 * (t155 - t102 * t119 - t104 * t116 - t105 * t113 - t106 * t110);
+        let t159: f64 = t89 * (t156 - t102 * t120 - t104 * t117 - t105 * t114 - t106 * t111);
+        let t160: f64 = t70 - t91 * t157 - t92 * t151 - t94 * t145 - t95 * t139 - t96 * t133
+            - t98 * t127 - t100 * t124;
+        let t161: f64 = t71 - t91 * t158 - t92 * t152 - t94 * t146 - t95 * t140 - t96 * t134
+            - t98 * t128 - t100 * t125;
+        let t162: f64 = t72 - t91 * t159 - t92 * t153 - t94 * t147 - t95 * t141 - t96 * t135
+            - t98 * t129 - t100 * t126;
+        let t163: f64 = k[14]
+            * (t89 * (t160 - t102 * t121 - t104 * t118 - t105 * t115 - t106 * t112 - t108 * t109));
+        let t164: f64 = k[14]
+            * (t89 * (t161 - t102 * t122 - t104 * t119 - t105 * t116 - t106 * t113 - t108 * t110));
+        let t165: f64 = k[14]
+            * (t89 * (t162 - t102 * t123 - t104 * t120 - t105 * t117 - t106 * t114 - t108 * t111));
+        let t166: f64 = t1 - k[14] * t115;
+        let t167: f64 = t2 - k[14] * t116;
+        let t168: f64 = t3 - k[14] * t117;
+        let t169: f64 = t4 - k[14] * t118;
+        let t170: f64 = t5 - k[14] * t119;
+        let t171: f64 = t6 - k[14] * t120;
+        let t172: f64 = t7 - k[14] * t121;
+        let t173: f64 = t8 - k[14] * t122;
+        let t174: f64 = t9 - k[14] * t123;
+        let t175: f64 = t10 - k[14] * t124;
+        let t176: f64 = t11 - k[14] * t125;
+        let t177: f64 = t12 - k[14] * t126;
+        let t178: f64 = t13 - k[14] * t127;
+        let t179: f64 = t14 - k[14] * t128;
+        let t180: f64 = t15 - k[14] * t129;
+        let t181: f64 = t16 - k[14] * t133;
+        let t182: f64 = t17 - k[14] * t134;
+        let t183: f64 = t18 - k[14] * t135;
+        let t184: f64 = t19 - k[14] * t139;
+        let t185: f64 = t20 - k[14] * t140;
+        let t186: f64 = t21 - k[14] * t141;
+        let t187: f64 = t22 - k[14] * t145;
+        let t188: f64 = t23 - k[14] * t146;
+        let t189: f64 = t24 - k[14] * t147;
+        let t190: f64 = t25 - k[14] * t151;
+        let t191: f64 = t26 - k[14] * t152;
+        let t192: f64 = t27 - k[14] * t153;
+        let t193: f64 = t34 + t166 * k[57];
+        let t194: f64 = t35 + t167 * k[57];
+        let t195: f64 = t36 + (t168 * k[57] + k[58]);
+        let t196: f64 = t37 + t169 * k[59];
+        let t197: f64 = t38 + t170 * k[59];
+        let t198: f64 = t39 + t171 * k[59];
+        let t199: f64 = t40 + t172 * k[60];
+        let t200: f64 = t41 + t173 * k[60];
+        let t201: f64 = t42 + t174 * k[60];
+        let t202: f64 = t43 + t175 * k[61];
+        let t203: f64 = t44 + t176 * k[61];
+        let t204: f64 = t45 + t177 * k[61];
+        let t205: f64 = t46 + t178 * k[62];
+        let t206: f64 = t47 + t179 * k[62];
+        let t207: f64 = t48 + t180 * k[62];
+        let t208: f64 = t49 + t181 * k[63];
+        let t209: f64 = t50 + t182 * k[63];
+        let t210: f64 = t51 + t183 * k[63];
+        let t211: f64 = t52 + t184 * k[64];
+        let t212: f64 = t53 + t185 * k[64];
+        let t213: f64 = t54 + t186 * k[64];
+        let t214: f64 = t55 + t187 * k[65];
+        let t215: f64 = t56 + t188 * k[65];
+        let t216: f64 = t57 + t189 * k[65];
+        let t217: f64 = t58 + t190 * k[66];
+        let t218: f64 = t59 + t191 * k[66];
+        let t219: f64 = t60 + t192 * k[66];
+        let t220: f64 = t61 + (t28 - k[14] * t157) * k[67];
+        let t221: f64 = t62 + (t29 - k[14] * t158) * k[67];
+        let t222: f64 = t63 + (t30 - k[14] * t159) * k[67];
+        let t223: f64 = t64 + (t31 - t163) * k[68];
+        let t224: f64 = t65 + (t32 - t164) * k[68];
+        let t225: f64 = t66 + (t33 - t165) * k[68];
+        let t226: f64 = t193 * t193 + t194 * t194 + t195 * t195;
+        let t227: f64 = 2.0
+            * (t193 * t202 + t194 * t203 + t195 * t204 + (t196 * t199 + t197 * t200 + t198 * t201));
+        let t228: f64 = 2.0
+            * (t193 * t205 + t194 * t206 + t195 * t207 + (t196 * t202 + t197 * t203 + t198 * t204));
+        let t229: f64 = t199 * t202 + t200 * t203 + t201 * t204
+            + (t193 * t208 + t194 * t209 + t195 * t210 + (t196 * t205 + t197 * t206 + t198 * t207));
+        let t230: f64 = t199 * t205 + t200 * t206 + t201 * t207
+            + (t193 * t211 + t194 * t212 + t195 * t213 + (t196 * t208 + t197 * t209 + t198 * t210));
+        let t231: f64 = t199 * t208 + t200 * t209 + t201 * t210
+            + (t193 * t214 + t194 * t215 + t195 * t216 + (t196 * t211 + t197 * t212 + t198 * t213));
+        let t232: f64 = t199 * t211 + t200 * t212 + t201 * t213
+            + (t193 * t217 + t194 * t218 + t195 * t219 + (t196 * t214 + t197 * t215 + t198 * t216));
+        let t233: f64 = t205 * t205 + t206 * t206 + t207 * t207
+            + 2.0 * (t202 * t208 + t203 * t209 + t204 * t210 + t232);
+        let t234: f64 = t199 * t214 + t200 * t215 + t201 * t216
+            + (t193 * t220 + t194 * t221 + t195 * t222 + (t196 * t217 + t197 * t218 + t198 * t219));
+        let t235: f64 = 2.0
+            * (t205 * t208 + t206 * t209 + t207 * t210 + (t202 * t211 + t203 * t212 + t204 * t213 + t234));
+        let t236: f64 = t199 * t217 + t200 * t218 + t201 * t219
+            + (t193 * t223 + t194 * t224 + t195 * t225 + (t196 * t220 + t197 * t221 + t198 * t222));
+        let t237: f64 = 2.0
+            * (t205 * t211 + t206 * t212 + t207 * t213 + (t202 * t214 + t203 * t215 + t204 * t216 + t236));
+        let t238: f64 = sqrt(t226);
+        let t239: f64 = if -t226 >= 0.0 { -1.0 } else { t226 - k[69] };
+        let t240: f64 = if t239 >= 0.0 { t238 } else { 1.0 };
+        let t241: f64 = 1.0 / t240;
+        let t242: f64 = 0.5 * t241;
+        let t243: f64 = 2.0 * (t193 * t196 + t194 * t197 + t195 * t198) * t242;
+        let t244: f64 = t196 * t196 + t197 * t197 + t198 * t198
+            + 2.0 * (t193 * t199 + t194 * t200 + t195 * t201) - t243 * t243;
+        let t245: f64 = t242 * t244;
+        let t246: f64 = t242 * (t227 - 2.0 * (t243 * t245));
+        let t247: f64 = t242
+            * (t199 * t199 + t200 * t200 + t201 * t201 + t228 - (t245 * t245 + 2.0 * (t243 * t246)));
+        let t248: f64 = t242 * (2.0 * t229 - 2.0 * (t243 * t247 + t245 * t246));
+        let t249: f64 = t202 * t202 + t203 * t203 + t204 * t204 + 2.0 * t230
+            - (t246 * t246 + 2.0 * (t243 * t248 + t245 * t247));
+        let t250: f64 = t242 * t249;
+        let t251: f64 = 2.0 * (t202 * t205 + t203 * t206 + t204 * t207 + t231)
+            - 2.0 * (t246 * t247 + (t243 * t250 + t245 * t248));
+        let t252: f64 = t242 * t251;
+        let t253: f64 = t242
+            * (t233 - (t247 * t247 + 2.0 * (t246 * t248 + (t243 * t252 + t245 * t250))));
+        let t254: f64 = t242
+            * (t235 - 2.0 * (t247 * t248 + (t246 * t250 + (t243 * t253 + t245 * t252))));
+        let t255: f64 = t208 * t208 + t209 * t209 + t210 * t210 + t237
+            - (t248 * t248 + 2.0 * (t247 * t250 + (t246 * t252 + (t243 * t254 + t245 * t253))));
+        let t256: f64 = t242 * t255;
+        let t257: f64 = t193 * t241;
+        let t258: f64 = t194 * t241;
+        let t259: f64 = t195 * t241;
+        let t260: f64 = t241 * (t196 - t243 * t257);
+        let t261: f64 = t241 * (t197 - t243 * t258);
+        let t262: f64 = t241 * (t198 - t243 * t259);
+        let t263: f64 = t241 * (t199 - t243 * t260 - t245 * t257);
+        let t264: f64 = t241 * (t200 - t243 * t261 - t245 * t258);
+        let t265: f64 = t241 * (t201 - t243 * t262 - t245 * t259);
+        let t266: f64 = t241 * (t202 - t243 * t263 - t245 * t260 - t246 * t257);
+        let t267: f64 = t241 * (t203 - t243 * t264 - t245 * t261 - t246 * t258);
+        let t268: f64 = t241 * (t204 - t243 * t265 - t245 * t262 - t246 * t259);
+        let t269: f64 = t241 * (t205 - t243 * t266 - t245 * t263 - t246 * t260 - t247 * t257);
+        let t270: f64 = t241 * (t206 - t243 * t267 - t245 * t264 - t246 * t261 - t247 * t258);
+        let t271: f64 = t241 * (t207 - t243 * t268 - t245 * t265 - t246 * t262 - t247 * t259);
+        let t272: f64 = t241
+            * (t208 - t243 * t269 - t245 * t266 - t246 * t263 - t247 * t260 - t248 * t257);
+        let t273: f64 = t241
+            * (t209 - t243 * t270 - t245 * t267 - t246 * t264 - t247 * t261 - t248 * t258);
+        let t274: f64 = t241
+            * (t210 - t243 * t271 - t245 * t268 - t246 * t265 - t247 * t262 - t248 * t259);
+        let t275: f64 = t241
+            * (t211 - t243 * t272 - t245 * t269 - t246 * t266 - t247 * t263 - t248 * t260 - t250 * t257);
+        let t276: f64 = t241
+            * (t212 - t243 * t273 - t245 * t270 - t246 * t267 - t247 * t264 - t248 * t261 - t250 * t258);
+        let t277: f64 = t241
+            * (t213 - t243 * t274 - t245 * t271 - t246 * t268 - t247 * t265 - t248 * t262 - t250 * t259);
+        let t278: f64 = t214 - t243 * t275 - t245 * t272 - t246 * t269 - t247 * t266 - t248 * t263
+            - t250 * t260 - t252 * t257;
+        let t279: f64 = t215 - t243 * t276 - t245 * t273 - t246 * t270 - t247 * t267 - t248 * t264
+            - t250 * t261 - t252 * t258;
+        let t280: f64 = t216 - t243 * t277 - t245 * t274 - t246 * t271 - t247 * t268 - t248 * t265
+            - t250 * t262 - t252 * t259;
+        let t281: f64 = t241 * t278;
+        let t282: f64 = t241 * t279;
+        let t283: f64 = t241 * t280;
+        let t284: f64 = t217 - t243 * t281 - t245 * t275 - t246 * t272 - t247 * t269 - t248 * t266
+            - t250 * t263 - t252 * t260;
+        let t285: f64 = t218 - t243 * t282 - t245 * t276 - t246 * t273 - t247 * t270 - t248 * t267
+            - t250 * t264 - t252 * t261;
+        let t286: f64 = t219 - t243 * t283 - t245 * t277 - t246 * t274 - t247 * t271 - t248 * t268
+            - t250 * t265 - t252 * t262;
+        let t287: f64 = t241 * (t284 - t253 * t257);
+        let t288: f64 = t241 * (t285 - t253 * t258);
+        let t289: f64 = t241 * (t286 - t253 * t259);
+        let t290: f64 = t220 - t243 * t287 - t245 * t281 - t246 * t275 - t247 * t272 - t248 * t269
+            - t250 * t266 - t252 * t263;
+        let t291: f64 = t221 - t243 * t288 - t245 * t282 - t246 * t276 - t247 * t273 - t248 * t270
+            - t250 * t267 - t252 * t264;
+        let t292: f64 = t222 - t243 * t289 - t245 * t283 - t246 * t277 - t247 * t274 - t248 * t271
+            - t250 * t268 - t252 * t265;
+        let t293: f64 = t241 * (t290 - t253 * t260 - t254 * t257);
+        let t294: f64 = t241 * (t291 - t253 * t261 - t254 * t258);
+        let t295: f64 = t241 * (t292 - t253 * t262 - t254 * t259);
+        let t296: f64 = t223 - t243 * t293 - t245 * t287 - t246 * t281 - t247 * t275 - t248 * t272
+            - t250 * t269 - t252 * t266;
+        let t297: f64 = t224 - t243 * t294 - t245 * t288 - t246 * t282 - t247 * t276 - t248 * t273
+            - t250 * t270 - t252 * t267;
+        let t298: f64 = t225 - t243 * t295 - t245 * t289 - t246 * t283 - t247 * t277 - t248 * t274
+            - t250 * t271 - t252 * t268;
+        let t299: f64 = t166 - k[13] * t263;
+        let t300: f64 = t167 - k[13] * t264;
+        let t301: f64 = t168 - k[13] * t265;
+        let t302: f64 = t169 - k[13] * t266;
+        let t303: f64 = t170 - k[13] * t267;
+        let t304: f64 = t171 - k[13] * t268;
+        let t305: f64 = t172 - k[13] * t269;
+        let t306: f64 = t173 - k[13] * t270;
+        let t307: f64 = t174 - k[13] * t271;
+        let t308: f64 = t175 - k[13] * t272;
+        let t309: f64 = t176 - k[13] * t273;
+        let t310: f64 = t177 - k[13] * t274;
+        let t311: f64 = t178 - k[13] * t275;
+        let t312: f64 = t179 - k[13] * t276;
+        let t313: f64 = t180 - k[13] * t277;
+        let t314: f64 = t181 - k[13] * t281;
+        let t315: f64 = t182 - k[13] * t282;
+        let t316: f64 = t183 - k[13] * t283;
+        let t317: f64 = t184 - k[13] * t287;
+        let t318: f64 = t185 - k[13] * t288;
+        let t319: f64 = t186 - k[13] * t289;
+        let t320: f64 = t193 + t299 * k[70];
+        let t321: f64 = t194 + t300 * k[70];
+        let t322: f64 = t195 + (t301 * k[70] + k[71]);
+        let t323: f64 = t196 + t302 * k[72];
+        let t324: f64 = t197 + t303 * k[72];
+        let t325: f64 = t198 + t304 * k[72];
+        let t326: f64 = t199 + t305 * k[73];
+        let t327: f64 = t200 + t306 * k[73];
+        let t328: f64 = t201 + t307 * k[73];
+        let t329: f64 = t202 + t308 * k[74];
+        let t330: f64 = t203 + t309 * k[74];
+        let t331: f64 = t204 + t310 * k[74];
+        let t332: f64 = t205 + t311 * k[75];
+        let t333: f64 = t206 + t312 * k[75];
+        let t334: f64 = t207 + t313 * k[75];
+        let t335: f64 = t208 + t314 * k[76];
+        let t336: f64 = t209 + t315 * k[76];
+        let t337: f64 = t210 + t316 * k[76];
+        let t338: f64 = t211 + t317 * k[77];
+        let t339: f64 = t212 + t318 * k[77];
+        let t340: f64 = t213 + t319 * k[77];
+        let t341: f64 = t214 + (t187 - k[13] * t293) * k[78];
+        let t342: f64 = t215 + (t188 - k[13] * t294) * k[78];
+        let t343: f64 = t216 + (t189 - k[13] * t295) * k[78];
+        let t344: f64 = t217
+            + (t190 - k[13] * (t241 * (t296 - t253 * t263 - t254 * t260 - t256 * t257))) * k[79];
+        let t345: f64 = t218
+            + (t191 - k[13] * (t241 * (t297 - t253 * t264 - t254 * t261 - t256 * t258))) * k[79];
+        let t346: f64 = t219
+            + (t192 - k[13] * (t241 * (t298 - t253 * t265 - t254 * t262 - t256 * t259))) * k[79];
+        let t347: f64 = t320 * t320 + t321 * t321 + t322 * t322;
+        let t348: f64 = 2.0
+            * (t320 * t329 + t321 * t330 + t322 * t331 + (t323 * t326 + t324 * t327 + t325 * t328));
+        let t349: f64 = 2.0
+            * (t320 * t332 + t321 * t333 + t322 * t334 + (t323 * t329 + t324 * t330 + t325 * t331));
+        let t350: f64 = t326 * t329 + t327 * t330 + t328 * t331
+            + (t320 * t335 + t321 * t336 + t322 * t337 + (t323 * t332 + t324 * t333 + t325 * t334));
+        let t351: f64 = t326 * t332 + t327 * t333 + t328 * t334
+            + (t320 * t338 + t321 * t339 + t322 * t340 + (t323 * t335 + t324 * t336 + t325 * t337));
+        let t352: f64 = t326 * t335 + t327 * t336 + t328 * t337
+            + (t320 * t341 + t321 * t342 + t322 * t343 + (t323 * t338 + t324 * t339 + t325 * t340));
+        let t353: f64 = t326 * t338 + t327 * t339 + t328 * t340
+            + (t320 * t344 + t321 * t345 + t322 * t346 + (t323 * t341 + t324 * t342 + t325 * t343));
+        let t354: f64 = t332 * t332 + t333 * t333 + t334 * t334
+            + 2.0 * (t329 * t335 + t330 * t336 + t331 * t337 + t353);
+        let t355: f64 = sqrt(t347);
+        let t356: f64 = if -t347 >= 0.0 { -1.0 } else { t347 - k[80] };
+        let t357: f64 = if t356 >= 0.0 { t355 } else { 1.0 };
+        let t358: f64 = 1.0 / t357;
+        let t359: f64 = 0.5 * t358;
+        let t360: f64 = 2.0 * (t320 * t323 + t321 * t324 + t322 * t325) * t359;
+        let t361: f64 = t323 * t323 + t324 * t324 + t325 * t325
+            + 2.0 * (t320 * t326 + t321 * t327 + t322 * t328) - t360 * t360;
+        let t362: f64 = t359 * t361;
+        let t363: f64 = t359 * (t348 - 2.0 * (t360 * t362));
+        let t364: f64 = t359
+            * (t326 * t326 + t327 * t327 + t328 * t328 + t349 - (t362 * t362 + 2.0 * (t360 * t363)));
+        let t365: f64 = t359 * (2.0 * t350 - 2.0 * (t360 * t364 + t362 * t363));
+        let t366: f64 = t329 * t329 + t330 * t330 + t331 * t331 + 2.0 * t351
+            - (t363 * t363 + 2.0 * (t360 * t365 + t362 * t364));
+        let t367: f64 = t359 * t366;
+        let t368: f64 = 2.0 * (t329 * t332 + t330 * t333 + t331 * t334 + t352)
+            - 2.0 * (t363 * t364 + (t360 * t367 + t362 * t365));
+        let t369: f64 = t359 * t368;
+        let t370: f64 = t359
+            * (t354 - (t364 * t364 + 2.0 * (t363 * t365 + (t360 * t369 + t362 * t367))));
+        let t371: f64 = t320 * t358;
+        let t372: f64 = t321 * t358;
+        let t373: f64 = t322 * t358;
+        let t374: f64 = t358 * (t323 - t360 * t371);
+        let t375: f64 = t358 * (t324 - t360 * t372);
+        let t376: f64 = t358 * (t325 - t360 * t373);
+        let t377: f64 = t358 * (t326 - t360 * t374 - t362 * t371);
+        let t378: f64 = t358 * (t327 - t360 * t375 - t362 * t372);
+        let t379: f64 = t358 * (t328 - t360 * t376 - t362 * t373);
+        let t380: f64 = t358 * (t329 - t360 * t377 - t362 * t374 - t363 * t371);
+        let t381: f64 = t358 * (t330 - t360 * t378 - t362 * t375 - t363 * t372);
+        let t382: f64 = t358 * (t331 - t360 * t379 - t362 * t376 - t363 * t373);
+        let t383: f64 = t358 * (t332 - t360 * t380 - t362 * t377 - t363 * t374 - t364 * t371);
+        let t384: f64 = t358 * (t333 - t360 * t381 - t362 * t378 - t363 * t375 - t364 * t372);
+        let t385: f64 = t358 * (t334 - t360 * t382 - t362 * t379 - t363 * t376 - t364 * t373);
+        let t386: f64 = t358
+            * (t335 - t360 * t383 - t362 * t380 - t363 * t377 - t364 * t374 - t365 * t371);
+        let t387: f64 = t358
+            * (t336 - t360 * t384 - t362 * t381 - t363 * t378 - t364 * t375 - t365 * t372);
+        let t388: f64 = t358
+            * (t337 - t360 * t385 - t362 * t382 - t363 * t379 - t364 * t376 - t365 * t373);
+        let t389: f64 = t358
+            * (t338 - t360 * t386 - t362 * t383 - t363 * t380 - t364 * t377 - t365 * t374 - t367 * t371);
+        let t390: f64 = t358
+            * (t339 - t360 * t387 - t362 * t384 - t363 * t381 - t364 * t378 - t365 * t375 - t367 * t372);
+        let t391: f64 = t358
+            * (t340 - t360 * t388 - t362 * t385 - t363 * t382 - t364 * t379 - t365 * t376 - t367 * t373);
+        let t392: f64 = t341 - t360 * t389 - t362 * t386 - t363 * t383 - t364 * t380 - t365 * t377
+            - t367 * t374 - t369 * t371;
+        let t393: f64 = t342 - t360 * t390 - t362 * t387 - t363 * t384 - t364 * t381 - t365 * t378
+            - t367 * t375 - t369 * t372;
+        let t394: f64 = t343 - t360 * t391 - t362 * t388 - t363 * t385 - t364 * t382 - t365 * t379
+            - t367 * t376 - t369 * t373;
+        let t395: f64 = t358 * t392;
+        let t396: f64 = t358 * t393;
+        let t397: f64 = t358 * t394;
+        let t398: f64 = t344 - t360 * t395 - t362 * t389 - t363 * t386 - t364 * t383 - t365 * t380
+            - t367 * t377 - t369 * t374;
+        let t399: f64 = t345 - t360 * t396 - t362 * t390 - t363 * t387 - t364 * t384 - t365 * t381
+            - t367 * t378 - t369 * t375;
+        let t400: f64 = t346 - t360 * t397 - t362 * t391 - t363 * t388 - t364 * t385 - t365 * t382
+            - t367 * t379 - t369 * t376;
+        let t401: f64 = t299 - k[12] * t377;
+        let t402: f64 = t300 - k[12] * t378;
+        let t403: f64 = t301 - k[12] * t379;
+        let t404: f64 = t302 - k[12] * t380;
+        let t405: f64 = t303 - k[12] * t381;
+        let t406: f64 = t304 - k[12] * t382;
+        let t407: f64 = t305 - k[12] * t383;
+        let t408: f64 = t306 - k[12] * t384;
+        let t409: f64 = t307 - k[12] * t385;
+        let t410: f64 = t308 - k[12] * t386;
+        let t411: f64 = t309 - k[12] * t387;
+        let t412: f64 = t310 - k[12] * t388;
+        let t413: f64 = t311 - k[12] * t389;
+        let t414: f64 = t312 - k[12] * t390;
+        let t415: f64 = t313 - k[12] * t391;
+        let t416: f64 = t320 + t401 * k[81];
+        let t417: f64 = t321 + t402 * k[81];
+        let t418: f64 = t322 + (t403 * k[81] + k[82]);
+        let t419: f64 = t323 + t404 * k[83];
+        let t420: f64 = t324 + t405 * k[83];
+        let t421: f64 = t325 + t406 * k[83];
+        let t422: f64 = t326 + t407 * k[84];
+        let t423: f64 = t327 + t408 * k[84];
+        let t424: f64 = t328 + t409 * k[84];
+        let t425: f64 = t329 + t410 * k[85];
+        let t426: f64 = t330 + t411 * k[85];
+        let t427: f64 = t331 + t412 * k[85];
+        let t428: f64 = t332 + t413 * k[86];
+        let t429: f64 = t333 + t414 * k[86];
+        let t430: f64 = t334 + t415 * k[86];
+        let t431: f64 = t335 + (t314 - k[12] * t395) * k[87];
+        let t432: f64 = t336 + (t315 - k[12] * t396) * k[87];
+        let t433: f64 = t337 + (t316 - k[12] * t397) * k[87];
+        let t434: f64 = t338 + (t317 - k[12] * (t358 * (t398 - t370 * t371))) * k[88];
+        let t435: f64 = t339 + (t318 - k[12] * (t358 * (t399 - t370 * t372))) * k[88];
+        let t436: f64 = t340 + (t319 - k[12] * (t358 * (t400 - t370 * t373))) * k[88];
+        let t437: f64 = t416 * t416 + t417 * t417 + t418 * t418;
+        let t438: f64 = 2.0
+            * (t416 * t425 + t417 * t426 + t418 * t427 + (t419 * t422 + t420 * t423 + t421 * t424));
+        let t439: f64 = 2.0
+            * (t416 * t428 + t417 * t429 + t418 * t430 + (t419 * t425 + t420 * t426 + t421 * t427));
+        let t440: f64 = t422 * t425 + t423 * t426 + t424 * t427
+            + (t416 * t431 + t417 * t432 + t418 * t433 + (t419 * t428 + t420 * t429 + t421 * t430));
+        let t441: f64 = t422 * t428 + t423 * t429 + t424 * t430
+            + (t416 * t434 + t417 * t435 + t418 * t436 + (t419 * t431 + t420 * t432 + t421 * t433));
+        let t442: f64 = sqrt(t437);
+        let t443: f64 = if -t437 >= 0.0 { -1.0 } else { t437 - k[89] };
+        let t444: f64 = if t443 >= 0.0 { t442 } else { 1.0 };
+        let t445: f64 = 1.0 / t444;
+        let t446: f64 = 0.5 * t445;
+        let t447: f64 = 2.0 * (t416 * t419 + t417 * t420 + t418 * t421) * t446;
+        let t448: f64 = t419 * t419 + t420 * t420 + t421 * t421
+            + 2.0 * (t416 * t422 + t417 * t423 + t418 * t424) - t447 * t447;
+        let t449: f64 = t446 * t448;
+        let t450: f64 = t446 * (t438 - 2.0 * (t447 * t449));
+        let t451: f64 = t446
+            * (t422 * t422 + t423 * t423 + t424 * t424 + t439 - (t449 * t449 + 2.0 * (t447 * t450)));
+        let t452: f64 = t446 * (2.0 * t440 - 2.0 * (t447 * t451 + t449 * t450));
+        let t453: f64 = t425 * t425 + t426 * t426 + t427 * t427 + 2.0 * t441
+            - (t450 * t450 + 2.0 * (t447 * t452 + t449 * t451));
+        let t454: f64 = t446 * t453;
+        let t455: f64 = t416 * t445;
+        let t456: f64 = t417 * t445;
+        let t457: f64 = t418 * t445;
+        let t458: f64 = t445 * (t419 - t447 * t455);
+        let t459: f64 = t445 * (t420 - t447 * t456);
+        let t460: f64 = t445 * (t421 - t447 * t457);
+        let t461: f64 = t445 * (t422 - t447 * t458 - t449 * t455);
+        let t462: f64 = t445 * (t423 - t447 * t459 - t449 * t456);
+        let t463: f64 = t445 * (t424 - t447 * t460 - t449 * t457);
+        let t464: f64 = t445 * (t425 - t447 * t461 - t449 * t458 - t450 * t455);
+        let t465: f64 = t445 * (t426 - t447 * t462 - t449 * t459 - t450 * t456);
+        let t466: f64 = t445 * (t427 - t447 * t463 - t449 * t460 - t450 * t457);
+        let t467: f64 = t445 * (t428 - t447 * t464 - t449 * t461 - t450 * t458 - t451 * t455);
+        let t468: f64 = t445 * (t429 - t447 * t465 - t449 * t462 - t450 * t459 - t451 * t456);
+        let t469: f64 = t445 * (t430 - t447 * t466 - t449 * t463 - t450 * t460 - t451 * t457);
+        let t470: f64 = t445
+            * (t431 - t447 * t467 - t449 * t464 - t450 * t461 - t451 * t458 - t452 * t455);
+        let t471: f64 = t445
+            * (t432 - t447 * t468 - t449 * t465 - t450 * t462 - t451 * t459 - t452 * t456);
+        let t472: f64 = t445
+            * (t433 - t447 * t469 - t449 * t466 - t450 * t463 - t451 * t460 - t452 * t457);
+        let t473: f64 = t445
+            * (t434 - t447 * t470 - t449 * t467 - t450 * t464 - t451 * t461 - t452 * t458 - t454 * t455);
+        let t474: f64 = t445
+            * (t435 - t447 * t471 - t449 * t468 - t450 * t465 - t451 * t462 - t452 * t459 - t454 * t456);
+        let t475: f64 = t445
+            * (t436 - t447 * t472 - t449 * t469 - t450 * t466 - t451 * t463 - t452 * t460 - t454 * t457);
+        let t476: f64 = t401 - k[11] * t461;
+        let t477: f64 = t402 - k[11] * t462;
+        let t478: f64 = t403 - k[11] * t463;
+        let t479: f64 = t404 - k[11] * t464;
+        let t480: f64 = t405 - k[11] * t465;
+        let t481: f64 = t406 - k[11] * t466;
+        let t482: f64 = t407 - k[11] * t467;
+        let t483: f64 = t408 - k[11] * t468;
+        let t484: f64 = t409 - k[11] * t469;
+        let t485: f64 = t416 + t476 * k[90];
+        let t486: f64 = t417 + t477 * k[90];
+        let t487: f64 = t418 + (t478 * k[90] + k[91]);
+        let t488: f64 = t419 + t479 * k[92];
+        let t489: f64 = t420 + t480 * k[92];
+        let t490: f64 = t421 + t481 * k[92];
+        let t491: f64 = t422 + t482 * k[93];
+        let t492: f64 = t423 + t483 * k[93];
+        let t493: f64 = t424 + t484 * k[93];
+        let t494: f64 = t425 + (t410 - k[11] * t470) * k[94];
+        let t495: f64 = t426 + (t411 - k[11] * t471) * k[94];
+        let t496: f64 = t427 + (t412 - k[11] * t472) * k[94];
+        let t497: f64 = t428 + (t413 - k[11] * t473) * k[95];
+        let t498: f64 = t429 + (t414 - k[11] * t474) * k[95];
+        let t499: f64 = t430 + (t415 - k[11] * t475) * k[95];
+        let t500: f64 = t485 * t485 + t486 * t486 + t487 * t487;
+        let t501: f64 = 2.0
+            * (t485 * t494 + t486 * t495 + t487 * t496 + (t488 * t491 + t489 * t492 + t490 * t493));
+        let t502: f64 = 2.0
+            * (t485 * t497 + t486 * t498 + t487 * t499 + (t488 * t494 + t489 * t495 + t490 * t496));
+        let t503: f64 = sqrt(t500);
+        let t504: f64 = if -t500 >= 0.0 { -1.0 } else { t500 - k[96] };
+        let t505: f64 = if t504 >= 0.0 { t503 } else { 1.0 };
+        let t506: f64 = 1.0 / t505;
+        let t507: f64 = 0.5 * t506;
+        let t508: f64 = 2.0 * (t485 * t488 + t486 * t489 + t487 * t490) * t507;
+        let t509: f64 = t488 * t488 + t489 * t489 + t490 * t490
+            + 2.0 * (t485 * t491 + t486 * t492 + t487 * t493) - t508 * t508;
+        let t510: f64 = t507 * t509;
+        let t511: f64 = t507 * (t501 - 2.0 * (t508 * t510));
+        let t512: f64 = t507
+            * (t491 * t491 + t492 * t492 + t493 * t493 + t502 - (t510 * t510 + 2.0 * (t508 * t511)));
+        let t513: f64 = t485 * t506;
+        let t514: f64 = t486 * t506;
+        let t515: f64 = t487 * t506;
+        let t516: f64 = t506 * (t488 - t508 * t513);
+        let t517: f64 = t506 * (t489 - t508 * t514);
+        let t518: f64 = t506 * (t490 - t508 * t515);
+        let t519: f64 = t506 * (t491 - t508 * t516 - t510 * t513);
+        let t520: f64 = t506 * (t492 - t508 * t517 - t510 * t514);
+        let t521: f64 = t506 * (t493 - t508 * t518 - t510 * t515);
+        let t522: f64 = t506 * (t494 - t508 * t519 - t510 * t516 - t511 * t513);
+        let t523: f64 = t506 * (t495 - t508 * t520 - t510 * t517 - t511 * t514);
+        let t524: f64 = t506 * (t496 - t508 * t521 - t510 * t518 - t511 * t515);
+        let t525: f64 = jets.payload[0][0] - k[14] * t109 - k[13] * t257 - k[12] * t371
+            - k[11] * t455 - k[10] * t513;
+        let t526: f64 = jets.payload[0][1] - k[14] * t110 - k[13] * t258 - k[12] * t372
+            - k[11] * t456 - k[10] * t514;
+        let t527: f64 = jets.payload[0][2] - k[14] * t111 - k[13] * t259 - k[12] * t373
+            - k[11] * t457 - k[10] * t515;
+        let t528: f64 = jets.payload[1][0] - k[14] * t112 - k[13] * t260 - k[12] * t374
+            - k[11] * t458 - k[10] * t516;
+        let t529: f64 = jets.payload[1][1] - k[14] * t113 - k[13] * t261 - k[12] * t375
+            - k[11] * t459 - k[10] * t517;
+        let t530: f64 = jets.payload[1][2] - k[14] * t114 - k[13] * t262 - k[12] * t376
+            - k[11] * t460 - k[10] * t518;
+        let t531: f64 = t476 - k[10] * t519;
+        let t532: f64 = t477 - k[10] * t520;
+        let t533: f64 = t478 - k[10] * t521;
+        let t534: f64 = t479 - k[10] * t522;
+        let t535: f64 = t480 - k[10] * t523;
+        let t536: f64 = t481 - k[10] * t524;
+        let t537: f64 = (t482 - k[10] * (t506 * (t497 - t508 * t522 - t510 * t519 - t511 * t516 - t512 * t513)))
+            * k[100];
+        let t538: f64 = (t483 - k[10] * (t506 * (t498 - t508 * t523 - t510 * t520 - t511 * t517 - t512 * t514)))
+            * k[100];
+        let t539: f64 = (t484 - k[10] * (t506 * (t499 - t508 * t524 - t510 * t521 - t511 * t518 - t512 * t515)))
+            * k[100];
+        let t540: f64 = t485 + t531 * k[97];
+        let t541: f64 = t486 + t532 * k[97];
+        let t542: f64 = t487 + (t533 * k[97] + k[98]);
+        let t543: f64 = t488 + t534 * k[99];
+        let t544: f64 = t489 + t535 * k[99];
+        let t545: f64 = t490 + t536 * k[99];
+        let t546: f64 = t491 + t537;
+        let t547: f64 = t492 + t538;
+        let t548: f64 = t493 + t539;
+        let t549: f64 = t540 * t540 + t541 * t541 + t542 * t542;
+        let t550: f64 = sqrt(t549);
+        let t551: f64 = if -t549 >= 0.0 { -1.0 } else { t549 - k[41] };
+        let t552: f64 = if t551 >= 0.0 { t550 } else { 1.0 };
+        let t553: f64 = 1.0 / t552;
+        let t554: f64 = 0.5 * t553;
+        let t555: f64 = 2.0 * (t540 * t543 + t541 * t544 + t542 * t545) * t554;
+        let t556: f64 = t543 * t543 + t544 * t544 + t545 * t545
+            + 2.0 * (t540 * t546 + t541 * t547 + t542 * t548) - t555 * t555;
+        let t557: f64 = t554 * t556;
+        let t558: f64 = t540 * t553;
+        let t559: f64 = t541 * t553;
+        let t560: f64 = t542 * t553;
+        let t561: f64 = t553 * (t543 - t555 * t558);
+        let t562: f64 = t553 * (t544 - t555 * t559);
+        let t563: f64 = t553 * (t545 - t555 * t560);
+        let t564: f64 = t553 * (t546 - t555 * t561 - t557 * t558);
+        let t565: f64 = t553 * (t547 - t555 * t562 - t557 * t559);
+        let t566: f64 = t553 * (t548 - t555 * t563 - t557 * t560);
+        let t567: f64 = 0.5 * jets.b1d[2][0];
+        let t568: f64 = 0.5 * jets.b1d[2][1];
+        let t569: f64 = 0.5 * jets.b1d[2][2];
+        let t570: f64 = jets.b1d[0][2] * t559 - jets.b1d[0][1] * t560;
+        let t571: f64 = jets.b1d[0][0] * t560 - jets.b1d[0][2] * t558;
+        let t572: f64 = jets.b1d[0][1] * t558 - jets.b1d[0][0] * t559;
+        let t573: f64 = jets.b1d[1][2] * t559 - jets.b1d[1][1] * t560
+            + (jets.b1d[0][2] * t562 - jets.b1d[0][1] * t563);
+        let t574: f64 = jets.b1d[1][0] * t560 - jets.b1d[1][2] * t558
+            + (jets.b1d[0][0] * t563 - jets.b1d[0][2] * t561);
+        let t575: f64 = jets.b1d[1][1] * t558 - jets.b1d[1][0] * t559
+            + (jets.b1d[0][1] * t561 - jets.b1d[0][0] * t562);
+        let t576: f64 = jets.b1d[0][2] * t565 - jets.b1d[0][1] * t566
+            + (t559 * t569 - t560 * t568 + (jets.b1d[1][2] * t562 - jets.b1d[1][1] * t563));
+        let t577: f64 = jets.b1d[0][0] * t566 - jets.b1d[0][2] * t564
+            + (t560 * t567 - t558 * t569 + (jets.b1d[1][0] * t563 - jets.b1d[1][2] * t561));
+        let t578: f64 = jets.b1d[0][1] * t564 - jets.b1d[0][0] * t565
+            + (t558 * t568 - t559 * t567 + (jets.b1d[1][1] * t561 - jets.b1d[1][0] * t562));
+        let t579: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+            + jets.b1d[0][2] * jets.b1d[0][2];
+        let t580: f64 = t570 * t570 + t571 * t571 + t572 * t572;
+        let t581: f64 = if -t580 >= 0.0 { -1.0 } else { t580 - 1e-12 * t579 };
+        let t582: f64 = if t581 >= 0.0 { sqrt(t580) } else { 1.0 };
+        let t583: f64 = 1.0 / t582;
+        let t584: f64 = 0.5 * t583;
+        let t585: f64 = 2.0 * (t570 * t573 + t571 * t574 + t572 * t575) * t584;
+        let t586: f64 = t573 * t573 + t574 * t574 + t575 * t575
+            + 2.0 * (t570 * t576 + t571 * t577 + t572 * t578) - t585 * t585;
+        let t587: f64 = t584 * t586;
+        let t588: f64 = t570 * t583;
+        let t589: f64 = t571 * t583;
+        let t590: f64 = t572 * t583;
+        let t591: f64 = t583 * (t573 - t585 * t588);
+        let t592: f64 = t583 * (t574 - t585 * t589);
+        let t593: f64 = t583 * (t575 - t585 * t590);
+        let t594: f64 = t583 * (t576 - t585 * t591 - t587 * t588);
+        let t595: f64 = t583 * (t577 - t585 * t592 - t587 * t589);
+        let t596: f64 = t583 * (t578 - t585 * t593 - t587 * t590);
+        let t597: f64 = t560 * t589 - t559 * t590;
+        let t598: f64 = t558 * t590 - t560 * t588;
+        let t599: f64 = t559 * t588 - t558 * t589;
+        let t600: f64 = t563 * t589 - t562 * t590 + (t560 * t592 - t559 * t593);
+        let t601: f64 = t561 * t590 - t563 * t588 + (t558 * t593 - t560 * t591);
+        let t602: f64 = t562 * t588 - t561 * t589 + (t559 * t591 - t558 * t592);
+        let t603: f64 = 2.0
+            * (t560 * t595 - t559 * t596 + (t566 * t589 - t565 * t590 + (t563 * t592 - t562 * t593)));
+        let t604: f64 = 2.0
+            * (t558 * t596 - t560 * t594 + (t564 * t590 - t566 * t588 + (t561 * t593 - t563 * t591)));
+        let t605: f64 = 2.0
+            * (t559 * t594 - t558 * t595 + (t565 * t588 - t564 * t589 + (t562 * t591 - t561 * t592)));
+        let t606: f64 = 2.0 * t594;
+        let t607: f64 = 2.0 * t595;
+        let t608: f64 = 2.0 * t596;
+        let t609: f64 = 2.0 * t564;
+        let t610: f64 = 2.0 * t565;
+        let t611: f64 = 2.0 * t566;
+        let t612: f64 = 0.5
+            * (t558 * t591 + t559 * t592 + t560 * t593 - (t561 * t588 + t562 * t589 + t563 * t590));
+        let t613: f64 = 0.5
+            * (t561 * t597 + t562 * t598 + t563 * t599 - (t558 * t600 + t559 * t601 + t560 * t602));
+        let t614: f64 = 0.5
+            * (t588 * t600 + t589 * t601 + t590 * t602 - (t591 * t597 + t592 * t598 + t593 * t599));
+        let t615: f64 = 0.5
+            * (t558 * t606 + t559 * t607 + t560 * t608 - (t588 * t609 + t589 * t610 + t590 * t611));
+        let t616: f64 = 0.5
+            * (t597 * t609 + t598 * t610 + t599 * t611 - (t558 * t603 + t559 * t604 + t560 * t605));
+        let t617: f64 = 0.5
+            * (t588 * t603 + t589 * t604 + t590 * t605 - (t597 * t606 + t598 * t607 + t599 * t608));
+        let t618: f64 = k[0] * t612 + k[1] * t613 + k[2] * t614;
+        let t619: f64 = k[3] * t612 + k[4] * t613 + k[5] * t614;
+        let t620: f64 = k[6] * t612 + k[7] * t613 + k[8] * t614;
+        let t621: f64 = if t581 >= 0.0 { 0.0 } else { 2.0 };
+        let t622: f64 = if t551 >= 0.0 { t621 } else { 1.0 };
+        let t623: f64 = if t504 >= 0.0 { t622 } else { 3.0 };
+        let t624: f64 = if t443 >= 0.0 { t623 } else { 4.0 };
+        let t625: f64 = if t356 >= 0.0 { t624 } else { 5.0 };
+        let t626: f64 = if t239 >= 0.0 { t625 } else { 6.0 };
+        let t627: f64 = if t87 >= 0.0 { t626 } else { 7.0 };
+        let code: Real = t627;
+        let flat = Flat {
+            state: State {
+                x: [t525, t526, t527],
+                v: [t528, t529, t530],
+                r: [[t597, t588, t558], [t598, t589, t559], [t599, t590, t560]],
+                big_omega: [t612, t613, t614],
+                q: [
+                    [t513, t514, t515],
+                    [t455, t456, t457],
+                    [t371, t372, t373],
+                    [t257, t258, t259],
+                    [t109, t110, t111],
+                ],
+                omega: [
+                    [
+                        t514 * t518 - t515 * t517,
+                        t515 * t516 - t513 * t518,
+                        t513 * t517 - t514 * t516,
+                    ],
+                    [
+                        t456 * t460 - t457 * t459,
+                        t457 * t458 - t455 * t460,
+                        t455 * t459 - t456 * t458,
+                    ],
+                    [
+                        t372 * t376 - t373 * t375,
+                        t373 * t374 - t371 * t376,
+                        t371 * t375 - t372 * t374,
+                    ],
+                    [
+                        t258 * t262 - t259 * t261,
+                        t259 * t260 - t257 * t262,
+                        t257 * t261 - t258 * t260,
+                    ],
+                    [
+                        t110 * t114 - t111 * t113,
+                        t111 * t112 - t109 * t114,
+                        t109 * t113 - t110 * t112,
+                    ],
+                ],
+            },
+            input: Input {
+                f: t550,
+                moment: [
+                    k[0] * t615 + k[1] * t616 + k[2] * t617
+                        + (t613 * t620 - t614 * t619),
+                    k[3] * t615 + k[4] * t616 + k[5] * t617
+                        + (t614 * t618 - t612 * t620),
+                    k[6] * t615 + k[7] * t616 + k[8] * t617 + (t612 * t619 - t613 * t618),
+                ],
+            },
+            tension: [t503, t442, t355, t238, t86],
+            big_omega_dot: [t615, t616, t617],
+            reference: Reference {
+                x: [
+                    [t525, t526, t527],
+                    [t528, t529, t530],
+                    [2.0 * t531, 2.0 * t532, 2.0 * t533],
+                    [t534 * 6.0, t535 * 6.0, t536 * 6.0],
+                ],
+                q: [
+                    [
+                        [t513, t514, t515],
+                        [t516, t517, t518],
+                        [2.0 * t519, 2.0 * t520, 2.0 * t521],
+                        [t522 * 6.0, t523 * 6.0, t524 * 6.0],
+                    ],
+                    [
+                        [t455, t456, t457],
+                        [t458, t459, t460],
+                        [2.0 * t461, 2.0 * t462, 2.0 * t463],
+                        [t464 * 6.0, t465 * 6.0, t466 * 6.0],
+                    ],
+                    [
+                        [t371, t372, t373],
+                        [t374, t375, t376],
+                        [2.0 * t377, 2.0 * t378, 2.0 * t379],
+                        [t380 * 6.0, t381 * 6.0, t382 * 6.0],
+                    ],
+                    [
+                        [t257, t258, t259],
+                        [t260, t261, t262],
+                        [2.0 * t263, 2.0 * t264, 2.0 * t265],
+                        [t266 * 6.0, t267 * 6.0, t268 * 6.0],
+                    ],
+                    [
+                        [t109, t110, t111],
+                        [t112, t113, t114],
+                        [2.0 * t115, 2.0 * t116, 2.0 * t117],
+                        [t118 * 6.0, t119 * 6.0, t120 * 6.0],
+                    ],
+                ],
+                a: [
+                    [-t540, -t541, -t542],
+                    [-t543, -t544, -t545],
+                    [-(2.0 * t546), -(2.0 * t547), -(2.0 * t548)],
+                ],
+                b1d: [
+                    [jets.b1d[0][0], jets.b1d[0][1], jets.b1d[0][2]],
+                    [jets.b1d[1][0], jets.b1d[1][1], jets.b1d[1][2]],
+                    [jets.b1d[2][0], jets.b1d[2][1], jets.b1d[2][2]],
+                ],
+            },
+        };
+        let status = if code >= 2.5 {
+            Err(FlatMapError::Slack {
+                link: (code - 2.5) as usize,
+            })
+        } else if code >= 1.5 {
+            Err(FlatMapError::HeadingDegenerate)
+        } else if code >= 0.5 {
+            Err(FlatMapError::ThrustDegenerate)
+        } else {
+            Ok(())
+        };
+        (flat, status)
+    }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.
     pub fn batch(&self) -> BatchModel {
@@ -7124,7 +8162,7 @@ impl Model {
 /// quantities, one [`Lanes`] each.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BatchModel {
-    k: [Lanes; 42],
+    k: [Lanes; 101],
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of

@@ -20,13 +20,17 @@
 // Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].
 //
 // Parameters at run time: `Model::new(&Params)` validates them by the rule of quadcable-params
-// and precomputes 54 constants.
+// and precomputes 170 constants.
+// The flat map is on Taylor-mode jets (normalized Taylor coefficients, Cauchy and division recurrences,
+//   each quantity to the order it needs); a time-derivative operator (repeated jvp) traced 800,
+//   1548, 2955 runtime operations at n = 1, 2, 3 against the jets' 645, 1023, 1593.
 // Operation counts per call:
 //   (jacobians: an operation on a `Pair`, two columns at once, counts once)
 //   forward_dynamics: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 //   jacobians: add 356, div 22, mul 3305, neg 115, select 40, sub 1515 (5353 ops)
 //   linearize: add 860, div 22, mul 4484, neg 118, select 40, sub 1787 (7311 ops)
 //   control: add 642, div 8, mul 1242, neg 21, select 32, sqrt 2, sub 314 (2261 ops)
+//   flat_map: add 1574, div 10, mul 4777, neg 19, select 30, sqrt 10, sub 2303 (8723 ops)
 //   forward_dynamics_batch: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -41,6 +45,8 @@ pub const STATE_DIM: usize = 44;
 pub const INPUT_DIM: usize = 4;
 /// Number of forward-dynamics outputs, `6 + 7 n`.
 pub const ACCEL_DIM: usize = 62;
+/// Order of the payload jet the flat map reads, `2 n + 4`.
+pub const FLAT_ORDER: usize = 20;
 /// The scalar type of this module.
 pub type Real = f64;
 #[inline(always)]
@@ -80,7 +86,7 @@ pub enum ParamsError {
 /// Parameter-dependent constants computed once per parameter set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Model {
-    k: [Real; 54],
+    k: [Real; 170],
 }
 impl Model {
     /// Validates `p` by the rule of quadcable-params (its checks in its order, the first
@@ -129,6 +135,20 @@ impl Model {
         let c14: f64 = p.mi[7]
             + (p.mi[6] + (p.mi[5] + (p.mi[4] + (p.mi[3] + (p.mi[2] + (p.mi[1] + (p.m + p.mi[0])))))));
         let c15: f64 = p.g * (c14 * 1e-6);
+        let c16: f64 = p.g * (p.mi[7] * 1e-6);
+        let c17: f64 = p.mi[6] + p.mi[7];
+        let c18: f64 = p.g * (1e-6 * c17);
+        let c19: f64 = p.mi[5] + c17;
+        let c20: f64 = p.g * (1e-6 * c19);
+        let c21: f64 = p.mi[4] + c19;
+        let c22: f64 = p.g * (1e-6 * c21);
+        let c23: f64 = p.mi[3] + c21;
+        let c24: f64 = p.g * (1e-6 * c23);
+        let c25: f64 = p.mi[2] + c23;
+        let c26: f64 = p.g * (1e-6 * c25);
+        let c27: f64 = p.mi[1] + c25;
+        let c28: f64 = p.g * (1e-6 * c27);
+        let c29: f64 = p.g * (1e-6 * (p.mi[0] + c27));
         Model {
             k: [
                 p.j[0][0],
@@ -185,6 +205,122 @@ impl Model {
                 (p.j[0][0] * p.j[1][1] - p.j[0][1] * p.j[1][0]) * c13,
                 -(p.g * c14),
                 c15 * c15,
+                p.mi[7] * -2.0,
+                p.g * p.mi[7],
+                p.mi[7] * -6.0,
+                p.mi[7] * -12.0,
+                p.mi[7] * -20.0,
+                p.mi[7] * -30.0,
+                p.mi[7] * -42.0,
+                p.mi[7] * -56.0,
+                p.mi[7] * -72.0,
+                p.mi[7] * -90.0,
+                p.mi[7] * -110.0,
+                p.mi[7] * -132.0,
+                p.mi[7] * -156.0,
+                p.mi[7] * -182.0,
+                p.mi[7] * -210.0,
+                p.mi[7] * -240.0,
+                p.mi[7] * -272.0,
+                p.mi[7] * -306.0,
+                p.mi[7] * -342.0,
+                p.mi[7] * -380.0,
+                c16 * c16,
+                p.mi[6] * -2.0,
+                p.g * p.mi[6],
+                p.mi[6] * -6.0,
+                p.mi[6] * -12.0,
+                p.mi[6] * -20.0,
+                p.mi[6] * -30.0,
+                p.mi[6] * -42.0,
+                p.mi[6] * -56.0,
+                p.mi[6] * -72.0,
+                p.mi[6] * -90.0,
+                p.mi[6] * -110.0,
+                p.mi[6] * -132.0,
+                p.mi[6] * -156.0,
+                p.mi[6] * -182.0,
+                p.mi[6] * -210.0,
+                p.mi[6] * -240.0,
+                p.mi[6] * -272.0,
+                p.mi[6] * -306.0,
+                c18 * c18,
+                p.mi[5] * -2.0,
+                p.g * p.mi[5],
+                p.mi[5] * -6.0,
+                p.mi[5] * -12.0,
+                p.mi[5] * -20.0,
+                p.mi[5] * -30.0,
+                p.mi[5] * -42.0,
+                p.mi[5] * -56.0,
+                p.mi[5] * -72.0,
+                p.mi[5] * -90.0,
+                p.mi[5] * -110.0,
+                p.mi[5] * -132.0,
+                p.mi[5] * -156.0,
+                p.mi[5] * -182.0,
+                p.mi[5] * -210.0,
+                p.mi[5] * -240.0,
+                c20 * c20,
+                p.mi[4] * -2.0,
+                p.g * p.mi[4],
+                p.mi[4] * -6.0,
+                p.mi[4] * -12.0,
+                p.mi[4] * -20.0,
+                p.mi[4] * -30.0,
+                p.mi[4] * -42.0,
+                p.mi[4] * -56.0,
+                p.mi[4] * -72.0,
+                p.mi[4] * -90.0,
+                p.mi[4] * -110.0,
+                p.mi[4] * -132.0,
+                p.mi[4] * -156.0,
+                p.mi[4] * -182.0,
+                c22 * c22,
+                p.mi[3] * -2.0,
+                p.g * p.mi[3],
+                p.mi[3] * -6.0,
+                p.mi[3] * -12.0,
+                p.mi[3] * -20.0,
+                p.mi[3] * -30.0,
+                p.mi[3] * -42.0,
+                p.mi[3] * -56.0,
+                p.mi[3] * -72.0,
+                p.mi[3] * -90.0,
+                p.mi[3] * -110.0,
+                p.mi[3] * -132.0,
+                c24 * c24,
+                p.mi[2] * -2.0,
+                p.g * p.mi[2],
+                p.mi[2] * -6.0,
+                p.mi[2] * -12.0,
+                p.mi[2] * -20.0,
+                p.mi[2] * -30.0,
+                p.mi[2] * -42.0,
+                p.mi[2] * -56.0,
+                p.mi[2] * -72.0,
+                p.mi[2] * -90.0,
+                c26 * c26,
+                p.mi[1] * -2.0,
+                p.g * p.mi[1],
+                p.mi[1] * -6.0,
+                p.mi[1] * -12.0,
+                p.mi[1] * -20.0,
+                p.mi[1] * -30.0,
+                p.mi[1] * -42.0,
+                p.mi[1] * -56.0,
+                c28 * c28,
+                p.mi[0] * -2.0,
+                p.g * p.mi[0],
+                p.mi[0] * -6.0,
+                p.mi[0] * -12.0,
+                p.mi[0] * -20.0,
+                p.mi[0] * -30.0,
+                c29 * c29,
+                p.m * -2.0,
+                p.m * p.g,
+                p.m * -6.0,
+                p.m * -12.0,
             ],
         }
     }
@@ -373,6 +509,56 @@ pub struct Control {
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
     pub e_big_omega: [Real; 3],
+}
+/// What the flat map reads: the payload position's derivatives and the heading's
+/// (raw derivatives, not Taylor coefficients).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlatInput {
+    /// `x_n, x_n', ..., x_n^(2n+4)`: the payload (the last point mass).
+    pub payload: [[Real; 3]; FLAT_ORDER + 1],
+    /// `b1d, b1d', b1d''`: the desired heading (any length but zero, not along `b3`).
+    pub b1d: [[Real; 3]; 3],
+}
+/// What the tracking controller follows: the quadrotor position's derivatives `0..3`,
+/// the link directions' `0..3`, the ideal force `A = -f R e3`'s `0..2` and the
+/// heading's `0..2` (raw derivatives; [`Model::flat_map`] computes them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// `x, x', x'', x'''` of the quadrotor.
+    pub x: [[Real; 3]; 4],
+    /// Per link, `q_i, q_i', q_i'', q_i'''`.
+    pub q: [[[Real; 3]; 4]; LINKS],
+    /// `A, A', A''`, `A = -f R e3` the force of the thrust.
+    pub a: [[Real; 3]; 3],
+    /// `b1d, b1d', b1d''`.
+    pub b1d: [[Real; 3]; 3],
+}
+/// The flat map's outputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flat {
+    /// The state on the trajectory.
+    pub state: State,
+    /// The inputs that keep it there: `f = |W|`, `M = J Omega_dot + Omega x J Omega`.
+    pub input: Input,
+    /// Link tensions `T_i = |F_i|`.
+    pub tension: [Real; LINKS],
+    /// `Omega_dot = vee(R^T R'')`.
+    pub big_omega_dot: [Real; 3],
+    /// The reference of [`Model::track`].
+    pub reference: Reference,
+}
+/// Why the trajectory has no flat state (thresholds relative to the weight carried).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatMapError {
+    /// Link `link` (0-based) would be slack: `|F_i| < 1e-6 (sum_{j>=i} m_j) g`.
+    Slack {
+        /// The link, 0-based.
+        link: usize,
+    },
+    /// The thrust vanishes: `|W| < 1e-6 (m + sum m_i) g`.
+    ThrustDegenerate,
+    /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
+    HeadingDegenerate,
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -12119,6 +12305,2007 @@ impl Model {
             e_big_omega: [t590, t591, t592],
         }
     }
+    /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
+    /// the tensions and the tracking controller's reference from the payload's jets and
+    /// the heading's; an error for a slack link, a vanishing thrust or a heading along
+    /// `b3` (checked in that order, the link with the largest index first).
+    pub fn flat_map(&self, jets: &FlatInput) -> Result<Flat, FlatMapError> {
+        let (flat, status) = self.flat_map_with_status(jets);
+        status.map(|()| flat)
+    }
+    /// [`Model::flat_map`] with the values even when a check fails: a failed norm is
+    /// replaced by 1 in every denominator, so they are finite (and meaningless).
+    /// Taylor-mode jets, each quantity to the order it needs (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn flat_map_with_status(
+        &self,
+        jets: &FlatInput,
+    ) -> (Flat, Result<(), FlatMapError>) {
+        let k = &self.k;
+        let t1: f64 = 0.5 * jets.payload[2][0];
+        let t2: f64 = 0.5 * jets.payload[2][1];
+        let t3: f64 = 0.5 * jets.payload[2][2];
+        let t4: f64 = jets.payload[3][0] * 0.16666666666666666;
+        let t5: f64 = jets.payload[3][1] * 0.16666666666666666;
+        let t6: f64 = jets.payload[3][2] * 0.16666666666666666;
+        let t7: f64 = jets.payload[4][0] * 0.041666666666666664;
+        let t8: f64 = jets.payload[4][1] * 0.041666666666666664;
+        let t9: f64 = jets.payload[4][2] * 0.041666666666666664;
+        let t10: f64 = jets.payload[5][0] * 0.008333333333333333;
+        let t11: f64 = jets.payload[5][1] * 0.008333333333333333;
+        let t12: f64 = jets.payload[5][2] * 0.008333333333333333;
+        let t13: f64 = jets.payload[6][0] * 0.001388888888888889;
+        let t14: f64 = jets.payload[6][1] * 0.001388888888888889;
+        let t15: f64 = jets.payload[6][2] * 0.001388888888888889;
+        let t16: f64 = jets.payload[7][0] * 0.0001984126984126984;
+        let t17: f64 = jets.payload[7][1] * 0.0001984126984126984;
+        let t18: f64 = jets.payload[7][2] * 0.0001984126984126984;
+        let t19: f64 = jets.payload[8][0] * 2.48015873015873e-5;
+        let t20: f64 = jets.payload[8][1] * 2.48015873015873e-5;
+        let t21: f64 = jets.payload[8][2] * 2.48015873015873e-5;
+        let t22: f64 = jets.payload[9][0] * 2.7557319223985893e-6;
+        let t23: f64 = jets.payload[9][1] * 2.7557319223985893e-6;
+        let t24: f64 = jets.payload[9][2] * 2.7557319223985893e-6;
+        let t25: f64 = jets.payload[10][0] * 2.755731922398589e-7;
+        let t26: f64 = jets.payload[10][1] * 2.755731922398589e-7;
+        let t27: f64 = jets.payload[10][2] * 2.755731922398589e-7;
+        let t28: f64 = jets.payload[11][0] * 2.505210838544172e-8;
+        let t29: f64 = jets.payload[11][1] * 2.505210838544172e-8;
+        let t30: f64 = jets.payload[11][2] * 2.505210838544172e-8;
+        let t31: f64 = jets.payload[12][0] * 2.08767569878681e-9;
+        let t32: f64 = jets.payload[12][1] * 2.08767569878681e-9;
+        let t33: f64 = jets.payload[12][2] * 2.08767569878681e-9;
+        let t34: f64 = jets.payload[13][0] * 1.6059043836821613e-10;
+        let t35: f64 = jets.payload[13][1] * 1.6059043836821613e-10;
+        let t36: f64 = jets.payload[13][2] * 1.6059043836821613e-10;
+        let t37: f64 = jets.payload[14][0] * 1.1470745597729725e-11;
+        let t38: f64 = jets.payload[14][1] * 1.1470745597729725e-11;
+        let t39: f64 = jets.payload[14][2] * 1.1470745597729725e-11;
+        let t40: f64 = jets.payload[15][0] * 7.647163731819816e-13;
+        let t41: f64 = jets.payload[15][1] * 7.647163731819816e-13;
+        let t42: f64 = jets.payload[15][2] * 7.647163731819816e-13;
+        let t43: f64 = jets.payload[16][0] * 4.779477332387385e-14;
+        let t44: f64 = jets.payload[16][1] * 4.779477332387385e-14;
+        let t45: f64 = jets.payload[16][2] * 4.779477332387385e-14;
+        let t46: f64 = jets.payload[17][0] * 2.8114572543455206e-15;
+        let t47: f64 = jets.payload[17][1] * 2.8114572543455206e-15;
+        let t48: f64 = jets.payload[17][2] * 2.8114572543455206e-15;
+        let t49: f64 = jets.payload[18][0] * 1.5619206968586225e-16;
+        let t50: f64 = jets.payload[18][1] * 1.5619206968586225e-16;
+        let t51: f64 = jets.payload[18][2] * 1.5619206968586225e-16;
+        let t52: f64 = t1 * k[54];
+        let t53: f64 = t2 * k[54];
+        let t54: f64 = t3 * k[54] + k[55];
+        let t55: f64 = t4 * k[56];
+        let t56: f64 = t5 * k[56];
+        let t57: f64 = t6 * k[56];
+        let t58: f64 = t7 * k[57];
+        let t59: f64 = t8 * k[57];
+        let t60: f64 = t9 * k[57];
+        let t61: f64 = t10 * k[58];
+        let t62: f64 = t11 * k[58];
+        let t63: f64 = t12 * k[58];
+        let t64: f64 = t13 * k[59];
+        let t65: f64 = t14 * k[59];
+        let t66: f64 = t15 * k[59];
+        let t67: f64 = t16 * k[60];
+        let t68: f64 = t17 * k[60];
+        let t69: f64 = t18 * k[60];
+        let t70: f64 = t19 * k[61];
+        let t71: f64 = t20 * k[61];
+        let t72: f64 = t21 * k[61];
+        let t73: f64 = t22 * k[62];
+        let t74: f64 = t23 * k[62];
+        let t75: f64 = t24 * k[62];
+        let t76: f64 = t25 * k[63];
+        let t77: f64 = t26 * k[63];
+        let t78: f64 = t27 * k[63];
+        let t79: f64 = t28 * k[64];
+        let t80: f64 = t29 * k[64];
+        let t81: f64 = t30 * k[64];
+        let t82: f64 = t31 * k[65];
+        let t83: f64 = t32 * k[65];
+        let t84: f64 = t33 * k[65];
+        let t85: f64 = t34 * k[66];
+        let t86: f64 = t35 * k[66];
+        let t87: f64 = t36 * k[66];
+        let t88: f64 = t37 * k[67];
+        let t89: f64 = t38 * k[67];
+        let t90: f64 = t39 * k[67];
+        let t91: f64 = t40 * k[68];
+        let t92: f64 = t41 * k[68];
+        let t93: f64 = t42 * k[68];
+        let t94: f64 = t43 * k[69];
+        let t95: f64 = t44 * k[69];
+        let t96: f64 = t45 * k[69];
+        let t97: f64 = t46 * k[70];
+        let t98: f64 = t47 * k[70];
+        let t99: f64 = t48 * k[70];
+        let t100: f64 = t49 * k[71];
+        let t101: f64 = t50 * k[71];
+        let t102: f64 = t51 * k[71];
+        let t103: f64 = jets.payload[19][0] * 8.22063524662433e-18 * k[72];
+        let t104: f64 = jets.payload[19][1] * 8.22063524662433e-18 * k[72];
+        let t105: f64 = jets.payload[19][2] * 8.22063524662433e-18 * k[72];
+        let t106: f64 = jets.payload[20][0] * 4.110317623312165e-19 * k[73];
+        let t107: f64 = jets.payload[20][1] * 4.110317623312165e-19 * k[73];
+        let t108: f64 = jets.payload[20][2] * 4.110317623312165e-19 * k[73];
+        let t109: f64 = t52 * t52 + t53 * t53 + t54 * t54;
+        let t110: f64 = t58 * t58 + t59 * t59 + t60 * t60
+            + 2.0 * (t52 * t64 + t53 * t65 + t54 * t66 + (t55 * t61 + t56 * t62 + t57 * t63));
+        let t111: f64 = t58 * t61 + t59 * t62 + t60 * t63
+            + (t52 * t67 + t53 * t68 + t54 * t69 + (t55 * t64 + t56 * t65 + t57 * t66));
+        let t112: f64 = t58 * t64 + t59 * t65 + t60 * t66
+            + (t52 * t70 + t53 * t71 + t54 * t72 + (t55 * t67 + t56 * t68 + t57 * t69));
+        let t113: f64 = t58 * t67 + t59 * t68 + t60 * t69
+            + (t52 * t73 + t53 * t74 + t54 * t75 + (t55 * t70 + t56 * t71 + t57 * t72));
+        let t114: f64 = t58 * t70 + t59 * t71 + t60 * t72
+            + (t52 * t76 + t53 * t77 + t54 * t78 + (t55 * t73 + t56 * t74 + t57 * t75));
+        let t115: f64 = t58 * t73 + t59 * t74 + t60 * t75
+            + (t52 * t79 + t53 * t80 + t54 * t81 + (t55 * t76 + t56 * t77 + t57 * t78));
+        let t116: f64 = t58 * t76 + t59 * t77 + t60 * t78
+            + (t52 * t82 + t53 * t83 + t54 * t84 + (t55 * t79 + t56 * t80 + t57 * t81));
+        let t117: f64 = t67 * t67 + t68 * t68 + t69 * t69
+            + 2.0 * (t64 * t70 + t65 * t71 + t66 * t72 + (t61 * t73 + t62 * t74 + t63 * t75 + t116));
+        let t118: f64 = t58 * t79 + t59 * t80 + t60 * t81
+            + (t52 * t85 + t53 * t86 + t54 * t87 + (t55 * t82 + t56 * t83 + t57 * t84));
+        let t119: f64 = t67 * t70 + t68 * t71 + t69 * t72
+            + (t64 * t73 + t65 * t74 + t66 * t75 + (t61 * t76 + t62 * t77 + t63 * t78 + t118));
+        let t120: f64 = t58 * t82 + t59 * t83 + t60 * t84
+            + (t52 * t88 + t53 * t89 + t54 * t90 + (t55 * t85 + t56 * t86 + t57 * t87));
+        let t121: f64 = t67 * t73 + t68 * t74 + t69 * t75
+            + (t64 * t76 + t65 * t77 + t66 * t78 + (t61 * t79 + t62 * t80 + t63 * t81 + t120));
+        let t122: f64 = t58 * t85 + t59 * t86 + t60 * t87
+            + (t52 * t91 + t53 * t92 + t54 * t93 + (t55 * t88 + t56 * t89 + t57 * t90));
+        let t123: f64 = t67 * t76 + t68 * t77 + t69 * t78
+            + (t64 * t79 + t65 * t80 + t66 * t81 + (t61 * t82 + t62 * t83 + t63 * t84 + t122));
+        let t124: f64 = t58 * t88 + t59 * t89 + t60 * t90
+            + (t52 * t94 + t53 * t95 + t54 * t96 + (t55 * t91 + t56 * t92 + t57 * t93));
+        let t125: f64 = t67 * t79 + t68 * t80 + t69 * t81
+            + (t64 * t82 + t65 * t83 + t66 * t84 + (t61 * t85 + t62 * t86 + t63 * t87 + t124));
+        let t126: f64 = t58 * t91 + t59 * t92 + t60 * t93
+            + (t52 * t97 + t53 * t98 + t54 * t99 + (t55 * t94 + t56 * t95 + t57 * t96));
+        let t127: f64 = t67 * t82 + t68 * t83 + t69 * t84
+            + (t64 * t85 + t65 * t86 + t66 * t87 + (t61 * t88 + t62 * t89 + t63 * t90 + t126));
+        let t128: f64 = t58 * t94 + t59 * t95 + t60 * t96
+            + (t52 * t100 + t53 * t101 + t54 * t102 + (t55 * t97 + t56 * t98 + t57 * t99));
+        let t129: f64 = t67 * t85 + t68 * t86 + t69 * t87
+            + (t64 * t88 + t65 * t89 + t66 * t90 + (t61 * t91 + t62 * t92 + t63 * t93 + t128));
+        let t130: f64 = t76 * t76 + t77 * t77 + t78 * t78
+            + 2.0 * (t73 * t79 + t74 * t80 + t75 * t81 + (t70 * t82 + t71 * t83 + t72 * t84 + t129));
+        let t131: f64 = t58 * t97 + t59 * t98 + t60 * t99
+            + (t52 * t103 + t53 * t104 + t54 * t105 + (t55 * t100 + t56 * t101 + t57 * t102));
+        let t132: f64 = t67 * t88 + t68 * t89 + t69 * t90
+            + (t64 * t91 + t65 * t92 + t66 * t93 + (t61 * t94 + t62 * t95 + t63 * t96 + t131));
+        let t133: f64 = t76 * t79 + t77 * t80 + t78 * t81
+            + (t73 * t82 + t74 * t83 + t75 * t84 + (t70 * t85 + t71 * t86 + t72 * t87 + t132));
+        let t134: f64 = t58 * t100 + t59 * t101 + t60 * t102
+            + (t52 * t106 + t53 * t107 + t54 * t108 + (t55 * t103 + t56 * t104 + t57 * t105));
+        let t135: f64 = t67 * t91 + t68 * t92 + t69 * t93
+            + (t64 * t94 + t65 * t95 + t66 * t96 + (t61 * t97 + t62 * t98 + t63 * t99 + t134));
+        let t136: f64 = t76 * t82 + t77 * t83 + t78 * t84
+            + (t73 * t85 + t74 * t86 + t75 * t87 + (t70 * t88 + t71 * t89 + t72 * t90 + t135));
+        let t137: f64 = sqrt(t109);
+        let t138: f64 = if -t109 >= 0.0 { -1.0 } else { t109 - k[74] };
+        let t139: f64 = if t138 >= 0.0 { t137 } else { 1.0 };
+        let t140: f64 = 1.0 / t139;
+        let t141: f64 = 0.5 * t140;
+        let t142: f64 = 2.0 * (t52 * t55 + t53 * t56 + t54 * t57) * t141;
+        let t143: f64 = t55 * t55 + t56 * t56 + t57 * t57
+            + 2.0 * (t52 * t58 + t53 * t59 + t54 * t60) - t142 * t142;
+        let t144: f64 = t141 * t143;
+        let t145: f64 = 2.0 * (t52 * t61 + t53 * t62 + t54 * t63 + (t55 * t58 + t56 * t59 + t57 * t60))
+            - 2.0 * (t142 * t144);
+        let t146: f64 = t141 * t145;
+        let t147: f64 = t141 * (t110 - (t144 * t144 + 2.0 * (t142 * t146)));
+        let t148: f64 = t141 * (2.0 * t111 - 2.0 * (t142 * t147 + t144 * t146));
+        let t149: f64 = t61 * t61 + t62 * t62 + t63 * t63 + 2.0 * t112
+            - (t146 * t146 + 2.0 * (t142 * t148 + t144 * t147));
+        let t150: f64 = t141 * t149;
+        let t151: f64 = 2.0 * (t61 * t64 + t62 * t65 + t63 * t66 + t113)
+            - 2.0 * (t146 * t147 + (t142 * t150 + t144 * t148));
+        let t152: f64 = t141 * t151;
+        let t153: f64 = t64 * t64 + t65 * t65 + t66 * t66
+            + 2.0 * (t61 * t67 + t62 * t68 + t63 * t69 + t114)
+            - (t147 * t147 + 2.0 * (t146 * t148 + (t142 * t152 + t144 * t150)));
+        let t154: f64 = t141 * t153;
+        let t155: f64 = 2.0 * (t64 * t67 + t65 * t68 + t66 * t69 + (t61 * t70 + t62 * t71 + t63 * t72 + t115))
+            - 2.0 * (t147 * t148 + (t146 * t150 + (t142 * t154 + t144 * t152)));
+        let t156: f64 = t141 * t155;
+        let t157: f64 = t141
+            * (t117 - (t148 * t148 + 2.0 * (t147 * t150 + (t146 * t152 + (t142 * t156 + t144 * t154)))));
+        let t158: f64 = 2.0 * t119
+            - 2.0 * (t148 * t150 + (t147 * t152 + (t146 * t154 + (t142 * t157 + t144 * t156))));
+        let t159: f64 = t141 * t158;
+        let t160: f64 = t150 * t150
+            + 2.0 * (t148 * t152 + (t147 * t154 + (t146 * t156 + (t142 * t159 + t144 * t157))));
+        let t161: f64 = t141 * (t70 * t70 + t71 * t71 + t72 * t72 + 2.0 * t121 - t160);
+        let t162: f64 = 2.0
+            * (t150 * t152 + (t148 * t154 + (t147 * t156 + (t146 * t157 + (t142 * t161 + t144 * t159)))));
+        let t163: f64 = t141 * (2.0 * (t70 * t73 + t71 * t74 + t72 * t75 + t123) - t162);
+        let t164: f64 = 2.0
+            * (t150 * t154 + (t148 * t156 + (t147 * t157 + (t146 * t159 + (t142 * t163 + t144 * t161)))));
+        let t165: f64 = t73 * t73 + t74 * t74 + t75 * t75
+            + 2.0 * (t70 * t76 + t71 * t77 + t72 * t78 + t125) - (t152 * t152 + t164);
+        let t166: f64 = t141 * t165;
+        let t167: f64 = t152 * t154
+            + (t150 * t156 + (t148 * t157 + (t147 * t159 + (t146 * t161 + (t142 * t166 + t144 * t163)))));
+        let t168: f64 = 2.0 * (t73 * t76 + t74 * t77 + t75 * t78 + (t70 * t79 + t71 * t80 + t72 * t81 + t127))
+            - 2.0 * t167;
+        let t169: f64 = t141 * t168;
+        let t170: f64 = t152 * t156
+            + (t150 * t157 + (t148 * t159 + (t147 * t161 + (t146 * t163 + (t142 * t169 + t144 * t166)))));
+        let t171: f64 = t141 * (t130 - (t154 * t154 + 2.0 * t170));
+        let t172: f64 = t152 * t157
+            + (t150 * t159 + (t148 * t161 + (t147 * t163 + (t146 * t166 + (t142 * t171 + t144 * t169)))));
+        let t173: f64 = t141 * (2.0 * t133 - 2.0 * (t154 * t156 + t172));
+        let t174: f64 = t152 * t159
+            + (t150 * t161 + (t148 * t163 + (t147 * t166 + (t146 * t169 + (t142 * t173 + t144 * t171)))));
+        let t175: f64 = t79 * t79 + t80 * t80 + t81 * t81 + 2.0 * t136
+            - (t156 * t156 + 2.0 * (t154 * t157 + t174));
+        let t176: f64 = t141 * t175;
+        let t177: f64 = t52 * t140;
+        let t178: f64 = t53 * t140;
+        let t179: f64 = t54 * t140;
+        let t180: f64 = t140 * (t55 - t142 * t177);
+        let t181: f64 = t140 * (t56 - t142 * t178);
+        let t182: f64 = t140 * (t57 - t142 * t179);
+        let t183: f64 = t140 * (t58 - t142 * t180 - t144 * t177);
+        let t184: f64 = t140 * (t59 - t142 * t181 - t144 * t178);
+        let t185: f64 = t140 * (t60 - t142 * t182 - t144 * t179);
+        let t186: f64 = t140 * (t61 - t142 * t183 - t144 * t180 - t146 * t177);
+        let t187: f64 = t140 * (t62 - t142 * t184 - t144 * t181 - t146 * t178);
+        let t188: f64 = t140 * (t63 - t142 * t185 - t144 * t182 - t146 * t179);
+        let t189: f64 = t140 * (t64 - t142 * t186 - t144 * t183 - t146 * t180 - t147 * t177);
+        let t190: f64 = t140 * (t65 - t142 * t187 - t144 * t184 - t146 * t181 - t147 * t178);
+        let t191: f64 = t140 * (t66 - t142 * t188 - t144 * t185 - t146 * t182 - t147 * t179);
+        let t192: f64 = t140
+            * (t67 - t142 * t189 - t144 * t186 - t146 * t183 - t147 * t180 - t148 * t177);
+        let t193: f64 = t140
+            * (t68 - t142 * t190 - t144 * t187 - t146 * t184 - t147 * t181 - t148 * t178);
+        let t194: f64 = t140
+            * (t69 - t142 * t191 - t144 * t188 - t146 * t185 - t147 * t182 - t148 * t179);
+        let t195: f64 = t140
+            * (t70 - t142 * t192 - t144 * t189 - t146 * t186 - t147 * t183 - t148 * t180 - t150 * t177);
+        let t196: f64 = t140
+            * (t71 - t142 * t193 - t144 * t190 - t146 * t187 - t147 * t184 - t148 * t181 - t150 * t178);
+        let t197: f64 = t140
+            * (t72 - t142 * t194 - t144 * t191 - t146 * t188 - t147 * t185 - t148 * t182 - t150 * t179);
+        let t198: f64 = t73 - t142 * t195 - t144 * t192 - t146 * t189 - t147 * t186 - t148 * t183
+            - t150 * t180 - t152 * t177;
+        let t199: f64 = t74 - t142 * t196 - t144 * t193 - t146 * t190 - t147 * t187 - t148 * t184
+            - t150 * t181 - t152 * t178;
+        let t200: f64 = t75 - t142 * t197 - t144 * t194 - t146 * t191 - t147 * t188 - t148 * t185
+            - t150 * t182 - t152 * t179;
+        let t201: f64 = t140 * t198;
+        let t202: f64 = t140 * t199;
+        let t203: f64 = t140 * t200;
+        let t204: f64 = t76 - t142 * t201 - t144 * t195 - t146 * t192 - t147 * t189 - t148 * t186
+            - t150 * t183 - t152 * t180;
+        let t205: f64 = t77 - t142 * t202 - t144 * t196 - t146 * t193 - t147 * t190 - t148 * t187
+            - t150 * t184 - t152 * t181;
+        let t206: f64 = t78 - t142 * t203 - t144 * t197 - t146 * t194 - t147 * t191 - t148 * t188
+            - t150 * t185 - t152 * t182;
+        let t207: f64 = t140 * (t204 - t154 * t177);
+        let t208: f64 = t140 * (t205 - t154 * t178);
+        let t209: f64 = t140 * (t206 - t154 * t179);
+        let t210: f64 = t79 - t142 * t207 - t144 * t201 - t146 * t195 - t147 * t192 - t148 * t189
+            - t150 * t186 - t152 * t183;
+        let t211: f64 = t80 - t142 * t208 - t144 * t202 - t146 * t196 - t147 * t193 - t148 * t190
+            - t150 * t187 - t152 * t184;
+        let t212: f64 = t81 - t142 * t209 - t144 * t203 - t146 * t197 - t147 * t194 - t148 * t191
+            - t150 * t188 - t152 * t185;
+        let t213: f64 = t140 * (t210 - t154 * t180 - t156 * t177);
+        let t214: f64 = t140 * (t211 - t154 * t181 - t156 * t178);
+        let t215: f64 = t140 * (t212 - t154 * t182 - t156 * t179);
+        let t216: f64 = t82 - t142 * t213 - t144 * t207 - t146 * t201 - t147 * t195 - t148 * t192
+            - t150 * t189 - t152 * t186;
+        let t217: f64 = t83 - t142 * t214 - t144 * t208 - t146 * t202 - t147 * t196 - t148 * t193
+            - t150 * t190 - t152 * t187;
+        let t218: f64 = t84 - t142 * t215 - t144 * t209 - t146 * t203 - t147 * t197 - t148 * t194
+            - t150 * t191 - t152 * t188;
+        let t219: f64 = t140 * (t216 - t154 * t183 - t156 * t180 - t157 * t177);
+        let t220: f64 = t140 * (t217 - t154 * t184 - t156 * t181 - t157 * t178);
+        let t221: f64 = t140 * (t218 - t154 * t185 - t156 * t182 - t157 * t179);
+        let t222: f64 = t85 - t142 * t219 - t144 * t213 - t146 * t207 - t147 * t201 - t148 * t195
+            - t150 * t192 - t152 * t189;
+        let t223: f64 = t86 - t142 * t220 - t144 * t214 - t146 * t208 - t147 * t202 - t148 * t196
+            - t150 * t193 - t152 * t190;
+        let t224: f64 = t87 - t142 * t221 - t144 * t215 - t146 * t209 - t147 * t203 - t148 * t197
+            - t150 * t194 - t152 * t191;
+        let t225: f64 = t140 * (t222 - t154 * t186 - t156 * t183 - t157 * t180 - t159 * t177);
+        let t226: f64 = t140 * (t223 - t154 * t187 - t156 * t184 - t157 * t181 - t159 * t178);
+        let t227: f64 = t140 * (t224 - t154 * t188 - t156 * t185 - t157 * t182 - t159 * t179);
+        let t228: f64 = t88 - t142 * t225 - t144 * t219 - t146 * t213 - t147 * t207 - t148 * t201
+            - t150 * t195 - t152 * t192;
+        let t229: f64 = t89 - t142 * t226 - t144 * t220 - t146 * t214 - t147 * t208 - t148 * t202
+            - t150 * t196 - t152 * t193;
+        let t230: f64 = t90 - t142 * t227 - t144 * t221 - t146 * t215 - t147 * t209 - t148 * t203
+            - t150 * t197 - t152 * t194;
+        let t231: f64 = t140
+            * (t228 - t154 * t189 - t156 * t186 - t157 * t183 - t159 * t180 - t161 * t177);
+        let t232: f64 = t140
+            * (t229 - t154 * t190 - t156 * t187 - t157 * t184 - t159 * t181 - t161 * t178);
+        let t233: f64 = t140
+            * (t230 - t154 * t191 - t156 * t188 - t157 * t185 - t159 * t182 - t161 * t179);
+        let t234: f64 = t91 - t142 * t231 - t144 * t225 - t146 * t219 - t147 * t213 - t148 * t207
+            - t150 * t201 - t152 * t195;
+        let t235: f64 = t92 - t142 * t232 - t144 * t226 - t146 * t220 - t147 * t214 - t148 * t208
+            - t150 * t202 - t152 * t196;
+        let t236: f64 = t93 - t142 * t233 - t144 * t227 - t146 * t221 - t147 * t215 - t148 * t209
+            - t150 * t203 - t152 * t197;
+        let t237: f64 = t140
+            * (t234 - t154 * t192 - t156 * t189 - t157 * t186 - t159 * t183 - t161 * t180 - t163 * t177);
+        let t238: f64 = t140
+            * (t235 - t154 * t193 - t156 * t190 - t157 * t187 - t159 * t184 - t161 * t181 - t163 * t178);
+        let t239: f64 = t140
+            * (t236 - t154 * t194 - t156 * t191 - t157 * t188 - t159 * t185 - t161 * t182 - t163 * t179);
+        let t240: f64 = t94 - t142 * t237 - t144 * t231 - t146 * t225 - t147 * t219 - t148 * t213
+            - t150 * t207 - t152 * t201;
+        let t241: f64 = t240 - t154 * t195 - t156 * t192 - t157 * t189 - t159 * t186 - t161 * t183
+            - t163 * t180 - t166 * t177;
+        let t242: f64 = t95 - t142 * t238 - t144 * t232 - t146 * t226 - t147 * t220 - t148 * t214
+            - t150 * t208 - t152 * t202;
+        let t243: f64 = t242 - t154 * t196 - t156 * t193 - t157 * t190 - t159 * t187 - t161 * t184
+            - t163 * t181 - t166 * t178;
+        let t244: f64 = t96 - t142 * t239 - t144 * t233 - t146 * t227 - t147 * t221 - t148 * t215
+            - t150 * t209 - t152 * t203;
+        let t245: f64 = t244 - t154 * t197 - t156 * t194 - t157 * t191 - t159 * t188 - t161 * t185
+            - t163 * t182 - t166 * t179;
+        let t246: f64 = t140 * t241;
+        let t247: f64 = t140 * t243;
+        let t248: f64 = t140 * t245;
+        let t249: f64 = t97 - t142 * t246 - t144 * t237 - t146 * t231 - t147 * t225 - t148 * t219
+            - t150 * t213 - t152 * t207;
+        let t250: f64 = t249 - t154 * t201 - t156 * t195 - t157 * t192 - t159 * t189 - t161 * t186
+            - t163 * t183 - t166 * t180;
+        let t251: f64 = t98 - t142 * t247 - t144 * t238 - t146 * t232 - t147 * t226 - t148 * t220
+            - t150 * t214 - t152 * t208;
+        let t252: f64 = t251 - t154 * t202 - t156 * t196 - t157 * t193 - t159 * t190 - t161 * t187
+            - t163 * t184 - t166 * t181;
+        let t253: f64 = t99 - t142 * t248 - t144 * t239 - t146 * t233 - t147 * t227 - t148 * t221
+            - t150 * t215 - t152 * t209;
+        let t254: f64 = t253 - t154 * t203 - t156 * t197 - t157 * t194 - t159 * t191 - t161 * t188
+            - t163 * t185 - t166 * t182;
+        let t255: f64 = t140 * (t250 - t169 * t177);
+        let t256: f64 = t140 * (t252 - t169 * t178);
+        let t257: f64 = t140 * (t254 - t169 * t179);
+        let t258: f64 = t100 - t142 * t255 - t144 * t246 - t146 * t237 - t147 * t231 - t148 * t225
+            - t150 * t219 - t152 * t213;
+        let t259: f64 = t258 - t154 * t207 - t156 * t201 - t157 * t195 - t159 * t192 - t161 * t189
+            - t163 * t186 - t166 * t183;
+        let t260: f64 = t101 - t142 * t256 - t144 * t247 - t146 * t238 - t147 * t232 - t148 * t226
+            - t150 * t220 - t152 * t214;
+        let t261: f64 = t260 - t154 * t208 - t156 * t202 - t157 * t196 - t159 * t193 - t161 * t190
+            - t163 * t187 - t166 * t184;
+        let t262: f64 = t102 - t142 * t257 - t144 * t248 - t146 * t239 - t147 * t233 - t148 * t227
+            - t150 * t221 - t152 * t215;
+        let t263: f64 = t262 - t154 * t209 - t156 * t203 - t157 * t197 - t159 * t194 - t161 * t191
+            - t163 * t188 - t166 * t185;
+        let t264: f64 = t140 * (t259 - t169 * t180 - t171 * t177);
+        let t265: f64 = t140 * (t261 - t169 * t181 - t171 * t178);
+        let t266: f64 = t140 * (t263 - t169 * t182 - t171 * t179);
+        let t267: f64 = t103 - t142 * t264 - t144 * t255 - t146 * t246 - t147 * t237 - t148 * t231
+            - t150 * t225 - t152 * t219;
+        let t268: f64 = t267 - t154 * t213 - t156 * t207 - t157 * t201 - t159 * t195 - t161 * t192
+            - t163 * t189 - t166 * t186;
+        let t269: f64 = t104 - t142 * t265 - t144 * t256 - t146 * t247 - t147 * t238 - t148 * t232
+            - t150 * t226 - t152 * t220;
+        let t270: f64 = t269 - t154 * t214 - t156 * t208 - t157 * t202 - t159 * t196 - t161 * t193
+            - t163 * t190 - t166 * t187;
+        let t271: f64 = t105 - t142 * t266 - t144 * t257 - t146 * t248 - t147 * t239 - t148 * t233
+            - t150 * t227 - t152 * t221;
+        let t272: f64 = t271 - t154 * t215 - t156 * t209 - t157 * t203 - t159 * t197 - t161 * t194
+            - t163 * t191 - t166 * t188;
+        let t273: f64 = t140 * (t268 - t169 * t183 - t171 * t180 - t173 * t177);
+        let t274: f64 = t140 * (t270 - t169 * t184 - t171 * t181 - t173 * t178);
+        let t275: f64 = t140 * (t272 - t169 * t185 - t171 * t182 - t173 * t179);
+        let t276: f64 = t106 - t142 * t273 - t144 * t264 - t146 * t255 - t147 * t246 - t148 * t237
+            - t150 * t231 - t152 * t225;
+        let t277: f64 = t276 - t154 * t219 - t156 * t213 - t157 * t207 - t159 * t201 - t161 * t195
+            - t163 * t192 - t166 * t189;
+        let t278: f64 = t107 - t142 * t274 - t144 * t265 - t146 * t256 - t147 * t247 - t148 * t238
+            - t150 * t232 - t152 * t226;
+        let t279: f64 = t278 - t154 * t220 - t156 * t214 - t157 * t208 - t159 * t202 - t161 * t196
+            - t163 * t193 - t166 * t190;
+        let t280: f64 = t108 - t142 * t275 - t144 * t266 - t146 * t257 - t147 * t248 - t148 * t239
+            - t150 * t233 - t152 * t227;
+        let t281: f64 = t280 - t154 * t221 - t156 * t215 - t157 * t209 - t159 * t203 - t161 * t197
+            - t163 * t194 - t166 * t191;
+        let t282: f64 = t1 - k[17] * t183;
+        let t283: f64 = t2 - k[17] * t184;
+        let t284: f64 = t3 - k[17] * t185;
+        let t285: f64 = t4 - k[17] * t186;
+        let t286: f64 = t5 - k[17] * t187;
+        let t287: f64 = t6 - k[17] * t188;
+        let t288: f64 = t7 - k[17] * t189;
+        let t289: f64 = t8 - k[17] * t190;
+        let t290: f64 = t9 - k[17] * t191;
+        let t291: f64 = t10 - k[17] * t192;
+        let t292: f64 = t11 - k[17] * t193;
+        let t293: f64 = t12 - k[17] * t194;
+        let t294: f64 = t13 - k[17] * t195;
+        let t295: f64 = t14 - k[17] * t196;
+        let t296: f64 = t15 - k[17] * t197;
+        let t297: f64 = t16 - k[17] * t201;
+        let t298: f64 = t17 - k[17] * t202;
+        let t299: f64 = t18 - k[17] * t203;
+        let t300: f64 = t19 - k[17] * t207;
+        let t301: f64 = t20 - k[17] * t208;
+        let t302: f64 = t21 - k[17] * t209;
+        let t303: f64 = t22 - k[17] * t213;
+        let t304: f64 = t23 - k[17] * t214;
+        let t305: f64 = t24 - k[17] * t215;
+        let t306: f64 = t25 - k[17] * t219;
+        let t307: f64 = t26 - k[17] * t220;
+        let t308: f64 = t27 - k[17] * t221;
+        let t309: f64 = t28 - k[17] * t225;
+        let t310: f64 = t29 - k[17] * t226;
+        let t311: f64 = t30 - k[17] * t227;
+        let t312: f64 = t31 - k[17] * t231;
+        let t313: f64 = t32 - k[17] * t232;
+        let t314: f64 = t33 - k[17] * t233;
+        let t315: f64 = t34 - k[17] * t237;
+        let t316: f64 = t35 - k[17] * t238;
+        let t317: f64 = t36 - k[17] * t239;
+        let t318: f64 = t37 - k[17] * t246;
+        let t319: f64 = t38 - k[17] * t247;
+        let t320: f64 = t39 - k[17] * t248;
+        let t321: f64 = t40 - k[17] * t255;
+        let t322: f64 = t41 - k[17] * t256;
+        let t323: f64 = t42 - k[17] * t257;
+        let t324: f64 = t43 - k[17] * t264;
+        let t325: f64 = t44 - k[17] * t265;
+        let t326: f64 = t45 - k[17] * t266;
+        let t327: f64 = (t49 - k[17] * (t140 * (t277 - t169 * t186 - t171 * t183 - t173 * t180 - t176 * t177)))
+            * k[92];
+        let t328: f64 = (t50 - k[17] * (t140 * (t279 - t169 * t187 - t171 * t184 - t173 * t181 - t176 * t178)))
+            * k[92];
+        let t329: f64 = (t51 - k[17] * (t140 * (t281 - t169 * t188 - t171 * t185 - t173 * t182 - t176 * t179)))
+            * k[92];
+        let t330: f64 = t52 + t282 * k[75];
+        let t331: f64 = t53 + t283 * k[75];
+        let t332: f64 = t54 + (t284 * k[75] + k[76]);
+        let t333: f64 = t55 + t285 * k[77];
+        let t334: f64 = t56 + t286 * k[77];
+        let t335: f64 = t57 + t287 * k[77];
+        let t336: f64 = t58 + t288 * k[78];
+        let t337: f64 = t59 + t289 * k[78];
+        let t338: f64 = t60 + t290 * k[78];
+        let t339: f64 = t61 + t291 * k[79];
+        let t340: f64 = t62 + t292 * k[79];
+        let t341: f64 = t63 + t293 * k[79];
+        let t342: f64 = t64 + t294 * k[80];
+        let t343: f64 = t65 + t295 * k[80];
+        let t344: f64 = t66 + t296 * k[80];
+        let t345: f64 = t67 + t297 * k[81];
+        let t346: f64 = t68 + t298 * k[81];
+        let t347: f64 = t69 + t299 * k[81];
+        let t348: f64 = t70 + t300 * k[82];
+        let t349: f64 = t71 + t301 * k[82];
+        let t350: f64 = t72 + t302 * k[82];
+        let t351: f64 = t73 + t303 * k[83];
+        let t352: f64 = t74 + t304 * k[83];
+        let t353: f64 = t75 + t305 * k[83];
+        let t354: f64 = t76 + t306 * k[84];
+        let t355: f64 = t77 + t307 * k[84];
+        let t356: f64 = t78 + t308 * k[84];
+        let t357: f64 = t79 + t309 * k[85];
+        let t358: f64 = t80 + t310 * k[85];
+        let t359: f64 = t81 + t311 * k[85];
+        let t360: f64 = t82 + t312 * k[86];
+        let t361: f64 = t83 + t313 * k[86];
+        let t362: f64 = t84 + t314 * k[86];
+        let t363: f64 = t85 + t315 * k[87];
+        let t364: f64 = t86 + t316 * k[87];
+        let t365: f64 = t87 + t317 * k[87];
+        let t366: f64 = t88 + t318 * k[88];
+        let t367: f64 = t89 + t319 * k[88];
+        let t368: f64 = t90 + t320 * k[88];
+        let t369: f64 = t91 + t321 * k[89];
+        let t370: f64 = t92 + t322 * k[89];
+        let t371: f64 = t93 + t323 * k[89];
+        let t372: f64 = t94 + t324 * k[90];
+        let t373: f64 = t95 + t325 * k[90];
+        let t374: f64 = t96 + t326 * k[90];
+        let t375: f64 = t97 + (t46 - k[17] * t273) * k[91];
+        let t376: f64 = t98 + (t47 - k[17] * t274) * k[91];
+        let t377: f64 = t99 + (t48 - k[17] * t275) * k[91];
+        let t378: f64 = t100 + t327;
+        let t379: f64 = t101 + t328;
+        let t380: f64 = t102 + t329;
+        let t381: f64 = t330 * t330 + t331 * t331 + t332 * t332;
+        let t382: f64 = 2.0
+            * (t330 * t339 + t331 * t340 + t332 * t341 + (t333 * t336 + t334 * t337 + t335 * t338));
+        let t383: f64 = 2.0
+            * (t330 * t342 + t331 * t343 + t332 * t344 + (t333 * t339 + t334 * t340 + t335 * t341));
+        let t384: f64 = t336 * t339 + t337 * t340 + t338 * t341
+            + (t330 * t345 + t331 * t346 + t332 * t347 + (t333 * t342 + t334 * t343 + t335 * t344));
+        let t385: f64 = t336 * t342 + t337 * t343 + t338 * t344
+            + (t330 * t348 + t331 * t349 + t332 * t350 + (t333 * t345 + t334 * t346 + t335 * t347));
+        let t386: f64 = t336 * t345 + t337 * t346 + t338 * t347
+            + (t330 * t351 + t331 * t352 + t332 * t353 + (t333 * t348 + t334 * t349 + t335 * t350));
+        let t387: f64 = t336 * t348 + t337 * t349 + t338 * t350
+            + (t330 * t354 + t331 * t355 + t332 * t356 + (t333 * t351 + t334 * t352 + t335 * t353));
+        let t388: f64 = t342 * t342 + t343 * t343 + t344 * t344
+            + 2.0 * (t339 * t345 + t340 * t346 + t341 * t347 + t387);
+        let t389: f64 = t336 * t351 + t337 * t352 + t338 * t353
+            + (t330 * t357 + t331 * t358 + t332 * t359 + (t333 * t354 + t334 * t355 + t335 * t356));
+        let t390: f64 = 2.0
+            * (t342 * t345 + t343 * t346 + t344 * t347 + (t339 * t348 + t340 * t349 + t341 * t350 + t389));
+        let t391: f64 = t336 * t354 + t337 * t355 + t338 * t356
+            + (t330 * t360 + t331 * t361 + t332 * t362 + (t333 * t357 + t334 * t358 + t335 * t359));
+        let t392: f64 = 2.0
+            * (t342 * t348 + t343 * t349 + t344 * t350 + (t339 * t351 + t340 * t352 + t341 * t353 + t391));
+        let t393: f64 = t336 * t357 + t337 * t358 + t338 * t359
+            + (t330 * t363 + t331 * t364 + t332 * t365 + (t333 * t360 + t334 * t361 + t335 * t362));
+        let t394: f64 = t345 * t348 + t346 * t349 + t347 * t350
+            + (t342 * t351 + t343 * t352 + t344 * t353 + (t339 * t354 + t340 * t355 + t341 * t356 + t393));
+        let t395: f64 = t336 * t360 + t337 * t361 + t338 * t362
+            + (t330 * t366 + t331 * t367 + t332 * t368 + (t333 * t363 + t334 * t364 + t335 * t365));
+        let t396: f64 = t345 * t351 + t346 * t352 + t347 * t353
+            + (t342 * t354 + t343 * t355 + t344 * t356 + (t339 * t357 + t340 * t358 + t341 * t359 + t395));
+        let t397: f64 = t336 * t363 + t337 * t364 + t338 * t365
+            + (t330 * t369 + t331 * t370 + t332 * t371 + (t333 * t366 + t334 * t367 + t335 * t368));
+        let t398: f64 = t345 * t354 + t346 * t355 + t347 * t356
+            + (t342 * t357 + t343 * t358 + t344 * t359 + (t339 * t360 + t340 * t361 + t341 * t362 + t397));
+        let t399: f64 = t336 * t366 + t337 * t367 + t338 * t368
+            + (t330 * t372 + t331 * t373 + t332 * t374 + (t333 * t369 + t334 * t370 + t335 * t371));
+        let t400: f64 = t345 * t357 + t346 * t358 + t347 * t359
+            + (t342 * t360 + t343 * t361 + t344 * t362 + (t339 * t363 + t340 * t364 + t341 * t365 + t399));
+        let t401: f64 = t351 * t351 + t352 * t352 + t353 * t353
+            + 2.0 * (t348 * t354 + t349 * t355 + t350 * t356 + t400);
+        let t402: f64 = t336 * t369 + t337 * t370 + t338 * t371
+            + (t330 * t375 + t331 * t376 + t332 * t377 + (t333 * t372 + t334 * t373 + t335 * t374));
+        let t403: f64 = t345 * t360 + t346 * t361 + t347 * t362
+            + (t342 * t363 + t343 * t364 + t344 * t365 + (t339 * t366 + t340 * t367 + t341 * t368 + t402));
+        let t404: f64 = 2.0
+            * (t351 * t354 + t352 * t355 + t353 * t356 + (t348 * t357 + t349 * t358 + t350 * t359 + t403));
+        let t405: f64 = t336 * t372 + t337 * t373 + t338 * t374
+            + (t330 * t378 + t331 * t379 + t332 * t380 + (t333 * t375 + t334 * t376 + t335 * t377));
+        let t406: f64 = t345 * t363 + t346 * t364 + t347 * t365
+            + (t342 * t366 + t343 * t367 + t344 * t368 + (t339 * t369 + t340 * t370 + t341 * t371 + t405));
+        let t407: f64 = 2.0
+            * (t351 * t357 + t352 * t358 + t353 * t359 + (t348 * t360 + t349 * t361 + t350 * t362 + t406));
+        let t408: f64 = sqrt(t381);
+        let t409: f64 = if -t381 >= 0.0 { -1.0 } else { t381 - k[93] };
+        let t410: f64 = if t409 >= 0.0 { t408 } else { 1.0 };
+        let t411: f64 = 1.0 / t410;
+        let t412: f64 = 0.5 * t411;
+        let t413: f64 = 2.0 * (t330 * t333 + t331 * t334 + t332 * t335) * t412;
+        let t414: f64 = t333 * t333 + t334 * t334 + t335 * t335
+            + 2.0 * (t330 * t336 + t331 * t337 + t332 * t338) - t413 * t413;
+        let t415: f64 = t412 * t414;
+        let t416: f64 = t412 * (t382 - 2.0 * (t413 * t415));
+        let t417: f64 = t412
+            * (t336 * t336 + t337 * t337 + t338 * t338 + t383 - (t415 * t415 + 2.0 * (t413 * t416)));
+        let t418: f64 = t412 * (2.0 * t384 - 2.0 * (t413 * t417 + t415 * t416));
+        let t419: f64 = t339 * t339 + t340 * t340 + t341 * t341 + 2.0 * t385
+            - (t416 * t416 + 2.0 * (t413 * t418 + t415 * t417));
+        let t420: f64 = t412 * t419;
+        let t421: f64 = 2.0 * (t339 * t342 + t340 * t343 + t341 * t344 + t386)
+            - 2.0 * (t416 * t417 + (t413 * t420 + t415 * t418));
+        let t422: f64 = t412 * t421;
+        let t423: f64 = t412
+            * (t388 - (t417 * t417 + 2.0 * (t416 * t418 + (t413 * t422 + t415 * t420))));
+        let t424: f64 = t412
+            * (t390 - 2.0 * (t417 * t418 + (t416 * t420 + (t413 * t423 + t415 * t422))));
+        let t425: f64 = t345 * t345 + t346 * t346 + t347 * t347 + t392
+            - (t418 * t418 + 2.0 * (t417 * t420 + (t416 * t422 + (t413 * t424 + t415 * t423))));
+        let t426: f64 = t412 * t425;
+        let t427: f64 = 2.0 * t394
+            - 2.0 * (t418 * t420 + (t417 * t422 + (t416 * t423 + (t413 * t426 + t415 * t424))));
+        let t428: f64 = t412 * t427;
+        let t429: f64 = t420 * t420
+            + 2.0 * (t418 * t422 + (t417 * t423 + (t416 * t424 + (t413 * t428 + t415 * t426))));
+        let t430: f64 = t412 * (t348 * t348 + t349 * t349 + t350 * t350 + 2.0 * t396 - t429);
+        let t431: f64 = 2.0
+            * (t420 * t422 + (t418 * t423 + (t417 * t424 + (t416 * t426 + (t413 * t430 + t415 * t428)))));
+        let t432: f64 = t412 * (2.0 * (t348 * t351 + t349 * t352 + t350 * t353 + t398) - t431);
+        let t433: f64 = 2.0
+            * (t420 * t423 + (t418 * t424 + (t417 * t426 + (t416 * t428 + (t413 * t432 + t415 * t430)))));
+        let t434: f64 = t412 * (t401 - (t422 * t422 + t433));
+        let t435: f64 = t422 * t423
+            + (t420 * t424 + (t418 * t426 + (t417 * t428 + (t416 * t430 + (t413 * t434 + t415 * t432)))));
+        let t436: f64 = t412 * (t404 - 2.0 * t435);
+        let t437: f64 = t422 * t424
+            + (t420 * t426 + (t418 * t428 + (t417 * t430 + (t416 * t432 + (t413 * t436 + t415 * t434)))));
+        let t438: f64 = t412
+            * (t354 * t354 + t355 * t355 + t356 * t356 + t407 - (t423 * t423 + 2.0 * t437));
+        let t439: f64 = t330 * t411;
+        let t440: f64 = t331 * t411;
+        let t441: f64 = t332 * t411;
+        let t442: f64 = t411 * (t333 - t413 * t439);
+        let t443: f64 = t411 * (t334 - t413 * t440);
+        let t444: f64 = t411 * (t335 - t413 * t441);
+        let t445: f64 = t411 * (t336 - t413 * t442 - t415 * t439);
+        let t446: f64 = t411 * (t337 - t413 * t443 - t415 * t440);
+        let t447: f64 = t411 * (t338 - t413 * t444 - t415 * t441);
+        let t448: f64 = t411 * (t339 - t413 * t445 - t415 * t442 - t416 * t439);
+        let t449: f64 = t411 * (t340 - t413 * t446 - t415 * t443 - t416 * t440);
+        let t450: f64 = t411 * (t341 - t413 * t447 - t415 * t444 - t416 * t441);
+        let t451: f64 = t411 * (t342 - t413 * t448 - t415 * t445 - t416 * t442 - t417 * t439);
+        let t452: f64 = t411 * (t343 - t413 * t449 - t415 * t446 - t416 * t443 - t417 * t440);
+        let t453: f64 = t411 * (t344 - t413 * t450 - t415 * t447 - t416 * t444 - t417 * t441);
+        let t454: f64 = t411
+            * (t345 - t413 * t451 - t415 * t448 - t416 * t445 - t417 * t442 - t418 * t439);
+        let t455: f64 = t411
+            * (t346 - t413 * t452 - t415 * t449 - t416 * t446 - t417 * t443 - t418 * t440);
+        let t456: f64 = t411
+            * (t347 - t413 * t453 - t415 * t450 - t416 * t447 - t417 * t444 - t418 * t441);
+        let t457: f64 = t411
+            * (t348 - t413 * t454 - t415 * t451 - t416 * t448 - t417 * t445 - t418 * t442 - t420 * t439);
+        let t458: f64 = t411
+            * (t349 - t413 * t455 - t415 * t452 - t416 * t449 - t417 * t446 - t418 * t443 - t420 * t440);
+        let t459: f64 = t411
+            * (t350 - t413 * t456 - t415 * t453 - t416 * t450 - t417 * t447 - t418 * t444 - t420 * t441);
+        let t460: f64 = t351 - t413 * t457 - t415 * t454 - t416 * t451 - t417 * t448 - t418 * t445
+            - t420 * t442 - t422 * t439;
+        let t461: f64 = t352 - t413 * t458 - t415 * t455 - t416 * t452 - t417 * t449 - t418 * t446
+            - t420 * t443 - t422 * t440;
+        let t462: f64 = t353 - t413 * t459 - t415 * t456 - t416 * t453 - t417 * t450 - t418 * t447
+            - t420 * t444 - t422 * t441;
+        let t463: f64 = t411 * t460;
+        let t464: f64 = t411 * t461;
+        let t465: f64 = t411 * t462;
+        let t466: f64 = t354 - t413 * t463 - t415 * t457 - t416 * t454 - t417 * t451 - t418 * t448
+            - t420 * t445 - t422 * t442;
+        let t467: f64 = t355 - t413 * t464 - t415 * t458 - t416 * t455 - t417 * t452 - t418 * t449
+            - t420 * t446 - t422 * t443;
+        let t468: f64 = t356 - t413 * t465 - t415 * t459 - t416 * t456 - t417 * t453 - t418 * t450
+            - t420 * t447 - t422 * t444;
+        let t469: f64 = t411 * (t466 - t423 * t439);
+        let t470: f64 = t411 * (t467 - t423 * t440);
+        let t471: f64 = t411 * (t468 - t423 * t441);
+        let t472: f64 = t357 - t413 * t469 - t415 * t463 - t416 * t457 - t417 * t454 - t418 * t451
+            - t420 * t448 - t422 * t445;
+        let t473: f64 = t358 - t413 * t470 - t415 * t464 - t416 * t458 - t417 * t455 - t418 * t452
+            - t420 * t449 - t422 * t446;
+        let t474: f64 = t359 - t413 * t471 - t415 * t465 - t416 * t459 - t417 * t456 - t418 * t453
+            - t420 * t450 - t422 * t447;
+        let t475: f64 = t411 * (t472 - t423 * t442 - t424 * t439);
+        let t476: f64 = t411 * (t473 - t423 * t443 - t424 * t440);
+        let t477: f64 = t411 * (t474 - t423 * t444 - t424 * t441);
+        let t478: f64 = t360 - t413 * t475 - t415 * t469 - t416 * t463 - t417 * t457 - t418 * t454
+            - t420 * t451 - t422 * t448;
+        let t479: f64 = t361 - t413 * t476 - t415 * t470 - t416 * t464 - t417 * t458 - t418 * t455
+            - t420 * t452 - t422 * t449;
+        let t480: f64 = t362 - t413 * t477 - t415 * t471 - t416 * t465 - t417 * t459 - t418 * t456
+            - t420 * t453 - t422 * t450;
+        let t481: f64 = t411 * (t478 - t423 * t445 - t424 * t442 - t426 * t439);
+        let t482: f64 = t411 * (t479 - t423 * t446 - t424 * t443 - t426 * t440);
+        let t483: f64 = t411 * (t480 - t423 * t447 - t424 * t444 - t426 * t441);
+        let t484: f64 = t363 - t413 * t481 - t415 * t475 - t416 * t469 - t417 * t463 - t418 * t457
+            - t420 * t454 - t422 * t451;
+        let t485: f64 = t364 - t413 * t482 - t415 * t476 - t416 * t470 - t417 * t464 - t418 * t458
+            - t420 * t455 - t422 * t452;
+        let t486: f64 = t365 - t413 * t483 - t415 * t477 - t416 * t471 - t417 * t465 - t418 * t459
+            - t420 * t456 - t422 * t453;
+        let t487: f64 = t411 * (t484 - t423 * t448 - t424 * t445 - t426 * t442 - t428 * t439);
+        let t488: f64 = t411 * (t485 - t423 * t449 - t424 * t446 - t426 * t443 - t428 * t440);
+        let t489: f64 = t411 * (t486 - t423 * t450 - t424 * t447 - t426 * t444 - t428 * t441);
+        let t490: f64 = t366 - t413 * t487 - t415 * t481 - t416 * t475 - t417 * t469 - t418 * t463
+            - t420 * t457 - t422 * t454;
+        let t491: f64 = t367 - t413 * t488 - t415 * t482 - t416 * t476 - t417 * t470 - t418 * t464
+            - t420 * t458 - t422 * t455;
+        let t492: f64 = t368 - t413 * t489 - t415 * t483 - t416 * t477 - t417 * t471 - t418 * t465
+            - t420 * t459 - t422 * t456;
+        let t493: f64 = t411
+            * (t490 - t423 * t451 - t424 * t448 - t426 * t445 - t428 * t442 - t430 * t439);
+        let t494: f64 = t411
+            * (t491 - t423 * t452 - t424 * t449 - t426 * t446 - t428 * t443 - t430 * t440);
+        let t495: f64 = t411
+            * (t492 - t423 * t453 - t424 * t450 - t426 * t447 - t428 * t444 - t430 * t441);
+        let t496: f64 = t369 - t413 * t493 - t415 * t487 - t416 * t481 - t417 * t475 - t418 * t469
+            - t420 * t463 - t422 * t457;
+        let t497: f64 = t370 - t413 * t494 - t415 * t488 - t416 * t482 - t417 * t476 - t418 * t470
+            - t420 * t464 - t422 * t458;
+        let t498: f64 = t371 - t413 * t495 - t415 * t489 - t416 * t483 - t417 * t477 - t418 * t471
+            - t420 * t465 - t422 * t459;
+        let t499: f64 = t411
+            * (t496 - t423 * t454 - t424 * t451 - t426 * t448 - t428 * t445 - t430 * t442 - t432 * t439);
+        let t500: f64 = t411
+            * (t497 - t423 * t455 - t424 * t452 - t426 * t449 - t428 * t446 - t430 * t443 - t432 * t440);
+        let t501: f64 = t411
+            * (t498 - t423 * t456 - t424 * t453 - t426 * t450 - t428 * t447 - t430 * t444 - t432 * t441);
+        let t502: f64 = t372 - t413 * t499 - t415 * t493 - t416 * t487 - t417 * t481 - t418 * t475
+            - t420 * t469 - t422 * t463;
+        let t503: f64 = t502 - t423 * t457 - t424 * t454 - t426 * t451 - t428 * t448 - t430 * t445
+            - t432 * t442 - t434 * t439;
+        let t504: f64 = t373 - t413 * t500 - t415 * t494 - t416 * t488 - t417 * t482 - t418 * t476
+            - t420 * t470 - t422 * t464;
+        let t505: f64 = t504 - t423 * t458 - t424 * t455 - t426 * t452 - t428 * t449 - t430 * t446
+            - t432 * t443 - t434 * t440;
+        let t506: f64 = t374 - t413 * t501 - t415 * t495 - t416 * t489 - t417 * t483 - t418 * t477
+            - t420 * t471 - t422 * t465;
+        let t507: f64 = t506 - t423 * t459 - t424 * t456 - t426 * t453 - t428 * t450 - t430 * t447
+            - t432 * t444 - t434 * t441;
+        let t508: f64 = t411 * t503;
+        let t509: f64 = t411 * t505;
+        let t510: f64 = t411 * t507;
+        let t511: f64 = t375 - t413 * t508 - t415 * t499 - t416 * t493 - t417 * t487 - t418 * t481
+            - t420 * t475 - t422 * t469;
+        let t512: f64 = t511 - t423 * t463 - t424 * t457 - t426 * t454 - t428 * t451 - t430 * t448
+            - t432 * t445 - t434 * t442;
+        let t513: f64 = t376 - t413 * t509 - t415 * t500 - t416 * t494 - t417 * t488 - t418 * t482
+            - t420 * t476 - t422 * t470;
+        let t514: f64 = t513 - t423 * t464 - t424 * t458 - t426 * t455 - t428 * t452 - t430 * t449
+            - t432 * t446 - t434 * t443;
+        let t515: f64 = t377 - t413 * t510 - t415 * t501 - t416 * t495 - t417 * t489 - t418 * t483
+            - t420 * t477 - t422 * t471;
+        let t516: f64 = t515 - t423 * t465 - t424 * t459 - t426 * t456 - t428 * t453 - t430 * t450
+            - t432 * t447 - t434 * t444;
+        let t517: f64 = t411 * (t512 - t436 * t439);
+        let t518: f64 = t411 * (t514 - t436 * t440);
+        let t519: f64 = t411 * (t516 - t436 * t441);
+        let t520: f64 = t378 - t413 * t517 - t415 * t508 - t416 * t499 - t417 * t493 - t418 * t487
+            - t420 * t481 - t422 * t475;
+        let t521: f64 = t520 - t423 * t469 - t424 * t463 - t426 * t457 - t428 * t454 - t430 * t451
+            - t432 * t448 - t434 * t445;
+        let t522: f64 = t379 - t413 * t518 - t415 * t509 - t416 * t500 - t417 * t494 - t418 * t488
+            - t420 * t482 - t422 * t476;
+        let t523: f64 = t522 - t423 * t470 - t424 * t464 - t426 * t458 - t428 * t455 - t430 * t452
+            - t432 * t449 - t434 * t446;
+        let t524: f64 = t380 - t413 * t519 - t415 * t510 - t416 * t501 - t417 * t495 - t418 * t489
+            - t420 * t483 - t422 * t477;
+        let t525: f64 = t524 - t423 * t471 - t424 * t465 - t426 * t459 - t428 * t456 - t430 * t453
+            - t432 * t450 - t434 * t447;
+        let t526: f64 = t282 - k[16] * t445;
+        let t527: f64 = t283 - k[16] * t446;
+        let t528: f64 = t284 - k[16] * t447;
+        let t529: f64 = t285 - k[16] * t448;
+        let t530: f64 = t286 - k[16] * t449;
+        let t531: f64 = t287 - k[16] * t450;
+        let t532: f64 = t288 - k[16] * t451;
+        let t533: f64 = t289 - k[16] * t452;
+        let t534: f64 = t290 - k[16] * t453;
+        let t535: f64 = t291 - k[16] * t454;
+        let t536: f64 = t292 - k[16] * t455;
+        let t537: f64 = t293 - k[16] * t456;
+        let t538: f64 = t294 - k[16] * t457;
+        let t539: f64 = t295 - k[16] * t458;
+        let t540: f64 = t296 - k[16] * t459;
+        let t541: f64 = t297 - k[16] * t463;
+        let t542: f64 = t298 - k[16] * t464;
+        let t543: f64 = t299 - k[16] * t465;
+        let t544: f64 = t300 - k[16] * t469;
+        let t545: f64 = t301 - k[16] * t470;
+        let t546: f64 = t302 - k[16] * t471;
+        let t547: f64 = t303 - k[16] * t475;
+        let t548: f64 = t304 - k[16] * t476;
+        let t549: f64 = t305 - k[16] * t477;
+        let t550: f64 = t306 - k[16] * t481;
+        let t551: f64 = t307 - k[16] * t482;
+        let t552: f64 = t308 - k[16] * t483;
+        let t553: f64 = t309 - k[16] * t487;
+        let t554: f64 = t310 - k[16] * t488;
+        let t555: f64 = t311 - k[16] * t489;
+        let t556: f64 = t312 - k[16] * t493;
+        let t557: f64 = t313 - k[16] * t494;
+        let t558: f64 = t314 - k[16] * t495;
+        let t559: f64 = t315 - k[16] * t499;
+        let t560: f64 = t316 - k[16] * t500;
+        let t561: f64 = t317 - k[16] * t501;
+        let t562: f64 = t318 - k[16] * t508;
+        let t563: f64 = t319 - k[16] * t509;
+        let t564: f64 = t320 - k[16] * t510;
+        let t565: f64 = t330 + t526 * k[94];
+        let t566: f64 = t331 + t527 * k[94];
+        let t567: f64 = t332 + (t528 * k[94] + k[95]);
+        let t568: f64 = t333 + t529 * k[96];
+        let t569: f64 = t334 + t530 * k[96];
+        let t570: f64 = t335 + t531 * k[96];
+        let t571: f64 = t336 + t532 * k[97];
+        let t572: f64 = t337 + t533 * k[97];
+        let t573: f64 = t338 + t534 * k[97];
+        let t574: f64 = t339 + t535 * k[98];
+        let t575: f64 = t340 + t536 * k[98];
+        let t576: f64 = t341 + t537 * k[98];
+        let t577: f64 = t342 + t538 * k[99];
+        let t578: f64 = t343 + t539 * k[99];
+        let t579: f64 = t344 + t540 * k[99];
+        let t580: f64 = t345 + t541 * k[100];
+        let t581: f64 = t346 + t542 * k[100];
+        let t582: f64 = t347 + t543 * k[100];
+        let t583: f64 = t348 + t544 * k[101];
+        let t584: f64 = t349 + t545 * k[101];
+        let t585: f64 = t350 + t546 * k[101];
+        let t586: f64 = t351 + t547 * k[102];
+        let t587: f64 = t352 + t548 * k[102];
+        let t588: f64 = t353 + t549 * k[102];
+        let t589: f64 = t354 + t550 * k[103];
+        let t590: f64 = t355 + t551 * k[103];
+        let t591: f64 = t356 + t552 * k[103];
+        let t592: f64 = t357 + t553 * k[104];
+        let t593: f64 = t358 + t554 * k[104];
+        let t594: f64 = t359 + t555 * k[104];
+        let t595: f64 = t360 + t556 * k[105];
+        let t596: f64 = t361 + t557 * k[105];
+        let t597: f64 = t362 + t558 * k[105];
+        let t598: f64 = t363 + t559 * k[106];
+        let t599: f64 = t364 + t560 * k[106];
+        let t600: f64 = t365 + t561 * k[106];
+        let t601: f64 = t366 + t562 * k[107];
+        let t602: f64 = t367 + t563 * k[107];
+        let t603: f64 = t368 + t564 * k[107];
+        let t604: f64 = t369 + (t321 - k[16] * t517) * k[108];
+        let t605: f64 = t370 + (t322 - k[16] * t518) * k[108];
+        let t606: f64 = t371 + (t323 - k[16] * t519) * k[108];
+        let t607: f64 = t372 + (t324 - k[16] * (t411 * (t521 - t436 * t442 - t438 * t439))) * k[109];
+        let t608: f64 = t373 + (t325 - k[16] * (t411 * (t523 - t436 * t443 - t438 * t440))) * k[109];
+        let t609: f64 = t374 + (t326 - k[16] * (t411 * (t525 - t436 * t444 - t438 * t441))) * k[109];
+        let t610: f64 = t565 * t565 + t566 * t566 + t567 * t567;
+        let t611: f64 = 2.0
+            * (t565 * t574 + t566 * t575 + t567 * t576 + (t568 * t571 + t569 * t572 + t570 * t573));
+        let t612: f64 = 2.0
+            * (t565 * t577 + t566 * t578 + t567 * t579 + (t568 * t574 + t569 * t575 + t570 * t576));
+        let t613: f64 = t571 * t574 + t572 * t575 + t573 * t576
+            + (t565 * t580 + t566 * t581 + t567 * t582 + (t568 * t577 + t569 * t578 + t570 * t579));
+        let t614: f64 = t571 * t577 + t572 * t578 + t573 * t579
+            + (t565 * t583 + t566 * t584 + t567 * t585 + (t568 * t580 + t569 * t581 + t570 * t582));
+        let t615: f64 = t571 * t580 + t572 * t581 + t573 * t582
+            + (t565 * t586 + t566 * t587 + t567 * t588 + (t568 * t583 + t569 * t584 + t570 * t585));
+        let t616: f64 = t571 * t583 + t572 * t584 + t573 * t585
+            + (t565 * t589 + t566 * t590 + t567 * t591 + (t568 * t586 + t569 * t587 + t570 * t588));
+        let t617: f64 = t577 * t577 + t578 * t578 + t579 * t579
+            + 2.0 * (t574 * t580 + t575 * t581 + t576 * t582 + t616);
+        let t618: f64 = t571 * t586 + t572 * t587 + t573 * t588
+            + (t565 * t592 + t566 * t593 + t567 * t594 + (t568 * t589 + t569 * t590 + t570 * t591));
+        let t619: f64 = 2.0
+            * (t577 * t580 + t578 * t581 + t579 * t582 + (t574 * t583 + t575 * t584 + t576 * t585 + t618));
+        let t620: f64 = t571 * t589 + t572 * t590 + t573 * t591
+            + (t565 * t595 + t566 * t596 + t567 * t597 + (t568 * t592 + t569 * t593 + t570 * t594));
+        let t621: f64 = 2.0
+            * (t577 * t583 + t578 * t584 + t579 * t585 + (t574 * t586 + t575 * t587 + t576 * t588 + t620));
+        let t622: f64 = t571 * t592 + t572 * t593 + t573 * t594
+            + (t565 * t598 + t566 * t599 + t567 * t600 + (t568 * t595 + t569 * t596 + t570 * t597));
+        let t623: f64 = t580 * t583 + t581 * t584 + t582 * t585
+            + (t577 * t586 + t578 * t587 + t579 * t588 + (t574 * t589 + t575 * t590 + t576 * t591 + t622));
+        let t624: f64 = t571 * t595 + t572 * t596 + t573 * t597
+            + (t565 * t601 + t566 * t602 + t567 * t603 + (t568 * t598 + t569 * t599 + t570 * t600));
+        let t625: f64 = t580 * t586 + t581 * t587 + t582 * t588
+            + (t577 * t589 + t578 * t590 + t579 * t591 + (t574 * t592 + t575 * t593 + t576 * t594 + t624));
+        let t626: f64 = t571 * t598 + t572 * t599 + t573 * t600
+            + (t565 * t604 + t566 * t605 + t567 * t606 + (t568 * t601 + t569 * t602 + t570 * t603));
+        let t627: f64 = t580 * t589 + t581 * t590 + t582 * t591
+            + (t577 * t592 + t578 * t593 + t579 * t594 + (t574 * t595 + t575 * t596 + t576 * t597 + t626));
+        let t628: f64 = t571 * t601 + t572 * t602 + t573 * t603
+            + (t565 * t607 + t566 * t608 + t567 * t609 + (t568 * t604 + t569 * t605 + t570 * t606));
+        let t629: f64 = t580 * t592 + t581 * t593 + t582 * t594
+            + (t577 * t595 + t578 * t596 + t579 * t597 + (t574 * t598 + t575 * t599 + t576 * t600 + t628));
+        let t630: f64 = t586 * t586 + t587 * t587 + t588 * t588
+            + 2.0 * (t583 * t589 + t584 * t590 + t585 * t591 + t629);
+        let t631: f64 = sqrt(t610);
+        let t632: f64 = if -t610 >= 0.0 { -1.0 } else { t610 - k[110] };
+        let t633: f64 = if t632 >= 0.0 { t631 } else { 1.0 };
+        let t634: f64 = 1.0 / t633;
+        let t635: f64 = 0.5 * t634;
+        let t636: f64 = 2.0 * (t565 * t568 + t566 * t569 + t567 * t570) * t635;
+        let t637: f64 = t568 * t568 + t569 * t569 + t570 * t570
+            + 2.0 * (t565 * t571 + t566 * t572 + t567 * t573) - t636 * t636;
+        let t638: f64 = t635 * t637;
+        let t639: f64 = t635 * (t611 - 2.0 * (t636 * t638));
+        let t640: f64 = t635
+            * (t571 * t571 + t572 * t572 + t573 * t573 + t612 - (t638 * t638 + 2.0 * (t636 * t639)));
+        let t641: f64 = t635 * (2.0 * t613 - 2.0 * (t636 * t640 + t638 * t639));
+        let t642: f64 = t574 * t574 + t575 * t575 + t576 * t576 + 2.0 * t614
+            - (t639 * t639 + 2.0 * (t636 * t641 + t638 * t640));
+        let t643: f64 = t635 * t642;
+        let t644: f64 = 2.0 * (t574 * t577 + t575 * t578 + t576 * t579 + t615)
+            - 2.0 * (t639 * t640 + (t636 * t643 + t638 * t641));
+        let t645: f64 = t635 * t644;
+        let t646: f64 = t635
+            * (t617 - (t640 * t640 + 2.0 * (t639 * t641 + (t636 * t645 + t638 * t643))));
+        let t647: f64 = t635
+            * (t619 - 2.0 * (t640 * t641 + (t639 * t643 + (t636 * t646 + t638 * t645))));
+        let t648: f64 = t580 * t580 + t581 * t581 + t582 * t582 + t621
+            - (t641 * t641 + 2.0 * (t640 * t643 + (t639 * t645 + (t636 * t647 + t638 * t646))));
+        let t649: f64 = t635 * t648;
+        let t650: f64 = 2.0 * t623
+            - 2.0 * (t641 * t643 + (t640 * t645 + (t639 * t646 + (t636 * t649 + t638 * t647))));
+        let t651: f64 = t635 * t650;
+        let t652: f64 = t643 * t643
+            + 2.0 * (t641 * t645 + (t640 * t646 + (t639 * t647 + (t636 * t651 + t638 * t649))));
+        let t653: f64 = t635 * (t583 * t583 + t584 * t584 + t585 * t585 + 2.0 * t625 - t652);
+        let t654: f64 = 2.0
+            * (t643 * t645 + (t641 * t646 + (t640 * t647 + (t639 * t649 + (t636 * t653 + t638 * t651)))));
+        let t655: f64 = t635 * (2.0 * (t583 * t586 + t584 * t587 + t585 * t588 + t627) - t654);
+        let t656: f64 = 2.0
+            * (t643 * t646 + (t641 * t647 + (t640 * t649 + (t639 * t651 + (t636 * t655 + t638 * t653)))));
+        let t657: f64 = t635 * (t630 - (t645 * t645 + t656));
+        let t658: f64 = t565 * t634;
+        let t659: f64 = t566 * t634;
+        let t660: f64 = t567 * t634;
+        let t661: f64 = t634 * (t568 - t636 * t658);
+        let t662: f64 = t634 * (t569 - t636 * t659);
+        let t663: f64 = t634 * (t570 - t636 * t660);
+        let t664: f64 = t634 * (t571 - t636 * t661 - t638 * t658);
+        let t665: f64 = t634 * (t572 - t636 * t662 - t638 * t659);
+        let t666: f64 = t634 * (t573 - t636 * t663 - t638 * t660);
+        let t667: f64 = t634 * (t574 - t636 * t664 - t638 * t661 - t639 * t658);
+        let t668: f64 = t634 * (t575 - t636 * t665 - t638 * t662 - t639 * t659);
+        let t669: f64 = t634 * (t576 - t636 * t666 - t638 * t663 - t639 * t660);
+        let t670: f64 = t634 * (t577 - t636 * t667 - t638 * t664 - t639 * t661 - t640 * t658);
+        let t671: f64 = t634 * (t578 - t636 * t668 - t638 * t665 - t639 * t662 - t640 * t659);
+        let t672: f64 = t634 * (t579 - t636 * t669 - t638 * t666 - t639 * t663 - t640 * t660);
+        let t673: f64 = t634
+            * (t580 - t636 * t670 - t638 * t667 - t639 * t664 - t640 * t661 - t641 * t658);
+        let t674: f64 = t634
+            * (t581 - t636 * t671 - t638 * t668 - t639 * t665 - t640 * t662 - t641 * t659);
+        let t675: f64 = t634
+            * (t582 - t636 * t672 - t638 * t669 - t639 * t666 - t640 * t663 - t641 * t660);
+        let t676: f64 = t634
+            * (t583 - t636 * t673 - t638 * t670 - t639 * t667 - t640 * t664 - t641 * t661 - t643 * t658);
+        let t677: f64 = t634
+            * (t584 - t636 * t674 - t638 * t671 - t639 * t668 - t640 * t665 - t641 * t662 - t643 * t659);
+        let t678: f64 = t634
+            * (t585 - t636 * t675 - t638 * t672 - t639 * t669 - t640 * t666 - t641 * t663 - t643 * t660);
+        let t679: f64 = t586 - t636 * t676 - t638 * t673 - t639 * t670 - t640 * t667 - t641 * t664
+            - t643 * t661 - t645 * t658;
+        let t680: f64 = t587 - t636 * t677 - t638 * t674 - t639 * t671 - t640 * t668 - t641 * t665
+            - t643 * t662 - t645 * t659;
+        let t681: f64 = t588 - t636 * t678 - t638 * t675 - t639 * t672 - t640 * t669 - t641 * t666
+            - t643 * t663 - t645 * t660;
+        let t682: f64 = t634 * t679;
+        let t683: f64 = t634 * t680;
+        let t684: f64 = t634 * t681;
+        let t685: f64 = t589 - t636 * t682 - t638 * t676 - t639 * t673 - t640 * t670 - t641 * t667
+            - t643 * t664 - t645 * t661;
+        let t686: f64 = t590 - t636 * t683 - t638 * t677 - t639 * t674 - t640 * t671 - t641 * t668
+            - t643 * t665 - t645 * t662;
+        let t687: f64 = t591 - t636 * t684 - t638 * t678 - t639 * t675 - t640 * t672 - t641 * t669
+            - t643 * t666 - t645 * t663;
+        let t688: f64 = t634 * (t685 - t646 * t658);
+        let t689: f64 = t634 * (t686 - t646 * t659);
+        let t690: f64 = t634 * (t687 - t646 * t660);
+        let t691: f64 = t592 - t636 * t688 - t638 * t682 - t639 * t676 - t640 * t673 - t641 * t670
+            - t643 * t667 - t645 * t664;
+        let t692: f64 = t593 - t636 * t689 - t638 * t683 - t639 * t677 - t640 * t674 - t641 * t671
+            - t643 * t668 - t645 * t665;
+        let t693: f64 = t594 - t636 * t690 - t638 * t684 - t639 * t678 - t640 * t675 - t641 * t672
+            - t643 * t669 - t645 * t666;
+        let t694: f64 = t634 * (t691 - t646 * t661 - t647 * t658);
+        let t695: f64 = t634 * (t692 - t646 * t662 - t647 * t659);
+        let t696: f64 = t634 * (t693 - t646 * t663 - t647 * t660);
+        let t697: f64 = t595 - t636 * t694 - t638 * t688 - t639 * t682 - t640 * t676 - t641 * t673
+            - t643 * t670 - t645 * t667;
+        let t698: f64 = t596 - t636 * t695 - t638 * t689 - t639 * t683 - t640 * t677 - t641 * t674
+            - t643 * t671 - t645 * t668;
+        let t699: f64 = t597 - t636 * t696 - t638 * t690 - t639 * t684 - t640 * t678 - t641 * t675
+            - t643 * t672 - t645 * t669;
+        let t700: f64 = t634 * (t697 - t646 * t664 - t647 * t661 - t649 * t658);
+        let t701: f64 = t634 * (t698 - t646 * t665 - t647 * t662 - t649 * t659);
+        let t702: f64 = t634 * (t699 - t646 * t666 - t647 * t663 - t649 * t660);
+        let t703: f64 = t598 - t636 * t700 - t638 * t694 - t639 * t688 - t640 * t682 - t641 * t676
+            - t643 * t673 - t645 * t670;
+        let t704: f64 = t599 - t636 * t701 - t638 * t695 - t639 * t689 - t640 * t683 - t641 * t677
+            - t643 * t674 - t645 * t671;
+        let t705: f64 = t600 - t636 * t702 - t638 * t696 - t639 * t690 - t640 * t684 - t641 * t678
+            - t643 * t675 - t645 * t672;
+        let t706: f64 = t634 * (t703 - t646 * t667 - t647 * t664 - t649 * t661 - t651 * t658);
+        let t707: f64 = t634 * (t704 - t646 * t668 - t647 * t665 - t649 * t662 - t651 * t659);
+        let t708: f64 = t634 * (t705 - t646 * t669 - t647 * t666 - t649 * t663 - t651 * t660);
+        let t709: f64 = t601 - t636 * t706 - t638 * t700 - t639 * t694 - t640 * t688 - t641 * t682
+            - t643 * t676 - t645 * t673;
+        let t710: f64 = t602 - t636 * t707 - t638 * t701 - t639 * t695 - t640 * t689 - t641 * t683
+            - t643 * t677 - t645 * t674;
+        let t711: f64 = t603 - t636 * t708 - t638 * t702 - t639 * t696 - t640 * t690 - t641 * t684
+            - t643 * t678 - t645 * t675;
+        let t712: f64 = t634
+            * (t709 - t646 * t670 - t647 * t667 - t649 * t664 - t651 * t661 - t653 * t658);
+        let t713: f64 = t634
+            * (t710 - t646 * t671 - t647 * t668 - t649 * t665 - t651 * t662 - t653 * t659);
+        let t714: f64 = t634
+            * (t711 - t646 * t672 - t647 * t669 - t649 * t666 - t651 * t663 - t653 * t660);
+        let t715: f64 = t604 - t636 * t712 - t638 * t706 - t639 * t700 - t640 * t694 - t641 * t688
+            - t643 * t682 - t645 * t676;
+        let t716: f64 = t605 - t636 * t713 - t638 * t707 - t639 * t701 - t640 * t695 - t641 * t689
+            - t643 * t683 - t645 * t677;
+        let t717: f64 = t606 - t636 * t714 - t638 * t708 - t639 * t702 - t640 * t696 - t641 * t690
+            - t643 * t684 - t645 * t678;
+        let t718: f64 = t634
+            * (t715 - t646 * t673 - t647 * t670 - t649 * t667 - t651 * t664 - t653 * t661 - t655 * t658);
+        let t719: f64 = t634
+            * (t716 - t646 * t674 - t647 * t671 - t649 * t668 - t651 * t665 - t653 * t662 - t655 * t659);
+        let t720: f64 = t634
+            * (t717 - t646 * t675 - t647 * t672 - t649 * t669 - t651 * t666 - t653 * t663 - t655 * t660);
+        let t721: f64 = t607 - t636 * t718 - t638 * t712 - t639 * t706 - t640 * t700 - t641 * t694
+            - t643 * t688 - t645 * t682;
+        let t722: f64 = t721 - t646 * t676 - t647 * t673 - t649 * t670 - t651 * t667 - t653 * t664
+            - t655 * t661 - t657 * t658;
+        let t723: f64 = t608 - t636 * t719 - t638 * t713 - t639 * t707 - t640 * t701 - t641 * t695
+            - t643 * t689 - t645 * t683;
+        let t724: f64 = t723 - t646 * t677 - t647 * t674 - t649 * t671 - t651 * t668 - t653 * t665
+            - t655 * t662 - t657 * t659;
+        let t725: f64 = t609 - t636 * t720 - t638 * t714 - t639 * t708 - t640 * t702 - t641 * t696
+            - t643 * t690 - t645 * t684;
+        let t726: f64 = t725 - t646 * t678 - t647 * t675 - t649 * t672 - t651 * t669 - t653 * t666
+            - t655 * t663 - t657 * t660;
+        let t727: f64 = t526 - k[15] * t664;
+        let t728: f64 = t527 - k[15] * t665;
+        let t729: f64 = t528 - k[15] * t666;
+        let t730: f64 = t529 - k[15] * t667;
+        let t731: f64 = t530 - k[15] * t668;
+        let t732: f64 = t531 - k[15] * t669;
+        let t733: f64 = t532 - k[15] * t670;
+        let t734: f64 = t533 - k[15] * t671;
+        let t735: f64 = t534 - k[15] * t672;
+        let t736: f64 = t535 - k[15] * t673;
+        let t737: f64 = t536 - k[15] * t674;
+        let t738: f64 = t537 - k[15] * t675;
+        let t739: f64 = t538 - k[15] * t676;
+        let t740: f64 = t539 - k[15] * t677;
+        let t741: f64 = t540 - k[15] * t678;
+        let t742: f64 = t541 - k[15] * t682;
+        let t743: f64 = t542 - k[15] * t683;
+        let t744: f64 = t543 - k[15] * t684;
+        let t745: f64 = t544 - k[15] * t688;
+        let t746: f64 = t545 - k[15] * t689;
+        let t747: f64 = t546 - k[15] * t690;
+        let t748: f64 = t547 - k[15] * t694;
+        let t749: f64 = t548 - k[15] * t695;
+        let t750: f64 = t549 - k[15] * t696;
+        let t751: f64 = t550 - k[15] * t700;
+        let t752: f64 = t551 - k[15] * t701;
+        let t753: f64 = t552 - k[15] * t702;
+        let t754: f64 = t553 - k[15] * t706;
+        let t755: f64 = t554 - k[15] * t707;
+        let t756: f64 = t555 - k[15] * t708;
+        let t757: f64 = t556 - k[15] * t712;
+        let t758: f64 = t557 - k[15] * t713;
+        let t759: f64 = t558 - k[15] * t714;
+        let t760: f64 = t565 + t727 * k[111];
+        let t761: f64 = t566 + t728 * k[111];
+        let t762: f64 = t567 + (t729 * k[111] + k[112]);
+        let t763: f64 = t568 + t730 * k[113];
+        let t764: f64 = t569 + t731 * k[113];
+        let t765: f64 = t570 + t732 * k[113];
+        let t766: f64 = t571 + t733 * k[114];
+        let t767: f64 = t572 + t734 * k[114];
+        let t768: f64 = t573 + t735 * k[114];
+        let t769: f64 = t574 + t736 * k[115];
+        let t770: f64 = t575 + t737 * k[115];
+        let t771: f64 = t576 + t738 * k[115];
+        let t772: f64 = t577 + t739 * k[116];
+        let t773: f64 = t578 + t740 * k[116];
+        let t774: f64 = t579 + t741 * k[116];
+        let t775: f64 = t580 + t742 * k[117];
+        let t776: f64 = t581 + t743 * k[117];
+        let t777: f64 = t582 + t744 * k[117];
+        let t778: f64 = t583 + t745 * k[118];
+        let t779: f64 = t584 + t746 * k[118];
+        let t780: f64 = t585 + t747 * k[118];
+        let t781: f64 = t586 + t748 * k[119];
+        let t782: f64 = t587 + t749 * k[119];
+        let t783: f64 = t588 + t750 * k[119];
+        let t784: f64 = t589 + t751 * k[120];
+        let t785: f64 = t590 + t752 * k[120];
+        let t786: f64 = t591 + t753 * k[120];
+        let t787: f64 = t592 + t754 * k[121];
+        let t788: f64 = t593 + t755 * k[121];
+        let t789: f64 = t594 + t756 * k[121];
+        let t790: f64 = t595 + t757 * k[122];
+        let t791: f64 = t596 + t758 * k[122];
+        let t792: f64 = t597 + t759 * k[122];
+        let t793: f64 = t598 + (t559 - k[15] * t718) * k[123];
+        let t794: f64 = t599 + (t560 - k[15] * t719) * k[123];
+        let t795: f64 = t600 + (t561 - k[15] * t720) * k[123];
+        let t796: f64 = t601 + (t562 - k[15] * (t634 * t722)) * k[124];
+        let t797: f64 = t602 + (t563 - k[15] * (t634 * t724)) * k[124];
+        let t798: f64 = t603 + (t564 - k[15] * (t634 * t726)) * k[124];
+        let t799: f64 = t760 * t760 + t761 * t761 + t762 * t762;
+        let t800: f64 = 2.0
+            * (t760 * t769 + t761 * t770 + t762 * t771 + (t763 * t766 + t764 * t767 + t765 * t768));
+        let t801: f64 = 2.0
+            * (t760 * t772 + t761 * t773 + t762 * t774 + (t763 * t769 + t764 * t770 + t765 * t771));
+        let t802: f64 = t766 * t769 + t767 * t770 + t768 * t771
+            + (t760 * t775 + t761 * t776 + t762 * t777 + (t763 * t772 + t764 * t773 + t765 * t774));
+        let t803: f64 = t766 * t772 + t767 * t773 + t768 * t774
+            + (t760 * t778 + t761 * t779 + t762 * t780 + (t763 * t775 + t764 * t776 + t765 * t777));
+        let t804: f64 = t766 * t775 + t767 * t776 + t768 * t777
+            + (t760 * t781 + t761 * t782 + t762 * t783 + (t763 * t778 + t764 * t779 + t765 * t780));
+        let t805: f64 = t766 * t778 + t767 * t779 + t768 * t780
+            + (t760 * t784 + t761 * t785 + t762 * t786 + (t763 * t781 + t764 * t782 + t765 * t783));
+        let t806: f64 = t772 * t772 + t773 * t773 + t774 * t774
+            + 2.0 * (t769 * t775 + t770 * t776 + t771 * t777 + t805);
+        let t807: f64 = t766 * t781 + t767 * t782 + t768 * t783
+            + (t760 * t787 + t761 * t788 + t762 * t789 + (t763 * t784 + t764 * t785 + t765 * t786));
+        let t808: f64 = 2.0
+            * (t772 * t775 + t773 * t776 + t774 * t777 + (t769 * t778 + t770 * t779 + t771 * t780 + t807));
+        let t809: f64 = t766 * t784 + t767 * t785 + t768 * t786
+            + (t760 * t790 + t761 * t791 + t762 * t792 + (t763 * t787 + t764 * t788 + t765 * t789));
+        let t810: f64 = 2.0
+            * (t772 * t778 + t773 * t779 + t774 * t780 + (t769 * t781 + t770 * t782 + t771 * t783 + t809));
+        let t811: f64 = t766 * t787 + t767 * t788 + t768 * t789
+            + (t760 * t793 + t761 * t794 + t762 * t795 + (t763 * t790 + t764 * t791 + t765 * t792));
+        let t812: f64 = t775 * t778 + t776 * t779 + t777 * t780
+            + (t772 * t781 + t773 * t782 + t774 * t783 + (t769 * t784 + t770 * t785 + t771 * t786 + t811));
+        let t813: f64 = t766 * t790 + t767 * t791 + t768 * t792
+            + (t760 * t796 + t761 * t797 + t762 * t798 + (t763 * t793 + t764 * t794 + t765 * t795));
+        let t814: f64 = t775 * t781 + t776 * t782 + t777 * t783
+            + (t772 * t784 + t773 * t785 + t774 * t786 + (t769 * t787 + t770 * t788 + t771 * t789 + t813));
+        let t815: f64 = sqrt(t799);
+        let t816: f64 = if -t799 >= 0.0 { -1.0 } else { t799 - k[125] };
+        let t817: f64 = if t816 >= 0.0 { t815 } else { 1.0 };
+        let t818: f64 = 1.0 / t817;
+        let t819: f64 = 0.5 * t818;
+        let t820: f64 = 2.0 * (t760 * t763 + t761 * t764 + t762 * t765) * t819;
+        let t821: f64 = t763 * t763 + t764 * t764 + t765 * t765
+            + 2.0 * (t760 * t766 + t761 * t767 + t762 * t768) - t820 * t820;
+        let t822: f64 = t819 * t821;
+        let t823: f64 = t819 * (t800 - 2.0 * (t820 * t822));
+        let t824: f64 = t819
+            * (t766 * t766 + t767 * t767 + t768 * t768 + t801 - (t822 * t822 + 2.0 * (t820 * t823)));
+        let t825: f64 = t819 * (2.0 * t802 - 2.0 * (t820 * t824 + t822 * t823));
+        let t826: f64 = t769 * t769 + t770 * t770 + t771 * t771 + 2.0 * t803
+            - (t823 * t823 + 2.0 * (t820 * t825 + t822 * t824));
+        let t827: f64 = t819 * t826;
+        let t828: f64 = 2.0 * (t769 * t772 + t770 * t773 + t771 * t774 + t804)
+            - 2.0 * (t823 * t824 + (t820 * t827 + t822 * t825));
+        let t829: f64 = t819 * t828;
+        let t830: f64 = t819
+            * (t806 - (t824 * t824 + 2.0 * (t823 * t825 + (t820 * t829 + t822 * t827))));
+        let t831: f64 = t819
+            * (t808 - 2.0 * (t824 * t825 + (t823 * t827 + (t820 * t830 + t822 * t829))));
+        let t832: f64 = t775 * t775 + t776 * t776 + t777 * t777 + t810
+            - (t825 * t825 + 2.0 * (t824 * t827 + (t823 * t829 + (t820 * t831 + t822 * t830))));
+        let t833: f64 = t819 * t832;
+        let t834: f64 = 2.0 * t812
+            - 2.0 * (t825 * t827 + (t824 * t829 + (t823 * t830 + (t820 * t833 + t822 * t831))));
+        let t835: f64 = t819 * t834;
+        let t836: f64 = t827 * t827
+            + 2.0 * (t825 * t829 + (t824 * t830 + (t823 * t831 + (t820 * t835 + t822 * t833))));
+        let t837: f64 = t819 * (t778 * t778 + t779 * t779 + t780 * t780 + 2.0 * t814 - t836);
+        let t838: f64 = t760 * t818;
+        let t839: f64 = t761 * t818;
+        let t840: f64 = t762 * t818;
+        let t841: f64 = t818 * (t763 - t820 * t838);
+        let t842: f64 = t818 * (t764 - t820 * t839);
+        let t843: f64 = t818 * (t765 - t820 * t840);
+        let t844: f64 = t818 * (t766 - t820 * t841 - t822 * t838);
+        let t845: f64 = t818 * (t767 - t820 * t842 - t822 * t839);
+        let t846: f64 = t818 * (t768 - t820 * t843 - t822 * t840);
+        let t847: f64 = t818 * (t769 - t820 * t844 - t822 * t841 - t823 * t838);
+        let t848: f64 = t818 * (t770 - t820 * t845 - t822 * t842 - t823 * t839);
+        let t849: f64 = t818 * (t771 - t820 * t846 - t822 * t843 - t823 * t840);
+        let t850: f64 = t818 * (t772 - t820 * t847 - t822 * t844 - t823 * t841 - t824 * t838);
+        let t851: f64 = t818 * (t773 - t820 * t848 - t822 * t845 - t823 * t842 - t824 * t839);
+        let t852: f64 = t818 * (t774 - t820 * t849 - t822 * t846 - t823 * t843 - t824 * t840);
+        let t853: f64 = t818
+            * (t775 - t820 * t850 - t822 * t847 - t823 * t844 - t824 * t841 - t825 * t838);
+        let t854: f64 = t818
+            * (t776 - t820 * t851 - t822 * t848 - t823 * t845 - t824 * t842 - t825 * t839);
+        let t855: f64 = t818
+            * (t777 - t820 * t852 - t822 * t849 - t823 * t846 - t824 * t843 - t825 * t840);
+        let t856: f64 = t818
+            * (t778 - t820 * t853 - t822 * t850 - t823 * t847 - t824 * t844 - t825 * t841 - t827 * t838);
+        let t857: f64 = t818
+            * (t779 - t820 * t854 - t822 * t851 - t823 * t848 - t824 * t845 - t825 * t842 - t827 * t839);
+        let t858: f64 = t818
+            * (t780 - t820 * t855 - t822 * t852 - t823 * t849 - t824 * t846 - t825 * t843 - t827 * t840);
+        let t859: f64 = t781 - t820 * t856 - t822 * t853 - t823 * t850 - t824 * t847 - t825 * t844
+            - t827 * t841 - t829 * t838;
+        let t860: f64 = t782 - t820 * t857 - t822 * t854 - t823 * t851 - t824 * t848 - t825 * t845
+            - t827 * t842 - t829 * t839;
+        let t861: f64 = t783 - t820 * t858 - t822 * t855 - t823 * t852 - t824 * t849 - t825 * t846
+            - t827 * t843 - t829 * t840;
+        let t862: f64 = t818 * t859;
+        let t863: f64 = t818 * t860;
+        let t864: f64 = t818 * t861;
+        let t865: f64 = t784 - t820 * t862 - t822 * t856 - t823 * t853 - t824 * t850 - t825 * t847
+            - t827 * t844 - t829 * t841;
+        let t866: f64 = t785 - t820 * t863 - t822 * t857 - t823 * t854 - t824 * t851 - t825 * t848
+            - t827 * t845 - t829 * t842;
+        let t867: f64 = t786 - t820 * t864 - t822 * t858 - t823 * t855 - t824 * t852 - t825 * t849
+            - t827 * t846 - t829 * t843;
+        let t868: f64 = t818 * (t865 - t830 * t838);
+        let t869: f64 = t818 * (t866 - t830 * t839);
+        let t870: f64 = t818 * (t867 - t830 * t840);
+        let t871: f64 = t787 - t820 * t868 - t822 * t862 - t823 * t856 - t824 * t853 - t825 * t850
+            - t827 * t847 - t829 * t844;
+        let t872: f64 = t788 - t820 * t869 - t822 * t863 - t823 * t857 - t824 * t854 - t825 * t851
+            - t827 * t848 - t829 * t845;
+        let t873: f64 = t789 - t820 * t870 - t822 * t864 - t823 * t858 - t824 * t855 - t825 * t852
+            - t827 * t849 - t829 * t846;
+        let t874: f64 = t818 * (t871 - t830 * t841 - t831 * t838);
+        let t875: f64 = t818 * (t872 - t830 * t842 - t831 * t839);
+        let t876: f64 = t818 * (t873 - t830 * t843 - t831 * t840);
+        let t877: f64 = t790 - t820 * t874 - t822 * t868 - t823 * t862 - t824 * t856 - t825 * t853
+            - t827 * t850 - t829 * t847;
+        let t878: f64 = t791 - t820 * t875 - t822 * t869 - t823 * t863 - t824 * t857 - t825 * t854
+            - t827 * t851 - t829 * t848;
+        let t879: f64 = t792 - t820 * t876 - t822 * t870 - t823 * t864 - t824 * t858 - t825 * t855
+            - t827 * t852 - t829 * t849;
+        let t880: f64 = t818 * (t877 - t830 * t844 - t831 * t841 - t833 * t838);
+        let t881: f64 = t818 * (t878 - t830 * t845 - t831 * t842 - t833 * t839);
+        let t882: f64 = t818 * (t879 - t830 * t846 - t831 * t843 - t833 * t840);
+        let t883: f64 = t793 - t820 * t880 - t822 * t874 - t823 * t868 - t824 * t862 - t825 * t856
+            - t827 * t853 - t829 * t850;
+        let t884: f64 = t794 - t820 * t881 - t822 * t875 - t823 * t869 - t824 * t863 - t825 * t857
+            - t827 * t854 - t829 * t851;
+        let t885: f64 = t795 - t820 * t882 - t822 * t876 - t823 * t870 - t824 * t864 - t825 * t858
+            - t827 * t855 - t829 * t852;
+        let t886: f64 = t818 * (t883 - t830 * t847 - t831 * t844 - t833 * t841 - t835 * t838);
+        let t887: f64 = t818 * (t884 - t830 * t848 - t831 * t845 - t833 * t842 - t835 * t839);
+        let t888: f64 = t818 * (t885 - t830 * t849 - t831 * t846 - t833 * t843 - t835 * t840);
+        let t889: f64 = t796 - t820 * t886 - t822 * t880 - t823 * t874 - t824 * t868 - t825 * t862
+            - t827 * t856 - t829 * t853;
+        let t890: f64 = t797 - t820 * t887 - t822 * t881 - t823 * t875 - t824 * t869 - t825 * t863
+            - t827 * t857 - t829 * t854;
+        let t891: f64 = t798 - t820 * t888 - t822 * t882 - t823 * t876 - t824 * t870 - t825 * t864
+            - t827 * t858 - t829 * t855;
+        let t892: f64 = k[14]
+            * (t818 * (t889 - t830 * t850 - t831 * t847 - t833 * t844 - t835 * t841 - t837 * t838));
+        let t893: f64 = k[14]
+            * (t818 * (t890 - t830 * t851 - t831 * t848 - t833 * t845 - t835 * t842 - t837 * t839));
+        let t894: f64 = k[14]
+            * (t818 * (t891 - t830 * t852 - t831 * t849 - t833 * t846 - t835 * t843 - t837 * t840));
+        let t895: f64 = t727 - k[14] * t844;
+        let t896: f64 = t728 - k[14] * t845;
+        let t897: f64 = t729 - k[14] * t846;
+        let t898: f64 = t730 - k[14] * t847;
+        let t899: f64 = t731 - k[14] * t848;
+        let t900: f64 = t732 - k[14] * t849;
+        let t901: f64 = t733 - k[14] * t850;
+        let t902: f64 = t734 - k[14] * t851;
+        let t903: f64 = t735 - k[14] * t852;
+        let t904: f64 = t736 - k[14] * t853;
+        let t905: f64 = t737 - k[14] * t854;
+        let t906: f64 = t738 - k[14] * t855;
+        let t907: f64 = t739 - k[14] * t856;
+        let t908: f64 = t740 - k[14] * t857;
+        let t909: f64 = t741 - k[14] * t858;
+        let t910: f64 = t742 - k[14] * t862;
+        let t911: f64 = t743 - k[14] * t863;
+        let t912: f64 = t744 - k[14] * t864;
+        let t913: f64 = t745 - k[14] * t868;
+        let t914: f64 = t746 - k[14] * t869;
+        let t915: f64 = t747 - k[14] * t870;
+        let t916: f64 = t748 - k[14] * t874;
+        let t917: f64 = t749 - k[14] * t875;
+        let t918: f64 = t750 - k[14] * t876;
+        let t919: f64 = t751 - k[14] * t880;
+        let t920: f64 = t752 - k[14] * t881;
+        let t921: f64 = t753 - k[14] * t882;
+        let t922: f64 = t760 + t895 * k[126];
+        let t923: f64 = t761 + t896 * k[126];
+        let t924: f64 = t762 + (t897 * k[126] + k[127]);
+        let t925: f64 = t763 + t898 * k[128];
+        let t926: f64 = t764 + t899 * k[128];
+        let t927: f64 = t765 + t900 * k[128];
+        let t928: f64 = t766 + t901 * k[129];
+        let t929: f64 = t767 + t902 * k[129];
+        let t930: f64 = t768 + t903 * k[129];
+        let t931: f64 = t769 + t904 * k[130];
+        let t932: f64 = t770 + t905 * k[130];
+        let t933: f64 = t771 + t906 * k[130];
+        let t934: f64 = t772 + t907 * k[131];
+        let t935: f64 = t773 + t908 * k[131];
+        let t936: f64 = t774 + t909 * k[131];
+        let t937: f64 = t775 + t910 * k[132];
+        let t938: f64 = t776 + t911 * k[132];
+        let t939: f64 = t777 + t912 * k[132];
+        let t940: f64 = t778 + t913 * k[133];
+        let t941: f64 = t779 + t914 * k[133];
+        let t942: f64 = t780 + t915 * k[133];
+        let t943: f64 = t781 + t916 * k[134];
+        let t944: f64 = t782 + t917 * k[134];
+        let t945: f64 = t783 + t918 * k[134];
+        let t946: f64 = t784 + t919 * k[135];
+        let t947: f64 = t785 + t920 * k[135];
+        let t948: f64 = t786 + t921 * k[135];
+        let t949: f64 = t787 + (t754 - k[14] * t886) * k[136];
+        let t950: f64 = t788 + (t755 - k[14] * t887) * k[136];
+        let t951: f64 = t789 + (t756 - k[14] * t888) * k[136];
+        let t952: f64 = t790 + (t757 - t892) * k[137];
+        let t953: f64 = t791 + (t758 - t893) * k[137];
+        let t954: f64 = t792 + (t759 - t894) * k[137];
+        let t955: f64 = t922 * t922 + t923 * t923 + t924 * t924;
+        let t956: f64 = 2.0
+            * (t922 * t931 + t923 * t932 + t924 * t933 + (t925 * t928 + t926 * t929 + t927 * t930));
+        let t957: f64 = 2.0
+            * (t922 * t934 + t923 * t935 + t924 * t936 + (t925 * t931 + t926 * t932 + t927 * t933));
+        let t958: f64 = t928 * t931 + t929 * t932 + t930 * t933
+            + (t922 * t937 + t923 * t938 + t924 * t939 + (t925 * t934 + t926 * t935 + t927 * t936));
+        let t959: f64 = t928 * t934 + t929 * t935 + t930 * t936
+            + (t922 * t940 + t923 * t941 + t924 * t942 + (t925 * t937 + t926 * t938 + t927 * t939));
+        let t960: f64 = t928 * t937 + t929 * t938 + t930 * t939
+            + (t922 * t943 + t923 * t944 + t924 * t945 + (t925 * t940 + t926 * t941 + t927 * t942));
+        let t961: f64 = t928 * t940 + t929 * t941 + t930 * t942
+            + (t922 * t946 + t923 * t947 + t924 * t948 + (t925 * t943 + t926 * t944 + t927 * t945));
+        let t962: f64 = t934 * t934 + t935 * t935 + t936 * t936
+            + 2.0 * (t931 * t937 + t932 * t938 + t933 * t939 + t961);
+        let t963: f64 = t928 * t943 + t929 * t944 + t930 * t945
+            + (t922 * t949 + t923 * t950 + t924 * t951 + (t925 * t946 + t926 * t947 + t927 * t948));
+        let t964: f64 = 2.0
+            * (t934 * t937 + t935 * t938 + t936 * t939 + (t931 * t940 + t932 * t941 + t933 * t942 + t963));
+        let t965: f64 = t928 * t946 + t929 * t947 + t930 * t948
+            + (t922 * t952 + t923 * t953 + t924 * t954 + (t925 * t949 + t926 * t950 + t927 * t951));
+        let t966: f64 = 2.0
+            * (t934 * t940 + t935 * t941 + t936 * t942 + (t931 * t943 + t932 * t944 + t933 * t945 + t965));
+        let t967: f64 = sqrt(t955);
+        let t968: f64 = if -t955 >= 0.0 { -1.0 } else { t955 - k[138] };
+        let t969: f64 = if t968 >= 0.0 { t967 } else { 1.0 };
+        let t970: f64 = 1.0 / t969;
+        let t971: f64 = 0.5 * t970;
+        let t972: f64 = 2.0 * (t922 * t925 + t923 * t926 + t924 * t927) * t971;
+        let t973: f64 = t925 * t925 + t926 * t926 + t927 * t927
+            + 2.0 * (t922 * t928 + t923 * t929 + t924 * t930) - t972 * t972;
+        let t974: f64 = t971 * t973;
+        let t975: f64 = t971 * (t956 - 2.0 * (t972 * t974));
+        let t976: f64 = t971
+            * (t928 * t928 + t929 * t929 + t930 * t930 + t957 - (t974 * t974 + 2.0 * (t972 * t975)));
+        let t977: f64 = t971 * (2.0 * t958 - 2.0 * (t972 * t976 + t974 * t975));
+        let t978: f64 = t931 * t931 + t932 * t932 + t933 * t933 + 2.0 * t959
+            - (t975 * t975 + 2.0 * (t972 * t977 + t974 * t976));
+        let t979: f64 = t971 * t978;
+        let t980: f64 = 2.0 * (t931 * t934 + t932 * t935 + t933 * t936 + t960)
+            - 2.0 * (t975 * t976 + (t972 * t979 + t974 * t977));
+        let t981: f64 = t971 * t980;
+        let t982: f64 = t971
+            * (t962 - (t976 * t976 + 2.0 * (t975 * t977 + (t972 * t981 + t974 * t979))));
+        let t983: f64 = t971
+            * (t964 - 2.0 * (t976 * t977 + (t975 * t979 + (t972 * t982 + t974 * t981))));
+        let t984: f64 = t937 * t937 + t938 * t938 + t939 * t939 + t966
+            - (t977 * t977 + 2.0 * (t976 * t979 + (t975 * t981 + (t972 * t983 + t974 * t982))));
+        let t985: f64 = t971 * t984;
+        let t986: f64 = t922 * t970;
+        let t987: f64 = t923 * t970;
+        let t988: f64 = t924 * t970;
+        let t989: f64 = t970 * (t925 - t972 * t986);
+        let t990: f64 = t970 * (t926 - t972 * t987);
+        let t991: f64 = t970 * (t927 - t972 * t988);
+        let t992: f64 = t970 * (t928 - t972 * t989 - t974 * t986);
+        let t993: f64 = t970 * (t929 - t972 * t990 - t974 * t987);
+        let t994: f64 = t970 * (t930 - t972 * t991 - t974 * t988);
+        let t995: f64 = t970 * (t931 - t972 * t992 - t974 * t989 - t975 * t986);
+        let t996: f64 = t970 * (t932 - t972 * t993 - t974 * t990 - t975 * t987);
+        let t997: f64 = t970 * (t933 - t972 * t994 - t974 * t991 - t975 * t988);
+        let t998: f64 = t970 * (t934 - t972 * t995 - t974 * t992 - t975 * t989 - t976 * t986);
+        let t999: f64 = t970 * (t935 - t972 * t996 - t974 * t993 - t975 * t990 - t976 * t987);
+        let t1000: f64 = t970 * (t936 - t972 * t997 - t974 * t994 - t975 * t991 - t976 * t988);
+        let t1001: f64 = t970
+            * (t937 - t972 * t998 - t974 * t995 - t975 * t992 - t976 * t989 - t977 * t986);
+        let t1002: f64 = t970
+            * (t938 - t972 * t999 - t974 * t996 - t975 * t993 - t976 * t990 - t977 * t987);
+        let t1003: f64 = t970
+            * (t939 - t972 * t1000 - t974 * t997 - t975 * t994 - t976 * t991 - t977 * t988);
+        let t1004: f64 = t970
+            * (t940 - t972 * t1001 - t974 * t998 - t975 * t995 - t976 * t992 - t977 * t989 - t979 * t986);
+        let t1005: f64 = t970
+            * (t941 - t972 * t1002 - t974 * t999 - t975 * t996 - t976 * t993 - t977 * t990 - t979 * t987);
+        let t1006: f64 = t970
+            * (t942 - t972 * t1003 - t974 * t1000 - t975 * t997 - t976 * t994 - t977 * t991 - t979 * t988);
+        let t1007: f64 = t943 - t972 * t1004 - t974 * t1001 - t975 * t998 - t976 * t995
+            - t977 * t992 - t979 * t989 - t981 * t986;
+        let t1008: f64 = t944 - t972 * t1005 - t974 * t1002 - t975 * t999 - t976 * t996
+            - t977 * t993 - t979 * t990 - t981 * t987;
+        let t1009: f64 = t945 - t972 * t1006 - t974 * t1003 - t975 * t1000 - t976 * t997
+            - t977 * t994 - t979 * t991;
+        let t1010: f64 = t970 * t1007;
+        let t1011: f64 = t970 * t1008;
+        let t1012: f64 = t970 * (t1009 - t981 * t988);
+        let t1013: f64 = t946 - t972 * t1010 - t974 * t1004 - t975 * t1001 - t976 * t998
+            - t977 * t995 - t979 * t992;
+        let t1014: f64 = t947 - t972 * t1011 - t974 * t1005 - t975 * t1002 - t976 * t999
+            - t977 * t996 - t979 * t993;
+        let t1015: f64 = t948 - t972 * t1012 - t974 * t1006 - t975 * t1003 - t976 * t1000
+            - t977 * t997 - t979 * t994;
+        let t1016: f64 = t970 * (t1013 - t981 * t989 - t982 * t986);
+        let t1017: f64 = t970 * (t1014 - t981 * t990 - t982 * t987);
+        let t1018: f64 = t970 * (t1015 - t981 * t991 - t982 * t988);
+        let t1019: f64 = t949 - t972 * t1016 - t974 * t1010 - t975 * t1004 - t976 * t1001
+            - t977 * t998 - t979 * t995;
+        let t1020: f64 = t950 - t972 * t1017 - t974 * t1011 - t975 * t1005 - t976 * t1002
+            - t977 * t999 - t979 * t996;
+        let t1021: f64 = t951 - t972 * t1018 - t974 * t1012 - t975 * t1006 - t976 * t1003
+            - t977 * t1000 - t979 * t997;
+        let t1022: f64 = t970 * (t1019 - t981 * t992 - t982 * t989 - t983 * t986);
+        let t1023: f64 = t970 * (t1020 - t981 * t993 - t982 * t990 - t983 * t987);
+        let t1024: f64 = t970 * (t1021 - t981 * t994 - t982 * t991 - t983 * t988);
+        let t1025: f64 = t952 - t972 * t1022 - t974 * t1016 - t975 * t1010 - t976 * t1004
+            - t977 * t1001 - t979 * t998;
+        let t1026: f64 = t953 - t972 * t1023 - t974 * t1017 - t975 * t1011 - t976 * t1005
+            - t977 * t1002 - t979 * t999;
+        let t1027: f64 = t954 - t972 * t1024 - t974 * t1018 - t975 * t1012 - t976 * t1006
+            - t977 * t1003 - t979 * t1000;
+        let t1028: f64 = jets.payload[0][0] - k[17] * t177 - k[16] * t439 - k[15] * t658
+            - k[14] * t838 - k[13] * t986;
+        let t1029: f64 = jets.payload[0][1] - k[17] * t178 - k[16] * t440 - k[15] * t659
+            - k[14] * t839 - k[13] * t987;
+        let t1030: f64 = jets.payload[0][2] - k[17] * t179 - k[16] * t441 - k[15] * t660
+            - k[14] * t840 - k[13] * t988;
+        let t1031: f64 = jets.payload[1][0] - k[17] * t180 - k[16] * t442 - k[15] * t661
+            - k[14] * t841 - k[13] * t989;
+        let t1032: f64 = jets.payload[1][1] - k[17] * t181 - k[16] * t443 - k[15] * t662
+            - k[14] * t842 - k[13] * t990;
+        let t1033: f64 = jets.payload[1][2] - k[17] * t182 - k[16] * t444 - k[15] * t663
+            - k[14] * t843 - k[13] * t991;
+        let t1034: f64 = t895 - k[13] * t992;
+        let t1035: f64 = t896 - k[13] * t993;
+        let t1036: f64 = t897 - k[13] * t994;
+        let t1037: f64 = t898 - k[13] * t995;
+        let t1038: f64 = t899 - k[13] * t996;
+        let t1039: f64 = t900 - k[13] * t997;
+        let t1040: f64 = t901 - k[13] * t998;
+        let t1041: f64 = t902 - k[13] * t999;
+        let t1042: f64 = t903 - k[13] * t1000;
+        let t1043: f64 = t904 - k[13] * t1001;
+        let t1044: f64 = t905 - k[13] * t1002;
+        let t1045: f64 = t906 - k[13] * t1003;
+        let t1046: f64 = t907 - k[13] * t1004;
+        let t1047: f64 = t908 - k[13] * t1005;
+        let t1048: f64 = t909 - k[13] * t1006;
+        let t1049: f64 = t910 - k[13] * t1010;
+        let t1050: f64 = t911 - k[13] * t1011;
+        let t1051: f64 = t912 - k[13] * t1012;
+        let t1052: f64 = t913 - k[13] * t1016;
+        let t1053: f64 = t914 - k[13] * t1017;
+        let t1054: f64 = t915 - k[13] * t1018;
+        let t1055: f64 = (t919 - k[13] * (t970 * (t1025 - t981 * t995 - t982 * t992 - t983 * t989 - t985 * t986)))
+            * k[148];
+        let t1056: f64 = (t920 - k[13] * (t970 * (t1026 - t981 * t996 - t982 * t993 - t983 * t990 - t985 * t987)))
+            * k[148];
+        let t1057: f64 = (t921 - k[13] * (t970 * (t1027 - t981 * t997 - t982 * t994 - t983 * t991 - t985 * t988)))
+            * k[148];
+        let t1058: f64 = t922 + t1034 * k[139];
+        let t1059: f64 = t923 + t1035 * k[139];
+        let t1060: f64 = t924 + (t1036 * k[139] + k[140]);
+        let t1061: f64 = t925 + t1037 * k[141];
+        let t1062: f64 = t926 + t1038 * k[141];
+        let t1063: f64 = t927 + t1039 * k[141];
+        let t1064: f64 = t928 + t1040 * k[142];
+        let t1065: f64 = t929 + t1041 * k[142];
+        let t1066: f64 = t930 + t1042 * k[142];
+        let t1067: f64 = t931 + t1043 * k[143];
+        let t1068: f64 = t932 + t1044 * k[143];
+        let t1069: f64 = t933 + t1045 * k[143];
+        let t1070: f64 = t934 + t1046 * k[144];
+        let t1071: f64 = t935 + t1047 * k[144];
+        let t1072: f64 = t936 + t1048 * k[144];
+        let t1073: f64 = t937 + t1049 * k[145];
+        let t1074: f64 = t938 + t1050 * k[145];
+        let t1075: f64 = t939 + t1051 * k[145];
+        let t1076: f64 = t940 + t1052 * k[146];
+        let t1077: f64 = t941 + t1053 * k[146];
+        let t1078: f64 = t942 + t1054 * k[146];
+        let t1079: f64 = t943 + (t916 - k[13] * t1022) * k[147];
+        let t1080: f64 = t944 + (t917 - k[13] * t1023) * k[147];
+        let t1081: f64 = t945 + (t918 - k[13] * t1024) * k[147];
+        let t1082: f64 = t946 + t1055;
+        let t1083: f64 = t947 + t1056;
+        let t1084: f64 = t948 + t1057;
+        let t1085: f64 = t1058 * t1058 + t1059 * t1059 + t1060 * t1060;
+        let t1086: f64 = t1061 * t1061 + t1062 * t1062 + t1063 * t1063
+            + 2.0 * (t1058 * t1064 + t1059 * t1065 + t1060 * t1066);
+        let t1087: f64 = t1058 * t1067 + t1059 * t1068 + t1060 * t1069
+            + (t1061 * t1064 + t1062 * t1065 + t1063 * t1066);
+        let t1088: f64 = t1058 * t1070 + t1059 * t1071 + t1060 * t1072
+            + (t1061 * t1067 + t1062 * t1068 + t1063 * t1069);
+        let t1089: f64 = t1058 * t1073 + t1059 * t1074 + t1060 * t1075
+            + (t1061 * t1070 + t1062 * t1071 + t1063 * t1072);
+        let t1090: f64 = t1058 * t1076 + t1059 * t1077 + t1060 * t1078
+            + (t1061 * t1073 + t1062 * t1074 + t1063 * t1075);
+        let t1091: f64 = t1067 * t1067 + t1068 * t1068 + t1069 * t1069
+            + 2.0 * (t1064 * t1070 + t1065 * t1071 + t1066 * t1072 + t1090);
+        let t1092: f64 = t1058 * t1079 + t1059 * t1080 + t1060 * t1081
+            + (t1061 * t1076 + t1062 * t1077 + t1063 * t1078);
+        let t1093: f64 = t1067 * t1070 + t1068 * t1071 + t1069 * t1072
+            + (t1064 * t1073 + t1065 * t1074 + t1066 * t1075 + t1092);
+        let t1094: f64 = t1058 * t1082 + t1059 * t1083 + t1060 * t1084
+            + (t1061 * t1079 + t1062 * t1080 + t1063 * t1081);
+        let t1095: f64 = t1067 * t1073 + t1068 * t1074 + t1069 * t1075
+            + (t1064 * t1076 + t1065 * t1077 + t1066 * t1078 + t1094);
+        let t1096: f64 = sqrt(t1085);
+        let t1097: f64 = if -t1085 >= 0.0 { -1.0 } else { t1085 - k[149] };
+        let t1098: f64 = if t1097 >= 0.0 { t1096 } else { 1.0 };
+        let t1099: f64 = 1.0 / t1098;
+        let t1100: f64 = 0.5 * t1099;
+        let t1101: f64 = 2.0 * (t1058 * t1061 + t1059 * t1062 + t1060 * t1063) * t1100;
+        let t1102: f64 = t1100 * (t1086 - t1101 * t1101);
+        let t1103: f64 = t1100 * (2.0 * t1087 - 2.0 * (t1101 * t1102));
+        let t1104: f64 = t1064 * t1064 + t1065 * t1065 + t1066 * t1066 + 2.0 * t1088
+            - (t1102 * t1102 + 2.0 * (t1101 * t1103));
+        let t1105: f64 = t1100 * t1104;
+        let t1106: f64 = 2.0 * (t1064 * t1067 + t1065 * t1068 + t1066 * t1069 + t1089)
+            - 2.0 * (t1101 * t1105 + t1102 * t1103);
+        let t1107: f64 = t1100 * t1106;
+        let t1108: f64 = t1100 * (t1091 - (t1103 * t1103 + 2.0 * (t1101 * t1107 + t1102 * t1105)));
+        let t1109: f64 = t1100
+            * (2.0 * t1093 - 2.0 * (t1103 * t1105 + (t1101 * t1108 + t1102 * t1107)));
+        let t1110: f64 = t1070 * t1070 + t1071 * t1071 + t1072 * t1072 + 2.0 * t1095
+            - (t1105 * t1105 + 2.0 * (t1103 * t1107 + (t1101 * t1109 + t1102 * t1108)));
+        let t1111: f64 = t1100 * t1110;
+        let t1112: f64 = t1058 * t1099;
+        let t1113: f64 = t1059 * t1099;
+        let t1114: f64 = t1060 * t1099;
+        let t1115: f64 = t1099 * (t1061 - t1101 * t1112);
+        let t1116: f64 = t1099 * (t1062 - t1101 * t1113);
+        let t1117: f64 = t1099 * (t1063 - t1101 * t1114);
+        let t1118: f64 = t1099 * (t1064 - t1101 * t1115 - t1102 * t1112);
+        let t1119: f64 = t1099 * (t1065 - t1101 * t1116 - t1102 * t1113);
+        let t1120: f64 = t1099 * (t1066 - t1101 * t1117 - t1102 * t1114);
+        let t1121: f64 = t1099 * (t1067 - t1101 * t1118 - t1102 * t1115 - t1103 * t1112);
+        let t1122: f64 = t1099 * (t1068 - t1101 * t1119 - t1102 * t1116 - t1103 * t1113);
+        let t1123: f64 = t1099 * (t1069 - t1101 * t1120 - t1102 * t1117 - t1103 * t1114);
+        let t1124: f64 = t1099
+            * (t1070 - t1101 * t1121 - t1102 * t1118 - t1103 * t1115 - t1105 * t1112);
+        let t1125: f64 = t1099
+            * (t1071 - t1101 * t1122 - t1102 * t1119 - t1103 * t1116 - t1105 * t1113);
+        let t1126: f64 = t1099
+            * (t1072 - t1101 * t1123 - t1102 * t1120 - t1103 * t1117 - t1105 * t1114);
+        let t1127: f64 = t1099
+            * (t1073 - t1101 * t1124 - t1102 * t1121 - t1103 * t1118 - t1105 * t1115 - t1107 * t1112);
+        let t1128: f64 = t1099
+            * (t1074 - t1101 * t1125 - t1102 * t1122 - t1103 * t1119 - t1105 * t1116 - t1107 * t1113);
+        let t1129: f64 = t1099
+            * (t1075 - t1101 * t1126 - t1102 * t1123 - t1103 * t1120 - t1105 * t1117 - t1107 * t1114);
+        let t1130: f64 = t1076 - t1101 * t1127 - t1102 * t1124 - t1103 * t1121 - t1105 * t1118
+            - t1107 * t1115 - t1108 * t1112;
+        let t1131: f64 = t1077 - t1101 * t1128 - t1102 * t1125 - t1103 * t1122 - t1105 * t1119
+            - t1107 * t1116 - t1108 * t1113;
+        let t1132: f64 = t1078 - t1101 * t1129 - t1102 * t1126 - t1103 * t1123 - t1105 * t1120
+            - t1107 * t1117 - t1108 * t1114;
+        let t1133: f64 = t1099 * t1130;
+        let t1134: f64 = t1099 * t1131;
+        let t1135: f64 = t1099 * t1132;
+        let t1136: f64 = t1079 - t1101 * t1133 - t1102 * t1127 - t1103 * t1124 - t1105 * t1121
+            - t1107 * t1118 - t1108 * t1115;
+        let t1137: f64 = t1080 - t1101 * t1134 - t1102 * t1128 - t1103 * t1125 - t1105 * t1122
+            - t1107 * t1119 - t1108 * t1116;
+        let t1138: f64 = t1081 - t1101 * t1135 - t1102 * t1129 - t1103 * t1126 - t1105 * t1123
+            - t1107 * t1120 - t1108 * t1117;
+        let t1139: f64 = t1099 * (t1136 - t1109 * t1112);
+        let t1140: f64 = t1099 * (t1137 - t1109 * t1113);
+        let t1141: f64 = t1099 * (t1138 - t1109 * t1114);
+        let t1142: f64 = t1082 - t1101 * t1139 - t1102 * t1133 - t1103 * t1127 - t1105 * t1124
+            - t1107 * t1121 - t1108 * t1118;
+        let t1143: f64 = t1083 - t1101 * t1140 - t1102 * t1134 - t1103 * t1128 - t1105 * t1125
+            - t1107 * t1122 - t1108 * t1119;
+        let t1144: f64 = t1084 - t1101 * t1141 - t1102 * t1135 - t1103 * t1129 - t1105 * t1126
+            - t1107 * t1123 - t1108 * t1120;
+        let t1145: f64 = t1034 - k[12] * t1118;
+        let t1146: f64 = t1035 - k[12] * t1119;
+        let t1147: f64 = t1036 - k[12] * t1120;
+        let t1148: f64 = t1037 - k[12] * t1121;
+        let t1149: f64 = t1038 - k[12] * t1122;
+        let t1150: f64 = t1039 - k[12] * t1123;
+        let t1151: f64 = t1040 - k[12] * t1124;
+        let t1152: f64 = t1041 - k[12] * t1125;
+        let t1153: f64 = t1042 - k[12] * t1126;
+        let t1154: f64 = t1043 - k[12] * t1127;
+        let t1155: f64 = t1044 - k[12] * t1128;
+        let t1156: f64 = t1045 - k[12] * t1129;
+        let t1157: f64 = t1046 - k[12] * t1133;
+        let t1158: f64 = t1047 - k[12] * t1134;
+        let t1159: f64 = t1048 - k[12] * t1135;
+        let t1160: f64 = t1058 + t1145 * k[150];
+        let t1161: f64 = t1059 + t1146 * k[150];
+        let t1162: f64 = t1060 + (t1147 * k[150] + k[151]);
+        let t1163: f64 = t1061 + t1148 * k[152];
+        let t1164: f64 = t1062 + t1149 * k[152];
+        let t1165: f64 = t1063 + t1150 * k[152];
+        let t1166: f64 = t1064 + t1151 * k[153];
+        let t1167: f64 = t1065 + t1152 * k[153];
+        let t1168: f64 = t1066 + t1153 * k[153];
+        let t1169: f64 = t1067 + t1154 * k[154];
+        let t1170: f64 = t1068 + t1155 * k[154];
+        let t1171: f64 = t1069 + t1156 * k[154];
+        let t1172: f64 = t1070 + t1157 * k[155];
+        let t1173: f64 = t1071 + t1158 * k[155];
+        let t1174: f64 = t1072 + t1159 * k[155];
+        let t1175: f64 = t1073 + (t1049 - k[12] * t1139) * k[156];
+        let t1176: f64 = t1074 + (t1050 - k[12] * t1140) * k[156];
+        let t1177: f64 = t1075 + (t1051 - k[12] * t1141) * k[156];
+        let t1178: f64 = t1076
+            + (t1052 - k[12] * (t1099 * (t1142 - t1109 * t1115 - t1111 * t1112))) * k[157];
+        let t1179: f64 = t1077
+            + (t1053 - k[12] * (t1099 * (t1143 - t1109 * t1116 - t1111 * t1113))) * k[157];
+        let t1180: f64 = t1078
+            + (t1054 - k[12] * (t1099 * (t1144 - t1109 * t1117 - t1111 * t1114))) * k[157];
+        let t1181: f64 = t1160 * t1160 + t1161 * t1161 + t1162 * t1162;
+        let t1182: f64 = t1163 * t1163 + t1164 * t1164 + t1165 * t1165
+            + 2.0 * (t1160 * t1166 + t1161 * t1167 + t1162 * t1168);
+        let t1183: f64 = t1160 * t1169 + t1161 * t1170 + t1162 * t1171
+            + (t1163 * t1166 + t1164 * t1167 + t1165 * t1168);
+        let t1184: f64 = t1160 * t1172 + t1161 * t1173 + t1162 * t1174
+            + (t1163 * t1169 + t1164 * t1170 + t1165 * t1171);
+        let t1185: f64 = t1160 * t1175 + t1161 * t1176 + t1162 * t1177
+            + (t1163 * t1172 + t1164 * t1173 + t1165 * t1174);
+        let t1186: f64 = t1160 * t1178 + t1161 * t1179 + t1162 * t1180
+            + (t1163 * t1175 + t1164 * t1176 + t1165 * t1177);
+        let t1187: f64 = t1169 * t1169 + t1170 * t1170 + t1171 * t1171
+            + 2.0 * (t1166 * t1172 + t1167 * t1173 + t1168 * t1174 + t1186);
+        let t1188: f64 = sqrt(t1181);
+        let t1189: f64 = if -t1181 >= 0.0 { -1.0 } else { t1181 - k[158] };
+        let t1190: f64 = if t1189 >= 0.0 { t1188 } else { 1.0 };
+        let t1191: f64 = 1.0 / t1190;
+        let t1192: f64 = 0.5 * t1191;
+        let t1193: f64 = 2.0 * (t1160 * t1163 + t1161 * t1164 + t1162 * t1165) * t1192;
+        let t1194: f64 = t1192 * (t1182 - t1193 * t1193);
+        let t1195: f64 = t1192 * (2.0 * t1183 - 2.0 * (t1193 * t1194));
+        let t1196: f64 = t1166 * t1166 + t1167 * t1167 + t1168 * t1168 + 2.0 * t1184
+            - (t1194 * t1194 + 2.0 * (t1193 * t1195));
+        let t1197: f64 = t1192 * t1196;
+        let t1198: f64 = 2.0 * (t1166 * t1169 + t1167 * t1170 + t1168 * t1171 + t1185)
+            - 2.0 * (t1193 * t1197 + t1194 * t1195);
+        let t1199: f64 = t1192 * t1198;
+        let t1200: f64 = t1192 * (t1187 - (t1195 * t1195 + 2.0 * (t1193 * t1199 + t1194 * t1197)));
+        let t1201: f64 = t1160 * t1191;
+        let t1202: f64 = t1161 * t1191;
+        let t1203: f64 = t1162 * t1191;
+        let t1204: f64 = t1191 * (t1163 - t1193 * t1201);
+        let t1205: f64 = t1191 * (t1164 - t1193 * t1202);
+        let t1206: f64 = t1191 * (t1165 - t1193 * t1203);
+        let t1207: f64 = t1191 * (t1166 - t1193 * t1204 - t1194 * t1201);
+        let t1208: f64 = t1191 * (t1167 - t1193 * t1205 - t1194 * t1202);
+        let t1209: f64 = t1191 * (t1168 - t1193 * t1206 - t1194 * t1203);
+        let t1210: f64 = t1191 * (t1169 - t1193 * t1207 - t1194 * t1204 - t1195 * t1201);
+        let t1211: f64 = t1191 * (t1170 - t1193 * t1208 - t1194 * t1205 - t1195 * t1202);
+        let t1212: f64 = t1191 * (t1171 - t1193 * t1209 - t1194 * t1206 - t1195 * t1203);
+        let t1213: f64 = t1191
+            * (t1172 - t1193 * t1210 - t1194 * t1207 - t1195 * t1204 - t1197 * t1201);
+        let t1214: f64 = t1191
+            * (t1173 - t1193 * t1211 - t1194 * t1208 - t1195 * t1205 - t1197 * t1202);
+        let t1215: f64 = t1191
+            * (t1174 - t1193 * t1212 - t1194 * t1209 - t1195 * t1206 - t1197 * t1203);
+        let t1216: f64 = t1191
+            * (t1175 - t1193 * t1213 - t1194 * t1210 - t1195 * t1207 - t1197 * t1204 - t1199 * t1201);
+        let t1217: f64 = t1191
+            * (t1176 - t1193 * t1214 - t1194 * t1211 - t1195 * t1208 - t1197 * t1205 - t1199 * t1202);
+        let t1218: f64 = t1191
+            * (t1177 - t1193 * t1215 - t1194 * t1212 - t1195 * t1209 - t1197 * t1206 - t1199 * t1203);
+        let t1219: f64 = t1178 - t1193 * t1216 - t1194 * t1213 - t1195 * t1210 - t1197 * t1207
+            - t1199 * t1204 - t1200 * t1201;
+        let t1220: f64 = t1179 - t1193 * t1217 - t1194 * t1214 - t1195 * t1211 - t1197 * t1208
+            - t1199 * t1205 - t1200 * t1202;
+        let t1221: f64 = t1180 - t1193 * t1218 - t1194 * t1215 - t1195 * t1212 - t1197 * t1209
+            - t1199 * t1206 - t1200 * t1203;
+        let t1222: f64 = t1145 - k[11] * t1207;
+        let t1223: f64 = t1146 - k[11] * t1208;
+        let t1224: f64 = t1147 - k[11] * t1209;
+        let t1225: f64 = t1148 - k[11] * t1210;
+        let t1226: f64 = t1149 - k[11] * t1211;
+        let t1227: f64 = t1150 - k[11] * t1212;
+        let t1228: f64 = t1151 - k[11] * t1213;
+        let t1229: f64 = t1152 - k[11] * t1214;
+        let t1230: f64 = t1153 - k[11] * t1215;
+        let t1231: f64 = t1160 + t1222 * k[159];
+        let t1232: f64 = t1161 + t1223 * k[159];
+        let t1233: f64 = t1162 + (t1224 * k[159] + k[160]);
+        let t1234: f64 = t1163 + t1225 * k[161];
+        let t1235: f64 = t1164 + t1226 * k[161];
+        let t1236: f64 = t1165 + t1227 * k[161];
+        let t1237: f64 = t1166 + t1228 * k[162];
+        let t1238: f64 = t1167 + t1229 * k[162];
+        let t1239: f64 = t1168 + t1230 * k[162];
+        let t1240: f64 = t1169 + (t1154 - k[11] * t1216) * k[163];
+        let t1241: f64 = t1170 + (t1155 - k[11] * t1217) * k[163];
+        let t1242: f64 = t1171 + (t1156 - k[11] * t1218) * k[163];
+        let t1243: f64 = t1172 + (t1157 - k[11] * (t1191 * t1219)) * k[164];
+        let t1244: f64 = t1173 + (t1158 - k[11] * (t1191 * t1220)) * k[164];
+        let t1245: f64 = t1174 + (t1159 - k[11] * (t1191 * t1221)) * k[164];
+        let t1246: f64 = t1231 * t1231 + t1232 * t1232 + t1233 * t1233;
+        let t1247: f64 = t1234 * t1234 + t1235 * t1235 + t1236 * t1236
+            + 2.0 * (t1231 * t1237 + t1232 * t1238 + t1233 * t1239);
+        let t1248: f64 = t1231 * t1240 + t1232 * t1241 + t1233 * t1242
+            + (t1234 * t1237 + t1235 * t1238 + t1236 * t1239);
+        let t1249: f64 = t1231 * t1243 + t1232 * t1244 + t1233 * t1245
+            + (t1234 * t1240 + t1235 * t1241 + t1236 * t1242);
+        let t1250: f64 = sqrt(t1246);
+        let t1251: f64 = if -t1246 >= 0.0 { -1.0 } else { t1246 - k[165] };
+        let t1252: f64 = if t1251 >= 0.0 { t1250 } else { 1.0 };
+        let t1253: f64 = 1.0 / t1252;
+        let t1254: f64 = 0.5 * t1253;
+        let t1255: f64 = 2.0 * (t1231 * t1234 + t1232 * t1235 + t1233 * t1236) * t1254;
+        let t1256: f64 = t1254 * (t1247 - t1255 * t1255);
+        let t1257: f64 = t1254 * (2.0 * t1248 - 2.0 * (t1255 * t1256));
+        let t1258: f64 = t1237 * t1237 + t1238 * t1238 + t1239 * t1239 + 2.0 * t1249
+            - (t1256 * t1256 + 2.0 * (t1255 * t1257));
+        let t1259: f64 = t1254 * t1258;
+        let t1260: f64 = t1231 * t1253;
+        let t1261: f64 = t1232 * t1253;
+        let t1262: f64 = t1233 * t1253;
+        let t1263: f64 = t1253 * (t1234 - t1255 * t1260);
+        let t1264: f64 = t1253 * (t1235 - t1255 * t1261);
+        let t1265: f64 = t1253 * (t1236 - t1255 * t1262);
+        let t1266: f64 = t1253 * (t1237 - t1255 * t1263 - t1256 * t1260);
+        let t1267: f64 = t1253 * (t1238 - t1255 * t1264 - t1256 * t1261);
+        let t1268: f64 = t1253 * (t1239 - t1255 * t1265 - t1256 * t1262);
+        let t1269: f64 = t1253 * (t1240 - t1255 * t1266 - t1256 * t1263 - t1257 * t1260);
+        let t1270: f64 = t1253 * (t1241 - t1255 * t1267 - t1256 * t1264 - t1257 * t1261);
+        let t1271: f64 = t1253 * (t1242 - t1255 * t1268 - t1256 * t1265 - t1257 * t1262);
+        let t1272: f64 = t1028 - k[12] * t1112 - k[11] * t1201 - k[10] * t1260;
+        let t1273: f64 = t1029 - k[12] * t1113 - k[11] * t1202 - k[10] * t1261;
+        let t1274: f64 = t1030 - k[12] * t1114 - k[11] * t1203 - k[10] * t1262;
+        let t1275: f64 = t1031 - k[12] * t1115 - k[11] * t1204 - k[10] * t1263;
+        let t1276: f64 = t1032 - k[12] * t1116 - k[11] * t1205 - k[10] * t1264;
+        let t1277: f64 = t1033 - k[12] * t1117 - k[11] * t1206 - k[10] * t1265;
+        let t1278: f64 = t1222 - k[10] * t1266;
+        let t1279: f64 = t1223 - k[10] * t1267;
+        let t1280: f64 = t1224 - k[10] * t1268;
+        let t1281: f64 = t1225 - k[10] * t1269;
+        let t1282: f64 = t1226 - k[10] * t1270;
+        let t1283: f64 = t1227 - k[10] * t1271;
+        let t1284: f64 = t1228
+            - k[10] * (t1253 * (t1243 - t1255 * t1269 - t1256 * t1266 - t1257 * t1263 - t1259 * t1260));
+        let t1285: f64 = t1229
+            - k[10] * (t1253 * (t1244 - t1255 * t1270 - t1256 * t1267 - t1257 * t1264 - t1259 * t1261));
+        let t1286: f64 = t1230
+            - k[10] * (t1253 * (t1245 - t1255 * t1271 - t1256 * t1268 - t1257 * t1265 - t1259 * t1262));
+        let t1287: f64 = t1231 + t1278 * k[166];
+        let t1288: f64 = t1232 + t1279 * k[166];
+        let t1289: f64 = t1233 + (t1280 * k[166] + k[167]);
+        let t1290: f64 = t1234 + t1281 * k[168];
+        let t1291: f64 = t1235 + t1282 * k[168];
+        let t1292: f64 = t1236 + t1283 * k[168];
+        let t1293: f64 = t1237 + t1284 * k[169];
+        let t1294: f64 = t1238 + t1285 * k[169];
+        let t1295: f64 = t1239 + t1286 * k[169];
+        let t1296: f64 = t1287 * t1287 + t1288 * t1288 + t1289 * t1289;
+        let t1297: f64 = t1290 * t1290 + t1291 * t1291 + t1292 * t1292
+            + 2.0 * (t1287 * t1293 + t1288 * t1294 + t1289 * t1295);
+        let t1298: f64 = sqrt(t1296);
+        let t1299: f64 = if -t1296 >= 0.0 { -1.0 } else { t1296 - k[53] };
+        let t1300: f64 = if t1299 >= 0.0 { t1298 } else { 1.0 };
+        let t1301: f64 = 1.0 / t1300;
+        let t1302: f64 = 0.5 * t1301;
+        let t1303: f64 = 2.0 * (t1287 * t1290 + t1288 * t1291 + t1289 * t1292) * t1302;
+        let t1304: f64 = t1302 * (t1297 - t1303 * t1303);
+        let t1305: f64 = t1287 * t1301;
+        let t1306: f64 = t1288 * t1301;
+        let t1307: f64 = t1289 * t1301;
+        let t1308: f64 = t1301 * (t1290 - t1303 * t1305);
+        let t1309: f64 = t1301 * (t1291 - t1303 * t1306);
+        let t1310: f64 = t1301 * (t1292 - t1303 * t1307);
+        let t1311: f64 = t1301 * (t1293 - t1303 * t1308 - t1304 * t1305);
+        let t1312: f64 = t1301 * (t1294 - t1303 * t1309 - t1304 * t1306);
+        let t1313: f64 = t1301 * (t1295 - t1303 * t1310 - t1304 * t1307);
+        let t1314: f64 = 0.5 * jets.b1d[2][0];
+        let t1315: f64 = 0.5 * jets.b1d[2][1];
+        let t1316: f64 = 0.5 * jets.b1d[2][2];
+        let t1317: f64 = jets.b1d[0][2] * t1306 - jets.b1d[0][1] * t1307;
+        let t1318: f64 = jets.b1d[0][0] * t1307 - jets.b1d[0][2] * t1305;
+        let t1319: f64 = jets.b1d[0][1] * t1305 - jets.b1d[0][0] * t1306;
+        let t1320: f64 = jets.b1d[1][2] * t1306 - jets.b1d[1][1] * t1307
+            + (jets.b1d[0][2] * t1309 - jets.b1d[0][1] * t1310);
+        let t1321: f64 = jets.b1d[1][0] * t1307 - jets.b1d[1][2] * t1305
+            + (jets.b1d[0][0] * t1310 - jets.b1d[0][2] * t1308);
+        let t1322: f64 = jets.b1d[1][1] * t1305 - jets.b1d[1][0] * t1306
+            + (jets.b1d[0][1] * t1308 - jets.b1d[0][0] * t1309);
+        let t1323: f64 = jets.b1d[0][2] * t1312 - jets.b1d[0][1] * t1313
+            + (t1306 * t1316 - t1307 * t1315 + (jets.b1d[1][2] * t1309 - jets.b1d[1][1] * t1310));
+        let t1324: f64 = jets.b1d[0][0] * t1313 - jets.b1d[0][2] * t1311
+            + (t1307 * t1314 - t1305 * t1316 + (jets.b1d[1][0] * t1310 - jets.b1d[1][2] * t1308));
+        let t1325: f64 = jets.b1d[0][1] * t1311 - jets.b1d[0][0] * t1312
+            + (t1305 * t1315 - t1306 * t1314 + (jets.b1d[1][1] * t1308 - jets.b1d[1][0] * t1309));
+        let t1326: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+            + jets.b1d[0][2] * jets.b1d[0][2];
+        let t1327: f64 = t1317 * t1317 + t1318 * t1318 + t1319 * t1319;
+        let t1328: f64 = t1320 * t1320 + t1321 * t1321 + t1322 * t1322
+            + 2.0 * (t1317 * t1323 + t1318 * t1324 + t1319 * t1325);
+        let t1329: f64 = if -t1327 >= 0.0 { -1.0 } else { t1327 - 1e-12 * t1326 };
+        let t1330: f64 = if t1329 >= 0.0 { sqrt(t1327) } else { 1.0 };
+        let t1331: f64 = 1.0 / t1330;
+        let t1332: f64 = 0.5 * t1331;
+        let t1333: f64 = 2.0 * (t1317 * t1320 + t1318 * t1321 + t1319 * t1322) * t1332;
+        let t1334: f64 = t1332 * (t1328 - t1333 * t1333);
+        let t1335: f64 = t1317 * t1331;
+        let t1336: f64 = t1318 * t1331;
+        let t1337: f64 = t1319 * t1331;
+        let t1338: f64 = t1331 * (t1320 - t1333 * t1335);
+        let t1339: f64 = t1331 * (t1321 - t1333 * t1336);
+        let t1340: f64 = t1331 * (t1322 - t1333 * t1337);
+        let t1341: f64 = t1331 * (t1323 - t1333 * t1338 - t1334 * t1335);
+        let t1342: f64 = t1331 * (t1324 - t1333 * t1339 - t1334 * t1336);
+        let t1343: f64 = t1331 * (t1325 - t1333 * t1340 - t1334 * t1337);
+        let t1344: f64 = t1307 * t1336 - t1306 * t1337;
+        let t1345: f64 = t1305 * t1337 - t1307 * t1335;
+        let t1346: f64 = t1306 * t1335 - t1305 * t1336;
+        let t1347: f64 = t1310 * t1336 - t1309 * t1337 + (t1307 * t1339 - t1306 * t1340);
+        let t1348: f64 = t1308 * t1337 - t1310 * t1335 + (t1305 * t1340 - t1307 * t1338);
+        let t1349: f64 = t1309 * t1335 - t1308 * t1336 + (t1306 * t1338 - t1305 * t1339);
+        let t1350: f64 = t1307 * t1342 - t1306 * t1343
+            + (t1313 * t1336 - t1312 * t1337 + (t1310 * t1339 - t1309 * t1340));
+        let t1351: f64 = t1305 * t1343 - t1307 * t1341
+            + (t1311 * t1337 - t1313 * t1335 + (t1308 * t1340 - t1310 * t1338));
+        let t1352: f64 = t1306 * t1341 - t1305 * t1342
+            + (t1312 * t1335 - t1311 * t1336 + (t1309 * t1338 - t1308 * t1339));
+        let t1353: f64 = 2.0 * t1350;
+        let t1354: f64 = 2.0 * t1351;
+        let t1355: f64 = 2.0 * t1352;
+        let t1356: f64 = 2.0 * t1341;
+        let t1357: f64 = 2.0 * t1342;
+        let t1358: f64 = 2.0 * t1343;
+        let t1359: f64 = 2.0 * t1311;
+        let t1360: f64 = 2.0 * t1312;
+        let t1361: f64 = 2.0 * t1313;
+        let t1362: f64 = t1305 * t1338 + t1306 * t1339 + t1307 * t1340
+            - (t1308 * t1335 + t1309 * t1336 + t1310 * t1337);
+        let t1363: f64 = 0.5 * t1362;
+        let t1364: f64 = t1308 * t1344 + t1309 * t1345 + t1310 * t1346
+            - (t1305 * t1347 + t1306 * t1348 + t1307 * t1349);
+        let t1365: f64 = 0.5 * t1364;
+        let t1366: f64 = t1335 * t1347 + t1336 * t1348 + t1337 * t1349
+            - (t1338 * t1344 + t1339 * t1345 + t1340 * t1346);
+        let t1367: f64 = 0.5 * t1366;
+        let t1368: f64 = t1305 * t1356 + t1306 * t1357 + t1307 * t1358
+            - (t1335 * t1359 + t1336 * t1360 + t1337 * t1361);
+        let t1369: f64 = 0.5 * t1368;
+        let t1370: f64 = t1344 * t1359 + t1345 * t1360 + t1346 * t1361
+            - (t1305 * t1353 + t1306 * t1354 + t1307 * t1355);
+        let t1371: f64 = 0.5 * t1370;
+        let t1372: f64 = t1335 * t1353 + t1336 * t1354 + t1337 * t1355
+            - (t1344 * t1356 + t1345 * t1357 + t1346 * t1358);
+        let t1373: f64 = 0.5 * t1372;
+        let t1374: f64 = k[0] * t1363 + k[1] * t1365 + k[2] * t1367;
+        let t1375: f64 = k[3] * t1363 + k[4] * t1365 + k[5] * t1367;
+        let t1376: f64 = k[6] * t1363 + k[7] * t1365 + k[8] * t1367;
+        let t1377: f64 = if t1329 >= 0.0 { 0.0 } else { 2.0 };
+        let t1378: f64 = if t1299 >= 0.0 { t1377 } else { 1.0 };
+        let t1379: f64 = if t1251 >= 0.0 { t1378 } else { 3.0 };
+        let t1380: f64 = if t1189 >= 0.0 { t1379 } else { 4.0 };
+        let t1381: f64 = if t1097 >= 0.0 { t1380 } else { 5.0 };
+        let t1382: f64 = if t968 >= 0.0 { t1381 } else { 6.0 };
+        let t1383: f64 = if t816 >= 0.0 { t1382 } else { 7.0 };
+        let t1384: f64 = if t632 >= 0.0 { t1383 } else { 8.0 };
+        let t1385: f64 = if t409 >= 0.0 { t1384 } else { 9.0 };
+        let t1386: f64 = if t138 >= 0.0 { t1385 } else { 10.0 };
+        let code: Real = t1386;
+        let flat = Flat {
+            state: State {
+                x: [t1272, t1273, t1274],
+                v: [t1275, t1276, t1277],
+                r: [[t1344, t1335, t1305], [t1345, t1336, t1306], [t1346, t1337, t1307]],
+                big_omega: [t1363, t1365, t1367],
+                q: [
+                    [t1260, t1261, t1262],
+                    [t1201, t1202, t1203],
+                    [t1112, t1113, t1114],
+                    [t986, t987, t988],
+                    [t838, t839, t840],
+                    [t658, t659, t660],
+                    [t439, t440, t441],
+                    [t177, t178, t179],
+                ],
+                omega: [
+                    [
+                        t1261 * t1265 - t1262 * t1264,
+                        t1262 * t1263 - t1260 * t1265,
+                        t1260 * t1264 - t1261 * t1263,
+                    ],
+                    [
+                        t1202 * t1206 - t1203 * t1205,
+                        t1203 * t1204 - t1201 * t1206,
+                        t1201 * t1205 - t1202 * t1204,
+                    ],
+                    [
+                        t1113 * t1117 - t1114 * t1116,
+                        t1114 * t1115 - t1112 * t1117,
+                        t1112 * t1116 - t1113 * t1115,
+                    ],
+                    [
+                        t987 * t991 - t988 * t990,
+                        t988 * t989 - t986 * t991,
+                        t986 * t990 - t987 * t989,
+                    ],
+                    [
+                        t839 * t843 - t840 * t842,
+                        t840 * t841 - t838 * t843,
+                        t838 * t842 - t839 * t841,
+                    ],
+                    [
+                        t659 * t663 - t660 * t662,
+                        t660 * t661 - t658 * t663,
+                        t658 * t662 - t659 * t661,
+                    ],
+                    [
+                        t440 * t444 - t441 * t443,
+                        t441 * t442 - t439 * t444,
+                        t439 * t443 - t440 * t442,
+                    ],
+                    [
+                        t178 * t182 - t179 * t181,
+                        t179 * t180 - t177 * t182,
+                        t177 * t181 - t178 * t180,
+                    ],
+                ],
+            },
+            input: Input {
+                f: t1298,
+                moment: [
+                    k[0] * t1369 + k[1] * t1371 + k[2] * t1373
+                        + (t1365 * t1376 - t1367 * t1375),
+                    k[3] * t1369 + k[4] * t1371 + k[5] * t1373
+                        + (t1367 * t1374 - t1363 * t1376),
+                    k[6] * t1369 + k[7] * t1371 + k[8] * t1373
+                        + (t1363 * t1375 - t1365 * t1374),
+                ],
+            },
+            tension: [t1250, t1188, t1096, t967, t815, t631, t408, t137],
+            big_omega_dot: [t1369, t1371, t1373],
+            reference: Reference {
+                x: [
+                    [t1272, t1273, t1274],
+                    [t1275, t1276, t1277],
+                    [2.0 * t1278, 2.0 * t1279, 2.0 * t1280],
+                    [t1281 * 6.0, t1282 * 6.0, t1283 * 6.0],
+                ],
+                q: [
+                    [
+                        [t1260, t1261, t1262],
+                        [t1263, t1264, t1265],
+                        [2.0 * t1266, 2.0 * t1267, 2.0 * t1268],
+                        [t1269 * 6.0, t1270 * 6.0, t1271 * 6.0],
+                    ],
+                    [
+                        [t1201, t1202, t1203],
+                        [t1204, t1205, t1206],
+                        [2.0 * t1207, 2.0 * t1208, 2.0 * t1209],
+                        [t1210 * 6.0, t1211 * 6.0, t1212 * 6.0],
+                    ],
+                    [
+                        [t1112, t1113, t1114],
+                        [t1115, t1116, t1117],
+                        [2.0 * t1118, 2.0 * t1119, 2.0 * t1120],
+                        [t1121 * 6.0, t1122 * 6.0, t1123 * 6.0],
+                    ],
+                    [
+                        [t986, t987, t988],
+                        [t989, t990, t991],
+                        [2.0 * t992, 2.0 * t993, 2.0 * t994],
+                        [t995 * 6.0, t996 * 6.0, t997 * 6.0],
+                    ],
+                    [
+                        [t838, t839, t840],
+                        [t841, t842, t843],
+                        [2.0 * t844, 2.0 * t845, 2.0 * t846],
+                        [t847 * 6.0, t848 * 6.0, t849 * 6.0],
+                    ],
+                    [
+                        [t658, t659, t660],
+                        [t661, t662, t663],
+                        [2.0 * t664, 2.0 * t665, 2.0 * t666],
+                        [t667 * 6.0, t668 * 6.0, t669 * 6.0],
+                    ],
+                    [
+                        [t439, t440, t441],
+                        [t442, t443, t444],
+                        [2.0 * t445, 2.0 * t446, 2.0 * t447],
+                        [t448 * 6.0, t449 * 6.0, t450 * 6.0],
+                    ],
+                    [
+                        [t177, t178, t179],
+                        [t180, t181, t182],
+                        [2.0 * t183, 2.0 * t184, 2.0 * t185],
+                        [t186 * 6.0, t187 * 6.0, t188 * 6.0],
+                    ],
+                ],
+                a: [
+                    [-t1287, -t1288, -t1289],
+                    [-t1290, -t1291, -t1292],
+                    [-(2.0 * t1293), -(2.0 * t1294), -(2.0 * t1295)],
+                ],
+                b1d: [
+                    [jets.b1d[0][0], jets.b1d[0][1], jets.b1d[0][2]],
+                    [jets.b1d[1][0], jets.b1d[1][1], jets.b1d[1][2]],
+                    [jets.b1d[2][0], jets.b1d[2][1], jets.b1d[2][2]],
+                ],
+            },
+        };
+        let status = if code >= 2.5 {
+            Err(FlatMapError::Slack {
+                link: (code - 2.5) as usize,
+            })
+        } else if code >= 1.5 {
+            Err(FlatMapError::HeadingDegenerate)
+        } else if code >= 0.5 {
+            Err(FlatMapError::ThrustDegenerate)
+        } else {
+            Ok(())
+        };
+        (flat, status)
+    }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.
     pub fn batch(&self) -> BatchModel {
@@ -12131,7 +14318,7 @@ impl Model {
 /// quantities, one [`Lanes`] each.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BatchModel {
-    k: [Lanes; 54],
+    k: [Lanes; 170],
 }
 impl BatchModel {
     /// [`Model::forward_dynamics`] for `LANES` states at once, laid out as structure of

@@ -11,6 +11,7 @@ pub(super) fn constants(n: usize, scalar: ScalarType) -> TokenStream {
     let (dim, adim) = crate::system::dims(n);
     let lit = Literal::usize_unsuffixed;
     let (n_lit, dim_lit, adim_lit) = (lit(n), lit(dim), lit(adim));
+    let order = lit(crate::flat::flat_order(n));
     let ty = format_ident!("{}", scalar.name());
     quote! {
         /// Number of cable links this module is specialized for.
@@ -21,19 +22,83 @@ pub(super) fn constants(n: usize, scalar: ScalarType) -> TokenStream {
         pub const INPUT_DIM: usize = 4;
         /// Number of forward-dynamics outputs, `6 + 7 n`.
         pub const ACCEL_DIM: usize = #adim_lit;
+        /// Order of the payload jet the flat map reads, `2 n + 4`.
+        pub const FLAT_ORDER: usize = #order;
 
         /// The scalar type of this module.
         pub type Real = #ty;
     }
 }
 
-/// `State`, `Input`, `Accel`, `Jacobians`, `Linearization` and the controller's types.
+/// `State`, `Input`, `Accel`, `Jacobians`, `Linearization`, the controller's types and the
+/// flat map's.
 pub(super) fn types() -> TokenStream {
     let (state, matrices, control) = (state_types(), matrix_types(), control_types());
+    let flat = flat_types();
     quote! {
         #state
         #matrices
         #control
+        #flat
+    }
+}
+
+/// `FlatInput`, `Reference`, `Flat` and `FlatMapError`.
+fn flat_types() -> TokenStream {
+    quote! {
+        /// What the flat map reads: the payload position's derivatives and the heading's
+        /// (raw derivatives, not Taylor coefficients).
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct FlatInput {
+            /// `x_n, x_n', ..., x_n^(2n+4)`: the payload (the last point mass).
+            pub payload: [[Real; 3]; FLAT_ORDER + 1],
+            /// `b1d, b1d', b1d''`: the desired heading (any length but zero, not along `b3`).
+            pub b1d: [[Real; 3]; 3],
+        }
+
+        /// What the tracking controller follows: the quadrotor position's derivatives `0..3`,
+        /// the link directions' `0..3`, the ideal force `A = -f R e3`'s `0..2` and the
+        /// heading's `0..2` (raw derivatives; [`Model::flat_map`] computes them).
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Reference {
+            /// `x, x', x'', x'''` of the quadrotor.
+            pub x: [[Real; 3]; 4],
+            /// Per link, `q_i, q_i', q_i'', q_i'''`.
+            pub q: [[[Real; 3]; 4]; LINKS],
+            /// `A, A', A''`, `A = -f R e3` the force of the thrust.
+            pub a: [[Real; 3]; 3],
+            /// `b1d, b1d', b1d''`.
+            pub b1d: [[Real; 3]; 3],
+        }
+
+        /// The flat map's outputs.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Flat {
+            /// The state on the trajectory.
+            pub state: State,
+            /// The inputs that keep it there: `f = |W|`, `M = J Omega_dot + Omega x J Omega`.
+            pub input: Input,
+            /// Link tensions `T_i = |F_i|`.
+            pub tension: [Real; LINKS],
+            /// `Omega_dot = vee(R^T R'')`.
+            pub big_omega_dot: [Real; 3],
+            /// The reference of [`Model::track`].
+            pub reference: Reference,
+        }
+
+        /// Why the trajectory has no flat state (thresholds relative to the weight carried).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum FlatMapError {
+            /// Link `link` (0-based) would be slack: `|F_i| < 1e-6 (sum_{j>=i} m_j) g`.
+            Slack {
+                /// The link, 0-based.
+                link: usize,
+            },
+            /// The thrust vanishes: `|W| < 1e-6 (m + sum m_i) g`.
+            ThrustDegenerate,
+            /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
+            HeadingDegenerate,
+        }
     }
 }
 

@@ -29,7 +29,7 @@ pub(super) fn scalar_methods(
         let start = Instant::now();
         let mut body = body(m, kind, &orders)?;
         let lets = splices.marker(std::mem::take(&mut body.lets));
-        items.push(item(kind, &mut body, lets, splices)?);
+        items.push(item(kind, m.t.n, &mut body, lets, splices)?);
         stats.push(FunctionStats {
             name: kind.name().to_string(),
             kind,
@@ -56,6 +56,7 @@ pub(super) fn outputs(m: &Module, kind: FnKind) -> Vec<ExprId> {
         FnKind::Jacobians => [flat(&t.jac_state), flat(&t.jac_input)].concat(),
         FnKind::Linearize => [flat(&t.a), flat(&t.b)].concat(),
         FnKind::Control => t.control.clone(),
+        FnKind::FlatMap => t.flat.clone(),
     }
 }
 
@@ -70,7 +71,7 @@ fn body(m: &Module, kind: FnKind, orders: &Orders) -> Result<Body, GenError> {
             ("out.input", adim, 4),
         ])),
         FnKind::Linearize => Some(matrix_targets(&[("out.a", dim, dim), ("out.b", dim, 4)])),
-        FnKind::Control | FnKind::ForwardDynamicsBatch => None,
+        FnKind::Control | FnKind::FlatMap | FnKind::ForwardDynamicsBatch => None,
     };
     // The statement order that measured fastest (docs/generator.md). The forward dynamics
     // is latency bound: list-scheduled (n = 5: 40.5 against 42.9 ns depth first; n = 50:
@@ -81,7 +82,7 @@ fn body(m: &Module, kind: FnKind, orders: &Orders) -> Result<Body, GenError> {
     let visit = match kind {
         FnKind::Jacobians => Visit::Permuted(&orders.jacobians),
         FnKind::ForwardDynamics => Visit::Latency(2),
-        FnKind::Control => Visit::Trace,
+        FnKind::Control | FnKind::FlatMap => Visit::Trace,
         FnKind::Linearize => Visit::Permuted(&orders.linearize),
         FnKind::ForwardDynamicsBatch => Visit::Outputs,
     };
@@ -118,6 +119,7 @@ fn body(m: &Module, kind: FnKind, orders: &Orders) -> Result<Body, GenError> {
 /// The method (or methods) of `kind` around its statements `lets`.
 fn item(
     kind: FnKind,
+    n: usize,
     body: &mut Body,
     lets: TokenStream,
     splices: &mut Splices,
@@ -161,6 +163,7 @@ fn item(
             }
         }
         FnKind::Control => control_item(body, &k_binding, &lets)?,
+        FnKind::FlatMap => flat_item(n, body, &k_binding, &lets)?,
         FnKind::Linearize => quote! {
             /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
             /// coordinates (see the file header); at the hanging equilibrium this is the
@@ -227,6 +230,92 @@ fn control_item(
                 e_r: [#(#e_r),*],
                 e_big_omega: [#(#e_w),*],
             }
+        }
+    })
+}
+
+/// `Model::flat_map` and `Model::flat_map_with_status`, the outputs in a `Flat`.
+fn flat_item(
+    n: usize,
+    body: &Body,
+    k_binding: &TokenStream,
+    lets: &TokenStream,
+) -> Result<TokenStream, GenError> {
+    let o = &parse_all(&body.outputs)?;
+    let mut at = 0;
+    let mut next = |k: usize| {
+        let e = o[at..at + k].to_vec();
+        at += k;
+        e
+    };
+    let v3 = |e: Vec<TokenStream>| quote! { [#(#e),*] };
+    let status = &next(1)[0];
+    let (x, v) = (v3(next(3)), v3(next(3)));
+    let r: Vec<TokenStream> = (0..3).map(|_| v3(next(3))).collect();
+    let w = v3(next(3));
+    let q: Vec<TokenStream> = (0..n).map(|_| v3(next(3))).collect();
+    let om: Vec<TokenStream> = (0..n).map(|_| v3(next(3))).collect();
+    let f = &next(1)[0];
+    let moment = v3(next(3));
+    let tension = next(n);
+    let w_dot = v3(next(3));
+    let rx: Vec<TokenStream> = (0..4).map(|_| v3(next(3))).collect();
+    let rq: Vec<TokenStream> = (0..n)
+        .map(|_| {
+            let k: Vec<TokenStream> = (0..4).map(|_| v3(next(3))).collect();
+            quote! { [#(#k),*] }
+        })
+        .collect();
+    let ra: Vec<TokenStream> = (0..3).map(|_| v3(next(3))).collect();
+    let rb: Vec<TokenStream> = (0..3).map(|_| v3(next(3))).collect();
+    Ok(quote! {
+        /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
+        /// the tensions and the tracking controller's reference from the payload's jets and
+        /// the heading's; an error for a slack link, a vanishing thrust or a heading along
+        /// `b3` (checked in that order, the link with the largest index first).
+        pub fn flat_map(&self, jets: &FlatInput) -> Result<Flat, FlatMapError> {
+            let (flat, status) = self.flat_map_with_status(jets);
+            status.map(|()| flat)
+        }
+
+        /// [`Model::flat_map`] with the values even when a check fails: a failed norm is
+        /// replaced by 1 in every denominator, so they are finite (and meaningless).
+        /// Taylor-mode jets, each quantity to the order it needs (docs/generator.md).
+        #[allow(clippy::approx_constant, clippy::excessive_precision)]
+        pub fn flat_map_with_status(&self, jets: &FlatInput) -> (Flat, Result<(), FlatMapError>) {
+            #k_binding
+            #lets
+            let code: Real = #status;
+            let flat = Flat {
+                state: State {
+                    x: #x,
+                    v: #v,
+                    r: [#(#r),*],
+                    big_omega: #w,
+                    q: [#(#q),*],
+                    omega: [#(#om),*],
+                },
+                input: Input { f: #f, moment: #moment },
+                tension: [#(#tension),*],
+                big_omega_dot: #w_dot,
+                reference: Reference {
+                    x: [#(#rx),*],
+                    q: [#(#rq),*],
+                    a: [#(#ra),*],
+                    b1d: [#(#rb),*],
+                },
+            };
+            // Status codes: 0 ok, 1 thrust, 2 heading, 3 + i link i slack.
+            let status = if code >= 2.5 {
+                Err(FlatMapError::Slack { link: (code - 2.5) as usize })
+            } else if code >= 1.5 {
+                Err(FlatMapError::HeadingDegenerate)
+            } else if code >= 0.5 {
+                Err(FlatMapError::ThrustDegenerate)
+            } else {
+                Ok(())
+            };
+            (flat, status)
         }
     })
 }

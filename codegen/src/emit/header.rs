@@ -87,6 +87,13 @@ const TANGENT: &[&str] = &[
     "Output rows: [xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n].",
 ];
 
+/// Why the flat map is on jets (codegen/src/flat.rs, docs/generator.md).
+const FLAT_DESIGN: &[&str] = &[
+    "The flat map is on Taylor-mode jets (normalized Taylor coefficients, Cauchy and division recurrences,",
+    "  each quantity to the order it needs); a time-derivative operator (repeated jvp) traced 800,",
+    "  1548, 2955 runtime operations at n = 1, 2, 3 against the jets' 645, 1023, 1593.",
+];
+
 /// The header comment of a module, ending in a blank line.
 pub(super) fn header(info: &HeaderInfo) -> String {
     let n = info.t.n;
@@ -131,6 +138,9 @@ pub(super) fn header(info: &HeaderInfo) -> String {
                 info.nk
             );
         }
+    }
+    for l in FLAT_DESIGN {
+        let _ = writeln!(h, "// {l}");
     }
     let _ = writeln!(h, "// Operation counts per call:");
     if info.scalar == ScalarType::F64 {

@@ -7,7 +7,8 @@
 //! `J^-1`) are hoisted into `Model::new`, computed once per parameter set; everything else is
 //! emitted as SSA `let` bindings, with single-use short expressions inlined.
 //!
-//! Layout: this driver (and [`FnKind`], the functions a module has); `schedule` (which nodes a
+//! Layout: this driver (and [`FnKind`], the functions a module has: dynamics, Jacobians,
+//! linearization, controller, flat map, batch); `schedule` (which nodes a
 //! body needs, bound or inlined, where outputs are stored) with `order` (statement orders);
 //! `text` (splices, wrapping, newlines); `api` (the fixed types), `params` (`Model::new`),
 //! `functions` (the entry points on one state), `paired` (the `Pair` columns), `batch` (the batch
@@ -73,15 +74,19 @@ pub enum FnKind {
     Control,
     /// `BatchModel::forward_dynamics_batch` and its AVX2 and AVX-512 forms.
     ForwardDynamicsBatch,
+    /// `Model::flat_map` (and `flat_map_with_status`): state, inputs and reference from the
+    /// payload's jets.
+    FlatMap,
 }
 
 impl FnKind {
     /// The functions on one state, in the order the module lists them.
-    pub const SCALAR: [FnKind; 4] = [
+    pub const SCALAR: [FnKind; 5] = [
         FnKind::ForwardDynamics,
         FnKind::Jacobians,
         FnKind::Linearize,
         FnKind::Control,
+        FnKind::FlatMap,
     ];
 
     /// The name of the function (the entry point a caller calls).
@@ -92,6 +97,7 @@ impl FnKind {
             FnKind::Linearize => "linearize",
             FnKind::Control => "control",
             FnKind::ForwardDynamicsBatch => "forward_dynamics_batch",
+            FnKind::FlatMap => "flat_map",
         }
     }
 
@@ -100,6 +106,7 @@ impl FnKind {
         match self {
             FnKind::Jacobians => "jacobians_nonzeros",
             FnKind::ForwardDynamicsBatch => "forward_dynamics_lanes",
+            FnKind::FlatMap => "flat_map_with_status",
             other => other.name(),
         }
     }
