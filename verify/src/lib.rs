@@ -11,6 +11,7 @@
 //!   tension formulation), [`energy`], [`ambient`] (the flow in ambient coordinates), [`control`]
 //!   (the reference controller);
 //! - the case-JSON format: [`case`] (`validation`, `json`, `results`, `flat`);
+//! - payload trajectories and headings (`trajectory-json.md`): [`trajectory`];
 //! - tangent coordinates and numerical derivatives: [`chart`], [`numdiff`];
 //! - the linear analysis: [`linear`] (`prop2`, `feedback`, `spectra`, `pbh`, `json`, `error`),
 //!   [`lqr`], and [`gains`], the analysis of `quadcable gains` as plain data;
@@ -36,10 +37,10 @@
 //! case::json       -> case::validation model
 //! case::results    -> model
 //! case::flat       -> model
+//! trajectory       -> case::json case::validation model
 //! dense            -> case::validation model
 //! newton_euler     -> case::validation model
 //! energy           -> case::results dense model
-//! flat             -> case::flat chart model
 //! numdiff          -> chart model
 //! linear::error    -> case::validation
 //! linear::json     -> case::validation linear::error
@@ -81,7 +82,6 @@ pub mod checks;
 pub mod control;
 pub mod dense;
 pub mod energy;
-pub mod flat;
 pub mod gains;
 #[cfg(feature = "strategies")]
 pub mod hp;
@@ -92,5 +92,6 @@ pub mod newton_euler;
 pub mod numdiff;
 #[cfg(feature = "strategies")]
 pub mod strategies;
+pub mod trajectory;
 
 pub use model::{Accel, Input, Params, State};

@@ -28,12 +28,13 @@ mod tests {
             eprintln!("SKIPPED: no {} beside this checkout", shared.display());
             return;
         }
-        let page = "case-json.md";
-        let ours = std::fs::read_to_string(project_root().join("docs").join(page)).unwrap();
-        let theirs = std::fs::read_to_string(shared.join(page)).unwrap();
-        assert!(
-            ours == theirs,
-            "docs/{page} differs from ../shared/formats/{page}"
-        );
+        for page in ["case-json.md", "trajectory-json.md"] {
+            let ours = std::fs::read_to_string(project_root().join("docs").join(page)).unwrap();
+            let theirs = std::fs::read_to_string(shared.join(page)).unwrap();
+            assert!(
+                ours == theirs,
+                "docs/{page} differs from ../shared/formats/{page}"
+            );
+        }
     }
 }

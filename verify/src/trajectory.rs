@@ -1,0 +1,1177 @@
+//! Payload trajectories and headings of `docs/trajectory-json.md`: the serde types, the
+//! path-aware validating reader ([`parse_trajectory`], [`parse_heading`], [`parse_flat_request`])
+//! and the closed-form derivatives of every order ([`Trajectory::derivatives`],
+//! [`Heading::derivatives`]).
+//!
+//! Nothing here is numeric differentiation: sines and cosines are differentiated by advancing
+//! their phase by `k pi / 2`, and the rest-to-rest polynomial by exact Bernstein differences
+//! evaluated with de Casteljau's algorithm (stable convex combinations, no monomial expansion).
+
+use std::fmt;
+
+use serde::ser::{SerializeMap, Serializer};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Map, Value};
+
+use crate::case::json::parse_cases;
+use crate::case::validation::ValidationError;
+use crate::model::Params;
+
+/// The smallest smoothness `K` of a rest-to-rest transfer for `n` links, `2n + 4` (also the
+/// default): every payload derivative the flat map reads is then continuous.
+pub const fn min_smoothness(n: usize) -> usize {
+    2 * n + 4
+}
+
+/// A heading is refused when `|b1d x e3| < HEADING_TOL |b1d|` (vertical: no heading at hover,
+/// where `b3 = e3`); the flat map's own degeneracy threshold (`|b3 x b1d| < 1e-6 |b1d|`).
+pub const HEADING_TOL: f64 = 1e-6;
+
+// ---------------------------------------------------------------------------------------------
+// Errors
+// ---------------------------------------------------------------------------------------------
+
+/// Why a trajectory, heading or flat request is refused. Every variant names the field (a path
+/// such as `trajectory.radius` or `times[3]`) and the offending value as text.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum TrajectoryError {
+    /// The document is not JSON.
+    #[error("(document): line {line}, column {column}: malformed JSON: {message}")]
+    Json {
+        /// Line of the error.
+        line: usize,
+        /// Column of the error.
+        column: usize,
+        /// serde_json's message.
+        message: String,
+    },
+    /// A required field is absent.
+    #[error("{field} = (missing): missing field")]
+    Missing {
+        /// Path of the field.
+        field: String,
+    },
+    /// A field of the wrong JSON type or shape.
+    #[error("{field} = {value}: expected {expected}")]
+    WrongType {
+        /// Path of the field.
+        field: String,
+        /// The value as text.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+    /// A field the object does not have (a misspelt optional field would silently default).
+    #[error("{field} = {value}: unknown field (known: {known})")]
+    UnknownField {
+        /// Path of the field.
+        field: String,
+        /// The value as text.
+        value: String,
+        /// The fields of this object.
+        known: String,
+    },
+    /// An unknown `kind` of trajectory or heading.
+    #[error("{field} = {value}: unknown kind (known: {known})")]
+    UnknownKind {
+        /// Path of the field.
+        field: String,
+        /// The value as text.
+        value: String,
+        /// The known kinds.
+        known: String,
+    },
+    /// A number that is not finite (or overflows `f64`).
+    #[error("{field} = {value}: not a finite number")]
+    NonFinite {
+        /// Path of the field.
+        field: String,
+        /// The value as text.
+        value: String,
+    },
+    /// A radius, period or duration that is zero or negative.
+    #[error("{field} = {value}: must be positive")]
+    NotPositive {
+        /// Path of the field.
+        field: String,
+        /// The value as text.
+        value: String,
+    },
+    /// A rest-to-rest smoothness below `2n + 4`.
+    #[error(
+        "{field} = {value}: below the minimum 2n + 4 = {minimum} for n = {links} links (the flat \
+         map needs payload derivatives up to order 2n + 4 continuous)"
+    )]
+    Smoothness {
+        /// Path of the field.
+        field: String,
+        /// The value given.
+        value: usize,
+        /// `2n + 4`.
+        minimum: usize,
+        /// `n`.
+        links: usize,
+    },
+    /// A zero heading vector.
+    #[error("{field} = {value}: must not be zero")]
+    HeadingZero {
+        /// Path of the field.
+        field: String,
+        /// The value as text.
+        value: String,
+    },
+    /// A vertical heading vector (parallel to `e3`).
+    #[error("{field} = {value}: is vertical (parallel to e3): no heading at hover, where b3 = e3")]
+    HeadingVertical {
+        /// Path of the field.
+        field: String,
+        /// The value as text.
+        value: String,
+    },
+    /// An empty list of times.
+    #[error("{field} = []: no times")]
+    NoTimes {
+        /// Path of the field.
+        field: String,
+    },
+    /// `params` refused by the case-JSON reader.
+    #[error("{0}")]
+    Params(ValidationError),
+}
+
+impl TrajectoryError {
+    /// The path of the refused field (`(document)` for malformed JSON).
+    pub fn field(&self) -> &str {
+        match self {
+            TrajectoryError::Json { .. } => "(document)",
+            TrajectoryError::Missing { field }
+            | TrajectoryError::WrongType { field, .. }
+            | TrajectoryError::UnknownField { field, .. }
+            | TrajectoryError::UnknownKind { field, .. }
+            | TrajectoryError::NonFinite { field, .. }
+            | TrajectoryError::NotPositive { field, .. }
+            | TrajectoryError::Smoothness { field, .. }
+            | TrajectoryError::HeadingZero { field, .. }
+            | TrajectoryError::HeadingVertical { field, .. }
+            | TrajectoryError::NoTimes { field } => field,
+            TrajectoryError::Params(e) => &e.field,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Types
+// ---------------------------------------------------------------------------------------------
+
+/// A payload trajectory `x_n(t)` (`"trajectory"` of trajectory-json.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Trajectory {
+    /// `x_n(t) = position`.
+    Hover {
+        /// The fixed payload position.
+        position: [f64; 3],
+    },
+    /// `center + radius [cos(w t + phase), sin(w t + phase), 0]`, `w = 2 pi / period`.
+    Circle {
+        /// Centre.
+        center: [f64; 3],
+        /// Radius (m), positive.
+        radius: f64,
+        /// Period (s), positive.
+        period: f64,
+        /// Phase at `t = 0` (rad), default 0.
+        #[serde(default)]
+        phase: f64,
+    },
+    /// `center_k + amplitude_k sin(frequency_k t + phase_k)` per axis `k`.
+    Lissajous {
+        /// Centre.
+        center: [f64; 3],
+        /// Amplitude per axis (m).
+        amplitude: [f64; 3],
+        /// Angular frequency per axis (rad/s).
+        frequency: [f64; 3],
+        /// Phase per axis (rad).
+        phase: [f64; 3],
+    },
+    /// `from + (to - from) s((t - start) / duration)`, held before `start` and after the end.
+    RestToRest {
+        /// Start position.
+        from: [f64; 3],
+        /// End position.
+        to: [f64; 3],
+        /// Duration of the transfer (s), positive.
+        duration: f64,
+        /// Start time (s), default 0.
+        #[serde(default)]
+        start: f64,
+        /// Order `K` of the polynomial; `None` until resolved for a link count
+        /// ([`Trajectory::resolved`], [`parse_trajectory`] fill `2n + 4`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        smoothness: Option<usize>,
+    },
+}
+
+/// The desired heading `b1d(t)` (`"heading"` of trajectory-json.md).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Heading {
+    /// A constant direction, normalized by the reader.
+    Constant([f64; 3]),
+    /// `b1d(t) = [cos(initial + rate t), sin(initial + rate t), 0]`.
+    YawRate {
+        /// Yaw at `t = 0` (rad).
+        initial: f64,
+        /// Yaw rate (rad/s).
+        rate: f64,
+    },
+}
+
+impl Serialize for Heading {
+    /// A constant heading as its bare vector, a yaw rate as `{"kind": "yaw_rate", ...}`.
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Heading::Constant(b) => b.serialize(s),
+            Heading::YawRate { initial, rate } => {
+                let mut m = s.serialize_map(Some(3))?;
+                m.serialize_entry("kind", "yaw_rate")?;
+                m.serialize_entry("initial", initial)?;
+                m.serialize_entry("rate", rate)?;
+                m.end()
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Heading {
+    /// Through [`parse_heading`] (all three forms, normalized and validated).
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Value::deserialize(d)?;
+        parse_heading(&v, "heading").map_err(serde::de::Error::custom)
+    }
+}
+
+/// A `quadcable flat` request as in the JSON: `{params, trajectory, heading, times}`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlatRequestJson {
+    /// Parameters as in case-json.md.
+    pub params: crate::case::json::ParamsJson,
+    /// Payload trajectory.
+    pub trajectory: Trajectory,
+    /// Heading.
+    pub heading: Heading,
+    /// Evaluation times (s), in output order.
+    pub times: Vec<f64>,
+}
+
+/// A validated flat request in model types.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlatRequest {
+    /// Parameters, validated by the case-JSON rule.
+    pub params: Params,
+    /// Trajectory, validated for `n` and resolved (`smoothness` filled).
+    pub trajectory: Trajectory,
+    /// Heading, normalized.
+    pub heading: Heading,
+    /// Evaluation times, finite, in the file's order.
+    pub times: Vec<f64>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Derivatives
+// ---------------------------------------------------------------------------------------------
+
+/// `(cos(theta + k pi/2), sin(theta + k pi/2))` from `(cos theta, sin theta)`, exactly.
+fn quarter_turns(c: f64, s: f64, k: usize) -> (f64, f64) {
+    match k % 4 {
+        0 => (c, s),
+        1 => (-s, c),
+        2 => (-c, -s),
+        _ => (s, -c),
+    }
+}
+
+/// `d^m/dtau^m` of the transfer polynomial `s` of order `k` (degree `N = 2K + 1`, Bernstein
+/// coefficients `b_i = [i > K]`) at `tau` in `[0, 1]`: `N!/(N-m)! sum_i (Delta^m b)_i
+/// B_{i,N-m}(tau)`, the sum by de Casteljau.
+fn transfer_derivative(k: usize, m: usize, tau: f64) -> f64 {
+    let degree = 2 * k + 1;
+    if m > degree {
+        return 0.0;
+    }
+    // Forward differences of the step sequence (integers, exact while below 2^53).
+    let mut c: Vec<f64> = (0..=degree)
+        .map(|i| if i > k { 1.0 } else { 0.0 })
+        .collect();
+    for _ in 0..m {
+        for i in 0..c.len() - 1 {
+            c[i] = c[i + 1] - c[i];
+        }
+        c.pop();
+    }
+    // de Casteljau on the degree N - m polynomial.
+    let u = 1.0 - tau;
+    let len = c.len();
+    for r in 1..len {
+        for i in 0..len - r {
+            c[i] = u * c[i] + tau * c[i + 1];
+        }
+    }
+    let falling: f64 = (0..m).map(|j| (degree - j) as f64).product();
+    falling * c[0]
+}
+
+impl Trajectory {
+    /// `x_n(t)` and its derivatives of orders `0..=order` (raw derivatives, not Taylor
+    /// coefficients), in closed form. A rest-to-rest transfer not yet resolved for a link count
+    /// uses `K = 6`, the default for one link.
+    pub fn derivatives(&self, t: f64, order: usize) -> Vec<[f64; 3]> {
+        let mut out = vec![[0.0; 3]; order + 1];
+        match self {
+            Trajectory::Hover { position } => out[0] = *position,
+            Trajectory::Circle {
+                center,
+                radius,
+                period,
+                phase,
+            } => {
+                let w = 2.0 * std::f64::consts::PI / period;
+                let (s, c) = (w * t + phase).sin_cos();
+                let mut scale = *radius;
+                for (k, d) in out.iter_mut().enumerate() {
+                    let (ck, sk) = quarter_turns(c, s, k);
+                    *d = [scale * ck, scale * sk, 0.0];
+                    scale *= w;
+                }
+                for a in 0..3 {
+                    out[0][a] += center[a];
+                }
+            }
+            Trajectory::Lissajous {
+                center,
+                amplitude,
+                frequency,
+                phase,
+            } => {
+                for a in 0..3 {
+                    let (s, c) = (frequency[a] * t + phase[a]).sin_cos();
+                    let mut scale = amplitude[a];
+                    for (k, d) in out.iter_mut().enumerate() {
+                        // d^k sin(theta) = sin(theta + k pi/2).
+                        d[a] = scale * quarter_turns(c, s, k).1;
+                        scale *= frequency[a];
+                    }
+                    out[0][a] += center[a];
+                }
+            }
+            Trajectory::RestToRest {
+                from,
+                to,
+                duration,
+                start,
+                smoothness,
+            } => {
+                let k = smoothness.unwrap_or(min_smoothness(1));
+                let tau = (t - start) / duration;
+                if tau <= 0.0 {
+                    out[0] = *from;
+                } else if tau >= 1.0 {
+                    out[0] = *to;
+                } else {
+                    let mut scale = 1.0;
+                    for (m, d) in out.iter_mut().enumerate() {
+                        let sm = transfer_derivative(k, m, tau) * scale;
+                        for a in 0..3 {
+                            d[a] = (to[a] - from[a]) * sm;
+                        }
+                        if m == 0 {
+                            for a in 0..3 {
+                                d[a] += from[a];
+                            }
+                        }
+                        scale /= duration;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Checks the trajectory for a model of `n` links: every number finite, radius, period and
+    /// duration positive, smoothness at least `2n + 4`. `path` prefixes the field names.
+    pub fn validate(&self, n: usize, path: &str) -> Result<(), TrajectoryError> {
+        let f = |name: &str| join(path, name);
+        match self {
+            Trajectory::Hover { position } => finite3(&f("position"), position),
+            Trajectory::Circle {
+                center,
+                radius,
+                period,
+                phase,
+            } => {
+                finite3(&f("center"), center)?;
+                positive(&f("radius"), *radius)?;
+                positive(&f("period"), *period)?;
+                finite(&f("phase"), *phase)
+            }
+            Trajectory::Lissajous {
+                center,
+                amplitude,
+                frequency,
+                phase,
+            } => {
+                finite3(&f("center"), center)?;
+                finite3(&f("amplitude"), amplitude)?;
+                finite3(&f("frequency"), frequency)?;
+                finite3(&f("phase"), phase)
+            }
+            Trajectory::RestToRest {
+                from,
+                to,
+                duration,
+                start,
+                smoothness,
+            } => {
+                finite3(&f("from"), from)?;
+                finite3(&f("to"), to)?;
+                positive(&f("duration"), *duration)?;
+                finite(&f("start"), *start)?;
+                match smoothness {
+                    Some(k) if *k < min_smoothness(n) => Err(TrajectoryError::Smoothness {
+                        field: f("smoothness"),
+                        value: *k,
+                        minimum: min_smoothness(n),
+                        links: n,
+                    }),
+                    _ => Ok(()),
+                }
+            }
+        }
+    }
+
+    /// [`Trajectory::validate`], then a copy with the default smoothness `2n + 4` filled in.
+    pub fn resolved(&self, n: usize, path: &str) -> Result<Trajectory, TrajectoryError> {
+        self.validate(n, path)?;
+        let mut out = self.clone();
+        if let Trajectory::RestToRest { smoothness, .. } = &mut out {
+            smoothness.get_or_insert(min_smoothness(n));
+        }
+        Ok(out)
+    }
+}
+
+impl Heading {
+    /// `b1d(t)` and its derivatives of orders `0..=order`, in closed form.
+    pub fn derivatives(&self, t: f64, order: usize) -> Vec<[f64; 3]> {
+        let mut out = vec![[0.0; 3]; order + 1];
+        match self {
+            Heading::Constant(b) => out[0] = *b,
+            Heading::YawRate { initial, rate } => {
+                let (s, c) = (initial + rate * t).sin_cos();
+                let mut scale = 1.0;
+                for (k, d) in out.iter_mut().enumerate() {
+                    let (ck, sk) = quarter_turns(c, s, k);
+                    *d = [scale * ck, scale * sk, 0.0];
+                    scale *= rate;
+                }
+            }
+        }
+        out
+    }
+
+    /// A constant heading: normalized, refused when zero, non-finite or vertical.
+    pub fn constant(b: [f64; 3], path: &str) -> Result<Heading, TrajectoryError> {
+        finite3(path, &b)?;
+        let norm = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+        if norm == 0.0 {
+            return Err(TrajectoryError::HeadingZero {
+                field: path.to_string(),
+                value: fmt3(&b),
+            });
+        }
+        let u = b.map(|x| x / norm);
+        if (u[0] * u[0] + u[1] * u[1]).sqrt() < HEADING_TOL {
+            return Err(TrajectoryError::HeadingVertical {
+                field: path.to_string(),
+                value: fmt3(&b),
+            });
+        }
+        Ok(Heading::Constant(u))
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Path-aware reader
+// ---------------------------------------------------------------------------------------------
+
+fn join(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+fn text(v: &Value) -> String {
+    let s = v.to_string();
+    if s.chars().count() > 80 {
+        format!("{}...", s.chars().take(80).collect::<String>())
+    } else {
+        s
+    }
+}
+
+fn fmt3(a: &[f64; 3]) -> String {
+    format!("[{}, {}, {}]", a[0], a[1], a[2])
+}
+
+fn finite(field: &str, x: f64) -> Result<(), TrajectoryError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(TrajectoryError::NonFinite {
+            field: field.to_string(),
+            value: x.to_string(),
+        })
+    }
+}
+
+fn finite3(field: &str, a: &[f64; 3]) -> Result<(), TrajectoryError> {
+    for (k, x) in a.iter().enumerate() {
+        finite(&format!("{field}[{k}]"), *x)?;
+    }
+    Ok(())
+}
+
+fn positive(field: &str, x: f64) -> Result<(), TrajectoryError> {
+    finite(field, x)?;
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(TrajectoryError::NotPositive {
+            field: field.to_string(),
+            value: x.to_string(),
+        })
+    }
+}
+
+fn wrong(field: &str, v: &Value, expected: &str) -> TrajectoryError {
+    TrajectoryError::WrongType {
+        field: field.to_string(),
+        value: text(v),
+        expected: expected.to_string(),
+    }
+}
+
+fn number(v: &Value, field: &str) -> Result<f64, TrajectoryError> {
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if x.is_finite() => Ok(x),
+            _ => Err(TrajectoryError::NonFinite {
+                field: field.to_string(),
+                value: text(v),
+            }),
+        },
+        _ => Err(wrong(field, v, "a number")),
+    }
+}
+
+fn vec3(v: &Value, field: &str) -> Result<[f64; 3], TrajectoryError> {
+    let a = v
+        .as_array()
+        .filter(|a| a.len() == 3)
+        .ok_or_else(|| wrong(field, v, "an array of 3 numbers"))?;
+    let mut out = [0.0; 3];
+    for (k, x) in a.iter().enumerate() {
+        out[k] = number(x, &format!("{field}[{k}]"))?;
+    }
+    Ok(out)
+}
+
+struct Obj<'a> {
+    map: &'a Map<String, Value>,
+    path: &'a str,
+}
+
+impl<'a> Obj<'a> {
+    fn new(v: &'a Value, path: &'a str, known: &[&str]) -> Result<Self, TrajectoryError> {
+        let map = v.as_object().ok_or_else(|| wrong(path, v, "an object"))?;
+        for (key, value) in map {
+            if !known.contains(&key.as_str()) {
+                return Err(TrajectoryError::UnknownField {
+                    field: join(path, key),
+                    value: text(value),
+                    known: known.join(", "),
+                });
+            }
+        }
+        Ok(Self { map, path })
+    }
+
+    fn get(&self, key: &str) -> Result<&'a Value, TrajectoryError> {
+        self.map.get(key).ok_or_else(|| TrajectoryError::Missing {
+            field: join(self.path, key),
+        })
+    }
+
+    fn number(&self, key: &str) -> Result<f64, TrajectoryError> {
+        number(self.get(key)?, &join(self.path, key))
+    }
+
+    fn number_or(&self, key: &str, default: f64) -> Result<f64, TrajectoryError> {
+        match self.map.get(key) {
+            Some(v) => number(v, &join(self.path, key)),
+            None => Ok(default),
+        }
+    }
+
+    fn vec3(&self, key: &str) -> Result<[f64; 3], TrajectoryError> {
+        vec3(self.get(key)?, &join(self.path, key))
+    }
+}
+
+const KINDS: &str = "hover, circle, lissajous, rest_to_rest";
+
+/// Reads and validates a trajectory object for a model of `n` links; `path` names it in errors
+/// (`"trajectory"`). Unknown fields are refused (a misspelt `phase` would silently be 0); the
+/// result is resolved (`smoothness` filled with `2n + 4` when absent).
+pub fn parse_trajectory(v: &Value, path: &str, n: usize) -> Result<Trajectory, TrajectoryError> {
+    let kind_path = join(path, "kind");
+    let kind_value = v
+        .as_object()
+        .ok_or_else(|| wrong(path, v, "an object"))?
+        .get("kind")
+        .ok_or_else(|| TrajectoryError::Missing {
+            field: kind_path.clone(),
+        })?;
+    let kind = kind_value
+        .as_str()
+        .ok_or_else(|| wrong(&kind_path, kind_value, "a string"))?;
+    let known: &[&str] = match kind {
+        "hover" => &["kind", "position"],
+        "circle" => &["kind", "center", "radius", "period", "phase"],
+        "lissajous" => &["kind", "center", "amplitude", "frequency", "phase"],
+        "rest_to_rest" => &["kind", "from", "to", "duration", "start", "smoothness"],
+        _ => {
+            return Err(TrajectoryError::UnknownKind {
+                field: kind_path,
+                value: text(kind_value),
+                known: KINDS.into(),
+            })
+        }
+    };
+    let o = Obj::new(v, path, known)?;
+    let trajectory = match kind {
+        "hover" => Trajectory::Hover {
+            position: o.vec3("position")?,
+        },
+        "circle" => Trajectory::Circle {
+            center: o.vec3("center")?,
+            radius: o.number("radius")?,
+            period: o.number("period")?,
+            phase: o.number_or("phase", 0.0)?,
+        },
+        "lissajous" => Trajectory::Lissajous {
+            center: o.vec3("center")?,
+            amplitude: o.vec3("amplitude")?,
+            frequency: o.vec3("frequency")?,
+            phase: o.vec3("phase")?,
+        },
+        _ => {
+            let smoothness = match o.map.get("smoothness") {
+                Some(s) => {
+                    let field = join(path, "smoothness");
+                    let k = s
+                        .as_u64()
+                        .ok_or_else(|| wrong(&field, s, "a non-negative integer"))?;
+                    Some(usize::try_from(k).map_err(|_| wrong(&field, s, "a smaller integer"))?)
+                }
+                None => None,
+            };
+            Trajectory::RestToRest {
+                from: o.vec3("from")?,
+                to: o.vec3("to")?,
+                duration: o.number("duration")?,
+                start: o.number_or("start", 0.0)?,
+                smoothness,
+            }
+        }
+    };
+    trajectory.resolved(n, path)
+}
+
+/// Reads a heading: a bare vector `[3]`, `{"b1d": [3]}` or `{"kind": "yaw_rate", "initial",
+/// "rate"}`; a constant is normalized and refused when zero or vertical.
+pub fn parse_heading(v: &Value, path: &str) -> Result<Heading, TrajectoryError> {
+    match v {
+        Value::Array(_) => Heading::constant(vec3(v, path)?, path),
+        Value::Object(map) => match map.get("kind") {
+            None => {
+                let o = Obj::new(v, path, &["b1d"])?;
+                let field = join(path, "b1d");
+                Heading::constant(o.vec3("b1d")?, &field)
+            }
+            Some(Value::String(k)) if k == "yaw_rate" => {
+                let o = Obj::new(v, path, &["kind", "initial", "rate"])?;
+                Ok(Heading::YawRate {
+                    initial: o.number("initial")?,
+                    rate: o.number("rate")?,
+                })
+            }
+            Some(Value::String(_)) => Err(TrajectoryError::UnknownKind {
+                field: join(path, "kind"),
+                value: text(&map["kind"]),
+                known: "yaw_rate (or a constant: [b1d] or {\"b1d\": [..]})".into(),
+            }),
+            Some(other) => Err(wrong(&join(path, "kind"), other, "a string")),
+        },
+        _ => Err(wrong(
+            path,
+            v,
+            "a vector [3], {\"b1d\": [3]} or {\"kind\": \"yaw_rate\", \"initial\", \"rate\"}",
+        )),
+    }
+}
+
+/// Reads `params` (case-json.md) through the case-JSON reader, which validates it; only the
+/// parameters are read (the state given to the reader is a hanging cable at rest).
+pub fn parse_params(v: &Value) -> Result<Params, TrajectoryError> {
+    let n = v
+        .get("mi")
+        .and_then(Value::as_array)
+        .map_or(1, |a| a.len().max(1));
+    let case = json!({
+        "params": v,
+        "state": {
+            "x": [0.0, 0.0, 0.0], "v": [0.0, 0.0, 0.0],
+            "R": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "Omega": [0.0, 0.0, 0.0],
+            "q": vec![[0.0, 0.0, 1.0]; n], "omega": vec![[0.0, 0.0, 0.0]; n],
+        },
+        "input": {"f": 0.0, "M": [0.0, 0.0, 0.0]},
+    });
+    let cases = parse_cases(&case.to_string()).map_err(|e| {
+        TrajectoryError::Params(ValidationError {
+            field: e.field,
+            value: e.value,
+            reason: e.reason,
+        })
+    })?;
+    cases
+        .into_iter()
+        .next()
+        .map(|c| c.params)
+        .ok_or_else(|| TrajectoryError::Missing {
+            field: "params".into(),
+        })
+}
+
+/// Reads and validates a flat request `{params, trajectory, heading, times}`. Other top-level
+/// fields are ignored, as in case-json.md; inside `trajectory` and `heading` they are refused.
+pub fn parse_flat_request(text_in: &str) -> Result<FlatRequest, TrajectoryError> {
+    let value: Value = serde_json::from_str(text_in).map_err(|e| {
+        let at = format!(" at line {} column {}", e.line(), e.column());
+        let msg = e.to_string();
+        TrajectoryError::Json {
+            line: e.line(),
+            column: e.column(),
+            message: msg.strip_suffix(&at).unwrap_or(&msg).to_string(),
+        }
+    })?;
+    let top = value
+        .as_object()
+        .ok_or_else(|| wrong("(document)", &value, "a JSON object"))?;
+    let get = |key: &str| {
+        top.get(key).ok_or_else(|| TrajectoryError::Missing {
+            field: key.to_string(),
+        })
+    };
+    let params_value = get("params")?;
+    if !params_value.is_object() {
+        return Err(wrong("params", params_value, "an object"));
+    }
+    let params = parse_params(params_value)?;
+    let n = params.links();
+    let trajectory = parse_trajectory(get("trajectory")?, "trajectory", n)?;
+    let heading = parse_heading(get("heading")?, "heading")?;
+    let times_value = get("times")?;
+    let list = times_value
+        .as_array()
+        .ok_or_else(|| wrong("times", times_value, "an array of numbers"))?;
+    if list.is_empty() {
+        return Err(TrajectoryError::NoTimes {
+            field: "times".into(),
+        });
+    }
+    let times = list
+        .iter()
+        .enumerate()
+        .map(|(k, t)| number(t, &format!("times[{k}]")))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(FlatRequest {
+        params,
+        trajectory,
+        heading,
+        times,
+    })
+}
+
+impl fmt::Display for Trajectory {
+    /// One line, e.g. `lissajous (center [0, 0, 0], ...)`: the JSON of the object.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match serde_json::to_string(self) {
+            Ok(s) => f.write_str(&s),
+            Err(_) => f.write_str("(trajectory)"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The transfer polynomial of trajectory-json.md, summed as written.
+    fn spec_s(k: usize, tau: f64) -> f64 {
+        let mut binom = 1.0; // C(K + j, j)
+        let mut sum = 0.0;
+        for j in 0..=k {
+            if j > 0 {
+                binom *= (k + j) as f64 / j as f64;
+            }
+            sum += binom * tau.powi(k as i32 + 1) * (1.0 - tau).powi(j as i32);
+        }
+        sum
+    }
+
+    fn rest(k: Option<usize>) -> Trajectory {
+        Trajectory::RestToRest {
+            from: [0.1, -0.2, 0.3],
+            to: [1.3, 0.4, -0.5],
+            duration: 2.5,
+            start: 0.7,
+            smoothness: k,
+        }
+    }
+
+    #[test]
+    fn transfer_is_the_formula_of_the_format() {
+        for k in [2, 6, 8, 14, 20] {
+            for i in 0..=40 {
+                let tau = i as f64 / 40.0;
+                let ours = transfer_derivative(k, 0, tau);
+                let theirs = spec_s(k, tau);
+                assert!(
+                    (ours - theirs).abs() < 1e-12,
+                    "K = {k}, tau = {tau}: {ours} vs {theirs}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn transfer_boundary_conditions() {
+        for k in [2, 6, 10, 14, 20] {
+            assert_eq!(transfer_derivative(k, 0, 0.0), 0.0);
+            assert!((transfer_derivative(k, 0, 1.0) - 1.0).abs() < 1e-15);
+            for j in 1..=k {
+                assert_eq!(transfer_derivative(k, j, 0.0), 0.0, "K = {k}, s^({j})(0)");
+                assert_eq!(transfer_derivative(k, j, 1.0), 0.0, "K = {k}, s^({j})(1)");
+            }
+            // Order K + 1 is the first that does not vanish at the ends.
+            assert!(transfer_derivative(k, k + 1, 0.0).abs() > 0.0);
+            assert!(transfer_derivative(k, k + 1, 1.0).abs() > 0.0);
+            // Degree 2K + 1: the derivative of order 2K + 2 vanishes.
+            assert_eq!(transfer_derivative(k, 2 * k + 2, 0.3), 0.0);
+        }
+    }
+
+    /// Every derivative of order `m <= K` tends to the held value at both ends like
+    /// `delta^(K + 1 - m)`, and the held side is exact.
+    #[test]
+    fn rest_to_rest_is_continuous_at_the_ends() {
+        let k = 14;
+        let tr = rest(Some(k));
+        let (start, duration) = (0.7, 2.5);
+        for (end, inward, held) in [
+            (start, 1.0, [0.1, -0.2, 0.3]),
+            (start + duration, -1.0, [1.3, 0.4, -0.5]),
+        ] {
+            let at = tr.derivatives(end, k);
+            let outside = tr.derivatives(end - inward * 1e-9, k);
+            assert_eq!(at[0], held);
+            assert_eq!(outside[0], held);
+            for m in 1..=k {
+                assert_eq!(at[m], [0.0; 3]);
+                assert_eq!(outside[m], [0.0; 3]);
+            }
+            let d1 = tr.derivatives(end + inward * 1e-4 * duration, k);
+            let d2 = tr.derivatives(end + inward * 1e-5 * duration, k);
+            for m in 1..=k {
+                let a = 0; // the x axis moves by 1.2
+                let (e1, e2) = (d1[m][a].abs(), d2[m][a].abs());
+                let expected = 10f64.powi(-((k + 1 - m) as i32));
+                assert!(e1 > 0.0, "order {m} vanishes inside");
+                let ratio = e2 / e1;
+                assert!(
+                    ratio < 1.1 * expected && ratio > 0.9 * expected,
+                    "order {m} at t = {end}: ratio {ratio:e}, expected {expected:e}"
+                );
+            }
+        }
+        // Order 0 on s itself (the position's offset would round the difference away).
+        // Order 0 on s itself (the position's offset would round the difference away), at the
+        // start; the end follows by the symmetry s(1 - tau) = 1 - s(tau).
+        let ratio0 = transfer_derivative(k, 0, 1e-4) / transfer_derivative(k, 0, 1e-3);
+        assert!(
+            ratio0 < 1.1e-15 && ratio0 > 0.9e-15,
+            "order 0: ratio {ratio0:e}"
+        );
+        for tau in [0.1, 0.3, 0.45] {
+            let sym = transfer_derivative(k, 0, 1.0 - tau) - (1.0 - transfer_derivative(k, 0, tau));
+            assert!(sym.abs() < 1e-15, "symmetry at {tau}: {sym:e}");
+        }
+        assert_eq!(tr.derivatives(-5.0, 3)[0], [0.1, -0.2, 0.3]);
+        assert_eq!(tr.derivatives(50.0, 3)[0], [1.3, 0.4, -0.5]);
+        assert_eq!(tr.derivatives(50.0, 3)[2], [0.0; 3]);
+    }
+
+    /// Central differences of order `m - 1` against order `m`, for every kind: the tolerance is
+    /// the difference's rounding (`eps |x^(m-1)| / h`) plus its truncation (`h^2 |x^(m+2)|`).
+    fn check_fd(tr: &Trajectory, times: &[f64], order: usize) {
+        let h = 1e-4;
+        for &t in times {
+            let d0 = tr.derivatives(t, order + 2);
+            let dp = tr.derivatives(t + h, order);
+            let dm = tr.derivatives(t - h, order);
+            for m in 1..=order {
+                for a in 0..3 {
+                    let fd = (dp[m - 1][a] - dm[m - 1][a]) / (2.0 * h);
+                    let tol = 100.0 * f64::EPSILON * (d0[m - 1][a].abs() + 1.0) / h
+                        + h * h * d0[m + 2][a].abs()
+                        + 1e-12 * d0[m][a].abs();
+                    assert!(
+                        (fd - d0[m][a]).abs() <= tol,
+                        "{tr}: t = {t}, order {m}, axis {a}: {fd} vs {} (tol {tol:e})",
+                        d0[m][a]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_against_finite_differences() {
+        let times = [0.0, 0.33, 1.1, 2.0, 3.7];
+        check_fd(
+            &Trajectory::Hover {
+                position: [1.0, 2.0, 3.0],
+            },
+            &times,
+            6,
+        );
+        check_fd(
+            &Trajectory::Circle {
+                center: [0.5, -1.0, 2.0],
+                radius: 0.8,
+                period: 4.0,
+                phase: 0.3,
+            },
+            &times,
+            14,
+        );
+        check_fd(
+            &Trajectory::Lissajous {
+                center: [0.0, 0.0, -1.0],
+                amplitude: [1.0, 0.5, 0.2],
+                frequency: [0.9, 1.8, 0.45],
+                phase: [0.0, 0.5, -1.0],
+            },
+            &times,
+            14,
+        );
+        check_fd(&rest(Some(14)), &[0.9, 1.5, 2.2, 3.0], 14);
+        for h in [
+            Heading::Constant([1.0, 0.0, 0.0]),
+            Heading::YawRate {
+                initial: 0.4,
+                rate: 0.7,
+            },
+        ] {
+            let hv = 1e-5;
+            for &t in &times {
+                let d = h.derivatives(t, 3);
+                let p = h.derivatives(t + hv, 3);
+                let m = h.derivatives(t - hv, 3);
+                for k in 1..=3 {
+                    for a in 0..3 {
+                        let fd = (p[k - 1][a] - m[k - 1][a]) / (2.0 * hv);
+                        assert!((fd - d[k][a]).abs() < 1e-8, "{h:?} t {t} order {k}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reader_names_the_field() {
+        let bad = [
+            (
+                json!({"kind": "circle", "center": [0, 0, 0], "radius": 0, "period": 1}),
+                "trajectory.radius",
+            ),
+            (
+                json!({"kind": "circle", "center": [0, 0, 0], "radius": 1, "period": -1}),
+                "trajectory.period",
+            ),
+            (
+                json!({"kind": "circle", "center": [0, 0], "radius": 1, "period": 1}),
+                "trajectory.center",
+            ),
+            (
+                json!({"kind": "circle", "center": [0, 0, 0], "radius": 1, "period": 1, "phse": 1}),
+                "trajectory.phse",
+            ),
+            (json!({"kind": "spiral"}), "trajectory.kind"),
+            (json!({"position": [0, 0, 0]}), "trajectory.kind"),
+            (
+                json!({"kind": "lissajous", "center": [0, 0, 0], "amplitude": [1, 1, 1], "frequency": [1, "a", 1], "phase": [0, 0, 0]}),
+                "trajectory.frequency[1]",
+            ),
+            (
+                json!({"kind": "rest_to_rest", "from": [0, 0, 0], "to": [1, 0, 0], "duration": 0}),
+                "trajectory.duration",
+            ),
+            (
+                json!({"kind": "rest_to_rest", "from": [0, 0, 0], "to": [1, 0, 0], "duration": 1, "smoothness": 9}),
+                "trajectory.smoothness",
+            ),
+            (
+                json!({"kind": "rest_to_rest", "from": [0, 0, 0], "to": [1, 0, 0], "duration": 1, "smoothness": 10.5}),
+                "trajectory.smoothness",
+            ),
+            (json!({"kind": "hover"}), "trajectory.position"),
+        ];
+        for (v, field) in bad {
+            let e = parse_trajectory(&v, "trajectory", 3).unwrap_err();
+            assert_eq!(e.field(), field, "{v}: {e}");
+        }
+        let ok = parse_trajectory(
+            &json!({"kind": "rest_to_rest", "from": [0, 0, 0], "to": [1, 0, 0], "duration": 1}),
+            "trajectory",
+            3,
+        )
+        .unwrap();
+        assert!(matches!(
+            ok,
+            Trajectory::RestToRest {
+                smoothness: Some(10),
+                ..
+            }
+        ));
+        let e = Trajectory::Hover {
+            position: [f64::NAN, 0.0, 0.0],
+        }
+        .validate(1, "trajectory")
+        .unwrap_err();
+        assert!(matches!(e, TrajectoryError::NonFinite { .. }));
+        assert_eq!(e.field(), "trajectory.position[0]");
+    }
+
+    #[test]
+    fn headings() {
+        let a = parse_heading(&json!([2, 0, 0]), "heading").unwrap();
+        let b = parse_heading(&json!({"b1d": [2, 0, 0]}), "heading").unwrap();
+        assert_eq!(a, Heading::Constant([1.0, 0.0, 0.0]));
+        assert_eq!(a, b);
+        let y = parse_heading(
+            &json!({"kind": "yaw_rate", "initial": 0.5, "rate": 0.2}),
+            "heading",
+        )
+        .unwrap();
+        assert_eq!(
+            y,
+            Heading::YawRate {
+                initial: 0.5,
+                rate: 0.2
+            }
+        );
+        assert_eq!(y.derivatives(0.0, 0)[0], [0.5f64.cos(), 0.5f64.sin(), 0.0]);
+        for (v, field) in [
+            (json!([0, 0, 1]), "heading"),
+            (json!([0, 0, 0]), "heading"),
+            (json!({"b1d": [0, 0, -3]}), "heading.b1d"),
+            (json!({"kind": "yaw_rate", "initial": 0.5}), "heading.rate"),
+            (
+                json!({"kind": "yaw", "initial": 0.5, "rate": 1}),
+                "heading.kind",
+            ),
+            (
+                json!({"kind": "yaw_rate", "initial": 0.5, "rate": 1, "x": 2}),
+                "heading.x",
+            ),
+            (json!("north"), "heading"),
+        ] {
+            let e = parse_heading(&v, "heading").unwrap_err();
+            assert_eq!(e.field(), field, "{v}: {e}");
+        }
+        // Round trip through serde.
+        for h in [a, y] {
+            let s = serde_json::to_string(&h).unwrap();
+            let back: Heading = serde_json::from_str(&s).unwrap();
+            assert_eq!(back, h);
+        }
+    }
+
+    #[test]
+    fn flat_requests() {
+        let params = json!({"m": 0.5, "J": [[0.00557, 0, 0], [0, 0.00557, 0], [0, 0, 0.0105]],
+                            "g": 9.81, "mi": [0.1, 0.1], "li": [0.1, 0.1]});
+        let good = json!({"params": params, "trajectory": {"kind": "hover", "position": [0, 0, 0]},
+                          "heading": [1, 0, 0], "times": [0, 0.5]});
+        let r = parse_flat_request(&good.to_string()).unwrap();
+        assert_eq!(r.params.links(), 2);
+        assert_eq!(r.times, vec![0.0, 0.5]);
+        let mut bad_p = good.clone();
+        bad_p["params"]["li"] = json!([0.1, -0.1]);
+        assert_eq!(
+            parse_flat_request(&bad_p.to_string()).unwrap_err().field(),
+            "params.li[1]"
+        );
+        let mut bad_p = good.clone();
+        bad_p["params"]["mi"] = json!([0.1]);
+        assert_eq!(
+            parse_flat_request(&bad_p.to_string()).unwrap_err().field(),
+            "params.li"
+        );
+        let mut no_t = good.clone();
+        no_t["times"] = json!([]);
+        assert_eq!(
+            parse_flat_request(&no_t.to_string()).unwrap_err().field(),
+            "times"
+        );
+        let mut bad_t = good.clone();
+        bad_t["times"] = json!([0, "x"]);
+        assert_eq!(
+            parse_flat_request(&bad_t.to_string()).unwrap_err().field(),
+            "times[1]"
+        );
+        let mut miss = good.clone();
+        miss.as_object_mut().unwrap().remove("heading");
+        assert_eq!(
+            parse_flat_request(&miss.to_string()).unwrap_err().field(),
+            "heading"
+        );
+        assert_eq!(parse_flat_request("{").unwrap_err().field(), "(document)");
+        assert_eq!(parse_flat_request("[1]").unwrap_err().field(), "(document)");
+        // Smoothness is checked against this request's n = 2: minimum 8.
+        let mut low = good.clone();
+        low["trajectory"] = json!({"kind": "rest_to_rest", "from": [0, 0, 0], "to": [1, 0, 0], "duration": 1, "smoothness": 7});
+        assert!(matches!(
+            parse_flat_request(&low.to_string()).unwrap_err(),
+            TrajectoryError::Smoothness {
+                minimum: 8,
+                links: 2,
+                ..
+            }
+        ));
+    }
+}
