@@ -288,7 +288,8 @@ fn linearize_arm(n: usize) -> TokenStream {
     )
 }
 
-fn control_arm(n: usize) -> TokenStream {
+/// The statements that read `gains` into `gains: linksN::Gains`.
+fn gains_tokens(n: usize) -> TokenStream {
     let m = format_ident!("links{}", n);
     let lit = proc_macro2::Literal::usize_unsuffixed;
     let gl = lit(4 + 2 * n);
@@ -299,12 +300,55 @@ fn control_arm(n: usize) -> TokenStream {
     let kq: Vec<TokenStream> = (0..n).map(|i| g(2 + i)).collect();
     let kw: Vec<TokenStream> = (0..n).map(|i| g(2 + n + i)).collect();
     let (kr, kb) = (g(2 + 2 * n), g(3 + 2 * n));
+    quote! {
+        let g: &[f64; #gl] = gains
+            .try_into()
+            .map_err(|_| FlatError::BadLength("gains", #gl, gains.len()))?;
+        let gains = #m::Gains {
+            k_x: g[0],
+            k_v: g[1],
+            k_q: [#(#kq),*],
+            k_omega: [#(#kw),*],
+            k_r: #kr,
+            k_big_omega: #kb,
+        };
+    }
+}
+
+/// The statements that write the controller's output `c` into `out` (`CONTROL_LEN`).
+fn control_out_tokens(n: usize) -> TokenStream {
+    let m = format_ident!("links{}", n);
+    quote! {
+        let status = match c.status {
+            #m::ControlStatus::Ok => 0.0,
+            #m::ControlStatus::ThrustDegenerate => 1.0,
+            #m::ControlStatus::HeadingDegenerate => 2.0,
+        };
+        let (head, code) = ([c.f], [status]);
+        let values = head
+            .iter()
+            .chain(c.moment.iter())
+            .chain(code.iter())
+            .chain(c.a.iter())
+            .chain(c.a_dot.iter())
+            .chain(c.a_ddot.iter())
+            .chain(c.r_c.iter().flatten())
+            .chain(c.big_omega_c.iter())
+            .chain(c.big_omega_c_dot.iter())
+            .chain(c.e_r.iter())
+            .chain(c.e_big_omega.iter());
+        copy_rows(values, out);
+        Ok(())
+    }
+}
+
+fn control_arm(n: usize) -> TokenStream {
+    let m = format_ident!("links{}", n);
+    let (gains, write) = (gains_tokens(n), control_out_tokens(n));
     arm(
         n,
         quote! {
-            let g: &[f64; #gl] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", #gl, gains.len()))?;
+            #gains
             let t: &[f64; 6] = target
                 .try_into()
                 .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
@@ -313,36 +357,44 @@ fn control_arm(n: usize) -> TokenStream {
                 .try_into()
                 .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
             let _ = input;
-            let gains = #m::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [#(#kq),*],
-                k_omega: [#(#kw),*],
-                k_r: #kr,
-                k_big_omega: #kb,
-            };
             let target = #m::Target { x_d: [t[0], t[1], t[2]], b1d: [t[3], t[4], t[5]] };
             let c = model.control(&gains, &target, &state);
-            let status = match c.status {
-                #m::ControlStatus::Ok => 0.0,
-                #m::ControlStatus::ThrustDegenerate => 1.0,
-                #m::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
+            #write
+        },
+    )
+}
+
+fn track_arm(n: usize) -> TokenStream {
+    let m = format_ident!("links{}", n);
+    let (gains, write) = (gains_tokens(n), control_out_tokens(n));
+    let lit = proc_macro2::Literal::usize_unsuffixed;
+    let rl = lit(crate::flat::reference_len(n));
+    let v3 = |o: usize| {
+        let (i, j, k) = (lit(o), lit(o + 1), lit(o + 2));
+        quote!([r[#i], r[#j], r[#k]])
+    };
+    let jets = |o: usize, k: usize| {
+        let e: Vec<TokenStream> = (0..k).map(|j| v3(o + 3 * j)).collect();
+        quote!([#(#e),*])
+    };
+    let x = jets(0, 4);
+    let q: Vec<TokenStream> = (0..n).map(|i| jets(12 + 12 * i, 4)).collect();
+    let (a, b1d) = (jets(12 + 12 * n, 3), jets(21 + 12 * n, 3));
+    arm(
+        n,
+        quote! {
+            #gains
+            let r: &[f64; #rl] = reference
+                .try_into()
+                .map_err(|_| FlatError::BadLength("reference", #rl, reference.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let reference = #m::Reference { x: #x, q: [#(#q),*], a: #a, b1d: #b1d };
+            let c = model.track(&gains, &reference, &state);
+            #write
         },
     )
 }
@@ -420,7 +472,7 @@ fn flat_tokens(f64s: &[usize]) -> TokenStream {
     let arms = |f: fn(usize) -> TokenStream| f64s.iter().map(|&n| f(n)).collect::<Vec<_>>();
     let (fd_arms, jac_arms) = (arms(forward_dynamics_arm), arms(jacobians_arm));
     let (lin_arms, control_arms) = (arms(linearize_arm), arms(control_arm));
-    let flat_map_arms = arms(flat_map_arm);
+    let (flat_map_arms, track_arms) = (arms(flat_map_arm), arms(track_arm));
     quote! {
         /// Order of the payload jet the flat map reads for `n` links.
         pub const fn flat_order(n: usize) -> usize {
@@ -484,6 +536,24 @@ fn flat_tokens(f64s: &[usize]) -> TokenStream {
             let input = &[0.0; 4][..];
             match n {
                 #(#control_arms)*
+                _ => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+
+        /// The tracking controller through flat slices (`reference` as `reference_len`, the
+        /// reference block of `flat_map_flat`'s output), dispatched on `n`; `out` has the layout
+        /// of [`control_flat`] (`CONTROL_LEN`).
+        pub fn track_flat(
+            n: usize,
+            params: &[f64],
+            state: &[f64],
+            gains: &[f64],
+            reference: &[f64],
+            out: &mut [f64],
+        ) -> Result<(), FlatError> {
+            let input = &[0.0; 4][..];
+            match n {
+                #(#track_arms)*
                 _ => Err(FlatError::UnsupportedLinks(n)),
             }
         }

@@ -144,6 +144,56 @@ pub fn evaluate_flat_map(
     Ok(t.graph.eval(&t.flat, &values))
 }
 
+/// The tracking controller's outputs of `t` ([`Traced::track`], the layout of
+/// [`Traced::control`]) at the flat parameters and state, with flat gains (as
+/// [`evaluate_control`]) and the flat reference `[x jets 0..3, q_i jets 0..3, A jets 0..2,
+/// b1d jets 0..2]` (`30 + 12 n`), the layouts of the generated `track_flat`.
+pub fn evaluate_track(
+    t: &Traced,
+    params: &[f64],
+    state: &[f64],
+    gains: &[f64],
+    reference: &[f64],
+) -> Result<Vec<f64>, InterpError> {
+    let n = t.n;
+    check_length("gains", 4 + 2 * n, gains)?;
+    check_length("reference", crate::flat::reference_len(n), reference)?;
+    let mut values = symbol_values(t, params, state, &[0.0; 4])?;
+    let mut named = gain_names(n, gains);
+    let mut at = 0;
+    let mut jets = |path: String, orders: usize| {
+        for k in 0..orders {
+            for c in 0..3 {
+                named.push((format!("{path}[{k}][{c}]"), reference[at]));
+                at += 1;
+            }
+        }
+    };
+    jets("reference.x".into(), 4);
+    for i in 0..n {
+        jets(format!("reference.q[{i}]"), 4);
+    }
+    jets("reference.a".into(), 3);
+    jets("reference.b1d".into(), 3);
+    set_named(t, &mut values, named);
+    Ok(t.graph.eval(&t.track, &values))
+}
+
+/// The symbol names of the flat gains and their values.
+fn gain_names(n: usize, gains: &[f64]) -> Vec<(String, f64)> {
+    let mut named = vec![
+        ("gains.k_x".to_string(), gains[0]),
+        ("gains.k_v".to_string(), gains[1]),
+        ("gains.k_r".to_string(), gains[2 + 2 * n]),
+        ("gains.k_big_omega".to_string(), gains[3 + 2 * n]),
+    ];
+    for i in 0..n {
+        named.push((format!("gains.k_q[{i}]"), gains[2 + i]));
+        named.push((format!("gains.k_omega[{i}]"), gains[2 + n + i]));
+    }
+    named
+}
+
 /// The controller outputs of `t` (the layout of [`Traced::control`]) at the flat parameters and
 /// state, with flat gains `[k_x, k_v, k_q_i, k_omega_i, k_R/eps^2, k_Omega/eps]` and target
 /// `[x_d, b1d]`, the layouts of the generated `control_flat`.
@@ -169,26 +219,13 @@ pub fn evaluate_control(
     length("gains", 4 + 2 * n, gains)?;
     length("target", 6, target)?;
     let mut values = symbol_values(t, params, state, &[0.0; 4])?;
-    let mut named = vec![
-        ("gains.k_x".to_string(), gains[0]),
-        ("gains.k_v".to_string(), gains[1]),
-        ("gains.k_r".to_string(), gains[2 + 2 * n]),
-        ("gains.k_big_omega".to_string(), gains[3 + 2 * n]),
-    ];
-    for i in 0..n {
-        named.push((format!("gains.k_q[{i}]"), gains[2 + i]));
-        named.push((format!("gains.k_omega[{i}]"), gains[2 + n + i]));
-    }
+    let mut named = gain_names(n, gains);
     for k in 0..3 {
         named.push((format!("target.x_d[{k}]"), target[k]));
         named.push((format!("target.b1d[{k}]"), target[3 + k]));
     }
-    for (name, v) in named {
-        // A gain the traced controller does not read has no symbol; nothing to set.
-        if let Some(k) = t.graph.symbols().iter().position(|s| s.name == name) {
-            values[k] = v;
-        }
-    }
+    // A gain the traced controller does not read has no symbol; nothing to set.
+    set_named(t, &mut values, named);
     Ok(t.graph.eval(&t.control, &values))
 }
 
@@ -235,6 +272,94 @@ mod tests {
                 );
             }
             assert!(evaluate_flat_map(&t, &pv, &flat[1..], &heading).is_err());
+        }
+    }
+
+    fn gains(n: usize) -> Vec<f64> {
+        let mut g = vec![3.1, 2.4];
+        g.extend((0..n).map(|i| 0.8 + 0.1 * i as f64));
+        g.extend((0..n).map(|i| 0.3 + 0.05 * i as f64));
+        g.extend([1.9, 0.7]);
+        g
+    }
+
+    /// A generic state (not on any trajectory) in the flat layout.
+    fn generic_state(n: usize) -> Vec<f64> {
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        let mut state = vec![0.1, -0.2, 0.3, 0.5, 0.1, -0.4];
+        state.extend([c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0, 0.2, -0.7, 0.4]);
+        let qs: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                let (a, b) = (0.4 + 0.3 * i as f64, 2.5 - 1.1 * i as f64);
+                [a.sin() * b.cos(), a.sin() * b.sin(), a.cos()]
+            })
+            .collect();
+        let ws: Vec<[f64; 3]> = qs
+            .iter()
+            .enumerate()
+            .map(|(i, q)| crate::scalar::la::cross(*q, [0.3, -0.8 + 0.1 * i as f64, 0.5]))
+            .collect();
+        state.extend(qs.iter().flatten());
+        state.extend(ws.iter().flatten());
+        state
+    }
+
+    #[test]
+    fn track_about_a_hover_reference_is_control() {
+        for n in [1, 2, 4] {
+            let t = crate::system::trace(n, None);
+            let (p, state, g) = (flat_params(n), generic_state(n), gains(n));
+            let m00 = p[0] + p[11..11 + n].iter().sum::<f64>();
+            let target = [0.3, -0.1, -0.8, 0.8, 0.6, 0.0];
+            let mut reference = target[..3].to_vec();
+            reference.extend([0.0; 9]);
+            for _ in 0..n {
+                reference.extend([0.0, 0.0, 1.0]);
+                reference.extend([0.0; 9]);
+            }
+            reference.extend([0.0, 0.0, -m00 * p[10]]);
+            reference.extend([0.0; 6]);
+            reference.extend(&target[3..]);
+            reference.extend([0.0; 6]);
+            let want = evaluate_control(&t, &p, &state, &g, &target).expect("lengths");
+            let got = evaluate_track(&t, &p, &state, &g, &reference).expect("lengths");
+            assert_eq!(got.len(), want.len());
+            for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                    "n = {n}, [{k}]: {a} against {b}"
+                );
+            }
+            assert!(evaluate_track(&t, &p, &state, &g, &reference[1..]).is_err());
+        }
+    }
+
+    #[test]
+    fn track_on_the_trajectory_returns_the_flat_inputs() {
+        for n in [1, 2, 3, 5] {
+            let t = crate::system::trace(n, None);
+            let (p, g) = (flat_params(n), gains(n));
+            for time in [0.0, 0.9, 2.3] {
+                let (payload, b1d) = crate::flat::tests::lissajous(n, time);
+                let flat: Vec<f64> = payload.iter().flatten().copied().collect();
+                let heading: Vec<f64> = b1d.iter().flatten().copied().collect();
+                let out = evaluate_flat_map(&t, &p, &flat, &heading).expect("lengths");
+                assert_eq!(out[0], 0.0);
+                let state = &out[1..19 + 6 * n];
+                let input = &out[19 + 6 * n..23 + 6 * n];
+                let reference = &out[26 + 7 * n..];
+                let c = evaluate_track(&t, &p, state, &g, reference).expect("lengths");
+                assert_eq!(c[4], 0.0, "status");
+                for k in 0..4 {
+                    let (a, b) = (c[k], input[k]);
+                    assert!(
+                        (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                        "n = {n}, t = {time}, input {k}: {a} against {b}"
+                    );
+                }
+                // No attitude error on the trajectory.
+                assert!(c[29..35].iter().all(|e| e.abs() < 1e-9), "{:?}", &c[29..35]);
+            }
         }
     }
 }

@@ -54,6 +54,10 @@ pub struct Traced {
     /// (30 + 12n)]`, `56 + 19n` values ([`crate::flat::FlatMap::flatten`]); the inputs are the
     /// symbols `jets.payload[k][c]` (`k = 0..2n+4`) and `jets.b1d[k][c]` (`k = 0..2`).
     pub flat: Vec<ExprId>,
+    /// Tracking controller outputs, the layout of `control` ([`CONTROL_LAYOUT`]); the
+    /// reference is read from the symbols `reference.x[k][c]`, `reference.q[i][k][c]`,
+    /// `reference.a[k][c]` and `reference.b1d[k][c]`.
+    pub track: Vec<ExprId>,
     /// The input nodes in the flat layouts of the generated crate's `flat.rs`: parameters
     /// `[m, J, g, m_i, l_i]` (constants when baked), state `[x, v, R, Omega, q_i, omega_i]`,
     /// input `[f, M]`.
@@ -96,7 +100,8 @@ pub fn trace_with_fault(n: usize, baked: Option<&BakedParams>, fault: Fault) -> 
 
 fn trace_seeded(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
     let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
-    let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, (control, flat)) = traced;
+    let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, (control, flat, track)) =
+        traced;
     Traced {
         graph,
         n,
@@ -109,6 +114,7 @@ fn trace_seeded(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
         names,
         control,
         flat,
+        track,
         inputs,
     }
 }
@@ -133,11 +139,10 @@ pub const MIN_THRUST_RATIO: f64 = 1e-6;
 /// Smallest `|b3c x b1d|` for which the commanded heading is defined.
 pub const MIN_HEADING_SINE: f64 = 1e-6;
 
-/// Traces the geometric controller of Section IV with the exact feed-forward terms.
-fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
-    use crate::control::{self, Gains, LinkFeedback, Target};
+/// The controller gains as symbols `gains.k_x`, ... (shared by `control` and `track`).
+fn gain_symbols(n: usize) -> crate::control::Gains<Sym> {
     use SymbolKind::Runtime;
-    let gains = Gains {
+    crate::control::Gains {
         k_x: Sym::symbol("gains.k_x", Runtime),
         k_v: Sym::symbol("gains.k_v", Runtime),
         k_q: (0..n)
@@ -148,13 +153,78 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Faul
             .collect(),
         k_r: Sym::symbol("gains.k_r", Runtime),
         k_big_omega: Sym::symbol("gains.k_big_omega", Runtime),
-    };
-    let target = Target {
+    }
+}
+
+/// The set-point controller of Section IV (`Model::control`): the tracking controller about
+/// the constant reference of the target, [`crate::control::Reference::hover`], whose zero
+/// derivatives need no time seeds; hash-consing folds the reference away, so it is eq. (A)
+/// operation for operation.
+fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
+    use SymbolKind::Runtime;
+    let target = crate::control::Target {
         x_d: v3("target.x_d", Runtime),
         b1d: v3("target.b1d", Runtime),
     };
-    let form = LinkFeedback::Deflection;
-    let a = control::ideal_force(params, &gains, &target, state, form);
+    let reference = crate::control::Reference::hover(params, &target);
+    trace_controller(params, state, &gain_symbols(n), &reference, &[], fault)
+}
+
+/// The tracking controller (`Model::track`) about the symbols of `Reference`, with the time
+/// seeds `ref.x[k] -> ref.x[k+1]`, `ref.q[i][k] -> ref.q[i][k+1]`, `ref.a[k] -> ref.a[k+1]`,
+/// `ref.b1d[k] -> ref.b1d[k+1]`.
+fn trace_track(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
+    use SymbolKind::Runtime;
+    let jets = |path: String, k: usize| -> Vec<V3<Sym>> {
+        (0..k)
+            .map(|j| v3(&format!("{path}[{j}]"), Runtime))
+            .collect()
+    };
+    let four = |v: Vec<V3<Sym>>| [v[0], v[1], v[2], v[3]];
+    let three = |v: Vec<V3<Sym>>| [v[0], v[1], v[2]];
+    let reference = crate::control::Reference {
+        x: four(jets("reference.x".into(), 4)),
+        q: (0..n)
+            .map(|i| four(jets(format!("reference.q[{i}]"), 4)))
+            .collect(),
+        a: three(jets("reference.a".into(), 3)),
+        b1d: three(jets("reference.b1d".into(), 3)),
+    };
+    let mut seeds = Vec::new();
+    let mut seed = |from: V3<Sym>, to: V3<Sym>| {
+        for c in 0..3 {
+            seeds.push((from[c].id(), to[c].id()));
+        }
+    };
+    for k in 0..3 {
+        seed(reference.x[k], reference.x[k + 1]);
+        for q in &reference.q {
+            if !(fault == Fault::TrackingTimeSeedDropped && k == 1) {
+                seed(q[k], q[k + 1]);
+            }
+        }
+    }
+    for k in 0..2 {
+        seed(reference.a[k], reference.a[k + 1]);
+        seed(reference.b1d[k], reference.b1d[k + 1]);
+    }
+    trace_controller(params, state, &gain_symbols(n), &reference, &seeds, fault)
+}
+
+/// Traces the geometric controller of Section IV about `reference` with the exact feed-forward
+/// terms: `A_dot`, `A_ddot`, `Omega_c`, `Omega_c_dot` are total time derivatives, the Lie
+/// derivative along the closed-loop flow plus the reference's `time_seeds`.
+fn trace_controller(
+    params: &Params<Sym>,
+    state: &State<Sym>,
+    gains: &crate::control::Gains<Sym>,
+    reference: &crate::control::Reference<Sym>,
+    time_seeds: &[(ExprId, ExprId)],
+    fault: Fault,
+) -> Vec<ExprId> {
+    use crate::control;
+    let n = state.q.len();
+    let a = control::tracking_force(gains, reference, state);
     let re3 = [state.r[0][2], state.r[1][2], state.r[2][2]];
     let f = -la::dot(a, re3);
     // The closed-loop flow: x' = v, v' = xdd, R' = R hat(Omega), q' = omega x q, omega' = omega_dot
@@ -183,6 +253,7 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Faul
             seeds.push((state.omega[i][k].id(), acc.omega_dot[i][k].id()));
         }
     }
+    seeds.extend_from_slice(time_seeds);
     let lie = |e: &[Sym]| -> Vec<Sym> {
         let ids: Vec<ExprId> = e.iter().map(|s| s.id()).collect();
         crate::expr::current(|g| g.jvp(&ids, &seeds))
@@ -193,7 +264,7 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Faul
     let to3 = |v: Vec<Sym>| [v[0], v[1], v[2]];
     let a_dot = to3(lie(&a));
     let a_ddot = to3(lie(&a_dot));
-    let (rc, a2, s2) = control::commanded_attitude(a, target.b1d);
+    let (rc, a2, s2) = control::commanded_attitude(a, reference.b1d[0]);
     let rc_flat: Vec<Sym> = rc.iter().flatten().copied().collect();
     let rc_dot_flat = lie(&rc_flat);
     let rc_dot = [0, 1, 2].map(|i| [0, 1, 2].map(|j| rc_dot_flat[3 * i + j]));
@@ -219,7 +290,7 @@ fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Faul
     );
     let (mut m, e_r, e_w) = control::moment(
         &params.j,
-        &gains,
+        gains,
         &state.r,
         &rc_safe,
         state.omega_body,
@@ -268,7 +339,7 @@ type Parts = (
     Matrix,
     Vec<(ExprId, String)>,
     [Vec<ExprId>; 3],
-    (Vec<ExprId>, Vec<ExprId>),
+    (Vec<ExprId>, Vec<ExprId>, Vec<ExprId>),
 );
 
 fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts {
@@ -493,8 +564,17 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
     let inputs = [flat_params, flat_state, flat_input];
     let control = trace_control(n, &params, &state, fault);
     let flat = trace_flat(n, &params, fault);
+    let track = trace_track(n, &params, &state, fault);
     let jacobians = (jac_state, jac_input, jac_pairs);
-    (accel, jacobians, a, b, names, inputs, (control, flat))
+    (
+        accel,
+        jacobians,
+        a,
+        b,
+        names,
+        inputs,
+        (control, flat, track),
+    )
 }
 
 /// The paired columns from `column` whose rows `rows` (one column) are traced on the seeds.

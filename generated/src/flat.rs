@@ -404,14 +404,6 @@ pub fn control_flat(
             let g: &[f64; 6] = gains
                 .try_into()
                 .map_err(|_| FlatError::BadLength("gains", 6, gains.len()))?;
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
             let gains = links1::Gains {
                 k_x: g[0],
                 k_v: g[1],
@@ -420,6 +412,14 @@ pub fn control_flat(
                 k_r: g[4],
                 k_big_omega: g[5],
             };
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
             let target = links1::Target {
                 x_d: [t[0], t[1], t[2]],
                 b1d: [t[3], t[4], t[5]],
@@ -451,14 +451,6 @@ pub fn control_flat(
             let g: &[f64; 8] = gains
                 .try_into()
                 .map_err(|_| FlatError::BadLength("gains", 8, gains.len()))?;
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
             let gains = links2::Gains {
                 k_x: g[0],
                 k_v: g[1],
@@ -467,6 +459,14 @@ pub fn control_flat(
                 k_r: g[6],
                 k_big_omega: g[7],
             };
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
             let target = links2::Target {
                 x_d: [t[0], t[1], t[2]],
                 b1d: [t[3], t[4], t[5]],
@@ -498,14 +498,6 @@ pub fn control_flat(
             let g: &[f64; 10] = gains
                 .try_into()
                 .map_err(|_| FlatError::BadLength("gains", 10, gains.len()))?;
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
             let gains = links3::Gains {
                 k_x: g[0],
                 k_v: g[1],
@@ -514,6 +506,14 @@ pub fn control_flat(
                 k_r: g[8],
                 k_big_omega: g[9],
             };
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
             let target = links3::Target {
                 x_d: [t[0], t[1], t[2]],
                 b1d: [t[3], t[4], t[5]],
@@ -545,14 +545,6 @@ pub fn control_flat(
             let g: &[f64; 14] = gains
                 .try_into()
                 .map_err(|_| FlatError::BadLength("gains", 14, gains.len()))?;
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
             let gains = links5::Gains {
                 k_x: g[0],
                 k_v: g[1],
@@ -561,6 +553,14 @@ pub fn control_flat(
                 k_r: g[12],
                 k_big_omega: g[13],
             };
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
             let target = links5::Target {
                 x_d: [t[0], t[1], t[2]],
                 b1d: [t[3], t[4], t[5]],
@@ -592,14 +592,6 @@ pub fn control_flat(
             let g: &[f64; 20] = gains
                 .try_into()
                 .map_err(|_| FlatError::BadLength("gains", 20, gains.len()))?;
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
             let gains = links8::Gains {
                 k_x: g[0],
                 k_v: g[1],
@@ -608,11 +600,448 @@ pub fn control_flat(
                 k_r: g[18],
                 k_big_omega: g[19],
             };
+            let t: &[f64; 6] = target
+                .try_into()
+                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
             let target = links8::Target {
                 x_d: [t[0], t[1], t[2]],
                 b1d: [t[3], t[4], t[5]],
             };
             let c = model.control(&gains, &target, &state);
+            let status = match c.status {
+                links8::ControlStatus::Ok => 0.0,
+                links8::ControlStatus::ThrustDegenerate => 1.0,
+                links8::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
+/// The tracking controller through flat slices (`reference` as `reference_len`, the
+/// reference block of `flat_map_flat`'s output), dispatched on `n`; `out` has the layout
+/// of [`control_flat`] (`CONTROL_LEN`).
+pub fn track_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    gains: &[f64],
+    reference: &[f64],
+    out: &mut [f64],
+) -> Result<(), FlatError> {
+    let input = &[0.0; 4][..];
+    match n {
+        1 => {
+            let (model, state, input) = links1_parts(params, state, input)?;
+            let g: &[f64; 6] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 6, gains.len()))?;
+            let gains = links1::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2]],
+                k_omega: [g[3]],
+                k_r: g[4],
+                k_big_omega: g[5],
+            };
+            let r: &[f64; 42] = reference
+                .try_into()
+                .map_err(|_| FlatError::BadLength("reference", 42, reference.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let reference = links1::Reference {
+                x: [
+                    [r[0], r[1], r[2]],
+                    [r[3], r[4], r[5]],
+                    [r[6], r[7], r[8]],
+                    [r[9], r[10], r[11]],
+                ],
+                q: [
+                    [
+                        [r[12], r[13], r[14]],
+                        [r[15], r[16], r[17]],
+                        [r[18], r[19], r[20]],
+                        [r[21], r[22], r[23]],
+                    ],
+                ],
+                a: [[r[24], r[25], r[26]], [r[27], r[28], r[29]], [r[30], r[31], r[32]]],
+                b1d: [
+                    [r[33], r[34], r[35]],
+                    [r[36], r[37], r[38]],
+                    [r[39], r[40], r[41]],
+                ],
+            };
+            let c = model.track(&gains, &reference, &state);
+            let status = match c.status {
+                links1::ControlStatus::Ok => 0.0,
+                links1::ControlStatus::ThrustDegenerate => 1.0,
+                links1::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        2 => {
+            let (model, state, input) = links2_parts(params, state, input)?;
+            let g: &[f64; 8] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 8, gains.len()))?;
+            let gains = links2::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3]],
+                k_omega: [g[4], g[5]],
+                k_r: g[6],
+                k_big_omega: g[7],
+            };
+            let r: &[f64; 54] = reference
+                .try_into()
+                .map_err(|_| FlatError::BadLength("reference", 54, reference.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let reference = links2::Reference {
+                x: [
+                    [r[0], r[1], r[2]],
+                    [r[3], r[4], r[5]],
+                    [r[6], r[7], r[8]],
+                    [r[9], r[10], r[11]],
+                ],
+                q: [
+                    [
+                        [r[12], r[13], r[14]],
+                        [r[15], r[16], r[17]],
+                        [r[18], r[19], r[20]],
+                        [r[21], r[22], r[23]],
+                    ],
+                    [
+                        [r[24], r[25], r[26]],
+                        [r[27], r[28], r[29]],
+                        [r[30], r[31], r[32]],
+                        [r[33], r[34], r[35]],
+                    ],
+                ],
+                a: [[r[36], r[37], r[38]], [r[39], r[40], r[41]], [r[42], r[43], r[44]]],
+                b1d: [
+                    [r[45], r[46], r[47]],
+                    [r[48], r[49], r[50]],
+                    [r[51], r[52], r[53]],
+                ],
+            };
+            let c = model.track(&gains, &reference, &state);
+            let status = match c.status {
+                links2::ControlStatus::Ok => 0.0,
+                links2::ControlStatus::ThrustDegenerate => 1.0,
+                links2::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        3 => {
+            let (model, state, input) = links3_parts(params, state, input)?;
+            let g: &[f64; 10] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 10, gains.len()))?;
+            let gains = links3::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3], g[4]],
+                k_omega: [g[5], g[6], g[7]],
+                k_r: g[8],
+                k_big_omega: g[9],
+            };
+            let r: &[f64; 66] = reference
+                .try_into()
+                .map_err(|_| FlatError::BadLength("reference", 66, reference.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let reference = links3::Reference {
+                x: [
+                    [r[0], r[1], r[2]],
+                    [r[3], r[4], r[5]],
+                    [r[6], r[7], r[8]],
+                    [r[9], r[10], r[11]],
+                ],
+                q: [
+                    [
+                        [r[12], r[13], r[14]],
+                        [r[15], r[16], r[17]],
+                        [r[18], r[19], r[20]],
+                        [r[21], r[22], r[23]],
+                    ],
+                    [
+                        [r[24], r[25], r[26]],
+                        [r[27], r[28], r[29]],
+                        [r[30], r[31], r[32]],
+                        [r[33], r[34], r[35]],
+                    ],
+                    [
+                        [r[36], r[37], r[38]],
+                        [r[39], r[40], r[41]],
+                        [r[42], r[43], r[44]],
+                        [r[45], r[46], r[47]],
+                    ],
+                ],
+                a: [[r[48], r[49], r[50]], [r[51], r[52], r[53]], [r[54], r[55], r[56]]],
+                b1d: [
+                    [r[57], r[58], r[59]],
+                    [r[60], r[61], r[62]],
+                    [r[63], r[64], r[65]],
+                ],
+            };
+            let c = model.track(&gains, &reference, &state);
+            let status = match c.status {
+                links3::ControlStatus::Ok => 0.0,
+                links3::ControlStatus::ThrustDegenerate => 1.0,
+                links3::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        5 => {
+            let (model, state, input) = links5_parts(params, state, input)?;
+            let g: &[f64; 14] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 14, gains.len()))?;
+            let gains = links5::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3], g[4], g[5], g[6]],
+                k_omega: [g[7], g[8], g[9], g[10], g[11]],
+                k_r: g[12],
+                k_big_omega: g[13],
+            };
+            let r: &[f64; 90] = reference
+                .try_into()
+                .map_err(|_| FlatError::BadLength("reference", 90, reference.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let reference = links5::Reference {
+                x: [
+                    [r[0], r[1], r[2]],
+                    [r[3], r[4], r[5]],
+                    [r[6], r[7], r[8]],
+                    [r[9], r[10], r[11]],
+                ],
+                q: [
+                    [
+                        [r[12], r[13], r[14]],
+                        [r[15], r[16], r[17]],
+                        [r[18], r[19], r[20]],
+                        [r[21], r[22], r[23]],
+                    ],
+                    [
+                        [r[24], r[25], r[26]],
+                        [r[27], r[28], r[29]],
+                        [r[30], r[31], r[32]],
+                        [r[33], r[34], r[35]],
+                    ],
+                    [
+                        [r[36], r[37], r[38]],
+                        [r[39], r[40], r[41]],
+                        [r[42], r[43], r[44]],
+                        [r[45], r[46], r[47]],
+                    ],
+                    [
+                        [r[48], r[49], r[50]],
+                        [r[51], r[52], r[53]],
+                        [r[54], r[55], r[56]],
+                        [r[57], r[58], r[59]],
+                    ],
+                    [
+                        [r[60], r[61], r[62]],
+                        [r[63], r[64], r[65]],
+                        [r[66], r[67], r[68]],
+                        [r[69], r[70], r[71]],
+                    ],
+                ],
+                a: [[r[72], r[73], r[74]], [r[75], r[76], r[77]], [r[78], r[79], r[80]]],
+                b1d: [
+                    [r[81], r[82], r[83]],
+                    [r[84], r[85], r[86]],
+                    [r[87], r[88], r[89]],
+                ],
+            };
+            let c = model.track(&gains, &reference, &state);
+            let status = match c.status {
+                links5::ControlStatus::Ok => 0.0,
+                links5::ControlStatus::ThrustDegenerate => 1.0,
+                links5::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            copy_rows(values, out);
+            Ok(())
+        }
+        8 => {
+            let (model, state, input) = links8_parts(params, state, input)?;
+            let g: &[f64; 20] = gains
+                .try_into()
+                .map_err(|_| FlatError::BadLength("gains", 20, gains.len()))?;
+            let gains = links8::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9]],
+                k_omega: [g[10], g[11], g[12], g[13], g[14], g[15], g[16], g[17]],
+                k_r: g[18],
+                k_big_omega: g[19],
+            };
+            let r: &[f64; 126] = reference
+                .try_into()
+                .map_err(|_| FlatError::BadLength("reference", 126, reference.len()))?;
+            let got = out.len();
+            let out: &mut [f64; CONTROL_LEN] = out
+                .try_into()
+                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
+            let _ = input;
+            let reference = links8::Reference {
+                x: [
+                    [r[0], r[1], r[2]],
+                    [r[3], r[4], r[5]],
+                    [r[6], r[7], r[8]],
+                    [r[9], r[10], r[11]],
+                ],
+                q: [
+                    [
+                        [r[12], r[13], r[14]],
+                        [r[15], r[16], r[17]],
+                        [r[18], r[19], r[20]],
+                        [r[21], r[22], r[23]],
+                    ],
+                    [
+                        [r[24], r[25], r[26]],
+                        [r[27], r[28], r[29]],
+                        [r[30], r[31], r[32]],
+                        [r[33], r[34], r[35]],
+                    ],
+                    [
+                        [r[36], r[37], r[38]],
+                        [r[39], r[40], r[41]],
+                        [r[42], r[43], r[44]],
+                        [r[45], r[46], r[47]],
+                    ],
+                    [
+                        [r[48], r[49], r[50]],
+                        [r[51], r[52], r[53]],
+                        [r[54], r[55], r[56]],
+                        [r[57], r[58], r[59]],
+                    ],
+                    [
+                        [r[60], r[61], r[62]],
+                        [r[63], r[64], r[65]],
+                        [r[66], r[67], r[68]],
+                        [r[69], r[70], r[71]],
+                    ],
+                    [
+                        [r[72], r[73], r[74]],
+                        [r[75], r[76], r[77]],
+                        [r[78], r[79], r[80]],
+                        [r[81], r[82], r[83]],
+                    ],
+                    [
+                        [r[84], r[85], r[86]],
+                        [r[87], r[88], r[89]],
+                        [r[90], r[91], r[92]],
+                        [r[93], r[94], r[95]],
+                    ],
+                    [
+                        [r[96], r[97], r[98]],
+                        [r[99], r[100], r[101]],
+                        [r[102], r[103], r[104]],
+                        [r[105], r[106], r[107]],
+                    ],
+                ],
+                a: [
+                    [r[108], r[109], r[110]],
+                    [r[111], r[112], r[113]],
+                    [r[114], r[115], r[116]],
+                ],
+                b1d: [
+                    [r[117], r[118], r[119]],
+                    [r[120], r[121], r[122]],
+                    [r[123], r[124], r[125]],
+                ],
+            };
+            let c = model.track(&gains, &reference, &state);
             let status = match c.status {
                 links8::ControlStatus::Ok => 0.0,
                 links8::ControlStatus::ThrustDegenerate => 1.0,

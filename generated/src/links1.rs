@@ -31,6 +31,7 @@
 //   linearize: add 86, div 2, mul 301, neg 28, select 5, sub 88 (510 ops)
 //   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 123 (819 ops)
 //   flat_map: add 111, div 3, mul 388, neg 12, select 9, sqrt 3, sub 119 (645 ops)
+//   track: add 245, div 2, mul 446, neg 16, select 32, sqrt 2, sub 137 (880 ops)
 //   forward_dynamics_batch: add 18, mul 55, neg 3, sub 15 (91 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -2658,6 +2659,329 @@ impl Model {
             Ok(())
         };
         (flat, status)
+    }
+    /// The tracking controller: [`Model::control`]'s law about a moving reference
+    /// (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,
+    /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)
+    /// + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
+    /// the closed-loop flow and the reference's. On the trajectory
+    /// ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is
+    /// [`Model::control`].
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn track(&self, gains: &Gains, reference: &Reference, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t3: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t4: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t5: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t6: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t7: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t8: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t9: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t10: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t11: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t12: f64 = s.q[0][0] * t9 + s.r[0][2] * t6 + (s.q[0][1] * t10 + s.r[1][2] * t7)
+            + (s.q[0][2] * t11 + s.r[2][2] * t8);
+        let t13: f64 = s.v[0] - reference.x[1][0];
+        let t14: f64 = s.v[1] - reference.x[1][1];
+        let t15: f64 = s.v[2] - reference.x[1][2];
+        let t16: f64 = reference.a[0][2]
+            - (gains.k_x * (s.x[2] - reference.x[0][2]) + gains.k_v * t15);
+        let t17: f64 = t6 - reference.q[0][1][0];
+        let t18: f64 = t7 - reference.q[0][1][1];
+        let t19: f64 = reference.a[0][0]
+            - (gains.k_x * (s.x[0] - reference.x[0][0]) + gains.k_v * t13)
+            + (gains.k_q[0] * (s.q[0][0] - reference.q[0][0][0]) + gains.k_omega[0] * t17);
+        let t20: f64 = reference.a[0][1]
+            - (gains.k_x * (s.x[1] - reference.x[0][1]) + gains.k_v * t14)
+            + (gains.k_q[0] * (s.q[0][1] - reference.q[0][0][1]) + gains.k_omega[0] * t18);
+        let t21: f64 = s.r[0][2] * t19 + s.r[1][2] * t20 + s.r[2][2] * t16;
+        let t22: f64 = k[11] * t21;
+        let t23: f64 = k[13] * (k[10] * t1 - t2 * t22);
+        let t24: f64 = s.q[0][0] * t23;
+        let t25: f64 = s.q[0][1] * t23;
+        let t26: f64 = s.q[0][2] * t23;
+        let t27: f64 = k[11] * (s.r[0][2] * t21 + t24);
+        let t28: f64 = k[11] * (s.r[1][2] * t21 + t25);
+        let t29: f64 = k[11] * (s.r[2][2] * t21 + t26);
+        let t30: f64 = k[14] * (-(k[12] * t24) - t27);
+        let t31: f64 = k[14] * (-(k[12] * t25) - t28);
+        let t32: f64 = k[14] * (-(k[12] * t26) - t29);
+        let t33: f64 = s.q[0][1] * t32 - s.q[0][2] * t31;
+        let t34: f64 = s.q[0][2] * t30 - s.q[0][0] * t32;
+        let t35: f64 = s.q[0][0] * t31 - s.q[0][1] * t30;
+        let t36: f64 = s.omega[0][1] * t8 + s.q[0][2] * t34 - (s.omega[0][2] * t7 + s.q[0][1] * t35);
+        let t37: f64 = s.omega[0][2] * t6 + s.q[0][0] * t35 - (s.omega[0][0] * t8 + s.q[0][2] * t33);
+        let t38: f64 = t27 - reference.x[2][0];
+        let t39: f64 = t28 - reference.x[2][1];
+        let t40: f64 = k[9] + t29 - reference.x[2][2];
+        let t41: f64 = reference.a[1][2] - (gains.k_x * t15 + gains.k_v * t40);
+        let t42: f64 = t36 - reference.q[0][2][0];
+        let t43: f64 = t37 - reference.q[0][2][1];
+        let t44: f64 = reference.a[1][0] - (gains.k_x * t13 + gains.k_v * t38)
+            + (gains.k_q[0] * t17 + gains.k_omega[0] * t42);
+        let t45: f64 = reference.a[1][1] - (gains.k_x * t14 + gains.k_v * t39)
+            + (gains.k_q[0] * t18 + gains.k_omega[0] * t43);
+        let t46: f64 = s.omega[0][0] * t33;
+        let t47: f64 = s.omega[0][1] * t34;
+        let t48: f64 = s.omega[0][2] * t35;
+        let t49: f64 = s.omega[0][0] * t7 + s.q[0][1] * t33 - (s.omega[0][1] * t6 + s.q[0][0] * t34);
+        let t50: f64 = t7 * t35;
+        let t51: f64 = t8 * t34;
+        let t52: f64 = t6 * t35;
+        let t53: f64 = t8 * t33;
+        let t54: f64 = t9 * t19 + s.r[0][2] * t44 + (t10 * t20 + s.r[1][2] * t45)
+            + (t11 * t16 + s.r[2][2] * t41);
+        let t55: f64 = k[13]
+            * (k[10] * (t46 + t46 + (t47 + t47) + (t48 + t48)) - (t12 * t22 + t2 * (k[11] * t54)));
+        let t56: f64 = t6 * t23 + s.q[0][0] * t55;
+        let t57: f64 = t7 * t23 + s.q[0][1] * t55;
+        let t58: f64 = t8 * t23 + s.q[0][2] * t55;
+        let t59: f64 = k[11] * (t9 * t21 + s.r[0][2] * t54 + t56);
+        let t60: f64 = k[11] * (t10 * t21 + s.r[1][2] * t54 + t57);
+        let t61: f64 = k[11] * (t11 * t21 + s.r[2][2] * t54 + t58);
+        let t62: f64 = k[14] * (-(k[12] * t56) - t59);
+        let t63: f64 = k[14] * (-(k[12] * t57) - t60);
+        let t64: f64 = k[14] * (-(k[12] * t58) - t61);
+        let t65: f64 = t6 * t31 + s.q[0][0] * t63 - (t7 * t30 + s.q[0][1] * t62);
+        let t66: f64 = t51 + s.omega[0][1] * t49
+            + (t51 + s.q[0][2] * (t8 * t30 + s.q[0][2] * t62 - (t6 * t32 + s.q[0][0] * t64)));
+        let t67: f64 = t53 + s.omega[0][0] * t49
+            + (t53 + s.q[0][2] * (t7 * t32 + s.q[0][1] * t64 - (t8 * t31 + s.q[0][2] * t63)));
+        let t68: f64 = reference.a[2][2] - (gains.k_x * t40 + gains.k_v * (t61 - reference.x[3][2]));
+        let t69: f64 = gains.k_omega[0]
+            * (t66 - (t50 + s.omega[0][2] * t37 + (t50 + s.q[0][1] * t65)) - reference.q[0][3][0]);
+        let t70: f64 = gains.k_omega[0]
+            * (t52 + s.omega[0][2] * t36 + (t52 + s.q[0][0] * t65) - t67 - reference.q[0][3][1]);
+        let t71: f64 = reference.a[2][0] - (gains.k_x * t38 + gains.k_v * (t59 - reference.x[3][0]))
+            + (gains.k_q[0] * t42 + t69);
+        let t72: f64 = reference.a[2][1] - (gains.k_x * t39 + gains.k_v * (t60 - reference.x[3][1]))
+            + (gains.k_q[0] * t43 + t70);
+        let t73: f64 = t19 * t19 + t20 * t20 + t16 * t16;
+        let t74: f64 = 1.0 / sqrt(t73);
+        let t75: f64 = t19 * t74;
+        let t76: f64 = t20 * t74;
+        let t77: f64 = t16 * t74;
+        let t78: f64 = reference.b1d[0][1] * t77 - reference.b1d[0][2] * t76;
+        let t79: f64 = reference.b1d[0][2] * t75 - reference.b1d[0][0] * t77;
+        let t80: f64 = reference.b1d[0][0] * t76 - reference.b1d[0][1] * t75;
+        let t81: f64 = t78 * t78 + t79 * t79 + t80 * t80;
+        let t82: f64 = 1.0 / sqrt(t81);
+        let t83: f64 = t78 * t82;
+        let t84: f64 = t79 * t82;
+        let t85: f64 = t80 * t82;
+        let t86: f64 = t76 * t85 - t77 * t84;
+        let t87: f64 = t77 * t83 - t75 * t85;
+        let t88: f64 = t75 * t84 - t76 * t83;
+        let t89: f64 = t19 * t44;
+        let t90: f64 = t20 * t45;
+        let t91: f64 = t16 * t41;
+        let t92: f64 = t89 + t89 + (t90 + t90) + (t91 + t91);
+        let t93: f64 = 0.5 * t74;
+        let t94: f64 = t92 * t93;
+        let t95: f64 = t74 * t74;
+        let t96: f64 = t94 * t95;
+        let t97: f64 = t44 * t74;
+        let t98: f64 = t19 * t96;
+        let t99: f64 = t97 - t98;
+        let t100: f64 = t98 - t97;
+        let t101: f64 = t45 * t74;
+        let t102: f64 = t20 * t96;
+        let t103: f64 = t101 - t102;
+        let t104: f64 = t102 - t101;
+        let t105: f64 = t41 * t74;
+        let t106: f64 = t16 * t96;
+        let t107: f64 = t105 - t106;
+        let t108: f64 = t106 - t105;
+        let t109: f64 = reference.b1d[1][1] * t77 + reference.b1d[0][1] * t107
+            - (reference.b1d[1][2] * t76 + reference.b1d[0][2] * t103);
+        let t110: f64 = reference.b1d[1][2] * t75 + reference.b1d[0][2] * t99
+            - (reference.b1d[1][0] * t77 + reference.b1d[0][0] * t107);
+        let t111: f64 = reference.b1d[1][0] * t76 + reference.b1d[0][0] * t103
+            - (reference.b1d[1][1] * t75 + reference.b1d[0][1] * t99);
+        let t112: f64 = t78 * t109;
+        let t113: f64 = t79 * t110;
+        let t114: f64 = t80 * t111;
+        let t115: f64 = t112 + t112 + (t113 + t113) + (t114 + t114);
+        let t116: f64 = 0.5 * t82;
+        let t117: f64 = t115 * t116;
+        let t118: f64 = t82 * t82;
+        let t119: f64 = t117 * t118;
+        let t120: f64 = t82 * t109 - t78 * t119;
+        let t121: f64 = t82 * t110 - t79 * t119;
+        let t122: f64 = t82 * t111 - t80 * t119;
+        let t123: f64 = t85 * t103 + t76 * t122 - (t84 * t107 + t77 * t121);
+        let t124: f64 = t83 * t107 + t77 * t120 - (t85 * t99 + t75 * t122);
+        let t125: f64 = t84 * t99 + t75 * t121 - (t83 * t103 + t76 * t120);
+        let t126: f64 = t44 * t44 + t19 * t71;
+        let t127: f64 = t45 * t45 + t20 * t72;
+        let t128: f64 = t41 * t41 + t16 * t68;
+        let t129: f64 = t74 * t96;
+        let t130: f64 = t95 * (t93 * (t126 + t126 + (t127 + t127) + (t128 + t128)) - t92 * (0.5 * t96))
+            + t94 * (-t129 - t129);
+        let t131: f64 = t44 * t96;
+        let t132: f64 = t71 * t74 - t131;
+        let t133: f64 = t131 + t19 * t130;
+        let t134: f64 = t132 - t133;
+        let t135: f64 = t133 - t132;
+        let t136: f64 = t45 * t96;
+        let t137: f64 = t72 * t74 - t136;
+        let t138: f64 = t136 + t20 * t130;
+        let t139: f64 = t137 - t138;
+        let t140: f64 = t138 - t137;
+        let t141: f64 = t41 * t96;
+        let t142: f64 = t68 * t74 - t141;
+        let t143: f64 = t141 + t16 * t130;
+        let t144: f64 = t142 - t143;
+        let t145: f64 = t143 - t142;
+        let t146: f64 = reference.b1d[1][2] * t103;
+        let t147: f64 = reference.b1d[1][1] * t107;
+        let t148: f64 = reference.b1d[2][1] * t77 + t147 + (t147 + reference.b1d[0][1] * t144)
+            - (reference.b1d[2][2] * t76 + t146 + (t146 + reference.b1d[0][2] * t139));
+        let t149: f64 = reference.b1d[1][0] * t107;
+        let t150: f64 = reference.b1d[1][2] * t99;
+        let t151: f64 = reference.b1d[2][2] * t75 + t150 + (t150 + reference.b1d[0][2] * t134)
+            - (reference.b1d[2][0] * t77 + t149 + (t149 + reference.b1d[0][0] * t144));
+        let t152: f64 = reference.b1d[1][1] * t99;
+        let t153: f64 = reference.b1d[1][0] * t103;
+        let t154: f64 = reference.b1d[2][0] * t76 + t153 + (t153 + reference.b1d[0][0] * t139)
+            - (reference.b1d[2][1] * t75 + t152 + (t152 + reference.b1d[0][1] * t134));
+        let t155: f64 = t109 * t109 + t78 * t148;
+        let t156: f64 = t110 * t110 + t79 * t151;
+        let t157: f64 = t111 * t111 + t80 * t154;
+        let t158: f64 = t82 * t119;
+        let t159: f64 = t118 * (t116 * (t155 + t155 + (t156 + t156) + (t157 + t157)) - t115 * (0.5 * t119))
+            + t117 * (-t158 - t158);
+        let t160: f64 = t109 * t119;
+        let t161: f64 = t82 * t148 - t160 - (t160 + t78 * t159);
+        let t162: f64 = t110 * t119;
+        let t163: f64 = t82 * t151 - t162 - (t162 + t79 * t159);
+        let t164: f64 = t111 * t119;
+        let t165: f64 = t82 * t154 - t164 - (t164 + t80 * t159);
+        let t166: f64 = t107 * t121;
+        let t167: f64 = t103 * t122;
+        let t168: f64 = t167 + t85 * t139 + (t167 + t76 * t165)
+            - (t166 + t84 * t144 + (t166 + t77 * t163));
+        let t169: f64 = t99 * t122;
+        let t170: f64 = t107 * t120;
+        let t171: f64 = t170 + t83 * t144 + (t170 + t77 * t161)
+            - (t169 + t85 * t134 + (t169 + t75 * t165));
+        let t172: f64 = t103 * t120;
+        let t173: f64 = t99 * t121;
+        let t174: f64 = t173 + t84 * t134 + (t173 + t75 * t163)
+            - (t172 + t83 * t139 + (t172 + t76 * t161));
+        let t175: f64 = t120 * t123;
+        let t176: f64 = t121 * t124;
+        let t177: f64 = t122 * t125;
+        let t178: f64 = -(t99 * t120 + t75 * t161) - (t103 * t121 + t76 * t163)
+            - (t107 * t122 + t77 * t165)
+            - (t100 * t120 + t83 * t135 + (t104 * t121 + t84 * t140) + (t108 * t122 + t85 * t145));
+        let t179: f64 = t100 * t123 + t86 * t135 + (t104 * t124 + t87 * t140)
+            + (t108 * t125 + t88 * t145)
+            - (-(t99 * t123 + t75 * t168) - (t103 * t124 + t76 * t171) - (t107 * t125 + t77 * t174));
+        let t180: f64 = t175 + t83 * t168 + (t176 + t84 * t171) + (t177 + t85 * t174)
+            - (t175 + t86 * t161 + (t176 + t87 * t163) + (t177 + t88 * t165));
+        let t181: f64 = t73 - k[25];
+        let t182: f64 = t81 - 1e-12;
+        let t183: f64 = if t182 >= 0.0 { t86 } else { s.r[0][0] };
+        let t184: f64 = if t181 >= 0.0 { t183 } else { s.r[0][0] };
+        let t185: f64 = if t182 >= 0.0 { t83 } else { s.r[0][1] };
+        let t186: f64 = if t181 >= 0.0 { t185 } else { s.r[0][1] };
+        let t187: f64 = if t182 >= 0.0 { -t75 } else { s.r[0][2] };
+        let t188: f64 = if t181 >= 0.0 { t187 } else { s.r[0][2] };
+        let t189: f64 = if t182 >= 0.0 { t87 } else { s.r[1][0] };
+        let t190: f64 = if t181 >= 0.0 { t189 } else { s.r[1][0] };
+        let t191: f64 = if t182 >= 0.0 { t84 } else { s.r[1][1] };
+        let t192: f64 = if t181 >= 0.0 { t191 } else { s.r[1][1] };
+        let t193: f64 = if t182 >= 0.0 { -t76 } else { s.r[1][2] };
+        let t194: f64 = if t181 >= 0.0 { t193 } else { s.r[1][2] };
+        let t195: f64 = if t182 >= 0.0 { t88 } else { s.r[2][0] };
+        let t196: f64 = if t181 >= 0.0 { t195 } else { s.r[2][0] };
+        let t197: f64 = if t182 >= 0.0 { t85 } else { s.r[2][1] };
+        let t198: f64 = if t181 >= 0.0 { t197 } else { s.r[2][1] };
+        let t199: f64 = if t182 >= 0.0 { -t77 } else { s.r[2][2] };
+        let t200: f64 = if t181 >= 0.0 { t199 } else { s.r[2][2] };
+        let t201: f64 = if t182 >= 0.0 {
+            0.5 * (-(t75 * t120) - t76 * t121 - t77 * t122 - (t83 * t100 + t84 * t104 + t85 * t108))
+        } else {
+            0.0
+        };
+        let t202: f64 = if t181 >= 0.0 { t201 } else { 0.0 };
+        let t203: f64 = if t182 >= 0.0 {
+            0.5 * (t86 * t100 + t87 * t104 + t88 * t108 - (-(t75 * t123) - t76 * t124 - t77 * t125))
+        } else {
+            0.0
+        };
+        let t204: f64 = if t181 >= 0.0 { t203 } else { 0.0 };
+        let t205: f64 = if t182 >= 0.0 {
+            0.5 * (t83 * t123 + t84 * t124 + t85 * t125 - (t86 * t120 + t87 * t121 + t88 * t122))
+        } else {
+            0.0
+        };
+        let t206: f64 = if t181 >= 0.0 { t205 } else { 0.0 };
+        let t207: f64 = if t182 >= 0.0 { 0.5 * t178 } else { 0.0 };
+        let t208: f64 = if t181 >= 0.0 { t207 } else { 0.0 };
+        let t209: f64 = if t182 >= 0.0 { 0.5 * t179 } else { 0.0 };
+        let t210: f64 = if t181 >= 0.0 { t209 } else { 0.0 };
+        let t211: f64 = if t182 >= 0.0 { 0.5 * t180 } else { 0.0 };
+        let t212: f64 = if t181 >= 0.0 { t211 } else { 0.0 };
+        let t213: f64 = if t182 >= 0.0 { 0.0 } else { 2.0 };
+        let t214: f64 = if t181 >= 0.0 { t213 } else { 1.0 };
+        let t215: f64 = s.r[0][0] * t184 + s.r[1][0] * t190 + s.r[2][0] * t196;
+        let t216: f64 = s.r[0][1] * t184 + s.r[1][1] * t190 + s.r[2][1] * t196;
+        let t217: f64 = s.r[0][2] * t184 + s.r[1][2] * t190 + s.r[2][2] * t196;
+        let t218: f64 = s.r[0][0] * t186 + s.r[1][0] * t192 + s.r[2][0] * t198;
+        let t219: f64 = s.r[0][1] * t186 + s.r[1][1] * t192 + s.r[2][1] * t198;
+        let t220: f64 = s.r[0][2] * t186 + s.r[1][2] * t192 + s.r[2][2] * t198;
+        let t221: f64 = s.r[0][0] * t188 + s.r[1][0] * t194 + s.r[2][0] * t200;
+        let t222: f64 = s.r[0][1] * t188 + s.r[1][1] * t194 + s.r[2][1] * t200;
+        let t223: f64 = s.r[0][2] * t188 + s.r[1][2] * t194 + s.r[2][2] * t200;
+        let t224: f64 = 0.5 * (t222 - t220);
+        let t225: f64 = 0.5 * (t217 - t221);
+        let t226: f64 = 0.5 * (t218 - t216);
+        let t227: f64 = t202 * t215 + t204 * t218 + t206 * t221;
+        let t228: f64 = t202 * t216 + t204 * t219 + t206 * t222;
+        let t229: f64 = t202 * t217 + t204 * t220 + t206 * t223;
+        let t230: f64 = s.big_omega[0] - t227;
+        let t231: f64 = s.big_omega[1] - t228;
+        let t232: f64 = s.big_omega[2] - t229;
+        let t233: f64 = s.big_omega[1] * t229 - s.big_omega[2] * t228
+            - (t208 * t215 + t210 * t218 + t212 * t221);
+        let t234: f64 = s.big_omega[2] * t227 - s.big_omega[0] * t229
+            - (t208 * t216 + t210 * t219 + t212 * t222);
+        let t235: f64 = s.big_omega[0] * t228 - s.big_omega[1] * t227
+            - (t208 * t217 + t210 * t220 + t212 * t223);
+        let t236: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
+            - (gains.k_r * t224 + gains.k_big_omega * t230)
+            - (k[0] * t233 + k[1] * t234 + k[2] * t235);
+        let t237: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
+            - (gains.k_r * t225 + gains.k_big_omega * t231)
+            - (k[3] * t233 + k[4] * t234 + k[5] * t235);
+        let t238: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
+            - (gains.k_r * t226 + gains.k_big_omega * t232)
+            - (k[6] * t233 + k[7] * t234 + k[8] * t235);
+        let code: Real = t214;
+        Control {
+            f: -t21,
+            moment: [t236, t237, t238],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t19, t20, t16],
+            a_dot: [t44, t45, t41],
+            a_ddot: [t71, t72, t68],
+            r_c: [[t184, t186, t188], [t190, t192, t194], [t196, t198, t200]],
+            big_omega_c: [t202, t204, t206],
+            big_omega_c_dot: [t208, t210, t212],
+            e_r: [t224, t225, t226],
+            e_big_omega: [t230, t231, t232],
+        }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.

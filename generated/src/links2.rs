@@ -31,6 +31,7 @@
 //   linearize: add 161, div 5, mul 632, neg 40, select 10, sub 209 (1057 ops)
 //   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
 //   flat_map: add 172, div 4, mul 606, neg 13, select 12, sqrt 4, sub 212 (1023 ops)
+//   track: add 306, div 3, mul 562, neg 16, select 32, sqrt 2, sub 172 (1093 ops)
 //   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -3763,6 +3764,403 @@ impl Model {
             Ok(())
         };
         (flat, status)
+    }
+    /// The tracking controller: [`Model::control`]'s law about a moving reference
+    /// (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,
+    /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)
+    /// + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
+    /// the closed-loop flow and the reference's. On the trajectory
+    /// ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is
+    /// [`Model::control`].
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn track(&self, gains: &Gains, reference: &Reference, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t4: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t5: f64 = t1 * k[16];
+        let t6: f64 = 1.0 / (k[15] - t1 * t5);
+        let t7: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t8: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t10: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t11: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t12: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t13: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t14: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t15: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t16: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t17: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t18: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t19: f64 = s.q[1][0] * t10 + s.q[0][0] * t13 + (s.q[1][1] * t11 + s.q[0][1] * t14)
+            + (s.q[1][2] * t12 + s.q[0][2] * t15);
+        let t20: f64 = k[13] * t19;
+        let t21: f64 = s.q[0][0] * t16 + s.r[0][2] * t10 + (s.q[0][1] * t17 + s.r[1][2] * t11)
+            + (s.q[0][2] * t18 + s.r[2][2] * t12);
+        let t22: f64 = k[16] * t20;
+        let t23: f64 = s.v[0] - reference.x[1][0];
+        let t24: f64 = s.v[1] - reference.x[1][1];
+        let t25: f64 = s.v[2] - reference.x[1][2];
+        let t26: f64 = reference.a[0][2]
+            - (gains.k_x * (s.x[2] - reference.x[0][2]) + gains.k_v * t25);
+        let t27: f64 = t10 - reference.q[0][1][0];
+        let t28: f64 = t11 - reference.q[0][1][1];
+        let t29: f64 = reference.a[0][0]
+            - (gains.k_x * (s.x[0] - reference.x[0][0]) + gains.k_v * t23)
+            + (gains.k_q[0] * (s.q[0][0] - reference.q[0][0][0]) + gains.k_omega[0] * t27);
+        let t30: f64 = reference.a[0][1]
+            - (gains.k_x * (s.x[1] - reference.x[0][1]) + gains.k_v * t24)
+            + (gains.k_q[0] * (s.q[0][1] - reference.q[0][0][1]) + gains.k_omega[0] * t28);
+        let t31: f64 = t13 - reference.q[1][1][0];
+        let t32: f64 = t14 - reference.q[1][1][1];
+        let t33: f64 = t29
+            + (gains.k_q[1] * (s.q[1][0] - reference.q[1][0][0]) + gains.k_omega[1] * t31);
+        let t34: f64 = t30
+            + (gains.k_q[1] * (s.q[1][1] - reference.q[1][0][1]) + gains.k_omega[1] * t32);
+        let t35: f64 = s.r[0][2] * t33 + s.r[1][2] * t34 + s.r[2][2] * t26;
+        let t36: f64 = k[12] * t35;
+        let t37: f64 = k[10] * t2 - t4 * t36;
+        let t38: f64 = k[11] * t3 + t5 * t37;
+        let t39: f64 = t6 * t38;
+        let t40: f64 = k[16] * t37 + t5 * t39;
+        let t41: f64 = s.q[0][0] * t40;
+        let t42: f64 = s.q[0][1] * t40;
+        let t43: f64 = s.q[0][2] * t40;
+        let t44: f64 = k[12] * (s.r[0][2] * t35 + t41);
+        let t45: f64 = k[12] * (s.r[1][2] * t35 + t42);
+        let t46: f64 = k[12] * (s.r[2][2] * t35 + t43);
+        let t47: f64 = s.q[1][0] * t39;
+        let t48: f64 = s.q[1][1] * t39;
+        let t49: f64 = s.q[1][2] * t39;
+        let t50: f64 = k[13] * (t47 - t41);
+        let t51: f64 = k[13] * (t48 - t42);
+        let t52: f64 = k[13] * (t49 - t43);
+        let t53: f64 = k[17] * (t50 - t44);
+        let t54: f64 = k[17] * (t51 - t45);
+        let t55: f64 = k[17] * (t52 - t46);
+        let t56: f64 = k[18] * (-(k[14] * t47) - t50);
+        let t57: f64 = k[18] * (-(k[14] * t48) - t51);
+        let t58: f64 = k[18] * (-(k[14] * t49) - t52);
+        let t59: f64 = s.q[0][1] * t55 - s.q[0][2] * t54;
+        let t60: f64 = s.q[0][2] * t53 - s.q[0][0] * t55;
+        let t61: f64 = s.q[0][0] * t54 - s.q[0][1] * t53;
+        let t62: f64 = s.q[1][1] * t58 - s.q[1][2] * t57;
+        let t63: f64 = s.q[1][2] * t56 - s.q[1][0] * t58;
+        let t64: f64 = s.q[1][0] * t57 - s.q[1][1] * t56;
+        let t65: f64 = s.omega[0][1] * t12 + s.q[0][2] * t60
+            - (s.omega[0][2] * t11 + s.q[0][1] * t61);
+        let t66: f64 = s.omega[0][2] * t10 + s.q[0][0] * t61
+            - (s.omega[0][0] * t12 + s.q[0][2] * t59);
+        let t67: f64 = s.omega[1][1] * t15 + s.q[1][2] * t63
+            - (s.omega[1][2] * t14 + s.q[1][1] * t64);
+        let t68: f64 = s.omega[1][2] * t13 + s.q[1][0] * t64
+            - (s.omega[1][0] * t15 + s.q[1][2] * t62);
+        let t69: f64 = t44 - reference.x[2][0];
+        let t70: f64 = t45 - reference.x[2][1];
+        let t71: f64 = k[9] + t46 - reference.x[2][2];
+        let t72: f64 = reference.a[1][2] - (gains.k_x * t25 + gains.k_v * t71);
+        let t73: f64 = t65 - reference.q[0][2][0];
+        let t74: f64 = t66 - reference.q[0][2][1];
+        let t75: f64 = reference.a[1][0] - (gains.k_x * t23 + gains.k_v * t69)
+            + (gains.k_q[0] * t27 + gains.k_omega[0] * t73);
+        let t76: f64 = reference.a[1][1] - (gains.k_x * t24 + gains.k_v * t70)
+            + (gains.k_q[0] * t28 + gains.k_omega[0] * t74);
+        let t77: f64 = t67 - reference.q[1][2][0];
+        let t78: f64 = t68 - reference.q[1][2][1];
+        let t79: f64 = t75 + (gains.k_q[1] * t31 + gains.k_omega[1] * t77);
+        let t80: f64 = t76 + (gains.k_q[1] * t32 + gains.k_omega[1] * t78);
+        let t81: f64 = s.omega[0][0] * t59;
+        let t82: f64 = s.omega[0][1] * t60;
+        let t83: f64 = s.omega[0][2] * t61;
+        let t84: f64 = s.omega[1][0] * t62;
+        let t85: f64 = s.omega[1][1] * t63;
+        let t86: f64 = s.omega[1][2] * t64;
+        let t87: f64 = s.omega[0][0] * t11 + s.q[0][1] * t59
+            - (s.omega[0][1] * t10 + s.q[0][0] * t60);
+        let t88: f64 = s.omega[1][0] * t14 + s.q[1][1] * t62
+            - (s.omega[1][1] * t13 + s.q[1][0] * t63);
+        let t89: f64 = t11 * t61;
+        let t90: f64 = t14 * t64;
+        let t91: f64 = t12 * t60;
+        let t92: f64 = t10 * t61;
+        let t93: f64 = t12 * t59;
+        let t94: f64 = t15 * t63;
+        let t95: f64 = t13 * t64;
+        let t96: f64 = t15 * t62;
+        let t97: f64 = t16 * t33 + s.r[0][2] * t79 + (t17 * t34 + s.r[1][2] * t80)
+            + (t18 * t26 + s.r[2][2] * t72);
+        let t98: f64 = k[10] * (t81 + t81 + (t82 + t82) + (t83 + t83))
+            - (t21 * t36 + t4 * (k[12] * t97));
+        let t99: f64 = (t5 * t20 + t1 * t22) * (t6 * t6) * t38
+            + t6 * (k[11] * (t84 + t84 + (t85 + t85) + (t86 + t86)) + (t22 * t37 + t5 * t98));
+        let t100: f64 = k[16] * t98 + (t22 * t39 + t5 * t99);
+        let t101: f64 = t10 * t40 + s.q[0][0] * t100;
+        let t102: f64 = t11 * t40 + s.q[0][1] * t100;
+        let t103: f64 = t12 * t40 + s.q[0][2] * t100;
+        let t104: f64 = k[12] * (t16 * t35 + s.r[0][2] * t97 + t101);
+        let t105: f64 = k[12] * (t17 * t35 + s.r[1][2] * t97 + t102);
+        let t106: f64 = k[12] * (t18 * t35 + s.r[2][2] * t97 + t103);
+        let t107: f64 = t13 * t39 + s.q[1][0] * t99;
+        let t108: f64 = t14 * t39 + s.q[1][1] * t99;
+        let t109: f64 = t15 * t39 + s.q[1][2] * t99;
+        let t110: f64 = k[13] * (t107 - t101);
+        let t111: f64 = k[13] * (t108 - t102);
+        let t112: f64 = k[13] * (t109 - t103);
+        let t113: f64 = k[17] * (t110 - t104);
+        let t114: f64 = k[17] * (t111 - t105);
+        let t115: f64 = k[17] * (t112 - t106);
+        let t116: f64 = k[18] * (-(k[14] * t107) - t110);
+        let t117: f64 = k[18] * (-(k[14] * t108) - t111);
+        let t118: f64 = k[18] * (-(k[14] * t109) - t112);
+        let t119: f64 = t10 * t54 + s.q[0][0] * t114 - (t11 * t53 + s.q[0][1] * t113);
+        let t120: f64 = t13 * t57 + s.q[1][0] * t117 - (t14 * t56 + s.q[1][1] * t116);
+        let t121: f64 = t91 + s.omega[0][1] * t87
+            + (t91 + s.q[0][2] * (t12 * t53 + s.q[0][2] * t113 - (t10 * t55 + s.q[0][0] * t115)));
+        let t122: f64 = t93 + s.omega[0][0] * t87
+            + (t93 + s.q[0][2] * (t11 * t55 + s.q[0][1] * t115 - (t12 * t54 + s.q[0][2] * t114)));
+        let t123: f64 = t94 + s.omega[1][1] * t88
+            + (t94 + s.q[1][2] * (t15 * t56 + s.q[1][2] * t116 - (t13 * t58 + s.q[1][0] * t118)));
+        let t124: f64 = t96 + s.omega[1][0] * t88
+            + (t96 + s.q[1][2] * (t14 * t58 + s.q[1][1] * t118 - (t15 * t57 + s.q[1][2] * t117)));
+        let t125: f64 = reference.a[2][2]
+            - (gains.k_x * t71 + gains.k_v * (t106 - reference.x[3][2]));
+        let t126: f64 = gains.k_omega[0]
+            * (t121 - (t89 + s.omega[0][2] * t66 + (t89 + s.q[0][1] * t119)) - reference.q[0][3][0]);
+        let t127: f64 = gains.k_omega[0]
+            * (t92 + s.omega[0][2] * t65 + (t92 + s.q[0][0] * t119) - t122 - reference.q[0][3][1]);
+        let t128: f64 = reference.a[2][0]
+            - (gains.k_x * t69 + gains.k_v * (t104 - reference.x[3][0]))
+            + (gains.k_q[0] * t73 + t126);
+        let t129: f64 = reference.a[2][1]
+            - (gains.k_x * t70 + gains.k_v * (t105 - reference.x[3][1]))
+            + (gains.k_q[0] * t74 + t127);
+        let t130: f64 = gains.k_omega[1]
+            * (t123 - (t90 + s.omega[1][2] * t68 + (t90 + s.q[1][1] * t120)) - reference.q[1][3][0]);
+        let t131: f64 = gains.k_omega[1]
+            * (t95 + s.omega[1][2] * t67 + (t95 + s.q[1][0] * t120) - t124 - reference.q[1][3][1]);
+        let t132: f64 = t128 + (gains.k_q[1] * t77 + t130);
+        let t133: f64 = t129 + (gains.k_q[1] * t78 + t131);
+        let t134: f64 = t33 * t33 + t34 * t34 + t26 * t26;
+        let t135: f64 = 1.0 / sqrt(t134);
+        let t136: f64 = t33 * t135;
+        let t137: f64 = t34 * t135;
+        let t138: f64 = t26 * t135;
+        let t139: f64 = reference.b1d[0][1] * t138 - reference.b1d[0][2] * t137;
+        let t140: f64 = reference.b1d[0][2] * t136 - reference.b1d[0][0] * t138;
+        let t141: f64 = reference.b1d[0][0] * t137 - reference.b1d[0][1] * t136;
+        let t142: f64 = t139 * t139 + t140 * t140 + t141 * t141;
+        let t143: f64 = 1.0 / sqrt(t142);
+        let t144: f64 = t139 * t143;
+        let t145: f64 = t140 * t143;
+        let t146: f64 = t141 * t143;
+        let t147: f64 = t137 * t146 - t138 * t145;
+        let t148: f64 = t138 * t144 - t136 * t146;
+        let t149: f64 = t136 * t145 - t137 * t144;
+        let t150: f64 = t33 * t79;
+        let t151: f64 = t34 * t80;
+        let t152: f64 = t26 * t72;
+        let t153: f64 = t150 + t150 + (t151 + t151) + (t152 + t152);
+        let t154: f64 = 0.5 * t135;
+        let t155: f64 = t153 * t154;
+        let t156: f64 = t135 * t135;
+        let t157: f64 = t155 * t156;
+        let t158: f64 = t79 * t135;
+        let t159: f64 = t33 * t157;
+        let t160: f64 = t158 - t159;
+        let t161: f64 = t159 - t158;
+        let t162: f64 = t80 * t135;
+        let t163: f64 = t34 * t157;
+        let t164: f64 = t162 - t163;
+        let t165: f64 = t163 - t162;
+        let t166: f64 = t72 * t135;
+        let t167: f64 = t26 * t157;
+        let t168: f64 = t166 - t167;
+        let t169: f64 = t167 - t166;
+        let t170: f64 = reference.b1d[1][1] * t138 + reference.b1d[0][1] * t168
+            - (reference.b1d[1][2] * t137 + reference.b1d[0][2] * t164);
+        let t171: f64 = reference.b1d[1][2] * t136 + reference.b1d[0][2] * t160
+            - (reference.b1d[1][0] * t138 + reference.b1d[0][0] * t168);
+        let t172: f64 = reference.b1d[1][0] * t137 + reference.b1d[0][0] * t164
+            - (reference.b1d[1][1] * t136 + reference.b1d[0][1] * t160);
+        let t173: f64 = t139 * t170;
+        let t174: f64 = t140 * t171;
+        let t175: f64 = t141 * t172;
+        let t176: f64 = t173 + t173 + (t174 + t174) + (t175 + t175);
+        let t177: f64 = 0.5 * t143;
+        let t178: f64 = t176 * t177;
+        let t179: f64 = t143 * t143;
+        let t180: f64 = t178 * t179;
+        let t181: f64 = t143 * t170 - t139 * t180;
+        let t182: f64 = t143 * t171 - t140 * t180;
+        let t183: f64 = t143 * t172 - t141 * t180;
+        let t184: f64 = t146 * t164 + t137 * t183 - (t145 * t168 + t138 * t182);
+        let t185: f64 = t144 * t168 + t138 * t181 - (t146 * t160 + t136 * t183);
+        let t186: f64 = t145 * t160 + t136 * t182 - (t144 * t164 + t137 * t181);
+        let t187: f64 = 0.5
+            * (-(t136 * t181) - t137 * t182 - t138 * t183 - (t144 * t161 + t145 * t165 + t146 * t169));
+        let t188: f64 = 0.5
+            * (t147 * t161 + t148 * t165 + t149 * t169 - (-(t136 * t184) - t137 * t185 - t138 * t186));
+        let t189: f64 = 0.5
+            * (t144 * t184 + t145 * t185 + t146 * t186 - (t147 * t181 + t148 * t182 + t149 * t183));
+        let t190: f64 = t79 * t79 + t33 * t132;
+        let t191: f64 = t80 * t80 + t34 * t133;
+        let t192: f64 = t72 * t72 + t26 * t125;
+        let t193: f64 = t135 * t157;
+        let t194: f64 = t156 * (t154 * (t190 + t190 + (t191 + t191) + (t192 + t192)) - t153 * (0.5 * t157))
+            + t155 * (-t193 - t193);
+        let t195: f64 = t79 * t157;
+        let t196: f64 = t132 * t135 - t195;
+        let t197: f64 = t195 + t33 * t194;
+        let t198: f64 = t196 - t197;
+        let t199: f64 = t197 - t196;
+        let t200: f64 = t80 * t157;
+        let t201: f64 = t133 * t135 - t200;
+        let t202: f64 = t200 + t34 * t194;
+        let t203: f64 = t201 - t202;
+        let t204: f64 = t202 - t201;
+        let t205: f64 = t72 * t157;
+        let t206: f64 = t125 * t135 - t205;
+        let t207: f64 = t205 + t26 * t194;
+        let t208: f64 = t206 - t207;
+        let t209: f64 = t207 - t206;
+        let t210: f64 = reference.b1d[1][2] * t164;
+        let t211: f64 = reference.b1d[1][1] * t168;
+        let t212: f64 = reference.b1d[2][1] * t138 + t211 + (t211 + reference.b1d[0][1] * t208)
+            - (reference.b1d[2][2] * t137 + t210 + (t210 + reference.b1d[0][2] * t203));
+        let t213: f64 = reference.b1d[1][0] * t168;
+        let t214: f64 = reference.b1d[1][2] * t160;
+        let t215: f64 = reference.b1d[2][2] * t136 + t214 + (t214 + reference.b1d[0][2] * t198)
+            - (reference.b1d[2][0] * t138 + t213 + (t213 + reference.b1d[0][0] * t208));
+        let t216: f64 = reference.b1d[1][1] * t160;
+        let t217: f64 = reference.b1d[1][0] * t164;
+        let t218: f64 = reference.b1d[2][0] * t137 + t217 + (t217 + reference.b1d[0][0] * t203)
+            - (reference.b1d[2][1] * t136 + t216 + (t216 + reference.b1d[0][1] * t198));
+        let t219: f64 = t170 * t170 + t139 * t212;
+        let t220: f64 = t171 * t171 + t140 * t215;
+        let t221: f64 = t172 * t172 + t141 * t218;
+        let t222: f64 = t143 * t180;
+        let t223: f64 = t179 * (t177 * (t219 + t219 + (t220 + t220) + (t221 + t221)) - t176 * (0.5 * t180))
+            + t178 * (-t222 - t222);
+        let t224: f64 = t170 * t180;
+        let t225: f64 = t143 * t212 - t224 - (t224 + t139 * t223);
+        let t226: f64 = t171 * t180;
+        let t227: f64 = t143 * t215 - t226 - (t226 + t140 * t223);
+        let t228: f64 = t172 * t180;
+        let t229: f64 = t143 * t218 - t228 - (t228 + t141 * t223);
+        let t230: f64 = t168 * t182;
+        let t231: f64 = t164 * t183;
+        let t232: f64 = t231 + t146 * t203 + (t231 + t137 * t229)
+            - (t230 + t145 * t208 + (t230 + t138 * t227));
+        let t233: f64 = t160 * t183;
+        let t234: f64 = t168 * t181;
+        let t235: f64 = t234 + t144 * t208 + (t234 + t138 * t225)
+            - (t233 + t146 * t198 + (t233 + t136 * t229));
+        let t236: f64 = t164 * t181;
+        let t237: f64 = t160 * t182;
+        let t238: f64 = t237 + t145 * t198 + (t237 + t136 * t227)
+            - (t236 + t144 * t203 + (t236 + t137 * t225));
+        let t239: f64 = t181 * t184;
+        let t240: f64 = t182 * t185;
+        let t241: f64 = t183 * t186;
+        let t242: f64 = -(t160 * t181 + t136 * t225) - (t164 * t182 + t137 * t227)
+            - (t168 * t183 + t138 * t229)
+            - (t161 * t181 + t144 * t199 + (t165 * t182 + t145 * t204) + (t169 * t183 + t146 * t209));
+        let t243: f64 = t161 * t184 + t147 * t199 + (t165 * t185 + t148 * t204)
+            + (t169 * t186 + t149 * t209)
+            - (-(t160 * t184 + t136 * t232) - (t164 * t185 + t137 * t235) - (t168 * t186 + t138 * t238));
+        let t244: f64 = t239 + t144 * t232 + (t240 + t145 * t235) + (t241 + t146 * t238)
+            - (t239 + t147 * t225 + (t240 + t148 * t227) + (t241 + t149 * t229));
+        let t245: f64 = t134 - k[29];
+        let t246: f64 = t142 - 1e-12;
+        let t247: f64 = if t246 >= 0.0 { t147 } else { s.r[0][0] };
+        let t248: f64 = if t245 >= 0.0 { t247 } else { s.r[0][0] };
+        let t249: f64 = if t246 >= 0.0 { t144 } else { s.r[0][1] };
+        let t250: f64 = if t245 >= 0.0 { t249 } else { s.r[0][1] };
+        let t251: f64 = if t246 >= 0.0 { -t136 } else { s.r[0][2] };
+        let t252: f64 = if t245 >= 0.0 { t251 } else { s.r[0][2] };
+        let t253: f64 = if t246 >= 0.0 { t148 } else { s.r[1][0] };
+        let t254: f64 = if t245 >= 0.0 { t253 } else { s.r[1][0] };
+        let t255: f64 = if t246 >= 0.0 { t145 } else { s.r[1][1] };
+        let t256: f64 = if t245 >= 0.0 { t255 } else { s.r[1][1] };
+        let t257: f64 = if t246 >= 0.0 { -t137 } else { s.r[1][2] };
+        let t258: f64 = if t245 >= 0.0 { t257 } else { s.r[1][2] };
+        let t259: f64 = if t246 >= 0.0 { t149 } else { s.r[2][0] };
+        let t260: f64 = if t245 >= 0.0 { t259 } else { s.r[2][0] };
+        let t261: f64 = if t246 >= 0.0 { t146 } else { s.r[2][1] };
+        let t262: f64 = if t245 >= 0.0 { t261 } else { s.r[2][1] };
+        let t263: f64 = if t246 >= 0.0 { -t138 } else { s.r[2][2] };
+        let t264: f64 = if t245 >= 0.0 { t263 } else { s.r[2][2] };
+        let t265: f64 = if t246 >= 0.0 { t187 } else { 0.0 };
+        let t266: f64 = if t245 >= 0.0 { t265 } else { 0.0 };
+        let t267: f64 = if t246 >= 0.0 { t188 } else { 0.0 };
+        let t268: f64 = if t245 >= 0.0 { t267 } else { 0.0 };
+        let t269: f64 = if t246 >= 0.0 { t189 } else { 0.0 };
+        let t270: f64 = if t245 >= 0.0 { t269 } else { 0.0 };
+        let t271: f64 = if t246 >= 0.0 { 0.5 * t242 } else { 0.0 };
+        let t272: f64 = if t245 >= 0.0 { t271 } else { 0.0 };
+        let t273: f64 = if t246 >= 0.0 { 0.5 * t243 } else { 0.0 };
+        let t274: f64 = if t245 >= 0.0 { t273 } else { 0.0 };
+        let t275: f64 = if t246 >= 0.0 { 0.5 * t244 } else { 0.0 };
+        let t276: f64 = if t245 >= 0.0 { t275 } else { 0.0 };
+        let t277: f64 = if t246 >= 0.0 { 0.0 } else { 2.0 };
+        let t278: f64 = if t245 >= 0.0 { t277 } else { 1.0 };
+        let t279: f64 = s.r[0][0] * t248 + s.r[1][0] * t254 + s.r[2][0] * t260;
+        let t280: f64 = s.r[0][1] * t248 + s.r[1][1] * t254 + s.r[2][1] * t260;
+        let t281: f64 = s.r[0][2] * t248 + s.r[1][2] * t254 + s.r[2][2] * t260;
+        let t282: f64 = s.r[0][0] * t250 + s.r[1][0] * t256 + s.r[2][0] * t262;
+        let t283: f64 = s.r[0][1] * t250 + s.r[1][1] * t256 + s.r[2][1] * t262;
+        let t284: f64 = s.r[0][2] * t250 + s.r[1][2] * t256 + s.r[2][2] * t262;
+        let t285: f64 = s.r[0][0] * t252 + s.r[1][0] * t258 + s.r[2][0] * t264;
+        let t286: f64 = s.r[0][1] * t252 + s.r[1][1] * t258 + s.r[2][1] * t264;
+        let t287: f64 = s.r[0][2] * t252 + s.r[1][2] * t258 + s.r[2][2] * t264;
+        let t288: f64 = 0.5 * (t286 - t284);
+        let t289: f64 = 0.5 * (t281 - t285);
+        let t290: f64 = 0.5 * (t282 - t280);
+        let t291: f64 = t266 * t279 + t268 * t282 + t270 * t285;
+        let t292: f64 = t266 * t280 + t268 * t283 + t270 * t286;
+        let t293: f64 = t266 * t281 + t268 * t284 + t270 * t287;
+        let t294: f64 = s.big_omega[0] - t291;
+        let t295: f64 = s.big_omega[1] - t292;
+        let t296: f64 = s.big_omega[2] - t293;
+        let t297: f64 = s.big_omega[1] * t293 - s.big_omega[2] * t292
+            - (t272 * t279 + t274 * t282 + t276 * t285);
+        let t298: f64 = s.big_omega[2] * t291 - s.big_omega[0] * t293
+            - (t272 * t280 + t274 * t283 + t276 * t286);
+        let t299: f64 = s.big_omega[0] * t292 - s.big_omega[1] * t291
+            - (t272 * t281 + t274 * t284 + t276 * t287);
+        let t300: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
+            - (gains.k_r * t288 + gains.k_big_omega * t294)
+            - (k[0] * t297 + k[1] * t298 + k[2] * t299);
+        let t301: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
+            - (gains.k_r * t289 + gains.k_big_omega * t295)
+            - (k[3] * t297 + k[4] * t298 + k[5] * t299);
+        let t302: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
+            - (gains.k_r * t290 + gains.k_big_omega * t296)
+            - (k[6] * t297 + k[7] * t298 + k[8] * t299);
+        let code: Real = t278;
+        Control {
+            f: -t35,
+            moment: [t300, t301, t302],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t33, t34, t26],
+            a_dot: [t79, t80, t72],
+            a_ddot: [t132, t133, t125],
+            r_c: [[t248, t250, t252], [t254, t256, t258], [t260, t262, t264]],
+            big_omega_c: [t266, t268, t270],
+            big_omega_c_dot: [t272, t274, t276],
+            e_r: [t288, t289, t290],
+            e_big_omega: [t294, t295, t296],
+        }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.

@@ -31,6 +31,7 @@
 //   linearize: add 243, div 7, mul 1045, neg 53, select 15, sub 372 (1735 ops)
 //   control: add 332, div 3, mul 657, neg 21, select 32, sqrt 2, sub 179 (1226 ops)
 //   flat_map: add 269, div 5, mul 927, neg 14, select 15, sqrt 5, sub 358 (1593 ops)
+//   track: add 365, div 3, mul 675, neg 17, select 32, sqrt 2, sub 209 (1303 ops)
 //   forward_dynamics_batch: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -5041,6 +5042,473 @@ impl Model {
             Ok(())
         };
         (flat, status)
+    }
+    /// The tracking controller: [`Model::control`]'s law about a moving reference
+    /// (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,
+    /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)
+    /// + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
+    /// the closed-loop flow and the reference's. On the trajectory
+    /// ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is
+    /// [`Model::control`].
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn track(&self, gains: &Gains, reference: &Reference, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t4: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t5: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t6: f64 = k[12] * t5;
+        let t7: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t8: f64 = t1 * k[18];
+        let t9: f64 = t2 * k[19];
+        let t10: f64 = 1.0 / (k[17] - t1 * t8 - t2 * t9);
+        let t11: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t12: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t13: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t14: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t15: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t16: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t17: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t18: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t19: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t20: f64 = s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2];
+        let t21: f64 = s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0];
+        let t22: f64 = s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1];
+        let t23: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t24: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t25: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t26: f64 = s.q[1][0] * t14 + s.q[0][0] * t17 + (s.q[1][1] * t15 + s.q[0][1] * t18)
+            + (s.q[1][2] * t16 + s.q[0][2] * t19);
+        let t27: f64 = k[14] * t26;
+        let t28: f64 = s.q[2][0] * t17 + s.q[1][0] * t20 + (s.q[2][1] * t18 + s.q[1][1] * t21)
+            + (s.q[2][2] * t19 + s.q[1][2] * t22);
+        let t29: f64 = k[15] * t28;
+        let t30: f64 = s.q[0][0] * t23 + s.r[0][2] * t14 + (s.q[0][1] * t24 + s.r[1][2] * t15)
+            + (s.q[0][2] * t25 + s.r[2][2] * t16);
+        let t31: f64 = k[18] * t27;
+        let t32: f64 = k[19] * t29;
+        let t33: f64 = s.v[0] - reference.x[1][0];
+        let t34: f64 = s.v[1] - reference.x[1][1];
+        let t35: f64 = s.v[2] - reference.x[1][2];
+        let t36: f64 = reference.a[0][2]
+            - (gains.k_x * (s.x[2] - reference.x[0][2]) + gains.k_v * t35);
+        let t37: f64 = t14 - reference.q[0][1][0];
+        let t38: f64 = t15 - reference.q[0][1][1];
+        let t39: f64 = reference.a[0][0]
+            - (gains.k_x * (s.x[0] - reference.x[0][0]) + gains.k_v * t33)
+            + (gains.k_q[0] * (s.q[0][0] - reference.q[0][0][0]) + gains.k_omega[0] * t37);
+        let t40: f64 = reference.a[0][1]
+            - (gains.k_x * (s.x[1] - reference.x[0][1]) + gains.k_v * t34)
+            + (gains.k_q[0] * (s.q[0][1] - reference.q[0][0][1]) + gains.k_omega[0] * t38);
+        let t41: f64 = t17 - reference.q[1][1][0];
+        let t42: f64 = t18 - reference.q[1][1][1];
+        let t43: f64 = t20 - reference.q[2][1][0];
+        let t44: f64 = t21 - reference.q[2][1][1];
+        let t45: f64 = t39
+            + (gains.k_q[1] * (s.q[1][0] - reference.q[1][0][0]) + gains.k_omega[1] * t41)
+            + (gains.k_q[2] * (s.q[2][0] - reference.q[2][0][0]) + gains.k_omega[2] * t43);
+        let t46: f64 = t40
+            + (gains.k_q[1] * (s.q[1][1] - reference.q[1][0][1]) + gains.k_omega[1] * t42)
+            + (gains.k_q[2] * (s.q[2][1] - reference.q[2][0][1]) + gains.k_omega[2] * t44);
+        let t47: f64 = s.r[0][2] * t45 + s.r[1][2] * t46 + s.r[2][2] * t36;
+        let t48: f64 = k[13] * t47;
+        let t49: f64 = k[10] * t3 - t7 * t48;
+        let t50: f64 = t6 * t9 + (k[11] * t4 + t8 * t49);
+        let t51: f64 = t10 * t50;
+        let t52: f64 = k[18] * t49 + t8 * t51;
+        let t53: f64 = t6 * k[19] + t9 * t51;
+        let t54: f64 = s.q[0][0] * t52;
+        let t55: f64 = s.q[0][1] * t52;
+        let t56: f64 = s.q[0][2] * t52;
+        let t57: f64 = k[13] * (s.r[0][2] * t47 + t54);
+        let t58: f64 = k[13] * (s.r[1][2] * t47 + t55);
+        let t59: f64 = k[13] * (s.r[2][2] * t47 + t56);
+        let t60: f64 = s.q[1][0] * t51;
+        let t61: f64 = s.q[1][1] * t51;
+        let t62: f64 = s.q[1][2] * t51;
+        let t63: f64 = k[14] * (t60 - t54);
+        let t64: f64 = k[14] * (t61 - t55);
+        let t65: f64 = k[14] * (t62 - t56);
+        let t66: f64 = s.q[2][0] * t53;
+        let t67: f64 = s.q[2][1] * t53;
+        let t68: f64 = s.q[2][2] * t53;
+        let t69: f64 = k[15] * (t66 - t60);
+        let t70: f64 = k[15] * (t67 - t61);
+        let t71: f64 = k[15] * (t68 - t62);
+        let t72: f64 = k[20] * (t63 - t57);
+        let t73: f64 = k[20] * (t64 - t58);
+        let t74: f64 = k[20] * (t65 - t59);
+        let t75: f64 = k[21] * (t69 - t63);
+        let t76: f64 = k[21] * (t70 - t64);
+        let t77: f64 = k[21] * (t71 - t65);
+        let t78: f64 = k[22] * (-(k[16] * t66) - t69);
+        let t79: f64 = k[22] * (-(k[16] * t67) - t70);
+        let t80: f64 = k[22] * (-(k[16] * t68) - t71);
+        let t81: f64 = s.q[0][1] * t74 - s.q[0][2] * t73;
+        let t82: f64 = s.q[0][2] * t72 - s.q[0][0] * t74;
+        let t83: f64 = s.q[0][0] * t73 - s.q[0][1] * t72;
+        let t84: f64 = s.q[1][1] * t77 - s.q[1][2] * t76;
+        let t85: f64 = s.q[1][2] * t75 - s.q[1][0] * t77;
+        let t86: f64 = s.q[1][0] * t76 - s.q[1][1] * t75;
+        let t87: f64 = s.q[2][1] * t80 - s.q[2][2] * t79;
+        let t88: f64 = s.q[2][2] * t78 - s.q[2][0] * t80;
+        let t89: f64 = s.q[2][0] * t79 - s.q[2][1] * t78;
+        let t90: f64 = s.omega[0][1] * t16 + s.q[0][2] * t82
+            - (s.omega[0][2] * t15 + s.q[0][1] * t83);
+        let t91: f64 = s.omega[0][2] * t14 + s.q[0][0] * t83
+            - (s.omega[0][0] * t16 + s.q[0][2] * t81);
+        let t92: f64 = s.omega[1][1] * t19 + s.q[1][2] * t85
+            - (s.omega[1][2] * t18 + s.q[1][1] * t86);
+        let t93: f64 = s.omega[1][2] * t17 + s.q[1][0] * t86
+            - (s.omega[1][0] * t19 + s.q[1][2] * t84);
+        let t94: f64 = s.omega[2][1] * t22 + s.q[2][2] * t88
+            - (s.omega[2][2] * t21 + s.q[2][1] * t89);
+        let t95: f64 = s.omega[2][2] * t20 + s.q[2][0] * t89
+            - (s.omega[2][0] * t22 + s.q[2][2] * t87);
+        let t96: f64 = t57 - reference.x[2][0];
+        let t97: f64 = t58 - reference.x[2][1];
+        let t98: f64 = k[9] + t59 - reference.x[2][2];
+        let t99: f64 = reference.a[1][2] - (gains.k_x * t35 + gains.k_v * t98);
+        let t100: f64 = t90 - reference.q[0][2][0];
+        let t101: f64 = t91 - reference.q[0][2][1];
+        let t102: f64 = reference.a[1][0] - (gains.k_x * t33 + gains.k_v * t96)
+            + (gains.k_q[0] * t37 + gains.k_omega[0] * t100);
+        let t103: f64 = reference.a[1][1] - (gains.k_x * t34 + gains.k_v * t97)
+            + (gains.k_q[0] * t38 + gains.k_omega[0] * t101);
+        let t104: f64 = t92 - reference.q[1][2][0];
+        let t105: f64 = t93 - reference.q[1][2][1];
+        let t106: f64 = t94 - reference.q[2][2][0];
+        let t107: f64 = t95 - reference.q[2][2][1];
+        let t108: f64 = t102 + (gains.k_q[1] * t41 + gains.k_omega[1] * t104)
+            + (gains.k_q[2] * t43 + gains.k_omega[2] * t106);
+        let t109: f64 = t103 + (gains.k_q[1] * t42 + gains.k_omega[1] * t105)
+            + (gains.k_q[2] * t44 + gains.k_omega[2] * t107);
+        let t110: f64 = s.omega[0][0] * t81;
+        let t111: f64 = s.omega[0][1] * t82;
+        let t112: f64 = s.omega[0][2] * t83;
+        let t113: f64 = s.omega[1][0] * t84;
+        let t114: f64 = s.omega[1][1] * t85;
+        let t115: f64 = s.omega[1][2] * t86;
+        let t116: f64 = s.omega[2][0] * t87;
+        let t117: f64 = s.omega[2][1] * t88;
+        let t118: f64 = s.omega[2][2] * t89;
+        let t119: f64 = k[12] * (t116 + t116 + (t117 + t117) + (t118 + t118));
+        let t120: f64 = s.omega[0][0] * t15 + s.q[0][1] * t81
+            - (s.omega[0][1] * t14 + s.q[0][0] * t82);
+        let t121: f64 = s.omega[1][0] * t18 + s.q[1][1] * t84
+            - (s.omega[1][1] * t17 + s.q[1][0] * t85);
+        let t122: f64 = s.omega[2][0] * t21 + s.q[2][1] * t87
+            - (s.omega[2][1] * t20 + s.q[2][0] * t88);
+        let t123: f64 = t15 * t83;
+        let t124: f64 = t18 * t86;
+        let t125: f64 = t21 * t89;
+        let t126: f64 = t16 * t82;
+        let t127: f64 = t14 * t83;
+        let t128: f64 = t16 * t81;
+        let t129: f64 = t19 * t85;
+        let t130: f64 = t17 * t86;
+        let t131: f64 = t19 * t84;
+        let t132: f64 = t22 * t88;
+        let t133: f64 = t20 * t89;
+        let t134: f64 = t22 * t87;
+        let t135: f64 = t23 * t45 + s.r[0][2] * t108 + (t24 * t46 + s.r[1][2] * t109)
+            + (t25 * t36 + s.r[2][2] * t99);
+        let t136: f64 = k[10] * (t110 + t110 + (t111 + t111) + (t112 + t112))
+            - (t30 * t48 + t7 * (k[13] * t135));
+        let t137: f64 = t6 * t32 + t9 * t119
+            + (k[11] * (t113 + t113 + (t114 + t114) + (t115 + t115)) + (t31 * t49 + t8 * t136));
+        let t138: f64 = t10 * t137
+            - (-(t8 * t27 + t1 * t31) - (t9 * t29 + t2 * t32)) * (t10 * t10) * t50;
+        let t139: f64 = k[18] * t136 + (t31 * t51 + t8 * t138);
+        let t140: f64 = k[19] * t119 + (t32 * t51 + t9 * t138);
+        let t141: f64 = t14 * t52 + s.q[0][0] * t139;
+        let t142: f64 = t15 * t52 + s.q[0][1] * t139;
+        let t143: f64 = t16 * t52 + s.q[0][2] * t139;
+        let t144: f64 = k[13] * (t23 * t47 + s.r[0][2] * t135 + t141);
+        let t145: f64 = k[13] * (t24 * t47 + s.r[1][2] * t135 + t142);
+        let t146: f64 = k[13] * (t25 * t47 + s.r[2][2] * t135 + t143);
+        let t147: f64 = t17 * t51 + s.q[1][0] * t138;
+        let t148: f64 = t18 * t51 + s.q[1][1] * t138;
+        let t149: f64 = t19 * t51 + s.q[1][2] * t138;
+        let t150: f64 = k[14] * (t147 - t141);
+        let t151: f64 = k[14] * (t148 - t142);
+        let t152: f64 = k[14] * (t149 - t143);
+        let t153: f64 = t20 * t53 + s.q[2][0] * t140;
+        let t154: f64 = t21 * t53 + s.q[2][1] * t140;
+        let t155: f64 = t22 * t53 + s.q[2][2] * t140;
+        let t156: f64 = k[15] * (t153 - t147);
+        let t157: f64 = k[15] * (t154 - t148);
+        let t158: f64 = k[15] * (t155 - t149);
+        let t159: f64 = k[20] * (t150 - t144);
+        let t160: f64 = k[20] * (t151 - t145);
+        let t161: f64 = k[20] * (t152 - t146);
+        let t162: f64 = k[21] * (t156 - t150);
+        let t163: f64 = k[21] * (t157 - t151);
+        let t164: f64 = k[21] * (t158 - t152);
+        let t165: f64 = k[22] * (-(k[16] * t153) - t156);
+        let t166: f64 = k[22] * (-(k[16] * t154) - t157);
+        let t167: f64 = k[22] * (-(k[16] * t155) - t158);
+        let t168: f64 = t14 * t73 + s.q[0][0] * t160 - (t15 * t72 + s.q[0][1] * t159);
+        let t169: f64 = t17 * t76 + s.q[1][0] * t163 - (t18 * t75 + s.q[1][1] * t162);
+        let t170: f64 = t20 * t79 + s.q[2][0] * t166 - (t21 * t78 + s.q[2][1] * t165);
+        let t171: f64 = t126 + s.omega[0][1] * t120
+            + (t126 + s.q[0][2] * (t16 * t72 + s.q[0][2] * t159 - (t14 * t74 + s.q[0][0] * t161)));
+        let t172: f64 = t128 + s.omega[0][0] * t120
+            + (t128 + s.q[0][2] * (t15 * t74 + s.q[0][1] * t161 - (t16 * t73 + s.q[0][2] * t160)));
+        let t173: f64 = t129 + s.omega[1][1] * t121
+            + (t129 + s.q[1][2] * (t19 * t75 + s.q[1][2] * t162 - (t17 * t77 + s.q[1][0] * t164)));
+        let t174: f64 = t131 + s.omega[1][0] * t121
+            + (t131 + s.q[1][2] * (t18 * t77 + s.q[1][1] * t164 - (t19 * t76 + s.q[1][2] * t163)));
+        let t175: f64 = t132 + s.omega[2][1] * t122
+            + (t132 + s.q[2][2] * (t22 * t78 + s.q[2][2] * t165 - (t20 * t80 + s.q[2][0] * t167)));
+        let t176: f64 = t134 + s.omega[2][0] * t122
+            + (t134 + s.q[2][2] * (t21 * t80 + s.q[2][1] * t167 - (t22 * t79 + s.q[2][2] * t166)));
+        let t177: f64 = reference.a[2][2]
+            - (gains.k_x * t98 + gains.k_v * (t146 - reference.x[3][2]));
+        let t178: f64 = gains.k_omega[0]
+            * (t171 - (t123 + s.omega[0][2] * t91 + (t123 + s.q[0][1] * t168)) - reference.q[0][3][0]);
+        let t179: f64 = gains.k_omega[0]
+            * (t127 + s.omega[0][2] * t90 + (t127 + s.q[0][0] * t168) - t172 - reference.q[0][3][1]);
+        let t180: f64 = reference.a[2][0]
+            - (gains.k_x * t96 + gains.k_v * (t144 - reference.x[3][0]))
+            + (gains.k_q[0] * t100 + t178);
+        let t181: f64 = reference.a[2][1]
+            - (gains.k_x * t97 + gains.k_v * (t145 - reference.x[3][1]))
+            + (gains.k_q[0] * t101 + t179);
+        let t182: f64 = gains.k_omega[1]
+            * (t173 - (t124 + s.omega[1][2] * t93 + (t124 + s.q[1][1] * t169)) - reference.q[1][3][0]);
+        let t183: f64 = gains.k_omega[1]
+            * (t130 + s.omega[1][2] * t92 + (t130 + s.q[1][0] * t169) - t174 - reference.q[1][3][1]);
+        let t184: f64 = gains.k_omega[2]
+            * (t175 - (t125 + s.omega[2][2] * t95 + (t125 + s.q[2][1] * t170)) - reference.q[2][3][0]);
+        let t185: f64 = gains.k_omega[2]
+            * (t133 + s.omega[2][2] * t94 + (t133 + s.q[2][0] * t170) - t176 - reference.q[2][3][1]);
+        let t186: f64 = t180 + (gains.k_q[1] * t104 + t182) + (gains.k_q[2] * t106 + t184);
+        let t187: f64 = t181 + (gains.k_q[1] * t105 + t183) + (gains.k_q[2] * t107 + t185);
+        let t188: f64 = t45 * t45 + t46 * t46 + t36 * t36;
+        let t189: f64 = 1.0 / sqrt(t188);
+        let t190: f64 = t45 * t189;
+        let t191: f64 = t46 * t189;
+        let t192: f64 = t36 * t189;
+        let t193: f64 = reference.b1d[0][1] * t192 - reference.b1d[0][2] * t191;
+        let t194: f64 = reference.b1d[0][2] * t190 - reference.b1d[0][0] * t192;
+        let t195: f64 = reference.b1d[0][0] * t191 - reference.b1d[0][1] * t190;
+        let t196: f64 = t193 * t193 + t194 * t194 + t195 * t195;
+        let t197: f64 = 1.0 / sqrt(t196);
+        let t198: f64 = t193 * t197;
+        let t199: f64 = t194 * t197;
+        let t200: f64 = t195 * t197;
+        let t201: f64 = t191 * t200 - t192 * t199;
+        let t202: f64 = t192 * t198 - t190 * t200;
+        let t203: f64 = t190 * t199 - t191 * t198;
+        let t204: f64 = t45 * t108;
+        let t205: f64 = t46 * t109;
+        let t206: f64 = t36 * t99;
+        let t207: f64 = t204 + t204 + (t205 + t205) + (t206 + t206);
+        let t208: f64 = 0.5 * t189;
+        let t209: f64 = t207 * t208;
+        let t210: f64 = t189 * t189;
+        let t211: f64 = t209 * t210;
+        let t212: f64 = t108 * t189;
+        let t213: f64 = t45 * t211;
+        let t214: f64 = t212 - t213;
+        let t215: f64 = t213 - t212;
+        let t216: f64 = t109 * t189;
+        let t217: f64 = t46 * t211;
+        let t218: f64 = t216 - t217;
+        let t219: f64 = t217 - t216;
+        let t220: f64 = t99 * t189;
+        let t221: f64 = t36 * t211;
+        let t222: f64 = t220 - t221;
+        let t223: f64 = t221 - t220;
+        let t224: f64 = reference.b1d[1][1] * t192 + reference.b1d[0][1] * t222
+            - (reference.b1d[1][2] * t191 + reference.b1d[0][2] * t218);
+        let t225: f64 = reference.b1d[1][2] * t190 + reference.b1d[0][2] * t214
+            - (reference.b1d[1][0] * t192 + reference.b1d[0][0] * t222);
+        let t226: f64 = reference.b1d[1][0] * t191 + reference.b1d[0][0] * t218
+            - (reference.b1d[1][1] * t190 + reference.b1d[0][1] * t214);
+        let t227: f64 = t193 * t224;
+        let t228: f64 = t194 * t225;
+        let t229: f64 = t195 * t226;
+        let t230: f64 = t227 + t227 + (t228 + t228) + (t229 + t229);
+        let t231: f64 = 0.5 * t197;
+        let t232: f64 = t230 * t231;
+        let t233: f64 = t197 * t197;
+        let t234: f64 = t232 * t233;
+        let t235: f64 = t197 * t224 - t193 * t234;
+        let t236: f64 = t197 * t225 - t194 * t234;
+        let t237: f64 = t197 * t226 - t195 * t234;
+        let t238: f64 = t200 * t218 + t191 * t237 - (t199 * t222 + t192 * t236);
+        let t239: f64 = t198 * t222 + t192 * t235 - (t200 * t214 + t190 * t237);
+        let t240: f64 = t199 * t214 + t190 * t236 - (t198 * t218 + t191 * t235);
+        let t241: f64 = 0.5
+            * (-(t190 * t235) - t191 * t236 - t192 * t237 - (t198 * t215 + t199 * t219 + t200 * t223));
+        let t242: f64 = 0.5
+            * (t201 * t215 + t202 * t219 + t203 * t223 - (-(t190 * t238) - t191 * t239 - t192 * t240));
+        let t243: f64 = 0.5
+            * (t198 * t238 + t199 * t239 + t200 * t240 - (t201 * t235 + t202 * t236 + t203 * t237));
+        let t244: f64 = t108 * t108 + t45 * t186;
+        let t245: f64 = t109 * t109 + t46 * t187;
+        let t246: f64 = t99 * t99 + t36 * t177;
+        let t247: f64 = t189 * t211;
+        let t248: f64 = t210 * (t208 * (t244 + t244 + (t245 + t245) + (t246 + t246)) - t207 * (0.5 * t211))
+            + t209 * (-t247 - t247);
+        let t249: f64 = t108 * t211;
+        let t250: f64 = t186 * t189 - t249;
+        let t251: f64 = t249 + t45 * t248;
+        let t252: f64 = t250 - t251;
+        let t253: f64 = t251 - t250;
+        let t254: f64 = t109 * t211;
+        let t255: f64 = t187 * t189 - t254;
+        let t256: f64 = t254 + t46 * t248;
+        let t257: f64 = t255 - t256;
+        let t258: f64 = t256 - t255;
+        let t259: f64 = t99 * t211;
+        let t260: f64 = t177 * t189 - t259;
+        let t261: f64 = t259 + t36 * t248;
+        let t262: f64 = t260 - t261;
+        let t263: f64 = t261 - t260;
+        let t264: f64 = reference.b1d[1][2] * t218;
+        let t265: f64 = reference.b1d[1][1] * t222;
+        let t266: f64 = reference.b1d[2][1] * t192 + t265 + (t265 + reference.b1d[0][1] * t262)
+            - (reference.b1d[2][2] * t191 + t264 + (t264 + reference.b1d[0][2] * t257));
+        let t267: f64 = reference.b1d[1][0] * t222;
+        let t268: f64 = reference.b1d[1][2] * t214;
+        let t269: f64 = reference.b1d[2][2] * t190 + t268 + (t268 + reference.b1d[0][2] * t252)
+            - (reference.b1d[2][0] * t192 + t267 + (t267 + reference.b1d[0][0] * t262));
+        let t270: f64 = reference.b1d[1][1] * t214;
+        let t271: f64 = reference.b1d[1][0] * t218;
+        let t272: f64 = reference.b1d[2][0] * t191 + t271 + (t271 + reference.b1d[0][0] * t257)
+            - (reference.b1d[2][1] * t190 + t270 + (t270 + reference.b1d[0][1] * t252));
+        let t273: f64 = t224 * t224 + t193 * t266;
+        let t274: f64 = t225 * t225 + t194 * t269;
+        let t275: f64 = t226 * t226 + t195 * t272;
+        let t276: f64 = t197 * t234;
+        let t277: f64 = t233 * (t231 * (t273 + t273 + (t274 + t274) + (t275 + t275)) - t230 * (0.5 * t234))
+            + t232 * (-t276 - t276);
+        let t278: f64 = t224 * t234;
+        let t279: f64 = t197 * t266 - t278 - (t278 + t193 * t277);
+        let t280: f64 = t225 * t234;
+        let t281: f64 = t197 * t269 - t280 - (t280 + t194 * t277);
+        let t282: f64 = t226 * t234;
+        let t283: f64 = t197 * t272 - t282 - (t282 + t195 * t277);
+        let t284: f64 = t222 * t236;
+        let t285: f64 = t218 * t237;
+        let t286: f64 = t285 + t200 * t257 + (t285 + t191 * t283)
+            - (t284 + t199 * t262 + (t284 + t192 * t281));
+        let t287: f64 = t214 * t237;
+        let t288: f64 = t222 * t235;
+        let t289: f64 = t288 + t198 * t262 + (t288 + t192 * t279)
+            - (t287 + t200 * t252 + (t287 + t190 * t283));
+        let t290: f64 = t218 * t235;
+        let t291: f64 = t214 * t236;
+        let t292: f64 = t291 + t199 * t252 + (t291 + t190 * t281)
+            - (t290 + t198 * t257 + (t290 + t191 * t279));
+        let t293: f64 = t235 * t238;
+        let t294: f64 = t236 * t239;
+        let t295: f64 = t237 * t240;
+        let t296: f64 = -(t214 * t235 + t190 * t279) - (t218 * t236 + t191 * t281)
+            - (t222 * t237 + t192 * t283)
+            - (t215 * t235 + t198 * t253 + (t219 * t236 + t199 * t258) + (t223 * t237 + t200 * t263));
+        let t297: f64 = t215 * t238 + t201 * t253 + (t219 * t239 + t202 * t258)
+            + (t223 * t240 + t203 * t263)
+            - (-(t214 * t238 + t190 * t286) - (t218 * t239 + t191 * t289) - (t222 * t240 + t192 * t292));
+        let t298: f64 = t293 + t198 * t286 + (t294 + t199 * t289) + (t295 + t200 * t292)
+            - (t293 + t201 * t279 + (t294 + t202 * t281) + (t295 + t203 * t283));
+        let t299: f64 = t188 - k[33];
+        let t300: f64 = t196 - 1e-12;
+        let t301: f64 = if t300 >= 0.0 { t201 } else { s.r[0][0] };
+        let t302: f64 = if t299 >= 0.0 { t301 } else { s.r[0][0] };
+        let t303: f64 = if t300 >= 0.0 { t198 } else { s.r[0][1] };
+        let t304: f64 = if t299 >= 0.0 { t303 } else { s.r[0][1] };
+        let t305: f64 = if t300 >= 0.0 { -t190 } else { s.r[0][2] };
+        let t306: f64 = if t299 >= 0.0 { t305 } else { s.r[0][2] };
+        let t307: f64 = if t300 >= 0.0 { t202 } else { s.r[1][0] };
+        let t308: f64 = if t299 >= 0.0 { t307 } else { s.r[1][0] };
+        let t309: f64 = if t300 >= 0.0 { t199 } else { s.r[1][1] };
+        let t310: f64 = if t299 >= 0.0 { t309 } else { s.r[1][1] };
+        let t311: f64 = if t300 >= 0.0 { -t191 } else { s.r[1][2] };
+        let t312: f64 = if t299 >= 0.0 { t311 } else { s.r[1][2] };
+        let t313: f64 = if t300 >= 0.0 { t203 } else { s.r[2][0] };
+        let t314: f64 = if t299 >= 0.0 { t313 } else { s.r[2][0] };
+        let t315: f64 = if t300 >= 0.0 { t200 } else { s.r[2][1] };
+        let t316: f64 = if t299 >= 0.0 { t315 } else { s.r[2][1] };
+        let t317: f64 = if t300 >= 0.0 { -t192 } else { s.r[2][2] };
+        let t318: f64 = if t299 >= 0.0 { t317 } else { s.r[2][2] };
+        let t319: f64 = if t300 >= 0.0 { t241 } else { 0.0 };
+        let t320: f64 = if t299 >= 0.0 { t319 } else { 0.0 };
+        let t321: f64 = if t300 >= 0.0 { t242 } else { 0.0 };
+        let t322: f64 = if t299 >= 0.0 { t321 } else { 0.0 };
+        let t323: f64 = if t300 >= 0.0 { t243 } else { 0.0 };
+        let t324: f64 = if t299 >= 0.0 { t323 } else { 0.0 };
+        let t325: f64 = if t300 >= 0.0 { 0.5 * t296 } else { 0.0 };
+        let t326: f64 = if t299 >= 0.0 { t325 } else { 0.0 };
+        let t327: f64 = if t300 >= 0.0 { 0.5 * t297 } else { 0.0 };
+        let t328: f64 = if t299 >= 0.0 { t327 } else { 0.0 };
+        let t329: f64 = if t300 >= 0.0 { 0.5 * t298 } else { 0.0 };
+        let t330: f64 = if t299 >= 0.0 { t329 } else { 0.0 };
+        let t331: f64 = if t300 >= 0.0 { 0.0 } else { 2.0 };
+        let t332: f64 = if t299 >= 0.0 { t331 } else { 1.0 };
+        let t333: f64 = s.r[0][0] * t302 + s.r[1][0] * t308 + s.r[2][0] * t314;
+        let t334: f64 = s.r[0][1] * t302 + s.r[1][1] * t308 + s.r[2][1] * t314;
+        let t335: f64 = s.r[0][2] * t302 + s.r[1][2] * t308 + s.r[2][2] * t314;
+        let t336: f64 = s.r[0][0] * t304 + s.r[1][0] * t310 + s.r[2][0] * t316;
+        let t337: f64 = s.r[0][1] * t304 + s.r[1][1] * t310 + s.r[2][1] * t316;
+        let t338: f64 = s.r[0][2] * t304 + s.r[1][2] * t310 + s.r[2][2] * t316;
+        let t339: f64 = s.r[0][0] * t306 + s.r[1][0] * t312 + s.r[2][0] * t318;
+        let t340: f64 = s.r[0][1] * t306 + s.r[1][1] * t312 + s.r[2][1] * t318;
+        let t341: f64 = s.r[0][2] * t306 + s.r[1][2] * t312 + s.r[2][2] * t318;
+        let t342: f64 = 0.5 * (t340 - t338);
+        let t343: f64 = 0.5 * (t335 - t339);
+        let t344: f64 = 0.5 * (t336 - t334);
+        let t345: f64 = t320 * t333 + t322 * t336 + t324 * t339;
+        let t346: f64 = t320 * t334 + t322 * t337 + t324 * t340;
+        let t347: f64 = t320 * t335 + t322 * t338 + t324 * t341;
+        let t348: f64 = s.big_omega[0] - t345;
+        let t349: f64 = s.big_omega[1] - t346;
+        let t350: f64 = s.big_omega[2] - t347;
+        let t351: f64 = s.big_omega[1] * t347 - s.big_omega[2] * t346
+            - (t326 * t333 + t328 * t336 + t330 * t339);
+        let t352: f64 = s.big_omega[2] * t345 - s.big_omega[0] * t347
+            - (t326 * t334 + t328 * t337 + t330 * t340);
+        let t353: f64 = s.big_omega[0] * t346 - s.big_omega[1] * t345
+            - (t326 * t335 + t328 * t338 + t330 * t341);
+        let t354: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
+            - (gains.k_r * t342 + gains.k_big_omega * t348);
+        let t355: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
+            - (gains.k_r * t343 + gains.k_big_omega * t349);
+        let t356: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
+            - (gains.k_r * t344 + gains.k_big_omega * t350);
+        let code: Real = t332;
+        Control {
+            f: -t47,
+            moment: [
+                t354 - (k[0] * t351 + k[1] * t352 + k[2] * t353),
+                t355 - (k[3] * t351 + k[4] * t352 + k[5] * t353),
+                t356 - (k[6] * t351 + k[7] * t352 + k[8] * t353),
+            ],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t45, t46, t36],
+            a_dot: [t108, t109, t99],
+            a_ddot: [t186, t187, t177],
+            r_c: [[t302, t304, t306], [t308, t310, t312], [t314, t316, t318]],
+            big_omega_c: [t320, t322, t324],
+            big_omega_c_dot: [t326, t328, t330],
+            e_r: [t342, t343, t344],
+            e_big_omega: [t348, t349, t350],
+        }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.

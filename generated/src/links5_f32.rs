@@ -30,6 +30,7 @@
 //   linearize: add 770, div 13, mul 3523, neg 117, select 25, sub 1324 (5772 ops)
 //   control: add 456, div 5, mul 891, neg 21, select 32, sqrt 2, sub 233 (1640 ops)
 //   flat_map: add 603, div 7, mul 1958, neg 16, select 21, sqrt 7, sub 857 (3469 ops)
+//   track: add 489, div 5, mul 909, neg 17, select 32, sqrt 2, sub 279 (1733 ops)
 //   forward_dynamics_batch: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 
 pub use crate::runtime::f32::{Half, Lanes, HALF, LANES};
@@ -11573,6 +11574,619 @@ impl Model {
             Ok(())
         };
         (flat, status)
+    }
+    /// The tracking controller: [`Model::control`]'s law about a moving reference
+    /// (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,
+    /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)
+    /// + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
+    /// the closed-loop flow and the reference's. On the trajectory
+    /// ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is
+    /// [`Model::control`].
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn track(&self, gains: &Gains, reference: &Reference, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f32 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f32 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f32 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f32 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f32 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t6: f32 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t7: f32 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t8: f32 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t9: f32 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t10: f32 = k[14] * t9;
+        let t11: f32 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t12: f32 = t1 * k[24];
+        let t13: f32 = 1.0 / (k[21] - t1 * t12);
+        let t14: f32 = t4 * k[25];
+        let t15: f32 = k[13] * t8 + t10 * t14;
+        let t16: f32 = 1.0 / (k[23] - t4 * t14);
+        let t17: f32 = t2 * t13;
+        let t18: f32 = t3 * t16;
+        let t19: f32 = 1.0 / (k[22] - t2 * t17 - t3 * t18);
+        let t20: f32 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t21: f32 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t22: f32 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t23: f32 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t24: f32 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t25: f32 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t26: f32 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t27: f32 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t28: f32 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t29: f32 = s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2];
+        let t30: f32 = s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0];
+        let t31: f32 = s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1];
+        let t32: f32 = s.q[3][2] * s.omega[3][1] - s.q[3][1] * s.omega[3][2];
+        let t33: f32 = s.q[3][0] * s.omega[3][2] - s.q[3][2] * s.omega[3][0];
+        let t34: f32 = s.q[3][1] * s.omega[3][0] - s.q[3][0] * s.omega[3][1];
+        let t35: f32 = s.q[4][2] * s.omega[4][1] - s.q[4][1] * s.omega[4][2];
+        let t36: f32 = s.q[4][0] * s.omega[4][2] - s.q[4][2] * s.omega[4][0];
+        let t37: f32 = s.q[4][1] * s.omega[4][0] - s.q[4][0] * s.omega[4][1];
+        let t38: f32 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t39: f32 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t40: f32 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t41: f32 = s.q[1][0] * t23 + s.q[0][0] * t26 + (s.q[1][1] * t24 + s.q[0][1] * t27)
+            + (s.q[1][2] * t25 + s.q[0][2] * t28);
+        let t42: f32 = k[16] * t41;
+        let t43: f32 = s.q[2][0] * t26 + s.q[1][0] * t29 + (s.q[2][1] * t27 + s.q[1][1] * t30)
+            + (s.q[2][2] * t28 + s.q[1][2] * t31);
+        let t44: f32 = k[17] * t43;
+        let t45: f32 = s.q[3][0] * t29 + s.q[2][0] * t32 + (s.q[3][1] * t30 + s.q[2][1] * t33)
+            + (s.q[3][2] * t31 + s.q[2][2] * t34);
+        let t46: f32 = k[18] * t45;
+        let t47: f32 = s.q[4][0] * t32 + s.q[3][0] * t35 + (s.q[4][1] * t33 + s.q[3][1] * t36)
+            + (s.q[4][2] * t34 + s.q[3][2] * t37);
+        let t48: f32 = k[19] * t47;
+        let t49: f32 = s.q[0][0] * t38 + s.r[0][2] * t23 + (s.q[0][1] * t39 + s.r[1][2] * t24)
+            + (s.q[0][2] * t40 + s.r[2][2] * t25);
+        let t50: f32 = k[24] * t42;
+        let t51: f32 = (t12 * t42 + t1 * t50) * (t13 * t13);
+        let t52: f32 = k[25] * t48;
+        let t53: f32 = (t14 * t48 + t4 * t52) * (t16 * t16);
+        let t54: f32 = t13 * t44 + t2 * t51;
+        let t55: f32 = t16 * t46 + t3 * t53;
+        let t56: f32 = s.v[0] - reference.x[1][0];
+        let t57: f32 = s.v[1] - reference.x[1][1];
+        let t58: f32 = s.v[2] - reference.x[1][2];
+        let t59: f32 = reference.a[0][2]
+            - (gains.k_x * (s.x[2] - reference.x[0][2]) + gains.k_v * t58);
+        let t60: f32 = t23 - reference.q[0][1][0];
+        let t61: f32 = t24 - reference.q[0][1][1];
+        let t62: f32 = reference.a[0][0]
+            - (gains.k_x * (s.x[0] - reference.x[0][0]) + gains.k_v * t56)
+            + (gains.k_q[0] * (s.q[0][0] - reference.q[0][0][0]) + gains.k_omega[0] * t60);
+        let t63: f32 = reference.a[0][1]
+            - (gains.k_x * (s.x[1] - reference.x[0][1]) + gains.k_v * t57)
+            + (gains.k_q[0] * (s.q[0][1] - reference.q[0][0][1]) + gains.k_omega[0] * t61);
+        let t64: f32 = t26 - reference.q[1][1][0];
+        let t65: f32 = t27 - reference.q[1][1][1];
+        let t66: f32 = t29 - reference.q[2][1][0];
+        let t67: f32 = t30 - reference.q[2][1][1];
+        let t68: f32 = t62
+            + (gains.k_q[1] * (s.q[1][0] - reference.q[1][0][0]) + gains.k_omega[1] * t64)
+            + (gains.k_q[2] * (s.q[2][0] - reference.q[2][0][0]) + gains.k_omega[2] * t66);
+        let t69: f32 = t63
+            + (gains.k_q[1] * (s.q[1][1] - reference.q[1][0][1]) + gains.k_omega[1] * t65)
+            + (gains.k_q[2] * (s.q[2][1] - reference.q[2][0][1]) + gains.k_omega[2] * t67);
+        let t70: f32 = t32 - reference.q[3][1][0];
+        let t71: f32 = t33 - reference.q[3][1][1];
+        let t72: f32 = t35 - reference.q[4][1][0];
+        let t73: f32 = t36 - reference.q[4][1][1];
+        let t74: f32 = t68
+            + (gains.k_q[3] * (s.q[3][0] - reference.q[3][0][0]) + gains.k_omega[3] * t70)
+            + (gains.k_q[4] * (s.q[4][0] - reference.q[4][0][0]) + gains.k_omega[4] * t72);
+        let t75: f32 = t69
+            + (gains.k_q[3] * (s.q[3][1] - reference.q[3][0][1]) + gains.k_omega[3] * t71)
+            + (gains.k_q[4] * (s.q[4][1] - reference.q[4][0][1]) + gains.k_omega[4] * t73);
+        let t76: f32 = s.r[0][2] * t74 + s.r[1][2] * t75 + s.r[2][2] * t59;
+        let t77: f32 = k[15] * t76;
+        let t78: f32 = k[10] * t5 - t11 * t77;
+        let t79: f32 = k[11] * t6 + t12 * t78;
+        let t80: f32 = t15 * t18 + (k[12] * t7 + t17 * t79);
+        let t81: f32 = t19 * t80;
+        let t82: f32 = t13 * t79 + t17 * t81;
+        let t83: f32 = k[24] * t78 + t12 * t82;
+        let t84: f32 = t15 * t16 + t18 * t81;
+        let t85: f32 = t10 * k[25] + t14 * t84;
+        let t86: f32 = s.q[0][0] * t83;
+        let t87: f32 = s.q[0][1] * t83;
+        let t88: f32 = s.q[0][2] * t83;
+        let t89: f32 = k[15] * (s.r[0][2] * t76 + t86);
+        let t90: f32 = k[15] * (s.r[1][2] * t76 + t87);
+        let t91: f32 = k[15] * (s.r[2][2] * t76 + t88);
+        let t92: f32 = s.q[1][0] * t82;
+        let t93: f32 = s.q[1][1] * t82;
+        let t94: f32 = s.q[1][2] * t82;
+        let t95: f32 = k[16] * (t92 - t86);
+        let t96: f32 = k[16] * (t93 - t87);
+        let t97: f32 = k[16] * (t94 - t88);
+        let t98: f32 = s.q[2][0] * t81;
+        let t99: f32 = s.q[2][1] * t81;
+        let t100: f32 = s.q[2][2] * t81;
+        let t101: f32 = k[17] * (t98 - t92);
+        let t102: f32 = k[17] * (t99 - t93);
+        let t103: f32 = k[17] * (t100 - t94);
+        let t104: f32 = s.q[3][0] * t84;
+        let t105: f32 = s.q[3][1] * t84;
+        let t106: f32 = s.q[3][2] * t84;
+        let t107: f32 = k[18] * (t104 - t98);
+        let t108: f32 = k[18] * (t105 - t99);
+        let t109: f32 = k[18] * (t106 - t100);
+        let t110: f32 = s.q[4][0] * t85;
+        let t111: f32 = s.q[4][1] * t85;
+        let t112: f32 = s.q[4][2] * t85;
+        let t113: f32 = k[19] * (t110 - t104);
+        let t114: f32 = k[19] * (t111 - t105);
+        let t115: f32 = k[19] * (t112 - t106);
+        let t116: f32 = k[26] * (t95 - t89);
+        let t117: f32 = k[26] * (t96 - t90);
+        let t118: f32 = k[26] * (t97 - t91);
+        let t119: f32 = k[27] * (t101 - t95);
+        let t120: f32 = k[27] * (t102 - t96);
+        let t121: f32 = k[27] * (t103 - t97);
+        let t122: f32 = k[28] * (t107 - t101);
+        let t123: f32 = k[28] * (t108 - t102);
+        let t124: f32 = k[28] * (t109 - t103);
+        let t125: f32 = k[29] * (t113 - t107);
+        let t126: f32 = k[29] * (t114 - t108);
+        let t127: f32 = k[29] * (t115 - t109);
+        let t128: f32 = k[30] * (-(k[20] * t110) - t113);
+        let t129: f32 = k[30] * (-(k[20] * t111) - t114);
+        let t130: f32 = k[30] * (-(k[20] * t112) - t115);
+        let t131: f32 = s.q[0][1] * t118 - s.q[0][2] * t117;
+        let t132: f32 = s.q[0][2] * t116 - s.q[0][0] * t118;
+        let t133: f32 = s.q[0][0] * t117 - s.q[0][1] * t116;
+        let t134: f32 = s.q[1][1] * t121 - s.q[1][2] * t120;
+        let t135: f32 = s.q[1][2] * t119 - s.q[1][0] * t121;
+        let t136: f32 = s.q[1][0] * t120 - s.q[1][1] * t119;
+        let t137: f32 = s.q[2][1] * t124 - s.q[2][2] * t123;
+        let t138: f32 = s.q[2][2] * t122 - s.q[2][0] * t124;
+        let t139: f32 = s.q[2][0] * t123 - s.q[2][1] * t122;
+        let t140: f32 = s.q[3][1] * t127 - s.q[3][2] * t126;
+        let t141: f32 = s.q[3][2] * t125 - s.q[3][0] * t127;
+        let t142: f32 = s.q[3][0] * t126 - s.q[3][1] * t125;
+        let t143: f32 = s.q[4][1] * t130 - s.q[4][2] * t129;
+        let t144: f32 = s.q[4][2] * t128 - s.q[4][0] * t130;
+        let t145: f32 = s.q[4][0] * t129 - s.q[4][1] * t128;
+        let t146: f32 = s.omega[0][1] * t25 + s.q[0][2] * t132
+            - (s.omega[0][2] * t24 + s.q[0][1] * t133);
+        let t147: f32 = s.omega[0][2] * t23 + s.q[0][0] * t133
+            - (s.omega[0][0] * t25 + s.q[0][2] * t131);
+        let t148: f32 = s.omega[1][1] * t28 + s.q[1][2] * t135
+            - (s.omega[1][2] * t27 + s.q[1][1] * t136);
+        let t149: f32 = s.omega[1][2] * t26 + s.q[1][0] * t136
+            - (s.omega[1][0] * t28 + s.q[1][2] * t134);
+        let t150: f32 = s.omega[2][1] * t31 + s.q[2][2] * t138
+            - (s.omega[2][2] * t30 + s.q[2][1] * t139);
+        let t151: f32 = s.omega[2][2] * t29 + s.q[2][0] * t139
+            - (s.omega[2][0] * t31 + s.q[2][2] * t137);
+        let t152: f32 = s.omega[3][1] * t34 + s.q[3][2] * t141
+            - (s.omega[3][2] * t33 + s.q[3][1] * t142);
+        let t153: f32 = s.omega[3][2] * t32 + s.q[3][0] * t142
+            - (s.omega[3][0] * t34 + s.q[3][2] * t140);
+        let t154: f32 = s.omega[4][1] * t37 + s.q[4][2] * t144
+            - (s.omega[4][2] * t36 + s.q[4][1] * t145);
+        let t155: f32 = s.omega[4][2] * t35 + s.q[4][0] * t145
+            - (s.omega[4][0] * t37 + s.q[4][2] * t143);
+        let t156: f32 = t89 - reference.x[2][0];
+        let t157: f32 = t90 - reference.x[2][1];
+        let t158: f32 = k[9] + t91 - reference.x[2][2];
+        let t159: f32 = reference.a[1][2] - (gains.k_x * t58 + gains.k_v * t158);
+        let t160: f32 = t146 - reference.q[0][2][0];
+        let t161: f32 = t147 - reference.q[0][2][1];
+        let t162: f32 = reference.a[1][0] - (gains.k_x * t56 + gains.k_v * t156)
+            + (gains.k_q[0] * t60 + gains.k_omega[0] * t160);
+        let t163: f32 = reference.a[1][1] - (gains.k_x * t57 + gains.k_v * t157)
+            + (gains.k_q[0] * t61 + gains.k_omega[0] * t161);
+        let t164: f32 = t148 - reference.q[1][2][0];
+        let t165: f32 = t149 - reference.q[1][2][1];
+        let t166: f32 = t150 - reference.q[2][2][0];
+        let t167: f32 = t151 - reference.q[2][2][1];
+        let t168: f32 = t162 + (gains.k_q[1] * t64 + gains.k_omega[1] * t164)
+            + (gains.k_q[2] * t66 + gains.k_omega[2] * t166);
+        let t169: f32 = t163 + (gains.k_q[1] * t65 + gains.k_omega[1] * t165)
+            + (gains.k_q[2] * t67 + gains.k_omega[2] * t167);
+        let t170: f32 = t152 - reference.q[3][2][0];
+        let t171: f32 = t153 - reference.q[3][2][1];
+        let t172: f32 = t154 - reference.q[4][2][0];
+        let t173: f32 = t155 - reference.q[4][2][1];
+        let t174: f32 = t168 + (gains.k_q[3] * t70 + gains.k_omega[3] * t170)
+            + (gains.k_q[4] * t72 + gains.k_omega[4] * t172);
+        let t175: f32 = t169 + (gains.k_q[3] * t71 + gains.k_omega[3] * t171)
+            + (gains.k_q[4] * t73 + gains.k_omega[4] * t173);
+        let t176: f32 = s.omega[0][0] * t131;
+        let t177: f32 = s.omega[0][1] * t132;
+        let t178: f32 = s.omega[0][2] * t133;
+        let t179: f32 = s.omega[1][0] * t134;
+        let t180: f32 = s.omega[1][1] * t135;
+        let t181: f32 = s.omega[1][2] * t136;
+        let t182: f32 = s.omega[2][0] * t137;
+        let t183: f32 = s.omega[2][1] * t138;
+        let t184: f32 = s.omega[2][2] * t139;
+        let t185: f32 = s.omega[3][0] * t140;
+        let t186: f32 = s.omega[3][1] * t141;
+        let t187: f32 = s.omega[3][2] * t142;
+        let t188: f32 = s.omega[4][0] * t143;
+        let t189: f32 = s.omega[4][1] * t144;
+        let t190: f32 = s.omega[4][2] * t145;
+        let t191: f32 = k[14] * (t188 + t188 + (t189 + t189) + (t190 + t190));
+        let t192: f32 = k[13] * (t185 + t185 + (t186 + t186) + (t187 + t187))
+            + (t10 * t52 + t14 * t191);
+        let t193: f32 = s.omega[0][0] * t24 + s.q[0][1] * t131
+            - (s.omega[0][1] * t23 + s.q[0][0] * t132);
+        let t194: f32 = s.omega[1][0] * t27 + s.q[1][1] * t134
+            - (s.omega[1][1] * t26 + s.q[1][0] * t135);
+        let t195: f32 = s.omega[2][0] * t30 + s.q[2][1] * t137
+            - (s.omega[2][1] * t29 + s.q[2][0] * t138);
+        let t196: f32 = s.omega[3][0] * t33 + s.q[3][1] * t140
+            - (s.omega[3][1] * t32 + s.q[3][0] * t141);
+        let t197: f32 = s.omega[4][0] * t36 + s.q[4][1] * t143
+            - (s.omega[4][1] * t35 + s.q[4][0] * t144);
+        let t198: f32 = t24 * t133;
+        let t199: f32 = t27 * t136;
+        let t200: f32 = t30 * t139;
+        let t201: f32 = t33 * t142;
+        let t202: f32 = t36 * t145;
+        let t203: f32 = t25 * t132;
+        let t204: f32 = t23 * t133;
+        let t205: f32 = t25 * t131;
+        let t206: f32 = t28 * t135;
+        let t207: f32 = t26 * t136;
+        let t208: f32 = t28 * t134;
+        let t209: f32 = t31 * t138;
+        let t210: f32 = t29 * t139;
+        let t211: f32 = t31 * t137;
+        let t212: f32 = t34 * t141;
+        let t213: f32 = t32 * t142;
+        let t214: f32 = t34 * t140;
+        let t215: f32 = t37 * t144;
+        let t216: f32 = t35 * t145;
+        let t217: f32 = t37 * t143;
+        let t218: f32 = t38 * t74 + s.r[0][2] * t174 + (t39 * t75 + s.r[1][2] * t175)
+            + (t40 * t59 + s.r[2][2] * t159);
+        let t219: f32 = k[10] * (t176 + t176 + (t177 + t177) + (t178 + t178))
+            - (t49 * t77 + t11 * (k[15] * t218));
+        let t220: f32 = k[11] * (t179 + t179 + (t180 + t180) + (t181 + t181))
+            + (t50 * t78 + t12 * t219);
+        let t221: f32 = t15 * t55 + t18 * t192
+            + (k[12] * (t182 + t182 + (t183 + t183) + (t184 + t184)) + (t54 * t79 + t17 * t220));
+        let t222: f32 = t19 * t221
+            - (-(t17 * t44 + t2 * t54) - (t18 * t46 + t3 * t55)) * (t19 * t19) * t80;
+        let t223: f32 = t51 * t79 + t13 * t220 + (t54 * t81 + t17 * t222);
+        let t224: f32 = k[24] * t219 + (t50 * t82 + t12 * t223);
+        let t225: f32 = t15 * t53 + t16 * t192 + (t55 * t81 + t18 * t222);
+        let t226: f32 = k[25] * t191 + (t52 * t84 + t14 * t225);
+        let t227: f32 = t23 * t83 + s.q[0][0] * t224;
+        let t228: f32 = t24 * t83 + s.q[0][1] * t224;
+        let t229: f32 = t25 * t83 + s.q[0][2] * t224;
+        let t230: f32 = k[15] * (t38 * t76 + s.r[0][2] * t218 + t227);
+        let t231: f32 = k[15] * (t39 * t76 + s.r[1][2] * t218 + t228);
+        let t232: f32 = k[15] * (t40 * t76 + s.r[2][2] * t218 + t229);
+        let t233: f32 = t26 * t82 + s.q[1][0] * t223;
+        let t234: f32 = t27 * t82 + s.q[1][1] * t223;
+        let t235: f32 = t28 * t82 + s.q[1][2] * t223;
+        let t236: f32 = k[16] * (t233 - t227);
+        let t237: f32 = k[16] * (t234 - t228);
+        let t238: f32 = k[16] * (t235 - t229);
+        let t239: f32 = t29 * t81 + s.q[2][0] * t222;
+        let t240: f32 = t30 * t81 + s.q[2][1] * t222;
+        let t241: f32 = t31 * t81 + s.q[2][2] * t222;
+        let t242: f32 = k[17] * (t239 - t233);
+        let t243: f32 = k[17] * (t240 - t234);
+        let t244: f32 = k[17] * (t241 - t235);
+        let t245: f32 = t32 * t84 + s.q[3][0] * t225;
+        let t246: f32 = t33 * t84 + s.q[3][1] * t225;
+        let t247: f32 = t34 * t84 + s.q[3][2] * t225;
+        let t248: f32 = k[18] * (t245 - t239);
+        let t249: f32 = k[18] * (t246 - t240);
+        let t250: f32 = k[18] * (t247 - t241);
+        let t251: f32 = t35 * t85 + s.q[4][0] * t226;
+        let t252: f32 = t36 * t85 + s.q[4][1] * t226;
+        let t253: f32 = t37 * t85 + s.q[4][2] * t226;
+        let t254: f32 = k[19] * (t251 - t245);
+        let t255: f32 = k[19] * (t252 - t246);
+        let t256: f32 = k[19] * (t253 - t247);
+        let t257: f32 = k[26] * (t236 - t230);
+        let t258: f32 = k[26] * (t237 - t231);
+        let t259: f32 = k[26] * (t238 - t232);
+        let t260: f32 = k[27] * (t242 - t236);
+        let t261: f32 = k[27] * (t243 - t237);
+        let t262: f32 = k[27] * (t244 - t238);
+        let t263: f32 = k[28] * (t248 - t242);
+        let t264: f32 = k[28] * (t249 - t243);
+        let t265: f32 = k[28] * (t250 - t244);
+        let t266: f32 = k[29] * (t254 - t248);
+        let t267: f32 = k[29] * (t255 - t249);
+        let t268: f32 = k[29] * (t256 - t250);
+        let t269: f32 = k[30] * (-(k[20] * t251) - t254);
+        let t270: f32 = k[30] * (-(k[20] * t252) - t255);
+        let t271: f32 = k[30] * (-(k[20] * t253) - t256);
+        let t272: f32 = t23 * t117 + s.q[0][0] * t258 - (t24 * t116 + s.q[0][1] * t257);
+        let t273: f32 = t26 * t120 + s.q[1][0] * t261 - (t27 * t119 + s.q[1][1] * t260);
+        let t274: f32 = t29 * t123 + s.q[2][0] * t264 - (t30 * t122 + s.q[2][1] * t263);
+        let t275: f32 = t32 * t126 + s.q[3][0] * t267 - (t33 * t125 + s.q[3][1] * t266);
+        let t276: f32 = t35 * t129 + s.q[4][0] * t270 - (t36 * t128 + s.q[4][1] * t269);
+        let t277: f32 = t203 + s.omega[0][1] * t193
+            + (t203 + s.q[0][2] * (t25 * t116 + s.q[0][2] * t257 - (t23 * t118 + s.q[0][0] * t259)));
+        let t278: f32 = t205 + s.omega[0][0] * t193
+            + (t205 + s.q[0][2] * (t24 * t118 + s.q[0][1] * t259 - (t25 * t117 + s.q[0][2] * t258)));
+        let t279: f32 = t206 + s.omega[1][1] * t194
+            + (t206 + s.q[1][2] * (t28 * t119 + s.q[1][2] * t260 - (t26 * t121 + s.q[1][0] * t262)));
+        let t280: f32 = t208 + s.omega[1][0] * t194
+            + (t208 + s.q[1][2] * (t27 * t121 + s.q[1][1] * t262 - (t28 * t120 + s.q[1][2] * t261)));
+        let t281: f32 = t209 + s.omega[2][1] * t195
+            + (t209 + s.q[2][2] * (t31 * t122 + s.q[2][2] * t263 - (t29 * t124 + s.q[2][0] * t265)));
+        let t282: f32 = t211 + s.omega[2][0] * t195
+            + (t211 + s.q[2][2] * (t30 * t124 + s.q[2][1] * t265 - (t31 * t123 + s.q[2][2] * t264)));
+        let t283: f32 = t212 + s.omega[3][1] * t196
+            + (t212 + s.q[3][2] * (t34 * t125 + s.q[3][2] * t266 - (t32 * t127 + s.q[3][0] * t268)));
+        let t284: f32 = t214 + s.omega[3][0] * t196
+            + (t214 + s.q[3][2] * (t33 * t127 + s.q[3][1] * t268 - (t34 * t126 + s.q[3][2] * t267)));
+        let t285: f32 = t215 + s.omega[4][1] * t197
+            + (t215 + s.q[4][2] * (t37 * t128 + s.q[4][2] * t269 - (t35 * t130 + s.q[4][0] * t271)));
+        let t286: f32 = t217 + s.omega[4][0] * t197
+            + (t217 + s.q[4][2] * (t36 * t130 + s.q[4][1] * t271 - (t37 * t129 + s.q[4][2] * t270)));
+        let t287: f32 = reference.a[2][2]
+            - (gains.k_x * t158 + gains.k_v * (t232 - reference.x[3][2]));
+        let t288: f32 = gains.k_omega[0]
+            * (t277 - (t198 + s.omega[0][2] * t147 + (t198 + s.q[0][1] * t272)) - reference.q[0][3][0]);
+        let t289: f32 = gains.k_omega[0]
+            * (t204 + s.omega[0][2] * t146 + (t204 + s.q[0][0] * t272) - t278 - reference.q[0][3][1]);
+        let t290: f32 = reference.a[2][0]
+            - (gains.k_x * t156 + gains.k_v * (t230 - reference.x[3][0]))
+            + (gains.k_q[0] * t160 + t288);
+        let t291: f32 = reference.a[2][1]
+            - (gains.k_x * t157 + gains.k_v * (t231 - reference.x[3][1]))
+            + (gains.k_q[0] * t161 + t289);
+        let t292: f32 = gains.k_omega[1]
+            * (t279 - (t199 + s.omega[1][2] * t149 + (t199 + s.q[1][1] * t273)) - reference.q[1][3][0]);
+        let t293: f32 = gains.k_omega[1]
+            * (t207 + s.omega[1][2] * t148 + (t207 + s.q[1][0] * t273) - t280 - reference.q[1][3][1]);
+        let t294: f32 = gains.k_omega[2]
+            * (t281 - (t200 + s.omega[2][2] * t151 + (t200 + s.q[2][1] * t274)) - reference.q[2][3][0]);
+        let t295: f32 = gains.k_omega[2]
+            * (t210 + s.omega[2][2] * t150 + (t210 + s.q[2][0] * t274) - t282 - reference.q[2][3][1]);
+        let t296: f32 = gains.k_omega[3]
+            * (t283 - (t201 + s.omega[3][2] * t153 + (t201 + s.q[3][1] * t275)) - reference.q[3][3][0]);
+        let t297: f32 = gains.k_omega[3]
+            * (t213 + s.omega[3][2] * t152 + (t213 + s.q[3][0] * t275) - t284 - reference.q[3][3][1]);
+        let t298: f32 = t290 + (gains.k_q[1] * t164 + t292) + (gains.k_q[2] * t166 + t294)
+            + (gains.k_q[3] * t170 + t296);
+        let t299: f32 = t291 + (gains.k_q[1] * t165 + t293) + (gains.k_q[2] * t167 + t295)
+            + (gains.k_q[3] * t171 + t297);
+        let t300: f32 = gains.k_omega[4]
+            * (t285 - (t202 + s.omega[4][2] * t155 + (t202 + s.q[4][1] * t276)) - reference.q[4][3][0]);
+        let t301: f32 = gains.k_omega[4]
+            * (t216 + s.omega[4][2] * t154 + (t216 + s.q[4][0] * t276) - t286 - reference.q[4][3][1]);
+        let t302: f32 = t298 + (gains.k_q[4] * t172 + t300);
+        let t303: f32 = t299 + (gains.k_q[4] * t173 + t301);
+        let t304: f32 = t74 * t74 + t75 * t75 + t59 * t59;
+        let t305: f32 = 1.0 / sqrt(t304);
+        let t306: f32 = t74 * t305;
+        let t307: f32 = t75 * t305;
+        let t308: f32 = t59 * t305;
+        let t309: f32 = reference.b1d[0][1] * t308 - reference.b1d[0][2] * t307;
+        let t310: f32 = reference.b1d[0][2] * t306 - reference.b1d[0][0] * t308;
+        let t311: f32 = reference.b1d[0][0] * t307 - reference.b1d[0][1] * t306;
+        let t312: f32 = t309 * t309 + t310 * t310 + t311 * t311;
+        let t313: f32 = 1.0 / sqrt(t312);
+        let t314: f32 = t309 * t313;
+        let t315: f32 = t310 * t313;
+        let t316: f32 = t311 * t313;
+        let t317: f32 = t307 * t316 - t308 * t315;
+        let t318: f32 = t308 * t314 - t306 * t316;
+        let t319: f32 = t306 * t315 - t307 * t314;
+        let t320: f32 = t74 * t174;
+        let t321: f32 = t75 * t175;
+        let t322: f32 = t59 * t159;
+        let t323: f32 = t320 + t320 + (t321 + t321) + (t322 + t322);
+        let t324: f32 = 0.5 * t305;
+        let t325: f32 = t323 * t324;
+        let t326: f32 = t305 * t305;
+        let t327: f32 = t325 * t326;
+        let t328: f32 = t174 * t305;
+        let t329: f32 = t74 * t327;
+        let t330: f32 = t328 - t329;
+        let t331: f32 = t329 - t328;
+        let t332: f32 = t175 * t305;
+        let t333: f32 = t75 * t327;
+        let t334: f32 = t332 - t333;
+        let t335: f32 = t333 - t332;
+        let t336: f32 = t159 * t305;
+        let t337: f32 = t59 * t327;
+        let t338: f32 = t336 - t337;
+        let t339: f32 = t337 - t336;
+        let t340: f32 = reference.b1d[1][1] * t308 + reference.b1d[0][1] * t338
+            - (reference.b1d[1][2] * t307 + reference.b1d[0][2] * t334);
+        let t341: f32 = reference.b1d[1][2] * t306 + reference.b1d[0][2] * t330
+            - (reference.b1d[1][0] * t308 + reference.b1d[0][0] * t338);
+        let t342: f32 = reference.b1d[1][0] * t307 + reference.b1d[0][0] * t334
+            - (reference.b1d[1][1] * t306 + reference.b1d[0][1] * t330);
+        let t343: f32 = t309 * t340;
+        let t344: f32 = t310 * t341;
+        let t345: f32 = t311 * t342;
+        let t346: f32 = t343 + t343 + (t344 + t344) + (t345 + t345);
+        let t347: f32 = 0.5 * t313;
+        let t348: f32 = t346 * t347;
+        let t349: f32 = t313 * t313;
+        let t350: f32 = t348 * t349;
+        let t351: f32 = t313 * t340 - t309 * t350;
+        let t352: f32 = t313 * t341 - t310 * t350;
+        let t353: f32 = t313 * t342 - t311 * t350;
+        let t354: f32 = t316 * t334 + t307 * t353 - (t315 * t338 + t308 * t352);
+        let t355: f32 = t314 * t338 + t308 * t351 - (t316 * t330 + t306 * t353);
+        let t356: f32 = t315 * t330 + t306 * t352 - (t314 * t334 + t307 * t351);
+        let t357: f32 = 0.5
+            * (-(t306 * t351) - t307 * t352 - t308 * t353 - (t314 * t331 + t315 * t335 + t316 * t339));
+        let t358: f32 = 0.5
+            * (t317 * t331 + t318 * t335 + t319 * t339 - (-(t306 * t354) - t307 * t355 - t308 * t356));
+        let t359: f32 = 0.5
+            * (t314 * t354 + t315 * t355 + t316 * t356 - (t317 * t351 + t318 * t352 + t319 * t353));
+        let t360: f32 = t174 * t174 + t74 * t302;
+        let t361: f32 = t175 * t175 + t75 * t303;
+        let t362: f32 = t159 * t159 + t59 * t287;
+        let t363: f32 = t305 * t327;
+        let t364: f32 = t326 * (t324 * (t360 + t360 + (t361 + t361) + (t362 + t362)) - t323 * (0.5 * t327))
+            + t325 * (-t363 - t363);
+        let t365: f32 = t174 * t327;
+        let t366: f32 = t302 * t305 - t365;
+        let t367: f32 = t365 + t74 * t364;
+        let t368: f32 = t366 - t367;
+        let t369: f32 = t367 - t366;
+        let t370: f32 = t175 * t327;
+        let t371: f32 = t303 * t305 - t370;
+        let t372: f32 = t370 + t75 * t364;
+        let t373: f32 = t371 - t372;
+        let t374: f32 = t372 - t371;
+        let t375: f32 = t159 * t327;
+        let t376: f32 = t287 * t305 - t375;
+        let t377: f32 = t375 + t59 * t364;
+        let t378: f32 = t376 - t377;
+        let t379: f32 = t377 - t376;
+        let t380: f32 = reference.b1d[1][2] * t334;
+        let t381: f32 = reference.b1d[1][1] * t338;
+        let t382: f32 = reference.b1d[2][1] * t308 + t381 + (t381 + reference.b1d[0][1] * t378)
+            - (reference.b1d[2][2] * t307 + t380 + (t380 + reference.b1d[0][2] * t373));
+        let t383: f32 = reference.b1d[1][0] * t338;
+        let t384: f32 = reference.b1d[1][2] * t330;
+        let t385: f32 = reference.b1d[2][2] * t306 + t384 + (t384 + reference.b1d[0][2] * t368)
+            - (reference.b1d[2][0] * t308 + t383 + (t383 + reference.b1d[0][0] * t378));
+        let t386: f32 = reference.b1d[1][1] * t330;
+        let t387: f32 = reference.b1d[1][0] * t334;
+        let t388: f32 = reference.b1d[2][0] * t307 + t387 + (t387 + reference.b1d[0][0] * t373)
+            - (reference.b1d[2][1] * t306 + t386 + (t386 + reference.b1d[0][1] * t368));
+        let t389: f32 = t340 * t340 + t309 * t382;
+        let t390: f32 = t341 * t341 + t310 * t385;
+        let t391: f32 = t342 * t342 + t311 * t388;
+        let t392: f32 = t313 * t350;
+        let t393: f32 = t349 * (t347 * (t389 + t389 + (t390 + t390) + (t391 + t391)) - t346 * (0.5 * t350))
+            + t348 * (-t392 - t392);
+        let t394: f32 = t340 * t350;
+        let t395: f32 = t313 * t382 - t394 - (t394 + t309 * t393);
+        let t396: f32 = t341 * t350;
+        let t397: f32 = t313 * t385 - t396 - (t396 + t310 * t393);
+        let t398: f32 = t342 * t350;
+        let t399: f32 = t313 * t388 - t398 - (t398 + t311 * t393);
+        let t400: f32 = t338 * t352;
+        let t401: f32 = t334 * t353;
+        let t402: f32 = t401 + t316 * t373 + (t401 + t307 * t399)
+            - (t400 + t315 * t378 + (t400 + t308 * t397));
+        let t403: f32 = t330 * t353;
+        let t404: f32 = t338 * t351;
+        let t405: f32 = t404 + t314 * t378 + (t404 + t308 * t395)
+            - (t403 + t316 * t368 + (t403 + t306 * t399));
+        let t406: f32 = t334 * t351;
+        let t407: f32 = t330 * t352;
+        let t408: f32 = t407 + t315 * t368 + (t407 + t306 * t397)
+            - (t406 + t314 * t373 + (t406 + t307 * t395));
+        let t409: f32 = t351 * t354;
+        let t410: f32 = t352 * t355;
+        let t411: f32 = t353 * t356;
+        let t412: f32 = -(t330 * t351 + t306 * t395) - (t334 * t352 + t307 * t397)
+            - (t338 * t353 + t308 * t399)
+            - (t331 * t351 + t314 * t369 + (t335 * t352 + t315 * t374) + (t339 * t353 + t316 * t379));
+        let t413: f32 = t331 * t354 + t317 * t369 + (t335 * t355 + t318 * t374)
+            + (t339 * t356 + t319 * t379)
+            - (-(t330 * t354 + t306 * t402) - (t334 * t355 + t307 * t405) - (t338 * t356 + t308 * t408));
+        let t414: f32 = t409 + t314 * t402 + (t410 + t315 * t405) + (t411 + t316 * t408)
+            - (t409 + t317 * t395 + (t410 + t318 * t397) + (t411 + t319 * t399));
+        let t415: f32 = t304 - k[41];
+        let t416: f32 = t312 - 1e-12;
+        let t417: f32 = if t416 >= 0.0 { t317 } else { s.r[0][0] };
+        let t418: f32 = if t415 >= 0.0 { t417 } else { s.r[0][0] };
+        let t419: f32 = if t416 >= 0.0 { t314 } else { s.r[0][1] };
+        let t420: f32 = if t415 >= 0.0 { t419 } else { s.r[0][1] };
+        let t421: f32 = if t416 >= 0.0 { -t306 } else { s.r[0][2] };
+        let t422: f32 = if t415 >= 0.0 { t421 } else { s.r[0][2] };
+        let t423: f32 = if t416 >= 0.0 { t318 } else { s.r[1][0] };
+        let t424: f32 = if t415 >= 0.0 { t423 } else { s.r[1][0] };
+        let t425: f32 = if t416 >= 0.0 { t315 } else { s.r[1][1] };
+        let t426: f32 = if t415 >= 0.0 { t425 } else { s.r[1][1] };
+        let t427: f32 = if t416 >= 0.0 { -t307 } else { s.r[1][2] };
+        let t428: f32 = if t415 >= 0.0 { t427 } else { s.r[1][2] };
+        let t429: f32 = if t416 >= 0.0 { t319 } else { s.r[2][0] };
+        let t430: f32 = if t415 >= 0.0 { t429 } else { s.r[2][0] };
+        let t431: f32 = if t416 >= 0.0 { t316 } else { s.r[2][1] };
+        let t432: f32 = if t415 >= 0.0 { t431 } else { s.r[2][1] };
+        let t433: f32 = if t416 >= 0.0 { -t308 } else { s.r[2][2] };
+        let t434: f32 = if t415 >= 0.0 { t433 } else { s.r[2][2] };
+        let t435: f32 = if t416 >= 0.0 { t357 } else { 0.0 };
+        let t436: f32 = if t415 >= 0.0 { t435 } else { 0.0 };
+        let t437: f32 = if t416 >= 0.0 { t358 } else { 0.0 };
+        let t438: f32 = if t415 >= 0.0 { t437 } else { 0.0 };
+        let t439: f32 = if t416 >= 0.0 { t359 } else { 0.0 };
+        let t440: f32 = if t415 >= 0.0 { t439 } else { 0.0 };
+        let t441: f32 = if t416 >= 0.0 { 0.5 * t412 } else { 0.0 };
+        let t442: f32 = if t415 >= 0.0 { t441 } else { 0.0 };
+        let t443: f32 = if t416 >= 0.0 { 0.5 * t413 } else { 0.0 };
+        let t444: f32 = if t415 >= 0.0 { t443 } else { 0.0 };
+        let t445: f32 = if t416 >= 0.0 { 0.5 * t414 } else { 0.0 };
+        let t446: f32 = if t415 >= 0.0 { t445 } else { 0.0 };
+        let t447: f32 = if t416 >= 0.0 { 0.0 } else { 2.0 };
+        let t448: f32 = if t415 >= 0.0 { t447 } else { 1.0 };
+        let t449: f32 = s.r[0][0] * t418 + s.r[1][0] * t424 + s.r[2][0] * t430;
+        let t450: f32 = s.r[0][1] * t418 + s.r[1][1] * t424 + s.r[2][1] * t430;
+        let t451: f32 = s.r[0][2] * t418 + s.r[1][2] * t424 + s.r[2][2] * t430;
+        let t452: f32 = s.r[0][0] * t420 + s.r[1][0] * t426 + s.r[2][0] * t432;
+        let t453: f32 = s.r[0][1] * t420 + s.r[1][1] * t426 + s.r[2][1] * t432;
+        let t454: f32 = s.r[0][2] * t420 + s.r[1][2] * t426 + s.r[2][2] * t432;
+        let t455: f32 = s.r[0][0] * t422 + s.r[1][0] * t428 + s.r[2][0] * t434;
+        let t456: f32 = s.r[0][1] * t422 + s.r[1][1] * t428 + s.r[2][1] * t434;
+        let t457: f32 = s.r[0][2] * t422 + s.r[1][2] * t428 + s.r[2][2] * t434;
+        let t458: f32 = 0.5 * (t456 - t454);
+        let t459: f32 = 0.5 * (t451 - t455);
+        let t460: f32 = 0.5 * (t452 - t450);
+        let t461: f32 = t436 * t449 + t438 * t452 + t440 * t455;
+        let t462: f32 = t436 * t450 + t438 * t453 + t440 * t456;
+        let t463: f32 = t436 * t451 + t438 * t454 + t440 * t457;
+        let t464: f32 = s.big_omega[0] - t461;
+        let t465: f32 = s.big_omega[1] - t462;
+        let t466: f32 = s.big_omega[2] - t463;
+        let t467: f32 = s.big_omega[1] * t463 - s.big_omega[2] * t462
+            - (t442 * t449 + t444 * t452 + t446 * t455);
+        let t468: f32 = s.big_omega[2] * t461 - s.big_omega[0] * t463
+            - (t442 * t450 + t444 * t453 + t446 * t456);
+        let t469: f32 = s.big_omega[0] * t462 - s.big_omega[1] * t461
+            - (t442 * t451 + t444 * t454 + t446 * t457);
+        let t470: f32 = s.big_omega[1] * t22 - s.big_omega[2] * t21
+            - (gains.k_r * t458 + gains.k_big_omega * t464);
+        let t471: f32 = s.big_omega[2] * t20 - s.big_omega[0] * t22
+            - (gains.k_r * t459 + gains.k_big_omega * t465);
+        let t472: f32 = s.big_omega[0] * t21 - s.big_omega[1] * t20
+            - (gains.k_r * t460 + gains.k_big_omega * t466);
+        let code: Real = t448;
+        Control {
+            f: -t76,
+            moment: [
+                t470 - (k[0] * t467 + k[1] * t468 + k[2] * t469),
+                t471 - (k[3] * t467 + k[4] * t468 + k[5] * t469),
+                t472 - (k[6] * t467 + k[7] * t468 + k[8] * t469),
+            ],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t74, t75, t59],
+            a_dot: [t174, t175, t159],
+            a_ddot: [t302, t303, t287],
+            r_c: [[t418, t420, t422], [t424, t426, t428], [t430, t432, t434]],
+            big_omega_c: [t436, t438, t440],
+            big_omega_c_dot: [t442, t444, t446],
+            e_r: [t458, t459, t460],
+            e_big_omega: [t464, t465, t466],
+        }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.

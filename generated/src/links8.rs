@@ -31,6 +31,7 @@
 //   linearize: add 860, div 22, mul 4484, neg 118, select 40, sub 1787 (7311 ops)
 //   control: add 642, div 8, mul 1242, neg 21, select 32, sqrt 2, sub 314 (2261 ops)
 //   flat_map: add 1574, div 10, mul 4777, neg 19, select 30, sqrt 10, sub 2303 (8723 ops)
+//   track: add 675, div 8, mul 1260, neg 17, select 32, sqrt 2, sub 384 (2378 ops)
 //   forward_dynamics_batch: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -14305,6 +14306,837 @@ impl Model {
             Ok(())
         };
         (flat, status)
+    }
+    /// The tracking controller: [`Model::control`]'s law about a moving reference
+    /// (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,
+    /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)
+    /// + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
+    /// the closed-loop flow and the reference's. On the trajectory
+    /// ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is
+    /// [`Model::control`].
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn track(&self, gains: &Gains, reference: &Reference, s: &State) -> Control {
+        let k = &self.k;
+        let t1: f64 = k[19]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[20]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = k[21]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f64 = k[22]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f64 = k[23]
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t6: f64 = k[24]
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t7: f64 = k[25]
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t8: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t9: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t10: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t11: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t12: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t13: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t14: f64 = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+            + s.omega[6][2] * s.omega[6][2];
+        let t15: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t16: f64 = k[17] * t15;
+        let t17: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t18: f64 = t1 * k[33];
+        let t19: f64 = 1.0 / (k[27] - t1 * t18);
+        let t20: f64 = t2 * t19;
+        let t21: f64 = 1.0 / (k[28] - t2 * t20);
+        let t22: f64 = t3 * t21;
+        let t23: f64 = 1.0 / (k[29] - t3 * t22);
+        let t24: f64 = t7 * k[34];
+        let t25: f64 = k[16] * t14 + t16 * t24;
+        let t26: f64 = 1.0 / (k[32] - t7 * t24);
+        let t27: f64 = t6 * t26;
+        let t28: f64 = k[15] * t13 + t25 * t27;
+        let t29: f64 = 1.0 / (k[31] - t6 * t27);
+        let t30: f64 = t4 * t23;
+        let t31: f64 = t5 * t29;
+        let t32: f64 = 1.0 / (k[30] - t4 * t30 - t5 * t31);
+        let t33: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t34: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t35: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t36: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
+        let t37: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
+        let t38: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
+        let t39: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
+        let t40: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
+        let t41: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
+        let t42: f64 = s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2];
+        let t43: f64 = s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0];
+        let t44: f64 = s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1];
+        let t45: f64 = s.q[3][2] * s.omega[3][1] - s.q[3][1] * s.omega[3][2];
+        let t46: f64 = s.q[3][0] * s.omega[3][2] - s.q[3][2] * s.omega[3][0];
+        let t47: f64 = s.q[3][1] * s.omega[3][0] - s.q[3][0] * s.omega[3][1];
+        let t48: f64 = s.q[4][2] * s.omega[4][1] - s.q[4][1] * s.omega[4][2];
+        let t49: f64 = s.q[4][0] * s.omega[4][2] - s.q[4][2] * s.omega[4][0];
+        let t50: f64 = s.q[4][1] * s.omega[4][0] - s.q[4][0] * s.omega[4][1];
+        let t51: f64 = s.q[5][2] * s.omega[5][1] - s.q[5][1] * s.omega[5][2];
+        let t52: f64 = s.q[5][0] * s.omega[5][2] - s.q[5][2] * s.omega[5][0];
+        let t53: f64 = s.q[5][1] * s.omega[5][0] - s.q[5][0] * s.omega[5][1];
+        let t54: f64 = s.q[6][2] * s.omega[6][1] - s.q[6][1] * s.omega[6][2];
+        let t55: f64 = s.q[6][0] * s.omega[6][2] - s.q[6][2] * s.omega[6][0];
+        let t56: f64 = s.q[6][1] * s.omega[6][0] - s.q[6][0] * s.omega[6][1];
+        let t57: f64 = s.q[7][2] * s.omega[7][1] - s.q[7][1] * s.omega[7][2];
+        let t58: f64 = s.q[7][0] * s.omega[7][2] - s.q[7][2] * s.omega[7][0];
+        let t59: f64 = s.q[7][1] * s.omega[7][0] - s.q[7][0] * s.omega[7][1];
+        let t60: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
+        let t61: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
+        let t62: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t63: f64 = s.q[1][0] * t36 + s.q[0][0] * t39 + (s.q[1][1] * t37 + s.q[0][1] * t40)
+            + (s.q[1][2] * t38 + s.q[0][2] * t41);
+        let t64: f64 = k[19] * t63;
+        let t65: f64 = s.q[2][0] * t39 + s.q[1][0] * t42 + (s.q[2][1] * t40 + s.q[1][1] * t43)
+            + (s.q[2][2] * t41 + s.q[1][2] * t44);
+        let t66: f64 = k[20] * t65;
+        let t67: f64 = s.q[3][0] * t42 + s.q[2][0] * t45 + (s.q[3][1] * t43 + s.q[2][1] * t46)
+            + (s.q[3][2] * t44 + s.q[2][2] * t47);
+        let t68: f64 = k[21] * t67;
+        let t69: f64 = s.q[4][0] * t45 + s.q[3][0] * t48 + (s.q[4][1] * t46 + s.q[3][1] * t49)
+            + (s.q[4][2] * t47 + s.q[3][2] * t50);
+        let t70: f64 = k[22] * t69;
+        let t71: f64 = s.q[5][0] * t48 + s.q[4][0] * t51 + (s.q[5][1] * t49 + s.q[4][1] * t52)
+            + (s.q[5][2] * t50 + s.q[4][2] * t53);
+        let t72: f64 = k[23] * t71;
+        let t73: f64 = s.q[6][0] * t51 + s.q[5][0] * t54 + (s.q[6][1] * t52 + s.q[5][1] * t55)
+            + (s.q[6][2] * t53 + s.q[5][2] * t56);
+        let t74: f64 = k[24] * t73;
+        let t75: f64 = s.q[7][0] * t54 + s.q[6][0] * t57 + (s.q[7][1] * t55 + s.q[6][1] * t58)
+            + (s.q[7][2] * t56 + s.q[6][2] * t59);
+        let t76: f64 = k[25] * t75;
+        let t77: f64 = s.q[0][0] * t60 + s.r[0][2] * t36 + (s.q[0][1] * t61 + s.r[1][2] * t37)
+            + (s.q[0][2] * t62 + s.r[2][2] * t38);
+        let t78: f64 = k[33] * t64;
+        let t79: f64 = (t18 * t64 + t1 * t78) * (t19 * t19);
+        let t80: f64 = t19 * t66 + t2 * t79;
+        let t81: f64 = (t20 * t66 + t2 * t80) * (t21 * t21);
+        let t82: f64 = t21 * t68 + t3 * t81;
+        let t83: f64 = (t22 * t68 + t3 * t82) * (t23 * t23);
+        let t84: f64 = k[34] * t76;
+        let t85: f64 = (t24 * t76 + t7 * t84) * (t26 * t26);
+        let t86: f64 = t26 * t74 + t6 * t85;
+        let t87: f64 = (t27 * t74 + t6 * t86) * (t29 * t29);
+        let t88: f64 = t23 * t70 + t4 * t83;
+        let t89: f64 = t29 * t72 + t5 * t87;
+        let t90: f64 = s.v[0] - reference.x[1][0];
+        let t91: f64 = s.v[1] - reference.x[1][1];
+        let t92: f64 = s.v[2] - reference.x[1][2];
+        let t93: f64 = reference.a[0][2]
+            - (gains.k_x * (s.x[2] - reference.x[0][2]) + gains.k_v * t92);
+        let t94: f64 = t36 - reference.q[0][1][0];
+        let t95: f64 = t37 - reference.q[0][1][1];
+        let t96: f64 = reference.a[0][0]
+            - (gains.k_x * (s.x[0] - reference.x[0][0]) + gains.k_v * t90)
+            + (gains.k_q[0] * (s.q[0][0] - reference.q[0][0][0]) + gains.k_omega[0] * t94);
+        let t97: f64 = reference.a[0][1]
+            - (gains.k_x * (s.x[1] - reference.x[0][1]) + gains.k_v * t91)
+            + (gains.k_q[0] * (s.q[0][1] - reference.q[0][0][1]) + gains.k_omega[0] * t95);
+        let t98: f64 = t39 - reference.q[1][1][0];
+        let t99: f64 = t40 - reference.q[1][1][1];
+        let t100: f64 = t42 - reference.q[2][1][0];
+        let t101: f64 = t43 - reference.q[2][1][1];
+        let t102: f64 = t96
+            + (gains.k_q[1] * (s.q[1][0] - reference.q[1][0][0]) + gains.k_omega[1] * t98)
+            + (gains.k_q[2] * (s.q[2][0] - reference.q[2][0][0]) + gains.k_omega[2] * t100);
+        let t103: f64 = t97
+            + (gains.k_q[1] * (s.q[1][1] - reference.q[1][0][1]) + gains.k_omega[1] * t99)
+            + (gains.k_q[2] * (s.q[2][1] - reference.q[2][0][1]) + gains.k_omega[2] * t101);
+        let t104: f64 = t45 - reference.q[3][1][0];
+        let t105: f64 = t46 - reference.q[3][1][1];
+        let t106: f64 = t48 - reference.q[4][1][0];
+        let t107: f64 = t49 - reference.q[4][1][1];
+        let t108: f64 = t102
+            + (gains.k_q[3] * (s.q[3][0] - reference.q[3][0][0]) + gains.k_omega[3] * t104)
+            + (gains.k_q[4] * (s.q[4][0] - reference.q[4][0][0]) + gains.k_omega[4] * t106);
+        let t109: f64 = t103
+            + (gains.k_q[3] * (s.q[3][1] - reference.q[3][0][1]) + gains.k_omega[3] * t105)
+            + (gains.k_q[4] * (s.q[4][1] - reference.q[4][0][1]) + gains.k_omega[4] * t107);
+        let t110: f64 = t51 - reference.q[5][1][0];
+        let t111: f64 = t52 - reference.q[5][1][1];
+        let t112: f64 = t54 - reference.q[6][1][0];
+        let t113: f64 = t55 - reference.q[6][1][1];
+        let t114: f64 = t108
+            + (gains.k_q[5] * (s.q[5][0] - reference.q[5][0][0]) + gains.k_omega[5] * t110)
+            + (gains.k_q[6] * (s.q[6][0] - reference.q[6][0][0]) + gains.k_omega[6] * t112);
+        let t115: f64 = t109
+            + (gains.k_q[5] * (s.q[5][1] - reference.q[5][0][1]) + gains.k_omega[5] * t111)
+            + (gains.k_q[6] * (s.q[6][1] - reference.q[6][0][1]) + gains.k_omega[6] * t113);
+        let t116: f64 = t57 - reference.q[7][1][0];
+        let t117: f64 = t58 - reference.q[7][1][1];
+        let t118: f64 = t114
+            + (gains.k_q[7] * (s.q[7][0] - reference.q[7][0][0]) + gains.k_omega[7] * t116);
+        let t119: f64 = t115
+            + (gains.k_q[7] * (s.q[7][1] - reference.q[7][0][1]) + gains.k_omega[7] * t117);
+        let t120: f64 = s.r[0][2] * t118 + s.r[1][2] * t119 + s.r[2][2] * t93;
+        let t121: f64 = k[18] * t120;
+        let t122: f64 = k[10] * t8 - t17 * t121;
+        let t123: f64 = k[11] * t9 + t18 * t122;
+        let t124: f64 = k[12] * t10 + t20 * t123;
+        let t125: f64 = k[13] * t11 + t22 * t124;
+        let t126: f64 = t28 * t31 + (k[14] * t12 + t30 * t125);
+        let t127: f64 = t32 * t126;
+        let t128: f64 = t23 * t125 + t30 * t127;
+        let t129: f64 = t21 * t124 + t22 * t128;
+        let t130: f64 = t19 * t123 + t20 * t129;
+        let t131: f64 = k[33] * t122 + t18 * t130;
+        let t132: f64 = t28 * t29 + t31 * t127;
+        let t133: f64 = t25 * t26 + t27 * t132;
+        let t134: f64 = t16 * k[34] + t24 * t133;
+        let t135: f64 = s.q[0][0] * t131;
+        let t136: f64 = s.q[0][1] * t131;
+        let t137: f64 = s.q[0][2] * t131;
+        let t138: f64 = k[18] * (s.r[0][2] * t120 + t135);
+        let t139: f64 = k[18] * (s.r[1][2] * t120 + t136);
+        let t140: f64 = k[18] * (s.r[2][2] * t120 + t137);
+        let t141: f64 = s.q[1][0] * t130;
+        let t142: f64 = s.q[1][1] * t130;
+        let t143: f64 = s.q[1][2] * t130;
+        let t144: f64 = k[19] * (t141 - t135);
+        let t145: f64 = k[19] * (t142 - t136);
+        let t146: f64 = k[19] * (t143 - t137);
+        let t147: f64 = s.q[2][0] * t129;
+        let t148: f64 = s.q[2][1] * t129;
+        let t149: f64 = s.q[2][2] * t129;
+        let t150: f64 = k[20] * (t147 - t141);
+        let t151: f64 = k[20] * (t148 - t142);
+        let t152: f64 = k[20] * (t149 - t143);
+        let t153: f64 = s.q[3][0] * t128;
+        let t154: f64 = s.q[3][1] * t128;
+        let t155: f64 = s.q[3][2] * t128;
+        let t156: f64 = k[21] * (t153 - t147);
+        let t157: f64 = k[21] * (t154 - t148);
+        let t158: f64 = k[21] * (t155 - t149);
+        let t159: f64 = s.q[4][0] * t127;
+        let t160: f64 = s.q[4][1] * t127;
+        let t161: f64 = s.q[4][2] * t127;
+        let t162: f64 = k[22] * (t159 - t153);
+        let t163: f64 = k[22] * (t160 - t154);
+        let t164: f64 = k[22] * (t161 - t155);
+        let t165: f64 = s.q[5][0] * t132;
+        let t166: f64 = s.q[5][1] * t132;
+        let t167: f64 = s.q[5][2] * t132;
+        let t168: f64 = k[23] * (t165 - t159);
+        let t169: f64 = k[23] * (t166 - t160);
+        let t170: f64 = k[23] * (t167 - t161);
+        let t171: f64 = s.q[6][0] * t133;
+        let t172: f64 = s.q[6][1] * t133;
+        let t173: f64 = s.q[6][2] * t133;
+        let t174: f64 = k[24] * (t171 - t165);
+        let t175: f64 = k[24] * (t172 - t166);
+        let t176: f64 = k[24] * (t173 - t167);
+        let t177: f64 = s.q[7][0] * t134;
+        let t178: f64 = s.q[7][1] * t134;
+        let t179: f64 = s.q[7][2] * t134;
+        let t180: f64 = k[25] * (t177 - t171);
+        let t181: f64 = k[25] * (t178 - t172);
+        let t182: f64 = k[25] * (t179 - t173);
+        let t183: f64 = k[35] * (t144 - t138);
+        let t184: f64 = k[35] * (t145 - t139);
+        let t185: f64 = k[35] * (t146 - t140);
+        let t186: f64 = k[36] * (t150 - t144);
+        let t187: f64 = k[36] * (t151 - t145);
+        let t188: f64 = k[36] * (t152 - t146);
+        let t189: f64 = k[37] * (t156 - t150);
+        let t190: f64 = k[37] * (t157 - t151);
+        let t191: f64 = k[37] * (t158 - t152);
+        let t192: f64 = k[38] * (t162 - t156);
+        let t193: f64 = k[38] * (t163 - t157);
+        let t194: f64 = k[38] * (t164 - t158);
+        let t195: f64 = k[39] * (t168 - t162);
+        let t196: f64 = k[39] * (t169 - t163);
+        let t197: f64 = k[39] * (t170 - t164);
+        let t198: f64 = k[40] * (t174 - t168);
+        let t199: f64 = k[40] * (t175 - t169);
+        let t200: f64 = k[40] * (t176 - t170);
+        let t201: f64 = k[41] * (t180 - t174);
+        let t202: f64 = k[41] * (t181 - t175);
+        let t203: f64 = k[41] * (t182 - t176);
+        let t204: f64 = k[42] * (-(k[26] * t177) - t180);
+        let t205: f64 = k[42] * (-(k[26] * t178) - t181);
+        let t206: f64 = k[42] * (-(k[26] * t179) - t182);
+        let t207: f64 = s.q[0][1] * t185 - s.q[0][2] * t184;
+        let t208: f64 = s.q[0][2] * t183 - s.q[0][0] * t185;
+        let t209: f64 = s.q[0][0] * t184 - s.q[0][1] * t183;
+        let t210: f64 = s.q[1][1] * t188 - s.q[1][2] * t187;
+        let t211: f64 = s.q[1][2] * t186 - s.q[1][0] * t188;
+        let t212: f64 = s.q[1][0] * t187 - s.q[1][1] * t186;
+        let t213: f64 = s.q[2][1] * t191 - s.q[2][2] * t190;
+        let t214: f64 = s.q[2][2] * t189 - s.q[2][0] * t191;
+        let t215: f64 = s.q[2][0] * t190 - s.q[2][1] * t189;
+        let t216: f64 = s.q[3][1] * t194 - s.q[3][2] * t193;
+        let t217: f64 = s.q[3][2] * t192 - s.q[3][0] * t194;
+        let t218: f64 = s.q[3][0] * t193 - s.q[3][1] * t192;
+        let t219: f64 = s.q[4][1] * t197 - s.q[4][2] * t196;
+        let t220: f64 = s.q[4][2] * t195 - s.q[4][0] * t197;
+        let t221: f64 = s.q[4][0] * t196 - s.q[4][1] * t195;
+        let t222: f64 = s.q[5][1] * t200 - s.q[5][2] * t199;
+        let t223: f64 = s.q[5][2] * t198 - s.q[5][0] * t200;
+        let t224: f64 = s.q[5][0] * t199 - s.q[5][1] * t198;
+        let t225: f64 = s.q[6][1] * t203 - s.q[6][2] * t202;
+        let t226: f64 = s.q[6][2] * t201 - s.q[6][0] * t203;
+        let t227: f64 = s.q[6][0] * t202 - s.q[6][1] * t201;
+        let t228: f64 = s.q[7][1] * t206 - s.q[7][2] * t205;
+        let t229: f64 = s.q[7][2] * t204 - s.q[7][0] * t206;
+        let t230: f64 = s.q[7][0] * t205 - s.q[7][1] * t204;
+        let t231: f64 = s.omega[0][1] * t38 + s.q[0][2] * t208
+            - (s.omega[0][2] * t37 + s.q[0][1] * t209);
+        let t232: f64 = s.omega[0][2] * t36 + s.q[0][0] * t209
+            - (s.omega[0][0] * t38 + s.q[0][2] * t207);
+        let t233: f64 = s.omega[1][1] * t41 + s.q[1][2] * t211
+            - (s.omega[1][2] * t40 + s.q[1][1] * t212);
+        let t234: f64 = s.omega[1][2] * t39 + s.q[1][0] * t212
+            - (s.omega[1][0] * t41 + s.q[1][2] * t210);
+        let t235: f64 = s.omega[2][1] * t44 + s.q[2][2] * t214
+            - (s.omega[2][2] * t43 + s.q[2][1] * t215);
+        let t236: f64 = s.omega[2][2] * t42 + s.q[2][0] * t215
+            - (s.omega[2][0] * t44 + s.q[2][2] * t213);
+        let t237: f64 = s.omega[3][1] * t47 + s.q[3][2] * t217
+            - (s.omega[3][2] * t46 + s.q[3][1] * t218);
+        let t238: f64 = s.omega[3][2] * t45 + s.q[3][0] * t218
+            - (s.omega[3][0] * t47 + s.q[3][2] * t216);
+        let t239: f64 = s.omega[4][1] * t50 + s.q[4][2] * t220
+            - (s.omega[4][2] * t49 + s.q[4][1] * t221);
+        let t240: f64 = s.omega[4][2] * t48 + s.q[4][0] * t221
+            - (s.omega[4][0] * t50 + s.q[4][2] * t219);
+        let t241: f64 = s.omega[5][1] * t53 + s.q[5][2] * t223
+            - (s.omega[5][2] * t52 + s.q[5][1] * t224);
+        let t242: f64 = s.omega[5][2] * t51 + s.q[5][0] * t224
+            - (s.omega[5][0] * t53 + s.q[5][2] * t222);
+        let t243: f64 = s.omega[6][1] * t56 + s.q[6][2] * t226
+            - (s.omega[6][2] * t55 + s.q[6][1] * t227);
+        let t244: f64 = s.omega[6][2] * t54 + s.q[6][0] * t227
+            - (s.omega[6][0] * t56 + s.q[6][2] * t225);
+        let t245: f64 = s.omega[7][1] * t59 + s.q[7][2] * t229
+            - (s.omega[7][2] * t58 + s.q[7][1] * t230);
+        let t246: f64 = s.omega[7][2] * t57 + s.q[7][0] * t230
+            - (s.omega[7][0] * t59 + s.q[7][2] * t228);
+        let t247: f64 = t138 - reference.x[2][0];
+        let t248: f64 = t139 - reference.x[2][1];
+        let t249: f64 = k[9] + t140 - reference.x[2][2];
+        let t250: f64 = reference.a[1][2] - (gains.k_x * t92 + gains.k_v * t249);
+        let t251: f64 = t231 - reference.q[0][2][0];
+        let t252: f64 = t232 - reference.q[0][2][1];
+        let t253: f64 = reference.a[1][0] - (gains.k_x * t90 + gains.k_v * t247)
+            + (gains.k_q[0] * t94 + gains.k_omega[0] * t251);
+        let t254: f64 = reference.a[1][1] - (gains.k_x * t91 + gains.k_v * t248)
+            + (gains.k_q[0] * t95 + gains.k_omega[0] * t252);
+        let t255: f64 = t233 - reference.q[1][2][0];
+        let t256: f64 = t234 - reference.q[1][2][1];
+        let t257: f64 = t235 - reference.q[2][2][0];
+        let t258: f64 = t236 - reference.q[2][2][1];
+        let t259: f64 = t253 + (gains.k_q[1] * t98 + gains.k_omega[1] * t255)
+            + (gains.k_q[2] * t100 + gains.k_omega[2] * t257);
+        let t260: f64 = t254 + (gains.k_q[1] * t99 + gains.k_omega[1] * t256)
+            + (gains.k_q[2] * t101 + gains.k_omega[2] * t258);
+        let t261: f64 = t237 - reference.q[3][2][0];
+        let t262: f64 = t238 - reference.q[3][2][1];
+        let t263: f64 = t239 - reference.q[4][2][0];
+        let t264: f64 = t240 - reference.q[4][2][1];
+        let t265: f64 = t259 + (gains.k_q[3] * t104 + gains.k_omega[3] * t261)
+            + (gains.k_q[4] * t106 + gains.k_omega[4] * t263);
+        let t266: f64 = t260 + (gains.k_q[3] * t105 + gains.k_omega[3] * t262)
+            + (gains.k_q[4] * t107 + gains.k_omega[4] * t264);
+        let t267: f64 = t241 - reference.q[5][2][0];
+        let t268: f64 = t242 - reference.q[5][2][1];
+        let t269: f64 = t243 - reference.q[6][2][0];
+        let t270: f64 = t244 - reference.q[6][2][1];
+        let t271: f64 = t265 + (gains.k_q[5] * t110 + gains.k_omega[5] * t267)
+            + (gains.k_q[6] * t112 + gains.k_omega[6] * t269);
+        let t272: f64 = t266 + (gains.k_q[5] * t111 + gains.k_omega[5] * t268)
+            + (gains.k_q[6] * t113 + gains.k_omega[6] * t270);
+        let t273: f64 = t245 - reference.q[7][2][0];
+        let t274: f64 = t246 - reference.q[7][2][1];
+        let t275: f64 = t271 + (gains.k_q[7] * t116 + gains.k_omega[7] * t273);
+        let t276: f64 = t272 + (gains.k_q[7] * t117 + gains.k_omega[7] * t274);
+        let t277: f64 = s.omega[0][0] * t207;
+        let t278: f64 = s.omega[0][1] * t208;
+        let t279: f64 = s.omega[0][2] * t209;
+        let t280: f64 = s.omega[1][0] * t210;
+        let t281: f64 = s.omega[1][1] * t211;
+        let t282: f64 = s.omega[1][2] * t212;
+        let t283: f64 = s.omega[2][0] * t213;
+        let t284: f64 = s.omega[2][1] * t214;
+        let t285: f64 = s.omega[2][2] * t215;
+        let t286: f64 = s.omega[3][0] * t216;
+        let t287: f64 = s.omega[3][1] * t217;
+        let t288: f64 = s.omega[3][2] * t218;
+        let t289: f64 = s.omega[4][0] * t219;
+        let t290: f64 = s.omega[4][1] * t220;
+        let t291: f64 = s.omega[4][2] * t221;
+        let t292: f64 = s.omega[5][0] * t222;
+        let t293: f64 = s.omega[5][1] * t223;
+        let t294: f64 = s.omega[5][2] * t224;
+        let t295: f64 = s.omega[6][0] * t225;
+        let t296: f64 = s.omega[6][1] * t226;
+        let t297: f64 = s.omega[6][2] * t227;
+        let t298: f64 = s.omega[7][0] * t228;
+        let t299: f64 = s.omega[7][1] * t229;
+        let t300: f64 = s.omega[7][2] * t230;
+        let t301: f64 = k[17] * (t298 + t298 + (t299 + t299) + (t300 + t300));
+        let t302: f64 = k[16] * (t295 + t295 + (t296 + t296) + (t297 + t297))
+            + (t16 * t84 + t24 * t301);
+        let t303: f64 = k[15] * (t292 + t292 + (t293 + t293) + (t294 + t294))
+            + (t25 * t86 + t27 * t302);
+        let t304: f64 = s.omega[0][0] * t37 + s.q[0][1] * t207
+            - (s.omega[0][1] * t36 + s.q[0][0] * t208);
+        let t305: f64 = s.omega[1][0] * t40 + s.q[1][1] * t210
+            - (s.omega[1][1] * t39 + s.q[1][0] * t211);
+        let t306: f64 = s.omega[2][0] * t43 + s.q[2][1] * t213
+            - (s.omega[2][1] * t42 + s.q[2][0] * t214);
+        let t307: f64 = s.omega[3][0] * t46 + s.q[3][1] * t216
+            - (s.omega[3][1] * t45 + s.q[3][0] * t217);
+        let t308: f64 = s.omega[4][0] * t49 + s.q[4][1] * t219
+            - (s.omega[4][1] * t48 + s.q[4][0] * t220);
+        let t309: f64 = s.omega[5][0] * t52 + s.q[5][1] * t222
+            - (s.omega[5][1] * t51 + s.q[5][0] * t223);
+        let t310: f64 = s.omega[6][0] * t55 + s.q[6][1] * t225
+            - (s.omega[6][1] * t54 + s.q[6][0] * t226);
+        let t311: f64 = s.omega[7][0] * t58 + s.q[7][1] * t228
+            - (s.omega[7][1] * t57 + s.q[7][0] * t229);
+        let t312: f64 = t37 * t209;
+        let t313: f64 = t40 * t212;
+        let t314: f64 = t43 * t215;
+        let t315: f64 = t46 * t218;
+        let t316: f64 = t49 * t221;
+        let t317: f64 = t52 * t224;
+        let t318: f64 = t55 * t227;
+        let t319: f64 = t58 * t230;
+        let t320: f64 = t38 * t208;
+        let t321: f64 = t36 * t209;
+        let t322: f64 = t38 * t207;
+        let t323: f64 = t41 * t211;
+        let t324: f64 = t39 * t212;
+        let t325: f64 = t41 * t210;
+        let t326: f64 = t44 * t214;
+        let t327: f64 = t42 * t215;
+        let t328: f64 = t44 * t213;
+        let t329: f64 = t47 * t217;
+        let t330: f64 = t45 * t218;
+        let t331: f64 = t47 * t216;
+        let t332: f64 = t50 * t220;
+        let t333: f64 = t48 * t221;
+        let t334: f64 = t50 * t219;
+        let t335: f64 = t53 * t223;
+        let t336: f64 = t51 * t224;
+        let t337: f64 = t53 * t222;
+        let t338: f64 = t56 * t226;
+        let t339: f64 = t54 * t227;
+        let t340: f64 = t56 * t225;
+        let t341: f64 = t59 * t229;
+        let t342: f64 = t57 * t230;
+        let t343: f64 = t59 * t228;
+        let t344: f64 = t60 * t118 + s.r[0][2] * t275 + (t61 * t119 + s.r[1][2] * t276)
+            + (t62 * t93 + s.r[2][2] * t250);
+        let t345: f64 = k[10] * (t277 + t277 + (t278 + t278) + (t279 + t279))
+            - (t77 * t121 + t17 * (k[18] * t344));
+        let t346: f64 = k[11] * (t280 + t280 + (t281 + t281) + (t282 + t282))
+            + (t78 * t122 + t18 * t345);
+        let t347: f64 = k[12] * (t283 + t283 + (t284 + t284) + (t285 + t285))
+            + (t80 * t123 + t20 * t346);
+        let t348: f64 = k[13] * (t286 + t286 + (t287 + t287) + (t288 + t288))
+            + (t82 * t124 + t22 * t347);
+        let t349: f64 = t28 * t89 + t31 * t303
+            + (k[14] * (t289 + t289 + (t290 + t290) + (t291 + t291)) + (t88 * t125 + t30 * t348));
+        let t350: f64 = t32 * t349
+            - (-(t30 * t70 + t4 * t88) - (t31 * t72 + t5 * t89)) * (t32 * t32) * t126;
+        let t351: f64 = t83 * t125 + t23 * t348 + (t88 * t127 + t30 * t350);
+        let t352: f64 = t81 * t124 + t21 * t347 + (t82 * t128 + t22 * t351);
+        let t353: f64 = t79 * t123 + t19 * t346 + (t80 * t129 + t20 * t352);
+        let t354: f64 = k[33] * t345 + (t78 * t130 + t18 * t353);
+        let t355: f64 = t28 * t87 + t29 * t303 + (t89 * t127 + t31 * t350);
+        let t356: f64 = t25 * t85 + t26 * t302 + (t86 * t132 + t27 * t355);
+        let t357: f64 = k[34] * t301 + (t84 * t133 + t24 * t356);
+        let t358: f64 = t36 * t131 + s.q[0][0] * t354;
+        let t359: f64 = t37 * t131 + s.q[0][1] * t354;
+        let t360: f64 = t38 * t131 + s.q[0][2] * t354;
+        let t361: f64 = k[18] * (t60 * t120 + s.r[0][2] * t344 + t358);
+        let t362: f64 = k[18] * (t61 * t120 + s.r[1][2] * t344 + t359);
+        let t363: f64 = k[18] * (t62 * t120 + s.r[2][2] * t344 + t360);
+        let t364: f64 = t39 * t130 + s.q[1][0] * t353;
+        let t365: f64 = t40 * t130 + s.q[1][1] * t353;
+        let t366: f64 = t41 * t130 + s.q[1][2] * t353;
+        let t367: f64 = k[19] * (t364 - t358);
+        let t368: f64 = k[19] * (t365 - t359);
+        let t369: f64 = k[19] * (t366 - t360);
+        let t370: f64 = t42 * t129 + s.q[2][0] * t352;
+        let t371: f64 = t43 * t129 + s.q[2][1] * t352;
+        let t372: f64 = t44 * t129 + s.q[2][2] * t352;
+        let t373: f64 = k[20] * (t370 - t364);
+        let t374: f64 = k[20] * (t371 - t365);
+        let t375: f64 = k[20] * (t372 - t366);
+        let t376: f64 = t45 * t128 + s.q[3][0] * t351;
+        let t377: f64 = t46 * t128 + s.q[3][1] * t351;
+        let t378: f64 = t47 * t128 + s.q[3][2] * t351;
+        let t379: f64 = k[21] * (t376 - t370);
+        let t380: f64 = k[21] * (t377 - t371);
+        let t381: f64 = k[21] * (t378 - t372);
+        let t382: f64 = t48 * t127 + s.q[4][0] * t350;
+        let t383: f64 = t49 * t127 + s.q[4][1] * t350;
+        let t384: f64 = t50 * t127 + s.q[4][2] * t350;
+        let t385: f64 = k[22] * (t382 - t376);
+        let t386: f64 = k[22] * (t383 - t377);
+        let t387: f64 = k[22] * (t384 - t378);
+        let t388: f64 = t51 * t132 + s.q[5][0] * t355;
+        let t389: f64 = t52 * t132 + s.q[5][1] * t355;
+        let t390: f64 = t53 * t132 + s.q[5][2] * t355;
+        let t391: f64 = k[23] * (t388 - t382);
+        let t392: f64 = k[23] * (t389 - t383);
+        let t393: f64 = k[23] * (t390 - t384);
+        let t394: f64 = t54 * t133 + s.q[6][0] * t356;
+        let t395: f64 = t55 * t133 + s.q[6][1] * t356;
+        let t396: f64 = t56 * t133 + s.q[6][2] * t356;
+        let t397: f64 = k[24] * (t394 - t388);
+        let t398: f64 = k[24] * (t395 - t389);
+        let t399: f64 = k[24] * (t396 - t390);
+        let t400: f64 = t57 * t134 + s.q[7][0] * t357;
+        let t401: f64 = t58 * t134 + s.q[7][1] * t357;
+        let t402: f64 = t59 * t134 + s.q[7][2] * t357;
+        let t403: f64 = k[25] * (t400 - t394);
+        let t404: f64 = k[25] * (t401 - t395);
+        let t405: f64 = k[25] * (t402 - t396);
+        let t406: f64 = k[35] * (t367 - t361);
+        let t407: f64 = k[35] * (t368 - t362);
+        let t408: f64 = k[35] * (t369 - t363);
+        let t409: f64 = k[36] * (t373 - t367);
+        let t410: f64 = k[36] * (t374 - t368);
+        let t411: f64 = k[36] * (t375 - t369);
+        let t412: f64 = k[37] * (t379 - t373);
+        let t413: f64 = k[37] * (t380 - t374);
+        let t414: f64 = k[37] * (t381 - t375);
+        let t415: f64 = k[38] * (t385 - t379);
+        let t416: f64 = k[38] * (t386 - t380);
+        let t417: f64 = k[38] * (t387 - t381);
+        let t418: f64 = k[39] * (t391 - t385);
+        let t419: f64 = k[39] * (t392 - t386);
+        let t420: f64 = k[39] * (t393 - t387);
+        let t421: f64 = k[40] * (t397 - t391);
+        let t422: f64 = k[40] * (t398 - t392);
+        let t423: f64 = k[40] * (t399 - t393);
+        let t424: f64 = k[41] * (t403 - t397);
+        let t425: f64 = k[41] * (t404 - t398);
+        let t426: f64 = k[41] * (t405 - t399);
+        let t427: f64 = k[42] * (-(k[26] * t400) - t403);
+        let t428: f64 = k[42] * (-(k[26] * t401) - t404);
+        let t429: f64 = k[42] * (-(k[26] * t402) - t405);
+        let t430: f64 = t36 * t184 + s.q[0][0] * t407 - (t37 * t183 + s.q[0][1] * t406);
+        let t431: f64 = t39 * t187 + s.q[1][0] * t410 - (t40 * t186 + s.q[1][1] * t409);
+        let t432: f64 = t42 * t190 + s.q[2][0] * t413 - (t43 * t189 + s.q[2][1] * t412);
+        let t433: f64 = t45 * t193 + s.q[3][0] * t416 - (t46 * t192 + s.q[3][1] * t415);
+        let t434: f64 = t48 * t196 + s.q[4][0] * t419 - (t49 * t195 + s.q[4][1] * t418);
+        let t435: f64 = t51 * t199 + s.q[5][0] * t422 - (t52 * t198 + s.q[5][1] * t421);
+        let t436: f64 = t54 * t202 + s.q[6][0] * t425 - (t55 * t201 + s.q[6][1] * t424);
+        let t437: f64 = t57 * t205 + s.q[7][0] * t428 - (t58 * t204 + s.q[7][1] * t427);
+        let t438: f64 = t320 + s.omega[0][1] * t304
+            + (t320 + s.q[0][2] * (t38 * t183 + s.q[0][2] * t406 - (t36 * t185 + s.q[0][0] * t408)));
+        let t439: f64 = t322 + s.omega[0][0] * t304
+            + (t322 + s.q[0][2] * (t37 * t185 + s.q[0][1] * t408 - (t38 * t184 + s.q[0][2] * t407)));
+        let t440: f64 = t323 + s.omega[1][1] * t305
+            + (t323 + s.q[1][2] * (t41 * t186 + s.q[1][2] * t409 - (t39 * t188 + s.q[1][0] * t411)));
+        let t441: f64 = t325 + s.omega[1][0] * t305
+            + (t325 + s.q[1][2] * (t40 * t188 + s.q[1][1] * t411 - (t41 * t187 + s.q[1][2] * t410)));
+        let t442: f64 = t326 + s.omega[2][1] * t306
+            + (t326 + s.q[2][2] * (t44 * t189 + s.q[2][2] * t412 - (t42 * t191 + s.q[2][0] * t414)));
+        let t443: f64 = t328 + s.omega[2][0] * t306
+            + (t328 + s.q[2][2] * (t43 * t191 + s.q[2][1] * t414 - (t44 * t190 + s.q[2][2] * t413)));
+        let t444: f64 = t329 + s.omega[3][1] * t307
+            + (t329 + s.q[3][2] * (t47 * t192 + s.q[3][2] * t415 - (t45 * t194 + s.q[3][0] * t417)));
+        let t445: f64 = t331 + s.omega[3][0] * t307
+            + (t331 + s.q[3][2] * (t46 * t194 + s.q[3][1] * t417 - (t47 * t193 + s.q[3][2] * t416)));
+        let t446: f64 = t332 + s.omega[4][1] * t308
+            + (t332 + s.q[4][2] * (t50 * t195 + s.q[4][2] * t418 - (t48 * t197 + s.q[4][0] * t420)));
+        let t447: f64 = t334 + s.omega[4][0] * t308
+            + (t334 + s.q[4][2] * (t49 * t197 + s.q[4][1] * t420 - (t50 * t196 + s.q[4][2] * t419)));
+        let t448: f64 = t335 + s.omega[5][1] * t309
+            + (t335 + s.q[5][2] * (t53 * t198 + s.q[5][2] * t421 - (t51 * t200 + s.q[5][0] * t423)));
+        let t449: f64 = t337 + s.omega[5][0] * t309
+            + (t337 + s.q[5][2] * (t52 * t200 + s.q[5][1] * t423 - (t53 * t199 + s.q[5][2] * t422)));
+        let t450: f64 = t338 + s.omega[6][1] * t310
+            + (t338 + s.q[6][2] * (t56 * t201 + s.q[6][2] * t424 - (t54 * t203 + s.q[6][0] * t426)));
+        let t451: f64 = t340 + s.omega[6][0] * t310
+            + (t340 + s.q[6][2] * (t55 * t203 + s.q[6][1] * t426 - (t56 * t202 + s.q[6][2] * t425)));
+        let t452: f64 = t341 + s.omega[7][1] * t311
+            + (t341 + s.q[7][2] * (t59 * t204 + s.q[7][2] * t427 - (t57 * t206 + s.q[7][0] * t429)));
+        let t453: f64 = t343 + s.omega[7][0] * t311
+            + (t343 + s.q[7][2] * (t58 * t206 + s.q[7][1] * t429 - (t59 * t205 + s.q[7][2] * t428)));
+        let t454: f64 = reference.a[2][2]
+            - (gains.k_x * t249 + gains.k_v * (t363 - reference.x[3][2]));
+        let t455: f64 = gains.k_omega[0]
+            * (t438 - (t312 + s.omega[0][2] * t232 + (t312 + s.q[0][1] * t430)) - reference.q[0][3][0]);
+        let t456: f64 = gains.k_omega[0]
+            * (t321 + s.omega[0][2] * t231 + (t321 + s.q[0][0] * t430) - t439 - reference.q[0][3][1]);
+        let t457: f64 = reference.a[2][0]
+            - (gains.k_x * t247 + gains.k_v * (t361 - reference.x[3][0]))
+            + (gains.k_q[0] * t251 + t455);
+        let t458: f64 = reference.a[2][1]
+            - (gains.k_x * t248 + gains.k_v * (t362 - reference.x[3][1]))
+            + (gains.k_q[0] * t252 + t456);
+        let t459: f64 = gains.k_omega[1]
+            * (t440 - (t313 + s.omega[1][2] * t234 + (t313 + s.q[1][1] * t431)) - reference.q[1][3][0]);
+        let t460: f64 = gains.k_omega[1]
+            * (t324 + s.omega[1][2] * t233 + (t324 + s.q[1][0] * t431) - t441 - reference.q[1][3][1]);
+        let t461: f64 = gains.k_omega[2]
+            * (t442 - (t314 + s.omega[2][2] * t236 + (t314 + s.q[2][1] * t432)) - reference.q[2][3][0]);
+        let t462: f64 = gains.k_omega[2]
+            * (t327 + s.omega[2][2] * t235 + (t327 + s.q[2][0] * t432) - t443 - reference.q[2][3][1]);
+        let t463: f64 = gains.k_omega[3]
+            * (t444 - (t315 + s.omega[3][2] * t238 + (t315 + s.q[3][1] * t433)) - reference.q[3][3][0]);
+        let t464: f64 = gains.k_omega[3]
+            * (t330 + s.omega[3][2] * t237 + (t330 + s.q[3][0] * t433) - t445 - reference.q[3][3][1]);
+        let t465: f64 = t457 + (gains.k_q[1] * t255 + t459) + (gains.k_q[2] * t257 + t461)
+            + (gains.k_q[3] * t261 + t463);
+        let t466: f64 = t458 + (gains.k_q[1] * t256 + t460) + (gains.k_q[2] * t258 + t462)
+            + (gains.k_q[3] * t262 + t464);
+        let t467: f64 = gains.k_omega[4]
+            * (t446 - (t316 + s.omega[4][2] * t240 + (t316 + s.q[4][1] * t434)) - reference.q[4][3][0]);
+        let t468: f64 = gains.k_omega[4]
+            * (t333 + s.omega[4][2] * t239 + (t333 + s.q[4][0] * t434) - t447 - reference.q[4][3][1]);
+        let t469: f64 = gains.k_omega[5]
+            * (t448 - (t317 + s.omega[5][2] * t242 + (t317 + s.q[5][1] * t435)) - reference.q[5][3][0]);
+        let t470: f64 = gains.k_omega[5]
+            * (t336 + s.omega[5][2] * t241 + (t336 + s.q[5][0] * t435) - t449 - reference.q[5][3][1]);
+        let t471: f64 = gains.k_omega[6]
+            * (t450 - (t318 + s.omega[6][2] * t244 + (t318 + s.q[6][1] * t436)) - reference.q[6][3][0]);
+        let t472: f64 = gains.k_omega[6]
+            * (t339 + s.omega[6][2] * t243 + (t339 + s.q[6][0] * t436) - t451 - reference.q[6][3][1]);
+        let t473: f64 = t465 + (gains.k_q[4] * t263 + t467) + (gains.k_q[5] * t267 + t469)
+            + (gains.k_q[6] * t269 + t471);
+        let t474: f64 = t466 + (gains.k_q[4] * t264 + t468) + (gains.k_q[5] * t268 + t470)
+            + (gains.k_q[6] * t270 + t472);
+        let t475: f64 = gains.k_omega[7]
+            * (t452 - (t319 + s.omega[7][2] * t246 + (t319 + s.q[7][1] * t437)) - reference.q[7][3][0]);
+        let t476: f64 = gains.k_omega[7]
+            * (t342 + s.omega[7][2] * t245 + (t342 + s.q[7][0] * t437) - t453 - reference.q[7][3][1]);
+        let t477: f64 = t473 + (gains.k_q[7] * t273 + t475);
+        let t478: f64 = t474 + (gains.k_q[7] * t274 + t476);
+        let t479: f64 = t118 * t118 + t119 * t119 + t93 * t93;
+        let t480: f64 = 1.0 / sqrt(t479);
+        let t481: f64 = t118 * t480;
+        let t482: f64 = t119 * t480;
+        let t483: f64 = t93 * t480;
+        let t484: f64 = reference.b1d[0][1] * t483 - reference.b1d[0][2] * t482;
+        let t485: f64 = reference.b1d[0][2] * t481 - reference.b1d[0][0] * t483;
+        let t486: f64 = reference.b1d[0][0] * t482 - reference.b1d[0][1] * t481;
+        let t487: f64 = t484 * t484 + t485 * t485 + t486 * t486;
+        let t488: f64 = 1.0 / sqrt(t487);
+        let t489: f64 = t484 * t488;
+        let t490: f64 = t485 * t488;
+        let t491: f64 = t486 * t488;
+        let t492: f64 = t482 * t491 - t483 * t490;
+        let t493: f64 = t483 * t489 - t481 * t491;
+        let t494: f64 = t481 * t490 - t482 * t489;
+        let t495: f64 = t118 * t275;
+        let t496: f64 = t119 * t276;
+        let t497: f64 = t93 * t250;
+        let t498: f64 = t495 + t495 + (t496 + t496) + (t497 + t497);
+        let t499: f64 = 0.5 * t480;
+        let t500: f64 = t498 * t499;
+        let t501: f64 = t480 * t480;
+        let t502: f64 = t500 * t501;
+        let t503: f64 = t275 * t480;
+        let t504: f64 = t118 * t502;
+        let t505: f64 = t503 - t504;
+        let t506: f64 = t504 - t503;
+        let t507: f64 = t276 * t480;
+        let t508: f64 = t119 * t502;
+        let t509: f64 = t507 - t508;
+        let t510: f64 = t508 - t507;
+        let t511: f64 = t250 * t480;
+        let t512: f64 = t93 * t502;
+        let t513: f64 = t511 - t512;
+        let t514: f64 = t512 - t511;
+        let t515: f64 = reference.b1d[1][1] * t483 + reference.b1d[0][1] * t513
+            - (reference.b1d[1][2] * t482 + reference.b1d[0][2] * t509);
+        let t516: f64 = reference.b1d[1][2] * t481 + reference.b1d[0][2] * t505
+            - (reference.b1d[1][0] * t483 + reference.b1d[0][0] * t513);
+        let t517: f64 = reference.b1d[1][0] * t482 + reference.b1d[0][0] * t509
+            - (reference.b1d[1][1] * t481 + reference.b1d[0][1] * t505);
+        let t518: f64 = t484 * t515;
+        let t519: f64 = t485 * t516;
+        let t520: f64 = t486 * t517;
+        let t521: f64 = t518 + t518 + (t519 + t519) + (t520 + t520);
+        let t522: f64 = 0.5 * t488;
+        let t523: f64 = t521 * t522;
+        let t524: f64 = t488 * t488;
+        let t525: f64 = t523 * t524;
+        let t526: f64 = t488 * t515 - t484 * t525;
+        let t527: f64 = t488 * t516 - t485 * t525;
+        let t528: f64 = t488 * t517 - t486 * t525;
+        let t529: f64 = t491 * t509 + t482 * t528 - (t490 * t513 + t483 * t527);
+        let t530: f64 = t489 * t513 + t483 * t526 - (t491 * t505 + t481 * t528);
+        let t531: f64 = t490 * t505 + t481 * t527 - (t489 * t509 + t482 * t526);
+        let t532: f64 = 0.5
+            * (-(t481 * t526) - t482 * t527 - t483 * t528 - (t489 * t506 + t490 * t510 + t491 * t514));
+        let t533: f64 = 0.5
+            * (t492 * t506 + t493 * t510 + t494 * t514 - (-(t481 * t529) - t482 * t530 - t483 * t531));
+        let t534: f64 = 0.5
+            * (t489 * t529 + t490 * t530 + t491 * t531 - (t492 * t526 + t493 * t527 + t494 * t528));
+        let t535: f64 = t275 * t275 + t118 * t477;
+        let t536: f64 = t276 * t276 + t119 * t478;
+        let t537: f64 = t250 * t250 + t93 * t454;
+        let t538: f64 = t480 * t502;
+        let t539: f64 = t501 * (t499 * (t535 + t535 + (t536 + t536) + (t537 + t537)) - t498 * (0.5 * t502))
+            + t500 * (-t538 - t538);
+        let t540: f64 = t275 * t502;
+        let t541: f64 = t477 * t480 - t540;
+        let t542: f64 = t540 + t118 * t539;
+        let t543: f64 = t541 - t542;
+        let t544: f64 = t542 - t541;
+        let t545: f64 = t276 * t502;
+        let t546: f64 = t478 * t480 - t545;
+        let t547: f64 = t545 + t119 * t539;
+        let t548: f64 = t546 - t547;
+        let t549: f64 = t547 - t546;
+        let t550: f64 = t250 * t502;
+        let t551: f64 = t454 * t480 - t550;
+        let t552: f64 = t550 + t93 * t539;
+        let t553: f64 = t551 - t552;
+        let t554: f64 = t552 - t551;
+        let t555: f64 = reference.b1d[1][2] * t509;
+        let t556: f64 = reference.b1d[1][1] * t513;
+        let t557: f64 = reference.b1d[2][1] * t483 + t556 + (t556 + reference.b1d[0][1] * t553)
+            - (reference.b1d[2][2] * t482 + t555 + (t555 + reference.b1d[0][2] * t548));
+        let t558: f64 = reference.b1d[1][0] * t513;
+        let t559: f64 = reference.b1d[1][2] * t505;
+        let t560: f64 = reference.b1d[2][2] * t481 + t559 + (t559 + reference.b1d[0][2] * t543)
+            - (reference.b1d[2][0] * t483 + t558 + (t558 + reference.b1d[0][0] * t553));
+        let t561: f64 = reference.b1d[1][1] * t505;
+        let t562: f64 = reference.b1d[1][0] * t509;
+        let t563: f64 = reference.b1d[2][0] * t482 + t562 + (t562 + reference.b1d[0][0] * t548)
+            - (reference.b1d[2][1] * t481 + t561 + (t561 + reference.b1d[0][1] * t543));
+        let t564: f64 = t515 * t515 + t484 * t557;
+        let t565: f64 = t516 * t516 + t485 * t560;
+        let t566: f64 = t517 * t517 + t486 * t563;
+        let t567: f64 = t488 * t525;
+        let t568: f64 = t524 * (t522 * (t564 + t564 + (t565 + t565) + (t566 + t566)) - t521 * (0.5 * t525))
+            + t523 * (-t567 - t567);
+        let t569: f64 = t515 * t525;
+        let t570: f64 = t488 * t557 - t569 - (t569 + t484 * t568);
+        let t571: f64 = t516 * t525;
+        let t572: f64 = t488 * t560 - t571 - (t571 + t485 * t568);
+        let t573: f64 = t517 * t525;
+        let t574: f64 = t488 * t563 - t573 - (t573 + t486 * t568);
+        let t575: f64 = t513 * t527;
+        let t576: f64 = t509 * t528;
+        let t577: f64 = t576 + t491 * t548 + (t576 + t482 * t574)
+            - (t575 + t490 * t553 + (t575 + t483 * t572));
+        let t578: f64 = t505 * t528;
+        let t579: f64 = t513 * t526;
+        let t580: f64 = t579 + t489 * t553 + (t579 + t483 * t570)
+            - (t578 + t491 * t543 + (t578 + t481 * t574));
+        let t581: f64 = t509 * t526;
+        let t582: f64 = t505 * t527;
+        let t583: f64 = t582 + t490 * t543 + (t582 + t481 * t572)
+            - (t581 + t489 * t548 + (t581 + t482 * t570));
+        let t584: f64 = t526 * t529;
+        let t585: f64 = t527 * t530;
+        let t586: f64 = t528 * t531;
+        let t587: f64 = -(t505 * t526 + t481 * t570) - (t509 * t527 + t482 * t572)
+            - (t513 * t528 + t483 * t574)
+            - (t506 * t526 + t489 * t544 + (t510 * t527 + t490 * t549) + (t514 * t528 + t491 * t554));
+        let t588: f64 = t506 * t529 + t492 * t544 + (t510 * t530 + t493 * t549)
+            + (t514 * t531 + t494 * t554)
+            - (-(t505 * t529 + t481 * t577) - (t509 * t530 + t482 * t580) - (t513 * t531 + t483 * t583));
+        let t589: f64 = t584 + t489 * t577 + (t585 + t490 * t580) + (t586 + t491 * t583)
+            - (t584 + t492 * t570 + (t585 + t493 * t572) + (t586 + t494 * t574));
+        let t590: f64 = t479 - k[53];
+        let t591: f64 = t487 - 1e-12;
+        let t592: f64 = if t591 >= 0.0 { t492 } else { s.r[0][0] };
+        let t593: f64 = if t590 >= 0.0 { t592 } else { s.r[0][0] };
+        let t594: f64 = if t591 >= 0.0 { t489 } else { s.r[0][1] };
+        let t595: f64 = if t590 >= 0.0 { t594 } else { s.r[0][1] };
+        let t596: f64 = if t591 >= 0.0 { -t481 } else { s.r[0][2] };
+        let t597: f64 = if t590 >= 0.0 { t596 } else { s.r[0][2] };
+        let t598: f64 = if t591 >= 0.0 { t493 } else { s.r[1][0] };
+        let t599: f64 = if t590 >= 0.0 { t598 } else { s.r[1][0] };
+        let t600: f64 = if t591 >= 0.0 { t490 } else { s.r[1][1] };
+        let t601: f64 = if t590 >= 0.0 { t600 } else { s.r[1][1] };
+        let t602: f64 = if t591 >= 0.0 { -t482 } else { s.r[1][2] };
+        let t603: f64 = if t590 >= 0.0 { t602 } else { s.r[1][2] };
+        let t604: f64 = if t591 >= 0.0 { t494 } else { s.r[2][0] };
+        let t605: f64 = if t590 >= 0.0 { t604 } else { s.r[2][0] };
+        let t606: f64 = if t591 >= 0.0 { t491 } else { s.r[2][1] };
+        let t607: f64 = if t590 >= 0.0 { t606 } else { s.r[2][1] };
+        let t608: f64 = if t591 >= 0.0 { -t483 } else { s.r[2][2] };
+        let t609: f64 = if t590 >= 0.0 { t608 } else { s.r[2][2] };
+        let t610: f64 = if t591 >= 0.0 { t532 } else { 0.0 };
+        let t611: f64 = if t590 >= 0.0 { t610 } else { 0.0 };
+        let t612: f64 = if t591 >= 0.0 { t533 } else { 0.0 };
+        let t613: f64 = if t590 >= 0.0 { t612 } else { 0.0 };
+        let t614: f64 = if t591 >= 0.0 { t534 } else { 0.0 };
+        let t615: f64 = if t590 >= 0.0 { t614 } else { 0.0 };
+        let t616: f64 = if t591 >= 0.0 { 0.5 * t587 } else { 0.0 };
+        let t617: f64 = if t590 >= 0.0 { t616 } else { 0.0 };
+        let t618: f64 = if t591 >= 0.0 { 0.5 * t588 } else { 0.0 };
+        let t619: f64 = if t590 >= 0.0 { t618 } else { 0.0 };
+        let t620: f64 = if t591 >= 0.0 { 0.5 * t589 } else { 0.0 };
+        let t621: f64 = if t590 >= 0.0 { t620 } else { 0.0 };
+        let t622: f64 = if t591 >= 0.0 { 0.0 } else { 2.0 };
+        let t623: f64 = if t590 >= 0.0 { t622 } else { 1.0 };
+        let t624: f64 = s.r[0][0] * t593 + s.r[1][0] * t599 + s.r[2][0] * t605;
+        let t625: f64 = s.r[0][1] * t593 + s.r[1][1] * t599 + s.r[2][1] * t605;
+        let t626: f64 = s.r[0][2] * t593 + s.r[1][2] * t599 + s.r[2][2] * t605;
+        let t627: f64 = s.r[0][0] * t595 + s.r[1][0] * t601 + s.r[2][0] * t607;
+        let t628: f64 = s.r[0][1] * t595 + s.r[1][1] * t601 + s.r[2][1] * t607;
+        let t629: f64 = s.r[0][2] * t595 + s.r[1][2] * t601 + s.r[2][2] * t607;
+        let t630: f64 = s.r[0][0] * t597 + s.r[1][0] * t603 + s.r[2][0] * t609;
+        let t631: f64 = s.r[0][1] * t597 + s.r[1][1] * t603 + s.r[2][1] * t609;
+        let t632: f64 = s.r[0][2] * t597 + s.r[1][2] * t603 + s.r[2][2] * t609;
+        let t633: f64 = 0.5 * (t631 - t629);
+        let t634: f64 = 0.5 * (t626 - t630);
+        let t635: f64 = 0.5 * (t627 - t625);
+        let t636: f64 = t611 * t624 + t613 * t627 + t615 * t630;
+        let t637: f64 = t611 * t625 + t613 * t628 + t615 * t631;
+        let t638: f64 = t611 * t626 + t613 * t629 + t615 * t632;
+        let t639: f64 = s.big_omega[0] - t636;
+        let t640: f64 = s.big_omega[1] - t637;
+        let t641: f64 = s.big_omega[2] - t638;
+        let t642: f64 = s.big_omega[1] * t638 - s.big_omega[2] * t637
+            - (t617 * t624 + t619 * t627 + t621 * t630);
+        let t643: f64 = s.big_omega[2] * t636 - s.big_omega[0] * t638
+            - (t617 * t625 + t619 * t628 + t621 * t631);
+        let t644: f64 = s.big_omega[0] * t637 - s.big_omega[1] * t636
+            - (t617 * t626 + t619 * t629 + t621 * t632);
+        let t645: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
+            - (gains.k_r * t633 + gains.k_big_omega * t639);
+        let t646: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
+            - (gains.k_r * t634 + gains.k_big_omega * t640);
+        let t647: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
+            - (gains.k_r * t635 + gains.k_big_omega * t641);
+        let code: Real = t623;
+        Control {
+            f: -t120,
+            moment: [
+                t645 - (k[0] * t642 + k[1] * t643 + k[2] * t644),
+                t646 - (k[3] * t642 + k[4] * t643 + k[5] * t644),
+                t647 - (k[6] * t642 + k[7] * t643 + k[8] * t644),
+            ],
+            status: if code >= 1.5 {
+                ControlStatus::HeadingDegenerate
+            } else if code >= 0.5 {
+                ControlStatus::ThrustDegenerate
+            } else {
+                ControlStatus::Ok
+            },
+            a: [t118, t119, t93],
+            a_dot: [t275, t276, t250],
+            a_ddot: [t477, t478, t454],
+            r_c: [[t593, t595, t597], [t599, t601, t603], [t605, t607, t609]],
+            big_omega_c: [t611, t613, t615],
+            big_omega_c_dot: [t617, t619, t621],
+            e_r: [t633, t634, t635],
+            e_big_omega: [t639, t640, t641],
+        }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
     /// once here, not at every call.

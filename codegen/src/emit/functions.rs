@@ -57,6 +57,7 @@ pub(super) fn outputs(m: &Module, kind: FnKind) -> Vec<ExprId> {
         FnKind::Linearize => [flat(&t.a), flat(&t.b)].concat(),
         FnKind::Control => t.control.clone(),
         FnKind::FlatMap => t.flat.clone(),
+        FnKind::Track => t.track.clone(),
     }
 }
 
@@ -71,7 +72,7 @@ fn body(m: &Module, kind: FnKind, orders: &Orders) -> Result<Body, GenError> {
             ("out.input", adim, 4),
         ])),
         FnKind::Linearize => Some(matrix_targets(&[("out.a", dim, dim), ("out.b", dim, 4)])),
-        FnKind::Control | FnKind::FlatMap | FnKind::ForwardDynamicsBatch => None,
+        FnKind::Control | FnKind::FlatMap | FnKind::Track | FnKind::ForwardDynamicsBatch => None,
     };
     // The statement order that measured fastest (docs/generator.md). The forward dynamics
     // is latency bound: list-scheduled (n = 5: 40.5 against 42.9 ns depth first; n = 50:
@@ -82,7 +83,7 @@ fn body(m: &Module, kind: FnKind, orders: &Orders) -> Result<Body, GenError> {
     let visit = match kind {
         FnKind::Jacobians => Visit::Permuted(&orders.jacobians),
         FnKind::ForwardDynamics => Visit::Latency(2),
-        FnKind::Control | FnKind::FlatMap => Visit::Trace,
+        FnKind::Control | FnKind::FlatMap | FnKind::Track => Visit::Trace,
         FnKind::Linearize => Visit::Permuted(&orders.linearize),
         FnKind::ForwardDynamicsBatch => Visit::Outputs,
     };
@@ -162,7 +163,8 @@ fn item(
                 }
             }
         }
-        FnKind::Control => control_item(body, &k_binding, &lets)?,
+        FnKind::Control => control_item(body, &k_binding, &lets, &control_head())?,
+        FnKind::Track => control_item(body, &k_binding, &lets, &track_head())?,
         FnKind::FlatMap => flat_item(n, body, &k_binding, &lets)?,
         FnKind::Linearize => quote! {
             /// Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent
@@ -182,11 +184,39 @@ fn item(
     })
 }
 
-/// `Model::control`, its outputs returned as a `Control`.
+/// The doc and signature of `Model::control`.
+fn control_head() -> TokenStream {
+    quote! {
+        /// The geometric controller of Section IV (signs corrected, link feedback along
+        /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
+        /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
+        #[allow(clippy::approx_constant, clippy::excessive_precision)]
+        pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control
+    }
+}
+
+/// The doc and signature of `Model::track`.
+fn track_head() -> TokenStream {
+    quote! {
+        /// The tracking controller: [`Model::control`]'s law about a moving reference
+        /// (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,
+        /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)
+        /// + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
+        /// the closed-loop flow and the reference's. On the trajectory
+        /// ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is
+        /// [`Model::control`].
+        #[allow(clippy::approx_constant, clippy::excessive_precision)]
+        pub fn track(&self, gains: &Gains, reference: &Reference, s: &State) -> Control
+    }
+}
+
+/// `Model::control` or `Model::track` (`head`: doc and signature), its outputs returned as a
+/// `Control`.
 fn control_item(
     body: &Body,
     k_binding: &TokenStream,
     lets: &TokenStream,
+    head: &TokenStream,
 ) -> Result<TokenStream, GenError> {
     let o = &parse_all(&body.outputs)?;
     let mut at = 0;
@@ -203,11 +233,7 @@ fn control_item(
     let (rc0, rc1, rc2) = (&rc[0..3], &rc[3..6], &rc[6..9]);
     let (wc, wc_dot, e_r, e_w) = (next(3), next(3), next(3), next(3));
     Ok(quote! {
-        /// The geometric controller of Section IV (signs corrected, link feedback along
-        /// the deflection; docs/paper-notes.md), with `Omega_c` and `Omega_c_dot` exact:
-        /// `A_dot`, `A_ddot` are Lie derivatives along the closed-loop flow.
-        #[allow(clippy::approx_constant, clippy::excessive_precision)]
-        pub fn control(&self, gains: &Gains, target: &Target, s: &State) -> Control {
+        #head {
             #k_binding
             #lets
             let code: Real = #status;

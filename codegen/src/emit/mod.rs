@@ -8,7 +8,7 @@
 //! emitted as SSA `let` bindings, with single-use short expressions inlined.
 //!
 //! Layout: this driver (and [`FnKind`], the functions a module has: dynamics, Jacobians,
-//! linearization, controller, flat map, batch); `schedule` (which nodes a
+//! linearization, controller, flat map, tracking controller, batch); `schedule` (which nodes a
 //! body needs, bound or inlined, where outputs are stored) with `order` (statement orders);
 //! `text` (splices, wrapping, newlines); `api` (the fixed types), `params` (`Model::new`),
 //! `functions` (the entry points on one state), `paired` (the `Pair` columns), `batch` (the batch
@@ -77,16 +77,19 @@ pub enum FnKind {
     /// `Model::flat_map` (and `flat_map_with_status`): state, inputs and reference from the
     /// payload's jets.
     FlatMap,
+    /// `Model::track`: the tracking controller about a moving reference.
+    Track,
 }
 
 impl FnKind {
     /// The functions on one state, in the order the module lists them.
-    pub const SCALAR: [FnKind; 5] = [
+    pub const SCALAR: [FnKind; 6] = [
         FnKind::ForwardDynamics,
         FnKind::Jacobians,
         FnKind::Linearize,
         FnKind::Control,
         FnKind::FlatMap,
+        FnKind::Track,
     ];
 
     /// The name of the function (the entry point a caller calls).
@@ -98,6 +101,7 @@ impl FnKind {
             FnKind::Control => "control",
             FnKind::ForwardDynamicsBatch => "forward_dynamics_batch",
             FnKind::FlatMap => "flat_map",
+            FnKind::Track => "track",
         }
     }
 
