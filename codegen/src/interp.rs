@@ -233,7 +233,7 @@ pub fn evaluate_control(
 mod tests {
     use super::*;
 
-    fn flat_params(n: usize) -> Vec<f64> {
+    pub(super) fn flat_params(n: usize) -> Vec<f64> {
         let mut p = vec![
             0.6, 0.01, 0.001, 0.0, 0.001, 0.012, 0.0, 0.0, 0.0, 0.02, 9.81,
         ];
@@ -275,7 +275,7 @@ mod tests {
         }
     }
 
-    fn gains(n: usize) -> Vec<f64> {
+    pub(super) fn gains(n: usize) -> Vec<f64> {
         let mut g = vec![3.1, 2.4];
         g.extend((0..n).map(|i| 0.8 + 0.1 * i as f64));
         g.extend((0..n).map(|i| 0.3 + 0.05 * i as f64));
@@ -361,5 +361,69 @@ mod tests {
                 assert!(c[29..35].iter().all(|e| e.abs() < 1e-9), "{:?}", &c[29..35]);
             }
         }
+    }
+}
+
+/// The seeded faults of the flat map and the tracking controller change what they claim to.
+#[cfg(all(test, feature = "faults"))]
+mod fault_tests {
+    use super::tests::{flat_params, gains};
+    use super::*;
+    use crate::fault::Fault;
+
+    fn largest_relative(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs() / (1.0 + y.abs()))
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn flat_faults_move_the_flat_map_on_a_moving_trajectory_only_as_designed() {
+        let n = 3;
+        let p = flat_params(n);
+        let (payload, b1d) = crate::flat::tests::lissajous(n, 0.6);
+        let flat: Vec<f64> = payload.iter().flatten().copied().collect();
+        let heading: Vec<f64> = b1d.iter().flatten().copied().collect();
+        let good = crate::system::trace(n, None);
+        let want = evaluate_flat_map(&good, &p, &flat, &heading).expect("lengths");
+        let mut hover = vec![0.0; flat.len()];
+        hover[..3].copy_from_slice(&flat[..3]);
+        let still = evaluate_flat_map(&good, &p, &hover, &heading).expect("lengths");
+        for (fault, low, high) in [
+            (Fault::FlatJetTerm, 1e-6, 10.0),
+            (Fault::FlatLinkMass, 1e-9, 1e-5),
+        ] {
+            let t = crate::system::trace_with_fault(n, None, fault);
+            let got = evaluate_flat_map(&t, &p, &flat, &heading).expect("lengths");
+            let d = largest_relative(&got, &want);
+            assert!(d > low && d < high, "{fault:?}: {d}");
+            let at_rest = evaluate_flat_map(&t, &p, &hover, &heading).expect("lengths");
+            let d_rest = largest_relative(&at_rest, &still);
+            if fault == Fault::FlatJetTerm {
+                assert_eq!(d_rest, 0.0, "the dropped term vanishes at hover");
+            }
+        }
+    }
+
+    #[test]
+    fn the_dropped_time_seed_moves_the_tracking_controller_with_a_moving_reference() {
+        let n = 2;
+        let (p, g) = (flat_params(n), gains(n));
+        let (payload, b1d) = crate::flat::tests::lissajous(n, 1.1);
+        let flat: Vec<f64> = payload.iter().flatten().copied().collect();
+        let heading: Vec<f64> = b1d.iter().flatten().copied().collect();
+        let good = crate::system::trace(n, None);
+        let out = evaluate_flat_map(&good, &p, &flat, &heading).expect("lengths");
+        let (state, reference) = (&out[1..19 + 6 * n], &out[26 + 7 * n..]);
+        let bad = crate::system::trace_with_fault(n, None, Fault::TrackingTimeSeedDropped);
+        let want = evaluate_track(&good, &p, state, &g, reference).expect("lengths");
+        let got = evaluate_track(&bad, &p, state, &g, reference).expect("lengths");
+        assert!(largest_relative(&got, &want) > 1e-6);
+        // The set-point controller has no time seeds: unchanged.
+        let target = [0.0, 0.0, -1.0, 1.0, 0.0, 0.0];
+        let c_good = evaluate_control(&good, &p, state, &g, &target).expect("lengths");
+        let c_bad = evaluate_control(&bad, &p, state, &g, &target).expect("lengths");
+        assert_eq!(c_good, c_bad);
     }
 }

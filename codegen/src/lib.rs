@@ -3,9 +3,11 @@
 //!
 //! Layout: [`expr`] (graph, folding, the tracing scalar [`Sym`]), [`diff`] (symbolic forward-mode
 //! differentiation), [`scalar`] (the [`Scalar`] trait), [`model`] (the one source of the
-//! algorithm), [`control`] (the paper's controller, written once), [`system`] (traces dynamics,
-//! Jacobians, linearization and controller), [`emit`] (the Rust emitter: driver, scheduling,
-//! text, API items, batch bodies, header, and the hand-written runtime in `emit/runtime/`),
+//! algorithm), [`control`] (the paper's controller, written once, and its tracking form),
+//! [`flat`] (the flat map on Taylor-mode jets), [`system`] (traces dynamics, Jacobians,
+//! linearization, controller, flat map and tracking controller), [`emit`] (the Rust emitter:
+//! driver, scheduling, text, API items, batch bodies, header, and the hand-written runtime in
+//! `emit/runtime/`),
 //! [`crate_lib`] (the `generated` crate's `lib.rs`, `flat.rs` and `runtime/`), [`c_abi`] (the
 //! `extern "C"` wrappers and header), [`interp`] (an interpreter of traces, for the checks). The
 //! parameter rule of `--bake` is `quadcable-params`'s. Seeded faults (`Fault`,
