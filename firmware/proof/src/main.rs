@@ -50,6 +50,15 @@ const COVERED: &[&str] = &[
     "accel_len",
     "tangent_len",
     "gains_len",
+    "flat_map",
+    "flat_map_with_status",
+    "track",
+    "flat_map_flat",
+    "track_flat",
+    "flat_order",
+    "payload_jets_len",
+    "reference_len",
+    "flat_map_len",
 ];
 
 /// Whether the CPU has AVX2 and FMA and the OS saves the AVX registers (cpuid and xgetbv, as
@@ -330,6 +339,36 @@ macro_rules! prove {
         let control = $model.control(&gains, &target, &state);
         ok &= finite(control.moment.iter()) && finite([control.f].iter());
         sink(&control);
+        // The flat map on an accelerating payload with a turning heading, then the tracking
+        // controller at its state and reference; a zero heading is refused with finite values.
+        let mut jets = $m::FlatInput {
+            payload: [[0.0; 3]; $m::FLAT_ORDER + 1],
+            b1d: [[0.0; 3]; 3],
+        };
+        jets.payload[0] = [s[0], s[1], s[2]];
+        jets.payload[2] = [0.5, -0.25, 0.0];
+        jets.payload[3] = [0.0, 0.125, 0.25];
+        jets.b1d = [[1.0, 0.0, 0.0], [0.0, 0.25, 0.0], [-0.0625, 0.0, 0.0]];
+        let jets = opaque(jets);
+        match $model.flat_map(&jets) {
+            Ok(on) => {
+                ok &= finite(on.input.moment.iter()) && finite(on.tension.iter());
+                let tracked = $model.track(&gains, &on.reference, &on.state);
+                ok &= finite(tracked.moment.iter()) && finite([tracked.f].iter());
+                sink(&tracked);
+                sink(&on);
+            }
+            Err(e) => {
+                sink(&e);
+                ok = false;
+            }
+        }
+        let mut down = jets;
+        down.b1d = [[0.0; 3]; 3];
+        let (stand_in, status) = $model.flat_map_with_status(&opaque(down));
+        ok &= status == Err($m::FlatMapError::HeadingDegenerate);
+        ok &= finite(stand_in.state.r.iter().flatten()) && finite(stand_in.input.moment.iter());
+        sink(&stand_in);
 
         // The C ABI: the same bits as the Rust API, and the status codes.
         let mut out = [0.0 as $m::Real; $c::ACCEL_LEN];
@@ -410,6 +449,42 @@ fn prove_flat() -> bool {
         ok &= generated::jacobians_flat(n, p, s, u, js, ju).is_ok() && finite(js.iter());
         ok &= generated::linearize_flat(n, p, s, u, a, b).is_ok() && finite(a.iter());
         ok &= generated::control_flat(n, p, s, g, &target, ctl).is_ok() && finite(ctl.iter());
+        // The flat map and the tracking controller at its reference.
+        let mut payload = [0.0f64; 128];
+        let mut flat = [0.0f64; 512];
+        let mut tracked = [0.0f64; 64];
+        let (Some(pl), Some(fl), Some(tr)) = (
+            payload.get_mut(..generated::payload_jets_len(n)),
+            flat.get_mut(..generated::flat_map_len(n)),
+            tracked.get_mut(..generated::CONTROL_LEN),
+        ) else {
+            return false;
+        };
+        ok &= generated::flat_order(n) + 1 == pl.len() / 3;
+        for (i, slot) in pl.iter_mut().enumerate() {
+            *slot = match i {
+                2 => -1.0,
+                6 => 0.5,
+                10 => 0.25,
+                _ => 0.0,
+            };
+        }
+        let heading = opaque([1.0, 0.0, 0.0, 0.0, 0.25, 0.0, -0.0625, 0.0, 0.0]);
+        ok &= generated::flat_map_flat(n, p, pl, &heading, fl).is_ok() && finite(fl.iter());
+        let start = 26 + 7 * n;
+        let (Some(state), Some(reference)) = (
+            fl.get(1..1 + generated::state_len(n)),
+            fl.get(start..start + generated::reference_len(n)),
+        ) else {
+            return false;
+        };
+        ok &= generated::track_flat(n, p, state, g, reference, tr).is_ok() && finite(tr.iter());
+        ok &= generated::track_flat(n, p, state, g, &[], tr).is_err();
+        let down = opaque([0.0; 9]);
+        ok &= generated::flat_map_flat(n, p, pl, &down, fl)
+            == Err(generated::FlatError::HeadingDegenerate);
+        sink(&flat);
+        sink(&tracked);
         // Wrong lengths are errors, not panics.
         ok &= generated::jacobians_flat(n, p, s, u, &mut [], ju).is_err();
         ok &= generated::linearize_flat(n, p, s, u, a, &mut []).is_err();
