@@ -53,6 +53,21 @@ pub const STATUS_CODES: &[(&str, i32, &str)] = &[
         -7,
         "g is negative; nothing was written",
     ),
+    (
+        "QUADCABLE_ERR_SLACK_LINK",
+        -8,
+        "the flat map: link out[0] - 3 (0-based) would be slack; out holds finite stand-ins",
+    ),
+    (
+        "QUADCABLE_ERR_THRUST_DEGENERATE",
+        -9,
+        "the flat map: the thrust vanishes; out holds finite stand-ins",
+    ),
+    (
+        "QUADCABLE_ERR_HEADING_DEGENERATE",
+        -10,
+        "the flat map: the heading is along b3 or zero; out holds finite stand-ins",
+    ),
 ];
 
 /// What to emit the C ABI for.
@@ -94,6 +109,14 @@ pub struct Layout {
     pub accel: usize,
     /// `12 + 4 n`: the state tangent dimension.
     pub tangent: usize,
+    /// `3 (2 n + 5)`: the payload jets `[x_n, x_n', ..., x_n^(2n+4)]`.
+    pub payload: usize,
+    /// `56 + 19 n`: the flat map's output (`flat_map_flat`'s layout).
+    pub flat: usize,
+    /// `4 + 2 n`: the gains `[k_x, k_v, k_q_i, k_omega_i, k_R, k_Omega]`.
+    pub gains: usize,
+    /// `30 + 12 n`: the tracking reference.
+    pub reference: usize,
 }
 
 impl Layout {
@@ -106,6 +129,10 @@ impl Layout {
             input: 4,
             accel: accel_dim(n),
             tangent: tangent_dim(n),
+            payload: 3 * (crate::flat::flat_order(n) + 1),
+            flat: crate::flat::flat_map_len(n),
+            gains: 4 + 2 * n,
+            reference: crate::flat::reference_len(n),
         }
     }
 }
@@ -149,6 +176,7 @@ fn rust_wrappers(spec: &CAbiSpec) -> Result<String, GenError> {
         constants(spec, &lay, &loader),
         readers(&loader, n),
         entry_points(spec, &loader),
+        flat_entry_points(spec, &loader, &lay),
     ];
     let tokens = quote! { #(#items)* };
     let file: syn::File = syn::parse2(tokens)
@@ -304,6 +332,12 @@ fn constants(spec: &CAbiSpec, lay: &Layout, loader: &Loader) -> TokenStream {
         usize_lit(lay.accel),
         usize_lit(lay.tangent),
     );
+    let (payload, flat, gains, reference) = (
+        usize_lit(lay.payload),
+        usize_lit(lay.flat),
+        usize_lit(lay.gains),
+        usize_lit(lay.reference),
+    );
     let status_consts: Vec<TokenStream> = STATUS_CODES
         .iter()
         .map(|(cname, value, doc)| {
@@ -342,6 +376,19 @@ fn constants(spec: &CAbiSpec, lay: &Layout, loader: &Loader) -> TokenStream {
         pub const A_LEN: usize = TANGENT_LEN * TANGENT_LEN;
         /// Length of the linearization `B`, `TANGENT_LEN x 4` row-major.
         pub const B_LEN: usize = TANGENT_LEN * INPUT_LEN;
+        /// Length of the payload jets `[x_n, x_n', ..., x_n^(2n+4)]`.
+        pub const PAYLOAD_LEN: usize = #payload;
+        /// Length of the heading jets `[b1d, b1d', b1d'']`.
+        pub const B1D_LEN: usize = 9;
+        /// Length of the flat map's output: `[status, state, f, M, T_1..n, Omega_dot, reference]`.
+        pub const FLAT_MAP_LEN: usize = #flat;
+        /// Length of the gains: `[k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps]`.
+        pub const GAINS_LEN: usize = #gains;
+        /// Length of the tracking reference: `[x jets 0..3, q_i jets 0..3, A jets 0..2, b1d jets 0..2]`.
+        pub const REFERENCE_LEN: usize = #reference;
+        /// Length of the controller output: `[f, M, status, A, A_dot, A_ddot, R_c, Omega_c,
+        /// Omega_c_dot, e_R, e_Omega]`.
+        pub const CONTROL_LEN: usize = 35;
     }
 }
 
@@ -530,6 +577,164 @@ fn entry_points(spec: &CAbiSpec, loader: &Loader) -> TokenStream {
     }
 }
 
+/// The flat map and the tracking controller: `quadcable_<module>_flat_map` and `_track`.
+fn flat_entry_points(spec: &CAbiSpec, loader: &Loader, lay: &Layout) -> TokenStream {
+    let n = lay.links;
+    let prefix = format!("quadcable_{}", spec.module.name());
+    let flat_fn = format_ident!("{}_flat_map", prefix);
+    let track_fn = format_ident!("{}_track", prefix);
+    let (params_arg, params_null, params_safety) = (&loader.arg, &loader.null, loader.safety);
+    let load_model_call = &loader.call;
+    let payload: Vec<TokenStream> = (0..lay.payload / 3).map(|k| v3("p", 3 * k)).collect();
+    let heading: Vec<TokenStream> = (0..3).map(|k| v3("h", 3 * k)).collect();
+    let g = |i: usize| idx("g", i);
+    let (kq, kw): (Vec<TokenStream>, Vec<TokenStream>) = (
+        (0..n).map(|i| g(2 + i)).collect(),
+        (0..n).map(|i| g(2 + n + i)).collect(),
+    );
+    let (kr, kb) = (g(2 + 2 * n), g(3 + 2 * n));
+    let jets = |o: usize, k: usize| {
+        let e: Vec<TokenStream> = (0..k).map(|j| v3("r", o + 3 * j)).collect();
+        quote!([#(#e),*])
+    };
+    let rx = jets(0, 4);
+    let rq: Vec<TokenStream> = (0..n).map(|i| jets(12 + 12 * i, 4)).collect();
+    let (ra, rb) = (jets(12 + 12 * n, 3), jets(21 + 12 * n, 3));
+    let flat_safety = format!(
+        " {params_safety}`payload` for reads of [`PAYLOAD_LEN`] values, `b1d` for reads of \
+         [`B1D_LEN`] values, `out` for writes of [`FLAT_MAP_LEN`] values. No alignment is \
+         required; inputs may overlap the output (all inputs are read first)."
+    );
+    let track_safety = format!(
+        " {params_safety}`state` for reads of [`STATE_LEN`] values, `gains` for reads of \
+         [`GAINS_LEN`] values, `reference` for reads of [`REFERENCE_LEN`] values, `control` \
+         for writes of [`CONTROL_LEN`] values. No alignment is required; inputs may overlap \
+         the output (all inputs are read first)."
+    );
+    quote! {
+        /// The flat map into `out` (`[status, state, f, M, T_1..n, Omega_dot, reference]`,
+        /// status 0 ok, 1 thrust degenerate, 2 heading degenerate, `3 + i` link `i` slack).
+        /// Returns `QUADCABLE_OK`; for a degenerate trajectory `out` is written with finite
+        /// stand-ins and the code says why (`QUADCABLE_ERR_SLACK_LINK`, `_THRUST_DEGENERATE`,
+        /// `_HEADING_DEGENERATE`); on any other error nothing is written.
+        ///
+        /// # Safety
+        #[doc = #flat_safety]
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn #flat_fn(
+            #params_arg
+            payload: *const Real,
+            b1d: *const Real,
+            out: *mut Real,
+        ) -> c_int {
+            if #params_null payload.is_null() || b1d.is_null() || out.is_null() {
+                return QUADCABLE_ERR_NULL_POINTER;
+            }
+            let model = match #load_model_call {
+                Ok(m) => m,
+                Err(code) => return code,
+            };
+            // SAFETY: non-null; the caller guarantees the lengths.
+            let (p, h): ([Real; PAYLOAD_LEN], [Real; B1D_LEN]) =
+                unsafe { (load(payload), load(b1d)) };
+            let jets = model::FlatInput { payload: [#(#payload),*], b1d: [#(#heading),*] };
+            let (flat, status) = model.flat_map_with_status(&jets);
+            let (code, ret) = match status {
+                Ok(()) => (0.0, QUADCABLE_OK),
+                Err(model::FlatMapError::ThrustDegenerate) => {
+                    (1.0, QUADCABLE_ERR_THRUST_DEGENERATE)
+                }
+                Err(model::FlatMapError::HeadingDegenerate) => {
+                    (2.0, QUADCABLE_ERR_HEADING_DEGENERATE)
+                }
+                Err(model::FlatMapError::Slack { link }) => {
+                    (3.0 + link as Real, QUADCABLE_ERR_SLACK_LINK)
+                }
+            };
+            let (s, r) = (&flat.state, &flat.reference);
+            let (head, f) = ([code], [flat.input.f]);
+            let values = head
+                .iter()
+                .chain(s.x.iter())
+                .chain(s.v.iter())
+                .chain(s.r.iter().flatten())
+                .chain(s.big_omega.iter())
+                .chain(s.q.iter().flatten())
+                .chain(s.omega.iter().flatten())
+                .chain(f.iter())
+                .chain(flat.input.moment.iter())
+                .chain(flat.tension.iter())
+                .chain(flat.big_omega_dot.iter())
+                .chain(r.x.iter().flatten())
+                .chain(r.q.iter().flatten().flatten())
+                .chain(r.a.iter().flatten())
+                .chain(r.b1d.iter().flatten());
+            // SAFETY: the caller guarantees FLAT_MAP_LEN writable values.
+            unsafe { store(values, out) };
+            ret
+        }
+
+        /// The tracking controller into `control` (the layout of [`CONTROL_LEN`], status 0 ok,
+        /// 1 thrust degenerate, 2 heading degenerate in `control[4]`); returns `QUADCABLE_OK` or
+        /// an error code, and writes nothing on error.
+        ///
+        /// # Safety
+        #[doc = #track_safety]
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn #track_fn(
+            #params_arg
+            state: *const Real,
+            gains: *const Real,
+            reference: *const Real,
+            control: *mut Real,
+        ) -> c_int {
+            if #params_null state.is_null() || gains.is_null() || reference.is_null()
+                || control.is_null()
+            {
+                return QUADCABLE_ERR_NULL_POINTER;
+            }
+            let model = match #load_model_call {
+                Ok(m) => m,
+                Err(code) => return code,
+            };
+            // SAFETY: non-null; the caller guarantees the lengths.
+            let (s, g, r): (model::State, [Real; GAINS_LEN], [Real; REFERENCE_LEN]) =
+                unsafe { (load_state(state), load(gains), load(reference)) };
+            let gains = model::Gains {
+                k_x: g[0],
+                k_v: g[1],
+                k_q: [#(#kq),*],
+                k_omega: [#(#kw),*],
+                k_r: #kr,
+                k_big_omega: #kb,
+            };
+            let reference = model::Reference { x: #rx, q: [#(#rq),*], a: #ra, b1d: #rb };
+            let c = model.track(&gains, &reference, &s);
+            let status: Real = match c.status {
+                model::ControlStatus::Ok => 0.0,
+                model::ControlStatus::ThrustDegenerate => 1.0,
+                model::ControlStatus::HeadingDegenerate => 2.0,
+            };
+            let (head, code) = ([c.f], [status]);
+            let values = head
+                .iter()
+                .chain(c.moment.iter())
+                .chain(code.iter())
+                .chain(c.a.iter())
+                .chain(c.a_dot.iter())
+                .chain(c.a_ddot.iter())
+                .chain(c.r_c.iter().flatten())
+                .chain(c.big_omega_c.iter())
+                .chain(c.big_omega_c_dot.iter())
+                .chain(c.e_r.iter())
+                .chain(c.e_big_omega.iter());
+            // SAFETY: the caller guarantees CONTROL_LEN writable values.
+            unsafe { store(values, control) };
+            QUADCABLE_OK
+        }
+    }
+}
+
 fn c_type(scalar: ScalarType) -> &'static str {
     match scalar {
         ScalarType::F32 => "float",
@@ -616,9 +821,21 @@ fn c_header(spec: &CAbiSpec) -> String {
          *   jac_input[{upper}_JAC_INPUT_LEN = {al} x 4]: d accel / d (f, M).\n\
          *   a[{upper}_A_LEN = {tl} x {tl}], b[{upper}_B_LEN = {tl} x 4]: linearized error dynamics\n\
          *       d(delta)/dt = A delta + B du in the tangent coordinates above.\n\
+         *   payload[{upper}_PAYLOAD_LEN = {pl}]: x_n, x_n', ..., x_n^(2n+4) (3 each), the payload\n\
+         *       position's raw derivatives; b1d[{upper}_B1D_LEN = 9]: b1d, b1d', b1d'' (heading).\n\
+         *   out[{upper}_FLAT_MAP_LEN = {fl}]: the flat map: status (0 ok, 1 thrust, 2 heading,\n\
+         *       3 + i link i slack), state (as above), f, M(3), T_1..n, Omega_dot(3), and from\n\
+         *       index 26 + 7n the reference.\n\
+         *   reference[{upper}_REFERENCE_LEN = {rl}]: x jets 0..3 (12), q_i jets 0..3 (12 each,\n\
+         *       link-major), A = -f R e3 jets 0..2 (9), b1d jets 0..2 (9).\n\
+         *   gains[{upper}_GAINS_LEN = {gl}]: k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps.\n\
+         *   control[{upper}_CONTROL_LEN = 35]: f, M(3), status (0 ok, 1 thrust, 2 heading\n\
+         *       degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3),\n\
+         *       Omega_c_dot(3), e_R(3), e_Omega(3).\n\
          *\n\
          * Every function returns QUADCABLE_OK or a negative error code and writes its outputs only\n\
-         * on success. Inputs may overlap outputs (all inputs are read first); outputs must not\n\
+         * on success, but for the flat map's three degeneracy codes (SLACK_LINK, THRUST_DEGENERATE,\n\
+         * HEADING_DEGENERATE), which write out with finite stand-ins. Inputs may overlap outputs (all inputs are read first); outputs must not\n\
          * overlap each other. Stack: the Jacobian call holds a {jac_bytes}-byte temporary, the\n\
          * linearization a {lin_bytes}-byte one, on top of the generated function's own frame\n\
          * (`cargo xtask firmware` measures both).\n\
@@ -650,6 +867,18 @@ fn c_header(spec: &CAbiSpec) -> String {
          #define {upper}_A_LEN ({tl} * {tl})\n\
          /** Length of B (TANGENT_LEN x 4, row-major). */\n\
          #define {upper}_B_LEN ({tl} * 4)\n\
+         /** Length of the payload jets: x_n, x_n', ..., x_n^(2n+4), 3 each. */\n\
+         #define {upper}_PAYLOAD_LEN {pl}\n\
+         /** Length of the heading jets: b1d, b1d', b1d''. */\n\
+         #define {upper}_B1D_LEN 9\n\
+         /** Length of the flat map's output. */\n\
+         #define {upper}_FLAT_MAP_LEN {fl}\n\
+         /** Length of the gains. */\n\
+         #define {upper}_GAINS_LEN {gl}\n\
+         /** Length of the tracking reference. */\n\
+         #define {upper}_REFERENCE_LEN {rl}\n\
+         /** Length of the controller output. */\n\
+         #define {upper}_CONTROL_LEN 35\n\
          \n\
          /** The scalar type of every array of this module. */\n\
          typedef {real} {prefix}_real;\n\
@@ -670,6 +899,14 @@ fn c_header(spec: &CAbiSpec) -> String {
          int {prefix}_linearize({params_decl}const {real} *state, const {real} *input,\n\
          \x20   {real} *a, {real} *b);\n\
          \n\
+         /** The flat map: state, inputs, tensions and tracking reference from the payload's jets. */\n\
+         int {prefix}_flat_map({params_decl}const {real} *payload, const {real} *b1d,\n\
+         \x20   {real} *out);\n\
+         \n\
+         /** The tracking controller about a reference (the flat map's). */\n\
+         int {prefix}_track({params_decl}const {real} *state, const {real} *gains,\n\
+         \x20   const {real} *reference, {real} *control);\n\
+         \n\
          #ifdef __cplusplus\n\
          }} /* extern \"C\" */\n\
          #endif\n\
@@ -679,6 +916,10 @@ fn c_header(spec: &CAbiSpec) -> String {
         sl = lay.state,
         al = lay.accel,
         tl = lay.tangent,
+        pl = lay.payload,
+        fl = lay.flat,
+        gl = lay.gains,
+        rl = lay.reference,
     )
 }
 
@@ -714,6 +955,12 @@ mod tests {
             "int quadcable_links3_forward_dynamics(const double *params, const double *state,",
             "int quadcable_links3_jacobians(",
             "int quadcable_links3_linearize(",
+            "#define QUADCABLE_LINKS3_PAYLOAD_LEN 33",
+            "#define QUADCABLE_LINKS3_FLAT_MAP_LEN 113",
+            "#define QUADCABLE_LINKS3_REFERENCE_LEN 66",
+            "#define QUADCABLE_ERR_HEADING_DEGENERATE (-10)",
+            "int quadcable_links3_flat_map(const double *params, const double *payload,",
+            "int quadcable_links3_track(const double *params, const double *state,",
         ] {
             assert!(h.contains(needle), "header lacks {needle:?}:\n{h}");
         }
@@ -736,7 +983,13 @@ mod tests {
         let r = &abi.rust;
         assert!(r.contains("// quadcable-capi: module=links5_f32 scalar=f32 params=runtime"));
         assert!(r.contains("use super::links5_f32 as model;"));
-        for f in ["forward_dynamics", "jacobians", "linearize"] {
+        for f in [
+            "forward_dynamics",
+            "jacobians",
+            "linearize",
+            "flat_map",
+            "track",
+        ] {
             assert!(r.contains(&format!(
                 "pub unsafe extern \"C\" fn quadcable_links5_f32_{f}("
             )));

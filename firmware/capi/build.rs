@@ -159,12 +159,14 @@ fn main() {
         let _ = writeln!(
             list,
             "        $mac!({kind}, {m}, {m}_capi, quadcable_{m}_forward_dynamics, \
-             quadcable_{m}_jacobians, quadcable_{m}_linearize);"
+             quadcable_{m}_jacobians, quadcable_{m}_linearize, quadcable_{m}_flat_map, \
+             quadcable_{m}_track);"
         );
     }
     let _ = write!(
         out,
-        "/// Invokes `$mac!(runtime|baked, module, capi_module, fd_fn, jac_fn, lin_fn)` for every\n\
+        "/// Invokes `$mac!(runtime|baked, module, capi_module, fd_fn, jac_fn, lin_fn, flat_fn,\n\
+         /// track_fn)` for every\n\
          /// mounted module.\n#[macro_export]\nmacro_rules! for_each_module {{\n    ($mac:ident) => {{\n\
          {list}    }};\n}}\n"
     );

@@ -192,7 +192,8 @@ fn flat_input<R: From<f32> + Copy>(out: &mut [R], n: usize) {
 /// Calls every function of one module through the Rust API and its C ABI; `true` when every
 /// check of the run passed.
 macro_rules! prove {
-    (runtime, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident) => {{
+    (runtime, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident, $fm:ident,
+     $tr:ident) => {{
         use capi::$capi as c;
         use capi::$m as m;
         let mut ok = true;
@@ -221,7 +222,10 @@ macro_rules! prove {
         ok &= matches!(refused, Err(m::ParamsError::QuadrotorMass));
         sink(&refused);
         match m::Model::new(&params) {
-            Ok(model) => ok &= prove!(@model m, c, model, $fd, $jac, $lin, [p.as_ptr()], [bad.as_ptr()]),
+            Ok(model) => {
+                ok &= prove!(@model m, c, model, $fd, $jac, $lin, $fm, $tr, [p.as_ptr()],
+                    [bad.as_ptr()])
+            }
             Err(e) => {
                 sink(&e);
                 ok = false;
@@ -229,14 +233,15 @@ macro_rules! prove {
         }
         ok
     }};
-    (baked, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident) => {{
+    (baked, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident, $fm:ident,
+     $tr:ident) => {{
         use capi::$capi as c;
         use capi::$m as m;
         let model = opaque(m::Model::new());
-        prove!(@model m, c, model, $fd, $jac, $lin, [], [])
+        prove!(@model m, c, model, $fd, $jac, $lin, $fm, $tr, [], [])
     }};
-    (@model $m:ident, $c:ident, $model:ident, $fd:ident, $jac:ident, $lin:ident,
-     [$($pp:expr)?], [$($bad:expr)?]) => {{
+    (@model $m:ident, $c:ident, $model:ident, $fd:ident, $jac:ident, $lin:ident, $fm:ident,
+     $tr:ident, [$($pp:expr)?], [$($bad:expr)?]) => {{
         let mut ok = true;
         let mut s = [0.0 as $m::Real; $c::STATE_LEN];
         flat_state(&mut s, $m::LINKS);
@@ -355,6 +360,60 @@ macro_rules! prove {
                 ok &= finite(on.input.moment.iter()) && finite(on.tension.iter());
                 let tracked = $model.track(&gains, &on.reference, &on.state);
                 ok &= finite(tracked.moment.iter()) && finite([tracked.f].iter());
+                // The C ABI: the same bits.
+                let mut pj = [0.0 as $m::Real; $c::PAYLOAD_LEN];
+                for (slot, v) in pj.iter_mut().zip(jets.payload.iter().flatten()) {
+                    *slot = *v;
+                }
+                let mut hj = [0.0 as $m::Real; $c::B1D_LEN];
+                for (slot, v) in hj.iter_mut().zip(jets.b1d.iter().flatten()) {
+                    *slot = *v;
+                }
+                let mut fo = [0.0 as $m::Real; $c::FLAT_MAP_LEN];
+                // SAFETY: every array has the length the wrapper documents.
+                let code = unsafe { $c::$fm($($pp,)? pj.as_ptr(), hj.as_ptr(), fo.as_mut_ptr()) };
+                ok &= code == $c::QUADCABLE_OK
+                    && fo[0] == 0.0
+                    && same_bits(fo[1..4].iter(), on.state.x.iter())
+                    && same_bits(fo[19 + 6 * $m::LINKS..20 + 6 * $m::LINKS].iter(), [on.input.f].iter());
+                let start = 26 + 7 * $m::LINKS;
+                let mut gv = [0.0 as $m::Real; $c::GAINS_LEN];
+                gv[0] = gains.k_x;
+                gv[1] = gains.k_v;
+                for i in 0..$m::LINKS {
+                    gv[2 + i] = gains.k_q[i];
+                    gv[2 + $m::LINKS + i] = gains.k_omega[i];
+                }
+                gv[2 + 2 * $m::LINKS] = gains.k_r;
+                gv[3 + 2 * $m::LINKS] = gains.k_big_omega;
+                let mut co = [0.0 as $m::Real; $c::CONTROL_LEN];
+                // SAFETY: as above; the state and reference are the flat map's output.
+                let code = unsafe {
+                    $c::$tr(
+                        $($pp,)?
+                        fo[1..].as_ptr(),
+                        gv.as_ptr(),
+                        fo[start..].as_ptr(),
+                        co.as_mut_ptr(),
+                    )
+                };
+                ok &= code == $c::QUADCABLE_OK
+                    && same_bits(co[..1].iter(), [tracked.f].iter())
+                    && same_bits(co[1..4].iter(), tracked.moment.iter());
+                // SAFETY: a null pointer is refused before anything is read.
+                let code = unsafe {
+                    $c::$tr($($pp,)? fo.as_ptr(), gv.as_ptr(), core::ptr::null(), co.as_mut_ptr())
+                };
+                ok &= code == $c::QUADCABLE_ERR_NULL_POINTER;
+                let mut zero = hj;
+                zero.iter_mut().for_each(|v| *v = 0.0);
+                let zero = opaque(zero);
+                // SAFETY: as above.
+                let code = unsafe { $c::$fm($($pp,)? pj.as_ptr(), zero.as_ptr(), fo.as_mut_ptr()) };
+                ok &= code == $c::QUADCABLE_ERR_HEADING_DEGENERATE && fo[0] == 2.0;
+                ok &= finite(fo.iter());
+                sink(&fo);
+                sink(&co);
                 sink(&tracked);
                 sink(&on);
             }
@@ -499,8 +558,9 @@ fn prove_flat() -> bool {
 fn prove_all() -> bool {
     let mut ok = prove_flat();
     macro_rules! each {
-        ($kind:ident, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident) => {
-            ok &= prove!($kind, $m, $capi, $fd, $jac, $lin);
+        ($kind:ident, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident, $fm:ident,
+         $tr:ident) => {
+            ok &= prove!($kind, $m, $capi, $fd, $jac, $lin, $fm, $tr);
         };
     }
     capi::for_each_module!(each);
