@@ -6,6 +6,7 @@ pub mod eval;
 #[cfg(feature = "faults")]
 pub mod faults;
 pub mod figures;
+pub mod flat;
 pub mod gains;
 pub mod progress;
 pub mod sim;

@@ -1,11 +1,12 @@
 //! `quadcable`: the user command line. Evaluates cases, verifies the generated code, analyses
-//! gains and simulates scenarios, on the user's own files from any folder. `cargo xtask eval`,
-//! `verify`, `gains` and `sim` run this binary.
+//! gains, simulates scenarios and evaluates the flat map along payload trajectories, on the
+//! user's own files from any folder. `cargo xtask eval`, `verify`, `gains`, `sim` and `flat` run
+//! this binary.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use quadcable_cli::{eval, gains, sim, verify};
+use quadcable_cli::{eval, flat, gains, sim, verify};
 
 #[derive(Parser)]
 #[command(
@@ -28,6 +29,8 @@ enum Command {
     Gains(gains::GainsArgs),
     /// Closed-loop simulation of a scenario: trajectory CSV, the paper's figures, summary.
     Sim(sim::SimArgs),
+    /// The flat map: state, inputs and tensions along a payload trajectory (trajectory-json.md).
+    Flat(flat::FlatArgs),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
         Command::Verify(args) => verify::run(args),
         Command::Gains(args) => gains::run(args),
         Command::Sim(args) => sim::run(args),
+        Command::Flat(args) => flat::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,6 +7,8 @@
 //! - [`command`]: the controller's output; [`baseline`]: the payload-blind SE(3) controller of
 //!   the experiment's Case I; [`plant`]: the closed loop through the generated flat entry points
 //!   or the reference model.
+//! - [`flat`]: the flat map of trajectory-json.md at one time (jets from the trajectory, the
+//!   generated `flat_map_flat`, the decoded state, inputs and tracking reference).
 //! - [`scenario`]: scenario files (the committed ones embedded); [`run`]: the driver, samples,
 //!   summary and the measures the figures plot; [`linear`]: the closed-loop spectrum at hover;
 //!   [`report`]: the runs of `quadcable sim` with a progress observer, the CSV, the JSON report
@@ -27,7 +29,7 @@
 //! baseline   -> command
 //! integrator -> lie
 //! lie        -> fault (feature "faults")
-//! command, fault: none
+//! command, flat, fault: none
 //! ```
 //!
 //! `docs/simulation.md` documents the method, the scenarios and the measured figures.
@@ -37,6 +39,7 @@
 pub mod baseline;
 pub mod command;
 mod error;
+pub mod flat;
 #[cfg(feature = "faults")]
 pub mod fault;
 pub mod integrator;

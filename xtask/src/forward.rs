@@ -1,6 +1,6 @@
-//! The user commands, run through the `quadcable` binary: `cargo xtask eval ARGS` is
-//! `quadcable eval ARGS`, built in release by cargo on first use, with the caller's working
-//! directory, standard streams and exit code.
+//! The user commands (`eval`, `verify`, `gains`, `sim`, `flat`), run through the `quadcable`
+//! binary: `cargo xtask eval ARGS` is `quadcable eval ARGS`, built in release by cargo on first
+//! use, with the caller's working directory, standard streams and exit code.
 
 use std::ffi::OsString;
 use std::process::{Command, ExitCode};

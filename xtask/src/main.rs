@@ -1,5 +1,5 @@
 //! `cargo xtask`: the developers' task runner. `gen`, `bench` and `firmware` run here; `eval`,
-//! `verify`, `gains` and `sim` are the user commands of the `quadcable` binary (crate
+//! `verify`, `gains`, `sim` and `flat` are the user commands of the `quadcable` binary (crate
 //! `quadcable-cli`), which this runs with the same arguments, stdout and exit code.
 
 mod arch;
@@ -45,6 +45,9 @@ enum Command {
     /// (`quadcable sim`).
     #[command(disable_help_flag = true)]
     Sim(forward::Forward),
+    /// The flat map along a payload trajectory: state, inputs, tensions (`quadcable flat`).
+    #[command(disable_help_flag = true)]
+    Flat(forward::Forward),
 }
 
 fn main() -> ExitCode {
@@ -58,6 +61,7 @@ fn main() -> ExitCode {
         Command::Verify(args) => return args.run("verify"),
         Command::Gains(args) => return args.run("gains"),
         Command::Sim(args) => return args.run("sim"),
+        Command::Flat(args) => return args.run("flat"),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
