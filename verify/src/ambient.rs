@@ -27,10 +27,21 @@ pub fn rk4_step<E>(
     s: &State,
     dt: f64,
 ) -> Result<State, E> {
-    let k1 = rate(s)?;
-    let k2 = rate(&axpy(s, dt / 2.0, &k1))?;
-    let k3 = rate(&axpy(s, dt / 2.0, &k2))?;
-    let k4 = rate(&axpy(s, dt, &k3))?;
+    rk4_step_at(|_, x| rate(x), 0.0, s, dt)
+}
+
+/// One classical RK4 step of the time-dependent `s' = rate(t, s)` from time `t` (an input or
+/// a reference that moves with time: the tracking checks, the flat round trip).
+pub fn rk4_step_at<E>(
+    rate: impl Fn(f64, &State) -> Result<State, E>,
+    t: f64,
+    s: &State,
+    dt: f64,
+) -> Result<State, E> {
+    let k1 = rate(t, s)?;
+    let k2 = rate(t + dt / 2.0, &axpy(s, dt / 2.0, &k1))?;
+    let k3 = rate(t + dt / 2.0, &axpy(s, dt / 2.0, &k2))?;
+    let k4 = rate(t + dt, &axpy(s, dt, &k3))?;
     let mut out = axpy(s, dt / 6.0, &k1);
     out = axpy(&out, dt / 3.0, &k2);
     out = axpy(&out, dt / 3.0, &k3);

@@ -41,6 +41,7 @@
 //! dense            -> case::validation model
 //! newton_euler     -> case::validation model
 //! energy           -> case::results dense model
+//! flat             -> case::flat chart model
 //! numdiff          -> chart model
 //! linear::error    -> case::validation
 //! linear::json     -> case::validation linear::error
@@ -55,7 +56,7 @@
 //!                     lqr model
 //! strategies       -> chart linear::prop2 model
 //! hp               -> chart model numdiff
-//! checks::subject  -> model strategies
+//! checks::subject  -> checks::control linear::feedback model strategies
 //! checks::row      -> case::json model
 //! checks::control  -> ambient chart checks::row control dense linear::feedback linear::prop2 model
 //!                     strategies
@@ -69,6 +70,10 @@
 //! checks::c_abi    -> checks::consistency checks::row model
 //! checks::proposition2 -> chart checks::row checks::subject linear::prop2 model strategies
 //! checks::simulator -> ambient chart checks::row dense model
+//! checks::flat     -> ambient case::json chart checks::control checks::row checks::subject dense
+//!                     flat linear::feedback linear::prop2 model numdiff strategies trajectory
+//! checks::tracking -> chart checks::control checks::flat checks::row checks::subject flat
+//!                     linear::feedback model
 //! checks::suite    -> case::json checks::dynamics checks::energy checks::jacobians
 //!                     checks::proposition2 checks::row checks::subject linear::prop2 model
 //!                     strategies
@@ -82,6 +87,7 @@ pub mod checks;
 pub mod control;
 pub mod dense;
 pub mod energy;
+pub mod flat;
 pub mod gains;
 #[cfg(feature = "strategies")]
 pub mod hp;

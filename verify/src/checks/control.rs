@@ -229,7 +229,7 @@ fn seeded_runner(n: usize, seed: u64) -> TestRunner {
     )
 }
 
-fn total_mass(p: &Params) -> f64 {
+pub(crate) fn total_mass(p: &Params) -> f64 {
     p.m + p.mi.iter().sum::<f64>()
 }
 
@@ -237,7 +237,7 @@ fn total_mass(p: &Params) -> f64 {
 /// `[1, 10] 1/s`, `k_q_i / (M00 g)` in `[0.01, 2]`, `k_omega_i / M00` in `[0.01, 1] s`; the
 /// attitude loop `k_R / eps^2 = |J| w^2`, `k_Omega / eps = 2 zeta w |J|` with `w` log-uniform in
 /// `[3, 30] rad/s` and `zeta` in `[0.3, 1.5]` (the paper's are `w = 10.8`, `zeta = 0.91`).
-fn gains_for(p: &Params) -> impl Strategy<Value = (Gains, AttitudeGains)> {
+pub(crate) fn gains_for(p: &Params) -> impl Strategy<Value = (Gains, AttitudeGains)> {
     let n = p.links();
     let m00 = total_mass(p);
     let jn = p.j.symmetric_eigenvalues().max();
@@ -404,13 +404,19 @@ fn evaluate(
     Ok(out)
 }
 
-/// Ambient rate of the closed loop: the reference dynamics under the subject's `(f, M)`.
+/// A command along the flow: the controller's output at time `t` (from the case's `t = 0`) and
+/// state `s`. The set-point controller ignores `t`; the tracking controller reads its moving
+/// reference at `t` (`checks::tracking`).
+pub(crate) type Command<'a> = dyn Fn(f64, &State) -> Result<ControlOutput, String> + 'a;
+
+/// Ambient rate of the closed loop: the reference dynamics under the command's `(f, M)`.
 fn closed_loop_rate(
-    subject: &dyn ControlSubject,
+    command: &Command,
     c: &ControlCase,
+    t: f64,
     s: &State,
 ) -> Result<State, String> {
-    let out = evaluate(subject, c, s)?;
+    let out = command(t, s)?;
     let u = Input {
         f: out.f,
         m: out.moment,
@@ -474,24 +480,27 @@ fn stencil(samples: &[[f64; SAMPLE]; 9], delta: f64) -> Derivatives {
 
 /// Samples along the closed-loop flow at `t = (k - 4) h / 2`, RK4 steps of `h / 4`.
 fn samples_along_flow(
-    subject: &dyn ControlSubject,
+    command: &Command,
     c: &ControlCase,
     h: f64,
 ) -> Result<[[f64; SAMPLE]; 9], String> {
     let mut out = [[0.0; SAMPLE]; 9];
-    out[4] = sample(&c.state, &evaluate(subject, c, &c.state)?);
+    out[4] = sample(&c.state, &command(0.0, &c.state)?);
     for sign in [1.0, -1.0] {
         let mut s = c.state.clone();
         for j in 1..=4 {
-            for _ in 0..2 {
-                s = crate::ambient::rk4_step(
-                    |x| closed_loop_rate(subject, c, x),
+            for half in 0..2 {
+                // The step starts at t = sign (2 (j - 1) + half) h / 4.
+                let t = sign * (2 * (j - 1) + half) as f64 * h / 4.0;
+                s = crate::ambient::rk4_step_at(
+                    |tau, x| closed_loop_rate(command, c, tau, x),
+                    t,
                     &s,
                     sign * h / 4.0,
                 )?;
             }
             let k = if sign > 0.0 { 4 + j } else { 4 - j };
-            out[k] = sample(&s, &evaluate(subject, c, &s)?);
+            out[k] = sample(&s, &command(sign * j as f64 * h / 2.0, &s)?);
         }
     }
     Ok(out)
@@ -757,7 +766,7 @@ fn best_of(
 /// noise of the samples is the smallest seen at any step (at long steps the eighth difference
 /// is still truncation). A step so long that the flow fails is skipped.
 fn errors_along_flow(
-    subject: &dyn ControlSubject,
+    command: &Command,
     c: &ControlCase,
     out: &ControlOutput,
     bounds: &Bounds,
@@ -771,7 +780,7 @@ fn errors_along_flow(
     let (mut runs, mut levels): (Vec<Vec<Level>>, Vec<Level>) = (Vec::new(), Vec::new());
     let mut sigma = [f64::INFINITY; SAMPLE];
     loop {
-        let samples = match samples_along_flow(subject, c, h) {
+        let samples = match samples_along_flow(command, c, h) {
             Ok(v) => Some(v),
             // Too long a step can leave the region where the subject or the reference is defined.
             Err(_) if h > bounds.step / slow => None,
@@ -846,12 +855,29 @@ fn describe(c: &ControlCase, out: Option<&ControlOutput>) -> String {
 
 /// The four law rows (attitude law, feed-forward, derivatives of `A`, algebra) on given cases.
 pub fn check_control_cases(subject: &dyn ControlSubject, cases: &[ControlCase]) -> Vec<CheckRow> {
-    let n = subject.links();
     let bounds = Bounds::for_roundoff(subject.unit_roundoff());
+    law_rows("control", subject.links(), &bounds, cases, &|k, _, s| {
+        evaluate(subject, &cases[k], s)
+    })
+}
+
+/// The four law rows named `<prefix>: ...` for the command `command(k, t, s)` of case `k` at
+/// time `t` along its closed-loop flow (the set-point controller, or the tracking controller
+/// with its moving reference): the attitude law, the feed-forward, the derivatives of `A` along
+/// the flow, and the algebra at `t = 0` (with the case's `b1d` the heading at `t = 0`).
+pub(crate) fn law_rows(
+    prefix: &str,
+    n: usize,
+    bounds: &Bounds,
+    cases: &[ControlCase],
+    command: &dyn Fn(usize, f64, &State) -> Result<ControlOutput, String>,
+) -> Vec<CheckRow> {
+    let bounds = *bounds;
     let (mut law, mut ff, mut force, mut algebra) =
         (Tally::new(), Tally::new(), Tally::new(), Tally::new());
-    for c in cases {
-        let out = match evaluate(subject, c, &c.state) {
+    for (k, c) in cases.iter().enumerate() {
+        let along = |t: f64, s: &State| command(k, t, s);
+        let out = match along(0.0, &c.state) {
             Ok(o) => o,
             Err(e) => {
                 let what = format!("{e}; {}", describe(c, None));
@@ -865,7 +891,7 @@ pub fn check_control_cases(subject: &dyn ControlSubject, cases: &[ControlCase]) 
         algebra.record(err, bounds.algebra, || {
             format!("{part} off by {err:e}; {}", describe(c, Some(&out)))
         });
-        let measured = match errors_along_flow(subject, c, &out, &bounds) {
+        let measured = match errors_along_flow(&along, c, &out, &bounds) {
             Ok(v) => v,
             Err(e) => {
                 let what = format!("along the flow: {e}; {}", describe(c, Some(&out)));
@@ -902,21 +928,21 @@ pub fn check_control_cases(subject: &dyn ControlSubject, cases: &[ControlCase]) 
     }
     vec![
         law.row(
-            &bounds.name("control: attitude law"),
+            &bounds.name(&format!("{prefix}: attitude law")),
             n,
             bounds.law,
             "|J e_Omega_dot + k_R e_R + k_Omega e_Omega| / moment scale along the reference flow",
         ),
         if bounds.second_derivatives {
             ff.row(
-                &bounds.name("control: Omega_c(_dot)"),
+                &bounds.name(&format!("{prefix}: Omega_c(_dot)")),
                 n,
                 bounds.feed_forward,
                 "Omega_c, Omega_c_dot vs skew(R_c^T dR_c/dt, R_c^T d2R_c/dt2), relative",
             )
         } else {
             ff.row(
-                &bounds.name("control: Omega_c"),
+                &bounds.name(&format!("{prefix}: Omega_c")),
                 n,
                 bounds.feed_forward,
                 "Omega_c vs skew(R_c^T dR_c/dt), relative, flight states",
@@ -924,21 +950,21 @@ pub fn check_control_cases(subject: &dyn ControlSubject, cases: &[ControlCase]) 
         },
         if bounds.second_derivatives {
             force.row(
-                &bounds.name("control: A_dot, A_ddot"),
+                &bounds.name(&format!("{prefix}: A_dot, A_ddot")),
                 n,
                 bounds.force,
                 "A_dot, A_ddot vs d/dt, d2/dt2 of A along the flow, / (M00 g + |ref|)",
             )
         } else {
             force.row(
-                &bounds.name("control: A_dot"),
+                &bounds.name(&format!("{prefix}: A_dot")),
                 n,
                 bounds.force,
                 "A_dot vs d/dt A along the flow, / (M00 g + |ref|), flight states",
             )
         },
         algebra.row(
-            &bounds.name("control: f, R_c, errors"),
+            &bounds.name(&format!("{prefix}: f, R_c, errors")),
             n,
             bounds.algebra,
             "f = -A.Re3, R_c e3 = -A/|A|, R_c in SO(3), b1c in span(b1d, b3c), e_R, e_Omega",

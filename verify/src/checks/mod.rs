@@ -11,7 +11,10 @@
 //!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`]
 //!   (single precision at flight and nearly folded states, its Jacobians and linearization
 //!   against `f64`), [`control`] (the controller against the laws it must satisfy, a
-//!   [`ControlSubject`]);
+//!   [`ControlSubject`]), [`flat`] (the flat map against the independent map of
+//!   [`crate::flat`], the equations of motion, its time derivatives, a round trip; a
+//!   [`FlatSubject`]), [`tracking`] (the tracking controller by the laws of [`control`] with a
+//!   moving reference, and its feed-forward);
 //! - [`simulator`]: the simulator against an independent trajectory reference;
 //! - the checks of a module's entry points against one another, each with its own subject trait:
 //!   [`nonzeros`] (`jacobians_nonzeros` against `jacobians`), [`batch`] (every batch path against
@@ -29,6 +32,7 @@ pub mod control;
 pub mod dynamics;
 pub mod energy;
 pub mod f32;
+pub mod flat;
 pub mod jacobians;
 pub mod nonzeros;
 pub mod proposition2;
@@ -36,6 +40,7 @@ pub mod row;
 pub mod simulator;
 pub mod subject;
 pub mod suite;
+pub mod tracking;
 
 pub use batch::{check_batch, BatchPath, BatchSubject, FUSED_BATCH_EPSILONS};
 pub use c_abi::{check_c_abi, AbiValues, CAbiSubject};
@@ -51,6 +56,11 @@ pub use f32::{
     measure_f32, F32Check, Measured, F32_FLIGHT_TOL, F32_JACOBIANS_TOL, F32_LINEARIZE_TOL,
     F32_NEAR_FOLDED_TOL,
 };
+pub use flat::{
+    check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
+    flat_cases, layout_scales, FlatCase, Independent, FLAT_F32_TOL, FLAT_MAP_TOL, FLAT_RATES_TOL,
+    FLAT_RESIDUAL_TOL, FLAT_ROUND_TRIP_TOL,
+};
 pub use jacobians::{
     check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
 };
@@ -58,5 +68,9 @@ pub use nonzeros::{check_jacobians_nonzeros, JacobiansFn, JacobiansSubject};
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
 pub use row::CheckRow;
 pub use simulator::{check_simulator, Simulator};
-pub use subject::{natural_scales, near_folded_cases, sample_cases, Subject};
+pub use subject::{natural_scales, near_folded_cases, sample_cases, FlatSubject, Subject};
 pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};
+pub use tracking::{
+    check_feed_forward, check_tracking, check_tracking_laws, tracking_cases, TrackingCase,
+    FEED_FORWARD_TOL,
+};

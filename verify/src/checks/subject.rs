@@ -4,6 +4,8 @@
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
+use super::control::ControlOutput;
+use crate::linear::feedback::{AttitudeGains, Gains};
 use crate::model::{Input, Params, State};
 use crate::strategies;
 
@@ -17,6 +19,33 @@ pub trait Subject {
     fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String>;
     /// `(A, B)` of the linearized error dynamics, row-major.
     fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String>;
+}
+
+/// A flat map and tracking controller under test (the generated `flat_map_flat` and
+/// `track_flat`, the interpreter's `evaluate_flat_map` and `evaluate_track`, the `f32` module).
+pub trait FlatSubject {
+    /// Number of links it is specialized for.
+    fn links(&self) -> usize;
+    /// Unit roundoff of its arithmetic (`f64::EPSILON / 2` or `f32::EPSILON / 2`).
+    fn unit_roundoff(&self) -> f64 {
+        f64::EPSILON / 2.0
+    }
+    /// The flat map of the payload jet `payload` (`3 (2n + 5)` numbers `[x_n, x_n', ...]`) and
+    /// the heading jet `b1d` (nine) in the `56 + 19n` layout of `flat_map_flat` (`verify::flat`),
+    /// its status in `[0]`: a degeneracy is `Ok` with a nonzero status, an error is a refused
+    /// call.
+    fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String>;
+    /// The tracking controller at state `s` for the flat reference slice `reference`
+    /// (`30 + 12n`, `verify::flat::reference_layout`), with the outputs of the set-point
+    /// controller ([`ControlOutput`], the `CONTROL_LEN` layout decoded).
+    fn track(
+        &self,
+        p: &Params,
+        gains: &Gains,
+        att: &AttitudeGains,
+        reference: &[f64],
+        s: &State,
+    ) -> Result<ControlOutput, String>;
 }
 
 /// Natural scale of each output row: `g` for `xdd`, `1 rad/s^2` for `Omega_dot`, `g / l_i` for
@@ -53,7 +82,13 @@ pub fn near_folded_cases(n: usize, count: usize, seed: u64) -> Vec<(Params, Stat
 }
 
 /// `count` values of `strategy` from the ChaCha stream keyed by `(seed, n, stream)`.
-fn draw<S: Strategy>(strategy: S, n: usize, count: usize, seed: u64, stream: u64) -> Vec<S::Value> {
+pub(crate) fn draw<S: Strategy>(
+    strategy: S,
+    n: usize,
+    count: usize,
+    seed: u64,
+    stream: u64,
+) -> Vec<S::Value> {
     let mut bytes = [0u8; 32];
     bytes[..8].copy_from_slice(&seed.to_le_bytes());
     bytes[8..16].copy_from_slice(&(n as u64).to_le_bytes());

@@ -1,0 +1,908 @@
+//! The flat map checked against the independent map of [`crate::flat`] and by the laws it must
+//! satisfy:
+//!
+//! - `flat_map`: the subject's `56 + 19n` output against [`crate::flat::flat_map_slices`],
+//!   entry by entry on natural scales, and the status of degenerate jets (every link slack, a
+//!   vertical heading) in the contract's precedence;
+//! - `flat_residual`: the reference forward dynamics ([`dense::forward_dynamics`], eq. (ELwm)) at
+//!   the subject's flat state and inputs reproduce the accelerations of its jets (`x_0''`,
+//!   `q_i''`), the payload's (the trajectory's `x_n''`), its `Omega_dot` and its tensions;
+//! - `flat_rates`: Richardson central differences in time ([`numdiff::try_jacobian_vec`]) of the
+//!   subject's outputs along the trajectory equal its rates (`v`, `R hat(Omega)`, `Omega_dot`,
+//!   `omega_i x q_i`) and each derivative of its reference jets the next one;
+//! - `flat_round_trip`: the subject's flat inputs `(f(t), M(t))` drive the reference dynamics
+//!   (ambient RK4, step halved until its own error estimate is below a tenth of the tolerance)
+//!   from its flat state at the case's time over a horizon; the payload must follow the
+//!   trajectory within `1e-9 m`;
+//! - `flat_map (f32)`: a single-precision flat map against the independent `f64` map.
+//!
+//! Cases ([`flat_cases`]): random parameters of [`crate::strategies::params_n`], random
+//! Lissajous figures and circles (random centre, amplitudes, frequencies and phases) kept
+//! non-slack (payload acceleration at most `0.3 g`, frequencies at most `0.7 sqrt(g / sum l_i)`,
+//! so that every link's own acceleration stays below about `0.15 g`), constant headings at
+//! least 60 degrees from the vertical or a random yaw rate, and a random time in `[0, 10] s`.
+
+use nalgebra::{Matrix3, Vector3};
+use proptest::prelude::*;
+
+use super::row::{CheckRow, Tally};
+use super::subject::{draw, FlatSubject};
+use crate::case::json::Case;
+use crate::chart::hat;
+use crate::dense;
+use crate::flat::{self, flat_map_len, flat_order, offsets, FlatError};
+use crate::model::{Input, Params, State};
+use crate::numdiff::{self, Options};
+use crate::strategies;
+use crate::trajectory::{FlatRequestJson, Heading, Trajectory};
+
+/// `flat_map`: subject against the independent map, relative to `max(|ref|, natural scale)`.
+pub const FLAT_MAP_TOL: f64 = 1e-9;
+/// `flat_residual`: the reference dynamics at the flat state against the jets' accelerations.
+pub const FLAT_RESIDUAL_TOL: f64 = 1e-10;
+/// `flat_rates`: the normalized error `|gen - num| / (8 est + 1e-9 (|num| + scale))`.
+pub const FLAT_RATES_TOL: f64 = 1.0;
+/// `flat_round_trip`: the payload's distance from the trajectory (m).
+pub const FLAT_ROUND_TRIP_TOL: f64 = 1e-9;
+/// `flat_map (f32)`, relative to `max(|ref|, natural scale)` at the cases of [`flat_cases`].
+pub const FLAT_F32_TOL: f64 = 2e-4;
+
+/// One flat-map case: a model, a payload trajectory, a heading and a time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlatCase {
+    /// Model parameters.
+    pub params: Params,
+    /// Payload trajectory.
+    pub trajectory: Trajectory,
+    /// Heading.
+    pub heading: Heading,
+    /// Time (s).
+    pub t: f64,
+}
+
+fn v3(a: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+fn slice3(a: &[f64], k: usize) -> Vector3<f64> {
+    Vector3::new(a[k], a[k + 1], a[k + 2])
+}
+
+impl FlatCase {
+    /// Number of links.
+    pub fn links(&self) -> usize {
+        self.params.links()
+    }
+
+    /// The payload jet at time `t` as `3 (2n + 5)` numbers `[x_n, x_n', ...]`.
+    pub fn payload(&self, t: f64) -> Vec<f64> {
+        self.trajectory
+            .derivatives(t, flat_order(self.links()))
+            .into_iter()
+            .flatten()
+            .collect()
+    }
+
+    /// The heading jet at time `t`, nine numbers `[b1d, b1d', b1d'']`.
+    pub fn b1d(&self, t: f64) -> Vec<f64> {
+        self.heading
+            .derivatives(t, 2)
+            .into_iter()
+            .flatten()
+            .collect()
+    }
+
+    /// The payload position at `t`.
+    pub fn position(&self, t: f64) -> Vector3<f64> {
+        v3(&self.trajectory.derivatives(t, 0)[0])
+    }
+
+    /// The independent flat map at `t`.
+    pub fn independent(&self, t: f64) -> Result<flat::Flat, FlatError> {
+        let jet: Vec<Vector3<f64>> = self
+            .trajectory
+            .derivatives(t, flat_order(self.links()))
+            .iter()
+            .map(v3)
+            .collect();
+        let h = self.heading.derivatives(t, 2);
+        flat::flat_map(&self.params, &jet, &[v3(&h[0]), v3(&h[1]), v3(&h[2])])
+    }
+
+    /// The fastest rate of the trajectory and the heading (1/s, at least `0.1`).
+    pub fn rate(&self) -> f64 {
+        let traj = match &self.trajectory {
+            Trajectory::Hover { .. } => 0.0,
+            Trajectory::Circle { period, .. } => 2.0 * std::f64::consts::PI / period,
+            Trajectory::Lissajous { frequency, .. } => {
+                frequency.iter().fold(0.0f64, |a, w| a.max(w.abs()))
+            }
+            Trajectory::RestToRest { duration, .. } => 20.0 / duration,
+        };
+        let head = match &self.heading {
+            Heading::Constant(_) => 0.0,
+            Heading::YawRate { rate, .. } => rate.abs(),
+        };
+        traj.max(head).max(0.1)
+    }
+
+    /// The case as a flat request (`cargo xtask flat` reads it), the time in `times`.
+    pub fn json(&self) -> String {
+        let u = Input {
+            f: 0.0,
+            m: Vector3::zeros(),
+        };
+        let state = crate::linear::prop2::hanging_state(self.links());
+        let request = FlatRequestJson {
+            params: Case {
+                params: self.params.clone(),
+                state,
+                input: u,
+            }
+            .to_json()
+            .params,
+            trajectory: self.trajectory.clone(),
+            heading: self.heading.clone(),
+            times: vec![self.t],
+        };
+        serde_json::to_string(&request).unwrap_or_else(|e| format!("(unprintable case: {e})"))
+    }
+}
+
+/// Random trajectories for `p` (module documentation).
+fn trajectory_for(p: &Params) -> impl Strategy<Value = Trajectory> {
+    let g = p.g.max(1.0);
+    let w_cap = 0.7 * (g / p.li.iter().sum::<f64>()).sqrt();
+    let lu = |lo: f64, hi: f64| (lo.log10()..=hi.log10()).prop_map(|e| 10f64.powf(e));
+    let centre = || (-5.0..=5.0f64, -5.0..=5.0f64, -5.0..=5.0f64);
+    let axis = move || {
+        (
+            lu(0.2 * w_cap, w_cap),
+            0.1..=1.0f64,
+            0.0..(2.0 * std::f64::consts::PI),
+        )
+    };
+    prop_oneof![
+        (centre(), axis(), axis(), axis()).prop_map(move |((a, b, c), x, y, z)| {
+            // |x_n''| <= sqrt(3) 0.17 g < 0.3 g; amplitudes at most 5 m.
+            let amp = |(w, u, _): (f64, f64, f64)| (u * 0.17 * g / (w * w)).min(5.0);
+            Trajectory::Lissajous {
+                center: [a, b, c],
+                amplitude: [amp(x), amp(y), amp(z)],
+                frequency: [x.0, y.0, z.0],
+                phase: [x.2, y.2, z.2],
+            }
+        }),
+        (centre(), axis()).prop_map(move |((a, b, c), (w, u, phase))| Trajectory::Circle {
+            center: [a, b, c],
+            radius: (u * 0.3 * g / (w * w)).min(5.0),
+            period: 2.0 * std::f64::consts::PI / w,
+            phase,
+        }),
+    ]
+}
+
+/// Constant headings at least 60 degrees from the vertical, or a yaw rate within 1 rad/s.
+fn heading() -> impl Strategy<Value = Heading> {
+    prop_oneof![
+        (strategies::unit_vector()).prop_map(|u| {
+            let h = Vector3::new(
+                u.x,
+                u.y,
+                u.z.clamp(-0.5, 0.5) * (u.x * u.x + u.y * u.y).sqrt(),
+            );
+            let h = if h.xy().norm() < 0.1 {
+                Vector3::new(1.0, 0.0, h.z)
+            } else {
+                h
+            }
+            .normalize();
+            Heading::Constant([h.x, h.y, h.z])
+        }),
+        (0.0..(2.0 * std::f64::consts::PI), -1.0..=1.0f64)
+            .prop_map(|(initial, rate)| Heading::YawRate { initial, rate }),
+    ]
+}
+
+/// Deterministic flat cases for `n` links (module documentation), from the stream of
+/// `(seed, n)`; a case whose independent map fails (it should not) is skipped.
+pub fn flat_cases(n: usize, count: usize, seed: u64) -> Vec<FlatCase> {
+    let strategy = strategies::params_n(n)
+        .prop_flat_map(|p| (trajectory_for(&p), heading(), 0.0..=10.0f64, Just(p)));
+    draw(strategy, n, 2 * count, seed, 2)
+        .into_iter()
+        .map(|(trajectory, heading, t, params)| FlatCase {
+            params,
+            trajectory,
+            heading,
+            t,
+        })
+        .filter(|c| c.independent(c.t).is_ok())
+        .take(count)
+        .collect()
+}
+
+/// Natural scale of each entry of the `56 + 19n` layout: metres for positions and their
+/// derivatives (per `s^k`), 1 for directions, rotations and rates, `M00 g` for the thrust and
+/// the ideal force, the largest principal moment of `J` (times `1 rad/s^2`) for `M`, `g sum m_i`
+/// for the tensions.
+pub fn layout_scales(p: &Params) -> Vec<f64> {
+    let n = p.links();
+    let g = p.g.max(1.0);
+    let m00 = p.m + p.mi.iter().sum::<f64>();
+    let mut s = vec![1.0; flat_map_len(n)];
+    s[offsets::thrust(n)] = m00 * g;
+    let jn = p.j.symmetric_eigenvalues().max();
+    s[offsets::moment(n)..offsets::moment(n) + 3].fill(jn);
+    s[offsets::tension(n)..offsets::tension(n) + n].fill(g * p.mi.iter().sum::<f64>());
+    let a = offsets::reference(n) + 12 + 12 * n;
+    s[a..a + 9].fill(m00 * g);
+    s
+}
+
+/// Worst `|a - b| / max(|b|, scale)` over `rows`, with its index.
+fn worst_entry(a: &[f64], b: &[f64], scales: &[f64], rows: std::ops::Range<usize>) -> (f64, usize) {
+    rows.map(|i| ((a[i] - b[i]).abs() / b[i].abs().max(scales[i]), i))
+        .fold(
+            (0.0, 0),
+            |acc, e| if e.0.is_nan() || e.0 > acc.0 { e } else { acc },
+        )
+}
+
+/// Name of entry `i` of the layout for `n` links.
+pub fn entry_name(n: usize, i: usize) -> String {
+    let r = offsets::reference(n);
+    let state = |k: usize| -> String {
+        let names = ["x", "v"];
+        match k {
+            0..=5 => format!("{}[{}]", names[k / 3], k % 3),
+            6..=14 => format!("R[{}][{}]", (k - 6) / 3, (k - 6) % 3),
+            15..=17 => format!("Omega[{}]", k - 15),
+            _ if k < 18 + 3 * n => format!("q_{}[{}]", (k - 18) / 3 + 1, (k - 18) % 3),
+            _ => format!("omega_{}[{}]", (k - 18 - 3 * n) / 3 + 1, (k - 18) % 3),
+        }
+    };
+    match i {
+        0 => "status".into(),
+        _ if i < offsets::thrust(n) => state(i - 1),
+        _ if i == offsets::thrust(n) => "f".into(),
+        _ if i < offsets::tension(n) => format!("M[{}]", i - offsets::moment(n)),
+        _ if i < offsets::omega_dot(n) => format!("T_{}", i - offsets::tension(n) + 1),
+        _ if i < r => format!("Omega_dot[{}]", i - offsets::omega_dot(n)),
+        _ if i < r + 12 => format!("ref x_0^({})[{}]", (i - r) / 3, (i - r) % 3),
+        _ if i < r + 12 + 12 * n => {
+            let k = i - r - 12;
+            format!("ref q_{}^({})[{}]", k / 12 + 1, (k % 12) / 3, k % 3)
+        }
+        _ if i < r + 21 + 12 * n => {
+            let k = i - r - 12 - 12 * n;
+            format!("ref A^({})[{}]", k / 3, k % 3)
+        }
+        _ => {
+            let k = i - r - 21 - 12 * n;
+            format!("ref b1d^({})[{}]", k / 3, k % 3)
+        }
+    }
+}
+
+/// The subject's output at the case's time `t`, refused unless its length is the layout's and
+/// its status is 0.
+fn evaluate(subject: &dyn FlatSubject, c: &FlatCase, t: f64) -> Result<Vec<f64>, String> {
+    let n = c.links();
+    let out = subject.flat_map(&c.params, &c.payload(t), &c.b1d(t))?;
+    if out.len() != flat_map_len(n) {
+        return Err(format!(
+            "{} outputs, expected {}",
+            out.len(),
+            flat_map_len(n)
+        ));
+    }
+    if out[0] != 0.0 {
+        return Err(format!(
+            "status {} at t = {t} s on a non-degenerate jet",
+            out[0]
+        ));
+    }
+    Ok(out)
+}
+
+/// The state of a layout.
+fn state_of(n: usize, out: &[f64]) -> State {
+    let s = &out[offsets::STATE..];
+    State {
+        x: slice3(s, 0),
+        v: slice3(s, 3),
+        r: Matrix3::from_fn(|a, b| s[6 + 3 * a + b]),
+        omega_body: slice3(s, 15),
+        q: (0..n).map(|i| slice3(s, 18 + 3 * i)).collect(),
+        omega: (0..n).map(|i| slice3(s, 18 + 3 * n + 3 * i)).collect(),
+    }
+}
+
+/// The input of a layout.
+fn input_of(n: usize, out: &[f64]) -> Input {
+    Input {
+        f: out[offsets::thrust(n)],
+        m: slice3(out, offsets::moment(n)),
+    }
+}
+
+/// `flat_map`: the subject against [`flat::flat_map_slices`] on `cases`, then the status on
+/// degenerate jets of the first case's parameters (free fall: every link slack, the outermost
+/// reported; a vertical heading).
+pub fn check_flat_map(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for c in cases {
+        let (payload, b1d) = (c.payload(c.t), c.b1d(c.t));
+        let reference = match flat::flat_map_slices(&c.params, &payload, &b1d) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("independent map: {e}; case {}", c.json()));
+                continue;
+            }
+        };
+        match subject.flat_map(&c.params, &payload, &b1d) {
+            Ok(out) if out.len() == reference.len() => {
+                let (err, i) = if out[0] != reference[0] {
+                    (f64::INFINITY, 0)
+                } else {
+                    worst_entry(&out, &reference, &layout_scales(&c.params), 1..out.len())
+                };
+                tally.record(err, FLAT_MAP_TOL, || {
+                    format!(
+                        "{}: {:e} against {:e} (relative {err:e}); case {}",
+                        entry_name(n, i),
+                        out[i],
+                        reference[i],
+                        c.json()
+                    )
+                });
+            }
+            Ok(out) => tally.error(format!(
+                "{} outputs, expected {}",
+                out.len(),
+                reference.len()
+            )),
+            Err(e) => tally.error(format!("{e}; case {}", c.json())),
+        }
+    }
+    if let Some(c) = cases.first() {
+        for (what, payload, b1d) in degenerate_jets(&c.params) {
+            let expected = flat::flat_map_slices(&c.params, &payload, &b1d).map(|v| v[0]);
+            match (subject.flat_map(&c.params, &payload, &b1d), expected) {
+                (Ok(out), Ok(code)) => tally.record(
+                    if out.first() == Some(&code) {
+                        0.0
+                    } else {
+                        f64::INFINITY
+                    },
+                    FLAT_MAP_TOL,
+                    || format!("{what}: status {:?}, expected {code}", out.first()),
+                ),
+                (Err(e), _) => tally.error(format!("{what}: {e}")),
+                (_, Err(e)) => tally.error(format!("{what}: independent map: {e}")),
+            }
+        }
+    }
+    tally.row(
+        "flat_map",
+        n,
+        FLAT_MAP_TOL,
+        "|gen - independent| / max(|independent|, natural scale), and the status of degenerate jets",
+    )
+}
+
+/// Degenerate jets for `p`: the payload in free fall (every link slack) and a vertical heading.
+fn degenerate_jets(p: &Params) -> Vec<(&'static str, Vec<f64>, Vec<f64>)> {
+    let len = 3 * (flat_order(p.links()) + 1);
+    let mut fall = vec![0.0; len];
+    fall[8] = p.g;
+    let mut rest = vec![0.0; len];
+    rest[2] = 1.0;
+    let ahead = vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let up = vec![0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    vec![
+        ("payload in free fall", fall, ahead),
+        ("vertical heading", rest, up),
+    ]
+}
+
+/// `flat_residual`: at the subject's flat state and inputs, [`dense::forward_dynamics`] must give
+/// the accelerations of the subject's jets (`x_0''` on `g`, `q_i''` on `g / l_i`), the payload's
+/// `x_n''` (on `g`), its `Omega_dot` (on `1 rad/s^2`) and its tensions (on `g sum m_i`).
+pub fn check_flat_residual(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for c in cases {
+        let out = match evaluate(subject, c, c.t) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("{e}; case {}", c.json()));
+                continue;
+            }
+        };
+        let p = &c.params;
+        let (s, u) = (state_of(n, &out), input_of(n, &out));
+        let acc = match dense::forward_dynamics(p, &s, &u) {
+            Ok(a) => a,
+            Err(e) => {
+                tally.error(format!("reference dynamics: {e}; case {}", c.json()));
+                continue;
+            }
+        };
+        let g = p.g.max(1.0);
+        let r = offsets::reference(n);
+        let rel =
+            |a: Vector3<f64>, b: Vector3<f64>, scale: f64| (a - b).norm() / b.norm().max(scale);
+        let payload = c.trajectory.derivatives(c.t, 2);
+        let mut parts = vec![
+            (rel(acc.xdd, slice3(&out, r + 6), g), "x_0''".to_string()),
+            (
+                rel(acc.omega_dot_body, slice3(&out, offsets::omega_dot(n)), 1.0),
+                "Omega_dot".to_string(),
+            ),
+        ];
+        let mut tip = acc.xdd;
+        let total = g * p.mi.iter().sum::<f64>();
+        for i in 0..n {
+            let q2 = slice3(&out, r + 12 + 12 * i + 6);
+            parts.push((rel(acc.qdd[i], q2, g / p.li[i]), format!("q_{}''", i + 1)));
+            let t = out[offsets::tension(n) + i];
+            parts.push((
+                (acc.tension[i] - t).abs() / t.abs().max(total),
+                format!("T_{}", i + 1),
+            ));
+            tip += p.li[i] * acc.qdd[i];
+        }
+        parts.push((rel(tip, v3(&payload[2]), g), "payload x_n''".to_string()));
+        let (err, what) = parts.into_iter().fold((0.0, String::new()), |a, e| {
+            if e.0.is_nan() || e.0 > a.0 {
+                e
+            } else {
+                a
+            }
+        });
+        tally.record(err, FLAT_RESIDUAL_TOL, || {
+            format!("{what}: relative residual {err:e}; case {}", c.json())
+        });
+    }
+    tally.row(
+        "flat_residual",
+        n,
+        FLAT_RESIDUAL_TOL,
+        "reference dynamics at the flat state and inputs vs the jets' accelerations, natural scales",
+    )
+}
+
+/// What is differentiated in time for `flat_rates`: `x`, `v`, `R` (9, row-major), `Omega`, each
+/// `q_i`, and the reference jets (`x_0` 0..2, `q_i` 0..2, `A` 0..1, `b1d` 0..1).
+fn differentiated(n: usize, out: &[f64]) -> Vec<f64> {
+    let r = offsets::reference(n);
+    let mut v = out[offsets::STATE..offsets::STATE + 18].to_vec();
+    v.extend(&out[offsets::STATE + 18..offsets::STATE + 18 + 3 * n]);
+    v.extend(&out[r..r + 9]);
+    for i in 0..n {
+        v.extend(&out[r + 12 + 12 * i..r + 12 + 12 * i + 9]);
+    }
+    let a = r + 12 + 12 * n;
+    v.extend(&out[a..a + 6]);
+    v.extend(&out[a + 9..a + 15]);
+    v
+}
+
+/// What the derivatives of [`differentiated`] must equal, with a name and a scale each.
+fn rates(n: usize, p: &Params, out: &[f64]) -> Vec<(f64, String, f64)> {
+    let s = state_of(n, out);
+    let r = offsets::reference(n);
+    let mut v: Vec<(f64, String, f64)> = Vec::new();
+    let mut push = |x: &[f64], name: &str, scale: f64| {
+        for (k, &e) in x.iter().enumerate() {
+            v.push((e, format!("{name}[{k}]"), scale));
+        }
+    };
+    let g = p.g.max(1.0);
+    let m00g = (p.m + p.mi.iter().sum::<f64>()) * g;
+    push(s.v.as_slice(), "x' = v", 1.0);
+    push(&out[r + 6..r + 9], "v' = ref x_0''", g);
+    let rdot = s.r * hat(&s.omega_body);
+    let rows: Vec<f64> = (0..9).map(|k| rdot[(k / 3, k % 3)]).collect();
+    push(&rows, "R' = R hat(Omega)", 1.0);
+    push(
+        &out[offsets::omega_dot(n)..offsets::omega_dot(n) + 3],
+        "Omega' = Omega_dot",
+        1.0,
+    );
+    for i in 0..n {
+        push(
+            s.omega[i].cross(&s.q[i]).as_slice(),
+            &format!("q_{}' = omega x q", i + 1),
+            1.0,
+        );
+    }
+    push(&out[r + 3..r + 12], "ref x_0^(k+1)", g);
+    for i in 0..n {
+        let o = r + 12 + 12 * i;
+        push(&out[o + 3..o + 12], &format!("ref q_{}^(k+1)", i + 1), 1.0);
+    }
+    let a = r + 12 + 12 * n;
+    push(&out[a + 3..a + 9], "ref A^(k+1)", m00g);
+    push(&out[a + 12..a + 18], "ref b1d^(k+1)", 1.0);
+    v
+}
+
+/// Relative part of the `flat_rates` allowance, beside eight times the difference's estimate.
+const RATES_REL: f64 = 1e-9;
+
+/// `flat_rates`: Richardson central differences in time of the subject's flat state and
+/// reference jets against its own rates ([`rates`]), accepted within
+/// `8 est + 1e-9 (|num| + scale)` (`est` the difference's error estimate); the metric is the
+/// ratio (tolerance 1). The step is `2^-4 / rate` (rounded down to a power of two).
+pub fn check_flat_rates(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for c in cases {
+        let base = match evaluate(subject, c, c.t) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("{e}; case {}", c.json()));
+                continue;
+            }
+        };
+        let h = 2f64.powi((0.0625 / c.rate()).log2().floor() as i32);
+        let opts = Options {
+            output_floor: rates(n, &c.params, &base)
+                .iter()
+                .map(|r| r.2 * 1e-3)
+                .collect(),
+            ..Options::default()
+        };
+        let f = |t: &[f64]| -> Result<Vec<f64>, RatesError> {
+            evaluate(subject, c, t[0])
+                .map(|o| differentiated(n, &o))
+                .map_err(RatesError::Subject)
+        };
+        let num = match numdiff::try_jacobian_vec(f, &[c.t], &[h], &opts) {
+            Ok(j) => j,
+            Err(e) => {
+                tally.error(format!("{e}; case {}", c.json()));
+                continue;
+            }
+        };
+        let expected = rates(n, &c.params, &base);
+        let mut worst = (0.0, 0);
+        for (k, (gen, _, scale)) in expected.iter().enumerate() {
+            let (v, est) = (num.value[(k, 0)], num.error[(k, 0)]);
+            let x = (gen - v).abs() / (8.0 * est + RATES_REL * (v.abs() + scale));
+            if x.is_nan() || x > worst.0 {
+                worst = (x, k);
+            }
+        }
+        let (err, k) = worst;
+        tally.record(err, FLAT_RATES_TOL, || {
+            format!(
+                "{}: {:e} against the time difference {:e} (estimate {:e}, h = {h:e} s); case {}",
+                expected[k].1,
+                expected[k].0,
+                num.value[(k, 0)],
+                num.error[(k, 0)],
+                c.json()
+            )
+        });
+    }
+    tally.row(
+        "flat_rates",
+        n,
+        FLAT_RATES_TOL,
+        "|rate - d/dt| / (8 est + 1e-9 (|d/dt| + scale)), Richardson in time along the trajectory",
+    )
+}
+
+/// Errors of the time differences: the subject's, or the differentiation's.
+#[derive(Debug, thiserror::Error)]
+enum RatesError {
+    #[error("{0}")]
+    Subject(String),
+    #[error("{0}")]
+    Chart(#[from] crate::chart::ChartError),
+}
+
+/// The fastest oscillation of the free cable (rad/s): `sqrt(T_i (1/m_{i-1} + 1/m_i) / l_i)` with
+/// the hanging tensions, `m_0 = m`.
+fn cable_rate(p: &Params) -> f64 {
+    let n = p.links();
+    (0..n)
+        .map(|i| {
+            let tail: f64 = p.mi[i..].iter().sum();
+            let inner = if i == 0 { p.m } else { p.mi[i - 1] };
+            (p.g.max(1.0) * tail * (1.0 / inner + 1.0 / p.mi[i]) / p.li[i]).sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The largest payload distance from the trajectory over `steps` RK4 steps of the reference
+/// dynamics under the subject's flat inputs from its flat state at `c.t`, sampled at every step,
+/// and the payload positions at the `samples + 1` equally spaced times.
+fn drive(
+    subject: &dyn FlatSubject,
+    c: &FlatCase,
+    horizon: f64,
+    steps: usize,
+    samples: usize,
+) -> Result<(f64, Vec<Vector3<f64>>), String> {
+    let n = c.links();
+    let p = &c.params;
+    let start = evaluate(subject, c, c.t)?;
+    let rate = |tau: f64, s: &State| -> Result<State, String> {
+        let u = input_of(n, &evaluate(subject, c, c.t + tau)?);
+        let a = dense::forward_dynamics(p, s, &u).map_err(|e| format!("reference: {e}"))?;
+        Ok(State {
+            x: s.v,
+            v: a.xdd,
+            r: s.r * hat(&s.omega_body),
+            omega_body: a.omega_dot_body,
+            q: s.omega.iter().zip(&s.q).map(|(w, q)| w.cross(q)).collect(),
+            omega: a.omega_dot,
+        })
+    };
+    let tip = |s: &State| {
+        s.x + s
+            .q
+            .iter()
+            .zip(&p.li)
+            .map(|(q, l)| q * *l)
+            .sum::<Vector3<f64>>()
+    };
+    let dt = horizon / steps as f64;
+    let mut s = state_of(n, &start);
+    let mut worst = (tip(&s) - c.position(c.t)).norm();
+    let mut at = vec![tip(&s)];
+    for k in 0..steps {
+        s = crate::ambient::rk4_step_at(rate, k as f64 * dt, &s, dt)?;
+        let tau = (k + 1) as f64 * dt;
+        worst = worst.max((tip(&s) - c.position(c.t + tau)).norm());
+        if (k + 1) % (steps / samples) == 0 {
+            at.push(tip(&s));
+        }
+    }
+    Ok((worst, at))
+}
+
+/// `flat_round_trip`: the subject's flat inputs drive the reference dynamics from its flat state
+/// over `horizon` seconds; the payload must stay within [`FLAT_ROUND_TRIP_TOL`] of the
+/// trajectory. RK4 at a step of at most `1e-3 / rate` and `0.2 / cable rate`, halved (at most
+/// four times) until the run's own error estimate, `16/15` of the largest payload difference
+/// from the run at twice the step, is below a tenth of the tolerance; an unresolved case fails.
+pub fn check_flat_round_trip(
+    subject: &dyn FlatSubject,
+    cases: &[FlatCase],
+    horizon: f64,
+) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    const SAMPLES: usize = 10;
+    for c in cases {
+        let dt = (1e-3 / c.rate()).min(0.2 / cable_rate(&c.params));
+        let mut steps = SAMPLES * ((horizon / dt / SAMPLES as f64).ceil() as usize).max(1);
+        let mut previous: Option<Vec<Vector3<f64>>> = None;
+        let mut result = Err("no run".to_string());
+        for _ in 0..5 {
+            match drive(subject, c, horizon, steps, SAMPLES) {
+                Ok((err, at)) => {
+                    let est = previous.as_ref().map(|prev| {
+                        prev.iter()
+                            .zip(&at)
+                            .map(|(a, b)| (a - b).norm())
+                            .fold(0.0, f64::max)
+                            * 16.0
+                            / 15.0
+                    });
+                    result = Ok((err, est, steps));
+                    if est.is_some_and(|e| e <= FLAT_ROUND_TRIP_TOL / 10.0) {
+                        break;
+                    }
+                    previous = Some(at);
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+            steps *= 2;
+        }
+        match result {
+            Ok((err, Some(est), steps)) if est <= FLAT_ROUND_TRIP_TOL / 10.0 => {
+                tally.record(err, FLAT_ROUND_TRIP_TOL, || {
+                    format!(
+                        "payload {err:e} m from the trajectory within {horizon} s (RK4, {steps} \
+                         steps, estimate {est:e} m); case {}",
+                        c.json()
+                    )
+                })
+            }
+            Ok((err, est, steps)) => tally.error(format!(
+                "integration not resolved: estimate {est:?} m at {steps} steps (payload error \
+                 {err:e} m); case {}",
+                c.json()
+            )),
+            Err(e) => tally.error(format!("{e}; case {}", c.json())),
+        }
+    }
+    tally.row(
+        "flat_round_trip",
+        n,
+        FLAT_ROUND_TRIP_TOL,
+        "max |payload - trajectory| (m) under the flat inputs from the flat state, RK4 step-halved",
+    )
+}
+
+/// `flat_map (f32)`: a single-precision subject against the independent `f64` map, relative to
+/// `max(|ref|, natural scale)`, with the bound `tol` ([`FLAT_F32_TOL`] for [`flat_cases`]).
+pub fn check_flat_f32(subject: &dyn FlatSubject, cases: &[FlatCase], tol: f64) -> CheckRow {
+    let mut row = check_flat_map_with(subject, cases, tol);
+    row.function = "flat_map (f32)".into();
+    row.metric = "|f32 - independent f64| / max(|independent|, natural scale)";
+    row
+}
+
+fn check_flat_map_with(subject: &dyn FlatSubject, cases: &[FlatCase], tol: f64) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for c in cases {
+        let (payload, b1d) = (c.payload(c.t), c.b1d(c.t));
+        let reference = match flat::flat_map_slices(&c.params, &payload, &b1d) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("independent map: {e}; case {}", c.json()));
+                continue;
+            }
+        };
+        match evaluate(subject, c, c.t) {
+            Ok(out) => {
+                let (err, i) =
+                    worst_entry(&out, &reference, &layout_scales(&c.params), 1..out.len());
+                tally.record(err, tol, || {
+                    format!(
+                        "{}: {:e} against {:e} (relative {err:e}); case {}",
+                        entry_name(n, i),
+                        out[i],
+                        reference[i],
+                        c.json()
+                    )
+                });
+            }
+            Err(e) => tally.error(format!("{e}; case {}", c.json())),
+        }
+    }
+    tally.row("flat_map", n, tol, "")
+}
+
+/// The independent map as a subject (no tracking controller): what the checks are developed and
+/// unit-tested on, and a reference for subjects that wrap it.
+pub struct Independent {
+    /// Number of links.
+    pub n: usize,
+}
+
+impl FlatSubject for Independent {
+    fn links(&self) -> usize {
+        self.n
+    }
+    fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String> {
+        flat::flat_map_slices(p, payload, b1d).map_err(|e| e.to_string())
+    }
+    fn track(
+        &self,
+        _: &Params,
+        _: &crate::linear::feedback::Gains,
+        _: &crate::linear::feedback::AttitudeGains,
+        _: &[f64],
+        _: &State,
+    ) -> Result<super::control::ControlOutput, String> {
+        Err("the independent flat map has no tracking controller".into())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The independent map with one output perturbed.
+    struct Off<F: Fn(&Params, &mut Vec<f64>)> {
+        n: usize,
+        perturb: F,
+    }
+
+    impl<F: Fn(&Params, &mut Vec<f64>)> FlatSubject for Off<F> {
+        fn links(&self) -> usize {
+            self.n
+        }
+        fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String> {
+            let mut out = Independent { n: self.n }.flat_map(p, payload, b1d)?;
+            (self.perturb)(p, &mut out);
+            Ok(out)
+        }
+        fn track(
+            &self,
+            p: &Params,
+            g: &crate::linear::feedback::Gains,
+            a: &crate::linear::feedback::AttitudeGains,
+            r: &[f64],
+            s: &State,
+        ) -> Result<super::super::control::ControlOutput, String> {
+            Independent { n: self.n }.track(p, g, a, r, s)
+        }
+    }
+
+    #[test]
+    fn the_independent_map_passes_and_perturbations_fail() {
+        for n in [1, 3] {
+            let cases = flat_cases(n, 16, 3);
+            assert_eq!(cases.len(), 16);
+            let subject = Independent { n };
+            for row in [
+                check_flat_map(&subject, &cases),
+                check_flat_residual(&subject, &cases),
+                check_flat_rates(&subject, &cases),
+            ] {
+                eprintln!(
+                    "{} n {n}: {:e} / {:e}",
+                    row.function, row.max_error, row.tolerance
+                );
+                assert!(row.passed, "{row:?}");
+            }
+            // A moment off by 1e-6 of the largest principal moment: residual and rates see it.
+            let off = Off {
+                n,
+                perturb: |p: &Params, out: &mut Vec<f64>| {
+                    out[offsets::moment(p.links())] += 1e-6 * p.j.symmetric_eigenvalues().max()
+                },
+            };
+            let rates = check_flat_residual(&off, &cases);
+            assert!(!rates.passed, "{rates:?}");
+            // A tension off by 1e-8: the residual sees it.
+            let off = Off {
+                n,
+                perturb: |p: &Params, out: &mut Vec<f64>| {
+                    out[offsets::tension(p.links())] *= 1.0 + 1e-8
+                },
+            };
+            assert!(!check_flat_residual(&off, &cases).passed);
+            // A reference jet off by 1e-7: the rates see it.
+            let off = Off {
+                n,
+                perturb: |p: &Params, out: &mut Vec<f64>| {
+                    out[offsets::reference(p.links()) + 7] += 1e-7 * p.g
+                },
+            };
+            assert!(!check_flat_rates(&off, &cases).passed);
+        }
+    }
+
+    #[test]
+    fn the_round_trip_follows_the_trajectory() {
+        let cases = flat_cases(1, 1, 5);
+        let row = check_flat_round_trip(&Independent { n: 1 }, &cases, 5.0);
+        eprintln!("{row:?}");
+        assert!(row.passed, "{row:?}");
+        // A thrust 1e-9 too large drifts the payload by about 1e-9 g t^2 / 2 / ... beyond 1e-9 m.
+        let off = Off {
+            n: 1,
+            perturb: |_: &Params, out: &mut Vec<f64>| out[offsets::thrust(1)] *= 1.0 + 1e-9,
+        };
+        let row = check_flat_round_trip(&off, &cases, 5.0);
+        eprintln!("{row:?}");
+        assert!(!row.passed, "{row:?}");
+    }
+
+    #[test]
+    fn entry_names_cover_the_layout() {
+        let n = 2;
+        assert_eq!(entry_name(n, 0), "status");
+        assert_eq!(entry_name(n, 1), "x[0]");
+        assert_eq!(entry_name(n, offsets::thrust(n)), "f");
+        assert_eq!(entry_name(n, offsets::tension(n) + 1), "T_2");
+        assert_eq!(entry_name(n, offsets::reference(n) + 13), "ref q_1^(0)[1]");
+        assert_eq!(entry_name(n, flat_map_len(n) - 1), "ref b1d^(2)[2]");
+    }
+}

@@ -1,0 +1,337 @@
+//! The tracking controller checked by what it must do, with the machinery of
+//! [`super::control`]: along the closed-loop flow of the reference dynamics under the subject's
+//! `(f, M)`, with the reference moving in time (the independent flat map of [`crate::flat`] of
+//! the case's trajectory at `t0 + t`), the attitude law `J e_Omega_dot + k_R e_R +
+//! k_Omega e_Omega = 0`, `Omega_c = vee(R_c^T R_c')` and `Omega_c_dot` by numerical time
+//! derivatives, `A_dot`, `A_ddot` against the derivatives of `A` (total: along the flow and in
+//! time), and the algebra of `f` and `R_c` (rows `tracking: ...`, the tolerances of
+//! [`Bounds`]). Beside them, `tracking: feed-forward`: on the trajectory (the state the flat
+//! state) the controller returns the flat inputs, its `A` and derivatives are the reference's,
+//! `R_c = R`, `Omega_c = Omega`, `Omega_c_dot = Omega_dot` and the errors vanish; at a hover
+//! reference it equals the set-point controller.
+//!
+//! Cases ([`tracking_cases`]): the flat cases of [`super::flat::flat_cases`], random gains
+//! (those of the control check), and a state off the trajectory: the flat state at `t0` with its
+//! position moved by up to 5 cm per axis, its velocity by 0.1 m/s, its attitude turned by up to
+//! 0.2 rad, `Omega` moved by 0.5 rad/s, each link turned by up to 0.1 rad and its rate moved by
+//! 0.3 rad/s (kept where the command is defined: `|A| >= 0.2 M00 g`, `b1d` at least 20 degrees
+//! from `b3c`).
+
+use nalgebra::Vector3;
+use proptest::prelude::*;
+
+use super::control::{
+    control_cases, gains_for, law_rows, total_mass, Bounds, ControlCase, ControlOutput,
+    ControlStatus, ControlSubject, MIN_FORCE, MIN_HEADING_ANGLE,
+};
+use super::flat::{flat_cases, FlatCase};
+use super::row::{case_json, CheckRow, Tally};
+use super::subject::{draw, FlatSubject};
+use crate::chart::exp_so3;
+use crate::flat::{hover_reference, reference_layout, Flat};
+use crate::linear::feedback::Gains;
+use crate::model::{Params, State};
+
+/// `tracking: feed-forward`, relative to `max(|expected|, natural scale)` (rounding only: the
+/// same quantities by different operations).
+pub const FEED_FORWARD_TOL: f64 = 1e-9;
+
+/// One case of the tracking check: a flat case and a control case whose state is off the
+/// trajectory at the flat case's time (its `x_d`, `b1d` the reference's at that time).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackingCase {
+    /// The trajectory, the heading, the parameters and the time `t0`.
+    pub flat: FlatCase,
+    /// Gains, attitude gains and the state at `t0`.
+    pub control: ControlCase,
+}
+
+type Offsets = (
+    Vector3<f64>,
+    Vector3<f64>,
+    Vector3<f64>,
+    Vector3<f64>,
+    Vec<(Vector3<f64>, Vector3<f64>)>,
+);
+
+fn cube(r: f64) -> impl Strategy<Value = Vector3<f64>> {
+    (-r..=r, -r..=r, -r..=r).prop_map(|(a, b, c)| Vector3::new(a, b, c))
+}
+
+fn offsets(n: usize) -> impl Strategy<Value = Offsets> {
+    (
+        cube(0.05),
+        cube(0.1),
+        cube(0.2 / 3f64.sqrt()),
+        cube(0.5),
+        proptest::collection::vec((cube(0.1 / 3f64.sqrt()), cube(0.3)), n),
+    )
+}
+
+/// The flat state moved by `o` (module documentation), on the manifold.
+fn moved(flat: &Flat, o: &Offsets) -> State {
+    let s = &flat.state;
+    let (dx, dv, dr, dw, links) = o;
+    let q: Vec<Vector3<f64>> =
+        s.q.iter()
+            .zip(links)
+            .map(|(q, (turn, _))| (exp_so3(turn) * q).normalize())
+            .collect();
+    let omega = s
+        .omega
+        .iter()
+        .zip(links)
+        .zip(&q)
+        .map(|((w, (_, dw)), q)| {
+            let w = w + dw;
+            w - q * q.dot(&w)
+        })
+        .collect();
+    State {
+        x: s.x + dx,
+        v: s.v + dv,
+        r: s.r * exp_so3(dr),
+        omega_body: s.omega_body + dw,
+        q,
+        omega,
+    }
+}
+
+/// The ideal force of the tracking law (the contract's formula) at `s`: only to keep the drawn
+/// cases where the command is defined; the checks judge the subject's own `A`.
+fn force_estimate(p: &Params, gains: &Gains, flat: &Flat, s: &State) -> Vector3<f64> {
+    let r = &flat.reference;
+    let horizontal = |v: Vector3<f64>| Vector3::new(v.x, v.y, 0.0);
+    let mut a = r.a[0] - gains.k_x * (s.x - r.x[0]) - gains.k_v * (s.v - r.x[1]);
+    for i in 0..p.links() {
+        a += gains.k_q[i] * horizontal(s.q[i] - r.q[i][0])
+            + gains.k_omega[i] * horizontal(s.omega[i].cross(&s.q[i]) - r.q[i][1]);
+    }
+    a
+}
+
+/// Deterministic tracking cases for `n` links (module documentation).
+pub fn tracking_cases(n: usize, count: usize, seed: u64) -> Vec<TrackingCase> {
+    let flats = flat_cases(n, 4 * count, seed ^ 0x7472_6163_6b00);
+    let mut out = Vec::with_capacity(count);
+    for (k, fc) in flats.into_iter().enumerate() {
+        if out.len() == count {
+            break;
+        }
+        let Ok(flat) = fc.independent(fc.t) else {
+            continue;
+        };
+        let strategy = (gains_for(&fc.params), offsets(n));
+        let Some(((gains, att), o)) = draw(strategy, n, 1, seed.wrapping_add(k as u64), 3).pop()
+        else {
+            continue;
+        };
+        let state = moved(&flat, &o);
+        let a = force_estimate(&fc.params, &gains, &flat, &state);
+        let b1d = flat.reference.b1d[0];
+        let b3c = -a / a.norm();
+        if a.norm() < MIN_FORCE * total_mass(&fc.params) * fc.params.g
+            || b3c.cross(&b1d.normalize()).norm() < MIN_HEADING_ANGLE.sin()
+        {
+            continue;
+        }
+        let control = ControlCase {
+            params: fc.params.clone(),
+            gains,
+            att,
+            x_d: flat.reference.x[0],
+            b1d,
+            state,
+        };
+        out.push(TrackingCase { flat: fc, control });
+    }
+    out
+}
+
+/// The subject's command at `t` (from the case's `t0`) and state `s`, the reference from the
+/// independent flat map at `t0 + t`; refused unless its status is `Ok`.
+fn command(
+    subject: &dyn FlatSubject,
+    c: &TrackingCase,
+    t: f64,
+    s: &State,
+) -> Result<ControlOutput, String> {
+    let f = &c.flat;
+    let flat = f
+        .independent(f.t + t)
+        .map_err(|e| format!("independent flat map at t0 + {t} s: {e}"))?;
+    let (p, k) = (&c.control.params, &c.control);
+    let out = subject.track(p, &k.gains, &k.att, &reference_layout(&flat.reference), s)?;
+    if out.status != ControlStatus::Ok {
+        return Err(format!("the subject reports {:?}", out.status));
+    }
+    Ok(out)
+}
+
+/// Relative distance of two vectors on a scale.
+fn rel(a: &Vector3<f64>, b: &Vector3<f64>, scale: f64) -> f64 {
+    (a - b).norm() / b.norm().max(scale)
+}
+
+fn worst(parts: Vec<(f64, &'static str)>) -> (f64, &'static str) {
+    parts.into_iter().fold(
+        (0.0, ""),
+        |a, e| if e.0.is_nan() || e.0 > a.0 { e } else { a },
+    )
+}
+
+/// Every output of `got` against `want` on natural scales: `M00 g` for `f` and `A` and its
+/// derivatives, the largest principal moment of `J` for `M`, 1 for the rest.
+fn distance(p: &Params, got: &ControlOutput, want: &ControlOutput) -> (f64, &'static str) {
+    let fs = total_mass(p) * p.g.max(1.0);
+    let jn = p.j.symmetric_eigenvalues().max();
+    worst(vec![
+        ((got.f - want.f).abs() / want.f.abs().max(fs), "f"),
+        (rel(&got.moment, &want.moment, jn), "M"),
+        (rel(&got.a, &want.a, fs), "A"),
+        (rel(&got.a_dot, &want.a_dot, fs), "A_dot"),
+        (rel(&got.a_ddot, &want.a_ddot, fs), "A_ddot"),
+        ((got.r_c - want.r_c).norm(), "R_c"),
+        (rel(&got.omega_c, &want.omega_c, 1.0), "Omega_c"),
+        (rel(&got.omega_c_dot, &want.omega_c_dot, 1.0), "Omega_c_dot"),
+        (rel(&got.e_r, &want.e_r, 1.0), "e_R"),
+        (rel(&got.e_omega, &want.e_omega, 1.0), "e_Omega"),
+    ])
+}
+
+/// What the controller must return on the trajectory: the flat inputs and reference, no error.
+fn on_trajectory(flat: &Flat) -> ControlOutput {
+    let r = &flat.reference;
+    ControlOutput {
+        f: flat.input.f,
+        moment: flat.input.m,
+        a: r.a[0],
+        a_dot: r.a[1],
+        a_ddot: r.a[2],
+        r_c: flat.state.r,
+        omega_c: flat.state.omega_body,
+        omega_c_dot: flat.omega_dot,
+        e_r: Vector3::zeros(),
+        e_omega: Vector3::zeros(),
+        status: ControlStatus::Ok,
+    }
+}
+
+/// `tracking: feed-forward`: on the trajectory of each case (the independent flat state and
+/// reference at `t0`) the subject returns [`on_trajectory`]; at a hover reference
+/// ([`hover_reference`] of each set point and heading of [`control_cases`]`(n, cases, seed)`) it
+/// equals `control`'s command.
+pub fn check_feed_forward(
+    subject: &dyn FlatSubject,
+    control: &dyn ControlSubject,
+    cases: &[TrackingCase],
+    hover: &[ControlCase],
+) -> CheckRow {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    for c in cases {
+        let (f, k) = (&c.flat, &c.control);
+        let flat = match f.independent(f.t) {
+            Ok(v) => v,
+            Err(e) => {
+                tally.error(format!("independent flat map: {e}; case {}", f.json()));
+                continue;
+            }
+        };
+        let reference = reference_layout(&flat.reference);
+        match subject.track(&k.params, &k.gains, &k.att, &reference, &flat.state) {
+            Ok(out) => {
+                let (err, what) = distance(&k.params, &out, &on_trajectory(&flat));
+                let err = if out.status == ControlStatus::Ok {
+                    err
+                } else {
+                    f64::INFINITY
+                };
+                tally.record(err, FEED_FORWARD_TOL, || {
+                    format!(
+                        "on the trajectory: {what} off by {err:e} (status {:?}); gains {:?}, {:?}; \
+                         case {}",
+                        out.status,
+                        k.gains,
+                        k.att,
+                        f.json()
+                    )
+                });
+            }
+            Err(e) => tally.error(format!("{e}; case {}", f.json())),
+        }
+    }
+    for c in hover {
+        let reference = reference_layout(&hover_reference(&c.params, &c.x_d, &c.b1d));
+        let got = subject.track(&c.params, &c.gains, &c.att, &reference, &c.state);
+        let want = control.control(&c.params, &c.gains, &c.att, &c.x_d, &c.b1d, &c.state);
+        match (got, want) {
+            (Ok(got), Ok(want)) => {
+                let (err, what) = distance(&c.params, &got, &want);
+                let err = if got.status == want.status {
+                    err
+                } else {
+                    f64::INFINITY
+                };
+                tally.record(err, FEED_FORWARD_TOL, || {
+                    format!(
+                        "at a hover reference: {what} off by {err:e} from control (status {:?} \
+                         against {:?}); gains {:?}, {:?}, x_d {:?}, b1d {:?}; case {}",
+                        got.status,
+                        want.status,
+                        c.gains,
+                        c.att,
+                        c.x_d.as_slice(),
+                        c.b1d.as_slice(),
+                        case_json(
+                            &c.params,
+                            &c.state,
+                            &crate::model::Input {
+                                f: want.f,
+                                m: want.moment
+                            }
+                        )
+                    )
+                });
+            }
+            (Err(e), _) => tally.error(format!("track at a hover reference: {e}")),
+            (_, Err(e)) => tally.error(format!("control: {e}")),
+        }
+    }
+    tally.row(
+        "tracking: feed-forward",
+        n,
+        FEED_FORWARD_TOL,
+        "on the trajectory = flat inputs, reference A, R, Omega, Omega_dot; at hover = control",
+    )
+}
+
+/// The rows of the tracking check on `cases` tracking cases and as many hover cases drawn with
+/// `seed`: `tracking: feed-forward`, then the law rows `tracking: attitude law`,
+/// `tracking: Omega_c(_dot)`, `tracking: A_dot, A_ddot`, `tracking: f, R_c, errors`.
+pub fn check_tracking(
+    subject: &dyn FlatSubject,
+    control: &dyn ControlSubject,
+    cases: usize,
+    seed: u64,
+) -> Vec<CheckRow> {
+    let n = subject.links();
+    let drawn = tracking_cases(n, cases, seed);
+    let hover = control_cases(n, cases, seed ^ 0x0068_6f76_6572);
+    let mut rows = vec![check_feed_forward(subject, control, &drawn, &hover)];
+    rows.extend(check_tracking_laws(subject, &drawn));
+    rows
+}
+
+/// The four law rows `tracking: ...` on given cases.
+pub fn check_tracking_laws(subject: &dyn FlatSubject, cases: &[TrackingCase]) -> Vec<CheckRow> {
+    let bounds = Bounds::for_roundoff(subject.unit_roundoff());
+    let controls: Vec<ControlCase> = cases.iter().map(|c| c.control.clone()).collect();
+    law_rows(
+        "tracking",
+        subject.links(),
+        &bounds,
+        &controls,
+        &|k, t, s| command(subject, &cases[k], t, s),
+    )
+}
