@@ -19,8 +19,17 @@ use quadcable_codegen::{generate, BakedParams, Options};
 /// Committed modules of `quadcable-generated` (their headers give the operation counts).
 const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
 
-/// Methods deleted from the large modules: everything but the forward dynamics (scalar and batch).
-const STRIPPED: &[&str] = &["jacobians", "jacobians_nonzeros", "linearize", "control"];
+/// Methods deleted from the large modules: everything but the forward dynamics (scalar and batch);
+/// the flat map's jets grow as n^3 (n = 16: 44675 operations).
+const STRIPPED: &[&str] = &[
+    "jacobians",
+    "jacobians_nonzeros",
+    "linearize",
+    "control",
+    "flat_map",
+    "flat_map_with_status",
+    "track",
+];
 
 /// Large modules generated here, largest first (the longest job starts first).
 /// The parameters baked into the n = 5 module (`m, J, g, m_i, l_i`): the benchmark parameters,
@@ -40,7 +49,13 @@ const LARGE: &[usize] = &[64, 50, 32, 20, 16];
 const WITH_JACOBIANS: &[usize] = &[20];
 
 /// What is deleted from those (and from the baked n = 5 module).
-const STRIPPED_KEEP_JACOBIANS: &[&str] = &["linearize", "control"];
+const STRIPPED_KEEP_JACOBIANS: &[&str] = &[
+    "linearize",
+    "control",
+    "flat_map",
+    "flat_map_with_status",
+    "track",
+];
 
 /// One generated module: `(n, seconds, emitted bytes, kept bytes, ops per function)`.
 type Generated = (usize, f64, usize, usize, Vec<(String, usize)>);
