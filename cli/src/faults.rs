@@ -1,7 +1,9 @@
 //! `quadcable verify --seeded-faults`: the checks are shown to bite. Each seeded fault of the
 //! generator (`quadcable_codegen::Fault`) is traced and run through every check by the
 //! interpreter; each seeded fault of the simulator's integrator
-//! (`quadcable_sim::fault::IntegratorFault`) is run through the simulator rows. Each must be
+//! (`quadcable_sim::fault::IntegratorFault`) is run through the simulator rows; each seeded
+//! fault of the `f32` emission ([`F32Fault`], compiled by `build.rs`) is run through the `f32`
+//! rows. Each must be
 //! rejected by the check that owns it ([`Seeded::owner`]), not merely by some row.
 //! The table gives, per fault, its owner, every row that rejected it, and the owner's margin
 //! (its worst error over its tolerance: above 1 is a rejection).
@@ -13,6 +15,9 @@ use serde::Serialize;
 
 use crate::subjects::{control_case_count, simulator_rows, Interpreted};
 
+pub mod f32_constant;
+pub use f32_constant::F32Fault;
+
 /// A seeded fault of the generator or of the simulator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Seeded {
@@ -20,6 +25,8 @@ pub enum Seeded {
     Generator(Fault),
     /// A fault of the simulator's integrator.
     Integrator(IntegratorFault),
+    /// A fault of the `f32` emission, compiled by `build.rs`.
+    F32(F32Fault),
 }
 
 impl Seeded {
@@ -28,6 +35,7 @@ impl Seeded {
         let generator = Fault::ALL.into_iter().map(Seeded::Generator);
         generator
             .chain(IntegratorFault::ALL.into_iter().map(Seeded::Integrator))
+            .chain(F32Fault::ALL.into_iter().map(Seeded::F32))
             .collect()
     }
 
@@ -36,6 +44,7 @@ impl Seeded {
         match self {
             Seeded::Generator(f) => f.name(),
             Seeded::Integrator(f) => f.name(),
+            Seeded::F32(f) => f.name(),
         }
     }
 
@@ -44,6 +53,7 @@ impl Seeded {
         match self {
             Seeded::Generator(f) => f.owner(),
             Seeded::Integrator(_) => "simulator (closed loop)",
+            Seeded::F32(f) => f.owner(),
         }
     }
 
@@ -57,6 +67,7 @@ impl Seeded {
                 rows
             }
             Seeded::Integrator(fault) => with_fault(fault, simulator_rows),
+            Seeded::F32(fault) => fault.rows(cases, seed),
         }
     }
 }

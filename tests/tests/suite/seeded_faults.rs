@@ -40,3 +40,20 @@ fn every_seeded_fault_is_rejected_by_its_owner() {
         "escaped their owning check: {escaped:?}"
     );
 }
+
+/// The seeded fault of the `f32` emission (`wrong_f32_constant`) is rejected because of its
+/// constant: the same module as the generator emits it, baked with the same parameters and run
+/// through the same rows, passes every one.
+#[test]
+fn the_baked_f32_module_without_the_wrong_constant_passes() {
+    use quadcable_cli::faults::f32_constant::{baked_rows, BakedF32, WRONG_CONSTANT};
+    let (exact, wrong, count) = WRONG_CONSTANT;
+    assert!(count >= 2 && exact != wrong, "{WRONG_CONSTANT:?}");
+    for r in baked_rows(&BakedF32::Correct, CASES, SEED) {
+        eprintln!(
+            "baked f32 {:<24} max {:.2e} / tol {:.0e}",
+            r.function, r.max_error, r.tolerance
+        );
+        assert!(r.passed, "{} failed: {:?}", r.function, r.failure);
+    }
+}

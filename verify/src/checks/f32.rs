@@ -1,6 +1,7 @@
 //! Single precision: the forward dynamics against the reference at flight states and at nearly
 //! folded states (separate bounds), and the Jacobians and the linearization against an `f64`
-//! module's at flight states.
+//! module's at flight states. Flight rows also run at fixed parameters ([`measure_f32_at`]), for
+//! modules with their parameters baked in.
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
@@ -63,6 +64,18 @@ where
         .collect()
 }
 
+/// Flight cases at the fixed parameters `p`: [`strategies::flight_state`] with inputs from
+/// [`strategies::input_for`] (a module with baked parameters accepts no other).
+fn flight_cases_at(p: &Params, cases: usize, seed: u64) -> Vec<(Params, State, Input)> {
+    let p = p.clone();
+    let strategy = (
+        strategies::flight_state(p.links()),
+        strategies::input_for(&p),
+    )
+        .prop_map(move |(s, u)| (p.clone(), s, u));
+    draw(strategy, cases, seed)
+}
+
 /// A row of this file with the error of every case (in case order), for measuring the
 /// distribution the tolerances are chosen from.
 #[derive(Clone, Debug)]
@@ -99,11 +112,47 @@ pub enum F32Check<'a> {
 
 /// Runs `check` on `cases` cases drawn with `seed`: the row and every case's error.
 pub fn measure_f32(check: F32Check, subject: &dyn Subject, cases: usize, seed: u64) -> Measured {
+    measure(check, subject, None, cases, seed)
+}
+
+/// [`measure_f32`] with every case at the parameters `p` (for a module with `p` baked in): the
+/// same rows, names and tolerances; the near-folded row keeps its random parameters.
+pub fn measure_f32_at(
+    check: F32Check,
+    subject: &dyn Subject,
+    p: &Params,
+    cases: usize,
+    seed: u64,
+) -> Measured {
+    measure(check, subject, Some(p), cases, seed)
+}
+
+/// Flight cases for `n` links: random parameters, or all at `fixed`.
+fn flight(
+    n: usize,
+    fixed: Option<&Params>,
+    cases: usize,
+    seed: u64,
+) -> Vec<(Params, State, Input)> {
+    match fixed {
+        Some(p) => flight_cases_at(p, cases, seed),
+        None => draw(strategies::flight_case(n), cases, seed),
+    }
+}
+
+/// [`measure_f32`] with the flight cases drawn at `fixed` parameters, if given.
+fn measure(
+    check: F32Check,
+    subject: &dyn Subject,
+    fixed: Option<&Params>,
+    cases: usize,
+    seed: u64,
+) -> Measured {
     let n = subject.links();
     match check {
         F32Check::Flight => forward_row(
             subject,
-            &draw(strategies::flight_case(n), cases, seed),
+            &flight(n, fixed, cases, seed),
             "forward_dynamics (f32)",
             F32_FLIGHT_TOL,
             "|gen - ref| / max(|ref|, natural scale), flight states",
@@ -115,12 +164,18 @@ pub fn measure_f32(check: F32Check, subject: &dyn Subject, cases: usize, seed: u
             F32_NEAR_FOLDED_TOL,
             "|gen - ref| / max(|ref|, natural scale), near-folded states",
         ),
-        F32Check::Jacobians(reference) => {
-            derivative_row(subject, reference, Derivative::Jacobians, cases, seed)
-        }
-        F32Check::Linearize(reference) => {
-            derivative_row(subject, reference, Derivative::Linearize, cases, seed)
-        }
+        F32Check::Jacobians(reference) => derivative_row(
+            subject,
+            reference,
+            Derivative::Jacobians,
+            &flight(n, fixed, cases, seed),
+        ),
+        F32Check::Linearize(reference) => derivative_row(
+            subject,
+            reference,
+            Derivative::Linearize,
+            &flight(n, fixed, cases, seed),
+        ),
     }
 }
 
@@ -199,13 +254,13 @@ enum Derivative {
     Linearize,
 }
 
-/// `subject` (single precision) against `reference` (an `f64` module) on `what` at flight states.
+/// `subject` (single precision) against `reference` (an `f64` module) on `what` at the flight
+/// states `cases`.
 fn derivative_row(
     subject: &dyn Subject,
     reference: &dyn Subject,
     what: Derivative,
-    cases: usize,
-    seed: u64,
+    cases: &[(Params, State, Input)],
 ) -> Measured {
     let n = subject.links();
     let mut tally = Tally::new();
@@ -220,10 +275,10 @@ fn derivative_row(
             reference.links()
         ));
     }
-    for (p, s, u) in draw(strategies::flight_case(n), cases, seed) {
+    for (p, s, u) in cases {
         let call = |m: &dyn Subject| match what {
-            Derivative::Jacobians => m.jacobians(&p, &s, &u),
-            Derivative::Linearize => m.linearize(&p, &s, &u),
+            Derivative::Jacobians => m.jacobians(p, s, u),
+            Derivative::Linearize => m.linearize(p, s, u),
         };
         let ((gs, gi), (ws, wi)) = match (call(subject), call(reference)) {
             (Ok(g), Ok(w))
@@ -249,7 +304,7 @@ fn derivative_row(
         // The largest |f64 entry| of each row, at least the row's floor: the natural scale of
         // the output for the Jacobians, 1 for the linearization (as in `check_linearization`).
         let floors = match what {
-            Derivative::Jacobians => natural_scales(&p),
+            Derivative::Jacobians => natural_scales(p),
             Derivative::Linearize => vec![1.0; rows],
         };
         let row_max = |m: &[f64], c: usize| -> Vec<f64> {
@@ -272,7 +327,7 @@ fn derivative_row(
                 "{name}[{}][{}]: f32 {g:e} vs f64 {w:e}; case {}",
                 i / c,
                 i % c,
-                case_json(&p, &s, &u)
+                case_json(p, s, u)
             )
         });
     }
