@@ -1,5 +1,6 @@
 //! The committed single-precision module.
 
+use quadcable_verify::checks::f32::check_f32_control;
 use quadcable_verify::checks::{
     check_f32_jacobians, check_f32_linearization, check_f32_near_folded, CheckRow, JacobiansFn,
     JacobiansSubject,
@@ -67,9 +68,10 @@ impl JacobiansSubject for GeneratedF32 {
 }
 
 /// The rows of the committed single-precision module beside its flight-state forward dynamics
-/// (`check_f32_flight`): the forward dynamics at nearly folded states and the Jacobians and the
-/// linearization against the `f64` module `links5` at flight states (`4 * cases` each), then its
-/// entry points checked against one another ([`super::entry_point_rows`], `cases`).
+/// (`check_f32_flight`): the forward dynamics at nearly folded states, the Jacobians, the
+/// linearization and the controller against the `f64` module `links5` at flight states
+/// (`4 * cases` each), then its entry points checked against one another
+/// ([`super::entry_point_rows`], `cases`).
 pub fn f32_rows(cases: usize, seed: u64) -> Result<Vec<CheckRow>, String> {
     let n = quadcable_generated::links5_f32::LINKS;
     let reference = super::Generated { n };
@@ -77,6 +79,12 @@ pub fn f32_rows(cases: usize, seed: u64) -> Result<Vec<CheckRow>, String> {
         check_f32_near_folded(&GeneratedF32, 4 * cases, seed),
         check_f32_jacobians(&GeneratedF32, &reference, 4 * cases, seed),
         check_f32_linearization(&GeneratedF32, &reference, 4 * cases, seed),
+        check_f32_control(
+            &super::GeneratedControlF32,
+            &super::GeneratedControl { n },
+            4 * cases,
+            seed,
+        ),
     ];
     rows.extend(super::entry_point_rows(n, "f32", cases, seed)?);
     Ok(rows)

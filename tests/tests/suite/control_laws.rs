@@ -216,3 +216,58 @@ fn the_f32_rows_reject_errors_above_their_bounds() {
         .collect();
     assert!(escaped.is_empty(), "not rejected: {escaped:?}");
 }
+
+/// The single-precision controller against the `f64` one (`control (f32 vs f64)`, the `f64`
+/// controller checked by the laws above): the committed module passes with room to spare, and an
+/// error of `1e-3` in one term (of an output, or of a term of the moment) is rejected, which the
+/// law rows of the `f32` module, limited by the noise of numerical derivatives of `f32` outputs,
+/// cannot do. (Not every term: `Omega x J Omega` is at most `4 rad^2/s^2 |J|` at flight states,
+/// and `1e-3` of it stays below the rounding of `M`, 0.1 of the bound.)
+#[test]
+fn the_f32_controller_against_f64_rejects_an_error_of_1e_3_in_one_term() {
+    use quadcable_verify::checks::f32::{check_f32_control, measure_f32_control, F32_CONTROL_TOL};
+    let reference = GeneratedControl { n: 5 };
+    let m = measure_f32_control(&GeneratedControlF32, &reference, 20 * CASES, SEED);
+    eprintln!(
+        "f32 controller vs f64: max {:.3e}, p99 {:.3e}, median {:.3e} over {} cases (bound {:e})",
+        m.quantile(1.0),
+        m.quantile(0.99),
+        m.quantile(0.5),
+        m.errors.len(),
+        F32_CONTROL_TOL
+    );
+    assert!(m.row.passed, "{:?}", m.row.failure);
+    assert!(
+        m.row.max_error < F32_CONTROL_TOL / 2.0,
+        "{}",
+        m.row.max_error
+    );
+    let perturbations: &[(&str, Perturb)] = &[
+        ("Omega_c_dot 1e-3 too large", |_, _, _, o| {
+            o.omega_c_dot *= 1.0 + 1e-3
+        }),
+        ("M formed with Omega_c_dot 1e-3 too large", |p, _, s, o| {
+            o.moment += 1e-3 * p.j * rt_rc(s, o) * o.omega_c_dot
+        }),
+        ("M with k_R 1e-3 too large", |_, att, _, o| {
+            o.moment -= 1e-3 * att.k_r_over_eps2 * o.e_r
+        }),
+        ("Omega_c 1e-3 too large", |_, _, _, o| {
+            o.omega_c *= 1.0 + 1e-3
+        }),
+        ("A_dot 1e-3 too large", |_, _, _, o| o.a_dot *= 1.0 + 1e-3),
+        ("A_ddot 1e-3 too large", |_, _, _, o| o.a_ddot *= 1.0 + 1e-3),
+        ("f 1e-3 too large", |_, _, _, o| o.f *= 1.0 + 1e-3),
+    ];
+    let mut escaped = Vec::new();
+    for &(what, perturb) in perturbations {
+        let inner = &GeneratedControlF32;
+        let r = check_f32_control(&Perturbed { inner, perturb }, &reference, CASES, SEED);
+        let margin = r.max_error / r.tolerance;
+        eprintln!("f32 {what:<44} control (f32 vs f64) margin {margin:.1e}");
+        if r.passed || margin.is_nan() || margin <= 1.0 {
+            escaped.push(format!("{what} (margin {margin:e})"));
+        }
+    }
+    assert!(escaped.is_empty(), "not rejected: {escaped:#?}");
+}

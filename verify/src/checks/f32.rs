@@ -1,11 +1,15 @@
 //! Single precision: the forward dynamics against the reference at flight states and at nearly
 //! folded states (separate bounds), and the Jacobians and the linearization against an `f64`
 //! module's at flight states. Flight rows also run at fixed parameters ([`measure_f32_at`]), for
-//! modules with their parameters baked in.
+//! modules with their parameters baked in. The single-precision controller is compared with the
+//! `f64` controller of the same link count ([`check_f32_control`]), itself checked by its laws.
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
+use nalgebra::Vector3;
+
+use super::control::{flight_control_cases, ControlOutput, ControlStatus, ControlSubject};
 use super::row::{case_json, relative, CheckRow, Tally};
 use super::subject::{natural_scales, near_folded_cases, Subject};
 use crate::case::flat::flat_out;
@@ -369,4 +373,173 @@ pub fn check_f32_linearization(
     seed: u64,
 ) -> CheckRow {
     measure_f32(F32Check::Linearize(reference), subject, cases, seed).row
+}
+
+/// Relative error allowed for the single-precision controller against the `f64` controller of
+/// the same link count at flight control cases ([`flight_control_cases`]): per output `f`, `M`,
+/// `A`, `A_dot`, `A_ddot`, `R_c`, `Omega_c`, `Omega_c_dot`, `e_R`, `e_Omega`, the largest
+/// `|f32 - f64|` of its components over `max(|f64|, natural scale)` ([`control_scales`]). Over
+/// 200000 cases (seeds 7 and 8, `links5_f32` against `links5`): median 5.8e-7, 99th percentile
+/// 6.1e-6, 99.99th 4.2e-5, maximum 1.03e-4 (`A_ddot`, whose components are differences of large
+/// link terms; `M` reached 9.8e-5, `Omega_c_dot` 9.0e-5); the bound is 1.9 times the largest
+/// seen. An error of `1e-3` of an output is rejected at 5 times the bound.
+pub const F32_CONTROL_TOL: f64 = 2e-4;
+
+/// The natural scale of each output of a controller, in the order of [`control_outputs`]: the
+/// weight `M00 g` for `f` and `A` (per second, per second squared for its derivatives), the
+/// largest principal inertia times `1 rad/s^2` for `M`, 1 for `R_c` and `e_R`, `1 rad/s` for
+/// `Omega_c` and `e_Omega`, `1 rad/s^2` for `Omega_c_dot`.
+pub fn control_scales(p: &Params) -> [f64; 10] {
+    let weight = (p.m + p.mi.iter().sum::<f64>()) * p.g.max(1.0);
+    let inertia = p.j.symmetric_eigenvalues().max();
+    [
+        weight, inertia, weight, weight, weight, 1.0, 1.0, 1.0, 1.0, 1.0,
+    ]
+}
+
+/// The outputs of a command with their names, in the order of [`control_scales`].
+pub fn control_outputs(o: &ControlOutput) -> [(&'static str, Vec<f64>); 10] {
+    let v = |v: &Vector3<f64>| v.as_slice().to_vec();
+    [
+        ("f", vec![o.f]),
+        ("M", v(&o.moment)),
+        ("A", v(&o.a)),
+        ("A_dot", v(&o.a_dot)),
+        ("A_ddot", v(&o.a_ddot)),
+        ("R_c", o.r_c.transpose().as_slice().to_vec()),
+        ("Omega_c", v(&o.omega_c)),
+        ("Omega_c_dot", v(&o.omega_c_dot)),
+        ("e_R", v(&o.e_r)),
+        ("e_Omega", v(&o.e_omega)),
+    ]
+}
+
+/// Worst output of `got` against `want`: `(error, output name, component)` with the error of an
+/// output its largest `|got - want|` over `max(largest |want|, scale)`; NaN wins.
+fn worst_output(
+    got: &ControlOutput,
+    want: &ControlOutput,
+    p: &Params,
+) -> (f64, &'static str, usize) {
+    let scales = control_scales(p);
+    control_outputs(got)
+        .into_iter()
+        .zip(control_outputs(want))
+        .zip(scales)
+        .map(|(((name, g), (_, w)), scale)| {
+            let scale = w.iter().fold(scale, |a, x| a.max(x.abs()));
+            let (k, err) = g
+                .iter()
+                .zip(&w)
+                .map(|(a, b)| (a - b).abs() / scale)
+                .enumerate()
+                .fold(
+                    (0, 0.0),
+                    |acc, (k, e)| {
+                        if e.is_nan() || e > acc.1 {
+                            (k, e)
+                        } else {
+                            acc
+                        }
+                    },
+                );
+            (err, name, k)
+        })
+        .fold((0.0, "f", 0), |acc, e| {
+            if e.0.is_nan() || e.0 > acc.0 {
+                e
+            } else {
+                acc
+            }
+        })
+}
+
+/// The single-precision controller `subject` against `reference`, the `f64` controller of the
+/// same link count, on `cases` flight control cases drawn with `seed`: the row and every case's
+/// error. A status other than `Ok` on either side is an error of the row (the cases keep `|A|`
+/// and the heading away from degeneracy).
+pub fn measure_f32_control(
+    subject: &dyn ControlSubject,
+    reference: &dyn ControlSubject,
+    cases: usize,
+    seed: u64,
+) -> Measured {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    let mut errors = Vec::with_capacity(cases);
+    if reference.links() != n {
+        tally.error(format!(
+            "the reference has {} links, the subject {n}",
+            reference.links()
+        ));
+    }
+    for c in flight_control_cases(n, cases, seed) {
+        let call = |m: &dyn ControlSubject| {
+            m.control(&c.params, &c.gains, &c.att, &c.x_d, &c.b1d, &c.state)
+        };
+        let (got, want) = match (call(subject), call(reference)) {
+            (Ok(g), Ok(w)) if g.status == ControlStatus::Ok && w.status == ControlStatus::Ok => {
+                (g, w)
+            }
+            (Ok(g), Ok(w)) => {
+                tally.error(format!(
+                    "status {:?} (f32) and {:?} (f64) at a flight case",
+                    g.status, w.status
+                ));
+                continue;
+            }
+            (Err(e), _) => {
+                tally.error(format!("subject failed: {e}"));
+                continue;
+            }
+            (_, Err(e)) => {
+                tally.error(format!("reference failed: {e}"));
+                continue;
+            }
+        };
+        let (err, name, k) = worst_output(&got, &want, &c.params);
+        errors.push(err);
+        tally.record(err, F32_CONTROL_TOL, || {
+            let input = Input {
+                f: want.f,
+                m: want.moment,
+            };
+            format!(
+                "{name}[{k}]: f32 {:e} vs f64 {:e}; x_d {:?}, b1d {:?}, gains {:?} {:?}; case (input: \
+                 the f64 command) {}",
+                control_outputs(&got)
+                    .into_iter()
+                    .find(|o| o.0 == name)
+                    .map_or(f64::NAN, |o| o.1[k]),
+                control_outputs(&want)
+                    .into_iter()
+                    .find(|o| o.0 == name)
+                    .map_or(f64::NAN, |o| o.1[k]),
+                c.x_d.as_slice(),
+                c.b1d.as_slice(),
+                c.gains,
+                c.att,
+                case_json(&c.params, &c.state, &input)
+            )
+        });
+    }
+    Measured {
+        row: tally.row(
+            "control (f32 vs f64)",
+            n,
+            F32_CONTROL_TOL,
+            "|f32 - f64| / max(|f64|, natural scale) per output, flight control cases",
+        ),
+        errors,
+    }
+}
+
+/// [`measure_f32_control`]'s row; tolerance [`F32_CONTROL_TOL`].
+pub fn check_f32_control(
+    subject: &dyn ControlSubject,
+    reference: &dyn ControlSubject,
+    cases: usize,
+    seed: u64,
+) -> CheckRow {
+    measure_f32_control(subject, reference, cases, seed).row
 }
