@@ -669,8 +669,13 @@ fn flat_entry_points(spec: &CAbiSpec, loader: &Loader, lay: &Layout) -> TokenStr
                 .chain(r.q.iter().flatten().flatten())
                 .chain(r.a.iter().flatten())
                 .chain(r.b1d.iter().flatten());
+            // Exactly FLAT_MAP_LEN values, whatever the layout above yields.
+            let mut all = [0.0 as Real; FLAT_MAP_LEN];
+            for (slot, v) in all.iter_mut().zip(values) {
+                *slot = *v;
+            }
             // SAFETY: the caller guarantees FLAT_MAP_LEN writable values.
-            unsafe { store(values, out) };
+            unsafe { store(all.iter(), out) };
             ret
         }
 
@@ -728,8 +733,13 @@ fn flat_entry_points(spec: &CAbiSpec, loader: &Loader, lay: &Layout) -> TokenStr
                 .chain(c.big_omega_c_dot.iter())
                 .chain(c.e_r.iter())
                 .chain(c.e_big_omega.iter());
+            // Exactly CONTROL_LEN values, whatever the layout above yields.
+            let mut all = [0.0 as Real; CONTROL_LEN];
+            for (slot, v) in all.iter_mut().zip(values) {
+                *slot = *v;
+            }
             // SAFETY: the caller guarantees CONTROL_LEN writable values.
-            unsafe { store(values, control) };
+            unsafe { store(all.iter(), control) };
             QUADCABLE_OK
         }
     }
