@@ -161,6 +161,21 @@ pub fn rkmk_step<A, E, F>(
 where
     F: FnMut(&LieState) -> Result<(Vec<f64>, A), E>,
 {
+    rkmk_step_at(tab, y0, 0.0, h, k1, &mut |_, y: &LieState| field(y))
+}
+
+/// [`rkmk_step`] for a time-dependent field: stage `i` is evaluated at `t0 + c_i h`.
+pub fn rkmk_step_at<A, E, F>(
+    tab: &Tableau,
+    y0: &LieState,
+    t0: f64,
+    h: f64,
+    k1: Vec<f64>,
+    field: &mut F,
+) -> Result<Step<A>, E>
+where
+    F: FnMut(f64, &LieState) -> Result<(Vec<f64>, A), E>,
+{
     let n = y0.links();
     let dim = algebra_dim(n);
     let stages = tab.b.len();
@@ -171,7 +186,13 @@ where
     for i in 1..stages {
         let theta = combine(h, tab.a[i], &ks, dim);
         let yi = y0.exp_act(&theta);
-        let (raw, aux) = field(&yi)?;
+        // The last stage of a first-same-as-last tableau is the step's end, exactly.
+        let ti = if tab.c[i] == 1.0 {
+            t0 + h
+        } else {
+            t0 + tab.c[i] * h
+        };
+        let (raw, aux) = field(ti, &yi)?;
         let mut k = raw.clone();
         dexpinv_all(n, &theta, &mut k);
         ks.push(k);

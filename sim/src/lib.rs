@@ -39,9 +39,9 @@
 pub mod baseline;
 pub mod command;
 mod error;
-pub mod flat;
 #[cfg(feature = "faults")]
 pub mod fault;
+pub mod flat;
 pub mod integrator;
 pub mod lie;
 pub mod linear;

@@ -1,18 +1,23 @@
-//! The closed loop: dynamics and controller evaluated at a state, through the generated code's
-//! flat entry points (what firmware runs) or through the reference model and the reference
-//! controller of `quadcable-verify`.
+//! The closed loop: dynamics and controller evaluated at a time and a state, through the
+//! generated code's flat entry points (what firmware runs) or through the reference model and the
+//! reference controller of `quadcable-verify`. A tracking scenario adds a payload trajectory:
+//! the tracking controller reads the flat map's reference at each evaluation, the set-point
+//! controllers chase the moving point `x_n(t) - L e3` (no feed-forward).
 
 use nalgebra::{Matrix3, Vector3};
 use quadcable_generated::{
-    accel_len, control_flat, forward_dynamics_flat, FlatError, AVAILABLE_LINKS, CONTROL_LEN,
+    accel_len, control_flat, forward_dynamics_flat, track_flat, FlatError, AVAILABLE_LINKS,
+    CONTROL_LEN,
 };
 use quadcable_verify::case::{accel_from_flat, flat_input, flat_params, flat_state};
 use quadcable_verify::control::{self as refctl, flat_gains};
 use quadcable_verify::linear::{AttitudeGains, Gains, LinkFeedback};
+use quadcable_verify::trajectory::{Heading, Trajectory};
 use quadcable_verify::{dense, Accel, Input, Params, State};
 
 use crate::baseline;
 use crate::command::{Command, CommandStatus};
+use crate::flat::flat_point;
 
 /// Which implementation evaluates the dynamics and the proposed controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -56,6 +61,9 @@ pub enum Controller {
     Baseline,
     /// No input at all (`f = 0`, `M = 0`): free motion, for conservation checks.
     ZeroInput,
+    /// The generated tracking controller (`track_flat`) fed by the flat map of the payload
+    /// trajectory at each evaluation (tracking scenarios only).
+    Tracking,
 }
 
 impl Controller {
@@ -65,6 +73,7 @@ impl Controller {
             Controller::Proposed => "proposed",
             Controller::Baseline => "baseline",
             Controller::ZeroInput => "zero_input",
+            Controller::Tracking => "tracking",
         }
     }
 
@@ -74,6 +83,7 @@ impl Controller {
             "proposed" => Some(Controller::Proposed),
             "baseline" => Some(Controller::Baseline),
             "zero_input" => Some(Controller::ZeroInput),
+            "tracking" => Some(Controller::Tracking),
             _ => None,
         }
     }
@@ -114,6 +124,44 @@ pub enum EvalError {
     /// A non-finite value came out.
     #[error("non-finite {0}")]
     NonFinite(&'static str),
+    /// The flat map of the payload trajectory has no flat state at this time.
+    #[error("flat map at t = {t} s: {failure}")]
+    FlatMap {
+        /// Time (s).
+        t: f64,
+        /// Why.
+        failure: crate::flat::FlatFailure,
+    },
+    /// The tracking controller without a trajectory, or with the reference implementation.
+    #[error("the tracking controller {0}")]
+    Tracking(&'static str),
+}
+
+/// The moving reference of a tracking scenario: the payload trajectory and the heading.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tracking {
+    /// Payload trajectory `x_n(t)`, resolved for the scenario's `n`.
+    pub trajectory: Trajectory,
+    /// Heading `b1d(t)`.
+    pub heading: Heading,
+}
+
+impl Tracking {
+    /// The payload reference `x_n(t)`.
+    pub fn payload(&self, t: f64) -> Vector3<f64> {
+        Vector3::from(self.trajectory.derivatives(t, 0)[0])
+    }
+
+    /// The heading `b1d(t)`, a unit vector.
+    pub fn b1d(&self, t: f64) -> Vector3<f64> {
+        let b = Vector3::from(self.heading.derivatives(t, 0)[0]);
+        let norm = b.norm();
+        if norm > 0.0 {
+            b / norm
+        } else {
+            b
+        }
+    }
 }
 
 fn flat_err(e: FlatError) -> EvalError {
@@ -147,6 +195,9 @@ pub struct ClosedLoop {
     flat_target: [f64; 6],
     implementation: Implementation,
     controller: Controller,
+    tracking: Option<Tracking>,
+    cable_length: f64,
+    control_period: Option<f64>,
 }
 
 impl ClosedLoop {
@@ -176,7 +227,69 @@ impl ClosedLoop {
             flat_target: [x_d[0], x_d[1], x_d[2], b1d[0], b1d[1], b1d[2]],
             implementation,
             controller,
+            tracking: None,
+            cable_length: params.li.iter().sum(),
+            control_period: None,
         })
+    }
+
+    /// Holds `(f, M)` over periods of `period` s (zero-order hold), or not (`None`).
+    pub fn with_control_period(mut self, period: Option<f64>) -> Self {
+        self.control_period = period;
+        self
+    }
+
+    /// The zero-order hold period, if any.
+    pub fn control_period(&self) -> Option<f64> {
+        self.control_period
+    }
+
+    /// Adds the moving reference of a tracking scenario. The tracking controller needs one and
+    /// the generated implementation; the set-point controllers then chase `x_n(t) - L e3`
+    /// (`L = sum l_i`, `e3` down: the quadrotor hangs above the payload) with `b1d(t)`.
+    pub fn with_tracking(mut self, tracking: Tracking) -> Result<Self, EvalError> {
+        if self.controller == Controller::Tracking
+            && self.implementation == Implementation::Reference
+        {
+            return Err(EvalError::Tracking(
+                "has no reference implementation: use \"impl\": \"generated\"",
+            ));
+        }
+        self.tracking = Some(tracking);
+        Ok(self)
+    }
+
+    /// The moving reference, if any.
+    pub fn tracking(&self) -> Option<&Tracking> {
+        self.tracking.as_ref()
+    }
+
+    /// The set point `(x_d, b1d)` at `t`: fixed, or the chased point of a tracking scenario.
+    fn target_at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+        match &self.tracking {
+            Some(tr) => (tr.payload(t) - self.cable_length * Vector3::z(), tr.b1d(t)),
+            None => (self.x_d, self.b1d),
+        }
+    }
+
+    /// Where the controller wants the quadrotor at `t`: the set point, or for the tracking
+    /// controller the flat map's quadrotor position `x_0(t)`.
+    pub fn x_d_at(&self, t: f64) -> Result<Vector3<f64>, EvalError> {
+        match (&self.tracking, self.controller) {
+            (Some(tr), Controller::Tracking) => Ok(self.flat_at(tr, t)?.state.x),
+            _ => Ok(self.target_at(t).0),
+        }
+    }
+
+    fn flat_at(&self, tr: &Tracking, t: f64) -> Result<crate::flat::FlatPoint, EvalError> {
+        flat_point(
+            self.params.links(),
+            &self.flat_params,
+            &tr.trajectory,
+            &tr.heading,
+            t,
+        )
+        .map_err(|failure| EvalError::FlatMap { t, failure })
     }
 
     /// Model parameters.
@@ -223,8 +336,14 @@ impl ClosedLoop {
         }
     }
 
-    /// The controller's command at `s`.
+    /// The controller's command at `s` and `t = 0`.
     pub fn control(&self, s: &State) -> Result<Command, EvalError> {
+        self.control_at(0.0, s)
+    }
+
+    /// The controller's command at time `t` and state `s`.
+    pub fn control_at(&self, t: f64, s: &State) -> Result<Command, EvalError> {
+        let (x_d, b1d) = self.target_at(t);
         let c = match (self.controller, self.implementation) {
             (Controller::ZeroInput, _) => Command {
                 f: 0.0,
@@ -237,22 +356,25 @@ impl ClosedLoop {
                 e_omega: s.omega_body,
                 status: CommandStatus::Ok,
             },
-            (Controller::Baseline, _) => baseline::control(
-                &self.params,
-                &self.gains,
-                &self.attitude,
-                &self.x_d,
-                &self.b1d,
-                s,
-            ),
-            (Controller::Proposed, Implementation::Generated) => self.generated_control(s)?,
+            (Controller::Baseline, _) => {
+                baseline::control(&self.params, &self.gains, &self.attitude, &x_d, &b1d, s)
+            }
+            (Controller::Proposed, Implementation::Generated) => {
+                self.generated_control(s, &x_d, &b1d)?
+            }
+            (Controller::Tracking, Implementation::Generated) => self.tracking_control(t, s)?,
+            (Controller::Tracking, Implementation::Reference) => {
+                return Err(EvalError::Tracking(
+                    "has no reference implementation: use \"impl\": \"generated\"",
+                ))
+            }
             (Controller::Proposed, Implementation::Reference) => {
                 let c = refctl::control(
                     &self.params,
                     &self.gains,
                     &self.attitude,
-                    &self.x_d,
-                    &self.b1d,
+                    &x_d,
+                    &b1d,
                     s,
                     LinkFeedback::ADOPTED,
                 )
@@ -276,43 +398,92 @@ impl ClosedLoop {
         Ok(c)
     }
 
-    fn generated_control(&self, s: &State) -> Result<Command, EvalError> {
+    fn generated_control(
+        &self,
+        s: &State,
+        x_d: &Vector3<f64>,
+        b1d: &Vector3<f64>,
+    ) -> Result<Command, EvalError> {
         let n = self.params.links();
         let mut out = [0.0; CONTROL_LEN];
+        let target = if self.tracking.is_some() {
+            [x_d[0], x_d[1], x_d[2], b1d[0], b1d[1], b1d[2]]
+        } else {
+            self.flat_target
+        };
         control_flat(
             n,
             &self.flat_params,
             &flat_state(s),
             &self.flat_gains,
-            &self.flat_target,
+            &target,
             &mut out,
         )
         .map_err(flat_err)?;
-        let v = |k: usize| Vector3::new(out[k], out[k + 1], out[k + 2]);
-        let status = if out[4] >= 1.5 {
-            CommandStatus::HeadingDegenerate
-        } else if out[4] >= 0.5 {
-            CommandStatus::ThrustDegenerate
-        } else {
-            CommandStatus::Ok
-        };
-        Ok(Command {
-            f: out[0],
-            moment: v(1),
-            a: v(5),
-            r_c: Matrix3::from_fn(|r, c| out[14 + 3 * r + c]),
-            omega_c: v(23),
-            omega_c_dot: v(26),
-            e_r: v(29),
-            e_omega: v(32),
-            status,
-        })
+        Ok(decode_control(&out))
     }
 
-    /// Command and accelerations at `s`.
+    /// The generated tracking controller with the flat map's reference at `t`.
+    fn tracking_control(&self, t: f64, s: &State) -> Result<Command, EvalError> {
+        let tr = self
+            .tracking
+            .as_ref()
+            .ok_or(EvalError::Tracking("needs a payload trajectory"))?;
+        let reference = self.flat_at(tr, t)?.reference;
+        let mut out = [0.0; CONTROL_LEN];
+        track_flat(
+            self.params.links(),
+            &self.flat_params,
+            &flat_state(s),
+            &self.flat_gains,
+            &reference,
+            &mut out,
+        )
+        .map_err(flat_err)?;
+        Ok(decode_control(&out))
+    }
+
+    /// Command and accelerations at `s` and `t = 0`.
     pub fn evaluate(&self, s: &State) -> Result<Evaluation, EvalError> {
-        let command = self.control(s)?;
+        self.evaluate_at(0.0, s)
+    }
+
+    /// Command and accelerations at time `t` and state `s`.
+    pub fn evaluate_at(&self, t: f64, s: &State) -> Result<Evaluation, EvalError> {
+        let command = self.control_at(t, s)?;
         let accel = self.dynamics(s, &command.input())?;
         Ok(Evaluation { accel, command })
+    }
+
+    /// Accelerations at `s` under a held command (zero-order hold).
+    pub fn evaluate_held(&self, s: &State, command: &Command) -> Result<Evaluation, EvalError> {
+        let accel = self.dynamics(s, &command.input())?;
+        Ok(Evaluation {
+            accel,
+            command: command.clone(),
+        })
+    }
+}
+
+/// The command of the `control_flat` / `track_flat` layout (`CONTROL_LEN` values).
+fn decode_control(out: &[f64; CONTROL_LEN]) -> Command {
+    let v = |k: usize| Vector3::new(out[k], out[k + 1], out[k + 2]);
+    let status = if out[4] >= 1.5 {
+        CommandStatus::HeadingDegenerate
+    } else if out[4] >= 0.5 {
+        CommandStatus::ThrustDegenerate
+    } else {
+        CommandStatus::Ok
+    };
+    Command {
+        f: out[0],
+        moment: v(1),
+        a: v(5),
+        r_c: Matrix3::from_fn(|r, c| out[14 + 3 * r + c]),
+        omega_c: v(23),
+        omega_c_dot: v(26),
+        e_r: v(29),
+        e_omega: v(32),
+        status,
     }
 }

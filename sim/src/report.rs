@@ -220,6 +220,14 @@ pub fn trajectory_csv(tr: &Trajectory) -> String {
     for h in ["position_error", "e_q", "e_omega", "e_R_norm", "energy"] {
         head.push(h.into());
     }
+    // A tracking run adds the moving set point, the payload and its reference.
+    let tracking = tr.records.first().is_some_and(|r| r.payload_ref.is_some());
+    if tracking {
+        head.extend(v3("x_d"));
+        head.extend(v3("x_n"));
+        head.extend(v3("x_n_ref"));
+        head.push("payload_error".into());
+    }
     let mut out = head.join(",");
     out.push('\n');
     for r in &tr.records {
@@ -244,8 +252,14 @@ pub fn trajectory_csv(tr: &Trajectory) -> String {
         );
         row.extend(c.e_r.iter().chain(c.e_omega.iter()));
         row.extend(r.tension.iter());
-        let sm = r.to_sample(&tr.x_d);
+        let sm = r.to_sample();
         row.extend([sm.position_error, sm.e_q, sm.e_omega, sm.e_r, r.energy]);
+        if let (true, Some(x_ref)) = (tracking, r.payload_ref) {
+            row.extend(r.x_d.iter());
+            row.extend(r.payload.iter());
+            row.extend(x_ref.iter());
+            row.push(r.payload_error.unwrap_or(f64::NAN));
+        }
         let cells: Vec<String> = row.iter().map(|v| v.to_string()).collect();
         out.push_str(&cells.join(","));
         out.push('\n');
@@ -302,6 +316,15 @@ pub fn case_label(c: Controller) -> &'static str {
         Controller::Proposed => "proposed (Case II)",
         Controller::Baseline => "baseline (Case I)",
         Controller::ZeroInput => "zero input",
+        Controller::Tracking => "tracking (flat feed-forward)",
+    }
+}
+
+/// The label of a run of a tracking scenario: the set-point controllers chase `x_n(t) - L e3`.
+fn tracking_label(c: Controller) -> String {
+    match c {
+        Controller::Tracking => "tracking".into(),
+        other => format!("{} (chasing)", other.name()),
     }
 }
 
@@ -344,7 +367,9 @@ pub fn summary_table(s: &Scenario, runs: &Runs, wall: Duration) -> String {
         let _ = writeln!(t);
     };
     let label = |c: Controller| {
-        if runs.len() > 1 {
+        if s.tracking.is_some() {
+            tracking_label(c)
+        } else if runs.len() > 1 {
             case_label(c).to_string()
         } else {
             c.name().to_string()
@@ -377,6 +402,27 @@ pub fn summary_table(s: &Scenario, runs: &Runs, wall: Duration) -> String {
             label,
             runs.iter().map(|r| format!("{:.4e}", f(r))).collect(),
         );
+    }
+    if s.tracking.is_some() {
+        type Payload = fn(&Trajectory) -> Option<f64>;
+        let rows: [(&str, Payload); 3] = [
+            ("final payload error [m]", |r| r.summary.final_payload_error),
+            ("max payload error [m]", |r| r.summary.max_payload_error),
+            ("payload error RMS, 2nd half [m]", |r| {
+                r.summary.payload_error_rms
+            }),
+        ];
+        for (label, f) in rows {
+            line(
+                label,
+                runs.iter()
+                    .map(|r| f(r).map_or("-".into(), |v| format!("{v:.4e}")))
+                    .collect(),
+            );
+        }
+        if let Some(p) = s.control_period {
+            let _ = writeln!(t, "\n(f, M) held over {p} s periods (zero-order hold)");
+        }
     }
     let _ = writeln!(
         t,

@@ -12,7 +12,7 @@ use serde::Serialize;
 use crate::command::{Command, CommandStatus};
 use crate::error::SimError;
 use crate::integrator::{
-    error_norm, lie_velocity, rkmk_step, step_factor, ManifoldError, DOPRI5, RK4,
+    error_norm, lie_velocity, rkmk_step_at, step_factor, ManifoldError, DOPRI5, RK4,
 };
 use crate::lie::LieState;
 use crate::plant::{ClosedLoop, Controller, Evaluation};
@@ -70,6 +70,15 @@ pub struct Record {
     pub sample: bool,
     /// Whether this time is a snapshot time.
     pub snapshot: bool,
+    /// Where the controller wants the quadrotor at this time (`x_d`, or the flat `x_0(t)` of a
+    /// tracking run).
+    pub x_d: Vector3<f64>,
+    /// The payload position `x_n = x + sum_i l_i q_i`.
+    pub payload: Vector3<f64>,
+    /// The payload reference `x_n(t)` of a tracking scenario.
+    pub payload_ref: Option<Vector3<f64>>,
+    /// `|x_n - x_n(t)|` (m), with a payload reference.
+    pub payload_error: Option<f64>,
 }
 
 /// A reported sample (`--json`'s `samples`).
@@ -92,6 +101,9 @@ pub struct Sample {
     pub tension_max: f64,
     /// Thrust `f` (N).
     pub f: f64,
+    /// `|x_n - x_n(t)|`, the payload's distance from its reference (m); tracking scenarios only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub payload_error: Option<f64>,
 }
 
 /// The summary of a run (`--json`'s `summary`).
@@ -113,6 +125,16 @@ pub struct Summary {
     /// Last time `|x - x_d|` is above [`SETTLING_FRACTION`] of its peak over the run (s);
     /// `None` when it is still above at `t_final`.
     pub settling_time: Option<f64>,
+    /// `|x_n - x_n(t)|` at `t_final` (m); tracking scenarios only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_payload_error: Option<f64>,
+    /// The largest `|x_n - x_n(t)|` over every accepted step (m); tracking scenarios only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_payload_error: Option<f64>,
+    /// The RMS of `|x_n - x_n(t)|` over the second half of the run (trapezoid rule on the
+    /// records), m; tracking scenarios only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub payload_error_rms: Option<f64>,
 }
 
 /// Integration statistics and the structure check of a run.
@@ -134,6 +156,8 @@ pub struct RunStats {
     pub degenerate_commands: usize,
     /// Time of the first slack link (`T_i <= 0`), if any.
     pub first_slack: Option<f64>,
+    /// Hold periods of `(f, M)` (zero without a hold).
+    pub holds: usize,
 }
 
 /// A simulated trajectory with its reductions.
@@ -233,6 +257,11 @@ pub fn e_q(s: &State) -> f64 {
     s.q.iter().map(|q| (q - Vector3::z()).norm()).sum()
 }
 
+/// The payload position `x_n = x + sum_i l_i q_i`.
+pub fn payload_position(li: &[f64], s: &State) -> Vector3<f64> {
+    s.q.iter().zip(li).fold(s.x, |acc, (q, l)| acc + *l * q)
+}
+
 /// `sum_i |omega_i|`.
 pub fn e_omega(s: &State) -> f64 {
     s.omega.iter().map(|w| w.norm()).sum()
@@ -254,19 +283,40 @@ fn min_max(v: &[f64]) -> (f64, f64) {
 
 impl Record {
     /// The sample of this record.
-    pub fn to_sample(&self, x_d: &Vector3<f64>) -> Sample {
+    pub fn to_sample(&self) -> Sample {
         let (lo, hi) = min_max(&self.tension);
         Sample {
             t: self.t,
-            position_error: (self.state.x - x_d).norm(),
+            position_error: (self.state.x - self.x_d).norm(),
             e_q: e_q(&self.state),
             e_omega: e_omega(&self.state),
             e_r: self.command.e_r.norm(),
             tension_min: lo,
             tension_max: hi,
             f: self.command.f,
+            payload_error: self.payload_error,
         }
     }
+}
+
+/// The RMS of a sampled signal over `t >= t_from`, by the trapezoid rule (`None` with fewer
+/// than two points there).
+pub fn rms_from(times: &[f64], values: &[f64], t_from: f64) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = times
+        .iter()
+        .zip(values)
+        .filter(|(t, _)| **t >= t_from - 1e-12)
+        .map(|(t, v)| (*t, *v))
+        .collect();
+    let span = pts.last()?.0 - pts.first()?.0;
+    if pts.len() < 2 || span <= 0.0 {
+        return None;
+    }
+    let integral: f64 = pts
+        .windows(2)
+        .map(|w| 0.5 * (w[0].1 * w[0].1 + w[1].1 * w[1].1) * (w[1].0 - w[0].0))
+        .sum();
+    Some((integral / span).sqrt())
 }
 
 /// Settling time of a sampled signal: the last time it is above `band`, linearly interpolated
@@ -321,7 +371,8 @@ pub fn envelope_decay_rate(times: &[f64], values: &[f64], t_from: f64, window: f
 }
 
 /// Integrates `cl` from `initial` over `[0, cfg.t_final]`. `progress` is called with the time
-/// after each accepted step.
+/// after each accepted step. With the closed loop's control period `T` the command is computed at each hold
+/// boundary `k T` and held until the next one; the integrator steps exactly onto every boundary.
 pub fn simulate(
     cl: &ClosedLoop,
     initial: &State,
@@ -343,19 +394,36 @@ pub fn simulate(
             ),
         });
     }
+    let period = match cl.control_period() {
+        Some(p) if !(p.is_finite() && p > 0.0) || cfg.t_final / p > MAX_OUTPUTS * 10.0 => {
+            return Err(SimError::Option {
+                name: "control_period".into(),
+                value: p.to_string(),
+                reason: "must be a positive number of seconds, at most 2e7 periods per run".into(),
+            })
+        }
+        other => other,
+    };
     let evs = events(cfg);
     let now = Cell::new(0.0_f64);
     let evaluations = Cell::new(0_usize);
-    let eval = |y: &LieState| -> Result<Evaluation, SimError> {
+    let held: std::cell::RefCell<Option<Command>> = std::cell::RefCell::new(None);
+    let mut field = |t: f64, y: &LieState| -> Result<(Vec<f64>, Evaluation), SimError> {
         evaluations.set(evaluations.get() + 1);
-        cl.evaluate(&y.to_state()).map_err(|source| SimError::Eval {
+        let s = y.to_state();
+        let e = match &*held.borrow() {
+            Some(c) => cl.evaluate_held(&s, c),
+            None => cl.evaluate_at(t, &s),
+        }
+        .map_err(|source| SimError::Eval {
             t: now.get(),
             source,
-        })
-    };
-    let mut field = |y: &LieState| -> Result<(Vec<f64>, Evaluation), SimError> {
-        let e = eval(y)?;
+        })?;
         Ok((lie_velocity(y, &e.accel), e))
+    };
+    let control_at = |t: f64, y: &LieState| -> Result<Command, SimError> {
+        cl.control_at(t, &y.to_state())
+            .map_err(|source| SimError::Eval { t, source })
     };
 
     let mut stats = RunStats {
@@ -364,7 +432,9 @@ pub fn simulate(
         ..RunStats::default()
     };
     let (mut t_lo, mut t_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut track = |e: &Evaluation, t: f64, stats: &mut RunStats| {
+    let mut payload_max: f64 = 0.0;
+    let tracking = cl.tracking().cloned();
+    let mut track = |e: &Evaluation, t: f64, y: &LieState, stats: &mut RunStats| {
         let (lo, hi) = min_max(&e.accel.tension);
         t_lo = t_lo.min(lo);
         t_hi = t_hi.max(hi);
@@ -374,17 +444,34 @@ pub fn simulate(
         if e.command.status != CommandStatus::Ok {
             stats.degenerate_commands += 1;
         }
+        if let Some(tr) = &tracking {
+            let s = y.to_state();
+            let err = (payload_position(&params.li, &s) - tr.payload(t)).norm();
+            payload_max = payload_max.max(err);
+        }
     };
 
     let mut y = LieState::from_state(initial).orthonormalized();
     let mut t = 0.0;
-    let (mut k1, mut e0) = field(&y)?;
-    track(&e0, t, &mut stats);
+    // The hold boundary count: the command of [k T, (k + 1) T) is computed at k T.
+    let mut hold_index: u64 = 0;
+    if period.is_some() {
+        *held.borrow_mut() = Some(control_at(0.0, &y)?);
+        stats.holds = 1;
+    }
+    let (mut k1, mut e0) = field(t, &y)?;
+    track(&e0, t, &y, &mut stats);
     let mut records: Vec<Record> = Vec::with_capacity(evs.len());
     let make_record = |t: f64, y: &LieState, e: &Evaluation, ev: &Event| {
         let state = y.to_state();
         let energy = total_energy(&params, &state);
-        Record {
+        let x_d = cl
+            .x_d_at(t)
+            .map_err(|source| SimError::Eval { t, source })?;
+        let payload = payload_position(&params.li, &state);
+        let payload_ref = cl.tracking().map(|tr| tr.payload(t));
+        let payload_error = payload_ref.map(|r| (payload - r).norm());
+        Ok::<Record, SimError>(Record {
             t,
             state,
             command: e.command.clone(),
@@ -392,7 +479,11 @@ pub fn simulate(
             energy,
             sample: ev.sample,
             snapshot: ev.snapshot,
-        }
+            x_d,
+            payload,
+            payload_ref,
+            payload_error,
+        })
     };
     let mut h_prop = match cfg.method {
         Method::Rkmk4 { dt } => dt,
@@ -400,14 +491,42 @@ pub fn simulate(
     };
     for ev in &evs {
         while t < ev.t {
-            let remaining = ev.t - t;
+            // The next stop: the output time, or an earlier hold boundary (one within rounding
+            // of the output time is the output time).
+            let (target, boundary) = match period {
+                Some(p) => {
+                    let b = (hold_index + 1) as f64 * p;
+                    let tol = 1e-9 * ev.t.abs().max(1.0) * p.min(1.0);
+                    if (b - ev.t).abs() <= tol {
+                        (ev.t, true)
+                    } else if b < ev.t {
+                        (b, true)
+                    } else {
+                        (ev.t, false)
+                    }
+                }
+                None => (ev.t, false),
+            };
+            if boundary && target <= t {
+                // A boundary within rounding of where the last step landed: no step needed.
+                hold_index += 1;
+                stats.holds += 1;
+                *held.borrow_mut() = Some(control_at(t, &y)?);
+                let (k, e) = field(t, &y)?;
+                k1 = k;
+                e0 = e;
+                continue;
+            }
+            let remaining = target - t;
+            let mut landed = false;
             match cfg.method {
                 Method::Rkmk4 { dt } => {
                     let steps = (remaining / dt - 1e-9).ceil().max(1.0);
                     let h = remaining / steps;
-                    let step = rkmk_step(&RK4, &y, h, k1, &mut field)?;
+                    let step = rkmk_step_at(&RK4, &y, t, h, k1, &mut field)?;
                     y = step.y;
-                    t = if steps <= 1.0 { ev.t } else { t + h };
+                    landed = steps <= 1.0;
+                    t = if landed { target } else { t + h };
                     now.set(t);
                     stats.steps += 1;
                     stats.min_step = stats.min_step.min(h);
@@ -415,10 +534,10 @@ pub fn simulate(
                     if !y.is_finite() {
                         return Err(SimError::NonFinite { t });
                     }
-                    let (k, e) = field(&y)?;
+                    let (k, e) = field(t, &y)?;
                     k1 = k;
                     e0 = e;
-                    track(&e0, t, &mut stats);
+                    track(&e0, t, &y, &mut stats);
                 }
                 Method::Rkmk45 { rtol, atol } => {
                     // Land on the output time without leaving a sliver: take the rest when
@@ -434,7 +553,7 @@ pub fn simulate(
                     if h < 1e-12 * t.max(1.0) {
                         return Err(SimError::StepSize { t, h });
                     }
-                    let step = rkmk_step(&DOPRI5, &y, h, k1.clone(), &mut field)?;
+                    let step = rkmk_step_at(&DOPRI5, &y, t, h, k1.clone(), &mut field)?;
                     let err = match &step.error {
                         Some(d) => error_norm(&y, &step.y, d, rtol, atol),
                         None => 0.0,
@@ -446,18 +565,19 @@ pub fn simulate(
                     };
                     if err <= 1.0 && step.y.is_finite() {
                         y = step.y;
-                        t = if clipped { ev.t } else { t + h };
+                        landed = clipped;
+                        t = if clipped { target } else { t + h };
                         now.set(t);
                         stats.steps += 1;
                         stats.min_step = stats.min_step.min(h);
                         stats.max_step = stats.max_step.max(h);
                         let (k, e) = match step.last {
                             Some(last) => last,
-                            None => field(&y)?,
+                            None => field(t, &y)?,
                         };
                         k1 = k;
                         e0 = e;
-                        track(&e0, t, &mut stats);
+                        track(&e0, t, &y, &mut stats);
                         let h_new = h * factor;
                         h_prop = if clipped {
                             h_prop.min(h_new.max(h_prop))
@@ -470,9 +590,18 @@ pub fn simulate(
                     }
                 }
             }
+            if landed && boundary {
+                // A new hold period: the command at the boundary, and the field under it.
+                hold_index += 1;
+                stats.holds += 1;
+                *held.borrow_mut() = Some(control_at(t, &y)?);
+                let (k, e) = field(t, &y)?;
+                k1 = k;
+                e0 = e;
+            }
             progress(t);
         }
-        let rec = make_record(t, &y, &e0, ev);
+        let rec = make_record(t, &y, &e0, ev)?;
         stats.manifold = stats.manifold.max(ManifoldError::of(&rec.state));
         records.push(rec);
     }
@@ -484,16 +613,17 @@ pub fn simulate(
     let samples: Vec<Sample> = records
         .iter()
         .filter(|r| r.sample)
-        .map(|r| r.to_sample(&x_d))
+        .map(|r| r.to_sample())
         .collect();
     let times: Vec<f64> = records.iter().map(|r| r.t).collect();
-    let pos: Vec<f64> = records.iter().map(|r| (r.state.x - x_d).norm()).collect();
+    let pos: Vec<f64> = records.iter().map(|r| (r.state.x - r.x_d).norm()).collect();
     let peak = pos.iter().copied().fold(0.0, f64::max);
     let band = SETTLING_FRACTION * peak;
     let last = records
         .last()
-        .map(|r| r.to_sample(&x_d))
+        .map(|r| r.to_sample())
         .ok_or(SimError::NonFinite { t: 0.0 })?;
+    let payload: Option<Vec<f64>> = records.iter().map(|r| r.payload_error).collect();
     let summary = Summary {
         final_position_error: last.position_error,
         final_e_q: last.e_q,
@@ -506,6 +636,11 @@ pub fn simulate(
         } else {
             Some(0.0)
         },
+        final_payload_error: last.payload_error,
+        max_payload_error: payload.as_ref().map(|_| payload_max),
+        payload_error_rms: payload
+            .as_ref()
+            .and_then(|p| rms_from(&times, p, 0.5 * cfg.t_final)),
     };
     Ok(Trajectory {
         controller: cl.controller(),
@@ -535,5 +670,10 @@ pub fn run_scenario(
         controller,
     )
     .map_err(SimError::Setup)?;
+    let cl = match &s.tracking {
+        Some(tr) => cl.with_tracking(tr.clone()).map_err(SimError::Setup)?,
+        None => cl,
+    }
+    .with_control_period(s.control_period);
     simulate(&cl, &s.initial, cfg, progress)
 }

@@ -1,17 +1,20 @@
 //! Scenario files: a case-JSON `params` and `state` (the initial state), controller gains, the set
-//! point, the duration and the integration settings (`docs/simulation.md` lists every field).
+//! point or a payload trajectory and heading (`docs/trajectory-json.md`), the duration and the
+//! integration settings (`docs/simulation.md` lists every field).
 //!
 //! `params` and `state` are read and validated by `quadcable_verify::case` (so the field paths and
 //! tolerances are those of case-JSON); everything else is read here, path by path. A malformed
 //! scenario is refused with a [`ScenarioError`] naming the field.
 
 use nalgebra::Vector3;
-use quadcable_verify::case::parse_cases;
+use quadcable_verify::case::{flat_params, parse_cases, validate};
 use quadcable_verify::linear::{AttitudeGains, Gains};
+use quadcable_verify::trajectory::{parse_heading, parse_trajectory, TrajectoryError};
 use quadcable_verify::{Params, State};
 use serde_json::{json, Map, Value};
 
-use crate::plant::{Controller, Implementation};
+use crate::flat::flat_point;
+use crate::plant::{Controller, Implementation, Tracking};
 
 /// The snapshot times of the paper's Fig. 3 (s).
 pub const PAPER_SNAPSHOT_TIMES: [f64; 15] = [
@@ -31,6 +34,26 @@ pub const COMMITTED: &[(&str, &str)] = &[
     (
         "experiment-n1",
         include_str!("../../scenarios/experiment-n1.json"),
+    ),
+    (
+        "lissajous-n5",
+        include_str!("../../scenarios/lissajous-n5.json"),
+    ),
+    (
+        "lissajous-n5-offset",
+        include_str!("../../scenarios/lissajous-n5-offset.json"),
+    ),
+    (
+        "lissajous-n5-hold",
+        include_str!("../../scenarios/lissajous-n5-hold.json"),
+    ),
+    (
+        "lissajous-n5-setpoint",
+        include_str!("../../scenarios/lissajous-n5-setpoint.json"),
+    ),
+    (
+        "rest-to-rest-n3",
+        include_str!("../../scenarios/rest-to-rest-n3.json"),
     ),
 ];
 
@@ -96,6 +119,10 @@ pub struct Scenario {
     pub record_every: f64,
     /// Times of the snapshot strip (s), within `[0, t_final]`.
     pub snapshot_times: Vec<f64>,
+    /// The payload trajectory and heading of a tracking scenario.
+    pub tracking: Option<Tracking>,
+    /// Zero-order hold of `(f, M)` (s), any controller.
+    pub control_period: Option<f64>,
 }
 
 /// A refused scenario: where it came from, the field, its value and why.
@@ -131,6 +158,9 @@ const KNOWN_FIELDS: &[&str] = &[
     "atol",
     "record_every",
     "snapshot_times",
+    "trajectory",
+    "heading",
+    "control_period",
 ];
 
 struct Reader<'a> {
@@ -241,18 +271,103 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         }
     }
 
+    // A tracking scenario: the trajectory and the heading replace x_d and b1d.
+    let tracking_fields = top.contains_key("trajectory") || top.contains_key("heading");
+    if tracking_fields {
+        for key in ["trajectory", "heading"] {
+            rd.get(top, key)?;
+        }
+        for key in ["x_d", "b1d"] {
+            if let Some(v) = top.get(key) {
+                return Err(rd.err(
+                    key,
+                    Reader::text(v),
+                    "a tracking scenario (trajectory, heading) has no fixed set point",
+                ));
+            }
+        }
+    }
+    // The initial state: given, or on a tracking scenario's trajectory ("on_trajectory" or
+    // omitted), filled in below from the flat map at t = 0.
+    let on_trajectory = match top.get("state") {
+        None if tracking_fields => true,
+        Some(Value::String(v)) if v == "on_trajectory" && tracking_fields => true,
+        Some(v @ Value::String(_)) => {
+            return Err(rd.err(
+                "state",
+                Reader::text(v),
+                if tracking_fields {
+                    "expected a case-JSON state or \"on_trajectory\""
+                } else {
+                    "\"on_trajectory\" needs a trajectory (and a heading)"
+                },
+            ))
+        }
+        _ => false,
+    };
+    let hanging = |n: usize| {
+        json!({
+            "x": [0.0, 0.0, 0.0], "v": [0.0, 0.0, 0.0],
+            "R": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "Omega": [0.0, 0.0, 0.0],
+            "q": vec![[0.0, 0.0, 1.0]; n], "omega": vec![[0.0, 0.0, 0.0]; n],
+        })
+    };
+    let params_value = rd.get(top, "params")?;
+    let state_value = if on_trajectory {
+        let n = params_value
+            .get("mi")
+            .and_then(Value::as_array)
+            .map_or(1, |a| a.len().max(1));
+        hanging(n)
+    } else {
+        rd.get(top, "state")?.clone()
+    };
     // params and state through the case-JSON reader (validation included).
     let case = json!({
-        "params": rd.get(top, "params")?,
-        "state": rd.get(top, "state")?,
+        "params": params_value,
+        "state": state_value,
         "input": { "f": 0.0, "M": [0.0, 0.0, 0.0] },
     });
-    let case = parse_cases(&case.to_string())
+    let mut case = parse_cases(&case.to_string())
         .map_err(|e| rd.err(&e.field, e.value, e.reason))?
         .into_iter()
         .next()
         .ok_or_else(|| rd.err("(document)", "", "no case"))?;
     let n = case.params.links();
+    let tracking = if tracking_fields {
+        let traj_err = |e: TrajectoryError| rd.err(e.field(), e.value(), e.reason());
+        let trajectory =
+            parse_trajectory(rd.get(top, "trajectory")?, "trajectory", n).map_err(traj_err)?;
+        let heading = parse_heading(rd.get(top, "heading")?, "heading").map_err(traj_err)?;
+        Some(Tracking {
+            trajectory,
+            heading,
+        })
+    } else {
+        None
+    };
+    if let (true, Some(tr)) = (on_trajectory, &tracking) {
+        let point = flat_point(
+            n,
+            &flat_params(&case.params),
+            &tr.trajectory,
+            &tr.heading,
+            0.0,
+        )
+        .map_err(|e| {
+            rd.err(
+                "state",
+                "\"on_trajectory\"",
+                format!(
+                    "no flat state at t = 0: {e} (\"on_trajectory\" uses the generated flat \
+                     map: give the state for a link count without a module)"
+                ),
+            )
+        })?;
+        validate(&case.params, &point.state, &case.input)
+            .map_err(|e| rd.err(&e.field, e.value, e.reason))?;
+        case.state = point.state;
+    }
 
     let name = match top.get("name") {
         Some(v) => rd.string(v, "name")?.to_string(),
@@ -265,8 +380,28 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
 
     let controller = match top.get("controller") {
         Some(v) => read_controller(&rd, v, "controller")?,
+        None if tracking.is_some() => Controller::Tracking,
         None => Controller::Proposed,
     };
+    for (key, c) in [
+        ("controller", Some(controller)),
+        ("compare_controller", None),
+    ] {
+        let c = match c {
+            Some(c) => c,
+            None => match top.get(key) {
+                Some(v) => read_controller(&rd, v, key)?,
+                None => continue,
+            },
+        };
+        if c == Controller::Tracking && tracking.is_none() {
+            return Err(rd.err(
+                key,
+                "\"tracking\"",
+                "the tracking controller needs a \"trajectory\" and a \"heading\"",
+            ));
+        }
+    }
     let compare = match top.get("compare_controller") {
         Some(v) => {
             let c = read_controller(&rd, v, "compare_controller")?;
@@ -300,12 +435,19 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         None => return Err(rd.err("gains", "(missing)", "missing field")),
     };
 
-    let x_d = match top.get("x_d") {
-        Some(v) => rd.vec3(v, "x_d")?,
-        None if !needs_gains => Vector3::zeros(),
-        None => return Err(rd.err("x_d", "(missing)", "missing field")),
+    // A tracking scenario's x_d, b1d are those of t = 0 (the chased point x_n(0) - L e3).
+    let start = tracking.as_ref().map(|tr| {
+        let length: f64 = case.params.li.iter().sum();
+        (tr.payload(0.0) - length * Vector3::z(), tr.b1d(0.0))
+    });
+    let x_d = match (top.get("x_d"), start) {
+        (_, Some((x, _))) => x,
+        (Some(v), None) => rd.vec3(v, "x_d")?,
+        (None, None) if !needs_gains => Vector3::zeros(),
+        (None, None) => return Err(rd.err("x_d", "(missing)", "missing field")),
     };
     let b1d = match top.get("b1d") {
+        _ if start.is_some() => start.map_or(Vector3::x(), |(_, b)| b),
         Some(v) => {
             let b = rd.vec3(v, "b1d")?;
             let norm = b.norm();
@@ -404,6 +546,29 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         }
     }
 
+    let control_period = match top.get("control_period") {
+        Some(v) => Some(rd.positive(v, "control_period")?),
+        None => None,
+    };
+    if let (Some(p), Method::Rkmk4 { dt }) = (control_period, method) {
+        if p < dt * (1.0 - 1e-12) {
+            return Err(rd.err(
+                "control_period",
+                p.to_string(),
+                format!("is shorter than the step dt = {dt}: hold at least one step"),
+            ));
+        }
+    }
+    if let (Some(Controller::Tracking), Implementation::Reference) =
+        (Some(controller), implementation)
+    {
+        return Err(rd.err(
+            "impl",
+            "\"reference\"",
+            "the tracking controller has no reference implementation (use \"generated\")",
+        ));
+    }
+
     let record_every = match top.get("record_every") {
         Some(v) => rd.positive(v, "record_every")?,
         None => DEFAULT_RECORD_EVERY,
@@ -447,6 +612,8 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         method,
         record_every,
         snapshot_times,
+        tracking,
+        control_period,
     })
 }
 
@@ -456,7 +623,7 @@ fn read_controller(rd: &Reader, v: &Value, field: &str) -> Result<Controller, Sc
         rd.err(
             field,
             Reader::text(v),
-            "expected \"proposed\", \"baseline\" or \"zero_input\"",
+            "expected \"proposed\", \"baseline\", \"zero_input\" or \"tracking\"",
         )
     })
 }

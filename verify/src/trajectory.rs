@@ -157,6 +157,34 @@ impl TrajectoryError {
             TrajectoryError::Params(e) => &e.field,
         }
     }
+
+    /// The refused value as text (`(missing)` for an absent field).
+    pub fn value(&self) -> String {
+        match self {
+            TrajectoryError::Json { line, column, .. } => format!("line {line}, column {column}"),
+            TrajectoryError::Missing { .. } => "(missing)".into(),
+            TrajectoryError::NoTimes { .. } => "[]".into(),
+            TrajectoryError::Smoothness { value, .. } => value.to_string(),
+            TrajectoryError::WrongType { value, .. }
+            | TrajectoryError::UnknownField { value, .. }
+            | TrajectoryError::UnknownKind { value, .. }
+            | TrajectoryError::NonFinite { value, .. }
+            | TrajectoryError::NotPositive { value, .. }
+            | TrajectoryError::HeadingZero { value, .. }
+            | TrajectoryError::HeadingVertical { value, .. } => value.clone(),
+            TrajectoryError::Params(e) => e.value.clone(),
+        }
+    }
+
+    /// Why it is refused: the message after `field = value: `.
+    pub fn reason(&self) -> String {
+        let full = self.to_string();
+        let prefix = match self {
+            TrajectoryError::Json { .. } => format!("(document): {}: ", self.value()),
+            _ => format!("{} = {}: ", self.field(), self.value()),
+        };
+        full.strip_prefix(&prefix).unwrap_or(&full).to_string()
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1074,6 +1102,15 @@ mod tests {
         .unwrap_err();
         assert!(matches!(e, TrajectoryError::NonFinite { .. }));
         assert_eq!(e.field(), "trajectory.position[0]");
+        assert_eq!(
+            (e.value().as_str(), e.reason().as_str()),
+            ("NaN", "not a finite number")
+        );
+        let e = parse_trajectory(&json!({"kind": "hover"}), "trajectory", 1).unwrap_err();
+        assert_eq!(
+            (e.value().as_str(), e.reason().as_str()),
+            ("(missing)", "missing field")
+        );
     }
 
     #[test]

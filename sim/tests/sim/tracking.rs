@@ -1,0 +1,150 @@
+//! Tracking scenarios (trajectory-json.md): the tracking controller started on the trajectory
+//! stays on it, the set-point chase does not, the zero-order hold steps onto its boundaries and
+//! holds the command, the report carries the payload errors (and the set-point scenarios' report
+//! does not), and malformed tracking scenarios name the field. Runs are short (CI budget).
+
+use quadcable_sim::plant::Controller;
+use quadcable_sim::report::{prepare, report_json, run, trajectory_csv, SimOptions};
+use quadcable_sim::scenario::{load, parse_scenario, COMMITTED};
+use serde_json::{json, Value};
+
+fn committed(name: &str) -> Value {
+    let text = COMMITTED
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .expect("committed scenario");
+    serde_json::from_str(text).expect("committed JSON")
+}
+
+fn short(name: &str, t_final: f64) -> quadcable_sim::report::Runs {
+    let mut opts = SimOptions::new(name);
+    opts.t_final = Some(t_final);
+    let s = prepare(&opts).expect("scenario");
+    run(&s, 0.1, &mut |_| {}).expect("run")
+}
+
+#[test]
+fn tracking_stays_on_the_trajectory_and_the_chase_does_not() {
+    let s = load("lissajous-n5").unwrap();
+    assert_eq!(s.controller, Controller::Tracking);
+    assert_eq!(s.compare, Some(Controller::Proposed));
+    let runs = short("lissajous-n5", 1.0);
+    let track = &runs.primary.summary;
+    let chase = &runs.comparison.as_ref().unwrap().summary;
+    let (t_max, c_max) = (
+        track.max_payload_error.unwrap(),
+        chase.max_payload_error.unwrap(),
+    );
+    assert!(t_max < 1e-9, "tracking: {t_max:e}");
+    assert!(c_max > 1e-2, "chase: {c_max:e}");
+    assert!(track.min_tension > 0.0);
+    // Started on the trajectory: the initial state is the flat state, payload error zero.
+    assert!(runs.primary.records[0].payload_error.unwrap() < 1e-14);
+    let r3 = short("rest-to-rest-n3", 2.0);
+    assert!(r3.primary.summary.max_payload_error.unwrap() < 1e-9);
+}
+
+#[test]
+fn the_hold_steps_onto_its_boundaries_and_holds_the_command() {
+    let mut v = committed("lissajous-n5");
+    v["control_period"] = json!(0.004);
+    v["t_final"] = json!(0.2);
+    v["record_every"] = json!(0.002);
+    v.as_object_mut().unwrap().remove("compare_controller");
+    let s = parse_scenario(&v.to_string(), "hold").unwrap();
+    assert_eq!(s.control_period, Some(0.004));
+    let runs = run(&s, 0.1, &mut |_| {}).unwrap();
+    let tr = &runs.primary;
+    // 50 periods in 0.2 s: the command at 0, 0.004, ..., 0.2 (the last one at t_final).
+    assert_eq!(tr.stats.holds, 51);
+    // Records every 2 ms: the one in the middle of a period has the command of its start.
+    for pair in tr.records.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        let k = (a.t / 0.004 + 1e-9).floor();
+        let same_period = (b.t / 0.004 - 1e-9).floor() == k && (a.t / 0.004 - k).abs() < 1e-6;
+        if same_period && b.t < 0.2 - 1e-9 {
+            assert_eq!(a.command.f, b.command.f, "t = {} and {}", a.t, b.t);
+            assert_eq!(a.command.moment, b.command.moment);
+        }
+    }
+    let err = tr.summary.max_payload_error.unwrap();
+    assert!(err > 1e-12 && err < 1e-4, "{err:e}");
+}
+
+#[test]
+fn the_report_carries_the_payload_errors_only_for_tracking() {
+    let runs = short("lissajous-n5", 0.2);
+    let s = load("lissajous-n5").unwrap();
+    let v = report_json(&s, 0.1, &runs, &[]);
+    for key in [
+        "final_payload_error",
+        "max_payload_error",
+        "payload_error_rms",
+    ] {
+        assert!(v["summary"][key].is_number(), "{key}: {}", v["summary"]);
+        assert!(v["comparison"]["summary"][key].is_number(), "{key}");
+    }
+    assert!(v["samples"][0]["payload_error"].is_number());
+    let csv = trajectory_csv(&runs.primary);
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",x_n_ref3,payload_error"));
+    let paper = short("paper-n5", 0.1);
+    let p = report_json(&load("paper-n5").unwrap(), 0.1, &paper, &[]);
+    assert!(p["summary"].get("max_payload_error").is_none());
+    assert!(p["samples"][0].get("payload_error").is_none());
+    assert!(trajectory_csv(&paper.primary)
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",e_R_norm,energy"));
+}
+
+#[test]
+fn malformed_tracking_scenarios_name_the_field() {
+    type Edit = fn(&mut Value);
+    let cases: Vec<(&str, Edit)> = vec![
+        ("x_d", |v| v["x_d"] = json!([0, 0, 0])),
+        (
+            "trajectory.radius",
+            |v| {
+                v["trajectory"] =
+                    json!({"kind": "circle", "center": [0, 0, 0], "radius": 0, "period": 2})
+            },
+        ),
+        ("trajectory.smoothness", |v| {
+            v["trajectory"] = json!({"kind": "rest_to_rest", "from": [0, 0, 0], "to": [1, 0, 0],
+                                     "duration": 2, "smoothness": 13})
+        }),
+        ("heading", |v| v["heading"] = json!([0, 0, 1])),
+        ("heading", |v| {
+            v.as_object_mut().unwrap().remove("heading");
+        }),
+        ("control_period", |v| v["control_period"] = json!(-0.002)),
+        ("control_period", |v| v["control_period"] = json!(0.0005)),
+        ("impl", |v| v["impl"] = json!("reference")),
+        ("state", |v| v["state"] = json!("somewhere")),
+    ];
+    for (field, edit) in cases {
+        let mut v = committed("lissajous-n5");
+        edit(&mut v);
+        let e = parse_scenario(&v.to_string(), "test").expect_err(field);
+        assert_eq!(e.field, field, "{e}");
+    }
+    // The tracking controller and "on_trajectory" need a trajectory.
+    let mut p = committed("paper-n5");
+    p["controller"] = json!("tracking");
+    assert_eq!(
+        parse_scenario(&p.to_string(), "t").unwrap_err().field,
+        "controller"
+    );
+    let mut p = committed("paper-n5");
+    p["state"] = json!("on_trajectory");
+    assert_eq!(
+        parse_scenario(&p.to_string(), "t").unwrap_err().field,
+        "state"
+    );
+}
