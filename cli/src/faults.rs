@@ -13,7 +13,9 @@ use quadcable_sim::fault::{with_fault, IntegratorFault};
 use quadcable_verify::checks::{check_control, run_all, CheckRow};
 use serde::Serialize;
 
-use crate::subjects::{control_case_count, simulator_rows, Interpreted};
+use crate::subjects::{
+    control_case_count, flat_case_set, flat_rows, simulator_rows, tracking_rows, Interpreted,
+};
 
 pub mod f32_constant;
 pub use f32_constant::F32Fault;
@@ -32,7 +34,10 @@ pub enum Seeded {
 impl Seeded {
     /// Every seeded fault, the generator's first.
     pub fn all() -> Vec<Seeded> {
-        let generator = Fault::ALL.into_iter().map(Seeded::Generator);
+        // The flat map's and the tracking controller's faults (`Fault::FLAT`), owned by the
+        // flat and tracking rows, once each.
+        let flat = Fault::FLAT.into_iter().filter(|f| !Fault::ALL.contains(f));
+        let generator = Fault::ALL.into_iter().chain(flat).map(Seeded::Generator);
         generator
             .chain(IntegratorFault::ALL.into_iter().map(Seeded::Integrator))
             .chain(F32Fault::ALL.into_iter().map(Seeded::F32))
@@ -64,6 +69,11 @@ impl Seeded {
                 let subject = Interpreted::with_fault(FAULT_LINKS, fault);
                 let mut rows = run_all(&subject, cases, seed);
                 rows.extend(check_control(&subject, control_case_count(cases), seed));
+                // The flat rows but the round trip (the interpreter is slow, and no fault is
+                // its own), and the tracking rows with the interpreter's set-point controller.
+                let set = flat_case_set(FAULT_LINKS, cases, &[seed]);
+                rows.extend(flat_rows(&subject, &set, None));
+                rows.extend(tracking_rows(&subject, &subject, cases, seed));
                 rows
             }
             Seeded::Integrator(fault) => with_fault(fault, simulator_rows),

@@ -53,7 +53,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         return crate::faults::run(args.cases, args.seed, args.json);
     }
     let available = quadcable_generated::AVAILABLE_LINKS;
-    let subjects: Vec<(Box<dyn Subject>, &str)> = match args.links {
+    let subjects: Vec<(Checked, &str)> = match args.links {
         Some(n) if n == 0 || n > quadcable_codegen::MAX_LINKS => {
             return Err(format!(
                 "--links must be in 1..={}, got {n}",
@@ -62,16 +62,22 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             .into())
         }
         Some(n) if available.contains(&n) => {
-            vec![(Box::new(crate::subjects::Generated { n }), "compiled")]
+            vec![(
+                Checked::Compiled(crate::subjects::Generated { n }),
+                "compiled",
+            )]
         }
         Some(n) => vec![(
-            Box::new(crate::subjects::Interpreted::new(n)),
+            Checked::Traced(Box::new(crate::subjects::Interpreted::new(n))),
             "traced and interpreted (no compiled module; `cargo xtask gen --links N` makes one)",
         )],
         None => available
             .iter()
-            .map(|&n| -> (Box<dyn Subject>, &str) {
-                (Box::new(crate::subjects::Generated { n }), "compiled")
+            .map(|&n| {
+                (
+                    Checked::Compiled(crate::subjects::Generated { n }),
+                    "compiled",
+                )
             })
             .collect(),
     };
@@ -89,13 +95,14 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
     );
     let mut rows: Vec<CheckRow> = Vec::new();
     let mut failing: Vec<FailingCase> = Vec::new();
-    for (subject, how) in &subjects {
+    for (checked, how) in &subjects {
+        let subject = checked.subject();
         if !args.json {
             eprintln!("checking n = {} ({how}) ...", subject.links());
         }
         let suite = Suite::new(subject.links(), args.cases, &seeds);
-        let run = suite.run(subject.as_ref());
-        failing.extend(suite.failing_cases(subject.as_ref(), &run));
+        let run = suite.run(subject);
+        failing.extend(suite.failing_cases(subject, &run));
         rows.extend(run.rows);
         if available.contains(&subject.links()) {
             rows.extend(crate::subjects::entry_point_rows(
@@ -112,6 +119,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
                 args.seed,
             ));
         }
+        rows.extend(checked.flat_rows(args.cases, &seeds));
     }
     if args.links.is_none_or(|n| n == 5) {
         if !args.json {
@@ -128,6 +136,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         ));
         rows.extend(crate::subjects::f32_rows(args.cases, args.seed)?);
         rows.extend(crate::subjects::control_rows_f32(args.cases, args.seed));
+        rows.extend(crate::subjects::flat_rows_f32(args.cases, &seeds));
     }
     if args.json {
         for r in &rows {
@@ -185,6 +194,46 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             skipped.len()
         )
         .into())
+    }
+}
+
+/// What `quadcable verify` checks for one link count: a compiled module or a fresh trace.
+enum Checked {
+    /// The committed module.
+    Compiled(crate::subjects::Generated),
+    /// Traced and interpreted.
+    Traced(Box<crate::subjects::Interpreted>),
+}
+
+/// Horizon of `flat_round_trip` for an interpreted module (s): the interpreter evaluates the
+/// flat map about a thousand times slower than compiled code, and the round trip calls it three
+/// times a step.
+const TRACED_ROUND_TRIP_HORIZON: f64 = 0.5;
+
+impl Checked {
+    fn subject(&self) -> &dyn Subject {
+        match self {
+            Checked::Compiled(s) => s,
+            Checked::Traced(s) => s.as_ref(),
+        }
+    }
+
+    /// The flat-map and tracking rows (`flat_map`, `flat_residual`, `flat_rates`,
+    /// `flat_round_trip`, `tracking: ...`).
+    fn flat_rows(&self, cases: usize, seeds: &[u64]) -> Vec<CheckRow> {
+        match self {
+            Checked::Compiled(g) => crate::subjects::compiled_flat_rows(g.n, cases, seeds),
+            Checked::Traced(t) => {
+                let t: &crate::subjects::Interpreted = t;
+                let n = t.links();
+                let set = crate::subjects::flat_case_set(n, cases, seeds);
+                let trip = quadcable_verify::checks::flat_cases(n, 1, seeds[0]);
+                let mut rows =
+                    crate::subjects::flat_rows(t, &set, Some((&trip, TRACED_ROUND_TRIP_HORIZON)));
+                rows.extend(crate::subjects::tracking_rows(t, t, cases, seeds[0]));
+                rows
+            }
+        }
     }
 }
 

@@ -87,3 +87,34 @@ impl quadcable_verify::checks::ControlSubject for Interpreted {
         Ok(super::control::decode(&out))
     }
 }
+
+impl quadcable_verify::checks::FlatSubject for Interpreted {
+    fn links(&self) -> usize {
+        self.traced.n
+    }
+    fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String> {
+        quadcable_codegen::interp::evaluate_flat_map(&self.traced, &flat_params(p), payload, b1d)
+            .map_err(|e| e.to_string())
+    }
+    fn track(
+        &self,
+        p: &Params,
+        gains: &quadcable_verify::linear::Gains,
+        att: &quadcable_verify::linear::AttitudeGains,
+        reference: &[f64],
+        s: &State,
+    ) -> Result<quadcable_verify::checks::ControlOutput, String> {
+        let out = quadcable_codegen::interp::evaluate_track(
+            &self.traced,
+            &flat_params(p),
+            &flat_state(s),
+            &quadcable_verify::control::flat_gains(gains, att),
+            reference,
+        )
+        .map_err(|e| e.to_string())?;
+        let out: [f64; quadcable_generated::CONTROL_LEN] = out
+            .try_into()
+            .map_err(|v: Vec<f64>| format!("{} tracking outputs", v.len()))?;
+        Ok(super::control::decode(&out))
+    }
+}

@@ -3,7 +3,8 @@
 //! the generator's interpreter (link counts without a compiled module, seeded faults); the
 //! compiled controllers for the control check (`control`); the entry points of each module
 //! checked against one another: the batch paths (`batch`), the C ABI (`capi`, wrappers emitted by
-//! `build.rs`), `jacobians_nonzeros` (on `Generated` and `GeneratedF32`).
+//! `build.rs`), `jacobians_nonzeros` (on `Generated` and `GeneratedF32`); the flat maps and
+//! tracking controllers (`flat`, and the interpreter's).
 
 // The macros `with_f64_module!` and `for_each_module!` over the committed modules, written by
 // build.rs from generated/src/lib.rs (before the modules that use them).
@@ -13,6 +14,7 @@ pub mod batch;
 mod capi;
 mod control;
 mod f32;
+mod flat;
 mod generated;
 mod interpreted;
 mod simulator;
@@ -23,6 +25,10 @@ pub use control::{
     control_case_count, control_rows, control_rows_f32, GeneratedControl, GeneratedControlF32,
 };
 pub use f32::{f32_rows, GeneratedF32};
+pub use flat::{
+    compiled_flat_rows, flat_case_set, flat_rows, flat_rows_f32, round_trip_cases, tracking_rows,
+    GeneratedFlat, GeneratedFlatF32, ROUND_TRIP_HORIZON,
+};
 pub use generated::{
     entry_point_rows, generated_accel, generated_jacobians, generated_linearization, Generated,
 };
