@@ -1,7 +1,8 @@
 //! SVG figures of a simulated trajectory (plotters), drawn by `quadcable sim` from the data of
 //! `quadcable_sim::run`: the four panels of the paper's Fig. 2, a snapshot strip like Fig. 3 in a
 //! 3D projection, the link tensions, and the link-deflection angles of two controllers side by
-//! side (Fig. 6).
+//! side (Fig. 6); for tracking scenarios the payload path against its reference (top and side
+//! views) and the payload error of every run against time (log scale).
 
 use nalgebra::Vector3;
 use plotters::prelude::*;
@@ -153,7 +154,7 @@ pub fn position(tr: &Trajectory) -> Result<String, FigureError> {
                     Line {
                         label: format!("x_d{}", k + 1),
                         color: RED_LINE,
-                        points: series(tr, |_| tr.x_d[k]),
+                        points: series(tr, |r| r.x_d[k]),
                     },
                 ],
             )
@@ -305,6 +306,174 @@ pub fn deflection_comparison(
             },
         ],
     )
+}
+
+/// A tracking run's payload error against time on a log scale, every run in one chart (the
+/// side-by-side comparison of tracking and the set-point chase).
+pub fn payload_error(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError> {
+    let name = "payload-error";
+    let err = fig_err(name);
+    const FLOOR: f64 = 1e-16;
+    let lines: Vec<Line> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, (label, tr))| Line {
+            label: label.to_string(),
+            color: [BLUE_LINE, RED_LINE][i % 2],
+            points: tr
+                .records
+                .iter()
+                .filter_map(|r| r.payload_error.map(|e| (r.t, e.max(FLOOR))))
+                .collect(),
+        })
+        .collect();
+    let tf = runs.iter().map(|(_, tr)| t_final(tr)).fold(1e-9, f64::max);
+    let (lo, hi) = lines
+        .iter()
+        .flat_map(|l| l.points.iter().map(|p| p.1))
+        .fold((f64::INFINITY, 0.0_f64), |(a, b), y| (a.min(y), b.max(y)));
+    let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+        (lo / 3.0, (hi * 3.0).max(lo * 10.0))
+    } else {
+        (FLOOR, 1.0)
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, 2 * ROW + 40)).into_drawing_area();
+        root.fill(&WHITE).map_err(&err)?;
+        let root = root
+            .titled(
+                "Payload error |x_n - x_n(t)| (log scale)",
+                ("sans-serif", 20),
+            )
+            .map_err(&err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .margin(8)
+            .x_label_area_size(32)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..tf, (lo..hi).log_scale())
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .y_desc("payload error [m]")
+            .y_label_formatter(&|y| format!("{y:.0e}"))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(&err)?;
+        for l in lines {
+            let color = l.color;
+            chart
+                .draw_series(LineSeries::new(l.points, color.stroke_width(2)))
+                .map_err(&err)?
+                .label(l.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(&err)?;
+        root.present().map_err(&err)?;
+    }
+    Ok(svg)
+}
+
+/// The payload path `x_n` (blue; the comparison run green) against its reference `x_n(t)`
+/// (red), top view (`x`-`y`) and side view (`x` against the height `-z`, `e3` down).
+pub fn payload_path(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError> {
+    let name = "payload-path";
+    let err = fig_err(name);
+    let Some((_, first)) = runs.first() else {
+        return Err(FigureError {
+            name: name.into(),
+            reason: "no run".into(),
+        });
+    };
+    type View = fn(&Vector3<f64>) -> (f64, f64);
+    let views: [(&str, &str, &str, View); 2] = [
+        ("top view", "x [m]", "y [m]", |p| (p[0], p[1])),
+        ("side view", "x [m]", "height -z [m]", |p| (p[0], -p[2])),
+    ];
+    let colors = [BLUE_LINE, RGBColor(30, 150, 60)];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, 2 * ROW + 120)).into_drawing_area();
+        root.fill(&WHITE).map_err(&err)?;
+        let root = root
+            .titled(
+                "Payload path x_n against its reference x_n(t) (red)",
+                ("sans-serif", 20),
+            )
+            .map_err(&err)?;
+        let areas = root.split_evenly((1, 2));
+        for (area, (title, xl, yl, view)) in areas.iter().zip(views) {
+            let reference: Vec<(f64, f64)> = first
+                .records
+                .iter()
+                .filter_map(|r| r.payload_ref.map(|p| view(&p)))
+                .collect();
+            let paths: Vec<Vec<(f64, f64)>> = runs
+                .iter()
+                .map(|(_, tr)| tr.records.iter().map(|r| view(&r.payload)).collect())
+                .collect();
+            let all = || reference.iter().chain(paths.iter().flatten());
+            let (x0, x1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.0), b.max(p.0))
+            });
+            let (y0, y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
+            if !(x0.is_finite() && y0.is_finite()) {
+                continue;
+            }
+            let pad = |a: f64, b: f64| {
+                let m = 0.08 * (b - a).max(1e-3);
+                (a - m, b + m)
+            };
+            let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(32)
+                .y_label_area_size(60)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(&err)?;
+            chart
+                .configure_mesh()
+                .x_desc(xl)
+                .y_desc(yl)
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(&err)?;
+            chart
+                .draw_series(LineSeries::new(reference, RED_LINE.stroke_width(3)))
+                .map_err(&err)?
+                .label("reference x_n(t)")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED_LINE));
+            for (i, ((label, _), path)) in runs.iter().zip(paths).enumerate() {
+                let color = colors[i % 2];
+                chart
+                    .draw_series(LineSeries::new(path, color.stroke_width(1)))
+                    .map_err(&err)?
+                    .label(label.to_string())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(&err)?;
+        }
+        root.present().map_err(&err)?;
+    }
+    Ok(svg)
 }
 
 /// Orthographic projection of an inertial point (`e3` down) for the snapshot strip: a camera at
@@ -500,5 +669,29 @@ mod tests {
         let at = |label: &str| svg.find(label).unwrap_or_else(|| panic!("{label}"));
         assert!(at("baseline (Case I) [deg]") < at("proposed (Case II) [deg]"));
         assert!(svg.contains("link 1"));
+    }
+
+    #[test]
+    fn the_payload_figures_show_both_runs_and_the_reference() {
+        let (_, runs) = simulate("lissajous-n5", 0.3);
+        let c = runs.comparison.as_ref().expect("the chase");
+        let both = [("tracking", &runs.primary), ("proposed (chasing)", c)];
+        let path = payload_path(&both).expect("drawn");
+        assert!(is_svg(&path));
+        for text in [
+            "top view",
+            "side view",
+            "reference x_n(t)",
+            "proposed (chasing)",
+        ] {
+            assert!(path.contains(text), "{text}");
+        }
+        let err = payload_error(&both).expect("drawn");
+        assert!(is_svg(&err) && err.contains("log scale") && err.contains("tracking"));
+        // A set-point run has no payload reference: the figures have nothing to draw but draw.
+        let (_, paper) = simulate("paper-n5", 0.1);
+        assert!(is_svg(
+            &payload_error(&[("proposed", &paper.primary)]).expect("drawn")
+        ));
     }
 }

@@ -25,12 +25,20 @@ k_R_over_eps2, k_Omega_over_eps}, \"x_d\", \"b1d\", \"t_final\", optional \"cont
 (\"proposed\" | \"baseline\" | \"zero_input\"), \"compare_controller\", \"impl\"
 (\"generated\" | \"reference\"), \"dt\" (fixed-step RKMK4; without it the adaptive RKMK-DP5(4)
 with \"rtol\", \"atol\"), \"record_every\", \"snapshot_times\" (docs/simulation.md).
+Tracking scenarios (lissajous-n5, lissajous-n5-setpoint, -offset, -hold, rest-to-rest-n3):
+\"trajectory\" and \"heading\" (docs/trajectory-json.md) in place of x_d and b1d, controller
+\"tracking\" by default (set-point controllers chase x_n(t) - L e3), \"state\" optional or
+\"on_trajectory\" (the flat state at t = 0); \"control_period\" holds (f, M) (any controller).
+The summary adds final_payload_error, max_payload_error, payload_error_rms, each sample
+payload_error.
 
 Writes to DIR (default: target/sim/NAME of the workspace when run by cargo, as cargo xtask sim
 does; else quadcable-sim/NAME in the current folder): trajectory.csv (and
 trajectory-<controller>.csv for the comparison), fig2a-position.svg, fig2b-link-errors.svg,
 fig2c-angular-velocity.svg, fig2d-force.svg (the paper's Fig. 2), fig3-snapshots.svg (Fig. 3),
-tensions.svg, fig6-deflection.svg (with a comparison: Fig. 6) and summary.json. Prints the
+tensions.svg, fig6-deflection.svg (with a comparison: Fig. 6) and summary.json; a tracking
+scenario (trajectory, heading) writes payload-path.svg (top and side views against the
+reference) and payload-error.svg (log scale, every run) instead of fig6. Prints the
 summary table, or with --json one JSON object {summary: {final_position_error, final_e_q,
 final_e_omega, final_e_R, min_tension, max_tension, settling_time}, samples: [{t,
 position_error, e_q, e_omega, e_R, tension_min, tension_max, f}, ...], comparison?}. Settling
@@ -236,7 +244,23 @@ pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
     for (name, svg) in svgs {
         files.push(write_atomic(&dir, name, svg.as_bytes())?);
     }
-    if let Some([first, second]) = runs.comparison_pair() {
+    if s.tracking.is_some() {
+        let label = |c: quadcable_sim::plant::Controller| match c {
+            quadcable_sim::plant::Controller::Tracking => "tracking".to_string(),
+            other => format!("{} (chasing x_n(t) - L e3)", other.name()),
+        };
+        let labelled: Vec<(String, &quadcable_sim::run::Trajectory)> = runs
+            .all()
+            .into_iter()
+            .map(|tr| (label(tr.controller), tr))
+            .collect();
+        let refs: Vec<(&str, &quadcable_sim::run::Trajectory)> =
+            labelled.iter().map(|(l, tr)| (l.as_str(), *tr)).collect();
+        let svg = figures::payload_path(&refs)?;
+        files.push(write_atomic(&dir, "payload-path.svg", svg.as_bytes())?);
+        let svg = figures::payload_error(&refs)?;
+        files.push(write_atomic(&dir, "payload-error.svg", svg.as_bytes())?);
+    } else if let Some([first, second]) = runs.comparison_pair() {
         let svg = figures::deflection_comparison(first, second)?;
         files.push(write_atomic(&dir, "fig6-deflection.svg", svg.as_bytes())?);
     }
