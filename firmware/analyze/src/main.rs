@@ -391,9 +391,14 @@ fn order(name: &str) -> usize {
         "Model::jacobians",
         "Model::linearize",
         "Model::control",
+        "Model::flat_map",
+        "Model::flat_map_with_status",
+        "Model::track",
         "_forward_dynamics",
         "_jacobians",
         "_linearize",
+        "_flat_map",
+        "_track",
     ]
     .iter()
     .position(|p| name.ends_with(p))
@@ -505,10 +510,16 @@ fn run() -> Result<bool, Error> {
     for module in &args.modules {
         let rust_prefix = format!("quadcable_generated::{module}::");
         let capi_prefix = format!("quadcable_capi::{module}_capi::");
-        let exported: Vec<String> = ["forward_dynamics", "jacobians", "linearize"]
-            .iter()
-            .map(|f| format!("quadcable_{module}_{f}"))
-            .collect();
+        let exported: Vec<String> = [
+            "forward_dynamics",
+            "jacobians",
+            "linearize",
+            "flat_map",
+            "track",
+        ]
+        .iter()
+        .map(|f| format!("quadcable_{module}_{f}"))
+        .collect();
         let mut rust: Vec<FuncKey> = Vec::new();
         let mut c: Vec<FuncKey> = Vec::new();
         for (k, f) in &a.funcs {
