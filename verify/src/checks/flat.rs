@@ -44,8 +44,10 @@ pub const FLAT_RESIDUAL_TOL: f64 = 1e-10;
 pub const FLAT_RATES_TOL: f64 = 1.0;
 /// `flat_round_trip`: the payload's distance from the trajectory (m).
 pub const FLAT_ROUND_TRIP_TOL: f64 = 1e-9;
-/// `flat_map (f32)`, relative to `max(|ref|, natural scale)` at the cases of [`flat_cases`].
-pub const FLAT_F32_TOL: f64 = 2e-4;
+/// `flat_map (f32)`, relative to `max(|ref|, natural scale)` at the cases of [`flat_cases`]:
+/// `links5_f32` measured over 20000 cases (seed 20261217) median `1.2e-7`, p99 `4.0e-7`, worst
+/// `1.24e-6`; the bound is four times the worst.
+pub const FLAT_F32_TOL: f64 = 5e-6;
 
 /// One flat-map case: a model, a payload trajectory, a heading and a time.
 #[derive(Clone, Debug, PartialEq)]

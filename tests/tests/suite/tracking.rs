@@ -1,0 +1,159 @@
+//! The generated tracking controllers by the laws of `quadcable_verify::checks::tracking`: on the
+//! trajectory they return the flat inputs, at a hover reference the set-point controller's
+//! command, and along the closed-loop flow with a moving reference the attitude law, `Omega_c`,
+//! `Omega_c_dot` and the derivatives of `A` hold; perturbed controllers and the seeded fault
+//! `tracking_time_seed_dropped` are rejected by the rows that own them.
+
+use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
+use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat, Interpreted};
+use quadcable_codegen::Fault;
+use quadcable_generated::AVAILABLE_LINKS;
+use quadcable_verify::checks::{
+    check_tracking, CheckRow, ControlOutput, FlatSubject, TrackingCase,
+};
+use quadcable_verify::linear::{AttitudeGains, Gains};
+use quadcable_verify::{Params, State};
+
+const SEED: u64 = 20261218;
+const CASES: usize = 16;
+
+fn row<'a>(rows: &'a [CheckRow], name: &str) -> &'a CheckRow {
+    rows.iter()
+        .find(|r| r.function == name)
+        .unwrap_or_else(|| panic!("no row {name}"))
+}
+
+#[test]
+fn every_committed_tracking_controller_obeys_the_laws() {
+    for &n in AVAILABLE_LINKS {
+        let rows = check_tracking(&GeneratedFlat { n }, &GeneratedControl { n }, CASES, SEED);
+        assert_eq!(rows.len(), 5);
+        for r in &rows {
+            eprintln!(
+                "n = {} {:<26} cases {:>3} max {:.2e} / tol {:.0e} = {:.1e}",
+                r.n,
+                r.function,
+                r.cases,
+                r.max_error,
+                r.tolerance,
+                r.max_error / r.tolerance
+            );
+            assert!(
+                r.passed && r.cases >= CASES,
+                "n = {n}: {} failed: {:?}",
+                r.function,
+                r.failure
+            );
+            assert!(
+                r.max_error <= r.tolerance / 10.0,
+                "n = {n}: {} at {}",
+                r.function,
+                r.max_error
+            );
+        }
+    }
+}
+
+/// A tracking controller with one deliberate error.
+struct Perturbed {
+    inner: GeneratedFlat,
+    perturb: fn(&Params, &State, &mut ControlOutput),
+}
+
+impl FlatSubject for Perturbed {
+    fn links(&self) -> usize {
+        self.inner.links()
+    }
+    fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String> {
+        self.inner.flat_map(p, payload, b1d)
+    }
+    fn track(
+        &self,
+        p: &Params,
+        gains: &Gains,
+        att: &AttitudeGains,
+        reference: &[f64],
+        s: &State,
+    ) -> Result<ControlOutput, String> {
+        let mut out = self.inner.track(p, gains, att, reference, s)?;
+        (self.perturb)(p, s, &mut out);
+        Ok(out)
+    }
+}
+
+#[test]
+fn perturbed_tracking_controllers_are_rejected_by_their_rows() {
+    let n = 3;
+    type Perturb = fn(&Params, &State, &mut ControlOutput);
+    let perturbations: &[(&str, &str, Perturb)] = &[
+        ("f 1e-6 too large", "tracking: feed-forward", |_, _, o| {
+            o.f *= 1.0 + 1e-6
+        }),
+        (
+            "M formed with Omega_c_dot 1e-3 too large",
+            "tracking: attitude law",
+            |p, s, o| o.moment += 1e-3 * p.j * s.r.transpose() * o.r_c * o.omega_c_dot,
+        ),
+        (
+            "Omega_c 1e-3 too large",
+            "tracking: Omega_c(_dot)",
+            |_, _, o| o.omega_c *= 1.0 + 1e-3,
+        ),
+        (
+            "A_ddot 1e-3 too large",
+            "tracking: A_dot, A_ddot",
+            |_, _, o| o.a_ddot *= 1.0 + 1e-3,
+        ),
+    ];
+    let mut escaped = Vec::new();
+    for &(what, owner, perturb) in perturbations {
+        let subject = Perturbed {
+            inner: GeneratedFlat { n },
+            perturb,
+        };
+        let rows = check_tracking(&subject, &GeneratedControl { n }, CASES, SEED);
+        let r = row(&rows, owner);
+        let margin = r.max_error / r.tolerance;
+        eprintln!("{what:<44} owner {owner:<26} margin {margin:.1e}");
+        if r.passed || margin.is_nan() || margin <= 1.0 {
+            escaped.push(format!("{what} ({owner}, margin {margin:e})"));
+        }
+    }
+    assert!(escaped.is_empty(), "not rejected: {escaped:?}");
+}
+
+#[test]
+fn the_dropped_time_seed_is_rejected_by_the_attitude_law() {
+    let fault = Fault::TrackingTimeSeedDropped;
+    let subject = Interpreted::with_fault(FAULT_LINKS, fault);
+    let rows = check_tracking(&subject, &subject, CASES, SEED);
+    let d = detection(Seeded::Generator(fault), &rows);
+    eprintln!(
+        "{} owner {} margin {:?}, rejected by {:?}",
+        d.fault, d.owner, d.margin, d.caught_by
+    );
+    assert!(d.caught_by_owner, "{rows:?}");
+    // Rejected by a measured error beyond the tolerance, not an unresolved derivative.
+    assert!(
+        d.margin.is_some_and(|m| m.is_finite() && m > 10.0),
+        "{:?}",
+        d.margin
+    );
+    // The correct trace passes.
+    let correct = Interpreted::new(FAULT_LINKS);
+    for r in check_tracking(&correct, &correct, CASES, SEED) {
+        assert!(r.passed, "{}: {:?}", r.function, r.failure);
+    }
+}
+
+/// The cases are what the module documentation promises: off the trajectory, at least 16.
+#[test]
+fn the_cases_start_off_the_trajectory() {
+    let cases: Vec<TrackingCase> = quadcable_verify::checks::tracking_cases(3, CASES, SEED);
+    assert_eq!(cases.len(), CASES);
+    for c in &cases {
+        let flat = c.flat.independent(c.flat.t).expect("flat");
+        assert!((c.control.state.x - flat.state.x).norm() > 0.0);
+        assert!((c.control.state.r - flat.state.r).norm() > 0.0);
+    }
+}
