@@ -205,9 +205,9 @@ enum Checked {
     Traced(Box<crate::subjects::Interpreted>),
 }
 
-/// Horizon of `flat_round_trip` for an interpreted module (s): the interpreter evaluates the
-/// flat map about a thousand times slower than compiled code, and the round trip calls it three
-/// times a step.
+/// Horizon of `flat_round_trip` for an interpreted module (s): the interpreter walks the whole
+/// expression graph at every evaluation, far slower than compiled code, and the round trip
+/// evaluates the flat map three times a step.
 const TRACED_ROUND_TRIP_HORIZON: f64 = 0.5;
 
 impl Checked {
