@@ -24,8 +24,8 @@
 //! linear     -> plant
 //! run        -> integrator, lie, plant, command, scenario, error
 //! error      -> plant, scenario
-//! scenario   -> plant
-//! plant      -> baseline, command
+//! scenario   -> flat, plant
+//! plant      -> baseline, command, flat
 //! baseline   -> command
 //! integrator -> lie
 //! lie        -> fault (feature "faults")
