@@ -251,6 +251,49 @@ fn control(b: Bencher, n: usize) {
     on!(n, b, control_body, [links1, links2, links3, links5, links8]);
 }
 
+macro_rules! flat_map_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let jets = qb::$m::flat_inputs();
+        let mut c = qb::Cursor::default();
+        $b.bench_local(move || {
+            let i = c.step();
+            black_box(w.model.flat_map(&jets[i])).is_ok()
+        });
+    }};
+}
+
+macro_rules! track_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let refs = qb::$m::references(&w.model);
+        let mut c = qb::Cursor::default();
+        $b.bench_local(move || {
+            let i = c.step();
+            black_box(&w.model.track(&qb::$m::GAINS, &refs[i], &w.states[i])).f
+        });
+    }};
+}
+
+/// Generated flat map: state, inputs, tensions and the tracking reference from the payload's
+/// jets (orders `0..2n+4`) along a Lissajous path.
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 32)]
+fn flat_map(b: Bencher, n: usize) {
+    on!(
+        n,
+        b,
+        flat_map_body,
+        [links1, links2, links3, links5, links8]
+    );
+}
+
+/// Generated tracking controller (the paper's law about the flat map's reference, exact
+/// `Omega_c`, `Omega_c_dot`), at the ring's states.
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 32)]
+fn track(b: Bencher, n: usize) {
+    on!(n, b, track_body, [links1, links2, links3, links5, links8]);
+}
+
 /// The reference: the paper's dense eq. (ELwm) solved with faer, double-double refined
 /// (`quadcable_verify::dense::forward_dynamics`).
 #[divan::bench(args = REFERENCE, min_time = 1, sample_size = 1)]

@@ -24,6 +24,36 @@ pub const RING: usize = 256;
 /// Seed of the ring generator (mixed with `n`).
 pub const SEED: u64 = 0x5eed_cab1e;
 
+/// The payload path of the flat-map and tracking benchmarks: a Lissajous figure of 0.4 m by
+/// 0.3 m by 0.1 m, as in the committed tracking scenario.
+pub fn flat_trajectory() -> quadcable_verify::trajectory::Trajectory {
+    quadcable_verify::trajectory::Trajectory::Lissajous {
+        center: [0.0, 0.0, 0.0],
+        amplitude: [0.4, 0.3, 0.1],
+        frequency: [0.6, 0.9, 0.45],
+        phase: [0.0, 0.5, 1.0],
+    }
+}
+
+/// Payload jets (orders `0..=order`) and heading jets (orders `0..=2`) at one time.
+pub type Jets = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
+/// [`RING`] jets of [`flat_trajectory`], at times `20 k / RING` s, the heading turning at
+/// 0.2 rad/s.
+pub fn flat_jets(order: usize) -> Vec<Jets> {
+    let path = flat_trajectory();
+    let heading = quadcable_verify::trajectory::Heading::YawRate {
+        initial: 0.0,
+        rate: 0.2,
+    };
+    (0..RING)
+        .map(|k| {
+            let t = 20.0 * k as f64 / RING as f64;
+            (path.derivatives(t, order), heading.derivatives(t, 2))
+        })
+        .collect()
+}
+
 /// Central-difference step `cbrt(eps)` (about `6.06e-6`) used for every tangent and input
 /// coordinate: the textbook choice that balances truncation and rounding error for unit scales.
 pub const FD_STEP: f64 = 6.055_454_452_393_343e-6;
@@ -380,6 +410,29 @@ macro_rules! cable {
             x_d: [0.0; 3],
             b1d: [1.0, 0.0, 0.0],
         };
+
+        /// The flat map's inputs along [`$crate::flat_trajectory`] at [`RING`]($crate::RING)
+        /// times spread over 20 s, heading turning at 0.2 rad/s.
+        pub fn flat_inputs() -> Vec<g::FlatInput> {
+            $crate::flat_jets(g::FLAT_ORDER)
+                .into_iter()
+                .map(|(payload, b1d)| g::FlatInput {
+                    payload: ::core::array::from_fn(|k| payload[k]),
+                    b1d: ::core::array::from_fn(|k| b1d[k]),
+                })
+                .collect()
+        }
+
+        /// The tracking controller's references: the flat map at [`flat_inputs`].
+        pub fn references(model: &g::Model) -> Vec<g::Reference> {
+            flat_inputs()
+                .iter()
+                .map(|jets| match model.flat_map(jets) {
+                    Ok(flat) => flat.reference,
+                    Err(e) => panic!("the benchmark trajectory has a flat state: {e:?}"),
+                })
+                .collect()
+        }
     };
     (full $(#[$doc:meta])* $name:ident => $($path:tt)+) => {
         $(#[$doc])*

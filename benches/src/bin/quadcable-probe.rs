@@ -103,6 +103,48 @@ full_probes!(links3 quadcable_probe_jacobians_3 quadcable_probe_linearize_3 quad
 full_probes!(links5 quadcable_probe_jacobians_5 quadcable_probe_linearize_5 quadcable_probe_control_5);
 full_probes!(links8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quadcable_probe_control_8);
 
+/// The flat-map probe `$flat` and the tracking-controller probe `$track` of module `$m`: the
+/// payload jets of `flat_inputs()` and the references of `references()`, as the benches.
+macro_rules! flat_probes {
+    ($m:ident $flat:ident $track:ident) => {
+        #[no_mangle]
+        #[inline(never)]
+        fn $flat(
+            w: &quadcable_bench::$m::Workload,
+            jets: &[quadcable_bench::$m::g::FlatInput],
+            calls: usize,
+        ) {
+            let mut c = Cursor::default();
+            for _ in 0..calls {
+                let i = c.step();
+                black_box(&w.model.flat_map(&jets[i]));
+            }
+        }
+
+        #[no_mangle]
+        #[inline(never)]
+        fn $track(
+            w: &quadcable_bench::$m::Workload,
+            refs: &[quadcable_bench::$m::g::Reference],
+            calls: usize,
+        ) {
+            let mut c = Cursor::default();
+            for _ in 0..calls {
+                let i = c.step();
+                black_box(
+                    &w.model
+                        .track(&quadcable_bench::$m::GAINS, &refs[i], &w.states[i]),
+                );
+            }
+        }
+    };
+}
+
+flat_probes!(links1 quadcable_probe_flat_map_1 quadcable_probe_track_1);
+flat_probes!(links3 quadcable_probe_flat_map_3 quadcable_probe_track_3);
+flat_probes!(links5 quadcable_probe_flat_map_5 quadcable_probe_track_5);
+flat_probes!(links8 quadcable_probe_flat_map_8 quadcable_probe_track_8);
+
 jacobians_probe!(quadcable_probe_jacobians_baked_5 baked5);
 
 buffer_probe!(quadcable_probe_fd_jacobians_5 links5 Jacobians |w, i, out| {
@@ -149,6 +191,26 @@ fn probes() -> Vec<Probe> {
     list.extend(committed!(3 links3 quadcable_probe_forward_dynamics_3 quadcable_probe_forward_dynamics_batch_3 quadcable_probe_jacobians_3 quadcable_probe_linearize_3 quadcable_probe_control_3));
     list.extend(committed!(5 links5 quadcable_probe_forward_dynamics_5 quadcable_probe_forward_dynamics_batch_5 quadcable_probe_jacobians_5 quadcable_probe_linearize_5 quadcable_probe_control_5));
     list.extend(committed!(8 links8 quadcable_probe_forward_dynamics_8 quadcable_probe_forward_dynamics_batch_8 quadcable_probe_jacobians_8 quadcable_probe_linearize_8 quadcable_probe_control_8));
+    macro_rules! flat {
+        ($n:literal $m:ident $flat:ident $track:ident) => {
+            [
+                (
+                    "flat_map",
+                    $n,
+                    (|calls| $flat(&qb::$m::Workload::new(), &qb::$m::flat_inputs(), calls))
+                        as fn(usize),
+                ),
+                ("track", $n, |calls| {
+                    let w = qb::$m::Workload::new();
+                    $track(&w, &qb::$m::references(&w.model), calls)
+                }),
+            ]
+        };
+    }
+    list.extend(flat!(1 links1 quadcable_probe_flat_map_1 quadcable_probe_track_1));
+    list.extend(flat!(3 links3 quadcable_probe_flat_map_3 quadcable_probe_track_3));
+    list.extend(flat!(5 links5 quadcable_probe_flat_map_5 quadcable_probe_track_5));
+    list.extend(flat!(8 links8 quadcable_probe_flat_map_8 quadcable_probe_track_8));
     // Counted, not gated: it depends on the CPU having AVX2.
     #[cfg(target_arch = "x86_64")]
     list.push((

@@ -15,6 +15,8 @@ const GATED: &[&str] = &[
     "jacobians",
     "linearize",
     "control",
+    "flat_map",
+    "track",
 ];
 
 /// The committed instruction-count baseline.
