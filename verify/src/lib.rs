@@ -63,7 +63,7 @@
 //! checks::dynamics -> case::flat checks::row checks::subject dense model
 //! checks::jacobians -> case::flat chart checks::row checks::subject dense hp model numdiff
 //! checks::energy   -> ambient chart checks::row checks::subject energy model
-//! checks::f32      -> case::flat checks::row checks::subject dense model strategies
+//! checks::f32      -> case::flat checks::control checks::row checks::subject dense model strategies
 //! checks::consistency -> checks::row
 //! checks::nonzeros -> checks::consistency checks::row model
 //! checks::batch    -> checks::consistency checks::row checks::subject model
