@@ -94,51 +94,73 @@ impl ControlSubject for GeneratedControlF32 {
         s: &State,
     ) -> Result<ControlOutput, String> {
         use quadcable_generated::links5_f32 as m;
-        if p.links() != m::LINKS || gains.k_q.len() != m::LINKS || gains.k_omega.len() != m::LINKS {
-            return Err(format!("the f32 module has {} links", m::LINKS));
-        }
-        let v3 = |v: &Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
-        let arr = |v: &[f64]| core::array::from_fn(|i| v[i] as f32);
-        let params = m::Params {
-            m: p.m as f32,
-            j: core::array::from_fn(|a| core::array::from_fn(|b| p.j[(a, b)] as f32)),
-            g: p.g as f32,
-            mi: arr(&p.mi),
-            li: arr(&p.li),
-        };
-        let model = m::Model::new(&params).map_err(|e| format!("{e:?}"))?;
+        let (model, gains) = f32_model(p, gains, att)?;
         let state = crate::generated_state!(links5_f32, f32, s);
-        let gains = m::Gains {
-            k_x: gains.k_x as f32,
-            k_v: gains.k_v as f32,
-            k_q: arr(&gains.k_q),
-            k_omega: arr(&gains.k_omega),
-            k_r: att.k_r_over_eps2 as f32,
-            k_big_omega: att.k_omega_over_eps as f32,
-        };
+        let v3 = |v: &Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
         let target = m::Target {
             x_d: v3(x_d),
             b1d: v3(b1d),
         };
-        let c = model.control(&gains, &target, &state);
-        let w = |v: [f32; 3]| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
-        Ok(ControlOutput {
-            f: f64::from(c.f),
-            moment: w(c.moment),
-            status: match c.status {
-                m::ControlStatus::Ok => ControlStatus::Ok,
-                m::ControlStatus::ThrustDegenerate => ControlStatus::ThrustDegenerate,
-                m::ControlStatus::HeadingDegenerate => ControlStatus::HeadingDegenerate,
-            },
-            a: w(c.a),
-            a_dot: w(c.a_dot),
-            a_ddot: w(c.a_ddot),
-            r_c: Matrix3::from_fn(|r, k| f64::from(c.r_c[r][k])),
-            omega_c: w(c.big_omega_c),
-            omega_c_dot: w(c.big_omega_c_dot),
-            e_r: w(c.e_r),
-            e_omega: w(c.e_big_omega),
-        })
+        Ok(f32_output(&model.control(&gains, &target, &state)))
+    }
+}
+
+/// The `f32` module's model and gains from `f64` data (rounded to nearest).
+pub(crate) fn f32_model(
+    p: &Params,
+    gains: &Gains,
+    att: &AttitudeGains,
+) -> Result<
+    (
+        quadcable_generated::links5_f32::Model,
+        quadcable_generated::links5_f32::Gains,
+    ),
+    String,
+> {
+    use quadcable_generated::links5_f32 as m;
+    if p.links() != m::LINKS || gains.k_q.len() != m::LINKS || gains.k_omega.len() != m::LINKS {
+        return Err(format!("the f32 module has {} links", m::LINKS));
+    }
+    let arr = |v: &[f64]| core::array::from_fn(|i| v[i] as f32);
+    let params = m::Params {
+        m: p.m as f32,
+        j: core::array::from_fn(|a| core::array::from_fn(|b| p.j[(a, b)] as f32)),
+        g: p.g as f32,
+        mi: arr(&p.mi),
+        li: arr(&p.li),
+    };
+    let model = m::Model::new(&params).map_err(|e| format!("{e:?}"))?;
+    let gains = m::Gains {
+        k_x: gains.k_x as f32,
+        k_v: gains.k_v as f32,
+        k_q: arr(&gains.k_q),
+        k_omega: arr(&gains.k_omega),
+        k_r: att.k_r_over_eps2 as f32,
+        k_big_omega: att.k_omega_over_eps as f32,
+    };
+    Ok((model, gains))
+}
+
+/// The `f32` module's controller output widened to the checks' [`ControlOutput`].
+pub(crate) fn f32_output(c: &quadcable_generated::links5_f32::Control) -> ControlOutput {
+    use quadcable_generated::links5_f32 as m;
+    let w = |v: [f32; 3]| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+    ControlOutput {
+        f: f64::from(c.f),
+        moment: w(c.moment),
+        status: match c.status {
+            m::ControlStatus::Ok => ControlStatus::Ok,
+            m::ControlStatus::ThrustDegenerate => ControlStatus::ThrustDegenerate,
+            m::ControlStatus::HeadingDegenerate => ControlStatus::HeadingDegenerate,
+        },
+        a: w(c.a),
+        a_dot: w(c.a_dot),
+        a_ddot: w(c.a_ddot),
+        r_c: Matrix3::from_fn(|r, k| f64::from(c.r_c[r][k])),
+        omega_c: w(c.big_omega_c),
+        omega_c_dot: w(c.big_omega_c_dot),
+        e_r: w(c.e_r),
+        e_omega: w(c.e_big_omega),
     }
 }
 

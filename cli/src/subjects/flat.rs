@@ -7,9 +7,9 @@
 use quadcable_generated::FlatError;
 use quadcable_verify::case::{flat_params, flat_state};
 use quadcable_verify::checks::{
-    check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
-    check_tracking, costly_cases, flat_cases, CheckRow, ControlOutput, ControlSubject, FlatCase,
-    FlatSubject, FLAT_F32_TOL,
+    check_f32_tracking, check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual,
+    check_flat_round_trip, check_tracking, costly_cases, flat_cases, CheckRow, ControlOutput,
+    ControlSubject, FlatCase, FlatSubject, FLAT_F32_TOL,
 };
 use quadcable_verify::control::flat_gains;
 use quadcable_verify::flat::flat_map_len;
@@ -134,13 +134,33 @@ impl FlatSubject for GeneratedFlatF32 {
     }
     fn track(
         &self,
-        _: &Params,
-        _: &Gains,
-        _: &AttitudeGains,
-        _: &[f64],
-        _: &State,
+        p: &Params,
+        gains: &Gains,
+        att: &AttitudeGains,
+        reference: &[f64],
+        s: &State,
     ) -> Result<ControlOutput, String> {
-        Err("the f32 tracking controller is not a subject of the checks".into())
+        use quadcable_generated::links5_f32 as m;
+        let (model, gains) = super::control::f32_model(p, gains, att)?;
+        let n = m::LINKS;
+        if reference.len() != 30 + 12 * n {
+            return Err(format!(
+                "{} reference numbers, expected {}",
+                reference.len(),
+                30 + 12 * n
+            ));
+        }
+        let at = |k: usize| -> [f32; 3] { core::array::from_fn(|c| reference[3 * k + c] as f32) };
+        let reference = m::Reference {
+            x: core::array::from_fn(at),
+            q: core::array::from_fn(|i| core::array::from_fn(|k| at(4 + 4 * i + k))),
+            a: core::array::from_fn(|k| at(4 + 4 * n + k)),
+            b1d: core::array::from_fn(|k| at(7 + 4 * n + k)),
+        };
+        let state = crate::generated_state!(links5_f32, f32, s);
+        Ok(super::control::f32_output(
+            &model.track(&gains, &reference, &state),
+        ))
     }
 }
 
@@ -212,5 +232,8 @@ pub fn flat_rows_f32(cases: usize, seeds: &[u64]) -> Vec<CheckRow> {
         .iter()
         .flat_map(|&s| flat_cases(n, 4 * cases, s))
         .collect();
-    vec![check_flat_f32(&GeneratedFlatF32, &set, FLAT_F32_TOL)]
+    vec![
+        check_flat_f32(&GeneratedFlatF32, &set, FLAT_F32_TOL),
+        check_f32_tracking(&GeneratedFlatF32, &GeneratedFlat { n }, 4 * cases, seeds[0]),
+    ]
 }

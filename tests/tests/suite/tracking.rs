@@ -5,11 +5,11 @@
 //! `tracking_time_seed_dropped` are rejected by the rows that own them.
 
 use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
-use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat, Interpreted};
+use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat, GeneratedFlatF32, Interpreted};
 use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
-    check_tracking, CheckRow, ControlOutput, FlatSubject, TrackingCase,
+    check_f32_tracking, check_tracking, CheckRow, ControlOutput, FlatSubject, TrackingCase,
 };
 use quadcable_verify::linear::{AttitudeGains, Gains};
 use quadcable_verify::{Params, State};
@@ -55,14 +55,17 @@ fn every_committed_tracking_controller_obeys_the_laws() {
 }
 
 /// A tracking controller with one deliberate error.
-struct Perturbed {
-    inner: GeneratedFlat,
+struct Perturbed<S> {
+    inner: S,
     perturb: fn(&Params, &State, &mut ControlOutput),
 }
 
-impl FlatSubject for Perturbed {
+impl<S: FlatSubject> FlatSubject for Perturbed<S> {
     fn links(&self) -> usize {
         self.inner.links()
+    }
+    fn unit_roundoff(&self) -> f64 {
+        self.inner.unit_roundoff()
     }
     fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String> {
         self.inner.flat_map(p, payload, b1d)
@@ -156,4 +159,25 @@ fn the_cases_start_off_the_trajectory() {
         assert!((c.control.state.x - flat.state.x).norm() > 0.0);
         assert!((c.control.state.r - flat.state.r).norm() > 0.0);
     }
+}
+
+/// The single-precision tracking controller stays within its bound of the `f64` one, and a
+/// thrust `1e-3` of itself too large is rejected by the same row.
+#[test]
+fn the_f32_tracking_controller_is_bounded_and_a_1e3_error_is_rejected() {
+    let n = 5;
+    let r = check_f32_tracking(&GeneratedFlatF32, &GeneratedFlat { n }, 4 * CASES, SEED);
+    eprintln!(
+        "f32 tracking: max {:.2e} / tol {:.0e}",
+        r.max_error, r.tolerance
+    );
+    assert!(r.passed && r.cases >= 4 * CASES, "{:?}", r.failure);
+    let perturbed = Perturbed {
+        inner: GeneratedFlatF32,
+        perturb: |_, _, o| o.f *= 1.0 + 1e-3,
+    };
+    let r = check_f32_tracking(&perturbed, &GeneratedFlat { n }, 4 * CASES, SEED);
+    let margin = r.max_error / r.tolerance;
+    eprintln!("f32 tracking, f 1e-3 too large: margin {margin:.1e}");
+    assert!(!r.passed && margin > 1.5, "margin {margin:e}");
 }

@@ -71,6 +71,6 @@ pub use simulator::{check_simulator, Simulator};
 pub use subject::{natural_scales, near_folded_cases, sample_cases, FlatSubject, Subject};
 pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};
 pub use tracking::{
-    check_feed_forward, check_tracking, check_tracking_laws, tracking_cases, TrackingCase,
-    FEED_FORWARD_TOL,
+    check_f32_tracking, check_feed_forward, check_tracking, check_tracking_laws,
+    measure_f32_tracking, tracking_cases, TrackingCase, F32_TRACKING_TOL, FEED_FORWARD_TOL,
 };

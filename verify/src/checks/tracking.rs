@@ -335,3 +335,80 @@ pub fn check_tracking_laws(subject: &dyn FlatSubject, cases: &[TrackingCase]) ->
         &|k, t, s| command(subject, &cases[k], t, s),
     )
 }
+
+/// `tracking (f32 vs f64)`: the largest error of [`distance`] over the tracking cases. Over
+/// 20000 cases (seeds 1 to 4, `links5_f32` against `links5`): median 1.9e-6, 99th percentile
+/// 2.4e-5, 99.99th 1.1e-4, maximum 1.5e-4; the bound is 2.7 times the largest seen, and an
+/// error of `1e-3` of an output is rejected at 2.5 times the bound.
+pub const F32_TRACKING_TOL: f64 = 4e-4;
+
+/// The single-precision tracking controller `subject` against
+/// `reference`, the `f64` one of the same link count, at the states of [`tracking_cases`]
+/// about the independent flat map's reference; every output on its natural scale
+/// ([`distance`]). Returns the row and every case's error.
+pub fn measure_f32_tracking(
+    subject: &dyn FlatSubject,
+    reference: &dyn FlatSubject,
+    cases: usize,
+    seed: u64,
+) -> (CheckRow, Vec<f64>) {
+    let n = subject.links();
+    let mut tally = Tally::new();
+    let mut errors = Vec::with_capacity(cases);
+    if reference.links() != n {
+        tally.error(format!(
+            "the reference has {} links, the subject {n}",
+            reference.links()
+        ));
+    }
+    for c in tracking_cases(n, cases, seed) {
+        let got = command(subject, &c, 0.0, &c.control.state);
+        let want = command(reference, &c, 0.0, &c.control.state);
+        let (got, want) = match (got, want) {
+            (Ok(g), Ok(w)) => (g, w),
+            (Err(e), _) => {
+                tally.error(format!("f32 subject: {e}"));
+                continue;
+            }
+            (_, Err(e)) => {
+                tally.error(format!("f64 reference: {e}"));
+                continue;
+            }
+        };
+        let p = &c.control.params;
+        let (err, name) = distance(p, &got, &want);
+        errors.push(err);
+        tally.record(err, F32_TRACKING_TOL, || {
+            format!(
+                "{name}: f32 against f64 at t0 = {} s of {:?}; case (input: the f64 command) {}",
+                c.flat.t,
+                c.flat.trajectory,
+                case_json(
+                    p,
+                    &c.control.state,
+                    &crate::model::Input {
+                        f: want.f,
+                        m: want.moment,
+                    }
+                )
+            )
+        });
+    }
+    let row = tally.row(
+        "tracking (f32 vs f64)",
+        n,
+        F32_TRACKING_TOL,
+        "|f32 - f64| / max(|f64|, natural scale) per output, states off the trajectory",
+    );
+    (row, errors)
+}
+
+/// [`measure_f32_tracking`]'s row.
+pub fn check_f32_tracking(
+    subject: &dyn FlatSubject,
+    reference: &dyn FlatSubject,
+    cases: usize,
+    seed: u64,
+) -> CheckRow {
+    measure_f32_tracking(subject, reference, cases, seed).0
+}
