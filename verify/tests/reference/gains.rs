@@ -245,6 +245,18 @@ fn pbh_names_the_uncontrollable_eigenvalue() {
     );
 }
 
+/// The rank tolerance must be finite and positive: 0 would call every rank full (found by
+/// cargo-mutants, `docs/mutation.md`: accepting `rel_tol = 0` passed every other test).
+#[test]
+fn pbh_refuses_a_tolerance_that_is_not_finite_and_positive() {
+    let a = mat(&[&[0.0, 1.0], &[-4.0, -2.0]]);
+    let b = mat(&[&[0.0], &[1.0]]);
+    assert!(pbh(&a, &b, PBH_REL_TOL).is_ok());
+    for tol in [0.0, -1e-9, f64::NAN, f64::INFINITY] {
+        assert!(pbh(&a, &b, tol).is_err(), "rel_tol = {tol} accepted");
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Spectra with the paper's gains
 // ---------------------------------------------------------------------------------------------
