@@ -105,6 +105,25 @@ impl ControlSubject for GeneratedControlF32 {
     }
 }
 
+/// The `f32` module's model from `f64` parameters (rounded to nearest).
+pub(crate) fn f32_params_model(
+    p: &Params,
+) -> Result<quadcable_generated::links5_f32::Model, String> {
+    use quadcable_generated::links5_f32 as m;
+    if p.links() != m::LINKS {
+        return Err(format!("the f32 module has {} links", m::LINKS));
+    }
+    let arr = |v: &[f64]| core::array::from_fn(|i| v[i] as f32);
+    let params = m::Params {
+        m: p.m as f32,
+        j: core::array::from_fn(|a| core::array::from_fn(|b| p.j[(a, b)] as f32)),
+        g: p.g as f32,
+        mi: arr(&p.mi),
+        li: arr(&p.li),
+    };
+    m::Model::new(&params).map_err(|e| format!("{e:?}"))
+}
+
 /// The `f32` module's model and gains from `f64` data (rounded to nearest).
 pub(crate) fn f32_model(
     p: &Params,
@@ -118,18 +137,11 @@ pub(crate) fn f32_model(
     String,
 > {
     use quadcable_generated::links5_f32 as m;
-    if p.links() != m::LINKS || gains.k_q.len() != m::LINKS || gains.k_omega.len() != m::LINKS {
+    if gains.k_q.len() != m::LINKS || gains.k_omega.len() != m::LINKS {
         return Err(format!("the f32 module has {} links", m::LINKS));
     }
+    let model = f32_params_model(p)?;
     let arr = |v: &[f64]| core::array::from_fn(|i| v[i] as f32);
-    let params = m::Params {
-        m: p.m as f32,
-        j: core::array::from_fn(|a| core::array::from_fn(|b| p.j[(a, b)] as f32)),
-        g: p.g as f32,
-        mi: arr(&p.mi),
-        li: arr(&p.li),
-    };
-    let model = m::Model::new(&params).map_err(|e| format!("{e:?}"))?;
     let gains = m::Gains {
         k_x: gains.k_x as f32,
         k_v: gains.k_v as f32,

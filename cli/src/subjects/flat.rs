@@ -80,9 +80,7 @@ impl FlatSubject for GeneratedFlatF32 {
     }
     fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String> {
         use quadcable_generated::links5_f32 as m;
-        if p.links() != m::LINKS {
-            return Err(format!("the f32 module has {} links", m::LINKS));
-        }
+        let model = super::control::f32_params_model(p)?;
         if payload.len() != 3 * (m::FLAT_ORDER + 1) || b1d.len() != 9 {
             return Err(format!(
                 "{} payload and {} heading numbers, expected {} and 9",
@@ -91,15 +89,6 @@ impl FlatSubject for GeneratedFlatF32 {
                 3 * (m::FLAT_ORDER + 1)
             ));
         }
-        let arr = |v: &[f64]| core::array::from_fn(|i| v[i] as f32);
-        let params = m::Params {
-            m: p.m as f32,
-            j: core::array::from_fn(|a| core::array::from_fn(|b| p.j[(a, b)] as f32)),
-            g: p.g as f32,
-            mi: arr(&p.mi),
-            li: arr(&p.li),
-        };
-        let model = m::Model::new(&params).map_err(|e| format!("{e:?}"))?;
         let jets = m::FlatInput {
             payload: core::array::from_fn(|k| core::array::from_fn(|c| payload[3 * k + c] as f32)),
             b1d: core::array::from_fn(|k| core::array::from_fn(|c| b1d[3 * k + c] as f32)),
