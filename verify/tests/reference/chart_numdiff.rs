@@ -266,14 +266,32 @@ proptest! {
     #[test]
     fn tangent_basis_is_orthonormal_right_handed_minimal_rotation(q in strategies::unit_vector()) {
         check_basis(&q)?;
-        let c = [0.7, -1.9];
-        let v = embed_tangent(&q, c);
-        let back = project_tangent(&q, &v);
-        prop_assert!((back[0] - c[0]).abs() <= 1e-15 && (back[1] - c[1]).abs() <= 1e-15);
-        let w = Vector3::new(0.3, 2.0, -1.0);
-        let p = embed_tangent(&q, project_tangent(&q, &w));
-        prop_assert!((p - (w - q * q.dot(&w))).amax() <= 1e-15);
+        check_projection(&q)?;
     }
+}
+
+/// `project_tangent` inverts `embed_tangent`, and their composition is the orthogonal projection
+/// onto the tangent plane, to a few roundings of numbers of order 2 (8 eps of the size; 1e-15,
+/// 2 ulps of 2.0, failed on a random seed, [`tangent_projection_at_a_seed_that_failed`]).
+fn check_projection(q: &Vector3<f64>) -> Result<(), TestCaseError> {
+    let tol = |size: f64| 8.0 * f64::EPSILON * size;
+    let c = [0.7, -1.9];
+    let back = project_tangent(q, &embed_tangent(q, c));
+    prop_assert!((back[0] - c[0]).abs() <= tol(2.0) && (back[1] - c[1]).abs() <= tol(2.0));
+    let w = Vector3::new(0.3, 2.0, -1.0);
+    let p = embed_tangent(q, project_tangent(q, &w));
+    prop_assert!((p - (w - q * q.dot(&w))).amax() <= tol(w.norm()));
+    Ok(())
+}
+
+#[test]
+fn tangent_projection_at_a_seed_that_failed() {
+    let q = Vector3::new(
+        0.1631987437705888,
+        0.9865644183055327,
+        -0.007537809042949206,
+    );
+    check_projection(&q.normalize()).unwrap_or_else(|e| panic!("{e}"));
 }
 
 #[test]
