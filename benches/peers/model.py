@@ -3,7 +3,7 @@
 This mirrors `codegen/src/model.rs` (`forward_dynamics_with(.., Fault::None)`) operation for
 operation: the O(n) tension formulation (Newton on each point mass; the rod constraints give the
 symmetric tridiagonal system `K T = r`, solved by the same twisted factorization from both ends
-with one reciprocal per pivot; then the accelerations). Conventions (shared/formats/case-json.md):
+with one reciprocal per pivot; then the accelerations). Conventions (docs/case-json.md):
 e3 points down, gravity `+g e3`, thrust `-f R e3`, `R` body-to-inertial (rows), `Omega` body
 frame, `q_i` unit from the quadrotor toward the payload, `omega_i` inertial with
 `q_i . omega_i = 0`.

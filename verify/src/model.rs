@@ -1,6 +1,6 @@
 //! Plain data types of the reference model: parameters, state, input and accelerations.
 //!
-//! Conventions are the paper's (Section II) and `shared/formats/case-json.md`: `e3` points down
+//! Conventions are the paper's (Section II) and `docs/case-json.md`: `e3` points down
 //! along gravity, the thrust is `-f R e3`, `R` maps body to inertial vectors, `Omega` is in the
 //! body frame, `q_i` points from the quadrotor toward the payload and `omega_i` is the link's
 //! inertial angular velocity with `q_i . omega_i = 0`.

@@ -10,7 +10,7 @@ use quadcable_verify::case::{
 use quadcable_verify::{dense, newton_euler};
 use serde_json::{json, Value};
 
-/// The example of `shared/formats/case-json.md`.
+/// The example of `docs/case-json.md`.
 fn example() -> Value {
     json!({
         "params": {
