@@ -627,13 +627,14 @@ fn cross_report(args: &FirmwareArgs) -> Result<Outcome, Error> {
 
 /// `cargo xtask firmware --c-vectors FILE --cases ...`: the reference vectors of tests/c, written
 /// by the `quadcable-c-vectors` binary of the tests crate (it links the reference and the
-/// generated code, which this task runner never does).
+/// generated code, which this task runner never does), taken from the workspace's test build.
 fn c_vectors(cases: &[PathBuf], out: &Path) -> Result<(), Error> {
-    let status = crate::forward::cargo_run("quadcable-tests", "quadcable-c-vectors")
+    let exe = crate::forward::test_build_executable("quadcable-c-vectors")?;
+    let status = Command::new(&exe)
         .arg(out)
         .args(cases)
         .status()
-        .map_err(|e| format!("cannot run cargo for quadcable-c-vectors: {e}"))?;
+        .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
     if status.success() {
         Ok(())
     } else {

@@ -62,22 +62,9 @@ impl Build {
         if !out.status.success() {
             return Err("building quadcable-probe failed".into());
         }
-        probe_executable(&String::from_utf8_lossy(&out.stdout))
+        crate::forward::executable_in(&String::from_utf8_lossy(&out.stdout), "quadcable-probe")
             .ok_or_else(|| "cargo reported no quadcable-probe executable".into())
     }
-}
-
-/// The probe's executable among cargo's JSON messages: the binary itself, not its unit-test
-/// harness (`profile.test`).
-fn probe_executable(messages: &str) -> Option<PathBuf> {
-    messages.lines().find_map(|line| {
-        let v = serde_json::from_str::<Value>(line).ok()?;
-        let is_probe = v.get("reason").and_then(Value::as_str) == Some("compiler-artifact")
-            && v.pointer("/target/name").and_then(Value::as_str) == Some("quadcable-probe")
-            && v.pointer("/profile/test").and_then(Value::as_bool) == Some(false);
-        let exe = v.get("executable").and_then(Value::as_str)?;
-        is_probe.then(|| PathBuf::from(exe))
-    })
 }
 
 /// What `quadcable-probe ops` reports.
@@ -137,10 +124,13 @@ not json
 {\"reason\":\"build-finished\",\"success\":true}
 ";
         assert_eq!(
-            probe_executable(messages),
+            crate::forward::executable_in(messages, "quadcable-probe"),
             Some(PathBuf::from("/t/release/quadcable-probe"))
         );
-        assert_eq!(probe_executable("{\"reason\":\"build-finished\"}"), None);
+        assert_eq!(
+            crate::forward::executable_in("{\"reason\":\"build-finished\"}", "quadcable-probe"),
+            None
+        );
     }
 
     #[test]
