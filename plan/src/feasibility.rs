@@ -1,0 +1,547 @@
+//! Feasibility of a plan along its whole path, from a flat map the caller supplies
+//! ([`FlatOracle`]; this crate knows no model).
+//!
+//! Sampling: every segment at `4N + 1` equally spaced local times (spacing `T_s / (4N)`, `N` the
+//! degree, ends included): the quantities are smooth functions of the payload's derivatives,
+//! polynomials of degree at most `N` in `tau` whose features are about `1/N` wide, so four
+//! samples per `1/N` bracket every extremum. Refinement: around the worst sample of each
+//! quantity (and every other sampled local extremum within 1 % of its range), a golden-section
+//! search on the two neighbouring intervals to `0.618^30` of their width. The worst value of each
+//! quantity is reported with its time and segment.
+//!
+//! The tension is signed along the path: each link keeps the orientation it has at the first
+//! sample (positive when it hangs, `q_i . e3 >= 0`) and flips it when its direction reverses
+//! between samples (`q_i . q_i_previous < 0`), so a link that goes through zero tension onto the
+//! other branch of the flat map shows a negative tension, not a positive one on the wrong branch.
+
+use crate::plan::Plan;
+use crate::problem::{Limits, DEFAULT_HEADING_MIN, DEFAULT_TENSION_FRACTION};
+
+/// Samples per unit of degree and segment: the spacing is `T_s / (SAMPLES_PER_DEGREE N)`.
+pub const SAMPLES_PER_DEGREE: usize = 4;
+/// Golden-section steps of a refinement (the bracket shrinks to `0.618^30 = 5e-7` of itself).
+pub const GOLDEN_STEPS: usize = 30;
+/// Sampled local extrema within this fraction of a quantity's sampled range from its worst are
+/// refined too (at most [`MAX_CANDIDATES`]).
+pub const REFINE_WITHIN: f64 = 0.01;
+/// Most refined extrema per quantity.
+pub const MAX_CANDIDATES: usize = 3;
+
+/// What the flat map gives at one time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Link tensions `T_1..T_n = |F_i|` (N).
+    pub tension: Vec<f64>,
+    /// Link directions `q_1..q_n`.
+    pub direction: Vec<[f64; 3]>,
+    /// Thrust `f` (N).
+    pub thrust: f64,
+    /// `b3 = R e3`.
+    pub b3: [f64; 3],
+    /// Body angular velocity `Omega` (rad/s).
+    pub omega: [f64; 3],
+    /// The heading `b1d` used.
+    pub b1d: [f64; 3],
+}
+
+/// Why the flat map has no state at a time.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Degeneracy {
+    /// Link `link` (1-based) is slack.
+    #[error("link {link} is slack (T_{link} = 0)")]
+    Slack {
+        /// 1-based link index.
+        link: usize,
+    },
+    /// The thrust vanishes.
+    #[error("the thrust vanishes")]
+    Thrust,
+    /// The heading is parallel to `b3`.
+    #[error("the heading b1d is parallel to b3")]
+    Heading,
+    /// The flat map refused (non-finite jets, an evaluator error).
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// A flat map: from the payload jets (orders `0..=2n+4`) and, for a plan with yaws, the
+/// heading jets `[b1d, b1d', b1d'']`, what feasibility needs. Without heading jets the oracle
+/// uses its own heading at `t`.
+pub trait FlatOracle {
+    /// Number of links `n`.
+    fn links(&self) -> usize;
+    /// The flat map at time `t`.
+    fn sample(
+        &self,
+        t: f64,
+        payload: &[[f64; 3]],
+        heading: Option<&[[f64; 3]; 3]>,
+    ) -> Result<Sample, Degeneracy>;
+}
+
+/// A quantity checked along the plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Signed tension of link `i` (1-based), N: smallest.
+    Tension(usize),
+    /// Thrust, N: smallest.
+    ThrustMin,
+    /// Thrust, N: largest.
+    ThrustMax,
+    /// Tilt of `b3` from `e3`, rad: largest.
+    Tilt,
+    /// `|Omega|`, rad/s: largest.
+    Omega,
+    /// `|b3 x b1d| / |b1d|`: smallest.
+    Heading,
+}
+
+impl Quantity {
+    /// Every quantity for `n` links, in report order.
+    pub fn all(n: usize) -> Vec<Quantity> {
+        let mut q: Vec<Quantity> = (1..=n).map(Quantity::Tension).collect();
+        q.extend([
+            Quantity::ThrustMin,
+            Quantity::ThrustMax,
+            Quantity::Tilt,
+            Quantity::Omega,
+            Quantity::Heading,
+        ]);
+        q
+    }
+
+    /// Its name in tables and JSON (`tension_3`, `thrust_min`, ...).
+    pub fn name(&self) -> String {
+        match self {
+            Quantity::Tension(i) => format!("tension_{i}"),
+            Quantity::ThrustMin => "thrust_min".into(),
+            Quantity::ThrustMax => "thrust_max".into(),
+            Quantity::Tilt => "tilt".into(),
+            Quantity::Omega => "omega".into(),
+            Quantity::Heading => "heading".into(),
+        }
+    }
+
+    /// The limit's field in the limits object.
+    pub fn limit_field(&self) -> &'static str {
+        match self {
+            Quantity::Tension(_) => "limits.tension_min",
+            Quantity::ThrustMin => "limits.thrust[0]",
+            Quantity::ThrustMax => "limits.thrust[1]",
+            Quantity::Tilt => "limits.tilt_max",
+            Quantity::Omega => "limits.omega_max",
+            Quantity::Heading => "limits.heading_min",
+        }
+    }
+
+    /// Whether the smallest value is the worst.
+    pub fn lower_is_worse(&self) -> bool {
+        matches!(
+            self,
+            Quantity::Tension(_) | Quantity::ThrustMin | Quantity::Heading
+        )
+    }
+
+    /// The value at a sample (the tension signed by the orientation `orient`).
+    pub fn value(&self, s: &Sample, orient: &[f64]) -> f64 {
+        match *self {
+            Quantity::Tension(i) => orient[i - 1] * s.tension[i - 1],
+            Quantity::ThrustMin | Quantity::ThrustMax => s.thrust,
+            Quantity::Tilt => s.b3[2].clamp(-1.0, 1.0).acos(),
+            Quantity::Omega => norm(&s.omega),
+            Quantity::Heading => {
+                let c = cross(&s.b3, &s.b1d);
+                norm(&c) / norm(&s.b1d)
+            }
+        }
+    }
+
+    /// Larger is worse.
+    fn score(&self, v: f64) -> f64 {
+        if self.lower_is_worse() {
+            -v
+        } else {
+            v
+        }
+    }
+}
+
+fn norm(a: &[f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The limits a report checks, defaults resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Margins {
+    /// Smallest tension of every link (N).
+    pub tension_min: f64,
+    /// `[f_min, f_max]` (N).
+    pub thrust: Option<[f64; 2]>,
+    /// Largest tilt (rad).
+    pub tilt_max: Option<f64>,
+    /// Largest `|Omega|` (rad/s).
+    pub omega_max: Option<f64>,
+    /// Smallest `|b3 x b1d| / |b1d|`.
+    pub heading_min: f64,
+}
+
+impl Margins {
+    /// The limits with their defaults: the tension margin [`DEFAULT_TENSION_FRACTION`] of the
+    /// smallest hover tension in `hover`, the heading [`DEFAULT_HEADING_MIN`].
+    pub fn resolve(limits: &Limits, hover: &Sample) -> Margins {
+        let smallest = hover.tension.iter().copied().fold(f64::INFINITY, f64::min);
+        Margins {
+            tension_min: limits
+                .tension_min
+                .unwrap_or(DEFAULT_TENSION_FRACTION * smallest),
+            thrust: limits.thrust,
+            tilt_max: limits.tilt_max,
+            omega_max: limits.omega_max,
+            heading_min: limits.heading_min.unwrap_or(DEFAULT_HEADING_MIN),
+        }
+    }
+
+    /// The bound on a quantity, if any.
+    pub fn limit(&self, q: Quantity) -> Option<f64> {
+        match q {
+            Quantity::Tension(_) => Some(self.tension_min),
+            Quantity::ThrustMin => self.thrust.map(|t| t[0]),
+            Quantity::ThrustMax => self.thrust.map(|t| t[1]),
+            Quantity::Tilt => self.tilt_max,
+            Quantity::Omega => self.omega_max,
+            Quantity::Heading => Some(self.heading_min),
+        }
+    }
+
+    /// Whether `v` meets the bound on `q`.
+    pub fn meets(&self, q: Quantity, v: f64) -> bool {
+        match self.limit(q) {
+            None => v.is_finite(),
+            Some(l) if q.lower_is_worse() => v >= l,
+            Some(l) => v <= l,
+        }
+    }
+}
+
+/// The worst value of one quantity along the plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Worst {
+    /// Which quantity.
+    pub quantity: Quantity,
+    /// Its worst value.
+    pub value: f64,
+    /// Where (s).
+    pub t: f64,
+    /// In which segment (0-based).
+    pub segment: usize,
+    /// At which local time of the segment.
+    pub tau: f64,
+    /// The bound, if any.
+    pub limit: Option<f64>,
+    /// Whether the bound is met.
+    pub satisfied: bool,
+}
+
+/// A time where the flat map has no state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Failure {
+    /// Time (s).
+    pub t: f64,
+    /// Segment.
+    pub segment: usize,
+    /// Why.
+    pub what: Degeneracy,
+}
+
+/// The feasibility of a plan: the worst of every quantity, the first degenerate time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    /// One entry per quantity ([`Quantity::all`] order).
+    pub worst: Vec<Worst>,
+    /// The first time (in sampling order) the flat map had no state.
+    pub failure: Option<Failure>,
+    /// Samples per segment.
+    pub samples_per_segment: usize,
+    /// Flat-map evaluations, refinement included.
+    pub evaluations: usize,
+}
+
+impl Report {
+    /// Every bound met and no degenerate time.
+    pub fn feasible(&self) -> bool {
+        self.failure.is_none() && self.worst.iter().all(|w| w.satisfied)
+    }
+
+    /// The quantity closest to (or furthest past) its bound, relative to the bound.
+    pub fn binding(&self) -> Option<&Worst> {
+        let slack = |w: &Worst| {
+            w.limit.map(|l| {
+                let d = if w.quantity.lower_is_worse() {
+                    w.value - l
+                } else {
+                    l - w.value
+                };
+                d / l.abs().max(f64::MIN_POSITIVE)
+            })
+        };
+        self.worst
+            .iter()
+            .filter(|w| slack(w).is_some())
+            .min_by(|a, b| {
+                slack(a)
+                    .unwrap_or(f64::INFINITY)
+                    .total_cmp(&slack(b).unwrap_or(f64::INFINITY))
+            })
+    }
+}
+
+/// One sample along the plan.
+struct Point {
+    segment: usize,
+    tau: f64,
+    t: f64,
+    sample: Option<Sample>,
+    orient: Vec<f64>,
+}
+
+/// Evaluates the oracle at local time `tau` of segment `s`.
+fn evaluate(
+    plan: &Plan,
+    oracle: &dyn FlatOracle,
+    s: usize,
+    tau: f64,
+) -> (f64, Result<Sample, Degeneracy>) {
+    let knots = plan.knots();
+    let t = if tau >= 1.0 {
+        knots[s + 1]
+    } else {
+        knots[s] + tau * (knots[s + 1] - knots[s])
+    };
+    let order = 2 * oracle.links() + 4;
+    let jets = plan.payload_jets_in(s, tau, order);
+    let heading = plan.heading_in(s, tau);
+    (t, oracle.sample(t, &jets, heading.as_ref()))
+}
+
+/// The feasibility report of `plan` against `margins` (module documentation).
+pub fn report(plan: &Plan, oracle: &dyn FlatOracle, margins: &Margins) -> Report {
+    let n = oracle.links();
+    let per = SAMPLES_PER_DEGREE * plan.payload.degree();
+    let mut points: Vec<Point> = Vec::with_capacity(plan.payload.segments() * (per + 1));
+    let mut failure: Option<Failure> = None;
+    let mut last: Option<Vec<[f64; 3]>> = None;
+    let mut orient: Vec<f64> = vec![1.0; n];
+    let mut evaluations = 0;
+    for s in 0..plan.payload.segments() {
+        for i in 0..=per {
+            let tau = i as f64 / per as f64;
+            let (t, r) = evaluate(plan, oracle, s, tau);
+            evaluations += 1;
+            let sample = match r {
+                Ok(sample) => {
+                    match &last {
+                        None => {
+                            for (o, q) in orient.iter_mut().zip(&sample.direction) {
+                                *o = if q[2] >= 0.0 { 1.0 } else { -1.0 };
+                            }
+                        }
+                        Some(prev) => {
+                            for ((o, q), p) in orient.iter_mut().zip(&sample.direction).zip(prev) {
+                                if dot(q, p) < 0.0 {
+                                    *o = -*o;
+                                }
+                            }
+                        }
+                    }
+                    last = Some(sample.direction.clone());
+                    Some(sample)
+                }
+                Err(what) => {
+                    failure.get_or_insert(Failure {
+                        t,
+                        segment: s,
+                        what,
+                    });
+                    None
+                }
+            };
+            points.push(Point {
+                segment: s,
+                tau,
+                t,
+                sample,
+                orient: orient.clone(),
+            });
+        }
+    }
+    let mut worst = Vec::new();
+    for q in Quantity::all(n) {
+        let values: Vec<Option<f64>> = points
+            .iter()
+            .map(|p| p.sample.as_ref().map(|s| q.value(s, &p.orient)))
+            .collect();
+        let scores: Vec<f64> = values
+            .iter()
+            .map(|v| v.map_or(f64::NEG_INFINITY, |v| q.score(v)))
+            .collect();
+        let (top, bottom) = scores
+            .iter()
+            .filter(|s| s.is_finite())
+            .fold((f64::NEG_INFINITY, f64::INFINITY), |(a, b), &s| {
+                (a.max(s), b.min(s))
+            });
+        if !top.is_finite() {
+            // No sample had a state: report the first failure's time.
+            let f = failure.as_ref();
+            worst.push(Worst {
+                quantity: q,
+                value: f64::NAN,
+                t: f.map_or(plan.knots()[0], |f| f.t),
+                segment: f.map_or(0, |f| f.segment),
+                tau: 0.0,
+                limit: margins.limit(q),
+                satisfied: false,
+            });
+            continue;
+        }
+        let band = REFINE_WITHIN * (top - bottom);
+        // Sampled local extrema (within a segment) near the top.
+        let mut candidates: Vec<usize> = (0..points.len())
+            .filter(|&i| {
+                let s = points[i].segment;
+                let left = i > 0 && points[i - 1].segment == s;
+                let right = i + 1 < points.len() && points[i + 1].segment == s;
+                scores[i].is_finite()
+                    && scores[i] >= top - band
+                    && (!left || scores[i] >= scores[i - 1])
+                    && (!right || scores[i] >= scores[i + 1])
+            })
+            .collect();
+        candidates.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
+        candidates.truncate(MAX_CANDIDATES);
+        let mut best: Option<(f64, f64, usize, f64)> = None; // (score, t, segment, tau)
+        for &i in &candidates {
+            let p = &points[i];
+            let lo = if i > 0 && points[i - 1].segment == p.segment {
+                points[i - 1].tau
+            } else {
+                p.tau
+            };
+            let hi = if i + 1 < points.len() && points[i + 1].segment == p.segment {
+                points[i + 1].tau
+            } else {
+                p.tau
+            };
+            let reference = p.sample.as_ref().map(|s| s.direction.clone());
+            let mut at = |tau: f64| -> (f64, f64) {
+                let (t, r) = evaluate(plan, oracle, p.segment, tau);
+                evaluations += 1;
+                match r {
+                    Ok(s) => {
+                        let mut o = p.orient.clone();
+                        if let Some(refd) = &reference {
+                            for ((oi, q), r) in o.iter_mut().zip(&s.direction).zip(refd) {
+                                if dot(q, r) < 0.0 {
+                                    *oi = -*oi;
+                                }
+                            }
+                        }
+                        (q.score(q.value(&s, &o)), t)
+                    }
+                    Err(what) => {
+                        failure.get_or_insert(Failure {
+                            t,
+                            segment: p.segment,
+                            what,
+                        });
+                        // The failure makes the report infeasible and names the time; the worst
+                        // values are those of the times with a state.
+                        (f64::NEG_INFINITY, t)
+                    }
+                }
+            };
+            let (score, t, tau) = golden(&mut at, lo, hi, (scores[i], p.t, p.tau));
+            if best.is_none_or(|b| score > b.0) {
+                best = Some((score, t, p.segment, tau));
+            }
+        }
+        let (score, t, segment, tau) = best.unwrap_or((top, points[0].t, 0, 0.0));
+        let value = if q.lower_is_worse() { -score } else { score };
+        worst.push(Worst {
+            quantity: q,
+            value,
+            t,
+            segment,
+            tau,
+            limit: margins.limit(q),
+            satisfied: margins.meets(q, value),
+        });
+    }
+    Report {
+        worst,
+        failure,
+        samples_per_segment: per + 1,
+        evaluations,
+    }
+}
+
+/// Golden-section search for the largest `f` on `[lo, hi]`, starting from the known point
+/// `start = (score, t, tau)`; returns the best `(score, t, tau)` seen.
+fn golden(
+    f: &mut dyn FnMut(f64) -> (f64, f64),
+    lo: f64,
+    hi: f64,
+    start: (f64, f64, f64),
+) -> (f64, f64, f64) {
+    let mut best = start;
+    if hi <= lo {
+        return best;
+    }
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut a, mut b) = (lo, hi);
+    let mut c = b - r * (b - a);
+    let mut d = a + r * (b - a);
+    let (mut fc, tc) = f(c);
+    let (mut fd, td) = f(d);
+    for (s, t, tau) in [(fc, tc, c), (fd, td, d)] {
+        if s > best.0 {
+            best = (s, t, tau);
+        }
+    }
+    for _ in 0..GOLDEN_STEPS {
+        if fc >= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            let (s, t) = f(c);
+            fc = s;
+            if s > best.0 {
+                best = (s, t, c);
+            }
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            let (s, t) = f(d);
+            fd = s;
+            if s > best.0 {
+                best = (s, t, d);
+            }
+        }
+    }
+    best
+}
