@@ -60,7 +60,6 @@ pub fn tau_derivatives(b: &[Dd], tau: f64, pascal: &[Vec<f64>], falling: &[f64],
     let mut w = [Dd::ZERO; SCRATCH];
     w[..b.len()].copy_from_slice(b);
     out.iter_mut().for_each(|o| *o = 0.0);
-    let t = Dd::new(tau);
     // After `s` steps there are `degree + 1 - s` points: the derivative of order `degree - s`.
     for s in 0..=degree {
         let count = degree + 1 - s;
@@ -82,7 +81,7 @@ pub fn tau_derivatives(b: &[Dd], tau: f64, pascal: &[Vec<f64>], falling: &[f64],
             break;
         }
         for i in 0..count - 1 {
-            w[i] = w[i] + t * (w[i + 1] - w[i]);
+            w[i] = w[i].lerp(w[i + 1], tau);
         }
     }
 }

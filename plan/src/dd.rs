@@ -60,6 +60,19 @@ impl Dd {
         }
     }
 
+    /// `self + t (o - self)` for an `f64` weight `t` in `[0, 1]`, with the low parts added in
+    /// `f64` (their error, `eps` of the low parts, is `eps^2` of the operands, the absolute
+    /// accuracy the derivatives' differences need): about half the work of the exact operations,
+    /// for de Casteljau's triangle.
+    pub fn lerp(self, o: Dd, t: f64) -> Dd {
+        let d = Dd::two_sum(o.hi, -self.hi);
+        let d_lo = d.lo + (o.lo - self.lo);
+        let p = t * d.hi;
+        let p_lo = t.mul_add(d.hi, -p) + t * d_lo;
+        let s = Dd::two_sum(self.hi, p);
+        Dd::quick(s.hi, s.lo + (self.lo + p_lo))
+    }
+
     /// The square root (one Newton step on the `f64` root).
     pub fn sqrt(self) -> Dd {
         if self.hi <= 0.0 {
@@ -287,6 +300,10 @@ mod tests {
         assert!(back.to_f64().abs() < 1e-31, "{back:?}");
         let two = Dd::new(2.0).sqrt();
         assert!((two * two - Dd::new(2.0)).to_f64().abs() < 1e-31);
+        // lerp is the convex combination to double-double accuracy.
+        let (a, b) = (Dd::ONE / Dd::new(3.0), Dd::new(2.0) / Dd::new(7.0));
+        let l = a.lerp(b, 0.3) - (a * (Dd::ONE - Dd::new(0.3)) + b * Dd::new(0.3));
+        assert!(l.to_f64().abs() < 1e-31, "{l:?}");
         // 1 + 2^-70 survives in the low part.
         let tiny = Dd::new(1.0) + Dd::new(2f64.powi(-70));
         assert_eq!((tiny - Dd::ONE).to_f64(), 2f64.powi(-70));

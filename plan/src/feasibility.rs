@@ -14,7 +14,7 @@
 //! between samples (`q_i . q_i_previous < 0`), so a link that goes through zero tension onto the
 //! other branch of the flat map shows a negative tension, not a positive one on the wrong branch.
 
-use crate::plan::Plan;
+use crate::plan::{heading_from_yaw, Plan};
 use crate::problem::{Limits, DEFAULT_HEADING_MIN, DEFAULT_TENSION_FRACTION};
 
 /// Samples per unit of degree and segment: the spacing is `T_s / (SAMPLES_PER_DEGREE N)`.
@@ -316,6 +316,16 @@ struct Point {
     orient: Vec<f64>,
 }
 
+/// The time of local time `tau` of segment `s`.
+fn time_of(plan: &Plan, s: usize, tau: f64) -> f64 {
+    let knots = plan.knots();
+    if tau >= 1.0 {
+        knots[s + 1]
+    } else {
+        knots[s] + tau * (knots[s + 1] - knots[s])
+    }
+}
+
 /// Evaluates the oracle at local time `tau` of segment `s`.
 fn evaluate(
     plan: &Plan,
@@ -323,20 +333,94 @@ fn evaluate(
     s: usize,
     tau: f64,
 ) -> (f64, Result<Sample, Degeneracy>) {
-    let knots = plan.knots();
-    let t = if tau >= 1.0 {
-        knots[s + 1]
-    } else {
-        knots[s] + tau * (knots[s + 1] - knots[s])
-    };
+    let t = time_of(plan, s, tau);
     let order = 2 * oracle.links() + 4;
     let jets = plan.payload_jets_in(s, tau, order);
     let heading = plan.heading_in(s, tau);
     (t, oracle.sample(t, &jets, heading.as_ref()))
 }
 
+/// The jets of a plan at its sample times (payload orders `0..=2n+4`, yaw orders `0..=2`), to
+/// report on the same plan run `k` times slower without evaluating it again: there the
+/// derivatives of order `j` are these times `k^-j`.
+pub struct SampleCache {
+    per: usize,
+    payload: Vec<Vec<[f64; 3]>>,
+    yaw: Vec<Option<[f64; 3]>>,
+}
+
+impl SampleCache {
+    /// The jets of `plan` at every sample time for `n` links.
+    pub fn new(plan: &Plan, n: usize) -> SampleCache {
+        let per = SAMPLES_PER_DEGREE * plan.payload.degree();
+        let order = 2 * n + 4;
+        let mut payload = Vec::new();
+        let mut yaw = Vec::new();
+        for s in 0..plan.payload.segments() {
+            for i in 0..=per {
+                let tau = i as f64 / per as f64;
+                payload.push(plan.payload_jets_in(s, tau, order));
+                yaw.push(plan.yaw.as_ref().map(|y| {
+                    let mut d = [0.0; 3];
+                    y.segment_derivatives(s, tau, 2, &mut d);
+                    d
+                }));
+            }
+        }
+        SampleCache { per, payload, yaw }
+    }
+
+    /// The payload jets and the heading at sample `index` of the plan scaled by `k`.
+    fn at(&self, index: usize, k: f64) -> (Vec<[f64; 3]>, Option<[[f64; 3]; 3]>) {
+        let mut f = 1.0;
+        let jets = self.payload[index]
+            .iter()
+            .map(|d| {
+                let v = d.map(|x| x * f);
+                f /= k;
+                v
+            })
+            .collect();
+        let heading = self.yaw[index].map(|y| heading_from_yaw([y[0], y[1] / k, y[2] / (k * k)]));
+        (jets, heading)
+    }
+}
+
+/// How a report is computed.
+pub struct Options<'a> {
+    /// Sample jets of the unscaled plan and the scale of the plan reported on (the plan must be
+    /// that plan scaled by `k`).
+    pub cache: Option<(&'a SampleCache, f64)>,
+    /// Refine every quantity (`false`: only those with a bound whose sampled worst is within
+    /// [`SEARCH_BAND`] of it, enough for the scale search's verdicts).
+    pub refine_all: bool,
+}
+
+/// During the scale search, a bounded quantity whose sampled worst is more than this fraction of
+/// its bound inside it is not refined (the refined extremum differs from the sampled one by the
+/// grid's `O(h^2)` miss, far less); the final report refines everything.
+pub const SEARCH_BAND: f64 = 0.05;
+
 /// The feasibility report of `plan` against `margins` (module documentation).
 pub fn report(plan: &Plan, oracle: &dyn FlatOracle, margins: &Margins) -> Report {
+    report_with(
+        plan,
+        oracle,
+        margins,
+        &Options {
+            cache: None,
+            refine_all: true,
+        },
+    )
+}
+
+/// [`report`] with its options.
+pub fn report_with(
+    plan: &Plan,
+    oracle: &dyn FlatOracle,
+    margins: &Margins,
+    opts: &Options,
+) -> Report {
     let n = oracle.links();
     let per = SAMPLES_PER_DEGREE * plan.payload.degree();
     let mut points: Vec<Point> = Vec::with_capacity(plan.payload.segments() * (per + 1));
@@ -347,7 +431,14 @@ pub fn report(plan: &Plan, oracle: &dyn FlatOracle, margins: &Margins) -> Report
     for s in 0..plan.payload.segments() {
         for i in 0..=per {
             let tau = i as f64 / per as f64;
-            let (t, r) = evaluate(plan, oracle, s, tau);
+            let (t, r) = match opts.cache {
+                Some((cache, k)) if cache.per == per => {
+                    let t = time_of(plan, s, tau);
+                    let (jets, heading) = cache.at(s * (per + 1) + i, k);
+                    (t, oracle.sample(t, &jets, heading.as_ref()))
+                }
+                _ => evaluate(plan, oracle, s, tau),
+            };
             evaluations += 1;
             let sample = match r {
                 Ok(sample) => {
@@ -430,7 +521,16 @@ pub fn report(plan: &Plan, oracle: &dyn FlatOracle, margins: &Margins) -> Report
             })
             .collect();
         candidates.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
-        candidates.truncate(MAX_CANDIDATES);
+        let near = margins.limit(q).is_some_and(|l| {
+            let v = if q.lower_is_worse() { -top } else { top };
+            let inside = if q.lower_is_worse() { v - l } else { l - v };
+            inside <= SEARCH_BAND * l.abs()
+        });
+        candidates.truncate(if opts.refine_all || near {
+            MAX_CANDIDATES
+        } else {
+            0
+        });
         let mut best: Option<(f64, f64, usize, f64)> = None; // (score, t, segment, tau)
         for &i in &candidates {
             let p = &points[i];

@@ -33,7 +33,8 @@ pub mod timing;
 
 pub use error::{ErrorKind, PlanError};
 pub use feasibility::{
-    report, Degeneracy, Failure, FlatOracle, Margins, Quantity, Report, Sample, Worst,
+    report, report_with, Degeneracy, Failure, FlatOracle, Margins, Options, Quantity, Report,
+    Sample, SampleCache, Worst,
 };
 pub use piecewise::Piecewise;
 pub use plan::{heading_from_yaw, heading_jets, Plan};

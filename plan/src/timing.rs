@@ -11,7 +11,9 @@
 //! repeated.
 
 use crate::error::{num, ErrorKind, PlanError};
-use crate::feasibility::{report, FlatOracle, Margins, Quantity, Report, Sample};
+use crate::feasibility::{
+    report, report_with, FlatOracle, Margins, Options, Quantity, Report, Sample, SampleCache,
+};
 use crate::plan::{heading_from_yaw, Plan};
 use crate::problem::{Problem, Timing};
 
@@ -128,6 +130,7 @@ pub fn allocate(problem: &Problem, oracle: &dyn FlatOracle) -> Result<Allocation
     };
     let base = Plan::with_times(problem, &times_at(1.0))?;
     let exact = problem.at_rest();
+    let cache = exact.then(|| SampleCache::new(&base, oracle.links()));
     let mut trials = 0;
     let mut check = |k: f64| -> Result<(Plan, Report), PlanError> {
         let plan = if exact {
@@ -135,7 +138,11 @@ pub fn allocate(problem: &Problem, oracle: &dyn FlatOracle) -> Result<Allocation
         } else {
             Plan::with_times(problem, &times_at(k))?
         };
-        let r = report(&plan, oracle, &margins);
+        let opts = Options {
+            cache: cache.as_ref().map(|c| (c, k)),
+            refine_all: false,
+        };
+        let r = report_with(&plan, oracle, &margins, &opts);
         trials += 1;
         Ok((plan, r))
     };
@@ -184,7 +191,25 @@ pub fn allocate(problem: &Problem, oracle: &dyn FlatOracle) -> Result<Allocation
             lo = mid;
         }
     }
-    let (scale, (plan, report)) = hi;
+    // The plan at the scale found, solved at its own times (what its trajectory JSON
+    // reproduces), and its full report.
+    let mut scale = hi.0;
+    let mut plan = Plan::with_times(problem, &times_at(scale))?;
+    let mut report = report(&plan, oracle, &margins);
+    // The search refined only the quantities near their bounds: should the full report find
+    // one past its bound after all, slow down by the tolerance until it does not.
+    let mut steps = 0;
+    while !report.feasible() {
+        steps += 1;
+        if steps > 100 {
+            return Err(never_feasible(&report, scale));
+        }
+        lo = scale;
+        scale *= 1.0 + SCALE_TOLERANCE;
+        plan = Plan::with_times(problem, &times_at(scale))?;
+        report = crate::feasibility::report(&plan, oracle, &margins);
+        trials += 1;
+    }
     Ok(Allocation {
         plan,
         report,
