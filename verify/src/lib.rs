@@ -11,7 +11,8 @@
 //!   tension formulation), [`energy`], [`ambient`] (the flow in ambient coordinates), [`control`]
 //!   (the reference controller);
 //! - the case-JSON format: [`case`] (`validation`, `json`, `results`, `flat`);
-//! - payload trajectories and headings (`trajectory-json.md`): [`trajectory`];
+//! - payload trajectories and headings (`trajectory-json.md`): [`trajectory`], and the
+//!   waypoints kind planned through `quadcable-plan`: [`waypoints`];
 //! - tangent coordinates and numerical derivatives: [`chart`], [`numdiff`];
 //! - the linear analysis: [`linear`] (`prop2`, `feedback`, `spectra`, `pbh`, `json`, `error`),
 //!   [`lqr`], and [`gains`], the analysis of `quadcable gains` as plain data;
@@ -37,7 +38,8 @@
 //! case::json       -> case::validation model
 //! case::results    -> model
 //! case::flat       -> model
-//! trajectory       -> case::json case::validation model
+//! waypoints        -> flat model
+//! trajectory       -> case::json case::validation model waypoints
 //! dense            -> case::validation model
 //! newton_euler     -> case::validation model
 //! energy           -> case::results dense model
@@ -99,5 +101,6 @@ pub mod numdiff;
 #[cfg(feature = "strategies")]
 pub mod strategies;
 pub mod trajectory;
+pub mod waypoints;
 
 pub use model::{Accel, Input, Params, State};

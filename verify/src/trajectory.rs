@@ -16,6 +16,7 @@ use serde_json::{json, Map, Value};
 use crate::case::json::parse_cases;
 use crate::case::validation::ValidationError;
 use crate::model::Params;
+use crate::waypoints::{self, Allocator, Waypoints, WaypointsError, YawHeading};
 
 /// The smallest smoothness `K` of a rest-to-rest transfer for `n` links, `2n + 4` (also the
 /// default): every payload derivative the flat map reads is then continuous.
@@ -137,6 +138,9 @@ pub enum TrajectoryError {
     /// `params` refused by the case-JSON reader.
     #[error("{0}")]
     Params(ValidationError),
+    /// A waypoints trajectory (or its heading) refused (`waypoints.rs`).
+    #[error("{0}")]
+    Waypoints(WaypointsError),
 }
 
 impl TrajectoryError {
@@ -155,6 +159,7 @@ impl TrajectoryError {
             | TrajectoryError::HeadingVertical { field, .. }
             | TrajectoryError::NoTimes { field } => field,
             TrajectoryError::Params(e) => &e.field,
+            TrajectoryError::Waypoints(e) => &e.field,
         }
     }
 
@@ -173,6 +178,7 @@ impl TrajectoryError {
             | TrajectoryError::HeadingZero { value, .. }
             | TrajectoryError::HeadingVertical { value, .. } => value.clone(),
             TrajectoryError::Params(e) => e.value.clone(),
+            TrajectoryError::Waypoints(e) => e.value.clone(),
         }
     }
 
@@ -239,6 +245,8 @@ pub enum Trajectory {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         smoothness: Option<usize>,
     },
+    /// A minimum-snap path through waypoints (`waypoints.rs`), planned.
+    Waypoints(Waypoints),
 }
 
 /// The desired heading `b1d(t)` (`"heading"` of trajectory-json.md).
@@ -253,6 +261,8 @@ pub enum Heading {
         /// Yaw rate (rad/s).
         rate: f64,
     },
+    /// Through the yaws of a waypoints trajectory (`{"kind": "waypoints"}`).
+    Waypoints(YawHeading),
 }
 
 impl Serialize for Heading {
@@ -265,6 +275,11 @@ impl Serialize for Heading {
                 m.serialize_entry("kind", "yaw_rate")?;
                 m.serialize_entry("initial", initial)?;
                 m.serialize_entry("rate", rate)?;
+                m.end()
+            }
+            Heading::Waypoints(_) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("kind", "waypoints")?;
                 m.end()
             }
         }
@@ -421,6 +436,7 @@ impl Trajectory {
                     }
                 }
             }
+            Trajectory::Waypoints(w) => out = w.derivatives(t, order),
         }
         out
     }
@@ -474,11 +490,19 @@ impl Trajectory {
                     _ => Ok(()),
                 }
             }
+            Trajectory::Waypoints(w) => w.validate(n, path).map_err(TrajectoryError::Waypoints),
         }
     }
 
-    /// [`Trajectory::validate`], then a copy with the default smoothness `2n + 4` filled in.
+    /// [`Trajectory::validate`], then a copy with the default smoothness `2n + 4` filled in
+    /// (a waypoints plan without a given smoothness is planned again for `n`).
     pub fn resolved(&self, n: usize, path: &str) -> Result<Trajectory, TrajectoryError> {
+        if let Trajectory::Waypoints(w) = self {
+            return w
+                .resolved(n, path)
+                .map(Trajectory::Waypoints)
+                .map_err(TrajectoryError::Waypoints);
+        }
         self.validate(n, path)?;
         let mut out = self.clone();
         if let Trajectory::RestToRest { smoothness, .. } = &mut out {
@@ -503,6 +527,7 @@ impl Heading {
                     scale *= rate;
                 }
             }
+            Heading::Waypoints(y) => out = y.derivatives(t, order),
         }
         out
     }
@@ -658,7 +683,7 @@ impl<'a> Obj<'a> {
     }
 }
 
-const KINDS: &str = "hover, circle, lissajous, rest_to_rest";
+const KINDS: &str = "hover, circle, lissajous, rest_to_rest, waypoints";
 
 /// Reads and validates a trajectory object for a model of `n` links; `path` names it in errors
 /// (`"trajectory"`). Unknown fields are refused (a misspelt `phase` would silently be 0); the
@@ -680,6 +705,12 @@ pub fn parse_trajectory(v: &Value, path: &str, n: usize) -> Result<Trajectory, T
         "circle" => &["kind", "center", "radius", "period", "phase"],
         "lissajous" => &["kind", "center", "amplitude", "frequency", "phase"],
         "rest_to_rest" => &["kind", "from", "to", "duration", "start", "smoothness"],
+        "waypoints" => {
+            return waypoints::read(v, path, n)
+                .and_then(|spec| Waypoints::plan(spec, path))
+                .map(Trajectory::Waypoints)
+                .map_err(TrajectoryError::Waypoints)
+        }
         _ => {
             return Err(TrajectoryError::UnknownKind {
                 field: kind_path,
@@ -746,10 +777,19 @@ pub fn parse_heading(v: &Value, path: &str) -> Result<Heading, TrajectoryError> 
                     rate: o.number("rate")?,
                 })
             }
+            Some(Value::String(k)) if k == "waypoints" => {
+                Err(TrajectoryError::Waypoints(WaypointsError {
+                    field: join(path, "kind"),
+                    value: "\"waypoints\"".into(),
+                    reason: "takes the yaws of a waypoints trajectory (read with it: \
+                             parse_trajectory_and_heading)"
+                        .into(),
+                }))
+            }
             Some(Value::String(_)) => Err(TrajectoryError::UnknownKind {
                 field: join(path, "kind"),
                 value: text(&map["kind"]),
-                known: "yaw_rate (or a constant: [b1d] or {\"b1d\": [..]})".into(),
+                known: "yaw_rate, waypoints (or a constant: [b1d] or {\"b1d\": [..]})".into(),
             }),
             Some(other) => Err(wrong(&join(path, "kind"), other, "a string")),
         },
@@ -793,9 +833,68 @@ pub fn parse_params(v: &Value) -> Result<Params, TrajectoryError> {
         })
 }
 
+/// Reads a trajectory and its heading together, for a model `params`: a waypoints trajectory
+/// is planned (durations from limits by `allocator`, which owns a flat map; without one,
+/// limits are refused) and `{"kind": "waypoints"}` takes its yaws; other kinds are
+/// [`parse_trajectory`] and [`parse_heading`].
+pub fn parse_trajectory_and_heading(
+    trajectory: &Value,
+    heading: &Value,
+    params: &Params,
+    allocator: Option<&dyn Allocator>,
+) -> Result<(Trajectory, Heading), TrajectoryError> {
+    let n = params.links();
+    if !waypoints::is_waypoints(trajectory) {
+        return Ok((
+            parse_trajectory(trajectory, "trajectory", n)?,
+            parse_heading(heading, "heading")?,
+        ));
+    }
+    let spec = waypoints::read(trajectory, "trajectory", n).map_err(TrajectoryError::Waypoints)?;
+    let own = if waypoints::is_waypoints(heading) {
+        None
+    } else {
+        Some(parse_heading(heading, "heading")?)
+    };
+    let jets = |t: f64| {
+        let d = own
+            .as_ref()
+            .map_or_else(|| vec![[0.0; 3]; 3], |h| h.derivatives(t, 2));
+        [d[0], d[1], d[2]]
+    };
+    let jets_ref: &dyn Fn(f64) -> [[f64; 3]; 3] = &jets;
+    let (w, yaw) = waypoints::resolve(
+        spec,
+        "trajectory",
+        "heading",
+        own.as_ref().map(|_| jets_ref),
+        params,
+        allocator,
+    )
+    .map_err(TrajectoryError::Waypoints)?;
+    // `resolve` refuses `{"kind": "waypoints"}` without yaws.
+    let heading = match own {
+        Some(h) => h,
+        None => Heading::Waypoints(yaw.ok_or_else(|| TrajectoryError::Missing {
+            field: "trajectory.points[0].yaw".into(),
+        })?),
+    };
+    Ok((Trajectory::Waypoints(w), heading))
+}
+
 /// Reads and validates a flat request `{params, trajectory, heading, times}`. Other top-level
 /// fields are ignored, as in case-json.md; inside `trajectory` and `heading` they are refused.
+/// A waypoints trajectory timed by limits is refused ([`parse_flat_request_with`] takes the
+/// allocator that finds its durations).
 pub fn parse_flat_request(text_in: &str) -> Result<FlatRequest, TrajectoryError> {
+    parse_flat_request_with(text_in, None)
+}
+
+/// [`parse_flat_request`] with the allocator of durations from limits.
+pub fn parse_flat_request_with(
+    text_in: &str,
+    allocator: Option<&dyn Allocator>,
+) -> Result<FlatRequest, TrajectoryError> {
     let value: Value = serde_json::from_str(text_in).map_err(|e| {
         let at = format!(" at line {} column {}", e.line(), e.column());
         let msg = e.to_string();
@@ -818,9 +917,8 @@ pub fn parse_flat_request(text_in: &str) -> Result<FlatRequest, TrajectoryError>
         return Err(wrong("params", params_value, "an object"));
     }
     let params = parse_params(params_value)?;
-    let n = params.links();
-    let trajectory = parse_trajectory(get("trajectory")?, "trajectory", n)?;
-    let heading = parse_heading(get("heading")?, "heading")?;
+    let (trajectory, heading) =
+        parse_trajectory_and_heading(get("trajectory")?, get("heading")?, &params, allocator)?;
     let times_value = get("times")?;
     let list = times_value
         .as_array()

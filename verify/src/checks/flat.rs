@@ -120,10 +120,12 @@ impl FlatCase {
                 frequency.iter().fold(0.0f64, |a, w| a.max(w.abs()))
             }
             Trajectory::RestToRest { duration, .. } => 20.0 / duration,
+            Trajectory::Waypoints(w) => w.rate(),
         };
         let head = match &self.heading {
             Heading::Constant(_) => 0.0,
             Heading::YawRate { rate, .. } => rate.abs(),
+            Heading::Waypoints(_) => traj,
         };
         traj.max(head).max(0.1)
     }
