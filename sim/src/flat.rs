@@ -140,12 +140,23 @@ pub fn flat_point(
 ) -> Result<FlatPoint, FlatFailure> {
     let payload = payload_jets(tr, t, n)?;
     let b1d = heading_jets(heading, t);
+    let out = generated_layout(n, params, &payload, &b1d).map_err(FlatFailure::Evaluator)?;
+    decode(n, &out)
+}
+
+/// The generated `flat_map_flat` in its layout (a degeneracy is in the status, not an error).
+pub fn generated_layout(
+    n: usize,
+    params: &[f64],
+    payload: &[f64],
+    b1d: &[f64; 9],
+) -> Result<Vec<f64>, String> {
     let mut out = vec![0.0; flat_map_len(n)];
-    match flat_map_flat(n, params, &payload, &b1d, &mut out) {
+    match flat_map_flat(n, params, payload, b1d, &mut out) {
         Ok(())
         | Err(FlatError::Slack(_) | FlatError::ThrustDegenerate | FlatError::HeadingDegenerate) => {
-            decode(n, &out)
+            Ok(out)
         }
-        Err(e) => Err(FlatFailure::Evaluator(format!("generated flat map: {e:?}"))),
+        Err(e) => Err(format!("generated flat map: {e:?}")),
     }
 }

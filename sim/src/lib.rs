@@ -9,6 +9,8 @@
 //!   or the reference model.
 //! - [`flat`]: the flat map of trajectory-json.md at one time (jets from the trajectory, the
 //!   generated `flat_map_flat`, the decoded state, inputs and tracking reference).
+//! - [`waypoints`]: the flat map as the feasibility oracle of waypoint plans and the allocator of
+//!   their durations from limits.
 //! - [`scenario`]: scenario files (the committed ones embedded); [`run`]: the driver, samples,
 //!   summary and the measures the figures plot; [`linear`]: the closed-loop spectrum at hover;
 //!   [`report`]: the runs of `quadcable sim` with a progress observer, the CSV, the JSON report
@@ -24,7 +26,8 @@
 //! linear     -> plant
 //! run        -> integrator, lie, plant, command, scenario, error
 //! error      -> plant, scenario
-//! scenario   -> flat, plant
+//! scenario   -> flat, plant, waypoints
+//! waypoints  -> flat
 //! plant      -> baseline, command, flat
 //! baseline   -> command
 //! integrator -> lie
@@ -49,5 +52,6 @@ pub mod plant;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod waypoints;
 
 pub use error::SimError;

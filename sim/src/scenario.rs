@@ -9,7 +9,7 @@
 use nalgebra::Vector3;
 use quadcable_verify::case::{flat_params, parse_cases, validate};
 use quadcable_verify::linear::{AttitudeGains, Gains};
-use quadcable_verify::trajectory::{parse_heading, parse_trajectory, TrajectoryError};
+use quadcable_verify::trajectory::{parse_trajectory_and_heading, TrajectoryError};
 use quadcable_verify::{Params, State};
 use serde_json::{json, Map, Value};
 
@@ -54,6 +54,14 @@ pub const COMMITTED: &[(&str, &str)] = &[
     (
         "rest-to-rest-n3",
         include_str!("../../scenarios/rest-to-rest-n3.json"),
+    ),
+    (
+        "waypoints-n5",
+        include_str!("../../scenarios/waypoints-n5.json"),
+    ),
+    (
+        "waypoints-n5-hold",
+        include_str!("../../scenarios/waypoints-n5-hold.json"),
     ),
 ];
 
@@ -336,9 +344,13 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
     let n = case.params.links();
     let tracking = if tracking_fields {
         let traj_err = |e: TrajectoryError| rd.err(e.field(), e.value(), e.reason());
-        let trajectory =
-            parse_trajectory(rd.get(top, "trajectory")?, "trajectory", n).map_err(traj_err)?;
-        let heading = parse_heading(rd.get(top, "heading")?, "heading").map_err(traj_err)?;
+        let (trajectory, heading) = parse_trajectory_and_heading(
+            rd.get(top, "trajectory")?,
+            rd.get(top, "heading")?,
+            &case.params,
+            Some(&crate::waypoints::GENERATED),
+        )
+        .map_err(traj_err)?;
         Some(Tracking {
             trajectory,
             heading,
