@@ -19,25 +19,25 @@ pub struct FigureError {
 }
 
 /// Width of the time-series figures (pixels).
-const WIDTH: u32 = 900;
+pub(crate) const WIDTH: u32 = 900;
 /// Height of one row of a stacked time-series figure (pixels).
-const ROW: u32 = 220;
-const BLUE_LINE: RGBColor = RGBColor(31, 90, 200);
-const RED_LINE: RGBColor = RGBColor(210, 40, 40);
+pub(crate) const ROW: u32 = 220;
+pub(crate) const BLUE_LINE: RGBColor = RGBColor(31, 90, 200);
+pub(crate) const RED_LINE: RGBColor = RGBColor(210, 40, 40);
 
 /// One line of a chart.
-struct Line {
-    label: String,
-    color: RGBColor,
-    points: Vec<(f64, f64)>,
+pub(crate) struct Line {
+    pub(crate) label: String,
+    pub(crate) color: RGBColor,
+    pub(crate) points: Vec<(f64, f64)>,
 }
 
-fn pick(i: usize) -> RGBColor {
+pub(crate) fn pick(i: usize) -> RGBColor {
     let (r, g, b) = Palette99::pick(i).to_rgba().rgb();
     RGBColor(r, g, b)
 }
 
-fn fig_err<E: std::fmt::Debug>(name: &str) -> impl Fn(E) -> FigureError + '_ {
+pub(crate) fn fig_err<E: std::fmt::Debug>(name: &str) -> impl Fn(E) -> FigureError + '_ {
     move |e| FigureError {
         name: name.to_string(),
         reason: format!("{e:?}"),
@@ -62,13 +62,13 @@ fn y_range(lines: &[Line]) -> (f64, f64) {
 }
 
 /// One row of a stacked figure: its y label, lines and an optional fixed y range.
-struct Row {
+pub(crate) struct Row {
     y_label: String,
     lines: Vec<Line>,
     y_range: Option<(f64, f64)>,
 }
 
-fn row(y_label: impl Into<String>, lines: Vec<Line>) -> Row {
+pub(crate) fn row(y_label: impl Into<String>, lines: Vec<Line>) -> Row {
     Row {
         y_label: y_label.into(),
         lines,
@@ -77,7 +77,12 @@ fn row(y_label: impl Into<String>, lines: Vec<Line>) -> Row {
 }
 
 /// A figure of stacked time-series rows sharing the time axis.
-fn stacked(name: &str, title: &str, t_final: f64, rows: Vec<Row>) -> Result<String, FigureError> {
+pub(crate) fn stacked(
+    name: &str,
+    title: &str,
+    t_final: f64,
+    rows: Vec<Row>,
+) -> Result<String, FigureError> {
     let mut svg = String::new();
     {
         let err = fig_err(name);

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use quadcable_codegen::system::Traced;
 use quadcable_sim::flat::{decode, flat_point, heading_jets, payload_jets, FlatFailure, FlatPoint};
 use quadcable_verify::case::{flat_params, Case};
-use quadcable_verify::trajectory::{parse_flat_request, FlatRequest, TrajectoryError};
+use quadcable_verify::trajectory::{parse_flat_request_with, FlatRequest, TrajectoryError};
 use quadcable_verify::Input;
 use serde::Serialize;
 
@@ -237,7 +237,7 @@ fn read_input(file: &PathBuf) -> Result<String, FlatCommandError> {
 
 /// The whole output of `quadcable flat` for a request text, or the error.
 pub fn output(text: &str, json: bool) -> Result<String, FlatCommandError> {
-    let req = parse_flat_request(text)?;
+    let req = parse_flat_request_with(text, Some(&crate::plan::ALLOCATOR))?;
     let points = evaluate(&req)?;
     Ok(if json {
         render_json(&req, &points)

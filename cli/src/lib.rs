@@ -8,6 +8,8 @@ pub mod faults;
 pub mod figures;
 pub mod flat;
 pub mod gains;
+pub mod plan;
+pub mod plan_figures;
 pub mod progress;
 pub mod sim;
 pub mod subjects;

@@ -1,12 +1,12 @@
 //! `quadcable`: the user command line. Evaluates cases, verifies the generated code, analyses
-//! gains, simulates scenarios and evaluates the flat map along payload trajectories, on the
-//! user's own files from any folder. `cargo xtask eval`, `verify`, `gains`, `sim` and `flat` run
-//! this binary.
+//! gains, simulates scenarios, evaluates the flat map along payload trajectories and plans paths
+//! through waypoints, on the user's own files from any folder. `cargo xtask eval`, `verify`,
+//! `gains`, `sim`, `flat` and `plan` run this binary.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use quadcable_cli::{eval, flat, gains, sim, verify};
+use quadcable_cli::{eval, flat, gains, plan, sim, verify};
 
 #[derive(Parser)]
 #[command(
@@ -31,6 +31,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// The flat map: state, inputs and tensions along a payload trajectory (trajectory-json.md).
     Flat(flat::FlatArgs),
+    /// A payload path through waypoints: durations, cost, feasibility, trajectory JSON, figures.
+    Plan(plan::PlanArgs),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +50,7 @@ fn main() -> ExitCode {
         Command::Gains(args) => gains::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Flat(args) => flat::run(args),
+        Command::Plan(args) => plan::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,4 @@
-//! The user commands (`eval`, `verify`, `gains`, `sim`, `flat`), run through the `quadcable`
+//! The user commands (`eval`, `verify`, `gains`, `sim`, `flat`, `plan`), run through the `quadcable`
 //! binary: `cargo xtask eval ARGS` is `quadcable eval ARGS`, built in release by cargo on first
 //! use, with the caller's working directory, standard streams and exit code.
 

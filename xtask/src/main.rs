@@ -1,5 +1,5 @@
 //! `cargo xtask`: the developers' task runner. `gen`, `bench` and `firmware` run here; `eval`,
-//! `verify`, `gains`, `sim` and `flat` are the user commands of the `quadcable` binary (crate
+//! `verify`, `gains`, `sim`, `flat` and `plan` are the user commands of the `quadcable` binary (crate
 //! `quadcable-cli`), which this runs with the same arguments, stdout and exit code.
 
 mod arch;
@@ -48,6 +48,10 @@ enum Command {
     /// The flat map along a payload trajectory: state, inputs, tensions (`quadcable flat`).
     #[command(disable_help_flag = true)]
     Flat(forward::Forward),
+    /// A payload path through waypoints: durations, cost, feasibility, the trajectory JSON and
+    /// figures (`quadcable plan`).
+    #[command(disable_help_flag = true)]
+    Plan(forward::Forward),
 }
 
 fn main() -> ExitCode {
@@ -62,6 +66,7 @@ fn main() -> ExitCode {
         Command::Gains(args) => return args.run("gains"),
         Command::Sim(args) => return args.run("sim"),
         Command::Flat(args) => return args.run("flat"),
+        Command::Plan(args) => return args.run("plan"),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
