@@ -54,6 +54,31 @@ pub fn flat_jets(order: usize) -> Vec<Jets> {
         .collect()
 }
 
+/// The waypoint problem of the plan benchmarks: `count` waypoints of a closed tour of a 3 m
+/// by 2 m ellipse, 0.3 m of height variation, at rest at both ends, smoothness `2n + 8`,
+/// minimum snap, timed by `timing`.
+pub fn plan_problem(
+    n: usize,
+    count: usize,
+    timing: quadcable_plan::Timing,
+) -> quadcable_plan::Problem {
+    let waypoints = (0..count)
+        .map(|k| {
+            let a = 2.0 * std::f64::consts::PI * k as f64 / count as f64;
+            quadcable_plan::Waypoint {
+                position: [1.5 * a.cos(), a.sin(), -1.0 - 0.3 * (2.0 * a).sin()],
+                ..quadcable_plan::Waypoint::default()
+            }
+        })
+        .collect();
+    quadcable_plan::Problem {
+        waypoints,
+        timing,
+        smoothness: quadcable_verify::waypoints::default_smoothness(n),
+        cost_derivative: quadcable_plan::DEFAULT_COST_DERIVATIVE,
+    }
+}
+
 /// Central-difference step `cbrt(eps)` (about `6.06e-6`) used for every tangent and input
 /// coordinate: the textbook choice that balances truncation and rounding error for unit scales.
 pub const FD_STEP: f64 = 6.055_454_452_393_343e-6;
