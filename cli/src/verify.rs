@@ -120,6 +120,10 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             ));
         }
         rows.extend(checked.flat_rows(args.cases, &seeds));
+        if !args.json {
+            eprintln!("checking waypoint plans (n = {}) ...", subject.links());
+        }
+        rows.extend(checked.plan_rows(args.cases, args.seed));
     }
     if args.links.is_none_or(|n| n == 5) {
         if !args.json {
@@ -215,6 +219,16 @@ impl Checked {
         match self {
             Checked::Compiled(s) => s,
             Checked::Traced(s) => s.as_ref(),
+        }
+    }
+
+    /// The waypoint plans' rows with this module's flat map.
+    fn plan_rows(&self, cases: usize, seed: u64) -> Vec<CheckRow> {
+        match self {
+            Checked::Compiled(g) => {
+                crate::subjects::plan_rows(&crate::subjects::GeneratedFlat { n: g.n }, cases, seed)
+            }
+            Checked::Traced(t) => crate::subjects::plan_rows(t.as_ref(), cases, seed),
         }
     }
 

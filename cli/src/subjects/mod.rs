@@ -4,7 +4,8 @@
 //! compiled controllers for the control check (`control`); the entry points of each module
 //! checked against one another: the batch paths (`batch`), the C ABI (`capi`, wrappers emitted by
 //! `build.rs`), `jacobians_nonzeros` (on `Generated` and `GeneratedF32`); the flat maps and
-//! tracking controllers (`flat`, and the interpreter's).
+//! tracking controllers (`flat`, and the interpreter's); the waypoint plans' rows with the flat
+//! maps' feasibility reports (`plan`).
 
 // The macros `with_f64_module!` and `for_each_module!` over the committed modules, written by
 // build.rs from generated/src/lib.rs (before the modules that use them).
@@ -17,6 +18,7 @@ mod f32;
 mod flat;
 mod generated;
 mod interpreted;
+mod plan;
 mod simulator;
 
 pub use batch::GeneratedBatch;
@@ -33,5 +35,6 @@ pub use generated::{
     entry_point_rows, generated_accel, generated_jacobians, generated_linearization, Generated,
 };
 pub use interpreted::Interpreted;
+pub use plan::{plan_case_count, plan_rows, subject_report};
 pub use quadcable_verify::checks::natural_scales;
 pub use simulator::{simulator_rows, SimSubject, SIM_CHECK_DT, SIM_CHECK_T};

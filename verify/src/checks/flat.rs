@@ -187,7 +187,7 @@ fn trajectory_for(p: &Params) -> impl Strategy<Value = Trajectory> {
 }
 
 /// Constant headings at least 60 degrees from the vertical, or a yaw rate within 1 rad/s.
-fn heading() -> impl Strategy<Value = Heading> {
+pub(crate) fn heading() -> impl Strategy<Value = Heading> {
     prop_oneof![
         (strategies::unit_vector()).prop_map(|u| {
             let h = Vector3::new(

@@ -14,7 +14,8 @@
 //!   [`ControlSubject`]), [`flat`] (the flat map against the independent map of
 //!   [`crate::flat`], the equations of motion, its time derivatives, a round trip; a
 //!   [`FlatSubject`]), [`tracking`] (the tracking controller by the laws of [`control`] with a
-//!   moving reference, and its feed-forward);
+//!   moving reference, and its feed-forward), [`plan`] (waypoint plans by their laws, their
+//!   feasibility reports against the independent flat map);
 //! - [`simulator`]: the simulator against an independent trajectory reference;
 //! - the checks of a module's entry points against one another, each with its own subject trait:
 //!   [`nonzeros`] (`jacobians_nonzeros` against `jacobians`), [`batch`] (every batch path against
@@ -35,6 +36,7 @@ pub mod f32;
 pub mod flat;
 pub mod jacobians;
 pub mod nonzeros;
+pub mod plan;
 pub mod proposition2;
 pub mod row;
 pub mod simulator;
@@ -65,6 +67,11 @@ pub use jacobians::{
     check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
 };
 pub use nonzeros::{check_jacobians_nonzeros, JacobiansFn, JacobiansSubject};
+pub use plan::{
+    check_plan_continuity, check_plan_derivatives, check_plan_feasibility, check_plan_scaling,
+    check_plan_waypoints, plan_cases, plan_jets, PathEval, PlanCase, PLAN_CONTINUITY_TOL,
+    PLAN_DERIVATIVES_TOL, PLAN_FEASIBILITY_TOL, PLAN_SCALING_TOL, PLAN_WAYPOINT_TOL,
+};
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
 pub use row::CheckRow;
 pub use simulator::{check_simulator, Simulator};
