@@ -148,3 +148,36 @@ fn malformed_tracking_scenarios_name_the_field() {
         "state"
     );
 }
+
+/// Issue 23's flight: six waypoints planned from limits at n = 5, flown on the trajectory with
+/// continuous control (payload error within 1e-6 m over the whole flight) and with a 200 Hz
+/// hold, every tension positive throughout.
+#[test]
+fn the_waypoint_plan_is_flown() {
+    let s = load("waypoints-n5").expect("scenario");
+    let plan_end = match &s.tracking.as_ref().expect("tracking").trajectory {
+        quadcable_verify::trajectory::Trajectory::Waypoints(w) => w.plan_ref().payload.span().1,
+        other => panic!("{other:?}"),
+    };
+    assert!(plan_end < s.t_final, "the flight ends at rest: {plan_end}");
+    assert_eq!(
+        s.tracking
+            .as_ref()
+            .unwrap()
+            .trajectory
+            .derivatives(plan_end, 1)[1],
+        [0.0; 3]
+    );
+    for (name, bound) in [("waypoints-n5", 1e-6), ("waypoints-n5-hold", 1e-3)] {
+        let s = prepare(&SimOptions::new(name)).expect("scenario");
+        let runs = run(&s, 0.1, &mut |_| {}).expect("run");
+        let sum = &runs.primary.summary;
+        let err = sum.max_payload_error.expect("tracking");
+        eprintln!(
+            "{name}: max payload error {err:.3e} m (bound {bound:e}), tensions {:.4}..{:.4} N",
+            sum.min_tension, sum.max_tension
+        );
+        assert!(err <= bound, "{name}: {err:e}");
+        assert!(sum.min_tension > 0.0, "{name}: {}", sum.min_tension);
+    }
+}

@@ -13,6 +13,7 @@ mod flat_map;
 mod generated_vs_reference;
 mod jacobians;
 mod params_validation;
+mod plan;
 mod proposition2;
 mod seeded_faults;
 mod sim_reference;
