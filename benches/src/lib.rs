@@ -55,7 +55,7 @@ pub fn flat_jets(order: usize) -> Vec<Jets> {
 }
 
 /// The waypoint problem of the plan benchmarks: `count` waypoints of a closed tour of a 3 m
-/// by 2 m ellipse, 0.3 m of height variation, at rest at both ends, smoothness `2n + 8`,
+/// by 2 m ellipse, 0.3 m of height variation, at rest at both ends, smoothness `2n + 4`,
 /// minimum snap, timed by `timing`.
 pub fn plan_problem(
     n: usize,

@@ -32,7 +32,7 @@ Input: FILE (or `-` for standard input) is one JSON object {\"params\", \"trajec
 (docs/trajectory-json.md: \"points\" [[x, y, z] or {\"position\", \"velocity\",
 \"acceleration\", \"yaw\", \"time\"}], and one timing: \"times\", \"durations\", \"duration\",
 \"limits\" {\"thrust\": [f_min, f_max], \"tension_min\", \"tilt_max\", \"omega_max\",
-\"heading_min\"} or a time at the waypoints; optional \"start\", \"smoothness\" (default 2n + 8),
+\"heading_min\"} or a time at the waypoints; optional \"start\", \"smoothness\" (default 2n + 4),
 \"cost_derivative\" (default 4: minimum snap)), and a heading (a vector, {\"kind\": \"yaw_rate\",
 ...}, or {\"kind\": \"waypoints\"} for a yaw at every waypoint).
 

@@ -10,10 +10,11 @@ use crate::solve::KnotData;
 pub const MAX_WAYPOINTS: usize = 100;
 /// Smallest smoothness (a velocity and an acceleration at a waypoint need orders 1 and 2).
 pub const MIN_SMOOTHNESS: usize = 2;
-/// Largest smoothness, `2 * 64 + 8` (degree 273): the default of a plan for `n = 64` links.
+/// Largest smoothness, `2 * 64 + 8` (degree 273): `n = 64` links with four orders to spare.
 pub const MAX_SMOOTHNESS: usize = 136;
 /// Smoothness of the yaw channel: `C^6`, four orders above what the flat map reads of the
-/// heading (`b1d''`), as the payload's default (`docs/planning.md`).
+/// heading (`b1d''`), so that the heading never limits the closed loop's smoothness
+/// (`docs/planning.md`).
 pub const YAW_SMOOTHNESS: usize = 6;
 /// Cost derivative of the yaw channel: minimum jerk, the smoothest `C^2` path.
 pub const YAW_COST_DERIVATIVE: usize = 3;

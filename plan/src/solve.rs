@@ -29,11 +29,12 @@ use crate::piecewise::Piecewise;
 /// Why the closed-form solve failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {
-    /// The reduced Hessian is not numerically positive definite (durations so uneven that a
-    /// segment's weight `(T_s / T_min)^-(2K+1)` underflows).
+    /// The reduced Hessian is not positive definite in double-double: its condition number
+    /// (growing with the smoothness and with uneven durations) is past `1e30`.
     #[error(
-        "the minimum-derivative system is singular at knot {knot}: segment durations from \
-         {shortest:e} s to {longest:e} s are too uneven for degree {degree}"
+        "the minimum-derivative system is too ill-conditioned to solve (a pivot not positive at \
+         knot {knot}) for degree {degree} with segments of {shortest:e} to {longest:e} s: lower \
+         the smoothness or even out the durations"
     )]
     Singular {
         /// The knot whose block failed.

@@ -38,7 +38,7 @@
 //! case::json       -> case::validation model
 //! case::results    -> model
 //! case::flat       -> model
-//! waypoints        -> flat model
+//! waypoints        -> flat linear::prop2 model
 //! trajectory       -> case::json case::validation model waypoints
 //! dense            -> case::validation model
 //! newton_euler     -> case::validation model

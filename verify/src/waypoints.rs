@@ -11,8 +11,7 @@
 use std::sync::Arc;
 
 use quadcable_plan::{
-    Limits, Plan, PlanError, Problem, Timing, Waypoint, DEFAULT_COST_DERIVATIVE, MAX_SMOOTHNESS,
-    MAX_WAYPOINTS,
+    Limits, Plan, PlanError, Problem, Timing, Waypoint, DEFAULT_COST_DERIVATIVE, MAX_WAYPOINTS,
 };
 use serde::ser::Serializer;
 use serde::{Deserialize, Serialize};
@@ -63,17 +62,18 @@ fn text(v: &Value) -> String {
     }
 }
 
-/// The default smoothness of a plan for `n` links, `2n + 8`: the flat map reads the payload's
-/// derivatives up to order `2n + 4`; four more continuous orders make the closed loop's vector
-/// field `C^4` in time at the knots, what a fourth-order integrator needs to keep its order across
-/// them (`docs/planning.md`: `waypoints-n5` at 1 ms steps, 6.0e-6 m at `C^14`, 2.6e-12 m at
-/// `C^18`).
+/// The default smoothness of a plan for `n` links, `2n + 4`: the flat map reads the payload's
+/// derivatives up to that order, so state and inputs are continuous. A fixed-step integrator
+/// flying the plan wants `2n + 8` (the closed loop's vector field then `C^4` at the knots;
+/// `docs/planning.md`: `waypoints-n5` at 1 ms steps, 8.8e-6 m at `C^14`, 2.7e-12 m at `C^18`),
+/// at the price of a worse conditioned solve (`n = 8`: pivot ratios past `1e18` at uneven
+/// durations).
 pub const fn default_smoothness(n: usize) -> usize {
-    2 * n + 8
+    2 * n + 4
 }
 
-/// The largest link count a plan serves: its default smoothness within [`MAX_SMOOTHNESS`].
-pub const MAX_PLAN_LINKS: usize = (MAX_SMOOTHNESS - 8) / 2;
+/// The largest link count a plan serves, that of the generator.
+pub const MAX_PLAN_LINKS: usize = crate::linear::prop2::MAX_LINKS;
 
 /// The fields of a waypoints object.
 const FIELDS: &[&str] = &[
@@ -308,7 +308,7 @@ pub fn read(v: &Value, path: &str, n: usize) -> Result<Spec, WaypointsError> {
     if n > MAX_PLAN_LINKS {
         return Err(err(
             f("smoothness"),
-            format!("2n + 8 = {}", default_smoothness(n)),
+            format!("2n + 4 = {}", default_smoothness(n)),
             format!("for n = {n} links: plans serve 1..={MAX_PLAN_LINKS} links"),
         ));
     }
@@ -609,7 +609,7 @@ mod tests {
         let Trajectory::Waypoints(w) = &tr else {
             panic!("{tr:?}")
         };
-        assert_eq!(w.problem().smoothness, 12);
+        assert_eq!(w.problem().smoothness, 8);
         for (t, p) in [
             (0.0, [0.0, 0.0, -1.0]),
             (2.0, [1.0, 0.0, -1.0]),

@@ -129,12 +129,12 @@ fn each_plan_row_rejects_its_perturbation() {
 }
 
 /// The conditioning study's bound on representative cases (docs/planning.md has the whole
-/// table): n = 8 (degree 49) with 20 waypoints at uneven durations, every order continuous
+/// table): n = 8 (degree 41) with 20 waypoints at uneven durations, every order continuous
 /// within 1e-12 of its scale, every waypoint met within 1e-12 m.
 #[test]
 fn plans_at_n8_with_20_waypoints_are_continuous() {
     let n = 8;
-    let k = 2 * n + 8;
+    let k = 2 * n + 4;
     let mut seed = 7u64;
     let mut rnd = || {
         seed = seed

@@ -19,7 +19,7 @@
 //! waypoints from a random start in a 4 m box, steps of 0.3 to 2 m in random directions,
 //! durations the rest-to-rest time of a move at `0.05 g` (`2 sqrt(d / 0.05 g)`) times 1 to 2, no
 //! shorter than the cable's pendulum period `2 pi sqrt(L / g)`; a constant heading, a yaw rate or
-//! a yaw at every waypoint (within 1 rad of the first); the default smoothness `2n + 8`, minimum
+//! a yaw at every waypoint (within 1 rad of the first); the default smoothness `2n + 4`, minimum
 //! snap. A case whose independent flat map has no state at some time of the dense grid is
 //! skipped.
 
