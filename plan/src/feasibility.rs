@@ -4,9 +4,10 @@
 //! Sampling: every segment at `4N + 1` equally spaced local times (spacing `T_s / (4N)`, `N` the
 //! degree, ends included): the quantities are smooth functions of the payload's derivatives,
 //! polynomials of degree at most `N` in `tau` whose features are about `1/N` wide, so four
-//! samples per `1/N` bracket every extremum. Refinement: around the worst sample of each
-//! quantity (and every other sampled local extremum within 1 % of its range), a golden-section
-//! search on the two neighbouring intervals to `0.618^30` of their width. The worst value of each
+//! samples per `1/N` bracket every extremum. Refinement: the sampled local extrema of each
+//! quantity are ranked by the extremum of the parabola through each and its two neighbours; the
+//! best (and up to three more within 1 % of the quantity's range) get a golden-section search on
+//! the two neighbouring intervals to `0.618^30` of their width. The worst value of each
 //! quantity is reported with its time and segment.
 //!
 //! The tension is signed along the path: each link keeps the orientation it has at the first
@@ -21,11 +22,11 @@ use crate::problem::{Limits, DEFAULT_HEADING_MIN, DEFAULT_TENSION_FRACTION};
 pub const SAMPLES_PER_DEGREE: usize = 4;
 /// Golden-section steps of a refinement (the bracket shrinks to `0.618^30 = 5e-7` of itself).
 pub const GOLDEN_STEPS: usize = 30;
-/// Sampled local extrema within this fraction of a quantity's sampled range from its worst are
-/// refined too (at most [`MAX_CANDIDATES`]).
+/// Sampled local extrema whose parabola reaches within this fraction of a quantity's range of
+/// the furthest one are refined too (at most [`MAX_CANDIDATES`]).
 pub const REFINE_WITHIN: f64 = 0.01;
 /// Most refined extrema per quantity.
-pub const MAX_CANDIDATES: usize = 3;
+pub const MAX_CANDIDATES: usize = 4;
 
 /// What the flat map gives at one time.
 #[derive(Clone, Debug, PartialEq)]
@@ -507,20 +508,37 @@ pub fn report_with(
             });
             continue;
         }
-        let band = REFINE_WITHIN * (top - bottom);
-        // Sampled local extrema (within a segment) near the top.
-        let mut candidates: Vec<usize> = (0..points.len())
-            .filter(|&i| {
+        // Sampled local extrema (within a segment), ranked by the extremum of the parabola
+        // through each and its neighbours: a narrow peak between two samples is ranked by how
+        // far it reaches, not by the samples beside it.
+        let local: Vec<(usize, f64)> = (0..points.len())
+            .filter_map(|i| {
                 let s = points[i].segment;
                 let left = i > 0 && points[i - 1].segment == s;
                 let right = i + 1 < points.len() && points[i + 1].segment == s;
-                scores[i].is_finite()
-                    && scores[i] >= top - band
+                let peak = scores[i].is_finite()
                     && (!left || scores[i] >= scores[i - 1])
-                    && (!right || scores[i] >= scores[i + 1])
+                    && (!right || scores[i] >= scores[i + 1]);
+                peak.then(|| {
+                    if left && right {
+                        let (a, b, c) = (scores[i - 1], scores[i], scores[i + 1]);
+                        let curvature = 2.0 * b - a - c;
+                        if curvature > 0.0 && (c - a).is_finite() {
+                            return (i, b + (c - a) * (c - a) / (8.0 * curvature));
+                        }
+                    }
+                    (i, scores[i])
+                })
             })
             .collect();
-        candidates.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
+        let reach = local.iter().fold(top, |m, &(_, p)| m.max(p));
+        let band = REFINE_WITHIN * (reach - bottom);
+        let mut ranked: Vec<(usize, f64)> = local
+            .into_iter()
+            .filter(|&(_, p)| p >= reach - band)
+            .collect();
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mut candidates: Vec<usize> = ranked.into_iter().map(|(i, _)| i).collect();
         let near = margins.limit(q).is_some_and(|l| {
             let v = if q.lower_is_worse() { -top } else { top };
             let inside = if q.lower_is_worse() { v - l } else { l - v };
