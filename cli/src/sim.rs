@@ -25,7 +25,8 @@ k_R_over_eps2, k_Omega_over_eps}, \"x_d\", \"b1d\", \"t_final\", optional \"cont
 (\"proposed\" | \"baseline\" | \"zero_input\"), \"compare_controller\", \"impl\"
 (\"generated\" | \"reference\"), \"dt\" (fixed-step RKMK4; without it the adaptive RKMK-DP5(4)
 with \"rtol\", \"atol\"), \"record_every\", \"snapshot_times\" (docs/simulation.md).
-Tracking scenarios (lissajous-n5, lissajous-n5-setpoint, -offset, -hold, rest-to-rest-n3):
+Tracking scenarios (lissajous-n5, lissajous-n5-setpoint, -offset, -hold, rest-to-rest-n3,
+waypoints-n5, waypoints-n5-hold: a path planned through waypoints, docs/planning.md):
 \"trajectory\" and \"heading\" (docs/trajectory-json.md) in place of x_d and b1d, controller
 \"tracking\" by default (set-point controllers chase x_n(t) - L e3), \"state\" optional or
 \"on_trajectory\" (the flat state at t = 0); \"control_period\" holds (f, M) (any controller).
