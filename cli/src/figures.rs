@@ -388,6 +388,57 @@ pub fn payload_error(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError
     Ok(svg)
 }
 
+/// A chart of one view of a path figure, metres on both axes.
+pub(crate) type ViewChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// One view of a path figure on `area`: axes padded by 8 % around `points` (at least 1 mm),
+/// captioned, with its mesh; `None` when no point is finite.
+pub(crate) fn view_chart<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    points: impl Iterator<Item = (f64, f64)>,
+    err: &dyn Fn(DrawingAreaErrorKind<std::io::Error>) -> FigureError,
+) -> Result<Option<ViewChart<'a, 'b>>, FigureError> {
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (x, y) in points.filter(|p| p.0.is_finite() && p.1.is_finite()) {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !(x0.is_finite() && y0.is_finite()) {
+        return Ok(None);
+    }
+    let pad = |a: f64, b: f64| {
+        let m = 0.08 * (b - a).max(1e-3);
+        (a - m, b + m)
+    };
+    let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(32)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    Ok(Some(chart))
+}
+
 /// The payload path `x_n` (blue; the comparison run green) against its reference `x_n(t)`
 /// (red), top view (`x`-`y`) and side view (`x` against the height `-z`, `e3` down).
 pub fn payload_path(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError> {
@@ -426,35 +477,10 @@ pub fn payload_path(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError>
                 .iter()
                 .map(|(_, tr)| tr.records.iter().map(|r| view(&r.payload)).collect())
                 .collect();
-            let all = || reference.iter().chain(paths.iter().flatten());
-            let (x0, x1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p.0), b.max(p.0))
-            });
-            let (y0, y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p.1), b.max(p.1))
-            });
-            if !(x0.is_finite() && y0.is_finite()) {
+            let all = reference.iter().chain(paths.iter().flatten()).copied();
+            let Some(mut chart) = view_chart(area, title, xl, yl, all, &err)? else {
                 continue;
-            }
-            let pad = |a: f64, b: f64| {
-                let m = 0.08 * (b - a).max(1e-3);
-                (a - m, b + m)
             };
-            let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, ("sans-serif", 16))
-                .margin(10)
-                .x_label_area_size(32)
-                .y_label_area_size(60)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(&err)?;
-            chart
-                .configure_mesh()
-                .x_desc(xl)
-                .y_desc(yl)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(&err)?;
             chart
                 .draw_series(LineSeries::new(reference, RED_LINE.stroke_width(3)))
                 .map_err(&err)?

@@ -218,22 +218,21 @@ pub fn render_table(req: &FlatRequest, points: &[FlatPoint]) -> String {
     out
 }
 
-fn read_input(file: &PathBuf) -> Result<String, FlatCommandError> {
+/// The text of `file`, or of standard input for `-`; else what could not be read and why.
+pub(crate) fn read_file_or_stdin(file: &std::path::Path) -> Result<String, (String, String)> {
     let mut text = String::new();
     if file.as_os_str() == "-" {
         std::io::stdin()
             .read_to_string(&mut text)
-            .map_err(|e| FlatCommandError::Read {
-                what: "standard input".into(),
-                reason: e.to_string(),
-            })?;
+            .map_err(|e| ("standard input".to_string(), e.to_string()))?;
         Ok(text)
     } else {
-        std::fs::read_to_string(file).map_err(|e| FlatCommandError::Read {
-            what: file.display().to_string(),
-            reason: e.to_string(),
-        })
+        std::fs::read_to_string(file).map_err(|e| (file.display().to_string(), e.to_string()))
     }
+}
+
+fn read_input(file: &std::path::Path) -> Result<String, FlatCommandError> {
+    read_file_or_stdin(file).map_err(|(what, reason)| FlatCommandError::Read { what, reason })
 }
 
 /// The whole output of `quadcable flat` for a request text, or the error.

@@ -9,7 +9,6 @@
 //! name, then a rename).
 
 use std::fmt::Write as _;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use quadcable_codegen::system::Traced;
@@ -17,7 +16,7 @@ use quadcable_plan::{report, FlatOracle, Limits, Margins, PlanError, Report, Sam
 use quadcable_sim::waypoints::{generated_evaluator, Evaluate, LayoutAllocator, LayoutOracle};
 use quadcable_verify::case::Case;
 use quadcable_verify::trajectory::{
-    parse_heading, parse_params, Heading, Trajectory, TrajectoryError,
+    parse_document, parse_own_heading, parse_params, Heading, Trajectory, TrajectoryError,
 };
 use quadcable_verify::waypoints::{self, Spec, Waypoints, WaypointsError};
 use quadcable_verify::Params;
@@ -144,21 +143,8 @@ pub struct Planned {
 }
 
 fn read_input(file: &Path) -> Result<String, PlanCommandError> {
-    let mut text = String::new();
-    if file.as_os_str() == "-" {
-        std::io::stdin()
-            .read_to_string(&mut text)
-            .map_err(|e| PlanCommandError::Read {
-                what: "standard input".into(),
-                reason: e.to_string(),
-            })?;
-        Ok(text)
-    } else {
-        std::fs::read_to_string(file).map_err(|e| PlanCommandError::Read {
-            what: file.display().to_string(),
-            reason: e.to_string(),
-        })
-    }
+    crate::flat::read_file_or_stdin(file)
+        .map_err(|(what, reason)| PlanCommandError::Read { what, reason })
 }
 
 fn missing(field: &str) -> TrajectoryError {
@@ -169,15 +155,7 @@ fn missing(field: &str) -> TrajectoryError {
 
 /// Plans a request text (module documentation).
 pub fn plan_request(text: &str) -> Result<Planned, PlanCommandError> {
-    let value: Value = serde_json::from_str(text).map_err(|e| {
-        let at = format!(" at line {} column {}", e.line(), e.column());
-        let msg = e.to_string();
-        TrajectoryError::Json {
-            line: e.line(),
-            column: e.column(),
-            message: msg.strip_suffix(&at).unwrap_or(&msg).to_string(),
-        }
-    })?;
+    let value = parse_document(text)?;
     let top = value
         .as_object()
         .ok_or_else(|| TrajectoryError::WrongType {
@@ -206,17 +184,8 @@ pub fn plan_request(text: &str) -> Result<Planned, PlanCommandError> {
     }
     let spec: Spec = waypoints::read(traj, "trajectory", n)?;
     let heading_value = top.get("heading").ok_or_else(|| missing("heading"))?;
-    let own = if waypoints::is_waypoints(heading_value) {
-        None
-    } else {
-        Some(parse_heading(heading_value, "heading")?)
-    };
-    let jets = |t: f64| {
-        let d = own
-            .as_ref()
-            .map_or_else(|| vec![[0.0; 3]; 3], |h| h.derivatives(t, 2));
-        [d[0], d[1], d[2]]
-    };
+    let own = parse_own_heading(heading_value)?;
+    let jets = |t: f64| own.as_ref().map_or([[0.0; 3]; 3], |h| h.jets(t));
     let jets_ref: &dyn Fn(f64) -> [[f64; 3]; 3] = &jets;
     let own_jets = own.as_ref().map(|_| jets_ref);
     let evaluate = evaluator(n).ok_or(PlanCommandError::Links {
@@ -271,10 +240,7 @@ fn series(p: &Planned, count: usize) -> Vec<(f64, Option<Sample>)> {
     let n = p.params.links();
     let plan = p.waypoints.plan_ref();
     let (t0, t1) = plan.payload.span();
-    let own = |t: f64| {
-        let d = p.heading.derivatives(t, 2);
-        [d[0], d[1], d[2]]
-    };
+    let own = |t: f64| p.heading.jets(t);
     let Some(evaluate) = evaluator(n) else {
         return Vec::new();
     };

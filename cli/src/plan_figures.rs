@@ -6,7 +6,7 @@ use plotters::prelude::*;
 use quadcable_plan::{Quantity, Sample};
 
 use crate::figures::{
-    fig_err, pick, row, stacked, FigureError, Line, BLUE_LINE, RED_LINE, ROW, WIDTH,
+    fig_err, pick, row, stacked, view_chart, FigureError, Line, BLUE_LINE, RED_LINE, ROW, WIDTH,
 };
 use crate::plan::Planned;
 
@@ -140,35 +140,10 @@ fn path(p: &Planned, samples: &[(f64, Option<Sample>)]) -> Result<String, Figure
         for (area, (title, xl, yl, view)) in areas.iter().zip(views) {
             let line: Vec<(f64, f64)> = curve.iter().map(view).collect();
             let dots: Vec<(f64, f64)> = marks.iter().map(view).collect();
-            let all = || line.iter().chain(&dots);
-            let (x0, x1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
-                (a.min(q.0), b.max(q.0))
-            });
-            let (y0, y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
-                (a.min(q.1), b.max(q.1))
-            });
-            if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
+            let all = line.iter().chain(&dots).copied();
+            let Some(mut chart) = view_chart(area, title, xl, yl, all, &err)? else {
                 continue;
-            }
-            let pad = |a: f64, b: f64| {
-                let m = 0.08 * (b - a).max(1e-3);
-                (a - m, b + m)
             };
-            let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, ("sans-serif", 16))
-                .margin(10)
-                .x_label_area_size(32)
-                .y_label_area_size(60)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(&err)?;
-            chart
-                .configure_mesh()
-                .x_desc(xl)
-                .y_desc(yl)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(&err)?;
             chart
                 .draw_series(LineSeries::new(line, BLUE_LINE.stroke_width(2)))
                 .map_err(&err)?;

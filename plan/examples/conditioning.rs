@@ -68,14 +68,14 @@ fn residuals(p: &Piecewise, c: &Case, k: usize) -> (f64, f64, f64, f64) {
     for knot in 0..=m {
         if knot > 0 {
             p.segment_derivatives(knot - 1, 1.0, k, &mut l);
-            for a in 0..3 {
-                way = way.max((l[a] - c.positions[3 * knot + a]).abs());
+            for (x, w) in l.iter().zip(&c.positions[3 * knot..3 * knot + 3]) {
+                way = way.max((x - w).abs());
             }
         }
         if knot < m {
             p.segment_derivatives(knot, 0.0, k, &mut r);
-            for a in 0..3 {
-                way = way.max((r[a] - c.positions[3 * knot + a]).abs());
+            for (x, w) in r.iter().zip(&c.positions[3 * knot..3 * knot + 3]) {
+                way = way.max((x - w).abs());
             }
         }
         if knot > 0 && knot < m {

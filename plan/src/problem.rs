@@ -323,13 +323,7 @@ impl Problem {
                         ));
                     }
                 }
-                let timed: Vec<(usize, f64)> = self
-                    .waypoints
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(k, w)| w.time.map(|t| (k, t)))
-                    .collect();
-                for w in timed.windows(2) {
+                for w in self.timed().windows(2) {
                     let ((_, a), (k, b)) = (w[0], w[1]);
                     if b <= a {
                         return Err(PlanError::new(
@@ -376,6 +370,15 @@ impl Problem {
             }
         }
         Ok(())
+    }
+
+    /// The waypoints that carry a time: `(index, time)`.
+    fn timed(&self) -> Vec<(usize, f64)> {
+        self.waypoints
+            .iter()
+            .enumerate()
+            .filter_map(|(k, w)| w.time.map(|t| (k, t)))
+            .collect()
     }
 
     /// Refuses consecutive waypoints at the same place between `from` and `to` (indices), whose
@@ -456,13 +459,7 @@ impl Problem {
             )),
             Timing::PointTimes => {
                 let mut times = vec![0.0; self.waypoints.len()];
-                let timed: Vec<(usize, f64)> = self
-                    .waypoints
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(k, w)| w.time.map(|t| (k, t)))
-                    .collect();
-                for w in timed.windows(2) {
+                for w in self.timed().windows(2) {
                     let ((a, ta), (b, tb)) = (w[0], w[1]);
                     let part = from_durations(ta, &self.split(a, b, tb - ta));
                     times[a..=b].copy_from_slice(&part);

@@ -76,8 +76,8 @@
 //!                     flat linear::feedback linear::prop2 model numdiff strategies trajectory
 //! checks::tracking -> chart checks::control checks::flat checks::row checks::subject flat
 //!                     linear::feedback model
-//! checks::plan     -> case::json chart checks::flat checks::row checks::subject flat
-//!                     linear::prop2 model numdiff strategies trajectory waypoints
+//! checks::plan     -> chart checks::flat checks::row checks::subject flat model numdiff
+//!                     strategies trajectory waypoints
 //! checks::suite    -> case::json checks::dynamics checks::energy checks::jacobians
 //!                     checks::proposition2 checks::row checks::subject linear::prop2 model
 //!                     strategies

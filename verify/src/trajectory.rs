@@ -532,6 +532,12 @@ impl Heading {
         out
     }
 
+    /// `[b1d, b1d', b1d'']` at `t`: what the flat map reads.
+    pub fn jets(&self, t: f64) -> [[f64; 3]; 3] {
+        let d = self.derivatives(t, 2);
+        [d[0], d[1], d[2]]
+    }
+
     /// A constant heading: normalized, refused when zero, non-finite or vertical.
     pub fn constant(b: [f64; 3], path: &str) -> Result<Heading, TrajectoryError> {
         finite3(path, &b)?;
@@ -851,17 +857,8 @@ pub fn parse_trajectory_and_heading(
         ));
     }
     let spec = waypoints::read(trajectory, "trajectory", n).map_err(TrajectoryError::Waypoints)?;
-    let own = if waypoints::is_waypoints(heading) {
-        None
-    } else {
-        Some(parse_heading(heading, "heading")?)
-    };
-    let jets = |t: f64| {
-        let d = own
-            .as_ref()
-            .map_or_else(|| vec![[0.0; 3]; 3], |h| h.derivatives(t, 2));
-        [d[0], d[1], d[2]]
-    };
+    let own = parse_own_heading(heading)?;
+    let jets = |t: f64| own.as_ref().map_or([[0.0; 3]; 3], |h| h.jets(t));
     let jets_ref: &dyn Fn(f64) -> [[f64; 3]; 3] = &jets;
     let (w, yaw) = waypoints::resolve(
         spec,
@@ -882,6 +879,29 @@ pub fn parse_trajectory_and_heading(
     Ok((Trajectory::Waypoints(w), heading))
 }
 
+/// The heading of a document with a waypoints trajectory: `None` for `{"kind": "waypoints"}`
+/// (the waypoints' yaws), else [`parse_heading`].
+pub fn parse_own_heading(heading: &Value) -> Result<Option<Heading>, TrajectoryError> {
+    if waypoints::is_waypoints(heading) {
+        Ok(None)
+    } else {
+        parse_heading(heading, "heading").map(Some)
+    }
+}
+
+/// A request document: JSON text, or the line and column where it is not JSON.
+pub fn parse_document(text_in: &str) -> Result<Value, TrajectoryError> {
+    serde_json::from_str(text_in).map_err(|e| {
+        let at = format!(" at line {} column {}", e.line(), e.column());
+        let msg = e.to_string();
+        TrajectoryError::Json {
+            line: e.line(),
+            column: e.column(),
+            message: msg.strip_suffix(&at).unwrap_or(&msg).to_string(),
+        }
+    })
+}
+
 /// Reads and validates a flat request `{params, trajectory, heading, times}`. Other top-level
 /// fields are ignored, as in case-json.md; inside `trajectory` and `heading` they are refused.
 /// A waypoints trajectory timed by limits is refused ([`parse_flat_request_with`] takes the
@@ -895,15 +915,7 @@ pub fn parse_flat_request_with(
     text_in: &str,
     allocator: Option<&dyn Allocator>,
 ) -> Result<FlatRequest, TrajectoryError> {
-    let value: Value = serde_json::from_str(text_in).map_err(|e| {
-        let at = format!(" at line {} column {}", e.line(), e.column());
-        let msg = e.to_string();
-        TrajectoryError::Json {
-            line: e.line(),
-            column: e.column(),
-            message: msg.strip_suffix(&at).unwrap_or(&msg).to_string(),
-        }
-    })?;
+    let value = parse_document(text_in)?;
     let top = value
         .as_object()
         .ok_or_else(|| wrong("(document)", &value, "a JSON object"))?;

@@ -19,10 +19,7 @@ pub fn plan_case_count(cases: usize) -> usize {
 pub fn subject_report(subject: &dyn FlatSubject, c: &PlanCase) -> Result<Report, String> {
     let evaluate =
         |_: &[f64], payload: &[f64], b1d: &[f64; 9]| subject.flat_map(&c.params, payload, b1d);
-    let heading = |t: f64| {
-        let d = c.heading.derivatives(t, 2);
-        [d[0], d[1], d[2]]
-    };
+    let heading = |t: f64| c.heading.jets(t);
     let oracle = LayoutOracle::new(&c.params, Some(&heading), &evaluate);
     let hover = quadcable_plan::hover(c.waypoints.problem(), &oracle).map_err(|e| e.to_string())?;
     Ok(report(

@@ -132,25 +132,40 @@ impl FlatCase {
 
     /// The case as a flat request (`cargo xtask flat` reads it), the time in `times`.
     pub fn json(&self) -> String {
-        let u = Input {
-            f: 0.0,
-            m: Vector3::zeros(),
-        };
-        let state = crate::linear::prop2::hanging_state(self.links());
-        let request = FlatRequestJson {
-            params: Case {
-                params: self.params.clone(),
-                state,
-                input: u,
-            }
-            .to_json()
-            .params,
-            trajectory: self.trajectory.clone(),
-            heading: self.heading.clone(),
-            times: vec![self.t],
-        };
-        serde_json::to_string(&request).unwrap_or_else(|e| format!("(unprintable case: {e})"))
+        request_json(
+            &self.params,
+            self.trajectory.clone(),
+            self.heading.clone(),
+            vec![self.t],
+        )
     }
+}
+
+/// A flat request (`cargo xtask flat` reads it) as JSON text.
+pub(crate) fn request_json(
+    params: &Params,
+    trajectory: Trajectory,
+    heading: Heading,
+    times: Vec<f64>,
+) -> String {
+    let u = Input {
+        f: 0.0,
+        m: Vector3::zeros(),
+    };
+    let state = crate::linear::prop2::hanging_state(params.links());
+    let request = FlatRequestJson {
+        params: Case {
+            params: params.clone(),
+            state,
+            input: u,
+        }
+        .to_json()
+        .params,
+        trajectory,
+        heading,
+        times,
+    };
+    serde_json::to_string(&request).unwrap_or_else(|e| format!("(unprintable case: {e})"))
 }
 
 /// Random trajectories for `p` (module documentation).

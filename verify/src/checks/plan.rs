@@ -30,15 +30,14 @@ use quadcable_plan::{
     heading_from_yaw, Plan, Problem, Quantity, Report, Timing, Waypoint, DEFAULT_COST_DERIVATIVE,
 };
 
-use super::flat::heading as heading_strategy;
+use super::flat::{heading as heading_strategy, request_json};
 use super::row::{CheckRow, Tally};
 use super::subject::{draw, FlatSubject};
-use crate::case::json::Case;
 use crate::flat::{self, flat_order, offsets};
-use crate::model::{Input, Params};
+use crate::model::Params;
 use crate::numdiff::{self, Options};
 use crate::strategies;
-use crate::trajectory::{FlatRequestJson, Heading, Trajectory};
+use crate::trajectory::{Heading, Trajectory};
 use crate::waypoints::{default_smoothness, Spec, Waypoints};
 
 /// `plan: waypoints` (m): each side of a knot is rounded once from double-double, a few ulps
@@ -96,8 +95,7 @@ impl PlanCase {
             Some(h) => h,
             None => {
                 let k = plan.knots();
-                let d = self.heading.derivatives(k[s] + tau * (k[s + 1] - k[s]), 2);
-                [d[0], d[1], d[2]]
+                self.heading.jets(k[s] + tau * (k[s + 1] - k[s]))
             }
         }
     }
@@ -126,24 +124,12 @@ impl PlanCase {
 
     /// The case as a flat request (`quadcable flat` reads it), the knot times in `times`.
     pub fn json(&self) -> String {
-        let u = Input {
-            f: 0.0,
-            m: Vector3::zeros(),
-        };
-        let state = crate::linear::prop2::hanging_state(self.links());
-        let request = FlatRequestJson {
-            params: Case {
-                params: self.params.clone(),
-                state,
-                input: u,
-            }
-            .to_json()
-            .params,
-            trajectory: Trajectory::Waypoints(self.waypoints.clone()),
-            heading: self.heading.clone(),
-            times: self.plan().knots().to_vec(),
-        };
-        serde_json::to_string(&request).unwrap_or_else(|e| format!("(unprintable case: {e})"))
+        request_json(
+            &self.params,
+            Trajectory::Waypoints(self.waypoints.clone()),
+            self.heading.clone(),
+            self.plan().knots().to_vec(),
+        )
     }
 }
 
@@ -441,10 +427,10 @@ pub fn check_plan_derivatives(eval: &PathEval, cases: &[PlanCase]) -> CheckRow {
             let gen = at(t);
             let mut worst = (0.0f64, 0);
             for j in 1..=k {
-                for a in 0..3 {
+                for (a, g) in gen[j].iter().enumerate() {
                     let row = 3 * (j - 1) + a;
                     let (v, est) = (num.value[(row, 0)], num.error[(row, 0)]);
-                    let x = (gen[j][a] - v).abs() / (8.0 * est + 1e-9 * (v.abs() + scale[j]));
+                    let x = (g - v).abs() / (8.0 * est + 1e-9 * (v.abs() + scale[j]));
                     if x.is_nan() || x > worst.0 {
                         worst = (x, j);
                     }
