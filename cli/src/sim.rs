@@ -1,8 +1,8 @@
 //! `quadcable sim` (and `cargo xtask sim`): closed-loop simulation of a scenario with the
 //! structure-preserving integrator of `quadcable-sim`. The library runs the scenario and formats
-//! the CSV, the JSON report and the table; this module writes the files (each to a temporary
-//! name in the output directory, then renamed, so a reader never sees a half-written file), the
-//! figures ([`crate::figures`]) and the progress bar ([`crate::progress`]).
+//! the CSV, the JSON report and the table; this module writes the files (into a fresh folder
+//! beside the output folder, swapped into place when complete: [`folder`]), the figures
+//! ([`crate::figures`]) and the progress bar ([`crate::progress`]).
 
 use std::ffi::OsStr;
 use std::fmt::Write as _;
@@ -16,6 +16,8 @@ use quadcable_sim::SimError;
 
 use crate::figures::{self, FigureError};
 use crate::progress::Bar;
+
+pub mod folder;
 
 const AFTER_HELP: &str = "\
 SCENARIO is a committed name (paper-n5: Section V, five links; experiment-n1: Section VI in
@@ -34,7 +36,10 @@ The summary adds final_payload_error, max_payload_error, payload_error_rms, each
 payload_error.
 
 Writes to DIR (default: target/sim/NAME of the workspace when run by cargo, as cargo xtask sim
-does; else quadcable-sim/NAME in the current folder): trajectory.csv (and
+does; else quadcable-sim/NAME in the current folder; NAME is the scenario's name made into one
+plain folder name). The files go into a fresh hidden folder beside DIR, which replaces DIR when
+every file is written; an existing DIR is replaced only if it holds nothing but the files of a
+run. Files: trajectory.csv (and
 trajectory-<controller>.csv for the comparison), fig2a-position.svg, fig2b-link-errors.svg,
 fig2c-angular-velocity.svg, fig2d-force.svg (the paper's Fig. 2), fig3-snapshots.svg (Fig. 3),
 tensions.svg, fig6-deflection.svg (with a comparison: Fig. 6) and summary.json; a tracking
@@ -68,7 +73,7 @@ pub struct SimArgs {
     #[arg(long, value_name = "T")]
     pub t_final: Option<f64>,
     /// Output directory for the CSV and SVG files (default target/sim/NAME of the workspace when
-    /// run by cargo, else quadcable-sim/NAME in the current folder).
+    /// run by cargo, else quadcable-sim/NAME in the current folder); replaced as a whole.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Print one JSON object (summary and samples) instead of the table.
@@ -109,8 +114,10 @@ pub enum SimCommandError {
 pub struct SimCommand {
     /// The scenario and the overrides of its settings.
     pub options: SimOptions,
-    /// Output directory ([`default_out_dir`] when `None`).
+    /// Output directory (`--out DIR`); `None`: the scenario's folder in `default_parent`.
     pub out: Option<PathBuf>,
+    /// The folder of the default output directories ([`default_out_parent`]).
+    pub default_parent: PathBuf,
     /// Print one JSON object instead of the table.
     pub json: bool,
     /// Draw a progress bar when standard error is a terminal and the run takes a moment.
@@ -123,9 +130,18 @@ impl SimCommand {
         SimCommand {
             options: SimOptions::new(scenario),
             out,
+            default_parent: default_out_parent(),
             json: false,
             progress: false,
         }
+    }
+
+    /// The output folder of scenario `name`: `--out DIR`, else `default_parent` joined with
+    /// the scenario's sanitized name ([`folder::folder_name`]).
+    pub fn out_dir(&self, name: &str) -> PathBuf {
+        self.out
+            .clone()
+            .unwrap_or_else(|| self.default_parent.join(folder::folder_name(name)))
     }
 }
 
@@ -147,35 +163,31 @@ pub struct SimOutput {
 /// The folder, under the current one, of the default output directories when not run by cargo.
 pub const DEFAULT_OUT_FOLDER: &str = "quadcable-sim";
 
-/// The default output directory of scenario `name`: `target/sim/NAME` of the workspace when
-/// cargo runs this binary (`cargo xtask sim`, `cargo run`, the CLI's tests: cargo sets
-/// `CARGO_PKG_NAME` and `CARGO_MANIFEST_DIR` for the run), else `quadcable-sim/NAME` in the
-/// current folder (an installed `quadcable`, run from anywhere).
-pub fn default_out_dir(name: &str) -> PathBuf {
-    default_out_dir_with(
+/// The folder of the default output directories: `target/sim` of the workspace when cargo runs
+/// this binary (`cargo xtask sim`, `cargo run`, the CLI's tests: cargo sets `CARGO_PKG_NAME` and
+/// `CARGO_MANIFEST_DIR` for the run), else `quadcable-sim` in the current folder (an installed
+/// `quadcable`, run from anywhere).
+pub fn default_out_parent() -> PathBuf {
+    default_out_parent_with(
         std::env::var_os("CARGO_PKG_NAME").as_deref(),
         std::env::var_os("CARGO_MANIFEST_DIR").as_deref(),
-        name,
     )
 }
 
-/// [`default_out_dir`] with the environment given: the package cargo runs and its folder.
-fn default_out_dir_with(
-    package: Option<&OsStr>,
-    manifest_dir: Option<&OsStr>,
-    name: &str,
-) -> PathBuf {
+/// [`default_out_parent`] with the environment given: the package cargo runs and its folder.
+fn default_out_parent_with(package: Option<&OsStr>, manifest_dir: Option<&OsStr>) -> PathBuf {
     let workspace = match (package, manifest_dir) {
         (Some(p), Some(dir)) if p == env!("CARGO_PKG_NAME") => Path::new(dir).parent(),
         _ => None,
     };
     match workspace {
-        Some(root) => root.join("target").join("sim").join(name),
-        None => Path::new(DEFAULT_OUT_FOLDER).join(name),
+        Some(root) => root.join("target").join("sim"),
+        None => PathBuf::from(DEFAULT_OUT_FOLDER),
     }
 }
 
-/// Writes `bytes` to `dir/name` through a temporary file and a rename.
+/// Writes `bytes` to `dir/name` through a temporary file and a rename (`quadcable plan`'s
+/// files; a run of `sim` writes into its staging folder instead).
 pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, SimCommandError> {
     let path = dir.join(name);
     let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
@@ -194,15 +206,19 @@ pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, Sim
     Ok(path)
 }
 
-/// Runs `quadcable sim`: simulate, write the files, format the report.
+fn folder_error(e: folder::FolderError) -> SimCommandError {
+    SimCommandError::Output {
+        path: e.path,
+        source: e.source,
+    }
+}
+
+/// Runs `quadcable sim`: simulate, write the files into a fresh folder beside the output
+/// folder, swap it into place, format the report.
 pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
     let opts = &cmd.options;
     let s = report::prepare(opts)?;
-    let dir = cmd.out.clone().unwrap_or_else(|| default_out_dir(&s.name));
-    std::fs::create_dir_all(&dir).map_err(|source| SimCommandError::Output {
-        path: dir.clone(),
-        source,
-    })?;
+    let staging = folder::Staging::new(&cmd.out_dir(&s.name)).map_err(folder_error)?;
 
     let start = Instant::now();
     let runs = {
@@ -213,20 +229,16 @@ pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
     };
     let wall = start.elapsed();
 
+    let write = |name: &str, bytes: &[u8]| staging.write(name, bytes).map_err(folder_error);
     let mut files = Vec::new();
     let primary = &runs.primary;
-    files.push(write_atomic(
-        &dir,
+    files.push(write(
         "trajectory.csv",
         report::trajectory_csv(primary).as_bytes(),
     )?);
     if let Some(c) = &runs.comparison {
         let name = format!("trajectory-{}.csv", c.controller.name());
-        files.push(write_atomic(
-            &dir,
-            &name,
-            report::trajectory_csv(c).as_bytes(),
-        )?);
+        files.push(write(&name, report::trajectory_csv(c).as_bytes())?);
     }
     let svgs: Vec<(&str, String)> = vec![
         ("fig2a-position.svg", figures::position(primary)?),
@@ -243,7 +255,7 @@ pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
         ("tensions.svg", figures::tensions(primary)?),
     ];
     for (name, svg) in svgs {
-        files.push(write_atomic(&dir, name, svg.as_bytes())?);
+        files.push(write(name, svg.as_bytes())?);
     }
     if s.tracking.is_some() {
         let label = |c: quadcable_sim::plant::Controller| match c {
@@ -258,17 +270,19 @@ pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
         let refs: Vec<(&str, &quadcable_sim::run::Trajectory)> =
             labelled.iter().map(|(l, tr)| (l.as_str(), *tr)).collect();
         let svg = figures::payload_path(&refs)?;
-        files.push(write_atomic(&dir, "payload-path.svg", svg.as_bytes())?);
+        files.push(write("payload-path.svg", svg.as_bytes())?);
         let svg = figures::payload_error(&refs)?;
-        files.push(write_atomic(&dir, "payload-error.svg", svg.as_bytes())?);
+        files.push(write("payload-error.svg", svg.as_bytes())?);
     } else if let Some([first, second]) = runs.comparison_pair() {
         let svg = figures::deflection_comparison(first, second)?;
-        files.push(write_atomic(&dir, "fig6-deflection.svg", svg.as_bytes())?);
+        files.push(write("fig6-deflection.svg", svg.as_bytes())?);
     }
     let summary = report::report_json(&s, opts.sample_every, &runs, &files);
     let text = serde_json::to_string_pretty(&summary).unwrap_or_else(|_| summary.to_string());
-    files.push(write_atomic(&dir, "summary.json", text.as_bytes())?);
+    files.push(write("summary.json", text.as_bytes())?);
+    staging.publish().map_err(folder_error)?;
 
+    let dir = cmd.out_dir(&s.name);
     let warnings = runs.warnings();
     let stdout = if cmd.json {
         let report = report::report_json(&s, opts.sample_every, &runs, &files);
@@ -306,6 +320,7 @@ pub fn run(args: SimArgs) -> Result<(), Box<dyn std::error::Error>> {
             dt: args.dt,
         },
         out: args.out,
+        default_parent: default_out_parent(),
         json: args.json,
         progress: true,
     };
@@ -476,26 +491,122 @@ mod tests {
         assert!(!fresh.exists());
     }
 
+    /// Every entry of `dir`, hidden ones included, sorted.
+    fn entries(dir: &Path) -> Vec<String> {
+        names(dir)
+    }
+
+    #[test]
+    fn a_folder_holds_one_complete_run_or_none() {
+        let scratch = Scratch::new("swap");
+        let out = scratch.0.join("run");
+        let mut cmd = SimCommand::new("paper-n5", Some(out.clone()));
+        cmd.options.t_final = Some(0.02);
+        execute(&cmd).expect("first run");
+        assert!(out.join("fig2a-position.svg").is_file());
+        // A second run of another scenario replaces the first: no file of it is left.
+        let mut second = SimCommand::new("experiment-n1", Some(out.clone()));
+        second.options.t_final = Some(0.02);
+        let done = execute(&second).expect("second run");
+        let mut expected: Vec<String> = done
+            .files
+            .iter()
+            .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect();
+        expected.sort();
+        assert_eq!(entries(&out), expected);
+        assert!(expected.contains(&"trajectory-baseline.csv".to_string()));
+        let summary = std::fs::read_to_string(out.join("summary.json")).expect("summary");
+        assert!(summary.contains("experiment-n1"), "{summary}");
+        // Nothing is left beside it: no temporary folder, no old run.
+        assert_eq!(entries(&scratch.0), vec!["run".to_string()]);
+
+        // A run that fails after it started leaves the previous run as it was.
+        let before = std::fs::read(out.join("summary.json")).expect("summary");
+        let mut failing = SimCommand::new("paper-n5", Some(out.clone()));
+        failing.options.t_final = Some(0.02);
+        failing.options.sample_every = 1e-9;
+        assert!(execute(&failing).is_err());
+        assert_eq!(
+            std::fs::read(out.join("summary.json")).expect("summary"),
+            before
+        );
+        assert_eq!(entries(&scratch.0), vec!["run".to_string()]);
+
+        // An interrupted run's folder (its process gone) is removed by the next run; a folder
+        // holding anything a run does not write is refused before the run, untouched.
+        let stale = scratch.0.join(".run.partial-2147483600-0");
+        std::fs::create_dir(&stale).expect("stale");
+        std::fs::write(stale.join("trajectory.csv"), "t\n").expect("stale file");
+        execute(&cmd).expect("third run");
+        assert_eq!(entries(&scratch.0), vec!["run".to_string()]);
+        std::fs::write(out.join("notes.txt"), "mine").expect("a user's file");
+        let msg = execute(&cmd).map(|_| ()).expect_err("refused").to_string();
+        assert!(
+            msg.contains("notes.txt") && msg.contains("--out") && msg.contains("run"),
+            "{msg}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(out.join("notes.txt")).expect("kept"),
+            "mine"
+        );
+    }
+
+    #[test]
+    fn a_scenario_name_never_leaves_the_default_folder() {
+        let scratch = Scratch::new("names");
+        let file = scratch.0.join("escape.json");
+        let mut v: Value =
+            serde_json::from_str(quadcable_sim::scenario::COMMITTED[0].1).expect("paper-n5");
+        let parent = scratch.0.join("default");
+        for (name, folder) in [
+            ("..", "scenario"),
+            ("../../x", "x"),
+            ("/tmp/abs", "tmp-abs"),
+            ("", "scenario"),
+            ("a/b", "a-b"),
+        ] {
+            v["name"] = Value::from(name);
+            v["t_final"] = Value::from(0.01);
+            std::fs::write(&file, v.to_string()).expect("scenario");
+            let mut cmd = SimCommand::new(file.to_string_lossy(), None);
+            cmd.default_parent = parent.clone();
+            let out = execute(&cmd).expect("run");
+            for f in &out.files {
+                assert_eq!(f.parent(), Some(parent.join(folder).as_path()), "{name:?}");
+            }
+            assert_eq!(entries(&parent), vec![folder.to_string()], "{name:?}");
+            std::fs::remove_dir_all(parent.join(folder)).expect("clean");
+        }
+        assert_eq!(
+            entries(&scratch.0),
+            vec!["default".to_string(), "escape.json".to_string()]
+        );
+    }
+
     #[test]
     fn the_default_output_is_the_workspace_under_cargo_else_the_current_folder() {
         let manifest = Path::new("/src/quadcable/cli");
         let ours = OsStr::new(env!("CARGO_PKG_NAME"));
         assert_eq!(
-            default_out_dir_with(Some(ours), Some(manifest.as_os_str()), "paper-n5"),
-            Path::new("/src/quadcable/target/sim/paper-n5")
+            default_out_parent_with(Some(ours), Some(manifest.as_os_str())),
+            Path::new("/src/quadcable/target/sim")
         );
-        let local = Path::new("quadcable-sim").join("paper-n5");
+        let local = Path::new("quadcable-sim");
         // An installed binary: no cargo around it.
-        assert_eq!(default_out_dir_with(None, None, "paper-n5"), local);
+        assert_eq!(default_out_parent_with(None, None), local);
         // Run by cargo for another package (a build script, another crate's tests).
         assert_eq!(
-            default_out_dir_with(
-                Some(OsStr::new("other")),
-                Some(manifest.as_os_str()),
-                "paper-n5"
-            ),
+            default_out_parent_with(Some(OsStr::new("other")), Some(manifest.as_os_str())),
             local
         );
-        assert_eq!(default_out_dir_with(Some(ours), None, "paper-n5"), local);
+        assert_eq!(default_out_parent_with(Some(ours), None), local);
+        // The scenario's name is one sanitized component under the default folder.
+        let mut cmd = SimCommand::new("paper-n5", None);
+        cmd.default_parent = local.to_path_buf();
+        assert_eq!(cmd.out_dir("../../etc"), local.join("etc"));
+        assert_eq!(cmd.out_dir(".."), local.join("scenario"));
+        cmd.out = Some(PathBuf::from("elsewhere"));
+        assert_eq!(cmd.out_dir("../../etc"), Path::new("elsewhere"));
     }
 }
