@@ -10,7 +10,8 @@
 //! - the model: [`model`] (types), [`dense`] (eq. (ELwm), the reference), [`newton_euler`] (the
 //!   tension formulation), [`energy`], [`ambient`] (the flow in ambient coordinates), [`control`]
 //!   (the reference controller);
-//! - the case-JSON format: [`case`] (`validation`, `json`, `results`, `flat`);
+//! - the case-JSON format: [`case`] (`text`, `document`, `validation`, `json`, `results`,
+//!   `flat`);
 //! - payload trajectories and headings (`trajectory-json.md`): [`trajectory`], and the
 //!   waypoints kind planned through `quadcable-plan`: [`waypoints`];
 //! - tangent coordinates and numerical derivatives: [`chart`], [`numdiff`];
@@ -34,24 +35,26 @@
 //! model            ->
 //! ambient          -> model
 //! chart            -> model
-//! case::validation -> model
-//! case::json       -> case::validation model
+//! case::text       ->
+//! case::document   ->
+//! case::validation -> case::text model
+//! case::json       -> case::text case::validation model
 //! case::results    -> model
 //! case::flat       -> model
 //! waypoints        -> flat linear::prop2 model
-//! trajectory       -> case::json case::validation model waypoints
+//! trajectory       -> case::json case::text case::validation model waypoints
 //! dense            -> case::validation model
 //! newton_euler     -> case::validation model
 //! energy           -> case::results dense model
 //! flat             -> case::flat chart model
 //! numdiff          -> chart model
 //! linear::error    -> case::validation
-//! linear::json     -> case::validation linear::error
+//! linear::json     -> case::text case::validation linear::error
 //! linear::spectra  -> linear::error
 //! linear::pbh      -> linear::error linear::spectra
-//! linear::prop2    -> case::validation dense linear::error model
-//! linear::feedback -> case::validation linear::error linear::json linear::prop2
-//! lqr              -> case::validation linear::error linear::feedback linear::json
+//! linear::prop2    -> case::json case::validation dense linear::error model
+//! linear::feedback -> case::text case::validation linear::error linear::json linear::prop2
+//! lqr              -> case::text case::validation linear::error linear::feedback linear::json
 //!                     linear::prop2 linear::spectra
 //! control          -> ambient chart dense linear::feedback model
 //! gains            -> linear::error linear::feedback linear::pbh linear::prop2 linear::spectra

@@ -16,6 +16,7 @@ use faer::{Mat, Side};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
+use crate::case::text::{value_text, Num};
 use crate::case::validation::ValidationError;
 use crate::linear::error::{finite, invalid, numerical, LinearError};
 use crate::linear::feedback::{gain_matrix, Gains, LinkFeedback};
@@ -108,7 +109,7 @@ fn check_shapes(a: &Mat<f64>, b: &Mat<f64>, q: &Mat<f64>, r: &Mat<f64>) -> Resul
     }
     let qe = q
         .self_adjoint_eigenvalues(Side::Lower)
-        .map_err(|e| numerical("eigenvalues of Q", format!("{e:?}")))?;
+        .map_err(|_| numerical("eigenvalues of Q", crate::linear::error::NO_CONVERGENCE))?;
     let qmax = qe.iter().fold(0.0f64, |a, &x| a.max(x.abs()));
     if qe.iter().any(|&x| x < -1e-12 * qmax) {
         return Err(invalid("Q", "(matrix)", "not positive semidefinite").into());
@@ -167,7 +168,8 @@ pub fn lyapunov(a: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>, LinearError> {
         return Err(numerical(
             "Lyapunov equation",
             format!(
-                "A is not Hurwitz or the sign iteration did not converge (|sign(A) + I| = {err:e})"
+                "A is not Hurwitz or the sign iteration did not converge (|sign(A) + I| = {})",
+                Num(err)
             ),
         ));
     }
@@ -320,7 +322,11 @@ pub fn care(
     if !(converged || involutory) {
         return Err(numerical(
             "Hamiltonian sign iteration",
-            format!("no convergence in {MAX_SIGN_ITERATIONS} iterations (|W^2 - I| = {inv_err:e}): (A, B) not stabilizable or (Q, A) not detectable?"),
+            format!(
+                "no convergence in {MAX_SIGN_ITERATIONS} iterations (|W^2 - I| = {}): (A, B) not \
+                 stabilizable or (Q, A) not detectable?",
+                Num(inv_err)
+            ),
         ));
     }
     let lhs = Mat::<f64>::from_fn(2 * n, n, |i, j| {
@@ -364,8 +370,8 @@ pub fn care(
         return Err(numerical(
             "CARE",
             format!(
-                "the computed gain does not stabilize (max Re = {:e}): (A, B) not stabilizable?",
-                sol.spectrum.max_real
+                "the computed gain does not stabilize (max Re = {}): (A, B) not stabilizable?",
+                Num(sol.spectrum.max_real)
             ),
         ));
     }
@@ -397,8 +403,8 @@ pub fn care_newton_kleinman(
         return Err(numerical(
             "Newton-Kleinman",
             format!(
-                "the initial gain does not stabilize (max Re = {:e})",
-                start.max_real
+                "the initial gain does not stabilize (max Re = {})",
+                Num(start.max_real)
             ),
         ));
     }
@@ -455,14 +461,14 @@ impl Weights {
         let top = v.as_object().ok_or_else(|| {
             invalid(
                 "(document)",
-                v.to_string(),
+                value_text(v),
                 "expected a JSON object with the LQR weights",
             )
         })?;
         let (obj, path): (&Map<String, Value>, &str) = match top.get("lqr") {
             Some(x) => (
                 x.as_object()
-                    .ok_or_else(|| invalid("lqr", x.to_string(), "expected an object"))?,
+                    .ok_or_else(|| invalid("lqr", value_text(x), "expected an object"))?,
                 "lqr",
             ),
             None => (top, ""),
@@ -531,7 +537,7 @@ impl Weights {
             if x < 0.0 {
                 return Err(invalid(
                     format!("{}[{i}]", p(qname)),
-                    x.to_string(),
+                    Num(x).to_string(),
                     "state weights must be >= 0",
                 ));
             }
@@ -545,7 +551,7 @@ impl Weights {
             if x <= 0.0 {
                 return Err(invalid(
                     format!("{}[{i}]", p(rname)),
-                    x.to_string(),
+                    Num(x).to_string(),
                     "input weights must be > 0",
                 ));
             }

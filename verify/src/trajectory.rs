@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Map, Value};
 
 use crate::case::json::parse_cases;
+use crate::case::text::{malformed_json, value_text, Num};
 use crate::case::validation::ValidationError;
 use crate::model::Params;
 use crate::waypoints::{self, Allocator, Waypoints, WaypointsError, YawHeading};
@@ -23,6 +24,11 @@ use crate::waypoints::{self, Allocator, Waypoints, WaypointsError, YawHeading};
 pub const fn min_smoothness(n: usize) -> usize {
     2 * n + 4
 }
+
+/// The largest smoothness `K` of a rest-to-rest transfer: `2 * 64 + 4`, the minimum for the
+/// largest link count. Each evaluation of the transfer's derivatives costs `O(K^2)` per order
+/// (`docs/limits.md`).
+pub const MAX_SMOOTHNESS: usize = 132;
 
 /// A heading is refused when `|b1d x e3| < HEADING_TOL |b1d|` (vertical: no heading at hover,
 /// where `b3 = e3`); the flat map's own degeneracy threshold (`|b3 x b1d| < 1e-6 |b1d|`).
@@ -487,6 +493,15 @@ impl Trajectory {
                         minimum: min_smoothness(n),
                         links: n,
                     }),
+                    Some(k) if *k > MAX_SMOOTHNESS => Err(TrajectoryError::WrongType {
+                        field: f("smoothness"),
+                        value: k.to_string(),
+                        expected: format!(
+                            "an integer from 2n + 4 = {} to {MAX_SMOOTHNESS} (the cost of the \
+                             transfer's derivatives grows as the square of it)",
+                            min_smoothness(n)
+                        ),
+                    }),
                     _ => Ok(()),
                 }
             }
@@ -572,16 +587,11 @@ fn join(path: &str, key: &str) -> String {
 }
 
 fn text(v: &Value) -> String {
-    let s = v.to_string();
-    if s.chars().count() > 80 {
-        format!("{}...", s.chars().take(80).collect::<String>())
-    } else {
-        s
-    }
+    value_text(v)
 }
 
 fn fmt3(a: &[f64; 3]) -> String {
-    format!("[{}, {}, {}]", a[0], a[1], a[2])
+    format!("[{}, {}, {}]", Num(a[0]), Num(a[1]), Num(a[2]))
 }
 
 fn finite(field: &str, x: f64) -> Result<(), TrajectoryError> {
@@ -590,7 +600,7 @@ fn finite(field: &str, x: f64) -> Result<(), TrajectoryError> {
     } else {
         Err(TrajectoryError::NonFinite {
             field: field.to_string(),
-            value: x.to_string(),
+            value: Num(x).to_string(),
         })
     }
 }
@@ -609,7 +619,7 @@ fn positive(field: &str, x: f64) -> Result<(), TrajectoryError> {
     } else {
         Err(TrajectoryError::NotPositive {
             field: field.to_string(),
-            value: x.to_string(),
+            value: Num(x).to_string(),
         })
     }
 }
@@ -771,6 +781,12 @@ pub fn parse_heading(v: &Value, path: &str) -> Result<Heading, TrajectoryError> 
     match v {
         Value::Array(_) => Heading::constant(vec3(v, path)?, path),
         Value::Object(map) => match map.get("kind") {
+            None if !map.contains_key("b1d") => Err(wrong(
+                path,
+                v,
+                "{\"b1d\": [3]} or {\"kind\": \"yaw_rate\", \"initial\", \"rate\"} (this \
+                 object has neither \"b1d\" nor \"kind\")",
+            )),
             None => {
                 let o = Obj::new(v, path, &["b1d"])?;
                 let field = join(path, "b1d");
@@ -892,12 +908,14 @@ pub fn parse_own_heading(heading: &Value) -> Result<Option<Heading>, TrajectoryE
 /// A request document: JSON text, or the line and column where it is not JSON.
 pub fn parse_document(text_in: &str) -> Result<Value, TrajectoryError> {
     serde_json::from_str(text_in).map_err(|e| {
-        let at = format!(" at line {} column {}", e.line(), e.column());
-        let msg = e.to_string();
+        let (_, reason) = malformed_json(text_in, &e);
         TrajectoryError::Json {
             line: e.line(),
             column: e.column(),
-            message: msg.strip_suffix(&at).unwrap_or(&msg).to_string(),
+            message: reason
+                .strip_prefix("malformed JSON: ")
+                .unwrap_or(&reason)
+                .to_string(),
         }
     })
 }

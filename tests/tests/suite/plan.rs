@@ -302,8 +302,15 @@ fn quadcable_plan_plans_writes_and_refuses() {
     let mut big = serde_json::from_str::<Value>(&bad[0].0).expect("json");
     big["params"]["mi"] = json!(vec![0.1; 65]);
     big["params"]["li"] = json!(vec![0.1; 65]);
-    assert!(matches!(
-        execute(&big.to_string(), &dir, false),
-        Err(PlanCommandError::Links { n: 65, .. })
-    ));
+    // Refused by the case reader of every command, naming the field and the range.
+    let e = match execute(&big.to_string(), &dir, false) {
+        Ok(_) => panic!("n = 65: accepted"),
+        Err(e) => e,
+    };
+    assert!(
+        matches!(&e, PlanCommandError::Request(t) if t.field() == "params.mi")
+            && e.to_string()
+                .contains("n = 65 links is out of range (1..=64)"),
+        "{e}"
+    );
 }

@@ -11,6 +11,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
+use super::text::{malformed_json, value_text};
 use super::validation::{validate, ValidationError};
 use crate::model::{Input, Params, State};
 
@@ -244,18 +245,6 @@ impl Case {
 // Path-aware reader
 // ---------------------------------------------------------------------------------------------
 
-const MAX_VALUE_TEXT: usize = 80;
-
-fn value_text(v: &Value) -> String {
-    let s = v.to_string();
-    if s.chars().count() > MAX_VALUE_TEXT {
-        let head: String = s.chars().take(MAX_VALUE_TEXT).collect();
-        format!("{head}...")
-    } else {
-        s
-    }
-}
-
 fn kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",
@@ -393,8 +382,23 @@ fn read_case(v: &Value) -> Read<CaseJson> {
     })
 }
 
+/// The largest number of links a case may have: the limit of the generator, of the gains
+/// analysis and of every command (`docs/limits.md`).
+pub const MAX_LINKS: usize = 64;
+
 fn case_from_value(index: usize, v: &Value) -> Result<Case, CaseError> {
     let json = read_case(v).map_err(|e| CaseError::at(index, e))?;
+    let n = json.params.mi.len();
+    if n > MAX_LINKS {
+        return Err(CaseError::at(
+            index,
+            ValidationError::new(
+                "params.mi",
+                format!("({n} entries)"),
+                format!("n = {n} links is out of range (1..={MAX_LINKS})"),
+            ),
+        ));
+    }
     let case = json.to_model();
     validate(&case.params, &case.state, &case.input).map_err(|e| CaseError::at(index, e))?;
     Ok(case)
@@ -404,13 +408,8 @@ fn case_from_value(index: usize, v: &Value) -> Result<Case, CaseError> {
 /// shape. Every case is validated before anything is returned.
 pub fn parse_case_document(text: &str) -> Result<CaseDocument, CaseError> {
     let value: Value = serde_json::from_str(text).map_err(|e| {
-        let at = format!(" at line {} column {}", e.line(), e.column());
-        let msg = e.to_string();
-        let msg = msg.strip_suffix(&at).unwrap_or(&msg);
-        CaseError::document(
-            format!("line {}, column {}", e.line(), e.column()),
-            format!("malformed JSON: {msg}"),
-        )
+        let (at, reason) = malformed_json(text, &e);
+        CaseError::document(at, reason)
     })?;
     match &value {
         Value::Array(items) => {

@@ -5,6 +5,7 @@
 use nalgebra::{Matrix3, Vector3};
 use quadcable_params::ParamsFault;
 
+use super::text::Num;
 use crate::model::{Accel, Input, Params, State};
 
 /// Tolerance on `| |q_i| - 1 |` accepted by [`validate`].
@@ -61,7 +62,10 @@ pub enum ModelError {
         what: String,
     },
     /// The computation produced a non-finite output (overflow).
-    #[error("non-finite result in {field}")]
+    #[error(
+        "{field} is not finite: the state's numbers are too large for it to be represented in \
+         f64 (an overflow, not a result)"
+    )]
     NonFiniteResult {
         /// Output field (result-JSON name, e.g. `qdd[3]`).
         field: String,
@@ -73,11 +77,18 @@ pub enum ModelError {
 // ---------------------------------------------------------------------------------------------
 
 fn fmt_vec(v: &Vector3<f64>) -> String {
-    format!("[{}, {}, {}]", v[0], v[1], v[2])
+    format!("[{}, {}, {}]", Num(v[0]), Num(v[1]), Num(v[2]))
 }
 
 fn fmt_mat(m: &Matrix3<f64>) -> String {
-    let row = |i: usize| format!("[{}, {}, {}]", m[(i, 0)], m[(i, 1)], m[(i, 2)]);
+    let row = |i: usize| {
+        format!(
+            "[{}, {}, {}]",
+            Num(m[(i, 0)]),
+            Num(m[(i, 1)]),
+            Num(m[(i, 2)])
+        )
+    };
     format!("[{}, {}, {}]", row(0), row(1), row(2))
 }
 
@@ -87,7 +98,7 @@ fn finite_scalar(field: &str, x: f64) -> Result<(), ValidationError> {
     } else {
         Err(ValidationError::new(
             field,
-            x.to_string(),
+            Num(x).to_string(),
             "not a finite number",
         ))
     }
@@ -98,7 +109,7 @@ fn finite_vec(field: &str, v: &Vector3<f64>) -> Result<(), ValidationError> {
         if !v[k].is_finite() {
             return Err(ValidationError::new(
                 format!("{field}[{k}]"),
-                v[k].to_string(),
+                Num(v[k]).to_string(),
                 "not a finite number",
             ));
         }
@@ -112,7 +123,7 @@ fn finite_mat(field: &str, m: &Matrix3<f64>) -> Result<(), ValidationError> {
             if !m[(r, c)].is_finite() {
                 return Err(ValidationError::new(
                     format!("{field}[{r}][{c}]"),
-                    m[(r, c)].to_string(),
+                    Num(m[(r, c)]).to_string(),
                     "not a finite number",
                 ));
             }
@@ -129,7 +140,7 @@ fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
 /// The refusal of `quadcable_params` as a field-named error with the offending value.
 fn params_error(p: &Params, fault: ParamsFault) -> ValidationError {
     let positive =
-        |field: String, x: f64| ValidationError::new(field, x.to_string(), "must be positive");
+        |field: String, x: f64| ValidationError::new(field, Num(x).to_string(), "must be positive");
     match fault {
         ParamsFault::LinkCount => ValidationError::new(
             "params.li",
@@ -144,7 +155,7 @@ fn params_error(p: &Params, fault: ParamsFault) -> ValidationError {
         ParamsFault::LinkLength(i) => positive(format!("params.li[{i}]"), p.li[i]),
         ParamsFault::Gravity => ValidationError::new(
             "params.g",
-            p.g.to_string(),
+            Num(p.g).to_string(),
             "must be >= 0 (gravity is +g e3, e3 pointing down)",
         ),
         ParamsFault::InertiaAsymmetric => {
@@ -153,7 +164,9 @@ fn params_error(p: &Params, fault: ParamsFault) -> ValidationError {
                 "params.J",
                 fmt_mat(&p.j),
                 format!(
-                    "not symmetric: max |J_ij - J_ji| = {asym:e} > {SYMMETRY_TOL:e} * max |J_ij|"
+                    "not symmetric: max |J_ij - J_ji| = {} > {} * max |J_ij|",
+                    Num(asym),
+                    Num(SYMMETRY_TOL)
                 ),
             )
         }
@@ -164,7 +177,10 @@ fn params_error(p: &Params, fault: ParamsFault) -> ValidationError {
                 fmt_mat(&p.j),
                 format!(
                     "not positive definite: the leading principal minors of (J + J^T) / 2 are \
-                     [{a:.3e}, {b:.3e}, {c:.3e}] (Sylvester's criterion: all must be positive)"
+                     [{}, {}, {}] (Sylvester's criterion: all must be positive)",
+                    Num(a),
+                    Num(b),
+                    Num(c)
                 ),
             )
         }
@@ -253,7 +269,11 @@ pub fn validate(p: &Params, s: &State, u: &Input) -> Result<(), ValidationError>
         return Err(ValidationError::new(
             "state.R",
             fmt_mat(&s.r),
-            format!("not orthogonal: ||R^T R - I||_F = {orth:e} > {ROTATION_TOL:e}"),
+            format!(
+                "not orthogonal: ||R^T R - I||_F = {} > {}",
+                Num(orth),
+                Num(ROTATION_TOL)
+            ),
         ));
     }
     let det = s.r.determinant();
@@ -261,7 +281,7 @@ pub fn validate(p: &Params, s: &State, u: &Input) -> Result<(), ValidationError>
         return Err(ValidationError::new(
             "state.R",
             fmt_mat(&s.r),
-            format!("not a rotation: det R = {det} (a reflection)"),
+            format!("not a rotation: det R = {} (a reflection)", Num(det)),
         ));
     }
     for (i, (q, w)) in s.q.iter().zip(&s.omega).enumerate() {
@@ -270,7 +290,7 @@ pub fn validate(p: &Params, s: &State, u: &Input) -> Result<(), ValidationError>
             return Err(ValidationError::new(
                 format!("state.q[{i}]"),
                 fmt_vec(q),
-                format!("|q_i| = {nq} is not 1 (tolerance {UNIT_TOL:e})"),
+                format!("|q_i| = {} is not 1 (tolerance {})", Num(nq), Num(UNIT_TOL)),
             ));
         }
         let dot = q.dot(w);
@@ -280,8 +300,10 @@ pub fn validate(p: &Params, s: &State, u: &Input) -> Result<(), ValidationError>
                 format!("state.omega[{i}]"),
                 fmt_vec(w),
                 format!(
-                    "not perpendicular to q_i: q_i . omega_i = {dot:e} \
-                     (tolerance {TANGENT_TOL:e} * max(1, |omega_i|))"
+                    "not perpendicular to q_i: q_i . omega_i = {} (tolerance {} * max(1, \
+                     |omega_i|))",
+                    Num(dot),
+                    Num(TANGENT_TOL)
                 ),
             ));
         }

@@ -35,6 +35,10 @@ pub(crate) fn invalid(
     }
 }
 
+/// Why an iterative eigenvalue or singular value computation fails.
+pub(crate) const NO_CONVERGENCE: &str =
+    "the iteration did not converge (matrix entries spanning too many orders of magnitude)";
+
 pub(crate) fn numerical(what: &str, reason: impl Into<String>) -> LinearError {
     LinearError::Numerical {
         what: what.into(),

@@ -57,7 +57,11 @@ impl Gains {
         };
         for (name, x) in [("k_x", self.k_x), ("k_v", self.k_v)] {
             if !x.is_finite() {
-                return Err(invalid(path(name), x.to_string(), "not a finite number"));
+                return Err(invalid(
+                    path(name),
+                    crate::case::text::Num(x).to_string(),
+                    "not a finite number",
+                ));
             }
         }
         for (name, v) in [("k_q", &self.k_q), ("k_omega", &self.k_omega)] {
@@ -72,7 +76,7 @@ impl Gains {
                 if !x.is_finite() {
                     return Err(invalid(
                         format!("{}[{i}]", path(name)),
-                        x.to_string(),
+                        crate::case::text::Num(*x).to_string(),
                         "not a finite number",
                     ));
                 }
@@ -107,7 +111,7 @@ impl AttitudeGains {
             if !(x.is_finite() && x > 0.0) {
                 return Err(invalid(
                     path(name),
-                    x.to_string(),
+                    crate::case::text::Num(x).to_string(),
                     "must be a finite positive number",
                 ));
             }
@@ -318,7 +322,8 @@ pub fn full_closed_loop(
 
 /// Reads gains from JSON: an object `{k_x, k_v, k_q: [n], k_omega: [n]}` with optional
 /// `k_R_over_eps2`, `k_Omega_over_eps` (both or neither), either at the top level or under
-/// `"gains"`. Errors name the field (`gains.k_q[2]`, ...).
+/// `"gains"`; `k_x`, `k_v` and the attitude gains positive, the link gains any finite numbers.
+/// Errors name the field (`gains.k_q[2]`, ...).
 pub fn gains_from_json(
     v: &Value,
     n: usize,
@@ -345,9 +350,19 @@ pub fn gains_from_json(
             format!("{path}.{k}")
         }
     };
+    // The position and velocity gains are positive, as `quadcable sim` requires of them.
+    let positive = |key: &str| -> Result<f64, ValidationError> {
+        let v = json_field(obj, path, key)?;
+        let x = json_number(v, &p(key))?;
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            Err(invalid(p(key), value_text(v), "must be positive"))
+        }
+    };
     let gains = Gains {
-        k_x: json_number(json_field(obj, path, "k_x")?, &p("k_x"))?,
-        k_v: json_number(json_field(obj, path, "k_v")?, &p("k_v"))?,
+        k_x: positive("k_x")?,
+        k_v: positive("k_v")?,
         k_q: json_numbers(json_field(obj, path, "k_q")?, &p("k_q"))?,
         k_omega: json_numbers(json_field(obj, path, "k_omega")?, &p("k_omega"))?,
     };

@@ -6,12 +6,7 @@ use super::error::invalid;
 use crate::case::validation::ValidationError;
 
 pub(crate) fn value_text(v: &Value) -> String {
-    let s = v.to_string();
-    if s.chars().count() > 80 {
-        format!("{}...", s.chars().take(80).collect::<String>())
-    } else {
-        s
-    }
+    crate::case::text::value_text(v)
 }
 
 pub(crate) fn json_number(v: &Value, path: &str) -> Result<f64, ValidationError> {

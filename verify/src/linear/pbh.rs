@@ -114,7 +114,7 @@ pub fn pbh(a: &Mat<f64>, b: &Mat<f64>, rel_tol: f64) -> Result<Controllability, 
         });
         let sv = mat
             .singular_values()
-            .map_err(|e| numerical("PBH singular values", format!("{e:?}")))?;
+            .map_err(|_| numerical("PBH singular values", super::error::NO_CONVERGENCE))?;
         let sigma_max = sv.first().copied().unwrap_or(0.0);
         let sigma_min = sv.get(nx - 1).copied().unwrap_or(0.0);
         tests.push(PbhTest {

@@ -10,8 +10,8 @@ use crate::case::validation::{validate, ValidationError};
 use crate::dense::InertiaValues;
 use crate::model::{Input, Params, State};
 
-/// Largest link count the analysis accepts (the CLI contract is `1..=64`).
-pub const MAX_LINKS: usize = 64;
+/// The largest link count of the analysis: the case format's ([`crate::case::json::MAX_LINKS`]).
+pub use crate::case::json::MAX_LINKS;
 
 /// The paper's numerical example (Section V) with `n` identical links of `m_i = 0.1`, `l_i = 0.1`:
 /// `m = 0.5`, `J = diag(0.557, 0.557, 1.05) 1e-2`, `g = 9.81`.
@@ -139,10 +139,13 @@ impl Prop2 {
 
     /// `M^{-1}` by Cholesky (fails only if `M` is not positive definite to working precision).
     pub fn mass_inverse(&self) -> Result<Mat<f64>, LinearError> {
-        let llt = self
-            .mass
-            .llt(Side::Lower)
-            .map_err(|e| numerical("Cholesky of M", format!("{e:?}")))?;
+        let llt = self.mass.llt(Side::Lower).map_err(|_| {
+            numerical(
+                "Cholesky of M",
+                "the mass matrix is not positive definite to working precision (masses and \
+                     lengths spanning too many orders of magnitude)",
+            )
+        })?;
         let inv = llt.inverse();
         finite(&inv, "M^-1")?;
         Ok(inv)

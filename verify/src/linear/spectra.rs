@@ -78,7 +78,7 @@ impl Spectrum {
         finite(a, "eigenvalues")?;
         let ev = a
             .eigenvalues()
-            .map_err(|e| numerical("eigenvalues", format!("{e:?}")))?;
+            .map_err(|_| numerical("eigenvalues", super::error::NO_CONVERGENCE))?;
         let mut eigenvalues: Vec<Eigenvalue> = ev
             .iter()
             .map(|z| Eigenvalue { re: z.re, im: z.im })

@@ -317,7 +317,7 @@ fn parameters_are_decided_by_quadcable_params() {
         e.reason.contains("not positive definite") && e.reason.contains("leading principal minors"),
         "{e}"
     );
-    assert!(e.reason.contains("[1.000e0, -1.250e0, -1.250e0]"), "{e}");
+    assert!(e.reason.contains("[1, -1.25, -1.25]"), "{e}");
 }
 
 #[test]

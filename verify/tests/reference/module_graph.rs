@@ -308,8 +308,12 @@ fn the_documented_graph_is_the_graph_of_the_sources() {
 #[test]
 fn the_graph_has_no_circle() {
     let graph = actual();
-    let order = topological(&graph).expect("the file graph is acyclic");
-    assert_eq!(order.first().map(String::as_str), Some("model"));
+    topological(&graph).expect("the file graph is acyclic");
+    // The model is a root: it depends on nothing (the message helpers of `case` are roots too).
+    assert!(
+        graph.get("model").is_some_and(|d| d.is_empty()),
+        "{graph:?}"
+    );
     topological(&top_level(&graph)).expect("the top-level graph is acyclic");
 }
 
