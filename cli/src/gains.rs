@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde_json::{json, Map, Value};
 
-use quadcable_verify::case::{parse_cases, ParamsJson};
+use quadcable_verify::case::{malformed_json, parse_cases, read_document, ParamsJson};
 use quadcable_verify::gains::{FormSpectrum, GainsAnalysis, GainsError};
 use quadcable_verify::linear::{
     gains_from_json, AttitudeGains, Controllability, Gains, LinkFeedback, Mode, Spectrum, MAX_LINKS,
@@ -39,7 +39,12 @@ Link-feedback forms (d_i = C^T (q_i - e3), the link's horizontal displacement):
   as_printed_negated   the same with the opposite sign
   displacement_oppose  du = -k_q d_i - k_w d_i_dot
   displacement_follow  du = +k_q d_i + k_w d_i_dot   (adopted)
-each with du = -k_x dx - k_v dx_dot + ..., du = u + M00 g e3 (e3 down).";
+each with du = -k_x dx - k_v dx_dot + ..., du = u + M00 g e3 (e3 down).
+
+FILE may be - (standard input) for one of --params, --gains, --lqr. In --json, a mode's
+\"time_constant\" is null when the mode does not decay (Re = 0: an infinite time constant; the
+table shows -) and a spectrum's \"min_damping_ratio\" is null when it has no complex pair;
+every other number is finite.";
 
 /// Arguments of `quadcable gains`.
 #[derive(clap::Args, Debug)]
@@ -64,14 +69,19 @@ pub struct GainsArgs {
 
 type Error = Box<dyn std::error::Error>;
 
+/// What the command prints for `args`, or the error.
+pub fn output(args: &GainsArgs) -> Result<String, Error> {
+    let report = analyse(args)?;
+    Ok(if args.json {
+        format!("{}\n", serde_json::to_string_pretty(&report_json(&report))?)
+    } else {
+        render_text(&report)
+    })
+}
+
 /// Runs the command.
 pub fn run(args: GainsArgs) -> Result<(), Error> {
-    let report = analyse(&args)?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report_json(&report))?);
-    } else {
-        print!("{}", render_text(&report));
-    }
+    print!("{}", output(&args)?);
     Ok(())
 }
 
@@ -79,18 +89,33 @@ pub fn run(args: GainsArgs) -> Result<(), Error> {
 // Input
 // ---------------------------------------------------------------------------------------------
 
-fn read_file(path: &Path) -> Result<String, Error> {
-    std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()).into())
+/// Reads a file of `--params`, `--gains` or `--lqr` (`-`: standard input), naming the flag.
+fn read_file(flag: &str, path: &Path) -> Result<String, Error> {
+    read_document(path).map_err(|e| format!("{flag}: {e}").into())
+}
+
+/// The name of an input file in the report (`params_source`, ...).
+fn report_source(path: &Path) -> String {
+    if path.as_os_str() == "-" {
+        "standard input".into()
+    } else {
+        path.display().to_string()
+    }
+}
+
+/// The name of an input in messages: the flag and the file.
+fn source_of(flag: &str, path: &Path) -> String {
+    if path.as_os_str() == "-" {
+        format!("{flag} (standard input)")
+    } else {
+        format!("{flag} {}", path.display())
+    }
 }
 
 fn parse_json(text: &str, source: &str) -> Result<Value, Error> {
     serde_json::from_str(text).map_err(|e| {
-        format!(
-            "{source}: malformed JSON at line {}, column {}: {e}",
-            e.line(),
-            e.column()
-        )
-        .into()
+        let (at, reason) = malformed_json(text, &e);
+        format!("{source}: (document) = {at}: {reason}").into()
     })
 }
 
@@ -116,7 +141,11 @@ fn params_from_text(text: &str, source: &str) -> Result<Params, Error> {
             return Ok(cases[0].params.clone());
         }
         other => {
-            return Err(format!("{source}: expected a case or a params object, got {other}").into())
+            return Err(format!(
+                "{source}: (document) = {}: expected a case or a params object",
+                quadcable_verify::case::value_text(other)
+            )
+            .into())
         }
     };
     if obj.contains_key("state") || obj.contains_key("input") {
@@ -183,10 +212,33 @@ struct Report {
 fn analyse(args: &GainsArgs) -> Result<Report, Error> {
     let n = args.links;
     check_links(n)?;
+    let stdin: Vec<&str> = [
+        ("--params", &args.params),
+        ("--gains", &args.gains),
+        ("--lqr", &args.lqr),
+    ]
+    .into_iter()
+    .filter(|(_, p)| p.as_deref().is_some_and(|p| p.as_os_str() == "-"))
+    .map(|(flag, _)| flag)
+    .collect();
+    if stdin.len() > 1 {
+        return Err(format!(
+            "{} = -: standard input can feed one of them only",
+            stdin.join(" and ")
+        )
+        .into());
+    }
+    let params_label = args
+        .params
+        .as_deref()
+        .map_or("the default parameters".to_string(), |p| {
+            source_of("--params", p)
+        });
     let (params, params_source) = match &args.params {
         Some(path) => {
-            let source = path.display().to_string();
-            (params_from_text(&read_file(path)?, &source)?, source)
+            let text = read_file("--params", path)?;
+            let params = params_from_text(&text, &source_of("--params", path))?;
+            (params, report_source(path))
         }
         None => (
             quadcable_verify::linear::paper_params(n),
@@ -195,22 +247,25 @@ fn analyse(args: &GainsArgs) -> Result<Report, Error> {
     };
     if params.mi.len() != n {
         return Err(format!(
-            "{params_source}: params.mi has {} entries but --links = {n}",
+            "{params_label}: params.mi has {} entries but --links = {n}",
             params.mi.len()
         )
         .into());
     }
     let mut analysis = GainsAnalysis::new(params).map_err(|e| -> Error {
         match e {
-            GainsError::Params(e) => format!("{params_source}: {e}").into(),
-            GainsError::Numerical(e) => e.into(),
+            GainsError::Params(e) => format!("{params_label}: {e}").into(),
+            GainsError::Numerical(e) => {
+                format!("{params_label}: the analysis of these parameters failed: {e}").into()
+            }
         }
     })?;
 
     let gains_input = match &args.gains {
         Some(path) => {
-            let source = path.display().to_string();
-            Some((gains_from_text(&read_file(path)?, &source, n)?, source))
+            let text = read_file("--gains", path)?;
+            let gains = gains_from_text(&text, &source_of("--gains", path), n)?;
+            Some((gains, report_source(path)))
         }
         None if n == 5 => Some((
             gains_from_text(PAPER_EXAMPLE_N5, "data/paper-example-n5.json", n)?,
@@ -220,14 +275,17 @@ fn analyse(args: &GainsArgs) -> Result<Report, Error> {
     };
     let mut gains_source = None;
     if let Some(((gains, attitude), source)) = gains_input {
-        analysis = analysis.with_gains(gains, attitude)?;
+        analysis = analysis
+            .with_gains(gains, attitude)
+            .map_err(|e| format!("--gains {source}: the closed loop of these gains: {e}"))?;
         gains_source = Some(source);
     }
 
     let mut lqr_source = None;
     if let Some(path) = &args.lqr {
-        let source = path.display().to_string();
-        let w = weights_from_text(&read_file(path)?, &source, n)?;
+        let text = read_file("--lqr", path)?;
+        let w = weights_from_text(&text, &source_of("--lqr", path), n)?;
+        let source = report_source(path);
         analysis = analysis
             .with_lqr(&w)
             .map_err(|e| format!("LQR with weights from {source}: {e}"))?;
@@ -377,6 +435,15 @@ fn fmt_g(x: f64) -> String {
     }
 }
 
+/// A time constant: `-` for a mode that does not decay (`Re = 0`, an infinite time constant).
+fn fmt_tau(x: f64) -> String {
+    if x.is_finite() {
+        fmt_g(x)
+    } else {
+        "-".into()
+    }
+}
+
 fn fmt_mode(m: &Mode) -> String {
     let z = m.eigenvalue;
     let text = if m.complex_pair {
@@ -410,7 +477,7 @@ fn render_spectrum(out: &mut String, s: &Spectrum, indent: &str) {
         "{indent}max Re = {} ({verdict}); slowest mode {} (time constant {} s, damping ratio {:.4})\n",
         fmt_g(s.max_real),
         fmt_mode(&sl).trim(),
-        fmt_g(sl.time_constant),
+        fmt_tau(sl.time_constant),
         sl.damping_ratio
     ));
     out.push_str(&format!(
@@ -424,7 +491,7 @@ fn render_spectrum(out: &mut String, s: &Spectrum, indent: &str) {
             k,
             m.damping_ratio,
             m.natural_frequency,
-            fmt_g(m.time_constant)
+            fmt_tau(m.time_constant)
         ));
     }
 }
