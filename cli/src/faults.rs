@@ -137,7 +137,18 @@ pub fn detection(fault: Seeded, rows: &[CheckRow]) -> Detection {
 
 /// Prints the table (or JSON lines) and fails unless every fault was caught by its owner.
 pub fn run(cases: usize, seed: u64, json: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let table = detections(cases, seed);
+    let faults = Seeded::all();
+    let table: Vec<Detection> = {
+        let mut bar = crate::progress::Bar::new(true);
+        faults
+            .iter()
+            .enumerate()
+            .map(|(k, &fault)| {
+                bar.update(fault.name(), k as f64 / faults.len() as f64);
+                detection(fault, &fault.rows(cases, seed))
+            })
+            .collect()
+    };
     if json {
         for d in &table {
             println!("{}", serde_json::to_string(d)?);

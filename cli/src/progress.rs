@@ -1,8 +1,10 @@
-//! The progress bar of the commands (indicatif), on standard error. A command's library reports
-//! how far it has got (`quadcable_sim::report::Progress` for `quadcable sim`); the bar is drawn
-//! here, the same way for every command: only when standard error is a terminal, and only once
-//! the work has taken more than [`SHOW_AFTER`], so quick runs and redirected output stay clean.
-//! The bar is cleared when it is dropped.
+//! The progress bar of the commands (indicatif), on standard error: `quadcable sim` (the
+//! simulated time, from `quadcable_sim::report::Progress`), `quadcable flat` (the times and the
+//! check of the cable along the interval), `quadcable verify` (the blocks of checks) and `verify
+//! --seeded-faults` (the faults). The bar is drawn here, the same way for every command: only
+//! when standard error is a terminal, and only once the work has taken more than
+//! [`SHOW_AFTER`], so quick runs and redirected output stay clean. The bar is cleared when it is
+//! dropped.
 
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
@@ -46,6 +48,14 @@ impl Bar {
     /// Whether the bar is drawn at all (enabled, on a terminal).
     pub fn is_active(&self) -> bool {
         self.bar.is_some()
+    }
+
+    /// Prints a line on standard error, above the bar when it is drawn.
+    pub fn note(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.suspend(|| eprintln!("{line}")),
+            None => eprintln!("{line}"),
+        }
     }
 
     /// Shows `label` and the fraction done (`0` to `1`).

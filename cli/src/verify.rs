@@ -69,7 +69,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         Some(n) => vec![(
             Checked::Traced(Box::new(crate::subjects::Interpreted::new(n))),
-            "traced and interpreted (no compiled module; `cargo xtask gen --links N` makes one)",
+            "traced and interpreted (no compiled module)",
         )],
         None => available
             .iter()
@@ -95,15 +95,27 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
     );
     let mut rows: Vec<CheckRow> = Vec::new();
     let mut failing: Vec<FailingCase> = Vec::new();
+    // Progress: four blocks per link count, five for the simulator and the f32 module.
+    let with_five = args.links.is_none_or(|n| n == 5);
+    let blocks = 4 * subjects.len() + if with_five { 5 } else { 0 };
+    let mut bar = crate::progress::Bar::new(true);
+    let mut done = 0;
+    let mut step = |bar: &mut crate::progress::Bar, label: &str| {
+        bar.update(label, done as f64 / blocks as f64);
+        done += 1;
+    };
     for (checked, how) in &subjects {
         let subject = checked.subject();
+        let n = subject.links();
         if !args.json {
-            eprintln!("checking n = {} ({how}) ...", subject.links());
+            bar.note(&format!("checking n = {n} ({how}) ..."));
         }
+        step(&mut bar, &format!("n = {n}: dynamics"));
         let suite = Suite::new(subject.links(), args.cases, &seeds);
         let run = suite.run(subject);
         failing.extend(suite.failing_cases(subject, &run));
         rows.extend(run.rows);
+        step(&mut bar, &format!("n = {n}: entry points"));
         if available.contains(&subject.links()) {
             rows.extend(crate::subjects::entry_point_rows(
                 subject.links(),
@@ -112,6 +124,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
                 args.seed,
             )?);
         }
+        step(&mut bar, &format!("n = {n}: controller"));
         if available.contains(&subject.links()) {
             rows.extend(crate::subjects::control_rows(
                 subject.links(),
@@ -119,29 +132,36 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
                 args.seed,
             ));
         }
+        step(&mut bar, &format!("n = {n}: flat map and tracking"));
         rows.extend(checked.flat_rows(args.cases, &seeds));
         if !args.json {
             eprintln!("checking waypoint plans (n = {}) ...", subject.links());
         }
         rows.extend(checked.plan_rows(args.cases, args.seed));
     }
-    if args.links.is_none_or(|n| n == 5) {
+    if with_five {
         if !args.json {
-            eprintln!("checking the simulator (n = 5) against an independent reference ...");
+            bar.note("checking the simulator (n = 5) against an independent reference ...");
         }
+        step(&mut bar, "simulator");
         rows.extend(crate::subjects::simulator_rows());
         if !args.json {
-            eprintln!("checking n = 5 (f32, compiled) at flight states ...");
+            bar.note("checking n = 5 (f32, compiled) at flight states ...");
         }
+        step(&mut bar, "f32: flight states");
         rows.push(quadcable_verify::checks::check_f32_flight(
             &crate::subjects::GeneratedF32,
             args.cases * 4,
             args.seed,
         ));
+        step(&mut bar, "f32: entry points");
         rows.extend(crate::subjects::f32_rows(args.cases, args.seed)?);
+        step(&mut bar, "f32: controller");
         rows.extend(crate::subjects::control_rows_f32(args.cases, args.seed));
+        step(&mut bar, "f32: flat map");
         rows.extend(crate::subjects::flat_rows_f32(args.cases, &seeds));
     }
+    drop(bar);
     if args.json {
         for r in &rows {
             println!("{}", serde_json::to_string(r)?);
