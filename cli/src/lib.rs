@@ -8,9 +8,20 @@ pub mod faults;
 pub mod figures;
 pub mod flat;
 pub mod gains;
+pub mod interpreter;
 pub mod plan;
 pub mod plan_figures;
 pub mod progress;
 pub mod sim;
 pub mod subjects;
 pub mod verify;
+
+/// The exit code of a command that failed with `err`: [`sim::EXIT_COMPRESSION`] for a run
+/// stopped where its cable went into compression, else 1 (clap exits with 2 on a usage error).
+pub fn exit_code(err: &(dyn std::error::Error + 'static)) -> u8 {
+    if err.downcast_ref::<sim::Compressed>().is_some() {
+        sim::EXIT_COMPRESSION
+    } else {
+        1
+    }
+}

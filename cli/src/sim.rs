@@ -19,38 +19,68 @@ use crate::progress::Bar;
 
 pub mod folder;
 
-const AFTER_HELP: &str = "\
-SCENARIO is a committed name (paper-n5: Section V, five links; experiment-n1: Section VI in
-simulation, Case II proposed against Case I payload-blind baseline) or a path to a scenario file:
-case-JSON \"params\" and \"state\" (the initial state), \"gains\" {k_x, k_v, k_q[], k_omega[],
-k_R_over_eps2, k_Omega_over_eps}, \"x_d\", \"b1d\", \"t_final\", optional \"controller\"
-(\"proposed\" | \"baseline\" | \"zero_input\"), \"compare_controller\", \"impl\"
-(\"generated\" | \"reference\"), \"dt\" (fixed-step RKMK4; without it the adaptive RKMK-DP5(4)
-with \"rtol\", \"atol\"), \"record_every\", \"snapshot_times\" (docs/simulation.md).
-Tracking scenarios (lissajous-n5, lissajous-n5-setpoint, -offset, -hold, rest-to-rest-n3,
-waypoints-n5, waypoints-n5-hold: a path planned through waypoints, docs/planning.md):
-\"trajectory\" and \"heading\" (docs/trajectory-json.md) in place of x_d and b1d, controller
-\"tracking\" by default (set-point controllers chase x_n(t) - L e3), \"state\" optional or
-\"on_trajectory\" (the flat state at t = 0); \"control_period\" holds (f, M) (any controller).
-The summary adds final_payload_error, max_payload_error, payload_error_rms, each sample
-payload_error.
+/// The committed scenarios (`quadcable_sim::scenario::COMMITTED`), comma-separated.
+fn committed_names() -> String {
+    let names: Vec<&str> = quadcable_sim::scenario::COMMITTED
+        .iter()
+        .map(|(name, _)| *name)
+        .collect();
+    names.join(", ")
+}
+
+/// The short help's list of the committed scenarios.
+fn committed_list() -> String {
+    format!(
+        "Committed scenarios: {}. See --help for the file format, the files and the exit codes.",
+        committed_names()
+    )
+}
+
+/// The long help of `quadcable sim`, with the committed scenarios listed from
+/// `quadcable_sim::scenario::COMMITTED`.
+fn after_help() -> String {
+    format!(
+        "\
+SCENARIO is a committed scenario ({}; paper-n5 is Section V, experiment-n1 Section VI in
+simulation, the others track payload trajectories; waypoints-n5, waypoints-n5-hold fly a path
+planned through waypoints, docs/planning.md), a path to a scenario file, or - for standard input.
+A scenario file holds case-JSON \"params\" and \"state\" (the initial state), \"gains\"
+{{k_x, k_v, k_q[], k_omega[], k_R_over_eps2, k_Omega_over_eps}}, \"x_d\", \"b1d\", \"t_final\",
+optional \"controller\" (\"proposed\" | \"baseline\" | \"zero_input\"), \"compare_controller\",
+\"impl\" (\"generated\" | \"reference\"), \"dt\" (fixed-step RKMK4; without it the adaptive
+RKMK-DP5(4) with \"rtol\", \"atol\"), \"record_every\", \"snapshot_times\", \"allow_compression\"
+(docs/simulation.md). Tracking scenarios: \"trajectory\" and \"heading\"
+(docs/trajectory-json.md) in place of x_d and b1d, controller \"tracking\" by default (set-point
+controllers chase x_n(t) - L e3), \"state\" optional or \"on_trajectory\" (the flat state at
+t = 0); \"control_period\" holds (f, M) (any controller). A link count without a compiled module
+(up to 64) is traced and interpreted, which is slower. The summary adds final_payload_error,
+max_payload_error, payload_error_rms, each sample payload_error.
 
 Writes to DIR (default: target/sim/NAME of the workspace when run by cargo, as cargo xtask sim
 does; else quadcable-sim/NAME in the current folder; NAME is the scenario's name made into one
 plain folder name). The files go into a fresh hidden folder beside DIR, which replaces DIR when
 every file is written; an existing DIR is replaced only if it holds nothing but the files of a
-run. Files: trajectory.csv (and
-trajectory-<controller>.csv for the comparison), fig2a-position.svg, fig2b-link-errors.svg,
-fig2c-angular-velocity.svg, fig2d-force.svg (the paper's Fig. 2), fig3-snapshots.svg (Fig. 3),
-tensions.svg, fig6-deflection.svg (with a comparison: Fig. 6) and summary.json; a tracking
-scenario (trajectory, heading) writes payload-path.svg (top and side views against the
-reference) and payload-error.svg (log scale, every run) instead of fig6. Prints the
-summary table, or with --json one JSON object {summary: {final_position_error, final_e_q,
-final_e_omega, final_e_R, min_tension, max_tension, settling_time}, samples: [{t,
-position_error, e_q, e_omega, e_R, tension_min, tension_max, f}, ...], comparison?}. Settling
-time: the last time |x - x_d| is above 2% of its peak over the run (null if still above at
-t_final). A minimum tension <= 0 (slack cable) is reported as a warning. Exit code 1 on any
-error.";
+run. Files: trajectory.csv (and trajectory-<controller>.csv for the comparison),
+fig2a-position.svg, fig2b-link-errors.svg, fig2c-angular-velocity.svg, fig2d-force.svg (the
+paper's Fig. 2), fig3-snapshots.svg (Fig. 3), tensions.svg, fig6-deflection.svg (with a
+comparison: Fig. 6) and summary.json; a tracking scenario (trajectory, heading) writes
+payload-path.svg (top and side views against the reference) and payload-error.svg (log scale,
+every run) instead of fig6. Every sample time is also a row of the CSV. Prints the summary table,
+or with --json one JSON object {{valid, summary: {{final_position_error, final_e_q, final_e_omega,
+final_e_R, min_tension, max_tension, settling_time, valid, compression?}}, samples: [{{t,
+position_error, e_q, e_omega, e_R, tension_min, tension_max, f}}, ...], comparison?}}. Settling
+time: the last time |x - x_d| is above 2% of its peak over the run, or 1e-6 m if larger (null
+if still above at t_final).
+
+A cable cannot push: a run whose link tension goes negative stops there, its files still
+written and its summary marked \"valid\": false, and the command exits with code 3 (unless the
+scenario says \"allow_compression\": true, rigid rods). A tracking scenario's cable is checked
+taut along all of [0, t_final] before it runs. Limits (docs/simulation.md): at most 1e7 steps and
+100000 recorded points per run. Exit code 0 on success, 1 on any error (nothing is written), 2 on
+a usage error, 3 for a run stopped in compression.",
+        committed_names()
+    )
+}
 
 /// Which implementation runs the dynamics and the proposed controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -63,10 +93,10 @@ pub enum ImplArg {
 
 /// Arguments of `quadcable sim`.
 #[derive(clap::Args, Debug)]
-#[command(after_long_help = AFTER_HELP)]
+#[command(after_help = committed_list(), after_long_help = after_help())]
 pub struct SimArgs {
-    /// A committed scenario name (paper-n5, experiment-n1) or a path to a scenario file
-    /// (relative to the current folder).
+    /// A committed scenario name (listed by --help), a path to a scenario file (relative to the
+    /// current folder), or `-` for standard input.
     #[arg(value_name = "SCENARIO")]
     pub scenario: String,
     /// Duration in seconds (overrides the scenario's t_final).
@@ -217,7 +247,7 @@ fn folder_error(e: folder::FolderError) -> SimCommandError {
 /// folder, swap it into place, format the report.
 pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
     let opts = &cmd.options;
-    let s = report::prepare(opts)?;
+    let s = report::prepare_with(opts, crate::interpreter::provider())?;
     let staging = folder::Staging::new(&cmd.out_dir(&s.name)).map_err(folder_error)?;
 
     let start = Instant::now();
@@ -306,7 +336,18 @@ pub fn execute(cmd: &SimCommand) -> Result<SimOutput, SimCommandError> {
     })
 }
 
-/// Runs the command: prints the table or the JSON on stdout, warnings on stderr.
+/// The exit code of a run that stopped because a link of the cable went into compression
+/// (its files are written, its summary marked invalid); 1 is any error, 2 a usage error.
+pub const EXIT_COMPRESSION: u8 = 3;
+
+/// A run stopped where a link of the cable went into compression: not an error of the input,
+/// but no valid result either (exit code [`EXIT_COMPRESSION`]).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Compressed(pub String);
+
+/// Runs the command: prints the table or the JSON on stdout, warnings on stderr; a run that
+/// went into compression is the error [`Compressed`], after everything is written.
 pub fn run(args: SimArgs) -> Result<(), Box<dyn std::error::Error>> {
     let cmd = SimCommand {
         options: SimOptions {
@@ -329,7 +370,12 @@ pub fn run(args: SimArgs) -> Result<(), Box<dyn std::error::Error>> {
         eprintln!("warning: {w}");
     }
     print!("{}", out.stdout);
-    Ok(())
+    match out.runs.stopped() {
+        Some((controller, c)) => Err(Box::new(Compressed(report::compression_text(
+            controller, &c,
+        )))),
+        None => Ok(()),
+    }
 }
 
 #[cfg(test)]
@@ -582,6 +628,67 @@ mod tests {
             entries(&scratch.0),
             vec!["default".to_string(), "escape.json".to_string()]
         );
+    }
+
+    /// The help and the docs name every committed scenario (the help from the same list the
+    /// binary embeds, the docs checked against it).
+    #[test]
+    fn every_committed_scenario_is_listed() {
+        use clap::{CommandFactory, Parser};
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: SimArgs,
+        }
+        let mut cmd = Cli::command();
+        let short = cmd.render_help().to_string();
+        let long = cmd.render_long_help().to_string();
+        let readme = include_str!("../../README.md");
+        let doc = include_str!("../../docs/simulation.md");
+        for (name, _) in quadcable_sim::scenario::COMMITTED {
+            for (what, text) in [
+                ("-h", &short),
+                ("--help", &long),
+                ("README.md", &readme.to_string()),
+                ("docs/simulation.md", &doc.to_string()),
+            ] {
+                assert!(
+                    text.contains(&format!("`{name}`")) || text.contains(name),
+                    "{what}: {name}"
+                );
+            }
+        }
+        assert!(long.contains("exits with code 3") && long.contains("allow_compression"));
+    }
+
+    /// A run whose cable goes into compression is written whole, marked invalid, and its
+    /// command exits with code 3.
+    #[test]
+    fn a_run_into_compression_is_written_and_exits_with_3() {
+        let scratch = Scratch::new("compression");
+        let file = scratch.0.join("dive.json");
+        let mut v: Value =
+            serde_json::from_str(quadcable_sim::scenario::COMMITTED[0].1).expect("paper-n5");
+        v["x_d"] = serde_json::json!([0.0, 0.0, 5.0]);
+        v["t_final"] = Value::from(0.2);
+        std::fs::write(&file, v.to_string()).expect("scenario");
+        let out = scratch.0.join("out");
+        let cmd = SimCommand::new(file.to_string_lossy(), Some(out.clone()));
+        let done = execute(&cmd).expect("written");
+        let (controller, c) = done.runs.stopped().expect("stopped");
+        assert!(done.stdout.contains("STOPPED at t ="), "{}", done.stdout);
+        let summary: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("file"))
+                .expect("json");
+        assert_eq!(summary["valid"], false);
+        assert_eq!(summary["summary"]["compression"]["link"], c.link);
+        assert!(out.join("fig2a-position.svg").is_file());
+        let err = Compressed(report::compression_text(controller, &c));
+        assert_eq!(crate::exit_code(&err), EXIT_COMPRESSION);
+        assert_eq!(EXIT_COMPRESSION, 3);
+        assert!(err.to_string().contains("allow_compression"), "{err}");
+        let other: Box<dyn std::error::Error> = "any other error".into();
+        assert_eq!(crate::exit_code(other.as_ref()), 1);
     }
 
     #[test]

@@ -64,6 +64,18 @@ pub fn evaluate(
     })
 }
 
+/// The forward dynamics of `t` alone (the `accel` layout of [`Evaluation`]), without the
+/// derivatives [`evaluate`] adds: what a simulation step needs.
+pub fn evaluate_accel(
+    t: &Traced,
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+) -> Result<Vec<f64>, InterpError> {
+    let values = symbol_values(t, params, state, input)?;
+    Ok(t.graph.eval(&t.accel, &values))
+}
+
 /// The value of every symbol of `t` from the flat parameters, state and input.
 fn symbol_values(
     t: &Traced,

@@ -1,13 +1,15 @@
 //! The flat map of `docs/trajectory-json.md` at one time: the payload and heading jets from a
-//! trajectory in closed form, the generated `flat_map_flat` (or any evaluator with its layout),
-//! and the decoded output (state, inputs, tensions, the tracking controller's reference).
-//! Shared by tracking scenarios and `quadcable flat`.
+//! trajectory in closed form, the generated flat map (compiled, or any evaluator of
+//! [`crate::functions`]), and the decoded output (state, inputs, tensions, the tracking
+//! controller's reference). Shared by tracking scenarios, waypoint plans and `quadcable flat`.
 
 use nalgebra::{Matrix3, Vector3};
-use quadcable_generated::{flat_map_flat, flat_map_len, FlatError};
+use quadcable_generated::flat_map_len;
 use quadcable_verify::case::flat_state_len;
 use quadcable_verify::trajectory::{Heading, Trajectory};
 use quadcable_verify::{Input, State};
+
+use crate::functions::{Functions, Generated};
 
 /// Order of the payload jet the flat map reads for `n` links, `2n + 4`.
 pub const fn flat_order(n: usize) -> usize {
@@ -130,8 +132,25 @@ pub fn decode(n: usize, out: &[f64]) -> Result<FlatPoint, FlatFailure> {
     })
 }
 
-/// The generated flat map at `t` (`params` in the flat layout).
+/// The generated flat map at `t` (`params` in the flat layout), compiled.
 pub fn flat_point(
+    n: usize,
+    params: &[f64],
+    tr: &Trajectory,
+    heading: &Heading,
+    t: f64,
+) -> Result<FlatPoint, FlatFailure> {
+    match Functions::compiled(n).get() {
+        Some(f) => flat_point_with(f, n, params, tr, heading, t),
+        None => Err(FlatFailure::Evaluator(format!(
+            "no compiled flat map for n = {n} links"
+        ))),
+    }
+}
+
+/// The flat map at `t` evaluated by `f` (the functions of `n` links).
+pub fn flat_point_with(
+    f: &dyn Generated,
     n: usize,
     params: &[f64],
     tr: &Trajectory,
@@ -140,23 +159,26 @@ pub fn flat_point(
 ) -> Result<FlatPoint, FlatFailure> {
     let payload = payload_jets(tr, t, n)?;
     let b1d = heading_jets(heading, t);
-    let out = generated_layout(n, params, &payload, &b1d).map_err(FlatFailure::Evaluator)?;
+    let mut out = vec![0.0; flat_map_len(n)];
+    f.flat_map(params, &payload, &b1d, &mut out)
+        .map_err(|e| FlatFailure::Evaluator(format!("the flat map: {e}")))?;
     decode(n, &out)
 }
 
-/// The generated `flat_map_flat` in its layout (a degeneracy is in the status, not an error).
+/// The compiled flat map of `n` links in its layout (a degeneracy is in the status, not an
+/// error).
 pub fn generated_layout(
     n: usize,
     params: &[f64],
     payload: &[f64],
     b1d: &[f64; 9],
 ) -> Result<Vec<f64>, String> {
+    let functions = Functions::compiled(n);
+    let f = functions
+        .get()
+        .ok_or_else(|| format!("no compiled flat map for n = {n} links"))?;
     let mut out = vec![0.0; flat_map_len(n)];
-    match flat_map_flat(n, params, payload, b1d, &mut out) {
-        Ok(())
-        | Err(FlatError::Slack(_) | FlatError::ThrustDegenerate | FlatError::HeadingDegenerate) => {
-            Ok(out)
-        }
-        Err(e) => Err(format!("generated flat map: {e:?}")),
-    }
+    f.flat_map(params, payload, b1d, &mut out)
+        .map_err(|e| format!("the flat map: {e}"))?;
+    Ok(out)
 }

@@ -7,8 +7,11 @@
 //! - [`command`]: the controller's output; [`baseline`]: the payload-blind SE(3) controller of
 //!   the experiment's Case I; [`plant`]: the closed loop through the generated flat entry points
 //!   or the reference model.
+//! - [`functions`]: who evaluates the generated functions of a link count (the compiled
+//!   modules, or an evaluator the caller hands in).
 //! - [`flat`]: the flat map of trajectory-json.md at one time (jets from the trajectory, the
-//!   generated `flat_map_flat`, the decoded state, inputs and tracking reference).
+//!   generated `flat_map_flat`, the decoded state, inputs and tracking reference); [`slack`]:
+//!   the check that every link stays taut along a whole interval of the trajectory.
 //! - [`waypoints`]: the flat map as the feasibility oracle of waypoint plans and the allocator of
 //!   their durations from limits.
 //! - [`scenario`]: scenario files (the committed ones embedded); [`run`]: the driver, samples,
@@ -22,17 +25,19 @@
 //! The module graph has no cycle; each module imports only those listed after it:
 //!
 //! ```text
-//! report     -> run, scenario, plant, error
+//! report     -> run, scenario, slack, plant, flat, functions, error
 //! linear     -> plant
 //! run        -> integrator, lie, plant, command, scenario, error
 //! error      -> plant, scenario
-//! scenario   -> flat, plant, waypoints
+//! scenario   -> plant, flat, functions, waypoints
+//! slack      -> flat
 //! waypoints  -> flat
-//! plant      -> baseline, command, flat
+//! plant      -> baseline, command, flat, functions
 //! baseline   -> command
+//! flat       -> functions
 //! integrator -> lie
 //! lie        -> fault (feature "faults")
-//! command, flat, fault: none
+//! command, functions, fault: none
 //! ```
 //!
 //! `docs/simulation.md` documents the method, the scenarios and the measured figures.
@@ -45,6 +50,7 @@ mod error;
 #[cfg(feature = "faults")]
 pub mod fault;
 pub mod flat;
+pub mod functions;
 pub mod integrator;
 pub mod lie;
 pub mod linear;
@@ -52,6 +58,7 @@ pub mod plant;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod slack;
 pub mod waypoints;
 
 pub use error::SimError;

@@ -5,10 +5,7 @@
 //! controllers chase the moving point `x_n(t) - L e3` (no feed-forward).
 
 use nalgebra::{Matrix3, Vector3};
-use quadcable_generated::{
-    accel_len, control_flat, forward_dynamics_flat, track_flat, FlatError, AVAILABLE_LINKS,
-    CONTROL_LEN,
-};
+use quadcable_generated::{accel_len, AVAILABLE_LINKS, CONTROL_LEN};
 use quadcable_verify::case::{accel_from_flat, flat_input, flat_params, flat_state};
 use quadcable_verify::control::{self as refctl, flat_gains};
 use quadcable_verify::linear::{AttitudeGains, Gains, LinkFeedback};
@@ -17,7 +14,8 @@ use quadcable_verify::{dense, Accel, Input, Params, State};
 
 use crate::baseline;
 use crate::command::{Command, CommandStatus};
-use crate::flat::flat_point;
+use crate::flat::flat_point_with;
+use crate::functions::{Functions, Generated};
 
 /// Which implementation evaluates the dynamics and the proposed controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -103,8 +101,8 @@ pub struct Evaluation {
 pub enum EvalError {
     /// No generated module for this number of links.
     #[error(
-        "n = {n} links: no generated module (available: {available}); generate one with \
-         `cargo xtask gen --links {n}` or use the reference (--impl reference)"
+        "n = {n} links: no compiled module (available: {available}) and no other evaluator of \
+         the generated functions; the reference (--impl reference) serves any n"
     )]
     UnsupportedLinks {
         /// Requested link count.
@@ -122,10 +120,19 @@ pub enum EvalError {
     #[error("reference controller: {0}")]
     Control(String),
     /// A non-finite value came out.
-    #[error("non-finite {0}")]
-    NonFinite(&'static str),
+    #[error(
+        "the {what} overflow f64 at the state with {state}: the state is too large to \
+         evaluate (the run diverged: a shorter step or gentler gains; or an extreme initial \
+         state)"
+    )]
+    NonFinite {
+        /// What: `accelerations`, `command`.
+        what: &'static str,
+        /// The sizes of the state, as text.
+        state: String,
+    },
     /// The flat map of the payload trajectory has no flat state at this time.
-    #[error("flat map at t = {t} s: {failure}")]
+    #[error("flat map at t = {} s: {failure}", quadcable_verify::case::Num(*t))]
     FlatMap {
         /// Time (s).
         t: f64,
@@ -135,6 +142,16 @@ pub enum EvalError {
     /// The tracking controller without a trajectory, or with the reference implementation.
     #[error("the tracking controller {0}")]
     Tracking(&'static str),
+}
+
+/// The links of the flat state at one time of a payload trajectory: what a tracking run's
+/// `e_q`, `e_omega` measure against.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlatLinks {
+    /// Link directions `q_i(t)`.
+    pub q: Vec<Vector3<f64>>,
+    /// Link angular velocities `omega_i(t)`.
+    pub omega: Vec<Vector3<f64>>,
 }
 
 /// The moving reference of a tracking scenario: the payload trajectory and the heading.
@@ -161,13 +178,6 @@ impl Tracking {
         } else {
             b
         }
-    }
-}
-
-fn flat_err(e: FlatError) -> EvalError {
-    match e {
-        FlatError::UnsupportedLinks(n) => unsupported(n),
-        other => EvalError::Flat(format!("{other:?}")),
     }
 }
 
@@ -198,11 +208,14 @@ pub struct ClosedLoop {
     tracking: Option<Tracking>,
     cable_length: f64,
     control_period: Option<f64>,
+    functions: Functions,
+    allow_compression: bool,
 }
 
 impl ClosedLoop {
     /// Builds a closed loop; `b1d` should be a unit vector. Fails for a generated implementation
-    /// without a module for `n` links.
+    /// without a compiled module for `n` links ([`ClosedLoop::with_functions`] gives another
+    /// evaluator).
     pub fn new(
         params: &Params,
         gains: &Gains,
@@ -212,11 +225,43 @@ impl ClosedLoop {
         implementation: Implementation,
         controller: Controller,
     ) -> Result<Self, EvalError> {
-        let n = params.links();
-        if implementation == Implementation::Generated && !AVAILABLE_LINKS.contains(&n) {
+        let functions = Functions::compiled(params.links());
+        Self::unchecked(
+            params,
+            gains,
+            attitude,
+            x_d,
+            b1d,
+            implementation,
+            controller,
+        )
+        .with_functions(functions)
+    }
+
+    /// Who evaluates the generated functions (the compiled module by default). Fails for a
+    /// generated implementation when nobody does, or for another link count.
+    pub fn with_functions(mut self, functions: Functions) -> Result<Self, EvalError> {
+        let n = self.params.links();
+        if functions.links() != n
+            || self.implementation == Implementation::Generated && functions.get().is_none()
+        {
             return Err(unsupported(n));
         }
-        Ok(ClosedLoop {
+        self.functions = functions;
+        Ok(self)
+    }
+
+    /// [`ClosedLoop::new`] without its check: the caller sets the functions.
+    pub(crate) fn unchecked(
+        params: &Params,
+        gains: &Gains,
+        attitude: &AttitudeGains,
+        x_d: Vector3<f64>,
+        b1d: Vector3<f64>,
+        implementation: Implementation,
+        controller: Controller,
+    ) -> Self {
+        ClosedLoop {
             params: params.clone(),
             flat_params: flat_params(params),
             gains: gains.clone(),
@@ -230,7 +275,33 @@ impl ClosedLoop {
             tracking: None,
             cable_length: params.li.iter().sum(),
             control_period: None,
-        })
+            functions: Functions::compiled(params.links()),
+            allow_compression: true,
+        }
+    }
+
+    /// Whether the links may carry compression (rigid rods, the model's equations; the
+    /// default), or not (a cable: a run stops where a tension goes negative).
+    pub fn allowing_compression(mut self, allow: bool) -> Self {
+        self.allow_compression = allow;
+        self
+    }
+
+    /// Whether the links may carry compression ([`ClosedLoop::allowing_compression`]).
+    pub fn allows_compression(&self) -> bool {
+        self.allow_compression
+    }
+
+    /// The generated functions, or the error that there are none.
+    fn generated(&self) -> Result<&dyn Generated, EvalError> {
+        self.functions
+            .get()
+            .ok_or_else(|| unsupported(self.params.links()))
+    }
+
+    /// Who evaluates the generated functions.
+    pub fn functions(&self) -> &Functions {
+        &self.functions
     }
 
     /// Holds `(f, M)` over periods of `period` s (zero-order hold), or not (`None`).
@@ -281,8 +352,24 @@ impl ClosedLoop {
         }
     }
 
+    /// The flat state's links at `t` of a tracking scenario; `None` without a payload
+    /// trajectory.
+    pub fn flat_links_at(&self, t: f64) -> Result<Option<FlatLinks>, EvalError> {
+        match &self.tracking {
+            Some(tr) => {
+                let p = self.flat_at(tr, t)?;
+                Ok(Some(FlatLinks {
+                    q: p.state.q,
+                    omega: p.state.omega,
+                }))
+            }
+            None => Ok(None),
+        }
+    }
+
     fn flat_at(&self, tr: &Tracking, t: f64) -> Result<crate::flat::FlatPoint, EvalError> {
-        flat_point(
+        flat_point_with(
+            self.generated()?,
             self.params.links(),
             &self.flat_params,
             &tr.trajectory,
@@ -318,16 +405,14 @@ impl ClosedLoop {
         match self.implementation {
             Implementation::Generated => {
                 let mut out = vec![0.0; accel_len(n)];
-                forward_dynamics_flat(
-                    n,
-                    &self.flat_params,
-                    &flat_state(s),
-                    &flat_input(u),
-                    &mut out,
-                )
-                .map_err(flat_err)?;
+                self.generated()?
+                    .forward_dynamics(&self.flat_params, &flat_state(s), &flat_input(u), &mut out)
+                    .map_err(EvalError::Flat)?;
                 if out.iter().any(|v| !v.is_finite()) {
-                    return Err(EvalError::NonFinite("accelerations"));
+                    return Err(EvalError::NonFinite {
+                        what: "accelerations",
+                        state: sizes(s),
+                    });
                 }
                 accel_from_flat(n, &out).ok_or(EvalError::Flat("output length".into()))
             }
@@ -393,7 +478,10 @@ impl ClosedLoop {
             }
         };
         if !(c.f.is_finite() && c.moment.iter().all(|v| v.is_finite())) {
-            return Err(EvalError::NonFinite("command"));
+            return Err(EvalError::NonFinite {
+                what: "command",
+                state: sizes(s),
+            });
         }
         Ok(c)
     }
@@ -404,22 +492,21 @@ impl ClosedLoop {
         x_d: &Vector3<f64>,
         b1d: &Vector3<f64>,
     ) -> Result<Command, EvalError> {
-        let n = self.params.links();
         let mut out = [0.0; CONTROL_LEN];
         let target = if self.tracking.is_some() {
             [x_d[0], x_d[1], x_d[2], b1d[0], b1d[1], b1d[2]]
         } else {
             self.flat_target
         };
-        control_flat(
-            n,
-            &self.flat_params,
-            &flat_state(s),
-            &self.flat_gains,
-            &target,
-            &mut out,
-        )
-        .map_err(flat_err)?;
+        self.generated()?
+            .control(
+                &self.flat_params,
+                &flat_state(s),
+                &self.flat_gains,
+                &target,
+                &mut out,
+            )
+            .map_err(EvalError::Flat)?;
         Ok(decode_control(&out))
     }
 
@@ -431,15 +518,15 @@ impl ClosedLoop {
             .ok_or(EvalError::Tracking("needs a payload trajectory"))?;
         let reference = self.flat_at(tr, t)?.reference;
         let mut out = [0.0; CONTROL_LEN];
-        track_flat(
-            self.params.links(),
-            &self.flat_params,
-            &flat_state(s),
-            &self.flat_gains,
-            &reference,
-            &mut out,
-        )
-        .map_err(flat_err)?;
+        self.generated()?
+            .track(
+                &self.flat_params,
+                &flat_state(s),
+                &self.flat_gains,
+                &reference,
+                &mut out,
+            )
+            .map_err(EvalError::Flat)?;
         Ok(decode_control(&out))
     }
 
@@ -463,6 +550,19 @@ impl ClosedLoop {
             command: command.clone(),
         })
     }
+}
+
+/// The sizes of a state for messages: `|x|`, `|v|`, `|Omega|`, the largest `|omega_i|`.
+fn sizes(s: &State) -> String {
+    use quadcable_verify::case::Num;
+    let link = s.omega.iter().map(|w| w.norm()).fold(0.0, f64::max);
+    format!(
+        "|x| = {} m, |v| = {} m/s, |Omega| = {} rad/s, max |omega_i| = {} rad/s",
+        Num(s.x.norm()),
+        Num(s.v.norm()),
+        Num(s.omega_body.norm()),
+        Num(link)
+    )
 }
 
 /// The command of the `control_flat` / `track_flat` layout (`CONTROL_LEN` values).

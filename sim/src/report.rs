@@ -12,10 +12,19 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 
+use quadcable_verify::case::{flat_params, Num};
+
 use crate::error::SimError;
+use crate::flat::flat_point_with;
+use crate::functions::Provider;
 use crate::plant::{Controller, Implementation};
-use crate::run::{run_scenario, RunConfig, Trajectory, DEFAULT_SAMPLE_EVERY, SETTLING_FRACTION};
-use crate::scenario::{load, Method, Scenario};
+use crate::run::{
+    run_scenario, Compression, RunConfig, Trajectory, DEFAULT_SAMPLE_EVERY, SETTLING_FRACTION,
+};
+use crate::scenario::{
+    check_settings, load_with, Method, Names, Scenario, ScenarioError, MAX_RECORDS,
+};
+use crate::slack::check_taut;
 
 /// What `quadcable sim` runs: the scenario and the overrides of its settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -48,14 +57,24 @@ impl SimOptions {
 fn option_err(name: &str, value: f64, reason: &str) -> SimError {
     SimError::Option {
         name: name.into(),
-        value: value.to_string(),
+        value: Num(value).to_string(),
         reason: reason.into(),
     }
 }
 
 /// Loads the scenario of `opts` and applies the overrides, refusing a bad option with an error
-/// that names it.
+/// that names it; a tracking scenario's cable is checked taut along `[0, t_final]`
+/// ([`crate::slack`]) before it runs.
 pub fn prepare(opts: &SimOptions) -> Result<Scenario, SimError> {
+    prepare_with(opts, None)
+}
+
+/// [`prepare`] with a provider of the generated functions for a link count without a compiled
+/// module ([`crate::scenario::parse_scenario_with`]).
+pub fn prepare_with(
+    opts: &SimOptions,
+    provider: Option<(&'static str, Provider)>,
+) -> Result<Scenario, SimError> {
     if !(opts.sample_every.is_finite() && opts.sample_every > 0.0) {
         return Err(option_err(
             "--sample-every",
@@ -63,7 +82,7 @@ pub fn prepare(opts: &SimOptions) -> Result<Scenario, SimError> {
             "must be a positive number of seconds",
         ));
     }
-    let mut s = load(&opts.scenario)?;
+    let mut s = load_with(&opts.scenario, provider)?;
     if let Some(t) = opts.t_final {
         if !(t.is_finite() && t > 0.0) {
             return Err(option_err(
@@ -84,19 +103,56 @@ pub fn prepare(opts: &SimOptions) -> Result<Scenario, SimError> {
         }
         s.method = Method::Rkmk4 { dt };
     }
-    if let Method::Rkmk4 { dt } = s.method {
-        if dt > s.t_final {
-            return Err(option_err(
-                "dt",
-                dt,
-                &format!("is longer than t_final = {}", s.t_final),
-            ));
-        }
+    let names = Names {
+        t_final: if opts.t_final.is_some() {
+            "--t-final"
+        } else {
+            "t_final"
+        },
+        dt: if opts.dt.is_some() { "--dt" } else { "dt" },
+    };
+    check_settings(&s, &names).map_err(|(name, value, reason)| SimError::Option {
+        name: name.into(),
+        value,
+        reason,
+    })?;
+    if s.t_final / opts.sample_every > MAX_RECORDS as f64 {
+        return Err(SimError::Option {
+            name: "--sample-every".into(),
+            value: Num(opts.sample_every).to_string(),
+            reason: format!(
+                "{} / --sample-every = {} samples, more than the limit of {MAX_RECORDS} \
+                 recorded points (every sample is also a row of the CSV)",
+                names.t_final,
+                Num((s.t_final / opts.sample_every).ceil())
+            ),
+        });
     }
     if let Some(i) = opts.implementation {
         s.implementation = i;
     }
+    check_cable(&s)?;
     Ok(s)
+}
+
+/// A tracking scenario's cable taut along `[0, t_final]` (with the generated flat map; a
+/// scenario nobody evaluates the flat map of fails when it runs).
+fn check_cable(s: &Scenario) -> Result<(), SimError> {
+    let (Some(tr), Some(f)) = (&s.tracking, s.functions.get()) else {
+        return Ok(());
+    };
+    let n = s.params.links();
+    let params = flat_params(&s.params);
+    let mut at = |t: f64| flat_point_with(f, n, &params, &tr.trajectory, &tr.heading, t);
+    check_taut(&tr.trajectory, &[0.0, s.t_final], &mut at, &mut |_| {}).map_err(|e| {
+        SimError::Scenario(ScenarioError {
+            source_name: s.name.clone(),
+            field: "trajectory".into(),
+            value: format!("(over [0, {}] s)", Num(s.t_final)),
+            reason: e.to_string(),
+        })
+    })?;
+    Ok(())
 }
 
 /// How far the runs of a scenario have got; passed to the observer of [`run`] after every
@@ -151,6 +207,13 @@ impl Runs {
     /// The warnings of every run (slack cable, controller fall-backs).
     pub fn warnings(&self) -> Vec<String> {
         self.all().into_iter().flat_map(warnings).collect()
+    }
+
+    /// The first run that stopped because a link of the cable went into compression.
+    pub fn stopped(&self) -> Option<(Controller, Compression)> {
+        self.all()
+            .into_iter()
+            .find_map(|tr| tr.stopped.map(|c| (tr.controller, c)))
     }
 }
 
@@ -285,10 +348,12 @@ pub fn report_json(s: &Scenario, sample_every: f64, runs: &Runs, files: &[PathBu
         "n": s.params.links(),
         "controller": primary.controller.name(),
         "impl": s.implementation.name(),
+        "functions": implementation_text(s),
         "integrator": s.method.describe(),
         "t_final": s.t_final,
         "sample_every": sample_every,
         "settling_band": primary.settling_band,
+        "valid": runs.stopped().is_none(),
         "summary": primary.summary,
         "samples": primary.samples,
         "files": files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
@@ -328,6 +393,15 @@ fn tracking_label(c: Controller) -> String {
     }
 }
 
+/// The implementation as the table and the report name it: `generated (compiled)`,
+/// `generated (interpreted)`, `reference`.
+fn implementation_text(s: &Scenario) -> String {
+    match s.implementation {
+        Implementation::Generated => format!("generated ({})", s.functions.how()),
+        other => other.name().to_string(),
+    }
+}
+
 /// The summary table; `wall` is the wall time of the runs.
 pub fn summary_table(s: &Scenario, runs: &Runs, wall: Duration) -> String {
     let runs = runs.all();
@@ -337,9 +411,9 @@ pub fn summary_table(s: &Scenario, runs: &Runs, wall: Duration) -> String {
         "scenario {}: n = {} link(s), {} dynamics and controller, {}, t_final = {} s",
         s.name,
         s.params.links(),
-        s.implementation.name(),
+        implementation_text(s),
         s.method.describe(),
-        s.t_final
+        Num(s.t_final)
     );
     for tr in &runs {
         let st = &tr.stats;
@@ -355,6 +429,17 @@ pub fn summary_table(s: &Scenario, runs: &Runs, wall: Duration) -> String {
             st.manifold.tangent,
             st.manifold.rotation
         );
+        if let Some(c) = &tr.stopped {
+            let _ = writeln!(
+                t,
+                "  {}: STOPPED at t = {} s, link {} in compression (T_{} = {} N): invalid",
+                tr.controller.name(),
+                Num(c.t),
+                c.link,
+                c.link,
+                Num(c.tension)
+            );
+        }
     }
     let _ = writeln!(t, "  wall time {:.2} s", wall.as_secs_f64());
     let _ = writeln!(t);
@@ -432,17 +517,31 @@ pub fn summary_table(s: &Scenario, runs: &Runs, wall: Duration) -> String {
     t
 }
 
+/// What stopped a run, in words.
+pub fn compression_text(controller: Controller, c: &Compression) -> String {
+    format!(
+        "{}: link {} went into compression (T_{} = {} N) at t = {} s: a cable cannot push, \
+         so the run stopped there and is marked invalid (\"valid\": false); a scenario of \
+         rigid rods says \"allow_compression\": true",
+        controller.name(),
+        c.link,
+        c.link,
+        Num(c.tension),
+        Num(c.t)
+    )
+}
+
 fn warnings(tr: &Trajectory) -> Vec<String> {
     let mut w = Vec::new();
-    if tr.summary.min_tension <= 0.0 {
+    if tr.summary.min_tension <= 0.0 && tr.stopped.is_none() {
         w.push(format!(
-            "{}: minimum link tension {:.4e} N <= 0 (first at t = {} s): the cable goes slack \
-             there and the rigid-link model does not hold",
+            "{}: minimum link tension {} N <= 0 (first at t = {} s): a cable would go slack \
+             there (the links are rigid rods: \"allow_compression\": true)",
             tr.controller.name(),
-            tr.summary.min_tension,
+            Num(tr.summary.min_tension),
             tr.stats
                 .first_slack
-                .map_or("?".into(), |t| format!("{t:.4}"))
+                .map_or("?".into(), |t| Num(t).to_string())
         ));
     }
     if tr.stats.degenerate_commands > 0 {

@@ -5,6 +5,7 @@
 use std::cell::Cell;
 
 use nalgebra::Vector3;
+use quadcable_verify::case::Num;
 use quadcable_verify::energy::total_energy;
 use quadcable_verify::State;
 use serde::Serialize;
@@ -15,15 +16,16 @@ use crate::integrator::{
     error_norm, lie_velocity, rkmk_step_at, step_factor, ManifoldError, DOPRI5, RK4,
 };
 use crate::lie::LieState;
-use crate::plant::{ClosedLoop, Controller, Evaluation};
-use crate::scenario::{Method, Scenario};
+use crate::plant::{ClosedLoop, Controller, Evaluation, FlatLinks};
+use crate::scenario::{Method, Scenario, MAX_RECORDS, MAX_STEPS};
 
 /// Default spacing of the reported samples (s).
 pub const DEFAULT_SAMPLE_EVERY: f64 = 0.1;
-/// Largest number of recorded points a run accepts (memory guard).
-pub const MAX_OUTPUTS: f64 = 2e6;
-/// The settling band: a fraction of the peak position error.
+/// The settling band: a fraction of the peak position error ...
 pub const SETTLING_FRACTION: f64 = 0.02;
+/// ... but never below a micrometre: an error that small has settled whatever its peak (a run
+/// that starts on its trajectory peaks at rounding, 1e-13 m).
+pub const SETTLING_FLOOR: f64 = 1e-6;
 
 /// Times and integration settings of a run.
 #[derive(Clone, Debug, PartialEq)]
@@ -79,6 +81,9 @@ pub struct Record {
     pub payload_ref: Option<Vector3<f64>>,
     /// `|x_n - x_n(t)|` (m), with a payload reference.
     pub payload_error: Option<f64>,
+    /// The flat state's link directions `q_i(t)` and angular velocities `omega_i(t)` of a
+    /// tracking scenario: what `e_q`, `e_omega` measure against.
+    pub link_ref: Option<FlatLinks>,
 }
 
 /// A reported sample (`--json`'s `samples`).
@@ -88,9 +93,10 @@ pub struct Sample {
     pub t: f64,
     /// `|x - x_d|` (m).
     pub position_error: f64,
-    /// `e_q = sum_i |q_i - e3|`.
+    /// `e_q = sum_i |q_i - e3|`; with a payload trajectory `sum_i |q_i - q_i(t)|`.
     pub e_q: f64,
-    /// `e_omega = sum_i |omega_i|` (rad/s).
+    /// `e_omega = sum_i |omega_i|` (rad/s); with a payload trajectory
+    /// `sum_i |omega_i - omega_i(t)|`.
     pub e_omega: f64,
     /// `|e_R|`.
     #[serde(rename = "e_R")]
@@ -135,6 +141,24 @@ pub struct Summary {
     /// records), m; tracking scenarios only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub payload_error_rms: Option<f64>,
+    /// Whether the run is valid to its end: `false` when a link of a cable went into
+    /// compression and the run stopped there.
+    pub valid: bool,
+    /// Where a link of a cable went into compression (the run stopped there).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compression: Option<Compression>,
+}
+
+/// A link of a cable carrying a negative tension: a rigid rod could push, a cable cannot, so
+/// the run stops there (unless the scenario allows compression).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Compression {
+    /// The end of the step at which it was found (s).
+    pub t: f64,
+    /// The link, 1-based.
+    pub link: usize,
+    /// Its tension (N), negative: the smallest over the step's evaluations.
+    pub tension: f64,
 }
 
 /// Integration statistics and the structure check of a run.
@@ -177,6 +201,8 @@ pub struct Trajectory {
     pub stats: RunStats,
     /// The settling band (m): [`SETTLING_FRACTION`] of the peak `|x - x_d|`.
     pub settling_band: f64,
+    /// Where the run stopped early because a link of a cable went into compression.
+    pub stopped: Option<Compression>,
 }
 
 impl Trajectory {
@@ -282,14 +308,67 @@ fn min_max(v: &[f64]) -> (f64, f64) {
 }
 
 impl Record {
+    /// `e_q`: `sum_i |q_i - e3|`, or `sum_i |q_i - q_i(t)|` against the flat state of a
+    /// payload trajectory.
+    pub fn e_q(&self) -> f64 {
+        match &self.link_ref {
+            Some(r) => self
+                .state
+                .q
+                .iter()
+                .zip(&r.q)
+                .map(|(a, b)| (a - b).norm())
+                .sum(),
+            None => e_q(&self.state),
+        }
+    }
+
+    /// `e_omega`: `sum_i |omega_i|`, or `sum_i |omega_i - omega_i(t)|` against the flat state
+    /// of a payload trajectory.
+    pub fn e_omega(&self) -> f64 {
+        match &self.link_ref {
+            Some(r) => self
+                .state
+                .omega
+                .iter()
+                .zip(&r.omega)
+                .map(|(a, b)| (a - b).norm())
+                .sum(),
+            None => e_omega(&self.state),
+        }
+    }
+
+    /// The first quantity of the record that is not finite (a state too large for `f64`:
+    /// a norm or the energy overflows), by its name in the report.
+    pub fn non_finite(&self) -> Option<&'static str> {
+        let s = self.to_sample();
+        let c = &self.command;
+        [
+            ("energy", self.energy),
+            ("position_error", s.position_error),
+            ("e_q", s.e_q),
+            ("e_omega", s.e_omega),
+            ("e_R", s.e_r),
+            ("tension", s.tension_min + s.tension_max),
+            ("f", s.f),
+            ("M", c.moment.sum()),
+            ("Omega_c", c.omega_c.sum() + c.omega_c_dot.sum()),
+            ("payload_error", s.payload_error.unwrap_or(0.0)),
+            ("x_d", self.x_d.sum()),
+        ]
+        .into_iter()
+        .find(|(_, x)| !x.is_finite())
+        .map(|(name, _)| name)
+    }
+
     /// The sample of this record.
     pub fn to_sample(&self) -> Sample {
         let (lo, hi) = min_max(&self.tension);
         Sample {
             t: self.t,
             position_error: (self.state.x - self.x_d).norm(),
-            e_q: e_q(&self.state),
-            e_omega: e_omega(&self.state),
+            e_q: self.e_q(),
+            e_omega: self.e_omega(),
             e_r: self.command.e_r.norm(),
             tension_min: lo,
             tension_max: hi,
@@ -383,30 +462,48 @@ pub fn simulate(
     let x_d = cl.x_d();
     let finest = cfg.record_every.min(cfg.sample_every);
     if !(finest > 0.0 && cfg.t_final > 0.0 && cfg.t_final.is_finite())
-        || cfg.t_final / finest > MAX_OUTPUTS
+        || cfg.t_final / finest > MAX_RECORDS as f64
     {
         return Err(SimError::Option {
-            name: "t_final / record_every".into(),
-            value: format!("{} / {finest}", cfg.t_final),
+            name: "t_final / min(record_every, sample_every)".into(),
+            value: format!("{} / {}", Num(cfg.t_final), Num(finest)),
             reason: format!(
-                "would record more than {MAX_OUTPUTS:e} points: shorten the run or raise \
-                 record_every (scenario) or --sample-every"
+                "must be positive and at most {MAX_RECORDS} recorded points: shorten the run or \
+                 raise record_every (scenario) or --sample-every"
             ),
         });
     }
+    if let Method::Rkmk4 { dt } = cfg.method {
+        if !(dt > 0.0 && cfg.t_final / dt <= MAX_STEPS) {
+            return Err(SimError::Option {
+                name: "dt".into(),
+                value: Num(dt).to_string(),
+                reason: format!(
+                    "must be positive, with at most {} steps per run",
+                    Num(MAX_STEPS)
+                ),
+            });
+        }
+    }
     let period = match cl.control_period() {
-        Some(p) if !(p.is_finite() && p > 0.0) || cfg.t_final / p > MAX_OUTPUTS * 10.0 => {
+        Some(p) if !(p.is_finite() && p > 0.0) || cfg.t_final / p > MAX_STEPS => {
             return Err(SimError::Option {
                 name: "control_period".into(),
-                value: p.to_string(),
-                reason: "must be a positive number of seconds, at most 2e7 periods per run".into(),
+                value: Num(p).to_string(),
+                reason: format!(
+                    "must be a positive number of seconds, at most {} periods per run",
+                    Num(MAX_STEPS)
+                ),
             })
         }
         other => other,
     };
+    let cable = !cl.allows_compression();
     let evs = events(cfg);
     let now = Cell::new(0.0_f64);
     let evaluations = Cell::new(0_usize);
+    // The smallest tension of the evaluations since the last accepted step: (tension, link).
+    let lowest: Cell<(f64, usize)> = Cell::new((f64::INFINITY, 0));
     let held: std::cell::RefCell<Option<Command>> = std::cell::RefCell::new(None);
     let mut field = |t: f64, y: &LieState| -> Result<(Vec<f64>, Evaluation), SimError> {
         evaluations.set(evaluations.get() + 1);
@@ -419,7 +516,21 @@ pub fn simulate(
             t: now.get(),
             source,
         })?;
+        for (i, &tension) in e.accel.tension.iter().enumerate() {
+            if tension < lowest.get().0 {
+                lowest.set((tension, i));
+            }
+        }
         Ok((lie_velocity(y, &e.accel), e))
+    };
+    // A cable in compression at the evaluations of the last accepted step, if any.
+    let compressed = |t: f64| -> Option<Compression> {
+        let (tension, i) = lowest.replace((f64::INFINITY, 0));
+        (cable && tension < 0.0).then_some(Compression {
+            t,
+            link: i + 1,
+            tension,
+        })
     };
     let control_at = |t: f64, y: &LieState| -> Result<Command, SimError> {
         cl.control_at(t, &y.to_state())
@@ -461,6 +572,7 @@ pub fn simulate(
     }
     let (mut k1, mut e0) = field(t, &y)?;
     track(&e0, t, &y, &mut stats);
+    let mut stopped = compressed(t);
     let mut records: Vec<Record> = Vec::with_capacity(evs.len());
     let make_record = |t: f64, y: &LieState, e: &Evaluation, ev: &Event| {
         let state = y.to_state();
@@ -471,7 +583,10 @@ pub fn simulate(
         let payload = payload_position(&params.li, &state);
         let payload_ref = cl.tracking().map(|tr| tr.payload(t));
         let payload_error = payload_ref.map(|r| (payload - r).norm());
-        Ok::<Record, SimError>(Record {
+        let link_ref = cl
+            .flat_links_at(t)
+            .map_err(|source| SimError::Eval { t, source })?;
+        let record = Record {
             t,
             state,
             command: e.command.clone(),
@@ -483,14 +598,29 @@ pub fn simulate(
             payload,
             payload_ref,
             payload_error,
-        })
+            link_ref,
+        };
+        match record.non_finite() {
+            Some(quantity) => Err(SimError::NonFiniteResult {
+                t,
+                quantity,
+                speed: record.state.v.amax().max(record.state.omega_body.amax()),
+            }),
+            None => Ok(record),
+        }
     };
     let mut h_prop = match cfg.method {
         Method::Rkmk4 { dt } => dt,
         Method::Rkmk45 { .. } => cfg.record_every.min(cfg.t_final).min(1e-3),
     };
-    for ev in &evs {
-        while t < ev.t {
+    'run: for ev in &evs {
+        while t < ev.t && stopped.is_none() {
+            if (stats.steps + stats.rejected) as f64 >= MAX_STEPS {
+                return Err(SimError::TooManySteps {
+                    t,
+                    steps: stats.steps + stats.rejected,
+                });
+            }
             // The next stop: the output time, or an earlier hold boundary (one within rounding
             // of the output time is the output time).
             let (target, boundary) = match period {
@@ -538,6 +668,7 @@ pub fn simulate(
                     k1 = k;
                     e0 = e;
                     track(&e0, t, &y, &mut stats);
+                    stopped = compressed(t);
                 }
                 Method::Rkmk45 { rtol, atol } => {
                     // Land on the output time without leaving a sliver: take the rest when
@@ -578,6 +709,7 @@ pub fn simulate(
                         k1 = k;
                         e0 = e;
                         track(&e0, t, &y, &mut stats);
+                        stopped = compressed(t);
                         let h_new = h * factor;
                         h_prop = if clipped {
                             h_prop.min(h_new.max(h_prop))
@@ -585,6 +717,8 @@ pub fn simulate(
                             h_new
                         };
                     } else {
+                        // The stages of a rejected step are not on the path.
+                        lowest.set((f64::INFINITY, 0));
                         stats.rejected += 1;
                         h_prop = h * factor.min(0.9);
                     }
@@ -600,6 +734,18 @@ pub fn simulate(
                 e0 = e;
             }
             progress(t);
+        }
+        if stopped.is_some() {
+            // The run ends at the step where a link went into compression, with its record.
+            let end = Event {
+                t,
+                sample: true,
+                snapshot: false,
+            };
+            let rec = make_record(t, &y, &e0, &end)?;
+            stats.manifold = stats.manifold.max(ManifoldError::of(&rec.state));
+            records.push(rec);
+            break 'run;
         }
         let rec = make_record(t, &y, &e0, ev)?;
         stats.manifold = stats.manifold.max(ManifoldError::of(&rec.state));
@@ -618,7 +764,7 @@ pub fn simulate(
     let times: Vec<f64> = records.iter().map(|r| r.t).collect();
     let pos: Vec<f64> = records.iter().map(|r| (r.state.x - r.x_d).norm()).collect();
     let peak = pos.iter().copied().fold(0.0, f64::max);
-    let band = SETTLING_FRACTION * peak;
+    let band = (SETTLING_FRACTION * peak).max(SETTLING_FLOOR);
     let last = records
         .last()
         .map(|r| r.to_sample())
@@ -631,16 +777,14 @@ pub fn simulate(
         final_e_r: last.e_r,
         min_tension: t_lo,
         max_tension: t_hi,
-        settling_time: if peak > 0.0 {
-            settling_time(&times, &pos, band)
-        } else {
-            Some(0.0)
-        },
+        settling_time: settling_time(&times, &pos, band),
         final_payload_error: last.payload_error,
         max_payload_error: payload.as_ref().map(|_| payload_max),
         payload_error_rms: payload
             .as_ref()
             .and_then(|p| rms_from(&times, p, 0.5 * cfg.t_final)),
+        valid: stopped.is_none(),
+        compression: stopped,
     };
     Ok(Trajectory {
         controller: cl.controller(),
@@ -650,6 +794,7 @@ pub fn simulate(
         summary,
         stats,
         settling_band: band,
+        stopped,
     })
 }
 
@@ -660,7 +805,7 @@ pub fn run_scenario(
     cfg: &RunConfig,
     progress: &mut dyn FnMut(f64),
 ) -> Result<Trajectory, SimError> {
-    let cl = ClosedLoop::new(
+    let cl = ClosedLoop::unchecked(
         &s.params,
         &s.gains,
         &s.attitude,
@@ -669,11 +814,13 @@ pub fn run_scenario(
         s.implementation,
         controller,
     )
+    .with_functions(s.functions.clone())
     .map_err(SimError::Setup)?;
     let cl = match &s.tracking {
         Some(tr) => cl.with_tracking(tr.clone()).map_err(SimError::Setup)?,
         None => cl,
     }
-    .with_control_period(s.control_period);
+    .with_control_period(s.control_period)
+    .allowing_compression(s.allow_compression);
     simulate(&cl, &s.initial, cfg, progress)
 }

@@ -7,13 +7,16 @@
 //! scenario is refused with a [`ScenarioError`] naming the field.
 
 use nalgebra::Vector3;
-use quadcable_verify::case::{flat_params, parse_cases, validate};
-use quadcable_verify::linear::{AttitudeGains, Gains};
+use quadcable_verify::case::{
+    flat_params, malformed_json, parse_cases, read_document, validate, value_text, Num,
+};
+use quadcable_verify::linear::{gains_from_json, AttitudeGains, Gains};
 use quadcable_verify::trajectory::{parse_trajectory_and_heading, TrajectoryError};
 use quadcable_verify::{Params, State};
 use serde_json::{json, Map, Value};
 
-use crate::flat::flat_point;
+use crate::flat::flat_point_with;
+use crate::functions::{resolve as resolve_functions, Functions, Provider};
 use crate::plant::{Controller, Implementation, Tracking};
 
 /// The snapshot times of the paper's Fig. 3 (s).
@@ -27,6 +30,20 @@ pub const DEFAULT_RECORD_EVERY: f64 = 0.01;
 pub const DEFAULT_RTOL: f64 = 1e-9;
 /// Default absolute tolerance of the adaptive integrator.
 pub const DEFAULT_ATOL: f64 = 1e-12;
+
+/// Largest number of integration steps of one run (`t_final / dt`, the hold periods, or the
+/// adaptive integrator's accepted and rejected steps): about five minutes of `paper-n5` on one
+/// core (some 35 000 steps/s compiled), whose committed run takes 20 000.
+pub const MAX_STEPS: f64 = 1e7;
+/// Largest number of recorded points of one run (`t_final / record_every`, and the reported
+/// samples): every point is kept in memory (about 1 KB at n = 5, 8 KB at n = 64) and written as
+/// one CSV row.
+pub const MAX_RECORDS: usize = 100_000;
+/// Smallest relative tolerance of the adaptive integrator: below about 100 ulps the error
+/// estimate is rounding.
+pub const MIN_RTOL: f64 = 1e-14;
+/// Largest number of snapshot times (one panel of the strip each).
+pub const MAX_SNAPSHOTS: usize = 100;
 
 /// The committed scenarios, by name (`scenarios/NAME.json`, embedded at build time).
 pub const COMMITTED: &[(&str, &str)] = &[
@@ -86,9 +103,13 @@ impl Method {
     /// A short description (`RKMK4, dt = 0.001 s`).
     pub fn describe(&self) -> String {
         match self {
-            Method::Rkmk4 { dt } => format!("RKMK4 (fixed step, dt = {dt} s)"),
+            Method::Rkmk4 { dt } => format!("RKMK4 (fixed step, dt = {} s)", Num(*dt)),
             Method::Rkmk45 { rtol, atol } => {
-                format!("RKMK-DP5(4) (adaptive, rtol = {rtol:e}, atol = {atol:e})")
+                format!(
+                    "RKMK-DP5(4) (adaptive, rtol = {}, atol = {})",
+                    Num(*rtol),
+                    Num(*atol)
+                )
             }
         }
     }
@@ -131,6 +152,11 @@ pub struct Scenario {
     pub tracking: Option<Tracking>,
     /// Zero-order hold of `(f, M)` (s), any controller.
     pub control_period: Option<f64>,
+    /// Who evaluates the generated functions for the scenario's link count.
+    pub functions: Functions,
+    /// Whether a link may carry compression (a rigid rod): without it the run of a cable stops
+    /// where a tension goes negative.
+    pub allow_compression: bool,
 }
 
 /// A refused scenario: where it came from, the field, its value and why.
@@ -169,6 +195,7 @@ const KNOWN_FIELDS: &[&str] = &[
     "trajectory",
     "heading",
     "control_period",
+    "allow_compression",
 ];
 
 struct Reader<'a> {
@@ -191,12 +218,7 @@ impl Reader<'_> {
     }
 
     fn text(v: &Value) -> String {
-        let s = v.to_string();
-        if s.chars().count() > 80 {
-            format!("{}...", s.chars().take(80).collect::<String>())
-        } else {
-            s
-        }
+        value_text(v)
     }
 
     fn number(&self, v: &Value, field: &str) -> Result<f64, ScenarioError> {
@@ -227,23 +249,6 @@ impl Reader<'_> {
         Ok(out)
     }
 
-    fn numbers(&self, v: &Value, field: &str, len: usize) -> Result<Vec<f64>, ScenarioError> {
-        let a = v
-            .as_array()
-            .ok_or_else(|| self.err(field, Self::text(v), "expected an array of numbers"))?;
-        if a.len() != len {
-            return Err(self.err(
-                field,
-                Self::text(v),
-                format!("has {} entries but the model has n = {len} links", a.len()),
-            ));
-        }
-        a.iter()
-            .enumerate()
-            .map(|(k, x)| self.number(x, &format!("{field}[{k}]")))
-            .collect()
-    }
-
     fn string<'v>(&self, v: &'v Value, field: &str) -> Result<&'v str, ScenarioError> {
         v.as_str()
             .ok_or_else(|| self.err(field, Self::text(v), "expected a string"))
@@ -256,15 +261,22 @@ impl Reader<'_> {
 }
 
 /// Parses and validates a scenario from JSON text; `source` names it in errors and is the
-/// default name.
+/// default name. The generated functions are the compiled module's.
 pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
+    parse_scenario_with(text, source, None)
+}
+
+/// [`parse_scenario`], with `provider` making the generated functions (named by its `&str`)
+/// for a link count without a compiled module.
+pub fn parse_scenario_with(
+    text: &str,
+    source: &str,
+    provider: Option<(&'static str, Provider)>,
+) -> Result<Scenario, ScenarioError> {
     let rd = Reader { source };
     let value: Value = serde_json::from_str(text).map_err(|e| {
-        rd.err(
-            "(document)",
-            format!("line {}, column {}", e.line(), e.column()),
-            format!("malformed JSON: {e}"),
-        )
+        let (at, reason) = malformed_json(text, &e);
+        rd.err("(document)", at, reason)
     })?;
     let top = value
         .as_object()
@@ -342,6 +354,8 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         .next()
         .ok_or_else(|| rd.err("(document)", "", "no case"))?;
     let n = case.params.links();
+    let functions = resolve_functions(n, provider)
+        .map_err(|e| rd.err("params.mi", format!("({n} entries)"), e))?;
     let tracking = if tracking_fields {
         let traj_err = |e: TrajectoryError| rd.err(e.field(), e.value(), e.reason());
         let (trajectory, heading) = parse_trajectory_and_heading(
@@ -359,21 +373,24 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         None
     };
     if let (true, Some(tr)) = (on_trajectory, &tracking) {
-        let point = flat_point(
-            n,
-            &flat_params(&case.params),
-            &tr.trajectory,
-            &tr.heading,
-            0.0,
-        )
+        let point = match functions.get() {
+            Some(f) => flat_point_with(
+                f,
+                n,
+                &flat_params(&case.params),
+                &tr.trajectory,
+                &tr.heading,
+                0.0,
+            ),
+            None => Err(crate::flat::FlatFailure::Evaluator(format!(
+                "no evaluator of the flat map for n = {n} links"
+            ))),
+        }
         .map_err(|e| {
             rd.err(
                 "state",
                 "\"on_trajectory\"",
-                format!(
-                    "no flat state at t = 0: {e} (\"on_trajectory\" uses the generated flat \
-                     map: give the state for a link count without a module)"
-                ),
+                format!("no flat state at t = 0: {e}"),
             )
         })?;
         validate(&case.params, &point.state, &case.input)
@@ -548,29 +565,10 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
             ))
         }
     };
-    if let Method::Rkmk4 { dt } = method {
-        if dt > t_final {
-            return Err(rd.err(
-                "dt",
-                dt.to_string(),
-                format!("is longer than t_final = {t_final}"),
-            ));
-        }
-    }
-
     let control_period = match top.get("control_period") {
         Some(v) => Some(rd.positive(v, "control_period")?),
         None => None,
     };
-    if let (Some(p), Method::Rkmk4 { dt }) = (control_period, method) {
-        if p < dt * (1.0 - 1e-12) {
-            return Err(rd.err(
-                "control_period",
-                p.to_string(),
-                format!("is shorter than the step dt = {dt}: hold at least one step"),
-            ));
-        }
-    }
     if let (Some(Controller::Tracking), Implementation::Reference) =
         (Some(controller), implementation)
     {
@@ -594,6 +592,13 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
                     "expected an array of numbers",
                 )
             })?;
+            if a.len() > MAX_SNAPSHOTS {
+                return Err(rd.err(
+                    "snapshot_times",
+                    format!("({} times)", a.len()),
+                    format!("at most {MAX_SNAPSHOTS} snapshots (one panel each in the strip)"),
+                ));
+            }
             let mut out = Vec::with_capacity(a.len());
             for (k, x) in a.iter().enumerate() {
                 let field = format!("snapshot_times[{k}]");
@@ -607,8 +612,19 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         }
         None => PAPER_SNAPSHOT_TIMES.to_vec(),
     };
+    let allow_compression = match top.get("allow_compression") {
+        Some(Value::Bool(b)) => *b,
+        Some(v) => {
+            return Err(rd.err(
+                "allow_compression",
+                Reader::text(v),
+                "expected true or false",
+            ))
+        }
+        None => false,
+    };
 
-    Ok(Scenario {
+    let s = Scenario {
         name,
         description,
         params: case.params,
@@ -626,7 +642,113 @@ pub fn parse_scenario(text: &str, source: &str) -> Result<Scenario, ScenarioErro
         snapshot_times,
         tracking,
         control_period,
-    })
+        functions,
+        allow_compression,
+    };
+    check_settings(&s, &Names::FILE)
+        .map_err(|(field, value, reason)| rd.err(field, value, reason))?;
+    Ok(s)
+}
+
+/// The names of the settings in messages: the scenario's fields, or the command line's flags
+/// that overrode them.
+#[derive(Clone, Copy, Debug)]
+pub struct Names {
+    /// `t_final` or `--t-final`.
+    pub t_final: &'static str,
+    /// `dt` or `--dt`.
+    pub dt: &'static str,
+}
+
+impl Names {
+    /// The fields of the scenario file.
+    pub const FILE: Names = Names {
+        t_final: "t_final",
+        dt: "dt",
+    };
+}
+
+/// Checks the settings that depend on one another, and the limits of the work a run does
+/// (`docs/limits.md`), before anything runs: `(field, value, reason)` of the
+/// first one refused, the fields named by `names`.
+pub fn check_settings(s: &Scenario, names: &Names) -> Result<(), (&'static str, String, String)> {
+    let tf = s.t_final;
+    if let Method::Rkmk4 { dt } = s.method {
+        if dt > tf {
+            return Err((
+                names.dt,
+                Num(dt).to_string(),
+                format!("is longer than {} = {}", names.t_final, Num(tf)),
+            ));
+        }
+        let steps = tf / dt;
+        if steps > MAX_STEPS {
+            return Err((
+                names.dt,
+                Num(dt).to_string(),
+                format!(
+                    "{} / {} = {} steps, more than the limit of {} steps per run: a longer \
+                     step or a shorter run",
+                    names.t_final,
+                    names.dt,
+                    Num(steps.ceil()),
+                    Num(MAX_STEPS)
+                ),
+            ));
+        }
+        if let Some(p) = s.control_period {
+            if p < dt * (1.0 - 1e-12) {
+                return Err((
+                    "control_period",
+                    Num(p).to_string(),
+                    format!(
+                        "is shorter than the step {} = {}: hold at least one step",
+                        names.dt,
+                        Num(dt)
+                    ),
+                ));
+            }
+        }
+    }
+    if let Method::Rkmk45 { rtol, .. } = s.method {
+        if rtol < MIN_RTOL {
+            return Err((
+                "rtol",
+                Num(rtol).to_string(),
+                format!(
+                    "below {}: the error estimate cannot resolve less than rounding",
+                    Num(MIN_RTOL)
+                ),
+            ));
+        }
+    }
+    if let Some(p) = s.control_period {
+        if tf / p > MAX_STEPS {
+            return Err((
+                "control_period",
+                Num(p).to_string(),
+                format!(
+                    "{} / control_period = {} hold periods, more than the limit of {} steps per \
+                     run (each period is at least one step)",
+                    names.t_final,
+                    Num((tf / p).ceil()),
+                    Num(MAX_STEPS)
+                ),
+            ));
+        }
+    }
+    if tf / s.record_every > MAX_RECORDS as f64 {
+        return Err((
+            "record_every",
+            Num(s.record_every).to_string(),
+            format!(
+                "{} / record_every = {} recorded points, more than the limit of {MAX_RECORDS}",
+                names.t_final,
+                Num((tf / s.record_every).ceil())
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn read_controller(rd: &Reader, v: &Value, field: &str) -> Result<Controller, ScenarioError> {
@@ -640,24 +762,22 @@ fn read_controller(rd: &Reader, v: &Value, field: &str) -> Result<Controller, Sc
     })
 }
 
+/// The gains by the one gains reader (`gains_from_json`, as `quadcable gains --gains` reads
+/// them), the attitude gains required.
 fn read_gains(rd: &Reader, v: &Value, n: usize) -> Result<(Gains, AttitudeGains), ScenarioError> {
-    let g = v
-        .as_object()
-        .ok_or_else(|| rd.err("gains", Reader::text(v), "expected an object"))?;
-    let get = |key: &str| {
-        g.get(key)
-            .ok_or_else(|| rd.err(&format!("gains.{key}"), "(missing)", "missing field"))
-    };
-    let gains = Gains {
-        k_x: rd.positive(get("k_x")?, "gains.k_x")?,
-        k_v: rd.positive(get("k_v")?, "gains.k_v")?,
-        k_q: rd.numbers(get("k_q")?, "gains.k_q", n)?,
-        k_omega: rd.numbers(get("k_omega")?, "gains.k_omega", n)?,
-    };
-    let attitude = AttitudeGains {
-        k_r_over_eps2: rd.positive(get("k_R_over_eps2")?, "gains.k_R_over_eps2")?,
-        k_omega_over_eps: rd.positive(get("k_Omega_over_eps")?, "gains.k_Omega_over_eps")?,
-    };
+    if !v.is_object() {
+        return Err(rd.err("gains", Reader::text(v), "expected an object"));
+    }
+    let (gains, attitude) = gains_from_json(&json!({ "gains": v }), n)
+        .map_err(|e| rd.err(&e.field, e.value, e.reason))?;
+    let attitude = attitude.ok_or_else(|| {
+        rd.err(
+            "gains.k_R_over_eps2",
+            "(missing)",
+            "missing field (a simulation needs the attitude gains k_R_over_eps2, \
+             k_Omega_over_eps)",
+        )
+    })?;
     Ok((gains, attitude))
 }
 
@@ -670,18 +790,18 @@ pub enum Source {
     File(std::path::PathBuf),
 }
 
-/// Finds a scenario: an existing file path first, else a committed name (with or without
-/// `.json`). Returns the text and its source.
+/// Finds a scenario: `-` (standard input), an existing file path, else a committed name (with
+/// or without `.json`). Returns the text and its source.
 pub fn resolve(arg: &str) -> Result<(String, Source), ScenarioError> {
     let path = std::path::Path::new(arg);
-    if path.is_file() {
-        return std::fs::read_to_string(path)
+    if arg == "-" || path.is_file() {
+        return read_document(path)
             .map(|t| (t, Source::File(path.to_path_buf())))
             .map_err(|e| ScenarioError {
                 source_name: arg.to_string(),
                 field: "(file)".into(),
-                value: arg.to_string(),
-                reason: format!("cannot read: {e}"),
+                value: e.what,
+                reason: format!("cannot read: {}", e.reason),
             });
     }
     let stem = arg.strip_suffix(".json").unwrap_or(arg);
@@ -706,12 +826,22 @@ pub fn resolve(arg: &str) -> Result<(String, Source), ScenarioError> {
 /// Loads a scenario by committed name or path ([`resolve`], then [`parse_scenario`]); a file's
 /// default name is its stem.
 pub fn load(arg: &str) -> Result<Scenario, ScenarioError> {
+    load_with(arg, None)
+}
+
+/// [`load`] with a provider of the generated functions ([`parse_scenario_with`]).
+pub fn load_with(
+    arg: &str,
+    provider: Option<(&'static str, Provider)>,
+) -> Result<Scenario, ScenarioError> {
     let (text, source) = resolve(arg)?;
     match source {
-        Source::Committed(name) => parse_scenario(&text, name),
+        Source::Committed(name) => parse_scenario_with(&text, name, provider),
         Source::File(path) => {
-            let mut s = parse_scenario(&text, arg)?;
-            if s.name == arg {
+            let mut s = parse_scenario_with(&text, arg, provider)?;
+            if s.name == arg && arg == "-" {
+                s.name = "stdin".into();
+            } else if s.name == arg {
                 if let Some(stem) = path.file_stem().and_then(|s| s.to_str()) {
                     s.name = stem.to_string();
                 }

@@ -305,3 +305,136 @@ fn bad_options_are_clear_errors() {
         (Method::Rkmk4 { dt: 0.002 }, Implementation::Reference, 0.01)
     );
 }
+
+/// The error of `prepare` for `opts` over the paper's scenario edited by `edit` (written to a
+/// file in `dir`).
+fn refused_run(dir: &std::path::Path, edit: impl FnOnce(&mut Value), opts: SimOptions) -> String {
+    let mut v = paper();
+    edit(&mut v);
+    let path = dir.join("edited.json");
+    std::fs::write(&path, v.to_string()).expect("write");
+    let opts = SimOptions {
+        scenario: path.to_string_lossy().into_owned(),
+        ..opts
+    };
+    prepare(&opts).map(|_| ()).expect_err("refused").to_string()
+}
+
+/// Every size and count a scenario or an option controls is bounded before the run: steps,
+/// recorded points, hold periods, snapshots, the adaptive tolerance; the message names the
+/// field or the flag that set it.
+#[test]
+fn the_work_of_a_run_is_bounded_before_it_starts() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let base = SimOptions::new("unused");
+    for (field, edit, expected) in [
+        (
+            "dt",
+            Box::new(|v: &mut Value| v["dt"] = serde_json::json!(1e-300))
+                as Box<dyn Fn(&mut Value)>,
+            "dt = 1e-300: t_final / dt = 2e301 steps, more than the limit of 1e7",
+        ),
+        (
+            "dt",
+            Box::new(|v: &mut Value| v["dt"] = serde_json::json!(1e-9)),
+            "t_final / dt = 2e10 steps",
+        ),
+        (
+            "record_every",
+            Box::new(|v: &mut Value| v["record_every"] = serde_json::json!(1e-6)),
+            "record_every = 1e-6: t_final / record_every = 2e7 recorded points, more than the \
+             limit of 100000",
+        ),
+        (
+            "control_period",
+            Box::new(|v: &mut Value| {
+                v["dt"] = serde_json::json!(1e-3);
+                v["control_period"] = serde_json::json!(5e-4);
+            }),
+            "control_period = 0.0005: is shorter than the step dt = 0.001",
+        ),
+        (
+            "rtol",
+            Box::new(|v: &mut Value| {
+                v.as_object_mut().map(|o| o.remove("dt"));
+                v["rtol"] = serde_json::json!(1e-300);
+            }),
+            "rtol = 1e-300: below 1e-14",
+        ),
+        (
+            "snapshot_times",
+            Box::new(|v: &mut Value| v["snapshot_times"] = serde_json::json!(vec![0.0; 101])),
+            "snapshot_times = (101 times): at most 100 snapshots",
+        ),
+    ] {
+        let msg = refused_run(dir.path(), edit, base.clone());
+        assert!(msg.contains(expected), "{field}: {msg}");
+    }
+    // The flags are named when they set the value, and checked with the file's settings.
+    let mut opts = SimOptions::new("lissajous-n5-hold");
+    opts.dt = Some(0.004);
+    let msg = prepare(&opts).map(|_| ()).expect_err("hold").to_string();
+    assert!(
+        msg.contains("control_period = 0.002: is shorter than the step --dt = 0.004"),
+        "{msg}"
+    );
+    let mut opts = SimOptions::new("paper-n5");
+    opts.dt = Some(1e-300);
+    let msg = prepare(&opts).map(|_| ()).expect_err("dt").to_string();
+    assert!(msg.starts_with("--dt = 1e-300: t_final / --dt"), "{msg}");
+    opts.dt = None;
+    opts.t_final = Some(1e9);
+    let msg = prepare(&opts).map(|_| ()).expect_err("t_final").to_string();
+    assert!(msg.contains("--t-final / dt = 1e12 steps"), "{msg}");
+    opts.t_final = Some(20.0);
+    opts.sample_every = 1e-4;
+    let msg = prepare(&opts).map(|_| ()).expect_err("samples").to_string();
+    assert!(
+        msg.starts_with("--sample-every = 0.0001: --t-final / --sample-every = 200000 samples"),
+        "{msg}"
+    );
+}
+
+/// A cable cannot push: a run whose tension goes negative stops there with its records and a
+/// summary marked invalid; a scenario of rigid rods (`allow_compression`) runs to the end.
+#[test]
+fn a_run_into_compression_stops_and_is_marked_invalid() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut v = paper();
+    // A set point 5 m below: the controller pushes the quadrotor down faster than the links
+    // fall, so the first link is compressed.
+    v["x_d"] = serde_json::json!([0.0, 0.0, 5.0]);
+    v["t_final"] = serde_json::json!(0.5);
+    let path = dir.path().join("dive.json");
+    std::fs::write(&path, v.to_string()).expect("write");
+    let opts = SimOptions::new(path.to_string_lossy());
+    let runs = simulate(&opts).expect("a run");
+    let tr = &runs.primary;
+    let c = tr.stopped.expect("stopped");
+    assert!(c.tension < 0.0 && c.link >= 1, "{c:?}");
+    assert_eq!(tr.t_end(), Some(c.t));
+    assert!(c.t < 0.5);
+    assert!(!tr.summary.valid);
+    assert_eq!(runs.stopped().map(|(_, c)| c), Some(c));
+    let report = report_json(&prepare(&opts).expect("s"), 0.1, &runs, &[]);
+    assert_eq!(report["valid"], false);
+    assert_eq!(report["summary"]["valid"], false);
+    assert_eq!(report["summary"]["compression"]["link"], c.link);
+    // The tension was checked at every evaluation, not only at the records.
+    assert!(tr.summary.min_tension <= c.tension);
+    v["allow_compression"] = serde_json::json!(true);
+    std::fs::write(&path, v.to_string()).expect("write");
+    let rods = simulate(&opts).expect("rigid rods");
+    assert_eq!(rods.primary.t_end(), Some(0.5));
+    assert!(rods.primary.summary.valid && rods.primary.summary.min_tension < 0.0);
+    assert!(rods
+        .warnings()
+        .iter()
+        .any(|w| w.contains("allow_compression")));
+    // Committed scenarios never go into compression.
+    for name in ["paper-n5", "experiment-n1"] {
+        let mut opts = SimOptions::new(name);
+        opts.t_final = Some(1.0);
+        assert!(simulate(&opts).expect("run").stopped().is_none(), "{name}");
+    }
+}

@@ -41,6 +41,31 @@ fn tracking_stays_on_the_trajectory_and_the_chase_does_not() {
     assert!(track.min_tension > 0.0);
     // Started on the trajectory: the initial state is the flat state, payload error zero.
     assert!(runs.primary.records[0].payload_error.unwrap() < 1e-14);
+    // On the trajectory the run has settled from the start (its error peaks at rounding, below
+    // the 1e-6 m floor of the band), and e_q, e_omega measure against the flat state: rounding,
+    // where the chase lags the moving cable.
+    assert_eq!(track.settling_time, Some(0.0));
+    assert_eq!(runs.primary.settling_band, 1e-6);
+    assert!(
+        track.final_e_q < 1e-9 && track.final_e_omega < 1e-8,
+        "{} {}",
+        track.final_e_q,
+        track.final_e_omega
+    );
+    assert!(chase.final_e_q > 1e-3, "{}", chase.final_e_q);
+    let flat = runs.primary.records[5]
+        .link_ref
+        .as_ref()
+        .expect("the flat links");
+    let hanging: f64 = flat
+        .q
+        .iter()
+        .map(|q| (q - nalgebra::Vector3::z()).norm())
+        .sum();
+    assert!(
+        hanging > 1e-3,
+        "the flat cable is not vertical: {hanging:e}"
+    );
     let r3 = short("rest-to-rest-n3", 2.0);
     assert!(r3.primary.summary.max_payload_error.unwrap() < 1e-9);
 }
@@ -180,4 +205,29 @@ fn the_waypoint_plan_is_flown() {
         assert!(err <= bound, "{name}: {err:e}");
         assert!(sum.min_tension > 0.0, "{name}: {}", sum.min_tension);
     }
+}
+
+/// A tracking scenario whose payload path pulls the cable slack between `t = 0` and `t_final`
+/// (vertical amplitude times frequency squared above `g`) is refused before it runs, naming
+/// the link and the time; the same path within `g` runs.
+#[test]
+fn a_path_that_goes_slack_is_refused_before_the_run() {
+    let mut v = committed("lissajous-n5");
+    v["trajectory"] = json!({"kind": "lissajous", "center": [0, 0, -1], "amplitude": [0, 0, 0.5],
+                             "frequency": [0, 0, 5], "phase": [0, 0, 0]});
+    v["t_final"] = json!(2.0);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("dip.json");
+    std::fs::write(&path, v.to_string()).expect("write");
+    let opts = SimOptions::new(path.to_string_lossy());
+    let e = prepare(&opts).expect_err("slack in between");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("trajectory = (over [0, 2] s)") && msg.contains("link 5 goes slack at t ="),
+        "{msg}"
+    );
+    // 0.5 * 25 = 12.5 > g; with 0.3 * 25 = 7.5 < g the cable stays taut.
+    v["trajectory"]["amplitude"] = json!([0, 0, 0.3]);
+    std::fs::write(&path, v.to_string()).expect("write");
+    prepare(&opts).expect("taut");
 }
