@@ -6,7 +6,7 @@
 
 use nalgebra::Vector3;
 use plotters::prelude::*;
-use quadcable_sim::run::{deflection_deg, e_omega, e_q, Record, Trajectory};
+use quadcable_sim::run::{deflection_deg, Record, Trajectory};
 
 /// A figure could not be drawn.
 #[derive(Debug, thiserror::Error)]
@@ -24,6 +24,36 @@ pub(crate) const WIDTH: u32 = 900;
 pub(crate) const ROW: u32 = 220;
 pub(crate) const BLUE_LINE: RGBColor = RGBColor(31, 90, 200);
 pub(crate) const RED_LINE: RGBColor = RGBColor(210, 40, 40);
+const GREEN_LINE: RGBColor = RGBColor(30, 150, 60);
+
+/// The colour of run `i` of a scenario in every figure that shows several runs: the primary
+/// run blue, the comparison green (red is the reference).
+fn run_color(i: usize) -> RGBColor {
+    [BLUE_LINE, GREEN_LINE][i % 2]
+}
+
+/// Largest magnitude drawn: beyond it values are clipped, so that every axis range and its
+/// span are finite (plotters' tick search does not end on an infinite span).
+const DRAWN: f64 = 1e300;
+
+/// A value as drawn: clipped to `[-DRAWN, DRAWN]`; `None` (a gap) when not a number.
+fn drawn(y: f64) -> Option<f64> {
+    (!y.is_nan()).then(|| y.clamp(-DRAWN, DRAWN))
+}
+
+/// An axis range around `[lo, hi]` with `pad` of its span on either side, finite and of
+/// positive width whatever the data (`(-1, 1)` without data).
+fn padded(lo: f64, hi: f64, pad: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+        return (-1.0, 1.0);
+    }
+    let (lo, hi) = (lo.clamp(-DRAWN, DRAWN), hi.clamp(-DRAWN, DRAWN));
+    // Halves first: no overflow for spans up to 2 DRAWN.
+    let mid = 0.5 * lo + 0.5 * hi;
+    let half = (0.5 * hi - 0.5 * lo).max(1e-9 * mid.abs()).max(1e-12);
+    let half = half * (1.0 + 2.0 * pad);
+    (mid - half, mid + half)
+}
 
 /// One line of a chart.
 pub(crate) struct Line {
@@ -37,10 +67,10 @@ pub(crate) fn pick(i: usize) -> RGBColor {
     RGBColor(r, g, b)
 }
 
-pub(crate) fn fig_err<E: std::fmt::Debug>(name: &str) -> impl Fn(E) -> FigureError + '_ {
+pub(crate) fn fig_err<E: std::fmt::Display>(name: &str) -> impl Fn(E) -> FigureError + '_ {
     move |e| FigureError {
         name: name.to_string(),
-        reason: format!("{e:?}"),
+        reason: e.to_string(),
     }
 }
 
@@ -54,11 +84,7 @@ fn y_range(lines: &[Line]) -> (f64, f64) {
             }
         }
     }
-    if !lo.is_finite() {
-        return (-1.0, 1.0);
-    }
-    let span = (hi - lo).max(1e-9 * hi.abs().max(lo.abs()).max(1e-12));
-    (lo - 0.06 * span, hi + 0.06 * span)
+    padded(lo, hi, 0.06)
 }
 
 /// One row of a stacked figure: its y label, lines and an optional fixed y range.
@@ -136,8 +162,12 @@ pub(crate) fn stacked(
     Ok(svg)
 }
 
+/// A signal over the records, each value as drawn ([`drawn`]; not-a-number values left out).
 fn series(tr: &Trajectory, f: impl Fn(&Record) -> f64) -> Vec<(f64, f64)> {
-    tr.records.iter().map(|r| (r.t, f(r))).collect()
+    tr.records
+        .iter()
+        .filter_map(|r| drawn(f(r)).map(|y| (r.t, y)))
+        .collect()
 }
 
 fn t_final(tr: &Trajectory) -> f64 {
@@ -173,23 +203,33 @@ pub fn position(tr: &Trajectory) -> Result<String, FigureError> {
     )
 }
 
-/// Fig. 2(b): `e_q = sum |q_i - e3|` and `e_omega = sum |omega_i|`.
+/// Fig. 2(b): `e_q = sum |q_i - e3|` and `e_omega = sum |omega_i|`; with a payload trajectory
+/// against its flat state, `sum |q_i - q_i(t)|` and `sum |omega_i - omega_i(t)|`.
 pub fn link_errors(tr: &Trajectory) -> Result<String, FigureError> {
+    let moving = tr.records.first().is_some_and(|r| r.link_ref.is_some());
+    let (q, w) = if moving {
+        (
+            "e_q = sum |q_i - q_i(t)|",
+            "e_omega = sum |omega_i - omega_i(t)|",
+        )
+    } else {
+        ("e_q = sum |q_i - e3|", "e_omega = sum |omega_i|")
+    };
     let rows = vec![
         row(
             "e_q",
             vec![Line {
-                label: "e_q = sum |q_i - e3|".into(),
+                label: q.into(),
                 color: BLUE_LINE,
-                points: series(tr, |r| e_q(&r.state)),
+                points: series(tr, Record::e_q),
             }],
         ),
         row(
             "e_omega [rad/s]",
             vec![Line {
-                label: "e_omega = sum |omega_i|".into(),
+                label: w.into(),
                 color: BLUE_LINE,
-                points: series(tr, |r| e_omega(&r.state)),
+                points: series(tr, Record::e_omega),
             }],
         ),
     ];
@@ -314,75 +354,121 @@ pub fn deflection_comparison(
 }
 
 /// A tracking run's payload error against time on a log scale, every run in one chart (the
-/// side-by-side comparison of tracking and the set-point chase).
+/// side-by-side comparison of tracking and the set-point chase), in the runs' colours. Errors
+/// below `1e-16` m, or more than 100 decades below the largest, are drawn at the bottom of the
+/// axis; when an error is not finite, or above the drawable range, the axis is linear.
 pub fn payload_error(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError> {
     let name = "payload-error";
     let err = fig_err(name);
     const FLOOR: f64 = 1e-16;
+    const DECADES: i32 = 100;
+    let raw: Vec<Vec<(f64, f64)>> = runs
+        .iter()
+        .map(|(_, tr)| {
+            tr.records
+                .iter()
+                .filter_map(|r| r.payload_error.map(|e| (r.t, e)))
+                .collect()
+        })
+        .collect();
+    let log = raw
+        .iter()
+        .flatten()
+        .all(|&(_, e)| e.is_finite() && e <= DRAWN);
     let lines: Vec<Line> = runs
         .iter()
+        .zip(&raw)
         .enumerate()
-        .map(|(i, (label, tr))| Line {
+        .map(|(i, ((label, _), points))| Line {
             label: label.to_string(),
-            color: [BLUE_LINE, RED_LINE][i % 2],
-            points: tr
-                .records
+            color: run_color(i),
+            points: points
                 .iter()
-                .filter_map(|r| r.payload_error.map(|e| (r.t, e.max(FLOOR))))
+                .filter_map(|&(t, e)| drawn(e).map(|e| (t, if log { e.max(FLOOR) } else { e })))
                 .collect(),
         })
         .collect();
     let tf = runs.iter().map(|(_, tr)| t_final(tr)).fold(1e-9, f64::max);
-    let (lo, hi) = lines
-        .iter()
-        .flat_map(|l| l.points.iter().map(|p| p.1))
-        .fold((f64::INFINITY, 0.0_f64), |(a, b), y| (a.min(y), b.max(y)));
-    let (lo, hi) = if lo.is_finite() && hi > 0.0 {
-        (lo / 3.0, (hi * 3.0).max(lo * 10.0))
-    } else {
-        (FLOOR, 1.0)
-    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, 2 * ROW + 40)).into_drawing_area();
         root.fill(&WHITE).map_err(&err)?;
-        let root = root
-            .titled(
-                "Payload error |x_n - x_n(t)| (log scale)",
-                ("sans-serif", 20),
-            )
-            .map_err(&err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .margin(8)
-            .x_label_area_size(32)
-            .y_label_area_size(80)
-            .build_cartesian_2d(0.0..tf, (lo..hi).log_scale())
-            .map_err(&err)?;
-        chart
-            .configure_mesh()
-            .x_desc("t [s]")
-            .y_desc("payload error [m]")
-            .y_label_formatter(&|y| format!("{y:.0e}"))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(&err)?;
-        for l in lines {
-            let color = l.color;
-            chart
-                .draw_series(LineSeries::new(l.points, color.stroke_width(2)))
-                .map_err(&err)?
-                .label(l.label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
+        let title = if log {
+            "Payload error |x_n - x_n(t)| (log scale)"
+        } else {
+            "Payload error |x_n - x_n(t)| (linear scale: an error is out of the log range)"
+        };
+        let root = root.titled(title, ("sans-serif", 20)).map_err(&err)?;
+        let builder = |root| {
+            let mut b = ChartBuilder::on(root);
+            b.margin(8).x_label_area_size(32).y_label_area_size(80);
+            b
+        };
+        macro_rules! draw {
+            ($chart:expr, $lines:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc("t [s]")
+                    .y_desc("payload error [m]")
+                    .y_label_formatter(&|y| format!("{y:.0e}"))
+                    .light_line_style(RGBColor(235, 235, 235))
+                    .draw()
+                    .map_err(&err)?;
+                for l in $lines {
+                    let color = l.color;
+                    chart
+                        .draw_series(LineSeries::new(l.points, color.stroke_width(2)))
+                        .map_err(&err)?
+                        .label(l.label)
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                        });
+                }
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::LowerRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(&err)?;
+            }};
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(&err)?;
+        if log {
+            let (lo, hi) = lines
+                .iter()
+                .flat_map(|l| l.points.iter().map(|p| p.1))
+                .fold((f64::INFINITY, 0.0_f64), |(a, b), y| (a.min(y), b.max(y)));
+            let (lo, hi) = if lo.is_finite() && hi > 0.0 {
+                (lo / 3.0, (hi * 3.0).max(lo * 10.0))
+            } else {
+                (FLOOR, 1.0)
+            };
+            // At most DECADES decades (plotters' tick search needs a finite ratio); smaller
+            // errors are drawn at the bottom of the axis.
+            let lo = lo.max(hi * 10f64.powi(-DECADES));
+            let lines: Vec<Line> = lines
+                .into_iter()
+                .map(|l| Line {
+                    points: l.points.into_iter().map(|(t, e)| (t, e.max(lo))).collect(),
+                    ..l
+                })
+                .collect();
+            draw!(
+                builder(&root)
+                    .build_cartesian_2d(0.0..tf, (lo..hi).log_scale())
+                    .map_err(&err)?,
+                lines
+            );
+        } else {
+            let (lo, hi) = y_range(&lines);
+            draw!(
+                builder(&root)
+                    .build_cartesian_2d(0.0..tf, lo..hi)
+                    .map_err(&err)?,
+                lines
+            );
+        }
         root.present().map_err(&err)?;
     }
     Ok(svg)
@@ -418,8 +504,10 @@ pub(crate) fn view_chart<'a, 'b>(
         return Ok(None);
     }
     let pad = |a: f64, b: f64| {
-        let m = 0.08 * (b - a).max(1e-3);
-        (a - m, b + m)
+        let (lo, hi) = padded(a, b, 0.08);
+        // At least a millimetre across.
+        let mid = 0.5 * lo + 0.5 * hi;
+        (lo.min(mid - 5e-4), hi.max(mid + 5e-4))
     };
     let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
     let mut chart = ChartBuilder::on(area)
@@ -439,8 +527,9 @@ pub(crate) fn view_chart<'a, 'b>(
     Ok(Some(chart))
 }
 
-/// The payload path `x_n` (blue; the comparison run green) against its reference `x_n(t)`
-/// (red), top view (`x`-`y`) and side view (`x` against the height `-z`, `e3` down).
+/// The payload path `x_n` of every run in the runs' colours (the primary blue, the comparison
+/// green) against its reference `x_n(t)` (red), top view (`x`-`y`) and side view (`x` against
+/// the height `-z`, `e3` down).
 pub fn payload_path(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError> {
     let name = "payload-path";
     let err = fig_err(name);
@@ -455,7 +544,6 @@ pub fn payload_path(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError>
         ("top view", "x [m]", "y [m]", |p| (p[0], p[1])),
         ("side view", "x [m]", "height -z [m]", |p| (p[0], -p[2])),
     ];
-    let colors = [BLUE_LINE, RGBColor(30, 150, 60)];
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, 2 * ROW + 120)).into_drawing_area();
@@ -468,14 +556,20 @@ pub fn payload_path(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError>
             .map_err(&err)?;
         let areas = root.split_evenly((1, 2));
         for (area, (title, xl, yl, view)) in areas.iter().zip(views) {
+            let shown = |p: (f64, f64)| Some((drawn(p.0)?, drawn(p.1)?));
             let reference: Vec<(f64, f64)> = first
                 .records
                 .iter()
-                .filter_map(|r| r.payload_ref.map(|p| view(&p)))
+                .filter_map(|r| r.payload_ref.and_then(|p| shown(view(&p))))
                 .collect();
             let paths: Vec<Vec<(f64, f64)>> = runs
                 .iter()
-                .map(|(_, tr)| tr.records.iter().map(|r| view(&r.payload)).collect())
+                .map(|(_, tr)| {
+                    tr.records
+                        .iter()
+                        .filter_map(|r| shown(view(&r.payload)))
+                        .collect()
+                })
                 .collect();
             let all = reference.iter().chain(paths.iter().flatten()).copied();
             let Some(mut chart) = view_chart(area, title, xl, yl, all, &err)? else {
@@ -487,7 +581,7 @@ pub fn payload_path(runs: &[(&str, &Trajectory)]) -> Result<String, FigureError>
                 .label("reference x_n(t)")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED_LINE));
             for (i, ((label, _), path)) in runs.iter().zip(paths).enumerate() {
-                let color = colors[i % 2];
+                let color = run_color(i);
                 chart
                     .draw_series(LineSeries::new(path, color.stroke_width(1)))
                     .map_err(&err)?
@@ -583,6 +677,8 @@ pub fn snapshots(tr: &Trajectory, li: &[f64]) -> Result<String, FigureError> {
             y1 = y1.max(y);
         }
     }
+    // A finite box (a state far out, or not finite, is clipped to the drawable range).
+    let ((x0, x1), (y0, y1)) = (padded(x0, x1, 0.0), padded(y0, y1, 0.0));
     let cols = shapes.len().clamp(1, 5);
     let rows = shapes.len().div_ceil(cols).max(1);
     let (pw, ph) = (220u32, 240u32);
@@ -595,7 +691,10 @@ pub fn snapshots(tr: &Trajectory, li: &[f64]) -> Result<String, FigureError> {
             .titled("Snapshots of the controlled maneuver", ("sans-serif", 20))
             .map_err(&err)?;
         // Equal aspect: the data box is widened to the panel's aspect (the caption takes 24 px).
-        let (w, h) = ((x1 - x0).max(1e-6) * 1.15, (y1 - y0).max(1e-6) * 1.15);
+        let (w, h) = (
+            (0.5 * x1 - 0.5 * x0).max(5e-7) * 2.3,
+            (0.5 * y1 - 0.5 * y0).max(5e-7) * 2.3,
+        );
         let aspect = pw as f64 / (ph as f64 - 24.0);
         let (w, h) = if w / h > aspect {
             (w, w / aspect)
@@ -702,6 +801,53 @@ mod tests {
         assert!(svg.contains("link 1"));
     }
 
+    /// Every figure ends, whatever the numbers: huge, infinite, NaN and constant series are
+    /// drawn (clipped, left out, or on a linear axis), not looped over.
+    #[test]
+    fn every_figure_is_drawn_whatever_the_numbers() {
+        let (s, runs) = simulate("lissajous-n5", 0.05);
+        for bad in [1e300, f64::INFINITY, f64::NAN, f64::MAX, -1e308, 0.0] {
+            let mut tr = runs.primary.clone();
+            for (k, r) in tr.records.iter_mut().enumerate() {
+                if k % 2 == 0 {
+                    r.state.x = Vector3::new(bad, -bad, bad);
+                    r.state.omega_body = Vector3::new(bad, 0.0, 0.0);
+                    r.x_d = Vector3::repeat(bad);
+                    r.payload = Vector3::repeat(bad);
+                    r.payload_ref = Some(Vector3::repeat(-bad));
+                    r.payload_error = Some(bad);
+                    r.tension = vec![bad; r.tension.len()];
+                    r.command.f = bad;
+                    r.state.q[0] = Vector3::new(bad, 0.0, 1.0);
+                }
+            }
+            let pair = [("tracking", &tr), ("proposed (chasing)", &tr)];
+            type Draw<'a> = Box<dyn Fn() -> Result<String, FigureError> + 'a>;
+            let figures: Vec<(&str, Draw)> = vec![
+                ("position", Box::new(|| position(&tr))),
+                ("link_errors", Box::new(|| link_errors(&tr))),
+                ("angular_velocity", Box::new(|| angular_velocity(&tr))),
+                ("force", Box::new(|| force(&tr))),
+                ("tensions", Box::new(|| tensions(&tr))),
+                ("snapshots", Box::new(|| snapshots(&tr, &s.params.li))),
+                ("payload_path", Box::new(|| payload_path(&pair))),
+                ("payload_error", Box::new(|| payload_error(&pair))),
+                (
+                    "deflection",
+                    Box::new(|| deflection_comparison(pair[0], pair[1])),
+                ),
+            ];
+            for (name, draw) in figures {
+                assert!(is_svg(&draw().expect("drawn")), "{bad}: {name}");
+            }
+        }
+        assert_eq!(padded(f64::NAN, 1.0, 0.1), (-1.0, 1.0));
+        let (lo, hi) = padded(-f64::MAX, f64::MAX, 0.06);
+        assert!(lo.is_finite() && hi.is_finite() && hi - lo > 0.0 && (hi - lo).is_finite());
+        let (lo, hi) = padded(3.0, 3.0, 0.06);
+        assert!(lo < 3.0 && hi > 3.0);
+    }
+
     #[test]
     fn the_payload_figures_show_both_runs_and_the_reference() {
         let (_, runs) = simulate("lissajous-n5", 0.3);
@@ -719,6 +865,13 @@ mod tests {
         }
         let err = payload_error(&both).expect("drawn");
         assert!(is_svg(&err) && err.contains("log scale") && err.contains("tracking"));
+        // One colour per run in both figures: the chase is green in each, red is the
+        // reference only.
+        let hex = |c: RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+        for svg in [&path, &err] {
+            assert!(svg.contains(&hex(run_color(0))) && svg.contains(&hex(run_color(1))));
+        }
+        assert!(path.contains(&hex(RED_LINE)) && !err.contains(&hex(RED_LINE)));
         // A set-point run has no payload reference: the figures have nothing to draw but draw.
         let (_, paper) = simulate("paper-n5", 0.1);
         assert!(is_svg(
