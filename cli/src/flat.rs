@@ -5,17 +5,26 @@
 //! interpreted (as `quadcable verify --links N` does).
 //!
 //! Every time is evaluated before anything is printed: a request with one bad time prints
-//! nothing and exits non-zero, naming the time.
+//! nothing and exits non-zero, naming the time. Between the first and the last requested time
+//! the cable is checked taut along the whole interval (`quadcable_sim::slack`), not only at the
+//! requested times: a link going slack in between is an error naming the link, the time and the
+//! requested times around it.
 
-use std::io::Read;
 use std::path::PathBuf;
 
-use quadcable_codegen::system::Traced;
-use quadcable_sim::flat::{decode, flat_point, heading_jets, payload_jets, FlatFailure, FlatPoint};
-use quadcable_verify::case::{flat_params, Case};
+use quadcable_sim::flat::{flat_point_with, FlatFailure, FlatPoint};
+use quadcable_sim::functions::Generated;
+use quadcable_sim::slack::{check_taut, SlackError};
+use quadcable_verify::case::{flat_params, read_document, Case, Num};
 use quadcable_verify::trajectory::{parse_flat_request_with, FlatRequest, TrajectoryError};
 use quadcable_verify::Input;
 use serde::Serialize;
+
+use crate::progress::Bar;
+
+/// Largest number of `times` in one request: every point is held until all are evaluated
+/// (about 10 KB each at n = 64, so 200 MB at the limit; 1.3 KB of JSON output each at n = 5).
+pub const MAX_TIMES: usize = 20_000;
 
 const AFTER_HELP: &str = "\
 Input: FILE (or `-` for standard input) is one JSON object {\"params\", \"trajectory\",
@@ -67,8 +76,14 @@ pub enum FlatCommandError {
         /// The largest traced link count.
         max: usize,
     },
+    /// Too many times.
+    #[error("times: {count} times (limit {MAX_TIMES}): split the request")]
+    TooManyTimes {
+        /// The number of times given.
+        count: usize,
+    },
     /// No flat state at one of the times.
-    #[error("times[{index}] = {t}: {failure}")]
+    #[error("times[{index}] = {}: {failure}", Num(*t))]
     AtTime {
         /// Index in `times`.
         index: usize,
@@ -77,61 +92,105 @@ pub enum FlatCommandError {
         /// Why.
         failure: FlatFailure,
     },
+    /// The cable is not taut between two requested times.
+    #[error("between times[{}] = {} and times[{}] = {}: {error}", between.0, Num(between.1), between.2, Num(between.3))]
+    Between {
+        /// The requested times around the failure: `(index, t, index, t)`.
+        between: (usize, f64, usize, f64),
+        /// What the check found.
+        error: SlackError,
+    },
+    /// The check of the whole interval could not run.
+    #[error("times: {0}")]
+    Interval(SlackError),
 }
 
-/// Who evaluates the flat map.
-enum Evaluator {
-    /// The committed generated module.
-    Compiled,
-    /// The traced model, interpreted.
-    Traced(Box<Traced>),
+/// The flat map at `t` by the functions of the request's link count.
+fn flat_at(
+    f: &dyn Generated,
+    req: &FlatRequest,
+    params: &[f64],
+    t: f64,
+) -> Result<FlatPoint, FlatFailure> {
+    flat_point_with(
+        f,
+        req.params.links(),
+        params,
+        &req.trajectory,
+        &req.heading,
+        t,
+    )
 }
 
-impl Evaluator {
-    fn for_links(n: usize) -> Result<Self, FlatCommandError> {
-        if quadcable_generated::AVAILABLE_LINKS.contains(&n) {
-            Ok(Evaluator::Compiled)
-        } else if (1..=quadcable_codegen::MAX_LINKS).contains(&n) {
-            Ok(Evaluator::Traced(Box::new(
-                quadcable_codegen::system::trace(n, None),
-            )))
-        } else {
-            Err(FlatCommandError::Links {
-                n,
-                max: quadcable_codegen::MAX_LINKS,
-            })
-        }
-    }
-
-    fn at(&self, req: &FlatRequest, params: &[f64], t: f64) -> Result<FlatPoint, FlatFailure> {
-        let n = req.params.links();
-        match self {
-            Evaluator::Compiled => flat_point(n, params, &req.trajectory, &req.heading, t),
-            Evaluator::Traced(traced) => {
-                let payload = payload_jets(&req.trajectory, t, n)?;
-                let b1d = heading_jets(&req.heading, t);
-                let out =
-                    quadcable_codegen::interp::evaluate_flat_map(traced, params, &payload, &b1d)
-                        .map_err(|e| FlatFailure::Evaluator(format!("interpreter: {e}")))?;
-                decode(n, &out)
-            }
-        }
-    }
-}
-
-/// The flat map at every time of the request, in order; the first failing time is the error.
+/// The flat map at every time of the request, in order (the first failing time is the error),
+/// then the cable checked taut between the first and the last time.
 pub fn evaluate(req: &FlatRequest) -> Result<Vec<FlatPoint>, FlatCommandError> {
-    let evaluator = Evaluator::for_links(req.params.links())?;
+    evaluate_with(req, &mut |_| {})
+}
+
+/// [`evaluate`], telling `progress` the fraction done.
+pub fn evaluate_with(
+    req: &FlatRequest,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Vec<FlatPoint>, FlatCommandError> {
+    if req.times.len() > MAX_TIMES {
+        return Err(FlatCommandError::TooManyTimes {
+            count: req.times.len(),
+        });
+    }
+    let n = req.params.links();
+    let functions = crate::interpreter::functions(n).map_err(|_| FlatCommandError::Links {
+        n,
+        max: crate::interpreter::MAX_LINKS,
+    })?;
+    let f = functions.get().ok_or(FlatCommandError::Links {
+        n,
+        max: crate::interpreter::MAX_LINKS,
+    })?;
     let params = flat_params(&req.params);
-    req.times
+    let count = req.times.len() as f64;
+    let points = req
+        .times
         .iter()
         .enumerate()
         .map(|(index, &t)| {
-            evaluator
-                .at(req, &params, t)
-                .map_err(|failure| FlatCommandError::AtTime { index, t, failure })
+            progress(0.5 * index as f64 / count);
+            flat_at(f, req, &params, t).map_err(|failure| FlatCommandError::AtTime {
+                index,
+                t,
+                failure,
+            })
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut at = |t: f64| flat_at(f, req, &params, t);
+    check_taut(&req.trajectory, &req.times, &mut at, &mut |f| {
+        progress(0.5 + 0.5 * f)
+    })
+    .map_err(|error| match error {
+        SlackError::Crossing { t, .. } | SlackError::At { t, .. } => FlatCommandError::Between {
+            between: around(&req.times, t),
+            error,
+        },
+        other => FlatCommandError::Interval(other),
+    })?;
+    Ok(points)
+}
+
+/// The requested times on either side of `t`: `(index, time, index, time)`.
+fn around(times: &[f64], t: f64) -> (usize, f64, usize, f64) {
+    let below = times
+        .iter()
+        .enumerate()
+        .filter(|(_, &s)| s <= t)
+        .max_by(|a, b| a.1.total_cmp(b.1));
+    let above = times
+        .iter()
+        .enumerate()
+        .filter(|(_, &s)| s >= t)
+        .min_by(|a, b| a.1.total_cmp(b.1));
+    let (i, a) = below.map_or((0, t), |(i, &s)| (i, s));
+    let (j, b) = above.map_or((i, a), |(j, &s)| (j, s));
+    (i, a, j, b)
 }
 
 /// One line of `--json`.
@@ -218,27 +277,19 @@ pub fn render_table(req: &FlatRequest, points: &[FlatPoint]) -> String {
     out
 }
 
-/// The text of `file`, or of standard input for `-`; else what could not be read and why.
-pub(crate) fn read_file_or_stdin(file: &std::path::Path) -> Result<String, (String, String)> {
-    let mut text = String::new();
-    if file.as_os_str() == "-" {
-        std::io::stdin()
-            .read_to_string(&mut text)
-            .map_err(|e| ("standard input".to_string(), e.to_string()))?;
-        Ok(text)
-    } else {
-        std::fs::read_to_string(file).map_err(|e| (file.display().to_string(), e.to_string()))
-    }
-}
-
-fn read_input(file: &std::path::Path) -> Result<String, FlatCommandError> {
-    read_file_or_stdin(file).map_err(|(what, reason)| FlatCommandError::Read { what, reason })
-}
-
 /// The whole output of `quadcable flat` for a request text, or the error.
 pub fn output(text: &str, json: bool) -> Result<String, FlatCommandError> {
+    output_with(text, json, &mut |_| {})
+}
+
+/// [`output`], telling `progress` the fraction done.
+fn output_with(
+    text: &str,
+    json: bool,
+    progress: &mut dyn FnMut(f64),
+) -> Result<String, FlatCommandError> {
     let req = parse_flat_request_with(text, Some(&crate::plan::ALLOCATOR))?;
-    let points = evaluate(&req)?;
+    let points = evaluate_with(&req, progress)?;
     Ok(if json {
         render_json(&req, &points)
     } else {
@@ -246,10 +297,20 @@ pub fn output(text: &str, json: bool) -> Result<String, FlatCommandError> {
     })
 }
 
+/// What `quadcable flat` prints for `args` (the file read, every time evaluated, the cable
+/// checked along the interval), or the error; `progress` draws a bar.
+pub fn execute(args: &FlatArgs, progress: bool) -> Result<String, FlatCommandError> {
+    let text = read_document(&args.file).map_err(|e| FlatCommandError::Read {
+        what: e.what,
+        reason: e.reason,
+    })?;
+    let mut bar = Bar::new(progress);
+    output_with(&text, args.json, &mut |f| bar.update("flat map", f))
+}
+
 /// Runs `quadcable flat`: read, validate, evaluate every time, then print.
 pub fn run(args: FlatArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let text = read_input(&args.file)?;
-    let out = output(&text, args.json)?;
+    let out = execute(&args, true)?;
     print!("{out}");
     Ok(())
 }

@@ -11,9 +11,8 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use quadcable_codegen::system::Traced;
 use quadcable_plan::{report, FlatOracle, Limits, Margins, PlanError, Report, Sample, Timing};
-use quadcable_sim::waypoints::{generated_evaluator, Evaluate, LayoutAllocator, LayoutOracle};
+use quadcable_sim::waypoints::{Evaluate, LayoutAllocator, LayoutOracle};
 use quadcable_verify::case::Case;
 use quadcable_verify::trajectory::{
     parse_document, parse_own_heading, parse_params, Heading, Trajectory, TrajectoryError,
@@ -105,18 +104,15 @@ pub enum PlanCommandError {
 }
 
 /// The flat map for `n` links in its layout: the generated module, or the traced model
-/// interpreted (1..=64 links).
+/// interpreted (1..=64 links, `crate::interpreter`).
 pub fn evaluator<'a>(n: usize) -> Option<Box<Evaluate<'a>>> {
-    if let Some(e) = generated_evaluator(n) {
-        return Some(e);
-    }
-    if !(1..=quadcable_codegen::MAX_LINKS).contains(&n) {
-        return None;
-    }
-    let traced: Traced = quadcable_codegen::system::trace(n, None);
+    let functions = crate::interpreter::functions(n).ok()?;
+    functions.get()?;
     Some(Box::new(move |p: &[f64], x: &[f64], b: &[f64; 9]| {
-        quadcable_codegen::interp::evaluate_flat_map(&traced, p, x, b)
-            .map_err(|e| format!("interpreter: {e}"))
+        let f = functions.get().ok_or("no flat map")?;
+        let mut out = vec![0.0; quadcable_generated::flat_map_len(n)];
+        f.flat_map(p, x, b, &mut out)?;
+        Ok(out)
     }))
 }
 
@@ -143,8 +139,10 @@ pub struct Planned {
 }
 
 fn read_input(file: &Path) -> Result<String, PlanCommandError> {
-    crate::flat::read_file_or_stdin(file)
-        .map_err(|(what, reason)| PlanCommandError::Read { what, reason })
+    quadcable_verify::case::read_document(file).map_err(|e| PlanCommandError::Read {
+        what: e.what,
+        reason: e.reason,
+    })
 }
 
 fn missing(field: &str) -> TrajectoryError {

@@ -186,3 +186,50 @@ fn errors_name_the_field_or_the_time() {
         "{e}"
     );
 }
+
+/// `z(t) = A sin(w t)` (`e3` down) with `A w^2 = 25 > g`: the payload is pulled down faster than
+/// it falls where `sin(w t) < -g / (A w^2)`, so every link's pull passes through zero at
+/// `t* = (pi + asin(g / 25)) / w` and again half a dip later. Taut at the requested times 0 and
+/// 1, slack in between.
+#[test]
+fn a_link_going_slack_between_requested_times_is_refused() {
+    let (a, w): (f64, f64) = (1.0, 5.0);
+    let fall = json!({"kind": "lissajous", "center": [0, 0, 0], "amplitude": [0, 0, a],
+                      "frequency": [0, 0, w], "phase": [0, 0, 0]});
+    let text = request(2, fall.clone(), json!([1, 0, 0]), &[0.0, 1.0]);
+    // Taut at each requested time on its own.
+    for t in [0.0, 1.0] {
+        output(&request(2, fall.clone(), json!([1, 0, 0]), &[t]), true).expect("taut at t");
+    }
+    let e = output(&text, true).unwrap_err();
+    let FlatCommandError::Between { between, error } = &e else {
+        panic!("expected a slack crossing, got {e}");
+    };
+    assert_eq!(*between, (0, 0.0, 1, 1.0));
+    let t_star = (std::f64::consts::PI + (9.81 / (a * w * w)).asin()) / w;
+    match error {
+        quadcable_sim::slack::SlackError::Crossing { link, t, pull } => {
+            // The outermost link, at the crossing to 1e-9 of the trajectory's period (1.26 s),
+            // or, where the bisection met the flat map's own slack threshold first
+            // (`|F_2| < 1e-6 m_2 g`), within the time the pull `|F_2'| = m_2 A w^3 |cos(w t)|`
+            // takes to grow past that threshold (8.5e-8 s here).
+            assert_eq!(*link, 2, "{e}");
+            let width = 2e-9;
+            let zone = 1e-6 * 9.81 / (a * w.powi(3) * (w * t_star).cos().abs());
+            let tol = if pull.is_none() { zone + width } else { width };
+            assert!((t - t_star).abs() < tol, "{t} vs {t_star} ({pull:?})");
+            assert!(pull.is_none_or(|p| p < 1e-5), "{pull:?}");
+        }
+        other => panic!("expected a crossing, got {other}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("between times[0] = 0 and times[1] = 1: link 2 goes slack at t = 0.70896")
+            && msg.contains("cannot follow"),
+        "{msg}"
+    );
+    // The same path turned sideways stays taut (gravity holds the cable): accepted.
+    let sideways = json!({"kind": "lissajous", "center": [0, 0, 0], "amplitude": [a, 0, 0],
+                          "frequency": [w, 0, 0], "phase": [0, 0, 0]});
+    output(&request(2, sideways, json!([0, 1, 0]), &[0.0, 1.0]), true).expect("taut");
+}
