@@ -5,14 +5,15 @@
 //! All cases are read and validated, and all are evaluated, before anything is printed: a file
 //! with one bad case prints no results at all and exits non-zero.
 
-use std::io::Read;
 use std::path::PathBuf;
 
+use quadcable_sim::functions::Functions;
 use quadcable_verify::case::{
-    accel_from_flat, check_finite_accel, flat_input, flat_out_len, flat_params, flat_state,
-    parse_case_document, Case, Extras, ResultJson,
+    accel_from_flat, flat_input, flat_out_len, flat_params, flat_state, parse_case_document,
+    read_document, Case, Extras, ModelError, ResultJson,
 };
 use quadcable_verify::{dense, newton_euler, Accel};
+use serde_json::Value;
 
 const AFTER_HELP: &str = "\
 Input: FILE holds one case object or a non-empty array of cases (case-JSON format); `-` reads
@@ -21,12 +22,12 @@ order) for an array. Each result has \"xdd\", \"Omega_dot\", \"omega_dot\", \"qd
 the reference also adds \"energy\" {kinetic, potential, total}, \"momentum\" and
 \"payload_position\".
 
-Every case is validated (finite numbers, n >= 1, matching lengths, positive masses and lengths,
-g >= 0, J symmetric positive definite, R in SO(3), |q_i| = 1 and q_i . omega_i = 0 within 1e-9)
-and evaluated before anything is printed; the first bad case is reported with its index, field
-and value, and the exit code is non-zero. The reference handles any n >= 1 (1..=64 is the
-contract); `--impl generated` handles the link counts that have a generated module
-(`cargo xtask gen --links N` creates one).";
+Every case is validated (finite numbers, 1 <= n <= 64, matching lengths, positive masses and
+lengths, g >= 0, J symmetric positive definite, R in SO(3), |q_i| = 1 and q_i . omega_i = 0
+within 1e-9) and evaluated before anything is printed; the first bad case is reported with its
+index, field and value, and the exit code is non-zero. A result that overflows (a finite but
+huge state) is an error naming the quantity, never a null. `--impl generated` runs the compiled
+module of n, or for a link count without one the traced model, interpreted (slower).";
 
 /// Which implementation evaluates the cases.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -67,19 +68,6 @@ pub struct EvalArgs {
     pub file: PathBuf,
 }
 
-fn read_input(file: &PathBuf) -> Result<String, Box<dyn std::error::Error>> {
-    if file.as_os_str() == "-" {
-        let mut text = String::new();
-        std::io::stdin()
-            .read_to_string(&mut text)
-            .map_err(|e| format!("cannot read standard input: {e}"))?;
-        Ok(text)
-    } else {
-        std::fs::read_to_string(file)
-            .map_err(|e| format!("cannot read {}: {e}", file.display()).into())
-    }
-}
-
 fn eval_reference(case: &Case, formulation: Formulation) -> Result<Accel, String> {
     let (p, s, u) = (&case.params, &case.state, &case.input);
     let result = match formulation {
@@ -89,72 +77,84 @@ fn eval_reference(case: &Case, formulation: Formulation) -> Result<Accel, String
     result.map_err(|e| e.to_string())
 }
 
-/// Link counts with a compiled generated module.
-fn generated_links() -> &'static [usize] {
-    quadcable_generated::AVAILABLE_LINKS
+fn eval_generated(case: &Case, functions: &Functions) -> Result<Accel, String> {
+    let n = case.links();
+    let f = functions
+        .get()
+        .ok_or_else(|| format!("no evaluator of the generated code for n = {n} links"))?;
+    let mut out = vec![0.0; flat_out_len(n)];
+    f.forward_dynamics(
+        &flat_params(&case.params),
+        &flat_state(&case.state),
+        &flat_input(&case.input),
+        &mut out,
+    )
+    .map_err(|e| format!("the generated code refused the case: {e}"))?;
+    accel_from_flat(n, &out)
+        .ok_or_else(|| format!("the generated output has the wrong length for n = {n}"))
 }
 
-fn available_text() -> String {
-    let avail = generated_links();
-    if avail.is_empty() {
-        "none".to_string()
-    } else {
-        avail
+/// The path of the first number of a result that is not finite (serialized as `null`).
+fn non_finite(v: &Value, path: &str) -> Option<String> {
+    match v {
+        Value::Null => Some(path.to_string()),
+        Value::Array(items) => items
             .iter()
-            .map(usize::to_string)
-            .collect::<Vec<_>>()
-            .join(", ")
+            .enumerate()
+            .find_map(|(k, x)| non_finite(x, &format!("{path}[{k}]"))),
+        Value::Object(map) => map.iter().find_map(|(key, x)| {
+            let p = if path.is_empty() {
+                key.clone()
+            } else {
+                format!("{path}.{key}")
+            };
+            non_finite(x, &p)
+        }),
+        _ => None,
     }
 }
 
-fn eval_generated(case: &Case) -> Result<Accel, String> {
-    let n = case.links();
-    let params = flat_params(&case.params);
-    let state = flat_state(&case.state);
-    let input = flat_input(&case.input);
-    let mut out = vec![0.0; flat_out_len(n)];
-    quadcable_generated::forward_dynamics_flat(n, &params, &state, &input, &mut out)
-        .map_err(|e| format!("generated code refused the case: {e:?}"))?;
-    let accel = accel_from_flat(n, &out)
-        .ok_or_else(|| format!("generated output has the wrong length for n = {n}"))?;
-    check_finite_accel(&accel).map_err(|e| e.to_string())?;
-    Ok(accel)
-}
-
-/// Runs `quadcable eval`: parse and validate every case, evaluate every case, then print.
-pub fn run(args: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let text = read_input(&args.file)?;
-    let doc = parse_case_document(&text)?;
+/// The printed results of a case file, or the first case's error (nothing of the others).
+pub fn output(
+    text: &str,
+    implementation: Impl,
+    formulation: Formulation,
+) -> Result<String, Box<dyn std::error::Error>> {
+    let doc = parse_case_document(text)?;
     let cases = doc.cases();
-
-    if args.implementation == Impl::Generated {
-        let avail = generated_links();
-        if let Some((k, c)) = cases
-            .iter()
-            .enumerate()
-            .find(|(_, c)| !avail.contains(&c.links()))
-        {
-            let n = c.links();
-            return Err(format!(
-                "case {k}: no generated module for n = {n} links (available: {}); \
-                 create one with `cargo xtask gen --links {n}`",
-                available_text()
-            )
-            .into());
+    // The functions of every link count of the file, compiled or interpreted.
+    let mut functions: Vec<Functions> = Vec::new();
+    if implementation == Impl::Generated {
+        for c in cases {
+            if !functions.iter().any(|f| f.links() == c.links()) {
+                functions.push(crate::interpreter::functions(c.links())?);
+            }
         }
     }
 
     let mut results = Vec::with_capacity(cases.len());
     for (k, case) in cases.iter().enumerate() {
-        let (accel, extras) = match args.implementation {
+        let (accel, extras) = match implementation {
             Impl::Reference => (
-                eval_reference(case, args.formulation),
+                eval_reference(case, formulation),
                 Some(Extras::compute(&case.params, &case.state)),
             ),
-            Impl::Generated => (eval_generated(case), None),
+            Impl::Generated => {
+                let f = functions.iter().find(|f| f.links() == case.links());
+                (
+                    f.map_or(Err("no generated functions".into()), |f| {
+                        eval_generated(case, f)
+                    }),
+                    None,
+                )
+            }
         };
         let accel = accel.map_err(|e| format!("case {k}: {e}"))?;
-        results.push(ResultJson::new(&accel, extras.as_ref()));
+        let result = ResultJson::new(&accel, extras.as_ref());
+        if let Some(field) = non_finite(&serde_json::to_value(&result)?, "") {
+            return Err(format!("case {k}: {}", ModelError::NonFiniteResult { field }).into());
+        }
+        results.push(result);
     }
 
     let json = if doc.is_array() {
@@ -162,7 +162,18 @@ pub fn run(args: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     } else {
         serde_json::to_string_pretty(results.first().ok_or("no cases")?)?
     };
-    println!("{json}");
+    Ok(format!("{json}\n"))
+}
+
+/// What `quadcable eval` prints for `args` (the file read, every case evaluated), or the error.
+pub fn execute(args: &EvalArgs) -> Result<String, Box<dyn std::error::Error>> {
+    let text = read_document(&args.file)?;
+    output(&text, args.implementation, args.formulation)
+}
+
+/// Runs `quadcable eval`: parse and validate every case, evaluate every case, then print.
+pub fn run(args: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
+    print!("{}", execute(&args)?);
     Ok(())
 }
 
@@ -206,6 +217,25 @@ mod tests {
     }
 
     #[test]
+    fn an_overflowing_result_is_an_error_naming_it() {
+        let fast = CASE.replace("\"v\": [0, 0, 0]", "\"v\": [1e300, 0, 0]");
+        let err = output(&fast, Impl::Reference, Formulation::Dense)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("case 0: energy.kinetic is not finite"),
+            "{err}"
+        );
+        let spin = CASE.replace("\"Omega\": [0, 0, 0]", "\"Omega\": [1e308, 0, 1e308]");
+        for implementation in [Impl::Reference, Impl::Generated] {
+            let err = output(&spin, implementation, Formulation::Dense)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("is not finite"), "{err}");
+        }
+    }
+
+    #[test]
     fn bad_input_is_a_typed_error_naming_the_field() {
         let err = run_on("{ not json", Impl::Reference).unwrap_err();
         assert!(err.to_lowercase().contains("json"), "{err}");
@@ -238,11 +268,36 @@ mod tests {
                 "\"omega\": [[0,0,0],[0,0,0]]",
                 "\"omega\": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]",
             );
-        run_on(&four, Impl::Reference).unwrap();
-        let err = run_on(&four, Impl::Generated).unwrap_err();
-        assert!(
-            err.contains("n = 4") && err.contains("available: 1, 2, 3, 5, 8"),
-            "{err}"
+        // No compiled module for n = 4: the traced model, interpreted, gives the reference's
+        // accelerations (the dense solve's rounding, well below 1e-9 of g here).
+        let reference: Value =
+            serde_json::from_str(&output(&four, Impl::Reference, Formulation::Dense).unwrap())
+                .unwrap();
+        let interpreted: Value =
+            serde_json::from_str(&output(&four, Impl::Generated, Formulation::Dense).unwrap())
+                .unwrap();
+        for key in ["xdd", "Omega_dot", "tension"] {
+            let a = reference[key].as_array().unwrap();
+            let b = interpreted[key].as_array().unwrap();
+            assert_eq!(a.len(), b.len());
+            for (x, y) in a.iter().zip(b) {
+                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                assert!((x - y).abs() < 1e-9 * 9.81, "{key}: {x} vs {y}");
+            }
+        }
+        let mut many: Value = serde_json::from_str(&four).unwrap();
+        for (part, key, x) in [
+            ("params", "mi", serde_json::json!(0.1)),
+            ("params", "li", serde_json::json!(0.1)),
+            ("state", "q", serde_json::json!([0, 0, 1])),
+            ("state", "omega", serde_json::json!([0, 0, 0])),
+        ] {
+            many[part][key] = Value::Array(vec![x; 65]);
+        }
+        let err = output(&many.to_string(), Impl::Reference, Formulation::Dense).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "case 0: params.mi = (65 entries): n = 65 links is out of range (1..=64)"
         );
     }
 }
