@@ -1,8 +1,11 @@
 //! The integration tests of the generated code, in one test binary (one link of the generated
 //! crate instead of one per file): each module checks one emitted function or property against
-//! the reference model, the generator's interpreter or a law it must satisfy.
+//! the reference model, the generator's interpreter or a law it must satisfy; `fuzz` and
+//! `flat_command` check the command line on hostile and edge inputs, `contract` the documents
+//! and manifests against what they describe.
 
 mod batch;
+mod contract;
 mod control_laws;
 mod controller;
 mod controller_vs_reference;
@@ -10,6 +13,7 @@ mod entry_points;
 mod f32_accuracy;
 mod flat_command;
 mod flat_map;
+mod fuzz;
 mod generated_vs_reference;
 mod jacobians;
 mod params_validation;
