@@ -1,12 +1,11 @@
 //! Writes `stats.rs` (operation counts of every module the benchmarks call) into `OUT_DIR` and,
 //! with the `large-n` feature, generates the large-`n` modules there with `quadcable_codegen`.
 //!
-//! The generator always emits the whole module (forward dynamics, Jacobians, linearization,
-//! controller). At large `n` the Jacobian and linearization bodies are hundreds of thousands of
-//! lines of straight-line code that rustc compiles in superlinear time and memory (n = 16 in full:
-//! about 50 s and 2 GB; n = 32: over 14 CPU-minutes and 16 GiB), so this script deletes the
-//! methods the large-`n` benchmarks do not call ([`STRIPPED`]; n = 20 keeps its Jacobians) from
-//! the emitted text before writing it. What remains is the generator's output, byte for byte
+//! At large `n` the Jacobian and linearization bodies are hundreds of thousands of lines of
+//! straight-line code that rustc compiles in superlinear time and memory (n = 16 in full: about
+//! 50 s and 2 GB; n = 32: over 14 CPU-minutes and 16 GiB), so the large-`n` modules are generated
+//! with only the functions their benchmarks call (`Options::functions`: [`LARGE_FUNCTIONS`],
+//! n = 20 with its Jacobians too), and so is the baked n = 5 module ([`BAKED_FUNCTIONS`])
 //! (`docs/performance.md`).
 
 use std::fmt::Write as _;
@@ -19,17 +18,13 @@ use quadcable_codegen::{generate, BakedParams, Options};
 /// Committed modules of `quadcable-generated` (their headers give the operation counts).
 const COMMITTED: &[usize] = &[1, 2, 3, 5, 8];
 
-/// Methods deleted from the large modules: everything but the forward dynamics (scalar and batch);
-/// the flat map's jets grow as n^3 (n = 16: 44675 operations).
-const STRIPPED: &[&str] = &[
-    "jacobians",
-    "jacobians_nonzeros",
-    "linearize",
-    "control",
-    "flat_map",
-    "flat_map_with_status",
-    "track",
-];
+/// The functions of the large modules: the forward dynamics (scalar and batch); the flat map's
+/// jets grow as n^3 (n = 16: 44675 operations).
+const LARGE_FUNCTIONS: &[&str] = &["forward_dynamics"];
+
+/// The functions of the large modules that keep their Jacobians ([`WITH_JACOBIANS`]) and of the
+/// baked n = 5 module.
+const BAKED_FUNCTIONS: &[&str] = &["forward_dynamics", "jacobians"];
 
 /// Large modules generated here, largest first (the longest job starts first).
 /// The parameters baked into the n = 5 module (`m, J, g, m_i, l_i`): the benchmark parameters,
@@ -48,17 +43,8 @@ const LARGE: &[usize] = &[64, 50, 32, 20, 16];
 /// and 3.5 GB of rustc since the Jacobian stores each entry where it is computed).
 const WITH_JACOBIANS: &[usize] = &[20];
 
-/// What is deleted from those (and from the baked n = 5 module).
-const STRIPPED_KEEP_JACOBIANS: &[&str] = &[
-    "linearize",
-    "control",
-    "flat_map",
-    "flat_map_with_status",
-    "track",
-];
-
-/// One generated module: `(n, seconds, emitted bytes, kept bytes, ops per function)`.
-type Generated = (usize, f64, usize, usize, Vec<(String, usize)>);
+/// One generated module: `(n, seconds, emitted bytes, ops per function)`.
+type Generated = (usize, f64, usize, Vec<(String, usize)>);
 
 fn main() {
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
@@ -79,29 +65,29 @@ fn main() {
     // The 5-link module with the benchmark parameters baked in (what the peers' generated code
     // is measured as): forward dynamics, batch and Jacobians.
     let (m, j, g, mi, li) = BAKED5;
-    let baked = generate(&Options {
-        baked: Some(BakedParams {
-            m,
-            j,
-            g,
-            mi: vec![mi; 5],
-            li: vec![li; 5],
-        }),
-        ..Options::new(5)
-    })
-    .unwrap_or_else(|e| panic!("generating the baked n = 5 module: {e}"));
-    let (kept, _) = strip_methods(&baked.source, STRIPPED_KEEP_JACOBIANS);
-    write(&out.join("baked5.rs"), &kept);
-    for f in &baked.stats {
-        if !STRIPPED_KEEP_JACOBIANS.contains(&f.name.as_str()) {
-            ops.push((format!("{}_baked", f.name), 5, f.total()));
+    let baked = generate(
+        &Options {
+            baked: Some(BakedParams {
+                m,
+                j,
+                g,
+                mi: vec![mi; 5],
+                li: vec![li; 5],
+            }),
+            ..Options::new(5)
         }
+        .only(BAKED_FUNCTIONS),
+    )
+    .unwrap_or_else(|e| panic!("generating the baked n = 5 module: {e}"));
+    write(&out.join("baked5.rs"), &baked.source);
+    for f in &baked.stats {
+        ops.push((format!("{}_baked", f.name), 5, f.total()));
     }
 
     let mut generated: Vec<Generated> = Vec::new();
     if std::env::var_os("CARGO_FEATURE_LARGE_N").is_some() {
         generated = generate_large(&out);
-        for (n, _, _, _, stats) in &generated {
+        for (n, _, _, stats) in &generated {
             for (name, count) in stats {
                 ops.push((name.clone(), *n, *count));
             }
@@ -118,12 +104,12 @@ fn main() {
     }
     s.push_str("];\n");
     s.push_str(
-        "/// `(n, seconds, emitted bytes, kept bytes)` of the modules generated by build.rs \
-         (build scripts run an unoptimized generator).\n",
+        "/// `(n, seconds, emitted bytes)` of the modules generated by build.rs (build scripts \
+         run an unoptimized generator).\n",
     );
-    s.push_str("pub const GENERATED: &[(usize, f64, usize, usize)] = &[\n");
-    for (n, secs, full, kept, _) in &generated {
-        let _ = writeln!(s, "    ({n}, {secs:.3}, {full}, {kept}),");
+    s.push_str("pub const GENERATED: &[(usize, f64, usize)] = &[\n");
+    for (n, secs, bytes, _) in &generated {
+        let _ = writeln!(s, "    ({n}, {secs:.3}, {bytes}),");
     }
     s.push_str("];\n");
     let _ = writeln!(
@@ -144,27 +130,22 @@ fn generate_large(out: &Path) -> Vec<Generated> {
             scope.spawn(|| loop {
                 let next = queue.lock().map(|mut q| q.next().copied());
                 let Ok(Some(n)) = next else { break };
-                let strip = if WITH_JACOBIANS.contains(&n) {
-                    STRIPPED_KEEP_JACOBIANS
+                let functions = if WITH_JACOBIANS.contains(&n) {
+                    BAKED_FUNCTIONS
                 } else {
-                    STRIPPED
+                    LARGE_FUNCTIONS
                 };
                 let t0 = Instant::now();
-                let module = generate(&Options::new(n))
+                let module = generate(&Options::new(n).only(functions))
                     .unwrap_or_else(|e| panic!("generating n = {n}: {e}"));
                 let secs = t0.elapsed().as_secs_f64();
-                let (kept, missing) = strip_methods(&module.source, strip);
-                for name in missing {
-                    println!("cargo:warning=links{n}: no method `{name}` to delete");
-                }
-                write(&out.join(format!("links{n}.rs")), &kept);
+                write(&out.join(format!("links{n}.rs")), &module.source);
                 let stats = module
                     .stats
                     .iter()
-                    .filter(|f| !strip.contains(&f.name.as_str()))
                     .map(|f| (f.name.clone(), f.total()))
                     .collect();
-                let row = (n, secs, module.source.len(), kept.len(), stats);
+                let row = (n, secs, module.source.len(), stats);
                 if let Ok(mut r) = results.lock() {
                     r.push(row);
                 }
@@ -176,45 +157,6 @@ fn generate_large(out: &Path) -> Vec<Generated> {
 
 fn write(path: &Path, text: &str) {
     std::fs::write(path, text).unwrap_or_else(|e| panic!("writing {}: {e}", path.display()));
-}
-
-/// Deletes the methods `names` (with their doc comments and attributes) from prettyplease-formatted
-/// module source: a method starts at a line `    pub fn NAME(` and ends at the next line `    }`.
-/// Returns the kept text and the names that were not found.
-fn strip_methods<'a>(source: &str, names: &[&'a str]) -> (String, Vec<&'a str>) {
-    let mut kept: Vec<&str> = Vec::new();
-    let mut found = vec![false; names.len()];
-    let mut lines = source.lines();
-    while let Some(line) = lines.next() {
-        let hit = names
-            .iter()
-            .position(|name| line.starts_with(&format!("    pub fn {name}(")));
-        let Some(k) = hit else {
-            kept.push(line);
-            continue;
-        };
-        found[k] = true;
-        while kept
-            .last()
-            .is_some_and(|l| l.starts_with("    ///") || l.starts_with("    #["))
-        {
-            kept.pop();
-        }
-        for rest in lines.by_ref() {
-            if rest == "    }" {
-                break;
-            }
-        }
-    }
-    let missing = names
-        .iter()
-        .zip(&found)
-        .filter(|(_, f)| !**f)
-        .map(|(n, _)| *n)
-        .collect();
-    let mut text = kept.join("\n");
-    text.push('\n');
-    (text, missing)
 }
 
 /// The `Operation counts per call` lines of a module header: `//   NAME: ... (N ops)`.

@@ -77,13 +77,17 @@ fn main() {
             module: *m,
             baked: false,
             command: format!("{} --c-header", m.command()),
+            catalog: quadcable_codegen::crate_lib::crate_catalog()
+                .unwrap_or_else(|e| panic!("the built-in declarations: {e}")),
         })
         .unwrap_or_else(|e| panic!("emit_c_abi({name}): {e}"));
         write(&out.join(&abi.rust_file), &abi.rust);
         writeln!(
             mounts,
             "use quadcable_generated::{name};\n\
-             /// The C ABI wrappers of `{name}`, as `cargo xtask gen --c-header` emits them.\n\
+             /// The C ABI wrappers of `{name}`, as `cargo xtask gen --c-header` emits them (some\n\
+             /// of its length constants are for C callers only).\n\
+             #[allow(dead_code)]\n\
              mod {name}_capi {{\n    include!(concat!(env!(\"OUT_DIR\"), \"/{file}\"));\n}}\n",
             file = abi.rust_file
         )

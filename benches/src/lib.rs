@@ -209,7 +209,7 @@ pub fn tangent_basis(q: &[f64; 3]) -> [[f64; 3]; 2] {
 /// tokens). `full` modules get every function (forward dynamics, Jacobians, linearization,
 /// controller, finite-difference Jacobians); `jacobians` modules forward dynamics, Jacobians and
 /// the finite-difference Jacobians; `dynamics` modules only the forward dynamics (the large-`n`
-/// modules of `build.rs` have the other methods deleted).
+/// modules of `build.rs` are generated with these functions only).
 #[macro_export]
 macro_rules! cable {
     (@common $($path:tt)+) => {

@@ -12,7 +12,8 @@ use quote::{format_ident, quote};
 
 use crate::crate_lib::ModuleSpec;
 use crate::emit::{normalize_newlines, ScalarType};
-use crate::model::{accel_dim, tangent_dim};
+use crate::layout::{self, Part, PartKind};
+use crate::spec::{Arg, Catalog, Delivery, FunctionSpec};
 use crate::GenError;
 
 /// Status codes shared by every module's C ABI: (C macro name, value, meaning).
@@ -71,7 +72,7 @@ pub const STATUS_CODES: &[(&str, i32, &str)] = &[
 ];
 
 /// What to emit the C ABI for.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CAbiSpec {
     /// The module (link count and scalar type).
     pub module: ModuleSpec,
@@ -79,6 +80,10 @@ pub struct CAbiSpec {
     pub baked: bool,
     /// The command written in both headers as the way to regenerate the files.
     pub command: String,
+    /// The module's functions and types (those with a C form get a wrapper):
+    /// [`crate::crate_lib::crate_catalog`] for a committed module, [`crate::EmittedModule`]'s
+    /// for one a build script generates.
+    pub catalog: Catalog,
 }
 
 /// The emitted C ABI of one module.
@@ -92,49 +97,6 @@ pub struct CAbi {
     pub header_file: String,
     /// The C header.
     pub header: String,
-}
-
-/// Sizes of the flat arrays of an `n`-link module.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Layout {
-    /// Number of links.
-    pub links: usize,
-    /// `11 + 2 n`: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
-    pub params: usize,
-    /// `18 + 6 n`: `[x, v, R row-major, Omega, q_1..q_n, omega_1..omega_n]`.
-    pub state: usize,
-    /// `4`: `[f, M]`.
-    pub input: usize,
-    /// `6 + 7 n`: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`.
-    pub accel: usize,
-    /// `12 + 4 n`: the state tangent dimension.
-    pub tangent: usize,
-    /// `3 (2 n + 5)`: the payload jets `[x_n, x_n', ..., x_n^(2n+4)]`.
-    pub payload: usize,
-    /// `56 + 19 n`: the flat map's output (`flat_map_flat`'s layout).
-    pub flat: usize,
-    /// `4 + 2 n`: the gains `[k_x, k_v, k_q_i, k_omega_i, k_R, k_Omega]`.
-    pub gains: usize,
-    /// `30 + 12 n`: the tracking reference.
-    pub reference: usize,
-}
-
-impl Layout {
-    /// The layout of an `n`-link module.
-    pub fn new(n: usize) -> Layout {
-        Layout {
-            links: n,
-            params: 11 + 2 * n,
-            state: 18 + 6 * n,
-            input: 4,
-            accel: accel_dim(n),
-            tangent: tangent_dim(n),
-            payload: 3 * (crate::flat::flat_order(n) + 1),
-            flat: crate::flat::flat_map_len(n),
-            gains: 4 + 2 * n,
-            reference: crate::flat::reference_len(n),
-        }
-    }
 }
 
 /// The marker line the wrapper file carries so that tools can identify it without parsing Rust.
@@ -167,16 +129,45 @@ fn usize_lit(v: usize) -> Literal {
     Literal::usize_unsuffixed(v)
 }
 
+/// The functions of `spec` that have a C wrapper, in order.
+fn c_functions(spec: &CAbiSpec) -> Vec<&FunctionSpec> {
+    let f32 = spec.module.scalar == ScalarType::F32;
+    spec.catalog
+        .functions
+        .iter()
+        .filter(|f| f.forms.c_abi && (f.forms.f32 || !f32))
+        .collect()
+}
+
+/// Every distinct array of the module's C functions, in order of first use (parameters first
+/// unless baked).
+fn arrays(spec: &CAbiSpec) -> Vec<Part> {
+    let mut parts: Vec<Part> = Vec::new();
+    for f in c_functions(spec) {
+        let all = layout::inputs(&spec.catalog, f, !spec.baked)
+            .into_iter()
+            .chain(layout::outputs(&spec.catalog, f));
+        for p in all.filter(|p| matches!(p.kind, PartKind::Slice(_))) {
+            if !parts.iter().any(|q| q.slice.len_const == p.slice.len_const) {
+                parts.push(p);
+            }
+        }
+    }
+    parts
+}
+
 fn rust_wrappers(spec: &CAbiSpec) -> Result<String, GenError> {
     let n = spec.module.links;
-    let lay = Layout::new(n);
     let name = spec.module.name();
-    let loader = model_loader(spec, &lay);
+    let loader = model_loader(spec);
+    let entries: Vec<TokenStream> = c_functions(spec)
+        .into_iter()
+        .map(|f| entry_point(spec, &loader, f))
+        .collect();
     let items = [
-        constants(spec, &lay, &loader),
-        readers(&loader, n),
-        entry_points(spec, &loader),
-        flat_entry_points(spec, &loader, &lay),
+        constants(spec, &loader),
+        readers(&loader),
+        quote! { #(#entries)* },
     ];
     let tokens = quote! { #(#items)* };
     let file: syn::File = syn::parse2(tokens)
@@ -214,130 +205,68 @@ struct Loader {
     call: TokenStream,
 }
 
-fn model_loader(spec: &CAbiSpec, lay: &Layout) -> Loader {
-    let n = lay.links;
-    let pl = usize_lit(lay.params);
-    let idx = |base: &str, i: usize| -> TokenStream {
-        let b = format_ident!("{}", base);
-        let i = usize_lit(i);
-        quote!(#b[#i])
-    };
-    let v3 = |base: &str, o: usize| {
-        let (a, b, c) = (idx(base, o), idx(base, o + 1), idx(base, o + 2));
-        quote!([#a, #b, #c])
-    };
-    let m3 = |base: &str, o: usize| {
-        let (a, b, c) = (v3(base, o), v3(base, o + 3), v3(base, o + 6));
-        quote!([#a, #b, #c])
-    };
-
-    let (model_loader, params_arg, params_null, params_safety, params_len_const) = if spec.baked {
-        (
-            quote! {
+fn model_loader(spec: &CAbiSpec) -> Loader {
+    let n = spec.module.links;
+    let pl = usize_lit(spec.catalog.len(&crate::spec::Ty::record("Params"), n));
+    if spec.baked {
+        return Loader {
+            items: quote! {
                 /// The baked model (its parameters were validated by the generator).
                 #[inline(always)]
                 fn load_model() -> Result<model::Model, c_int> {
                     Ok(model::Model::new())
                 }
             },
-            quote! {},
-            quote! {},
-            "",
-            quote! {},
-        )
-    } else {
-        let j = m3("p", 1);
-        let mi: Vec<TokenStream> = (0..n).map(|i| idx("p", 11 + i)).collect();
-        let li: Vec<TokenStream> = (0..n).map(|i| idx("p", 11 + n + i)).collect();
-        (
-            quote! {
-                /// Maps a refused parameter set to its status code.
-                fn params_status(e: model::ParamsError) -> c_int {
-                    match e {
-                        model::ParamsError::NonFinite => QUADCABLE_ERR_NON_FINITE,
-                        model::ParamsError::QuadrotorMass => QUADCABLE_ERR_QUADROTOR_MASS,
-                        model::ParamsError::LinkMass(_) => QUADCABLE_ERR_LINK_MASS,
-                        model::ParamsError::LinkLength(_) => QUADCABLE_ERR_LINK_LENGTH,
-                        model::ParamsError::Gravity => QUADCABLE_ERR_GRAVITY,
-                        model::ParamsError::Inertia => QUADCABLE_ERR_INERTIA,
-                    }
-                }
-
-                /// Reads, validates and precomputes the parameters.
-                ///
-                /// # Safety
-                /// `params` must be valid for reads of [`PARAMS_LEN`] values.
-                #[inline(always)]
-                unsafe fn load_model(params: *const Real) -> Result<model::Model, c_int> {
-                    // SAFETY: forwarded from the caller.
-                    let p: [Real; PARAMS_LEN] = unsafe { load(params) };
-                    let params = model::Params {
-                        m: p[0],
-                        j: #j,
-                        g: p[10],
-                        mi: [#(#mi),*],
-                        li: [#(#li),*],
-                    };
-                    model::Model::new(&params).map_err(params_status)
-                }
-            },
-            quote! { params: *const Real, },
-            quote! { params.is_null() || },
-            "`params` must be valid for reads of [`PARAMS_LEN`] values, ",
-            quote! {
-                /// Length of the parameter array: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
-                pub const PARAMS_LEN: usize = #pl;
-            },
-        )
-    };
-    let load_model_call = if spec.baked {
-        quote! { load_model() }
-    } else {
-        quote! { unsafe { load_model(params) } }
-    };
+            arg: quote! {},
+            null: quote! {},
+            safety: "",
+            len_const: quote! {},
+            call: quote! { load_model() },
+        };
+    }
+    let p = format_ident!("p");
+    let params = layout::read_record(&spec.catalog, n, "Params", &[p], &quote!(model::));
     Loader {
-        items: model_loader,
-        arg: params_arg,
-        null: params_null,
-        safety: params_safety,
-        len_const: params_len_const,
-        call: load_model_call,
+        items: quote! {
+            /// Maps a refused parameter set to its status code.
+            fn params_status(e: model::ParamsError) -> c_int {
+                match e {
+                    model::ParamsError::NonFinite => QUADCABLE_ERR_NON_FINITE,
+                    model::ParamsError::QuadrotorMass => QUADCABLE_ERR_QUADROTOR_MASS,
+                    model::ParamsError::LinkMass(_) => QUADCABLE_ERR_LINK_MASS,
+                    model::ParamsError::LinkLength(_) => QUADCABLE_ERR_LINK_LENGTH,
+                    model::ParamsError::Gravity => QUADCABLE_ERR_GRAVITY,
+                    model::ParamsError::Inertia => QUADCABLE_ERR_INERTIA,
+                }
+            }
+
+            /// Reads, validates and precomputes the parameters.
+            ///
+            /// # Safety
+            /// `params` must be valid for reads of [`PARAMS_LEN`] values.
+            #[inline(always)]
+            unsafe fn load_model(params: *const Real) -> Result<model::Model, c_int> {
+                // SAFETY: forwarded from the caller.
+                let p: [Real; PARAMS_LEN] = unsafe { load(params) };
+                let params = #params;
+                model::Model::new(&params).map_err(params_status)
+            }
+        },
+        arg: quote! { params: *const Real, },
+        null: quote! { params.is_null() || },
+        safety: "`params` must be valid for reads of [`PARAMS_LEN`] values, ",
+        len_const: quote! {
+            /// Length of the parameter array: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
+            pub const PARAMS_LEN: usize = #pl;
+        },
+        call: quote! { unsafe { load_model(params) } },
     }
 }
 
-/// `s[i]` and the like.
-fn idx(base: &str, i: usize) -> TokenStream {
-    let b = format_ident!("{}", base);
-    let i = usize_lit(i);
-    quote!(#b[#i])
-}
-
-/// `[s[o], s[o + 1], s[o + 2]]`.
-fn v3(base: &str, o: usize) -> TokenStream {
-    let (a, b, c) = (idx(base, o), idx(base, o + 1), idx(base, o + 2));
-    quote!([#a, #b, #c])
-}
-
-/// Three rows of [`v3`] from `o`.
-fn m3(base: &str, o: usize) -> TokenStream {
-    let (a, b, c) = (v3(base, o), v3(base, o + 3), v3(base, o + 6));
-    quote!([#a, #b, #c])
-}
-
 /// The imports, the status codes and the array lengths.
-fn constants(spec: &CAbiSpec, lay: &Layout, loader: &Loader) -> TokenStream {
+fn constants(spec: &CAbiSpec, loader: &Loader) -> TokenStream {
+    let n = spec.module.links;
     let module = format_ident!("{}", spec.module.name());
-    let (sl, al, tl) = (
-        usize_lit(lay.state),
-        usize_lit(lay.accel),
-        usize_lit(lay.tangent),
-    );
-    let (payload, flat, gains, reference) = (
-        usize_lit(lay.payload),
-        usize_lit(lay.flat),
-        usize_lit(lay.gains),
-        usize_lit(lay.reference),
-    );
     let status_consts: Vec<TokenStream> = STATUS_CODES
         .iter()
         .map(|(cname, value, doc)| {
@@ -347,7 +276,18 @@ fn constants(spec: &CAbiSpec, lay: &Layout, loader: &Loader) -> TokenStream {
             quote! { #[doc = #doc] pub const #ident: c_int = #value; }
         })
         .collect();
-
+    let lens = arrays(spec)
+        .into_iter()
+        .filter(|p| p.slice.name != "params")
+        .map(|p| {
+            let (c, v) = (
+                format_ident!("{}", p.slice.len_const),
+                usize_lit(p.len(&spec.catalog, n)),
+            );
+            let doc = format!(" Length of the `{}` array: {}.", p.slice.name, p.slice.doc);
+            quote! { #[doc = #doc] pub const #c: usize = #v; }
+        });
+    let tl = usize_lit(crate::model::tangent_dim(n));
     let params_len_const = &loader.len_const;
     quote! {
         use core::ffi::c_int;
@@ -360,44 +300,15 @@ fn constants(spec: &CAbiSpec, lay: &Layout, loader: &Loader) -> TokenStream {
         #(#status_consts)*
 
         #params_len_const
-        /// Length of the state array: `[x, v, R row-major, Omega, q_1..q_n, omega_1..omega_n]`.
-        pub const STATE_LEN: usize = #sl;
-        /// Length of the input array: `[f, M]`.
-        pub const INPUT_LEN: usize = 4;
-        /// Length of the forward-dynamics output: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`.
-        pub const ACCEL_LEN: usize = #al;
         /// Dimension of the state tangent space, `12 + 4 n`.
         pub const TANGENT_LEN: usize = #tl;
-        /// Length of `d accel / d state-tangent`, `ACCEL_LEN x TANGENT_LEN` row-major.
-        pub const JAC_STATE_LEN: usize = ACCEL_LEN * TANGENT_LEN;
-        /// Length of `d accel / d input`, `ACCEL_LEN x 4` row-major.
-        pub const JAC_INPUT_LEN: usize = ACCEL_LEN * INPUT_LEN;
-        /// Length of the linearization `A`, `TANGENT_LEN x TANGENT_LEN` row-major.
-        pub const A_LEN: usize = TANGENT_LEN * TANGENT_LEN;
-        /// Length of the linearization `B`, `TANGENT_LEN x 4` row-major.
-        pub const B_LEN: usize = TANGENT_LEN * INPUT_LEN;
-        /// Length of the payload jets `[x_n, x_n', ..., x_n^(2n+4)]`.
-        pub const PAYLOAD_LEN: usize = #payload;
-        /// Length of the heading jets `[b1d, b1d', b1d'']`.
-        pub const B1D_LEN: usize = 9;
-        /// Length of the flat map's output: `[status, state, f, M, T_1..n, Omega_dot, reference]`.
-        pub const FLAT_MAP_LEN: usize = #flat;
-        /// Length of the gains: `[k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps]`.
-        pub const GAINS_LEN: usize = #gains;
-        /// Length of the tracking reference: `[x jets 0..3, q_i jets 0..3, A jets 0..2, b1d jets 0..2]`.
-        pub const REFERENCE_LEN: usize = #reference;
-        /// Length of the controller output: `[f, M, status, A, A_dot, A_ddot, R_c, Omega_c,
-        /// Omega_c_dot, e_R, e_Omega]`.
-        pub const CONTROL_LEN: usize = 35;
+        #(#lens)*
     }
 }
 
-/// The unaligned loads and stores, and the readers of the model, the state and the input.
-fn readers(loader: &Loader, n: usize) -> TokenStream {
+/// The unaligned loads and stores, and the reader of the model.
+fn readers(loader: &Loader) -> TokenStream {
     let model_loader = &loader.items;
-    let (x, v, r, w) = (v3("s", 0), v3("s", 3), m3("s", 6), v3("s", 15));
-    let q: Vec<TokenStream> = (0..n).map(|i| v3("s", 18 + 3 * i)).collect();
-    let om: Vec<TokenStream> = (0..n).map(|i| v3("s", 18 + 3 * n + 3 * i)).collect();
     quote! {
         /// Reads `N` values from `ptr`, which need not be aligned.
         ///
@@ -426,276 +337,157 @@ fn readers(loader: &Loader, n: usize) -> TokenStream {
         }
 
         #model_loader
-
-        /// Reads the state array.
-        ///
-        /// # Safety
-        /// `state` must be valid for reads of [`STATE_LEN`] values.
-        #[inline(always)]
-        unsafe fn load_state(state: *const Real) -> model::State {
-            // SAFETY: forwarded from the caller.
-            let s: [Real; STATE_LEN] = unsafe { load(state) };
-            model::State {
-                x: #x,
-                v: #v,
-                r: #r,
-                big_omega: #w,
-                q: [#(#q),*],
-                omega: [#(#om),*],
-            }
-        }
-
-        /// Reads the input array `[f, M]`.
-        ///
-        /// # Safety
-        /// `input` must be valid for reads of [`INPUT_LEN`] values.
-        #[inline(always)]
-        unsafe fn load_input(input: *const Real) -> model::Input {
-            // SAFETY: forwarded from the caller.
-            let u: [Real; INPUT_LEN] = unsafe { load(input) };
-            model::Input { f: u[0], moment: [u[1], u[2], u[3]] }
-        }
     }
 }
 
-/// The three `extern "C"` functions.
-fn entry_points(spec: &CAbiSpec, loader: &Loader) -> TokenStream {
-    let prefix = format!("quadcable_{}", spec.module.name());
-    let fd_fn = format_ident!("{}_forward_dynamics", prefix);
-    let jac_fn = format_ident!("{}_jacobians", prefix);
-    let lin_fn = format_ident!("{}_linearize", prefix);
+/// The `extern "C"` wrapper of `f`: `quadcable_<module>_<name>`.
+fn entry_point(spec: &CAbiSpec, loader: &Loader, f: &FunctionSpec) -> TokenStream {
+    let (catalog, n) = (&spec.catalog, spec.module.links);
+    let c_name = format_ident!("quadcable_{}_{}", spec.module.name(), f.name);
     let (params_arg, params_null, params_safety) = (&loader.arg, &loader.null, loader.safety);
     let load_model_call = &loader.call;
-    let safety = |outputs: &str| {
-        format!(
-            " {params_safety}`state` for reads of [`STATE_LEN`] values, `input` for reads of \
-             [`INPUT_LEN`] values, {outputs}. No alignment is required; inputs may overlap \
-             outputs (all inputs are read first), outputs must not overlap each other."
-        )
-    };
-    let fd_safety = safety("`accel` for writes of [`ACCEL_LEN`] values");
-    let jac_safety = safety(
-        "`jac_state` for writes of [`JAC_STATE_LEN`] values and `jac_input` for writes of \
-         [`JAC_INPUT_LEN`] values",
-    );
-    let lin_safety =
-        safety("`a` for writes of [`A_LEN`] values and `b` for writes of [`B_LEN`] values");
-
-    quote! {
-        /// Forward dynamics into `accel` (`[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`); returns
-        /// `QUADCABLE_OK` or an error code, and writes nothing on error.
-        ///
-        /// # Safety
-        #[doc = #fd_safety]
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn #fd_fn(
-            #params_arg
-            state: *const Real,
-            input: *const Real,
-            accel: *mut Real,
-        ) -> c_int {
-            if #params_null state.is_null() || input.is_null() || accel.is_null() {
-                return QUADCABLE_ERR_NULL_POINTER;
-            }
-            let model = match #load_model_call {
-                Ok(m) => m,
-                Err(code) => return code,
-            };
-            // SAFETY: non-null; the caller guarantees the lengths.
-            let (s, u) = unsafe { (load_state(state), load_input(input)) };
-            let out = model.forward_dynamics(&s, &u).to_array();
-            // SAFETY: the caller guarantees ACCEL_LEN writable values.
-            unsafe { store(out.iter(), accel) };
-            QUADCABLE_OK
+    let inputs = layout::inputs(catalog, f, false);
+    let outputs = layout::outputs(catalog, f);
+    let path = quote!(model::);
+    let args = inputs.iter().map(|p| {
+        let var = p.ident();
+        match p.kind {
+            PartKind::Slice(_) => quote!(#var: *const Real,),
+            PartKind::Real => quote!(#var: Real,),
         }
-
-        /// Jacobians of the forward-dynamics outputs: `jac_state` (`ACCEL_LEN x TANGENT_LEN`) and
-        /// `jac_input` (`ACCEL_LEN x 4`), row-major; returns `QUADCABLE_OK` or an error code.
-        ///
-        /// # Safety
-        #[doc = #jac_safety]
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn #jac_fn(
-            #params_arg
-            state: *const Real,
-            input: *const Real,
-            jac_state: *mut Real,
-            jac_input: *mut Real,
-        ) -> c_int {
-            if #params_null state.is_null() || input.is_null() || jac_state.is_null()
-                || jac_input.is_null()
-            {
-                return QUADCABLE_ERR_NULL_POINTER;
+    });
+    let outs = outputs.iter().map(|p| {
+        let var = p.ident();
+        quote!(#var: *mut Real,)
+    });
+    let pointers: Vec<proc_macro2::Ident> = inputs
+        .iter()
+        .filter(|p| matches!(p.kind, PartKind::Slice(_)))
+        .chain(&outputs)
+        .map(Part::ident)
+        .collect();
+    let loads: Vec<TokenStream> = inputs
+        .iter()
+        .filter(|p| matches!(p.kind, PartKind::Slice(_)))
+        .map(|p| {
+            let (var, len) = (p.ident(), format_ident!("{}", p.slice.len_const));
+            quote! { let #var: [Real; #len] = unsafe { load(#var) }; }
+        })
+        .collect();
+    let mut bindings = Vec::new();
+    let mut call_args = Vec::new();
+    for a in &f.args {
+        match a {
+            Arg::Record(r) => {
+                let arg = format_ident!("{}", catalog.record(r).map_or("x", |r| r.arg.as_str()));
+                let vars: Vec<proc_macro2::Ident> = catalog
+                    .slices(r)
+                    .iter()
+                    .map(|(s, _)| format_ident!("{}", s.name))
+                    .collect();
+                let value = layout::read_record(catalog, n, r, &vars, &path);
+                bindings.push(quote! { let #arg = #value; });
+                call_args.push(quote!(&#arg));
             }
-            let model = match #load_model_call {
-                Ok(m) => m,
-                Err(code) => return code,
-            };
-            // SAFETY: non-null; the caller guarantees the lengths.
-            let (s, u) = unsafe { (load_state(state), load_input(input)) };
-            let mut jac = model::Jacobians::ZERO;
-            model.jacobians_nonzeros(&s, &u, &mut jac);
-            // SAFETY: the caller guarantees JAC_STATE_LEN and JAC_INPUT_LEN writable values.
-            unsafe {
-                store(jac.state.iter().flatten(), jac_state);
-                store(jac.input.iter().flatten(), jac_input);
+            Arg::Real(name, _, _) => {
+                let name = format_ident!("{name}");
+                call_args.push(quote!(#name));
             }
-            QUADCABLE_OK
-        }
-
-        /// Linearized error dynamics `A` (`TANGENT_LEN x TANGENT_LEN`) and `B`
-        /// (`TANGENT_LEN x 4`), row-major; returns `QUADCABLE_OK` or an error code.
-        ///
-        /// # Safety
-        #[doc = #lin_safety]
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn #lin_fn(
-            #params_arg
-            state: *const Real,
-            input: *const Real,
-            a: *mut Real,
-            b: *mut Real,
-        ) -> c_int {
-            if #params_null state.is_null() || input.is_null() || a.is_null() || b.is_null() {
-                return QUADCABLE_ERR_NULL_POINTER;
-            }
-            let model = match #load_model_call {
-                Ok(m) => m,
-                Err(code) => return code,
-            };
-            // SAFETY: non-null; the caller guarantees the lengths.
-            let (s, u) = unsafe { (load_state(state), load_input(input)) };
-            let mut lin = model::Linearization::ZERO;
-            model.linearize(&s, &u, &mut lin);
-            // SAFETY: the caller guarantees A_LEN and B_LEN writable values.
-            unsafe {
-                store(lin.a.iter().flatten(), a);
-                store(lin.b.iter().flatten(), b);
-            }
-            QUADCABLE_OK
         }
     }
-}
-
-/// The flat map and the tracking controller: `quadcable_<module>_flat_map` and `_track`.
-fn flat_entry_points(spec: &CAbiSpec, loader: &Loader, lay: &Layout) -> TokenStream {
-    let n = lay.links;
-    let prefix = format!("quadcable_{}", spec.module.name());
-    let flat_fn = format_ident!("{}_flat_map", prefix);
-    let track_fn = format_ident!("{}_track", prefix);
-    let (params_arg, params_null, params_safety) = (&loader.arg, &loader.null, loader.safety);
-    let load_model_call = &loader.call;
-    let payload: Vec<TokenStream> = (0..lay.payload / 3).map(|k| v3("p", 3 * k)).collect();
-    let heading: Vec<TokenStream> = (0..3).map(|k| v3("h", 3 * k)).collect();
-    let g = |i: usize| idx("g", i);
-    let (kq, kw): (Vec<TokenStream>, Vec<TokenStream>) = (
-        (0..n).map(|i| g(2 + i)).collect(),
-        (0..n).map(|i| g(2 + n + i)).collect(),
-    );
-    let (kr, kb) = (g(2 + 2 * n), g(3 + 2 * n));
-    let jets = |o: usize, k: usize| {
-        let e: Vec<TokenStream> = (0..k).map(|j| v3("r", o + 3 * j)).collect();
-        quote!([#(#e),*])
-    };
-    let rx = jets(0, 4);
-    let rq: Vec<TokenStream> = (0..n).map(|i| jets(12 + 12 * i, 4)).collect();
-    let (ra, rb) = (jets(12 + 12 * n, 3), jets(21 + 12 * n, 3));
-    let flat_safety = format!(
-        " {params_safety}`payload` for reads of [`PAYLOAD_LEN`] values, `b1d` for reads of \
-         [`B1D_LEN`] values, `out` for writes of [`FLAT_MAP_LEN`] values. No alignment is \
-         required; inputs may overlap the output (all inputs are read first)."
-    );
-    let track_safety = format!(
-        " {params_safety}`state` for reads of [`STATE_LEN`] values, `gains` for reads of \
-         [`GAINS_LEN`] values, `reference` for reads of [`REFERENCE_LEN`] values, `control` \
-         for writes of [`CONTROL_LEN`] values. No alignment is required; inputs may overlap \
-         the output (all inputs are read first)."
-    );
-    quote! {
-        /// The flat map into `out` (`[status, state, f, M, T_1..n, Omega_dot, reference]`,
-        /// status 0 ok, 1 thrust degenerate, 2 heading degenerate, `3 + i` link `i` slack).
-        /// Returns `QUADCABLE_OK`; for a degenerate trajectory `out` is written with finite
-        /// stand-ins and the code says why (`QUADCABLE_ERR_SLACK_LINK`, `_THRUST_DEGENERATE`,
-        /// `_HEADING_DEGENERATE`); on any other error nothing is written.
-        ///
-        /// # Safety
-        #[doc = #flat_safety]
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn #flat_fn(
-            #params_arg
-            payload: *const Real,
-            b1d: *const Real,
-            out: *mut Real,
-        ) -> c_int {
-            if #params_null payload.is_null() || b1d.is_null() || out.is_null() {
-                return QUADCABLE_ERR_NULL_POINTER;
-            }
-            let model = match #load_model_call {
-                Ok(m) => m,
-                Err(code) => return code,
-            };
-            // SAFETY: non-null; the caller guarantees the lengths.
-            let (p, h): ([Real; PAYLOAD_LEN], [Real; B1D_LEN]) =
-                unsafe { (load(payload), load(b1d)) };
-            let jets = model::FlatInput { payload: [#(#payload),*], b1d: [#(#heading),*] };
-            let (flat, status) = model.flat_map_with_status(&jets);
-            let (code, ret) = match status {
-                Ok(()) => (0.0, QUADCABLE_OK),
-                Err(model::FlatMapError::ThrustDegenerate) => {
-                    (1.0, QUADCABLE_ERR_THRUST_DEGENERATE)
-                }
-                Err(model::FlatMapError::HeadingDegenerate) => {
-                    (2.0, QUADCABLE_ERR_HEADING_DEGENERATE)
-                }
-                Err(model::FlatMapError::Slack { link }) => {
-                    (3.0 + link as Real, QUADCABLE_ERR_SLACK_LINK)
-                }
-            };
-            let (s, r) = (&flat.state, &flat.reference);
-            let (head, f) = ([code], [flat.input.f]);
-            let values = head
-                .iter()
-                .chain(s.x.iter())
-                .chain(s.v.iter())
-                .chain(s.r.iter().flatten())
-                .chain(s.big_omega.iter())
-                .chain(s.q.iter().flatten())
-                .chain(s.omega.iter().flatten())
-                .chain(f.iter())
-                .chain(flat.input.moment.iter())
-                .chain(flat.tension.iter())
-                .chain(flat.big_omega_dot.iter())
-                .chain(r.x.iter().flatten())
-                .chain(r.q.iter().flatten().flatten())
-                .chain(r.a.iter().flatten())
-                .chain(r.b1d.iter().flatten());
-            // Exactly FLAT_MAP_LEN values, whatever the layout above yields.
-            let mut all = [0.0 as Real; FLAT_MAP_LEN];
-            for (slot, v) in all.iter_mut().zip(values) {
-                *slot = *v;
-            }
-            // SAFETY: the caller guarantees FLAT_MAP_LEN writable values.
-            unsafe { store(all.iter(), out) };
-            ret
+    let (name, out) = (format_ident!("{}", f.name), format_ident!("{}", f.output));
+    let call = match (&f.delivery, &f.status) {
+        (_, Some(_)) => {
+            let inner = format_ident!("{}_with_status", f.name);
+            quote! { let (value, status) = model.#inner(#(#call_args),*); }
         }
-
-        /// The tracking controller into `control` (the layout of [`CONTROL_LEN`], status 0 ok,
-        /// 1 thrust degenerate, 2 heading degenerate in `control[4]`); returns `QUADCABLE_OK` or
-        /// an error code, and writes nothing on error.
+        (Delivery::Nonzeros(_), None) => {
+            let inner = format_ident!("{}_nonzeros", f.name);
+            quote! {
+                let mut value = model::#out::ZERO;
+                model.#inner(#(#call_args,)* &mut value);
+            }
+        }
+        (Delivery::Buffer | Delivery::Directional, None) => quote! {
+            let mut value = model::#out::ZERO;
+            model.#name(#(#call_args,)* &mut value);
+        },
+        (Delivery::Value | Delivery::Literal, None) => {
+            quote! { let value = model.#name(#(#call_args),*); }
+        }
+    };
+    let real = quote!(Real);
+    let (prelude, chains) = layout::output_chains(catalog, f, quote!(value), &path, &real);
+    let stores = outputs.iter().zip(&chains).map(|(p, c)| {
+        let (var, len) = (p.ident(), format_ident!("{}", p.slice.len_const));
+        quote! { store((#c).take(#len), #var); }
+    });
+    let status = f.status.as_ref().and_then(|(s, _)| catalog.status(s));
+    let ret = match status {
+        Some(s) => {
+            let ty = format_ident!("{}", s.name);
+            let arms = s.variants.iter().filter_map(|v| {
+                let (variant, (_, code)) = (format_ident!("{}", v.name), v.error.as_ref()?);
+                let code = format_ident!("{code}");
+                Some(match &v.payload {
+                    Some(_) => quote! { Err(model::#ty::#variant { .. }) => #code, },
+                    None => quote! { Err(model::#ty::#variant) => #code, },
+                })
+            });
+            quote! { match status { Ok(()) => QUADCABLE_OK, #(#arms)* } }
+        }
+        None => quote! { QUADCABLE_OK },
+    };
+    let describe = |parts: &[Part], how: &str| -> Vec<String> {
+        parts
+            .iter()
+            .filter(|p| matches!(p.kind, PartKind::Slice(_)))
+            .map(|p| {
+                format!(
+                    "`{}` for {how} of [`{}`] values",
+                    p.slice.name, p.slice.len_const
+                )
+            })
+            .collect()
+    };
+    let mut reqs = describe(&inputs, "reads");
+    reqs.extend(describe(&outputs, "writes"));
+    let safety = format!(
+        " {params_safety}{}. No alignment is required; inputs may overlap outputs (all inputs \
+         are read first), outputs must not overlap each other.",
+        reqs.join(", ")
+    );
+    let out_names: Vec<String> = outputs
+        .iter()
+        .map(|p| format!("`{}`", p.slice.name))
+        .collect();
+    let mut doc = format!(
+        "{} ([`model::Model::{}`]) into {}; returns `QUADCABLE_OK` or an error code",
+        f.summary,
+        f.name,
+        out_names.join(" and ")
+    );
+    match status {
+        Some(_) => doc.push_str(
+            ". For a degenerate case the outputs are written with finite stand-ins and the \
+             code says why (its status code first in the first output); on any other error \
+             nothing is written.",
+        ),
+        None => doc.push_str(", and writes nothing on error."),
+    }
+    let doc = crate::emit::doc_attrs(&doc);
+    quote! {
+        #doc
         ///
         /// # Safety
-        #[doc = #track_safety]
+        #[doc = #safety]
         #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn #track_fn(
+        pub unsafe extern "C" fn #c_name(
             #params_arg
-            state: *const Real,
-            gains: *const Real,
-            reference: *const Real,
-            control: *mut Real,
+            #(#args)*
+            #(#outs)*
         ) -> c_int {
-            if #params_null state.is_null() || gains.is_null() || reference.is_null()
-                || control.is_null()
-            {
+            if #params_null #(#pointers.is_null())||* {
                 return QUADCABLE_ERR_NULL_POINTER;
             }
             let model = match #load_model_call {
@@ -703,44 +495,15 @@ fn flat_entry_points(spec: &CAbiSpec, loader: &Loader, lay: &Layout) -> TokenStr
                 Err(code) => return code,
             };
             // SAFETY: non-null; the caller guarantees the lengths.
-            let (s, g, r): (model::State, [Real; GAINS_LEN], [Real; REFERENCE_LEN]) =
-                unsafe { (load_state(state), load(gains), load(reference)) };
-            let gains = model::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [#(#kq),*],
-                k_omega: [#(#kw),*],
-                k_r: #kr,
-                k_big_omega: #kb,
-            };
-            let reference = model::Reference { x: #rx, q: [#(#rq),*], a: #ra, b1d: #rb };
-            let c = model.track(&gains, &reference, &s);
-            let status: Real = match c.status {
-                model::ControlStatus::Ok => 0.0,
-                model::ControlStatus::ThrustDegenerate => 1.0,
-                model::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            // Exactly CONTROL_LEN values, whatever the layout above yields.
-            let mut all = [0.0 as Real; CONTROL_LEN];
-            for (slot, v) in all.iter_mut().zip(values) {
-                *slot = *v;
+            #(#loads)*
+            #(#bindings)*
+            #call
+            #(#prelude)*
+            // SAFETY: the caller guarantees the lengths of the outputs.
+            unsafe {
+                #(#stores)*
             }
-            // SAFETY: the caller guarantees CONTROL_LEN writable values.
-            unsafe { store(all.iter(), control) };
-            QUADCABLE_OK
+            #ret
         }
     }
 }
@@ -752,9 +515,19 @@ fn c_type(scalar: ScalarType) -> &'static str {
     }
 }
 
+/// The conventions of the tangent coordinates, for the header.
+const TANGENT: &str = "\
+ *   Tangent coordinates (the columns of the Jacobians, the rows of A and of a state's rows):\n\
+ *       [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each), domega_1..domega_n (2 each)]:\n\
+ *       x + dx, v + dv, R exp(hat(eta)), Omega + dOmega, and per link\n\
+ *       (q, omega) -> (exp(hat(xi)) q, exp(hat(xi)) (omega + w)) with xi = b1 xi[0] + b2 xi[1],\n\
+ *       w = b1 domega[0] + b2 domega[1]. Basis (b1 x b2 = q): for q3 >= 0,\n\
+ *       b1 = (1 - q1^2/(1+q3), -q1 q2/(1+q3), -q1), b2 = (-q1 q2/(1+q3), 1 - q2^2/(1+q3), -q2);\n\
+ *       for q3 < 0, b1 = (1 - q1^2/(1-q3), -q1 q2/(1-q3), q1), b2 = (q1 q2/(1-q3), q2^2/(1-q3) - 1, -q2).\n\
+ *       Input coordinates: [df, dM(3)].\n";
+
 fn c_header(spec: &CAbiSpec) -> String {
     let n = spec.module.links;
-    let lay = Layout::new(n);
     let name = spec.module.name();
     let upper = format!("QUADCABLE_{}", name.to_ascii_uppercase());
     let real = c_type(spec.module.scalar);
@@ -763,34 +536,36 @@ fn c_header(spec: &CAbiSpec) -> String {
         ScalarType::F32 => 4,
         ScalarType::F64 => 8,
     };
-    let jac_bytes = lay.accel * (lay.tangent + 4) * size;
-    let lin_bytes = lay.tangent * (lay.tangent + 4) * size;
-    let (params_decl, params_doc, params_macro) = if spec.baked {
-        (
-            String::new(),
-            " * Parameters: baked into the code at generation time (no params argument).\n"
-                .to_string(),
-            String::new(),
-        )
-    } else {
-        (
-            format!("const {real} *params, "),
-            format!(
+    let catalog = &spec.catalog;
+    let arrays = arrays(spec);
+    let mut array_doc = String::new();
+    for p in &arrays {
+        if p.slice.name == "params" {
+            array_doc.push_str(&format!(
                 " *   params[{upper}_PARAMS_LEN = {}]: m, J (3x3, row-major, body frame), g,\n\
                  *       m_1..m_n (link point masses, m_n the payload), l_1..l_n (link lengths).\n\
                  *       Validated on every call by the rule of quadcable-params (finite; m, m_i,\n\
                  *       l_i > 0; g >= 0; J symmetric to {tol:e} of its largest entry, positive\n\
                  *       definite); the parameter-only constants are recomputed on every call.\n",
-                lay.params,
+                p.len(catalog, n),
                 tol = quadcable_params::INERTIA_SYMMETRY_TOL,
-            ),
-            format!(
-                "/** Length of the params array: m, J (9, row-major), g, m_1..m_n, l_1..l_n. */\n\
-                 #define {upper}_PARAMS_LEN {}\n",
-                lay.params
-            ),
-        )
-    };
+            ));
+        } else {
+            array_doc.push_str(&format!(
+                " *   {}[{upper}_{} = {}]: {}.\n",
+                p.slice.name,
+                p.slice.len_const,
+                p.len(catalog, n),
+                p.slice.doc
+            ));
+        }
+    }
+    if spec.baked {
+        array_doc.insert_str(
+            0,
+            " * Parameters: baked into the code at generation time (no params argument).\n",
+        );
+    }
     let status: String = STATUS_CODES
         .iter()
         .map(|(cname, value, doc)| {
@@ -802,6 +577,40 @@ fn c_header(spec: &CAbiSpec) -> String {
             format!("/** {doc}. */\n#define {cname} {v}\n")
         })
         .collect();
+    let macros: String = arrays
+        .iter()
+        .map(|p| {
+            format!(
+                "/** Length of the {} array: {}. */\n#define {upper}_{} {}\n",
+                p.slice.name,
+                p.slice.doc,
+                p.slice.len_const,
+                p.len(catalog, n)
+            )
+        })
+        .collect();
+    let mut prototypes = String::new();
+    let mut stack = Vec::new();
+    for f in c_functions(spec) {
+        let inputs = layout::inputs(catalog, f, !spec.baked);
+        let outputs = layout::outputs(catalog, f);
+        let mut params: Vec<String> = inputs
+            .iter()
+            .map(|p| match p.kind {
+                PartKind::Slice(_) => format!("const {real} *{}", p.slice.name),
+                PartKind::Real => format!("{real} {}", p.slice.name),
+            })
+            .collect();
+        params.extend(outputs.iter().map(|p| format!("{real} *{}", p.slice.name)));
+        prototypes.push_str(&format!(
+            "/** {}. */\nint {prefix}_{}({});\n\n",
+            f.summary,
+            f.name,
+            params.join(", ")
+        ));
+        let bytes = catalog.len(&crate::spec::Ty::record(&f.output), n) * size;
+        stack.push(format!(" *   {}: {bytes}\n", f.name));
+    }
     format!(
         "/* @generated by `{cmd}` (quadcable-codegen). Do not edit by hand.\n\
          *\n\
@@ -815,40 +624,16 @@ fn c_header(spec: &CAbiSpec) -> String {
          * toward the payload, omega_i inertial with q_i . omega_i = 0. SI units.\n\
          *\n\
          * Arrays (plain, contiguous `{real}`; no alignment needed; matrices row-major):\n\
-         {params_doc}\
-         *   state[{upper}_STATE_LEN = {sl}]: x(3), v(3), R (3x3, row-major), Omega(3),\n\
-         *       q_1..q_n (3 each), omega_1..omega_n (3 each).\n\
-         *   input[{upper}_INPUT_LEN = 4]: f, M(3) (thrust magnitude, body moment).\n\
-         *   accel[{upper}_ACCEL_LEN = {al}]: xdd(3), Omega_dot(3), omega_dot_1..n (3 each),\n\
-         *       qdd_1..n (3 each), T_1..n (link tensions, positive when pulling).\n\
-         *   jac_state[{upper}_JAC_STATE_LEN = {al} x {tl}]: d accel / d state tangent; rows as accel,\n\
-         *       columns the tangent coordinates [dx(3), dv(3), eta(3), dOmega(3), xi_1..xi_n (2 each),\n\
-         *       domega_1..domega_n (2 each)]: x + dx, v + dv, R exp(hat(eta)), Omega + dOmega, and per\n\
-         *       link (q, omega) -> (exp(hat(xi)) q, exp(hat(xi)) (omega + w)) with xi = b1 xi[0] + b2 xi[1],\n\
-         *       w = b1 domega[0] + b2 domega[1]. Basis (b1 x b2 = q): for q3 >= 0,\n\
-         *       b1 = (1 - q1^2/(1+q3), -q1 q2/(1+q3), -q1), b2 = (-q1 q2/(1+q3), 1 - q2^2/(1+q3), -q2);\n\
-         *       for q3 < 0, b1 = (1 - q1^2/(1-q3), -q1 q2/(1-q3), q1), b2 = (q1 q2/(1-q3), q2^2/(1-q3) - 1, -q2).\n\
-         *   jac_input[{upper}_JAC_INPUT_LEN = {al} x 4]: d accel / d (f, M).\n\
-         *   a[{upper}_A_LEN = {tl} x {tl}], b[{upper}_B_LEN = {tl} x 4]: linearized error dynamics\n\
-         *       d(delta)/dt = A delta + B du in the tangent coordinates above.\n\
-         *   payload[{upper}_PAYLOAD_LEN = {pl}]: x_n, x_n', ..., x_n^(2n+4) (3 each), the payload\n\
-         *       position's raw derivatives; b1d[{upper}_B1D_LEN = 9]: b1d, b1d', b1d'' (heading).\n\
-         *   out[{upper}_FLAT_MAP_LEN = {fl}]: the flat map: status (0 ok, 1 thrust, 2 heading,\n\
-         *       3 + i link i slack), state (as above), f, M(3), T_1..n, Omega_dot(3), and from\n\
-         *       index 26 + 7n the reference.\n\
-         *   reference[{upper}_REFERENCE_LEN = {rl}]: x jets 0..3 (12), q_i jets 0..3 (12 each,\n\
-         *       link-major), A = -f R e3 jets 0..2 (9), b1d jets 0..2 (9).\n\
-         *   gains[{upper}_GAINS_LEN = {gl}]: k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps.\n\
-         *   control[{upper}_CONTROL_LEN = 35]: f, M(3), status (0 ok, 1 thrust, 2 heading\n\
-         *       degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3),\n\
-         *       Omega_c_dot(3), e_R(3), e_Omega(3).\n\
+         {array_doc}\
+         {TANGENT}\
          *\n\
          * Every function returns QUADCABLE_OK or a negative error code and writes its outputs only\n\
          * on success, but for the flat map's three degeneracy codes (SLACK_LINK, THRUST_DEGENERATE,\n\
-         * HEADING_DEGENERATE), which write out with finite stand-ins. Inputs may overlap outputs (all inputs are read first); outputs must not\n\
-         * overlap each other. Stack: the Jacobian call holds a {jac_bytes}-byte temporary, the\n\
-         * linearization a {lin_bytes}-byte one, on top of the generated function's own frame\n\
-         * (`cargo xtask firmware` measures both).\n\
+         * HEADING_DEGENERATE), which write out with finite stand-ins. Inputs may overlap outputs\n\
+         * (all inputs are read first); outputs must not overlap each other. Stack: a wrapper holds\n\
+         * its function's output struct (bytes below) on top of the generated function's own frame\n\
+         * (`cargo xtask firmware` measures both):\n\
+         {stack}\
          */\n\
          #ifndef {upper}_H\n\
          #define {upper}_H\n\
@@ -860,35 +645,9 @@ fn c_header(spec: &CAbiSpec) -> String {
          \n\
          /** Number of cable links of this module. */\n\
          #define {upper}_LINKS {n}\n\
-         {params_macro}\
-         /** Length of the state array: x, v, R (9, row-major), Omega, q_1..q_n, omega_1..omega_n. */\n\
-         #define {upper}_STATE_LEN {sl}\n\
-         /** Length of the input array: f, M. */\n\
-         #define {upper}_INPUT_LEN 4\n\
-         /** Length of the forward-dynamics output: xdd, Omega_dot, omega_dot_i, qdd_i, T_i. */\n\
-         #define {upper}_ACCEL_LEN {al}\n\
          /** Dimension of the state tangent space, 12 + 4 n. */\n\
          #define {upper}_TANGENT_LEN {tl}\n\
-         /** Length of d accel / d state tangent (ACCEL_LEN x TANGENT_LEN, row-major). */\n\
-         #define {upper}_JAC_STATE_LEN ({al} * {tl})\n\
-         /** Length of d accel / d input (ACCEL_LEN x 4, row-major). */\n\
-         #define {upper}_JAC_INPUT_LEN ({al} * 4)\n\
-         /** Length of A (TANGENT_LEN x TANGENT_LEN, row-major). */\n\
-         #define {upper}_A_LEN ({tl} * {tl})\n\
-         /** Length of B (TANGENT_LEN x 4, row-major). */\n\
-         #define {upper}_B_LEN ({tl} * 4)\n\
-         /** Length of the payload jets: x_n, x_n', ..., x_n^(2n+4), 3 each. */\n\
-         #define {upper}_PAYLOAD_LEN {pl}\n\
-         /** Length of the heading jets: b1d, b1d', b1d''. */\n\
-         #define {upper}_B1D_LEN 9\n\
-         /** Length of the flat map's output. */\n\
-         #define {upper}_FLAT_MAP_LEN {fl}\n\
-         /** Length of the gains. */\n\
-         #define {upper}_GAINS_LEN {gl}\n\
-         /** Length of the tracking reference. */\n\
-         #define {upper}_REFERENCE_LEN {rl}\n\
-         /** Length of the controller output. */\n\
-         #define {upper}_CONTROL_LEN 35\n\
+         {macros}\
          \n\
          /** The scalar type of every array of this module. */\n\
          typedef {real} {prefix}_real;\n\
@@ -897,39 +656,15 @@ fn c_header(spec: &CAbiSpec) -> String {
          extern \"C\" {{\n\
          #endif\n\
          \n\
-         /** Forward dynamics: accelerations and link tensions into accel. */\n\
-         int {prefix}_forward_dynamics({params_decl}const {real} *state, const {real} *input,\n\
-         \x20   {real} *accel);\n\
-         \n\
-         /** Jacobians of the forward-dynamics outputs along the state tangent and the input. */\n\
-         int {prefix}_jacobians({params_decl}const {real} *state, const {real} *input,\n\
-         \x20   {real} *jac_state, {real} *jac_input);\n\
-         \n\
-         /** Linearized state-error dynamics A, B in the tangent coordinates. */\n\
-         int {prefix}_linearize({params_decl}const {real} *state, const {real} *input,\n\
-         \x20   {real} *a, {real} *b);\n\
-         \n\
-         /** The flat map: state, inputs, tensions and tracking reference from the payload's jets. */\n\
-         int {prefix}_flat_map({params_decl}const {real} *payload, const {real} *b1d,\n\
-         \x20   {real} *out);\n\
-         \n\
-         /** The tracking controller about a reference (the flat map's). */\n\
-         int {prefix}_track({params_decl}const {real} *state, const {real} *gains,\n\
-         \x20   const {real} *reference, {real} *control);\n\
-         \n\
+         {prototypes}\
          #ifdef __cplusplus\n\
          }} /* extern \"C\" */\n\
          #endif\n\
          \n\
          #endif /* {upper}_H */\n",
         cmd = spec.command,
-        sl = lay.state,
-        al = lay.accel,
-        tl = lay.tangent,
-        pl = lay.payload,
-        fl = lay.flat,
-        gl = lay.gains,
-        rl = lay.reference,
+        stack = stack.concat(),
+        tl = crate::model::tangent_dim(n),
     )
 }
 
@@ -942,6 +677,7 @@ mod tests {
             module: ModuleSpec { links, scalar },
             baked,
             command: format!("cargo xtask gen --links {links} --c-header"),
+            catalog: crate::crate_lib::crate_catalog().expect("the built-in declarations"),
         }
     }
 
@@ -1010,7 +746,7 @@ mod tests {
             .contains("typedef float quadcable_links5_f32_real;"));
         assert!(abi.header.contains("const float *params"));
         // The last state index read is STATE_LEN - 1.
-        assert!(r.contains("s[47]") && !r.contains("s[48]"));
+        assert!(r.contains("state[47]") && !r.contains("state[48]"));
     }
 
     #[test]

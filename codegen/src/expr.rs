@@ -292,24 +292,31 @@ impl Graph {
 
     /// Evaluates the given outputs with numeric values for every symbol (by symbol index).
     pub fn eval(&self, outputs: &[ExprId], symbol_values: &[f64]) -> Vec<f64> {
+        self.eval_as::<f64>(outputs, symbol_values)
+    }
+
+    /// [`Graph::eval`] with every operation in the scalar type `T` (constants rounded to `T`,
+    /// `sqrt`, `sin`, `cos` from `libm` as the emitted code calls them): the bits the emitted
+    /// code of that type computes.
+    pub fn eval_as<T: EvalScalar>(&self, outputs: &[ExprId], symbol_values: &[f64]) -> Vec<f64> {
         let max = outputs.iter().map(|o| o.index()).max().map_or(0, |m| m + 1);
-        let mut v = vec![0.0; max];
+        let mut v = vec![T::from_f64(0.0); max];
         for i in 0..max {
             let at = |e: ExprId| v[e.index()];
             v[i] = match self.nodes[i] {
-                Node::Const(bits) => f64::from_bits(bits),
-                Node::Symbol(s) => symbol_values[s as usize],
+                Node::Const(bits) => T::from_f64(f64::from_bits(bits)),
+                Node::Symbol(s) => T::from_f64(symbol_values[s as usize]),
                 Node::Add(a, b) => at(a) + at(b),
                 Node::Sub(a, b) => at(a) - at(b),
                 Node::Mul(a, b) => at(a) * at(b),
                 Node::Div(a, b) => at(a) / at(b),
                 Node::Neg(a) => -at(a),
-                Node::Recip(a) => 1.0 / at(a),
+                Node::Recip(a) => T::from_f64(1.0) / at(a),
                 Node::Sqrt(a) => at(a).sqrt(),
                 Node::Sin(a) => at(a).sin(),
                 Node::Cos(a) => at(a).cos(),
                 Node::Select(c, a, b) => {
-                    if at(c) >= 0.0 {
+                    if at(c) >= T::from_f64(0.0) {
                         at(a)
                     } else {
                         at(b)
@@ -317,7 +324,7 @@ impl Graph {
                 }
             };
         }
-        outputs.iter().map(|o| v[o.index()]).collect()
+        outputs.iter().map(|o| v[o.index()].to_f64()).collect()
     }
 
     /// Marks the nodes reachable from `roots` (dead-code elimination works on this set).
@@ -334,6 +341,64 @@ impl Graph {
             }
         }
         live
+    }
+}
+
+/// A scalar type the graph can be evaluated in ([`Graph::eval_as`]): `f64` or `f32`.
+pub trait EvalScalar:
+    Copy
+    + PartialOrd
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+{
+    /// `c` rounded to this type.
+    fn from_f64(c: f64) -> Self;
+    /// Widened to `f64` (exact).
+    fn to_f64(self) -> f64;
+    /// `libm`'s square root.
+    fn sqrt(self) -> Self;
+    /// `libm`'s sine.
+    fn sin(self) -> Self;
+    /// `libm`'s cosine.
+    fn cos(self) -> Self;
+}
+
+impl EvalScalar for f64 {
+    fn from_f64(c: f64) -> f64 {
+        c
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn sqrt(self) -> f64 {
+        libm::sqrt(self)
+    }
+    fn sin(self) -> f64 {
+        libm::sin(self)
+    }
+    fn cos(self) -> f64 {
+        libm::cos(self)
+    }
+}
+
+impl EvalScalar for f32 {
+    fn from_f64(c: f64) -> f32 {
+        c as f32
+    }
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    fn sqrt(self) -> f32 {
+        libm::sqrtf(self)
+    }
+    fn sin(self) -> f32 {
+        libm::sinf(self)
+    }
+    fn cos(self) -> f32 {
+        libm::cosf(self)
     }
 }
 

@@ -46,6 +46,9 @@ pub enum Fault {
     /// The tracking controller's time seed `ref.q[i][1] -> ref.q[i][2]` missing from its
     /// derivatives (zero when the reference links do not accelerate).
     TrackingTimeSeedDropped,
+    /// The first row of every declared function's tangent Jacobian scaled by `1 + 1e-4`
+    /// (`payload_state_jacobian`: `d x_n[0]`).
+    DeclaredJacobianScaled,
 }
 
 #[cfg_attr(not(feature = "faults"), allow(dead_code))]
@@ -72,6 +75,10 @@ impl Fault {
         Fault::TrackingTimeSeedDropped,
     ];
 
+    /// The seeded faults of the declared functions' Jacobians, which the checks of
+    /// [`crate::check`] own.
+    pub const DECLARED: [Fault; 1] = [Fault::DeclaredJacobianScaled];
+
     /// The row of `quadcable verify` (its `function` column) that owns this fault: the check
     /// that must reject it, whatever the other rows say.
     pub const fn owner(self) -> &'static str {
@@ -88,6 +95,7 @@ impl Fault {
             Fault::FlatJetTerm => "flat_map",
             Fault::FlatLinkMass => "flat_residual",
             Fault::TrackingTimeSeedDropped => "tracking: attitude law",
+            Fault::DeclaredJacobianScaled => "payload_state_jacobian: jacobian",
         }
     }
 
@@ -108,6 +116,7 @@ impl Fault {
             Fault::FlatJetTerm => "flat_jet_term",
             Fault::FlatLinkMass => "flat_link_mass_1e-6",
             Fault::TrackingTimeSeedDropped => "tracking_time_seed_dropped",
+            Fault::DeclaredJacobianScaled => "declared_jacobian_1e-4",
         }
     }
 }

@@ -23,6 +23,9 @@ pub struct Evaluation {
 /// Errors of [`evaluate`].
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum InterpError {
+    /// No traced function has this name.
+    #[error("no traced function `{0}`")]
+    UnknownFunction(String),
     /// A flat slice has the wrong length.
     #[error("{what}: expected {expected} values, got {got}")]
     Length {
@@ -105,25 +108,173 @@ fn symbol_values(
     Ok(values)
 }
 
-/// Sets the symbols named by `named` (a name the trace does not read has no symbol: skipped).
-fn set_named(t: &Traced, values: &mut [f64], named: Vec<(String, f64)>) {
-    for (name, v) in named {
-        if let Some(k) = t.graph.symbols().iter().position(|s| s.name == name) {
-            values[k] = v;
-        }
-    }
+/// Evaluates the traced function `name` ([`crate::spec`]) at its flat inputs, in the order of
+/// the slice API (the parameters first, then each argument's slices, a number as a slice of
+/// one; [`crate::spec::FunctionSpec::slice_args`]), and returns its flat outputs (the status
+/// code first in the first for a function with an error status), the layouts of the generated
+/// crate's slice entry points. A directional Jacobian is evaluated column by column along the
+/// unit directions, as the emitted loop does.
+pub fn evaluate_function(
+    t: &Traced,
+    name: &str,
+    inputs: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, InterpError> {
+    evaluate_function_as(t, name, inputs, crate::ScalarType::F64)
 }
 
-fn check_length(what: &'static str, expected: usize, got: &[f64]) -> Result<(), InterpError> {
-    if got.len() == expected {
-        Ok(())
-    } else {
-        Err(InterpError::Length {
-            what,
-            expected,
-            got: got.len(),
-        })
+/// [`evaluate_function`] with every operation in `scalar` (the inputs rounded to it first):
+/// the bits the module emitted for that scalar type computes, widened to `f64`.
+pub fn evaluate_function_as(
+    t: &Traced,
+    name: &str,
+    inputs: &[&[f64]],
+    scalar: crate::ScalarType,
+) -> Result<Vec<Vec<f64>>, InterpError> {
+    let eval = |outputs: &[crate::expr::ExprId], values: &[f64]| match scalar {
+        crate::ScalarType::F64 => t.graph.eval_as::<f64>(outputs, values),
+        crate::ScalarType::F32 => t.graph.eval_as::<f32>(outputs, values),
+    };
+    let catalog = &t.catalog;
+    let (Some(f), Some(traced)) = (catalog.function(name), t.function(name)) else {
+        return Err(InterpError::UnknownFunction(name.to_string()));
+    };
+    let parts = crate::layout::inputs(catalog, f, true);
+    if parts.len() != inputs.len() {
+        return Err(InterpError::Length {
+            what: "inputs",
+            expected: parts.len(),
+            got: inputs.len(),
+        });
     }
+    let index: std::collections::HashMap<&str, usize> = t
+        .graph
+        .symbols()
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (s.name.as_str(), k))
+        .collect();
+    let mut values = vec![0.0; t.graph.symbols().len()];
+    let roots = |part: &crate::layout::Part| -> Vec<String> {
+        match &part.kind {
+            crate::layout::PartKind::Real => vec![part.slice.name.clone()],
+            crate::layout::PartKind::Slice(ty) => {
+                // The root of the symbols' paths: the argument's name (a whole record) or the
+                // argument's name and the field (a record crossing as one slice per field).
+                let root = slice_root(catalog, f, &part.slice.name);
+                catalog
+                    .leaves(ty, t.n, &root)
+                    .into_iter()
+                    .map(|l| l.path)
+                    .collect()
+            }
+        }
+    };
+    for (part, given) in parts.iter().zip(inputs) {
+        let paths = roots(part);
+        if paths.len() != given.len() {
+            return Err(InterpError::Length {
+                what: leak(&part.slice.name),
+                expected: paths.len(),
+                got: given.len(),
+            });
+        }
+        for (path, v) in paths.iter().zip(given.iter()) {
+            // A leaf the trace does not read (a baked parameter, an unused gain) has no symbol.
+            if let Some(&k) = index.get(path.as_str()) {
+                values[k] = *v;
+            }
+        }
+    }
+    let flat: Vec<f64> = if traced.direction.is_empty() {
+        eval(&traced.outputs, &values)
+    } else {
+        // Column by column, then row-major per column block.
+        let cols = traced.direction.len();
+        let rows = traced.outputs.len();
+        let mut columns = Vec::with_capacity(cols);
+        for c in 0..cols {
+            for (k, d) in traced.direction.iter().enumerate() {
+                if let crate::expr::Node::Symbol(s) = t.graph.node(*d) {
+                    values[s as usize] = if k == c { 1.0 } else { 0.0 };
+                }
+            }
+            columns.push(eval(&traced.outputs, &values));
+        }
+        let widths: Vec<usize> = crate::layout::outputs(catalog, f)
+            .iter()
+            .map(|p| p.len(catalog, t.n) / rows.max(1))
+            .collect();
+        let mut out = Vec::with_capacity(rows * cols);
+        let mut first = 0;
+        for w in widths {
+            for r in 0..rows {
+                for column in &columns[first..first + w] {
+                    out.push(column[r]);
+                }
+            }
+            first += w;
+        }
+        out
+    };
+    let mut it = flat.into_iter();
+    Ok(crate::layout::outputs(catalog, f)
+        .iter()
+        .map(|p| it.by_ref().take(p.len(catalog, t.n)).collect())
+        .collect())
+}
+
+/// The root of the symbols of the input slice `slice` of `f`: `s` for the state, `jets.payload`
+/// for the payload jets of a record crossing as one slice per field.
+fn slice_root(
+    catalog: &crate::spec::Catalog,
+    f: &crate::spec::FunctionSpec,
+    slice: &str,
+) -> String {
+    let mut records: Vec<&str> = vec!["Params"];
+    for a in &f.args {
+        if let crate::spec::Arg::Record(r) = a {
+            records.push(r);
+        }
+    }
+    for r in records {
+        let Some(rec) = catalog.record(r) else {
+            continue;
+        };
+        match &rec.slicing {
+            crate::spec::Slicing::Whole(s) if s.name == slice => return rec.arg.clone(),
+            crate::spec::Slicing::PerField(v) => {
+                if let Some(k) = v.iter().position(|s| s.name == slice) {
+                    return format!("{}.{}", rec.arg, rec.fields[k].name);
+                }
+            }
+            _ => {}
+        }
+    }
+    slice.to_string()
+}
+
+/// A slice name as a `'static` label for [`InterpError::Length`] (the names are few and fixed).
+fn leak(name: &str) -> &'static str {
+    const NAMES: &[&str] = &[
+        "params",
+        "state",
+        "input",
+        "gains",
+        "target",
+        "reference",
+        "payload",
+        "b1d",
+        "dt",
+    ];
+    NAMES
+        .iter()
+        .find(|n| **n == name)
+        .copied()
+        .unwrap_or("input")
+}
+
+fn unpack(mut v: Vec<Vec<f64>>) -> Vec<f64> {
+    v.drain(..).next().unwrap_or_default()
 }
 
 /// The flat map of `t` ([`Traced::flat`], `56 + 19 n` values, the status first) at the flat
@@ -135,31 +286,12 @@ pub fn evaluate_flat_map(
     payload: &[f64],
     b1d: &[f64],
 ) -> Result<Vec<f64>, InterpError> {
-    let n = t.n;
-    let order = crate::flat::flat_order(n);
-    check_length("payload", 3 * (order + 1), payload)?;
-    check_length("b1d", 9, b1d)?;
-    let state = vec![0.0; 18 + 6 * n];
-    let mut values = symbol_values(t, params, &state, &[0.0; 4])?;
-    let mut named = Vec::new();
-    for k in 0..=order {
-        for c in 0..3 {
-            named.push((format!("jets.payload[{k}][{c}]"), payload[3 * k + c]));
-        }
-    }
-    for k in 0..3 {
-        for c in 0..3 {
-            named.push((format!("jets.b1d[{k}][{c}]"), b1d[3 * k + c]));
-        }
-    }
-    set_named(t, &mut values, named);
-    Ok(t.graph.eval(&t.flat, &values))
+    evaluate_function(t, "flat_map", &[params, payload, b1d]).map(unpack)
 }
 
-/// The tracking controller's outputs of `t` ([`Traced::track`], the layout of
-/// [`Traced::control`]) at the flat parameters and state, with flat gains (as
-/// [`evaluate_control`]) and the flat reference `[x jets 0..3, q_i jets 0..3, A jets 0..2,
-/// b1d jets 0..2]` (`30 + 12 n`), the layouts of the generated `track_flat`.
+/// The tracking controller's outputs of `t` ([`Traced::track`], the layout of `Control`) at
+/// the flat parameters and state, with flat gains and the flat reference, the layouts of the
+/// generated `track_flat`.
 pub fn evaluate_track(
     t: &Traced,
     params: &[f64],
@@ -167,47 +299,11 @@ pub fn evaluate_track(
     gains: &[f64],
     reference: &[f64],
 ) -> Result<Vec<f64>, InterpError> {
-    let n = t.n;
-    check_length("gains", 4 + 2 * n, gains)?;
-    check_length("reference", crate::flat::reference_len(n), reference)?;
-    let mut values = symbol_values(t, params, state, &[0.0; 4])?;
-    let mut named = gain_names(n, gains);
-    let mut at = 0;
-    let mut jets = |path: String, orders: usize| {
-        for k in 0..orders {
-            for c in 0..3 {
-                named.push((format!("{path}[{k}][{c}]"), reference[at]));
-                at += 1;
-            }
-        }
-    };
-    jets("reference.x".into(), 4);
-    for i in 0..n {
-        jets(format!("reference.q[{i}]"), 4);
-    }
-    jets("reference.a".into(), 3);
-    jets("reference.b1d".into(), 3);
-    set_named(t, &mut values, named);
-    Ok(t.graph.eval(&t.track, &values))
+    evaluate_function(t, "track", &[params, state, gains, reference]).map(unpack)
 }
 
-/// The symbol names of the flat gains and their values.
-fn gain_names(n: usize, gains: &[f64]) -> Vec<(String, f64)> {
-    let mut named = vec![
-        ("gains.k_x".to_string(), gains[0]),
-        ("gains.k_v".to_string(), gains[1]),
-        ("gains.k_r".to_string(), gains[2 + 2 * n]),
-        ("gains.k_big_omega".to_string(), gains[3 + 2 * n]),
-    ];
-    for i in 0..n {
-        named.push((format!("gains.k_q[{i}]"), gains[2 + i]));
-        named.push((format!("gains.k_omega[{i}]"), gains[2 + n + i]));
-    }
-    named
-}
-
-/// The controller outputs of `t` (the layout of [`Traced::control`]) at the flat parameters and
-/// state, with flat gains `[k_x, k_v, k_q_i, k_omega_i, k_R/eps^2, k_Omega/eps]` and target
+/// The controller outputs of `t` (the layout of `Control`) at the flat parameters and state,
+/// with flat gains `[k_x, k_v, k_q_i, k_omega_i, k_R/eps^2, k_Omega/eps]` and target
 /// `[x_d, b1d]`, the layouts of the generated `control_flat`.
 pub fn evaluate_control(
     t: &Traced,
@@ -216,29 +312,7 @@ pub fn evaluate_control(
     gains: &[f64],
     target: &[f64],
 ) -> Result<Vec<f64>, InterpError> {
-    let n = t.n;
-    let length = |what, expected, got: &[f64]| {
-        if got.len() == expected {
-            Ok(())
-        } else {
-            Err(InterpError::Length {
-                what,
-                expected,
-                got: got.len(),
-            })
-        }
-    };
-    length("gains", 4 + 2 * n, gains)?;
-    length("target", 6, target)?;
-    let mut values = symbol_values(t, params, state, &[0.0; 4])?;
-    let mut named = gain_names(n, gains);
-    for k in 0..3 {
-        named.push((format!("target.x_d[{k}]"), target[k]));
-        named.push((format!("target.b1d[{k}]"), target[3 + k]));
-    }
-    // A gain the traced controller does not read has no symbol; nothing to set.
-    set_named(t, &mut values, named);
-    Ok(t.graph.eval(&t.control, &values))
+    evaluate_function(t, "control", &[params, state, gains, target]).map(unpack)
 }
 
 #[cfg(test)]

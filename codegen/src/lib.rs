@@ -25,21 +25,27 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod c_abi;
+pub mod check;
 pub mod control;
 pub mod crate_lib;
+pub mod declare;
+pub mod declared;
 pub mod diff;
 pub mod emit;
 pub mod expr;
 mod fault;
 pub mod flat;
 pub mod interp;
+mod layout;
 pub mod model;
 pub mod scalar;
+pub mod spec;
 pub mod system;
 
 use std::path::Path;
 
-pub use emit::{EmittedModule, FnKind, FunctionStats, Origin, Runtime, ScalarType};
+pub use declare::{Declaration, DeclarationError};
+pub use emit::{EmittedModule, FunctionStats, Origin, Runtime, ScalarType};
 pub use expr::{ExprId, Graph, Node, Sym, SymbolKind};
 #[cfg(feature = "faults")]
 pub use fault::Fault;
@@ -61,6 +67,12 @@ pub enum GenError {
     /// A constant folded to a non-finite value.
     #[error("a constant folded to {0}; refusing to emit it")]
     NonFiniteConstant(f64),
+    /// `Options::functions` names a function that is neither built in nor declared.
+    #[error("no function `{0}` to emit (neither built in nor declared)")]
+    UnknownFunction(String),
+    /// A declared function is not valid.
+    #[error(transparent)]
+    Declaration(#[from] DeclarationError),
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -97,6 +109,11 @@ pub struct Options {
     /// Where the module finds its runtime (the lane types): inlined, a self-contained file (the
     /// default), or the generated crate's shared `runtime` module.
     pub runtime: Runtime,
+    /// The functions to emit, built-in or declared, by name ([`spec::Catalog::builtin`] and
+    /// [`declared`] list the built-in ones); `None` emits every one.
+    pub functions: Option<Vec<String>>,
+    /// The user's functions ([`declare::Declaration`]), emitted after the built-in ones.
+    pub declared: Vec<Declaration>,
 }
 
 impl Options {
@@ -108,7 +125,29 @@ impl Options {
             baked: None,
             origin: Origin::BuildScript,
             runtime: Runtime::Inline,
+            functions: None,
+            declared: Vec::new(),
         }
+    }
+
+    /// These options with the user's function `d` declared too.
+    pub fn declare(mut self, d: Declaration) -> Options {
+        self.declared.push(d);
+        self
+    }
+
+    /// The declarations of the functions these options emit and of their types: the C ABI's
+    /// [`c_abi::CAbiSpec::catalog`], the lists of functions a tool derives.
+    pub fn catalog(&self) -> Result<spec::Catalog, GenError> {
+        let mut decls = declared::builtin();
+        decls.extend(self.declared.iter().cloned());
+        system::catalog_of(&decls, self.functions.as_deref())
+    }
+
+    /// These options emitting only the functions `names` (built-in or declared).
+    pub fn only(mut self, names: &[&str]) -> Options {
+        self.functions = Some(names.iter().map(|s| s.to_string()).collect());
+        self
     }
 }
 
@@ -134,7 +173,7 @@ pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
     if let Some(b) = &opts.baked {
         check_baked(b, n)?;
     }
-    let traced = system::trace(n, opts.baked.as_ref());
+    let traced = system::trace_options(opts)?;
     emit::emit_module(&traced, opts)
 }
 

@@ -336,6 +336,61 @@ pub fn tangent_basis<S: Scalar>(q: V3<S>) -> (V3<S>, V3<S>) {
     (pick(north.0, south.0), pick(north.1, south.1))
 }
 
+/// Positions of the point masses, quadrotor first: `[x, x_1, .., x_n]`,
+/// `x_i = x + sum_{a<=i} l_a q_a` (eq. (posvec)).
+pub fn mass_positions<S: Scalar>(p: &Params<S>, s: &State<S>) -> Vec<V3<S>> {
+    let mut out = vec![s.x];
+    for (l, q) in p.li.iter().zip(&s.q) {
+        let last = out[out.len() - 1];
+        out.push(la::add(last, la::scale(*l, *q)));
+    }
+    out
+}
+
+/// Velocities of the point masses, quadrotor first: `v_i = v + sum_{a<=i} l_a omega_a x q_a`.
+pub fn mass_velocities<S: Scalar>(p: &Params<S>, s: &State<S>) -> Vec<V3<S>> {
+    let mut out = vec![s.v];
+    for ((l, q), w) in p.li.iter().zip(&s.q).zip(&s.omega) {
+        let last = out[out.len() - 1];
+        out.push(la::add(last, la::scale(*l, la::cross(*w, *q))));
+    }
+    out
+}
+
+/// Accelerations of the point masses, quadrotor first: `a_i = xdd + sum_{a<=i} l_a qdd_a`, from
+/// the forward dynamics `a`.
+pub fn mass_accelerations<S: Scalar>(p: &Params<S>, a: &Accel<S>) -> Vec<V3<S>> {
+    let mut out = vec![a.xdd];
+    for (l, qdd) in p.li.iter().zip(&a.qdd) {
+        let last = out[out.len() - 1];
+        out.push(la::add(last, la::scale(*l, *qdd)));
+    }
+    out
+}
+
+/// Kinetic energy: `m |v|^2 / 2 + Omega . J Omega / 2 + sum_i m_i |v_i|^2 / 2` (eq. (KE) as a
+/// sum over the point masses).
+pub fn kinetic_energy<S: Scalar>(p: &Params<S>, s: &State<S>) -> S {
+    let half = S::from_f64(0.5);
+    let v = mass_velocities(p, s);
+    let rot = la::dot(s.omega_body, la::mat_vec(&p.j, s.omega_body));
+    let mut e = p.m * la::dot(v[0], v[0]) + rot;
+    for (m, vi) in p.mi.iter().zip(&v[1..]) {
+        e = e + *m * la::dot(*vi, *vi);
+    }
+    half * e
+}
+
+/// Potential energy with `e3` down: `-g (m x . e3 + sum_i m_i x_i . e3)` (eq. (PE)).
+pub fn potential_energy<S: Scalar>(p: &Params<S>, s: &State<S>) -> S {
+    let x = mass_positions(p, s);
+    let mut h = p.m * x[0][2];
+    for (m, xi) in p.mi.iter().zip(&x[1..]) {
+        h = h + *m * xi[2];
+    }
+    -(p.g * h)
+}
+
 /// Dimension of the state tangent space: `12 + 4 n`.
 pub const fn tangent_dim(n: usize) -> usize {
     12 + 4 * n

@@ -10,6 +10,7 @@ use crate::expr::{with_graph, ExprId, Graph, Sym, SymbolKind};
 use crate::fault::Fault;
 use crate::model::{self, accel_dim, tangent_dim, Input, Params, State};
 use crate::scalar::{la, Scalar, V3};
+use crate::spec::{Catalog, FunctionSpec};
 
 /// Numeric parameter values folded into the generated code (`--bake`).
 #[derive(Clone, Debug, PartialEq)]
@@ -62,6 +63,30 @@ pub struct Traced {
     /// `[m, J, g, m_i, l_i]` (constants when baked), state `[x, v, R, Omega, q_i, omega_i]`,
     /// input `[f, M]`.
     pub inputs: [Vec<ExprId>; 3],
+    /// The declarations of the traced functions and of their types.
+    pub catalog: Catalog,
+    /// Every traced function's outputs, in the order of `catalog.functions`.
+    pub functions: Vec<TracedFunction>,
+}
+
+/// The traced outputs of one function of a [`Traced`].
+#[derive(Clone, Debug)]
+pub struct TracedFunction {
+    /// The function's name.
+    pub name: String,
+    /// Its outputs in the layout of its output record (an error status first); for a
+    /// directional Jacobian ([`crate::spec::Delivery::Directional`]) its tangent rows along the
+    /// unit direction `direction`.
+    pub outputs: Vec<ExprId>,
+    /// The symbols `d[k]` of a directional Jacobian's direction (empty otherwise).
+    pub direction: Vec<ExprId>,
+}
+
+impl Traced {
+    /// The traced function `name`.
+    pub fn function(&self, name: &str) -> Option<&TracedFunction> {
+        self.functions.iter().find(|f| f.name == name)
+    }
 }
 
 /// Two neighbouring columns `column`, `column + 1` of `jac_state` as one expression per row of
@@ -87,22 +112,111 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
     [0, 1, 2].map(|a| [0, 1, 2].map(|b| Sym::symbol(&format!("{path}[{a}][{b}]"), kind)))
 }
 
-/// Traces the module for `n` links; parameters are symbols unless `baked`.
+/// Traces the module for `n` links with every built-in function (the declared ones of
+/// [`crate::declared`] included); parameters are symbols unless `baked`.
 pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
-    trace_seeded(n, baked, Fault::None)
+    match trace_seeded(n, baked, Fault::None, None, &crate::declared::builtin()) {
+        Ok(t) => t,
+        // The built-in declarations are checked by the tests; a failure is a generator bug.
+        Err(e) => panic!("the built-in declarations do not trace: {e}"),
+    }
 }
 
 /// [`trace`] with a seeded fault (`faults` feature: for the checks of the checks only).
 #[cfg(feature = "faults")]
 pub fn trace_with_fault(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
-    trace_seeded(n, baked, fault)
+    match trace_seeded(n, baked, fault, None, &crate::declared::builtin()) {
+        Ok(t) => t,
+        Err(e) => panic!("the built-in declarations do not trace: {e}"),
+    }
 }
 
-fn trace_seeded(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
-    let (traced, graph) = with_graph(Graph::new(), || trace_in_scope(n, baked, fault));
+/// Traces the functions `options` asks for: the built-in ones it selects and its declarations.
+pub fn trace_options(options: &crate::Options) -> Result<Traced, crate::GenError> {
+    let mut decls = crate::declared::builtin();
+    decls.extend(options.declared.iter().cloned());
+    trace_seeded(
+        options.links,
+        options.baked.as_ref(),
+        Fault::None,
+        options.functions.as_deref(),
+        &decls,
+    )
+}
+
+/// [`trace_options`] with a seeded fault (`faults` feature: for the checks of the checks only).
+#[cfg(feature = "faults")]
+pub fn trace_options_with_fault(
+    options: &crate::Options,
+    fault: Fault,
+) -> Result<Traced, crate::GenError> {
+    let mut decls = crate::declared::builtin();
+    decls.extend(options.declared.iter().cloned());
+    trace_seeded(
+        options.links,
+        options.baked.as_ref(),
+        fault,
+        options.functions.as_deref(),
+        &decls,
+    )
+}
+
+/// [`trace_options`]'s work: `select` names the functions to emit (every one when `None`).
+pub(crate) fn trace_seeded(
+    n: usize,
+    baked: Option<&BakedParams>,
+    fault: Fault,
+    select: Option<&[String]>,
+    decls: &[crate::declare::Declaration],
+) -> Result<Traced, crate::GenError> {
+    let catalog = catalog_of(decls, select)?;
+    let which = |name: &str| catalog.function(name).is_some();
+    let groups = Groups {
+        jacobians: which("jacobians") || which("linearize"),
+        control: which("control"),
+        flat: which("flat_map"),
+        track: which("track"),
+    };
+    let decls: Vec<&crate::declare::Declaration> = decls
+        .iter()
+        .filter(|d| which(d.name()) || d.jacobian_name().is_some_and(|j| which(&j)))
+        .collect();
+    let (traced, graph) = with_graph(Graph::new(), || {
+        trace_in_scope(n, baked, fault, &groups, &decls)
+    });
+    let (parts, declared) = traced;
     let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, (control, flat, track)) =
-        traced;
-    Traced {
+        parts;
+    let declared = declared?;
+    let flatten = |m: &[Vec<ExprId>]| m.iter().flatten().copied().collect::<Vec<_>>();
+    let mut functions = Vec::new();
+    for f in &catalog.functions {
+        let (outputs, direction) = match f.name.as_str() {
+            "forward_dynamics" => (accel.clone(), Vec::new()),
+            "jacobians" => (
+                [flatten(&jac_state), flatten(&jac_input)].concat(),
+                Vec::new(),
+            ),
+            "linearize" => ([flatten(&a), flatten(&b)].concat(), Vec::new()),
+            "control" => (control.clone(), Vec::new()),
+            "flat_map" => (flat.clone(), Vec::new()),
+            "track" => (track.clone(), Vec::new()),
+            name => match declared.iter().find(|(k, _)| k == name) {
+                Some((_, t)) => t.clone(),
+                None => {
+                    return Err(crate::GenError::Internal(format!(
+                        "no trace of the function `{name}`"
+                    )))
+                }
+            },
+        };
+        functions.push(TracedFunction {
+            name: f.name.clone(),
+            outputs,
+            direction,
+        });
+    }
+    Ok(Traced {
         graph,
         n,
         accel,
@@ -116,7 +230,40 @@ fn trace_seeded(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
         flat,
         track,
         inputs,
+        catalog,
+        functions,
+    })
+}
+
+/// The declarations of a module: the built-in ones and `decls`, those `select` names (every one
+/// when `None`).
+pub(crate) fn catalog_of(
+    decls: &[crate::declare::Declaration],
+    select: Option<&[String]>,
+) -> Result<Catalog, crate::GenError> {
+    let builtin = Catalog::builtin();
+    let (types, declared) = crate::declare::specs(decls, &builtin)?;
+    let mut catalog = builtin;
+    catalog.types.extend(types);
+    catalog.functions.extend(declared);
+    if let Some(names) = select {
+        if let Some(unknown) = names.iter().find(|x| catalog.function(x).is_none()) {
+            return Err(crate::GenError::UnknownFunction(unknown.clone()));
+        }
+        catalog
+            .functions
+            .retain(|f: &FunctionSpec| names.contains(&f.name));
     }
+    Ok(catalog)
+}
+
+/// Which groups of the built-in trace a module needs (the forward dynamics is always traced:
+/// the Jacobians, the controllers and the declared functions read it).
+struct Groups {
+    jacobians: bool,
+    control: bool,
+    flat: bool,
+    track: bool,
 }
 
 /// Names and lengths of the controller outputs, in order.
@@ -140,7 +287,7 @@ pub const MIN_THRUST_RATIO: f64 = 1e-6;
 pub const MIN_HEADING_SINE: f64 = 1e-6;
 
 /// The controller gains as symbols `gains.k_x`, ... (shared by `control` and `track`).
-fn gain_symbols(n: usize) -> crate::control::Gains<Sym> {
+pub(crate) fn gain_symbols(n: usize) -> crate::control::Gains<Sym> {
     use SymbolKind::Runtime;
     crate::control::Gains {
         k_x: Sym::symbol("gains.k_x", Runtime),
@@ -156,24 +303,18 @@ fn gain_symbols(n: usize) -> crate::control::Gains<Sym> {
     }
 }
 
-/// The set-point controller of Section IV (`Model::control`): the tracking controller about
-/// the constant reference of the target, [`crate::control::Reference::hover`], whose zero
-/// derivatives need no time seeds; hash-consing folds the reference away, so it is eq. (A)
-/// operation for operation.
-fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
+/// The set point as symbols `target.x_d[k]`, `target.b1d[k]`.
+pub(crate) fn target_symbols() -> crate::control::Target<Sym> {
     use SymbolKind::Runtime;
-    let target = crate::control::Target {
+    crate::control::Target {
         x_d: v3("target.x_d", Runtime),
         b1d: v3("target.b1d", Runtime),
-    };
-    let reference = crate::control::Reference::hover(params, &target);
-    trace_controller(params, state, &gain_symbols(n), &reference, &[], fault)
+    }
 }
 
-/// The tracking controller (`Model::track`) about the symbols of `Reference`, with the time
-/// seeds `ref.x[k] -> ref.x[k+1]`, `ref.q[i][k] -> ref.q[i][k+1]`, `ref.a[k] -> ref.a[k+1]`,
-/// `ref.b1d[k] -> ref.b1d[k+1]`.
-fn trace_track(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
+/// The tracking reference as symbols `reference.x[k][c]`, `reference.q[i][k][c]`,
+/// `reference.a[k][c]`, `reference.b1d[k][c]`.
+pub(crate) fn reference_symbols(n: usize) -> crate::control::Reference<Sym> {
     use SymbolKind::Runtime;
     let jets = |path: String, k: usize| -> Vec<V3<Sym>> {
         (0..k)
@@ -182,14 +323,35 @@ fn trace_track(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault)
     };
     let four = |v: Vec<V3<Sym>>| [v[0], v[1], v[2], v[3]];
     let three = |v: Vec<V3<Sym>>| [v[0], v[1], v[2]];
-    let reference = crate::control::Reference {
+    crate::control::Reference {
         x: four(jets("reference.x".into(), 4)),
         q: (0..n)
             .map(|i| four(jets(format!("reference.q[{i}]"), 4)))
             .collect(),
         a: three(jets("reference.a".into(), 3)),
         b1d: three(jets("reference.b1d".into(), 3)),
-    };
+    }
+}
+
+/// The flat map's inputs as symbols `jets.payload[k][c]` (`k = 0..=2n+4`), `jets.b1d[k][c]`.
+pub(crate) fn jet_symbols(n: usize) -> (Vec<V3<Sym>>, [V3<Sym>; 3]) {
+    use SymbolKind::Runtime;
+    let payload: Vec<V3<Sym>> = (0..=crate::flat::flat_order(n))
+        .map(|k| v3(&format!("jets.payload[{k}]"), Runtime))
+        .collect();
+    let b1d = [0, 1, 2].map(|k| v3(&format!("jets.b1d[{k}]"), Runtime));
+    (payload, b1d)
+}
+
+/// The time seeds of a reference: `ref.x[k] -> ref.x[k+1]`, `ref.q[i][k] -> ref.q[i][k+1]`,
+/// `ref.a[k] -> ref.a[k+1]`, `ref.b1d[k] -> ref.b1d[k+1]`.
+pub(crate) fn reference_time_seeds(
+    reference: &crate::control::Reference<Sym>,
+) -> Vec<(ExprId, ExprId)> {
+    time_seeds(reference, Fault::None)
+}
+
+fn time_seeds(reference: &crate::control::Reference<Sym>, fault: Fault) -> Vec<(ExprId, ExprId)> {
     let mut seeds = Vec::new();
     let mut seed = |from: V3<Sym>, to: V3<Sym>| {
         for c in 0..3 {
@@ -208,7 +370,40 @@ fn trace_track(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault)
         seed(reference.a[k], reference.a[k + 1]);
         seed(reference.b1d[k], reference.b1d[k + 1]);
     }
+    seeds
+}
+
+/// The set-point controller of Section IV (`Model::control`): the tracking controller about
+/// the constant reference of the target, [`crate::control::Reference::hover`], whose zero
+/// derivatives need no time seeds; hash-consing folds the reference away, so it is eq. (A)
+/// operation for operation.
+fn trace_control(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
+    let target = target_symbols();
+    let reference = crate::control::Reference::hover(params, &target);
+    trace_controller(params, state, &gain_symbols(n), &reference, &[], fault)
+}
+
+/// The tracking controller (`Model::track`) about the symbols of `Reference`, with the time
+/// seeds `ref.x[k] -> ref.x[k+1]`, `ref.q[i][k] -> ref.q[i][k+1]`, `ref.a[k] -> ref.a[k+1]`,
+/// `ref.b1d[k] -> ref.b1d[k+1]`.
+fn trace_track(n: usize, params: &Params<Sym>, state: &State<Sym>, fault: Fault) -> Vec<ExprId> {
+    let reference = reference_symbols(n);
+    let seeds = time_seeds(&reference, fault);
     trace_controller(params, state, &gain_symbols(n), &reference, &seeds, fault)
+}
+
+/// [`trace_controller`] without a fault, as symbols: the controllers a declared function reads.
+pub(crate) fn controller(
+    params: &Params<Sym>,
+    state: &State<Sym>,
+    gains: &crate::control::Gains<Sym>,
+    reference: &crate::control::Reference<Sym>,
+    time_seeds: &[(ExprId, ExprId)],
+) -> Vec<Sym> {
+    trace_controller(params, state, gains, reference, time_seeds, Fault::None)
+        .into_iter()
+        .map(Sym)
+        .collect()
 }
 
 /// Traces the geometric controller of Section IV about `reference` with the exact feed-forward
@@ -319,11 +514,7 @@ fn trace_controller(
 
 /// Traces the flat map ([`crate::flat`]) on the symbols of `FlatInput`.
 fn trace_flat(n: usize, params: &Params<Sym>, fault: Fault) -> Vec<ExprId> {
-    use SymbolKind::Runtime;
-    let payload: Vec<V3<Sym>> = (0..=crate::flat::flat_order(n))
-        .map(|k| v3(&format!("jets.payload[{k}]"), Runtime))
-        .collect();
-    let b1d = [0, 1, 2].map(|k| v3(&format!("jets.b1d[{k}]"), Runtime));
+    let (payload, b1d) = jet_symbols(n);
     crate::flat::flat_map_with(params, &payload, &b1d, fault)
         .flatten()
         .into_iter()
@@ -342,7 +533,16 @@ type Parts = (
     (Vec<ExprId>, Vec<ExprId>, Vec<ExprId>),
 );
 
-fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts {
+/// Declared functions traced: (name, (outputs, direction symbols)), their Jacobians included.
+type DeclaredTraces = Result<Vec<(String, (Vec<ExprId>, Vec<ExprId>))>, crate::GenError>;
+
+fn trace_in_scope(
+    n: usize,
+    baked: Option<&BakedParams>,
+    fault: Fault,
+    groups: &Groups,
+    decls: &[&crate::declare::Declaration],
+) -> (Parts, DeclaredTraces) {
     use SymbolKind::{Param, Runtime};
     let params = match baked {
         Some(b) => Params {
@@ -388,6 +588,94 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         names.push((t.id(), format!("tension_{i}")));
     }
 
+    let (jac_state, jac_input, jac_pairs, a, b) = if groups.jacobians {
+        trace_jacobians(n, &state, &input, &acc, &system, &tension, &accel, fault)
+    } else {
+        Default::default()
+    };
+    let flat_params: Vec<ExprId> = std::iter::once(params.m)
+        .chain(params.j.iter().flatten().copied())
+        .chain([params.g])
+        .chain(params.mi.iter().copied())
+        .chain(params.li.iter().copied())
+        .map(|s| s.id())
+        .collect();
+    let flat_state: Vec<ExprId> = state
+        .x
+        .iter()
+        .chain(&state.v)
+        .chain(state.r.iter().flatten())
+        .chain(&state.omega_body)
+        .chain(state.q.iter().flatten())
+        .chain(state.omega.iter().flatten())
+        .map(|s| s.id())
+        .collect();
+    let flat_input: Vec<ExprId> = std::iter::once(input.f)
+        .chain(input.moment)
+        .map(|s| s.id())
+        .collect();
+    let inputs = [flat_params, flat_state, flat_input];
+    let control = if groups.control {
+        trace_control(n, &params, &state, fault)
+    } else {
+        Vec::new()
+    };
+    let flat = if groups.flat {
+        trace_flat(n, &params, fault)
+    } else {
+        Vec::new()
+    };
+    let track = if groups.track {
+        trace_track(n, &params, &state, fault)
+    } else {
+        Vec::new()
+    };
+    let jacobians = (jac_state, jac_input, jac_pairs);
+    let symbols = crate::declare::Symbols {
+        params,
+        state,
+        input,
+    };
+    let declared = decls
+        .iter()
+        .map(|d| {
+            let t = crate::declare::trace(d, n, &symbols, fault)?;
+            let mut out = vec![(d.name().to_string(), (t.outputs, Vec::new()))];
+            if let (Some(name), Some(j)) = (d.jacobian_name(), t.jacobian) {
+                out.push((name, j));
+            }
+            Ok(out)
+        })
+        .collect::<Result<Vec<_>, crate::declare::DeclarationError>>()
+        .map(|v| v.into_iter().flatten().collect())
+        .map_err(crate::GenError::from);
+    (
+        (
+            accel,
+            jacobians,
+            a,
+            b,
+            names,
+            inputs,
+            (control, flat, track),
+        ),
+        declared,
+    )
+}
+
+/// The Jacobians of the forward dynamics (their paired columns included) and the linearization.
+#[allow(clippy::too_many_arguments)]
+fn trace_jacobians(
+    n: usize,
+    state: &State<Sym>,
+    input: &Input<Sym>,
+    acc: &model::Accel<Sym>,
+    system: &model::TensionSystem<Sym>,
+    tension: &[Sym],
+    accel: &[ExprId],
+    fault: Fault,
+) -> (Matrix, Matrix, Vec<PairedColumns>, Matrix, Matrix) {
+    use SymbolKind::Runtime;
     let one = Sym::one();
     let id = |s: Sym| s.id();
     let bases: Vec<(V3<Sym>, V3<Sym>)> = state.q.iter().map(|q| model::tangent_basis(*q)).collect();
@@ -459,7 +747,7 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
                     .collect();
                 let (dd, rest) = dk.split_at(n);
                 let (de, dr) = rest.split_at(n - 1);
-                let dkt = model::tension_matvec(dd, de, &tension);
+                let dkt = model::tension_matvec(dd, de, tension);
                 let z: Vec<Sym> = dr.iter().zip(&dkt).map(|(&a, &b)| a - b).collect();
                 let dt = model::thomas(&system.diag, &system.off, &z);
                 let known: Vec<(ExprId, ExprId)> = tension
@@ -467,7 +755,7 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
                     .zip(&dt)
                     .map(|(t, d)| (t.id(), d.id()))
                     .collect();
-                crate::expr::current(|g| g.jvp_with(&accel, seeds, &known))
+                crate::expr::current(|g| g.jvp_with(accel, seeds, &known))
             })
             .collect();
         transpose(&cols, accel.len())
@@ -514,7 +802,7 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
         }
     }
 
-    let (a, b) = linearization(n, &state, &acc, &bases, &jac_state, &jac_input, fault);
+    let (a, b) = linearization(n, state, acc, &bases, &jac_state, &jac_input, fault);
     // The paired columns of `A`: what tells the two apart beyond the Jacobian is the basis
     // vector of an `xi` column and the unit of a `domega` column, lane symbols `lb` and `le`.
     let (lb, le) = (
@@ -535,46 +823,12 @@ fn trace_in_scope(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Parts 
             Column::LinkRate(i, le)
         };
         let jac: Vec<Sym> = p.rows.iter().map(|&r| Sym(r)).collect();
-        p.lin_rows = linearization_column(n, &state, &acc, &bases, &jac, kind, fault)
+        p.lin_rows = linearization_column(n, state, acc, &bases, &jac, kind, fault)
             .into_iter()
             .map(|s| s.id())
             .collect();
     }
-    let flat_params: Vec<ExprId> = std::iter::once(params.m)
-        .chain(params.j.iter().flatten().copied())
-        .chain([params.g])
-        .chain(params.mi.iter().copied())
-        .chain(params.li.iter().copied())
-        .map(|s| s.id())
-        .collect();
-    let flat_state: Vec<ExprId> = state
-        .x
-        .iter()
-        .chain(&state.v)
-        .chain(state.r.iter().flatten())
-        .chain(&state.omega_body)
-        .chain(state.q.iter().flatten())
-        .chain(state.omega.iter().flatten())
-        .map(|s| s.id())
-        .collect();
-    let flat_input: Vec<ExprId> = std::iter::once(input.f)
-        .chain(input.moment)
-        .map(|s| s.id())
-        .collect();
-    let inputs = [flat_params, flat_state, flat_input];
-    let control = trace_control(n, &params, &state, fault);
-    let flat = trace_flat(n, &params, fault);
-    let track = trace_track(n, &params, &state, fault);
-    let jacobians = (jac_state, jac_input, jac_pairs);
-    (
-        accel,
-        jacobians,
-        a,
-        b,
-        names,
-        inputs,
-        (control, flat, track),
-    )
+    (jac_state, jac_input, jac_pairs, a, b)
 }
 
 /// The paired columns from `column` whose rows `rows` (one column) are traced on the seeds.

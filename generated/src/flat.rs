@@ -7,1065 +7,78 @@ use crate::*;
 pub const fn flat_order(n: usize) -> usize {
     2 * n + 4
 }
-/// Length of the flat payload slice: `[x_n, x_n', ..., x_n^(2n+4)]`, 3 values each.
-pub const fn payload_jets_len(n: usize) -> usize {
-    3 * (2 * n + 5)
+/// Dimension of the state tangent space, `12 + 4 n`.
+pub const fn tangent_len(n: usize) -> usize {
+    12 + 4 * n
 }
-/// Length of the flat reference slice: `[x jets 0..3 (12), q_i jets 0..3 link-major (12 n),
-/// A jets 0..2 (9), b1d jets 0..2 (9)]`.
-pub const fn reference_len(n: usize) -> usize {
-    30 + 12 * n
+/// Length of the flat `a` slice: A of d(delta)/dt = A delta + B du (TANGENT_LEN x TANGENT_LEN, row-major).
+pub const fn a_len(n: usize) -> usize {
+    144 + 96 * n + 16 * n * n
 }
-/// Length of the flat map's output: `[status, state (state_len), f, M(3), T_1..n,
-/// Omega_dot(3), reference (reference_len)]`; the reference starts at `26 + 7 n`.
+/// Length of the flat `accel` slice: xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n (link tensions, positive when pulling).
+pub const fn accel_len(n: usize) -> usize {
+    6 + 7 * n
+}
+/// Length of the flat `b1d` slice: b1d, b1d', b1d'' (heading).
+pub const fn b1d_len(_n: usize) -> usize {
+    9
+}
+/// Length of the flat `b1d` slice: b1d, b1d', b1d'' (heading).
+pub const B1D_LEN: usize = 9;
+/// Length of the flat `b` slice: B (TANGENT_LEN x 4, row-major).
+pub const fn b_len(n: usize) -> usize {
+    48 + 16 * n
+}
+/// Length of the flat `control` slice: f, M(3), status (0 ok, 1 thrust, 2 heading degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3).
+pub const fn control_len(_n: usize) -> usize {
+    35
+}
+/// Length of the flat `control` slice: f, M(3), status (0 ok, 1 thrust, 2 heading degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3).
+pub const CONTROL_LEN: usize = 35;
+/// Length of the flat `out` slice: status (0 ok, 1 thrust, 2 heading, 3 + i link i slack), state (as above), f, M(3), T_1..n, Omega_dot(3), and from index 26 + 7n the reference.
 pub const fn flat_map_len(n: usize) -> usize {
     56 + 19 * n
 }
-/// The flat map through flat slices (`b1d = [b1d, b1d', b1d'']`), dispatched on `n`. It
-/// writes all of `out`, status included (0 ok, 1 thrust degenerate, 2 heading
-/// degenerate, `3 + i` link `i` slack; finite stand-ins where a check failed), then
-/// returns the error of a nonzero status.
-pub fn flat_map_flat(
-    n: usize,
-    params: &[f64],
-    payload: &[f64],
-    b1d: &[f64],
-    out: &mut [f64],
-) -> Result<(), FlatError> {
-    match n {
-        1 => {
-            let model = links1_model(params)?;
-            let pl: &[f64; 21] = payload
-                .try_into()
-                .map_err(|_| FlatError::BadLength("payload", 21, payload.len()))?;
-            let hd: &[f64; 9] = b1d
-                .try_into()
-                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
-            let got = out.len();
-            let out: &mut [f64; 75] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 75, got))?;
-            let jets = links1::FlatInput {
-                payload: [
-                    [pl[0], pl[1], pl[2]],
-                    [pl[3], pl[4], pl[5]],
-                    [pl[6], pl[7], pl[8]],
-                    [pl[9], pl[10], pl[11]],
-                    [pl[12], pl[13], pl[14]],
-                    [pl[15], pl[16], pl[17]],
-                    [pl[18], pl[19], pl[20]],
-                ],
-                b1d: [
-                    [hd[0], hd[1], hd[2]],
-                    [hd[3], hd[4], hd[5]],
-                    [hd[6], hd[7], hd[8]],
-                ],
-            };
-            let (flat, status) = model.flat_map_with_status(&jets);
-            let code = match status {
-                Ok(()) => 0.0,
-                Err(links1::FlatMapError::ThrustDegenerate) => 1.0,
-                Err(links1::FlatMapError::HeadingDegenerate) => 2.0,
-                Err(links1::FlatMapError::Slack { link }) => 3.0 + link as f64,
-            };
-            let (s, r) = (&flat.state, &flat.reference);
-            let (head, f) = ([code], [flat.input.f]);
-            let values = head
-                .iter()
-                .chain(s.x.iter())
-                .chain(s.v.iter())
-                .chain(s.r.iter().flatten())
-                .chain(s.big_omega.iter())
-                .chain(s.q.iter().flatten())
-                .chain(s.omega.iter().flatten())
-                .chain(f.iter())
-                .chain(flat.input.moment.iter())
-                .chain(flat.tension.iter())
-                .chain(flat.big_omega_dot.iter())
-                .chain(r.x.iter().flatten())
-                .chain(r.q.iter().flatten().flatten())
-                .chain(r.a.iter().flatten())
-                .chain(r.b1d.iter().flatten());
-            copy_rows(values, out);
-            status
-                .map_err(|e| match e {
-                    links1::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
-                    links1::FlatMapError::HeadingDegenerate => {
-                        FlatError::HeadingDegenerate
-                    }
-                    links1::FlatMapError::Slack { link } => FlatError::Slack(link),
-                })
-        }
-        2 => {
-            let model = links2_model(params)?;
-            let pl: &[f64; 27] = payload
-                .try_into()
-                .map_err(|_| FlatError::BadLength("payload", 27, payload.len()))?;
-            let hd: &[f64; 9] = b1d
-                .try_into()
-                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
-            let got = out.len();
-            let out: &mut [f64; 94] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 94, got))?;
-            let jets = links2::FlatInput {
-                payload: [
-                    [pl[0], pl[1], pl[2]],
-                    [pl[3], pl[4], pl[5]],
-                    [pl[6], pl[7], pl[8]],
-                    [pl[9], pl[10], pl[11]],
-                    [pl[12], pl[13], pl[14]],
-                    [pl[15], pl[16], pl[17]],
-                    [pl[18], pl[19], pl[20]],
-                    [pl[21], pl[22], pl[23]],
-                    [pl[24], pl[25], pl[26]],
-                ],
-                b1d: [
-                    [hd[0], hd[1], hd[2]],
-                    [hd[3], hd[4], hd[5]],
-                    [hd[6], hd[7], hd[8]],
-                ],
-            };
-            let (flat, status) = model.flat_map_with_status(&jets);
-            let code = match status {
-                Ok(()) => 0.0,
-                Err(links2::FlatMapError::ThrustDegenerate) => 1.0,
-                Err(links2::FlatMapError::HeadingDegenerate) => 2.0,
-                Err(links2::FlatMapError::Slack { link }) => 3.0 + link as f64,
-            };
-            let (s, r) = (&flat.state, &flat.reference);
-            let (head, f) = ([code], [flat.input.f]);
-            let values = head
-                .iter()
-                .chain(s.x.iter())
-                .chain(s.v.iter())
-                .chain(s.r.iter().flatten())
-                .chain(s.big_omega.iter())
-                .chain(s.q.iter().flatten())
-                .chain(s.omega.iter().flatten())
-                .chain(f.iter())
-                .chain(flat.input.moment.iter())
-                .chain(flat.tension.iter())
-                .chain(flat.big_omega_dot.iter())
-                .chain(r.x.iter().flatten())
-                .chain(r.q.iter().flatten().flatten())
-                .chain(r.a.iter().flatten())
-                .chain(r.b1d.iter().flatten());
-            copy_rows(values, out);
-            status
-                .map_err(|e| match e {
-                    links2::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
-                    links2::FlatMapError::HeadingDegenerate => {
-                        FlatError::HeadingDegenerate
-                    }
-                    links2::FlatMapError::Slack { link } => FlatError::Slack(link),
-                })
-        }
-        3 => {
-            let model = links3_model(params)?;
-            let pl: &[f64; 33] = payload
-                .try_into()
-                .map_err(|_| FlatError::BadLength("payload", 33, payload.len()))?;
-            let hd: &[f64; 9] = b1d
-                .try_into()
-                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
-            let got = out.len();
-            let out: &mut [f64; 113] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 113, got))?;
-            let jets = links3::FlatInput {
-                payload: [
-                    [pl[0], pl[1], pl[2]],
-                    [pl[3], pl[4], pl[5]],
-                    [pl[6], pl[7], pl[8]],
-                    [pl[9], pl[10], pl[11]],
-                    [pl[12], pl[13], pl[14]],
-                    [pl[15], pl[16], pl[17]],
-                    [pl[18], pl[19], pl[20]],
-                    [pl[21], pl[22], pl[23]],
-                    [pl[24], pl[25], pl[26]],
-                    [pl[27], pl[28], pl[29]],
-                    [pl[30], pl[31], pl[32]],
-                ],
-                b1d: [
-                    [hd[0], hd[1], hd[2]],
-                    [hd[3], hd[4], hd[5]],
-                    [hd[6], hd[7], hd[8]],
-                ],
-            };
-            let (flat, status) = model.flat_map_with_status(&jets);
-            let code = match status {
-                Ok(()) => 0.0,
-                Err(links3::FlatMapError::ThrustDegenerate) => 1.0,
-                Err(links3::FlatMapError::HeadingDegenerate) => 2.0,
-                Err(links3::FlatMapError::Slack { link }) => 3.0 + link as f64,
-            };
-            let (s, r) = (&flat.state, &flat.reference);
-            let (head, f) = ([code], [flat.input.f]);
-            let values = head
-                .iter()
-                .chain(s.x.iter())
-                .chain(s.v.iter())
-                .chain(s.r.iter().flatten())
-                .chain(s.big_omega.iter())
-                .chain(s.q.iter().flatten())
-                .chain(s.omega.iter().flatten())
-                .chain(f.iter())
-                .chain(flat.input.moment.iter())
-                .chain(flat.tension.iter())
-                .chain(flat.big_omega_dot.iter())
-                .chain(r.x.iter().flatten())
-                .chain(r.q.iter().flatten().flatten())
-                .chain(r.a.iter().flatten())
-                .chain(r.b1d.iter().flatten());
-            copy_rows(values, out);
-            status
-                .map_err(|e| match e {
-                    links3::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
-                    links3::FlatMapError::HeadingDegenerate => {
-                        FlatError::HeadingDegenerate
-                    }
-                    links3::FlatMapError::Slack { link } => FlatError::Slack(link),
-                })
-        }
-        5 => {
-            let model = links5_model(params)?;
-            let pl: &[f64; 45] = payload
-                .try_into()
-                .map_err(|_| FlatError::BadLength("payload", 45, payload.len()))?;
-            let hd: &[f64; 9] = b1d
-                .try_into()
-                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
-            let got = out.len();
-            let out: &mut [f64; 151] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 151, got))?;
-            let jets = links5::FlatInput {
-                payload: [
-                    [pl[0], pl[1], pl[2]],
-                    [pl[3], pl[4], pl[5]],
-                    [pl[6], pl[7], pl[8]],
-                    [pl[9], pl[10], pl[11]],
-                    [pl[12], pl[13], pl[14]],
-                    [pl[15], pl[16], pl[17]],
-                    [pl[18], pl[19], pl[20]],
-                    [pl[21], pl[22], pl[23]],
-                    [pl[24], pl[25], pl[26]],
-                    [pl[27], pl[28], pl[29]],
-                    [pl[30], pl[31], pl[32]],
-                    [pl[33], pl[34], pl[35]],
-                    [pl[36], pl[37], pl[38]],
-                    [pl[39], pl[40], pl[41]],
-                    [pl[42], pl[43], pl[44]],
-                ],
-                b1d: [
-                    [hd[0], hd[1], hd[2]],
-                    [hd[3], hd[4], hd[5]],
-                    [hd[6], hd[7], hd[8]],
-                ],
-            };
-            let (flat, status) = model.flat_map_with_status(&jets);
-            let code = match status {
-                Ok(()) => 0.0,
-                Err(links5::FlatMapError::ThrustDegenerate) => 1.0,
-                Err(links5::FlatMapError::HeadingDegenerate) => 2.0,
-                Err(links5::FlatMapError::Slack { link }) => 3.0 + link as f64,
-            };
-            let (s, r) = (&flat.state, &flat.reference);
-            let (head, f) = ([code], [flat.input.f]);
-            let values = head
-                .iter()
-                .chain(s.x.iter())
-                .chain(s.v.iter())
-                .chain(s.r.iter().flatten())
-                .chain(s.big_omega.iter())
-                .chain(s.q.iter().flatten())
-                .chain(s.omega.iter().flatten())
-                .chain(f.iter())
-                .chain(flat.input.moment.iter())
-                .chain(flat.tension.iter())
-                .chain(flat.big_omega_dot.iter())
-                .chain(r.x.iter().flatten())
-                .chain(r.q.iter().flatten().flatten())
-                .chain(r.a.iter().flatten())
-                .chain(r.b1d.iter().flatten());
-            copy_rows(values, out);
-            status
-                .map_err(|e| match e {
-                    links5::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
-                    links5::FlatMapError::HeadingDegenerate => {
-                        FlatError::HeadingDegenerate
-                    }
-                    links5::FlatMapError::Slack { link } => FlatError::Slack(link),
-                })
-        }
-        8 => {
-            let model = links8_model(params)?;
-            let pl: &[f64; 63] = payload
-                .try_into()
-                .map_err(|_| FlatError::BadLength("payload", 63, payload.len()))?;
-            let hd: &[f64; 9] = b1d
-                .try_into()
-                .map_err(|_| FlatError::BadLength("b1d", 9, b1d.len()))?;
-            let got = out.len();
-            let out: &mut [f64; 208] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 208, got))?;
-            let jets = links8::FlatInput {
-                payload: [
-                    [pl[0], pl[1], pl[2]],
-                    [pl[3], pl[4], pl[5]],
-                    [pl[6], pl[7], pl[8]],
-                    [pl[9], pl[10], pl[11]],
-                    [pl[12], pl[13], pl[14]],
-                    [pl[15], pl[16], pl[17]],
-                    [pl[18], pl[19], pl[20]],
-                    [pl[21], pl[22], pl[23]],
-                    [pl[24], pl[25], pl[26]],
-                    [pl[27], pl[28], pl[29]],
-                    [pl[30], pl[31], pl[32]],
-                    [pl[33], pl[34], pl[35]],
-                    [pl[36], pl[37], pl[38]],
-                    [pl[39], pl[40], pl[41]],
-                    [pl[42], pl[43], pl[44]],
-                    [pl[45], pl[46], pl[47]],
-                    [pl[48], pl[49], pl[50]],
-                    [pl[51], pl[52], pl[53]],
-                    [pl[54], pl[55], pl[56]],
-                    [pl[57], pl[58], pl[59]],
-                    [pl[60], pl[61], pl[62]],
-                ],
-                b1d: [
-                    [hd[0], hd[1], hd[2]],
-                    [hd[3], hd[4], hd[5]],
-                    [hd[6], hd[7], hd[8]],
-                ],
-            };
-            let (flat, status) = model.flat_map_with_status(&jets);
-            let code = match status {
-                Ok(()) => 0.0,
-                Err(links8::FlatMapError::ThrustDegenerate) => 1.0,
-                Err(links8::FlatMapError::HeadingDegenerate) => 2.0,
-                Err(links8::FlatMapError::Slack { link }) => 3.0 + link as f64,
-            };
-            let (s, r) = (&flat.state, &flat.reference);
-            let (head, f) = ([code], [flat.input.f]);
-            let values = head
-                .iter()
-                .chain(s.x.iter())
-                .chain(s.v.iter())
-                .chain(s.r.iter().flatten())
-                .chain(s.big_omega.iter())
-                .chain(s.q.iter().flatten())
-                .chain(s.omega.iter().flatten())
-                .chain(f.iter())
-                .chain(flat.input.moment.iter())
-                .chain(flat.tension.iter())
-                .chain(flat.big_omega_dot.iter())
-                .chain(r.x.iter().flatten())
-                .chain(r.q.iter().flatten().flatten())
-                .chain(r.a.iter().flatten())
-                .chain(r.b1d.iter().flatten());
-            copy_rows(values, out);
-            status
-                .map_err(|e| match e {
-                    links8::FlatMapError::ThrustDegenerate => FlatError::ThrustDegenerate,
-                    links8::FlatMapError::HeadingDegenerate => {
-                        FlatError::HeadingDegenerate
-                    }
-                    links8::FlatMapError::Slack { link } => FlatError::Slack(link),
-                })
-        }
-        _ => Err(FlatError::UnsupportedLinks(n)),
-    }
-}
-/// Length of the flat controller output: `[f, M(3), status, A(3), A_dot(3), A_ddot(3),
-/// R_c (9, rows), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3)]`; status 0 ok,
-/// 1 thrust degenerate, 2 heading degenerate.
-pub const CONTROL_LEN: usize = 35;
-/// Length of the flat gains slice: `[k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps]`.
+/// Length of the flat `gains` slice: k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps.
 pub const fn gains_len(n: usize) -> usize {
     4 + 2 * n
 }
-/// The geometric controller through flat slices (`target = [x_d, b1d]`), dispatched on `n`.
-/// `input` is ignored (kept so every flat function reads the same `parts`).
-pub fn control_flat(
-    n: usize,
-    params: &[f64],
-    state: &[f64],
-    gains: &[f64],
-    target: &[f64],
-    out: &mut [f64],
-) -> Result<(), FlatError> {
-    let input = &[0.0; 4][..];
-    match n {
-        1 => {
-            let (model, state, input) = links1_parts(params, state, input)?;
-            let g: &[f64; 6] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 6, gains.len()))?;
-            let gains = links1::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2]],
-                k_omega: [g[3]],
-                k_r: g[4],
-                k_big_omega: g[5],
-            };
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let target = links1::Target {
-                x_d: [t[0], t[1], t[2]],
-                b1d: [t[3], t[4], t[5]],
-            };
-            let c = model.control(&gains, &target, &state);
-            let status = match c.status {
-                links1::ControlStatus::Ok => 0.0,
-                links1::ControlStatus::ThrustDegenerate => 1.0,
-                links1::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        2 => {
-            let (model, state, input) = links2_parts(params, state, input)?;
-            let g: &[f64; 8] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 8, gains.len()))?;
-            let gains = links2::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3]],
-                k_omega: [g[4], g[5]],
-                k_r: g[6],
-                k_big_omega: g[7],
-            };
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let target = links2::Target {
-                x_d: [t[0], t[1], t[2]],
-                b1d: [t[3], t[4], t[5]],
-            };
-            let c = model.control(&gains, &target, &state);
-            let status = match c.status {
-                links2::ControlStatus::Ok => 0.0,
-                links2::ControlStatus::ThrustDegenerate => 1.0,
-                links2::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        3 => {
-            let (model, state, input) = links3_parts(params, state, input)?;
-            let g: &[f64; 10] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 10, gains.len()))?;
-            let gains = links3::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3], g[4]],
-                k_omega: [g[5], g[6], g[7]],
-                k_r: g[8],
-                k_big_omega: g[9],
-            };
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let target = links3::Target {
-                x_d: [t[0], t[1], t[2]],
-                b1d: [t[3], t[4], t[5]],
-            };
-            let c = model.control(&gains, &target, &state);
-            let status = match c.status {
-                links3::ControlStatus::Ok => 0.0,
-                links3::ControlStatus::ThrustDegenerate => 1.0,
-                links3::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        5 => {
-            let (model, state, input) = links5_parts(params, state, input)?;
-            let g: &[f64; 14] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 14, gains.len()))?;
-            let gains = links5::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3], g[4], g[5], g[6]],
-                k_omega: [g[7], g[8], g[9], g[10], g[11]],
-                k_r: g[12],
-                k_big_omega: g[13],
-            };
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let target = links5::Target {
-                x_d: [t[0], t[1], t[2]],
-                b1d: [t[3], t[4], t[5]],
-            };
-            let c = model.control(&gains, &target, &state);
-            let status = match c.status {
-                links5::ControlStatus::Ok => 0.0,
-                links5::ControlStatus::ThrustDegenerate => 1.0,
-                links5::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        8 => {
-            let (model, state, input) = links8_parts(params, state, input)?;
-            let g: &[f64; 20] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 20, gains.len()))?;
-            let gains = links8::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9]],
-                k_omega: [g[10], g[11], g[12], g[13], g[14], g[15], g[16], g[17]],
-                k_r: g[18],
-                k_big_omega: g[19],
-            };
-            let t: &[f64; 6] = target
-                .try_into()
-                .map_err(|_| FlatError::BadLength("target", 6, target.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let target = links8::Target {
-                x_d: [t[0], t[1], t[2]],
-                b1d: [t[3], t[4], t[5]],
-            };
-            let c = model.control(&gains, &target, &state);
-            let status = match c.status {
-                links8::ControlStatus::Ok => 0.0,
-                links8::ControlStatus::ThrustDegenerate => 1.0,
-                links8::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        _ => Err(FlatError::UnsupportedLinks(n)),
-    }
+/// Length of the flat `input` slice: f, M(3) (thrust magnitude, body moment).
+pub const fn input_len(_n: usize) -> usize {
+    4
 }
-/// The tracking controller through flat slices (`reference` as `reference_len`, the
-/// reference block of `flat_map_flat`'s output), dispatched on `n`; `out` has the layout
-/// of [`control_flat`] (`CONTROL_LEN`).
-pub fn track_flat(
-    n: usize,
-    params: &[f64],
-    state: &[f64],
-    gains: &[f64],
-    reference: &[f64],
-    out: &mut [f64],
-) -> Result<(), FlatError> {
-    let input = &[0.0; 4][..];
-    match n {
-        1 => {
-            let (model, state, input) = links1_parts(params, state, input)?;
-            let g: &[f64; 6] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 6, gains.len()))?;
-            let gains = links1::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2]],
-                k_omega: [g[3]],
-                k_r: g[4],
-                k_big_omega: g[5],
-            };
-            let r: &[f64; 42] = reference
-                .try_into()
-                .map_err(|_| FlatError::BadLength("reference", 42, reference.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let reference = links1::Reference {
-                x: [
-                    [r[0], r[1], r[2]],
-                    [r[3], r[4], r[5]],
-                    [r[6], r[7], r[8]],
-                    [r[9], r[10], r[11]],
-                ],
-                q: [
-                    [
-                        [r[12], r[13], r[14]],
-                        [r[15], r[16], r[17]],
-                        [r[18], r[19], r[20]],
-                        [r[21], r[22], r[23]],
-                    ],
-                ],
-                a: [[r[24], r[25], r[26]], [r[27], r[28], r[29]], [r[30], r[31], r[32]]],
-                b1d: [
-                    [r[33], r[34], r[35]],
-                    [r[36], r[37], r[38]],
-                    [r[39], r[40], r[41]],
-                ],
-            };
-            let c = model.track(&gains, &reference, &state);
-            let status = match c.status {
-                links1::ControlStatus::Ok => 0.0,
-                links1::ControlStatus::ThrustDegenerate => 1.0,
-                links1::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        2 => {
-            let (model, state, input) = links2_parts(params, state, input)?;
-            let g: &[f64; 8] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 8, gains.len()))?;
-            let gains = links2::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3]],
-                k_omega: [g[4], g[5]],
-                k_r: g[6],
-                k_big_omega: g[7],
-            };
-            let r: &[f64; 54] = reference
-                .try_into()
-                .map_err(|_| FlatError::BadLength("reference", 54, reference.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let reference = links2::Reference {
-                x: [
-                    [r[0], r[1], r[2]],
-                    [r[3], r[4], r[5]],
-                    [r[6], r[7], r[8]],
-                    [r[9], r[10], r[11]],
-                ],
-                q: [
-                    [
-                        [r[12], r[13], r[14]],
-                        [r[15], r[16], r[17]],
-                        [r[18], r[19], r[20]],
-                        [r[21], r[22], r[23]],
-                    ],
-                    [
-                        [r[24], r[25], r[26]],
-                        [r[27], r[28], r[29]],
-                        [r[30], r[31], r[32]],
-                        [r[33], r[34], r[35]],
-                    ],
-                ],
-                a: [[r[36], r[37], r[38]], [r[39], r[40], r[41]], [r[42], r[43], r[44]]],
-                b1d: [
-                    [r[45], r[46], r[47]],
-                    [r[48], r[49], r[50]],
-                    [r[51], r[52], r[53]],
-                ],
-            };
-            let c = model.track(&gains, &reference, &state);
-            let status = match c.status {
-                links2::ControlStatus::Ok => 0.0,
-                links2::ControlStatus::ThrustDegenerate => 1.0,
-                links2::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        3 => {
-            let (model, state, input) = links3_parts(params, state, input)?;
-            let g: &[f64; 10] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 10, gains.len()))?;
-            let gains = links3::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3], g[4]],
-                k_omega: [g[5], g[6], g[7]],
-                k_r: g[8],
-                k_big_omega: g[9],
-            };
-            let r: &[f64; 66] = reference
-                .try_into()
-                .map_err(|_| FlatError::BadLength("reference", 66, reference.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let reference = links3::Reference {
-                x: [
-                    [r[0], r[1], r[2]],
-                    [r[3], r[4], r[5]],
-                    [r[6], r[7], r[8]],
-                    [r[9], r[10], r[11]],
-                ],
-                q: [
-                    [
-                        [r[12], r[13], r[14]],
-                        [r[15], r[16], r[17]],
-                        [r[18], r[19], r[20]],
-                        [r[21], r[22], r[23]],
-                    ],
-                    [
-                        [r[24], r[25], r[26]],
-                        [r[27], r[28], r[29]],
-                        [r[30], r[31], r[32]],
-                        [r[33], r[34], r[35]],
-                    ],
-                    [
-                        [r[36], r[37], r[38]],
-                        [r[39], r[40], r[41]],
-                        [r[42], r[43], r[44]],
-                        [r[45], r[46], r[47]],
-                    ],
-                ],
-                a: [[r[48], r[49], r[50]], [r[51], r[52], r[53]], [r[54], r[55], r[56]]],
-                b1d: [
-                    [r[57], r[58], r[59]],
-                    [r[60], r[61], r[62]],
-                    [r[63], r[64], r[65]],
-                ],
-            };
-            let c = model.track(&gains, &reference, &state);
-            let status = match c.status {
-                links3::ControlStatus::Ok => 0.0,
-                links3::ControlStatus::ThrustDegenerate => 1.0,
-                links3::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        5 => {
-            let (model, state, input) = links5_parts(params, state, input)?;
-            let g: &[f64; 14] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 14, gains.len()))?;
-            let gains = links5::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3], g[4], g[5], g[6]],
-                k_omega: [g[7], g[8], g[9], g[10], g[11]],
-                k_r: g[12],
-                k_big_omega: g[13],
-            };
-            let r: &[f64; 90] = reference
-                .try_into()
-                .map_err(|_| FlatError::BadLength("reference", 90, reference.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let reference = links5::Reference {
-                x: [
-                    [r[0], r[1], r[2]],
-                    [r[3], r[4], r[5]],
-                    [r[6], r[7], r[8]],
-                    [r[9], r[10], r[11]],
-                ],
-                q: [
-                    [
-                        [r[12], r[13], r[14]],
-                        [r[15], r[16], r[17]],
-                        [r[18], r[19], r[20]],
-                        [r[21], r[22], r[23]],
-                    ],
-                    [
-                        [r[24], r[25], r[26]],
-                        [r[27], r[28], r[29]],
-                        [r[30], r[31], r[32]],
-                        [r[33], r[34], r[35]],
-                    ],
-                    [
-                        [r[36], r[37], r[38]],
-                        [r[39], r[40], r[41]],
-                        [r[42], r[43], r[44]],
-                        [r[45], r[46], r[47]],
-                    ],
-                    [
-                        [r[48], r[49], r[50]],
-                        [r[51], r[52], r[53]],
-                        [r[54], r[55], r[56]],
-                        [r[57], r[58], r[59]],
-                    ],
-                    [
-                        [r[60], r[61], r[62]],
-                        [r[63], r[64], r[65]],
-                        [r[66], r[67], r[68]],
-                        [r[69], r[70], r[71]],
-                    ],
-                ],
-                a: [[r[72], r[73], r[74]], [r[75], r[76], r[77]], [r[78], r[79], r[80]]],
-                b1d: [
-                    [r[81], r[82], r[83]],
-                    [r[84], r[85], r[86]],
-                    [r[87], r[88], r[89]],
-                ],
-            };
-            let c = model.track(&gains, &reference, &state);
-            let status = match c.status {
-                links5::ControlStatus::Ok => 0.0,
-                links5::ControlStatus::ThrustDegenerate => 1.0,
-                links5::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        8 => {
-            let (model, state, input) = links8_parts(params, state, input)?;
-            let g: &[f64; 20] = gains
-                .try_into()
-                .map_err(|_| FlatError::BadLength("gains", 20, gains.len()))?;
-            let gains = links8::Gains {
-                k_x: g[0],
-                k_v: g[1],
-                k_q: [g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9]],
-                k_omega: [g[10], g[11], g[12], g[13], g[14], g[15], g[16], g[17]],
-                k_r: g[18],
-                k_big_omega: g[19],
-            };
-            let r: &[f64; 126] = reference
-                .try_into()
-                .map_err(|_| FlatError::BadLength("reference", 126, reference.len()))?;
-            let got = out.len();
-            let out: &mut [f64; CONTROL_LEN] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", CONTROL_LEN, got))?;
-            let _ = input;
-            let reference = links8::Reference {
-                x: [
-                    [r[0], r[1], r[2]],
-                    [r[3], r[4], r[5]],
-                    [r[6], r[7], r[8]],
-                    [r[9], r[10], r[11]],
-                ],
-                q: [
-                    [
-                        [r[12], r[13], r[14]],
-                        [r[15], r[16], r[17]],
-                        [r[18], r[19], r[20]],
-                        [r[21], r[22], r[23]],
-                    ],
-                    [
-                        [r[24], r[25], r[26]],
-                        [r[27], r[28], r[29]],
-                        [r[30], r[31], r[32]],
-                        [r[33], r[34], r[35]],
-                    ],
-                    [
-                        [r[36], r[37], r[38]],
-                        [r[39], r[40], r[41]],
-                        [r[42], r[43], r[44]],
-                        [r[45], r[46], r[47]],
-                    ],
-                    [
-                        [r[48], r[49], r[50]],
-                        [r[51], r[52], r[53]],
-                        [r[54], r[55], r[56]],
-                        [r[57], r[58], r[59]],
-                    ],
-                    [
-                        [r[60], r[61], r[62]],
-                        [r[63], r[64], r[65]],
-                        [r[66], r[67], r[68]],
-                        [r[69], r[70], r[71]],
-                    ],
-                    [
-                        [r[72], r[73], r[74]],
-                        [r[75], r[76], r[77]],
-                        [r[78], r[79], r[80]],
-                        [r[81], r[82], r[83]],
-                    ],
-                    [
-                        [r[84], r[85], r[86]],
-                        [r[87], r[88], r[89]],
-                        [r[90], r[91], r[92]],
-                        [r[93], r[94], r[95]],
-                    ],
-                    [
-                        [r[96], r[97], r[98]],
-                        [r[99], r[100], r[101]],
-                        [r[102], r[103], r[104]],
-                        [r[105], r[106], r[107]],
-                    ],
-                ],
-                a: [
-                    [r[108], r[109], r[110]],
-                    [r[111], r[112], r[113]],
-                    [r[114], r[115], r[116]],
-                ],
-                b1d: [
-                    [r[117], r[118], r[119]],
-                    [r[120], r[121], r[122]],
-                    [r[123], r[124], r[125]],
-                ],
-            };
-            let c = model.track(&gains, &reference, &state);
-            let status = match c.status {
-                links8::ControlStatus::Ok => 0.0,
-                links8::ControlStatus::ThrustDegenerate => 1.0,
-                links8::ControlStatus::HeadingDegenerate => 2.0,
-            };
-            let (head, code) = ([c.f], [status]);
-            let values = head
-                .iter()
-                .chain(c.moment.iter())
-                .chain(code.iter())
-                .chain(c.a.iter())
-                .chain(c.a_dot.iter())
-                .chain(c.a_ddot.iter())
-                .chain(c.r_c.iter().flatten())
-                .chain(c.big_omega_c.iter())
-                .chain(c.big_omega_c_dot.iter())
-                .chain(c.e_r.iter())
-                .chain(c.e_big_omega.iter());
-            copy_rows(values, out);
-            Ok(())
-        }
-        _ => Err(FlatError::UnsupportedLinks(n)),
-    }
+/// Length of the flat `input` slice: f, M(3) (thrust magnitude, body moment).
+pub const INPUT_LEN: usize = 4;
+/// Length of the flat `jac_input` slice: d accel / d (f, M) (ACCEL_LEN x 4, row-major).
+pub const fn jac_input_len(n: usize) -> usize {
+    24 + 28 * n
 }
+/// Length of the flat `jac_state` slice: d accel / d state tangent (ACCEL_LEN x TANGENT_LEN, row-major).
+pub const fn jac_state_len(n: usize) -> usize {
+    72 + 108 * n + 28 * n * n
+}
+/// Length of the flat `params` slice: m, J (3x3, row-major, body frame), g, m_1..m_n (link point masses, m_n the payload), l_1..l_n (link lengths).
+pub const fn params_len(n: usize) -> usize {
+    11 + 2 * n
+}
+/// Length of the flat `payload` slice: x_n, x_n', ..., x_n^(2n+4) (3 each), the payload position's raw derivatives.
+pub const fn payload_jets_len(n: usize) -> usize {
+    15 + 6 * n
+}
+/// Length of the flat `reference` slice: x jets 0..3 (12), q_i jets 0..3 (12 each, link-major), A = -f R e3 jets 0..2 (9), b1d jets 0..2 (9).
+pub const fn reference_len(n: usize) -> usize {
+    30 + 12 * n
+}
+/// Length of the flat `state` slice: x(3), v(3), R (3x3, row-major), Omega(3), q_1..q_n (3 each), omega_1..omega_n (3 each).
+pub const fn state_len(n: usize) -> usize {
+    18 + 6 * n
+}
+/// Length of the flat `target` slice: x_d(3), b1d(3).
+pub const fn target_len(_n: usize) -> usize {
+    6
+}
+/// Length of the flat `target` slice: x_d(3), b1d(3).
+pub const TARGET_LEN: usize = 6;
 /// Link counts that have an `f64` module, served by the flat entry points.
 pub const AVAILABLE_LINKS: &[usize] = &[1, 2, 3, 5, 8];
 /// Errors of the flat, link-count-dispatching entry points.
@@ -1077,318 +90,313 @@ pub enum FlatError {
     BadLength(&'static str, usize, usize),
     /// The parameters are not physical (non-finite, non-positive mass or length, `J` not SPD).
     InvalidParams,
-    /// The flat map: link `i` (0-based) would be slack.
+    /// FlatMapError: Link `link` (0-based) would be slack: `|F_i| < 1e-6 (sum_{j>=i} m_j) g`.
     Slack(usize),
-    /// The flat map: the thrust vanishes.
+    /// FlatMapError: The thrust vanishes: `|W| < 1e-6 (m + sum m_i) g`.
     ThrustDegenerate,
-    /// The flat map: the heading is along `b3` (or zero).
+    /// FlatMapError: The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
 }
-/// Length of the flat parameter slice: `[m, J row-major (9), g, m_1..m_n, l_1..l_n]`.
-pub const fn params_len(n: usize) -> usize {
-    11 + 2 * n
+/// One flat argument of a [`SliceFunction`]: its name and length.
+#[derive(Clone, Copy, Debug)]
+pub struct SliceArg {
+    /// The parameter name of the entry point (`state`).
+    pub name: &'static str,
+    /// Its length for `n` links (1 for a number).
+    pub len: fn(usize) -> usize,
 }
-/// Length of the flat state slice: `[x, v, R row-major, Omega, q_1..q_n, omega_1..omega_n]`.
-pub const fn state_len(n: usize) -> usize {
-    18 + 6 * n
+/// One function of the slice API, for callers that choose it at run time (the checks,
+/// the no-panic proof): its flat arguments and a call through lists of slices.
+#[derive(Clone, Copy, Debug)]
+pub struct SliceFunction {
+    /// The name of the `Model` method.
+    pub name: &'static str,
+    /// Its inputs, in the order of the entry point (a number as a slice of one).
+    pub inputs: &'static [SliceArg],
+    /// Its outputs, in order.
+    pub outputs: &'static [SliceArg],
+    /// Calls the entry point for `n` links with `inputs` and `outputs` in these orders.
+    pub call: fn(usize, &[&[f64]], &mut [&mut [f64]]) -> Result<(), FlatError>,
 }
-/// Length of the flat output slice: `[xdd, Omega_dot, omega_dot_1..n, qdd_1..n, T_1..n]`.
-pub const fn accel_len(n: usize) -> usize {
-    6 + 7 * n
-}
-/// Dimension of the state tangent space, `12 + 4 n`.
-pub const fn tangent_len(n: usize) -> usize {
-    12 + 4 * n
-}
-fn copy_rows<'a>(values: impl Iterator<Item = &'a f64>, out: &mut [f64]) {
-    for (slot, v) in out.iter_mut().zip(values) {
-        *slot = *v;
+/// Every function of the slice API, in the order a module lists them.
+pub const FUNCTIONS: &[SliceFunction] = &[
+    SliceFunction {
+        name: "forward_dynamics",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "input",
+                len: input_len,
+            },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "accel",
+                len: accel_len,
+            },
+        ],
+        call: call_forward_dynamics,
+    },
+    SliceFunction {
+        name: "jacobians",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "input",
+                len: input_len,
+            },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "jac_state",
+                len: jac_state_len,
+            },
+            SliceArg {
+                name: "jac_input",
+                len: jac_input_len,
+            },
+        ],
+        call: call_jacobians,
+    },
+    SliceFunction {
+        name: "linearize",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "input",
+                len: input_len,
+            },
+        ],
+        outputs: &[
+            SliceArg { name: "a", len: a_len },
+            SliceArg { name: "b", len: b_len },
+        ],
+        call: call_linearize,
+    },
+    SliceFunction {
+        name: "control",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "gains",
+                len: gains_len,
+            },
+            SliceArg {
+                name: "target",
+                len: target_len,
+            },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "control",
+                len: control_len,
+            },
+        ],
+        call: call_control,
+    },
+    SliceFunction {
+        name: "flat_map",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "payload",
+                len: payload_jets_len,
+            },
+            SliceArg {
+                name: "b1d",
+                len: b1d_len,
+            },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "out",
+                len: flat_map_len,
+            },
+        ],
+        call: call_flat_map,
+    },
+    SliceFunction {
+        name: "track",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "gains",
+                len: gains_len,
+            },
+            SliceArg {
+                name: "reference",
+                len: reference_len,
+            },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "control",
+                len: control_len,
+            },
+        ],
+        call: call_track,
+    },
+];
+fn links1_error(e: links1::CallError, status: fn(usize) -> FlatError) -> FlatError {
+    match e {
+        links1::CallError::Arity(what, expected, got)
+        | links1::CallError::Length(what, expected, got) => {
+            FlatError::BadLength(what, expected, got)
+        }
+        links1::CallError::Params(_) => FlatError::InvalidParams,
+        links1::CallError::Status(code) => status(code),
     }
 }
-fn links1_model(params: &[f64]) -> Result<links1::Model, FlatError> {
-    let p: &[f64; 13] = params
-        .try_into()
-        .map_err(|_| FlatError::BadLength("params", 13, params.len()))?;
-    let params = links1::Params {
-        m: p[0],
-        j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
-        g: p[10],
-        mi: [p[11]],
-        li: [p[12]],
-    };
-    links1::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+fn links2_error(e: links2::CallError, status: fn(usize) -> FlatError) -> FlatError {
+    match e {
+        links2::CallError::Arity(what, expected, got)
+        | links2::CallError::Length(what, expected, got) => {
+            FlatError::BadLength(what, expected, got)
+        }
+        links2::CallError::Params(_) => FlatError::InvalidParams,
+        links2::CallError::Status(code) => status(code),
+    }
 }
-fn links1_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links1::Model, links1::State, links1::Input), FlatError> {
-    let model = links1_model(params)?;
-    let s: &[f64; 24] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 24, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
-    let state = links1::State {
-        x: [s[0], s[1], s[2]],
-        v: [s[3], s[4], s[5]],
-        r: [[s[6], s[7], s[8]], [s[9], s[10], s[11]], [s[12], s[13], s[14]]],
-        big_omega: [s[15], s[16], s[17]],
-        q: [[s[18], s[19], s[20]]],
-        omega: [[s[21], s[22], s[23]]],
-    };
-    let input = links1::Input {
-        f: u[0],
-        moment: [u[1], u[2], u[3]],
-    };
-    Ok((model, state, input))
+fn links3_error(e: links3::CallError, status: fn(usize) -> FlatError) -> FlatError {
+    match e {
+        links3::CallError::Arity(what, expected, got)
+        | links3::CallError::Length(what, expected, got) => {
+            FlatError::BadLength(what, expected, got)
+        }
+        links3::CallError::Params(_) => FlatError::InvalidParams,
+        links3::CallError::Status(code) => status(code),
+    }
 }
-fn links2_model(params: &[f64]) -> Result<links2::Model, FlatError> {
-    let p: &[f64; 15] = params
-        .try_into()
-        .map_err(|_| FlatError::BadLength("params", 15, params.len()))?;
-    let params = links2::Params {
-        m: p[0],
-        j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
-        g: p[10],
-        mi: [p[11], p[12]],
-        li: [p[13], p[14]],
-    };
-    links2::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+fn links5_error(e: links5::CallError, status: fn(usize) -> FlatError) -> FlatError {
+    match e {
+        links5::CallError::Arity(what, expected, got)
+        | links5::CallError::Length(what, expected, got) => {
+            FlatError::BadLength(what, expected, got)
+        }
+        links5::CallError::Params(_) => FlatError::InvalidParams,
+        links5::CallError::Status(code) => status(code),
+    }
 }
-fn links2_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links2::Model, links2::State, links2::Input), FlatError> {
-    let model = links2_model(params)?;
-    let s: &[f64; 30] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 30, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
-    let state = links2::State {
-        x: [s[0], s[1], s[2]],
-        v: [s[3], s[4], s[5]],
-        r: [[s[6], s[7], s[8]], [s[9], s[10], s[11]], [s[12], s[13], s[14]]],
-        big_omega: [s[15], s[16], s[17]],
-        q: [[s[18], s[19], s[20]], [s[21], s[22], s[23]]],
-        omega: [[s[24], s[25], s[26]], [s[27], s[28], s[29]]],
-    };
-    let input = links2::Input {
-        f: u[0],
-        moment: [u[1], u[2], u[3]],
-    };
-    Ok((model, state, input))
+fn links8_error(e: links8::CallError, status: fn(usize) -> FlatError) -> FlatError {
+    match e {
+        links8::CallError::Arity(what, expected, got)
+        | links8::CallError::Length(what, expected, got) => {
+            FlatError::BadLength(what, expected, got)
+        }
+        links8::CallError::Params(_) => FlatError::InvalidParams,
+        links8::CallError::Status(code) => status(code),
+    }
 }
-fn links3_model(params: &[f64]) -> Result<links3::Model, FlatError> {
-    let p: &[f64; 17] = params
-        .try_into()
-        .map_err(|_| FlatError::BadLength("params", 17, params.len()))?;
-    let params = links3::Params {
-        m: p[0],
-        j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
-        g: p[10],
-        mi: [p[11], p[12], p[13]],
-        li: [p[14], p[15], p[16]],
-    };
-    links3::Model::new(&params).map_err(|_| FlatError::InvalidParams)
+fn flatmaperror_error(code: usize) -> FlatError {
+    match code {
+        c if c >= 3 => FlatError::Slack(c - 3),
+        2 => FlatError::HeadingDegenerate,
+        1 => FlatError::ThrustDegenerate,
+        _ => FlatError::InvalidParams,
+    }
 }
-fn links3_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links3::Model, links3::State, links3::Input), FlatError> {
-    let model = links3_model(params)?;
-    let s: &[f64; 36] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 36, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
-    let state = links3::State {
-        x: [s[0], s[1], s[2]],
-        v: [s[3], s[4], s[5]],
-        r: [[s[6], s[7], s[8]], [s[9], s[10], s[11]], [s[12], s[13], s[14]]],
-        big_omega: [s[15], s[16], s[17]],
-        q: [[s[18], s[19], s[20]], [s[21], s[22], s[23]], [s[24], s[25], s[26]]],
-        omega: [[s[27], s[28], s[29]], [s[30], s[31], s[32]], [s[33], s[34], s[35]]],
-    };
-    let input = links3::Input {
-        f: u[0],
-        moment: [u[1], u[2], u[3]],
-    };
-    Ok((model, state, input))
+/// The error of a status code of a function without a status (never called).
+fn no_status(_code: usize) -> FlatError {
+    FlatError::InvalidParams
 }
-fn links5_model(params: &[f64]) -> Result<links5::Model, FlatError> {
-    let p: &[f64; 21] = params
-        .try_into()
-        .map_err(|_| FlatError::BadLength("params", 21, params.len()))?;
-    let params = links5::Params {
-        m: p[0],
-        j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
-        g: p[10],
-        mi: [p[11], p[12], p[13], p[14], p[15]],
-        li: [p[16], p[17], p[18], p[19], p[20]],
-    };
-    links5::Model::new(&params).map_err(|_| FlatError::InvalidParams)
-}
-fn links5_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links5::Model, links5::State, links5::Input), FlatError> {
-    let model = links5_model(params)?;
-    let s: &[f64; 48] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 48, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
-    let state = links5::State {
-        x: [s[0], s[1], s[2]],
-        v: [s[3], s[4], s[5]],
-        r: [[s[6], s[7], s[8]], [s[9], s[10], s[11]], [s[12], s[13], s[14]]],
-        big_omega: [s[15], s[16], s[17]],
-        q: [
-            [s[18], s[19], s[20]],
-            [s[21], s[22], s[23]],
-            [s[24], s[25], s[26]],
-            [s[27], s[28], s[29]],
-            [s[30], s[31], s[32]],
-        ],
-        omega: [
-            [s[33], s[34], s[35]],
-            [s[36], s[37], s[38]],
-            [s[39], s[40], s[41]],
-            [s[42], s[43], s[44]],
-            [s[45], s[46], s[47]],
-        ],
-    };
-    let input = links5::Input {
-        f: u[0],
-        moment: [u[1], u[2], u[3]],
-    };
-    Ok((model, state, input))
-}
-fn links8_model(params: &[f64]) -> Result<links8::Model, FlatError> {
-    let p: &[f64; 27] = params
-        .try_into()
-        .map_err(|_| FlatError::BadLength("params", 27, params.len()))?;
-    let params = links8::Params {
-        m: p[0],
-        j: [[p[1], p[2], p[3]], [p[4], p[5], p[6]], [p[7], p[8], p[9]]],
-        g: p[10],
-        mi: [p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18]],
-        li: [p[19], p[20], p[21], p[22], p[23], p[24], p[25], p[26]],
-    };
-    links8::Model::new(&params).map_err(|_| FlatError::InvalidParams)
-}
-fn links8_parts(
-    params: &[f64],
-    state: &[f64],
-    input: &[f64],
-) -> Result<(links8::Model, links8::State, links8::Input), FlatError> {
-    let model = links8_model(params)?;
-    let s: &[f64; 66] = state
-        .try_into()
-        .map_err(|_| FlatError::BadLength("state", 66, state.len()))?;
-    let u: &[f64; 4] = input
-        .try_into()
-        .map_err(|_| FlatError::BadLength("input", 4, input.len()))?;
-    let state = links8::State {
-        x: [s[0], s[1], s[2]],
-        v: [s[3], s[4], s[5]],
-        r: [[s[6], s[7], s[8]], [s[9], s[10], s[11]], [s[12], s[13], s[14]]],
-        big_omega: [s[15], s[16], s[17]],
-        q: [
-            [s[18], s[19], s[20]],
-            [s[21], s[22], s[23]],
-            [s[24], s[25], s[26]],
-            [s[27], s[28], s[29]],
-            [s[30], s[31], s[32]],
-            [s[33], s[34], s[35]],
-            [s[36], s[37], s[38]],
-            [s[39], s[40], s[41]],
-        ],
-        omega: [
-            [s[42], s[43], s[44]],
-            [s[45], s[46], s[47]],
-            [s[48], s[49], s[50]],
-            [s[51], s[52], s[53]],
-            [s[54], s[55], s[56]],
-            [s[57], s[58], s[59]],
-            [s[60], s[61], s[62]],
-            [s[63], s[64], s[65]],
-        ],
-    };
-    let input = links8::Input {
-        f: u[0],
-        moment: [u[1], u[2], u[3]],
-    };
-    Ok((model, state, input))
-}
-/// Forward dynamics through flat slices (`input = [f, M]`), dispatched on `n`.
+/// Forward dynamics: accelerations and link tensions ([`Model::forward_dynamics`](links1::Model::forward_dynamics)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `accel` ([`accel_len`]), each in the layout its length function states.
 pub fn forward_dynamics_flat(
     n: usize,
     params: &[f64],
     state: &[f64],
     input: &[f64],
-    out: &mut [f64],
+    accel: &mut [f64],
 ) -> Result<(), FlatError> {
     match n {
         1 => {
-            let (model, state, input) = links1_parts(params, state, input)?;
-            let got = out.len();
-            let out: &mut [f64; 13] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 13, got))?;
-            *out = model.forward_dynamics(&state, &input).to_array();
-            Ok(())
+            match links1::FUNCTIONS.get(0) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [accel])
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
         }
         2 => {
-            let (model, state, input) = links2_parts(params, state, input)?;
-            let got = out.len();
-            let out: &mut [f64; 20] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 20, got))?;
-            *out = model.forward_dynamics(&state, &input).to_array();
-            Ok(())
+            match links2::FUNCTIONS.get(0) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [accel])
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
         }
         3 => {
-            let (model, state, input) = links3_parts(params, state, input)?;
-            let got = out.len();
-            let out: &mut [f64; 27] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 27, got))?;
-            *out = model.forward_dynamics(&state, &input).to_array();
-            Ok(())
+            match links3::FUNCTIONS.get(0) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [accel])
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
         }
         5 => {
-            let (model, state, input) = links5_parts(params, state, input)?;
-            let got = out.len();
-            let out: &mut [f64; 41] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 41, got))?;
-            *out = model.forward_dynamics(&state, &input).to_array();
-            Ok(())
+            match links5::FUNCTIONS.get(0) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [accel])
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
         }
         8 => {
-            let (model, state, input) = links8_parts(params, state, input)?;
-            let got = out.len();
-            let out: &mut [f64; 62] = out
-                .try_into()
-                .map_err(|_| FlatError::BadLength("out", 62, got))?;
-            *out = model.forward_dynamics(&state, &input).to_array();
-            Ok(())
+            match links8::FUNCTIONS.get(0) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [accel])
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
         }
         _ => Err(FlatError::UnsupportedLinks(n)),
     }
 }
-/// Jacobians through flat slices: `jac_state` is `accel_len x tangent_len`, `jac_input` is
-/// `accel_len x 4`, both row-major.
+/// Jacobians of the forward-dynamics outputs along the state tangent and the input ([`Model::jacobians`](links1::Model::jacobians)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `jac_state` ([`jac_state_len`]), `jac_input` ([`jac_input_len`]), each in the layout its length function states.
 pub fn jacobians_flat(
     n: usize,
     params: &[f64],
@@ -1399,80 +407,55 @@ pub fn jacobians_flat(
 ) -> Result<(), FlatError> {
     match n {
         1 => {
-            let (model, state, input) = links1_parts(params, state, input)?;
-            if jac_state.len() != 208 {
-                return Err(FlatError::BadLength("jac_state", 208, jac_state.len()));
+            match links1::FUNCTIONS.get(1) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [jac_state, jac_input])
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if jac_input.len() != 52 {
-                return Err(FlatError::BadLength("jac_input", 52, jac_input.len()));
-            }
-            let mut jac = links1::Jacobians::ZERO;
-            model.jacobians_nonzeros(&state, &input, &mut jac);
-            copy_rows(jac.state.iter().flatten(), jac_state);
-            copy_rows(jac.input.iter().flatten(), jac_input);
-            Ok(())
         }
         2 => {
-            let (model, state, input) = links2_parts(params, state, input)?;
-            if jac_state.len() != 400 {
-                return Err(FlatError::BadLength("jac_state", 400, jac_state.len()));
+            match links2::FUNCTIONS.get(1) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [jac_state, jac_input])
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if jac_input.len() != 80 {
-                return Err(FlatError::BadLength("jac_input", 80, jac_input.len()));
-            }
-            let mut jac = links2::Jacobians::ZERO;
-            model.jacobians_nonzeros(&state, &input, &mut jac);
-            copy_rows(jac.state.iter().flatten(), jac_state);
-            copy_rows(jac.input.iter().flatten(), jac_input);
-            Ok(())
         }
         3 => {
-            let (model, state, input) = links3_parts(params, state, input)?;
-            if jac_state.len() != 648 {
-                return Err(FlatError::BadLength("jac_state", 648, jac_state.len()));
+            match links3::FUNCTIONS.get(1) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [jac_state, jac_input])
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if jac_input.len() != 108 {
-                return Err(FlatError::BadLength("jac_input", 108, jac_input.len()));
-            }
-            let mut jac = links3::Jacobians::ZERO;
-            model.jacobians_nonzeros(&state, &input, &mut jac);
-            copy_rows(jac.state.iter().flatten(), jac_state);
-            copy_rows(jac.input.iter().flatten(), jac_input);
-            Ok(())
         }
         5 => {
-            let (model, state, input) = links5_parts(params, state, input)?;
-            if jac_state.len() != 1312 {
-                return Err(FlatError::BadLength("jac_state", 1312, jac_state.len()));
+            match links5::FUNCTIONS.get(1) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [jac_state, jac_input])
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if jac_input.len() != 164 {
-                return Err(FlatError::BadLength("jac_input", 164, jac_input.len()));
-            }
-            let mut jac = links5::Jacobians::ZERO;
-            model.jacobians_nonzeros(&state, &input, &mut jac);
-            copy_rows(jac.state.iter().flatten(), jac_state);
-            copy_rows(jac.input.iter().flatten(), jac_input);
-            Ok(())
         }
         8 => {
-            let (model, state, input) = links8_parts(params, state, input)?;
-            if jac_state.len() != 2728 {
-                return Err(FlatError::BadLength("jac_state", 2728, jac_state.len()));
+            match links8::FUNCTIONS.get(1) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [jac_state, jac_input])
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if jac_input.len() != 248 {
-                return Err(FlatError::BadLength("jac_input", 248, jac_input.len()));
-            }
-            let mut jac = links8::Jacobians::ZERO;
-            model.jacobians_nonzeros(&state, &input, &mut jac);
-            copy_rows(jac.state.iter().flatten(), jac_state);
-            copy_rows(jac.input.iter().flatten(), jac_input);
-            Ok(())
         }
         _ => Err(FlatError::UnsupportedLinks(n)),
     }
 }
-/// Linearized error dynamics through flat slices: `a` is `tangent_len x tangent_len`, `b` is
-/// `tangent_len x 4`, both row-major.
+/// Linearized state-error dynamics A, B in the tangent coordinates ([`Model::linearize`](links1::Model::linearize)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `a` ([`a_len`]), `b` ([`b_len`]), each in the layout its length function states.
 pub fn linearize_flat(
     n: usize,
     params: &[f64],
@@ -1483,75 +466,312 @@ pub fn linearize_flat(
 ) -> Result<(), FlatError> {
     match n {
         1 => {
-            let (model, state, input) = links1_parts(params, state, input)?;
-            if a.len() != 256 {
-                return Err(FlatError::BadLength("a", 256, a.len()));
+            match links1::FUNCTIONS.get(2) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [a, b])
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if b.len() != 64 {
-                return Err(FlatError::BadLength("b", 64, b.len()));
-            }
-            let mut lin = links1::Linearization::ZERO;
-            model.linearize(&state, &input, &mut lin);
-            copy_rows(lin.a.iter().flatten(), a);
-            copy_rows(lin.b.iter().flatten(), b);
-            Ok(())
         }
         2 => {
-            let (model, state, input) = links2_parts(params, state, input)?;
-            if a.len() != 400 {
-                return Err(FlatError::BadLength("a", 400, a.len()));
+            match links2::FUNCTIONS.get(2) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [a, b])
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if b.len() != 80 {
-                return Err(FlatError::BadLength("b", 80, b.len()));
-            }
-            let mut lin = links2::Linearization::ZERO;
-            model.linearize(&state, &input, &mut lin);
-            copy_rows(lin.a.iter().flatten(), a);
-            copy_rows(lin.b.iter().flatten(), b);
-            Ok(())
         }
         3 => {
-            let (model, state, input) = links3_parts(params, state, input)?;
-            if a.len() != 576 {
-                return Err(FlatError::BadLength("a", 576, a.len()));
+            match links3::FUNCTIONS.get(2) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [a, b])
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if b.len() != 96 {
-                return Err(FlatError::BadLength("b", 96, b.len()));
-            }
-            let mut lin = links3::Linearization::ZERO;
-            model.linearize(&state, &input, &mut lin);
-            copy_rows(lin.a.iter().flatten(), a);
-            copy_rows(lin.b.iter().flatten(), b);
-            Ok(())
         }
         5 => {
-            let (model, state, input) = links5_parts(params, state, input)?;
-            if a.len() != 1024 {
-                return Err(FlatError::BadLength("a", 1024, a.len()));
+            match links5::FUNCTIONS.get(2) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [a, b])
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if b.len() != 128 {
-                return Err(FlatError::BadLength("b", 128, b.len()));
-            }
-            let mut lin = links5::Linearization::ZERO;
-            model.linearize(&state, &input, &mut lin);
-            copy_rows(lin.a.iter().flatten(), a);
-            copy_rows(lin.b.iter().flatten(), b);
-            Ok(())
         }
         8 => {
-            let (model, state, input) = links8_parts(params, state, input)?;
-            if a.len() != 1936 {
-                return Err(FlatError::BadLength("a", 1936, a.len()));
+            match links8::FUNCTIONS.get(2) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [a, b])
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
             }
-            if b.len() != 176 {
-                return Err(FlatError::BadLength("b", 176, b.len()));
-            }
-            let mut lin = links8::Linearization::ZERO;
-            model.linearize(&state, &input, &mut lin);
-            copy_rows(lin.a.iter().flatten(), a);
-            copy_rows(lin.b.iter().flatten(), b);
-            Ok(())
         }
         _ => Err(FlatError::UnsupportedLinks(n)),
     }
+}
+/// The geometric controller about a set point ([`Model::control`](links1::Model::control)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `gains` ([`gains_len`]), `target` ([`target_len`]), writes `control` ([`control_len`]), each in the layout its length function states.
+pub fn control_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    gains: &[f64],
+    target: &[f64],
+    control: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            match links1::FUNCTIONS.get(3) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, target], &mut [control])
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        2 => {
+            match links2::FUNCTIONS.get(3) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, target], &mut [control])
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        3 => {
+            match links3::FUNCTIONS.get(3) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, target], &mut [control])
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        5 => {
+            match links5::FUNCTIONS.get(3) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, target], &mut [control])
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        8 => {
+            match links8::FUNCTIONS.get(3) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, target], &mut [control])
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
+/// The flat map: state, inputs, tensions and tracking reference from the payload's jets ([`Model::flat_map`](links1::Model::flat_map)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `payload` ([`payload_jets_len`]), `b1d` ([`b1d_len`]), writes `out` ([`flat_map_len`]), each in the layout its length function states.
+/// It writes all of its outputs, the status code of [`FlatMapError`](links1::FlatMapError) first (0 ok;
+/// finite stand-ins where a check failed), then returns the error of a nonzero status.
+pub fn flat_map_flat(
+    n: usize,
+    params: &[f64],
+    payload: &[f64],
+    b1d: &[f64],
+    out: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            match links1::FUNCTIONS.get(4) {
+                Some(f) => {
+                    (f.call)(&[params, payload, b1d], &mut [out])
+                        .map_err(|e| links1_error(e, flatmaperror_error))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        2 => {
+            match links2::FUNCTIONS.get(4) {
+                Some(f) => {
+                    (f.call)(&[params, payload, b1d], &mut [out])
+                        .map_err(|e| links2_error(e, flatmaperror_error))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        3 => {
+            match links3::FUNCTIONS.get(4) {
+                Some(f) => {
+                    (f.call)(&[params, payload, b1d], &mut [out])
+                        .map_err(|e| links3_error(e, flatmaperror_error))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        5 => {
+            match links5::FUNCTIONS.get(4) {
+                Some(f) => {
+                    (f.call)(&[params, payload, b1d], &mut [out])
+                        .map_err(|e| links5_error(e, flatmaperror_error))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        8 => {
+            match links8::FUNCTIONS.get(4) {
+                Some(f) => {
+                    (f.call)(&[params, payload, b1d], &mut [out])
+                        .map_err(|e| links8_error(e, flatmaperror_error))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
+/// The tracking controller about a reference (the flat map's) ([`Model::track`](links1::Model::track)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `gains` ([`gains_len`]), `reference` ([`reference_len`]), writes `control` ([`control_len`]), each in the layout its length function states.
+pub fn track_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    gains: &[f64],
+    reference: &[f64],
+    control: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            match links1::FUNCTIONS.get(5) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, reference], &mut [control])
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        2 => {
+            match links2::FUNCTIONS.get(5) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, reference], &mut [control])
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        3 => {
+            match links3::FUNCTIONS.get(5) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, reference], &mut [control])
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        5 => {
+            match links5::FUNCTIONS.get(5) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, reference], &mut [control])
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        8 => {
+            match links8::FUNCTIONS.get(5) {
+                Some(f) => {
+                    (f.call)(&[params, state, gains, reference], &mut [control])
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
+fn call_forward_dynamics(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, input] = inputs else {
+        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [accel] = outputs else {
+        return Err(FlatError::BadLength("outputs", 1, got));
+    };
+    forward_dynamics_flat(n, params, state, input, accel)
+}
+fn call_jacobians(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, input] = inputs else {
+        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [jac_state, jac_input] = outputs else {
+        return Err(FlatError::BadLength("outputs", 2, got));
+    };
+    jacobians_flat(n, params, state, input, jac_state, jac_input)
+}
+fn call_linearize(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, input] = inputs else {
+        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [a, b] = outputs else {
+        return Err(FlatError::BadLength("outputs", 2, got));
+    };
+    linearize_flat(n, params, state, input, a, b)
+}
+fn call_control(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, gains, target] = inputs else {
+        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [control] = outputs else {
+        return Err(FlatError::BadLength("outputs", 1, got));
+    };
+    control_flat(n, params, state, gains, target, control)
+}
+fn call_flat_map(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, payload, b1d] = inputs else {
+        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [out] = outputs else {
+        return Err(FlatError::BadLength("outputs", 1, got));
+    };
+    flat_map_flat(n, params, payload, b1d, out)
+}
+fn call_track(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, gains, reference] = inputs else {
+        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [control] = outputs else {
+        return Err(FlatError::BadLength("outputs", 1, got));
+    };
+    track_flat(n, params, state, gains, reference, control)
 }

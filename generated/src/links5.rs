@@ -289,6 +289,17 @@ pub struct State {
     /// Link angular velocities `omega_i` (inertial), perpendicular to `q_i`.
     pub omega: [[Real; 3]; LINKS],
 }
+impl State {
+    /// All zeros (a starting value of a buffer; not a state on the manifold).
+    pub const ZERO: State = State {
+        x: [0.0; 3],
+        v: [0.0; 3],
+        r: [[0.0; 3]; 3],
+        big_omega: [0.0; 3],
+        q: [[0.0; 3]; LINKS],
+        omega: [[0.0; 3]; LINKS],
+    };
+}
 /// Control input.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Input {
@@ -481,6 +492,476 @@ pub enum FlatMapError {
     ThrustDegenerate,
     /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
+}
+/// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CallError {
+    /// Wrong number of input or output slices: (which, expected, got).
+    Arity(&'static str, usize, usize),
+    /// A slice has the wrong length: (which, expected, got).
+    Length(&'static str, usize, usize),
+    /// The parameters were refused by [`Model::new`].
+    Params(ParamsError),
+    /// The function's status code is not 0 (its outputs are written, with finite
+    /// stand-ins where a check failed).
+    Status(usize),
+}
+/// One function of this module called through flat slices (the layouts of the generated
+/// crate's slice API and of the C ABI), for callers that choose it at run time.
+#[derive(Clone, Copy, Debug)]
+pub struct Function {
+    /// The name of the `Model` method.
+    pub name: &'static str,
+    /// Its inputs in order (the parameters first unless baked; a number as a slice of
+    /// one): name and length.
+    pub inputs: &'static [(&'static str, usize)],
+    /// Its outputs in order (an error status's code first): name and length.
+    pub outputs: &'static [(&'static str, usize)],
+    /// Reads the inputs, calls the method and writes every output.
+    pub call: fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>,
+}
+/// Every function of this module, in the order it lists them.
+pub const FUNCTIONS: &[Function] = &[
+    Function {
+        name: "forward_dynamics",
+        inputs: &[("params", 21), ("state", 48), ("input", 4)],
+        outputs: &[("accel", 41)],
+        call: call_forward_dynamics,
+    },
+    Function {
+        name: "jacobians",
+        inputs: &[("params", 21), ("state", 48), ("input", 4)],
+        outputs: &[("jac_state", 1312), ("jac_input", 164)],
+        call: call_jacobians,
+    },
+    Function {
+        name: "linearize",
+        inputs: &[("params", 21), ("state", 48), ("input", 4)],
+        outputs: &[("a", 1024), ("b", 128)],
+        call: call_linearize,
+    },
+    Function {
+        name: "control",
+        inputs: &[("params", 21), ("state", 48), ("gains", 14), ("target", 6)],
+        outputs: &[("control", 35)],
+        call: call_control,
+    },
+    Function {
+        name: "flat_map",
+        inputs: &[("params", 21), ("payload", 45), ("b1d", 9)],
+        outputs: &[("out", 151)],
+        call: call_flat_map,
+    },
+    Function {
+        name: "track",
+        inputs: &[("params", 21), ("state", 48), ("gains", 14), ("reference", 90)],
+        outputs: &[("control", 35)],
+        call: call_track,
+    },
+];
+fn read_params(params: &[Real]) -> Result<Params, CallError> {
+    let params: &[Real; 21] = params
+        .try_into()
+        .map_err(|_| CallError::Length("params", 21, params.len()))?;
+    Ok(Params {
+        m: params[0],
+        j: [
+            [params[1], params[2], params[3]],
+            [params[4], params[5], params[6]],
+            [params[7], params[8], params[9]],
+        ],
+        g: params[10],
+        mi: [params[11], params[12], params[13], params[14], params[15]],
+        li: [params[16], params[17], params[18], params[19], params[20]],
+    })
+}
+fn read_state(state: &[Real]) -> Result<State, CallError> {
+    let state: &[Real; 48] = state
+        .try_into()
+        .map_err(|_| CallError::Length("state", 48, state.len()))?;
+    Ok(State {
+        x: [state[0], state[1], state[2]],
+        v: [state[3], state[4], state[5]],
+        r: [
+            [state[6], state[7], state[8]],
+            [state[9], state[10], state[11]],
+            [state[12], state[13], state[14]],
+        ],
+        big_omega: [state[15], state[16], state[17]],
+        q: [
+            [state[18], state[19], state[20]],
+            [state[21], state[22], state[23]],
+            [state[24], state[25], state[26]],
+            [state[27], state[28], state[29]],
+            [state[30], state[31], state[32]],
+        ],
+        omega: [
+            [state[33], state[34], state[35]],
+            [state[36], state[37], state[38]],
+            [state[39], state[40], state[41]],
+            [state[42], state[43], state[44]],
+            [state[45], state[46], state[47]],
+        ],
+    })
+}
+fn read_input(input: &[Real]) -> Result<Input, CallError> {
+    let input: &[Real; 4] = input
+        .try_into()
+        .map_err(|_| CallError::Length("input", 4, input.len()))?;
+    Ok(Input {
+        f: input[0],
+        moment: [input[1], input[2], input[3]],
+    })
+}
+fn read_gains(gains: &[Real]) -> Result<Gains, CallError> {
+    let gains: &[Real; 14] = gains
+        .try_into()
+        .map_err(|_| CallError::Length("gains", 14, gains.len()))?;
+    Ok(Gains {
+        k_x: gains[0],
+        k_v: gains[1],
+        k_q: [gains[2], gains[3], gains[4], gains[5], gains[6]],
+        k_omega: [gains[7], gains[8], gains[9], gains[10], gains[11]],
+        k_r: gains[12],
+        k_big_omega: gains[13],
+    })
+}
+fn read_target(target: &[Real]) -> Result<Target, CallError> {
+    let target: &[Real; 6] = target
+        .try_into()
+        .map_err(|_| CallError::Length("target", 6, target.len()))?;
+    Ok(Target {
+        x_d: [target[0], target[1], target[2]],
+        b1d: [target[3], target[4], target[5]],
+    })
+}
+fn read_flatinput(payload: &[Real], b1d: &[Real]) -> Result<FlatInput, CallError> {
+    let payload: &[Real; 45] = payload
+        .try_into()
+        .map_err(|_| CallError::Length("payload", 45, payload.len()))?;
+    let b1d: &[Real; 9] = b1d
+        .try_into()
+        .map_err(|_| CallError::Length("b1d", 9, b1d.len()))?;
+    Ok(FlatInput {
+        payload: [
+            [payload[0], payload[1], payload[2]],
+            [payload[3], payload[4], payload[5]],
+            [payload[6], payload[7], payload[8]],
+            [payload[9], payload[10], payload[11]],
+            [payload[12], payload[13], payload[14]],
+            [payload[15], payload[16], payload[17]],
+            [payload[18], payload[19], payload[20]],
+            [payload[21], payload[22], payload[23]],
+            [payload[24], payload[25], payload[26]],
+            [payload[27], payload[28], payload[29]],
+            [payload[30], payload[31], payload[32]],
+            [payload[33], payload[34], payload[35]],
+            [payload[36], payload[37], payload[38]],
+            [payload[39], payload[40], payload[41]],
+            [payload[42], payload[43], payload[44]],
+        ],
+        b1d: [
+            [b1d[0], b1d[1], b1d[2]],
+            [b1d[3], b1d[4], b1d[5]],
+            [b1d[6], b1d[7], b1d[8]],
+        ],
+    })
+}
+fn read_reference(reference: &[Real]) -> Result<Reference, CallError> {
+    let reference: &[Real; 90] = reference
+        .try_into()
+        .map_err(|_| CallError::Length("reference", 90, reference.len()))?;
+    Ok(Reference {
+        x: [
+            [reference[0], reference[1], reference[2]],
+            [reference[3], reference[4], reference[5]],
+            [reference[6], reference[7], reference[8]],
+            [reference[9], reference[10], reference[11]],
+        ],
+        q: [
+            [
+                [reference[12], reference[13], reference[14]],
+                [reference[15], reference[16], reference[17]],
+                [reference[18], reference[19], reference[20]],
+                [reference[21], reference[22], reference[23]],
+            ],
+            [
+                [reference[24], reference[25], reference[26]],
+                [reference[27], reference[28], reference[29]],
+                [reference[30], reference[31], reference[32]],
+                [reference[33], reference[34], reference[35]],
+            ],
+            [
+                [reference[36], reference[37], reference[38]],
+                [reference[39], reference[40], reference[41]],
+                [reference[42], reference[43], reference[44]],
+                [reference[45], reference[46], reference[47]],
+            ],
+            [
+                [reference[48], reference[49], reference[50]],
+                [reference[51], reference[52], reference[53]],
+                [reference[54], reference[55], reference[56]],
+                [reference[57], reference[58], reference[59]],
+            ],
+            [
+                [reference[60], reference[61], reference[62]],
+                [reference[63], reference[64], reference[65]],
+                [reference[66], reference[67], reference[68]],
+                [reference[69], reference[70], reference[71]],
+            ],
+        ],
+        a: [
+            [reference[72], reference[73], reference[74]],
+            [reference[75], reference[76], reference[77]],
+            [reference[78], reference[79], reference[80]],
+        ],
+        b1d: [
+            [reference[81], reference[82], reference[83]],
+            [reference[84], reference[85], reference[86]],
+            [reference[87], reference[88], reference[89]],
+        ],
+    })
+}
+fn call_forward_dynamics(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [accel] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = accel.len();
+    let accel: &mut [Real; 41] = (&mut **accel)
+        .try_into()
+        .map_err(|_| CallError::Length("accel", 41, got))?;
+    let value = model.forward_dynamics(&s, &u);
+    for (slot, v) in accel
+        .iter_mut()
+        .zip(
+            value
+                .xdd
+                .iter()
+                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot.iter().flatten())
+                .chain(value.qdd.iter().flatten())
+                .chain(value.tension.iter()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_jacobians(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [jac_state, jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = jac_state.len();
+    let jac_state: &mut [Real; 1312] = (&mut **jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("jac_state", 1312, got))?;
+    let got = jac_input.len();
+    let jac_input: &mut [Real; 164] = (&mut **jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("jac_input", 164, got))?;
+    let mut value = Jacobians::ZERO;
+    model.jacobians_nonzeros(&s, &u, &mut value);
+    for (slot, v) in jac_state.iter_mut().zip(value.state.iter().flatten()) {
+        *slot = *v;
+    }
+    for (slot, v) in jac_input.iter_mut().zip(value.input.iter().flatten()) {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_linearize(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [a, b] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = a.len();
+    let a: &mut [Real; 1024] = (&mut **a)
+        .try_into()
+        .map_err(|_| CallError::Length("a", 1024, got))?;
+    let got = b.len();
+    let b: &mut [Real; 128] = (&mut **b)
+        .try_into()
+        .map_err(|_| CallError::Length("b", 128, got))?;
+    let mut value = Linearization::ZERO;
+    model.linearize(&s, &u, &mut value);
+    for (slot, v) in a.iter_mut().zip(value.a.iter().flatten()) {
+        *slot = *v;
+    }
+    for (slot, v) in b.iter_mut().zip(value.b.iter().flatten()) {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_control(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, gains, target] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [control] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let gains = read_gains(gains)?;
+    let target = read_target(target)?;
+    let s = read_state(state)?;
+    let got = control.len();
+    let control: &mut [Real; 35] = (&mut **control)
+        .try_into()
+        .map_err(|_| CallError::Length("control", 35, got))?;
+    let value = model.control(&gains, &target, &s);
+    let code_0: Real = match value.status {
+        ControlStatus::Ok => 0.0,
+        ControlStatus::ThrustDegenerate => 1.0,
+        ControlStatus::HeadingDegenerate => 2.0,
+    };
+    for (slot, v) in control
+        .iter_mut()
+        .zip(
+            core::slice::from_ref(&value.f)
+                .iter()
+                .chain(value.moment.iter())
+                .chain(core::slice::from_ref(&code_0).iter())
+                .chain(value.a.iter())
+                .chain(value.a_dot.iter())
+                .chain(value.a_ddot.iter())
+                .chain(value.r_c.iter().flatten())
+                .chain(value.big_omega_c.iter())
+                .chain(value.big_omega_c_dot.iter())
+                .chain(value.e_r.iter())
+                .chain(value.e_big_omega.iter()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_flat_map(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, payload, b1d] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [out] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let jets = read_flatinput(payload, b1d)?;
+    let got = out.len();
+    let out: &mut [Real; 151] = (&mut **out)
+        .try_into()
+        .map_err(|_| CallError::Length("out", 151, got))?;
+    let (value, status) = model.flat_map_with_status(&jets);
+    let status_code: Real = match status {
+        Ok(()) => 0.0,
+        Err(FlatMapError::Slack { link }) => 3.0 + link as Real,
+        Err(FlatMapError::ThrustDegenerate) => 1.0,
+        Err(FlatMapError::HeadingDegenerate) => 2.0,
+    };
+    for (slot, v) in out
+        .iter_mut()
+        .zip(
+            core::slice::from_ref(&status_code)
+                .iter()
+                .chain(value.state.x.iter())
+                .chain(value.state.v.iter())
+                .chain(value.state.r.iter().flatten())
+                .chain(value.state.big_omega.iter())
+                .chain(value.state.q.iter().flatten())
+                .chain(value.state.omega.iter().flatten())
+                .chain(core::slice::from_ref(&value.input.f).iter())
+                .chain(value.input.moment.iter())
+                .chain(value.tension.iter())
+                .chain(value.big_omega_dot.iter())
+                .chain(value.reference.x.iter().flatten())
+                .chain(value.reference.q.iter().flatten().flatten())
+                .chain(value.reference.a.iter().flatten())
+                .chain(value.reference.b1d.iter().flatten()),
+        )
+    {
+        *slot = *v;
+    }
+    if status_code == 0.0 {
+        Ok(())
+    } else {
+        Err(CallError::Status(status_code as usize))
+    }
+}
+fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), CallError> {
+    let [params, state, gains, reference] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [control] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let gains = read_gains(gains)?;
+    let reference = read_reference(reference)?;
+    let s = read_state(state)?;
+    let got = control.len();
+    let control: &mut [Real; 35] = (&mut **control)
+        .try_into()
+        .map_err(|_| CallError::Length("control", 35, got))?;
+    let value = model.track(&gains, &reference, &s);
+    let code_0: Real = match value.status {
+        ControlStatus::Ok => 0.0,
+        ControlStatus::ThrustDegenerate => 1.0,
+        ControlStatus::HeadingDegenerate => 2.0,
+    };
+    for (slot, v) in control
+        .iter_mut()
+        .zip(
+            core::slice::from_ref(&value.f)
+                .iter()
+                .chain(value.moment.iter())
+                .chain(core::slice::from_ref(&code_0).iter())
+                .chain(value.a.iter())
+                .chain(value.a_dot.iter())
+                .chain(value.a_ddot.iter())
+                .chain(value.r_c.iter().flatten())
+                .chain(value.big_omega_c.iter())
+                .chain(value.big_omega_c_dot.iter())
+                .chain(value.e_r.iter())
+                .chain(value.e_big_omega.iter()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
 }
 /// `LANES` states as structure of arrays (the fields of [`State`], one lane per state).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -324,10 +324,10 @@ fn print_ops(out: &mut impl Write) -> std::io::Result<()> {
     for (n, l) in lanes {
         writeln!(out, "{{\"lanes\":{l},\"n\":{n}}}")?;
     }
-    for (n, seconds, emitted, kept) in stats::GENERATED {
+    for (n, seconds, emitted) in stats::GENERATED {
         writeln!(
             out,
-            "{{\"generated\":{n},\"seconds\":{seconds},\"emitted_bytes\":{emitted},\"kept_bytes\":{kept}}}"
+            "{{\"generated\":{n},\"seconds\":{seconds},\"emitted_bytes\":{emitted}}}"
         )?;
     }
     Ok(())

@@ -6,10 +6,10 @@ use std::time::Instant;
 use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
-use super::functions::accel_targets;
+use super::functions::targets;
 use super::schedule::{LaneKind, Scheduler, Visit};
 use super::text::{parse_all, Splices};
-use super::{FnKind, FunctionStats, Module};
+use super::{FunctionStats, Module};
 use crate::GenError;
 
 /// The batch items of a module.
@@ -33,7 +33,7 @@ pub(super) fn batch_methods(m: &Module, splices: &mut Splices) -> Result<BatchIt
     };
     // Written through `out` (each output stored where it is computed): returning a struct
     // literal held every output live to the end and copied it from the stack (docs/performance.md).
-    let targets = accel_targets(t.n);
+    let targets = targets(&t.catalog, t.n, "Accel");
     let schedule = |s: Scheduler| s.schedule(&t.accel, true, "t", Some(&targets), Visit::Outputs);
     let full = schedule(lane(LaneKind::Full, false))?;
     let half = schedule(lane(LaneKind::Half, false))?;
@@ -140,11 +140,11 @@ pub(super) fn batch_methods(m: &Module, splices: &mut Splices) -> Result<BatchIt
         }
     };
     let stats = FunctionStats {
-        name: FnKind::ForwardDynamicsBatch.name().to_string(),
-        kind: FnKind::ForwardDynamicsBatch,
+        name: "forward_dynamics_batch".to_string(),
         ops: full.ops,
         lines: 0,
         micros: start.elapsed().as_micros(),
+        body_method: "private forward_dynamics_lanes".to_string(),
     };
     Ok(BatchItems { methods, stats })
 }

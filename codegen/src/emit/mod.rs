@@ -15,8 +15,9 @@
 //! bodies and entry points), `runtime` (where a module finds the hand-written lane types of
 //! `runtime/`), `header` (and [`Origin`]).
 
-mod api;
+pub(crate) mod api;
 mod batch;
+mod call;
 mod functions;
 mod header;
 mod order;
@@ -38,6 +39,7 @@ use crate::GenError;
 use schedule::{hoist, Scheduler, Visit};
 use text::{parse_all, Splices};
 
+pub(crate) use api::doc_attrs;
 pub use header::Origin;
 pub use runtime::{crate_files as runtime_files, crate_module as runtime_module, Runtime};
 pub(crate) use text::normalize_newlines;
@@ -61,74 +63,20 @@ impl ScalarType {
     }
 }
 
-/// The functions of an emitted module, each scheduled from the traced outputs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum FnKind {
-    /// `Model::forward_dynamics`: accelerations and tensions.
-    ForwardDynamics,
-    /// `Model::jacobians` (and `jacobians_nonzeros`): derivatives along the tangent coordinates.
-    Jacobians,
-    /// `Model::linearize`: the linearized error dynamics `A`, `B`.
-    Linearize,
-    /// `Model::control`: the geometric controller.
-    Control,
-    /// `BatchModel::forward_dynamics_batch` and its AVX2 and AVX-512 forms.
-    ForwardDynamicsBatch,
-    /// `Model::flat_map` (and `flat_map_with_status`): state, inputs and reference from the
-    /// payload's jets.
-    FlatMap,
-    /// `Model::track`: the tracking controller about a moving reference.
-    Track,
-}
-
-impl FnKind {
-    /// The functions on one state, in the order the module lists them.
-    pub const SCALAR: [FnKind; 6] = [
-        FnKind::ForwardDynamics,
-        FnKind::Jacobians,
-        FnKind::Linearize,
-        FnKind::Control,
-        FnKind::FlatMap,
-        FnKind::Track,
-    ];
-
-    /// The name of the function (the entry point a caller calls).
-    pub fn name(self) -> &'static str {
-        match self {
-            FnKind::ForwardDynamics => "forward_dynamics",
-            FnKind::Jacobians => "jacobians",
-            FnKind::Linearize => "linearize",
-            FnKind::Control => "control",
-            FnKind::ForwardDynamicsBatch => "forward_dynamics_batch",
-            FnKind::FlatMap => "flat_map",
-            FnKind::Track => "track",
-        }
-    }
-
-    /// The method whose body holds the work (the one [`FunctionStats::lines`] counts).
-    fn body_method(self) -> &'static str {
-        match self {
-            FnKind::Jacobians => "jacobians_nonzeros",
-            FnKind::ForwardDynamicsBatch => "forward_dynamics_lanes",
-            FnKind::FlatMap => "flat_map_with_status",
-            other => other.name(),
-        }
-    }
-}
-
 /// Operation counts and size of one emitted function.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct FunctionStats {
-    /// Function name ([`FnKind::name`]).
+    /// Function name (its declaration's, [`crate::spec::FunctionSpec::name`]; a batch form
+    /// `forward_dynamics_batch`).
     pub name: String,
-    /// Which function.
-    pub kind: FnKind,
     /// Operations by kind (`add`, `sub`, `mul`, `div`, `neg`, `sqrt`, `select`, ...).
     pub ops: BTreeMap<&'static str, usize>,
     /// Lines of formatted code of the function.
     pub lines: usize,
     /// Time spent scheduling and printing it (not stable; not part of the emitted file).
     pub micros: u128,
+    /// The method whose body holds the work (the one [`FunctionStats::lines`] counts).
+    body_method: String,
 }
 
 impl FunctionStats {
@@ -151,6 +99,9 @@ pub struct EmittedModule {
     pub source: String,
     /// Per-function statistics.
     pub stats: Vec<FunctionStats>,
+    /// The declarations of its functions and types (for its C ABI,
+    /// [`crate::c_abi::CAbiSpec::catalog`]).
+    pub catalog: crate::spec::Catalog,
 }
 
 /// What the parts of the emitter share about one module.
@@ -182,9 +133,9 @@ impl<'a> Module<'a> {
             let lanes = p.seeds.iter().flat_map(|(_, l)| l);
             p.rows.iter().chain(&p.lin_rows).chain(lanes).copied()
         });
-        let all: Vec<ExprId> = FnKind::SCALAR
-            .iter()
-            .flat_map(|&k| functions::outputs(&m, k))
+        let all: Vec<ExprId> = m
+            .functions()
+            .flat_map(|f| functions::outputs(&m, f).iter().copied())
             .chain(pair_nodes)
             .collect();
         m.hoisted_list = hoist(&t.graph, &all);
@@ -200,6 +151,17 @@ impl<'a> Module<'a> {
         m
     }
 
+    /// The functions this module emits, in order (those without an `f32` form left out of an
+    /// `f32` module).
+    fn functions(&self) -> impl Iterator<Item = &'a crate::spec::FunctionSpec> {
+        let f32 = self.scalar == ScalarType::F32;
+        self.t
+            .catalog
+            .functions
+            .iter()
+            .filter(move |f| f.forms.f32 || !f32)
+    }
+
     /// The scheduler of a scalar body of this module.
     fn scheduler(&self) -> Scheduler<'_> {
         Scheduler {
@@ -212,6 +174,7 @@ impl<'a> Module<'a> {
             keep: &[],
             skip_zeros: false,
             fused: false,
+            sparse: false,
         }
     }
 }
@@ -229,22 +192,47 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
     let pre_out = parse_all(&pre.outputs)?;
     let pre_lets = splices.marker(pre.lets);
     let nk = m.hoisted_list.len();
-    let model_items = params::model_items(scalar, baked.is_some(), nk, &pre_lets, &pre_out)?;
+    let params_record = t
+        .catalog
+        .record("Params")
+        .ok_or_else(|| GenError::Internal("no record `Params`".into()))?;
+    let model_items = params::model_items(
+        scalar,
+        baked.is_some(),
+        nk,
+        &pre_lets,
+        &pre_out,
+        params_record,
+    )?;
 
     let (fn_items, mut stats) = functions::scalar_methods(&m, &mut splices)?;
-    let batch = batch::batch_methods(&m, &mut splices)?;
-    stats.push(batch.stats);
-    let imports = runtime::imports(opts.runtime, scalar, m.paired);
+    let emitted: Vec<&crate::spec::FunctionSpec> = m.functions().collect();
+    let call_items = call::items(&t.catalog, t.n, &emitted, baked.is_some());
+    let has_batch = m.functions().any(|f| f.forms.batch);
+    let batch = if has_batch {
+        Some(batch::batch_methods(&m, &mut splices)?)
+    } else {
+        None
+    };
+    if let Some(b) = &batch {
+        stats.push(b.stats.clone());
+    }
+    let imports = runtime::imports(opts.runtime, scalar, m.paired, has_batch);
     let helpers = scalar_helpers(scalar, |k| {
         stats.iter().any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
     });
 
     let constants = api::constants(t.n, scalar);
-    let types = api::types();
-    let batch_types = batch::batch_types();
-    let pack_items = batch::pack_items(t.n, runtime::lane_count(scalar));
-    let batch_constructor = batch::batch_constructor();
-    let batch_model = batch::batch_model(nk, &batch.methods);
+    let types = api::types(&t.catalog);
+    let (batch_types, pack_items, batch_constructor, batch_model) = match &batch {
+        Some(b) => (
+            batch::batch_types(),
+            batch::pack_items(t.n, runtime::lane_count(scalar)),
+            batch::batch_constructor(),
+            batch::batch_model(nk, &b.methods),
+        ),
+        None => Default::default(),
+    };
     let tokens = quote! {
         #imports
 
@@ -255,6 +243,8 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
         #model_items
 
         #types
+
+        #call_items
 
         #batch_types
 
@@ -286,7 +276,11 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
         nk,
     });
     let source = normalize_newlines(&format!("{header}{body}{runtime}"));
-    Ok(EmittedModule { source, stats })
+    Ok(EmittedModule {
+        source,
+        stats,
+        catalog: t.catalog.clone(),
+    })
 }
 
 /// `sqrt`, `sin`, `cos` on `Real` (libm), those that `uses` says a body calls.
@@ -313,9 +307,9 @@ fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     let lines: Vec<&str> = source.lines().collect();
     for s in stats.iter_mut() {
         // A method whose work is in another counts that one.
-        let head = match s.kind {
-            FnKind::ForwardDynamicsBatch => format!("    fn {}(", s.kind.body_method()),
-            kind => format!("    pub fn {}(", kind.body_method()),
+        let head = match s.body_method.strip_prefix("private ") {
+            Some(private) => format!("    fn {private}("),
+            None => format!("    pub fn {}(", s.body_method),
         };
         let found = lines.iter().position(|l| l.starts_with(head.as_str()));
         if let Some(start) = found {

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use rustc_hash::FxHashMap as HashMap;
 
 use super::schedule::{Body, LaneKind, Scheduler, Visit};
-use crate::expr::{ExprId, Node};
+use crate::expr::{ExprId, Graph, Node};
 use crate::system::{PairedColumns, Traced};
 use crate::GenError;
 
@@ -92,6 +92,7 @@ pub(super) fn paired_matrix(
     let pair = Scheduler {
         lanes: Some(LaneKind::Pair),
         given: Some(&given),
+        sparse: true,
         ..*sched
     };
     for (p, reached) in t.jac_pairs.iter().zip(&reached) {
@@ -135,4 +136,55 @@ pub(super) fn paired_matrix(
         body.uses_k |= rows.uses_k;
     }
     Ok(body)
+}
+
+/// A directional derivative split in two bodies: the values it reads (`primal`, scheduled once,
+/// each value the derivative reads kept under a name) and the derivative along the direction
+/// symbols (`tangent`: `rows` stored into `col[r]`, the primal values read by name and the
+/// direction as `d[k]`), run once per column of a directional Jacobian.
+pub(super) fn split_directional(
+    sched: &Scheduler,
+    g: &Graph,
+    rows: &[ExprId],
+    direction: &[ExprId],
+) -> Result<(Body, Body), GenError> {
+    let end = rows.iter().map(|r| r.index() + 1).max().unwrap_or(0);
+    let mut lane = vec![false; end];
+    for d in direction.iter().filter(|d| d.index() < end) {
+        lane[d.index()] = true;
+    }
+    for i in 0..end {
+        if !lane[i] {
+            lane[i] = g.node(ExprId(i as u32)).children().any(|c| lane[c.index()]);
+        }
+    }
+    let mut keep = Vec::new();
+    let mut seen = vec![false; end];
+    let mut stack: Vec<ExprId> = rows.to_vec();
+    while let Some(e) = stack.pop() {
+        if std::mem::replace(&mut seen[e.index()], true) {
+            continue;
+        }
+        if lane[e.index()] {
+            stack.extend(g.node(e).children());
+        } else if !matches!(g.node(e), Node::Const(_)) {
+            keep.push(e);
+        }
+    }
+    keep.sort_unstable();
+    let primal_sched = Scheduler {
+        keep: &keep,
+        ..*sched
+    };
+    let mut primal = primal_sched.schedule(&[], true, "t", Some(&[]), Visit::Outputs)?;
+    let given: HashMap<ExprId, String> = keep.iter().copied().zip(primal.kept.drain(..)).collect();
+    let tangent_sched = Scheduler {
+        given: Some(&given),
+        lanes: None,
+        keep: &[],
+        ..*sched
+    };
+    let targets: Vec<String> = (0..rows.len()).map(|r| format!("col[{r}]")).collect();
+    let tangent = tangent_sched.schedule(rows, true, "v", Some(&targets), Visit::Outputs)?;
+    Ok((primal, tangent))
 }

@@ -16,12 +16,13 @@ pub(super) fn model_items(
     nk: usize,
     pre_lets: &TokenStream,
     pre_out: &[TokenStream],
+    params_record: &crate::spec::Record,
 ) -> Result<TokenStream, GenError> {
     let nk = Literal::usize_unsuffixed(nk);
     if baked {
         return Ok(baked_model(&nk, pre_lets, pre_out));
     }
-    let (params, inertia) = (params_types(), inertia_check(scalar)?);
+    let (params, inertia) = (params_types(params_record), inertia_check(scalar)?);
     Ok(quote! {
         #params
 
@@ -114,28 +115,16 @@ fn inertia_check(scalar: ScalarType) -> Result<TokenStream, GenError> {
     })
 }
 
-/// `Params` and `ParamsError`.
-fn params_types() -> TokenStream {
+/// `Params` (from its declaration) and `ParamsError`.
+fn params_types(params_record: &crate::spec::Record) -> TokenStream {
     let inertia_doc = format!(
         " `J` is not symmetric (to `{:e}` of its largest entry) or its symmetric part is not \
          positive definite.",
         quadcable_params::INERTIA_SYMMETRY_TOL
     );
+    let params = super::api::record(params_record);
     quote! {
-        /// Physical parameters of the quadrotor and the cable (SI units).
-        #[derive(Clone, Copy, Debug, PartialEq)]
-        pub struct Params {
-            /// Quadrotor mass `m`.
-            pub m: Real,
-            /// Quadrotor inertia `J` in the body frame, rows; symmetric positive definite.
-            pub j: [[Real; 3]; 3],
-            /// Gravity acceleration along `+e3` (down), not negative.
-            pub g: Real,
-            /// Link point masses `m_i`; `m_n` is the payload.
-            pub mi: [Real; LINKS],
-            /// Link lengths `l_i`.
-            pub li: [Real; LINKS],
-        }
+        #params
 
         /// Why a parameter set was refused by [`Model::new`].
         #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -157,7 +157,12 @@ pub(super) fn inline(scalar: ScalarType) -> Result<String, GenError> {
 /// `paired`). Inlined, they may go unused: a file `include!`d into a private module re-exports
 /// `Lanes` to no one, which is no fault of the file (its own unused items are dead code, which
 /// such a module allows).
-pub(super) fn imports(runtime: Runtime, scalar: ScalarType, paired: bool) -> TokenStream {
+pub(super) fn imports(
+    runtime: Runtime,
+    scalar: ScalarType,
+    paired: bool,
+    batch: bool,
+) -> TokenStream {
     let (path, allow) = match runtime {
         Runtime::Inline => {
             let m = quote::format_ident!("{}", INLINE_MODULE);
@@ -173,12 +178,19 @@ pub(super) fn imports(runtime: Runtime, scalar: ScalarType, paired: bool) -> Tok
     } else {
         quote! {}
     };
+    let fused = if batch {
+        quote! {
+            #[cfg(target_arch = "x86_64")]
+            #allow
+            use #path::{realign_frame, Fma256, Fma512, Fused};
+        }
+    } else {
+        quote! {}
+    };
     quote! {
         #allow
         pub use #path::{Half, Lanes, HALF, LANES};
-        #[cfg(target_arch = "x86_64")]
-        #allow
-        use #path::{realign_frame, Fma256, Fma512, Fused};
+        #fused
         #pair
     }
 }

@@ -99,8 +99,8 @@ pub(super) struct Scheduler<'a> {
     pub names: &'a HashMap<ExprId, String>,
     /// Emit for a lane type (one value per state of a batch) instead of `Real`.
     pub lanes: Option<LaneKind>,
-    /// On pairs: the scalar values computed before the pair body (their names), which it
-    /// reads splatted; every other symbol it reads is a seed, already a `Pair`.
+    /// The values computed before this body (their names): on pairs read splatted (every other
+    /// symbol a pair body reads is a seed, already a `Pair`), in a directional body as they are.
     pub given: Option<&'a HashMap<ExprId, String>>,
     /// Nodes to bind and return the names of ([`Body::kept`]), for a later pair body.
     pub keep: &'a [ExprId],
@@ -109,6 +109,9 @@ pub(super) struct Scheduler<'a> {
     /// On lanes: fuse each single-use product into the sum or difference that reads it
     /// (`mul_add`, `mul_sub`, `neg_mul_add`: one rounding, for entry points compiled with FMA).
     pub fused: bool,
+    /// Per-node values in hash maps rather than vectors over the graph: for bodies that reach a
+    /// few hundred nodes of a large graph (the pair blocks).
+    pub sparse: bool,
 }
 
 /// The lane type a batch body is written on.
@@ -250,7 +253,7 @@ impl Scheduler<'_> {
     /// pair body reaches a few hundred nodes of a graph of millions.
     fn count_uses(&self, outputs: &[ExprId], stop: &dyn Fn(ExprId) -> bool) -> NodeMap<usize> {
         let g = self.g;
-        let mut uses = NodeMap::<usize>::new(self.given.is_some(), g.len());
+        let mut uses = NodeMap::<usize>::new(self.sparse, g.len());
         let mut stack: Vec<ExprId> = Vec::new();
         for &o in outputs.iter().chain(self.keep) {
             uses[o.index()] += 1;
@@ -302,7 +305,7 @@ impl<'s, 'a> Printer<'s, 'a> {
         uses: NodeMap<usize>,
         prefix: &'s str,
     ) -> Self {
-        let (sparse, len) = (s.given.is_some(), s.g.len());
+        let (sparse, len) = (s.sparse, s.g.len());
         let mut stored_at: HashMap<ExprId, Vec<usize>> = HashMap::default();
         if targets.is_some() {
             for (k, o) in outputs.iter().enumerate() {
@@ -343,7 +346,10 @@ impl<'s, 'a> Printer<'s, 'a> {
         let s = self.s;
         let node = s.g.node(id);
         if let Some(name) = s.given.and_then(|m| m.get(&id)) {
-            return Ok(Some((format!("Pair::splat({name})"), PREC_ATOM)));
+            return Ok(Some(match s.lanes {
+                Some(LaneKind::Pair) => (format!("Pair::splat({name})"), PREC_ATOM),
+                _ => (name.clone(), PREC_ATOM),
+            }));
         }
         if let Node::Const(bits) = node {
             return s.literal(f64::from_bits(bits)).map(Some);

@@ -33,6 +33,7 @@ pub fn write_c_abi_files(
         module: spec,
         baked,
         command: format!("{command} --c-header"),
+        catalog: quadcable_codegen::crate_lib::crate_catalog()?,
     })?;
     let mut written = Vec::new();
     for (file, text) in [(&abi.rust_file, &abi.rust), (&abi.header_file, &abi.header)] {

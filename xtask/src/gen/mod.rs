@@ -175,11 +175,11 @@ fn emit_one(
         Runtime::Inline => Origin::Command(command.clone()),
     };
     let opts = Options {
-        links: spec.links,
         scalar: spec.scalar,
         baked,
         origin,
         runtime,
+        ..Options::new(spec.links)
     };
     let module = quadcable_codegen::generate(&opts)?;
     let path = dir.join(format!("{}.rs", spec.name()));
