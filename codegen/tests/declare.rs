@@ -1,8 +1,8 @@
-//! Declared functions: a user's is emitted with its Jacobian and C ABI and passes the checks of
-//! `quadcable_codegen::check` on its trace, and bad declarations are typed errors naming the
+//! Declared functions: the built-in `payload_state` and `step` pass the checks of
+//! `quadcable_codegen::check` on their trace, and bad declarations are typed errors naming the
 //! function.
 
-use quadcable_codegen::check::{check_functions, Config};
+use quadcable_codegen::check::{check_functions, Config, JACOBIAN_TOL};
 use quadcable_codegen::declare::{Declaration, DeclarationError, Input, JacobianForm, Shape};
 use quadcable_codegen::{generate, GenError, Options, ScalarType};
 
@@ -20,6 +20,21 @@ fn interpreted(opts: &Options) -> Box<quadcable_codegen::check::Call<'static>> {
             Ok(())
         },
     )
+}
+
+#[test]
+fn payload_state_jacobians_match_richardson_differences() {
+    for n in [1, 3] {
+        let opts = Options::new(n);
+        let call = interpreted(&opts);
+        let names = ["payload_state", "payload_state_jacobian"];
+        let report = check_functions(&opts, &names, &call, &Config::new(4, 7)).expect("checks");
+        assert!(report.passed(), "n = {n}:\n{report}");
+        for r in report.rows.iter().filter(|r| r.check == "jacobian") {
+            // A margin of at least 10 under the tolerance.
+            assert!(r.worst < JACOBIAN_TOL / 10.0, "{r:?}");
+        }
+    }
 }
 
 #[test]
@@ -181,3 +196,41 @@ fn bad_declarations_are_typed_errors_naming_the_function() {
     assert!(e.to_string().contains("`g3`"), "{e}");
 }
 
+/// The seeded fault of a declared Jacobian is rejected by the `jacobian` row of the function
+/// that owns it, by a margin.
+#[cfg(feature = "faults")]
+#[test]
+fn the_seeded_fault_of_a_declared_jacobian_is_rejected_by_its_owner() {
+    use quadcable_codegen::check::check_functions_with_fault;
+    use quadcable_codegen::Fault;
+    let fault = Fault::DeclaredJacobianScaled;
+    let opts = Options::new(2);
+    let call = interpreted(&opts);
+    let report = check_functions_with_fault(
+        &opts,
+        &["payload_state_jacobian"],
+        &call,
+        &Config::new(4, 5),
+        fault,
+    )
+    .expect("checks");
+    let owner = report
+        .rows
+        .iter()
+        .find(|r| format!("{}: {}", r.function, r.check) == fault.owner())
+        .expect("the owning row");
+    assert!(!owner.passed, "{report}");
+    assert!(owner.worst > 100.0 * owner.tolerance, "{report}");
+}
+
+#[test]
+#[ignore = "prints the measured errors (cargo test -- --ignored --nocapture)"]
+fn print_the_errors_of_the_declared_functions() {
+    for n in [1, 3, 5, 8] {
+        let opts = Options::new(n);
+        let call = interpreted(&opts);
+        let names = ["payload_state_jacobian"];
+        let report = check_functions(&opts, &names, &call, &Config::new(16, 11)).expect("checks");
+        println!("{report}");
+    }
+}

@@ -65,6 +65,22 @@ pub const fn params_len(n: usize) -> usize {
 pub const fn payload_jets_len(n: usize) -> usize {
     15 + 6 * n
 }
+/// Length of the flat `payload_state_jac_input` slice: d payload_state / d (f, M) (row-major).
+pub const fn payload_state_jac_input_len(_n: usize) -> usize {
+    36
+}
+/// Length of the flat `payload_state_jac_input` slice: d payload_state / d (f, M) (row-major).
+pub const PAYLOAD_STATE_JAC_INPUT_LEN: usize = 36;
+/// Length of the flat `payload_state_jac_state` slice: d payload_state / d state tangent (row-major).
+pub const fn payload_state_jac_state_len(n: usize) -> usize {
+    108 + 36 * n
+}
+/// Length of the flat `payload_state` slice: the outputs of payload_state: x(3), v(3), a(3).
+pub const fn payload_state_len(_n: usize) -> usize {
+    9
+}
+/// Length of the flat `payload_state` slice: the outputs of payload_state: x(3), v(3), a(3).
+pub const PAYLOAD_STATE_LEN: usize = 9;
 /// Length of the flat `reference` slice: x jets 0..3 (12), q_i jets 0..3 (12 each, link-major), A = -f R e3 jets 0..2 (9), b1d jets 0..2 (9).
 pub const fn reference_len(n: usize) -> usize {
     30 + 12 * n
@@ -273,6 +289,58 @@ pub const FUNCTIONS: &[SliceFunction] = &[
             },
         ],
         call: call_track,
+    },
+    SliceFunction {
+        name: "payload_state",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "input",
+                len: input_len,
+            },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "payload_state",
+                len: payload_state_len,
+            },
+        ],
+        call: call_payload_state,
+    },
+    SliceFunction {
+        name: "payload_state_jacobian",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "input",
+                len: input_len,
+            },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "payload_state_jac_state",
+                len: payload_state_jac_state_len,
+            },
+            SliceArg {
+                name: "payload_state_jac_input",
+                len: payload_state_jac_input_len,
+            },
+        ],
+        call: call_payload_state_jacobian,
     },
 ];
 fn links1_error(e: links1::CallError, status: fn(usize) -> FlatError) -> FlatError {
@@ -691,6 +759,143 @@ pub fn track_flat(
         _ => Err(FlatError::UnsupportedLinks(n)),
     }
 }
+/// The payload's position, velocity and acceleration at state `s` under input `u` ([`Model::payload_state`](links1::Model::payload_state)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `payload_state` ([`payload_state_len`]), each in the layout its length function states.
+pub fn payload_state_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+    payload_state: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            match links1::FUNCTIONS.get(6) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [payload_state])
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        2 => {
+            match links2::FUNCTIONS.get(6) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [payload_state])
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        3 => {
+            match links3::FUNCTIONS.get(6) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [payload_state])
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        5 => {
+            match links5::FUNCTIONS.get(6) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [payload_state])
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        8 => {
+            match links8::FUNCTIONS.get(6) {
+                Some(f) => {
+                    (f.call)(&[params, state, input], &mut [payload_state])
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
+/// The tangent Jacobian of payload_state ([`Model::payload_state_jacobian`](links1::Model::payload_state_jacobian)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `payload_state_jac_state` ([`payload_state_jac_state_len`]), `payload_state_jac_input` ([`payload_state_jac_input_len`]), each in the layout its length function states.
+pub fn payload_state_jacobian_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+    payload_state_jac_state: &mut [f64],
+    payload_state_jac_input: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            match links1::FUNCTIONS.get(7) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input],
+                            &mut [payload_state_jac_state, payload_state_jac_input],
+                        )
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        2 => {
+            match links2::FUNCTIONS.get(7) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input],
+                            &mut [payload_state_jac_state, payload_state_jac_input],
+                        )
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        3 => {
+            match links3::FUNCTIONS.get(7) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input],
+                            &mut [payload_state_jac_state, payload_state_jac_input],
+                        )
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        5 => {
+            match links5::FUNCTIONS.get(7) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input],
+                            &mut [payload_state_jac_state, payload_state_jac_input],
+                        )
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        8 => {
+            match links8::FUNCTIONS.get(7) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input],
+                            &mut [payload_state_jac_state, payload_state_jac_input],
+                        )
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
 fn call_forward_dynamics(
     n: usize,
     inputs: &[&[f64]],
@@ -774,4 +979,39 @@ fn call_track(
         return Err(FlatError::BadLength("outputs", 1, got));
     };
     track_flat(n, params, state, gains, reference, control)
+}
+fn call_payload_state(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, input] = inputs else {
+        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state] = outputs else {
+        return Err(FlatError::BadLength("outputs", 1, got));
+    };
+    payload_state_flat(n, params, state, input, payload_state)
+}
+fn call_payload_state_jacobian(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, input] = inputs else {
+        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state_jac_state, payload_state_jac_input] = outputs else {
+        return Err(FlatError::BadLength("outputs", 2, got));
+    };
+    payload_state_jacobian_flat(
+        n,
+        params,
+        state,
+        input,
+        payload_state_jac_state,
+        payload_state_jac_input,
+    )
 }

@@ -32,6 +32,8 @@
 //   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 123 (819 ops)
 //   flat_map: add 111, div 3, mul 388, neg 12, select 9, sqrt 3, sub 119 (645 ops)
 //   track: add 245, div 2, mul 446, neg 16, select 32, sqrt 2, sub 137 (880 ops)
+//   payload_state: add 15, mul 40, neg 3, sub 9 (67 ops)
+//   payload_state_jacobian: add 806, div 2, mul 1739, neg 63, select 5, sub 405 (3020 ops)
 //   forward_dynamics_batch: add 18, mul 55, neg 3, sub 15 (91 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -418,6 +420,41 @@ pub enum FlatMapError {
     /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
 }
+/// The outputs of [`Model::payload_state`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadState {
+    /// Payload position `x_n` (inertial, `e3` down).
+    pub x: [Real; 3],
+    /// Payload velocity `v_n = v + sum_i l_i omega_i x q_i`.
+    pub v: [Real; 3],
+    /// Payload acceleration `a_n = x_ddot + sum_i l_i q_ddot_i`.
+    pub a: [Real; 3],
+}
+impl PayloadState {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: PayloadState = PayloadState {
+        x: [0.0; 3],
+        v: [0.0; 3],
+        a: [0.0; 3],
+    };
+}
+/// The tangent Jacobian of [`Model::payload_state`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadStateJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; 9],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; 9],
+}
+impl PayloadStateJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: PayloadStateJacobian = PayloadStateJacobian {
+        state: [[0.0; STATE_DIM]; 9],
+        input: [[0.0; INPUT_DIM]; 9],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -482,6 +519,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 13), ("state", 24), ("gains", 6), ("reference", 42)],
         outputs: &[("control", 35)],
         call: call_track,
+    },
+    Function {
+        name: "payload_state",
+        inputs: &[("params", 13), ("state", 24), ("input", 4)],
+        outputs: &[("payload_state", 9)],
+        call: call_payload_state,
+    },
+    Function {
+        name: "payload_state_jacobian",
+        inputs: &[("params", 13), ("state", 24), ("input", 4)],
+        outputs: &[("payload_state_jac_state", 144), ("payload_state_jac_input", 36)],
+        call: call_payload_state_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -839,6 +888,67 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.e_r.iter())
                 .chain(value.e_big_omega.iter()),
         )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state.len();
+    let payload_state: &mut [Real; 9] = (&mut **payload_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state", 9, got))?;
+    let value = model.payload_state(&s, &u);
+    for (slot, v) in payload_state
+        .iter_mut()
+        .zip(value.x.iter().chain(value.v.iter()).chain(value.a.iter()))
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state_jac_state, payload_state_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state_jac_state.len();
+    let payload_state_jac_state: &mut [Real; 144] = (&mut **payload_state_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_state", 144, got))?;
+    let got = payload_state_jac_input.len();
+    let payload_state_jac_input: &mut [Real; 36] = (&mut **payload_state_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_input", 36, got))?;
+    let mut value = PayloadStateJacobian::ZERO;
+    model.payload_state_jacobian(&s, &u, &mut value);
+    for (slot, v) in payload_state_jac_state.iter_mut().zip(value.state.iter().flatten())
+    {
+        *slot = *v;
+    }
+    for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
         *slot = *v;
     }
@@ -3418,6 +3528,130 @@ impl Model {
             big_omega_c_dot: [t208, t210, t212],
             e_r: [t224, t225, t226],
             e_big_omega: [t230, t231, t232],
+        }
+    }
+    /// The payload's position, velocity and acceleration at state `s` under input `u`
+    /// (the last point mass: `x_n = x + sum_i l_i q_i`, its first and second time
+    /// derivatives along the forward dynamics).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn payload_state(&self, s: &State, u: &Input) -> PayloadState {
+        let k = &self.k;
+        let mut out = PayloadState::ZERO;
+        out.x[0] = s.x[0] + k[10] * s.q[0][0];
+        out.x[1] = s.x[1] + k[10] * s.q[0][1];
+        out.x[2] = s.x[2] + k[10] * s.q[0][2];
+        out.v[0] = s.v[0] + k[10] * (s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2]);
+        out.v[1] = s.v[1] + k[10] * (s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0]);
+        out.v[2] = s.v[2] + k[10] * (s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1]);
+        let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t2: f64 = k[10] * t1
+            + u.f * k[11] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let tension_0: f64 = t2 * k[13];
+        let t3: f64 = s.q[0][0] * tension_0;
+        let t4: f64 = k[11] * (t3 - s.r[0][2] * u.f);
+        out.a[0] = t4 + k[10] * (k[14] * (-(k[12] * t3) - t4));
+        let t5: f64 = s.q[0][1] * tension_0;
+        let t6: f64 = k[11] * (t5 - s.r[1][2] * u.f);
+        out.a[1] = t6 + k[10] * (k[14] * (-(k[12] * t5) - t6));
+        let t7: f64 = s.q[0][2] * tension_0;
+        let t8: f64 = k[11] * (t7 - s.r[2][2] * u.f);
+        out.a[2] = k[9] + t8 + k[10] * (k[14] * (-(k[12] * t7) - t8));
+        out
+    }
+    /// The tangent Jacobian of [`Model::payload_state`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn payload_state_jacobian(
+        &self,
+        s: &State,
+        u: &Input,
+        out: &mut PayloadStateJacobian,
+    ) {
+        let k = &self.k;
+        let t1: f64 = u.f * k[11];
+        let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t3: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let tension_0: f64 = (k[10] * t3 + t1 * t2) * k[13];
+        let t4: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t5: f64 = s.q[0][0] * s.q[0][0];
+        let t6: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t7: f64 = if s.q[0][2] >= 0.0 { 1.0 - t4 * t5 } else { 1.0 - t6 * t5 };
+        let t8: f64 = s.q[0][0] * s.q[0][1];
+        let t9: f64 = -(t4 * t8);
+        let t10: f64 = t6 * t8;
+        let t11: f64 = if s.q[0][2] >= 0.0 { t9 } else { -t10 };
+        let t12: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t13: f64 = if s.q[0][2] >= 0.0 { t9 } else { t10 };
+        let t14: f64 = s.q[0][1] * s.q[0][1];
+        let t15: f64 = if s.q[0][2] >= 0.0 { 1.0 - t4 * t14 } else { t6 * t14 - 1.0 };
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; 9];
+            let v1: f64 = t11 * d[12] + t15 * d[13];
+            let v2: f64 = t12 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            col[0] = d[0] + k[10] * v3;
+            let v4: f64 = t7 * d[12] + t13 * d[13];
+            let v5: f64 = s.q[0][0] * v2 - s.q[0][2] * v4;
+            col[1] = d[1] + k[10] * v5;
+            let v6: f64 = s.q[0][1] * v4 - s.q[0][0] * v1;
+            col[2] = d[2] + k[10] * v6;
+            let v7: f64 = t11 * d[14] + t15 * d[15] + (s.omega[0][0] * v2 - s.omega[0][2] * v4);
+            let v8: f64 = t12 * d[14] - s.q[0][1] * d[15]
+                + (s.omega[0][1] * v4 - s.omega[0][0] * v1);
+            let v9: f64 = d[3]
+                + k[10] * (s.omega[0][1] * v6 + s.q[0][2] * v7 - (s.omega[0][2] * v5 + s.q[0][1] * v8));
+            col[3] = v9;
+            let v10: f64 = t7 * d[14] + t13 * d[15] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v11: f64 = d[4]
+                + k[10] * (s.omega[0][2] * v3 + s.q[0][0] * v8 - (s.omega[0][0] * v6 + s.q[0][2] * v10));
+            col[4] = v11;
+            let v12: f64 = d[5]
+                + k[10] * (s.omega[0][0] * v5 + s.q[0][1] * v10 - (s.omega[0][1] * v3 + s.q[0][0] * v7));
+            col[5] = v12;
+            let v13: f64 = s.omega[0][0] * v10;
+            let v14: f64 = s.omega[0][1] * v7;
+            let v15: f64 = s.omega[0][2] * v8;
+            let v16: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v17: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v18: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v19: f64 = s.q[0][0] * v16 + s.r[0][2] * v3 + (s.q[0][1] * v17 + s.r[1][2] * v5)
+                + (s.q[0][2] * v18 + s.r[2][2] * v6);
+            let v20: f64 = k[13]
+                * (k[10] * (v13 + v13 + (v14 + v14) + (v15 + v15)) + (t2 * (k[11] * d[16]) + t1 * v19));
+            let v21: f64 = tension_0 * v3 + s.q[0][0] * v20;
+            let v22: f64 = k[11] * (v21 - (u.f * v16 + s.r[0][2] * d[16]));
+            col[6] = v22 + k[10] * (k[14] * (-(k[12] * v21) - v22));
+            let v23: f64 = tension_0 * v5 + s.q[0][1] * v20;
+            let v24: f64 = k[11] * (v23 - (u.f * v17 + s.r[1][2] * d[16]));
+            col[7] = v24 + k[10] * (k[14] * (-(k[12] * v23) - v24));
+            let v25: f64 = tension_0 * v6 + s.q[0][2] * v20;
+            let v26: f64 = k[11] * (v25 - (u.f * v18 + s.r[2][2] * d[16]));
+            col[8] = v26 + k[10] * (k[14] * (-(k[12] * v25) - v26));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

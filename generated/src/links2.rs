@@ -32,6 +32,8 @@
 //   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
 //   flat_map: add 172, div 4, mul 606, neg 13, select 12, sqrt 4, sub 212 (1023 ops)
 //   track: add 306, div 3, mul 562, neg 16, select 32, sqrt 2, sub 172 (1093 ops)
+//   payload_state: add 30, div 1, mul 77, neg 3, sub 19 (130 ops)
+//   payload_state_jacobian: add 1957, div 5, mul 3978, neg 78, select 10, sub 899 (6927 ops)
 //   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -433,6 +435,41 @@ pub enum FlatMapError {
     /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
 }
+/// The outputs of [`Model::payload_state`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadState {
+    /// Payload position `x_n` (inertial, `e3` down).
+    pub x: [Real; 3],
+    /// Payload velocity `v_n = v + sum_i l_i omega_i x q_i`.
+    pub v: [Real; 3],
+    /// Payload acceleration `a_n = x_ddot + sum_i l_i q_ddot_i`.
+    pub a: [Real; 3],
+}
+impl PayloadState {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: PayloadState = PayloadState {
+        x: [0.0; 3],
+        v: [0.0; 3],
+        a: [0.0; 3],
+    };
+}
+/// The tangent Jacobian of [`Model::payload_state`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadStateJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; 9],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; 9],
+}
+impl PayloadStateJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: PayloadStateJacobian = PayloadStateJacobian {
+        state: [[0.0; STATE_DIM]; 9],
+        input: [[0.0; INPUT_DIM]; 9],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -497,6 +534,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 15), ("state", 30), ("gains", 8), ("reference", 54)],
         outputs: &[("control", 35)],
         call: call_track,
+    },
+    Function {
+        name: "payload_state",
+        inputs: &[("params", 15), ("state", 30), ("input", 4)],
+        outputs: &[("payload_state", 9)],
+        call: call_payload_state,
+    },
+    Function {
+        name: "payload_state_jacobian",
+        inputs: &[("params", 15), ("state", 30), ("input", 4)],
+        outputs: &[("payload_state_jac_state", 180), ("payload_state_jac_input", 36)],
+        call: call_payload_state_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -862,6 +911,67 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.e_r.iter())
                 .chain(value.e_big_omega.iter()),
         )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state.len();
+    let payload_state: &mut [Real; 9] = (&mut **payload_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state", 9, got))?;
+    let value = model.payload_state(&s, &u);
+    for (slot, v) in payload_state
+        .iter_mut()
+        .zip(value.x.iter().chain(value.v.iter()).chain(value.a.iter()))
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state_jac_state, payload_state_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state_jac_state.len();
+    let payload_state_jac_state: &mut [Real; 180] = (&mut **payload_state_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_state", 180, got))?;
+    let got = payload_state_jac_input.len();
+    let payload_state_jac_input: &mut [Real; 36] = (&mut **payload_state_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_input", 36, got))?;
+    let mut value = PayloadStateJacobian::ZERO;
+    model.payload_state_jacobian(&s, &u, &mut value);
+    for (slot, v) in payload_state_jac_state.iter_mut().zip(value.state.iter().flatten())
+    {
+        *slot = *v;
+    }
+    for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
         *slot = *v;
     }
@@ -4605,6 +4715,203 @@ impl Model {
             big_omega_c_dot: [t272, t274, t276],
             e_r: [t288, t289, t290],
             e_big_omega: [t294, t295, t296],
+        }
+    }
+    /// The payload's position, velocity and acceleration at state `s` under input `u`
+    /// (the last point mass: `x_n = x + sum_i l_i q_i`, its first and second time
+    /// derivatives along the forward dynamics).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn payload_state(&self, s: &State, u: &Input) -> PayloadState {
+        let k = &self.k;
+        let mut out = PayloadState::ZERO;
+        out.x[0] = s.x[0] + k[10] * s.q[0][0] + k[11] * s.q[1][0];
+        out.x[1] = s.x[1] + k[10] * s.q[0][1] + k[11] * s.q[1][1];
+        out.x[2] = s.x[2] + k[10] * s.q[0][2] + k[11] * s.q[1][2];
+        let t1: f64 = s.v[0] + k[10] * (s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2])
+            + k[11] * (s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2]);
+        out.v[0] = t1;
+        let t2: f64 = s.v[1] + k[10] * (s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0])
+            + k[11] * (s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0]);
+        out.v[1] = t2;
+        let t3: f64 = s.v[2] + k[10] * (s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1])
+            + k[11] * (s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1]);
+        out.v[2] = t3;
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = k[10] * t4
+            + u.f * k[12] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t6: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t7: f64 = t6 * k[16];
+        let t8: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let tension_1: f64 = (k[11] * t8 + t5 * t7) * (1.0 / (k[15] - t6 * t7));
+        let tension_0: f64 = t5 * k[16] + t7 * tension_1;
+        let t9: f64 = s.q[0][0] * tension_0;
+        let t10: f64 = k[12] * (t9 - s.r[0][2] * u.f);
+        let t11: f64 = s.q[1][0] * tension_1;
+        let t12: f64 = k[13] * (t11 - t9);
+        out.a[0] = t10 + k[10] * (k[17] * (t12 - t10)) + k[11] * (k[18] * (-(k[14] * t11) - t12));
+        let t13: f64 = s.q[0][1] * tension_0;
+        let t14: f64 = k[12] * (t13 - s.r[1][2] * u.f);
+        let t15: f64 = s.q[1][1] * tension_1;
+        let t16: f64 = k[13] * (t15 - t13);
+        out.a[1] = t14 + k[10] * (k[17] * (t16 - t14)) + k[11] * (k[18] * (-(k[14] * t15) - t16));
+        let t17: f64 = s.q[0][2] * tension_0;
+        let t18: f64 = k[12] * (t17 - s.r[2][2] * u.f);
+        let t19: f64 = s.q[1][2] * tension_1;
+        let t20: f64 = k[13] * (t19 - t17);
+        out.a[2] = k[9] + t18 + k[10] * (k[17] * (t20 - t18))
+            + k[11] * (k[18] * (-(k[14] * t19) - t20));
+        out
+    }
+    /// The tangent Jacobian of [`Model::payload_state`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn payload_state_jacobian(
+        &self,
+        s: &State,
+        u: &Input,
+        out: &mut PayloadStateJacobian,
+    ) {
+        let k = &self.k;
+        let t1: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = u.f * k[12];
+        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = k[10] * t4 + t2 * t3;
+        let t6: f64 = t1 * k[16];
+        let t7: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t8: f64 = k[11] * t7 + t5 * t6;
+        let t9: f64 = 1.0 / (k[15] - t1 * t6);
+        let tension_1: f64 = t8 * t9;
+        let tension_0: f64 = t5 * k[16] + t6 * tension_1;
+        let t10: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t11: f64 = s.q[0][0] * s.q[0][0];
+        let t12: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t13: f64 = if s.q[0][2] >= 0.0 { 1.0 - t10 * t11 } else { 1.0 - t12 * t11 };
+        let t14: f64 = s.q[0][0] * s.q[0][1];
+        let t15: f64 = -(t10 * t14);
+        let t16: f64 = t12 * t14;
+        let t17: f64 = if s.q[0][2] >= 0.0 { t15 } else { -t16 };
+        let t18: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t19: f64 = if s.q[0][2] >= 0.0 { t15 } else { t16 };
+        let t20: f64 = s.q[0][1] * s.q[0][1];
+        let t21: f64 = if s.q[0][2] >= 0.0 { 1.0 - t10 * t20 } else { t12 * t20 - 1.0 };
+        let t22: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t23: f64 = s.q[1][0] * s.q[1][0];
+        let t24: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t25: f64 = if s.q[1][2] >= 0.0 { 1.0 - t22 * t23 } else { 1.0 - t24 * t23 };
+        let t26: f64 = s.q[1][0] * s.q[1][1];
+        let t27: f64 = -(t22 * t26);
+        let t28: f64 = t24 * t26;
+        let t29: f64 = if s.q[1][2] >= 0.0 { t27 } else { -t28 };
+        let t30: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t31: f64 = if s.q[1][2] >= 0.0 { t27 } else { t28 };
+        let t32: f64 = s.q[1][1] * s.q[1][1];
+        let t33: f64 = if s.q[1][2] >= 0.0 { 1.0 - t22 * t32 } else { t24 * t32 - 1.0 };
+        let t34: f64 = t9 * t9;
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; 9];
+            let v1: f64 = t17 * d[12] + t21 * d[13];
+            let v2: f64 = t18 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t29 * d[14] + t33 * d[15];
+            let v5: f64 = t30 * d[14] - s.q[1][1] * d[15];
+            let v6: f64 = s.q[1][2] * v4 - s.q[1][1] * v5;
+            col[0] = d[0] + k[10] * v3 + k[11] * v6;
+            let v7: f64 = t13 * d[12] + t19 * d[13];
+            let v8: f64 = s.q[0][0] * v2 - s.q[0][2] * v7;
+            let v9: f64 = t25 * d[14] + t31 * d[15];
+            let v10: f64 = s.q[1][0] * v5 - s.q[1][2] * v9;
+            col[1] = d[1] + k[10] * v8 + k[11] * v10;
+            let v11: f64 = s.q[0][1] * v7 - s.q[0][0] * v1;
+            let v12: f64 = s.q[1][1] * v9 - s.q[1][0] * v4;
+            col[2] = d[2] + k[10] * v11 + k[11] * v12;
+            let v13: f64 = t17 * d[16] + t21 * d[17] + (s.omega[0][0] * v2 - s.omega[0][2] * v7);
+            let v14: f64 = t18 * d[16] - s.q[0][1] * d[17]
+                + (s.omega[0][1] * v7 - s.omega[0][0] * v1);
+            let v15: f64 = d[3]
+                + k[10] * (s.omega[0][1] * v11 + s.q[0][2] * v13 - (s.omega[0][2] * v8 + s.q[0][1] * v14));
+            let v16: f64 = t29 * d[18] + t33 * d[19] + (s.omega[1][0] * v5 - s.omega[1][2] * v9);
+            let v17: f64 = t30 * d[18] - s.q[1][1] * d[19]
+                + (s.omega[1][1] * v9 - s.omega[1][0] * v4);
+            let v18: f64 = v15
+                + k[11] * (s.omega[1][1] * v12 + s.q[1][2] * v16 - (s.omega[1][2] * v10 + s.q[1][1] * v17));
+            col[3] = v18;
+            let v19: f64 = t13 * d[16] + t19 * d[17] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v20: f64 = d[4]
+                + k[10] * (s.omega[0][2] * v3 + s.q[0][0] * v14 - (s.omega[0][0] * v11 + s.q[0][2] * v19));
+            let v21: f64 = t25 * d[18] + t31 * d[19] + (s.omega[1][2] * v4 - s.omega[1][1] * v5);
+            let v22: f64 = v20
+                + k[11] * (s.omega[1][2] * v6 + s.q[1][0] * v17 - (s.omega[1][0] * v12 + s.q[1][2] * v21));
+            col[4] = v22;
+            let v23: f64 = d[5]
+                + k[10] * (s.omega[0][0] * v8 + s.q[0][1] * v19 - (s.omega[0][1] * v3 + s.q[0][0] * v13));
+            let v24: f64 = v23
+                + k[11] * (s.omega[1][0] * v10 + s.q[1][1] * v21 - (s.omega[1][1] * v6 + s.q[1][0] * v16));
+            col[5] = v24;
+            let v25: f64 = s.omega[0][0] * v19;
+            let v26: f64 = s.omega[0][1] * v13;
+            let v27: f64 = s.omega[0][2] * v14;
+            let v28: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v29: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v30: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v31: f64 = s.q[0][0] * v28 + s.r[0][2] * v3 + (s.q[0][1] * v29 + s.r[1][2] * v8)
+                + (s.q[0][2] * v30 + s.r[2][2] * v11);
+            let v32: f64 = k[10] * (v25 + v25 + (v26 + v26) + (v27 + v27))
+                + (t3 * (k[12] * d[20]) + t2 * v31);
+            let v33: f64 = s.q[1][0] * v3 + s.q[0][0] * v6 + (s.q[1][1] * v8 + s.q[0][1] * v10)
+                + (s.q[1][2] * v11 + s.q[0][2] * v12);
+            let v34: f64 = k[13] * v33;
+            let v35: f64 = k[16] * v34;
+            let v36: f64 = s.omega[1][0] * v21;
+            let v37: f64 = s.omega[1][1] * v16;
+            let v38: f64 = s.omega[1][2] * v17;
+            let v39: f64 = t9 * (k[11] * (v36 + v36 + (v37 + v37) + (v38 + v38)) + (t6 * v32 + t5 * v35))
+                + t8 * (t34 * (t6 * v34 + t1 * v35));
+            let v40: f64 = k[16] * v32 + (tension_1 * v35 + t6 * v39);
+            let v41: f64 = tension_0 * v3 + s.q[0][0] * v40;
+            let v42: f64 = k[12] * (v41 - (u.f * v28 + s.r[0][2] * d[20]));
+            let v43: f64 = tension_1 * v6 + s.q[1][0] * v39;
+            let v44: f64 = k[13] * (v43 - v41);
+            col[6] = v42 + k[10] * (k[17] * (v44 - v42)) + k[11] * (k[18] * (-(k[14] * v43) - v44));
+            let v45: f64 = tension_0 * v8 + s.q[0][1] * v40;
+            let v46: f64 = k[12] * (v45 - (u.f * v29 + s.r[1][2] * d[20]));
+            let v47: f64 = tension_1 * v10 + s.q[1][1] * v39;
+            let v48: f64 = k[13] * (v47 - v45);
+            col[7] = v46 + k[10] * (k[17] * (v48 - v46)) + k[11] * (k[18] * (-(k[14] * v47) - v48));
+            let v49: f64 = tension_0 * v11 + s.q[0][2] * v40;
+            let v50: f64 = k[12] * (v49 - (u.f * v30 + s.r[2][2] * d[20]));
+            let v51: f64 = tension_1 * v12 + s.q[1][2] * v39;
+            let v52: f64 = k[13] * (v51 - v49);
+            col[8] = v50 + k[10] * (k[17] * (v52 - v50)) + k[11] * (k[18] * (-(k[14] * v51) - v52));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

@@ -32,6 +32,8 @@
 //   control: add 332, div 3, mul 657, neg 21, select 32, sqrt 2, sub 179 (1226 ops)
 //   flat_map: add 269, div 5, mul 927, neg 14, select 15, sqrt 5, sub 358 (1593 ops)
 //   track: add 365, div 3, mul 675, neg 17, select 32, sqrt 2, sub 209 (1303 ops)
+//   payload_state: add 45, div 1, mul 114, neg 3, sub 29 (192 ops)
+//   payload_state_jacobian: add 3380, div 7, mul 6784, neg 121, select 15, sub 1585 (11892 ops)
 //   forward_dynamics_batch: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -451,6 +453,41 @@ pub enum FlatMapError {
     /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
 }
+/// The outputs of [`Model::payload_state`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadState {
+    /// Payload position `x_n` (inertial, `e3` down).
+    pub x: [Real; 3],
+    /// Payload velocity `v_n = v + sum_i l_i omega_i x q_i`.
+    pub v: [Real; 3],
+    /// Payload acceleration `a_n = x_ddot + sum_i l_i q_ddot_i`.
+    pub a: [Real; 3],
+}
+impl PayloadState {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: PayloadState = PayloadState {
+        x: [0.0; 3],
+        v: [0.0; 3],
+        a: [0.0; 3],
+    };
+}
+/// The tangent Jacobian of [`Model::payload_state`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadStateJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; 9],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; 9],
+}
+impl PayloadStateJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: PayloadStateJacobian = PayloadStateJacobian {
+        state: [[0.0; STATE_DIM]; 9],
+        input: [[0.0; INPUT_DIM]; 9],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -515,6 +552,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 17), ("state", 36), ("gains", 10), ("reference", 66)],
         outputs: &[("control", 35)],
         call: call_track,
+    },
+    Function {
+        name: "payload_state",
+        inputs: &[("params", 17), ("state", 36), ("input", 4)],
+        outputs: &[("payload_state", 9)],
+        call: call_payload_state,
+    },
+    Function {
+        name: "payload_state_jacobian",
+        inputs: &[("params", 17), ("state", 36), ("input", 4)],
+        outputs: &[("payload_state_jac_state", 216), ("payload_state_jac_input", 36)],
+        call: call_payload_state_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -896,6 +945,67 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.e_r.iter())
                 .chain(value.e_big_omega.iter()),
         )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state.len();
+    let payload_state: &mut [Real; 9] = (&mut **payload_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state", 9, got))?;
+    let value = model.payload_state(&s, &u);
+    for (slot, v) in payload_state
+        .iter_mut()
+        .zip(value.x.iter().chain(value.v.iter()).chain(value.a.iter()))
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state_jac_state, payload_state_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state_jac_state.len();
+    let payload_state_jac_state: &mut [Real; 216] = (&mut **payload_state_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_state", 216, got))?;
+    let got = payload_state_jac_input.len();
+    let payload_state_jac_input: &mut [Real; 36] = (&mut **payload_state_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_input", 36, got))?;
+    let mut value = PayloadStateJacobian::ZERO;
+    model.payload_state_jacobian(&s, &u, &mut value);
+    for (slot, v) in payload_state_jac_state.iter_mut().zip(value.state.iter().flatten())
+    {
+        *slot = *v;
+    }
+    for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
         *slot = *v;
     }
@@ -5969,6 +6079,280 @@ impl Model {
             big_omega_c_dot: [t326, t328, t330],
             e_r: [t342, t343, t344],
             e_big_omega: [t348, t349, t350],
+        }
+    }
+    /// The payload's position, velocity and acceleration at state `s` under input `u`
+    /// (the last point mass: `x_n = x + sum_i l_i q_i`, its first and second time
+    /// derivatives along the forward dynamics).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn payload_state(&self, s: &State, u: &Input) -> PayloadState {
+        let k = &self.k;
+        let mut out = PayloadState::ZERO;
+        out.x[0] = s.x[0] + k[10] * s.q[0][0] + k[11] * s.q[1][0] + k[12] * s.q[2][0];
+        out.x[1] = s.x[1] + k[10] * s.q[0][1] + k[11] * s.q[1][1] + k[12] * s.q[2][1];
+        out.x[2] = s.x[2] + k[10] * s.q[0][2] + k[11] * s.q[1][2] + k[12] * s.q[2][2];
+        let t1: f64 = s.v[0] + k[10] * (s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2])
+            + k[11] * (s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2]);
+        out.v[0] = t1 + k[12] * (s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2]);
+        let t2: f64 = s.v[1] + k[10] * (s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0])
+            + k[11] * (s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0]);
+        out.v[1] = t2 + k[12] * (s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0]);
+        let t3: f64 = s.v[2] + k[10] * (s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1])
+            + k[11] * (s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1]);
+        out.v[2] = t3 + k[12] * (s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1]);
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = k[10] * t4
+            + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t6: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t7: f64 = t6 * k[18];
+        let t8: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t9: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t10: f64 = k[12] * t9;
+        let t11: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t12: f64 = t11 * k[19];
+        let tension_1: f64 = (k[11] * t8 + t5 * t7 + t10 * t12)
+            * (1.0 / (k[17] - t6 * t7 - t11 * t12));
+        let tension_0: f64 = t5 * k[18] + t7 * tension_1;
+        let t13: f64 = s.q[0][0] * tension_0;
+        let t14: f64 = k[13] * (t13 - s.r[0][2] * u.f);
+        let t15: f64 = s.q[1][0] * tension_1;
+        let t16: f64 = k[14] * (t15 - t13);
+        let tension_2: f64 = t10 * k[19] + t12 * tension_1;
+        let t17: f64 = s.q[2][0] * tension_2;
+        let t18: f64 = k[15] * (t17 - t15);
+        let t19: f64 = t14 + k[10] * (k[20] * (t16 - t14)) + k[11] * (k[21] * (t18 - t16))
+            + k[12] * (k[22] * (-(k[16] * t17) - t18));
+        out.a[0] = t19;
+        let t20: f64 = s.q[0][1] * tension_0;
+        let t21: f64 = k[13] * (t20 - s.r[1][2] * u.f);
+        let t22: f64 = s.q[1][1] * tension_1;
+        let t23: f64 = k[14] * (t22 - t20);
+        let t24: f64 = s.q[2][1] * tension_2;
+        let t25: f64 = k[15] * (t24 - t22);
+        let t26: f64 = t21 + k[10] * (k[20] * (t23 - t21)) + k[11] * (k[21] * (t25 - t23))
+            + k[12] * (k[22] * (-(k[16] * t24) - t25));
+        out.a[1] = t26;
+        let t27: f64 = s.q[0][2] * tension_0;
+        let t28: f64 = k[13] * (t27 - s.r[2][2] * u.f);
+        let t29: f64 = s.q[1][2] * tension_1;
+        let t30: f64 = k[14] * (t29 - t27);
+        let t31: f64 = s.q[2][2] * tension_2;
+        let t32: f64 = k[15] * (t31 - t29);
+        let t33: f64 = k[9] + t28 + k[10] * (k[20] * (t30 - t28)) + k[11] * (k[21] * (t32 - t30))
+            + k[12] * (k[22] * (-(k[16] * t31) - t32));
+        out.a[2] = t33;
+        out
+    }
+    /// The tangent Jacobian of [`Model::payload_state`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn payload_state_jacobian(
+        &self,
+        s: &State,
+        u: &Input,
+        out: &mut PayloadStateJacobian,
+    ) {
+        let k = &self.k;
+        let t1: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t4: f64 = k[12] * t3;
+        let t5: f64 = u.f * k[13];
+        let t6: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t7: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t8: f64 = k[10] * t7 + t5 * t6;
+        let t9: f64 = t1 * k[18];
+        let t10: f64 = t2 * k[19];
+        let t11: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t12: f64 = k[11] * t11 + t8 * t9 + t4 * t10;
+        let t13: f64 = 1.0 / (k[17] - t1 * t9 - t2 * t10);
+        let tension_1: f64 = t12 * t13;
+        let tension_0: f64 = t8 * k[18] + t9 * tension_1;
+        let tension_2: f64 = t4 * k[19] + t10 * tension_1;
+        let t14: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t15: f64 = s.q[0][0] * s.q[0][0];
+        let t16: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t17: f64 = if s.q[0][2] >= 0.0 { 1.0 - t14 * t15 } else { 1.0 - t16 * t15 };
+        let t18: f64 = s.q[0][0] * s.q[0][1];
+        let t19: f64 = -(t14 * t18);
+        let t20: f64 = t16 * t18;
+        let t21: f64 = if s.q[0][2] >= 0.0 { t19 } else { -t20 };
+        let t22: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t23: f64 = if s.q[0][2] >= 0.0 { t19 } else { t20 };
+        let t24: f64 = s.q[0][1] * s.q[0][1];
+        let t25: f64 = if s.q[0][2] >= 0.0 { 1.0 - t14 * t24 } else { t16 * t24 - 1.0 };
+        let t26: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t27: f64 = s.q[1][0] * s.q[1][0];
+        let t28: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t29: f64 = if s.q[1][2] >= 0.0 { 1.0 - t26 * t27 } else { 1.0 - t28 * t27 };
+        let t30: f64 = s.q[1][0] * s.q[1][1];
+        let t31: f64 = -(t26 * t30);
+        let t32: f64 = t28 * t30;
+        let t33: f64 = if s.q[1][2] >= 0.0 { t31 } else { -t32 };
+        let t34: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t35: f64 = if s.q[1][2] >= 0.0 { t31 } else { t32 };
+        let t36: f64 = s.q[1][1] * s.q[1][1];
+        let t37: f64 = if s.q[1][2] >= 0.0 { 1.0 - t26 * t36 } else { t28 * t36 - 1.0 };
+        let t38: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t39: f64 = s.q[2][0] * s.q[2][0];
+        let t40: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t41: f64 = if s.q[2][2] >= 0.0 { 1.0 - t38 * t39 } else { 1.0 - t40 * t39 };
+        let t42: f64 = s.q[2][0] * s.q[2][1];
+        let t43: f64 = -(t38 * t42);
+        let t44: f64 = t40 * t42;
+        let t45: f64 = if s.q[2][2] >= 0.0 { t43 } else { -t44 };
+        let t46: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t47: f64 = if s.q[2][2] >= 0.0 { t43 } else { t44 };
+        let t48: f64 = s.q[2][1] * s.q[2][1];
+        let t49: f64 = if s.q[2][2] >= 0.0 { 1.0 - t38 * t48 } else { t40 * t48 - 1.0 };
+        let t50: f64 = t13 * t13;
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; 9];
+            let v1: f64 = t21 * d[12] + t25 * d[13];
+            let v2: f64 = t22 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t33 * d[14] + t37 * d[15];
+            let v5: f64 = t34 * d[14] - s.q[1][1] * d[15];
+            let v6: f64 = s.q[1][2] * v4 - s.q[1][1] * v5;
+            let v7: f64 = t45 * d[16] + t49 * d[17];
+            let v8: f64 = t46 * d[16] - s.q[2][1] * d[17];
+            let v9: f64 = s.q[2][2] * v7 - s.q[2][1] * v8;
+            col[0] = d[0] + k[10] * v3 + k[11] * v6 + k[12] * v9;
+            let v10: f64 = t17 * d[12] + t23 * d[13];
+            let v11: f64 = s.q[0][0] * v2 - s.q[0][2] * v10;
+            let v12: f64 = t29 * d[14] + t35 * d[15];
+            let v13: f64 = s.q[1][0] * v5 - s.q[1][2] * v12;
+            let v14: f64 = t41 * d[16] + t47 * d[17];
+            let v15: f64 = s.q[2][0] * v8 - s.q[2][2] * v14;
+            col[1] = d[1] + k[10] * v11 + k[11] * v13 + k[12] * v15;
+            let v16: f64 = s.q[0][1] * v10 - s.q[0][0] * v1;
+            let v17: f64 = s.q[1][1] * v12 - s.q[1][0] * v4;
+            let v18: f64 = s.q[2][1] * v14 - s.q[2][0] * v7;
+            col[2] = d[2] + k[10] * v16 + k[11] * v17 + k[12] * v18;
+            let v19: f64 = t21 * d[18] + t25 * d[19] + (s.omega[0][0] * v2 - s.omega[0][2] * v10);
+            let v20: f64 = t22 * d[18] - s.q[0][1] * d[19]
+                + (s.omega[0][1] * v10 - s.omega[0][0] * v1);
+            let v21: f64 = d[3]
+                + k[10] * (s.omega[0][1] * v16 + s.q[0][2] * v19 - (s.omega[0][2] * v11 + s.q[0][1] * v20));
+            let v22: f64 = t33 * d[20] + t37 * d[21] + (s.omega[1][0] * v5 - s.omega[1][2] * v12);
+            let v23: f64 = t34 * d[20] - s.q[1][1] * d[21]
+                + (s.omega[1][1] * v12 - s.omega[1][0] * v4);
+            let v24: f64 = v21
+                + k[11] * (s.omega[1][1] * v17 + s.q[1][2] * v22 - (s.omega[1][2] * v13 + s.q[1][1] * v23));
+            let v25: f64 = t45 * d[22] + t49 * d[23] + (s.omega[2][0] * v8 - s.omega[2][2] * v14);
+            let v26: f64 = t46 * d[22] - s.q[2][1] * d[23]
+                + (s.omega[2][1] * v14 - s.omega[2][0] * v7);
+            let v27: f64 = v24
+                + k[12] * (s.omega[2][1] * v18 + s.q[2][2] * v25 - (s.omega[2][2] * v15 + s.q[2][1] * v26));
+            col[3] = v27;
+            let v28: f64 = t17 * d[18] + t23 * d[19] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v29: f64 = d[4]
+                + k[10] * (s.omega[0][2] * v3 + s.q[0][0] * v20 - (s.omega[0][0] * v16 + s.q[0][2] * v28));
+            let v30: f64 = t29 * d[20] + t35 * d[21] + (s.omega[1][2] * v4 - s.omega[1][1] * v5);
+            let v31: f64 = v29
+                + k[11] * (s.omega[1][2] * v6 + s.q[1][0] * v23 - (s.omega[1][0] * v17 + s.q[1][2] * v30));
+            let v32: f64 = t41 * d[22] + t47 * d[23] + (s.omega[2][2] * v7 - s.omega[2][1] * v8);
+            let v33: f64 = v31
+                + k[12] * (s.omega[2][2] * v9 + s.q[2][0] * v26 - (s.omega[2][0] * v18 + s.q[2][2] * v32));
+            col[4] = v33;
+            let v34: f64 = d[5]
+                + k[10] * (s.omega[0][0] * v11 + s.q[0][1] * v28 - (s.omega[0][1] * v3 + s.q[0][0] * v19));
+            let v35: f64 = v34
+                + k[11] * (s.omega[1][0] * v13 + s.q[1][1] * v30 - (s.omega[1][1] * v6 + s.q[1][0] * v22));
+            let v36: f64 = v35
+                + k[12] * (s.omega[2][0] * v15 + s.q[2][1] * v32 - (s.omega[2][1] * v9 + s.q[2][0] * v25));
+            col[5] = v36;
+            let v37: f64 = s.omega[0][0] * v28;
+            let v38: f64 = s.omega[0][1] * v19;
+            let v39: f64 = s.omega[0][2] * v20;
+            let v40: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v41: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v42: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v43: f64 = s.q[0][0] * v40 + s.r[0][2] * v3 + (s.q[0][1] * v41 + s.r[1][2] * v11)
+                + (s.q[0][2] * v42 + s.r[2][2] * v16);
+            let v44: f64 = k[10] * (v37 + v37 + (v38 + v38) + (v39 + v39))
+                + (t6 * (k[13] * d[24]) + t5 * v43);
+            let v45: f64 = s.q[1][0] * v3 + s.q[0][0] * v6 + (s.q[1][1] * v11 + s.q[0][1] * v13)
+                + (s.q[1][2] * v16 + s.q[0][2] * v17);
+            let v46: f64 = k[14] * v45;
+            let v47: f64 = k[18] * v46;
+            let v48: f64 = s.omega[1][0] * v30;
+            let v49: f64 = s.omega[1][1] * v22;
+            let v50: f64 = s.omega[1][2] * v23;
+            let v51: f64 = s.omega[2][0] * v32;
+            let v52: f64 = s.omega[2][1] * v25;
+            let v53: f64 = s.omega[2][2] * v26;
+            let v54: f64 = k[12] * (v51 + v51 + (v52 + v52) + (v53 + v53));
+            let v55: f64 = s.q[2][0] * v6 + s.q[1][0] * v9 + (s.q[2][1] * v13 + s.q[1][1] * v15)
+                + (s.q[2][2] * v17 + s.q[1][2] * v18);
+            let v56: f64 = k[15] * v55;
+            let v57: f64 = k[19] * v56;
+            let v58: f64 = k[11] * (v48 + v48 + (v49 + v49) + (v50 + v50)) + (t9 * v44 + t8 * v47)
+                + (t10 * v54 + t4 * v57);
+            let v59: f64 = t13 * v58
+                - t12 * (t50 * (-(t9 * v46 + t1 * v47) - (t10 * v56 + t2 * v57)));
+            let v60: f64 = k[18] * v44 + (tension_1 * v47 + t9 * v59);
+            let v61: f64 = tension_0 * v3 + s.q[0][0] * v60;
+            let v62: f64 = k[13] * (v61 - (u.f * v40 + s.r[0][2] * d[24]));
+            let v63: f64 = tension_1 * v6 + s.q[1][0] * v59;
+            let v64: f64 = k[14] * (v63 - v61);
+            let v65: f64 = k[19] * v54 + (tension_1 * v57 + t10 * v59);
+            let v66: f64 = tension_2 * v9 + s.q[2][0] * v65;
+            let v67: f64 = k[15] * (v66 - v63);
+            let v68: f64 = v62 + k[10] * (k[20] * (v64 - v62)) + k[11] * (k[21] * (v67 - v64))
+                + k[12] * (k[22] * (-(k[16] * v66) - v67));
+            col[6] = v68;
+            let v69: f64 = tension_0 * v11 + s.q[0][1] * v60;
+            let v70: f64 = k[13] * (v69 - (u.f * v41 + s.r[1][2] * d[24]));
+            let v71: f64 = tension_1 * v13 + s.q[1][1] * v59;
+            let v72: f64 = k[14] * (v71 - v69);
+            let v73: f64 = tension_2 * v15 + s.q[2][1] * v65;
+            let v74: f64 = k[15] * (v73 - v71);
+            let v75: f64 = v70 + k[10] * (k[20] * (v72 - v70)) + k[11] * (k[21] * (v74 - v72))
+                + k[12] * (k[22] * (-(k[16] * v73) - v74));
+            col[7] = v75;
+            let v76: f64 = tension_0 * v16 + s.q[0][2] * v60;
+            let v77: f64 = k[13] * (v76 - (u.f * v42 + s.r[2][2] * d[24]));
+            let v78: f64 = tension_1 * v17 + s.q[1][2] * v59;
+            let v79: f64 = k[14] * (v78 - v76);
+            let v80: f64 = tension_2 * v18 + s.q[2][2] * v65;
+            let v81: f64 = k[15] * (v80 - v78);
+            let v82: f64 = v77 + k[10] * (k[20] * (v79 - v77)) + k[11] * (k[21] * (v81 - v79))
+                + k[12] * (k[22] * (-(k[16] * v80) - v81));
+            col[8] = v82;
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

@@ -32,6 +32,8 @@
 //   control: add 456, div 5, mul 891, neg 21, select 32, sqrt 2, sub 233 (1640 ops)
 //   flat_map: add 603, div 7, mul 1958, neg 16, select 21, sqrt 7, sub 857 (3469 ops)
 //   track: add 489, div 5, mul 909, neg 17, select 32, sqrt 2, sub 279 (1733 ops)
+//   payload_state: add 75, div 3, mul 188, neg 3, sub 49 (318 ops)
+//   payload_state_jacobian: add 7378, div 13, mul 14438, neg 159, select 25, sub 3269 (25282 ops)
 //   forward_dynamics_batch: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -493,6 +495,41 @@ pub enum FlatMapError {
     /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
 }
+/// The outputs of [`Model::payload_state`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadState {
+    /// Payload position `x_n` (inertial, `e3` down).
+    pub x: [Real; 3],
+    /// Payload velocity `v_n = v + sum_i l_i omega_i x q_i`.
+    pub v: [Real; 3],
+    /// Payload acceleration `a_n = x_ddot + sum_i l_i q_ddot_i`.
+    pub a: [Real; 3],
+}
+impl PayloadState {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: PayloadState = PayloadState {
+        x: [0.0; 3],
+        v: [0.0; 3],
+        a: [0.0; 3],
+    };
+}
+/// The tangent Jacobian of [`Model::payload_state`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadStateJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; 9],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; 9],
+}
+impl PayloadStateJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: PayloadStateJacobian = PayloadStateJacobian {
+        state: [[0.0; STATE_DIM]; 9],
+        input: [[0.0; INPUT_DIM]; 9],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -557,6 +594,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 21), ("state", 48), ("gains", 14), ("reference", 90)],
         outputs: &[("control", 35)],
         call: call_track,
+    },
+    Function {
+        name: "payload_state",
+        inputs: &[("params", 21), ("state", 48), ("input", 4)],
+        outputs: &[("payload_state", 9)],
+        call: call_payload_state,
+    },
+    Function {
+        name: "payload_state_jacobian",
+        inputs: &[("params", 21), ("state", 48), ("input", 4)],
+        outputs: &[("payload_state_jac_state", 288), ("payload_state_jac_input", 36)],
+        call: call_payload_state_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -958,6 +1007,67 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.e_r.iter())
                 .chain(value.e_big_omega.iter()),
         )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state.len();
+    let payload_state: &mut [Real; 9] = (&mut **payload_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state", 9, got))?;
+    let value = model.payload_state(&s, &u);
+    for (slot, v) in payload_state
+        .iter_mut()
+        .zip(value.x.iter().chain(value.v.iter()).chain(value.a.iter()))
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state_jac_state, payload_state_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state_jac_state.len();
+    let payload_state_jac_state: &mut [Real; 288] = (&mut **payload_state_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_state", 288, got))?;
+    let got = payload_state_jac_input.len();
+    let payload_state_jac_input: &mut [Real; 36] = (&mut **payload_state_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_input", 36, got))?;
+    let mut value = PayloadStateJacobian::ZERO;
+    model.payload_state_jacobian(&s, &u, &mut value);
+    for (slot, v) in payload_state_jac_state.iter_mut().zip(value.state.iter().flatten())
+    {
+        *slot = *v;
+    }
+    for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
         *slot = *v;
     }
@@ -9243,6 +9353,429 @@ impl Model {
             big_omega_c_dot: [t442, t444, t446],
             e_r: [t458, t459, t460],
             e_big_omega: [t464, t465, t466],
+        }
+    }
+    /// The payload's position, velocity and acceleration at state `s` under input `u`
+    /// (the last point mass: `x_n = x + sum_i l_i q_i`, its first and second time
+    /// derivatives along the forward dynamics).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn payload_state(&self, s: &State, u: &Input) -> PayloadState {
+        let k = &self.k;
+        let mut out = PayloadState::ZERO;
+        let t1: f64 = s.x[0] + k[10] * s.q[0][0] + k[11] * s.q[1][0] + k[12] * s.q[2][0]
+            + k[13] * s.q[3][0] + k[14] * s.q[4][0];
+        out.x[0] = t1;
+        let t2: f64 = s.x[1] + k[10] * s.q[0][1] + k[11] * s.q[1][1] + k[12] * s.q[2][1]
+            + k[13] * s.q[3][1] + k[14] * s.q[4][1];
+        out.x[1] = t2;
+        let t3: f64 = s.x[2] + k[10] * s.q[0][2] + k[11] * s.q[1][2] + k[12] * s.q[2][2]
+            + k[13] * s.q[3][2] + k[14] * s.q[4][2];
+        out.x[2] = t3;
+        let t4: f64 = s.v[0] + k[10] * (s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2])
+            + k[11] * (s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2]);
+        let t5: f64 = t4 + k[12] * (s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2])
+            + k[13] * (s.q[3][2] * s.omega[3][1] - s.q[3][1] * s.omega[3][2]);
+        out.v[0] = t5 + k[14] * (s.q[4][2] * s.omega[4][1] - s.q[4][1] * s.omega[4][2]);
+        let t6: f64 = s.v[1] + k[10] * (s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0])
+            + k[11] * (s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0]);
+        let t7: f64 = t6 + k[12] * (s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0])
+            + k[13] * (s.q[3][0] * s.omega[3][2] - s.q[3][2] * s.omega[3][0]);
+        out.v[1] = t7 + k[14] * (s.q[4][0] * s.omega[4][2] - s.q[4][2] * s.omega[4][0]);
+        let t8: f64 = s.v[2] + k[10] * (s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1])
+            + k[11] * (s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1]);
+        let t9: f64 = t8 + k[12] * (s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1])
+            + k[13] * (s.q[3][1] * s.omega[3][0] - s.q[3][0] * s.omega[3][1]);
+        out.v[2] = t9 + k[14] * (s.q[4][1] * s.omega[4][0] - s.q[4][0] * s.omega[4][1]);
+        let t10: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t11: f64 = k[10] * t10
+            + u.f * k[15] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t12: f64 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t13: f64 = t12 * k[24];
+        let t14: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t15: f64 = k[11] * t14 + t11 * t13;
+        let t16: f64 = 1.0 / (k[21] - t12 * t13);
+        let t17: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t18: f64 = t17 * t16;
+        let t19: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t20: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t21: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t22: f64 = k[14] * t21;
+        let t23: f64 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t24: f64 = t23 * k[25];
+        let t25: f64 = k[13] * t20 + t22 * t24;
+        let t26: f64 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t27: f64 = 1.0 / (k[23] - t23 * t24);
+        let t28: f64 = t26 * t27;
+        let tension_2: f64 = (k[12] * t19 + t15 * t18 + t25 * t28)
+            * (1.0 / (k[22] - t17 * t18 - t26 * t28));
+        let tension_1: f64 = t15 * t16 + t18 * tension_2;
+        let tension_0: f64 = t11 * k[24] + t13 * tension_1;
+        let t29: f64 = s.q[0][0] * tension_0;
+        let t30: f64 = k[15] * (t29 - s.r[0][2] * u.f);
+        let t31: f64 = s.q[1][0] * tension_1;
+        let t32: f64 = k[16] * (t31 - t29);
+        let t33: f64 = s.q[2][0] * tension_2;
+        let t34: f64 = k[17] * (t33 - t31);
+        let tension_3: f64 = t25 * t27 + t28 * tension_2;
+        let t35: f64 = s.q[3][0] * tension_3;
+        let t36: f64 = k[18] * (t35 - t33);
+        let t37: f64 = t30 + k[10] * (k[26] * (t32 - t30)) + k[11] * (k[27] * (t34 - t32))
+            + k[12] * (k[28] * (t36 - t34));
+        let tension_4: f64 = t22 * k[25] + t24 * tension_3;
+        let t38: f64 = s.q[4][0] * tension_4;
+        let t39: f64 = k[19] * (t38 - t35);
+        out.a[0] = t37 + k[13] * (k[29] * (t39 - t36)) + k[14] * (k[30] * (-(k[20] * t38) - t39));
+        let t40: f64 = s.q[0][1] * tension_0;
+        let t41: f64 = k[15] * (t40 - s.r[1][2] * u.f);
+        let t42: f64 = s.q[1][1] * tension_1;
+        let t43: f64 = k[16] * (t42 - t40);
+        let t44: f64 = s.q[2][1] * tension_2;
+        let t45: f64 = k[17] * (t44 - t42);
+        let t46: f64 = s.q[3][1] * tension_3;
+        let t47: f64 = k[18] * (t46 - t44);
+        let t48: f64 = t41 + k[10] * (k[26] * (t43 - t41)) + k[11] * (k[27] * (t45 - t43))
+            + k[12] * (k[28] * (t47 - t45));
+        let t49: f64 = s.q[4][1] * tension_4;
+        let t50: f64 = k[19] * (t49 - t46);
+        out.a[1] = t48 + k[13] * (k[29] * (t50 - t47)) + k[14] * (k[30] * (-(k[20] * t49) - t50));
+        let t51: f64 = s.q[0][2] * tension_0;
+        let t52: f64 = k[15] * (t51 - s.r[2][2] * u.f);
+        let t53: f64 = s.q[1][2] * tension_1;
+        let t54: f64 = k[16] * (t53 - t51);
+        let t55: f64 = s.q[2][2] * tension_2;
+        let t56: f64 = k[17] * (t55 - t53);
+        let t57: f64 = s.q[3][2] * tension_3;
+        let t58: f64 = k[18] * (t57 - t55);
+        let t59: f64 = k[9] + t52 + k[10] * (k[26] * (t54 - t52)) + k[11] * (k[27] * (t56 - t54))
+            + k[12] * (k[28] * (t58 - t56));
+        let t60: f64 = s.q[4][2] * tension_4;
+        let t61: f64 = k[19] * (t60 - t57);
+        out.a[2] = t59 + k[13] * (k[29] * (t61 - t58)) + k[14] * (k[30] * (-(k[20] * t60) - t61));
+        out
+    }
+    /// The tangent Jacobian of [`Model::payload_state`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn payload_state_jacobian(
+        &self,
+        s: &State,
+        u: &Input,
+        out: &mut PayloadStateJacobian,
+    ) {
+        let k = &self.k;
+        let t1: f64 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f64 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t6: f64 = k[14] * t5;
+        let t7: f64 = u.f * k[15];
+        let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t9: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t10: f64 = k[10] * t9 + t7 * t8;
+        let t11: f64 = t1 * k[24];
+        let t12: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t13: f64 = k[11] * t12 + t10 * t11;
+        let t14: f64 = 1.0 / (k[21] - t1 * t11);
+        let t15: f64 = t4 * k[25];
+        let t16: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t17: f64 = k[13] * t16 + t6 * t15;
+        let t18: f64 = 1.0 / (k[23] - t4 * t15);
+        let t19: f64 = t2 * t14;
+        let t20: f64 = t3 * t18;
+        let t21: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t22: f64 = k[12] * t21 + t13 * t19 + t17 * t20;
+        let t23: f64 = 1.0 / (k[22] - t2 * t19 - t3 * t20);
+        let tension_2: f64 = t22 * t23;
+        let tension_1: f64 = t13 * t14 + t19 * tension_2;
+        let tension_0: f64 = t10 * k[24] + t11 * tension_1;
+        let tension_3: f64 = t17 * t18 + t20 * tension_2;
+        let tension_4: f64 = t6 * k[25] + t15 * tension_3;
+        let t24: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t25: f64 = s.q[0][0] * s.q[0][0];
+        let t26: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t27: f64 = if s.q[0][2] >= 0.0 { 1.0 - t24 * t25 } else { 1.0 - t26 * t25 };
+        let t28: f64 = s.q[0][0] * s.q[0][1];
+        let t29: f64 = -(t24 * t28);
+        let t30: f64 = t26 * t28;
+        let t31: f64 = if s.q[0][2] >= 0.0 { t29 } else { -t30 };
+        let t32: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t33: f64 = if s.q[0][2] >= 0.0 { t29 } else { t30 };
+        let t34: f64 = s.q[0][1] * s.q[0][1];
+        let t35: f64 = if s.q[0][2] >= 0.0 { 1.0 - t24 * t34 } else { t26 * t34 - 1.0 };
+        let t36: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t37: f64 = s.q[1][0] * s.q[1][0];
+        let t38: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t39: f64 = if s.q[1][2] >= 0.0 { 1.0 - t36 * t37 } else { 1.0 - t38 * t37 };
+        let t40: f64 = s.q[1][0] * s.q[1][1];
+        let t41: f64 = -(t36 * t40);
+        let t42: f64 = t38 * t40;
+        let t43: f64 = if s.q[1][2] >= 0.0 { t41 } else { -t42 };
+        let t44: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t45: f64 = if s.q[1][2] >= 0.0 { t41 } else { t42 };
+        let t46: f64 = s.q[1][1] * s.q[1][1];
+        let t47: f64 = if s.q[1][2] >= 0.0 { 1.0 - t36 * t46 } else { t38 * t46 - 1.0 };
+        let t48: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t49: f64 = s.q[2][0] * s.q[2][0];
+        let t50: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t51: f64 = if s.q[2][2] >= 0.0 { 1.0 - t48 * t49 } else { 1.0 - t50 * t49 };
+        let t52: f64 = s.q[2][0] * s.q[2][1];
+        let t53: f64 = -(t48 * t52);
+        let t54: f64 = t50 * t52;
+        let t55: f64 = if s.q[2][2] >= 0.0 { t53 } else { -t54 };
+        let t56: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t57: f64 = if s.q[2][2] >= 0.0 { t53 } else { t54 };
+        let t58: f64 = s.q[2][1] * s.q[2][1];
+        let t59: f64 = if s.q[2][2] >= 0.0 { 1.0 - t48 * t58 } else { t50 * t58 - 1.0 };
+        let t60: f64 = 1.0 / (s.q[3][2] + 1.0);
+        let t61: f64 = s.q[3][0] * s.q[3][0];
+        let t62: f64 = 1.0 / (1.0 - s.q[3][2]);
+        let t63: f64 = if s.q[3][2] >= 0.0 { 1.0 - t60 * t61 } else { 1.0 - t62 * t61 };
+        let t64: f64 = s.q[3][0] * s.q[3][1];
+        let t65: f64 = -(t60 * t64);
+        let t66: f64 = t62 * t64;
+        let t67: f64 = if s.q[3][2] >= 0.0 { t65 } else { -t66 };
+        let t68: f64 = if s.q[3][2] >= 0.0 { -s.q[3][0] } else { s.q[3][0] };
+        let t69: f64 = if s.q[3][2] >= 0.0 { t65 } else { t66 };
+        let t70: f64 = s.q[3][1] * s.q[3][1];
+        let t71: f64 = if s.q[3][2] >= 0.0 { 1.0 - t60 * t70 } else { t62 * t70 - 1.0 };
+        let t72: f64 = 1.0 / (s.q[4][2] + 1.0);
+        let t73: f64 = s.q[4][0] * s.q[4][0];
+        let t74: f64 = 1.0 / (1.0 - s.q[4][2]);
+        let t75: f64 = if s.q[4][2] >= 0.0 { 1.0 - t72 * t73 } else { 1.0 - t74 * t73 };
+        let t76: f64 = s.q[4][0] * s.q[4][1];
+        let t77: f64 = -(t72 * t76);
+        let t78: f64 = t74 * t76;
+        let t79: f64 = if s.q[4][2] >= 0.0 { t77 } else { -t78 };
+        let t80: f64 = if s.q[4][2] >= 0.0 { -s.q[4][0] } else { s.q[4][0] };
+        let t81: f64 = if s.q[4][2] >= 0.0 { t77 } else { t78 };
+        let t82: f64 = s.q[4][1] * s.q[4][1];
+        let t83: f64 = if s.q[4][2] >= 0.0 { 1.0 - t72 * t82 } else { t74 * t82 - 1.0 };
+        let t84: f64 = t14 * t14;
+        let t85: f64 = t18 * t18;
+        let t86: f64 = t23 * t23;
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; 9];
+            let v1: f64 = t31 * d[12] + t35 * d[13];
+            let v2: f64 = t32 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t43 * d[14] + t47 * d[15];
+            let v5: f64 = t44 * d[14] - s.q[1][1] * d[15];
+            let v6: f64 = s.q[1][2] * v4 - s.q[1][1] * v5;
+            let v7: f64 = t55 * d[16] + t59 * d[17];
+            let v8: f64 = t56 * d[16] - s.q[2][1] * d[17];
+            let v9: f64 = s.q[2][2] * v7 - s.q[2][1] * v8;
+            let v10: f64 = t67 * d[18] + t71 * d[19];
+            let v11: f64 = t68 * d[18] - s.q[3][1] * d[19];
+            let v12: f64 = s.q[3][2] * v10 - s.q[3][1] * v11;
+            let v13: f64 = t79 * d[20] + t83 * d[21];
+            let v14: f64 = t80 * d[20] - s.q[4][1] * d[21];
+            let v15: f64 = s.q[4][2] * v13 - s.q[4][1] * v14;
+            col[0] = d[0] + k[10] * v3 + k[11] * v6 + k[12] * v9 + k[13] * v12 + k[14] * v15;
+            let v16: f64 = t27 * d[12] + t33 * d[13];
+            let v17: f64 = s.q[0][0] * v2 - s.q[0][2] * v16;
+            let v18: f64 = t39 * d[14] + t45 * d[15];
+            let v19: f64 = s.q[1][0] * v5 - s.q[1][2] * v18;
+            let v20: f64 = t51 * d[16] + t57 * d[17];
+            let v21: f64 = s.q[2][0] * v8 - s.q[2][2] * v20;
+            let v22: f64 = t63 * d[18] + t69 * d[19];
+            let v23: f64 = s.q[3][0] * v11 - s.q[3][2] * v22;
+            let v24: f64 = t75 * d[20] + t81 * d[21];
+            let v25: f64 = s.q[4][0] * v14 - s.q[4][2] * v24;
+            col[1] = d[1] + k[10] * v17 + k[11] * v19 + k[12] * v21 + k[13] * v23 + k[14] * v25;
+            let v26: f64 = s.q[0][1] * v16 - s.q[0][0] * v1;
+            let v27: f64 = s.q[1][1] * v18 - s.q[1][0] * v4;
+            let v28: f64 = s.q[2][1] * v20 - s.q[2][0] * v7;
+            let v29: f64 = s.q[3][1] * v22 - s.q[3][0] * v10;
+            let v30: f64 = s.q[4][1] * v24 - s.q[4][0] * v13;
+            col[2] = d[2] + k[10] * v26 + k[11] * v27 + k[12] * v28 + k[13] * v29 + k[14] * v30;
+            let v31: f64 = t31 * d[22] + t35 * d[23] + (s.omega[0][0] * v2 - s.omega[0][2] * v16);
+            let v32: f64 = t32 * d[22] - s.q[0][1] * d[23]
+                + (s.omega[0][1] * v16 - s.omega[0][0] * v1);
+            let v33: f64 = d[3]
+                + k[10] * (s.omega[0][1] * v26 + s.q[0][2] * v31 - (s.omega[0][2] * v17 + s.q[0][1] * v32));
+            let v34: f64 = t43 * d[24] + t47 * d[25] + (s.omega[1][0] * v5 - s.omega[1][2] * v18);
+            let v35: f64 = t44 * d[24] - s.q[1][1] * d[25]
+                + (s.omega[1][1] * v18 - s.omega[1][0] * v4);
+            let v36: f64 = v33
+                + k[11] * (s.omega[1][1] * v27 + s.q[1][2] * v34 - (s.omega[1][2] * v19 + s.q[1][1] * v35));
+            let v37: f64 = t55 * d[26] + t59 * d[27] + (s.omega[2][0] * v8 - s.omega[2][2] * v20);
+            let v38: f64 = t56 * d[26] - s.q[2][1] * d[27]
+                + (s.omega[2][1] * v20 - s.omega[2][0] * v7);
+            let v39: f64 = v36
+                + k[12] * (s.omega[2][1] * v28 + s.q[2][2] * v37 - (s.omega[2][2] * v21 + s.q[2][1] * v38));
+            let v40: f64 = t67 * d[28] + t71 * d[29] + (s.omega[3][0] * v11 - s.omega[3][2] * v22);
+            let v41: f64 = t68 * d[28] - s.q[3][1] * d[29]
+                + (s.omega[3][1] * v22 - s.omega[3][0] * v10);
+            let v42: f64 = v39
+                + k[13] * (s.omega[3][1] * v29 + s.q[3][2] * v40 - (s.omega[3][2] * v23 + s.q[3][1] * v41));
+            let v43: f64 = t79 * d[30] + t83 * d[31] + (s.omega[4][0] * v14 - s.omega[4][2] * v24);
+            let v44: f64 = t80 * d[30] - s.q[4][1] * d[31]
+                + (s.omega[4][1] * v24 - s.omega[4][0] * v13);
+            let v45: f64 = v42
+                + k[14] * (s.omega[4][1] * v30 + s.q[4][2] * v43 - (s.omega[4][2] * v25 + s.q[4][1] * v44));
+            col[3] = v45;
+            let v46: f64 = t27 * d[22] + t33 * d[23] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v47: f64 = d[4]
+                + k[10] * (s.omega[0][2] * v3 + s.q[0][0] * v32 - (s.omega[0][0] * v26 + s.q[0][2] * v46));
+            let v48: f64 = t39 * d[24] + t45 * d[25] + (s.omega[1][2] * v4 - s.omega[1][1] * v5);
+            let v49: f64 = v47
+                + k[11] * (s.omega[1][2] * v6 + s.q[1][0] * v35 - (s.omega[1][0] * v27 + s.q[1][2] * v48));
+            let v50: f64 = t51 * d[26] + t57 * d[27] + (s.omega[2][2] * v7 - s.omega[2][1] * v8);
+            let v51: f64 = v49
+                + k[12] * (s.omega[2][2] * v9 + s.q[2][0] * v38 - (s.omega[2][0] * v28 + s.q[2][2] * v50));
+            let v52: f64 = t63 * d[28] + t69 * d[29] + (s.omega[3][2] * v10 - s.omega[3][1] * v11);
+            let v53: f64 = v51
+                + k[13] * (s.omega[3][2] * v12 + s.q[3][0] * v41 - (s.omega[3][0] * v29 + s.q[3][2] * v52));
+            let v54: f64 = t75 * d[30] + t81 * d[31] + (s.omega[4][2] * v13 - s.omega[4][1] * v14);
+            let v55: f64 = v53
+                + k[14] * (s.omega[4][2] * v15 + s.q[4][0] * v44 - (s.omega[4][0] * v30 + s.q[4][2] * v54));
+            col[4] = v55;
+            let v56: f64 = d[5]
+                + k[10] * (s.omega[0][0] * v17 + s.q[0][1] * v46 - (s.omega[0][1] * v3 + s.q[0][0] * v31));
+            let v57: f64 = v56
+                + k[11] * (s.omega[1][0] * v19 + s.q[1][1] * v48 - (s.omega[1][1] * v6 + s.q[1][0] * v34));
+            let v58: f64 = v57
+                + k[12] * (s.omega[2][0] * v21 + s.q[2][1] * v50 - (s.omega[2][1] * v9 + s.q[2][0] * v37));
+            let v59: f64 = v58
+                + k[13] * (s.omega[3][0] * v23 + s.q[3][1] * v52 - (s.omega[3][1] * v12 + s.q[3][0] * v40));
+            let v60: f64 = v59
+                + k[14] * (s.omega[4][0] * v25 + s.q[4][1] * v54 - (s.omega[4][1] * v15 + s.q[4][0] * v43));
+            col[5] = v60;
+            let v61: f64 = s.omega[0][0] * v46;
+            let v62: f64 = s.omega[0][1] * v31;
+            let v63: f64 = s.omega[0][2] * v32;
+            let v64: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v65: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v66: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v67: f64 = s.q[0][0] * v64 + s.r[0][2] * v3 + (s.q[0][1] * v65 + s.r[1][2] * v17)
+                + (s.q[0][2] * v66 + s.r[2][2] * v26);
+            let v68: f64 = k[10] * (v61 + v61 + (v62 + v62) + (v63 + v63))
+                + (t8 * (k[15] * d[32]) + t7 * v67);
+            let v69: f64 = s.q[1][0] * v3 + s.q[0][0] * v6 + (s.q[1][1] * v17 + s.q[0][1] * v19)
+                + (s.q[1][2] * v26 + s.q[0][2] * v27);
+            let v70: f64 = k[16] * v69;
+            let v71: f64 = k[24] * v70;
+            let v72: f64 = s.omega[1][0] * v48;
+            let v73: f64 = s.omega[1][1] * v34;
+            let v74: f64 = s.omega[1][2] * v35;
+            let v75: f64 = k[11] * (v72 + v72 + (v73 + v73) + (v74 + v74)) + (t11 * v68 + t10 * v71);
+            let v76: f64 = t84 * (t11 * v70 + t1 * v71);
+            let v77: f64 = s.q[2][0] * v6 + s.q[1][0] * v9 + (s.q[2][1] * v19 + s.q[1][1] * v21)
+                + (s.q[2][2] * v27 + s.q[1][2] * v28);
+            let v78: f64 = k[17] * v77;
+            let v79: f64 = t14 * v78 + t2 * v76;
+            let v80: f64 = s.omega[2][0] * v50;
+            let v81: f64 = s.omega[2][1] * v37;
+            let v82: f64 = s.omega[2][2] * v38;
+            let v83: f64 = s.omega[3][0] * v52;
+            let v84: f64 = s.omega[3][1] * v40;
+            let v85: f64 = s.omega[3][2] * v41;
+            let v86: f64 = s.omega[4][0] * v54;
+            let v87: f64 = s.omega[4][1] * v43;
+            let v88: f64 = s.omega[4][2] * v44;
+            let v89: f64 = k[14] * (v86 + v86 + (v87 + v87) + (v88 + v88));
+            let v90: f64 = s.q[4][0] * v12 + s.q[3][0] * v15 + (s.q[4][1] * v23 + s.q[3][1] * v25)
+                + (s.q[4][2] * v29 + s.q[3][2] * v30);
+            let v91: f64 = k[19] * v90;
+            let v92: f64 = k[25] * v91;
+            let v93: f64 = k[13] * (v83 + v83 + (v84 + v84) + (v85 + v85)) + (t15 * v89 + t6 * v92);
+            let v94: f64 = s.q[3][0] * v9 + s.q[2][0] * v12 + (s.q[3][1] * v21 + s.q[2][1] * v23)
+                + (s.q[3][2] * v28 + s.q[2][2] * v29);
+            let v95: f64 = k[18] * v94;
+            let v96: f64 = t85 * (t15 * v91 + t4 * v92);
+            let v97: f64 = t18 * v95 + t3 * v96;
+            let v98: f64 = k[12] * (v80 + v80 + (v81 + v81) + (v82 + v82)) + (t19 * v75 + t13 * v79)
+                + (t20 * v93 + t17 * v97);
+            let v99: f64 = t23 * v98
+                - t22 * (t86 * (-(t19 * v78 + t2 * v79) - (t20 * v95 + t3 * v97)));
+            let v100: f64 = t14 * v75 + t13 * v76 + (tension_2 * v79 + t19 * v99);
+            let v101: f64 = k[24] * v68 + (tension_1 * v71 + t11 * v100);
+            let v102: f64 = tension_0 * v3 + s.q[0][0] * v101;
+            let v103: f64 = k[15] * (v102 - (u.f * v64 + s.r[0][2] * d[32]));
+            let v104: f64 = tension_1 * v6 + s.q[1][0] * v100;
+            let v105: f64 = k[16] * (v104 - v102);
+            let v106: f64 = tension_2 * v9 + s.q[2][0] * v99;
+            let v107: f64 = k[17] * (v106 - v104);
+            let v108: f64 = t18 * v93 + t17 * v96 + (tension_2 * v97 + t20 * v99);
+            let v109: f64 = tension_3 * v12 + s.q[3][0] * v108;
+            let v110: f64 = k[18] * (v109 - v106);
+            let v111: f64 = v103 + k[10] * (k[26] * (v105 - v103)) + k[11] * (k[27] * (v107 - v105))
+                + k[12] * (k[28] * (v110 - v107));
+            let v112: f64 = k[25] * v89 + (tension_3 * v92 + t15 * v108);
+            let v113: f64 = tension_4 * v15 + s.q[4][0] * v112;
+            let v114: f64 = k[19] * (v113 - v109);
+            col[6] = v111 + k[13] * (k[29] * (v114 - v110))
+                + k[14] * (k[30] * (-(k[20] * v113) - v114));
+            let v115: f64 = tension_0 * v17 + s.q[0][1] * v101;
+            let v116: f64 = k[15] * (v115 - (u.f * v65 + s.r[1][2] * d[32]));
+            let v117: f64 = tension_1 * v19 + s.q[1][1] * v100;
+            let v118: f64 = k[16] * (v117 - v115);
+            let v119: f64 = tension_2 * v21 + s.q[2][1] * v99;
+            let v120: f64 = k[17] * (v119 - v117);
+            let v121: f64 = tension_3 * v23 + s.q[3][1] * v108;
+            let v122: f64 = k[18] * (v121 - v119);
+            let v123: f64 = v116 + k[10] * (k[26] * (v118 - v116)) + k[11] * (k[27] * (v120 - v118))
+                + k[12] * (k[28] * (v122 - v120));
+            let v124: f64 = tension_4 * v25 + s.q[4][1] * v112;
+            let v125: f64 = k[19] * (v124 - v121);
+            col[7] = v123 + k[13] * (k[29] * (v125 - v122))
+                + k[14] * (k[30] * (-(k[20] * v124) - v125));
+            let v126: f64 = tension_0 * v26 + s.q[0][2] * v101;
+            let v127: f64 = k[15] * (v126 - (u.f * v66 + s.r[2][2] * d[32]));
+            let v128: f64 = tension_1 * v27 + s.q[1][2] * v100;
+            let v129: f64 = k[16] * (v128 - v126);
+            let v130: f64 = tension_2 * v28 + s.q[2][2] * v99;
+            let v131: f64 = k[17] * (v130 - v128);
+            let v132: f64 = tension_3 * v29 + s.q[3][2] * v108;
+            let v133: f64 = k[18] * (v132 - v130);
+            let v134: f64 = v127 + k[10] * (k[26] * (v129 - v127)) + k[11] * (k[27] * (v131 - v129))
+                + k[12] * (k[28] * (v133 - v131));
+            let v135: f64 = tension_4 * v30 + s.q[4][2] * v112;
+            let v136: f64 = k[19] * (v135 - v132);
+            col[8] = v134 + k[13] * (k[29] * (v136 - v133))
+                + k[14] * (k[30] * (-(k[20] * v135) - v136));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

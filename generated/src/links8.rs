@@ -32,6 +32,8 @@
 //   control: add 642, div 8, mul 1242, neg 21, select 32, sqrt 2, sub 314 (2261 ops)
 //   flat_map: add 1574, div 10, mul 4777, neg 19, select 30, sqrt 10, sub 2303 (8723 ops)
 //   track: add 675, div 8, mul 1260, neg 17, select 32, sqrt 2, sub 384 (2378 ops)
+//   payload_state: add 120, div 6, mul 299, neg 3, sub 79 (507 ops)
+//   payload_state_jacobian: add 15895, div 22, mul 30659, neg 216, select 40, sub 6815 (53647 ops)
 //   forward_dynamics_batch: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -572,6 +574,41 @@ pub enum FlatMapError {
     /// The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
 }
+/// The outputs of [`Model::payload_state`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadState {
+    /// Payload position `x_n` (inertial, `e3` down).
+    pub x: [Real; 3],
+    /// Payload velocity `v_n = v + sum_i l_i omega_i x q_i`.
+    pub v: [Real; 3],
+    /// Payload acceleration `a_n = x_ddot + sum_i l_i q_ddot_i`.
+    pub a: [Real; 3],
+}
+impl PayloadState {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: PayloadState = PayloadState {
+        x: [0.0; 3],
+        v: [0.0; 3],
+        a: [0.0; 3],
+    };
+}
+/// The tangent Jacobian of [`Model::payload_state`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadStateJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; 9],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; 9],
+}
+impl PayloadStateJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: PayloadStateJacobian = PayloadStateJacobian {
+        state: [[0.0; STATE_DIM]; 9],
+        input: [[0.0; INPUT_DIM]; 9],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -636,6 +673,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 27), ("state", 66), ("gains", 20), ("reference", 126)],
         outputs: &[("control", 35)],
         call: call_track,
+    },
+    Function {
+        name: "payload_state",
+        inputs: &[("params", 27), ("state", 66), ("input", 4)],
+        outputs: &[("payload_state", 9)],
+        call: call_payload_state,
+    },
+    Function {
+        name: "payload_state_jacobian",
+        inputs: &[("params", 27), ("state", 66), ("input", 4)],
+        outputs: &[("payload_state_jac_state", 396), ("payload_state_jac_input", 36)],
+        call: call_payload_state_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -1103,6 +1152,67 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.e_r.iter())
                 .chain(value.e_big_omega.iter()),
         )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state.len();
+    let payload_state: &mut [Real; 9] = (&mut **payload_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state", 9, got))?;
+    let value = model.payload_state(&s, &u);
+    for (slot, v) in payload_state
+        .iter_mut()
+        .zip(value.x.iter().chain(value.v.iter()).chain(value.a.iter()))
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_payload_state_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input] = inputs else {
+        return Err(CallError::Arity("inputs", 3, inputs.len()));
+    };
+    let got = outputs.len();
+    let [payload_state_jac_state, payload_state_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let got = payload_state_jac_state.len();
+    let payload_state_jac_state: &mut [Real; 396] = (&mut **payload_state_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_state", 396, got))?;
+    let got = payload_state_jac_input.len();
+    let payload_state_jac_input: &mut [Real; 36] = (&mut **payload_state_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("payload_state_jac_input", 36, got))?;
+    let mut value = PayloadStateJacobian::ZERO;
+    model.payload_state_jacobian(&s, &u, &mut value);
+    for (slot, v) in payload_state_jac_state.iter_mut().zip(value.state.iter().flatten())
+    {
+        *slot = *v;
+    }
+    for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
         *slot = *v;
     }
@@ -15683,6 +15793,666 @@ impl Model {
             big_omega_c_dot: [t617, t619, t621],
             e_r: [t633, t634, t635],
             e_big_omega: [t639, t640, t641],
+        }
+    }
+    /// The payload's position, velocity and acceleration at state `s` under input `u`
+    /// (the last point mass: `x_n = x + sum_i l_i q_i`, its first and second time
+    /// derivatives along the forward dynamics).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn payload_state(&self, s: &State, u: &Input) -> PayloadState {
+        let k = &self.k;
+        let mut out = PayloadState::ZERO;
+        let t1: f64 = s.x[0] + k[10] * s.q[0][0] + k[11] * s.q[1][0] + k[12] * s.q[2][0]
+            + k[13] * s.q[3][0] + k[14] * s.q[4][0];
+        out.x[0] = t1 + k[15] * s.q[5][0] + k[16] * s.q[6][0] + k[17] * s.q[7][0];
+        let t2: f64 = s.x[1] + k[10] * s.q[0][1] + k[11] * s.q[1][1] + k[12] * s.q[2][1]
+            + k[13] * s.q[3][1] + k[14] * s.q[4][1];
+        out.x[1] = t2 + k[15] * s.q[5][1] + k[16] * s.q[6][1] + k[17] * s.q[7][1];
+        let t3: f64 = s.x[2] + k[10] * s.q[0][2] + k[11] * s.q[1][2] + k[12] * s.q[2][2]
+            + k[13] * s.q[3][2] + k[14] * s.q[4][2];
+        out.x[2] = t3 + k[15] * s.q[5][2] + k[16] * s.q[6][2] + k[17] * s.q[7][2];
+        let t4: f64 = s.v[0] + k[10] * (s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2])
+            + k[11] * (s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2]);
+        let t5: f64 = t4 + k[12] * (s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2])
+            + k[13] * (s.q[3][2] * s.omega[3][1] - s.q[3][1] * s.omega[3][2]);
+        let t6: f64 = t5 + k[14] * (s.q[4][2] * s.omega[4][1] - s.q[4][1] * s.omega[4][2])
+            + k[15] * (s.q[5][2] * s.omega[5][1] - s.q[5][1] * s.omega[5][2]);
+        let t7: f64 = t6 + k[16] * (s.q[6][2] * s.omega[6][1] - s.q[6][1] * s.omega[6][2])
+            + k[17] * (s.q[7][2] * s.omega[7][1] - s.q[7][1] * s.omega[7][2]);
+        out.v[0] = t7;
+        let t8: f64 = s.v[1] + k[10] * (s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0])
+            + k[11] * (s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0]);
+        let t9: f64 = t8 + k[12] * (s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0])
+            + k[13] * (s.q[3][0] * s.omega[3][2] - s.q[3][2] * s.omega[3][0]);
+        let t10: f64 = t9 + k[14] * (s.q[4][0] * s.omega[4][2] - s.q[4][2] * s.omega[4][0])
+            + k[15] * (s.q[5][0] * s.omega[5][2] - s.q[5][2] * s.omega[5][0]);
+        let t11: f64 = t10 + k[16] * (s.q[6][0] * s.omega[6][2] - s.q[6][2] * s.omega[6][0])
+            + k[17] * (s.q[7][0] * s.omega[7][2] - s.q[7][2] * s.omega[7][0]);
+        out.v[1] = t11;
+        let t12: f64 = s.v[2] + k[10] * (s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1])
+            + k[11] * (s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1]);
+        let t13: f64 = t12 + k[12] * (s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1])
+            + k[13] * (s.q[3][1] * s.omega[3][0] - s.q[3][0] * s.omega[3][1]);
+        let t14: f64 = t13 + k[14] * (s.q[4][1] * s.omega[4][0] - s.q[4][0] * s.omega[4][1])
+            + k[15] * (s.q[5][1] * s.omega[5][0] - s.q[5][0] * s.omega[5][1]);
+        let t15: f64 = t14 + k[16] * (s.q[6][1] * s.omega[6][0] - s.q[6][0] * s.omega[6][1])
+            + k[17] * (s.q[7][1] * s.omega[7][0] - s.q[7][0] * s.omega[7][1]);
+        out.v[2] = t15;
+        let t16: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t17: f64 = k[10] * t16
+            + u.f * k[18] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t18: f64 = k[19]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t19: f64 = t18 * k[33];
+        let t20: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t21: f64 = k[11] * t20 + t17 * t19;
+        let t22: f64 = 1.0 / (k[27] - t18 * t19);
+        let t23: f64 = k[20]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t24: f64 = t23 * t22;
+        let t25: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t26: f64 = k[12] * t25 + t21 * t24;
+        let t27: f64 = 1.0 / (k[28] - t23 * t24);
+        let t28: f64 = k[21]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t29: f64 = t28 * t27;
+        let t30: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t31: f64 = k[13] * t30 + t26 * t29;
+        let t32: f64 = 1.0 / (k[29] - t28 * t29);
+        let t33: f64 = k[22]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t34: f64 = t33 * t32;
+        let t35: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t36: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t37: f64 = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+            + s.omega[6][2] * s.omega[6][2];
+        let t38: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t39: f64 = k[17] * t38;
+        let t40: f64 = k[25]
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t41: f64 = t40 * k[34];
+        let t42: f64 = k[16] * t37 + t39 * t41;
+        let t43: f64 = k[24]
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t44: f64 = 1.0 / (k[32] - t40 * t41);
+        let t45: f64 = t43 * t44;
+        let t46: f64 = k[15] * t36 + t42 * t45;
+        let t47: f64 = k[23]
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t48: f64 = 1.0 / (k[31] - t43 * t45);
+        let t49: f64 = t47 * t48;
+        let tension_4: f64 = (k[14] * t35 + t31 * t34 + t46 * t49)
+            * (1.0 / (k[30] - t33 * t34 - t47 * t49));
+        let tension_3: f64 = t31 * t32 + t34 * tension_4;
+        let tension_2: f64 = t26 * t27 + t29 * tension_3;
+        let tension_1: f64 = t21 * t22 + t24 * tension_2;
+        let tension_0: f64 = t17 * k[33] + t19 * tension_1;
+        let t50: f64 = s.q[0][0] * tension_0;
+        let t51: f64 = k[18] * (t50 - s.r[0][2] * u.f);
+        let t52: f64 = s.q[1][0] * tension_1;
+        let t53: f64 = k[19] * (t52 - t50);
+        let t54: f64 = s.q[2][0] * tension_2;
+        let t55: f64 = k[20] * (t54 - t52);
+        let t56: f64 = s.q[3][0] * tension_3;
+        let t57: f64 = k[21] * (t56 - t54);
+        let t58: f64 = t51 + k[10] * (k[35] * (t53 - t51)) + k[11] * (k[36] * (t55 - t53))
+            + k[12] * (k[37] * (t57 - t55));
+        let t59: f64 = s.q[4][0] * tension_4;
+        let t60: f64 = k[22] * (t59 - t56);
+        let tension_5: f64 = t46 * t48 + t49 * tension_4;
+        let t61: f64 = s.q[5][0] * tension_5;
+        let t62: f64 = k[23] * (t61 - t59);
+        let tension_6: f64 = t42 * t44 + t45 * tension_5;
+        let t63: f64 = s.q[6][0] * tension_6;
+        let t64: f64 = k[24] * (t63 - t61);
+        let t65: f64 = t58 + k[13] * (k[38] * (t60 - t57)) + k[14] * (k[39] * (t62 - t60))
+            + k[15] * (k[40] * (t64 - t62));
+        let tension_7: f64 = t39 * k[34] + t41 * tension_6;
+        let t66: f64 = s.q[7][0] * tension_7;
+        let t67: f64 = k[25] * (t66 - t63);
+        out.a[0] = t65 + k[16] * (k[41] * (t67 - t64)) + k[17] * (k[42] * (-(k[26] * t66) - t67));
+        let t68: f64 = s.q[0][1] * tension_0;
+        let t69: f64 = k[18] * (t68 - s.r[1][2] * u.f);
+        let t70: f64 = s.q[1][1] * tension_1;
+        let t71: f64 = k[19] * (t70 - t68);
+        let t72: f64 = s.q[2][1] * tension_2;
+        let t73: f64 = k[20] * (t72 - t70);
+        let t74: f64 = s.q[3][1] * tension_3;
+        let t75: f64 = k[21] * (t74 - t72);
+        let t76: f64 = t69 + k[10] * (k[35] * (t71 - t69)) + k[11] * (k[36] * (t73 - t71))
+            + k[12] * (k[37] * (t75 - t73));
+        let t77: f64 = s.q[4][1] * tension_4;
+        let t78: f64 = k[22] * (t77 - t74);
+        let t79: f64 = s.q[5][1] * tension_5;
+        let t80: f64 = k[23] * (t79 - t77);
+        let t81: f64 = s.q[6][1] * tension_6;
+        let t82: f64 = k[24] * (t81 - t79);
+        let t83: f64 = t76 + k[13] * (k[38] * (t78 - t75)) + k[14] * (k[39] * (t80 - t78))
+            + k[15] * (k[40] * (t82 - t80));
+        let t84: f64 = s.q[7][1] * tension_7;
+        let t85: f64 = k[25] * (t84 - t81);
+        out.a[1] = t83 + k[16] * (k[41] * (t85 - t82)) + k[17] * (k[42] * (-(k[26] * t84) - t85));
+        let t86: f64 = s.q[0][2] * tension_0;
+        let t87: f64 = k[18] * (t86 - s.r[2][2] * u.f);
+        let t88: f64 = s.q[1][2] * tension_1;
+        let t89: f64 = k[19] * (t88 - t86);
+        let t90: f64 = s.q[2][2] * tension_2;
+        let t91: f64 = k[20] * (t90 - t88);
+        let t92: f64 = s.q[3][2] * tension_3;
+        let t93: f64 = k[21] * (t92 - t90);
+        let t94: f64 = k[9] + t87 + k[10] * (k[35] * (t89 - t87)) + k[11] * (k[36] * (t91 - t89))
+            + k[12] * (k[37] * (t93 - t91));
+        let t95: f64 = s.q[4][2] * tension_4;
+        let t96: f64 = k[22] * (t95 - t92);
+        let t97: f64 = s.q[5][2] * tension_5;
+        let t98: f64 = k[23] * (t97 - t95);
+        let t99: f64 = s.q[6][2] * tension_6;
+        let t100: f64 = k[24] * (t99 - t97);
+        let t101: f64 = t94 + k[13] * (k[38] * (t96 - t93)) + k[14] * (k[39] * (t98 - t96))
+            + k[15] * (k[40] * (t100 - t98));
+        let t102: f64 = s.q[7][2] * tension_7;
+        let t103: f64 = k[25] * (t102 - t99);
+        out.a[2] = t101 + k[16] * (k[41] * (t103 - t100))
+            + k[17] * (k[42] * (-(k[26] * t102) - t103));
+        out
+    }
+    /// The tangent Jacobian of [`Model::payload_state`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn payload_state_jacobian(
+        &self,
+        s: &State,
+        u: &Input,
+        out: &mut PayloadStateJacobian,
+    ) {
+        let k = &self.k;
+        let t1: f64 = k[19]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[20]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = k[21]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f64 = k[22]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f64 = k[23]
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t6: f64 = k[24]
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t7: f64 = k[25]
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t8: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t9: f64 = k[17] * t8;
+        let t10: f64 = u.f * k[18];
+        let t11: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t12: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t13: f64 = k[10] * t12 + t10 * t11;
+        let t14: f64 = t1 * k[33];
+        let t15: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t16: f64 = k[11] * t15 + t13 * t14;
+        let t17: f64 = 1.0 / (k[27] - t1 * t14);
+        let t18: f64 = t2 * t17;
+        let t19: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t20: f64 = k[12] * t19 + t16 * t18;
+        let t21: f64 = 1.0 / (k[28] - t2 * t18);
+        let t22: f64 = t3 * t21;
+        let t23: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t24: f64 = k[13] * t23 + t20 * t22;
+        let t25: f64 = 1.0 / (k[29] - t3 * t22);
+        let t26: f64 = t7 * k[34];
+        let t27: f64 = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+            + s.omega[6][2] * s.omega[6][2];
+        let t28: f64 = k[16] * t27 + t9 * t26;
+        let t29: f64 = 1.0 / (k[32] - t7 * t26);
+        let t30: f64 = t6 * t29;
+        let t31: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t32: f64 = k[15] * t31 + t28 * t30;
+        let t33: f64 = 1.0 / (k[31] - t6 * t30);
+        let t34: f64 = t4 * t25;
+        let t35: f64 = t5 * t33;
+        let t36: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t37: f64 = k[14] * t36 + t24 * t34 + t32 * t35;
+        let t38: f64 = 1.0 / (k[30] - t4 * t34 - t5 * t35);
+        let tension_4: f64 = t37 * t38;
+        let tension_3: f64 = t24 * t25 + t34 * tension_4;
+        let tension_2: f64 = t20 * t21 + t22 * tension_3;
+        let tension_1: f64 = t16 * t17 + t18 * tension_2;
+        let tension_0: f64 = t13 * k[33] + t14 * tension_1;
+        let tension_5: f64 = t32 * t33 + t35 * tension_4;
+        let tension_6: f64 = t28 * t29 + t30 * tension_5;
+        let tension_7: f64 = t9 * k[34] + t26 * tension_6;
+        let t39: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t40: f64 = s.q[0][0] * s.q[0][0];
+        let t41: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t42: f64 = if s.q[0][2] >= 0.0 { 1.0 - t39 * t40 } else { 1.0 - t41 * t40 };
+        let t43: f64 = s.q[0][0] * s.q[0][1];
+        let t44: f64 = -(t39 * t43);
+        let t45: f64 = t41 * t43;
+        let t46: f64 = if s.q[0][2] >= 0.0 { t44 } else { -t45 };
+        let t47: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t48: f64 = if s.q[0][2] >= 0.0 { t44 } else { t45 };
+        let t49: f64 = s.q[0][1] * s.q[0][1];
+        let t50: f64 = if s.q[0][2] >= 0.0 { 1.0 - t39 * t49 } else { t41 * t49 - 1.0 };
+        let t51: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t52: f64 = s.q[1][0] * s.q[1][0];
+        let t53: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t54: f64 = if s.q[1][2] >= 0.0 { 1.0 - t51 * t52 } else { 1.0 - t53 * t52 };
+        let t55: f64 = s.q[1][0] * s.q[1][1];
+        let t56: f64 = -(t51 * t55);
+        let t57: f64 = t53 * t55;
+        let t58: f64 = if s.q[1][2] >= 0.0 { t56 } else { -t57 };
+        let t59: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t60: f64 = if s.q[1][2] >= 0.0 { t56 } else { t57 };
+        let t61: f64 = s.q[1][1] * s.q[1][1];
+        let t62: f64 = if s.q[1][2] >= 0.0 { 1.0 - t51 * t61 } else { t53 * t61 - 1.0 };
+        let t63: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t64: f64 = s.q[2][0] * s.q[2][0];
+        let t65: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t66: f64 = if s.q[2][2] >= 0.0 { 1.0 - t63 * t64 } else { 1.0 - t65 * t64 };
+        let t67: f64 = s.q[2][0] * s.q[2][1];
+        let t68: f64 = -(t63 * t67);
+        let t69: f64 = t65 * t67;
+        let t70: f64 = if s.q[2][2] >= 0.0 { t68 } else { -t69 };
+        let t71: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t72: f64 = if s.q[2][2] >= 0.0 { t68 } else { t69 };
+        let t73: f64 = s.q[2][1] * s.q[2][1];
+        let t74: f64 = if s.q[2][2] >= 0.0 { 1.0 - t63 * t73 } else { t65 * t73 - 1.0 };
+        let t75: f64 = 1.0 / (s.q[3][2] + 1.0);
+        let t76: f64 = s.q[3][0] * s.q[3][0];
+        let t77: f64 = 1.0 / (1.0 - s.q[3][2]);
+        let t78: f64 = if s.q[3][2] >= 0.0 { 1.0 - t75 * t76 } else { 1.0 - t77 * t76 };
+        let t79: f64 = s.q[3][0] * s.q[3][1];
+        let t80: f64 = -(t75 * t79);
+        let t81: f64 = t77 * t79;
+        let t82: f64 = if s.q[3][2] >= 0.0 { t80 } else { -t81 };
+        let t83: f64 = if s.q[3][2] >= 0.0 { -s.q[3][0] } else { s.q[3][0] };
+        let t84: f64 = if s.q[3][2] >= 0.0 { t80 } else { t81 };
+        let t85: f64 = s.q[3][1] * s.q[3][1];
+        let t86: f64 = if s.q[3][2] >= 0.0 { 1.0 - t75 * t85 } else { t77 * t85 - 1.0 };
+        let t87: f64 = 1.0 / (s.q[4][2] + 1.0);
+        let t88: f64 = s.q[4][0] * s.q[4][0];
+        let t89: f64 = 1.0 / (1.0 - s.q[4][2]);
+        let t90: f64 = if s.q[4][2] >= 0.0 { 1.0 - t87 * t88 } else { 1.0 - t89 * t88 };
+        let t91: f64 = s.q[4][0] * s.q[4][1];
+        let t92: f64 = -(t87 * t91);
+        let t93: f64 = t89 * t91;
+        let t94: f64 = if s.q[4][2] >= 0.0 { t92 } else { -t93 };
+        let t95: f64 = if s.q[4][2] >= 0.0 { -s.q[4][0] } else { s.q[4][0] };
+        let t96: f64 = if s.q[4][2] >= 0.0 { t92 } else { t93 };
+        let t97: f64 = s.q[4][1] * s.q[4][1];
+        let t98: f64 = if s.q[4][2] >= 0.0 { 1.0 - t87 * t97 } else { t89 * t97 - 1.0 };
+        let t99: f64 = 1.0 / (s.q[5][2] + 1.0);
+        let t100: f64 = s.q[5][0] * s.q[5][0];
+        let t101: f64 = 1.0 / (1.0 - s.q[5][2]);
+        let t102: f64 = if s.q[5][2] >= 0.0 { 1.0 - t99 * t100 } else { 1.0 - t101 * t100 };
+        let t103: f64 = s.q[5][0] * s.q[5][1];
+        let t104: f64 = -(t99 * t103);
+        let t105: f64 = t101 * t103;
+        let t106: f64 = if s.q[5][2] >= 0.0 { t104 } else { -t105 };
+        let t107: f64 = if s.q[5][2] >= 0.0 { -s.q[5][0] } else { s.q[5][0] };
+        let t108: f64 = if s.q[5][2] >= 0.0 { t104 } else { t105 };
+        let t109: f64 = s.q[5][1] * s.q[5][1];
+        let t110: f64 = if s.q[5][2] >= 0.0 { 1.0 - t99 * t109 } else { t101 * t109 - 1.0 };
+        let t111: f64 = 1.0 / (s.q[6][2] + 1.0);
+        let t112: f64 = s.q[6][0] * s.q[6][0];
+        let t113: f64 = 1.0 / (1.0 - s.q[6][2]);
+        let t114: f64 = if s.q[6][2] >= 0.0 { 1.0 - t111 * t112 } else { 1.0 - t113 * t112 };
+        let t115: f64 = s.q[6][0] * s.q[6][1];
+        let t116: f64 = -(t111 * t115);
+        let t117: f64 = t113 * t115;
+        let t118: f64 = if s.q[6][2] >= 0.0 { t116 } else { -t117 };
+        let t119: f64 = if s.q[6][2] >= 0.0 { -s.q[6][0] } else { s.q[6][0] };
+        let t120: f64 = if s.q[6][2] >= 0.0 { t116 } else { t117 };
+        let t121: f64 = s.q[6][1] * s.q[6][1];
+        let t122: f64 = if s.q[6][2] >= 0.0 { 1.0 - t111 * t121 } else { t113 * t121 - 1.0 };
+        let t123: f64 = 1.0 / (s.q[7][2] + 1.0);
+        let t124: f64 = s.q[7][0] * s.q[7][0];
+        let t125: f64 = 1.0 / (1.0 - s.q[7][2]);
+        let t126: f64 = if s.q[7][2] >= 0.0 { 1.0 - t123 * t124 } else { 1.0 - t125 * t124 };
+        let t127: f64 = s.q[7][0] * s.q[7][1];
+        let t128: f64 = -(t123 * t127);
+        let t129: f64 = t125 * t127;
+        let t130: f64 = if s.q[7][2] >= 0.0 { t128 } else { -t129 };
+        let t131: f64 = if s.q[7][2] >= 0.0 { -s.q[7][0] } else { s.q[7][0] };
+        let t132: f64 = if s.q[7][2] >= 0.0 { t128 } else { t129 };
+        let t133: f64 = s.q[7][1] * s.q[7][1];
+        let t134: f64 = if s.q[7][2] >= 0.0 { 1.0 - t123 * t133 } else { t125 * t133 - 1.0 };
+        let t135: f64 = t17 * t17;
+        let t136: f64 = t21 * t21;
+        let t137: f64 = t25 * t25;
+        let t138: f64 = t29 * t29;
+        let t139: f64 = t33 * t33;
+        let t140: f64 = t38 * t38;
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; 9];
+            let v1: f64 = t46 * d[12] + t50 * d[13];
+            let v2: f64 = t47 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t58 * d[14] + t62 * d[15];
+            let v5: f64 = t59 * d[14] - s.q[1][1] * d[15];
+            let v6: f64 = s.q[1][2] * v4 - s.q[1][1] * v5;
+            let v7: f64 = t70 * d[16] + t74 * d[17];
+            let v8: f64 = t71 * d[16] - s.q[2][1] * d[17];
+            let v9: f64 = s.q[2][2] * v7 - s.q[2][1] * v8;
+            let v10: f64 = t82 * d[18] + t86 * d[19];
+            let v11: f64 = t83 * d[18] - s.q[3][1] * d[19];
+            let v12: f64 = s.q[3][2] * v10 - s.q[3][1] * v11;
+            let v13: f64 = t94 * d[20] + t98 * d[21];
+            let v14: f64 = t95 * d[20] - s.q[4][1] * d[21];
+            let v15: f64 = s.q[4][2] * v13 - s.q[4][1] * v14;
+            let v16: f64 = t106 * d[22] + t110 * d[23];
+            let v17: f64 = t107 * d[22] - s.q[5][1] * d[23];
+            let v18: f64 = s.q[5][2] * v16 - s.q[5][1] * v17;
+            let v19: f64 = t118 * d[24] + t122 * d[25];
+            let v20: f64 = t119 * d[24] - s.q[6][1] * d[25];
+            let v21: f64 = s.q[6][2] * v19 - s.q[6][1] * v20;
+            let v22: f64 = d[0] + k[10] * v3 + k[11] * v6 + k[12] * v9 + k[13] * v12 + k[14] * v15
+                + k[15] * v18 + k[16] * v21;
+            let v23: f64 = t130 * d[26] + t134 * d[27];
+            let v24: f64 = t131 * d[26] - s.q[7][1] * d[27];
+            let v25: f64 = s.q[7][2] * v23 - s.q[7][1] * v24;
+            col[0] = v22 + k[17] * v25;
+            let v26: f64 = t42 * d[12] + t48 * d[13];
+            let v27: f64 = s.q[0][0] * v2 - s.q[0][2] * v26;
+            let v28: f64 = t54 * d[14] + t60 * d[15];
+            let v29: f64 = s.q[1][0] * v5 - s.q[1][2] * v28;
+            let v30: f64 = t66 * d[16] + t72 * d[17];
+            let v31: f64 = s.q[2][0] * v8 - s.q[2][2] * v30;
+            let v32: f64 = t78 * d[18] + t84 * d[19];
+            let v33: f64 = s.q[3][0] * v11 - s.q[3][2] * v32;
+            let v34: f64 = t90 * d[20] + t96 * d[21];
+            let v35: f64 = s.q[4][0] * v14 - s.q[4][2] * v34;
+            let v36: f64 = t102 * d[22] + t108 * d[23];
+            let v37: f64 = s.q[5][0] * v17 - s.q[5][2] * v36;
+            let v38: f64 = t114 * d[24] + t120 * d[25];
+            let v39: f64 = s.q[6][0] * v20 - s.q[6][2] * v38;
+            let v40: f64 = d[1] + k[10] * v27 + k[11] * v29 + k[12] * v31 + k[13] * v33
+                + k[14] * v35 + k[15] * v37 + k[16] * v39;
+            let v41: f64 = t126 * d[26] + t132 * d[27];
+            let v42: f64 = s.q[7][0] * v24 - s.q[7][2] * v41;
+            col[1] = v40 + k[17] * v42;
+            let v43: f64 = s.q[0][1] * v26 - s.q[0][0] * v1;
+            let v44: f64 = s.q[1][1] * v28 - s.q[1][0] * v4;
+            let v45: f64 = s.q[2][1] * v30 - s.q[2][0] * v7;
+            let v46: f64 = s.q[3][1] * v32 - s.q[3][0] * v10;
+            let v47: f64 = s.q[4][1] * v34 - s.q[4][0] * v13;
+            let v48: f64 = s.q[5][1] * v36 - s.q[5][0] * v16;
+            let v49: f64 = s.q[6][1] * v38 - s.q[6][0] * v19;
+            let v50: f64 = d[2] + k[10] * v43 + k[11] * v44 + k[12] * v45 + k[13] * v46
+                + k[14] * v47 + k[15] * v48 + k[16] * v49;
+            let v51: f64 = s.q[7][1] * v41 - s.q[7][0] * v23;
+            col[2] = v50 + k[17] * v51;
+            let v52: f64 = t46 * d[28] + t50 * d[29] + (s.omega[0][0] * v2 - s.omega[0][2] * v26);
+            let v53: f64 = t47 * d[28] - s.q[0][1] * d[29]
+                + (s.omega[0][1] * v26 - s.omega[0][0] * v1);
+            let v54: f64 = d[3]
+                + k[10] * (s.omega[0][1] * v43 + s.q[0][2] * v52 - (s.omega[0][2] * v27 + s.q[0][1] * v53));
+            let v55: f64 = t58 * d[30] + t62 * d[31] + (s.omega[1][0] * v5 - s.omega[1][2] * v28);
+            let v56: f64 = t59 * d[30] - s.q[1][1] * d[31]
+                + (s.omega[1][1] * v28 - s.omega[1][0] * v4);
+            let v57: f64 = v54
+                + k[11] * (s.omega[1][1] * v44 + s.q[1][2] * v55 - (s.omega[1][2] * v29 + s.q[1][1] * v56));
+            let v58: f64 = t70 * d[32] + t74 * d[33] + (s.omega[2][0] * v8 - s.omega[2][2] * v30);
+            let v59: f64 = t71 * d[32] - s.q[2][1] * d[33]
+                + (s.omega[2][1] * v30 - s.omega[2][0] * v7);
+            let v60: f64 = v57
+                + k[12] * (s.omega[2][1] * v45 + s.q[2][2] * v58 - (s.omega[2][2] * v31 + s.q[2][1] * v59));
+            let v61: f64 = t82 * d[34] + t86 * d[35] + (s.omega[3][0] * v11 - s.omega[3][2] * v32);
+            let v62: f64 = t83 * d[34] - s.q[3][1] * d[35]
+                + (s.omega[3][1] * v32 - s.omega[3][0] * v10);
+            let v63: f64 = v60
+                + k[13] * (s.omega[3][1] * v46 + s.q[3][2] * v61 - (s.omega[3][2] * v33 + s.q[3][1] * v62));
+            let v64: f64 = t94 * d[36] + t98 * d[37] + (s.omega[4][0] * v14 - s.omega[4][2] * v34);
+            let v65: f64 = t95 * d[36] - s.q[4][1] * d[37]
+                + (s.omega[4][1] * v34 - s.omega[4][0] * v13);
+            let v66: f64 = v63
+                + k[14] * (s.omega[4][1] * v47 + s.q[4][2] * v64 - (s.omega[4][2] * v35 + s.q[4][1] * v65));
+            let v67: f64 = t106 * d[38] + t110 * d[39] + (s.omega[5][0] * v17 - s.omega[5][2] * v36);
+            let v68: f64 = t107 * d[38] - s.q[5][1] * d[39]
+                + (s.omega[5][1] * v36 - s.omega[5][0] * v16);
+            let v69: f64 = v66
+                + k[15] * (s.omega[5][1] * v48 + s.q[5][2] * v67 - (s.omega[5][2] * v37 + s.q[5][1] * v68));
+            let v70: f64 = t118 * d[40] + t122 * d[41] + (s.omega[6][0] * v20 - s.omega[6][2] * v38);
+            let v71: f64 = t119 * d[40] - s.q[6][1] * d[41]
+                + (s.omega[6][1] * v38 - s.omega[6][0] * v19);
+            let v72: f64 = v69
+                + k[16] * (s.omega[6][1] * v49 + s.q[6][2] * v70 - (s.omega[6][2] * v39 + s.q[6][1] * v71));
+            let v73: f64 = t130 * d[42] + t134 * d[43] + (s.omega[7][0] * v24 - s.omega[7][2] * v41);
+            let v74: f64 = t131 * d[42] - s.q[7][1] * d[43]
+                + (s.omega[7][1] * v41 - s.omega[7][0] * v23);
+            let v75: f64 = v72
+                + k[17] * (s.omega[7][1] * v51 + s.q[7][2] * v73 - (s.omega[7][2] * v42 + s.q[7][1] * v74));
+            col[3] = v75;
+            let v76: f64 = t42 * d[28] + t48 * d[29] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v77: f64 = d[4]
+                + k[10] * (s.omega[0][2] * v3 + s.q[0][0] * v53 - (s.omega[0][0] * v43 + s.q[0][2] * v76));
+            let v78: f64 = t54 * d[30] + t60 * d[31] + (s.omega[1][2] * v4 - s.omega[1][1] * v5);
+            let v79: f64 = v77
+                + k[11] * (s.omega[1][2] * v6 + s.q[1][0] * v56 - (s.omega[1][0] * v44 + s.q[1][2] * v78));
+            let v80: f64 = t66 * d[32] + t72 * d[33] + (s.omega[2][2] * v7 - s.omega[2][1] * v8);
+            let v81: f64 = v79
+                + k[12] * (s.omega[2][2] * v9 + s.q[2][0] * v59 - (s.omega[2][0] * v45 + s.q[2][2] * v80));
+            let v82: f64 = t78 * d[34] + t84 * d[35] + (s.omega[3][2] * v10 - s.omega[3][1] * v11);
+            let v83: f64 = v81
+                + k[13] * (s.omega[3][2] * v12 + s.q[3][0] * v62 - (s.omega[3][0] * v46 + s.q[3][2] * v82));
+            let v84: f64 = t90 * d[36] + t96 * d[37] + (s.omega[4][2] * v13 - s.omega[4][1] * v14);
+            let v85: f64 = v83
+                + k[14] * (s.omega[4][2] * v15 + s.q[4][0] * v65 - (s.omega[4][0] * v47 + s.q[4][2] * v84));
+            let v86: f64 = t102 * d[38] + t108 * d[39] + (s.omega[5][2] * v16 - s.omega[5][1] * v17);
+            let v87: f64 = v85
+                + k[15] * (s.omega[5][2] * v18 + s.q[5][0] * v68 - (s.omega[5][0] * v48 + s.q[5][2] * v86));
+            let v88: f64 = t114 * d[40] + t120 * d[41] + (s.omega[6][2] * v19 - s.omega[6][1] * v20);
+            let v89: f64 = v87
+                + k[16] * (s.omega[6][2] * v21 + s.q[6][0] * v71 - (s.omega[6][0] * v49 + s.q[6][2] * v88));
+            let v90: f64 = t126 * d[42] + t132 * d[43] + (s.omega[7][2] * v23 - s.omega[7][1] * v24);
+            let v91: f64 = v89
+                + k[17] * (s.omega[7][2] * v25 + s.q[7][0] * v74 - (s.omega[7][0] * v51 + s.q[7][2] * v90));
+            col[4] = v91;
+            let v92: f64 = d[5]
+                + k[10] * (s.omega[0][0] * v27 + s.q[0][1] * v76 - (s.omega[0][1] * v3 + s.q[0][0] * v52));
+            let v93: f64 = v92
+                + k[11] * (s.omega[1][0] * v29 + s.q[1][1] * v78 - (s.omega[1][1] * v6 + s.q[1][0] * v55));
+            let v94: f64 = v93
+                + k[12] * (s.omega[2][0] * v31 + s.q[2][1] * v80 - (s.omega[2][1] * v9 + s.q[2][0] * v58));
+            let v95: f64 = v94
+                + k[13] * (s.omega[3][0] * v33 + s.q[3][1] * v82 - (s.omega[3][1] * v12 + s.q[3][0] * v61));
+            let v96: f64 = v95
+                + k[14] * (s.omega[4][0] * v35 + s.q[4][1] * v84 - (s.omega[4][1] * v15 + s.q[4][0] * v64));
+            let v97: f64 = v96
+                + k[15] * (s.omega[5][0] * v37 + s.q[5][1] * v86 - (s.omega[5][1] * v18 + s.q[5][0] * v67));
+            let v98: f64 = v97
+                + k[16] * (s.omega[6][0] * v39 + s.q[6][1] * v88 - (s.omega[6][1] * v21 + s.q[6][0] * v70));
+            let v99: f64 = v98
+                + k[17] * (s.omega[7][0] * v42 + s.q[7][1] * v90 - (s.omega[7][1] * v25 + s.q[7][0] * v73));
+            col[5] = v99;
+            let v100: f64 = s.omega[0][0] * v76;
+            let v101: f64 = s.omega[0][1] * v52;
+            let v102: f64 = s.omega[0][2] * v53;
+            let v103: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v104: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v105: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v106: f64 = s.q[0][0] * v103 + s.r[0][2] * v3 + (s.q[0][1] * v104 + s.r[1][2] * v27)
+                + (s.q[0][2] * v105 + s.r[2][2] * v43);
+            let v107: f64 = k[10] * (v100 + v100 + (v101 + v101) + (v102 + v102))
+                + (t11 * (k[18] * d[44]) + t10 * v106);
+            let v108: f64 = s.q[1][0] * v3 + s.q[0][0] * v6 + (s.q[1][1] * v27 + s.q[0][1] * v29)
+                + (s.q[1][2] * v43 + s.q[0][2] * v44);
+            let v109: f64 = k[19] * v108;
+            let v110: f64 = k[33] * v109;
+            let v111: f64 = s.omega[1][0] * v78;
+            let v112: f64 = s.omega[1][1] * v55;
+            let v113: f64 = s.omega[1][2] * v56;
+            let v114: f64 = k[11] * (v111 + v111 + (v112 + v112) + (v113 + v113))
+                + (t14 * v107 + t13 * v110);
+            let v115: f64 = t135 * (t14 * v109 + t1 * v110);
+            let v116: f64 = s.q[2][0] * v6 + s.q[1][0] * v9 + (s.q[2][1] * v29 + s.q[1][1] * v31)
+                + (s.q[2][2] * v44 + s.q[1][2] * v45);
+            let v117: f64 = k[20] * v116;
+            let v118: f64 = t17 * v117 + t2 * v115;
+            let v119: f64 = s.omega[2][0] * v80;
+            let v120: f64 = s.omega[2][1] * v58;
+            let v121: f64 = s.omega[2][2] * v59;
+            let v122: f64 = k[12] * (v119 + v119 + (v120 + v120) + (v121 + v121))
+                + (t18 * v114 + t16 * v118);
+            let v123: f64 = t136 * (t18 * v117 + t2 * v118);
+            let v124: f64 = s.q[3][0] * v9 + s.q[2][0] * v12 + (s.q[3][1] * v31 + s.q[2][1] * v33)
+                + (s.q[3][2] * v45 + s.q[2][2] * v46);
+            let v125: f64 = k[21] * v124;
+            let v126: f64 = t21 * v125 + t3 * v123;
+            let v127: f64 = s.omega[3][0] * v82;
+            let v128: f64 = s.omega[3][1] * v61;
+            let v129: f64 = s.omega[3][2] * v62;
+            let v130: f64 = k[13] * (v127 + v127 + (v128 + v128) + (v129 + v129))
+                + (t22 * v122 + t20 * v126);
+            let v131: f64 = t137 * (t22 * v125 + t3 * v126);
+            let v132: f64 = s.q[4][0] * v12 + s.q[3][0] * v15 + (s.q[4][1] * v33 + s.q[3][1] * v35)
+                + (s.q[4][2] * v46 + s.q[3][2] * v47);
+            let v133: f64 = k[22] * v132;
+            let v134: f64 = t25 * v133 + t4 * v131;
+            let v135: f64 = s.omega[4][0] * v84;
+            let v136: f64 = s.omega[4][1] * v64;
+            let v137: f64 = s.omega[4][2] * v65;
+            let v138: f64 = s.omega[5][0] * v86;
+            let v139: f64 = s.omega[5][1] * v67;
+            let v140: f64 = s.omega[5][2] * v68;
+            let v141: f64 = s.omega[6][0] * v88;
+            let v142: f64 = s.omega[6][1] * v70;
+            let v143: f64 = s.omega[6][2] * v71;
+            let v144: f64 = s.omega[7][0] * v90;
+            let v145: f64 = s.omega[7][1] * v73;
+            let v146: f64 = s.omega[7][2] * v74;
+            let v147: f64 = k[17] * (v144 + v144 + (v145 + v145) + (v146 + v146));
+            let v148: f64 = s.q[7][0] * v21 + s.q[6][0] * v25 + (s.q[7][1] * v39 + s.q[6][1] * v42)
+                + (s.q[7][2] * v49 + s.q[6][2] * v51);
+            let v149: f64 = k[25] * v148;
+            let v150: f64 = k[34] * v149;
+            let v151: f64 = k[16] * (v141 + v141 + (v142 + v142) + (v143 + v143))
+                + (t26 * v147 + t9 * v150);
+            let v152: f64 = s.q[6][0] * v18 + s.q[5][0] * v21 + (s.q[6][1] * v37 + s.q[5][1] * v39)
+                + (s.q[6][2] * v48 + s.q[5][2] * v49);
+            let v153: f64 = k[24] * v152;
+            let v154: f64 = t138 * (t26 * v149 + t7 * v150);
+            let v155: f64 = t29 * v153 + t6 * v154;
+            let v156: f64 = k[15] * (v138 + v138 + (v139 + v139) + (v140 + v140))
+                + (t30 * v151 + t28 * v155);
+            let v157: f64 = s.q[5][0] * v15 + s.q[4][0] * v18 + (s.q[5][1] * v35 + s.q[4][1] * v37)
+                + (s.q[5][2] * v47 + s.q[4][2] * v48);
+            let v158: f64 = k[23] * v157;
+            let v159: f64 = t139 * (t30 * v153 + t6 * v155);
+            let v160: f64 = t33 * v158 + t5 * v159;
+            let v161: f64 = k[14] * (v135 + v135 + (v136 + v136) + (v137 + v137))
+                + (t34 * v130 + t24 * v134) + (t35 * v156 + t32 * v160);
+            let v162: f64 = t38 * v161
+                - t37 * (t140 * (-(t34 * v133 + t4 * v134) - (t35 * v158 + t5 * v160)));
+            let v163: f64 = t25 * v130 + t24 * v131 + (tension_4 * v134 + t34 * v162);
+            let v164: f64 = t21 * v122 + t20 * v123 + (tension_3 * v126 + t22 * v163);
+            let v165: f64 = t17 * v114 + t16 * v115 + (tension_2 * v118 + t18 * v164);
+            let v166: f64 = k[33] * v107 + (tension_1 * v110 + t14 * v165);
+            let v167: f64 = tension_0 * v3 + s.q[0][0] * v166;
+            let v168: f64 = k[18] * (v167 - (u.f * v103 + s.r[0][2] * d[44]));
+            let v169: f64 = tension_1 * v6 + s.q[1][0] * v165;
+            let v170: f64 = k[19] * (v169 - v167);
+            let v171: f64 = tension_2 * v9 + s.q[2][0] * v164;
+            let v172: f64 = k[20] * (v171 - v169);
+            let v173: f64 = tension_3 * v12 + s.q[3][0] * v163;
+            let v174: f64 = k[21] * (v173 - v171);
+            let v175: f64 = v168 + k[10] * (k[35] * (v170 - v168)) + k[11] * (k[36] * (v172 - v170))
+                + k[12] * (k[37] * (v174 - v172));
+            let v176: f64 = tension_4 * v15 + s.q[4][0] * v162;
+            let v177: f64 = k[22] * (v176 - v173);
+            let v178: f64 = t33 * v156 + t32 * v159 + (tension_4 * v160 + t35 * v162);
+            let v179: f64 = tension_5 * v18 + s.q[5][0] * v178;
+            let v180: f64 = k[23] * (v179 - v176);
+            let v181: f64 = t29 * v151 + t28 * v154 + (tension_5 * v155 + t30 * v178);
+            let v182: f64 = tension_6 * v21 + s.q[6][0] * v181;
+            let v183: f64 = k[24] * (v182 - v179);
+            let v184: f64 = v175 + k[13] * (k[38] * (v177 - v174)) + k[14] * (k[39] * (v180 - v177))
+                + k[15] * (k[40] * (v183 - v180));
+            let v185: f64 = k[34] * v147 + (tension_6 * v150 + t26 * v181);
+            let v186: f64 = tension_7 * v25 + s.q[7][0] * v185;
+            let v187: f64 = k[25] * (v186 - v182);
+            col[6] = v184 + k[16] * (k[41] * (v187 - v183))
+                + k[17] * (k[42] * (-(k[26] * v186) - v187));
+            let v188: f64 = tension_0 * v27 + s.q[0][1] * v166;
+            let v189: f64 = k[18] * (v188 - (u.f * v104 + s.r[1][2] * d[44]));
+            let v190: f64 = tension_1 * v29 + s.q[1][1] * v165;
+            let v191: f64 = k[19] * (v190 - v188);
+            let v192: f64 = tension_2 * v31 + s.q[2][1] * v164;
+            let v193: f64 = k[20] * (v192 - v190);
+            let v194: f64 = tension_3 * v33 + s.q[3][1] * v163;
+            let v195: f64 = k[21] * (v194 - v192);
+            let v196: f64 = v189 + k[10] * (k[35] * (v191 - v189)) + k[11] * (k[36] * (v193 - v191))
+                + k[12] * (k[37] * (v195 - v193));
+            let v197: f64 = tension_4 * v35 + s.q[4][1] * v162;
+            let v198: f64 = k[22] * (v197 - v194);
+            let v199: f64 = tension_5 * v37 + s.q[5][1] * v178;
+            let v200: f64 = k[23] * (v199 - v197);
+            let v201: f64 = tension_6 * v39 + s.q[6][1] * v181;
+            let v202: f64 = k[24] * (v201 - v199);
+            let v203: f64 = v196 + k[13] * (k[38] * (v198 - v195)) + k[14] * (k[39] * (v200 - v198))
+                + k[15] * (k[40] * (v202 - v200));
+            let v204: f64 = tension_7 * v42 + s.q[7][1] * v185;
+            let v205: f64 = k[25] * (v204 - v201);
+            col[7] = v203 + k[16] * (k[41] * (v205 - v202))
+                + k[17] * (k[42] * (-(k[26] * v204) - v205));
+            let v206: f64 = tension_0 * v43 + s.q[0][2] * v166;
+            let v207: f64 = k[18] * (v206 - (u.f * v105 + s.r[2][2] * d[44]));
+            let v208: f64 = tension_1 * v44 + s.q[1][2] * v165;
+            let v209: f64 = k[19] * (v208 - v206);
+            let v210: f64 = tension_2 * v45 + s.q[2][2] * v164;
+            let v211: f64 = k[20] * (v210 - v208);
+            let v212: f64 = tension_3 * v46 + s.q[3][2] * v163;
+            let v213: f64 = k[21] * (v212 - v210);
+            let v214: f64 = v207 + k[10] * (k[35] * (v209 - v207)) + k[11] * (k[36] * (v211 - v209))
+                + k[12] * (k[37] * (v213 - v211));
+            let v215: f64 = tension_4 * v47 + s.q[4][2] * v162;
+            let v216: f64 = k[22] * (v215 - v212);
+            let v217: f64 = tension_5 * v48 + s.q[5][2] * v178;
+            let v218: f64 = k[23] * (v217 - v215);
+            let v219: f64 = tension_6 * v49 + s.q[6][2] * v181;
+            let v220: f64 = k[24] * (v219 - v217);
+            let v221: f64 = v214 + k[13] * (k[38] * (v216 - v213)) + k[14] * (k[39] * (v218 - v216))
+                + k[15] * (k[40] * (v220 - v218));
+            let v222: f64 = tension_7 * v51 + s.q[7][2] * v185;
+            let v223: f64 = k[25] * (v222 - v219);
+            col[8] = v221 + k[16] * (k[41] * (v223 - v220))
+                + k[17] * (k[42] * (-(k[26] * v222) - v223));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]
