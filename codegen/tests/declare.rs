@@ -23,11 +23,16 @@ fn interpreted(opts: &Options) -> Box<quadcable_codegen::check::Call<'static>> {
 }
 
 #[test]
-fn payload_state_jacobians_match_richardson_differences() {
+fn payload_state_and_step_jacobians_match_richardson_differences() {
     for n in [1, 3] {
         let opts = Options::new(n);
         let call = interpreted(&opts);
-        let names = ["payload_state", "payload_state_jacobian"];
+        let names = [
+            "payload_state",
+            "payload_state_jacobian",
+            "step",
+            "step_jacobian",
+        ];
         let report = check_functions(&opts, &names, &call, &Config::new(4, 7)).expect("checks");
         assert!(report.passed(), "n = {n}:\n{report}");
         for r in report.rows.iter().filter(|r| r.check == "jacobian") {
@@ -229,7 +234,7 @@ fn print_the_errors_of_the_declared_functions() {
     for n in [1, 3, 5, 8] {
         let opts = Options::new(n);
         let call = interpreted(&opts);
-        let names = ["payload_state_jacobian"];
+        let names = ["payload_state_jacobian", "step_jacobian"];
         let report = check_functions(&opts, &names, &call, &Config::new(16, 11)).expect("checks");
         println!("{report}");
     }

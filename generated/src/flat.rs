@@ -89,6 +89,18 @@ pub const fn reference_len(n: usize) -> usize {
 pub const fn state_len(n: usize) -> usize {
     18 + 6 * n
 }
+/// Length of the flat `step_jac_input` slice: d step / d (f, M) (row-major).
+pub const fn step_jac_input_len(n: usize) -> usize {
+    48 + 16 * n
+}
+/// Length of the flat `step_jac_state` slice: d step / d state tangent (row-major).
+pub const fn step_jac_state_len(n: usize) -> usize {
+    144 + 96 * n + 16 * n * n
+}
+/// Length of the flat `step` slice: the outputs of step: state(a state, as state).
+pub const fn step_len(n: usize) -> usize {
+    18 + 6 * n
+}
 /// Length of the flat `target` slice: x_d(3), b1d(3).
 pub const fn target_len(_n: usize) -> usize {
     6
@@ -342,7 +354,65 @@ pub const FUNCTIONS: &[SliceFunction] = &[
         ],
         call: call_payload_state_jacobian,
     },
+    SliceFunction {
+        name: "step",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "input",
+                len: input_len,
+            },
+            SliceArg { name: "dt", len: one },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "step",
+                len: step_len,
+            },
+        ],
+        call: call_step,
+    },
+    SliceFunction {
+        name: "step_jacobian",
+        inputs: &[
+            SliceArg {
+                name: "params",
+                len: params_len,
+            },
+            SliceArg {
+                name: "state",
+                len: state_len,
+            },
+            SliceArg {
+                name: "input",
+                len: input_len,
+            },
+            SliceArg { name: "dt", len: one },
+        ],
+        outputs: &[
+            SliceArg {
+                name: "step_jac_state",
+                len: step_jac_state_len,
+            },
+            SliceArg {
+                name: "step_jac_input",
+                len: step_jac_input_len,
+            },
+        ],
+        call: call_step_jacobian,
+    },
 ];
+/// The length of a number argument.
+const fn one(_n: usize) -> usize {
+    1
+}
 fn links1_error(e: links1::CallError, status: fn(usize) -> FlatError) -> FlatError {
     match e {
         links1::CallError::Arity(what, expected, got)
@@ -896,6 +966,145 @@ pub fn payload_state_jacobian_flat(
         _ => Err(FlatError::UnsupportedLinks(n)),
     }
 }
+/// One step of size `dt` under the held input `u` from state `s`: the simulator's ([`Model::step`](links1::Model::step)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), `dt`, writes `step` ([`step_len`]), each in the layout its length function states.
+pub fn step_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+    dt: f64,
+    step: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            match links1::FUNCTIONS.get(8) {
+                Some(f) => {
+                    (f.call)(&[params, state, input, &[dt][..]], &mut [step])
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        2 => {
+            match links2::FUNCTIONS.get(8) {
+                Some(f) => {
+                    (f.call)(&[params, state, input, &[dt][..]], &mut [step])
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        3 => {
+            match links3::FUNCTIONS.get(8) {
+                Some(f) => {
+                    (f.call)(&[params, state, input, &[dt][..]], &mut [step])
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        5 => {
+            match links5::FUNCTIONS.get(8) {
+                Some(f) => {
+                    (f.call)(&[params, state, input, &[dt][..]], &mut [step])
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        8 => {
+            match links8::FUNCTIONS.get(8) {
+                Some(f) => {
+                    (f.call)(&[params, state, input, &[dt][..]], &mut [step])
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
+/// The tangent Jacobian of step ([`Model::step_jacobian`](links1::Model::step_jacobian)) through flat slices, dispatched on `n`: reads
+/// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), `dt`, writes `step_jac_state` ([`step_jac_state_len`]), `step_jac_input` ([`step_jac_input_len`]), each in the layout its length function states.
+pub fn step_jacobian_flat(
+    n: usize,
+    params: &[f64],
+    state: &[f64],
+    input: &[f64],
+    dt: f64,
+    step_jac_state: &mut [f64],
+    step_jac_input: &mut [f64],
+) -> Result<(), FlatError> {
+    match n {
+        1 => {
+            match links1::FUNCTIONS.get(9) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input, &[dt][..]],
+                            &mut [step_jac_state, step_jac_input],
+                        )
+                        .map_err(|e| links1_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        2 => {
+            match links2::FUNCTIONS.get(9) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input, &[dt][..]],
+                            &mut [step_jac_state, step_jac_input],
+                        )
+                        .map_err(|e| links2_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        3 => {
+            match links3::FUNCTIONS.get(9) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input, &[dt][..]],
+                            &mut [step_jac_state, step_jac_input],
+                        )
+                        .map_err(|e| links3_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        5 => {
+            match links5::FUNCTIONS.get(9) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input, &[dt][..]],
+                            &mut [step_jac_state, step_jac_input],
+                        )
+                        .map_err(|e| links5_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        8 => {
+            match links8::FUNCTIONS.get(9) {
+                Some(f) => {
+                    (f
+                        .call)(
+                            &[params, state, input, &[dt][..]],
+                            &mut [step_jac_state, step_jac_input],
+                        )
+                        .map_err(|e| links8_error(e, no_status))
+                }
+                None => Err(FlatError::UnsupportedLinks(n)),
+            }
+        }
+        _ => Err(FlatError::UnsupportedLinks(n)),
+    }
+}
 fn call_forward_dynamics(
     n: usize,
     inputs: &[&[f64]],
@@ -1013,5 +1222,48 @@ fn call_payload_state_jacobian(
         input,
         payload_state_jac_state,
         payload_state_jac_input,
+    )
+}
+fn call_step(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step] = outputs else {
+        return Err(FlatError::BadLength("outputs", 1, got));
+    };
+    step_flat(
+        n,
+        params,
+        state,
+        input,
+        *dt.first().ok_or(FlatError::BadLength("dt", 1, 0))?,
+        step,
+    )
+}
+fn call_step_jacobian(
+    n: usize,
+    inputs: &[&[f64]],
+    outputs: &mut [&mut [f64]],
+) -> Result<(), FlatError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step_jac_state, step_jac_input] = outputs else {
+        return Err(FlatError::BadLength("outputs", 2, got));
+    };
+    step_jacobian_flat(
+        n,
+        params,
+        state,
+        input,
+        *dt.first().ok_or(FlatError::BadLength("dt", 1, 0))?,
+        step_jac_state,
+        step_jac_input,
     )
 }

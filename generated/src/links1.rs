@@ -34,6 +34,8 @@
 //   track: add 245, div 2, mul 446, neg 16, select 32, sqrt 2, sub 137 (880 ops)
 //   payload_state: add 15, mul 40, neg 3, sub 9 (67 ops)
 //   payload_state_jacobian: add 806, div 2, mul 1739, neg 63, select 5, sub 405 (3020 ops)
+//   step: add 326, cos 8, div 14, mul 832, neg 12, sin 8, sqrt 8, sub 225 (1433 ops)
+//   step_jacobian: add 18213, cos 8, div 26, mul 30930, neg 378, select 10, sin 8, sqrt 8, sub 5909 (55490 ops)
 //   forward_dynamics_batch: add 18, mul 55, neg 3, sub 15 (91 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -55,6 +57,14 @@ pub type Real = f64;
 #[inline(always)]
 fn sqrt(x: Real) -> Real {
     libm::sqrt(x)
+}
+#[inline(always)]
+fn sin(x: Real) -> Real {
+    libm::sin(x)
+}
+#[inline(always)]
+fn cos(x: Real) -> Real {
+    libm::cos(x)
 }
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -455,6 +465,33 @@ impl PayloadStateJacobian {
         input: [[0.0; INPUT_DIM]; 9],
     };
 }
+/// The outputs of [`Model::step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// The state at `t + dt`.
+    pub state: State,
+}
+impl Step {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: Step = Step { state: State::ZERO };
+}
+/// The tangent Jacobian of [`Model::step`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; STATE_DIM],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; STATE_DIM],
+}
+impl StepJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: StepJacobian = StepJacobian {
+        state: [[0.0; STATE_DIM]; STATE_DIM],
+        input: [[0.0; INPUT_DIM]; STATE_DIM],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -531,6 +568,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 13), ("state", 24), ("input", 4)],
         outputs: &[("payload_state_jac_state", 144), ("payload_state_jac_input", 36)],
         call: call_payload_state_jacobian,
+    },
+    Function {
+        name: "step",
+        inputs: &[("params", 13), ("state", 24), ("input", 4), ("dt", 1)],
+        outputs: &[("step", 24)],
+        call: call_step,
+    },
+    Function {
+        name: "step_jacobian",
+        inputs: &[("params", 13), ("state", 24), ("input", 4), ("dt", 1)],
+        outputs: &[("step_jac_state", 256), ("step_jac_input", 64)],
+        call: call_step_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -950,6 +999,80 @@ fn call_payload_state_jacobian(
     }
     for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step.len();
+    let step: &mut [Real; 24] = (&mut **step)
+        .try_into()
+        .map_err(|_| CallError::Length("step", 24, got))?;
+    let value = model.step(&s, &u, dt);
+    for (slot, v) in step
+        .iter_mut()
+        .zip(
+            value
+                .state
+                .x
+                .iter()
+                .chain(value.state.v.iter())
+                .chain(value.state.r.iter().flatten())
+                .chain(value.state.big_omega.iter())
+                .chain(value.state.q.iter().flatten())
+                .chain(value.state.omega.iter().flatten()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step_jac_state, step_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step_jac_state.len();
+    let step_jac_state: &mut [Real; 256] = (&mut **step_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_state", 256, got))?;
+    let got = step_jac_input.len();
+    let step_jac_input: &mut [Real; 64] = (&mut **step_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_input", 64, got))?;
+    let mut value = StepJacobian::ZERO;
+    model.step_jacobian(&s, &u, dt, &mut value);
+    for (slot, v) in step_jac_state.iter_mut().zip(value.state.iter().flatten()) {
+        *slot = *v;
+    }
+    for (slot, v) in step_jac_input.iter_mut().zip(value.input.iter().flatten()) {
         *slot = *v;
     }
     Ok(())
@@ -3633,6 +3756,1494 @@ impl Model {
             let v25: f64 = tension_0 * v6 + s.q[0][2] * v20;
             let v26: f64 = k[11] * (v25 - (u.f * v18 + s.r[2][2] * d[16]));
             col[8] = v26 + k[10] * (k[14] * (-(k[12] * v25) - v26));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
+        }
+    }
+    /// One step of size `dt` under the held input `u` from state `s`: the simulator's
+    /// RKMK4 (fourth order, on the manifold: `R` stays a rotation, `|q_i| = 1` and
+    /// `q_i . omega_i = 0` to rounding), written without link frames (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn step(&self, s: &State, u: &Input, dt: Real) -> Step {
+        let k = &self.k;
+        let mut out = Step::ZERO;
+        let t1: f64 = 0.16666666666666666 * dt;
+        let t2: f64 = 0.5 * dt;
+        let t3: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t4: f64 = u.f * k[11];
+        let tension_0: f64 = (k[10] * t3 + t4 * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]))
+            * k[13];
+        let t5: f64 = s.q[0][2] * tension_0;
+        let t6: f64 = k[11] * (t5 - s.r[2][2] * u.f);
+        let t7: f64 = k[14] * (-(k[12] * t5) - t6);
+        let t8: f64 = s.q[0][1] * tension_0;
+        let t9: f64 = k[11] * (t8 - s.r[1][2] * u.f);
+        let t10: f64 = k[14] * (-(k[12] * t8) - t9);
+        let t11: f64 = s.q[0][1] * t7 - s.q[0][2] * t10;
+        let t12: f64 = s.q[0][0] * tension_0;
+        let t13: f64 = k[11] * (t12 - s.r[0][2] * u.f);
+        let t14: f64 = k[14] * (-(k[12] * t12) - t13);
+        let t15: f64 = s.q[0][2] * t14 - s.q[0][0] * t7;
+        let t16: f64 = s.q[0][0] * t10 - s.q[0][1] * t14;
+        let t17: f64 = s.q[0][1] * t15 + s.q[0][0] * t11 + s.q[0][2] * t16;
+        let t18: f64 = t11 - s.q[0][0] * t17;
+        let t19: f64 = s.omega[0][0] + t2 * t18;
+        let t20: f64 = s.omega[0][1] * t2;
+        let t21: f64 = t16 - s.q[0][2] * t17;
+        let t22: f64 = s.omega[0][2] + t2 * t21;
+        let t23: f64 = s.omega[0][2] * t2;
+        let t24: f64 = t15 - s.q[0][1] * t17;
+        let t25: f64 = s.omega[0][1] + t2 * t24;
+        let t26: f64 = t20 * t22 - t23 * t25;
+        let t27: f64 = s.omega[0][0] * t2;
+        let t28: f64 = 0.5 * sqrt(1e-30 + (t27 * t27 + t20 * t20 + t23 * t23));
+        let t29: f64 = cos(t28);
+        let t30: f64 = sin(t28);
+        let t31: f64 = 1.0 / t28;
+        let t32: f64 = (1.0 - t28 * t29 * (1.0 / t30)) * (t31 * (0.25 * t31));
+        let t33: f64 = t27 * t25 - t20 * t19;
+        let t34: f64 = t23 * t19 - t27 * t22;
+        let t35: f64 = t20 * t33 - t23 * t34;
+        let t36: f64 = t19 + 0.5 * t26 + t32 * t35;
+        let t37: f64 = t2 * t36;
+        let t38: f64 = t23 * t26 - t27 * t33;
+        let t39: f64 = t25 + 0.5 * t34 + t32 * t38;
+        let t40: f64 = t2 * t39;
+        let t41: f64 = t27 * t34 - t20 * t26;
+        let t42: f64 = t22 + 0.5 * t33 + t32 * t41;
+        let t43: f64 = t2 * t42;
+        let t44: f64 = 0.5 * sqrt(1e-30 + (t37 * t37 + t40 * t40 + t43 * t43));
+        let t45: f64 = cos(t44);
+        let t46: f64 = sin(t44);
+        let t47: f64 = 1.0 / t44;
+        let t48: f64 = t46 * t47;
+        let t49: f64 = t45 * t48;
+        let t50: f64 = s.q[0][2] * t40 - s.q[0][1] * t43;
+        let t51: f64 = t48 * (0.5 * t48);
+        let t52: f64 = s.q[0][1] * t37 - s.q[0][0] * t40;
+        let t53: f64 = s.q[0][0] * t43 - s.q[0][2] * t37;
+        let t54: f64 = s.q[0][0] + (t49 * t50 + t51 * (t40 * t52 - t43 * t53));
+        let t55: f64 = t30 * t31;
+        let t56: f64 = t29 * t55;
+        let t57: f64 = s.q[0][0] * t23 - s.q[0][2] * t27;
+        let t58: f64 = t55 * (0.5 * t55);
+        let t59: f64 = s.q[0][2] * t20 - s.q[0][1] * t23;
+        let t60: f64 = s.q[0][1] * t27 - s.q[0][0] * t20;
+        let t61: f64 = s.q[0][1] + (t56 * t57 + t58 * (t23 * t59 - t27 * t60));
+        let t62: f64 = s.q[0][2] + (t56 * t60 + t58 * (t27 * t57 - t20 * t59));
+        let t63: f64 = t19 + (t56 * t26 + t58 * t35);
+        let t64: f64 = t25 + (t56 * t34 + t58 * t38);
+        let t65: f64 = t22 + (t56 * t33 + t58 * t41);
+        let t66: f64 = s.big_omega[0] * t2;
+        let t67: f64 = s.big_omega[1] * t2;
+        let t68: f64 = s.big_omega[2] * t2;
+        let t69: f64 = 0.5 * sqrt(1e-30 + (t66 * t66 + t67 * t67 + t68 * t68));
+        let t70: f64 = cos(t69);
+        let t71: f64 = sin(t69);
+        let t72: f64 = 1.0 / t69;
+        let t73: f64 = t71 * t72;
+        let t74: f64 = t70 * t73;
+        let t75: f64 = t73 * (0.5 * t73);
+        let t76: f64 = t75
+            * (t67 * (s.r[0][1] * t68 - s.r[0][2] * t67) - t66 * (s.r[0][2] * t66 - s.r[0][0] * t68));
+        let t77: f64 = s.r[0][2] + (t74 * (s.r[0][0] * t67 - s.r[0][1] * t66) + t76);
+        let t78: f64 = s.q[0][0] + (t56 * t59 + t58 * (t20 * t60 - t23 * t57));
+        let t79: f64 = t75
+            * (t67 * (s.r[1][1] * t68 - s.r[1][2] * t67) - t66 * (s.r[1][2] * t66 - s.r[1][0] * t68));
+        let t80: f64 = s.r[1][2] + (t74 * (s.r[1][0] * t67 - s.r[1][1] * t66) + t79);
+        let t81: f64 = t75
+            * (t67 * (s.r[2][1] * t68 - s.r[2][2] * t67) - t66 * (s.r[2][2] * t66 - s.r[2][0] * t68));
+        let t82: f64 = s.r[2][2] + (t74 * (s.r[2][0] * t67 - s.r[2][1] * t66) + t81);
+        let t83: f64 = k[13]
+            * (k[10] * (t63 * t63 + t64 * t64 + t65 * t65) + t4 * (t77 * t78 + t80 * t61 + t82 * t62));
+        let t84: f64 = t62 * t83;
+        let t85: f64 = k[11] * (t84 - u.f * t82);
+        let t86: f64 = k[14] * (-(k[12] * t84) - t85);
+        let t87: f64 = t61 * t83;
+        let t88: f64 = k[11] * (t87 - u.f * t80);
+        let t89: f64 = k[14] * (-(k[12] * t87) - t88);
+        let t90: f64 = t61 * t86 - t62 * t89;
+        let t91: f64 = t78 * t83;
+        let t92: f64 = k[11] * (t91 - u.f * t77);
+        let t93: f64 = k[14] * (-(k[12] * t91) - t92);
+        let t94: f64 = t62 * t93 - t78 * t86;
+        let t95: f64 = t27 * t94 - t20 * t90;
+        let t96: f64 = t78 * t89 - t61 * t93;
+        let t97: f64 = t23 * t90 - t27 * t96;
+        let t98: f64 = t20 * t96 - t23 * t94;
+        let t99: f64 = t90 + (t58 * (t20 * t95 - t23 * t97) - t56 * t98);
+        let t100: f64 = t94 + (t58 * (t23 * t98 - t27 * t95) - t56 * t97);
+        let t101: f64 = t96 + (t58 * (t27 * t97 - t20 * t98) - t56 * t95);
+        let t102: f64 = s.q[0][0] * t99 + s.q[0][1] * t100 + s.q[0][2] * t101;
+        let t103: f64 = t99 - s.q[0][0] * t102;
+        let t104: f64 = s.omega[0][0] + t2 * t103;
+        let t105: f64 = t101 - s.q[0][2] * t102;
+        let t106: f64 = s.omega[0][2] + t2 * t105;
+        let t107: f64 = t100 - s.q[0][1] * t102;
+        let t108: f64 = s.omega[0][1] + t2 * t107;
+        let t109: f64 = t40 * t106 - t43 * t108;
+        let t110: f64 = t37 * t108 - t40 * t104;
+        let t111: f64 = t43 * t104 - t37 * t106;
+        let t112: f64 = t40 * t110 - t43 * t111;
+        let t113: f64 = t104 + (t49 * t109 + t51 * t112);
+        let t114: f64 = t43 * t109 - t37 * t110;
+        let t115: f64 = t108 + (t49 * t111 + t51 * t114);
+        let t116: f64 = t37 * t111 - t40 * t109;
+        let t117: f64 = t106 + (t49 * t110 + t51 * t116);
+        let t118: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t119: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t120: f64 = u.moment[0] - (s.big_omega[1] * t118 - s.big_omega[2] * t119);
+        let t121: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t122: f64 = u.moment[1] - (s.big_omega[2] * t121 - s.big_omega[0] * t118);
+        let t123: f64 = u.moment[2] - (s.big_omega[0] * t119 - s.big_omega[1] * t121);
+        let t124: f64 = t120 * k[15] + t122 * k[16] + t123 * k[17];
+        let t125: f64 = s.big_omega[0] + t124 * t2;
+        let t126: f64 = t120 * k[21] + t122 * k[22] + t123 * k[23];
+        let t127: f64 = s.big_omega[2] + t126 * t2;
+        let t128: f64 = t120 * k[18] + t122 * k[19] + t123 * k[20];
+        let t129: f64 = s.big_omega[1] + t128 * t2;
+        let t130: f64 = t67 * t127 - t68 * t129;
+        let t131: f64 = (1.0 - t69 * t70 * (1.0 / t71)) * (t72 * (0.25 * t72));
+        let t132: f64 = t66 * t129 - t67 * t125;
+        let t133: f64 = t68 * t125 - t66 * t127;
+        let t134: f64 = t125 + 0.5 * t130 + t131 * (t67 * t132 - t68 * t133);
+        let t135: f64 = t2 * t134;
+        let t136: f64 = t129 + 0.5 * t133 + t131 * (t68 * t130 - t66 * t132);
+        let t137: f64 = t2 * t136;
+        let t138: f64 = t127 + 0.5 * t132 + t131 * (t66 * t133 - t67 * t130);
+        let t139: f64 = t2 * t138;
+        let t140: f64 = 0.5 * sqrt(1e-30 + (t135 * t135 + t137 * t137 + t139 * t139));
+        let t141: f64 = cos(t140);
+        let t142: f64 = sin(t140);
+        let t143: f64 = 1.0 / t140;
+        let t144: f64 = t142 * t143;
+        let t145: f64 = t141 * t144;
+        let t146: f64 = t144 * (0.5 * t144);
+        let t147: f64 = t137 * (s.r[0][1] * t139 - s.r[0][2] * t137)
+            - t135 * (s.r[0][2] * t135 - s.r[0][0] * t139);
+        let t148: f64 = s.r[0][2] + (t145 * (s.r[0][0] * t137 - s.r[0][1] * t135) + t146 * t147);
+        let t149: f64 = t137 * (s.r[1][1] * t139 - s.r[1][2] * t137)
+            - t135 * (s.r[1][2] * t135 - s.r[1][0] * t139);
+        let t150: f64 = s.r[1][2] + (t145 * (s.r[1][0] * t137 - s.r[1][1] * t135) + t146 * t149);
+        let t151: f64 = s.q[0][1] + (t49 * t53 + t51 * (t43 * t50 - t37 * t52));
+        let t152: f64 = t137 * (s.r[2][1] * t139 - s.r[2][2] * t137)
+            - t135 * (s.r[2][2] * t135 - s.r[2][0] * t139);
+        let t153: f64 = s.r[2][2] + (t145 * (s.r[2][0] * t137 - s.r[2][1] * t135) + t146 * t152);
+        let t154: f64 = s.q[0][2] + (t49 * t52 + t51 * (t37 * t53 - t40 * t50));
+        let t155: f64 = k[10] * (t113 * t113 + t115 * t115 + t117 * t117)
+            + t4 * (t148 * t54 + t150 * t151 + t153 * t154);
+        let t156: f64 = k[13] * t155;
+        let t157: f64 = t54 * t156;
+        let t158: f64 = k[11] * (t157 - u.f * t148);
+        let t159: f64 = s.x[0]
+            + t1 * (s.v[0] + (s.v[0] + dt * t158) + 2.0 * (s.v[0] + t13 * t2 + (s.v[0] + t2 * t92)));
+        out.state.x[0] = t159;
+        let t160: f64 = t151 * t156;
+        let t161: f64 = k[11] * (t160 - u.f * t150);
+        let t162: f64 = s.x[1]
+            + t1 * (s.v[1] + (s.v[1] + dt * t161) + 2.0 * (s.v[1] + t9 * t2 + (s.v[1] + t2 * t88)));
+        out.state.x[1] = t162;
+        let t163: f64 = t154 * t156;
+        let t164: f64 = k[11] * (t163 - u.f * t153);
+        let t165: f64 = k[9] + t164;
+        let t166: f64 = k[9] + t6;
+        let t167: f64 = k[9] + t85;
+        let t168: f64 = s.x[2]
+            + t1 * (s.v[2] + (s.v[2] + dt * t165) + 2.0 * (s.v[2] + t166 * t2 + (s.v[2] + t2 * t167)));
+        out.state.x[2] = t168;
+        let t169: f64 = (1.0 - t44 * t45 * (1.0 / t46)) * (t47 * (0.25 * t47));
+        let t170: f64 = t104 + 0.5 * t109 + t169 * t112;
+        let t171: f64 = dt * t170;
+        let t172: f64 = t108 + 0.5 * t111 + t169 * t114;
+        let t173: f64 = dt * t172;
+        let t174: f64 = t106 + 0.5 * t110 + t169 * t116;
+        let t175: f64 = dt * t174;
+        let t176: f64 = 0.5 * sqrt(1e-30 + (t171 * t171 + t173 * t173 + t175 * t175));
+        let t177: f64 = cos(t176);
+        let t178: f64 = sin(t176);
+        let t179: f64 = 1.0 / t176;
+        let t180: f64 = t178 * t179;
+        let t181: f64 = t177 * t180;
+        let t182: f64 = s.q[0][2] * t173 - s.q[0][1] * t175;
+        let t183: f64 = t180 * (0.5 * t180);
+        let t184: f64 = s.q[0][1] * t171 - s.q[0][0] * t173;
+        let t185: f64 = s.q[0][0] * t175 - s.q[0][2] * t171;
+        let t186: f64 = s.q[0][0] + (t181 * t182 + t183 * (t173 * t184 - t175 * t185));
+        let t187: f64 = k[14] * (-(k[12] * t163) - t164);
+        let t188: f64 = k[14] * (-(k[12] * t160) - t161);
+        let t189: f64 = t151 * t187 - t154 * t188;
+        let t190: f64 = k[14] * (-(k[12] * t157) - t158);
+        let t191: f64 = t154 * t190 - t54 * t187;
+        let t192: f64 = t37 * t191 - t40 * t189;
+        let t193: f64 = t54 * t188 - t151 * t190;
+        let t194: f64 = t43 * t189 - t37 * t193;
+        let t195: f64 = t40 * t193 - t43 * t191;
+        let t196: f64 = t189 + (t51 * (t40 * t192 - t43 * t194) - t49 * t195);
+        let t197: f64 = t191 + (t51 * (t43 * t195 - t37 * t192) - t49 * t194);
+        let t198: f64 = t193 + (t51 * (t37 * t194 - t40 * t195) - t49 * t192);
+        let t199: f64 = s.q[0][0] * t196 + s.q[0][1] * t197 + s.q[0][2] * t198;
+        let t200: f64 = t196 - s.q[0][0] * t199;
+        let t201: f64 = s.omega[0][0] + dt * t200;
+        let t202: f64 = t198 - s.q[0][2] * t199;
+        let t203: f64 = s.omega[0][2] + dt * t202;
+        let t204: f64 = t197 - s.q[0][1] * t199;
+        let t205: f64 = s.omega[0][1] + dt * t204;
+        let t206: f64 = t173 * t203 - t175 * t205;
+        let t207: f64 = t171 * t205 - t173 * t201;
+        let t208: f64 = t175 * t201 - t171 * t203;
+        let t209: f64 = t173 * t207 - t175 * t208;
+        let t210: f64 = t201 + (t181 * t206 + t183 * t209);
+        let t211: f64 = t175 * t206 - t171 * t207;
+        let t212: f64 = t205 + (t181 * t208 + t183 * t211);
+        let t213: f64 = t171 * t208 - t173 * t206;
+        let t214: f64 = t203 + (t181 * t207 + t183 * t213);
+        let t215: f64 = k[6] * t125 + k[7] * t129 + k[8] * t127;
+        let t216: f64 = k[3] * t125 + k[4] * t129 + k[5] * t127;
+        let t217: f64 = u.moment[0] - (t129 * t215 - t127 * t216);
+        let t218: f64 = k[0] * t125 + k[1] * t129 + k[2] * t127;
+        let t219: f64 = u.moment[1] - (t127 * t218 - t125 * t215);
+        let t220: f64 = u.moment[2] - (t125 * t216 - t129 * t218);
+        let t221: f64 = k[15] * t217 + k[16] * t219 + k[17] * t220;
+        let t222: f64 = s.big_omega[0] + t2 * t221;
+        let t223: f64 = k[21] * t217 + k[22] * t219 + k[23] * t220;
+        let t224: f64 = s.big_omega[2] + t2 * t223;
+        let t225: f64 = k[18] * t217 + k[19] * t219 + k[20] * t220;
+        let t226: f64 = s.big_omega[1] + t2 * t225;
+        let t227: f64 = t137 * t224 - t139 * t226;
+        let t228: f64 = (1.0 - t140 * t141 * (1.0 / t142)) * (t143 * (0.25 * t143));
+        let t229: f64 = t135 * t226 - t137 * t222;
+        let t230: f64 = t139 * t222 - t135 * t224;
+        let t231: f64 = t222 + 0.5 * t227 + t228 * (t137 * t229 - t139 * t230);
+        let t232: f64 = dt * t231;
+        let t233: f64 = t226 + 0.5 * t230 + t228 * (t139 * t227 - t135 * t229);
+        let t234: f64 = dt * t233;
+        let t235: f64 = t224 + 0.5 * t229 + t228 * (t135 * t230 - t137 * t227);
+        let t236: f64 = dt * t235;
+        let t237: f64 = 0.5 * sqrt(1e-30 + (t232 * t232 + t234 * t234 + t236 * t236));
+        let t238: f64 = cos(t237);
+        let t239: f64 = sin(t237);
+        let t240: f64 = 1.0 / t237;
+        let t241: f64 = t239 * t240;
+        let t242: f64 = t238 * t241;
+        let t243: f64 = t241 * (0.5 * t241);
+        let t244: f64 = t234 * (s.r[0][1] * t236 - s.r[0][2] * t234)
+            - t232 * (s.r[0][2] * t232 - s.r[0][0] * t236);
+        let t245: f64 = s.r[0][2] + (t242 * (s.r[0][0] * t234 - s.r[0][1] * t232) + t243 * t244);
+        let t246: f64 = t234 * (s.r[1][1] * t236 - s.r[1][2] * t234)
+            - t232 * (s.r[1][2] * t232 - s.r[1][0] * t236);
+        let t247: f64 = s.r[1][2] + (t242 * (s.r[1][0] * t234 - s.r[1][1] * t232) + t243 * t246);
+        let t248: f64 = s.q[0][1] + (t181 * t185 + t183 * (t175 * t182 - t171 * t184));
+        let t249: f64 = t234 * (s.r[2][1] * t236 - s.r[2][2] * t234)
+            - t232 * (s.r[2][2] * t232 - s.r[2][0] * t236);
+        let t250: f64 = s.r[2][2] + (t242 * (s.r[2][0] * t234 - s.r[2][1] * t232) + t243 * t249);
+        let t251: f64 = s.q[0][2] + (t181 * t184 + t183 * (t171 * t185 - t173 * t182));
+        let t252: f64 = k[10] * (t210 * t210 + t212 * t212 + t214 * t214)
+            + t4 * (t245 * t186 + t247 * t248 + t250 * t251);
+        let t253: f64 = k[13] * t252;
+        let t254: f64 = t186 * t253;
+        let t255: f64 = k[11] * (t254 - u.f * t245);
+        out.state.v[0] = s.v[0] + t1 * (t13 + t255 + 2.0 * (t92 + t158));
+        let t256: f64 = t248 * t253;
+        let t257: f64 = k[11] * (t256 - u.f * t247);
+        out.state.v[1] = s.v[1] + t1 * (t9 + t257 + 2.0 * (t88 + t161));
+        let t258: f64 = t251 * t253;
+        let t259: f64 = k[11] * (t258 - u.f * t250);
+        out.state.v[2] = s.v[2] + t1 * (t166 + (k[9] + t259) + 2.0 * (t167 + t165));
+        let t260: f64 = k[6] * t222 + k[7] * t226 + k[8] * t224;
+        let t261: f64 = k[3] * t222 + k[4] * t226 + k[5] * t224;
+        let t262: f64 = u.moment[0] - (t226 * t260 - t224 * t261);
+        let t263: f64 = k[0] * t222 + k[1] * t226 + k[2] * t224;
+        let t264: f64 = u.moment[1] - (t224 * t263 - t222 * t260);
+        let t265: f64 = u.moment[2] - (t222 * t261 - t226 * t263);
+        let t266: f64 = k[15] * t262 + k[16] * t264 + k[17] * t265;
+        let t267: f64 = s.big_omega[0] + dt * t266;
+        let t268: f64 = k[21] * t262 + k[22] * t264 + k[23] * t265;
+        let t269: f64 = s.big_omega[2] + dt * t268;
+        let t270: f64 = k[18] * t262 + k[19] * t264 + k[20] * t265;
+        let t271: f64 = s.big_omega[1] + dt * t270;
+        let t272: f64 = t234 * t269 - t236 * t271;
+        let t273: f64 = (1.0 - t237 * t238 * (1.0 / t239)) * (t240 * (0.25 * t240));
+        let t274: f64 = t232 * t271 - t234 * t267;
+        let t275: f64 = t236 * t267 - t232 * t269;
+        let t276: f64 = s.big_omega[0] + (t267 + 0.5 * t272 + t273 * (t234 * t274 - t236 * t275))
+            + 2.0 * (t134 + t231);
+        let t277: f64 = t1 * t276;
+        let t278: f64 = s.big_omega[1] + (t271 + 0.5 * t275 + t273 * (t236 * t272 - t232 * t274))
+            + 2.0 * (t136 + t233);
+        let t279: f64 = t1 * t278;
+        let t280: f64 = s.big_omega[2] + (t269 + 0.5 * t274 + t273 * (t232 * t275 - t234 * t272))
+            + 2.0 * (t138 + t235);
+        let t281: f64 = t1 * t280;
+        let t282: f64 = 0.5 * sqrt(1e-30 + (t277 * t277 + t279 * t279 + t281 * t281));
+        let t283: f64 = sin(t282) * (1.0 / t282);
+        let t284: f64 = cos(t282) * t283;
+        let t285: f64 = s.r[0][1] * t281 - s.r[0][2] * t279;
+        let t286: f64 = t283 * (0.5 * t283);
+        let t287: f64 = s.r[0][2] * t277 - s.r[0][0] * t281;
+        let t288: f64 = s.r[0][0] * t279 - s.r[0][1] * t277;
+        out.state.r[0][0] = s.r[0][0] + (t284 * t285 + t286 * (t281 * t287 - t279 * t288));
+        out.state.r[0][1] = s.r[0][1] + (t284 * t287 + t286 * (t277 * t288 - t281 * t285));
+        out.state.r[0][2] = s.r[0][2] + (t284 * t288 + t286 * (t279 * t285 - t277 * t287));
+        let t289: f64 = s.r[1][1] * t281 - s.r[1][2] * t279;
+        let t290: f64 = s.r[1][2] * t277 - s.r[1][0] * t281;
+        let t291: f64 = s.r[1][0] * t279 - s.r[1][1] * t277;
+        out.state.r[1][0] = s.r[1][0] + (t284 * t289 + t286 * (t281 * t290 - t279 * t291));
+        out.state.r[1][1] = s.r[1][1] + (t284 * t290 + t286 * (t277 * t291 - t281 * t289));
+        out.state.r[1][2] = s.r[1][2] + (t284 * t291 + t286 * (t279 * t289 - t277 * t290));
+        let t292: f64 = s.r[2][1] * t281 - s.r[2][2] * t279;
+        let t293: f64 = s.r[2][2] * t277 - s.r[2][0] * t281;
+        let t294: f64 = s.r[2][0] * t279 - s.r[2][1] * t277;
+        out.state.r[2][0] = s.r[2][0] + (t284 * t292 + t286 * (t281 * t293 - t279 * t294));
+        out.state.r[2][1] = s.r[2][1] + (t284 * t293 + t286 * (t277 * t294 - t281 * t292));
+        out.state.r[2][2] = s.r[2][2] + (t284 * t294 + t286 * (t279 * t292 - t277 * t293));
+        let t295: f64 = k[6] * t267 + k[7] * t271 + k[8] * t269;
+        let t296: f64 = k[3] * t267 + k[4] * t271 + k[5] * t269;
+        let t297: f64 = u.moment[0] - (t271 * t295 - t269 * t296);
+        let t298: f64 = k[0] * t267 + k[1] * t271 + k[2] * t269;
+        let t299: f64 = u.moment[1] - (t269 * t298 - t267 * t295);
+        let t300: f64 = u.moment[2] - (t267 * t296 - t271 * t298);
+        let t301: f64 = s.big_omega[0]
+            + t1 * (t124 + (k[15] * t297 + k[16] * t299 + k[17] * t300) + 2.0 * (t221 + t266));
+        out.state.big_omega[0] = t301;
+        let t302: f64 = s.big_omega[1]
+            + t1 * (t128 + (k[18] * t297 + k[19] * t299 + k[20] * t300) + 2.0 * (t225 + t270));
+        out.state.big_omega[1] = t302;
+        let t303: f64 = s.big_omega[2]
+            + t1 * (t126 + (k[21] * t297 + k[22] * t299 + k[23] * t300) + 2.0 * (t223 + t268));
+        out.state.big_omega[2] = t303;
+        let t304: f64 = (1.0 - t176 * t177 * (1.0 / t178)) * (t179 * (0.25 * t179));
+        let t305: f64 = t1
+            * (s.omega[0][0] + (t201 + 0.5 * t206 + t304 * t209) + 2.0 * (t36 + t170));
+        let t306: f64 = t1
+            * (s.omega[0][1] + (t205 + 0.5 * t208 + t304 * t211) + 2.0 * (t39 + t172));
+        let t307: f64 = t1
+            * (s.omega[0][2] + (t203 + 0.5 * t207 + t304 * t213) + 2.0 * (t42 + t174));
+        let t308: f64 = 0.5 * sqrt(1e-30 + (t305 * t305 + t306 * t306 + t307 * t307));
+        let t309: f64 = sin(t308) * (1.0 / t308);
+        let t310: f64 = cos(t308) * t309;
+        let t311: f64 = s.q[0][2] * t306 - s.q[0][1] * t307;
+        let t312: f64 = t309 * (0.5 * t309);
+        let t313: f64 = s.q[0][1] * t305 - s.q[0][0] * t306;
+        let t314: f64 = s.q[0][0] * t307 - s.q[0][2] * t305;
+        out.state.q[0][0] = s.q[0][0] + (t310 * t311 + t312 * (t306 * t313 - t307 * t314));
+        out.state.q[0][1] = s.q[0][1] + (t310 * t314 + t312 * (t307 * t311 - t305 * t313));
+        out.state.q[0][2] = s.q[0][2] + (t310 * t313 + t312 * (t305 * t314 - t306 * t311));
+        let t315: f64 = k[14] * (-(k[12] * t258) - t259);
+        let t316: f64 = k[14] * (-(k[12] * t256) - t257);
+        let t317: f64 = t248 * t315 - t251 * t316;
+        let t318: f64 = k[14] * (-(k[12] * t254) - t255);
+        let t319: f64 = t251 * t318 - t186 * t315;
+        let t320: f64 = t171 * t319 - t173 * t317;
+        let t321: f64 = t186 * t316 - t248 * t318;
+        let t322: f64 = t175 * t317 - t171 * t321;
+        let t323: f64 = t173 * t321 - t175 * t319;
+        let t324: f64 = t317 + (t183 * (t173 * t320 - t175 * t322) - t181 * t323);
+        let t325: f64 = t319 + (t183 * (t175 * t323 - t171 * t320) - t181 * t322);
+        let t326: f64 = t321 + (t183 * (t171 * t322 - t173 * t323) - t181 * t320);
+        let t327: f64 = s.q[0][0] * t324 + s.q[0][1] * t325 + s.q[0][2] * t326;
+        let t328: f64 = s.omega[0][0] + t1 * (t18 + (t324 - s.q[0][0] * t327) + 2.0 * (t103 + t200));
+        let t329: f64 = s.omega[0][2] + t1 * (t21 + (t326 - s.q[0][2] * t327) + 2.0 * (t105 + t202));
+        let t330: f64 = s.omega[0][1] + t1 * (t24 + (t325 - s.q[0][1] * t327) + 2.0 * (t107 + t204));
+        let t331: f64 = t306 * t329 - t307 * t330;
+        let t332: f64 = t305 * t330 - t306 * t328;
+        let t333: f64 = t307 * t328 - t305 * t329;
+        out.state.omega[0][0] = t328 + (t310 * t331 + t312 * (t306 * t332 - t307 * t333));
+        out.state.omega[0][1] = t330 + (t310 * t333 + t312 * (t307 * t331 - t305 * t332));
+        out.state.omega[0][2] = t329 + (t310 * t332 + t312 * (t305 * t333 - t306 * t331));
+        out
+    }
+    /// The tangent Jacobian of [`Model::step`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn step_jacobian(&self, s: &State, u: &Input, dt: Real, out: &mut StepJacobian) {
+        let k = &self.k;
+        let t1: f64 = u.f * k[11];
+        let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t3: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let tension_0: f64 = (k[10] * t3 + t1 * t2) * k[13];
+        let t4: f64 = s.q[0][0] * tension_0;
+        let t5: f64 = k[14] * (-(k[12] * t4) - k[11] * (t4 - s.r[0][2] * u.f));
+        let t6: f64 = s.q[0][1] * tension_0;
+        let t7: f64 = k[14] * (-(k[12] * t6) - k[11] * (t6 - s.r[1][2] * u.f));
+        let t8: f64 = s.q[0][2] * tension_0;
+        let t9: f64 = k[14] * (-(k[12] * t8) - k[11] * (t8 - s.r[2][2] * u.f));
+        let t10: f64 = s.q[0][1] * t9 - s.q[0][2] * t7;
+        let t11: f64 = s.q[0][2] * t5 - s.q[0][0] * t9;
+        let t12: f64 = s.q[0][0] * t7 - s.q[0][1] * t5;
+        let t13: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t14: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t15: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t16: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t17: f64 = s.q[0][0] * s.q[0][0];
+        let t18: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t19: f64 = if s.q[0][2] >= 0.0 { 1.0 - t16 * t17 } else { 1.0 - t18 * t17 };
+        let t20: f64 = s.q[0][0] * s.q[0][1];
+        let t21: f64 = -(t16 * t20);
+        let t22: f64 = t18 * t20;
+        let t23: f64 = if s.q[0][2] >= 0.0 { t21 } else { -t22 };
+        let t24: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t25: f64 = if s.q[0][2] >= 0.0 { t21 } else { t22 };
+        let t26: f64 = s.q[0][1] * s.q[0][1];
+        let t27: f64 = if s.q[0][2] >= 0.0 { 1.0 - t16 * t26 } else { t18 * t26 - 1.0 };
+        let t28: f64 = 0.5 * dt;
+        let t29: f64 = s.q[0][1] * t11 + s.q[0][0] * t10 + s.q[0][2] * t12;
+        let t30: f64 = s.big_omega[0] * t28;
+        let t31: f64 = s.big_omega[1] * t28;
+        let t32: f64 = s.big_omega[2] * t28;
+        let t33: f64 = s.omega[0][0] * t28;
+        let t34: f64 = s.omega[0][1] * t28;
+        let t35: f64 = s.omega[0][2] * t28;
+        let t36: f64 = sqrt(1e-30 + (t30 * t30 + t31 * t31 + t32 * t32));
+        let t37: f64 = 0.5 * t36;
+        let t38: f64 = sin(t37);
+        let t39: f64 = cos(t37);
+        let t40: f64 = 1.0 / t37;
+        let t41: f64 = t38 * t40;
+        let t42: f64 = t39 * t41;
+        let t43: f64 = 0.5 * t41;
+        let t44: f64 = t41 * t43;
+        let t45: f64 = t37 * t39;
+        let t46: f64 = 1.0 / t38;
+        let t47: f64 = 1.0 - t45 * t46;
+        let t48: f64 = 0.25 * t40;
+        let t49: f64 = t40 * t48;
+        let t50: f64 = t47 * t49;
+        let t51: f64 = sqrt(1e-30 + (t33 * t33 + t34 * t34 + t35 * t35));
+        let t52: f64 = 0.5 * t51;
+        let t53: f64 = sin(t52);
+        let t54: f64 = cos(t52);
+        let t55: f64 = 1.0 / t52;
+        let t56: f64 = t53 * t55;
+        let t57: f64 = t54 * t56;
+        let t58: f64 = 0.5 * t56;
+        let t59: f64 = t56 * t58;
+        let t60: f64 = t52 * t54;
+        let t61: f64 = 1.0 / t53;
+        let t62: f64 = 1.0 - t60 * t61;
+        let t63: f64 = 0.25 * t55;
+        let t64: f64 = t55 * t63;
+        let t65: f64 = t62 * t64;
+        let t66: f64 = s.r[0][1] * t32 - s.r[0][2] * t31;
+        let t67: f64 = s.r[0][2] * t30 - s.r[0][0] * t32;
+        let t68: f64 = s.r[0][0] * t31 - s.r[0][1] * t30;
+        let t69: f64 = t31 * t66 - t30 * t67;
+        let t70: f64 = s.r[0][2] + (t42 * t68 + t44 * t69);
+        let t71: f64 = s.r[1][1] * t32 - s.r[1][2] * t31;
+        let t72: f64 = s.r[1][2] * t30 - s.r[1][0] * t32;
+        let t73: f64 = s.r[1][0] * t31 - s.r[1][1] * t30;
+        let t74: f64 = t31 * t71 - t30 * t72;
+        let t75: f64 = s.r[1][2] + (t42 * t73 + t44 * t74);
+        let t76: f64 = s.r[2][1] * t32 - s.r[2][2] * t31;
+        let t77: f64 = s.r[2][2] * t30 - s.r[2][0] * t32;
+        let t78: f64 = s.r[2][0] * t31 - s.r[2][1] * t30;
+        let t79: f64 = t31 * t76 - t30 * t77;
+        let t80: f64 = s.r[2][2] + (t42 * t78 + t44 * t79);
+        let t81: f64 = u.moment[0] - (s.big_omega[1] * t15 - s.big_omega[2] * t14);
+        let t82: f64 = u.moment[1] - (s.big_omega[2] * t13 - s.big_omega[0] * t15);
+        let t83: f64 = u.moment[2] - (s.big_omega[0] * t14 - s.big_omega[1] * t13);
+        let t84: f64 = s.big_omega[0] + (t81 * k[15] + t82 * k[16] + t83 * k[17]) * t28;
+        let t85: f64 = s.big_omega[1] + (t81 * k[18] + t82 * k[19] + t83 * k[20]) * t28;
+        let t86: f64 = s.big_omega[2] + (t81 * k[21] + t82 * k[22] + t83 * k[23]) * t28;
+        let t87: f64 = s.q[0][2] * t34 - s.q[0][1] * t35;
+        let t88: f64 = s.q[0][0] * t35 - s.q[0][2] * t33;
+        let t89: f64 = s.q[0][1] * t33 - s.q[0][0] * t34;
+        let t90: f64 = t34 * t89 - t35 * t88;
+        let t91: f64 = t35 * t87 - t33 * t89;
+        let t92: f64 = t33 * t88 - t34 * t87;
+        let t93: f64 = s.q[0][0] + (t57 * t87 + t59 * t90);
+        let t94: f64 = s.q[0][1] + (t57 * t88 + t59 * t91);
+        let t95: f64 = s.q[0][2] + (t57 * t89 + t59 * t92);
+        let t96: f64 = t10 - s.q[0][0] * t29;
+        let t97: f64 = s.omega[0][0] + t28 * t96;
+        let t98: f64 = t11 - s.q[0][1] * t29;
+        let t99: f64 = s.omega[0][1] + t28 * t98;
+        let t100: f64 = t12 - s.q[0][2] * t29;
+        let t101: f64 = s.omega[0][2] + t28 * t100;
+        let t102: f64 = t34 * t101 - t35 * t99;
+        let t103: f64 = t35 * t97 - t33 * t101;
+        let t104: f64 = t33 * t99 - t34 * t97;
+        let t105: f64 = t34 * t104 - t35 * t103;
+        let t106: f64 = t35 * t102 - t33 * t104;
+        let t107: f64 = t33 * t103 - t34 * t102;
+        let t108: f64 = t97 + (t57 * t102 + t59 * t105);
+        let t109: f64 = t99 + (t57 * t103 + t59 * t106);
+        let t110: f64 = t101 + (t57 * t104 + t59 * t107);
+        let t111: f64 = t70 * t93 + t75 * t94 + t80 * t95;
+        let t112: f64 = k[13] * (k[10] * (t108 * t108 + t109 * t109 + t110 * t110) + t1 * t111);
+        let t113: f64 = t93 * t112;
+        let t114: f64 = k[14] * (-(k[12] * t113) - k[11] * (t113 - u.f * t70));
+        let t115: f64 = t94 * t112;
+        let t116: f64 = k[14] * (-(k[12] * t115) - k[11] * (t115 - u.f * t75));
+        let t117: f64 = t95 * t112;
+        let t118: f64 = k[14] * (-(k[12] * t117) - k[11] * (t117 - u.f * t80));
+        let t119: f64 = t94 * t118 - t95 * t116;
+        let t120: f64 = t95 * t114 - t93 * t118;
+        let t121: f64 = t93 * t116 - t94 * t114;
+        let t122: f64 = k[0] * t84 + k[1] * t85 + k[2] * t86;
+        let t123: f64 = k[3] * t84 + k[4] * t85 + k[5] * t86;
+        let t124: f64 = k[6] * t84 + k[7] * t85 + k[8] * t86;
+        let t125: f64 = t31 * t86 - t32 * t85;
+        let t126: f64 = t32 * t84 - t30 * t86;
+        let t127: f64 = t30 * t85 - t31 * t84;
+        let t128: f64 = t31 * t127 - t32 * t126;
+        let t129: f64 = t32 * t125 - t30 * t127;
+        let t130: f64 = t30 * t126 - t31 * t125;
+        let t131: f64 = t34 * t121 - t35 * t120;
+        let t132: f64 = t35 * t119 - t33 * t121;
+        let t133: f64 = t33 * t120 - t34 * t119;
+        let t134: f64 = t34 * t133 - t35 * t132;
+        let t135: f64 = t35 * t131 - t33 * t133;
+        let t136: f64 = t33 * t132 - t34 * t131;
+        let t137: f64 = t119 + (t59 * t134 - t57 * t131);
+        let t138: f64 = t120 + (t59 * t135 - t57 * t132);
+        let t139: f64 = t121 + (t59 * t136 - t57 * t133);
+        let t140: f64 = s.q[0][0] * t137 + s.q[0][1] * t138 + s.q[0][2] * t139;
+        let t141: f64 = t84 + 0.5 * t125 + t50 * t128;
+        let t142: f64 = t28 * t141;
+        let t143: f64 = t85 + 0.5 * t126 + t50 * t129;
+        let t144: f64 = t28 * t143;
+        let t145: f64 = t86 + 0.5 * t127 + t50 * t130;
+        let t146: f64 = t28 * t145;
+        let t147: f64 = t97 + 0.5 * t102 + t65 * t105;
+        let t148: f64 = t28 * t147;
+        let t149: f64 = t99 + 0.5 * t103 + t65 * t106;
+        let t150: f64 = t28 * t149;
+        let t151: f64 = t101 + 0.5 * t104 + t65 * t107;
+        let t152: f64 = t28 * t151;
+        let t153: f64 = sqrt(1e-30 + (t142 * t142 + t144 * t144 + t146 * t146));
+        let t154: f64 = 0.5 * t153;
+        let t155: f64 = sin(t154);
+        let t156: f64 = cos(t154);
+        let t157: f64 = 1.0 / t154;
+        let t158: f64 = t155 * t157;
+        let t159: f64 = t156 * t158;
+        let t160: f64 = 0.5 * t158;
+        let t161: f64 = t158 * t160;
+        let t162: f64 = t154 * t156;
+        let t163: f64 = 1.0 / t155;
+        let t164: f64 = 1.0 - t162 * t163;
+        let t165: f64 = 0.25 * t157;
+        let t166: f64 = t157 * t165;
+        let t167: f64 = t164 * t166;
+        let t168: f64 = sqrt(1e-30 + (t148 * t148 + t150 * t150 + t152 * t152));
+        let t169: f64 = 0.5 * t168;
+        let t170: f64 = sin(t169);
+        let t171: f64 = cos(t169);
+        let t172: f64 = 1.0 / t169;
+        let t173: f64 = t170 * t172;
+        let t174: f64 = t171 * t173;
+        let t175: f64 = 0.5 * t173;
+        let t176: f64 = t173 * t175;
+        let t177: f64 = t169 * t171;
+        let t178: f64 = 1.0 / t170;
+        let t179: f64 = 1.0 - t177 * t178;
+        let t180: f64 = 0.25 * t172;
+        let t181: f64 = t172 * t180;
+        let t182: f64 = t179 * t181;
+        let t183: f64 = s.r[0][1] * t146 - s.r[0][2] * t144;
+        let t184: f64 = s.r[0][2] * t142 - s.r[0][0] * t146;
+        let t185: f64 = s.r[0][0] * t144 - s.r[0][1] * t142;
+        let t186: f64 = t144 * t183 - t142 * t184;
+        let t187: f64 = s.r[0][2] + (t159 * t185 + t161 * t186);
+        let t188: f64 = s.r[1][1] * t146 - s.r[1][2] * t144;
+        let t189: f64 = s.r[1][2] * t142 - s.r[1][0] * t146;
+        let t190: f64 = s.r[1][0] * t144 - s.r[1][1] * t142;
+        let t191: f64 = t144 * t188 - t142 * t189;
+        let t192: f64 = s.r[1][2] + (t159 * t190 + t161 * t191);
+        let t193: f64 = s.r[2][1] * t146 - s.r[2][2] * t144;
+        let t194: f64 = s.r[2][2] * t142 - s.r[2][0] * t146;
+        let t195: f64 = s.r[2][0] * t144 - s.r[2][1] * t142;
+        let t196: f64 = t144 * t193 - t142 * t194;
+        let t197: f64 = s.r[2][2] + (t159 * t195 + t161 * t196);
+        let t198: f64 = u.moment[0] - (t85 * t124 - t86 * t123);
+        let t199: f64 = u.moment[1] - (t86 * t122 - t84 * t124);
+        let t200: f64 = u.moment[2] - (t84 * t123 - t85 * t122);
+        let t201: f64 = s.big_omega[0] + t28 * (k[15] * t198 + k[16] * t199 + k[17] * t200);
+        let t202: f64 = s.big_omega[1] + t28 * (k[18] * t198 + k[19] * t199 + k[20] * t200);
+        let t203: f64 = s.big_omega[2] + t28 * (k[21] * t198 + k[22] * t199 + k[23] * t200);
+        let t204: f64 = s.q[0][2] * t150 - s.q[0][1] * t152;
+        let t205: f64 = s.q[0][0] * t152 - s.q[0][2] * t148;
+        let t206: f64 = s.q[0][1] * t148 - s.q[0][0] * t150;
+        let t207: f64 = t150 * t206 - t152 * t205;
+        let t208: f64 = t152 * t204 - t148 * t206;
+        let t209: f64 = t148 * t205 - t150 * t204;
+        let t210: f64 = s.q[0][0] + (t174 * t204 + t176 * t207);
+        let t211: f64 = s.q[0][1] + (t174 * t205 + t176 * t208);
+        let t212: f64 = s.q[0][2] + (t174 * t206 + t176 * t209);
+        let t213: f64 = t137 - s.q[0][0] * t140;
+        let t214: f64 = s.omega[0][0] + t28 * t213;
+        let t215: f64 = t138 - s.q[0][1] * t140;
+        let t216: f64 = s.omega[0][1] + t28 * t215;
+        let t217: f64 = t139 - s.q[0][2] * t140;
+        let t218: f64 = s.omega[0][2] + t28 * t217;
+        let t219: f64 = t150 * t218 - t152 * t216;
+        let t220: f64 = t152 * t214 - t148 * t218;
+        let t221: f64 = t148 * t216 - t150 * t214;
+        let t222: f64 = t150 * t221 - t152 * t220;
+        let t223: f64 = t152 * t219 - t148 * t221;
+        let t224: f64 = t148 * t220 - t150 * t219;
+        let t225: f64 = t214 + (t174 * t219 + t176 * t222);
+        let t226: f64 = t216 + (t174 * t220 + t176 * t223);
+        let t227: f64 = t218 + (t174 * t221 + t176 * t224);
+        let t228: f64 = t187 * t210 + t192 * t211 + t197 * t212;
+        let t229: f64 = k[13] * (k[10] * (t225 * t225 + t226 * t226 + t227 * t227) + t1 * t228);
+        let t230: f64 = t210 * t229;
+        let t231: f64 = k[14] * (-(k[12] * t230) - k[11] * (t230 - u.f * t187));
+        let t232: f64 = t211 * t229;
+        let t233: f64 = k[14] * (-(k[12] * t232) - k[11] * (t232 - u.f * t192));
+        let t234: f64 = t212 * t229;
+        let t235: f64 = k[14] * (-(k[12] * t234) - k[11] * (t234 - u.f * t197));
+        let t236: f64 = t211 * t235 - t212 * t233;
+        let t237: f64 = t212 * t231 - t210 * t235;
+        let t238: f64 = t210 * t233 - t211 * t231;
+        let t239: f64 = k[0] * t201 + k[1] * t202 + k[2] * t203;
+        let t240: f64 = k[3] * t201 + k[4] * t202 + k[5] * t203;
+        let t241: f64 = k[6] * t201 + k[7] * t202 + k[8] * t203;
+        let t242: f64 = t144 * t203 - t146 * t202;
+        let t243: f64 = t146 * t201 - t142 * t203;
+        let t244: f64 = t142 * t202 - t144 * t201;
+        let t245: f64 = t144 * t244 - t146 * t243;
+        let t246: f64 = t146 * t242 - t142 * t244;
+        let t247: f64 = t142 * t243 - t144 * t242;
+        let t248: f64 = t150 * t238 - t152 * t237;
+        let t249: f64 = t152 * t236 - t148 * t238;
+        let t250: f64 = t148 * t237 - t150 * t236;
+        let t251: f64 = t150 * t250 - t152 * t249;
+        let t252: f64 = t152 * t248 - t148 * t250;
+        let t253: f64 = t148 * t249 - t150 * t248;
+        let t254: f64 = t236 + (t176 * t251 - t174 * t248);
+        let t255: f64 = t237 + (t176 * t252 - t174 * t249);
+        let t256: f64 = t238 + (t176 * t253 - t174 * t250);
+        let t257: f64 = s.q[0][0] * t254 + s.q[0][1] * t255 + s.q[0][2] * t256;
+        let t258: f64 = t201 + 0.5 * t242 + t167 * t245;
+        let t259: f64 = dt * t258;
+        let t260: f64 = t202 + 0.5 * t243 + t167 * t246;
+        let t261: f64 = dt * t260;
+        let t262: f64 = t203 + 0.5 * t244 + t167 * t247;
+        let t263: f64 = dt * t262;
+        let t264: f64 = t214 + 0.5 * t219 + t182 * t222;
+        let t265: f64 = dt * t264;
+        let t266: f64 = t216 + 0.5 * t220 + t182 * t223;
+        let t267: f64 = dt * t266;
+        let t268: f64 = t218 + 0.5 * t221 + t182 * t224;
+        let t269: f64 = dt * t268;
+        let t270: f64 = sqrt(1e-30 + (t259 * t259 + t261 * t261 + t263 * t263));
+        let t271: f64 = 0.5 * t270;
+        let t272: f64 = sin(t271);
+        let t273: f64 = cos(t271);
+        let t274: f64 = 1.0 / t271;
+        let t275: f64 = t272 * t274;
+        let t276: f64 = t273 * t275;
+        let t277: f64 = 0.5 * t275;
+        let t278: f64 = t275 * t277;
+        let t279: f64 = t271 * t273;
+        let t280: f64 = 1.0 / t272;
+        let t281: f64 = 1.0 - t279 * t280;
+        let t282: f64 = 0.25 * t274;
+        let t283: f64 = t274 * t282;
+        let t284: f64 = t281 * t283;
+        let t285: f64 = sqrt(1e-30 + (t265 * t265 + t267 * t267 + t269 * t269));
+        let t286: f64 = 0.5 * t285;
+        let t287: f64 = sin(t286);
+        let t288: f64 = cos(t286);
+        let t289: f64 = 1.0 / t286;
+        let t290: f64 = t287 * t289;
+        let t291: f64 = t288 * t290;
+        let t292: f64 = 0.5 * t290;
+        let t293: f64 = t290 * t292;
+        let t294: f64 = t286 * t288;
+        let t295: f64 = 1.0 / t287;
+        let t296: f64 = 1.0 - t294 * t295;
+        let t297: f64 = 0.25 * t289;
+        let t298: f64 = t289 * t297;
+        let t299: f64 = t296 * t298;
+        let t300: f64 = s.r[0][1] * t263 - s.r[0][2] * t261;
+        let t301: f64 = s.r[0][2] * t259 - s.r[0][0] * t263;
+        let t302: f64 = s.r[0][0] * t261 - s.r[0][1] * t259;
+        let t303: f64 = t261 * t300 - t259 * t301;
+        let t304: f64 = s.r[0][2] + (t276 * t302 + t278 * t303);
+        let t305: f64 = s.r[1][1] * t263 - s.r[1][2] * t261;
+        let t306: f64 = s.r[1][2] * t259 - s.r[1][0] * t263;
+        let t307: f64 = s.r[1][0] * t261 - s.r[1][1] * t259;
+        let t308: f64 = t261 * t305 - t259 * t306;
+        let t309: f64 = s.r[1][2] + (t276 * t307 + t278 * t308);
+        let t310: f64 = s.r[2][1] * t263 - s.r[2][2] * t261;
+        let t311: f64 = s.r[2][2] * t259 - s.r[2][0] * t263;
+        let t312: f64 = s.r[2][0] * t261 - s.r[2][1] * t259;
+        let t313: f64 = t261 * t310 - t259 * t311;
+        let t314: f64 = s.r[2][2] + (t276 * t312 + t278 * t313);
+        let t315: f64 = u.moment[0] - (t202 * t241 - t203 * t240);
+        let t316: f64 = u.moment[1] - (t203 * t239 - t201 * t241);
+        let t317: f64 = u.moment[2] - (t201 * t240 - t202 * t239);
+        let t318: f64 = s.big_omega[0] + dt * (k[15] * t315 + k[16] * t316 + k[17] * t317);
+        let t319: f64 = s.big_omega[1] + dt * (k[18] * t315 + k[19] * t316 + k[20] * t317);
+        let t320: f64 = s.big_omega[2] + dt * (k[21] * t315 + k[22] * t316 + k[23] * t317);
+        let t321: f64 = s.q[0][2] * t267 - s.q[0][1] * t269;
+        let t322: f64 = s.q[0][0] * t269 - s.q[0][2] * t265;
+        let t323: f64 = s.q[0][1] * t265 - s.q[0][0] * t267;
+        let t324: f64 = t267 * t323 - t269 * t322;
+        let t325: f64 = t269 * t321 - t265 * t323;
+        let t326: f64 = t265 * t322 - t267 * t321;
+        let t327: f64 = s.q[0][0] + (t291 * t321 + t293 * t324);
+        let t328: f64 = s.q[0][1] + (t291 * t322 + t293 * t325);
+        let t329: f64 = s.q[0][2] + (t291 * t323 + t293 * t326);
+        let t330: f64 = t254 - s.q[0][0] * t257;
+        let t331: f64 = s.omega[0][0] + dt * t330;
+        let t332: f64 = t255 - s.q[0][1] * t257;
+        let t333: f64 = s.omega[0][1] + dt * t332;
+        let t334: f64 = t256 - s.q[0][2] * t257;
+        let t335: f64 = s.omega[0][2] + dt * t334;
+        let t336: f64 = t267 * t335 - t269 * t333;
+        let t337: f64 = t269 * t331 - t265 * t335;
+        let t338: f64 = t265 * t333 - t267 * t331;
+        let t339: f64 = t267 * t338 - t269 * t337;
+        let t340: f64 = t269 * t336 - t265 * t338;
+        let t341: f64 = t265 * t337 - t267 * t336;
+        let t342: f64 = t331 + (t291 * t336 + t293 * t339);
+        let t343: f64 = t333 + (t291 * t337 + t293 * t340);
+        let t344: f64 = t335 + (t291 * t338 + t293 * t341);
+        let t345: f64 = t304 * t327 + t309 * t328 + t314 * t329;
+        let t346: f64 = k[13] * (k[10] * (t342 * t342 + t343 * t343 + t344 * t344) + t1 * t345);
+        let t347: f64 = t327 * t346;
+        let t348: f64 = k[14] * (-(k[12] * t347) - k[11] * (t347 - u.f * t304));
+        let t349: f64 = t328 * t346;
+        let t350: f64 = k[14] * (-(k[12] * t349) - k[11] * (t349 - u.f * t309));
+        let t351: f64 = t329 * t346;
+        let t352: f64 = k[14] * (-(k[12] * t351) - k[11] * (t351 - u.f * t314));
+        let t353: f64 = t328 * t352 - t329 * t350;
+        let t354: f64 = t329 * t348 - t327 * t352;
+        let t355: f64 = t327 * t350 - t328 * t348;
+        let t356: f64 = k[0] * t318 + k[1] * t319 + k[2] * t320;
+        let t357: f64 = k[3] * t318 + k[4] * t319 + k[5] * t320;
+        let t358: f64 = k[6] * t318 + k[7] * t319 + k[8] * t320;
+        let t359: f64 = t261 * t320 - t263 * t319;
+        let t360: f64 = t263 * t318 - t259 * t320;
+        let t361: f64 = t259 * t319 - t261 * t318;
+        let t362: f64 = t261 * t361 - t263 * t360;
+        let t363: f64 = t263 * t359 - t259 * t361;
+        let t364: f64 = t259 * t360 - t261 * t359;
+        let t365: f64 = t267 * t355 - t269 * t354;
+        let t366: f64 = t269 * t353 - t265 * t355;
+        let t367: f64 = t265 * t354 - t267 * t353;
+        let t368: f64 = t267 * t367 - t269 * t366;
+        let t369: f64 = t269 * t365 - t265 * t367;
+        let t370: f64 = t265 * t366 - t267 * t365;
+        let t371: f64 = t353 + (t293 * t368 - t291 * t365);
+        let t372: f64 = t354 + (t293 * t369 - t291 * t366);
+        let t373: f64 = t355 + (t293 * t370 - t291 * t367);
+        let t374: f64 = s.q[0][0] * t371 + s.q[0][1] * t372 + s.q[0][2] * t373;
+        let t375: f64 = 0.16666666666666666 * dt;
+        let t376: f64 = t375
+            * (s.big_omega[0] + (t318 + 0.5 * t359 + t284 * t362) + 2.0 * (t141 + t258));
+        let t377: f64 = t375
+            * (s.big_omega[1] + (t319 + 0.5 * t360 + t284 * t363) + 2.0 * (t143 + t260));
+        let t378: f64 = t375
+            * (s.big_omega[2] + (t320 + 0.5 * t361 + t284 * t364) + 2.0 * (t145 + t262));
+        let t379: f64 = t375
+            * (s.omega[0][0] + (t331 + 0.5 * t336 + t299 * t339) + 2.0 * (t147 + t264));
+        let t380: f64 = t375
+            * (s.omega[0][1] + (t333 + 0.5 * t337 + t299 * t340) + 2.0 * (t149 + t266));
+        let t381: f64 = t375
+            * (s.omega[0][2] + (t335 + 0.5 * t338 + t299 * t341) + 2.0 * (t151 + t268));
+        let t382: f64 = sqrt(1e-30 + (t376 * t376 + t377 * t377 + t378 * t378));
+        let t383: f64 = 0.5 * t382;
+        let t384: f64 = sin(t383);
+        let t385: f64 = cos(t383);
+        let t386: f64 = 1.0 / t383;
+        let t387: f64 = t384 * t386;
+        let t388: f64 = t385 * t387;
+        let t389: f64 = 0.5 * t387;
+        let t390: f64 = t387 * t389;
+        let t391: f64 = sqrt(1e-30 + (t379 * t379 + t380 * t380 + t381 * t381));
+        let t392: f64 = 0.5 * t391;
+        let t393: f64 = sin(t392);
+        let t394: f64 = cos(t392);
+        let t395: f64 = 1.0 / t392;
+        let t396: f64 = t393 * t395;
+        let t397: f64 = t394 * t396;
+        let t398: f64 = 0.5 * t396;
+        let t399: f64 = t396 * t398;
+        let t400: f64 = s.r[0][1] * t378 - s.r[0][2] * t377;
+        let t401: f64 = s.r[0][2] * t376 - s.r[0][0] * t378;
+        let t402: f64 = s.r[0][0] * t377 - s.r[0][1] * t376;
+        let t403: f64 = t378 * t401 - t377 * t402;
+        let t404: f64 = t376 * t402 - t378 * t400;
+        let t405: f64 = t377 * t400 - t376 * t401;
+        let t406: f64 = s.r[0][0] + (t388 * t400 + t390 * t403);
+        let t407: f64 = s.r[0][1] + (t388 * t401 + t390 * t404);
+        let t408: f64 = s.r[0][2] + (t388 * t402 + t390 * t405);
+        let t409: f64 = s.r[1][1] * t378 - s.r[1][2] * t377;
+        let t410: f64 = s.r[1][2] * t376 - s.r[1][0] * t378;
+        let t411: f64 = s.r[1][0] * t377 - s.r[1][1] * t376;
+        let t412: f64 = t378 * t410 - t377 * t411;
+        let t413: f64 = t376 * t411 - t378 * t409;
+        let t414: f64 = t377 * t409 - t376 * t410;
+        let t415: f64 = s.r[1][0] + (t388 * t409 + t390 * t412);
+        let t416: f64 = s.r[1][1] + (t388 * t410 + t390 * t413);
+        let t417: f64 = s.r[1][2] + (t388 * t411 + t390 * t414);
+        let t418: f64 = s.r[2][1] * t378 - s.r[2][2] * t377;
+        let t419: f64 = s.r[2][2] * t376 - s.r[2][0] * t378;
+        let t420: f64 = s.r[2][0] * t377 - s.r[2][1] * t376;
+        let t421: f64 = t378 * t419 - t377 * t420;
+        let t422: f64 = t376 * t420 - t378 * t418;
+        let t423: f64 = t377 * t418 - t376 * t419;
+        let t424: f64 = s.r[2][0] + (t388 * t418 + t390 * t421);
+        let t425: f64 = s.r[2][1] + (t388 * t419 + t390 * t422);
+        let t426: f64 = s.r[2][2] + (t388 * t420 + t390 * t423);
+        let t427: f64 = s.q[0][2] * t380 - s.q[0][1] * t381;
+        let t428: f64 = s.q[0][0] * t381 - s.q[0][2] * t379;
+        let t429: f64 = s.q[0][1] * t379 - s.q[0][0] * t380;
+        let t430: f64 = t380 * t429 - t381 * t428;
+        let t431: f64 = t381 * t427 - t379 * t429;
+        let t432: f64 = t379 * t428 - t380 * t427;
+        let t433: f64 = s.q[0][0] + (t397 * t427 + t399 * t430);
+        let t434: f64 = s.q[0][1] + (t397 * t428 + t399 * t431);
+        let t435: f64 = s.q[0][2] + (t397 * t429 + t399 * t432);
+        let t436: f64 = s.omega[0][0]
+            + t375 * (t96 + (t371 - s.q[0][0] * t374) + 2.0 * (t213 + t330));
+        let t437: f64 = s.omega[0][1]
+            + t375 * (t98 + (t372 - s.q[0][1] * t374) + 2.0 * (t215 + t332));
+        let t438: f64 = s.omega[0][2]
+            + t375 * (t100 + (t373 - s.q[0][2] * t374) + 2.0 * (t217 + t334));
+        let t439: f64 = t380 * t438 - t381 * t437;
+        let t440: f64 = t381 * t436 - t379 * t438;
+        let t441: f64 = t379 * t437 - t380 * t436;
+        let t442: f64 = t380 * t441 - t381 * t440;
+        let t443: f64 = t381 * t439 - t379 * t441;
+        let t444: f64 = t379 * t440 - t380 * t439;
+        let t445: f64 = t436 + (t397 * t439 + t399 * t442);
+        let t446: f64 = t437 + (t397 * t440 + t399 * t443);
+        let t447: f64 = t438 + (t397 * t441 + t399 * t444);
+        let t448: f64 = 0.5 * (1.0 / t36);
+        let t449: f64 = t40 * t40;
+        let t450: f64 = t46 * t46;
+        let t451: f64 = 0.5 * (1.0 / t51);
+        let t452: f64 = t55 * t55;
+        let t453: f64 = t61 * t61;
+        let t454: f64 = 0.5 * (1.0 / t153);
+        let t455: f64 = t157 * t157;
+        let t456: f64 = t163 * t163;
+        let t457: f64 = 0.5 * (1.0 / t168);
+        let t458: f64 = t172 * t172;
+        let t459: f64 = t178 * t178;
+        let t460: f64 = 0.5 * (1.0 / t270);
+        let t461: f64 = t274 * t274;
+        let t462: f64 = t280 * t280;
+        let t463: f64 = 0.5 * (1.0 / t285);
+        let t464: f64 = t289 * t289;
+        let t465: f64 = t295 * t295;
+        let t466: f64 = 0.5 * (1.0 / t382);
+        let t467: f64 = t386 * t386;
+        let t468: f64 = 0.5 * (1.0 / t391);
+        let t469: f64 = t395 * t395;
+        let t470: f64 = 1.0 / (1.0 + t435);
+        let t471: f64 = t433 * t433;
+        let t472: f64 = 1.0 / (1.0 - t435);
+        let t473: f64 = if t435 >= 0.0 { 1.0 - t470 * t471 } else { 1.0 - t472 * t471 };
+        let t474: f64 = t433 * t434;
+        let t475: f64 = -(t470 * t474);
+        let t476: f64 = t472 * t474;
+        let t477: f64 = if t435 >= 0.0 { t475 } else { -t476 };
+        let t478: f64 = if t435 >= 0.0 { -t433 } else { t433 };
+        let t479: f64 = if t435 >= 0.0 { t475 } else { t476 };
+        let t480: f64 = t434 * t434;
+        let t481: f64 = if t435 >= 0.0 { 1.0 - t470 * t480 } else { t472 * t480 - 1.0 };
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; STATE_DIM];
+            let v1: f64 = t23 * d[12] + t27 * d[13];
+            let v2: f64 = t24 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t19 * d[14] + t25 * d[15] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v5: f64 = t19 * d[12] + t25 * d[13];
+            let v6: f64 = s.q[0][0] * v2 - s.q[0][2] * v5;
+            let v7: f64 = s.q[0][1] * v5 - s.q[0][0] * v1;
+            let v8: f64 = s.omega[0][0] * v4;
+            let v9: f64 = t23 * d[14] + t27 * d[15] + (s.omega[0][0] * v2 - s.omega[0][2] * v5);
+            let v10: f64 = s.omega[0][1] * v9;
+            let v11: f64 = t24 * d[14] - s.q[0][1] * d[15]
+                + (s.omega[0][1] * v5 - s.omega[0][0] * v1);
+            let v12: f64 = s.omega[0][2] * v11;
+            let v13: f64 = k[11] * d[16];
+            let v14: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v15: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v16: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v17: f64 = s.q[0][0] * v14 + s.r[0][2] * v3 + (s.q[0][1] * v15 + s.r[1][2] * v6)
+                + (s.q[0][2] * v16 + s.r[2][2] * v7);
+            let v18: f64 = k[13]
+                * (k[10] * (v8 + v8 + (v10 + v10) + (v12 + v12)) + (t2 * v13 + t1 * v17));
+            let v19: f64 = tension_0 * v7 + s.q[0][2] * v18;
+            let v20: f64 = k[11] * (v19 - (u.f * v16 + s.r[2][2] * d[16]));
+            let v21: f64 = k[14] * (-(k[12] * v19) - v20);
+            let v22: f64 = tension_0 * v6 + s.q[0][1] * v18;
+            let v23: f64 = k[11] * (v22 - (u.f * v15 + s.r[1][2] * d[16]));
+            let v24: f64 = k[14] * (-(k[12] * v22) - v23);
+            let v25: f64 = t9 * v6 + s.q[0][1] * v21 - (t7 * v7 + s.q[0][2] * v24);
+            let v26: f64 = tension_0 * v3 + s.q[0][0] * v18;
+            let v27: f64 = k[11] * (v26 - (u.f * v14 + s.r[0][2] * d[16]));
+            let v28: f64 = k[14] * (-(k[12] * v26) - v27);
+            let v29: f64 = t5 * v7 + s.q[0][2] * v28 - (t9 * v3 + s.q[0][0] * v21);
+            let v30: f64 = t7 * v3 + s.q[0][0] * v24 - (t5 * v6 + s.q[0][1] * v28);
+            let v31: f64 = t11 * v6 + s.q[0][1] * v29 + (t10 * v3 + s.q[0][0] * v25)
+                + (t12 * v7 + s.q[0][2] * v30);
+            let v32: f64 = v25 - (v3 * t29 + s.q[0][0] * v31);
+            let v33: f64 = v4 + t28 * v32;
+            let v34: f64 = v9 * t28;
+            let v35: f64 = v30 - (v7 * t29 + s.q[0][2] * v31);
+            let v36: f64 = v11 + t28 * v35;
+            let v37: f64 = v11 * t28;
+            let v38: f64 = v29 - (v6 * t29 + s.q[0][1] * v31);
+            let v39: f64 = v9 + t28 * v38;
+            let v40: f64 = t101 * v34 + t34 * v36 - (t99 * v37 + t35 * v39);
+            let v41: f64 = v4 * t28;
+            let v42: f64 = t33 * v41;
+            let v43: f64 = t34 * v34;
+            let v44: f64 = t35 * v37;
+            let v45: f64 = 0.5 * ((v42 + v42 + (v43 + v43) + (v44 + v44)) * t451);
+            let v46: f64 = t54 * v45;
+            let v47: f64 = t53 * v45;
+            let v48: f64 = v45 * t452;
+            let v49: f64 = t64 * (t60 * (v46 * t453) - t61 * (v46 - t52 * v47))
+                + t62 * (-(t63 * v48) - t55 * (0.25 * v48));
+            let v50: f64 = t99 * v41 + t33 * v39 - (t97 * v34 + t34 * v33);
+            let v51: f64 = t97 * v37 + t35 * v33 - (t101 * v41 + t33 * v36);
+            let v52: f64 = t104 * v34 + t34 * v50 - (t103 * v37 + t35 * v51);
+            let v53: f64 = v33 + 0.5 * v40 + (t105 * v49 + t65 * v52);
+            let v54: f64 = t28 * v53;
+            let v55: f64 = t148 * v54;
+            let v56: f64 = t102 * v37 + t35 * v40 - (t104 * v41 + t33 * v50);
+            let v57: f64 = v39 + 0.5 * v51 + (t106 * v49 + t65 * v56);
+            let v58: f64 = t28 * v57;
+            let v59: f64 = t150 * v58;
+            let v60: f64 = t103 * v41 + t33 * v51 - (t102 * v34 + t34 * v40);
+            let v61: f64 = v36 + 0.5 * v50 + (t107 * v49 + t65 * v60);
+            let v62: f64 = t28 * v61;
+            let v63: f64 = t152 * v62;
+            let v64: f64 = 0.5 * ((v55 + v55 + (v59 + v59) + (v63 + v63)) * t457);
+            let v65: f64 = t171 * v64;
+            let v66: f64 = v64 * t458;
+            let v67: f64 = t172 * v65 - t170 * v66;
+            let v68: f64 = t170 * v64;
+            let v69: f64 = t171 * v67 - t173 * v68;
+            let v70: f64 = v7 * t150 + s.q[0][2] * v58 - (v6 * t152 + s.q[0][1] * v62);
+            let v71: f64 = t175 * v67 + t173 * (0.5 * v67);
+            let v72: f64 = v6 * t148 + s.q[0][1] * v54 - (v3 * t150 + s.q[0][0] * v58);
+            let v73: f64 = v3 * t152 + s.q[0][0] * v62 - (v7 * t148 + s.q[0][2] * v54);
+            let v74: f64 = t204 * v69 + t174 * v70
+                + (t207 * v71 + t176 * (t206 * v58 + t150 * v72 - (t205 * v62 + t152 * v73)));
+            let v75: f64 = v3 + v74;
+            let v76: f64 = t55 * v46 - t53 * v48;
+            let v77: f64 = t54 * v76 - t56 * v47;
+            let v78: f64 = v3 * t35 + s.q[0][0] * v37 - (v7 * t33 + s.q[0][2] * v41);
+            let v79: f64 = t58 * v76 + t56 * (0.5 * v76);
+            let v80: f64 = v7 * t34 + s.q[0][2] * v34 - (v6 * t35 + s.q[0][1] * v37);
+            let v81: f64 = v6 * t33 + s.q[0][1] * v41 - (v3 * t34 + s.q[0][0] * v34);
+            let v82: f64 = t88 * v77 + t57 * v78
+                + (t91 * v79 + t59 * (t87 * v37 + t35 * v80 - (t89 * v41 + t33 * v81)));
+            let v83: f64 = v6 + v82;
+            let v84: f64 = t89 * v77 + t57 * v81
+                + (t92 * v79 + t59 * (t88 * v41 + t33 * v78 - (t87 * v34 + t34 * v80)));
+            let v85: f64 = v7 + v84;
+            let v86: f64 = t108 * (v33 + (t102 * v77 + t57 * v40 + (t105 * v79 + t59 * v52)));
+            let v87: f64 = t109 * (v39 + (t103 * v77 + t57 * v51 + (t106 * v79 + t59 * v56)));
+            let v88: f64 = t110 * (v36 + (t104 * v77 + t57 * v50 + (t107 * v79 + t59 * v60)));
+            let v89: f64 = d[9] * t28;
+            let v90: f64 = t30 * v89;
+            let v91: f64 = d[10] * t28;
+            let v92: f64 = t31 * v91;
+            let v93: f64 = d[11] * t28;
+            let v94: f64 = t32 * v93;
+            let v95: f64 = 0.5 * ((v90 + v90 + (v92 + v92) + (v94 + v94)) * t448);
+            let v96: f64 = t39 * v95;
+            let v97: f64 = v95 * t449;
+            let v98: f64 = t40 * v96 - t38 * v97;
+            let v99: f64 = t38 * v95;
+            let v100: f64 = t39 * v98 - t41 * v99;
+            let v101: f64 = s.r[0][1] * d[8] - s.r[0][2] * d[7];
+            let v102: f64 = s.r[0][2] * d[6] - s.r[0][0] * d[8];
+            let v103: f64 = t43 * v98 + t41 * (0.5 * v98);
+            let v104: f64 = t66 * v91
+                + t31 * (v102 * t32 + s.r[0][1] * v93 - (v14 * t31 + s.r[0][2] * v91))
+                - (t67 * v89 + t30 * (v14 * t30 + s.r[0][2] * v89 - (v101 * t32 + s.r[0][0] * v93)));
+            let v105: f64 = t68 * v100
+                + t42 * (v101 * t31 + s.r[0][0] * v91 - (v102 * t30 + s.r[0][1] * v89))
+                + (t69 * v103 + t44 * v104);
+            let v106: f64 = v14 + v105;
+            let v107: f64 = t87 * v77 + t57 * v80
+                + (t90 * v79 + t59 * (t89 * v34 + t34 * v81 - (t88 * v37 + t35 * v78)));
+            let v108: f64 = v3 + v107;
+            let v109: f64 = s.r[1][1] * d[8] - s.r[1][2] * d[7];
+            let v110: f64 = s.r[1][2] * d[6] - s.r[1][0] * d[8];
+            let v111: f64 = t71 * v91
+                + t31 * (v110 * t32 + s.r[1][1] * v93 - (v15 * t31 + s.r[1][2] * v91))
+                - (t72 * v89 + t30 * (v15 * t30 + s.r[1][2] * v89 - (v109 * t32 + s.r[1][0] * v93)));
+            let v112: f64 = t73 * v100
+                + t42 * (v109 * t31 + s.r[1][0] * v91 - (v110 * t30 + s.r[1][1] * v89))
+                + (t74 * v103 + t44 * v111);
+            let v113: f64 = v15 + v112;
+            let v114: f64 = s.r[2][1] * d[8] - s.r[2][2] * d[7];
+            let v115: f64 = s.r[2][2] * d[6] - s.r[2][0] * d[8];
+            let v116: f64 = t76 * v91
+                + t31 * (v115 * t32 + s.r[2][1] * v93 - (v16 * t31 + s.r[2][2] * v91))
+                - (t77 * v89 + t30 * (v16 * t30 + s.r[2][2] * v89 - (v114 * t32 + s.r[2][0] * v93)));
+            let v117: f64 = t78 * v100
+                + t42 * (v114 * t31 + s.r[2][0] * v91 - (v115 * t30 + s.r[2][1] * v89))
+                + (t79 * v103 + t44 * v116);
+            let v118: f64 = v16 + v117;
+            let v119: f64 = v13 * t111
+                + t1 * (t93 * v106 + t70 * v108 + (t94 * v113 + t75 * v83) + (t95 * v118 + t80 * v85));
+            let v120: f64 = k[13] * (k[10] * (v86 + v86 + (v87 + v87) + (v88 + v88)) + v119);
+            let v121: f64 = t112 * v85 + t95 * v120;
+            let v122: f64 = k[11] * (v121 - (d[16] * t80 + u.f * v118));
+            let v123: f64 = k[14] * (-(k[12] * v121) - v122);
+            let v124: f64 = t112 * v83 + t94 * v120;
+            let v125: f64 = k[11] * (v124 - (d[16] * t75 + u.f * v113));
+            let v126: f64 = k[14] * (-(k[12] * v124) - v125);
+            let v127: f64 = t118 * v83 + t94 * v123 - (t116 * v85 + t95 * v126);
+            let v128: f64 = t112 * v108 + t93 * v120;
+            let v129: f64 = k[11] * (v128 - (d[16] * t70 + u.f * v106));
+            let v130: f64 = k[14] * (-(k[12] * v128) - v129);
+            let v131: f64 = t114 * v85 + t95 * v130 - (t118 * v108 + t93 * v123);
+            let v132: f64 = t120 * v41 + t33 * v131 - (t119 * v34 + t34 * v127);
+            let v133: f64 = t116 * v108 + t93 * v126 - (t114 * v83 + t94 * v130);
+            let v134: f64 = t119 * v37 + t35 * v127 - (t121 * v41 + t33 * v133);
+            let v135: f64 = t121 * v34 + t34 * v133 - (t120 * v37 + t35 * v131);
+            let v136: f64 = t134 * v79 + t59 * (t133 * v34 + t34 * v132 - (t132 * v37 + t35 * v134))
+                - (t131 * v77 + t57 * v135);
+            let v137: f64 = v127 + v136;
+            let v138: f64 = t135 * v79 + t59 * (t131 * v37 + t35 * v135 - (t133 * v41 + t33 * v132))
+                - (t132 * v77 + t57 * v134);
+            let v139: f64 = v131 + v138;
+            let v140: f64 = t136 * v79 + t59 * (t132 * v41 + t33 * v134 - (t131 * v34 + t34 * v135))
+                - (t133 * v77 + t57 * v132);
+            let v141: f64 = v133 + v140;
+            let v142: f64 = v3 * t137 + s.q[0][0] * v137 + (v6 * t138 + s.q[0][1] * v139)
+                + (v7 * t139 + s.q[0][2] * v141);
+            let v143: f64 = v137 - (v3 * t140 + s.q[0][0] * v142);
+            let v144: f64 = v4 + t28 * v143;
+            let v145: f64 = v141 - (v7 * t140 + s.q[0][2] * v142);
+            let v146: f64 = v11 + t28 * v145;
+            let v147: f64 = v139 - (v6 * t140 + s.q[0][1] * v142);
+            let v148: f64 = v9 + t28 * v147;
+            let v149: f64 = t218 * v58 + t150 * v146 - (t216 * v62 + t152 * v148);
+            let v150: f64 = t216 * v54 + t148 * v148 - (t214 * v58 + t150 * v144);
+            let v151: f64 = t214 * v62 + t152 * v144 - (t218 * v54 + t148 * v146);
+            let v152: f64 = t221 * v58 + t150 * v150 - (t220 * v62 + t152 * v151);
+            let v153: f64 = t225 * (v144 + (t219 * v69 + t174 * v149 + (t222 * v71 + t176 * v152)));
+            let v154: f64 = t219 * v62 + t152 * v149 - (t221 * v54 + t148 * v150);
+            let v155: f64 = t226 * (v148 + (t220 * v69 + t174 * v151 + (t223 * v71 + t176 * v154)));
+            let v156: f64 = t220 * v54 + t148 * v151 - (t219 * v58 + t150 * v149);
+            let v157: f64 = t227 * (v146 + (t221 * v69 + t174 * v150 + (t224 * v71 + t176 * v156)));
+            let v158: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
+            let v159: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
+            let v160: f64 = d[17]
+                - (t15 * d[10] + s.big_omega[1] * v158 - (t14 * d[11] + s.big_omega[2] * v159));
+            let v161: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
+            let v162: f64 = d[18]
+                - (t13 * d[11] + s.big_omega[2] * v161 - (t15 * d[9] + s.big_omega[0] * v158));
+            let v163: f64 = d[19]
+                - (t14 * d[9] + s.big_omega[0] * v159 - (t13 * d[10] + s.big_omega[1] * v161));
+            let v164: f64 = k[15] * v160 + k[16] * v162 + k[17] * v163;
+            let v165: f64 = d[9] + t28 * v164;
+            let v166: f64 = k[21] * v160 + k[22] * v162 + k[23] * v163;
+            let v167: f64 = d[11] + t28 * v166;
+            let v168: f64 = k[18] * v160 + k[19] * v162 + k[20] * v163;
+            let v169: f64 = d[10] + t28 * v168;
+            let v170: f64 = t86 * v91 + t31 * v167 - (t85 * v93 + t32 * v169);
+            let v171: f64 = t49 * (t45 * (v96 * t450) - t46 * (v96 - t37 * v99))
+                + t47 * (-(t48 * v97) - t40 * (0.25 * v97));
+            let v172: f64 = t85 * v89 + t30 * v169 - (t84 * v91 + t31 * v165);
+            let v173: f64 = t84 * v93 + t32 * v165 - (t86 * v89 + t30 * v167);
+            let v174: f64 = v165 + 0.5 * v170
+                + (t128 * v171 + t50 * (t127 * v91 + t31 * v172 - (t126 * v93 + t32 * v173)));
+            let v175: f64 = t28 * v174;
+            let v176: f64 = t142 * v175;
+            let v177: f64 = v169 + 0.5 * v173
+                + (t129 * v171 + t50 * (t125 * v93 + t32 * v170 - (t127 * v89 + t30 * v172)));
+            let v178: f64 = t28 * v177;
+            let v179: f64 = t144 * v178;
+            let v180: f64 = v167 + 0.5 * v172
+                + (t130 * v171 + t50 * (t126 * v89 + t30 * v173 - (t125 * v91 + t31 * v170)));
+            let v181: f64 = t28 * v180;
+            let v182: f64 = t146 * v181;
+            let v183: f64 = 0.5 * ((v176 + v176 + (v179 + v179) + (v182 + v182)) * t454);
+            let v184: f64 = t156 * v183;
+            let v185: f64 = v183 * t455;
+            let v186: f64 = t157 * v184 - t155 * v185;
+            let v187: f64 = t155 * v183;
+            let v188: f64 = t156 * v186 - t158 * v187;
+            let v189: f64 = t160 * v186 + t158 * (0.5 * v186);
+            let v190: f64 = t183 * v178
+                + t144 * (v102 * t146 + s.r[0][1] * v181 - (v14 * t144 + s.r[0][2] * v178))
+                - (t184 * v175 + t142 * (v14 * t142 + s.r[0][2] * v175 - (v101 * t146 + s.r[0][0] * v181)));
+            let v191: f64 = t185 * v188
+                + t159 * (v101 * t144 + s.r[0][0] * v178 - (v102 * t142 + s.r[0][1] * v175))
+                + (t186 * v189 + t161 * v190);
+            let v192: f64 = v14 + v191;
+            let v193: f64 = t188 * v178
+                + t144 * (v110 * t146 + s.r[1][1] * v181 - (v15 * t144 + s.r[1][2] * v178))
+                - (t189 * v175 + t142 * (v15 * t142 + s.r[1][2] * v175 - (v109 * t146 + s.r[1][0] * v181)));
+            let v194: f64 = t190 * v188
+                + t159 * (v109 * t144 + s.r[1][0] * v178 - (v110 * t142 + s.r[1][1] * v175))
+                + (t191 * v189 + t161 * v193);
+            let v195: f64 = v15 + v194;
+            let v196: f64 = t205 * v69 + t174 * v73
+                + (t208 * v71 + t176 * (t204 * v62 + t152 * v70 - (t206 * v54 + t148 * v72)));
+            let v197: f64 = v6 + v196;
+            let v198: f64 = t193 * v178
+                + t144 * (v115 * t146 + s.r[2][1] * v181 - (v16 * t144 + s.r[2][2] * v178))
+                - (t194 * v175 + t142 * (v16 * t142 + s.r[2][2] * v175 - (v114 * t146 + s.r[2][0] * v181)));
+            let v199: f64 = t195 * v188
+                + t159 * (v114 * t144 + s.r[2][0] * v178 - (v115 * t142 + s.r[2][1] * v175))
+                + (t196 * v189 + t161 * v198);
+            let v200: f64 = v16 + v199;
+            let v201: f64 = t206 * v69 + t174 * v72
+                + (t209 * v71 + t176 * (t205 * v54 + t148 * v73 - (t204 * v58 + t150 * v70)));
+            let v202: f64 = v7 + v201;
+            let v203: f64 = t1
+                * (t210 * v192 + t187 * v75 + (t211 * v195 + t192 * v197) + (t212 * v200 + t197 * v202));
+            let v204: f64 = k[13]
+                * (k[10] * (v153 + v153 + (v155 + v155) + (v157 + v157)) + (v13 * t228 + v203));
+            let v205: f64 = t229 * v75 + t210 * v204;
+            let v206: f64 = k[11] * (v205 - (d[16] * t187 + u.f * v192));
+            col[0] = d[0]
+                + t375 * (d[3] + (d[3] + dt * v206) + 2.0 * (d[3] + v27 * t28 + (d[3] + t28 * v129)));
+            let v207: f64 = t229 * v197 + t211 * v204;
+            let v208: f64 = k[11] * (v207 - (d[16] * t192 + u.f * v195));
+            col[1] = d[1]
+                + t375 * (d[4] + (d[4] + dt * v208) + 2.0 * (d[4] + v23 * t28 + (d[4] + t28 * v125)));
+            let v209: f64 = t229 * v202 + t212 * v204;
+            let v210: f64 = k[11] * (v209 - (d[16] * t197 + u.f * v200));
+            col[2] = d[2]
+                + t375 * (d[5] + (d[5] + dt * v210) + 2.0 * (d[5] + v20 * t28 + (d[5] + t28 * v122)));
+            let v211: f64 = t181 * (t177 * (v65 * t459) - t178 * (v65 - t169 * v68))
+                + t179 * (-(t180 * v66) - t172 * (0.25 * v66));
+            let v212: f64 = v144 + 0.5 * v149 + (t222 * v211 + t182 * v152);
+            let v213: f64 = dt * v212;
+            let v214: f64 = t265 * v213;
+            let v215: f64 = v148 + 0.5 * v151 + (t223 * v211 + t182 * v154);
+            let v216: f64 = dt * v215;
+            let v217: f64 = t267 * v216;
+            let v218: f64 = v146 + 0.5 * v150 + (t224 * v211 + t182 * v156);
+            let v219: f64 = dt * v218;
+            let v220: f64 = t269 * v219;
+            let v221: f64 = 0.5 * ((v214 + v214 + (v217 + v217) + (v220 + v220)) * t463);
+            let v222: f64 = t288 * v221;
+            let v223: f64 = v221 * t464;
+            let v224: f64 = t289 * v222 - t287 * v223;
+            let v225: f64 = t287 * v221;
+            let v226: f64 = t288 * v224 - t290 * v225;
+            let v227: f64 = v7 * t267 + s.q[0][2] * v216 - (v6 * t269 + s.q[0][1] * v219);
+            let v228: f64 = t292 * v224 + t290 * (0.5 * v224);
+            let v229: f64 = v6 * t265 + s.q[0][1] * v213 - (v3 * t267 + s.q[0][0] * v216);
+            let v230: f64 = v3 * t269 + s.q[0][0] * v219 - (v7 * t265 + s.q[0][2] * v213);
+            let v231: f64 = t321 * v226 + t291 * v227
+                + (t324 * v228 + t293 * (t323 * v216 + t267 * v229 - (t322 * v219 + t269 * v230)));
+            let v232: f64 = v3 + v231;
+            let v233: f64 = k[14] * (-(k[12] * v209) - v210);
+            let v234: f64 = k[14] * (-(k[12] * v207) - v208);
+            let v235: f64 = t235 * v197 + t211 * v233 - (t233 * v202 + t212 * v234);
+            let v236: f64 = k[14] * (-(k[12] * v205) - v206);
+            let v237: f64 = t231 * v202 + t212 * v236 - (t235 * v75 + t210 * v233);
+            let v238: f64 = t237 * v54 + t148 * v237 - (t236 * v58 + t150 * v235);
+            let v239: f64 = t233 * v75 + t210 * v234 - (t231 * v197 + t211 * v236);
+            let v240: f64 = t236 * v62 + t152 * v235 - (t238 * v54 + t148 * v239);
+            let v241: f64 = t238 * v58 + t150 * v239 - (t237 * v62 + t152 * v237);
+            let v242: f64 = t251 * v71
+                + t176 * (t250 * v58 + t150 * v238 - (t249 * v62 + t152 * v240))
+                - (t248 * v69 + t174 * v241);
+            let v243: f64 = v235 + v242;
+            let v244: f64 = t252 * v71
+                + t176 * (t248 * v62 + t152 * v241 - (t250 * v54 + t148 * v238))
+                - (t249 * v69 + t174 * v240);
+            let v245: f64 = v237 + v244;
+            let v246: f64 = t253 * v71
+                + t176 * (t249 * v54 + t148 * v240 - (t248 * v58 + t150 * v241))
+                - (t250 * v69 + t174 * v238);
+            let v247: f64 = v239 + v246;
+            let v248: f64 = v3 * t254 + s.q[0][0] * v243 + (v6 * t255 + s.q[0][1] * v245)
+                + (v7 * t256 + s.q[0][2] * v247);
+            let v249: f64 = v243 - (v3 * t257 + s.q[0][0] * v248);
+            let v250: f64 = v4 + dt * v249;
+            let v251: f64 = v247 - (v7 * t257 + s.q[0][2] * v248);
+            let v252: f64 = v11 + dt * v251;
+            let v253: f64 = v245 - (v6 * t257 + s.q[0][1] * v248);
+            let v254: f64 = v9 + dt * v253;
+            let v255: f64 = t335 * v216 + t267 * v252 - (t333 * v219 + t269 * v254);
+            let v256: f64 = t333 * v213 + t265 * v254 - (t331 * v216 + t267 * v250);
+            let v257: f64 = t331 * v219 + t269 * v250 - (t335 * v213 + t265 * v252);
+            let v258: f64 = t338 * v216 + t267 * v256 - (t337 * v219 + t269 * v257);
+            let v259: f64 = t342
+                * (v250 + (t336 * v226 + t291 * v255 + (t339 * v228 + t293 * v258)));
+            let v260: f64 = t336 * v219 + t269 * v255 - (t338 * v213 + t265 * v256);
+            let v261: f64 = t343
+                * (v254 + (t337 * v226 + t291 * v257 + (t340 * v228 + t293 * v260)));
+            let v262: f64 = t337 * v213 + t265 * v257 - (t336 * v216 + t267 * v255);
+            let v263: f64 = t344
+                * (v252 + (t338 * v226 + t291 * v256 + (t341 * v228 + t293 * v262)));
+            let v264: f64 = k[6] * v165 + k[7] * v169 + k[8] * v167;
+            let v265: f64 = k[3] * v165 + k[4] * v169 + k[5] * v167;
+            let v266: f64 = d[17] - (t124 * v169 + t85 * v264 - (t123 * v167 + t86 * v265));
+            let v267: f64 = k[0] * v165 + k[1] * v169 + k[2] * v167;
+            let v268: f64 = d[18] - (t122 * v167 + t86 * v267 - (t124 * v165 + t84 * v264));
+            let v269: f64 = d[19] - (t123 * v165 + t84 * v265 - (t122 * v169 + t85 * v267));
+            let v270: f64 = k[15] * v266 + k[16] * v268 + k[17] * v269;
+            let v271: f64 = d[9] + t28 * v270;
+            let v272: f64 = k[21] * v266 + k[22] * v268 + k[23] * v269;
+            let v273: f64 = d[11] + t28 * v272;
+            let v274: f64 = k[18] * v266 + k[19] * v268 + k[20] * v269;
+            let v275: f64 = d[10] + t28 * v274;
+            let v276: f64 = t203 * v178 + t144 * v273 - (t202 * v181 + t146 * v275);
+            let v277: f64 = t166 * (t162 * (v184 * t456) - t163 * (v184 - t154 * v187))
+                + t164 * (-(t165 * v185) - t157 * (0.25 * v185));
+            let v278: f64 = t202 * v175 + t142 * v275 - (t201 * v178 + t144 * v271);
+            let v279: f64 = t201 * v181 + t146 * v271 - (t203 * v175 + t142 * v273);
+            let v280: f64 = v271 + 0.5 * v276
+                + (t245 * v277 + t167 * (t244 * v178 + t144 * v278 - (t243 * v181 + t146 * v279)));
+            let v281: f64 = dt * v280;
+            let v282: f64 = t259 * v281;
+            let v283: f64 = v275 + 0.5 * v279
+                + (t246 * v277 + t167 * (t242 * v181 + t146 * v276 - (t244 * v175 + t142 * v278)));
+            let v284: f64 = dt * v283;
+            let v285: f64 = t261 * v284;
+            let v286: f64 = v273 + 0.5 * v278
+                + (t247 * v277 + t167 * (t243 * v175 + t142 * v279 - (t242 * v178 + t144 * v276)));
+            let v287: f64 = dt * v286;
+            let v288: f64 = t263 * v287;
+            let v289: f64 = 0.5 * ((v282 + v282 + (v285 + v285) + (v288 + v288)) * t460);
+            let v290: f64 = t273 * v289;
+            let v291: f64 = v289 * t461;
+            let v292: f64 = t274 * v290 - t272 * v291;
+            let v293: f64 = t272 * v289;
+            let v294: f64 = t273 * v292 - t275 * v293;
+            let v295: f64 = t277 * v292 + t275 * (0.5 * v292);
+            let v296: f64 = t300 * v284
+                + t261 * (v102 * t263 + s.r[0][1] * v287 - (v14 * t261 + s.r[0][2] * v284))
+                - (t301 * v281 + t259 * (v14 * t259 + s.r[0][2] * v281 - (v101 * t263 + s.r[0][0] * v287)));
+            let v297: f64 = t302 * v294
+                + t276 * (v101 * t261 + s.r[0][0] * v284 - (v102 * t259 + s.r[0][1] * v281))
+                + (t303 * v295 + t278 * v296);
+            let v298: f64 = v14 + v297;
+            let v299: f64 = t305 * v284
+                + t261 * (v110 * t263 + s.r[1][1] * v287 - (v15 * t261 + s.r[1][2] * v284))
+                - (t306 * v281 + t259 * (v15 * t259 + s.r[1][2] * v281 - (v109 * t263 + s.r[1][0] * v287)));
+            let v300: f64 = t307 * v294
+                + t276 * (v109 * t261 + s.r[1][0] * v284 - (v110 * t259 + s.r[1][1] * v281))
+                + (t308 * v295 + t278 * v299);
+            let v301: f64 = v15 + v300;
+            let v302: f64 = t322 * v226 + t291 * v230
+                + (t325 * v228 + t293 * (t321 * v219 + t269 * v227 - (t323 * v213 + t265 * v229)));
+            let v303: f64 = v6 + v302;
+            let v304: f64 = t310 * v284
+                + t261 * (v115 * t263 + s.r[2][1] * v287 - (v16 * t261 + s.r[2][2] * v284))
+                - (t311 * v281 + t259 * (v16 * t259 + s.r[2][2] * v281 - (v114 * t263 + s.r[2][0] * v287)));
+            let v305: f64 = t312 * v294
+                + t276 * (v114 * t261 + s.r[2][0] * v284 - (v115 * t259 + s.r[2][1] * v281))
+                + (t313 * v295 + t278 * v304);
+            let v306: f64 = v16 + v305;
+            let v307: f64 = t323 * v226 + t291 * v229
+                + (t326 * v228 + t293 * (t322 * v213 + t265 * v230 - (t321 * v216 + t267 * v227)));
+            let v308: f64 = v7 + v307;
+            let v309: f64 = t1
+                * (t327 * v298 + t304 * v232 + (t328 * v301 + t309 * v303) + (t329 * v306 + t314 * v308));
+            let v310: f64 = k[13]
+                * (k[10] * (v259 + v259 + (v261 + v261) + (v263 + v263)) + (v13 * t345 + v309));
+            let v311: f64 = t346 * v232 + t327 * v310;
+            let v312: f64 = k[11] * (v311 - (d[16] * t304 + u.f * v298));
+            col[3] = d[3] + t375 * (v27 + v312 + 2.0 * (v129 + v206));
+            let v313: f64 = t346 * v303 + t328 * v310;
+            let v314: f64 = k[11] * (v313 - (d[16] * t309 + u.f * v301));
+            col[4] = d[4] + t375 * (v23 + v314 + 2.0 * (v125 + v208));
+            let v315: f64 = t346 * v308 + t329 * v310;
+            let v316: f64 = k[11] * (v315 - (d[16] * t314 + u.f * v306));
+            col[5] = d[5] + t375 * (v20 + v316 + 2.0 * (v122 + v210));
+            let v317: f64 = k[6] * v271 + k[7] * v275 + k[8] * v273;
+            let v318: f64 = k[3] * v271 + k[4] * v275 + k[5] * v273;
+            let v319: f64 = d[17] - (t241 * v275 + t202 * v317 - (t240 * v273 + t203 * v318));
+            let v320: f64 = k[0] * v271 + k[1] * v275 + k[2] * v273;
+            let v321: f64 = d[18] - (t239 * v273 + t203 * v320 - (t241 * v271 + t201 * v317));
+            let v322: f64 = d[19] - (t240 * v271 + t201 * v318 - (t239 * v275 + t202 * v320));
+            let v323: f64 = k[15] * v319 + k[16] * v321 + k[17] * v322;
+            let v324: f64 = d[9] + dt * v323;
+            let v325: f64 = k[21] * v319 + k[22] * v321 + k[23] * v322;
+            let v326: f64 = d[11] + dt * v325;
+            let v327: f64 = k[18] * v319 + k[19] * v321 + k[20] * v322;
+            let v328: f64 = d[10] + dt * v327;
+            let v329: f64 = t320 * v284 + t261 * v326 - (t319 * v287 + t263 * v328);
+            let v330: f64 = t283 * (t279 * (v290 * t462) - t280 * (v290 - t271 * v293))
+                + t281 * (-(t282 * v291) - t274 * (0.25 * v291));
+            let v331: f64 = t319 * v281 + t259 * v328 - (t318 * v284 + t261 * v324);
+            let v332: f64 = t318 * v287 + t263 * v324 - (t320 * v281 + t259 * v326);
+            let v333: f64 = v324 + 0.5 * v329
+                + (t362 * v330 + t284 * (t361 * v284 + t261 * v331 - (t360 * v287 + t263 * v332)));
+            let v334: f64 = t375 * (d[9] + v333 + 2.0 * (v174 + v280));
+            let v335: f64 = t376 * v334;
+            let v336: f64 = v328 + 0.5 * v332
+                + (t363 * v330 + t284 * (t359 * v287 + t263 * v329 - (t361 * v281 + t259 * v331)));
+            let v337: f64 = t375 * (d[10] + v336 + 2.0 * (v177 + v283));
+            let v338: f64 = t377 * v337;
+            let v339: f64 = v326 + 0.5 * v331
+                + (t364 * v330 + t284 * (t360 * v281 + t259 * v332 - (t359 * v284 + t261 * v329)));
+            let v340: f64 = t375 * (d[11] + v339 + 2.0 * (v180 + v286));
+            let v341: f64 = t378 * v340;
+            let v342: f64 = 0.5 * ((v335 + v335 + (v338 + v338) + (v341 + v341)) * t466);
+            let v343: f64 = t386 * (t385 * v342) - t384 * (v342 * t467);
+            let v344: f64 = t385 * v343 - t387 * (t384 * v342);
+            let v345: f64 = v14 * t376 + s.r[0][2] * v334 - (v101 * t378 + s.r[0][0] * v340);
+            let v346: f64 = t389 * v343 + t387 * (0.5 * v343);
+            let v347: f64 = v101 * t377 + s.r[0][0] * v337 - (v102 * t376 + s.r[0][1] * v334);
+            let v348: f64 = v102 * t378 + s.r[0][1] * v340 - (v14 * t377 + s.r[0][2] * v337);
+            let v349: f64 = t401 * v344 + t388 * v345
+                + (t404 * v346 + t390 * (t402 * v334 + t376 * v347 - (t400 * v340 + t378 * v348)));
+            let v350: f64 = v102 + v349;
+            let v351: f64 = v15 * t376 + s.r[1][2] * v334 - (v109 * t378 + s.r[1][0] * v340);
+            let v352: f64 = v109 * t377 + s.r[1][0] * v337 - (v110 * t376 + s.r[1][1] * v334);
+            let v353: f64 = v110 * t378 + s.r[1][1] * v340 - (v15 * t377 + s.r[1][2] * v337);
+            let v354: f64 = t410 * v344 + t388 * v351
+                + (t413 * v346 + t390 * (t411 * v334 + t376 * v352 - (t409 * v340 + t378 * v353)));
+            let v355: f64 = v110 + v354;
+            let v356: f64 = v16 * t376 + s.r[2][2] * v334 - (v114 * t378 + s.r[2][0] * v340);
+            let v357: f64 = v114 * t377 + s.r[2][0] * v337 - (v115 * t376 + s.r[2][1] * v334);
+            let v358: f64 = v115 * t378 + s.r[2][1] * v340 - (v16 * t377 + s.r[2][2] * v337);
+            let v359: f64 = t419 * v344 + t388 * v356
+                + (t422 * v346 + t390 * (t420 * v334 + t376 * v357 - (t418 * v340 + t378 * v358)));
+            let v360: f64 = v115 + v359;
+            let v361: f64 = t402 * v344 + t388 * v347
+                + (t405 * v346 + t390 * (t400 * v337 + t377 * v348 - (t401 * v334 + t376 * v345)));
+            let v362: f64 = v14 + v361;
+            let v363: f64 = t411 * v344 + t388 * v352
+                + (t414 * v346 + t390 * (t409 * v337 + t377 * v353 - (t410 * v334 + t376 * v351)));
+            let v364: f64 = v15 + v363;
+            let v365: f64 = t420 * v344 + t388 * v357
+                + (t423 * v346 + t390 * (t418 * v337 + t377 * v358 - (t419 * v334 + t376 * v356)));
+            let v366: f64 = v16 + v365;
+            let v367: f64 = 0.5
+                * (t408 * v350 + t417 * v355 + t426 * v360 - (t407 * v362 + t416 * v364 + t425 * v366));
+            col[6] = v367;
+            let v368: f64 = t400 * v344 + t388 * v348
+                + (t403 * v346 + t390 * (t401 * v340 + t378 * v345 - (t402 * v337 + t377 * v347)));
+            let v369: f64 = v101 + v368;
+            let v370: f64 = t409 * v344 + t388 * v353
+                + (t412 * v346 + t390 * (t410 * v340 + t378 * v351 - (t411 * v337 + t377 * v352)));
+            let v371: f64 = v109 + v370;
+            let v372: f64 = t418 * v344 + t388 * v358
+                + (t421 * v346 + t390 * (t419 * v340 + t378 * v356 - (t420 * v337 + t377 * v357)));
+            let v373: f64 = v114 + v372;
+            let v374: f64 = 0.5
+                * (t406 * v362 + t415 * v364 + t424 * v366 - (t408 * v369 + t417 * v371 + t426 * v373));
+            col[7] = v374;
+            let v375: f64 = 0.5
+                * (t407 * v369 + t416 * v371 + t425 * v373 - (t406 * v350 + t415 * v355 + t424 * v360));
+            col[8] = v375;
+            let v376: f64 = k[6] * v324 + k[7] * v328 + k[8] * v326;
+            let v377: f64 = k[3] * v324 + k[4] * v328 + k[5] * v326;
+            let v378: f64 = d[17] - (t358 * v328 + t319 * v376 - (t357 * v326 + t320 * v377));
+            let v379: f64 = k[0] * v324 + k[1] * v328 + k[2] * v326;
+            let v380: f64 = d[18] - (t356 * v326 + t320 * v379 - (t358 * v324 + t318 * v376));
+            let v381: f64 = d[19] - (t357 * v324 + t318 * v377 - (t356 * v328 + t319 * v379));
+            col[9] = d[9]
+                + t375 * (v164 + (k[15] * v378 + k[16] * v380 + k[17] * v381) + 2.0 * (v270 + v323));
+            col[10] = d[10]
+                + t375 * (v168 + (k[18] * v378 + k[19] * v380 + k[20] * v381) + 2.0 * (v274 + v327));
+            col[11] = d[11]
+                + t375 * (v166 + (k[21] * v378 + k[22] * v380 + k[23] * v381) + 2.0 * (v272 + v325));
+            let v382: f64 = t298 * (t294 * (v222 * t465) - t295 * (v222 - t286 * v225))
+                + t296 * (-(t297 * v223) - t289 * (0.25 * v223));
+            let v383: f64 = t375
+                * (v4 + (v250 + 0.5 * v255 + (t339 * v382 + t299 * v258)) + 2.0 * (v53 + v212));
+            let v384: f64 = t379 * v383;
+            let v385: f64 = t375
+                * (v9 + (v254 + 0.5 * v257 + (t340 * v382 + t299 * v260)) + 2.0 * (v57 + v215));
+            let v386: f64 = t380 * v385;
+            let v387: f64 = t375
+                * (v11 + (v252 + 0.5 * v256 + (t341 * v382 + t299 * v262)) + 2.0 * (v61 + v218));
+            let v388: f64 = t381 * v387;
+            let v389: f64 = 0.5 * ((v384 + v384 + (v386 + v386) + (v388 + v388)) * t468);
+            let v390: f64 = t395 * (t394 * v389) - t393 * (v389 * t469);
+            let v391: f64 = t394 * v390 - t396 * (t393 * v389);
+            let v392: f64 = v6 * t379 + s.q[0][1] * v383 - (v3 * t380 + s.q[0][0] * v385);
+            let v393: f64 = t398 * v390 + t396 * (0.5 * v390);
+            let v394: f64 = v3 * t381 + s.q[0][0] * v387 - (v7 * t379 + s.q[0][2] * v383);
+            let v395: f64 = v7 * t380 + s.q[0][2] * v385 - (v6 * t381 + s.q[0][1] * v387);
+            let v396: f64 = t429 * v391 + t397 * v392
+                + (t432 * v393 + t399 * (t428 * v383 + t379 * v394 - (t427 * v385 + t380 * v395)));
+            let v397: f64 = v7 + v396;
+            let v398: f64 = t428 * v391 + t397 * v394
+                + (t431 * v393 + t399 * (t427 * v387 + t381 * v395 - (t429 * v383 + t379 * v392)));
+            let v399: f64 = v6 + v398;
+            let v400: f64 = t434 * v397 - t435 * v399;
+            let v401: f64 = t427 * v391 + t397 * v395
+                + (t430 * v393 + t399 * (t429 * v385 + t380 * v392 - (t428 * v387 + t381 * v394)));
+            let v402: f64 = v3 + v401;
+            let v403: f64 = t435 * v402 - t433 * v397;
+            let v404: f64 = t433 * v399 - t434 * v402;
+            col[12] = t473 * v400 + t477 * v403 + t478 * v404;
+            col[13] = t479 * v400 + t481 * v403 - t434 * v404;
+            let v405: f64 = k[14] * (-(k[12] * v315) - v316);
+            let v406: f64 = k[14] * (-(k[12] * v313) - v314);
+            let v407: f64 = t352 * v303 + t328 * v405 - (t350 * v308 + t329 * v406);
+            let v408: f64 = k[14] * (-(k[12] * v311) - v312);
+            let v409: f64 = t348 * v308 + t329 * v408 - (t352 * v232 + t327 * v405);
+            let v410: f64 = t354 * v213 + t265 * v409 - (t353 * v216 + t267 * v407);
+            let v411: f64 = t350 * v232 + t327 * v406 - (t348 * v303 + t328 * v408);
+            let v412: f64 = t353 * v219 + t269 * v407 - (t355 * v213 + t265 * v411);
+            let v413: f64 = t355 * v216 + t267 * v411 - (t354 * v219 + t269 * v409);
+            let v414: f64 = t368 * v228
+                + t293 * (t367 * v216 + t267 * v410 - (t366 * v219 + t269 * v412))
+                - (t365 * v226 + t291 * v413);
+            let v415: f64 = v407 + v414;
+            let v416: f64 = t369 * v228
+                + t293 * (t365 * v219 + t269 * v413 - (t367 * v213 + t265 * v410))
+                - (t366 * v226 + t291 * v412);
+            let v417: f64 = v409 + v416;
+            let v418: f64 = t370 * v228
+                + t293 * (t366 * v213 + t265 * v412 - (t365 * v216 + t267 * v413))
+                - (t367 * v226 + t291 * v410);
+            let v419: f64 = v411 + v418;
+            let v420: f64 = v3 * t371 + s.q[0][0] * v415 + (v6 * t372 + s.q[0][1] * v417)
+                + (v7 * t373 + s.q[0][2] * v419);
+            let v421: f64 = v4
+                + t375 * (v32 + (v415 - (v3 * t374 + s.q[0][0] * v420)) + 2.0 * (v143 + v249));
+            let v422: f64 = v11
+                + t375 * (v35 + (v419 - (v7 * t374 + s.q[0][2] * v420)) + 2.0 * (v145 + v251));
+            let v423: f64 = v9
+                + t375 * (v38 + (v417 - (v6 * t374 + s.q[0][1] * v420)) + 2.0 * (v147 + v253));
+            let v424: f64 = t438 * v385 + t380 * v422 - (t437 * v387 + t381 * v423);
+            let v425: f64 = t437 * v383 + t379 * v423 - (t436 * v385 + t380 * v421);
+            let v426: f64 = t436 * v387 + t381 * v421 - (t438 * v383 + t379 * v422);
+            let v427: f64 = t439 * v391 + t397 * v424
+                + (t442 * v393 + t399 * (t441 * v385 + t380 * v425 - (t440 * v387 + t381 * v426)));
+            let v428: f64 = v421 + v427 - (t447 * v403 - t446 * v404);
+            let v429: f64 = t440 * v391 + t397 * v426
+                + (t443 * v393 + t399 * (t439 * v387 + t381 * v424 - (t441 * v383 + t379 * v425)));
+            let v430: f64 = v423 + v429 - (t445 * v404 - t447 * v400);
+            let v431: f64 = t441 * v391 + t397 * v425
+                + (t444 * v393 + t399 * (t440 * v383 + t379 * v426 - (t439 * v385 + t380 * v424)));
+            let v432: f64 = v422 + v431 - (t446 * v400 - t445 * v403);
+            col[14] = t473 * v428 + t477 * v430 + t478 * v432;
+            col[15] = t479 * v428 + t481 * v430 - t434 * v432;
             for (r, v) in col.iter().enumerate() {
                 if c < 0 + STATE_DIM {
                     if let Some(slot) = out

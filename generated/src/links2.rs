@@ -34,6 +34,8 @@
 //   track: add 306, div 3, mul 562, neg 16, select 32, sqrt 2, sub 172 (1093 ops)
 //   payload_state: add 30, div 1, mul 77, neg 3, sub 19 (130 ops)
 //   payload_state_jacobian: add 1957, div 5, mul 3978, neg 78, select 10, sub 899 (6927 ops)
+//   step: add 475, cos 12, div 25, mul 1261, neg 12, sin 12, sqrt 12, sub 355 (2164 ops)
+//   step_jacobian: add 33568, cos 12, div 45, mul 56996, neg 528, select 20, sin 12, sqrt 12, sub 11001 (102194 ops)
 //   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -55,6 +57,14 @@ pub type Real = f64;
 #[inline(always)]
 fn sqrt(x: Real) -> Real {
     libm::sqrt(x)
+}
+#[inline(always)]
+fn sin(x: Real) -> Real {
+    libm::sin(x)
+}
+#[inline(always)]
+fn cos(x: Real) -> Real {
+    libm::cos(x)
 }
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -470,6 +480,33 @@ impl PayloadStateJacobian {
         input: [[0.0; INPUT_DIM]; 9],
     };
 }
+/// The outputs of [`Model::step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// The state at `t + dt`.
+    pub state: State,
+}
+impl Step {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: Step = Step { state: State::ZERO };
+}
+/// The tangent Jacobian of [`Model::step`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; STATE_DIM],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; STATE_DIM],
+}
+impl StepJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: StepJacobian = StepJacobian {
+        state: [[0.0; STATE_DIM]; STATE_DIM],
+        input: [[0.0; INPUT_DIM]; STATE_DIM],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -546,6 +583,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 15), ("state", 30), ("input", 4)],
         outputs: &[("payload_state_jac_state", 180), ("payload_state_jac_input", 36)],
         call: call_payload_state_jacobian,
+    },
+    Function {
+        name: "step",
+        inputs: &[("params", 15), ("state", 30), ("input", 4), ("dt", 1)],
+        outputs: &[("step", 30)],
+        call: call_step,
+    },
+    Function {
+        name: "step_jacobian",
+        inputs: &[("params", 15), ("state", 30), ("input", 4), ("dt", 1)],
+        outputs: &[("step_jac_state", 400), ("step_jac_input", 80)],
+        call: call_step_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -973,6 +1022,80 @@ fn call_payload_state_jacobian(
     }
     for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step.len();
+    let step: &mut [Real; 30] = (&mut **step)
+        .try_into()
+        .map_err(|_| CallError::Length("step", 30, got))?;
+    let value = model.step(&s, &u, dt);
+    for (slot, v) in step
+        .iter_mut()
+        .zip(
+            value
+                .state
+                .x
+                .iter()
+                .chain(value.state.v.iter())
+                .chain(value.state.r.iter().flatten())
+                .chain(value.state.big_omega.iter())
+                .chain(value.state.q.iter().flatten())
+                .chain(value.state.omega.iter().flatten()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step_jac_state, step_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step_jac_state.len();
+    let step_jac_state: &mut [Real; 400] = (&mut **step_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_state", 400, got))?;
+    let got = step_jac_input.len();
+    let step_jac_input: &mut [Real; 80] = (&mut **step_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_input", 80, got))?;
+    let mut value = StepJacobian::ZERO;
+    model.step_jacobian(&s, &u, dt, &mut value);
+    for (slot, v) in step_jac_state.iter_mut().zip(value.state.iter().flatten()) {
+        *slot = *v;
+    }
+    for (slot, v) in step_jac_input.iter_mut().zip(value.input.iter().flatten()) {
         *slot = *v;
     }
     Ok(())
@@ -4893,6 +5016,2363 @@ impl Model {
             let v51: f64 = tension_1 * v12 + s.q[1][2] * v39;
             let v52: f64 = k[13] * (v51 - v49);
             col[8] = v50 + k[10] * (k[17] * (v52 - v50)) + k[11] * (k[18] * (-(k[14] * v51) - v52));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
+        }
+    }
+    /// One step of size `dt` under the held input `u` from state `s`: the simulator's
+    /// RKMK4 (fourth order, on the manifold: `R` stays a rotation, `|q_i| = 1` and
+    /// `q_i . omega_i = 0` to rounding), written without link frames (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn step(&self, s: &State, u: &Input, dt: Real) -> Step {
+        let k = &self.k;
+        let mut out = Step::ZERO;
+        let t1: f64 = 0.16666666666666666 * dt;
+        let t2: f64 = 0.5 * dt;
+        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = u.f * k[12];
+        let t6: f64 = k[10] * t4
+            + t5 * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t7: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t8: f64 = t7 * k[16];
+        let tension_1: f64 = (k[11] * t3 + t6 * t8) * (1.0 / (k[15] - t7 * t8));
+        let t9: f64 = s.q[1][2] * tension_1;
+        let tension_0: f64 = t6 * k[16] + t8 * tension_1;
+        let t10: f64 = s.q[0][2] * tension_0;
+        let t11: f64 = k[13] * (t9 - t10);
+        let t12: f64 = k[12] * (t10 - s.r[2][2] * u.f);
+        let t13: f64 = k[17] * (t11 - t12);
+        let t14: f64 = s.q[1][1] * tension_1;
+        let t15: f64 = s.q[0][1] * tension_0;
+        let t16: f64 = k[13] * (t14 - t15);
+        let t17: f64 = k[12] * (t15 - s.r[1][2] * u.f);
+        let t18: f64 = k[17] * (t16 - t17);
+        let t19: f64 = s.q[0][1] * t13 - s.q[0][2] * t18;
+        let t20: f64 = s.q[1][0] * tension_1;
+        let t21: f64 = s.q[0][0] * tension_0;
+        let t22: f64 = k[13] * (t20 - t21);
+        let t23: f64 = k[12] * (t21 - s.r[0][2] * u.f);
+        let t24: f64 = k[17] * (t22 - t23);
+        let t25: f64 = s.q[0][2] * t24 - s.q[0][0] * t13;
+        let t26: f64 = s.q[0][0] * t18 - s.q[0][1] * t24;
+        let t27: f64 = s.q[0][1] * t25 + s.q[0][0] * t19 + s.q[0][2] * t26;
+        let t28: f64 = t19 - s.q[0][0] * t27;
+        let t29: f64 = s.omega[0][0] + t2 * t28;
+        let t30: f64 = s.omega[0][1] * t2;
+        let t31: f64 = t26 - s.q[0][2] * t27;
+        let t32: f64 = s.omega[0][2] + t2 * t31;
+        let t33: f64 = s.omega[0][2] * t2;
+        let t34: f64 = t25 - s.q[0][1] * t27;
+        let t35: f64 = s.omega[0][1] + t2 * t34;
+        let t36: f64 = t30 * t32 - t33 * t35;
+        let t37: f64 = s.omega[0][0] * t2;
+        let t38: f64 = 0.5 * sqrt(1e-30 + (t37 * t37 + t30 * t30 + t33 * t33));
+        let t39: f64 = cos(t38);
+        let t40: f64 = sin(t38);
+        let t41: f64 = 1.0 / t38;
+        let t42: f64 = (1.0 - t38 * t39 * (1.0 / t40)) * (t41 * (0.25 * t41));
+        let t43: f64 = t37 * t35 - t30 * t29;
+        let t44: f64 = t33 * t29 - t37 * t32;
+        let t45: f64 = t30 * t43 - t33 * t44;
+        let t46: f64 = t29 + 0.5 * t36 + t42 * t45;
+        let t47: f64 = t2 * t46;
+        let t48: f64 = t33 * t36 - t37 * t43;
+        let t49: f64 = t35 + 0.5 * t44 + t42 * t48;
+        let t50: f64 = t2 * t49;
+        let t51: f64 = t37 * t44 - t30 * t36;
+        let t52: f64 = t32 + 0.5 * t43 + t42 * t51;
+        let t53: f64 = t2 * t52;
+        let t54: f64 = 0.5 * sqrt(1e-30 + (t47 * t47 + t50 * t50 + t53 * t53));
+        let t55: f64 = cos(t54);
+        let t56: f64 = sin(t54);
+        let t57: f64 = 1.0 / t54;
+        let t58: f64 = t56 * t57;
+        let t59: f64 = t55 * t58;
+        let t60: f64 = s.q[0][2] * t50 - s.q[0][1] * t53;
+        let t61: f64 = t58 * (0.5 * t58);
+        let t62: f64 = s.q[0][1] * t47 - s.q[0][0] * t50;
+        let t63: f64 = s.q[0][0] * t53 - s.q[0][2] * t47;
+        let t64: f64 = s.q[0][0] + (t59 * t60 + t61 * (t50 * t62 - t53 * t63));
+        let t65: f64 = t40 * t41;
+        let t66: f64 = t39 * t65;
+        let t67: f64 = s.q[0][0] * t33 - s.q[0][2] * t37;
+        let t68: f64 = t65 * (0.5 * t65);
+        let t69: f64 = s.q[0][2] * t30 - s.q[0][1] * t33;
+        let t70: f64 = s.q[0][1] * t37 - s.q[0][0] * t30;
+        let t71: f64 = s.q[0][1] + (t66 * t67 + t68 * (t33 * t69 - t37 * t70));
+        let t72: f64 = s.omega[1][0] * t2;
+        let t73: f64 = s.omega[1][1] * t2;
+        let t74: f64 = s.omega[1][2] * t2;
+        let t75: f64 = 0.5 * sqrt(1e-30 + (t72 * t72 + t73 * t73 + t74 * t74));
+        let t76: f64 = cos(t75);
+        let t77: f64 = sin(t75);
+        let t78: f64 = 1.0 / t75;
+        let t79: f64 = t77 * t78;
+        let t80: f64 = t76 * t79;
+        let t81: f64 = s.q[1][1] * t72 - s.q[1][0] * t73;
+        let t82: f64 = t79 * (0.5 * t79);
+        let t83: f64 = s.q[1][0] * t74 - s.q[1][2] * t72;
+        let t84: f64 = s.q[1][2] * t73 - s.q[1][1] * t74;
+        let t85: f64 = s.q[1][2] + (t80 * t81 + t82 * (t72 * t83 - t73 * t84));
+        let t86: f64 = k[18] * (-(k[14] * t9) - t11);
+        let t87: f64 = k[18] * (-(k[14] * t14) - t16);
+        let t88: f64 = s.q[1][1] * t86 - s.q[1][2] * t87;
+        let t89: f64 = k[18] * (-(k[14] * t20) - t22);
+        let t90: f64 = s.q[1][2] * t89 - s.q[1][0] * t86;
+        let t91: f64 = s.q[1][0] * t87 - s.q[1][1] * t89;
+        let t92: f64 = s.q[1][1] * t90 + s.q[1][0] * t88 + s.q[1][2] * t91;
+        let t93: f64 = t88 - s.q[1][0] * t92;
+        let t94: f64 = s.omega[1][0] + t2 * t93;
+        let t95: f64 = t91 - s.q[1][2] * t92;
+        let t96: f64 = s.omega[1][2] + t2 * t95;
+        let t97: f64 = t90 - s.q[1][1] * t92;
+        let t98: f64 = s.omega[1][1] + t2 * t97;
+        let t99: f64 = t73 * t96 - t74 * t98;
+        let t100: f64 = t72 * t98 - t73 * t94;
+        let t101: f64 = t74 * t94 - t72 * t96;
+        let t102: f64 = t73 * t100 - t74 * t101;
+        let t103: f64 = t94 + (t80 * t99 + t82 * t102);
+        let t104: f64 = t74 * t99 - t72 * t100;
+        let t105: f64 = t98 + (t80 * t101 + t82 * t104);
+        let t106: f64 = t72 * t101 - t73 * t99;
+        let t107: f64 = t96 + (t80 * t100 + t82 * t106);
+        let t108: f64 = t29 + (t66 * t36 + t68 * t45);
+        let t109: f64 = t35 + (t66 * t44 + t68 * t48);
+        let t110: f64 = t32 + (t66 * t43 + t68 * t51);
+        let t111: f64 = s.big_omega[0] * t2;
+        let t112: f64 = s.big_omega[1] * t2;
+        let t113: f64 = s.big_omega[2] * t2;
+        let t114: f64 = 0.5 * sqrt(1e-30 + (t111 * t111 + t112 * t112 + t113 * t113));
+        let t115: f64 = cos(t114);
+        let t116: f64 = sin(t114);
+        let t117: f64 = 1.0 / t114;
+        let t118: f64 = t116 * t117;
+        let t119: f64 = t115 * t118;
+        let t120: f64 = t118 * (0.5 * t118);
+        let t121: f64 = t112 * (s.r[0][1] * t113 - s.r[0][2] * t112)
+            - t111 * (s.r[0][2] * t111 - s.r[0][0] * t113);
+        let t122: f64 = s.r[0][2] + (t119 * (s.r[0][0] * t112 - s.r[0][1] * t111) + t120 * t121);
+        let t123: f64 = s.q[0][0] + (t66 * t69 + t68 * (t30 * t70 - t33 * t67));
+        let t124: f64 = t112 * (s.r[1][1] * t113 - s.r[1][2] * t112)
+            - t111 * (s.r[1][2] * t111 - s.r[1][0] * t113);
+        let t125: f64 = s.r[1][2] + (t119 * (s.r[1][0] * t112 - s.r[1][1] * t111) + t120 * t124);
+        let t126: f64 = t112 * (s.r[2][1] * t113 - s.r[2][2] * t112)
+            - t111 * (s.r[2][2] * t111 - s.r[2][0] * t113);
+        let t127: f64 = s.r[2][2] + (t119 * (s.r[2][0] * t112 - s.r[2][1] * t111) + t120 * t126);
+        let t128: f64 = s.q[0][2] + (t66 * t70 + t68 * (t37 * t67 - t30 * t69));
+        let t129: f64 = k[10] * (t108 * t108 + t109 * t109 + t110 * t110)
+            + t5 * (t122 * t123 + t125 * t71 + t127 * t128);
+        let t130: f64 = s.q[1][0] + (t80 * t84 + t82 * (t73 * t81 - t74 * t83));
+        let t131: f64 = s.q[1][1] + (t80 * t83 + t82 * (t74 * t84 - t72 * t81));
+        let t132: f64 = k[13] * (t123 * t130 + t71 * t131 + t128 * t85);
+        let t133: f64 = k[16] * t132;
+        let t134: f64 = (k[11] * (t103 * t103 + t105 * t105 + t107 * t107) + t129 * t133)
+            * (1.0 / (k[15] - t132 * t133));
+        let t135: f64 = t85 * t134;
+        let t136: f64 = k[16] * t129 + t133 * t134;
+        let t137: f64 = t128 * t136;
+        let t138: f64 = k[13] * (t135 - t137);
+        let t139: f64 = k[12] * (t137 - u.f * t127);
+        let t140: f64 = k[17] * (t138 - t139);
+        let t141: f64 = t131 * t134;
+        let t142: f64 = t71 * t136;
+        let t143: f64 = k[13] * (t141 - t142);
+        let t144: f64 = k[12] * (t142 - u.f * t125);
+        let t145: f64 = k[17] * (t143 - t144);
+        let t146: f64 = t71 * t140 - t128 * t145;
+        let t147: f64 = t130 * t134;
+        let t148: f64 = t123 * t136;
+        let t149: f64 = k[13] * (t147 - t148);
+        let t150: f64 = k[12] * (t148 - u.f * t122);
+        let t151: f64 = k[17] * (t149 - t150);
+        let t152: f64 = t128 * t151 - t123 * t140;
+        let t153: f64 = t37 * t152 - t30 * t146;
+        let t154: f64 = t123 * t145 - t71 * t151;
+        let t155: f64 = t33 * t146 - t37 * t154;
+        let t156: f64 = t30 * t154 - t33 * t152;
+        let t157: f64 = t146 + (t68 * (t30 * t153 - t33 * t155) - t66 * t156);
+        let t158: f64 = t152 + (t68 * (t33 * t156 - t37 * t153) - t66 * t155);
+        let t159: f64 = t154 + (t68 * (t37 * t155 - t30 * t156) - t66 * t153);
+        let t160: f64 = s.q[0][0] * t157 + s.q[0][1] * t158 + s.q[0][2] * t159;
+        let t161: f64 = t157 - s.q[0][0] * t160;
+        let t162: f64 = s.omega[0][0] + t2 * t161;
+        let t163: f64 = t159 - s.q[0][2] * t160;
+        let t164: f64 = s.omega[0][2] + t2 * t163;
+        let t165: f64 = t158 - s.q[0][1] * t160;
+        let t166: f64 = s.omega[0][1] + t2 * t165;
+        let t167: f64 = t50 * t164 - t53 * t166;
+        let t168: f64 = t47 * t166 - t50 * t162;
+        let t169: f64 = t53 * t162 - t47 * t164;
+        let t170: f64 = t50 * t168 - t53 * t169;
+        let t171: f64 = t162 + (t59 * t167 + t61 * t170);
+        let t172: f64 = t53 * t167 - t47 * t168;
+        let t173: f64 = t166 + (t59 * t169 + t61 * t172);
+        let t174: f64 = t47 * t169 - t50 * t167;
+        let t175: f64 = t164 + (t59 * t168 + t61 * t174);
+        let t176: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t177: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t178: f64 = u.moment[0] - (s.big_omega[1] * t176 - s.big_omega[2] * t177);
+        let t179: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t180: f64 = u.moment[1] - (s.big_omega[2] * t179 - s.big_omega[0] * t176);
+        let t181: f64 = u.moment[2] - (s.big_omega[0] * t177 - s.big_omega[1] * t179);
+        let t182: f64 = t178 * k[19] + t180 * k[20] + t181 * k[21];
+        let t183: f64 = s.big_omega[0] + t182 * t2;
+        let t184: f64 = t178 * k[25] + t180 * k[26] + t181 * k[27];
+        let t185: f64 = s.big_omega[2] + t184 * t2;
+        let t186: f64 = t178 * k[22] + t180 * k[23] + t181 * k[24];
+        let t187: f64 = s.big_omega[1] + t186 * t2;
+        let t188: f64 = t112 * t185 - t113 * t187;
+        let t189: f64 = (1.0 - t114 * t115 * (1.0 / t116)) * (t117 * (0.25 * t117));
+        let t190: f64 = t111 * t187 - t112 * t183;
+        let t191: f64 = t113 * t183 - t111 * t185;
+        let t192: f64 = t183 + 0.5 * t188 + t189 * (t112 * t190 - t113 * t191);
+        let t193: f64 = t2 * t192;
+        let t194: f64 = t187 + 0.5 * t191 + t189 * (t113 * t188 - t111 * t190);
+        let t195: f64 = t2 * t194;
+        let t196: f64 = t185 + 0.5 * t190 + t189 * (t111 * t191 - t112 * t188);
+        let t197: f64 = t2 * t196;
+        let t198: f64 = 0.5 * sqrt(1e-30 + (t193 * t193 + t195 * t195 + t197 * t197));
+        let t199: f64 = cos(t198);
+        let t200: f64 = sin(t198);
+        let t201: f64 = 1.0 / t198;
+        let t202: f64 = t200 * t201;
+        let t203: f64 = t199 * t202;
+        let t204: f64 = t202 * (0.5 * t202);
+        let t205: f64 = t195 * (s.r[0][1] * t197 - s.r[0][2] * t195)
+            - t193 * (s.r[0][2] * t193 - s.r[0][0] * t197);
+        let t206: f64 = s.r[0][2] + (t203 * (s.r[0][0] * t195 - s.r[0][1] * t193) + t204 * t205);
+        let t207: f64 = t195 * (s.r[1][1] * t197 - s.r[1][2] * t195)
+            - t193 * (s.r[1][2] * t193 - s.r[1][0] * t197);
+        let t208: f64 = s.r[1][2] + (t203 * (s.r[1][0] * t195 - s.r[1][1] * t193) + t204 * t207);
+        let t209: f64 = s.q[0][1] + (t59 * t63 + t61 * (t53 * t60 - t47 * t62));
+        let t210: f64 = t195 * (s.r[2][1] * t197 - s.r[2][2] * t195)
+            - t193 * (s.r[2][2] * t193 - s.r[2][0] * t197);
+        let t211: f64 = s.r[2][2] + (t203 * (s.r[2][0] * t195 - s.r[2][1] * t193) + t204 * t210);
+        let t212: f64 = s.q[0][2] + (t59 * t62 + t61 * (t47 * t63 - t50 * t60));
+        let t213: f64 = k[10] * (t171 * t171 + t173 * t173 + t175 * t175)
+            + t5 * (t206 * t64 + t208 * t209 + t211 * t212);
+        let t214: f64 = (1.0 - t75 * t76 * (1.0 / t77)) * (t78 * (0.25 * t78));
+        let t215: f64 = t94 + 0.5 * t99 + t214 * t102;
+        let t216: f64 = t2 * t215;
+        let t217: f64 = t98 + 0.5 * t101 + t214 * t104;
+        let t218: f64 = t2 * t217;
+        let t219: f64 = t96 + 0.5 * t100 + t214 * t106;
+        let t220: f64 = t2 * t219;
+        let t221: f64 = 0.5 * sqrt(1e-30 + (t216 * t216 + t218 * t218 + t220 * t220));
+        let t222: f64 = cos(t221);
+        let t223: f64 = sin(t221);
+        let t224: f64 = 1.0 / t221;
+        let t225: f64 = t223 * t224;
+        let t226: f64 = t222 * t225;
+        let t227: f64 = s.q[1][2] * t218 - s.q[1][1] * t220;
+        let t228: f64 = t225 * (0.5 * t225);
+        let t229: f64 = s.q[1][1] * t216 - s.q[1][0] * t218;
+        let t230: f64 = s.q[1][0] * t220 - s.q[1][2] * t216;
+        let t231: f64 = s.q[1][0] + (t226 * t227 + t228 * (t218 * t229 - t220 * t230));
+        let t232: f64 = s.q[1][1] + (t226 * t230 + t228 * (t220 * t227 - t216 * t229));
+        let t233: f64 = s.q[1][2] + (t226 * t229 + t228 * (t216 * t230 - t218 * t227));
+        let t234: f64 = k[13] * (t64 * t231 + t209 * t232 + t212 * t233);
+        let t235: f64 = k[16] * t234;
+        let t236: f64 = k[18] * (-(k[14] * t135) - t138);
+        let t237: f64 = k[18] * (-(k[14] * t141) - t143);
+        let t238: f64 = t131 * t236 - t85 * t237;
+        let t239: f64 = k[18] * (-(k[14] * t147) - t149);
+        let t240: f64 = t85 * t239 - t130 * t236;
+        let t241: f64 = t72 * t240 - t73 * t238;
+        let t242: f64 = t130 * t237 - t131 * t239;
+        let t243: f64 = t74 * t238 - t72 * t242;
+        let t244: f64 = t73 * t242 - t74 * t240;
+        let t245: f64 = t238 + (t82 * (t73 * t241 - t74 * t243) - t80 * t244);
+        let t246: f64 = t240 + (t82 * (t74 * t244 - t72 * t241) - t80 * t243);
+        let t247: f64 = t242 + (t82 * (t72 * t243 - t73 * t244) - t80 * t241);
+        let t248: f64 = s.q[1][0] * t245 + s.q[1][1] * t246 + s.q[1][2] * t247;
+        let t249: f64 = t245 - s.q[1][0] * t248;
+        let t250: f64 = s.omega[1][0] + t2 * t249;
+        let t251: f64 = t247 - s.q[1][2] * t248;
+        let t252: f64 = s.omega[1][2] + t2 * t251;
+        let t253: f64 = t246 - s.q[1][1] * t248;
+        let t254: f64 = s.omega[1][1] + t2 * t253;
+        let t255: f64 = t218 * t252 - t220 * t254;
+        let t256: f64 = t216 * t254 - t218 * t250;
+        let t257: f64 = t220 * t250 - t216 * t252;
+        let t258: f64 = t218 * t256 - t220 * t257;
+        let t259: f64 = t250 + (t226 * t255 + t228 * t258);
+        let t260: f64 = t220 * t255 - t216 * t256;
+        let t261: f64 = t254 + (t226 * t257 + t228 * t260);
+        let t262: f64 = t216 * t257 - t218 * t255;
+        let t263: f64 = t252 + (t226 * t256 + t228 * t262);
+        let t264: f64 = (k[11] * (t259 * t259 + t261 * t261 + t263 * t263) + t213 * t235)
+            * (1.0 / (k[15] - t234 * t235));
+        let t265: f64 = k[16] * t213 + t235 * t264;
+        let t266: f64 = t64 * t265;
+        let t267: f64 = k[12] * (t266 - u.f * t206);
+        let t268: f64 = s.x[0]
+            + t1 * (s.v[0] + (s.v[0] + dt * t267) + 2.0 * (s.v[0] + t23 * t2 + (s.v[0] + t2 * t150)));
+        out.state.x[0] = t268;
+        let t269: f64 = t209 * t265;
+        let t270: f64 = k[12] * (t269 - u.f * t208);
+        let t271: f64 = s.x[1]
+            + t1 * (s.v[1] + (s.v[1] + dt * t270) + 2.0 * (s.v[1] + t17 * t2 + (s.v[1] + t2 * t144)));
+        out.state.x[1] = t271;
+        let t272: f64 = t212 * t265;
+        let t273: f64 = k[12] * (t272 - u.f * t211);
+        let t274: f64 = k[9] + t273;
+        let t275: f64 = k[9] + t12;
+        let t276: f64 = k[9] + t139;
+        let t277: f64 = s.x[2]
+            + t1 * (s.v[2] + (s.v[2] + dt * t274) + 2.0 * (s.v[2] + t275 * t2 + (s.v[2] + t2 * t276)));
+        out.state.x[2] = t277;
+        let t278: f64 = (1.0 - t54 * t55 * (1.0 / t56)) * (t57 * (0.25 * t57));
+        let t279: f64 = t162 + 0.5 * t167 + t278 * t170;
+        let t280: f64 = dt * t279;
+        let t281: f64 = t166 + 0.5 * t169 + t278 * t172;
+        let t282: f64 = dt * t281;
+        let t283: f64 = t164 + 0.5 * t168 + t278 * t174;
+        let t284: f64 = dt * t283;
+        let t285: f64 = 0.5 * sqrt(1e-30 + (t280 * t280 + t282 * t282 + t284 * t284));
+        let t286: f64 = cos(t285);
+        let t287: f64 = sin(t285);
+        let t288: f64 = 1.0 / t285;
+        let t289: f64 = t287 * t288;
+        let t290: f64 = t286 * t289;
+        let t291: f64 = s.q[0][2] * t282 - s.q[0][1] * t284;
+        let t292: f64 = t289 * (0.5 * t289);
+        let t293: f64 = s.q[0][1] * t280 - s.q[0][0] * t282;
+        let t294: f64 = s.q[0][0] * t284 - s.q[0][2] * t280;
+        let t295: f64 = s.q[0][0] + (t290 * t291 + t292 * (t282 * t293 - t284 * t294));
+        let t296: f64 = t233 * t264;
+        let t297: f64 = k[13] * (t296 - t272);
+        let t298: f64 = k[17] * (t297 - t273);
+        let t299: f64 = t232 * t264;
+        let t300: f64 = k[13] * (t299 - t269);
+        let t301: f64 = k[17] * (t300 - t270);
+        let t302: f64 = t209 * t298 - t212 * t301;
+        let t303: f64 = t231 * t264;
+        let t304: f64 = k[13] * (t303 - t266);
+        let t305: f64 = k[17] * (t304 - t267);
+        let t306: f64 = t212 * t305 - t64 * t298;
+        let t307: f64 = t47 * t306 - t50 * t302;
+        let t308: f64 = t64 * t301 - t209 * t305;
+        let t309: f64 = t53 * t302 - t47 * t308;
+        let t310: f64 = t50 * t308 - t53 * t306;
+        let t311: f64 = t302 + (t61 * (t50 * t307 - t53 * t309) - t59 * t310);
+        let t312: f64 = t306 + (t61 * (t53 * t310 - t47 * t307) - t59 * t309);
+        let t313: f64 = t308 + (t61 * (t47 * t309 - t50 * t310) - t59 * t307);
+        let t314: f64 = s.q[0][0] * t311 + s.q[0][1] * t312 + s.q[0][2] * t313;
+        let t315: f64 = t311 - s.q[0][0] * t314;
+        let t316: f64 = s.omega[0][0] + dt * t315;
+        let t317: f64 = t313 - s.q[0][2] * t314;
+        let t318: f64 = s.omega[0][2] + dt * t317;
+        let t319: f64 = t312 - s.q[0][1] * t314;
+        let t320: f64 = s.omega[0][1] + dt * t319;
+        let t321: f64 = t282 * t318 - t284 * t320;
+        let t322: f64 = t280 * t320 - t282 * t316;
+        let t323: f64 = t284 * t316 - t280 * t318;
+        let t324: f64 = t282 * t322 - t284 * t323;
+        let t325: f64 = t316 + (t290 * t321 + t292 * t324);
+        let t326: f64 = t284 * t321 - t280 * t322;
+        let t327: f64 = t320 + (t290 * t323 + t292 * t326);
+        let t328: f64 = t280 * t323 - t282 * t321;
+        let t329: f64 = t318 + (t290 * t322 + t292 * t328);
+        let t330: f64 = k[6] * t183 + k[7] * t187 + k[8] * t185;
+        let t331: f64 = k[3] * t183 + k[4] * t187 + k[5] * t185;
+        let t332: f64 = u.moment[0] - (t187 * t330 - t185 * t331);
+        let t333: f64 = k[0] * t183 + k[1] * t187 + k[2] * t185;
+        let t334: f64 = u.moment[1] - (t185 * t333 - t183 * t330);
+        let t335: f64 = u.moment[2] - (t183 * t331 - t187 * t333);
+        let t336: f64 = k[19] * t332 + k[20] * t334 + k[21] * t335;
+        let t337: f64 = s.big_omega[0] + t2 * t336;
+        let t338: f64 = k[25] * t332 + k[26] * t334 + k[27] * t335;
+        let t339: f64 = s.big_omega[2] + t2 * t338;
+        let t340: f64 = k[22] * t332 + k[23] * t334 + k[24] * t335;
+        let t341: f64 = s.big_omega[1] + t2 * t340;
+        let t342: f64 = t195 * t339 - t197 * t341;
+        let t343: f64 = (1.0 - t198 * t199 * (1.0 / t200)) * (t201 * (0.25 * t201));
+        let t344: f64 = t193 * t341 - t195 * t337;
+        let t345: f64 = t197 * t337 - t193 * t339;
+        let t346: f64 = t337 + 0.5 * t342 + t343 * (t195 * t344 - t197 * t345);
+        let t347: f64 = dt * t346;
+        let t348: f64 = t341 + 0.5 * t345 + t343 * (t197 * t342 - t193 * t344);
+        let t349: f64 = dt * t348;
+        let t350: f64 = t339 + 0.5 * t344 + t343 * (t193 * t345 - t195 * t342);
+        let t351: f64 = dt * t350;
+        let t352: f64 = 0.5 * sqrt(1e-30 + (t347 * t347 + t349 * t349 + t351 * t351));
+        let t353: f64 = cos(t352);
+        let t354: f64 = sin(t352);
+        let t355: f64 = 1.0 / t352;
+        let t356: f64 = t354 * t355;
+        let t357: f64 = t353 * t356;
+        let t358: f64 = t356 * (0.5 * t356);
+        let t359: f64 = t349 * (s.r[0][1] * t351 - s.r[0][2] * t349)
+            - t347 * (s.r[0][2] * t347 - s.r[0][0] * t351);
+        let t360: f64 = s.r[0][2] + (t357 * (s.r[0][0] * t349 - s.r[0][1] * t347) + t358 * t359);
+        let t361: f64 = t349 * (s.r[1][1] * t351 - s.r[1][2] * t349)
+            - t347 * (s.r[1][2] * t347 - s.r[1][0] * t351);
+        let t362: f64 = s.r[1][2] + (t357 * (s.r[1][0] * t349 - s.r[1][1] * t347) + t358 * t361);
+        let t363: f64 = s.q[0][1] + (t290 * t294 + t292 * (t284 * t291 - t280 * t293));
+        let t364: f64 = t349 * (s.r[2][1] * t351 - s.r[2][2] * t349)
+            - t347 * (s.r[2][2] * t347 - s.r[2][0] * t351);
+        let t365: f64 = s.r[2][2] + (t357 * (s.r[2][0] * t349 - s.r[2][1] * t347) + t358 * t364);
+        let t366: f64 = s.q[0][2] + (t290 * t293 + t292 * (t280 * t294 - t282 * t291));
+        let t367: f64 = k[10] * (t325 * t325 + t327 * t327 + t329 * t329)
+            + t5 * (t360 * t295 + t362 * t363 + t365 * t366);
+        let t368: f64 = (1.0 - t221 * t222 * (1.0 / t223)) * (t224 * (0.25 * t224));
+        let t369: f64 = t250 + 0.5 * t255 + t368 * t258;
+        let t370: f64 = dt * t369;
+        let t371: f64 = t254 + 0.5 * t257 + t368 * t260;
+        let t372: f64 = dt * t371;
+        let t373: f64 = t252 + 0.5 * t256 + t368 * t262;
+        let t374: f64 = dt * t373;
+        let t375: f64 = 0.5 * sqrt(1e-30 + (t370 * t370 + t372 * t372 + t374 * t374));
+        let t376: f64 = cos(t375);
+        let t377: f64 = sin(t375);
+        let t378: f64 = 1.0 / t375;
+        let t379: f64 = t377 * t378;
+        let t380: f64 = t376 * t379;
+        let t381: f64 = s.q[1][2] * t372 - s.q[1][1] * t374;
+        let t382: f64 = t379 * (0.5 * t379);
+        let t383: f64 = s.q[1][1] * t370 - s.q[1][0] * t372;
+        let t384: f64 = s.q[1][0] * t374 - s.q[1][2] * t370;
+        let t385: f64 = s.q[1][0] + (t380 * t381 + t382 * (t372 * t383 - t374 * t384));
+        let t386: f64 = s.q[1][1] + (t380 * t384 + t382 * (t374 * t381 - t370 * t383));
+        let t387: f64 = s.q[1][2] + (t380 * t383 + t382 * (t370 * t384 - t372 * t381));
+        let t388: f64 = k[13] * (t295 * t385 + t363 * t386 + t366 * t387);
+        let t389: f64 = k[16] * t388;
+        let t390: f64 = k[18] * (-(k[14] * t296) - t297);
+        let t391: f64 = k[18] * (-(k[14] * t299) - t300);
+        let t392: f64 = t232 * t390 - t233 * t391;
+        let t393: f64 = k[18] * (-(k[14] * t303) - t304);
+        let t394: f64 = t233 * t393 - t231 * t390;
+        let t395: f64 = t216 * t394 - t218 * t392;
+        let t396: f64 = t231 * t391 - t232 * t393;
+        let t397: f64 = t220 * t392 - t216 * t396;
+        let t398: f64 = t218 * t396 - t220 * t394;
+        let t399: f64 = t392 + (t228 * (t218 * t395 - t220 * t397) - t226 * t398);
+        let t400: f64 = t394 + (t228 * (t220 * t398 - t216 * t395) - t226 * t397);
+        let t401: f64 = t396 + (t228 * (t216 * t397 - t218 * t398) - t226 * t395);
+        let t402: f64 = s.q[1][0] * t399 + s.q[1][1] * t400 + s.q[1][2] * t401;
+        let t403: f64 = t399 - s.q[1][0] * t402;
+        let t404: f64 = s.omega[1][0] + dt * t403;
+        let t405: f64 = t401 - s.q[1][2] * t402;
+        let t406: f64 = s.omega[1][2] + dt * t405;
+        let t407: f64 = t400 - s.q[1][1] * t402;
+        let t408: f64 = s.omega[1][1] + dt * t407;
+        let t409: f64 = t372 * t406 - t374 * t408;
+        let t410: f64 = t370 * t408 - t372 * t404;
+        let t411: f64 = t374 * t404 - t370 * t406;
+        let t412: f64 = t372 * t410 - t374 * t411;
+        let t413: f64 = t404 + (t380 * t409 + t382 * t412);
+        let t414: f64 = t374 * t409 - t370 * t410;
+        let t415: f64 = t408 + (t380 * t411 + t382 * t414);
+        let t416: f64 = t370 * t411 - t372 * t409;
+        let t417: f64 = t406 + (t380 * t410 + t382 * t416);
+        let t418: f64 = (k[11] * (t413 * t413 + t415 * t415 + t417 * t417) + t367 * t389)
+            * (1.0 / (k[15] - t388 * t389));
+        let t419: f64 = k[16] * t367 + t389 * t418;
+        let t420: f64 = t295 * t419;
+        let t421: f64 = k[12] * (t420 - u.f * t360);
+        out.state.v[0] = s.v[0] + t1 * (t23 + t421 + 2.0 * (t150 + t267));
+        let t422: f64 = t363 * t419;
+        let t423: f64 = k[12] * (t422 - u.f * t362);
+        out.state.v[1] = s.v[1] + t1 * (t17 + t423 + 2.0 * (t144 + t270));
+        let t424: f64 = t366 * t419;
+        let t425: f64 = k[12] * (t424 - u.f * t365);
+        out.state.v[2] = s.v[2] + t1 * (t275 + (k[9] + t425) + 2.0 * (t276 + t274));
+        let t426: f64 = k[6] * t337 + k[7] * t341 + k[8] * t339;
+        let t427: f64 = k[3] * t337 + k[4] * t341 + k[5] * t339;
+        let t428: f64 = u.moment[0] - (t341 * t426 - t339 * t427);
+        let t429: f64 = k[0] * t337 + k[1] * t341 + k[2] * t339;
+        let t430: f64 = u.moment[1] - (t339 * t429 - t337 * t426);
+        let t431: f64 = u.moment[2] - (t337 * t427 - t341 * t429);
+        let t432: f64 = k[19] * t428 + k[20] * t430 + k[21] * t431;
+        let t433: f64 = s.big_omega[0] + dt * t432;
+        let t434: f64 = k[25] * t428 + k[26] * t430 + k[27] * t431;
+        let t435: f64 = s.big_omega[2] + dt * t434;
+        let t436: f64 = k[22] * t428 + k[23] * t430 + k[24] * t431;
+        let t437: f64 = s.big_omega[1] + dt * t436;
+        let t438: f64 = t349 * t435 - t351 * t437;
+        let t439: f64 = (1.0 - t352 * t353 * (1.0 / t354)) * (t355 * (0.25 * t355));
+        let t440: f64 = t347 * t437 - t349 * t433;
+        let t441: f64 = t351 * t433 - t347 * t435;
+        let t442: f64 = s.big_omega[0] + (t433 + 0.5 * t438 + t439 * (t349 * t440 - t351 * t441))
+            + 2.0 * (t192 + t346);
+        let t443: f64 = t1 * t442;
+        let t444: f64 = s.big_omega[1] + (t437 + 0.5 * t441 + t439 * (t351 * t438 - t347 * t440))
+            + 2.0 * (t194 + t348);
+        let t445: f64 = t1 * t444;
+        let t446: f64 = s.big_omega[2] + (t435 + 0.5 * t440 + t439 * (t347 * t441 - t349 * t438))
+            + 2.0 * (t196 + t350);
+        let t447: f64 = t1 * t446;
+        let t448: f64 = 0.5 * sqrt(1e-30 + (t443 * t443 + t445 * t445 + t447 * t447));
+        let t449: f64 = sin(t448) * (1.0 / t448);
+        let t450: f64 = cos(t448) * t449;
+        let t451: f64 = s.r[0][1] * t447 - s.r[0][2] * t445;
+        let t452: f64 = t449 * (0.5 * t449);
+        let t453: f64 = s.r[0][2] * t443 - s.r[0][0] * t447;
+        let t454: f64 = s.r[0][0] * t445 - s.r[0][1] * t443;
+        out.state.r[0][0] = s.r[0][0] + (t450 * t451 + t452 * (t447 * t453 - t445 * t454));
+        out.state.r[0][1] = s.r[0][1] + (t450 * t453 + t452 * (t443 * t454 - t447 * t451));
+        out.state.r[0][2] = s.r[0][2] + (t450 * t454 + t452 * (t445 * t451 - t443 * t453));
+        let t455: f64 = s.r[1][1] * t447 - s.r[1][2] * t445;
+        let t456: f64 = s.r[1][2] * t443 - s.r[1][0] * t447;
+        let t457: f64 = s.r[1][0] * t445 - s.r[1][1] * t443;
+        out.state.r[1][0] = s.r[1][0] + (t450 * t455 + t452 * (t447 * t456 - t445 * t457));
+        out.state.r[1][1] = s.r[1][1] + (t450 * t456 + t452 * (t443 * t457 - t447 * t455));
+        out.state.r[1][2] = s.r[1][2] + (t450 * t457 + t452 * (t445 * t455 - t443 * t456));
+        let t458: f64 = s.r[2][1] * t447 - s.r[2][2] * t445;
+        let t459: f64 = s.r[2][2] * t443 - s.r[2][0] * t447;
+        let t460: f64 = s.r[2][0] * t445 - s.r[2][1] * t443;
+        out.state.r[2][0] = s.r[2][0] + (t450 * t458 + t452 * (t447 * t459 - t445 * t460));
+        out.state.r[2][1] = s.r[2][1] + (t450 * t459 + t452 * (t443 * t460 - t447 * t458));
+        out.state.r[2][2] = s.r[2][2] + (t450 * t460 + t452 * (t445 * t458 - t443 * t459));
+        let t461: f64 = k[6] * t433 + k[7] * t437 + k[8] * t435;
+        let t462: f64 = k[3] * t433 + k[4] * t437 + k[5] * t435;
+        let t463: f64 = u.moment[0] - (t437 * t461 - t435 * t462);
+        let t464: f64 = k[0] * t433 + k[1] * t437 + k[2] * t435;
+        let t465: f64 = u.moment[1] - (t435 * t464 - t433 * t461);
+        let t466: f64 = u.moment[2] - (t433 * t462 - t437 * t464);
+        let t467: f64 = s.big_omega[0]
+            + t1 * (t182 + (k[19] * t463 + k[20] * t465 + k[21] * t466) + 2.0 * (t336 + t432));
+        out.state.big_omega[0] = t467;
+        let t468: f64 = s.big_omega[1]
+            + t1 * (t186 + (k[22] * t463 + k[23] * t465 + k[24] * t466) + 2.0 * (t340 + t436));
+        out.state.big_omega[1] = t468;
+        let t469: f64 = s.big_omega[2]
+            + t1 * (t184 + (k[25] * t463 + k[26] * t465 + k[27] * t466) + 2.0 * (t338 + t434));
+        out.state.big_omega[2] = t469;
+        let t470: f64 = (1.0 - t285 * t286 * (1.0 / t287)) * (t288 * (0.25 * t288));
+        let t471: f64 = t1
+            * (s.omega[0][0] + (t316 + 0.5 * t321 + t470 * t324) + 2.0 * (t46 + t279));
+        let t472: f64 = t1
+            * (s.omega[0][1] + (t320 + 0.5 * t323 + t470 * t326) + 2.0 * (t49 + t281));
+        let t473: f64 = t1
+            * (s.omega[0][2] + (t318 + 0.5 * t322 + t470 * t328) + 2.0 * (t52 + t283));
+        let t474: f64 = 0.5 * sqrt(1e-30 + (t471 * t471 + t472 * t472 + t473 * t473));
+        let t475: f64 = sin(t474) * (1.0 / t474);
+        let t476: f64 = cos(t474) * t475;
+        let t477: f64 = s.q[0][2] * t472 - s.q[0][1] * t473;
+        let t478: f64 = t475 * (0.5 * t475);
+        let t479: f64 = s.q[0][1] * t471 - s.q[0][0] * t472;
+        let t480: f64 = s.q[0][0] * t473 - s.q[0][2] * t471;
+        out.state.q[0][0] = s.q[0][0] + (t476 * t477 + t478 * (t472 * t479 - t473 * t480));
+        out.state.q[0][1] = s.q[0][1] + (t476 * t480 + t478 * (t473 * t477 - t471 * t479));
+        out.state.q[0][2] = s.q[0][2] + (t476 * t479 + t478 * (t471 * t480 - t472 * t477));
+        let t481: f64 = (1.0 - t375 * t376 * (1.0 / t377)) * (t378 * (0.25 * t378));
+        let t482: f64 = t1
+            * (s.omega[1][0] + (t404 + 0.5 * t409 + t481 * t412) + 2.0 * (t215 + t369));
+        let t483: f64 = t1
+            * (s.omega[1][1] + (t408 + 0.5 * t411 + t481 * t414) + 2.0 * (t217 + t371));
+        let t484: f64 = t1
+            * (s.omega[1][2] + (t406 + 0.5 * t410 + t481 * t416) + 2.0 * (t219 + t373));
+        let t485: f64 = 0.5 * sqrt(1e-30 + (t482 * t482 + t483 * t483 + t484 * t484));
+        let t486: f64 = sin(t485) * (1.0 / t485);
+        let t487: f64 = cos(t485) * t486;
+        let t488: f64 = s.q[1][2] * t483 - s.q[1][1] * t484;
+        let t489: f64 = t486 * (0.5 * t486);
+        let t490: f64 = s.q[1][1] * t482 - s.q[1][0] * t483;
+        let t491: f64 = s.q[1][0] * t484 - s.q[1][2] * t482;
+        out.state.q[1][0] = s.q[1][0] + (t487 * t488 + t489 * (t483 * t490 - t484 * t491));
+        out.state.q[1][1] = s.q[1][1] + (t487 * t491 + t489 * (t484 * t488 - t482 * t490));
+        out.state.q[1][2] = s.q[1][2] + (t487 * t490 + t489 * (t482 * t491 - t483 * t488));
+        let t492: f64 = t387 * t418;
+        let t493: f64 = k[13] * (t492 - t424);
+        let t494: f64 = k[17] * (t493 - t425);
+        let t495: f64 = t386 * t418;
+        let t496: f64 = k[13] * (t495 - t422);
+        let t497: f64 = k[17] * (t496 - t423);
+        let t498: f64 = t363 * t494 - t366 * t497;
+        let t499: f64 = t385 * t418;
+        let t500: f64 = k[13] * (t499 - t420);
+        let t501: f64 = k[17] * (t500 - t421);
+        let t502: f64 = t366 * t501 - t295 * t494;
+        let t503: f64 = t280 * t502 - t282 * t498;
+        let t504: f64 = t295 * t497 - t363 * t501;
+        let t505: f64 = t284 * t498 - t280 * t504;
+        let t506: f64 = t282 * t504 - t284 * t502;
+        let t507: f64 = t498 + (t292 * (t282 * t503 - t284 * t505) - t290 * t506);
+        let t508: f64 = t502 + (t292 * (t284 * t506 - t280 * t503) - t290 * t505);
+        let t509: f64 = t504 + (t292 * (t280 * t505 - t282 * t506) - t290 * t503);
+        let t510: f64 = s.q[0][0] * t507 + s.q[0][1] * t508 + s.q[0][2] * t509;
+        let t511: f64 = s.omega[0][0] + t1 * (t28 + (t507 - s.q[0][0] * t510) + 2.0 * (t161 + t315));
+        let t512: f64 = s.omega[0][2] + t1 * (t31 + (t509 - s.q[0][2] * t510) + 2.0 * (t163 + t317));
+        let t513: f64 = s.omega[0][1] + t1 * (t34 + (t508 - s.q[0][1] * t510) + 2.0 * (t165 + t319));
+        let t514: f64 = t472 * t512 - t473 * t513;
+        let t515: f64 = t471 * t513 - t472 * t511;
+        let t516: f64 = t473 * t511 - t471 * t512;
+        out.state.omega[0][0] = t511 + (t476 * t514 + t478 * (t472 * t515 - t473 * t516));
+        out.state.omega[0][1] = t513 + (t476 * t516 + t478 * (t473 * t514 - t471 * t515));
+        out.state.omega[0][2] = t512 + (t476 * t515 + t478 * (t471 * t516 - t472 * t514));
+        let t517: f64 = k[18] * (-(k[14] * t492) - t493);
+        let t518: f64 = k[18] * (-(k[14] * t495) - t496);
+        let t519: f64 = t386 * t517 - t387 * t518;
+        let t520: f64 = k[18] * (-(k[14] * t499) - t500);
+        let t521: f64 = t387 * t520 - t385 * t517;
+        let t522: f64 = t370 * t521 - t372 * t519;
+        let t523: f64 = t385 * t518 - t386 * t520;
+        let t524: f64 = t374 * t519 - t370 * t523;
+        let t525: f64 = t372 * t523 - t374 * t521;
+        let t526: f64 = t519 + (t382 * (t372 * t522 - t374 * t524) - t380 * t525);
+        let t527: f64 = t521 + (t382 * (t374 * t525 - t370 * t522) - t380 * t524);
+        let t528: f64 = t523 + (t382 * (t370 * t524 - t372 * t525) - t380 * t522);
+        let t529: f64 = s.q[1][0] * t526 + s.q[1][1] * t527 + s.q[1][2] * t528;
+        let t530: f64 = s.omega[1][0] + t1 * (t93 + (t526 - s.q[1][0] * t529) + 2.0 * (t249 + t403));
+        let t531: f64 = s.omega[1][2] + t1 * (t95 + (t528 - s.q[1][2] * t529) + 2.0 * (t251 + t405));
+        let t532: f64 = s.omega[1][1] + t1 * (t97 + (t527 - s.q[1][1] * t529) + 2.0 * (t253 + t407));
+        let t533: f64 = t483 * t531 - t484 * t532;
+        let t534: f64 = t482 * t532 - t483 * t530;
+        let t535: f64 = t484 * t530 - t482 * t531;
+        out.state.omega[1][0] = t530 + (t487 * t533 + t489 * (t483 * t534 - t484 * t535));
+        out.state.omega[1][1] = t532 + (t487 * t535 + t489 * (t484 * t533 - t482 * t534));
+        out.state.omega[1][2] = t531 + (t487 * t534 + t489 * (t482 * t535 - t483 * t533));
+        out
+    }
+    /// The tangent Jacobian of [`Model::step`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn step_jacobian(&self, s: &State, u: &Input, dt: Real, out: &mut StepJacobian) {
+        let k = &self.k;
+        let t1: f64 = k[13]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = u.f * k[12];
+        let t3: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = k[10] * t4 + t2 * t3;
+        let t6: f64 = t1 * k[16];
+        let t7: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t8: f64 = k[11] * t7 + t5 * t6;
+        let t9: f64 = 1.0 / (k[15] - t1 * t6);
+        let tension_1: f64 = t8 * t9;
+        let tension_0: f64 = t5 * k[16] + t6 * tension_1;
+        let t10: f64 = s.q[1][0] * tension_1;
+        let t11: f64 = s.q[0][0] * tension_0;
+        let t12: f64 = k[13] * (t10 - t11);
+        let t13: f64 = k[17] * (t12 - k[12] * (t11 - s.r[0][2] * u.f));
+        let t14: f64 = s.q[1][1] * tension_1;
+        let t15: f64 = s.q[0][1] * tension_0;
+        let t16: f64 = k[13] * (t14 - t15);
+        let t17: f64 = k[17] * (t16 - k[12] * (t15 - s.r[1][2] * u.f));
+        let t18: f64 = s.q[1][2] * tension_1;
+        let t19: f64 = s.q[0][2] * tension_0;
+        let t20: f64 = k[13] * (t18 - t19);
+        let t21: f64 = k[17] * (t20 - k[12] * (t19 - s.r[2][2] * u.f));
+        let t22: f64 = k[18] * (-(k[14] * t10) - t12);
+        let t23: f64 = k[18] * (-(k[14] * t14) - t16);
+        let t24: f64 = k[18] * (-(k[14] * t18) - t20);
+        let t25: f64 = s.q[0][1] * t21 - s.q[0][2] * t17;
+        let t26: f64 = s.q[0][2] * t13 - s.q[0][0] * t21;
+        let t27: f64 = s.q[0][0] * t17 - s.q[0][1] * t13;
+        let t28: f64 = s.q[1][1] * t24 - s.q[1][2] * t23;
+        let t29: f64 = s.q[1][2] * t22 - s.q[1][0] * t24;
+        let t30: f64 = s.q[1][0] * t23 - s.q[1][1] * t22;
+        let t31: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t32: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t33: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t34: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t35: f64 = s.q[0][0] * s.q[0][0];
+        let t36: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t37: f64 = if s.q[0][2] >= 0.0 { 1.0 - t34 * t35 } else { 1.0 - t36 * t35 };
+        let t38: f64 = s.q[0][0] * s.q[0][1];
+        let t39: f64 = -(t34 * t38);
+        let t40: f64 = t36 * t38;
+        let t41: f64 = if s.q[0][2] >= 0.0 { t39 } else { -t40 };
+        let t42: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t43: f64 = if s.q[0][2] >= 0.0 { t39 } else { t40 };
+        let t44: f64 = s.q[0][1] * s.q[0][1];
+        let t45: f64 = if s.q[0][2] >= 0.0 { 1.0 - t34 * t44 } else { t36 * t44 - 1.0 };
+        let t46: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t47: f64 = s.q[1][0] * s.q[1][0];
+        let t48: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t49: f64 = if s.q[1][2] >= 0.0 { 1.0 - t46 * t47 } else { 1.0 - t48 * t47 };
+        let t50: f64 = s.q[1][0] * s.q[1][1];
+        let t51: f64 = -(t46 * t50);
+        let t52: f64 = t48 * t50;
+        let t53: f64 = if s.q[1][2] >= 0.0 { t51 } else { -t52 };
+        let t54: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t55: f64 = if s.q[1][2] >= 0.0 { t51 } else { t52 };
+        let t56: f64 = s.q[1][1] * s.q[1][1];
+        let t57: f64 = if s.q[1][2] >= 0.0 { 1.0 - t46 * t56 } else { t48 * t56 - 1.0 };
+        let t58: f64 = t9 * t9;
+        let t59: f64 = 0.5 * dt;
+        let t60: f64 = s.q[0][1] * t26 + s.q[0][0] * t25 + s.q[0][2] * t27;
+        let t61: f64 = s.q[1][1] * t29 + s.q[1][0] * t28 + s.q[1][2] * t30;
+        let t62: f64 = s.big_omega[0] * t59;
+        let t63: f64 = s.big_omega[1] * t59;
+        let t64: f64 = s.big_omega[2] * t59;
+        let t65: f64 = s.omega[0][0] * t59;
+        let t66: f64 = s.omega[0][1] * t59;
+        let t67: f64 = s.omega[0][2] * t59;
+        let t68: f64 = s.omega[1][0] * t59;
+        let t69: f64 = s.omega[1][1] * t59;
+        let t70: f64 = s.omega[1][2] * t59;
+        let t71: f64 = sqrt(1e-30 + (t62 * t62 + t63 * t63 + t64 * t64));
+        let t72: f64 = 0.5 * t71;
+        let t73: f64 = sin(t72);
+        let t74: f64 = cos(t72);
+        let t75: f64 = 1.0 / t72;
+        let t76: f64 = t73 * t75;
+        let t77: f64 = t74 * t76;
+        let t78: f64 = 0.5 * t76;
+        let t79: f64 = t76 * t78;
+        let t80: f64 = t72 * t74;
+        let t81: f64 = 1.0 / t73;
+        let t82: f64 = 1.0 - t80 * t81;
+        let t83: f64 = 0.25 * t75;
+        let t84: f64 = t75 * t83;
+        let t85: f64 = t82 * t84;
+        let t86: f64 = sqrt(1e-30 + (t65 * t65 + t66 * t66 + t67 * t67));
+        let t87: f64 = 0.5 * t86;
+        let t88: f64 = sin(t87);
+        let t89: f64 = cos(t87);
+        let t90: f64 = 1.0 / t87;
+        let t91: f64 = t88 * t90;
+        let t92: f64 = t89 * t91;
+        let t93: f64 = 0.5 * t91;
+        let t94: f64 = t91 * t93;
+        let t95: f64 = t87 * t89;
+        let t96: f64 = 1.0 / t88;
+        let t97: f64 = 1.0 - t95 * t96;
+        let t98: f64 = 0.25 * t90;
+        let t99: f64 = t90 * t98;
+        let t100: f64 = t97 * t99;
+        let t101: f64 = sqrt(1e-30 + (t68 * t68 + t69 * t69 + t70 * t70));
+        let t102: f64 = 0.5 * t101;
+        let t103: f64 = sin(t102);
+        let t104: f64 = cos(t102);
+        let t105: f64 = 1.0 / t102;
+        let t106: f64 = t103 * t105;
+        let t107: f64 = t104 * t106;
+        let t108: f64 = 0.5 * t106;
+        let t109: f64 = t106 * t108;
+        let t110: f64 = t102 * t104;
+        let t111: f64 = 1.0 / t103;
+        let t112: f64 = 1.0 - t110 * t111;
+        let t113: f64 = 0.25 * t105;
+        let t114: f64 = t105 * t113;
+        let t115: f64 = t112 * t114;
+        let t116: f64 = s.r[0][1] * t64 - s.r[0][2] * t63;
+        let t117: f64 = s.r[0][2] * t62 - s.r[0][0] * t64;
+        let t118: f64 = s.r[0][0] * t63 - s.r[0][1] * t62;
+        let t119: f64 = t63 * t116 - t62 * t117;
+        let t120: f64 = s.r[0][2] + (t77 * t118 + t79 * t119);
+        let t121: f64 = s.r[1][1] * t64 - s.r[1][2] * t63;
+        let t122: f64 = s.r[1][2] * t62 - s.r[1][0] * t64;
+        let t123: f64 = s.r[1][0] * t63 - s.r[1][1] * t62;
+        let t124: f64 = t63 * t121 - t62 * t122;
+        let t125: f64 = s.r[1][2] + (t77 * t123 + t79 * t124);
+        let t126: f64 = s.r[2][1] * t64 - s.r[2][2] * t63;
+        let t127: f64 = s.r[2][2] * t62 - s.r[2][0] * t64;
+        let t128: f64 = s.r[2][0] * t63 - s.r[2][1] * t62;
+        let t129: f64 = t63 * t126 - t62 * t127;
+        let t130: f64 = s.r[2][2] + (t77 * t128 + t79 * t129);
+        let t131: f64 = u.moment[0] - (s.big_omega[1] * t33 - s.big_omega[2] * t32);
+        let t132: f64 = u.moment[1] - (s.big_omega[2] * t31 - s.big_omega[0] * t33);
+        let t133: f64 = u.moment[2] - (s.big_omega[0] * t32 - s.big_omega[1] * t31);
+        let t134: f64 = s.big_omega[0] + (t131 * k[19] + t132 * k[20] + t133 * k[21]) * t59;
+        let t135: f64 = s.big_omega[1] + (t131 * k[22] + t132 * k[23] + t133 * k[24]) * t59;
+        let t136: f64 = s.big_omega[2] + (t131 * k[25] + t132 * k[26] + t133 * k[27]) * t59;
+        let t137: f64 = s.q[0][2] * t66 - s.q[0][1] * t67;
+        let t138: f64 = s.q[0][0] * t67 - s.q[0][2] * t65;
+        let t139: f64 = s.q[0][1] * t65 - s.q[0][0] * t66;
+        let t140: f64 = t66 * t139 - t67 * t138;
+        let t141: f64 = t67 * t137 - t65 * t139;
+        let t142: f64 = t65 * t138 - t66 * t137;
+        let t143: f64 = s.q[0][0] + (t92 * t137 + t94 * t140);
+        let t144: f64 = s.q[0][1] + (t92 * t138 + t94 * t141);
+        let t145: f64 = s.q[0][2] + (t92 * t139 + t94 * t142);
+        let t146: f64 = s.q[1][2] * t69 - s.q[1][1] * t70;
+        let t147: f64 = s.q[1][0] * t70 - s.q[1][2] * t68;
+        let t148: f64 = s.q[1][1] * t68 - s.q[1][0] * t69;
+        let t149: f64 = t69 * t148 - t70 * t147;
+        let t150: f64 = t70 * t146 - t68 * t148;
+        let t151: f64 = t68 * t147 - t69 * t146;
+        let t152: f64 = s.q[1][0] + (t107 * t146 + t109 * t149);
+        let t153: f64 = s.q[1][1] + (t107 * t147 + t109 * t150);
+        let t154: f64 = s.q[1][2] + (t107 * t148 + t109 * t151);
+        let t155: f64 = t25 - s.q[0][0] * t60;
+        let t156: f64 = s.omega[0][0] + t59 * t155;
+        let t157: f64 = t26 - s.q[0][1] * t60;
+        let t158: f64 = s.omega[0][1] + t59 * t157;
+        let t159: f64 = t27 - s.q[0][2] * t60;
+        let t160: f64 = s.omega[0][2] + t59 * t159;
+        let t161: f64 = t66 * t160 - t67 * t158;
+        let t162: f64 = t67 * t156 - t65 * t160;
+        let t163: f64 = t65 * t158 - t66 * t156;
+        let t164: f64 = t66 * t163 - t67 * t162;
+        let t165: f64 = t67 * t161 - t65 * t163;
+        let t166: f64 = t65 * t162 - t66 * t161;
+        let t167: f64 = t156 + (t92 * t161 + t94 * t164);
+        let t168: f64 = t158 + (t92 * t162 + t94 * t165);
+        let t169: f64 = t160 + (t92 * t163 + t94 * t166);
+        let t170: f64 = t28 - s.q[1][0] * t61;
+        let t171: f64 = s.omega[1][0] + t59 * t170;
+        let t172: f64 = t29 - s.q[1][1] * t61;
+        let t173: f64 = s.omega[1][1] + t59 * t172;
+        let t174: f64 = t30 - s.q[1][2] * t61;
+        let t175: f64 = s.omega[1][2] + t59 * t174;
+        let t176: f64 = t69 * t175 - t70 * t173;
+        let t177: f64 = t70 * t171 - t68 * t175;
+        let t178: f64 = t68 * t173 - t69 * t171;
+        let t179: f64 = t69 * t178 - t70 * t177;
+        let t180: f64 = t70 * t176 - t68 * t178;
+        let t181: f64 = t68 * t177 - t69 * t176;
+        let t182: f64 = t171 + (t107 * t176 + t109 * t179);
+        let t183: f64 = t173 + (t107 * t177 + t109 * t180);
+        let t184: f64 = t175 + (t107 * t178 + t109 * t181);
+        let t185: f64 = k[13] * (t143 * t152 + t144 * t153 + t145 * t154);
+        let t186: f64 = t120 * t143 + t125 * t144 + t130 * t145;
+        let t187: f64 = k[10] * (t167 * t167 + t168 * t168 + t169 * t169) + t2 * t186;
+        let t188: f64 = k[16] * t185;
+        let t189: f64 = k[11] * (t182 * t182 + t183 * t183 + t184 * t184) + t187 * t188;
+        let t190: f64 = 1.0 / (k[15] - t185 * t188);
+        let t191: f64 = t189 * t190;
+        let t192: f64 = k[16] * t187 + t188 * t191;
+        let t193: f64 = t152 * t191;
+        let t194: f64 = t143 * t192;
+        let t195: f64 = k[13] * (t193 - t194);
+        let t196: f64 = k[17] * (t195 - k[12] * (t194 - u.f * t120));
+        let t197: f64 = t153 * t191;
+        let t198: f64 = t144 * t192;
+        let t199: f64 = k[13] * (t197 - t198);
+        let t200: f64 = k[17] * (t199 - k[12] * (t198 - u.f * t125));
+        let t201: f64 = t154 * t191;
+        let t202: f64 = t145 * t192;
+        let t203: f64 = k[13] * (t201 - t202);
+        let t204: f64 = k[17] * (t203 - k[12] * (t202 - u.f * t130));
+        let t205: f64 = k[18] * (-(k[14] * t193) - t195);
+        let t206: f64 = k[18] * (-(k[14] * t197) - t199);
+        let t207: f64 = k[18] * (-(k[14] * t201) - t203);
+        let t208: f64 = t144 * t204 - t145 * t200;
+        let t209: f64 = t145 * t196 - t143 * t204;
+        let t210: f64 = t143 * t200 - t144 * t196;
+        let t211: f64 = t153 * t207 - t154 * t206;
+        let t212: f64 = t154 * t205 - t152 * t207;
+        let t213: f64 = t152 * t206 - t153 * t205;
+        let t214: f64 = k[0] * t134 + k[1] * t135 + k[2] * t136;
+        let t215: f64 = k[3] * t134 + k[4] * t135 + k[5] * t136;
+        let t216: f64 = k[6] * t134 + k[7] * t135 + k[8] * t136;
+        let t217: f64 = t63 * t136 - t64 * t135;
+        let t218: f64 = t64 * t134 - t62 * t136;
+        let t219: f64 = t62 * t135 - t63 * t134;
+        let t220: f64 = t63 * t219 - t64 * t218;
+        let t221: f64 = t64 * t217 - t62 * t219;
+        let t222: f64 = t62 * t218 - t63 * t217;
+        let t223: f64 = t66 * t210 - t67 * t209;
+        let t224: f64 = t67 * t208 - t65 * t210;
+        let t225: f64 = t65 * t209 - t66 * t208;
+        let t226: f64 = t66 * t225 - t67 * t224;
+        let t227: f64 = t67 * t223 - t65 * t225;
+        let t228: f64 = t65 * t224 - t66 * t223;
+        let t229: f64 = t208 + (t94 * t226 - t92 * t223);
+        let t230: f64 = t209 + (t94 * t227 - t92 * t224);
+        let t231: f64 = t210 + (t94 * t228 - t92 * t225);
+        let t232: f64 = s.q[0][0] * t229 + s.q[0][1] * t230 + s.q[0][2] * t231;
+        let t233: f64 = t69 * t213 - t70 * t212;
+        let t234: f64 = t70 * t211 - t68 * t213;
+        let t235: f64 = t68 * t212 - t69 * t211;
+        let t236: f64 = t69 * t235 - t70 * t234;
+        let t237: f64 = t70 * t233 - t68 * t235;
+        let t238: f64 = t68 * t234 - t69 * t233;
+        let t239: f64 = t211 + (t109 * t236 - t107 * t233);
+        let t240: f64 = t212 + (t109 * t237 - t107 * t234);
+        let t241: f64 = t213 + (t109 * t238 - t107 * t235);
+        let t242: f64 = s.q[1][0] * t239 + s.q[1][1] * t240 + s.q[1][2] * t241;
+        let t243: f64 = t134 + 0.5 * t217 + t85 * t220;
+        let t244: f64 = t59 * t243;
+        let t245: f64 = t135 + 0.5 * t218 + t85 * t221;
+        let t246: f64 = t59 * t245;
+        let t247: f64 = t136 + 0.5 * t219 + t85 * t222;
+        let t248: f64 = t59 * t247;
+        let t249: f64 = t156 + 0.5 * t161 + t100 * t164;
+        let t250: f64 = t59 * t249;
+        let t251: f64 = t158 + 0.5 * t162 + t100 * t165;
+        let t252: f64 = t59 * t251;
+        let t253: f64 = t160 + 0.5 * t163 + t100 * t166;
+        let t254: f64 = t59 * t253;
+        let t255: f64 = t171 + 0.5 * t176 + t115 * t179;
+        let t256: f64 = t59 * t255;
+        let t257: f64 = t173 + 0.5 * t177 + t115 * t180;
+        let t258: f64 = t59 * t257;
+        let t259: f64 = t175 + 0.5 * t178 + t115 * t181;
+        let t260: f64 = t59 * t259;
+        let t261: f64 = sqrt(1e-30 + (t244 * t244 + t246 * t246 + t248 * t248));
+        let t262: f64 = 0.5 * t261;
+        let t263: f64 = sin(t262);
+        let t264: f64 = cos(t262);
+        let t265: f64 = 1.0 / t262;
+        let t266: f64 = t263 * t265;
+        let t267: f64 = t264 * t266;
+        let t268: f64 = 0.5 * t266;
+        let t269: f64 = t266 * t268;
+        let t270: f64 = t262 * t264;
+        let t271: f64 = 1.0 / t263;
+        let t272: f64 = 1.0 - t270 * t271;
+        let t273: f64 = 0.25 * t265;
+        let t274: f64 = t265 * t273;
+        let t275: f64 = t272 * t274;
+        let t276: f64 = sqrt(1e-30 + (t250 * t250 + t252 * t252 + t254 * t254));
+        let t277: f64 = 0.5 * t276;
+        let t278: f64 = sin(t277);
+        let t279: f64 = cos(t277);
+        let t280: f64 = 1.0 / t277;
+        let t281: f64 = t278 * t280;
+        let t282: f64 = t279 * t281;
+        let t283: f64 = 0.5 * t281;
+        let t284: f64 = t281 * t283;
+        let t285: f64 = t277 * t279;
+        let t286: f64 = 1.0 / t278;
+        let t287: f64 = 1.0 - t285 * t286;
+        let t288: f64 = 0.25 * t280;
+        let t289: f64 = t280 * t288;
+        let t290: f64 = t287 * t289;
+        let t291: f64 = sqrt(1e-30 + (t256 * t256 + t258 * t258 + t260 * t260));
+        let t292: f64 = 0.5 * t291;
+        let t293: f64 = sin(t292);
+        let t294: f64 = cos(t292);
+        let t295: f64 = 1.0 / t292;
+        let t296: f64 = t293 * t295;
+        let t297: f64 = t294 * t296;
+        let t298: f64 = 0.5 * t296;
+        let t299: f64 = t296 * t298;
+        let t300: f64 = t292 * t294;
+        let t301: f64 = 1.0 / t293;
+        let t302: f64 = 1.0 - t300 * t301;
+        let t303: f64 = 0.25 * t295;
+        let t304: f64 = t295 * t303;
+        let t305: f64 = t302 * t304;
+        let t306: f64 = s.r[0][1] * t248 - s.r[0][2] * t246;
+        let t307: f64 = s.r[0][2] * t244 - s.r[0][0] * t248;
+        let t308: f64 = s.r[0][0] * t246 - s.r[0][1] * t244;
+        let t309: f64 = t246 * t306 - t244 * t307;
+        let t310: f64 = s.r[0][2] + (t267 * t308 + t269 * t309);
+        let t311: f64 = s.r[1][1] * t248 - s.r[1][2] * t246;
+        let t312: f64 = s.r[1][2] * t244 - s.r[1][0] * t248;
+        let t313: f64 = s.r[1][0] * t246 - s.r[1][1] * t244;
+        let t314: f64 = t246 * t311 - t244 * t312;
+        let t315: f64 = s.r[1][2] + (t267 * t313 + t269 * t314);
+        let t316: f64 = s.r[2][1] * t248 - s.r[2][2] * t246;
+        let t317: f64 = s.r[2][2] * t244 - s.r[2][0] * t248;
+        let t318: f64 = s.r[2][0] * t246 - s.r[2][1] * t244;
+        let t319: f64 = t246 * t316 - t244 * t317;
+        let t320: f64 = s.r[2][2] + (t267 * t318 + t269 * t319);
+        let t321: f64 = u.moment[0] - (t135 * t216 - t136 * t215);
+        let t322: f64 = u.moment[1] - (t136 * t214 - t134 * t216);
+        let t323: f64 = u.moment[2] - (t134 * t215 - t135 * t214);
+        let t324: f64 = s.big_omega[0] + t59 * (k[19] * t321 + k[20] * t322 + k[21] * t323);
+        let t325: f64 = s.big_omega[1] + t59 * (k[22] * t321 + k[23] * t322 + k[24] * t323);
+        let t326: f64 = s.big_omega[2] + t59 * (k[25] * t321 + k[26] * t322 + k[27] * t323);
+        let t327: f64 = s.q[0][2] * t252 - s.q[0][1] * t254;
+        let t328: f64 = s.q[0][0] * t254 - s.q[0][2] * t250;
+        let t329: f64 = s.q[0][1] * t250 - s.q[0][0] * t252;
+        let t330: f64 = t252 * t329 - t254 * t328;
+        let t331: f64 = t254 * t327 - t250 * t329;
+        let t332: f64 = t250 * t328 - t252 * t327;
+        let t333: f64 = s.q[0][0] + (t282 * t327 + t284 * t330);
+        let t334: f64 = s.q[0][1] + (t282 * t328 + t284 * t331);
+        let t335: f64 = s.q[0][2] + (t282 * t329 + t284 * t332);
+        let t336: f64 = s.q[1][2] * t258 - s.q[1][1] * t260;
+        let t337: f64 = s.q[1][0] * t260 - s.q[1][2] * t256;
+        let t338: f64 = s.q[1][1] * t256 - s.q[1][0] * t258;
+        let t339: f64 = t258 * t338 - t260 * t337;
+        let t340: f64 = t260 * t336 - t256 * t338;
+        let t341: f64 = t256 * t337 - t258 * t336;
+        let t342: f64 = s.q[1][0] + (t297 * t336 + t299 * t339);
+        let t343: f64 = s.q[1][1] + (t297 * t337 + t299 * t340);
+        let t344: f64 = s.q[1][2] + (t297 * t338 + t299 * t341);
+        let t345: f64 = t229 - s.q[0][0] * t232;
+        let t346: f64 = s.omega[0][0] + t59 * t345;
+        let t347: f64 = t230 - s.q[0][1] * t232;
+        let t348: f64 = s.omega[0][1] + t59 * t347;
+        let t349: f64 = t231 - s.q[0][2] * t232;
+        let t350: f64 = s.omega[0][2] + t59 * t349;
+        let t351: f64 = t252 * t350 - t254 * t348;
+        let t352: f64 = t254 * t346 - t250 * t350;
+        let t353: f64 = t250 * t348 - t252 * t346;
+        let t354: f64 = t252 * t353 - t254 * t352;
+        let t355: f64 = t254 * t351 - t250 * t353;
+        let t356: f64 = t250 * t352 - t252 * t351;
+        let t357: f64 = t346 + (t282 * t351 + t284 * t354);
+        let t358: f64 = t348 + (t282 * t352 + t284 * t355);
+        let t359: f64 = t350 + (t282 * t353 + t284 * t356);
+        let t360: f64 = t239 - s.q[1][0] * t242;
+        let t361: f64 = s.omega[1][0] + t59 * t360;
+        let t362: f64 = t240 - s.q[1][1] * t242;
+        let t363: f64 = s.omega[1][1] + t59 * t362;
+        let t364: f64 = t241 - s.q[1][2] * t242;
+        let t365: f64 = s.omega[1][2] + t59 * t364;
+        let t366: f64 = t258 * t365 - t260 * t363;
+        let t367: f64 = t260 * t361 - t256 * t365;
+        let t368: f64 = t256 * t363 - t258 * t361;
+        let t369: f64 = t258 * t368 - t260 * t367;
+        let t370: f64 = t260 * t366 - t256 * t368;
+        let t371: f64 = t256 * t367 - t258 * t366;
+        let t372: f64 = t361 + (t297 * t366 + t299 * t369);
+        let t373: f64 = t363 + (t297 * t367 + t299 * t370);
+        let t374: f64 = t365 + (t297 * t368 + t299 * t371);
+        let t375: f64 = k[13] * (t333 * t342 + t334 * t343 + t335 * t344);
+        let t376: f64 = t310 * t333 + t315 * t334 + t320 * t335;
+        let t377: f64 = k[10] * (t357 * t357 + t358 * t358 + t359 * t359) + t2 * t376;
+        let t378: f64 = k[16] * t375;
+        let t379: f64 = k[11] * (t372 * t372 + t373 * t373 + t374 * t374) + t377 * t378;
+        let t380: f64 = 1.0 / (k[15] - t375 * t378);
+        let t381: f64 = t379 * t380;
+        let t382: f64 = k[16] * t377 + t378 * t381;
+        let t383: f64 = t342 * t381;
+        let t384: f64 = t333 * t382;
+        let t385: f64 = k[13] * (t383 - t384);
+        let t386: f64 = k[17] * (t385 - k[12] * (t384 - u.f * t310));
+        let t387: f64 = t343 * t381;
+        let t388: f64 = t334 * t382;
+        let t389: f64 = k[13] * (t387 - t388);
+        let t390: f64 = k[17] * (t389 - k[12] * (t388 - u.f * t315));
+        let t391: f64 = t344 * t381;
+        let t392: f64 = t335 * t382;
+        let t393: f64 = k[13] * (t391 - t392);
+        let t394: f64 = k[17] * (t393 - k[12] * (t392 - u.f * t320));
+        let t395: f64 = k[18] * (-(k[14] * t383) - t385);
+        let t396: f64 = k[18] * (-(k[14] * t387) - t389);
+        let t397: f64 = k[18] * (-(k[14] * t391) - t393);
+        let t398: f64 = t334 * t394 - t335 * t390;
+        let t399: f64 = t335 * t386 - t333 * t394;
+        let t400: f64 = t333 * t390 - t334 * t386;
+        let t401: f64 = t343 * t397 - t344 * t396;
+        let t402: f64 = t344 * t395 - t342 * t397;
+        let t403: f64 = t342 * t396 - t343 * t395;
+        let t404: f64 = k[0] * t324 + k[1] * t325 + k[2] * t326;
+        let t405: f64 = k[3] * t324 + k[4] * t325 + k[5] * t326;
+        let t406: f64 = k[6] * t324 + k[7] * t325 + k[8] * t326;
+        let t407: f64 = t246 * t326 - t248 * t325;
+        let t408: f64 = t248 * t324 - t244 * t326;
+        let t409: f64 = t244 * t325 - t246 * t324;
+        let t410: f64 = t246 * t409 - t248 * t408;
+        let t411: f64 = t248 * t407 - t244 * t409;
+        let t412: f64 = t244 * t408 - t246 * t407;
+        let t413: f64 = t252 * t400 - t254 * t399;
+        let t414: f64 = t254 * t398 - t250 * t400;
+        let t415: f64 = t250 * t399 - t252 * t398;
+        let t416: f64 = t252 * t415 - t254 * t414;
+        let t417: f64 = t254 * t413 - t250 * t415;
+        let t418: f64 = t250 * t414 - t252 * t413;
+        let t419: f64 = t398 + (t284 * t416 - t282 * t413);
+        let t420: f64 = t399 + (t284 * t417 - t282 * t414);
+        let t421: f64 = t400 + (t284 * t418 - t282 * t415);
+        let t422: f64 = s.q[0][0] * t419 + s.q[0][1] * t420 + s.q[0][2] * t421;
+        let t423: f64 = t258 * t403 - t260 * t402;
+        let t424: f64 = t260 * t401 - t256 * t403;
+        let t425: f64 = t256 * t402 - t258 * t401;
+        let t426: f64 = t258 * t425 - t260 * t424;
+        let t427: f64 = t260 * t423 - t256 * t425;
+        let t428: f64 = t256 * t424 - t258 * t423;
+        let t429: f64 = t401 + (t299 * t426 - t297 * t423);
+        let t430: f64 = t402 + (t299 * t427 - t297 * t424);
+        let t431: f64 = t403 + (t299 * t428 - t297 * t425);
+        let t432: f64 = s.q[1][0] * t429 + s.q[1][1] * t430 + s.q[1][2] * t431;
+        let t433: f64 = t324 + 0.5 * t407 + t275 * t410;
+        let t434: f64 = dt * t433;
+        let t435: f64 = t325 + 0.5 * t408 + t275 * t411;
+        let t436: f64 = dt * t435;
+        let t437: f64 = t326 + 0.5 * t409 + t275 * t412;
+        let t438: f64 = dt * t437;
+        let t439: f64 = t346 + 0.5 * t351 + t290 * t354;
+        let t440: f64 = dt * t439;
+        let t441: f64 = t348 + 0.5 * t352 + t290 * t355;
+        let t442: f64 = dt * t441;
+        let t443: f64 = t350 + 0.5 * t353 + t290 * t356;
+        let t444: f64 = dt * t443;
+        let t445: f64 = t361 + 0.5 * t366 + t305 * t369;
+        let t446: f64 = dt * t445;
+        let t447: f64 = t363 + 0.5 * t367 + t305 * t370;
+        let t448: f64 = dt * t447;
+        let t449: f64 = t365 + 0.5 * t368 + t305 * t371;
+        let t450: f64 = dt * t449;
+        let t451: f64 = sqrt(1e-30 + (t434 * t434 + t436 * t436 + t438 * t438));
+        let t452: f64 = 0.5 * t451;
+        let t453: f64 = sin(t452);
+        let t454: f64 = cos(t452);
+        let t455: f64 = 1.0 / t452;
+        let t456: f64 = t453 * t455;
+        let t457: f64 = t454 * t456;
+        let t458: f64 = 0.5 * t456;
+        let t459: f64 = t456 * t458;
+        let t460: f64 = t452 * t454;
+        let t461: f64 = 1.0 / t453;
+        let t462: f64 = 1.0 - t460 * t461;
+        let t463: f64 = 0.25 * t455;
+        let t464: f64 = t455 * t463;
+        let t465: f64 = t462 * t464;
+        let t466: f64 = sqrt(1e-30 + (t440 * t440 + t442 * t442 + t444 * t444));
+        let t467: f64 = 0.5 * t466;
+        let t468: f64 = sin(t467);
+        let t469: f64 = cos(t467);
+        let t470: f64 = 1.0 / t467;
+        let t471: f64 = t468 * t470;
+        let t472: f64 = t469 * t471;
+        let t473: f64 = 0.5 * t471;
+        let t474: f64 = t471 * t473;
+        let t475: f64 = t467 * t469;
+        let t476: f64 = 1.0 / t468;
+        let t477: f64 = 1.0 - t475 * t476;
+        let t478: f64 = 0.25 * t470;
+        let t479: f64 = t470 * t478;
+        let t480: f64 = t477 * t479;
+        let t481: f64 = sqrt(1e-30 + (t446 * t446 + t448 * t448 + t450 * t450));
+        let t482: f64 = 0.5 * t481;
+        let t483: f64 = sin(t482);
+        let t484: f64 = cos(t482);
+        let t485: f64 = 1.0 / t482;
+        let t486: f64 = t483 * t485;
+        let t487: f64 = t484 * t486;
+        let t488: f64 = 0.5 * t486;
+        let t489: f64 = t486 * t488;
+        let t490: f64 = t482 * t484;
+        let t491: f64 = 1.0 / t483;
+        let t492: f64 = 1.0 - t490 * t491;
+        let t493: f64 = 0.25 * t485;
+        let t494: f64 = t485 * t493;
+        let t495: f64 = t492 * t494;
+        let t496: f64 = s.r[0][1] * t438 - s.r[0][2] * t436;
+        let t497: f64 = s.r[0][2] * t434 - s.r[0][0] * t438;
+        let t498: f64 = s.r[0][0] * t436 - s.r[0][1] * t434;
+        let t499: f64 = t436 * t496 - t434 * t497;
+        let t500: f64 = s.r[0][2] + (t457 * t498 + t459 * t499);
+        let t501: f64 = s.r[1][1] * t438 - s.r[1][2] * t436;
+        let t502: f64 = s.r[1][2] * t434 - s.r[1][0] * t438;
+        let t503: f64 = s.r[1][0] * t436 - s.r[1][1] * t434;
+        let t504: f64 = t436 * t501 - t434 * t502;
+        let t505: f64 = s.r[1][2] + (t457 * t503 + t459 * t504);
+        let t506: f64 = s.r[2][1] * t438 - s.r[2][2] * t436;
+        let t507: f64 = s.r[2][2] * t434 - s.r[2][0] * t438;
+        let t508: f64 = s.r[2][0] * t436 - s.r[2][1] * t434;
+        let t509: f64 = t436 * t506 - t434 * t507;
+        let t510: f64 = s.r[2][2] + (t457 * t508 + t459 * t509);
+        let t511: f64 = u.moment[0] - (t325 * t406 - t326 * t405);
+        let t512: f64 = u.moment[1] - (t326 * t404 - t324 * t406);
+        let t513: f64 = u.moment[2] - (t324 * t405 - t325 * t404);
+        let t514: f64 = s.big_omega[0] + dt * (k[19] * t511 + k[20] * t512 + k[21] * t513);
+        let t515: f64 = s.big_omega[1] + dt * (k[22] * t511 + k[23] * t512 + k[24] * t513);
+        let t516: f64 = s.big_omega[2] + dt * (k[25] * t511 + k[26] * t512 + k[27] * t513);
+        let t517: f64 = s.q[0][2] * t442 - s.q[0][1] * t444;
+        let t518: f64 = s.q[0][0] * t444 - s.q[0][2] * t440;
+        let t519: f64 = s.q[0][1] * t440 - s.q[0][0] * t442;
+        let t520: f64 = t442 * t519 - t444 * t518;
+        let t521: f64 = t444 * t517 - t440 * t519;
+        let t522: f64 = t440 * t518 - t442 * t517;
+        let t523: f64 = s.q[0][0] + (t472 * t517 + t474 * t520);
+        let t524: f64 = s.q[0][1] + (t472 * t518 + t474 * t521);
+        let t525: f64 = s.q[0][2] + (t472 * t519 + t474 * t522);
+        let t526: f64 = s.q[1][2] * t448 - s.q[1][1] * t450;
+        let t527: f64 = s.q[1][0] * t450 - s.q[1][2] * t446;
+        let t528: f64 = s.q[1][1] * t446 - s.q[1][0] * t448;
+        let t529: f64 = t448 * t528 - t450 * t527;
+        let t530: f64 = t450 * t526 - t446 * t528;
+        let t531: f64 = t446 * t527 - t448 * t526;
+        let t532: f64 = s.q[1][0] + (t487 * t526 + t489 * t529);
+        let t533: f64 = s.q[1][1] + (t487 * t527 + t489 * t530);
+        let t534: f64 = s.q[1][2] + (t487 * t528 + t489 * t531);
+        let t535: f64 = t419 - s.q[0][0] * t422;
+        let t536: f64 = s.omega[0][0] + dt * t535;
+        let t537: f64 = t420 - s.q[0][1] * t422;
+        let t538: f64 = s.omega[0][1] + dt * t537;
+        let t539: f64 = t421 - s.q[0][2] * t422;
+        let t540: f64 = s.omega[0][2] + dt * t539;
+        let t541: f64 = t442 * t540 - t444 * t538;
+        let t542: f64 = t444 * t536 - t440 * t540;
+        let t543: f64 = t440 * t538 - t442 * t536;
+        let t544: f64 = t442 * t543 - t444 * t542;
+        let t545: f64 = t444 * t541 - t440 * t543;
+        let t546: f64 = t440 * t542 - t442 * t541;
+        let t547: f64 = t536 + (t472 * t541 + t474 * t544);
+        let t548: f64 = t538 + (t472 * t542 + t474 * t545);
+        let t549: f64 = t540 + (t472 * t543 + t474 * t546);
+        let t550: f64 = t429 - s.q[1][0] * t432;
+        let t551: f64 = s.omega[1][0] + dt * t550;
+        let t552: f64 = t430 - s.q[1][1] * t432;
+        let t553: f64 = s.omega[1][1] + dt * t552;
+        let t554: f64 = t431 - s.q[1][2] * t432;
+        let t555: f64 = s.omega[1][2] + dt * t554;
+        let t556: f64 = t448 * t555 - t450 * t553;
+        let t557: f64 = t450 * t551 - t446 * t555;
+        let t558: f64 = t446 * t553 - t448 * t551;
+        let t559: f64 = t448 * t558 - t450 * t557;
+        let t560: f64 = t450 * t556 - t446 * t558;
+        let t561: f64 = t446 * t557 - t448 * t556;
+        let t562: f64 = t551 + (t487 * t556 + t489 * t559);
+        let t563: f64 = t553 + (t487 * t557 + t489 * t560);
+        let t564: f64 = t555 + (t487 * t558 + t489 * t561);
+        let t565: f64 = k[13] * (t523 * t532 + t524 * t533 + t525 * t534);
+        let t566: f64 = t500 * t523 + t505 * t524 + t510 * t525;
+        let t567: f64 = k[10] * (t547 * t547 + t548 * t548 + t549 * t549) + t2 * t566;
+        let t568: f64 = k[16] * t565;
+        let t569: f64 = k[11] * (t562 * t562 + t563 * t563 + t564 * t564) + t567 * t568;
+        let t570: f64 = 1.0 / (k[15] - t565 * t568);
+        let t571: f64 = t569 * t570;
+        let t572: f64 = k[16] * t567 + t568 * t571;
+        let t573: f64 = t532 * t571;
+        let t574: f64 = t523 * t572;
+        let t575: f64 = k[13] * (t573 - t574);
+        let t576: f64 = k[17] * (t575 - k[12] * (t574 - u.f * t500));
+        let t577: f64 = t533 * t571;
+        let t578: f64 = t524 * t572;
+        let t579: f64 = k[13] * (t577 - t578);
+        let t580: f64 = k[17] * (t579 - k[12] * (t578 - u.f * t505));
+        let t581: f64 = t534 * t571;
+        let t582: f64 = t525 * t572;
+        let t583: f64 = k[13] * (t581 - t582);
+        let t584: f64 = k[17] * (t583 - k[12] * (t582 - u.f * t510));
+        let t585: f64 = k[18] * (-(k[14] * t573) - t575);
+        let t586: f64 = k[18] * (-(k[14] * t577) - t579);
+        let t587: f64 = k[18] * (-(k[14] * t581) - t583);
+        let t588: f64 = t524 * t584 - t525 * t580;
+        let t589: f64 = t525 * t576 - t523 * t584;
+        let t590: f64 = t523 * t580 - t524 * t576;
+        let t591: f64 = t533 * t587 - t534 * t586;
+        let t592: f64 = t534 * t585 - t532 * t587;
+        let t593: f64 = t532 * t586 - t533 * t585;
+        let t594: f64 = k[0] * t514 + k[1] * t515 + k[2] * t516;
+        let t595: f64 = k[3] * t514 + k[4] * t515 + k[5] * t516;
+        let t596: f64 = k[6] * t514 + k[7] * t515 + k[8] * t516;
+        let t597: f64 = t436 * t516 - t438 * t515;
+        let t598: f64 = t438 * t514 - t434 * t516;
+        let t599: f64 = t434 * t515 - t436 * t514;
+        let t600: f64 = t436 * t599 - t438 * t598;
+        let t601: f64 = t438 * t597 - t434 * t599;
+        let t602: f64 = t434 * t598 - t436 * t597;
+        let t603: f64 = t442 * t590 - t444 * t589;
+        let t604: f64 = t444 * t588 - t440 * t590;
+        let t605: f64 = t440 * t589 - t442 * t588;
+        let t606: f64 = t442 * t605 - t444 * t604;
+        let t607: f64 = t444 * t603 - t440 * t605;
+        let t608: f64 = t440 * t604 - t442 * t603;
+        let t609: f64 = t588 + (t474 * t606 - t472 * t603);
+        let t610: f64 = t589 + (t474 * t607 - t472 * t604);
+        let t611: f64 = t590 + (t474 * t608 - t472 * t605);
+        let t612: f64 = s.q[0][0] * t609 + s.q[0][1] * t610 + s.q[0][2] * t611;
+        let t613: f64 = t448 * t593 - t450 * t592;
+        let t614: f64 = t450 * t591 - t446 * t593;
+        let t615: f64 = t446 * t592 - t448 * t591;
+        let t616: f64 = t448 * t615 - t450 * t614;
+        let t617: f64 = t450 * t613 - t446 * t615;
+        let t618: f64 = t446 * t614 - t448 * t613;
+        let t619: f64 = t591 + (t489 * t616 - t487 * t613);
+        let t620: f64 = t592 + (t489 * t617 - t487 * t614);
+        let t621: f64 = t593 + (t489 * t618 - t487 * t615);
+        let t622: f64 = s.q[1][0] * t619 + s.q[1][1] * t620 + s.q[1][2] * t621;
+        let t623: f64 = 0.16666666666666666 * dt;
+        let t624: f64 = t623
+            * (s.big_omega[0] + (t514 + 0.5 * t597 + t465 * t600) + 2.0 * (t243 + t433));
+        let t625: f64 = t623
+            * (s.big_omega[1] + (t515 + 0.5 * t598 + t465 * t601) + 2.0 * (t245 + t435));
+        let t626: f64 = t623
+            * (s.big_omega[2] + (t516 + 0.5 * t599 + t465 * t602) + 2.0 * (t247 + t437));
+        let t627: f64 = t623
+            * (s.omega[0][0] + (t536 + 0.5 * t541 + t480 * t544) + 2.0 * (t249 + t439));
+        let t628: f64 = t623
+            * (s.omega[0][1] + (t538 + 0.5 * t542 + t480 * t545) + 2.0 * (t251 + t441));
+        let t629: f64 = t623
+            * (s.omega[0][2] + (t540 + 0.5 * t543 + t480 * t546) + 2.0 * (t253 + t443));
+        let t630: f64 = t623
+            * (s.omega[1][0] + (t551 + 0.5 * t556 + t495 * t559) + 2.0 * (t255 + t445));
+        let t631: f64 = t623
+            * (s.omega[1][1] + (t553 + 0.5 * t557 + t495 * t560) + 2.0 * (t257 + t447));
+        let t632: f64 = t623
+            * (s.omega[1][2] + (t555 + 0.5 * t558 + t495 * t561) + 2.0 * (t259 + t449));
+        let t633: f64 = sqrt(1e-30 + (t624 * t624 + t625 * t625 + t626 * t626));
+        let t634: f64 = 0.5 * t633;
+        let t635: f64 = sin(t634);
+        let t636: f64 = cos(t634);
+        let t637: f64 = 1.0 / t634;
+        let t638: f64 = t635 * t637;
+        let t639: f64 = t636 * t638;
+        let t640: f64 = 0.5 * t638;
+        let t641: f64 = t638 * t640;
+        let t642: f64 = sqrt(1e-30 + (t627 * t627 + t628 * t628 + t629 * t629));
+        let t643: f64 = 0.5 * t642;
+        let t644: f64 = sin(t643);
+        let t645: f64 = cos(t643);
+        let t646: f64 = 1.0 / t643;
+        let t647: f64 = t644 * t646;
+        let t648: f64 = t645 * t647;
+        let t649: f64 = 0.5 * t647;
+        let t650: f64 = t647 * t649;
+        let t651: f64 = sqrt(1e-30 + (t630 * t630 + t631 * t631 + t632 * t632));
+        let t652: f64 = 0.5 * t651;
+        let t653: f64 = sin(t652);
+        let t654: f64 = cos(t652);
+        let t655: f64 = 1.0 / t652;
+        let t656: f64 = t653 * t655;
+        let t657: f64 = t654 * t656;
+        let t658: f64 = 0.5 * t656;
+        let t659: f64 = t656 * t658;
+        let t660: f64 = s.r[0][1] * t626 - s.r[0][2] * t625;
+        let t661: f64 = s.r[0][2] * t624 - s.r[0][0] * t626;
+        let t662: f64 = s.r[0][0] * t625 - s.r[0][1] * t624;
+        let t663: f64 = t626 * t661 - t625 * t662;
+        let t664: f64 = t624 * t662 - t626 * t660;
+        let t665: f64 = t625 * t660 - t624 * t661;
+        let t666: f64 = s.r[0][0] + (t639 * t660 + t641 * t663);
+        let t667: f64 = s.r[0][1] + (t639 * t661 + t641 * t664);
+        let t668: f64 = s.r[0][2] + (t639 * t662 + t641 * t665);
+        let t669: f64 = s.r[1][1] * t626 - s.r[1][2] * t625;
+        let t670: f64 = s.r[1][2] * t624 - s.r[1][0] * t626;
+        let t671: f64 = s.r[1][0] * t625 - s.r[1][1] * t624;
+        let t672: f64 = t626 * t670 - t625 * t671;
+        let t673: f64 = t624 * t671 - t626 * t669;
+        let t674: f64 = t625 * t669 - t624 * t670;
+        let t675: f64 = s.r[1][0] + (t639 * t669 + t641 * t672);
+        let t676: f64 = s.r[1][1] + (t639 * t670 + t641 * t673);
+        let t677: f64 = s.r[1][2] + (t639 * t671 + t641 * t674);
+        let t678: f64 = s.r[2][1] * t626 - s.r[2][2] * t625;
+        let t679: f64 = s.r[2][2] * t624 - s.r[2][0] * t626;
+        let t680: f64 = s.r[2][0] * t625 - s.r[2][1] * t624;
+        let t681: f64 = t626 * t679 - t625 * t680;
+        let t682: f64 = t624 * t680 - t626 * t678;
+        let t683: f64 = t625 * t678 - t624 * t679;
+        let t684: f64 = s.r[2][0] + (t639 * t678 + t641 * t681);
+        let t685: f64 = s.r[2][1] + (t639 * t679 + t641 * t682);
+        let t686: f64 = s.r[2][2] + (t639 * t680 + t641 * t683);
+        let t687: f64 = s.q[0][2] * t628 - s.q[0][1] * t629;
+        let t688: f64 = s.q[0][0] * t629 - s.q[0][2] * t627;
+        let t689: f64 = s.q[0][1] * t627 - s.q[0][0] * t628;
+        let t690: f64 = t628 * t689 - t629 * t688;
+        let t691: f64 = t629 * t687 - t627 * t689;
+        let t692: f64 = t627 * t688 - t628 * t687;
+        let t693: f64 = s.q[0][0] + (t648 * t687 + t650 * t690);
+        let t694: f64 = s.q[0][1] + (t648 * t688 + t650 * t691);
+        let t695: f64 = s.q[0][2] + (t648 * t689 + t650 * t692);
+        let t696: f64 = s.q[1][2] * t631 - s.q[1][1] * t632;
+        let t697: f64 = s.q[1][0] * t632 - s.q[1][2] * t630;
+        let t698: f64 = s.q[1][1] * t630 - s.q[1][0] * t631;
+        let t699: f64 = t631 * t698 - t632 * t697;
+        let t700: f64 = t632 * t696 - t630 * t698;
+        let t701: f64 = t630 * t697 - t631 * t696;
+        let t702: f64 = s.q[1][0] + (t657 * t696 + t659 * t699);
+        let t703: f64 = s.q[1][1] + (t657 * t697 + t659 * t700);
+        let t704: f64 = s.q[1][2] + (t657 * t698 + t659 * t701);
+        let t705: f64 = s.omega[0][0]
+            + t623 * (t155 + (t609 - s.q[0][0] * t612) + 2.0 * (t345 + t535));
+        let t706: f64 = s.omega[0][1]
+            + t623 * (t157 + (t610 - s.q[0][1] * t612) + 2.0 * (t347 + t537));
+        let t707: f64 = s.omega[0][2]
+            + t623 * (t159 + (t611 - s.q[0][2] * t612) + 2.0 * (t349 + t539));
+        let t708: f64 = t628 * t707 - t629 * t706;
+        let t709: f64 = t629 * t705 - t627 * t707;
+        let t710: f64 = t627 * t706 - t628 * t705;
+        let t711: f64 = t628 * t710 - t629 * t709;
+        let t712: f64 = t629 * t708 - t627 * t710;
+        let t713: f64 = t627 * t709 - t628 * t708;
+        let t714: f64 = t705 + (t648 * t708 + t650 * t711);
+        let t715: f64 = t706 + (t648 * t709 + t650 * t712);
+        let t716: f64 = t707 + (t648 * t710 + t650 * t713);
+        let t717: f64 = s.omega[1][0]
+            + t623 * (t170 + (t619 - s.q[1][0] * t622) + 2.0 * (t360 + t550));
+        let t718: f64 = s.omega[1][1]
+            + t623 * (t172 + (t620 - s.q[1][1] * t622) + 2.0 * (t362 + t552));
+        let t719: f64 = s.omega[1][2]
+            + t623 * (t174 + (t621 - s.q[1][2] * t622) + 2.0 * (t364 + t554));
+        let t720: f64 = t631 * t719 - t632 * t718;
+        let t721: f64 = t632 * t717 - t630 * t719;
+        let t722: f64 = t630 * t718 - t631 * t717;
+        let t723: f64 = t631 * t722 - t632 * t721;
+        let t724: f64 = t632 * t720 - t630 * t722;
+        let t725: f64 = t630 * t721 - t631 * t720;
+        let t726: f64 = t717 + (t657 * t720 + t659 * t723);
+        let t727: f64 = t718 + (t657 * t721 + t659 * t724);
+        let t728: f64 = t719 + (t657 * t722 + t659 * t725);
+        let t729: f64 = 0.5 * (1.0 / t71);
+        let t730: f64 = t75 * t75;
+        let t731: f64 = t81 * t81;
+        let t732: f64 = 0.5 * (1.0 / t86);
+        let t733: f64 = t90 * t90;
+        let t734: f64 = t96 * t96;
+        let t735: f64 = 0.5 * (1.0 / t101);
+        let t736: f64 = t105 * t105;
+        let t737: f64 = t111 * t111;
+        let t738: f64 = t190 * t190;
+        let t739: f64 = 0.5 * (1.0 / t261);
+        let t740: f64 = t265 * t265;
+        let t741: f64 = t271 * t271;
+        let t742: f64 = 0.5 * (1.0 / t276);
+        let t743: f64 = t280 * t280;
+        let t744: f64 = t286 * t286;
+        let t745: f64 = 0.5 * (1.0 / t291);
+        let t746: f64 = t295 * t295;
+        let t747: f64 = t301 * t301;
+        let t748: f64 = t380 * t380;
+        let t749: f64 = 0.5 * (1.0 / t451);
+        let t750: f64 = t455 * t455;
+        let t751: f64 = t461 * t461;
+        let t752: f64 = 0.5 * (1.0 / t466);
+        let t753: f64 = t470 * t470;
+        let t754: f64 = t476 * t476;
+        let t755: f64 = 0.5 * (1.0 / t481);
+        let t756: f64 = t485 * t485;
+        let t757: f64 = t491 * t491;
+        let t758: f64 = t570 * t570;
+        let t759: f64 = 0.5 * (1.0 / t633);
+        let t760: f64 = t637 * t637;
+        let t761: f64 = 0.5 * (1.0 / t642);
+        let t762: f64 = t646 * t646;
+        let t763: f64 = 0.5 * (1.0 / t651);
+        let t764: f64 = t655 * t655;
+        let t765: f64 = 1.0 / (1.0 + t695);
+        let t766: f64 = t693 * t693;
+        let t767: f64 = 1.0 / (1.0 - t695);
+        let t768: f64 = if t695 >= 0.0 { 1.0 - t765 * t766 } else { 1.0 - t767 * t766 };
+        let t769: f64 = t693 * t694;
+        let t770: f64 = -(t765 * t769);
+        let t771: f64 = t767 * t769;
+        let t772: f64 = if t695 >= 0.0 { t770 } else { -t771 };
+        let t773: f64 = if t695 >= 0.0 { -t693 } else { t693 };
+        let t774: f64 = if t695 >= 0.0 { t770 } else { t771 };
+        let t775: f64 = t694 * t694;
+        let t776: f64 = if t695 >= 0.0 { 1.0 - t765 * t775 } else { t767 * t775 - 1.0 };
+        let t777: f64 = 1.0 / (1.0 + t704);
+        let t778: f64 = t702 * t702;
+        let t779: f64 = 1.0 / (1.0 - t704);
+        let t780: f64 = if t704 >= 0.0 { 1.0 - t777 * t778 } else { 1.0 - t779 * t778 };
+        let t781: f64 = t702 * t703;
+        let t782: f64 = -(t777 * t781);
+        let t783: f64 = t779 * t781;
+        let t784: f64 = if t704 >= 0.0 { t782 } else { -t783 };
+        let t785: f64 = if t704 >= 0.0 { -t702 } else { t702 };
+        let t786: f64 = if t704 >= 0.0 { t782 } else { t783 };
+        let t787: f64 = t703 * t703;
+        let t788: f64 = if t704 >= 0.0 { 1.0 - t777 * t787 } else { t779 * t787 - 1.0 };
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; STATE_DIM];
+            let v1: f64 = t41 * d[12] + t45 * d[13];
+            let v2: f64 = t42 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t37 * d[16] + t43 * d[17] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v5: f64 = t37 * d[12] + t43 * d[13];
+            let v6: f64 = s.q[0][0] * v2 - s.q[0][2] * v5;
+            let v7: f64 = t49 * d[14] + t55 * d[15];
+            let v8: f64 = t53 * d[14] + t57 * d[15];
+            let v9: f64 = s.q[1][1] * v7 - s.q[1][0] * v8;
+            let v10: f64 = t54 * d[14] - s.q[1][1] * d[15];
+            let v11: f64 = t49 * d[18] + t55 * d[19] + (s.omega[1][2] * v8 - s.omega[1][1] * v10);
+            let v12: f64 = s.omega[1][0] * v11;
+            let v13: f64 = t53 * d[18] + t57 * d[19] + (s.omega[1][0] * v10 - s.omega[1][2] * v7);
+            let v14: f64 = s.omega[1][1] * v13;
+            let v15: f64 = t54 * d[18] - s.q[1][1] * d[19]
+                + (s.omega[1][1] * v7 - s.omega[1][0] * v8);
+            let v16: f64 = s.omega[1][2] * v15;
+            let v17: f64 = s.omega[0][0] * v4;
+            let v18: f64 = t41 * d[16] + t45 * d[17] + (s.omega[0][0] * v2 - s.omega[0][2] * v5);
+            let v19: f64 = s.omega[0][1] * v18;
+            let v20: f64 = t42 * d[16] - s.q[0][1] * d[17]
+                + (s.omega[0][1] * v5 - s.omega[0][0] * v1);
+            let v21: f64 = s.omega[0][2] * v20;
+            let v22: f64 = k[12] * d[20];
+            let v23: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v24: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v25: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v26: f64 = s.q[0][1] * v5 - s.q[0][0] * v1;
+            let v27: f64 = s.q[0][0] * v23 + s.r[0][2] * v3 + (s.q[0][1] * v24 + s.r[1][2] * v6)
+                + (s.q[0][2] * v25 + s.r[2][2] * v26);
+            let v28: f64 = k[10] * (v17 + v17 + (v19 + v19) + (v21 + v21)) + (t3 * v22 + t2 * v27);
+            let v29: f64 = s.q[1][2] * v8 - s.q[1][1] * v10;
+            let v30: f64 = s.q[1][0] * v10 - s.q[1][2] * v7;
+            let v31: f64 = s.q[1][0] * v3 + s.q[0][0] * v29 + (s.q[1][1] * v6 + s.q[0][1] * v30)
+                + (s.q[1][2] * v26 + s.q[0][2] * v9);
+            let v32: f64 = k[13] * v31;
+            let v33: f64 = k[16] * v32;
+            let v34: f64 = t9 * (k[11] * (v12 + v12 + (v14 + v14) + (v16 + v16)) + (t6 * v28 + t5 * v33))
+                + t8 * (t58 * (t6 * v32 + t1 * v33));
+            let v35: f64 = tension_1 * v9 + s.q[1][2] * v34;
+            let v36: f64 = k[16] * v28 + (tension_1 * v33 + t6 * v34);
+            let v37: f64 = tension_0 * v26 + s.q[0][2] * v36;
+            let v38: f64 = k[13] * (v35 - v37);
+            let v39: f64 = k[12] * (v37 - (u.f * v25 + s.r[2][2] * d[20]));
+            let v40: f64 = k[17] * (v38 - v39);
+            let v41: f64 = tension_1 * v30 + s.q[1][1] * v34;
+            let v42: f64 = tension_0 * v6 + s.q[0][1] * v36;
+            let v43: f64 = k[13] * (v41 - v42);
+            let v44: f64 = k[12] * (v42 - (u.f * v24 + s.r[1][2] * d[20]));
+            let v45: f64 = k[17] * (v43 - v44);
+            let v46: f64 = t21 * v6 + s.q[0][1] * v40 - (t17 * v26 + s.q[0][2] * v45);
+            let v47: f64 = tension_1 * v29 + s.q[1][0] * v34;
+            let v48: f64 = tension_0 * v3 + s.q[0][0] * v36;
+            let v49: f64 = k[13] * (v47 - v48);
+            let v50: f64 = k[12] * (v48 - (u.f * v23 + s.r[0][2] * d[20]));
+            let v51: f64 = k[17] * (v49 - v50);
+            let v52: f64 = t13 * v26 + s.q[0][2] * v51 - (t21 * v3 + s.q[0][0] * v40);
+            let v53: f64 = t17 * v3 + s.q[0][0] * v45 - (t13 * v6 + s.q[0][1] * v51);
+            let v54: f64 = t26 * v6 + s.q[0][1] * v52 + (t25 * v3 + s.q[0][0] * v46)
+                + (t27 * v26 + s.q[0][2] * v53);
+            let v55: f64 = v46 - (v3 * t60 + s.q[0][0] * v54);
+            let v56: f64 = v4 + t59 * v55;
+            let v57: f64 = v18 * t59;
+            let v58: f64 = v53 - (v26 * t60 + s.q[0][2] * v54);
+            let v59: f64 = v20 + t59 * v58;
+            let v60: f64 = v20 * t59;
+            let v61: f64 = v52 - (v6 * t60 + s.q[0][1] * v54);
+            let v62: f64 = v18 + t59 * v61;
+            let v63: f64 = t160 * v57 + t66 * v59 - (t158 * v60 + t67 * v62);
+            let v64: f64 = v4 * t59;
+            let v65: f64 = t65 * v64;
+            let v66: f64 = t66 * v57;
+            let v67: f64 = t67 * v60;
+            let v68: f64 = 0.5 * ((v65 + v65 + (v66 + v66) + (v67 + v67)) * t732);
+            let v69: f64 = t89 * v68;
+            let v70: f64 = t88 * v68;
+            let v71: f64 = v68 * t733;
+            let v72: f64 = t99 * (t95 * (v69 * t734) - t96 * (v69 - t87 * v70))
+                + t97 * (-(t98 * v71) - t90 * (0.25 * v71));
+            let v73: f64 = t158 * v64 + t65 * v62 - (t156 * v57 + t66 * v56);
+            let v74: f64 = t156 * v60 + t67 * v56 - (t160 * v64 + t65 * v59);
+            let v75: f64 = t163 * v57 + t66 * v73 - (t162 * v60 + t67 * v74);
+            let v76: f64 = v56 + 0.5 * v63 + (t164 * v72 + t100 * v75);
+            let v77: f64 = t59 * v76;
+            let v78: f64 = t250 * v77;
+            let v79: f64 = t161 * v60 + t67 * v63 - (t163 * v64 + t65 * v73);
+            let v80: f64 = v62 + 0.5 * v74 + (t165 * v72 + t100 * v79);
+            let v81: f64 = t59 * v80;
+            let v82: f64 = t252 * v81;
+            let v83: f64 = t162 * v64 + t65 * v74 - (t161 * v57 + t66 * v63);
+            let v84: f64 = v59 + 0.5 * v73 + (t166 * v72 + t100 * v83);
+            let v85: f64 = t59 * v84;
+            let v86: f64 = t254 * v85;
+            let v87: f64 = 0.5 * ((v78 + v78 + (v82 + v82) + (v86 + v86)) * t742);
+            let v88: f64 = t279 * v87;
+            let v89: f64 = v87 * t743;
+            let v90: f64 = t280 * v88 - t278 * v89;
+            let v91: f64 = t278 * v87;
+            let v92: f64 = t279 * v90 - t281 * v91;
+            let v93: f64 = v26 * t252 + s.q[0][2] * v81 - (v6 * t254 + s.q[0][1] * v85);
+            let v94: f64 = t283 * v90 + t281 * (0.5 * v90);
+            let v95: f64 = v6 * t250 + s.q[0][1] * v77 - (v3 * t252 + s.q[0][0] * v81);
+            let v96: f64 = v3 * t254 + s.q[0][0] * v85 - (v26 * t250 + s.q[0][2] * v77);
+            let v97: f64 = t327 * v92 + t282 * v93
+                + (t330 * v94 + t284 * (t329 * v81 + t252 * v95 - (t328 * v85 + t254 * v96)));
+            let v98: f64 = v3 + v97;
+            let v99: f64 = t90 * v69 - t88 * v71;
+            let v100: f64 = t89 * v99 - t91 * v70;
+            let v101: f64 = v3 * t67 + s.q[0][0] * v60 - (v26 * t65 + s.q[0][2] * v64);
+            let v102: f64 = t93 * v99 + t91 * (0.5 * v99);
+            let v103: f64 = v26 * t66 + s.q[0][2] * v57 - (v6 * t67 + s.q[0][1] * v60);
+            let v104: f64 = v6 * t65 + s.q[0][1] * v64 - (v3 * t66 + s.q[0][0] * v57);
+            let v105: f64 = t138 * v100 + t92 * v101
+                + (t141 * v102 + t94 * (t137 * v60 + t67 * v103 - (t139 * v64 + t65 * v104)));
+            let v106: f64 = v6 + v105;
+            let v107: f64 = v11 * t59;
+            let v108: f64 = t68 * v107;
+            let v109: f64 = v13 * t59;
+            let v110: f64 = t69 * v109;
+            let v111: f64 = v15 * t59;
+            let v112: f64 = t70 * v111;
+            let v113: f64 = 0.5 * ((v108 + v108 + (v110 + v110) + (v112 + v112)) * t735);
+            let v114: f64 = t104 * v113;
+            let v115: f64 = v113 * t736;
+            let v116: f64 = t105 * v114 - t103 * v115;
+            let v117: f64 = t103 * v113;
+            let v118: f64 = t104 * v116 - t106 * v117;
+            let v119: f64 = v30 * t68 + s.q[1][1] * v107 - (v29 * t69 + s.q[1][0] * v109);
+            let v120: f64 = t108 * v116 + t106 * (0.5 * v116);
+            let v121: f64 = v29 * t70 + s.q[1][0] * v111 - (v9 * t68 + s.q[1][2] * v107);
+            let v122: f64 = v9 * t69 + s.q[1][2] * v109 - (v30 * t70 + s.q[1][1] * v111);
+            let v123: f64 = t148 * v118 + t107 * v119
+                + (t151 * v120 + t109 * (t147 * v107 + t68 * v121 - (t146 * v109 + t69 * v122)));
+            let v124: f64 = v9 + v123;
+            let v125: f64 = k[18] * (-(k[14] * v35) - v38);
+            let v126: f64 = k[18] * (-(k[14] * v41) - v43);
+            let v127: f64 = t24 * v30 + s.q[1][1] * v125 - (t23 * v9 + s.q[1][2] * v126);
+            let v128: f64 = k[18] * (-(k[14] * v47) - v49);
+            let v129: f64 = t22 * v9 + s.q[1][2] * v128 - (t24 * v29 + s.q[1][0] * v125);
+            let v130: f64 = t23 * v29 + s.q[1][0] * v126 - (t22 * v30 + s.q[1][1] * v128);
+            let v131: f64 = t29 * v30 + s.q[1][1] * v129 + (t28 * v29 + s.q[1][0] * v127)
+                + (t30 * v9 + s.q[1][2] * v130);
+            let v132: f64 = v127 - (v29 * t61 + s.q[1][0] * v131);
+            let v133: f64 = v11 + t59 * v132;
+            let v134: f64 = v130 - (v9 * t61 + s.q[1][2] * v131);
+            let v135: f64 = v15 + t59 * v134;
+            let v136: f64 = v129 - (v30 * t61 + s.q[1][1] * v131);
+            let v137: f64 = v13 + t59 * v136;
+            let v138: f64 = t175 * v109 + t69 * v135 - (t173 * v111 + t70 * v137);
+            let v139: f64 = t173 * v107 + t68 * v137 - (t171 * v109 + t69 * v133);
+            let v140: f64 = t171 * v111 + t70 * v133 - (t175 * v107 + t68 * v135);
+            let v141: f64 = t178 * v109 + t69 * v139 - (t177 * v111 + t70 * v140);
+            let v142: f64 = t182
+                * (v133 + (t176 * v118 + t107 * v138 + (t179 * v120 + t109 * v141)));
+            let v143: f64 = t176 * v111 + t70 * v138 - (t178 * v107 + t68 * v139);
+            let v144: f64 = t183
+                * (v137 + (t177 * v118 + t107 * v140 + (t180 * v120 + t109 * v143)));
+            let v145: f64 = t177 * v107 + t68 * v140 - (t176 * v109 + t69 * v138);
+            let v146: f64 = t184
+                * (v135 + (t178 * v118 + t107 * v139 + (t181 * v120 + t109 * v145)));
+            let v147: f64 = t167 * (v56 + (t161 * v100 + t92 * v63 + (t164 * v102 + t94 * v75)));
+            let v148: f64 = t168 * (v62 + (t162 * v100 + t92 * v74 + (t165 * v102 + t94 * v79)));
+            let v149: f64 = t169 * (v59 + (t163 * v100 + t92 * v73 + (t166 * v102 + t94 * v83)));
+            let v150: f64 = d[9] * t59;
+            let v151: f64 = t62 * v150;
+            let v152: f64 = d[10] * t59;
+            let v153: f64 = t63 * v152;
+            let v154: f64 = d[11] * t59;
+            let v155: f64 = t64 * v154;
+            let v156: f64 = 0.5 * ((v151 + v151 + (v153 + v153) + (v155 + v155)) * t729);
+            let v157: f64 = t74 * v156;
+            let v158: f64 = v156 * t730;
+            let v159: f64 = t75 * v157 - t73 * v158;
+            let v160: f64 = t73 * v156;
+            let v161: f64 = t74 * v159 - t76 * v160;
+            let v162: f64 = s.r[0][1] * d[8] - s.r[0][2] * d[7];
+            let v163: f64 = s.r[0][2] * d[6] - s.r[0][0] * d[8];
+            let v164: f64 = t78 * v159 + t76 * (0.5 * v159);
+            let v165: f64 = t116 * v152
+                + t63 * (v163 * t64 + s.r[0][1] * v154 - (v23 * t63 + s.r[0][2] * v152))
+                - (t117 * v150 + t62 * (v23 * t62 + s.r[0][2] * v150 - (v162 * t64 + s.r[0][0] * v154)));
+            let v166: f64 = t118 * v161
+                + t77 * (v162 * t63 + s.r[0][0] * v152 - (v163 * t62 + s.r[0][1] * v150))
+                + (t119 * v164 + t79 * v165);
+            let v167: f64 = v23 + v166;
+            let v168: f64 = t137 * v100 + t92 * v103
+                + (t140 * v102 + t94 * (t139 * v57 + t66 * v104 - (t138 * v60 + t67 * v101)));
+            let v169: f64 = v3 + v168;
+            let v170: f64 = s.r[1][1] * d[8] - s.r[1][2] * d[7];
+            let v171: f64 = s.r[1][2] * d[6] - s.r[1][0] * d[8];
+            let v172: f64 = t121 * v152
+                + t63 * (v171 * t64 + s.r[1][1] * v154 - (v24 * t63 + s.r[1][2] * v152))
+                - (t122 * v150 + t62 * (v24 * t62 + s.r[1][2] * v150 - (v170 * t64 + s.r[1][0] * v154)));
+            let v173: f64 = t123 * v161
+                + t77 * (v170 * t63 + s.r[1][0] * v152 - (v171 * t62 + s.r[1][1] * v150))
+                + (t124 * v164 + t79 * v172);
+            let v174: f64 = v24 + v173;
+            let v175: f64 = s.r[2][1] * d[8] - s.r[2][2] * d[7];
+            let v176: f64 = s.r[2][2] * d[6] - s.r[2][0] * d[8];
+            let v177: f64 = t126 * v152
+                + t63 * (v176 * t64 + s.r[2][1] * v154 - (v25 * t63 + s.r[2][2] * v152))
+                - (t127 * v150 + t62 * (v25 * t62 + s.r[2][2] * v150 - (v175 * t64 + s.r[2][0] * v154)));
+            let v178: f64 = t128 * v161
+                + t77 * (v175 * t63 + s.r[2][0] * v152 - (v176 * t62 + s.r[2][1] * v150))
+                + (t129 * v164 + t79 * v177);
+            let v179: f64 = v25 + v178;
+            let v180: f64 = t139 * v100 + t92 * v104
+                + (t142 * v102 + t94 * (t138 * v64 + t65 * v101 - (t137 * v57 + t66 * v103)));
+            let v181: f64 = v26 + v180;
+            let v182: f64 = t2
+                * (t143 * v167 + t120 * v169 + (t144 * v174 + t125 * v106) + (t145 * v179 + t130 * v181));
+            let v183: f64 = k[10] * (v147 + v147 + (v148 + v148) + (v149 + v149))
+                + (v22 * t186 + v182);
+            let v184: f64 = t146 * v118 + t107 * v122
+                + (t149 * v120 + t109 * (t148 * v109 + t69 * v119 - (t147 * v111 + t70 * v121)));
+            let v185: f64 = v29 + v184;
+            let v186: f64 = t147 * v118 + t107 * v121
+                + (t150 * v120 + t109 * (t146 * v111 + t70 * v122 - (t148 * v107 + t68 * v119)));
+            let v187: f64 = v30 + v186;
+            let v188: f64 = k[13]
+                * (t152 * v169 + t143 * v185 + (t153 * v106 + t144 * v187) + (t154 * v181 + t145 * v124));
+            let v189: f64 = k[16] * v188;
+            let v190: f64 = t190
+                * (k[11] * (v142 + v142 + (v144 + v144) + (v146 + v146)) + (t188 * v183 + t187 * v189));
+            let v191: f64 = v190 + t189 * ((t188 * v188 + t185 * v189) * t738);
+            let v192: f64 = t191 * v124 + t154 * v191;
+            let v193: f64 = k[16] * v183 + (t191 * v189 + t188 * v191);
+            let v194: f64 = t192 * v181 + t145 * v193;
+            let v195: f64 = k[13] * (v192 - v194);
+            let v196: f64 = k[12] * (v194 - (d[20] * t130 + u.f * v179));
+            let v197: f64 = k[17] * (v195 - v196);
+            let v198: f64 = t191 * v187 + t153 * v191;
+            let v199: f64 = t192 * v106 + t144 * v193;
+            let v200: f64 = k[13] * (v198 - v199);
+            let v201: f64 = k[12] * (v199 - (d[20] * t125 + u.f * v174));
+            let v202: f64 = k[17] * (v200 - v201);
+            let v203: f64 = t204 * v106 + t144 * v197 - (t200 * v181 + t145 * v202);
+            let v204: f64 = t191 * v185 + t152 * v191;
+            let v205: f64 = t192 * v169 + t143 * v193;
+            let v206: f64 = k[13] * (v204 - v205);
+            let v207: f64 = k[12] * (v205 - (d[20] * t120 + u.f * v167));
+            let v208: f64 = k[17] * (v206 - v207);
+            let v209: f64 = t196 * v181 + t145 * v208 - (t204 * v169 + t143 * v197);
+            let v210: f64 = t209 * v64 + t65 * v209 - (t208 * v57 + t66 * v203);
+            let v211: f64 = t200 * v169 + t143 * v202 - (t196 * v106 + t144 * v208);
+            let v212: f64 = t208 * v60 + t67 * v203 - (t210 * v64 + t65 * v211);
+            let v213: f64 = t210 * v57 + t66 * v211 - (t209 * v60 + t67 * v209);
+            let v214: f64 = t226 * v102
+                + t94 * (t225 * v57 + t66 * v210 - (t224 * v60 + t67 * v212))
+                - (t223 * v100 + t92 * v213);
+            let v215: f64 = v203 + v214;
+            let v216: f64 = t227 * v102
+                + t94 * (t223 * v60 + t67 * v213 - (t225 * v64 + t65 * v210))
+                - (t224 * v100 + t92 * v212);
+            let v217: f64 = v209 + v216;
+            let v218: f64 = t228 * v102
+                + t94 * (t224 * v64 + t65 * v212 - (t223 * v57 + t66 * v213))
+                - (t225 * v100 + t92 * v210);
+            let v219: f64 = v211 + v218;
+            let v220: f64 = v3 * t229 + s.q[0][0] * v215 + (v6 * t230 + s.q[0][1] * v217)
+                + (v26 * t231 + s.q[0][2] * v219);
+            let v221: f64 = v215 - (v3 * t232 + s.q[0][0] * v220);
+            let v222: f64 = v4 + t59 * v221;
+            let v223: f64 = v219 - (v26 * t232 + s.q[0][2] * v220);
+            let v224: f64 = v20 + t59 * v223;
+            let v225: f64 = v217 - (v6 * t232 + s.q[0][1] * v220);
+            let v226: f64 = v18 + t59 * v225;
+            let v227: f64 = t350 * v81 + t252 * v224 - (t348 * v85 + t254 * v226);
+            let v228: f64 = t348 * v77 + t250 * v226 - (t346 * v81 + t252 * v222);
+            let v229: f64 = t346 * v85 + t254 * v222 - (t350 * v77 + t250 * v224);
+            let v230: f64 = t353 * v81 + t252 * v228 - (t352 * v85 + t254 * v229);
+            let v231: f64 = t357 * (v222 + (t351 * v92 + t282 * v227 + (t354 * v94 + t284 * v230)));
+            let v232: f64 = t351 * v85 + t254 * v227 - (t353 * v77 + t250 * v228);
+            let v233: f64 = t358 * (v226 + (t352 * v92 + t282 * v229 + (t355 * v94 + t284 * v232)));
+            let v234: f64 = t352 * v77 + t250 * v229 - (t351 * v81 + t252 * v227);
+            let v235: f64 = t359 * (v224 + (t353 * v92 + t282 * v228 + (t356 * v94 + t284 * v234)));
+            let v236: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
+            let v237: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
+            let v238: f64 = d[21]
+                - (t33 * d[10] + s.big_omega[1] * v236 - (t32 * d[11] + s.big_omega[2] * v237));
+            let v239: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
+            let v240: f64 = d[22]
+                - (t31 * d[11] + s.big_omega[2] * v239 - (t33 * d[9] + s.big_omega[0] * v236));
+            let v241: f64 = d[23]
+                - (t32 * d[9] + s.big_omega[0] * v237 - (t31 * d[10] + s.big_omega[1] * v239));
+            let v242: f64 = k[19] * v238 + k[20] * v240 + k[21] * v241;
+            let v243: f64 = d[9] + t59 * v242;
+            let v244: f64 = k[25] * v238 + k[26] * v240 + k[27] * v241;
+            let v245: f64 = d[11] + t59 * v244;
+            let v246: f64 = k[22] * v238 + k[23] * v240 + k[24] * v241;
+            let v247: f64 = d[10] + t59 * v246;
+            let v248: f64 = t136 * v152 + t63 * v245 - (t135 * v154 + t64 * v247);
+            let v249: f64 = t84 * (t80 * (v157 * t731) - t81 * (v157 - t72 * v160))
+                + t82 * (-(t83 * v158) - t75 * (0.25 * v158));
+            let v250: f64 = t135 * v150 + t62 * v247 - (t134 * v152 + t63 * v243);
+            let v251: f64 = t134 * v154 + t64 * v243 - (t136 * v150 + t62 * v245);
+            let v252: f64 = v243 + 0.5 * v248
+                + (t220 * v249 + t85 * (t219 * v152 + t63 * v250 - (t218 * v154 + t64 * v251)));
+            let v253: f64 = t59 * v252;
+            let v254: f64 = t244 * v253;
+            let v255: f64 = v247 + 0.5 * v251
+                + (t221 * v249 + t85 * (t217 * v154 + t64 * v248 - (t219 * v150 + t62 * v250)));
+            let v256: f64 = t59 * v255;
+            let v257: f64 = t246 * v256;
+            let v258: f64 = v245 + 0.5 * v250
+                + (t222 * v249 + t85 * (t218 * v150 + t62 * v251 - (t217 * v152 + t63 * v248)));
+            let v259: f64 = t59 * v258;
+            let v260: f64 = t248 * v259;
+            let v261: f64 = 0.5 * ((v254 + v254 + (v257 + v257) + (v260 + v260)) * t739);
+            let v262: f64 = t264 * v261;
+            let v263: f64 = v261 * t740;
+            let v264: f64 = t265 * v262 - t263 * v263;
+            let v265: f64 = t263 * v261;
+            let v266: f64 = t264 * v264 - t266 * v265;
+            let v267: f64 = t268 * v264 + t266 * (0.5 * v264);
+            let v268: f64 = t306 * v256
+                + t246 * (v163 * t248 + s.r[0][1] * v259 - (v23 * t246 + s.r[0][2] * v256))
+                - (t307 * v253 + t244 * (v23 * t244 + s.r[0][2] * v253 - (v162 * t248 + s.r[0][0] * v259)));
+            let v269: f64 = t308 * v266
+                + t267 * (v162 * t246 + s.r[0][0] * v256 - (v163 * t244 + s.r[0][1] * v253))
+                + (t309 * v267 + t269 * v268);
+            let v270: f64 = v23 + v269;
+            let v271: f64 = t311 * v256
+                + t246 * (v171 * t248 + s.r[1][1] * v259 - (v24 * t246 + s.r[1][2] * v256))
+                - (t312 * v253 + t244 * (v24 * t244 + s.r[1][2] * v253 - (v170 * t248 + s.r[1][0] * v259)));
+            let v272: f64 = t313 * v266
+                + t267 * (v170 * t246 + s.r[1][0] * v256 - (v171 * t244 + s.r[1][1] * v253))
+                + (t314 * v267 + t269 * v271);
+            let v273: f64 = v24 + v272;
+            let v274: f64 = t328 * v92 + t282 * v96
+                + (t331 * v94 + t284 * (t327 * v85 + t254 * v93 - (t329 * v77 + t250 * v95)));
+            let v275: f64 = v6 + v274;
+            let v276: f64 = t316 * v256
+                + t246 * (v176 * t248 + s.r[2][1] * v259 - (v25 * t246 + s.r[2][2] * v256))
+                - (t317 * v253 + t244 * (v25 * t244 + s.r[2][2] * v253 - (v175 * t248 + s.r[2][0] * v259)));
+            let v277: f64 = t318 * v266
+                + t267 * (v175 * t246 + s.r[2][0] * v256 - (v176 * t244 + s.r[2][1] * v253))
+                + (t319 * v267 + t269 * v276);
+            let v278: f64 = v25 + v277;
+            let v279: f64 = t329 * v92 + t282 * v95
+                + (t332 * v94 + t284 * (t328 * v77 + t250 * v96 - (t327 * v81 + t252 * v93)));
+            let v280: f64 = v26 + v279;
+            let v281: f64 = t2
+                * (t333 * v270 + t310 * v98 + (t334 * v273 + t315 * v275) + (t335 * v278 + t320 * v280));
+            let v282: f64 = k[10] * (v231 + v231 + (v233 + v233) + (v235 + v235))
+                + (v22 * t376 + v281);
+            let v283: f64 = t114 * (t110 * (v114 * t737) - t111 * (v114 - t102 * v117))
+                + t112 * (-(t113 * v115) - t105 * (0.25 * v115));
+            let v284: f64 = v133 + 0.5 * v138 + (t179 * v283 + t115 * v141);
+            let v285: f64 = t59 * v284;
+            let v286: f64 = t256 * v285;
+            let v287: f64 = v137 + 0.5 * v140 + (t180 * v283 + t115 * v143);
+            let v288: f64 = t59 * v287;
+            let v289: f64 = t258 * v288;
+            let v290: f64 = v135 + 0.5 * v139 + (t181 * v283 + t115 * v145);
+            let v291: f64 = t59 * v290;
+            let v292: f64 = t260 * v291;
+            let v293: f64 = 0.5 * ((v286 + v286 + (v289 + v289) + (v292 + v292)) * t745);
+            let v294: f64 = t294 * v293;
+            let v295: f64 = v293 * t746;
+            let v296: f64 = t295 * v294 - t293 * v295;
+            let v297: f64 = t293 * v293;
+            let v298: f64 = t294 * v296 - t296 * v297;
+            let v299: f64 = v9 * t258 + s.q[1][2] * v288 - (v30 * t260 + s.q[1][1] * v291);
+            let v300: f64 = t298 * v296 + t296 * (0.5 * v296);
+            let v301: f64 = v30 * t256 + s.q[1][1] * v285 - (v29 * t258 + s.q[1][0] * v288);
+            let v302: f64 = v29 * t260 + s.q[1][0] * v291 - (v9 * t256 + s.q[1][2] * v285);
+            let v303: f64 = t336 * v298 + t297 * v299
+                + (t339 * v300 + t299 * (t338 * v288 + t258 * v301 - (t337 * v291 + t260 * v302)));
+            let v304: f64 = v29 + v303;
+            let v305: f64 = t337 * v298 + t297 * v302
+                + (t340 * v300 + t299 * (t336 * v291 + t260 * v299 - (t338 * v285 + t256 * v301)));
+            let v306: f64 = v30 + v305;
+            let v307: f64 = t338 * v298 + t297 * v301
+                + (t341 * v300 + t299 * (t337 * v285 + t256 * v302 - (t336 * v288 + t258 * v299)));
+            let v308: f64 = v9 + v307;
+            let v309: f64 = k[13]
+                * (t342 * v98 + t333 * v304 + (t343 * v275 + t334 * v306) + (t344 * v280 + t335 * v308));
+            let v310: f64 = k[16] * v309;
+            let v311: f64 = k[18] * (-(k[14] * v192) - v195);
+            let v312: f64 = k[18] * (-(k[14] * v198) - v200);
+            let v313: f64 = t207 * v187 + t153 * v311 - (t206 * v124 + t154 * v312);
+            let v314: f64 = k[18] * (-(k[14] * v204) - v206);
+            let v315: f64 = t205 * v124 + t154 * v314 - (t207 * v185 + t152 * v311);
+            let v316: f64 = t212 * v107 + t68 * v315 - (t211 * v109 + t69 * v313);
+            let v317: f64 = t206 * v185 + t152 * v312 - (t205 * v187 + t153 * v314);
+            let v318: f64 = t211 * v111 + t70 * v313 - (t213 * v107 + t68 * v317);
+            let v319: f64 = t213 * v109 + t69 * v317 - (t212 * v111 + t70 * v315);
+            let v320: f64 = t236 * v120
+                + t109 * (t235 * v109 + t69 * v316 - (t234 * v111 + t70 * v318))
+                - (t233 * v118 + t107 * v319);
+            let v321: f64 = v313 + v320;
+            let v322: f64 = t237 * v120
+                + t109 * (t233 * v111 + t70 * v319 - (t235 * v107 + t68 * v316))
+                - (t234 * v118 + t107 * v318);
+            let v323: f64 = v315 + v322;
+            let v324: f64 = t238 * v120
+                + t109 * (t234 * v107 + t68 * v318 - (t233 * v109 + t69 * v319))
+                - (t235 * v118 + t107 * v316);
+            let v325: f64 = v317 + v324;
+            let v326: f64 = v29 * t239 + s.q[1][0] * v321 + (v30 * t240 + s.q[1][1] * v323)
+                + (v9 * t241 + s.q[1][2] * v325);
+            let v327: f64 = v321 - (v29 * t242 + s.q[1][0] * v326);
+            let v328: f64 = v11 + t59 * v327;
+            let v329: f64 = v325 - (v9 * t242 + s.q[1][2] * v326);
+            let v330: f64 = v15 + t59 * v329;
+            let v331: f64 = v323 - (v30 * t242 + s.q[1][1] * v326);
+            let v332: f64 = v13 + t59 * v331;
+            let v333: f64 = t365 * v288 + t258 * v330 - (t363 * v291 + t260 * v332);
+            let v334: f64 = t363 * v285 + t256 * v332 - (t361 * v288 + t258 * v328);
+            let v335: f64 = t361 * v291 + t260 * v328 - (t365 * v285 + t256 * v330);
+            let v336: f64 = t368 * v288 + t258 * v334 - (t367 * v291 + t260 * v335);
+            let v337: f64 = t372
+                * (v328 + (t366 * v298 + t297 * v333 + (t369 * v300 + t299 * v336)));
+            let v338: f64 = t366 * v291 + t260 * v333 - (t368 * v285 + t256 * v334);
+            let v339: f64 = t373
+                * (v332 + (t367 * v298 + t297 * v335 + (t370 * v300 + t299 * v338)));
+            let v340: f64 = t367 * v285 + t256 * v335 - (t366 * v288 + t258 * v333);
+            let v341: f64 = t374
+                * (v330 + (t368 * v298 + t297 * v334 + (t371 * v300 + t299 * v340)));
+            let v342: f64 = t380
+                * (k[11] * (v337 + v337 + (v339 + v339) + (v341 + v341)) + (t378 * v282 + t377 * v310));
+            let v343: f64 = v342 + t379 * ((t378 * v309 + t375 * v310) * t748);
+            let v344: f64 = k[16] * v282 + (t381 * v310 + t378 * v343);
+            let v345: f64 = t382 * v98 + t333 * v344;
+            let v346: f64 = k[12] * (v345 - (d[20] * t310 + u.f * v270));
+            col[0] = d[0]
+                + t623 * (d[3] + (d[3] + dt * v346) + 2.0 * (d[3] + v50 * t59 + (d[3] + t59 * v207)));
+            let v347: f64 = t382 * v275 + t334 * v344;
+            let v348: f64 = k[12] * (v347 - (d[20] * t315 + u.f * v273));
+            col[1] = d[1]
+                + t623 * (d[4] + (d[4] + dt * v348) + 2.0 * (d[4] + v44 * t59 + (d[4] + t59 * v201)));
+            let v349: f64 = t382 * v280 + t335 * v344;
+            let v350: f64 = k[12] * (v349 - (d[20] * t320 + u.f * v278));
+            col[2] = d[2]
+                + t623 * (d[5] + (d[5] + dt * v350) + 2.0 * (d[5] + v39 * t59 + (d[5] + t59 * v196)));
+            let v351: f64 = t289 * (t285 * (v88 * t744) - t286 * (v88 - t277 * v91))
+                + t287 * (-(t288 * v89) - t280 * (0.25 * v89));
+            let v352: f64 = v222 + 0.5 * v227 + (t354 * v351 + t290 * v230);
+            let v353: f64 = dt * v352;
+            let v354: f64 = t440 * v353;
+            let v355: f64 = v226 + 0.5 * v229 + (t355 * v351 + t290 * v232);
+            let v356: f64 = dt * v355;
+            let v357: f64 = t442 * v356;
+            let v358: f64 = v224 + 0.5 * v228 + (t356 * v351 + t290 * v234);
+            let v359: f64 = dt * v358;
+            let v360: f64 = t444 * v359;
+            let v361: f64 = 0.5 * ((v354 + v354 + (v357 + v357) + (v360 + v360)) * t752);
+            let v362: f64 = t469 * v361;
+            let v363: f64 = v361 * t753;
+            let v364: f64 = t470 * v362 - t468 * v363;
+            let v365: f64 = t468 * v361;
+            let v366: f64 = t469 * v364 - t471 * v365;
+            let v367: f64 = v26 * t442 + s.q[0][2] * v356 - (v6 * t444 + s.q[0][1] * v359);
+            let v368: f64 = t473 * v364 + t471 * (0.5 * v364);
+            let v369: f64 = v6 * t440 + s.q[0][1] * v353 - (v3 * t442 + s.q[0][0] * v356);
+            let v370: f64 = v3 * t444 + s.q[0][0] * v359 - (v26 * t440 + s.q[0][2] * v353);
+            let v371: f64 = t517 * v366 + t472 * v367
+                + (t520 * v368 + t474 * (t519 * v356 + t442 * v369 - (t518 * v359 + t444 * v370)));
+            let v372: f64 = v3 + v371;
+            let v373: f64 = t381 * v308 + t344 * v343;
+            let v374: f64 = k[13] * (v373 - v349);
+            let v375: f64 = k[17] * (v374 - v350);
+            let v376: f64 = t381 * v306 + t343 * v343;
+            let v377: f64 = k[13] * (v376 - v347);
+            let v378: f64 = k[17] * (v377 - v348);
+            let v379: f64 = t394 * v275 + t334 * v375 - (t390 * v280 + t335 * v378);
+            let v380: f64 = t381 * v304 + t342 * v343;
+            let v381: f64 = k[13] * (v380 - v345);
+            let v382: f64 = k[17] * (v381 - v346);
+            let v383: f64 = t386 * v280 + t335 * v382 - (t394 * v98 + t333 * v375);
+            let v384: f64 = t399 * v77 + t250 * v383 - (t398 * v81 + t252 * v379);
+            let v385: f64 = t390 * v98 + t333 * v378 - (t386 * v275 + t334 * v382);
+            let v386: f64 = t398 * v85 + t254 * v379 - (t400 * v77 + t250 * v385);
+            let v387: f64 = t400 * v81 + t252 * v385 - (t399 * v85 + t254 * v383);
+            let v388: f64 = t416 * v94
+                + t284 * (t415 * v81 + t252 * v384 - (t414 * v85 + t254 * v386))
+                - (t413 * v92 + t282 * v387);
+            let v389: f64 = v379 + v388;
+            let v390: f64 = t417 * v94
+                + t284 * (t413 * v85 + t254 * v387 - (t415 * v77 + t250 * v384))
+                - (t414 * v92 + t282 * v386);
+            let v391: f64 = v383 + v390;
+            let v392: f64 = t418 * v94
+                + t284 * (t414 * v77 + t250 * v386 - (t413 * v81 + t252 * v387))
+                - (t415 * v92 + t282 * v384);
+            let v393: f64 = v385 + v392;
+            let v394: f64 = v3 * t419 + s.q[0][0] * v389 + (v6 * t420 + s.q[0][1] * v391)
+                + (v26 * t421 + s.q[0][2] * v393);
+            let v395: f64 = v389 - (v3 * t422 + s.q[0][0] * v394);
+            let v396: f64 = v4 + dt * v395;
+            let v397: f64 = v393 - (v26 * t422 + s.q[0][2] * v394);
+            let v398: f64 = v20 + dt * v397;
+            let v399: f64 = v391 - (v6 * t422 + s.q[0][1] * v394);
+            let v400: f64 = v18 + dt * v399;
+            let v401: f64 = t540 * v356 + t442 * v398 - (t538 * v359 + t444 * v400);
+            let v402: f64 = t538 * v353 + t440 * v400 - (t536 * v356 + t442 * v396);
+            let v403: f64 = t536 * v359 + t444 * v396 - (t540 * v353 + t440 * v398);
+            let v404: f64 = t543 * v356 + t442 * v402 - (t542 * v359 + t444 * v403);
+            let v405: f64 = t547
+                * (v396 + (t541 * v366 + t472 * v401 + (t544 * v368 + t474 * v404)));
+            let v406: f64 = t541 * v359 + t444 * v401 - (t543 * v353 + t440 * v402);
+            let v407: f64 = t548
+                * (v400 + (t542 * v366 + t472 * v403 + (t545 * v368 + t474 * v406)));
+            let v408: f64 = t542 * v353 + t440 * v403 - (t541 * v356 + t442 * v401);
+            let v409: f64 = t549
+                * (v398 + (t543 * v366 + t472 * v402 + (t546 * v368 + t474 * v408)));
+            let v410: f64 = k[6] * v243 + k[7] * v247 + k[8] * v245;
+            let v411: f64 = k[3] * v243 + k[4] * v247 + k[5] * v245;
+            let v412: f64 = d[21] - (t216 * v247 + t135 * v410 - (t215 * v245 + t136 * v411));
+            let v413: f64 = k[0] * v243 + k[1] * v247 + k[2] * v245;
+            let v414: f64 = d[22] - (t214 * v245 + t136 * v413 - (t216 * v243 + t134 * v410));
+            let v415: f64 = d[23] - (t215 * v243 + t134 * v411 - (t214 * v247 + t135 * v413));
+            let v416: f64 = k[19] * v412 + k[20] * v414 + k[21] * v415;
+            let v417: f64 = d[9] + t59 * v416;
+            let v418: f64 = k[25] * v412 + k[26] * v414 + k[27] * v415;
+            let v419: f64 = d[11] + t59 * v418;
+            let v420: f64 = k[22] * v412 + k[23] * v414 + k[24] * v415;
+            let v421: f64 = d[10] + t59 * v420;
+            let v422: f64 = t326 * v256 + t246 * v419 - (t325 * v259 + t248 * v421);
+            let v423: f64 = t274 * (t270 * (v262 * t741) - t271 * (v262 - t262 * v265))
+                + t272 * (-(t273 * v263) - t265 * (0.25 * v263));
+            let v424: f64 = t325 * v253 + t244 * v421 - (t324 * v256 + t246 * v417);
+            let v425: f64 = t324 * v259 + t248 * v417 - (t326 * v253 + t244 * v419);
+            let v426: f64 = v417 + 0.5 * v422
+                + (t410 * v423 + t275 * (t409 * v256 + t246 * v424 - (t408 * v259 + t248 * v425)));
+            let v427: f64 = dt * v426;
+            let v428: f64 = t434 * v427;
+            let v429: f64 = v421 + 0.5 * v425
+                + (t411 * v423 + t275 * (t407 * v259 + t248 * v422 - (t409 * v253 + t244 * v424)));
+            let v430: f64 = dt * v429;
+            let v431: f64 = t436 * v430;
+            let v432: f64 = v419 + 0.5 * v424
+                + (t412 * v423 + t275 * (t408 * v253 + t244 * v425 - (t407 * v256 + t246 * v422)));
+            let v433: f64 = dt * v432;
+            let v434: f64 = t438 * v433;
+            let v435: f64 = 0.5 * ((v428 + v428 + (v431 + v431) + (v434 + v434)) * t749);
+            let v436: f64 = t454 * v435;
+            let v437: f64 = v435 * t750;
+            let v438: f64 = t455 * v436 - t453 * v437;
+            let v439: f64 = t453 * v435;
+            let v440: f64 = t454 * v438 - t456 * v439;
+            let v441: f64 = t458 * v438 + t456 * (0.5 * v438);
+            let v442: f64 = t496 * v430
+                + t436 * (v163 * t438 + s.r[0][1] * v433 - (v23 * t436 + s.r[0][2] * v430))
+                - (t497 * v427 + t434 * (v23 * t434 + s.r[0][2] * v427 - (v162 * t438 + s.r[0][0] * v433)));
+            let v443: f64 = t498 * v440
+                + t457 * (v162 * t436 + s.r[0][0] * v430 - (v163 * t434 + s.r[0][1] * v427))
+                + (t499 * v441 + t459 * v442);
+            let v444: f64 = v23 + v443;
+            let v445: f64 = t501 * v430
+                + t436 * (v171 * t438 + s.r[1][1] * v433 - (v24 * t436 + s.r[1][2] * v430))
+                - (t502 * v427 + t434 * (v24 * t434 + s.r[1][2] * v427 - (v170 * t438 + s.r[1][0] * v433)));
+            let v446: f64 = t503 * v440
+                + t457 * (v170 * t436 + s.r[1][0] * v430 - (v171 * t434 + s.r[1][1] * v427))
+                + (t504 * v441 + t459 * v445);
+            let v447: f64 = v24 + v446;
+            let v448: f64 = t518 * v366 + t472 * v370
+                + (t521 * v368 + t474 * (t517 * v359 + t444 * v367 - (t519 * v353 + t440 * v369)));
+            let v449: f64 = v6 + v448;
+            let v450: f64 = t506 * v430
+                + t436 * (v176 * t438 + s.r[2][1] * v433 - (v25 * t436 + s.r[2][2] * v430))
+                - (t507 * v427 + t434 * (v25 * t434 + s.r[2][2] * v427 - (v175 * t438 + s.r[2][0] * v433)));
+            let v451: f64 = t508 * v440
+                + t457 * (v175 * t436 + s.r[2][0] * v430 - (v176 * t434 + s.r[2][1] * v427))
+                + (t509 * v441 + t459 * v450);
+            let v452: f64 = v25 + v451;
+            let v453: f64 = t519 * v366 + t472 * v369
+                + (t522 * v368 + t474 * (t518 * v353 + t440 * v370 - (t517 * v356 + t442 * v367)));
+            let v454: f64 = v26 + v453;
+            let v455: f64 = t2
+                * (t523 * v444 + t500 * v372 + (t524 * v447 + t505 * v449) + (t525 * v452 + t510 * v454));
+            let v456: f64 = k[10] * (v405 + v405 + (v407 + v407) + (v409 + v409))
+                + (v22 * t566 + v455);
+            let v457: f64 = t304 * (t300 * (v294 * t747) - t301 * (v294 - t292 * v297))
+                + t302 * (-(t303 * v295) - t295 * (0.25 * v295));
+            let v458: f64 = v328 + 0.5 * v333 + (t369 * v457 + t305 * v336);
+            let v459: f64 = dt * v458;
+            let v460: f64 = t446 * v459;
+            let v461: f64 = v332 + 0.5 * v335 + (t370 * v457 + t305 * v338);
+            let v462: f64 = dt * v461;
+            let v463: f64 = t448 * v462;
+            let v464: f64 = v330 + 0.5 * v334 + (t371 * v457 + t305 * v340);
+            let v465: f64 = dt * v464;
+            let v466: f64 = t450 * v465;
+            let v467: f64 = 0.5 * ((v460 + v460 + (v463 + v463) + (v466 + v466)) * t755);
+            let v468: f64 = t484 * v467;
+            let v469: f64 = v467 * t756;
+            let v470: f64 = t485 * v468 - t483 * v469;
+            let v471: f64 = t483 * v467;
+            let v472: f64 = t484 * v470 - t486 * v471;
+            let v473: f64 = v9 * t448 + s.q[1][2] * v462 - (v30 * t450 + s.q[1][1] * v465);
+            let v474: f64 = t488 * v470 + t486 * (0.5 * v470);
+            let v475: f64 = v30 * t446 + s.q[1][1] * v459 - (v29 * t448 + s.q[1][0] * v462);
+            let v476: f64 = v29 * t450 + s.q[1][0] * v465 - (v9 * t446 + s.q[1][2] * v459);
+            let v477: f64 = t526 * v472 + t487 * v473
+                + (t529 * v474 + t489 * (t528 * v462 + t448 * v475 - (t527 * v465 + t450 * v476)));
+            let v478: f64 = v29 + v477;
+            let v479: f64 = t527 * v472 + t487 * v476
+                + (t530 * v474 + t489 * (t526 * v465 + t450 * v473 - (t528 * v459 + t446 * v475)));
+            let v480: f64 = v30 + v479;
+            let v481: f64 = t528 * v472 + t487 * v475
+                + (t531 * v474 + t489 * (t527 * v459 + t446 * v476 - (t526 * v462 + t448 * v473)));
+            let v482: f64 = v9 + v481;
+            let v483: f64 = k[13]
+                * (t532 * v372 + t523 * v478 + (t533 * v449 + t524 * v480) + (t534 * v454 + t525 * v482));
+            let v484: f64 = k[16] * v483;
+            let v485: f64 = k[18] * (-(k[14] * v373) - v374);
+            let v486: f64 = k[18] * (-(k[14] * v376) - v377);
+            let v487: f64 = t397 * v306 + t343 * v485 - (t396 * v308 + t344 * v486);
+            let v488: f64 = k[18] * (-(k[14] * v380) - v381);
+            let v489: f64 = t395 * v308 + t344 * v488 - (t397 * v304 + t342 * v485);
+            let v490: f64 = t402 * v285 + t256 * v489 - (t401 * v288 + t258 * v487);
+            let v491: f64 = t396 * v304 + t342 * v486 - (t395 * v306 + t343 * v488);
+            let v492: f64 = t401 * v291 + t260 * v487 - (t403 * v285 + t256 * v491);
+            let v493: f64 = t403 * v288 + t258 * v491 - (t402 * v291 + t260 * v489);
+            let v494: f64 = t426 * v300
+                + t299 * (t425 * v288 + t258 * v490 - (t424 * v291 + t260 * v492))
+                - (t423 * v298 + t297 * v493);
+            let v495: f64 = v487 + v494;
+            let v496: f64 = t427 * v300
+                + t299 * (t423 * v291 + t260 * v493 - (t425 * v285 + t256 * v490))
+                - (t424 * v298 + t297 * v492);
+            let v497: f64 = v489 + v496;
+            let v498: f64 = t428 * v300
+                + t299 * (t424 * v285 + t256 * v492 - (t423 * v288 + t258 * v493))
+                - (t425 * v298 + t297 * v490);
+            let v499: f64 = v491 + v498;
+            let v500: f64 = v29 * t429 + s.q[1][0] * v495 + (v30 * t430 + s.q[1][1] * v497)
+                + (v9 * t431 + s.q[1][2] * v499);
+            let v501: f64 = v495 - (v29 * t432 + s.q[1][0] * v500);
+            let v502: f64 = v11 + dt * v501;
+            let v503: f64 = v499 - (v9 * t432 + s.q[1][2] * v500);
+            let v504: f64 = v15 + dt * v503;
+            let v505: f64 = v497 - (v30 * t432 + s.q[1][1] * v500);
+            let v506: f64 = v13 + dt * v505;
+            let v507: f64 = t555 * v462 + t448 * v504 - (t553 * v465 + t450 * v506);
+            let v508: f64 = t553 * v459 + t446 * v506 - (t551 * v462 + t448 * v502);
+            let v509: f64 = t551 * v465 + t450 * v502 - (t555 * v459 + t446 * v504);
+            let v510: f64 = t558 * v462 + t448 * v508 - (t557 * v465 + t450 * v509);
+            let v511: f64 = t562
+                * (v502 + (t556 * v472 + t487 * v507 + (t559 * v474 + t489 * v510)));
+            let v512: f64 = t556 * v465 + t450 * v507 - (t558 * v459 + t446 * v508);
+            let v513: f64 = t563
+                * (v506 + (t557 * v472 + t487 * v509 + (t560 * v474 + t489 * v512)));
+            let v514: f64 = t557 * v459 + t446 * v509 - (t556 * v462 + t448 * v507);
+            let v515: f64 = t564
+                * (v504 + (t558 * v472 + t487 * v508 + (t561 * v474 + t489 * v514)));
+            let v516: f64 = t570
+                * (k[11] * (v511 + v511 + (v513 + v513) + (v515 + v515)) + (t568 * v456 + t567 * v484));
+            let v517: f64 = v516 + t569 * ((t568 * v483 + t565 * v484) * t758);
+            let v518: f64 = k[16] * v456 + (t571 * v484 + t568 * v517);
+            let v519: f64 = t572 * v372 + t523 * v518;
+            let v520: f64 = k[12] * (v519 - (d[20] * t500 + u.f * v444));
+            col[3] = d[3] + t623 * (v50 + v520 + 2.0 * (v207 + v346));
+            let v521: f64 = t572 * v449 + t524 * v518;
+            let v522: f64 = k[12] * (v521 - (d[20] * t505 + u.f * v447));
+            col[4] = d[4] + t623 * (v44 + v522 + 2.0 * (v201 + v348));
+            let v523: f64 = t572 * v454 + t525 * v518;
+            let v524: f64 = k[12] * (v523 - (d[20] * t510 + u.f * v452));
+            col[5] = d[5] + t623 * (v39 + v524 + 2.0 * (v196 + v350));
+            let v525: f64 = k[6] * v417 + k[7] * v421 + k[8] * v419;
+            let v526: f64 = k[3] * v417 + k[4] * v421 + k[5] * v419;
+            let v527: f64 = d[21] - (t406 * v421 + t325 * v525 - (t405 * v419 + t326 * v526));
+            let v528: f64 = k[0] * v417 + k[1] * v421 + k[2] * v419;
+            let v529: f64 = d[22] - (t404 * v419 + t326 * v528 - (t406 * v417 + t324 * v525));
+            let v530: f64 = d[23] - (t405 * v417 + t324 * v526 - (t404 * v421 + t325 * v528));
+            let v531: f64 = k[19] * v527 + k[20] * v529 + k[21] * v530;
+            let v532: f64 = d[9] + dt * v531;
+            let v533: f64 = k[25] * v527 + k[26] * v529 + k[27] * v530;
+            let v534: f64 = d[11] + dt * v533;
+            let v535: f64 = k[22] * v527 + k[23] * v529 + k[24] * v530;
+            let v536: f64 = d[10] + dt * v535;
+            let v537: f64 = t516 * v430 + t436 * v534 - (t515 * v433 + t438 * v536);
+            let v538: f64 = t464 * (t460 * (v436 * t751) - t461 * (v436 - t452 * v439))
+                + t462 * (-(t463 * v437) - t455 * (0.25 * v437));
+            let v539: f64 = t515 * v427 + t434 * v536 - (t514 * v430 + t436 * v532);
+            let v540: f64 = t514 * v433 + t438 * v532 - (t516 * v427 + t434 * v534);
+            let v541: f64 = v532 + 0.5 * v537
+                + (t600 * v538 + t465 * (t599 * v430 + t436 * v539 - (t598 * v433 + t438 * v540)));
+            let v542: f64 = t623 * (d[9] + v541 + 2.0 * (v252 + v426));
+            let v543: f64 = t624 * v542;
+            let v544: f64 = v536 + 0.5 * v540
+                + (t601 * v538 + t465 * (t597 * v433 + t438 * v537 - (t599 * v427 + t434 * v539)));
+            let v545: f64 = t623 * (d[10] + v544 + 2.0 * (v255 + v429));
+            let v546: f64 = t625 * v545;
+            let v547: f64 = v534 + 0.5 * v539
+                + (t602 * v538 + t465 * (t598 * v427 + t434 * v540 - (t597 * v430 + t436 * v537)));
+            let v548: f64 = t623 * (d[11] + v547 + 2.0 * (v258 + v432));
+            let v549: f64 = t626 * v548;
+            let v550: f64 = 0.5 * ((v543 + v543 + (v546 + v546) + (v549 + v549)) * t759);
+            let v551: f64 = t637 * (t636 * v550) - t635 * (v550 * t760);
+            let v552: f64 = t636 * v551 - t638 * (t635 * v550);
+            let v553: f64 = v23 * t624 + s.r[0][2] * v542 - (v162 * t626 + s.r[0][0] * v548);
+            let v554: f64 = t640 * v551 + t638 * (0.5 * v551);
+            let v555: f64 = v162 * t625 + s.r[0][0] * v545 - (v163 * t624 + s.r[0][1] * v542);
+            let v556: f64 = v163 * t626 + s.r[0][1] * v548 - (v23 * t625 + s.r[0][2] * v545);
+            let v557: f64 = t661 * v552 + t639 * v553
+                + (t664 * v554 + t641 * (t662 * v542 + t624 * v555 - (t660 * v548 + t626 * v556)));
+            let v558: f64 = v163 + v557;
+            let v559: f64 = v24 * t624 + s.r[1][2] * v542 - (v170 * t626 + s.r[1][0] * v548);
+            let v560: f64 = v170 * t625 + s.r[1][0] * v545 - (v171 * t624 + s.r[1][1] * v542);
+            let v561: f64 = v171 * t626 + s.r[1][1] * v548 - (v24 * t625 + s.r[1][2] * v545);
+            let v562: f64 = t670 * v552 + t639 * v559
+                + (t673 * v554 + t641 * (t671 * v542 + t624 * v560 - (t669 * v548 + t626 * v561)));
+            let v563: f64 = v171 + v562;
+            let v564: f64 = v25 * t624 + s.r[2][2] * v542 - (v175 * t626 + s.r[2][0] * v548);
+            let v565: f64 = v175 * t625 + s.r[2][0] * v545 - (v176 * t624 + s.r[2][1] * v542);
+            let v566: f64 = v176 * t626 + s.r[2][1] * v548 - (v25 * t625 + s.r[2][2] * v545);
+            let v567: f64 = t679 * v552 + t639 * v564
+                + (t682 * v554 + t641 * (t680 * v542 + t624 * v565 - (t678 * v548 + t626 * v566)));
+            let v568: f64 = v176 + v567;
+            let v569: f64 = t662 * v552 + t639 * v555
+                + (t665 * v554 + t641 * (t660 * v545 + t625 * v556 - (t661 * v542 + t624 * v553)));
+            let v570: f64 = v23 + v569;
+            let v571: f64 = t671 * v552 + t639 * v560
+                + (t674 * v554 + t641 * (t669 * v545 + t625 * v561 - (t670 * v542 + t624 * v559)));
+            let v572: f64 = v24 + v571;
+            let v573: f64 = t680 * v552 + t639 * v565
+                + (t683 * v554 + t641 * (t678 * v545 + t625 * v566 - (t679 * v542 + t624 * v564)));
+            let v574: f64 = v25 + v573;
+            let v575: f64 = 0.5
+                * (t668 * v558 + t677 * v563 + t686 * v568 - (t667 * v570 + t676 * v572 + t685 * v574));
+            col[6] = v575;
+            let v576: f64 = t660 * v552 + t639 * v556
+                + (t663 * v554 + t641 * (t661 * v548 + t626 * v553 - (t662 * v545 + t625 * v555)));
+            let v577: f64 = v162 + v576;
+            let v578: f64 = t669 * v552 + t639 * v561
+                + (t672 * v554 + t641 * (t670 * v548 + t626 * v559 - (t671 * v545 + t625 * v560)));
+            let v579: f64 = v170 + v578;
+            let v580: f64 = t678 * v552 + t639 * v566
+                + (t681 * v554 + t641 * (t679 * v548 + t626 * v564 - (t680 * v545 + t625 * v565)));
+            let v581: f64 = v175 + v580;
+            let v582: f64 = 0.5
+                * (t666 * v570 + t675 * v572 + t684 * v574 - (t668 * v577 + t677 * v579 + t686 * v581));
+            col[7] = v582;
+            let v583: f64 = 0.5
+                * (t667 * v577 + t676 * v579 + t685 * v581 - (t666 * v558 + t675 * v563 + t684 * v568));
+            col[8] = v583;
+            let v584: f64 = k[6] * v532 + k[7] * v536 + k[8] * v534;
+            let v585: f64 = k[3] * v532 + k[4] * v536 + k[5] * v534;
+            let v586: f64 = d[21] - (t596 * v536 + t515 * v584 - (t595 * v534 + t516 * v585));
+            let v587: f64 = k[0] * v532 + k[1] * v536 + k[2] * v534;
+            let v588: f64 = d[22] - (t594 * v534 + t516 * v587 - (t596 * v532 + t514 * v584));
+            let v589: f64 = d[23] - (t595 * v532 + t514 * v585 - (t594 * v536 + t515 * v587));
+            col[9] = d[9]
+                + t623 * (v242 + (k[19] * v586 + k[20] * v588 + k[21] * v589) + 2.0 * (v416 + v531));
+            col[10] = d[10]
+                + t623 * (v246 + (k[22] * v586 + k[23] * v588 + k[24] * v589) + 2.0 * (v420 + v535));
+            col[11] = d[11]
+                + t623 * (v244 + (k[25] * v586 + k[26] * v588 + k[27] * v589) + 2.0 * (v418 + v533));
+            let v590: f64 = t479 * (t475 * (v362 * t754) - t476 * (v362 - t467 * v365))
+                + t477 * (-(t478 * v363) - t470 * (0.25 * v363));
+            let v591: f64 = t623
+                * (v4 + (v396 + 0.5 * v401 + (t544 * v590 + t480 * v404)) + 2.0 * (v76 + v352));
+            let v592: f64 = t627 * v591;
+            let v593: f64 = t623
+                * (v18 + (v400 + 0.5 * v403 + (t545 * v590 + t480 * v406)) + 2.0 * (v80 + v355));
+            let v594: f64 = t628 * v593;
+            let v595: f64 = t623
+                * (v20 + (v398 + 0.5 * v402 + (t546 * v590 + t480 * v408)) + 2.0 * (v84 + v358));
+            let v596: f64 = t629 * v595;
+            let v597: f64 = 0.5 * ((v592 + v592 + (v594 + v594) + (v596 + v596)) * t761);
+            let v598: f64 = t646 * (t645 * v597) - t644 * (v597 * t762);
+            let v599: f64 = t645 * v598 - t647 * (t644 * v597);
+            let v600: f64 = v6 * t627 + s.q[0][1] * v591 - (v3 * t628 + s.q[0][0] * v593);
+            let v601: f64 = t649 * v598 + t647 * (0.5 * v598);
+            let v602: f64 = v3 * t629 + s.q[0][0] * v595 - (v26 * t627 + s.q[0][2] * v591);
+            let v603: f64 = v26 * t628 + s.q[0][2] * v593 - (v6 * t629 + s.q[0][1] * v595);
+            let v604: f64 = t689 * v599 + t648 * v600
+                + (t692 * v601 + t650 * (t688 * v591 + t627 * v602 - (t687 * v593 + t628 * v603)));
+            let v605: f64 = v26 + v604;
+            let v606: f64 = t688 * v599 + t648 * v602
+                + (t691 * v601 + t650 * (t687 * v595 + t629 * v603 - (t689 * v591 + t627 * v600)));
+            let v607: f64 = v6 + v606;
+            let v608: f64 = t694 * v605 - t695 * v607;
+            let v609: f64 = t687 * v599 + t648 * v603
+                + (t690 * v601 + t650 * (t689 * v593 + t628 * v600 - (t688 * v595 + t629 * v602)));
+            let v610: f64 = v3 + v609;
+            let v611: f64 = t695 * v610 - t693 * v605;
+            let v612: f64 = t693 * v607 - t694 * v610;
+            col[12] = t768 * v608 + t772 * v611 + t773 * v612;
+            col[13] = t774 * v608 + t776 * v611 - t694 * v612;
+            let v613: f64 = t494 * (t490 * (v468 * t757) - t491 * (v468 - t482 * v471))
+                + t492 * (-(t493 * v469) - t485 * (0.25 * v469));
+            let v614: f64 = t623
+                * (v11 + (v502 + 0.5 * v507 + (t559 * v613 + t495 * v510)) + 2.0 * (v284 + v458));
+            let v615: f64 = t630 * v614;
+            let v616: f64 = t623
+                * (v13 + (v506 + 0.5 * v509 + (t560 * v613 + t495 * v512)) + 2.0 * (v287 + v461));
+            let v617: f64 = t631 * v616;
+            let v618: f64 = t623
+                * (v15 + (v504 + 0.5 * v508 + (t561 * v613 + t495 * v514)) + 2.0 * (v290 + v464));
+            let v619: f64 = t632 * v618;
+            let v620: f64 = 0.5 * ((v615 + v615 + (v617 + v617) + (v619 + v619)) * t763);
+            let v621: f64 = t655 * (t654 * v620) - t653 * (v620 * t764);
+            let v622: f64 = t654 * v621 - t656 * (t653 * v620);
+            let v623: f64 = v30 * t630 + s.q[1][1] * v614 - (v29 * t631 + s.q[1][0] * v616);
+            let v624: f64 = t658 * v621 + t656 * (0.5 * v621);
+            let v625: f64 = v29 * t632 + s.q[1][0] * v618 - (v9 * t630 + s.q[1][2] * v614);
+            let v626: f64 = v9 * t631 + s.q[1][2] * v616 - (v30 * t632 + s.q[1][1] * v618);
+            let v627: f64 = t698 * v622 + t657 * v623
+                + (t701 * v624 + t659 * (t697 * v614 + t630 * v625 - (t696 * v616 + t631 * v626)));
+            let v628: f64 = v9 + v627;
+            let v629: f64 = t697 * v622 + t657 * v625
+                + (t700 * v624 + t659 * (t696 * v618 + t632 * v626 - (t698 * v614 + t630 * v623)));
+            let v630: f64 = v30 + v629;
+            let v631: f64 = t703 * v628 - t704 * v630;
+            let v632: f64 = t696 * v622 + t657 * v626
+                + (t699 * v624 + t659 * (t698 * v616 + t631 * v623 - (t697 * v618 + t632 * v625)));
+            let v633: f64 = v29 + v632;
+            let v634: f64 = t704 * v633 - t702 * v628;
+            let v635: f64 = t702 * v630 - t703 * v633;
+            col[14] = t780 * v631 + t784 * v634 + t785 * v635;
+            col[15] = t786 * v631 + t788 * v634 - t703 * v635;
+            let v636: f64 = t571 * v482 + t534 * v517;
+            let v637: f64 = k[13] * (v636 - v523);
+            let v638: f64 = k[17] * (v637 - v524);
+            let v639: f64 = t571 * v480 + t533 * v517;
+            let v640: f64 = k[13] * (v639 - v521);
+            let v641: f64 = k[17] * (v640 - v522);
+            let v642: f64 = t584 * v449 + t524 * v638 - (t580 * v454 + t525 * v641);
+            let v643: f64 = t571 * v478 + t532 * v517;
+            let v644: f64 = k[13] * (v643 - v519);
+            let v645: f64 = k[17] * (v644 - v520);
+            let v646: f64 = t576 * v454 + t525 * v645 - (t584 * v372 + t523 * v638);
+            let v647: f64 = t589 * v353 + t440 * v646 - (t588 * v356 + t442 * v642);
+            let v648: f64 = t580 * v372 + t523 * v641 - (t576 * v449 + t524 * v645);
+            let v649: f64 = t588 * v359 + t444 * v642 - (t590 * v353 + t440 * v648);
+            let v650: f64 = t590 * v356 + t442 * v648 - (t589 * v359 + t444 * v646);
+            let v651: f64 = t606 * v368
+                + t474 * (t605 * v356 + t442 * v647 - (t604 * v359 + t444 * v649))
+                - (t603 * v366 + t472 * v650);
+            let v652: f64 = v642 + v651;
+            let v653: f64 = t607 * v368
+                + t474 * (t603 * v359 + t444 * v650 - (t605 * v353 + t440 * v647))
+                - (t604 * v366 + t472 * v649);
+            let v654: f64 = v646 + v653;
+            let v655: f64 = t608 * v368
+                + t474 * (t604 * v353 + t440 * v649 - (t603 * v356 + t442 * v650))
+                - (t605 * v366 + t472 * v647);
+            let v656: f64 = v648 + v655;
+            let v657: f64 = v3 * t609 + s.q[0][0] * v652 + (v6 * t610 + s.q[0][1] * v654)
+                + (v26 * t611 + s.q[0][2] * v656);
+            let v658: f64 = v4
+                + t623 * (v55 + (v652 - (v3 * t612 + s.q[0][0] * v657)) + 2.0 * (v221 + v395));
+            let v659: f64 = v20
+                + t623 * (v58 + (v656 - (v26 * t612 + s.q[0][2] * v657)) + 2.0 * (v223 + v397));
+            let v660: f64 = v18
+                + t623 * (v61 + (v654 - (v6 * t612 + s.q[0][1] * v657)) + 2.0 * (v225 + v399));
+            let v661: f64 = t707 * v593 + t628 * v659 - (t706 * v595 + t629 * v660);
+            let v662: f64 = t706 * v591 + t627 * v660 - (t705 * v593 + t628 * v658);
+            let v663: f64 = t705 * v595 + t629 * v658 - (t707 * v591 + t627 * v659);
+            let v664: f64 = t708 * v599 + t648 * v661
+                + (t711 * v601 + t650 * (t710 * v593 + t628 * v662 - (t709 * v595 + t629 * v663)));
+            let v665: f64 = v658 + v664 - (t716 * v611 - t715 * v612);
+            let v666: f64 = t709 * v599 + t648 * v663
+                + (t712 * v601 + t650 * (t708 * v595 + t629 * v661 - (t710 * v591 + t627 * v662)));
+            let v667: f64 = v660 + v666 - (t714 * v612 - t716 * v608);
+            let v668: f64 = t710 * v599 + t648 * v662
+                + (t713 * v601 + t650 * (t709 * v591 + t627 * v663 - (t708 * v593 + t628 * v661)));
+            let v669: f64 = v659 + v668 - (t715 * v608 - t714 * v611);
+            col[16] = t768 * v665 + t772 * v667 + t773 * v669;
+            col[17] = t774 * v665 + t776 * v667 - t694 * v669;
+            let v670: f64 = k[18] * (-(k[14] * v636) - v637);
+            let v671: f64 = k[18] * (-(k[14] * v639) - v640);
+            let v672: f64 = t587 * v480 + t533 * v670 - (t586 * v482 + t534 * v671);
+            let v673: f64 = k[18] * (-(k[14] * v643) - v644);
+            let v674: f64 = t585 * v482 + t534 * v673 - (t587 * v478 + t532 * v670);
+            let v675: f64 = t592 * v459 + t446 * v674 - (t591 * v462 + t448 * v672);
+            let v676: f64 = t586 * v478 + t532 * v671 - (t585 * v480 + t533 * v673);
+            let v677: f64 = t591 * v465 + t450 * v672 - (t593 * v459 + t446 * v676);
+            let v678: f64 = t593 * v462 + t448 * v676 - (t592 * v465 + t450 * v674);
+            let v679: f64 = t616 * v474
+                + t489 * (t615 * v462 + t448 * v675 - (t614 * v465 + t450 * v677))
+                - (t613 * v472 + t487 * v678);
+            let v680: f64 = v672 + v679;
+            let v681: f64 = t617 * v474
+                + t489 * (t613 * v465 + t450 * v678 - (t615 * v459 + t446 * v675))
+                - (t614 * v472 + t487 * v677);
+            let v682: f64 = v674 + v681;
+            let v683: f64 = t618 * v474
+                + t489 * (t614 * v459 + t446 * v677 - (t613 * v462 + t448 * v678))
+                - (t615 * v472 + t487 * v675);
+            let v684: f64 = v676 + v683;
+            let v685: f64 = v29 * t619 + s.q[1][0] * v680 + (v30 * t620 + s.q[1][1] * v682)
+                + (v9 * t621 + s.q[1][2] * v684);
+            let v686: f64 = v11
+                + t623 * (v132 + (v680 - (v29 * t622 + s.q[1][0] * v685)) + 2.0 * (v327 + v501));
+            let v687: f64 = v15
+                + t623 * (v134 + (v684 - (v9 * t622 + s.q[1][2] * v685)) + 2.0 * (v329 + v503));
+            let v688: f64 = v13
+                + t623 * (v136 + (v682 - (v30 * t622 + s.q[1][1] * v685)) + 2.0 * (v331 + v505));
+            let v689: f64 = t719 * v616 + t631 * v687 - (t718 * v618 + t632 * v688);
+            let v690: f64 = t718 * v614 + t630 * v688 - (t717 * v616 + t631 * v686);
+            let v691: f64 = t717 * v618 + t632 * v686 - (t719 * v614 + t630 * v687);
+            let v692: f64 = t720 * v622 + t657 * v689
+                + (t723 * v624 + t659 * (t722 * v616 + t631 * v690 - (t721 * v618 + t632 * v691)));
+            let v693: f64 = v686 + v692 - (t728 * v634 - t727 * v635);
+            let v694: f64 = t721 * v622 + t657 * v691
+                + (t724 * v624 + t659 * (t720 * v618 + t632 * v689 - (t722 * v614 + t630 * v690)));
+            let v695: f64 = v688 + v694 - (t726 * v635 - t728 * v631);
+            let v696: f64 = t722 * v622 + t657 * v690
+                + (t725 * v624 + t659 * (t721 * v614 + t630 * v691 - (t720 * v616 + t631 * v689)));
+            let v697: f64 = v687 + v696 - (t727 * v631 - t726 * v634);
+            col[18] = t780 * v693 + t784 * v695 + t785 * v697;
+            col[19] = t786 * v693 + t788 * v695 - t703 * v697;
             for (r, v) in col.iter().enumerate() {
                 if c < 0 + STATE_DIM {
                     if let Some(slot) = out

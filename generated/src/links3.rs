@@ -34,6 +34,8 @@
 //   track: add 365, div 3, mul 675, neg 17, select 32, sqrt 2, sub 209 (1303 ops)
 //   payload_state: add 45, div 1, mul 114, neg 3, sub 29 (192 ops)
 //   payload_state_jacobian: add 3380, div 7, mul 6784, neg 121, select 15, sub 1585 (11892 ops)
+//   step: add 624, cos 16, div 32, mul 1690, neg 12, sin 16, sqrt 16, sub 485 (2891 ops)
+//   step_jacobian: add 52571, cos 16, div 60, mul 89362, neg 814, select 30, sin 16, sqrt 16, sub 17589 (160474 ops)
 //   forward_dynamics_batch: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -55,6 +57,14 @@ pub type Real = f64;
 #[inline(always)]
 fn sqrt(x: Real) -> Real {
     libm::sqrt(x)
+}
+#[inline(always)]
+fn sin(x: Real) -> Real {
+    libm::sin(x)
+}
+#[inline(always)]
+fn cos(x: Real) -> Real {
+    libm::cos(x)
 }
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -488,6 +498,33 @@ impl PayloadStateJacobian {
         input: [[0.0; INPUT_DIM]; 9],
     };
 }
+/// The outputs of [`Model::step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// The state at `t + dt`.
+    pub state: State,
+}
+impl Step {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: Step = Step { state: State::ZERO };
+}
+/// The tangent Jacobian of [`Model::step`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; STATE_DIM],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; STATE_DIM],
+}
+impl StepJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: StepJacobian = StepJacobian {
+        state: [[0.0; STATE_DIM]; STATE_DIM],
+        input: [[0.0; INPUT_DIM]; STATE_DIM],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -564,6 +601,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 17), ("state", 36), ("input", 4)],
         outputs: &[("payload_state_jac_state", 216), ("payload_state_jac_input", 36)],
         call: call_payload_state_jacobian,
+    },
+    Function {
+        name: "step",
+        inputs: &[("params", 17), ("state", 36), ("input", 4), ("dt", 1)],
+        outputs: &[("step", 36)],
+        call: call_step,
+    },
+    Function {
+        name: "step_jacobian",
+        inputs: &[("params", 17), ("state", 36), ("input", 4), ("dt", 1)],
+        outputs: &[("step_jac_state", 576), ("step_jac_input", 96)],
+        call: call_step_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -1007,6 +1056,80 @@ fn call_payload_state_jacobian(
     }
     for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step.len();
+    let step: &mut [Real; 36] = (&mut **step)
+        .try_into()
+        .map_err(|_| CallError::Length("step", 36, got))?;
+    let value = model.step(&s, &u, dt);
+    for (slot, v) in step
+        .iter_mut()
+        .zip(
+            value
+                .state
+                .x
+                .iter()
+                .chain(value.state.v.iter())
+                .chain(value.state.r.iter().flatten())
+                .chain(value.state.big_omega.iter())
+                .chain(value.state.q.iter().flatten())
+                .chain(value.state.omega.iter().flatten()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step_jac_state, step_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step_jac_state.len();
+    let step_jac_state: &mut [Real; 576] = (&mut **step_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_state", 576, got))?;
+    let got = step_jac_input.len();
+    let step_jac_input: &mut [Real; 96] = (&mut **step_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_input", 96, got))?;
+    let mut value = StepJacobian::ZERO;
+    model.step_jacobian(&s, &u, dt, &mut value);
+    for (slot, v) in step_jac_state.iter_mut().zip(value.state.iter().flatten()) {
+        *slot = *v;
+    }
+    for (slot, v) in step_jac_input.iter_mut().zip(value.input.iter().flatten()) {
         *slot = *v;
     }
     Ok(())
@@ -6334,6 +6457,3227 @@ impl Model {
             let v82: f64 = v77 + k[10] * (k[20] * (v79 - v77)) + k[11] * (k[21] * (v81 - v79))
                 + k[12] * (k[22] * (-(k[16] * v80) - v81));
             col[8] = v82;
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
+        }
+    }
+    /// One step of size `dt` under the held input `u` from state `s`: the simulator's
+    /// RKMK4 (fourth order, on the manifold: `R` stays a rotation, `|q_i| = 1` and
+    /// `q_i . omega_i = 0` to rounding), written without link frames (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn step(&self, s: &State, u: &Input, dt: Real) -> Step {
+        let k = &self.k;
+        let mut out = Step::ZERO;
+        let t1: f64 = 0.16666666666666666 * dt;
+        let t2: f64 = 0.5 * dt;
+        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = u.f * k[13];
+        let t6: f64 = k[10] * t4
+            + t5 * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t7: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t8: f64 = t7 * k[18];
+        let t9: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t10: f64 = k[12] * t9;
+        let t11: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t12: f64 = t11 * k[19];
+        let tension_1: f64 = (k[11] * t3 + t6 * t8 + t10 * t12)
+            * (1.0 / (k[17] - t7 * t8 - t11 * t12));
+        let t13: f64 = s.q[1][2] * tension_1;
+        let tension_0: f64 = t6 * k[18] + t8 * tension_1;
+        let t14: f64 = s.q[0][2] * tension_0;
+        let t15: f64 = k[14] * (t13 - t14);
+        let t16: f64 = k[13] * (t14 - s.r[2][2] * u.f);
+        let t17: f64 = k[20] * (t15 - t16);
+        let t18: f64 = s.q[1][1] * tension_1;
+        let t19: f64 = s.q[0][1] * tension_0;
+        let t20: f64 = k[14] * (t18 - t19);
+        let t21: f64 = k[13] * (t19 - s.r[1][2] * u.f);
+        let t22: f64 = k[20] * (t20 - t21);
+        let t23: f64 = s.q[0][1] * t17 - s.q[0][2] * t22;
+        let t24: f64 = s.q[1][0] * tension_1;
+        let t25: f64 = s.q[0][0] * tension_0;
+        let t26: f64 = k[14] * (t24 - t25);
+        let t27: f64 = k[13] * (t25 - s.r[0][2] * u.f);
+        let t28: f64 = k[20] * (t26 - t27);
+        let t29: f64 = s.q[0][2] * t28 - s.q[0][0] * t17;
+        let t30: f64 = s.q[0][0] * t22 - s.q[0][1] * t28;
+        let t31: f64 = s.q[0][1] * t29 + s.q[0][0] * t23 + s.q[0][2] * t30;
+        let t32: f64 = t23 - s.q[0][0] * t31;
+        let t33: f64 = s.omega[0][0] + t2 * t32;
+        let t34: f64 = s.omega[0][1] * t2;
+        let t35: f64 = t30 - s.q[0][2] * t31;
+        let t36: f64 = s.omega[0][2] + t2 * t35;
+        let t37: f64 = s.omega[0][2] * t2;
+        let t38: f64 = t29 - s.q[0][1] * t31;
+        let t39: f64 = s.omega[0][1] + t2 * t38;
+        let t40: f64 = t34 * t36 - t37 * t39;
+        let t41: f64 = s.omega[0][0] * t2;
+        let t42: f64 = 0.5 * sqrt(1e-30 + (t41 * t41 + t34 * t34 + t37 * t37));
+        let t43: f64 = cos(t42);
+        let t44: f64 = sin(t42);
+        let t45: f64 = 1.0 / t42;
+        let t46: f64 = (1.0 - t42 * t43 * (1.0 / t44)) * (t45 * (0.25 * t45));
+        let t47: f64 = t41 * t39 - t34 * t33;
+        let t48: f64 = t37 * t33 - t41 * t36;
+        let t49: f64 = t34 * t47 - t37 * t48;
+        let t50: f64 = t33 + 0.5 * t40 + t46 * t49;
+        let t51: f64 = t2 * t50;
+        let t52: f64 = t37 * t40 - t41 * t47;
+        let t53: f64 = t39 + 0.5 * t48 + t46 * t52;
+        let t54: f64 = t2 * t53;
+        let t55: f64 = t41 * t48 - t34 * t40;
+        let t56: f64 = t36 + 0.5 * t47 + t46 * t55;
+        let t57: f64 = t2 * t56;
+        let t58: f64 = 0.5 * sqrt(1e-30 + (t51 * t51 + t54 * t54 + t57 * t57));
+        let t59: f64 = cos(t58);
+        let t60: f64 = sin(t58);
+        let t61: f64 = 1.0 / t58;
+        let t62: f64 = t60 * t61;
+        let t63: f64 = t59 * t62;
+        let t64: f64 = s.q[0][2] * t54 - s.q[0][1] * t57;
+        let t65: f64 = t62 * (0.5 * t62);
+        let t66: f64 = s.q[0][1] * t51 - s.q[0][0] * t54;
+        let t67: f64 = s.q[0][0] * t57 - s.q[0][2] * t51;
+        let t68: f64 = s.q[0][0] + (t63 * t64 + t65 * (t54 * t66 - t57 * t67));
+        let t69: f64 = t44 * t45;
+        let t70: f64 = t43 * t69;
+        let t71: f64 = s.q[0][0] * t37 - s.q[0][2] * t41;
+        let t72: f64 = t69 * (0.5 * t69);
+        let t73: f64 = s.q[0][2] * t34 - s.q[0][1] * t37;
+        let t74: f64 = s.q[0][1] * t41 - s.q[0][0] * t34;
+        let t75: f64 = s.q[0][1] + (t70 * t71 + t72 * (t37 * t73 - t41 * t74));
+        let t76: f64 = s.omega[1][0] * t2;
+        let t77: f64 = s.omega[1][1] * t2;
+        let t78: f64 = s.omega[1][2] * t2;
+        let t79: f64 = 0.5 * sqrt(1e-30 + (t76 * t76 + t77 * t77 + t78 * t78));
+        let t80: f64 = cos(t79);
+        let t81: f64 = sin(t79);
+        let t82: f64 = 1.0 / t79;
+        let t83: f64 = t81 * t82;
+        let t84: f64 = t80 * t83;
+        let t85: f64 = s.q[1][1] * t76 - s.q[1][0] * t77;
+        let t86: f64 = t83 * (0.5 * t83);
+        let t87: f64 = s.q[1][0] * t78 - s.q[1][2] * t76;
+        let t88: f64 = s.q[1][2] * t77 - s.q[1][1] * t78;
+        let t89: f64 = s.q[1][2] + (t84 * t85 + t86 * (t76 * t87 - t77 * t88));
+        let tension_2: f64 = t10 * k[19] + t12 * tension_1;
+        let t90: f64 = s.q[2][2] * tension_2;
+        let t91: f64 = k[15] * (t90 - t13);
+        let t92: f64 = k[21] * (t91 - t15);
+        let t93: f64 = s.q[2][1] * tension_2;
+        let t94: f64 = k[15] * (t93 - t18);
+        let t95: f64 = k[21] * (t94 - t20);
+        let t96: f64 = s.q[1][1] * t92 - s.q[1][2] * t95;
+        let t97: f64 = s.q[2][0] * tension_2;
+        let t98: f64 = k[15] * (t97 - t24);
+        let t99: f64 = k[21] * (t98 - t26);
+        let t100: f64 = s.q[1][2] * t99 - s.q[1][0] * t92;
+        let t101: f64 = s.q[1][0] * t95 - s.q[1][1] * t99;
+        let t102: f64 = s.q[1][1] * t100 + s.q[1][0] * t96 + s.q[1][2] * t101;
+        let t103: f64 = t96 - s.q[1][0] * t102;
+        let t104: f64 = s.omega[1][0] + t2 * t103;
+        let t105: f64 = t101 - s.q[1][2] * t102;
+        let t106: f64 = s.omega[1][2] + t2 * t105;
+        let t107: f64 = t100 - s.q[1][1] * t102;
+        let t108: f64 = s.omega[1][1] + t2 * t107;
+        let t109: f64 = t77 * t106 - t78 * t108;
+        let t110: f64 = t76 * t108 - t77 * t104;
+        let t111: f64 = t78 * t104 - t76 * t106;
+        let t112: f64 = t77 * t110 - t78 * t111;
+        let t113: f64 = t104 + (t84 * t109 + t86 * t112);
+        let t114: f64 = t78 * t109 - t76 * t110;
+        let t115: f64 = t108 + (t84 * t111 + t86 * t114);
+        let t116: f64 = t76 * t111 - t77 * t109;
+        let t117: f64 = t106 + (t84 * t110 + t86 * t116);
+        let t118: f64 = t33 + (t70 * t40 + t72 * t49);
+        let t119: f64 = t39 + (t70 * t48 + t72 * t52);
+        let t120: f64 = t36 + (t70 * t47 + t72 * t55);
+        let t121: f64 = s.big_omega[0] * t2;
+        let t122: f64 = s.big_omega[1] * t2;
+        let t123: f64 = s.big_omega[2] * t2;
+        let t124: f64 = 0.5 * sqrt(1e-30 + (t121 * t121 + t122 * t122 + t123 * t123));
+        let t125: f64 = cos(t124);
+        let t126: f64 = sin(t124);
+        let t127: f64 = 1.0 / t124;
+        let t128: f64 = t126 * t127;
+        let t129: f64 = t125 * t128;
+        let t130: f64 = t128 * (0.5 * t128);
+        let t131: f64 = t122 * (s.r[0][1] * t123 - s.r[0][2] * t122)
+            - t121 * (s.r[0][2] * t121 - s.r[0][0] * t123);
+        let t132: f64 = s.r[0][2] + (t129 * (s.r[0][0] * t122 - s.r[0][1] * t121) + t130 * t131);
+        let t133: f64 = s.q[0][0] + (t70 * t73 + t72 * (t34 * t74 - t37 * t71));
+        let t134: f64 = t122 * (s.r[1][1] * t123 - s.r[1][2] * t122)
+            - t121 * (s.r[1][2] * t121 - s.r[1][0] * t123);
+        let t135: f64 = s.r[1][2] + (t129 * (s.r[1][0] * t122 - s.r[1][1] * t121) + t130 * t134);
+        let t136: f64 = t122 * (s.r[2][1] * t123 - s.r[2][2] * t122)
+            - t121 * (s.r[2][2] * t121 - s.r[2][0] * t123);
+        let t137: f64 = s.r[2][2] + (t129 * (s.r[2][0] * t122 - s.r[2][1] * t121) + t130 * t136);
+        let t138: f64 = s.q[0][2] + (t70 * t74 + t72 * (t41 * t71 - t34 * t73));
+        let t139: f64 = k[10] * (t118 * t118 + t119 * t119 + t120 * t120)
+            + t5 * (t132 * t133 + t135 * t75 + t137 * t138);
+        let t140: f64 = s.q[1][0] + (t84 * t88 + t86 * (t77 * t85 - t78 * t87));
+        let t141: f64 = s.q[1][1] + (t84 * t87 + t86 * (t78 * t88 - t76 * t85));
+        let t142: f64 = k[14] * (t133 * t140 + t75 * t141 + t138 * t89);
+        let t143: f64 = k[18] * t142;
+        let t144: f64 = k[22] * (-(k[16] * t90) - t91);
+        let t145: f64 = k[22] * (-(k[16] * t93) - t94);
+        let t146: f64 = s.q[2][1] * t144 - s.q[2][2] * t145;
+        let t147: f64 = k[22] * (-(k[16] * t97) - t98);
+        let t148: f64 = s.q[2][2] * t147 - s.q[2][0] * t144;
+        let t149: f64 = s.q[2][0] * t145 - s.q[2][1] * t147;
+        let t150: f64 = s.q[2][1] * t148 + s.q[2][0] * t146 + s.q[2][2] * t149;
+        let t151: f64 = t146 - s.q[2][0] * t150;
+        let t152: f64 = s.omega[2][0] + t2 * t151;
+        let t153: f64 = s.omega[2][0] * t2;
+        let t154: f64 = s.omega[2][1] * t2;
+        let t155: f64 = s.omega[2][2] * t2;
+        let t156: f64 = 0.5 * sqrt(1e-30 + (t153 * t153 + t154 * t154 + t155 * t155));
+        let t157: f64 = cos(t156);
+        let t158: f64 = sin(t156);
+        let t159: f64 = 1.0 / t156;
+        let t160: f64 = t158 * t159;
+        let t161: f64 = t157 * t160;
+        let t162: f64 = t149 - s.q[2][2] * t150;
+        let t163: f64 = s.omega[2][2] + t2 * t162;
+        let t164: f64 = t148 - s.q[2][1] * t150;
+        let t165: f64 = s.omega[2][1] + t2 * t164;
+        let t166: f64 = t154 * t163 - t155 * t165;
+        let t167: f64 = t160 * (0.5 * t160);
+        let t168: f64 = t153 * t165 - t154 * t152;
+        let t169: f64 = t155 * t152 - t153 * t163;
+        let t170: f64 = t154 * t168 - t155 * t169;
+        let t171: f64 = t152 + (t161 * t166 + t167 * t170);
+        let t172: f64 = t155 * t166 - t153 * t168;
+        let t173: f64 = t165 + (t161 * t169 + t167 * t172);
+        let t174: f64 = t153 * t169 - t154 * t166;
+        let t175: f64 = t163 + (t161 * t168 + t167 * t174);
+        let t176: f64 = k[12] * (t171 * t171 + t173 * t173 + t175 * t175);
+        let t177: f64 = s.q[2][2] * t154 - s.q[2][1] * t155;
+        let t178: f64 = s.q[2][1] * t153 - s.q[2][0] * t154;
+        let t179: f64 = s.q[2][0] * t155 - s.q[2][2] * t153;
+        let t180: f64 = s.q[2][0] + (t161 * t177 + t167 * (t154 * t178 - t155 * t179));
+        let t181: f64 = s.q[2][1] + (t161 * t179 + t167 * (t155 * t177 - t153 * t178));
+        let t182: f64 = s.q[2][2] + (t161 * t178 + t167 * (t153 * t179 - t154 * t177));
+        let t183: f64 = k[15] * (t140 * t180 + t141 * t181 + t89 * t182);
+        let t184: f64 = k[19] * t183;
+        let t185: f64 = (k[11] * (t113 * t113 + t115 * t115 + t117 * t117) + t139 * t143 + t176 * t184)
+            * (1.0 / (k[17] - t142 * t143 - t183 * t184));
+        let t186: f64 = t89 * t185;
+        let t187: f64 = k[18] * t139 + t143 * t185;
+        let t188: f64 = t138 * t187;
+        let t189: f64 = k[14] * (t186 - t188);
+        let t190: f64 = k[13] * (t188 - u.f * t137);
+        let t191: f64 = k[20] * (t189 - t190);
+        let t192: f64 = t141 * t185;
+        let t193: f64 = t75 * t187;
+        let t194: f64 = k[14] * (t192 - t193);
+        let t195: f64 = k[13] * (t193 - u.f * t135);
+        let t196: f64 = k[20] * (t194 - t195);
+        let t197: f64 = t75 * t191 - t138 * t196;
+        let t198: f64 = t140 * t185;
+        let t199: f64 = t133 * t187;
+        let t200: f64 = k[14] * (t198 - t199);
+        let t201: f64 = k[13] * (t199 - u.f * t132);
+        let t202: f64 = k[20] * (t200 - t201);
+        let t203: f64 = t138 * t202 - t133 * t191;
+        let t204: f64 = t41 * t203 - t34 * t197;
+        let t205: f64 = t133 * t196 - t75 * t202;
+        let t206: f64 = t37 * t197 - t41 * t205;
+        let t207: f64 = t34 * t205 - t37 * t203;
+        let t208: f64 = t197 + (t72 * (t34 * t204 - t37 * t206) - t70 * t207);
+        let t209: f64 = t203 + (t72 * (t37 * t207 - t41 * t204) - t70 * t206);
+        let t210: f64 = t205 + (t72 * (t41 * t206 - t34 * t207) - t70 * t204);
+        let t211: f64 = s.q[0][0] * t208 + s.q[0][1] * t209 + s.q[0][2] * t210;
+        let t212: f64 = t208 - s.q[0][0] * t211;
+        let t213: f64 = s.omega[0][0] + t2 * t212;
+        let t214: f64 = t210 - s.q[0][2] * t211;
+        let t215: f64 = s.omega[0][2] + t2 * t214;
+        let t216: f64 = t209 - s.q[0][1] * t211;
+        let t217: f64 = s.omega[0][1] + t2 * t216;
+        let t218: f64 = t54 * t215 - t57 * t217;
+        let t219: f64 = t51 * t217 - t54 * t213;
+        let t220: f64 = t57 * t213 - t51 * t215;
+        let t221: f64 = t54 * t219 - t57 * t220;
+        let t222: f64 = t213 + (t63 * t218 + t65 * t221);
+        let t223: f64 = t57 * t218 - t51 * t219;
+        let t224: f64 = t217 + (t63 * t220 + t65 * t223);
+        let t225: f64 = t51 * t220 - t54 * t218;
+        let t226: f64 = t215 + (t63 * t219 + t65 * t225);
+        let t227: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t228: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t229: f64 = u.moment[0] - (s.big_omega[1] * t227 - s.big_omega[2] * t228);
+        let t230: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t231: f64 = u.moment[1] - (s.big_omega[2] * t230 - s.big_omega[0] * t227);
+        let t232: f64 = u.moment[2] - (s.big_omega[0] * t228 - s.big_omega[1] * t230);
+        let t233: f64 = t229 * k[23] + t231 * k[24] + t232 * k[25];
+        let t234: f64 = s.big_omega[0] + t233 * t2;
+        let t235: f64 = t229 * k[29] + t231 * k[30] + t232 * k[31];
+        let t236: f64 = s.big_omega[2] + t235 * t2;
+        let t237: f64 = t229 * k[26] + t231 * k[27] + t232 * k[28];
+        let t238: f64 = s.big_omega[1] + t237 * t2;
+        let t239: f64 = t122 * t236 - t123 * t238;
+        let t240: f64 = (1.0 - t124 * t125 * (1.0 / t126)) * (t127 * (0.25 * t127));
+        let t241: f64 = t121 * t238 - t122 * t234;
+        let t242: f64 = t123 * t234 - t121 * t236;
+        let t243: f64 = t234 + 0.5 * t239 + t240 * (t122 * t241 - t123 * t242);
+        let t244: f64 = t2 * t243;
+        let t245: f64 = t238 + 0.5 * t242 + t240 * (t123 * t239 - t121 * t241);
+        let t246: f64 = t2 * t245;
+        let t247: f64 = t236 + 0.5 * t241 + t240 * (t121 * t242 - t122 * t239);
+        let t248: f64 = t2 * t247;
+        let t249: f64 = 0.5 * sqrt(1e-30 + (t244 * t244 + t246 * t246 + t248 * t248));
+        let t250: f64 = cos(t249);
+        let t251: f64 = sin(t249);
+        let t252: f64 = 1.0 / t249;
+        let t253: f64 = t251 * t252;
+        let t254: f64 = t250 * t253;
+        let t255: f64 = t253 * (0.5 * t253);
+        let t256: f64 = t246 * (s.r[0][1] * t248 - s.r[0][2] * t246)
+            - t244 * (s.r[0][2] * t244 - s.r[0][0] * t248);
+        let t257: f64 = s.r[0][2] + (t254 * (s.r[0][0] * t246 - s.r[0][1] * t244) + t255 * t256);
+        let t258: f64 = t246 * (s.r[1][1] * t248 - s.r[1][2] * t246)
+            - t244 * (s.r[1][2] * t244 - s.r[1][0] * t248);
+        let t259: f64 = s.r[1][2] + (t254 * (s.r[1][0] * t246 - s.r[1][1] * t244) + t255 * t258);
+        let t260: f64 = s.q[0][1] + (t63 * t67 + t65 * (t57 * t64 - t51 * t66));
+        let t261: f64 = t246 * (s.r[2][1] * t248 - s.r[2][2] * t246)
+            - t244 * (s.r[2][2] * t244 - s.r[2][0] * t248);
+        let t262: f64 = s.r[2][2] + (t254 * (s.r[2][0] * t246 - s.r[2][1] * t244) + t255 * t261);
+        let t263: f64 = s.q[0][2] + (t63 * t66 + t65 * (t51 * t67 - t54 * t64));
+        let t264: f64 = k[10] * (t222 * t222 + t224 * t224 + t226 * t226)
+            + t5 * (t257 * t68 + t259 * t260 + t262 * t263);
+        let t265: f64 = (1.0 - t79 * t80 * (1.0 / t81)) * (t82 * (0.25 * t82));
+        let t266: f64 = t104 + 0.5 * t109 + t265 * t112;
+        let t267: f64 = t2 * t266;
+        let t268: f64 = t108 + 0.5 * t111 + t265 * t114;
+        let t269: f64 = t2 * t268;
+        let t270: f64 = t106 + 0.5 * t110 + t265 * t116;
+        let t271: f64 = t2 * t270;
+        let t272: f64 = 0.5 * sqrt(1e-30 + (t267 * t267 + t269 * t269 + t271 * t271));
+        let t273: f64 = cos(t272);
+        let t274: f64 = sin(t272);
+        let t275: f64 = 1.0 / t272;
+        let t276: f64 = t274 * t275;
+        let t277: f64 = t273 * t276;
+        let t278: f64 = s.q[1][2] * t269 - s.q[1][1] * t271;
+        let t279: f64 = t276 * (0.5 * t276);
+        let t280: f64 = s.q[1][1] * t267 - s.q[1][0] * t269;
+        let t281: f64 = s.q[1][0] * t271 - s.q[1][2] * t267;
+        let t282: f64 = s.q[1][0] + (t277 * t278 + t279 * (t269 * t280 - t271 * t281));
+        let t283: f64 = s.q[1][1] + (t277 * t281 + t279 * (t271 * t278 - t267 * t280));
+        let t284: f64 = s.q[1][2] + (t277 * t280 + t279 * (t267 * t281 - t269 * t278));
+        let t285: f64 = k[14] * (t68 * t282 + t260 * t283 + t263 * t284);
+        let t286: f64 = k[18] * t285;
+        let t287: f64 = k[19] * t176 + t184 * t185;
+        let t288: f64 = t182 * t287;
+        let t289: f64 = k[15] * (t288 - t186);
+        let t290: f64 = k[21] * (t289 - t189);
+        let t291: f64 = t181 * t287;
+        let t292: f64 = k[15] * (t291 - t192);
+        let t293: f64 = k[21] * (t292 - t194);
+        let t294: f64 = t141 * t290 - t89 * t293;
+        let t295: f64 = t180 * t287;
+        let t296: f64 = k[15] * (t295 - t198);
+        let t297: f64 = k[21] * (t296 - t200);
+        let t298: f64 = t89 * t297 - t140 * t290;
+        let t299: f64 = t76 * t298 - t77 * t294;
+        let t300: f64 = t140 * t293 - t141 * t297;
+        let t301: f64 = t78 * t294 - t76 * t300;
+        let t302: f64 = t77 * t300 - t78 * t298;
+        let t303: f64 = t294 + (t86 * (t77 * t299 - t78 * t301) - t84 * t302);
+        let t304: f64 = t298 + (t86 * (t78 * t302 - t76 * t299) - t84 * t301);
+        let t305: f64 = t300 + (t86 * (t76 * t301 - t77 * t302) - t84 * t299);
+        let t306: f64 = s.q[1][0] * t303 + s.q[1][1] * t304 + s.q[1][2] * t305;
+        let t307: f64 = t303 - s.q[1][0] * t306;
+        let t308: f64 = s.omega[1][0] + t2 * t307;
+        let t309: f64 = t305 - s.q[1][2] * t306;
+        let t310: f64 = s.omega[1][2] + t2 * t309;
+        let t311: f64 = t304 - s.q[1][1] * t306;
+        let t312: f64 = s.omega[1][1] + t2 * t311;
+        let t313: f64 = t269 * t310 - t271 * t312;
+        let t314: f64 = t267 * t312 - t269 * t308;
+        let t315: f64 = t271 * t308 - t267 * t310;
+        let t316: f64 = t269 * t314 - t271 * t315;
+        let t317: f64 = t308 + (t277 * t313 + t279 * t316);
+        let t318: f64 = t271 * t313 - t267 * t314;
+        let t319: f64 = t312 + (t277 * t315 + t279 * t318);
+        let t320: f64 = t267 * t315 - t269 * t313;
+        let t321: f64 = t310 + (t277 * t314 + t279 * t320);
+        let t322: f64 = k[22] * (-(k[16] * t288) - t289);
+        let t323: f64 = k[22] * (-(k[16] * t291) - t292);
+        let t324: f64 = t181 * t322 - t182 * t323;
+        let t325: f64 = k[22] * (-(k[16] * t295) - t296);
+        let t326: f64 = t182 * t325 - t180 * t322;
+        let t327: f64 = t153 * t326 - t154 * t324;
+        let t328: f64 = t180 * t323 - t181 * t325;
+        let t329: f64 = t155 * t324 - t153 * t328;
+        let t330: f64 = t154 * t328 - t155 * t326;
+        let t331: f64 = t324 + (t167 * (t154 * t327 - t155 * t329) - t161 * t330);
+        let t332: f64 = t326 + (t167 * (t155 * t330 - t153 * t327) - t161 * t329);
+        let t333: f64 = t328 + (t167 * (t153 * t329 - t154 * t330) - t161 * t327);
+        let t334: f64 = s.q[2][0] * t331 + s.q[2][1] * t332 + s.q[2][2] * t333;
+        let t335: f64 = t331 - s.q[2][0] * t334;
+        let t336: f64 = s.omega[2][0] + t2 * t335;
+        let t337: f64 = (1.0 - t156 * t157 * (1.0 / t158)) * (t159 * (0.25 * t159));
+        let t338: f64 = t152 + 0.5 * t166 + t337 * t170;
+        let t339: f64 = t2 * t338;
+        let t340: f64 = t165 + 0.5 * t169 + t337 * t172;
+        let t341: f64 = t2 * t340;
+        let t342: f64 = t163 + 0.5 * t168 + t337 * t174;
+        let t343: f64 = t2 * t342;
+        let t344: f64 = 0.5 * sqrt(1e-30 + (t339 * t339 + t341 * t341 + t343 * t343));
+        let t345: f64 = cos(t344);
+        let t346: f64 = sin(t344);
+        let t347: f64 = 1.0 / t344;
+        let t348: f64 = t346 * t347;
+        let t349: f64 = t345 * t348;
+        let t350: f64 = t333 - s.q[2][2] * t334;
+        let t351: f64 = s.omega[2][2] + t2 * t350;
+        let t352: f64 = t332 - s.q[2][1] * t334;
+        let t353: f64 = s.omega[2][1] + t2 * t352;
+        let t354: f64 = t341 * t351 - t343 * t353;
+        let t355: f64 = t348 * (0.5 * t348);
+        let t356: f64 = t339 * t353 - t341 * t336;
+        let t357: f64 = t343 * t336 - t339 * t351;
+        let t358: f64 = t341 * t356 - t343 * t357;
+        let t359: f64 = t336 + (t349 * t354 + t355 * t358);
+        let t360: f64 = t343 * t354 - t339 * t356;
+        let t361: f64 = t353 + (t349 * t357 + t355 * t360);
+        let t362: f64 = t339 * t357 - t341 * t354;
+        let t363: f64 = t351 + (t349 * t356 + t355 * t362);
+        let t364: f64 = k[12] * (t359 * t359 + t361 * t361 + t363 * t363);
+        let t365: f64 = s.q[2][2] * t341 - s.q[2][1] * t343;
+        let t366: f64 = s.q[2][1] * t339 - s.q[2][0] * t341;
+        let t367: f64 = s.q[2][0] * t343 - s.q[2][2] * t339;
+        let t368: f64 = s.q[2][0] + (t349 * t365 + t355 * (t341 * t366 - t343 * t367));
+        let t369: f64 = s.q[2][1] + (t349 * t367 + t355 * (t343 * t365 - t339 * t366));
+        let t370: f64 = s.q[2][2] + (t349 * t366 + t355 * (t339 * t367 - t341 * t365));
+        let t371: f64 = k[15] * (t282 * t368 + t283 * t369 + t284 * t370);
+        let t372: f64 = k[19] * t371;
+        let t373: f64 = (k[11] * (t317 * t317 + t319 * t319 + t321 * t321) + t264 * t286 + t364 * t372)
+            * (1.0 / (k[17] - t285 * t286 - t371 * t372));
+        let t374: f64 = k[18] * t264 + t286 * t373;
+        let t375: f64 = t68 * t374;
+        let t376: f64 = k[13] * (t375 - u.f * t257);
+        let t377: f64 = s.x[0]
+            + t1 * (s.v[0] + (s.v[0] + dt * t376) + 2.0 * (s.v[0] + t27 * t2 + (s.v[0] + t2 * t201)));
+        out.state.x[0] = t377;
+        let t378: f64 = t260 * t374;
+        let t379: f64 = k[13] * (t378 - u.f * t259);
+        let t380: f64 = s.x[1]
+            + t1 * (s.v[1] + (s.v[1] + dt * t379) + 2.0 * (s.v[1] + t21 * t2 + (s.v[1] + t2 * t195)));
+        out.state.x[1] = t380;
+        let t381: f64 = t263 * t374;
+        let t382: f64 = k[13] * (t381 - u.f * t262);
+        let t383: f64 = k[9] + t382;
+        let t384: f64 = k[9] + t16;
+        let t385: f64 = k[9] + t190;
+        let t386: f64 = s.x[2]
+            + t1 * (s.v[2] + (s.v[2] + dt * t383) + 2.0 * (s.v[2] + t384 * t2 + (s.v[2] + t2 * t385)));
+        out.state.x[2] = t386;
+        let t387: f64 = (1.0 - t58 * t59 * (1.0 / t60)) * (t61 * (0.25 * t61));
+        let t388: f64 = t213 + 0.5 * t218 + t387 * t221;
+        let t389: f64 = dt * t388;
+        let t390: f64 = t217 + 0.5 * t220 + t387 * t223;
+        let t391: f64 = dt * t390;
+        let t392: f64 = t215 + 0.5 * t219 + t387 * t225;
+        let t393: f64 = dt * t392;
+        let t394: f64 = 0.5 * sqrt(1e-30 + (t389 * t389 + t391 * t391 + t393 * t393));
+        let t395: f64 = cos(t394);
+        let t396: f64 = sin(t394);
+        let t397: f64 = 1.0 / t394;
+        let t398: f64 = t396 * t397;
+        let t399: f64 = t395 * t398;
+        let t400: f64 = s.q[0][2] * t391 - s.q[0][1] * t393;
+        let t401: f64 = t398 * (0.5 * t398);
+        let t402: f64 = s.q[0][1] * t389 - s.q[0][0] * t391;
+        let t403: f64 = s.q[0][0] * t393 - s.q[0][2] * t389;
+        let t404: f64 = s.q[0][0] + (t399 * t400 + t401 * (t391 * t402 - t393 * t403));
+        let t405: f64 = t284 * t373;
+        let t406: f64 = k[14] * (t405 - t381);
+        let t407: f64 = k[20] * (t406 - t382);
+        let t408: f64 = t283 * t373;
+        let t409: f64 = k[14] * (t408 - t378);
+        let t410: f64 = k[20] * (t409 - t379);
+        let t411: f64 = t260 * t407 - t263 * t410;
+        let t412: f64 = t282 * t373;
+        let t413: f64 = k[14] * (t412 - t375);
+        let t414: f64 = k[20] * (t413 - t376);
+        let t415: f64 = t263 * t414 - t68 * t407;
+        let t416: f64 = t51 * t415 - t54 * t411;
+        let t417: f64 = t68 * t410 - t260 * t414;
+        let t418: f64 = t57 * t411 - t51 * t417;
+        let t419: f64 = t54 * t417 - t57 * t415;
+        let t420: f64 = t411 + (t65 * (t54 * t416 - t57 * t418) - t63 * t419);
+        let t421: f64 = t415 + (t65 * (t57 * t419 - t51 * t416) - t63 * t418);
+        let t422: f64 = t417 + (t65 * (t51 * t418 - t54 * t419) - t63 * t416);
+        let t423: f64 = s.q[0][0] * t420 + s.q[0][1] * t421 + s.q[0][2] * t422;
+        let t424: f64 = t420 - s.q[0][0] * t423;
+        let t425: f64 = s.omega[0][0] + dt * t424;
+        let t426: f64 = t422 - s.q[0][2] * t423;
+        let t427: f64 = s.omega[0][2] + dt * t426;
+        let t428: f64 = t421 - s.q[0][1] * t423;
+        let t429: f64 = s.omega[0][1] + dt * t428;
+        let t430: f64 = t391 * t427 - t393 * t429;
+        let t431: f64 = t389 * t429 - t391 * t425;
+        let t432: f64 = t393 * t425 - t389 * t427;
+        let t433: f64 = t391 * t431 - t393 * t432;
+        let t434: f64 = t425 + (t399 * t430 + t401 * t433);
+        let t435: f64 = t393 * t430 - t389 * t431;
+        let t436: f64 = t429 + (t399 * t432 + t401 * t435);
+        let t437: f64 = t389 * t432 - t391 * t430;
+        let t438: f64 = t427 + (t399 * t431 + t401 * t437);
+        let t439: f64 = k[6] * t234 + k[7] * t238 + k[8] * t236;
+        let t440: f64 = k[3] * t234 + k[4] * t238 + k[5] * t236;
+        let t441: f64 = u.moment[0] - (t238 * t439 - t236 * t440);
+        let t442: f64 = k[0] * t234 + k[1] * t238 + k[2] * t236;
+        let t443: f64 = u.moment[1] - (t236 * t442 - t234 * t439);
+        let t444: f64 = u.moment[2] - (t234 * t440 - t238 * t442);
+        let t445: f64 = k[23] * t441 + k[24] * t443 + k[25] * t444;
+        let t446: f64 = s.big_omega[0] + t2 * t445;
+        let t447: f64 = k[29] * t441 + k[30] * t443 + k[31] * t444;
+        let t448: f64 = s.big_omega[2] + t2 * t447;
+        let t449: f64 = k[26] * t441 + k[27] * t443 + k[28] * t444;
+        let t450: f64 = s.big_omega[1] + t2 * t449;
+        let t451: f64 = t246 * t448 - t248 * t450;
+        let t452: f64 = (1.0 - t249 * t250 * (1.0 / t251)) * (t252 * (0.25 * t252));
+        let t453: f64 = t244 * t450 - t246 * t446;
+        let t454: f64 = t248 * t446 - t244 * t448;
+        let t455: f64 = t446 + 0.5 * t451 + t452 * (t246 * t453 - t248 * t454);
+        let t456: f64 = dt * t455;
+        let t457: f64 = t450 + 0.5 * t454 + t452 * (t248 * t451 - t244 * t453);
+        let t458: f64 = dt * t457;
+        let t459: f64 = t448 + 0.5 * t453 + t452 * (t244 * t454 - t246 * t451);
+        let t460: f64 = dt * t459;
+        let t461: f64 = 0.5 * sqrt(1e-30 + (t456 * t456 + t458 * t458 + t460 * t460));
+        let t462: f64 = cos(t461);
+        let t463: f64 = sin(t461);
+        let t464: f64 = 1.0 / t461;
+        let t465: f64 = t463 * t464;
+        let t466: f64 = t462 * t465;
+        let t467: f64 = t465 * (0.5 * t465);
+        let t468: f64 = t458 * (s.r[0][1] * t460 - s.r[0][2] * t458)
+            - t456 * (s.r[0][2] * t456 - s.r[0][0] * t460);
+        let t469: f64 = s.r[0][2] + (t466 * (s.r[0][0] * t458 - s.r[0][1] * t456) + t467 * t468);
+        let t470: f64 = t458 * (s.r[1][1] * t460 - s.r[1][2] * t458)
+            - t456 * (s.r[1][2] * t456 - s.r[1][0] * t460);
+        let t471: f64 = s.r[1][2] + (t466 * (s.r[1][0] * t458 - s.r[1][1] * t456) + t467 * t470);
+        let t472: f64 = s.q[0][1] + (t399 * t403 + t401 * (t393 * t400 - t389 * t402));
+        let t473: f64 = t458 * (s.r[2][1] * t460 - s.r[2][2] * t458)
+            - t456 * (s.r[2][2] * t456 - s.r[2][0] * t460);
+        let t474: f64 = s.r[2][2] + (t466 * (s.r[2][0] * t458 - s.r[2][1] * t456) + t467 * t473);
+        let t475: f64 = s.q[0][2] + (t399 * t402 + t401 * (t389 * t403 - t391 * t400));
+        let t476: f64 = k[10] * (t434 * t434 + t436 * t436 + t438 * t438)
+            + t5 * (t469 * t404 + t471 * t472 + t474 * t475);
+        let t477: f64 = (1.0 - t272 * t273 * (1.0 / t274)) * (t275 * (0.25 * t275));
+        let t478: f64 = t308 + 0.5 * t313 + t477 * t316;
+        let t479: f64 = dt * t478;
+        let t480: f64 = t312 + 0.5 * t315 + t477 * t318;
+        let t481: f64 = dt * t480;
+        let t482: f64 = t310 + 0.5 * t314 + t477 * t320;
+        let t483: f64 = dt * t482;
+        let t484: f64 = 0.5 * sqrt(1e-30 + (t479 * t479 + t481 * t481 + t483 * t483));
+        let t485: f64 = cos(t484);
+        let t486: f64 = sin(t484);
+        let t487: f64 = 1.0 / t484;
+        let t488: f64 = t486 * t487;
+        let t489: f64 = t485 * t488;
+        let t490: f64 = s.q[1][2] * t481 - s.q[1][1] * t483;
+        let t491: f64 = t488 * (0.5 * t488);
+        let t492: f64 = s.q[1][1] * t479 - s.q[1][0] * t481;
+        let t493: f64 = s.q[1][0] * t483 - s.q[1][2] * t479;
+        let t494: f64 = s.q[1][0] + (t489 * t490 + t491 * (t481 * t492 - t483 * t493));
+        let t495: f64 = s.q[1][1] + (t489 * t493 + t491 * (t483 * t490 - t479 * t492));
+        let t496: f64 = s.q[1][2] + (t489 * t492 + t491 * (t479 * t493 - t481 * t490));
+        let t497: f64 = k[14] * (t404 * t494 + t472 * t495 + t475 * t496);
+        let t498: f64 = k[18] * t497;
+        let t499: f64 = k[19] * t364 + t372 * t373;
+        let t500: f64 = t370 * t499;
+        let t501: f64 = k[15] * (t500 - t405);
+        let t502: f64 = k[21] * (t501 - t406);
+        let t503: f64 = t369 * t499;
+        let t504: f64 = k[15] * (t503 - t408);
+        let t505: f64 = k[21] * (t504 - t409);
+        let t506: f64 = t283 * t502 - t284 * t505;
+        let t507: f64 = t368 * t499;
+        let t508: f64 = k[15] * (t507 - t412);
+        let t509: f64 = k[21] * (t508 - t413);
+        let t510: f64 = t284 * t509 - t282 * t502;
+        let t511: f64 = t267 * t510 - t269 * t506;
+        let t512: f64 = t282 * t505 - t283 * t509;
+        let t513: f64 = t271 * t506 - t267 * t512;
+        let t514: f64 = t269 * t512 - t271 * t510;
+        let t515: f64 = t506 + (t279 * (t269 * t511 - t271 * t513) - t277 * t514);
+        let t516: f64 = t510 + (t279 * (t271 * t514 - t267 * t511) - t277 * t513);
+        let t517: f64 = t512 + (t279 * (t267 * t513 - t269 * t514) - t277 * t511);
+        let t518: f64 = s.q[1][0] * t515 + s.q[1][1] * t516 + s.q[1][2] * t517;
+        let t519: f64 = t515 - s.q[1][0] * t518;
+        let t520: f64 = s.omega[1][0] + dt * t519;
+        let t521: f64 = t517 - s.q[1][2] * t518;
+        let t522: f64 = s.omega[1][2] + dt * t521;
+        let t523: f64 = t516 - s.q[1][1] * t518;
+        let t524: f64 = s.omega[1][1] + dt * t523;
+        let t525: f64 = t481 * t522 - t483 * t524;
+        let t526: f64 = t479 * t524 - t481 * t520;
+        let t527: f64 = t483 * t520 - t479 * t522;
+        let t528: f64 = t481 * t526 - t483 * t527;
+        let t529: f64 = t520 + (t489 * t525 + t491 * t528);
+        let t530: f64 = t483 * t525 - t479 * t526;
+        let t531: f64 = t524 + (t489 * t527 + t491 * t530);
+        let t532: f64 = t479 * t527 - t481 * t525;
+        let t533: f64 = t522 + (t489 * t526 + t491 * t532);
+        let t534: f64 = k[22] * (-(k[16] * t500) - t501);
+        let t535: f64 = k[22] * (-(k[16] * t503) - t504);
+        let t536: f64 = t369 * t534 - t370 * t535;
+        let t537: f64 = k[22] * (-(k[16] * t507) - t508);
+        let t538: f64 = t370 * t537 - t368 * t534;
+        let t539: f64 = t339 * t538 - t341 * t536;
+        let t540: f64 = t368 * t535 - t369 * t537;
+        let t541: f64 = t343 * t536 - t339 * t540;
+        let t542: f64 = t341 * t540 - t343 * t538;
+        let t543: f64 = t536 + (t355 * (t341 * t539 - t343 * t541) - t349 * t542);
+        let t544: f64 = t538 + (t355 * (t343 * t542 - t339 * t539) - t349 * t541);
+        let t545: f64 = t540 + (t355 * (t339 * t541 - t341 * t542) - t349 * t539);
+        let t546: f64 = s.q[2][0] * t543 + s.q[2][1] * t544 + s.q[2][2] * t545;
+        let t547: f64 = t543 - s.q[2][0] * t546;
+        let t548: f64 = s.omega[2][0] + dt * t547;
+        let t549: f64 = (1.0 - t344 * t345 * (1.0 / t346)) * (t347 * (0.25 * t347));
+        let t550: f64 = t336 + 0.5 * t354 + t549 * t358;
+        let t551: f64 = dt * t550;
+        let t552: f64 = t353 + 0.5 * t357 + t549 * t360;
+        let t553: f64 = dt * t552;
+        let t554: f64 = t351 + 0.5 * t356 + t549 * t362;
+        let t555: f64 = dt * t554;
+        let t556: f64 = 0.5 * sqrt(1e-30 + (t551 * t551 + t553 * t553 + t555 * t555));
+        let t557: f64 = cos(t556);
+        let t558: f64 = sin(t556);
+        let t559: f64 = 1.0 / t556;
+        let t560: f64 = t558 * t559;
+        let t561: f64 = t557 * t560;
+        let t562: f64 = t545 - s.q[2][2] * t546;
+        let t563: f64 = s.omega[2][2] + dt * t562;
+        let t564: f64 = t544 - s.q[2][1] * t546;
+        let t565: f64 = s.omega[2][1] + dt * t564;
+        let t566: f64 = t553 * t563 - t555 * t565;
+        let t567: f64 = t560 * (0.5 * t560);
+        let t568: f64 = t551 * t565 - t553 * t548;
+        let t569: f64 = t555 * t548 - t551 * t563;
+        let t570: f64 = t553 * t568 - t555 * t569;
+        let t571: f64 = t548 + (t561 * t566 + t567 * t570);
+        let t572: f64 = t555 * t566 - t551 * t568;
+        let t573: f64 = t565 + (t561 * t569 + t567 * t572);
+        let t574: f64 = t551 * t569 - t553 * t566;
+        let t575: f64 = t563 + (t561 * t568 + t567 * t574);
+        let t576: f64 = k[12] * (t571 * t571 + t573 * t573 + t575 * t575);
+        let t577: f64 = s.q[2][2] * t553 - s.q[2][1] * t555;
+        let t578: f64 = s.q[2][1] * t551 - s.q[2][0] * t553;
+        let t579: f64 = s.q[2][0] * t555 - s.q[2][2] * t551;
+        let t580: f64 = s.q[2][0] + (t561 * t577 + t567 * (t553 * t578 - t555 * t579));
+        let t581: f64 = s.q[2][1] + (t561 * t579 + t567 * (t555 * t577 - t551 * t578));
+        let t582: f64 = s.q[2][2] + (t561 * t578 + t567 * (t551 * t579 - t553 * t577));
+        let t583: f64 = k[15] * (t494 * t580 + t495 * t581 + t496 * t582);
+        let t584: f64 = k[19] * t583;
+        let t585: f64 = (k[11] * (t529 * t529 + t531 * t531 + t533 * t533) + t476 * t498 + t576 * t584)
+            * (1.0 / (k[17] - t497 * t498 - t583 * t584));
+        let t586: f64 = k[18] * t476 + t498 * t585;
+        let t587: f64 = t404 * t586;
+        let t588: f64 = k[13] * (t587 - u.f * t469);
+        out.state.v[0] = s.v[0] + t1 * (t27 + t588 + 2.0 * (t201 + t376));
+        let t589: f64 = t472 * t586;
+        let t590: f64 = k[13] * (t589 - u.f * t471);
+        out.state.v[1] = s.v[1] + t1 * (t21 + t590 + 2.0 * (t195 + t379));
+        let t591: f64 = t475 * t586;
+        let t592: f64 = k[13] * (t591 - u.f * t474);
+        out.state.v[2] = s.v[2] + t1 * (t384 + (k[9] + t592) + 2.0 * (t385 + t383));
+        let t593: f64 = k[6] * t446 + k[7] * t450 + k[8] * t448;
+        let t594: f64 = k[3] * t446 + k[4] * t450 + k[5] * t448;
+        let t595: f64 = u.moment[0] - (t450 * t593 - t448 * t594);
+        let t596: f64 = k[0] * t446 + k[1] * t450 + k[2] * t448;
+        let t597: f64 = u.moment[1] - (t448 * t596 - t446 * t593);
+        let t598: f64 = u.moment[2] - (t446 * t594 - t450 * t596);
+        let t599: f64 = k[23] * t595 + k[24] * t597 + k[25] * t598;
+        let t600: f64 = s.big_omega[0] + dt * t599;
+        let t601: f64 = k[29] * t595 + k[30] * t597 + k[31] * t598;
+        let t602: f64 = s.big_omega[2] + dt * t601;
+        let t603: f64 = k[26] * t595 + k[27] * t597 + k[28] * t598;
+        let t604: f64 = s.big_omega[1] + dt * t603;
+        let t605: f64 = t458 * t602 - t460 * t604;
+        let t606: f64 = (1.0 - t461 * t462 * (1.0 / t463)) * (t464 * (0.25 * t464));
+        let t607: f64 = t456 * t604 - t458 * t600;
+        let t608: f64 = t460 * t600 - t456 * t602;
+        let t609: f64 = s.big_omega[0] + (t600 + 0.5 * t605 + t606 * (t458 * t607 - t460 * t608))
+            + 2.0 * (t243 + t455);
+        let t610: f64 = t1 * t609;
+        let t611: f64 = s.big_omega[1] + (t604 + 0.5 * t608 + t606 * (t460 * t605 - t456 * t607))
+            + 2.0 * (t245 + t457);
+        let t612: f64 = t1 * t611;
+        let t613: f64 = s.big_omega[2] + (t602 + 0.5 * t607 + t606 * (t456 * t608 - t458 * t605))
+            + 2.0 * (t247 + t459);
+        let t614: f64 = t1 * t613;
+        let t615: f64 = 0.5 * sqrt(1e-30 + (t610 * t610 + t612 * t612 + t614 * t614));
+        let t616: f64 = sin(t615) * (1.0 / t615);
+        let t617: f64 = cos(t615) * t616;
+        let t618: f64 = s.r[0][1] * t614 - s.r[0][2] * t612;
+        let t619: f64 = t616 * (0.5 * t616);
+        let t620: f64 = s.r[0][2] * t610 - s.r[0][0] * t614;
+        let t621: f64 = s.r[0][0] * t612 - s.r[0][1] * t610;
+        out.state.r[0][0] = s.r[0][0] + (t617 * t618 + t619 * (t614 * t620 - t612 * t621));
+        out.state.r[0][1] = s.r[0][1] + (t617 * t620 + t619 * (t610 * t621 - t614 * t618));
+        out.state.r[0][2] = s.r[0][2] + (t617 * t621 + t619 * (t612 * t618 - t610 * t620));
+        let t622: f64 = s.r[1][1] * t614 - s.r[1][2] * t612;
+        let t623: f64 = s.r[1][2] * t610 - s.r[1][0] * t614;
+        let t624: f64 = s.r[1][0] * t612 - s.r[1][1] * t610;
+        out.state.r[1][0] = s.r[1][0] + (t617 * t622 + t619 * (t614 * t623 - t612 * t624));
+        out.state.r[1][1] = s.r[1][1] + (t617 * t623 + t619 * (t610 * t624 - t614 * t622));
+        out.state.r[1][2] = s.r[1][2] + (t617 * t624 + t619 * (t612 * t622 - t610 * t623));
+        let t625: f64 = s.r[2][1] * t614 - s.r[2][2] * t612;
+        let t626: f64 = s.r[2][2] * t610 - s.r[2][0] * t614;
+        let t627: f64 = s.r[2][0] * t612 - s.r[2][1] * t610;
+        out.state.r[2][0] = s.r[2][0] + (t617 * t625 + t619 * (t614 * t626 - t612 * t627));
+        out.state.r[2][1] = s.r[2][1] + (t617 * t626 + t619 * (t610 * t627 - t614 * t625));
+        out.state.r[2][2] = s.r[2][2] + (t617 * t627 + t619 * (t612 * t625 - t610 * t626));
+        let t628: f64 = k[6] * t600 + k[7] * t604 + k[8] * t602;
+        let t629: f64 = k[3] * t600 + k[4] * t604 + k[5] * t602;
+        let t630: f64 = u.moment[0] - (t604 * t628 - t602 * t629);
+        let t631: f64 = k[0] * t600 + k[1] * t604 + k[2] * t602;
+        let t632: f64 = u.moment[1] - (t602 * t631 - t600 * t628);
+        let t633: f64 = u.moment[2] - (t600 * t629 - t604 * t631);
+        let t634: f64 = s.big_omega[0]
+            + t1 * (t233 + (k[23] * t630 + k[24] * t632 + k[25] * t633) + 2.0 * (t445 + t599));
+        out.state.big_omega[0] = t634;
+        let t635: f64 = s.big_omega[1]
+            + t1 * (t237 + (k[26] * t630 + k[27] * t632 + k[28] * t633) + 2.0 * (t449 + t603));
+        out.state.big_omega[1] = t635;
+        let t636: f64 = s.big_omega[2]
+            + t1 * (t235 + (k[29] * t630 + k[30] * t632 + k[31] * t633) + 2.0 * (t447 + t601));
+        out.state.big_omega[2] = t636;
+        let t637: f64 = (1.0 - t394 * t395 * (1.0 / t396)) * (t397 * (0.25 * t397));
+        let t638: f64 = t1
+            * (s.omega[0][0] + (t425 + 0.5 * t430 + t637 * t433) + 2.0 * (t50 + t388));
+        let t639: f64 = t1
+            * (s.omega[0][1] + (t429 + 0.5 * t432 + t637 * t435) + 2.0 * (t53 + t390));
+        let t640: f64 = t1
+            * (s.omega[0][2] + (t427 + 0.5 * t431 + t637 * t437) + 2.0 * (t56 + t392));
+        let t641: f64 = 0.5 * sqrt(1e-30 + (t638 * t638 + t639 * t639 + t640 * t640));
+        let t642: f64 = sin(t641) * (1.0 / t641);
+        let t643: f64 = cos(t641) * t642;
+        let t644: f64 = s.q[0][2] * t639 - s.q[0][1] * t640;
+        let t645: f64 = t642 * (0.5 * t642);
+        let t646: f64 = s.q[0][1] * t638 - s.q[0][0] * t639;
+        let t647: f64 = s.q[0][0] * t640 - s.q[0][2] * t638;
+        out.state.q[0][0] = s.q[0][0] + (t643 * t644 + t645 * (t639 * t646 - t640 * t647));
+        out.state.q[0][1] = s.q[0][1] + (t643 * t647 + t645 * (t640 * t644 - t638 * t646));
+        out.state.q[0][2] = s.q[0][2] + (t643 * t646 + t645 * (t638 * t647 - t639 * t644));
+        let t648: f64 = (1.0 - t484 * t485 * (1.0 / t486)) * (t487 * (0.25 * t487));
+        let t649: f64 = t1
+            * (s.omega[1][0] + (t520 + 0.5 * t525 + t648 * t528) + 2.0 * (t266 + t478));
+        let t650: f64 = t1
+            * (s.omega[1][1] + (t524 + 0.5 * t527 + t648 * t530) + 2.0 * (t268 + t480));
+        let t651: f64 = t1
+            * (s.omega[1][2] + (t522 + 0.5 * t526 + t648 * t532) + 2.0 * (t270 + t482));
+        let t652: f64 = 0.5 * sqrt(1e-30 + (t649 * t649 + t650 * t650 + t651 * t651));
+        let t653: f64 = sin(t652) * (1.0 / t652);
+        let t654: f64 = cos(t652) * t653;
+        let t655: f64 = s.q[1][2] * t650 - s.q[1][1] * t651;
+        let t656: f64 = t653 * (0.5 * t653);
+        let t657: f64 = s.q[1][1] * t649 - s.q[1][0] * t650;
+        let t658: f64 = s.q[1][0] * t651 - s.q[1][2] * t649;
+        out.state.q[1][0] = s.q[1][0] + (t654 * t655 + t656 * (t650 * t657 - t651 * t658));
+        out.state.q[1][1] = s.q[1][1] + (t654 * t658 + t656 * (t651 * t655 - t649 * t657));
+        out.state.q[1][2] = s.q[1][2] + (t654 * t657 + t656 * (t649 * t658 - t650 * t655));
+        let t659: f64 = (1.0 - t556 * t557 * (1.0 / t558)) * (t559 * (0.25 * t559));
+        let t660: f64 = t1
+            * (s.omega[2][0] + (t548 + 0.5 * t566 + t659 * t570) + 2.0 * (t338 + t550));
+        let t661: f64 = t1
+            * (s.omega[2][1] + (t565 + 0.5 * t569 + t659 * t572) + 2.0 * (t340 + t552));
+        let t662: f64 = t1
+            * (s.omega[2][2] + (t563 + 0.5 * t568 + t659 * t574) + 2.0 * (t342 + t554));
+        let t663: f64 = 0.5 * sqrt(1e-30 + (t660 * t660 + t661 * t661 + t662 * t662));
+        let t664: f64 = sin(t663) * (1.0 / t663);
+        let t665: f64 = cos(t663) * t664;
+        let t666: f64 = s.q[2][2] * t661 - s.q[2][1] * t662;
+        let t667: f64 = t664 * (0.5 * t664);
+        let t668: f64 = s.q[2][1] * t660 - s.q[2][0] * t661;
+        let t669: f64 = s.q[2][0] * t662 - s.q[2][2] * t660;
+        out.state.q[2][0] = s.q[2][0] + (t665 * t666 + t667 * (t661 * t668 - t662 * t669));
+        out.state.q[2][1] = s.q[2][1] + (t665 * t669 + t667 * (t662 * t666 - t660 * t668));
+        out.state.q[2][2] = s.q[2][2] + (t665 * t668 + t667 * (t660 * t669 - t661 * t666));
+        let t670: f64 = t496 * t585;
+        let t671: f64 = k[14] * (t670 - t591);
+        let t672: f64 = k[20] * (t671 - t592);
+        let t673: f64 = t495 * t585;
+        let t674: f64 = k[14] * (t673 - t589);
+        let t675: f64 = k[20] * (t674 - t590);
+        let t676: f64 = t472 * t672 - t475 * t675;
+        let t677: f64 = t494 * t585;
+        let t678: f64 = k[14] * (t677 - t587);
+        let t679: f64 = k[20] * (t678 - t588);
+        let t680: f64 = t475 * t679 - t404 * t672;
+        let t681: f64 = t389 * t680 - t391 * t676;
+        let t682: f64 = t404 * t675 - t472 * t679;
+        let t683: f64 = t393 * t676 - t389 * t682;
+        let t684: f64 = t391 * t682 - t393 * t680;
+        let t685: f64 = t676 + (t401 * (t391 * t681 - t393 * t683) - t399 * t684);
+        let t686: f64 = t680 + (t401 * (t393 * t684 - t389 * t681) - t399 * t683);
+        let t687: f64 = t682 + (t401 * (t389 * t683 - t391 * t684) - t399 * t681);
+        let t688: f64 = s.q[0][0] * t685 + s.q[0][1] * t686 + s.q[0][2] * t687;
+        let t689: f64 = s.omega[0][0] + t1 * (t32 + (t685 - s.q[0][0] * t688) + 2.0 * (t212 + t424));
+        let t690: f64 = s.omega[0][2] + t1 * (t35 + (t687 - s.q[0][2] * t688) + 2.0 * (t214 + t426));
+        let t691: f64 = s.omega[0][1] + t1 * (t38 + (t686 - s.q[0][1] * t688) + 2.0 * (t216 + t428));
+        let t692: f64 = t639 * t690 - t640 * t691;
+        let t693: f64 = t638 * t691 - t639 * t689;
+        let t694: f64 = t640 * t689 - t638 * t690;
+        out.state.omega[0][0] = t689 + (t643 * t692 + t645 * (t639 * t693 - t640 * t694));
+        out.state.omega[0][1] = t691 + (t643 * t694 + t645 * (t640 * t692 - t638 * t693));
+        out.state.omega[0][2] = t690 + (t643 * t693 + t645 * (t638 * t694 - t639 * t692));
+        let t695: f64 = k[19] * t576 + t584 * t585;
+        let t696: f64 = t582 * t695;
+        let t697: f64 = k[15] * (t696 - t670);
+        let t698: f64 = k[21] * (t697 - t671);
+        let t699: f64 = t581 * t695;
+        let t700: f64 = k[15] * (t699 - t673);
+        let t701: f64 = k[21] * (t700 - t674);
+        let t702: f64 = t495 * t698 - t496 * t701;
+        let t703: f64 = t580 * t695;
+        let t704: f64 = k[15] * (t703 - t677);
+        let t705: f64 = k[21] * (t704 - t678);
+        let t706: f64 = t496 * t705 - t494 * t698;
+        let t707: f64 = t479 * t706 - t481 * t702;
+        let t708: f64 = t494 * t701 - t495 * t705;
+        let t709: f64 = t483 * t702 - t479 * t708;
+        let t710: f64 = t481 * t708 - t483 * t706;
+        let t711: f64 = t702 + (t491 * (t481 * t707 - t483 * t709) - t489 * t710);
+        let t712: f64 = t706 + (t491 * (t483 * t710 - t479 * t707) - t489 * t709);
+        let t713: f64 = t708 + (t491 * (t479 * t709 - t481 * t710) - t489 * t707);
+        let t714: f64 = s.q[1][0] * t711 + s.q[1][1] * t712 + s.q[1][2] * t713;
+        let t715: f64 = s.omega[1][0]
+            + t1 * (t103 + (t711 - s.q[1][0] * t714) + 2.0 * (t307 + t519));
+        let t716: f64 = s.omega[1][2]
+            + t1 * (t105 + (t713 - s.q[1][2] * t714) + 2.0 * (t309 + t521));
+        let t717: f64 = s.omega[1][1]
+            + t1 * (t107 + (t712 - s.q[1][1] * t714) + 2.0 * (t311 + t523));
+        let t718: f64 = t650 * t716 - t651 * t717;
+        let t719: f64 = t649 * t717 - t650 * t715;
+        let t720: f64 = t651 * t715 - t649 * t716;
+        out.state.omega[1][0] = t715 + (t654 * t718 + t656 * (t650 * t719 - t651 * t720));
+        out.state.omega[1][1] = t717 + (t654 * t720 + t656 * (t651 * t718 - t649 * t719));
+        out.state.omega[1][2] = t716 + (t654 * t719 + t656 * (t649 * t720 - t650 * t718));
+        let t721: f64 = k[22] * (-(k[16] * t696) - t697);
+        let t722: f64 = k[22] * (-(k[16] * t699) - t700);
+        let t723: f64 = t581 * t721 - t582 * t722;
+        let t724: f64 = k[22] * (-(k[16] * t703) - t704);
+        let t725: f64 = t582 * t724 - t580 * t721;
+        let t726: f64 = t551 * t725 - t553 * t723;
+        let t727: f64 = t580 * t722 - t581 * t724;
+        let t728: f64 = t555 * t723 - t551 * t727;
+        let t729: f64 = t553 * t727 - t555 * t725;
+        let t730: f64 = t723 + (t567 * (t553 * t726 - t555 * t728) - t561 * t729);
+        let t731: f64 = t725 + (t567 * (t555 * t729 - t551 * t726) - t561 * t728);
+        let t732: f64 = t727 + (t567 * (t551 * t728 - t553 * t729) - t561 * t726);
+        let t733: f64 = s.q[2][0] * t730 + s.q[2][1] * t731 + s.q[2][2] * t732;
+        let t734: f64 = s.omega[2][0]
+            + t1 * (t151 + (t730 - s.q[2][0] * t733) + 2.0 * (t335 + t547));
+        let t735: f64 = s.omega[2][2]
+            + t1 * (t162 + (t732 - s.q[2][2] * t733) + 2.0 * (t350 + t562));
+        let t736: f64 = s.omega[2][1]
+            + t1 * (t164 + (t731 - s.q[2][1] * t733) + 2.0 * (t352 + t564));
+        let t737: f64 = t661 * t735 - t662 * t736;
+        let t738: f64 = t660 * t736 - t661 * t734;
+        let t739: f64 = t662 * t734 - t660 * t735;
+        out.state.omega[2][0] = t734 + (t665 * t737 + t667 * (t661 * t738 - t662 * t739));
+        out.state.omega[2][1] = t736 + (t665 * t739 + t667 * (t662 * t737 - t660 * t738));
+        out.state.omega[2][2] = t735 + (t665 * t738 + t667 * (t660 * t739 - t661 * t737));
+        out
+    }
+    /// The tangent Jacobian of [`Model::step`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn step_jacobian(&self, s: &State, u: &Input, dt: Real, out: &mut StepJacobian) {
+        let k = &self.k;
+        let t1: f64 = k[14]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[15]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t4: f64 = k[12] * t3;
+        let t5: f64 = u.f * k[13];
+        let t6: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t7: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t8: f64 = k[10] * t7 + t5 * t6;
+        let t9: f64 = t1 * k[18];
+        let t10: f64 = t2 * k[19];
+        let t11: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t12: f64 = k[11] * t11 + t8 * t9 + t4 * t10;
+        let t13: f64 = 1.0 / (k[17] - t1 * t9 - t2 * t10);
+        let tension_1: f64 = t12 * t13;
+        let tension_0: f64 = t8 * k[18] + t9 * tension_1;
+        let tension_2: f64 = t4 * k[19] + t10 * tension_1;
+        let t14: f64 = s.q[1][0] * tension_1;
+        let t15: f64 = s.q[0][0] * tension_0;
+        let t16: f64 = k[14] * (t14 - t15);
+        let t17: f64 = k[20] * (t16 - k[13] * (t15 - s.r[0][2] * u.f));
+        let t18: f64 = s.q[1][1] * tension_1;
+        let t19: f64 = s.q[0][1] * tension_0;
+        let t20: f64 = k[14] * (t18 - t19);
+        let t21: f64 = k[20] * (t20 - k[13] * (t19 - s.r[1][2] * u.f));
+        let t22: f64 = s.q[1][2] * tension_1;
+        let t23: f64 = s.q[0][2] * tension_0;
+        let t24: f64 = k[14] * (t22 - t23);
+        let t25: f64 = k[20] * (t24 - k[13] * (t23 - s.r[2][2] * u.f));
+        let t26: f64 = s.q[2][0] * tension_2;
+        let t27: f64 = k[15] * (t26 - t14);
+        let t28: f64 = k[21] * (t27 - t16);
+        let t29: f64 = s.q[2][1] * tension_2;
+        let t30: f64 = k[15] * (t29 - t18);
+        let t31: f64 = k[21] * (t30 - t20);
+        let t32: f64 = s.q[2][2] * tension_2;
+        let t33: f64 = k[15] * (t32 - t22);
+        let t34: f64 = k[21] * (t33 - t24);
+        let t35: f64 = k[22] * (-(k[16] * t26) - t27);
+        let t36: f64 = k[22] * (-(k[16] * t29) - t30);
+        let t37: f64 = k[22] * (-(k[16] * t32) - t33);
+        let t38: f64 = s.q[0][1] * t25 - s.q[0][2] * t21;
+        let t39: f64 = s.q[0][2] * t17 - s.q[0][0] * t25;
+        let t40: f64 = s.q[0][0] * t21 - s.q[0][1] * t17;
+        let t41: f64 = s.q[1][1] * t34 - s.q[1][2] * t31;
+        let t42: f64 = s.q[1][2] * t28 - s.q[1][0] * t34;
+        let t43: f64 = s.q[1][0] * t31 - s.q[1][1] * t28;
+        let t44: f64 = s.q[2][1] * t37 - s.q[2][2] * t36;
+        let t45: f64 = s.q[2][2] * t35 - s.q[2][0] * t37;
+        let t46: f64 = s.q[2][0] * t36 - s.q[2][1] * t35;
+        let t47: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t48: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t49: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t50: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t51: f64 = s.q[0][0] * s.q[0][0];
+        let t52: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t53: f64 = if s.q[0][2] >= 0.0 { 1.0 - t50 * t51 } else { 1.0 - t52 * t51 };
+        let t54: f64 = s.q[0][0] * s.q[0][1];
+        let t55: f64 = -(t50 * t54);
+        let t56: f64 = t52 * t54;
+        let t57: f64 = if s.q[0][2] >= 0.0 { t55 } else { -t56 };
+        let t58: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t59: f64 = if s.q[0][2] >= 0.0 { t55 } else { t56 };
+        let t60: f64 = s.q[0][1] * s.q[0][1];
+        let t61: f64 = if s.q[0][2] >= 0.0 { 1.0 - t50 * t60 } else { t52 * t60 - 1.0 };
+        let t62: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t63: f64 = s.q[1][0] * s.q[1][0];
+        let t64: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t65: f64 = if s.q[1][2] >= 0.0 { 1.0 - t62 * t63 } else { 1.0 - t64 * t63 };
+        let t66: f64 = s.q[1][0] * s.q[1][1];
+        let t67: f64 = -(t62 * t66);
+        let t68: f64 = t64 * t66;
+        let t69: f64 = if s.q[1][2] >= 0.0 { t67 } else { -t68 };
+        let t70: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t71: f64 = if s.q[1][2] >= 0.0 { t67 } else { t68 };
+        let t72: f64 = s.q[1][1] * s.q[1][1];
+        let t73: f64 = if s.q[1][2] >= 0.0 { 1.0 - t62 * t72 } else { t64 * t72 - 1.0 };
+        let t74: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t75: f64 = s.q[2][0] * s.q[2][0];
+        let t76: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t77: f64 = if s.q[2][2] >= 0.0 { 1.0 - t74 * t75 } else { 1.0 - t76 * t75 };
+        let t78: f64 = s.q[2][0] * s.q[2][1];
+        let t79: f64 = -(t74 * t78);
+        let t80: f64 = t76 * t78;
+        let t81: f64 = if s.q[2][2] >= 0.0 { t79 } else { -t80 };
+        let t82: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t83: f64 = if s.q[2][2] >= 0.0 { t79 } else { t80 };
+        let t84: f64 = s.q[2][1] * s.q[2][1];
+        let t85: f64 = if s.q[2][2] >= 0.0 { 1.0 - t74 * t84 } else { t76 * t84 - 1.0 };
+        let t86: f64 = t13 * t13;
+        let t87: f64 = 0.5 * dt;
+        let t88: f64 = s.q[0][1] * t39 + s.q[0][0] * t38 + s.q[0][2] * t40;
+        let t89: f64 = s.q[1][1] * t42 + s.q[1][0] * t41 + s.q[1][2] * t43;
+        let t90: f64 = s.q[2][1] * t45 + s.q[2][0] * t44 + s.q[2][2] * t46;
+        let t91: f64 = s.big_omega[0] * t87;
+        let t92: f64 = s.big_omega[1] * t87;
+        let t93: f64 = s.big_omega[2] * t87;
+        let t94: f64 = s.omega[0][0] * t87;
+        let t95: f64 = s.omega[0][1] * t87;
+        let t96: f64 = s.omega[0][2] * t87;
+        let t97: f64 = s.omega[1][0] * t87;
+        let t98: f64 = s.omega[1][1] * t87;
+        let t99: f64 = s.omega[1][2] * t87;
+        let t100: f64 = s.omega[2][0] * t87;
+        let t101: f64 = s.omega[2][1] * t87;
+        let t102: f64 = s.omega[2][2] * t87;
+        let t103: f64 = sqrt(1e-30 + (t91 * t91 + t92 * t92 + t93 * t93));
+        let t104: f64 = 0.5 * t103;
+        let t105: f64 = sin(t104);
+        let t106: f64 = cos(t104);
+        let t107: f64 = 1.0 / t104;
+        let t108: f64 = t105 * t107;
+        let t109: f64 = t106 * t108;
+        let t110: f64 = 0.5 * t108;
+        let t111: f64 = t108 * t110;
+        let t112: f64 = t104 * t106;
+        let t113: f64 = 1.0 / t105;
+        let t114: f64 = 1.0 - t112 * t113;
+        let t115: f64 = 0.25 * t107;
+        let t116: f64 = t107 * t115;
+        let t117: f64 = t114 * t116;
+        let t118: f64 = sqrt(1e-30 + (t94 * t94 + t95 * t95 + t96 * t96));
+        let t119: f64 = 0.5 * t118;
+        let t120: f64 = sin(t119);
+        let t121: f64 = cos(t119);
+        let t122: f64 = 1.0 / t119;
+        let t123: f64 = t120 * t122;
+        let t124: f64 = t121 * t123;
+        let t125: f64 = 0.5 * t123;
+        let t126: f64 = t123 * t125;
+        let t127: f64 = t119 * t121;
+        let t128: f64 = 1.0 / t120;
+        let t129: f64 = 1.0 - t127 * t128;
+        let t130: f64 = 0.25 * t122;
+        let t131: f64 = t122 * t130;
+        let t132: f64 = t129 * t131;
+        let t133: f64 = sqrt(1e-30 + (t97 * t97 + t98 * t98 + t99 * t99));
+        let t134: f64 = 0.5 * t133;
+        let t135: f64 = sin(t134);
+        let t136: f64 = cos(t134);
+        let t137: f64 = 1.0 / t134;
+        let t138: f64 = t135 * t137;
+        let t139: f64 = t136 * t138;
+        let t140: f64 = 0.5 * t138;
+        let t141: f64 = t138 * t140;
+        let t142: f64 = t134 * t136;
+        let t143: f64 = 1.0 / t135;
+        let t144: f64 = 1.0 - t142 * t143;
+        let t145: f64 = 0.25 * t137;
+        let t146: f64 = t137 * t145;
+        let t147: f64 = t144 * t146;
+        let t148: f64 = sqrt(1e-30 + (t100 * t100 + t101 * t101 + t102 * t102));
+        let t149: f64 = 0.5 * t148;
+        let t150: f64 = sin(t149);
+        let t151: f64 = cos(t149);
+        let t152: f64 = 1.0 / t149;
+        let t153: f64 = t150 * t152;
+        let t154: f64 = t151 * t153;
+        let t155: f64 = 0.5 * t153;
+        let t156: f64 = t153 * t155;
+        let t157: f64 = t149 * t151;
+        let t158: f64 = 1.0 / t150;
+        let t159: f64 = 1.0 - t157 * t158;
+        let t160: f64 = 0.25 * t152;
+        let t161: f64 = t152 * t160;
+        let t162: f64 = t159 * t161;
+        let t163: f64 = s.r[0][1] * t93 - s.r[0][2] * t92;
+        let t164: f64 = s.r[0][2] * t91 - s.r[0][0] * t93;
+        let t165: f64 = s.r[0][0] * t92 - s.r[0][1] * t91;
+        let t166: f64 = t92 * t163 - t91 * t164;
+        let t167: f64 = s.r[0][2] + (t109 * t165 + t111 * t166);
+        let t168: f64 = s.r[1][1] * t93 - s.r[1][2] * t92;
+        let t169: f64 = s.r[1][2] * t91 - s.r[1][0] * t93;
+        let t170: f64 = s.r[1][0] * t92 - s.r[1][1] * t91;
+        let t171: f64 = t92 * t168 - t91 * t169;
+        let t172: f64 = s.r[1][2] + (t109 * t170 + t111 * t171);
+        let t173: f64 = s.r[2][1] * t93 - s.r[2][2] * t92;
+        let t174: f64 = s.r[2][2] * t91 - s.r[2][0] * t93;
+        let t175: f64 = s.r[2][0] * t92 - s.r[2][1] * t91;
+        let t176: f64 = t92 * t173 - t91 * t174;
+        let t177: f64 = s.r[2][2] + (t109 * t175 + t111 * t176);
+        let t178: f64 = u.moment[0] - (s.big_omega[1] * t49 - s.big_omega[2] * t48);
+        let t179: f64 = u.moment[1] - (s.big_omega[2] * t47 - s.big_omega[0] * t49);
+        let t180: f64 = u.moment[2] - (s.big_omega[0] * t48 - s.big_omega[1] * t47);
+        let t181: f64 = s.big_omega[0] + (t178 * k[23] + t179 * k[24] + t180 * k[25]) * t87;
+        let t182: f64 = s.big_omega[1] + (t178 * k[26] + t179 * k[27] + t180 * k[28]) * t87;
+        let t183: f64 = s.big_omega[2] + (t178 * k[29] + t179 * k[30] + t180 * k[31]) * t87;
+        let t184: f64 = s.q[0][2] * t95 - s.q[0][1] * t96;
+        let t185: f64 = s.q[0][0] * t96 - s.q[0][2] * t94;
+        let t186: f64 = s.q[0][1] * t94 - s.q[0][0] * t95;
+        let t187: f64 = t95 * t186 - t96 * t185;
+        let t188: f64 = t96 * t184 - t94 * t186;
+        let t189: f64 = t94 * t185 - t95 * t184;
+        let t190: f64 = s.q[0][0] + (t124 * t184 + t126 * t187);
+        let t191: f64 = s.q[0][1] + (t124 * t185 + t126 * t188);
+        let t192: f64 = s.q[0][2] + (t124 * t186 + t126 * t189);
+        let t193: f64 = s.q[1][2] * t98 - s.q[1][1] * t99;
+        let t194: f64 = s.q[1][0] * t99 - s.q[1][2] * t97;
+        let t195: f64 = s.q[1][1] * t97 - s.q[1][0] * t98;
+        let t196: f64 = t98 * t195 - t99 * t194;
+        let t197: f64 = t99 * t193 - t97 * t195;
+        let t198: f64 = t97 * t194 - t98 * t193;
+        let t199: f64 = s.q[1][0] + (t139 * t193 + t141 * t196);
+        let t200: f64 = s.q[1][1] + (t139 * t194 + t141 * t197);
+        let t201: f64 = s.q[1][2] + (t139 * t195 + t141 * t198);
+        let t202: f64 = s.q[2][2] * t101 - s.q[2][1] * t102;
+        let t203: f64 = s.q[2][0] * t102 - s.q[2][2] * t100;
+        let t204: f64 = s.q[2][1] * t100 - s.q[2][0] * t101;
+        let t205: f64 = t101 * t204 - t102 * t203;
+        let t206: f64 = t102 * t202 - t100 * t204;
+        let t207: f64 = t100 * t203 - t101 * t202;
+        let t208: f64 = s.q[2][0] + (t154 * t202 + t156 * t205);
+        let t209: f64 = s.q[2][1] + (t154 * t203 + t156 * t206);
+        let t210: f64 = s.q[2][2] + (t154 * t204 + t156 * t207);
+        let t211: f64 = t38 - s.q[0][0] * t88;
+        let t212: f64 = s.omega[0][0] + t87 * t211;
+        let t213: f64 = t39 - s.q[0][1] * t88;
+        let t214: f64 = s.omega[0][1] + t87 * t213;
+        let t215: f64 = t40 - s.q[0][2] * t88;
+        let t216: f64 = s.omega[0][2] + t87 * t215;
+        let t217: f64 = t95 * t216 - t96 * t214;
+        let t218: f64 = t96 * t212 - t94 * t216;
+        let t219: f64 = t94 * t214 - t95 * t212;
+        let t220: f64 = t95 * t219 - t96 * t218;
+        let t221: f64 = t96 * t217 - t94 * t219;
+        let t222: f64 = t94 * t218 - t95 * t217;
+        let t223: f64 = t212 + (t124 * t217 + t126 * t220);
+        let t224: f64 = t214 + (t124 * t218 + t126 * t221);
+        let t225: f64 = t216 + (t124 * t219 + t126 * t222);
+        let t226: f64 = t41 - s.q[1][0] * t89;
+        let t227: f64 = s.omega[1][0] + t87 * t226;
+        let t228: f64 = t42 - s.q[1][1] * t89;
+        let t229: f64 = s.omega[1][1] + t87 * t228;
+        let t230: f64 = t43 - s.q[1][2] * t89;
+        let t231: f64 = s.omega[1][2] + t87 * t230;
+        let t232: f64 = t98 * t231 - t99 * t229;
+        let t233: f64 = t99 * t227 - t97 * t231;
+        let t234: f64 = t97 * t229 - t98 * t227;
+        let t235: f64 = t98 * t234 - t99 * t233;
+        let t236: f64 = t99 * t232 - t97 * t234;
+        let t237: f64 = t97 * t233 - t98 * t232;
+        let t238: f64 = t227 + (t139 * t232 + t141 * t235);
+        let t239: f64 = t229 + (t139 * t233 + t141 * t236);
+        let t240: f64 = t231 + (t139 * t234 + t141 * t237);
+        let t241: f64 = t44 - s.q[2][0] * t90;
+        let t242: f64 = s.omega[2][0] + t87 * t241;
+        let t243: f64 = t45 - s.q[2][1] * t90;
+        let t244: f64 = s.omega[2][1] + t87 * t243;
+        let t245: f64 = t46 - s.q[2][2] * t90;
+        let t246: f64 = s.omega[2][2] + t87 * t245;
+        let t247: f64 = t101 * t246 - t102 * t244;
+        let t248: f64 = t102 * t242 - t100 * t246;
+        let t249: f64 = t100 * t244 - t101 * t242;
+        let t250: f64 = t101 * t249 - t102 * t248;
+        let t251: f64 = t102 * t247 - t100 * t249;
+        let t252: f64 = t100 * t248 - t101 * t247;
+        let t253: f64 = t242 + (t154 * t247 + t156 * t250);
+        let t254: f64 = t244 + (t154 * t248 + t156 * t251);
+        let t255: f64 = t246 + (t154 * t249 + t156 * t252);
+        let t256: f64 = k[14] * (t190 * t199 + t191 * t200 + t192 * t201);
+        let t257: f64 = k[15] * (t199 * t208 + t200 * t209 + t201 * t210);
+        let t258: f64 = k[12] * (t253 * t253 + t254 * t254 + t255 * t255);
+        let t259: f64 = t167 * t190 + t172 * t191 + t177 * t192;
+        let t260: f64 = k[10] * (t223 * t223 + t224 * t224 + t225 * t225) + t5 * t259;
+        let t261: f64 = k[18] * t256;
+        let t262: f64 = k[19] * t257;
+        let t263: f64 = k[11] * (t238 * t238 + t239 * t239 + t240 * t240) + t260 * t261
+            + t258 * t262;
+        let t264: f64 = 1.0 / (k[17] - t256 * t261 - t257 * t262);
+        let t265: f64 = t263 * t264;
+        let t266: f64 = k[18] * t260 + t261 * t265;
+        let t267: f64 = k[19] * t258 + t262 * t265;
+        let t268: f64 = t199 * t265;
+        let t269: f64 = t190 * t266;
+        let t270: f64 = k[14] * (t268 - t269);
+        let t271: f64 = k[20] * (t270 - k[13] * (t269 - u.f * t167));
+        let t272: f64 = t200 * t265;
+        let t273: f64 = t191 * t266;
+        let t274: f64 = k[14] * (t272 - t273);
+        let t275: f64 = k[20] * (t274 - k[13] * (t273 - u.f * t172));
+        let t276: f64 = t201 * t265;
+        let t277: f64 = t192 * t266;
+        let t278: f64 = k[14] * (t276 - t277);
+        let t279: f64 = k[20] * (t278 - k[13] * (t277 - u.f * t177));
+        let t280: f64 = t208 * t267;
+        let t281: f64 = k[15] * (t280 - t268);
+        let t282: f64 = k[21] * (t281 - t270);
+        let t283: f64 = t209 * t267;
+        let t284: f64 = k[15] * (t283 - t272);
+        let t285: f64 = k[21] * (t284 - t274);
+        let t286: f64 = t210 * t267;
+        let t287: f64 = k[15] * (t286 - t276);
+        let t288: f64 = k[21] * (t287 - t278);
+        let t289: f64 = k[22] * (-(k[16] * t280) - t281);
+        let t290: f64 = k[22] * (-(k[16] * t283) - t284);
+        let t291: f64 = k[22] * (-(k[16] * t286) - t287);
+        let t292: f64 = t191 * t279 - t192 * t275;
+        let t293: f64 = t192 * t271 - t190 * t279;
+        let t294: f64 = t190 * t275 - t191 * t271;
+        let t295: f64 = t200 * t288 - t201 * t285;
+        let t296: f64 = t201 * t282 - t199 * t288;
+        let t297: f64 = t199 * t285 - t200 * t282;
+        let t298: f64 = t209 * t291 - t210 * t290;
+        let t299: f64 = t210 * t289 - t208 * t291;
+        let t300: f64 = t208 * t290 - t209 * t289;
+        let t301: f64 = k[0] * t181 + k[1] * t182 + k[2] * t183;
+        let t302: f64 = k[3] * t181 + k[4] * t182 + k[5] * t183;
+        let t303: f64 = k[6] * t181 + k[7] * t182 + k[8] * t183;
+        let t304: f64 = t92 * t183 - t93 * t182;
+        let t305: f64 = t93 * t181 - t91 * t183;
+        let t306: f64 = t91 * t182 - t92 * t181;
+        let t307: f64 = t92 * t306 - t93 * t305;
+        let t308: f64 = t93 * t304 - t91 * t306;
+        let t309: f64 = t91 * t305 - t92 * t304;
+        let t310: f64 = t95 * t294 - t96 * t293;
+        let t311: f64 = t96 * t292 - t94 * t294;
+        let t312: f64 = t94 * t293 - t95 * t292;
+        let t313: f64 = t95 * t312 - t96 * t311;
+        let t314: f64 = t96 * t310 - t94 * t312;
+        let t315: f64 = t94 * t311 - t95 * t310;
+        let t316: f64 = t292 + (t126 * t313 - t124 * t310);
+        let t317: f64 = t293 + (t126 * t314 - t124 * t311);
+        let t318: f64 = t294 + (t126 * t315 - t124 * t312);
+        let t319: f64 = s.q[0][0] * t316 + s.q[0][1] * t317 + s.q[0][2] * t318;
+        let t320: f64 = t98 * t297 - t99 * t296;
+        let t321: f64 = t99 * t295 - t97 * t297;
+        let t322: f64 = t97 * t296 - t98 * t295;
+        let t323: f64 = t98 * t322 - t99 * t321;
+        let t324: f64 = t99 * t320 - t97 * t322;
+        let t325: f64 = t97 * t321 - t98 * t320;
+        let t326: f64 = t295 + (t141 * t323 - t139 * t320);
+        let t327: f64 = t296 + (t141 * t324 - t139 * t321);
+        let t328: f64 = t297 + (t141 * t325 - t139 * t322);
+        let t329: f64 = s.q[1][0] * t326 + s.q[1][1] * t327 + s.q[1][2] * t328;
+        let t330: f64 = t101 * t300 - t102 * t299;
+        let t331: f64 = t102 * t298 - t100 * t300;
+        let t332: f64 = t100 * t299 - t101 * t298;
+        let t333: f64 = t101 * t332 - t102 * t331;
+        let t334: f64 = t102 * t330 - t100 * t332;
+        let t335: f64 = t100 * t331 - t101 * t330;
+        let t336: f64 = t298 + (t156 * t333 - t154 * t330);
+        let t337: f64 = t299 + (t156 * t334 - t154 * t331);
+        let t338: f64 = t300 + (t156 * t335 - t154 * t332);
+        let t339: f64 = s.q[2][0] * t336 + s.q[2][1] * t337 + s.q[2][2] * t338;
+        let t340: f64 = t181 + 0.5 * t304 + t117 * t307;
+        let t341: f64 = t87 * t340;
+        let t342: f64 = t182 + 0.5 * t305 + t117 * t308;
+        let t343: f64 = t87 * t342;
+        let t344: f64 = t183 + 0.5 * t306 + t117 * t309;
+        let t345: f64 = t87 * t344;
+        let t346: f64 = t212 + 0.5 * t217 + t132 * t220;
+        let t347: f64 = t87 * t346;
+        let t348: f64 = t214 + 0.5 * t218 + t132 * t221;
+        let t349: f64 = t87 * t348;
+        let t350: f64 = t216 + 0.5 * t219 + t132 * t222;
+        let t351: f64 = t87 * t350;
+        let t352: f64 = t227 + 0.5 * t232 + t147 * t235;
+        let t353: f64 = t87 * t352;
+        let t354: f64 = t229 + 0.5 * t233 + t147 * t236;
+        let t355: f64 = t87 * t354;
+        let t356: f64 = t231 + 0.5 * t234 + t147 * t237;
+        let t357: f64 = t87 * t356;
+        let t358: f64 = t242 + 0.5 * t247 + t162 * t250;
+        let t359: f64 = t87 * t358;
+        let t360: f64 = t244 + 0.5 * t248 + t162 * t251;
+        let t361: f64 = t87 * t360;
+        let t362: f64 = t246 + 0.5 * t249 + t162 * t252;
+        let t363: f64 = t87 * t362;
+        let t364: f64 = sqrt(1e-30 + (t341 * t341 + t343 * t343 + t345 * t345));
+        let t365: f64 = 0.5 * t364;
+        let t366: f64 = sin(t365);
+        let t367: f64 = cos(t365);
+        let t368: f64 = 1.0 / t365;
+        let t369: f64 = t366 * t368;
+        let t370: f64 = t367 * t369;
+        let t371: f64 = 0.5 * t369;
+        let t372: f64 = t369 * t371;
+        let t373: f64 = t365 * t367;
+        let t374: f64 = 1.0 / t366;
+        let t375: f64 = 1.0 - t373 * t374;
+        let t376: f64 = 0.25 * t368;
+        let t377: f64 = t368 * t376;
+        let t378: f64 = t375 * t377;
+        let t379: f64 = sqrt(1e-30 + (t347 * t347 + t349 * t349 + t351 * t351));
+        let t380: f64 = 0.5 * t379;
+        let t381: f64 = sin(t380);
+        let t382: f64 = cos(t380);
+        let t383: f64 = 1.0 / t380;
+        let t384: f64 = t381 * t383;
+        let t385: f64 = t382 * t384;
+        let t386: f64 = 0.5 * t384;
+        let t387: f64 = t384 * t386;
+        let t388: f64 = t380 * t382;
+        let t389: f64 = 1.0 / t381;
+        let t390: f64 = 1.0 - t388 * t389;
+        let t391: f64 = 0.25 * t383;
+        let t392: f64 = t383 * t391;
+        let t393: f64 = t390 * t392;
+        let t394: f64 = sqrt(1e-30 + (t353 * t353 + t355 * t355 + t357 * t357));
+        let t395: f64 = 0.5 * t394;
+        let t396: f64 = sin(t395);
+        let t397: f64 = cos(t395);
+        let t398: f64 = 1.0 / t395;
+        let t399: f64 = t396 * t398;
+        let t400: f64 = t397 * t399;
+        let t401: f64 = 0.5 * t399;
+        let t402: f64 = t399 * t401;
+        let t403: f64 = t395 * t397;
+        let t404: f64 = 1.0 / t396;
+        let t405: f64 = 1.0 - t403 * t404;
+        let t406: f64 = 0.25 * t398;
+        let t407: f64 = t398 * t406;
+        let t408: f64 = t405 * t407;
+        let t409: f64 = sqrt(1e-30 + (t359 * t359 + t361 * t361 + t363 * t363));
+        let t410: f64 = 0.5 * t409;
+        let t411: f64 = sin(t410);
+        let t412: f64 = cos(t410);
+        let t413: f64 = 1.0 / t410;
+        let t414: f64 = t411 * t413;
+        let t415: f64 = t412 * t414;
+        let t416: f64 = 0.5 * t414;
+        let t417: f64 = t414 * t416;
+        let t418: f64 = t410 * t412;
+        let t419: f64 = 1.0 / t411;
+        let t420: f64 = 1.0 - t418 * t419;
+        let t421: f64 = 0.25 * t413;
+        let t422: f64 = t413 * t421;
+        let t423: f64 = t420 * t422;
+        let t424: f64 = s.r[0][1] * t345 - s.r[0][2] * t343;
+        let t425: f64 = s.r[0][2] * t341 - s.r[0][0] * t345;
+        let t426: f64 = s.r[0][0] * t343 - s.r[0][1] * t341;
+        let t427: f64 = t343 * t424 - t341 * t425;
+        let t428: f64 = s.r[0][2] + (t370 * t426 + t372 * t427);
+        let t429: f64 = s.r[1][1] * t345 - s.r[1][2] * t343;
+        let t430: f64 = s.r[1][2] * t341 - s.r[1][0] * t345;
+        let t431: f64 = s.r[1][0] * t343 - s.r[1][1] * t341;
+        let t432: f64 = t343 * t429 - t341 * t430;
+        let t433: f64 = s.r[1][2] + (t370 * t431 + t372 * t432);
+        let t434: f64 = s.r[2][1] * t345 - s.r[2][2] * t343;
+        let t435: f64 = s.r[2][2] * t341 - s.r[2][0] * t345;
+        let t436: f64 = s.r[2][0] * t343 - s.r[2][1] * t341;
+        let t437: f64 = t343 * t434 - t341 * t435;
+        let t438: f64 = s.r[2][2] + (t370 * t436 + t372 * t437);
+        let t439: f64 = u.moment[0] - (t182 * t303 - t183 * t302);
+        let t440: f64 = u.moment[1] - (t183 * t301 - t181 * t303);
+        let t441: f64 = u.moment[2] - (t181 * t302 - t182 * t301);
+        let t442: f64 = s.big_omega[0] + t87 * (k[23] * t439 + k[24] * t440 + k[25] * t441);
+        let t443: f64 = s.big_omega[1] + t87 * (k[26] * t439 + k[27] * t440 + k[28] * t441);
+        let t444: f64 = s.big_omega[2] + t87 * (k[29] * t439 + k[30] * t440 + k[31] * t441);
+        let t445: f64 = s.q[0][2] * t349 - s.q[0][1] * t351;
+        let t446: f64 = s.q[0][0] * t351 - s.q[0][2] * t347;
+        let t447: f64 = s.q[0][1] * t347 - s.q[0][0] * t349;
+        let t448: f64 = t349 * t447 - t351 * t446;
+        let t449: f64 = t351 * t445 - t347 * t447;
+        let t450: f64 = t347 * t446 - t349 * t445;
+        let t451: f64 = s.q[0][0] + (t385 * t445 + t387 * t448);
+        let t452: f64 = s.q[0][1] + (t385 * t446 + t387 * t449);
+        let t453: f64 = s.q[0][2] + (t385 * t447 + t387 * t450);
+        let t454: f64 = s.q[1][2] * t355 - s.q[1][1] * t357;
+        let t455: f64 = s.q[1][0] * t357 - s.q[1][2] * t353;
+        let t456: f64 = s.q[1][1] * t353 - s.q[1][0] * t355;
+        let t457: f64 = t355 * t456 - t357 * t455;
+        let t458: f64 = t357 * t454 - t353 * t456;
+        let t459: f64 = t353 * t455 - t355 * t454;
+        let t460: f64 = s.q[1][0] + (t400 * t454 + t402 * t457);
+        let t461: f64 = s.q[1][1] + (t400 * t455 + t402 * t458);
+        let t462: f64 = s.q[1][2] + (t400 * t456 + t402 * t459);
+        let t463: f64 = s.q[2][2] * t361 - s.q[2][1] * t363;
+        let t464: f64 = s.q[2][0] * t363 - s.q[2][2] * t359;
+        let t465: f64 = s.q[2][1] * t359 - s.q[2][0] * t361;
+        let t466: f64 = t361 * t465 - t363 * t464;
+        let t467: f64 = t363 * t463 - t359 * t465;
+        let t468: f64 = t359 * t464 - t361 * t463;
+        let t469: f64 = s.q[2][0] + (t415 * t463 + t417 * t466);
+        let t470: f64 = s.q[2][1] + (t415 * t464 + t417 * t467);
+        let t471: f64 = s.q[2][2] + (t415 * t465 + t417 * t468);
+        let t472: f64 = t316 - s.q[0][0] * t319;
+        let t473: f64 = s.omega[0][0] + t87 * t472;
+        let t474: f64 = t317 - s.q[0][1] * t319;
+        let t475: f64 = s.omega[0][1] + t87 * t474;
+        let t476: f64 = t318 - s.q[0][2] * t319;
+        let t477: f64 = s.omega[0][2] + t87 * t476;
+        let t478: f64 = t349 * t477 - t351 * t475;
+        let t479: f64 = t351 * t473 - t347 * t477;
+        let t480: f64 = t347 * t475 - t349 * t473;
+        let t481: f64 = t349 * t480 - t351 * t479;
+        let t482: f64 = t351 * t478 - t347 * t480;
+        let t483: f64 = t347 * t479 - t349 * t478;
+        let t484: f64 = t473 + (t385 * t478 + t387 * t481);
+        let t485: f64 = t475 + (t385 * t479 + t387 * t482);
+        let t486: f64 = t477 + (t385 * t480 + t387 * t483);
+        let t487: f64 = t326 - s.q[1][0] * t329;
+        let t488: f64 = s.omega[1][0] + t87 * t487;
+        let t489: f64 = t327 - s.q[1][1] * t329;
+        let t490: f64 = s.omega[1][1] + t87 * t489;
+        let t491: f64 = t328 - s.q[1][2] * t329;
+        let t492: f64 = s.omega[1][2] + t87 * t491;
+        let t493: f64 = t355 * t492 - t357 * t490;
+        let t494: f64 = t357 * t488 - t353 * t492;
+        let t495: f64 = t353 * t490 - t355 * t488;
+        let t496: f64 = t355 * t495 - t357 * t494;
+        let t497: f64 = t357 * t493 - t353 * t495;
+        let t498: f64 = t353 * t494 - t355 * t493;
+        let t499: f64 = t488 + (t400 * t493 + t402 * t496);
+        let t500: f64 = t490 + (t400 * t494 + t402 * t497);
+        let t501: f64 = t492 + (t400 * t495 + t402 * t498);
+        let t502: f64 = t336 - s.q[2][0] * t339;
+        let t503: f64 = s.omega[2][0] + t87 * t502;
+        let t504: f64 = t337 - s.q[2][1] * t339;
+        let t505: f64 = s.omega[2][1] + t87 * t504;
+        let t506: f64 = t338 - s.q[2][2] * t339;
+        let t507: f64 = s.omega[2][2] + t87 * t506;
+        let t508: f64 = t361 * t507 - t363 * t505;
+        let t509: f64 = t363 * t503 - t359 * t507;
+        let t510: f64 = t359 * t505 - t361 * t503;
+        let t511: f64 = t361 * t510 - t363 * t509;
+        let t512: f64 = t363 * t508 - t359 * t510;
+        let t513: f64 = t359 * t509 - t361 * t508;
+        let t514: f64 = t503 + (t415 * t508 + t417 * t511);
+        let t515: f64 = t505 + (t415 * t509 + t417 * t512);
+        let t516: f64 = t507 + (t415 * t510 + t417 * t513);
+        let t517: f64 = k[14] * (t451 * t460 + t452 * t461 + t453 * t462);
+        let t518: f64 = k[15] * (t460 * t469 + t461 * t470 + t462 * t471);
+        let t519: f64 = k[12] * (t514 * t514 + t515 * t515 + t516 * t516);
+        let t520: f64 = t428 * t451 + t433 * t452 + t438 * t453;
+        let t521: f64 = k[10] * (t484 * t484 + t485 * t485 + t486 * t486) + t5 * t520;
+        let t522: f64 = k[18] * t517;
+        let t523: f64 = k[19] * t518;
+        let t524: f64 = k[11] * (t499 * t499 + t500 * t500 + t501 * t501) + t521 * t522
+            + t519 * t523;
+        let t525: f64 = 1.0 / (k[17] - t517 * t522 - t518 * t523);
+        let t526: f64 = t524 * t525;
+        let t527: f64 = k[18] * t521 + t522 * t526;
+        let t528: f64 = k[19] * t519 + t523 * t526;
+        let t529: f64 = t460 * t526;
+        let t530: f64 = t451 * t527;
+        let t531: f64 = k[14] * (t529 - t530);
+        let t532: f64 = k[20] * (t531 - k[13] * (t530 - u.f * t428));
+        let t533: f64 = t461 * t526;
+        let t534: f64 = t452 * t527;
+        let t535: f64 = k[14] * (t533 - t534);
+        let t536: f64 = k[20] * (t535 - k[13] * (t534 - u.f * t433));
+        let t537: f64 = t462 * t526;
+        let t538: f64 = t453 * t527;
+        let t539: f64 = k[14] * (t537 - t538);
+        let t540: f64 = k[20] * (t539 - k[13] * (t538 - u.f * t438));
+        let t541: f64 = t469 * t528;
+        let t542: f64 = k[15] * (t541 - t529);
+        let t543: f64 = k[21] * (t542 - t531);
+        let t544: f64 = t470 * t528;
+        let t545: f64 = k[15] * (t544 - t533);
+        let t546: f64 = k[21] * (t545 - t535);
+        let t547: f64 = t471 * t528;
+        let t548: f64 = k[15] * (t547 - t537);
+        let t549: f64 = k[21] * (t548 - t539);
+        let t550: f64 = k[22] * (-(k[16] * t541) - t542);
+        let t551: f64 = k[22] * (-(k[16] * t544) - t545);
+        let t552: f64 = k[22] * (-(k[16] * t547) - t548);
+        let t553: f64 = t452 * t540 - t453 * t536;
+        let t554: f64 = t453 * t532 - t451 * t540;
+        let t555: f64 = t451 * t536 - t452 * t532;
+        let t556: f64 = t461 * t549 - t462 * t546;
+        let t557: f64 = t462 * t543 - t460 * t549;
+        let t558: f64 = t460 * t546 - t461 * t543;
+        let t559: f64 = t470 * t552 - t471 * t551;
+        let t560: f64 = t471 * t550 - t469 * t552;
+        let t561: f64 = t469 * t551 - t470 * t550;
+        let t562: f64 = k[0] * t442 + k[1] * t443 + k[2] * t444;
+        let t563: f64 = k[3] * t442 + k[4] * t443 + k[5] * t444;
+        let t564: f64 = k[6] * t442 + k[7] * t443 + k[8] * t444;
+        let t565: f64 = t343 * t444 - t345 * t443;
+        let t566: f64 = t345 * t442 - t341 * t444;
+        let t567: f64 = t341 * t443 - t343 * t442;
+        let t568: f64 = t343 * t567 - t345 * t566;
+        let t569: f64 = t345 * t565 - t341 * t567;
+        let t570: f64 = t341 * t566 - t343 * t565;
+        let t571: f64 = t349 * t555 - t351 * t554;
+        let t572: f64 = t351 * t553 - t347 * t555;
+        let t573: f64 = t347 * t554 - t349 * t553;
+        let t574: f64 = t349 * t573 - t351 * t572;
+        let t575: f64 = t351 * t571 - t347 * t573;
+        let t576: f64 = t347 * t572 - t349 * t571;
+        let t577: f64 = t553 + (t387 * t574 - t385 * t571);
+        let t578: f64 = t554 + (t387 * t575 - t385 * t572);
+        let t579: f64 = t555 + (t387 * t576 - t385 * t573);
+        let t580: f64 = s.q[0][0] * t577 + s.q[0][1] * t578 + s.q[0][2] * t579;
+        let t581: f64 = t355 * t558 - t357 * t557;
+        let t582: f64 = t357 * t556 - t353 * t558;
+        let t583: f64 = t353 * t557 - t355 * t556;
+        let t584: f64 = t355 * t583 - t357 * t582;
+        let t585: f64 = t357 * t581 - t353 * t583;
+        let t586: f64 = t353 * t582 - t355 * t581;
+        let t587: f64 = t556 + (t402 * t584 - t400 * t581);
+        let t588: f64 = t557 + (t402 * t585 - t400 * t582);
+        let t589: f64 = t558 + (t402 * t586 - t400 * t583);
+        let t590: f64 = s.q[1][0] * t587 + s.q[1][1] * t588 + s.q[1][2] * t589;
+        let t591: f64 = t361 * t561 - t363 * t560;
+        let t592: f64 = t363 * t559 - t359 * t561;
+        let t593: f64 = t359 * t560 - t361 * t559;
+        let t594: f64 = t361 * t593 - t363 * t592;
+        let t595: f64 = t363 * t591 - t359 * t593;
+        let t596: f64 = t359 * t592 - t361 * t591;
+        let t597: f64 = t559 + (t417 * t594 - t415 * t591);
+        let t598: f64 = t560 + (t417 * t595 - t415 * t592);
+        let t599: f64 = t561 + (t417 * t596 - t415 * t593);
+        let t600: f64 = s.q[2][0] * t597 + s.q[2][1] * t598 + s.q[2][2] * t599;
+        let t601: f64 = t442 + 0.5 * t565 + t378 * t568;
+        let t602: f64 = dt * t601;
+        let t603: f64 = t443 + 0.5 * t566 + t378 * t569;
+        let t604: f64 = dt * t603;
+        let t605: f64 = t444 + 0.5 * t567 + t378 * t570;
+        let t606: f64 = dt * t605;
+        let t607: f64 = t473 + 0.5 * t478 + t393 * t481;
+        let t608: f64 = dt * t607;
+        let t609: f64 = t475 + 0.5 * t479 + t393 * t482;
+        let t610: f64 = dt * t609;
+        let t611: f64 = t477 + 0.5 * t480 + t393 * t483;
+        let t612: f64 = dt * t611;
+        let t613: f64 = t488 + 0.5 * t493 + t408 * t496;
+        let t614: f64 = dt * t613;
+        let t615: f64 = t490 + 0.5 * t494 + t408 * t497;
+        let t616: f64 = dt * t615;
+        let t617: f64 = t492 + 0.5 * t495 + t408 * t498;
+        let t618: f64 = dt * t617;
+        let t619: f64 = t503 + 0.5 * t508 + t423 * t511;
+        let t620: f64 = dt * t619;
+        let t621: f64 = t505 + 0.5 * t509 + t423 * t512;
+        let t622: f64 = dt * t621;
+        let t623: f64 = t507 + 0.5 * t510 + t423 * t513;
+        let t624: f64 = dt * t623;
+        let t625: f64 = sqrt(1e-30 + (t602 * t602 + t604 * t604 + t606 * t606));
+        let t626: f64 = 0.5 * t625;
+        let t627: f64 = sin(t626);
+        let t628: f64 = cos(t626);
+        let t629: f64 = 1.0 / t626;
+        let t630: f64 = t627 * t629;
+        let t631: f64 = t628 * t630;
+        let t632: f64 = 0.5 * t630;
+        let t633: f64 = t630 * t632;
+        let t634: f64 = t626 * t628;
+        let t635: f64 = 1.0 / t627;
+        let t636: f64 = 1.0 - t634 * t635;
+        let t637: f64 = 0.25 * t629;
+        let t638: f64 = t629 * t637;
+        let t639: f64 = t636 * t638;
+        let t640: f64 = sqrt(1e-30 + (t608 * t608 + t610 * t610 + t612 * t612));
+        let t641: f64 = 0.5 * t640;
+        let t642: f64 = sin(t641);
+        let t643: f64 = cos(t641);
+        let t644: f64 = 1.0 / t641;
+        let t645: f64 = t642 * t644;
+        let t646: f64 = t643 * t645;
+        let t647: f64 = 0.5 * t645;
+        let t648: f64 = t645 * t647;
+        let t649: f64 = t641 * t643;
+        let t650: f64 = 1.0 / t642;
+        let t651: f64 = 1.0 - t649 * t650;
+        let t652: f64 = 0.25 * t644;
+        let t653: f64 = t644 * t652;
+        let t654: f64 = t651 * t653;
+        let t655: f64 = sqrt(1e-30 + (t614 * t614 + t616 * t616 + t618 * t618));
+        let t656: f64 = 0.5 * t655;
+        let t657: f64 = sin(t656);
+        let t658: f64 = cos(t656);
+        let t659: f64 = 1.0 / t656;
+        let t660: f64 = t657 * t659;
+        let t661: f64 = t658 * t660;
+        let t662: f64 = 0.5 * t660;
+        let t663: f64 = t660 * t662;
+        let t664: f64 = t656 * t658;
+        let t665: f64 = 1.0 / t657;
+        let t666: f64 = 1.0 - t664 * t665;
+        let t667: f64 = 0.25 * t659;
+        let t668: f64 = t659 * t667;
+        let t669: f64 = t666 * t668;
+        let t670: f64 = sqrt(1e-30 + (t620 * t620 + t622 * t622 + t624 * t624));
+        let t671: f64 = 0.5 * t670;
+        let t672: f64 = sin(t671);
+        let t673: f64 = cos(t671);
+        let t674: f64 = 1.0 / t671;
+        let t675: f64 = t672 * t674;
+        let t676: f64 = t673 * t675;
+        let t677: f64 = 0.5 * t675;
+        let t678: f64 = t675 * t677;
+        let t679: f64 = t671 * t673;
+        let t680: f64 = 1.0 / t672;
+        let t681: f64 = 1.0 - t679 * t680;
+        let t682: f64 = 0.25 * t674;
+        let t683: f64 = t674 * t682;
+        let t684: f64 = t681 * t683;
+        let t685: f64 = s.r[0][1] * t606 - s.r[0][2] * t604;
+        let t686: f64 = s.r[0][2] * t602 - s.r[0][0] * t606;
+        let t687: f64 = s.r[0][0] * t604 - s.r[0][1] * t602;
+        let t688: f64 = t604 * t685 - t602 * t686;
+        let t689: f64 = s.r[0][2] + (t631 * t687 + t633 * t688);
+        let t690: f64 = s.r[1][1] * t606 - s.r[1][2] * t604;
+        let t691: f64 = s.r[1][2] * t602 - s.r[1][0] * t606;
+        let t692: f64 = s.r[1][0] * t604 - s.r[1][1] * t602;
+        let t693: f64 = t604 * t690 - t602 * t691;
+        let t694: f64 = s.r[1][2] + (t631 * t692 + t633 * t693);
+        let t695: f64 = s.r[2][1] * t606 - s.r[2][2] * t604;
+        let t696: f64 = s.r[2][2] * t602 - s.r[2][0] * t606;
+        let t697: f64 = s.r[2][0] * t604 - s.r[2][1] * t602;
+        let t698: f64 = t604 * t695 - t602 * t696;
+        let t699: f64 = s.r[2][2] + (t631 * t697 + t633 * t698);
+        let t700: f64 = u.moment[0] - (t443 * t564 - t444 * t563);
+        let t701: f64 = u.moment[1] - (t444 * t562 - t442 * t564);
+        let t702: f64 = u.moment[2] - (t442 * t563 - t443 * t562);
+        let t703: f64 = s.big_omega[0] + dt * (k[23] * t700 + k[24] * t701 + k[25] * t702);
+        let t704: f64 = s.big_omega[1] + dt * (k[26] * t700 + k[27] * t701 + k[28] * t702);
+        let t705: f64 = s.big_omega[2] + dt * (k[29] * t700 + k[30] * t701 + k[31] * t702);
+        let t706: f64 = s.q[0][2] * t610 - s.q[0][1] * t612;
+        let t707: f64 = s.q[0][0] * t612 - s.q[0][2] * t608;
+        let t708: f64 = s.q[0][1] * t608 - s.q[0][0] * t610;
+        let t709: f64 = t610 * t708 - t612 * t707;
+        let t710: f64 = t612 * t706 - t608 * t708;
+        let t711: f64 = t608 * t707 - t610 * t706;
+        let t712: f64 = s.q[0][0] + (t646 * t706 + t648 * t709);
+        let t713: f64 = s.q[0][1] + (t646 * t707 + t648 * t710);
+        let t714: f64 = s.q[0][2] + (t646 * t708 + t648 * t711);
+        let t715: f64 = s.q[1][2] * t616 - s.q[1][1] * t618;
+        let t716: f64 = s.q[1][0] * t618 - s.q[1][2] * t614;
+        let t717: f64 = s.q[1][1] * t614 - s.q[1][0] * t616;
+        let t718: f64 = t616 * t717 - t618 * t716;
+        let t719: f64 = t618 * t715 - t614 * t717;
+        let t720: f64 = t614 * t716 - t616 * t715;
+        let t721: f64 = s.q[1][0] + (t661 * t715 + t663 * t718);
+        let t722: f64 = s.q[1][1] + (t661 * t716 + t663 * t719);
+        let t723: f64 = s.q[1][2] + (t661 * t717 + t663 * t720);
+        let t724: f64 = s.q[2][2] * t622 - s.q[2][1] * t624;
+        let t725: f64 = s.q[2][0] * t624 - s.q[2][2] * t620;
+        let t726: f64 = s.q[2][1] * t620 - s.q[2][0] * t622;
+        let t727: f64 = t622 * t726 - t624 * t725;
+        let t728: f64 = t624 * t724 - t620 * t726;
+        let t729: f64 = t620 * t725 - t622 * t724;
+        let t730: f64 = s.q[2][0] + (t676 * t724 + t678 * t727);
+        let t731: f64 = s.q[2][1] + (t676 * t725 + t678 * t728);
+        let t732: f64 = s.q[2][2] + (t676 * t726 + t678 * t729);
+        let t733: f64 = t577 - s.q[0][0] * t580;
+        let t734: f64 = s.omega[0][0] + dt * t733;
+        let t735: f64 = t578 - s.q[0][1] * t580;
+        let t736: f64 = s.omega[0][1] + dt * t735;
+        let t737: f64 = t579 - s.q[0][2] * t580;
+        let t738: f64 = s.omega[0][2] + dt * t737;
+        let t739: f64 = t610 * t738 - t612 * t736;
+        let t740: f64 = t612 * t734 - t608 * t738;
+        let t741: f64 = t608 * t736 - t610 * t734;
+        let t742: f64 = t610 * t741 - t612 * t740;
+        let t743: f64 = t612 * t739 - t608 * t741;
+        let t744: f64 = t608 * t740 - t610 * t739;
+        let t745: f64 = t734 + (t646 * t739 + t648 * t742);
+        let t746: f64 = t736 + (t646 * t740 + t648 * t743);
+        let t747: f64 = t738 + (t646 * t741 + t648 * t744);
+        let t748: f64 = t587 - s.q[1][0] * t590;
+        let t749: f64 = s.omega[1][0] + dt * t748;
+        let t750: f64 = t588 - s.q[1][1] * t590;
+        let t751: f64 = s.omega[1][1] + dt * t750;
+        let t752: f64 = t589 - s.q[1][2] * t590;
+        let t753: f64 = s.omega[1][2] + dt * t752;
+        let t754: f64 = t616 * t753 - t618 * t751;
+        let t755: f64 = t618 * t749 - t614 * t753;
+        let t756: f64 = t614 * t751 - t616 * t749;
+        let t757: f64 = t616 * t756 - t618 * t755;
+        let t758: f64 = t618 * t754 - t614 * t756;
+        let t759: f64 = t614 * t755 - t616 * t754;
+        let t760: f64 = t749 + (t661 * t754 + t663 * t757);
+        let t761: f64 = t751 + (t661 * t755 + t663 * t758);
+        let t762: f64 = t753 + (t661 * t756 + t663 * t759);
+        let t763: f64 = t597 - s.q[2][0] * t600;
+        let t764: f64 = s.omega[2][0] + dt * t763;
+        let t765: f64 = t598 - s.q[2][1] * t600;
+        let t766: f64 = s.omega[2][1] + dt * t765;
+        let t767: f64 = t599 - s.q[2][2] * t600;
+        let t768: f64 = s.omega[2][2] + dt * t767;
+        let t769: f64 = t622 * t768 - t624 * t766;
+        let t770: f64 = t624 * t764 - t620 * t768;
+        let t771: f64 = t620 * t766 - t622 * t764;
+        let t772: f64 = t622 * t771 - t624 * t770;
+        let t773: f64 = t624 * t769 - t620 * t771;
+        let t774: f64 = t620 * t770 - t622 * t769;
+        let t775: f64 = t764 + (t676 * t769 + t678 * t772);
+        let t776: f64 = t766 + (t676 * t770 + t678 * t773);
+        let t777: f64 = t768 + (t676 * t771 + t678 * t774);
+        let t778: f64 = k[14] * (t712 * t721 + t713 * t722 + t714 * t723);
+        let t779: f64 = k[15] * (t721 * t730 + t722 * t731 + t723 * t732);
+        let t780: f64 = k[12] * (t775 * t775 + t776 * t776 + t777 * t777);
+        let t781: f64 = t689 * t712 + t694 * t713 + t699 * t714;
+        let t782: f64 = k[10] * (t745 * t745 + t746 * t746 + t747 * t747) + t5 * t781;
+        let t783: f64 = k[18] * t778;
+        let t784: f64 = k[19] * t779;
+        let t785: f64 = k[11] * (t760 * t760 + t761 * t761 + t762 * t762) + t782 * t783
+            + t780 * t784;
+        let t786: f64 = 1.0 / (k[17] - t778 * t783 - t779 * t784);
+        let t787: f64 = t785 * t786;
+        let t788: f64 = k[18] * t782 + t783 * t787;
+        let t789: f64 = k[19] * t780 + t784 * t787;
+        let t790: f64 = t721 * t787;
+        let t791: f64 = t712 * t788;
+        let t792: f64 = k[14] * (t790 - t791);
+        let t793: f64 = k[20] * (t792 - k[13] * (t791 - u.f * t689));
+        let t794: f64 = t722 * t787;
+        let t795: f64 = t713 * t788;
+        let t796: f64 = k[14] * (t794 - t795);
+        let t797: f64 = k[20] * (t796 - k[13] * (t795 - u.f * t694));
+        let t798: f64 = t723 * t787;
+        let t799: f64 = t714 * t788;
+        let t800: f64 = k[14] * (t798 - t799);
+        let t801: f64 = k[20] * (t800 - k[13] * (t799 - u.f * t699));
+        let t802: f64 = t730 * t789;
+        let t803: f64 = k[15] * (t802 - t790);
+        let t804: f64 = k[21] * (t803 - t792);
+        let t805: f64 = t731 * t789;
+        let t806: f64 = k[15] * (t805 - t794);
+        let t807: f64 = k[21] * (t806 - t796);
+        let t808: f64 = t732 * t789;
+        let t809: f64 = k[15] * (t808 - t798);
+        let t810: f64 = k[21] * (t809 - t800);
+        let t811: f64 = k[22] * (-(k[16] * t802) - t803);
+        let t812: f64 = k[22] * (-(k[16] * t805) - t806);
+        let t813: f64 = k[22] * (-(k[16] * t808) - t809);
+        let t814: f64 = t713 * t801 - t714 * t797;
+        let t815: f64 = t714 * t793 - t712 * t801;
+        let t816: f64 = t712 * t797 - t713 * t793;
+        let t817: f64 = t722 * t810 - t723 * t807;
+        let t818: f64 = t723 * t804 - t721 * t810;
+        let t819: f64 = t721 * t807 - t722 * t804;
+        let t820: f64 = t731 * t813 - t732 * t812;
+        let t821: f64 = t732 * t811 - t730 * t813;
+        let t822: f64 = t730 * t812 - t731 * t811;
+        let t823: f64 = k[0] * t703 + k[1] * t704 + k[2] * t705;
+        let t824: f64 = k[3] * t703 + k[4] * t704 + k[5] * t705;
+        let t825: f64 = k[6] * t703 + k[7] * t704 + k[8] * t705;
+        let t826: f64 = t604 * t705 - t606 * t704;
+        let t827: f64 = t606 * t703 - t602 * t705;
+        let t828: f64 = t602 * t704 - t604 * t703;
+        let t829: f64 = t604 * t828 - t606 * t827;
+        let t830: f64 = t606 * t826 - t602 * t828;
+        let t831: f64 = t602 * t827 - t604 * t826;
+        let t832: f64 = t610 * t816 - t612 * t815;
+        let t833: f64 = t612 * t814 - t608 * t816;
+        let t834: f64 = t608 * t815 - t610 * t814;
+        let t835: f64 = t610 * t834 - t612 * t833;
+        let t836: f64 = t612 * t832 - t608 * t834;
+        let t837: f64 = t608 * t833 - t610 * t832;
+        let t838: f64 = t814 + (t648 * t835 - t646 * t832);
+        let t839: f64 = t815 + (t648 * t836 - t646 * t833);
+        let t840: f64 = t816 + (t648 * t837 - t646 * t834);
+        let t841: f64 = s.q[0][0] * t838 + s.q[0][1] * t839 + s.q[0][2] * t840;
+        let t842: f64 = t616 * t819 - t618 * t818;
+        let t843: f64 = t618 * t817 - t614 * t819;
+        let t844: f64 = t614 * t818 - t616 * t817;
+        let t845: f64 = t616 * t844 - t618 * t843;
+        let t846: f64 = t618 * t842 - t614 * t844;
+        let t847: f64 = t614 * t843 - t616 * t842;
+        let t848: f64 = t817 + (t663 * t845 - t661 * t842);
+        let t849: f64 = t818 + (t663 * t846 - t661 * t843);
+        let t850: f64 = t819 + (t663 * t847 - t661 * t844);
+        let t851: f64 = s.q[1][0] * t848 + s.q[1][1] * t849 + s.q[1][2] * t850;
+        let t852: f64 = t622 * t822 - t624 * t821;
+        let t853: f64 = t624 * t820 - t620 * t822;
+        let t854: f64 = t620 * t821 - t622 * t820;
+        let t855: f64 = t622 * t854 - t624 * t853;
+        let t856: f64 = t624 * t852 - t620 * t854;
+        let t857: f64 = t620 * t853 - t622 * t852;
+        let t858: f64 = t820 + (t678 * t855 - t676 * t852);
+        let t859: f64 = t821 + (t678 * t856 - t676 * t853);
+        let t860: f64 = t822 + (t678 * t857 - t676 * t854);
+        let t861: f64 = s.q[2][0] * t858 + s.q[2][1] * t859 + s.q[2][2] * t860;
+        let t862: f64 = 0.16666666666666666 * dt;
+        let t863: f64 = t862
+            * (s.big_omega[0] + (t703 + 0.5 * t826 + t639 * t829) + 2.0 * (t340 + t601));
+        let t864: f64 = t862
+            * (s.big_omega[1] + (t704 + 0.5 * t827 + t639 * t830) + 2.0 * (t342 + t603));
+        let t865: f64 = t862
+            * (s.big_omega[2] + (t705 + 0.5 * t828 + t639 * t831) + 2.0 * (t344 + t605));
+        let t866: f64 = t862
+            * (s.omega[0][0] + (t734 + 0.5 * t739 + t654 * t742) + 2.0 * (t346 + t607));
+        let t867: f64 = t862
+            * (s.omega[0][1] + (t736 + 0.5 * t740 + t654 * t743) + 2.0 * (t348 + t609));
+        let t868: f64 = t862
+            * (s.omega[0][2] + (t738 + 0.5 * t741 + t654 * t744) + 2.0 * (t350 + t611));
+        let t869: f64 = t862
+            * (s.omega[1][0] + (t749 + 0.5 * t754 + t669 * t757) + 2.0 * (t352 + t613));
+        let t870: f64 = t862
+            * (s.omega[1][1] + (t751 + 0.5 * t755 + t669 * t758) + 2.0 * (t354 + t615));
+        let t871: f64 = t862
+            * (s.omega[1][2] + (t753 + 0.5 * t756 + t669 * t759) + 2.0 * (t356 + t617));
+        let t872: f64 = t862
+            * (s.omega[2][0] + (t764 + 0.5 * t769 + t684 * t772) + 2.0 * (t358 + t619));
+        let t873: f64 = t862
+            * (s.omega[2][1] + (t766 + 0.5 * t770 + t684 * t773) + 2.0 * (t360 + t621));
+        let t874: f64 = t862
+            * (s.omega[2][2] + (t768 + 0.5 * t771 + t684 * t774) + 2.0 * (t362 + t623));
+        let t875: f64 = sqrt(1e-30 + (t863 * t863 + t864 * t864 + t865 * t865));
+        let t876: f64 = 0.5 * t875;
+        let t877: f64 = sin(t876);
+        let t878: f64 = cos(t876);
+        let t879: f64 = 1.0 / t876;
+        let t880: f64 = t877 * t879;
+        let t881: f64 = t878 * t880;
+        let t882: f64 = 0.5 * t880;
+        let t883: f64 = t880 * t882;
+        let t884: f64 = sqrt(1e-30 + (t866 * t866 + t867 * t867 + t868 * t868));
+        let t885: f64 = 0.5 * t884;
+        let t886: f64 = sin(t885);
+        let t887: f64 = cos(t885);
+        let t888: f64 = 1.0 / t885;
+        let t889: f64 = t886 * t888;
+        let t890: f64 = t887 * t889;
+        let t891: f64 = 0.5 * t889;
+        let t892: f64 = t889 * t891;
+        let t893: f64 = sqrt(1e-30 + (t869 * t869 + t870 * t870 + t871 * t871));
+        let t894: f64 = 0.5 * t893;
+        let t895: f64 = sin(t894);
+        let t896: f64 = cos(t894);
+        let t897: f64 = 1.0 / t894;
+        let t898: f64 = t895 * t897;
+        let t899: f64 = t896 * t898;
+        let t900: f64 = 0.5 * t898;
+        let t901: f64 = t898 * t900;
+        let t902: f64 = sqrt(1e-30 + (t872 * t872 + t873 * t873 + t874 * t874));
+        let t903: f64 = 0.5 * t902;
+        let t904: f64 = sin(t903);
+        let t905: f64 = cos(t903);
+        let t906: f64 = 1.0 / t903;
+        let t907: f64 = t904 * t906;
+        let t908: f64 = t905 * t907;
+        let t909: f64 = 0.5 * t907;
+        let t910: f64 = t907 * t909;
+        let t911: f64 = s.r[0][1] * t865 - s.r[0][2] * t864;
+        let t912: f64 = s.r[0][2] * t863 - s.r[0][0] * t865;
+        let t913: f64 = s.r[0][0] * t864 - s.r[0][1] * t863;
+        let t914: f64 = t865 * t912 - t864 * t913;
+        let t915: f64 = t863 * t913 - t865 * t911;
+        let t916: f64 = t864 * t911 - t863 * t912;
+        let t917: f64 = s.r[0][0] + (t881 * t911 + t883 * t914);
+        let t918: f64 = s.r[0][1] + (t881 * t912 + t883 * t915);
+        let t919: f64 = s.r[0][2] + (t881 * t913 + t883 * t916);
+        let t920: f64 = s.r[1][1] * t865 - s.r[1][2] * t864;
+        let t921: f64 = s.r[1][2] * t863 - s.r[1][0] * t865;
+        let t922: f64 = s.r[1][0] * t864 - s.r[1][1] * t863;
+        let t923: f64 = t865 * t921 - t864 * t922;
+        let t924: f64 = t863 * t922 - t865 * t920;
+        let t925: f64 = t864 * t920 - t863 * t921;
+        let t926: f64 = s.r[1][0] + (t881 * t920 + t883 * t923);
+        let t927: f64 = s.r[1][1] + (t881 * t921 + t883 * t924);
+        let t928: f64 = s.r[1][2] + (t881 * t922 + t883 * t925);
+        let t929: f64 = s.r[2][1] * t865 - s.r[2][2] * t864;
+        let t930: f64 = s.r[2][2] * t863 - s.r[2][0] * t865;
+        let t931: f64 = s.r[2][0] * t864 - s.r[2][1] * t863;
+        let t932: f64 = t865 * t930 - t864 * t931;
+        let t933: f64 = t863 * t931 - t865 * t929;
+        let t934: f64 = t864 * t929 - t863 * t930;
+        let t935: f64 = s.r[2][0] + (t881 * t929 + t883 * t932);
+        let t936: f64 = s.r[2][1] + (t881 * t930 + t883 * t933);
+        let t937: f64 = s.r[2][2] + (t881 * t931 + t883 * t934);
+        let t938: f64 = s.q[0][2] * t867 - s.q[0][1] * t868;
+        let t939: f64 = s.q[0][0] * t868 - s.q[0][2] * t866;
+        let t940: f64 = s.q[0][1] * t866 - s.q[0][0] * t867;
+        let t941: f64 = t867 * t940 - t868 * t939;
+        let t942: f64 = t868 * t938 - t866 * t940;
+        let t943: f64 = t866 * t939 - t867 * t938;
+        let t944: f64 = s.q[0][0] + (t890 * t938 + t892 * t941);
+        let t945: f64 = s.q[0][1] + (t890 * t939 + t892 * t942);
+        let t946: f64 = s.q[0][2] + (t890 * t940 + t892 * t943);
+        let t947: f64 = s.q[1][2] * t870 - s.q[1][1] * t871;
+        let t948: f64 = s.q[1][0] * t871 - s.q[1][2] * t869;
+        let t949: f64 = s.q[1][1] * t869 - s.q[1][0] * t870;
+        let t950: f64 = t870 * t949 - t871 * t948;
+        let t951: f64 = t871 * t947 - t869 * t949;
+        let t952: f64 = t869 * t948 - t870 * t947;
+        let t953: f64 = s.q[1][0] + (t899 * t947 + t901 * t950);
+        let t954: f64 = s.q[1][1] + (t899 * t948 + t901 * t951);
+        let t955: f64 = s.q[1][2] + (t899 * t949 + t901 * t952);
+        let t956: f64 = s.q[2][2] * t873 - s.q[2][1] * t874;
+        let t957: f64 = s.q[2][0] * t874 - s.q[2][2] * t872;
+        let t958: f64 = s.q[2][1] * t872 - s.q[2][0] * t873;
+        let t959: f64 = t873 * t958 - t874 * t957;
+        let t960: f64 = t874 * t956 - t872 * t958;
+        let t961: f64 = t872 * t957 - t873 * t956;
+        let t962: f64 = s.q[2][0] + (t908 * t956 + t910 * t959);
+        let t963: f64 = s.q[2][1] + (t908 * t957 + t910 * t960);
+        let t964: f64 = s.q[2][2] + (t908 * t958 + t910 * t961);
+        let t965: f64 = s.omega[0][0]
+            + t862 * (t211 + (t838 - s.q[0][0] * t841) + 2.0 * (t472 + t733));
+        let t966: f64 = s.omega[0][1]
+            + t862 * (t213 + (t839 - s.q[0][1] * t841) + 2.0 * (t474 + t735));
+        let t967: f64 = s.omega[0][2]
+            + t862 * (t215 + (t840 - s.q[0][2] * t841) + 2.0 * (t476 + t737));
+        let t968: f64 = t867 * t967 - t868 * t966;
+        let t969: f64 = t868 * t965 - t866 * t967;
+        let t970: f64 = t866 * t966 - t867 * t965;
+        let t971: f64 = t867 * t970 - t868 * t969;
+        let t972: f64 = t868 * t968 - t866 * t970;
+        let t973: f64 = t866 * t969 - t867 * t968;
+        let t974: f64 = t965 + (t890 * t968 + t892 * t971);
+        let t975: f64 = t966 + (t890 * t969 + t892 * t972);
+        let t976: f64 = t967 + (t890 * t970 + t892 * t973);
+        let t977: f64 = s.omega[1][0]
+            + t862 * (t226 + (t848 - s.q[1][0] * t851) + 2.0 * (t487 + t748));
+        let t978: f64 = s.omega[1][1]
+            + t862 * (t228 + (t849 - s.q[1][1] * t851) + 2.0 * (t489 + t750));
+        let t979: f64 = s.omega[1][2]
+            + t862 * (t230 + (t850 - s.q[1][2] * t851) + 2.0 * (t491 + t752));
+        let t980: f64 = t870 * t979 - t871 * t978;
+        let t981: f64 = t871 * t977 - t869 * t979;
+        let t982: f64 = t869 * t978 - t870 * t977;
+        let t983: f64 = t870 * t982 - t871 * t981;
+        let t984: f64 = t871 * t980 - t869 * t982;
+        let t985: f64 = t869 * t981 - t870 * t980;
+        let t986: f64 = t977 + (t899 * t980 + t901 * t983);
+        let t987: f64 = t978 + (t899 * t981 + t901 * t984);
+        let t988: f64 = t979 + (t899 * t982 + t901 * t985);
+        let t989: f64 = s.omega[2][0]
+            + t862 * (t241 + (t858 - s.q[2][0] * t861) + 2.0 * (t502 + t763));
+        let t990: f64 = s.omega[2][1]
+            + t862 * (t243 + (t859 - s.q[2][1] * t861) + 2.0 * (t504 + t765));
+        let t991: f64 = s.omega[2][2]
+            + t862 * (t245 + (t860 - s.q[2][2] * t861) + 2.0 * (t506 + t767));
+        let t992: f64 = t873 * t991 - t874 * t990;
+        let t993: f64 = t874 * t989 - t872 * t991;
+        let t994: f64 = t872 * t990 - t873 * t989;
+        let t995: f64 = t873 * t994 - t874 * t993;
+        let t996: f64 = t874 * t992 - t872 * t994;
+        let t997: f64 = t872 * t993 - t873 * t992;
+        let t998: f64 = t989 + (t908 * t992 + t910 * t995);
+        let t999: f64 = t990 + (t908 * t993 + t910 * t996);
+        let t1000: f64 = t991 + (t908 * t994 + t910 * t997);
+        let t1001: f64 = 0.5 * (1.0 / t103);
+        let t1002: f64 = t107 * t107;
+        let t1003: f64 = t113 * t113;
+        let t1004: f64 = 0.5 * (1.0 / t118);
+        let t1005: f64 = t122 * t122;
+        let t1006: f64 = t128 * t128;
+        let t1007: f64 = 0.5 * (1.0 / t133);
+        let t1008: f64 = t137 * t137;
+        let t1009: f64 = t143 * t143;
+        let t1010: f64 = 0.5 * (1.0 / t148);
+        let t1011: f64 = t152 * t152;
+        let t1012: f64 = t158 * t158;
+        let t1013: f64 = t264 * t264;
+        let t1014: f64 = 0.5 * (1.0 / t364);
+        let t1015: f64 = t368 * t368;
+        let t1016: f64 = t374 * t374;
+        let t1017: f64 = 0.5 * (1.0 / t379);
+        let t1018: f64 = t383 * t383;
+        let t1019: f64 = t389 * t389;
+        let t1020: f64 = 0.5 * (1.0 / t394);
+        let t1021: f64 = t398 * t398;
+        let t1022: f64 = t404 * t404;
+        let t1023: f64 = 0.5 * (1.0 / t409);
+        let t1024: f64 = t413 * t413;
+        let t1025: f64 = t419 * t419;
+        let t1026: f64 = t525 * t525;
+        let t1027: f64 = 0.5 * (1.0 / t625);
+        let t1028: f64 = t629 * t629;
+        let t1029: f64 = t635 * t635;
+        let t1030: f64 = 0.5 * (1.0 / t640);
+        let t1031: f64 = t644 * t644;
+        let t1032: f64 = t650 * t650;
+        let t1033: f64 = 0.5 * (1.0 / t655);
+        let t1034: f64 = t659 * t659;
+        let t1035: f64 = t665 * t665;
+        let t1036: f64 = 0.5 * (1.0 / t670);
+        let t1037: f64 = t674 * t674;
+        let t1038: f64 = t680 * t680;
+        let t1039: f64 = t786 * t786;
+        let t1040: f64 = 0.5 * (1.0 / t875);
+        let t1041: f64 = t879 * t879;
+        let t1042: f64 = 0.5 * (1.0 / t884);
+        let t1043: f64 = t888 * t888;
+        let t1044: f64 = 0.5 * (1.0 / t893);
+        let t1045: f64 = t897 * t897;
+        let t1046: f64 = 0.5 * (1.0 / t902);
+        let t1047: f64 = t906 * t906;
+        let t1048: f64 = 1.0 / (1.0 + t946);
+        let t1049: f64 = t944 * t944;
+        let t1050: f64 = 1.0 / (1.0 - t946);
+        let t1051: f64 = if t946 >= 0.0 { 1.0 - t1048 * t1049 } else { 1.0 - t1050 * t1049 };
+        let t1052: f64 = t944 * t945;
+        let t1053: f64 = -(t1048 * t1052);
+        let t1054: f64 = t1050 * t1052;
+        let t1055: f64 = if t946 >= 0.0 { t1053 } else { -t1054 };
+        let t1056: f64 = if t946 >= 0.0 { -t944 } else { t944 };
+        let t1057: f64 = if t946 >= 0.0 { t1053 } else { t1054 };
+        let t1058: f64 = t945 * t945;
+        let t1059: f64 = if t946 >= 0.0 { 1.0 - t1048 * t1058 } else { t1050 * t1058 - 1.0 };
+        let t1060: f64 = 1.0 / (1.0 + t955);
+        let t1061: f64 = t953 * t953;
+        let t1062: f64 = 1.0 / (1.0 - t955);
+        let t1063: f64 = if t955 >= 0.0 { 1.0 - t1060 * t1061 } else { 1.0 - t1062 * t1061 };
+        let t1064: f64 = t953 * t954;
+        let t1065: f64 = -(t1060 * t1064);
+        let t1066: f64 = t1062 * t1064;
+        let t1067: f64 = if t955 >= 0.0 { t1065 } else { -t1066 };
+        let t1068: f64 = if t955 >= 0.0 { -t953 } else { t953 };
+        let t1069: f64 = if t955 >= 0.0 { t1065 } else { t1066 };
+        let t1070: f64 = t954 * t954;
+        let t1071: f64 = if t955 >= 0.0 { 1.0 - t1060 * t1070 } else { t1062 * t1070 - 1.0 };
+        let t1072: f64 = 1.0 / (1.0 + t964);
+        let t1073: f64 = t962 * t962;
+        let t1074: f64 = 1.0 / (1.0 - t964);
+        let t1075: f64 = if t964 >= 0.0 { 1.0 - t1072 * t1073 } else { 1.0 - t1074 * t1073 };
+        let t1076: f64 = t962 * t963;
+        let t1077: f64 = -(t1072 * t1076);
+        let t1078: f64 = t1074 * t1076;
+        let t1079: f64 = if t964 >= 0.0 { t1077 } else { -t1078 };
+        let t1080: f64 = if t964 >= 0.0 { -t962 } else { t962 };
+        let t1081: f64 = if t964 >= 0.0 { t1077 } else { t1078 };
+        let t1082: f64 = t963 * t963;
+        let t1083: f64 = if t964 >= 0.0 { 1.0 - t1072 * t1082 } else { t1074 * t1082 - 1.0 };
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; STATE_DIM];
+            let v1: f64 = t57 * d[12] + t61 * d[13];
+            let v2: f64 = t58 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t53 * d[18] + t59 * d[19] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v5: f64 = t53 * d[12] + t59 * d[13];
+            let v6: f64 = s.q[0][0] * v2 - s.q[0][2] * v5;
+            let v7: f64 = t65 * d[14] + t71 * d[15];
+            let v8: f64 = t69 * d[14] + t73 * d[15];
+            let v9: f64 = s.q[1][1] * v7 - s.q[1][0] * v8;
+            let v10: f64 = t70 * d[14] - s.q[1][1] * d[15];
+            let v11: f64 = t65 * d[20] + t71 * d[21] + (s.omega[1][2] * v8 - s.omega[1][1] * v10);
+            let v12: f64 = s.omega[1][0] * v11;
+            let v13: f64 = t69 * d[20] + t73 * d[21] + (s.omega[1][0] * v10 - s.omega[1][2] * v7);
+            let v14: f64 = s.omega[1][1] * v13;
+            let v15: f64 = t70 * d[20] - s.q[1][1] * d[21]
+                + (s.omega[1][1] * v7 - s.omega[1][0] * v8);
+            let v16: f64 = s.omega[1][2] * v15;
+            let v17: f64 = s.omega[0][0] * v4;
+            let v18: f64 = t57 * d[18] + t61 * d[19] + (s.omega[0][0] * v2 - s.omega[0][2] * v5);
+            let v19: f64 = s.omega[0][1] * v18;
+            let v20: f64 = t58 * d[18] - s.q[0][1] * d[19]
+                + (s.omega[0][1] * v5 - s.omega[0][0] * v1);
+            let v21: f64 = s.omega[0][2] * v20;
+            let v22: f64 = k[13] * d[24];
+            let v23: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v24: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v25: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v26: f64 = s.q[0][1] * v5 - s.q[0][0] * v1;
+            let v27: f64 = s.q[0][0] * v23 + s.r[0][2] * v3 + (s.q[0][1] * v24 + s.r[1][2] * v6)
+                + (s.q[0][2] * v25 + s.r[2][2] * v26);
+            let v28: f64 = k[10] * (v17 + v17 + (v19 + v19) + (v21 + v21)) + (t6 * v22 + t5 * v27);
+            let v29: f64 = s.q[1][2] * v8 - s.q[1][1] * v10;
+            let v30: f64 = s.q[1][0] * v10 - s.q[1][2] * v7;
+            let v31: f64 = s.q[1][0] * v3 + s.q[0][0] * v29 + (s.q[1][1] * v6 + s.q[0][1] * v30)
+                + (s.q[1][2] * v26 + s.q[0][2] * v9);
+            let v32: f64 = k[14] * v31;
+            let v33: f64 = k[18] * v32;
+            let v34: f64 = t81 * d[16] + t85 * d[17];
+            let v35: f64 = t82 * d[16] - s.q[2][1] * d[17];
+            let v36: f64 = t77 * d[22] + t83 * d[23] + (s.omega[2][2] * v34 - s.omega[2][1] * v35);
+            let v37: f64 = s.omega[2][0] * v36;
+            let v38: f64 = t77 * d[16] + t83 * d[17];
+            let v39: f64 = t81 * d[22] + t85 * d[23] + (s.omega[2][0] * v35 - s.omega[2][2] * v38);
+            let v40: f64 = s.omega[2][1] * v39;
+            let v41: f64 = t82 * d[22] - s.q[2][1] * d[23]
+                + (s.omega[2][1] * v38 - s.omega[2][0] * v34);
+            let v42: f64 = s.omega[2][2] * v41;
+            let v43: f64 = k[12] * (v37 + v37 + (v40 + v40) + (v42 + v42));
+            let v44: f64 = s.q[2][2] * v34 - s.q[2][1] * v35;
+            let v45: f64 = s.q[2][0] * v35 - s.q[2][2] * v38;
+            let v46: f64 = s.q[2][1] * v38 - s.q[2][0] * v34;
+            let v47: f64 = s.q[2][0] * v29 + s.q[1][0] * v44 + (s.q[2][1] * v30 + s.q[1][1] * v45)
+                + (s.q[2][2] * v9 + s.q[1][2] * v46);
+            let v48: f64 = k[15] * v47;
+            let v49: f64 = k[19] * v48;
+            let v50: f64 = k[11] * (v12 + v12 + (v14 + v14) + (v16 + v16)) + (t9 * v28 + t8 * v33)
+                + (t10 * v43 + t4 * v49);
+            let v51: f64 = t13 * v50
+                - t12 * (t86 * (-(t9 * v32 + t1 * v33) - (t10 * v48 + t2 * v49)));
+            let v52: f64 = tension_1 * v9 + s.q[1][2] * v51;
+            let v53: f64 = k[18] * v28 + (tension_1 * v33 + t9 * v51);
+            let v54: f64 = tension_0 * v26 + s.q[0][2] * v53;
+            let v55: f64 = k[14] * (v52 - v54);
+            let v56: f64 = k[13] * (v54 - (u.f * v25 + s.r[2][2] * d[24]));
+            let v57: f64 = k[20] * (v55 - v56);
+            let v58: f64 = tension_1 * v30 + s.q[1][1] * v51;
+            let v59: f64 = tension_0 * v6 + s.q[0][1] * v53;
+            let v60: f64 = k[14] * (v58 - v59);
+            let v61: f64 = k[13] * (v59 - (u.f * v24 + s.r[1][2] * d[24]));
+            let v62: f64 = k[20] * (v60 - v61);
+            let v63: f64 = t25 * v6 + s.q[0][1] * v57 - (t21 * v26 + s.q[0][2] * v62);
+            let v64: f64 = tension_1 * v29 + s.q[1][0] * v51;
+            let v65: f64 = tension_0 * v3 + s.q[0][0] * v53;
+            let v66: f64 = k[14] * (v64 - v65);
+            let v67: f64 = k[13] * (v65 - (u.f * v23 + s.r[0][2] * d[24]));
+            let v68: f64 = k[20] * (v66 - v67);
+            let v69: f64 = t17 * v26 + s.q[0][2] * v68 - (t25 * v3 + s.q[0][0] * v57);
+            let v70: f64 = t21 * v3 + s.q[0][0] * v62 - (t17 * v6 + s.q[0][1] * v68);
+            let v71: f64 = t39 * v6 + s.q[0][1] * v69 + (t38 * v3 + s.q[0][0] * v63)
+                + (t40 * v26 + s.q[0][2] * v70);
+            let v72: f64 = v63 - (v3 * t88 + s.q[0][0] * v71);
+            let v73: f64 = v4 + t87 * v72;
+            let v74: f64 = v18 * t87;
+            let v75: f64 = v70 - (v26 * t88 + s.q[0][2] * v71);
+            let v76: f64 = v20 + t87 * v75;
+            let v77: f64 = v20 * t87;
+            let v78: f64 = v69 - (v6 * t88 + s.q[0][1] * v71);
+            let v79: f64 = v18 + t87 * v78;
+            let v80: f64 = t216 * v74 + t95 * v76 - (t214 * v77 + t96 * v79);
+            let v81: f64 = v4 * t87;
+            let v82: f64 = t94 * v81;
+            let v83: f64 = t95 * v74;
+            let v84: f64 = t96 * v77;
+            let v85: f64 = 0.5 * ((v82 + v82 + (v83 + v83) + (v84 + v84)) * t1004);
+            let v86: f64 = t121 * v85;
+            let v87: f64 = t120 * v85;
+            let v88: f64 = v85 * t1005;
+            let v89: f64 = t131 * (t127 * (v86 * t1006) - t128 * (v86 - t119 * v87))
+                + t129 * (-(t130 * v88) - t122 * (0.25 * v88));
+            let v90: f64 = t214 * v81 + t94 * v79 - (t212 * v74 + t95 * v73);
+            let v91: f64 = t212 * v77 + t96 * v73 - (t216 * v81 + t94 * v76);
+            let v92: f64 = t219 * v74 + t95 * v90 - (t218 * v77 + t96 * v91);
+            let v93: f64 = v73 + 0.5 * v80 + (t220 * v89 + t132 * v92);
+            let v94: f64 = t87 * v93;
+            let v95: f64 = t347 * v94;
+            let v96: f64 = t217 * v77 + t96 * v80 - (t219 * v81 + t94 * v90);
+            let v97: f64 = v79 + 0.5 * v91 + (t221 * v89 + t132 * v96);
+            let v98: f64 = t87 * v97;
+            let v99: f64 = t349 * v98;
+            let v100: f64 = t218 * v81 + t94 * v91 - (t217 * v74 + t95 * v80);
+            let v101: f64 = v76 + 0.5 * v90 + (t222 * v89 + t132 * v100);
+            let v102: f64 = t87 * v101;
+            let v103: f64 = t351 * v102;
+            let v104: f64 = 0.5 * ((v95 + v95 + (v99 + v99) + (v103 + v103)) * t1017);
+            let v105: f64 = t382 * v104;
+            let v106: f64 = v104 * t1018;
+            let v107: f64 = t383 * v105 - t381 * v106;
+            let v108: f64 = t381 * v104;
+            let v109: f64 = t382 * v107 - t384 * v108;
+            let v110: f64 = v26 * t349 + s.q[0][2] * v98 - (v6 * t351 + s.q[0][1] * v102);
+            let v111: f64 = t386 * v107 + t384 * (0.5 * v107);
+            let v112: f64 = v6 * t347 + s.q[0][1] * v94 - (v3 * t349 + s.q[0][0] * v98);
+            let v113: f64 = v3 * t351 + s.q[0][0] * v102 - (v26 * t347 + s.q[0][2] * v94);
+            let v114: f64 = t445 * v109 + t385 * v110
+                + (t448 * v111 + t387 * (t447 * v98 + t349 * v112 - (t446 * v102 + t351 * v113)));
+            let v115: f64 = v3 + v114;
+            let v116: f64 = t122 * v86 - t120 * v88;
+            let v117: f64 = t121 * v116 - t123 * v87;
+            let v118: f64 = v3 * t96 + s.q[0][0] * v77 - (v26 * t94 + s.q[0][2] * v81);
+            let v119: f64 = t125 * v116 + t123 * (0.5 * v116);
+            let v120: f64 = v26 * t95 + s.q[0][2] * v74 - (v6 * t96 + s.q[0][1] * v77);
+            let v121: f64 = v6 * t94 + s.q[0][1] * v81 - (v3 * t95 + s.q[0][0] * v74);
+            let v122: f64 = t185 * v117 + t124 * v118
+                + (t188 * v119 + t126 * (t184 * v77 + t96 * v120 - (t186 * v81 + t94 * v121)));
+            let v123: f64 = v6 + v122;
+            let v124: f64 = v11 * t87;
+            let v125: f64 = t97 * v124;
+            let v126: f64 = v13 * t87;
+            let v127: f64 = t98 * v126;
+            let v128: f64 = v15 * t87;
+            let v129: f64 = t99 * v128;
+            let v130: f64 = 0.5 * ((v125 + v125 + (v127 + v127) + (v129 + v129)) * t1007);
+            let v131: f64 = t136 * v130;
+            let v132: f64 = v130 * t1008;
+            let v133: f64 = t137 * v131 - t135 * v132;
+            let v134: f64 = t135 * v130;
+            let v135: f64 = t136 * v133 - t138 * v134;
+            let v136: f64 = v30 * t97 + s.q[1][1] * v124 - (v29 * t98 + s.q[1][0] * v126);
+            let v137: f64 = t140 * v133 + t138 * (0.5 * v133);
+            let v138: f64 = v29 * t99 + s.q[1][0] * v128 - (v9 * t97 + s.q[1][2] * v124);
+            let v139: f64 = v9 * t98 + s.q[1][2] * v126 - (v30 * t99 + s.q[1][1] * v128);
+            let v140: f64 = t195 * v135 + t139 * v136
+                + (t198 * v137 + t141 * (t194 * v124 + t97 * v138 - (t193 * v126 + t98 * v139)));
+            let v141: f64 = v9 + v140;
+            let v142: f64 = k[19] * v43 + (tension_1 * v49 + t10 * v51);
+            let v143: f64 = tension_2 * v46 + s.q[2][2] * v142;
+            let v144: f64 = k[15] * (v143 - v52);
+            let v145: f64 = k[21] * (v144 - v55);
+            let v146: f64 = tension_2 * v45 + s.q[2][1] * v142;
+            let v147: f64 = k[15] * (v146 - v58);
+            let v148: f64 = k[21] * (v147 - v60);
+            let v149: f64 = t34 * v30 + s.q[1][1] * v145 - (t31 * v9 + s.q[1][2] * v148);
+            let v150: f64 = tension_2 * v44 + s.q[2][0] * v142;
+            let v151: f64 = k[15] * (v150 - v64);
+            let v152: f64 = k[21] * (v151 - v66);
+            let v153: f64 = t28 * v9 + s.q[1][2] * v152 - (t34 * v29 + s.q[1][0] * v145);
+            let v154: f64 = t31 * v29 + s.q[1][0] * v148 - (t28 * v30 + s.q[1][1] * v152);
+            let v155: f64 = t42 * v30 + s.q[1][1] * v153 + (t41 * v29 + s.q[1][0] * v149)
+                + (t43 * v9 + s.q[1][2] * v154);
+            let v156: f64 = v149 - (v29 * t89 + s.q[1][0] * v155);
+            let v157: f64 = v11 + t87 * v156;
+            let v158: f64 = v154 - (v9 * t89 + s.q[1][2] * v155);
+            let v159: f64 = v15 + t87 * v158;
+            let v160: f64 = v153 - (v30 * t89 + s.q[1][1] * v155);
+            let v161: f64 = v13 + t87 * v160;
+            let v162: f64 = t231 * v126 + t98 * v159 - (t229 * v128 + t99 * v161);
+            let v163: f64 = t229 * v124 + t97 * v161 - (t227 * v126 + t98 * v157);
+            let v164: f64 = t227 * v128 + t99 * v157 - (t231 * v124 + t97 * v159);
+            let v165: f64 = t234 * v126 + t98 * v163 - (t233 * v128 + t99 * v164);
+            let v166: f64 = t238
+                * (v157 + (t232 * v135 + t139 * v162 + (t235 * v137 + t141 * v165)));
+            let v167: f64 = t232 * v128 + t99 * v162 - (t234 * v124 + t97 * v163);
+            let v168: f64 = t239
+                * (v161 + (t233 * v135 + t139 * v164 + (t236 * v137 + t141 * v167)));
+            let v169: f64 = t233 * v124 + t97 * v164 - (t232 * v126 + t98 * v162);
+            let v170: f64 = t240
+                * (v159 + (t234 * v135 + t139 * v163 + (t237 * v137 + t141 * v169)));
+            let v171: f64 = t223 * (v73 + (t217 * v117 + t124 * v80 + (t220 * v119 + t126 * v92)));
+            let v172: f64 = t224 * (v79 + (t218 * v117 + t124 * v91 + (t221 * v119 + t126 * v96)));
+            let v173: f64 = t225 * (v76 + (t219 * v117 + t124 * v90 + (t222 * v119 + t126 * v100)));
+            let v174: f64 = d[9] * t87;
+            let v175: f64 = t91 * v174;
+            let v176: f64 = d[10] * t87;
+            let v177: f64 = t92 * v176;
+            let v178: f64 = d[11] * t87;
+            let v179: f64 = t93 * v178;
+            let v180: f64 = 0.5 * ((v175 + v175 + (v177 + v177) + (v179 + v179)) * t1001);
+            let v181: f64 = t106 * v180;
+            let v182: f64 = v180 * t1002;
+            let v183: f64 = t107 * v181 - t105 * v182;
+            let v184: f64 = t105 * v180;
+            let v185: f64 = t106 * v183 - t108 * v184;
+            let v186: f64 = s.r[0][1] * d[8] - s.r[0][2] * d[7];
+            let v187: f64 = s.r[0][2] * d[6] - s.r[0][0] * d[8];
+            let v188: f64 = t110 * v183 + t108 * (0.5 * v183);
+            let v189: f64 = t163 * v176
+                + t92 * (v187 * t93 + s.r[0][1] * v178 - (v23 * t92 + s.r[0][2] * v176))
+                - (t164 * v174 + t91 * (v23 * t91 + s.r[0][2] * v174 - (v186 * t93 + s.r[0][0] * v178)));
+            let v190: f64 = t165 * v185
+                + t109 * (v186 * t92 + s.r[0][0] * v176 - (v187 * t91 + s.r[0][1] * v174))
+                + (t166 * v188 + t111 * v189);
+            let v191: f64 = v23 + v190;
+            let v192: f64 = t184 * v117 + t124 * v120
+                + (t187 * v119 + t126 * (t186 * v74 + t95 * v121 - (t185 * v77 + t96 * v118)));
+            let v193: f64 = v3 + v192;
+            let v194: f64 = s.r[1][1] * d[8] - s.r[1][2] * d[7];
+            let v195: f64 = s.r[1][2] * d[6] - s.r[1][0] * d[8];
+            let v196: f64 = t168 * v176
+                + t92 * (v195 * t93 + s.r[1][1] * v178 - (v24 * t92 + s.r[1][2] * v176))
+                - (t169 * v174 + t91 * (v24 * t91 + s.r[1][2] * v174 - (v194 * t93 + s.r[1][0] * v178)));
+            let v197: f64 = t170 * v185
+                + t109 * (v194 * t92 + s.r[1][0] * v176 - (v195 * t91 + s.r[1][1] * v174))
+                + (t171 * v188 + t111 * v196);
+            let v198: f64 = v24 + v197;
+            let v199: f64 = s.r[2][1] * d[8] - s.r[2][2] * d[7];
+            let v200: f64 = s.r[2][2] * d[6] - s.r[2][0] * d[8];
+            let v201: f64 = t173 * v176
+                + t92 * (v200 * t93 + s.r[2][1] * v178 - (v25 * t92 + s.r[2][2] * v176))
+                - (t174 * v174 + t91 * (v25 * t91 + s.r[2][2] * v174 - (v199 * t93 + s.r[2][0] * v178)));
+            let v202: f64 = t175 * v185
+                + t109 * (v199 * t92 + s.r[2][0] * v176 - (v200 * t91 + s.r[2][1] * v174))
+                + (t176 * v188 + t111 * v201);
+            let v203: f64 = v25 + v202;
+            let v204: f64 = t186 * v117 + t124 * v121
+                + (t189 * v119 + t126 * (t185 * v81 + t94 * v118 - (t184 * v74 + t95 * v120)));
+            let v205: f64 = v26 + v204;
+            let v206: f64 = t5
+                * (t190 * v191 + t167 * v193 + (t191 * v198 + t172 * v123) + (t192 * v203 + t177 * v205));
+            let v207: f64 = k[10] * (v171 + v171 + (v172 + v172) + (v173 + v173))
+                + (v22 * t259 + v206);
+            let v208: f64 = t193 * v135 + t139 * v139
+                + (t196 * v137 + t141 * (t195 * v126 + t98 * v136 - (t194 * v128 + t99 * v138)));
+            let v209: f64 = v29 + v208;
+            let v210: f64 = t194 * v135 + t139 * v138
+                + (t197 * v137 + t141 * (t193 * v128 + t99 * v139 - (t195 * v124 + t97 * v136)));
+            let v211: f64 = v30 + v210;
+            let v212: f64 = k[14]
+                * (t199 * v193 + t190 * v209 + (t200 * v123 + t191 * v211) + (t201 * v205 + t192 * v141));
+            let v213: f64 = k[18] * v212;
+            let v214: f64 = k[22] * (-(k[16] * v143) - v144);
+            let v215: f64 = k[22] * (-(k[16] * v146) - v147);
+            let v216: f64 = t37 * v45 + s.q[2][1] * v214 - (t36 * v46 + s.q[2][2] * v215);
+            let v217: f64 = k[22] * (-(k[16] * v150) - v151);
+            let v218: f64 = t35 * v46 + s.q[2][2] * v217 - (t37 * v44 + s.q[2][0] * v214);
+            let v219: f64 = t36 * v44 + s.q[2][0] * v215 - (t35 * v45 + s.q[2][1] * v217);
+            let v220: f64 = t45 * v45 + s.q[2][1] * v218 + (t44 * v44 + s.q[2][0] * v216)
+                + (t46 * v46 + s.q[2][2] * v219);
+            let v221: f64 = v216 - (v44 * t90 + s.q[2][0] * v220);
+            let v222: f64 = v36 + t87 * v221;
+            let v223: f64 = v36 * t87;
+            let v224: f64 = t100 * v223;
+            let v225: f64 = v39 * t87;
+            let v226: f64 = t101 * v225;
+            let v227: f64 = v41 * t87;
+            let v228: f64 = t102 * v227;
+            let v229: f64 = 0.5 * ((v224 + v224 + (v226 + v226) + (v228 + v228)) * t1010);
+            let v230: f64 = t151 * v229;
+            let v231: f64 = v229 * t1011;
+            let v232: f64 = t152 * v230 - t150 * v231;
+            let v233: f64 = t150 * v229;
+            let v234: f64 = t151 * v232 - t153 * v233;
+            let v235: f64 = v219 - (v46 * t90 + s.q[2][2] * v220);
+            let v236: f64 = v41 + t87 * v235;
+            let v237: f64 = v218 - (v45 * t90 + s.q[2][1] * v220);
+            let v238: f64 = v39 + t87 * v237;
+            let v239: f64 = t246 * v225 + t101 * v236 - (t244 * v227 + t102 * v238);
+            let v240: f64 = t155 * v232 + t153 * (0.5 * v232);
+            let v241: f64 = t244 * v223 + t100 * v238 - (t242 * v225 + t101 * v222);
+            let v242: f64 = t242 * v227 + t102 * v222 - (t246 * v223 + t100 * v236);
+            let v243: f64 = t249 * v225 + t101 * v241 - (t248 * v227 + t102 * v242);
+            let v244: f64 = t253
+                * (v222 + (t247 * v234 + t154 * v239 + (t250 * v240 + t156 * v243)));
+            let v245: f64 = t247 * v227 + t102 * v239 - (t249 * v223 + t100 * v241);
+            let v246: f64 = t254
+                * (v238 + (t248 * v234 + t154 * v242 + (t251 * v240 + t156 * v245)));
+            let v247: f64 = t248 * v223 + t100 * v242 - (t247 * v225 + t101 * v239);
+            let v248: f64 = t255
+                * (v236 + (t249 * v234 + t154 * v241 + (t252 * v240 + t156 * v247)));
+            let v249: f64 = k[12] * (v244 + v244 + (v246 + v246) + (v248 + v248));
+            let v250: f64 = v46 * t101 + s.q[2][2] * v225 - (v45 * t102 + s.q[2][1] * v227);
+            let v251: f64 = v45 * t100 + s.q[2][1] * v223 - (v44 * t101 + s.q[2][0] * v225);
+            let v252: f64 = v44 * t102 + s.q[2][0] * v227 - (v46 * t100 + s.q[2][2] * v223);
+            let v253: f64 = t202 * v234 + t154 * v250
+                + (t205 * v240 + t156 * (t204 * v225 + t101 * v251 - (t203 * v227 + t102 * v252)));
+            let v254: f64 = v44 + v253;
+            let v255: f64 = t203 * v234 + t154 * v252
+                + (t206 * v240 + t156 * (t202 * v227 + t102 * v250 - (t204 * v223 + t100 * v251)));
+            let v256: f64 = v45 + v255;
+            let v257: f64 = t204 * v234 + t154 * v251
+                + (t207 * v240 + t156 * (t203 * v223 + t100 * v252 - (t202 * v225 + t101 * v250)));
+            let v258: f64 = v46 + v257;
+            let v259: f64 = k[15]
+                * (t208 * v209 + t199 * v254 + (t209 * v211 + t200 * v256) + (t210 * v141 + t201 * v258));
+            let v260: f64 = k[19] * v259;
+            let v261: f64 = k[11] * (v166 + v166 + (v168 + v168) + (v170 + v170))
+                + (t261 * v207 + t260 * v213) + (t262 * v249 + t258 * v260);
+            let v262: f64 = t264 * v261
+                - t263 * ((-(t261 * v212 + t256 * v213) - (t262 * v259 + t257 * v260)) * t1013);
+            let v263: f64 = t265 * v141 + t201 * v262;
+            let v264: f64 = k[18] * v207 + (t265 * v213 + t261 * v262);
+            let v265: f64 = t266 * v205 + t192 * v264;
+            let v266: f64 = k[14] * (v263 - v265);
+            let v267: f64 = k[13] * (v265 - (d[24] * t177 + u.f * v203));
+            let v268: f64 = k[20] * (v266 - v267);
+            let v269: f64 = t265 * v211 + t200 * v262;
+            let v270: f64 = t266 * v123 + t191 * v264;
+            let v271: f64 = k[14] * (v269 - v270);
+            let v272: f64 = k[13] * (v270 - (d[24] * t172 + u.f * v198));
+            let v273: f64 = k[20] * (v271 - v272);
+            let v274: f64 = t279 * v123 + t191 * v268 - (t275 * v205 + t192 * v273);
+            let v275: f64 = t265 * v209 + t199 * v262;
+            let v276: f64 = t266 * v193 + t190 * v264;
+            let v277: f64 = k[14] * (v275 - v276);
+            let v278: f64 = k[13] * (v276 - (d[24] * t167 + u.f * v191));
+            let v279: f64 = k[20] * (v277 - v278);
+            let v280: f64 = t271 * v205 + t192 * v279 - (t279 * v193 + t190 * v268);
+            let v281: f64 = t293 * v81 + t94 * v280 - (t292 * v74 + t95 * v274);
+            let v282: f64 = t275 * v193 + t190 * v273 - (t271 * v123 + t191 * v279);
+            let v283: f64 = t292 * v77 + t96 * v274 - (t294 * v81 + t94 * v282);
+            let v284: f64 = t294 * v74 + t95 * v282 - (t293 * v77 + t96 * v280);
+            let v285: f64 = t313 * v119
+                + t126 * (t312 * v74 + t95 * v281 - (t311 * v77 + t96 * v283))
+                - (t310 * v117 + t124 * v284);
+            let v286: f64 = v274 + v285;
+            let v287: f64 = t314 * v119
+                + t126 * (t310 * v77 + t96 * v284 - (t312 * v81 + t94 * v281))
+                - (t311 * v117 + t124 * v283);
+            let v288: f64 = v280 + v287;
+            let v289: f64 = t315 * v119
+                + t126 * (t311 * v81 + t94 * v283 - (t310 * v74 + t95 * v284))
+                - (t312 * v117 + t124 * v281);
+            let v290: f64 = v282 + v289;
+            let v291: f64 = v3 * t316 + s.q[0][0] * v286 + (v6 * t317 + s.q[0][1] * v288)
+                + (v26 * t318 + s.q[0][2] * v290);
+            let v292: f64 = v286 - (v3 * t319 + s.q[0][0] * v291);
+            let v293: f64 = v4 + t87 * v292;
+            let v294: f64 = v290 - (v26 * t319 + s.q[0][2] * v291);
+            let v295: f64 = v20 + t87 * v294;
+            let v296: f64 = v288 - (v6 * t319 + s.q[0][1] * v291);
+            let v297: f64 = v18 + t87 * v296;
+            let v298: f64 = t477 * v98 + t349 * v295 - (t475 * v102 + t351 * v297);
+            let v299: f64 = t475 * v94 + t347 * v297 - (t473 * v98 + t349 * v293);
+            let v300: f64 = t473 * v102 + t351 * v293 - (t477 * v94 + t347 * v295);
+            let v301: f64 = t480 * v98 + t349 * v299 - (t479 * v102 + t351 * v300);
+            let v302: f64 = t484
+                * (v293 + (t478 * v109 + t385 * v298 + (t481 * v111 + t387 * v301)));
+            let v303: f64 = t478 * v102 + t351 * v298 - (t480 * v94 + t347 * v299);
+            let v304: f64 = t485
+                * (v297 + (t479 * v109 + t385 * v300 + (t482 * v111 + t387 * v303)));
+            let v305: f64 = t479 * v94 + t347 * v300 - (t478 * v98 + t349 * v298);
+            let v306: f64 = t486
+                * (v295 + (t480 * v109 + t385 * v299 + (t483 * v111 + t387 * v305)));
+            let v307: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
+            let v308: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
+            let v309: f64 = d[25]
+                - (t49 * d[10] + s.big_omega[1] * v307 - (t48 * d[11] + s.big_omega[2] * v308));
+            let v310: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
+            let v311: f64 = d[26]
+                - (t47 * d[11] + s.big_omega[2] * v310 - (t49 * d[9] + s.big_omega[0] * v307));
+            let v312: f64 = d[27]
+                - (t48 * d[9] + s.big_omega[0] * v308 - (t47 * d[10] + s.big_omega[1] * v310));
+            let v313: f64 = k[23] * v309 + k[24] * v311 + k[25] * v312;
+            let v314: f64 = d[9] + t87 * v313;
+            let v315: f64 = k[29] * v309 + k[30] * v311 + k[31] * v312;
+            let v316: f64 = d[11] + t87 * v315;
+            let v317: f64 = k[26] * v309 + k[27] * v311 + k[28] * v312;
+            let v318: f64 = d[10] + t87 * v317;
+            let v319: f64 = t183 * v176 + t92 * v316 - (t182 * v178 + t93 * v318);
+            let v320: f64 = t116 * (t112 * (v181 * t1003) - t113 * (v181 - t104 * v184))
+                + t114 * (-(t115 * v182) - t107 * (0.25 * v182));
+            let v321: f64 = t182 * v174 + t91 * v318 - (t181 * v176 + t92 * v314);
+            let v322: f64 = t181 * v178 + t93 * v314 - (t183 * v174 + t91 * v316);
+            let v323: f64 = v314 + 0.5 * v319
+                + (t307 * v320 + t117 * (t306 * v176 + t92 * v321 - (t305 * v178 + t93 * v322)));
+            let v324: f64 = t87 * v323;
+            let v325: f64 = t341 * v324;
+            let v326: f64 = v318 + 0.5 * v322
+                + (t308 * v320 + t117 * (t304 * v178 + t93 * v319 - (t306 * v174 + t91 * v321)));
+            let v327: f64 = t87 * v326;
+            let v328: f64 = t343 * v327;
+            let v329: f64 = v316 + 0.5 * v321
+                + (t309 * v320 + t117 * (t305 * v174 + t91 * v322 - (t304 * v176 + t92 * v319)));
+            let v330: f64 = t87 * v329;
+            let v331: f64 = t345 * v330;
+            let v332: f64 = 0.5 * ((v325 + v325 + (v328 + v328) + (v331 + v331)) * t1014);
+            let v333: f64 = t367 * v332;
+            let v334: f64 = v332 * t1015;
+            let v335: f64 = t368 * v333 - t366 * v334;
+            let v336: f64 = t366 * v332;
+            let v337: f64 = t367 * v335 - t369 * v336;
+            let v338: f64 = t371 * v335 + t369 * (0.5 * v335);
+            let v339: f64 = t424 * v327
+                + t343 * (v187 * t345 + s.r[0][1] * v330 - (v23 * t343 + s.r[0][2] * v327))
+                - (t425 * v324 + t341 * (v23 * t341 + s.r[0][2] * v324 - (v186 * t345 + s.r[0][0] * v330)));
+            let v340: f64 = t426 * v337
+                + t370 * (v186 * t343 + s.r[0][0] * v327 - (v187 * t341 + s.r[0][1] * v324))
+                + (t427 * v338 + t372 * v339);
+            let v341: f64 = v23 + v340;
+            let v342: f64 = t429 * v327
+                + t343 * (v195 * t345 + s.r[1][1] * v330 - (v24 * t343 + s.r[1][2] * v327))
+                - (t430 * v324 + t341 * (v24 * t341 + s.r[1][2] * v324 - (v194 * t345 + s.r[1][0] * v330)));
+            let v343: f64 = t431 * v337
+                + t370 * (v194 * t343 + s.r[1][0] * v327 - (v195 * t341 + s.r[1][1] * v324))
+                + (t432 * v338 + t372 * v342);
+            let v344: f64 = v24 + v343;
+            let v345: f64 = t446 * v109 + t385 * v113
+                + (t449 * v111 + t387 * (t445 * v102 + t351 * v110 - (t447 * v94 + t347 * v112)));
+            let v346: f64 = v6 + v345;
+            let v347: f64 = t434 * v327
+                + t343 * (v200 * t345 + s.r[2][1] * v330 - (v25 * t343 + s.r[2][2] * v327))
+                - (t435 * v324 + t341 * (v25 * t341 + s.r[2][2] * v324 - (v199 * t345 + s.r[2][0] * v330)));
+            let v348: f64 = t436 * v337
+                + t370 * (v199 * t343 + s.r[2][0] * v327 - (v200 * t341 + s.r[2][1] * v324))
+                + (t437 * v338 + t372 * v347);
+            let v349: f64 = v25 + v348;
+            let v350: f64 = t447 * v109 + t385 * v112
+                + (t450 * v111 + t387 * (t446 * v94 + t347 * v113 - (t445 * v98 + t349 * v110)));
+            let v351: f64 = v26 + v350;
+            let v352: f64 = t5
+                * (t451 * v341 + t428 * v115 + (t452 * v344 + t433 * v346) + (t453 * v349 + t438 * v351));
+            let v353: f64 = k[10] * (v302 + v302 + (v304 + v304) + (v306 + v306))
+                + (v22 * t520 + v352);
+            let v354: f64 = t146 * (t142 * (v131 * t1009) - t143 * (v131 - t134 * v134))
+                + t144 * (-(t145 * v132) - t137 * (0.25 * v132));
+            let v355: f64 = v157 + 0.5 * v162 + (t235 * v354 + t147 * v165);
+            let v356: f64 = t87 * v355;
+            let v357: f64 = t353 * v356;
+            let v358: f64 = v161 + 0.5 * v164 + (t236 * v354 + t147 * v167);
+            let v359: f64 = t87 * v358;
+            let v360: f64 = t355 * v359;
+            let v361: f64 = v159 + 0.5 * v163 + (t237 * v354 + t147 * v169);
+            let v362: f64 = t87 * v361;
+            let v363: f64 = t357 * v362;
+            let v364: f64 = 0.5 * ((v357 + v357 + (v360 + v360) + (v363 + v363)) * t1020);
+            let v365: f64 = t397 * v364;
+            let v366: f64 = v364 * t1021;
+            let v367: f64 = t398 * v365 - t396 * v366;
+            let v368: f64 = t396 * v364;
+            let v369: f64 = t397 * v367 - t399 * v368;
+            let v370: f64 = v9 * t355 + s.q[1][2] * v359 - (v30 * t357 + s.q[1][1] * v362);
+            let v371: f64 = t401 * v367 + t399 * (0.5 * v367);
+            let v372: f64 = v30 * t353 + s.q[1][1] * v356 - (v29 * t355 + s.q[1][0] * v359);
+            let v373: f64 = v29 * t357 + s.q[1][0] * v362 - (v9 * t353 + s.q[1][2] * v356);
+            let v374: f64 = t454 * v369 + t400 * v370
+                + (t457 * v371 + t402 * (t456 * v359 + t355 * v372 - (t455 * v362 + t357 * v373)));
+            let v375: f64 = v29 + v374;
+            let v376: f64 = t455 * v369 + t400 * v373
+                + (t458 * v371 + t402 * (t454 * v362 + t357 * v370 - (t456 * v356 + t353 * v372)));
+            let v377: f64 = v30 + v376;
+            let v378: f64 = t456 * v369 + t400 * v372
+                + (t459 * v371 + t402 * (t455 * v356 + t353 * v373 - (t454 * v359 + t355 * v370)));
+            let v379: f64 = v9 + v378;
+            let v380: f64 = k[14]
+                * (t460 * v115 + t451 * v375 + (t461 * v346 + t452 * v377) + (t462 * v351 + t453 * v379));
+            let v381: f64 = k[18] * v380;
+            let v382: f64 = k[19] * v249 + (t265 * v260 + t262 * v262);
+            let v383: f64 = t267 * v258 + t210 * v382;
+            let v384: f64 = k[15] * (v383 - v263);
+            let v385: f64 = k[21] * (v384 - v266);
+            let v386: f64 = t267 * v256 + t209 * v382;
+            let v387: f64 = k[15] * (v386 - v269);
+            let v388: f64 = k[21] * (v387 - v271);
+            let v389: f64 = t288 * v211 + t200 * v385 - (t285 * v141 + t201 * v388);
+            let v390: f64 = t267 * v254 + t208 * v382;
+            let v391: f64 = k[15] * (v390 - v275);
+            let v392: f64 = k[21] * (v391 - v277);
+            let v393: f64 = t282 * v141 + t201 * v392 - (t288 * v209 + t199 * v385);
+            let v394: f64 = t296 * v124 + t97 * v393 - (t295 * v126 + t98 * v389);
+            let v395: f64 = t285 * v209 + t199 * v388 - (t282 * v211 + t200 * v392);
+            let v396: f64 = t295 * v128 + t99 * v389 - (t297 * v124 + t97 * v395);
+            let v397: f64 = t297 * v126 + t98 * v395 - (t296 * v128 + t99 * v393);
+            let v398: f64 = t323 * v137
+                + t141 * (t322 * v126 + t98 * v394 - (t321 * v128 + t99 * v396))
+                - (t320 * v135 + t139 * v397);
+            let v399: f64 = v389 + v398;
+            let v400: f64 = t324 * v137
+                + t141 * (t320 * v128 + t99 * v397 - (t322 * v124 + t97 * v394))
+                - (t321 * v135 + t139 * v396);
+            let v401: f64 = v393 + v400;
+            let v402: f64 = t325 * v137
+                + t141 * (t321 * v124 + t97 * v396 - (t320 * v126 + t98 * v397))
+                - (t322 * v135 + t139 * v394);
+            let v403: f64 = v395 + v402;
+            let v404: f64 = v29 * t326 + s.q[1][0] * v399 + (v30 * t327 + s.q[1][1] * v401)
+                + (v9 * t328 + s.q[1][2] * v403);
+            let v405: f64 = v399 - (v29 * t329 + s.q[1][0] * v404);
+            let v406: f64 = v11 + t87 * v405;
+            let v407: f64 = v403 - (v9 * t329 + s.q[1][2] * v404);
+            let v408: f64 = v15 + t87 * v407;
+            let v409: f64 = v401 - (v30 * t329 + s.q[1][1] * v404);
+            let v410: f64 = v13 + t87 * v409;
+            let v411: f64 = t492 * v359 + t355 * v408 - (t490 * v362 + t357 * v410);
+            let v412: f64 = t490 * v356 + t353 * v410 - (t488 * v359 + t355 * v406);
+            let v413: f64 = t488 * v362 + t357 * v406 - (t492 * v356 + t353 * v408);
+            let v414: f64 = t495 * v359 + t355 * v412 - (t494 * v362 + t357 * v413);
+            let v415: f64 = t499
+                * (v406 + (t493 * v369 + t400 * v411 + (t496 * v371 + t402 * v414)));
+            let v416: f64 = t493 * v362 + t357 * v411 - (t495 * v356 + t353 * v412);
+            let v417: f64 = t500
+                * (v410 + (t494 * v369 + t400 * v413 + (t497 * v371 + t402 * v416)));
+            let v418: f64 = t494 * v356 + t353 * v413 - (t493 * v359 + t355 * v411);
+            let v419: f64 = t501
+                * (v408 + (t495 * v369 + t400 * v412 + (t498 * v371 + t402 * v418)));
+            let v420: f64 = k[22] * (-(k[16] * v383) - v384);
+            let v421: f64 = k[22] * (-(k[16] * v386) - v387);
+            let v422: f64 = t291 * v256 + t209 * v420 - (t290 * v258 + t210 * v421);
+            let v423: f64 = k[22] * (-(k[16] * v390) - v391);
+            let v424: f64 = t289 * v258 + t210 * v423 - (t291 * v254 + t208 * v420);
+            let v425: f64 = t299 * v223 + t100 * v424 - (t298 * v225 + t101 * v422);
+            let v426: f64 = t290 * v254 + t208 * v421 - (t289 * v256 + t209 * v423);
+            let v427: f64 = t298 * v227 + t102 * v422 - (t300 * v223 + t100 * v426);
+            let v428: f64 = t300 * v225 + t101 * v426 - (t299 * v227 + t102 * v424);
+            let v429: f64 = t333 * v240
+                + t156 * (t332 * v225 + t101 * v425 - (t331 * v227 + t102 * v427))
+                - (t330 * v234 + t154 * v428);
+            let v430: f64 = v422 + v429;
+            let v431: f64 = t334 * v240
+                + t156 * (t330 * v227 + t102 * v428 - (t332 * v223 + t100 * v425))
+                - (t331 * v234 + t154 * v427);
+            let v432: f64 = v424 + v431;
+            let v433: f64 = t335 * v240
+                + t156 * (t331 * v223 + t100 * v427 - (t330 * v225 + t101 * v428))
+                - (t332 * v234 + t154 * v425);
+            let v434: f64 = v426 + v433;
+            let v435: f64 = v44 * t336 + s.q[2][0] * v430 + (v45 * t337 + s.q[2][1] * v432)
+                + (v46 * t338 + s.q[2][2] * v434);
+            let v436: f64 = v430 - (v44 * t339 + s.q[2][0] * v435);
+            let v437: f64 = v36 + t87 * v436;
+            let v438: f64 = t161 * (t157 * (v230 * t1012) - t158 * (v230 - t149 * v233))
+                + t159 * (-(t160 * v231) - t152 * (0.25 * v231));
+            let v439: f64 = v222 + 0.5 * v239 + (t250 * v438 + t162 * v243);
+            let v440: f64 = t87 * v439;
+            let v441: f64 = t359 * v440;
+            let v442: f64 = v238 + 0.5 * v242 + (t251 * v438 + t162 * v245);
+            let v443: f64 = t87 * v442;
+            let v444: f64 = t361 * v443;
+            let v445: f64 = v236 + 0.5 * v241 + (t252 * v438 + t162 * v247);
+            let v446: f64 = t87 * v445;
+            let v447: f64 = t363 * v446;
+            let v448: f64 = 0.5 * ((v441 + v441 + (v444 + v444) + (v447 + v447)) * t1023);
+            let v449: f64 = t412 * v448;
+            let v450: f64 = v448 * t1024;
+            let v451: f64 = t413 * v449 - t411 * v450;
+            let v452: f64 = t411 * v448;
+            let v453: f64 = t412 * v451 - t414 * v452;
+            let v454: f64 = v434 - (v46 * t339 + s.q[2][2] * v435);
+            let v455: f64 = v41 + t87 * v454;
+            let v456: f64 = v432 - (v45 * t339 + s.q[2][1] * v435);
+            let v457: f64 = v39 + t87 * v456;
+            let v458: f64 = t507 * v443 + t361 * v455 - (t505 * v446 + t363 * v457);
+            let v459: f64 = t416 * v451 + t414 * (0.5 * v451);
+            let v460: f64 = t505 * v440 + t359 * v457 - (t503 * v443 + t361 * v437);
+            let v461: f64 = t503 * v446 + t363 * v437 - (t507 * v440 + t359 * v455);
+            let v462: f64 = t510 * v443 + t361 * v460 - (t509 * v446 + t363 * v461);
+            let v463: f64 = t514
+                * (v437 + (t508 * v453 + t415 * v458 + (t511 * v459 + t417 * v462)));
+            let v464: f64 = t508 * v446 + t363 * v458 - (t510 * v440 + t359 * v460);
+            let v465: f64 = t515
+                * (v457 + (t509 * v453 + t415 * v461 + (t512 * v459 + t417 * v464)));
+            let v466: f64 = t509 * v440 + t359 * v461 - (t508 * v443 + t361 * v458);
+            let v467: f64 = t516
+                * (v455 + (t510 * v453 + t415 * v460 + (t513 * v459 + t417 * v466)));
+            let v468: f64 = k[12] * (v463 + v463 + (v465 + v465) + (v467 + v467));
+            let v469: f64 = v46 * t361 + s.q[2][2] * v443 - (v45 * t363 + s.q[2][1] * v446);
+            let v470: f64 = v45 * t359 + s.q[2][1] * v440 - (v44 * t361 + s.q[2][0] * v443);
+            let v471: f64 = v44 * t363 + s.q[2][0] * v446 - (v46 * t359 + s.q[2][2] * v440);
+            let v472: f64 = t463 * v453 + t415 * v469
+                + (t466 * v459 + t417 * (t465 * v443 + t361 * v470 - (t464 * v446 + t363 * v471)));
+            let v473: f64 = v44 + v472;
+            let v474: f64 = t464 * v453 + t415 * v471
+                + (t467 * v459 + t417 * (t463 * v446 + t363 * v469 - (t465 * v440 + t359 * v470)));
+            let v475: f64 = v45 + v474;
+            let v476: f64 = t465 * v453 + t415 * v470
+                + (t468 * v459 + t417 * (t464 * v440 + t359 * v471 - (t463 * v443 + t361 * v469)));
+            let v477: f64 = v46 + v476;
+            let v478: f64 = k[15]
+                * (t469 * v375 + t460 * v473 + (t470 * v377 + t461 * v475) + (t471 * v379 + t462 * v477));
+            let v479: f64 = k[19] * v478;
+            let v480: f64 = k[11] * (v415 + v415 + (v417 + v417) + (v419 + v419))
+                + (t522 * v353 + t521 * v381) + (t523 * v468 + t519 * v479);
+            let v481: f64 = t525 * v480
+                - t524 * ((-(t522 * v380 + t517 * v381) - (t523 * v478 + t518 * v479)) * t1026);
+            let v482: f64 = k[18] * v353 + (t526 * v381 + t522 * v481);
+            let v483: f64 = t527 * v115 + t451 * v482;
+            let v484: f64 = k[13] * (v483 - (d[24] * t428 + u.f * v341));
+            col[0] = d[0]
+                + t862 * (d[3] + (d[3] + dt * v484) + 2.0 * (d[3] + v67 * t87 + (d[3] + t87 * v278)));
+            let v485: f64 = t527 * v346 + t452 * v482;
+            let v486: f64 = k[13] * (v485 - (d[24] * t433 + u.f * v344));
+            col[1] = d[1]
+                + t862 * (d[4] + (d[4] + dt * v486) + 2.0 * (d[4] + v61 * t87 + (d[4] + t87 * v272)));
+            let v487: f64 = t527 * v351 + t453 * v482;
+            let v488: f64 = k[13] * (v487 - (d[24] * t438 + u.f * v349));
+            col[2] = d[2]
+                + t862 * (d[5] + (d[5] + dt * v488) + 2.0 * (d[5] + v56 * t87 + (d[5] + t87 * v267)));
+            let v489: f64 = t392 * (t388 * (v105 * t1019) - t389 * (v105 - t380 * v108))
+                + t390 * (-(t391 * v106) - t383 * (0.25 * v106));
+            let v490: f64 = v293 + 0.5 * v298 + (t481 * v489 + t393 * v301);
+            let v491: f64 = dt * v490;
+            let v492: f64 = t608 * v491;
+            let v493: f64 = v297 + 0.5 * v300 + (t482 * v489 + t393 * v303);
+            let v494: f64 = dt * v493;
+            let v495: f64 = t610 * v494;
+            let v496: f64 = v295 + 0.5 * v299 + (t483 * v489 + t393 * v305);
+            let v497: f64 = dt * v496;
+            let v498: f64 = t612 * v497;
+            let v499: f64 = 0.5 * ((v492 + v492 + (v495 + v495) + (v498 + v498)) * t1030);
+            let v500: f64 = t643 * v499;
+            let v501: f64 = v499 * t1031;
+            let v502: f64 = t644 * v500 - t642 * v501;
+            let v503: f64 = t642 * v499;
+            let v504: f64 = t643 * v502 - t645 * v503;
+            let v505: f64 = v26 * t610 + s.q[0][2] * v494 - (v6 * t612 + s.q[0][1] * v497);
+            let v506: f64 = t647 * v502 + t645 * (0.5 * v502);
+            let v507: f64 = v6 * t608 + s.q[0][1] * v491 - (v3 * t610 + s.q[0][0] * v494);
+            let v508: f64 = v3 * t612 + s.q[0][0] * v497 - (v26 * t608 + s.q[0][2] * v491);
+            let v509: f64 = t706 * v504 + t646 * v505
+                + (t709 * v506 + t648 * (t708 * v494 + t610 * v507 - (t707 * v497 + t612 * v508)));
+            let v510: f64 = v3 + v509;
+            let v511: f64 = t526 * v379 + t462 * v481;
+            let v512: f64 = k[14] * (v511 - v487);
+            let v513: f64 = k[20] * (v512 - v488);
+            let v514: f64 = t526 * v377 + t461 * v481;
+            let v515: f64 = k[14] * (v514 - v485);
+            let v516: f64 = k[20] * (v515 - v486);
+            let v517: f64 = t540 * v346 + t452 * v513 - (t536 * v351 + t453 * v516);
+            let v518: f64 = t526 * v375 + t460 * v481;
+            let v519: f64 = k[14] * (v518 - v483);
+            let v520: f64 = k[20] * (v519 - v484);
+            let v521: f64 = t532 * v351 + t453 * v520 - (t540 * v115 + t451 * v513);
+            let v522: f64 = t554 * v94 + t347 * v521 - (t553 * v98 + t349 * v517);
+            let v523: f64 = t536 * v115 + t451 * v516 - (t532 * v346 + t452 * v520);
+            let v524: f64 = t553 * v102 + t351 * v517 - (t555 * v94 + t347 * v523);
+            let v525: f64 = t555 * v98 + t349 * v523 - (t554 * v102 + t351 * v521);
+            let v526: f64 = t574 * v111
+                + t387 * (t573 * v98 + t349 * v522 - (t572 * v102 + t351 * v524))
+                - (t571 * v109 + t385 * v525);
+            let v527: f64 = v517 + v526;
+            let v528: f64 = t575 * v111
+                + t387 * (t571 * v102 + t351 * v525 - (t573 * v94 + t347 * v522))
+                - (t572 * v109 + t385 * v524);
+            let v529: f64 = v521 + v528;
+            let v530: f64 = t576 * v111
+                + t387 * (t572 * v94 + t347 * v524 - (t571 * v98 + t349 * v525))
+                - (t573 * v109 + t385 * v522);
+            let v531: f64 = v523 + v530;
+            let v532: f64 = v3 * t577 + s.q[0][0] * v527 + (v6 * t578 + s.q[0][1] * v529)
+                + (v26 * t579 + s.q[0][2] * v531);
+            let v533: f64 = v527 - (v3 * t580 + s.q[0][0] * v532);
+            let v534: f64 = v4 + dt * v533;
+            let v535: f64 = v531 - (v26 * t580 + s.q[0][2] * v532);
+            let v536: f64 = v20 + dt * v535;
+            let v537: f64 = v529 - (v6 * t580 + s.q[0][1] * v532);
+            let v538: f64 = v18 + dt * v537;
+            let v539: f64 = t738 * v494 + t610 * v536 - (t736 * v497 + t612 * v538);
+            let v540: f64 = t736 * v491 + t608 * v538 - (t734 * v494 + t610 * v534);
+            let v541: f64 = t734 * v497 + t612 * v534 - (t738 * v491 + t608 * v536);
+            let v542: f64 = t741 * v494 + t610 * v540 - (t740 * v497 + t612 * v541);
+            let v543: f64 = t745
+                * (v534 + (t739 * v504 + t646 * v539 + (t742 * v506 + t648 * v542)));
+            let v544: f64 = t739 * v497 + t612 * v539 - (t741 * v491 + t608 * v540);
+            let v545: f64 = t746
+                * (v538 + (t740 * v504 + t646 * v541 + (t743 * v506 + t648 * v544)));
+            let v546: f64 = t740 * v491 + t608 * v541 - (t739 * v494 + t610 * v539);
+            let v547: f64 = t747
+                * (v536 + (t741 * v504 + t646 * v540 + (t744 * v506 + t648 * v546)));
+            let v548: f64 = k[6] * v314 + k[7] * v318 + k[8] * v316;
+            let v549: f64 = k[3] * v314 + k[4] * v318 + k[5] * v316;
+            let v550: f64 = d[25] - (t303 * v318 + t182 * v548 - (t302 * v316 + t183 * v549));
+            let v551: f64 = k[0] * v314 + k[1] * v318 + k[2] * v316;
+            let v552: f64 = d[26] - (t301 * v316 + t183 * v551 - (t303 * v314 + t181 * v548));
+            let v553: f64 = d[27] - (t302 * v314 + t181 * v549 - (t301 * v318 + t182 * v551));
+            let v554: f64 = k[23] * v550 + k[24] * v552 + k[25] * v553;
+            let v555: f64 = d[9] + t87 * v554;
+            let v556: f64 = k[29] * v550 + k[30] * v552 + k[31] * v553;
+            let v557: f64 = d[11] + t87 * v556;
+            let v558: f64 = k[26] * v550 + k[27] * v552 + k[28] * v553;
+            let v559: f64 = d[10] + t87 * v558;
+            let v560: f64 = t444 * v327 + t343 * v557 - (t443 * v330 + t345 * v559);
+            let v561: f64 = t377 * (t373 * (v333 * t1016) - t374 * (v333 - t365 * v336))
+                + t375 * (-(t376 * v334) - t368 * (0.25 * v334));
+            let v562: f64 = t443 * v324 + t341 * v559 - (t442 * v327 + t343 * v555);
+            let v563: f64 = t442 * v330 + t345 * v555 - (t444 * v324 + t341 * v557);
+            let v564: f64 = v555 + 0.5 * v560
+                + (t568 * v561 + t378 * (t567 * v327 + t343 * v562 - (t566 * v330 + t345 * v563)));
+            let v565: f64 = dt * v564;
+            let v566: f64 = t602 * v565;
+            let v567: f64 = v559 + 0.5 * v563
+                + (t569 * v561 + t378 * (t565 * v330 + t345 * v560 - (t567 * v324 + t341 * v562)));
+            let v568: f64 = dt * v567;
+            let v569: f64 = t604 * v568;
+            let v570: f64 = v557 + 0.5 * v562
+                + (t570 * v561 + t378 * (t566 * v324 + t341 * v563 - (t565 * v327 + t343 * v560)));
+            let v571: f64 = dt * v570;
+            let v572: f64 = t606 * v571;
+            let v573: f64 = 0.5 * ((v566 + v566 + (v569 + v569) + (v572 + v572)) * t1027);
+            let v574: f64 = t628 * v573;
+            let v575: f64 = v573 * t1028;
+            let v576: f64 = t629 * v574 - t627 * v575;
+            let v577: f64 = t627 * v573;
+            let v578: f64 = t628 * v576 - t630 * v577;
+            let v579: f64 = t632 * v576 + t630 * (0.5 * v576);
+            let v580: f64 = t685 * v568
+                + t604 * (v187 * t606 + s.r[0][1] * v571 - (v23 * t604 + s.r[0][2] * v568))
+                - (t686 * v565 + t602 * (v23 * t602 + s.r[0][2] * v565 - (v186 * t606 + s.r[0][0] * v571)));
+            let v581: f64 = t687 * v578
+                + t631 * (v186 * t604 + s.r[0][0] * v568 - (v187 * t602 + s.r[0][1] * v565))
+                + (t688 * v579 + t633 * v580);
+            let v582: f64 = v23 + v581;
+            let v583: f64 = t690 * v568
+                + t604 * (v195 * t606 + s.r[1][1] * v571 - (v24 * t604 + s.r[1][2] * v568))
+                - (t691 * v565 + t602 * (v24 * t602 + s.r[1][2] * v565 - (v194 * t606 + s.r[1][0] * v571)));
+            let v584: f64 = t692 * v578
+                + t631 * (v194 * t604 + s.r[1][0] * v568 - (v195 * t602 + s.r[1][1] * v565))
+                + (t693 * v579 + t633 * v583);
+            let v585: f64 = v24 + v584;
+            let v586: f64 = t707 * v504 + t646 * v508
+                + (t710 * v506 + t648 * (t706 * v497 + t612 * v505 - (t708 * v491 + t608 * v507)));
+            let v587: f64 = v6 + v586;
+            let v588: f64 = t695 * v568
+                + t604 * (v200 * t606 + s.r[2][1] * v571 - (v25 * t604 + s.r[2][2] * v568))
+                - (t696 * v565 + t602 * (v25 * t602 + s.r[2][2] * v565 - (v199 * t606 + s.r[2][0] * v571)));
+            let v589: f64 = t697 * v578
+                + t631 * (v199 * t604 + s.r[2][0] * v568 - (v200 * t602 + s.r[2][1] * v565))
+                + (t698 * v579 + t633 * v588);
+            let v590: f64 = v25 + v589;
+            let v591: f64 = t708 * v504 + t646 * v507
+                + (t711 * v506 + t648 * (t707 * v491 + t608 * v508 - (t706 * v494 + t610 * v505)));
+            let v592: f64 = v26 + v591;
+            let v593: f64 = t5
+                * (t712 * v582 + t689 * v510 + (t713 * v585 + t694 * v587) + (t714 * v590 + t699 * v592));
+            let v594: f64 = k[10] * (v543 + v543 + (v545 + v545) + (v547 + v547))
+                + (v22 * t781 + v593);
+            let v595: f64 = t407 * (t403 * (v365 * t1022) - t404 * (v365 - t395 * v368))
+                + t405 * (-(t406 * v366) - t398 * (0.25 * v366));
+            let v596: f64 = v406 + 0.5 * v411 + (t496 * v595 + t408 * v414);
+            let v597: f64 = dt * v596;
+            let v598: f64 = t614 * v597;
+            let v599: f64 = v410 + 0.5 * v413 + (t497 * v595 + t408 * v416);
+            let v600: f64 = dt * v599;
+            let v601: f64 = t616 * v600;
+            let v602: f64 = v408 + 0.5 * v412 + (t498 * v595 + t408 * v418);
+            let v603: f64 = dt * v602;
+            let v604: f64 = t618 * v603;
+            let v605: f64 = 0.5 * ((v598 + v598 + (v601 + v601) + (v604 + v604)) * t1033);
+            let v606: f64 = t658 * v605;
+            let v607: f64 = v605 * t1034;
+            let v608: f64 = t659 * v606 - t657 * v607;
+            let v609: f64 = t657 * v605;
+            let v610: f64 = t658 * v608 - t660 * v609;
+            let v611: f64 = v9 * t616 + s.q[1][2] * v600 - (v30 * t618 + s.q[1][1] * v603);
+            let v612: f64 = t662 * v608 + t660 * (0.5 * v608);
+            let v613: f64 = v30 * t614 + s.q[1][1] * v597 - (v29 * t616 + s.q[1][0] * v600);
+            let v614: f64 = v29 * t618 + s.q[1][0] * v603 - (v9 * t614 + s.q[1][2] * v597);
+            let v615: f64 = t715 * v610 + t661 * v611
+                + (t718 * v612 + t663 * (t717 * v600 + t616 * v613 - (t716 * v603 + t618 * v614)));
+            let v616: f64 = v29 + v615;
+            let v617: f64 = t716 * v610 + t661 * v614
+                + (t719 * v612 + t663 * (t715 * v603 + t618 * v611 - (t717 * v597 + t614 * v613)));
+            let v618: f64 = v30 + v617;
+            let v619: f64 = t717 * v610 + t661 * v613
+                + (t720 * v612 + t663 * (t716 * v597 + t614 * v614 - (t715 * v600 + t616 * v611)));
+            let v620: f64 = v9 + v619;
+            let v621: f64 = k[14]
+                * (t721 * v510 + t712 * v616 + (t722 * v587 + t713 * v618) + (t723 * v592 + t714 * v620));
+            let v622: f64 = k[18] * v621;
+            let v623: f64 = k[19] * v468 + (t526 * v479 + t523 * v481);
+            let v624: f64 = t528 * v477 + t471 * v623;
+            let v625: f64 = k[15] * (v624 - v511);
+            let v626: f64 = k[21] * (v625 - v512);
+            let v627: f64 = t528 * v475 + t470 * v623;
+            let v628: f64 = k[15] * (v627 - v514);
+            let v629: f64 = k[21] * (v628 - v515);
+            let v630: f64 = t549 * v377 + t461 * v626 - (t546 * v379 + t462 * v629);
+            let v631: f64 = t528 * v473 + t469 * v623;
+            let v632: f64 = k[15] * (v631 - v518);
+            let v633: f64 = k[21] * (v632 - v519);
+            let v634: f64 = t543 * v379 + t462 * v633 - (t549 * v375 + t460 * v626);
+            let v635: f64 = t557 * v356 + t353 * v634 - (t556 * v359 + t355 * v630);
+            let v636: f64 = t546 * v375 + t460 * v629 - (t543 * v377 + t461 * v633);
+            let v637: f64 = t556 * v362 + t357 * v630 - (t558 * v356 + t353 * v636);
+            let v638: f64 = t558 * v359 + t355 * v636 - (t557 * v362 + t357 * v634);
+            let v639: f64 = t584 * v371
+                + t402 * (t583 * v359 + t355 * v635 - (t582 * v362 + t357 * v637))
+                - (t581 * v369 + t400 * v638);
+            let v640: f64 = v630 + v639;
+            let v641: f64 = t585 * v371
+                + t402 * (t581 * v362 + t357 * v638 - (t583 * v356 + t353 * v635))
+                - (t582 * v369 + t400 * v637);
+            let v642: f64 = v634 + v641;
+            let v643: f64 = t586 * v371
+                + t402 * (t582 * v356 + t353 * v637 - (t581 * v359 + t355 * v638))
+                - (t583 * v369 + t400 * v635);
+            let v644: f64 = v636 + v643;
+            let v645: f64 = v29 * t587 + s.q[1][0] * v640 + (v30 * t588 + s.q[1][1] * v642)
+                + (v9 * t589 + s.q[1][2] * v644);
+            let v646: f64 = v640 - (v29 * t590 + s.q[1][0] * v645);
+            let v647: f64 = v11 + dt * v646;
+            let v648: f64 = v644 - (v9 * t590 + s.q[1][2] * v645);
+            let v649: f64 = v15 + dt * v648;
+            let v650: f64 = v642 - (v30 * t590 + s.q[1][1] * v645);
+            let v651: f64 = v13 + dt * v650;
+            let v652: f64 = t753 * v600 + t616 * v649 - (t751 * v603 + t618 * v651);
+            let v653: f64 = t751 * v597 + t614 * v651 - (t749 * v600 + t616 * v647);
+            let v654: f64 = t749 * v603 + t618 * v647 - (t753 * v597 + t614 * v649);
+            let v655: f64 = t756 * v600 + t616 * v653 - (t755 * v603 + t618 * v654);
+            let v656: f64 = t760
+                * (v647 + (t754 * v610 + t661 * v652 + (t757 * v612 + t663 * v655)));
+            let v657: f64 = t754 * v603 + t618 * v652 - (t756 * v597 + t614 * v653);
+            let v658: f64 = t761
+                * (v651 + (t755 * v610 + t661 * v654 + (t758 * v612 + t663 * v657)));
+            let v659: f64 = t755 * v597 + t614 * v654 - (t754 * v600 + t616 * v652);
+            let v660: f64 = t762
+                * (v649 + (t756 * v610 + t661 * v653 + (t759 * v612 + t663 * v659)));
+            let v661: f64 = k[22] * (-(k[16] * v624) - v625);
+            let v662: f64 = k[22] * (-(k[16] * v627) - v628);
+            let v663: f64 = t552 * v475 + t470 * v661 - (t551 * v477 + t471 * v662);
+            let v664: f64 = k[22] * (-(k[16] * v631) - v632);
+            let v665: f64 = t550 * v477 + t471 * v664 - (t552 * v473 + t469 * v661);
+            let v666: f64 = t560 * v440 + t359 * v665 - (t559 * v443 + t361 * v663);
+            let v667: f64 = t551 * v473 + t469 * v662 - (t550 * v475 + t470 * v664);
+            let v668: f64 = t559 * v446 + t363 * v663 - (t561 * v440 + t359 * v667);
+            let v669: f64 = t561 * v443 + t361 * v667 - (t560 * v446 + t363 * v665);
+            let v670: f64 = t594 * v459
+                + t417 * (t593 * v443 + t361 * v666 - (t592 * v446 + t363 * v668))
+                - (t591 * v453 + t415 * v669);
+            let v671: f64 = v663 + v670;
+            let v672: f64 = t595 * v459
+                + t417 * (t591 * v446 + t363 * v669 - (t593 * v440 + t359 * v666))
+                - (t592 * v453 + t415 * v668);
+            let v673: f64 = v665 + v672;
+            let v674: f64 = t596 * v459
+                + t417 * (t592 * v440 + t359 * v668 - (t591 * v443 + t361 * v669))
+                - (t593 * v453 + t415 * v666);
+            let v675: f64 = v667 + v674;
+            let v676: f64 = v44 * t597 + s.q[2][0] * v671 + (v45 * t598 + s.q[2][1] * v673)
+                + (v46 * t599 + s.q[2][2] * v675);
+            let v677: f64 = v671 - (v44 * t600 + s.q[2][0] * v676);
+            let v678: f64 = v36 + dt * v677;
+            let v679: f64 = t422 * (t418 * (v449 * t1025) - t419 * (v449 - t410 * v452))
+                + t420 * (-(t421 * v450) - t413 * (0.25 * v450));
+            let v680: f64 = v437 + 0.5 * v458 + (t511 * v679 + t423 * v462);
+            let v681: f64 = dt * v680;
+            let v682: f64 = t620 * v681;
+            let v683: f64 = v457 + 0.5 * v461 + (t512 * v679 + t423 * v464);
+            let v684: f64 = dt * v683;
+            let v685: f64 = t622 * v684;
+            let v686: f64 = v455 + 0.5 * v460 + (t513 * v679 + t423 * v466);
+            let v687: f64 = dt * v686;
+            let v688: f64 = t624 * v687;
+            let v689: f64 = 0.5 * ((v682 + v682 + (v685 + v685) + (v688 + v688)) * t1036);
+            let v690: f64 = t673 * v689;
+            let v691: f64 = v689 * t1037;
+            let v692: f64 = t674 * v690 - t672 * v691;
+            let v693: f64 = t672 * v689;
+            let v694: f64 = t673 * v692 - t675 * v693;
+            let v695: f64 = v675 - (v46 * t600 + s.q[2][2] * v676);
+            let v696: f64 = v41 + dt * v695;
+            let v697: f64 = v673 - (v45 * t600 + s.q[2][1] * v676);
+            let v698: f64 = v39 + dt * v697;
+            let v699: f64 = t768 * v684 + t622 * v696 - (t766 * v687 + t624 * v698);
+            let v700: f64 = t677 * v692 + t675 * (0.5 * v692);
+            let v701: f64 = t766 * v681 + t620 * v698 - (t764 * v684 + t622 * v678);
+            let v702: f64 = t764 * v687 + t624 * v678 - (t768 * v681 + t620 * v696);
+            let v703: f64 = t771 * v684 + t622 * v701 - (t770 * v687 + t624 * v702);
+            let v704: f64 = t775
+                * (v678 + (t769 * v694 + t676 * v699 + (t772 * v700 + t678 * v703)));
+            let v705: f64 = t769 * v687 + t624 * v699 - (t771 * v681 + t620 * v701);
+            let v706: f64 = t776
+                * (v698 + (t770 * v694 + t676 * v702 + (t773 * v700 + t678 * v705)));
+            let v707: f64 = t770 * v681 + t620 * v702 - (t769 * v684 + t622 * v699);
+            let v708: f64 = t777
+                * (v696 + (t771 * v694 + t676 * v701 + (t774 * v700 + t678 * v707)));
+            let v709: f64 = k[12] * (v704 + v704 + (v706 + v706) + (v708 + v708));
+            let v710: f64 = v46 * t622 + s.q[2][2] * v684 - (v45 * t624 + s.q[2][1] * v687);
+            let v711: f64 = v45 * t620 + s.q[2][1] * v681 - (v44 * t622 + s.q[2][0] * v684);
+            let v712: f64 = v44 * t624 + s.q[2][0] * v687 - (v46 * t620 + s.q[2][2] * v681);
+            let v713: f64 = t724 * v694 + t676 * v710
+                + (t727 * v700 + t678 * (t726 * v684 + t622 * v711 - (t725 * v687 + t624 * v712)));
+            let v714: f64 = v44 + v713;
+            let v715: f64 = t725 * v694 + t676 * v712
+                + (t728 * v700 + t678 * (t724 * v687 + t624 * v710 - (t726 * v681 + t620 * v711)));
+            let v716: f64 = v45 + v715;
+            let v717: f64 = t726 * v694 + t676 * v711
+                + (t729 * v700 + t678 * (t725 * v681 + t620 * v712 - (t724 * v684 + t622 * v710)));
+            let v718: f64 = v46 + v717;
+            let v719: f64 = k[15]
+                * (t730 * v616 + t721 * v714 + (t731 * v618 + t722 * v716) + (t732 * v620 + t723 * v718));
+            let v720: f64 = k[19] * v719;
+            let v721: f64 = k[11] * (v656 + v656 + (v658 + v658) + (v660 + v660))
+                + (t783 * v594 + t782 * v622) + (t784 * v709 + t780 * v720);
+            let v722: f64 = t786 * v721
+                - t785 * ((-(t783 * v621 + t778 * v622) - (t784 * v719 + t779 * v720)) * t1039);
+            let v723: f64 = k[18] * v594 + (t787 * v622 + t783 * v722);
+            let v724: f64 = t788 * v510 + t712 * v723;
+            let v725: f64 = k[13] * (v724 - (d[24] * t689 + u.f * v582));
+            col[3] = d[3] + t862 * (v67 + v725 + 2.0 * (v278 + v484));
+            let v726: f64 = t788 * v587 + t713 * v723;
+            let v727: f64 = k[13] * (v726 - (d[24] * t694 + u.f * v585));
+            col[4] = d[4] + t862 * (v61 + v727 + 2.0 * (v272 + v486));
+            let v728: f64 = t788 * v592 + t714 * v723;
+            let v729: f64 = k[13] * (v728 - (d[24] * t699 + u.f * v590));
+            col[5] = d[5] + t862 * (v56 + v729 + 2.0 * (v267 + v488));
+            let v730: f64 = k[6] * v555 + k[7] * v559 + k[8] * v557;
+            let v731: f64 = k[3] * v555 + k[4] * v559 + k[5] * v557;
+            let v732: f64 = d[25] - (t564 * v559 + t443 * v730 - (t563 * v557 + t444 * v731));
+            let v733: f64 = k[0] * v555 + k[1] * v559 + k[2] * v557;
+            let v734: f64 = d[26] - (t562 * v557 + t444 * v733 - (t564 * v555 + t442 * v730));
+            let v735: f64 = d[27] - (t563 * v555 + t442 * v731 - (t562 * v559 + t443 * v733));
+            let v736: f64 = k[23] * v732 + k[24] * v734 + k[25] * v735;
+            let v737: f64 = d[9] + dt * v736;
+            let v738: f64 = k[29] * v732 + k[30] * v734 + k[31] * v735;
+            let v739: f64 = d[11] + dt * v738;
+            let v740: f64 = k[26] * v732 + k[27] * v734 + k[28] * v735;
+            let v741: f64 = d[10] + dt * v740;
+            let v742: f64 = t705 * v568 + t604 * v739 - (t704 * v571 + t606 * v741);
+            let v743: f64 = t638 * (t634 * (v574 * t1029) - t635 * (v574 - t626 * v577))
+                + t636 * (-(t637 * v575) - t629 * (0.25 * v575));
+            let v744: f64 = t704 * v565 + t602 * v741 - (t703 * v568 + t604 * v737);
+            let v745: f64 = t703 * v571 + t606 * v737 - (t705 * v565 + t602 * v739);
+            let v746: f64 = v737 + 0.5 * v742
+                + (t829 * v743 + t639 * (t828 * v568 + t604 * v744 - (t827 * v571 + t606 * v745)));
+            let v747: f64 = t862 * (d[9] + v746 + 2.0 * (v323 + v564));
+            let v748: f64 = t863 * v747;
+            let v749: f64 = v741 + 0.5 * v745
+                + (t830 * v743 + t639 * (t826 * v571 + t606 * v742 - (t828 * v565 + t602 * v744)));
+            let v750: f64 = t862 * (d[10] + v749 + 2.0 * (v326 + v567));
+            let v751: f64 = t864 * v750;
+            let v752: f64 = v739 + 0.5 * v744
+                + (t831 * v743 + t639 * (t827 * v565 + t602 * v745 - (t826 * v568 + t604 * v742)));
+            let v753: f64 = t862 * (d[11] + v752 + 2.0 * (v329 + v570));
+            let v754: f64 = t865 * v753;
+            let v755: f64 = 0.5 * ((v748 + v748 + (v751 + v751) + (v754 + v754)) * t1040);
+            let v756: f64 = t879 * (t878 * v755) - t877 * (v755 * t1041);
+            let v757: f64 = t878 * v756 - t880 * (t877 * v755);
+            let v758: f64 = v23 * t863 + s.r[0][2] * v747 - (v186 * t865 + s.r[0][0] * v753);
+            let v759: f64 = t882 * v756 + t880 * (0.5 * v756);
+            let v760: f64 = v186 * t864 + s.r[0][0] * v750 - (v187 * t863 + s.r[0][1] * v747);
+            let v761: f64 = v187 * t865 + s.r[0][1] * v753 - (v23 * t864 + s.r[0][2] * v750);
+            let v762: f64 = t912 * v757 + t881 * v758
+                + (t915 * v759 + t883 * (t913 * v747 + t863 * v760 - (t911 * v753 + t865 * v761)));
+            let v763: f64 = v187 + v762;
+            let v764: f64 = v24 * t863 + s.r[1][2] * v747 - (v194 * t865 + s.r[1][0] * v753);
+            let v765: f64 = v194 * t864 + s.r[1][0] * v750 - (v195 * t863 + s.r[1][1] * v747);
+            let v766: f64 = v195 * t865 + s.r[1][1] * v753 - (v24 * t864 + s.r[1][2] * v750);
+            let v767: f64 = t921 * v757 + t881 * v764
+                + (t924 * v759 + t883 * (t922 * v747 + t863 * v765 - (t920 * v753 + t865 * v766)));
+            let v768: f64 = v195 + v767;
+            let v769: f64 = v25 * t863 + s.r[2][2] * v747 - (v199 * t865 + s.r[2][0] * v753);
+            let v770: f64 = v199 * t864 + s.r[2][0] * v750 - (v200 * t863 + s.r[2][1] * v747);
+            let v771: f64 = v200 * t865 + s.r[2][1] * v753 - (v25 * t864 + s.r[2][2] * v750);
+            let v772: f64 = t930 * v757 + t881 * v769
+                + (t933 * v759 + t883 * (t931 * v747 + t863 * v770 - (t929 * v753 + t865 * v771)));
+            let v773: f64 = v200 + v772;
+            let v774: f64 = t913 * v757 + t881 * v760
+                + (t916 * v759 + t883 * (t911 * v750 + t864 * v761 - (t912 * v747 + t863 * v758)));
+            let v775: f64 = v23 + v774;
+            let v776: f64 = t922 * v757 + t881 * v765
+                + (t925 * v759 + t883 * (t920 * v750 + t864 * v766 - (t921 * v747 + t863 * v764)));
+            let v777: f64 = v24 + v776;
+            let v778: f64 = t931 * v757 + t881 * v770
+                + (t934 * v759 + t883 * (t929 * v750 + t864 * v771 - (t930 * v747 + t863 * v769)));
+            let v779: f64 = v25 + v778;
+            let v780: f64 = 0.5
+                * (t919 * v763 + t928 * v768 + t937 * v773 - (t918 * v775 + t927 * v777 + t936 * v779));
+            col[6] = v780;
+            let v781: f64 = t911 * v757 + t881 * v761
+                + (t914 * v759 + t883 * (t912 * v753 + t865 * v758 - (t913 * v750 + t864 * v760)));
+            let v782: f64 = v186 + v781;
+            let v783: f64 = t920 * v757 + t881 * v766
+                + (t923 * v759 + t883 * (t921 * v753 + t865 * v764 - (t922 * v750 + t864 * v765)));
+            let v784: f64 = v194 + v783;
+            let v785: f64 = t929 * v757 + t881 * v771
+                + (t932 * v759 + t883 * (t930 * v753 + t865 * v769 - (t931 * v750 + t864 * v770)));
+            let v786: f64 = v199 + v785;
+            let v787: f64 = 0.5
+                * (t917 * v775 + t926 * v777 + t935 * v779 - (t919 * v782 + t928 * v784 + t937 * v786));
+            col[7] = v787;
+            let v788: f64 = 0.5
+                * (t918 * v782 + t927 * v784 + t936 * v786 - (t917 * v763 + t926 * v768 + t935 * v773));
+            col[8] = v788;
+            let v789: f64 = k[6] * v737 + k[7] * v741 + k[8] * v739;
+            let v790: f64 = k[3] * v737 + k[4] * v741 + k[5] * v739;
+            let v791: f64 = d[25] - (t825 * v741 + t704 * v789 - (t824 * v739 + t705 * v790));
+            let v792: f64 = k[0] * v737 + k[1] * v741 + k[2] * v739;
+            let v793: f64 = d[26] - (t823 * v739 + t705 * v792 - (t825 * v737 + t703 * v789));
+            let v794: f64 = d[27] - (t824 * v737 + t703 * v790 - (t823 * v741 + t704 * v792));
+            col[9] = d[9]
+                + t862 * (v313 + (k[23] * v791 + k[24] * v793 + k[25] * v794) + 2.0 * (v554 + v736));
+            col[10] = d[10]
+                + t862 * (v317 + (k[26] * v791 + k[27] * v793 + k[28] * v794) + 2.0 * (v558 + v740));
+            col[11] = d[11]
+                + t862 * (v315 + (k[29] * v791 + k[30] * v793 + k[31] * v794) + 2.0 * (v556 + v738));
+            let v795: f64 = t653 * (t649 * (v500 * t1032) - t650 * (v500 - t641 * v503))
+                + t651 * (-(t652 * v501) - t644 * (0.25 * v501));
+            let v796: f64 = t862
+                * (v4 + (v534 + 0.5 * v539 + (t742 * v795 + t654 * v542)) + 2.0 * (v93 + v490));
+            let v797: f64 = t866 * v796;
+            let v798: f64 = t862
+                * (v18 + (v538 + 0.5 * v541 + (t743 * v795 + t654 * v544)) + 2.0 * (v97 + v493));
+            let v799: f64 = t867 * v798;
+            let v800: f64 = t862
+                * (v20 + (v536 + 0.5 * v540 + (t744 * v795 + t654 * v546)) + 2.0 * (v101 + v496));
+            let v801: f64 = t868 * v800;
+            let v802: f64 = 0.5 * ((v797 + v797 + (v799 + v799) + (v801 + v801)) * t1042);
+            let v803: f64 = t888 * (t887 * v802) - t886 * (v802 * t1043);
+            let v804: f64 = t887 * v803 - t889 * (t886 * v802);
+            let v805: f64 = v6 * t866 + s.q[0][1] * v796 - (v3 * t867 + s.q[0][0] * v798);
+            let v806: f64 = t891 * v803 + t889 * (0.5 * v803);
+            let v807: f64 = v3 * t868 + s.q[0][0] * v800 - (v26 * t866 + s.q[0][2] * v796);
+            let v808: f64 = v26 * t867 + s.q[0][2] * v798 - (v6 * t868 + s.q[0][1] * v800);
+            let v809: f64 = t940 * v804 + t890 * v805
+                + (t943 * v806 + t892 * (t939 * v796 + t866 * v807 - (t938 * v798 + t867 * v808)));
+            let v810: f64 = v26 + v809;
+            let v811: f64 = t939 * v804 + t890 * v807
+                + (t942 * v806 + t892 * (t938 * v800 + t868 * v808 - (t940 * v796 + t866 * v805)));
+            let v812: f64 = v6 + v811;
+            let v813: f64 = t945 * v810 - t946 * v812;
+            let v814: f64 = t938 * v804 + t890 * v808
+                + (t941 * v806 + t892 * (t940 * v798 + t867 * v805 - (t939 * v800 + t868 * v807)));
+            let v815: f64 = v3 + v814;
+            let v816: f64 = t946 * v815 - t944 * v810;
+            let v817: f64 = t944 * v812 - t945 * v815;
+            col[12] = t1051 * v813 + t1055 * v816 + t1056 * v817;
+            col[13] = t1057 * v813 + t1059 * v816 - t945 * v817;
+            let v818: f64 = t668 * (t664 * (v606 * t1035) - t665 * (v606 - t656 * v609))
+                + t666 * (-(t667 * v607) - t659 * (0.25 * v607));
+            let v819: f64 = t862
+                * (v11 + (v647 + 0.5 * v652 + (t757 * v818 + t669 * v655)) + 2.0 * (v355 + v596));
+            let v820: f64 = t869 * v819;
+            let v821: f64 = t862
+                * (v13 + (v651 + 0.5 * v654 + (t758 * v818 + t669 * v657)) + 2.0 * (v358 + v599));
+            let v822: f64 = t870 * v821;
+            let v823: f64 = t862
+                * (v15 + (v649 + 0.5 * v653 + (t759 * v818 + t669 * v659)) + 2.0 * (v361 + v602));
+            let v824: f64 = t871 * v823;
+            let v825: f64 = 0.5 * ((v820 + v820 + (v822 + v822) + (v824 + v824)) * t1044);
+            let v826: f64 = t897 * (t896 * v825) - t895 * (v825 * t1045);
+            let v827: f64 = t896 * v826 - t898 * (t895 * v825);
+            let v828: f64 = v30 * t869 + s.q[1][1] * v819 - (v29 * t870 + s.q[1][0] * v821);
+            let v829: f64 = t900 * v826 + t898 * (0.5 * v826);
+            let v830: f64 = v29 * t871 + s.q[1][0] * v823 - (v9 * t869 + s.q[1][2] * v819);
+            let v831: f64 = v9 * t870 + s.q[1][2] * v821 - (v30 * t871 + s.q[1][1] * v823);
+            let v832: f64 = t949 * v827 + t899 * v828
+                + (t952 * v829 + t901 * (t948 * v819 + t869 * v830 - (t947 * v821 + t870 * v831)));
+            let v833: f64 = v9 + v832;
+            let v834: f64 = t948 * v827 + t899 * v830
+                + (t951 * v829 + t901 * (t947 * v823 + t871 * v831 - (t949 * v819 + t869 * v828)));
+            let v835: f64 = v30 + v834;
+            let v836: f64 = t954 * v833 - t955 * v835;
+            let v837: f64 = t947 * v827 + t899 * v831
+                + (t950 * v829 + t901 * (t949 * v821 + t870 * v828 - (t948 * v823 + t871 * v830)));
+            let v838: f64 = v29 + v837;
+            let v839: f64 = t955 * v838 - t953 * v833;
+            let v840: f64 = t953 * v835 - t954 * v838;
+            col[14] = t1063 * v836 + t1067 * v839 + t1068 * v840;
+            col[15] = t1069 * v836 + t1071 * v839 - t954 * v840;
+            let v841: f64 = t683 * (t679 * (v690 * t1038) - t680 * (v690 - t671 * v693))
+                + t681 * (-(t682 * v691) - t674 * (0.25 * v691));
+            let v842: f64 = t862
+                * (v36 + (v678 + 0.5 * v699 + (t772 * v841 + t684 * v703)) + 2.0 * (v439 + v680));
+            let v843: f64 = t872 * v842;
+            let v844: f64 = t862
+                * (v39 + (v698 + 0.5 * v702 + (t773 * v841 + t684 * v705)) + 2.0 * (v442 + v683));
+            let v845: f64 = t873 * v844;
+            let v846: f64 = t862
+                * (v41 + (v696 + 0.5 * v701 + (t774 * v841 + t684 * v707)) + 2.0 * (v445 + v686));
+            let v847: f64 = t874 * v846;
+            let v848: f64 = 0.5 * ((v843 + v843 + (v845 + v845) + (v847 + v847)) * t1046);
+            let v849: f64 = t906 * (t905 * v848) - t904 * (v848 * t1047);
+            let v850: f64 = t905 * v849 - t907 * (t904 * v848);
+            let v851: f64 = v45 * t872 + s.q[2][1] * v842 - (v44 * t873 + s.q[2][0] * v844);
+            let v852: f64 = t909 * v849 + t907 * (0.5 * v849);
+            let v853: f64 = v44 * t874 + s.q[2][0] * v846 - (v46 * t872 + s.q[2][2] * v842);
+            let v854: f64 = v46 * t873 + s.q[2][2] * v844 - (v45 * t874 + s.q[2][1] * v846);
+            let v855: f64 = t958 * v850 + t908 * v851
+                + (t961 * v852 + t910 * (t957 * v842 + t872 * v853 - (t956 * v844 + t873 * v854)));
+            let v856: f64 = v46 + v855;
+            let v857: f64 = t957 * v850 + t908 * v853
+                + (t960 * v852 + t910 * (t956 * v846 + t874 * v854 - (t958 * v842 + t872 * v851)));
+            let v858: f64 = v45 + v857;
+            let v859: f64 = t963 * v856 - t964 * v858;
+            let v860: f64 = t956 * v850 + t908 * v854
+                + (t959 * v852 + t910 * (t958 * v844 + t873 * v851 - (t957 * v846 + t874 * v853)));
+            let v861: f64 = v44 + v860;
+            let v862: f64 = t964 * v861 - t962 * v856;
+            let v863: f64 = t962 * v858 - t963 * v861;
+            col[16] = t1075 * v859 + t1079 * v862 + t1080 * v863;
+            col[17] = t1081 * v859 + t1083 * v862 - t963 * v863;
+            let v864: f64 = t787 * v620 + t723 * v722;
+            let v865: f64 = k[14] * (v864 - v728);
+            let v866: f64 = k[20] * (v865 - v729);
+            let v867: f64 = t787 * v618 + t722 * v722;
+            let v868: f64 = k[14] * (v867 - v726);
+            let v869: f64 = k[20] * (v868 - v727);
+            let v870: f64 = t801 * v587 + t713 * v866 - (t797 * v592 + t714 * v869);
+            let v871: f64 = t787 * v616 + t721 * v722;
+            let v872: f64 = k[14] * (v871 - v724);
+            let v873: f64 = k[20] * (v872 - v725);
+            let v874: f64 = t793 * v592 + t714 * v873 - (t801 * v510 + t712 * v866);
+            let v875: f64 = t815 * v491 + t608 * v874 - (t814 * v494 + t610 * v870);
+            let v876: f64 = t797 * v510 + t712 * v869 - (t793 * v587 + t713 * v873);
+            let v877: f64 = t814 * v497 + t612 * v870 - (t816 * v491 + t608 * v876);
+            let v878: f64 = t816 * v494 + t610 * v876 - (t815 * v497 + t612 * v874);
+            let v879: f64 = t835 * v506
+                + t648 * (t834 * v494 + t610 * v875 - (t833 * v497 + t612 * v877))
+                - (t832 * v504 + t646 * v878);
+            let v880: f64 = v870 + v879;
+            let v881: f64 = t836 * v506
+                + t648 * (t832 * v497 + t612 * v878 - (t834 * v491 + t608 * v875))
+                - (t833 * v504 + t646 * v877);
+            let v882: f64 = v874 + v881;
+            let v883: f64 = t837 * v506
+                + t648 * (t833 * v491 + t608 * v877 - (t832 * v494 + t610 * v878))
+                - (t834 * v504 + t646 * v875);
+            let v884: f64 = v876 + v883;
+            let v885: f64 = v3 * t838 + s.q[0][0] * v880 + (v6 * t839 + s.q[0][1] * v882)
+                + (v26 * t840 + s.q[0][2] * v884);
+            let v886: f64 = v4
+                + t862 * (v72 + (v880 - (v3 * t841 + s.q[0][0] * v885)) + 2.0 * (v292 + v533));
+            let v887: f64 = v20
+                + t862 * (v75 + (v884 - (v26 * t841 + s.q[0][2] * v885)) + 2.0 * (v294 + v535));
+            let v888: f64 = v18
+                + t862 * (v78 + (v882 - (v6 * t841 + s.q[0][1] * v885)) + 2.0 * (v296 + v537));
+            let v889: f64 = t967 * v798 + t867 * v887 - (t966 * v800 + t868 * v888);
+            let v890: f64 = t966 * v796 + t866 * v888 - (t965 * v798 + t867 * v886);
+            let v891: f64 = t965 * v800 + t868 * v886 - (t967 * v796 + t866 * v887);
+            let v892: f64 = t968 * v804 + t890 * v889
+                + (t971 * v806 + t892 * (t970 * v798 + t867 * v890 - (t969 * v800 + t868 * v891)));
+            let v893: f64 = v886 + v892 - (t976 * v816 - t975 * v817);
+            let v894: f64 = t969 * v804 + t890 * v891
+                + (t972 * v806 + t892 * (t968 * v800 + t868 * v889 - (t970 * v796 + t866 * v890)));
+            let v895: f64 = v888 + v894 - (t974 * v817 - t976 * v813);
+            let v896: f64 = t970 * v804 + t890 * v890
+                + (t973 * v806 + t892 * (t969 * v796 + t866 * v891 - (t968 * v798 + t867 * v889)));
+            let v897: f64 = v887 + v896 - (t975 * v813 - t974 * v816);
+            col[18] = t1051 * v893 + t1055 * v895 + t1056 * v897;
+            col[19] = t1057 * v893 + t1059 * v895 - t945 * v897;
+            let v898: f64 = k[19] * v709 + (t787 * v720 + t784 * v722);
+            let v899: f64 = t789 * v718 + t732 * v898;
+            let v900: f64 = k[15] * (v899 - v864);
+            let v901: f64 = k[21] * (v900 - v865);
+            let v902: f64 = t789 * v716 + t731 * v898;
+            let v903: f64 = k[15] * (v902 - v867);
+            let v904: f64 = k[21] * (v903 - v868);
+            let v905: f64 = t810 * v618 + t722 * v901 - (t807 * v620 + t723 * v904);
+            let v906: f64 = t789 * v714 + t730 * v898;
+            let v907: f64 = k[15] * (v906 - v871);
+            let v908: f64 = k[21] * (v907 - v872);
+            let v909: f64 = t804 * v620 + t723 * v908 - (t810 * v616 + t721 * v901);
+            let v910: f64 = t818 * v597 + t614 * v909 - (t817 * v600 + t616 * v905);
+            let v911: f64 = t807 * v616 + t721 * v904 - (t804 * v618 + t722 * v908);
+            let v912: f64 = t817 * v603 + t618 * v905 - (t819 * v597 + t614 * v911);
+            let v913: f64 = t819 * v600 + t616 * v911 - (t818 * v603 + t618 * v909);
+            let v914: f64 = t845 * v612
+                + t663 * (t844 * v600 + t616 * v910 - (t843 * v603 + t618 * v912))
+                - (t842 * v610 + t661 * v913);
+            let v915: f64 = v905 + v914;
+            let v916: f64 = t846 * v612
+                + t663 * (t842 * v603 + t618 * v913 - (t844 * v597 + t614 * v910))
+                - (t843 * v610 + t661 * v912);
+            let v917: f64 = v909 + v916;
+            let v918: f64 = t847 * v612
+                + t663 * (t843 * v597 + t614 * v912 - (t842 * v600 + t616 * v913))
+                - (t844 * v610 + t661 * v910);
+            let v919: f64 = v911 + v918;
+            let v920: f64 = v29 * t848 + s.q[1][0] * v915 + (v30 * t849 + s.q[1][1] * v917)
+                + (v9 * t850 + s.q[1][2] * v919);
+            let v921: f64 = v11
+                + t862 * (v156 + (v915 - (v29 * t851 + s.q[1][0] * v920)) + 2.0 * (v405 + v646));
+            let v922: f64 = v15
+                + t862 * (v158 + (v919 - (v9 * t851 + s.q[1][2] * v920)) + 2.0 * (v407 + v648));
+            let v923: f64 = v13
+                + t862 * (v160 + (v917 - (v30 * t851 + s.q[1][1] * v920)) + 2.0 * (v409 + v650));
+            let v924: f64 = t979 * v821 + t870 * v922 - (t978 * v823 + t871 * v923);
+            let v925: f64 = t978 * v819 + t869 * v923 - (t977 * v821 + t870 * v921);
+            let v926: f64 = t977 * v823 + t871 * v921 - (t979 * v819 + t869 * v922);
+            let v927: f64 = t980 * v827 + t899 * v924
+                + (t983 * v829 + t901 * (t982 * v821 + t870 * v925 - (t981 * v823 + t871 * v926)));
+            let v928: f64 = v921 + v927 - (t988 * v839 - t987 * v840);
+            let v929: f64 = t981 * v827 + t899 * v926
+                + (t984 * v829 + t901 * (t980 * v823 + t871 * v924 - (t982 * v819 + t869 * v925)));
+            let v930: f64 = v923 + v929 - (t986 * v840 - t988 * v836);
+            let v931: f64 = t982 * v827 + t899 * v925
+                + (t985 * v829 + t901 * (t981 * v819 + t869 * v926 - (t980 * v821 + t870 * v924)));
+            let v932: f64 = v922 + v931 - (t987 * v836 - t986 * v839);
+            col[20] = t1063 * v928 + t1067 * v930 + t1068 * v932;
+            col[21] = t1069 * v928 + t1071 * v930 - t954 * v932;
+            let v933: f64 = k[22] * (-(k[16] * v899) - v900);
+            let v934: f64 = k[22] * (-(k[16] * v902) - v903);
+            let v935: f64 = t813 * v716 + t731 * v933 - (t812 * v718 + t732 * v934);
+            let v936: f64 = k[22] * (-(k[16] * v906) - v907);
+            let v937: f64 = t811 * v718 + t732 * v936 - (t813 * v714 + t730 * v933);
+            let v938: f64 = t821 * v681 + t620 * v937 - (t820 * v684 + t622 * v935);
+            let v939: f64 = t812 * v714 + t730 * v934 - (t811 * v716 + t731 * v936);
+            let v940: f64 = t820 * v687 + t624 * v935 - (t822 * v681 + t620 * v939);
+            let v941: f64 = t822 * v684 + t622 * v939 - (t821 * v687 + t624 * v937);
+            let v942: f64 = t855 * v700
+                + t678 * (t854 * v684 + t622 * v938 - (t853 * v687 + t624 * v940))
+                - (t852 * v694 + t676 * v941);
+            let v943: f64 = v935 + v942;
+            let v944: f64 = t856 * v700
+                + t678 * (t852 * v687 + t624 * v941 - (t854 * v681 + t620 * v938))
+                - (t853 * v694 + t676 * v940);
+            let v945: f64 = v937 + v944;
+            let v946: f64 = t857 * v700
+                + t678 * (t853 * v681 + t620 * v940 - (t852 * v684 + t622 * v941))
+                - (t854 * v694 + t676 * v938);
+            let v947: f64 = v939 + v946;
+            let v948: f64 = v44 * t858 + s.q[2][0] * v943 + (v45 * t859 + s.q[2][1] * v945)
+                + (v46 * t860 + s.q[2][2] * v947);
+            let v949: f64 = v36
+                + t862 * (v221 + (v943 - (v44 * t861 + s.q[2][0] * v948)) + 2.0 * (v436 + v677));
+            let v950: f64 = v41
+                + t862 * (v235 + (v947 - (v46 * t861 + s.q[2][2] * v948)) + 2.0 * (v454 + v695));
+            let v951: f64 = v39
+                + t862 * (v237 + (v945 - (v45 * t861 + s.q[2][1] * v948)) + 2.0 * (v456 + v697));
+            let v952: f64 = t991 * v844 + t873 * v950 - (t990 * v846 + t874 * v951);
+            let v953: f64 = t990 * v842 + t872 * v951 - (t989 * v844 + t873 * v949);
+            let v954: f64 = t989 * v846 + t874 * v949 - (t991 * v842 + t872 * v950);
+            let v955: f64 = t992 * v850 + t908 * v952
+                + (t995 * v852 + t910 * (t994 * v844 + t873 * v953 - (t993 * v846 + t874 * v954)));
+            let v956: f64 = v949 + v955 - (t1000 * v862 - t999 * v863);
+            let v957: f64 = t993 * v850 + t908 * v954
+                + (t996 * v852 + t910 * (t992 * v846 + t874 * v952 - (t994 * v842 + t872 * v953)));
+            let v958: f64 = v951 + v957 - (t998 * v863 - t1000 * v859);
+            let v959: f64 = t994 * v850 + t908 * v953
+                + (t997 * v852 + t910 * (t993 * v842 + t872 * v954 - (t992 * v844 + t873 * v952)));
+            let v960: f64 = v950 + v959 - (t999 * v859 - t998 * v862);
+            col[22] = t1075 * v956 + t1079 * v958 + t1080 * v960;
+            col[23] = t1081 * v956 + t1083 * v958 - t963 * v960;
             for (r, v) in col.iter().enumerate() {
                 if c < 0 + STATE_DIM {
                     if let Some(slot) = out

@@ -34,6 +34,8 @@
 //   track: add 489, div 5, mul 909, neg 17, select 32, sqrt 2, sub 279 (1733 ops)
 //   payload_state: add 75, div 3, mul 188, neg 3, sub 49 (318 ops)
 //   payload_state_jacobian: add 7378, div 13, mul 14438, neg 159, select 25, sub 3269 (25282 ops)
+//   step: add 922, cos 24, div 54, mul 2548, neg 12, sin 24, sqrt 24, sub 745 (4353 ops)
+//   step_jacobian: add 102865, cos 24, div 98, mul 174358, neg 1266, select 50, sin 24, sqrt 24, sub 34197 (312906 ops)
 //   forward_dynamics_batch: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -55,6 +57,14 @@ pub type Real = f64;
 #[inline(always)]
 fn sqrt(x: Real) -> Real {
     libm::sqrt(x)
+}
+#[inline(always)]
+fn sin(x: Real) -> Real {
+    libm::sin(x)
+}
+#[inline(always)]
+fn cos(x: Real) -> Real {
+    libm::cos(x)
 }
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -530,6 +540,33 @@ impl PayloadStateJacobian {
         input: [[0.0; INPUT_DIM]; 9],
     };
 }
+/// The outputs of [`Model::step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// The state at `t + dt`.
+    pub state: State,
+}
+impl Step {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: Step = Step { state: State::ZERO };
+}
+/// The tangent Jacobian of [`Model::step`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; STATE_DIM],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; STATE_DIM],
+}
+impl StepJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: StepJacobian = StepJacobian {
+        state: [[0.0; STATE_DIM]; STATE_DIM],
+        input: [[0.0; INPUT_DIM]; STATE_DIM],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -606,6 +643,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 21), ("state", 48), ("input", 4)],
         outputs: &[("payload_state_jac_state", 288), ("payload_state_jac_input", 36)],
         call: call_payload_state_jacobian,
+    },
+    Function {
+        name: "step",
+        inputs: &[("params", 21), ("state", 48), ("input", 4), ("dt", 1)],
+        outputs: &[("step", 48)],
+        call: call_step,
+    },
+    Function {
+        name: "step_jacobian",
+        inputs: &[("params", 21), ("state", 48), ("input", 4), ("dt", 1)],
+        outputs: &[("step_jac_state", 1024), ("step_jac_input", 128)],
+        call: call_step_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -1069,6 +1118,80 @@ fn call_payload_state_jacobian(
     }
     for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step.len();
+    let step: &mut [Real; 48] = (&mut **step)
+        .try_into()
+        .map_err(|_| CallError::Length("step", 48, got))?;
+    let value = model.step(&s, &u, dt);
+    for (slot, v) in step
+        .iter_mut()
+        .zip(
+            value
+                .state
+                .x
+                .iter()
+                .chain(value.state.v.iter())
+                .chain(value.state.r.iter().flatten())
+                .chain(value.state.big_omega.iter())
+                .chain(value.state.q.iter().flatten())
+                .chain(value.state.omega.iter().flatten()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step_jac_state, step_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step_jac_state.len();
+    let step_jac_state: &mut [Real; 1024] = (&mut **step_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_state", 1024, got))?;
+    let got = step_jac_input.len();
+    let step_jac_input: &mut [Real; 128] = (&mut **step_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_input", 128, got))?;
+    let mut value = StepJacobian::ZERO;
+    model.step_jacobian(&s, &u, dt, &mut value);
+    for (slot, v) in step_jac_state.iter_mut().zip(value.state.iter().flatten()) {
+        *slot = *v;
+    }
+    for (slot, v) in step_jac_input.iter_mut().zip(value.input.iter().flatten()) {
         *slot = *v;
     }
     Ok(())
@@ -9757,6 +9880,4982 @@ impl Model {
             let v136: f64 = k[19] * (v135 - v132);
             col[8] = v134 + k[13] * (k[29] * (v136 - v133))
                 + k[14] * (k[30] * (-(k[20] * v135) - v136));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
+        }
+    }
+    /// One step of size `dt` under the held input `u` from state `s`: the simulator's
+    /// RKMK4 (fourth order, on the manifold: `R` stays a rotation, `|q_i| = 1` and
+    /// `q_i . omega_i = 0` to rounding), written without link frames (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn step(&self, s: &State, u: &Input, dt: Real) -> Step {
+        let k = &self.k;
+        let mut out = Step::ZERO;
+        let t1: f64 = 0.16666666666666666 * dt;
+        let t2: f64 = 0.5 * dt;
+        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = u.f * k[15];
+        let t6: f64 = k[10] * t4
+            + t5 * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t7: f64 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t8: f64 = t7 * k[24];
+        let t9: f64 = k[11] * t3 + t6 * t8;
+        let t10: f64 = 1.0 / (k[21] - t7 * t8);
+        let t11: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t12: f64 = t11 * t10;
+        let t13: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t14: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t15: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t16: f64 = k[14] * t15;
+        let t17: f64 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t18: f64 = t17 * k[25];
+        let t19: f64 = k[13] * t14 + t16 * t18;
+        let t20: f64 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t21: f64 = 1.0 / (k[23] - t17 * t18);
+        let t22: f64 = t20 * t21;
+        let tension_2: f64 = (k[12] * t13 + t9 * t12 + t19 * t22)
+            * (1.0 / (k[22] - t11 * t12 - t20 * t22));
+        let tension_1: f64 = t9 * t10 + t12 * tension_2;
+        let t23: f64 = s.q[1][2] * tension_1;
+        let tension_0: f64 = t6 * k[24] + t8 * tension_1;
+        let t24: f64 = s.q[0][2] * tension_0;
+        let t25: f64 = k[16] * (t23 - t24);
+        let t26: f64 = k[15] * (t24 - s.r[2][2] * u.f);
+        let t27: f64 = k[26] * (t25 - t26);
+        let t28: f64 = s.q[1][1] * tension_1;
+        let t29: f64 = s.q[0][1] * tension_0;
+        let t30: f64 = k[16] * (t28 - t29);
+        let t31: f64 = k[15] * (t29 - s.r[1][2] * u.f);
+        let t32: f64 = k[26] * (t30 - t31);
+        let t33: f64 = s.q[0][1] * t27 - s.q[0][2] * t32;
+        let t34: f64 = s.q[1][0] * tension_1;
+        let t35: f64 = s.q[0][0] * tension_0;
+        let t36: f64 = k[16] * (t34 - t35);
+        let t37: f64 = k[15] * (t35 - s.r[0][2] * u.f);
+        let t38: f64 = k[26] * (t36 - t37);
+        let t39: f64 = s.q[0][2] * t38 - s.q[0][0] * t27;
+        let t40: f64 = s.q[0][0] * t32 - s.q[0][1] * t38;
+        let t41: f64 = s.q[0][1] * t39 + s.q[0][0] * t33 + s.q[0][2] * t40;
+        let t42: f64 = t33 - s.q[0][0] * t41;
+        let t43: f64 = s.omega[0][0] + t2 * t42;
+        let t44: f64 = s.omega[0][1] * t2;
+        let t45: f64 = t40 - s.q[0][2] * t41;
+        let t46: f64 = s.omega[0][2] + t2 * t45;
+        let t47: f64 = s.omega[0][2] * t2;
+        let t48: f64 = t39 - s.q[0][1] * t41;
+        let t49: f64 = s.omega[0][1] + t2 * t48;
+        let t50: f64 = t44 * t46 - t47 * t49;
+        let t51: f64 = s.omega[0][0] * t2;
+        let t52: f64 = 0.5 * sqrt(1e-30 + (t51 * t51 + t44 * t44 + t47 * t47));
+        let t53: f64 = cos(t52);
+        let t54: f64 = sin(t52);
+        let t55: f64 = 1.0 / t52;
+        let t56: f64 = (1.0 - t52 * t53 * (1.0 / t54)) * (t55 * (0.25 * t55));
+        let t57: f64 = t51 * t49 - t44 * t43;
+        let t58: f64 = t47 * t43 - t51 * t46;
+        let t59: f64 = t44 * t57 - t47 * t58;
+        let t60: f64 = t43 + 0.5 * t50 + t56 * t59;
+        let t61: f64 = t2 * t60;
+        let t62: f64 = t47 * t50 - t51 * t57;
+        let t63: f64 = t49 + 0.5 * t58 + t56 * t62;
+        let t64: f64 = t2 * t63;
+        let t65: f64 = t51 * t58 - t44 * t50;
+        let t66: f64 = t46 + 0.5 * t57 + t56 * t65;
+        let t67: f64 = t2 * t66;
+        let t68: f64 = 0.5 * sqrt(1e-30 + (t61 * t61 + t64 * t64 + t67 * t67));
+        let t69: f64 = cos(t68);
+        let t70: f64 = sin(t68);
+        let t71: f64 = 1.0 / t68;
+        let t72: f64 = t70 * t71;
+        let t73: f64 = t69 * t72;
+        let t74: f64 = s.q[0][2] * t64 - s.q[0][1] * t67;
+        let t75: f64 = t72 * (0.5 * t72);
+        let t76: f64 = s.q[0][1] * t61 - s.q[0][0] * t64;
+        let t77: f64 = s.q[0][0] * t67 - s.q[0][2] * t61;
+        let t78: f64 = s.q[0][0] + (t73 * t74 + t75 * (t64 * t76 - t67 * t77));
+        let t79: f64 = t54 * t55;
+        let t80: f64 = t53 * t79;
+        let t81: f64 = s.q[0][0] * t47 - s.q[0][2] * t51;
+        let t82: f64 = t79 * (0.5 * t79);
+        let t83: f64 = s.q[0][2] * t44 - s.q[0][1] * t47;
+        let t84: f64 = s.q[0][1] * t51 - s.q[0][0] * t44;
+        let t85: f64 = s.q[0][1] + (t80 * t81 + t82 * (t47 * t83 - t51 * t84));
+        let t86: f64 = s.omega[1][0] * t2;
+        let t87: f64 = s.omega[1][1] * t2;
+        let t88: f64 = s.omega[1][2] * t2;
+        let t89: f64 = 0.5 * sqrt(1e-30 + (t86 * t86 + t87 * t87 + t88 * t88));
+        let t90: f64 = cos(t89);
+        let t91: f64 = sin(t89);
+        let t92: f64 = 1.0 / t89;
+        let t93: f64 = t91 * t92;
+        let t94: f64 = t90 * t93;
+        let t95: f64 = s.q[1][1] * t86 - s.q[1][0] * t87;
+        let t96: f64 = t93 * (0.5 * t93);
+        let t97: f64 = s.q[1][0] * t88 - s.q[1][2] * t86;
+        let t98: f64 = s.q[1][2] * t87 - s.q[1][1] * t88;
+        let t99: f64 = s.q[1][2] + (t94 * t95 + t96 * (t86 * t97 - t87 * t98));
+        let t100: f64 = s.q[2][2] * tension_2;
+        let t101: f64 = k[17] * (t100 - t23);
+        let t102: f64 = k[27] * (t101 - t25);
+        let t103: f64 = s.q[2][1] * tension_2;
+        let t104: f64 = k[17] * (t103 - t28);
+        let t105: f64 = k[27] * (t104 - t30);
+        let t106: f64 = s.q[1][1] * t102 - s.q[1][2] * t105;
+        let t107: f64 = s.q[2][0] * tension_2;
+        let t108: f64 = k[17] * (t107 - t34);
+        let t109: f64 = k[27] * (t108 - t36);
+        let t110: f64 = s.q[1][2] * t109 - s.q[1][0] * t102;
+        let t111: f64 = s.q[1][0] * t105 - s.q[1][1] * t109;
+        let t112: f64 = s.q[1][1] * t110 + s.q[1][0] * t106 + s.q[1][2] * t111;
+        let t113: f64 = t106 - s.q[1][0] * t112;
+        let t114: f64 = s.omega[1][0] + t2 * t113;
+        let t115: f64 = t111 - s.q[1][2] * t112;
+        let t116: f64 = s.omega[1][2] + t2 * t115;
+        let t117: f64 = t110 - s.q[1][1] * t112;
+        let t118: f64 = s.omega[1][1] + t2 * t117;
+        let t119: f64 = t87 * t116 - t88 * t118;
+        let t120: f64 = t86 * t118 - t87 * t114;
+        let t121: f64 = t88 * t114 - t86 * t116;
+        let t122: f64 = t87 * t120 - t88 * t121;
+        let t123: f64 = t114 + (t94 * t119 + t96 * t122);
+        let t124: f64 = t88 * t119 - t86 * t120;
+        let t125: f64 = t118 + (t94 * t121 + t96 * t124);
+        let t126: f64 = t86 * t121 - t87 * t119;
+        let t127: f64 = t116 + (t94 * t120 + t96 * t126);
+        let t128: f64 = t43 + (t80 * t50 + t82 * t59);
+        let t129: f64 = t49 + (t80 * t58 + t82 * t62);
+        let t130: f64 = t46 + (t80 * t57 + t82 * t65);
+        let t131: f64 = s.big_omega[0] * t2;
+        let t132: f64 = s.big_omega[1] * t2;
+        let t133: f64 = s.big_omega[2] * t2;
+        let t134: f64 = 0.5 * sqrt(1e-30 + (t131 * t131 + t132 * t132 + t133 * t133));
+        let t135: f64 = cos(t134);
+        let t136: f64 = sin(t134);
+        let t137: f64 = 1.0 / t134;
+        let t138: f64 = t136 * t137;
+        let t139: f64 = t135 * t138;
+        let t140: f64 = t138 * (0.5 * t138);
+        let t141: f64 = t132 * (s.r[0][1] * t133 - s.r[0][2] * t132)
+            - t131 * (s.r[0][2] * t131 - s.r[0][0] * t133);
+        let t142: f64 = s.r[0][2] + (t139 * (s.r[0][0] * t132 - s.r[0][1] * t131) + t140 * t141);
+        let t143: f64 = s.q[0][0] + (t80 * t83 + t82 * (t44 * t84 - t47 * t81));
+        let t144: f64 = t132 * (s.r[1][1] * t133 - s.r[1][2] * t132)
+            - t131 * (s.r[1][2] * t131 - s.r[1][0] * t133);
+        let t145: f64 = s.r[1][2] + (t139 * (s.r[1][0] * t132 - s.r[1][1] * t131) + t140 * t144);
+        let t146: f64 = t132 * (s.r[2][1] * t133 - s.r[2][2] * t132)
+            - t131 * (s.r[2][2] * t131 - s.r[2][0] * t133);
+        let t147: f64 = s.r[2][2] + (t139 * (s.r[2][0] * t132 - s.r[2][1] * t131) + t140 * t146);
+        let t148: f64 = s.q[0][2] + (t80 * t84 + t82 * (t51 * t81 - t44 * t83));
+        let t149: f64 = k[10] * (t128 * t128 + t129 * t129 + t130 * t130)
+            + t5 * (t142 * t143 + t145 * t85 + t147 * t148);
+        let t150: f64 = s.q[1][0] + (t94 * t98 + t96 * (t87 * t95 - t88 * t97));
+        let t151: f64 = s.q[1][1] + (t94 * t97 + t96 * (t88 * t98 - t86 * t95));
+        let t152: f64 = k[16] * (t143 * t150 + t85 * t151 + t148 * t99);
+        let t153: f64 = k[24] * t152;
+        let t154: f64 = k[11] * (t123 * t123 + t125 * t125 + t127 * t127) + t149 * t153;
+        let t155: f64 = 1.0 / (k[21] - t152 * t153);
+        let t156: f64 = s.omega[2][0] * t2;
+        let t157: f64 = s.omega[2][1] * t2;
+        let t158: f64 = s.omega[2][2] * t2;
+        let t159: f64 = 0.5 * sqrt(1e-30 + (t156 * t156 + t157 * t157 + t158 * t158));
+        let t160: f64 = cos(t159);
+        let t161: f64 = sin(t159);
+        let t162: f64 = 1.0 / t159;
+        let t163: f64 = t161 * t162;
+        let t164: f64 = t160 * t163;
+        let t165: f64 = s.q[2][2] * t157 - s.q[2][1] * t158;
+        let t166: f64 = t163 * (0.5 * t163);
+        let t167: f64 = s.q[2][1] * t156 - s.q[2][0] * t157;
+        let t168: f64 = s.q[2][0] * t158 - s.q[2][2] * t156;
+        let t169: f64 = s.q[2][0] + (t164 * t165 + t166 * (t157 * t167 - t158 * t168));
+        let t170: f64 = s.q[2][1] + (t164 * t168 + t166 * (t158 * t165 - t156 * t167));
+        let t171: f64 = s.q[2][2] + (t164 * t167 + t166 * (t156 * t168 - t157 * t165));
+        let t172: f64 = k[17] * (t150 * t169 + t151 * t170 + t99 * t171);
+        let t173: f64 = t172 * t155;
+        let tension_3: f64 = t19 * t21 + t22 * tension_2;
+        let t174: f64 = s.q[3][2] * tension_3;
+        let t175: f64 = k[18] * (t174 - t100);
+        let t176: f64 = k[28] * (t175 - t101);
+        let t177: f64 = s.q[3][1] * tension_3;
+        let t178: f64 = k[18] * (t177 - t103);
+        let t179: f64 = k[28] * (t178 - t104);
+        let t180: f64 = s.q[2][1] * t176 - s.q[2][2] * t179;
+        let t181: f64 = s.q[3][0] * tension_3;
+        let t182: f64 = k[18] * (t181 - t107);
+        let t183: f64 = k[28] * (t182 - t108);
+        let t184: f64 = s.q[2][2] * t183 - s.q[2][0] * t176;
+        let t185: f64 = s.q[2][0] * t179 - s.q[2][1] * t183;
+        let t186: f64 = s.q[2][1] * t184 + s.q[2][0] * t180 + s.q[2][2] * t185;
+        let t187: f64 = t180 - s.q[2][0] * t186;
+        let t188: f64 = s.omega[2][0] + t2 * t187;
+        let t189: f64 = t185 - s.q[2][2] * t186;
+        let t190: f64 = s.omega[2][2] + t2 * t189;
+        let t191: f64 = t184 - s.q[2][1] * t186;
+        let t192: f64 = s.omega[2][1] + t2 * t191;
+        let t193: f64 = t157 * t190 - t158 * t192;
+        let t194: f64 = t156 * t192 - t157 * t188;
+        let t195: f64 = t158 * t188 - t156 * t190;
+        let t196: f64 = t157 * t194 - t158 * t195;
+        let t197: f64 = t188 + (t164 * t193 + t166 * t196);
+        let t198: f64 = t158 * t193 - t156 * t194;
+        let t199: f64 = t192 + (t164 * t195 + t166 * t198);
+        let t200: f64 = t156 * t195 - t157 * t193;
+        let t201: f64 = t190 + (t164 * t194 + t166 * t200);
+        let tension_4: f64 = t16 * k[25] + t18 * tension_3;
+        let t202: f64 = s.q[4][2] * tension_4;
+        let t203: f64 = k[19] * (t202 - t174);
+        let t204: f64 = k[29] * (t203 - t175);
+        let t205: f64 = s.q[4][1] * tension_4;
+        let t206: f64 = k[19] * (t205 - t177);
+        let t207: f64 = k[29] * (t206 - t178);
+        let t208: f64 = s.q[3][1] * t204 - s.q[3][2] * t207;
+        let t209: f64 = s.q[4][0] * tension_4;
+        let t210: f64 = k[19] * (t209 - t181);
+        let t211: f64 = k[29] * (t210 - t182);
+        let t212: f64 = s.q[3][2] * t211 - s.q[3][0] * t204;
+        let t213: f64 = s.q[3][0] * t207 - s.q[3][1] * t211;
+        let t214: f64 = s.q[3][1] * t212 + s.q[3][0] * t208 + s.q[3][2] * t213;
+        let t215: f64 = t208 - s.q[3][0] * t214;
+        let t216: f64 = s.omega[3][0] + t2 * t215;
+        let t217: f64 = s.omega[3][0] * t2;
+        let t218: f64 = s.omega[3][1] * t2;
+        let t219: f64 = s.omega[3][2] * t2;
+        let t220: f64 = 0.5 * sqrt(1e-30 + (t217 * t217 + t218 * t218 + t219 * t219));
+        let t221: f64 = cos(t220);
+        let t222: f64 = sin(t220);
+        let t223: f64 = 1.0 / t220;
+        let t224: f64 = t222 * t223;
+        let t225: f64 = t221 * t224;
+        let t226: f64 = t213 - s.q[3][2] * t214;
+        let t227: f64 = s.omega[3][2] + t2 * t226;
+        let t228: f64 = t212 - s.q[3][1] * t214;
+        let t229: f64 = s.omega[3][1] + t2 * t228;
+        let t230: f64 = t218 * t227 - t219 * t229;
+        let t231: f64 = t224 * (0.5 * t224);
+        let t232: f64 = t217 * t229 - t218 * t216;
+        let t233: f64 = t219 * t216 - t217 * t227;
+        let t234: f64 = t218 * t232 - t219 * t233;
+        let t235: f64 = t216 + (t225 * t230 + t231 * t234);
+        let t236: f64 = t219 * t230 - t217 * t232;
+        let t237: f64 = t229 + (t225 * t233 + t231 * t236);
+        let t238: f64 = t217 * t233 - t218 * t230;
+        let t239: f64 = t227 + (t225 * t232 + t231 * t238);
+        let t240: f64 = k[30] * (-(k[20] * t202) - t203);
+        let t241: f64 = k[30] * (-(k[20] * t205) - t206);
+        let t242: f64 = s.q[4][1] * t240 - s.q[4][2] * t241;
+        let t243: f64 = k[30] * (-(k[20] * t209) - t210);
+        let t244: f64 = s.q[4][2] * t243 - s.q[4][0] * t240;
+        let t245: f64 = s.q[4][0] * t241 - s.q[4][1] * t243;
+        let t246: f64 = s.q[4][1] * t244 + s.q[4][0] * t242 + s.q[4][2] * t245;
+        let t247: f64 = t242 - s.q[4][0] * t246;
+        let t248: f64 = s.omega[4][0] + t2 * t247;
+        let t249: f64 = s.omega[4][0] * t2;
+        let t250: f64 = s.omega[4][1] * t2;
+        let t251: f64 = s.omega[4][2] * t2;
+        let t252: f64 = 0.5 * sqrt(1e-30 + (t249 * t249 + t250 * t250 + t251 * t251));
+        let t253: f64 = cos(t252);
+        let t254: f64 = sin(t252);
+        let t255: f64 = 1.0 / t252;
+        let t256: f64 = t254 * t255;
+        let t257: f64 = t253 * t256;
+        let t258: f64 = t245 - s.q[4][2] * t246;
+        let t259: f64 = s.omega[4][2] + t2 * t258;
+        let t260: f64 = t244 - s.q[4][1] * t246;
+        let t261: f64 = s.omega[4][1] + t2 * t260;
+        let t262: f64 = t250 * t259 - t251 * t261;
+        let t263: f64 = t256 * (0.5 * t256);
+        let t264: f64 = t249 * t261 - t250 * t248;
+        let t265: f64 = t251 * t248 - t249 * t259;
+        let t266: f64 = t250 * t264 - t251 * t265;
+        let t267: f64 = t248 + (t257 * t262 + t263 * t266);
+        let t268: f64 = t251 * t262 - t249 * t264;
+        let t269: f64 = t261 + (t257 * t265 + t263 * t268);
+        let t270: f64 = t249 * t265 - t250 * t262;
+        let t271: f64 = t259 + (t257 * t264 + t263 * t270);
+        let t272: f64 = k[14] * (t267 * t267 + t269 * t269 + t271 * t271);
+        let t273: f64 = s.q[3][2] * t218 - s.q[3][1] * t219;
+        let t274: f64 = s.q[3][1] * t217 - s.q[3][0] * t218;
+        let t275: f64 = s.q[3][0] * t219 - s.q[3][2] * t217;
+        let t276: f64 = s.q[3][0] + (t225 * t273 + t231 * (t218 * t274 - t219 * t275));
+        let t277: f64 = s.q[4][2] * t250 - s.q[4][1] * t251;
+        let t278: f64 = s.q[4][1] * t249 - s.q[4][0] * t250;
+        let t279: f64 = s.q[4][0] * t251 - s.q[4][2] * t249;
+        let t280: f64 = s.q[4][0] + (t257 * t277 + t263 * (t250 * t278 - t251 * t279));
+        let t281: f64 = s.q[3][1] + (t225 * t275 + t231 * (t219 * t273 - t217 * t274));
+        let t282: f64 = s.q[4][1] + (t257 * t279 + t263 * (t251 * t277 - t249 * t278));
+        let t283: f64 = s.q[3][2] + (t225 * t274 + t231 * (t217 * t275 - t218 * t273));
+        let t284: f64 = s.q[4][2] + (t257 * t278 + t263 * (t249 * t279 - t250 * t277));
+        let t285: f64 = k[19] * (t276 * t280 + t281 * t282 + t283 * t284);
+        let t286: f64 = k[25] * t285;
+        let t287: f64 = k[13] * (t235 * t235 + t237 * t237 + t239 * t239) + t272 * t286;
+        let t288: f64 = k[18] * (t169 * t276 + t170 * t281 + t171 * t283);
+        let t289: f64 = 1.0 / (k[23] - t285 * t286);
+        let t290: f64 = t288 * t289;
+        let t291: f64 = (k[12] * (t197 * t197 + t199 * t199 + t201 * t201) + t154 * t173 + t287 * t290)
+            * (1.0 / (k[22] - t172 * t173 - t288 * t290));
+        let t292: f64 = t154 * t155 + t173 * t291;
+        let t293: f64 = t99 * t292;
+        let t294: f64 = k[24] * t149 + t153 * t292;
+        let t295: f64 = t148 * t294;
+        let t296: f64 = k[16] * (t293 - t295);
+        let t297: f64 = k[15] * (t295 - u.f * t147);
+        let t298: f64 = k[26] * (t296 - t297);
+        let t299: f64 = t151 * t292;
+        let t300: f64 = t85 * t294;
+        let t301: f64 = k[16] * (t299 - t300);
+        let t302: f64 = k[15] * (t300 - u.f * t145);
+        let t303: f64 = k[26] * (t301 - t302);
+        let t304: f64 = t85 * t298 - t148 * t303;
+        let t305: f64 = t150 * t292;
+        let t306: f64 = t143 * t294;
+        let t307: f64 = k[16] * (t305 - t306);
+        let t308: f64 = k[15] * (t306 - u.f * t142);
+        let t309: f64 = k[26] * (t307 - t308);
+        let t310: f64 = t148 * t309 - t143 * t298;
+        let t311: f64 = t51 * t310 - t44 * t304;
+        let t312: f64 = t143 * t303 - t85 * t309;
+        let t313: f64 = t47 * t304 - t51 * t312;
+        let t314: f64 = t44 * t312 - t47 * t310;
+        let t315: f64 = t304 + (t82 * (t44 * t311 - t47 * t313) - t80 * t314);
+        let t316: f64 = t310 + (t82 * (t47 * t314 - t51 * t311) - t80 * t313);
+        let t317: f64 = t312 + (t82 * (t51 * t313 - t44 * t314) - t80 * t311);
+        let t318: f64 = s.q[0][0] * t315 + s.q[0][1] * t316 + s.q[0][2] * t317;
+        let t319: f64 = t315 - s.q[0][0] * t318;
+        let t320: f64 = s.omega[0][0] + t2 * t319;
+        let t321: f64 = t317 - s.q[0][2] * t318;
+        let t322: f64 = s.omega[0][2] + t2 * t321;
+        let t323: f64 = t316 - s.q[0][1] * t318;
+        let t324: f64 = s.omega[0][1] + t2 * t323;
+        let t325: f64 = t64 * t322 - t67 * t324;
+        let t326: f64 = t61 * t324 - t64 * t320;
+        let t327: f64 = t67 * t320 - t61 * t322;
+        let t328: f64 = t64 * t326 - t67 * t327;
+        let t329: f64 = t320 + (t73 * t325 + t75 * t328);
+        let t330: f64 = t67 * t325 - t61 * t326;
+        let t331: f64 = t324 + (t73 * t327 + t75 * t330);
+        let t332: f64 = t61 * t327 - t64 * t325;
+        let t333: f64 = t322 + (t73 * t326 + t75 * t332);
+        let t334: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t335: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t336: f64 = u.moment[0] - (s.big_omega[1] * t334 - s.big_omega[2] * t335);
+        let t337: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t338: f64 = u.moment[1] - (s.big_omega[2] * t337 - s.big_omega[0] * t334);
+        let t339: f64 = u.moment[2] - (s.big_omega[0] * t335 - s.big_omega[1] * t337);
+        let t340: f64 = t336 * k[31] + t338 * k[32] + t339 * k[33];
+        let t341: f64 = s.big_omega[0] + t340 * t2;
+        let t342: f64 = t336 * k[37] + t338 * k[38] + t339 * k[39];
+        let t343: f64 = s.big_omega[2] + t342 * t2;
+        let t344: f64 = t336 * k[34] + t338 * k[35] + t339 * k[36];
+        let t345: f64 = s.big_omega[1] + t344 * t2;
+        let t346: f64 = t132 * t343 - t133 * t345;
+        let t347: f64 = (1.0 - t134 * t135 * (1.0 / t136)) * (t137 * (0.25 * t137));
+        let t348: f64 = t131 * t345 - t132 * t341;
+        let t349: f64 = t133 * t341 - t131 * t343;
+        let t350: f64 = t341 + 0.5 * t346 + t347 * (t132 * t348 - t133 * t349);
+        let t351: f64 = t2 * t350;
+        let t352: f64 = t345 + 0.5 * t349 + t347 * (t133 * t346 - t131 * t348);
+        let t353: f64 = t2 * t352;
+        let t354: f64 = t343 + 0.5 * t348 + t347 * (t131 * t349 - t132 * t346);
+        let t355: f64 = t2 * t354;
+        let t356: f64 = 0.5 * sqrt(1e-30 + (t351 * t351 + t353 * t353 + t355 * t355));
+        let t357: f64 = cos(t356);
+        let t358: f64 = sin(t356);
+        let t359: f64 = 1.0 / t356;
+        let t360: f64 = t358 * t359;
+        let t361: f64 = t357 * t360;
+        let t362: f64 = t360 * (0.5 * t360);
+        let t363: f64 = t353 * (s.r[0][1] * t355 - s.r[0][2] * t353)
+            - t351 * (s.r[0][2] * t351 - s.r[0][0] * t355);
+        let t364: f64 = s.r[0][2] + (t361 * (s.r[0][0] * t353 - s.r[0][1] * t351) + t362 * t363);
+        let t365: f64 = t353 * (s.r[1][1] * t355 - s.r[1][2] * t353)
+            - t351 * (s.r[1][2] * t351 - s.r[1][0] * t355);
+        let t366: f64 = s.r[1][2] + (t361 * (s.r[1][0] * t353 - s.r[1][1] * t351) + t362 * t365);
+        let t367: f64 = s.q[0][1] + (t73 * t77 + t75 * (t67 * t74 - t61 * t76));
+        let t368: f64 = t353 * (s.r[2][1] * t355 - s.r[2][2] * t353)
+            - t351 * (s.r[2][2] * t351 - s.r[2][0] * t355);
+        let t369: f64 = s.r[2][2] + (t361 * (s.r[2][0] * t353 - s.r[2][1] * t351) + t362 * t368);
+        let t370: f64 = s.q[0][2] + (t73 * t76 + t75 * (t61 * t77 - t64 * t74));
+        let t371: f64 = k[10] * (t329 * t329 + t331 * t331 + t333 * t333)
+            + t5 * (t364 * t78 + t366 * t367 + t369 * t370);
+        let t372: f64 = (1.0 - t89 * t90 * (1.0 / t91)) * (t92 * (0.25 * t92));
+        let t373: f64 = t114 + 0.5 * t119 + t372 * t122;
+        let t374: f64 = t2 * t373;
+        let t375: f64 = t118 + 0.5 * t121 + t372 * t124;
+        let t376: f64 = t2 * t375;
+        let t377: f64 = t116 + 0.5 * t120 + t372 * t126;
+        let t378: f64 = t2 * t377;
+        let t379: f64 = 0.5 * sqrt(1e-30 + (t374 * t374 + t376 * t376 + t378 * t378));
+        let t380: f64 = cos(t379);
+        let t381: f64 = sin(t379);
+        let t382: f64 = 1.0 / t379;
+        let t383: f64 = t381 * t382;
+        let t384: f64 = t380 * t383;
+        let t385: f64 = s.q[1][2] * t376 - s.q[1][1] * t378;
+        let t386: f64 = t383 * (0.5 * t383);
+        let t387: f64 = s.q[1][1] * t374 - s.q[1][0] * t376;
+        let t388: f64 = s.q[1][0] * t378 - s.q[1][2] * t374;
+        let t389: f64 = s.q[1][0] + (t384 * t385 + t386 * (t376 * t387 - t378 * t388));
+        let t390: f64 = s.q[1][1] + (t384 * t388 + t386 * (t378 * t385 - t374 * t387));
+        let t391: f64 = s.q[1][2] + (t384 * t387 + t386 * (t374 * t388 - t376 * t385));
+        let t392: f64 = k[16] * (t78 * t389 + t367 * t390 + t370 * t391);
+        let t393: f64 = k[24] * t392;
+        let t394: f64 = t171 * t291;
+        let t395: f64 = k[17] * (t394 - t293);
+        let t396: f64 = k[27] * (t395 - t296);
+        let t397: f64 = t170 * t291;
+        let t398: f64 = k[17] * (t397 - t299);
+        let t399: f64 = k[27] * (t398 - t301);
+        let t400: f64 = t151 * t396 - t99 * t399;
+        let t401: f64 = t169 * t291;
+        let t402: f64 = k[17] * (t401 - t305);
+        let t403: f64 = k[27] * (t402 - t307);
+        let t404: f64 = t99 * t403 - t150 * t396;
+        let t405: f64 = t86 * t404 - t87 * t400;
+        let t406: f64 = t150 * t399 - t151 * t403;
+        let t407: f64 = t88 * t400 - t86 * t406;
+        let t408: f64 = t87 * t406 - t88 * t404;
+        let t409: f64 = t400 + (t96 * (t87 * t405 - t88 * t407) - t94 * t408);
+        let t410: f64 = t404 + (t96 * (t88 * t408 - t86 * t405) - t94 * t407);
+        let t411: f64 = t406 + (t96 * (t86 * t407 - t87 * t408) - t94 * t405);
+        let t412: f64 = s.q[1][0] * t409 + s.q[1][1] * t410 + s.q[1][2] * t411;
+        let t413: f64 = t409 - s.q[1][0] * t412;
+        let t414: f64 = s.omega[1][0] + t2 * t413;
+        let t415: f64 = t411 - s.q[1][2] * t412;
+        let t416: f64 = s.omega[1][2] + t2 * t415;
+        let t417: f64 = t410 - s.q[1][1] * t412;
+        let t418: f64 = s.omega[1][1] + t2 * t417;
+        let t419: f64 = t376 * t416 - t378 * t418;
+        let t420: f64 = t374 * t418 - t376 * t414;
+        let t421: f64 = t378 * t414 - t374 * t416;
+        let t422: f64 = t376 * t420 - t378 * t421;
+        let t423: f64 = t414 + (t384 * t419 + t386 * t422);
+        let t424: f64 = t378 * t419 - t374 * t420;
+        let t425: f64 = t418 + (t384 * t421 + t386 * t424);
+        let t426: f64 = t374 * t421 - t376 * t419;
+        let t427: f64 = t416 + (t384 * t420 + t386 * t426);
+        let t428: f64 = k[11] * (t423 * t423 + t425 * t425 + t427 * t427) + t371 * t393;
+        let t429: f64 = 1.0 / (k[21] - t392 * t393);
+        let t430: f64 = (1.0 - t159 * t160 * (1.0 / t161)) * (t162 * (0.25 * t162));
+        let t431: f64 = t188 + 0.5 * t193 + t430 * t196;
+        let t432: f64 = t2 * t431;
+        let t433: f64 = t192 + 0.5 * t195 + t430 * t198;
+        let t434: f64 = t2 * t433;
+        let t435: f64 = t190 + 0.5 * t194 + t430 * t200;
+        let t436: f64 = t2 * t435;
+        let t437: f64 = 0.5 * sqrt(1e-30 + (t432 * t432 + t434 * t434 + t436 * t436));
+        let t438: f64 = cos(t437);
+        let t439: f64 = sin(t437);
+        let t440: f64 = 1.0 / t437;
+        let t441: f64 = t439 * t440;
+        let t442: f64 = t438 * t441;
+        let t443: f64 = s.q[2][2] * t434 - s.q[2][1] * t436;
+        let t444: f64 = t441 * (0.5 * t441);
+        let t445: f64 = s.q[2][1] * t432 - s.q[2][0] * t434;
+        let t446: f64 = s.q[2][0] * t436 - s.q[2][2] * t432;
+        let t447: f64 = s.q[2][0] + (t442 * t443 + t444 * (t434 * t445 - t436 * t446));
+        let t448: f64 = s.q[2][1] + (t442 * t446 + t444 * (t436 * t443 - t432 * t445));
+        let t449: f64 = s.q[2][2] + (t442 * t445 + t444 * (t432 * t446 - t434 * t443));
+        let t450: f64 = k[17] * (t389 * t447 + t390 * t448 + t391 * t449);
+        let t451: f64 = t450 * t429;
+        let t452: f64 = t287 * t289 + t290 * t291;
+        let t453: f64 = t283 * t452;
+        let t454: f64 = k[18] * (t453 - t394);
+        let t455: f64 = k[28] * (t454 - t395);
+        let t456: f64 = t281 * t452;
+        let t457: f64 = k[18] * (t456 - t397);
+        let t458: f64 = k[28] * (t457 - t398);
+        let t459: f64 = t170 * t455 - t171 * t458;
+        let t460: f64 = t276 * t452;
+        let t461: f64 = k[18] * (t460 - t401);
+        let t462: f64 = k[28] * (t461 - t402);
+        let t463: f64 = t171 * t462 - t169 * t455;
+        let t464: f64 = t156 * t463 - t157 * t459;
+        let t465: f64 = t169 * t458 - t170 * t462;
+        let t466: f64 = t158 * t459 - t156 * t465;
+        let t467: f64 = t157 * t465 - t158 * t463;
+        let t468: f64 = t459 + (t166 * (t157 * t464 - t158 * t466) - t164 * t467);
+        let t469: f64 = t463 + (t166 * (t158 * t467 - t156 * t464) - t164 * t466);
+        let t470: f64 = t465 + (t166 * (t156 * t466 - t157 * t467) - t164 * t464);
+        let t471: f64 = s.q[2][0] * t468 + s.q[2][1] * t469 + s.q[2][2] * t470;
+        let t472: f64 = t468 - s.q[2][0] * t471;
+        let t473: f64 = s.omega[2][0] + t2 * t472;
+        let t474: f64 = t470 - s.q[2][2] * t471;
+        let t475: f64 = s.omega[2][2] + t2 * t474;
+        let t476: f64 = t469 - s.q[2][1] * t471;
+        let t477: f64 = s.omega[2][1] + t2 * t476;
+        let t478: f64 = t434 * t475 - t436 * t477;
+        let t479: f64 = t432 * t477 - t434 * t473;
+        let t480: f64 = t436 * t473 - t432 * t475;
+        let t481: f64 = t434 * t479 - t436 * t480;
+        let t482: f64 = t473 + (t442 * t478 + t444 * t481);
+        let t483: f64 = t436 * t478 - t432 * t479;
+        let t484: f64 = t477 + (t442 * t480 + t444 * t483);
+        let t485: f64 = t432 * t480 - t434 * t478;
+        let t486: f64 = t475 + (t442 * t479 + t444 * t485);
+        let t487: f64 = k[25] * t272 + t286 * t452;
+        let t488: f64 = t284 * t487;
+        let t489: f64 = k[19] * (t488 - t453);
+        let t490: f64 = k[29] * (t489 - t454);
+        let t491: f64 = t282 * t487;
+        let t492: f64 = k[19] * (t491 - t456);
+        let t493: f64 = k[29] * (t492 - t457);
+        let t494: f64 = t281 * t490 - t283 * t493;
+        let t495: f64 = t280 * t487;
+        let t496: f64 = k[19] * (t495 - t460);
+        let t497: f64 = k[29] * (t496 - t461);
+        let t498: f64 = t283 * t497 - t276 * t490;
+        let t499: f64 = t217 * t498 - t218 * t494;
+        let t500: f64 = t276 * t493 - t281 * t497;
+        let t501: f64 = t219 * t494 - t217 * t500;
+        let t502: f64 = t218 * t500 - t219 * t498;
+        let t503: f64 = t494 + (t231 * (t218 * t499 - t219 * t501) - t225 * t502);
+        let t504: f64 = t498 + (t231 * (t219 * t502 - t217 * t499) - t225 * t501);
+        let t505: f64 = t500 + (t231 * (t217 * t501 - t218 * t502) - t225 * t499);
+        let t506: f64 = s.q[3][0] * t503 + s.q[3][1] * t504 + s.q[3][2] * t505;
+        let t507: f64 = t503 - s.q[3][0] * t506;
+        let t508: f64 = s.omega[3][0] + t2 * t507;
+        let t509: f64 = (1.0 - t220 * t221 * (1.0 / t222)) * (t223 * (0.25 * t223));
+        let t510: f64 = t216 + 0.5 * t230 + t509 * t234;
+        let t511: f64 = t2 * t510;
+        let t512: f64 = t229 + 0.5 * t233 + t509 * t236;
+        let t513: f64 = t2 * t512;
+        let t514: f64 = t227 + 0.5 * t232 + t509 * t238;
+        let t515: f64 = t2 * t514;
+        let t516: f64 = 0.5 * sqrt(1e-30 + (t511 * t511 + t513 * t513 + t515 * t515));
+        let t517: f64 = cos(t516);
+        let t518: f64 = sin(t516);
+        let t519: f64 = 1.0 / t516;
+        let t520: f64 = t518 * t519;
+        let t521: f64 = t517 * t520;
+        let t522: f64 = t505 - s.q[3][2] * t506;
+        let t523: f64 = s.omega[3][2] + t2 * t522;
+        let t524: f64 = t504 - s.q[3][1] * t506;
+        let t525: f64 = s.omega[3][1] + t2 * t524;
+        let t526: f64 = t513 * t523 - t515 * t525;
+        let t527: f64 = t520 * (0.5 * t520);
+        let t528: f64 = t511 * t525 - t513 * t508;
+        let t529: f64 = t515 * t508 - t511 * t523;
+        let t530: f64 = t513 * t528 - t515 * t529;
+        let t531: f64 = t508 + (t521 * t526 + t527 * t530);
+        let t532: f64 = t515 * t526 - t511 * t528;
+        let t533: f64 = t525 + (t521 * t529 + t527 * t532);
+        let t534: f64 = t511 * t529 - t513 * t526;
+        let t535: f64 = t523 + (t521 * t528 + t527 * t534);
+        let t536: f64 = k[30] * (-(k[20] * t488) - t489);
+        let t537: f64 = k[30] * (-(k[20] * t491) - t492);
+        let t538: f64 = t282 * t536 - t284 * t537;
+        let t539: f64 = k[30] * (-(k[20] * t495) - t496);
+        let t540: f64 = t284 * t539 - t280 * t536;
+        let t541: f64 = t249 * t540 - t250 * t538;
+        let t542: f64 = t280 * t537 - t282 * t539;
+        let t543: f64 = t251 * t538 - t249 * t542;
+        let t544: f64 = t250 * t542 - t251 * t540;
+        let t545: f64 = t538 + (t263 * (t250 * t541 - t251 * t543) - t257 * t544);
+        let t546: f64 = t540 + (t263 * (t251 * t544 - t249 * t541) - t257 * t543);
+        let t547: f64 = t542 + (t263 * (t249 * t543 - t250 * t544) - t257 * t541);
+        let t548: f64 = s.q[4][0] * t545 + s.q[4][1] * t546 + s.q[4][2] * t547;
+        let t549: f64 = t545 - s.q[4][0] * t548;
+        let t550: f64 = s.omega[4][0] + t2 * t549;
+        let t551: f64 = (1.0 - t252 * t253 * (1.0 / t254)) * (t255 * (0.25 * t255));
+        let t552: f64 = t248 + 0.5 * t262 + t551 * t266;
+        let t553: f64 = t2 * t552;
+        let t554: f64 = t261 + 0.5 * t265 + t551 * t268;
+        let t555: f64 = t2 * t554;
+        let t556: f64 = t259 + 0.5 * t264 + t551 * t270;
+        let t557: f64 = t2 * t556;
+        let t558: f64 = 0.5 * sqrt(1e-30 + (t553 * t553 + t555 * t555 + t557 * t557));
+        let t559: f64 = cos(t558);
+        let t560: f64 = sin(t558);
+        let t561: f64 = 1.0 / t558;
+        let t562: f64 = t560 * t561;
+        let t563: f64 = t559 * t562;
+        let t564: f64 = t547 - s.q[4][2] * t548;
+        let t565: f64 = s.omega[4][2] + t2 * t564;
+        let t566: f64 = t546 - s.q[4][1] * t548;
+        let t567: f64 = s.omega[4][1] + t2 * t566;
+        let t568: f64 = t555 * t565 - t557 * t567;
+        let t569: f64 = t562 * (0.5 * t562);
+        let t570: f64 = t553 * t567 - t555 * t550;
+        let t571: f64 = t557 * t550 - t553 * t565;
+        let t572: f64 = t555 * t570 - t557 * t571;
+        let t573: f64 = t550 + (t563 * t568 + t569 * t572);
+        let t574: f64 = t557 * t568 - t553 * t570;
+        let t575: f64 = t567 + (t563 * t571 + t569 * t574);
+        let t576: f64 = t553 * t571 - t555 * t568;
+        let t577: f64 = t565 + (t563 * t570 + t569 * t576);
+        let t578: f64 = k[14] * (t573 * t573 + t575 * t575 + t577 * t577);
+        let t579: f64 = s.q[3][2] * t513 - s.q[3][1] * t515;
+        let t580: f64 = s.q[3][1] * t511 - s.q[3][0] * t513;
+        let t581: f64 = s.q[3][0] * t515 - s.q[3][2] * t511;
+        let t582: f64 = s.q[3][0] + (t521 * t579 + t527 * (t513 * t580 - t515 * t581));
+        let t583: f64 = s.q[4][2] * t555 - s.q[4][1] * t557;
+        let t584: f64 = s.q[4][1] * t553 - s.q[4][0] * t555;
+        let t585: f64 = s.q[4][0] * t557 - s.q[4][2] * t553;
+        let t586: f64 = s.q[4][0] + (t563 * t583 + t569 * (t555 * t584 - t557 * t585));
+        let t587: f64 = s.q[3][1] + (t521 * t581 + t527 * (t515 * t579 - t511 * t580));
+        let t588: f64 = s.q[4][1] + (t563 * t585 + t569 * (t557 * t583 - t553 * t584));
+        let t589: f64 = s.q[3][2] + (t521 * t580 + t527 * (t511 * t581 - t513 * t579));
+        let t590: f64 = s.q[4][2] + (t563 * t584 + t569 * (t553 * t585 - t555 * t583));
+        let t591: f64 = k[19] * (t582 * t586 + t587 * t588 + t589 * t590);
+        let t592: f64 = k[25] * t591;
+        let t593: f64 = k[13] * (t531 * t531 + t533 * t533 + t535 * t535) + t578 * t592;
+        let t594: f64 = k[18] * (t447 * t582 + t448 * t587 + t449 * t589);
+        let t595: f64 = 1.0 / (k[23] - t591 * t592);
+        let t596: f64 = t594 * t595;
+        let t597: f64 = (k[12] * (t482 * t482 + t484 * t484 + t486 * t486) + t428 * t451 + t593 * t596)
+            * (1.0 / (k[22] - t450 * t451 - t594 * t596));
+        let t598: f64 = t428 * t429 + t451 * t597;
+        let t599: f64 = k[24] * t371 + t393 * t598;
+        let t600: f64 = t78 * t599;
+        let t601: f64 = k[15] * (t600 - u.f * t364);
+        let t602: f64 = s.x[0]
+            + t1 * (s.v[0] + (s.v[0] + dt * t601) + 2.0 * (s.v[0] + t37 * t2 + (s.v[0] + t2 * t308)));
+        out.state.x[0] = t602;
+        let t603: f64 = t367 * t599;
+        let t604: f64 = k[15] * (t603 - u.f * t366);
+        let t605: f64 = s.x[1]
+            + t1 * (s.v[1] + (s.v[1] + dt * t604) + 2.0 * (s.v[1] + t31 * t2 + (s.v[1] + t2 * t302)));
+        out.state.x[1] = t605;
+        let t606: f64 = t370 * t599;
+        let t607: f64 = k[15] * (t606 - u.f * t369);
+        let t608: f64 = k[9] + t607;
+        let t609: f64 = k[9] + t26;
+        let t610: f64 = k[9] + t297;
+        let t611: f64 = s.x[2]
+            + t1 * (s.v[2] + (s.v[2] + dt * t608) + 2.0 * (s.v[2] + t609 * t2 + (s.v[2] + t2 * t610)));
+        out.state.x[2] = t611;
+        let t612: f64 = (1.0 - t68 * t69 * (1.0 / t70)) * (t71 * (0.25 * t71));
+        let t613: f64 = t320 + 0.5 * t325 + t612 * t328;
+        let t614: f64 = dt * t613;
+        let t615: f64 = t324 + 0.5 * t327 + t612 * t330;
+        let t616: f64 = dt * t615;
+        let t617: f64 = t322 + 0.5 * t326 + t612 * t332;
+        let t618: f64 = dt * t617;
+        let t619: f64 = 0.5 * sqrt(1e-30 + (t614 * t614 + t616 * t616 + t618 * t618));
+        let t620: f64 = cos(t619);
+        let t621: f64 = sin(t619);
+        let t622: f64 = 1.0 / t619;
+        let t623: f64 = t621 * t622;
+        let t624: f64 = t620 * t623;
+        let t625: f64 = s.q[0][2] * t616 - s.q[0][1] * t618;
+        let t626: f64 = t623 * (0.5 * t623);
+        let t627: f64 = s.q[0][1] * t614 - s.q[0][0] * t616;
+        let t628: f64 = s.q[0][0] * t618 - s.q[0][2] * t614;
+        let t629: f64 = s.q[0][0] + (t624 * t625 + t626 * (t616 * t627 - t618 * t628));
+        let t630: f64 = t391 * t598;
+        let t631: f64 = k[16] * (t630 - t606);
+        let t632: f64 = k[26] * (t631 - t607);
+        let t633: f64 = t390 * t598;
+        let t634: f64 = k[16] * (t633 - t603);
+        let t635: f64 = k[26] * (t634 - t604);
+        let t636: f64 = t367 * t632 - t370 * t635;
+        let t637: f64 = t389 * t598;
+        let t638: f64 = k[16] * (t637 - t600);
+        let t639: f64 = k[26] * (t638 - t601);
+        let t640: f64 = t370 * t639 - t78 * t632;
+        let t641: f64 = t61 * t640 - t64 * t636;
+        let t642: f64 = t78 * t635 - t367 * t639;
+        let t643: f64 = t67 * t636 - t61 * t642;
+        let t644: f64 = t64 * t642 - t67 * t640;
+        let t645: f64 = t636 + (t75 * (t64 * t641 - t67 * t643) - t73 * t644);
+        let t646: f64 = t640 + (t75 * (t67 * t644 - t61 * t641) - t73 * t643);
+        let t647: f64 = t642 + (t75 * (t61 * t643 - t64 * t644) - t73 * t641);
+        let t648: f64 = s.q[0][0] * t645 + s.q[0][1] * t646 + s.q[0][2] * t647;
+        let t649: f64 = t645 - s.q[0][0] * t648;
+        let t650: f64 = s.omega[0][0] + dt * t649;
+        let t651: f64 = t647 - s.q[0][2] * t648;
+        let t652: f64 = s.omega[0][2] + dt * t651;
+        let t653: f64 = t646 - s.q[0][1] * t648;
+        let t654: f64 = s.omega[0][1] + dt * t653;
+        let t655: f64 = t616 * t652 - t618 * t654;
+        let t656: f64 = t614 * t654 - t616 * t650;
+        let t657: f64 = t618 * t650 - t614 * t652;
+        let t658: f64 = t616 * t656 - t618 * t657;
+        let t659: f64 = t650 + (t624 * t655 + t626 * t658);
+        let t660: f64 = t618 * t655 - t614 * t656;
+        let t661: f64 = t654 + (t624 * t657 + t626 * t660);
+        let t662: f64 = t614 * t657 - t616 * t655;
+        let t663: f64 = t652 + (t624 * t656 + t626 * t662);
+        let t664: f64 = k[6] * t341 + k[7] * t345 + k[8] * t343;
+        let t665: f64 = k[3] * t341 + k[4] * t345 + k[5] * t343;
+        let t666: f64 = u.moment[0] - (t345 * t664 - t343 * t665);
+        let t667: f64 = k[0] * t341 + k[1] * t345 + k[2] * t343;
+        let t668: f64 = u.moment[1] - (t343 * t667 - t341 * t664);
+        let t669: f64 = u.moment[2] - (t341 * t665 - t345 * t667);
+        let t670: f64 = k[31] * t666 + k[32] * t668 + k[33] * t669;
+        let t671: f64 = s.big_omega[0] + t2 * t670;
+        let t672: f64 = k[37] * t666 + k[38] * t668 + k[39] * t669;
+        let t673: f64 = s.big_omega[2] + t2 * t672;
+        let t674: f64 = k[34] * t666 + k[35] * t668 + k[36] * t669;
+        let t675: f64 = s.big_omega[1] + t2 * t674;
+        let t676: f64 = t353 * t673 - t355 * t675;
+        let t677: f64 = (1.0 - t356 * t357 * (1.0 / t358)) * (t359 * (0.25 * t359));
+        let t678: f64 = t351 * t675 - t353 * t671;
+        let t679: f64 = t355 * t671 - t351 * t673;
+        let t680: f64 = t671 + 0.5 * t676 + t677 * (t353 * t678 - t355 * t679);
+        let t681: f64 = dt * t680;
+        let t682: f64 = t675 + 0.5 * t679 + t677 * (t355 * t676 - t351 * t678);
+        let t683: f64 = dt * t682;
+        let t684: f64 = t673 + 0.5 * t678 + t677 * (t351 * t679 - t353 * t676);
+        let t685: f64 = dt * t684;
+        let t686: f64 = 0.5 * sqrt(1e-30 + (t681 * t681 + t683 * t683 + t685 * t685));
+        let t687: f64 = cos(t686);
+        let t688: f64 = sin(t686);
+        let t689: f64 = 1.0 / t686;
+        let t690: f64 = t688 * t689;
+        let t691: f64 = t687 * t690;
+        let t692: f64 = t690 * (0.5 * t690);
+        let t693: f64 = t683 * (s.r[0][1] * t685 - s.r[0][2] * t683)
+            - t681 * (s.r[0][2] * t681 - s.r[0][0] * t685);
+        let t694: f64 = s.r[0][2] + (t691 * (s.r[0][0] * t683 - s.r[0][1] * t681) + t692 * t693);
+        let t695: f64 = t683 * (s.r[1][1] * t685 - s.r[1][2] * t683)
+            - t681 * (s.r[1][2] * t681 - s.r[1][0] * t685);
+        let t696: f64 = s.r[1][2] + (t691 * (s.r[1][0] * t683 - s.r[1][1] * t681) + t692 * t695);
+        let t697: f64 = s.q[0][1] + (t624 * t628 + t626 * (t618 * t625 - t614 * t627));
+        let t698: f64 = t683 * (s.r[2][1] * t685 - s.r[2][2] * t683)
+            - t681 * (s.r[2][2] * t681 - s.r[2][0] * t685);
+        let t699: f64 = s.r[2][2] + (t691 * (s.r[2][0] * t683 - s.r[2][1] * t681) + t692 * t698);
+        let t700: f64 = s.q[0][2] + (t624 * t627 + t626 * (t614 * t628 - t616 * t625));
+        let t701: f64 = k[10] * (t659 * t659 + t661 * t661 + t663 * t663)
+            + t5 * (t694 * t629 + t696 * t697 + t699 * t700);
+        let t702: f64 = (1.0 - t379 * t380 * (1.0 / t381)) * (t382 * (0.25 * t382));
+        let t703: f64 = t414 + 0.5 * t419 + t702 * t422;
+        let t704: f64 = dt * t703;
+        let t705: f64 = t418 + 0.5 * t421 + t702 * t424;
+        let t706: f64 = dt * t705;
+        let t707: f64 = t416 + 0.5 * t420 + t702 * t426;
+        let t708: f64 = dt * t707;
+        let t709: f64 = 0.5 * sqrt(1e-30 + (t704 * t704 + t706 * t706 + t708 * t708));
+        let t710: f64 = cos(t709);
+        let t711: f64 = sin(t709);
+        let t712: f64 = 1.0 / t709;
+        let t713: f64 = t711 * t712;
+        let t714: f64 = t710 * t713;
+        let t715: f64 = s.q[1][2] * t706 - s.q[1][1] * t708;
+        let t716: f64 = t713 * (0.5 * t713);
+        let t717: f64 = s.q[1][1] * t704 - s.q[1][0] * t706;
+        let t718: f64 = s.q[1][0] * t708 - s.q[1][2] * t704;
+        let t719: f64 = s.q[1][0] + (t714 * t715 + t716 * (t706 * t717 - t708 * t718));
+        let t720: f64 = s.q[1][1] + (t714 * t718 + t716 * (t708 * t715 - t704 * t717));
+        let t721: f64 = s.q[1][2] + (t714 * t717 + t716 * (t704 * t718 - t706 * t715));
+        let t722: f64 = k[16] * (t629 * t719 + t697 * t720 + t700 * t721);
+        let t723: f64 = k[24] * t722;
+        let t724: f64 = t449 * t597;
+        let t725: f64 = k[17] * (t724 - t630);
+        let t726: f64 = k[27] * (t725 - t631);
+        let t727: f64 = t448 * t597;
+        let t728: f64 = k[17] * (t727 - t633);
+        let t729: f64 = k[27] * (t728 - t634);
+        let t730: f64 = t390 * t726 - t391 * t729;
+        let t731: f64 = t447 * t597;
+        let t732: f64 = k[17] * (t731 - t637);
+        let t733: f64 = k[27] * (t732 - t638);
+        let t734: f64 = t391 * t733 - t389 * t726;
+        let t735: f64 = t374 * t734 - t376 * t730;
+        let t736: f64 = t389 * t729 - t390 * t733;
+        let t737: f64 = t378 * t730 - t374 * t736;
+        let t738: f64 = t376 * t736 - t378 * t734;
+        let t739: f64 = t730 + (t386 * (t376 * t735 - t378 * t737) - t384 * t738);
+        let t740: f64 = t734 + (t386 * (t378 * t738 - t374 * t735) - t384 * t737);
+        let t741: f64 = t736 + (t386 * (t374 * t737 - t376 * t738) - t384 * t735);
+        let t742: f64 = s.q[1][0] * t739 + s.q[1][1] * t740 + s.q[1][2] * t741;
+        let t743: f64 = t739 - s.q[1][0] * t742;
+        let t744: f64 = s.omega[1][0] + dt * t743;
+        let t745: f64 = t741 - s.q[1][2] * t742;
+        let t746: f64 = s.omega[1][2] + dt * t745;
+        let t747: f64 = t740 - s.q[1][1] * t742;
+        let t748: f64 = s.omega[1][1] + dt * t747;
+        let t749: f64 = t706 * t746 - t708 * t748;
+        let t750: f64 = t704 * t748 - t706 * t744;
+        let t751: f64 = t708 * t744 - t704 * t746;
+        let t752: f64 = t706 * t750 - t708 * t751;
+        let t753: f64 = t744 + (t714 * t749 + t716 * t752);
+        let t754: f64 = t708 * t749 - t704 * t750;
+        let t755: f64 = t748 + (t714 * t751 + t716 * t754);
+        let t756: f64 = t704 * t751 - t706 * t749;
+        let t757: f64 = t746 + (t714 * t750 + t716 * t756);
+        let t758: f64 = k[11] * (t753 * t753 + t755 * t755 + t757 * t757) + t701 * t723;
+        let t759: f64 = 1.0 / (k[21] - t722 * t723);
+        let t760: f64 = (1.0 - t437 * t438 * (1.0 / t439)) * (t440 * (0.25 * t440));
+        let t761: f64 = t473 + 0.5 * t478 + t760 * t481;
+        let t762: f64 = dt * t761;
+        let t763: f64 = t477 + 0.5 * t480 + t760 * t483;
+        let t764: f64 = dt * t763;
+        let t765: f64 = t475 + 0.5 * t479 + t760 * t485;
+        let t766: f64 = dt * t765;
+        let t767: f64 = 0.5 * sqrt(1e-30 + (t762 * t762 + t764 * t764 + t766 * t766));
+        let t768: f64 = cos(t767);
+        let t769: f64 = sin(t767);
+        let t770: f64 = 1.0 / t767;
+        let t771: f64 = t769 * t770;
+        let t772: f64 = t768 * t771;
+        let t773: f64 = s.q[2][2] * t764 - s.q[2][1] * t766;
+        let t774: f64 = t771 * (0.5 * t771);
+        let t775: f64 = s.q[2][1] * t762 - s.q[2][0] * t764;
+        let t776: f64 = s.q[2][0] * t766 - s.q[2][2] * t762;
+        let t777: f64 = s.q[2][0] + (t772 * t773 + t774 * (t764 * t775 - t766 * t776));
+        let t778: f64 = s.q[2][1] + (t772 * t776 + t774 * (t766 * t773 - t762 * t775));
+        let t779: f64 = s.q[2][2] + (t772 * t775 + t774 * (t762 * t776 - t764 * t773));
+        let t780: f64 = k[17] * (t719 * t777 + t720 * t778 + t721 * t779);
+        let t781: f64 = t780 * t759;
+        let t782: f64 = t593 * t595 + t596 * t597;
+        let t783: f64 = t589 * t782;
+        let t784: f64 = k[18] * (t783 - t724);
+        let t785: f64 = k[28] * (t784 - t725);
+        let t786: f64 = t587 * t782;
+        let t787: f64 = k[18] * (t786 - t727);
+        let t788: f64 = k[28] * (t787 - t728);
+        let t789: f64 = t448 * t785 - t449 * t788;
+        let t790: f64 = t582 * t782;
+        let t791: f64 = k[18] * (t790 - t731);
+        let t792: f64 = k[28] * (t791 - t732);
+        let t793: f64 = t449 * t792 - t447 * t785;
+        let t794: f64 = t432 * t793 - t434 * t789;
+        let t795: f64 = t447 * t788 - t448 * t792;
+        let t796: f64 = t436 * t789 - t432 * t795;
+        let t797: f64 = t434 * t795 - t436 * t793;
+        let t798: f64 = t789 + (t444 * (t434 * t794 - t436 * t796) - t442 * t797);
+        let t799: f64 = t793 + (t444 * (t436 * t797 - t432 * t794) - t442 * t796);
+        let t800: f64 = t795 + (t444 * (t432 * t796 - t434 * t797) - t442 * t794);
+        let t801: f64 = s.q[2][0] * t798 + s.q[2][1] * t799 + s.q[2][2] * t800;
+        let t802: f64 = t798 - s.q[2][0] * t801;
+        let t803: f64 = s.omega[2][0] + dt * t802;
+        let t804: f64 = t800 - s.q[2][2] * t801;
+        let t805: f64 = s.omega[2][2] + dt * t804;
+        let t806: f64 = t799 - s.q[2][1] * t801;
+        let t807: f64 = s.omega[2][1] + dt * t806;
+        let t808: f64 = t764 * t805 - t766 * t807;
+        let t809: f64 = t762 * t807 - t764 * t803;
+        let t810: f64 = t766 * t803 - t762 * t805;
+        let t811: f64 = t764 * t809 - t766 * t810;
+        let t812: f64 = t803 + (t772 * t808 + t774 * t811);
+        let t813: f64 = t766 * t808 - t762 * t809;
+        let t814: f64 = t807 + (t772 * t810 + t774 * t813);
+        let t815: f64 = t762 * t810 - t764 * t808;
+        let t816: f64 = t805 + (t772 * t809 + t774 * t815);
+        let t817: f64 = k[25] * t578 + t592 * t782;
+        let t818: f64 = t590 * t817;
+        let t819: f64 = k[19] * (t818 - t783);
+        let t820: f64 = k[29] * (t819 - t784);
+        let t821: f64 = t588 * t817;
+        let t822: f64 = k[19] * (t821 - t786);
+        let t823: f64 = k[29] * (t822 - t787);
+        let t824: f64 = t587 * t820 - t589 * t823;
+        let t825: f64 = t586 * t817;
+        let t826: f64 = k[19] * (t825 - t790);
+        let t827: f64 = k[29] * (t826 - t791);
+        let t828: f64 = t589 * t827 - t582 * t820;
+        let t829: f64 = t511 * t828 - t513 * t824;
+        let t830: f64 = t582 * t823 - t587 * t827;
+        let t831: f64 = t515 * t824 - t511 * t830;
+        let t832: f64 = t513 * t830 - t515 * t828;
+        let t833: f64 = t824 + (t527 * (t513 * t829 - t515 * t831) - t521 * t832);
+        let t834: f64 = t828 + (t527 * (t515 * t832 - t511 * t829) - t521 * t831);
+        let t835: f64 = t830 + (t527 * (t511 * t831 - t513 * t832) - t521 * t829);
+        let t836: f64 = s.q[3][0] * t833 + s.q[3][1] * t834 + s.q[3][2] * t835;
+        let t837: f64 = t833 - s.q[3][0] * t836;
+        let t838: f64 = s.omega[3][0] + dt * t837;
+        let t839: f64 = (1.0 - t516 * t517 * (1.0 / t518)) * (t519 * (0.25 * t519));
+        let t840: f64 = t508 + 0.5 * t526 + t839 * t530;
+        let t841: f64 = dt * t840;
+        let t842: f64 = t525 + 0.5 * t529 + t839 * t532;
+        let t843: f64 = dt * t842;
+        let t844: f64 = t523 + 0.5 * t528 + t839 * t534;
+        let t845: f64 = dt * t844;
+        let t846: f64 = 0.5 * sqrt(1e-30 + (t841 * t841 + t843 * t843 + t845 * t845));
+        let t847: f64 = cos(t846);
+        let t848: f64 = sin(t846);
+        let t849: f64 = 1.0 / t846;
+        let t850: f64 = t848 * t849;
+        let t851: f64 = t847 * t850;
+        let t852: f64 = t835 - s.q[3][2] * t836;
+        let t853: f64 = s.omega[3][2] + dt * t852;
+        let t854: f64 = t834 - s.q[3][1] * t836;
+        let t855: f64 = s.omega[3][1] + dt * t854;
+        let t856: f64 = t843 * t853 - t845 * t855;
+        let t857: f64 = t850 * (0.5 * t850);
+        let t858: f64 = t841 * t855 - t843 * t838;
+        let t859: f64 = t845 * t838 - t841 * t853;
+        let t860: f64 = t843 * t858 - t845 * t859;
+        let t861: f64 = t838 + (t851 * t856 + t857 * t860);
+        let t862: f64 = t845 * t856 - t841 * t858;
+        let t863: f64 = t855 + (t851 * t859 + t857 * t862);
+        let t864: f64 = t841 * t859 - t843 * t856;
+        let t865: f64 = t853 + (t851 * t858 + t857 * t864);
+        let t866: f64 = k[30] * (-(k[20] * t818) - t819);
+        let t867: f64 = k[30] * (-(k[20] * t821) - t822);
+        let t868: f64 = t588 * t866 - t590 * t867;
+        let t869: f64 = k[30] * (-(k[20] * t825) - t826);
+        let t870: f64 = t590 * t869 - t586 * t866;
+        let t871: f64 = t553 * t870 - t555 * t868;
+        let t872: f64 = t586 * t867 - t588 * t869;
+        let t873: f64 = t557 * t868 - t553 * t872;
+        let t874: f64 = t555 * t872 - t557 * t870;
+        let t875: f64 = t868 + (t569 * (t555 * t871 - t557 * t873) - t563 * t874);
+        let t876: f64 = t870 + (t569 * (t557 * t874 - t553 * t871) - t563 * t873);
+        let t877: f64 = t872 + (t569 * (t553 * t873 - t555 * t874) - t563 * t871);
+        let t878: f64 = s.q[4][0] * t875 + s.q[4][1] * t876 + s.q[4][2] * t877;
+        let t879: f64 = t875 - s.q[4][0] * t878;
+        let t880: f64 = s.omega[4][0] + dt * t879;
+        let t881: f64 = (1.0 - t558 * t559 * (1.0 / t560)) * (t561 * (0.25 * t561));
+        let t882: f64 = t550 + 0.5 * t568 + t881 * t572;
+        let t883: f64 = dt * t882;
+        let t884: f64 = t567 + 0.5 * t571 + t881 * t574;
+        let t885: f64 = dt * t884;
+        let t886: f64 = t565 + 0.5 * t570 + t881 * t576;
+        let t887: f64 = dt * t886;
+        let t888: f64 = 0.5 * sqrt(1e-30 + (t883 * t883 + t885 * t885 + t887 * t887));
+        let t889: f64 = cos(t888);
+        let t890: f64 = sin(t888);
+        let t891: f64 = 1.0 / t888;
+        let t892: f64 = t890 * t891;
+        let t893: f64 = t889 * t892;
+        let t894: f64 = t877 - s.q[4][2] * t878;
+        let t895: f64 = s.omega[4][2] + dt * t894;
+        let t896: f64 = t876 - s.q[4][1] * t878;
+        let t897: f64 = s.omega[4][1] + dt * t896;
+        let t898: f64 = t885 * t895 - t887 * t897;
+        let t899: f64 = t892 * (0.5 * t892);
+        let t900: f64 = t883 * t897 - t885 * t880;
+        let t901: f64 = t887 * t880 - t883 * t895;
+        let t902: f64 = t885 * t900 - t887 * t901;
+        let t903: f64 = t880 + (t893 * t898 + t899 * t902);
+        let t904: f64 = t887 * t898 - t883 * t900;
+        let t905: f64 = t897 + (t893 * t901 + t899 * t904);
+        let t906: f64 = t883 * t901 - t885 * t898;
+        let t907: f64 = t895 + (t893 * t900 + t899 * t906);
+        let t908: f64 = k[14] * (t903 * t903 + t905 * t905 + t907 * t907);
+        let t909: f64 = s.q[3][2] * t843 - s.q[3][1] * t845;
+        let t910: f64 = s.q[3][1] * t841 - s.q[3][0] * t843;
+        let t911: f64 = s.q[3][0] * t845 - s.q[3][2] * t841;
+        let t912: f64 = s.q[3][0] + (t851 * t909 + t857 * (t843 * t910 - t845 * t911));
+        let t913: f64 = s.q[4][2] * t885 - s.q[4][1] * t887;
+        let t914: f64 = s.q[4][1] * t883 - s.q[4][0] * t885;
+        let t915: f64 = s.q[4][0] * t887 - s.q[4][2] * t883;
+        let t916: f64 = s.q[4][0] + (t893 * t913 + t899 * (t885 * t914 - t887 * t915));
+        let t917: f64 = s.q[3][1] + (t851 * t911 + t857 * (t845 * t909 - t841 * t910));
+        let t918: f64 = s.q[4][1] + (t893 * t915 + t899 * (t887 * t913 - t883 * t914));
+        let t919: f64 = s.q[3][2] + (t851 * t910 + t857 * (t841 * t911 - t843 * t909));
+        let t920: f64 = s.q[4][2] + (t893 * t914 + t899 * (t883 * t915 - t885 * t913));
+        let t921: f64 = k[19] * (t912 * t916 + t917 * t918 + t919 * t920);
+        let t922: f64 = k[25] * t921;
+        let t923: f64 = k[13] * (t861 * t861 + t863 * t863 + t865 * t865) + t908 * t922;
+        let t924: f64 = k[18] * (t777 * t912 + t778 * t917 + t779 * t919);
+        let t925: f64 = 1.0 / (k[23] - t921 * t922);
+        let t926: f64 = t924 * t925;
+        let t927: f64 = (k[12] * (t812 * t812 + t814 * t814 + t816 * t816) + t758 * t781 + t923 * t926)
+            * (1.0 / (k[22] - t780 * t781 - t924 * t926));
+        let t928: f64 = t758 * t759 + t781 * t927;
+        let t929: f64 = k[24] * t701 + t723 * t928;
+        let t930: f64 = t629 * t929;
+        let t931: f64 = k[15] * (t930 - u.f * t694);
+        out.state.v[0] = s.v[0] + t1 * (t37 + t931 + 2.0 * (t308 + t601));
+        let t932: f64 = t697 * t929;
+        let t933: f64 = k[15] * (t932 - u.f * t696);
+        out.state.v[1] = s.v[1] + t1 * (t31 + t933 + 2.0 * (t302 + t604));
+        let t934: f64 = t700 * t929;
+        let t935: f64 = k[15] * (t934 - u.f * t699);
+        out.state.v[2] = s.v[2] + t1 * (t609 + (k[9] + t935) + 2.0 * (t610 + t608));
+        let t936: f64 = k[6] * t671 + k[7] * t675 + k[8] * t673;
+        let t937: f64 = k[3] * t671 + k[4] * t675 + k[5] * t673;
+        let t938: f64 = u.moment[0] - (t675 * t936 - t673 * t937);
+        let t939: f64 = k[0] * t671 + k[1] * t675 + k[2] * t673;
+        let t940: f64 = u.moment[1] - (t673 * t939 - t671 * t936);
+        let t941: f64 = u.moment[2] - (t671 * t937 - t675 * t939);
+        let t942: f64 = k[31] * t938 + k[32] * t940 + k[33] * t941;
+        let t943: f64 = s.big_omega[0] + dt * t942;
+        let t944: f64 = k[37] * t938 + k[38] * t940 + k[39] * t941;
+        let t945: f64 = s.big_omega[2] + dt * t944;
+        let t946: f64 = k[34] * t938 + k[35] * t940 + k[36] * t941;
+        let t947: f64 = s.big_omega[1] + dt * t946;
+        let t948: f64 = t683 * t945 - t685 * t947;
+        let t949: f64 = (1.0 - t686 * t687 * (1.0 / t688)) * (t689 * (0.25 * t689));
+        let t950: f64 = t681 * t947 - t683 * t943;
+        let t951: f64 = t685 * t943 - t681 * t945;
+        let t952: f64 = s.big_omega[0] + (t943 + 0.5 * t948 + t949 * (t683 * t950 - t685 * t951))
+            + 2.0 * (t350 + t680);
+        let t953: f64 = t1 * t952;
+        let t954: f64 = s.big_omega[1] + (t947 + 0.5 * t951 + t949 * (t685 * t948 - t681 * t950))
+            + 2.0 * (t352 + t682);
+        let t955: f64 = t1 * t954;
+        let t956: f64 = s.big_omega[2] + (t945 + 0.5 * t950 + t949 * (t681 * t951 - t683 * t948))
+            + 2.0 * (t354 + t684);
+        let t957: f64 = t1 * t956;
+        let t958: f64 = 0.5 * sqrt(1e-30 + (t953 * t953 + t955 * t955 + t957 * t957));
+        let t959: f64 = sin(t958) * (1.0 / t958);
+        let t960: f64 = cos(t958) * t959;
+        let t961: f64 = s.r[0][1] * t957 - s.r[0][2] * t955;
+        let t962: f64 = t959 * (0.5 * t959);
+        let t963: f64 = s.r[0][2] * t953 - s.r[0][0] * t957;
+        let t964: f64 = s.r[0][0] * t955 - s.r[0][1] * t953;
+        out.state.r[0][0] = s.r[0][0] + (t960 * t961 + t962 * (t957 * t963 - t955 * t964));
+        out.state.r[0][1] = s.r[0][1] + (t960 * t963 + t962 * (t953 * t964 - t957 * t961));
+        out.state.r[0][2] = s.r[0][2] + (t960 * t964 + t962 * (t955 * t961 - t953 * t963));
+        let t965: f64 = s.r[1][1] * t957 - s.r[1][2] * t955;
+        let t966: f64 = s.r[1][2] * t953 - s.r[1][0] * t957;
+        let t967: f64 = s.r[1][0] * t955 - s.r[1][1] * t953;
+        out.state.r[1][0] = s.r[1][0] + (t960 * t965 + t962 * (t957 * t966 - t955 * t967));
+        out.state.r[1][1] = s.r[1][1] + (t960 * t966 + t962 * (t953 * t967 - t957 * t965));
+        out.state.r[1][2] = s.r[1][2] + (t960 * t967 + t962 * (t955 * t965 - t953 * t966));
+        let t968: f64 = s.r[2][1] * t957 - s.r[2][2] * t955;
+        let t969: f64 = s.r[2][2] * t953 - s.r[2][0] * t957;
+        let t970: f64 = s.r[2][0] * t955 - s.r[2][1] * t953;
+        out.state.r[2][0] = s.r[2][0] + (t960 * t968 + t962 * (t957 * t969 - t955 * t970));
+        out.state.r[2][1] = s.r[2][1] + (t960 * t969 + t962 * (t953 * t970 - t957 * t968));
+        out.state.r[2][2] = s.r[2][2] + (t960 * t970 + t962 * (t955 * t968 - t953 * t969));
+        let t971: f64 = k[6] * t943 + k[7] * t947 + k[8] * t945;
+        let t972: f64 = k[3] * t943 + k[4] * t947 + k[5] * t945;
+        let t973: f64 = u.moment[0] - (t947 * t971 - t945 * t972);
+        let t974: f64 = k[0] * t943 + k[1] * t947 + k[2] * t945;
+        let t975: f64 = u.moment[1] - (t945 * t974 - t943 * t971);
+        let t976: f64 = u.moment[2] - (t943 * t972 - t947 * t974);
+        let t977: f64 = s.big_omega[0]
+            + t1 * (t340 + (k[31] * t973 + k[32] * t975 + k[33] * t976) + 2.0 * (t670 + t942));
+        out.state.big_omega[0] = t977;
+        let t978: f64 = s.big_omega[1]
+            + t1 * (t344 + (k[34] * t973 + k[35] * t975 + k[36] * t976) + 2.0 * (t674 + t946));
+        out.state.big_omega[1] = t978;
+        let t979: f64 = s.big_omega[2]
+            + t1 * (t342 + (k[37] * t973 + k[38] * t975 + k[39] * t976) + 2.0 * (t672 + t944));
+        out.state.big_omega[2] = t979;
+        let t980: f64 = (1.0 - t619 * t620 * (1.0 / t621)) * (t622 * (0.25 * t622));
+        let t981: f64 = t1
+            * (s.omega[0][0] + (t650 + 0.5 * t655 + t980 * t658) + 2.0 * (t60 + t613));
+        let t982: f64 = t1
+            * (s.omega[0][1] + (t654 + 0.5 * t657 + t980 * t660) + 2.0 * (t63 + t615));
+        let t983: f64 = t1
+            * (s.omega[0][2] + (t652 + 0.5 * t656 + t980 * t662) + 2.0 * (t66 + t617));
+        let t984: f64 = 0.5 * sqrt(1e-30 + (t981 * t981 + t982 * t982 + t983 * t983));
+        let t985: f64 = sin(t984) * (1.0 / t984);
+        let t986: f64 = cos(t984) * t985;
+        let t987: f64 = s.q[0][2] * t982 - s.q[0][1] * t983;
+        let t988: f64 = t985 * (0.5 * t985);
+        let t989: f64 = s.q[0][1] * t981 - s.q[0][0] * t982;
+        let t990: f64 = s.q[0][0] * t983 - s.q[0][2] * t981;
+        out.state.q[0][0] = s.q[0][0] + (t986 * t987 + t988 * (t982 * t989 - t983 * t990));
+        out.state.q[0][1] = s.q[0][1] + (t986 * t990 + t988 * (t983 * t987 - t981 * t989));
+        out.state.q[0][2] = s.q[0][2] + (t986 * t989 + t988 * (t981 * t990 - t982 * t987));
+        let t991: f64 = (1.0 - t709 * t710 * (1.0 / t711)) * (t712 * (0.25 * t712));
+        let t992: f64 = t1
+            * (s.omega[1][0] + (t744 + 0.5 * t749 + t991 * t752) + 2.0 * (t373 + t703));
+        let t993: f64 = t1
+            * (s.omega[1][1] + (t748 + 0.5 * t751 + t991 * t754) + 2.0 * (t375 + t705));
+        let t994: f64 = t1
+            * (s.omega[1][2] + (t746 + 0.5 * t750 + t991 * t756) + 2.0 * (t377 + t707));
+        let t995: f64 = 0.5 * sqrt(1e-30 + (t992 * t992 + t993 * t993 + t994 * t994));
+        let t996: f64 = sin(t995) * (1.0 / t995);
+        let t997: f64 = cos(t995) * t996;
+        let t998: f64 = s.q[1][2] * t993 - s.q[1][1] * t994;
+        let t999: f64 = t996 * (0.5 * t996);
+        let t1000: f64 = s.q[1][1] * t992 - s.q[1][0] * t993;
+        let t1001: f64 = s.q[1][0] * t994 - s.q[1][2] * t992;
+        out.state.q[1][0] = s.q[1][0] + (t997 * t998 + t999 * (t993 * t1000 - t994 * t1001));
+        out.state.q[1][1] = s.q[1][1] + (t997 * t1001 + t999 * (t994 * t998 - t992 * t1000));
+        out.state.q[1][2] = s.q[1][2] + (t997 * t1000 + t999 * (t992 * t1001 - t993 * t998));
+        let t1002: f64 = (1.0 - t767 * t768 * (1.0 / t769)) * (t770 * (0.25 * t770));
+        let t1003: f64 = t1
+            * (s.omega[2][0] + (t803 + 0.5 * t808 + t1002 * t811) + 2.0 * (t431 + t761));
+        let t1004: f64 = t1
+            * (s.omega[2][1] + (t807 + 0.5 * t810 + t1002 * t813) + 2.0 * (t433 + t763));
+        let t1005: f64 = t1
+            * (s.omega[2][2] + (t805 + 0.5 * t809 + t1002 * t815) + 2.0 * (t435 + t765));
+        let t1006: f64 = 0.5 * sqrt(1e-30 + (t1003 * t1003 + t1004 * t1004 + t1005 * t1005));
+        let t1007: f64 = sin(t1006) * (1.0 / t1006);
+        let t1008: f64 = cos(t1006) * t1007;
+        let t1009: f64 = s.q[2][2] * t1004 - s.q[2][1] * t1005;
+        let t1010: f64 = t1007 * (0.5 * t1007);
+        let t1011: f64 = s.q[2][1] * t1003 - s.q[2][0] * t1004;
+        let t1012: f64 = s.q[2][0] * t1005 - s.q[2][2] * t1003;
+        out.state.q[2][0] = s.q[2][0] + (t1008 * t1009 + t1010 * (t1004 * t1011 - t1005 * t1012));
+        out.state.q[2][1] = s.q[2][1] + (t1008 * t1012 + t1010 * (t1005 * t1009 - t1003 * t1011));
+        out.state.q[2][2] = s.q[2][2] + (t1008 * t1011 + t1010 * (t1003 * t1012 - t1004 * t1009));
+        let t1013: f64 = (1.0 - t846 * t847 * (1.0 / t848)) * (t849 * (0.25 * t849));
+        let t1014: f64 = t1
+            * (s.omega[3][0] + (t838 + 0.5 * t856 + t1013 * t860) + 2.0 * (t510 + t840));
+        let t1015: f64 = t1
+            * (s.omega[3][1] + (t855 + 0.5 * t859 + t1013 * t862) + 2.0 * (t512 + t842));
+        let t1016: f64 = t1
+            * (s.omega[3][2] + (t853 + 0.5 * t858 + t1013 * t864) + 2.0 * (t514 + t844));
+        let t1017: f64 = 0.5 * sqrt(1e-30 + (t1014 * t1014 + t1015 * t1015 + t1016 * t1016));
+        let t1018: f64 = sin(t1017) * (1.0 / t1017);
+        let t1019: f64 = cos(t1017) * t1018;
+        let t1020: f64 = s.q[3][2] * t1015 - s.q[3][1] * t1016;
+        let t1021: f64 = t1018 * (0.5 * t1018);
+        let t1022: f64 = s.q[3][1] * t1014 - s.q[3][0] * t1015;
+        let t1023: f64 = s.q[3][0] * t1016 - s.q[3][2] * t1014;
+        out.state.q[3][0] = s.q[3][0] + (t1019 * t1020 + t1021 * (t1015 * t1022 - t1016 * t1023));
+        out.state.q[3][1] = s.q[3][1] + (t1019 * t1023 + t1021 * (t1016 * t1020 - t1014 * t1022));
+        out.state.q[3][2] = s.q[3][2] + (t1019 * t1022 + t1021 * (t1014 * t1023 - t1015 * t1020));
+        let t1024: f64 = (1.0 - t888 * t889 * (1.0 / t890)) * (t891 * (0.25 * t891));
+        let t1025: f64 = t1
+            * (s.omega[4][0] + (t880 + 0.5 * t898 + t1024 * t902) + 2.0 * (t552 + t882));
+        let t1026: f64 = t1
+            * (s.omega[4][1] + (t897 + 0.5 * t901 + t1024 * t904) + 2.0 * (t554 + t884));
+        let t1027: f64 = t1
+            * (s.omega[4][2] + (t895 + 0.5 * t900 + t1024 * t906) + 2.0 * (t556 + t886));
+        let t1028: f64 = 0.5 * sqrt(1e-30 + (t1025 * t1025 + t1026 * t1026 + t1027 * t1027));
+        let t1029: f64 = sin(t1028) * (1.0 / t1028);
+        let t1030: f64 = cos(t1028) * t1029;
+        let t1031: f64 = s.q[4][2] * t1026 - s.q[4][1] * t1027;
+        let t1032: f64 = t1029 * (0.5 * t1029);
+        let t1033: f64 = s.q[4][1] * t1025 - s.q[4][0] * t1026;
+        let t1034: f64 = s.q[4][0] * t1027 - s.q[4][2] * t1025;
+        out.state.q[4][0] = s.q[4][0] + (t1030 * t1031 + t1032 * (t1026 * t1033 - t1027 * t1034));
+        out.state.q[4][1] = s.q[4][1] + (t1030 * t1034 + t1032 * (t1027 * t1031 - t1025 * t1033));
+        out.state.q[4][2] = s.q[4][2] + (t1030 * t1033 + t1032 * (t1025 * t1034 - t1026 * t1031));
+        let t1035: f64 = t721 * t928;
+        let t1036: f64 = k[16] * (t1035 - t934);
+        let t1037: f64 = k[26] * (t1036 - t935);
+        let t1038: f64 = t720 * t928;
+        let t1039: f64 = k[16] * (t1038 - t932);
+        let t1040: f64 = k[26] * (t1039 - t933);
+        let t1041: f64 = t697 * t1037 - t700 * t1040;
+        let t1042: f64 = t719 * t928;
+        let t1043: f64 = k[16] * (t1042 - t930);
+        let t1044: f64 = k[26] * (t1043 - t931);
+        let t1045: f64 = t700 * t1044 - t629 * t1037;
+        let t1046: f64 = t614 * t1045 - t616 * t1041;
+        let t1047: f64 = t629 * t1040 - t697 * t1044;
+        let t1048: f64 = t618 * t1041 - t614 * t1047;
+        let t1049: f64 = t616 * t1047 - t618 * t1045;
+        let t1050: f64 = t1041 + (t626 * (t616 * t1046 - t618 * t1048) - t624 * t1049);
+        let t1051: f64 = t1045 + (t626 * (t618 * t1049 - t614 * t1046) - t624 * t1048);
+        let t1052: f64 = t1047 + (t626 * (t614 * t1048 - t616 * t1049) - t624 * t1046);
+        let t1053: f64 = s.q[0][0] * t1050 + s.q[0][1] * t1051 + s.q[0][2] * t1052;
+        let t1054: f64 = s.omega[0][0]
+            + t1 * (t42 + (t1050 - s.q[0][0] * t1053) + 2.0 * (t319 + t649));
+        let t1055: f64 = s.omega[0][2]
+            + t1 * (t45 + (t1052 - s.q[0][2] * t1053) + 2.0 * (t321 + t651));
+        let t1056: f64 = s.omega[0][1]
+            + t1 * (t48 + (t1051 - s.q[0][1] * t1053) + 2.0 * (t323 + t653));
+        let t1057: f64 = t982 * t1055 - t983 * t1056;
+        let t1058: f64 = t981 * t1056 - t982 * t1054;
+        let t1059: f64 = t983 * t1054 - t981 * t1055;
+        out.state.omega[0][0] = t1054 + (t986 * t1057 + t988 * (t982 * t1058 - t983 * t1059));
+        out.state.omega[0][1] = t1056 + (t986 * t1059 + t988 * (t983 * t1057 - t981 * t1058));
+        out.state.omega[0][2] = t1055 + (t986 * t1058 + t988 * (t981 * t1059 - t982 * t1057));
+        let t1060: f64 = t779 * t927;
+        let t1061: f64 = k[17] * (t1060 - t1035);
+        let t1062: f64 = k[27] * (t1061 - t1036);
+        let t1063: f64 = t778 * t927;
+        let t1064: f64 = k[17] * (t1063 - t1038);
+        let t1065: f64 = k[27] * (t1064 - t1039);
+        let t1066: f64 = t720 * t1062 - t721 * t1065;
+        let t1067: f64 = t777 * t927;
+        let t1068: f64 = k[17] * (t1067 - t1042);
+        let t1069: f64 = k[27] * (t1068 - t1043);
+        let t1070: f64 = t721 * t1069 - t719 * t1062;
+        let t1071: f64 = t704 * t1070 - t706 * t1066;
+        let t1072: f64 = t719 * t1065 - t720 * t1069;
+        let t1073: f64 = t708 * t1066 - t704 * t1072;
+        let t1074: f64 = t706 * t1072 - t708 * t1070;
+        let t1075: f64 = t1066 + (t716 * (t706 * t1071 - t708 * t1073) - t714 * t1074);
+        let t1076: f64 = t1070 + (t716 * (t708 * t1074 - t704 * t1071) - t714 * t1073);
+        let t1077: f64 = t1072 + (t716 * (t704 * t1073 - t706 * t1074) - t714 * t1071);
+        let t1078: f64 = s.q[1][0] * t1075 + s.q[1][1] * t1076 + s.q[1][2] * t1077;
+        let t1079: f64 = s.omega[1][0]
+            + t1 * (t113 + (t1075 - s.q[1][0] * t1078) + 2.0 * (t413 + t743));
+        let t1080: f64 = s.omega[1][2]
+            + t1 * (t115 + (t1077 - s.q[1][2] * t1078) + 2.0 * (t415 + t745));
+        let t1081: f64 = s.omega[1][1]
+            + t1 * (t117 + (t1076 - s.q[1][1] * t1078) + 2.0 * (t417 + t747));
+        let t1082: f64 = t993 * t1080 - t994 * t1081;
+        let t1083: f64 = t992 * t1081 - t993 * t1079;
+        let t1084: f64 = t994 * t1079 - t992 * t1080;
+        out.state.omega[1][0] = t1079 + (t997 * t1082 + t999 * (t993 * t1083 - t994 * t1084));
+        out.state.omega[1][1] = t1081 + (t997 * t1084 + t999 * (t994 * t1082 - t992 * t1083));
+        out.state.omega[1][2] = t1080 + (t997 * t1083 + t999 * (t992 * t1084 - t993 * t1082));
+        let t1085: f64 = t923 * t925 + t926 * t927;
+        let t1086: f64 = t919 * t1085;
+        let t1087: f64 = k[18] * (t1086 - t1060);
+        let t1088: f64 = k[28] * (t1087 - t1061);
+        let t1089: f64 = t917 * t1085;
+        let t1090: f64 = k[18] * (t1089 - t1063);
+        let t1091: f64 = k[28] * (t1090 - t1064);
+        let t1092: f64 = t778 * t1088 - t779 * t1091;
+        let t1093: f64 = t912 * t1085;
+        let t1094: f64 = k[18] * (t1093 - t1067);
+        let t1095: f64 = k[28] * (t1094 - t1068);
+        let t1096: f64 = t779 * t1095 - t777 * t1088;
+        let t1097: f64 = t762 * t1096 - t764 * t1092;
+        let t1098: f64 = t777 * t1091 - t778 * t1095;
+        let t1099: f64 = t766 * t1092 - t762 * t1098;
+        let t1100: f64 = t764 * t1098 - t766 * t1096;
+        let t1101: f64 = t1092 + (t774 * (t764 * t1097 - t766 * t1099) - t772 * t1100);
+        let t1102: f64 = t1096 + (t774 * (t766 * t1100 - t762 * t1097) - t772 * t1099);
+        let t1103: f64 = t1098 + (t774 * (t762 * t1099 - t764 * t1100) - t772 * t1097);
+        let t1104: f64 = s.q[2][0] * t1101 + s.q[2][1] * t1102 + s.q[2][2] * t1103;
+        let t1105: f64 = s.omega[2][0]
+            + t1 * (t187 + (t1101 - s.q[2][0] * t1104) + 2.0 * (t472 + t802));
+        let t1106: f64 = s.omega[2][2]
+            + t1 * (t189 + (t1103 - s.q[2][2] * t1104) + 2.0 * (t474 + t804));
+        let t1107: f64 = s.omega[2][1]
+            + t1 * (t191 + (t1102 - s.q[2][1] * t1104) + 2.0 * (t476 + t806));
+        let t1108: f64 = t1004 * t1106 - t1005 * t1107;
+        let t1109: f64 = t1003 * t1107 - t1004 * t1105;
+        let t1110: f64 = t1005 * t1105 - t1003 * t1106;
+        out.state.omega[2][0] = t1105 + (t1008 * t1108 + t1010 * (t1004 * t1109 - t1005 * t1110));
+        out.state.omega[2][1] = t1107 + (t1008 * t1110 + t1010 * (t1005 * t1108 - t1003 * t1109));
+        out.state.omega[2][2] = t1106 + (t1008 * t1109 + t1010 * (t1003 * t1110 - t1004 * t1108));
+        let t1111: f64 = k[25] * t908 + t922 * t1085;
+        let t1112: f64 = t920 * t1111;
+        let t1113: f64 = k[19] * (t1112 - t1086);
+        let t1114: f64 = k[29] * (t1113 - t1087);
+        let t1115: f64 = t918 * t1111;
+        let t1116: f64 = k[19] * (t1115 - t1089);
+        let t1117: f64 = k[29] * (t1116 - t1090);
+        let t1118: f64 = t917 * t1114 - t919 * t1117;
+        let t1119: f64 = t916 * t1111;
+        let t1120: f64 = k[19] * (t1119 - t1093);
+        let t1121: f64 = k[29] * (t1120 - t1094);
+        let t1122: f64 = t919 * t1121 - t912 * t1114;
+        let t1123: f64 = t841 * t1122 - t843 * t1118;
+        let t1124: f64 = t912 * t1117 - t917 * t1121;
+        let t1125: f64 = t845 * t1118 - t841 * t1124;
+        let t1126: f64 = t843 * t1124 - t845 * t1122;
+        let t1127: f64 = t1118 + (t857 * (t843 * t1123 - t845 * t1125) - t851 * t1126);
+        let t1128: f64 = t1122 + (t857 * (t845 * t1126 - t841 * t1123) - t851 * t1125);
+        let t1129: f64 = t1124 + (t857 * (t841 * t1125 - t843 * t1126) - t851 * t1123);
+        let t1130: f64 = s.q[3][0] * t1127 + s.q[3][1] * t1128 + s.q[3][2] * t1129;
+        let t1131: f64 = s.omega[3][0]
+            + t1 * (t215 + (t1127 - s.q[3][0] * t1130) + 2.0 * (t507 + t837));
+        let t1132: f64 = s.omega[3][2]
+            + t1 * (t226 + (t1129 - s.q[3][2] * t1130) + 2.0 * (t522 + t852));
+        let t1133: f64 = s.omega[3][1]
+            + t1 * (t228 + (t1128 - s.q[3][1] * t1130) + 2.0 * (t524 + t854));
+        let t1134: f64 = t1015 * t1132 - t1016 * t1133;
+        let t1135: f64 = t1014 * t1133 - t1015 * t1131;
+        let t1136: f64 = t1016 * t1131 - t1014 * t1132;
+        out.state.omega[3][0] = t1131 + (t1019 * t1134 + t1021 * (t1015 * t1135 - t1016 * t1136));
+        out.state.omega[3][1] = t1133 + (t1019 * t1136 + t1021 * (t1016 * t1134 - t1014 * t1135));
+        out.state.omega[3][2] = t1132 + (t1019 * t1135 + t1021 * (t1014 * t1136 - t1015 * t1134));
+        let t1137: f64 = k[30] * (-(k[20] * t1112) - t1113);
+        let t1138: f64 = k[30] * (-(k[20] * t1115) - t1116);
+        let t1139: f64 = t918 * t1137 - t920 * t1138;
+        let t1140: f64 = k[30] * (-(k[20] * t1119) - t1120);
+        let t1141: f64 = t920 * t1140 - t916 * t1137;
+        let t1142: f64 = t883 * t1141 - t885 * t1139;
+        let t1143: f64 = t916 * t1138 - t918 * t1140;
+        let t1144: f64 = t887 * t1139 - t883 * t1143;
+        let t1145: f64 = t885 * t1143 - t887 * t1141;
+        let t1146: f64 = t1139 + (t899 * (t885 * t1142 - t887 * t1144) - t893 * t1145);
+        let t1147: f64 = t1141 + (t899 * (t887 * t1145 - t883 * t1142) - t893 * t1144);
+        let t1148: f64 = t1143 + (t899 * (t883 * t1144 - t885 * t1145) - t893 * t1142);
+        let t1149: f64 = s.q[4][0] * t1146 + s.q[4][1] * t1147 + s.q[4][2] * t1148;
+        let t1150: f64 = s.omega[4][0]
+            + t1 * (t247 + (t1146 - s.q[4][0] * t1149) + 2.0 * (t549 + t879));
+        let t1151: f64 = s.omega[4][2]
+            + t1 * (t258 + (t1148 - s.q[4][2] * t1149) + 2.0 * (t564 + t894));
+        let t1152: f64 = s.omega[4][1]
+            + t1 * (t260 + (t1147 - s.q[4][1] * t1149) + 2.0 * (t566 + t896));
+        let t1153: f64 = t1026 * t1151 - t1027 * t1152;
+        let t1154: f64 = t1025 * t1152 - t1026 * t1150;
+        let t1155: f64 = t1027 * t1150 - t1025 * t1151;
+        out.state.omega[4][0] = t1150 + (t1030 * t1153 + t1032 * (t1026 * t1154 - t1027 * t1155));
+        out.state.omega[4][1] = t1152 + (t1030 * t1155 + t1032 * (t1027 * t1153 - t1025 * t1154));
+        out.state.omega[4][2] = t1151 + (t1030 * t1154 + t1032 * (t1025 * t1155 - t1026 * t1153));
+        out
+    }
+    /// The tangent Jacobian of [`Model::step`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn step_jacobian(&self, s: &State, u: &Input, dt: Real, out: &mut StepJacobian) {
+        let k = &self.k;
+        let t1: f64 = k[16]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[17]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = k[18]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f64 = k[19]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t6: f64 = k[14] * t5;
+        let t7: f64 = u.f * k[15];
+        let t8: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t9: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t10: f64 = k[10] * t9 + t7 * t8;
+        let t11: f64 = t1 * k[24];
+        let t12: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t13: f64 = k[11] * t12 + t10 * t11;
+        let t14: f64 = 1.0 / (k[21] - t1 * t11);
+        let t15: f64 = t4 * k[25];
+        let t16: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t17: f64 = k[13] * t16 + t6 * t15;
+        let t18: f64 = 1.0 / (k[23] - t4 * t15);
+        let t19: f64 = t2 * t14;
+        let t20: f64 = t3 * t18;
+        let t21: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t22: f64 = k[12] * t21 + t13 * t19 + t17 * t20;
+        let t23: f64 = 1.0 / (k[22] - t2 * t19 - t3 * t20);
+        let tension_2: f64 = t22 * t23;
+        let tension_1: f64 = t13 * t14 + t19 * tension_2;
+        let tension_0: f64 = t10 * k[24] + t11 * tension_1;
+        let tension_3: f64 = t17 * t18 + t20 * tension_2;
+        let tension_4: f64 = t6 * k[25] + t15 * tension_3;
+        let t24: f64 = s.q[1][0] * tension_1;
+        let t25: f64 = s.q[0][0] * tension_0;
+        let t26: f64 = k[16] * (t24 - t25);
+        let t27: f64 = k[26] * (t26 - k[15] * (t25 - s.r[0][2] * u.f));
+        let t28: f64 = s.q[1][1] * tension_1;
+        let t29: f64 = s.q[0][1] * tension_0;
+        let t30: f64 = k[16] * (t28 - t29);
+        let t31: f64 = k[26] * (t30 - k[15] * (t29 - s.r[1][2] * u.f));
+        let t32: f64 = s.q[1][2] * tension_1;
+        let t33: f64 = s.q[0][2] * tension_0;
+        let t34: f64 = k[16] * (t32 - t33);
+        let t35: f64 = k[26] * (t34 - k[15] * (t33 - s.r[2][2] * u.f));
+        let t36: f64 = s.q[2][0] * tension_2;
+        let t37: f64 = k[17] * (t36 - t24);
+        let t38: f64 = k[27] * (t37 - t26);
+        let t39: f64 = s.q[2][1] * tension_2;
+        let t40: f64 = k[17] * (t39 - t28);
+        let t41: f64 = k[27] * (t40 - t30);
+        let t42: f64 = s.q[2][2] * tension_2;
+        let t43: f64 = k[17] * (t42 - t32);
+        let t44: f64 = k[27] * (t43 - t34);
+        let t45: f64 = s.q[3][0] * tension_3;
+        let t46: f64 = k[18] * (t45 - t36);
+        let t47: f64 = k[28] * (t46 - t37);
+        let t48: f64 = s.q[3][1] * tension_3;
+        let t49: f64 = k[18] * (t48 - t39);
+        let t50: f64 = k[28] * (t49 - t40);
+        let t51: f64 = s.q[3][2] * tension_3;
+        let t52: f64 = k[18] * (t51 - t42);
+        let t53: f64 = k[28] * (t52 - t43);
+        let t54: f64 = s.q[4][0] * tension_4;
+        let t55: f64 = k[19] * (t54 - t45);
+        let t56: f64 = k[29] * (t55 - t46);
+        let t57: f64 = s.q[4][1] * tension_4;
+        let t58: f64 = k[19] * (t57 - t48);
+        let t59: f64 = k[29] * (t58 - t49);
+        let t60: f64 = s.q[4][2] * tension_4;
+        let t61: f64 = k[19] * (t60 - t51);
+        let t62: f64 = k[29] * (t61 - t52);
+        let t63: f64 = k[30] * (-(k[20] * t54) - t55);
+        let t64: f64 = k[30] * (-(k[20] * t57) - t58);
+        let t65: f64 = k[30] * (-(k[20] * t60) - t61);
+        let t66: f64 = s.q[0][1] * t35 - s.q[0][2] * t31;
+        let t67: f64 = s.q[0][2] * t27 - s.q[0][0] * t35;
+        let t68: f64 = s.q[0][0] * t31 - s.q[0][1] * t27;
+        let t69: f64 = s.q[1][1] * t44 - s.q[1][2] * t41;
+        let t70: f64 = s.q[1][2] * t38 - s.q[1][0] * t44;
+        let t71: f64 = s.q[1][0] * t41 - s.q[1][1] * t38;
+        let t72: f64 = s.q[2][1] * t53 - s.q[2][2] * t50;
+        let t73: f64 = s.q[2][2] * t47 - s.q[2][0] * t53;
+        let t74: f64 = s.q[2][0] * t50 - s.q[2][1] * t47;
+        let t75: f64 = s.q[3][1] * t62 - s.q[3][2] * t59;
+        let t76: f64 = s.q[3][2] * t56 - s.q[3][0] * t62;
+        let t77: f64 = s.q[3][0] * t59 - s.q[3][1] * t56;
+        let t78: f64 = s.q[4][1] * t65 - s.q[4][2] * t64;
+        let t79: f64 = s.q[4][2] * t63 - s.q[4][0] * t65;
+        let t80: f64 = s.q[4][0] * t64 - s.q[4][1] * t63;
+        let t81: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t82: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t83: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t84: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t85: f64 = s.q[0][0] * s.q[0][0];
+        let t86: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t87: f64 = if s.q[0][2] >= 0.0 { 1.0 - t84 * t85 } else { 1.0 - t86 * t85 };
+        let t88: f64 = s.q[0][0] * s.q[0][1];
+        let t89: f64 = -(t84 * t88);
+        let t90: f64 = t86 * t88;
+        let t91: f64 = if s.q[0][2] >= 0.0 { t89 } else { -t90 };
+        let t92: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t93: f64 = if s.q[0][2] >= 0.0 { t89 } else { t90 };
+        let t94: f64 = s.q[0][1] * s.q[0][1];
+        let t95: f64 = if s.q[0][2] >= 0.0 { 1.0 - t84 * t94 } else { t86 * t94 - 1.0 };
+        let t96: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t97: f64 = s.q[1][0] * s.q[1][0];
+        let t98: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t99: f64 = if s.q[1][2] >= 0.0 { 1.0 - t96 * t97 } else { 1.0 - t98 * t97 };
+        let t100: f64 = s.q[1][0] * s.q[1][1];
+        let t101: f64 = -(t96 * t100);
+        let t102: f64 = t98 * t100;
+        let t103: f64 = if s.q[1][2] >= 0.0 { t101 } else { -t102 };
+        let t104: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t105: f64 = if s.q[1][2] >= 0.0 { t101 } else { t102 };
+        let t106: f64 = s.q[1][1] * s.q[1][1];
+        let t107: f64 = if s.q[1][2] >= 0.0 { 1.0 - t96 * t106 } else { t98 * t106 - 1.0 };
+        let t108: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t109: f64 = s.q[2][0] * s.q[2][0];
+        let t110: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t111: f64 = if s.q[2][2] >= 0.0 { 1.0 - t108 * t109 } else { 1.0 - t110 * t109 };
+        let t112: f64 = s.q[2][0] * s.q[2][1];
+        let t113: f64 = -(t108 * t112);
+        let t114: f64 = t110 * t112;
+        let t115: f64 = if s.q[2][2] >= 0.0 { t113 } else { -t114 };
+        let t116: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t117: f64 = if s.q[2][2] >= 0.0 { t113 } else { t114 };
+        let t118: f64 = s.q[2][1] * s.q[2][1];
+        let t119: f64 = if s.q[2][2] >= 0.0 { 1.0 - t108 * t118 } else { t110 * t118 - 1.0 };
+        let t120: f64 = 1.0 / (s.q[3][2] + 1.0);
+        let t121: f64 = s.q[3][0] * s.q[3][0];
+        let t122: f64 = 1.0 / (1.0 - s.q[3][2]);
+        let t123: f64 = if s.q[3][2] >= 0.0 { 1.0 - t120 * t121 } else { 1.0 - t122 * t121 };
+        let t124: f64 = s.q[3][0] * s.q[3][1];
+        let t125: f64 = -(t120 * t124);
+        let t126: f64 = t122 * t124;
+        let t127: f64 = if s.q[3][2] >= 0.0 { t125 } else { -t126 };
+        let t128: f64 = if s.q[3][2] >= 0.0 { -s.q[3][0] } else { s.q[3][0] };
+        let t129: f64 = if s.q[3][2] >= 0.0 { t125 } else { t126 };
+        let t130: f64 = s.q[3][1] * s.q[3][1];
+        let t131: f64 = if s.q[3][2] >= 0.0 { 1.0 - t120 * t130 } else { t122 * t130 - 1.0 };
+        let t132: f64 = 1.0 / (s.q[4][2] + 1.0);
+        let t133: f64 = s.q[4][0] * s.q[4][0];
+        let t134: f64 = 1.0 / (1.0 - s.q[4][2]);
+        let t135: f64 = if s.q[4][2] >= 0.0 { 1.0 - t132 * t133 } else { 1.0 - t134 * t133 };
+        let t136: f64 = s.q[4][0] * s.q[4][1];
+        let t137: f64 = -(t132 * t136);
+        let t138: f64 = t134 * t136;
+        let t139: f64 = if s.q[4][2] >= 0.0 { t137 } else { -t138 };
+        let t140: f64 = if s.q[4][2] >= 0.0 { -s.q[4][0] } else { s.q[4][0] };
+        let t141: f64 = if s.q[4][2] >= 0.0 { t137 } else { t138 };
+        let t142: f64 = s.q[4][1] * s.q[4][1];
+        let t143: f64 = if s.q[4][2] >= 0.0 { 1.0 - t132 * t142 } else { t134 * t142 - 1.0 };
+        let t144: f64 = t14 * t14;
+        let t145: f64 = t18 * t18;
+        let t146: f64 = t23 * t23;
+        let t147: f64 = 0.5 * dt;
+        let t148: f64 = s.q[0][1] * t67 + s.q[0][0] * t66 + s.q[0][2] * t68;
+        let t149: f64 = s.q[1][1] * t70 + s.q[1][0] * t69 + s.q[1][2] * t71;
+        let t150: f64 = s.q[2][1] * t73 + s.q[2][0] * t72 + s.q[2][2] * t74;
+        let t151: f64 = s.q[3][1] * t76 + s.q[3][0] * t75 + s.q[3][2] * t77;
+        let t152: f64 = s.q[4][1] * t79 + s.q[4][0] * t78 + s.q[4][2] * t80;
+        let t153: f64 = s.big_omega[0] * t147;
+        let t154: f64 = s.big_omega[1] * t147;
+        let t155: f64 = s.big_omega[2] * t147;
+        let t156: f64 = s.omega[0][0] * t147;
+        let t157: f64 = s.omega[0][1] * t147;
+        let t158: f64 = s.omega[0][2] * t147;
+        let t159: f64 = s.omega[1][0] * t147;
+        let t160: f64 = s.omega[1][1] * t147;
+        let t161: f64 = s.omega[1][2] * t147;
+        let t162: f64 = s.omega[2][0] * t147;
+        let t163: f64 = s.omega[2][1] * t147;
+        let t164: f64 = s.omega[2][2] * t147;
+        let t165: f64 = s.omega[3][0] * t147;
+        let t166: f64 = s.omega[3][1] * t147;
+        let t167: f64 = s.omega[3][2] * t147;
+        let t168: f64 = s.omega[4][0] * t147;
+        let t169: f64 = s.omega[4][1] * t147;
+        let t170: f64 = s.omega[4][2] * t147;
+        let t171: f64 = sqrt(1e-30 + (t153 * t153 + t154 * t154 + t155 * t155));
+        let t172: f64 = 0.5 * t171;
+        let t173: f64 = sin(t172);
+        let t174: f64 = cos(t172);
+        let t175: f64 = 1.0 / t172;
+        let t176: f64 = t173 * t175;
+        let t177: f64 = t174 * t176;
+        let t178: f64 = 0.5 * t176;
+        let t179: f64 = t176 * t178;
+        let t180: f64 = t172 * t174;
+        let t181: f64 = 1.0 / t173;
+        let t182: f64 = 1.0 - t180 * t181;
+        let t183: f64 = 0.25 * t175;
+        let t184: f64 = t175 * t183;
+        let t185: f64 = t182 * t184;
+        let t186: f64 = sqrt(1e-30 + (t156 * t156 + t157 * t157 + t158 * t158));
+        let t187: f64 = 0.5 * t186;
+        let t188: f64 = sin(t187);
+        let t189: f64 = cos(t187);
+        let t190: f64 = 1.0 / t187;
+        let t191: f64 = t188 * t190;
+        let t192: f64 = t189 * t191;
+        let t193: f64 = 0.5 * t191;
+        let t194: f64 = t191 * t193;
+        let t195: f64 = t187 * t189;
+        let t196: f64 = 1.0 / t188;
+        let t197: f64 = 1.0 - t195 * t196;
+        let t198: f64 = 0.25 * t190;
+        let t199: f64 = t190 * t198;
+        let t200: f64 = t197 * t199;
+        let t201: f64 = sqrt(1e-30 + (t159 * t159 + t160 * t160 + t161 * t161));
+        let t202: f64 = 0.5 * t201;
+        let t203: f64 = sin(t202);
+        let t204: f64 = cos(t202);
+        let t205: f64 = 1.0 / t202;
+        let t206: f64 = t203 * t205;
+        let t207: f64 = t204 * t206;
+        let t208: f64 = 0.5 * t206;
+        let t209: f64 = t206 * t208;
+        let t210: f64 = t202 * t204;
+        let t211: f64 = 1.0 / t203;
+        let t212: f64 = 1.0 - t210 * t211;
+        let t213: f64 = 0.25 * t205;
+        let t214: f64 = t205 * t213;
+        let t215: f64 = t212 * t214;
+        let t216: f64 = sqrt(1e-30 + (t162 * t162 + t163 * t163 + t164 * t164));
+        let t217: f64 = 0.5 * t216;
+        let t218: f64 = sin(t217);
+        let t219: f64 = cos(t217);
+        let t220: f64 = 1.0 / t217;
+        let t221: f64 = t218 * t220;
+        let t222: f64 = t219 * t221;
+        let t223: f64 = 0.5 * t221;
+        let t224: f64 = t221 * t223;
+        let t225: f64 = t217 * t219;
+        let t226: f64 = 1.0 / t218;
+        let t227: f64 = 1.0 - t225 * t226;
+        let t228: f64 = 0.25 * t220;
+        let t229: f64 = t220 * t228;
+        let t230: f64 = t227 * t229;
+        let t231: f64 = sqrt(1e-30 + (t165 * t165 + t166 * t166 + t167 * t167));
+        let t232: f64 = 0.5 * t231;
+        let t233: f64 = sin(t232);
+        let t234: f64 = cos(t232);
+        let t235: f64 = 1.0 / t232;
+        let t236: f64 = t233 * t235;
+        let t237: f64 = t234 * t236;
+        let t238: f64 = 0.5 * t236;
+        let t239: f64 = t236 * t238;
+        let t240: f64 = t232 * t234;
+        let t241: f64 = 1.0 / t233;
+        let t242: f64 = 1.0 - t240 * t241;
+        let t243: f64 = 0.25 * t235;
+        let t244: f64 = t235 * t243;
+        let t245: f64 = t242 * t244;
+        let t246: f64 = sqrt(1e-30 + (t168 * t168 + t169 * t169 + t170 * t170));
+        let t247: f64 = 0.5 * t246;
+        let t248: f64 = sin(t247);
+        let t249: f64 = cos(t247);
+        let t250: f64 = 1.0 / t247;
+        let t251: f64 = t248 * t250;
+        let t252: f64 = t249 * t251;
+        let t253: f64 = 0.5 * t251;
+        let t254: f64 = t251 * t253;
+        let t255: f64 = t247 * t249;
+        let t256: f64 = 1.0 / t248;
+        let t257: f64 = 1.0 - t255 * t256;
+        let t258: f64 = 0.25 * t250;
+        let t259: f64 = t250 * t258;
+        let t260: f64 = t257 * t259;
+        let t261: f64 = s.r[0][1] * t155 - s.r[0][2] * t154;
+        let t262: f64 = s.r[0][2] * t153 - s.r[0][0] * t155;
+        let t263: f64 = s.r[0][0] * t154 - s.r[0][1] * t153;
+        let t264: f64 = t154 * t261 - t153 * t262;
+        let t265: f64 = s.r[0][2] + (t177 * t263 + t179 * t264);
+        let t266: f64 = s.r[1][1] * t155 - s.r[1][2] * t154;
+        let t267: f64 = s.r[1][2] * t153 - s.r[1][0] * t155;
+        let t268: f64 = s.r[1][0] * t154 - s.r[1][1] * t153;
+        let t269: f64 = t154 * t266 - t153 * t267;
+        let t270: f64 = s.r[1][2] + (t177 * t268 + t179 * t269);
+        let t271: f64 = s.r[2][1] * t155 - s.r[2][2] * t154;
+        let t272: f64 = s.r[2][2] * t153 - s.r[2][0] * t155;
+        let t273: f64 = s.r[2][0] * t154 - s.r[2][1] * t153;
+        let t274: f64 = t154 * t271 - t153 * t272;
+        let t275: f64 = s.r[2][2] + (t177 * t273 + t179 * t274);
+        let t276: f64 = u.moment[0] - (s.big_omega[1] * t83 - s.big_omega[2] * t82);
+        let t277: f64 = u.moment[1] - (s.big_omega[2] * t81 - s.big_omega[0] * t83);
+        let t278: f64 = u.moment[2] - (s.big_omega[0] * t82 - s.big_omega[1] * t81);
+        let t279: f64 = s.big_omega[0] + (t276 * k[31] + t277 * k[32] + t278 * k[33]) * t147;
+        let t280: f64 = s.big_omega[1] + (t276 * k[34] + t277 * k[35] + t278 * k[36]) * t147;
+        let t281: f64 = s.big_omega[2] + (t276 * k[37] + t277 * k[38] + t278 * k[39]) * t147;
+        let t282: f64 = s.q[0][2] * t157 - s.q[0][1] * t158;
+        let t283: f64 = s.q[0][0] * t158 - s.q[0][2] * t156;
+        let t284: f64 = s.q[0][1] * t156 - s.q[0][0] * t157;
+        let t285: f64 = t157 * t284 - t158 * t283;
+        let t286: f64 = t158 * t282 - t156 * t284;
+        let t287: f64 = t156 * t283 - t157 * t282;
+        let t288: f64 = s.q[0][0] + (t192 * t282 + t194 * t285);
+        let t289: f64 = s.q[0][1] + (t192 * t283 + t194 * t286);
+        let t290: f64 = s.q[0][2] + (t192 * t284 + t194 * t287);
+        let t291: f64 = s.q[1][2] * t160 - s.q[1][1] * t161;
+        let t292: f64 = s.q[1][0] * t161 - s.q[1][2] * t159;
+        let t293: f64 = s.q[1][1] * t159 - s.q[1][0] * t160;
+        let t294: f64 = t160 * t293 - t161 * t292;
+        let t295: f64 = t161 * t291 - t159 * t293;
+        let t296: f64 = t159 * t292 - t160 * t291;
+        let t297: f64 = s.q[1][0] + (t207 * t291 + t209 * t294);
+        let t298: f64 = s.q[1][1] + (t207 * t292 + t209 * t295);
+        let t299: f64 = s.q[1][2] + (t207 * t293 + t209 * t296);
+        let t300: f64 = s.q[2][2] * t163 - s.q[2][1] * t164;
+        let t301: f64 = s.q[2][0] * t164 - s.q[2][2] * t162;
+        let t302: f64 = s.q[2][1] * t162 - s.q[2][0] * t163;
+        let t303: f64 = t163 * t302 - t164 * t301;
+        let t304: f64 = t164 * t300 - t162 * t302;
+        let t305: f64 = t162 * t301 - t163 * t300;
+        let t306: f64 = s.q[2][0] + (t222 * t300 + t224 * t303);
+        let t307: f64 = s.q[2][1] + (t222 * t301 + t224 * t304);
+        let t308: f64 = s.q[2][2] + (t222 * t302 + t224 * t305);
+        let t309: f64 = s.q[3][2] * t166 - s.q[3][1] * t167;
+        let t310: f64 = s.q[3][0] * t167 - s.q[3][2] * t165;
+        let t311: f64 = s.q[3][1] * t165 - s.q[3][0] * t166;
+        let t312: f64 = t166 * t311 - t167 * t310;
+        let t313: f64 = t167 * t309 - t165 * t311;
+        let t314: f64 = t165 * t310 - t166 * t309;
+        let t315: f64 = s.q[3][0] + (t237 * t309 + t239 * t312);
+        let t316: f64 = s.q[3][1] + (t237 * t310 + t239 * t313);
+        let t317: f64 = s.q[3][2] + (t237 * t311 + t239 * t314);
+        let t318: f64 = s.q[4][2] * t169 - s.q[4][1] * t170;
+        let t319: f64 = s.q[4][0] * t170 - s.q[4][2] * t168;
+        let t320: f64 = s.q[4][1] * t168 - s.q[4][0] * t169;
+        let t321: f64 = t169 * t320 - t170 * t319;
+        let t322: f64 = t170 * t318 - t168 * t320;
+        let t323: f64 = t168 * t319 - t169 * t318;
+        let t324: f64 = s.q[4][0] + (t252 * t318 + t254 * t321);
+        let t325: f64 = s.q[4][1] + (t252 * t319 + t254 * t322);
+        let t326: f64 = s.q[4][2] + (t252 * t320 + t254 * t323);
+        let t327: f64 = t66 - s.q[0][0] * t148;
+        let t328: f64 = s.omega[0][0] + t147 * t327;
+        let t329: f64 = t67 - s.q[0][1] * t148;
+        let t330: f64 = s.omega[0][1] + t147 * t329;
+        let t331: f64 = t68 - s.q[0][2] * t148;
+        let t332: f64 = s.omega[0][2] + t147 * t331;
+        let t333: f64 = t157 * t332 - t158 * t330;
+        let t334: f64 = t158 * t328 - t156 * t332;
+        let t335: f64 = t156 * t330 - t157 * t328;
+        let t336: f64 = t157 * t335 - t158 * t334;
+        let t337: f64 = t158 * t333 - t156 * t335;
+        let t338: f64 = t156 * t334 - t157 * t333;
+        let t339: f64 = t328 + (t192 * t333 + t194 * t336);
+        let t340: f64 = t330 + (t192 * t334 + t194 * t337);
+        let t341: f64 = t332 + (t192 * t335 + t194 * t338);
+        let t342: f64 = t69 - s.q[1][0] * t149;
+        let t343: f64 = s.omega[1][0] + t147 * t342;
+        let t344: f64 = t70 - s.q[1][1] * t149;
+        let t345: f64 = s.omega[1][1] + t147 * t344;
+        let t346: f64 = t71 - s.q[1][2] * t149;
+        let t347: f64 = s.omega[1][2] + t147 * t346;
+        let t348: f64 = t160 * t347 - t161 * t345;
+        let t349: f64 = t161 * t343 - t159 * t347;
+        let t350: f64 = t159 * t345 - t160 * t343;
+        let t351: f64 = t160 * t350 - t161 * t349;
+        let t352: f64 = t161 * t348 - t159 * t350;
+        let t353: f64 = t159 * t349 - t160 * t348;
+        let t354: f64 = t343 + (t207 * t348 + t209 * t351);
+        let t355: f64 = t345 + (t207 * t349 + t209 * t352);
+        let t356: f64 = t347 + (t207 * t350 + t209 * t353);
+        let t357: f64 = t72 - s.q[2][0] * t150;
+        let t358: f64 = s.omega[2][0] + t147 * t357;
+        let t359: f64 = t73 - s.q[2][1] * t150;
+        let t360: f64 = s.omega[2][1] + t147 * t359;
+        let t361: f64 = t74 - s.q[2][2] * t150;
+        let t362: f64 = s.omega[2][2] + t147 * t361;
+        let t363: f64 = t163 * t362 - t164 * t360;
+        let t364: f64 = t164 * t358 - t162 * t362;
+        let t365: f64 = t162 * t360 - t163 * t358;
+        let t366: f64 = t163 * t365 - t164 * t364;
+        let t367: f64 = t164 * t363 - t162 * t365;
+        let t368: f64 = t162 * t364 - t163 * t363;
+        let t369: f64 = t358 + (t222 * t363 + t224 * t366);
+        let t370: f64 = t360 + (t222 * t364 + t224 * t367);
+        let t371: f64 = t362 + (t222 * t365 + t224 * t368);
+        let t372: f64 = t75 - s.q[3][0] * t151;
+        let t373: f64 = s.omega[3][0] + t147 * t372;
+        let t374: f64 = t76 - s.q[3][1] * t151;
+        let t375: f64 = s.omega[3][1] + t147 * t374;
+        let t376: f64 = t77 - s.q[3][2] * t151;
+        let t377: f64 = s.omega[3][2] + t147 * t376;
+        let t378: f64 = t166 * t377 - t167 * t375;
+        let t379: f64 = t167 * t373 - t165 * t377;
+        let t380: f64 = t165 * t375 - t166 * t373;
+        let t381: f64 = t166 * t380 - t167 * t379;
+        let t382: f64 = t167 * t378 - t165 * t380;
+        let t383: f64 = t165 * t379 - t166 * t378;
+        let t384: f64 = t373 + (t237 * t378 + t239 * t381);
+        let t385: f64 = t375 + (t237 * t379 + t239 * t382);
+        let t386: f64 = t377 + (t237 * t380 + t239 * t383);
+        let t387: f64 = t78 - s.q[4][0] * t152;
+        let t388: f64 = s.omega[4][0] + t147 * t387;
+        let t389: f64 = t79 - s.q[4][1] * t152;
+        let t390: f64 = s.omega[4][1] + t147 * t389;
+        let t391: f64 = t80 - s.q[4][2] * t152;
+        let t392: f64 = s.omega[4][2] + t147 * t391;
+        let t393: f64 = t169 * t392 - t170 * t390;
+        let t394: f64 = t170 * t388 - t168 * t392;
+        let t395: f64 = t168 * t390 - t169 * t388;
+        let t396: f64 = t169 * t395 - t170 * t394;
+        let t397: f64 = t170 * t393 - t168 * t395;
+        let t398: f64 = t168 * t394 - t169 * t393;
+        let t399: f64 = t388 + (t252 * t393 + t254 * t396);
+        let t400: f64 = t390 + (t252 * t394 + t254 * t397);
+        let t401: f64 = t392 + (t252 * t395 + t254 * t398);
+        let t402: f64 = k[16] * (t288 * t297 + t289 * t298 + t290 * t299);
+        let t403: f64 = k[17] * (t297 * t306 + t298 * t307 + t299 * t308);
+        let t404: f64 = k[18] * (t306 * t315 + t307 * t316 + t308 * t317);
+        let t405: f64 = k[19] * (t315 * t324 + t316 * t325 + t317 * t326);
+        let t406: f64 = k[14] * (t399 * t399 + t400 * t400 + t401 * t401);
+        let t407: f64 = t265 * t288 + t270 * t289 + t275 * t290;
+        let t408: f64 = k[10] * (t339 * t339 + t340 * t340 + t341 * t341) + t7 * t407;
+        let t409: f64 = k[24] * t402;
+        let t410: f64 = k[11] * (t354 * t354 + t355 * t355 + t356 * t356) + t408 * t409;
+        let t411: f64 = 1.0 / (k[21] - t402 * t409);
+        let t412: f64 = k[25] * t405;
+        let t413: f64 = k[13] * (t384 * t384 + t385 * t385 + t386 * t386) + t406 * t412;
+        let t414: f64 = 1.0 / (k[23] - t405 * t412);
+        let t415: f64 = t403 * t411;
+        let t416: f64 = t404 * t414;
+        let t417: f64 = k[12] * (t369 * t369 + t370 * t370 + t371 * t371) + t410 * t415
+            + t413 * t416;
+        let t418: f64 = 1.0 / (k[22] - t403 * t415 - t404 * t416);
+        let t419: f64 = t417 * t418;
+        let t420: f64 = t410 * t411 + t415 * t419;
+        let t421: f64 = k[24] * t408 + t409 * t420;
+        let t422: f64 = t413 * t414 + t416 * t419;
+        let t423: f64 = k[25] * t406 + t412 * t422;
+        let t424: f64 = t297 * t420;
+        let t425: f64 = t288 * t421;
+        let t426: f64 = k[16] * (t424 - t425);
+        let t427: f64 = k[26] * (t426 - k[15] * (t425 - u.f * t265));
+        let t428: f64 = t298 * t420;
+        let t429: f64 = t289 * t421;
+        let t430: f64 = k[16] * (t428 - t429);
+        let t431: f64 = k[26] * (t430 - k[15] * (t429 - u.f * t270));
+        let t432: f64 = t299 * t420;
+        let t433: f64 = t290 * t421;
+        let t434: f64 = k[16] * (t432 - t433);
+        let t435: f64 = k[26] * (t434 - k[15] * (t433 - u.f * t275));
+        let t436: f64 = t306 * t419;
+        let t437: f64 = k[17] * (t436 - t424);
+        let t438: f64 = k[27] * (t437 - t426);
+        let t439: f64 = t307 * t419;
+        let t440: f64 = k[17] * (t439 - t428);
+        let t441: f64 = k[27] * (t440 - t430);
+        let t442: f64 = t308 * t419;
+        let t443: f64 = k[17] * (t442 - t432);
+        let t444: f64 = k[27] * (t443 - t434);
+        let t445: f64 = t315 * t422;
+        let t446: f64 = k[18] * (t445 - t436);
+        let t447: f64 = k[28] * (t446 - t437);
+        let t448: f64 = t316 * t422;
+        let t449: f64 = k[18] * (t448 - t439);
+        let t450: f64 = k[28] * (t449 - t440);
+        let t451: f64 = t317 * t422;
+        let t452: f64 = k[18] * (t451 - t442);
+        let t453: f64 = k[28] * (t452 - t443);
+        let t454: f64 = t324 * t423;
+        let t455: f64 = k[19] * (t454 - t445);
+        let t456: f64 = k[29] * (t455 - t446);
+        let t457: f64 = t325 * t423;
+        let t458: f64 = k[19] * (t457 - t448);
+        let t459: f64 = k[29] * (t458 - t449);
+        let t460: f64 = t326 * t423;
+        let t461: f64 = k[19] * (t460 - t451);
+        let t462: f64 = k[29] * (t461 - t452);
+        let t463: f64 = k[30] * (-(k[20] * t454) - t455);
+        let t464: f64 = k[30] * (-(k[20] * t457) - t458);
+        let t465: f64 = k[30] * (-(k[20] * t460) - t461);
+        let t466: f64 = t289 * t435 - t290 * t431;
+        let t467: f64 = t290 * t427 - t288 * t435;
+        let t468: f64 = t288 * t431 - t289 * t427;
+        let t469: f64 = t298 * t444 - t299 * t441;
+        let t470: f64 = t299 * t438 - t297 * t444;
+        let t471: f64 = t297 * t441 - t298 * t438;
+        let t472: f64 = t307 * t453 - t308 * t450;
+        let t473: f64 = t308 * t447 - t306 * t453;
+        let t474: f64 = t306 * t450 - t307 * t447;
+        let t475: f64 = t316 * t462 - t317 * t459;
+        let t476: f64 = t317 * t456 - t315 * t462;
+        let t477: f64 = t315 * t459 - t316 * t456;
+        let t478: f64 = t325 * t465 - t326 * t464;
+        let t479: f64 = t326 * t463 - t324 * t465;
+        let t480: f64 = t324 * t464 - t325 * t463;
+        let t481: f64 = k[0] * t279 + k[1] * t280 + k[2] * t281;
+        let t482: f64 = k[3] * t279 + k[4] * t280 + k[5] * t281;
+        let t483: f64 = k[6] * t279 + k[7] * t280 + k[8] * t281;
+        let t484: f64 = t154 * t281 - t155 * t280;
+        let t485: f64 = t155 * t279 - t153 * t281;
+        let t486: f64 = t153 * t280 - t154 * t279;
+        let t487: f64 = t154 * t486 - t155 * t485;
+        let t488: f64 = t155 * t484 - t153 * t486;
+        let t489: f64 = t153 * t485 - t154 * t484;
+        let t490: f64 = t157 * t468 - t158 * t467;
+        let t491: f64 = t158 * t466 - t156 * t468;
+        let t492: f64 = t156 * t467 - t157 * t466;
+        let t493: f64 = t157 * t492 - t158 * t491;
+        let t494: f64 = t158 * t490 - t156 * t492;
+        let t495: f64 = t156 * t491 - t157 * t490;
+        let t496: f64 = t466 + (t194 * t493 - t192 * t490);
+        let t497: f64 = t467 + (t194 * t494 - t192 * t491);
+        let t498: f64 = t468 + (t194 * t495 - t192 * t492);
+        let t499: f64 = s.q[0][0] * t496 + s.q[0][1] * t497 + s.q[0][2] * t498;
+        let t500: f64 = t160 * t471 - t161 * t470;
+        let t501: f64 = t161 * t469 - t159 * t471;
+        let t502: f64 = t159 * t470 - t160 * t469;
+        let t503: f64 = t160 * t502 - t161 * t501;
+        let t504: f64 = t161 * t500 - t159 * t502;
+        let t505: f64 = t159 * t501 - t160 * t500;
+        let t506: f64 = t469 + (t209 * t503 - t207 * t500);
+        let t507: f64 = t470 + (t209 * t504 - t207 * t501);
+        let t508: f64 = t471 + (t209 * t505 - t207 * t502);
+        let t509: f64 = s.q[1][0] * t506 + s.q[1][1] * t507 + s.q[1][2] * t508;
+        let t510: f64 = t163 * t474 - t164 * t473;
+        let t511: f64 = t164 * t472 - t162 * t474;
+        let t512: f64 = t162 * t473 - t163 * t472;
+        let t513: f64 = t163 * t512 - t164 * t511;
+        let t514: f64 = t164 * t510 - t162 * t512;
+        let t515: f64 = t162 * t511 - t163 * t510;
+        let t516: f64 = t472 + (t224 * t513 - t222 * t510);
+        let t517: f64 = t473 + (t224 * t514 - t222 * t511);
+        let t518: f64 = t474 + (t224 * t515 - t222 * t512);
+        let t519: f64 = s.q[2][0] * t516 + s.q[2][1] * t517 + s.q[2][2] * t518;
+        let t520: f64 = t166 * t477 - t167 * t476;
+        let t521: f64 = t167 * t475 - t165 * t477;
+        let t522: f64 = t165 * t476 - t166 * t475;
+        let t523: f64 = t166 * t522 - t167 * t521;
+        let t524: f64 = t167 * t520 - t165 * t522;
+        let t525: f64 = t165 * t521 - t166 * t520;
+        let t526: f64 = t475 + (t239 * t523 - t237 * t520);
+        let t527: f64 = t476 + (t239 * t524 - t237 * t521);
+        let t528: f64 = t477 + (t239 * t525 - t237 * t522);
+        let t529: f64 = s.q[3][0] * t526 + s.q[3][1] * t527 + s.q[3][2] * t528;
+        let t530: f64 = t169 * t480 - t170 * t479;
+        let t531: f64 = t170 * t478 - t168 * t480;
+        let t532: f64 = t168 * t479 - t169 * t478;
+        let t533: f64 = t169 * t532 - t170 * t531;
+        let t534: f64 = t170 * t530 - t168 * t532;
+        let t535: f64 = t168 * t531 - t169 * t530;
+        let t536: f64 = t478 + (t254 * t533 - t252 * t530);
+        let t537: f64 = t479 + (t254 * t534 - t252 * t531);
+        let t538: f64 = t480 + (t254 * t535 - t252 * t532);
+        let t539: f64 = s.q[4][0] * t536 + s.q[4][1] * t537 + s.q[4][2] * t538;
+        let t540: f64 = t279 + 0.5 * t484 + t185 * t487;
+        let t541: f64 = t147 * t540;
+        let t542: f64 = t280 + 0.5 * t485 + t185 * t488;
+        let t543: f64 = t147 * t542;
+        let t544: f64 = t281 + 0.5 * t486 + t185 * t489;
+        let t545: f64 = t147 * t544;
+        let t546: f64 = t328 + 0.5 * t333 + t200 * t336;
+        let t547: f64 = t147 * t546;
+        let t548: f64 = t330 + 0.5 * t334 + t200 * t337;
+        let t549: f64 = t147 * t548;
+        let t550: f64 = t332 + 0.5 * t335 + t200 * t338;
+        let t551: f64 = t147 * t550;
+        let t552: f64 = t343 + 0.5 * t348 + t215 * t351;
+        let t553: f64 = t147 * t552;
+        let t554: f64 = t345 + 0.5 * t349 + t215 * t352;
+        let t555: f64 = t147 * t554;
+        let t556: f64 = t347 + 0.5 * t350 + t215 * t353;
+        let t557: f64 = t147 * t556;
+        let t558: f64 = t358 + 0.5 * t363 + t230 * t366;
+        let t559: f64 = t147 * t558;
+        let t560: f64 = t360 + 0.5 * t364 + t230 * t367;
+        let t561: f64 = t147 * t560;
+        let t562: f64 = t362 + 0.5 * t365 + t230 * t368;
+        let t563: f64 = t147 * t562;
+        let t564: f64 = t373 + 0.5 * t378 + t245 * t381;
+        let t565: f64 = t147 * t564;
+        let t566: f64 = t375 + 0.5 * t379 + t245 * t382;
+        let t567: f64 = t147 * t566;
+        let t568: f64 = t377 + 0.5 * t380 + t245 * t383;
+        let t569: f64 = t147 * t568;
+        let t570: f64 = t388 + 0.5 * t393 + t260 * t396;
+        let t571: f64 = t147 * t570;
+        let t572: f64 = t390 + 0.5 * t394 + t260 * t397;
+        let t573: f64 = t147 * t572;
+        let t574: f64 = t392 + 0.5 * t395 + t260 * t398;
+        let t575: f64 = t147 * t574;
+        let t576: f64 = sqrt(1e-30 + (t541 * t541 + t543 * t543 + t545 * t545));
+        let t577: f64 = 0.5 * t576;
+        let t578: f64 = sin(t577);
+        let t579: f64 = cos(t577);
+        let t580: f64 = 1.0 / t577;
+        let t581: f64 = t578 * t580;
+        let t582: f64 = t579 * t581;
+        let t583: f64 = 0.5 * t581;
+        let t584: f64 = t581 * t583;
+        let t585: f64 = t577 * t579;
+        let t586: f64 = 1.0 / t578;
+        let t587: f64 = 1.0 - t585 * t586;
+        let t588: f64 = 0.25 * t580;
+        let t589: f64 = t580 * t588;
+        let t590: f64 = t587 * t589;
+        let t591: f64 = sqrt(1e-30 + (t547 * t547 + t549 * t549 + t551 * t551));
+        let t592: f64 = 0.5 * t591;
+        let t593: f64 = sin(t592);
+        let t594: f64 = cos(t592);
+        let t595: f64 = 1.0 / t592;
+        let t596: f64 = t593 * t595;
+        let t597: f64 = t594 * t596;
+        let t598: f64 = 0.5 * t596;
+        let t599: f64 = t596 * t598;
+        let t600: f64 = t592 * t594;
+        let t601: f64 = 1.0 / t593;
+        let t602: f64 = 1.0 - t600 * t601;
+        let t603: f64 = 0.25 * t595;
+        let t604: f64 = t595 * t603;
+        let t605: f64 = t602 * t604;
+        let t606: f64 = sqrt(1e-30 + (t553 * t553 + t555 * t555 + t557 * t557));
+        let t607: f64 = 0.5 * t606;
+        let t608: f64 = sin(t607);
+        let t609: f64 = cos(t607);
+        let t610: f64 = 1.0 / t607;
+        let t611: f64 = t608 * t610;
+        let t612: f64 = t609 * t611;
+        let t613: f64 = 0.5 * t611;
+        let t614: f64 = t611 * t613;
+        let t615: f64 = t607 * t609;
+        let t616: f64 = 1.0 / t608;
+        let t617: f64 = 1.0 - t615 * t616;
+        let t618: f64 = 0.25 * t610;
+        let t619: f64 = t610 * t618;
+        let t620: f64 = t617 * t619;
+        let t621: f64 = sqrt(1e-30 + (t559 * t559 + t561 * t561 + t563 * t563));
+        let t622: f64 = 0.5 * t621;
+        let t623: f64 = sin(t622);
+        let t624: f64 = cos(t622);
+        let t625: f64 = 1.0 / t622;
+        let t626: f64 = t623 * t625;
+        let t627: f64 = t624 * t626;
+        let t628: f64 = 0.5 * t626;
+        let t629: f64 = t626 * t628;
+        let t630: f64 = t622 * t624;
+        let t631: f64 = 1.0 / t623;
+        let t632: f64 = 1.0 - t630 * t631;
+        let t633: f64 = 0.25 * t625;
+        let t634: f64 = t625 * t633;
+        let t635: f64 = t632 * t634;
+        let t636: f64 = sqrt(1e-30 + (t565 * t565 + t567 * t567 + t569 * t569));
+        let t637: f64 = 0.5 * t636;
+        let t638: f64 = sin(t637);
+        let t639: f64 = cos(t637);
+        let t640: f64 = 1.0 / t637;
+        let t641: f64 = t638 * t640;
+        let t642: f64 = t639 * t641;
+        let t643: f64 = 0.5 * t641;
+        let t644: f64 = t641 * t643;
+        let t645: f64 = t637 * t639;
+        let t646: f64 = 1.0 / t638;
+        let t647: f64 = 1.0 - t645 * t646;
+        let t648: f64 = 0.25 * t640;
+        let t649: f64 = t640 * t648;
+        let t650: f64 = t647 * t649;
+        let t651: f64 = sqrt(1e-30 + (t571 * t571 + t573 * t573 + t575 * t575));
+        let t652: f64 = 0.5 * t651;
+        let t653: f64 = sin(t652);
+        let t654: f64 = cos(t652);
+        let t655: f64 = 1.0 / t652;
+        let t656: f64 = t653 * t655;
+        let t657: f64 = t654 * t656;
+        let t658: f64 = 0.5 * t656;
+        let t659: f64 = t656 * t658;
+        let t660: f64 = t652 * t654;
+        let t661: f64 = 1.0 / t653;
+        let t662: f64 = 1.0 - t660 * t661;
+        let t663: f64 = 0.25 * t655;
+        let t664: f64 = t655 * t663;
+        let t665: f64 = t662 * t664;
+        let t666: f64 = s.r[0][1] * t545 - s.r[0][2] * t543;
+        let t667: f64 = s.r[0][2] * t541 - s.r[0][0] * t545;
+        let t668: f64 = s.r[0][0] * t543 - s.r[0][1] * t541;
+        let t669: f64 = t543 * t666 - t541 * t667;
+        let t670: f64 = s.r[0][2] + (t582 * t668 + t584 * t669);
+        let t671: f64 = s.r[1][1] * t545 - s.r[1][2] * t543;
+        let t672: f64 = s.r[1][2] * t541 - s.r[1][0] * t545;
+        let t673: f64 = s.r[1][0] * t543 - s.r[1][1] * t541;
+        let t674: f64 = t543 * t671 - t541 * t672;
+        let t675: f64 = s.r[1][2] + (t582 * t673 + t584 * t674);
+        let t676: f64 = s.r[2][1] * t545 - s.r[2][2] * t543;
+        let t677: f64 = s.r[2][2] * t541 - s.r[2][0] * t545;
+        let t678: f64 = s.r[2][0] * t543 - s.r[2][1] * t541;
+        let t679: f64 = t543 * t676 - t541 * t677;
+        let t680: f64 = s.r[2][2] + (t582 * t678 + t584 * t679);
+        let t681: f64 = u.moment[0] - (t280 * t483 - t281 * t482);
+        let t682: f64 = u.moment[1] - (t281 * t481 - t279 * t483);
+        let t683: f64 = u.moment[2] - (t279 * t482 - t280 * t481);
+        let t684: f64 = s.big_omega[0] + t147 * (k[31] * t681 + k[32] * t682 + k[33] * t683);
+        let t685: f64 = s.big_omega[1] + t147 * (k[34] * t681 + k[35] * t682 + k[36] * t683);
+        let t686: f64 = s.big_omega[2] + t147 * (k[37] * t681 + k[38] * t682 + k[39] * t683);
+        let t687: f64 = s.q[0][2] * t549 - s.q[0][1] * t551;
+        let t688: f64 = s.q[0][0] * t551 - s.q[0][2] * t547;
+        let t689: f64 = s.q[0][1] * t547 - s.q[0][0] * t549;
+        let t690: f64 = t549 * t689 - t551 * t688;
+        let t691: f64 = t551 * t687 - t547 * t689;
+        let t692: f64 = t547 * t688 - t549 * t687;
+        let t693: f64 = s.q[0][0] + (t597 * t687 + t599 * t690);
+        let t694: f64 = s.q[0][1] + (t597 * t688 + t599 * t691);
+        let t695: f64 = s.q[0][2] + (t597 * t689 + t599 * t692);
+        let t696: f64 = s.q[1][2] * t555 - s.q[1][1] * t557;
+        let t697: f64 = s.q[1][0] * t557 - s.q[1][2] * t553;
+        let t698: f64 = s.q[1][1] * t553 - s.q[1][0] * t555;
+        let t699: f64 = t555 * t698 - t557 * t697;
+        let t700: f64 = t557 * t696 - t553 * t698;
+        let t701: f64 = t553 * t697 - t555 * t696;
+        let t702: f64 = s.q[1][0] + (t612 * t696 + t614 * t699);
+        let t703: f64 = s.q[1][1] + (t612 * t697 + t614 * t700);
+        let t704: f64 = s.q[1][2] + (t612 * t698 + t614 * t701);
+        let t705: f64 = s.q[2][2] * t561 - s.q[2][1] * t563;
+        let t706: f64 = s.q[2][0] * t563 - s.q[2][2] * t559;
+        let t707: f64 = s.q[2][1] * t559 - s.q[2][0] * t561;
+        let t708: f64 = t561 * t707 - t563 * t706;
+        let t709: f64 = t563 * t705 - t559 * t707;
+        let t710: f64 = t559 * t706 - t561 * t705;
+        let t711: f64 = s.q[2][0] + (t627 * t705 + t629 * t708);
+        let t712: f64 = s.q[2][1] + (t627 * t706 + t629 * t709);
+        let t713: f64 = s.q[2][2] + (t627 * t707 + t629 * t710);
+        let t714: f64 = s.q[3][2] * t567 - s.q[3][1] * t569;
+        let t715: f64 = s.q[3][0] * t569 - s.q[3][2] * t565;
+        let t716: f64 = s.q[3][1] * t565 - s.q[3][0] * t567;
+        let t717: f64 = t567 * t716 - t569 * t715;
+        let t718: f64 = t569 * t714 - t565 * t716;
+        let t719: f64 = t565 * t715 - t567 * t714;
+        let t720: f64 = s.q[3][0] + (t642 * t714 + t644 * t717);
+        let t721: f64 = s.q[3][1] + (t642 * t715 + t644 * t718);
+        let t722: f64 = s.q[3][2] + (t642 * t716 + t644 * t719);
+        let t723: f64 = s.q[4][2] * t573 - s.q[4][1] * t575;
+        let t724: f64 = s.q[4][0] * t575 - s.q[4][2] * t571;
+        let t725: f64 = s.q[4][1] * t571 - s.q[4][0] * t573;
+        let t726: f64 = t573 * t725 - t575 * t724;
+        let t727: f64 = t575 * t723 - t571 * t725;
+        let t728: f64 = t571 * t724 - t573 * t723;
+        let t729: f64 = s.q[4][0] + (t657 * t723 + t659 * t726);
+        let t730: f64 = s.q[4][1] + (t657 * t724 + t659 * t727);
+        let t731: f64 = s.q[4][2] + (t657 * t725 + t659 * t728);
+        let t732: f64 = t496 - s.q[0][0] * t499;
+        let t733: f64 = s.omega[0][0] + t147 * t732;
+        let t734: f64 = t497 - s.q[0][1] * t499;
+        let t735: f64 = s.omega[0][1] + t147 * t734;
+        let t736: f64 = t498 - s.q[0][2] * t499;
+        let t737: f64 = s.omega[0][2] + t147 * t736;
+        let t738: f64 = t549 * t737 - t551 * t735;
+        let t739: f64 = t551 * t733 - t547 * t737;
+        let t740: f64 = t547 * t735 - t549 * t733;
+        let t741: f64 = t549 * t740 - t551 * t739;
+        let t742: f64 = t551 * t738 - t547 * t740;
+        let t743: f64 = t547 * t739 - t549 * t738;
+        let t744: f64 = t733 + (t597 * t738 + t599 * t741);
+        let t745: f64 = t735 + (t597 * t739 + t599 * t742);
+        let t746: f64 = t737 + (t597 * t740 + t599 * t743);
+        let t747: f64 = t506 - s.q[1][0] * t509;
+        let t748: f64 = s.omega[1][0] + t147 * t747;
+        let t749: f64 = t507 - s.q[1][1] * t509;
+        let t750: f64 = s.omega[1][1] + t147 * t749;
+        let t751: f64 = t508 - s.q[1][2] * t509;
+        let t752: f64 = s.omega[1][2] + t147 * t751;
+        let t753: f64 = t555 * t752 - t557 * t750;
+        let t754: f64 = t557 * t748 - t553 * t752;
+        let t755: f64 = t553 * t750 - t555 * t748;
+        let t756: f64 = t555 * t755 - t557 * t754;
+        let t757: f64 = t557 * t753 - t553 * t755;
+        let t758: f64 = t553 * t754 - t555 * t753;
+        let t759: f64 = t748 + (t612 * t753 + t614 * t756);
+        let t760: f64 = t750 + (t612 * t754 + t614 * t757);
+        let t761: f64 = t752 + (t612 * t755 + t614 * t758);
+        let t762: f64 = t516 - s.q[2][0] * t519;
+        let t763: f64 = s.omega[2][0] + t147 * t762;
+        let t764: f64 = t517 - s.q[2][1] * t519;
+        let t765: f64 = s.omega[2][1] + t147 * t764;
+        let t766: f64 = t518 - s.q[2][2] * t519;
+        let t767: f64 = s.omega[2][2] + t147 * t766;
+        let t768: f64 = t561 * t767 - t563 * t765;
+        let t769: f64 = t563 * t763 - t559 * t767;
+        let t770: f64 = t559 * t765 - t561 * t763;
+        let t771: f64 = t561 * t770 - t563 * t769;
+        let t772: f64 = t563 * t768 - t559 * t770;
+        let t773: f64 = t559 * t769 - t561 * t768;
+        let t774: f64 = t763 + (t627 * t768 + t629 * t771);
+        let t775: f64 = t765 + (t627 * t769 + t629 * t772);
+        let t776: f64 = t767 + (t627 * t770 + t629 * t773);
+        let t777: f64 = t526 - s.q[3][0] * t529;
+        let t778: f64 = s.omega[3][0] + t147 * t777;
+        let t779: f64 = t527 - s.q[3][1] * t529;
+        let t780: f64 = s.omega[3][1] + t147 * t779;
+        let t781: f64 = t528 - s.q[3][2] * t529;
+        let t782: f64 = s.omega[3][2] + t147 * t781;
+        let t783: f64 = t567 * t782 - t569 * t780;
+        let t784: f64 = t569 * t778 - t565 * t782;
+        let t785: f64 = t565 * t780 - t567 * t778;
+        let t786: f64 = t567 * t785 - t569 * t784;
+        let t787: f64 = t569 * t783 - t565 * t785;
+        let t788: f64 = t565 * t784 - t567 * t783;
+        let t789: f64 = t778 + (t642 * t783 + t644 * t786);
+        let t790: f64 = t780 + (t642 * t784 + t644 * t787);
+        let t791: f64 = t782 + (t642 * t785 + t644 * t788);
+        let t792: f64 = t536 - s.q[4][0] * t539;
+        let t793: f64 = s.omega[4][0] + t147 * t792;
+        let t794: f64 = t537 - s.q[4][1] * t539;
+        let t795: f64 = s.omega[4][1] + t147 * t794;
+        let t796: f64 = t538 - s.q[4][2] * t539;
+        let t797: f64 = s.omega[4][2] + t147 * t796;
+        let t798: f64 = t573 * t797 - t575 * t795;
+        let t799: f64 = t575 * t793 - t571 * t797;
+        let t800: f64 = t571 * t795 - t573 * t793;
+        let t801: f64 = t573 * t800 - t575 * t799;
+        let t802: f64 = t575 * t798 - t571 * t800;
+        let t803: f64 = t571 * t799 - t573 * t798;
+        let t804: f64 = t793 + (t657 * t798 + t659 * t801);
+        let t805: f64 = t795 + (t657 * t799 + t659 * t802);
+        let t806: f64 = t797 + (t657 * t800 + t659 * t803);
+        let t807: f64 = k[16] * (t693 * t702 + t694 * t703 + t695 * t704);
+        let t808: f64 = k[17] * (t702 * t711 + t703 * t712 + t704 * t713);
+        let t809: f64 = k[18] * (t711 * t720 + t712 * t721 + t713 * t722);
+        let t810: f64 = k[19] * (t720 * t729 + t721 * t730 + t722 * t731);
+        let t811: f64 = k[14] * (t804 * t804 + t805 * t805 + t806 * t806);
+        let t812: f64 = t670 * t693 + t675 * t694 + t680 * t695;
+        let t813: f64 = k[10] * (t744 * t744 + t745 * t745 + t746 * t746) + t7 * t812;
+        let t814: f64 = k[24] * t807;
+        let t815: f64 = k[11] * (t759 * t759 + t760 * t760 + t761 * t761) + t813 * t814;
+        let t816: f64 = 1.0 / (k[21] - t807 * t814);
+        let t817: f64 = k[25] * t810;
+        let t818: f64 = k[13] * (t789 * t789 + t790 * t790 + t791 * t791) + t811 * t817;
+        let t819: f64 = 1.0 / (k[23] - t810 * t817);
+        let t820: f64 = t808 * t816;
+        let t821: f64 = t809 * t819;
+        let t822: f64 = k[12] * (t774 * t774 + t775 * t775 + t776 * t776) + t815 * t820
+            + t818 * t821;
+        let t823: f64 = 1.0 / (k[22] - t808 * t820 - t809 * t821);
+        let t824: f64 = t822 * t823;
+        let t825: f64 = t815 * t816 + t820 * t824;
+        let t826: f64 = k[24] * t813 + t814 * t825;
+        let t827: f64 = t818 * t819 + t821 * t824;
+        let t828: f64 = k[25] * t811 + t817 * t827;
+        let t829: f64 = t702 * t825;
+        let t830: f64 = t693 * t826;
+        let t831: f64 = k[16] * (t829 - t830);
+        let t832: f64 = k[26] * (t831 - k[15] * (t830 - u.f * t670));
+        let t833: f64 = t703 * t825;
+        let t834: f64 = t694 * t826;
+        let t835: f64 = k[16] * (t833 - t834);
+        let t836: f64 = k[26] * (t835 - k[15] * (t834 - u.f * t675));
+        let t837: f64 = t704 * t825;
+        let t838: f64 = t695 * t826;
+        let t839: f64 = k[16] * (t837 - t838);
+        let t840: f64 = k[26] * (t839 - k[15] * (t838 - u.f * t680));
+        let t841: f64 = t711 * t824;
+        let t842: f64 = k[17] * (t841 - t829);
+        let t843: f64 = k[27] * (t842 - t831);
+        let t844: f64 = t712 * t824;
+        let t845: f64 = k[17] * (t844 - t833);
+        let t846: f64 = k[27] * (t845 - t835);
+        let t847: f64 = t713 * t824;
+        let t848: f64 = k[17] * (t847 - t837);
+        let t849: f64 = k[27] * (t848 - t839);
+        let t850: f64 = t720 * t827;
+        let t851: f64 = k[18] * (t850 - t841);
+        let t852: f64 = k[28] * (t851 - t842);
+        let t853: f64 = t721 * t827;
+        let t854: f64 = k[18] * (t853 - t844);
+        let t855: f64 = k[28] * (t854 - t845);
+        let t856: f64 = t722 * t827;
+        let t857: f64 = k[18] * (t856 - t847);
+        let t858: f64 = k[28] * (t857 - t848);
+        let t859: f64 = t729 * t828;
+        let t860: f64 = k[19] * (t859 - t850);
+        let t861: f64 = k[29] * (t860 - t851);
+        let t862: f64 = t730 * t828;
+        let t863: f64 = k[19] * (t862 - t853);
+        let t864: f64 = k[29] * (t863 - t854);
+        let t865: f64 = t731 * t828;
+        let t866: f64 = k[19] * (t865 - t856);
+        let t867: f64 = k[29] * (t866 - t857);
+        let t868: f64 = k[30] * (-(k[20] * t859) - t860);
+        let t869: f64 = k[30] * (-(k[20] * t862) - t863);
+        let t870: f64 = k[30] * (-(k[20] * t865) - t866);
+        let t871: f64 = t694 * t840 - t695 * t836;
+        let t872: f64 = t695 * t832 - t693 * t840;
+        let t873: f64 = t693 * t836 - t694 * t832;
+        let t874: f64 = t703 * t849 - t704 * t846;
+        let t875: f64 = t704 * t843 - t702 * t849;
+        let t876: f64 = t702 * t846 - t703 * t843;
+        let t877: f64 = t712 * t858 - t713 * t855;
+        let t878: f64 = t713 * t852 - t711 * t858;
+        let t879: f64 = t711 * t855 - t712 * t852;
+        let t880: f64 = t721 * t867 - t722 * t864;
+        let t881: f64 = t722 * t861 - t720 * t867;
+        let t882: f64 = t720 * t864 - t721 * t861;
+        let t883: f64 = t730 * t870 - t731 * t869;
+        let t884: f64 = t731 * t868 - t729 * t870;
+        let t885: f64 = t729 * t869 - t730 * t868;
+        let t886: f64 = k[0] * t684 + k[1] * t685 + k[2] * t686;
+        let t887: f64 = k[3] * t684 + k[4] * t685 + k[5] * t686;
+        let t888: f64 = k[6] * t684 + k[7] * t685 + k[8] * t686;
+        let t889: f64 = t543 * t686 - t545 * t685;
+        let t890: f64 = t545 * t684 - t541 * t686;
+        let t891: f64 = t541 * t685 - t543 * t684;
+        let t892: f64 = t543 * t891 - t545 * t890;
+        let t893: f64 = t545 * t889 - t541 * t891;
+        let t894: f64 = t541 * t890 - t543 * t889;
+        let t895: f64 = t549 * t873 - t551 * t872;
+        let t896: f64 = t551 * t871 - t547 * t873;
+        let t897: f64 = t547 * t872 - t549 * t871;
+        let t898: f64 = t549 * t897 - t551 * t896;
+        let t899: f64 = t551 * t895 - t547 * t897;
+        let t900: f64 = t547 * t896 - t549 * t895;
+        let t901: f64 = t871 + (t599 * t898 - t597 * t895);
+        let t902: f64 = t872 + (t599 * t899 - t597 * t896);
+        let t903: f64 = t873 + (t599 * t900 - t597 * t897);
+        let t904: f64 = s.q[0][0] * t901 + s.q[0][1] * t902 + s.q[0][2] * t903;
+        let t905: f64 = t555 * t876 - t557 * t875;
+        let t906: f64 = t557 * t874 - t553 * t876;
+        let t907: f64 = t553 * t875 - t555 * t874;
+        let t908: f64 = t555 * t907 - t557 * t906;
+        let t909: f64 = t557 * t905 - t553 * t907;
+        let t910: f64 = t553 * t906 - t555 * t905;
+        let t911: f64 = t874 + (t614 * t908 - t612 * t905);
+        let t912: f64 = t875 + (t614 * t909 - t612 * t906);
+        let t913: f64 = t876 + (t614 * t910 - t612 * t907);
+        let t914: f64 = s.q[1][0] * t911 + s.q[1][1] * t912 + s.q[1][2] * t913;
+        let t915: f64 = t561 * t879 - t563 * t878;
+        let t916: f64 = t563 * t877 - t559 * t879;
+        let t917: f64 = t559 * t878 - t561 * t877;
+        let t918: f64 = t561 * t917 - t563 * t916;
+        let t919: f64 = t563 * t915 - t559 * t917;
+        let t920: f64 = t559 * t916 - t561 * t915;
+        let t921: f64 = t877 + (t629 * t918 - t627 * t915);
+        let t922: f64 = t878 + (t629 * t919 - t627 * t916);
+        let t923: f64 = t879 + (t629 * t920 - t627 * t917);
+        let t924: f64 = s.q[2][0] * t921 + s.q[2][1] * t922 + s.q[2][2] * t923;
+        let t925: f64 = t567 * t882 - t569 * t881;
+        let t926: f64 = t569 * t880 - t565 * t882;
+        let t927: f64 = t565 * t881 - t567 * t880;
+        let t928: f64 = t567 * t927 - t569 * t926;
+        let t929: f64 = t569 * t925 - t565 * t927;
+        let t930: f64 = t565 * t926 - t567 * t925;
+        let t931: f64 = t880 + (t644 * t928 - t642 * t925);
+        let t932: f64 = t881 + (t644 * t929 - t642 * t926);
+        let t933: f64 = t882 + (t644 * t930 - t642 * t927);
+        let t934: f64 = s.q[3][0] * t931 + s.q[3][1] * t932 + s.q[3][2] * t933;
+        let t935: f64 = t573 * t885 - t575 * t884;
+        let t936: f64 = t575 * t883 - t571 * t885;
+        let t937: f64 = t571 * t884 - t573 * t883;
+        let t938: f64 = t573 * t937 - t575 * t936;
+        let t939: f64 = t575 * t935 - t571 * t937;
+        let t940: f64 = t571 * t936 - t573 * t935;
+        let t941: f64 = t883 + (t659 * t938 - t657 * t935);
+        let t942: f64 = t884 + (t659 * t939 - t657 * t936);
+        let t943: f64 = t885 + (t659 * t940 - t657 * t937);
+        let t944: f64 = s.q[4][0] * t941 + s.q[4][1] * t942 + s.q[4][2] * t943;
+        let t945: f64 = t684 + 0.5 * t889 + t590 * t892;
+        let t946: f64 = dt * t945;
+        let t947: f64 = t685 + 0.5 * t890 + t590 * t893;
+        let t948: f64 = dt * t947;
+        let t949: f64 = t686 + 0.5 * t891 + t590 * t894;
+        let t950: f64 = dt * t949;
+        let t951: f64 = t733 + 0.5 * t738 + t605 * t741;
+        let t952: f64 = dt * t951;
+        let t953: f64 = t735 + 0.5 * t739 + t605 * t742;
+        let t954: f64 = dt * t953;
+        let t955: f64 = t737 + 0.5 * t740 + t605 * t743;
+        let t956: f64 = dt * t955;
+        let t957: f64 = t748 + 0.5 * t753 + t620 * t756;
+        let t958: f64 = dt * t957;
+        let t959: f64 = t750 + 0.5 * t754 + t620 * t757;
+        let t960: f64 = dt * t959;
+        let t961: f64 = t752 + 0.5 * t755 + t620 * t758;
+        let t962: f64 = dt * t961;
+        let t963: f64 = t763 + 0.5 * t768 + t635 * t771;
+        let t964: f64 = dt * t963;
+        let t965: f64 = t765 + 0.5 * t769 + t635 * t772;
+        let t966: f64 = dt * t965;
+        let t967: f64 = t767 + 0.5 * t770 + t635 * t773;
+        let t968: f64 = dt * t967;
+        let t969: f64 = t778 + 0.5 * t783 + t650 * t786;
+        let t970: f64 = dt * t969;
+        let t971: f64 = t780 + 0.5 * t784 + t650 * t787;
+        let t972: f64 = dt * t971;
+        let t973: f64 = t782 + 0.5 * t785 + t650 * t788;
+        let t974: f64 = dt * t973;
+        let t975: f64 = t793 + 0.5 * t798 + t665 * t801;
+        let t976: f64 = dt * t975;
+        let t977: f64 = t795 + 0.5 * t799 + t665 * t802;
+        let t978: f64 = dt * t977;
+        let t979: f64 = t797 + 0.5 * t800 + t665 * t803;
+        let t980: f64 = dt * t979;
+        let t981: f64 = sqrt(1e-30 + (t946 * t946 + t948 * t948 + t950 * t950));
+        let t982: f64 = 0.5 * t981;
+        let t983: f64 = sin(t982);
+        let t984: f64 = cos(t982);
+        let t985: f64 = 1.0 / t982;
+        let t986: f64 = t983 * t985;
+        let t987: f64 = t984 * t986;
+        let t988: f64 = 0.5 * t986;
+        let t989: f64 = t986 * t988;
+        let t990: f64 = t982 * t984;
+        let t991: f64 = 1.0 / t983;
+        let t992: f64 = 1.0 - t990 * t991;
+        let t993: f64 = 0.25 * t985;
+        let t994: f64 = t985 * t993;
+        let t995: f64 = t992 * t994;
+        let t996: f64 = sqrt(1e-30 + (t952 * t952 + t954 * t954 + t956 * t956));
+        let t997: f64 = 0.5 * t996;
+        let t998: f64 = sin(t997);
+        let t999: f64 = cos(t997);
+        let t1000: f64 = 1.0 / t997;
+        let t1001: f64 = t998 * t1000;
+        let t1002: f64 = t999 * t1001;
+        let t1003: f64 = 0.5 * t1001;
+        let t1004: f64 = t1001 * t1003;
+        let t1005: f64 = t997 * t999;
+        let t1006: f64 = 1.0 / t998;
+        let t1007: f64 = 1.0 - t1005 * t1006;
+        let t1008: f64 = 0.25 * t1000;
+        let t1009: f64 = t1000 * t1008;
+        let t1010: f64 = t1007 * t1009;
+        let t1011: f64 = sqrt(1e-30 + (t958 * t958 + t960 * t960 + t962 * t962));
+        let t1012: f64 = 0.5 * t1011;
+        let t1013: f64 = sin(t1012);
+        let t1014: f64 = cos(t1012);
+        let t1015: f64 = 1.0 / t1012;
+        let t1016: f64 = t1013 * t1015;
+        let t1017: f64 = t1014 * t1016;
+        let t1018: f64 = 0.5 * t1016;
+        let t1019: f64 = t1016 * t1018;
+        let t1020: f64 = t1012 * t1014;
+        let t1021: f64 = 1.0 / t1013;
+        let t1022: f64 = 1.0 - t1020 * t1021;
+        let t1023: f64 = 0.25 * t1015;
+        let t1024: f64 = t1015 * t1023;
+        let t1025: f64 = t1022 * t1024;
+        let t1026: f64 = sqrt(1e-30 + (t964 * t964 + t966 * t966 + t968 * t968));
+        let t1027: f64 = 0.5 * t1026;
+        let t1028: f64 = sin(t1027);
+        let t1029: f64 = cos(t1027);
+        let t1030: f64 = 1.0 / t1027;
+        let t1031: f64 = t1028 * t1030;
+        let t1032: f64 = t1029 * t1031;
+        let t1033: f64 = 0.5 * t1031;
+        let t1034: f64 = t1031 * t1033;
+        let t1035: f64 = t1027 * t1029;
+        let t1036: f64 = 1.0 / t1028;
+        let t1037: f64 = 1.0 - t1035 * t1036;
+        let t1038: f64 = 0.25 * t1030;
+        let t1039: f64 = t1030 * t1038;
+        let t1040: f64 = t1037 * t1039;
+        let t1041: f64 = sqrt(1e-30 + (t970 * t970 + t972 * t972 + t974 * t974));
+        let t1042: f64 = 0.5 * t1041;
+        let t1043: f64 = sin(t1042);
+        let t1044: f64 = cos(t1042);
+        let t1045: f64 = 1.0 / t1042;
+        let t1046: f64 = t1043 * t1045;
+        let t1047: f64 = t1044 * t1046;
+        let t1048: f64 = 0.5 * t1046;
+        let t1049: f64 = t1046 * t1048;
+        let t1050: f64 = t1042 * t1044;
+        let t1051: f64 = 1.0 / t1043;
+        let t1052: f64 = 1.0 - t1050 * t1051;
+        let t1053: f64 = 0.25 * t1045;
+        let t1054: f64 = t1045 * t1053;
+        let t1055: f64 = t1052 * t1054;
+        let t1056: f64 = sqrt(1e-30 + (t976 * t976 + t978 * t978 + t980 * t980));
+        let t1057: f64 = 0.5 * t1056;
+        let t1058: f64 = sin(t1057);
+        let t1059: f64 = cos(t1057);
+        let t1060: f64 = 1.0 / t1057;
+        let t1061: f64 = t1058 * t1060;
+        let t1062: f64 = t1059 * t1061;
+        let t1063: f64 = 0.5 * t1061;
+        let t1064: f64 = t1061 * t1063;
+        let t1065: f64 = t1057 * t1059;
+        let t1066: f64 = 1.0 / t1058;
+        let t1067: f64 = 1.0 - t1065 * t1066;
+        let t1068: f64 = 0.25 * t1060;
+        let t1069: f64 = t1060 * t1068;
+        let t1070: f64 = t1067 * t1069;
+        let t1071: f64 = s.r[0][1] * t950 - s.r[0][2] * t948;
+        let t1072: f64 = s.r[0][2] * t946 - s.r[0][0] * t950;
+        let t1073: f64 = s.r[0][0] * t948 - s.r[0][1] * t946;
+        let t1074: f64 = t948 * t1071 - t946 * t1072;
+        let t1075: f64 = s.r[0][2] + (t987 * t1073 + t989 * t1074);
+        let t1076: f64 = s.r[1][1] * t950 - s.r[1][2] * t948;
+        let t1077: f64 = s.r[1][2] * t946 - s.r[1][0] * t950;
+        let t1078: f64 = s.r[1][0] * t948 - s.r[1][1] * t946;
+        let t1079: f64 = t948 * t1076 - t946 * t1077;
+        let t1080: f64 = s.r[1][2] + (t987 * t1078 + t989 * t1079);
+        let t1081: f64 = s.r[2][1] * t950 - s.r[2][2] * t948;
+        let t1082: f64 = s.r[2][2] * t946 - s.r[2][0] * t950;
+        let t1083: f64 = s.r[2][0] * t948 - s.r[2][1] * t946;
+        let t1084: f64 = t948 * t1081 - t946 * t1082;
+        let t1085: f64 = s.r[2][2] + (t987 * t1083 + t989 * t1084);
+        let t1086: f64 = u.moment[0] - (t685 * t888 - t686 * t887);
+        let t1087: f64 = u.moment[1] - (t686 * t886 - t684 * t888);
+        let t1088: f64 = u.moment[2] - (t684 * t887 - t685 * t886);
+        let t1089: f64 = s.big_omega[0] + dt * (k[31] * t1086 + k[32] * t1087 + k[33] * t1088);
+        let t1090: f64 = s.big_omega[1] + dt * (k[34] * t1086 + k[35] * t1087 + k[36] * t1088);
+        let t1091: f64 = s.big_omega[2] + dt * (k[37] * t1086 + k[38] * t1087 + k[39] * t1088);
+        let t1092: f64 = s.q[0][2] * t954 - s.q[0][1] * t956;
+        let t1093: f64 = s.q[0][0] * t956 - s.q[0][2] * t952;
+        let t1094: f64 = s.q[0][1] * t952 - s.q[0][0] * t954;
+        let t1095: f64 = t954 * t1094 - t956 * t1093;
+        let t1096: f64 = t956 * t1092 - t952 * t1094;
+        let t1097: f64 = t952 * t1093 - t954 * t1092;
+        let t1098: f64 = s.q[0][0] + (t1002 * t1092 + t1004 * t1095);
+        let t1099: f64 = s.q[0][1] + (t1002 * t1093 + t1004 * t1096);
+        let t1100: f64 = s.q[0][2] + (t1002 * t1094 + t1004 * t1097);
+        let t1101: f64 = s.q[1][2] * t960 - s.q[1][1] * t962;
+        let t1102: f64 = s.q[1][0] * t962 - s.q[1][2] * t958;
+        let t1103: f64 = s.q[1][1] * t958 - s.q[1][0] * t960;
+        let t1104: f64 = t960 * t1103 - t962 * t1102;
+        let t1105: f64 = t962 * t1101 - t958 * t1103;
+        let t1106: f64 = t958 * t1102 - t960 * t1101;
+        let t1107: f64 = s.q[1][0] + (t1017 * t1101 + t1019 * t1104);
+        let t1108: f64 = s.q[1][1] + (t1017 * t1102 + t1019 * t1105);
+        let t1109: f64 = s.q[1][2] + (t1017 * t1103 + t1019 * t1106);
+        let t1110: f64 = s.q[2][2] * t966 - s.q[2][1] * t968;
+        let t1111: f64 = s.q[2][0] * t968 - s.q[2][2] * t964;
+        let t1112: f64 = s.q[2][1] * t964 - s.q[2][0] * t966;
+        let t1113: f64 = t966 * t1112 - t968 * t1111;
+        let t1114: f64 = t968 * t1110 - t964 * t1112;
+        let t1115: f64 = t964 * t1111 - t966 * t1110;
+        let t1116: f64 = s.q[2][0] + (t1032 * t1110 + t1034 * t1113);
+        let t1117: f64 = s.q[2][1] + (t1032 * t1111 + t1034 * t1114);
+        let t1118: f64 = s.q[2][2] + (t1032 * t1112 + t1034 * t1115);
+        let t1119: f64 = s.q[3][2] * t972 - s.q[3][1] * t974;
+        let t1120: f64 = s.q[3][0] * t974 - s.q[3][2] * t970;
+        let t1121: f64 = s.q[3][1] * t970 - s.q[3][0] * t972;
+        let t1122: f64 = t972 * t1121 - t974 * t1120;
+        let t1123: f64 = t974 * t1119 - t970 * t1121;
+        let t1124: f64 = t970 * t1120 - t972 * t1119;
+        let t1125: f64 = s.q[3][0] + (t1047 * t1119 + t1049 * t1122);
+        let t1126: f64 = s.q[3][1] + (t1047 * t1120 + t1049 * t1123);
+        let t1127: f64 = s.q[3][2] + (t1047 * t1121 + t1049 * t1124);
+        let t1128: f64 = s.q[4][2] * t978 - s.q[4][1] * t980;
+        let t1129: f64 = s.q[4][0] * t980 - s.q[4][2] * t976;
+        let t1130: f64 = s.q[4][1] * t976 - s.q[4][0] * t978;
+        let t1131: f64 = t978 * t1130 - t980 * t1129;
+        let t1132: f64 = t980 * t1128 - t976 * t1130;
+        let t1133: f64 = t976 * t1129 - t978 * t1128;
+        let t1134: f64 = s.q[4][0] + (t1062 * t1128 + t1064 * t1131);
+        let t1135: f64 = s.q[4][1] + (t1062 * t1129 + t1064 * t1132);
+        let t1136: f64 = s.q[4][2] + (t1062 * t1130 + t1064 * t1133);
+        let t1137: f64 = t901 - s.q[0][0] * t904;
+        let t1138: f64 = s.omega[0][0] + dt * t1137;
+        let t1139: f64 = t902 - s.q[0][1] * t904;
+        let t1140: f64 = s.omega[0][1] + dt * t1139;
+        let t1141: f64 = t903 - s.q[0][2] * t904;
+        let t1142: f64 = s.omega[0][2] + dt * t1141;
+        let t1143: f64 = t954 * t1142 - t956 * t1140;
+        let t1144: f64 = t956 * t1138 - t952 * t1142;
+        let t1145: f64 = t952 * t1140 - t954 * t1138;
+        let t1146: f64 = t954 * t1145 - t956 * t1144;
+        let t1147: f64 = t956 * t1143 - t952 * t1145;
+        let t1148: f64 = t952 * t1144 - t954 * t1143;
+        let t1149: f64 = t1138 + (t1002 * t1143 + t1004 * t1146);
+        let t1150: f64 = t1140 + (t1002 * t1144 + t1004 * t1147);
+        let t1151: f64 = t1142 + (t1002 * t1145 + t1004 * t1148);
+        let t1152: f64 = t911 - s.q[1][0] * t914;
+        let t1153: f64 = s.omega[1][0] + dt * t1152;
+        let t1154: f64 = t912 - s.q[1][1] * t914;
+        let t1155: f64 = s.omega[1][1] + dt * t1154;
+        let t1156: f64 = t913 - s.q[1][2] * t914;
+        let t1157: f64 = s.omega[1][2] + dt * t1156;
+        let t1158: f64 = t960 * t1157 - t962 * t1155;
+        let t1159: f64 = t962 * t1153 - t958 * t1157;
+        let t1160: f64 = t958 * t1155 - t960 * t1153;
+        let t1161: f64 = t960 * t1160 - t962 * t1159;
+        let t1162: f64 = t962 * t1158 - t958 * t1160;
+        let t1163: f64 = t958 * t1159 - t960 * t1158;
+        let t1164: f64 = t1153 + (t1017 * t1158 + t1019 * t1161);
+        let t1165: f64 = t1155 + (t1017 * t1159 + t1019 * t1162);
+        let t1166: f64 = t1157 + (t1017 * t1160 + t1019 * t1163);
+        let t1167: f64 = t921 - s.q[2][0] * t924;
+        let t1168: f64 = s.omega[2][0] + dt * t1167;
+        let t1169: f64 = t922 - s.q[2][1] * t924;
+        let t1170: f64 = s.omega[2][1] + dt * t1169;
+        let t1171: f64 = t923 - s.q[2][2] * t924;
+        let t1172: f64 = s.omega[2][2] + dt * t1171;
+        let t1173: f64 = t966 * t1172 - t968 * t1170;
+        let t1174: f64 = t968 * t1168 - t964 * t1172;
+        let t1175: f64 = t964 * t1170 - t966 * t1168;
+        let t1176: f64 = t966 * t1175 - t968 * t1174;
+        let t1177: f64 = t968 * t1173 - t964 * t1175;
+        let t1178: f64 = t964 * t1174 - t966 * t1173;
+        let t1179: f64 = t1168 + (t1032 * t1173 + t1034 * t1176);
+        let t1180: f64 = t1170 + (t1032 * t1174 + t1034 * t1177);
+        let t1181: f64 = t1172 + (t1032 * t1175 + t1034 * t1178);
+        let t1182: f64 = t931 - s.q[3][0] * t934;
+        let t1183: f64 = s.omega[3][0] + dt * t1182;
+        let t1184: f64 = t932 - s.q[3][1] * t934;
+        let t1185: f64 = s.omega[3][1] + dt * t1184;
+        let t1186: f64 = t933 - s.q[3][2] * t934;
+        let t1187: f64 = s.omega[3][2] + dt * t1186;
+        let t1188: f64 = t972 * t1187 - t974 * t1185;
+        let t1189: f64 = t974 * t1183 - t970 * t1187;
+        let t1190: f64 = t970 * t1185 - t972 * t1183;
+        let t1191: f64 = t972 * t1190 - t974 * t1189;
+        let t1192: f64 = t974 * t1188 - t970 * t1190;
+        let t1193: f64 = t970 * t1189 - t972 * t1188;
+        let t1194: f64 = t1183 + (t1047 * t1188 + t1049 * t1191);
+        let t1195: f64 = t1185 + (t1047 * t1189 + t1049 * t1192);
+        let t1196: f64 = t1187 + (t1047 * t1190 + t1049 * t1193);
+        let t1197: f64 = t941 - s.q[4][0] * t944;
+        let t1198: f64 = s.omega[4][0] + dt * t1197;
+        let t1199: f64 = t942 - s.q[4][1] * t944;
+        let t1200: f64 = s.omega[4][1] + dt * t1199;
+        let t1201: f64 = t943 - s.q[4][2] * t944;
+        let t1202: f64 = s.omega[4][2] + dt * t1201;
+        let t1203: f64 = t978 * t1202 - t980 * t1200;
+        let t1204: f64 = t980 * t1198 - t976 * t1202;
+        let t1205: f64 = t976 * t1200 - t978 * t1198;
+        let t1206: f64 = t978 * t1205 - t980 * t1204;
+        let t1207: f64 = t980 * t1203 - t976 * t1205;
+        let t1208: f64 = t976 * t1204 - t978 * t1203;
+        let t1209: f64 = t1198 + (t1062 * t1203 + t1064 * t1206);
+        let t1210: f64 = t1200 + (t1062 * t1204 + t1064 * t1207);
+        let t1211: f64 = t1202 + (t1062 * t1205 + t1064 * t1208);
+        let t1212: f64 = k[16] * (t1098 * t1107 + t1099 * t1108 + t1100 * t1109);
+        let t1213: f64 = k[17] * (t1107 * t1116 + t1108 * t1117 + t1109 * t1118);
+        let t1214: f64 = k[18] * (t1116 * t1125 + t1117 * t1126 + t1118 * t1127);
+        let t1215: f64 = k[19] * (t1125 * t1134 + t1126 * t1135 + t1127 * t1136);
+        let t1216: f64 = k[14] * (t1209 * t1209 + t1210 * t1210 + t1211 * t1211);
+        let t1217: f64 = t1075 * t1098 + t1080 * t1099 + t1085 * t1100;
+        let t1218: f64 = k[10] * (t1149 * t1149 + t1150 * t1150 + t1151 * t1151) + t7 * t1217;
+        let t1219: f64 = k[24] * t1212;
+        let t1220: f64 = k[11] * (t1164 * t1164 + t1165 * t1165 + t1166 * t1166) + t1218 * t1219;
+        let t1221: f64 = 1.0 / (k[21] - t1212 * t1219);
+        let t1222: f64 = k[25] * t1215;
+        let t1223: f64 = k[13] * (t1194 * t1194 + t1195 * t1195 + t1196 * t1196) + t1216 * t1222;
+        let t1224: f64 = 1.0 / (k[23] - t1215 * t1222);
+        let t1225: f64 = t1213 * t1221;
+        let t1226: f64 = t1214 * t1224;
+        let t1227: f64 = k[12] * (t1179 * t1179 + t1180 * t1180 + t1181 * t1181) + t1220 * t1225
+            + t1223 * t1226;
+        let t1228: f64 = 1.0 / (k[22] - t1213 * t1225 - t1214 * t1226);
+        let t1229: f64 = t1227 * t1228;
+        let t1230: f64 = t1220 * t1221 + t1225 * t1229;
+        let t1231: f64 = k[24] * t1218 + t1219 * t1230;
+        let t1232: f64 = t1223 * t1224 + t1226 * t1229;
+        let t1233: f64 = k[25] * t1216 + t1222 * t1232;
+        let t1234: f64 = t1107 * t1230;
+        let t1235: f64 = t1098 * t1231;
+        let t1236: f64 = k[16] * (t1234 - t1235);
+        let t1237: f64 = k[26] * (t1236 - k[15] * (t1235 - u.f * t1075));
+        let t1238: f64 = t1108 * t1230;
+        let t1239: f64 = t1099 * t1231;
+        let t1240: f64 = k[16] * (t1238 - t1239);
+        let t1241: f64 = k[26] * (t1240 - k[15] * (t1239 - u.f * t1080));
+        let t1242: f64 = t1109 * t1230;
+        let t1243: f64 = t1100 * t1231;
+        let t1244: f64 = k[16] * (t1242 - t1243);
+        let t1245: f64 = k[26] * (t1244 - k[15] * (t1243 - u.f * t1085));
+        let t1246: f64 = t1116 * t1229;
+        let t1247: f64 = k[17] * (t1246 - t1234);
+        let t1248: f64 = k[27] * (t1247 - t1236);
+        let t1249: f64 = t1117 * t1229;
+        let t1250: f64 = k[17] * (t1249 - t1238);
+        let t1251: f64 = k[27] * (t1250 - t1240);
+        let t1252: f64 = t1118 * t1229;
+        let t1253: f64 = k[17] * (t1252 - t1242);
+        let t1254: f64 = k[27] * (t1253 - t1244);
+        let t1255: f64 = t1125 * t1232;
+        let t1256: f64 = k[18] * (t1255 - t1246);
+        let t1257: f64 = k[28] * (t1256 - t1247);
+        let t1258: f64 = t1126 * t1232;
+        let t1259: f64 = k[18] * (t1258 - t1249);
+        let t1260: f64 = k[28] * (t1259 - t1250);
+        let t1261: f64 = t1127 * t1232;
+        let t1262: f64 = k[18] * (t1261 - t1252);
+        let t1263: f64 = k[28] * (t1262 - t1253);
+        let t1264: f64 = t1134 * t1233;
+        let t1265: f64 = k[19] * (t1264 - t1255);
+        let t1266: f64 = k[29] * (t1265 - t1256);
+        let t1267: f64 = t1135 * t1233;
+        let t1268: f64 = k[19] * (t1267 - t1258);
+        let t1269: f64 = k[29] * (t1268 - t1259);
+        let t1270: f64 = t1136 * t1233;
+        let t1271: f64 = k[19] * (t1270 - t1261);
+        let t1272: f64 = k[29] * (t1271 - t1262);
+        let t1273: f64 = k[30] * (-(k[20] * t1264) - t1265);
+        let t1274: f64 = k[30] * (-(k[20] * t1267) - t1268);
+        let t1275: f64 = k[30] * (-(k[20] * t1270) - t1271);
+        let t1276: f64 = t1099 * t1245 - t1100 * t1241;
+        let t1277: f64 = t1100 * t1237 - t1098 * t1245;
+        let t1278: f64 = t1098 * t1241 - t1099 * t1237;
+        let t1279: f64 = t1108 * t1254 - t1109 * t1251;
+        let t1280: f64 = t1109 * t1248 - t1107 * t1254;
+        let t1281: f64 = t1107 * t1251 - t1108 * t1248;
+        let t1282: f64 = t1117 * t1263 - t1118 * t1260;
+        let t1283: f64 = t1118 * t1257 - t1116 * t1263;
+        let t1284: f64 = t1116 * t1260 - t1117 * t1257;
+        let t1285: f64 = t1126 * t1272 - t1127 * t1269;
+        let t1286: f64 = t1127 * t1266 - t1125 * t1272;
+        let t1287: f64 = t1125 * t1269 - t1126 * t1266;
+        let t1288: f64 = t1135 * t1275 - t1136 * t1274;
+        let t1289: f64 = t1136 * t1273 - t1134 * t1275;
+        let t1290: f64 = t1134 * t1274 - t1135 * t1273;
+        let t1291: f64 = k[0] * t1089 + k[1] * t1090 + k[2] * t1091;
+        let t1292: f64 = k[3] * t1089 + k[4] * t1090 + k[5] * t1091;
+        let t1293: f64 = k[6] * t1089 + k[7] * t1090 + k[8] * t1091;
+        let t1294: f64 = t948 * t1091 - t950 * t1090;
+        let t1295: f64 = t950 * t1089 - t946 * t1091;
+        let t1296: f64 = t946 * t1090 - t948 * t1089;
+        let t1297: f64 = t948 * t1296 - t950 * t1295;
+        let t1298: f64 = t950 * t1294 - t946 * t1296;
+        let t1299: f64 = t946 * t1295 - t948 * t1294;
+        let t1300: f64 = t954 * t1278 - t956 * t1277;
+        let t1301: f64 = t956 * t1276 - t952 * t1278;
+        let t1302: f64 = t952 * t1277 - t954 * t1276;
+        let t1303: f64 = t954 * t1302 - t956 * t1301;
+        let t1304: f64 = t956 * t1300 - t952 * t1302;
+        let t1305: f64 = t952 * t1301 - t954 * t1300;
+        let t1306: f64 = t1276 + (t1004 * t1303 - t1002 * t1300);
+        let t1307: f64 = t1277 + (t1004 * t1304 - t1002 * t1301);
+        let t1308: f64 = t1278 + (t1004 * t1305 - t1002 * t1302);
+        let t1309: f64 = s.q[0][0] * t1306 + s.q[0][1] * t1307 + s.q[0][2] * t1308;
+        let t1310: f64 = t960 * t1281 - t962 * t1280;
+        let t1311: f64 = t962 * t1279 - t958 * t1281;
+        let t1312: f64 = t958 * t1280 - t960 * t1279;
+        let t1313: f64 = t960 * t1312 - t962 * t1311;
+        let t1314: f64 = t962 * t1310 - t958 * t1312;
+        let t1315: f64 = t958 * t1311 - t960 * t1310;
+        let t1316: f64 = t1279 + (t1019 * t1313 - t1017 * t1310);
+        let t1317: f64 = t1280 + (t1019 * t1314 - t1017 * t1311);
+        let t1318: f64 = t1281 + (t1019 * t1315 - t1017 * t1312);
+        let t1319: f64 = s.q[1][0] * t1316 + s.q[1][1] * t1317 + s.q[1][2] * t1318;
+        let t1320: f64 = t966 * t1284 - t968 * t1283;
+        let t1321: f64 = t968 * t1282 - t964 * t1284;
+        let t1322: f64 = t964 * t1283 - t966 * t1282;
+        let t1323: f64 = t966 * t1322 - t968 * t1321;
+        let t1324: f64 = t968 * t1320 - t964 * t1322;
+        let t1325: f64 = t964 * t1321 - t966 * t1320;
+        let t1326: f64 = t1282 + (t1034 * t1323 - t1032 * t1320);
+        let t1327: f64 = t1283 + (t1034 * t1324 - t1032 * t1321);
+        let t1328: f64 = t1284 + (t1034 * t1325 - t1032 * t1322);
+        let t1329: f64 = s.q[2][0] * t1326 + s.q[2][1] * t1327 + s.q[2][2] * t1328;
+        let t1330: f64 = t972 * t1287 - t974 * t1286;
+        let t1331: f64 = t974 * t1285 - t970 * t1287;
+        let t1332: f64 = t970 * t1286 - t972 * t1285;
+        let t1333: f64 = t972 * t1332 - t974 * t1331;
+        let t1334: f64 = t974 * t1330 - t970 * t1332;
+        let t1335: f64 = t970 * t1331 - t972 * t1330;
+        let t1336: f64 = t1285 + (t1049 * t1333 - t1047 * t1330);
+        let t1337: f64 = t1286 + (t1049 * t1334 - t1047 * t1331);
+        let t1338: f64 = t1287 + (t1049 * t1335 - t1047 * t1332);
+        let t1339: f64 = s.q[3][0] * t1336 + s.q[3][1] * t1337 + s.q[3][2] * t1338;
+        let t1340: f64 = t978 * t1290 - t980 * t1289;
+        let t1341: f64 = t980 * t1288 - t976 * t1290;
+        let t1342: f64 = t976 * t1289 - t978 * t1288;
+        let t1343: f64 = t978 * t1342 - t980 * t1341;
+        let t1344: f64 = t980 * t1340 - t976 * t1342;
+        let t1345: f64 = t976 * t1341 - t978 * t1340;
+        let t1346: f64 = t1288 + (t1064 * t1343 - t1062 * t1340);
+        let t1347: f64 = t1289 + (t1064 * t1344 - t1062 * t1341);
+        let t1348: f64 = t1290 + (t1064 * t1345 - t1062 * t1342);
+        let t1349: f64 = s.q[4][0] * t1346 + s.q[4][1] * t1347 + s.q[4][2] * t1348;
+        let t1350: f64 = 0.16666666666666666 * dt;
+        let t1351: f64 = t1350
+            * (s.big_omega[0] + (t1089 + 0.5 * t1294 + t995 * t1297) + 2.0 * (t540 + t945));
+        let t1352: f64 = t1350
+            * (s.big_omega[1] + (t1090 + 0.5 * t1295 + t995 * t1298) + 2.0 * (t542 + t947));
+        let t1353: f64 = t1350
+            * (s.big_omega[2] + (t1091 + 0.5 * t1296 + t995 * t1299) + 2.0 * (t544 + t949));
+        let t1354: f64 = t1350
+            * (s.omega[0][0] + (t1138 + 0.5 * t1143 + t1010 * t1146) + 2.0 * (t546 + t951));
+        let t1355: f64 = t1350
+            * (s.omega[0][1] + (t1140 + 0.5 * t1144 + t1010 * t1147) + 2.0 * (t548 + t953));
+        let t1356: f64 = t1350
+            * (s.omega[0][2] + (t1142 + 0.5 * t1145 + t1010 * t1148) + 2.0 * (t550 + t955));
+        let t1357: f64 = t1350
+            * (s.omega[1][0] + (t1153 + 0.5 * t1158 + t1025 * t1161) + 2.0 * (t552 + t957));
+        let t1358: f64 = t1350
+            * (s.omega[1][1] + (t1155 + 0.5 * t1159 + t1025 * t1162) + 2.0 * (t554 + t959));
+        let t1359: f64 = t1350
+            * (s.omega[1][2] + (t1157 + 0.5 * t1160 + t1025 * t1163) + 2.0 * (t556 + t961));
+        let t1360: f64 = t1350
+            * (s.omega[2][0] + (t1168 + 0.5 * t1173 + t1040 * t1176) + 2.0 * (t558 + t963));
+        let t1361: f64 = t1350
+            * (s.omega[2][1] + (t1170 + 0.5 * t1174 + t1040 * t1177) + 2.0 * (t560 + t965));
+        let t1362: f64 = t1350
+            * (s.omega[2][2] + (t1172 + 0.5 * t1175 + t1040 * t1178) + 2.0 * (t562 + t967));
+        let t1363: f64 = t1350
+            * (s.omega[3][0] + (t1183 + 0.5 * t1188 + t1055 * t1191) + 2.0 * (t564 + t969));
+        let t1364: f64 = t1350
+            * (s.omega[3][1] + (t1185 + 0.5 * t1189 + t1055 * t1192) + 2.0 * (t566 + t971));
+        let t1365: f64 = t1350
+            * (s.omega[3][2] + (t1187 + 0.5 * t1190 + t1055 * t1193) + 2.0 * (t568 + t973));
+        let t1366: f64 = t1350
+            * (s.omega[4][0] + (t1198 + 0.5 * t1203 + t1070 * t1206) + 2.0 * (t570 + t975));
+        let t1367: f64 = t1350
+            * (s.omega[4][1] + (t1200 + 0.5 * t1204 + t1070 * t1207) + 2.0 * (t572 + t977));
+        let t1368: f64 = t1350
+            * (s.omega[4][2] + (t1202 + 0.5 * t1205 + t1070 * t1208) + 2.0 * (t574 + t979));
+        let t1369: f64 = sqrt(1e-30 + (t1351 * t1351 + t1352 * t1352 + t1353 * t1353));
+        let t1370: f64 = 0.5 * t1369;
+        let t1371: f64 = sin(t1370);
+        let t1372: f64 = cos(t1370);
+        let t1373: f64 = 1.0 / t1370;
+        let t1374: f64 = t1371 * t1373;
+        let t1375: f64 = t1372 * t1374;
+        let t1376: f64 = 0.5 * t1374;
+        let t1377: f64 = t1374 * t1376;
+        let t1378: f64 = sqrt(1e-30 + (t1354 * t1354 + t1355 * t1355 + t1356 * t1356));
+        let t1379: f64 = 0.5 * t1378;
+        let t1380: f64 = sin(t1379);
+        let t1381: f64 = cos(t1379);
+        let t1382: f64 = 1.0 / t1379;
+        let t1383: f64 = t1380 * t1382;
+        let t1384: f64 = t1381 * t1383;
+        let t1385: f64 = 0.5 * t1383;
+        let t1386: f64 = t1383 * t1385;
+        let t1387: f64 = sqrt(1e-30 + (t1357 * t1357 + t1358 * t1358 + t1359 * t1359));
+        let t1388: f64 = 0.5 * t1387;
+        let t1389: f64 = sin(t1388);
+        let t1390: f64 = cos(t1388);
+        let t1391: f64 = 1.0 / t1388;
+        let t1392: f64 = t1389 * t1391;
+        let t1393: f64 = t1390 * t1392;
+        let t1394: f64 = 0.5 * t1392;
+        let t1395: f64 = t1392 * t1394;
+        let t1396: f64 = sqrt(1e-30 + (t1360 * t1360 + t1361 * t1361 + t1362 * t1362));
+        let t1397: f64 = 0.5 * t1396;
+        let t1398: f64 = sin(t1397);
+        let t1399: f64 = cos(t1397);
+        let t1400: f64 = 1.0 / t1397;
+        let t1401: f64 = t1398 * t1400;
+        let t1402: f64 = t1399 * t1401;
+        let t1403: f64 = 0.5 * t1401;
+        let t1404: f64 = t1401 * t1403;
+        let t1405: f64 = sqrt(1e-30 + (t1363 * t1363 + t1364 * t1364 + t1365 * t1365));
+        let t1406: f64 = 0.5 * t1405;
+        let t1407: f64 = sin(t1406);
+        let t1408: f64 = cos(t1406);
+        let t1409: f64 = 1.0 / t1406;
+        let t1410: f64 = t1407 * t1409;
+        let t1411: f64 = t1408 * t1410;
+        let t1412: f64 = 0.5 * t1410;
+        let t1413: f64 = t1410 * t1412;
+        let t1414: f64 = sqrt(1e-30 + (t1366 * t1366 + t1367 * t1367 + t1368 * t1368));
+        let t1415: f64 = 0.5 * t1414;
+        let t1416: f64 = sin(t1415);
+        let t1417: f64 = cos(t1415);
+        let t1418: f64 = 1.0 / t1415;
+        let t1419: f64 = t1416 * t1418;
+        let t1420: f64 = t1417 * t1419;
+        let t1421: f64 = 0.5 * t1419;
+        let t1422: f64 = t1419 * t1421;
+        let t1423: f64 = s.r[0][1] * t1353 - s.r[0][2] * t1352;
+        let t1424: f64 = s.r[0][2] * t1351 - s.r[0][0] * t1353;
+        let t1425: f64 = s.r[0][0] * t1352 - s.r[0][1] * t1351;
+        let t1426: f64 = t1353 * t1424 - t1352 * t1425;
+        let t1427: f64 = t1351 * t1425 - t1353 * t1423;
+        let t1428: f64 = t1352 * t1423 - t1351 * t1424;
+        let t1429: f64 = s.r[0][0] + (t1375 * t1423 + t1377 * t1426);
+        let t1430: f64 = s.r[0][1] + (t1375 * t1424 + t1377 * t1427);
+        let t1431: f64 = s.r[0][2] + (t1375 * t1425 + t1377 * t1428);
+        let t1432: f64 = s.r[1][1] * t1353 - s.r[1][2] * t1352;
+        let t1433: f64 = s.r[1][2] * t1351 - s.r[1][0] * t1353;
+        let t1434: f64 = s.r[1][0] * t1352 - s.r[1][1] * t1351;
+        let t1435: f64 = t1353 * t1433 - t1352 * t1434;
+        let t1436: f64 = t1351 * t1434 - t1353 * t1432;
+        let t1437: f64 = t1352 * t1432 - t1351 * t1433;
+        let t1438: f64 = s.r[1][0] + (t1375 * t1432 + t1377 * t1435);
+        let t1439: f64 = s.r[1][1] + (t1375 * t1433 + t1377 * t1436);
+        let t1440: f64 = s.r[1][2] + (t1375 * t1434 + t1377 * t1437);
+        let t1441: f64 = s.r[2][1] * t1353 - s.r[2][2] * t1352;
+        let t1442: f64 = s.r[2][2] * t1351 - s.r[2][0] * t1353;
+        let t1443: f64 = s.r[2][0] * t1352 - s.r[2][1] * t1351;
+        let t1444: f64 = t1353 * t1442 - t1352 * t1443;
+        let t1445: f64 = t1351 * t1443 - t1353 * t1441;
+        let t1446: f64 = t1352 * t1441 - t1351 * t1442;
+        let t1447: f64 = s.r[2][0] + (t1375 * t1441 + t1377 * t1444);
+        let t1448: f64 = s.r[2][1] + (t1375 * t1442 + t1377 * t1445);
+        let t1449: f64 = s.r[2][2] + (t1375 * t1443 + t1377 * t1446);
+        let t1450: f64 = s.q[0][2] * t1355 - s.q[0][1] * t1356;
+        let t1451: f64 = s.q[0][0] * t1356 - s.q[0][2] * t1354;
+        let t1452: f64 = s.q[0][1] * t1354 - s.q[0][0] * t1355;
+        let t1453: f64 = t1355 * t1452 - t1356 * t1451;
+        let t1454: f64 = t1356 * t1450 - t1354 * t1452;
+        let t1455: f64 = t1354 * t1451 - t1355 * t1450;
+        let t1456: f64 = s.q[0][0] + (t1384 * t1450 + t1386 * t1453);
+        let t1457: f64 = s.q[0][1] + (t1384 * t1451 + t1386 * t1454);
+        let t1458: f64 = s.q[0][2] + (t1384 * t1452 + t1386 * t1455);
+        let t1459: f64 = s.q[1][2] * t1358 - s.q[1][1] * t1359;
+        let t1460: f64 = s.q[1][0] * t1359 - s.q[1][2] * t1357;
+        let t1461: f64 = s.q[1][1] * t1357 - s.q[1][0] * t1358;
+        let t1462: f64 = t1358 * t1461 - t1359 * t1460;
+        let t1463: f64 = t1359 * t1459 - t1357 * t1461;
+        let t1464: f64 = t1357 * t1460 - t1358 * t1459;
+        let t1465: f64 = s.q[1][0] + (t1393 * t1459 + t1395 * t1462);
+        let t1466: f64 = s.q[1][1] + (t1393 * t1460 + t1395 * t1463);
+        let t1467: f64 = s.q[1][2] + (t1393 * t1461 + t1395 * t1464);
+        let t1468: f64 = s.q[2][2] * t1361 - s.q[2][1] * t1362;
+        let t1469: f64 = s.q[2][0] * t1362 - s.q[2][2] * t1360;
+        let t1470: f64 = s.q[2][1] * t1360 - s.q[2][0] * t1361;
+        let t1471: f64 = t1361 * t1470 - t1362 * t1469;
+        let t1472: f64 = t1362 * t1468 - t1360 * t1470;
+        let t1473: f64 = t1360 * t1469 - t1361 * t1468;
+        let t1474: f64 = s.q[2][0] + (t1402 * t1468 + t1404 * t1471);
+        let t1475: f64 = s.q[2][1] + (t1402 * t1469 + t1404 * t1472);
+        let t1476: f64 = s.q[2][2] + (t1402 * t1470 + t1404 * t1473);
+        let t1477: f64 = s.q[3][2] * t1364 - s.q[3][1] * t1365;
+        let t1478: f64 = s.q[3][0] * t1365 - s.q[3][2] * t1363;
+        let t1479: f64 = s.q[3][1] * t1363 - s.q[3][0] * t1364;
+        let t1480: f64 = t1364 * t1479 - t1365 * t1478;
+        let t1481: f64 = t1365 * t1477 - t1363 * t1479;
+        let t1482: f64 = t1363 * t1478 - t1364 * t1477;
+        let t1483: f64 = s.q[3][0] + (t1411 * t1477 + t1413 * t1480);
+        let t1484: f64 = s.q[3][1] + (t1411 * t1478 + t1413 * t1481);
+        let t1485: f64 = s.q[3][2] + (t1411 * t1479 + t1413 * t1482);
+        let t1486: f64 = s.q[4][2] * t1367 - s.q[4][1] * t1368;
+        let t1487: f64 = s.q[4][0] * t1368 - s.q[4][2] * t1366;
+        let t1488: f64 = s.q[4][1] * t1366 - s.q[4][0] * t1367;
+        let t1489: f64 = t1367 * t1488 - t1368 * t1487;
+        let t1490: f64 = t1368 * t1486 - t1366 * t1488;
+        let t1491: f64 = t1366 * t1487 - t1367 * t1486;
+        let t1492: f64 = s.q[4][0] + (t1420 * t1486 + t1422 * t1489);
+        let t1493: f64 = s.q[4][1] + (t1420 * t1487 + t1422 * t1490);
+        let t1494: f64 = s.q[4][2] + (t1420 * t1488 + t1422 * t1491);
+        let t1495: f64 = s.omega[0][0]
+            + t1350 * (t327 + (t1306 - s.q[0][0] * t1309) + 2.0 * (t732 + t1137));
+        let t1496: f64 = s.omega[0][1]
+            + t1350 * (t329 + (t1307 - s.q[0][1] * t1309) + 2.0 * (t734 + t1139));
+        let t1497: f64 = s.omega[0][2]
+            + t1350 * (t331 + (t1308 - s.q[0][2] * t1309) + 2.0 * (t736 + t1141));
+        let t1498: f64 = t1355 * t1497 - t1356 * t1496;
+        let t1499: f64 = t1356 * t1495 - t1354 * t1497;
+        let t1500: f64 = t1354 * t1496 - t1355 * t1495;
+        let t1501: f64 = t1355 * t1500 - t1356 * t1499;
+        let t1502: f64 = t1356 * t1498 - t1354 * t1500;
+        let t1503: f64 = t1354 * t1499 - t1355 * t1498;
+        let t1504: f64 = t1495 + (t1384 * t1498 + t1386 * t1501);
+        let t1505: f64 = t1496 + (t1384 * t1499 + t1386 * t1502);
+        let t1506: f64 = t1497 + (t1384 * t1500 + t1386 * t1503);
+        let t1507: f64 = s.omega[1][0]
+            + t1350 * (t342 + (t1316 - s.q[1][0] * t1319) + 2.0 * (t747 + t1152));
+        let t1508: f64 = s.omega[1][1]
+            + t1350 * (t344 + (t1317 - s.q[1][1] * t1319) + 2.0 * (t749 + t1154));
+        let t1509: f64 = s.omega[1][2]
+            + t1350 * (t346 + (t1318 - s.q[1][2] * t1319) + 2.0 * (t751 + t1156));
+        let t1510: f64 = t1358 * t1509 - t1359 * t1508;
+        let t1511: f64 = t1359 * t1507 - t1357 * t1509;
+        let t1512: f64 = t1357 * t1508 - t1358 * t1507;
+        let t1513: f64 = t1358 * t1512 - t1359 * t1511;
+        let t1514: f64 = t1359 * t1510 - t1357 * t1512;
+        let t1515: f64 = t1357 * t1511 - t1358 * t1510;
+        let t1516: f64 = t1507 + (t1393 * t1510 + t1395 * t1513);
+        let t1517: f64 = t1508 + (t1393 * t1511 + t1395 * t1514);
+        let t1518: f64 = t1509 + (t1393 * t1512 + t1395 * t1515);
+        let t1519: f64 = s.omega[2][0]
+            + t1350 * (t357 + (t1326 - s.q[2][0] * t1329) + 2.0 * (t762 + t1167));
+        let t1520: f64 = s.omega[2][1]
+            + t1350 * (t359 + (t1327 - s.q[2][1] * t1329) + 2.0 * (t764 + t1169));
+        let t1521: f64 = s.omega[2][2]
+            + t1350 * (t361 + (t1328 - s.q[2][2] * t1329) + 2.0 * (t766 + t1171));
+        let t1522: f64 = t1361 * t1521 - t1362 * t1520;
+        let t1523: f64 = t1362 * t1519 - t1360 * t1521;
+        let t1524: f64 = t1360 * t1520 - t1361 * t1519;
+        let t1525: f64 = t1361 * t1524 - t1362 * t1523;
+        let t1526: f64 = t1362 * t1522 - t1360 * t1524;
+        let t1527: f64 = t1360 * t1523 - t1361 * t1522;
+        let t1528: f64 = t1519 + (t1402 * t1522 + t1404 * t1525);
+        let t1529: f64 = t1520 + (t1402 * t1523 + t1404 * t1526);
+        let t1530: f64 = t1521 + (t1402 * t1524 + t1404 * t1527);
+        let t1531: f64 = s.omega[3][0]
+            + t1350 * (t372 + (t1336 - s.q[3][0] * t1339) + 2.0 * (t777 + t1182));
+        let t1532: f64 = s.omega[3][1]
+            + t1350 * (t374 + (t1337 - s.q[3][1] * t1339) + 2.0 * (t779 + t1184));
+        let t1533: f64 = s.omega[3][2]
+            + t1350 * (t376 + (t1338 - s.q[3][2] * t1339) + 2.0 * (t781 + t1186));
+        let t1534: f64 = t1364 * t1533 - t1365 * t1532;
+        let t1535: f64 = t1365 * t1531 - t1363 * t1533;
+        let t1536: f64 = t1363 * t1532 - t1364 * t1531;
+        let t1537: f64 = t1364 * t1536 - t1365 * t1535;
+        let t1538: f64 = t1365 * t1534 - t1363 * t1536;
+        let t1539: f64 = t1363 * t1535 - t1364 * t1534;
+        let t1540: f64 = t1531 + (t1411 * t1534 + t1413 * t1537);
+        let t1541: f64 = t1532 + (t1411 * t1535 + t1413 * t1538);
+        let t1542: f64 = t1533 + (t1411 * t1536 + t1413 * t1539);
+        let t1543: f64 = s.omega[4][0]
+            + t1350 * (t387 + (t1346 - s.q[4][0] * t1349) + 2.0 * (t792 + t1197));
+        let t1544: f64 = s.omega[4][1]
+            + t1350 * (t389 + (t1347 - s.q[4][1] * t1349) + 2.0 * (t794 + t1199));
+        let t1545: f64 = s.omega[4][2]
+            + t1350 * (t391 + (t1348 - s.q[4][2] * t1349) + 2.0 * (t796 + t1201));
+        let t1546: f64 = t1367 * t1545 - t1368 * t1544;
+        let t1547: f64 = t1368 * t1543 - t1366 * t1545;
+        let t1548: f64 = t1366 * t1544 - t1367 * t1543;
+        let t1549: f64 = t1367 * t1548 - t1368 * t1547;
+        let t1550: f64 = t1368 * t1546 - t1366 * t1548;
+        let t1551: f64 = t1366 * t1547 - t1367 * t1546;
+        let t1552: f64 = t1543 + (t1420 * t1546 + t1422 * t1549);
+        let t1553: f64 = t1544 + (t1420 * t1547 + t1422 * t1550);
+        let t1554: f64 = t1545 + (t1420 * t1548 + t1422 * t1551);
+        let t1555: f64 = 0.5 * (1.0 / t171);
+        let t1556: f64 = t175 * t175;
+        let t1557: f64 = t181 * t181;
+        let t1558: f64 = 0.5 * (1.0 / t186);
+        let t1559: f64 = t190 * t190;
+        let t1560: f64 = t196 * t196;
+        let t1561: f64 = 0.5 * (1.0 / t201);
+        let t1562: f64 = t205 * t205;
+        let t1563: f64 = t211 * t211;
+        let t1564: f64 = 0.5 * (1.0 / t216);
+        let t1565: f64 = t220 * t220;
+        let t1566: f64 = t226 * t226;
+        let t1567: f64 = 0.5 * (1.0 / t231);
+        let t1568: f64 = t235 * t235;
+        let t1569: f64 = t241 * t241;
+        let t1570: f64 = 0.5 * (1.0 / t246);
+        let t1571: f64 = t250 * t250;
+        let t1572: f64 = t256 * t256;
+        let t1573: f64 = t411 * t411;
+        let t1574: f64 = t414 * t414;
+        let t1575: f64 = t418 * t418;
+        let t1576: f64 = 0.5 * (1.0 / t576);
+        let t1577: f64 = t580 * t580;
+        let t1578: f64 = t586 * t586;
+        let t1579: f64 = 0.5 * (1.0 / t591);
+        let t1580: f64 = t595 * t595;
+        let t1581: f64 = t601 * t601;
+        let t1582: f64 = 0.5 * (1.0 / t606);
+        let t1583: f64 = t610 * t610;
+        let t1584: f64 = t616 * t616;
+        let t1585: f64 = 0.5 * (1.0 / t621);
+        let t1586: f64 = t625 * t625;
+        let t1587: f64 = t631 * t631;
+        let t1588: f64 = 0.5 * (1.0 / t636);
+        let t1589: f64 = t640 * t640;
+        let t1590: f64 = t646 * t646;
+        let t1591: f64 = 0.5 * (1.0 / t651);
+        let t1592: f64 = t655 * t655;
+        let t1593: f64 = t661 * t661;
+        let t1594: f64 = t816 * t816;
+        let t1595: f64 = t819 * t819;
+        let t1596: f64 = t823 * t823;
+        let t1597: f64 = 0.5 * (1.0 / t981);
+        let t1598: f64 = t985 * t985;
+        let t1599: f64 = t991 * t991;
+        let t1600: f64 = 0.5 * (1.0 / t996);
+        let t1601: f64 = t1000 * t1000;
+        let t1602: f64 = t1006 * t1006;
+        let t1603: f64 = 0.5 * (1.0 / t1011);
+        let t1604: f64 = t1015 * t1015;
+        let t1605: f64 = t1021 * t1021;
+        let t1606: f64 = 0.5 * (1.0 / t1026);
+        let t1607: f64 = t1030 * t1030;
+        let t1608: f64 = t1036 * t1036;
+        let t1609: f64 = 0.5 * (1.0 / t1041);
+        let t1610: f64 = t1045 * t1045;
+        let t1611: f64 = t1051 * t1051;
+        let t1612: f64 = 0.5 * (1.0 / t1056);
+        let t1613: f64 = t1060 * t1060;
+        let t1614: f64 = t1066 * t1066;
+        let t1615: f64 = t1221 * t1221;
+        let t1616: f64 = t1224 * t1224;
+        let t1617: f64 = t1228 * t1228;
+        let t1618: f64 = 0.5 * (1.0 / t1369);
+        let t1619: f64 = t1373 * t1373;
+        let t1620: f64 = 0.5 * (1.0 / t1378);
+        let t1621: f64 = t1382 * t1382;
+        let t1622: f64 = 0.5 * (1.0 / t1387);
+        let t1623: f64 = t1391 * t1391;
+        let t1624: f64 = 0.5 * (1.0 / t1396);
+        let t1625: f64 = t1400 * t1400;
+        let t1626: f64 = 0.5 * (1.0 / t1405);
+        let t1627: f64 = t1409 * t1409;
+        let t1628: f64 = 0.5 * (1.0 / t1414);
+        let t1629: f64 = t1418 * t1418;
+        let t1630: f64 = 1.0 / (1.0 + t1458);
+        let t1631: f64 = t1456 * t1456;
+        let t1632: f64 = 1.0 / (1.0 - t1458);
+        let t1633: f64 = if t1458 >= 0.0 { 1.0 - t1630 * t1631 } else { 1.0 - t1632 * t1631 };
+        let t1634: f64 = t1456 * t1457;
+        let t1635: f64 = -(t1630 * t1634);
+        let t1636: f64 = t1632 * t1634;
+        let t1637: f64 = if t1458 >= 0.0 { t1635 } else { -t1636 };
+        let t1638: f64 = if t1458 >= 0.0 { -t1456 } else { t1456 };
+        let t1639: f64 = if t1458 >= 0.0 { t1635 } else { t1636 };
+        let t1640: f64 = t1457 * t1457;
+        let t1641: f64 = if t1458 >= 0.0 { 1.0 - t1630 * t1640 } else { t1632 * t1640 - 1.0 };
+        let t1642: f64 = 1.0 / (1.0 + t1467);
+        let t1643: f64 = t1465 * t1465;
+        let t1644: f64 = 1.0 / (1.0 - t1467);
+        let t1645: f64 = if t1467 >= 0.0 { 1.0 - t1642 * t1643 } else { 1.0 - t1644 * t1643 };
+        let t1646: f64 = t1465 * t1466;
+        let t1647: f64 = -(t1642 * t1646);
+        let t1648: f64 = t1644 * t1646;
+        let t1649: f64 = if t1467 >= 0.0 { t1647 } else { -t1648 };
+        let t1650: f64 = if t1467 >= 0.0 { -t1465 } else { t1465 };
+        let t1651: f64 = if t1467 >= 0.0 { t1647 } else { t1648 };
+        let t1652: f64 = t1466 * t1466;
+        let t1653: f64 = if t1467 >= 0.0 { 1.0 - t1642 * t1652 } else { t1644 * t1652 - 1.0 };
+        let t1654: f64 = 1.0 / (1.0 + t1476);
+        let t1655: f64 = t1474 * t1474;
+        let t1656: f64 = 1.0 / (1.0 - t1476);
+        let t1657: f64 = if t1476 >= 0.0 { 1.0 - t1654 * t1655 } else { 1.0 - t1656 * t1655 };
+        let t1658: f64 = t1474 * t1475;
+        let t1659: f64 = -(t1654 * t1658);
+        let t1660: f64 = t1656 * t1658;
+        let t1661: f64 = if t1476 >= 0.0 { t1659 } else { -t1660 };
+        let t1662: f64 = if t1476 >= 0.0 { -t1474 } else { t1474 };
+        let t1663: f64 = if t1476 >= 0.0 { t1659 } else { t1660 };
+        let t1664: f64 = t1475 * t1475;
+        let t1665: f64 = if t1476 >= 0.0 { 1.0 - t1654 * t1664 } else { t1656 * t1664 - 1.0 };
+        let t1666: f64 = 1.0 / (1.0 + t1485);
+        let t1667: f64 = t1483 * t1483;
+        let t1668: f64 = 1.0 / (1.0 - t1485);
+        let t1669: f64 = if t1485 >= 0.0 { 1.0 - t1666 * t1667 } else { 1.0 - t1668 * t1667 };
+        let t1670: f64 = t1483 * t1484;
+        let t1671: f64 = -(t1666 * t1670);
+        let t1672: f64 = t1668 * t1670;
+        let t1673: f64 = if t1485 >= 0.0 { t1671 } else { -t1672 };
+        let t1674: f64 = if t1485 >= 0.0 { -t1483 } else { t1483 };
+        let t1675: f64 = if t1485 >= 0.0 { t1671 } else { t1672 };
+        let t1676: f64 = t1484 * t1484;
+        let t1677: f64 = if t1485 >= 0.0 { 1.0 - t1666 * t1676 } else { t1668 * t1676 - 1.0 };
+        let t1678: f64 = 1.0 / (1.0 + t1494);
+        let t1679: f64 = t1492 * t1492;
+        let t1680: f64 = 1.0 / (1.0 - t1494);
+        let t1681: f64 = if t1494 >= 0.0 { 1.0 - t1678 * t1679 } else { 1.0 - t1680 * t1679 };
+        let t1682: f64 = t1492 * t1493;
+        let t1683: f64 = -(t1678 * t1682);
+        let t1684: f64 = t1680 * t1682;
+        let t1685: f64 = if t1494 >= 0.0 { t1683 } else { -t1684 };
+        let t1686: f64 = if t1494 >= 0.0 { -t1492 } else { t1492 };
+        let t1687: f64 = if t1494 >= 0.0 { t1683 } else { t1684 };
+        let t1688: f64 = t1493 * t1493;
+        let t1689: f64 = if t1494 >= 0.0 { 1.0 - t1678 * t1688 } else { t1680 * t1688 - 1.0 };
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; STATE_DIM];
+            let v1: f64 = t91 * d[12] + t95 * d[13];
+            let v2: f64 = t92 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t87 * d[22] + t93 * d[23] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v5: f64 = t87 * d[12] + t93 * d[13];
+            let v6: f64 = s.q[0][0] * v2 - s.q[0][2] * v5;
+            let v7: f64 = t99 * d[14] + t105 * d[15];
+            let v8: f64 = t103 * d[14] + t107 * d[15];
+            let v9: f64 = s.q[1][1] * v7 - s.q[1][0] * v8;
+            let v10: f64 = t104 * d[14] - s.q[1][1] * d[15];
+            let v11: f64 = t99 * d[24] + t105 * d[25] + (s.omega[1][2] * v8 - s.omega[1][1] * v10);
+            let v12: f64 = s.omega[1][0] * v11;
+            let v13: f64 = t103 * d[24] + t107 * d[25] + (s.omega[1][0] * v10 - s.omega[1][2] * v7);
+            let v14: f64 = s.omega[1][1] * v13;
+            let v15: f64 = t104 * d[24] - s.q[1][1] * d[25]
+                + (s.omega[1][1] * v7 - s.omega[1][0] * v8);
+            let v16: f64 = s.omega[1][2] * v15;
+            let v17: f64 = s.omega[0][0] * v4;
+            let v18: f64 = t91 * d[22] + t95 * d[23] + (s.omega[0][0] * v2 - s.omega[0][2] * v5);
+            let v19: f64 = s.omega[0][1] * v18;
+            let v20: f64 = t92 * d[22] - s.q[0][1] * d[23]
+                + (s.omega[0][1] * v5 - s.omega[0][0] * v1);
+            let v21: f64 = s.omega[0][2] * v20;
+            let v22: f64 = k[15] * d[32];
+            let v23: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v24: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v25: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v26: f64 = s.q[0][1] * v5 - s.q[0][0] * v1;
+            let v27: f64 = s.q[0][0] * v23 + s.r[0][2] * v3 + (s.q[0][1] * v24 + s.r[1][2] * v6)
+                + (s.q[0][2] * v25 + s.r[2][2] * v26);
+            let v28: f64 = k[10] * (v17 + v17 + (v19 + v19) + (v21 + v21)) + (t8 * v22 + t7 * v27);
+            let v29: f64 = s.q[1][2] * v8 - s.q[1][1] * v10;
+            let v30: f64 = s.q[1][0] * v10 - s.q[1][2] * v7;
+            let v31: f64 = s.q[1][0] * v3 + s.q[0][0] * v29 + (s.q[1][1] * v6 + s.q[0][1] * v30)
+                + (s.q[1][2] * v26 + s.q[0][2] * v9);
+            let v32: f64 = k[16] * v31;
+            let v33: f64 = k[24] * v32;
+            let v34: f64 = k[11] * (v12 + v12 + (v14 + v14) + (v16 + v16)) + (t11 * v28 + t10 * v33);
+            let v35: f64 = t144 * (t11 * v32 + t1 * v33);
+            let v36: f64 = t115 * d[16] + t119 * d[17];
+            let v37: f64 = t116 * d[16] - s.q[2][1] * d[17];
+            let v38: f64 = s.q[2][2] * v36 - s.q[2][1] * v37;
+            let v39: f64 = t111 * d[16] + t117 * d[17];
+            let v40: f64 = s.q[2][0] * v37 - s.q[2][2] * v39;
+            let v41: f64 = s.q[2][1] * v39 - s.q[2][0] * v36;
+            let v42: f64 = s.q[2][0] * v29 + s.q[1][0] * v38 + (s.q[2][1] * v30 + s.q[1][1] * v40)
+                + (s.q[2][2] * v9 + s.q[1][2] * v41);
+            let v43: f64 = k[17] * v42;
+            let v44: f64 = t14 * v43 + t2 * v35;
+            let v45: f64 = t111 * d[26] + t117 * d[27] + (s.omega[2][2] * v36 - s.omega[2][1] * v37);
+            let v46: f64 = s.omega[2][0] * v45;
+            let v47: f64 = t115 * d[26] + t119 * d[27] + (s.omega[2][0] * v37 - s.omega[2][2] * v39);
+            let v48: f64 = s.omega[2][1] * v47;
+            let v49: f64 = t116 * d[26] - s.q[2][1] * d[27]
+                + (s.omega[2][1] * v39 - s.omega[2][0] * v36);
+            let v50: f64 = s.omega[2][2] * v49;
+            let v51: f64 = t127 * d[18] + t131 * d[19];
+            let v52: f64 = t128 * d[18] - s.q[3][1] * d[19];
+            let v53: f64 = t123 * d[28] + t129 * d[29] + (s.omega[3][2] * v51 - s.omega[3][1] * v52);
+            let v54: f64 = s.omega[3][0] * v53;
+            let v55: f64 = t123 * d[18] + t129 * d[19];
+            let v56: f64 = t127 * d[28] + t131 * d[29] + (s.omega[3][0] * v52 - s.omega[3][2] * v55);
+            let v57: f64 = s.omega[3][1] * v56;
+            let v58: f64 = t128 * d[28] - s.q[3][1] * d[29]
+                + (s.omega[3][1] * v55 - s.omega[3][0] * v51);
+            let v59: f64 = s.omega[3][2] * v58;
+            let v60: f64 = t139 * d[20] + t143 * d[21];
+            let v61: f64 = t140 * d[20] - s.q[4][1] * d[21];
+            let v62: f64 = t135 * d[30] + t141 * d[31] + (s.omega[4][2] * v60 - s.omega[4][1] * v61);
+            let v63: f64 = s.omega[4][0] * v62;
+            let v64: f64 = t135 * d[20] + t141 * d[21];
+            let v65: f64 = t139 * d[30] + t143 * d[31] + (s.omega[4][0] * v61 - s.omega[4][2] * v64);
+            let v66: f64 = s.omega[4][1] * v65;
+            let v67: f64 = t140 * d[30] - s.q[4][1] * d[31]
+                + (s.omega[4][1] * v64 - s.omega[4][0] * v60);
+            let v68: f64 = s.omega[4][2] * v67;
+            let v69: f64 = k[14] * (v63 + v63 + (v66 + v66) + (v68 + v68));
+            let v70: f64 = s.q[3][2] * v51 - s.q[3][1] * v52;
+            let v71: f64 = s.q[4][2] * v60 - s.q[4][1] * v61;
+            let v72: f64 = s.q[3][0] * v52 - s.q[3][2] * v55;
+            let v73: f64 = s.q[4][0] * v61 - s.q[4][2] * v64;
+            let v74: f64 = s.q[3][1] * v55 - s.q[3][0] * v51;
+            let v75: f64 = s.q[4][1] * v64 - s.q[4][0] * v60;
+            let v76: f64 = s.q[4][0] * v70 + s.q[3][0] * v71 + (s.q[4][1] * v72 + s.q[3][1] * v73)
+                + (s.q[4][2] * v74 + s.q[3][2] * v75);
+            let v77: f64 = k[19] * v76;
+            let v78: f64 = k[25] * v77;
+            let v79: f64 = k[13] * (v54 + v54 + (v57 + v57) + (v59 + v59)) + (t15 * v69 + t6 * v78);
+            let v80: f64 = s.q[3][0] * v38 + s.q[2][0] * v70 + (s.q[3][1] * v40 + s.q[2][1] * v72)
+                + (s.q[3][2] * v41 + s.q[2][2] * v74);
+            let v81: f64 = k[18] * v80;
+            let v82: f64 = t145 * (t15 * v77 + t4 * v78);
+            let v83: f64 = t18 * v81 + t3 * v82;
+            let v84: f64 = k[12] * (v46 + v46 + (v48 + v48) + (v50 + v50)) + (t19 * v34 + t13 * v44)
+                + (t20 * v79 + t17 * v83);
+            let v85: f64 = t23 * v84
+                - t22 * (t146 * (-(t19 * v43 + t2 * v44) - (t20 * v81 + t3 * v83)));
+            let v86: f64 = t14 * v34 + t13 * v35 + (tension_2 * v44 + t19 * v85);
+            let v87: f64 = tension_1 * v9 + s.q[1][2] * v86;
+            let v88: f64 = k[24] * v28 + (tension_1 * v33 + t11 * v86);
+            let v89: f64 = tension_0 * v26 + s.q[0][2] * v88;
+            let v90: f64 = k[16] * (v87 - v89);
+            let v91: f64 = k[15] * (v89 - (u.f * v25 + s.r[2][2] * d[32]));
+            let v92: f64 = k[26] * (v90 - v91);
+            let v93: f64 = tension_1 * v30 + s.q[1][1] * v86;
+            let v94: f64 = tension_0 * v6 + s.q[0][1] * v88;
+            let v95: f64 = k[16] * (v93 - v94);
+            let v96: f64 = k[15] * (v94 - (u.f * v24 + s.r[1][2] * d[32]));
+            let v97: f64 = k[26] * (v95 - v96);
+            let v98: f64 = t35 * v6 + s.q[0][1] * v92 - (t31 * v26 + s.q[0][2] * v97);
+            let v99: f64 = tension_1 * v29 + s.q[1][0] * v86;
+            let v100: f64 = tension_0 * v3 + s.q[0][0] * v88;
+            let v101: f64 = k[16] * (v99 - v100);
+            let v102: f64 = k[15] * (v100 - (u.f * v23 + s.r[0][2] * d[32]));
+            let v103: f64 = k[26] * (v101 - v102);
+            let v104: f64 = t27 * v26 + s.q[0][2] * v103 - (t35 * v3 + s.q[0][0] * v92);
+            let v105: f64 = t31 * v3 + s.q[0][0] * v97 - (t27 * v6 + s.q[0][1] * v103);
+            let v106: f64 = t67 * v6 + s.q[0][1] * v104 + (t66 * v3 + s.q[0][0] * v98)
+                + (t68 * v26 + s.q[0][2] * v105);
+            let v107: f64 = v98 - (v3 * t148 + s.q[0][0] * v106);
+            let v108: f64 = v4 + t147 * v107;
+            let v109: f64 = v18 * t147;
+            let v110: f64 = v105 - (v26 * t148 + s.q[0][2] * v106);
+            let v111: f64 = v20 + t147 * v110;
+            let v112: f64 = v20 * t147;
+            let v113: f64 = v104 - (v6 * t148 + s.q[0][1] * v106);
+            let v114: f64 = v18 + t147 * v113;
+            let v115: f64 = t332 * v109 + t157 * v111 - (t330 * v112 + t158 * v114);
+            let v116: f64 = v4 * t147;
+            let v117: f64 = t156 * v116;
+            let v118: f64 = t157 * v109;
+            let v119: f64 = t158 * v112;
+            let v120: f64 = 0.5 * ((v117 + v117 + (v118 + v118) + (v119 + v119)) * t1558);
+            let v121: f64 = t189 * v120;
+            let v122: f64 = t188 * v120;
+            let v123: f64 = v120 * t1559;
+            let v124: f64 = t199 * (t195 * (v121 * t1560) - t196 * (v121 - t187 * v122))
+                + t197 * (-(t198 * v123) - t190 * (0.25 * v123));
+            let v125: f64 = t330 * v116 + t156 * v114 - (t328 * v109 + t157 * v108);
+            let v126: f64 = t328 * v112 + t158 * v108 - (t332 * v116 + t156 * v111);
+            let v127: f64 = t335 * v109 + t157 * v125 - (t334 * v112 + t158 * v126);
+            let v128: f64 = v108 + 0.5 * v115 + (t336 * v124 + t200 * v127);
+            let v129: f64 = t147 * v128;
+            let v130: f64 = t547 * v129;
+            let v131: f64 = t333 * v112 + t158 * v115 - (t335 * v116 + t156 * v125);
+            let v132: f64 = v114 + 0.5 * v126 + (t337 * v124 + t200 * v131);
+            let v133: f64 = t147 * v132;
+            let v134: f64 = t549 * v133;
+            let v135: f64 = t334 * v116 + t156 * v126 - (t333 * v109 + t157 * v115);
+            let v136: f64 = v111 + 0.5 * v125 + (t338 * v124 + t200 * v135);
+            let v137: f64 = t147 * v136;
+            let v138: f64 = t551 * v137;
+            let v139: f64 = 0.5 * ((v130 + v130 + (v134 + v134) + (v138 + v138)) * t1579);
+            let v140: f64 = t594 * v139;
+            let v141: f64 = v139 * t1580;
+            let v142: f64 = t595 * v140 - t593 * v141;
+            let v143: f64 = t593 * v139;
+            let v144: f64 = t594 * v142 - t596 * v143;
+            let v145: f64 = v26 * t549 + s.q[0][2] * v133 - (v6 * t551 + s.q[0][1] * v137);
+            let v146: f64 = t598 * v142 + t596 * (0.5 * v142);
+            let v147: f64 = v6 * t547 + s.q[0][1] * v129 - (v3 * t549 + s.q[0][0] * v133);
+            let v148: f64 = v3 * t551 + s.q[0][0] * v137 - (v26 * t547 + s.q[0][2] * v129);
+            let v149: f64 = t687 * v144 + t597 * v145
+                + (t690 * v146 + t599 * (t689 * v133 + t549 * v147 - (t688 * v137 + t551 * v148)));
+            let v150: f64 = v3 + v149;
+            let v151: f64 = t190 * v121 - t188 * v123;
+            let v152: f64 = t189 * v151 - t191 * v122;
+            let v153: f64 = v3 * t158 + s.q[0][0] * v112 - (v26 * t156 + s.q[0][2] * v116);
+            let v154: f64 = t193 * v151 + t191 * (0.5 * v151);
+            let v155: f64 = v26 * t157 + s.q[0][2] * v109 - (v6 * t158 + s.q[0][1] * v112);
+            let v156: f64 = v6 * t156 + s.q[0][1] * v116 - (v3 * t157 + s.q[0][0] * v109);
+            let v157: f64 = t283 * v152 + t192 * v153
+                + (t286 * v154 + t194 * (t282 * v112 + t158 * v155 - (t284 * v116 + t156 * v156)));
+            let v158: f64 = v6 + v157;
+            let v159: f64 = v11 * t147;
+            let v160: f64 = t159 * v159;
+            let v161: f64 = v13 * t147;
+            let v162: f64 = t160 * v161;
+            let v163: f64 = v15 * t147;
+            let v164: f64 = t161 * v163;
+            let v165: f64 = 0.5 * ((v160 + v160 + (v162 + v162) + (v164 + v164)) * t1561);
+            let v166: f64 = t204 * v165;
+            let v167: f64 = v165 * t1562;
+            let v168: f64 = t205 * v166 - t203 * v167;
+            let v169: f64 = t203 * v165;
+            let v170: f64 = t204 * v168 - t206 * v169;
+            let v171: f64 = v30 * t159 + s.q[1][1] * v159 - (v29 * t160 + s.q[1][0] * v161);
+            let v172: f64 = t208 * v168 + t206 * (0.5 * v168);
+            let v173: f64 = v29 * t161 + s.q[1][0] * v163 - (v9 * t159 + s.q[1][2] * v159);
+            let v174: f64 = v9 * t160 + s.q[1][2] * v161 - (v30 * t161 + s.q[1][1] * v163);
+            let v175: f64 = t293 * v170 + t207 * v171
+                + (t296 * v172 + t209 * (t292 * v159 + t159 * v173 - (t291 * v161 + t160 * v174)));
+            let v176: f64 = v9 + v175;
+            let v177: f64 = tension_2 * v41 + s.q[2][2] * v85;
+            let v178: f64 = k[17] * (v177 - v87);
+            let v179: f64 = k[27] * (v178 - v90);
+            let v180: f64 = tension_2 * v40 + s.q[2][1] * v85;
+            let v181: f64 = k[17] * (v180 - v93);
+            let v182: f64 = k[27] * (v181 - v95);
+            let v183: f64 = t44 * v30 + s.q[1][1] * v179 - (t41 * v9 + s.q[1][2] * v182);
+            let v184: f64 = tension_2 * v38 + s.q[2][0] * v85;
+            let v185: f64 = k[17] * (v184 - v99);
+            let v186: f64 = k[27] * (v185 - v101);
+            let v187: f64 = t38 * v9 + s.q[1][2] * v186 - (t44 * v29 + s.q[1][0] * v179);
+            let v188: f64 = t41 * v29 + s.q[1][0] * v182 - (t38 * v30 + s.q[1][1] * v186);
+            let v189: f64 = t70 * v30 + s.q[1][1] * v187 + (t69 * v29 + s.q[1][0] * v183)
+                + (t71 * v9 + s.q[1][2] * v188);
+            let v190: f64 = v183 - (v29 * t149 + s.q[1][0] * v189);
+            let v191: f64 = v11 + t147 * v190;
+            let v192: f64 = v188 - (v9 * t149 + s.q[1][2] * v189);
+            let v193: f64 = v15 + t147 * v192;
+            let v194: f64 = v187 - (v30 * t149 + s.q[1][1] * v189);
+            let v195: f64 = v13 + t147 * v194;
+            let v196: f64 = t347 * v161 + t160 * v193 - (t345 * v163 + t161 * v195);
+            let v197: f64 = t345 * v159 + t159 * v195 - (t343 * v161 + t160 * v191);
+            let v198: f64 = t343 * v163 + t161 * v191 - (t347 * v159 + t159 * v193);
+            let v199: f64 = t350 * v161 + t160 * v197 - (t349 * v163 + t161 * v198);
+            let v200: f64 = t354
+                * (v191 + (t348 * v170 + t207 * v196 + (t351 * v172 + t209 * v199)));
+            let v201: f64 = t348 * v163 + t161 * v196 - (t350 * v159 + t159 * v197);
+            let v202: f64 = t355
+                * (v195 + (t349 * v170 + t207 * v198 + (t352 * v172 + t209 * v201)));
+            let v203: f64 = t349 * v159 + t159 * v198 - (t348 * v161 + t160 * v196);
+            let v204: f64 = t356
+                * (v193 + (t350 * v170 + t207 * v197 + (t353 * v172 + t209 * v203)));
+            let v205: f64 = t339
+                * (v108 + (t333 * v152 + t192 * v115 + (t336 * v154 + t194 * v127)));
+            let v206: f64 = t340
+                * (v114 + (t334 * v152 + t192 * v126 + (t337 * v154 + t194 * v131)));
+            let v207: f64 = t341
+                * (v111 + (t335 * v152 + t192 * v125 + (t338 * v154 + t194 * v135)));
+            let v208: f64 = d[9] * t147;
+            let v209: f64 = t153 * v208;
+            let v210: f64 = d[10] * t147;
+            let v211: f64 = t154 * v210;
+            let v212: f64 = d[11] * t147;
+            let v213: f64 = t155 * v212;
+            let v214: f64 = 0.5 * ((v209 + v209 + (v211 + v211) + (v213 + v213)) * t1555);
+            let v215: f64 = t174 * v214;
+            let v216: f64 = v214 * t1556;
+            let v217: f64 = t175 * v215 - t173 * v216;
+            let v218: f64 = t173 * v214;
+            let v219: f64 = t174 * v217 - t176 * v218;
+            let v220: f64 = s.r[0][1] * d[8] - s.r[0][2] * d[7];
+            let v221: f64 = s.r[0][2] * d[6] - s.r[0][0] * d[8];
+            let v222: f64 = t178 * v217 + t176 * (0.5 * v217);
+            let v223: f64 = t261 * v210
+                + t154 * (v221 * t155 + s.r[0][1] * v212 - (v23 * t154 + s.r[0][2] * v210))
+                - (t262 * v208 + t153 * (v23 * t153 + s.r[0][2] * v208 - (v220 * t155 + s.r[0][0] * v212)));
+            let v224: f64 = t263 * v219
+                + t177 * (v220 * t154 + s.r[0][0] * v210 - (v221 * t153 + s.r[0][1] * v208))
+                + (t264 * v222 + t179 * v223);
+            let v225: f64 = v23 + v224;
+            let v226: f64 = t282 * v152 + t192 * v155
+                + (t285 * v154 + t194 * (t284 * v109 + t157 * v156 - (t283 * v112 + t158 * v153)));
+            let v227: f64 = v3 + v226;
+            let v228: f64 = s.r[1][1] * d[8] - s.r[1][2] * d[7];
+            let v229: f64 = s.r[1][2] * d[6] - s.r[1][0] * d[8];
+            let v230: f64 = t266 * v210
+                + t154 * (v229 * t155 + s.r[1][1] * v212 - (v24 * t154 + s.r[1][2] * v210))
+                - (t267 * v208 + t153 * (v24 * t153 + s.r[1][2] * v208 - (v228 * t155 + s.r[1][0] * v212)));
+            let v231: f64 = t268 * v219
+                + t177 * (v228 * t154 + s.r[1][0] * v210 - (v229 * t153 + s.r[1][1] * v208))
+                + (t269 * v222 + t179 * v230);
+            let v232: f64 = v24 + v231;
+            let v233: f64 = s.r[2][1] * d[8] - s.r[2][2] * d[7];
+            let v234: f64 = s.r[2][2] * d[6] - s.r[2][0] * d[8];
+            let v235: f64 = t271 * v210
+                + t154 * (v234 * t155 + s.r[2][1] * v212 - (v25 * t154 + s.r[2][2] * v210))
+                - (t272 * v208 + t153 * (v25 * t153 + s.r[2][2] * v208 - (v233 * t155 + s.r[2][0] * v212)));
+            let v236: f64 = t273 * v219
+                + t177 * (v233 * t154 + s.r[2][0] * v210 - (v234 * t153 + s.r[2][1] * v208))
+                + (t274 * v222 + t179 * v235);
+            let v237: f64 = v25 + v236;
+            let v238: f64 = t284 * v152 + t192 * v156
+                + (t287 * v154 + t194 * (t283 * v116 + t156 * v153 - (t282 * v109 + t157 * v155)));
+            let v239: f64 = v26 + v238;
+            let v240: f64 = t7
+                * (t288 * v225 + t265 * v227 + (t289 * v232 + t270 * v158) + (t290 * v237 + t275 * v239));
+            let v241: f64 = k[10] * (v205 + v205 + (v206 + v206) + (v207 + v207))
+                + (v22 * t407 + v240);
+            let v242: f64 = t291 * v170 + t207 * v174
+                + (t294 * v172 + t209 * (t293 * v161 + t160 * v171 - (t292 * v163 + t161 * v173)));
+            let v243: f64 = v29 + v242;
+            let v244: f64 = t292 * v170 + t207 * v173
+                + (t295 * v172 + t209 * (t291 * v163 + t161 * v174 - (t293 * v159 + t159 * v171)));
+            let v245: f64 = v30 + v244;
+            let v246: f64 = k[16]
+                * (t297 * v227 + t288 * v243 + (t298 * v158 + t289 * v245) + (t299 * v239 + t290 * v176));
+            let v247: f64 = k[24] * v246;
+            let v248: f64 = k[11] * (v200 + v200 + (v202 + v202) + (v204 + v204))
+                + (t409 * v241 + t408 * v247);
+            let v249: f64 = (t409 * v246 + t402 * v247) * t1573;
+            let v250: f64 = v45 * t147;
+            let v251: f64 = t162 * v250;
+            let v252: f64 = v47 * t147;
+            let v253: f64 = t163 * v252;
+            let v254: f64 = v49 * t147;
+            let v255: f64 = t164 * v254;
+            let v256: f64 = 0.5 * ((v251 + v251 + (v253 + v253) + (v255 + v255)) * t1564);
+            let v257: f64 = t219 * v256;
+            let v258: f64 = v256 * t1565;
+            let v259: f64 = t220 * v257 - t218 * v258;
+            let v260: f64 = t218 * v256;
+            let v261: f64 = t219 * v259 - t221 * v260;
+            let v262: f64 = v41 * t163 + s.q[2][2] * v252 - (v40 * t164 + s.q[2][1] * v254);
+            let v263: f64 = t223 * v259 + t221 * (0.5 * v259);
+            let v264: f64 = v40 * t162 + s.q[2][1] * v250 - (v38 * t163 + s.q[2][0] * v252);
+            let v265: f64 = v38 * t164 + s.q[2][0] * v254 - (v41 * t162 + s.q[2][2] * v250);
+            let v266: f64 = t300 * v261 + t222 * v262
+                + (t303 * v263 + t224 * (t302 * v252 + t163 * v264 - (t301 * v254 + t164 * v265)));
+            let v267: f64 = v38 + v266;
+            let v268: f64 = t301 * v261 + t222 * v265
+                + (t304 * v263 + t224 * (t300 * v254 + t164 * v262 - (t302 * v250 + t162 * v264)));
+            let v269: f64 = v40 + v268;
+            let v270: f64 = t302 * v261 + t222 * v264
+                + (t305 * v263 + t224 * (t301 * v250 + t162 * v265 - (t300 * v252 + t163 * v262)));
+            let v271: f64 = v41 + v270;
+            let v272: f64 = k[17]
+                * (t306 * v243 + t297 * v267 + (t307 * v245 + t298 * v269) + (t308 * v176 + t299 * v271));
+            let v273: f64 = t411 * v272 + t403 * v249;
+            let v274: f64 = t18 * v79 + t17 * v82 + (tension_2 * v83 + t20 * v85);
+            let v275: f64 = tension_3 * v74 + s.q[3][2] * v274;
+            let v276: f64 = k[18] * (v275 - v177);
+            let v277: f64 = k[28] * (v276 - v178);
+            let v278: f64 = tension_3 * v72 + s.q[3][1] * v274;
+            let v279: f64 = k[18] * (v278 - v180);
+            let v280: f64 = k[28] * (v279 - v181);
+            let v281: f64 = t53 * v40 + s.q[2][1] * v277 - (t50 * v41 + s.q[2][2] * v280);
+            let v282: f64 = tension_3 * v70 + s.q[3][0] * v274;
+            let v283: f64 = k[18] * (v282 - v184);
+            let v284: f64 = k[28] * (v283 - v185);
+            let v285: f64 = t47 * v41 + s.q[2][2] * v284 - (t53 * v38 + s.q[2][0] * v277);
+            let v286: f64 = t50 * v38 + s.q[2][0] * v280 - (t47 * v40 + s.q[2][1] * v284);
+            let v287: f64 = t73 * v40 + s.q[2][1] * v285 + (t72 * v38 + s.q[2][0] * v281)
+                + (t74 * v41 + s.q[2][2] * v286);
+            let v288: f64 = v281 - (v38 * t150 + s.q[2][0] * v287);
+            let v289: f64 = v45 + t147 * v288;
+            let v290: f64 = v286 - (v41 * t150 + s.q[2][2] * v287);
+            let v291: f64 = v49 + t147 * v290;
+            let v292: f64 = v285 - (v40 * t150 + s.q[2][1] * v287);
+            let v293: f64 = v47 + t147 * v292;
+            let v294: f64 = t362 * v252 + t163 * v291 - (t360 * v254 + t164 * v293);
+            let v295: f64 = t360 * v250 + t162 * v293 - (t358 * v252 + t163 * v289);
+            let v296: f64 = t358 * v254 + t164 * v289 - (t362 * v250 + t162 * v291);
+            let v297: f64 = t365 * v252 + t163 * v295 - (t364 * v254 + t164 * v296);
+            let v298: f64 = t369
+                * (v289 + (t363 * v261 + t222 * v294 + (t366 * v263 + t224 * v297)));
+            let v299: f64 = t363 * v254 + t164 * v294 - (t365 * v250 + t162 * v295);
+            let v300: f64 = t370
+                * (v293 + (t364 * v261 + t222 * v296 + (t367 * v263 + t224 * v299)));
+            let v301: f64 = t364 * v250 + t162 * v296 - (t363 * v252 + t163 * v294);
+            let v302: f64 = t371
+                * (v291 + (t365 * v261 + t222 * v295 + (t368 * v263 + t224 * v301)));
+            let v303: f64 = k[25] * v69 + (tension_3 * v78 + t15 * v274);
+            let v304: f64 = tension_4 * v75 + s.q[4][2] * v303;
+            let v305: f64 = k[19] * (v304 - v275);
+            let v306: f64 = k[29] * (v305 - v276);
+            let v307: f64 = tension_4 * v73 + s.q[4][1] * v303;
+            let v308: f64 = k[19] * (v307 - v278);
+            let v309: f64 = k[29] * (v308 - v279);
+            let v310: f64 = t62 * v72 + s.q[3][1] * v306 - (t59 * v74 + s.q[3][2] * v309);
+            let v311: f64 = tension_4 * v71 + s.q[4][0] * v303;
+            let v312: f64 = k[19] * (v311 - v282);
+            let v313: f64 = k[29] * (v312 - v283);
+            let v314: f64 = t56 * v74 + s.q[3][2] * v313 - (t62 * v70 + s.q[3][0] * v306);
+            let v315: f64 = t59 * v70 + s.q[3][0] * v309 - (t56 * v72 + s.q[3][1] * v313);
+            let v316: f64 = t76 * v72 + s.q[3][1] * v314 + (t75 * v70 + s.q[3][0] * v310)
+                + (t77 * v74 + s.q[3][2] * v315);
+            let v317: f64 = v310 - (v70 * t151 + s.q[3][0] * v316);
+            let v318: f64 = v53 + t147 * v317;
+            let v319: f64 = v53 * t147;
+            let v320: f64 = t165 * v319;
+            let v321: f64 = v56 * t147;
+            let v322: f64 = t166 * v321;
+            let v323: f64 = v58 * t147;
+            let v324: f64 = t167 * v323;
+            let v325: f64 = 0.5 * ((v320 + v320 + (v322 + v322) + (v324 + v324)) * t1567);
+            let v326: f64 = t234 * v325;
+            let v327: f64 = v325 * t1568;
+            let v328: f64 = t235 * v326 - t233 * v327;
+            let v329: f64 = t233 * v325;
+            let v330: f64 = t234 * v328 - t236 * v329;
+            let v331: f64 = v315 - (v74 * t151 + s.q[3][2] * v316);
+            let v332: f64 = v58 + t147 * v331;
+            let v333: f64 = v314 - (v72 * t151 + s.q[3][1] * v316);
+            let v334: f64 = v56 + t147 * v333;
+            let v335: f64 = t377 * v321 + t166 * v332 - (t375 * v323 + t167 * v334);
+            let v336: f64 = t238 * v328 + t236 * (0.5 * v328);
+            let v337: f64 = t375 * v319 + t165 * v334 - (t373 * v321 + t166 * v318);
+            let v338: f64 = t373 * v323 + t167 * v318 - (t377 * v319 + t165 * v332);
+            let v339: f64 = t380 * v321 + t166 * v337 - (t379 * v323 + t167 * v338);
+            let v340: f64 = t384
+                * (v318 + (t378 * v330 + t237 * v335 + (t381 * v336 + t239 * v339)));
+            let v341: f64 = t378 * v323 + t167 * v335 - (t380 * v319 + t165 * v337);
+            let v342: f64 = t385
+                * (v334 + (t379 * v330 + t237 * v338 + (t382 * v336 + t239 * v341)));
+            let v343: f64 = t379 * v319 + t165 * v338 - (t378 * v321 + t166 * v335);
+            let v344: f64 = t386
+                * (v332 + (t380 * v330 + t237 * v337 + (t383 * v336 + t239 * v343)));
+            let v345: f64 = k[30] * (-(k[20] * v304) - v305);
+            let v346: f64 = k[30] * (-(k[20] * v307) - v308);
+            let v347: f64 = t65 * v73 + s.q[4][1] * v345 - (t64 * v75 + s.q[4][2] * v346);
+            let v348: f64 = k[30] * (-(k[20] * v311) - v312);
+            let v349: f64 = t63 * v75 + s.q[4][2] * v348 - (t65 * v71 + s.q[4][0] * v345);
+            let v350: f64 = t64 * v71 + s.q[4][0] * v346 - (t63 * v73 + s.q[4][1] * v348);
+            let v351: f64 = t79 * v73 + s.q[4][1] * v349 + (t78 * v71 + s.q[4][0] * v347)
+                + (t80 * v75 + s.q[4][2] * v350);
+            let v352: f64 = v347 - (v71 * t152 + s.q[4][0] * v351);
+            let v353: f64 = v62 + t147 * v352;
+            let v354: f64 = v62 * t147;
+            let v355: f64 = t168 * v354;
+            let v356: f64 = v65 * t147;
+            let v357: f64 = t169 * v356;
+            let v358: f64 = v67 * t147;
+            let v359: f64 = t170 * v358;
+            let v360: f64 = 0.5 * ((v355 + v355 + (v357 + v357) + (v359 + v359)) * t1570);
+            let v361: f64 = t249 * v360;
+            let v362: f64 = v360 * t1571;
+            let v363: f64 = t250 * v361 - t248 * v362;
+            let v364: f64 = t248 * v360;
+            let v365: f64 = t249 * v363 - t251 * v364;
+            let v366: f64 = v350 - (v75 * t152 + s.q[4][2] * v351);
+            let v367: f64 = v67 + t147 * v366;
+            let v368: f64 = v349 - (v73 * t152 + s.q[4][1] * v351);
+            let v369: f64 = v65 + t147 * v368;
+            let v370: f64 = t392 * v356 + t169 * v367 - (t390 * v358 + t170 * v369);
+            let v371: f64 = t253 * v363 + t251 * (0.5 * v363);
+            let v372: f64 = t390 * v354 + t168 * v369 - (t388 * v356 + t169 * v353);
+            let v373: f64 = t388 * v358 + t170 * v353 - (t392 * v354 + t168 * v367);
+            let v374: f64 = t395 * v356 + t169 * v372 - (t394 * v358 + t170 * v373);
+            let v375: f64 = t399
+                * (v353 + (t393 * v365 + t252 * v370 + (t396 * v371 + t254 * v374)));
+            let v376: f64 = t393 * v358 + t170 * v370 - (t395 * v354 + t168 * v372);
+            let v377: f64 = t400
+                * (v369 + (t394 * v365 + t252 * v373 + (t397 * v371 + t254 * v376)));
+            let v378: f64 = t394 * v354 + t168 * v373 - (t393 * v356 + t169 * v370);
+            let v379: f64 = t401
+                * (v367 + (t395 * v365 + t252 * v372 + (t398 * v371 + t254 * v378)));
+            let v380: f64 = k[14] * (v375 + v375 + (v377 + v377) + (v379 + v379));
+            let v381: f64 = v74 * t166 + s.q[3][2] * v321 - (v72 * t167 + s.q[3][1] * v323);
+            let v382: f64 = v72 * t165 + s.q[3][1] * v319 - (v70 * t166 + s.q[3][0] * v321);
+            let v383: f64 = v70 * t167 + s.q[3][0] * v323 - (v74 * t165 + s.q[3][2] * v319);
+            let v384: f64 = t309 * v330 + t237 * v381
+                + (t312 * v336 + t239 * (t311 * v321 + t166 * v382 - (t310 * v323 + t167 * v383)));
+            let v385: f64 = v70 + v384;
+            let v386: f64 = v75 * t169 + s.q[4][2] * v356 - (v73 * t170 + s.q[4][1] * v358);
+            let v387: f64 = v73 * t168 + s.q[4][1] * v354 - (v71 * t169 + s.q[4][0] * v356);
+            let v388: f64 = v71 * t170 + s.q[4][0] * v358 - (v75 * t168 + s.q[4][2] * v354);
+            let v389: f64 = t318 * v365 + t252 * v386
+                + (t321 * v371 + t254 * (t320 * v356 + t169 * v387 - (t319 * v358 + t170 * v388)));
+            let v390: f64 = v71 + v389;
+            let v391: f64 = t310 * v330 + t237 * v383
+                + (t313 * v336 + t239 * (t309 * v323 + t167 * v381 - (t311 * v319 + t165 * v382)));
+            let v392: f64 = v72 + v391;
+            let v393: f64 = t319 * v365 + t252 * v388
+                + (t322 * v371 + t254 * (t318 * v358 + t170 * v386 - (t320 * v354 + t168 * v387)));
+            let v394: f64 = v73 + v393;
+            let v395: f64 = t311 * v330 + t237 * v382
+                + (t314 * v336 + t239 * (t310 * v319 + t165 * v383 - (t309 * v321 + t166 * v381)));
+            let v396: f64 = v74 + v395;
+            let v397: f64 = t320 * v365 + t252 * v387
+                + (t323 * v371 + t254 * (t319 * v354 + t168 * v388 - (t318 * v356 + t169 * v386)));
+            let v398: f64 = v75 + v397;
+            let v399: f64 = k[19]
+                * (t324 * v385 + t315 * v390 + (t325 * v392 + t316 * v394) + (t326 * v396 + t317 * v398));
+            let v400: f64 = k[25] * v399;
+            let v401: f64 = k[13] * (v340 + v340 + (v342 + v342) + (v344 + v344))
+                + (t412 * v380 + t406 * v400);
+            let v402: f64 = k[18]
+                * (t315 * v267 + t306 * v385 + (t316 * v269 + t307 * v392) + (t317 * v271 + t308 * v396));
+            let v403: f64 = (t412 * v399 + t405 * v400) * t1574;
+            let v404: f64 = t414 * v402 + t404 * v403;
+            let v405: f64 = k[12] * (v298 + v298 + (v300 + v300) + (v302 + v302))
+                + (t415 * v248 + t410 * v273) + (t416 * v401 + t413 * v404);
+            let v406: f64 = t418 * v405
+                - t417 * ((-(t415 * v272 + t403 * v273) - (t416 * v402 + t404 * v404)) * t1575);
+            let v407: f64 = t411 * v248 + t410 * v249 + (t419 * v273 + t415 * v406);
+            let v408: f64 = t420 * v176 + t299 * v407;
+            let v409: f64 = k[24] * v241 + (t420 * v247 + t409 * v407);
+            let v410: f64 = t421 * v239 + t290 * v409;
+            let v411: f64 = k[16] * (v408 - v410);
+            let v412: f64 = k[15] * (v410 - (d[32] * t275 + u.f * v237));
+            let v413: f64 = k[26] * (v411 - v412);
+            let v414: f64 = t420 * v245 + t298 * v407;
+            let v415: f64 = t421 * v158 + t289 * v409;
+            let v416: f64 = k[16] * (v414 - v415);
+            let v417: f64 = k[15] * (v415 - (d[32] * t270 + u.f * v232));
+            let v418: f64 = k[26] * (v416 - v417);
+            let v419: f64 = t435 * v158 + t289 * v413 - (t431 * v239 + t290 * v418);
+            let v420: f64 = t420 * v243 + t297 * v407;
+            let v421: f64 = t421 * v227 + t288 * v409;
+            let v422: f64 = k[16] * (v420 - v421);
+            let v423: f64 = k[15] * (v421 - (d[32] * t265 + u.f * v225));
+            let v424: f64 = k[26] * (v422 - v423);
+            let v425: f64 = t427 * v239 + t290 * v424 - (t435 * v227 + t288 * v413);
+            let v426: f64 = t467 * v116 + t156 * v425 - (t466 * v109 + t157 * v419);
+            let v427: f64 = t431 * v227 + t288 * v418 - (t427 * v158 + t289 * v424);
+            let v428: f64 = t466 * v112 + t158 * v419 - (t468 * v116 + t156 * v427);
+            let v429: f64 = t468 * v109 + t157 * v427 - (t467 * v112 + t158 * v425);
+            let v430: f64 = t493 * v154
+                + t194 * (t492 * v109 + t157 * v426 - (t491 * v112 + t158 * v428))
+                - (t490 * v152 + t192 * v429);
+            let v431: f64 = v419 + v430;
+            let v432: f64 = t494 * v154
+                + t194 * (t490 * v112 + t158 * v429 - (t492 * v116 + t156 * v426))
+                - (t491 * v152 + t192 * v428);
+            let v433: f64 = v425 + v432;
+            let v434: f64 = t495 * v154
+                + t194 * (t491 * v116 + t156 * v428 - (t490 * v109 + t157 * v429))
+                - (t492 * v152 + t192 * v426);
+            let v435: f64 = v427 + v434;
+            let v436: f64 = v3 * t496 + s.q[0][0] * v431 + (v6 * t497 + s.q[0][1] * v433)
+                + (v26 * t498 + s.q[0][2] * v435);
+            let v437: f64 = v431 - (v3 * t499 + s.q[0][0] * v436);
+            let v438: f64 = v4 + t147 * v437;
+            let v439: f64 = v435 - (v26 * t499 + s.q[0][2] * v436);
+            let v440: f64 = v20 + t147 * v439;
+            let v441: f64 = v433 - (v6 * t499 + s.q[0][1] * v436);
+            let v442: f64 = v18 + t147 * v441;
+            let v443: f64 = t737 * v133 + t549 * v440 - (t735 * v137 + t551 * v442);
+            let v444: f64 = t735 * v129 + t547 * v442 - (t733 * v133 + t549 * v438);
+            let v445: f64 = t733 * v137 + t551 * v438 - (t737 * v129 + t547 * v440);
+            let v446: f64 = t740 * v133 + t549 * v444 - (t739 * v137 + t551 * v445);
+            let v447: f64 = t744
+                * (v438 + (t738 * v144 + t597 * v443 + (t741 * v146 + t599 * v446)));
+            let v448: f64 = t738 * v137 + t551 * v443 - (t740 * v129 + t547 * v444);
+            let v449: f64 = t745
+                * (v442 + (t739 * v144 + t597 * v445 + (t742 * v146 + t599 * v448)));
+            let v450: f64 = t739 * v129 + t547 * v445 - (t738 * v133 + t549 * v443);
+            let v451: f64 = t746
+                * (v440 + (t740 * v144 + t597 * v444 + (t743 * v146 + t599 * v450)));
+            let v452: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
+            let v453: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
+            let v454: f64 = d[33]
+                - (t83 * d[10] + s.big_omega[1] * v452 - (t82 * d[11] + s.big_omega[2] * v453));
+            let v455: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
+            let v456: f64 = d[34]
+                - (t81 * d[11] + s.big_omega[2] * v455 - (t83 * d[9] + s.big_omega[0] * v452));
+            let v457: f64 = d[35]
+                - (t82 * d[9] + s.big_omega[0] * v453 - (t81 * d[10] + s.big_omega[1] * v455));
+            let v458: f64 = k[31] * v454 + k[32] * v456 + k[33] * v457;
+            let v459: f64 = d[9] + t147 * v458;
+            let v460: f64 = k[37] * v454 + k[38] * v456 + k[39] * v457;
+            let v461: f64 = d[11] + t147 * v460;
+            let v462: f64 = k[34] * v454 + k[35] * v456 + k[36] * v457;
+            let v463: f64 = d[10] + t147 * v462;
+            let v464: f64 = t281 * v210 + t154 * v461 - (t280 * v212 + t155 * v463);
+            let v465: f64 = t184 * (t180 * (v215 * t1557) - t181 * (v215 - t172 * v218))
+                + t182 * (-(t183 * v216) - t175 * (0.25 * v216));
+            let v466: f64 = t280 * v208 + t153 * v463 - (t279 * v210 + t154 * v459);
+            let v467: f64 = t279 * v212 + t155 * v459 - (t281 * v208 + t153 * v461);
+            let v468: f64 = v459 + 0.5 * v464
+                + (t487 * v465 + t185 * (t486 * v210 + t154 * v466 - (t485 * v212 + t155 * v467)));
+            let v469: f64 = t147 * v468;
+            let v470: f64 = t541 * v469;
+            let v471: f64 = v463 + 0.5 * v467
+                + (t488 * v465 + t185 * (t484 * v212 + t155 * v464 - (t486 * v208 + t153 * v466)));
+            let v472: f64 = t147 * v471;
+            let v473: f64 = t543 * v472;
+            let v474: f64 = v461 + 0.5 * v466
+                + (t489 * v465 + t185 * (t485 * v208 + t153 * v467 - (t484 * v210 + t154 * v464)));
+            let v475: f64 = t147 * v474;
+            let v476: f64 = t545 * v475;
+            let v477: f64 = 0.5 * ((v470 + v470 + (v473 + v473) + (v476 + v476)) * t1576);
+            let v478: f64 = t579 * v477;
+            let v479: f64 = v477 * t1577;
+            let v480: f64 = t580 * v478 - t578 * v479;
+            let v481: f64 = t578 * v477;
+            let v482: f64 = t579 * v480 - t581 * v481;
+            let v483: f64 = t583 * v480 + t581 * (0.5 * v480);
+            let v484: f64 = t666 * v472
+                + t543 * (v221 * t545 + s.r[0][1] * v475 - (v23 * t543 + s.r[0][2] * v472))
+                - (t667 * v469 + t541 * (v23 * t541 + s.r[0][2] * v469 - (v220 * t545 + s.r[0][0] * v475)));
+            let v485: f64 = t668 * v482
+                + t582 * (v220 * t543 + s.r[0][0] * v472 - (v221 * t541 + s.r[0][1] * v469))
+                + (t669 * v483 + t584 * v484);
+            let v486: f64 = v23 + v485;
+            let v487: f64 = t671 * v472
+                + t543 * (v229 * t545 + s.r[1][1] * v475 - (v24 * t543 + s.r[1][2] * v472))
+                - (t672 * v469 + t541 * (v24 * t541 + s.r[1][2] * v469 - (v228 * t545 + s.r[1][0] * v475)));
+            let v488: f64 = t673 * v482
+                + t582 * (v228 * t543 + s.r[1][0] * v472 - (v229 * t541 + s.r[1][1] * v469))
+                + (t674 * v483 + t584 * v487);
+            let v489: f64 = v24 + v488;
+            let v490: f64 = t688 * v144 + t597 * v148
+                + (t691 * v146 + t599 * (t687 * v137 + t551 * v145 - (t689 * v129 + t547 * v147)));
+            let v491: f64 = v6 + v490;
+            let v492: f64 = t676 * v472
+                + t543 * (v234 * t545 + s.r[2][1] * v475 - (v25 * t543 + s.r[2][2] * v472))
+                - (t677 * v469 + t541 * (v25 * t541 + s.r[2][2] * v469 - (v233 * t545 + s.r[2][0] * v475)));
+            let v493: f64 = t678 * v482
+                + t582 * (v233 * t543 + s.r[2][0] * v472 - (v234 * t541 + s.r[2][1] * v469))
+                + (t679 * v483 + t584 * v492);
+            let v494: f64 = v25 + v493;
+            let v495: f64 = t689 * v144 + t597 * v147
+                + (t692 * v146 + t599 * (t688 * v129 + t547 * v148 - (t687 * v133 + t549 * v145)));
+            let v496: f64 = v26 + v495;
+            let v497: f64 = t7
+                * (t693 * v486 + t670 * v150 + (t694 * v489 + t675 * v491) + (t695 * v494 + t680 * v496));
+            let v498: f64 = k[10] * (v447 + v447 + (v449 + v449) + (v451 + v451))
+                + (v22 * t812 + v497);
+            let v499: f64 = t214 * (t210 * (v166 * t1563) - t211 * (v166 - t202 * v169))
+                + t212 * (-(t213 * v167) - t205 * (0.25 * v167));
+            let v500: f64 = v191 + 0.5 * v196 + (t351 * v499 + t215 * v199);
+            let v501: f64 = t147 * v500;
+            let v502: f64 = t553 * v501;
+            let v503: f64 = v195 + 0.5 * v198 + (t352 * v499 + t215 * v201);
+            let v504: f64 = t147 * v503;
+            let v505: f64 = t555 * v504;
+            let v506: f64 = v193 + 0.5 * v197 + (t353 * v499 + t215 * v203);
+            let v507: f64 = t147 * v506;
+            let v508: f64 = t557 * v507;
+            let v509: f64 = 0.5 * ((v502 + v502 + (v505 + v505) + (v508 + v508)) * t1582);
+            let v510: f64 = t609 * v509;
+            let v511: f64 = v509 * t1583;
+            let v512: f64 = t610 * v510 - t608 * v511;
+            let v513: f64 = t608 * v509;
+            let v514: f64 = t609 * v512 - t611 * v513;
+            let v515: f64 = v9 * t555 + s.q[1][2] * v504 - (v30 * t557 + s.q[1][1] * v507);
+            let v516: f64 = t613 * v512 + t611 * (0.5 * v512);
+            let v517: f64 = v30 * t553 + s.q[1][1] * v501 - (v29 * t555 + s.q[1][0] * v504);
+            let v518: f64 = v29 * t557 + s.q[1][0] * v507 - (v9 * t553 + s.q[1][2] * v501);
+            let v519: f64 = t696 * v514 + t612 * v515
+                + (t699 * v516 + t614 * (t698 * v504 + t555 * v517 - (t697 * v507 + t557 * v518)));
+            let v520: f64 = v29 + v519;
+            let v521: f64 = t697 * v514 + t612 * v518
+                + (t700 * v516 + t614 * (t696 * v507 + t557 * v515 - (t698 * v501 + t553 * v517)));
+            let v522: f64 = v30 + v521;
+            let v523: f64 = t698 * v514 + t612 * v517
+                + (t701 * v516 + t614 * (t697 * v501 + t553 * v518 - (t696 * v504 + t555 * v515)));
+            let v524: f64 = v9 + v523;
+            let v525: f64 = k[16]
+                * (t702 * v150 + t693 * v520 + (t703 * v491 + t694 * v522) + (t704 * v496 + t695 * v524));
+            let v526: f64 = k[24] * v525;
+            let v527: f64 = t419 * v271 + t308 * v406;
+            let v528: f64 = k[17] * (v527 - v408);
+            let v529: f64 = k[27] * (v528 - v411);
+            let v530: f64 = t419 * v269 + t307 * v406;
+            let v531: f64 = k[17] * (v530 - v414);
+            let v532: f64 = k[27] * (v531 - v416);
+            let v533: f64 = t444 * v245 + t298 * v529 - (t441 * v176 + t299 * v532);
+            let v534: f64 = t419 * v267 + t306 * v406;
+            let v535: f64 = k[17] * (v534 - v420);
+            let v536: f64 = k[27] * (v535 - v422);
+            let v537: f64 = t438 * v176 + t299 * v536 - (t444 * v243 + t297 * v529);
+            let v538: f64 = t470 * v159 + t159 * v537 - (t469 * v161 + t160 * v533);
+            let v539: f64 = t441 * v243 + t297 * v532 - (t438 * v245 + t298 * v536);
+            let v540: f64 = t469 * v163 + t161 * v533 - (t471 * v159 + t159 * v539);
+            let v541: f64 = t471 * v161 + t160 * v539 - (t470 * v163 + t161 * v537);
+            let v542: f64 = t503 * v172
+                + t209 * (t502 * v161 + t160 * v538 - (t501 * v163 + t161 * v540))
+                - (t500 * v170 + t207 * v541);
+            let v543: f64 = v533 + v542;
+            let v544: f64 = t504 * v172
+                + t209 * (t500 * v163 + t161 * v541 - (t502 * v159 + t159 * v538))
+                - (t501 * v170 + t207 * v540);
+            let v545: f64 = v537 + v544;
+            let v546: f64 = t505 * v172
+                + t209 * (t501 * v159 + t159 * v540 - (t500 * v161 + t160 * v541))
+                - (t502 * v170 + t207 * v538);
+            let v547: f64 = v539 + v546;
+            let v548: f64 = v29 * t506 + s.q[1][0] * v543 + (v30 * t507 + s.q[1][1] * v545)
+                + (v9 * t508 + s.q[1][2] * v547);
+            let v549: f64 = v543 - (v29 * t509 + s.q[1][0] * v548);
+            let v550: f64 = v11 + t147 * v549;
+            let v551: f64 = v547 - (v9 * t509 + s.q[1][2] * v548);
+            let v552: f64 = v15 + t147 * v551;
+            let v553: f64 = v545 - (v30 * t509 + s.q[1][1] * v548);
+            let v554: f64 = v13 + t147 * v553;
+            let v555: f64 = t752 * v504 + t555 * v552 - (t750 * v507 + t557 * v554);
+            let v556: f64 = t750 * v501 + t553 * v554 - (t748 * v504 + t555 * v550);
+            let v557: f64 = t748 * v507 + t557 * v550 - (t752 * v501 + t553 * v552);
+            let v558: f64 = t755 * v504 + t555 * v556 - (t754 * v507 + t557 * v557);
+            let v559: f64 = t759
+                * (v550 + (t753 * v514 + t612 * v555 + (t756 * v516 + t614 * v558)));
+            let v560: f64 = t753 * v507 + t557 * v555 - (t755 * v501 + t553 * v556);
+            let v561: f64 = t760
+                * (v554 + (t754 * v514 + t612 * v557 + (t757 * v516 + t614 * v560)));
+            let v562: f64 = t754 * v501 + t553 * v557 - (t753 * v504 + t555 * v555);
+            let v563: f64 = t761
+                * (v552 + (t755 * v514 + t612 * v556 + (t758 * v516 + t614 * v562)));
+            let v564: f64 = k[11] * (v559 + v559 + (v561 + v561) + (v563 + v563))
+                + (t814 * v498 + t813 * v526);
+            let v565: f64 = (t814 * v525 + t807 * v526) * t1594;
+            let v566: f64 = t229 * (t225 * (v257 * t1566) - t226 * (v257 - t217 * v260))
+                + t227 * (-(t228 * v258) - t220 * (0.25 * v258));
+            let v567: f64 = v289 + 0.5 * v294 + (t366 * v566 + t230 * v297);
+            let v568: f64 = t147 * v567;
+            let v569: f64 = t559 * v568;
+            let v570: f64 = v293 + 0.5 * v296 + (t367 * v566 + t230 * v299);
+            let v571: f64 = t147 * v570;
+            let v572: f64 = t561 * v571;
+            let v573: f64 = v291 + 0.5 * v295 + (t368 * v566 + t230 * v301);
+            let v574: f64 = t147 * v573;
+            let v575: f64 = t563 * v574;
+            let v576: f64 = 0.5 * ((v569 + v569 + (v572 + v572) + (v575 + v575)) * t1585);
+            let v577: f64 = t624 * v576;
+            let v578: f64 = v576 * t1586;
+            let v579: f64 = t625 * v577 - t623 * v578;
+            let v580: f64 = t623 * v576;
+            let v581: f64 = t624 * v579 - t626 * v580;
+            let v582: f64 = v41 * t561 + s.q[2][2] * v571 - (v40 * t563 + s.q[2][1] * v574);
+            let v583: f64 = t628 * v579 + t626 * (0.5 * v579);
+            let v584: f64 = v40 * t559 + s.q[2][1] * v568 - (v38 * t561 + s.q[2][0] * v571);
+            let v585: f64 = v38 * t563 + s.q[2][0] * v574 - (v41 * t559 + s.q[2][2] * v568);
+            let v586: f64 = t705 * v581 + t627 * v582
+                + (t708 * v583 + t629 * (t707 * v571 + t561 * v584 - (t706 * v574 + t563 * v585)));
+            let v587: f64 = v38 + v586;
+            let v588: f64 = t706 * v581 + t627 * v585
+                + (t709 * v583 + t629 * (t705 * v574 + t563 * v582 - (t707 * v568 + t559 * v584)));
+            let v589: f64 = v40 + v588;
+            let v590: f64 = t707 * v581 + t627 * v584
+                + (t710 * v583 + t629 * (t706 * v568 + t559 * v585 - (t705 * v571 + t561 * v582)));
+            let v591: f64 = v41 + v590;
+            let v592: f64 = k[17]
+                * (t711 * v520 + t702 * v587 + (t712 * v522 + t703 * v589) + (t713 * v524 + t704 * v591));
+            let v593: f64 = t816 * v592 + t808 * v565;
+            let v594: f64 = t414 * v401 + t413 * v403 + (t419 * v404 + t416 * v406);
+            let v595: f64 = t422 * v396 + t317 * v594;
+            let v596: f64 = k[18] * (v595 - v527);
+            let v597: f64 = k[28] * (v596 - v528);
+            let v598: f64 = t422 * v392 + t316 * v594;
+            let v599: f64 = k[18] * (v598 - v530);
+            let v600: f64 = k[28] * (v599 - v531);
+            let v601: f64 = t453 * v269 + t307 * v597 - (t450 * v271 + t308 * v600);
+            let v602: f64 = t422 * v385 + t315 * v594;
+            let v603: f64 = k[18] * (v602 - v534);
+            let v604: f64 = k[28] * (v603 - v535);
+            let v605: f64 = t447 * v271 + t308 * v604 - (t453 * v267 + t306 * v597);
+            let v606: f64 = t473 * v250 + t162 * v605 - (t472 * v252 + t163 * v601);
+            let v607: f64 = t450 * v267 + t306 * v600 - (t447 * v269 + t307 * v604);
+            let v608: f64 = t472 * v254 + t164 * v601 - (t474 * v250 + t162 * v607);
+            let v609: f64 = t474 * v252 + t163 * v607 - (t473 * v254 + t164 * v605);
+            let v610: f64 = t513 * v263
+                + t224 * (t512 * v252 + t163 * v606 - (t511 * v254 + t164 * v608))
+                - (t510 * v261 + t222 * v609);
+            let v611: f64 = v601 + v610;
+            let v612: f64 = t514 * v263
+                + t224 * (t510 * v254 + t164 * v609 - (t512 * v250 + t162 * v606))
+                - (t511 * v261 + t222 * v608);
+            let v613: f64 = v605 + v612;
+            let v614: f64 = t515 * v263
+                + t224 * (t511 * v250 + t162 * v608 - (t510 * v252 + t163 * v609))
+                - (t512 * v261 + t222 * v606);
+            let v615: f64 = v607 + v614;
+            let v616: f64 = v38 * t516 + s.q[2][0] * v611 + (v40 * t517 + s.q[2][1] * v613)
+                + (v41 * t518 + s.q[2][2] * v615);
+            let v617: f64 = v611 - (v38 * t519 + s.q[2][0] * v616);
+            let v618: f64 = v45 + t147 * v617;
+            let v619: f64 = v615 - (v41 * t519 + s.q[2][2] * v616);
+            let v620: f64 = v49 + t147 * v619;
+            let v621: f64 = v613 - (v40 * t519 + s.q[2][1] * v616);
+            let v622: f64 = v47 + t147 * v621;
+            let v623: f64 = t767 * v571 + t561 * v620 - (t765 * v574 + t563 * v622);
+            let v624: f64 = t765 * v568 + t559 * v622 - (t763 * v571 + t561 * v618);
+            let v625: f64 = t763 * v574 + t563 * v618 - (t767 * v568 + t559 * v620);
+            let v626: f64 = t770 * v571 + t561 * v624 - (t769 * v574 + t563 * v625);
+            let v627: f64 = t774
+                * (v618 + (t768 * v581 + t627 * v623 + (t771 * v583 + t629 * v626)));
+            let v628: f64 = t768 * v574 + t563 * v623 - (t770 * v568 + t559 * v624);
+            let v629: f64 = t775
+                * (v622 + (t769 * v581 + t627 * v625 + (t772 * v583 + t629 * v628)));
+            let v630: f64 = t769 * v568 + t559 * v625 - (t768 * v571 + t561 * v623);
+            let v631: f64 = t776
+                * (v620 + (t770 * v581 + t627 * v624 + (t773 * v583 + t629 * v630)));
+            let v632: f64 = k[25] * v380 + (t422 * v400 + t412 * v594);
+            let v633: f64 = t423 * v398 + t326 * v632;
+            let v634: f64 = k[19] * (v633 - v595);
+            let v635: f64 = k[29] * (v634 - v596);
+            let v636: f64 = t423 * v394 + t325 * v632;
+            let v637: f64 = k[19] * (v636 - v598);
+            let v638: f64 = k[29] * (v637 - v599);
+            let v639: f64 = t462 * v392 + t316 * v635 - (t459 * v396 + t317 * v638);
+            let v640: f64 = t423 * v390 + t324 * v632;
+            let v641: f64 = k[19] * (v640 - v602);
+            let v642: f64 = k[29] * (v641 - v603);
+            let v643: f64 = t456 * v396 + t317 * v642 - (t462 * v385 + t315 * v635);
+            let v644: f64 = t476 * v319 + t165 * v643 - (t475 * v321 + t166 * v639);
+            let v645: f64 = t459 * v385 + t315 * v638 - (t456 * v392 + t316 * v642);
+            let v646: f64 = t475 * v323 + t167 * v639 - (t477 * v319 + t165 * v645);
+            let v647: f64 = t477 * v321 + t166 * v645 - (t476 * v323 + t167 * v643);
+            let v648: f64 = t523 * v336
+                + t239 * (t522 * v321 + t166 * v644 - (t521 * v323 + t167 * v646))
+                - (t520 * v330 + t237 * v647);
+            let v649: f64 = v639 + v648;
+            let v650: f64 = t524 * v336
+                + t239 * (t520 * v323 + t167 * v647 - (t522 * v319 + t165 * v644))
+                - (t521 * v330 + t237 * v646);
+            let v651: f64 = v643 + v650;
+            let v652: f64 = t525 * v336
+                + t239 * (t521 * v319 + t165 * v646 - (t520 * v321 + t166 * v647))
+                - (t522 * v330 + t237 * v644);
+            let v653: f64 = v645 + v652;
+            let v654: f64 = v70 * t526 + s.q[3][0] * v649 + (v72 * t527 + s.q[3][1] * v651)
+                + (v74 * t528 + s.q[3][2] * v653);
+            let v655: f64 = v649 - (v70 * t529 + s.q[3][0] * v654);
+            let v656: f64 = v53 + t147 * v655;
+            let v657: f64 = t244 * (t240 * (v326 * t1569) - t241 * (v326 - t232 * v329))
+                + t242 * (-(t243 * v327) - t235 * (0.25 * v327));
+            let v658: f64 = v318 + 0.5 * v335 + (t381 * v657 + t245 * v339);
+            let v659: f64 = t147 * v658;
+            let v660: f64 = t565 * v659;
+            let v661: f64 = v334 + 0.5 * v338 + (t382 * v657 + t245 * v341);
+            let v662: f64 = t147 * v661;
+            let v663: f64 = t567 * v662;
+            let v664: f64 = v332 + 0.5 * v337 + (t383 * v657 + t245 * v343);
+            let v665: f64 = t147 * v664;
+            let v666: f64 = t569 * v665;
+            let v667: f64 = 0.5 * ((v660 + v660 + (v663 + v663) + (v666 + v666)) * t1588);
+            let v668: f64 = t639 * v667;
+            let v669: f64 = v667 * t1589;
+            let v670: f64 = t640 * v668 - t638 * v669;
+            let v671: f64 = t638 * v667;
+            let v672: f64 = t639 * v670 - t641 * v671;
+            let v673: f64 = v653 - (v74 * t529 + s.q[3][2] * v654);
+            let v674: f64 = v58 + t147 * v673;
+            let v675: f64 = v651 - (v72 * t529 + s.q[3][1] * v654);
+            let v676: f64 = v56 + t147 * v675;
+            let v677: f64 = t782 * v662 + t567 * v674 - (t780 * v665 + t569 * v676);
+            let v678: f64 = t643 * v670 + t641 * (0.5 * v670);
+            let v679: f64 = t780 * v659 + t565 * v676 - (t778 * v662 + t567 * v656);
+            let v680: f64 = t778 * v665 + t569 * v656 - (t782 * v659 + t565 * v674);
+            let v681: f64 = t785 * v662 + t567 * v679 - (t784 * v665 + t569 * v680);
+            let v682: f64 = t789
+                * (v656 + (t783 * v672 + t642 * v677 + (t786 * v678 + t644 * v681)));
+            let v683: f64 = t783 * v665 + t569 * v677 - (t785 * v659 + t565 * v679);
+            let v684: f64 = t790
+                * (v676 + (t784 * v672 + t642 * v680 + (t787 * v678 + t644 * v683)));
+            let v685: f64 = t784 * v659 + t565 * v680 - (t783 * v662 + t567 * v677);
+            let v686: f64 = t791
+                * (v674 + (t785 * v672 + t642 * v679 + (t788 * v678 + t644 * v685)));
+            let v687: f64 = k[30] * (-(k[20] * v633) - v634);
+            let v688: f64 = k[30] * (-(k[20] * v636) - v637);
+            let v689: f64 = t465 * v394 + t325 * v687 - (t464 * v398 + t326 * v688);
+            let v690: f64 = k[30] * (-(k[20] * v640) - v641);
+            let v691: f64 = t463 * v398 + t326 * v690 - (t465 * v390 + t324 * v687);
+            let v692: f64 = t479 * v354 + t168 * v691 - (t478 * v356 + t169 * v689);
+            let v693: f64 = t464 * v390 + t324 * v688 - (t463 * v394 + t325 * v690);
+            let v694: f64 = t478 * v358 + t170 * v689 - (t480 * v354 + t168 * v693);
+            let v695: f64 = t480 * v356 + t169 * v693 - (t479 * v358 + t170 * v691);
+            let v696: f64 = t533 * v371
+                + t254 * (t532 * v356 + t169 * v692 - (t531 * v358 + t170 * v694))
+                - (t530 * v365 + t252 * v695);
+            let v697: f64 = v689 + v696;
+            let v698: f64 = t534 * v371
+                + t254 * (t530 * v358 + t170 * v695 - (t532 * v354 + t168 * v692))
+                - (t531 * v365 + t252 * v694);
+            let v699: f64 = v691 + v698;
+            let v700: f64 = t535 * v371
+                + t254 * (t531 * v354 + t168 * v694 - (t530 * v356 + t169 * v695))
+                - (t532 * v365 + t252 * v692);
+            let v701: f64 = v693 + v700;
+            let v702: f64 = v71 * t536 + s.q[4][0] * v697 + (v73 * t537 + s.q[4][1] * v699)
+                + (v75 * t538 + s.q[4][2] * v701);
+            let v703: f64 = v697 - (v71 * t539 + s.q[4][0] * v702);
+            let v704: f64 = v62 + t147 * v703;
+            let v705: f64 = t259 * (t255 * (v361 * t1572) - t256 * (v361 - t247 * v364))
+                + t257 * (-(t258 * v362) - t250 * (0.25 * v362));
+            let v706: f64 = v353 + 0.5 * v370 + (t396 * v705 + t260 * v374);
+            let v707: f64 = t147 * v706;
+            let v708: f64 = t571 * v707;
+            let v709: f64 = v369 + 0.5 * v373 + (t397 * v705 + t260 * v376);
+            let v710: f64 = t147 * v709;
+            let v711: f64 = t573 * v710;
+            let v712: f64 = v367 + 0.5 * v372 + (t398 * v705 + t260 * v378);
+            let v713: f64 = t147 * v712;
+            let v714: f64 = t575 * v713;
+            let v715: f64 = 0.5 * ((v708 + v708 + (v711 + v711) + (v714 + v714)) * t1591);
+            let v716: f64 = t654 * v715;
+            let v717: f64 = v715 * t1592;
+            let v718: f64 = t655 * v716 - t653 * v717;
+            let v719: f64 = t653 * v715;
+            let v720: f64 = t654 * v718 - t656 * v719;
+            let v721: f64 = v701 - (v75 * t539 + s.q[4][2] * v702);
+            let v722: f64 = v67 + t147 * v721;
+            let v723: f64 = v699 - (v73 * t539 + s.q[4][1] * v702);
+            let v724: f64 = v65 + t147 * v723;
+            let v725: f64 = t797 * v710 + t573 * v722 - (t795 * v713 + t575 * v724);
+            let v726: f64 = t658 * v718 + t656 * (0.5 * v718);
+            let v727: f64 = t795 * v707 + t571 * v724 - (t793 * v710 + t573 * v704);
+            let v728: f64 = t793 * v713 + t575 * v704 - (t797 * v707 + t571 * v722);
+            let v729: f64 = t800 * v710 + t573 * v727 - (t799 * v713 + t575 * v728);
+            let v730: f64 = t804
+                * (v704 + (t798 * v720 + t657 * v725 + (t801 * v726 + t659 * v729)));
+            let v731: f64 = t798 * v713 + t575 * v725 - (t800 * v707 + t571 * v727);
+            let v732: f64 = t805
+                * (v724 + (t799 * v720 + t657 * v728 + (t802 * v726 + t659 * v731)));
+            let v733: f64 = t799 * v707 + t571 * v728 - (t798 * v710 + t573 * v725);
+            let v734: f64 = t806
+                * (v722 + (t800 * v720 + t657 * v727 + (t803 * v726 + t659 * v733)));
+            let v735: f64 = k[14] * (v730 + v730 + (v732 + v732) + (v734 + v734));
+            let v736: f64 = v74 * t567 + s.q[3][2] * v662 - (v72 * t569 + s.q[3][1] * v665);
+            let v737: f64 = v72 * t565 + s.q[3][1] * v659 - (v70 * t567 + s.q[3][0] * v662);
+            let v738: f64 = v70 * t569 + s.q[3][0] * v665 - (v74 * t565 + s.q[3][2] * v659);
+            let v739: f64 = t714 * v672 + t642 * v736
+                + (t717 * v678 + t644 * (t716 * v662 + t567 * v737 - (t715 * v665 + t569 * v738)));
+            let v740: f64 = v70 + v739;
+            let v741: f64 = v75 * t573 + s.q[4][2] * v710 - (v73 * t575 + s.q[4][1] * v713);
+            let v742: f64 = v73 * t571 + s.q[4][1] * v707 - (v71 * t573 + s.q[4][0] * v710);
+            let v743: f64 = v71 * t575 + s.q[4][0] * v713 - (v75 * t571 + s.q[4][2] * v707);
+            let v744: f64 = t723 * v720 + t657 * v741
+                + (t726 * v726 + t659 * (t725 * v710 + t573 * v742 - (t724 * v713 + t575 * v743)));
+            let v745: f64 = v71 + v744;
+            let v746: f64 = t715 * v672 + t642 * v738
+                + (t718 * v678 + t644 * (t714 * v665 + t569 * v736 - (t716 * v659 + t565 * v737)));
+            let v747: f64 = v72 + v746;
+            let v748: f64 = t724 * v720 + t657 * v743
+                + (t727 * v726 + t659 * (t723 * v713 + t575 * v741 - (t725 * v707 + t571 * v742)));
+            let v749: f64 = v73 + v748;
+            let v750: f64 = t716 * v672 + t642 * v737
+                + (t719 * v678 + t644 * (t715 * v659 + t565 * v738 - (t714 * v662 + t567 * v736)));
+            let v751: f64 = v74 + v750;
+            let v752: f64 = t725 * v720 + t657 * v742
+                + (t728 * v726 + t659 * (t724 * v707 + t571 * v743 - (t723 * v710 + t573 * v741)));
+            let v753: f64 = v75 + v752;
+            let v754: f64 = k[19]
+                * (t729 * v740 + t720 * v745 + (t730 * v747 + t721 * v749) + (t731 * v751 + t722 * v753));
+            let v755: f64 = k[25] * v754;
+            let v756: f64 = k[13] * (v682 + v682 + (v684 + v684) + (v686 + v686))
+                + (t817 * v735 + t811 * v755);
+            let v757: f64 = k[18]
+                * (t720 * v587 + t711 * v740 + (t721 * v589 + t712 * v747) + (t722 * v591 + t713 * v751));
+            let v758: f64 = (t817 * v754 + t810 * v755) * t1595;
+            let v759: f64 = t819 * v757 + t809 * v758;
+            let v760: f64 = k[12] * (v627 + v627 + (v629 + v629) + (v631 + v631))
+                + (t820 * v564 + t815 * v593) + (t821 * v756 + t818 * v759);
+            let v761: f64 = t823 * v760
+                - t822 * ((-(t820 * v592 + t808 * v593) - (t821 * v757 + t809 * v759)) * t1596);
+            let v762: f64 = t816 * v564 + t815 * v565 + (t824 * v593 + t820 * v761);
+            let v763: f64 = k[24] * v498 + (t825 * v526 + t814 * v762);
+            let v764: f64 = t826 * v150 + t693 * v763;
+            let v765: f64 = k[15] * (v764 - (d[32] * t670 + u.f * v486));
+            let v766: f64 = d[0]
+                + t1350 * (d[3] + (d[3] + dt * v765) + 2.0 * (d[3] + v102 * t147 + (d[3] + t147 * v423)));
+            col[0] = v766;
+            let v767: f64 = t826 * v491 + t694 * v763;
+            let v768: f64 = k[15] * (v767 - (d[32] * t675 + u.f * v489));
+            let v769: f64 = d[1]
+                + t1350 * (d[4] + (d[4] + dt * v768) + 2.0 * (d[4] + v96 * t147 + (d[4] + t147 * v417)));
+            col[1] = v769;
+            let v770: f64 = t826 * v496 + t695 * v763;
+            let v771: f64 = k[15] * (v770 - (d[32] * t680 + u.f * v494));
+            let v772: f64 = d[2]
+                + t1350 * (d[5] + (d[5] + dt * v771) + 2.0 * (d[5] + v91 * t147 + (d[5] + t147 * v412)));
+            col[2] = v772;
+            let v773: f64 = t604 * (t600 * (v140 * t1581) - t601 * (v140 - t592 * v143))
+                + t602 * (-(t603 * v141) - t595 * (0.25 * v141));
+            let v774: f64 = v438 + 0.5 * v443 + (t741 * v773 + t605 * v446);
+            let v775: f64 = dt * v774;
+            let v776: f64 = t952 * v775;
+            let v777: f64 = v442 + 0.5 * v445 + (t742 * v773 + t605 * v448);
+            let v778: f64 = dt * v777;
+            let v779: f64 = t954 * v778;
+            let v780: f64 = v440 + 0.5 * v444 + (t743 * v773 + t605 * v450);
+            let v781: f64 = dt * v780;
+            let v782: f64 = t956 * v781;
+            let v783: f64 = 0.5 * ((v776 + v776 + (v779 + v779) + (v782 + v782)) * t1600);
+            let v784: f64 = t999 * v783;
+            let v785: f64 = v783 * t1601;
+            let v786: f64 = t1000 * v784 - t998 * v785;
+            let v787: f64 = t998 * v783;
+            let v788: f64 = t999 * v786 - t1001 * v787;
+            let v789: f64 = v26 * t954 + s.q[0][2] * v778 - (v6 * t956 + s.q[0][1] * v781);
+            let v790: f64 = t1003 * v786 + t1001 * (0.5 * v786);
+            let v791: f64 = v6 * t952 + s.q[0][1] * v775 - (v3 * t954 + s.q[0][0] * v778);
+            let v792: f64 = v3 * t956 + s.q[0][0] * v781 - (v26 * t952 + s.q[0][2] * v775);
+            let v793: f64 = t1092 * v788 + t1002 * v789
+                + (t1095 * v790 + t1004 * (t1094 * v778 + t954 * v791 - (t1093 * v781 + t956 * v792)));
+            let v794: f64 = v3 + v793;
+            let v795: f64 = t825 * v524 + t704 * v762;
+            let v796: f64 = k[16] * (v795 - v770);
+            let v797: f64 = k[26] * (v796 - v771);
+            let v798: f64 = t825 * v522 + t703 * v762;
+            let v799: f64 = k[16] * (v798 - v767);
+            let v800: f64 = k[26] * (v799 - v768);
+            let v801: f64 = t840 * v491 + t694 * v797 - (t836 * v496 + t695 * v800);
+            let v802: f64 = t825 * v520 + t702 * v762;
+            let v803: f64 = k[16] * (v802 - v764);
+            let v804: f64 = k[26] * (v803 - v765);
+            let v805: f64 = t832 * v496 + t695 * v804 - (t840 * v150 + t693 * v797);
+            let v806: f64 = t872 * v129 + t547 * v805 - (t871 * v133 + t549 * v801);
+            let v807: f64 = t836 * v150 + t693 * v800 - (t832 * v491 + t694 * v804);
+            let v808: f64 = t871 * v137 + t551 * v801 - (t873 * v129 + t547 * v807);
+            let v809: f64 = t873 * v133 + t549 * v807 - (t872 * v137 + t551 * v805);
+            let v810: f64 = t898 * v146
+                + t599 * (t897 * v133 + t549 * v806 - (t896 * v137 + t551 * v808))
+                - (t895 * v144 + t597 * v809);
+            let v811: f64 = v801 + v810;
+            let v812: f64 = t899 * v146
+                + t599 * (t895 * v137 + t551 * v809 - (t897 * v129 + t547 * v806))
+                - (t896 * v144 + t597 * v808);
+            let v813: f64 = v805 + v812;
+            let v814: f64 = t900 * v146
+                + t599 * (t896 * v129 + t547 * v808 - (t895 * v133 + t549 * v809))
+                - (t897 * v144 + t597 * v806);
+            let v815: f64 = v807 + v814;
+            let v816: f64 = v3 * t901 + s.q[0][0] * v811 + (v6 * t902 + s.q[0][1] * v813)
+                + (v26 * t903 + s.q[0][2] * v815);
+            let v817: f64 = v811 - (v3 * t904 + s.q[0][0] * v816);
+            let v818: f64 = v4 + dt * v817;
+            let v819: f64 = v815 - (v26 * t904 + s.q[0][2] * v816);
+            let v820: f64 = v20 + dt * v819;
+            let v821: f64 = v813 - (v6 * t904 + s.q[0][1] * v816);
+            let v822: f64 = v18 + dt * v821;
+            let v823: f64 = t1142 * v778 + t954 * v820 - (t1140 * v781 + t956 * v822);
+            let v824: f64 = t1140 * v775 + t952 * v822 - (t1138 * v778 + t954 * v818);
+            let v825: f64 = t1138 * v781 + t956 * v818 - (t1142 * v775 + t952 * v820);
+            let v826: f64 = t1145 * v778 + t954 * v824 - (t1144 * v781 + t956 * v825);
+            let v827: f64 = t1149
+                * (v818 + (t1143 * v788 + t1002 * v823 + (t1146 * v790 + t1004 * v826)));
+            let v828: f64 = t1143 * v781 + t956 * v823 - (t1145 * v775 + t952 * v824);
+            let v829: f64 = t1150
+                * (v822 + (t1144 * v788 + t1002 * v825 + (t1147 * v790 + t1004 * v828)));
+            let v830: f64 = t1144 * v775 + t952 * v825 - (t1143 * v778 + t954 * v823);
+            let v831: f64 = t1151
+                * (v820 + (t1145 * v788 + t1002 * v824 + (t1148 * v790 + t1004 * v830)));
+            let v832: f64 = k[6] * v459 + k[7] * v463 + k[8] * v461;
+            let v833: f64 = k[3] * v459 + k[4] * v463 + k[5] * v461;
+            let v834: f64 = d[33] - (t483 * v463 + t280 * v832 - (t482 * v461 + t281 * v833));
+            let v835: f64 = k[0] * v459 + k[1] * v463 + k[2] * v461;
+            let v836: f64 = d[34] - (t481 * v461 + t281 * v835 - (t483 * v459 + t279 * v832));
+            let v837: f64 = d[35] - (t482 * v459 + t279 * v833 - (t481 * v463 + t280 * v835));
+            let v838: f64 = k[31] * v834 + k[32] * v836 + k[33] * v837;
+            let v839: f64 = d[9] + t147 * v838;
+            let v840: f64 = k[37] * v834 + k[38] * v836 + k[39] * v837;
+            let v841: f64 = d[11] + t147 * v840;
+            let v842: f64 = k[34] * v834 + k[35] * v836 + k[36] * v837;
+            let v843: f64 = d[10] + t147 * v842;
+            let v844: f64 = t686 * v472 + t543 * v841 - (t685 * v475 + t545 * v843);
+            let v845: f64 = t589 * (t585 * (v478 * t1578) - t586 * (v478 - t577 * v481))
+                + t587 * (-(t588 * v479) - t580 * (0.25 * v479));
+            let v846: f64 = t685 * v469 + t541 * v843 - (t684 * v472 + t543 * v839);
+            let v847: f64 = t684 * v475 + t545 * v839 - (t686 * v469 + t541 * v841);
+            let v848: f64 = v839 + 0.5 * v844
+                + (t892 * v845 + t590 * (t891 * v472 + t543 * v846 - (t890 * v475 + t545 * v847)));
+            let v849: f64 = dt * v848;
+            let v850: f64 = t946 * v849;
+            let v851: f64 = v843 + 0.5 * v847
+                + (t893 * v845 + t590 * (t889 * v475 + t545 * v844 - (t891 * v469 + t541 * v846)));
+            let v852: f64 = dt * v851;
+            let v853: f64 = t948 * v852;
+            let v854: f64 = v841 + 0.5 * v846
+                + (t894 * v845 + t590 * (t890 * v469 + t541 * v847 - (t889 * v472 + t543 * v844)));
+            let v855: f64 = dt * v854;
+            let v856: f64 = t950 * v855;
+            let v857: f64 = 0.5 * ((v850 + v850 + (v853 + v853) + (v856 + v856)) * t1597);
+            let v858: f64 = t984 * v857;
+            let v859: f64 = v857 * t1598;
+            let v860: f64 = t985 * v858 - t983 * v859;
+            let v861: f64 = t983 * v857;
+            let v862: f64 = t984 * v860 - t986 * v861;
+            let v863: f64 = t988 * v860 + t986 * (0.5 * v860);
+            let v864: f64 = t1071 * v852
+                + t948 * (v221 * t950 + s.r[0][1] * v855 - (v23 * t948 + s.r[0][2] * v852))
+                - (t1072 * v849 + t946 * (v23 * t946 + s.r[0][2] * v849 - (v220 * t950 + s.r[0][0] * v855)));
+            let v865: f64 = t1073 * v862
+                + t987 * (v220 * t948 + s.r[0][0] * v852 - (v221 * t946 + s.r[0][1] * v849))
+                + (t1074 * v863 + t989 * v864);
+            let v866: f64 = v23 + v865;
+            let v867: f64 = t1076 * v852
+                + t948 * (v229 * t950 + s.r[1][1] * v855 - (v24 * t948 + s.r[1][2] * v852))
+                - (t1077 * v849 + t946 * (v24 * t946 + s.r[1][2] * v849 - (v228 * t950 + s.r[1][0] * v855)));
+            let v868: f64 = t1078 * v862
+                + t987 * (v228 * t948 + s.r[1][0] * v852 - (v229 * t946 + s.r[1][1] * v849))
+                + (t1079 * v863 + t989 * v867);
+            let v869: f64 = v24 + v868;
+            let v870: f64 = t1093 * v788 + t1002 * v792
+                + (t1096 * v790 + t1004 * (t1092 * v781 + t956 * v789 - (t1094 * v775 + t952 * v791)));
+            let v871: f64 = v6 + v870;
+            let v872: f64 = t1081 * v852
+                + t948 * (v234 * t950 + s.r[2][1] * v855 - (v25 * t948 + s.r[2][2] * v852))
+                - (t1082 * v849 + t946 * (v25 * t946 + s.r[2][2] * v849 - (v233 * t950 + s.r[2][0] * v855)));
+            let v873: f64 = t1083 * v862
+                + t987 * (v233 * t948 + s.r[2][0] * v852 - (v234 * t946 + s.r[2][1] * v849))
+                + (t1084 * v863 + t989 * v872);
+            let v874: f64 = v25 + v873;
+            let v875: f64 = t1094 * v788 + t1002 * v791
+                + (t1097 * v790 + t1004 * (t1093 * v775 + t952 * v792 - (t1092 * v778 + t954 * v789)));
+            let v876: f64 = v26 + v875;
+            let v877: f64 = t1098 * v866 + t1075 * v794 + (t1099 * v869 + t1080 * v871)
+                + (t1100 * v874 + t1085 * v876);
+            let v878: f64 = k[10] * (v827 + v827 + (v829 + v829) + (v831 + v831))
+                + (v22 * t1217 + t7 * v877);
+            let v879: f64 = t619 * (t615 * (v510 * t1584) - t616 * (v510 - t607 * v513))
+                + t617 * (-(t618 * v511) - t610 * (0.25 * v511));
+            let v880: f64 = v550 + 0.5 * v555 + (t756 * v879 + t620 * v558);
+            let v881: f64 = dt * v880;
+            let v882: f64 = t958 * v881;
+            let v883: f64 = v554 + 0.5 * v557 + (t757 * v879 + t620 * v560);
+            let v884: f64 = dt * v883;
+            let v885: f64 = t960 * v884;
+            let v886: f64 = v552 + 0.5 * v556 + (t758 * v879 + t620 * v562);
+            let v887: f64 = dt * v886;
+            let v888: f64 = t962 * v887;
+            let v889: f64 = 0.5 * ((v882 + v882 + (v885 + v885) + (v888 + v888)) * t1603);
+            let v890: f64 = t1014 * v889;
+            let v891: f64 = v889 * t1604;
+            let v892: f64 = t1015 * v890 - t1013 * v891;
+            let v893: f64 = t1013 * v889;
+            let v894: f64 = t1014 * v892 - t1016 * v893;
+            let v895: f64 = v9 * t960 + s.q[1][2] * v884 - (v30 * t962 + s.q[1][1] * v887);
+            let v896: f64 = t1018 * v892 + t1016 * (0.5 * v892);
+            let v897: f64 = v30 * t958 + s.q[1][1] * v881 - (v29 * t960 + s.q[1][0] * v884);
+            let v898: f64 = v29 * t962 + s.q[1][0] * v887 - (v9 * t958 + s.q[1][2] * v881);
+            let v899: f64 = t1101 * v894 + t1017 * v895
+                + (t1104 * v896 + t1019 * (t1103 * v884 + t960 * v897 - (t1102 * v887 + t962 * v898)));
+            let v900: f64 = v29 + v899;
+            let v901: f64 = t1102 * v894 + t1017 * v898
+                + (t1105 * v896 + t1019 * (t1101 * v887 + t962 * v895 - (t1103 * v881 + t958 * v897)));
+            let v902: f64 = v30 + v901;
+            let v903: f64 = t1103 * v894 + t1017 * v897
+                + (t1106 * v896 + t1019 * (t1102 * v881 + t958 * v898 - (t1101 * v884 + t960 * v895)));
+            let v904: f64 = v9 + v903;
+            let v905: f64 = t1107 * v794 + t1098 * v900 + (t1108 * v871 + t1099 * v902)
+                + (t1109 * v876 + t1100 * v904);
+            let v906: f64 = k[16] * v905;
+            let v907: f64 = k[24] * v906;
+            let v908: f64 = t824 * v591 + t713 * v761;
+            let v909: f64 = k[17] * (v908 - v795);
+            let v910: f64 = k[27] * (v909 - v796);
+            let v911: f64 = t824 * v589 + t712 * v761;
+            let v912: f64 = k[17] * (v911 - v798);
+            let v913: f64 = k[27] * (v912 - v799);
+            let v914: f64 = t849 * v522 + t703 * v910 - (t846 * v524 + t704 * v913);
+            let v915: f64 = t824 * v587 + t711 * v761;
+            let v916: f64 = k[17] * (v915 - v802);
+            let v917: f64 = k[27] * (v916 - v803);
+            let v918: f64 = t843 * v524 + t704 * v917 - (t849 * v520 + t702 * v910);
+            let v919: f64 = t875 * v501 + t553 * v918 - (t874 * v504 + t555 * v914);
+            let v920: f64 = t846 * v520 + t702 * v913 - (t843 * v522 + t703 * v917);
+            let v921: f64 = t874 * v507 + t557 * v914 - (t876 * v501 + t553 * v920);
+            let v922: f64 = t876 * v504 + t555 * v920 - (t875 * v507 + t557 * v918);
+            let v923: f64 = t908 * v516
+                + t614 * (t907 * v504 + t555 * v919 - (t906 * v507 + t557 * v921))
+                - (t905 * v514 + t612 * v922);
+            let v924: f64 = v914 + v923;
+            let v925: f64 = t909 * v516
+                + t614 * (t905 * v507 + t557 * v922 - (t907 * v501 + t553 * v919))
+                - (t906 * v514 + t612 * v921);
+            let v926: f64 = v918 + v925;
+            let v927: f64 = t910 * v516
+                + t614 * (t906 * v501 + t553 * v921 - (t905 * v504 + t555 * v922))
+                - (t907 * v514 + t612 * v919);
+            let v928: f64 = v920 + v927;
+            let v929: f64 = v29 * t911 + s.q[1][0] * v924 + (v30 * t912 + s.q[1][1] * v926)
+                + (v9 * t913 + s.q[1][2] * v928);
+            let v930: f64 = v924 - (v29 * t914 + s.q[1][0] * v929);
+            let v931: f64 = v11 + dt * v930;
+            let v932: f64 = v928 - (v9 * t914 + s.q[1][2] * v929);
+            let v933: f64 = v15 + dt * v932;
+            let v934: f64 = v926 - (v30 * t914 + s.q[1][1] * v929);
+            let v935: f64 = v13 + dt * v934;
+            let v936: f64 = t1157 * v884 + t960 * v933 - (t1155 * v887 + t962 * v935);
+            let v937: f64 = t1155 * v881 + t958 * v935 - (t1153 * v884 + t960 * v931);
+            let v938: f64 = t1153 * v887 + t962 * v931 - (t1157 * v881 + t958 * v933);
+            let v939: f64 = t1160 * v884 + t960 * v937 - (t1159 * v887 + t962 * v938);
+            let v940: f64 = t1164
+                * (v931 + (t1158 * v894 + t1017 * v936 + (t1161 * v896 + t1019 * v939)));
+            let v941: f64 = t1158 * v887 + t962 * v936 - (t1160 * v881 + t958 * v937);
+            let v942: f64 = t1165
+                * (v935 + (t1159 * v894 + t1017 * v938 + (t1162 * v896 + t1019 * v941)));
+            let v943: f64 = t1159 * v881 + t958 * v938 - (t1158 * v884 + t960 * v936);
+            let v944: f64 = t1166
+                * (v933 + (t1160 * v894 + t1017 * v937 + (t1163 * v896 + t1019 * v943)));
+            let v945: f64 = k[11] * (v940 + v940 + (v942 + v942) + (v944 + v944))
+                + (t1219 * v878 + t1218 * v907);
+            let v946: f64 = (t1219 * v906 + t1212 * v907) * t1615;
+            let v947: f64 = t634 * (t630 * (v577 * t1587) - t631 * (v577 - t622 * v580))
+                + t632 * (-(t633 * v578) - t625 * (0.25 * v578));
+            let v948: f64 = v618 + 0.5 * v623 + (t771 * v947 + t635 * v626);
+            let v949: f64 = dt * v948;
+            let v950: f64 = t964 * v949;
+            let v951: f64 = v622 + 0.5 * v625 + (t772 * v947 + t635 * v628);
+            let v952: f64 = dt * v951;
+            let v953: f64 = t966 * v952;
+            let v954: f64 = v620 + 0.5 * v624 + (t773 * v947 + t635 * v630);
+            let v955: f64 = dt * v954;
+            let v956: f64 = t968 * v955;
+            let v957: f64 = 0.5 * ((v950 + v950 + (v953 + v953) + (v956 + v956)) * t1606);
+            let v958: f64 = t1029 * v957;
+            let v959: f64 = v957 * t1607;
+            let v960: f64 = t1030 * v958 - t1028 * v959;
+            let v961: f64 = t1028 * v957;
+            let v962: f64 = t1029 * v960 - t1031 * v961;
+            let v963: f64 = v41 * t966 + s.q[2][2] * v952 - (v40 * t968 + s.q[2][1] * v955);
+            let v964: f64 = t1033 * v960 + t1031 * (0.5 * v960);
+            let v965: f64 = v40 * t964 + s.q[2][1] * v949 - (v38 * t966 + s.q[2][0] * v952);
+            let v966: f64 = v38 * t968 + s.q[2][0] * v955 - (v41 * t964 + s.q[2][2] * v949);
+            let v967: f64 = t1110 * v962 + t1032 * v963
+                + (t1113 * v964 + t1034 * (t1112 * v952 + t966 * v965 - (t1111 * v955 + t968 * v966)));
+            let v968: f64 = v38 + v967;
+            let v969: f64 = t1111 * v962 + t1032 * v966
+                + (t1114 * v964 + t1034 * (t1110 * v955 + t968 * v963 - (t1112 * v949 + t964 * v965)));
+            let v970: f64 = v40 + v969;
+            let v971: f64 = t1112 * v962 + t1032 * v965
+                + (t1115 * v964 + t1034 * (t1111 * v949 + t964 * v966 - (t1110 * v952 + t966 * v963)));
+            let v972: f64 = v41 + v971;
+            let v973: f64 = t1116 * v900 + t1107 * v968 + (t1117 * v902 + t1108 * v970)
+                + (t1118 * v904 + t1109 * v972);
+            let v974: f64 = k[17] * v973;
+            let v975: f64 = t1221 * v974 + t1213 * v946;
+            let v976: f64 = t819 * v756 + t818 * v758 + (t824 * v759 + t821 * v761);
+            let v977: f64 = t827 * v751 + t722 * v976;
+            let v978: f64 = k[18] * (v977 - v908);
+            let v979: f64 = k[28] * (v978 - v909);
+            let v980: f64 = t827 * v747 + t721 * v976;
+            let v981: f64 = k[18] * (v980 - v911);
+            let v982: f64 = k[28] * (v981 - v912);
+            let v983: f64 = t858 * v589 + t712 * v979 - (t855 * v591 + t713 * v982);
+            let v984: f64 = t827 * v740 + t720 * v976;
+            let v985: f64 = k[18] * (v984 - v915);
+            let v986: f64 = k[28] * (v985 - v916);
+            let v987: f64 = t852 * v591 + t713 * v986 - (t858 * v587 + t711 * v979);
+            let v988: f64 = t878 * v568 + t559 * v987 - (t877 * v571 + t561 * v983);
+            let v989: f64 = t855 * v587 + t711 * v982 - (t852 * v589 + t712 * v986);
+            let v990: f64 = t877 * v574 + t563 * v983 - (t879 * v568 + t559 * v989);
+            let v991: f64 = t879 * v571 + t561 * v989 - (t878 * v574 + t563 * v987);
+            let v992: f64 = t918 * v583
+                + t629 * (t917 * v571 + t561 * v988 - (t916 * v574 + t563 * v990))
+                - (t915 * v581 + t627 * v991);
+            let v993: f64 = v983 + v992;
+            let v994: f64 = t919 * v583
+                + t629 * (t915 * v574 + t563 * v991 - (t917 * v568 + t559 * v988))
+                - (t916 * v581 + t627 * v990);
+            let v995: f64 = v987 + v994;
+            let v996: f64 = t920 * v583
+                + t629 * (t916 * v568 + t559 * v990 - (t915 * v571 + t561 * v991))
+                - (t917 * v581 + t627 * v988);
+            let v997: f64 = v989 + v996;
+            let v998: f64 = v38 * t921 + s.q[2][0] * v993 + (v40 * t922 + s.q[2][1] * v995)
+                + (v41 * t923 + s.q[2][2] * v997);
+            let v999: f64 = v993 - (v38 * t924 + s.q[2][0] * v998);
+            let v1000: f64 = v45 + dt * v999;
+            let v1001: f64 = v997 - (v41 * t924 + s.q[2][2] * v998);
+            let v1002: f64 = v49 + dt * v1001;
+            let v1003: f64 = v995 - (v40 * t924 + s.q[2][1] * v998);
+            let v1004: f64 = v47 + dt * v1003;
+            let v1005: f64 = t1172 * v952 + t966 * v1002 - (t1170 * v955 + t968 * v1004);
+            let v1006: f64 = t1170 * v949 + t964 * v1004 - (t1168 * v952 + t966 * v1000);
+            let v1007: f64 = t1168 * v955 + t968 * v1000 - (t1172 * v949 + t964 * v1002);
+            let v1008: f64 = t1175 * v952 + t966 * v1006 - (t1174 * v955 + t968 * v1007);
+            let v1009: f64 = t1179
+                * (v1000 + (t1173 * v962 + t1032 * v1005 + (t1176 * v964 + t1034 * v1008)));
+            let v1010: f64 = t1173 * v955 + t968 * v1005 - (t1175 * v949 + t964 * v1006);
+            let v1011: f64 = t1180
+                * (v1004 + (t1174 * v962 + t1032 * v1007 + (t1177 * v964 + t1034 * v1010)));
+            let v1012: f64 = t1174 * v949 + t964 * v1007 - (t1173 * v952 + t966 * v1005);
+            let v1013: f64 = t1181
+                * (v1002 + (t1175 * v962 + t1032 * v1006 + (t1178 * v964 + t1034 * v1012)));
+            let v1014: f64 = k[12] * (v1009 + v1009 + (v1011 + v1011) + (v1013 + v1013))
+                + (t1225 * v945 + t1220 * v975);
+            let v1015: f64 = k[25] * v735 + (t827 * v755 + t817 * v976);
+            let v1016: f64 = t828 * v753 + t731 * v1015;
+            let v1017: f64 = k[19] * (v1016 - v977);
+            let v1018: f64 = k[29] * (v1017 - v978);
+            let v1019: f64 = t828 * v749 + t730 * v1015;
+            let v1020: f64 = k[19] * (v1019 - v980);
+            let v1021: f64 = k[29] * (v1020 - v981);
+            let v1022: f64 = t867 * v747 + t721 * v1018 - (t864 * v751 + t722 * v1021);
+            let v1023: f64 = t828 * v745 + t729 * v1015;
+            let v1024: f64 = k[19] * (v1023 - v984);
+            let v1025: f64 = k[29] * (v1024 - v985);
+            let v1026: f64 = t861 * v751 + t722 * v1025 - (t867 * v740 + t720 * v1018);
+            let v1027: f64 = t881 * v659 + t565 * v1026 - (t880 * v662 + t567 * v1022);
+            let v1028: f64 = t864 * v740 + t720 * v1021 - (t861 * v747 + t721 * v1025);
+            let v1029: f64 = t880 * v665 + t569 * v1022 - (t882 * v659 + t565 * v1028);
+            let v1030: f64 = t882 * v662 + t567 * v1028 - (t881 * v665 + t569 * v1026);
+            let v1031: f64 = t928 * v678
+                + t644 * (t927 * v662 + t567 * v1027 - (t926 * v665 + t569 * v1029))
+                - (t925 * v672 + t642 * v1030);
+            let v1032: f64 = v1022 + v1031;
+            let v1033: f64 = t929 * v678
+                + t644 * (t925 * v665 + t569 * v1030 - (t927 * v659 + t565 * v1027))
+                - (t926 * v672 + t642 * v1029);
+            let v1034: f64 = v1026 + v1033;
+            let v1035: f64 = t930 * v678
+                + t644 * (t926 * v659 + t565 * v1029 - (t925 * v662 + t567 * v1030))
+                - (t927 * v672 + t642 * v1027);
+            let v1036: f64 = v1028 + v1035;
+            let v1037: f64 = v70 * t931 + s.q[3][0] * v1032 + (v72 * t932 + s.q[3][1] * v1034)
+                + (v74 * t933 + s.q[3][2] * v1036);
+            let v1038: f64 = v1032 - (v70 * t934 + s.q[3][0] * v1037);
+            let v1039: f64 = v53 + dt * v1038;
+            let v1040: f64 = t649 * (t645 * (v668 * t1590) - t646 * (v668 - t637 * v671))
+                + t647 * (-(t648 * v669) - t640 * (0.25 * v669));
+            let v1041: f64 = v656 + 0.5 * v677 + (t786 * v1040 + t650 * v681);
+            let v1042: f64 = dt * v1041;
+            let v1043: f64 = t970 * v1042;
+            let v1044: f64 = v676 + 0.5 * v680 + (t787 * v1040 + t650 * v683);
+            let v1045: f64 = dt * v1044;
+            let v1046: f64 = t972 * v1045;
+            let v1047: f64 = v674 + 0.5 * v679 + (t788 * v1040 + t650 * v685);
+            let v1048: f64 = dt * v1047;
+            let v1049: f64 = t974 * v1048;
+            let v1050: f64 = 0.5 * ((v1043 + v1043 + (v1046 + v1046) + (v1049 + v1049)) * t1609);
+            let v1051: f64 = t1044 * v1050;
+            let v1052: f64 = v1050 * t1610;
+            let v1053: f64 = t1045 * v1051 - t1043 * v1052;
+            let v1054: f64 = t1043 * v1050;
+            let v1055: f64 = t1044 * v1053 - t1046 * v1054;
+            let v1056: f64 = v1036 - (v74 * t934 + s.q[3][2] * v1037);
+            let v1057: f64 = v58 + dt * v1056;
+            let v1058: f64 = v1034 - (v72 * t934 + s.q[3][1] * v1037);
+            let v1059: f64 = v56 + dt * v1058;
+            let v1060: f64 = t1187 * v1045 + t972 * v1057 - (t1185 * v1048 + t974 * v1059);
+            let v1061: f64 = t1048 * v1053 + t1046 * (0.5 * v1053);
+            let v1062: f64 = t1185 * v1042 + t970 * v1059 - (t1183 * v1045 + t972 * v1039);
+            let v1063: f64 = t1183 * v1048 + t974 * v1039 - (t1187 * v1042 + t970 * v1057);
+            let v1064: f64 = t1190 * v1045 + t972 * v1062 - (t1189 * v1048 + t974 * v1063);
+            let v1065: f64 = t1194
+                * (v1039 + (t1188 * v1055 + t1047 * v1060 + (t1191 * v1061 + t1049 * v1064)));
+            let v1066: f64 = t1188 * v1048 + t974 * v1060 - (t1190 * v1042 + t970 * v1062);
+            let v1067: f64 = t1195
+                * (v1059 + (t1189 * v1055 + t1047 * v1063 + (t1192 * v1061 + t1049 * v1066)));
+            let v1068: f64 = t1189 * v1042 + t970 * v1063 - (t1188 * v1045 + t972 * v1060);
+            let v1069: f64 = t1196
+                * (v1057 + (t1190 * v1055 + t1047 * v1062 + (t1193 * v1061 + t1049 * v1068)));
+            let v1070: f64 = k[30] * (-(k[20] * v1016) - v1017);
+            let v1071: f64 = k[30] * (-(k[20] * v1019) - v1020);
+            let v1072: f64 = t870 * v749 + t730 * v1070 - (t869 * v753 + t731 * v1071);
+            let v1073: f64 = k[30] * (-(k[20] * v1023) - v1024);
+            let v1074: f64 = t868 * v753 + t731 * v1073 - (t870 * v745 + t729 * v1070);
+            let v1075: f64 = t884 * v707 + t571 * v1074 - (t883 * v710 + t573 * v1072);
+            let v1076: f64 = t869 * v745 + t729 * v1071 - (t868 * v749 + t730 * v1073);
+            let v1077: f64 = t883 * v713 + t575 * v1072 - (t885 * v707 + t571 * v1076);
+            let v1078: f64 = t885 * v710 + t573 * v1076 - (t884 * v713 + t575 * v1074);
+            let v1079: f64 = t938 * v726
+                + t659 * (t937 * v710 + t573 * v1075 - (t936 * v713 + t575 * v1077))
+                - (t935 * v720 + t657 * v1078);
+            let v1080: f64 = v1072 + v1079;
+            let v1081: f64 = t939 * v726
+                + t659 * (t935 * v713 + t575 * v1078 - (t937 * v707 + t571 * v1075))
+                - (t936 * v720 + t657 * v1077);
+            let v1082: f64 = v1074 + v1081;
+            let v1083: f64 = t940 * v726
+                + t659 * (t936 * v707 + t571 * v1077 - (t935 * v710 + t573 * v1078))
+                - (t937 * v720 + t657 * v1075);
+            let v1084: f64 = v1076 + v1083;
+            let v1085: f64 = v71 * t941 + s.q[4][0] * v1080 + (v73 * t942 + s.q[4][1] * v1082)
+                + (v75 * t943 + s.q[4][2] * v1084);
+            let v1086: f64 = v1080 - (v71 * t944 + s.q[4][0] * v1085);
+            let v1087: f64 = v62 + dt * v1086;
+            let v1088: f64 = t664 * (t660 * (v716 * t1593) - t661 * (v716 - t652 * v719))
+                + t662 * (-(t663 * v717) - t655 * (0.25 * v717));
+            let v1089: f64 = v704 + 0.5 * v725 + (t801 * v1088 + t665 * v729);
+            let v1090: f64 = dt * v1089;
+            let v1091: f64 = t976 * v1090;
+            let v1092: f64 = v724 + 0.5 * v728 + (t802 * v1088 + t665 * v731);
+            let v1093: f64 = dt * v1092;
+            let v1094: f64 = t978 * v1093;
+            let v1095: f64 = v722 + 0.5 * v727 + (t803 * v1088 + t665 * v733);
+            let v1096: f64 = dt * v1095;
+            let v1097: f64 = t980 * v1096;
+            let v1098: f64 = 0.5 * ((v1091 + v1091 + (v1094 + v1094) + (v1097 + v1097)) * t1612);
+            let v1099: f64 = t1059 * v1098;
+            let v1100: f64 = v1098 * t1613;
+            let v1101: f64 = t1060 * v1099 - t1058 * v1100;
+            let v1102: f64 = t1058 * v1098;
+            let v1103: f64 = t1059 * v1101 - t1061 * v1102;
+            let v1104: f64 = v1084 - (v75 * t944 + s.q[4][2] * v1085);
+            let v1105: f64 = v67 + dt * v1104;
+            let v1106: f64 = v1082 - (v73 * t944 + s.q[4][1] * v1085);
+            let v1107: f64 = v65 + dt * v1106;
+            let v1108: f64 = t1202 * v1093 + t978 * v1105 - (t1200 * v1096 + t980 * v1107);
+            let v1109: f64 = t1063 * v1101 + t1061 * (0.5 * v1101);
+            let v1110: f64 = t1200 * v1090 + t976 * v1107 - (t1198 * v1093 + t978 * v1087);
+            let v1111: f64 = t1198 * v1096 + t980 * v1087 - (t1202 * v1090 + t976 * v1105);
+            let v1112: f64 = t1205 * v1093 + t978 * v1110 - (t1204 * v1096 + t980 * v1111);
+            let v1113: f64 = t1209
+                * (v1087 + (t1203 * v1103 + t1062 * v1108 + (t1206 * v1109 + t1064 * v1112)));
+            let v1114: f64 = t1203 * v1096 + t980 * v1108 - (t1205 * v1090 + t976 * v1110);
+            let v1115: f64 = t1210
+                * (v1107 + (t1204 * v1103 + t1062 * v1111 + (t1207 * v1109 + t1064 * v1114)));
+            let v1116: f64 = t1204 * v1090 + t976 * v1111 - (t1203 * v1093 + t978 * v1108);
+            let v1117: f64 = t1211
+                * (v1105 + (t1205 * v1103 + t1062 * v1110 + (t1208 * v1109 + t1064 * v1116)));
+            let v1118: f64 = k[14] * (v1113 + v1113 + (v1115 + v1115) + (v1117 + v1117));
+            let v1119: f64 = v74 * t972 + s.q[3][2] * v1045 - (v72 * t974 + s.q[3][1] * v1048);
+            let v1120: f64 = v72 * t970 + s.q[3][1] * v1042 - (v70 * t972 + s.q[3][0] * v1045);
+            let v1121: f64 = v70 * t974 + s.q[3][0] * v1048 - (v74 * t970 + s.q[3][2] * v1042);
+            let v1122: f64 = t1119 * v1055 + t1047 * v1119
+                + (t1122 * v1061 + t1049 * (t1121 * v1045 + t972 * v1120 - (t1120 * v1048 + t974 * v1121)));
+            let v1123: f64 = v70 + v1122;
+            let v1124: f64 = v75 * t978 + s.q[4][2] * v1093 - (v73 * t980 + s.q[4][1] * v1096);
+            let v1125: f64 = v73 * t976 + s.q[4][1] * v1090 - (v71 * t978 + s.q[4][0] * v1093);
+            let v1126: f64 = v71 * t980 + s.q[4][0] * v1096 - (v75 * t976 + s.q[4][2] * v1090);
+            let v1127: f64 = t1128 * v1103 + t1062 * v1124
+                + (t1131 * v1109 + t1064 * (t1130 * v1093 + t978 * v1125 - (t1129 * v1096 + t980 * v1126)));
+            let v1128: f64 = v71 + v1127;
+            let v1129: f64 = t1120 * v1055 + t1047 * v1121
+                + (t1123 * v1061 + t1049 * (t1119 * v1048 + t974 * v1119 - (t1121 * v1042 + t970 * v1120)));
+            let v1130: f64 = v72 + v1129;
+            let v1131: f64 = t1129 * v1103 + t1062 * v1126
+                + (t1132 * v1109 + t1064 * (t1128 * v1096 + t980 * v1124 - (t1130 * v1090 + t976 * v1125)));
+            let v1132: f64 = v73 + v1131;
+            let v1133: f64 = t1121 * v1055 + t1047 * v1120
+                + (t1124 * v1061 + t1049 * (t1120 * v1042 + t970 * v1121 - (t1119 * v1045 + t972 * v1119)));
+            let v1134: f64 = v74 + v1133;
+            let v1135: f64 = t1130 * v1103 + t1062 * v1125
+                + (t1133 * v1109 + t1064 * (t1129 * v1090 + t976 * v1126 - (t1128 * v1093 + t978 * v1124)));
+            let v1136: f64 = v75 + v1135;
+            let v1137: f64 = t1134 * v1123 + t1125 * v1128 + (t1135 * v1130 + t1126 * v1132)
+                + (t1136 * v1134 + t1127 * v1136);
+            let v1138: f64 = k[19] * v1137;
+            let v1139: f64 = k[25] * v1138;
+            let v1140: f64 = k[13] * (v1065 + v1065 + (v1067 + v1067) + (v1069 + v1069))
+                + (t1222 * v1118 + t1216 * v1139);
+            let v1141: f64 = t1125 * v968 + t1116 * v1123 + (t1126 * v970 + t1117 * v1130)
+                + (t1127 * v972 + t1118 * v1134);
+            let v1142: f64 = k[18] * v1141;
+            let v1143: f64 = (t1222 * v1138 + t1215 * v1139) * t1616;
+            let v1144: f64 = t1224 * v1142 + t1214 * v1143;
+            let v1145: f64 = t1228 * (v1014 + (t1226 * v1140 + t1223 * v1144))
+                - t1227 * ((-(t1225 * v974 + t1213 * v975) - (t1226 * v1142 + t1214 * v1144)) * t1617);
+            let v1146: f64 = t1221 * v945 + t1220 * v946 + (t1229 * v975 + t1225 * v1145);
+            let v1147: f64 = k[24] * v878 + (t1230 * v907 + t1219 * v1146);
+            let v1148: f64 = t1231 * v794 + t1098 * v1147;
+            let v1149: f64 = k[15] * (v1148 - (d[32] * t1075 + u.f * v866));
+            col[3] = d[3] + t1350 * (v102 + v1149 + 2.0 * (v423 + v765));
+            let v1150: f64 = t1231 * v871 + t1099 * v1147;
+            let v1151: f64 = k[15] * (v1150 - (d[32] * t1080 + u.f * v869));
+            col[4] = d[4] + t1350 * (v96 + v1151 + 2.0 * (v417 + v768));
+            let v1152: f64 = t1231 * v876 + t1100 * v1147;
+            let v1153: f64 = k[15] * (v1152 - (d[32] * t1085 + u.f * v874));
+            col[5] = d[5] + t1350 * (v91 + v1153 + 2.0 * (v412 + v771));
+            let v1154: f64 = k[6] * v839 + k[7] * v843 + k[8] * v841;
+            let v1155: f64 = k[3] * v839 + k[4] * v843 + k[5] * v841;
+            let v1156: f64 = d[33] - (t888 * v843 + t685 * v1154 - (t887 * v841 + t686 * v1155));
+            let v1157: f64 = k[0] * v839 + k[1] * v843 + k[2] * v841;
+            let v1158: f64 = d[34] - (t886 * v841 + t686 * v1157 - (t888 * v839 + t684 * v1154));
+            let v1159: f64 = d[35] - (t887 * v839 + t684 * v1155 - (t886 * v843 + t685 * v1157));
+            let v1160: f64 = k[31] * v1156 + k[32] * v1158 + k[33] * v1159;
+            let v1161: f64 = d[9] + dt * v1160;
+            let v1162: f64 = k[37] * v1156 + k[38] * v1158 + k[39] * v1159;
+            let v1163: f64 = d[11] + dt * v1162;
+            let v1164: f64 = k[34] * v1156 + k[35] * v1158 + k[36] * v1159;
+            let v1165: f64 = d[10] + dt * v1164;
+            let v1166: f64 = t1091 * v852 + t948 * v1163 - (t1090 * v855 + t950 * v1165);
+            let v1167: f64 = t994 * (t990 * (v858 * t1599) - t991 * (v858 - t982 * v861))
+                + t992 * (-(t993 * v859) - t985 * (0.25 * v859));
+            let v1168: f64 = t1090 * v849 + t946 * v1165 - (t1089 * v852 + t948 * v1161);
+            let v1169: f64 = t1089 * v855 + t950 * v1161 - (t1091 * v849 + t946 * v1163);
+            let v1170: f64 = v1161 + 0.5 * v1166
+                + (t1297 * v1167 + t995 * (t1296 * v852 + t948 * v1168 - (t1295 * v855 + t950 * v1169)));
+            let v1171: f64 = t1350 * (d[9] + v1170 + 2.0 * (v468 + v848));
+            let v1172: f64 = t1351 * v1171;
+            let v1173: f64 = v1165 + 0.5 * v1169
+                + (t1298 * v1167 + t995 * (t1294 * v855 + t950 * v1166 - (t1296 * v849 + t946 * v1168)));
+            let v1174: f64 = t1350 * (d[10] + v1173 + 2.0 * (v471 + v851));
+            let v1175: f64 = t1352 * v1174;
+            let v1176: f64 = v1163 + 0.5 * v1168
+                + (t1299 * v1167 + t995 * (t1295 * v849 + t946 * v1169 - (t1294 * v852 + t948 * v1166)));
+            let v1177: f64 = t1350 * (d[11] + v1176 + 2.0 * (v474 + v854));
+            let v1178: f64 = t1353 * v1177;
+            let v1179: f64 = 0.5 * ((v1172 + v1172 + (v1175 + v1175) + (v1178 + v1178)) * t1618);
+            let v1180: f64 = t1373 * (t1372 * v1179) - t1371 * (v1179 * t1619);
+            let v1181: f64 = t1372 * v1180 - t1374 * (t1371 * v1179);
+            let v1182: f64 = v23 * t1351 + s.r[0][2] * v1171 - (v220 * t1353 + s.r[0][0] * v1177);
+            let v1183: f64 = t1376 * v1180 + t1374 * (0.5 * v1180);
+            let v1184: f64 = v220 * t1352 + s.r[0][0] * v1174 - (v221 * t1351 + s.r[0][1] * v1171);
+            let v1185: f64 = v221 * t1353 + s.r[0][1] * v1177 - (v23 * t1352 + s.r[0][2] * v1174);
+            let v1186: f64 = t1424 * v1181 + t1375 * v1182
+                + (t1427 * v1183 + t1377 * (t1425 * v1171 + t1351 * v1184 - (t1423 * v1177 + t1353 * v1185)));
+            let v1187: f64 = v221 + v1186;
+            let v1188: f64 = v24 * t1351 + s.r[1][2] * v1171 - (v228 * t1353 + s.r[1][0] * v1177);
+            let v1189: f64 = v228 * t1352 + s.r[1][0] * v1174 - (v229 * t1351 + s.r[1][1] * v1171);
+            let v1190: f64 = v229 * t1353 + s.r[1][1] * v1177 - (v24 * t1352 + s.r[1][2] * v1174);
+            let v1191: f64 = t1433 * v1181 + t1375 * v1188
+                + (t1436 * v1183 + t1377 * (t1434 * v1171 + t1351 * v1189 - (t1432 * v1177 + t1353 * v1190)));
+            let v1192: f64 = v229 + v1191;
+            let v1193: f64 = v25 * t1351 + s.r[2][2] * v1171 - (v233 * t1353 + s.r[2][0] * v1177);
+            let v1194: f64 = v233 * t1352 + s.r[2][0] * v1174 - (v234 * t1351 + s.r[2][1] * v1171);
+            let v1195: f64 = v234 * t1353 + s.r[2][1] * v1177 - (v25 * t1352 + s.r[2][2] * v1174);
+            let v1196: f64 = t1442 * v1181 + t1375 * v1193
+                + (t1445 * v1183 + t1377 * (t1443 * v1171 + t1351 * v1194 - (t1441 * v1177 + t1353 * v1195)));
+            let v1197: f64 = v234 + v1196;
+            let v1198: f64 = t1425 * v1181 + t1375 * v1184
+                + (t1428 * v1183 + t1377 * (t1423 * v1174 + t1352 * v1185 - (t1424 * v1171 + t1351 * v1182)));
+            let v1199: f64 = v23 + v1198;
+            let v1200: f64 = t1434 * v1181 + t1375 * v1189
+                + (t1437 * v1183 + t1377 * (t1432 * v1174 + t1352 * v1190 - (t1433 * v1171 + t1351 * v1188)));
+            let v1201: f64 = v24 + v1200;
+            let v1202: f64 = t1443 * v1181 + t1375 * v1194
+                + (t1446 * v1183 + t1377 * (t1441 * v1174 + t1352 * v1195 - (t1442 * v1171 + t1351 * v1193)));
+            let v1203: f64 = v25 + v1202;
+            let v1204: f64 = t1431 * v1187 + t1440 * v1192 + t1449 * v1197
+                - (t1430 * v1199 + t1439 * v1201 + t1448 * v1203);
+            col[6] = 0.5 * v1204;
+            let v1205: f64 = t1423 * v1181 + t1375 * v1185
+                + (t1426 * v1183 + t1377 * (t1424 * v1177 + t1353 * v1182 - (t1425 * v1174 + t1352 * v1184)));
+            let v1206: f64 = v220 + v1205;
+            let v1207: f64 = t1432 * v1181 + t1375 * v1190
+                + (t1435 * v1183 + t1377 * (t1433 * v1177 + t1353 * v1188 - (t1434 * v1174 + t1352 * v1189)));
+            let v1208: f64 = v228 + v1207;
+            let v1209: f64 = t1441 * v1181 + t1375 * v1195
+                + (t1444 * v1183 + t1377 * (t1442 * v1177 + t1353 * v1193 - (t1443 * v1174 + t1352 * v1194)));
+            let v1210: f64 = v233 + v1209;
+            let v1211: f64 = t1429 * v1199 + t1438 * v1201 + t1447 * v1203
+                - (t1431 * v1206 + t1440 * v1208 + t1449 * v1210);
+            col[7] = 0.5 * v1211;
+            let v1212: f64 = t1430 * v1206 + t1439 * v1208 + t1448 * v1210
+                - (t1429 * v1187 + t1438 * v1192 + t1447 * v1197);
+            col[8] = 0.5 * v1212;
+            let v1213: f64 = k[6] * v1161 + k[7] * v1165 + k[8] * v1163;
+            let v1214: f64 = k[3] * v1161 + k[4] * v1165 + k[5] * v1163;
+            let v1215: f64 = d[33]
+                - (t1293 * v1165 + t1090 * v1213 - (t1292 * v1163 + t1091 * v1214));
+            let v1216: f64 = k[0] * v1161 + k[1] * v1165 + k[2] * v1163;
+            let v1217: f64 = d[34]
+                - (t1291 * v1163 + t1091 * v1216 - (t1293 * v1161 + t1089 * v1213));
+            let v1218: f64 = d[35]
+                - (t1292 * v1161 + t1089 * v1214 - (t1291 * v1165 + t1090 * v1216));
+            let v1219: f64 = d[9]
+                + t1350 * (v458 + (k[31] * v1215 + k[32] * v1217 + k[33] * v1218) + 2.0 * (v838 + v1160));
+            col[9] = v1219;
+            let v1220: f64 = d[10]
+                + t1350 * (v462 + (k[34] * v1215 + k[35] * v1217 + k[36] * v1218) + 2.0 * (v842 + v1164));
+            col[10] = v1220;
+            let v1221: f64 = d[11]
+                + t1350 * (v460 + (k[37] * v1215 + k[38] * v1217 + k[39] * v1218) + 2.0 * (v840 + v1162));
+            col[11] = v1221;
+            let v1222: f64 = t1009 * (t1005 * (v784 * t1602) - t1006 * (v784 - t997 * v787))
+                + t1007 * (-(t1008 * v785) - t1000 * (0.25 * v785));
+            let v1223: f64 = t1350
+                * (v4 + (v818 + 0.5 * v823 + (t1146 * v1222 + t1010 * v826)) + 2.0 * (v128 + v774));
+            let v1224: f64 = t1354 * v1223;
+            let v1225: f64 = t1350
+                * (v18 + (v822 + 0.5 * v825 + (t1147 * v1222 + t1010 * v828)) + 2.0 * (v132 + v777));
+            let v1226: f64 = t1355 * v1225;
+            let v1227: f64 = t1350
+                * (v20 + (v820 + 0.5 * v824 + (t1148 * v1222 + t1010 * v830)) + 2.0 * (v136 + v780));
+            let v1228: f64 = t1356 * v1227;
+            let v1229: f64 = 0.5 * ((v1224 + v1224 + (v1226 + v1226) + (v1228 + v1228)) * t1620);
+            let v1230: f64 = t1382 * (t1381 * v1229) - t1380 * (v1229 * t1621);
+            let v1231: f64 = t1381 * v1230 - t1383 * (t1380 * v1229);
+            let v1232: f64 = v6 * t1354 + s.q[0][1] * v1223 - (v3 * t1355 + s.q[0][0] * v1225);
+            let v1233: f64 = t1385 * v1230 + t1383 * (0.5 * v1230);
+            let v1234: f64 = v3 * t1356 + s.q[0][0] * v1227 - (v26 * t1354 + s.q[0][2] * v1223);
+            let v1235: f64 = v26 * t1355 + s.q[0][2] * v1225 - (v6 * t1356 + s.q[0][1] * v1227);
+            let v1236: f64 = t1452 * v1231 + t1384 * v1232
+                + (t1455 * v1233 + t1386 * (t1451 * v1223 + t1354 * v1234 - (t1450 * v1225 + t1355 * v1235)));
+            let v1237: f64 = v26 + v1236;
+            let v1238: f64 = t1451 * v1231 + t1384 * v1234
+                + (t1454 * v1233 + t1386 * (t1450 * v1227 + t1356 * v1235 - (t1452 * v1223 + t1354 * v1232)));
+            let v1239: f64 = v6 + v1238;
+            let v1240: f64 = t1457 * v1237 - t1458 * v1239;
+            let v1241: f64 = t1450 * v1231 + t1384 * v1235
+                + (t1453 * v1233 + t1386 * (t1452 * v1225 + t1355 * v1232 - (t1451 * v1227 + t1356 * v1234)));
+            let v1242: f64 = v3 + v1241;
+            let v1243: f64 = t1458 * v1242 - t1456 * v1237;
+            let v1244: f64 = t1456 * v1239 - t1457 * v1242;
+            col[12] = t1633 * v1240 + t1637 * v1243 + t1638 * v1244;
+            col[13] = t1639 * v1240 + t1641 * v1243 - t1457 * v1244;
+            let v1245: f64 = t1024 * (t1020 * (v890 * t1605) - t1021 * (v890 - t1012 * v893))
+                + t1022 * (-(t1023 * v891) - t1015 * (0.25 * v891));
+            let v1246: f64 = t1350
+                * (v11 + (v931 + 0.5 * v936 + (t1161 * v1245 + t1025 * v939)) + 2.0 * (v500 + v880));
+            let v1247: f64 = t1357 * v1246;
+            let v1248: f64 = t1350
+                * (v13 + (v935 + 0.5 * v938 + (t1162 * v1245 + t1025 * v941)) + 2.0 * (v503 + v883));
+            let v1249: f64 = t1358 * v1248;
+            let v1250: f64 = t1350
+                * (v15 + (v933 + 0.5 * v937 + (t1163 * v1245 + t1025 * v943)) + 2.0 * (v506 + v886));
+            let v1251: f64 = t1359 * v1250;
+            let v1252: f64 = 0.5 * ((v1247 + v1247 + (v1249 + v1249) + (v1251 + v1251)) * t1622);
+            let v1253: f64 = t1391 * (t1390 * v1252) - t1389 * (v1252 * t1623);
+            let v1254: f64 = t1390 * v1253 - t1392 * (t1389 * v1252);
+            let v1255: f64 = v30 * t1357 + s.q[1][1] * v1246 - (v29 * t1358 + s.q[1][0] * v1248);
+            let v1256: f64 = t1394 * v1253 + t1392 * (0.5 * v1253);
+            let v1257: f64 = v29 * t1359 + s.q[1][0] * v1250 - (v9 * t1357 + s.q[1][2] * v1246);
+            let v1258: f64 = v9 * t1358 + s.q[1][2] * v1248 - (v30 * t1359 + s.q[1][1] * v1250);
+            let v1259: f64 = t1461 * v1254 + t1393 * v1255
+                + (t1464 * v1256 + t1395 * (t1460 * v1246 + t1357 * v1257 - (t1459 * v1248 + t1358 * v1258)));
+            let v1260: f64 = v9 + v1259;
+            let v1261: f64 = t1460 * v1254 + t1393 * v1257
+                + (t1463 * v1256 + t1395 * (t1459 * v1250 + t1359 * v1258 - (t1461 * v1246 + t1357 * v1255)));
+            let v1262: f64 = v30 + v1261;
+            let v1263: f64 = t1466 * v1260 - t1467 * v1262;
+            let v1264: f64 = t1459 * v1254 + t1393 * v1258
+                + (t1462 * v1256 + t1395 * (t1461 * v1248 + t1358 * v1255 - (t1460 * v1250 + t1359 * v1257)));
+            let v1265: f64 = v29 + v1264;
+            let v1266: f64 = t1467 * v1265 - t1465 * v1260;
+            let v1267: f64 = t1465 * v1262 - t1466 * v1265;
+            col[14] = t1645 * v1263 + t1649 * v1266 + t1650 * v1267;
+            col[15] = t1651 * v1263 + t1653 * v1266 - t1466 * v1267;
+            let v1268: f64 = t1039 * (t1035 * (v958 * t1608) - t1036 * (v958 - t1027 * v961))
+                + t1037 * (-(t1038 * v959) - t1030 * (0.25 * v959));
+            let v1269: f64 = t1350
+                * (v45 + (v1000 + 0.5 * v1005 + (t1176 * v1268 + t1040 * v1008)) + 2.0 * (v567 + v948));
+            let v1270: f64 = t1360 * v1269;
+            let v1271: f64 = t1350
+                * (v47 + (v1004 + 0.5 * v1007 + (t1177 * v1268 + t1040 * v1010)) + 2.0 * (v570 + v951));
+            let v1272: f64 = t1361 * v1271;
+            let v1273: f64 = t1350
+                * (v49 + (v1002 + 0.5 * v1006 + (t1178 * v1268 + t1040 * v1012)) + 2.0 * (v573 + v954));
+            let v1274: f64 = t1362 * v1273;
+            let v1275: f64 = 0.5 * ((v1270 + v1270 + (v1272 + v1272) + (v1274 + v1274)) * t1624);
+            let v1276: f64 = t1400 * (t1399 * v1275) - t1398 * (v1275 * t1625);
+            let v1277: f64 = t1399 * v1276 - t1401 * (t1398 * v1275);
+            let v1278: f64 = v40 * t1360 + s.q[2][1] * v1269 - (v38 * t1361 + s.q[2][0] * v1271);
+            let v1279: f64 = t1403 * v1276 + t1401 * (0.5 * v1276);
+            let v1280: f64 = v38 * t1362 + s.q[2][0] * v1273 - (v41 * t1360 + s.q[2][2] * v1269);
+            let v1281: f64 = v41 * t1361 + s.q[2][2] * v1271 - (v40 * t1362 + s.q[2][1] * v1273);
+            let v1282: f64 = t1470 * v1277 + t1402 * v1278
+                + (t1473 * v1279 + t1404 * (t1469 * v1269 + t1360 * v1280 - (t1468 * v1271 + t1361 * v1281)));
+            let v1283: f64 = v41 + v1282;
+            let v1284: f64 = t1469 * v1277 + t1402 * v1280
+                + (t1472 * v1279 + t1404 * (t1468 * v1273 + t1362 * v1281 - (t1470 * v1269 + t1360 * v1278)));
+            let v1285: f64 = v40 + v1284;
+            let v1286: f64 = t1475 * v1283 - t1476 * v1285;
+            let v1287: f64 = t1468 * v1277 + t1402 * v1281
+                + (t1471 * v1279 + t1404 * (t1470 * v1271 + t1361 * v1278 - (t1469 * v1273 + t1362 * v1280)));
+            let v1288: f64 = v38 + v1287;
+            let v1289: f64 = t1476 * v1288 - t1474 * v1283;
+            let v1290: f64 = t1474 * v1285 - t1475 * v1288;
+            col[16] = t1657 * v1286 + t1661 * v1289 + t1662 * v1290;
+            col[17] = t1663 * v1286 + t1665 * v1289 - t1475 * v1290;
+            let v1291: f64 = t1054 * (t1050 * (v1051 * t1611) - t1051 * (v1051 - t1042 * v1054))
+                + t1052 * (-(t1053 * v1052) - t1045 * (0.25 * v1052));
+            let v1292: f64 = t1350
+                * (v53 + (v1039 + 0.5 * v1060 + (t1191 * v1291 + t1055 * v1064)) + 2.0 * (v658 + v1041));
+            let v1293: f64 = t1363 * v1292;
+            let v1294: f64 = t1350
+                * (v56 + (v1059 + 0.5 * v1063 + (t1192 * v1291 + t1055 * v1066)) + 2.0 * (v661 + v1044));
+            let v1295: f64 = t1364 * v1294;
+            let v1296: f64 = t1350
+                * (v58 + (v1057 + 0.5 * v1062 + (t1193 * v1291 + t1055 * v1068)) + 2.0 * (v664 + v1047));
+            let v1297: f64 = t1365 * v1296;
+            let v1298: f64 = 0.5 * ((v1293 + v1293 + (v1295 + v1295) + (v1297 + v1297)) * t1626);
+            let v1299: f64 = t1409 * (t1408 * v1298) - t1407 * (v1298 * t1627);
+            let v1300: f64 = t1408 * v1299 - t1410 * (t1407 * v1298);
+            let v1301: f64 = v72 * t1363 + s.q[3][1] * v1292 - (v70 * t1364 + s.q[3][0] * v1294);
+            let v1302: f64 = t1412 * v1299 + t1410 * (0.5 * v1299);
+            let v1303: f64 = v70 * t1365 + s.q[3][0] * v1296 - (v74 * t1363 + s.q[3][2] * v1292);
+            let v1304: f64 = v74 * t1364 + s.q[3][2] * v1294 - (v72 * t1365 + s.q[3][1] * v1296);
+            let v1305: f64 = t1479 * v1300 + t1411 * v1301
+                + (t1482 * v1302 + t1413 * (t1478 * v1292 + t1363 * v1303 - (t1477 * v1294 + t1364 * v1304)));
+            let v1306: f64 = v74 + v1305;
+            let v1307: f64 = t1478 * v1300 + t1411 * v1303
+                + (t1481 * v1302 + t1413 * (t1477 * v1296 + t1365 * v1304 - (t1479 * v1292 + t1363 * v1301)));
+            let v1308: f64 = v72 + v1307;
+            let v1309: f64 = t1484 * v1306 - t1485 * v1308;
+            let v1310: f64 = t1477 * v1300 + t1411 * v1304
+                + (t1480 * v1302 + t1413 * (t1479 * v1294 + t1364 * v1301 - (t1478 * v1296 + t1365 * v1303)));
+            let v1311: f64 = v70 + v1310;
+            let v1312: f64 = t1485 * v1311 - t1483 * v1306;
+            let v1313: f64 = t1483 * v1308 - t1484 * v1311;
+            col[18] = t1669 * v1309 + t1673 * v1312 + t1674 * v1313;
+            col[19] = t1675 * v1309 + t1677 * v1312 - t1484 * v1313;
+            let v1314: f64 = t1069 * (t1065 * (v1099 * t1614) - t1066 * (v1099 - t1057 * v1102))
+                + t1067 * (-(t1068 * v1100) - t1060 * (0.25 * v1100));
+            let v1315: f64 = t1350
+                * (v62 + (v1087 + 0.5 * v1108 + (t1206 * v1314 + t1070 * v1112)) + 2.0 * (v706 + v1089));
+            let v1316: f64 = t1366 * v1315;
+            let v1317: f64 = t1350
+                * (v65 + (v1107 + 0.5 * v1111 + (t1207 * v1314 + t1070 * v1114)) + 2.0 * (v709 + v1092));
+            let v1318: f64 = t1367 * v1317;
+            let v1319: f64 = t1350
+                * (v67 + (v1105 + 0.5 * v1110 + (t1208 * v1314 + t1070 * v1116)) + 2.0 * (v712 + v1095));
+            let v1320: f64 = t1368 * v1319;
+            let v1321: f64 = 0.5 * ((v1316 + v1316 + (v1318 + v1318) + (v1320 + v1320)) * t1628);
+            let v1322: f64 = t1418 * (t1417 * v1321) - t1416 * (v1321 * t1629);
+            let v1323: f64 = t1417 * v1322 - t1419 * (t1416 * v1321);
+            let v1324: f64 = v73 * t1366 + s.q[4][1] * v1315 - (v71 * t1367 + s.q[4][0] * v1317);
+            let v1325: f64 = t1421 * v1322 + t1419 * (0.5 * v1322);
+            let v1326: f64 = v71 * t1368 + s.q[4][0] * v1319 - (v75 * t1366 + s.q[4][2] * v1315);
+            let v1327: f64 = v75 * t1367 + s.q[4][2] * v1317 - (v73 * t1368 + s.q[4][1] * v1319);
+            let v1328: f64 = t1488 * v1323 + t1420 * v1324
+                + (t1491 * v1325 + t1422 * (t1487 * v1315 + t1366 * v1326 - (t1486 * v1317 + t1367 * v1327)));
+            let v1329: f64 = v75 + v1328;
+            let v1330: f64 = t1487 * v1323 + t1420 * v1326
+                + (t1490 * v1325 + t1422 * (t1486 * v1319 + t1368 * v1327 - (t1488 * v1315 + t1366 * v1324)));
+            let v1331: f64 = v73 + v1330;
+            let v1332: f64 = t1493 * v1329 - t1494 * v1331;
+            let v1333: f64 = t1486 * v1323 + t1420 * v1327
+                + (t1489 * v1325 + t1422 * (t1488 * v1317 + t1367 * v1324 - (t1487 * v1319 + t1368 * v1326)));
+            let v1334: f64 = v71 + v1333;
+            let v1335: f64 = t1494 * v1334 - t1492 * v1329;
+            let v1336: f64 = t1492 * v1331 - t1493 * v1334;
+            col[20] = t1681 * v1332 + t1685 * v1335 + t1686 * v1336;
+            col[21] = t1687 * v1332 + t1689 * v1335 - t1493 * v1336;
+            let v1337: f64 = t1230 * v904 + t1109 * v1146;
+            let v1338: f64 = k[16] * (v1337 - v1152);
+            let v1339: f64 = k[26] * (v1338 - v1153);
+            let v1340: f64 = t1230 * v902 + t1108 * v1146;
+            let v1341: f64 = k[16] * (v1340 - v1150);
+            let v1342: f64 = k[26] * (v1341 - v1151);
+            let v1343: f64 = t1245 * v871 + t1099 * v1339 - (t1241 * v876 + t1100 * v1342);
+            let v1344: f64 = t1230 * v900 + t1107 * v1146;
+            let v1345: f64 = k[16] * (v1344 - v1148);
+            let v1346: f64 = k[26] * (v1345 - v1149);
+            let v1347: f64 = t1237 * v876 + t1100 * v1346 - (t1245 * v794 + t1098 * v1339);
+            let v1348: f64 = t1277 * v775 + t952 * v1347 - (t1276 * v778 + t954 * v1343);
+            let v1349: f64 = t1241 * v794 + t1098 * v1342 - (t1237 * v871 + t1099 * v1346);
+            let v1350: f64 = t1276 * v781 + t956 * v1343 - (t1278 * v775 + t952 * v1349);
+            let v1351: f64 = t1278 * v778 + t954 * v1349 - (t1277 * v781 + t956 * v1347);
+            let v1352: f64 = t1303 * v790
+                + t1004 * (t1302 * v778 + t954 * v1348 - (t1301 * v781 + t956 * v1350))
+                - (t1300 * v788 + t1002 * v1351);
+            let v1353: f64 = v1343 + v1352;
+            let v1354: f64 = t1304 * v790
+                + t1004 * (t1300 * v781 + t956 * v1351 - (t1302 * v775 + t952 * v1348))
+                - (t1301 * v788 + t1002 * v1350);
+            let v1355: f64 = v1347 + v1354;
+            let v1356: f64 = t1305 * v790
+                + t1004 * (t1301 * v775 + t952 * v1350 - (t1300 * v778 + t954 * v1351))
+                - (t1302 * v788 + t1002 * v1348);
+            let v1357: f64 = v1349 + v1356;
+            let v1358: f64 = v3 * t1306 + s.q[0][0] * v1353 + (v6 * t1307 + s.q[0][1] * v1355)
+                + (v26 * t1308 + s.q[0][2] * v1357);
+            let v1359: f64 = v4
+                + t1350 * (v107 + (v1353 - (v3 * t1309 + s.q[0][0] * v1358)) + 2.0 * (v437 + v817));
+            let v1360: f64 = v20
+                + t1350 * (v110 + (v1357 - (v26 * t1309 + s.q[0][2] * v1358)) + 2.0 * (v439 + v819));
+            let v1361: f64 = v18
+                + t1350 * (v113 + (v1355 - (v6 * t1309 + s.q[0][1] * v1358)) + 2.0 * (v441 + v821));
+            let v1362: f64 = t1497 * v1225 + t1355 * v1360 - (t1496 * v1227 + t1356 * v1361);
+            let v1363: f64 = t1496 * v1223 + t1354 * v1361 - (t1495 * v1225 + t1355 * v1359);
+            let v1364: f64 = t1495 * v1227 + t1356 * v1359 - (t1497 * v1223 + t1354 * v1360);
+            let v1365: f64 = t1498 * v1231 + t1384 * v1362
+                + (t1501 * v1233 + t1386 * (t1500 * v1225 + t1355 * v1363 - (t1499 * v1227 + t1356 * v1364)));
+            let v1366: f64 = v1359 + v1365 - (t1506 * v1243 - t1505 * v1244);
+            let v1367: f64 = t1499 * v1231 + t1384 * v1364
+                + (t1502 * v1233 + t1386 * (t1498 * v1227 + t1356 * v1362 - (t1500 * v1223 + t1354 * v1363)));
+            let v1368: f64 = v1361 + v1367 - (t1504 * v1244 - t1506 * v1240);
+            let v1369: f64 = t1500 * v1231 + t1384 * v1363
+                + (t1503 * v1233 + t1386 * (t1499 * v1223 + t1354 * v1364 - (t1498 * v1225 + t1355 * v1362)));
+            let v1370: f64 = v1360 + v1369 - (t1505 * v1240 - t1504 * v1243);
+            col[22] = t1633 * v1366 + t1637 * v1368 + t1638 * v1370;
+            col[23] = t1639 * v1366 + t1641 * v1368 - t1457 * v1370;
+            let v1371: f64 = t1229 * v972 + t1118 * v1145;
+            let v1372: f64 = k[17] * (v1371 - v1337);
+            let v1373: f64 = k[27] * (v1372 - v1338);
+            let v1374: f64 = t1229 * v970 + t1117 * v1145;
+            let v1375: f64 = k[17] * (v1374 - v1340);
+            let v1376: f64 = k[27] * (v1375 - v1341);
+            let v1377: f64 = t1254 * v902 + t1108 * v1373 - (t1251 * v904 + t1109 * v1376);
+            let v1378: f64 = t1229 * v968 + t1116 * v1145;
+            let v1379: f64 = k[17] * (v1378 - v1344);
+            let v1380: f64 = k[27] * (v1379 - v1345);
+            let v1381: f64 = t1248 * v904 + t1109 * v1380 - (t1254 * v900 + t1107 * v1373);
+            let v1382: f64 = t1280 * v881 + t958 * v1381 - (t1279 * v884 + t960 * v1377);
+            let v1383: f64 = t1251 * v900 + t1107 * v1376 - (t1248 * v902 + t1108 * v1380);
+            let v1384: f64 = t1279 * v887 + t962 * v1377 - (t1281 * v881 + t958 * v1383);
+            let v1385: f64 = t1281 * v884 + t960 * v1383 - (t1280 * v887 + t962 * v1381);
+            let v1386: f64 = t1313 * v896
+                + t1019 * (t1312 * v884 + t960 * v1382 - (t1311 * v887 + t962 * v1384))
+                - (t1310 * v894 + t1017 * v1385);
+            let v1387: f64 = v1377 + v1386;
+            let v1388: f64 = t1314 * v896
+                + t1019 * (t1310 * v887 + t962 * v1385 - (t1312 * v881 + t958 * v1382))
+                - (t1311 * v894 + t1017 * v1384);
+            let v1389: f64 = v1381 + v1388;
+            let v1390: f64 = t1315 * v896
+                + t1019 * (t1311 * v881 + t958 * v1384 - (t1310 * v884 + t960 * v1385))
+                - (t1312 * v894 + t1017 * v1382);
+            let v1391: f64 = v1383 + v1390;
+            let v1392: f64 = v29 * t1316 + s.q[1][0] * v1387 + (v30 * t1317 + s.q[1][1] * v1389)
+                + (v9 * t1318 + s.q[1][2] * v1391);
+            let v1393: f64 = v11
+                + t1350 * (v190 + (v1387 - (v29 * t1319 + s.q[1][0] * v1392)) + 2.0 * (v549 + v930));
+            let v1394: f64 = v15
+                + t1350 * (v192 + (v1391 - (v9 * t1319 + s.q[1][2] * v1392)) + 2.0 * (v551 + v932));
+            let v1395: f64 = v13
+                + t1350 * (v194 + (v1389 - (v30 * t1319 + s.q[1][1] * v1392)) + 2.0 * (v553 + v934));
+            let v1396: f64 = t1509 * v1248 + t1358 * v1394 - (t1508 * v1250 + t1359 * v1395);
+            let v1397: f64 = t1508 * v1246 + t1357 * v1395 - (t1507 * v1248 + t1358 * v1393);
+            let v1398: f64 = t1507 * v1250 + t1359 * v1393 - (t1509 * v1246 + t1357 * v1394);
+            let v1399: f64 = t1510 * v1254 + t1393 * v1396
+                + (t1513 * v1256 + t1395 * (t1512 * v1248 + t1358 * v1397 - (t1511 * v1250 + t1359 * v1398)));
+            let v1400: f64 = v1393 + v1399 - (t1518 * v1266 - t1517 * v1267);
+            let v1401: f64 = t1511 * v1254 + t1393 * v1398
+                + (t1514 * v1256 + t1395 * (t1510 * v1250 + t1359 * v1396 - (t1512 * v1246 + t1357 * v1397)));
+            let v1402: f64 = v1395 + v1401 - (t1516 * v1267 - t1518 * v1263);
+            let v1403: f64 = t1512 * v1254 + t1393 * v1397
+                + (t1515 * v1256 + t1395 * (t1511 * v1246 + t1357 * v1398 - (t1510 * v1248 + t1358 * v1396)));
+            let v1404: f64 = v1394 + v1403 - (t1517 * v1263 - t1516 * v1266);
+            col[24] = t1645 * v1400 + t1649 * v1402 + t1650 * v1404;
+            col[25] = t1651 * v1400 + t1653 * v1402 - t1466 * v1404;
+            let v1405: f64 = t1224 * v1140 + t1223 * v1143 + (t1229 * v1144 + t1226 * v1145);
+            let v1406: f64 = t1232 * v1134 + t1127 * v1405;
+            let v1407: f64 = k[18] * (v1406 - v1371);
+            let v1408: f64 = k[28] * (v1407 - v1372);
+            let v1409: f64 = t1232 * v1130 + t1126 * v1405;
+            let v1410: f64 = k[18] * (v1409 - v1374);
+            let v1411: f64 = k[28] * (v1410 - v1375);
+            let v1412: f64 = t1263 * v970 + t1117 * v1408 - (t1260 * v972 + t1118 * v1411);
+            let v1413: f64 = t1232 * v1123 + t1125 * v1405;
+            let v1414: f64 = k[18] * (v1413 - v1378);
+            let v1415: f64 = k[28] * (v1414 - v1379);
+            let v1416: f64 = t1257 * v972 + t1118 * v1415 - (t1263 * v968 + t1116 * v1408);
+            let v1417: f64 = t1283 * v949 + t964 * v1416 - (t1282 * v952 + t966 * v1412);
+            let v1418: f64 = t1260 * v968 + t1116 * v1411 - (t1257 * v970 + t1117 * v1415);
+            let v1419: f64 = t1282 * v955 + t968 * v1412 - (t1284 * v949 + t964 * v1418);
+            let v1420: f64 = t1284 * v952 + t966 * v1418 - (t1283 * v955 + t968 * v1416);
+            let v1421: f64 = t1323 * v964
+                + t1034 * (t1322 * v952 + t966 * v1417 - (t1321 * v955 + t968 * v1419))
+                - (t1320 * v962 + t1032 * v1420);
+            let v1422: f64 = v1412 + v1421;
+            let v1423: f64 = t1324 * v964
+                + t1034 * (t1320 * v955 + t968 * v1420 - (t1322 * v949 + t964 * v1417))
+                - (t1321 * v962 + t1032 * v1419);
+            let v1424: f64 = v1416 + v1423;
+            let v1425: f64 = t1325 * v964
+                + t1034 * (t1321 * v949 + t964 * v1419 - (t1320 * v952 + t966 * v1420))
+                - (t1322 * v962 + t1032 * v1417);
+            let v1426: f64 = v1418 + v1425;
+            let v1427: f64 = v38 * t1326 + s.q[2][0] * v1422 + (v40 * t1327 + s.q[2][1] * v1424)
+                + (v41 * t1328 + s.q[2][2] * v1426);
+            let v1428: f64 = v45
+                + t1350 * (v288 + (v1422 - (v38 * t1329 + s.q[2][0] * v1427)) + 2.0 * (v617 + v999));
+            let v1429: f64 = v49
+                + t1350 * (v290 + (v1426 - (v41 * t1329 + s.q[2][2] * v1427)) + 2.0 * (v619 + v1001));
+            let v1430: f64 = v47
+                + t1350 * (v292 + (v1424 - (v40 * t1329 + s.q[2][1] * v1427)) + 2.0 * (v621 + v1003));
+            let v1431: f64 = t1521 * v1271 + t1361 * v1429 - (t1520 * v1273 + t1362 * v1430);
+            let v1432: f64 = t1520 * v1269 + t1360 * v1430 - (t1519 * v1271 + t1361 * v1428);
+            let v1433: f64 = t1519 * v1273 + t1362 * v1428 - (t1521 * v1269 + t1360 * v1429);
+            let v1434: f64 = t1522 * v1277 + t1402 * v1431
+                + (t1525 * v1279 + t1404 * (t1524 * v1271 + t1361 * v1432 - (t1523 * v1273 + t1362 * v1433)));
+            let v1435: f64 = v1428 + v1434 - (t1530 * v1289 - t1529 * v1290);
+            let v1436: f64 = t1523 * v1277 + t1402 * v1433
+                + (t1526 * v1279 + t1404 * (t1522 * v1273 + t1362 * v1431 - (t1524 * v1269 + t1360 * v1432)));
+            let v1437: f64 = v1430 + v1436 - (t1528 * v1290 - t1530 * v1286);
+            let v1438: f64 = t1524 * v1277 + t1402 * v1432
+                + (t1527 * v1279 + t1404 * (t1523 * v1269 + t1360 * v1433 - (t1522 * v1271 + t1361 * v1431)));
+            let v1439: f64 = v1429 + v1438 - (t1529 * v1286 - t1528 * v1289);
+            col[26] = t1657 * v1435 + t1661 * v1437 + t1662 * v1439;
+            col[27] = t1663 * v1435 + t1665 * v1437 - t1475 * v1439;
+            let v1440: f64 = k[25] * v1118 + (t1232 * v1139 + t1222 * v1405);
+            let v1441: f64 = t1233 * v1136 + t1136 * v1440;
+            let v1442: f64 = k[19] * (v1441 - v1406);
+            let v1443: f64 = k[29] * (v1442 - v1407);
+            let v1444: f64 = t1233 * v1132 + t1135 * v1440;
+            let v1445: f64 = k[19] * (v1444 - v1409);
+            let v1446: f64 = k[29] * (v1445 - v1410);
+            let v1447: f64 = t1272 * v1130 + t1126 * v1443 - (t1269 * v1134 + t1127 * v1446);
+            let v1448: f64 = t1233 * v1128 + t1134 * v1440;
+            let v1449: f64 = k[19] * (v1448 - v1413);
+            let v1450: f64 = k[29] * (v1449 - v1414);
+            let v1451: f64 = t1266 * v1134 + t1127 * v1450 - (t1272 * v1123 + t1125 * v1443);
+            let v1452: f64 = t1286 * v1042 + t970 * v1451 - (t1285 * v1045 + t972 * v1447);
+            let v1453: f64 = t1269 * v1123 + t1125 * v1446 - (t1266 * v1130 + t1126 * v1450);
+            let v1454: f64 = t1285 * v1048 + t974 * v1447 - (t1287 * v1042 + t970 * v1453);
+            let v1455: f64 = t1287 * v1045 + t972 * v1453 - (t1286 * v1048 + t974 * v1451);
+            let v1456: f64 = t1333 * v1061
+                + t1049 * (t1332 * v1045 + t972 * v1452 - (t1331 * v1048 + t974 * v1454))
+                - (t1330 * v1055 + t1047 * v1455);
+            let v1457: f64 = v1447 + v1456;
+            let v1458: f64 = t1334 * v1061
+                + t1049 * (t1330 * v1048 + t974 * v1455 - (t1332 * v1042 + t970 * v1452))
+                - (t1331 * v1055 + t1047 * v1454);
+            let v1459: f64 = v1451 + v1458;
+            let v1460: f64 = t1335 * v1061
+                + t1049 * (t1331 * v1042 + t970 * v1454 - (t1330 * v1045 + t972 * v1455))
+                - (t1332 * v1055 + t1047 * v1452);
+            let v1461: f64 = v1453 + v1460;
+            let v1462: f64 = v70 * t1336 + s.q[3][0] * v1457 + (v72 * t1337 + s.q[3][1] * v1459)
+                + (v74 * t1338 + s.q[3][2] * v1461);
+            let v1463: f64 = v53
+                + t1350 * (v317 + (v1457 - (v70 * t1339 + s.q[3][0] * v1462)) + 2.0 * (v655 + v1038));
+            let v1464: f64 = v58
+                + t1350 * (v331 + (v1461 - (v74 * t1339 + s.q[3][2] * v1462)) + 2.0 * (v673 + v1056));
+            let v1465: f64 = v56
+                + t1350 * (v333 + (v1459 - (v72 * t1339 + s.q[3][1] * v1462)) + 2.0 * (v675 + v1058));
+            let v1466: f64 = t1533 * v1294 + t1364 * v1464 - (t1532 * v1296 + t1365 * v1465);
+            let v1467: f64 = t1532 * v1292 + t1363 * v1465 - (t1531 * v1294 + t1364 * v1463);
+            let v1468: f64 = t1531 * v1296 + t1365 * v1463 - (t1533 * v1292 + t1363 * v1464);
+            let v1469: f64 = t1534 * v1300 + t1411 * v1466
+                + (t1537 * v1302 + t1413 * (t1536 * v1294 + t1364 * v1467 - (t1535 * v1296 + t1365 * v1468)));
+            let v1470: f64 = v1463 + v1469 - (t1542 * v1312 - t1541 * v1313);
+            let v1471: f64 = t1535 * v1300 + t1411 * v1468
+                + (t1538 * v1302 + t1413 * (t1534 * v1296 + t1365 * v1466 - (t1536 * v1292 + t1363 * v1467)));
+            let v1472: f64 = v1465 + v1471 - (t1540 * v1313 - t1542 * v1309);
+            let v1473: f64 = t1536 * v1300 + t1411 * v1467
+                + (t1539 * v1302 + t1413 * (t1535 * v1292 + t1363 * v1468 - (t1534 * v1294 + t1364 * v1466)));
+            let v1474: f64 = v1464 + v1473 - (t1541 * v1309 - t1540 * v1312);
+            col[28] = t1669 * v1470 + t1673 * v1472 + t1674 * v1474;
+            col[29] = t1675 * v1470 + t1677 * v1472 - t1484 * v1474;
+            let v1475: f64 = k[30] * (-(k[20] * v1441) - v1442);
+            let v1476: f64 = k[30] * (-(k[20] * v1444) - v1445);
+            let v1477: f64 = t1275 * v1132 + t1135 * v1475 - (t1274 * v1136 + t1136 * v1476);
+            let v1478: f64 = k[30] * (-(k[20] * v1448) - v1449);
+            let v1479: f64 = t1273 * v1136 + t1136 * v1478 - (t1275 * v1128 + t1134 * v1475);
+            let v1480: f64 = t1289 * v1090 + t976 * v1479 - (t1288 * v1093 + t978 * v1477);
+            let v1481: f64 = t1274 * v1128 + t1134 * v1476 - (t1273 * v1132 + t1135 * v1478);
+            let v1482: f64 = t1288 * v1096 + t980 * v1477 - (t1290 * v1090 + t976 * v1481);
+            let v1483: f64 = t1290 * v1093 + t978 * v1481 - (t1289 * v1096 + t980 * v1479);
+            let v1484: f64 = t1343 * v1109
+                + t1064 * (t1342 * v1093 + t978 * v1480 - (t1341 * v1096 + t980 * v1482))
+                - (t1340 * v1103 + t1062 * v1483);
+            let v1485: f64 = v1477 + v1484;
+            let v1486: f64 = t1344 * v1109
+                + t1064 * (t1340 * v1096 + t980 * v1483 - (t1342 * v1090 + t976 * v1480))
+                - (t1341 * v1103 + t1062 * v1482);
+            let v1487: f64 = v1479 + v1486;
+            let v1488: f64 = t1345 * v1109
+                + t1064 * (t1341 * v1090 + t976 * v1482 - (t1340 * v1093 + t978 * v1483))
+                - (t1342 * v1103 + t1062 * v1480);
+            let v1489: f64 = v1481 + v1488;
+            let v1490: f64 = v71 * t1346 + s.q[4][0] * v1485 + (v73 * t1347 + s.q[4][1] * v1487)
+                + (v75 * t1348 + s.q[4][2] * v1489);
+            let v1491: f64 = v62
+                + t1350 * (v352 + (v1485 - (v71 * t1349 + s.q[4][0] * v1490)) + 2.0 * (v703 + v1086));
+            let v1492: f64 = v67
+                + t1350 * (v366 + (v1489 - (v75 * t1349 + s.q[4][2] * v1490)) + 2.0 * (v721 + v1104));
+            let v1493: f64 = v65
+                + t1350 * (v368 + (v1487 - (v73 * t1349 + s.q[4][1] * v1490)) + 2.0 * (v723 + v1106));
+            let v1494: f64 = t1545 * v1317 + t1367 * v1492 - (t1544 * v1319 + t1368 * v1493);
+            let v1495: f64 = t1544 * v1315 + t1366 * v1493 - (t1543 * v1317 + t1367 * v1491);
+            let v1496: f64 = t1543 * v1319 + t1368 * v1491 - (t1545 * v1315 + t1366 * v1492);
+            let v1497: f64 = t1546 * v1323 + t1420 * v1494
+                + (t1549 * v1325 + t1422 * (t1548 * v1317 + t1367 * v1495 - (t1547 * v1319 + t1368 * v1496)));
+            let v1498: f64 = v1491 + v1497 - (t1554 * v1335 - t1553 * v1336);
+            let v1499: f64 = t1547 * v1323 + t1420 * v1496
+                + (t1550 * v1325 + t1422 * (t1546 * v1319 + t1368 * v1494 - (t1548 * v1315 + t1366 * v1495)));
+            let v1500: f64 = v1493 + v1499 - (t1552 * v1336 - t1554 * v1332);
+            let v1501: f64 = t1548 * v1323 + t1420 * v1495
+                + (t1551 * v1325 + t1422 * (t1547 * v1315 + t1366 * v1496 - (t1546 * v1317 + t1367 * v1494)));
+            let v1502: f64 = v1492 + v1501 - (t1553 * v1332 - t1552 * v1335);
+            col[30] = t1681 * v1498 + t1685 * v1500 + t1686 * v1502;
+            col[31] = t1687 * v1498 + t1689 * v1500 - t1493 * v1502;
             for (r, v) in col.iter().enumerate() {
                 if c < 0 + STATE_DIM {
                     if let Some(slot) = out

@@ -34,6 +34,8 @@
 //   track: add 675, div 8, mul 1260, neg 17, select 32, sqrt 2, sub 384 (2378 ops)
 //   payload_state: add 120, div 6, mul 299, neg 3, sub 79 (507 ops)
 //   payload_state_jacobian: add 15895, div 22, mul 30659, neg 216, select 40, sub 6815 (53647 ops)
+//   step: add 1369, cos 36, div 87, mul 3835, neg 12, sin 36, sqrt 36, sub 1135 (6546 ops)
+//   step_jacobian: add 207586, cos 36, div 155, mul 351052, neg 2124, select 80, sin 36, sqrt 36, sub 68649 (629754 ops)
 //   forward_dynamics_batch: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -55,6 +57,14 @@ pub type Real = f64;
 #[inline(always)]
 fn sqrt(x: Real) -> Real {
     libm::sqrt(x)
+}
+#[inline(always)]
+fn sin(x: Real) -> Real {
+    libm::sin(x)
+}
+#[inline(always)]
+fn cos(x: Real) -> Real {
+    libm::cos(x)
 }
 /// Physical parameters of the quadrotor and the cable (SI units).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -609,6 +619,33 @@ impl PayloadStateJacobian {
         input: [[0.0; INPUT_DIM]; 9],
     };
 }
+/// The outputs of [`Model::step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// The state at `t + dt`.
+    pub state: State,
+}
+impl Step {
+    /// All zeros (the starting value the function fills in).
+    pub const ZERO: Step = Step { state: State::ZERO };
+}
+/// The tangent Jacobian of [`Model::step`]: rows the outputs in their tangent
+/// coordinates (a state in the chart of the file header at the output
+/// state, every other output additive), columns the inputs'.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepJacobian {
+    /// `d(outputs) / d(state tangent)`: rows the outputs' tangent coordinates.
+    pub state: [[Real; STATE_DIM]; STATE_DIM],
+    /// `d(outputs) / d((f, M))`: rows the outputs' tangent coordinates.
+    pub input: [[Real; INPUT_DIM]; STATE_DIM],
+}
+impl StepJacobian {
+    /// All zeros, a starting value of the buffer.
+    pub const ZERO: StepJacobian = StepJacobian {
+        state: [[0.0; STATE_DIM]; STATE_DIM],
+        input: [[0.0; INPUT_DIM]; STATE_DIM],
+    };
+}
 /// Why a call through [`FUNCTIONS`] was refused, or the status of a degenerate case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CallError {
@@ -685,6 +722,18 @@ pub const FUNCTIONS: &[Function] = &[
         inputs: &[("params", 27), ("state", 66), ("input", 4)],
         outputs: &[("payload_state_jac_state", 396), ("payload_state_jac_input", 36)],
         call: call_payload_state_jacobian,
+    },
+    Function {
+        name: "step",
+        inputs: &[("params", 27), ("state", 66), ("input", 4), ("dt", 1)],
+        outputs: &[("step", 66)],
+        call: call_step,
+    },
+    Function {
+        name: "step_jacobian",
+        inputs: &[("params", 27), ("state", 66), ("input", 4), ("dt", 1)],
+        outputs: &[("step_jac_state", 1936), ("step_jac_input", 176)],
+        call: call_step_jacobian,
     },
 ];
 fn read_params(params: &[Real]) -> Result<Params, CallError> {
@@ -1214,6 +1263,80 @@ fn call_payload_state_jacobian(
     }
     for (slot, v) in payload_state_jac_input.iter_mut().zip(value.input.iter().flatten())
     {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step] = outputs else {
+        return Err(CallError::Arity("outputs", 1, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step.len();
+    let step: &mut [Real; 66] = (&mut **step)
+        .try_into()
+        .map_err(|_| CallError::Length("step", 66, got))?;
+    let value = model.step(&s, &u, dt);
+    for (slot, v) in step
+        .iter_mut()
+        .zip(
+            value
+                .state
+                .x
+                .iter()
+                .chain(value.state.v.iter())
+                .chain(value.state.r.iter().flatten())
+                .chain(value.state.big_omega.iter())
+                .chain(value.state.q.iter().flatten())
+                .chain(value.state.omega.iter().flatten()),
+        )
+    {
+        *slot = *v;
+    }
+    Ok(())
+}
+fn call_step_jacobian(
+    inputs: &[&[Real]],
+    outputs: &mut [&mut [Real]],
+) -> Result<(), CallError> {
+    let [params, state, input, dt] = inputs else {
+        return Err(CallError::Arity("inputs", 4, inputs.len()));
+    };
+    let got = outputs.len();
+    let [step_jac_state, step_jac_input] = outputs else {
+        return Err(CallError::Arity("outputs", 2, got));
+    };
+    let model = Model::new(&read_params(params)?).map_err(CallError::Params)?;
+    let s = read_state(state)?;
+    let u = read_input(input)?;
+    let dt: Real = match dt {
+        [v] => *v,
+        _ => return Err(CallError::Length("dt", 1, dt.len())),
+    };
+    let got = step_jac_state.len();
+    let step_jac_state: &mut [Real; 1936] = (&mut **step_jac_state)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_state", 1936, got))?;
+    let got = step_jac_input.len();
+    let step_jac_input: &mut [Real; 176] = (&mut **step_jac_input)
+        .try_into()
+        .map_err(|_| CallError::Length("step_jac_input", 176, got))?;
+    let mut value = StepJacobian::ZERO;
+    model.step_jacobian(&s, &u, dt, &mut value);
+    for (slot, v) in step_jac_state.iter_mut().zip(value.state.iter().flatten()) {
+        *slot = *v;
+    }
+    for (slot, v) in step_jac_input.iter_mut().zip(value.input.iter().flatten()) {
         *slot = *v;
     }
     Ok(())
@@ -16434,6 +16557,7606 @@ impl Model {
             let v223: f64 = k[25] * (v222 - v219);
             col[8] = v221 + k[16] * (k[41] * (v223 - v220))
                 + k[17] * (k[42] * (-(k[26] * v222) - v223));
+            for (r, v) in col.iter().enumerate() {
+                if c < 0 + STATE_DIM {
+                    if let Some(slot) = out
+                        .state
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0)))
+                    {
+                        *slot = *v;
+                    }
+                } else if c < 0 + STATE_DIM + INPUT_DIM {
+                    if let Some(slot) = out
+                        .input
+                        .get_mut(r)
+                        .and_then(|row| row.get_mut(c - (0 + STATE_DIM)))
+                    {
+                        *slot = *v;
+                    }
+                }
+            }
+        }
+    }
+    /// One step of size `dt` under the held input `u` from state `s`: the simulator's
+    /// RKMK4 (fourth order, on the manifold: `R` stays a rotation, `|q_i| = 1` and
+    /// `q_i . omega_i = 0` to rounding), written without link frames (docs/generator.md).
+    #[allow(clippy::approx_constant, clippy::excessive_precision)]
+    pub fn step(&self, s: &State, u: &Input, dt: Real) -> Step {
+        let k = &self.k;
+        let mut out = Step::ZERO;
+        let t1: f64 = 0.16666666666666666 * dt;
+        let t2: f64 = 0.5 * dt;
+        let t3: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t4: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t5: f64 = u.f * k[18];
+        let t6: f64 = k[10] * t4
+            + t5 * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
+        let t7: f64 = k[19]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t8: f64 = t7 * k[33];
+        let t9: f64 = k[11] * t3 + t6 * t8;
+        let t10: f64 = 1.0 / (k[27] - t7 * t8);
+        let t11: f64 = k[20]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t12: f64 = t11 * t10;
+        let t13: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t14: f64 = k[12] * t13 + t9 * t12;
+        let t15: f64 = 1.0 / (k[28] - t11 * t12);
+        let t16: f64 = k[21]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t17: f64 = t16 * t15;
+        let t18: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t19: f64 = k[13] * t18 + t14 * t17;
+        let t20: f64 = 1.0 / (k[29] - t16 * t17);
+        let t21: f64 = k[22]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t22: f64 = t21 * t20;
+        let t23: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t24: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t25: f64 = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+            + s.omega[6][2] * s.omega[6][2];
+        let t26: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t27: f64 = k[17] * t26;
+        let t28: f64 = k[25]
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t29: f64 = t28 * k[34];
+        let t30: f64 = k[16] * t25 + t27 * t29;
+        let t31: f64 = k[24]
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t32: f64 = 1.0 / (k[32] - t28 * t29);
+        let t33: f64 = t31 * t32;
+        let t34: f64 = k[15] * t24 + t30 * t33;
+        let t35: f64 = k[23]
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t36: f64 = 1.0 / (k[31] - t31 * t33);
+        let t37: f64 = t35 * t36;
+        let tension_4: f64 = (k[14] * t23 + t19 * t22 + t34 * t37)
+            * (1.0 / (k[30] - t21 * t22 - t35 * t37));
+        let tension_3: f64 = t19 * t20 + t22 * tension_4;
+        let tension_2: f64 = t14 * t15 + t17 * tension_3;
+        let tension_1: f64 = t9 * t10 + t12 * tension_2;
+        let t38: f64 = s.q[1][2] * tension_1;
+        let tension_0: f64 = t6 * k[33] + t8 * tension_1;
+        let t39: f64 = s.q[0][2] * tension_0;
+        let t40: f64 = k[19] * (t38 - t39);
+        let t41: f64 = k[18] * (t39 - s.r[2][2] * u.f);
+        let t42: f64 = k[35] * (t40 - t41);
+        let t43: f64 = s.q[1][1] * tension_1;
+        let t44: f64 = s.q[0][1] * tension_0;
+        let t45: f64 = k[19] * (t43 - t44);
+        let t46: f64 = k[18] * (t44 - s.r[1][2] * u.f);
+        let t47: f64 = k[35] * (t45 - t46);
+        let t48: f64 = s.q[0][1] * t42 - s.q[0][2] * t47;
+        let t49: f64 = s.q[1][0] * tension_1;
+        let t50: f64 = s.q[0][0] * tension_0;
+        let t51: f64 = k[19] * (t49 - t50);
+        let t52: f64 = k[18] * (t50 - s.r[0][2] * u.f);
+        let t53: f64 = k[35] * (t51 - t52);
+        let t54: f64 = s.q[0][2] * t53 - s.q[0][0] * t42;
+        let t55: f64 = s.q[0][0] * t47 - s.q[0][1] * t53;
+        let t56: f64 = s.q[0][1] * t54 + s.q[0][0] * t48 + s.q[0][2] * t55;
+        let t57: f64 = t48 - s.q[0][0] * t56;
+        let t58: f64 = s.omega[0][0] + t2 * t57;
+        let t59: f64 = s.omega[0][1] * t2;
+        let t60: f64 = t55 - s.q[0][2] * t56;
+        let t61: f64 = s.omega[0][2] + t2 * t60;
+        let t62: f64 = s.omega[0][2] * t2;
+        let t63: f64 = t54 - s.q[0][1] * t56;
+        let t64: f64 = s.omega[0][1] + t2 * t63;
+        let t65: f64 = t59 * t61 - t62 * t64;
+        let t66: f64 = s.omega[0][0] * t2;
+        let t67: f64 = 0.5 * sqrt(1e-30 + (t66 * t66 + t59 * t59 + t62 * t62));
+        let t68: f64 = cos(t67);
+        let t69: f64 = sin(t67);
+        let t70: f64 = 1.0 / t67;
+        let t71: f64 = (1.0 - t67 * t68 * (1.0 / t69)) * (t70 * (0.25 * t70));
+        let t72: f64 = t66 * t64 - t59 * t58;
+        let t73: f64 = t62 * t58 - t66 * t61;
+        let t74: f64 = t59 * t72 - t62 * t73;
+        let t75: f64 = t58 + 0.5 * t65 + t71 * t74;
+        let t76: f64 = t2 * t75;
+        let t77: f64 = t62 * t65 - t66 * t72;
+        let t78: f64 = t64 + 0.5 * t73 + t71 * t77;
+        let t79: f64 = t2 * t78;
+        let t80: f64 = t66 * t73 - t59 * t65;
+        let t81: f64 = t61 + 0.5 * t72 + t71 * t80;
+        let t82: f64 = t2 * t81;
+        let t83: f64 = 0.5 * sqrt(1e-30 + (t76 * t76 + t79 * t79 + t82 * t82));
+        let t84: f64 = cos(t83);
+        let t85: f64 = sin(t83);
+        let t86: f64 = 1.0 / t83;
+        let t87: f64 = t85 * t86;
+        let t88: f64 = t84 * t87;
+        let t89: f64 = s.q[0][2] * t79 - s.q[0][1] * t82;
+        let t90: f64 = t87 * (0.5 * t87);
+        let t91: f64 = s.q[0][1] * t76 - s.q[0][0] * t79;
+        let t92: f64 = s.q[0][0] * t82 - s.q[0][2] * t76;
+        let t93: f64 = s.q[0][0] + (t88 * t89 + t90 * (t79 * t91 - t82 * t92));
+        let t94: f64 = t69 * t70;
+        let t95: f64 = t68 * t94;
+        let t96: f64 = s.q[0][0] * t62 - s.q[0][2] * t66;
+        let t97: f64 = t94 * (0.5 * t94);
+        let t98: f64 = s.q[0][2] * t59 - s.q[0][1] * t62;
+        let t99: f64 = s.q[0][1] * t66 - s.q[0][0] * t59;
+        let t100: f64 = s.q[0][1] + (t95 * t96 + t97 * (t62 * t98 - t66 * t99));
+        let t101: f64 = s.omega[1][0] * t2;
+        let t102: f64 = s.omega[1][1] * t2;
+        let t103: f64 = s.omega[1][2] * t2;
+        let t104: f64 = 0.5 * sqrt(1e-30 + (t101 * t101 + t102 * t102 + t103 * t103));
+        let t105: f64 = cos(t104);
+        let t106: f64 = sin(t104);
+        let t107: f64 = 1.0 / t104;
+        let t108: f64 = t106 * t107;
+        let t109: f64 = t105 * t108;
+        let t110: f64 = s.q[1][1] * t101 - s.q[1][0] * t102;
+        let t111: f64 = t108 * (0.5 * t108);
+        let t112: f64 = s.q[1][0] * t103 - s.q[1][2] * t101;
+        let t113: f64 = s.q[1][2] * t102 - s.q[1][1] * t103;
+        let t114: f64 = s.q[1][2] + (t109 * t110 + t111 * (t101 * t112 - t102 * t113));
+        let t115: f64 = s.q[2][2] * tension_2;
+        let t116: f64 = k[20] * (t115 - t38);
+        let t117: f64 = k[36] * (t116 - t40);
+        let t118: f64 = s.q[2][1] * tension_2;
+        let t119: f64 = k[20] * (t118 - t43);
+        let t120: f64 = k[36] * (t119 - t45);
+        let t121: f64 = s.q[1][1] * t117 - s.q[1][2] * t120;
+        let t122: f64 = s.q[2][0] * tension_2;
+        let t123: f64 = k[20] * (t122 - t49);
+        let t124: f64 = k[36] * (t123 - t51);
+        let t125: f64 = s.q[1][2] * t124 - s.q[1][0] * t117;
+        let t126: f64 = s.q[1][0] * t120 - s.q[1][1] * t124;
+        let t127: f64 = s.q[1][1] * t125 + s.q[1][0] * t121 + s.q[1][2] * t126;
+        let t128: f64 = t121 - s.q[1][0] * t127;
+        let t129: f64 = s.omega[1][0] + t2 * t128;
+        let t130: f64 = t126 - s.q[1][2] * t127;
+        let t131: f64 = s.omega[1][2] + t2 * t130;
+        let t132: f64 = t125 - s.q[1][1] * t127;
+        let t133: f64 = s.omega[1][1] + t2 * t132;
+        let t134: f64 = t102 * t131 - t103 * t133;
+        let t135: f64 = t101 * t133 - t102 * t129;
+        let t136: f64 = t103 * t129 - t101 * t131;
+        let t137: f64 = t102 * t135 - t103 * t136;
+        let t138: f64 = t129 + (t109 * t134 + t111 * t137);
+        let t139: f64 = t103 * t134 - t101 * t135;
+        let t140: f64 = t133 + (t109 * t136 + t111 * t139);
+        let t141: f64 = t101 * t136 - t102 * t134;
+        let t142: f64 = t131 + (t109 * t135 + t111 * t141);
+        let t143: f64 = t58 + (t95 * t65 + t97 * t74);
+        let t144: f64 = t64 + (t95 * t73 + t97 * t77);
+        let t145: f64 = t61 + (t95 * t72 + t97 * t80);
+        let t146: f64 = s.big_omega[0] * t2;
+        let t147: f64 = s.big_omega[1] * t2;
+        let t148: f64 = s.big_omega[2] * t2;
+        let t149: f64 = 0.5 * sqrt(1e-30 + (t146 * t146 + t147 * t147 + t148 * t148));
+        let t150: f64 = cos(t149);
+        let t151: f64 = sin(t149);
+        let t152: f64 = 1.0 / t149;
+        let t153: f64 = t151 * t152;
+        let t154: f64 = t150 * t153;
+        let t155: f64 = t153 * (0.5 * t153);
+        let t156: f64 = t147 * (s.r[0][1] * t148 - s.r[0][2] * t147)
+            - t146 * (s.r[0][2] * t146 - s.r[0][0] * t148);
+        let t157: f64 = s.r[0][2] + (t154 * (s.r[0][0] * t147 - s.r[0][1] * t146) + t155 * t156);
+        let t158: f64 = s.q[0][0] + (t95 * t98 + t97 * (t59 * t99 - t62 * t96));
+        let t159: f64 = t147 * (s.r[1][1] * t148 - s.r[1][2] * t147)
+            - t146 * (s.r[1][2] * t146 - s.r[1][0] * t148);
+        let t160: f64 = s.r[1][2] + (t154 * (s.r[1][0] * t147 - s.r[1][1] * t146) + t155 * t159);
+        let t161: f64 = t147 * (s.r[2][1] * t148 - s.r[2][2] * t147)
+            - t146 * (s.r[2][2] * t146 - s.r[2][0] * t148);
+        let t162: f64 = s.r[2][2] + (t154 * (s.r[2][0] * t147 - s.r[2][1] * t146) + t155 * t161);
+        let t163: f64 = s.q[0][2] + (t95 * t99 + t97 * (t66 * t96 - t59 * t98));
+        let t164: f64 = k[10] * (t143 * t143 + t144 * t144 + t145 * t145)
+            + t5 * (t157 * t158 + t160 * t100 + t162 * t163);
+        let t165: f64 = s.q[1][0] + (t109 * t113 + t111 * (t102 * t110 - t103 * t112));
+        let t166: f64 = s.q[1][1] + (t109 * t112 + t111 * (t103 * t113 - t101 * t110));
+        let t167: f64 = k[19] * (t158 * t165 + t100 * t166 + t163 * t114);
+        let t168: f64 = k[33] * t167;
+        let t169: f64 = k[11] * (t138 * t138 + t140 * t140 + t142 * t142) + t164 * t168;
+        let t170: f64 = 1.0 / (k[27] - t167 * t168);
+        let t171: f64 = s.omega[2][0] * t2;
+        let t172: f64 = s.omega[2][1] * t2;
+        let t173: f64 = s.omega[2][2] * t2;
+        let t174: f64 = 0.5 * sqrt(1e-30 + (t171 * t171 + t172 * t172 + t173 * t173));
+        let t175: f64 = cos(t174);
+        let t176: f64 = sin(t174);
+        let t177: f64 = 1.0 / t174;
+        let t178: f64 = t176 * t177;
+        let t179: f64 = t175 * t178;
+        let t180: f64 = s.q[2][2] * t172 - s.q[2][1] * t173;
+        let t181: f64 = t178 * (0.5 * t178);
+        let t182: f64 = s.q[2][1] * t171 - s.q[2][0] * t172;
+        let t183: f64 = s.q[2][0] * t173 - s.q[2][2] * t171;
+        let t184: f64 = s.q[2][0] + (t179 * t180 + t181 * (t172 * t182 - t173 * t183));
+        let t185: f64 = s.q[2][1] + (t179 * t183 + t181 * (t173 * t180 - t171 * t182));
+        let t186: f64 = s.q[2][2] + (t179 * t182 + t181 * (t171 * t183 - t172 * t180));
+        let t187: f64 = k[20] * (t165 * t184 + t166 * t185 + t114 * t186);
+        let t188: f64 = t187 * t170;
+        let t189: f64 = s.q[3][2] * tension_3;
+        let t190: f64 = k[21] * (t189 - t115);
+        let t191: f64 = k[37] * (t190 - t116);
+        let t192: f64 = s.q[3][1] * tension_3;
+        let t193: f64 = k[21] * (t192 - t118);
+        let t194: f64 = k[37] * (t193 - t119);
+        let t195: f64 = s.q[2][1] * t191 - s.q[2][2] * t194;
+        let t196: f64 = s.q[3][0] * tension_3;
+        let t197: f64 = k[21] * (t196 - t122);
+        let t198: f64 = k[37] * (t197 - t123);
+        let t199: f64 = s.q[2][2] * t198 - s.q[2][0] * t191;
+        let t200: f64 = s.q[2][0] * t194 - s.q[2][1] * t198;
+        let t201: f64 = s.q[2][1] * t199 + s.q[2][0] * t195 + s.q[2][2] * t200;
+        let t202: f64 = t195 - s.q[2][0] * t201;
+        let t203: f64 = s.omega[2][0] + t2 * t202;
+        let t204: f64 = t200 - s.q[2][2] * t201;
+        let t205: f64 = s.omega[2][2] + t2 * t204;
+        let t206: f64 = t199 - s.q[2][1] * t201;
+        let t207: f64 = s.omega[2][1] + t2 * t206;
+        let t208: f64 = t172 * t205 - t173 * t207;
+        let t209: f64 = t171 * t207 - t172 * t203;
+        let t210: f64 = t173 * t203 - t171 * t205;
+        let t211: f64 = t172 * t209 - t173 * t210;
+        let t212: f64 = t203 + (t179 * t208 + t181 * t211);
+        let t213: f64 = t173 * t208 - t171 * t209;
+        let t214: f64 = t207 + (t179 * t210 + t181 * t213);
+        let t215: f64 = t171 * t210 - t172 * t208;
+        let t216: f64 = t205 + (t179 * t209 + t181 * t215);
+        let t217: f64 = k[12] * (t212 * t212 + t214 * t214 + t216 * t216) + t169 * t188;
+        let t218: f64 = 1.0 / (k[28] - t187 * t188);
+        let t219: f64 = s.omega[3][0] * t2;
+        let t220: f64 = s.omega[3][1] * t2;
+        let t221: f64 = s.omega[3][2] * t2;
+        let t222: f64 = 0.5 * sqrt(1e-30 + (t219 * t219 + t220 * t220 + t221 * t221));
+        let t223: f64 = cos(t222);
+        let t224: f64 = sin(t222);
+        let t225: f64 = 1.0 / t222;
+        let t226: f64 = t224 * t225;
+        let t227: f64 = t223 * t226;
+        let t228: f64 = s.q[3][2] * t220 - s.q[3][1] * t221;
+        let t229: f64 = t226 * (0.5 * t226);
+        let t230: f64 = s.q[3][1] * t219 - s.q[3][0] * t220;
+        let t231: f64 = s.q[3][0] * t221 - s.q[3][2] * t219;
+        let t232: f64 = s.q[3][0] + (t227 * t228 + t229 * (t220 * t230 - t221 * t231));
+        let t233: f64 = s.q[3][1] + (t227 * t231 + t229 * (t221 * t228 - t219 * t230));
+        let t234: f64 = s.q[3][2] + (t227 * t230 + t229 * (t219 * t231 - t220 * t228));
+        let t235: f64 = k[21] * (t184 * t232 + t185 * t233 + t186 * t234);
+        let t236: f64 = t235 * t218;
+        let t237: f64 = s.q[4][2] * tension_4;
+        let t238: f64 = k[22] * (t237 - t189);
+        let t239: f64 = k[38] * (t238 - t190);
+        let t240: f64 = s.q[4][1] * tension_4;
+        let t241: f64 = k[22] * (t240 - t192);
+        let t242: f64 = k[38] * (t241 - t193);
+        let t243: f64 = s.q[3][1] * t239 - s.q[3][2] * t242;
+        let t244: f64 = s.q[4][0] * tension_4;
+        let t245: f64 = k[22] * (t244 - t196);
+        let t246: f64 = k[38] * (t245 - t197);
+        let t247: f64 = s.q[3][2] * t246 - s.q[3][0] * t239;
+        let t248: f64 = s.q[3][0] * t242 - s.q[3][1] * t246;
+        let t249: f64 = s.q[3][1] * t247 + s.q[3][0] * t243 + s.q[3][2] * t248;
+        let t250: f64 = t243 - s.q[3][0] * t249;
+        let t251: f64 = s.omega[3][0] + t2 * t250;
+        let t252: f64 = t248 - s.q[3][2] * t249;
+        let t253: f64 = s.omega[3][2] + t2 * t252;
+        let t254: f64 = t247 - s.q[3][1] * t249;
+        let t255: f64 = s.omega[3][1] + t2 * t254;
+        let t256: f64 = t220 * t253 - t221 * t255;
+        let t257: f64 = t219 * t255 - t220 * t251;
+        let t258: f64 = t221 * t251 - t219 * t253;
+        let t259: f64 = t220 * t257 - t221 * t258;
+        let t260: f64 = t251 + (t227 * t256 + t229 * t259);
+        let t261: f64 = t221 * t256 - t219 * t257;
+        let t262: f64 = t255 + (t227 * t258 + t229 * t261);
+        let t263: f64 = t219 * t258 - t220 * t256;
+        let t264: f64 = t253 + (t227 * t257 + t229 * t263);
+        let t265: f64 = k[13] * (t260 * t260 + t262 * t262 + t264 * t264) + t217 * t236;
+        let t266: f64 = 1.0 / (k[29] - t235 * t236);
+        let t267: f64 = s.omega[4][0] * t2;
+        let t268: f64 = s.omega[4][1] * t2;
+        let t269: f64 = s.omega[4][2] * t2;
+        let t270: f64 = 0.5 * sqrt(1e-30 + (t267 * t267 + t268 * t268 + t269 * t269));
+        let t271: f64 = cos(t270);
+        let t272: f64 = sin(t270);
+        let t273: f64 = 1.0 / t270;
+        let t274: f64 = t272 * t273;
+        let t275: f64 = t271 * t274;
+        let t276: f64 = s.q[4][2] * t268 - s.q[4][1] * t269;
+        let t277: f64 = t274 * (0.5 * t274);
+        let t278: f64 = s.q[4][1] * t267 - s.q[4][0] * t268;
+        let t279: f64 = s.q[4][0] * t269 - s.q[4][2] * t267;
+        let t280: f64 = s.q[4][0] + (t275 * t276 + t277 * (t268 * t278 - t269 * t279));
+        let t281: f64 = s.q[4][1] + (t275 * t279 + t277 * (t269 * t276 - t267 * t278));
+        let t282: f64 = s.q[4][2] + (t275 * t278 + t277 * (t267 * t279 - t268 * t276));
+        let t283: f64 = k[22] * (t232 * t280 + t233 * t281 + t234 * t282);
+        let t284: f64 = t283 * t266;
+        let tension_5: f64 = t34 * t36 + t37 * tension_4;
+        let t285: f64 = s.q[5][2] * tension_5;
+        let t286: f64 = k[23] * (t285 - t237);
+        let t287: f64 = k[39] * (t286 - t238);
+        let t288: f64 = s.q[5][1] * tension_5;
+        let t289: f64 = k[23] * (t288 - t240);
+        let t290: f64 = k[39] * (t289 - t241);
+        let t291: f64 = s.q[4][1] * t287 - s.q[4][2] * t290;
+        let t292: f64 = s.q[5][0] * tension_5;
+        let t293: f64 = k[23] * (t292 - t244);
+        let t294: f64 = k[39] * (t293 - t245);
+        let t295: f64 = s.q[4][2] * t294 - s.q[4][0] * t287;
+        let t296: f64 = s.q[4][0] * t290 - s.q[4][1] * t294;
+        let t297: f64 = s.q[4][1] * t295 + s.q[4][0] * t291 + s.q[4][2] * t296;
+        let t298: f64 = t291 - s.q[4][0] * t297;
+        let t299: f64 = s.omega[4][0] + t2 * t298;
+        let t300: f64 = t296 - s.q[4][2] * t297;
+        let t301: f64 = s.omega[4][2] + t2 * t300;
+        let t302: f64 = t295 - s.q[4][1] * t297;
+        let t303: f64 = s.omega[4][1] + t2 * t302;
+        let t304: f64 = t268 * t301 - t269 * t303;
+        let t305: f64 = t267 * t303 - t268 * t299;
+        let t306: f64 = t269 * t299 - t267 * t301;
+        let t307: f64 = t268 * t305 - t269 * t306;
+        let t308: f64 = t299 + (t275 * t304 + t277 * t307);
+        let t309: f64 = t269 * t304 - t267 * t305;
+        let t310: f64 = t303 + (t275 * t306 + t277 * t309);
+        let t311: f64 = t267 * t306 - t268 * t304;
+        let t312: f64 = t301 + (t275 * t305 + t277 * t311);
+        let tension_6: f64 = t30 * t32 + t33 * tension_5;
+        let t313: f64 = s.q[6][2] * tension_6;
+        let t314: f64 = k[24] * (t313 - t285);
+        let t315: f64 = k[40] * (t314 - t286);
+        let t316: f64 = s.q[6][1] * tension_6;
+        let t317: f64 = k[24] * (t316 - t288);
+        let t318: f64 = k[40] * (t317 - t289);
+        let t319: f64 = s.q[5][1] * t315 - s.q[5][2] * t318;
+        let t320: f64 = s.q[6][0] * tension_6;
+        let t321: f64 = k[24] * (t320 - t292);
+        let t322: f64 = k[40] * (t321 - t293);
+        let t323: f64 = s.q[5][2] * t322 - s.q[5][0] * t315;
+        let t324: f64 = s.q[5][0] * t318 - s.q[5][1] * t322;
+        let t325: f64 = s.q[5][1] * t323 + s.q[5][0] * t319 + s.q[5][2] * t324;
+        let t326: f64 = t319 - s.q[5][0] * t325;
+        let t327: f64 = s.omega[5][0] + t2 * t326;
+        let t328: f64 = s.omega[5][0] * t2;
+        let t329: f64 = s.omega[5][1] * t2;
+        let t330: f64 = s.omega[5][2] * t2;
+        let t331: f64 = 0.5 * sqrt(1e-30 + (t328 * t328 + t329 * t329 + t330 * t330));
+        let t332: f64 = cos(t331);
+        let t333: f64 = sin(t331);
+        let t334: f64 = 1.0 / t331;
+        let t335: f64 = t333 * t334;
+        let t336: f64 = t332 * t335;
+        let t337: f64 = t324 - s.q[5][2] * t325;
+        let t338: f64 = s.omega[5][2] + t2 * t337;
+        let t339: f64 = t323 - s.q[5][1] * t325;
+        let t340: f64 = s.omega[5][1] + t2 * t339;
+        let t341: f64 = t329 * t338 - t330 * t340;
+        let t342: f64 = t335 * (0.5 * t335);
+        let t343: f64 = t328 * t340 - t329 * t327;
+        let t344: f64 = t330 * t327 - t328 * t338;
+        let t345: f64 = t329 * t343 - t330 * t344;
+        let t346: f64 = t327 + (t336 * t341 + t342 * t345);
+        let t347: f64 = t330 * t341 - t328 * t343;
+        let t348: f64 = t340 + (t336 * t344 + t342 * t347);
+        let t349: f64 = t328 * t344 - t329 * t341;
+        let t350: f64 = t338 + (t336 * t343 + t342 * t349);
+        let tension_7: f64 = t27 * k[34] + t29 * tension_6;
+        let t351: f64 = s.q[7][2] * tension_7;
+        let t352: f64 = k[25] * (t351 - t313);
+        let t353: f64 = k[41] * (t352 - t314);
+        let t354: f64 = s.q[7][1] * tension_7;
+        let t355: f64 = k[25] * (t354 - t316);
+        let t356: f64 = k[41] * (t355 - t317);
+        let t357: f64 = s.q[6][1] * t353 - s.q[6][2] * t356;
+        let t358: f64 = s.q[7][0] * tension_7;
+        let t359: f64 = k[25] * (t358 - t320);
+        let t360: f64 = k[41] * (t359 - t321);
+        let t361: f64 = s.q[6][2] * t360 - s.q[6][0] * t353;
+        let t362: f64 = s.q[6][0] * t356 - s.q[6][1] * t360;
+        let t363: f64 = s.q[6][1] * t361 + s.q[6][0] * t357 + s.q[6][2] * t362;
+        let t364: f64 = t357 - s.q[6][0] * t363;
+        let t365: f64 = s.omega[6][0] + t2 * t364;
+        let t366: f64 = s.omega[6][0] * t2;
+        let t367: f64 = s.omega[6][1] * t2;
+        let t368: f64 = s.omega[6][2] * t2;
+        let t369: f64 = 0.5 * sqrt(1e-30 + (t366 * t366 + t367 * t367 + t368 * t368));
+        let t370: f64 = cos(t369);
+        let t371: f64 = sin(t369);
+        let t372: f64 = 1.0 / t369;
+        let t373: f64 = t371 * t372;
+        let t374: f64 = t370 * t373;
+        let t375: f64 = t362 - s.q[6][2] * t363;
+        let t376: f64 = s.omega[6][2] + t2 * t375;
+        let t377: f64 = t361 - s.q[6][1] * t363;
+        let t378: f64 = s.omega[6][1] + t2 * t377;
+        let t379: f64 = t367 * t376 - t368 * t378;
+        let t380: f64 = t373 * (0.5 * t373);
+        let t381: f64 = t366 * t378 - t367 * t365;
+        let t382: f64 = t368 * t365 - t366 * t376;
+        let t383: f64 = t367 * t381 - t368 * t382;
+        let t384: f64 = t365 + (t374 * t379 + t380 * t383);
+        let t385: f64 = t368 * t379 - t366 * t381;
+        let t386: f64 = t378 + (t374 * t382 + t380 * t385);
+        let t387: f64 = t366 * t382 - t367 * t379;
+        let t388: f64 = t376 + (t374 * t381 + t380 * t387);
+        let t389: f64 = k[42] * (-(k[26] * t351) - t352);
+        let t390: f64 = k[42] * (-(k[26] * t354) - t355);
+        let t391: f64 = s.q[7][1] * t389 - s.q[7][2] * t390;
+        let t392: f64 = k[42] * (-(k[26] * t358) - t359);
+        let t393: f64 = s.q[7][2] * t392 - s.q[7][0] * t389;
+        let t394: f64 = s.q[7][0] * t390 - s.q[7][1] * t392;
+        let t395: f64 = s.q[7][1] * t393 + s.q[7][0] * t391 + s.q[7][2] * t394;
+        let t396: f64 = t391 - s.q[7][0] * t395;
+        let t397: f64 = s.omega[7][0] + t2 * t396;
+        let t398: f64 = s.omega[7][0] * t2;
+        let t399: f64 = s.omega[7][1] * t2;
+        let t400: f64 = s.omega[7][2] * t2;
+        let t401: f64 = 0.5 * sqrt(1e-30 + (t398 * t398 + t399 * t399 + t400 * t400));
+        let t402: f64 = cos(t401);
+        let t403: f64 = sin(t401);
+        let t404: f64 = 1.0 / t401;
+        let t405: f64 = t403 * t404;
+        let t406: f64 = t402 * t405;
+        let t407: f64 = t394 - s.q[7][2] * t395;
+        let t408: f64 = s.omega[7][2] + t2 * t407;
+        let t409: f64 = t393 - s.q[7][1] * t395;
+        let t410: f64 = s.omega[7][1] + t2 * t409;
+        let t411: f64 = t399 * t408 - t400 * t410;
+        let t412: f64 = t405 * (0.5 * t405);
+        let t413: f64 = t398 * t410 - t399 * t397;
+        let t414: f64 = t400 * t397 - t398 * t408;
+        let t415: f64 = t399 * t413 - t400 * t414;
+        let t416: f64 = t397 + (t406 * t411 + t412 * t415);
+        let t417: f64 = t400 * t411 - t398 * t413;
+        let t418: f64 = t410 + (t406 * t414 + t412 * t417);
+        let t419: f64 = t398 * t414 - t399 * t411;
+        let t420: f64 = t408 + (t406 * t413 + t412 * t419);
+        let t421: f64 = k[17] * (t416 * t416 + t418 * t418 + t420 * t420);
+        let t422: f64 = s.q[6][2] * t367 - s.q[6][1] * t368;
+        let t423: f64 = s.q[6][1] * t366 - s.q[6][0] * t367;
+        let t424: f64 = s.q[6][0] * t368 - s.q[6][2] * t366;
+        let t425: f64 = s.q[6][0] + (t374 * t422 + t380 * (t367 * t423 - t368 * t424));
+        let t426: f64 = s.q[7][2] * t399 - s.q[7][1] * t400;
+        let t427: f64 = s.q[7][1] * t398 - s.q[7][0] * t399;
+        let t428: f64 = s.q[7][0] * t400 - s.q[7][2] * t398;
+        let t429: f64 = s.q[7][0] + (t406 * t426 + t412 * (t399 * t427 - t400 * t428));
+        let t430: f64 = s.q[6][1] + (t374 * t424 + t380 * (t368 * t422 - t366 * t423));
+        let t431: f64 = s.q[7][1] + (t406 * t428 + t412 * (t400 * t426 - t398 * t427));
+        let t432: f64 = s.q[6][2] + (t374 * t423 + t380 * (t366 * t424 - t367 * t422));
+        let t433: f64 = s.q[7][2] + (t406 * t427 + t412 * (t398 * t428 - t399 * t426));
+        let t434: f64 = k[25] * (t425 * t429 + t430 * t431 + t432 * t433);
+        let t435: f64 = k[34] * t434;
+        let t436: f64 = k[16] * (t384 * t384 + t386 * t386 + t388 * t388) + t421 * t435;
+        let t437: f64 = s.q[5][2] * t329 - s.q[5][1] * t330;
+        let t438: f64 = s.q[5][1] * t328 - s.q[5][0] * t329;
+        let t439: f64 = s.q[5][0] * t330 - s.q[5][2] * t328;
+        let t440: f64 = s.q[5][0] + (t336 * t437 + t342 * (t329 * t438 - t330 * t439));
+        let t441: f64 = s.q[5][1] + (t336 * t439 + t342 * (t330 * t437 - t328 * t438));
+        let t442: f64 = s.q[5][2] + (t336 * t438 + t342 * (t328 * t439 - t329 * t437));
+        let t443: f64 = k[24] * (t440 * t425 + t441 * t430 + t442 * t432);
+        let t444: f64 = 1.0 / (k[32] - t434 * t435);
+        let t445: f64 = t443 * t444;
+        let t446: f64 = k[15] * (t346 * t346 + t348 * t348 + t350 * t350) + t436 * t445;
+        let t447: f64 = k[23] * (t280 * t440 + t281 * t441 + t282 * t442);
+        let t448: f64 = 1.0 / (k[31] - t443 * t445);
+        let t449: f64 = t447 * t448;
+        let t450: f64 = (k[14] * (t308 * t308 + t310 * t310 + t312 * t312) + t265 * t284 + t446 * t449)
+            * (1.0 / (k[30] - t283 * t284 - t447 * t449));
+        let t451: f64 = t265 * t266 + t284 * t450;
+        let t452: f64 = t217 * t218 + t236 * t451;
+        let t453: f64 = t169 * t170 + t188 * t452;
+        let t454: f64 = t114 * t453;
+        let t455: f64 = k[33] * t164 + t168 * t453;
+        let t456: f64 = t163 * t455;
+        let t457: f64 = k[19] * (t454 - t456);
+        let t458: f64 = k[18] * (t456 - u.f * t162);
+        let t459: f64 = k[35] * (t457 - t458);
+        let t460: f64 = t166 * t453;
+        let t461: f64 = t100 * t455;
+        let t462: f64 = k[19] * (t460 - t461);
+        let t463: f64 = k[18] * (t461 - u.f * t160);
+        let t464: f64 = k[35] * (t462 - t463);
+        let t465: f64 = t100 * t459 - t163 * t464;
+        let t466: f64 = t165 * t453;
+        let t467: f64 = t158 * t455;
+        let t468: f64 = k[19] * (t466 - t467);
+        let t469: f64 = k[18] * (t467 - u.f * t157);
+        let t470: f64 = k[35] * (t468 - t469);
+        let t471: f64 = t163 * t470 - t158 * t459;
+        let t472: f64 = t66 * t471 - t59 * t465;
+        let t473: f64 = t158 * t464 - t100 * t470;
+        let t474: f64 = t62 * t465 - t66 * t473;
+        let t475: f64 = t59 * t473 - t62 * t471;
+        let t476: f64 = t465 + (t97 * (t59 * t472 - t62 * t474) - t95 * t475);
+        let t477: f64 = t471 + (t97 * (t62 * t475 - t66 * t472) - t95 * t474);
+        let t478: f64 = t473 + (t97 * (t66 * t474 - t59 * t475) - t95 * t472);
+        let t479: f64 = s.q[0][0] * t476 + s.q[0][1] * t477 + s.q[0][2] * t478;
+        let t480: f64 = t476 - s.q[0][0] * t479;
+        let t481: f64 = s.omega[0][0] + t2 * t480;
+        let t482: f64 = t478 - s.q[0][2] * t479;
+        let t483: f64 = s.omega[0][2] + t2 * t482;
+        let t484: f64 = t477 - s.q[0][1] * t479;
+        let t485: f64 = s.omega[0][1] + t2 * t484;
+        let t486: f64 = t79 * t483 - t82 * t485;
+        let t487: f64 = t76 * t485 - t79 * t481;
+        let t488: f64 = t82 * t481 - t76 * t483;
+        let t489: f64 = t79 * t487 - t82 * t488;
+        let t490: f64 = t481 + (t88 * t486 + t90 * t489);
+        let t491: f64 = t82 * t486 - t76 * t487;
+        let t492: f64 = t485 + (t88 * t488 + t90 * t491);
+        let t493: f64 = t76 * t488 - t79 * t486;
+        let t494: f64 = t483 + (t88 * t487 + t90 * t493);
+        let t495: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t496: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t497: f64 = u.moment[0] - (s.big_omega[1] * t495 - s.big_omega[2] * t496);
+        let t498: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t499: f64 = u.moment[1] - (s.big_omega[2] * t498 - s.big_omega[0] * t495);
+        let t500: f64 = u.moment[2] - (s.big_omega[0] * t496 - s.big_omega[1] * t498);
+        let t501: f64 = t497 * k[43] + t499 * k[44] + t500 * k[45];
+        let t502: f64 = s.big_omega[0] + t501 * t2;
+        let t503: f64 = t497 * k[49] + t499 * k[50] + t500 * k[51];
+        let t504: f64 = s.big_omega[2] + t503 * t2;
+        let t505: f64 = t497 * k[46] + t499 * k[47] + t500 * k[48];
+        let t506: f64 = s.big_omega[1] + t505 * t2;
+        let t507: f64 = t147 * t504 - t148 * t506;
+        let t508: f64 = (1.0 - t149 * t150 * (1.0 / t151)) * (t152 * (0.25 * t152));
+        let t509: f64 = t146 * t506 - t147 * t502;
+        let t510: f64 = t148 * t502 - t146 * t504;
+        let t511: f64 = t502 + 0.5 * t507 + t508 * (t147 * t509 - t148 * t510);
+        let t512: f64 = t2 * t511;
+        let t513: f64 = t506 + 0.5 * t510 + t508 * (t148 * t507 - t146 * t509);
+        let t514: f64 = t2 * t513;
+        let t515: f64 = t504 + 0.5 * t509 + t508 * (t146 * t510 - t147 * t507);
+        let t516: f64 = t2 * t515;
+        let t517: f64 = 0.5 * sqrt(1e-30 + (t512 * t512 + t514 * t514 + t516 * t516));
+        let t518: f64 = cos(t517);
+        let t519: f64 = sin(t517);
+        let t520: f64 = 1.0 / t517;
+        let t521: f64 = t519 * t520;
+        let t522: f64 = t518 * t521;
+        let t523: f64 = t521 * (0.5 * t521);
+        let t524: f64 = t514 * (s.r[0][1] * t516 - s.r[0][2] * t514)
+            - t512 * (s.r[0][2] * t512 - s.r[0][0] * t516);
+        let t525: f64 = s.r[0][2] + (t522 * (s.r[0][0] * t514 - s.r[0][1] * t512) + t523 * t524);
+        let t526: f64 = t514 * (s.r[1][1] * t516 - s.r[1][2] * t514)
+            - t512 * (s.r[1][2] * t512 - s.r[1][0] * t516);
+        let t527: f64 = s.r[1][2] + (t522 * (s.r[1][0] * t514 - s.r[1][1] * t512) + t523 * t526);
+        let t528: f64 = s.q[0][1] + (t88 * t92 + t90 * (t82 * t89 - t76 * t91));
+        let t529: f64 = t514 * (s.r[2][1] * t516 - s.r[2][2] * t514)
+            - t512 * (s.r[2][2] * t512 - s.r[2][0] * t516);
+        let t530: f64 = s.r[2][2] + (t522 * (s.r[2][0] * t514 - s.r[2][1] * t512) + t523 * t529);
+        let t531: f64 = s.q[0][2] + (t88 * t91 + t90 * (t76 * t92 - t79 * t89));
+        let t532: f64 = k[10] * (t490 * t490 + t492 * t492 + t494 * t494)
+            + t5 * (t525 * t93 + t527 * t528 + t530 * t531);
+        let t533: f64 = (1.0 - t104 * t105 * (1.0 / t106)) * (t107 * (0.25 * t107));
+        let t534: f64 = t129 + 0.5 * t134 + t533 * t137;
+        let t535: f64 = t2 * t534;
+        let t536: f64 = t133 + 0.5 * t136 + t533 * t139;
+        let t537: f64 = t2 * t536;
+        let t538: f64 = t131 + 0.5 * t135 + t533 * t141;
+        let t539: f64 = t2 * t538;
+        let t540: f64 = 0.5 * sqrt(1e-30 + (t535 * t535 + t537 * t537 + t539 * t539));
+        let t541: f64 = cos(t540);
+        let t542: f64 = sin(t540);
+        let t543: f64 = 1.0 / t540;
+        let t544: f64 = t542 * t543;
+        let t545: f64 = t541 * t544;
+        let t546: f64 = s.q[1][2] * t537 - s.q[1][1] * t539;
+        let t547: f64 = t544 * (0.5 * t544);
+        let t548: f64 = s.q[1][1] * t535 - s.q[1][0] * t537;
+        let t549: f64 = s.q[1][0] * t539 - s.q[1][2] * t535;
+        let t550: f64 = s.q[1][0] + (t545 * t546 + t547 * (t537 * t548 - t539 * t549));
+        let t551: f64 = s.q[1][1] + (t545 * t549 + t547 * (t539 * t546 - t535 * t548));
+        let t552: f64 = s.q[1][2] + (t545 * t548 + t547 * (t535 * t549 - t537 * t546));
+        let t553: f64 = k[19] * (t93 * t550 + t528 * t551 + t531 * t552);
+        let t554: f64 = k[33] * t553;
+        let t555: f64 = t186 * t452;
+        let t556: f64 = k[20] * (t555 - t454);
+        let t557: f64 = k[36] * (t556 - t457);
+        let t558: f64 = t185 * t452;
+        let t559: f64 = k[20] * (t558 - t460);
+        let t560: f64 = k[36] * (t559 - t462);
+        let t561: f64 = t166 * t557 - t114 * t560;
+        let t562: f64 = t184 * t452;
+        let t563: f64 = k[20] * (t562 - t466);
+        let t564: f64 = k[36] * (t563 - t468);
+        let t565: f64 = t114 * t564 - t165 * t557;
+        let t566: f64 = t101 * t565 - t102 * t561;
+        let t567: f64 = t165 * t560 - t166 * t564;
+        let t568: f64 = t103 * t561 - t101 * t567;
+        let t569: f64 = t102 * t567 - t103 * t565;
+        let t570: f64 = t561 + (t111 * (t102 * t566 - t103 * t568) - t109 * t569);
+        let t571: f64 = t565 + (t111 * (t103 * t569 - t101 * t566) - t109 * t568);
+        let t572: f64 = t567 + (t111 * (t101 * t568 - t102 * t569) - t109 * t566);
+        let t573: f64 = s.q[1][0] * t570 + s.q[1][1] * t571 + s.q[1][2] * t572;
+        let t574: f64 = t570 - s.q[1][0] * t573;
+        let t575: f64 = s.omega[1][0] + t2 * t574;
+        let t576: f64 = t572 - s.q[1][2] * t573;
+        let t577: f64 = s.omega[1][2] + t2 * t576;
+        let t578: f64 = t571 - s.q[1][1] * t573;
+        let t579: f64 = s.omega[1][1] + t2 * t578;
+        let t580: f64 = t537 * t577 - t539 * t579;
+        let t581: f64 = t535 * t579 - t537 * t575;
+        let t582: f64 = t539 * t575 - t535 * t577;
+        let t583: f64 = t537 * t581 - t539 * t582;
+        let t584: f64 = t575 + (t545 * t580 + t547 * t583);
+        let t585: f64 = t539 * t580 - t535 * t581;
+        let t586: f64 = t579 + (t545 * t582 + t547 * t585);
+        let t587: f64 = t535 * t582 - t537 * t580;
+        let t588: f64 = t577 + (t545 * t581 + t547 * t587);
+        let t589: f64 = k[11] * (t584 * t584 + t586 * t586 + t588 * t588) + t532 * t554;
+        let t590: f64 = 1.0 / (k[27] - t553 * t554);
+        let t591: f64 = (1.0 - t174 * t175 * (1.0 / t176)) * (t177 * (0.25 * t177));
+        let t592: f64 = t203 + 0.5 * t208 + t591 * t211;
+        let t593: f64 = t2 * t592;
+        let t594: f64 = t207 + 0.5 * t210 + t591 * t213;
+        let t595: f64 = t2 * t594;
+        let t596: f64 = t205 + 0.5 * t209 + t591 * t215;
+        let t597: f64 = t2 * t596;
+        let t598: f64 = 0.5 * sqrt(1e-30 + (t593 * t593 + t595 * t595 + t597 * t597));
+        let t599: f64 = cos(t598);
+        let t600: f64 = sin(t598);
+        let t601: f64 = 1.0 / t598;
+        let t602: f64 = t600 * t601;
+        let t603: f64 = t599 * t602;
+        let t604: f64 = s.q[2][2] * t595 - s.q[2][1] * t597;
+        let t605: f64 = t602 * (0.5 * t602);
+        let t606: f64 = s.q[2][1] * t593 - s.q[2][0] * t595;
+        let t607: f64 = s.q[2][0] * t597 - s.q[2][2] * t593;
+        let t608: f64 = s.q[2][0] + (t603 * t604 + t605 * (t595 * t606 - t597 * t607));
+        let t609: f64 = s.q[2][1] + (t603 * t607 + t605 * (t597 * t604 - t593 * t606));
+        let t610: f64 = s.q[2][2] + (t603 * t606 + t605 * (t593 * t607 - t595 * t604));
+        let t611: f64 = k[20] * (t550 * t608 + t551 * t609 + t552 * t610);
+        let t612: f64 = t611 * t590;
+        let t613: f64 = t234 * t451;
+        let t614: f64 = k[21] * (t613 - t555);
+        let t615: f64 = k[37] * (t614 - t556);
+        let t616: f64 = t233 * t451;
+        let t617: f64 = k[21] * (t616 - t558);
+        let t618: f64 = k[37] * (t617 - t559);
+        let t619: f64 = t185 * t615 - t186 * t618;
+        let t620: f64 = t232 * t451;
+        let t621: f64 = k[21] * (t620 - t562);
+        let t622: f64 = k[37] * (t621 - t563);
+        let t623: f64 = t186 * t622 - t184 * t615;
+        let t624: f64 = t171 * t623 - t172 * t619;
+        let t625: f64 = t184 * t618 - t185 * t622;
+        let t626: f64 = t173 * t619 - t171 * t625;
+        let t627: f64 = t172 * t625 - t173 * t623;
+        let t628: f64 = t619 + (t181 * (t172 * t624 - t173 * t626) - t179 * t627);
+        let t629: f64 = t623 + (t181 * (t173 * t627 - t171 * t624) - t179 * t626);
+        let t630: f64 = t625 + (t181 * (t171 * t626 - t172 * t627) - t179 * t624);
+        let t631: f64 = s.q[2][0] * t628 + s.q[2][1] * t629 + s.q[2][2] * t630;
+        let t632: f64 = t628 - s.q[2][0] * t631;
+        let t633: f64 = s.omega[2][0] + t2 * t632;
+        let t634: f64 = t630 - s.q[2][2] * t631;
+        let t635: f64 = s.omega[2][2] + t2 * t634;
+        let t636: f64 = t629 - s.q[2][1] * t631;
+        let t637: f64 = s.omega[2][1] + t2 * t636;
+        let t638: f64 = t595 * t635 - t597 * t637;
+        let t639: f64 = t593 * t637 - t595 * t633;
+        let t640: f64 = t597 * t633 - t593 * t635;
+        let t641: f64 = t595 * t639 - t597 * t640;
+        let t642: f64 = t633 + (t603 * t638 + t605 * t641);
+        let t643: f64 = t597 * t638 - t593 * t639;
+        let t644: f64 = t637 + (t603 * t640 + t605 * t643);
+        let t645: f64 = t593 * t640 - t595 * t638;
+        let t646: f64 = t635 + (t603 * t639 + t605 * t645);
+        let t647: f64 = k[12] * (t642 * t642 + t644 * t644 + t646 * t646) + t589 * t612;
+        let t648: f64 = 1.0 / (k[28] - t611 * t612);
+        let t649: f64 = (1.0 - t222 * t223 * (1.0 / t224)) * (t225 * (0.25 * t225));
+        let t650: f64 = t251 + 0.5 * t256 + t649 * t259;
+        let t651: f64 = t2 * t650;
+        let t652: f64 = t255 + 0.5 * t258 + t649 * t261;
+        let t653: f64 = t2 * t652;
+        let t654: f64 = t253 + 0.5 * t257 + t649 * t263;
+        let t655: f64 = t2 * t654;
+        let t656: f64 = 0.5 * sqrt(1e-30 + (t651 * t651 + t653 * t653 + t655 * t655));
+        let t657: f64 = cos(t656);
+        let t658: f64 = sin(t656);
+        let t659: f64 = 1.0 / t656;
+        let t660: f64 = t658 * t659;
+        let t661: f64 = t657 * t660;
+        let t662: f64 = s.q[3][2] * t653 - s.q[3][1] * t655;
+        let t663: f64 = t660 * (0.5 * t660);
+        let t664: f64 = s.q[3][1] * t651 - s.q[3][0] * t653;
+        let t665: f64 = s.q[3][0] * t655 - s.q[3][2] * t651;
+        let t666: f64 = s.q[3][0] + (t661 * t662 + t663 * (t653 * t664 - t655 * t665));
+        let t667: f64 = s.q[3][1] + (t661 * t665 + t663 * (t655 * t662 - t651 * t664));
+        let t668: f64 = s.q[3][2] + (t661 * t664 + t663 * (t651 * t665 - t653 * t662));
+        let t669: f64 = k[21] * (t608 * t666 + t609 * t667 + t610 * t668);
+        let t670: f64 = t669 * t648;
+        let t671: f64 = t282 * t450;
+        let t672: f64 = k[22] * (t671 - t613);
+        let t673: f64 = k[38] * (t672 - t614);
+        let t674: f64 = t281 * t450;
+        let t675: f64 = k[22] * (t674 - t616);
+        let t676: f64 = k[38] * (t675 - t617);
+        let t677: f64 = t233 * t673 - t234 * t676;
+        let t678: f64 = t280 * t450;
+        let t679: f64 = k[22] * (t678 - t620);
+        let t680: f64 = k[38] * (t679 - t621);
+        let t681: f64 = t234 * t680 - t232 * t673;
+        let t682: f64 = t219 * t681 - t220 * t677;
+        let t683: f64 = t232 * t676 - t233 * t680;
+        let t684: f64 = t221 * t677 - t219 * t683;
+        let t685: f64 = t220 * t683 - t221 * t681;
+        let t686: f64 = t677 + (t229 * (t220 * t682 - t221 * t684) - t227 * t685);
+        let t687: f64 = t681 + (t229 * (t221 * t685 - t219 * t682) - t227 * t684);
+        let t688: f64 = t683 + (t229 * (t219 * t684 - t220 * t685) - t227 * t682);
+        let t689: f64 = s.q[3][0] * t686 + s.q[3][1] * t687 + s.q[3][2] * t688;
+        let t690: f64 = t686 - s.q[3][0] * t689;
+        let t691: f64 = s.omega[3][0] + t2 * t690;
+        let t692: f64 = t688 - s.q[3][2] * t689;
+        let t693: f64 = s.omega[3][2] + t2 * t692;
+        let t694: f64 = t687 - s.q[3][1] * t689;
+        let t695: f64 = s.omega[3][1] + t2 * t694;
+        let t696: f64 = t653 * t693 - t655 * t695;
+        let t697: f64 = t651 * t695 - t653 * t691;
+        let t698: f64 = t655 * t691 - t651 * t693;
+        let t699: f64 = t653 * t697 - t655 * t698;
+        let t700: f64 = t691 + (t661 * t696 + t663 * t699);
+        let t701: f64 = t655 * t696 - t651 * t697;
+        let t702: f64 = t695 + (t661 * t698 + t663 * t701);
+        let t703: f64 = t651 * t698 - t653 * t696;
+        let t704: f64 = t693 + (t661 * t697 + t663 * t703);
+        let t705: f64 = k[13] * (t700 * t700 + t702 * t702 + t704 * t704) + t647 * t670;
+        let t706: f64 = 1.0 / (k[29] - t669 * t670);
+        let t707: f64 = (1.0 - t270 * t271 * (1.0 / t272)) * (t273 * (0.25 * t273));
+        let t708: f64 = t299 + 0.5 * t304 + t707 * t307;
+        let t709: f64 = t2 * t708;
+        let t710: f64 = t303 + 0.5 * t306 + t707 * t309;
+        let t711: f64 = t2 * t710;
+        let t712: f64 = t301 + 0.5 * t305 + t707 * t311;
+        let t713: f64 = t2 * t712;
+        let t714: f64 = 0.5 * sqrt(1e-30 + (t709 * t709 + t711 * t711 + t713 * t713));
+        let t715: f64 = cos(t714);
+        let t716: f64 = sin(t714);
+        let t717: f64 = 1.0 / t714;
+        let t718: f64 = t716 * t717;
+        let t719: f64 = t715 * t718;
+        let t720: f64 = s.q[4][2] * t711 - s.q[4][1] * t713;
+        let t721: f64 = t718 * (0.5 * t718);
+        let t722: f64 = s.q[4][1] * t709 - s.q[4][0] * t711;
+        let t723: f64 = s.q[4][0] * t713 - s.q[4][2] * t709;
+        let t724: f64 = s.q[4][0] + (t719 * t720 + t721 * (t711 * t722 - t713 * t723));
+        let t725: f64 = s.q[4][1] + (t719 * t723 + t721 * (t713 * t720 - t709 * t722));
+        let t726: f64 = s.q[4][2] + (t719 * t722 + t721 * (t709 * t723 - t711 * t720));
+        let t727: f64 = k[22] * (t666 * t724 + t667 * t725 + t668 * t726);
+        let t728: f64 = t727 * t706;
+        let t729: f64 = t446 * t448 + t449 * t450;
+        let t730: f64 = t442 * t729;
+        let t731: f64 = k[23] * (t730 - t671);
+        let t732: f64 = k[39] * (t731 - t672);
+        let t733: f64 = t441 * t729;
+        let t734: f64 = k[23] * (t733 - t674);
+        let t735: f64 = k[39] * (t734 - t675);
+        let t736: f64 = t281 * t732 - t282 * t735;
+        let t737: f64 = t440 * t729;
+        let t738: f64 = k[23] * (t737 - t678);
+        let t739: f64 = k[39] * (t738 - t679);
+        let t740: f64 = t282 * t739 - t280 * t732;
+        let t741: f64 = t267 * t740 - t268 * t736;
+        let t742: f64 = t280 * t735 - t281 * t739;
+        let t743: f64 = t269 * t736 - t267 * t742;
+        let t744: f64 = t268 * t742 - t269 * t740;
+        let t745: f64 = t736 + (t277 * (t268 * t741 - t269 * t743) - t275 * t744);
+        let t746: f64 = t740 + (t277 * (t269 * t744 - t267 * t741) - t275 * t743);
+        let t747: f64 = t742 + (t277 * (t267 * t743 - t268 * t744) - t275 * t741);
+        let t748: f64 = s.q[4][0] * t745 + s.q[4][1] * t746 + s.q[4][2] * t747;
+        let t749: f64 = t745 - s.q[4][0] * t748;
+        let t750: f64 = s.omega[4][0] + t2 * t749;
+        let t751: f64 = t747 - s.q[4][2] * t748;
+        let t752: f64 = s.omega[4][2] + t2 * t751;
+        let t753: f64 = t746 - s.q[4][1] * t748;
+        let t754: f64 = s.omega[4][1] + t2 * t753;
+        let t755: f64 = t711 * t752 - t713 * t754;
+        let t756: f64 = t709 * t754 - t711 * t750;
+        let t757: f64 = t713 * t750 - t709 * t752;
+        let t758: f64 = t711 * t756 - t713 * t757;
+        let t759: f64 = t750 + (t719 * t755 + t721 * t758);
+        let t760: f64 = t713 * t755 - t709 * t756;
+        let t761: f64 = t754 + (t719 * t757 + t721 * t760);
+        let t762: f64 = t709 * t757 - t711 * t755;
+        let t763: f64 = t752 + (t719 * t756 + t721 * t762);
+        let t764: f64 = t436 * t444 + t445 * t729;
+        let t765: f64 = t432 * t764;
+        let t766: f64 = k[24] * (t765 - t730);
+        let t767: f64 = k[40] * (t766 - t731);
+        let t768: f64 = t430 * t764;
+        let t769: f64 = k[24] * (t768 - t733);
+        let t770: f64 = k[40] * (t769 - t734);
+        let t771: f64 = t441 * t767 - t442 * t770;
+        let t772: f64 = t425 * t764;
+        let t773: f64 = k[24] * (t772 - t737);
+        let t774: f64 = k[40] * (t773 - t738);
+        let t775: f64 = t442 * t774 - t440 * t767;
+        let t776: f64 = t328 * t775 - t329 * t771;
+        let t777: f64 = t440 * t770 - t441 * t774;
+        let t778: f64 = t330 * t771 - t328 * t777;
+        let t779: f64 = t329 * t777 - t330 * t775;
+        let t780: f64 = t771 + (t342 * (t329 * t776 - t330 * t778) - t336 * t779);
+        let t781: f64 = t775 + (t342 * (t330 * t779 - t328 * t776) - t336 * t778);
+        let t782: f64 = t777 + (t342 * (t328 * t778 - t329 * t779) - t336 * t776);
+        let t783: f64 = s.q[5][0] * t780 + s.q[5][1] * t781 + s.q[5][2] * t782;
+        let t784: f64 = t780 - s.q[5][0] * t783;
+        let t785: f64 = s.omega[5][0] + t2 * t784;
+        let t786: f64 = (1.0 - t331 * t332 * (1.0 / t333)) * (t334 * (0.25 * t334));
+        let t787: f64 = t327 + 0.5 * t341 + t786 * t345;
+        let t788: f64 = t2 * t787;
+        let t789: f64 = t340 + 0.5 * t344 + t786 * t347;
+        let t790: f64 = t2 * t789;
+        let t791: f64 = t338 + 0.5 * t343 + t786 * t349;
+        let t792: f64 = t2 * t791;
+        let t793: f64 = 0.5 * sqrt(1e-30 + (t788 * t788 + t790 * t790 + t792 * t792));
+        let t794: f64 = cos(t793);
+        let t795: f64 = sin(t793);
+        let t796: f64 = 1.0 / t793;
+        let t797: f64 = t795 * t796;
+        let t798: f64 = t794 * t797;
+        let t799: f64 = t782 - s.q[5][2] * t783;
+        let t800: f64 = s.omega[5][2] + t2 * t799;
+        let t801: f64 = t781 - s.q[5][1] * t783;
+        let t802: f64 = s.omega[5][1] + t2 * t801;
+        let t803: f64 = t790 * t800 - t792 * t802;
+        let t804: f64 = t797 * (0.5 * t797);
+        let t805: f64 = t788 * t802 - t790 * t785;
+        let t806: f64 = t792 * t785 - t788 * t800;
+        let t807: f64 = t790 * t805 - t792 * t806;
+        let t808: f64 = t785 + (t798 * t803 + t804 * t807);
+        let t809: f64 = t792 * t803 - t788 * t805;
+        let t810: f64 = t802 + (t798 * t806 + t804 * t809);
+        let t811: f64 = t788 * t806 - t790 * t803;
+        let t812: f64 = t800 + (t798 * t805 + t804 * t811);
+        let t813: f64 = k[34] * t421 + t435 * t764;
+        let t814: f64 = t433 * t813;
+        let t815: f64 = k[25] * (t814 - t765);
+        let t816: f64 = k[41] * (t815 - t766);
+        let t817: f64 = t431 * t813;
+        let t818: f64 = k[25] * (t817 - t768);
+        let t819: f64 = k[41] * (t818 - t769);
+        let t820: f64 = t430 * t816 - t432 * t819;
+        let t821: f64 = t429 * t813;
+        let t822: f64 = k[25] * (t821 - t772);
+        let t823: f64 = k[41] * (t822 - t773);
+        let t824: f64 = t432 * t823 - t425 * t816;
+        let t825: f64 = t366 * t824 - t367 * t820;
+        let t826: f64 = t425 * t819 - t430 * t823;
+        let t827: f64 = t368 * t820 - t366 * t826;
+        let t828: f64 = t367 * t826 - t368 * t824;
+        let t829: f64 = t820 + (t380 * (t367 * t825 - t368 * t827) - t374 * t828);
+        let t830: f64 = t824 + (t380 * (t368 * t828 - t366 * t825) - t374 * t827);
+        let t831: f64 = t826 + (t380 * (t366 * t827 - t367 * t828) - t374 * t825);
+        let t832: f64 = s.q[6][0] * t829 + s.q[6][1] * t830 + s.q[6][2] * t831;
+        let t833: f64 = t829 - s.q[6][0] * t832;
+        let t834: f64 = s.omega[6][0] + t2 * t833;
+        let t835: f64 = (1.0 - t369 * t370 * (1.0 / t371)) * (t372 * (0.25 * t372));
+        let t836: f64 = t365 + 0.5 * t379 + t835 * t383;
+        let t837: f64 = t2 * t836;
+        let t838: f64 = t378 + 0.5 * t382 + t835 * t385;
+        let t839: f64 = t2 * t838;
+        let t840: f64 = t376 + 0.5 * t381 + t835 * t387;
+        let t841: f64 = t2 * t840;
+        let t842: f64 = 0.5 * sqrt(1e-30 + (t837 * t837 + t839 * t839 + t841 * t841));
+        let t843: f64 = cos(t842);
+        let t844: f64 = sin(t842);
+        let t845: f64 = 1.0 / t842;
+        let t846: f64 = t844 * t845;
+        let t847: f64 = t843 * t846;
+        let t848: f64 = t831 - s.q[6][2] * t832;
+        let t849: f64 = s.omega[6][2] + t2 * t848;
+        let t850: f64 = t830 - s.q[6][1] * t832;
+        let t851: f64 = s.omega[6][1] + t2 * t850;
+        let t852: f64 = t839 * t849 - t841 * t851;
+        let t853: f64 = t846 * (0.5 * t846);
+        let t854: f64 = t837 * t851 - t839 * t834;
+        let t855: f64 = t841 * t834 - t837 * t849;
+        let t856: f64 = t839 * t854 - t841 * t855;
+        let t857: f64 = t834 + (t847 * t852 + t853 * t856);
+        let t858: f64 = t841 * t852 - t837 * t854;
+        let t859: f64 = t851 + (t847 * t855 + t853 * t858);
+        let t860: f64 = t837 * t855 - t839 * t852;
+        let t861: f64 = t849 + (t847 * t854 + t853 * t860);
+        let t862: f64 = k[42] * (-(k[26] * t814) - t815);
+        let t863: f64 = k[42] * (-(k[26] * t817) - t818);
+        let t864: f64 = t431 * t862 - t433 * t863;
+        let t865: f64 = k[42] * (-(k[26] * t821) - t822);
+        let t866: f64 = t433 * t865 - t429 * t862;
+        let t867: f64 = t398 * t866 - t399 * t864;
+        let t868: f64 = t429 * t863 - t431 * t865;
+        let t869: f64 = t400 * t864 - t398 * t868;
+        let t870: f64 = t399 * t868 - t400 * t866;
+        let t871: f64 = t864 + (t412 * (t399 * t867 - t400 * t869) - t406 * t870);
+        let t872: f64 = t866 + (t412 * (t400 * t870 - t398 * t867) - t406 * t869);
+        let t873: f64 = t868 + (t412 * (t398 * t869 - t399 * t870) - t406 * t867);
+        let t874: f64 = s.q[7][0] * t871 + s.q[7][1] * t872 + s.q[7][2] * t873;
+        let t875: f64 = t871 - s.q[7][0] * t874;
+        let t876: f64 = s.omega[7][0] + t2 * t875;
+        let t877: f64 = (1.0 - t401 * t402 * (1.0 / t403)) * (t404 * (0.25 * t404));
+        let t878: f64 = t397 + 0.5 * t411 + t877 * t415;
+        let t879: f64 = t2 * t878;
+        let t880: f64 = t410 + 0.5 * t414 + t877 * t417;
+        let t881: f64 = t2 * t880;
+        let t882: f64 = t408 + 0.5 * t413 + t877 * t419;
+        let t883: f64 = t2 * t882;
+        let t884: f64 = 0.5 * sqrt(1e-30 + (t879 * t879 + t881 * t881 + t883 * t883));
+        let t885: f64 = cos(t884);
+        let t886: f64 = sin(t884);
+        let t887: f64 = 1.0 / t884;
+        let t888: f64 = t886 * t887;
+        let t889: f64 = t885 * t888;
+        let t890: f64 = t873 - s.q[7][2] * t874;
+        let t891: f64 = s.omega[7][2] + t2 * t890;
+        let t892: f64 = t872 - s.q[7][1] * t874;
+        let t893: f64 = s.omega[7][1] + t2 * t892;
+        let t894: f64 = t881 * t891 - t883 * t893;
+        let t895: f64 = t888 * (0.5 * t888);
+        let t896: f64 = t879 * t893 - t881 * t876;
+        let t897: f64 = t883 * t876 - t879 * t891;
+        let t898: f64 = t881 * t896 - t883 * t897;
+        let t899: f64 = t876 + (t889 * t894 + t895 * t898);
+        let t900: f64 = t883 * t894 - t879 * t896;
+        let t901: f64 = t893 + (t889 * t897 + t895 * t900);
+        let t902: f64 = t879 * t897 - t881 * t894;
+        let t903: f64 = t891 + (t889 * t896 + t895 * t902);
+        let t904: f64 = k[17] * (t899 * t899 + t901 * t901 + t903 * t903);
+        let t905: f64 = s.q[6][2] * t839 - s.q[6][1] * t841;
+        let t906: f64 = s.q[6][1] * t837 - s.q[6][0] * t839;
+        let t907: f64 = s.q[6][0] * t841 - s.q[6][2] * t837;
+        let t908: f64 = s.q[6][0] + (t847 * t905 + t853 * (t839 * t906 - t841 * t907));
+        let t909: f64 = s.q[7][2] * t881 - s.q[7][1] * t883;
+        let t910: f64 = s.q[7][1] * t879 - s.q[7][0] * t881;
+        let t911: f64 = s.q[7][0] * t883 - s.q[7][2] * t879;
+        let t912: f64 = s.q[7][0] + (t889 * t909 + t895 * (t881 * t910 - t883 * t911));
+        let t913: f64 = s.q[6][1] + (t847 * t907 + t853 * (t841 * t905 - t837 * t906));
+        let t914: f64 = s.q[7][1] + (t889 * t911 + t895 * (t883 * t909 - t879 * t910));
+        let t915: f64 = s.q[6][2] + (t847 * t906 + t853 * (t837 * t907 - t839 * t905));
+        let t916: f64 = s.q[7][2] + (t889 * t910 + t895 * (t879 * t911 - t881 * t909));
+        let t917: f64 = k[25] * (t908 * t912 + t913 * t914 + t915 * t916);
+        let t918: f64 = k[34] * t917;
+        let t919: f64 = k[16] * (t857 * t857 + t859 * t859 + t861 * t861) + t904 * t918;
+        let t920: f64 = s.q[5][2] * t790 - s.q[5][1] * t792;
+        let t921: f64 = s.q[5][1] * t788 - s.q[5][0] * t790;
+        let t922: f64 = s.q[5][0] * t792 - s.q[5][2] * t788;
+        let t923: f64 = s.q[5][0] + (t798 * t920 + t804 * (t790 * t921 - t792 * t922));
+        let t924: f64 = s.q[5][1] + (t798 * t922 + t804 * (t792 * t920 - t788 * t921));
+        let t925: f64 = s.q[5][2] + (t798 * t921 + t804 * (t788 * t922 - t790 * t920));
+        let t926: f64 = k[24] * (t923 * t908 + t924 * t913 + t925 * t915);
+        let t927: f64 = 1.0 / (k[32] - t917 * t918);
+        let t928: f64 = t926 * t927;
+        let t929: f64 = k[15] * (t808 * t808 + t810 * t810 + t812 * t812) + t919 * t928;
+        let t930: f64 = k[23] * (t724 * t923 + t725 * t924 + t726 * t925);
+        let t931: f64 = 1.0 / (k[31] - t926 * t928);
+        let t932: f64 = t930 * t931;
+        let t933: f64 = (k[14] * (t759 * t759 + t761 * t761 + t763 * t763) + t705 * t728 + t929 * t932)
+            * (1.0 / (k[30] - t727 * t728 - t930 * t932));
+        let t934: f64 = t705 * t706 + t728 * t933;
+        let t935: f64 = t647 * t648 + t670 * t934;
+        let t936: f64 = t589 * t590 + t612 * t935;
+        let t937: f64 = k[33] * t532 + t554 * t936;
+        let t938: f64 = t93 * t937;
+        let t939: f64 = k[18] * (t938 - u.f * t525);
+        let t940: f64 = s.x[0]
+            + t1 * (s.v[0] + (s.v[0] + dt * t939) + 2.0 * (s.v[0] + t52 * t2 + (s.v[0] + t2 * t469)));
+        out.state.x[0] = t940;
+        let t941: f64 = t528 * t937;
+        let t942: f64 = k[18] * (t941 - u.f * t527);
+        let t943: f64 = s.x[1]
+            + t1 * (s.v[1] + (s.v[1] + dt * t942) + 2.0 * (s.v[1] + t46 * t2 + (s.v[1] + t2 * t463)));
+        out.state.x[1] = t943;
+        let t944: f64 = t531 * t937;
+        let t945: f64 = k[18] * (t944 - u.f * t530);
+        let t946: f64 = k[9] + t945;
+        let t947: f64 = k[9] + t41;
+        let t948: f64 = k[9] + t458;
+        let t949: f64 = s.x[2]
+            + t1 * (s.v[2] + (s.v[2] + dt * t946) + 2.0 * (s.v[2] + t947 * t2 + (s.v[2] + t2 * t948)));
+        out.state.x[2] = t949;
+        let t950: f64 = (1.0 - t83 * t84 * (1.0 / t85)) * (t86 * (0.25 * t86));
+        let t951: f64 = t481 + 0.5 * t486 + t950 * t489;
+        let t952: f64 = dt * t951;
+        let t953: f64 = t485 + 0.5 * t488 + t950 * t491;
+        let t954: f64 = dt * t953;
+        let t955: f64 = t483 + 0.5 * t487 + t950 * t493;
+        let t956: f64 = dt * t955;
+        let t957: f64 = 0.5 * sqrt(1e-30 + (t952 * t952 + t954 * t954 + t956 * t956));
+        let t958: f64 = cos(t957);
+        let t959: f64 = sin(t957);
+        let t960: f64 = 1.0 / t957;
+        let t961: f64 = t959 * t960;
+        let t962: f64 = t958 * t961;
+        let t963: f64 = s.q[0][2] * t954 - s.q[0][1] * t956;
+        let t964: f64 = t961 * (0.5 * t961);
+        let t965: f64 = s.q[0][1] * t952 - s.q[0][0] * t954;
+        let t966: f64 = s.q[0][0] * t956 - s.q[0][2] * t952;
+        let t967: f64 = s.q[0][0] + (t962 * t963 + t964 * (t954 * t965 - t956 * t966));
+        let t968: f64 = t552 * t936;
+        let t969: f64 = k[19] * (t968 - t944);
+        let t970: f64 = k[35] * (t969 - t945);
+        let t971: f64 = t551 * t936;
+        let t972: f64 = k[19] * (t971 - t941);
+        let t973: f64 = k[35] * (t972 - t942);
+        let t974: f64 = t528 * t970 - t531 * t973;
+        let t975: f64 = t550 * t936;
+        let t976: f64 = k[19] * (t975 - t938);
+        let t977: f64 = k[35] * (t976 - t939);
+        let t978: f64 = t531 * t977 - t93 * t970;
+        let t979: f64 = t76 * t978 - t79 * t974;
+        let t980: f64 = t93 * t973 - t528 * t977;
+        let t981: f64 = t82 * t974 - t76 * t980;
+        let t982: f64 = t79 * t980 - t82 * t978;
+        let t983: f64 = t974 + (t90 * (t79 * t979 - t82 * t981) - t88 * t982);
+        let t984: f64 = t978 + (t90 * (t82 * t982 - t76 * t979) - t88 * t981);
+        let t985: f64 = t980 + (t90 * (t76 * t981 - t79 * t982) - t88 * t979);
+        let t986: f64 = s.q[0][0] * t983 + s.q[0][1] * t984 + s.q[0][2] * t985;
+        let t987: f64 = t983 - s.q[0][0] * t986;
+        let t988: f64 = s.omega[0][0] + dt * t987;
+        let t989: f64 = t985 - s.q[0][2] * t986;
+        let t990: f64 = s.omega[0][2] + dt * t989;
+        let t991: f64 = t984 - s.q[0][1] * t986;
+        let t992: f64 = s.omega[0][1] + dt * t991;
+        let t993: f64 = t954 * t990 - t956 * t992;
+        let t994: f64 = t952 * t992 - t954 * t988;
+        let t995: f64 = t956 * t988 - t952 * t990;
+        let t996: f64 = t954 * t994 - t956 * t995;
+        let t997: f64 = t988 + (t962 * t993 + t964 * t996);
+        let t998: f64 = t956 * t993 - t952 * t994;
+        let t999: f64 = t992 + (t962 * t995 + t964 * t998);
+        let t1000: f64 = t952 * t995 - t954 * t993;
+        let t1001: f64 = t990 + (t962 * t994 + t964 * t1000);
+        let t1002: f64 = k[6] * t502 + k[7] * t506 + k[8] * t504;
+        let t1003: f64 = k[3] * t502 + k[4] * t506 + k[5] * t504;
+        let t1004: f64 = u.moment[0] - (t506 * t1002 - t504 * t1003);
+        let t1005: f64 = k[0] * t502 + k[1] * t506 + k[2] * t504;
+        let t1006: f64 = u.moment[1] - (t504 * t1005 - t502 * t1002);
+        let t1007: f64 = u.moment[2] - (t502 * t1003 - t506 * t1005);
+        let t1008: f64 = k[43] * t1004 + k[44] * t1006 + k[45] * t1007;
+        let t1009: f64 = s.big_omega[0] + t2 * t1008;
+        let t1010: f64 = k[49] * t1004 + k[50] * t1006 + k[51] * t1007;
+        let t1011: f64 = s.big_omega[2] + t2 * t1010;
+        let t1012: f64 = k[46] * t1004 + k[47] * t1006 + k[48] * t1007;
+        let t1013: f64 = s.big_omega[1] + t2 * t1012;
+        let t1014: f64 = t514 * t1011 - t516 * t1013;
+        let t1015: f64 = (1.0 - t517 * t518 * (1.0 / t519)) * (t520 * (0.25 * t520));
+        let t1016: f64 = t512 * t1013 - t514 * t1009;
+        let t1017: f64 = t516 * t1009 - t512 * t1011;
+        let t1018: f64 = t1009 + 0.5 * t1014 + t1015 * (t514 * t1016 - t516 * t1017);
+        let t1019: f64 = dt * t1018;
+        let t1020: f64 = t1013 + 0.5 * t1017 + t1015 * (t516 * t1014 - t512 * t1016);
+        let t1021: f64 = dt * t1020;
+        let t1022: f64 = t1011 + 0.5 * t1016 + t1015 * (t512 * t1017 - t514 * t1014);
+        let t1023: f64 = dt * t1022;
+        let t1024: f64 = 0.5 * sqrt(1e-30 + (t1019 * t1019 + t1021 * t1021 + t1023 * t1023));
+        let t1025: f64 = cos(t1024);
+        let t1026: f64 = sin(t1024);
+        let t1027: f64 = 1.0 / t1024;
+        let t1028: f64 = t1026 * t1027;
+        let t1029: f64 = t1025 * t1028;
+        let t1030: f64 = t1028 * (0.5 * t1028);
+        let t1031: f64 = t1021 * (s.r[0][1] * t1023 - s.r[0][2] * t1021)
+            - t1019 * (s.r[0][2] * t1019 - s.r[0][0] * t1023);
+        let t1032: f64 = s.r[0][2]
+            + (t1029 * (s.r[0][0] * t1021 - s.r[0][1] * t1019) + t1030 * t1031);
+        let t1033: f64 = t1021 * (s.r[1][1] * t1023 - s.r[1][2] * t1021)
+            - t1019 * (s.r[1][2] * t1019 - s.r[1][0] * t1023);
+        let t1034: f64 = s.r[1][2]
+            + (t1029 * (s.r[1][0] * t1021 - s.r[1][1] * t1019) + t1030 * t1033);
+        let t1035: f64 = s.q[0][1] + (t962 * t966 + t964 * (t956 * t963 - t952 * t965));
+        let t1036: f64 = t1021 * (s.r[2][1] * t1023 - s.r[2][2] * t1021)
+            - t1019 * (s.r[2][2] * t1019 - s.r[2][0] * t1023);
+        let t1037: f64 = s.r[2][2]
+            + (t1029 * (s.r[2][0] * t1021 - s.r[2][1] * t1019) + t1030 * t1036);
+        let t1038: f64 = s.q[0][2] + (t962 * t965 + t964 * (t952 * t966 - t954 * t963));
+        let t1039: f64 = k[10] * (t997 * t997 + t999 * t999 + t1001 * t1001)
+            + t5 * (t1032 * t967 + t1034 * t1035 + t1037 * t1038);
+        let t1040: f64 = (1.0 - t540 * t541 * (1.0 / t542)) * (t543 * (0.25 * t543));
+        let t1041: f64 = t575 + 0.5 * t580 + t1040 * t583;
+        let t1042: f64 = dt * t1041;
+        let t1043: f64 = t579 + 0.5 * t582 + t1040 * t585;
+        let t1044: f64 = dt * t1043;
+        let t1045: f64 = t577 + 0.5 * t581 + t1040 * t587;
+        let t1046: f64 = dt * t1045;
+        let t1047: f64 = 0.5 * sqrt(1e-30 + (t1042 * t1042 + t1044 * t1044 + t1046 * t1046));
+        let t1048: f64 = cos(t1047);
+        let t1049: f64 = sin(t1047);
+        let t1050: f64 = 1.0 / t1047;
+        let t1051: f64 = t1049 * t1050;
+        let t1052: f64 = t1048 * t1051;
+        let t1053: f64 = s.q[1][2] * t1044 - s.q[1][1] * t1046;
+        let t1054: f64 = t1051 * (0.5 * t1051);
+        let t1055: f64 = s.q[1][1] * t1042 - s.q[1][0] * t1044;
+        let t1056: f64 = s.q[1][0] * t1046 - s.q[1][2] * t1042;
+        let t1057: f64 = s.q[1][0] + (t1052 * t1053 + t1054 * (t1044 * t1055 - t1046 * t1056));
+        let t1058: f64 = s.q[1][1] + (t1052 * t1056 + t1054 * (t1046 * t1053 - t1042 * t1055));
+        let t1059: f64 = s.q[1][2] + (t1052 * t1055 + t1054 * (t1042 * t1056 - t1044 * t1053));
+        let t1060: f64 = k[19] * (t967 * t1057 + t1035 * t1058 + t1038 * t1059);
+        let t1061: f64 = k[33] * t1060;
+        let t1062: f64 = t610 * t935;
+        let t1063: f64 = k[20] * (t1062 - t968);
+        let t1064: f64 = k[36] * (t1063 - t969);
+        let t1065: f64 = t609 * t935;
+        let t1066: f64 = k[20] * (t1065 - t971);
+        let t1067: f64 = k[36] * (t1066 - t972);
+        let t1068: f64 = t551 * t1064 - t552 * t1067;
+        let t1069: f64 = t608 * t935;
+        let t1070: f64 = k[20] * (t1069 - t975);
+        let t1071: f64 = k[36] * (t1070 - t976);
+        let t1072: f64 = t552 * t1071 - t550 * t1064;
+        let t1073: f64 = t535 * t1072 - t537 * t1068;
+        let t1074: f64 = t550 * t1067 - t551 * t1071;
+        let t1075: f64 = t539 * t1068 - t535 * t1074;
+        let t1076: f64 = t537 * t1074 - t539 * t1072;
+        let t1077: f64 = t1068 + (t547 * (t537 * t1073 - t539 * t1075) - t545 * t1076);
+        let t1078: f64 = t1072 + (t547 * (t539 * t1076 - t535 * t1073) - t545 * t1075);
+        let t1079: f64 = t1074 + (t547 * (t535 * t1075 - t537 * t1076) - t545 * t1073);
+        let t1080: f64 = s.q[1][0] * t1077 + s.q[1][1] * t1078 + s.q[1][2] * t1079;
+        let t1081: f64 = t1077 - s.q[1][0] * t1080;
+        let t1082: f64 = s.omega[1][0] + dt * t1081;
+        let t1083: f64 = t1079 - s.q[1][2] * t1080;
+        let t1084: f64 = s.omega[1][2] + dt * t1083;
+        let t1085: f64 = t1078 - s.q[1][1] * t1080;
+        let t1086: f64 = s.omega[1][1] + dt * t1085;
+        let t1087: f64 = t1044 * t1084 - t1046 * t1086;
+        let t1088: f64 = t1042 * t1086 - t1044 * t1082;
+        let t1089: f64 = t1046 * t1082 - t1042 * t1084;
+        let t1090: f64 = t1044 * t1088 - t1046 * t1089;
+        let t1091: f64 = t1082 + (t1052 * t1087 + t1054 * t1090);
+        let t1092: f64 = t1046 * t1087 - t1042 * t1088;
+        let t1093: f64 = t1086 + (t1052 * t1089 + t1054 * t1092);
+        let t1094: f64 = t1042 * t1089 - t1044 * t1087;
+        let t1095: f64 = t1084 + (t1052 * t1088 + t1054 * t1094);
+        let t1096: f64 = k[11] * (t1091 * t1091 + t1093 * t1093 + t1095 * t1095) + t1039 * t1061;
+        let t1097: f64 = 1.0 / (k[27] - t1060 * t1061);
+        let t1098: f64 = (1.0 - t598 * t599 * (1.0 / t600)) * (t601 * (0.25 * t601));
+        let t1099: f64 = t633 + 0.5 * t638 + t1098 * t641;
+        let t1100: f64 = dt * t1099;
+        let t1101: f64 = t637 + 0.5 * t640 + t1098 * t643;
+        let t1102: f64 = dt * t1101;
+        let t1103: f64 = t635 + 0.5 * t639 + t1098 * t645;
+        let t1104: f64 = dt * t1103;
+        let t1105: f64 = 0.5 * sqrt(1e-30 + (t1100 * t1100 + t1102 * t1102 + t1104 * t1104));
+        let t1106: f64 = cos(t1105);
+        let t1107: f64 = sin(t1105);
+        let t1108: f64 = 1.0 / t1105;
+        let t1109: f64 = t1107 * t1108;
+        let t1110: f64 = t1106 * t1109;
+        let t1111: f64 = s.q[2][2] * t1102 - s.q[2][1] * t1104;
+        let t1112: f64 = t1109 * (0.5 * t1109);
+        let t1113: f64 = s.q[2][1] * t1100 - s.q[2][0] * t1102;
+        let t1114: f64 = s.q[2][0] * t1104 - s.q[2][2] * t1100;
+        let t1115: f64 = s.q[2][0] + (t1110 * t1111 + t1112 * (t1102 * t1113 - t1104 * t1114));
+        let t1116: f64 = s.q[2][1] + (t1110 * t1114 + t1112 * (t1104 * t1111 - t1100 * t1113));
+        let t1117: f64 = s.q[2][2] + (t1110 * t1113 + t1112 * (t1100 * t1114 - t1102 * t1111));
+        let t1118: f64 = k[20] * (t1057 * t1115 + t1058 * t1116 + t1059 * t1117);
+        let t1119: f64 = t1118 * t1097;
+        let t1120: f64 = t668 * t934;
+        let t1121: f64 = k[21] * (t1120 - t1062);
+        let t1122: f64 = k[37] * (t1121 - t1063);
+        let t1123: f64 = t667 * t934;
+        let t1124: f64 = k[21] * (t1123 - t1065);
+        let t1125: f64 = k[37] * (t1124 - t1066);
+        let t1126: f64 = t609 * t1122 - t610 * t1125;
+        let t1127: f64 = t666 * t934;
+        let t1128: f64 = k[21] * (t1127 - t1069);
+        let t1129: f64 = k[37] * (t1128 - t1070);
+        let t1130: f64 = t610 * t1129 - t608 * t1122;
+        let t1131: f64 = t593 * t1130 - t595 * t1126;
+        let t1132: f64 = t608 * t1125 - t609 * t1129;
+        let t1133: f64 = t597 * t1126 - t593 * t1132;
+        let t1134: f64 = t595 * t1132 - t597 * t1130;
+        let t1135: f64 = t1126 + (t605 * (t595 * t1131 - t597 * t1133) - t603 * t1134);
+        let t1136: f64 = t1130 + (t605 * (t597 * t1134 - t593 * t1131) - t603 * t1133);
+        let t1137: f64 = t1132 + (t605 * (t593 * t1133 - t595 * t1134) - t603 * t1131);
+        let t1138: f64 = s.q[2][0] * t1135 + s.q[2][1] * t1136 + s.q[2][2] * t1137;
+        let t1139: f64 = t1135 - s.q[2][0] * t1138;
+        let t1140: f64 = s.omega[2][0] + dt * t1139;
+        let t1141: f64 = t1137 - s.q[2][2] * t1138;
+        let t1142: f64 = s.omega[2][2] + dt * t1141;
+        let t1143: f64 = t1136 - s.q[2][1] * t1138;
+        let t1144: f64 = s.omega[2][1] + dt * t1143;
+        let t1145: f64 = t1102 * t1142 - t1104 * t1144;
+        let t1146: f64 = t1100 * t1144 - t1102 * t1140;
+        let t1147: f64 = t1104 * t1140 - t1100 * t1142;
+        let t1148: f64 = t1102 * t1146 - t1104 * t1147;
+        let t1149: f64 = t1140 + (t1110 * t1145 + t1112 * t1148);
+        let t1150: f64 = t1104 * t1145 - t1100 * t1146;
+        let t1151: f64 = t1144 + (t1110 * t1147 + t1112 * t1150);
+        let t1152: f64 = t1100 * t1147 - t1102 * t1145;
+        let t1153: f64 = t1142 + (t1110 * t1146 + t1112 * t1152);
+        let t1154: f64 = k[12] * (t1149 * t1149 + t1151 * t1151 + t1153 * t1153) + t1096 * t1119;
+        let t1155: f64 = 1.0 / (k[28] - t1118 * t1119);
+        let t1156: f64 = (1.0 - t656 * t657 * (1.0 / t658)) * (t659 * (0.25 * t659));
+        let t1157: f64 = t691 + 0.5 * t696 + t1156 * t699;
+        let t1158: f64 = dt * t1157;
+        let t1159: f64 = t695 + 0.5 * t698 + t1156 * t701;
+        let t1160: f64 = dt * t1159;
+        let t1161: f64 = t693 + 0.5 * t697 + t1156 * t703;
+        let t1162: f64 = dt * t1161;
+        let t1163: f64 = 0.5 * sqrt(1e-30 + (t1158 * t1158 + t1160 * t1160 + t1162 * t1162));
+        let t1164: f64 = cos(t1163);
+        let t1165: f64 = sin(t1163);
+        let t1166: f64 = 1.0 / t1163;
+        let t1167: f64 = t1165 * t1166;
+        let t1168: f64 = t1164 * t1167;
+        let t1169: f64 = s.q[3][2] * t1160 - s.q[3][1] * t1162;
+        let t1170: f64 = t1167 * (0.5 * t1167);
+        let t1171: f64 = s.q[3][1] * t1158 - s.q[3][0] * t1160;
+        let t1172: f64 = s.q[3][0] * t1162 - s.q[3][2] * t1158;
+        let t1173: f64 = s.q[3][0] + (t1168 * t1169 + t1170 * (t1160 * t1171 - t1162 * t1172));
+        let t1174: f64 = s.q[3][1] + (t1168 * t1172 + t1170 * (t1162 * t1169 - t1158 * t1171));
+        let t1175: f64 = s.q[3][2] + (t1168 * t1171 + t1170 * (t1158 * t1172 - t1160 * t1169));
+        let t1176: f64 = k[21] * (t1115 * t1173 + t1116 * t1174 + t1117 * t1175);
+        let t1177: f64 = t1176 * t1155;
+        let t1178: f64 = t726 * t933;
+        let t1179: f64 = k[22] * (t1178 - t1120);
+        let t1180: f64 = k[38] * (t1179 - t1121);
+        let t1181: f64 = t725 * t933;
+        let t1182: f64 = k[22] * (t1181 - t1123);
+        let t1183: f64 = k[38] * (t1182 - t1124);
+        let t1184: f64 = t667 * t1180 - t668 * t1183;
+        let t1185: f64 = t724 * t933;
+        let t1186: f64 = k[22] * (t1185 - t1127);
+        let t1187: f64 = k[38] * (t1186 - t1128);
+        let t1188: f64 = t668 * t1187 - t666 * t1180;
+        let t1189: f64 = t651 * t1188 - t653 * t1184;
+        let t1190: f64 = t666 * t1183 - t667 * t1187;
+        let t1191: f64 = t655 * t1184 - t651 * t1190;
+        let t1192: f64 = t653 * t1190 - t655 * t1188;
+        let t1193: f64 = t1184 + (t663 * (t653 * t1189 - t655 * t1191) - t661 * t1192);
+        let t1194: f64 = t1188 + (t663 * (t655 * t1192 - t651 * t1189) - t661 * t1191);
+        let t1195: f64 = t1190 + (t663 * (t651 * t1191 - t653 * t1192) - t661 * t1189);
+        let t1196: f64 = s.q[3][0] * t1193 + s.q[3][1] * t1194 + s.q[3][2] * t1195;
+        let t1197: f64 = t1193 - s.q[3][0] * t1196;
+        let t1198: f64 = s.omega[3][0] + dt * t1197;
+        let t1199: f64 = t1195 - s.q[3][2] * t1196;
+        let t1200: f64 = s.omega[3][2] + dt * t1199;
+        let t1201: f64 = t1194 - s.q[3][1] * t1196;
+        let t1202: f64 = s.omega[3][1] + dt * t1201;
+        let t1203: f64 = t1160 * t1200 - t1162 * t1202;
+        let t1204: f64 = t1158 * t1202 - t1160 * t1198;
+        let t1205: f64 = t1162 * t1198 - t1158 * t1200;
+        let t1206: f64 = t1160 * t1204 - t1162 * t1205;
+        let t1207: f64 = t1198 + (t1168 * t1203 + t1170 * t1206);
+        let t1208: f64 = t1162 * t1203 - t1158 * t1204;
+        let t1209: f64 = t1202 + (t1168 * t1205 + t1170 * t1208);
+        let t1210: f64 = t1158 * t1205 - t1160 * t1203;
+        let t1211: f64 = t1200 + (t1168 * t1204 + t1170 * t1210);
+        let t1212: f64 = k[13] * (t1207 * t1207 + t1209 * t1209 + t1211 * t1211) + t1154 * t1177;
+        let t1213: f64 = 1.0 / (k[29] - t1176 * t1177);
+        let t1214: f64 = (1.0 - t714 * t715 * (1.0 / t716)) * (t717 * (0.25 * t717));
+        let t1215: f64 = t750 + 0.5 * t755 + t1214 * t758;
+        let t1216: f64 = dt * t1215;
+        let t1217: f64 = t754 + 0.5 * t757 + t1214 * t760;
+        let t1218: f64 = dt * t1217;
+        let t1219: f64 = t752 + 0.5 * t756 + t1214 * t762;
+        let t1220: f64 = dt * t1219;
+        let t1221: f64 = 0.5 * sqrt(1e-30 + (t1216 * t1216 + t1218 * t1218 + t1220 * t1220));
+        let t1222: f64 = cos(t1221);
+        let t1223: f64 = sin(t1221);
+        let t1224: f64 = 1.0 / t1221;
+        let t1225: f64 = t1223 * t1224;
+        let t1226: f64 = t1222 * t1225;
+        let t1227: f64 = s.q[4][2] * t1218 - s.q[4][1] * t1220;
+        let t1228: f64 = t1225 * (0.5 * t1225);
+        let t1229: f64 = s.q[4][1] * t1216 - s.q[4][0] * t1218;
+        let t1230: f64 = s.q[4][0] * t1220 - s.q[4][2] * t1216;
+        let t1231: f64 = s.q[4][0] + (t1226 * t1227 + t1228 * (t1218 * t1229 - t1220 * t1230));
+        let t1232: f64 = s.q[4][1] + (t1226 * t1230 + t1228 * (t1220 * t1227 - t1216 * t1229));
+        let t1233: f64 = s.q[4][2] + (t1226 * t1229 + t1228 * (t1216 * t1230 - t1218 * t1227));
+        let t1234: f64 = k[22] * (t1173 * t1231 + t1174 * t1232 + t1175 * t1233);
+        let t1235: f64 = t1234 * t1213;
+        let t1236: f64 = t929 * t931 + t932 * t933;
+        let t1237: f64 = t925 * t1236;
+        let t1238: f64 = k[23] * (t1237 - t1178);
+        let t1239: f64 = k[39] * (t1238 - t1179);
+        let t1240: f64 = t924 * t1236;
+        let t1241: f64 = k[23] * (t1240 - t1181);
+        let t1242: f64 = k[39] * (t1241 - t1182);
+        let t1243: f64 = t725 * t1239 - t726 * t1242;
+        let t1244: f64 = t923 * t1236;
+        let t1245: f64 = k[23] * (t1244 - t1185);
+        let t1246: f64 = k[39] * (t1245 - t1186);
+        let t1247: f64 = t726 * t1246 - t724 * t1239;
+        let t1248: f64 = t709 * t1247 - t711 * t1243;
+        let t1249: f64 = t724 * t1242 - t725 * t1246;
+        let t1250: f64 = t713 * t1243 - t709 * t1249;
+        let t1251: f64 = t711 * t1249 - t713 * t1247;
+        let t1252: f64 = t1243 + (t721 * (t711 * t1248 - t713 * t1250) - t719 * t1251);
+        let t1253: f64 = t1247 + (t721 * (t713 * t1251 - t709 * t1248) - t719 * t1250);
+        let t1254: f64 = t1249 + (t721 * (t709 * t1250 - t711 * t1251) - t719 * t1248);
+        let t1255: f64 = s.q[4][0] * t1252 + s.q[4][1] * t1253 + s.q[4][2] * t1254;
+        let t1256: f64 = t1252 - s.q[4][0] * t1255;
+        let t1257: f64 = s.omega[4][0] + dt * t1256;
+        let t1258: f64 = t1254 - s.q[4][2] * t1255;
+        let t1259: f64 = s.omega[4][2] + dt * t1258;
+        let t1260: f64 = t1253 - s.q[4][1] * t1255;
+        let t1261: f64 = s.omega[4][1] + dt * t1260;
+        let t1262: f64 = t1218 * t1259 - t1220 * t1261;
+        let t1263: f64 = t1216 * t1261 - t1218 * t1257;
+        let t1264: f64 = t1220 * t1257 - t1216 * t1259;
+        let t1265: f64 = t1218 * t1263 - t1220 * t1264;
+        let t1266: f64 = t1257 + (t1226 * t1262 + t1228 * t1265);
+        let t1267: f64 = t1220 * t1262 - t1216 * t1263;
+        let t1268: f64 = t1261 + (t1226 * t1264 + t1228 * t1267);
+        let t1269: f64 = t1216 * t1264 - t1218 * t1262;
+        let t1270: f64 = t1259 + (t1226 * t1263 + t1228 * t1269);
+        let t1271: f64 = t919 * t927 + t928 * t1236;
+        let t1272: f64 = t915 * t1271;
+        let t1273: f64 = k[24] * (t1272 - t1237);
+        let t1274: f64 = k[40] * (t1273 - t1238);
+        let t1275: f64 = t913 * t1271;
+        let t1276: f64 = k[24] * (t1275 - t1240);
+        let t1277: f64 = k[40] * (t1276 - t1241);
+        let t1278: f64 = t924 * t1274 - t925 * t1277;
+        let t1279: f64 = t908 * t1271;
+        let t1280: f64 = k[24] * (t1279 - t1244);
+        let t1281: f64 = k[40] * (t1280 - t1245);
+        let t1282: f64 = t925 * t1281 - t923 * t1274;
+        let t1283: f64 = t788 * t1282 - t790 * t1278;
+        let t1284: f64 = t923 * t1277 - t924 * t1281;
+        let t1285: f64 = t792 * t1278 - t788 * t1284;
+        let t1286: f64 = t790 * t1284 - t792 * t1282;
+        let t1287: f64 = t1278 + (t804 * (t790 * t1283 - t792 * t1285) - t798 * t1286);
+        let t1288: f64 = t1282 + (t804 * (t792 * t1286 - t788 * t1283) - t798 * t1285);
+        let t1289: f64 = t1284 + (t804 * (t788 * t1285 - t790 * t1286) - t798 * t1283);
+        let t1290: f64 = s.q[5][0] * t1287 + s.q[5][1] * t1288 + s.q[5][2] * t1289;
+        let t1291: f64 = t1287 - s.q[5][0] * t1290;
+        let t1292: f64 = s.omega[5][0] + dt * t1291;
+        let t1293: f64 = (1.0 - t793 * t794 * (1.0 / t795)) * (t796 * (0.25 * t796));
+        let t1294: f64 = t785 + 0.5 * t803 + t1293 * t807;
+        let t1295: f64 = dt * t1294;
+        let t1296: f64 = t802 + 0.5 * t806 + t1293 * t809;
+        let t1297: f64 = dt * t1296;
+        let t1298: f64 = t800 + 0.5 * t805 + t1293 * t811;
+        let t1299: f64 = dt * t1298;
+        let t1300: f64 = 0.5 * sqrt(1e-30 + (t1295 * t1295 + t1297 * t1297 + t1299 * t1299));
+        let t1301: f64 = cos(t1300);
+        let t1302: f64 = sin(t1300);
+        let t1303: f64 = 1.0 / t1300;
+        let t1304: f64 = t1302 * t1303;
+        let t1305: f64 = t1301 * t1304;
+        let t1306: f64 = t1289 - s.q[5][2] * t1290;
+        let t1307: f64 = s.omega[5][2] + dt * t1306;
+        let t1308: f64 = t1288 - s.q[5][1] * t1290;
+        let t1309: f64 = s.omega[5][1] + dt * t1308;
+        let t1310: f64 = t1297 * t1307 - t1299 * t1309;
+        let t1311: f64 = t1304 * (0.5 * t1304);
+        let t1312: f64 = t1295 * t1309 - t1297 * t1292;
+        let t1313: f64 = t1299 * t1292 - t1295 * t1307;
+        let t1314: f64 = t1297 * t1312 - t1299 * t1313;
+        let t1315: f64 = t1292 + (t1305 * t1310 + t1311 * t1314);
+        let t1316: f64 = t1299 * t1310 - t1295 * t1312;
+        let t1317: f64 = t1309 + (t1305 * t1313 + t1311 * t1316);
+        let t1318: f64 = t1295 * t1313 - t1297 * t1310;
+        let t1319: f64 = t1307 + (t1305 * t1312 + t1311 * t1318);
+        let t1320: f64 = k[34] * t904 + t918 * t1271;
+        let t1321: f64 = t916 * t1320;
+        let t1322: f64 = k[25] * (t1321 - t1272);
+        let t1323: f64 = k[41] * (t1322 - t1273);
+        let t1324: f64 = t914 * t1320;
+        let t1325: f64 = k[25] * (t1324 - t1275);
+        let t1326: f64 = k[41] * (t1325 - t1276);
+        let t1327: f64 = t913 * t1323 - t915 * t1326;
+        let t1328: f64 = t912 * t1320;
+        let t1329: f64 = k[25] * (t1328 - t1279);
+        let t1330: f64 = k[41] * (t1329 - t1280);
+        let t1331: f64 = t915 * t1330 - t908 * t1323;
+        let t1332: f64 = t837 * t1331 - t839 * t1327;
+        let t1333: f64 = t908 * t1326 - t913 * t1330;
+        let t1334: f64 = t841 * t1327 - t837 * t1333;
+        let t1335: f64 = t839 * t1333 - t841 * t1331;
+        let t1336: f64 = t1327 + (t853 * (t839 * t1332 - t841 * t1334) - t847 * t1335);
+        let t1337: f64 = t1331 + (t853 * (t841 * t1335 - t837 * t1332) - t847 * t1334);
+        let t1338: f64 = t1333 + (t853 * (t837 * t1334 - t839 * t1335) - t847 * t1332);
+        let t1339: f64 = s.q[6][0] * t1336 + s.q[6][1] * t1337 + s.q[6][2] * t1338;
+        let t1340: f64 = t1336 - s.q[6][0] * t1339;
+        let t1341: f64 = s.omega[6][0] + dt * t1340;
+        let t1342: f64 = (1.0 - t842 * t843 * (1.0 / t844)) * (t845 * (0.25 * t845));
+        let t1343: f64 = t834 + 0.5 * t852 + t1342 * t856;
+        let t1344: f64 = dt * t1343;
+        let t1345: f64 = t851 + 0.5 * t855 + t1342 * t858;
+        let t1346: f64 = dt * t1345;
+        let t1347: f64 = t849 + 0.5 * t854 + t1342 * t860;
+        let t1348: f64 = dt * t1347;
+        let t1349: f64 = 0.5 * sqrt(1e-30 + (t1344 * t1344 + t1346 * t1346 + t1348 * t1348));
+        let t1350: f64 = cos(t1349);
+        let t1351: f64 = sin(t1349);
+        let t1352: f64 = 1.0 / t1349;
+        let t1353: f64 = t1351 * t1352;
+        let t1354: f64 = t1350 * t1353;
+        let t1355: f64 = t1338 - s.q[6][2] * t1339;
+        let t1356: f64 = s.omega[6][2] + dt * t1355;
+        let t1357: f64 = t1337 - s.q[6][1] * t1339;
+        let t1358: f64 = s.omega[6][1] + dt * t1357;
+        let t1359: f64 = t1346 * t1356 - t1348 * t1358;
+        let t1360: f64 = t1353 * (0.5 * t1353);
+        let t1361: f64 = t1344 * t1358 - t1346 * t1341;
+        let t1362: f64 = t1348 * t1341 - t1344 * t1356;
+        let t1363: f64 = t1346 * t1361 - t1348 * t1362;
+        let t1364: f64 = t1341 + (t1354 * t1359 + t1360 * t1363);
+        let t1365: f64 = t1348 * t1359 - t1344 * t1361;
+        let t1366: f64 = t1358 + (t1354 * t1362 + t1360 * t1365);
+        let t1367: f64 = t1344 * t1362 - t1346 * t1359;
+        let t1368: f64 = t1356 + (t1354 * t1361 + t1360 * t1367);
+        let t1369: f64 = k[42] * (-(k[26] * t1321) - t1322);
+        let t1370: f64 = k[42] * (-(k[26] * t1324) - t1325);
+        let t1371: f64 = t914 * t1369 - t916 * t1370;
+        let t1372: f64 = k[42] * (-(k[26] * t1328) - t1329);
+        let t1373: f64 = t916 * t1372 - t912 * t1369;
+        let t1374: f64 = t879 * t1373 - t881 * t1371;
+        let t1375: f64 = t912 * t1370 - t914 * t1372;
+        let t1376: f64 = t883 * t1371 - t879 * t1375;
+        let t1377: f64 = t881 * t1375 - t883 * t1373;
+        let t1378: f64 = t1371 + (t895 * (t881 * t1374 - t883 * t1376) - t889 * t1377);
+        let t1379: f64 = t1373 + (t895 * (t883 * t1377 - t879 * t1374) - t889 * t1376);
+        let t1380: f64 = t1375 + (t895 * (t879 * t1376 - t881 * t1377) - t889 * t1374);
+        let t1381: f64 = s.q[7][0] * t1378 + s.q[7][1] * t1379 + s.q[7][2] * t1380;
+        let t1382: f64 = t1378 - s.q[7][0] * t1381;
+        let t1383: f64 = s.omega[7][0] + dt * t1382;
+        let t1384: f64 = (1.0 - t884 * t885 * (1.0 / t886)) * (t887 * (0.25 * t887));
+        let t1385: f64 = t876 + 0.5 * t894 + t1384 * t898;
+        let t1386: f64 = dt * t1385;
+        let t1387: f64 = t893 + 0.5 * t897 + t1384 * t900;
+        let t1388: f64 = dt * t1387;
+        let t1389: f64 = t891 + 0.5 * t896 + t1384 * t902;
+        let t1390: f64 = dt * t1389;
+        let t1391: f64 = 0.5 * sqrt(1e-30 + (t1386 * t1386 + t1388 * t1388 + t1390 * t1390));
+        let t1392: f64 = cos(t1391);
+        let t1393: f64 = sin(t1391);
+        let t1394: f64 = 1.0 / t1391;
+        let t1395: f64 = t1393 * t1394;
+        let t1396: f64 = t1392 * t1395;
+        let t1397: f64 = t1380 - s.q[7][2] * t1381;
+        let t1398: f64 = s.omega[7][2] + dt * t1397;
+        let t1399: f64 = t1379 - s.q[7][1] * t1381;
+        let t1400: f64 = s.omega[7][1] + dt * t1399;
+        let t1401: f64 = t1388 * t1398 - t1390 * t1400;
+        let t1402: f64 = t1395 * (0.5 * t1395);
+        let t1403: f64 = t1386 * t1400 - t1388 * t1383;
+        let t1404: f64 = t1390 * t1383 - t1386 * t1398;
+        let t1405: f64 = t1388 * t1403 - t1390 * t1404;
+        let t1406: f64 = t1383 + (t1396 * t1401 + t1402 * t1405);
+        let t1407: f64 = t1390 * t1401 - t1386 * t1403;
+        let t1408: f64 = t1400 + (t1396 * t1404 + t1402 * t1407);
+        let t1409: f64 = t1386 * t1404 - t1388 * t1401;
+        let t1410: f64 = t1398 + (t1396 * t1403 + t1402 * t1409);
+        let t1411: f64 = k[17] * (t1406 * t1406 + t1408 * t1408 + t1410 * t1410);
+        let t1412: f64 = s.q[6][2] * t1346 - s.q[6][1] * t1348;
+        let t1413: f64 = s.q[6][1] * t1344 - s.q[6][0] * t1346;
+        let t1414: f64 = s.q[6][0] * t1348 - s.q[6][2] * t1344;
+        let t1415: f64 = s.q[6][0] + (t1354 * t1412 + t1360 * (t1346 * t1413 - t1348 * t1414));
+        let t1416: f64 = s.q[7][2] * t1388 - s.q[7][1] * t1390;
+        let t1417: f64 = s.q[7][1] * t1386 - s.q[7][0] * t1388;
+        let t1418: f64 = s.q[7][0] * t1390 - s.q[7][2] * t1386;
+        let t1419: f64 = s.q[7][0] + (t1396 * t1416 + t1402 * (t1388 * t1417 - t1390 * t1418));
+        let t1420: f64 = s.q[6][1] + (t1354 * t1414 + t1360 * (t1348 * t1412 - t1344 * t1413));
+        let t1421: f64 = s.q[7][1] + (t1396 * t1418 + t1402 * (t1390 * t1416 - t1386 * t1417));
+        let t1422: f64 = s.q[6][2] + (t1354 * t1413 + t1360 * (t1344 * t1414 - t1346 * t1412));
+        let t1423: f64 = s.q[7][2] + (t1396 * t1417 + t1402 * (t1386 * t1418 - t1388 * t1416));
+        let t1424: f64 = k[25] * (t1415 * t1419 + t1420 * t1421 + t1422 * t1423);
+        let t1425: f64 = k[34] * t1424;
+        let t1426: f64 = k[16] * (t1364 * t1364 + t1366 * t1366 + t1368 * t1368) + t1411 * t1425;
+        let t1427: f64 = s.q[5][2] * t1297 - s.q[5][1] * t1299;
+        let t1428: f64 = s.q[5][1] * t1295 - s.q[5][0] * t1297;
+        let t1429: f64 = s.q[5][0] * t1299 - s.q[5][2] * t1295;
+        let t1430: f64 = s.q[5][0] + (t1305 * t1427 + t1311 * (t1297 * t1428 - t1299 * t1429));
+        let t1431: f64 = s.q[5][1] + (t1305 * t1429 + t1311 * (t1299 * t1427 - t1295 * t1428));
+        let t1432: f64 = s.q[5][2] + (t1305 * t1428 + t1311 * (t1295 * t1429 - t1297 * t1427));
+        let t1433: f64 = k[24] * (t1430 * t1415 + t1431 * t1420 + t1432 * t1422);
+        let t1434: f64 = 1.0 / (k[32] - t1424 * t1425);
+        let t1435: f64 = t1433 * t1434;
+        let t1436: f64 = k[15] * (t1315 * t1315 + t1317 * t1317 + t1319 * t1319) + t1426 * t1435;
+        let t1437: f64 = k[23] * (t1231 * t1430 + t1232 * t1431 + t1233 * t1432);
+        let t1438: f64 = 1.0 / (k[31] - t1433 * t1435);
+        let t1439: f64 = t1437 * t1438;
+        let t1440: f64 = (k[14] * (t1266 * t1266 + t1268 * t1268 + t1270 * t1270) + t1212 * t1235 + t1436 * t1439)
+            * (1.0 / (k[30] - t1234 * t1235 - t1437 * t1439));
+        let t1441: f64 = t1212 * t1213 + t1235 * t1440;
+        let t1442: f64 = t1154 * t1155 + t1177 * t1441;
+        let t1443: f64 = t1096 * t1097 + t1119 * t1442;
+        let t1444: f64 = k[33] * t1039 + t1061 * t1443;
+        let t1445: f64 = t967 * t1444;
+        let t1446: f64 = k[18] * (t1445 - u.f * t1032);
+        out.state.v[0] = s.v[0] + t1 * (t52 + t1446 + 2.0 * (t469 + t939));
+        let t1447: f64 = t1035 * t1444;
+        let t1448: f64 = k[18] * (t1447 - u.f * t1034);
+        out.state.v[1] = s.v[1] + t1 * (t46 + t1448 + 2.0 * (t463 + t942));
+        let t1449: f64 = t1038 * t1444;
+        let t1450: f64 = k[18] * (t1449 - u.f * t1037);
+        out.state.v[2] = s.v[2] + t1 * (t947 + (k[9] + t1450) + 2.0 * (t948 + t946));
+        let t1451: f64 = k[6] * t1009 + k[7] * t1013 + k[8] * t1011;
+        let t1452: f64 = k[3] * t1009 + k[4] * t1013 + k[5] * t1011;
+        let t1453: f64 = u.moment[0] - (t1013 * t1451 - t1011 * t1452);
+        let t1454: f64 = k[0] * t1009 + k[1] * t1013 + k[2] * t1011;
+        let t1455: f64 = u.moment[1] - (t1011 * t1454 - t1009 * t1451);
+        let t1456: f64 = u.moment[2] - (t1009 * t1452 - t1013 * t1454);
+        let t1457: f64 = k[43] * t1453 + k[44] * t1455 + k[45] * t1456;
+        let t1458: f64 = s.big_omega[0] + dt * t1457;
+        let t1459: f64 = k[49] * t1453 + k[50] * t1455 + k[51] * t1456;
+        let t1460: f64 = s.big_omega[2] + dt * t1459;
+        let t1461: f64 = k[46] * t1453 + k[47] * t1455 + k[48] * t1456;
+        let t1462: f64 = s.big_omega[1] + dt * t1461;
+        let t1463: f64 = t1021 * t1460 - t1023 * t1462;
+        let t1464: f64 = (1.0 - t1024 * t1025 * (1.0 / t1026)) * (t1027 * (0.25 * t1027));
+        let t1465: f64 = t1019 * t1462 - t1021 * t1458;
+        let t1466: f64 = t1023 * t1458 - t1019 * t1460;
+        let t1467: f64 = s.big_omega[0]
+            + (t1458 + 0.5 * t1463 + t1464 * (t1021 * t1465 - t1023 * t1466)) + 2.0 * (t511 + t1018);
+        let t1468: f64 = t1 * t1467;
+        let t1469: f64 = s.big_omega[1]
+            + (t1462 + 0.5 * t1466 + t1464 * (t1023 * t1463 - t1019 * t1465)) + 2.0 * (t513 + t1020);
+        let t1470: f64 = t1 * t1469;
+        let t1471: f64 = s.big_omega[2]
+            + (t1460 + 0.5 * t1465 + t1464 * (t1019 * t1466 - t1021 * t1463)) + 2.0 * (t515 + t1022);
+        let t1472: f64 = t1 * t1471;
+        let t1473: f64 = 0.5 * sqrt(1e-30 + (t1468 * t1468 + t1470 * t1470 + t1472 * t1472));
+        let t1474: f64 = sin(t1473) * (1.0 / t1473);
+        let t1475: f64 = cos(t1473) * t1474;
+        let t1476: f64 = s.r[0][1] * t1472 - s.r[0][2] * t1470;
+        let t1477: f64 = t1474 * (0.5 * t1474);
+        let t1478: f64 = s.r[0][2] * t1468 - s.r[0][0] * t1472;
+        let t1479: f64 = s.r[0][0] * t1470 - s.r[0][1] * t1468;
+        out.state.r[0][0] = s.r[0][0] + (t1475 * t1476 + t1477 * (t1472 * t1478 - t1470 * t1479));
+        out.state.r[0][1] = s.r[0][1] + (t1475 * t1478 + t1477 * (t1468 * t1479 - t1472 * t1476));
+        out.state.r[0][2] = s.r[0][2] + (t1475 * t1479 + t1477 * (t1470 * t1476 - t1468 * t1478));
+        let t1480: f64 = s.r[1][1] * t1472 - s.r[1][2] * t1470;
+        let t1481: f64 = s.r[1][2] * t1468 - s.r[1][0] * t1472;
+        let t1482: f64 = s.r[1][0] * t1470 - s.r[1][1] * t1468;
+        out.state.r[1][0] = s.r[1][0] + (t1475 * t1480 + t1477 * (t1472 * t1481 - t1470 * t1482));
+        out.state.r[1][1] = s.r[1][1] + (t1475 * t1481 + t1477 * (t1468 * t1482 - t1472 * t1480));
+        out.state.r[1][2] = s.r[1][2] + (t1475 * t1482 + t1477 * (t1470 * t1480 - t1468 * t1481));
+        let t1483: f64 = s.r[2][1] * t1472 - s.r[2][2] * t1470;
+        let t1484: f64 = s.r[2][2] * t1468 - s.r[2][0] * t1472;
+        let t1485: f64 = s.r[2][0] * t1470 - s.r[2][1] * t1468;
+        out.state.r[2][0] = s.r[2][0] + (t1475 * t1483 + t1477 * (t1472 * t1484 - t1470 * t1485));
+        out.state.r[2][1] = s.r[2][1] + (t1475 * t1484 + t1477 * (t1468 * t1485 - t1472 * t1483));
+        out.state.r[2][2] = s.r[2][2] + (t1475 * t1485 + t1477 * (t1470 * t1483 - t1468 * t1484));
+        let t1486: f64 = k[6] * t1458 + k[7] * t1462 + k[8] * t1460;
+        let t1487: f64 = k[3] * t1458 + k[4] * t1462 + k[5] * t1460;
+        let t1488: f64 = u.moment[0] - (t1462 * t1486 - t1460 * t1487);
+        let t1489: f64 = k[0] * t1458 + k[1] * t1462 + k[2] * t1460;
+        let t1490: f64 = u.moment[1] - (t1460 * t1489 - t1458 * t1486);
+        let t1491: f64 = u.moment[2] - (t1458 * t1487 - t1462 * t1489);
+        let t1492: f64 = s.big_omega[0]
+            + t1 * (t501 + (k[43] * t1488 + k[44] * t1490 + k[45] * t1491) + 2.0 * (t1008 + t1457));
+        out.state.big_omega[0] = t1492;
+        let t1493: f64 = s.big_omega[1]
+            + t1 * (t505 + (k[46] * t1488 + k[47] * t1490 + k[48] * t1491) + 2.0 * (t1012 + t1461));
+        out.state.big_omega[1] = t1493;
+        let t1494: f64 = s.big_omega[2]
+            + t1 * (t503 + (k[49] * t1488 + k[50] * t1490 + k[51] * t1491) + 2.0 * (t1010 + t1459));
+        out.state.big_omega[2] = t1494;
+        let t1495: f64 = (1.0 - t957 * t958 * (1.0 / t959)) * (t960 * (0.25 * t960));
+        let t1496: f64 = t1
+            * (s.omega[0][0] + (t988 + 0.5 * t993 + t1495 * t996) + 2.0 * (t75 + t951));
+        let t1497: f64 = t1
+            * (s.omega[0][1] + (t992 + 0.5 * t995 + t1495 * t998) + 2.0 * (t78 + t953));
+        let t1498: f64 = t1
+            * (s.omega[0][2] + (t990 + 0.5 * t994 + t1495 * t1000) + 2.0 * (t81 + t955));
+        let t1499: f64 = 0.5 * sqrt(1e-30 + (t1496 * t1496 + t1497 * t1497 + t1498 * t1498));
+        let t1500: f64 = sin(t1499) * (1.0 / t1499);
+        let t1501: f64 = cos(t1499) * t1500;
+        let t1502: f64 = s.q[0][2] * t1497 - s.q[0][1] * t1498;
+        let t1503: f64 = t1500 * (0.5 * t1500);
+        let t1504: f64 = s.q[0][1] * t1496 - s.q[0][0] * t1497;
+        let t1505: f64 = s.q[0][0] * t1498 - s.q[0][2] * t1496;
+        out.state.q[0][0] = s.q[0][0] + (t1501 * t1502 + t1503 * (t1497 * t1504 - t1498 * t1505));
+        out.state.q[0][1] = s.q[0][1] + (t1501 * t1505 + t1503 * (t1498 * t1502 - t1496 * t1504));
+        out.state.q[0][2] = s.q[0][2] + (t1501 * t1504 + t1503 * (t1496 * t1505 - t1497 * t1502));
+        let t1506: f64 = (1.0 - t1047 * t1048 * (1.0 / t1049)) * (t1050 * (0.25 * t1050));
+        let t1507: f64 = t1
+            * (s.omega[1][0] + (t1082 + 0.5 * t1087 + t1506 * t1090) + 2.0 * (t534 + t1041));
+        let t1508: f64 = t1
+            * (s.omega[1][1] + (t1086 + 0.5 * t1089 + t1506 * t1092) + 2.0 * (t536 + t1043));
+        let t1509: f64 = t1
+            * (s.omega[1][2] + (t1084 + 0.5 * t1088 + t1506 * t1094) + 2.0 * (t538 + t1045));
+        let t1510: f64 = 0.5 * sqrt(1e-30 + (t1507 * t1507 + t1508 * t1508 + t1509 * t1509));
+        let t1511: f64 = sin(t1510) * (1.0 / t1510);
+        let t1512: f64 = cos(t1510) * t1511;
+        let t1513: f64 = s.q[1][2] * t1508 - s.q[1][1] * t1509;
+        let t1514: f64 = t1511 * (0.5 * t1511);
+        let t1515: f64 = s.q[1][1] * t1507 - s.q[1][0] * t1508;
+        let t1516: f64 = s.q[1][0] * t1509 - s.q[1][2] * t1507;
+        out.state.q[1][0] = s.q[1][0] + (t1512 * t1513 + t1514 * (t1508 * t1515 - t1509 * t1516));
+        out.state.q[1][1] = s.q[1][1] + (t1512 * t1516 + t1514 * (t1509 * t1513 - t1507 * t1515));
+        out.state.q[1][2] = s.q[1][2] + (t1512 * t1515 + t1514 * (t1507 * t1516 - t1508 * t1513));
+        let t1517: f64 = (1.0 - t1105 * t1106 * (1.0 / t1107)) * (t1108 * (0.25 * t1108));
+        let t1518: f64 = t1
+            * (s.omega[2][0] + (t1140 + 0.5 * t1145 + t1517 * t1148) + 2.0 * (t592 + t1099));
+        let t1519: f64 = t1
+            * (s.omega[2][1] + (t1144 + 0.5 * t1147 + t1517 * t1150) + 2.0 * (t594 + t1101));
+        let t1520: f64 = t1
+            * (s.omega[2][2] + (t1142 + 0.5 * t1146 + t1517 * t1152) + 2.0 * (t596 + t1103));
+        let t1521: f64 = 0.5 * sqrt(1e-30 + (t1518 * t1518 + t1519 * t1519 + t1520 * t1520));
+        let t1522: f64 = sin(t1521) * (1.0 / t1521);
+        let t1523: f64 = cos(t1521) * t1522;
+        let t1524: f64 = s.q[2][2] * t1519 - s.q[2][1] * t1520;
+        let t1525: f64 = t1522 * (0.5 * t1522);
+        let t1526: f64 = s.q[2][1] * t1518 - s.q[2][0] * t1519;
+        let t1527: f64 = s.q[2][0] * t1520 - s.q[2][2] * t1518;
+        out.state.q[2][0] = s.q[2][0] + (t1523 * t1524 + t1525 * (t1519 * t1526 - t1520 * t1527));
+        out.state.q[2][1] = s.q[2][1] + (t1523 * t1527 + t1525 * (t1520 * t1524 - t1518 * t1526));
+        out.state.q[2][2] = s.q[2][2] + (t1523 * t1526 + t1525 * (t1518 * t1527 - t1519 * t1524));
+        let t1528: f64 = (1.0 - t1163 * t1164 * (1.0 / t1165)) * (t1166 * (0.25 * t1166));
+        let t1529: f64 = t1
+            * (s.omega[3][0] + (t1198 + 0.5 * t1203 + t1528 * t1206) + 2.0 * (t650 + t1157));
+        let t1530: f64 = t1
+            * (s.omega[3][1] + (t1202 + 0.5 * t1205 + t1528 * t1208) + 2.0 * (t652 + t1159));
+        let t1531: f64 = t1
+            * (s.omega[3][2] + (t1200 + 0.5 * t1204 + t1528 * t1210) + 2.0 * (t654 + t1161));
+        let t1532: f64 = 0.5 * sqrt(1e-30 + (t1529 * t1529 + t1530 * t1530 + t1531 * t1531));
+        let t1533: f64 = sin(t1532) * (1.0 / t1532);
+        let t1534: f64 = cos(t1532) * t1533;
+        let t1535: f64 = s.q[3][2] * t1530 - s.q[3][1] * t1531;
+        let t1536: f64 = t1533 * (0.5 * t1533);
+        let t1537: f64 = s.q[3][1] * t1529 - s.q[3][0] * t1530;
+        let t1538: f64 = s.q[3][0] * t1531 - s.q[3][2] * t1529;
+        out.state.q[3][0] = s.q[3][0] + (t1534 * t1535 + t1536 * (t1530 * t1537 - t1531 * t1538));
+        out.state.q[3][1] = s.q[3][1] + (t1534 * t1538 + t1536 * (t1531 * t1535 - t1529 * t1537));
+        out.state.q[3][2] = s.q[3][2] + (t1534 * t1537 + t1536 * (t1529 * t1538 - t1530 * t1535));
+        let t1539: f64 = (1.0 - t1221 * t1222 * (1.0 / t1223)) * (t1224 * (0.25 * t1224));
+        let t1540: f64 = t1
+            * (s.omega[4][0] + (t1257 + 0.5 * t1262 + t1539 * t1265) + 2.0 * (t708 + t1215));
+        let t1541: f64 = t1
+            * (s.omega[4][1] + (t1261 + 0.5 * t1264 + t1539 * t1267) + 2.0 * (t710 + t1217));
+        let t1542: f64 = t1
+            * (s.omega[4][2] + (t1259 + 0.5 * t1263 + t1539 * t1269) + 2.0 * (t712 + t1219));
+        let t1543: f64 = 0.5 * sqrt(1e-30 + (t1540 * t1540 + t1541 * t1541 + t1542 * t1542));
+        let t1544: f64 = sin(t1543) * (1.0 / t1543);
+        let t1545: f64 = cos(t1543) * t1544;
+        let t1546: f64 = s.q[4][2] * t1541 - s.q[4][1] * t1542;
+        let t1547: f64 = t1544 * (0.5 * t1544);
+        let t1548: f64 = s.q[4][1] * t1540 - s.q[4][0] * t1541;
+        let t1549: f64 = s.q[4][0] * t1542 - s.q[4][2] * t1540;
+        out.state.q[4][0] = s.q[4][0] + (t1545 * t1546 + t1547 * (t1541 * t1548 - t1542 * t1549));
+        out.state.q[4][1] = s.q[4][1] + (t1545 * t1549 + t1547 * (t1542 * t1546 - t1540 * t1548));
+        out.state.q[4][2] = s.q[4][2] + (t1545 * t1548 + t1547 * (t1540 * t1549 - t1541 * t1546));
+        let t1550: f64 = (1.0 - t1300 * t1301 * (1.0 / t1302)) * (t1303 * (0.25 * t1303));
+        let t1551: f64 = t1
+            * (s.omega[5][0] + (t1292 + 0.5 * t1310 + t1550 * t1314) + 2.0 * (t787 + t1294));
+        let t1552: f64 = t1
+            * (s.omega[5][1] + (t1309 + 0.5 * t1313 + t1550 * t1316) + 2.0 * (t789 + t1296));
+        let t1553: f64 = t1
+            * (s.omega[5][2] + (t1307 + 0.5 * t1312 + t1550 * t1318) + 2.0 * (t791 + t1298));
+        let t1554: f64 = 0.5 * sqrt(1e-30 + (t1551 * t1551 + t1552 * t1552 + t1553 * t1553));
+        let t1555: f64 = sin(t1554) * (1.0 / t1554);
+        let t1556: f64 = cos(t1554) * t1555;
+        let t1557: f64 = s.q[5][2] * t1552 - s.q[5][1] * t1553;
+        let t1558: f64 = t1555 * (0.5 * t1555);
+        let t1559: f64 = s.q[5][1] * t1551 - s.q[5][0] * t1552;
+        let t1560: f64 = s.q[5][0] * t1553 - s.q[5][2] * t1551;
+        out.state.q[5][0] = s.q[5][0] + (t1556 * t1557 + t1558 * (t1552 * t1559 - t1553 * t1560));
+        out.state.q[5][1] = s.q[5][1] + (t1556 * t1560 + t1558 * (t1553 * t1557 - t1551 * t1559));
+        out.state.q[5][2] = s.q[5][2] + (t1556 * t1559 + t1558 * (t1551 * t1560 - t1552 * t1557));
+        let t1561: f64 = (1.0 - t1349 * t1350 * (1.0 / t1351)) * (t1352 * (0.25 * t1352));
+        let t1562: f64 = t1
+            * (s.omega[6][0] + (t1341 + 0.5 * t1359 + t1561 * t1363) + 2.0 * (t836 + t1343));
+        let t1563: f64 = t1
+            * (s.omega[6][1] + (t1358 + 0.5 * t1362 + t1561 * t1365) + 2.0 * (t838 + t1345));
+        let t1564: f64 = t1
+            * (s.omega[6][2] + (t1356 + 0.5 * t1361 + t1561 * t1367) + 2.0 * (t840 + t1347));
+        let t1565: f64 = 0.5 * sqrt(1e-30 + (t1562 * t1562 + t1563 * t1563 + t1564 * t1564));
+        let t1566: f64 = sin(t1565) * (1.0 / t1565);
+        let t1567: f64 = cos(t1565) * t1566;
+        let t1568: f64 = s.q[6][2] * t1563 - s.q[6][1] * t1564;
+        let t1569: f64 = t1566 * (0.5 * t1566);
+        let t1570: f64 = s.q[6][1] * t1562 - s.q[6][0] * t1563;
+        let t1571: f64 = s.q[6][0] * t1564 - s.q[6][2] * t1562;
+        out.state.q[6][0] = s.q[6][0] + (t1567 * t1568 + t1569 * (t1563 * t1570 - t1564 * t1571));
+        out.state.q[6][1] = s.q[6][1] + (t1567 * t1571 + t1569 * (t1564 * t1568 - t1562 * t1570));
+        out.state.q[6][2] = s.q[6][2] + (t1567 * t1570 + t1569 * (t1562 * t1571 - t1563 * t1568));
+        let t1572: f64 = (1.0 - t1391 * t1392 * (1.0 / t1393)) * (t1394 * (0.25 * t1394));
+        let t1573: f64 = t1
+            * (s.omega[7][0] + (t1383 + 0.5 * t1401 + t1572 * t1405) + 2.0 * (t878 + t1385));
+        let t1574: f64 = t1
+            * (s.omega[7][1] + (t1400 + 0.5 * t1404 + t1572 * t1407) + 2.0 * (t880 + t1387));
+        let t1575: f64 = t1
+            * (s.omega[7][2] + (t1398 + 0.5 * t1403 + t1572 * t1409) + 2.0 * (t882 + t1389));
+        let t1576: f64 = 0.5 * sqrt(1e-30 + (t1573 * t1573 + t1574 * t1574 + t1575 * t1575));
+        let t1577: f64 = sin(t1576) * (1.0 / t1576);
+        let t1578: f64 = cos(t1576) * t1577;
+        let t1579: f64 = s.q[7][2] * t1574 - s.q[7][1] * t1575;
+        let t1580: f64 = t1577 * (0.5 * t1577);
+        let t1581: f64 = s.q[7][1] * t1573 - s.q[7][0] * t1574;
+        let t1582: f64 = s.q[7][0] * t1575 - s.q[7][2] * t1573;
+        out.state.q[7][0] = s.q[7][0] + (t1578 * t1579 + t1580 * (t1574 * t1581 - t1575 * t1582));
+        out.state.q[7][1] = s.q[7][1] + (t1578 * t1582 + t1580 * (t1575 * t1579 - t1573 * t1581));
+        out.state.q[7][2] = s.q[7][2] + (t1578 * t1581 + t1580 * (t1573 * t1582 - t1574 * t1579));
+        let t1583: f64 = t1059 * t1443;
+        let t1584: f64 = k[19] * (t1583 - t1449);
+        let t1585: f64 = k[35] * (t1584 - t1450);
+        let t1586: f64 = t1058 * t1443;
+        let t1587: f64 = k[19] * (t1586 - t1447);
+        let t1588: f64 = k[35] * (t1587 - t1448);
+        let t1589: f64 = t1035 * t1585 - t1038 * t1588;
+        let t1590: f64 = t1057 * t1443;
+        let t1591: f64 = k[19] * (t1590 - t1445);
+        let t1592: f64 = k[35] * (t1591 - t1446);
+        let t1593: f64 = t1038 * t1592 - t967 * t1585;
+        let t1594: f64 = t952 * t1593 - t954 * t1589;
+        let t1595: f64 = t967 * t1588 - t1035 * t1592;
+        let t1596: f64 = t956 * t1589 - t952 * t1595;
+        let t1597: f64 = t954 * t1595 - t956 * t1593;
+        let t1598: f64 = t1589 + (t964 * (t954 * t1594 - t956 * t1596) - t962 * t1597);
+        let t1599: f64 = t1593 + (t964 * (t956 * t1597 - t952 * t1594) - t962 * t1596);
+        let t1600: f64 = t1595 + (t964 * (t952 * t1596 - t954 * t1597) - t962 * t1594);
+        let t1601: f64 = s.q[0][0] * t1598 + s.q[0][1] * t1599 + s.q[0][2] * t1600;
+        let t1602: f64 = s.omega[0][0]
+            + t1 * (t57 + (t1598 - s.q[0][0] * t1601) + 2.0 * (t480 + t987));
+        let t1603: f64 = s.omega[0][2]
+            + t1 * (t60 + (t1600 - s.q[0][2] * t1601) + 2.0 * (t482 + t989));
+        let t1604: f64 = s.omega[0][1]
+            + t1 * (t63 + (t1599 - s.q[0][1] * t1601) + 2.0 * (t484 + t991));
+        let t1605: f64 = t1497 * t1603 - t1498 * t1604;
+        let t1606: f64 = t1496 * t1604 - t1497 * t1602;
+        let t1607: f64 = t1498 * t1602 - t1496 * t1603;
+        out.state.omega[0][0] = t1602 + (t1501 * t1605 + t1503 * (t1497 * t1606 - t1498 * t1607));
+        out.state.omega[0][1] = t1604 + (t1501 * t1607 + t1503 * (t1498 * t1605 - t1496 * t1606));
+        out.state.omega[0][2] = t1603 + (t1501 * t1606 + t1503 * (t1496 * t1607 - t1497 * t1605));
+        let t1608: f64 = t1117 * t1442;
+        let t1609: f64 = k[20] * (t1608 - t1583);
+        let t1610: f64 = k[36] * (t1609 - t1584);
+        let t1611: f64 = t1116 * t1442;
+        let t1612: f64 = k[20] * (t1611 - t1586);
+        let t1613: f64 = k[36] * (t1612 - t1587);
+        let t1614: f64 = t1058 * t1610 - t1059 * t1613;
+        let t1615: f64 = t1115 * t1442;
+        let t1616: f64 = k[20] * (t1615 - t1590);
+        let t1617: f64 = k[36] * (t1616 - t1591);
+        let t1618: f64 = t1059 * t1617 - t1057 * t1610;
+        let t1619: f64 = t1042 * t1618 - t1044 * t1614;
+        let t1620: f64 = t1057 * t1613 - t1058 * t1617;
+        let t1621: f64 = t1046 * t1614 - t1042 * t1620;
+        let t1622: f64 = t1044 * t1620 - t1046 * t1618;
+        let t1623: f64 = t1614 + (t1054 * (t1044 * t1619 - t1046 * t1621) - t1052 * t1622);
+        let t1624: f64 = t1618 + (t1054 * (t1046 * t1622 - t1042 * t1619) - t1052 * t1621);
+        let t1625: f64 = t1620 + (t1054 * (t1042 * t1621 - t1044 * t1622) - t1052 * t1619);
+        let t1626: f64 = s.q[1][0] * t1623 + s.q[1][1] * t1624 + s.q[1][2] * t1625;
+        let t1627: f64 = s.omega[1][0]
+            + t1 * (t128 + (t1623 - s.q[1][0] * t1626) + 2.0 * (t574 + t1081));
+        let t1628: f64 = s.omega[1][2]
+            + t1 * (t130 + (t1625 - s.q[1][2] * t1626) + 2.0 * (t576 + t1083));
+        let t1629: f64 = s.omega[1][1]
+            + t1 * (t132 + (t1624 - s.q[1][1] * t1626) + 2.0 * (t578 + t1085));
+        let t1630: f64 = t1508 * t1628 - t1509 * t1629;
+        let t1631: f64 = t1507 * t1629 - t1508 * t1627;
+        let t1632: f64 = t1509 * t1627 - t1507 * t1628;
+        out.state.omega[1][0] = t1627 + (t1512 * t1630 + t1514 * (t1508 * t1631 - t1509 * t1632));
+        out.state.omega[1][1] = t1629 + (t1512 * t1632 + t1514 * (t1509 * t1630 - t1507 * t1631));
+        out.state.omega[1][2] = t1628 + (t1512 * t1631 + t1514 * (t1507 * t1632 - t1508 * t1630));
+        let t1633: f64 = t1175 * t1441;
+        let t1634: f64 = k[21] * (t1633 - t1608);
+        let t1635: f64 = k[37] * (t1634 - t1609);
+        let t1636: f64 = t1174 * t1441;
+        let t1637: f64 = k[21] * (t1636 - t1611);
+        let t1638: f64 = k[37] * (t1637 - t1612);
+        let t1639: f64 = t1116 * t1635 - t1117 * t1638;
+        let t1640: f64 = t1173 * t1441;
+        let t1641: f64 = k[21] * (t1640 - t1615);
+        let t1642: f64 = k[37] * (t1641 - t1616);
+        let t1643: f64 = t1117 * t1642 - t1115 * t1635;
+        let t1644: f64 = t1100 * t1643 - t1102 * t1639;
+        let t1645: f64 = t1115 * t1638 - t1116 * t1642;
+        let t1646: f64 = t1104 * t1639 - t1100 * t1645;
+        let t1647: f64 = t1102 * t1645 - t1104 * t1643;
+        let t1648: f64 = t1639 + (t1112 * (t1102 * t1644 - t1104 * t1646) - t1110 * t1647);
+        let t1649: f64 = t1643 + (t1112 * (t1104 * t1647 - t1100 * t1644) - t1110 * t1646);
+        let t1650: f64 = t1645 + (t1112 * (t1100 * t1646 - t1102 * t1647) - t1110 * t1644);
+        let t1651: f64 = s.q[2][0] * t1648 + s.q[2][1] * t1649 + s.q[2][2] * t1650;
+        let t1652: f64 = s.omega[2][0]
+            + t1 * (t202 + (t1648 - s.q[2][0] * t1651) + 2.0 * (t632 + t1139));
+        let t1653: f64 = s.omega[2][2]
+            + t1 * (t204 + (t1650 - s.q[2][2] * t1651) + 2.0 * (t634 + t1141));
+        let t1654: f64 = s.omega[2][1]
+            + t1 * (t206 + (t1649 - s.q[2][1] * t1651) + 2.0 * (t636 + t1143));
+        let t1655: f64 = t1519 * t1653 - t1520 * t1654;
+        let t1656: f64 = t1518 * t1654 - t1519 * t1652;
+        let t1657: f64 = t1520 * t1652 - t1518 * t1653;
+        out.state.omega[2][0] = t1652 + (t1523 * t1655 + t1525 * (t1519 * t1656 - t1520 * t1657));
+        out.state.omega[2][1] = t1654 + (t1523 * t1657 + t1525 * (t1520 * t1655 - t1518 * t1656));
+        out.state.omega[2][2] = t1653 + (t1523 * t1656 + t1525 * (t1518 * t1657 - t1519 * t1655));
+        let t1658: f64 = t1233 * t1440;
+        let t1659: f64 = k[22] * (t1658 - t1633);
+        let t1660: f64 = k[38] * (t1659 - t1634);
+        let t1661: f64 = t1232 * t1440;
+        let t1662: f64 = k[22] * (t1661 - t1636);
+        let t1663: f64 = k[38] * (t1662 - t1637);
+        let t1664: f64 = t1174 * t1660 - t1175 * t1663;
+        let t1665: f64 = t1231 * t1440;
+        let t1666: f64 = k[22] * (t1665 - t1640);
+        let t1667: f64 = k[38] * (t1666 - t1641);
+        let t1668: f64 = t1175 * t1667 - t1173 * t1660;
+        let t1669: f64 = t1158 * t1668 - t1160 * t1664;
+        let t1670: f64 = t1173 * t1663 - t1174 * t1667;
+        let t1671: f64 = t1162 * t1664 - t1158 * t1670;
+        let t1672: f64 = t1160 * t1670 - t1162 * t1668;
+        let t1673: f64 = t1664 + (t1170 * (t1160 * t1669 - t1162 * t1671) - t1168 * t1672);
+        let t1674: f64 = t1668 + (t1170 * (t1162 * t1672 - t1158 * t1669) - t1168 * t1671);
+        let t1675: f64 = t1670 + (t1170 * (t1158 * t1671 - t1160 * t1672) - t1168 * t1669);
+        let t1676: f64 = s.q[3][0] * t1673 + s.q[3][1] * t1674 + s.q[3][2] * t1675;
+        let t1677: f64 = s.omega[3][0]
+            + t1 * (t250 + (t1673 - s.q[3][0] * t1676) + 2.0 * (t690 + t1197));
+        let t1678: f64 = s.omega[3][2]
+            + t1 * (t252 + (t1675 - s.q[3][2] * t1676) + 2.0 * (t692 + t1199));
+        let t1679: f64 = s.omega[3][1]
+            + t1 * (t254 + (t1674 - s.q[3][1] * t1676) + 2.0 * (t694 + t1201));
+        let t1680: f64 = t1530 * t1678 - t1531 * t1679;
+        let t1681: f64 = t1529 * t1679 - t1530 * t1677;
+        let t1682: f64 = t1531 * t1677 - t1529 * t1678;
+        out.state.omega[3][0] = t1677 + (t1534 * t1680 + t1536 * (t1530 * t1681 - t1531 * t1682));
+        out.state.omega[3][1] = t1679 + (t1534 * t1682 + t1536 * (t1531 * t1680 - t1529 * t1681));
+        out.state.omega[3][2] = t1678 + (t1534 * t1681 + t1536 * (t1529 * t1682 - t1530 * t1680));
+        let t1683: f64 = t1436 * t1438 + t1439 * t1440;
+        let t1684: f64 = t1432 * t1683;
+        let t1685: f64 = k[23] * (t1684 - t1658);
+        let t1686: f64 = k[39] * (t1685 - t1659);
+        let t1687: f64 = t1431 * t1683;
+        let t1688: f64 = k[23] * (t1687 - t1661);
+        let t1689: f64 = k[39] * (t1688 - t1662);
+        let t1690: f64 = t1232 * t1686 - t1233 * t1689;
+        let t1691: f64 = t1430 * t1683;
+        let t1692: f64 = k[23] * (t1691 - t1665);
+        let t1693: f64 = k[39] * (t1692 - t1666);
+        let t1694: f64 = t1233 * t1693 - t1231 * t1686;
+        let t1695: f64 = t1216 * t1694 - t1218 * t1690;
+        let t1696: f64 = t1231 * t1689 - t1232 * t1693;
+        let t1697: f64 = t1220 * t1690 - t1216 * t1696;
+        let t1698: f64 = t1218 * t1696 - t1220 * t1694;
+        let t1699: f64 = t1690 + (t1228 * (t1218 * t1695 - t1220 * t1697) - t1226 * t1698);
+        let t1700: f64 = t1694 + (t1228 * (t1220 * t1698 - t1216 * t1695) - t1226 * t1697);
+        let t1701: f64 = t1696 + (t1228 * (t1216 * t1697 - t1218 * t1698) - t1226 * t1695);
+        let t1702: f64 = s.q[4][0] * t1699 + s.q[4][1] * t1700 + s.q[4][2] * t1701;
+        let t1703: f64 = s.omega[4][0]
+            + t1 * (t298 + (t1699 - s.q[4][0] * t1702) + 2.0 * (t749 + t1256));
+        let t1704: f64 = s.omega[4][2]
+            + t1 * (t300 + (t1701 - s.q[4][2] * t1702) + 2.0 * (t751 + t1258));
+        let t1705: f64 = s.omega[4][1]
+            + t1 * (t302 + (t1700 - s.q[4][1] * t1702) + 2.0 * (t753 + t1260));
+        let t1706: f64 = t1541 * t1704 - t1542 * t1705;
+        let t1707: f64 = t1540 * t1705 - t1541 * t1703;
+        let t1708: f64 = t1542 * t1703 - t1540 * t1704;
+        out.state.omega[4][0] = t1703 + (t1545 * t1706 + t1547 * (t1541 * t1707 - t1542 * t1708));
+        out.state.omega[4][1] = t1705 + (t1545 * t1708 + t1547 * (t1542 * t1706 - t1540 * t1707));
+        out.state.omega[4][2] = t1704 + (t1545 * t1707 + t1547 * (t1540 * t1708 - t1541 * t1706));
+        let t1709: f64 = t1426 * t1434 + t1435 * t1683;
+        let t1710: f64 = t1422 * t1709;
+        let t1711: f64 = k[24] * (t1710 - t1684);
+        let t1712: f64 = k[40] * (t1711 - t1685);
+        let t1713: f64 = t1420 * t1709;
+        let t1714: f64 = k[24] * (t1713 - t1687);
+        let t1715: f64 = k[40] * (t1714 - t1688);
+        let t1716: f64 = t1431 * t1712 - t1432 * t1715;
+        let t1717: f64 = t1415 * t1709;
+        let t1718: f64 = k[24] * (t1717 - t1691);
+        let t1719: f64 = k[40] * (t1718 - t1692);
+        let t1720: f64 = t1432 * t1719 - t1430 * t1712;
+        let t1721: f64 = t1295 * t1720 - t1297 * t1716;
+        let t1722: f64 = t1430 * t1715 - t1431 * t1719;
+        let t1723: f64 = t1299 * t1716 - t1295 * t1722;
+        let t1724: f64 = t1297 * t1722 - t1299 * t1720;
+        let t1725: f64 = t1716 + (t1311 * (t1297 * t1721 - t1299 * t1723) - t1305 * t1724);
+        let t1726: f64 = t1720 + (t1311 * (t1299 * t1724 - t1295 * t1721) - t1305 * t1723);
+        let t1727: f64 = t1722 + (t1311 * (t1295 * t1723 - t1297 * t1724) - t1305 * t1721);
+        let t1728: f64 = s.q[5][0] * t1725 + s.q[5][1] * t1726 + s.q[5][2] * t1727;
+        let t1729: f64 = s.omega[5][0]
+            + t1 * (t326 + (t1725 - s.q[5][0] * t1728) + 2.0 * (t784 + t1291));
+        let t1730: f64 = s.omega[5][2]
+            + t1 * (t337 + (t1727 - s.q[5][2] * t1728) + 2.0 * (t799 + t1306));
+        let t1731: f64 = s.omega[5][1]
+            + t1 * (t339 + (t1726 - s.q[5][1] * t1728) + 2.0 * (t801 + t1308));
+        let t1732: f64 = t1552 * t1730 - t1553 * t1731;
+        let t1733: f64 = t1551 * t1731 - t1552 * t1729;
+        let t1734: f64 = t1553 * t1729 - t1551 * t1730;
+        out.state.omega[5][0] = t1729 + (t1556 * t1732 + t1558 * (t1552 * t1733 - t1553 * t1734));
+        out.state.omega[5][1] = t1731 + (t1556 * t1734 + t1558 * (t1553 * t1732 - t1551 * t1733));
+        out.state.omega[5][2] = t1730 + (t1556 * t1733 + t1558 * (t1551 * t1734 - t1552 * t1732));
+        let t1735: f64 = k[34] * t1411 + t1425 * t1709;
+        let t1736: f64 = t1423 * t1735;
+        let t1737: f64 = k[25] * (t1736 - t1710);
+        let t1738: f64 = k[41] * (t1737 - t1711);
+        let t1739: f64 = t1421 * t1735;
+        let t1740: f64 = k[25] * (t1739 - t1713);
+        let t1741: f64 = k[41] * (t1740 - t1714);
+        let t1742: f64 = t1420 * t1738 - t1422 * t1741;
+        let t1743: f64 = t1419 * t1735;
+        let t1744: f64 = k[25] * (t1743 - t1717);
+        let t1745: f64 = k[41] * (t1744 - t1718);
+        let t1746: f64 = t1422 * t1745 - t1415 * t1738;
+        let t1747: f64 = t1344 * t1746 - t1346 * t1742;
+        let t1748: f64 = t1415 * t1741 - t1420 * t1745;
+        let t1749: f64 = t1348 * t1742 - t1344 * t1748;
+        let t1750: f64 = t1346 * t1748 - t1348 * t1746;
+        let t1751: f64 = t1742 + (t1360 * (t1346 * t1747 - t1348 * t1749) - t1354 * t1750);
+        let t1752: f64 = t1746 + (t1360 * (t1348 * t1750 - t1344 * t1747) - t1354 * t1749);
+        let t1753: f64 = t1748 + (t1360 * (t1344 * t1749 - t1346 * t1750) - t1354 * t1747);
+        let t1754: f64 = s.q[6][0] * t1751 + s.q[6][1] * t1752 + s.q[6][2] * t1753;
+        let t1755: f64 = s.omega[6][0]
+            + t1 * (t364 + (t1751 - s.q[6][0] * t1754) + 2.0 * (t833 + t1340));
+        let t1756: f64 = s.omega[6][2]
+            + t1 * (t375 + (t1753 - s.q[6][2] * t1754) + 2.0 * (t848 + t1355));
+        let t1757: f64 = s.omega[6][1]
+            + t1 * (t377 + (t1752 - s.q[6][1] * t1754) + 2.0 * (t850 + t1357));
+        let t1758: f64 = t1563 * t1756 - t1564 * t1757;
+        let t1759: f64 = t1562 * t1757 - t1563 * t1755;
+        let t1760: f64 = t1564 * t1755 - t1562 * t1756;
+        out.state.omega[6][0] = t1755 + (t1567 * t1758 + t1569 * (t1563 * t1759 - t1564 * t1760));
+        out.state.omega[6][1] = t1757 + (t1567 * t1760 + t1569 * (t1564 * t1758 - t1562 * t1759));
+        out.state.omega[6][2] = t1756 + (t1567 * t1759 + t1569 * (t1562 * t1760 - t1563 * t1758));
+        let t1761: f64 = k[42] * (-(k[26] * t1736) - t1737);
+        let t1762: f64 = k[42] * (-(k[26] * t1739) - t1740);
+        let t1763: f64 = t1421 * t1761 - t1423 * t1762;
+        let t1764: f64 = k[42] * (-(k[26] * t1743) - t1744);
+        let t1765: f64 = t1423 * t1764 - t1419 * t1761;
+        let t1766: f64 = t1386 * t1765 - t1388 * t1763;
+        let t1767: f64 = t1419 * t1762 - t1421 * t1764;
+        let t1768: f64 = t1390 * t1763 - t1386 * t1767;
+        let t1769: f64 = t1388 * t1767 - t1390 * t1765;
+        let t1770: f64 = t1763 + (t1402 * (t1388 * t1766 - t1390 * t1768) - t1396 * t1769);
+        let t1771: f64 = t1765 + (t1402 * (t1390 * t1769 - t1386 * t1766) - t1396 * t1768);
+        let t1772: f64 = t1767 + (t1402 * (t1386 * t1768 - t1388 * t1769) - t1396 * t1766);
+        let t1773: f64 = s.q[7][0] * t1770 + s.q[7][1] * t1771 + s.q[7][2] * t1772;
+        let t1774: f64 = s.omega[7][0]
+            + t1 * (t396 + (t1770 - s.q[7][0] * t1773) + 2.0 * (t875 + t1382));
+        let t1775: f64 = s.omega[7][2]
+            + t1 * (t407 + (t1772 - s.q[7][2] * t1773) + 2.0 * (t890 + t1397));
+        let t1776: f64 = s.omega[7][1]
+            + t1 * (t409 + (t1771 - s.q[7][1] * t1773) + 2.0 * (t892 + t1399));
+        let t1777: f64 = t1574 * t1775 - t1575 * t1776;
+        let t1778: f64 = t1573 * t1776 - t1574 * t1774;
+        let t1779: f64 = t1575 * t1774 - t1573 * t1775;
+        out.state.omega[7][0] = t1774 + (t1578 * t1777 + t1580 * (t1574 * t1778 - t1575 * t1779));
+        out.state.omega[7][1] = t1776 + (t1578 * t1779 + t1580 * (t1575 * t1777 - t1573 * t1778));
+        out.state.omega[7][2] = t1775 + (t1578 * t1778 + t1580 * (t1573 * t1779 - t1574 * t1777));
+        out
+    }
+    /// The tangent Jacobian of [`Model::step`] (directional: the values once, then one derivative per column form): every entry of `out` is
+    /// overwritten.
+    #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
+    pub fn step_jacobian(&self, s: &State, u: &Input, dt: Real, out: &mut StepJacobian) {
+        let k = &self.k;
+        let t1: f64 = k[19]
+            * (s.q[0][0] * s.q[1][0] + s.q[0][1] * s.q[1][1] + s.q[0][2] * s.q[1][2]);
+        let t2: f64 = k[20]
+            * (s.q[1][0] * s.q[2][0] + s.q[1][1] * s.q[2][1] + s.q[1][2] * s.q[2][2]);
+        let t3: f64 = k[21]
+            * (s.q[2][0] * s.q[3][0] + s.q[2][1] * s.q[3][1] + s.q[2][2] * s.q[3][2]);
+        let t4: f64 = k[22]
+            * (s.q[3][0] * s.q[4][0] + s.q[3][1] * s.q[4][1] + s.q[3][2] * s.q[4][2]);
+        let t5: f64 = k[23]
+            * (s.q[4][0] * s.q[5][0] + s.q[4][1] * s.q[5][1] + s.q[4][2] * s.q[5][2]);
+        let t6: f64 = k[24]
+            * (s.q[5][0] * s.q[6][0] + s.q[5][1] * s.q[6][1] + s.q[5][2] * s.q[6][2]);
+        let t7: f64 = k[25]
+            * (s.q[6][0] * s.q[7][0] + s.q[6][1] * s.q[7][1] + s.q[6][2] * s.q[7][2]);
+        let t8: f64 = s.omega[7][0] * s.omega[7][0] + s.omega[7][1] * s.omega[7][1]
+            + s.omega[7][2] * s.omega[7][2];
+        let t9: f64 = k[17] * t8;
+        let t10: f64 = u.f * k[18];
+        let t11: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
+        let t12: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
+            + s.omega[0][2] * s.omega[0][2];
+        let t13: f64 = k[10] * t12 + t10 * t11;
+        let t14: f64 = t1 * k[33];
+        let t15: f64 = s.omega[1][0] * s.omega[1][0] + s.omega[1][1] * s.omega[1][1]
+            + s.omega[1][2] * s.omega[1][2];
+        let t16: f64 = k[11] * t15 + t13 * t14;
+        let t17: f64 = 1.0 / (k[27] - t1 * t14);
+        let t18: f64 = t2 * t17;
+        let t19: f64 = s.omega[2][0] * s.omega[2][0] + s.omega[2][1] * s.omega[2][1]
+            + s.omega[2][2] * s.omega[2][2];
+        let t20: f64 = k[12] * t19 + t16 * t18;
+        let t21: f64 = 1.0 / (k[28] - t2 * t18);
+        let t22: f64 = t3 * t21;
+        let t23: f64 = s.omega[3][0] * s.omega[3][0] + s.omega[3][1] * s.omega[3][1]
+            + s.omega[3][2] * s.omega[3][2];
+        let t24: f64 = k[13] * t23 + t20 * t22;
+        let t25: f64 = 1.0 / (k[29] - t3 * t22);
+        let t26: f64 = t7 * k[34];
+        let t27: f64 = s.omega[6][0] * s.omega[6][0] + s.omega[6][1] * s.omega[6][1]
+            + s.omega[6][2] * s.omega[6][2];
+        let t28: f64 = k[16] * t27 + t9 * t26;
+        let t29: f64 = 1.0 / (k[32] - t7 * t26);
+        let t30: f64 = t6 * t29;
+        let t31: f64 = s.omega[5][0] * s.omega[5][0] + s.omega[5][1] * s.omega[5][1]
+            + s.omega[5][2] * s.omega[5][2];
+        let t32: f64 = k[15] * t31 + t28 * t30;
+        let t33: f64 = 1.0 / (k[31] - t6 * t30);
+        let t34: f64 = t4 * t25;
+        let t35: f64 = t5 * t33;
+        let t36: f64 = s.omega[4][0] * s.omega[4][0] + s.omega[4][1] * s.omega[4][1]
+            + s.omega[4][2] * s.omega[4][2];
+        let t37: f64 = k[14] * t36 + t24 * t34 + t32 * t35;
+        let t38: f64 = 1.0 / (k[30] - t4 * t34 - t5 * t35);
+        let tension_4: f64 = t37 * t38;
+        let tension_3: f64 = t24 * t25 + t34 * tension_4;
+        let tension_2: f64 = t20 * t21 + t22 * tension_3;
+        let tension_1: f64 = t16 * t17 + t18 * tension_2;
+        let tension_0: f64 = t13 * k[33] + t14 * tension_1;
+        let tension_5: f64 = t32 * t33 + t35 * tension_4;
+        let tension_6: f64 = t28 * t29 + t30 * tension_5;
+        let tension_7: f64 = t9 * k[34] + t26 * tension_6;
+        let t39: f64 = s.q[1][0] * tension_1;
+        let t40: f64 = s.q[0][0] * tension_0;
+        let t41: f64 = k[19] * (t39 - t40);
+        let t42: f64 = k[35] * (t41 - k[18] * (t40 - s.r[0][2] * u.f));
+        let t43: f64 = s.q[1][1] * tension_1;
+        let t44: f64 = s.q[0][1] * tension_0;
+        let t45: f64 = k[19] * (t43 - t44);
+        let t46: f64 = k[35] * (t45 - k[18] * (t44 - s.r[1][2] * u.f));
+        let t47: f64 = s.q[1][2] * tension_1;
+        let t48: f64 = s.q[0][2] * tension_0;
+        let t49: f64 = k[19] * (t47 - t48);
+        let t50: f64 = k[35] * (t49 - k[18] * (t48 - s.r[2][2] * u.f));
+        let t51: f64 = s.q[2][0] * tension_2;
+        let t52: f64 = k[20] * (t51 - t39);
+        let t53: f64 = k[36] * (t52 - t41);
+        let t54: f64 = s.q[2][1] * tension_2;
+        let t55: f64 = k[20] * (t54 - t43);
+        let t56: f64 = k[36] * (t55 - t45);
+        let t57: f64 = s.q[2][2] * tension_2;
+        let t58: f64 = k[20] * (t57 - t47);
+        let t59: f64 = k[36] * (t58 - t49);
+        let t60: f64 = s.q[3][0] * tension_3;
+        let t61: f64 = k[21] * (t60 - t51);
+        let t62: f64 = k[37] * (t61 - t52);
+        let t63: f64 = s.q[3][1] * tension_3;
+        let t64: f64 = k[21] * (t63 - t54);
+        let t65: f64 = k[37] * (t64 - t55);
+        let t66: f64 = s.q[3][2] * tension_3;
+        let t67: f64 = k[21] * (t66 - t57);
+        let t68: f64 = k[37] * (t67 - t58);
+        let t69: f64 = s.q[4][0] * tension_4;
+        let t70: f64 = k[22] * (t69 - t60);
+        let t71: f64 = k[38] * (t70 - t61);
+        let t72: f64 = s.q[4][1] * tension_4;
+        let t73: f64 = k[22] * (t72 - t63);
+        let t74: f64 = k[38] * (t73 - t64);
+        let t75: f64 = s.q[4][2] * tension_4;
+        let t76: f64 = k[22] * (t75 - t66);
+        let t77: f64 = k[38] * (t76 - t67);
+        let t78: f64 = s.q[5][0] * tension_5;
+        let t79: f64 = k[23] * (t78 - t69);
+        let t80: f64 = k[39] * (t79 - t70);
+        let t81: f64 = s.q[5][1] * tension_5;
+        let t82: f64 = k[23] * (t81 - t72);
+        let t83: f64 = k[39] * (t82 - t73);
+        let t84: f64 = s.q[5][2] * tension_5;
+        let t85: f64 = k[23] * (t84 - t75);
+        let t86: f64 = k[39] * (t85 - t76);
+        let t87: f64 = s.q[6][0] * tension_6;
+        let t88: f64 = k[24] * (t87 - t78);
+        let t89: f64 = k[40] * (t88 - t79);
+        let t90: f64 = s.q[6][1] * tension_6;
+        let t91: f64 = k[24] * (t90 - t81);
+        let t92: f64 = k[40] * (t91 - t82);
+        let t93: f64 = s.q[6][2] * tension_6;
+        let t94: f64 = k[24] * (t93 - t84);
+        let t95: f64 = k[40] * (t94 - t85);
+        let t96: f64 = s.q[7][0] * tension_7;
+        let t97: f64 = k[25] * (t96 - t87);
+        let t98: f64 = k[41] * (t97 - t88);
+        let t99: f64 = s.q[7][1] * tension_7;
+        let t100: f64 = k[25] * (t99 - t90);
+        let t101: f64 = k[41] * (t100 - t91);
+        let t102: f64 = s.q[7][2] * tension_7;
+        let t103: f64 = k[25] * (t102 - t93);
+        let t104: f64 = k[41] * (t103 - t94);
+        let t105: f64 = k[42] * (-(k[26] * t96) - t97);
+        let t106: f64 = k[42] * (-(k[26] * t99) - t100);
+        let t107: f64 = k[42] * (-(k[26] * t102) - t103);
+        let t108: f64 = s.q[0][1] * t50 - s.q[0][2] * t46;
+        let t109: f64 = s.q[0][2] * t42 - s.q[0][0] * t50;
+        let t110: f64 = s.q[0][0] * t46 - s.q[0][1] * t42;
+        let t111: f64 = s.q[1][1] * t59 - s.q[1][2] * t56;
+        let t112: f64 = s.q[1][2] * t53 - s.q[1][0] * t59;
+        let t113: f64 = s.q[1][0] * t56 - s.q[1][1] * t53;
+        let t114: f64 = s.q[2][1] * t68 - s.q[2][2] * t65;
+        let t115: f64 = s.q[2][2] * t62 - s.q[2][0] * t68;
+        let t116: f64 = s.q[2][0] * t65 - s.q[2][1] * t62;
+        let t117: f64 = s.q[3][1] * t77 - s.q[3][2] * t74;
+        let t118: f64 = s.q[3][2] * t71 - s.q[3][0] * t77;
+        let t119: f64 = s.q[3][0] * t74 - s.q[3][1] * t71;
+        let t120: f64 = s.q[4][1] * t86 - s.q[4][2] * t83;
+        let t121: f64 = s.q[4][2] * t80 - s.q[4][0] * t86;
+        let t122: f64 = s.q[4][0] * t83 - s.q[4][1] * t80;
+        let t123: f64 = s.q[5][1] * t95 - s.q[5][2] * t92;
+        let t124: f64 = s.q[5][2] * t89 - s.q[5][0] * t95;
+        let t125: f64 = s.q[5][0] * t92 - s.q[5][1] * t89;
+        let t126: f64 = s.q[6][1] * t104 - s.q[6][2] * t101;
+        let t127: f64 = s.q[6][2] * t98 - s.q[6][0] * t104;
+        let t128: f64 = s.q[6][0] * t101 - s.q[6][1] * t98;
+        let t129: f64 = s.q[7][1] * t107 - s.q[7][2] * t106;
+        let t130: f64 = s.q[7][2] * t105 - s.q[7][0] * t107;
+        let t131: f64 = s.q[7][0] * t106 - s.q[7][1] * t105;
+        let t132: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
+        let t133: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
+        let t134: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t135: f64 = 1.0 / (s.q[0][2] + 1.0);
+        let t136: f64 = s.q[0][0] * s.q[0][0];
+        let t137: f64 = 1.0 / (1.0 - s.q[0][2]);
+        let t138: f64 = if s.q[0][2] >= 0.0 { 1.0 - t135 * t136 } else { 1.0 - t137 * t136 };
+        let t139: f64 = s.q[0][0] * s.q[0][1];
+        let t140: f64 = -(t135 * t139);
+        let t141: f64 = t137 * t139;
+        let t142: f64 = if s.q[0][2] >= 0.0 { t140 } else { -t141 };
+        let t143: f64 = if s.q[0][2] >= 0.0 { -s.q[0][0] } else { s.q[0][0] };
+        let t144: f64 = if s.q[0][2] >= 0.0 { t140 } else { t141 };
+        let t145: f64 = s.q[0][1] * s.q[0][1];
+        let t146: f64 = if s.q[0][2] >= 0.0 { 1.0 - t135 * t145 } else { t137 * t145 - 1.0 };
+        let t147: f64 = 1.0 / (s.q[1][2] + 1.0);
+        let t148: f64 = s.q[1][0] * s.q[1][0];
+        let t149: f64 = 1.0 / (1.0 - s.q[1][2]);
+        let t150: f64 = if s.q[1][2] >= 0.0 { 1.0 - t147 * t148 } else { 1.0 - t149 * t148 };
+        let t151: f64 = s.q[1][0] * s.q[1][1];
+        let t152: f64 = -(t147 * t151);
+        let t153: f64 = t149 * t151;
+        let t154: f64 = if s.q[1][2] >= 0.0 { t152 } else { -t153 };
+        let t155: f64 = if s.q[1][2] >= 0.0 { -s.q[1][0] } else { s.q[1][0] };
+        let t156: f64 = if s.q[1][2] >= 0.0 { t152 } else { t153 };
+        let t157: f64 = s.q[1][1] * s.q[1][1];
+        let t158: f64 = if s.q[1][2] >= 0.0 { 1.0 - t147 * t157 } else { t149 * t157 - 1.0 };
+        let t159: f64 = 1.0 / (s.q[2][2] + 1.0);
+        let t160: f64 = s.q[2][0] * s.q[2][0];
+        let t161: f64 = 1.0 / (1.0 - s.q[2][2]);
+        let t162: f64 = if s.q[2][2] >= 0.0 { 1.0 - t159 * t160 } else { 1.0 - t161 * t160 };
+        let t163: f64 = s.q[2][0] * s.q[2][1];
+        let t164: f64 = -(t159 * t163);
+        let t165: f64 = t161 * t163;
+        let t166: f64 = if s.q[2][2] >= 0.0 { t164 } else { -t165 };
+        let t167: f64 = if s.q[2][2] >= 0.0 { -s.q[2][0] } else { s.q[2][0] };
+        let t168: f64 = if s.q[2][2] >= 0.0 { t164 } else { t165 };
+        let t169: f64 = s.q[2][1] * s.q[2][1];
+        let t170: f64 = if s.q[2][2] >= 0.0 { 1.0 - t159 * t169 } else { t161 * t169 - 1.0 };
+        let t171: f64 = 1.0 / (s.q[3][2] + 1.0);
+        let t172: f64 = s.q[3][0] * s.q[3][0];
+        let t173: f64 = 1.0 / (1.0 - s.q[3][2]);
+        let t174: f64 = if s.q[3][2] >= 0.0 { 1.0 - t171 * t172 } else { 1.0 - t173 * t172 };
+        let t175: f64 = s.q[3][0] * s.q[3][1];
+        let t176: f64 = -(t171 * t175);
+        let t177: f64 = t173 * t175;
+        let t178: f64 = if s.q[3][2] >= 0.0 { t176 } else { -t177 };
+        let t179: f64 = if s.q[3][2] >= 0.0 { -s.q[3][0] } else { s.q[3][0] };
+        let t180: f64 = if s.q[3][2] >= 0.0 { t176 } else { t177 };
+        let t181: f64 = s.q[3][1] * s.q[3][1];
+        let t182: f64 = if s.q[3][2] >= 0.0 { 1.0 - t171 * t181 } else { t173 * t181 - 1.0 };
+        let t183: f64 = 1.0 / (s.q[4][2] + 1.0);
+        let t184: f64 = s.q[4][0] * s.q[4][0];
+        let t185: f64 = 1.0 / (1.0 - s.q[4][2]);
+        let t186: f64 = if s.q[4][2] >= 0.0 { 1.0 - t183 * t184 } else { 1.0 - t185 * t184 };
+        let t187: f64 = s.q[4][0] * s.q[4][1];
+        let t188: f64 = -(t183 * t187);
+        let t189: f64 = t185 * t187;
+        let t190: f64 = if s.q[4][2] >= 0.0 { t188 } else { -t189 };
+        let t191: f64 = if s.q[4][2] >= 0.0 { -s.q[4][0] } else { s.q[4][0] };
+        let t192: f64 = if s.q[4][2] >= 0.0 { t188 } else { t189 };
+        let t193: f64 = s.q[4][1] * s.q[4][1];
+        let t194: f64 = if s.q[4][2] >= 0.0 { 1.0 - t183 * t193 } else { t185 * t193 - 1.0 };
+        let t195: f64 = 1.0 / (s.q[5][2] + 1.0);
+        let t196: f64 = s.q[5][0] * s.q[5][0];
+        let t197: f64 = 1.0 / (1.0 - s.q[5][2]);
+        let t198: f64 = if s.q[5][2] >= 0.0 { 1.0 - t195 * t196 } else { 1.0 - t197 * t196 };
+        let t199: f64 = s.q[5][0] * s.q[5][1];
+        let t200: f64 = -(t195 * t199);
+        let t201: f64 = t197 * t199;
+        let t202: f64 = if s.q[5][2] >= 0.0 { t200 } else { -t201 };
+        let t203: f64 = if s.q[5][2] >= 0.0 { -s.q[5][0] } else { s.q[5][0] };
+        let t204: f64 = if s.q[5][2] >= 0.0 { t200 } else { t201 };
+        let t205: f64 = s.q[5][1] * s.q[5][1];
+        let t206: f64 = if s.q[5][2] >= 0.0 { 1.0 - t195 * t205 } else { t197 * t205 - 1.0 };
+        let t207: f64 = 1.0 / (s.q[6][2] + 1.0);
+        let t208: f64 = s.q[6][0] * s.q[6][0];
+        let t209: f64 = 1.0 / (1.0 - s.q[6][2]);
+        let t210: f64 = if s.q[6][2] >= 0.0 { 1.0 - t207 * t208 } else { 1.0 - t209 * t208 };
+        let t211: f64 = s.q[6][0] * s.q[6][1];
+        let t212: f64 = -(t207 * t211);
+        let t213: f64 = t209 * t211;
+        let t214: f64 = if s.q[6][2] >= 0.0 { t212 } else { -t213 };
+        let t215: f64 = if s.q[6][2] >= 0.0 { -s.q[6][0] } else { s.q[6][0] };
+        let t216: f64 = if s.q[6][2] >= 0.0 { t212 } else { t213 };
+        let t217: f64 = s.q[6][1] * s.q[6][1];
+        let t218: f64 = if s.q[6][2] >= 0.0 { 1.0 - t207 * t217 } else { t209 * t217 - 1.0 };
+        let t219: f64 = 1.0 / (s.q[7][2] + 1.0);
+        let t220: f64 = s.q[7][0] * s.q[7][0];
+        let t221: f64 = 1.0 / (1.0 - s.q[7][2]);
+        let t222: f64 = if s.q[7][2] >= 0.0 { 1.0 - t219 * t220 } else { 1.0 - t221 * t220 };
+        let t223: f64 = s.q[7][0] * s.q[7][1];
+        let t224: f64 = -(t219 * t223);
+        let t225: f64 = t221 * t223;
+        let t226: f64 = if s.q[7][2] >= 0.0 { t224 } else { -t225 };
+        let t227: f64 = if s.q[7][2] >= 0.0 { -s.q[7][0] } else { s.q[7][0] };
+        let t228: f64 = if s.q[7][2] >= 0.0 { t224 } else { t225 };
+        let t229: f64 = s.q[7][1] * s.q[7][1];
+        let t230: f64 = if s.q[7][2] >= 0.0 { 1.0 - t219 * t229 } else { t221 * t229 - 1.0 };
+        let t231: f64 = t17 * t17;
+        let t232: f64 = t21 * t21;
+        let t233: f64 = t25 * t25;
+        let t234: f64 = t29 * t29;
+        let t235: f64 = t33 * t33;
+        let t236: f64 = t38 * t38;
+        let t237: f64 = 0.5 * dt;
+        let t238: f64 = s.q[0][1] * t109 + s.q[0][0] * t108 + s.q[0][2] * t110;
+        let t239: f64 = s.q[1][1] * t112 + s.q[1][0] * t111 + s.q[1][2] * t113;
+        let t240: f64 = s.q[2][1] * t115 + s.q[2][0] * t114 + s.q[2][2] * t116;
+        let t241: f64 = s.q[3][1] * t118 + s.q[3][0] * t117 + s.q[3][2] * t119;
+        let t242: f64 = s.q[4][1] * t121 + s.q[4][0] * t120 + s.q[4][2] * t122;
+        let t243: f64 = s.q[5][1] * t124 + s.q[5][0] * t123 + s.q[5][2] * t125;
+        let t244: f64 = s.q[6][1] * t127 + s.q[6][0] * t126 + s.q[6][2] * t128;
+        let t245: f64 = s.q[7][1] * t130 + s.q[7][0] * t129 + s.q[7][2] * t131;
+        let t246: f64 = s.big_omega[0] * t237;
+        let t247: f64 = s.big_omega[1] * t237;
+        let t248: f64 = s.big_omega[2] * t237;
+        let t249: f64 = s.omega[0][0] * t237;
+        let t250: f64 = s.omega[0][1] * t237;
+        let t251: f64 = s.omega[0][2] * t237;
+        let t252: f64 = s.omega[1][0] * t237;
+        let t253: f64 = s.omega[1][1] * t237;
+        let t254: f64 = s.omega[1][2] * t237;
+        let t255: f64 = s.omega[2][0] * t237;
+        let t256: f64 = s.omega[2][1] * t237;
+        let t257: f64 = s.omega[2][2] * t237;
+        let t258: f64 = s.omega[3][0] * t237;
+        let t259: f64 = s.omega[3][1] * t237;
+        let t260: f64 = s.omega[3][2] * t237;
+        let t261: f64 = s.omega[4][0] * t237;
+        let t262: f64 = s.omega[4][1] * t237;
+        let t263: f64 = s.omega[4][2] * t237;
+        let t264: f64 = s.omega[5][0] * t237;
+        let t265: f64 = s.omega[5][1] * t237;
+        let t266: f64 = s.omega[5][2] * t237;
+        let t267: f64 = s.omega[6][0] * t237;
+        let t268: f64 = s.omega[6][1] * t237;
+        let t269: f64 = s.omega[6][2] * t237;
+        let t270: f64 = s.omega[7][0] * t237;
+        let t271: f64 = s.omega[7][1] * t237;
+        let t272: f64 = s.omega[7][2] * t237;
+        let t273: f64 = sqrt(1e-30 + (t246 * t246 + t247 * t247 + t248 * t248));
+        let t274: f64 = 0.5 * t273;
+        let t275: f64 = sin(t274);
+        let t276: f64 = cos(t274);
+        let t277: f64 = 1.0 / t274;
+        let t278: f64 = t275 * t277;
+        let t279: f64 = t276 * t278;
+        let t280: f64 = 0.5 * t278;
+        let t281: f64 = t278 * t280;
+        let t282: f64 = t274 * t276;
+        let t283: f64 = 1.0 / t275;
+        let t284: f64 = 1.0 - t282 * t283;
+        let t285: f64 = 0.25 * t277;
+        let t286: f64 = t277 * t285;
+        let t287: f64 = t284 * t286;
+        let t288: f64 = sqrt(1e-30 + (t249 * t249 + t250 * t250 + t251 * t251));
+        let t289: f64 = 0.5 * t288;
+        let t290: f64 = sin(t289);
+        let t291: f64 = cos(t289);
+        let t292: f64 = 1.0 / t289;
+        let t293: f64 = t290 * t292;
+        let t294: f64 = t291 * t293;
+        let t295: f64 = 0.5 * t293;
+        let t296: f64 = t293 * t295;
+        let t297: f64 = t289 * t291;
+        let t298: f64 = 1.0 / t290;
+        let t299: f64 = 1.0 - t297 * t298;
+        let t300: f64 = 0.25 * t292;
+        let t301: f64 = t292 * t300;
+        let t302: f64 = t299 * t301;
+        let t303: f64 = sqrt(1e-30 + (t252 * t252 + t253 * t253 + t254 * t254));
+        let t304: f64 = 0.5 * t303;
+        let t305: f64 = sin(t304);
+        let t306: f64 = cos(t304);
+        let t307: f64 = 1.0 / t304;
+        let t308: f64 = t305 * t307;
+        let t309: f64 = t306 * t308;
+        let t310: f64 = 0.5 * t308;
+        let t311: f64 = t308 * t310;
+        let t312: f64 = t304 * t306;
+        let t313: f64 = 1.0 / t305;
+        let t314: f64 = 1.0 - t312 * t313;
+        let t315: f64 = 0.25 * t307;
+        let t316: f64 = t307 * t315;
+        let t317: f64 = t314 * t316;
+        let t318: f64 = sqrt(1e-30 + (t255 * t255 + t256 * t256 + t257 * t257));
+        let t319: f64 = 0.5 * t318;
+        let t320: f64 = sin(t319);
+        let t321: f64 = cos(t319);
+        let t322: f64 = 1.0 / t319;
+        let t323: f64 = t320 * t322;
+        let t324: f64 = t321 * t323;
+        let t325: f64 = 0.5 * t323;
+        let t326: f64 = t323 * t325;
+        let t327: f64 = t319 * t321;
+        let t328: f64 = 1.0 / t320;
+        let t329: f64 = 1.0 - t327 * t328;
+        let t330: f64 = 0.25 * t322;
+        let t331: f64 = t322 * t330;
+        let t332: f64 = t329 * t331;
+        let t333: f64 = sqrt(1e-30 + (t258 * t258 + t259 * t259 + t260 * t260));
+        let t334: f64 = 0.5 * t333;
+        let t335: f64 = sin(t334);
+        let t336: f64 = cos(t334);
+        let t337: f64 = 1.0 / t334;
+        let t338: f64 = t335 * t337;
+        let t339: f64 = t336 * t338;
+        let t340: f64 = 0.5 * t338;
+        let t341: f64 = t338 * t340;
+        let t342: f64 = t334 * t336;
+        let t343: f64 = 1.0 / t335;
+        let t344: f64 = 1.0 - t342 * t343;
+        let t345: f64 = 0.25 * t337;
+        let t346: f64 = t337 * t345;
+        let t347: f64 = t344 * t346;
+        let t348: f64 = sqrt(1e-30 + (t261 * t261 + t262 * t262 + t263 * t263));
+        let t349: f64 = 0.5 * t348;
+        let t350: f64 = sin(t349);
+        let t351: f64 = cos(t349);
+        let t352: f64 = 1.0 / t349;
+        let t353: f64 = t350 * t352;
+        let t354: f64 = t351 * t353;
+        let t355: f64 = 0.5 * t353;
+        let t356: f64 = t353 * t355;
+        let t357: f64 = t349 * t351;
+        let t358: f64 = 1.0 / t350;
+        let t359: f64 = 1.0 - t357 * t358;
+        let t360: f64 = 0.25 * t352;
+        let t361: f64 = t352 * t360;
+        let t362: f64 = t359 * t361;
+        let t363: f64 = sqrt(1e-30 + (t264 * t264 + t265 * t265 + t266 * t266));
+        let t364: f64 = 0.5 * t363;
+        let t365: f64 = sin(t364);
+        let t366: f64 = cos(t364);
+        let t367: f64 = 1.0 / t364;
+        let t368: f64 = t365 * t367;
+        let t369: f64 = t366 * t368;
+        let t370: f64 = 0.5 * t368;
+        let t371: f64 = t368 * t370;
+        let t372: f64 = t364 * t366;
+        let t373: f64 = 1.0 / t365;
+        let t374: f64 = 1.0 - t372 * t373;
+        let t375: f64 = 0.25 * t367;
+        let t376: f64 = t367 * t375;
+        let t377: f64 = t374 * t376;
+        let t378: f64 = sqrt(1e-30 + (t267 * t267 + t268 * t268 + t269 * t269));
+        let t379: f64 = 0.5 * t378;
+        let t380: f64 = sin(t379);
+        let t381: f64 = cos(t379);
+        let t382: f64 = 1.0 / t379;
+        let t383: f64 = t380 * t382;
+        let t384: f64 = t381 * t383;
+        let t385: f64 = 0.5 * t383;
+        let t386: f64 = t383 * t385;
+        let t387: f64 = t379 * t381;
+        let t388: f64 = 1.0 / t380;
+        let t389: f64 = 1.0 - t387 * t388;
+        let t390: f64 = 0.25 * t382;
+        let t391: f64 = t382 * t390;
+        let t392: f64 = t389 * t391;
+        let t393: f64 = sqrt(1e-30 + (t270 * t270 + t271 * t271 + t272 * t272));
+        let t394: f64 = 0.5 * t393;
+        let t395: f64 = sin(t394);
+        let t396: f64 = cos(t394);
+        let t397: f64 = 1.0 / t394;
+        let t398: f64 = t395 * t397;
+        let t399: f64 = t396 * t398;
+        let t400: f64 = 0.5 * t398;
+        let t401: f64 = t398 * t400;
+        let t402: f64 = t394 * t396;
+        let t403: f64 = 1.0 / t395;
+        let t404: f64 = 1.0 - t402 * t403;
+        let t405: f64 = 0.25 * t397;
+        let t406: f64 = t397 * t405;
+        let t407: f64 = t404 * t406;
+        let t408: f64 = s.r[0][1] * t248 - s.r[0][2] * t247;
+        let t409: f64 = s.r[0][2] * t246 - s.r[0][0] * t248;
+        let t410: f64 = s.r[0][0] * t247 - s.r[0][1] * t246;
+        let t411: f64 = t247 * t408 - t246 * t409;
+        let t412: f64 = s.r[0][2] + (t279 * t410 + t281 * t411);
+        let t413: f64 = s.r[1][1] * t248 - s.r[1][2] * t247;
+        let t414: f64 = s.r[1][2] * t246 - s.r[1][0] * t248;
+        let t415: f64 = s.r[1][0] * t247 - s.r[1][1] * t246;
+        let t416: f64 = t247 * t413 - t246 * t414;
+        let t417: f64 = s.r[1][2] + (t279 * t415 + t281 * t416);
+        let t418: f64 = s.r[2][1] * t248 - s.r[2][2] * t247;
+        let t419: f64 = s.r[2][2] * t246 - s.r[2][0] * t248;
+        let t420: f64 = s.r[2][0] * t247 - s.r[2][1] * t246;
+        let t421: f64 = t247 * t418 - t246 * t419;
+        let t422: f64 = s.r[2][2] + (t279 * t420 + t281 * t421);
+        let t423: f64 = u.moment[0] - (s.big_omega[1] * t134 - s.big_omega[2] * t133);
+        let t424: f64 = u.moment[1] - (s.big_omega[2] * t132 - s.big_omega[0] * t134);
+        let t425: f64 = u.moment[2] - (s.big_omega[0] * t133 - s.big_omega[1] * t132);
+        let t426: f64 = s.big_omega[0] + (t423 * k[43] + t424 * k[44] + t425 * k[45]) * t237;
+        let t427: f64 = s.big_omega[1] + (t423 * k[46] + t424 * k[47] + t425 * k[48]) * t237;
+        let t428: f64 = s.big_omega[2] + (t423 * k[49] + t424 * k[50] + t425 * k[51]) * t237;
+        let t429: f64 = s.q[0][2] * t250 - s.q[0][1] * t251;
+        let t430: f64 = s.q[0][0] * t251 - s.q[0][2] * t249;
+        let t431: f64 = s.q[0][1] * t249 - s.q[0][0] * t250;
+        let t432: f64 = t250 * t431 - t251 * t430;
+        let t433: f64 = t251 * t429 - t249 * t431;
+        let t434: f64 = t249 * t430 - t250 * t429;
+        let t435: f64 = s.q[0][0] + (t294 * t429 + t296 * t432);
+        let t436: f64 = s.q[0][1] + (t294 * t430 + t296 * t433);
+        let t437: f64 = s.q[0][2] + (t294 * t431 + t296 * t434);
+        let t438: f64 = s.q[1][2] * t253 - s.q[1][1] * t254;
+        let t439: f64 = s.q[1][0] * t254 - s.q[1][2] * t252;
+        let t440: f64 = s.q[1][1] * t252 - s.q[1][0] * t253;
+        let t441: f64 = t253 * t440 - t254 * t439;
+        let t442: f64 = t254 * t438 - t252 * t440;
+        let t443: f64 = t252 * t439 - t253 * t438;
+        let t444: f64 = s.q[1][0] + (t309 * t438 + t311 * t441);
+        let t445: f64 = s.q[1][1] + (t309 * t439 + t311 * t442);
+        let t446: f64 = s.q[1][2] + (t309 * t440 + t311 * t443);
+        let t447: f64 = s.q[2][2] * t256 - s.q[2][1] * t257;
+        let t448: f64 = s.q[2][0] * t257 - s.q[2][2] * t255;
+        let t449: f64 = s.q[2][1] * t255 - s.q[2][0] * t256;
+        let t450: f64 = t256 * t449 - t257 * t448;
+        let t451: f64 = t257 * t447 - t255 * t449;
+        let t452: f64 = t255 * t448 - t256 * t447;
+        let t453: f64 = s.q[2][0] + (t324 * t447 + t326 * t450);
+        let t454: f64 = s.q[2][1] + (t324 * t448 + t326 * t451);
+        let t455: f64 = s.q[2][2] + (t324 * t449 + t326 * t452);
+        let t456: f64 = s.q[3][2] * t259 - s.q[3][1] * t260;
+        let t457: f64 = s.q[3][0] * t260 - s.q[3][2] * t258;
+        let t458: f64 = s.q[3][1] * t258 - s.q[3][0] * t259;
+        let t459: f64 = t259 * t458 - t260 * t457;
+        let t460: f64 = t260 * t456 - t258 * t458;
+        let t461: f64 = t258 * t457 - t259 * t456;
+        let t462: f64 = s.q[3][0] + (t339 * t456 + t341 * t459);
+        let t463: f64 = s.q[3][1] + (t339 * t457 + t341 * t460);
+        let t464: f64 = s.q[3][2] + (t339 * t458 + t341 * t461);
+        let t465: f64 = s.q[4][2] * t262 - s.q[4][1] * t263;
+        let t466: f64 = s.q[4][0] * t263 - s.q[4][2] * t261;
+        let t467: f64 = s.q[4][1] * t261 - s.q[4][0] * t262;
+        let t468: f64 = t262 * t467 - t263 * t466;
+        let t469: f64 = t263 * t465 - t261 * t467;
+        let t470: f64 = t261 * t466 - t262 * t465;
+        let t471: f64 = s.q[4][0] + (t354 * t465 + t356 * t468);
+        let t472: f64 = s.q[4][1] + (t354 * t466 + t356 * t469);
+        let t473: f64 = s.q[4][2] + (t354 * t467 + t356 * t470);
+        let t474: f64 = s.q[5][2] * t265 - s.q[5][1] * t266;
+        let t475: f64 = s.q[5][0] * t266 - s.q[5][2] * t264;
+        let t476: f64 = s.q[5][1] * t264 - s.q[5][0] * t265;
+        let t477: f64 = t265 * t476 - t266 * t475;
+        let t478: f64 = t266 * t474 - t264 * t476;
+        let t479: f64 = t264 * t475 - t265 * t474;
+        let t480: f64 = s.q[5][0] + (t369 * t474 + t371 * t477);
+        let t481: f64 = s.q[5][1] + (t369 * t475 + t371 * t478);
+        let t482: f64 = s.q[5][2] + (t369 * t476 + t371 * t479);
+        let t483: f64 = s.q[6][2] * t268 - s.q[6][1] * t269;
+        let t484: f64 = s.q[6][0] * t269 - s.q[6][2] * t267;
+        let t485: f64 = s.q[6][1] * t267 - s.q[6][0] * t268;
+        let t486: f64 = t268 * t485 - t269 * t484;
+        let t487: f64 = t269 * t483 - t267 * t485;
+        let t488: f64 = t267 * t484 - t268 * t483;
+        let t489: f64 = s.q[6][0] + (t384 * t483 + t386 * t486);
+        let t490: f64 = s.q[6][1] + (t384 * t484 + t386 * t487);
+        let t491: f64 = s.q[6][2] + (t384 * t485 + t386 * t488);
+        let t492: f64 = s.q[7][2] * t271 - s.q[7][1] * t272;
+        let t493: f64 = s.q[7][0] * t272 - s.q[7][2] * t270;
+        let t494: f64 = s.q[7][1] * t270 - s.q[7][0] * t271;
+        let t495: f64 = t271 * t494 - t272 * t493;
+        let t496: f64 = t272 * t492 - t270 * t494;
+        let t497: f64 = t270 * t493 - t271 * t492;
+        let t498: f64 = s.q[7][0] + (t399 * t492 + t401 * t495);
+        let t499: f64 = s.q[7][1] + (t399 * t493 + t401 * t496);
+        let t500: f64 = s.q[7][2] + (t399 * t494 + t401 * t497);
+        let t501: f64 = t108 - s.q[0][0] * t238;
+        let t502: f64 = s.omega[0][0] + t237 * t501;
+        let t503: f64 = t109 - s.q[0][1] * t238;
+        let t504: f64 = s.omega[0][1] + t237 * t503;
+        let t505: f64 = t110 - s.q[0][2] * t238;
+        let t506: f64 = s.omega[0][2] + t237 * t505;
+        let t507: f64 = t250 * t506 - t251 * t504;
+        let t508: f64 = t251 * t502 - t249 * t506;
+        let t509: f64 = t249 * t504 - t250 * t502;
+        let t510: f64 = t250 * t509 - t251 * t508;
+        let t511: f64 = t251 * t507 - t249 * t509;
+        let t512: f64 = t249 * t508 - t250 * t507;
+        let t513: f64 = t502 + (t294 * t507 + t296 * t510);
+        let t514: f64 = t504 + (t294 * t508 + t296 * t511);
+        let t515: f64 = t506 + (t294 * t509 + t296 * t512);
+        let t516: f64 = t111 - s.q[1][0] * t239;
+        let t517: f64 = s.omega[1][0] + t237 * t516;
+        let t518: f64 = t112 - s.q[1][1] * t239;
+        let t519: f64 = s.omega[1][1] + t237 * t518;
+        let t520: f64 = t113 - s.q[1][2] * t239;
+        let t521: f64 = s.omega[1][2] + t237 * t520;
+        let t522: f64 = t253 * t521 - t254 * t519;
+        let t523: f64 = t254 * t517 - t252 * t521;
+        let t524: f64 = t252 * t519 - t253 * t517;
+        let t525: f64 = t253 * t524 - t254 * t523;
+        let t526: f64 = t254 * t522 - t252 * t524;
+        let t527: f64 = t252 * t523 - t253 * t522;
+        let t528: f64 = t517 + (t309 * t522 + t311 * t525);
+        let t529: f64 = t519 + (t309 * t523 + t311 * t526);
+        let t530: f64 = t521 + (t309 * t524 + t311 * t527);
+        let t531: f64 = t114 - s.q[2][0] * t240;
+        let t532: f64 = s.omega[2][0] + t237 * t531;
+        let t533: f64 = t115 - s.q[2][1] * t240;
+        let t534: f64 = s.omega[2][1] + t237 * t533;
+        let t535: f64 = t116 - s.q[2][2] * t240;
+        let t536: f64 = s.omega[2][2] + t237 * t535;
+        let t537: f64 = t256 * t536 - t257 * t534;
+        let t538: f64 = t257 * t532 - t255 * t536;
+        let t539: f64 = t255 * t534 - t256 * t532;
+        let t540: f64 = t256 * t539 - t257 * t538;
+        let t541: f64 = t257 * t537 - t255 * t539;
+        let t542: f64 = t255 * t538 - t256 * t537;
+        let t543: f64 = t532 + (t324 * t537 + t326 * t540);
+        let t544: f64 = t534 + (t324 * t538 + t326 * t541);
+        let t545: f64 = t536 + (t324 * t539 + t326 * t542);
+        let t546: f64 = t117 - s.q[3][0] * t241;
+        let t547: f64 = s.omega[3][0] + t237 * t546;
+        let t548: f64 = t118 - s.q[3][1] * t241;
+        let t549: f64 = s.omega[3][1] + t237 * t548;
+        let t550: f64 = t119 - s.q[3][2] * t241;
+        let t551: f64 = s.omega[3][2] + t237 * t550;
+        let t552: f64 = t259 * t551 - t260 * t549;
+        let t553: f64 = t260 * t547 - t258 * t551;
+        let t554: f64 = t258 * t549 - t259 * t547;
+        let t555: f64 = t259 * t554 - t260 * t553;
+        let t556: f64 = t260 * t552 - t258 * t554;
+        let t557: f64 = t258 * t553 - t259 * t552;
+        let t558: f64 = t547 + (t339 * t552 + t341 * t555);
+        let t559: f64 = t549 + (t339 * t553 + t341 * t556);
+        let t560: f64 = t551 + (t339 * t554 + t341 * t557);
+        let t561: f64 = t120 - s.q[4][0] * t242;
+        let t562: f64 = s.omega[4][0] + t237 * t561;
+        let t563: f64 = t121 - s.q[4][1] * t242;
+        let t564: f64 = s.omega[4][1] + t237 * t563;
+        let t565: f64 = t122 - s.q[4][2] * t242;
+        let t566: f64 = s.omega[4][2] + t237 * t565;
+        let t567: f64 = t262 * t566 - t263 * t564;
+        let t568: f64 = t263 * t562 - t261 * t566;
+        let t569: f64 = t261 * t564 - t262 * t562;
+        let t570: f64 = t262 * t569 - t263 * t568;
+        let t571: f64 = t263 * t567 - t261 * t569;
+        let t572: f64 = t261 * t568 - t262 * t567;
+        let t573: f64 = t562 + (t354 * t567 + t356 * t570);
+        let t574: f64 = t564 + (t354 * t568 + t356 * t571);
+        let t575: f64 = t566 + (t354 * t569 + t356 * t572);
+        let t576: f64 = t123 - s.q[5][0] * t243;
+        let t577: f64 = s.omega[5][0] + t237 * t576;
+        let t578: f64 = t124 - s.q[5][1] * t243;
+        let t579: f64 = s.omega[5][1] + t237 * t578;
+        let t580: f64 = t125 - s.q[5][2] * t243;
+        let t581: f64 = s.omega[5][2] + t237 * t580;
+        let t582: f64 = t265 * t581 - t266 * t579;
+        let t583: f64 = t266 * t577 - t264 * t581;
+        let t584: f64 = t264 * t579 - t265 * t577;
+        let t585: f64 = t265 * t584 - t266 * t583;
+        let t586: f64 = t266 * t582 - t264 * t584;
+        let t587: f64 = t264 * t583 - t265 * t582;
+        let t588: f64 = t577 + (t369 * t582 + t371 * t585);
+        let t589: f64 = t579 + (t369 * t583 + t371 * t586);
+        let t590: f64 = t581 + (t369 * t584 + t371 * t587);
+        let t591: f64 = t126 - s.q[6][0] * t244;
+        let t592: f64 = s.omega[6][0] + t237 * t591;
+        let t593: f64 = t127 - s.q[6][1] * t244;
+        let t594: f64 = s.omega[6][1] + t237 * t593;
+        let t595: f64 = t128 - s.q[6][2] * t244;
+        let t596: f64 = s.omega[6][2] + t237 * t595;
+        let t597: f64 = t268 * t596 - t269 * t594;
+        let t598: f64 = t269 * t592 - t267 * t596;
+        let t599: f64 = t267 * t594 - t268 * t592;
+        let t600: f64 = t268 * t599 - t269 * t598;
+        let t601: f64 = t269 * t597 - t267 * t599;
+        let t602: f64 = t267 * t598 - t268 * t597;
+        let t603: f64 = t592 + (t384 * t597 + t386 * t600);
+        let t604: f64 = t594 + (t384 * t598 + t386 * t601);
+        let t605: f64 = t596 + (t384 * t599 + t386 * t602);
+        let t606: f64 = t129 - s.q[7][0] * t245;
+        let t607: f64 = s.omega[7][0] + t237 * t606;
+        let t608: f64 = t130 - s.q[7][1] * t245;
+        let t609: f64 = s.omega[7][1] + t237 * t608;
+        let t610: f64 = t131 - s.q[7][2] * t245;
+        let t611: f64 = s.omega[7][2] + t237 * t610;
+        let t612: f64 = t271 * t611 - t272 * t609;
+        let t613: f64 = t272 * t607 - t270 * t611;
+        let t614: f64 = t270 * t609 - t271 * t607;
+        let t615: f64 = t271 * t614 - t272 * t613;
+        let t616: f64 = t272 * t612 - t270 * t614;
+        let t617: f64 = t270 * t613 - t271 * t612;
+        let t618: f64 = t607 + (t399 * t612 + t401 * t615);
+        let t619: f64 = t609 + (t399 * t613 + t401 * t616);
+        let t620: f64 = t611 + (t399 * t614 + t401 * t617);
+        let t621: f64 = k[19] * (t435 * t444 + t436 * t445 + t437 * t446);
+        let t622: f64 = k[20] * (t444 * t453 + t445 * t454 + t446 * t455);
+        let t623: f64 = k[21] * (t453 * t462 + t454 * t463 + t455 * t464);
+        let t624: f64 = k[22] * (t462 * t471 + t463 * t472 + t464 * t473);
+        let t625: f64 = k[23] * (t471 * t480 + t472 * t481 + t473 * t482);
+        let t626: f64 = k[24] * (t480 * t489 + t481 * t490 + t482 * t491);
+        let t627: f64 = k[25] * (t489 * t498 + t490 * t499 + t491 * t500);
+        let t628: f64 = k[17] * (t618 * t618 + t619 * t619 + t620 * t620);
+        let t629: f64 = t412 * t435 + t417 * t436 + t422 * t437;
+        let t630: f64 = k[10] * (t513 * t513 + t514 * t514 + t515 * t515) + t10 * t629;
+        let t631: f64 = k[33] * t621;
+        let t632: f64 = k[11] * (t528 * t528 + t529 * t529 + t530 * t530) + t630 * t631;
+        let t633: f64 = 1.0 / (k[27] - t621 * t631);
+        let t634: f64 = t622 * t633;
+        let t635: f64 = k[12] * (t543 * t543 + t544 * t544 + t545 * t545) + t632 * t634;
+        let t636: f64 = 1.0 / (k[28] - t622 * t634);
+        let t637: f64 = t623 * t636;
+        let t638: f64 = k[13] * (t558 * t558 + t559 * t559 + t560 * t560) + t635 * t637;
+        let t639: f64 = 1.0 / (k[29] - t623 * t637);
+        let t640: f64 = k[34] * t627;
+        let t641: f64 = k[16] * (t603 * t603 + t604 * t604 + t605 * t605) + t628 * t640;
+        let t642: f64 = 1.0 / (k[32] - t627 * t640);
+        let t643: f64 = t626 * t642;
+        let t644: f64 = k[15] * (t588 * t588 + t589 * t589 + t590 * t590) + t641 * t643;
+        let t645: f64 = 1.0 / (k[31] - t626 * t643);
+        let t646: f64 = t624 * t639;
+        let t647: f64 = t625 * t645;
+        let t648: f64 = k[14] * (t573 * t573 + t574 * t574 + t575 * t575) + t638 * t646
+            + t644 * t647;
+        let t649: f64 = 1.0 / (k[30] - t624 * t646 - t625 * t647);
+        let t650: f64 = t648 * t649;
+        let t651: f64 = t638 * t639 + t646 * t650;
+        let t652: f64 = t635 * t636 + t637 * t651;
+        let t653: f64 = t632 * t633 + t634 * t652;
+        let t654: f64 = k[33] * t630 + t631 * t653;
+        let t655: f64 = t644 * t645 + t647 * t650;
+        let t656: f64 = t641 * t642 + t643 * t655;
+        let t657: f64 = k[34] * t628 + t640 * t656;
+        let t658: f64 = t444 * t653;
+        let t659: f64 = t435 * t654;
+        let t660: f64 = k[19] * (t658 - t659);
+        let t661: f64 = k[35] * (t660 - k[18] * (t659 - u.f * t412));
+        let t662: f64 = t445 * t653;
+        let t663: f64 = t436 * t654;
+        let t664: f64 = k[19] * (t662 - t663);
+        let t665: f64 = k[35] * (t664 - k[18] * (t663 - u.f * t417));
+        let t666: f64 = t446 * t653;
+        let t667: f64 = t437 * t654;
+        let t668: f64 = k[19] * (t666 - t667);
+        let t669: f64 = k[35] * (t668 - k[18] * (t667 - u.f * t422));
+        let t670: f64 = t453 * t652;
+        let t671: f64 = k[20] * (t670 - t658);
+        let t672: f64 = k[36] * (t671 - t660);
+        let t673: f64 = t454 * t652;
+        let t674: f64 = k[20] * (t673 - t662);
+        let t675: f64 = k[36] * (t674 - t664);
+        let t676: f64 = t455 * t652;
+        let t677: f64 = k[20] * (t676 - t666);
+        let t678: f64 = k[36] * (t677 - t668);
+        let t679: f64 = t462 * t651;
+        let t680: f64 = k[21] * (t679 - t670);
+        let t681: f64 = k[37] * (t680 - t671);
+        let t682: f64 = t463 * t651;
+        let t683: f64 = k[21] * (t682 - t673);
+        let t684: f64 = k[37] * (t683 - t674);
+        let t685: f64 = t464 * t651;
+        let t686: f64 = k[21] * (t685 - t676);
+        let t687: f64 = k[37] * (t686 - t677);
+        let t688: f64 = t471 * t650;
+        let t689: f64 = k[22] * (t688 - t679);
+        let t690: f64 = k[38] * (t689 - t680);
+        let t691: f64 = t472 * t650;
+        let t692: f64 = k[22] * (t691 - t682);
+        let t693: f64 = k[38] * (t692 - t683);
+        let t694: f64 = t473 * t650;
+        let t695: f64 = k[22] * (t694 - t685);
+        let t696: f64 = k[38] * (t695 - t686);
+        let t697: f64 = t480 * t655;
+        let t698: f64 = k[23] * (t697 - t688);
+        let t699: f64 = k[39] * (t698 - t689);
+        let t700: f64 = t481 * t655;
+        let t701: f64 = k[23] * (t700 - t691);
+        let t702: f64 = k[39] * (t701 - t692);
+        let t703: f64 = t482 * t655;
+        let t704: f64 = k[23] * (t703 - t694);
+        let t705: f64 = k[39] * (t704 - t695);
+        let t706: f64 = t489 * t656;
+        let t707: f64 = k[24] * (t706 - t697);
+        let t708: f64 = k[40] * (t707 - t698);
+        let t709: f64 = t490 * t656;
+        let t710: f64 = k[24] * (t709 - t700);
+        let t711: f64 = k[40] * (t710 - t701);
+        let t712: f64 = t491 * t656;
+        let t713: f64 = k[24] * (t712 - t703);
+        let t714: f64 = k[40] * (t713 - t704);
+        let t715: f64 = t498 * t657;
+        let t716: f64 = k[25] * (t715 - t706);
+        let t717: f64 = k[41] * (t716 - t707);
+        let t718: f64 = t499 * t657;
+        let t719: f64 = k[25] * (t718 - t709);
+        let t720: f64 = k[41] * (t719 - t710);
+        let t721: f64 = t500 * t657;
+        let t722: f64 = k[25] * (t721 - t712);
+        let t723: f64 = k[41] * (t722 - t713);
+        let t724: f64 = k[42] * (-(k[26] * t715) - t716);
+        let t725: f64 = k[42] * (-(k[26] * t718) - t719);
+        let t726: f64 = k[42] * (-(k[26] * t721) - t722);
+        let t727: f64 = t436 * t669 - t437 * t665;
+        let t728: f64 = t437 * t661 - t435 * t669;
+        let t729: f64 = t435 * t665 - t436 * t661;
+        let t730: f64 = t445 * t678 - t446 * t675;
+        let t731: f64 = t446 * t672 - t444 * t678;
+        let t732: f64 = t444 * t675 - t445 * t672;
+        let t733: f64 = t454 * t687 - t455 * t684;
+        let t734: f64 = t455 * t681 - t453 * t687;
+        let t735: f64 = t453 * t684 - t454 * t681;
+        let t736: f64 = t463 * t696 - t464 * t693;
+        let t737: f64 = t464 * t690 - t462 * t696;
+        let t738: f64 = t462 * t693 - t463 * t690;
+        let t739: f64 = t472 * t705 - t473 * t702;
+        let t740: f64 = t473 * t699 - t471 * t705;
+        let t741: f64 = t471 * t702 - t472 * t699;
+        let t742: f64 = t481 * t714 - t482 * t711;
+        let t743: f64 = t482 * t708 - t480 * t714;
+        let t744: f64 = t480 * t711 - t481 * t708;
+        let t745: f64 = t490 * t723 - t491 * t720;
+        let t746: f64 = t491 * t717 - t489 * t723;
+        let t747: f64 = t489 * t720 - t490 * t717;
+        let t748: f64 = t499 * t726 - t500 * t725;
+        let t749: f64 = t500 * t724 - t498 * t726;
+        let t750: f64 = t498 * t725 - t499 * t724;
+        let t751: f64 = k[0] * t426 + k[1] * t427 + k[2] * t428;
+        let t752: f64 = k[3] * t426 + k[4] * t427 + k[5] * t428;
+        let t753: f64 = k[6] * t426 + k[7] * t427 + k[8] * t428;
+        let t754: f64 = t247 * t428 - t248 * t427;
+        let t755: f64 = t248 * t426 - t246 * t428;
+        let t756: f64 = t246 * t427 - t247 * t426;
+        let t757: f64 = t247 * t756 - t248 * t755;
+        let t758: f64 = t248 * t754 - t246 * t756;
+        let t759: f64 = t246 * t755 - t247 * t754;
+        let t760: f64 = t250 * t729 - t251 * t728;
+        let t761: f64 = t251 * t727 - t249 * t729;
+        let t762: f64 = t249 * t728 - t250 * t727;
+        let t763: f64 = t250 * t762 - t251 * t761;
+        let t764: f64 = t251 * t760 - t249 * t762;
+        let t765: f64 = t249 * t761 - t250 * t760;
+        let t766: f64 = t727 + (t296 * t763 - t294 * t760);
+        let t767: f64 = t728 + (t296 * t764 - t294 * t761);
+        let t768: f64 = t729 + (t296 * t765 - t294 * t762);
+        let t769: f64 = s.q[0][0] * t766 + s.q[0][1] * t767 + s.q[0][2] * t768;
+        let t770: f64 = t253 * t732 - t254 * t731;
+        let t771: f64 = t254 * t730 - t252 * t732;
+        let t772: f64 = t252 * t731 - t253 * t730;
+        let t773: f64 = t253 * t772 - t254 * t771;
+        let t774: f64 = t254 * t770 - t252 * t772;
+        let t775: f64 = t252 * t771 - t253 * t770;
+        let t776: f64 = t730 + (t311 * t773 - t309 * t770);
+        let t777: f64 = t731 + (t311 * t774 - t309 * t771);
+        let t778: f64 = t732 + (t311 * t775 - t309 * t772);
+        let t779: f64 = s.q[1][0] * t776 + s.q[1][1] * t777 + s.q[1][2] * t778;
+        let t780: f64 = t256 * t735 - t257 * t734;
+        let t781: f64 = t257 * t733 - t255 * t735;
+        let t782: f64 = t255 * t734 - t256 * t733;
+        let t783: f64 = t256 * t782 - t257 * t781;
+        let t784: f64 = t257 * t780 - t255 * t782;
+        let t785: f64 = t255 * t781 - t256 * t780;
+        let t786: f64 = t733 + (t326 * t783 - t324 * t780);
+        let t787: f64 = t734 + (t326 * t784 - t324 * t781);
+        let t788: f64 = t735 + (t326 * t785 - t324 * t782);
+        let t789: f64 = s.q[2][0] * t786 + s.q[2][1] * t787 + s.q[2][2] * t788;
+        let t790: f64 = t259 * t738 - t260 * t737;
+        let t791: f64 = t260 * t736 - t258 * t738;
+        let t792: f64 = t258 * t737 - t259 * t736;
+        let t793: f64 = t259 * t792 - t260 * t791;
+        let t794: f64 = t260 * t790 - t258 * t792;
+        let t795: f64 = t258 * t791 - t259 * t790;
+        let t796: f64 = t736 + (t341 * t793 - t339 * t790);
+        let t797: f64 = t737 + (t341 * t794 - t339 * t791);
+        let t798: f64 = t738 + (t341 * t795 - t339 * t792);
+        let t799: f64 = s.q[3][0] * t796 + s.q[3][1] * t797 + s.q[3][2] * t798;
+        let t800: f64 = t262 * t741 - t263 * t740;
+        let t801: f64 = t263 * t739 - t261 * t741;
+        let t802: f64 = t261 * t740 - t262 * t739;
+        let t803: f64 = t262 * t802 - t263 * t801;
+        let t804: f64 = t263 * t800 - t261 * t802;
+        let t805: f64 = t261 * t801 - t262 * t800;
+        let t806: f64 = t739 + (t356 * t803 - t354 * t800);
+        let t807: f64 = t740 + (t356 * t804 - t354 * t801);
+        let t808: f64 = t741 + (t356 * t805 - t354 * t802);
+        let t809: f64 = s.q[4][0] * t806 + s.q[4][1] * t807 + s.q[4][2] * t808;
+        let t810: f64 = t265 * t744 - t266 * t743;
+        let t811: f64 = t266 * t742 - t264 * t744;
+        let t812: f64 = t264 * t743 - t265 * t742;
+        let t813: f64 = t265 * t812 - t266 * t811;
+        let t814: f64 = t266 * t810 - t264 * t812;
+        let t815: f64 = t264 * t811 - t265 * t810;
+        let t816: f64 = t742 + (t371 * t813 - t369 * t810);
+        let t817: f64 = t743 + (t371 * t814 - t369 * t811);
+        let t818: f64 = t744 + (t371 * t815 - t369 * t812);
+        let t819: f64 = s.q[5][0] * t816 + s.q[5][1] * t817 + s.q[5][2] * t818;
+        let t820: f64 = t268 * t747 - t269 * t746;
+        let t821: f64 = t269 * t745 - t267 * t747;
+        let t822: f64 = t267 * t746 - t268 * t745;
+        let t823: f64 = t268 * t822 - t269 * t821;
+        let t824: f64 = t269 * t820 - t267 * t822;
+        let t825: f64 = t267 * t821 - t268 * t820;
+        let t826: f64 = t745 + (t386 * t823 - t384 * t820);
+        let t827: f64 = t746 + (t386 * t824 - t384 * t821);
+        let t828: f64 = t747 + (t386 * t825 - t384 * t822);
+        let t829: f64 = s.q[6][0] * t826 + s.q[6][1] * t827 + s.q[6][2] * t828;
+        let t830: f64 = t271 * t750 - t272 * t749;
+        let t831: f64 = t272 * t748 - t270 * t750;
+        let t832: f64 = t270 * t749 - t271 * t748;
+        let t833: f64 = t271 * t832 - t272 * t831;
+        let t834: f64 = t272 * t830 - t270 * t832;
+        let t835: f64 = t270 * t831 - t271 * t830;
+        let t836: f64 = t748 + (t401 * t833 - t399 * t830);
+        let t837: f64 = t749 + (t401 * t834 - t399 * t831);
+        let t838: f64 = t750 + (t401 * t835 - t399 * t832);
+        let t839: f64 = s.q[7][0] * t836 + s.q[7][1] * t837 + s.q[7][2] * t838;
+        let t840: f64 = t426 + 0.5 * t754 + t287 * t757;
+        let t841: f64 = t237 * t840;
+        let t842: f64 = t427 + 0.5 * t755 + t287 * t758;
+        let t843: f64 = t237 * t842;
+        let t844: f64 = t428 + 0.5 * t756 + t287 * t759;
+        let t845: f64 = t237 * t844;
+        let t846: f64 = t502 + 0.5 * t507 + t302 * t510;
+        let t847: f64 = t237 * t846;
+        let t848: f64 = t504 + 0.5 * t508 + t302 * t511;
+        let t849: f64 = t237 * t848;
+        let t850: f64 = t506 + 0.5 * t509 + t302 * t512;
+        let t851: f64 = t237 * t850;
+        let t852: f64 = t517 + 0.5 * t522 + t317 * t525;
+        let t853: f64 = t237 * t852;
+        let t854: f64 = t519 + 0.5 * t523 + t317 * t526;
+        let t855: f64 = t237 * t854;
+        let t856: f64 = t521 + 0.5 * t524 + t317 * t527;
+        let t857: f64 = t237 * t856;
+        let t858: f64 = t532 + 0.5 * t537 + t332 * t540;
+        let t859: f64 = t237 * t858;
+        let t860: f64 = t534 + 0.5 * t538 + t332 * t541;
+        let t861: f64 = t237 * t860;
+        let t862: f64 = t536 + 0.5 * t539 + t332 * t542;
+        let t863: f64 = t237 * t862;
+        let t864: f64 = t547 + 0.5 * t552 + t347 * t555;
+        let t865: f64 = t237 * t864;
+        let t866: f64 = t549 + 0.5 * t553 + t347 * t556;
+        let t867: f64 = t237 * t866;
+        let t868: f64 = t551 + 0.5 * t554 + t347 * t557;
+        let t869: f64 = t237 * t868;
+        let t870: f64 = t562 + 0.5 * t567 + t362 * t570;
+        let t871: f64 = t237 * t870;
+        let t872: f64 = t564 + 0.5 * t568 + t362 * t571;
+        let t873: f64 = t237 * t872;
+        let t874: f64 = t566 + 0.5 * t569 + t362 * t572;
+        let t875: f64 = t237 * t874;
+        let t876: f64 = t577 + 0.5 * t582 + t377 * t585;
+        let t877: f64 = t237 * t876;
+        let t878: f64 = t579 + 0.5 * t583 + t377 * t586;
+        let t879: f64 = t237 * t878;
+        let t880: f64 = t581 + 0.5 * t584 + t377 * t587;
+        let t881: f64 = t237 * t880;
+        let t882: f64 = t592 + 0.5 * t597 + t392 * t600;
+        let t883: f64 = t237 * t882;
+        let t884: f64 = t594 + 0.5 * t598 + t392 * t601;
+        let t885: f64 = t237 * t884;
+        let t886: f64 = t596 + 0.5 * t599 + t392 * t602;
+        let t887: f64 = t237 * t886;
+        let t888: f64 = t607 + 0.5 * t612 + t407 * t615;
+        let t889: f64 = t237 * t888;
+        let t890: f64 = t609 + 0.5 * t613 + t407 * t616;
+        let t891: f64 = t237 * t890;
+        let t892: f64 = t611 + 0.5 * t614 + t407 * t617;
+        let t893: f64 = t237 * t892;
+        let t894: f64 = sqrt(1e-30 + (t841 * t841 + t843 * t843 + t845 * t845));
+        let t895: f64 = 0.5 * t894;
+        let t896: f64 = sin(t895);
+        let t897: f64 = cos(t895);
+        let t898: f64 = 1.0 / t895;
+        let t899: f64 = t896 * t898;
+        let t900: f64 = t897 * t899;
+        let t901: f64 = 0.5 * t899;
+        let t902: f64 = t899 * t901;
+        let t903: f64 = t895 * t897;
+        let t904: f64 = 1.0 / t896;
+        let t905: f64 = 1.0 - t903 * t904;
+        let t906: f64 = 0.25 * t898;
+        let t907: f64 = t898 * t906;
+        let t908: f64 = t905 * t907;
+        let t909: f64 = sqrt(1e-30 + (t847 * t847 + t849 * t849 + t851 * t851));
+        let t910: f64 = 0.5 * t909;
+        let t911: f64 = sin(t910);
+        let t912: f64 = cos(t910);
+        let t913: f64 = 1.0 / t910;
+        let t914: f64 = t911 * t913;
+        let t915: f64 = t912 * t914;
+        let t916: f64 = 0.5 * t914;
+        let t917: f64 = t914 * t916;
+        let t918: f64 = t910 * t912;
+        let t919: f64 = 1.0 / t911;
+        let t920: f64 = 1.0 - t918 * t919;
+        let t921: f64 = 0.25 * t913;
+        let t922: f64 = t913 * t921;
+        let t923: f64 = t920 * t922;
+        let t924: f64 = sqrt(1e-30 + (t853 * t853 + t855 * t855 + t857 * t857));
+        let t925: f64 = 0.5 * t924;
+        let t926: f64 = sin(t925);
+        let t927: f64 = cos(t925);
+        let t928: f64 = 1.0 / t925;
+        let t929: f64 = t926 * t928;
+        let t930: f64 = t927 * t929;
+        let t931: f64 = 0.5 * t929;
+        let t932: f64 = t929 * t931;
+        let t933: f64 = t925 * t927;
+        let t934: f64 = 1.0 / t926;
+        let t935: f64 = 1.0 - t933 * t934;
+        let t936: f64 = 0.25 * t928;
+        let t937: f64 = t928 * t936;
+        let t938: f64 = t935 * t937;
+        let t939: f64 = sqrt(1e-30 + (t859 * t859 + t861 * t861 + t863 * t863));
+        let t940: f64 = 0.5 * t939;
+        let t941: f64 = sin(t940);
+        let t942: f64 = cos(t940);
+        let t943: f64 = 1.0 / t940;
+        let t944: f64 = t941 * t943;
+        let t945: f64 = t942 * t944;
+        let t946: f64 = 0.5 * t944;
+        let t947: f64 = t944 * t946;
+        let t948: f64 = t940 * t942;
+        let t949: f64 = 1.0 / t941;
+        let t950: f64 = 1.0 - t948 * t949;
+        let t951: f64 = 0.25 * t943;
+        let t952: f64 = t943 * t951;
+        let t953: f64 = t950 * t952;
+        let t954: f64 = sqrt(1e-30 + (t865 * t865 + t867 * t867 + t869 * t869));
+        let t955: f64 = 0.5 * t954;
+        let t956: f64 = sin(t955);
+        let t957: f64 = cos(t955);
+        let t958: f64 = 1.0 / t955;
+        let t959: f64 = t956 * t958;
+        let t960: f64 = t957 * t959;
+        let t961: f64 = 0.5 * t959;
+        let t962: f64 = t959 * t961;
+        let t963: f64 = t955 * t957;
+        let t964: f64 = 1.0 / t956;
+        let t965: f64 = 1.0 - t963 * t964;
+        let t966: f64 = 0.25 * t958;
+        let t967: f64 = t958 * t966;
+        let t968: f64 = t965 * t967;
+        let t969: f64 = sqrt(1e-30 + (t871 * t871 + t873 * t873 + t875 * t875));
+        let t970: f64 = 0.5 * t969;
+        let t971: f64 = sin(t970);
+        let t972: f64 = cos(t970);
+        let t973: f64 = 1.0 / t970;
+        let t974: f64 = t971 * t973;
+        let t975: f64 = t972 * t974;
+        let t976: f64 = 0.5 * t974;
+        let t977: f64 = t974 * t976;
+        let t978: f64 = t970 * t972;
+        let t979: f64 = 1.0 / t971;
+        let t980: f64 = 1.0 - t978 * t979;
+        let t981: f64 = 0.25 * t973;
+        let t982: f64 = t973 * t981;
+        let t983: f64 = t980 * t982;
+        let t984: f64 = sqrt(1e-30 + (t877 * t877 + t879 * t879 + t881 * t881));
+        let t985: f64 = 0.5 * t984;
+        let t986: f64 = sin(t985);
+        let t987: f64 = cos(t985);
+        let t988: f64 = 1.0 / t985;
+        let t989: f64 = t986 * t988;
+        let t990: f64 = t987 * t989;
+        let t991: f64 = 0.5 * t989;
+        let t992: f64 = t989 * t991;
+        let t993: f64 = t985 * t987;
+        let t994: f64 = 1.0 / t986;
+        let t995: f64 = 1.0 - t993 * t994;
+        let t996: f64 = 0.25 * t988;
+        let t997: f64 = t988 * t996;
+        let t998: f64 = t995 * t997;
+        let t999: f64 = sqrt(1e-30 + (t883 * t883 + t885 * t885 + t887 * t887));
+        let t1000: f64 = 0.5 * t999;
+        let t1001: f64 = sin(t1000);
+        let t1002: f64 = cos(t1000);
+        let t1003: f64 = 1.0 / t1000;
+        let t1004: f64 = t1001 * t1003;
+        let t1005: f64 = t1002 * t1004;
+        let t1006: f64 = 0.5 * t1004;
+        let t1007: f64 = t1004 * t1006;
+        let t1008: f64 = t1000 * t1002;
+        let t1009: f64 = 1.0 / t1001;
+        let t1010: f64 = 1.0 - t1008 * t1009;
+        let t1011: f64 = 0.25 * t1003;
+        let t1012: f64 = t1003 * t1011;
+        let t1013: f64 = t1010 * t1012;
+        let t1014: f64 = sqrt(1e-30 + (t889 * t889 + t891 * t891 + t893 * t893));
+        let t1015: f64 = 0.5 * t1014;
+        let t1016: f64 = sin(t1015);
+        let t1017: f64 = cos(t1015);
+        let t1018: f64 = 1.0 / t1015;
+        let t1019: f64 = t1016 * t1018;
+        let t1020: f64 = t1017 * t1019;
+        let t1021: f64 = 0.5 * t1019;
+        let t1022: f64 = t1019 * t1021;
+        let t1023: f64 = t1015 * t1017;
+        let t1024: f64 = 1.0 / t1016;
+        let t1025: f64 = 1.0 - t1023 * t1024;
+        let t1026: f64 = 0.25 * t1018;
+        let t1027: f64 = t1018 * t1026;
+        let t1028: f64 = t1025 * t1027;
+        let t1029: f64 = s.r[0][1] * t845 - s.r[0][2] * t843;
+        let t1030: f64 = s.r[0][2] * t841 - s.r[0][0] * t845;
+        let t1031: f64 = s.r[0][0] * t843 - s.r[0][1] * t841;
+        let t1032: f64 = t843 * t1029 - t841 * t1030;
+        let t1033: f64 = s.r[0][2] + (t900 * t1031 + t902 * t1032);
+        let t1034: f64 = s.r[1][1] * t845 - s.r[1][2] * t843;
+        let t1035: f64 = s.r[1][2] * t841 - s.r[1][0] * t845;
+        let t1036: f64 = s.r[1][0] * t843 - s.r[1][1] * t841;
+        let t1037: f64 = t843 * t1034 - t841 * t1035;
+        let t1038: f64 = s.r[1][2] + (t900 * t1036 + t902 * t1037);
+        let t1039: f64 = s.r[2][1] * t845 - s.r[2][2] * t843;
+        let t1040: f64 = s.r[2][2] * t841 - s.r[2][0] * t845;
+        let t1041: f64 = s.r[2][0] * t843 - s.r[2][1] * t841;
+        let t1042: f64 = t843 * t1039 - t841 * t1040;
+        let t1043: f64 = s.r[2][2] + (t900 * t1041 + t902 * t1042);
+        let t1044: f64 = u.moment[0] - (t427 * t753 - t428 * t752);
+        let t1045: f64 = u.moment[1] - (t428 * t751 - t426 * t753);
+        let t1046: f64 = u.moment[2] - (t426 * t752 - t427 * t751);
+        let t1047: f64 = s.big_omega[0] + t237 * (k[43] * t1044 + k[44] * t1045 + k[45] * t1046);
+        let t1048: f64 = s.big_omega[1] + t237 * (k[46] * t1044 + k[47] * t1045 + k[48] * t1046);
+        let t1049: f64 = s.big_omega[2] + t237 * (k[49] * t1044 + k[50] * t1045 + k[51] * t1046);
+        let t1050: f64 = s.q[0][2] * t849 - s.q[0][1] * t851;
+        let t1051: f64 = s.q[0][0] * t851 - s.q[0][2] * t847;
+        let t1052: f64 = s.q[0][1] * t847 - s.q[0][0] * t849;
+        let t1053: f64 = t849 * t1052 - t851 * t1051;
+        let t1054: f64 = t851 * t1050 - t847 * t1052;
+        let t1055: f64 = t847 * t1051 - t849 * t1050;
+        let t1056: f64 = s.q[0][0] + (t915 * t1050 + t917 * t1053);
+        let t1057: f64 = s.q[0][1] + (t915 * t1051 + t917 * t1054);
+        let t1058: f64 = s.q[0][2] + (t915 * t1052 + t917 * t1055);
+        let t1059: f64 = s.q[1][2] * t855 - s.q[1][1] * t857;
+        let t1060: f64 = s.q[1][0] * t857 - s.q[1][2] * t853;
+        let t1061: f64 = s.q[1][1] * t853 - s.q[1][0] * t855;
+        let t1062: f64 = t855 * t1061 - t857 * t1060;
+        let t1063: f64 = t857 * t1059 - t853 * t1061;
+        let t1064: f64 = t853 * t1060 - t855 * t1059;
+        let t1065: f64 = s.q[1][0] + (t930 * t1059 + t932 * t1062);
+        let t1066: f64 = s.q[1][1] + (t930 * t1060 + t932 * t1063);
+        let t1067: f64 = s.q[1][2] + (t930 * t1061 + t932 * t1064);
+        let t1068: f64 = s.q[2][2] * t861 - s.q[2][1] * t863;
+        let t1069: f64 = s.q[2][0] * t863 - s.q[2][2] * t859;
+        let t1070: f64 = s.q[2][1] * t859 - s.q[2][0] * t861;
+        let t1071: f64 = t861 * t1070 - t863 * t1069;
+        let t1072: f64 = t863 * t1068 - t859 * t1070;
+        let t1073: f64 = t859 * t1069 - t861 * t1068;
+        let t1074: f64 = s.q[2][0] + (t945 * t1068 + t947 * t1071);
+        let t1075: f64 = s.q[2][1] + (t945 * t1069 + t947 * t1072);
+        let t1076: f64 = s.q[2][2] + (t945 * t1070 + t947 * t1073);
+        let t1077: f64 = s.q[3][2] * t867 - s.q[3][1] * t869;
+        let t1078: f64 = s.q[3][0] * t869 - s.q[3][2] * t865;
+        let t1079: f64 = s.q[3][1] * t865 - s.q[3][0] * t867;
+        let t1080: f64 = t867 * t1079 - t869 * t1078;
+        let t1081: f64 = t869 * t1077 - t865 * t1079;
+        let t1082: f64 = t865 * t1078 - t867 * t1077;
+        let t1083: f64 = s.q[3][0] + (t960 * t1077 + t962 * t1080);
+        let t1084: f64 = s.q[3][1] + (t960 * t1078 + t962 * t1081);
+        let t1085: f64 = s.q[3][2] + (t960 * t1079 + t962 * t1082);
+        let t1086: f64 = s.q[4][2] * t873 - s.q[4][1] * t875;
+        let t1087: f64 = s.q[4][0] * t875 - s.q[4][2] * t871;
+        let t1088: f64 = s.q[4][1] * t871 - s.q[4][0] * t873;
+        let t1089: f64 = t873 * t1088 - t875 * t1087;
+        let t1090: f64 = t875 * t1086 - t871 * t1088;
+        let t1091: f64 = t871 * t1087 - t873 * t1086;
+        let t1092: f64 = s.q[4][0] + (t975 * t1086 + t977 * t1089);
+        let t1093: f64 = s.q[4][1] + (t975 * t1087 + t977 * t1090);
+        let t1094: f64 = s.q[4][2] + (t975 * t1088 + t977 * t1091);
+        let t1095: f64 = s.q[5][2] * t879 - s.q[5][1] * t881;
+        let t1096: f64 = s.q[5][0] * t881 - s.q[5][2] * t877;
+        let t1097: f64 = s.q[5][1] * t877 - s.q[5][0] * t879;
+        let t1098: f64 = t879 * t1097 - t881 * t1096;
+        let t1099: f64 = t881 * t1095 - t877 * t1097;
+        let t1100: f64 = t877 * t1096 - t879 * t1095;
+        let t1101: f64 = s.q[5][0] + (t990 * t1095 + t992 * t1098);
+        let t1102: f64 = s.q[5][1] + (t990 * t1096 + t992 * t1099);
+        let t1103: f64 = s.q[5][2] + (t990 * t1097 + t992 * t1100);
+        let t1104: f64 = s.q[6][2] * t885 - s.q[6][1] * t887;
+        let t1105: f64 = s.q[6][0] * t887 - s.q[6][2] * t883;
+        let t1106: f64 = s.q[6][1] * t883 - s.q[6][0] * t885;
+        let t1107: f64 = t885 * t1106 - t887 * t1105;
+        let t1108: f64 = t887 * t1104 - t883 * t1106;
+        let t1109: f64 = t883 * t1105 - t885 * t1104;
+        let t1110: f64 = s.q[6][0] + (t1005 * t1104 + t1007 * t1107);
+        let t1111: f64 = s.q[6][1] + (t1005 * t1105 + t1007 * t1108);
+        let t1112: f64 = s.q[6][2] + (t1005 * t1106 + t1007 * t1109);
+        let t1113: f64 = s.q[7][2] * t891 - s.q[7][1] * t893;
+        let t1114: f64 = s.q[7][0] * t893 - s.q[7][2] * t889;
+        let t1115: f64 = s.q[7][1] * t889 - s.q[7][0] * t891;
+        let t1116: f64 = t891 * t1115 - t893 * t1114;
+        let t1117: f64 = t893 * t1113 - t889 * t1115;
+        let t1118: f64 = t889 * t1114 - t891 * t1113;
+        let t1119: f64 = s.q[7][0] + (t1020 * t1113 + t1022 * t1116);
+        let t1120: f64 = s.q[7][1] + (t1020 * t1114 + t1022 * t1117);
+        let t1121: f64 = s.q[7][2] + (t1020 * t1115 + t1022 * t1118);
+        let t1122: f64 = t766 - s.q[0][0] * t769;
+        let t1123: f64 = s.omega[0][0] + t237 * t1122;
+        let t1124: f64 = t767 - s.q[0][1] * t769;
+        let t1125: f64 = s.omega[0][1] + t237 * t1124;
+        let t1126: f64 = t768 - s.q[0][2] * t769;
+        let t1127: f64 = s.omega[0][2] + t237 * t1126;
+        let t1128: f64 = t849 * t1127 - t851 * t1125;
+        let t1129: f64 = t851 * t1123 - t847 * t1127;
+        let t1130: f64 = t847 * t1125 - t849 * t1123;
+        let t1131: f64 = t849 * t1130 - t851 * t1129;
+        let t1132: f64 = t851 * t1128 - t847 * t1130;
+        let t1133: f64 = t847 * t1129 - t849 * t1128;
+        let t1134: f64 = t1123 + (t915 * t1128 + t917 * t1131);
+        let t1135: f64 = t1125 + (t915 * t1129 + t917 * t1132);
+        let t1136: f64 = t1127 + (t915 * t1130 + t917 * t1133);
+        let t1137: f64 = t776 - s.q[1][0] * t779;
+        let t1138: f64 = s.omega[1][0] + t237 * t1137;
+        let t1139: f64 = t777 - s.q[1][1] * t779;
+        let t1140: f64 = s.omega[1][1] + t237 * t1139;
+        let t1141: f64 = t778 - s.q[1][2] * t779;
+        let t1142: f64 = s.omega[1][2] + t237 * t1141;
+        let t1143: f64 = t855 * t1142 - t857 * t1140;
+        let t1144: f64 = t857 * t1138 - t853 * t1142;
+        let t1145: f64 = t853 * t1140 - t855 * t1138;
+        let t1146: f64 = t855 * t1145 - t857 * t1144;
+        let t1147: f64 = t857 * t1143 - t853 * t1145;
+        let t1148: f64 = t853 * t1144 - t855 * t1143;
+        let t1149: f64 = t1138 + (t930 * t1143 + t932 * t1146);
+        let t1150: f64 = t1140 + (t930 * t1144 + t932 * t1147);
+        let t1151: f64 = t1142 + (t930 * t1145 + t932 * t1148);
+        let t1152: f64 = t786 - s.q[2][0] * t789;
+        let t1153: f64 = s.omega[2][0] + t237 * t1152;
+        let t1154: f64 = t787 - s.q[2][1] * t789;
+        let t1155: f64 = s.omega[2][1] + t237 * t1154;
+        let t1156: f64 = t788 - s.q[2][2] * t789;
+        let t1157: f64 = s.omega[2][2] + t237 * t1156;
+        let t1158: f64 = t861 * t1157 - t863 * t1155;
+        let t1159: f64 = t863 * t1153 - t859 * t1157;
+        let t1160: f64 = t859 * t1155 - t861 * t1153;
+        let t1161: f64 = t861 * t1160 - t863 * t1159;
+        let t1162: f64 = t863 * t1158 - t859 * t1160;
+        let t1163: f64 = t859 * t1159 - t861 * t1158;
+        let t1164: f64 = t1153 + (t945 * t1158 + t947 * t1161);
+        let t1165: f64 = t1155 + (t945 * t1159 + t947 * t1162);
+        let t1166: f64 = t1157 + (t945 * t1160 + t947 * t1163);
+        let t1167: f64 = t796 - s.q[3][0] * t799;
+        let t1168: f64 = s.omega[3][0] + t237 * t1167;
+        let t1169: f64 = t797 - s.q[3][1] * t799;
+        let t1170: f64 = s.omega[3][1] + t237 * t1169;
+        let t1171: f64 = t798 - s.q[3][2] * t799;
+        let t1172: f64 = s.omega[3][2] + t237 * t1171;
+        let t1173: f64 = t867 * t1172 - t869 * t1170;
+        let t1174: f64 = t869 * t1168 - t865 * t1172;
+        let t1175: f64 = t865 * t1170 - t867 * t1168;
+        let t1176: f64 = t867 * t1175 - t869 * t1174;
+        let t1177: f64 = t869 * t1173 - t865 * t1175;
+        let t1178: f64 = t865 * t1174 - t867 * t1173;
+        let t1179: f64 = t1168 + (t960 * t1173 + t962 * t1176);
+        let t1180: f64 = t1170 + (t960 * t1174 + t962 * t1177);
+        let t1181: f64 = t1172 + (t960 * t1175 + t962 * t1178);
+        let t1182: f64 = t806 - s.q[4][0] * t809;
+        let t1183: f64 = s.omega[4][0] + t237 * t1182;
+        let t1184: f64 = t807 - s.q[4][1] * t809;
+        let t1185: f64 = s.omega[4][1] + t237 * t1184;
+        let t1186: f64 = t808 - s.q[4][2] * t809;
+        let t1187: f64 = s.omega[4][2] + t237 * t1186;
+        let t1188: f64 = t873 * t1187 - t875 * t1185;
+        let t1189: f64 = t875 * t1183 - t871 * t1187;
+        let t1190: f64 = t871 * t1185 - t873 * t1183;
+        let t1191: f64 = t873 * t1190 - t875 * t1189;
+        let t1192: f64 = t875 * t1188 - t871 * t1190;
+        let t1193: f64 = t871 * t1189 - t873 * t1188;
+        let t1194: f64 = t1183 + (t975 * t1188 + t977 * t1191);
+        let t1195: f64 = t1185 + (t975 * t1189 + t977 * t1192);
+        let t1196: f64 = t1187 + (t975 * t1190 + t977 * t1193);
+        let t1197: f64 = t816 - s.q[5][0] * t819;
+        let t1198: f64 = s.omega[5][0] + t237 * t1197;
+        let t1199: f64 = t817 - s.q[5][1] * t819;
+        let t1200: f64 = s.omega[5][1] + t237 * t1199;
+        let t1201: f64 = t818 - s.q[5][2] * t819;
+        let t1202: f64 = s.omega[5][2] + t237 * t1201;
+        let t1203: f64 = t879 * t1202 - t881 * t1200;
+        let t1204: f64 = t881 * t1198 - t877 * t1202;
+        let t1205: f64 = t877 * t1200 - t879 * t1198;
+        let t1206: f64 = t879 * t1205 - t881 * t1204;
+        let t1207: f64 = t881 * t1203 - t877 * t1205;
+        let t1208: f64 = t877 * t1204 - t879 * t1203;
+        let t1209: f64 = t1198 + (t990 * t1203 + t992 * t1206);
+        let t1210: f64 = t1200 + (t990 * t1204 + t992 * t1207);
+        let t1211: f64 = t1202 + (t990 * t1205 + t992 * t1208);
+        let t1212: f64 = t826 - s.q[6][0] * t829;
+        let t1213: f64 = s.omega[6][0] + t237 * t1212;
+        let t1214: f64 = t827 - s.q[6][1] * t829;
+        let t1215: f64 = s.omega[6][1] + t237 * t1214;
+        let t1216: f64 = t828 - s.q[6][2] * t829;
+        let t1217: f64 = s.omega[6][2] + t237 * t1216;
+        let t1218: f64 = t885 * t1217 - t887 * t1215;
+        let t1219: f64 = t887 * t1213 - t883 * t1217;
+        let t1220: f64 = t883 * t1215 - t885 * t1213;
+        let t1221: f64 = t885 * t1220 - t887 * t1219;
+        let t1222: f64 = t887 * t1218 - t883 * t1220;
+        let t1223: f64 = t883 * t1219 - t885 * t1218;
+        let t1224: f64 = t1213 + (t1005 * t1218 + t1007 * t1221);
+        let t1225: f64 = t1215 + (t1005 * t1219 + t1007 * t1222);
+        let t1226: f64 = t1217 + (t1005 * t1220 + t1007 * t1223);
+        let t1227: f64 = t836 - s.q[7][0] * t839;
+        let t1228: f64 = s.omega[7][0] + t237 * t1227;
+        let t1229: f64 = t837 - s.q[7][1] * t839;
+        let t1230: f64 = s.omega[7][1] + t237 * t1229;
+        let t1231: f64 = t838 - s.q[7][2] * t839;
+        let t1232: f64 = s.omega[7][2] + t237 * t1231;
+        let t1233: f64 = t891 * t1232 - t893 * t1230;
+        let t1234: f64 = t893 * t1228 - t889 * t1232;
+        let t1235: f64 = t889 * t1230 - t891 * t1228;
+        let t1236: f64 = t891 * t1235 - t893 * t1234;
+        let t1237: f64 = t893 * t1233 - t889 * t1235;
+        let t1238: f64 = t889 * t1234 - t891 * t1233;
+        let t1239: f64 = t1228 + (t1020 * t1233 + t1022 * t1236);
+        let t1240: f64 = t1230 + (t1020 * t1234 + t1022 * t1237);
+        let t1241: f64 = t1232 + (t1020 * t1235 + t1022 * t1238);
+        let t1242: f64 = k[19] * (t1056 * t1065 + t1057 * t1066 + t1058 * t1067);
+        let t1243: f64 = k[20] * (t1065 * t1074 + t1066 * t1075 + t1067 * t1076);
+        let t1244: f64 = k[21] * (t1074 * t1083 + t1075 * t1084 + t1076 * t1085);
+        let t1245: f64 = k[22] * (t1083 * t1092 + t1084 * t1093 + t1085 * t1094);
+        let t1246: f64 = k[23] * (t1092 * t1101 + t1093 * t1102 + t1094 * t1103);
+        let t1247: f64 = k[24] * (t1101 * t1110 + t1102 * t1111 + t1103 * t1112);
+        let t1248: f64 = k[25] * (t1110 * t1119 + t1111 * t1120 + t1112 * t1121);
+        let t1249: f64 = k[17] * (t1239 * t1239 + t1240 * t1240 + t1241 * t1241);
+        let t1250: f64 = t1033 * t1056 + t1038 * t1057 + t1043 * t1058;
+        let t1251: f64 = k[10] * (t1134 * t1134 + t1135 * t1135 + t1136 * t1136) + t10 * t1250;
+        let t1252: f64 = k[33] * t1242;
+        let t1253: f64 = k[11] * (t1149 * t1149 + t1150 * t1150 + t1151 * t1151) + t1251 * t1252;
+        let t1254: f64 = 1.0 / (k[27] - t1242 * t1252);
+        let t1255: f64 = t1243 * t1254;
+        let t1256: f64 = k[12] * (t1164 * t1164 + t1165 * t1165 + t1166 * t1166) + t1253 * t1255;
+        let t1257: f64 = 1.0 / (k[28] - t1243 * t1255);
+        let t1258: f64 = t1244 * t1257;
+        let t1259: f64 = k[13] * (t1179 * t1179 + t1180 * t1180 + t1181 * t1181) + t1256 * t1258;
+        let t1260: f64 = 1.0 / (k[29] - t1244 * t1258);
+        let t1261: f64 = k[34] * t1248;
+        let t1262: f64 = k[16] * (t1224 * t1224 + t1225 * t1225 + t1226 * t1226) + t1249 * t1261;
+        let t1263: f64 = 1.0 / (k[32] - t1248 * t1261);
+        let t1264: f64 = t1247 * t1263;
+        let t1265: f64 = k[15] * (t1209 * t1209 + t1210 * t1210 + t1211 * t1211) + t1262 * t1264;
+        let t1266: f64 = 1.0 / (k[31] - t1247 * t1264);
+        let t1267: f64 = t1245 * t1260;
+        let t1268: f64 = t1246 * t1266;
+        let t1269: f64 = k[14] * (t1194 * t1194 + t1195 * t1195 + t1196 * t1196) + t1259 * t1267
+            + t1265 * t1268;
+        let t1270: f64 = 1.0 / (k[30] - t1245 * t1267 - t1246 * t1268);
+        let t1271: f64 = t1269 * t1270;
+        let t1272: f64 = t1259 * t1260 + t1267 * t1271;
+        let t1273: f64 = t1256 * t1257 + t1258 * t1272;
+        let t1274: f64 = t1253 * t1254 + t1255 * t1273;
+        let t1275: f64 = k[33] * t1251 + t1252 * t1274;
+        let t1276: f64 = t1265 * t1266 + t1268 * t1271;
+        let t1277: f64 = t1262 * t1263 + t1264 * t1276;
+        let t1278: f64 = k[34] * t1249 + t1261 * t1277;
+        let t1279: f64 = t1065 * t1274;
+        let t1280: f64 = t1056 * t1275;
+        let t1281: f64 = k[19] * (t1279 - t1280);
+        let t1282: f64 = k[35] * (t1281 - k[18] * (t1280 - u.f * t1033));
+        let t1283: f64 = t1066 * t1274;
+        let t1284: f64 = t1057 * t1275;
+        let t1285: f64 = k[19] * (t1283 - t1284);
+        let t1286: f64 = k[35] * (t1285 - k[18] * (t1284 - u.f * t1038));
+        let t1287: f64 = t1067 * t1274;
+        let t1288: f64 = t1058 * t1275;
+        let t1289: f64 = k[19] * (t1287 - t1288);
+        let t1290: f64 = k[35] * (t1289 - k[18] * (t1288 - u.f * t1043));
+        let t1291: f64 = t1074 * t1273;
+        let t1292: f64 = k[20] * (t1291 - t1279);
+        let t1293: f64 = k[36] * (t1292 - t1281);
+        let t1294: f64 = t1075 * t1273;
+        let t1295: f64 = k[20] * (t1294 - t1283);
+        let t1296: f64 = k[36] * (t1295 - t1285);
+        let t1297: f64 = t1076 * t1273;
+        let t1298: f64 = k[20] * (t1297 - t1287);
+        let t1299: f64 = k[36] * (t1298 - t1289);
+        let t1300: f64 = t1083 * t1272;
+        let t1301: f64 = k[21] * (t1300 - t1291);
+        let t1302: f64 = k[37] * (t1301 - t1292);
+        let t1303: f64 = t1084 * t1272;
+        let t1304: f64 = k[21] * (t1303 - t1294);
+        let t1305: f64 = k[37] * (t1304 - t1295);
+        let t1306: f64 = t1085 * t1272;
+        let t1307: f64 = k[21] * (t1306 - t1297);
+        let t1308: f64 = k[37] * (t1307 - t1298);
+        let t1309: f64 = t1092 * t1271;
+        let t1310: f64 = k[22] * (t1309 - t1300);
+        let t1311: f64 = k[38] * (t1310 - t1301);
+        let t1312: f64 = t1093 * t1271;
+        let t1313: f64 = k[22] * (t1312 - t1303);
+        let t1314: f64 = k[38] * (t1313 - t1304);
+        let t1315: f64 = t1094 * t1271;
+        let t1316: f64 = k[22] * (t1315 - t1306);
+        let t1317: f64 = k[38] * (t1316 - t1307);
+        let t1318: f64 = t1101 * t1276;
+        let t1319: f64 = k[23] * (t1318 - t1309);
+        let t1320: f64 = k[39] * (t1319 - t1310);
+        let t1321: f64 = t1102 * t1276;
+        let t1322: f64 = k[23] * (t1321 - t1312);
+        let t1323: f64 = k[39] * (t1322 - t1313);
+        let t1324: f64 = t1103 * t1276;
+        let t1325: f64 = k[23] * (t1324 - t1315);
+        let t1326: f64 = k[39] * (t1325 - t1316);
+        let t1327: f64 = t1110 * t1277;
+        let t1328: f64 = k[24] * (t1327 - t1318);
+        let t1329: f64 = k[40] * (t1328 - t1319);
+        let t1330: f64 = t1111 * t1277;
+        let t1331: f64 = k[24] * (t1330 - t1321);
+        let t1332: f64 = k[40] * (t1331 - t1322);
+        let t1333: f64 = t1112 * t1277;
+        let t1334: f64 = k[24] * (t1333 - t1324);
+        let t1335: f64 = k[40] * (t1334 - t1325);
+        let t1336: f64 = t1119 * t1278;
+        let t1337: f64 = k[25] * (t1336 - t1327);
+        let t1338: f64 = k[41] * (t1337 - t1328);
+        let t1339: f64 = t1120 * t1278;
+        let t1340: f64 = k[25] * (t1339 - t1330);
+        let t1341: f64 = k[41] * (t1340 - t1331);
+        let t1342: f64 = t1121 * t1278;
+        let t1343: f64 = k[25] * (t1342 - t1333);
+        let t1344: f64 = k[41] * (t1343 - t1334);
+        let t1345: f64 = k[42] * (-(k[26] * t1336) - t1337);
+        let t1346: f64 = k[42] * (-(k[26] * t1339) - t1340);
+        let t1347: f64 = k[42] * (-(k[26] * t1342) - t1343);
+        let t1348: f64 = t1057 * t1290 - t1058 * t1286;
+        let t1349: f64 = t1058 * t1282 - t1056 * t1290;
+        let t1350: f64 = t1056 * t1286 - t1057 * t1282;
+        let t1351: f64 = t1066 * t1299 - t1067 * t1296;
+        let t1352: f64 = t1067 * t1293 - t1065 * t1299;
+        let t1353: f64 = t1065 * t1296 - t1066 * t1293;
+        let t1354: f64 = t1075 * t1308 - t1076 * t1305;
+        let t1355: f64 = t1076 * t1302 - t1074 * t1308;
+        let t1356: f64 = t1074 * t1305 - t1075 * t1302;
+        let t1357: f64 = t1084 * t1317 - t1085 * t1314;
+        let t1358: f64 = t1085 * t1311 - t1083 * t1317;
+        let t1359: f64 = t1083 * t1314 - t1084 * t1311;
+        let t1360: f64 = t1093 * t1326 - t1094 * t1323;
+        let t1361: f64 = t1094 * t1320 - t1092 * t1326;
+        let t1362: f64 = t1092 * t1323 - t1093 * t1320;
+        let t1363: f64 = t1102 * t1335 - t1103 * t1332;
+        let t1364: f64 = t1103 * t1329 - t1101 * t1335;
+        let t1365: f64 = t1101 * t1332 - t1102 * t1329;
+        let t1366: f64 = t1111 * t1344 - t1112 * t1341;
+        let t1367: f64 = t1112 * t1338 - t1110 * t1344;
+        let t1368: f64 = t1110 * t1341 - t1111 * t1338;
+        let t1369: f64 = t1120 * t1347 - t1121 * t1346;
+        let t1370: f64 = t1121 * t1345 - t1119 * t1347;
+        let t1371: f64 = t1119 * t1346 - t1120 * t1345;
+        let t1372: f64 = k[0] * t1047 + k[1] * t1048 + k[2] * t1049;
+        let t1373: f64 = k[3] * t1047 + k[4] * t1048 + k[5] * t1049;
+        let t1374: f64 = k[6] * t1047 + k[7] * t1048 + k[8] * t1049;
+        let t1375: f64 = t843 * t1049 - t845 * t1048;
+        let t1376: f64 = t845 * t1047 - t841 * t1049;
+        let t1377: f64 = t841 * t1048 - t843 * t1047;
+        let t1378: f64 = t843 * t1377 - t845 * t1376;
+        let t1379: f64 = t845 * t1375 - t841 * t1377;
+        let t1380: f64 = t841 * t1376 - t843 * t1375;
+        let t1381: f64 = t849 * t1350 - t851 * t1349;
+        let t1382: f64 = t851 * t1348 - t847 * t1350;
+        let t1383: f64 = t847 * t1349 - t849 * t1348;
+        let t1384: f64 = t849 * t1383 - t851 * t1382;
+        let t1385: f64 = t851 * t1381 - t847 * t1383;
+        let t1386: f64 = t847 * t1382 - t849 * t1381;
+        let t1387: f64 = t1348 + (t917 * t1384 - t915 * t1381);
+        let t1388: f64 = t1349 + (t917 * t1385 - t915 * t1382);
+        let t1389: f64 = t1350 + (t917 * t1386 - t915 * t1383);
+        let t1390: f64 = s.q[0][0] * t1387 + s.q[0][1] * t1388 + s.q[0][2] * t1389;
+        let t1391: f64 = t855 * t1353 - t857 * t1352;
+        let t1392: f64 = t857 * t1351 - t853 * t1353;
+        let t1393: f64 = t853 * t1352 - t855 * t1351;
+        let t1394: f64 = t855 * t1393 - t857 * t1392;
+        let t1395: f64 = t857 * t1391 - t853 * t1393;
+        let t1396: f64 = t853 * t1392 - t855 * t1391;
+        let t1397: f64 = t1351 + (t932 * t1394 - t930 * t1391);
+        let t1398: f64 = t1352 + (t932 * t1395 - t930 * t1392);
+        let t1399: f64 = t1353 + (t932 * t1396 - t930 * t1393);
+        let t1400: f64 = s.q[1][0] * t1397 + s.q[1][1] * t1398 + s.q[1][2] * t1399;
+        let t1401: f64 = t861 * t1356 - t863 * t1355;
+        let t1402: f64 = t863 * t1354 - t859 * t1356;
+        let t1403: f64 = t859 * t1355 - t861 * t1354;
+        let t1404: f64 = t861 * t1403 - t863 * t1402;
+        let t1405: f64 = t863 * t1401 - t859 * t1403;
+        let t1406: f64 = t859 * t1402 - t861 * t1401;
+        let t1407: f64 = t1354 + (t947 * t1404 - t945 * t1401);
+        let t1408: f64 = t1355 + (t947 * t1405 - t945 * t1402);
+        let t1409: f64 = t1356 + (t947 * t1406 - t945 * t1403);
+        let t1410: f64 = s.q[2][0] * t1407 + s.q[2][1] * t1408 + s.q[2][2] * t1409;
+        let t1411: f64 = t867 * t1359 - t869 * t1358;
+        let t1412: f64 = t869 * t1357 - t865 * t1359;
+        let t1413: f64 = t865 * t1358 - t867 * t1357;
+        let t1414: f64 = t867 * t1413 - t869 * t1412;
+        let t1415: f64 = t869 * t1411 - t865 * t1413;
+        let t1416: f64 = t865 * t1412 - t867 * t1411;
+        let t1417: f64 = t1357 + (t962 * t1414 - t960 * t1411);
+        let t1418: f64 = t1358 + (t962 * t1415 - t960 * t1412);
+        let t1419: f64 = t1359 + (t962 * t1416 - t960 * t1413);
+        let t1420: f64 = s.q[3][0] * t1417 + s.q[3][1] * t1418 + s.q[3][2] * t1419;
+        let t1421: f64 = t873 * t1362 - t875 * t1361;
+        let t1422: f64 = t875 * t1360 - t871 * t1362;
+        let t1423: f64 = t871 * t1361 - t873 * t1360;
+        let t1424: f64 = t873 * t1423 - t875 * t1422;
+        let t1425: f64 = t875 * t1421 - t871 * t1423;
+        let t1426: f64 = t871 * t1422 - t873 * t1421;
+        let t1427: f64 = t1360 + (t977 * t1424 - t975 * t1421);
+        let t1428: f64 = t1361 + (t977 * t1425 - t975 * t1422);
+        let t1429: f64 = t1362 + (t977 * t1426 - t975 * t1423);
+        let t1430: f64 = s.q[4][0] * t1427 + s.q[4][1] * t1428 + s.q[4][2] * t1429;
+        let t1431: f64 = t879 * t1365 - t881 * t1364;
+        let t1432: f64 = t881 * t1363 - t877 * t1365;
+        let t1433: f64 = t877 * t1364 - t879 * t1363;
+        let t1434: f64 = t879 * t1433 - t881 * t1432;
+        let t1435: f64 = t881 * t1431 - t877 * t1433;
+        let t1436: f64 = t877 * t1432 - t879 * t1431;
+        let t1437: f64 = t1363 + (t992 * t1434 - t990 * t1431);
+        let t1438: f64 = t1364 + (t992 * t1435 - t990 * t1432);
+        let t1439: f64 = t1365 + (t992 * t1436 - t990 * t1433);
+        let t1440: f64 = s.q[5][0] * t1437 + s.q[5][1] * t1438 + s.q[5][2] * t1439;
+        let t1441: f64 = t885 * t1368 - t887 * t1367;
+        let t1442: f64 = t887 * t1366 - t883 * t1368;
+        let t1443: f64 = t883 * t1367 - t885 * t1366;
+        let t1444: f64 = t885 * t1443 - t887 * t1442;
+        let t1445: f64 = t887 * t1441 - t883 * t1443;
+        let t1446: f64 = t883 * t1442 - t885 * t1441;
+        let t1447: f64 = t1366 + (t1007 * t1444 - t1005 * t1441);
+        let t1448: f64 = t1367 + (t1007 * t1445 - t1005 * t1442);
+        let t1449: f64 = t1368 + (t1007 * t1446 - t1005 * t1443);
+        let t1450: f64 = s.q[6][0] * t1447 + s.q[6][1] * t1448 + s.q[6][2] * t1449;
+        let t1451: f64 = t891 * t1371 - t893 * t1370;
+        let t1452: f64 = t893 * t1369 - t889 * t1371;
+        let t1453: f64 = t889 * t1370 - t891 * t1369;
+        let t1454: f64 = t891 * t1453 - t893 * t1452;
+        let t1455: f64 = t893 * t1451 - t889 * t1453;
+        let t1456: f64 = t889 * t1452 - t891 * t1451;
+        let t1457: f64 = t1369 + (t1022 * t1454 - t1020 * t1451);
+        let t1458: f64 = t1370 + (t1022 * t1455 - t1020 * t1452);
+        let t1459: f64 = t1371 + (t1022 * t1456 - t1020 * t1453);
+        let t1460: f64 = s.q[7][0] * t1457 + s.q[7][1] * t1458 + s.q[7][2] * t1459;
+        let t1461: f64 = t1047 + 0.5 * t1375 + t908 * t1378;
+        let t1462: f64 = dt * t1461;
+        let t1463: f64 = t1048 + 0.5 * t1376 + t908 * t1379;
+        let t1464: f64 = dt * t1463;
+        let t1465: f64 = t1049 + 0.5 * t1377 + t908 * t1380;
+        let t1466: f64 = dt * t1465;
+        let t1467: f64 = t1123 + 0.5 * t1128 + t923 * t1131;
+        let t1468: f64 = dt * t1467;
+        let t1469: f64 = t1125 + 0.5 * t1129 + t923 * t1132;
+        let t1470: f64 = dt * t1469;
+        let t1471: f64 = t1127 + 0.5 * t1130 + t923 * t1133;
+        let t1472: f64 = dt * t1471;
+        let t1473: f64 = t1138 + 0.5 * t1143 + t938 * t1146;
+        let t1474: f64 = dt * t1473;
+        let t1475: f64 = t1140 + 0.5 * t1144 + t938 * t1147;
+        let t1476: f64 = dt * t1475;
+        let t1477: f64 = t1142 + 0.5 * t1145 + t938 * t1148;
+        let t1478: f64 = dt * t1477;
+        let t1479: f64 = t1153 + 0.5 * t1158 + t953 * t1161;
+        let t1480: f64 = dt * t1479;
+        let t1481: f64 = t1155 + 0.5 * t1159 + t953 * t1162;
+        let t1482: f64 = dt * t1481;
+        let t1483: f64 = t1157 + 0.5 * t1160 + t953 * t1163;
+        let t1484: f64 = dt * t1483;
+        let t1485: f64 = t1168 + 0.5 * t1173 + t968 * t1176;
+        let t1486: f64 = dt * t1485;
+        let t1487: f64 = t1170 + 0.5 * t1174 + t968 * t1177;
+        let t1488: f64 = dt * t1487;
+        let t1489: f64 = t1172 + 0.5 * t1175 + t968 * t1178;
+        let t1490: f64 = dt * t1489;
+        let t1491: f64 = t1183 + 0.5 * t1188 + t983 * t1191;
+        let t1492: f64 = dt * t1491;
+        let t1493: f64 = t1185 + 0.5 * t1189 + t983 * t1192;
+        let t1494: f64 = dt * t1493;
+        let t1495: f64 = t1187 + 0.5 * t1190 + t983 * t1193;
+        let t1496: f64 = dt * t1495;
+        let t1497: f64 = t1198 + 0.5 * t1203 + t998 * t1206;
+        let t1498: f64 = dt * t1497;
+        let t1499: f64 = t1200 + 0.5 * t1204 + t998 * t1207;
+        let t1500: f64 = dt * t1499;
+        let t1501: f64 = t1202 + 0.5 * t1205 + t998 * t1208;
+        let t1502: f64 = dt * t1501;
+        let t1503: f64 = t1213 + 0.5 * t1218 + t1013 * t1221;
+        let t1504: f64 = dt * t1503;
+        let t1505: f64 = t1215 + 0.5 * t1219 + t1013 * t1222;
+        let t1506: f64 = dt * t1505;
+        let t1507: f64 = t1217 + 0.5 * t1220 + t1013 * t1223;
+        let t1508: f64 = dt * t1507;
+        let t1509: f64 = t1228 + 0.5 * t1233 + t1028 * t1236;
+        let t1510: f64 = dt * t1509;
+        let t1511: f64 = t1230 + 0.5 * t1234 + t1028 * t1237;
+        let t1512: f64 = dt * t1511;
+        let t1513: f64 = t1232 + 0.5 * t1235 + t1028 * t1238;
+        let t1514: f64 = dt * t1513;
+        let t1515: f64 = sqrt(1e-30 + (t1462 * t1462 + t1464 * t1464 + t1466 * t1466));
+        let t1516: f64 = 0.5 * t1515;
+        let t1517: f64 = sin(t1516);
+        let t1518: f64 = cos(t1516);
+        let t1519: f64 = 1.0 / t1516;
+        let t1520: f64 = t1517 * t1519;
+        let t1521: f64 = t1518 * t1520;
+        let t1522: f64 = 0.5 * t1520;
+        let t1523: f64 = t1520 * t1522;
+        let t1524: f64 = t1516 * t1518;
+        let t1525: f64 = 1.0 / t1517;
+        let t1526: f64 = 1.0 - t1524 * t1525;
+        let t1527: f64 = 0.25 * t1519;
+        let t1528: f64 = t1519 * t1527;
+        let t1529: f64 = t1526 * t1528;
+        let t1530: f64 = sqrt(1e-30 + (t1468 * t1468 + t1470 * t1470 + t1472 * t1472));
+        let t1531: f64 = 0.5 * t1530;
+        let t1532: f64 = sin(t1531);
+        let t1533: f64 = cos(t1531);
+        let t1534: f64 = 1.0 / t1531;
+        let t1535: f64 = t1532 * t1534;
+        let t1536: f64 = t1533 * t1535;
+        let t1537: f64 = 0.5 * t1535;
+        let t1538: f64 = t1535 * t1537;
+        let t1539: f64 = t1531 * t1533;
+        let t1540: f64 = 1.0 / t1532;
+        let t1541: f64 = 1.0 - t1539 * t1540;
+        let t1542: f64 = 0.25 * t1534;
+        let t1543: f64 = t1534 * t1542;
+        let t1544: f64 = t1541 * t1543;
+        let t1545: f64 = sqrt(1e-30 + (t1474 * t1474 + t1476 * t1476 + t1478 * t1478));
+        let t1546: f64 = 0.5 * t1545;
+        let t1547: f64 = sin(t1546);
+        let t1548: f64 = cos(t1546);
+        let t1549: f64 = 1.0 / t1546;
+        let t1550: f64 = t1547 * t1549;
+        let t1551: f64 = t1548 * t1550;
+        let t1552: f64 = 0.5 * t1550;
+        let t1553: f64 = t1550 * t1552;
+        let t1554: f64 = t1546 * t1548;
+        let t1555: f64 = 1.0 / t1547;
+        let t1556: f64 = 1.0 - t1554 * t1555;
+        let t1557: f64 = 0.25 * t1549;
+        let t1558: f64 = t1549 * t1557;
+        let t1559: f64 = t1556 * t1558;
+        let t1560: f64 = sqrt(1e-30 + (t1480 * t1480 + t1482 * t1482 + t1484 * t1484));
+        let t1561: f64 = 0.5 * t1560;
+        let t1562: f64 = sin(t1561);
+        let t1563: f64 = cos(t1561);
+        let t1564: f64 = 1.0 / t1561;
+        let t1565: f64 = t1562 * t1564;
+        let t1566: f64 = t1563 * t1565;
+        let t1567: f64 = 0.5 * t1565;
+        let t1568: f64 = t1565 * t1567;
+        let t1569: f64 = t1561 * t1563;
+        let t1570: f64 = 1.0 / t1562;
+        let t1571: f64 = 1.0 - t1569 * t1570;
+        let t1572: f64 = 0.25 * t1564;
+        let t1573: f64 = t1564 * t1572;
+        let t1574: f64 = t1571 * t1573;
+        let t1575: f64 = sqrt(1e-30 + (t1486 * t1486 + t1488 * t1488 + t1490 * t1490));
+        let t1576: f64 = 0.5 * t1575;
+        let t1577: f64 = sin(t1576);
+        let t1578: f64 = cos(t1576);
+        let t1579: f64 = 1.0 / t1576;
+        let t1580: f64 = t1577 * t1579;
+        let t1581: f64 = t1578 * t1580;
+        let t1582: f64 = 0.5 * t1580;
+        let t1583: f64 = t1580 * t1582;
+        let t1584: f64 = t1576 * t1578;
+        let t1585: f64 = 1.0 / t1577;
+        let t1586: f64 = 1.0 - t1584 * t1585;
+        let t1587: f64 = 0.25 * t1579;
+        let t1588: f64 = t1579 * t1587;
+        let t1589: f64 = t1586 * t1588;
+        let t1590: f64 = sqrt(1e-30 + (t1492 * t1492 + t1494 * t1494 + t1496 * t1496));
+        let t1591: f64 = 0.5 * t1590;
+        let t1592: f64 = sin(t1591);
+        let t1593: f64 = cos(t1591);
+        let t1594: f64 = 1.0 / t1591;
+        let t1595: f64 = t1592 * t1594;
+        let t1596: f64 = t1593 * t1595;
+        let t1597: f64 = 0.5 * t1595;
+        let t1598: f64 = t1595 * t1597;
+        let t1599: f64 = t1591 * t1593;
+        let t1600: f64 = 1.0 / t1592;
+        let t1601: f64 = 1.0 - t1599 * t1600;
+        let t1602: f64 = 0.25 * t1594;
+        let t1603: f64 = t1594 * t1602;
+        let t1604: f64 = t1601 * t1603;
+        let t1605: f64 = sqrt(1e-30 + (t1498 * t1498 + t1500 * t1500 + t1502 * t1502));
+        let t1606: f64 = 0.5 * t1605;
+        let t1607: f64 = sin(t1606);
+        let t1608: f64 = cos(t1606);
+        let t1609: f64 = 1.0 / t1606;
+        let t1610: f64 = t1607 * t1609;
+        let t1611: f64 = t1608 * t1610;
+        let t1612: f64 = 0.5 * t1610;
+        let t1613: f64 = t1610 * t1612;
+        let t1614: f64 = t1606 * t1608;
+        let t1615: f64 = 1.0 / t1607;
+        let t1616: f64 = 1.0 - t1614 * t1615;
+        let t1617: f64 = 0.25 * t1609;
+        let t1618: f64 = t1609 * t1617;
+        let t1619: f64 = t1616 * t1618;
+        let t1620: f64 = sqrt(1e-30 + (t1504 * t1504 + t1506 * t1506 + t1508 * t1508));
+        let t1621: f64 = 0.5 * t1620;
+        let t1622: f64 = sin(t1621);
+        let t1623: f64 = cos(t1621);
+        let t1624: f64 = 1.0 / t1621;
+        let t1625: f64 = t1622 * t1624;
+        let t1626: f64 = t1623 * t1625;
+        let t1627: f64 = 0.5 * t1625;
+        let t1628: f64 = t1625 * t1627;
+        let t1629: f64 = t1621 * t1623;
+        let t1630: f64 = 1.0 / t1622;
+        let t1631: f64 = 1.0 - t1629 * t1630;
+        let t1632: f64 = 0.25 * t1624;
+        let t1633: f64 = t1624 * t1632;
+        let t1634: f64 = t1631 * t1633;
+        let t1635: f64 = sqrt(1e-30 + (t1510 * t1510 + t1512 * t1512 + t1514 * t1514));
+        let t1636: f64 = 0.5 * t1635;
+        let t1637: f64 = sin(t1636);
+        let t1638: f64 = cos(t1636);
+        let t1639: f64 = 1.0 / t1636;
+        let t1640: f64 = t1637 * t1639;
+        let t1641: f64 = t1638 * t1640;
+        let t1642: f64 = 0.5 * t1640;
+        let t1643: f64 = t1640 * t1642;
+        let t1644: f64 = t1636 * t1638;
+        let t1645: f64 = 1.0 / t1637;
+        let t1646: f64 = 1.0 - t1644 * t1645;
+        let t1647: f64 = 0.25 * t1639;
+        let t1648: f64 = t1639 * t1647;
+        let t1649: f64 = t1646 * t1648;
+        let t1650: f64 = s.r[0][1] * t1466 - s.r[0][2] * t1464;
+        let t1651: f64 = s.r[0][2] * t1462 - s.r[0][0] * t1466;
+        let t1652: f64 = s.r[0][0] * t1464 - s.r[0][1] * t1462;
+        let t1653: f64 = t1464 * t1650 - t1462 * t1651;
+        let t1654: f64 = s.r[0][2] + (t1521 * t1652 + t1523 * t1653);
+        let t1655: f64 = s.r[1][1] * t1466 - s.r[1][2] * t1464;
+        let t1656: f64 = s.r[1][2] * t1462 - s.r[1][0] * t1466;
+        let t1657: f64 = s.r[1][0] * t1464 - s.r[1][1] * t1462;
+        let t1658: f64 = t1464 * t1655 - t1462 * t1656;
+        let t1659: f64 = s.r[1][2] + (t1521 * t1657 + t1523 * t1658);
+        let t1660: f64 = s.r[2][1] * t1466 - s.r[2][2] * t1464;
+        let t1661: f64 = s.r[2][2] * t1462 - s.r[2][0] * t1466;
+        let t1662: f64 = s.r[2][0] * t1464 - s.r[2][1] * t1462;
+        let t1663: f64 = t1464 * t1660 - t1462 * t1661;
+        let t1664: f64 = s.r[2][2] + (t1521 * t1662 + t1523 * t1663);
+        let t1665: f64 = u.moment[0] - (t1048 * t1374 - t1049 * t1373);
+        let t1666: f64 = u.moment[1] - (t1049 * t1372 - t1047 * t1374);
+        let t1667: f64 = u.moment[2] - (t1047 * t1373 - t1048 * t1372);
+        let t1668: f64 = s.big_omega[0] + dt * (k[43] * t1665 + k[44] * t1666 + k[45] * t1667);
+        let t1669: f64 = s.big_omega[1] + dt * (k[46] * t1665 + k[47] * t1666 + k[48] * t1667);
+        let t1670: f64 = s.big_omega[2] + dt * (k[49] * t1665 + k[50] * t1666 + k[51] * t1667);
+        let t1671: f64 = s.q[0][2] * t1470 - s.q[0][1] * t1472;
+        let t1672: f64 = s.q[0][0] * t1472 - s.q[0][2] * t1468;
+        let t1673: f64 = s.q[0][1] * t1468 - s.q[0][0] * t1470;
+        let t1674: f64 = t1470 * t1673 - t1472 * t1672;
+        let t1675: f64 = t1472 * t1671 - t1468 * t1673;
+        let t1676: f64 = t1468 * t1672 - t1470 * t1671;
+        let t1677: f64 = s.q[0][0] + (t1536 * t1671 + t1538 * t1674);
+        let t1678: f64 = s.q[0][1] + (t1536 * t1672 + t1538 * t1675);
+        let t1679: f64 = s.q[0][2] + (t1536 * t1673 + t1538 * t1676);
+        let t1680: f64 = s.q[1][2] * t1476 - s.q[1][1] * t1478;
+        let t1681: f64 = s.q[1][0] * t1478 - s.q[1][2] * t1474;
+        let t1682: f64 = s.q[1][1] * t1474 - s.q[1][0] * t1476;
+        let t1683: f64 = t1476 * t1682 - t1478 * t1681;
+        let t1684: f64 = t1478 * t1680 - t1474 * t1682;
+        let t1685: f64 = t1474 * t1681 - t1476 * t1680;
+        let t1686: f64 = s.q[1][0] + (t1551 * t1680 + t1553 * t1683);
+        let t1687: f64 = s.q[1][1] + (t1551 * t1681 + t1553 * t1684);
+        let t1688: f64 = s.q[1][2] + (t1551 * t1682 + t1553 * t1685);
+        let t1689: f64 = s.q[2][2] * t1482 - s.q[2][1] * t1484;
+        let t1690: f64 = s.q[2][0] * t1484 - s.q[2][2] * t1480;
+        let t1691: f64 = s.q[2][1] * t1480 - s.q[2][0] * t1482;
+        let t1692: f64 = t1482 * t1691 - t1484 * t1690;
+        let t1693: f64 = t1484 * t1689 - t1480 * t1691;
+        let t1694: f64 = t1480 * t1690 - t1482 * t1689;
+        let t1695: f64 = s.q[2][0] + (t1566 * t1689 + t1568 * t1692);
+        let t1696: f64 = s.q[2][1] + (t1566 * t1690 + t1568 * t1693);
+        let t1697: f64 = s.q[2][2] + (t1566 * t1691 + t1568 * t1694);
+        let t1698: f64 = s.q[3][2] * t1488 - s.q[3][1] * t1490;
+        let t1699: f64 = s.q[3][0] * t1490 - s.q[3][2] * t1486;
+        let t1700: f64 = s.q[3][1] * t1486 - s.q[3][0] * t1488;
+        let t1701: f64 = t1488 * t1700 - t1490 * t1699;
+        let t1702: f64 = t1490 * t1698 - t1486 * t1700;
+        let t1703: f64 = t1486 * t1699 - t1488 * t1698;
+        let t1704: f64 = s.q[3][0] + (t1581 * t1698 + t1583 * t1701);
+        let t1705: f64 = s.q[3][1] + (t1581 * t1699 + t1583 * t1702);
+        let t1706: f64 = s.q[3][2] + (t1581 * t1700 + t1583 * t1703);
+        let t1707: f64 = s.q[4][2] * t1494 - s.q[4][1] * t1496;
+        let t1708: f64 = s.q[4][0] * t1496 - s.q[4][2] * t1492;
+        let t1709: f64 = s.q[4][1] * t1492 - s.q[4][0] * t1494;
+        let t1710: f64 = t1494 * t1709 - t1496 * t1708;
+        let t1711: f64 = t1496 * t1707 - t1492 * t1709;
+        let t1712: f64 = t1492 * t1708 - t1494 * t1707;
+        let t1713: f64 = s.q[4][0] + (t1596 * t1707 + t1598 * t1710);
+        let t1714: f64 = s.q[4][1] + (t1596 * t1708 + t1598 * t1711);
+        let t1715: f64 = s.q[4][2] + (t1596 * t1709 + t1598 * t1712);
+        let t1716: f64 = s.q[5][2] * t1500 - s.q[5][1] * t1502;
+        let t1717: f64 = s.q[5][0] * t1502 - s.q[5][2] * t1498;
+        let t1718: f64 = s.q[5][1] * t1498 - s.q[5][0] * t1500;
+        let t1719: f64 = t1500 * t1718 - t1502 * t1717;
+        let t1720: f64 = t1502 * t1716 - t1498 * t1718;
+        let t1721: f64 = t1498 * t1717 - t1500 * t1716;
+        let t1722: f64 = s.q[5][0] + (t1611 * t1716 + t1613 * t1719);
+        let t1723: f64 = s.q[5][1] + (t1611 * t1717 + t1613 * t1720);
+        let t1724: f64 = s.q[5][2] + (t1611 * t1718 + t1613 * t1721);
+        let t1725: f64 = s.q[6][2] * t1506 - s.q[6][1] * t1508;
+        let t1726: f64 = s.q[6][0] * t1508 - s.q[6][2] * t1504;
+        let t1727: f64 = s.q[6][1] * t1504 - s.q[6][0] * t1506;
+        let t1728: f64 = t1506 * t1727 - t1508 * t1726;
+        let t1729: f64 = t1508 * t1725 - t1504 * t1727;
+        let t1730: f64 = t1504 * t1726 - t1506 * t1725;
+        let t1731: f64 = s.q[6][0] + (t1626 * t1725 + t1628 * t1728);
+        let t1732: f64 = s.q[6][1] + (t1626 * t1726 + t1628 * t1729);
+        let t1733: f64 = s.q[6][2] + (t1626 * t1727 + t1628 * t1730);
+        let t1734: f64 = s.q[7][2] * t1512 - s.q[7][1] * t1514;
+        let t1735: f64 = s.q[7][0] * t1514 - s.q[7][2] * t1510;
+        let t1736: f64 = s.q[7][1] * t1510 - s.q[7][0] * t1512;
+        let t1737: f64 = t1512 * t1736 - t1514 * t1735;
+        let t1738: f64 = t1514 * t1734 - t1510 * t1736;
+        let t1739: f64 = t1510 * t1735 - t1512 * t1734;
+        let t1740: f64 = s.q[7][0] + (t1641 * t1734 + t1643 * t1737);
+        let t1741: f64 = s.q[7][1] + (t1641 * t1735 + t1643 * t1738);
+        let t1742: f64 = s.q[7][2] + (t1641 * t1736 + t1643 * t1739);
+        let t1743: f64 = t1387 - s.q[0][0] * t1390;
+        let t1744: f64 = s.omega[0][0] + dt * t1743;
+        let t1745: f64 = t1388 - s.q[0][1] * t1390;
+        let t1746: f64 = s.omega[0][1] + dt * t1745;
+        let t1747: f64 = t1389 - s.q[0][2] * t1390;
+        let t1748: f64 = s.omega[0][2] + dt * t1747;
+        let t1749: f64 = t1470 * t1748 - t1472 * t1746;
+        let t1750: f64 = t1472 * t1744 - t1468 * t1748;
+        let t1751: f64 = t1468 * t1746 - t1470 * t1744;
+        let t1752: f64 = t1470 * t1751 - t1472 * t1750;
+        let t1753: f64 = t1472 * t1749 - t1468 * t1751;
+        let t1754: f64 = t1468 * t1750 - t1470 * t1749;
+        let t1755: f64 = t1744 + (t1536 * t1749 + t1538 * t1752);
+        let t1756: f64 = t1746 + (t1536 * t1750 + t1538 * t1753);
+        let t1757: f64 = t1748 + (t1536 * t1751 + t1538 * t1754);
+        let t1758: f64 = t1397 - s.q[1][0] * t1400;
+        let t1759: f64 = s.omega[1][0] + dt * t1758;
+        let t1760: f64 = t1398 - s.q[1][1] * t1400;
+        let t1761: f64 = s.omega[1][1] + dt * t1760;
+        let t1762: f64 = t1399 - s.q[1][2] * t1400;
+        let t1763: f64 = s.omega[1][2] + dt * t1762;
+        let t1764: f64 = t1476 * t1763 - t1478 * t1761;
+        let t1765: f64 = t1478 * t1759 - t1474 * t1763;
+        let t1766: f64 = t1474 * t1761 - t1476 * t1759;
+        let t1767: f64 = t1476 * t1766 - t1478 * t1765;
+        let t1768: f64 = t1478 * t1764 - t1474 * t1766;
+        let t1769: f64 = t1474 * t1765 - t1476 * t1764;
+        let t1770: f64 = t1759 + (t1551 * t1764 + t1553 * t1767);
+        let t1771: f64 = t1761 + (t1551 * t1765 + t1553 * t1768);
+        let t1772: f64 = t1763 + (t1551 * t1766 + t1553 * t1769);
+        let t1773: f64 = t1407 - s.q[2][0] * t1410;
+        let t1774: f64 = s.omega[2][0] + dt * t1773;
+        let t1775: f64 = t1408 - s.q[2][1] * t1410;
+        let t1776: f64 = s.omega[2][1] + dt * t1775;
+        let t1777: f64 = t1409 - s.q[2][2] * t1410;
+        let t1778: f64 = s.omega[2][2] + dt * t1777;
+        let t1779: f64 = t1482 * t1778 - t1484 * t1776;
+        let t1780: f64 = t1484 * t1774 - t1480 * t1778;
+        let t1781: f64 = t1480 * t1776 - t1482 * t1774;
+        let t1782: f64 = t1482 * t1781 - t1484 * t1780;
+        let t1783: f64 = t1484 * t1779 - t1480 * t1781;
+        let t1784: f64 = t1480 * t1780 - t1482 * t1779;
+        let t1785: f64 = t1774 + (t1566 * t1779 + t1568 * t1782);
+        let t1786: f64 = t1776 + (t1566 * t1780 + t1568 * t1783);
+        let t1787: f64 = t1778 + (t1566 * t1781 + t1568 * t1784);
+        let t1788: f64 = t1417 - s.q[3][0] * t1420;
+        let t1789: f64 = s.omega[3][0] + dt * t1788;
+        let t1790: f64 = t1418 - s.q[3][1] * t1420;
+        let t1791: f64 = s.omega[3][1] + dt * t1790;
+        let t1792: f64 = t1419 - s.q[3][2] * t1420;
+        let t1793: f64 = s.omega[3][2] + dt * t1792;
+        let t1794: f64 = t1488 * t1793 - t1490 * t1791;
+        let t1795: f64 = t1490 * t1789 - t1486 * t1793;
+        let t1796: f64 = t1486 * t1791 - t1488 * t1789;
+        let t1797: f64 = t1488 * t1796 - t1490 * t1795;
+        let t1798: f64 = t1490 * t1794 - t1486 * t1796;
+        let t1799: f64 = t1486 * t1795 - t1488 * t1794;
+        let t1800: f64 = t1789 + (t1581 * t1794 + t1583 * t1797);
+        let t1801: f64 = t1791 + (t1581 * t1795 + t1583 * t1798);
+        let t1802: f64 = t1793 + (t1581 * t1796 + t1583 * t1799);
+        let t1803: f64 = t1427 - s.q[4][0] * t1430;
+        let t1804: f64 = s.omega[4][0] + dt * t1803;
+        let t1805: f64 = t1428 - s.q[4][1] * t1430;
+        let t1806: f64 = s.omega[4][1] + dt * t1805;
+        let t1807: f64 = t1429 - s.q[4][2] * t1430;
+        let t1808: f64 = s.omega[4][2] + dt * t1807;
+        let t1809: f64 = t1494 * t1808 - t1496 * t1806;
+        let t1810: f64 = t1496 * t1804 - t1492 * t1808;
+        let t1811: f64 = t1492 * t1806 - t1494 * t1804;
+        let t1812: f64 = t1494 * t1811 - t1496 * t1810;
+        let t1813: f64 = t1496 * t1809 - t1492 * t1811;
+        let t1814: f64 = t1492 * t1810 - t1494 * t1809;
+        let t1815: f64 = t1804 + (t1596 * t1809 + t1598 * t1812);
+        let t1816: f64 = t1806 + (t1596 * t1810 + t1598 * t1813);
+        let t1817: f64 = t1808 + (t1596 * t1811 + t1598 * t1814);
+        let t1818: f64 = t1437 - s.q[5][0] * t1440;
+        let t1819: f64 = s.omega[5][0] + dt * t1818;
+        let t1820: f64 = t1438 - s.q[5][1] * t1440;
+        let t1821: f64 = s.omega[5][1] + dt * t1820;
+        let t1822: f64 = t1439 - s.q[5][2] * t1440;
+        let t1823: f64 = s.omega[5][2] + dt * t1822;
+        let t1824: f64 = t1500 * t1823 - t1502 * t1821;
+        let t1825: f64 = t1502 * t1819 - t1498 * t1823;
+        let t1826: f64 = t1498 * t1821 - t1500 * t1819;
+        let t1827: f64 = t1500 * t1826 - t1502 * t1825;
+        let t1828: f64 = t1502 * t1824 - t1498 * t1826;
+        let t1829: f64 = t1498 * t1825 - t1500 * t1824;
+        let t1830: f64 = t1819 + (t1611 * t1824 + t1613 * t1827);
+        let t1831: f64 = t1821 + (t1611 * t1825 + t1613 * t1828);
+        let t1832: f64 = t1823 + (t1611 * t1826 + t1613 * t1829);
+        let t1833: f64 = t1447 - s.q[6][0] * t1450;
+        let t1834: f64 = s.omega[6][0] + dt * t1833;
+        let t1835: f64 = t1448 - s.q[6][1] * t1450;
+        let t1836: f64 = s.omega[6][1] + dt * t1835;
+        let t1837: f64 = t1449 - s.q[6][2] * t1450;
+        let t1838: f64 = s.omega[6][2] + dt * t1837;
+        let t1839: f64 = t1506 * t1838 - t1508 * t1836;
+        let t1840: f64 = t1508 * t1834 - t1504 * t1838;
+        let t1841: f64 = t1504 * t1836 - t1506 * t1834;
+        let t1842: f64 = t1506 * t1841 - t1508 * t1840;
+        let t1843: f64 = t1508 * t1839 - t1504 * t1841;
+        let t1844: f64 = t1504 * t1840 - t1506 * t1839;
+        let t1845: f64 = t1834 + (t1626 * t1839 + t1628 * t1842);
+        let t1846: f64 = t1836 + (t1626 * t1840 + t1628 * t1843);
+        let t1847: f64 = t1838 + (t1626 * t1841 + t1628 * t1844);
+        let t1848: f64 = t1457 - s.q[7][0] * t1460;
+        let t1849: f64 = s.omega[7][0] + dt * t1848;
+        let t1850: f64 = t1458 - s.q[7][1] * t1460;
+        let t1851: f64 = s.omega[7][1] + dt * t1850;
+        let t1852: f64 = t1459 - s.q[7][2] * t1460;
+        let t1853: f64 = s.omega[7][2] + dt * t1852;
+        let t1854: f64 = t1512 * t1853 - t1514 * t1851;
+        let t1855: f64 = t1514 * t1849 - t1510 * t1853;
+        let t1856: f64 = t1510 * t1851 - t1512 * t1849;
+        let t1857: f64 = t1512 * t1856 - t1514 * t1855;
+        let t1858: f64 = t1514 * t1854 - t1510 * t1856;
+        let t1859: f64 = t1510 * t1855 - t1512 * t1854;
+        let t1860: f64 = t1849 + (t1641 * t1854 + t1643 * t1857);
+        let t1861: f64 = t1851 + (t1641 * t1855 + t1643 * t1858);
+        let t1862: f64 = t1853 + (t1641 * t1856 + t1643 * t1859);
+        let t1863: f64 = k[19] * (t1677 * t1686 + t1678 * t1687 + t1679 * t1688);
+        let t1864: f64 = k[20] * (t1686 * t1695 + t1687 * t1696 + t1688 * t1697);
+        let t1865: f64 = k[21] * (t1695 * t1704 + t1696 * t1705 + t1697 * t1706);
+        let t1866: f64 = k[22] * (t1704 * t1713 + t1705 * t1714 + t1706 * t1715);
+        let t1867: f64 = k[23] * (t1713 * t1722 + t1714 * t1723 + t1715 * t1724);
+        let t1868: f64 = k[24] * (t1722 * t1731 + t1723 * t1732 + t1724 * t1733);
+        let t1869: f64 = k[25] * (t1731 * t1740 + t1732 * t1741 + t1733 * t1742);
+        let t1870: f64 = k[17] * (t1860 * t1860 + t1861 * t1861 + t1862 * t1862);
+        let t1871: f64 = t1654 * t1677 + t1659 * t1678 + t1664 * t1679;
+        let t1872: f64 = k[10] * (t1755 * t1755 + t1756 * t1756 + t1757 * t1757) + t10 * t1871;
+        let t1873: f64 = k[33] * t1863;
+        let t1874: f64 = k[11] * (t1770 * t1770 + t1771 * t1771 + t1772 * t1772) + t1872 * t1873;
+        let t1875: f64 = 1.0 / (k[27] - t1863 * t1873);
+        let t1876: f64 = t1864 * t1875;
+        let t1877: f64 = k[12] * (t1785 * t1785 + t1786 * t1786 + t1787 * t1787) + t1874 * t1876;
+        let t1878: f64 = 1.0 / (k[28] - t1864 * t1876);
+        let t1879: f64 = t1865 * t1878;
+        let t1880: f64 = k[13] * (t1800 * t1800 + t1801 * t1801 + t1802 * t1802) + t1877 * t1879;
+        let t1881: f64 = 1.0 / (k[29] - t1865 * t1879);
+        let t1882: f64 = k[34] * t1869;
+        let t1883: f64 = k[16] * (t1845 * t1845 + t1846 * t1846 + t1847 * t1847) + t1870 * t1882;
+        let t1884: f64 = 1.0 / (k[32] - t1869 * t1882);
+        let t1885: f64 = t1868 * t1884;
+        let t1886: f64 = k[15] * (t1830 * t1830 + t1831 * t1831 + t1832 * t1832) + t1883 * t1885;
+        let t1887: f64 = 1.0 / (k[31] - t1868 * t1885);
+        let t1888: f64 = t1866 * t1881;
+        let t1889: f64 = t1867 * t1887;
+        let t1890: f64 = k[14] * (t1815 * t1815 + t1816 * t1816 + t1817 * t1817) + t1880 * t1888
+            + t1886 * t1889;
+        let t1891: f64 = 1.0 / (k[30] - t1866 * t1888 - t1867 * t1889);
+        let t1892: f64 = t1890 * t1891;
+        let t1893: f64 = t1880 * t1881 + t1888 * t1892;
+        let t1894: f64 = t1877 * t1878 + t1879 * t1893;
+        let t1895: f64 = t1874 * t1875 + t1876 * t1894;
+        let t1896: f64 = k[33] * t1872 + t1873 * t1895;
+        let t1897: f64 = t1886 * t1887 + t1889 * t1892;
+        let t1898: f64 = t1883 * t1884 + t1885 * t1897;
+        let t1899: f64 = k[34] * t1870 + t1882 * t1898;
+        let t1900: f64 = t1686 * t1895;
+        let t1901: f64 = t1677 * t1896;
+        let t1902: f64 = k[19] * (t1900 - t1901);
+        let t1903: f64 = k[35] * (t1902 - k[18] * (t1901 - u.f * t1654));
+        let t1904: f64 = t1687 * t1895;
+        let t1905: f64 = t1678 * t1896;
+        let t1906: f64 = k[19] * (t1904 - t1905);
+        let t1907: f64 = k[35] * (t1906 - k[18] * (t1905 - u.f * t1659));
+        let t1908: f64 = t1688 * t1895;
+        let t1909: f64 = t1679 * t1896;
+        let t1910: f64 = k[19] * (t1908 - t1909);
+        let t1911: f64 = k[35] * (t1910 - k[18] * (t1909 - u.f * t1664));
+        let t1912: f64 = t1695 * t1894;
+        let t1913: f64 = k[20] * (t1912 - t1900);
+        let t1914: f64 = k[36] * (t1913 - t1902);
+        let t1915: f64 = t1696 * t1894;
+        let t1916: f64 = k[20] * (t1915 - t1904);
+        let t1917: f64 = k[36] * (t1916 - t1906);
+        let t1918: f64 = t1697 * t1894;
+        let t1919: f64 = k[20] * (t1918 - t1908);
+        let t1920: f64 = k[36] * (t1919 - t1910);
+        let t1921: f64 = t1704 * t1893;
+        let t1922: f64 = k[21] * (t1921 - t1912);
+        let t1923: f64 = k[37] * (t1922 - t1913);
+        let t1924: f64 = t1705 * t1893;
+        let t1925: f64 = k[21] * (t1924 - t1915);
+        let t1926: f64 = k[37] * (t1925 - t1916);
+        let t1927: f64 = t1706 * t1893;
+        let t1928: f64 = k[21] * (t1927 - t1918);
+        let t1929: f64 = k[37] * (t1928 - t1919);
+        let t1930: f64 = t1713 * t1892;
+        let t1931: f64 = k[22] * (t1930 - t1921);
+        let t1932: f64 = k[38] * (t1931 - t1922);
+        let t1933: f64 = t1714 * t1892;
+        let t1934: f64 = k[22] * (t1933 - t1924);
+        let t1935: f64 = k[38] * (t1934 - t1925);
+        let t1936: f64 = t1715 * t1892;
+        let t1937: f64 = k[22] * (t1936 - t1927);
+        let t1938: f64 = k[38] * (t1937 - t1928);
+        let t1939: f64 = t1722 * t1897;
+        let t1940: f64 = k[23] * (t1939 - t1930);
+        let t1941: f64 = k[39] * (t1940 - t1931);
+        let t1942: f64 = t1723 * t1897;
+        let t1943: f64 = k[23] * (t1942 - t1933);
+        let t1944: f64 = k[39] * (t1943 - t1934);
+        let t1945: f64 = t1724 * t1897;
+        let t1946: f64 = k[23] * (t1945 - t1936);
+        let t1947: f64 = k[39] * (t1946 - t1937);
+        let t1948: f64 = t1731 * t1898;
+        let t1949: f64 = k[24] * (t1948 - t1939);
+        let t1950: f64 = k[40] * (t1949 - t1940);
+        let t1951: f64 = t1732 * t1898;
+        let t1952: f64 = k[24] * (t1951 - t1942);
+        let t1953: f64 = k[40] * (t1952 - t1943);
+        let t1954: f64 = t1733 * t1898;
+        let t1955: f64 = k[24] * (t1954 - t1945);
+        let t1956: f64 = k[40] * (t1955 - t1946);
+        let t1957: f64 = t1740 * t1899;
+        let t1958: f64 = k[25] * (t1957 - t1948);
+        let t1959: f64 = k[41] * (t1958 - t1949);
+        let t1960: f64 = t1741 * t1899;
+        let t1961: f64 = k[25] * (t1960 - t1951);
+        let t1962: f64 = k[41] * (t1961 - t1952);
+        let t1963: f64 = t1742 * t1899;
+        let t1964: f64 = k[25] * (t1963 - t1954);
+        let t1965: f64 = k[41] * (t1964 - t1955);
+        let t1966: f64 = k[42] * (-(k[26] * t1957) - t1958);
+        let t1967: f64 = k[42] * (-(k[26] * t1960) - t1961);
+        let t1968: f64 = k[42] * (-(k[26] * t1963) - t1964);
+        let t1969: f64 = t1678 * t1911 - t1679 * t1907;
+        let t1970: f64 = t1679 * t1903 - t1677 * t1911;
+        let t1971: f64 = t1677 * t1907 - t1678 * t1903;
+        let t1972: f64 = t1687 * t1920 - t1688 * t1917;
+        let t1973: f64 = t1688 * t1914 - t1686 * t1920;
+        let t1974: f64 = t1686 * t1917 - t1687 * t1914;
+        let t1975: f64 = t1696 * t1929 - t1697 * t1926;
+        let t1976: f64 = t1697 * t1923 - t1695 * t1929;
+        let t1977: f64 = t1695 * t1926 - t1696 * t1923;
+        let t1978: f64 = t1705 * t1938 - t1706 * t1935;
+        let t1979: f64 = t1706 * t1932 - t1704 * t1938;
+        let t1980: f64 = t1704 * t1935 - t1705 * t1932;
+        let t1981: f64 = t1714 * t1947 - t1715 * t1944;
+        let t1982: f64 = t1715 * t1941 - t1713 * t1947;
+        let t1983: f64 = t1713 * t1944 - t1714 * t1941;
+        let t1984: f64 = t1723 * t1956 - t1724 * t1953;
+        let t1985: f64 = t1724 * t1950 - t1722 * t1956;
+        let t1986: f64 = t1722 * t1953 - t1723 * t1950;
+        let t1987: f64 = t1732 * t1965 - t1733 * t1962;
+        let t1988: f64 = t1733 * t1959 - t1731 * t1965;
+        let t1989: f64 = t1731 * t1962 - t1732 * t1959;
+        let t1990: f64 = t1741 * t1968 - t1742 * t1967;
+        let t1991: f64 = t1742 * t1966 - t1740 * t1968;
+        let t1992: f64 = t1740 * t1967 - t1741 * t1966;
+        let t1993: f64 = k[0] * t1668 + k[1] * t1669 + k[2] * t1670;
+        let t1994: f64 = k[3] * t1668 + k[4] * t1669 + k[5] * t1670;
+        let t1995: f64 = k[6] * t1668 + k[7] * t1669 + k[8] * t1670;
+        let t1996: f64 = t1464 * t1670 - t1466 * t1669;
+        let t1997: f64 = t1466 * t1668 - t1462 * t1670;
+        let t1998: f64 = t1462 * t1669 - t1464 * t1668;
+        let t1999: f64 = t1464 * t1998 - t1466 * t1997;
+        let t2000: f64 = t1466 * t1996 - t1462 * t1998;
+        let t2001: f64 = t1462 * t1997 - t1464 * t1996;
+        let t2002: f64 = t1470 * t1971 - t1472 * t1970;
+        let t2003: f64 = t1472 * t1969 - t1468 * t1971;
+        let t2004: f64 = t1468 * t1970 - t1470 * t1969;
+        let t2005: f64 = t1470 * t2004 - t1472 * t2003;
+        let t2006: f64 = t1472 * t2002 - t1468 * t2004;
+        let t2007: f64 = t1468 * t2003 - t1470 * t2002;
+        let t2008: f64 = t1969 + (t1538 * t2005 - t1536 * t2002);
+        let t2009: f64 = t1970 + (t1538 * t2006 - t1536 * t2003);
+        let t2010: f64 = t1971 + (t1538 * t2007 - t1536 * t2004);
+        let t2011: f64 = s.q[0][0] * t2008 + s.q[0][1] * t2009 + s.q[0][2] * t2010;
+        let t2012: f64 = t1476 * t1974 - t1478 * t1973;
+        let t2013: f64 = t1478 * t1972 - t1474 * t1974;
+        let t2014: f64 = t1474 * t1973 - t1476 * t1972;
+        let t2015: f64 = t1476 * t2014 - t1478 * t2013;
+        let t2016: f64 = t1478 * t2012 - t1474 * t2014;
+        let t2017: f64 = t1474 * t2013 - t1476 * t2012;
+        let t2018: f64 = t1972 + (t1553 * t2015 - t1551 * t2012);
+        let t2019: f64 = t1973 + (t1553 * t2016 - t1551 * t2013);
+        let t2020: f64 = t1974 + (t1553 * t2017 - t1551 * t2014);
+        let t2021: f64 = s.q[1][0] * t2018 + s.q[1][1] * t2019 + s.q[1][2] * t2020;
+        let t2022: f64 = t1482 * t1977 - t1484 * t1976;
+        let t2023: f64 = t1484 * t1975 - t1480 * t1977;
+        let t2024: f64 = t1480 * t1976 - t1482 * t1975;
+        let t2025: f64 = t1482 * t2024 - t1484 * t2023;
+        let t2026: f64 = t1484 * t2022 - t1480 * t2024;
+        let t2027: f64 = t1480 * t2023 - t1482 * t2022;
+        let t2028: f64 = t1975 + (t1568 * t2025 - t1566 * t2022);
+        let t2029: f64 = t1976 + (t1568 * t2026 - t1566 * t2023);
+        let t2030: f64 = t1977 + (t1568 * t2027 - t1566 * t2024);
+        let t2031: f64 = s.q[2][0] * t2028 + s.q[2][1] * t2029 + s.q[2][2] * t2030;
+        let t2032: f64 = t1488 * t1980 - t1490 * t1979;
+        let t2033: f64 = t1490 * t1978 - t1486 * t1980;
+        let t2034: f64 = t1486 * t1979 - t1488 * t1978;
+        let t2035: f64 = t1488 * t2034 - t1490 * t2033;
+        let t2036: f64 = t1490 * t2032 - t1486 * t2034;
+        let t2037: f64 = t1486 * t2033 - t1488 * t2032;
+        let t2038: f64 = t1978 + (t1583 * t2035 - t1581 * t2032);
+        let t2039: f64 = t1979 + (t1583 * t2036 - t1581 * t2033);
+        let t2040: f64 = t1980 + (t1583 * t2037 - t1581 * t2034);
+        let t2041: f64 = s.q[3][0] * t2038 + s.q[3][1] * t2039 + s.q[3][2] * t2040;
+        let t2042: f64 = t1494 * t1983 - t1496 * t1982;
+        let t2043: f64 = t1496 * t1981 - t1492 * t1983;
+        let t2044: f64 = t1492 * t1982 - t1494 * t1981;
+        let t2045: f64 = t1494 * t2044 - t1496 * t2043;
+        let t2046: f64 = t1496 * t2042 - t1492 * t2044;
+        let t2047: f64 = t1492 * t2043 - t1494 * t2042;
+        let t2048: f64 = t1981 + (t1598 * t2045 - t1596 * t2042);
+        let t2049: f64 = t1982 + (t1598 * t2046 - t1596 * t2043);
+        let t2050: f64 = t1983 + (t1598 * t2047 - t1596 * t2044);
+        let t2051: f64 = s.q[4][0] * t2048 + s.q[4][1] * t2049 + s.q[4][2] * t2050;
+        let t2052: f64 = t1500 * t1986 - t1502 * t1985;
+        let t2053: f64 = t1502 * t1984 - t1498 * t1986;
+        let t2054: f64 = t1498 * t1985 - t1500 * t1984;
+        let t2055: f64 = t1500 * t2054 - t1502 * t2053;
+        let t2056: f64 = t1502 * t2052 - t1498 * t2054;
+        let t2057: f64 = t1498 * t2053 - t1500 * t2052;
+        let t2058: f64 = t1984 + (t1613 * t2055 - t1611 * t2052);
+        let t2059: f64 = t1985 + (t1613 * t2056 - t1611 * t2053);
+        let t2060: f64 = t1986 + (t1613 * t2057 - t1611 * t2054);
+        let t2061: f64 = s.q[5][0] * t2058 + s.q[5][1] * t2059 + s.q[5][2] * t2060;
+        let t2062: f64 = t1506 * t1989 - t1508 * t1988;
+        let t2063: f64 = t1508 * t1987 - t1504 * t1989;
+        let t2064: f64 = t1504 * t1988 - t1506 * t1987;
+        let t2065: f64 = t1506 * t2064 - t1508 * t2063;
+        let t2066: f64 = t1508 * t2062 - t1504 * t2064;
+        let t2067: f64 = t1504 * t2063 - t1506 * t2062;
+        let t2068: f64 = t1987 + (t1628 * t2065 - t1626 * t2062);
+        let t2069: f64 = t1988 + (t1628 * t2066 - t1626 * t2063);
+        let t2070: f64 = t1989 + (t1628 * t2067 - t1626 * t2064);
+        let t2071: f64 = s.q[6][0] * t2068 + s.q[6][1] * t2069 + s.q[6][2] * t2070;
+        let t2072: f64 = t1512 * t1992 - t1514 * t1991;
+        let t2073: f64 = t1514 * t1990 - t1510 * t1992;
+        let t2074: f64 = t1510 * t1991 - t1512 * t1990;
+        let t2075: f64 = t1512 * t2074 - t1514 * t2073;
+        let t2076: f64 = t1514 * t2072 - t1510 * t2074;
+        let t2077: f64 = t1510 * t2073 - t1512 * t2072;
+        let t2078: f64 = t1990 + (t1643 * t2075 - t1641 * t2072);
+        let t2079: f64 = t1991 + (t1643 * t2076 - t1641 * t2073);
+        let t2080: f64 = t1992 + (t1643 * t2077 - t1641 * t2074);
+        let t2081: f64 = s.q[7][0] * t2078 + s.q[7][1] * t2079 + s.q[7][2] * t2080;
+        let t2082: f64 = 0.16666666666666666 * dt;
+        let t2083: f64 = t2082
+            * (s.big_omega[0] + (t1668 + 0.5 * t1996 + t1529 * t1999) + 2.0 * (t840 + t1461));
+        let t2084: f64 = t2082
+            * (s.big_omega[1] + (t1669 + 0.5 * t1997 + t1529 * t2000) + 2.0 * (t842 + t1463));
+        let t2085: f64 = t2082
+            * (s.big_omega[2] + (t1670 + 0.5 * t1998 + t1529 * t2001) + 2.0 * (t844 + t1465));
+        let t2086: f64 = t2082
+            * (s.omega[0][0] + (t1744 + 0.5 * t1749 + t1544 * t1752) + 2.0 * (t846 + t1467));
+        let t2087: f64 = t2082
+            * (s.omega[0][1] + (t1746 + 0.5 * t1750 + t1544 * t1753) + 2.0 * (t848 + t1469));
+        let t2088: f64 = t2082
+            * (s.omega[0][2] + (t1748 + 0.5 * t1751 + t1544 * t1754) + 2.0 * (t850 + t1471));
+        let t2089: f64 = t2082
+            * (s.omega[1][0] + (t1759 + 0.5 * t1764 + t1559 * t1767) + 2.0 * (t852 + t1473));
+        let t2090: f64 = t2082
+            * (s.omega[1][1] + (t1761 + 0.5 * t1765 + t1559 * t1768) + 2.0 * (t854 + t1475));
+        let t2091: f64 = t2082
+            * (s.omega[1][2] + (t1763 + 0.5 * t1766 + t1559 * t1769) + 2.0 * (t856 + t1477));
+        let t2092: f64 = t2082
+            * (s.omega[2][0] + (t1774 + 0.5 * t1779 + t1574 * t1782) + 2.0 * (t858 + t1479));
+        let t2093: f64 = t2082
+            * (s.omega[2][1] + (t1776 + 0.5 * t1780 + t1574 * t1783) + 2.0 * (t860 + t1481));
+        let t2094: f64 = t2082
+            * (s.omega[2][2] + (t1778 + 0.5 * t1781 + t1574 * t1784) + 2.0 * (t862 + t1483));
+        let t2095: f64 = t2082
+            * (s.omega[3][0] + (t1789 + 0.5 * t1794 + t1589 * t1797) + 2.0 * (t864 + t1485));
+        let t2096: f64 = t2082
+            * (s.omega[3][1] + (t1791 + 0.5 * t1795 + t1589 * t1798) + 2.0 * (t866 + t1487));
+        let t2097: f64 = t2082
+            * (s.omega[3][2] + (t1793 + 0.5 * t1796 + t1589 * t1799) + 2.0 * (t868 + t1489));
+        let t2098: f64 = t2082
+            * (s.omega[4][0] + (t1804 + 0.5 * t1809 + t1604 * t1812) + 2.0 * (t870 + t1491));
+        let t2099: f64 = t2082
+            * (s.omega[4][1] + (t1806 + 0.5 * t1810 + t1604 * t1813) + 2.0 * (t872 + t1493));
+        let t2100: f64 = t2082
+            * (s.omega[4][2] + (t1808 + 0.5 * t1811 + t1604 * t1814) + 2.0 * (t874 + t1495));
+        let t2101: f64 = t2082
+            * (s.omega[5][0] + (t1819 + 0.5 * t1824 + t1619 * t1827) + 2.0 * (t876 + t1497));
+        let t2102: f64 = t2082
+            * (s.omega[5][1] + (t1821 + 0.5 * t1825 + t1619 * t1828) + 2.0 * (t878 + t1499));
+        let t2103: f64 = t2082
+            * (s.omega[5][2] + (t1823 + 0.5 * t1826 + t1619 * t1829) + 2.0 * (t880 + t1501));
+        let t2104: f64 = t2082
+            * (s.omega[6][0] + (t1834 + 0.5 * t1839 + t1634 * t1842) + 2.0 * (t882 + t1503));
+        let t2105: f64 = t2082
+            * (s.omega[6][1] + (t1836 + 0.5 * t1840 + t1634 * t1843) + 2.0 * (t884 + t1505));
+        let t2106: f64 = t2082
+            * (s.omega[6][2] + (t1838 + 0.5 * t1841 + t1634 * t1844) + 2.0 * (t886 + t1507));
+        let t2107: f64 = t2082
+            * (s.omega[7][0] + (t1849 + 0.5 * t1854 + t1649 * t1857) + 2.0 * (t888 + t1509));
+        let t2108: f64 = t2082
+            * (s.omega[7][1] + (t1851 + 0.5 * t1855 + t1649 * t1858) + 2.0 * (t890 + t1511));
+        let t2109: f64 = t2082
+            * (s.omega[7][2] + (t1853 + 0.5 * t1856 + t1649 * t1859) + 2.0 * (t892 + t1513));
+        let t2110: f64 = sqrt(1e-30 + (t2083 * t2083 + t2084 * t2084 + t2085 * t2085));
+        let t2111: f64 = 0.5 * t2110;
+        let t2112: f64 = sin(t2111);
+        let t2113: f64 = cos(t2111);
+        let t2114: f64 = 1.0 / t2111;
+        let t2115: f64 = t2112 * t2114;
+        let t2116: f64 = t2113 * t2115;
+        let t2117: f64 = 0.5 * t2115;
+        let t2118: f64 = t2115 * t2117;
+        let t2119: f64 = sqrt(1e-30 + (t2086 * t2086 + t2087 * t2087 + t2088 * t2088));
+        let t2120: f64 = 0.5 * t2119;
+        let t2121: f64 = sin(t2120);
+        let t2122: f64 = cos(t2120);
+        let t2123: f64 = 1.0 / t2120;
+        let t2124: f64 = t2121 * t2123;
+        let t2125: f64 = t2122 * t2124;
+        let t2126: f64 = 0.5 * t2124;
+        let t2127: f64 = t2124 * t2126;
+        let t2128: f64 = sqrt(1e-30 + (t2089 * t2089 + t2090 * t2090 + t2091 * t2091));
+        let t2129: f64 = 0.5 * t2128;
+        let t2130: f64 = sin(t2129);
+        let t2131: f64 = cos(t2129);
+        let t2132: f64 = 1.0 / t2129;
+        let t2133: f64 = t2130 * t2132;
+        let t2134: f64 = t2131 * t2133;
+        let t2135: f64 = 0.5 * t2133;
+        let t2136: f64 = t2133 * t2135;
+        let t2137: f64 = sqrt(1e-30 + (t2092 * t2092 + t2093 * t2093 + t2094 * t2094));
+        let t2138: f64 = 0.5 * t2137;
+        let t2139: f64 = sin(t2138);
+        let t2140: f64 = cos(t2138);
+        let t2141: f64 = 1.0 / t2138;
+        let t2142: f64 = t2139 * t2141;
+        let t2143: f64 = t2140 * t2142;
+        let t2144: f64 = 0.5 * t2142;
+        let t2145: f64 = t2142 * t2144;
+        let t2146: f64 = sqrt(1e-30 + (t2095 * t2095 + t2096 * t2096 + t2097 * t2097));
+        let t2147: f64 = 0.5 * t2146;
+        let t2148: f64 = sin(t2147);
+        let t2149: f64 = cos(t2147);
+        let t2150: f64 = 1.0 / t2147;
+        let t2151: f64 = t2148 * t2150;
+        let t2152: f64 = t2149 * t2151;
+        let t2153: f64 = 0.5 * t2151;
+        let t2154: f64 = t2151 * t2153;
+        let t2155: f64 = sqrt(1e-30 + (t2098 * t2098 + t2099 * t2099 + t2100 * t2100));
+        let t2156: f64 = 0.5 * t2155;
+        let t2157: f64 = sin(t2156);
+        let t2158: f64 = cos(t2156);
+        let t2159: f64 = 1.0 / t2156;
+        let t2160: f64 = t2157 * t2159;
+        let t2161: f64 = t2158 * t2160;
+        let t2162: f64 = 0.5 * t2160;
+        let t2163: f64 = t2160 * t2162;
+        let t2164: f64 = sqrt(1e-30 + (t2101 * t2101 + t2102 * t2102 + t2103 * t2103));
+        let t2165: f64 = 0.5 * t2164;
+        let t2166: f64 = sin(t2165);
+        let t2167: f64 = cos(t2165);
+        let t2168: f64 = 1.0 / t2165;
+        let t2169: f64 = t2166 * t2168;
+        let t2170: f64 = t2167 * t2169;
+        let t2171: f64 = 0.5 * t2169;
+        let t2172: f64 = t2169 * t2171;
+        let t2173: f64 = sqrt(1e-30 + (t2104 * t2104 + t2105 * t2105 + t2106 * t2106));
+        let t2174: f64 = 0.5 * t2173;
+        let t2175: f64 = sin(t2174);
+        let t2176: f64 = cos(t2174);
+        let t2177: f64 = 1.0 / t2174;
+        let t2178: f64 = t2175 * t2177;
+        let t2179: f64 = t2176 * t2178;
+        let t2180: f64 = 0.5 * t2178;
+        let t2181: f64 = t2178 * t2180;
+        let t2182: f64 = sqrt(1e-30 + (t2107 * t2107 + t2108 * t2108 + t2109 * t2109));
+        let t2183: f64 = 0.5 * t2182;
+        let t2184: f64 = sin(t2183);
+        let t2185: f64 = cos(t2183);
+        let t2186: f64 = 1.0 / t2183;
+        let t2187: f64 = t2184 * t2186;
+        let t2188: f64 = t2185 * t2187;
+        let t2189: f64 = 0.5 * t2187;
+        let t2190: f64 = t2187 * t2189;
+        let t2191: f64 = s.r[0][1] * t2085 - s.r[0][2] * t2084;
+        let t2192: f64 = s.r[0][2] * t2083 - s.r[0][0] * t2085;
+        let t2193: f64 = s.r[0][0] * t2084 - s.r[0][1] * t2083;
+        let t2194: f64 = t2085 * t2192 - t2084 * t2193;
+        let t2195: f64 = t2083 * t2193 - t2085 * t2191;
+        let t2196: f64 = t2084 * t2191 - t2083 * t2192;
+        let t2197: f64 = s.r[0][0] + (t2116 * t2191 + t2118 * t2194);
+        let t2198: f64 = s.r[0][1] + (t2116 * t2192 + t2118 * t2195);
+        let t2199: f64 = s.r[0][2] + (t2116 * t2193 + t2118 * t2196);
+        let t2200: f64 = s.r[1][1] * t2085 - s.r[1][2] * t2084;
+        let t2201: f64 = s.r[1][2] * t2083 - s.r[1][0] * t2085;
+        let t2202: f64 = s.r[1][0] * t2084 - s.r[1][1] * t2083;
+        let t2203: f64 = t2085 * t2201 - t2084 * t2202;
+        let t2204: f64 = t2083 * t2202 - t2085 * t2200;
+        let t2205: f64 = t2084 * t2200 - t2083 * t2201;
+        let t2206: f64 = s.r[1][0] + (t2116 * t2200 + t2118 * t2203);
+        let t2207: f64 = s.r[1][1] + (t2116 * t2201 + t2118 * t2204);
+        let t2208: f64 = s.r[1][2] + (t2116 * t2202 + t2118 * t2205);
+        let t2209: f64 = s.r[2][1] * t2085 - s.r[2][2] * t2084;
+        let t2210: f64 = s.r[2][2] * t2083 - s.r[2][0] * t2085;
+        let t2211: f64 = s.r[2][0] * t2084 - s.r[2][1] * t2083;
+        let t2212: f64 = t2085 * t2210 - t2084 * t2211;
+        let t2213: f64 = t2083 * t2211 - t2085 * t2209;
+        let t2214: f64 = t2084 * t2209 - t2083 * t2210;
+        let t2215: f64 = s.r[2][0] + (t2116 * t2209 + t2118 * t2212);
+        let t2216: f64 = s.r[2][1] + (t2116 * t2210 + t2118 * t2213);
+        let t2217: f64 = s.r[2][2] + (t2116 * t2211 + t2118 * t2214);
+        let t2218: f64 = s.q[0][2] * t2087 - s.q[0][1] * t2088;
+        let t2219: f64 = s.q[0][0] * t2088 - s.q[0][2] * t2086;
+        let t2220: f64 = s.q[0][1] * t2086 - s.q[0][0] * t2087;
+        let t2221: f64 = t2087 * t2220 - t2088 * t2219;
+        let t2222: f64 = t2088 * t2218 - t2086 * t2220;
+        let t2223: f64 = t2086 * t2219 - t2087 * t2218;
+        let t2224: f64 = s.q[0][0] + (t2125 * t2218 + t2127 * t2221);
+        let t2225: f64 = s.q[0][1] + (t2125 * t2219 + t2127 * t2222);
+        let t2226: f64 = s.q[0][2] + (t2125 * t2220 + t2127 * t2223);
+        let t2227: f64 = s.q[1][2] * t2090 - s.q[1][1] * t2091;
+        let t2228: f64 = s.q[1][0] * t2091 - s.q[1][2] * t2089;
+        let t2229: f64 = s.q[1][1] * t2089 - s.q[1][0] * t2090;
+        let t2230: f64 = t2090 * t2229 - t2091 * t2228;
+        let t2231: f64 = t2091 * t2227 - t2089 * t2229;
+        let t2232: f64 = t2089 * t2228 - t2090 * t2227;
+        let t2233: f64 = s.q[1][0] + (t2134 * t2227 + t2136 * t2230);
+        let t2234: f64 = s.q[1][1] + (t2134 * t2228 + t2136 * t2231);
+        let t2235: f64 = s.q[1][2] + (t2134 * t2229 + t2136 * t2232);
+        let t2236: f64 = s.q[2][2] * t2093 - s.q[2][1] * t2094;
+        let t2237: f64 = s.q[2][0] * t2094 - s.q[2][2] * t2092;
+        let t2238: f64 = s.q[2][1] * t2092 - s.q[2][0] * t2093;
+        let t2239: f64 = t2093 * t2238 - t2094 * t2237;
+        let t2240: f64 = t2094 * t2236 - t2092 * t2238;
+        let t2241: f64 = t2092 * t2237 - t2093 * t2236;
+        let t2242: f64 = s.q[2][0] + (t2143 * t2236 + t2145 * t2239);
+        let t2243: f64 = s.q[2][1] + (t2143 * t2237 + t2145 * t2240);
+        let t2244: f64 = s.q[2][2] + (t2143 * t2238 + t2145 * t2241);
+        let t2245: f64 = s.q[3][2] * t2096 - s.q[3][1] * t2097;
+        let t2246: f64 = s.q[3][0] * t2097 - s.q[3][2] * t2095;
+        let t2247: f64 = s.q[3][1] * t2095 - s.q[3][0] * t2096;
+        let t2248: f64 = t2096 * t2247 - t2097 * t2246;
+        let t2249: f64 = t2097 * t2245 - t2095 * t2247;
+        let t2250: f64 = t2095 * t2246 - t2096 * t2245;
+        let t2251: f64 = s.q[3][0] + (t2152 * t2245 + t2154 * t2248);
+        let t2252: f64 = s.q[3][1] + (t2152 * t2246 + t2154 * t2249);
+        let t2253: f64 = s.q[3][2] + (t2152 * t2247 + t2154 * t2250);
+        let t2254: f64 = s.q[4][2] * t2099 - s.q[4][1] * t2100;
+        let t2255: f64 = s.q[4][0] * t2100 - s.q[4][2] * t2098;
+        let t2256: f64 = s.q[4][1] * t2098 - s.q[4][0] * t2099;
+        let t2257: f64 = t2099 * t2256 - t2100 * t2255;
+        let t2258: f64 = t2100 * t2254 - t2098 * t2256;
+        let t2259: f64 = t2098 * t2255 - t2099 * t2254;
+        let t2260: f64 = s.q[4][0] + (t2161 * t2254 + t2163 * t2257);
+        let t2261: f64 = s.q[4][1] + (t2161 * t2255 + t2163 * t2258);
+        let t2262: f64 = s.q[4][2] + (t2161 * t2256 + t2163 * t2259);
+        let t2263: f64 = s.q[5][2] * t2102 - s.q[5][1] * t2103;
+        let t2264: f64 = s.q[5][0] * t2103 - s.q[5][2] * t2101;
+        let t2265: f64 = s.q[5][1] * t2101 - s.q[5][0] * t2102;
+        let t2266: f64 = t2102 * t2265 - t2103 * t2264;
+        let t2267: f64 = t2103 * t2263 - t2101 * t2265;
+        let t2268: f64 = t2101 * t2264 - t2102 * t2263;
+        let t2269: f64 = s.q[5][0] + (t2170 * t2263 + t2172 * t2266);
+        let t2270: f64 = s.q[5][1] + (t2170 * t2264 + t2172 * t2267);
+        let t2271: f64 = s.q[5][2] + (t2170 * t2265 + t2172 * t2268);
+        let t2272: f64 = s.q[6][2] * t2105 - s.q[6][1] * t2106;
+        let t2273: f64 = s.q[6][0] * t2106 - s.q[6][2] * t2104;
+        let t2274: f64 = s.q[6][1] * t2104 - s.q[6][0] * t2105;
+        let t2275: f64 = t2105 * t2274 - t2106 * t2273;
+        let t2276: f64 = t2106 * t2272 - t2104 * t2274;
+        let t2277: f64 = t2104 * t2273 - t2105 * t2272;
+        let t2278: f64 = s.q[6][0] + (t2179 * t2272 + t2181 * t2275);
+        let t2279: f64 = s.q[6][1] + (t2179 * t2273 + t2181 * t2276);
+        let t2280: f64 = s.q[6][2] + (t2179 * t2274 + t2181 * t2277);
+        let t2281: f64 = s.q[7][2] * t2108 - s.q[7][1] * t2109;
+        let t2282: f64 = s.q[7][0] * t2109 - s.q[7][2] * t2107;
+        let t2283: f64 = s.q[7][1] * t2107 - s.q[7][0] * t2108;
+        let t2284: f64 = t2108 * t2283 - t2109 * t2282;
+        let t2285: f64 = t2109 * t2281 - t2107 * t2283;
+        let t2286: f64 = t2107 * t2282 - t2108 * t2281;
+        let t2287: f64 = s.q[7][0] + (t2188 * t2281 + t2190 * t2284);
+        let t2288: f64 = s.q[7][1] + (t2188 * t2282 + t2190 * t2285);
+        let t2289: f64 = s.q[7][2] + (t2188 * t2283 + t2190 * t2286);
+        let t2290: f64 = s.omega[0][0]
+            + t2082 * (t501 + (t2008 - s.q[0][0] * t2011) + 2.0 * (t1122 + t1743));
+        let t2291: f64 = s.omega[0][1]
+            + t2082 * (t503 + (t2009 - s.q[0][1] * t2011) + 2.0 * (t1124 + t1745));
+        let t2292: f64 = s.omega[0][2]
+            + t2082 * (t505 + (t2010 - s.q[0][2] * t2011) + 2.0 * (t1126 + t1747));
+        let t2293: f64 = t2087 * t2292 - t2088 * t2291;
+        let t2294: f64 = t2088 * t2290 - t2086 * t2292;
+        let t2295: f64 = t2086 * t2291 - t2087 * t2290;
+        let t2296: f64 = t2087 * t2295 - t2088 * t2294;
+        let t2297: f64 = t2088 * t2293 - t2086 * t2295;
+        let t2298: f64 = t2086 * t2294 - t2087 * t2293;
+        let t2299: f64 = t2290 + (t2125 * t2293 + t2127 * t2296);
+        let t2300: f64 = t2291 + (t2125 * t2294 + t2127 * t2297);
+        let t2301: f64 = t2292 + (t2125 * t2295 + t2127 * t2298);
+        let t2302: f64 = s.omega[1][0]
+            + t2082 * (t516 + (t2018 - s.q[1][0] * t2021) + 2.0 * (t1137 + t1758));
+        let t2303: f64 = s.omega[1][1]
+            + t2082 * (t518 + (t2019 - s.q[1][1] * t2021) + 2.0 * (t1139 + t1760));
+        let t2304: f64 = s.omega[1][2]
+            + t2082 * (t520 + (t2020 - s.q[1][2] * t2021) + 2.0 * (t1141 + t1762));
+        let t2305: f64 = t2090 * t2304 - t2091 * t2303;
+        let t2306: f64 = t2091 * t2302 - t2089 * t2304;
+        let t2307: f64 = t2089 * t2303 - t2090 * t2302;
+        let t2308: f64 = t2090 * t2307 - t2091 * t2306;
+        let t2309: f64 = t2091 * t2305 - t2089 * t2307;
+        let t2310: f64 = t2089 * t2306 - t2090 * t2305;
+        let t2311: f64 = t2302 + (t2134 * t2305 + t2136 * t2308);
+        let t2312: f64 = t2303 + (t2134 * t2306 + t2136 * t2309);
+        let t2313: f64 = t2304 + (t2134 * t2307 + t2136 * t2310);
+        let t2314: f64 = s.omega[2][0]
+            + t2082 * (t531 + (t2028 - s.q[2][0] * t2031) + 2.0 * (t1152 + t1773));
+        let t2315: f64 = s.omega[2][1]
+            + t2082 * (t533 + (t2029 - s.q[2][1] * t2031) + 2.0 * (t1154 + t1775));
+        let t2316: f64 = s.omega[2][2]
+            + t2082 * (t535 + (t2030 - s.q[2][2] * t2031) + 2.0 * (t1156 + t1777));
+        let t2317: f64 = t2093 * t2316 - t2094 * t2315;
+        let t2318: f64 = t2094 * t2314 - t2092 * t2316;
+        let t2319: f64 = t2092 * t2315 - t2093 * t2314;
+        let t2320: f64 = t2093 * t2319 - t2094 * t2318;
+        let t2321: f64 = t2094 * t2317 - t2092 * t2319;
+        let t2322: f64 = t2092 * t2318 - t2093 * t2317;
+        let t2323: f64 = t2314 + (t2143 * t2317 + t2145 * t2320);
+        let t2324: f64 = t2315 + (t2143 * t2318 + t2145 * t2321);
+        let t2325: f64 = t2316 + (t2143 * t2319 + t2145 * t2322);
+        let t2326: f64 = s.omega[3][0]
+            + t2082 * (t546 + (t2038 - s.q[3][0] * t2041) + 2.0 * (t1167 + t1788));
+        let t2327: f64 = s.omega[3][1]
+            + t2082 * (t548 + (t2039 - s.q[3][1] * t2041) + 2.0 * (t1169 + t1790));
+        let t2328: f64 = s.omega[3][2]
+            + t2082 * (t550 + (t2040 - s.q[3][2] * t2041) + 2.0 * (t1171 + t1792));
+        let t2329: f64 = t2096 * t2328 - t2097 * t2327;
+        let t2330: f64 = t2097 * t2326 - t2095 * t2328;
+        let t2331: f64 = t2095 * t2327 - t2096 * t2326;
+        let t2332: f64 = t2096 * t2331 - t2097 * t2330;
+        let t2333: f64 = t2097 * t2329 - t2095 * t2331;
+        let t2334: f64 = t2095 * t2330 - t2096 * t2329;
+        let t2335: f64 = t2326 + (t2152 * t2329 + t2154 * t2332);
+        let t2336: f64 = t2327 + (t2152 * t2330 + t2154 * t2333);
+        let t2337: f64 = t2328 + (t2152 * t2331 + t2154 * t2334);
+        let t2338: f64 = s.omega[4][0]
+            + t2082 * (t561 + (t2048 - s.q[4][0] * t2051) + 2.0 * (t1182 + t1803));
+        let t2339: f64 = s.omega[4][1]
+            + t2082 * (t563 + (t2049 - s.q[4][1] * t2051) + 2.0 * (t1184 + t1805));
+        let t2340: f64 = s.omega[4][2]
+            + t2082 * (t565 + (t2050 - s.q[4][2] * t2051) + 2.0 * (t1186 + t1807));
+        let t2341: f64 = t2099 * t2340 - t2100 * t2339;
+        let t2342: f64 = t2100 * t2338 - t2098 * t2340;
+        let t2343: f64 = t2098 * t2339 - t2099 * t2338;
+        let t2344: f64 = t2099 * t2343 - t2100 * t2342;
+        let t2345: f64 = t2100 * t2341 - t2098 * t2343;
+        let t2346: f64 = t2098 * t2342 - t2099 * t2341;
+        let t2347: f64 = t2338 + (t2161 * t2341 + t2163 * t2344);
+        let t2348: f64 = t2339 + (t2161 * t2342 + t2163 * t2345);
+        let t2349: f64 = t2340 + (t2161 * t2343 + t2163 * t2346);
+        let t2350: f64 = s.omega[5][0]
+            + t2082 * (t576 + (t2058 - s.q[5][0] * t2061) + 2.0 * (t1197 + t1818));
+        let t2351: f64 = s.omega[5][1]
+            + t2082 * (t578 + (t2059 - s.q[5][1] * t2061) + 2.0 * (t1199 + t1820));
+        let t2352: f64 = s.omega[5][2]
+            + t2082 * (t580 + (t2060 - s.q[5][2] * t2061) + 2.0 * (t1201 + t1822));
+        let t2353: f64 = t2102 * t2352 - t2103 * t2351;
+        let t2354: f64 = t2103 * t2350 - t2101 * t2352;
+        let t2355: f64 = t2101 * t2351 - t2102 * t2350;
+        let t2356: f64 = t2102 * t2355 - t2103 * t2354;
+        let t2357: f64 = t2103 * t2353 - t2101 * t2355;
+        let t2358: f64 = t2101 * t2354 - t2102 * t2353;
+        let t2359: f64 = t2350 + (t2170 * t2353 + t2172 * t2356);
+        let t2360: f64 = t2351 + (t2170 * t2354 + t2172 * t2357);
+        let t2361: f64 = t2352 + (t2170 * t2355 + t2172 * t2358);
+        let t2362: f64 = s.omega[6][0]
+            + t2082 * (t591 + (t2068 - s.q[6][0] * t2071) + 2.0 * (t1212 + t1833));
+        let t2363: f64 = s.omega[6][1]
+            + t2082 * (t593 + (t2069 - s.q[6][1] * t2071) + 2.0 * (t1214 + t1835));
+        let t2364: f64 = s.omega[6][2]
+            + t2082 * (t595 + (t2070 - s.q[6][2] * t2071) + 2.0 * (t1216 + t1837));
+        let t2365: f64 = t2105 * t2364 - t2106 * t2363;
+        let t2366: f64 = t2106 * t2362 - t2104 * t2364;
+        let t2367: f64 = t2104 * t2363 - t2105 * t2362;
+        let t2368: f64 = t2105 * t2367 - t2106 * t2366;
+        let t2369: f64 = t2106 * t2365 - t2104 * t2367;
+        let t2370: f64 = t2104 * t2366 - t2105 * t2365;
+        let t2371: f64 = t2362 + (t2179 * t2365 + t2181 * t2368);
+        let t2372: f64 = t2363 + (t2179 * t2366 + t2181 * t2369);
+        let t2373: f64 = t2364 + (t2179 * t2367 + t2181 * t2370);
+        let t2374: f64 = s.omega[7][0]
+            + t2082 * (t606 + (t2078 - s.q[7][0] * t2081) + 2.0 * (t1227 + t1848));
+        let t2375: f64 = s.omega[7][1]
+            + t2082 * (t608 + (t2079 - s.q[7][1] * t2081) + 2.0 * (t1229 + t1850));
+        let t2376: f64 = s.omega[7][2]
+            + t2082 * (t610 + (t2080 - s.q[7][2] * t2081) + 2.0 * (t1231 + t1852));
+        let t2377: f64 = t2108 * t2376 - t2109 * t2375;
+        let t2378: f64 = t2109 * t2374 - t2107 * t2376;
+        let t2379: f64 = t2107 * t2375 - t2108 * t2374;
+        let t2380: f64 = t2108 * t2379 - t2109 * t2378;
+        let t2381: f64 = t2109 * t2377 - t2107 * t2379;
+        let t2382: f64 = t2107 * t2378 - t2108 * t2377;
+        let t2383: f64 = t2374 + (t2188 * t2377 + t2190 * t2380);
+        let t2384: f64 = t2375 + (t2188 * t2378 + t2190 * t2381);
+        let t2385: f64 = t2376 + (t2188 * t2379 + t2190 * t2382);
+        let t2386: f64 = 0.5 * (1.0 / t273);
+        let t2387: f64 = t277 * t277;
+        let t2388: f64 = t283 * t283;
+        let t2389: f64 = 0.5 * (1.0 / t288);
+        let t2390: f64 = t292 * t292;
+        let t2391: f64 = t298 * t298;
+        let t2392: f64 = 0.5 * (1.0 / t303);
+        let t2393: f64 = t307 * t307;
+        let t2394: f64 = t313 * t313;
+        let t2395: f64 = 0.5 * (1.0 / t318);
+        let t2396: f64 = t322 * t322;
+        let t2397: f64 = t328 * t328;
+        let t2398: f64 = 0.5 * (1.0 / t333);
+        let t2399: f64 = t337 * t337;
+        let t2400: f64 = t343 * t343;
+        let t2401: f64 = 0.5 * (1.0 / t348);
+        let t2402: f64 = t352 * t352;
+        let t2403: f64 = t358 * t358;
+        let t2404: f64 = 0.5 * (1.0 / t363);
+        let t2405: f64 = t367 * t367;
+        let t2406: f64 = t373 * t373;
+        let t2407: f64 = 0.5 * (1.0 / t378);
+        let t2408: f64 = t382 * t382;
+        let t2409: f64 = t388 * t388;
+        let t2410: f64 = 0.5 * (1.0 / t393);
+        let t2411: f64 = t397 * t397;
+        let t2412: f64 = t403 * t403;
+        let t2413: f64 = t633 * t633;
+        let t2414: f64 = t636 * t636;
+        let t2415: f64 = t639 * t639;
+        let t2416: f64 = t642 * t642;
+        let t2417: f64 = t645 * t645;
+        let t2418: f64 = t649 * t649;
+        let t2419: f64 = 0.5 * (1.0 / t894);
+        let t2420: f64 = t898 * t898;
+        let t2421: f64 = t904 * t904;
+        let t2422: f64 = 0.5 * (1.0 / t909);
+        let t2423: f64 = t913 * t913;
+        let t2424: f64 = t919 * t919;
+        let t2425: f64 = 0.5 * (1.0 / t924);
+        let t2426: f64 = t928 * t928;
+        let t2427: f64 = t934 * t934;
+        let t2428: f64 = 0.5 * (1.0 / t939);
+        let t2429: f64 = t943 * t943;
+        let t2430: f64 = t949 * t949;
+        let t2431: f64 = 0.5 * (1.0 / t954);
+        let t2432: f64 = t958 * t958;
+        let t2433: f64 = t964 * t964;
+        let t2434: f64 = 0.5 * (1.0 / t969);
+        let t2435: f64 = t973 * t973;
+        let t2436: f64 = t979 * t979;
+        let t2437: f64 = 0.5 * (1.0 / t984);
+        let t2438: f64 = t988 * t988;
+        let t2439: f64 = t994 * t994;
+        let t2440: f64 = 0.5 * (1.0 / t999);
+        let t2441: f64 = t1003 * t1003;
+        let t2442: f64 = t1009 * t1009;
+        let t2443: f64 = 0.5 * (1.0 / t1014);
+        let t2444: f64 = t1018 * t1018;
+        let t2445: f64 = t1024 * t1024;
+        let t2446: f64 = t1254 * t1254;
+        let t2447: f64 = t1257 * t1257;
+        let t2448: f64 = t1260 * t1260;
+        let t2449: f64 = t1263 * t1263;
+        let t2450: f64 = t1266 * t1266;
+        let t2451: f64 = t1270 * t1270;
+        let t2452: f64 = 0.5 * (1.0 / t1515);
+        let t2453: f64 = t1519 * t1519;
+        let t2454: f64 = t1525 * t1525;
+        let t2455: f64 = 0.5 * (1.0 / t1530);
+        let t2456: f64 = t1534 * t1534;
+        let t2457: f64 = t1540 * t1540;
+        let t2458: f64 = 0.5 * (1.0 / t1545);
+        let t2459: f64 = t1549 * t1549;
+        let t2460: f64 = t1555 * t1555;
+        let t2461: f64 = 0.5 * (1.0 / t1560);
+        let t2462: f64 = t1564 * t1564;
+        let t2463: f64 = t1570 * t1570;
+        let t2464: f64 = 0.5 * (1.0 / t1575);
+        let t2465: f64 = t1579 * t1579;
+        let t2466: f64 = t1585 * t1585;
+        let t2467: f64 = 0.5 * (1.0 / t1590);
+        let t2468: f64 = t1594 * t1594;
+        let t2469: f64 = t1600 * t1600;
+        let t2470: f64 = 0.5 * (1.0 / t1605);
+        let t2471: f64 = t1609 * t1609;
+        let t2472: f64 = t1615 * t1615;
+        let t2473: f64 = 0.5 * (1.0 / t1620);
+        let t2474: f64 = t1624 * t1624;
+        let t2475: f64 = t1630 * t1630;
+        let t2476: f64 = 0.5 * (1.0 / t1635);
+        let t2477: f64 = t1639 * t1639;
+        let t2478: f64 = t1645 * t1645;
+        let t2479: f64 = t1875 * t1875;
+        let t2480: f64 = t1878 * t1878;
+        let t2481: f64 = t1881 * t1881;
+        let t2482: f64 = t1884 * t1884;
+        let t2483: f64 = t1887 * t1887;
+        let t2484: f64 = t1891 * t1891;
+        let t2485: f64 = 0.5 * (1.0 / t2110);
+        let t2486: f64 = t2114 * t2114;
+        let t2487: f64 = 0.5 * (1.0 / t2119);
+        let t2488: f64 = t2123 * t2123;
+        let t2489: f64 = 0.5 * (1.0 / t2128);
+        let t2490: f64 = t2132 * t2132;
+        let t2491: f64 = 0.5 * (1.0 / t2137);
+        let t2492: f64 = t2141 * t2141;
+        let t2493: f64 = 0.5 * (1.0 / t2146);
+        let t2494: f64 = t2150 * t2150;
+        let t2495: f64 = 0.5 * (1.0 / t2155);
+        let t2496: f64 = t2159 * t2159;
+        let t2497: f64 = 0.5 * (1.0 / t2164);
+        let t2498: f64 = t2168 * t2168;
+        let t2499: f64 = 0.5 * (1.0 / t2173);
+        let t2500: f64 = t2177 * t2177;
+        let t2501: f64 = 0.5 * (1.0 / t2182);
+        let t2502: f64 = t2186 * t2186;
+        let t2503: f64 = 1.0 / (1.0 + t2226);
+        let t2504: f64 = t2224 * t2224;
+        let t2505: f64 = 1.0 / (1.0 - t2226);
+        let t2506: f64 = if t2226 >= 0.0 { 1.0 - t2503 * t2504 } else { 1.0 - t2505 * t2504 };
+        let t2507: f64 = t2224 * t2225;
+        let t2508: f64 = -(t2503 * t2507);
+        let t2509: f64 = t2505 * t2507;
+        let t2510: f64 = if t2226 >= 0.0 { t2508 } else { -t2509 };
+        let t2511: f64 = if t2226 >= 0.0 { -t2224 } else { t2224 };
+        let t2512: f64 = if t2226 >= 0.0 { t2508 } else { t2509 };
+        let t2513: f64 = t2225 * t2225;
+        let t2514: f64 = if t2226 >= 0.0 { 1.0 - t2503 * t2513 } else { t2505 * t2513 - 1.0 };
+        let t2515: f64 = 1.0 / (1.0 + t2235);
+        let t2516: f64 = t2233 * t2233;
+        let t2517: f64 = 1.0 / (1.0 - t2235);
+        let t2518: f64 = if t2235 >= 0.0 { 1.0 - t2515 * t2516 } else { 1.0 - t2517 * t2516 };
+        let t2519: f64 = t2233 * t2234;
+        let t2520: f64 = -(t2515 * t2519);
+        let t2521: f64 = t2517 * t2519;
+        let t2522: f64 = if t2235 >= 0.0 { t2520 } else { -t2521 };
+        let t2523: f64 = if t2235 >= 0.0 { -t2233 } else { t2233 };
+        let t2524: f64 = if t2235 >= 0.0 { t2520 } else { t2521 };
+        let t2525: f64 = t2234 * t2234;
+        let t2526: f64 = if t2235 >= 0.0 { 1.0 - t2515 * t2525 } else { t2517 * t2525 - 1.0 };
+        let t2527: f64 = 1.0 / (1.0 + t2244);
+        let t2528: f64 = t2242 * t2242;
+        let t2529: f64 = 1.0 / (1.0 - t2244);
+        let t2530: f64 = if t2244 >= 0.0 { 1.0 - t2527 * t2528 } else { 1.0 - t2529 * t2528 };
+        let t2531: f64 = t2242 * t2243;
+        let t2532: f64 = -(t2527 * t2531);
+        let t2533: f64 = t2529 * t2531;
+        let t2534: f64 = if t2244 >= 0.0 { t2532 } else { -t2533 };
+        let t2535: f64 = if t2244 >= 0.0 { -t2242 } else { t2242 };
+        let t2536: f64 = if t2244 >= 0.0 { t2532 } else { t2533 };
+        let t2537: f64 = t2243 * t2243;
+        let t2538: f64 = if t2244 >= 0.0 { 1.0 - t2527 * t2537 } else { t2529 * t2537 - 1.0 };
+        let t2539: f64 = 1.0 / (1.0 + t2253);
+        let t2540: f64 = t2251 * t2251;
+        let t2541: f64 = 1.0 / (1.0 - t2253);
+        let t2542: f64 = if t2253 >= 0.0 { 1.0 - t2539 * t2540 } else { 1.0 - t2541 * t2540 };
+        let t2543: f64 = t2251 * t2252;
+        let t2544: f64 = -(t2539 * t2543);
+        let t2545: f64 = t2541 * t2543;
+        let t2546: f64 = if t2253 >= 0.0 { t2544 } else { -t2545 };
+        let t2547: f64 = if t2253 >= 0.0 { -t2251 } else { t2251 };
+        let t2548: f64 = if t2253 >= 0.0 { t2544 } else { t2545 };
+        let t2549: f64 = t2252 * t2252;
+        let t2550: f64 = if t2253 >= 0.0 { 1.0 - t2539 * t2549 } else { t2541 * t2549 - 1.0 };
+        let t2551: f64 = 1.0 / (1.0 + t2262);
+        let t2552: f64 = t2260 * t2260;
+        let t2553: f64 = 1.0 / (1.0 - t2262);
+        let t2554: f64 = if t2262 >= 0.0 { 1.0 - t2551 * t2552 } else { 1.0 - t2553 * t2552 };
+        let t2555: f64 = t2260 * t2261;
+        let t2556: f64 = -(t2551 * t2555);
+        let t2557: f64 = t2553 * t2555;
+        let t2558: f64 = if t2262 >= 0.0 { t2556 } else { -t2557 };
+        let t2559: f64 = if t2262 >= 0.0 { -t2260 } else { t2260 };
+        let t2560: f64 = if t2262 >= 0.0 { t2556 } else { t2557 };
+        let t2561: f64 = t2261 * t2261;
+        let t2562: f64 = if t2262 >= 0.0 { 1.0 - t2551 * t2561 } else { t2553 * t2561 - 1.0 };
+        let t2563: f64 = 1.0 / (1.0 + t2271);
+        let t2564: f64 = t2269 * t2269;
+        let t2565: f64 = 1.0 / (1.0 - t2271);
+        let t2566: f64 = if t2271 >= 0.0 { 1.0 - t2563 * t2564 } else { 1.0 - t2565 * t2564 };
+        let t2567: f64 = t2269 * t2270;
+        let t2568: f64 = -(t2563 * t2567);
+        let t2569: f64 = t2565 * t2567;
+        let t2570: f64 = if t2271 >= 0.0 { t2568 } else { -t2569 };
+        let t2571: f64 = if t2271 >= 0.0 { -t2269 } else { t2269 };
+        let t2572: f64 = if t2271 >= 0.0 { t2568 } else { t2569 };
+        let t2573: f64 = t2270 * t2270;
+        let t2574: f64 = if t2271 >= 0.0 { 1.0 - t2563 * t2573 } else { t2565 * t2573 - 1.0 };
+        let t2575: f64 = 1.0 / (1.0 + t2280);
+        let t2576: f64 = t2278 * t2278;
+        let t2577: f64 = 1.0 / (1.0 - t2280);
+        let t2578: f64 = if t2280 >= 0.0 { 1.0 - t2575 * t2576 } else { 1.0 - t2577 * t2576 };
+        let t2579: f64 = t2278 * t2279;
+        let t2580: f64 = -(t2575 * t2579);
+        let t2581: f64 = t2577 * t2579;
+        let t2582: f64 = if t2280 >= 0.0 { t2580 } else { -t2581 };
+        let t2583: f64 = if t2280 >= 0.0 { -t2278 } else { t2278 };
+        let t2584: f64 = if t2280 >= 0.0 { t2580 } else { t2581 };
+        let t2585: f64 = t2279 * t2279;
+        let t2586: f64 = if t2280 >= 0.0 { 1.0 - t2575 * t2585 } else { t2577 * t2585 - 1.0 };
+        let t2587: f64 = 1.0 / (1.0 + t2289);
+        let t2588: f64 = t2287 * t2287;
+        let t2589: f64 = 1.0 / (1.0 - t2289);
+        let t2590: f64 = if t2289 >= 0.0 { 1.0 - t2587 * t2588 } else { 1.0 - t2589 * t2588 };
+        let t2591: f64 = t2287 * t2288;
+        let t2592: f64 = -(t2587 * t2591);
+        let t2593: f64 = t2589 * t2591;
+        let t2594: f64 = if t2289 >= 0.0 { t2592 } else { -t2593 };
+        let t2595: f64 = if t2289 >= 0.0 { -t2287 } else { t2287 };
+        let t2596: f64 = if t2289 >= 0.0 { t2592 } else { t2593 };
+        let t2597: f64 = t2288 * t2288;
+        let t2598: f64 = if t2289 >= 0.0 { 1.0 - t2587 * t2597 } else { t2589 * t2597 - 1.0 };
+        for c in 0..0 + STATE_DIM + INPUT_DIM {
+            let mut d = [0.0; 0 + STATE_DIM + INPUT_DIM];
+            if let Some(one) = d.get_mut(c) {
+                *one = 1.0;
+            }
+            let mut col = [0.0; STATE_DIM];
+            let v1: f64 = t142 * d[12] + t146 * d[13];
+            let v2: f64 = t143 * d[12] - s.q[0][1] * d[13];
+            let v3: f64 = s.q[0][2] * v1 - s.q[0][1] * v2;
+            let v4: f64 = t138 * d[28] + t144 * d[29] + (s.omega[0][2] * v1 - s.omega[0][1] * v2);
+            let v5: f64 = t138 * d[12] + t144 * d[13];
+            let v6: f64 = s.q[0][0] * v2 - s.q[0][2] * v5;
+            let v7: f64 = t150 * d[14] + t156 * d[15];
+            let v8: f64 = t154 * d[14] + t158 * d[15];
+            let v9: f64 = s.q[1][1] * v7 - s.q[1][0] * v8;
+            let v10: f64 = t155 * d[14] - s.q[1][1] * d[15];
+            let v11: f64 = t150 * d[30] + t156 * d[31] + (s.omega[1][2] * v8 - s.omega[1][1] * v10);
+            let v12: f64 = s.omega[1][0] * v11;
+            let v13: f64 = t154 * d[30] + t158 * d[31] + (s.omega[1][0] * v10 - s.omega[1][2] * v7);
+            let v14: f64 = s.omega[1][1] * v13;
+            let v15: f64 = t155 * d[30] - s.q[1][1] * d[31]
+                + (s.omega[1][1] * v7 - s.omega[1][0] * v8);
+            let v16: f64 = s.omega[1][2] * v15;
+            let v17: f64 = s.omega[0][0] * v4;
+            let v18: f64 = t142 * d[28] + t146 * d[29] + (s.omega[0][0] * v2 - s.omega[0][2] * v5);
+            let v19: f64 = s.omega[0][1] * v18;
+            let v20: f64 = t143 * d[28] - s.q[0][1] * d[29]
+                + (s.omega[0][1] * v5 - s.omega[0][0] * v1);
+            let v21: f64 = s.omega[0][2] * v20;
+            let v22: f64 = k[18] * d[44];
+            let v23: f64 = s.r[0][0] * d[7] - s.r[0][1] * d[6];
+            let v24: f64 = s.r[1][0] * d[7] - s.r[1][1] * d[6];
+            let v25: f64 = s.r[2][0] * d[7] - s.r[2][1] * d[6];
+            let v26: f64 = s.q[0][1] * v5 - s.q[0][0] * v1;
+            let v27: f64 = s.q[0][0] * v23 + s.r[0][2] * v3 + (s.q[0][1] * v24 + s.r[1][2] * v6)
+                + (s.q[0][2] * v25 + s.r[2][2] * v26);
+            let v28: f64 = k[10] * (v17 + v17 + (v19 + v19) + (v21 + v21)) + (t11 * v22 + t10 * v27);
+            let v29: f64 = s.q[1][2] * v8 - s.q[1][1] * v10;
+            let v30: f64 = s.q[1][0] * v10 - s.q[1][2] * v7;
+            let v31: f64 = s.q[1][0] * v3 + s.q[0][0] * v29 + (s.q[1][1] * v6 + s.q[0][1] * v30)
+                + (s.q[1][2] * v26 + s.q[0][2] * v9);
+            let v32: f64 = k[19] * v31;
+            let v33: f64 = k[33] * v32;
+            let v34: f64 = k[11] * (v12 + v12 + (v14 + v14) + (v16 + v16)) + (t14 * v28 + t13 * v33);
+            let v35: f64 = t231 * (t14 * v32 + t1 * v33);
+            let v36: f64 = t166 * d[16] + t170 * d[17];
+            let v37: f64 = t167 * d[16] - s.q[2][1] * d[17];
+            let v38: f64 = s.q[2][2] * v36 - s.q[2][1] * v37;
+            let v39: f64 = t162 * d[16] + t168 * d[17];
+            let v40: f64 = s.q[2][0] * v37 - s.q[2][2] * v39;
+            let v41: f64 = s.q[2][1] * v39 - s.q[2][0] * v36;
+            let v42: f64 = s.q[2][0] * v29 + s.q[1][0] * v38 + (s.q[2][1] * v30 + s.q[1][1] * v40)
+                + (s.q[2][2] * v9 + s.q[1][2] * v41);
+            let v43: f64 = k[20] * v42;
+            let v44: f64 = t17 * v43 + t2 * v35;
+            let v45: f64 = t162 * d[32] + t168 * d[33] + (s.omega[2][2] * v36 - s.omega[2][1] * v37);
+            let v46: f64 = s.omega[2][0] * v45;
+            let v47: f64 = t166 * d[32] + t170 * d[33] + (s.omega[2][0] * v37 - s.omega[2][2] * v39);
+            let v48: f64 = s.omega[2][1] * v47;
+            let v49: f64 = t167 * d[32] - s.q[2][1] * d[33]
+                + (s.omega[2][1] * v39 - s.omega[2][0] * v36);
+            let v50: f64 = s.omega[2][2] * v49;
+            let v51: f64 = k[12] * (v46 + v46 + (v48 + v48) + (v50 + v50)) + (t18 * v34 + t16 * v44);
+            let v52: f64 = t232 * (t18 * v43 + t2 * v44);
+            let v53: f64 = t178 * d[18] + t182 * d[19];
+            let v54: f64 = t179 * d[18] - s.q[3][1] * d[19];
+            let v55: f64 = s.q[3][2] * v53 - s.q[3][1] * v54;
+            let v56: f64 = t174 * d[18] + t180 * d[19];
+            let v57: f64 = s.q[3][0] * v54 - s.q[3][2] * v56;
+            let v58: f64 = s.q[3][1] * v56 - s.q[3][0] * v53;
+            let v59: f64 = s.q[3][0] * v38 + s.q[2][0] * v55 + (s.q[3][1] * v40 + s.q[2][1] * v57)
+                + (s.q[3][2] * v41 + s.q[2][2] * v58);
+            let v60: f64 = k[21] * v59;
+            let v61: f64 = t21 * v60 + t3 * v52;
+            let v62: f64 = t174 * d[34] + t180 * d[35] + (s.omega[3][2] * v53 - s.omega[3][1] * v54);
+            let v63: f64 = s.omega[3][0] * v62;
+            let v64: f64 = t178 * d[34] + t182 * d[35] + (s.omega[3][0] * v54 - s.omega[3][2] * v56);
+            let v65: f64 = s.omega[3][1] * v64;
+            let v66: f64 = t179 * d[34] - s.q[3][1] * d[35]
+                + (s.omega[3][1] * v56 - s.omega[3][0] * v53);
+            let v67: f64 = s.omega[3][2] * v66;
+            let v68: f64 = k[13] * (v63 + v63 + (v65 + v65) + (v67 + v67)) + (t22 * v51 + t20 * v61);
+            let v69: f64 = t233 * (t22 * v60 + t3 * v61);
+            let v70: f64 = t190 * d[20] + t194 * d[21];
+            let v71: f64 = t191 * d[20] - s.q[4][1] * d[21];
+            let v72: f64 = s.q[4][2] * v70 - s.q[4][1] * v71;
+            let v73: f64 = t186 * d[20] + t192 * d[21];
+            let v74: f64 = s.q[4][0] * v71 - s.q[4][2] * v73;
+            let v75: f64 = s.q[4][1] * v73 - s.q[4][0] * v70;
+            let v76: f64 = s.q[4][0] * v55 + s.q[3][0] * v72 + (s.q[4][1] * v57 + s.q[3][1] * v74)
+                + (s.q[4][2] * v58 + s.q[3][2] * v75);
+            let v77: f64 = k[22] * v76;
+            let v78: f64 = t25 * v77 + t4 * v69;
+            let v79: f64 = t186 * d[36] + t192 * d[37] + (s.omega[4][2] * v70 - s.omega[4][1] * v71);
+            let v80: f64 = s.omega[4][0] * v79;
+            let v81: f64 = t190 * d[36] + t194 * d[37] + (s.omega[4][0] * v71 - s.omega[4][2] * v73);
+            let v82: f64 = s.omega[4][1] * v81;
+            let v83: f64 = t191 * d[36] - s.q[4][1] * d[37]
+                + (s.omega[4][1] * v73 - s.omega[4][0] * v70);
+            let v84: f64 = s.omega[4][2] * v83;
+            let v85: f64 = t202 * d[22] + t206 * d[23];
+            let v86: f64 = t203 * d[22] - s.q[5][1] * d[23];
+            let v87: f64 = t198 * d[38] + t204 * d[39] + (s.omega[5][2] * v85 - s.omega[5][1] * v86);
+            let v88: f64 = s.omega[5][0] * v87;
+            let v89: f64 = t198 * d[22] + t204 * d[23];
+            let v90: f64 = t202 * d[38] + t206 * d[39] + (s.omega[5][0] * v86 - s.omega[5][2] * v89);
+            let v91: f64 = s.omega[5][1] * v90;
+            let v92: f64 = t203 * d[38] - s.q[5][1] * d[39]
+                + (s.omega[5][1] * v89 - s.omega[5][0] * v85);
+            let v93: f64 = s.omega[5][2] * v92;
+            let v94: f64 = t214 * d[24] + t218 * d[25];
+            let v95: f64 = t215 * d[24] - s.q[6][1] * d[25];
+            let v96: f64 = t210 * d[40] + t216 * d[41] + (s.omega[6][2] * v94 - s.omega[6][1] * v95);
+            let v97: f64 = s.omega[6][0] * v96;
+            let v98: f64 = t210 * d[24] + t216 * d[25];
+            let v99: f64 = t214 * d[40] + t218 * d[41] + (s.omega[6][0] * v95 - s.omega[6][2] * v98);
+            let v100: f64 = s.omega[6][1] * v99;
+            let v101: f64 = t215 * d[40] - s.q[6][1] * d[41]
+                + (s.omega[6][1] * v98 - s.omega[6][0] * v94);
+            let v102: f64 = s.omega[6][2] * v101;
+            let v103: f64 = t226 * d[26] + t230 * d[27];
+            let v104: f64 = t227 * d[26] - s.q[7][1] * d[27];
+            let v105: f64 = t222 * d[42] + t228 * d[43]
+                + (s.omega[7][2] * v103 - s.omega[7][1] * v104);
+            let v106: f64 = s.omega[7][0] * v105;
+            let v107: f64 = t222 * d[26] + t228 * d[27];
+            let v108: f64 = t226 * d[42] + t230 * d[43]
+                + (s.omega[7][0] * v104 - s.omega[7][2] * v107);
+            let v109: f64 = s.omega[7][1] * v108;
+            let v110: f64 = t227 * d[42] - s.q[7][1] * d[43]
+                + (s.omega[7][1] * v107 - s.omega[7][0] * v103);
+            let v111: f64 = s.omega[7][2] * v110;
+            let v112: f64 = k[17] * (v106 + v106 + (v109 + v109) + (v111 + v111));
+            let v113: f64 = s.q[6][2] * v94 - s.q[6][1] * v95;
+            let v114: f64 = s.q[7][2] * v103 - s.q[7][1] * v104;
+            let v115: f64 = s.q[6][0] * v95 - s.q[6][2] * v98;
+            let v116: f64 = s.q[7][0] * v104 - s.q[7][2] * v107;
+            let v117: f64 = s.q[6][1] * v98 - s.q[6][0] * v94;
+            let v118: f64 = s.q[7][1] * v107 - s.q[7][0] * v103;
+            let v119: f64 = s.q[7][0] * v113 + s.q[6][0] * v114
+                + (s.q[7][1] * v115 + s.q[6][1] * v116) + (s.q[7][2] * v117 + s.q[6][2] * v118);
+            let v120: f64 = k[25] * v119;
+            let v121: f64 = k[34] * v120;
+            let v122: f64 = k[16] * (v97 + v97 + (v100 + v100) + (v102 + v102))
+                + (t26 * v112 + t9 * v121);
+            let v123: f64 = s.q[5][2] * v85 - s.q[5][1] * v86;
+            let v124: f64 = s.q[5][0] * v86 - s.q[5][2] * v89;
+            let v125: f64 = s.q[5][1] * v89 - s.q[5][0] * v85;
+            let v126: f64 = s.q[6][0] * v123 + s.q[5][0] * v113
+                + (s.q[6][1] * v124 + s.q[5][1] * v115) + (s.q[6][2] * v125 + s.q[5][2] * v117);
+            let v127: f64 = k[24] * v126;
+            let v128: f64 = t234 * (t26 * v120 + t7 * v121);
+            let v129: f64 = t29 * v127 + t6 * v128;
+            let v130: f64 = k[15] * (v88 + v88 + (v91 + v91) + (v93 + v93))
+                + (t30 * v122 + t28 * v129);
+            let v131: f64 = s.q[5][0] * v72 + s.q[4][0] * v123
+                + (s.q[5][1] * v74 + s.q[4][1] * v124) + (s.q[5][2] * v75 + s.q[4][2] * v125);
+            let v132: f64 = k[23] * v131;
+            let v133: f64 = t235 * (t30 * v127 + t6 * v129);
+            let v134: f64 = t33 * v132 + t5 * v133;
+            let v135: f64 = k[14] * (v80 + v80 + (v82 + v82) + (v84 + v84))
+                + (t34 * v68 + t24 * v78) + (t35 * v130 + t32 * v134);
+            let v136: f64 = t38 * v135
+                - t37 * (t236 * (-(t34 * v77 + t4 * v78) - (t35 * v132 + t5 * v134)));
+            let v137: f64 = t25 * v68 + t24 * v69 + (tension_4 * v78 + t34 * v136);
+            let v138: f64 = t21 * v51 + t20 * v52 + (tension_3 * v61 + t22 * v137);
+            let v139: f64 = t17 * v34 + t16 * v35 + (tension_2 * v44 + t18 * v138);
+            let v140: f64 = tension_1 * v9 + s.q[1][2] * v139;
+            let v141: f64 = k[33] * v28 + (tension_1 * v33 + t14 * v139);
+            let v142: f64 = tension_0 * v26 + s.q[0][2] * v141;
+            let v143: f64 = k[19] * (v140 - v142);
+            let v144: f64 = k[18] * (v142 - (u.f * v25 + s.r[2][2] * d[44]));
+            let v145: f64 = k[35] * (v143 - v144);
+            let v146: f64 = tension_1 * v30 + s.q[1][1] * v139;
+            let v147: f64 = tension_0 * v6 + s.q[0][1] * v141;
+            let v148: f64 = k[19] * (v146 - v147);
+            let v149: f64 = k[18] * (v147 - (u.f * v24 + s.r[1][2] * d[44]));
+            let v150: f64 = k[35] * (v148 - v149);
+            let v151: f64 = t50 * v6 + s.q[0][1] * v145 - (t46 * v26 + s.q[0][2] * v150);
+            let v152: f64 = tension_1 * v29 + s.q[1][0] * v139;
+            let v153: f64 = tension_0 * v3 + s.q[0][0] * v141;
+            let v154: f64 = k[19] * (v152 - v153);
+            let v155: f64 = k[18] * (v153 - (u.f * v23 + s.r[0][2] * d[44]));
+            let v156: f64 = k[35] * (v154 - v155);
+            let v157: f64 = t42 * v26 + s.q[0][2] * v156 - (t50 * v3 + s.q[0][0] * v145);
+            let v158: f64 = t46 * v3 + s.q[0][0] * v150 - (t42 * v6 + s.q[0][1] * v156);
+            let v159: f64 = t109 * v6 + s.q[0][1] * v157 + (t108 * v3 + s.q[0][0] * v151)
+                + (t110 * v26 + s.q[0][2] * v158);
+            let v160: f64 = v151 - (v3 * t238 + s.q[0][0] * v159);
+            let v161: f64 = v4 + t237 * v160;
+            let v162: f64 = v18 * t237;
+            let v163: f64 = v158 - (v26 * t238 + s.q[0][2] * v159);
+            let v164: f64 = v20 + t237 * v163;
+            let v165: f64 = v20 * t237;
+            let v166: f64 = v157 - (v6 * t238 + s.q[0][1] * v159);
+            let v167: f64 = v18 + t237 * v166;
+            let v168: f64 = t506 * v162 + t250 * v164 - (t504 * v165 + t251 * v167);
+            let v169: f64 = v4 * t237;
+            let v170: f64 = t249 * v169;
+            let v171: f64 = t250 * v162;
+            let v172: f64 = t251 * v165;
+            let v173: f64 = 0.5 * ((v170 + v170 + (v171 + v171) + (v172 + v172)) * t2389);
+            let v174: f64 = t291 * v173;
+            let v175: f64 = t290 * v173;
+            let v176: f64 = v173 * t2390;
+            let v177: f64 = t301 * (t297 * (v174 * t2391) - t298 * (v174 - t289 * v175))
+                + t299 * (-(t300 * v176) - t292 * (0.25 * v176));
+            let v178: f64 = t504 * v169 + t249 * v167 - (t502 * v162 + t250 * v161);
+            let v179: f64 = t502 * v165 + t251 * v161 - (t506 * v169 + t249 * v164);
+            let v180: f64 = t509 * v162 + t250 * v178 - (t508 * v165 + t251 * v179);
+            let v181: f64 = v161 + 0.5 * v168 + (t510 * v177 + t302 * v180);
+            let v182: f64 = t237 * v181;
+            let v183: f64 = t847 * v182;
+            let v184: f64 = t507 * v165 + t251 * v168 - (t509 * v169 + t249 * v178);
+            let v185: f64 = v167 + 0.5 * v179 + (t511 * v177 + t302 * v184);
+            let v186: f64 = t237 * v185;
+            let v187: f64 = t849 * v186;
+            let v188: f64 = t508 * v169 + t249 * v179 - (t507 * v162 + t250 * v168);
+            let v189: f64 = v164 + 0.5 * v178 + (t512 * v177 + t302 * v188);
+            let v190: f64 = t237 * v189;
+            let v191: f64 = t851 * v190;
+            let v192: f64 = 0.5 * ((v183 + v183 + (v187 + v187) + (v191 + v191)) * t2422);
+            let v193: f64 = t912 * v192;
+            let v194: f64 = v192 * t2423;
+            let v195: f64 = t913 * v193 - t911 * v194;
+            let v196: f64 = t911 * v192;
+            let v197: f64 = t912 * v195 - t914 * v196;
+            let v198: f64 = v26 * t849 + s.q[0][2] * v186 - (v6 * t851 + s.q[0][1] * v190);
+            let v199: f64 = t916 * v195 + t914 * (0.5 * v195);
+            let v200: f64 = v6 * t847 + s.q[0][1] * v182 - (v3 * t849 + s.q[0][0] * v186);
+            let v201: f64 = v3 * t851 + s.q[0][0] * v190 - (v26 * t847 + s.q[0][2] * v182);
+            let v202: f64 = t1050 * v197 + t915 * v198
+                + (t1053 * v199 + t917 * (t1052 * v186 + t849 * v200 - (t1051 * v190 + t851 * v201)));
+            let v203: f64 = v3 + v202;
+            let v204: f64 = t292 * v174 - t290 * v176;
+            let v205: f64 = t291 * v204 - t293 * v175;
+            let v206: f64 = v3 * t251 + s.q[0][0] * v165 - (v26 * t249 + s.q[0][2] * v169);
+            let v207: f64 = t295 * v204 + t293 * (0.5 * v204);
+            let v208: f64 = v26 * t250 + s.q[0][2] * v162 - (v6 * t251 + s.q[0][1] * v165);
+            let v209: f64 = v6 * t249 + s.q[0][1] * v169 - (v3 * t250 + s.q[0][0] * v162);
+            let v210: f64 = t430 * v205 + t294 * v206
+                + (t433 * v207 + t296 * (t429 * v165 + t251 * v208 - (t431 * v169 + t249 * v209)));
+            let v211: f64 = v6 + v210;
+            let v212: f64 = v11 * t237;
+            let v213: f64 = t252 * v212;
+            let v214: f64 = v13 * t237;
+            let v215: f64 = t253 * v214;
+            let v216: f64 = v15 * t237;
+            let v217: f64 = t254 * v216;
+            let v218: f64 = 0.5 * ((v213 + v213 + (v215 + v215) + (v217 + v217)) * t2392);
+            let v219: f64 = t306 * v218;
+            let v220: f64 = v218 * t2393;
+            let v221: f64 = t307 * v219 - t305 * v220;
+            let v222: f64 = t305 * v218;
+            let v223: f64 = t306 * v221 - t308 * v222;
+            let v224: f64 = v30 * t252 + s.q[1][1] * v212 - (v29 * t253 + s.q[1][0] * v214);
+            let v225: f64 = t310 * v221 + t308 * (0.5 * v221);
+            let v226: f64 = v29 * t254 + s.q[1][0] * v216 - (v9 * t252 + s.q[1][2] * v212);
+            let v227: f64 = v9 * t253 + s.q[1][2] * v214 - (v30 * t254 + s.q[1][1] * v216);
+            let v228: f64 = t440 * v223 + t309 * v224
+                + (t443 * v225 + t311 * (t439 * v212 + t252 * v226 - (t438 * v214 + t253 * v227)));
+            let v229: f64 = v9 + v228;
+            let v230: f64 = tension_2 * v41 + s.q[2][2] * v138;
+            let v231: f64 = k[20] * (v230 - v140);
+            let v232: f64 = k[36] * (v231 - v143);
+            let v233: f64 = tension_2 * v40 + s.q[2][1] * v138;
+            let v234: f64 = k[20] * (v233 - v146);
+            let v235: f64 = k[36] * (v234 - v148);
+            let v236: f64 = t59 * v30 + s.q[1][1] * v232 - (t56 * v9 + s.q[1][2] * v235);
+            let v237: f64 = tension_2 * v38 + s.q[2][0] * v138;
+            let v238: f64 = k[20] * (v237 - v152);
+            let v239: f64 = k[36] * (v238 - v154);
+            let v240: f64 = t53 * v9 + s.q[1][2] * v239 - (t59 * v29 + s.q[1][0] * v232);
+            let v241: f64 = t56 * v29 + s.q[1][0] * v235 - (t53 * v30 + s.q[1][1] * v239);
+            let v242: f64 = t112 * v30 + s.q[1][1] * v240 + (t111 * v29 + s.q[1][0] * v236)
+                + (t113 * v9 + s.q[1][2] * v241);
+            let v243: f64 = v236 - (v29 * t239 + s.q[1][0] * v242);
+            let v244: f64 = v11 + t237 * v243;
+            let v245: f64 = v241 - (v9 * t239 + s.q[1][2] * v242);
+            let v246: f64 = v15 + t237 * v245;
+            let v247: f64 = v240 - (v30 * t239 + s.q[1][1] * v242);
+            let v248: f64 = v13 + t237 * v247;
+            let v249: f64 = t521 * v214 + t253 * v246 - (t519 * v216 + t254 * v248);
+            let v250: f64 = t519 * v212 + t252 * v248 - (t517 * v214 + t253 * v244);
+            let v251: f64 = t517 * v216 + t254 * v244 - (t521 * v212 + t252 * v246);
+            let v252: f64 = t524 * v214 + t253 * v250 - (t523 * v216 + t254 * v251);
+            let v253: f64 = t528
+                * (v244 + (t522 * v223 + t309 * v249 + (t525 * v225 + t311 * v252)));
+            let v254: f64 = t522 * v216 + t254 * v249 - (t524 * v212 + t252 * v250);
+            let v255: f64 = t529
+                * (v248 + (t523 * v223 + t309 * v251 + (t526 * v225 + t311 * v254)));
+            let v256: f64 = t523 * v212 + t252 * v251 - (t522 * v214 + t253 * v249);
+            let v257: f64 = t530
+                * (v246 + (t524 * v223 + t309 * v250 + (t527 * v225 + t311 * v256)));
+            let v258: f64 = t513
+                * (v161 + (t507 * v205 + t294 * v168 + (t510 * v207 + t296 * v180)));
+            let v259: f64 = t514
+                * (v167 + (t508 * v205 + t294 * v179 + (t511 * v207 + t296 * v184)));
+            let v260: f64 = t515
+                * (v164 + (t509 * v205 + t294 * v178 + (t512 * v207 + t296 * v188)));
+            let v261: f64 = d[9] * t237;
+            let v262: f64 = t246 * v261;
+            let v263: f64 = d[10] * t237;
+            let v264: f64 = t247 * v263;
+            let v265: f64 = d[11] * t237;
+            let v266: f64 = t248 * v265;
+            let v267: f64 = 0.5 * ((v262 + v262 + (v264 + v264) + (v266 + v266)) * t2386);
+            let v268: f64 = t276 * v267;
+            let v269: f64 = v267 * t2387;
+            let v270: f64 = t277 * v268 - t275 * v269;
+            let v271: f64 = t275 * v267;
+            let v272: f64 = t276 * v270 - t278 * v271;
+            let v273: f64 = s.r[0][1] * d[8] - s.r[0][2] * d[7];
+            let v274: f64 = s.r[0][2] * d[6] - s.r[0][0] * d[8];
+            let v275: f64 = t280 * v270 + t278 * (0.5 * v270);
+            let v276: f64 = t408 * v263
+                + t247 * (v274 * t248 + s.r[0][1] * v265 - (v23 * t247 + s.r[0][2] * v263))
+                - (t409 * v261 + t246 * (v23 * t246 + s.r[0][2] * v261 - (v273 * t248 + s.r[0][0] * v265)));
+            let v277: f64 = t410 * v272
+                + t279 * (v273 * t247 + s.r[0][0] * v263 - (v274 * t246 + s.r[0][1] * v261))
+                + (t411 * v275 + t281 * v276);
+            let v278: f64 = v23 + v277;
+            let v279: f64 = t429 * v205 + t294 * v208
+                + (t432 * v207 + t296 * (t431 * v162 + t250 * v209 - (t430 * v165 + t251 * v206)));
+            let v280: f64 = v3 + v279;
+            let v281: f64 = s.r[1][1] * d[8] - s.r[1][2] * d[7];
+            let v282: f64 = s.r[1][2] * d[6] - s.r[1][0] * d[8];
+            let v283: f64 = t413 * v263
+                + t247 * (v282 * t248 + s.r[1][1] * v265 - (v24 * t247 + s.r[1][2] * v263))
+                - (t414 * v261 + t246 * (v24 * t246 + s.r[1][2] * v261 - (v281 * t248 + s.r[1][0] * v265)));
+            let v284: f64 = t415 * v272
+                + t279 * (v281 * t247 + s.r[1][0] * v263 - (v282 * t246 + s.r[1][1] * v261))
+                + (t416 * v275 + t281 * v283);
+            let v285: f64 = v24 + v284;
+            let v286: f64 = s.r[2][1] * d[8] - s.r[2][2] * d[7];
+            let v287: f64 = s.r[2][2] * d[6] - s.r[2][0] * d[8];
+            let v288: f64 = t418 * v263
+                + t247 * (v287 * t248 + s.r[2][1] * v265 - (v25 * t247 + s.r[2][2] * v263))
+                - (t419 * v261 + t246 * (v25 * t246 + s.r[2][2] * v261 - (v286 * t248 + s.r[2][0] * v265)));
+            let v289: f64 = t420 * v272
+                + t279 * (v286 * t247 + s.r[2][0] * v263 - (v287 * t246 + s.r[2][1] * v261))
+                + (t421 * v275 + t281 * v288);
+            let v290: f64 = v25 + v289;
+            let v291: f64 = t431 * v205 + t294 * v209
+                + (t434 * v207 + t296 * (t430 * v169 + t249 * v206 - (t429 * v162 + t250 * v208)));
+            let v292: f64 = v26 + v291;
+            let v293: f64 = t10
+                * (t435 * v278 + t412 * v280 + (t436 * v285 + t417 * v211) + (t437 * v290 + t422 * v292));
+            let v294: f64 = k[10] * (v258 + v258 + (v259 + v259) + (v260 + v260))
+                + (v22 * t629 + v293);
+            let v295: f64 = t438 * v223 + t309 * v227
+                + (t441 * v225 + t311 * (t440 * v214 + t253 * v224 - (t439 * v216 + t254 * v226)));
+            let v296: f64 = v29 + v295;
+            let v297: f64 = t439 * v223 + t309 * v226
+                + (t442 * v225 + t311 * (t438 * v216 + t254 * v227 - (t440 * v212 + t252 * v224)));
+            let v298: f64 = v30 + v297;
+            let v299: f64 = k[19]
+                * (t444 * v280 + t435 * v296 + (t445 * v211 + t436 * v298) + (t446 * v292 + t437 * v229));
+            let v300: f64 = k[33] * v299;
+            let v301: f64 = k[11] * (v253 + v253 + (v255 + v255) + (v257 + v257))
+                + (t631 * v294 + t630 * v300);
+            let v302: f64 = (t631 * v299 + t621 * v300) * t2413;
+            let v303: f64 = v45 * t237;
+            let v304: f64 = t255 * v303;
+            let v305: f64 = v47 * t237;
+            let v306: f64 = t256 * v305;
+            let v307: f64 = v49 * t237;
+            let v308: f64 = t257 * v307;
+            let v309: f64 = 0.5 * ((v304 + v304 + (v306 + v306) + (v308 + v308)) * t2395);
+            let v310: f64 = t321 * v309;
+            let v311: f64 = v309 * t2396;
+            let v312: f64 = t322 * v310 - t320 * v311;
+            let v313: f64 = t320 * v309;
+            let v314: f64 = t321 * v312 - t323 * v313;
+            let v315: f64 = v41 * t256 + s.q[2][2] * v305 - (v40 * t257 + s.q[2][1] * v307);
+            let v316: f64 = t325 * v312 + t323 * (0.5 * v312);
+            let v317: f64 = v40 * t255 + s.q[2][1] * v303 - (v38 * t256 + s.q[2][0] * v305);
+            let v318: f64 = v38 * t257 + s.q[2][0] * v307 - (v41 * t255 + s.q[2][2] * v303);
+            let v319: f64 = t447 * v314 + t324 * v315
+                + (t450 * v316 + t326 * (t449 * v305 + t256 * v317 - (t448 * v307 + t257 * v318)));
+            let v320: f64 = v38 + v319;
+            let v321: f64 = t448 * v314 + t324 * v318
+                + (t451 * v316 + t326 * (t447 * v307 + t257 * v315 - (t449 * v303 + t255 * v317)));
+            let v322: f64 = v40 + v321;
+            let v323: f64 = t449 * v314 + t324 * v317
+                + (t452 * v316 + t326 * (t448 * v303 + t255 * v318 - (t447 * v305 + t256 * v315)));
+            let v324: f64 = v41 + v323;
+            let v325: f64 = k[20]
+                * (t453 * v296 + t444 * v320 + (t454 * v298 + t445 * v322) + (t455 * v229 + t446 * v324));
+            let v326: f64 = t633 * v325 + t622 * v302;
+            let v327: f64 = tension_3 * v58 + s.q[3][2] * v137;
+            let v328: f64 = k[21] * (v327 - v230);
+            let v329: f64 = k[37] * (v328 - v231);
+            let v330: f64 = tension_3 * v57 + s.q[3][1] * v137;
+            let v331: f64 = k[21] * (v330 - v233);
+            let v332: f64 = k[37] * (v331 - v234);
+            let v333: f64 = t68 * v40 + s.q[2][1] * v329 - (t65 * v41 + s.q[2][2] * v332);
+            let v334: f64 = tension_3 * v55 + s.q[3][0] * v137;
+            let v335: f64 = k[21] * (v334 - v237);
+            let v336: f64 = k[37] * (v335 - v238);
+            let v337: f64 = t62 * v41 + s.q[2][2] * v336 - (t68 * v38 + s.q[2][0] * v329);
+            let v338: f64 = t65 * v38 + s.q[2][0] * v332 - (t62 * v40 + s.q[2][1] * v336);
+            let v339: f64 = t115 * v40 + s.q[2][1] * v337 + (t114 * v38 + s.q[2][0] * v333)
+                + (t116 * v41 + s.q[2][2] * v338);
+            let v340: f64 = v333 - (v38 * t240 + s.q[2][0] * v339);
+            let v341: f64 = v45 + t237 * v340;
+            let v342: f64 = v338 - (v41 * t240 + s.q[2][2] * v339);
+            let v343: f64 = v49 + t237 * v342;
+            let v344: f64 = v337 - (v40 * t240 + s.q[2][1] * v339);
+            let v345: f64 = v47 + t237 * v344;
+            let v346: f64 = t536 * v305 + t256 * v343 - (t534 * v307 + t257 * v345);
+            let v347: f64 = t534 * v303 + t255 * v345 - (t532 * v305 + t256 * v341);
+            let v348: f64 = t532 * v307 + t257 * v341 - (t536 * v303 + t255 * v343);
+            let v349: f64 = t539 * v305 + t256 * v347 - (t538 * v307 + t257 * v348);
+            let v350: f64 = t543
+                * (v341 + (t537 * v314 + t324 * v346 + (t540 * v316 + t326 * v349)));
+            let v351: f64 = t537 * v307 + t257 * v346 - (t539 * v303 + t255 * v347);
+            let v352: f64 = t544
+                * (v345 + (t538 * v314 + t324 * v348 + (t541 * v316 + t326 * v351)));
+            let v353: f64 = t538 * v303 + t255 * v348 - (t537 * v305 + t256 * v346);
+            let v354: f64 = t545
+                * (v343 + (t539 * v314 + t324 * v347 + (t542 * v316 + t326 * v353)));
+            let v355: f64 = k[12] * (v350 + v350 + (v352 + v352) + (v354 + v354))
+                + (t634 * v301 + t632 * v326);
+            let v356: f64 = (t634 * v325 + t622 * v326) * t2414;
+            let v357: f64 = v62 * t237;
+            let v358: f64 = t258 * v357;
+            let v359: f64 = v64 * t237;
+            let v360: f64 = t259 * v359;
+            let v361: f64 = v66 * t237;
+            let v362: f64 = t260 * v361;
+            let v363: f64 = 0.5 * ((v358 + v358 + (v360 + v360) + (v362 + v362)) * t2398);
+            let v364: f64 = t336 * v363;
+            let v365: f64 = v363 * t2399;
+            let v366: f64 = t337 * v364 - t335 * v365;
+            let v367: f64 = t335 * v363;
+            let v368: f64 = t336 * v366 - t338 * v367;
+            let v369: f64 = v58 * t259 + s.q[3][2] * v359 - (v57 * t260 + s.q[3][1] * v361);
+            let v370: f64 = t340 * v366 + t338 * (0.5 * v366);
+            let v371: f64 = v57 * t258 + s.q[3][1] * v357 - (v55 * t259 + s.q[3][0] * v359);
+            let v372: f64 = v55 * t260 + s.q[3][0] * v361 - (v58 * t258 + s.q[3][2] * v357);
+            let v373: f64 = t456 * v368 + t339 * v369
+                + (t459 * v370 + t341 * (t458 * v359 + t259 * v371 - (t457 * v361 + t260 * v372)));
+            let v374: f64 = v55 + v373;
+            let v375: f64 = t457 * v368 + t339 * v372
+                + (t460 * v370 + t341 * (t456 * v361 + t260 * v369 - (t458 * v357 + t258 * v371)));
+            let v376: f64 = v57 + v375;
+            let v377: f64 = t458 * v368 + t339 * v371
+                + (t461 * v370 + t341 * (t457 * v357 + t258 * v372 - (t456 * v359 + t259 * v369)));
+            let v378: f64 = v58 + v377;
+            let v379: f64 = k[21]
+                * (t462 * v320 + t453 * v374 + (t463 * v322 + t454 * v376) + (t464 * v324 + t455 * v378));
+            let v380: f64 = t636 * v379 + t623 * v356;
+            let v381: f64 = tension_4 * v75 + s.q[4][2] * v136;
+            let v382: f64 = k[22] * (v381 - v327);
+            let v383: f64 = k[38] * (v382 - v328);
+            let v384: f64 = tension_4 * v74 + s.q[4][1] * v136;
+            let v385: f64 = k[22] * (v384 - v330);
+            let v386: f64 = k[38] * (v385 - v331);
+            let v387: f64 = t77 * v57 + s.q[3][1] * v383 - (t74 * v58 + s.q[3][2] * v386);
+            let v388: f64 = tension_4 * v72 + s.q[4][0] * v136;
+            let v389: f64 = k[22] * (v388 - v334);
+            let v390: f64 = k[38] * (v389 - v335);
+            let v391: f64 = t71 * v58 + s.q[3][2] * v390 - (t77 * v55 + s.q[3][0] * v383);
+            let v392: f64 = t74 * v55 + s.q[3][0] * v386 - (t71 * v57 + s.q[3][1] * v390);
+            let v393: f64 = t118 * v57 + s.q[3][1] * v391 + (t117 * v55 + s.q[3][0] * v387)
+                + (t119 * v58 + s.q[3][2] * v392);
+            let v394: f64 = v387 - (v55 * t241 + s.q[3][0] * v393);
+            let v395: f64 = v62 + t237 * v394;
+            let v396: f64 = v392 - (v58 * t241 + s.q[3][2] * v393);
+            let v397: f64 = v66 + t237 * v396;
+            let v398: f64 = v391 - (v57 * t241 + s.q[3][1] * v393);
+            let v399: f64 = v64 + t237 * v398;
+            let v400: f64 = t551 * v359 + t259 * v397 - (t549 * v361 + t260 * v399);
+            let v401: f64 = t549 * v357 + t258 * v399 - (t547 * v359 + t259 * v395);
+            let v402: f64 = t547 * v361 + t260 * v395 - (t551 * v357 + t258 * v397);
+            let v403: f64 = t554 * v359 + t259 * v401 - (t553 * v361 + t260 * v402);
+            let v404: f64 = t558
+                * (v395 + (t552 * v368 + t339 * v400 + (t555 * v370 + t341 * v403)));
+            let v405: f64 = t552 * v361 + t260 * v400 - (t554 * v357 + t258 * v401);
+            let v406: f64 = t559
+                * (v399 + (t553 * v368 + t339 * v402 + (t556 * v370 + t341 * v405)));
+            let v407: f64 = t553 * v357 + t258 * v402 - (t552 * v359 + t259 * v400);
+            let v408: f64 = t560
+                * (v397 + (t554 * v368 + t339 * v401 + (t557 * v370 + t341 * v407)));
+            let v409: f64 = k[13] * (v404 + v404 + (v406 + v406) + (v408 + v408))
+                + (t637 * v355 + t635 * v380);
+            let v410: f64 = (t637 * v379 + t623 * v380) * t2415;
+            let v411: f64 = v79 * t237;
+            let v412: f64 = t261 * v411;
+            let v413: f64 = v81 * t237;
+            let v414: f64 = t262 * v413;
+            let v415: f64 = v83 * t237;
+            let v416: f64 = t263 * v415;
+            let v417: f64 = 0.5 * ((v412 + v412 + (v414 + v414) + (v416 + v416)) * t2401);
+            let v418: f64 = t351 * v417;
+            let v419: f64 = v417 * t2402;
+            let v420: f64 = t352 * v418 - t350 * v419;
+            let v421: f64 = t350 * v417;
+            let v422: f64 = t351 * v420 - t353 * v421;
+            let v423: f64 = v75 * t262 + s.q[4][2] * v413 - (v74 * t263 + s.q[4][1] * v415);
+            let v424: f64 = t355 * v420 + t353 * (0.5 * v420);
+            let v425: f64 = v74 * t261 + s.q[4][1] * v411 - (v72 * t262 + s.q[4][0] * v413);
+            let v426: f64 = v72 * t263 + s.q[4][0] * v415 - (v75 * t261 + s.q[4][2] * v411);
+            let v427: f64 = t465 * v422 + t354 * v423
+                + (t468 * v424 + t356 * (t467 * v413 + t262 * v425 - (t466 * v415 + t263 * v426)));
+            let v428: f64 = v72 + v427;
+            let v429: f64 = t466 * v422 + t354 * v426
+                + (t469 * v424 + t356 * (t465 * v415 + t263 * v423 - (t467 * v411 + t261 * v425)));
+            let v430: f64 = v74 + v429;
+            let v431: f64 = t467 * v422 + t354 * v425
+                + (t470 * v424 + t356 * (t466 * v411 + t261 * v426 - (t465 * v413 + t262 * v423)));
+            let v432: f64 = v75 + v431;
+            let v433: f64 = k[22]
+                * (t471 * v374 + t462 * v428 + (t472 * v376 + t463 * v430) + (t473 * v378 + t464 * v432));
+            let v434: f64 = t639 * v433 + t624 * v410;
+            let v435: f64 = t33 * v130 + t32 * v133 + (tension_4 * v134 + t35 * v136);
+            let v436: f64 = tension_5 * v125 + s.q[5][2] * v435;
+            let v437: f64 = k[23] * (v436 - v381);
+            let v438: f64 = k[39] * (v437 - v382);
+            let v439: f64 = tension_5 * v124 + s.q[5][1] * v435;
+            let v440: f64 = k[23] * (v439 - v384);
+            let v441: f64 = k[39] * (v440 - v385);
+            let v442: f64 = t86 * v74 + s.q[4][1] * v438 - (t83 * v75 + s.q[4][2] * v441);
+            let v443: f64 = tension_5 * v123 + s.q[5][0] * v435;
+            let v444: f64 = k[23] * (v443 - v388);
+            let v445: f64 = k[39] * (v444 - v389);
+            let v446: f64 = t80 * v75 + s.q[4][2] * v445 - (t86 * v72 + s.q[4][0] * v438);
+            let v447: f64 = t83 * v72 + s.q[4][0] * v441 - (t80 * v74 + s.q[4][1] * v445);
+            let v448: f64 = t121 * v74 + s.q[4][1] * v446 + (t120 * v72 + s.q[4][0] * v442)
+                + (t122 * v75 + s.q[4][2] * v447);
+            let v449: f64 = v442 - (v72 * t242 + s.q[4][0] * v448);
+            let v450: f64 = v79 + t237 * v449;
+            let v451: f64 = v447 - (v75 * t242 + s.q[4][2] * v448);
+            let v452: f64 = v83 + t237 * v451;
+            let v453: f64 = v446 - (v74 * t242 + s.q[4][1] * v448);
+            let v454: f64 = v81 + t237 * v453;
+            let v455: f64 = t566 * v413 + t262 * v452 - (t564 * v415 + t263 * v454);
+            let v456: f64 = t564 * v411 + t261 * v454 - (t562 * v413 + t262 * v450);
+            let v457: f64 = t562 * v415 + t263 * v450 - (t566 * v411 + t261 * v452);
+            let v458: f64 = t569 * v413 + t262 * v456 - (t568 * v415 + t263 * v457);
+            let v459: f64 = t573
+                * (v450 + (t567 * v422 + t354 * v455 + (t570 * v424 + t356 * v458)));
+            let v460: f64 = t567 * v415 + t263 * v455 - (t569 * v411 + t261 * v456);
+            let v461: f64 = t574
+                * (v454 + (t568 * v422 + t354 * v457 + (t571 * v424 + t356 * v460)));
+            let v462: f64 = t568 * v411 + t261 * v457 - (t567 * v413 + t262 * v455);
+            let v463: f64 = t575
+                * (v452 + (t569 * v422 + t354 * v456 + (t572 * v424 + t356 * v462)));
+            let v464: f64 = t29 * v122 + t28 * v128 + (tension_5 * v129 + t30 * v435);
+            let v465: f64 = tension_6 * v117 + s.q[6][2] * v464;
+            let v466: f64 = k[24] * (v465 - v436);
+            let v467: f64 = k[40] * (v466 - v437);
+            let v468: f64 = tension_6 * v115 + s.q[6][1] * v464;
+            let v469: f64 = k[24] * (v468 - v439);
+            let v470: f64 = k[40] * (v469 - v440);
+            let v471: f64 = t95 * v124 + s.q[5][1] * v467 - (t92 * v125 + s.q[5][2] * v470);
+            let v472: f64 = tension_6 * v113 + s.q[6][0] * v464;
+            let v473: f64 = k[24] * (v472 - v443);
+            let v474: f64 = k[40] * (v473 - v444);
+            let v475: f64 = t89 * v125 + s.q[5][2] * v474 - (t95 * v123 + s.q[5][0] * v467);
+            let v476: f64 = t92 * v123 + s.q[5][0] * v470 - (t89 * v124 + s.q[5][1] * v474);
+            let v477: f64 = t124 * v124 + s.q[5][1] * v475 + (t123 * v123 + s.q[5][0] * v471)
+                + (t125 * v125 + s.q[5][2] * v476);
+            let v478: f64 = v471 - (v123 * t243 + s.q[5][0] * v477);
+            let v479: f64 = v87 + t237 * v478;
+            let v480: f64 = v87 * t237;
+            let v481: f64 = t264 * v480;
+            let v482: f64 = v90 * t237;
+            let v483: f64 = t265 * v482;
+            let v484: f64 = v92 * t237;
+            let v485: f64 = t266 * v484;
+            let v486: f64 = 0.5 * ((v481 + v481 + (v483 + v483) + (v485 + v485)) * t2404);
+            let v487: f64 = t366 * v486;
+            let v488: f64 = v486 * t2405;
+            let v489: f64 = t367 * v487 - t365 * v488;
+            let v490: f64 = t365 * v486;
+            let v491: f64 = t366 * v489 - t368 * v490;
+            let v492: f64 = v476 - (v125 * t243 + s.q[5][2] * v477);
+            let v493: f64 = v92 + t237 * v492;
+            let v494: f64 = v475 - (v124 * t243 + s.q[5][1] * v477);
+            let v495: f64 = v90 + t237 * v494;
+            let v496: f64 = t581 * v482 + t265 * v493 - (t579 * v484 + t266 * v495);
+            let v497: f64 = t370 * v489 + t368 * (0.5 * v489);
+            let v498: f64 = t579 * v480 + t264 * v495 - (t577 * v482 + t265 * v479);
+            let v499: f64 = t577 * v484 + t266 * v479 - (t581 * v480 + t264 * v493);
+            let v500: f64 = t584 * v482 + t265 * v498 - (t583 * v484 + t266 * v499);
+            let v501: f64 = t588
+                * (v479 + (t582 * v491 + t369 * v496 + (t585 * v497 + t371 * v500)));
+            let v502: f64 = t582 * v484 + t266 * v496 - (t584 * v480 + t264 * v498);
+            let v503: f64 = t589
+                * (v495 + (t583 * v491 + t369 * v499 + (t586 * v497 + t371 * v502)));
+            let v504: f64 = t583 * v480 + t264 * v499 - (t582 * v482 + t265 * v496);
+            let v505: f64 = t590
+                * (v493 + (t584 * v491 + t369 * v498 + (t587 * v497 + t371 * v504)));
+            let v506: f64 = k[34] * v112 + (tension_6 * v121 + t26 * v464);
+            let v507: f64 = tension_7 * v118 + s.q[7][2] * v506;
+            let v508: f64 = k[25] * (v507 - v465);
+            let v509: f64 = k[41] * (v508 - v466);
+            let v510: f64 = tension_7 * v116 + s.q[7][1] * v506;
+            let v511: f64 = k[25] * (v510 - v468);
+            let v512: f64 = k[41] * (v511 - v469);
+            let v513: f64 = t104 * v115 + s.q[6][1] * v509 - (t101 * v117 + s.q[6][2] * v512);
+            let v514: f64 = tension_7 * v114 + s.q[7][0] * v506;
+            let v515: f64 = k[25] * (v514 - v472);
+            let v516: f64 = k[41] * (v515 - v473);
+            let v517: f64 = t98 * v117 + s.q[6][2] * v516 - (t104 * v113 + s.q[6][0] * v509);
+            let v518: f64 = t101 * v113 + s.q[6][0] * v512 - (t98 * v115 + s.q[6][1] * v516);
+            let v519: f64 = t127 * v115 + s.q[6][1] * v517 + (t126 * v113 + s.q[6][0] * v513)
+                + (t128 * v117 + s.q[6][2] * v518);
+            let v520: f64 = v513 - (v113 * t244 + s.q[6][0] * v519);
+            let v521: f64 = v96 + t237 * v520;
+            let v522: f64 = v96 * t237;
+            let v523: f64 = t267 * v522;
+            let v524: f64 = v99 * t237;
+            let v525: f64 = t268 * v524;
+            let v526: f64 = v101 * t237;
+            let v527: f64 = t269 * v526;
+            let v528: f64 = 0.5 * ((v523 + v523 + (v525 + v525) + (v527 + v527)) * t2407);
+            let v529: f64 = t381 * v528;
+            let v530: f64 = v528 * t2408;
+            let v531: f64 = t382 * v529 - t380 * v530;
+            let v532: f64 = t380 * v528;
+            let v533: f64 = t381 * v531 - t383 * v532;
+            let v534: f64 = v518 - (v117 * t244 + s.q[6][2] * v519);
+            let v535: f64 = v101 + t237 * v534;
+            let v536: f64 = v517 - (v115 * t244 + s.q[6][1] * v519);
+            let v537: f64 = v99 + t237 * v536;
+            let v538: f64 = t596 * v524 + t268 * v535 - (t594 * v526 + t269 * v537);
+            let v539: f64 = t385 * v531 + t383 * (0.5 * v531);
+            let v540: f64 = t594 * v522 + t267 * v537 - (t592 * v524 + t268 * v521);
+            let v541: f64 = t592 * v526 + t269 * v521 - (t596 * v522 + t267 * v535);
+            let v542: f64 = t599 * v524 + t268 * v540 - (t598 * v526 + t269 * v541);
+            let v543: f64 = t603
+                * (v521 + (t597 * v533 + t384 * v538 + (t600 * v539 + t386 * v542)));
+            let v544: f64 = t597 * v526 + t269 * v538 - (t599 * v522 + t267 * v540);
+            let v545: f64 = t604
+                * (v537 + (t598 * v533 + t384 * v541 + (t601 * v539 + t386 * v544)));
+            let v546: f64 = t598 * v522 + t267 * v541 - (t597 * v524 + t268 * v538);
+            let v547: f64 = t605
+                * (v535 + (t599 * v533 + t384 * v540 + (t602 * v539 + t386 * v546)));
+            let v548: f64 = k[42] * (-(k[26] * v507) - v508);
+            let v549: f64 = k[42] * (-(k[26] * v510) - v511);
+            let v550: f64 = t107 * v116 + s.q[7][1] * v548 - (t106 * v118 + s.q[7][2] * v549);
+            let v551: f64 = k[42] * (-(k[26] * v514) - v515);
+            let v552: f64 = t105 * v118 + s.q[7][2] * v551 - (t107 * v114 + s.q[7][0] * v548);
+            let v553: f64 = t106 * v114 + s.q[7][0] * v549 - (t105 * v116 + s.q[7][1] * v551);
+            let v554: f64 = t130 * v116 + s.q[7][1] * v552 + (t129 * v114 + s.q[7][0] * v550)
+                + (t131 * v118 + s.q[7][2] * v553);
+            let v555: f64 = v550 - (v114 * t245 + s.q[7][0] * v554);
+            let v556: f64 = v105 + t237 * v555;
+            let v557: f64 = v105 * t237;
+            let v558: f64 = t270 * v557;
+            let v559: f64 = v108 * t237;
+            let v560: f64 = t271 * v559;
+            let v561: f64 = v110 * t237;
+            let v562: f64 = t272 * v561;
+            let v563: f64 = 0.5 * ((v558 + v558 + (v560 + v560) + (v562 + v562)) * t2410);
+            let v564: f64 = t396 * v563;
+            let v565: f64 = v563 * t2411;
+            let v566: f64 = t397 * v564 - t395 * v565;
+            let v567: f64 = t395 * v563;
+            let v568: f64 = t396 * v566 - t398 * v567;
+            let v569: f64 = v553 - (v118 * t245 + s.q[7][2] * v554);
+            let v570: f64 = v110 + t237 * v569;
+            let v571: f64 = v552 - (v116 * t245 + s.q[7][1] * v554);
+            let v572: f64 = v108 + t237 * v571;
+            let v573: f64 = t611 * v559 + t271 * v570 - (t609 * v561 + t272 * v572);
+            let v574: f64 = t400 * v566 + t398 * (0.5 * v566);
+            let v575: f64 = t609 * v557 + t270 * v572 - (t607 * v559 + t271 * v556);
+            let v576: f64 = t607 * v561 + t272 * v556 - (t611 * v557 + t270 * v570);
+            let v577: f64 = t614 * v559 + t271 * v575 - (t613 * v561 + t272 * v576);
+            let v578: f64 = t618
+                * (v556 + (t612 * v568 + t399 * v573 + (t615 * v574 + t401 * v577)));
+            let v579: f64 = t612 * v561 + t272 * v573 - (t614 * v557 + t270 * v575);
+            let v580: f64 = t619
+                * (v572 + (t613 * v568 + t399 * v576 + (t616 * v574 + t401 * v579)));
+            let v581: f64 = t613 * v557 + t270 * v576 - (t612 * v559 + t271 * v573);
+            let v582: f64 = t620
+                * (v570 + (t614 * v568 + t399 * v575 + (t617 * v574 + t401 * v581)));
+            let v583: f64 = k[17] * (v578 + v578 + (v580 + v580) + (v582 + v582));
+            let v584: f64 = v117 * t268 + s.q[6][2] * v524 - (v115 * t269 + s.q[6][1] * v526);
+            let v585: f64 = v115 * t267 + s.q[6][1] * v522 - (v113 * t268 + s.q[6][0] * v524);
+            let v586: f64 = v113 * t269 + s.q[6][0] * v526 - (v117 * t267 + s.q[6][2] * v522);
+            let v587: f64 = t483 * v533 + t384 * v584
+                + (t486 * v539 + t386 * (t485 * v524 + t268 * v585 - (t484 * v526 + t269 * v586)));
+            let v588: f64 = v113 + v587;
+            let v589: f64 = v118 * t271 + s.q[7][2] * v559 - (v116 * t272 + s.q[7][1] * v561);
+            let v590: f64 = v116 * t270 + s.q[7][1] * v557 - (v114 * t271 + s.q[7][0] * v559);
+            let v591: f64 = v114 * t272 + s.q[7][0] * v561 - (v118 * t270 + s.q[7][2] * v557);
+            let v592: f64 = t492 * v568 + t399 * v589
+                + (t495 * v574 + t401 * (t494 * v559 + t271 * v590 - (t493 * v561 + t272 * v591)));
+            let v593: f64 = v114 + v592;
+            let v594: f64 = t484 * v533 + t384 * v586
+                + (t487 * v539 + t386 * (t483 * v526 + t269 * v584 - (t485 * v522 + t267 * v585)));
+            let v595: f64 = v115 + v594;
+            let v596: f64 = t493 * v568 + t399 * v591
+                + (t496 * v574 + t401 * (t492 * v561 + t272 * v589 - (t494 * v557 + t270 * v590)));
+            let v597: f64 = v116 + v596;
+            let v598: f64 = t485 * v533 + t384 * v585
+                + (t488 * v539 + t386 * (t484 * v522 + t267 * v586 - (t483 * v524 + t268 * v584)));
+            let v599: f64 = v117 + v598;
+            let v600: f64 = t494 * v568 + t399 * v590
+                + (t497 * v574 + t401 * (t493 * v557 + t270 * v591 - (t492 * v559 + t271 * v589)));
+            let v601: f64 = v118 + v600;
+            let v602: f64 = k[25]
+                * (t498 * v588 + t489 * v593 + (t499 * v595 + t490 * v597) + (t500 * v599 + t491 * v601));
+            let v603: f64 = k[34] * v602;
+            let v604: f64 = k[16] * (v543 + v543 + (v545 + v545) + (v547 + v547))
+                + (t640 * v583 + t628 * v603);
+            let v605: f64 = v125 * t265 + s.q[5][2] * v482 - (v124 * t266 + s.q[5][1] * v484);
+            let v606: f64 = v124 * t264 + s.q[5][1] * v480 - (v123 * t265 + s.q[5][0] * v482);
+            let v607: f64 = v123 * t266 + s.q[5][0] * v484 - (v125 * t264 + s.q[5][2] * v480);
+            let v608: f64 = t474 * v491 + t369 * v605
+                + (t477 * v497 + t371 * (t476 * v482 + t265 * v606 - (t475 * v484 + t266 * v607)));
+            let v609: f64 = v123 + v608;
+            let v610: f64 = t475 * v491 + t369 * v607
+                + (t478 * v497 + t371 * (t474 * v484 + t266 * v605 - (t476 * v480 + t264 * v606)));
+            let v611: f64 = v124 + v610;
+            let v612: f64 = t476 * v491 + t369 * v606
+                + (t479 * v497 + t371 * (t475 * v480 + t264 * v607 - (t474 * v482 + t265 * v605)));
+            let v613: f64 = v125 + v612;
+            let v614: f64 = k[24]
+                * (t489 * v609 + t480 * v588 + (t490 * v611 + t481 * v595) + (t491 * v613 + t482 * v599));
+            let v615: f64 = (t640 * v602 + t627 * v603) * t2416;
+            let v616: f64 = t642 * v614 + t626 * v615;
+            let v617: f64 = k[15] * (v501 + v501 + (v503 + v503) + (v505 + v505))
+                + (t643 * v604 + t641 * v616);
+            let v618: f64 = k[23]
+                * (t480 * v428 + t471 * v609 + (t481 * v430 + t472 * v611) + (t482 * v432 + t473 * v613));
+            let v619: f64 = (t643 * v614 + t626 * v616) * t2417;
+            let v620: f64 = t645 * v618 + t625 * v619;
+            let v621: f64 = k[14] * (v459 + v459 + (v461 + v461) + (v463 + v463))
+                + (t646 * v409 + t638 * v434) + (t647 * v617 + t644 * v620);
+            let v622: f64 = t649 * v621
+                - t648 * ((-(t646 * v433 + t624 * v434) - (t647 * v618 + t625 * v620)) * t2418);
+            let v623: f64 = t639 * v409 + t638 * v410 + (t650 * v434 + t646 * v622);
+            let v624: f64 = t636 * v355 + t635 * v356 + (t651 * v380 + t637 * v623);
+            let v625: f64 = t633 * v301 + t632 * v302 + (t652 * v326 + t634 * v624);
+            let v626: f64 = t653 * v229 + t446 * v625;
+            let v627: f64 = k[33] * v294 + (t653 * v300 + t631 * v625);
+            let v628: f64 = t654 * v292 + t437 * v627;
+            let v629: f64 = k[19] * (v626 - v628);
+            let v630: f64 = k[18] * (v628 - (d[44] * t422 + u.f * v290));
+            let v631: f64 = k[35] * (v629 - v630);
+            let v632: f64 = t653 * v298 + t445 * v625;
+            let v633: f64 = t654 * v211 + t436 * v627;
+            let v634: f64 = k[19] * (v632 - v633);
+            let v635: f64 = k[18] * (v633 - (d[44] * t417 + u.f * v285));
+            let v636: f64 = k[35] * (v634 - v635);
+            let v637: f64 = t669 * v211 + t436 * v631 - (t665 * v292 + t437 * v636);
+            let v638: f64 = t653 * v296 + t444 * v625;
+            let v639: f64 = t654 * v280 + t435 * v627;
+            let v640: f64 = k[19] * (v638 - v639);
+            let v641: f64 = k[18] * (v639 - (d[44] * t412 + u.f * v278));
+            let v642: f64 = k[35] * (v640 - v641);
+            let v643: f64 = t661 * v292 + t437 * v642 - (t669 * v280 + t435 * v631);
+            let v644: f64 = t728 * v169 + t249 * v643 - (t727 * v162 + t250 * v637);
+            let v645: f64 = t665 * v280 + t435 * v636 - (t661 * v211 + t436 * v642);
+            let v646: f64 = t727 * v165 + t251 * v637 - (t729 * v169 + t249 * v645);
+            let v647: f64 = t729 * v162 + t250 * v645 - (t728 * v165 + t251 * v643);
+            let v648: f64 = t763 * v207
+                + t296 * (t762 * v162 + t250 * v644 - (t761 * v165 + t251 * v646))
+                - (t760 * v205 + t294 * v647);
+            let v649: f64 = v637 + v648;
+            let v650: f64 = t764 * v207
+                + t296 * (t760 * v165 + t251 * v647 - (t762 * v169 + t249 * v644))
+                - (t761 * v205 + t294 * v646);
+            let v651: f64 = v643 + v650;
+            let v652: f64 = t765 * v207
+                + t296 * (t761 * v169 + t249 * v646 - (t760 * v162 + t250 * v647))
+                - (t762 * v205 + t294 * v644);
+            let v653: f64 = v645 + v652;
+            let v654: f64 = v3 * t766 + s.q[0][0] * v649 + (v6 * t767 + s.q[0][1] * v651)
+                + (v26 * t768 + s.q[0][2] * v653);
+            let v655: f64 = v649 - (v3 * t769 + s.q[0][0] * v654);
+            let v656: f64 = v4 + t237 * v655;
+            let v657: f64 = v653 - (v26 * t769 + s.q[0][2] * v654);
+            let v658: f64 = v20 + t237 * v657;
+            let v659: f64 = v651 - (v6 * t769 + s.q[0][1] * v654);
+            let v660: f64 = v18 + t237 * v659;
+            let v661: f64 = t1127 * v186 + t849 * v658 - (t1125 * v190 + t851 * v660);
+            let v662: f64 = t1125 * v182 + t847 * v660 - (t1123 * v186 + t849 * v656);
+            let v663: f64 = t1123 * v190 + t851 * v656 - (t1127 * v182 + t847 * v658);
+            let v664: f64 = t1130 * v186 + t849 * v662 - (t1129 * v190 + t851 * v663);
+            let v665: f64 = t1134
+                * (v656 + (t1128 * v197 + t915 * v661 + (t1131 * v199 + t917 * v664)));
+            let v666: f64 = t1128 * v190 + t851 * v661 - (t1130 * v182 + t847 * v662);
+            let v667: f64 = t1135
+                * (v660 + (t1129 * v197 + t915 * v663 + (t1132 * v199 + t917 * v666)));
+            let v668: f64 = t1129 * v182 + t847 * v663 - (t1128 * v186 + t849 * v661);
+            let v669: f64 = t1136
+                * (v658 + (t1130 * v197 + t915 * v662 + (t1133 * v199 + t917 * v668)));
+            let v670: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
+            let v671: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
+            let v672: f64 = d[45]
+                - (t134 * d[10] + s.big_omega[1] * v670 - (t133 * d[11] + s.big_omega[2] * v671));
+            let v673: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
+            let v674: f64 = d[46]
+                - (t132 * d[11] + s.big_omega[2] * v673 - (t134 * d[9] + s.big_omega[0] * v670));
+            let v675: f64 = d[47]
+                - (t133 * d[9] + s.big_omega[0] * v671 - (t132 * d[10] + s.big_omega[1] * v673));
+            let v676: f64 = k[43] * v672 + k[44] * v674 + k[45] * v675;
+            let v677: f64 = d[9] + t237 * v676;
+            let v678: f64 = k[49] * v672 + k[50] * v674 + k[51] * v675;
+            let v679: f64 = d[11] + t237 * v678;
+            let v680: f64 = k[46] * v672 + k[47] * v674 + k[48] * v675;
+            let v681: f64 = d[10] + t237 * v680;
+            let v682: f64 = t428 * v263 + t247 * v679 - (t427 * v265 + t248 * v681);
+            let v683: f64 = t286 * (t282 * (v268 * t2388) - t283 * (v268 - t274 * v271))
+                + t284 * (-(t285 * v269) - t277 * (0.25 * v269));
+            let v684: f64 = t427 * v261 + t246 * v681 - (t426 * v263 + t247 * v677);
+            let v685: f64 = t426 * v265 + t248 * v677 - (t428 * v261 + t246 * v679);
+            let v686: f64 = v677 + 0.5 * v682
+                + (t757 * v683 + t287 * (t756 * v263 + t247 * v684 - (t755 * v265 + t248 * v685)));
+            let v687: f64 = t237 * v686;
+            let v688: f64 = t841 * v687;
+            let v689: f64 = v681 + 0.5 * v685
+                + (t758 * v683 + t287 * (t754 * v265 + t248 * v682 - (t756 * v261 + t246 * v684)));
+            let v690: f64 = t237 * v689;
+            let v691: f64 = t843 * v690;
+            let v692: f64 = v679 + 0.5 * v684
+                + (t759 * v683 + t287 * (t755 * v261 + t246 * v685 - (t754 * v263 + t247 * v682)));
+            let v693: f64 = t237 * v692;
+            let v694: f64 = t845 * v693;
+            let v695: f64 = 0.5 * ((v688 + v688 + (v691 + v691) + (v694 + v694)) * t2419);
+            let v696: f64 = t897 * v695;
+            let v697: f64 = v695 * t2420;
+            let v698: f64 = t898 * v696 - t896 * v697;
+            let v699: f64 = t896 * v695;
+            let v700: f64 = t897 * v698 - t899 * v699;
+            let v701: f64 = t901 * v698 + t899 * (0.5 * v698);
+            let v702: f64 = t1029 * v690
+                + t843 * (v274 * t845 + s.r[0][1] * v693 - (v23 * t843 + s.r[0][2] * v690))
+                - (t1030 * v687 + t841 * (v23 * t841 + s.r[0][2] * v687 - (v273 * t845 + s.r[0][0] * v693)));
+            let v703: f64 = t1031 * v700
+                + t900 * (v273 * t843 + s.r[0][0] * v690 - (v274 * t841 + s.r[0][1] * v687))
+                + (t1032 * v701 + t902 * v702);
+            let v704: f64 = v23 + v703;
+            let v705: f64 = t1034 * v690
+                + t843 * (v282 * t845 + s.r[1][1] * v693 - (v24 * t843 + s.r[1][2] * v690))
+                - (t1035 * v687 + t841 * (v24 * t841 + s.r[1][2] * v687 - (v281 * t845 + s.r[1][0] * v693)));
+            let v706: f64 = t1036 * v700
+                + t900 * (v281 * t843 + s.r[1][0] * v690 - (v282 * t841 + s.r[1][1] * v687))
+                + (t1037 * v701 + t902 * v705);
+            let v707: f64 = v24 + v706;
+            let v708: f64 = t1051 * v197 + t915 * v201
+                + (t1054 * v199 + t917 * (t1050 * v190 + t851 * v198 - (t1052 * v182 + t847 * v200)));
+            let v709: f64 = v6 + v708;
+            let v710: f64 = t1039 * v690
+                + t843 * (v287 * t845 + s.r[2][1] * v693 - (v25 * t843 + s.r[2][2] * v690))
+                - (t1040 * v687 + t841 * (v25 * t841 + s.r[2][2] * v687 - (v286 * t845 + s.r[2][0] * v693)));
+            let v711: f64 = t1041 * v700
+                + t900 * (v286 * t843 + s.r[2][0] * v690 - (v287 * t841 + s.r[2][1] * v687))
+                + (t1042 * v701 + t902 * v710);
+            let v712: f64 = v25 + v711;
+            let v713: f64 = t1052 * v197 + t915 * v200
+                + (t1055 * v199 + t917 * (t1051 * v182 + t847 * v201 - (t1050 * v186 + t849 * v198)));
+            let v714: f64 = v26 + v713;
+            let v715: f64 = t1056 * v704 + t1033 * v203 + (t1057 * v707 + t1038 * v709)
+                + (t1058 * v712 + t1043 * v714);
+            let v716: f64 = k[10] * (v665 + v665 + (v667 + v667) + (v669 + v669))
+                + (v22 * t1250 + t10 * v715);
+            let v717: f64 = t316 * (t312 * (v219 * t2394) - t313 * (v219 - t304 * v222))
+                + t314 * (-(t315 * v220) - t307 * (0.25 * v220));
+            let v718: f64 = v244 + 0.5 * v249 + (t525 * v717 + t317 * v252);
+            let v719: f64 = t237 * v718;
+            let v720: f64 = t853 * v719;
+            let v721: f64 = v248 + 0.5 * v251 + (t526 * v717 + t317 * v254);
+            let v722: f64 = t237 * v721;
+            let v723: f64 = t855 * v722;
+            let v724: f64 = v246 + 0.5 * v250 + (t527 * v717 + t317 * v256);
+            let v725: f64 = t237 * v724;
+            let v726: f64 = t857 * v725;
+            let v727: f64 = 0.5 * ((v720 + v720 + (v723 + v723) + (v726 + v726)) * t2425);
+            let v728: f64 = t927 * v727;
+            let v729: f64 = v727 * t2426;
+            let v730: f64 = t928 * v728 - t926 * v729;
+            let v731: f64 = t926 * v727;
+            let v732: f64 = t927 * v730 - t929 * v731;
+            let v733: f64 = v9 * t855 + s.q[1][2] * v722 - (v30 * t857 + s.q[1][1] * v725);
+            let v734: f64 = t931 * v730 + t929 * (0.5 * v730);
+            let v735: f64 = v30 * t853 + s.q[1][1] * v719 - (v29 * t855 + s.q[1][0] * v722);
+            let v736: f64 = v29 * t857 + s.q[1][0] * v725 - (v9 * t853 + s.q[1][2] * v719);
+            let v737: f64 = t1059 * v732 + t930 * v733
+                + (t1062 * v734 + t932 * (t1061 * v722 + t855 * v735 - (t1060 * v725 + t857 * v736)));
+            let v738: f64 = v29 + v737;
+            let v739: f64 = t1060 * v732 + t930 * v736
+                + (t1063 * v734 + t932 * (t1059 * v725 + t857 * v733 - (t1061 * v719 + t853 * v735)));
+            let v740: f64 = v30 + v739;
+            let v741: f64 = t1061 * v732 + t930 * v735
+                + (t1064 * v734 + t932 * (t1060 * v719 + t853 * v736 - (t1059 * v722 + t855 * v733)));
+            let v742: f64 = v9 + v741;
+            let v743: f64 = t1065 * v203 + t1056 * v738 + (t1066 * v709 + t1057 * v740)
+                + (t1067 * v714 + t1058 * v742);
+            let v744: f64 = k[19] * v743;
+            let v745: f64 = k[33] * v744;
+            let v746: f64 = t652 * v324 + t455 * v624;
+            let v747: f64 = k[20] * (v746 - v626);
+            let v748: f64 = k[36] * (v747 - v629);
+            let v749: f64 = t652 * v322 + t454 * v624;
+            let v750: f64 = k[20] * (v749 - v632);
+            let v751: f64 = k[36] * (v750 - v634);
+            let v752: f64 = t678 * v298 + t445 * v748 - (t675 * v229 + t446 * v751);
+            let v753: f64 = t652 * v320 + t453 * v624;
+            let v754: f64 = k[20] * (v753 - v638);
+            let v755: f64 = k[36] * (v754 - v640);
+            let v756: f64 = t672 * v229 + t446 * v755 - (t678 * v296 + t444 * v748);
+            let v757: f64 = t731 * v212 + t252 * v756 - (t730 * v214 + t253 * v752);
+            let v758: f64 = t675 * v296 + t444 * v751 - (t672 * v298 + t445 * v755);
+            let v759: f64 = t730 * v216 + t254 * v752 - (t732 * v212 + t252 * v758);
+            let v760: f64 = t732 * v214 + t253 * v758 - (t731 * v216 + t254 * v756);
+            let v761: f64 = t773 * v225
+                + t311 * (t772 * v214 + t253 * v757 - (t771 * v216 + t254 * v759))
+                - (t770 * v223 + t309 * v760);
+            let v762: f64 = v752 + v761;
+            let v763: f64 = t774 * v225
+                + t311 * (t770 * v216 + t254 * v760 - (t772 * v212 + t252 * v757))
+                - (t771 * v223 + t309 * v759);
+            let v764: f64 = v756 + v763;
+            let v765: f64 = t775 * v225
+                + t311 * (t771 * v212 + t252 * v759 - (t770 * v214 + t253 * v760))
+                - (t772 * v223 + t309 * v757);
+            let v766: f64 = v758 + v765;
+            let v767: f64 = v29 * t776 + s.q[1][0] * v762 + (v30 * t777 + s.q[1][1] * v764)
+                + (v9 * t778 + s.q[1][2] * v766);
+            let v768: f64 = v762 - (v29 * t779 + s.q[1][0] * v767);
+            let v769: f64 = v11 + t237 * v768;
+            let v770: f64 = v766 - (v9 * t779 + s.q[1][2] * v767);
+            let v771: f64 = v15 + t237 * v770;
+            let v772: f64 = v764 - (v30 * t779 + s.q[1][1] * v767);
+            let v773: f64 = v13 + t237 * v772;
+            let v774: f64 = t1142 * v722 + t855 * v771 - (t1140 * v725 + t857 * v773);
+            let v775: f64 = t1140 * v719 + t853 * v773 - (t1138 * v722 + t855 * v769);
+            let v776: f64 = t1138 * v725 + t857 * v769 - (t1142 * v719 + t853 * v771);
+            let v777: f64 = t1145 * v722 + t855 * v775 - (t1144 * v725 + t857 * v776);
+            let v778: f64 = t1149
+                * (v769 + (t1143 * v732 + t930 * v774 + (t1146 * v734 + t932 * v777)));
+            let v779: f64 = t1143 * v725 + t857 * v774 - (t1145 * v719 + t853 * v775);
+            let v780: f64 = t1150
+                * (v773 + (t1144 * v732 + t930 * v776 + (t1147 * v734 + t932 * v779)));
+            let v781: f64 = t1144 * v719 + t853 * v776 - (t1143 * v722 + t855 * v774);
+            let v782: f64 = t1151
+                * (v771 + (t1145 * v732 + t930 * v775 + (t1148 * v734 + t932 * v781)));
+            let v783: f64 = k[11] * (v778 + v778 + (v780 + v780) + (v782 + v782))
+                + (t1252 * v716 + t1251 * v745);
+            let v784: f64 = (t1252 * v744 + t1242 * v745) * t2446;
+            let v785: f64 = t331 * (t327 * (v310 * t2397) - t328 * (v310 - t319 * v313))
+                + t329 * (-(t330 * v311) - t322 * (0.25 * v311));
+            let v786: f64 = v341 + 0.5 * v346 + (t540 * v785 + t332 * v349);
+            let v787: f64 = t237 * v786;
+            let v788: f64 = t859 * v787;
+            let v789: f64 = v345 + 0.5 * v348 + (t541 * v785 + t332 * v351);
+            let v790: f64 = t237 * v789;
+            let v791: f64 = t861 * v790;
+            let v792: f64 = v343 + 0.5 * v347 + (t542 * v785 + t332 * v353);
+            let v793: f64 = t237 * v792;
+            let v794: f64 = t863 * v793;
+            let v795: f64 = 0.5 * ((v788 + v788 + (v791 + v791) + (v794 + v794)) * t2428);
+            let v796: f64 = t942 * v795;
+            let v797: f64 = v795 * t2429;
+            let v798: f64 = t943 * v796 - t941 * v797;
+            let v799: f64 = t941 * v795;
+            let v800: f64 = t942 * v798 - t944 * v799;
+            let v801: f64 = v41 * t861 + s.q[2][2] * v790 - (v40 * t863 + s.q[2][1] * v793);
+            let v802: f64 = t946 * v798 + t944 * (0.5 * v798);
+            let v803: f64 = v40 * t859 + s.q[2][1] * v787 - (v38 * t861 + s.q[2][0] * v790);
+            let v804: f64 = v38 * t863 + s.q[2][0] * v793 - (v41 * t859 + s.q[2][2] * v787);
+            let v805: f64 = t1068 * v800 + t945 * v801
+                + (t1071 * v802 + t947 * (t1070 * v790 + t861 * v803 - (t1069 * v793 + t863 * v804)));
+            let v806: f64 = v38 + v805;
+            let v807: f64 = t1069 * v800 + t945 * v804
+                + (t1072 * v802 + t947 * (t1068 * v793 + t863 * v801 - (t1070 * v787 + t859 * v803)));
+            let v808: f64 = v40 + v807;
+            let v809: f64 = t1070 * v800 + t945 * v803
+                + (t1073 * v802 + t947 * (t1069 * v787 + t859 * v804 - (t1068 * v790 + t861 * v801)));
+            let v810: f64 = v41 + v809;
+            let v811: f64 = t1074 * v738 + t1065 * v806 + (t1075 * v740 + t1066 * v808)
+                + (t1076 * v742 + t1067 * v810);
+            let v812: f64 = k[20] * v811;
+            let v813: f64 = t1254 * v812 + t1243 * v784;
+            let v814: f64 = t651 * v378 + t464 * v623;
+            let v815: f64 = k[21] * (v814 - v746);
+            let v816: f64 = k[37] * (v815 - v747);
+            let v817: f64 = t651 * v376 + t463 * v623;
+            let v818: f64 = k[21] * (v817 - v749);
+            let v819: f64 = k[37] * (v818 - v750);
+            let v820: f64 = t687 * v322 + t454 * v816 - (t684 * v324 + t455 * v819);
+            let v821: f64 = t651 * v374 + t462 * v623;
+            let v822: f64 = k[21] * (v821 - v753);
+            let v823: f64 = k[37] * (v822 - v754);
+            let v824: f64 = t681 * v324 + t455 * v823 - (t687 * v320 + t453 * v816);
+            let v825: f64 = t734 * v303 + t255 * v824 - (t733 * v305 + t256 * v820);
+            let v826: f64 = t684 * v320 + t453 * v819 - (t681 * v322 + t454 * v823);
+            let v827: f64 = t733 * v307 + t257 * v820 - (t735 * v303 + t255 * v826);
+            let v828: f64 = t735 * v305 + t256 * v826 - (t734 * v307 + t257 * v824);
+            let v829: f64 = t783 * v316
+                + t326 * (t782 * v305 + t256 * v825 - (t781 * v307 + t257 * v827))
+                - (t780 * v314 + t324 * v828);
+            let v830: f64 = v820 + v829;
+            let v831: f64 = t784 * v316
+                + t326 * (t780 * v307 + t257 * v828 - (t782 * v303 + t255 * v825))
+                - (t781 * v314 + t324 * v827);
+            let v832: f64 = v824 + v831;
+            let v833: f64 = t785 * v316
+                + t326 * (t781 * v303 + t255 * v827 - (t780 * v305 + t256 * v828))
+                - (t782 * v314 + t324 * v825);
+            let v834: f64 = v826 + v833;
+            let v835: f64 = v38 * t786 + s.q[2][0] * v830 + (v40 * t787 + s.q[2][1] * v832)
+                + (v41 * t788 + s.q[2][2] * v834);
+            let v836: f64 = v830 - (v38 * t789 + s.q[2][0] * v835);
+            let v837: f64 = v45 + t237 * v836;
+            let v838: f64 = v834 - (v41 * t789 + s.q[2][2] * v835);
+            let v839: f64 = v49 + t237 * v838;
+            let v840: f64 = v832 - (v40 * t789 + s.q[2][1] * v835);
+            let v841: f64 = v47 + t237 * v840;
+            let v842: f64 = t1157 * v790 + t861 * v839 - (t1155 * v793 + t863 * v841);
+            let v843: f64 = t1155 * v787 + t859 * v841 - (t1153 * v790 + t861 * v837);
+            let v844: f64 = t1153 * v793 + t863 * v837 - (t1157 * v787 + t859 * v839);
+            let v845: f64 = t1160 * v790 + t861 * v843 - (t1159 * v793 + t863 * v844);
+            let v846: f64 = t1164
+                * (v837 + (t1158 * v800 + t945 * v842 + (t1161 * v802 + t947 * v845)));
+            let v847: f64 = t1158 * v793 + t863 * v842 - (t1160 * v787 + t859 * v843);
+            let v848: f64 = t1165
+                * (v841 + (t1159 * v800 + t945 * v844 + (t1162 * v802 + t947 * v847)));
+            let v849: f64 = t1159 * v787 + t859 * v844 - (t1158 * v790 + t861 * v842);
+            let v850: f64 = t1166
+                * (v839 + (t1160 * v800 + t945 * v843 + (t1163 * v802 + t947 * v849)));
+            let v851: f64 = k[12] * (v846 + v846 + (v848 + v848) + (v850 + v850))
+                + (t1255 * v783 + t1253 * v813);
+            let v852: f64 = (t1255 * v812 + t1243 * v813) * t2447;
+            let v853: f64 = t346 * (t342 * (v364 * t2400) - t343 * (v364 - t334 * v367))
+                + t344 * (-(t345 * v365) - t337 * (0.25 * v365));
+            let v854: f64 = v395 + 0.5 * v400 + (t555 * v853 + t347 * v403);
+            let v855: f64 = t237 * v854;
+            let v856: f64 = t865 * v855;
+            let v857: f64 = v399 + 0.5 * v402 + (t556 * v853 + t347 * v405);
+            let v858: f64 = t237 * v857;
+            let v859: f64 = t867 * v858;
+            let v860: f64 = v397 + 0.5 * v401 + (t557 * v853 + t347 * v407);
+            let v861: f64 = t237 * v860;
+            let v862: f64 = t869 * v861;
+            let v863: f64 = 0.5 * ((v856 + v856 + (v859 + v859) + (v862 + v862)) * t2431);
+            let v864: f64 = t957 * v863;
+            let v865: f64 = v863 * t2432;
+            let v866: f64 = t958 * v864 - t956 * v865;
+            let v867: f64 = t956 * v863;
+            let v868: f64 = t957 * v866 - t959 * v867;
+            let v869: f64 = v58 * t867 + s.q[3][2] * v858 - (v57 * t869 + s.q[3][1] * v861);
+            let v870: f64 = t961 * v866 + t959 * (0.5 * v866);
+            let v871: f64 = v57 * t865 + s.q[3][1] * v855 - (v55 * t867 + s.q[3][0] * v858);
+            let v872: f64 = v55 * t869 + s.q[3][0] * v861 - (v58 * t865 + s.q[3][2] * v855);
+            let v873: f64 = t1077 * v868 + t960 * v869
+                + (t1080 * v870 + t962 * (t1079 * v858 + t867 * v871 - (t1078 * v861 + t869 * v872)));
+            let v874: f64 = v55 + v873;
+            let v875: f64 = t1078 * v868 + t960 * v872
+                + (t1081 * v870 + t962 * (t1077 * v861 + t869 * v869 - (t1079 * v855 + t865 * v871)));
+            let v876: f64 = v57 + v875;
+            let v877: f64 = t1079 * v868 + t960 * v871
+                + (t1082 * v870 + t962 * (t1078 * v855 + t865 * v872 - (t1077 * v858 + t867 * v869)));
+            let v878: f64 = v58 + v877;
+            let v879: f64 = t1083 * v806 + t1074 * v874 + (t1084 * v808 + t1075 * v876)
+                + (t1085 * v810 + t1076 * v878);
+            let v880: f64 = k[21] * v879;
+            let v881: f64 = t1257 * v880 + t1244 * v852;
+            let v882: f64 = t650 * v432 + t473 * v622;
+            let v883: f64 = k[22] * (v882 - v814);
+            let v884: f64 = k[38] * (v883 - v815);
+            let v885: f64 = t650 * v430 + t472 * v622;
+            let v886: f64 = k[22] * (v885 - v817);
+            let v887: f64 = k[38] * (v886 - v818);
+            let v888: f64 = t696 * v376 + t463 * v884 - (t693 * v378 + t464 * v887);
+            let v889: f64 = t650 * v428 + t471 * v622;
+            let v890: f64 = k[22] * (v889 - v821);
+            let v891: f64 = k[38] * (v890 - v822);
+            let v892: f64 = t690 * v378 + t464 * v891 - (t696 * v374 + t462 * v884);
+            let v893: f64 = t737 * v357 + t258 * v892 - (t736 * v359 + t259 * v888);
+            let v894: f64 = t693 * v374 + t462 * v887 - (t690 * v376 + t463 * v891);
+            let v895: f64 = t736 * v361 + t260 * v888 - (t738 * v357 + t258 * v894);
+            let v896: f64 = t738 * v359 + t259 * v894 - (t737 * v361 + t260 * v892);
+            let v897: f64 = t793 * v370
+                + t341 * (t792 * v359 + t259 * v893 - (t791 * v361 + t260 * v895))
+                - (t790 * v368 + t339 * v896);
+            let v898: f64 = v888 + v897;
+            let v899: f64 = t794 * v370
+                + t341 * (t790 * v361 + t260 * v896 - (t792 * v357 + t258 * v893))
+                - (t791 * v368 + t339 * v895);
+            let v900: f64 = v892 + v899;
+            let v901: f64 = t795 * v370
+                + t341 * (t791 * v357 + t258 * v895 - (t790 * v359 + t259 * v896))
+                - (t792 * v368 + t339 * v893);
+            let v902: f64 = v894 + v901;
+            let v903: f64 = v55 * t796 + s.q[3][0] * v898 + (v57 * t797 + s.q[3][1] * v900)
+                + (v58 * t798 + s.q[3][2] * v902);
+            let v904: f64 = v898 - (v55 * t799 + s.q[3][0] * v903);
+            let v905: f64 = v62 + t237 * v904;
+            let v906: f64 = v902 - (v58 * t799 + s.q[3][2] * v903);
+            let v907: f64 = v66 + t237 * v906;
+            let v908: f64 = v900 - (v57 * t799 + s.q[3][1] * v903);
+            let v909: f64 = v64 + t237 * v908;
+            let v910: f64 = t1172 * v858 + t867 * v907 - (t1170 * v861 + t869 * v909);
+            let v911: f64 = t1170 * v855 + t865 * v909 - (t1168 * v858 + t867 * v905);
+            let v912: f64 = t1168 * v861 + t869 * v905 - (t1172 * v855 + t865 * v907);
+            let v913: f64 = t1175 * v858 + t867 * v911 - (t1174 * v861 + t869 * v912);
+            let v914: f64 = t1179
+                * (v905 + (t1173 * v868 + t960 * v910 + (t1176 * v870 + t962 * v913)));
+            let v915: f64 = t1173 * v861 + t869 * v910 - (t1175 * v855 + t865 * v911);
+            let v916: f64 = t1180
+                * (v909 + (t1174 * v868 + t960 * v912 + (t1177 * v870 + t962 * v915)));
+            let v917: f64 = t1174 * v855 + t865 * v912 - (t1173 * v858 + t867 * v910);
+            let v918: f64 = t1181
+                * (v907 + (t1175 * v868 + t960 * v911 + (t1178 * v870 + t962 * v917)));
+            let v919: f64 = k[13] * (v914 + v914 + (v916 + v916) + (v918 + v918))
+                + (t1258 * v851 + t1256 * v881);
+            let v920: f64 = (t1258 * v880 + t1244 * v881) * t2448;
+            let v921: f64 = t361 * (t357 * (v418 * t2403) - t358 * (v418 - t349 * v421))
+                + t359 * (-(t360 * v419) - t352 * (0.25 * v419));
+            let v922: f64 = v450 + 0.5 * v455 + (t570 * v921 + t362 * v458);
+            let v923: f64 = t237 * v922;
+            let v924: f64 = t871 * v923;
+            let v925: f64 = v454 + 0.5 * v457 + (t571 * v921 + t362 * v460);
+            let v926: f64 = t237 * v925;
+            let v927: f64 = t873 * v926;
+            let v928: f64 = v452 + 0.5 * v456 + (t572 * v921 + t362 * v462);
+            let v929: f64 = t237 * v928;
+            let v930: f64 = t875 * v929;
+            let v931: f64 = 0.5 * ((v924 + v924 + (v927 + v927) + (v930 + v930)) * t2434);
+            let v932: f64 = t972 * v931;
+            let v933: f64 = v931 * t2435;
+            let v934: f64 = t973 * v932 - t971 * v933;
+            let v935: f64 = t971 * v931;
+            let v936: f64 = t972 * v934 - t974 * v935;
+            let v937: f64 = v75 * t873 + s.q[4][2] * v926 - (v74 * t875 + s.q[4][1] * v929);
+            let v938: f64 = t976 * v934 + t974 * (0.5 * v934);
+            let v939: f64 = v74 * t871 + s.q[4][1] * v923 - (v72 * t873 + s.q[4][0] * v926);
+            let v940: f64 = v72 * t875 + s.q[4][0] * v929 - (v75 * t871 + s.q[4][2] * v923);
+            let v941: f64 = t1086 * v936 + t975 * v937
+                + (t1089 * v938 + t977 * (t1088 * v926 + t873 * v939 - (t1087 * v929 + t875 * v940)));
+            let v942: f64 = v72 + v941;
+            let v943: f64 = t1087 * v936 + t975 * v940
+                + (t1090 * v938 + t977 * (t1086 * v929 + t875 * v937 - (t1088 * v923 + t871 * v939)));
+            let v944: f64 = v74 + v943;
+            let v945: f64 = t1088 * v936 + t975 * v939
+                + (t1091 * v938 + t977 * (t1087 * v923 + t871 * v940 - (t1086 * v926 + t873 * v937)));
+            let v946: f64 = v75 + v945;
+            let v947: f64 = t1092 * v874 + t1083 * v942 + (t1093 * v876 + t1084 * v944)
+                + (t1094 * v878 + t1085 * v946);
+            let v948: f64 = k[22] * v947;
+            let v949: f64 = t1260 * v948 + t1245 * v920;
+            let v950: f64 = t645 * v617 + t644 * v619 + (t650 * v620 + t647 * v622);
+            let v951: f64 = t655 * v613 + t482 * v950;
+            let v952: f64 = k[23] * (v951 - v882);
+            let v953: f64 = k[39] * (v952 - v883);
+            let v954: f64 = t655 * v611 + t481 * v950;
+            let v955: f64 = k[23] * (v954 - v885);
+            let v956: f64 = k[39] * (v955 - v886);
+            let v957: f64 = t705 * v430 + t472 * v953 - (t702 * v432 + t473 * v956);
+            let v958: f64 = t655 * v609 + t480 * v950;
+            let v959: f64 = k[23] * (v958 - v889);
+            let v960: f64 = k[39] * (v959 - v890);
+            let v961: f64 = t699 * v432 + t473 * v960 - (t705 * v428 + t471 * v953);
+            let v962: f64 = t740 * v411 + t261 * v961 - (t739 * v413 + t262 * v957);
+            let v963: f64 = t702 * v428 + t471 * v956 - (t699 * v430 + t472 * v960);
+            let v964: f64 = t739 * v415 + t263 * v957 - (t741 * v411 + t261 * v963);
+            let v965: f64 = t741 * v413 + t262 * v963 - (t740 * v415 + t263 * v961);
+            let v966: f64 = t803 * v424
+                + t356 * (t802 * v413 + t262 * v962 - (t801 * v415 + t263 * v964))
+                - (t800 * v422 + t354 * v965);
+            let v967: f64 = v957 + v966;
+            let v968: f64 = t804 * v424
+                + t356 * (t800 * v415 + t263 * v965 - (t802 * v411 + t261 * v962))
+                - (t801 * v422 + t354 * v964);
+            let v969: f64 = v961 + v968;
+            let v970: f64 = t805 * v424
+                + t356 * (t801 * v411 + t261 * v964 - (t800 * v413 + t262 * v965))
+                - (t802 * v422 + t354 * v962);
+            let v971: f64 = v963 + v970;
+            let v972: f64 = v72 * t806 + s.q[4][0] * v967 + (v74 * t807 + s.q[4][1] * v969)
+                + (v75 * t808 + s.q[4][2] * v971);
+            let v973: f64 = v967 - (v72 * t809 + s.q[4][0] * v972);
+            let v974: f64 = v79 + t237 * v973;
+            let v975: f64 = v971 - (v75 * t809 + s.q[4][2] * v972);
+            let v976: f64 = v83 + t237 * v975;
+            let v977: f64 = v969 - (v74 * t809 + s.q[4][1] * v972);
+            let v978: f64 = v81 + t237 * v977;
+            let v979: f64 = t1187 * v926 + t873 * v976 - (t1185 * v929 + t875 * v978);
+            let v980: f64 = t1185 * v923 + t871 * v978 - (t1183 * v926 + t873 * v974);
+            let v981: f64 = t1183 * v929 + t875 * v974 - (t1187 * v923 + t871 * v976);
+            let v982: f64 = t1190 * v926 + t873 * v980 - (t1189 * v929 + t875 * v981);
+            let v983: f64 = t1194
+                * (v974 + (t1188 * v936 + t975 * v979 + (t1191 * v938 + t977 * v982)));
+            let v984: f64 = t1188 * v929 + t875 * v979 - (t1190 * v923 + t871 * v980);
+            let v985: f64 = t1195
+                * (v978 + (t1189 * v936 + t975 * v981 + (t1192 * v938 + t977 * v984)));
+            let v986: f64 = t1189 * v923 + t871 * v981 - (t1188 * v926 + t873 * v979);
+            let v987: f64 = t1196
+                * (v976 + (t1190 * v936 + t975 * v980 + (t1193 * v938 + t977 * v986)));
+            let v988: f64 = t642 * v604 + t641 * v615 + (t655 * v616 + t643 * v950);
+            let v989: f64 = t656 * v599 + t491 * v988;
+            let v990: f64 = k[24] * (v989 - v951);
+            let v991: f64 = k[40] * (v990 - v952);
+            let v992: f64 = t656 * v595 + t490 * v988;
+            let v993: f64 = k[24] * (v992 - v954);
+            let v994: f64 = k[40] * (v993 - v955);
+            let v995: f64 = t714 * v611 + t481 * v991 - (t711 * v613 + t482 * v994);
+            let v996: f64 = t656 * v588 + t489 * v988;
+            let v997: f64 = k[24] * (v996 - v958);
+            let v998: f64 = k[40] * (v997 - v959);
+            let v999: f64 = t708 * v613 + t482 * v998 - (t714 * v609 + t480 * v991);
+            let v1000: f64 = t743 * v480 + t264 * v999 - (t742 * v482 + t265 * v995);
+            let v1001: f64 = t711 * v609 + t480 * v994 - (t708 * v611 + t481 * v998);
+            let v1002: f64 = t742 * v484 + t266 * v995 - (t744 * v480 + t264 * v1001);
+            let v1003: f64 = t744 * v482 + t265 * v1001 - (t743 * v484 + t266 * v999);
+            let v1004: f64 = t813 * v497
+                + t371 * (t812 * v482 + t265 * v1000 - (t811 * v484 + t266 * v1002))
+                - (t810 * v491 + t369 * v1003);
+            let v1005: f64 = v995 + v1004;
+            let v1006: f64 = t814 * v497
+                + t371 * (t810 * v484 + t266 * v1003 - (t812 * v480 + t264 * v1000))
+                - (t811 * v491 + t369 * v1002);
+            let v1007: f64 = v999 + v1006;
+            let v1008: f64 = t815 * v497
+                + t371 * (t811 * v480 + t264 * v1002 - (t810 * v482 + t265 * v1003))
+                - (t812 * v491 + t369 * v1000);
+            let v1009: f64 = v1001 + v1008;
+            let v1010: f64 = v123 * t816 + s.q[5][0] * v1005 + (v124 * t817 + s.q[5][1] * v1007)
+                + (v125 * t818 + s.q[5][2] * v1009);
+            let v1011: f64 = v1005 - (v123 * t819 + s.q[5][0] * v1010);
+            let v1012: f64 = v87 + t237 * v1011;
+            let v1013: f64 = t376 * (t372 * (v487 * t2406) - t373 * (v487 - t364 * v490))
+                + t374 * (-(t375 * v488) - t367 * (0.25 * v488));
+            let v1014: f64 = v479 + 0.5 * v496 + (t585 * v1013 + t377 * v500);
+            let v1015: f64 = t237 * v1014;
+            let v1016: f64 = t877 * v1015;
+            let v1017: f64 = v495 + 0.5 * v499 + (t586 * v1013 + t377 * v502);
+            let v1018: f64 = t237 * v1017;
+            let v1019: f64 = t879 * v1018;
+            let v1020: f64 = v493 + 0.5 * v498 + (t587 * v1013 + t377 * v504);
+            let v1021: f64 = t237 * v1020;
+            let v1022: f64 = t881 * v1021;
+            let v1023: f64 = 0.5 * ((v1016 + v1016 + (v1019 + v1019) + (v1022 + v1022)) * t2437);
+            let v1024: f64 = t987 * v1023;
+            let v1025: f64 = v1023 * t2438;
+            let v1026: f64 = t988 * v1024 - t986 * v1025;
+            let v1027: f64 = t986 * v1023;
+            let v1028: f64 = t987 * v1026 - t989 * v1027;
+            let v1029: f64 = v1009 - (v125 * t819 + s.q[5][2] * v1010);
+            let v1030: f64 = v92 + t237 * v1029;
+            let v1031: f64 = v1007 - (v124 * t819 + s.q[5][1] * v1010);
+            let v1032: f64 = v90 + t237 * v1031;
+            let v1033: f64 = t1202 * v1018 + t879 * v1030 - (t1200 * v1021 + t881 * v1032);
+            let v1034: f64 = t991 * v1026 + t989 * (0.5 * v1026);
+            let v1035: f64 = t1200 * v1015 + t877 * v1032 - (t1198 * v1018 + t879 * v1012);
+            let v1036: f64 = t1198 * v1021 + t881 * v1012 - (t1202 * v1015 + t877 * v1030);
+            let v1037: f64 = t1205 * v1018 + t879 * v1035 - (t1204 * v1021 + t881 * v1036);
+            let v1038: f64 = t1209
+                * (v1012 + (t1203 * v1028 + t990 * v1033 + (t1206 * v1034 + t992 * v1037)));
+            let v1039: f64 = t1203 * v1021 + t881 * v1033 - (t1205 * v1015 + t877 * v1035);
+            let v1040: f64 = t1210
+                * (v1032 + (t1204 * v1028 + t990 * v1036 + (t1207 * v1034 + t992 * v1039)));
+            let v1041: f64 = t1204 * v1015 + t877 * v1036 - (t1203 * v1018 + t879 * v1033);
+            let v1042: f64 = t1211
+                * (v1030 + (t1205 * v1028 + t990 * v1035 + (t1208 * v1034 + t992 * v1041)));
+            let v1043: f64 = k[34] * v583 + (t656 * v603 + t640 * v988);
+            let v1044: f64 = t657 * v601 + t500 * v1043;
+            let v1045: f64 = k[25] * (v1044 - v989);
+            let v1046: f64 = k[41] * (v1045 - v990);
+            let v1047: f64 = t657 * v597 + t499 * v1043;
+            let v1048: f64 = k[25] * (v1047 - v992);
+            let v1049: f64 = k[41] * (v1048 - v993);
+            let v1050: f64 = t723 * v595 + t490 * v1046 - (t720 * v599 + t491 * v1049);
+            let v1051: f64 = t657 * v593 + t498 * v1043;
+            let v1052: f64 = k[25] * (v1051 - v996);
+            let v1053: f64 = k[41] * (v1052 - v997);
+            let v1054: f64 = t717 * v599 + t491 * v1053 - (t723 * v588 + t489 * v1046);
+            let v1055: f64 = t746 * v522 + t267 * v1054 - (t745 * v524 + t268 * v1050);
+            let v1056: f64 = t720 * v588 + t489 * v1049 - (t717 * v595 + t490 * v1053);
+            let v1057: f64 = t745 * v526 + t269 * v1050 - (t747 * v522 + t267 * v1056);
+            let v1058: f64 = t747 * v524 + t268 * v1056 - (t746 * v526 + t269 * v1054);
+            let v1059: f64 = t823 * v539
+                + t386 * (t822 * v524 + t268 * v1055 - (t821 * v526 + t269 * v1057))
+                - (t820 * v533 + t384 * v1058);
+            let v1060: f64 = v1050 + v1059;
+            let v1061: f64 = t824 * v539
+                + t386 * (t820 * v526 + t269 * v1058 - (t822 * v522 + t267 * v1055))
+                - (t821 * v533 + t384 * v1057);
+            let v1062: f64 = v1054 + v1061;
+            let v1063: f64 = t825 * v539
+                + t386 * (t821 * v522 + t267 * v1057 - (t820 * v524 + t268 * v1058))
+                - (t822 * v533 + t384 * v1055);
+            let v1064: f64 = v1056 + v1063;
+            let v1065: f64 = v113 * t826 + s.q[6][0] * v1060 + (v115 * t827 + s.q[6][1] * v1062)
+                + (v117 * t828 + s.q[6][2] * v1064);
+            let v1066: f64 = v1060 - (v113 * t829 + s.q[6][0] * v1065);
+            let v1067: f64 = v96 + t237 * v1066;
+            let v1068: f64 = t391 * (t387 * (v529 * t2409) - t388 * (v529 - t379 * v532))
+                + t389 * (-(t390 * v530) - t382 * (0.25 * v530));
+            let v1069: f64 = v521 + 0.5 * v538 + (t600 * v1068 + t392 * v542);
+            let v1070: f64 = t237 * v1069;
+            let v1071: f64 = t883 * v1070;
+            let v1072: f64 = v537 + 0.5 * v541 + (t601 * v1068 + t392 * v544);
+            let v1073: f64 = t237 * v1072;
+            let v1074: f64 = t885 * v1073;
+            let v1075: f64 = v535 + 0.5 * v540 + (t602 * v1068 + t392 * v546);
+            let v1076: f64 = t237 * v1075;
+            let v1077: f64 = t887 * v1076;
+            let v1078: f64 = 0.5 * ((v1071 + v1071 + (v1074 + v1074) + (v1077 + v1077)) * t2440);
+            let v1079: f64 = t1002 * v1078;
+            let v1080: f64 = v1078 * t2441;
+            let v1081: f64 = t1003 * v1079 - t1001 * v1080;
+            let v1082: f64 = t1001 * v1078;
+            let v1083: f64 = t1002 * v1081 - t1004 * v1082;
+            let v1084: f64 = v1064 - (v117 * t829 + s.q[6][2] * v1065);
+            let v1085: f64 = v101 + t237 * v1084;
+            let v1086: f64 = v1062 - (v115 * t829 + s.q[6][1] * v1065);
+            let v1087: f64 = v99 + t237 * v1086;
+            let v1088: f64 = t1217 * v1073 + t885 * v1085 - (t1215 * v1076 + t887 * v1087);
+            let v1089: f64 = t1006 * v1081 + t1004 * (0.5 * v1081);
+            let v1090: f64 = t1215 * v1070 + t883 * v1087 - (t1213 * v1073 + t885 * v1067);
+            let v1091: f64 = t1213 * v1076 + t887 * v1067 - (t1217 * v1070 + t883 * v1085);
+            let v1092: f64 = t1220 * v1073 + t885 * v1090 - (t1219 * v1076 + t887 * v1091);
+            let v1093: f64 = t1224
+                * (v1067 + (t1218 * v1083 + t1005 * v1088 + (t1221 * v1089 + t1007 * v1092)));
+            let v1094: f64 = t1218 * v1076 + t887 * v1088 - (t1220 * v1070 + t883 * v1090);
+            let v1095: f64 = t1225
+                * (v1087 + (t1219 * v1083 + t1005 * v1091 + (t1222 * v1089 + t1007 * v1094)));
+            let v1096: f64 = t1219 * v1070 + t883 * v1091 - (t1218 * v1073 + t885 * v1088);
+            let v1097: f64 = t1226
+                * (v1085 + (t1220 * v1083 + t1005 * v1090 + (t1223 * v1089 + t1007 * v1096)));
+            let v1098: f64 = k[42] * (-(k[26] * v1044) - v1045);
+            let v1099: f64 = k[42] * (-(k[26] * v1047) - v1048);
+            let v1100: f64 = t726 * v597 + t499 * v1098 - (t725 * v601 + t500 * v1099);
+            let v1101: f64 = k[42] * (-(k[26] * v1051) - v1052);
+            let v1102: f64 = t724 * v601 + t500 * v1101 - (t726 * v593 + t498 * v1098);
+            let v1103: f64 = t749 * v557 + t270 * v1102 - (t748 * v559 + t271 * v1100);
+            let v1104: f64 = t725 * v593 + t498 * v1099 - (t724 * v597 + t499 * v1101);
+            let v1105: f64 = t748 * v561 + t272 * v1100 - (t750 * v557 + t270 * v1104);
+            let v1106: f64 = t750 * v559 + t271 * v1104 - (t749 * v561 + t272 * v1102);
+            let v1107: f64 = t833 * v574
+                + t401 * (t832 * v559 + t271 * v1103 - (t831 * v561 + t272 * v1105))
+                - (t830 * v568 + t399 * v1106);
+            let v1108: f64 = v1100 + v1107;
+            let v1109: f64 = t834 * v574
+                + t401 * (t830 * v561 + t272 * v1106 - (t832 * v557 + t270 * v1103))
+                - (t831 * v568 + t399 * v1105);
+            let v1110: f64 = v1102 + v1109;
+            let v1111: f64 = t835 * v574
+                + t401 * (t831 * v557 + t270 * v1105 - (t830 * v559 + t271 * v1106))
+                - (t832 * v568 + t399 * v1103);
+            let v1112: f64 = v1104 + v1111;
+            let v1113: f64 = v114 * t836 + s.q[7][0] * v1108 + (v116 * t837 + s.q[7][1] * v1110)
+                + (v118 * t838 + s.q[7][2] * v1112);
+            let v1114: f64 = v1108 - (v114 * t839 + s.q[7][0] * v1113);
+            let v1115: f64 = v105 + t237 * v1114;
+            let v1116: f64 = t406 * (t402 * (v564 * t2412) - t403 * (v564 - t394 * v567))
+                + t404 * (-(t405 * v565) - t397 * (0.25 * v565));
+            let v1117: f64 = v556 + 0.5 * v573 + (t615 * v1116 + t407 * v577);
+            let v1118: f64 = t237 * v1117;
+            let v1119: f64 = t889 * v1118;
+            let v1120: f64 = v572 + 0.5 * v576 + (t616 * v1116 + t407 * v579);
+            let v1121: f64 = t237 * v1120;
+            let v1122: f64 = t891 * v1121;
+            let v1123: f64 = v570 + 0.5 * v575 + (t617 * v1116 + t407 * v581);
+            let v1124: f64 = t237 * v1123;
+            let v1125: f64 = t893 * v1124;
+            let v1126: f64 = 0.5 * ((v1119 + v1119 + (v1122 + v1122) + (v1125 + v1125)) * t2443);
+            let v1127: f64 = t1017 * v1126;
+            let v1128: f64 = v1126 * t2444;
+            let v1129: f64 = t1018 * v1127 - t1016 * v1128;
+            let v1130: f64 = t1016 * v1126;
+            let v1131: f64 = t1017 * v1129 - t1019 * v1130;
+            let v1132: f64 = v1112 - (v118 * t839 + s.q[7][2] * v1113);
+            let v1133: f64 = v110 + t237 * v1132;
+            let v1134: f64 = v1110 - (v116 * t839 + s.q[7][1] * v1113);
+            let v1135: f64 = v108 + t237 * v1134;
+            let v1136: f64 = t1232 * v1121 + t891 * v1133 - (t1230 * v1124 + t893 * v1135);
+            let v1137: f64 = t1021 * v1129 + t1019 * (0.5 * v1129);
+            let v1138: f64 = t1230 * v1118 + t889 * v1135 - (t1228 * v1121 + t891 * v1115);
+            let v1139: f64 = t1228 * v1124 + t893 * v1115 - (t1232 * v1118 + t889 * v1133);
+            let v1140: f64 = t1235 * v1121 + t891 * v1138 - (t1234 * v1124 + t893 * v1139);
+            let v1141: f64 = t1239
+                * (v1115 + (t1233 * v1131 + t1020 * v1136 + (t1236 * v1137 + t1022 * v1140)));
+            let v1142: f64 = t1233 * v1124 + t893 * v1136 - (t1235 * v1118 + t889 * v1138);
+            let v1143: f64 = t1240
+                * (v1135 + (t1234 * v1131 + t1020 * v1139 + (t1237 * v1137 + t1022 * v1142)));
+            let v1144: f64 = t1234 * v1118 + t889 * v1139 - (t1233 * v1121 + t891 * v1136);
+            let v1145: f64 = t1241
+                * (v1133 + (t1235 * v1131 + t1020 * v1138 + (t1238 * v1137 + t1022 * v1144)));
+            let v1146: f64 = k[17] * (v1141 + v1141 + (v1143 + v1143) + (v1145 + v1145));
+            let v1147: f64 = v117 * t885 + s.q[6][2] * v1073 - (v115 * t887 + s.q[6][1] * v1076);
+            let v1148: f64 = v115 * t883 + s.q[6][1] * v1070 - (v113 * t885 + s.q[6][0] * v1073);
+            let v1149: f64 = v113 * t887 + s.q[6][0] * v1076 - (v117 * t883 + s.q[6][2] * v1070);
+            let v1150: f64 = t1104 * v1083 + t1005 * v1147
+                + (t1107 * v1089 + t1007 * (t1106 * v1073 + t885 * v1148 - (t1105 * v1076 + t887 * v1149)));
+            let v1151: f64 = v113 + v1150;
+            let v1152: f64 = v118 * t891 + s.q[7][2] * v1121 - (v116 * t893 + s.q[7][1] * v1124);
+            let v1153: f64 = v116 * t889 + s.q[7][1] * v1118 - (v114 * t891 + s.q[7][0] * v1121);
+            let v1154: f64 = v114 * t893 + s.q[7][0] * v1124 - (v118 * t889 + s.q[7][2] * v1118);
+            let v1155: f64 = t1113 * v1131 + t1020 * v1152
+                + (t1116 * v1137 + t1022 * (t1115 * v1121 + t891 * v1153 - (t1114 * v1124 + t893 * v1154)));
+            let v1156: f64 = v114 + v1155;
+            let v1157: f64 = t1105 * v1083 + t1005 * v1149
+                + (t1108 * v1089 + t1007 * (t1104 * v1076 + t887 * v1147 - (t1106 * v1070 + t883 * v1148)));
+            let v1158: f64 = v115 + v1157;
+            let v1159: f64 = t1114 * v1131 + t1020 * v1154
+                + (t1117 * v1137 + t1022 * (t1113 * v1124 + t893 * v1152 - (t1115 * v1118 + t889 * v1153)));
+            let v1160: f64 = v116 + v1159;
+            let v1161: f64 = t1106 * v1083 + t1005 * v1148
+                + (t1109 * v1089 + t1007 * (t1105 * v1070 + t883 * v1149 - (t1104 * v1073 + t885 * v1147)));
+            let v1162: f64 = v117 + v1161;
+            let v1163: f64 = t1115 * v1131 + t1020 * v1153
+                + (t1118 * v1137 + t1022 * (t1114 * v1118 + t889 * v1154 - (t1113 * v1121 + t891 * v1152)));
+            let v1164: f64 = v118 + v1163;
+            let v1165: f64 = t1119 * v1151 + t1110 * v1156 + (t1120 * v1158 + t1111 * v1160)
+                + (t1121 * v1162 + t1112 * v1164);
+            let v1166: f64 = k[25] * v1165;
+            let v1167: f64 = k[34] * v1166;
+            let v1168: f64 = k[16] * (v1093 + v1093 + (v1095 + v1095) + (v1097 + v1097))
+                + (t1261 * v1146 + t1249 * v1167);
+            let v1169: f64 = v125 * t879 + s.q[5][2] * v1018 - (v124 * t881 + s.q[5][1] * v1021);
+            let v1170: f64 = v124 * t877 + s.q[5][1] * v1015 - (v123 * t879 + s.q[5][0] * v1018);
+            let v1171: f64 = v123 * t881 + s.q[5][0] * v1021 - (v125 * t877 + s.q[5][2] * v1015);
+            let v1172: f64 = t1095 * v1028 + t990 * v1169
+                + (t1098 * v1034 + t992 * (t1097 * v1018 + t879 * v1170 - (t1096 * v1021 + t881 * v1171)));
+            let v1173: f64 = v123 + v1172;
+            let v1174: f64 = t1096 * v1028 + t990 * v1171
+                + (t1099 * v1034 + t992 * (t1095 * v1021 + t881 * v1169 - (t1097 * v1015 + t877 * v1170)));
+            let v1175: f64 = v124 + v1174;
+            let v1176: f64 = t1097 * v1028 + t990 * v1170
+                + (t1100 * v1034 + t992 * (t1096 * v1015 + t877 * v1171 - (t1095 * v1018 + t879 * v1169)));
+            let v1177: f64 = v125 + v1176;
+            let v1178: f64 = t1110 * v1173 + t1101 * v1151 + (t1111 * v1175 + t1102 * v1158)
+                + (t1112 * v1177 + t1103 * v1162);
+            let v1179: f64 = k[24] * v1178;
+            let v1180: f64 = (t1261 * v1166 + t1248 * v1167) * t2449;
+            let v1181: f64 = t1263 * v1179 + t1247 * v1180;
+            let v1182: f64 = k[15] * (v1038 + v1038 + (v1040 + v1040) + (v1042 + v1042))
+                + (t1264 * v1168 + t1262 * v1181);
+            let v1183: f64 = t1101 * v942 + t1092 * v1173 + (t1102 * v944 + t1093 * v1175)
+                + (t1103 * v946 + t1094 * v1177);
+            let v1184: f64 = k[23] * v1183;
+            let v1185: f64 = (t1264 * v1179 + t1247 * v1181) * t2450;
+            let v1186: f64 = t1266 * v1184 + t1246 * v1185;
+            let v1187: f64 = k[14] * (v983 + v983 + (v985 + v985) + (v987 + v987))
+                + (t1267 * v919 + t1259 * v949) + (t1268 * v1182 + t1265 * v1186);
+            let v1188: f64 = t1270 * v1187
+                - t1269 * ((-(t1267 * v948 + t1245 * v949) - (t1268 * v1184 + t1246 * v1186)) * t2451);
+            let v1189: f64 = t1260 * v919 + t1259 * v920 + (t1271 * v949 + t1267 * v1188);
+            let v1190: f64 = t1257 * v851 + t1256 * v852 + (t1272 * v881 + t1258 * v1189);
+            let v1191: f64 = t1254 * v783 + t1253 * v784 + (t1273 * v813 + t1255 * v1190);
+            let v1192: f64 = k[33] * v716 + (t1274 * v745 + t1252 * v1191);
+            let v1193: f64 = t1275 * v203 + t1056 * v1192;
+            let v1194: f64 = k[18] * (v1193 - (d[44] * t1033 + u.f * v704));
+            let v1195: f64 = d[0]
+                + t2082 * (d[3] + (d[3] + dt * v1194) + 2.0 * (d[3] + v155 * t237 + (d[3] + t237 * v641)));
+            col[0] = v1195;
+            let v1196: f64 = t1275 * v709 + t1057 * v1192;
+            let v1197: f64 = k[18] * (v1196 - (d[44] * t1038 + u.f * v707));
+            let v1198: f64 = d[1]
+                + t2082 * (d[4] + (d[4] + dt * v1197) + 2.0 * (d[4] + v149 * t237 + (d[4] + t237 * v635)));
+            col[1] = v1198;
+            let v1199: f64 = t1275 * v714 + t1058 * v1192;
+            let v1200: f64 = k[18] * (v1199 - (d[44] * t1043 + u.f * v712));
+            let v1201: f64 = d[2]
+                + t2082 * (d[5] + (d[5] + dt * v1200) + 2.0 * (d[5] + v144 * t237 + (d[5] + t237 * v630)));
+            col[2] = v1201;
+            let v1202: f64 = t922 * (t918 * (v193 * t2424) - t919 * (v193 - t910 * v196))
+                + t920 * (-(t921 * v194) - t913 * (0.25 * v194));
+            let v1203: f64 = v656 + 0.5 * v661 + (t1131 * v1202 + t923 * v664);
+            let v1204: f64 = dt * v1203;
+            let v1205: f64 = t1468 * v1204;
+            let v1206: f64 = v660 + 0.5 * v663 + (t1132 * v1202 + t923 * v666);
+            let v1207: f64 = dt * v1206;
+            let v1208: f64 = t1470 * v1207;
+            let v1209: f64 = v658 + 0.5 * v662 + (t1133 * v1202 + t923 * v668);
+            let v1210: f64 = dt * v1209;
+            let v1211: f64 = t1472 * v1210;
+            let v1212: f64 = 0.5 * ((v1205 + v1205 + (v1208 + v1208) + (v1211 + v1211)) * t2455);
+            let v1213: f64 = t1533 * v1212;
+            let v1214: f64 = v1212 * t2456;
+            let v1215: f64 = t1534 * v1213 - t1532 * v1214;
+            let v1216: f64 = t1532 * v1212;
+            let v1217: f64 = t1533 * v1215 - t1535 * v1216;
+            let v1218: f64 = v26 * t1470 + s.q[0][2] * v1207 - (v6 * t1472 + s.q[0][1] * v1210);
+            let v1219: f64 = t1537 * v1215 + t1535 * (0.5 * v1215);
+            let v1220: f64 = v6 * t1468 + s.q[0][1] * v1204 - (v3 * t1470 + s.q[0][0] * v1207);
+            let v1221: f64 = v3 * t1472 + s.q[0][0] * v1210 - (v26 * t1468 + s.q[0][2] * v1204);
+            let v1222: f64 = t1671 * v1217 + t1536 * v1218
+                + (t1674 * v1219 + t1538 * (t1673 * v1207 + t1470 * v1220 - (t1672 * v1210 + t1472 * v1221)));
+            let v1223: f64 = v3 + v1222;
+            let v1224: f64 = t1274 * v742 + t1067 * v1191;
+            let v1225: f64 = k[19] * (v1224 - v1199);
+            let v1226: f64 = k[35] * (v1225 - v1200);
+            let v1227: f64 = t1274 * v740 + t1066 * v1191;
+            let v1228: f64 = k[19] * (v1227 - v1196);
+            let v1229: f64 = k[35] * (v1228 - v1197);
+            let v1230: f64 = t1290 * v709 + t1057 * v1226 - (t1286 * v714 + t1058 * v1229);
+            let v1231: f64 = t1274 * v738 + t1065 * v1191;
+            let v1232: f64 = k[19] * (v1231 - v1193);
+            let v1233: f64 = k[35] * (v1232 - v1194);
+            let v1234: f64 = t1282 * v714 + t1058 * v1233 - (t1290 * v203 + t1056 * v1226);
+            let v1235: f64 = t1349 * v182 + t847 * v1234 - (t1348 * v186 + t849 * v1230);
+            let v1236: f64 = t1286 * v203 + t1056 * v1229 - (t1282 * v709 + t1057 * v1233);
+            let v1237: f64 = t1348 * v190 + t851 * v1230 - (t1350 * v182 + t847 * v1236);
+            let v1238: f64 = t1350 * v186 + t849 * v1236 - (t1349 * v190 + t851 * v1234);
+            let v1239: f64 = t1384 * v199
+                + t917 * (t1383 * v186 + t849 * v1235 - (t1382 * v190 + t851 * v1237))
+                - (t1381 * v197 + t915 * v1238);
+            let v1240: f64 = v1230 + v1239;
+            let v1241: f64 = t1385 * v199
+                + t917 * (t1381 * v190 + t851 * v1238 - (t1383 * v182 + t847 * v1235))
+                - (t1382 * v197 + t915 * v1237);
+            let v1242: f64 = v1234 + v1241;
+            let v1243: f64 = t1386 * v199
+                + t917 * (t1382 * v182 + t847 * v1237 - (t1381 * v186 + t849 * v1238))
+                - (t1383 * v197 + t915 * v1235);
+            let v1244: f64 = v1236 + v1243;
+            let v1245: f64 = v3 * t1387 + s.q[0][0] * v1240 + (v6 * t1388 + s.q[0][1] * v1242)
+                + (v26 * t1389 + s.q[0][2] * v1244);
+            let v1246: f64 = v1240 - (v3 * t1390 + s.q[0][0] * v1245);
+            let v1247: f64 = v4 + dt * v1246;
+            let v1248: f64 = v1244 - (v26 * t1390 + s.q[0][2] * v1245);
+            let v1249: f64 = v20 + dt * v1248;
+            let v1250: f64 = v1242 - (v6 * t1390 + s.q[0][1] * v1245);
+            let v1251: f64 = v18 + dt * v1250;
+            let v1252: f64 = t1748 * v1207 + t1470 * v1249 - (t1746 * v1210 + t1472 * v1251);
+            let v1253: f64 = t1746 * v1204 + t1468 * v1251 - (t1744 * v1207 + t1470 * v1247);
+            let v1254: f64 = t1744 * v1210 + t1472 * v1247 - (t1748 * v1204 + t1468 * v1249);
+            let v1255: f64 = t1751 * v1207 + t1470 * v1253 - (t1750 * v1210 + t1472 * v1254);
+            let v1256: f64 = t1755
+                * (v1247 + (t1749 * v1217 + t1536 * v1252 + (t1752 * v1219 + t1538 * v1255)));
+            let v1257: f64 = t1749 * v1210 + t1472 * v1252 - (t1751 * v1204 + t1468 * v1253);
+            let v1258: f64 = t1756
+                * (v1251 + (t1750 * v1217 + t1536 * v1254 + (t1753 * v1219 + t1538 * v1257)));
+            let v1259: f64 = t1750 * v1204 + t1468 * v1254 - (t1749 * v1207 + t1470 * v1252);
+            let v1260: f64 = t1757
+                * (v1249 + (t1751 * v1217 + t1536 * v1253 + (t1754 * v1219 + t1538 * v1259)));
+            let v1261: f64 = k[6] * v677 + k[7] * v681 + k[8] * v679;
+            let v1262: f64 = k[3] * v677 + k[4] * v681 + k[5] * v679;
+            let v1263: f64 = d[45] - (t753 * v681 + t427 * v1261 - (t752 * v679 + t428 * v1262));
+            let v1264: f64 = k[0] * v677 + k[1] * v681 + k[2] * v679;
+            let v1265: f64 = d[46] - (t751 * v679 + t428 * v1264 - (t753 * v677 + t426 * v1261));
+            let v1266: f64 = d[47] - (t752 * v677 + t426 * v1262 - (t751 * v681 + t427 * v1264));
+            let v1267: f64 = k[43] * v1263 + k[44] * v1265 + k[45] * v1266;
+            let v1268: f64 = d[9] + t237 * v1267;
+            let v1269: f64 = k[49] * v1263 + k[50] * v1265 + k[51] * v1266;
+            let v1270: f64 = d[11] + t237 * v1269;
+            let v1271: f64 = k[46] * v1263 + k[47] * v1265 + k[48] * v1266;
+            let v1272: f64 = d[10] + t237 * v1271;
+            let v1273: f64 = t1049 * v690 + t843 * v1270 - (t1048 * v693 + t845 * v1272);
+            let v1274: f64 = t907 * (t903 * (v696 * t2421) - t904 * (v696 - t895 * v699))
+                + t905 * (-(t906 * v697) - t898 * (0.25 * v697));
+            let v1275: f64 = t1048 * v687 + t841 * v1272 - (t1047 * v690 + t843 * v1268);
+            let v1276: f64 = t1047 * v693 + t845 * v1268 - (t1049 * v687 + t841 * v1270);
+            let v1277: f64 = v1268 + 0.5 * v1273
+                + (t1378 * v1274 + t908 * (t1377 * v690 + t843 * v1275 - (t1376 * v693 + t845 * v1276)));
+            let v1278: f64 = dt * v1277;
+            let v1279: f64 = t1462 * v1278;
+            let v1280: f64 = v1272 + 0.5 * v1276
+                + (t1379 * v1274 + t908 * (t1375 * v693 + t845 * v1273 - (t1377 * v687 + t841 * v1275)));
+            let v1281: f64 = dt * v1280;
+            let v1282: f64 = t1464 * v1281;
+            let v1283: f64 = v1270 + 0.5 * v1275
+                + (t1380 * v1274 + t908 * (t1376 * v687 + t841 * v1276 - (t1375 * v690 + t843 * v1273)));
+            let v1284: f64 = dt * v1283;
+            let v1285: f64 = t1466 * v1284;
+            let v1286: f64 = 0.5 * ((v1279 + v1279 + (v1282 + v1282) + (v1285 + v1285)) * t2452);
+            let v1287: f64 = t1518 * v1286;
+            let v1288: f64 = v1286 * t2453;
+            let v1289: f64 = t1519 * v1287 - t1517 * v1288;
+            let v1290: f64 = t1517 * v1286;
+            let v1291: f64 = t1518 * v1289 - t1520 * v1290;
+            let v1292: f64 = t1652 * v1291
+                + t1521 * (v273 * t1464 + s.r[0][0] * v1281 - (v274 * t1462 + s.r[0][1] * v1278));
+            let v1293: f64 = t1522 * v1289 + t1520 * (0.5 * v1289);
+            let v1294: f64 = t1650 * v1281
+                + t1464 * (v274 * t1466 + s.r[0][1] * v1284 - (v23 * t1464 + s.r[0][2] * v1281));
+            let v1295: f64 = t1651 * v1278
+                + t1462 * (v23 * t1462 + s.r[0][2] * v1278 - (v273 * t1466 + s.r[0][0] * v1284));
+            let v1296: f64 = v23 + (v1292 + (t1653 * v1293 + t1523 * (v1294 - v1295)));
+            let v1297: f64 = t1657 * v1291
+                + t1521 * (v281 * t1464 + s.r[1][0] * v1281 - (v282 * t1462 + s.r[1][1] * v1278));
+            let v1298: f64 = t1655 * v1281
+                + t1464 * (v282 * t1466 + s.r[1][1] * v1284 - (v24 * t1464 + s.r[1][2] * v1281));
+            let v1299: f64 = t1656 * v1278
+                + t1462 * (v24 * t1462 + s.r[1][2] * v1278 - (v281 * t1466 + s.r[1][0] * v1284));
+            let v1300: f64 = v24 + (v1297 + (t1658 * v1293 + t1523 * (v1298 - v1299)));
+            let v1301: f64 = t1672 * v1217 + t1536 * v1221
+                + (t1675 * v1219 + t1538 * (t1671 * v1210 + t1472 * v1218 - (t1673 * v1204 + t1468 * v1220)));
+            let v1302: f64 = v6 + v1301;
+            let v1303: f64 = t1662 * v1291
+                + t1521 * (v286 * t1464 + s.r[2][0] * v1281 - (v287 * t1462 + s.r[2][1] * v1278));
+            let v1304: f64 = t1660 * v1281
+                + t1464 * (v287 * t1466 + s.r[2][1] * v1284 - (v25 * t1464 + s.r[2][2] * v1281));
+            let v1305: f64 = t1661 * v1278
+                + t1462 * (v25 * t1462 + s.r[2][2] * v1278 - (v286 * t1466 + s.r[2][0] * v1284));
+            let v1306: f64 = v25 + (v1303 + (t1663 * v1293 + t1523 * (v1304 - v1305)));
+            let v1307: f64 = t1673 * v1217 + t1536 * v1220
+                + (t1676 * v1219 + t1538 * (t1672 * v1204 + t1468 * v1221 - (t1671 * v1207 + t1470 * v1218)));
+            let v1308: f64 = v26 + v1307;
+            let v1309: f64 = t1677 * v1296 + t1654 * v1223 + (t1678 * v1300 + t1659 * v1302)
+                + (t1679 * v1306 + t1664 * v1308);
+            let v1310: f64 = k[10] * (v1256 + v1256 + (v1258 + v1258) + (v1260 + v1260))
+                + (v22 * t1871 + t10 * v1309);
+            let v1311: f64 = t937 * (t933 * (v728 * t2427) - t934 * (v728 - t925 * v731))
+                + t935 * (-(t936 * v729) - t928 * (0.25 * v729));
+            let v1312: f64 = v769 + 0.5 * v774 + (t1146 * v1311 + t938 * v777);
+            let v1313: f64 = dt * v1312;
+            let v1314: f64 = t1474 * v1313;
+            let v1315: f64 = v773 + 0.5 * v776 + (t1147 * v1311 + t938 * v779);
+            let v1316: f64 = dt * v1315;
+            let v1317: f64 = t1476 * v1316;
+            let v1318: f64 = v771 + 0.5 * v775 + (t1148 * v1311 + t938 * v781);
+            let v1319: f64 = dt * v1318;
+            let v1320: f64 = t1478 * v1319;
+            let v1321: f64 = 0.5 * ((v1314 + v1314 + (v1317 + v1317) + (v1320 + v1320)) * t2458);
+            let v1322: f64 = t1548 * v1321;
+            let v1323: f64 = v1321 * t2459;
+            let v1324: f64 = t1549 * v1322 - t1547 * v1323;
+            let v1325: f64 = t1547 * v1321;
+            let v1326: f64 = t1548 * v1324 - t1550 * v1325;
+            let v1327: f64 = v9 * t1476 + s.q[1][2] * v1316 - (v30 * t1478 + s.q[1][1] * v1319);
+            let v1328: f64 = t1552 * v1324 + t1550 * (0.5 * v1324);
+            let v1329: f64 = v30 * t1474 + s.q[1][1] * v1313 - (v29 * t1476 + s.q[1][0] * v1316);
+            let v1330: f64 = v29 * t1478 + s.q[1][0] * v1319 - (v9 * t1474 + s.q[1][2] * v1313);
+            let v1331: f64 = t1680 * v1326 + t1551 * v1327
+                + (t1683 * v1328 + t1553 * (t1682 * v1316 + t1476 * v1329 - (t1681 * v1319 + t1478 * v1330)));
+            let v1332: f64 = v29 + v1331;
+            let v1333: f64 = t1681 * v1326 + t1551 * v1330
+                + (t1684 * v1328 + t1553 * (t1680 * v1319 + t1478 * v1327 - (t1682 * v1313 + t1474 * v1329)));
+            let v1334: f64 = v30 + v1333;
+            let v1335: f64 = t1682 * v1326 + t1551 * v1329
+                + (t1685 * v1328 + t1553 * (t1681 * v1313 + t1474 * v1330 - (t1680 * v1316 + t1476 * v1327)));
+            let v1336: f64 = v9 + v1335;
+            let v1337: f64 = t1686 * v1223 + t1677 * v1332 + (t1687 * v1302 + t1678 * v1334)
+                + (t1688 * v1308 + t1679 * v1336);
+            let v1338: f64 = k[19] * v1337;
+            let v1339: f64 = k[33] * v1338;
+            let v1340: f64 = t1273 * v810 + t1076 * v1190;
+            let v1341: f64 = k[20] * (v1340 - v1224);
+            let v1342: f64 = k[36] * (v1341 - v1225);
+            let v1343: f64 = t1273 * v808 + t1075 * v1190;
+            let v1344: f64 = k[20] * (v1343 - v1227);
+            let v1345: f64 = k[36] * (v1344 - v1228);
+            let v1346: f64 = t1299 * v740 + t1066 * v1342 - (t1296 * v742 + t1067 * v1345);
+            let v1347: f64 = t1273 * v806 + t1074 * v1190;
+            let v1348: f64 = k[20] * (v1347 - v1231);
+            let v1349: f64 = k[36] * (v1348 - v1232);
+            let v1350: f64 = t1293 * v742 + t1067 * v1349 - (t1299 * v738 + t1065 * v1342);
+            let v1351: f64 = t1352 * v719 + t853 * v1350 - (t1351 * v722 + t855 * v1346);
+            let v1352: f64 = t1296 * v738 + t1065 * v1345 - (t1293 * v740 + t1066 * v1349);
+            let v1353: f64 = t1351 * v725 + t857 * v1346 - (t1353 * v719 + t853 * v1352);
+            let v1354: f64 = t1353 * v722 + t855 * v1352 - (t1352 * v725 + t857 * v1350);
+            let v1355: f64 = t1394 * v734
+                + t932 * (t1393 * v722 + t855 * v1351 - (t1392 * v725 + t857 * v1353))
+                - (t1391 * v732 + t930 * v1354);
+            let v1356: f64 = v1346 + v1355;
+            let v1357: f64 = t1395 * v734
+                + t932 * (t1391 * v725 + t857 * v1354 - (t1393 * v719 + t853 * v1351))
+                - (t1392 * v732 + t930 * v1353);
+            let v1358: f64 = v1350 + v1357;
+            let v1359: f64 = t1396 * v734
+                + t932 * (t1392 * v719 + t853 * v1353 - (t1391 * v722 + t855 * v1354))
+                - (t1393 * v732 + t930 * v1351);
+            let v1360: f64 = v1352 + v1359;
+            let v1361: f64 = v29 * t1397 + s.q[1][0] * v1356 + (v30 * t1398 + s.q[1][1] * v1358)
+                + (v9 * t1399 + s.q[1][2] * v1360);
+            let v1362: f64 = v1356 - (v29 * t1400 + s.q[1][0] * v1361);
+            let v1363: f64 = v11 + dt * v1362;
+            let v1364: f64 = v1360 - (v9 * t1400 + s.q[1][2] * v1361);
+            let v1365: f64 = v15 + dt * v1364;
+            let v1366: f64 = v1358 - (v30 * t1400 + s.q[1][1] * v1361);
+            let v1367: f64 = v13 + dt * v1366;
+            let v1368: f64 = t1763 * v1316 + t1476 * v1365 - (t1761 * v1319 + t1478 * v1367);
+            let v1369: f64 = t1761 * v1313 + t1474 * v1367 - (t1759 * v1316 + t1476 * v1363);
+            let v1370: f64 = t1759 * v1319 + t1478 * v1363 - (t1763 * v1313 + t1474 * v1365);
+            let v1371: f64 = t1766 * v1316 + t1476 * v1369 - (t1765 * v1319 + t1478 * v1370);
+            let v1372: f64 = t1770
+                * (v1363 + (t1764 * v1326 + t1551 * v1368 + (t1767 * v1328 + t1553 * v1371)));
+            let v1373: f64 = t1764 * v1319 + t1478 * v1368 - (t1766 * v1313 + t1474 * v1369);
+            let v1374: f64 = t1771
+                * (v1367 + (t1765 * v1326 + t1551 * v1370 + (t1768 * v1328 + t1553 * v1373)));
+            let v1375: f64 = t1765 * v1313 + t1474 * v1370 - (t1764 * v1316 + t1476 * v1368);
+            let v1376: f64 = t1772
+                * (v1365 + (t1766 * v1326 + t1551 * v1369 + (t1769 * v1328 + t1553 * v1375)));
+            let v1377: f64 = k[11] * (v1372 + v1372 + (v1374 + v1374) + (v1376 + v1376))
+                + (t1873 * v1310 + t1872 * v1339);
+            let v1378: f64 = (t1873 * v1338 + t1863 * v1339) * t2479;
+            let v1379: f64 = t952 * (t948 * (v796 * t2430) - t949 * (v796 - t940 * v799))
+                + t950 * (-(t951 * v797) - t943 * (0.25 * v797));
+            let v1380: f64 = v837 + 0.5 * v842 + (t1161 * v1379 + t953 * v845);
+            let v1381: f64 = dt * v1380;
+            let v1382: f64 = t1480 * v1381;
+            let v1383: f64 = v841 + 0.5 * v844 + (t1162 * v1379 + t953 * v847);
+            let v1384: f64 = dt * v1383;
+            let v1385: f64 = t1482 * v1384;
+            let v1386: f64 = v839 + 0.5 * v843 + (t1163 * v1379 + t953 * v849);
+            let v1387: f64 = dt * v1386;
+            let v1388: f64 = t1484 * v1387;
+            let v1389: f64 = 0.5 * ((v1382 + v1382 + (v1385 + v1385) + (v1388 + v1388)) * t2461);
+            let v1390: f64 = t1563 * v1389;
+            let v1391: f64 = v1389 * t2462;
+            let v1392: f64 = t1564 * v1390 - t1562 * v1391;
+            let v1393: f64 = t1562 * v1389;
+            let v1394: f64 = t1563 * v1392 - t1565 * v1393;
+            let v1395: f64 = v41 * t1482 + s.q[2][2] * v1384 - (v40 * t1484 + s.q[2][1] * v1387);
+            let v1396: f64 = t1567 * v1392 + t1565 * (0.5 * v1392);
+            let v1397: f64 = v40 * t1480 + s.q[2][1] * v1381 - (v38 * t1482 + s.q[2][0] * v1384);
+            let v1398: f64 = v38 * t1484 + s.q[2][0] * v1387 - (v41 * t1480 + s.q[2][2] * v1381);
+            let v1399: f64 = t1689 * v1394 + t1566 * v1395
+                + (t1692 * v1396 + t1568 * (t1691 * v1384 + t1482 * v1397 - (t1690 * v1387 + t1484 * v1398)));
+            let v1400: f64 = v38 + v1399;
+            let v1401: f64 = t1690 * v1394 + t1566 * v1398
+                + (t1693 * v1396 + t1568 * (t1689 * v1387 + t1484 * v1395 - (t1691 * v1381 + t1480 * v1397)));
+            let v1402: f64 = v40 + v1401;
+            let v1403: f64 = t1691 * v1394 + t1566 * v1397
+                + (t1694 * v1396 + t1568 * (t1690 * v1381 + t1480 * v1398 - (t1689 * v1384 + t1482 * v1395)));
+            let v1404: f64 = v41 + v1403;
+            let v1405: f64 = t1695 * v1332 + t1686 * v1400 + (t1696 * v1334 + t1687 * v1402)
+                + (t1697 * v1336 + t1688 * v1404);
+            let v1406: f64 = k[20] * v1405;
+            let v1407: f64 = t1875 * v1406 + t1864 * v1378;
+            let v1408: f64 = t1272 * v878 + t1085 * v1189;
+            let v1409: f64 = k[21] * (v1408 - v1340);
+            let v1410: f64 = k[37] * (v1409 - v1341);
+            let v1411: f64 = t1272 * v876 + t1084 * v1189;
+            let v1412: f64 = k[21] * (v1411 - v1343);
+            let v1413: f64 = k[37] * (v1412 - v1344);
+            let v1414: f64 = t1308 * v808 + t1075 * v1410 - (t1305 * v810 + t1076 * v1413);
+            let v1415: f64 = t1272 * v874 + t1083 * v1189;
+            let v1416: f64 = k[21] * (v1415 - v1347);
+            let v1417: f64 = k[37] * (v1416 - v1348);
+            let v1418: f64 = t1302 * v810 + t1076 * v1417 - (t1308 * v806 + t1074 * v1410);
+            let v1419: f64 = t1355 * v787 + t859 * v1418 - (t1354 * v790 + t861 * v1414);
+            let v1420: f64 = t1305 * v806 + t1074 * v1413 - (t1302 * v808 + t1075 * v1417);
+            let v1421: f64 = t1354 * v793 + t863 * v1414 - (t1356 * v787 + t859 * v1420);
+            let v1422: f64 = t1356 * v790 + t861 * v1420 - (t1355 * v793 + t863 * v1418);
+            let v1423: f64 = t1404 * v802
+                + t947 * (t1403 * v790 + t861 * v1419 - (t1402 * v793 + t863 * v1421))
+                - (t1401 * v800 + t945 * v1422);
+            let v1424: f64 = v1414 + v1423;
+            let v1425: f64 = t1405 * v802
+                + t947 * (t1401 * v793 + t863 * v1422 - (t1403 * v787 + t859 * v1419))
+                - (t1402 * v800 + t945 * v1421);
+            let v1426: f64 = v1418 + v1425;
+            let v1427: f64 = t1406 * v802
+                + t947 * (t1402 * v787 + t859 * v1421 - (t1401 * v790 + t861 * v1422))
+                - (t1403 * v800 + t945 * v1419);
+            let v1428: f64 = v1420 + v1427;
+            let v1429: f64 = v38 * t1407 + s.q[2][0] * v1424 + (v40 * t1408 + s.q[2][1] * v1426)
+                + (v41 * t1409 + s.q[2][2] * v1428);
+            let v1430: f64 = v1424 - (v38 * t1410 + s.q[2][0] * v1429);
+            let v1431: f64 = v45 + dt * v1430;
+            let v1432: f64 = v1428 - (v41 * t1410 + s.q[2][2] * v1429);
+            let v1433: f64 = v49 + dt * v1432;
+            let v1434: f64 = v1426 - (v40 * t1410 + s.q[2][1] * v1429);
+            let v1435: f64 = v47 + dt * v1434;
+            let v1436: f64 = t1778 * v1384 + t1482 * v1433 - (t1776 * v1387 + t1484 * v1435);
+            let v1437: f64 = t1776 * v1381 + t1480 * v1435 - (t1774 * v1384 + t1482 * v1431);
+            let v1438: f64 = t1774 * v1387 + t1484 * v1431 - (t1778 * v1381 + t1480 * v1433);
+            let v1439: f64 = t1781 * v1384 + t1482 * v1437 - (t1780 * v1387 + t1484 * v1438);
+            let v1440: f64 = t1785
+                * (v1431 + (t1779 * v1394 + t1566 * v1436 + (t1782 * v1396 + t1568 * v1439)));
+            let v1441: f64 = t1779 * v1387 + t1484 * v1436 - (t1781 * v1381 + t1480 * v1437);
+            let v1442: f64 = t1786
+                * (v1435 + (t1780 * v1394 + t1566 * v1438 + (t1783 * v1396 + t1568 * v1441)));
+            let v1443: f64 = t1780 * v1381 + t1480 * v1438 - (t1779 * v1384 + t1482 * v1436);
+            let v1444: f64 = t1787
+                * (v1433 + (t1781 * v1394 + t1566 * v1437 + (t1784 * v1396 + t1568 * v1443)));
+            let v1445: f64 = k[12] * (v1440 + v1440 + (v1442 + v1442) + (v1444 + v1444))
+                + (t1876 * v1377 + t1874 * v1407);
+            let v1446: f64 = (t1876 * v1406 + t1864 * v1407) * t2480;
+            let v1447: f64 = t967 * (t963 * (v864 * t2433) - t964 * (v864 - t955 * v867))
+                + t965 * (-(t966 * v865) - t958 * (0.25 * v865));
+            let v1448: f64 = v905 + 0.5 * v910 + (t1176 * v1447 + t968 * v913);
+            let v1449: f64 = dt * v1448;
+            let v1450: f64 = t1486 * v1449;
+            let v1451: f64 = v909 + 0.5 * v912 + (t1177 * v1447 + t968 * v915);
+            let v1452: f64 = dt * v1451;
+            let v1453: f64 = t1488 * v1452;
+            let v1454: f64 = v907 + 0.5 * v911 + (t1178 * v1447 + t968 * v917);
+            let v1455: f64 = dt * v1454;
+            let v1456: f64 = t1490 * v1455;
+            let v1457: f64 = 0.5 * ((v1450 + v1450 + (v1453 + v1453) + (v1456 + v1456)) * t2464);
+            let v1458: f64 = t1578 * v1457;
+            let v1459: f64 = v1457 * t2465;
+            let v1460: f64 = t1579 * v1458 - t1577 * v1459;
+            let v1461: f64 = t1577 * v1457;
+            let v1462: f64 = t1578 * v1460 - t1580 * v1461;
+            let v1463: f64 = v58 * t1488 + s.q[3][2] * v1452 - (v57 * t1490 + s.q[3][1] * v1455);
+            let v1464: f64 = t1582 * v1460 + t1580 * (0.5 * v1460);
+            let v1465: f64 = v57 * t1486 + s.q[3][1] * v1449 - (v55 * t1488 + s.q[3][0] * v1452);
+            let v1466: f64 = v55 * t1490 + s.q[3][0] * v1455 - (v58 * t1486 + s.q[3][2] * v1449);
+            let v1467: f64 = t1698 * v1462 + t1581 * v1463
+                + (t1701 * v1464 + t1583 * (t1700 * v1452 + t1488 * v1465 - (t1699 * v1455 + t1490 * v1466)));
+            let v1468: f64 = v55 + v1467;
+            let v1469: f64 = t1699 * v1462 + t1581 * v1466
+                + (t1702 * v1464 + t1583 * (t1698 * v1455 + t1490 * v1463 - (t1700 * v1449 + t1486 * v1465)));
+            let v1470: f64 = v57 + v1469;
+            let v1471: f64 = t1700 * v1462 + t1581 * v1465
+                + (t1703 * v1464 + t1583 * (t1699 * v1449 + t1486 * v1466 - (t1698 * v1452 + t1488 * v1463)));
+            let v1472: f64 = v58 + v1471;
+            let v1473: f64 = t1704 * v1400 + t1695 * v1468 + (t1705 * v1402 + t1696 * v1470)
+                + (t1706 * v1404 + t1697 * v1472);
+            let v1474: f64 = k[21] * v1473;
+            let v1475: f64 = t1878 * v1474 + t1865 * v1446;
+            let v1476: f64 = t1271 * v946 + t1094 * v1188;
+            let v1477: f64 = k[22] * (v1476 - v1408);
+            let v1478: f64 = k[38] * (v1477 - v1409);
+            let v1479: f64 = t1271 * v944 + t1093 * v1188;
+            let v1480: f64 = k[22] * (v1479 - v1411);
+            let v1481: f64 = k[38] * (v1480 - v1412);
+            let v1482: f64 = t1317 * v876 + t1084 * v1478 - (t1314 * v878 + t1085 * v1481);
+            let v1483: f64 = t1271 * v942 + t1092 * v1188;
+            let v1484: f64 = k[22] * (v1483 - v1415);
+            let v1485: f64 = k[38] * (v1484 - v1416);
+            let v1486: f64 = t1311 * v878 + t1085 * v1485 - (t1317 * v874 + t1083 * v1478);
+            let v1487: f64 = t1358 * v855 + t865 * v1486 - (t1357 * v858 + t867 * v1482);
+            let v1488: f64 = t1314 * v874 + t1083 * v1481 - (t1311 * v876 + t1084 * v1485);
+            let v1489: f64 = t1357 * v861 + t869 * v1482 - (t1359 * v855 + t865 * v1488);
+            let v1490: f64 = t1359 * v858 + t867 * v1488 - (t1358 * v861 + t869 * v1486);
+            let v1491: f64 = t1414 * v870
+                + t962 * (t1413 * v858 + t867 * v1487 - (t1412 * v861 + t869 * v1489))
+                - (t1411 * v868 + t960 * v1490);
+            let v1492: f64 = v1482 + v1491;
+            let v1493: f64 = t1415 * v870
+                + t962 * (t1411 * v861 + t869 * v1490 - (t1413 * v855 + t865 * v1487))
+                - (t1412 * v868 + t960 * v1489);
+            let v1494: f64 = v1486 + v1493;
+            let v1495: f64 = t1416 * v870
+                + t962 * (t1412 * v855 + t865 * v1489 - (t1411 * v858 + t867 * v1490))
+                - (t1413 * v868 + t960 * v1487);
+            let v1496: f64 = v1488 + v1495;
+            let v1497: f64 = v55 * t1417 + s.q[3][0] * v1492 + (v57 * t1418 + s.q[3][1] * v1494)
+                + (v58 * t1419 + s.q[3][2] * v1496);
+            let v1498: f64 = v1492 - (v55 * t1420 + s.q[3][0] * v1497);
+            let v1499: f64 = v62 + dt * v1498;
+            let v1500: f64 = v1496 - (v58 * t1420 + s.q[3][2] * v1497);
+            let v1501: f64 = v66 + dt * v1500;
+            let v1502: f64 = v1494 - (v57 * t1420 + s.q[3][1] * v1497);
+            let v1503: f64 = v64 + dt * v1502;
+            let v1504: f64 = t1793 * v1452 + t1488 * v1501 - (t1791 * v1455 + t1490 * v1503);
+            let v1505: f64 = t1791 * v1449 + t1486 * v1503 - (t1789 * v1452 + t1488 * v1499);
+            let v1506: f64 = t1789 * v1455 + t1490 * v1499 - (t1793 * v1449 + t1486 * v1501);
+            let v1507: f64 = t1796 * v1452 + t1488 * v1505 - (t1795 * v1455 + t1490 * v1506);
+            let v1508: f64 = t1800
+                * (v1499 + (t1794 * v1462 + t1581 * v1504 + (t1797 * v1464 + t1583 * v1507)));
+            let v1509: f64 = t1794 * v1455 + t1490 * v1504 - (t1796 * v1449 + t1486 * v1505);
+            let v1510: f64 = t1801
+                * (v1503 + (t1795 * v1462 + t1581 * v1506 + (t1798 * v1464 + t1583 * v1509)));
+            let v1511: f64 = t1795 * v1449 + t1486 * v1506 - (t1794 * v1452 + t1488 * v1504);
+            let v1512: f64 = t1802
+                * (v1501 + (t1796 * v1462 + t1581 * v1505 + (t1799 * v1464 + t1583 * v1511)));
+            let v1513: f64 = k[13] * (v1508 + v1508 + (v1510 + v1510) + (v1512 + v1512))
+                + (t1879 * v1445 + t1877 * v1475);
+            let v1514: f64 = (t1879 * v1474 + t1865 * v1475) * t2481;
+            let v1515: f64 = t982 * (t978 * (v932 * t2436) - t979 * (v932 - t970 * v935))
+                + t980 * (-(t981 * v933) - t973 * (0.25 * v933));
+            let v1516: f64 = v974 + 0.5 * v979 + (t1191 * v1515 + t983 * v982);
+            let v1517: f64 = dt * v1516;
+            let v1518: f64 = t1492 * v1517;
+            let v1519: f64 = v978 + 0.5 * v981 + (t1192 * v1515 + t983 * v984);
+            let v1520: f64 = dt * v1519;
+            let v1521: f64 = t1494 * v1520;
+            let v1522: f64 = v976 + 0.5 * v980 + (t1193 * v1515 + t983 * v986);
+            let v1523: f64 = dt * v1522;
+            let v1524: f64 = t1496 * v1523;
+            let v1525: f64 = 0.5 * ((v1518 + v1518 + (v1521 + v1521) + (v1524 + v1524)) * t2467);
+            let v1526: f64 = t1593 * v1525;
+            let v1527: f64 = v1525 * t2468;
+            let v1528: f64 = t1594 * v1526 - t1592 * v1527;
+            let v1529: f64 = t1592 * v1525;
+            let v1530: f64 = t1593 * v1528 - t1595 * v1529;
+            let v1531: f64 = v75 * t1494 + s.q[4][2] * v1520 - (v74 * t1496 + s.q[4][1] * v1523);
+            let v1532: f64 = t1597 * v1528 + t1595 * (0.5 * v1528);
+            let v1533: f64 = v74 * t1492 + s.q[4][1] * v1517 - (v72 * t1494 + s.q[4][0] * v1520);
+            let v1534: f64 = v72 * t1496 + s.q[4][0] * v1523 - (v75 * t1492 + s.q[4][2] * v1517);
+            let v1535: f64 = t1707 * v1530 + t1596 * v1531
+                + (t1710 * v1532 + t1598 * (t1709 * v1520 + t1494 * v1533 - (t1708 * v1523 + t1496 * v1534)));
+            let v1536: f64 = v72 + v1535;
+            let v1537: f64 = t1708 * v1530 + t1596 * v1534
+                + (t1711 * v1532 + t1598 * (t1707 * v1523 + t1496 * v1531 - (t1709 * v1517 + t1492 * v1533)));
+            let v1538: f64 = v74 + v1537;
+            let v1539: f64 = t1709 * v1530 + t1596 * v1533
+                + (t1712 * v1532 + t1598 * (t1708 * v1517 + t1492 * v1534 - (t1707 * v1520 + t1494 * v1531)));
+            let v1540: f64 = v75 + v1539;
+            let v1541: f64 = t1713 * v1468 + t1704 * v1536 + (t1714 * v1470 + t1705 * v1538)
+                + (t1715 * v1472 + t1706 * v1540);
+            let v1542: f64 = k[22] * v1541;
+            let v1543: f64 = t1881 * v1542 + t1866 * v1514;
+            let v1544: f64 = t1266 * v1182 + t1265 * v1185 + (t1271 * v1186 + t1268 * v1188);
+            let v1545: f64 = t1276 * v1177 + t1103 * v1544;
+            let v1546: f64 = k[23] * (v1545 - v1476);
+            let v1547: f64 = k[39] * (v1546 - v1477);
+            let v1548: f64 = t1276 * v1175 + t1102 * v1544;
+            let v1549: f64 = k[23] * (v1548 - v1479);
+            let v1550: f64 = k[39] * (v1549 - v1480);
+            let v1551: f64 = t1326 * v944 + t1093 * v1547 - (t1323 * v946 + t1094 * v1550);
+            let v1552: f64 = t1276 * v1173 + t1101 * v1544;
+            let v1553: f64 = k[23] * (v1552 - v1483);
+            let v1554: f64 = k[39] * (v1553 - v1484);
+            let v1555: f64 = t1320 * v946 + t1094 * v1554 - (t1326 * v942 + t1092 * v1547);
+            let v1556: f64 = t1361 * v923 + t871 * v1555 - (t1360 * v926 + t873 * v1551);
+            let v1557: f64 = t1323 * v942 + t1092 * v1550 - (t1320 * v944 + t1093 * v1554);
+            let v1558: f64 = t1360 * v929 + t875 * v1551 - (t1362 * v923 + t871 * v1557);
+            let v1559: f64 = t1362 * v926 + t873 * v1557 - (t1361 * v929 + t875 * v1555);
+            let v1560: f64 = t1424 * v938
+                + t977 * (t1423 * v926 + t873 * v1556 - (t1422 * v929 + t875 * v1558))
+                - (t1421 * v936 + t975 * v1559);
+            let v1561: f64 = v1551 + v1560;
+            let v1562: f64 = t1425 * v938
+                + t977 * (t1421 * v929 + t875 * v1559 - (t1423 * v923 + t871 * v1556))
+                - (t1422 * v936 + t975 * v1558);
+            let v1563: f64 = v1555 + v1562;
+            let v1564: f64 = t1426 * v938
+                + t977 * (t1422 * v923 + t871 * v1558 - (t1421 * v926 + t873 * v1559))
+                - (t1423 * v936 + t975 * v1556);
+            let v1565: f64 = v1557 + v1564;
+            let v1566: f64 = v72 * t1427 + s.q[4][0] * v1561 + (v74 * t1428 + s.q[4][1] * v1563)
+                + (v75 * t1429 + s.q[4][2] * v1565);
+            let v1567: f64 = v1561 - (v72 * t1430 + s.q[4][0] * v1566);
+            let v1568: f64 = v79 + dt * v1567;
+            let v1569: f64 = v1565 - (v75 * t1430 + s.q[4][2] * v1566);
+            let v1570: f64 = v83 + dt * v1569;
+            let v1571: f64 = v1563 - (v74 * t1430 + s.q[4][1] * v1566);
+            let v1572: f64 = v81 + dt * v1571;
+            let v1573: f64 = t1808 * v1520 + t1494 * v1570 - (t1806 * v1523 + t1496 * v1572);
+            let v1574: f64 = t1806 * v1517 + t1492 * v1572 - (t1804 * v1520 + t1494 * v1568);
+            let v1575: f64 = t1804 * v1523 + t1496 * v1568 - (t1808 * v1517 + t1492 * v1570);
+            let v1576: f64 = t1811 * v1520 + t1494 * v1574 - (t1810 * v1523 + t1496 * v1575);
+            let v1577: f64 = t1815
+                * (v1568 + (t1809 * v1530 + t1596 * v1573 + (t1812 * v1532 + t1598 * v1576)));
+            let v1578: f64 = t1809 * v1523 + t1496 * v1573 - (t1811 * v1517 + t1492 * v1574);
+            let v1579: f64 = t1816
+                * (v1572 + (t1810 * v1530 + t1596 * v1575 + (t1813 * v1532 + t1598 * v1578)));
+            let v1580: f64 = t1810 * v1517 + t1492 * v1575 - (t1809 * v1520 + t1494 * v1573);
+            let v1581: f64 = t1817
+                * (v1570 + (t1811 * v1530 + t1596 * v1574 + (t1814 * v1532 + t1598 * v1580)));
+            let v1582: f64 = k[14] * (v1577 + v1577 + (v1579 + v1579) + (v1581 + v1581))
+                + (t1888 * v1513 + t1880 * v1543);
+            let v1583: f64 = t1263 * v1168 + t1262 * v1180 + (t1276 * v1181 + t1264 * v1544);
+            let v1584: f64 = t1277 * v1162 + t1112 * v1583;
+            let v1585: f64 = k[24] * (v1584 - v1545);
+            let v1586: f64 = k[40] * (v1585 - v1546);
+            let v1587: f64 = t1277 * v1158 + t1111 * v1583;
+            let v1588: f64 = k[24] * (v1587 - v1548);
+            let v1589: f64 = k[40] * (v1588 - v1549);
+            let v1590: f64 = t1335 * v1175 + t1102 * v1586 - (t1332 * v1177 + t1103 * v1589);
+            let v1591: f64 = t1277 * v1151 + t1110 * v1583;
+            let v1592: f64 = k[24] * (v1591 - v1552);
+            let v1593: f64 = k[40] * (v1592 - v1553);
+            let v1594: f64 = t1329 * v1177 + t1103 * v1593 - (t1335 * v1173 + t1101 * v1586);
+            let v1595: f64 = t1364 * v1015 + t877 * v1594 - (t1363 * v1018 + t879 * v1590);
+            let v1596: f64 = t1332 * v1173 + t1101 * v1589 - (t1329 * v1175 + t1102 * v1593);
+            let v1597: f64 = t1363 * v1021 + t881 * v1590 - (t1365 * v1015 + t877 * v1596);
+            let v1598: f64 = t1365 * v1018 + t879 * v1596 - (t1364 * v1021 + t881 * v1594);
+            let v1599: f64 = t1434 * v1034
+                + t992 * (t1433 * v1018 + t879 * v1595 - (t1432 * v1021 + t881 * v1597))
+                - (t1431 * v1028 + t990 * v1598);
+            let v1600: f64 = v1590 + v1599;
+            let v1601: f64 = t1435 * v1034
+                + t992 * (t1431 * v1021 + t881 * v1598 - (t1433 * v1015 + t877 * v1595))
+                - (t1432 * v1028 + t990 * v1597);
+            let v1602: f64 = v1594 + v1601;
+            let v1603: f64 = t1436 * v1034
+                + t992 * (t1432 * v1015 + t877 * v1597 - (t1431 * v1018 + t879 * v1598))
+                - (t1433 * v1028 + t990 * v1595);
+            let v1604: f64 = v1596 + v1603;
+            let v1605: f64 = v123 * t1437 + s.q[5][0] * v1600 + (v124 * t1438 + s.q[5][1] * v1602)
+                + (v125 * t1439 + s.q[5][2] * v1604);
+            let v1606: f64 = v1600 - (v123 * t1440 + s.q[5][0] * v1605);
+            let v1607: f64 = v87 + dt * v1606;
+            let v1608: f64 = t997 * (t993 * (v1024 * t2439) - t994 * (v1024 - t985 * v1027))
+                + t995 * (-(t996 * v1025) - t988 * (0.25 * v1025));
+            let v1609: f64 = v1012 + 0.5 * v1033 + (t1206 * v1608 + t998 * v1037);
+            let v1610: f64 = dt * v1609;
+            let v1611: f64 = t1498 * v1610;
+            let v1612: f64 = v1032 + 0.5 * v1036 + (t1207 * v1608 + t998 * v1039);
+            let v1613: f64 = dt * v1612;
+            let v1614: f64 = t1500 * v1613;
+            let v1615: f64 = v1030 + 0.5 * v1035 + (t1208 * v1608 + t998 * v1041);
+            let v1616: f64 = dt * v1615;
+            let v1617: f64 = t1502 * v1616;
+            let v1618: f64 = 0.5 * ((v1611 + v1611 + (v1614 + v1614) + (v1617 + v1617)) * t2470);
+            let v1619: f64 = t1608 * v1618;
+            let v1620: f64 = v1618 * t2471;
+            let v1621: f64 = t1609 * v1619 - t1607 * v1620;
+            let v1622: f64 = t1607 * v1618;
+            let v1623: f64 = t1608 * v1621 - t1610 * v1622;
+            let v1624: f64 = v1604 - (v125 * t1440 + s.q[5][2] * v1605);
+            let v1625: f64 = v92 + dt * v1624;
+            let v1626: f64 = v1602 - (v124 * t1440 + s.q[5][1] * v1605);
+            let v1627: f64 = v90 + dt * v1626;
+            let v1628: f64 = t1823 * v1613 + t1500 * v1625 - (t1821 * v1616 + t1502 * v1627);
+            let v1629: f64 = t1612 * v1621 + t1610 * (0.5 * v1621);
+            let v1630: f64 = t1821 * v1610 + t1498 * v1627 - (t1819 * v1613 + t1500 * v1607);
+            let v1631: f64 = t1819 * v1616 + t1502 * v1607 - (t1823 * v1610 + t1498 * v1625);
+            let v1632: f64 = t1826 * v1613 + t1500 * v1630 - (t1825 * v1616 + t1502 * v1631);
+            let v1633: f64 = t1830
+                * (v1607 + (t1824 * v1623 + t1611 * v1628 + (t1827 * v1629 + t1613 * v1632)));
+            let v1634: f64 = t1824 * v1616 + t1502 * v1628 - (t1826 * v1610 + t1498 * v1630);
+            let v1635: f64 = t1831
+                * (v1627 + (t1825 * v1623 + t1611 * v1631 + (t1828 * v1629 + t1613 * v1634)));
+            let v1636: f64 = t1825 * v1610 + t1498 * v1631 - (t1824 * v1613 + t1500 * v1628);
+            let v1637: f64 = t1832
+                * (v1625 + (t1826 * v1623 + t1611 * v1630 + (t1829 * v1629 + t1613 * v1636)));
+            let v1638: f64 = k[34] * v1146 + (t1277 * v1167 + t1261 * v1583);
+            let v1639: f64 = t1278 * v1164 + t1121 * v1638;
+            let v1640: f64 = k[25] * (v1639 - v1584);
+            let v1641: f64 = k[41] * (v1640 - v1585);
+            let v1642: f64 = t1278 * v1160 + t1120 * v1638;
+            let v1643: f64 = k[25] * (v1642 - v1587);
+            let v1644: f64 = k[41] * (v1643 - v1588);
+            let v1645: f64 = t1344 * v1158 + t1111 * v1641 - (t1341 * v1162 + t1112 * v1644);
+            let v1646: f64 = t1278 * v1156 + t1119 * v1638;
+            let v1647: f64 = k[25] * (v1646 - v1591);
+            let v1648: f64 = k[41] * (v1647 - v1592);
+            let v1649: f64 = t1338 * v1162 + t1112 * v1648 - (t1344 * v1151 + t1110 * v1641);
+            let v1650: f64 = t1367 * v1070 + t883 * v1649 - (t1366 * v1073 + t885 * v1645);
+            let v1651: f64 = t1341 * v1151 + t1110 * v1644 - (t1338 * v1158 + t1111 * v1648);
+            let v1652: f64 = t1366 * v1076 + t887 * v1645 - (t1368 * v1070 + t883 * v1651);
+            let v1653: f64 = t1368 * v1073 + t885 * v1651 - (t1367 * v1076 + t887 * v1649);
+            let v1654: f64 = t1444 * v1089
+                + t1007 * (t1443 * v1073 + t885 * v1650 - (t1442 * v1076 + t887 * v1652))
+                - (t1441 * v1083 + t1005 * v1653);
+            let v1655: f64 = v1645 + v1654;
+            let v1656: f64 = t1445 * v1089
+                + t1007 * (t1441 * v1076 + t887 * v1653 - (t1443 * v1070 + t883 * v1650))
+                - (t1442 * v1083 + t1005 * v1652);
+            let v1657: f64 = v1649 + v1656;
+            let v1658: f64 = t1446 * v1089
+                + t1007 * (t1442 * v1070 + t883 * v1652 - (t1441 * v1073 + t885 * v1653))
+                - (t1443 * v1083 + t1005 * v1650);
+            let v1659: f64 = v1651 + v1658;
+            let v1660: f64 = v113 * t1447 + s.q[6][0] * v1655 + (v115 * t1448 + s.q[6][1] * v1657)
+                + (v117 * t1449 + s.q[6][2] * v1659);
+            let v1661: f64 = v1655 - (v113 * t1450 + s.q[6][0] * v1660);
+            let v1662: f64 = v96 + dt * v1661;
+            let v1663: f64 = t1012 * (t1008 * (v1079 * t2442) - t1009 * (v1079 - t1000 * v1082))
+                + t1010 * (-(t1011 * v1080) - t1003 * (0.25 * v1080));
+            let v1664: f64 = v1067 + 0.5 * v1088 + (t1221 * v1663 + t1013 * v1092);
+            let v1665: f64 = dt * v1664;
+            let v1666: f64 = t1504 * v1665;
+            let v1667: f64 = v1087 + 0.5 * v1091 + (t1222 * v1663 + t1013 * v1094);
+            let v1668: f64 = dt * v1667;
+            let v1669: f64 = t1506 * v1668;
+            let v1670: f64 = v1085 + 0.5 * v1090 + (t1223 * v1663 + t1013 * v1096);
+            let v1671: f64 = dt * v1670;
+            let v1672: f64 = t1508 * v1671;
+            let v1673: f64 = 0.5 * ((v1666 + v1666 + (v1669 + v1669) + (v1672 + v1672)) * t2473);
+            let v1674: f64 = t1623 * v1673;
+            let v1675: f64 = v1673 * t2474;
+            let v1676: f64 = t1624 * v1674 - t1622 * v1675;
+            let v1677: f64 = t1622 * v1673;
+            let v1678: f64 = t1623 * v1676 - t1625 * v1677;
+            let v1679: f64 = v1659 - (v117 * t1450 + s.q[6][2] * v1660);
+            let v1680: f64 = v101 + dt * v1679;
+            let v1681: f64 = v1657 - (v115 * t1450 + s.q[6][1] * v1660);
+            let v1682: f64 = v99 + dt * v1681;
+            let v1683: f64 = t1838 * v1668 + t1506 * v1680 - (t1836 * v1671 + t1508 * v1682);
+            let v1684: f64 = t1627 * v1676 + t1625 * (0.5 * v1676);
+            let v1685: f64 = t1836 * v1665 + t1504 * v1682 - (t1834 * v1668 + t1506 * v1662);
+            let v1686: f64 = t1834 * v1671 + t1508 * v1662 - (t1838 * v1665 + t1504 * v1680);
+            let v1687: f64 = t1841 * v1668 + t1506 * v1685 - (t1840 * v1671 + t1508 * v1686);
+            let v1688: f64 = t1845
+                * (v1662 + (t1839 * v1678 + t1626 * v1683 + (t1842 * v1684 + t1628 * v1687)));
+            let v1689: f64 = t1839 * v1671 + t1508 * v1683 - (t1841 * v1665 + t1504 * v1685);
+            let v1690: f64 = t1846
+                * (v1682 + (t1840 * v1678 + t1626 * v1686 + (t1843 * v1684 + t1628 * v1689)));
+            let v1691: f64 = t1840 * v1665 + t1504 * v1686 - (t1839 * v1668 + t1506 * v1683);
+            let v1692: f64 = t1847
+                * (v1680 + (t1841 * v1678 + t1626 * v1685 + (t1844 * v1684 + t1628 * v1691)));
+            let v1693: f64 = k[42] * (-(k[26] * v1639) - v1640);
+            let v1694: f64 = k[42] * (-(k[26] * v1642) - v1643);
+            let v1695: f64 = t1347 * v1160 + t1120 * v1693 - (t1346 * v1164 + t1121 * v1694);
+            let v1696: f64 = k[42] * (-(k[26] * v1646) - v1647);
+            let v1697: f64 = t1345 * v1164 + t1121 * v1696 - (t1347 * v1156 + t1119 * v1693);
+            let v1698: f64 = t1370 * v1118 + t889 * v1697 - (t1369 * v1121 + t891 * v1695);
+            let v1699: f64 = t1346 * v1156 + t1119 * v1694 - (t1345 * v1160 + t1120 * v1696);
+            let v1700: f64 = t1369 * v1124 + t893 * v1695 - (t1371 * v1118 + t889 * v1699);
+            let v1701: f64 = t1371 * v1121 + t891 * v1699 - (t1370 * v1124 + t893 * v1697);
+            let v1702: f64 = t1454 * v1137
+                + t1022 * (t1453 * v1121 + t891 * v1698 - (t1452 * v1124 + t893 * v1700))
+                - (t1451 * v1131 + t1020 * v1701);
+            let v1703: f64 = v1695 + v1702;
+            let v1704: f64 = t1455 * v1137
+                + t1022 * (t1451 * v1124 + t893 * v1701 - (t1453 * v1118 + t889 * v1698))
+                - (t1452 * v1131 + t1020 * v1700);
+            let v1705: f64 = v1697 + v1704;
+            let v1706: f64 = t1456 * v1137
+                + t1022 * (t1452 * v1118 + t889 * v1700 - (t1451 * v1121 + t891 * v1701))
+                - (t1453 * v1131 + t1020 * v1698);
+            let v1707: f64 = v1699 + v1706;
+            let v1708: f64 = v114 * t1457 + s.q[7][0] * v1703 + (v116 * t1458 + s.q[7][1] * v1705)
+                + (v118 * t1459 + s.q[7][2] * v1707);
+            let v1709: f64 = v1703 - (v114 * t1460 + s.q[7][0] * v1708);
+            let v1710: f64 = v105 + dt * v1709;
+            let v1711: f64 = t1027 * (t1023 * (v1127 * t2445) - t1024 * (v1127 - t1015 * v1130))
+                + t1025 * (-(t1026 * v1128) - t1018 * (0.25 * v1128));
+            let v1712: f64 = v1115 + 0.5 * v1136 + (t1236 * v1711 + t1028 * v1140);
+            let v1713: f64 = dt * v1712;
+            let v1714: f64 = t1510 * v1713;
+            let v1715: f64 = v1135 + 0.5 * v1139 + (t1237 * v1711 + t1028 * v1142);
+            let v1716: f64 = dt * v1715;
+            let v1717: f64 = t1512 * v1716;
+            let v1718: f64 = v1133 + 0.5 * v1138 + (t1238 * v1711 + t1028 * v1144);
+            let v1719: f64 = dt * v1718;
+            let v1720: f64 = t1514 * v1719;
+            let v1721: f64 = 0.5 * ((v1714 + v1714 + (v1717 + v1717) + (v1720 + v1720)) * t2476);
+            let v1722: f64 = t1638 * v1721;
+            let v1723: f64 = v1721 * t2477;
+            let v1724: f64 = t1639 * v1722 - t1637 * v1723;
+            let v1725: f64 = t1637 * v1721;
+            let v1726: f64 = t1638 * v1724 - t1640 * v1725;
+            let v1727: f64 = v1707 - (v118 * t1460 + s.q[7][2] * v1708);
+            let v1728: f64 = v110 + dt * v1727;
+            let v1729: f64 = v1705 - (v116 * t1460 + s.q[7][1] * v1708);
+            let v1730: f64 = v108 + dt * v1729;
+            let v1731: f64 = t1853 * v1716 + t1512 * v1728 - (t1851 * v1719 + t1514 * v1730);
+            let v1732: f64 = t1642 * v1724 + t1640 * (0.5 * v1724);
+            let v1733: f64 = t1851 * v1713 + t1510 * v1730 - (t1849 * v1716 + t1512 * v1710);
+            let v1734: f64 = t1849 * v1719 + t1514 * v1710 - (t1853 * v1713 + t1510 * v1728);
+            let v1735: f64 = t1856 * v1716 + t1512 * v1733 - (t1855 * v1719 + t1514 * v1734);
+            let v1736: f64 = t1860
+                * (v1710 + (t1854 * v1726 + t1641 * v1731 + (t1857 * v1732 + t1643 * v1735)));
+            let v1737: f64 = t1854 * v1719 + t1514 * v1731 - (t1856 * v1713 + t1510 * v1733);
+            let v1738: f64 = t1861
+                * (v1730 + (t1855 * v1726 + t1641 * v1734 + (t1858 * v1732 + t1643 * v1737)));
+            let v1739: f64 = t1855 * v1713 + t1510 * v1734 - (t1854 * v1716 + t1512 * v1731);
+            let v1740: f64 = t1862
+                * (v1728 + (t1856 * v1726 + t1641 * v1733 + (t1859 * v1732 + t1643 * v1739)));
+            let v1741: f64 = k[17] * (v1736 + v1736 + (v1738 + v1738) + (v1740 + v1740));
+            let v1742: f64 = v117 * t1506 + s.q[6][2] * v1668 - (v115 * t1508 + s.q[6][1] * v1671);
+            let v1743: f64 = v115 * t1504 + s.q[6][1] * v1665 - (v113 * t1506 + s.q[6][0] * v1668);
+            let v1744: f64 = v113 * t1508 + s.q[6][0] * v1671 - (v117 * t1504 + s.q[6][2] * v1665);
+            let v1745: f64 = t1725 * v1678 + t1626 * v1742
+                + (t1728 * v1684 + t1628 * (t1727 * v1668 + t1506 * v1743 - (t1726 * v1671 + t1508 * v1744)));
+            let v1746: f64 = v113 + v1745;
+            let v1747: f64 = v118 * t1512 + s.q[7][2] * v1716 - (v116 * t1514 + s.q[7][1] * v1719);
+            let v1748: f64 = v116 * t1510 + s.q[7][1] * v1713 - (v114 * t1512 + s.q[7][0] * v1716);
+            let v1749: f64 = v114 * t1514 + s.q[7][0] * v1719 - (v118 * t1510 + s.q[7][2] * v1713);
+            let v1750: f64 = t1734 * v1726 + t1641 * v1747
+                + (t1737 * v1732 + t1643 * (t1736 * v1716 + t1512 * v1748 - (t1735 * v1719 + t1514 * v1749)));
+            let v1751: f64 = v114 + v1750;
+            let v1752: f64 = t1726 * v1678 + t1626 * v1744
+                + (t1729 * v1684 + t1628 * (t1725 * v1671 + t1508 * v1742 - (t1727 * v1665 + t1504 * v1743)));
+            let v1753: f64 = v115 + v1752;
+            let v1754: f64 = t1735 * v1726 + t1641 * v1749
+                + (t1738 * v1732 + t1643 * (t1734 * v1719 + t1514 * v1747 - (t1736 * v1713 + t1510 * v1748)));
+            let v1755: f64 = v116 + v1754;
+            let v1756: f64 = t1727 * v1678 + t1626 * v1743
+                + (t1730 * v1684 + t1628 * (t1726 * v1665 + t1504 * v1744 - (t1725 * v1668 + t1506 * v1742)));
+            let v1757: f64 = v117 + v1756;
+            let v1758: f64 = t1736 * v1726 + t1641 * v1748
+                + (t1739 * v1732 + t1643 * (t1735 * v1713 + t1510 * v1749 - (t1734 * v1716 + t1512 * v1747)));
+            let v1759: f64 = v118 + v1758;
+            let v1760: f64 = t1740 * v1746 + t1731 * v1751 + (t1741 * v1753 + t1732 * v1755)
+                + (t1742 * v1757 + t1733 * v1759);
+            let v1761: f64 = k[25] * v1760;
+            let v1762: f64 = k[34] * v1761;
+            let v1763: f64 = k[16] * (v1688 + v1688 + (v1690 + v1690) + (v1692 + v1692))
+                + (t1882 * v1741 + t1870 * v1762);
+            let v1764: f64 = v125 * t1500 + s.q[5][2] * v1613 - (v124 * t1502 + s.q[5][1] * v1616);
+            let v1765: f64 = v124 * t1498 + s.q[5][1] * v1610 - (v123 * t1500 + s.q[5][0] * v1613);
+            let v1766: f64 = v123 * t1502 + s.q[5][0] * v1616 - (v125 * t1498 + s.q[5][2] * v1610);
+            let v1767: f64 = t1716 * v1623 + t1611 * v1764
+                + (t1719 * v1629 + t1613 * (t1718 * v1613 + t1500 * v1765 - (t1717 * v1616 + t1502 * v1766)));
+            let v1768: f64 = v123 + v1767;
+            let v1769: f64 = t1717 * v1623 + t1611 * v1766
+                + (t1720 * v1629 + t1613 * (t1716 * v1616 + t1502 * v1764 - (t1718 * v1610 + t1498 * v1765)));
+            let v1770: f64 = v124 + v1769;
+            let v1771: f64 = t1718 * v1623 + t1611 * v1765
+                + (t1721 * v1629 + t1613 * (t1717 * v1610 + t1498 * v1766 - (t1716 * v1613 + t1500 * v1764)));
+            let v1772: f64 = v125 + v1771;
+            let v1773: f64 = t1731 * v1768 + t1722 * v1746 + (t1732 * v1770 + t1723 * v1753)
+                + (t1733 * v1772 + t1724 * v1757);
+            let v1774: f64 = k[24] * v1773;
+            let v1775: f64 = (t1882 * v1761 + t1869 * v1762) * t2482;
+            let v1776: f64 = t1884 * v1774 + t1868 * v1775;
+            let v1777: f64 = k[15] * (v1633 + v1633 + (v1635 + v1635) + (v1637 + v1637))
+                + (t1885 * v1763 + t1883 * v1776);
+            let v1778: f64 = t1722 * v1536 + t1713 * v1768 + (t1723 * v1538 + t1714 * v1770)
+                + (t1724 * v1540 + t1715 * v1772);
+            let v1779: f64 = k[23] * v1778;
+            let v1780: f64 = (t1885 * v1774 + t1868 * v1776) * t2483;
+            let v1781: f64 = t1887 * v1779 + t1867 * v1780;
+            let v1782: f64 = t1891 * (v1582 + (t1889 * v1777 + t1886 * v1781))
+                - t1890 * ((-(t1888 * v1542 + t1866 * v1543) - (t1889 * v1779 + t1867 * v1781)) * t2484);
+            let v1783: f64 = t1881 * v1513 + t1880 * v1514 + (t1892 * v1543 + t1888 * v1782);
+            let v1784: f64 = t1878 * v1445 + t1877 * v1446 + (t1893 * v1475 + t1879 * v1783);
+            let v1785: f64 = t1875 * v1377 + t1874 * v1378 + (t1894 * v1407 + t1876 * v1784);
+            let v1786: f64 = k[33] * v1310 + (t1895 * v1339 + t1873 * v1785);
+            let v1787: f64 = t1896 * v1223 + t1677 * v1786;
+            let v1788: f64 = k[18] * (v1787 - (d[44] * t1654 + u.f * v1296));
+            col[3] = d[3] + t2082 * (v155 + v1788 + 2.0 * (v641 + v1194));
+            let v1789: f64 = t1896 * v1302 + t1678 * v1786;
+            let v1790: f64 = k[18] * (v1789 - (d[44] * t1659 + u.f * v1300));
+            col[4] = d[4] + t2082 * (v149 + v1790 + 2.0 * (v635 + v1197));
+            let v1791: f64 = t1896 * v1308 + t1679 * v1786;
+            let v1792: f64 = k[18] * (v1791 - (d[44] * t1664 + u.f * v1306));
+            col[5] = d[5] + t2082 * (v144 + v1792 + 2.0 * (v630 + v1200));
+            let v1793: f64 = k[6] * v1268 + k[7] * v1272 + k[8] * v1270;
+            let v1794: f64 = k[3] * v1268 + k[4] * v1272 + k[5] * v1270;
+            let v1795: f64 = d[45]
+                - (t1374 * v1272 + t1048 * v1793 - (t1373 * v1270 + t1049 * v1794));
+            let v1796: f64 = k[0] * v1268 + k[1] * v1272 + k[2] * v1270;
+            let v1797: f64 = d[46]
+                - (t1372 * v1270 + t1049 * v1796 - (t1374 * v1268 + t1047 * v1793));
+            let v1798: f64 = d[47]
+                - (t1373 * v1268 + t1047 * v1794 - (t1372 * v1272 + t1048 * v1796));
+            let v1799: f64 = k[43] * v1795 + k[44] * v1797 + k[45] * v1798;
+            let v1800: f64 = d[9] + dt * v1799;
+            let v1801: f64 = k[49] * v1795 + k[50] * v1797 + k[51] * v1798;
+            let v1802: f64 = d[11] + dt * v1801;
+            let v1803: f64 = k[46] * v1795 + k[47] * v1797 + k[48] * v1798;
+            let v1804: f64 = d[10] + dt * v1803;
+            let v1805: f64 = t1670 * v1281 + t1464 * v1802 - (t1669 * v1284 + t1466 * v1804);
+            let v1806: f64 = t1528 * (t1524 * (v1287 * t2454) - t1525 * (v1287 - t1516 * v1290))
+                + t1526 * (-(t1527 * v1288) - t1519 * (0.25 * v1288));
+            let v1807: f64 = t1669 * v1278 + t1462 * v1804 - (t1668 * v1281 + t1464 * v1800);
+            let v1808: f64 = t1668 * v1284 + t1466 * v1800 - (t1670 * v1278 + t1462 * v1802);
+            let v1809: f64 = v1800 + 0.5 * v1805
+                + (t1999 * v1806 + t1529 * (t1998 * v1281 + t1464 * v1807 - (t1997 * v1284 + t1466 * v1808)));
+            let v1810: f64 = t2082 * (d[9] + v1809 + 2.0 * (v686 + v1277));
+            let v1811: f64 = t2083 * v1810;
+            let v1812: f64 = v1804 + 0.5 * v1808
+                + (t2000 * v1806 + t1529 * (t1996 * v1284 + t1466 * v1805 - (t1998 * v1278 + t1462 * v1807)));
+            let v1813: f64 = t2082 * (d[10] + v1812 + 2.0 * (v689 + v1280));
+            let v1814: f64 = t2084 * v1813;
+            let v1815: f64 = v1802 + 0.5 * v1807
+                + (t2001 * v1806 + t1529 * (t1997 * v1278 + t1462 * v1808 - (t1996 * v1281 + t1464 * v1805)));
+            let v1816: f64 = t2082 * (d[11] + v1815 + 2.0 * (v692 + v1283));
+            let v1817: f64 = t2085 * v1816;
+            let v1818: f64 = 0.5 * ((v1811 + v1811 + (v1814 + v1814) + (v1817 + v1817)) * t2485);
+            let v1819: f64 = t2114 * (t2113 * v1818) - t2112 * (v1818 * t2486);
+            let v1820: f64 = t2113 * v1819 - t2115 * (t2112 * v1818);
+            let v1821: f64 = v23 * t2083 + s.r[0][2] * v1810 - (v273 * t2085 + s.r[0][0] * v1816);
+            let v1822: f64 = t2117 * v1819 + t2115 * (0.5 * v1819);
+            let v1823: f64 = v273 * t2084 + s.r[0][0] * v1813 - (v274 * t2083 + s.r[0][1] * v1810);
+            let v1824: f64 = v274 * t2085 + s.r[0][1] * v1816 - (v23 * t2084 + s.r[0][2] * v1813);
+            let v1825: f64 = t2192 * v1820 + t2116 * v1821
+                + (t2195 * v1822 + t2118 * (t2193 * v1810 + t2083 * v1823 - (t2191 * v1816 + t2085 * v1824)));
+            let v1826: f64 = v274 + v1825;
+            let v1827: f64 = v24 * t2083 + s.r[1][2] * v1810 - (v281 * t2085 + s.r[1][0] * v1816);
+            let v1828: f64 = v281 * t2084 + s.r[1][0] * v1813 - (v282 * t2083 + s.r[1][1] * v1810);
+            let v1829: f64 = v282 * t2085 + s.r[1][1] * v1816 - (v24 * t2084 + s.r[1][2] * v1813);
+            let v1830: f64 = t2201 * v1820 + t2116 * v1827
+                + (t2204 * v1822 + t2118 * (t2202 * v1810 + t2083 * v1828 - (t2200 * v1816 + t2085 * v1829)));
+            let v1831: f64 = v282 + v1830;
+            let v1832: f64 = v25 * t2083 + s.r[2][2] * v1810 - (v286 * t2085 + s.r[2][0] * v1816);
+            let v1833: f64 = v286 * t2084 + s.r[2][0] * v1813 - (v287 * t2083 + s.r[2][1] * v1810);
+            let v1834: f64 = v287 * t2085 + s.r[2][1] * v1816 - (v25 * t2084 + s.r[2][2] * v1813);
+            let v1835: f64 = t2210 * v1820 + t2116 * v1832
+                + (t2213 * v1822 + t2118 * (t2211 * v1810 + t2083 * v1833 - (t2209 * v1816 + t2085 * v1834)));
+            let v1836: f64 = v287 + v1835;
+            let v1837: f64 = t2193 * v1820 + t2116 * v1823
+                + (t2196 * v1822 + t2118 * (t2191 * v1813 + t2084 * v1824 - (t2192 * v1810 + t2083 * v1821)));
+            let v1838: f64 = v23 + v1837;
+            let v1839: f64 = t2202 * v1820 + t2116 * v1828
+                + (t2205 * v1822 + t2118 * (t2200 * v1813 + t2084 * v1829 - (t2201 * v1810 + t2083 * v1827)));
+            let v1840: f64 = v24 + v1839;
+            let v1841: f64 = t2211 * v1820 + t2116 * v1833
+                + (t2214 * v1822 + t2118 * (t2209 * v1813 + t2084 * v1834 - (t2210 * v1810 + t2083 * v1832)));
+            let v1842: f64 = v25 + v1841;
+            let v1843: f64 = t2199 * v1826 + t2208 * v1831 + t2217 * v1836
+                - (t2198 * v1838 + t2207 * v1840 + t2216 * v1842);
+            col[6] = 0.5 * v1843;
+            let v1844: f64 = t2191 * v1820 + t2116 * v1824
+                + (t2194 * v1822 + t2118 * (t2192 * v1816 + t2085 * v1821 - (t2193 * v1813 + t2084 * v1823)));
+            let v1845: f64 = v273 + v1844;
+            let v1846: f64 = t2200 * v1820 + t2116 * v1829
+                + (t2203 * v1822 + t2118 * (t2201 * v1816 + t2085 * v1827 - (t2202 * v1813 + t2084 * v1828)));
+            let v1847: f64 = v281 + v1846;
+            let v1848: f64 = t2209 * v1820 + t2116 * v1834
+                + (t2212 * v1822 + t2118 * (t2210 * v1816 + t2085 * v1832 - (t2211 * v1813 + t2084 * v1833)));
+            let v1849: f64 = v286 + v1848;
+            let v1850: f64 = t2197 * v1838 + t2206 * v1840 + t2215 * v1842
+                - (t2199 * v1845 + t2208 * v1847 + t2217 * v1849);
+            col[7] = 0.5 * v1850;
+            let v1851: f64 = t2198 * v1845 + t2207 * v1847 + t2216 * v1849
+                - (t2197 * v1826 + t2206 * v1831 + t2215 * v1836);
+            col[8] = 0.5 * v1851;
+            let v1852: f64 = k[6] * v1800 + k[7] * v1804 + k[8] * v1802;
+            let v1853: f64 = k[3] * v1800 + k[4] * v1804 + k[5] * v1802;
+            let v1854: f64 = d[45]
+                - (t1995 * v1804 + t1669 * v1852 - (t1994 * v1802 + t1670 * v1853));
+            let v1855: f64 = k[0] * v1800 + k[1] * v1804 + k[2] * v1802;
+            let v1856: f64 = d[46]
+                - (t1993 * v1802 + t1670 * v1855 - (t1995 * v1800 + t1668 * v1852));
+            let v1857: f64 = d[47]
+                - (t1994 * v1800 + t1668 * v1853 - (t1993 * v1804 + t1669 * v1855));
+            let v1858: f64 = d[9]
+                + t2082 * (v676 + (k[43] * v1854 + k[44] * v1856 + k[45] * v1857) + 2.0 * (v1267 + v1799));
+            col[9] = v1858;
+            let v1859: f64 = d[10]
+                + t2082 * (v680 + (k[46] * v1854 + k[47] * v1856 + k[48] * v1857) + 2.0 * (v1271 + v1803));
+            col[10] = v1859;
+            let v1860: f64 = d[11]
+                + t2082 * (v678 + (k[49] * v1854 + k[50] * v1856 + k[51] * v1857) + 2.0 * (v1269 + v1801));
+            col[11] = v1860;
+            let v1861: f64 = t1543 * (t1539 * (v1213 * t2457) - t1540 * (v1213 - t1531 * v1216))
+                + t1541 * (-(t1542 * v1214) - t1534 * (0.25 * v1214));
+            let v1862: f64 = t2082
+                * (v4 + (v1247 + 0.5 * v1252 + (t1752 * v1861 + t1544 * v1255)) + 2.0 * (v181 + v1203));
+            let v1863: f64 = t2086 * v1862;
+            let v1864: f64 = t2082
+                * (v18 + (v1251 + 0.5 * v1254 + (t1753 * v1861 + t1544 * v1257)) + 2.0 * (v185 + v1206));
+            let v1865: f64 = t2087 * v1864;
+            let v1866: f64 = t2082
+                * (v20 + (v1249 + 0.5 * v1253 + (t1754 * v1861 + t1544 * v1259)) + 2.0 * (v189 + v1209));
+            let v1867: f64 = t2088 * v1866;
+            let v1868: f64 = 0.5 * ((v1863 + v1863 + (v1865 + v1865) + (v1867 + v1867)) * t2487);
+            let v1869: f64 = t2123 * (t2122 * v1868) - t2121 * (v1868 * t2488);
+            let v1870: f64 = t2122 * v1869 - t2124 * (t2121 * v1868);
+            let v1871: f64 = v6 * t2086 + s.q[0][1] * v1862 - (v3 * t2087 + s.q[0][0] * v1864);
+            let v1872: f64 = t2126 * v1869 + t2124 * (0.5 * v1869);
+            let v1873: f64 = v3 * t2088 + s.q[0][0] * v1866 - (v26 * t2086 + s.q[0][2] * v1862);
+            let v1874: f64 = v26 * t2087 + s.q[0][2] * v1864 - (v6 * t2088 + s.q[0][1] * v1866);
+            let v1875: f64 = t2220 * v1870 + t2125 * v1871
+                + (t2223 * v1872 + t2127 * (t2219 * v1862 + t2086 * v1873 - (t2218 * v1864 + t2087 * v1874)));
+            let v1876: f64 = v26 + v1875;
+            let v1877: f64 = t2219 * v1870 + t2125 * v1873
+                + (t2222 * v1872 + t2127 * (t2218 * v1866 + t2088 * v1874 - (t2220 * v1862 + t2086 * v1871)));
+            let v1878: f64 = v6 + v1877;
+            let v1879: f64 = t2225 * v1876 - t2226 * v1878;
+            let v1880: f64 = t2218 * v1870 + t2125 * v1874
+                + (t2221 * v1872 + t2127 * (t2220 * v1864 + t2087 * v1871 - (t2219 * v1866 + t2088 * v1873)));
+            let v1881: f64 = v3 + v1880;
+            let v1882: f64 = t2226 * v1881 - t2224 * v1876;
+            let v1883: f64 = t2224 * v1878 - t2225 * v1881;
+            col[12] = t2506 * v1879 + t2510 * v1882 + t2511 * v1883;
+            col[13] = t2512 * v1879 + t2514 * v1882 - t2225 * v1883;
+            let v1884: f64 = t1558 * (t1554 * (v1322 * t2460) - t1555 * (v1322 - t1546 * v1325))
+                + t1556 * (-(t1557 * v1323) - t1549 * (0.25 * v1323));
+            let v1885: f64 = t2082
+                * (v11 + (v1363 + 0.5 * v1368 + (t1767 * v1884 + t1559 * v1371)) + 2.0 * (v718 + v1312));
+            let v1886: f64 = t2089 * v1885;
+            let v1887: f64 = t2082
+                * (v13 + (v1367 + 0.5 * v1370 + (t1768 * v1884 + t1559 * v1373)) + 2.0 * (v721 + v1315));
+            let v1888: f64 = t2090 * v1887;
+            let v1889: f64 = t2082
+                * (v15 + (v1365 + 0.5 * v1369 + (t1769 * v1884 + t1559 * v1375)) + 2.0 * (v724 + v1318));
+            let v1890: f64 = t2091 * v1889;
+            let v1891: f64 = 0.5 * ((v1886 + v1886 + (v1888 + v1888) + (v1890 + v1890)) * t2489);
+            let v1892: f64 = t2132 * (t2131 * v1891) - t2130 * (v1891 * t2490);
+            let v1893: f64 = t2131 * v1892 - t2133 * (t2130 * v1891);
+            let v1894: f64 = v30 * t2089 + s.q[1][1] * v1885 - (v29 * t2090 + s.q[1][0] * v1887);
+            let v1895: f64 = t2135 * v1892 + t2133 * (0.5 * v1892);
+            let v1896: f64 = v29 * t2091 + s.q[1][0] * v1889 - (v9 * t2089 + s.q[1][2] * v1885);
+            let v1897: f64 = v9 * t2090 + s.q[1][2] * v1887 - (v30 * t2091 + s.q[1][1] * v1889);
+            let v1898: f64 = t2229 * v1893 + t2134 * v1894
+                + (t2232 * v1895 + t2136 * (t2228 * v1885 + t2089 * v1896 - (t2227 * v1887 + t2090 * v1897)));
+            let v1899: f64 = v9 + v1898;
+            let v1900: f64 = t2228 * v1893 + t2134 * v1896
+                + (t2231 * v1895 + t2136 * (t2227 * v1889 + t2091 * v1897 - (t2229 * v1885 + t2089 * v1894)));
+            let v1901: f64 = v30 + v1900;
+            let v1902: f64 = t2234 * v1899 - t2235 * v1901;
+            let v1903: f64 = t2227 * v1893 + t2134 * v1897
+                + (t2230 * v1895 + t2136 * (t2229 * v1887 + t2090 * v1894 - (t2228 * v1889 + t2091 * v1896)));
+            let v1904: f64 = v29 + v1903;
+            let v1905: f64 = t2235 * v1904 - t2233 * v1899;
+            let v1906: f64 = t2233 * v1901 - t2234 * v1904;
+            col[14] = t2518 * v1902 + t2522 * v1905 + t2523 * v1906;
+            col[15] = t2524 * v1902 + t2526 * v1905 - t2234 * v1906;
+            let v1907: f64 = t1573 * (t1569 * (v1390 * t2463) - t1570 * (v1390 - t1561 * v1393))
+                + t1571 * (-(t1572 * v1391) - t1564 * (0.25 * v1391));
+            let v1908: f64 = t2082
+                * (v45 + (v1431 + 0.5 * v1436 + (t1782 * v1907 + t1574 * v1439)) + 2.0 * (v786 + v1380));
+            let v1909: f64 = t2092 * v1908;
+            let v1910: f64 = t2082
+                * (v47 + (v1435 + 0.5 * v1438 + (t1783 * v1907 + t1574 * v1441)) + 2.0 * (v789 + v1383));
+            let v1911: f64 = t2093 * v1910;
+            let v1912: f64 = t2082
+                * (v49 + (v1433 + 0.5 * v1437 + (t1784 * v1907 + t1574 * v1443)) + 2.0 * (v792 + v1386));
+            let v1913: f64 = t2094 * v1912;
+            let v1914: f64 = 0.5 * ((v1909 + v1909 + (v1911 + v1911) + (v1913 + v1913)) * t2491);
+            let v1915: f64 = t2141 * (t2140 * v1914) - t2139 * (v1914 * t2492);
+            let v1916: f64 = t2140 * v1915 - t2142 * (t2139 * v1914);
+            let v1917: f64 = v40 * t2092 + s.q[2][1] * v1908 - (v38 * t2093 + s.q[2][0] * v1910);
+            let v1918: f64 = t2144 * v1915 + t2142 * (0.5 * v1915);
+            let v1919: f64 = v38 * t2094 + s.q[2][0] * v1912 - (v41 * t2092 + s.q[2][2] * v1908);
+            let v1920: f64 = v41 * t2093 + s.q[2][2] * v1910 - (v40 * t2094 + s.q[2][1] * v1912);
+            let v1921: f64 = t2238 * v1916 + t2143 * v1917
+                + (t2241 * v1918 + t2145 * (t2237 * v1908 + t2092 * v1919 - (t2236 * v1910 + t2093 * v1920)));
+            let v1922: f64 = v41 + v1921;
+            let v1923: f64 = t2237 * v1916 + t2143 * v1919
+                + (t2240 * v1918 + t2145 * (t2236 * v1912 + t2094 * v1920 - (t2238 * v1908 + t2092 * v1917)));
+            let v1924: f64 = v40 + v1923;
+            let v1925: f64 = t2243 * v1922 - t2244 * v1924;
+            let v1926: f64 = t2236 * v1916 + t2143 * v1920
+                + (t2239 * v1918 + t2145 * (t2238 * v1910 + t2093 * v1917 - (t2237 * v1912 + t2094 * v1919)));
+            let v1927: f64 = v38 + v1926;
+            let v1928: f64 = t2244 * v1927 - t2242 * v1922;
+            let v1929: f64 = t2242 * v1924 - t2243 * v1927;
+            col[16] = t2530 * v1925 + t2534 * v1928 + t2535 * v1929;
+            col[17] = t2536 * v1925 + t2538 * v1928 - t2243 * v1929;
+            let v1930: f64 = t1588 * (t1584 * (v1458 * t2466) - t1585 * (v1458 - t1576 * v1461))
+                + t1586 * (-(t1587 * v1459) - t1579 * (0.25 * v1459));
+            let v1931: f64 = t2082
+                * (v62 + (v1499 + 0.5 * v1504 + (t1797 * v1930 + t1589 * v1507)) + 2.0 * (v854 + v1448));
+            let v1932: f64 = t2095 * v1931;
+            let v1933: f64 = t2082
+                * (v64 + (v1503 + 0.5 * v1506 + (t1798 * v1930 + t1589 * v1509)) + 2.0 * (v857 + v1451));
+            let v1934: f64 = t2096 * v1933;
+            let v1935: f64 = t2082
+                * (v66 + (v1501 + 0.5 * v1505 + (t1799 * v1930 + t1589 * v1511)) + 2.0 * (v860 + v1454));
+            let v1936: f64 = t2097 * v1935;
+            let v1937: f64 = 0.5 * ((v1932 + v1932 + (v1934 + v1934) + (v1936 + v1936)) * t2493);
+            let v1938: f64 = t2150 * (t2149 * v1937) - t2148 * (v1937 * t2494);
+            let v1939: f64 = t2149 * v1938 - t2151 * (t2148 * v1937);
+            let v1940: f64 = v57 * t2095 + s.q[3][1] * v1931 - (v55 * t2096 + s.q[3][0] * v1933);
+            let v1941: f64 = t2153 * v1938 + t2151 * (0.5 * v1938);
+            let v1942: f64 = v55 * t2097 + s.q[3][0] * v1935 - (v58 * t2095 + s.q[3][2] * v1931);
+            let v1943: f64 = v58 * t2096 + s.q[3][2] * v1933 - (v57 * t2097 + s.q[3][1] * v1935);
+            let v1944: f64 = t2247 * v1939 + t2152 * v1940
+                + (t2250 * v1941 + t2154 * (t2246 * v1931 + t2095 * v1942 - (t2245 * v1933 + t2096 * v1943)));
+            let v1945: f64 = v58 + v1944;
+            let v1946: f64 = t2246 * v1939 + t2152 * v1942
+                + (t2249 * v1941 + t2154 * (t2245 * v1935 + t2097 * v1943 - (t2247 * v1931 + t2095 * v1940)));
+            let v1947: f64 = v57 + v1946;
+            let v1948: f64 = t2252 * v1945 - t2253 * v1947;
+            let v1949: f64 = t2245 * v1939 + t2152 * v1943
+                + (t2248 * v1941 + t2154 * (t2247 * v1933 + t2096 * v1940 - (t2246 * v1935 + t2097 * v1942)));
+            let v1950: f64 = v55 + v1949;
+            let v1951: f64 = t2253 * v1950 - t2251 * v1945;
+            let v1952: f64 = t2251 * v1947 - t2252 * v1950;
+            col[18] = t2542 * v1948 + t2546 * v1951 + t2547 * v1952;
+            col[19] = t2548 * v1948 + t2550 * v1951 - t2252 * v1952;
+            let v1953: f64 = t1603 * (t1599 * (v1526 * t2469) - t1600 * (v1526 - t1591 * v1529))
+                + t1601 * (-(t1602 * v1527) - t1594 * (0.25 * v1527));
+            let v1954: f64 = t2082
+                * (v79 + (v1568 + 0.5 * v1573 + (t1812 * v1953 + t1604 * v1576)) + 2.0 * (v922 + v1516));
+            let v1955: f64 = t2098 * v1954;
+            let v1956: f64 = t2082
+                * (v81 + (v1572 + 0.5 * v1575 + (t1813 * v1953 + t1604 * v1578)) + 2.0 * (v925 + v1519));
+            let v1957: f64 = t2099 * v1956;
+            let v1958: f64 = t2082
+                * (v83 + (v1570 + 0.5 * v1574 + (t1814 * v1953 + t1604 * v1580)) + 2.0 * (v928 + v1522));
+            let v1959: f64 = t2100 * v1958;
+            let v1960: f64 = 0.5 * ((v1955 + v1955 + (v1957 + v1957) + (v1959 + v1959)) * t2495);
+            let v1961: f64 = t2159 * (t2158 * v1960) - t2157 * (v1960 * t2496);
+            let v1962: f64 = t2158 * v1961 - t2160 * (t2157 * v1960);
+            let v1963: f64 = v74 * t2098 + s.q[4][1] * v1954 - (v72 * t2099 + s.q[4][0] * v1956);
+            let v1964: f64 = t2162 * v1961 + t2160 * (0.5 * v1961);
+            let v1965: f64 = v72 * t2100 + s.q[4][0] * v1958 - (v75 * t2098 + s.q[4][2] * v1954);
+            let v1966: f64 = v75 * t2099 + s.q[4][2] * v1956 - (v74 * t2100 + s.q[4][1] * v1958);
+            let v1967: f64 = t2256 * v1962 + t2161 * v1963
+                + (t2259 * v1964 + t2163 * (t2255 * v1954 + t2098 * v1965 - (t2254 * v1956 + t2099 * v1966)));
+            let v1968: f64 = v75 + v1967;
+            let v1969: f64 = t2255 * v1962 + t2161 * v1965
+                + (t2258 * v1964 + t2163 * (t2254 * v1958 + t2100 * v1966 - (t2256 * v1954 + t2098 * v1963)));
+            let v1970: f64 = v74 + v1969;
+            let v1971: f64 = t2261 * v1968 - t2262 * v1970;
+            let v1972: f64 = t2254 * v1962 + t2161 * v1966
+                + (t2257 * v1964 + t2163 * (t2256 * v1956 + t2099 * v1963 - (t2255 * v1958 + t2100 * v1965)));
+            let v1973: f64 = v72 + v1972;
+            let v1974: f64 = t2262 * v1973 - t2260 * v1968;
+            let v1975: f64 = t2260 * v1970 - t2261 * v1973;
+            col[20] = t2554 * v1971 + t2558 * v1974 + t2559 * v1975;
+            col[21] = t2560 * v1971 + t2562 * v1974 - t2261 * v1975;
+            let v1976: f64 = t1618 * (t1614 * (v1619 * t2472) - t1615 * (v1619 - t1606 * v1622))
+                + t1616 * (-(t1617 * v1620) - t1609 * (0.25 * v1620));
+            let v1977: f64 = t2082
+                * (v87 + (v1607 + 0.5 * v1628 + (t1827 * v1976 + t1619 * v1632)) + 2.0 * (v1014 + v1609));
+            let v1978: f64 = t2101 * v1977;
+            let v1979: f64 = t2082
+                * (v90 + (v1627 + 0.5 * v1631 + (t1828 * v1976 + t1619 * v1634)) + 2.0 * (v1017 + v1612));
+            let v1980: f64 = t2102 * v1979;
+            let v1981: f64 = t2082
+                * (v92 + (v1625 + 0.5 * v1630 + (t1829 * v1976 + t1619 * v1636)) + 2.0 * (v1020 + v1615));
+            let v1982: f64 = t2103 * v1981;
+            let v1983: f64 = 0.5 * ((v1978 + v1978 + (v1980 + v1980) + (v1982 + v1982)) * t2497);
+            let v1984: f64 = t2168 * (t2167 * v1983) - t2166 * (v1983 * t2498);
+            let v1985: f64 = t2167 * v1984 - t2169 * (t2166 * v1983);
+            let v1986: f64 = v124 * t2101 + s.q[5][1] * v1977 - (v123 * t2102 + s.q[5][0] * v1979);
+            let v1987: f64 = t2171 * v1984 + t2169 * (0.5 * v1984);
+            let v1988: f64 = v123 * t2103 + s.q[5][0] * v1981 - (v125 * t2101 + s.q[5][2] * v1977);
+            let v1989: f64 = v125 * t2102 + s.q[5][2] * v1979 - (v124 * t2103 + s.q[5][1] * v1981);
+            let v1990: f64 = t2265 * v1985 + t2170 * v1986
+                + (t2268 * v1987 + t2172 * (t2264 * v1977 + t2101 * v1988 - (t2263 * v1979 + t2102 * v1989)));
+            let v1991: f64 = v125 + v1990;
+            let v1992: f64 = t2264 * v1985 + t2170 * v1988
+                + (t2267 * v1987 + t2172 * (t2263 * v1981 + t2103 * v1989 - (t2265 * v1977 + t2101 * v1986)));
+            let v1993: f64 = v124 + v1992;
+            let v1994: f64 = t2270 * v1991 - t2271 * v1993;
+            let v1995: f64 = t2263 * v1985 + t2170 * v1989
+                + (t2266 * v1987 + t2172 * (t2265 * v1979 + t2102 * v1986 - (t2264 * v1981 + t2103 * v1988)));
+            let v1996: f64 = v123 + v1995;
+            let v1997: f64 = t2271 * v1996 - t2269 * v1991;
+            let v1998: f64 = t2269 * v1993 - t2270 * v1996;
+            col[22] = t2566 * v1994 + t2570 * v1997 + t2571 * v1998;
+            col[23] = t2572 * v1994 + t2574 * v1997 - t2270 * v1998;
+            let v1999: f64 = t1633 * (t1629 * (v1674 * t2475) - t1630 * (v1674 - t1621 * v1677))
+                + t1631 * (-(t1632 * v1675) - t1624 * (0.25 * v1675));
+            let v2000: f64 = t2082
+                * (v96 + (v1662 + 0.5 * v1683 + (t1842 * v1999 + t1634 * v1687)) + 2.0 * (v1069 + v1664));
+            let v2001: f64 = t2104 * v2000;
+            let v2002: f64 = t2082
+                * (v99 + (v1682 + 0.5 * v1686 + (t1843 * v1999 + t1634 * v1689)) + 2.0 * (v1072 + v1667));
+            let v2003: f64 = t2105 * v2002;
+            let v2004: f64 = t2082
+                * (v101 + (v1680 + 0.5 * v1685 + (t1844 * v1999 + t1634 * v1691)) + 2.0 * (v1075 + v1670));
+            let v2005: f64 = t2106 * v2004;
+            let v2006: f64 = 0.5 * ((v2001 + v2001 + (v2003 + v2003) + (v2005 + v2005)) * t2499);
+            let v2007: f64 = t2177 * (t2176 * v2006) - t2175 * (v2006 * t2500);
+            let v2008: f64 = t2176 * v2007 - t2178 * (t2175 * v2006);
+            let v2009: f64 = v115 * t2104 + s.q[6][1] * v2000 - (v113 * t2105 + s.q[6][0] * v2002);
+            let v2010: f64 = t2180 * v2007 + t2178 * (0.5 * v2007);
+            let v2011: f64 = v113 * t2106 + s.q[6][0] * v2004 - (v117 * t2104 + s.q[6][2] * v2000);
+            let v2012: f64 = v117 * t2105 + s.q[6][2] * v2002 - (v115 * t2106 + s.q[6][1] * v2004);
+            let v2013: f64 = t2274 * v2008 + t2179 * v2009
+                + (t2277 * v2010 + t2181 * (t2273 * v2000 + t2104 * v2011 - (t2272 * v2002 + t2105 * v2012)));
+            let v2014: f64 = v117 + v2013;
+            let v2015: f64 = t2273 * v2008 + t2179 * v2011
+                + (t2276 * v2010 + t2181 * (t2272 * v2004 + t2106 * v2012 - (t2274 * v2000 + t2104 * v2009)));
+            let v2016: f64 = v115 + v2015;
+            let v2017: f64 = t2279 * v2014 - t2280 * v2016;
+            let v2018: f64 = t2272 * v2008 + t2179 * v2012
+                + (t2275 * v2010 + t2181 * (t2274 * v2002 + t2105 * v2009 - (t2273 * v2004 + t2106 * v2011)));
+            let v2019: f64 = v113 + v2018;
+            let v2020: f64 = t2280 * v2019 - t2278 * v2014;
+            let v2021: f64 = t2278 * v2016 - t2279 * v2019;
+            col[24] = t2578 * v2017 + t2582 * v2020 + t2583 * v2021;
+            col[25] = t2584 * v2017 + t2586 * v2020 - t2279 * v2021;
+            let v2022: f64 = t1648 * (t1644 * (v1722 * t2478) - t1645 * (v1722 - t1636 * v1725))
+                + t1646 * (-(t1647 * v1723) - t1639 * (0.25 * v1723));
+            let v2023: f64 = t2082
+                * (v105 + (v1710 + 0.5 * v1731 + (t1857 * v2022 + t1649 * v1735)) + 2.0 * (v1117 + v1712));
+            let v2024: f64 = t2107 * v2023;
+            let v2025: f64 = t2082
+                * (v108 + (v1730 + 0.5 * v1734 + (t1858 * v2022 + t1649 * v1737)) + 2.0 * (v1120 + v1715));
+            let v2026: f64 = t2108 * v2025;
+            let v2027: f64 = t2082
+                * (v110 + (v1728 + 0.5 * v1733 + (t1859 * v2022 + t1649 * v1739)) + 2.0 * (v1123 + v1718));
+            let v2028: f64 = t2109 * v2027;
+            let v2029: f64 = 0.5 * ((v2024 + v2024 + (v2026 + v2026) + (v2028 + v2028)) * t2501);
+            let v2030: f64 = t2186 * (t2185 * v2029) - t2184 * (v2029 * t2502);
+            let v2031: f64 = t2185 * v2030 - t2187 * (t2184 * v2029);
+            let v2032: f64 = v116 * t2107 + s.q[7][1] * v2023 - (v114 * t2108 + s.q[7][0] * v2025);
+            let v2033: f64 = t2189 * v2030 + t2187 * (0.5 * v2030);
+            let v2034: f64 = v114 * t2109 + s.q[7][0] * v2027 - (v118 * t2107 + s.q[7][2] * v2023);
+            let v2035: f64 = v118 * t2108 + s.q[7][2] * v2025 - (v116 * t2109 + s.q[7][1] * v2027);
+            let v2036: f64 = t2283 * v2031 + t2188 * v2032
+                + (t2286 * v2033 + t2190 * (t2282 * v2023 + t2107 * v2034 - (t2281 * v2025 + t2108 * v2035)));
+            let v2037: f64 = v118 + v2036;
+            let v2038: f64 = t2282 * v2031 + t2188 * v2034
+                + (t2285 * v2033 + t2190 * (t2281 * v2027 + t2109 * v2035 - (t2283 * v2023 + t2107 * v2032)));
+            let v2039: f64 = v116 + v2038;
+            let v2040: f64 = t2288 * v2037 - t2289 * v2039;
+            let v2041: f64 = t2281 * v2031 + t2188 * v2035
+                + (t2284 * v2033 + t2190 * (t2283 * v2025 + t2108 * v2032 - (t2282 * v2027 + t2109 * v2034)));
+            let v2042: f64 = v114 + v2041;
+            let v2043: f64 = t2289 * v2042 - t2287 * v2037;
+            let v2044: f64 = t2287 * v2039 - t2288 * v2042;
+            col[26] = t2590 * v2040 + t2594 * v2043 + t2595 * v2044;
+            col[27] = t2596 * v2040 + t2598 * v2043 - t2288 * v2044;
+            let v2045: f64 = t1895 * v1336 + t1688 * v1785;
+            let v2046: f64 = k[19] * (v2045 - v1791);
+            let v2047: f64 = k[35] * (v2046 - v1792);
+            let v2048: f64 = t1895 * v1334 + t1687 * v1785;
+            let v2049: f64 = k[19] * (v2048 - v1789);
+            let v2050: f64 = k[35] * (v2049 - v1790);
+            let v2051: f64 = t1911 * v1302 + t1678 * v2047 - (t1907 * v1308 + t1679 * v2050);
+            let v2052: f64 = t1895 * v1332 + t1686 * v1785;
+            let v2053: f64 = k[19] * (v2052 - v1787);
+            let v2054: f64 = k[35] * (v2053 - v1788);
+            let v2055: f64 = t1903 * v1308 + t1679 * v2054 - (t1911 * v1223 + t1677 * v2047);
+            let v2056: f64 = t1970 * v1204 + t1468 * v2055 - (t1969 * v1207 + t1470 * v2051);
+            let v2057: f64 = t1907 * v1223 + t1677 * v2050 - (t1903 * v1302 + t1678 * v2054);
+            let v2058: f64 = t1969 * v1210 + t1472 * v2051 - (t1971 * v1204 + t1468 * v2057);
+            let v2059: f64 = t1971 * v1207 + t1470 * v2057 - (t1970 * v1210 + t1472 * v2055);
+            let v2060: f64 = t2005 * v1219
+                + t1538 * (t2004 * v1207 + t1470 * v2056 - (t2003 * v1210 + t1472 * v2058))
+                - (t2002 * v1217 + t1536 * v2059);
+            let v2061: f64 = v2051 + v2060;
+            let v2062: f64 = t2006 * v1219
+                + t1538 * (t2002 * v1210 + t1472 * v2059 - (t2004 * v1204 + t1468 * v2056))
+                - (t2003 * v1217 + t1536 * v2058);
+            let v2063: f64 = v2055 + v2062;
+            let v2064: f64 = t2007 * v1219
+                + t1538 * (t2003 * v1204 + t1468 * v2058 - (t2002 * v1207 + t1470 * v2059))
+                - (t2004 * v1217 + t1536 * v2056);
+            let v2065: f64 = v2057 + v2064;
+            let v2066: f64 = v3 * t2008 + s.q[0][0] * v2061 + (v6 * t2009 + s.q[0][1] * v2063)
+                + (v26 * t2010 + s.q[0][2] * v2065);
+            let v2067: f64 = v4
+                + t2082 * (v160 + (v2061 - (v3 * t2011 + s.q[0][0] * v2066)) + 2.0 * (v655 + v1246));
+            let v2068: f64 = v20
+                + t2082 * (v163 + (v2065 - (v26 * t2011 + s.q[0][2] * v2066)) + 2.0 * (v657 + v1248));
+            let v2069: f64 = v18
+                + t2082 * (v166 + (v2063 - (v6 * t2011 + s.q[0][1] * v2066)) + 2.0 * (v659 + v1250));
+            let v2070: f64 = t2292 * v1864 + t2087 * v2068 - (t2291 * v1866 + t2088 * v2069);
+            let v2071: f64 = t2291 * v1862 + t2086 * v2069 - (t2290 * v1864 + t2087 * v2067);
+            let v2072: f64 = t2290 * v1866 + t2088 * v2067 - (t2292 * v1862 + t2086 * v2068);
+            let v2073: f64 = t2293 * v1870 + t2125 * v2070
+                + (t2296 * v1872 + t2127 * (t2295 * v1864 + t2087 * v2071 - (t2294 * v1866 + t2088 * v2072)));
+            let v2074: f64 = v2067 + v2073 - (t2301 * v1882 - t2300 * v1883);
+            let v2075: f64 = t2294 * v1870 + t2125 * v2072
+                + (t2297 * v1872 + t2127 * (t2293 * v1866 + t2088 * v2070 - (t2295 * v1862 + t2086 * v2071)));
+            let v2076: f64 = v2069 + v2075 - (t2299 * v1883 - t2301 * v1879);
+            let v2077: f64 = t2295 * v1870 + t2125 * v2071
+                + (t2298 * v1872 + t2127 * (t2294 * v1862 + t2086 * v2072 - (t2293 * v1864 + t2087 * v2070)));
+            let v2078: f64 = v2068 + v2077 - (t2300 * v1879 - t2299 * v1882);
+            col[28] = t2506 * v2074 + t2510 * v2076 + t2511 * v2078;
+            col[29] = t2512 * v2074 + t2514 * v2076 - t2225 * v2078;
+            let v2079: f64 = t1894 * v1404 + t1697 * v1784;
+            let v2080: f64 = k[20] * (v2079 - v2045);
+            let v2081: f64 = k[36] * (v2080 - v2046);
+            let v2082: f64 = t1894 * v1402 + t1696 * v1784;
+            let v2083: f64 = k[20] * (v2082 - v2048);
+            let v2084: f64 = k[36] * (v2083 - v2049);
+            let v2085: f64 = t1920 * v1334 + t1687 * v2081 - (t1917 * v1336 + t1688 * v2084);
+            let v2086: f64 = t1894 * v1400 + t1695 * v1784;
+            let v2087: f64 = k[20] * (v2086 - v2052);
+            let v2088: f64 = k[36] * (v2087 - v2053);
+            let v2089: f64 = t1914 * v1336 + t1688 * v2088 - (t1920 * v1332 + t1686 * v2081);
+            let v2090: f64 = t1973 * v1313 + t1474 * v2089 - (t1972 * v1316 + t1476 * v2085);
+            let v2091: f64 = t1917 * v1332 + t1686 * v2084 - (t1914 * v1334 + t1687 * v2088);
+            let v2092: f64 = t1972 * v1319 + t1478 * v2085 - (t1974 * v1313 + t1474 * v2091);
+            let v2093: f64 = t1974 * v1316 + t1476 * v2091 - (t1973 * v1319 + t1478 * v2089);
+            let v2094: f64 = t2015 * v1328
+                + t1553 * (t2014 * v1316 + t1476 * v2090 - (t2013 * v1319 + t1478 * v2092))
+                - (t2012 * v1326 + t1551 * v2093);
+            let v2095: f64 = v2085 + v2094;
+            let v2096: f64 = t2016 * v1328
+                + t1553 * (t2012 * v1319 + t1478 * v2093 - (t2014 * v1313 + t1474 * v2090))
+                - (t2013 * v1326 + t1551 * v2092);
+            let v2097: f64 = v2089 + v2096;
+            let v2098: f64 = t2017 * v1328
+                + t1553 * (t2013 * v1313 + t1474 * v2092 - (t2012 * v1316 + t1476 * v2093))
+                - (t2014 * v1326 + t1551 * v2090);
+            let v2099: f64 = v2091 + v2098;
+            let v2100: f64 = v29 * t2018 + s.q[1][0] * v2095 + (v30 * t2019 + s.q[1][1] * v2097)
+                + (v9 * t2020 + s.q[1][2] * v2099);
+            let v2101: f64 = v11
+                + t2082 * (v243 + (v2095 - (v29 * t2021 + s.q[1][0] * v2100)) + 2.0 * (v768 + v1362));
+            let v2102: f64 = v15
+                + t2082 * (v245 + (v2099 - (v9 * t2021 + s.q[1][2] * v2100)) + 2.0 * (v770 + v1364));
+            let v2103: f64 = v13
+                + t2082 * (v247 + (v2097 - (v30 * t2021 + s.q[1][1] * v2100)) + 2.0 * (v772 + v1366));
+            let v2104: f64 = t2304 * v1887 + t2090 * v2102 - (t2303 * v1889 + t2091 * v2103);
+            let v2105: f64 = t2303 * v1885 + t2089 * v2103 - (t2302 * v1887 + t2090 * v2101);
+            let v2106: f64 = t2302 * v1889 + t2091 * v2101 - (t2304 * v1885 + t2089 * v2102);
+            let v2107: f64 = t2305 * v1893 + t2134 * v2104
+                + (t2308 * v1895 + t2136 * (t2307 * v1887 + t2090 * v2105 - (t2306 * v1889 + t2091 * v2106)));
+            let v2108: f64 = v2101 + v2107 - (t2313 * v1905 - t2312 * v1906);
+            let v2109: f64 = t2306 * v1893 + t2134 * v2106
+                + (t2309 * v1895 + t2136 * (t2305 * v1889 + t2091 * v2104 - (t2307 * v1885 + t2089 * v2105)));
+            let v2110: f64 = v2103 + v2109 - (t2311 * v1906 - t2313 * v1902);
+            let v2111: f64 = t2307 * v1893 + t2134 * v2105
+                + (t2310 * v1895 + t2136 * (t2306 * v1885 + t2089 * v2106 - (t2305 * v1887 + t2090 * v2104)));
+            let v2112: f64 = v2102 + v2111 - (t2312 * v1902 - t2311 * v1905);
+            col[30] = t2518 * v2108 + t2522 * v2110 + t2523 * v2112;
+            col[31] = t2524 * v2108 + t2526 * v2110 - t2234 * v2112;
+            let v2113: f64 = t1893 * v1472 + t1706 * v1783;
+            let v2114: f64 = k[21] * (v2113 - v2079);
+            let v2115: f64 = k[37] * (v2114 - v2080);
+            let v2116: f64 = t1893 * v1470 + t1705 * v1783;
+            let v2117: f64 = k[21] * (v2116 - v2082);
+            let v2118: f64 = k[37] * (v2117 - v2083);
+            let v2119: f64 = t1929 * v1402 + t1696 * v2115 - (t1926 * v1404 + t1697 * v2118);
+            let v2120: f64 = t1893 * v1468 + t1704 * v1783;
+            let v2121: f64 = k[21] * (v2120 - v2086);
+            let v2122: f64 = k[37] * (v2121 - v2087);
+            let v2123: f64 = t1923 * v1404 + t1697 * v2122 - (t1929 * v1400 + t1695 * v2115);
+            let v2124: f64 = t1976 * v1381 + t1480 * v2123 - (t1975 * v1384 + t1482 * v2119);
+            let v2125: f64 = t1926 * v1400 + t1695 * v2118 - (t1923 * v1402 + t1696 * v2122);
+            let v2126: f64 = t1975 * v1387 + t1484 * v2119 - (t1977 * v1381 + t1480 * v2125);
+            let v2127: f64 = t1977 * v1384 + t1482 * v2125 - (t1976 * v1387 + t1484 * v2123);
+            let v2128: f64 = t2025 * v1396
+                + t1568 * (t2024 * v1384 + t1482 * v2124 - (t2023 * v1387 + t1484 * v2126))
+                - (t2022 * v1394 + t1566 * v2127);
+            let v2129: f64 = v2119 + v2128;
+            let v2130: f64 = t2026 * v1396
+                + t1568 * (t2022 * v1387 + t1484 * v2127 - (t2024 * v1381 + t1480 * v2124))
+                - (t2023 * v1394 + t1566 * v2126);
+            let v2131: f64 = v2123 + v2130;
+            let v2132: f64 = t2027 * v1396
+                + t1568 * (t2023 * v1381 + t1480 * v2126 - (t2022 * v1384 + t1482 * v2127))
+                - (t2024 * v1394 + t1566 * v2124);
+            let v2133: f64 = v2125 + v2132;
+            let v2134: f64 = v38 * t2028 + s.q[2][0] * v2129 + (v40 * t2029 + s.q[2][1] * v2131)
+                + (v41 * t2030 + s.q[2][2] * v2133);
+            let v2135: f64 = v45
+                + t2082 * (v340 + (v2129 - (v38 * t2031 + s.q[2][0] * v2134)) + 2.0 * (v836 + v1430));
+            let v2136: f64 = v49
+                + t2082 * (v342 + (v2133 - (v41 * t2031 + s.q[2][2] * v2134)) + 2.0 * (v838 + v1432));
+            let v2137: f64 = v47
+                + t2082 * (v344 + (v2131 - (v40 * t2031 + s.q[2][1] * v2134)) + 2.0 * (v840 + v1434));
+            let v2138: f64 = t2316 * v1910 + t2093 * v2136 - (t2315 * v1912 + t2094 * v2137);
+            let v2139: f64 = t2315 * v1908 + t2092 * v2137 - (t2314 * v1910 + t2093 * v2135);
+            let v2140: f64 = t2314 * v1912 + t2094 * v2135 - (t2316 * v1908 + t2092 * v2136);
+            let v2141: f64 = t2317 * v1916 + t2143 * v2138
+                + (t2320 * v1918 + t2145 * (t2319 * v1910 + t2093 * v2139 - (t2318 * v1912 + t2094 * v2140)));
+            let v2142: f64 = v2135 + v2141 - (t2325 * v1928 - t2324 * v1929);
+            let v2143: f64 = t2318 * v1916 + t2143 * v2140
+                + (t2321 * v1918 + t2145 * (t2317 * v1912 + t2094 * v2138 - (t2319 * v1908 + t2092 * v2139)));
+            let v2144: f64 = v2137 + v2143 - (t2323 * v1929 - t2325 * v1925);
+            let v2145: f64 = t2319 * v1916 + t2143 * v2139
+                + (t2322 * v1918 + t2145 * (t2318 * v1908 + t2092 * v2140 - (t2317 * v1910 + t2093 * v2138)));
+            let v2146: f64 = v2136 + v2145 - (t2324 * v1925 - t2323 * v1928);
+            col[32] = t2530 * v2142 + t2534 * v2144 + t2535 * v2146;
+            col[33] = t2536 * v2142 + t2538 * v2144 - t2243 * v2146;
+            let v2147: f64 = t1892 * v1540 + t1715 * v1782;
+            let v2148: f64 = k[22] * (v2147 - v2113);
+            let v2149: f64 = k[38] * (v2148 - v2114);
+            let v2150: f64 = t1892 * v1538 + t1714 * v1782;
+            let v2151: f64 = k[22] * (v2150 - v2116);
+            let v2152: f64 = k[38] * (v2151 - v2117);
+            let v2153: f64 = t1938 * v1470 + t1705 * v2149 - (t1935 * v1472 + t1706 * v2152);
+            let v2154: f64 = t1892 * v1536 + t1713 * v1782;
+            let v2155: f64 = k[22] * (v2154 - v2120);
+            let v2156: f64 = k[38] * (v2155 - v2121);
+            let v2157: f64 = t1932 * v1472 + t1706 * v2156 - (t1938 * v1468 + t1704 * v2149);
+            let v2158: f64 = t1979 * v1449 + t1486 * v2157 - (t1978 * v1452 + t1488 * v2153);
+            let v2159: f64 = t1935 * v1468 + t1704 * v2152 - (t1932 * v1470 + t1705 * v2156);
+            let v2160: f64 = t1978 * v1455 + t1490 * v2153 - (t1980 * v1449 + t1486 * v2159);
+            let v2161: f64 = t1980 * v1452 + t1488 * v2159 - (t1979 * v1455 + t1490 * v2157);
+            let v2162: f64 = t2035 * v1464
+                + t1583 * (t2034 * v1452 + t1488 * v2158 - (t2033 * v1455 + t1490 * v2160))
+                - (t2032 * v1462 + t1581 * v2161);
+            let v2163: f64 = v2153 + v2162;
+            let v2164: f64 = t2036 * v1464
+                + t1583 * (t2032 * v1455 + t1490 * v2161 - (t2034 * v1449 + t1486 * v2158))
+                - (t2033 * v1462 + t1581 * v2160);
+            let v2165: f64 = v2157 + v2164;
+            let v2166: f64 = t2037 * v1464
+                + t1583 * (t2033 * v1449 + t1486 * v2160 - (t2032 * v1452 + t1488 * v2161))
+                - (t2034 * v1462 + t1581 * v2158);
+            let v2167: f64 = v2159 + v2166;
+            let v2168: f64 = v55 * t2038 + s.q[3][0] * v2163 + (v57 * t2039 + s.q[3][1] * v2165)
+                + (v58 * t2040 + s.q[3][2] * v2167);
+            let v2169: f64 = v62
+                + t2082 * (v394 + (v2163 - (v55 * t2041 + s.q[3][0] * v2168)) + 2.0 * (v904 + v1498));
+            let v2170: f64 = v66
+                + t2082 * (v396 + (v2167 - (v58 * t2041 + s.q[3][2] * v2168)) + 2.0 * (v906 + v1500));
+            let v2171: f64 = v64
+                + t2082 * (v398 + (v2165 - (v57 * t2041 + s.q[3][1] * v2168)) + 2.0 * (v908 + v1502));
+            let v2172: f64 = t2328 * v1933 + t2096 * v2170 - (t2327 * v1935 + t2097 * v2171);
+            let v2173: f64 = t2327 * v1931 + t2095 * v2171 - (t2326 * v1933 + t2096 * v2169);
+            let v2174: f64 = t2326 * v1935 + t2097 * v2169 - (t2328 * v1931 + t2095 * v2170);
+            let v2175: f64 = t2329 * v1939 + t2152 * v2172
+                + (t2332 * v1941 + t2154 * (t2331 * v1933 + t2096 * v2173 - (t2330 * v1935 + t2097 * v2174)));
+            let v2176: f64 = v2169 + v2175 - (t2337 * v1951 - t2336 * v1952);
+            let v2177: f64 = t2330 * v1939 + t2152 * v2174
+                + (t2333 * v1941 + t2154 * (t2329 * v1935 + t2097 * v2172 - (t2331 * v1931 + t2095 * v2173)));
+            let v2178: f64 = v2171 + v2177 - (t2335 * v1952 - t2337 * v1948);
+            let v2179: f64 = t2331 * v1939 + t2152 * v2173
+                + (t2334 * v1941 + t2154 * (t2330 * v1931 + t2095 * v2174 - (t2329 * v1933 + t2096 * v2172)));
+            let v2180: f64 = v2170 + v2179 - (t2336 * v1948 - t2335 * v1951);
+            col[34] = t2542 * v2176 + t2546 * v2178 + t2547 * v2180;
+            col[35] = t2548 * v2176 + t2550 * v2178 - t2252 * v2180;
+            let v2181: f64 = t1887 * v1777 + t1886 * v1780 + (t1892 * v1781 + t1889 * v1782);
+            let v2182: f64 = t1897 * v1772 + t1724 * v2181;
+            let v2183: f64 = k[23] * (v2182 - v2147);
+            let v2184: f64 = k[39] * (v2183 - v2148);
+            let v2185: f64 = t1897 * v1770 + t1723 * v2181;
+            let v2186: f64 = k[23] * (v2185 - v2150);
+            let v2187: f64 = k[39] * (v2186 - v2151);
+            let v2188: f64 = t1947 * v1538 + t1714 * v2184 - (t1944 * v1540 + t1715 * v2187);
+            let v2189: f64 = t1897 * v1768 + t1722 * v2181;
+            let v2190: f64 = k[23] * (v2189 - v2154);
+            let v2191: f64 = k[39] * (v2190 - v2155);
+            let v2192: f64 = t1941 * v1540 + t1715 * v2191 - (t1947 * v1536 + t1713 * v2184);
+            let v2193: f64 = t1982 * v1517 + t1492 * v2192 - (t1981 * v1520 + t1494 * v2188);
+            let v2194: f64 = t1944 * v1536 + t1713 * v2187 - (t1941 * v1538 + t1714 * v2191);
+            let v2195: f64 = t1981 * v1523 + t1496 * v2188 - (t1983 * v1517 + t1492 * v2194);
+            let v2196: f64 = t1983 * v1520 + t1494 * v2194 - (t1982 * v1523 + t1496 * v2192);
+            let v2197: f64 = t2045 * v1532
+                + t1598 * (t2044 * v1520 + t1494 * v2193 - (t2043 * v1523 + t1496 * v2195))
+                - (t2042 * v1530 + t1596 * v2196);
+            let v2198: f64 = v2188 + v2197;
+            let v2199: f64 = t2046 * v1532
+                + t1598 * (t2042 * v1523 + t1496 * v2196 - (t2044 * v1517 + t1492 * v2193))
+                - (t2043 * v1530 + t1596 * v2195);
+            let v2200: f64 = v2192 + v2199;
+            let v2201: f64 = t2047 * v1532
+                + t1598 * (t2043 * v1517 + t1492 * v2195 - (t2042 * v1520 + t1494 * v2196))
+                - (t2044 * v1530 + t1596 * v2193);
+            let v2202: f64 = v2194 + v2201;
+            let v2203: f64 = v72 * t2048 + s.q[4][0] * v2198 + (v74 * t2049 + s.q[4][1] * v2200)
+                + (v75 * t2050 + s.q[4][2] * v2202);
+            let v2204: f64 = v79
+                + t2082 * (v449 + (v2198 - (v72 * t2051 + s.q[4][0] * v2203)) + 2.0 * (v973 + v1567));
+            let v2205: f64 = v83
+                + t2082 * (v451 + (v2202 - (v75 * t2051 + s.q[4][2] * v2203)) + 2.0 * (v975 + v1569));
+            let v2206: f64 = v81
+                + t2082 * (v453 + (v2200 - (v74 * t2051 + s.q[4][1] * v2203)) + 2.0 * (v977 + v1571));
+            let v2207: f64 = t2340 * v1956 + t2099 * v2205 - (t2339 * v1958 + t2100 * v2206);
+            let v2208: f64 = t2339 * v1954 + t2098 * v2206 - (t2338 * v1956 + t2099 * v2204);
+            let v2209: f64 = t2338 * v1958 + t2100 * v2204 - (t2340 * v1954 + t2098 * v2205);
+            let v2210: f64 = t2341 * v1962 + t2161 * v2207
+                + (t2344 * v1964 + t2163 * (t2343 * v1956 + t2099 * v2208 - (t2342 * v1958 + t2100 * v2209)));
+            let v2211: f64 = v2204 + v2210 - (t2349 * v1974 - t2348 * v1975);
+            let v2212: f64 = t2342 * v1962 + t2161 * v2209
+                + (t2345 * v1964 + t2163 * (t2341 * v1958 + t2100 * v2207 - (t2343 * v1954 + t2098 * v2208)));
+            let v2213: f64 = v2206 + v2212 - (t2347 * v1975 - t2349 * v1971);
+            let v2214: f64 = t2343 * v1962 + t2161 * v2208
+                + (t2346 * v1964 + t2163 * (t2342 * v1954 + t2098 * v2209 - (t2341 * v1956 + t2099 * v2207)));
+            let v2215: f64 = v2205 + v2214 - (t2348 * v1971 - t2347 * v1974);
+            col[36] = t2554 * v2211 + t2558 * v2213 + t2559 * v2215;
+            col[37] = t2560 * v2211 + t2562 * v2213 - t2261 * v2215;
+            let v2216: f64 = t1884 * v1763 + t1883 * v1775 + (t1897 * v1776 + t1885 * v2181);
+            let v2217: f64 = t1898 * v1757 + t1733 * v2216;
+            let v2218: f64 = k[24] * (v2217 - v2182);
+            let v2219: f64 = k[40] * (v2218 - v2183);
+            let v2220: f64 = t1898 * v1753 + t1732 * v2216;
+            let v2221: f64 = k[24] * (v2220 - v2185);
+            let v2222: f64 = k[40] * (v2221 - v2186);
+            let v2223: f64 = t1956 * v1770 + t1723 * v2219 - (t1953 * v1772 + t1724 * v2222);
+            let v2224: f64 = t1898 * v1746 + t1731 * v2216;
+            let v2225: f64 = k[24] * (v2224 - v2189);
+            let v2226: f64 = k[40] * (v2225 - v2190);
+            let v2227: f64 = t1950 * v1772 + t1724 * v2226 - (t1956 * v1768 + t1722 * v2219);
+            let v2228: f64 = t1985 * v1610 + t1498 * v2227 - (t1984 * v1613 + t1500 * v2223);
+            let v2229: f64 = t1953 * v1768 + t1722 * v2222 - (t1950 * v1770 + t1723 * v2226);
+            let v2230: f64 = t1984 * v1616 + t1502 * v2223 - (t1986 * v1610 + t1498 * v2229);
+            let v2231: f64 = t1986 * v1613 + t1500 * v2229 - (t1985 * v1616 + t1502 * v2227);
+            let v2232: f64 = t2055 * v1629
+                + t1613 * (t2054 * v1613 + t1500 * v2228 - (t2053 * v1616 + t1502 * v2230))
+                - (t2052 * v1623 + t1611 * v2231);
+            let v2233: f64 = v2223 + v2232;
+            let v2234: f64 = t2056 * v1629
+                + t1613 * (t2052 * v1616 + t1502 * v2231 - (t2054 * v1610 + t1498 * v2228))
+                - (t2053 * v1623 + t1611 * v2230);
+            let v2235: f64 = v2227 + v2234;
+            let v2236: f64 = t2057 * v1629
+                + t1613 * (t2053 * v1610 + t1498 * v2230 - (t2052 * v1613 + t1500 * v2231))
+                - (t2054 * v1623 + t1611 * v2228);
+            let v2237: f64 = v2229 + v2236;
+            let v2238: f64 = v123 * t2058 + s.q[5][0] * v2233 + (v124 * t2059 + s.q[5][1] * v2235)
+                + (v125 * t2060 + s.q[5][2] * v2237);
+            let v2239: f64 = v87
+                + t2082 * (v478 + (v2233 - (v123 * t2061 + s.q[5][0] * v2238)) + 2.0 * (v1011 + v1606));
+            let v2240: f64 = v92
+                + t2082 * (v492 + (v2237 - (v125 * t2061 + s.q[5][2] * v2238)) + 2.0 * (v1029 + v1624));
+            let v2241: f64 = v90
+                + t2082 * (v494 + (v2235 - (v124 * t2061 + s.q[5][1] * v2238)) + 2.0 * (v1031 + v1626));
+            let v2242: f64 = t2352 * v1979 + t2102 * v2240 - (t2351 * v1981 + t2103 * v2241);
+            let v2243: f64 = t2351 * v1977 + t2101 * v2241 - (t2350 * v1979 + t2102 * v2239);
+            let v2244: f64 = t2350 * v1981 + t2103 * v2239 - (t2352 * v1977 + t2101 * v2240);
+            let v2245: f64 = t2353 * v1985 + t2170 * v2242
+                + (t2356 * v1987 + t2172 * (t2355 * v1979 + t2102 * v2243 - (t2354 * v1981 + t2103 * v2244)));
+            let v2246: f64 = v2239 + v2245 - (t2361 * v1997 - t2360 * v1998);
+            let v2247: f64 = t2354 * v1985 + t2170 * v2244
+                + (t2357 * v1987 + t2172 * (t2353 * v1981 + t2103 * v2242 - (t2355 * v1977 + t2101 * v2243)));
+            let v2248: f64 = v2241 + v2247 - (t2359 * v1998 - t2361 * v1994);
+            let v2249: f64 = t2355 * v1985 + t2170 * v2243
+                + (t2358 * v1987 + t2172 * (t2354 * v1977 + t2101 * v2244 - (t2353 * v1979 + t2102 * v2242)));
+            let v2250: f64 = v2240 + v2249 - (t2360 * v1994 - t2359 * v1997);
+            col[38] = t2566 * v2246 + t2570 * v2248 + t2571 * v2250;
+            col[39] = t2572 * v2246 + t2574 * v2248 - t2270 * v2250;
+            let v2251: f64 = k[34] * v1741 + (t1898 * v1762 + t1882 * v2216);
+            let v2252: f64 = t1899 * v1759 + t1742 * v2251;
+            let v2253: f64 = k[25] * (v2252 - v2217);
+            let v2254: f64 = k[41] * (v2253 - v2218);
+            let v2255: f64 = t1899 * v1755 + t1741 * v2251;
+            let v2256: f64 = k[25] * (v2255 - v2220);
+            let v2257: f64 = k[41] * (v2256 - v2221);
+            let v2258: f64 = t1965 * v1753 + t1732 * v2254 - (t1962 * v1757 + t1733 * v2257);
+            let v2259: f64 = t1899 * v1751 + t1740 * v2251;
+            let v2260: f64 = k[25] * (v2259 - v2224);
+            let v2261: f64 = k[41] * (v2260 - v2225);
+            let v2262: f64 = t1959 * v1757 + t1733 * v2261 - (t1965 * v1746 + t1731 * v2254);
+            let v2263: f64 = t1988 * v1665 + t1504 * v2262 - (t1987 * v1668 + t1506 * v2258);
+            let v2264: f64 = t1962 * v1746 + t1731 * v2257 - (t1959 * v1753 + t1732 * v2261);
+            let v2265: f64 = t1987 * v1671 + t1508 * v2258 - (t1989 * v1665 + t1504 * v2264);
+            let v2266: f64 = t1989 * v1668 + t1506 * v2264 - (t1988 * v1671 + t1508 * v2262);
+            let v2267: f64 = t2065 * v1684
+                + t1628 * (t2064 * v1668 + t1506 * v2263 - (t2063 * v1671 + t1508 * v2265))
+                - (t2062 * v1678 + t1626 * v2266);
+            let v2268: f64 = v2258 + v2267;
+            let v2269: f64 = t2066 * v1684
+                + t1628 * (t2062 * v1671 + t1508 * v2266 - (t2064 * v1665 + t1504 * v2263))
+                - (t2063 * v1678 + t1626 * v2265);
+            let v2270: f64 = v2262 + v2269;
+            let v2271: f64 = t2067 * v1684
+                + t1628 * (t2063 * v1665 + t1504 * v2265 - (t2062 * v1668 + t1506 * v2266))
+                - (t2064 * v1678 + t1626 * v2263);
+            let v2272: f64 = v2264 + v2271;
+            let v2273: f64 = v113 * t2068 + s.q[6][0] * v2268 + (v115 * t2069 + s.q[6][1] * v2270)
+                + (v117 * t2070 + s.q[6][2] * v2272);
+            let v2274: f64 = v96
+                + t2082 * (v520 + (v2268 - (v113 * t2071 + s.q[6][0] * v2273)) + 2.0 * (v1066 + v1661));
+            let v2275: f64 = v101
+                + t2082 * (v534 + (v2272 - (v117 * t2071 + s.q[6][2] * v2273)) + 2.0 * (v1084 + v1679));
+            let v2276: f64 = v99
+                + t2082 * (v536 + (v2270 - (v115 * t2071 + s.q[6][1] * v2273)) + 2.0 * (v1086 + v1681));
+            let v2277: f64 = t2364 * v2002 + t2105 * v2275 - (t2363 * v2004 + t2106 * v2276);
+            let v2278: f64 = t2363 * v2000 + t2104 * v2276 - (t2362 * v2002 + t2105 * v2274);
+            let v2279: f64 = t2362 * v2004 + t2106 * v2274 - (t2364 * v2000 + t2104 * v2275);
+            let v2280: f64 = t2365 * v2008 + t2179 * v2277
+                + (t2368 * v2010 + t2181 * (t2367 * v2002 + t2105 * v2278 - (t2366 * v2004 + t2106 * v2279)));
+            let v2281: f64 = v2274 + v2280 - (t2373 * v2020 - t2372 * v2021);
+            let v2282: f64 = t2366 * v2008 + t2179 * v2279
+                + (t2369 * v2010 + t2181 * (t2365 * v2004 + t2106 * v2277 - (t2367 * v2000 + t2104 * v2278)));
+            let v2283: f64 = v2276 + v2282 - (t2371 * v2021 - t2373 * v2017);
+            let v2284: f64 = t2367 * v2008 + t2179 * v2278
+                + (t2370 * v2010 + t2181 * (t2366 * v2000 + t2104 * v2279 - (t2365 * v2002 + t2105 * v2277)));
+            let v2285: f64 = v2275 + v2284 - (t2372 * v2017 - t2371 * v2020);
+            col[40] = t2578 * v2281 + t2582 * v2283 + t2583 * v2285;
+            col[41] = t2584 * v2281 + t2586 * v2283 - t2279 * v2285;
+            let v2286: f64 = k[42] * (-(k[26] * v2252) - v2253);
+            let v2287: f64 = k[42] * (-(k[26] * v2255) - v2256);
+            let v2288: f64 = t1968 * v1755 + t1741 * v2286 - (t1967 * v1759 + t1742 * v2287);
+            let v2289: f64 = k[42] * (-(k[26] * v2259) - v2260);
+            let v2290: f64 = t1966 * v1759 + t1742 * v2289 - (t1968 * v1751 + t1740 * v2286);
+            let v2291: f64 = t1991 * v1713 + t1510 * v2290 - (t1990 * v1716 + t1512 * v2288);
+            let v2292: f64 = t1967 * v1751 + t1740 * v2287 - (t1966 * v1755 + t1741 * v2289);
+            let v2293: f64 = t1990 * v1719 + t1514 * v2288 - (t1992 * v1713 + t1510 * v2292);
+            let v2294: f64 = t1992 * v1716 + t1512 * v2292 - (t1991 * v1719 + t1514 * v2290);
+            let v2295: f64 = t2075 * v1732
+                + t1643 * (t2074 * v1716 + t1512 * v2291 - (t2073 * v1719 + t1514 * v2293))
+                - (t2072 * v1726 + t1641 * v2294);
+            let v2296: f64 = v2288 + v2295;
+            let v2297: f64 = t2076 * v1732
+                + t1643 * (t2072 * v1719 + t1514 * v2294 - (t2074 * v1713 + t1510 * v2291))
+                - (t2073 * v1726 + t1641 * v2293);
+            let v2298: f64 = v2290 + v2297;
+            let v2299: f64 = t2077 * v1732
+                + t1643 * (t2073 * v1713 + t1510 * v2293 - (t2072 * v1716 + t1512 * v2294))
+                - (t2074 * v1726 + t1641 * v2291);
+            let v2300: f64 = v2292 + v2299;
+            let v2301: f64 = v114 * t2078 + s.q[7][0] * v2296 + (v116 * t2079 + s.q[7][1] * v2298)
+                + (v118 * t2080 + s.q[7][2] * v2300);
+            let v2302: f64 = v105
+                + t2082 * (v555 + (v2296 - (v114 * t2081 + s.q[7][0] * v2301)) + 2.0 * (v1114 + v1709));
+            let v2303: f64 = v110
+                + t2082 * (v569 + (v2300 - (v118 * t2081 + s.q[7][2] * v2301)) + 2.0 * (v1132 + v1727));
+            let v2304: f64 = v108
+                + t2082 * (v571 + (v2298 - (v116 * t2081 + s.q[7][1] * v2301)) + 2.0 * (v1134 + v1729));
+            let v2305: f64 = t2376 * v2025 + t2108 * v2303 - (t2375 * v2027 + t2109 * v2304);
+            let v2306: f64 = t2375 * v2023 + t2107 * v2304 - (t2374 * v2025 + t2108 * v2302);
+            let v2307: f64 = t2374 * v2027 + t2109 * v2302 - (t2376 * v2023 + t2107 * v2303);
+            let v2308: f64 = t2377 * v2031 + t2188 * v2305
+                + (t2380 * v2033 + t2190 * (t2379 * v2025 + t2108 * v2306 - (t2378 * v2027 + t2109 * v2307)));
+            let v2309: f64 = v2302 + v2308 - (t2385 * v2043 - t2384 * v2044);
+            let v2310: f64 = t2378 * v2031 + t2188 * v2307
+                + (t2381 * v2033 + t2190 * (t2377 * v2027 + t2109 * v2305 - (t2379 * v2023 + t2107 * v2306)));
+            let v2311: f64 = v2304 + v2310 - (t2383 * v2044 - t2385 * v2040);
+            let v2312: f64 = t2379 * v2031 + t2188 * v2306
+                + (t2382 * v2033 + t2190 * (t2378 * v2023 + t2107 * v2307 - (t2377 * v2025 + t2108 * v2305)));
+            let v2313: f64 = v2303 + v2312 - (t2384 * v2040 - t2383 * v2043);
+            col[42] = t2590 * v2309 + t2594 * v2311 + t2595 * v2313;
+            col[43] = t2596 * v2309 + t2598 * v2311 - t2288 * v2313;
             for (r, v) in col.iter().enumerate() {
                 if c < 0 + STATE_DIM {
                     if let Some(slot) = out
