@@ -168,6 +168,7 @@ fn rust_wrappers(spec: &CAbiSpec) -> Result<String, GenError> {
         constants(spec, &loader),
         readers(&loader),
         quote! { #(#entries)* },
+        table(spec),
     ];
     let tokens = quote! { #(#items)* };
     let file: syn::File = syn::parse2(tokens)
@@ -505,6 +506,73 @@ fn entry_point(spec: &CAbiSpec, loader: &Loader, f: &FunctionSpec) -> TokenStrea
             }
             #ret
         }
+    }
+}
+
+/// `C_FUNCTIONS`: every C function of the module called through flat arrays whose lengths are
+/// checked first, for callers that choose one at run time (the no-panic proof, the checks).
+fn table(spec: &CAbiSpec) -> TokenStream {
+    let catalog = &spec.catalog;
+    let n = spec.module.links;
+    let mut shims = Vec::new();
+    let mut rows = Vec::new();
+    for f in c_functions(spec) {
+        let c_name = format_ident!("quadcable_{}_{}", spec.module.name(), f.name);
+        let shim = format_ident!("c_{}", f.name);
+        let inputs = layout::inputs(catalog, f, !spec.baked);
+        let outputs = layout::outputs(catalog, f);
+        let in_vars: Vec<proc_macro2::Ident> = inputs.iter().map(Part::ident).collect();
+        let out_vars: Vec<proc_macro2::Ident> = outputs.iter().map(Part::ident).collect();
+        let checks = inputs.iter().chain(&outputs).map(|p| {
+            let (var, name) = (p.ident(), p.slice.name.as_str());
+            let len = usize_lit(p.len(catalog, n));
+            quote! {
+                if #var.len() != #len {
+                    return Err(#name);
+                }
+            }
+        });
+        let args = inputs.iter().map(|p| {
+            let var = p.ident();
+            match p.kind {
+                PartKind::Slice(_) => quote!(#var.as_ptr()),
+                PartKind::Real => quote!(#var[0]),
+            }
+        });
+        let outs = out_vars.iter().map(|v| quote!(#v.as_mut_ptr()));
+        shims.push(quote! {
+            fn #shim(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<c_int, &'static str> {
+                let [#(#in_vars),*] = inputs else {
+                    return Err("inputs");
+                };
+                let [#(#out_vars),*] = outputs else {
+                    return Err("outputs");
+                };
+                #(#checks)*
+                // SAFETY: every array has the length the function reads or writes (checked
+                // above), and the outputs are distinct mutable slices.
+                Ok(unsafe { #c_name(#(#args,)* #(#outs),*) })
+            }
+        });
+        let name = f.name.as_str();
+        rows.push(quote! { CFunction { name: #name, call: #shim } });
+    }
+    quote! {
+        /// One C function of this module called through flat arrays (the layouts of the
+        /// module's `FUNCTIONS`), for callers that choose it at run time.
+        #[derive(Clone, Copy, Debug)]
+        pub struct CFunction {
+            /// The name of the `Model` method it wraps.
+            pub name: &'static str,
+            /// Calls it with its inputs and outputs in order (a number as an array of one), or
+            /// names the array whose length is wrong; the C status code otherwise.
+            pub call: fn(&[&[Real]], &mut [&mut [Real]]) -> Result<c_int, &'static str>,
+        }
+
+        /// Every C function of this module.
+        pub const C_FUNCTIONS: &[CFunction] = &[#(#rows),*];
+
+        #(#shims)*
     }
 }
 
