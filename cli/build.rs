@@ -100,8 +100,7 @@ fn main() {
         let name = m.name();
         writeln!(
             mounts,
-            "    c_abi_module!({name}, {name}_capi, {real}, {links}, quadcable_{name}_forward_dynamics, \
-             quadcable_{name}_jacobians, quadcable_{name}_linearize),",
+            "    c_abi_module!({name}, {name}_capi, {real}, {links}),",
             real = scalar(m),
             links = m.links
         )

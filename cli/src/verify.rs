@@ -245,9 +245,7 @@ impl Checked {
     /// The waypoint plans' rows with this module's flat map.
     fn plan_rows(&self, cases: usize, seed: u64) -> Vec<CheckRow> {
         match self {
-            Checked::Compiled(g) => {
-                crate::subjects::plan_rows(&crate::subjects::GeneratedFlat { n: g.n }, cases, seed)
-            }
+            Checked::Compiled(g) => crate::subjects::plan_rows(g, cases, seed),
             Checked::Traced(t) => crate::subjects::plan_rows(t.as_ref(), cases, seed),
         }
     }

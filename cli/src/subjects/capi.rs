@@ -1,8 +1,9 @@
 //! The C ABI of every committed module, compiled here: `build.rs` emits each module's `extern "C"`
 //! wrappers with `quadcable_codegen::c_abi::emit_c_abi` (exactly what `cargo xtask gen --links N
 //! --c-header` writes) and this file mounts them beside their module, as the generated header asks
-//! (`use super::<module> as model`). [`GeneratedCApi`] calls them on the flat arrays of a case and
-//! the module's Rust API on the same values, for `quadcable_verify::checks::check_c_abi`.
+//! (`use super::<module> as model`). [`GeneratedCApi`] calls every one (the wrappers' `C_FUNCTIONS`)
+//! on the flat arrays of a case and the module's Rust API on the same values (its `FUNCTIONS`),
+//! for `quadcable_verify::checks::check_c_abi`.
 
 use quadcable_verify::checks::{AbiValues, CAbiSubject};
 use quadcable_verify::{Input, Params, State};
@@ -50,104 +51,106 @@ impl CAbiSubject for GeneratedCApi {
     }
 }
 
-/// The [`GeneratedCApi`] of module `$m`, wrappers `$capi`, scalar `$real`, `$n` links, C functions
-/// `$fd`, `$jac`, `$lin`: calls each C function on arrays filled with NaN and the Rust API
-/// (`forward_dynamics`, `jacobians` on `Jacobians::ZERO`, `linearize` on `Linearization::ZERO`)
-/// on the same values.
+/// A flat input of the C ABI check that is not in the case `(p, s, u)`: gains, a set point,
+/// payload and heading jets, a reference, a step. The check compares bits, so any finite
+/// values in the functions' domains do: these are fixed, a hover-like reference and a moving
+/// payload.
+fn filler(name: &str, len: usize, weight: f64) -> Vec<f64> {
+    match name {
+        "gains" => (0..len).map(|k| if k < 2 { 4.0 } else { 1.0 }).collect(),
+        "target" => vec![0.1, -0.2, -1.0, 1.0, 0.0, 0.0],
+        "payload" => (0..len)
+            .map(|k| match k {
+                2 => -1.0,
+                6 => 0.5,
+                10 => 0.25,
+                _ => 0.0,
+            })
+            .collect(),
+        "b1d" => vec![1.0, 0.1, 0.0, 0.0, 0.25, 0.0, -0.0625, 0.0, 0.0],
+        "reference" => {
+            let mut r = vec![0.0; len];
+            let n = (len - 30) / 12;
+            for i in 0..n {
+                r[12 + 12 * i + 2] = 1.0;
+            }
+            r[12 + 12 * n + 2] = -weight;
+            r[21 + 12 * n] = 1.0;
+            r
+        }
+        _ => vec![0.005; len],
+    }
+}
+
+/// The [`GeneratedCApi`] of module `$m`, wrappers `$capi`, scalar `$real`, `$n` links: calls
+/// every function of its `C_FUNCTIONS` on arrays filled with NaN and the function of the same
+/// name of the module's `FUNCTIONS` (the Rust API) on the same values.
 macro_rules! c_abi_module {
-    ($m:ident, $capi:ident, $real:ty, $n:literal, $fd:ident, $jac:ident, $lin:ident) => {{
+    ($m:ident, $capi:ident, $real:ty, $n:literal) => {{
         fn call(p: &Params, s: &State, u: &Input) -> Result<Vec<AbiValues>, String> {
             use quadcable_generated::$m as module;
             use $capi as c;
-            let (model, state, input) = $crate::generated_parts!($m, $real, p, s, u)?;
             let narrow = |v: &[f64]| -> Vec<$real> { v.iter().map(|&x| x as $real).collect() };
             let wide = |v: &[$real]| -> Vec<f64> { v.iter().map(|&x| f64::from(x)).collect() };
-            let (fp, fs, fu) = (
-                narrow(&quadcable_verify::case::flat_params(p)),
-                narrow(&quadcable_verify::case::flat_state(s)),
-                narrow(&quadcable_verify::case::flat_input(u)),
-            );
-            if fp.len() != c::PARAMS_LEN || fs.len() != c::STATE_LEN || fu.len() != c::INPUT_LEN {
-                return Err(format!(
-                    "flat arrays of {}, {}, {} values; the C ABI reads {}, {}, {}",
-                    fp.len(),
-                    fs.len(),
-                    fu.len(),
-                    c::PARAMS_LEN,
-                    c::STATE_LEN,
-                    c::INPUT_LEN
-                ));
-            }
-            let status = |name: &str, code: core::ffi::c_int| {
-                if code == c::QUADCABLE_OK {
-                    Ok(())
-                } else {
-                    Err(format!("{name} returned {code}"))
-                }
-            };
-            let nan = |len: usize| vec![<$real>::NAN; len];
+            let weight = (p.m + p.mi.iter().sum::<f64>()) * p.g;
             let mut out = Vec::new();
-
-            let mut accel = nan(c::ACCEL_LEN);
-            // SAFETY: the inputs hold PARAMS_LEN, STATE_LEN and INPUT_LEN values (checked above),
-            // the output ACCEL_LEN, and they do not overlap.
-            let code = unsafe { c::$fd(fp.as_ptr(), fs.as_ptr(), fu.as_ptr(), accel.as_mut_ptr()) };
-            status(stringify!($fd), code)?;
-            out.push(AbiValues {
-                function: stringify!($fd).to_string(),
-                c_abi: wide(&accel),
-                rust: wide(&model.forward_dynamics(&state, &input).to_array()),
-            });
-
-            let (mut js, mut ju) = (nan(c::JAC_STATE_LEN), nan(c::JAC_INPUT_LEN));
-            // SAFETY: as above; the outputs hold JAC_STATE_LEN and JAC_INPUT_LEN values.
-            let code = unsafe {
-                c::$jac(
-                    fp.as_ptr(),
-                    fs.as_ptr(),
-                    fu.as_ptr(),
-                    js.as_mut_ptr(),
-                    ju.as_mut_ptr(),
-                )
-            };
-            status(stringify!($jac), code)?;
-            let mut j = module::Jacobians::ZERO;
-            model.jacobians(&state, &input, &mut j);
-            out.push(AbiValues {
-                function: concat!(stringify!($jac), " (state)").to_string(),
-                c_abi: wide(&js),
-                rust: wide(j.state.as_flattened()),
-            });
-            out.push(AbiValues {
-                function: concat!(stringify!($jac), " (input)").to_string(),
-                c_abi: wide(&ju),
-                rust: wide(j.input.as_flattened()),
-            });
-
-            let (mut a, mut b) = (nan(c::A_LEN), nan(c::B_LEN));
-            // SAFETY: as above; the outputs hold A_LEN and B_LEN values.
-            let code = unsafe {
-                c::$lin(
-                    fp.as_ptr(),
-                    fs.as_ptr(),
-                    fu.as_ptr(),
-                    a.as_mut_ptr(),
-                    b.as_mut_ptr(),
-                )
-            };
-            status(stringify!($lin), code)?;
-            let mut l = module::Linearization::ZERO;
-            model.linearize(&state, &input, &mut l);
-            out.push(AbiValues {
-                function: concat!(stringify!($lin), " (A)").to_string(),
-                c_abi: wide(&a),
-                rust: wide(l.a.as_flattened()),
-            });
-            out.push(AbiValues {
-                function: concat!(stringify!($lin), " (B)").to_string(),
-                c_abi: wide(&b),
-                rust: wide(l.b.as_flattened()),
-            });
+            for cf in c::C_FUNCTIONS {
+                let f = module::FUNCTIONS
+                    .iter()
+                    .find(|f| f.name == cf.name)
+                    .ok_or_else(|| format!("{}: no Rust function {}", stringify!($m), cf.name))?;
+                let inputs: Vec<Vec<$real>> = f
+                    .inputs
+                    .iter()
+                    .map(|&(name, len)| {
+                        narrow(&match name {
+                            "params" => quadcable_verify::case::flat_params(p),
+                            "state" => quadcable_verify::case::flat_state(s),
+                            "input" => quadcable_verify::case::flat_input(u).to_vec(),
+                            other => filler(other, len, weight),
+                        })
+                    })
+                    .collect();
+                let ins: Vec<&[$real]> = inputs.iter().map(Vec::as_slice).collect();
+                let nan = |len: usize| vec![<$real>::NAN; len];
+                let mut c_out: Vec<Vec<$real>> = f.outputs.iter().map(|&(_, l)| nan(l)).collect();
+                let mut rust: Vec<Vec<$real>> = f.outputs.iter().map(|&(_, l)| nan(l)).collect();
+                let mut refs: Vec<&mut [$real]> = c_out.iter_mut().map(Vec::as_mut_slice).collect();
+                let code = (cf.call)(&ins, &mut refs)
+                    .map_err(|what| format!("{}: {what} has the wrong length", cf.name))?;
+                // OK, or a degenerate flat map (the outputs are written all the same).
+                if code != c::QUADCABLE_OK
+                    && ![
+                        c::QUADCABLE_ERR_SLACK_LINK,
+                        c::QUADCABLE_ERR_THRUST_DEGENERATE,
+                        c::QUADCABLE_ERR_HEADING_DEGENERATE,
+                    ]
+                    .contains(&code)
+                {
+                    return Err(format!(
+                        "quadcable_{}_{} returned {code}",
+                        stringify!($m),
+                        cf.name
+                    ));
+                }
+                let mut refs: Vec<&mut [$real]> = rust.iter_mut().map(Vec::as_mut_slice).collect();
+                match (f.call)(&ins, &mut refs) {
+                    Ok(()) | Err(module::CallError::Status(_)) => {}
+                    Err(e) => return Err(format!("{}::{}: {e:?}", stringify!($m), f.name)),
+                }
+                for (k, (a, b)) in c_out.iter().zip(&rust).enumerate() {
+                    out.push(AbiValues {
+                        function: format!(
+                            "quadcable_{}_{} ({})",
+                            stringify!($m),
+                            cf.name,
+                            f.outputs[k].0
+                        ),
+                        c_abi: wide(a),
+                        rust: wide(b),
+                    });
+                }
+            }
             Ok(out)
         }
         GeneratedCApi {

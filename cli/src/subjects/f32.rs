@@ -2,50 +2,54 @@
 
 use quadcable_verify::checks::f32::check_f32_control;
 use quadcable_verify::checks::{
-    check_f32_jacobians, check_f32_linearization, check_f32_near_folded, CheckRow, JacobiansFn,
-    JacobiansSubject,
+    check_f32_jacobians, check_f32_linearization, check_f32_near_folded, CheckRow, Functions,
+    JacobiansFn, JacobiansSubject,
 };
 use quadcable_verify::{Input, Params, State};
 
 use super::generated::jacobians_over_nan;
 
-/// The committed single-precision 5-link module, evaluated from `f64` data.
+/// The committed single-precision 5-link module through its `FUNCTIONS` table, evaluated from
+/// `f64` data (rounded to nearest) and widened back: a
+/// [`quadcable_verify::checks::Functions`], so a subject of every check of the functions.
+#[derive(Clone, Copy, Debug)]
 pub struct GeneratedF32;
 
-type Parts = (
-    quadcable_generated::links5_f32::Model,
-    quadcable_generated::links5_f32::State,
-    quadcable_generated::links5_f32::Input,
-);
-
-impl GeneratedF32 {
-    fn parts(p: &Params, s: &State, u: &Input) -> Result<Parts, String> {
-        crate::generated_parts!(links5_f32, f32, p, s, u)
-    }
-}
-
-impl quadcable_verify::checks::Subject for GeneratedF32 {
+impl Functions for GeneratedF32 {
     fn links(&self) -> usize {
         quadcable_generated::links5_f32::LINKS
     }
-    fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
-        let (model, state, input) = Self::parts(p, s, u)?;
-        let a = model.forward_dynamics(&state, &input).to_array();
-        Ok(a.iter().map(|&v| v as f64).collect())
+    fn unit_roundoff(&self) -> f64 {
+        f64::from(f32::EPSILON) / 2.0
     }
-    fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
-        let (model, state, input) = Self::parts(p, s, u)?;
-        let mut j = quadcable_generated::links5_f32::Jacobians::ZERO;
-        model.jacobians(&state, &input, &mut j);
-        let flat = |m: &[f32]| m.iter().map(|&v| v as f64).collect();
-        Ok((flat(j.state.as_flattened()), flat(j.input.as_flattened())))
-    }
-    fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
-        let (model, state, input) = Self::parts(p, s, u)?;
-        let mut l = quadcable_generated::links5_f32::Linearization::ZERO;
-        model.linearize(&state, &input, &mut l);
-        let flat = |m: &[f32]| m.iter().map(|&v| v as f64).collect();
-        Ok((flat(l.a.as_flattened()), flat(l.b.as_flattened())))
+    fn call(
+        &self,
+        function: &str,
+        inputs: &[&[f64]],
+        outputs: &mut [&mut [f64]],
+    ) -> Result<(), String> {
+        use quadcable_generated::links5_f32 as m;
+        let f = m::FUNCTIONS
+            .iter()
+            .find(|f| f.name == function)
+            .ok_or_else(|| format!("links5_f32 has no function `{function}`"))?;
+        let ins: Vec<Vec<f32>> = inputs
+            .iter()
+            .map(|s| s.iter().map(|&x| x as f32).collect())
+            .collect();
+        let ins: Vec<&[f32]> = ins.iter().map(Vec::as_slice).collect();
+        let mut outs: Vec<Vec<f32>> = outputs.iter().map(|o| vec![0.0; o.len()]).collect();
+        let mut refs: Vec<&mut [f32]> = outs.iter_mut().map(Vec::as_mut_slice).collect();
+        match (f.call)(&ins, &mut refs) {
+            Ok(()) | Err(m::CallError::Status(_)) => {}
+            Err(e) => return Err(format!("{function}: {e:?}")),
+        }
+        for (dst, src) in outputs.iter_mut().zip(&outs) {
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d = f64::from(*s);
+            }
+        }
+        Ok(())
     }
 }
 
@@ -79,12 +83,7 @@ pub fn f32_rows(cases: usize, seed: u64) -> Result<Vec<CheckRow>, String> {
         check_f32_near_folded(&GeneratedF32, 4 * cases, seed),
         check_f32_jacobians(&GeneratedF32, &reference, 4 * cases, seed),
         check_f32_linearization(&GeneratedF32, &reference, 4 * cases, seed),
-        check_f32_control(
-            &super::GeneratedControlF32,
-            &super::GeneratedControl { n },
-            4 * cases,
-            seed,
-        ),
+        check_f32_control(&GeneratedF32, &super::Generated { n }, 4 * cases, seed),
     ];
     rows.extend(super::entry_point_rows(n, "f32", cases, seed)?);
     Ok(rows)

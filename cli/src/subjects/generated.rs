@@ -1,9 +1,9 @@
-//! The compiled generated modules through their flat entry points.
+//! The compiled generated modules through the slice API.
 
-use quadcable_verify::case::{flat_input, flat_params, flat_state};
+use quadcable_generated::FlatError;
 use quadcable_verify::checks::{
-    check_batch, check_c_abi, check_jacobians_nonzeros, sample_cases, CheckRow, JacobiansFn,
-    JacobiansSubject,
+    check_batch, check_c_abi, check_jacobians_nonzeros, sample_cases, CheckRow, Functions,
+    JacobiansFn, JacobiansSubject,
 };
 use quadcable_verify::{Input, Params, State};
 
@@ -86,83 +86,36 @@ macro_rules! jacobians_over_nan {
 }
 pub(crate) use jacobians_over_nan;
 
-/// Forward-dynamics outputs of the generated module for `n = p.links()`, flattened as
-/// `[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`.
-pub fn generated_accel(p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
-    let n = p.links();
-    let mut out = vec![0.0; quadcable_generated::accel_len(n)];
-    quadcable_generated::forward_dynamics_flat(
-        n,
-        &flat_params(p),
-        &flat_state(s),
-        &flat_input(u),
-        &mut out,
-    )
-    .map_err(|e| format!("{e:?}"))?;
-    Ok(out)
-}
-
-/// Generated Jacobians `(d accel / d state-tangent, d accel / d input)`, row-major.
-pub fn generated_jacobians(
-    p: &Params,
-    s: &State,
-    u: &Input,
-) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let n = p.links();
-    let rows = quadcable_generated::accel_len(n);
-    let mut js = vec![0.0; rows * quadcable_generated::tangent_len(n)];
-    let mut ju = vec![0.0; rows * 4];
-    quadcable_generated::jacobians_flat(
-        n,
-        &flat_params(p),
-        &flat_state(s),
-        &flat_input(u),
-        &mut js,
-        &mut ju,
-    )
-    .map_err(|e| format!("{e:?}"))?;
-    Ok((js, ju))
-}
-
-/// Generated linearized error dynamics `(A, B)`, row-major.
-pub fn generated_linearization(
-    p: &Params,
-    s: &State,
-    u: &Input,
-) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let n = p.links();
-    let d = quadcable_generated::tangent_len(n);
-    let (mut a, mut b) = (vec![0.0; d * d], vec![0.0; d * 4]);
-    quadcable_generated::linearize_flat(
-        n,
-        &flat_params(p),
-        &flat_state(s),
-        &flat_input(u),
-        &mut a,
-        &mut b,
-    )
-    .map_err(|e| format!("{e:?}"))?;
-    Ok((a, b))
-}
-
-/// The compiled generated module for `n` links, through the flat entry points.
+/// The compiled `f64` module for `n` links, through the generated crate's slice API
+/// (`quadcable_generated::FUNCTIONS`): a [`quadcable_verify::checks::Functions`], so a subject of
+/// every check of the functions.
+#[derive(Clone, Copy, Debug)]
 pub struct Generated {
     /// Number of links.
     pub n: usize,
 }
 
-impl quadcable_verify::checks::Subject for Generated {
+impl Functions for Generated {
     fn links(&self) -> usize {
         self.n
     }
-    fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
-        generated_accel(p, s, u)
-    }
-    fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
-        generated_jacobians(p, s, u)
-    }
-    fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
-        generated_linearization(p, s, u)
+    fn call(
+        &self,
+        function: &str,
+        inputs: &[&[f64]],
+        outputs: &mut [&mut [f64]],
+    ) -> Result<(), String> {
+        let f = quadcable_generated::FUNCTIONS
+            .iter()
+            .find(|f| f.name == function)
+            .ok_or_else(|| format!("the slice API has no function `{function}`"))?;
+        match (f.call)(self.n, inputs, outputs) {
+            Ok(())
+            | Err(
+                FlatError::Slack(_) | FlatError::ThrustDegenerate | FlatError::HeadingDegenerate,
+            ) => Ok(()),
+            Err(e) => Err(format!("{function}: {e:?}")),
+        }
     }
 }
 

@@ -1,11 +1,14 @@
-//! The subjects of the checks of `quadcable_verify::checks`: the compiled generated modules
-//! through their flat entry points, the committed `f32` module, and a freshly traced module run by
-//! the generator's interpreter (link counts without a compiled module, seeded faults); the
-//! compiled controllers for the control check (`control`); the entry points of each module
-//! checked against one another: the batch paths (`batch`), the C ABI (`capi`, wrappers emitted by
-//! `build.rs`), `jacobians_nonzeros` (on `Generated` and `GeneratedF32`); the flat maps and
-//! tracking controllers (`flat`, and the interpreter's); the waypoint plans' rows with the flat
-//! maps' feasibility reports (`plan`).
+//! The subjects of the checks of `quadcable_verify::checks`. Every function is checked through
+//! one generic subject, `quadcable_verify::checks::Functions` (functions called by name through
+//! flat slices), of which there are three: the compiled `f64` modules through the slice API
+//! ([`Generated`]), the committed `f32` module through its `FUNCTIONS` table ([`GeneratedF32`]),
+//! and a freshly traced module run by the generator's interpreter ([`Interpreted`]: link counts
+//! without a compiled module, seeded faults); `control` and `flat` make the rows of the
+//! controllers, the flat maps and the tracking controllers, `plan` the waypoint plans' rows with
+//! the flat maps' feasibility reports. The entry points of each module are
+//! checked against one another with subjects of their own: the batch paths (`batch`), the C ABI
+//! (`capi`, wrappers emitted by `build.rs`), `jacobians_nonzeros` (on `Generated` and
+//! `GeneratedF32`).
 
 // The macros `with_f64_module!` and `for_each_module!` over the committed modules, written by
 // build.rs from generated/src/lib.rs (before the modules that use them).
@@ -23,17 +26,13 @@ mod simulator;
 
 pub use batch::GeneratedBatch;
 pub use capi::GeneratedCApi;
-pub use control::{
-    control_case_count, control_rows, control_rows_f32, GeneratedControl, GeneratedControlF32,
-};
+pub use control::{control_case_count, control_rows, control_rows_f32};
 pub use f32::{f32_rows, GeneratedF32};
 pub use flat::{
     compiled_flat_rows, flat_case_set, flat_rows, flat_rows_f32, round_trip_cases, tracking_rows,
-    GeneratedFlat, GeneratedFlatF32, ROUND_TRIP_HORIZON,
+    ROUND_TRIP_HORIZON,
 };
-pub use generated::{
-    entry_point_rows, generated_accel, generated_jacobians, generated_linearization, Generated,
-};
+pub use generated::{entry_point_rows, Generated};
 pub use interpreted::Interpreted;
 pub use plan::{plan_case_count, plan_rows, subject_report};
 pub use quadcable_verify::checks::natural_scales;

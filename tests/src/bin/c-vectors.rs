@@ -6,10 +6,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use quadcable_cli::subjects::{
-    generated_accel, generated_jacobians, generated_linearization, natural_scales,
-};
+use quadcable_cli::subjects::{natural_scales, Generated};
 use quadcable_verify::case::{flat_input, flat_params, flat_state, parse_case_document};
+use quadcable_verify::checks::Subject;
 use quadcable_verify::dense;
 
 type Error = Box<dyn std::error::Error>;
@@ -61,11 +60,15 @@ fn c_vectors(cases: &[PathBuf], out: &Path) -> Result<(), Error> {
             }
             let reference = dense::forward_dynamics(p, s, u)
                 .map_err(|e| format!("{}: reference failed: {e}", where_()))?;
-            let generated = generated_accel(p, s, u)
+            let module = Generated { n };
+            let generated = module
+                .accel(p, s, u)
                 .map_err(|e| format!("{}: generated code refused it: {e}", where_()))?;
-            let (js, ju) = generated_jacobians(p, s, u)
+            let (js, ju) = module
+                .jacobians(p, s, u)
                 .map_err(|e| format!("{}: generated Jacobians failed: {e}", where_()))?;
-            let (a, b) = generated_linearization(p, s, u)
+            let (a, b) = module
+                .linearize(p, s, u)
                 .map_err(|e| format!("{}: generated linearization failed: {e}", where_()))?;
             let _ = writeln!(text, "case {count} {n} {}:{k}", file.display());
             line(&mut text, "params", &flat_params(p));

@@ -5,7 +5,7 @@
 //! row that owns each error.
 
 use nalgebra::{Matrix3, Vector3};
-use quadcable_cli::subjects::{GeneratedControl, GeneratedControlF32};
+use quadcable_cli::subjects::{Generated, GeneratedF32};
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{check_control, CheckRow, ControlOutput, ControlSubject};
 use quadcable_verify::linear::{AttitudeGains, Gains};
@@ -34,9 +34,9 @@ fn row<'a>(rows: &'a [CheckRow], name: &str) -> &'a CheckRow {
 fn every_compiled_controller_obeys_the_laws() {
     let mut subjects: Vec<Box<dyn ControlSubject>> = AVAILABLE_LINKS
         .iter()
-        .map(|&n| Box::new(GeneratedControl { n }) as Box<dyn ControlSubject>)
+        .map(|&n| Box::new(Generated { n }) as Box<dyn ControlSubject>)
         .collect();
-    subjects.push(Box::new(GeneratedControlF32));
+    subjects.push(Box::new(GeneratedF32));
     for subject in &subjects {
         let rows = check_control(subject.as_ref(), 2 * CASES, SEED);
         assert_eq!(rows.len(), 5);
@@ -178,7 +178,7 @@ fn margins(
 fn each_perturbed_controller_is_rejected_by_its_row() {
     let mut escaped = Vec::new();
     for n in [1, 5] {
-        for (what, owner, margin, passed) in margins(&GeneratedControl { n }, PERTURBATIONS) {
+        for (what, owner, margin, passed) in margins(&Generated { n }, PERTURBATIONS) {
             // Rejected by a measured error beyond the tolerance, not merely by an unresolved
             // numerical derivative.
             if passed || margin.is_nan() || margin <= 1.0 {
@@ -210,7 +210,7 @@ fn the_f32_rows_reject_errors_above_their_bounds() {
             o.f *= 1.0 + 1e-4
         }),
     ];
-    let escaped: Vec<_> = margins(&GeneratedControlF32, perturbations)
+    let escaped: Vec<_> = margins(&GeneratedF32, perturbations)
         .into_iter()
         .filter(|&(_, _, margin, passed)| passed || margin.is_nan() || margin <= 1.0)
         .collect();
@@ -226,8 +226,8 @@ fn the_f32_rows_reject_errors_above_their_bounds() {
 #[test]
 fn the_f32_controller_against_f64_rejects_an_error_of_1e_3_in_one_term() {
     use quadcable_verify::checks::f32::{check_f32_control, measure_f32_control, F32_CONTROL_TOL};
-    let reference = GeneratedControl { n: 5 };
-    let m = measure_f32_control(&GeneratedControlF32, &reference, 20 * CASES, SEED);
+    let reference = Generated { n: 5 };
+    let m = measure_f32_control(&GeneratedF32, &reference, 20 * CASES, SEED);
     eprintln!(
         "f32 controller vs f64: max {:.3e}, p99 {:.3e}, median {:.3e} over {} cases (bound {:e})",
         m.quantile(1.0),
@@ -261,7 +261,7 @@ fn the_f32_controller_against_f64_rejects_an_error_of_1e_3_in_one_term() {
     ];
     let mut escaped = Vec::new();
     for &(what, perturb) in perturbations {
-        let inner = &GeneratedControlF32;
+        let inner = &GeneratedF32;
         let r = check_f32_control(&Perturbed { inner, perturb }, &reference, CASES, SEED);
         let margin = r.max_error / r.tolerance;
         eprintln!("f32 {what:<44} control (f32 vs f64) margin {margin:.1e}");

@@ -122,19 +122,21 @@ fn the_c_abi_calls_every_function_and_writes_every_entry() {
     let module = GeneratedCApi::find(5, "f64").expect("links5");
     let (p, s, u) = &sample_cases(5, 1, SEED)[0];
     let values = module.call(p, s, u).expect("the C ABI accepts the case");
-    let functions: Vec<&str> = values.iter().map(|v| v.function.as_str()).collect();
-    assert_eq!(
-        functions,
-        [
-            "quadcable_links5_forward_dynamics",
-            "quadcable_links5_jacobians (state)",
-            "quadcable_links5_jacobians (input)",
-            "quadcable_links5_linearize (A)",
-            "quadcable_links5_linearize (B)",
-        ]
-    );
-    let lens: Vec<usize> = values.iter().map(|v| v.c_abi.len()).collect();
-    assert_eq!(lens, [41, 41 * 32, 41 * 4, 32 * 32, 32 * 4]);
+    // Every function of the module (its declarations' table), every output array.
+    let want: Vec<(String, usize)> = quadcable_generated::links5::FUNCTIONS
+        .iter()
+        .flat_map(|f| {
+            f.outputs
+                .iter()
+                .map(move |(o, len)| (format!("quadcable_links5_{} ({o})", f.name), *len))
+        })
+        .collect();
+    let got: Vec<(String, usize)> = values
+        .iter()
+        .map(|v| (v.function.clone(), v.c_abi.len()))
+        .collect();
+    assert_eq!(got, want);
+    assert!(want.len() >= 12, "{want:?}");
     // The outputs started NaN; the ABI wrote every one.
     assert!(values.iter().all(|v| v.c_abi.iter().all(|x| x.is_finite())));
 }

@@ -5,9 +5,7 @@
 //! `flat_jet_term` and `flat_link_mass_1e-6` are rejected by the rows that own them.
 
 use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
-use quadcable_cli::subjects::{
-    flat_case_set, flat_rows, GeneratedFlat, GeneratedFlatF32, Interpreted,
-};
+use quadcable_cli::subjects::{flat_case_set, flat_rows, Generated, GeneratedF32, Interpreted};
 use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
@@ -38,7 +36,7 @@ fn every_committed_flat_map_passes() {
     for &n in AVAILABLE_LINKS {
         let cases = flat_cases(n, CASES, SEED);
         assert_eq!(cases.len(), CASES);
-        for r in flat_rows(&GeneratedFlat { n }, &cases, None) {
+        for r in flat_rows(&Generated { n }, &cases, None) {
             report(&r);
             assert!(r.passed, "n = {n}: {} failed: {:?}", r.function, r.failure);
             assert!(
@@ -54,7 +52,7 @@ fn every_committed_flat_map_passes() {
 #[test]
 fn the_flat_inputs_drive_the_payload_along_the_trajectory() {
     for n in [1, 3] {
-        let r = check_flat_round_trip(&GeneratedFlat { n }, &flat_cases(n, 1, SEED), 5.0);
+        let r = check_flat_round_trip(&Generated { n }, &flat_cases(n, 1, SEED), 5.0);
         report(&r);
         assert!(r.passed && r.cases == 1, "n = {n}: {:?}", r.failure);
     }
@@ -65,11 +63,11 @@ fn the_f32_flat_map_is_within_its_bound() {
     let count = std::env::var("QUADCABLE_F32_FLAT_CASES")
         .map_or(8 * CASES, |v| v.parse().unwrap_or(8 * CASES));
     let cases = flat_cases(5, count, SEED);
-    let r = check_flat_f32(&GeneratedFlatF32, &cases, FLAT_F32_TOL);
+    let r = check_flat_f32(&GeneratedF32, &cases, FLAT_F32_TOL);
     report(&r);
     let mut each: Vec<f64> = cases
         .iter()
-        .map(|c| check_flat_f32(&GeneratedFlatF32, std::slice::from_ref(c), FLAT_F32_TOL).max_error)
+        .map(|c| check_flat_f32(&GeneratedF32, std::slice::from_ref(c), FLAT_F32_TOL).max_error)
         .collect();
     each.sort_by(f64::total_cmp);
     let q = |f: f64| each[((each.len() - 1) as f64 * f) as usize];
@@ -84,7 +82,7 @@ fn the_f32_flat_map_is_within_its_bound() {
     // Twice the bound in the thrust is an error the row must see.
     let r = check_flat_f32(
         &Perturbed {
-            inner: &GeneratedFlatF32,
+            inner: &GeneratedF32,
             perturb: |_, out| out[offsets::thrust(5)] *= 1.0 + 2.0 * FLAT_F32_TOL,
         },
         &cases,
@@ -126,7 +124,7 @@ impl FlatSubject for Perturbed<'_> {
 #[test]
 fn perturbed_flat_maps_are_rejected_by_their_rows() {
     let n = 3;
-    let inner = GeneratedFlat { n };
+    let inner = Generated { n };
     let cases = flat_cases(n, CASES, SEED);
     type Row = fn(&dyn FlatSubject, &[quadcable_verify::checks::FlatCase]) -> CheckRow;
     type Perturb = fn(&Params, &mut Vec<f64>);
@@ -166,7 +164,7 @@ fn perturbed_flat_maps_are_rejected_by_their_rows() {
     // A thrust 1e-9 of itself too large drifts the payload off the trajectory.
     let r = check_flat_round_trip(
         &Perturbed {
-            inner: &GeneratedFlat { n: 1 },
+            inner: &Generated { n: 1 },
             perturb: |_, o| o[offsets::thrust(1)] *= 1.0 + 1e-9,
         },
         &flat_cases(1, 1, SEED),

@@ -6,9 +6,9 @@
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, TestRunner};
-use quadcable_cli::subjects::{generated_accel, Generated};
+use quadcable_cli::subjects::Generated;
 use quadcable_generated::AVAILABLE_LINKS;
-use quadcable_verify::checks::{check_forward_dynamics, natural_scales};
+use quadcable_verify::checks::{check_forward_dynamics, natural_scales, Subject};
 use quadcable_verify::strategies;
 
 /// Runs `check` on `cases` proptest cases per committed module, shrinking failures.
@@ -61,7 +61,7 @@ fn hanging_equilibrium_is_exact_in_the_generated_code() {
             .expect("strategy")
             .current();
         let (s, u) = strategies::hanging_equilibrium(&p);
-        let a = generated_accel(&p, &s, &u).expect("committed module");
+        let a = Generated { n }.accel(&p, &s, &u).expect("committed module");
         let scales = natural_scales(&p);
         for (row, v) in a.iter().take(6 + 6 * n).enumerate() {
             assert!(v.abs() <= 1e-13 * scales[row], "n = {n}: row {row} = {v}");

@@ -4,7 +4,7 @@
 //! refuses bad requests naming the field.
 
 use quadcable_cli::plan::{execute, plan_request, PlanCommandError};
-use quadcable_cli::subjects::{plan_rows, subject_report, GeneratedFlat};
+use quadcable_cli::subjects::{plan_rows, subject_report, Generated};
 use quadcable_plan::{minimum_derivative, KnotData, Plan, Report};
 use quadcable_verify::checks::{
     check_plan_continuity, check_plan_derivatives, check_plan_feasibility, check_plan_scaling,
@@ -29,7 +29,7 @@ fn show(what: &str, r: &CheckRow) {
 #[test]
 fn the_plan_rows_pass_with_room() {
     for n in [1, 3] {
-        let rows = plan_rows(&GeneratedFlat { n }, 32, SEED);
+        let rows = plan_rows(&Generated { n }, 32, SEED);
         assert_eq!(rows.len(), 5);
         for r in &rows {
             show("", r);
@@ -93,7 +93,7 @@ fn each_plan_row_rejects_its_perturbation() {
     assert!(check_plan_continuity(&acc, &c).passed);
     rejected("x'' 1e-6 too large", &check_plan_derivatives(&acc, &c));
     // Time scaling by k (1 + 1e-6) instead of k.
-    let subject = GeneratedFlat { n: 3 };
+    let subject = Generated { n: 3 };
     let wrong = |p: &Plan, k: f64| p.scaled(k * (1.0 + 1e-6));
     rejected(
         "scaled by k (1 + 1e-6)",

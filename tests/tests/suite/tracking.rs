@@ -5,7 +5,7 @@
 //! `tracking_time_seed_dropped` are rejected by the rows that own them.
 
 use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
-use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat, GeneratedFlatF32, Interpreted};
+use quadcable_cli::subjects::{Generated, GeneratedF32, Interpreted};
 use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
@@ -26,7 +26,7 @@ fn row<'a>(rows: &'a [CheckRow], name: &str) -> &'a CheckRow {
 #[test]
 fn every_committed_tracking_controller_obeys_the_laws() {
     for &n in AVAILABLE_LINKS {
-        let rows = check_tracking(&GeneratedFlat { n }, &GeneratedControl { n }, CASES, SEED);
+        let rows = check_tracking(&Generated { n }, &Generated { n }, CASES, SEED);
         assert_eq!(rows.len(), 5);
         for r in &rows {
             eprintln!(
@@ -111,10 +111,10 @@ fn perturbed_tracking_controllers_are_rejected_by_their_rows() {
     let mut escaped = Vec::new();
     for &(what, owner, perturb) in perturbations {
         let subject = Perturbed {
-            inner: GeneratedFlat { n },
+            inner: Generated { n },
             perturb,
         };
-        let rows = check_tracking(&subject, &GeneratedControl { n }, CASES, SEED);
+        let rows = check_tracking(&subject, &Generated { n }, CASES, SEED);
         let r = row(&rows, owner);
         let margin = r.max_error / r.tolerance;
         eprintln!("{what:<44} owner {owner:<26} margin {margin:.1e}");
@@ -166,17 +166,17 @@ fn the_cases_start_off_the_trajectory() {
 #[test]
 fn the_f32_tracking_controller_is_bounded_and_a_1e3_error_is_rejected() {
     let n = 5;
-    let r = check_f32_tracking(&GeneratedFlatF32, &GeneratedFlat { n }, 4 * CASES, SEED);
+    let r = check_f32_tracking(&GeneratedF32, &Generated { n }, 4 * CASES, SEED);
     eprintln!(
         "f32 tracking: max {:.2e} / tol {:.0e}",
         r.max_error, r.tolerance
     );
     assert!(r.passed && r.cases >= 4 * CASES, "{:?}", r.failure);
     let perturbed = Perturbed {
-        inner: GeneratedFlatF32,
+        inner: GeneratedF32,
         perturb: |_, _, o| o.f *= 1.0 + 1e-3,
     };
-    let r = check_f32_tracking(&perturbed, &GeneratedFlat { n }, 4 * CASES, SEED);
+    let r = check_f32_tracking(&perturbed, &Generated { n }, 4 * CASES, SEED);
     let margin = r.max_error / r.tolerance;
     eprintln!("f32 tracking, f 1e-3 too large: margin {margin:.1e}");
     assert!(!r.passed && margin > 1.5, "margin {margin:e}");

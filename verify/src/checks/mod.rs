@@ -6,6 +6,9 @@
 //! verdict, and the first failing case as case JSON. One file a part:
 //!
 //! - [`subject`]: what is checked ([`Subject`]), the natural scales, the case sets;
+//! - [`functions`]: one subject for every function, [`Functions`] (generated functions called by
+//!   name through flat slices), which is a [`Subject`], a [`ControlSubject`] and a
+//!   [`FlatSubject`];
 //! - [`row`]: what a check returns ([`CheckRow`]) and the tally that builds it;
 //! - one file a check: [`dynamics`] (forward dynamics, tensions), [`jacobians`] (Jacobians,
 //!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`]
@@ -34,6 +37,7 @@ pub mod dynamics;
 pub mod energy;
 pub mod f32;
 pub mod flat;
+pub mod functions;
 pub mod jacobians;
 pub mod nonzeros;
 pub mod plan;
@@ -63,6 +67,7 @@ pub use flat::{
     flat_cases, layout_scales, FlatCase, Independent, FLAT_F32_TOL, FLAT_MAP_TOL, FLAT_RATES_TOL,
     FLAT_RESIDUAL_TOL, FLAT_ROUND_TRIP_TOL,
 };
+pub use functions::{decode_control, Functions, CALLED, CONTROL_LEN};
 pub use jacobians::{
     check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
 };

@@ -11,107 +11,107 @@ pub const fn flat_order(n: usize) -> usize {
 pub const fn tangent_len(n: usize) -> usize {
     12 + 4 * n
 }
-/// Length of the flat `a` slice: A of d(delta)/dt = A delta + B du (TANGENT_LEN x TANGENT_LEN, row-major).
+/// Length of the `a` slice: A of d(delta)/dt = A delta + B du (TANGENT_LEN x TANGENT_LEN, row-major).
 pub const fn a_len(n: usize) -> usize {
     144 + 96 * n + 16 * n * n
 }
-/// Length of the flat `accel` slice: xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n (link tensions, positive when pulling).
+/// Length of the `accel` slice: xdd(3), Omega_dot(3), omega_dot_1..n (3 each), qdd_1..n (3 each), T_1..n (link tensions, positive when pulling).
 pub const fn accel_len(n: usize) -> usize {
     6 + 7 * n
 }
-/// Length of the flat `b1d` slice: b1d, b1d', b1d'' (heading).
+/// Length of the `b1d` slice: b1d, b1d', b1d'' (heading).
 pub const fn b1d_len(_n: usize) -> usize {
     9
 }
-/// Length of the flat `b1d` slice: b1d, b1d', b1d'' (heading).
+/// Length of the `b1d` slice: b1d, b1d', b1d'' (heading).
 pub const B1D_LEN: usize = 9;
-/// Length of the flat `b` slice: B (TANGENT_LEN x 4, row-major).
+/// Length of the `b` slice: B (TANGENT_LEN x 4, row-major).
 pub const fn b_len(n: usize) -> usize {
     48 + 16 * n
 }
-/// Length of the flat `control` slice: f, M(3), status (0 ok, 1 thrust, 2 heading degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3).
+/// Length of the `control` slice: f, M(3), status (0 ok, 1 thrust, 2 heading degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3).
 pub const fn control_len(_n: usize) -> usize {
     35
 }
-/// Length of the flat `control` slice: f, M(3), status (0 ok, 1 thrust, 2 heading degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3).
+/// Length of the `control` slice: f, M(3), status (0 ok, 1 thrust, 2 heading degenerate), A(3), A_dot(3), A_ddot(3), R_c (9, row-major), Omega_c(3), Omega_c_dot(3), e_R(3), e_Omega(3).
 pub const CONTROL_LEN: usize = 35;
-/// Length of the flat `out` slice: status (0 ok, 1 thrust, 2 heading, 3 + i link i slack), state (as above), f, M(3), T_1..n, Omega_dot(3), and from index 26 + 7n the reference.
+/// Length of the `out` slice: status (0 ok, 1 thrust, 2 heading, 3 + i link i slack), state (as above), f, M(3), T_1..n, Omega_dot(3), and from index 26 + 7n the reference.
 pub const fn flat_map_len(n: usize) -> usize {
     56 + 19 * n
 }
-/// Length of the flat `gains` slice: k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps.
+/// Length of the `gains` slice: k_x, k_v, k_q_1..n, k_omega_1..n, k_R/eps^2, k_Omega/eps.
 pub const fn gains_len(n: usize) -> usize {
     4 + 2 * n
 }
-/// Length of the flat `input` slice: f, M(3) (thrust magnitude, body moment).
+/// Length of the `input` slice: f, M(3) (thrust magnitude, body moment).
 pub const fn input_len(_n: usize) -> usize {
     4
 }
-/// Length of the flat `input` slice: f, M(3) (thrust magnitude, body moment).
+/// Length of the `input` slice: f, M(3) (thrust magnitude, body moment).
 pub const INPUT_LEN: usize = 4;
-/// Length of the flat `jac_input` slice: d accel / d (f, M) (ACCEL_LEN x 4, row-major).
+/// Length of the `jac_input` slice: d accel / d (f, M) (ACCEL_LEN x 4, row-major).
 pub const fn jac_input_len(n: usize) -> usize {
     24 + 28 * n
 }
-/// Length of the flat `jac_state` slice: d accel / d state tangent (ACCEL_LEN x TANGENT_LEN, row-major).
+/// Length of the `jac_state` slice: d accel / d state tangent (ACCEL_LEN x TANGENT_LEN, row-major).
 pub const fn jac_state_len(n: usize) -> usize {
     72 + 108 * n + 28 * n * n
 }
-/// Length of the flat `params` slice: m, J (3x3, row-major, body frame), g, m_1..m_n (link point masses, m_n the payload), l_1..l_n (link lengths).
+/// Length of the `params` slice: m, J (3x3, row-major, body frame), g, m_1..m_n (link point masses, m_n the payload), l_1..l_n (link lengths).
 pub const fn params_len(n: usize) -> usize {
     11 + 2 * n
 }
-/// Length of the flat `payload` slice: x_n, x_n', ..., x_n^(2n+4) (3 each), the payload position's raw derivatives.
+/// Length of the `payload` slice: x_n, x_n', ..., x_n^(2n+4) (3 each), the payload position's raw derivatives.
 pub const fn payload_jets_len(n: usize) -> usize {
     15 + 6 * n
 }
-/// Length of the flat `payload_state_jac_input` slice: d payload_state / d (f, M) (row-major).
+/// Length of the `payload_state_jac_input` slice: d payload_state / d (f, M) (row-major).
 pub const fn payload_state_jac_input_len(_n: usize) -> usize {
     36
 }
-/// Length of the flat `payload_state_jac_input` slice: d payload_state / d (f, M) (row-major).
+/// Length of the `payload_state_jac_input` slice: d payload_state / d (f, M) (row-major).
 pub const PAYLOAD_STATE_JAC_INPUT_LEN: usize = 36;
-/// Length of the flat `payload_state_jac_state` slice: d payload_state / d state tangent (row-major).
+/// Length of the `payload_state_jac_state` slice: d payload_state / d state tangent (row-major).
 pub const fn payload_state_jac_state_len(n: usize) -> usize {
     108 + 36 * n
 }
-/// Length of the flat `payload_state` slice: the outputs of payload_state: x(3), v(3), a(3).
+/// Length of the `payload_state` slice: the outputs of payload_state: x(3), v(3), a(3).
 pub const fn payload_state_len(_n: usize) -> usize {
     9
 }
-/// Length of the flat `payload_state` slice: the outputs of payload_state: x(3), v(3), a(3).
+/// Length of the `payload_state` slice: the outputs of payload_state: x(3), v(3), a(3).
 pub const PAYLOAD_STATE_LEN: usize = 9;
-/// Length of the flat `reference` slice: x jets 0..3 (12), q_i jets 0..3 (12 each, link-major), A = -f R e3 jets 0..2 (9), b1d jets 0..2 (9).
+/// Length of the `reference` slice: x jets 0..3 (12), q_i jets 0..3 (12 each, link-major), A = -f R e3 jets 0..2 (9), b1d jets 0..2 (9).
 pub const fn reference_len(n: usize) -> usize {
     30 + 12 * n
 }
-/// Length of the flat `state` slice: x(3), v(3), R (3x3, row-major), Omega(3), q_1..q_n (3 each), omega_1..omega_n (3 each).
+/// Length of the `state` slice: x(3), v(3), R (3x3, row-major), Omega(3), q_1..q_n (3 each), omega_1..omega_n (3 each).
 pub const fn state_len(n: usize) -> usize {
     18 + 6 * n
 }
-/// Length of the flat `step_jac_input` slice: d step / d (f, M) (row-major).
+/// Length of the `step_jac_input` slice: d step / d (f, M) (row-major).
 pub const fn step_jac_input_len(n: usize) -> usize {
     48 + 16 * n
 }
-/// Length of the flat `step_jac_state` slice: d step / d state tangent (row-major).
+/// Length of the `step_jac_state` slice: d step / d state tangent (row-major).
 pub const fn step_jac_state_len(n: usize) -> usize {
     144 + 96 * n + 16 * n * n
 }
-/// Length of the flat `step` slice: the outputs of step: state(a state, as state).
+/// Length of the `step` slice: the outputs of step: state(a state, as state).
 pub const fn step_len(n: usize) -> usize {
     18 + 6 * n
 }
-/// Length of the flat `target` slice: x_d(3), b1d(3).
+/// Length of the `target` slice: x_d(3), b1d(3).
 pub const fn target_len(_n: usize) -> usize {
     6
 }
-/// Length of the flat `target` slice: x_d(3), b1d(3).
+/// Length of the `target` slice: x_d(3), b1d(3).
 pub const TARGET_LEN: usize = 6;
-/// Link counts that have an `f64` module, served by the flat entry points.
+/// Link counts that have an `f64` module, served by the slice entry points.
 pub const AVAILABLE_LINKS: &[usize] = &[1, 2, 3, 5, 8];
-/// Errors of the flat, link-count-dispatching entry points.
+/// Errors of the slice, link-count-dispatching entry points.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FlatError {
+pub enum SliceError {
     /// No generated module exists for this number of links.
     UnsupportedLinks(usize),
     /// A slice has the wrong length: (which argument, expected, got).
@@ -125,7 +125,7 @@ pub enum FlatError {
     /// FlatMapError: The heading is along `b3` (or zero): `|b3 x b1d| < 1e-6 |b1d|`.
     HeadingDegenerate,
 }
-/// One flat argument of a [`SliceFunction`]: its name and length.
+/// One argument of a [`SliceFunction`]: its name and length.
 #[derive(Clone, Copy, Debug)]
 pub struct SliceArg {
     /// The parameter name of the entry point (`state`).
@@ -134,7 +134,7 @@ pub struct SliceArg {
     pub len: fn(usize) -> usize,
 }
 /// One function of the slice API, for callers that choose it at run time (the checks,
-/// the no-panic proof): its flat arguments and a call through lists of slices.
+/// the no-panic proof): its arguments and a call through lists of slices.
 #[derive(Clone, Copy, Debug)]
 pub struct SliceFunction {
     /// The name of the `Model` method.
@@ -144,7 +144,7 @@ pub struct SliceFunction {
     /// Its outputs, in order.
     pub outputs: &'static [SliceArg],
     /// Calls the entry point for `n` links with `inputs` and `outputs` in these orders.
-    pub call: fn(usize, &[&[f64]], &mut [&mut [f64]]) -> Result<(), FlatError>,
+    pub call: fn(usize, &[&[f64]], &mut [&mut [f64]]) -> Result<(), SliceError>,
 }
 /// Every function of the slice API, in the order a module lists them.
 pub const FUNCTIONS: &[SliceFunction] = &[
@@ -413,77 +413,77 @@ pub const FUNCTIONS: &[SliceFunction] = &[
 const fn one(_n: usize) -> usize {
     1
 }
-fn links1_error(e: links1::CallError, status: fn(usize) -> FlatError) -> FlatError {
+fn links1_error(e: links1::CallError, status: fn(usize) -> SliceError) -> SliceError {
     match e {
         links1::CallError::Arity(what, expected, got)
         | links1::CallError::Length(what, expected, got) => {
-            FlatError::BadLength(what, expected, got)
+            SliceError::BadLength(what, expected, got)
         }
-        links1::CallError::Params(_) => FlatError::InvalidParams,
+        links1::CallError::Params(_) => SliceError::InvalidParams,
         links1::CallError::Status(code) => status(code),
     }
 }
-fn links2_error(e: links2::CallError, status: fn(usize) -> FlatError) -> FlatError {
+fn links2_error(e: links2::CallError, status: fn(usize) -> SliceError) -> SliceError {
     match e {
         links2::CallError::Arity(what, expected, got)
         | links2::CallError::Length(what, expected, got) => {
-            FlatError::BadLength(what, expected, got)
+            SliceError::BadLength(what, expected, got)
         }
-        links2::CallError::Params(_) => FlatError::InvalidParams,
+        links2::CallError::Params(_) => SliceError::InvalidParams,
         links2::CallError::Status(code) => status(code),
     }
 }
-fn links3_error(e: links3::CallError, status: fn(usize) -> FlatError) -> FlatError {
+fn links3_error(e: links3::CallError, status: fn(usize) -> SliceError) -> SliceError {
     match e {
         links3::CallError::Arity(what, expected, got)
         | links3::CallError::Length(what, expected, got) => {
-            FlatError::BadLength(what, expected, got)
+            SliceError::BadLength(what, expected, got)
         }
-        links3::CallError::Params(_) => FlatError::InvalidParams,
+        links3::CallError::Params(_) => SliceError::InvalidParams,
         links3::CallError::Status(code) => status(code),
     }
 }
-fn links5_error(e: links5::CallError, status: fn(usize) -> FlatError) -> FlatError {
+fn links5_error(e: links5::CallError, status: fn(usize) -> SliceError) -> SliceError {
     match e {
         links5::CallError::Arity(what, expected, got)
         | links5::CallError::Length(what, expected, got) => {
-            FlatError::BadLength(what, expected, got)
+            SliceError::BadLength(what, expected, got)
         }
-        links5::CallError::Params(_) => FlatError::InvalidParams,
+        links5::CallError::Params(_) => SliceError::InvalidParams,
         links5::CallError::Status(code) => status(code),
     }
 }
-fn links8_error(e: links8::CallError, status: fn(usize) -> FlatError) -> FlatError {
+fn links8_error(e: links8::CallError, status: fn(usize) -> SliceError) -> SliceError {
     match e {
         links8::CallError::Arity(what, expected, got)
         | links8::CallError::Length(what, expected, got) => {
-            FlatError::BadLength(what, expected, got)
+            SliceError::BadLength(what, expected, got)
         }
-        links8::CallError::Params(_) => FlatError::InvalidParams,
+        links8::CallError::Params(_) => SliceError::InvalidParams,
         links8::CallError::Status(code) => status(code),
     }
 }
-fn flatmaperror_error(code: usize) -> FlatError {
+fn flatmaperror_error(code: usize) -> SliceError {
     match code {
-        c if c >= 3 => FlatError::Slack(c - 3),
-        2 => FlatError::HeadingDegenerate,
-        1 => FlatError::ThrustDegenerate,
-        _ => FlatError::InvalidParams,
+        c if c >= 3 => SliceError::Slack(c - 3),
+        2 => SliceError::HeadingDegenerate,
+        1 => SliceError::ThrustDegenerate,
+        _ => SliceError::InvalidParams,
     }
 }
 /// The error of a status code of a function without a status (never called).
-fn no_status(_code: usize) -> FlatError {
-    FlatError::InvalidParams
+fn no_status(_code: usize) -> SliceError {
+    SliceError::InvalidParams
 }
-/// Forward dynamics: accelerations and link tensions ([`Model::forward_dynamics`](links1::Model::forward_dynamics)) through flat slices, dispatched on `n`: reads
+/// Forward dynamics: accelerations and link tensions ([`Model::forward_dynamics`](links1::Model::forward_dynamics)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `accel` ([`accel_len`]), each in the layout its length function states.
-pub fn forward_dynamics_flat(
+pub fn forward_dynamics_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     input: &[f64],
     accel: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(0) {
@@ -491,7 +491,7 @@ pub fn forward_dynamics_flat(
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -500,7 +500,7 @@ pub fn forward_dynamics_flat(
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -509,7 +509,7 @@ pub fn forward_dynamics_flat(
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -518,7 +518,7 @@ pub fn forward_dynamics_flat(
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -527,22 +527,22 @@ pub fn forward_dynamics_flat(
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// Jacobians of the forward-dynamics outputs along the state tangent and the input ([`Model::jacobians`](links1::Model::jacobians)) through flat slices, dispatched on `n`: reads
+/// Jacobians of the forward-dynamics outputs along the state tangent and the input ([`Model::jacobians`](links1::Model::jacobians)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `jac_state` ([`jac_state_len`]), `jac_input` ([`jac_input_len`]), each in the layout its length function states.
-pub fn jacobians_flat(
+pub fn jacobians_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     input: &[f64],
     jac_state: &mut [f64],
     jac_input: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(1) {
@@ -550,7 +550,7 @@ pub fn jacobians_flat(
                     (f.call)(&[params, state, input], &mut [jac_state, jac_input])
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -559,7 +559,7 @@ pub fn jacobians_flat(
                     (f.call)(&[params, state, input], &mut [jac_state, jac_input])
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -568,7 +568,7 @@ pub fn jacobians_flat(
                     (f.call)(&[params, state, input], &mut [jac_state, jac_input])
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -577,7 +577,7 @@ pub fn jacobians_flat(
                     (f.call)(&[params, state, input], &mut [jac_state, jac_input])
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -586,22 +586,22 @@ pub fn jacobians_flat(
                     (f.call)(&[params, state, input], &mut [jac_state, jac_input])
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// Linearized state-error dynamics A, B in the tangent coordinates ([`Model::linearize`](links1::Model::linearize)) through flat slices, dispatched on `n`: reads
+/// Linearized state-error dynamics A, B in the tangent coordinates ([`Model::linearize`](links1::Model::linearize)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `a` ([`a_len`]), `b` ([`b_len`]), each in the layout its length function states.
-pub fn linearize_flat(
+pub fn linearize_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     input: &[f64],
     a: &mut [f64],
     b: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(2) {
@@ -609,7 +609,7 @@ pub fn linearize_flat(
                     (f.call)(&[params, state, input], &mut [a, b])
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -618,7 +618,7 @@ pub fn linearize_flat(
                     (f.call)(&[params, state, input], &mut [a, b])
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -627,7 +627,7 @@ pub fn linearize_flat(
                     (f.call)(&[params, state, input], &mut [a, b])
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -636,7 +636,7 @@ pub fn linearize_flat(
                     (f.call)(&[params, state, input], &mut [a, b])
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -645,22 +645,22 @@ pub fn linearize_flat(
                     (f.call)(&[params, state, input], &mut [a, b])
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// The geometric controller about a set point ([`Model::control`](links1::Model::control)) through flat slices, dispatched on `n`: reads
+/// The geometric controller about a set point ([`Model::control`](links1::Model::control)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `gains` ([`gains_len`]), `target` ([`target_len`]), writes `control` ([`control_len`]), each in the layout its length function states.
-pub fn control_flat(
+pub fn control_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     gains: &[f64],
     target: &[f64],
     control: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(3) {
@@ -668,7 +668,7 @@ pub fn control_flat(
                     (f.call)(&[params, state, gains, target], &mut [control])
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -677,7 +677,7 @@ pub fn control_flat(
                     (f.call)(&[params, state, gains, target], &mut [control])
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -686,7 +686,7 @@ pub fn control_flat(
                     (f.call)(&[params, state, gains, target], &mut [control])
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -695,7 +695,7 @@ pub fn control_flat(
                     (f.call)(&[params, state, gains, target], &mut [control])
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -704,23 +704,23 @@ pub fn control_flat(
                     (f.call)(&[params, state, gains, target], &mut [control])
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// The flat map: state, inputs, tensions and tracking reference from the payload's jets ([`Model::flat_map`](links1::Model::flat_map)) through flat slices, dispatched on `n`: reads
+/// The flat map: state, inputs, tensions and tracking reference from the payload's jets ([`Model::flat_map`](links1::Model::flat_map)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `payload` ([`payload_jets_len`]), `b1d` ([`b1d_len`]), writes `out` ([`flat_map_len`]), each in the layout its length function states.
 /// It writes all of its outputs, the status code of [`FlatMapError`](links1::FlatMapError) first (0 ok;
 /// finite stand-ins where a check failed), then returns the error of a nonzero status.
-pub fn flat_map_flat(
+pub fn flat_map_slice(
     n: usize,
     params: &[f64],
     payload: &[f64],
     b1d: &[f64],
     out: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(4) {
@@ -728,7 +728,7 @@ pub fn flat_map_flat(
                     (f.call)(&[params, payload, b1d], &mut [out])
                         .map_err(|e| links1_error(e, flatmaperror_error))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -737,7 +737,7 @@ pub fn flat_map_flat(
                     (f.call)(&[params, payload, b1d], &mut [out])
                         .map_err(|e| links2_error(e, flatmaperror_error))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -746,7 +746,7 @@ pub fn flat_map_flat(
                     (f.call)(&[params, payload, b1d], &mut [out])
                         .map_err(|e| links3_error(e, flatmaperror_error))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -755,7 +755,7 @@ pub fn flat_map_flat(
                     (f.call)(&[params, payload, b1d], &mut [out])
                         .map_err(|e| links5_error(e, flatmaperror_error))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -764,22 +764,22 @@ pub fn flat_map_flat(
                     (f.call)(&[params, payload, b1d], &mut [out])
                         .map_err(|e| links8_error(e, flatmaperror_error))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// The tracking controller about a reference (the flat map's) ([`Model::track`](links1::Model::track)) through flat slices, dispatched on `n`: reads
+/// The tracking controller about a reference (the flat map's) ([`Model::track`](links1::Model::track)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `gains` ([`gains_len`]), `reference` ([`reference_len`]), writes `control` ([`control_len`]), each in the layout its length function states.
-pub fn track_flat(
+pub fn track_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     gains: &[f64],
     reference: &[f64],
     control: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(5) {
@@ -787,7 +787,7 @@ pub fn track_flat(
                     (f.call)(&[params, state, gains, reference], &mut [control])
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -796,7 +796,7 @@ pub fn track_flat(
                     (f.call)(&[params, state, gains, reference], &mut [control])
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -805,7 +805,7 @@ pub fn track_flat(
                     (f.call)(&[params, state, gains, reference], &mut [control])
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -814,7 +814,7 @@ pub fn track_flat(
                     (f.call)(&[params, state, gains, reference], &mut [control])
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -823,21 +823,21 @@ pub fn track_flat(
                     (f.call)(&[params, state, gains, reference], &mut [control])
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// The payload's position, velocity and acceleration at state `s` under input `u` ([`Model::payload_state`](links1::Model::payload_state)) through flat slices, dispatched on `n`: reads
+/// The payload's position, velocity and acceleration at state `s` under input `u` ([`Model::payload_state`](links1::Model::payload_state)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `payload_state` ([`payload_state_len`]), each in the layout its length function states.
-pub fn payload_state_flat(
+pub fn payload_state_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     input: &[f64],
     payload_state: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(6) {
@@ -845,7 +845,7 @@ pub fn payload_state_flat(
                     (f.call)(&[params, state, input], &mut [payload_state])
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -854,7 +854,7 @@ pub fn payload_state_flat(
                     (f.call)(&[params, state, input], &mut [payload_state])
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -863,7 +863,7 @@ pub fn payload_state_flat(
                     (f.call)(&[params, state, input], &mut [payload_state])
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -872,7 +872,7 @@ pub fn payload_state_flat(
                     (f.call)(&[params, state, input], &mut [payload_state])
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -881,22 +881,22 @@ pub fn payload_state_flat(
                     (f.call)(&[params, state, input], &mut [payload_state])
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// The tangent Jacobian of payload_state ([`Model::payload_state_jacobian`](links1::Model::payload_state_jacobian)) through flat slices, dispatched on `n`: reads
+/// The tangent Jacobian of payload_state ([`Model::payload_state_jacobian`](links1::Model::payload_state_jacobian)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), writes `payload_state_jac_state` ([`payload_state_jac_state_len`]), `payload_state_jac_input` ([`payload_state_jac_input_len`]), each in the layout its length function states.
-pub fn payload_state_jacobian_flat(
+pub fn payload_state_jacobian_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     input: &[f64],
     payload_state_jac_state: &mut [f64],
     payload_state_jac_input: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(7) {
@@ -908,7 +908,7 @@ pub fn payload_state_jacobian_flat(
                         )
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -921,7 +921,7 @@ pub fn payload_state_jacobian_flat(
                         )
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -934,7 +934,7 @@ pub fn payload_state_jacobian_flat(
                         )
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -947,7 +947,7 @@ pub fn payload_state_jacobian_flat(
                         )
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -960,22 +960,22 @@ pub fn payload_state_jacobian_flat(
                         )
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// One step of size `dt` under the held input `u` from state `s`: the simulator's ([`Model::step`](links1::Model::step)) through flat slices, dispatched on `n`: reads
+/// One step of size `dt` under the held input `u` from state `s`: the simulator's ([`Model::step`](links1::Model::step)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), `dt`, writes `step` ([`step_len`]), each in the layout its length function states.
-pub fn step_flat(
+pub fn step_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
     input: &[f64],
     dt: f64,
     step: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(8) {
@@ -983,7 +983,7 @@ pub fn step_flat(
                     (f.call)(&[params, state, input, &[dt][..]], &mut [step])
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -992,7 +992,7 @@ pub fn step_flat(
                     (f.call)(&[params, state, input, &[dt][..]], &mut [step])
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -1001,7 +1001,7 @@ pub fn step_flat(
                     (f.call)(&[params, state, input, &[dt][..]], &mut [step])
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -1010,7 +1010,7 @@ pub fn step_flat(
                     (f.call)(&[params, state, input, &[dt][..]], &mut [step])
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -1019,15 +1019,15 @@ pub fn step_flat(
                     (f.call)(&[params, state, input, &[dt][..]], &mut [step])
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
-/// The tangent Jacobian of step ([`Model::step_jacobian`](links1::Model::step_jacobian)) through flat slices, dispatched on `n`: reads
+/// The tangent Jacobian of step ([`Model::step_jacobian`](links1::Model::step_jacobian)) through slices, dispatched on `n`: reads
 /// `params` ([`params_len`]), `state` ([`state_len`]), `input` ([`input_len`]), `dt`, writes `step_jac_state` ([`step_jac_state_len`]), `step_jac_input` ([`step_jac_input_len`]), each in the layout its length function states.
-pub fn step_jacobian_flat(
+pub fn step_jacobian_slice(
     n: usize,
     params: &[f64],
     state: &[f64],
@@ -1035,7 +1035,7 @@ pub fn step_jacobian_flat(
     dt: f64,
     step_jac_state: &mut [f64],
     step_jac_input: &mut [f64],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     match n {
         1 => {
             match links1::FUNCTIONS.get(9) {
@@ -1047,7 +1047,7 @@ pub fn step_jacobian_flat(
                         )
                         .map_err(|e| links1_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         2 => {
@@ -1060,7 +1060,7 @@ pub fn step_jacobian_flat(
                         )
                         .map_err(|e| links2_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         3 => {
@@ -1073,7 +1073,7 @@ pub fn step_jacobian_flat(
                         )
                         .map_err(|e| links3_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         5 => {
@@ -1086,7 +1086,7 @@ pub fn step_jacobian_flat(
                         )
                         .map_err(|e| links5_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
         8 => {
@@ -1099,123 +1099,123 @@ pub fn step_jacobian_flat(
                         )
                         .map_err(|e| links8_error(e, no_status))
                 }
-                None => Err(FlatError::UnsupportedLinks(n)),
+                None => Err(SliceError::UnsupportedLinks(n)),
             }
         }
-        _ => Err(FlatError::UnsupportedLinks(n)),
+        _ => Err(SliceError::UnsupportedLinks(n)),
     }
 }
 fn call_forward_dynamics(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, input] = inputs else {
-        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 3, inputs.len()));
     };
     let got = outputs.len();
     let [accel] = outputs else {
-        return Err(FlatError::BadLength("outputs", 1, got));
+        return Err(SliceError::BadLength("outputs", 1, got));
     };
-    forward_dynamics_flat(n, params, state, input, accel)
+    forward_dynamics_slice(n, params, state, input, accel)
 }
 fn call_jacobians(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, input] = inputs else {
-        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 3, inputs.len()));
     };
     let got = outputs.len();
     let [jac_state, jac_input] = outputs else {
-        return Err(FlatError::BadLength("outputs", 2, got));
+        return Err(SliceError::BadLength("outputs", 2, got));
     };
-    jacobians_flat(n, params, state, input, jac_state, jac_input)
+    jacobians_slice(n, params, state, input, jac_state, jac_input)
 }
 fn call_linearize(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, input] = inputs else {
-        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 3, inputs.len()));
     };
     let got = outputs.len();
     let [a, b] = outputs else {
-        return Err(FlatError::BadLength("outputs", 2, got));
+        return Err(SliceError::BadLength("outputs", 2, got));
     };
-    linearize_flat(n, params, state, input, a, b)
+    linearize_slice(n, params, state, input, a, b)
 }
 fn call_control(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, gains, target] = inputs else {
-        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 4, inputs.len()));
     };
     let got = outputs.len();
     let [control] = outputs else {
-        return Err(FlatError::BadLength("outputs", 1, got));
+        return Err(SliceError::BadLength("outputs", 1, got));
     };
-    control_flat(n, params, state, gains, target, control)
+    control_slice(n, params, state, gains, target, control)
 }
 fn call_flat_map(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, payload, b1d] = inputs else {
-        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 3, inputs.len()));
     };
     let got = outputs.len();
     let [out] = outputs else {
-        return Err(FlatError::BadLength("outputs", 1, got));
+        return Err(SliceError::BadLength("outputs", 1, got));
     };
-    flat_map_flat(n, params, payload, b1d, out)
+    flat_map_slice(n, params, payload, b1d, out)
 }
 fn call_track(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, gains, reference] = inputs else {
-        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 4, inputs.len()));
     };
     let got = outputs.len();
     let [control] = outputs else {
-        return Err(FlatError::BadLength("outputs", 1, got));
+        return Err(SliceError::BadLength("outputs", 1, got));
     };
-    track_flat(n, params, state, gains, reference, control)
+    track_slice(n, params, state, gains, reference, control)
 }
 fn call_payload_state(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, input] = inputs else {
-        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 3, inputs.len()));
     };
     let got = outputs.len();
     let [payload_state] = outputs else {
-        return Err(FlatError::BadLength("outputs", 1, got));
+        return Err(SliceError::BadLength("outputs", 1, got));
     };
-    payload_state_flat(n, params, state, input, payload_state)
+    payload_state_slice(n, params, state, input, payload_state)
 }
 fn call_payload_state_jacobian(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, input] = inputs else {
-        return Err(FlatError::BadLength("inputs", 3, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 3, inputs.len()));
     };
     let got = outputs.len();
     let [payload_state_jac_state, payload_state_jac_input] = outputs else {
-        return Err(FlatError::BadLength("outputs", 2, got));
+        return Err(SliceError::BadLength("outputs", 2, got));
     };
-    payload_state_jacobian_flat(
+    payload_state_jacobian_slice(
         n,
         params,
         state,
@@ -1228,20 +1228,20 @@ fn call_step(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, input, dt] = inputs else {
-        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 4, inputs.len()));
     };
     let got = outputs.len();
     let [step] = outputs else {
-        return Err(FlatError::BadLength("outputs", 1, got));
+        return Err(SliceError::BadLength("outputs", 1, got));
     };
-    step_flat(
+    step_slice(
         n,
         params,
         state,
         input,
-        *dt.first().ok_or(FlatError::BadLength("dt", 1, 0))?,
+        *dt.first().ok_or(SliceError::BadLength("dt", 1, 0))?,
         step,
     )
 }
@@ -1249,20 +1249,20 @@ fn call_step_jacobian(
     n: usize,
     inputs: &[&[f64]],
     outputs: &mut [&mut [f64]],
-) -> Result<(), FlatError> {
+) -> Result<(), SliceError> {
     let [params, state, input, dt] = inputs else {
-        return Err(FlatError::BadLength("inputs", 4, inputs.len()));
+        return Err(SliceError::BadLength("inputs", 4, inputs.len()));
     };
     let got = outputs.len();
     let [step_jac_state, step_jac_input] = outputs else {
-        return Err(FlatError::BadLength("outputs", 2, got));
+        return Err(SliceError::BadLength("outputs", 2, got));
     };
-    step_jacobian_flat(
+    step_jacobian_slice(
         n,
         params,
         state,
         input,
-        *dt.first().ok_or(FlatError::BadLength("dt", 1, 0))?,
+        *dt.first().ok_or(SliceError::BadLength("dt", 1, 0))?,
         step_jac_state,
         step_jac_input,
     )
