@@ -14,7 +14,8 @@ use quadcable_verify::checks::{check_control, run_all, CheckRow};
 use serde::Serialize;
 
 use crate::subjects::{
-    control_case_count, flat_case_set, flat_rows, simulator_rows, tracking_rows, Interpreted,
+    control_case_count, flat_case_set, flat_rows, library_with_fault, simulator_rows,
+    tracking_rows, Interpreted,
 };
 
 pub mod f32_constant;
@@ -37,7 +38,11 @@ impl Seeded {
         // The flat map's and the tracking controller's faults (`Fault::FLAT`), owned by the
         // flat and tracking rows, once each.
         let flat = Fault::FLAT.into_iter().filter(|f| !Fault::ALL.contains(f));
-        let generator = Fault::ALL.into_iter().chain(flat).map(Seeded::Generator);
+        let generator = Fault::ALL
+            .into_iter()
+            .chain(flat)
+            .chain(Fault::DECLARED)
+            .map(Seeded::Generator);
         generator
             .chain(IntegratorFault::ALL.into_iter().map(Seeded::Integrator))
             .chain(F32Fault::ALL.into_iter().map(Seeded::F32))
@@ -74,6 +79,8 @@ impl Seeded {
                 let set = flat_case_set(FAULT_LINKS, cases, &[seed]);
                 rows.extend(flat_rows(&subject, &set, None));
                 rows.extend(tracking_rows(&subject, &subject, cases, seed));
+                // The checks of the declared functions on the fault's trace.
+                rows.extend(library_with_fault(FAULT_LINKS, fault, 4, seed));
                 rows
             }
             Seeded::Integrator(fault) => with_fault(fault, simulator_rows),

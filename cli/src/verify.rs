@@ -138,6 +138,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
             eprintln!("checking waypoint plans (n = {}) ...", subject.links());
         }
         rows.extend(checked.plan_rows(args.cases, args.seed));
+        rows.extend(checked.declared_rows(args.cases, args.seed));
     }
     if with_five {
         if !args.json {
@@ -160,6 +161,7 @@ pub fn run(args: VerifyArgs) -> Result<(), Box<dyn std::error::Error>> {
         rows.extend(crate::subjects::control_rows_f32(args.cases, args.seed));
         step(&mut bar, "f32: flat map");
         rows.extend(crate::subjects::flat_rows_f32(args.cases, &seeds));
+        rows.extend(crate::subjects::declared_rows_f32(args.cases, args.seed));
     }
     drop(bar);
     if args.json {
@@ -247,6 +249,14 @@ impl Checked {
         match self {
             Checked::Compiled(g) => crate::subjects::plan_rows(g, cases, seed),
             Checked::Traced(t) => crate::subjects::plan_rows(t.as_ref(), cases, seed),
+        }
+    }
+
+    /// The rows of the declared functions (`payload_state`, `step`, their Jacobians).
+    fn declared_rows(&self, cases: usize, seed: u64) -> Vec<CheckRow> {
+        match self {
+            Checked::Compiled(g) => crate::subjects::declared_rows(g.n, cases, seed),
+            Checked::Traced(t) => crate::subjects::declared_rows_traced(t, cases, seed),
         }
     }
 

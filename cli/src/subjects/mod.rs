@@ -5,7 +5,8 @@
 //! and a freshly traced module run by the generator's interpreter ([`Interpreted`]: link counts
 //! without a compiled module, seeded faults); `control` and `flat` make the rows of the
 //! controllers, the flat maps and the tracking controllers, `plan` the waypoint plans' rows with
-//! the flat maps' feasibility reports. The entry points of each module are
+//! the flat maps' feasibility reports, `declared` those of the functions declared through
+//! `quadcable_codegen::declare`. The entry points of each module are
 //! checked against one another with subjects of their own: the batch paths (`batch`), the C ABI
 //! (`capi`, wrappers emitted by `build.rs`), `jacobians_nonzeros` (on `Generated` and
 //! `GeneratedF32`).
@@ -17,6 +18,7 @@ include!(concat!(env!("OUT_DIR"), "/committed_modules.rs"));
 pub mod batch;
 mod capi;
 mod control;
+mod declared;
 mod f32;
 mod flat;
 mod generated;
@@ -27,6 +29,11 @@ mod simulator;
 pub use batch::GeneratedBatch;
 pub use capi::GeneratedCApi;
 pub use control::{control_case_count, control_rows, control_rows_f32};
+#[cfg(feature = "faults")]
+pub use declared::library_with_fault;
+pub use declared::{
+    check_step, declared_names, declared_rows, declared_rows_f32, declared_rows_traced, STEP_TOL,
+};
 pub use f32::{f32_rows, GeneratedF32};
 pub use flat::{
     compiled_flat_rows, flat_case_set, flat_rows, flat_rows_f32, round_trip_cases, tracking_rows,

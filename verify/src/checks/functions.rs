@@ -40,6 +40,7 @@ pub const CALLED: &[&str] = &[
     "control",
     "flat_map",
     "track",
+    "payload_state",
 ];
 
 /// `f` called with `inputs` into fresh outputs of the lengths `lens`.

@@ -10,7 +10,8 @@
 //!   name through flat slices), which is a [`Subject`], a [`ControlSubject`] and a
 //!   [`FlatSubject`];
 //! - [`row`]: what a check returns ([`CheckRow`]) and the tally that builds it;
-//! - one file a check: [`dynamics`] (forward dynamics, tensions), [`jacobians`] (Jacobians,
+//! - one file a check: [`dynamics`] (forward dynamics, tensions), [`declared`] (`payload_state`
+//!   against the reference), [`jacobians`] (Jacobians,
 //!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`]
 //!   (single precision at flight and nearly folded states, its Jacobians and linearization
 //!   against `f64`), [`control`] (the controller against the laws it must satisfy, a
@@ -33,6 +34,7 @@ pub mod batch;
 pub mod c_abi;
 pub mod consistency;
 pub mod control;
+pub mod declared;
 pub mod dynamics;
 pub mod energy;
 pub mod f32;
@@ -55,6 +57,7 @@ pub use control::{
     check_control, check_control_cases, check_hover, control_cases, flight_control_cases,
     hover_cases, Bounds, ControlCase, ControlOutput, ControlStatus, ControlSubject,
 };
+pub use declared::{check_payload_state, PAYLOAD_STATE_TOL};
 pub use dynamics::{check_forward_dynamics, DYNAMICS_TOL};
 pub use energy::{check_energy, CONSTRAINT_TOL, ENERGY_TOL};
 pub use f32::{
