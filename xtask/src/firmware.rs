@@ -193,6 +193,28 @@ fn proof_covered(source: &str) -> Result<Vec<String>, Error> {
         .collect())
 }
 
+/// The public functions of the generated crate a declared function emits (its methods, its slice
+/// entry point, the length functions of its slices): the no-panic proof calls every one through
+/// the `FUNCTIONS` tables emitted from the same declarations.
+pub fn declared_functions() -> Result<Vec<String>, Error> {
+    use quadcable_codegen::crate_lib::{crate_catalog, SLICE_SUFFIX};
+    let catalog = crate_catalog()?;
+    let mut names = Vec::new();
+    for f in &catalog.functions {
+        names.extend(f.methods());
+        names.push(format!("{}{SLICE_SUFFIX}", f.name));
+        for record in f.args.iter().filter_map(|a| match a {
+            quadcable_codegen::spec::Arg::Record(r) => Some(r.as_str()),
+            _ => None,
+        }) {
+            names.extend(catalog.slices(record).into_iter().map(|(s, _)| s.len_fn));
+        }
+        names.extend(catalog.slices(&f.output).into_iter().map(|(s, _)| s.len_fn));
+    }
+    names.extend(catalog.slices("Params").into_iter().map(|(s, _)| s.len_fn));
+    Ok(names)
+}
+
 /// Fails, naming the function, when a public generated function is missing from the proof.
 fn check_proof_coverage() -> Result<(), Error> {
     let path = project_root()
@@ -202,7 +224,8 @@ fn check_proof_coverage() -> Result<(), Error> {
         .join("main.rs");
     let source = std::fs::read_to_string(&path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let covered = proof_covered(&source)?;
+    let mut covered = proof_covered(&source)?;
+    covered.extend(declared_functions()?);
     let missing: Vec<String> = generated_functions()?
         .into_iter()
         .filter(|(n, _)| !covered.contains(n))
@@ -210,7 +233,8 @@ fn check_proof_coverage() -> Result<(), Error> {
         .collect();
     if !missing.is_empty() {
         return Err(format!(
-            "the no-panic proof does not call {}: call it in {} and list it in COVERED",
+            "the no-panic proof does not call {}: it is no declared function's (which the proof \
+             calls through the FUNCTIONS tables); call it in {} and list it in COVERED",
             missing.join(", "),
             path.display()
         )
@@ -598,10 +622,19 @@ fn cross_report(args: &FirmwareArgs) -> Result<Outcome, Error> {
     build.run(&["quadcable-staticlib"])?;
     let analyzer = build_analyzer()?;
     let names: Vec<String> = chosen.iter().map(ModuleSpec::name).collect();
+    // The functions of the report: every declared function with a C form, in order.
+    let functions: Vec<String> = quadcable_codegen::crate_lib::crate_catalog()?
+        .functions
+        .iter()
+        .filter(|f| f.forms.c_abi)
+        .map(|f| f.name.clone())
+        .collect();
     let status = Command::new(&analyzer)
         .arg(build.staticlib())
         .arg("--modules")
         .arg(names.join(","))
+        .arg("--functions")
+        .arg(functions.join(","))
         .arg("--title")
         .arg(format!(
             "{}{}, release (opt-level 3, panic=abort)",

@@ -383,31 +383,34 @@ fn short(display: &str, module: &str) -> String {
         })
 }
 
-fn order(name: &str) -> usize {
-    [
-        "Model::new",
-        "Model::from_valid",
-        "Model::forward_dynamics",
-        "Model::jacobians",
-        "Model::linearize",
-        "Model::control",
-        "Model::flat_map",
-        "Model::flat_map_with_status",
-        "Model::track",
-        "_forward_dynamics",
-        "_jacobians",
-        "_linearize",
-        "_flat_map",
-        "_track",
-    ]
-    .iter()
-    .position(|p| name.ends_with(p))
-    .unwrap_or(99)
+/// The report's order: `Model::new`, `Model::from_valid`, then the functions in the order of
+/// `--functions` (a method `Model::<f>` or `<f>_...`, a C wrapper `..._<f>`), then the rest.
+fn order(name: &str, functions: &[String]) -> usize {
+    if name.ends_with("Model::new") {
+        return 0;
+    }
+    if name.ends_with("Model::from_valid") {
+        return 1;
+    }
+    // The longest name that matches, so that `step_jacobian` is not `step`.
+    let mut best: Option<(usize, usize)> = None;
+    for (k, f) in functions.iter().enumerate() {
+        let method = format!("Model::{f}");
+        let wrapper = format!("_{f}");
+        let hit = name.contains(&format!("{method}_"))
+            || name.ends_with(&method)
+            || name.ends_with(&wrapper);
+        if hit && best.is_none_or(|(_, len)| f.len() > len) {
+            best = Some((k, f.len()));
+        }
+    }
+    best.map_or(usize::MAX, |(k, _)| 2 + k)
 }
 
 struct Args {
     lib: String,
     modules: Vec<String>,
+    functions: Vec<String>,
     title: String,
     panic_paths: bool,
 }
@@ -416,6 +419,7 @@ fn parse_args() -> Result<Args, Error> {
     let mut it = std::env::args().skip(1);
     let mut lib = None;
     let mut modules = Vec::new();
+    let mut functions = Vec::new();
     let mut title = String::from("static library");
     let mut panic_paths = false;
     while let Some(a) = it.next() {
@@ -425,11 +429,17 @@ fn parse_args() -> Result<Args, Error> {
                 let v = it.next().ok_or("--modules needs a comma-separated list")?;
                 modules = v.split(',').map(str::to_string).collect();
             }
+            "--functions" => {
+                let v = it
+                    .next()
+                    .ok_or("--functions needs a comma-separated list")?;
+                functions = v.split(',').map(str::to_string).collect();
+            }
             "--title" => title = it.next().ok_or("--title needs a value")?,
             "-h" | "--help" => {
                 return Err(
                     "usage: quadcable-fw-analyze LIB.a --modules links1,links5_f32 \
-                            [--title TEXT]"
+                     --functions forward_dynamics,jacobians,... [--title TEXT]"
                         .into(),
                 )
             }
@@ -438,12 +448,13 @@ fn parse_args() -> Result<Args, Error> {
         }
     }
     let lib = lib.ok_or("give the static library to analyze")?;
-    if modules.is_empty() && !panic_paths {
-        return Err("give --modules".into());
+    if (modules.is_empty() || functions.is_empty()) && !panic_paths {
+        return Err("give --modules and --functions".into());
     }
     Ok(Args {
         lib,
         modules,
+        functions,
         title,
         panic_paths,
     })
@@ -510,16 +521,11 @@ fn run() -> Result<bool, Error> {
     for module in &args.modules {
         let rust_prefix = format!("quadcable_generated::{module}::");
         let capi_prefix = format!("quadcable_capi::{module}_capi::");
-        let exported: Vec<String> = [
-            "forward_dynamics",
-            "jacobians",
-            "linearize",
-            "flat_map",
-            "track",
-        ]
-        .iter()
-        .map(|f| format!("quadcable_{module}_{f}"))
-        .collect();
+        let exported: Vec<String> = args
+            .functions
+            .iter()
+            .map(|f| format!("quadcable_{module}_{f}"))
+            .collect();
         let mut rust: Vec<FuncKey> = Vec::new();
         let mut c: Vec<FuncKey> = Vec::new();
         for (k, f) in &a.funcs {
@@ -541,7 +547,7 @@ fn run() -> Result<bool, Error> {
         let sort = |v: &mut Vec<FuncKey>| {
             v.sort_by_key(|k| {
                 let s = short(&a.funcs[k].display, module);
-                (order(&s), s)
+                (order(&s, &args.functions), s)
             })
         };
         sort(&mut rust);

@@ -2,9 +2,13 @@
 //!
 //! This `no_std`, `no_main` binary calls every public function of `quadcable-generated` (every
 //! module, `f64` and `f32`, the flat entry points) and every C ABI wrapper, on inputs read through
-//! volatile loads so that the optimizer cannot see through them. Its panic handler calls a
-//! function that is declared but defined nowhere: if any panic path (a bounds check, an `unwrap`,
-//! an overflow check, ...) is still reachable after optimization, the link fails naming
+//! volatile loads so that the optimizer cannot see through them: every declared function through
+//! the tables the generator emits from the declarations (a module's `FUNCTIONS` and
+//! `C_FUNCTIONS`, the slice API's `FUNCTIONS`), so a new function needs no edit here, and by
+//! name the module items that are not a function's and the behaviours that need their own
+//! inputs (batches, null pointers, refused parameters, a degenerate flat map). Its panic handler
+//! calls a function that is declared but defined nowhere: if any panic path (a bounds check, an
+//! `unwrap`, an overflow check, ...) is still reachable after optimization, the link fails naming
 //! `quadcable_no_panic_proof_failed_a_panic_path_survived`. `cargo xtask firmware --host-proof`
 //! builds and runs it on the host; `cargo xtask firmware` links it for the Cortex-M target.
 //!
@@ -18,48 +22,193 @@ use core::ffi::c_int;
 use quadcable_capi as capi;
 use quadcable_generated as generated;
 
-/// Every public function of the generated crate that this proof calls; `cargo xtask firmware`
-/// fails when generated/src has a `pub fn` that is not listed here.
+/// The public functions of the generated crate that are not a declared function's (a method, its
+/// slice entry point or a length function of its slices, which the loops over the `FUNCTIONS`
+/// tables call, [`prove_tables`] and [`prove_slices`]) and that this proof calls by name;
+/// `cargo xtask firmware` fails when generated/src has a `pub fn` that is neither (it derives the
+/// declared ones from the generator's declarations).
 const COVERED: &[&str] = &[
     "new",
     "to_array",
-    "forward_dynamics",
-    "jacobians",
-    "jacobians_nonzeros",
-    "linearize",
-    "control",
     "splat",
     "from_states",
     "from_inputs",
     "batch",
-    "forward_dynamics_batch",
-    "forward_dynamics_batch_avx2",
-    "forward_dynamics_batch_avx512",
     "half",
     "set_half",
     "to_accels",
     "to_states",
     "to_inputs",
     "from_accels",
-    "forward_dynamics_flat",
-    "jacobians_flat",
-    "linearize_flat",
-    "control_flat",
-    "params_len",
-    "state_len",
-    "accel_len",
-    "tangent_len",
-    "gains_len",
-    "flat_map",
-    "flat_map_with_status",
-    "track",
-    "flat_map_flat",
-    "track_flat",
     "flat_order",
-    "payload_jets_len",
-    "reference_len",
-    "flat_map_len",
+    "tangent_len",
 ];
+
+/// A flat input of a function by its name (the layouts of the `FUNCTIONS` tables) for `n` links:
+/// the proof's parameters, state and input, and for the others values in their domains (gains,
+/// a set point, an accelerating payload with a turning heading, a hover reference, a step).
+fn fill<R: From<f32> + Copy>(name: &str, out: &mut [R], n: usize) {
+    match name {
+        "params" => flat_params(out, n, M),
+        "state" => flat_state(out, n),
+        "input" => flat_input(out, n),
+        _ => {
+            let hover = ((M + MI * n as f64) * G) as f32;
+            for (i, slot) in out.iter_mut().enumerate() {
+                *slot = R::from(match name {
+                    "gains" => {
+                        if i < 2 {
+                            4.0
+                        } else {
+                            1.0
+                        }
+                    }
+                    "target" => [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+                        .get(i)
+                        .copied()
+                        .unwrap_or(0.0),
+                    "payload" => match i {
+                        2 => -1.0,
+                        6 => 0.5,
+                        10 => 0.25,
+                        _ => 0.0,
+                    },
+                    "b1d" => [1.0, 0.0, 0.0, 0.0, 0.25, 0.0, -0.0625, 0.0, 0.0]
+                        .get(i)
+                        .copied()
+                        .unwrap_or(0.0),
+                    // q_i = e3, A = -weight e3, b1d = e1, every derivative zero.
+                    "reference" => {
+                        let links = 12 + 12 * n;
+                        if i >= 12 && i < links && (i - 12) % 12 == 2 {
+                            1.0
+                        } else if i == links + 2 {
+                            -hover
+                        } else if i == links + 9 {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    }
+                    _ => 0.005,
+                });
+            }
+        }
+    }
+}
+
+/// Largest flat array of any function of a committed module (8 links: the Jacobians' 2728).
+const CAP: usize = 4096;
+
+/// Every function of module `$m` through its `FUNCTIONS` table (the Rust API) and its C ABI
+/// (`C_FUNCTIONS` of `$capi`) on the same inputs: finite outputs, the same bits, `true` when
+/// every check of the run passed.
+macro_rules! prove_tables {
+    ($m:ident, $capi:ident) => {{
+        use capi::$capi as c;
+        use capi::$m as m;
+        let mut ok = true;
+        let mut inputs = [[0.0 as m::Real; CAP]; 6];
+        let mut rust = [[0.0 as m::Real; CAP]; 3];
+        let mut cabi = [[0.0 as m::Real; CAP]; 3];
+        for f in m::FUNCTIONS {
+            ok &= f.inputs.len() <= inputs.len() && f.outputs.len() <= rust.len();
+            for (buf, &(name, len)) in inputs.iter_mut().zip(f.inputs) {
+                match buf.get_mut(..len) {
+                    Some(slot) => fill(name, slot, m::LINKS),
+                    None => ok = false,
+                }
+            }
+            let mut ins: [&[m::Real]; 6] = Default::default();
+            for ((slot, buf), &(_, len)) in ins.iter_mut().zip(inputs.iter()).zip(f.inputs) {
+                *slot = buf.get(..len).unwrap_or(&[]);
+            }
+            let ins = &ins[..f.inputs.len().min(6)];
+            let mut outs: [&mut [m::Real]; 3] = Default::default();
+            for ((slot, buf), &(_, len)) in outs.iter_mut().zip(rust.iter_mut()).zip(f.outputs) {
+                *slot = buf.get_mut(..len).unwrap_or(&mut []);
+            }
+            let written = (f.call)(opaque(ins), &mut outs[..f.outputs.len().min(3)]);
+            ok &= matches!(written, Ok(()) | Err(m::CallError::Status(_)));
+            ok &= outs.iter().all(|o| finite(o.iter()));
+            match c::C_FUNCTIONS.iter().find(|cf| cf.name == f.name) {
+                Some(cf) => {
+                    let mut couts: [&mut [m::Real]; 3] = Default::default();
+                    for ((slot, buf), &(_, len)) in
+                        couts.iter_mut().zip(cabi.iter_mut()).zip(f.outputs)
+                    {
+                        *slot = buf.get_mut(..len).unwrap_or(&mut []);
+                    }
+                    let code = (cf.call)(opaque(ins), &mut couts[..f.outputs.len().min(3)]);
+                    ok &= matches!(
+                        code,
+                        Ok(c::QUADCABLE_OK
+                            | c::QUADCABLE_ERR_SLACK_LINK
+                            | c::QUADCABLE_ERR_THRUST_DEGENERATE
+                            | c::QUADCABLE_ERR_HEADING_DEGENERATE)
+                    );
+                    ok &= outs
+                        .iter()
+                        .zip(couts.iter())
+                        .all(|(a, b)| same_bits(a.iter(), b.iter()));
+                    sink(&couts);
+                }
+                None => ok = false,
+            }
+            sink(&outs);
+        }
+        ok &= m::FUNCTIONS.len() == c::C_FUNCTIONS.len();
+        ok
+    }};
+}
+
+/// Every function of the slice API for every link count it serves (`FUNCTIONS` of the
+/// generated crate): finite outputs, and a wrong length is an error, not a panic.
+fn prove_slices() -> bool {
+    let mut ok = true;
+    let mut inputs = [[0.0f64; CAP]; 6];
+    let mut outputs = [[0.0f64; CAP]; 3];
+    for &n in generated::AVAILABLE_LINKS {
+        let n = opaque(n);
+        for f in generated::FUNCTIONS {
+            ok &= f.inputs.len() <= inputs.len() && f.outputs.len() <= outputs.len();
+            for (buf, arg) in inputs.iter_mut().zip(f.inputs) {
+                match buf.get_mut(..(arg.len)(n)) {
+                    Some(slot) => fill(arg.name, slot, n),
+                    None => ok = false,
+                }
+            }
+            let mut ins: [&[f64]; 6] = Default::default();
+            for ((slot, buf), arg) in ins.iter_mut().zip(inputs.iter()).zip(f.inputs) {
+                *slot = buf.get(..(arg.len)(n)).unwrap_or(&[]);
+            }
+            let ins = &ins[..f.inputs.len().min(6)];
+            let mut outs: [&mut [f64]; 3] = Default::default();
+            for ((slot, buf), arg) in outs.iter_mut().zip(outputs.iter_mut()).zip(f.outputs) {
+                *slot = buf.get_mut(..(arg.len)(n)).unwrap_or(&mut []);
+            }
+            let k = f.outputs.len().min(3);
+            let written = (f.call)(n, opaque(ins), &mut outs[..k]);
+            ok &= matches!(
+                written,
+                Ok(())
+                    | Err(generated::FlatError::Slack(_)
+                        | generated::FlatError::ThrustDegenerate
+                        | generated::FlatError::HeadingDegenerate)
+            );
+            ok &= outs.iter().all(|o| finite(o.iter()));
+            // One output too short: an error, nothing panics.
+            if let Some(first) = outs.first_mut() {
+                let len = first.len();
+                let short: &mut [f64] = first.get_mut(..len.saturating_sub(1)).unwrap_or(&mut []);
+                let mut fewer: [&mut [f64]; 1] = [short];
+                ok &= (f.call)(n, ins, &mut fewer).is_err();
+            }
+            sink(&outs);
+        }
+    }
+    ok
+}
 
 /// Whether the CPU has AVX2 and FMA and the OS saves the AVX registers (cpuid and xgetbv, as
 /// `std::is_x86_feature_detected!` does; this binary has no std).
@@ -556,7 +705,14 @@ fn prove_flat() -> bool {
 
 /// Every module, the flat entry points and the C ABI; `true` when the run's checks passed.
 fn prove_all() -> bool {
-    let mut ok = prove_flat();
+    let mut ok = prove_flat() & prove_slices();
+    macro_rules! tables {
+        ($kind:ident, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident, $fm:ident,
+         $tr:ident) => {
+            ok &= prove_tables!($m, $capi);
+        };
+    }
+    capi::for_each_module!(tables);
     macro_rules! each {
         ($kind:ident, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident, $fm:ident,
          $tr:ident) => {
