@@ -580,6 +580,8 @@ pub enum CallError {
     /// stand-ins where a check failed).
     Status(usize),
 }
+/// How [`Function::call`] is called: the inputs, then the outputs, as flat slices.
+pub type FunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>;
 /// One function of this module called through flat slices (the layouts of the generated
 /// crate's slice API and of the C ABI), for callers that choose it at run time.
 #[derive(Clone, Copy, Debug)]
@@ -592,7 +594,7 @@ pub struct Function {
     /// Its outputs in order (an error status's code first): name and length.
     pub outputs: &'static [(&'static str, usize)],
     /// Reads the inputs, calls the method and writes every output.
-    pub call: fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>,
+    pub call: FunctionCall,
 }
 /// Every function of this module, in the order it lists them.
 pub const FUNCTIONS: &[Function] = &[
