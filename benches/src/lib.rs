@@ -334,7 +334,7 @@ macro_rules! cable {
                 x: $crate::arr(&s.x),
                 v: $crate::arr(&s.v),
                 r: $crate::rows(&s.r),
-                big_omega: $crate::arr(&s.omega_body),
+                omega_body: $crate::arr(&s.omega_body),
                 q: ::core::array::from_fn(|i| $crate::arr(&s.q[i])),
                 omega: ::core::array::from_fn(|i| $crate::arr(&s.omega[i])),
             }
@@ -399,7 +399,7 @@ macro_rules! cable {
                     w[k - 6] = h;
                     t.r = $crate::mat_mul(&s.r, &$crate::exp_so3(w));
                 }
-                9..=11 => t.big_omega[k - 9] += h,
+                9..=11 => t.omega_body[k - 9] += h,
                 _ if k < 12 + 2 * n => {
                     let (i, c) = ((k - 12) / 2, (k - 12) % 2);
                     let b = basis[i][c];
@@ -427,7 +427,7 @@ macro_rules! cable {
             k_q: [1.0; g::LINKS],
             k_omega: [0.1; g::LINKS],
             k_r: 0.65,
-            k_big_omega: 0.11,
+            k_omega_body: 0.11,
         };
 
         /// Target of every controller benchmark: hover at the origin heading along `e1`.

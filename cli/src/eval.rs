@@ -9,8 +9,8 @@ use std::path::PathBuf;
 
 use quadcable_sim::functions::Functions;
 use quadcable_verify::case::{
-    accel_from_flat, flat_input, flat_out_len, flat_params, flat_state, parse_case_document,
-    read_document, Case, Extras, ModelError, ResultJson,
+    accel_from_slice, parse_case_document, read_document, slice_input, slice_out_len, slice_params,
+    slice_state, Case, Extras, ModelError, ResultJson,
 };
 use quadcable_verify::{dense, newton_euler, Accel};
 use serde_json::Value;
@@ -82,15 +82,15 @@ fn eval_generated(case: &Case, functions: &Functions) -> Result<Accel, String> {
     let f = functions
         .get()
         .ok_or_else(|| format!("no evaluator of the generated code for n = {n} links"))?;
-    let mut out = vec![0.0; flat_out_len(n)];
+    let mut out = vec![0.0; slice_out_len(n)];
     f.forward_dynamics(
-        &flat_params(&case.params),
-        &flat_state(&case.state),
-        &flat_input(&case.input),
+        &slice_params(&case.params),
+        &slice_state(&case.state),
+        &slice_input(&case.input),
         &mut out,
     )
     .map_err(|e| format!("the generated code refused the case: {e}"))?;
-    accel_from_flat(n, &out)
+    accel_from_slice(n, &out)
         .ok_or_else(|| format!("the generated output has the wrong length for n = {n}"))
 }
 

@@ -1,7 +1,7 @@
 //! `quadcable flat FILE [--json]` (and `cargo xtask flat`): the flat map of
 //! `docs/trajectory-json.md` at the requested times. Per time: the payload jets of the trajectory
 //! (orders `0..=2n+4`) and the heading jets (`0..=2`) in closed form, then the generated
-//! `flat_map_flat`, or, for a link count without a compiled module, the traced model
+//! `flat_map_slice`, or, for a link count without a compiled module, the traced model
 //! interpreted (as `quadcable verify --links N` does).
 //!
 //! Every time is evaluated before anything is printed: a request with one bad time prints
@@ -15,7 +15,7 @@ use std::path::PathBuf;
 use quadcable_sim::flat::{flat_point_with, FlatFailure, FlatPoint};
 use quadcable_sim::functions::Generated;
 use quadcable_sim::slack::{check_taut, SlackError};
-use quadcable_verify::case::{flat_params, read_document, Case, Num};
+use quadcable_verify::case::{read_document, slice_params, Case, Num};
 use quadcable_verify::trajectory::{parse_flat_request_with, FlatRequest, TrajectoryError};
 use quadcable_verify::Input;
 use serde::Serialize;
@@ -147,7 +147,7 @@ pub fn evaluate_with(
         n,
         max: crate::interpreter::MAX_LINKS,
     })?;
-    let params = flat_params(&req.params);
+    let params = slice_params(&req.params);
     let count = req.times.len() as f64;
     let points = req
         .times

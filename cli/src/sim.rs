@@ -85,7 +85,7 @@ a usage error, 3 for a run stopped in compression.",
 /// Which implementation runs the dynamics and the proposed controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ImplArg {
-    /// The generated code through its flat entry points (what firmware runs).
+    /// The generated code through its slice entry points (what firmware runs).
     Generated,
     /// The reference model and reference controller (slow; for cross-checks).
     Reference,

@@ -1,6 +1,6 @@
 //! The C ABI of one generated module: `extern "C"` wrappers (Rust, printed through
-//! quote/prettyplease) and the matching C header (text), over plain arrays in the flat layouts of
-//! the generated crate's `flat.rs`.
+//! quote/prettyplease) and the matching C header (text), over plain arrays in the slice layouts of
+//! the generated crate's `slice.rs`.
 //!
 //! The wrapper file refers to its module as `super::<module>`: compile it as a sibling module of the
 //! module it wraps (`mod links3; mod links3_capi;`, or `use quadcable_generated::links3;` next to
@@ -181,7 +181,7 @@ fn rust_wrappers(spec: &CAbiSpec) -> Result<String, GenError> {
          // C ABI of the module `{name}` ({n} link(s), {scalar}): `extern \"C\"` functions over plain\n\
          // arrays, declared in `quadcable_{name}.h`. Compile this file as a sibling module of `{name}`\n\
          // (it refers to it as `super::{name}`) in a `staticlib` crate; see docs/firmware.md.\n\
-         // Array layouts are those of the generated crate's flat entry points.\n\n",
+         // Array layouts are those of the generated crate's slice entry points.\n\n",
         cmd = spec.command,
         marker = marker_line(spec),
         scalar = spec.module.scalar.name(),
@@ -558,15 +558,18 @@ fn table(spec: &CAbiSpec) -> TokenStream {
         rows.push(quote! { CFunction { name: #name, call: #shim } });
     }
     quote! {
-        /// One C function of this module called through flat arrays (the layouts of the
-        /// module's `FUNCTIONS`), for callers that choose it at run time.
+        /// How [`CFunction::call`] is called: the inputs, then the outputs, as arrays.
+        pub type CFunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<c_int, &'static str>;
+
+        /// One C function of this module called through arrays (the layouts of the module's
+        /// `FUNCTIONS`), for callers that choose it at run time.
         #[derive(Clone, Copy, Debug)]
         pub struct CFunction {
             /// The name of the `Model` method it wraps.
             pub name: &'static str,
             /// Calls it with its inputs and outputs in order (a number as an array of one), or
             /// names the array whose length is wrong; the C status code otherwise.
-            pub call: fn(&[&[Real]], &mut [&mut [Real]]) -> Result<c_int, &'static str>,
+            pub call: CFunctionCall,
         }
 
         /// Every C function of this module.

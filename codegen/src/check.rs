@@ -38,7 +38,7 @@ pub const RICHARDSON_STEP: f64 = 1e-3;
 /// Tolerance of the Jacobian check, relative to the larger of 1 and the row's largest entry.
 pub const JACOBIAN_TOL: f64 = 1e-8;
 
-/// A compiled module's functions called through flat slices (its `FUNCTIONS` table, the values
+/// A compiled module's functions called through slices (its `FUNCTIONS` table, the values
 /// widened to `f64`; [`crate::module_call`] makes one): `(name, inputs, outputs)`. A status
 /// that is not ok is not an error here: the outputs are written.
 pub type Call<'a> = dyn Fn(&str, &[&[f64]], &mut [&mut [f64]]) -> Result<(), String> + 'a;

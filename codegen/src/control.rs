@@ -23,7 +23,7 @@ pub struct Gains<S> {
     /// Attitude gain `k_R / eps^2`.
     pub k_r: S,
     /// Body-rate gain `k_Omega / eps`.
-    pub k_big_omega: S,
+    pub k_omega_body: S,
 }
 
 /// The set point: desired position `x_d` and desired heading `b1d`.
@@ -148,7 +148,10 @@ pub fn moment<S: Scalar>(
     let m = la::sub(
         la::sub(
             gyro,
-            la::add(la::scale(gains.k_r, e_r), la::scale(gains.k_big_omega, e_w)),
+            la::add(
+                la::scale(gains.k_r, e_r),
+                la::scale(gains.k_omega_body, e_w),
+            ),
         ),
         la::mat_vec(j, feed),
     );

@@ -5,7 +5,7 @@
 use crate::expr::{ExprId, Node};
 use crate::system::Traced;
 
-/// Outputs of one interpreted evaluation, in the generated crate's flat layouts.
+/// Outputs of one interpreted evaluation, in the generated crate's slice layouts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evaluation {
     /// `[xdd, Omega_dot, omega_dot_i, qdd_i, T_i]`.
@@ -279,7 +279,7 @@ fn unpack(mut v: Vec<Vec<f64>>) -> Vec<f64> {
 
 /// The flat map of `t` ([`Traced::flat`], `56 + 19 n` values, the status first) at the flat
 /// parameters, the payload jets `[x_n, x_n', ..., x_n^(2n+4)]` and the heading jets
-/// `[b1d, b1d', b1d'']`, the layouts of the generated `flat_map_flat`.
+/// `[b1d, b1d', b1d'']`, the layouts of the generated `flat_map_slice`.
 pub fn evaluate_flat_map(
     t: &Traced,
     params: &[f64],
@@ -291,7 +291,7 @@ pub fn evaluate_flat_map(
 
 /// The tracking controller's outputs of `t` ([`Traced::track`], the layout of `Control`) at
 /// the flat parameters and state, with flat gains and the flat reference, the layouts of the
-/// generated `track_flat`.
+/// generated `track_slice`.
 pub fn evaluate_track(
     t: &Traced,
     params: &[f64],
@@ -304,7 +304,7 @@ pub fn evaluate_track(
 
 /// The controller outputs of `t` (the layout of `Control`) at the flat parameters and state,
 /// with flat gains `[k_x, k_v, k_q_i, k_omega_i, k_R/eps^2, k_Omega/eps]` and target
-/// `[x_d, b1d]`, the layouts of the generated `control_flat`.
+/// `[x_d, b1d]`, the layouts of the generated `control_slice`.
 pub fn evaluate_control(
     t: &Traced,
     params: &[f64],
@@ -319,7 +319,7 @@ pub fn evaluate_control(
 mod tests {
     use super::*;
 
-    pub(super) fn flat_params(n: usize) -> Vec<f64> {
+    pub(super) fn slice_params(n: usize) -> Vec<f64> {
         let mut p = vec![
             0.6, 0.01, 0.001, 0.0, 0.001, 0.012, 0.0, 0.0, 0.0, 0.02, 9.81,
         ];
@@ -333,7 +333,7 @@ mod tests {
     fn flat_map_trace_evaluates_to_the_model() {
         for n in [1, 3] {
             let t = crate::system::trace(n, None);
-            let pv = flat_params(n);
+            let pv = slice_params(n);
             let (payload, b1d) = crate::flat::tests::lissajous(n, 0.4);
             let flat: Vec<f64> = payload.iter().flatten().copied().collect();
             let heading: Vec<f64> = b1d.iter().flatten().copied().collect();
@@ -369,7 +369,7 @@ mod tests {
         g
     }
 
-    /// A generic state (not on any trajectory) in the flat layout.
+    /// A generic state (not on any trajectory) in the slice layout.
     fn generic_state(n: usize) -> Vec<f64> {
         let (c, s) = (0.3f64.cos(), 0.3f64.sin());
         let mut state = vec![0.1, -0.2, 0.3, 0.5, 0.1, -0.4];
@@ -394,7 +394,7 @@ mod tests {
     fn track_about_a_hover_reference_is_control() {
         for n in [1, 2, 4] {
             let t = crate::system::trace(n, None);
-            let (p, state, g) = (flat_params(n), generic_state(n), gains(n));
+            let (p, state, g) = (slice_params(n), generic_state(n), gains(n));
             let m00 = p[0] + p[11..11 + n].iter().sum::<f64>();
             let target = [0.3, -0.1, -0.8, 0.8, 0.6, 0.0];
             let mut reference = target[..3].to_vec();
@@ -424,7 +424,7 @@ mod tests {
     fn track_on_the_trajectory_returns_the_flat_inputs() {
         for n in [1, 2, 3, 5] {
             let t = crate::system::trace(n, None);
-            let (p, g) = (flat_params(n), gains(n));
+            let (p, g) = (slice_params(n), gains(n));
             for time in [0.0, 0.9, 2.3] {
                 let (payload, b1d) = crate::flat::tests::lissajous(n, time);
                 let flat: Vec<f64> = payload.iter().flatten().copied().collect();
@@ -453,7 +453,7 @@ mod tests {
 /// The seeded faults of the flat map and the tracking controller change what they claim to.
 #[cfg(all(test, feature = "faults"))]
 mod fault_tests {
-    use super::tests::{flat_params, gains};
+    use super::tests::{gains, slice_params};
     use super::*;
     use crate::fault::Fault;
 
@@ -467,7 +467,7 @@ mod fault_tests {
     #[test]
     fn flat_faults_move_the_flat_map_on_a_moving_trajectory_only_as_designed() {
         let n = 3;
-        let p = flat_params(n);
+        let p = slice_params(n);
         let (payload, b1d) = crate::flat::tests::lissajous(n, 0.6);
         let flat: Vec<f64> = payload.iter().flatten().copied().collect();
         let heading: Vec<f64> = b1d.iter().flatten().copied().collect();
@@ -495,7 +495,7 @@ mod fault_tests {
     #[test]
     fn the_dropped_time_seed_moves_the_tracking_controller_with_a_moving_reference() {
         let n = 2;
-        let (p, g) = (flat_params(n), gains(n));
+        let (p, g) = (slice_params(n), gains(n));
         let (payload, b1d) = crate::flat::tests::lissajous(n, 1.1);
         let flat: Vec<f64> = payload.iter().flatten().copied().collect();
         let heading: Vec<f64> = b1d.iter().flatten().copied().collect();

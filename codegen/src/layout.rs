@@ -1,4 +1,4 @@
-//! The flat layouts of [`crate::spec`] in emitted code: the slices a function reads and writes
+//! The slice layouts of [`crate::spec`] in emitted code: the slices a function reads and writes
 //! through the slice API and the C ABI, the struct literal that reads a record from its slice,
 //! the iterator chain that writes one into its slice, and the codes of a status. Both
 //! [`crate::crate_lib`] and [`crate::c_abi`] write these, so the two agree by construction.

@@ -59,7 +59,7 @@ pub struct Traced {
     /// reference is read from the symbols `reference.x[k][c]`, `reference.q[i][k][c]`,
     /// `reference.a[k][c]` and `reference.b1d[k][c]`.
     pub track: Vec<ExprId>,
-    /// The input nodes in the flat layouts of the generated crate's `flat.rs`: parameters
+    /// The input nodes in the slice layouts of the generated crate's `slice.rs`: parameters
     /// `[m, J, g, m_i, l_i]` (constants when baked), state `[x, v, R, Omega, q_i, omega_i]`,
     /// input `[f, M]`.
     pub inputs: [Vec<ExprId>; 3],
@@ -275,10 +275,10 @@ pub const CONTROL_LAYOUT: [(&str, usize); 11] = [
     ("a_dot", 3),
     ("a_ddot", 3),
     ("r_c", 9),
-    ("big_omega_c", 3),
-    ("big_omega_c_dot", 3),
+    ("omega_body_c", 3),
+    ("omega_body_c_dot", 3),
     ("e_r", 3),
-    ("e_big_omega", 3),
+    ("e_omega_body", 3),
 ];
 
 /// Smallest `|A|`, relative to `M00 g`, for which the commanded attitude is defined.
@@ -299,7 +299,7 @@ pub(crate) fn gain_symbols(n: usize) -> crate::control::Gains<Sym> {
             .map(|i| Sym::symbol(&format!("gains.k_omega[{i}]"), Runtime))
             .collect(),
         k_r: Sym::symbol("gains.k_r", Runtime),
-        k_big_omega: Sym::symbol("gains.k_big_omega", Runtime),
+        k_omega_body: Sym::symbol("gains.k_omega_body", Runtime),
     }
 }
 
@@ -568,7 +568,7 @@ fn trace_in_scope(
         x: v3("s.x", Runtime),
         v: v3("s.v", Runtime),
         r: m3("s.r", Runtime),
-        omega_body: v3("s.big_omega", Runtime),
+        omega_body: v3("s.omega_body", Runtime),
         q: (0..n).map(|i| v3(&format!("s.q[{i}]"), Runtime)).collect(),
         omega: (0..n)
             .map(|i| v3(&format!("s.omega[{i}]"), Runtime))
@@ -593,14 +593,14 @@ fn trace_in_scope(
     } else {
         Default::default()
     };
-    let flat_params: Vec<ExprId> = std::iter::once(params.m)
+    let slice_params: Vec<ExprId> = std::iter::once(params.m)
         .chain(params.j.iter().flatten().copied())
         .chain([params.g])
         .chain(params.mi.iter().copied())
         .chain(params.li.iter().copied())
         .map(|s| s.id())
         .collect();
-    let flat_state: Vec<ExprId> = state
+    let slice_state: Vec<ExprId> = state
         .x
         .iter()
         .chain(&state.v)
@@ -610,11 +610,11 @@ fn trace_in_scope(
         .chain(state.omega.iter().flatten())
         .map(|s| s.id())
         .collect();
-    let flat_input: Vec<ExprId> = std::iter::once(input.f)
+    let slice_input: Vec<ExprId> = std::iter::once(input.f)
         .chain(input.moment)
         .map(|s| s.id())
         .collect();
-    let inputs = [flat_params, flat_state, flat_input];
+    let inputs = [slice_params, slice_state, slice_input];
     let control = if groups.control {
         trace_control(n, &params, &state, fault)
     } else {

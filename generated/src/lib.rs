@@ -9,7 +9,7 @@
 //!
 //! The `linksN` modules share one runtime (their lane types and SIMD wrappers);
 //! `quadcable_codegen::generate` emits the same module with its own copy, one
-//! self-contained file that a build script's output can `include!`. The flat functions
+//! self-contained file that a build script's output can `include!`. The slice functions
 //! dispatch on `n` at run time, for tools; firmware calls the modules.
 /// Dynamics, Jacobians and linearization for 1 link(s), `f64` (`cargo xtask gen --links 1`).
 #[rustfmt::skip]
@@ -36,5 +36,5 @@ mod runtime {
     pub mod f64;
 }
 #[rustfmt::skip]
-mod flat;
-pub use flat::*;
+mod slice;
+pub use slice::*;

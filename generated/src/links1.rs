@@ -220,7 +220,7 @@ pub struct State {
     /// Attitude `R` (body to inertial), rows.
     pub r: [[Real; 3]; 3],
     /// Body angular velocity `Omega`.
-    pub big_omega: [Real; 3],
+    pub omega_body: [Real; 3],
     /// Unit link directions `q_i`, from the quadrotor toward the payload.
     pub q: [[Real; 3]; LINKS],
     /// Link angular velocities `omega_i` (inertial), perpendicular to `q_i`.
@@ -232,7 +232,7 @@ impl State {
         x: [0.0; 3],
         v: [0.0; 3],
         r: [[0.0; 3]; 3],
-        big_omega: [0.0; 3],
+        omega_body: [0.0; 3],
         q: [[0.0; 3]; LINKS],
         omega: [[0.0; 3]; LINKS],
     };
@@ -251,7 +251,7 @@ pub struct Accel {
     /// Quadrotor acceleration `x_ddot`.
     pub xdd: [Real; 3],
     /// Body angular acceleration `Omega_dot`, eq. (Wdot).
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// Link angular accelerations `omega_dot_i` (perpendicular to `q_i`).
     pub omega_dot: [[Real; 3]; LINKS],
     /// Second derivatives `q_ddot_i`.
@@ -263,7 +263,7 @@ impl Accel {
     /// All zeros (the starting value `Model::forward_dynamics` fills in).
     pub const ZERO: Accel = Accel {
         xdd: [0.0; 3],
-        big_omega_dot: [0.0; 3],
+        omega_dot_body: [0.0; 3],
         omega_dot: [[0.0; 3]; LINKS],
         qdd: [[0.0; 3]; LINKS],
         tension: [0.0; LINKS],
@@ -276,7 +276,7 @@ impl Accel {
         let values = self
             .xdd
             .iter()
-            .chain(self.big_omega_dot.iter())
+            .chain(self.omega_dot_body.iter())
             .chain(self.omega_dot.iter().flatten())
             .chain(self.qdd.iter().flatten())
             .chain(self.tension.iter());
@@ -334,7 +334,7 @@ pub struct Gains {
     /// Attitude gain `k_R / eps^2`.
     pub k_r: Real,
     /// Body-rate gain `k_Omega / eps`.
-    pub k_big_omega: Real,
+    pub k_omega_body: Real,
 }
 /// The set point of the controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -372,13 +372,13 @@ pub struct Control {
     /// Commanded attitude `R_c`, rows.
     pub r_c: [[Real; 3]; 3],
     /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
-    pub big_omega_c: [Real; 3],
+    pub omega_body_c: [Real; 3],
     /// Its time derivative.
-    pub big_omega_c_dot: [Real; 3],
+    pub omega_body_c_dot: [Real; 3],
     /// Attitude error `e_R`.
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
-    pub e_big_omega: [Real; 3],
+    pub e_omega_body: [Real; 3],
 }
 /// What the flat map reads: the payload position's derivatives and the heading's
 /// (raw derivatives, not Taylor coefficients).
@@ -413,7 +413,7 @@ pub struct Flat {
     /// Link tensions `T_i = |F_i|`.
     pub tension: [Real; LINKS],
     /// `Omega_dot = vee(R^T R'')`.
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// The reference of [`Model::track`].
     pub reference: Reference,
 }
@@ -505,9 +505,9 @@ pub enum CallError {
     /// stand-ins where a check failed).
     Status(usize),
 }
-/// How [`Function::call`] is called: the inputs, then the outputs, as flat slices.
+/// How [`Function::call`] is called: the inputs, then the outputs, as slices.
 pub type FunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>;
-/// One function of this module called through flat slices (the layouts of the generated
+/// One function of this module called through slices (the layouts of the generated
 /// crate's slice API and of the C ABI), for callers that choose it at run time.
 #[derive(Clone, Copy, Debug)]
 pub struct Function {
@@ -612,7 +612,7 @@ fn read_state(state: &[Real]) -> Result<State, CallError> {
             [state[9], state[10], state[11]],
             [state[12], state[13], state[14]],
         ],
-        big_omega: [state[15], state[16], state[17]],
+        omega_body: [state[15], state[16], state[17]],
         q: [[state[18], state[19], state[20]]],
         omega: [[state[21], state[22], state[23]]],
     })
@@ -636,7 +636,7 @@ fn read_gains(gains: &[Real]) -> Result<Gains, CallError> {
         k_q: [gains[2]],
         k_omega: [gains[3]],
         k_r: gains[4],
-        k_big_omega: gains[5],
+        k_omega_body: gains[5],
     })
 }
 fn read_target(target: &[Real]) -> Result<Target, CallError> {
@@ -728,7 +728,7 @@ fn call_forward_dynamics(
             value
                 .xdd
                 .iter()
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.omega_dot.iter().flatten())
                 .chain(value.qdd.iter().flatten())
                 .chain(value.tension.iter()),
@@ -838,10 +838,10 @@ fn call_control(
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -880,13 +880,13 @@ fn call_flat_map(
                 .chain(value.state.x.iter())
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten())
                 .chain(core::slice::from_ref(&value.input.f).iter())
                 .chain(value.input.moment.iter())
                 .chain(value.tension.iter())
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.reference.x.iter().flatten())
                 .chain(value.reference.q.iter().flatten().flatten())
                 .chain(value.reference.a.iter().flatten())
@@ -934,10 +934,10 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -1034,7 +1034,7 @@ fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Call
                 .iter()
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten()),
         )
@@ -1089,7 +1089,7 @@ pub struct StateBatch {
     /// Attitudes, rows.
     pub r: [[Lanes; 3]; 3],
     /// Body angular velocities.
-    pub big_omega: [Lanes; 3],
+    pub omega_body: [Lanes; 3],
     /// Link directions.
     pub q: [[Lanes; 3]; LINKS],
     /// Link angular velocities.
@@ -1109,7 +1109,7 @@ pub struct AccelBatch {
     /// `x_ddot`.
     pub xdd: [Lanes; 3],
     /// `Omega_dot`.
-    pub big_omega_dot: [Lanes; 3],
+    pub omega_dot_body: [Lanes; 3],
     /// `omega_dot_i`.
     pub omega_dot: [[Lanes; 3]; LINKS],
     /// `q_ddot_i`.
@@ -1129,10 +1129,10 @@ impl StateBatch {
                     [self.r[1][0].0[0], self.r[1][1].0[0], self.r[1][2].0[0]],
                     [self.r[2][0].0[0], self.r[2][1].0[0], self.r[2][2].0[0]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[0],
-                    self.big_omega[1].0[0],
-                    self.big_omega[2].0[0],
+                omega_body: [
+                    self.omega_body[0].0[0],
+                    self.omega_body[1].0[0],
+                    self.omega_body[2].0[0],
                 ],
                 q: [[self.q[0][0].0[0], self.q[0][1].0[0], self.q[0][2].0[0]]],
                 omega: [
@@ -1147,10 +1147,10 @@ impl StateBatch {
                     [self.r[1][0].0[1], self.r[1][1].0[1], self.r[1][2].0[1]],
                     [self.r[2][0].0[1], self.r[2][1].0[1], self.r[2][2].0[1]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[1],
-                    self.big_omega[1].0[1],
-                    self.big_omega[2].0[1],
+                omega_body: [
+                    self.omega_body[0].0[1],
+                    self.omega_body[1].0[1],
+                    self.omega_body[2].0[1],
                 ],
                 q: [[self.q[0][0].0[1], self.q[0][1].0[1], self.q[0][2].0[1]]],
                 omega: [
@@ -1165,10 +1165,10 @@ impl StateBatch {
                     [self.r[1][0].0[2], self.r[1][1].0[2], self.r[1][2].0[2]],
                     [self.r[2][0].0[2], self.r[2][1].0[2], self.r[2][2].0[2]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[2],
-                    self.big_omega[1].0[2],
-                    self.big_omega[2].0[2],
+                omega_body: [
+                    self.omega_body[0].0[2],
+                    self.omega_body[1].0[2],
+                    self.omega_body[2].0[2],
                 ],
                 q: [[self.q[0][0].0[2], self.q[0][1].0[2], self.q[0][2].0[2]]],
                 omega: [
@@ -1183,10 +1183,10 @@ impl StateBatch {
                     [self.r[1][0].0[3], self.r[1][1].0[3], self.r[1][2].0[3]],
                     [self.r[2][0].0[3], self.r[2][1].0[3], self.r[2][2].0[3]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[3],
-                    self.big_omega[1].0[3],
-                    self.big_omega[2].0[3],
+                omega_body: [
+                    self.omega_body[0].0[3],
+                    self.omega_body[1].0[3],
+                    self.omega_body[2].0[3],
                 ],
                 q: [[self.q[0][0].0[3], self.q[0][1].0[3], self.q[0][2].0[3]]],
                 omega: [
@@ -1201,10 +1201,10 @@ impl StateBatch {
                     [self.r[1][0].0[4], self.r[1][1].0[4], self.r[1][2].0[4]],
                     [self.r[2][0].0[4], self.r[2][1].0[4], self.r[2][2].0[4]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[4],
-                    self.big_omega[1].0[4],
-                    self.big_omega[2].0[4],
+                omega_body: [
+                    self.omega_body[0].0[4],
+                    self.omega_body[1].0[4],
+                    self.omega_body[2].0[4],
                 ],
                 q: [[self.q[0][0].0[4], self.q[0][1].0[4], self.q[0][2].0[4]]],
                 omega: [
@@ -1219,10 +1219,10 @@ impl StateBatch {
                     [self.r[1][0].0[5], self.r[1][1].0[5], self.r[1][2].0[5]],
                     [self.r[2][0].0[5], self.r[2][1].0[5], self.r[2][2].0[5]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[5],
-                    self.big_omega[1].0[5],
-                    self.big_omega[2].0[5],
+                omega_body: [
+                    self.omega_body[0].0[5],
+                    self.omega_body[1].0[5],
+                    self.omega_body[2].0[5],
                 ],
                 q: [[self.q[0][0].0[5], self.q[0][1].0[5], self.q[0][2].0[5]]],
                 omega: [
@@ -1237,10 +1237,10 @@ impl StateBatch {
                     [self.r[1][0].0[6], self.r[1][1].0[6], self.r[1][2].0[6]],
                     [self.r[2][0].0[6], self.r[2][1].0[6], self.r[2][2].0[6]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[6],
-                    self.big_omega[1].0[6],
-                    self.big_omega[2].0[6],
+                omega_body: [
+                    self.omega_body[0].0[6],
+                    self.omega_body[1].0[6],
+                    self.omega_body[2].0[6],
                 ],
                 q: [[self.q[0][0].0[6], self.q[0][1].0[6], self.q[0][2].0[6]]],
                 omega: [
@@ -1255,10 +1255,10 @@ impl StateBatch {
                     [self.r[1][0].0[7], self.r[1][1].0[7], self.r[1][2].0[7]],
                     [self.r[2][0].0[7], self.r[2][1].0[7], self.r[2][2].0[7]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[7],
-                    self.big_omega[1].0[7],
-                    self.big_omega[2].0[7],
+                omega_body: [
+                    self.omega_body[0].0[7],
+                    self.omega_body[1].0[7],
+                    self.omega_body[2].0[7],
                 ],
                 q: [[self.q[0][0].0[7], self.q[0][1].0[7], self.q[0][2].0[7]]],
                 omega: [
@@ -1432,36 +1432,36 @@ impl StateBatch {
                     ]),
                 ],
             ],
-            big_omega: [
+            omega_body: [
                 Lanes([
-                    states[0].big_omega[0],
-                    states[1].big_omega[0],
-                    states[2].big_omega[0],
-                    states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
+                    states[0].omega_body[0],
+                    states[1].omega_body[0],
+                    states[2].omega_body[0],
+                    states[3].omega_body[0],
+                    states[4].omega_body[0],
+                    states[5].omega_body[0],
+                    states[6].omega_body[0],
+                    states[7].omega_body[0],
                 ]),
                 Lanes([
-                    states[0].big_omega[1],
-                    states[1].big_omega[1],
-                    states[2].big_omega[1],
-                    states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
+                    states[0].omega_body[1],
+                    states[1].omega_body[1],
+                    states[2].omega_body[1],
+                    states[3].omega_body[1],
+                    states[4].omega_body[1],
+                    states[5].omega_body[1],
+                    states[6].omega_body[1],
+                    states[7].omega_body[1],
                 ]),
                 Lanes([
-                    states[0].big_omega[2],
-                    states[1].big_omega[2],
-                    states[2].big_omega[2],
-                    states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
+                    states[0].omega_body[2],
+                    states[1].omega_body[2],
+                    states[2].omega_body[2],
+                    states[3].omega_body[2],
+                    states[4].omega_body[2],
+                    states[5].omega_body[2],
+                    states[6].omega_body[2],
+                    states[7].omega_body[2],
                 ]),
             ],
             q: [
@@ -1625,7 +1625,7 @@ impl AccelBatch {
     /// All zeros: a buffer for [`BatchModel::forward_dynamics_batch`] to fill in.
     pub const ZERO: AccelBatch = AccelBatch {
         xdd: [Lanes::splat(0.0); 3],
-        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot_body: [Lanes::splat(0.0); 3],
         omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
         qdd: [[Lanes::splat(0.0); 3]; LINKS],
         tension: [Lanes::splat(0.0); LINKS],
@@ -1665,36 +1665,36 @@ impl AccelBatch {
                     accels[7].xdd[2],
                 ]),
             ],
-            big_omega_dot: [
+            omega_dot_body: [
                 Lanes([
-                    accels[0].big_omega_dot[0],
-                    accels[1].big_omega_dot[0],
-                    accels[2].big_omega_dot[0],
-                    accels[3].big_omega_dot[0],
-                    accels[4].big_omega_dot[0],
-                    accels[5].big_omega_dot[0],
-                    accels[6].big_omega_dot[0],
-                    accels[7].big_omega_dot[0],
+                    accels[0].omega_dot_body[0],
+                    accels[1].omega_dot_body[0],
+                    accels[2].omega_dot_body[0],
+                    accels[3].omega_dot_body[0],
+                    accels[4].omega_dot_body[0],
+                    accels[5].omega_dot_body[0],
+                    accels[6].omega_dot_body[0],
+                    accels[7].omega_dot_body[0],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[1],
-                    accels[1].big_omega_dot[1],
-                    accels[2].big_omega_dot[1],
-                    accels[3].big_omega_dot[1],
-                    accels[4].big_omega_dot[1],
-                    accels[5].big_omega_dot[1],
-                    accels[6].big_omega_dot[1],
-                    accels[7].big_omega_dot[1],
+                    accels[0].omega_dot_body[1],
+                    accels[1].omega_dot_body[1],
+                    accels[2].omega_dot_body[1],
+                    accels[3].omega_dot_body[1],
+                    accels[4].omega_dot_body[1],
+                    accels[5].omega_dot_body[1],
+                    accels[6].omega_dot_body[1],
+                    accels[7].omega_dot_body[1],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[2],
-                    accels[1].big_omega_dot[2],
-                    accels[2].big_omega_dot[2],
-                    accels[3].big_omega_dot[2],
-                    accels[4].big_omega_dot[2],
-                    accels[5].big_omega_dot[2],
-                    accels[6].big_omega_dot[2],
-                    accels[7].big_omega_dot[2],
+                    accels[0].omega_dot_body[2],
+                    accels[1].omega_dot_body[2],
+                    accels[2].omega_dot_body[2],
+                    accels[3].omega_dot_body[2],
+                    accels[4].omega_dot_body[2],
+                    accels[5].omega_dot_body[2],
+                    accels[6].omega_dot_body[2],
+                    accels[7].omega_dot_body[2],
                 ]),
             ],
             omega_dot: [
@@ -1784,10 +1784,10 @@ impl AccelBatch {
         [
             Accel {
                 xdd: [self.xdd[0].0[0], self.xdd[1].0[0], self.xdd[2].0[0]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[0],
-                    self.big_omega_dot[1].0[0],
-                    self.big_omega_dot[2].0[0],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[0],
+                    self.omega_dot_body[1].0[0],
+                    self.omega_dot_body[2].0[0],
                 ],
                 omega_dot: [
                     [
@@ -1801,10 +1801,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[1], self.xdd[1].0[1], self.xdd[2].0[1]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[1],
-                    self.big_omega_dot[1].0[1],
-                    self.big_omega_dot[2].0[1],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[1],
+                    self.omega_dot_body[1].0[1],
+                    self.omega_dot_body[2].0[1],
                 ],
                 omega_dot: [
                     [
@@ -1818,10 +1818,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[2], self.xdd[1].0[2], self.xdd[2].0[2]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[2],
-                    self.big_omega_dot[1].0[2],
-                    self.big_omega_dot[2].0[2],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[2],
+                    self.omega_dot_body[1].0[2],
+                    self.omega_dot_body[2].0[2],
                 ],
                 omega_dot: [
                     [
@@ -1835,10 +1835,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[3], self.xdd[1].0[3], self.xdd[2].0[3]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[3],
-                    self.big_omega_dot[1].0[3],
-                    self.big_omega_dot[2].0[3],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[3],
+                    self.omega_dot_body[1].0[3],
+                    self.omega_dot_body[2].0[3],
                 ],
                 omega_dot: [
                     [
@@ -1852,10 +1852,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[4],
+                    self.omega_dot_body[1].0[4],
+                    self.omega_dot_body[2].0[4],
                 ],
                 omega_dot: [
                     [
@@ -1869,10 +1869,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[5],
+                    self.omega_dot_body[1].0[5],
+                    self.omega_dot_body[2].0[5],
                 ],
                 omega_dot: [
                     [
@@ -1886,10 +1886,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[6],
+                    self.omega_dot_body[1].0[6],
+                    self.omega_dot_body[2].0[6],
                 ],
                 omega_dot: [
                     [
@@ -1903,10 +1903,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[7],
+                    self.omega_dot_body[1].0[7],
+                    self.omega_dot_body[2].0[7],
                 ],
                 omega_dot: [
                     [
@@ -1930,19 +1930,19 @@ impl Model {
         let mut out = Accel::ZERO;
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
-        let t2: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t3: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t4: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t2: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t3: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t4: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t5: f64 = k[10] * t1
             + u.f * k[11] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let tension_0: f64 = t5 * k[13];
         out.tension[0] = tension_0;
-        let t6: f64 = u.moment[0] - (s.big_omega[1] * t4 - s.big_omega[2] * t3);
+        let t6: f64 = u.moment[0] - (s.omega_body[1] * t4 - s.omega_body[2] * t3);
         let t7: f64 = s.q[0][0] * tension_0;
         let t8: f64 = s.q[0][1] * tension_0;
         let t9: f64 = s.q[0][2] * tension_0;
-        let t10: f64 = u.moment[1] - (s.big_omega[2] * t2 - s.big_omega[0] * t4);
-        let t11: f64 = u.moment[2] - (s.big_omega[0] * t3 - s.big_omega[1] * t2);
+        let t10: f64 = u.moment[1] - (s.omega_body[2] * t2 - s.omega_body[0] * t4);
+        let t11: f64 = u.moment[2] - (s.omega_body[0] * t3 - s.omega_body[1] * t2);
         let t12: f64 = k[11] * (t7 - s.r[0][2] * u.f);
         out.xdd[0] = t12;
         let t13: f64 = k[11] * (t8 - s.r[1][2] * u.f);
@@ -1958,9 +1958,9 @@ impl Model {
         out.omega_dot[0][1] = s.q[0][2] * t15 - s.q[0][0] * t17;
         out.omega_dot[0][2] = s.q[0][0] * t16 - s.q[0][1] * t15;
         out.xdd[2] = k[9] + t14;
-        out.big_omega_dot[0] = t6 * k[15] + t10 * k[16] + t11 * k[17];
-        out.big_omega_dot[1] = t6 * k[18] + t10 * k[19] + t11 * k[20];
-        out.big_omega_dot[2] = t6 * k[21] + t10 * k[22] + t11 * k[23];
+        out.omega_dot_body[0] = t6 * k[15] + t10 * k[16] + t11 * k[17];
+        out.omega_dot_body[1] = t6 * k[18] + t10 * k[19] + t11 * k[20];
+        out.omega_dot_body[2] = t6 * k[21] + t10 * k[22] + t11 * k[23];
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -2195,30 +2195,30 @@ impl Model {
         out.state[9][7] = t21;
         out.state[7][7] = s.q[0][2] * t21 - s.q[0][0] * t19;
         out.state[8][7] = s.q[0][0] * t20 - s.q[0][1] * t21;
-        let t22: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t23: f64 = k[6] * s.big_omega[0];
-        let t24: f64 = k[7] * s.big_omega[1];
-        let t25: f64 = t23 + t24 + k[8] * s.big_omega[2];
-        let t26: f64 = t23 + t25 - k[0] * s.big_omega[2];
-        let t27: f64 = k[3] * s.big_omega[0];
-        let t28: f64 = k[5] * s.big_omega[2];
-        let t29: f64 = t27 + k[4] * s.big_omega[1] + t28;
-        let t30: f64 = k[0] * s.big_omega[1] - (t27 + t29);
+        let t22: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t23: f64 = k[6] * s.omega_body[0];
+        let t24: f64 = k[7] * s.omega_body[1];
+        let t25: f64 = t23 + t24 + k[8] * s.omega_body[2];
+        let t26: f64 = t23 + t25 - k[0] * s.omega_body[2];
+        let t27: f64 = k[3] * s.omega_body[0];
+        let t28: f64 = k[5] * s.omega_body[2];
+        let t29: f64 = t27 + k[4] * s.omega_body[1] + t28;
+        let t30: f64 = k[0] * s.omega_body[1] - (t27 + t29);
         out.state[3][9] = k[15] * t22 + k[16] * t26 + k[17] * t30;
         out.state[4][9] = k[18] * t22 + k[19] * t26 + k[20] * t30;
         out.state[5][9] = k[21] * t22 + k[22] * t26 + k[23] * t30;
-        let t31: f64 = k[4] * s.big_omega[2] - (t24 + t25);
-        let t32: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t33: f64 = k[1] * s.big_omega[1];
-        let t34: f64 = k[2] * s.big_omega[2];
-        let t35: f64 = k[0] * s.big_omega[0] + t33 + t34;
-        let t36: f64 = t33 + t35 - k[4] * s.big_omega[0];
+        let t31: f64 = k[4] * s.omega_body[2] - (t24 + t25);
+        let t32: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t33: f64 = k[1] * s.omega_body[1];
+        let t34: f64 = k[2] * s.omega_body[2];
+        let t35: f64 = k[0] * s.omega_body[0] + t33 + t34;
+        let t36: f64 = t33 + t35 - k[4] * s.omega_body[0];
         out.state[3][10] = k[15] * t31 + k[16] * t32 + k[17] * t36;
         out.state[4][10] = k[18] * t31 + k[19] * t32 + k[20] * t36;
         out.state[5][10] = k[21] * t31 + k[22] * t32 + k[23] * t36;
-        let t37: f64 = t28 + t29 - k[8] * s.big_omega[1];
-        let t38: f64 = k[8] * s.big_omega[0] - (t34 + t35);
-        let t39: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t37: f64 = t28 + t29 - k[8] * s.omega_body[1];
+        let t38: f64 = k[8] * s.omega_body[0] - (t34 + t35);
+        let t39: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.state[3][11] = k[15] * t37 + k[16] * t38 + k[17] * t39;
         out.state[4][11] = k[18] * t37 + k[19] * t38 + k[20] * t39;
         out.state[5][11] = k[21] * t37 + k[22] * t38 + k[23] * t39;
@@ -2580,10 +2580,10 @@ impl Model {
         let t7: f64 = s.q[0][2] * t2;
         let t8: f64 = k[11] * (s.r[2][1] * u.f + t7);
         out.a[5][6] = t8;
-        let t9: f64 = s.big_omega[2] * 0.5;
+        let t9: f64 = s.omega_body[2] * 0.5;
         out.a[6][7] = t9;
         out.a[7][6] = -t9;
-        let t10: f64 = s.big_omega[1] * 0.5;
+        let t10: f64 = s.omega_body[1] * 0.5;
         out.a[8][6] = t10;
         let t11: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t12: f64 = s.q[0][0] * s.q[0][0];
@@ -2616,7 +2616,7 @@ impl Model {
         let t34: f64 = s.q[0][2] * t29;
         let t35: f64 = k[11] * (t34 - s.r[2][0] * u.f);
         out.a[5][7] = t35;
-        let t36: f64 = s.big_omega[0] * 0.5;
+        let t36: f64 = s.omega_body[0] * 0.5;
         out.a[7][8] = t36;
         out.a[8][7] = -t36;
         let t37: f64 = k[14] * (-(k[12] * t34) - t35);
@@ -2628,30 +2628,30 @@ impl Model {
         out.a[14][7] = t14 * t39 + t21 * t41 + t24 * t42;
         out.a[15][7] = t26 * t39 + t28 * t41 - s.q[0][1] * t42;
         out.a[6][8] = -t10;
-        let t43: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t44: f64 = k[6] * s.big_omega[0];
-        let t45: f64 = k[7] * s.big_omega[1];
-        let t46: f64 = t44 + t45 + k[8] * s.big_omega[2];
-        let t47: f64 = t44 + t46 - k[0] * s.big_omega[2];
-        let t48: f64 = k[3] * s.big_omega[0];
-        let t49: f64 = k[5] * s.big_omega[2];
-        let t50: f64 = t48 + k[4] * s.big_omega[1] + t49;
-        let t51: f64 = k[0] * s.big_omega[1] - (t48 + t50);
+        let t43: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t44: f64 = k[6] * s.omega_body[0];
+        let t45: f64 = k[7] * s.omega_body[1];
+        let t46: f64 = t44 + t45 + k[8] * s.omega_body[2];
+        let t47: f64 = t44 + t46 - k[0] * s.omega_body[2];
+        let t48: f64 = k[3] * s.omega_body[0];
+        let t49: f64 = k[5] * s.omega_body[2];
+        let t50: f64 = t48 + k[4] * s.omega_body[1] + t49;
+        let t51: f64 = k[0] * s.omega_body[1] - (t48 + t50);
         out.a[9][9] = k[15] * t43 + k[16] * t47 + k[17] * t51;
         out.a[10][9] = k[18] * t43 + k[19] * t47 + k[20] * t51;
         out.a[11][9] = k[21] * t43 + k[22] * t47 + k[23] * t51;
-        let t52: f64 = k[4] * s.big_omega[2] - (t45 + t46);
-        let t53: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t54: f64 = k[1] * s.big_omega[1];
-        let t55: f64 = k[2] * s.big_omega[2];
-        let t56: f64 = k[0] * s.big_omega[0] + t54 + t55;
-        let t57: f64 = t54 + t56 - k[4] * s.big_omega[0];
+        let t52: f64 = k[4] * s.omega_body[2] - (t45 + t46);
+        let t53: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t54: f64 = k[1] * s.omega_body[1];
+        let t55: f64 = k[2] * s.omega_body[2];
+        let t56: f64 = k[0] * s.omega_body[0] + t54 + t55;
+        let t57: f64 = t54 + t56 - k[4] * s.omega_body[0];
         out.a[9][10] = k[15] * t52 + k[16] * t53 + k[17] * t57;
         out.a[10][10] = k[18] * t52 + k[19] * t53 + k[20] * t57;
         out.a[11][10] = k[21] * t52 + k[22] * t53 + k[23] * t57;
-        let t58: f64 = t49 + t50 - k[8] * s.big_omega[1];
-        let t59: f64 = k[8] * s.big_omega[0] - (t55 + t56);
-        let t60: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t58: f64 = t49 + t50 - k[8] * s.omega_body[1];
+        let t59: f64 = k[8] * s.omega_body[0] - (t55 + t56);
+        let t60: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.a[9][11] = k[15] * t58 + k[16] * t59 + k[17] * t60;
         out.a[10][11] = k[18] * t58 + k[19] * t59 + k[20] * t60;
         out.a[11][11] = k[21] * t58 + k[22] * t59 + k[23] * t60;
@@ -2798,9 +2798,9 @@ impl Model {
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let t3: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t4: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t5: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t3: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t4: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t5: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t6: f64 = k[24] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t7: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t8: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
@@ -2825,9 +2825,9 @@ impl Model {
         let t25: f64 = s.q[0][2] * t21 - s.q[0][0] * t23;
         let t26: f64 = s.q[0][0] * t22 - s.q[0][1] * t21;
         let t27: f64 = k[9] + t20;
-        let t28: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t29: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t30: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t28: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t29: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t30: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t31: f64 = s.v[2] * gains.k_x + gains.k_v * t27;
         let t32: f64 = s.omega[0][1] * t9 + s.q[0][2] * t25 - (s.omega[0][2] * t8 + s.q[0][1] * t26);
         let t33: f64 = s.omega[0][2] * t7 + s.q[0][0] * t26 - (s.omega[0][0] * t9 + s.q[0][2] * t24);
@@ -3045,28 +3045,29 @@ impl Model {
         let t214: f64 = t189 * t202 + t191 * t205 + t193 * t208;
         let t215: f64 = t189 * t203 + t191 * t206 + t193 * t209;
         let t216: f64 = t189 * t204 + t191 * t207 + t193 * t210;
-        let t217: f64 = s.big_omega[0] - t214;
-        let t218: f64 = s.big_omega[1] - t215;
-        let t219: f64 = s.big_omega[2] - t216;
-        let t220: f64 = s.big_omega[1] * t216 - s.big_omega[2] * t215
+        let t217: f64 = s.omega_body[0] - t214;
+        let t218: f64 = s.omega_body[1] - t215;
+        let t219: f64 = s.omega_body[2] - t216;
+        let t220: f64 = s.omega_body[1] * t216 - s.omega_body[2] * t215
             - (t195 * t202 + t197 * t205 + t199 * t208);
-        let t221: f64 = s.big_omega[2] * t214 - s.big_omega[0] * t216
+        let t221: f64 = s.omega_body[2] * t214 - s.omega_body[0] * t216
             - (t195 * t203 + t197 * t206 + t199 * t209);
-        let t222: f64 = s.big_omega[0] * t215 - s.big_omega[1] * t214
+        let t222: f64 = s.omega_body[0] * t215 - s.omega_body[1] * t214
             - (t195 * t204 + t197 * t207 + t199 * t210);
-        let t223: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
-            - (gains.k_r * t211 + gains.k_big_omega * t217)
-            - (k[0] * t220 + k[1] * t221 + k[2] * t222);
-        let t224: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
-            - (gains.k_r * t212 + gains.k_big_omega * t218)
-            - (k[3] * t220 + k[4] * t221 + k[5] * t222);
-        let t225: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
-            - (gains.k_r * t213 + gains.k_big_omega * t219)
-            - (k[6] * t220 + k[7] * t221 + k[8] * t222);
+        let t223: f64 = s.omega_body[1] * t5 - s.omega_body[2] * t4
+            - (gains.k_r * t211 + gains.k_omega_body * t217);
+        let t224: f64 = s.omega_body[2] * t3 - s.omega_body[0] * t5
+            - (gains.k_r * t212 + gains.k_omega_body * t218);
+        let t225: f64 = s.omega_body[0] * t4 - s.omega_body[1] * t3
+            - (gains.k_r * t213 + gains.k_omega_body * t219);
         let code: Real = t201;
         Control {
             f: -t12,
-            moment: [t223, t224, t225],
+            moment: [
+                t223 - (k[0] * t220 + k[1] * t221 + k[2] * t222),
+                t224 - (k[3] * t220 + k[4] * t221 + k[5] * t222),
+                t225 - (k[6] * t220 + k[7] * t221 + k[8] * t222),
+            ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -3078,10 +3079,10 @@ impl Model {
             a_dot: [t34, t35, -t31],
             a_ddot: [t62, t63, -t54],
             r_c: [[t171, t173, t175], [t177, t179, t181], [t183, t185, t187]],
-            big_omega_c: [t189, t191, t193],
-            big_omega_c_dot: [t195, t197, t199],
+            omega_body_c: [t189, t191, t193],
+            omega_body_c_dot: [t195, t197, t199],
             e_r: [t211, t212, t213],
-            e_big_omega: [t217, t218, t219],
+            e_omega_body: [t217, t218, t219],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -3274,7 +3275,7 @@ impl Model {
                 x: [t49, t50, t51],
                 v: [t52, t53, t54],
                 r: [[t117, t108, t78], [t118, t109, t79], [t119, t110, t80]],
-                big_omega: [t132, t133, t134],
+                omega_body: [t132, t133, t134],
                 q: [[t37, t38, t39]],
                 omega: [
                     [t38 * t42 - t39 * t41, t39 * t40 - t37 * t42, t37 * t41 - t38 * t40],
@@ -3291,7 +3292,7 @@ impl Model {
                 ],
             },
             tension: [t27],
-            big_omega_dot: [t135, t136, t137],
+            omega_dot_body: [t135, t136, t137],
             reference: Reference {
                 x: [
                     [t49, t50, t51],
@@ -3345,15 +3346,15 @@ impl Model {
         let t1: f64 = s.omega[0][0] * s.omega[0][0] + s.omega[0][1] * s.omega[0][1]
             + s.omega[0][2] * s.omega[0][2];
         let t2: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
-        let t3: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t4: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t5: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t3: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t4: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t5: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t6: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t7: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t8: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
-        let t9: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t10: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t11: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t9: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t10: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t11: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t12: f64 = s.q[0][0] * t9 + s.r[0][2] * t6 + (s.q[0][1] * t10 + s.r[1][2] * t7)
             + (s.q[0][2] * t11 + s.r[2][2] * t8);
         let t13: f64 = s.v[0] - reference.x[1][0];
@@ -3616,28 +3617,29 @@ impl Model {
         let t227: f64 = t202 * t215 + t204 * t218 + t206 * t221;
         let t228: f64 = t202 * t216 + t204 * t219 + t206 * t222;
         let t229: f64 = t202 * t217 + t204 * t220 + t206 * t223;
-        let t230: f64 = s.big_omega[0] - t227;
-        let t231: f64 = s.big_omega[1] - t228;
-        let t232: f64 = s.big_omega[2] - t229;
-        let t233: f64 = s.big_omega[1] * t229 - s.big_omega[2] * t228
+        let t230: f64 = s.omega_body[0] - t227;
+        let t231: f64 = s.omega_body[1] - t228;
+        let t232: f64 = s.omega_body[2] - t229;
+        let t233: f64 = s.omega_body[1] * t229 - s.omega_body[2] * t228
             - (t208 * t215 + t210 * t218 + t212 * t221);
-        let t234: f64 = s.big_omega[2] * t227 - s.big_omega[0] * t229
+        let t234: f64 = s.omega_body[2] * t227 - s.omega_body[0] * t229
             - (t208 * t216 + t210 * t219 + t212 * t222);
-        let t235: f64 = s.big_omega[0] * t228 - s.big_omega[1] * t227
+        let t235: f64 = s.omega_body[0] * t228 - s.omega_body[1] * t227
             - (t208 * t217 + t210 * t220 + t212 * t223);
-        let t236: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
-            - (gains.k_r * t224 + gains.k_big_omega * t230)
-            - (k[0] * t233 + k[1] * t234 + k[2] * t235);
-        let t237: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
-            - (gains.k_r * t225 + gains.k_big_omega * t231)
-            - (k[3] * t233 + k[4] * t234 + k[5] * t235);
-        let t238: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
-            - (gains.k_r * t226 + gains.k_big_omega * t232)
-            - (k[6] * t233 + k[7] * t234 + k[8] * t235);
+        let t236: f64 = s.omega_body[1] * t5 - s.omega_body[2] * t4
+            - (gains.k_r * t224 + gains.k_omega_body * t230);
+        let t237: f64 = s.omega_body[2] * t3 - s.omega_body[0] * t5
+            - (gains.k_r * t225 + gains.k_omega_body * t231);
+        let t238: f64 = s.omega_body[0] * t4 - s.omega_body[1] * t3
+            - (gains.k_r * t226 + gains.k_omega_body * t232);
         let code: Real = t214;
         Control {
             f: -t21,
-            moment: [t236, t237, t238],
+            moment: [
+                t236 - (k[0] * t233 + k[1] * t234 + k[2] * t235),
+                t237 - (k[3] * t233 + k[4] * t234 + k[5] * t235),
+                t238 - (k[6] * t233 + k[7] * t234 + k[8] * t235),
+            ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -3649,10 +3651,10 @@ impl Model {
             a_dot: [t44, t45, t41],
             a_ddot: [t71, t72, t68],
             r_c: [[t184, t186, t188], [t190, t192, t194], [t196, t198, t200]],
-            big_omega_c: [t202, t204, t206],
-            big_omega_c_dot: [t208, t210, t212],
+            omega_body_c: [t202, t204, t206],
+            omega_body_c_dot: [t208, t210, t212],
             e_r: [t224, t225, t226],
-            e_big_omega: [t230, t231, t232],
+            e_omega_body: [t230, t231, t232],
         }
     }
     /// The payload's position, velocity and acceleration at state `s` under input `u`
@@ -3854,9 +3856,9 @@ impl Model {
         let t63: f64 = t19 + (t56 * t26 + t58 * t35);
         let t64: f64 = t25 + (t56 * t34 + t58 * t38);
         let t65: f64 = t22 + (t56 * t33 + t58 * t41);
-        let t66: f64 = s.big_omega[0] * t2;
-        let t67: f64 = s.big_omega[1] * t2;
-        let t68: f64 = s.big_omega[2] * t2;
+        let t66: f64 = s.omega_body[0] * t2;
+        let t67: f64 = s.omega_body[1] * t2;
+        let t68: f64 = s.omega_body[2] * t2;
         let t69: f64 = 0.5 * sqrt(1e-30 + (t66 * t66 + t67 * t67 + t68 * t68));
         let t70: f64 = cos(t69);
         let t71: f64 = sin(t69);
@@ -3910,18 +3912,18 @@ impl Model {
         let t115: f64 = t108 + (t49 * t111 + t51 * t114);
         let t116: f64 = t37 * t111 - t40 * t109;
         let t117: f64 = t106 + (t49 * t110 + t51 * t116);
-        let t118: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t119: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t120: f64 = u.moment[0] - (s.big_omega[1] * t118 - s.big_omega[2] * t119);
-        let t121: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t122: f64 = u.moment[1] - (s.big_omega[2] * t121 - s.big_omega[0] * t118);
-        let t123: f64 = u.moment[2] - (s.big_omega[0] * t119 - s.big_omega[1] * t121);
+        let t118: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t119: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t120: f64 = u.moment[0] - (s.omega_body[1] * t118 - s.omega_body[2] * t119);
+        let t121: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t122: f64 = u.moment[1] - (s.omega_body[2] * t121 - s.omega_body[0] * t118);
+        let t123: f64 = u.moment[2] - (s.omega_body[0] * t119 - s.omega_body[1] * t121);
         let t124: f64 = t120 * k[15] + t122 * k[16] + t123 * k[17];
-        let t125: f64 = s.big_omega[0] + t124 * t2;
+        let t125: f64 = s.omega_body[0] + t124 * t2;
         let t126: f64 = t120 * k[21] + t122 * k[22] + t123 * k[23];
-        let t127: f64 = s.big_omega[2] + t126 * t2;
+        let t127: f64 = s.omega_body[2] + t126 * t2;
         let t128: f64 = t120 * k[18] + t122 * k[19] + t123 * k[20];
-        let t129: f64 = s.big_omega[1] + t128 * t2;
+        let t129: f64 = s.omega_body[1] + t128 * t2;
         let t130: f64 = t67 * t127 - t68 * t129;
         let t131: f64 = (1.0 - t69 * t70 * (1.0 / t71)) * (t72 * (0.25 * t72));
         let t132: f64 = t66 * t129 - t67 * t125;
@@ -4024,11 +4026,11 @@ impl Model {
         let t219: f64 = u.moment[1] - (t127 * t218 - t125 * t215);
         let t220: f64 = u.moment[2] - (t125 * t216 - t129 * t218);
         let t221: f64 = k[15] * t217 + k[16] * t219 + k[17] * t220;
-        let t222: f64 = s.big_omega[0] + t2 * t221;
+        let t222: f64 = s.omega_body[0] + t2 * t221;
         let t223: f64 = k[21] * t217 + k[22] * t219 + k[23] * t220;
-        let t224: f64 = s.big_omega[2] + t2 * t223;
+        let t224: f64 = s.omega_body[2] + t2 * t223;
         let t225: f64 = k[18] * t217 + k[19] * t219 + k[20] * t220;
-        let t226: f64 = s.big_omega[1] + t2 * t225;
+        let t226: f64 = s.omega_body[1] + t2 * t225;
         let t227: f64 = t137 * t224 - t139 * t226;
         let t228: f64 = (1.0 - t140 * t141 * (1.0 / t142)) * (t143 * (0.25 * t143));
         let t229: f64 = t135 * t226 - t137 * t222;
@@ -4076,22 +4078,22 @@ impl Model {
         let t264: f64 = u.moment[1] - (t224 * t263 - t222 * t260);
         let t265: f64 = u.moment[2] - (t222 * t261 - t226 * t263);
         let t266: f64 = k[15] * t262 + k[16] * t264 + k[17] * t265;
-        let t267: f64 = s.big_omega[0] + dt * t266;
+        let t267: f64 = s.omega_body[0] + dt * t266;
         let t268: f64 = k[21] * t262 + k[22] * t264 + k[23] * t265;
-        let t269: f64 = s.big_omega[2] + dt * t268;
+        let t269: f64 = s.omega_body[2] + dt * t268;
         let t270: f64 = k[18] * t262 + k[19] * t264 + k[20] * t265;
-        let t271: f64 = s.big_omega[1] + dt * t270;
+        let t271: f64 = s.omega_body[1] + dt * t270;
         let t272: f64 = t234 * t269 - t236 * t271;
         let t273: f64 = (1.0 - t237 * t238 * (1.0 / t239)) * (t240 * (0.25 * t240));
         let t274: f64 = t232 * t271 - t234 * t267;
         let t275: f64 = t236 * t267 - t232 * t269;
-        let t276: f64 = s.big_omega[0] + (t267 + 0.5 * t272 + t273 * (t234 * t274 - t236 * t275))
+        let t276: f64 = s.omega_body[0] + (t267 + 0.5 * t272 + t273 * (t234 * t274 - t236 * t275))
             + 2.0 * (t134 + t231);
         let t277: f64 = t1 * t276;
-        let t278: f64 = s.big_omega[1] + (t271 + 0.5 * t275 + t273 * (t236 * t272 - t232 * t274))
+        let t278: f64 = s.omega_body[1] + (t271 + 0.5 * t275 + t273 * (t236 * t272 - t232 * t274))
             + 2.0 * (t136 + t233);
         let t279: f64 = t1 * t278;
-        let t280: f64 = s.big_omega[2] + (t269 + 0.5 * t274 + t273 * (t232 * t275 - t234 * t272))
+        let t280: f64 = s.omega_body[2] + (t269 + 0.5 * t274 + t273 * (t232 * t275 - t234 * t272))
             + 2.0 * (t138 + t235);
         let t281: f64 = t1 * t280;
         let t282: f64 = 0.5 * sqrt(1e-30 + (t277 * t277 + t279 * t279 + t281 * t281));
@@ -4122,15 +4124,15 @@ impl Model {
         let t298: f64 = k[0] * t267 + k[1] * t271 + k[2] * t269;
         let t299: f64 = u.moment[1] - (t269 * t298 - t267 * t295);
         let t300: f64 = u.moment[2] - (t267 * t296 - t271 * t298);
-        let t301: f64 = s.big_omega[0]
+        let t301: f64 = s.omega_body[0]
             + t1 * (t124 + (k[15] * t297 + k[16] * t299 + k[17] * t300) + 2.0 * (t221 + t266));
-        out.state.big_omega[0] = t301;
-        let t302: f64 = s.big_omega[1]
+        out.state.omega_body[0] = t301;
+        let t302: f64 = s.omega_body[1]
             + t1 * (t128 + (k[18] * t297 + k[19] * t299 + k[20] * t300) + 2.0 * (t225 + t270));
-        out.state.big_omega[1] = t302;
-        let t303: f64 = s.big_omega[2]
+        out.state.omega_body[1] = t302;
+        let t303: f64 = s.omega_body[2]
             + t1 * (t126 + (k[21] * t297 + k[22] * t299 + k[23] * t300) + 2.0 * (t223 + t268));
-        out.state.big_omega[2] = t303;
+        out.state.omega_body[2] = t303;
         let t304: f64 = (1.0 - t176 * t177 * (1.0 / t178)) * (t179 * (0.25 * t179));
         let t305: f64 = t1
             * (s.omega[0][0] + (t201 + 0.5 * t206 + t304 * t209) + 2.0 * (t36 + t170));
@@ -4191,9 +4193,9 @@ impl Model {
         let t10: f64 = s.q[0][1] * t9 - s.q[0][2] * t7;
         let t11: f64 = s.q[0][2] * t5 - s.q[0][0] * t9;
         let t12: f64 = s.q[0][0] * t7 - s.q[0][1] * t5;
-        let t13: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t14: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t15: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t13: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t14: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t15: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t16: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t17: f64 = s.q[0][0] * s.q[0][0];
         let t18: f64 = 1.0 / (1.0 - s.q[0][2]);
@@ -4208,9 +4210,9 @@ impl Model {
         let t27: f64 = if s.q[0][2] >= 0.0 { 1.0 - t16 * t26 } else { t18 * t26 - 1.0 };
         let t28: f64 = 0.5 * dt;
         let t29: f64 = s.q[0][1] * t11 + s.q[0][0] * t10 + s.q[0][2] * t12;
-        let t30: f64 = s.big_omega[0] * t28;
-        let t31: f64 = s.big_omega[1] * t28;
-        let t32: f64 = s.big_omega[2] * t28;
+        let t30: f64 = s.omega_body[0] * t28;
+        let t31: f64 = s.omega_body[1] * t28;
+        let t32: f64 = s.omega_body[2] * t28;
         let t33: f64 = s.omega[0][0] * t28;
         let t34: f64 = s.omega[0][1] * t28;
         let t35: f64 = s.omega[0][2] * t28;
@@ -4259,12 +4261,12 @@ impl Model {
         let t78: f64 = s.r[2][0] * t31 - s.r[2][1] * t30;
         let t79: f64 = t31 * t76 - t30 * t77;
         let t80: f64 = s.r[2][2] + (t42 * t78 + t44 * t79);
-        let t81: f64 = u.moment[0] - (s.big_omega[1] * t15 - s.big_omega[2] * t14);
-        let t82: f64 = u.moment[1] - (s.big_omega[2] * t13 - s.big_omega[0] * t15);
-        let t83: f64 = u.moment[2] - (s.big_omega[0] * t14 - s.big_omega[1] * t13);
-        let t84: f64 = s.big_omega[0] + (t81 * k[15] + t82 * k[16] + t83 * k[17]) * t28;
-        let t85: f64 = s.big_omega[1] + (t81 * k[18] + t82 * k[19] + t83 * k[20]) * t28;
-        let t86: f64 = s.big_omega[2] + (t81 * k[21] + t82 * k[22] + t83 * k[23]) * t28;
+        let t81: f64 = u.moment[0] - (s.omega_body[1] * t15 - s.omega_body[2] * t14);
+        let t82: f64 = u.moment[1] - (s.omega_body[2] * t13 - s.omega_body[0] * t15);
+        let t83: f64 = u.moment[2] - (s.omega_body[0] * t14 - s.omega_body[1] * t13);
+        let t84: f64 = s.omega_body[0] + (t81 * k[15] + t82 * k[16] + t83 * k[17]) * t28;
+        let t85: f64 = s.omega_body[1] + (t81 * k[18] + t82 * k[19] + t83 * k[20]) * t28;
+        let t86: f64 = s.omega_body[2] + (t81 * k[21] + t82 * k[22] + t83 * k[23]) * t28;
         let t87: f64 = s.q[0][2] * t34 - s.q[0][1] * t35;
         let t88: f64 = s.q[0][0] * t35 - s.q[0][2] * t33;
         let t89: f64 = s.q[0][1] * t33 - s.q[0][0] * t34;
@@ -4379,9 +4381,9 @@ impl Model {
         let t198: f64 = u.moment[0] - (t85 * t124 - t86 * t123);
         let t199: f64 = u.moment[1] - (t86 * t122 - t84 * t124);
         let t200: f64 = u.moment[2] - (t84 * t123 - t85 * t122);
-        let t201: f64 = s.big_omega[0] + t28 * (k[15] * t198 + k[16] * t199 + k[17] * t200);
-        let t202: f64 = s.big_omega[1] + t28 * (k[18] * t198 + k[19] * t199 + k[20] * t200);
-        let t203: f64 = s.big_omega[2] + t28 * (k[21] * t198 + k[22] * t199 + k[23] * t200);
+        let t201: f64 = s.omega_body[0] + t28 * (k[15] * t198 + k[16] * t199 + k[17] * t200);
+        let t202: f64 = s.omega_body[1] + t28 * (k[18] * t198 + k[19] * t199 + k[20] * t200);
+        let t203: f64 = s.omega_body[2] + t28 * (k[21] * t198 + k[22] * t199 + k[23] * t200);
         let t204: f64 = s.q[0][2] * t150 - s.q[0][1] * t152;
         let t205: f64 = s.q[0][0] * t152 - s.q[0][2] * t148;
         let t206: f64 = s.q[0][1] * t148 - s.q[0][0] * t150;
@@ -4496,9 +4498,9 @@ impl Model {
         let t315: f64 = u.moment[0] - (t202 * t241 - t203 * t240);
         let t316: f64 = u.moment[1] - (t203 * t239 - t201 * t241);
         let t317: f64 = u.moment[2] - (t201 * t240 - t202 * t239);
-        let t318: f64 = s.big_omega[0] + dt * (k[15] * t315 + k[16] * t316 + k[17] * t317);
-        let t319: f64 = s.big_omega[1] + dt * (k[18] * t315 + k[19] * t316 + k[20] * t317);
-        let t320: f64 = s.big_omega[2] + dt * (k[21] * t315 + k[22] * t316 + k[23] * t317);
+        let t318: f64 = s.omega_body[0] + dt * (k[15] * t315 + k[16] * t316 + k[17] * t317);
+        let t319: f64 = s.omega_body[1] + dt * (k[18] * t315 + k[19] * t316 + k[20] * t317);
+        let t320: f64 = s.omega_body[2] + dt * (k[21] * t315 + k[22] * t316 + k[23] * t317);
         let t321: f64 = s.q[0][2] * t267 - s.q[0][1] * t269;
         let t322: f64 = s.q[0][0] * t269 - s.q[0][2] * t265;
         let t323: f64 = s.q[0][1] * t265 - s.q[0][0] * t267;
@@ -4555,11 +4557,11 @@ impl Model {
         let t374: f64 = s.q[0][0] * t371 + s.q[0][1] * t372 + s.q[0][2] * t373;
         let t375: f64 = 0.16666666666666666 * dt;
         let t376: f64 = t375
-            * (s.big_omega[0] + (t318 + 0.5 * t359 + t284 * t362) + 2.0 * (t141 + t258));
+            * (s.omega_body[0] + (t318 + 0.5 * t359 + t284 * t362) + 2.0 * (t141 + t258));
         let t377: f64 = t375
-            * (s.big_omega[1] + (t319 + 0.5 * t360 + t284 * t363) + 2.0 * (t143 + t260));
+            * (s.omega_body[1] + (t319 + 0.5 * t360 + t284 * t363) + 2.0 * (t143 + t260));
         let t378: f64 = t375
-            * (s.big_omega[2] + (t320 + 0.5 * t361 + t284 * t364) + 2.0 * (t145 + t262));
+            * (s.omega_body[2] + (t320 + 0.5 * t361 + t284 * t364) + 2.0 * (t145 + t262));
         let t379: f64 = t375
             * (s.omega[0][0] + (t331 + 0.5 * t336 + t299 * t339) + 2.0 * (t147 + t264));
         let t380: f64 = t375
@@ -4861,12 +4863,12 @@ impl Model {
             let v158: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
             let v159: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
             let v160: f64 = d[17]
-                - (t15 * d[10] + s.big_omega[1] * v158 - (t14 * d[11] + s.big_omega[2] * v159));
+                - (t15 * d[10] + s.omega_body[1] * v158 - (t14 * d[11] + s.omega_body[2] * v159));
             let v161: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
             let v162: f64 = d[18]
-                - (t13 * d[11] + s.big_omega[2] * v161 - (t15 * d[9] + s.big_omega[0] * v158));
+                - (t13 * d[11] + s.omega_body[2] * v161 - (t15 * d[9] + s.omega_body[0] * v158));
             let v163: f64 = d[19]
-                - (t14 * d[9] + s.big_omega[0] * v159 - (t13 * d[10] + s.big_omega[1] * v161));
+                - (t14 * d[9] + s.omega_body[0] * v159 - (t13 * d[10] + s.omega_body[1] * v161));
             let v164: f64 = k[15] * v160 + k[16] * v162 + k[17] * v163;
             let v165: f64 = d[9] + t28 * v164;
             let v166: f64 = k[21] * v160 + k[22] * v162 + k[23] * v163;
@@ -5365,15 +5367,15 @@ impl BatchModel {
         let t7: Lanes = s.q[0][2] * tension_0;
         let t8: Lanes = k[11] * (t7 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t8;
-        let t9: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t10: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t11: Lanes = u.moment[0] - (s.big_omega[1] * t9 - s.big_omega[2] * t10);
-        let t12: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t13: Lanes = u.moment[1] - (s.big_omega[2] * t12 - s.big_omega[0] * t9);
-        let t14: Lanes = u.moment[2] - (s.big_omega[0] * t10 - s.big_omega[1] * t12);
-        out.big_omega_dot[0] = t11 * k[15] + t13 * k[16] + t14 * k[17];
-        out.big_omega_dot[1] = t11 * k[18] + t13 * k[19] + t14 * k[20];
-        out.big_omega_dot[2] = t11 * k[21] + t13 * k[22] + t14 * k[23];
+        let t9: Lanes = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t10: Lanes = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t11: Lanes = u.moment[0] - (s.omega_body[1] * t9 - s.omega_body[2] * t10);
+        let t12: Lanes = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t13: Lanes = u.moment[1] - (s.omega_body[2] * t12 - s.omega_body[0] * t9);
+        let t14: Lanes = u.moment[2] - (s.omega_body[0] * t10 - s.omega_body[1] * t12);
+        out.omega_dot_body[0] = t11 * k[15] + t13 * k[16] + t14 * k[17];
+        out.omega_dot_body[1] = t11 * k[18] + t13 * k[19] + t14 * k[20];
+        out.omega_dot_body[2] = t11 * k[21] + t13 * k[22] + t14 * k[23];
         let t15: Lanes = k[14] * (-(k[12] * t7) - t8);
         out.qdd[0][2] = t15;
         let t16: Lanes = k[14] * (-(k[12] * t5) - t6);
@@ -5412,24 +5414,24 @@ impl BatchModel {
         let t8: Half = s.q[0][2].half::<H>() * tension_0;
         let t9: Half = k[11].half::<H>() * (t8 - s.r[2][2].half::<H>() * u.f.half::<H>());
         out.xdd[2].set_half::<H>(k[9].half::<H>() + t9);
-        let t10: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
-            + k[7].half::<H>() * s.big_omega[1].half::<H>();
-        let t11: Half = t10 + k[8].half::<H>() * s.big_omega[2].half::<H>();
-        let t12: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
-            + k[4].half::<H>() * s.big_omega[1].half::<H>();
-        let t13: Half = t12 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t10: Half = k[6].half::<H>() * s.omega_body[0].half::<H>()
+            + k[7].half::<H>() * s.omega_body[1].half::<H>();
+        let t11: Half = t10 + k[8].half::<H>() * s.omega_body[2].half::<H>();
+        let t12: Half = k[3].half::<H>() * s.omega_body[0].half::<H>()
+            + k[4].half::<H>() * s.omega_body[1].half::<H>();
+        let t13: Half = t12 + k[5].half::<H>() * s.omega_body[2].half::<H>();
         let t14: Half = u.moment[0].half::<H>()
-            - (s.big_omega[1].half::<H>() * t11 - s.big_omega[2].half::<H>() * t13);
-        let t15: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
-            + k[1].half::<H>() * s.big_omega[1].half::<H>();
-        let t16: Half = t15 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+            - (s.omega_body[1].half::<H>() * t11 - s.omega_body[2].half::<H>() * t13);
+        let t15: Half = k[0].half::<H>() * s.omega_body[0].half::<H>()
+            + k[1].half::<H>() * s.omega_body[1].half::<H>();
+        let t16: Half = t15 + k[2].half::<H>() * s.omega_body[2].half::<H>();
         let t17: Half = u.moment[1].half::<H>()
-            - (s.big_omega[2].half::<H>() * t16 - s.big_omega[0].half::<H>() * t11);
+            - (s.omega_body[2].half::<H>() * t16 - s.omega_body[0].half::<H>() * t11);
         let t18: Half = u.moment[2].half::<H>()
-            - (s.big_omega[0].half::<H>() * t13 - s.big_omega[1].half::<H>() * t16);
-        out.big_omega_dot[0].set_half::<H>(t14 * k[15].half::<H>() + t17 * k[16].half::<H>() + t18 * k[17].half::<H>());
-        out.big_omega_dot[1].set_half::<H>(t14 * k[18].half::<H>() + t17 * k[19].half::<H>() + t18 * k[20].half::<H>());
-        out.big_omega_dot[2].set_half::<H>(t14 * k[21].half::<H>() + t17 * k[22].half::<H>() + t18 * k[23].half::<H>());
+            - (s.omega_body[0].half::<H>() * t13 - s.omega_body[1].half::<H>() * t16);
+        out.omega_dot_body[0].set_half::<H>(t14 * k[15].half::<H>() + t17 * k[16].half::<H>() + t18 * k[17].half::<H>());
+        out.omega_dot_body[1].set_half::<H>(t14 * k[18].half::<H>() + t17 * k[19].half::<H>() + t18 * k[20].half::<H>());
+        out.omega_dot_body[2].set_half::<H>(t14 * k[21].half::<H>() + t17 * k[22].half::<H>() + t18 * k[23].half::<H>());
         let t19: Half = k[14].half::<H>() * (-(k[12].half::<H>() * t8) - t9);
         out.qdd[0][2].set_half::<H>(t19);
         let t20: Half = k[14].half::<H>() * (-(k[12].half::<H>() * t6) - t7);
@@ -5481,36 +5483,36 @@ impl BatchModel {
             out.xdd[2] = k[9] + t8;
             let t9: Lanes = F::mul_add(
                 k[8],
-                s.big_omega[2],
-                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[7], s.omega_body[1], k[6] * s.omega_body[0]),
             );
             let t10: Lanes = F::mul_add(
                 k[5],
-                s.big_omega[2],
-                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[4], s.omega_body[1], k[3] * s.omega_body[0]),
             );
             let t11: Lanes = u.moment[0]
-                - F::neg_mul_add(s.big_omega[2], t10, s.big_omega[1] * t9);
+                - F::neg_mul_add(s.omega_body[2], t10, s.omega_body[1] * t9);
             let t12: Lanes = F::mul_add(
                 k[2],
-                s.big_omega[2],
-                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[1], s.omega_body[1], k[0] * s.omega_body[0]),
             );
             let t13: Lanes = u.moment[1]
-                - F::neg_mul_add(s.big_omega[0], t9, s.big_omega[2] * t12);
+                - F::neg_mul_add(s.omega_body[0], t9, s.omega_body[2] * t12);
             let t14: Lanes = u.moment[2]
-                - F::neg_mul_add(s.big_omega[1], t12, s.big_omega[0] * t10);
-            out.big_omega_dot[0] = F::mul_add(
+                - F::neg_mul_add(s.omega_body[1], t12, s.omega_body[0] * t10);
+            out.omega_dot_body[0] = F::mul_add(
                 t14,
                 k[17],
                 F::mul_add(t13, k[16], t11 * k[15]),
             );
-            out.big_omega_dot[1] = F::mul_add(
+            out.omega_dot_body[1] = F::mul_add(
                 t14,
                 k[20],
                 F::mul_add(t13, k[19], t11 * k[18]),
             );
-            out.big_omega_dot[2] = F::mul_add(
+            out.omega_dot_body[2] = F::mul_add(
                 t14,
                 k[23],
                 F::mul_add(t13, k[22], t11 * k[21]),

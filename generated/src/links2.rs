@@ -235,7 +235,7 @@ pub struct State {
     /// Attitude `R` (body to inertial), rows.
     pub r: [[Real; 3]; 3],
     /// Body angular velocity `Omega`.
-    pub big_omega: [Real; 3],
+    pub omega_body: [Real; 3],
     /// Unit link directions `q_i`, from the quadrotor toward the payload.
     pub q: [[Real; 3]; LINKS],
     /// Link angular velocities `omega_i` (inertial), perpendicular to `q_i`.
@@ -247,7 +247,7 @@ impl State {
         x: [0.0; 3],
         v: [0.0; 3],
         r: [[0.0; 3]; 3],
-        big_omega: [0.0; 3],
+        omega_body: [0.0; 3],
         q: [[0.0; 3]; LINKS],
         omega: [[0.0; 3]; LINKS],
     };
@@ -266,7 +266,7 @@ pub struct Accel {
     /// Quadrotor acceleration `x_ddot`.
     pub xdd: [Real; 3],
     /// Body angular acceleration `Omega_dot`, eq. (Wdot).
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// Link angular accelerations `omega_dot_i` (perpendicular to `q_i`).
     pub omega_dot: [[Real; 3]; LINKS],
     /// Second derivatives `q_ddot_i`.
@@ -278,7 +278,7 @@ impl Accel {
     /// All zeros (the starting value `Model::forward_dynamics` fills in).
     pub const ZERO: Accel = Accel {
         xdd: [0.0; 3],
-        big_omega_dot: [0.0; 3],
+        omega_dot_body: [0.0; 3],
         omega_dot: [[0.0; 3]; LINKS],
         qdd: [[0.0; 3]; LINKS],
         tension: [0.0; LINKS],
@@ -291,7 +291,7 @@ impl Accel {
         let values = self
             .xdd
             .iter()
-            .chain(self.big_omega_dot.iter())
+            .chain(self.omega_dot_body.iter())
             .chain(self.omega_dot.iter().flatten())
             .chain(self.qdd.iter().flatten())
             .chain(self.tension.iter());
@@ -349,7 +349,7 @@ pub struct Gains {
     /// Attitude gain `k_R / eps^2`.
     pub k_r: Real,
     /// Body-rate gain `k_Omega / eps`.
-    pub k_big_omega: Real,
+    pub k_omega_body: Real,
 }
 /// The set point of the controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -387,13 +387,13 @@ pub struct Control {
     /// Commanded attitude `R_c`, rows.
     pub r_c: [[Real; 3]; 3],
     /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
-    pub big_omega_c: [Real; 3],
+    pub omega_body_c: [Real; 3],
     /// Its time derivative.
-    pub big_omega_c_dot: [Real; 3],
+    pub omega_body_c_dot: [Real; 3],
     /// Attitude error `e_R`.
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
-    pub e_big_omega: [Real; 3],
+    pub e_omega_body: [Real; 3],
 }
 /// What the flat map reads: the payload position's derivatives and the heading's
 /// (raw derivatives, not Taylor coefficients).
@@ -428,7 +428,7 @@ pub struct Flat {
     /// Link tensions `T_i = |F_i|`.
     pub tension: [Real; LINKS],
     /// `Omega_dot = vee(R^T R'')`.
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// The reference of [`Model::track`].
     pub reference: Reference,
 }
@@ -520,9 +520,9 @@ pub enum CallError {
     /// stand-ins where a check failed).
     Status(usize),
 }
-/// How [`Function::call`] is called: the inputs, then the outputs, as flat slices.
+/// How [`Function::call`] is called: the inputs, then the outputs, as slices.
 pub type FunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>;
-/// One function of this module called through flat slices (the layouts of the generated
+/// One function of this module called through slices (the layouts of the generated
 /// crate's slice API and of the C ABI), for callers that choose it at run time.
 #[derive(Clone, Copy, Debug)]
 pub struct Function {
@@ -627,7 +627,7 @@ fn read_state(state: &[Real]) -> Result<State, CallError> {
             [state[9], state[10], state[11]],
             [state[12], state[13], state[14]],
         ],
-        big_omega: [state[15], state[16], state[17]],
+        omega_body: [state[15], state[16], state[17]],
         q: [[state[18], state[19], state[20]], [state[21], state[22], state[23]]],
         omega: [[state[24], state[25], state[26]], [state[27], state[28], state[29]]],
     })
@@ -651,7 +651,7 @@ fn read_gains(gains: &[Real]) -> Result<Gains, CallError> {
         k_q: [gains[2], gains[3]],
         k_omega: [gains[4], gains[5]],
         k_r: gains[6],
-        k_big_omega: gains[7],
+        k_omega_body: gains[7],
     })
 }
 fn read_target(target: &[Real]) -> Result<Target, CallError> {
@@ -751,7 +751,7 @@ fn call_forward_dynamics(
             value
                 .xdd
                 .iter()
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.omega_dot.iter().flatten())
                 .chain(value.qdd.iter().flatten())
                 .chain(value.tension.iter()),
@@ -861,10 +861,10 @@ fn call_control(
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -903,13 +903,13 @@ fn call_flat_map(
                 .chain(value.state.x.iter())
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten())
                 .chain(core::slice::from_ref(&value.input.f).iter())
                 .chain(value.input.moment.iter())
                 .chain(value.tension.iter())
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.reference.x.iter().flatten())
                 .chain(value.reference.q.iter().flatten().flatten())
                 .chain(value.reference.a.iter().flatten())
@@ -957,10 +957,10 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -1057,7 +1057,7 @@ fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Call
                 .iter()
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten()),
         )
@@ -1112,7 +1112,7 @@ pub struct StateBatch {
     /// Attitudes, rows.
     pub r: [[Lanes; 3]; 3],
     /// Body angular velocities.
-    pub big_omega: [Lanes; 3],
+    pub omega_body: [Lanes; 3],
     /// Link directions.
     pub q: [[Lanes; 3]; LINKS],
     /// Link angular velocities.
@@ -1132,7 +1132,7 @@ pub struct AccelBatch {
     /// `x_ddot`.
     pub xdd: [Lanes; 3],
     /// `Omega_dot`.
-    pub big_omega_dot: [Lanes; 3],
+    pub omega_dot_body: [Lanes; 3],
     /// `omega_dot_i`.
     pub omega_dot: [[Lanes; 3]; LINKS],
     /// `q_ddot_i`.
@@ -1152,10 +1152,10 @@ impl StateBatch {
                     [self.r[1][0].0[0], self.r[1][1].0[0], self.r[1][2].0[0]],
                     [self.r[2][0].0[0], self.r[2][1].0[0], self.r[2][2].0[0]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[0],
-                    self.big_omega[1].0[0],
-                    self.big_omega[2].0[0],
+                omega_body: [
+                    self.omega_body[0].0[0],
+                    self.omega_body[1].0[0],
+                    self.omega_body[2].0[0],
                 ],
                 q: [
                     [self.q[0][0].0[0], self.q[0][1].0[0], self.q[0][2].0[0]],
@@ -1178,10 +1178,10 @@ impl StateBatch {
                     [self.r[1][0].0[1], self.r[1][1].0[1], self.r[1][2].0[1]],
                     [self.r[2][0].0[1], self.r[2][1].0[1], self.r[2][2].0[1]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[1],
-                    self.big_omega[1].0[1],
-                    self.big_omega[2].0[1],
+                omega_body: [
+                    self.omega_body[0].0[1],
+                    self.omega_body[1].0[1],
+                    self.omega_body[2].0[1],
                 ],
                 q: [
                     [self.q[0][0].0[1], self.q[0][1].0[1], self.q[0][2].0[1]],
@@ -1204,10 +1204,10 @@ impl StateBatch {
                     [self.r[1][0].0[2], self.r[1][1].0[2], self.r[1][2].0[2]],
                     [self.r[2][0].0[2], self.r[2][1].0[2], self.r[2][2].0[2]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[2],
-                    self.big_omega[1].0[2],
-                    self.big_omega[2].0[2],
+                omega_body: [
+                    self.omega_body[0].0[2],
+                    self.omega_body[1].0[2],
+                    self.omega_body[2].0[2],
                 ],
                 q: [
                     [self.q[0][0].0[2], self.q[0][1].0[2], self.q[0][2].0[2]],
@@ -1230,10 +1230,10 @@ impl StateBatch {
                     [self.r[1][0].0[3], self.r[1][1].0[3], self.r[1][2].0[3]],
                     [self.r[2][0].0[3], self.r[2][1].0[3], self.r[2][2].0[3]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[3],
-                    self.big_omega[1].0[3],
-                    self.big_omega[2].0[3],
+                omega_body: [
+                    self.omega_body[0].0[3],
+                    self.omega_body[1].0[3],
+                    self.omega_body[2].0[3],
                 ],
                 q: [
                     [self.q[0][0].0[3], self.q[0][1].0[3], self.q[0][2].0[3]],
@@ -1256,10 +1256,10 @@ impl StateBatch {
                     [self.r[1][0].0[4], self.r[1][1].0[4], self.r[1][2].0[4]],
                     [self.r[2][0].0[4], self.r[2][1].0[4], self.r[2][2].0[4]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[4],
-                    self.big_omega[1].0[4],
-                    self.big_omega[2].0[4],
+                omega_body: [
+                    self.omega_body[0].0[4],
+                    self.omega_body[1].0[4],
+                    self.omega_body[2].0[4],
                 ],
                 q: [
                     [self.q[0][0].0[4], self.q[0][1].0[4], self.q[0][2].0[4]],
@@ -1282,10 +1282,10 @@ impl StateBatch {
                     [self.r[1][0].0[5], self.r[1][1].0[5], self.r[1][2].0[5]],
                     [self.r[2][0].0[5], self.r[2][1].0[5], self.r[2][2].0[5]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[5],
-                    self.big_omega[1].0[5],
-                    self.big_omega[2].0[5],
+                omega_body: [
+                    self.omega_body[0].0[5],
+                    self.omega_body[1].0[5],
+                    self.omega_body[2].0[5],
                 ],
                 q: [
                     [self.q[0][0].0[5], self.q[0][1].0[5], self.q[0][2].0[5]],
@@ -1308,10 +1308,10 @@ impl StateBatch {
                     [self.r[1][0].0[6], self.r[1][1].0[6], self.r[1][2].0[6]],
                     [self.r[2][0].0[6], self.r[2][1].0[6], self.r[2][2].0[6]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[6],
-                    self.big_omega[1].0[6],
-                    self.big_omega[2].0[6],
+                omega_body: [
+                    self.omega_body[0].0[6],
+                    self.omega_body[1].0[6],
+                    self.omega_body[2].0[6],
                 ],
                 q: [
                     [self.q[0][0].0[6], self.q[0][1].0[6], self.q[0][2].0[6]],
@@ -1334,10 +1334,10 @@ impl StateBatch {
                     [self.r[1][0].0[7], self.r[1][1].0[7], self.r[1][2].0[7]],
                     [self.r[2][0].0[7], self.r[2][1].0[7], self.r[2][2].0[7]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[7],
-                    self.big_omega[1].0[7],
-                    self.big_omega[2].0[7],
+                omega_body: [
+                    self.omega_body[0].0[7],
+                    self.omega_body[1].0[7],
+                    self.omega_body[2].0[7],
                 ],
                 q: [
                     [self.q[0][0].0[7], self.q[0][1].0[7], self.q[0][2].0[7]],
@@ -1519,36 +1519,36 @@ impl StateBatch {
                     ]),
                 ],
             ],
-            big_omega: [
+            omega_body: [
                 Lanes([
-                    states[0].big_omega[0],
-                    states[1].big_omega[0],
-                    states[2].big_omega[0],
-                    states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
+                    states[0].omega_body[0],
+                    states[1].omega_body[0],
+                    states[2].omega_body[0],
+                    states[3].omega_body[0],
+                    states[4].omega_body[0],
+                    states[5].omega_body[0],
+                    states[6].omega_body[0],
+                    states[7].omega_body[0],
                 ]),
                 Lanes([
-                    states[0].big_omega[1],
-                    states[1].big_omega[1],
-                    states[2].big_omega[1],
-                    states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
+                    states[0].omega_body[1],
+                    states[1].omega_body[1],
+                    states[2].omega_body[1],
+                    states[3].omega_body[1],
+                    states[4].omega_body[1],
+                    states[5].omega_body[1],
+                    states[6].omega_body[1],
+                    states[7].omega_body[1],
                 ]),
                 Lanes([
-                    states[0].big_omega[2],
-                    states[1].big_omega[2],
-                    states[2].big_omega[2],
-                    states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
+                    states[0].omega_body[2],
+                    states[1].omega_body[2],
+                    states[2].omega_body[2],
+                    states[3].omega_body[2],
+                    states[4].omega_body[2],
+                    states[5].omega_body[2],
+                    states[6].omega_body[2],
+                    states[7].omega_body[2],
                 ]),
             ],
             q: [
@@ -1776,7 +1776,7 @@ impl AccelBatch {
     /// All zeros: a buffer for [`BatchModel::forward_dynamics_batch`] to fill in.
     pub const ZERO: AccelBatch = AccelBatch {
         xdd: [Lanes::splat(0.0); 3],
-        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot_body: [Lanes::splat(0.0); 3],
         omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
         qdd: [[Lanes::splat(0.0); 3]; LINKS],
         tension: [Lanes::splat(0.0); LINKS],
@@ -1816,36 +1816,36 @@ impl AccelBatch {
                     accels[7].xdd[2],
                 ]),
             ],
-            big_omega_dot: [
+            omega_dot_body: [
                 Lanes([
-                    accels[0].big_omega_dot[0],
-                    accels[1].big_omega_dot[0],
-                    accels[2].big_omega_dot[0],
-                    accels[3].big_omega_dot[0],
-                    accels[4].big_omega_dot[0],
-                    accels[5].big_omega_dot[0],
-                    accels[6].big_omega_dot[0],
-                    accels[7].big_omega_dot[0],
+                    accels[0].omega_dot_body[0],
+                    accels[1].omega_dot_body[0],
+                    accels[2].omega_dot_body[0],
+                    accels[3].omega_dot_body[0],
+                    accels[4].omega_dot_body[0],
+                    accels[5].omega_dot_body[0],
+                    accels[6].omega_dot_body[0],
+                    accels[7].omega_dot_body[0],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[1],
-                    accels[1].big_omega_dot[1],
-                    accels[2].big_omega_dot[1],
-                    accels[3].big_omega_dot[1],
-                    accels[4].big_omega_dot[1],
-                    accels[5].big_omega_dot[1],
-                    accels[6].big_omega_dot[1],
-                    accels[7].big_omega_dot[1],
+                    accels[0].omega_dot_body[1],
+                    accels[1].omega_dot_body[1],
+                    accels[2].omega_dot_body[1],
+                    accels[3].omega_dot_body[1],
+                    accels[4].omega_dot_body[1],
+                    accels[5].omega_dot_body[1],
+                    accels[6].omega_dot_body[1],
+                    accels[7].omega_dot_body[1],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[2],
-                    accels[1].big_omega_dot[2],
-                    accels[2].big_omega_dot[2],
-                    accels[3].big_omega_dot[2],
-                    accels[4].big_omega_dot[2],
-                    accels[5].big_omega_dot[2],
-                    accels[6].big_omega_dot[2],
-                    accels[7].big_omega_dot[2],
+                    accels[0].omega_dot_body[2],
+                    accels[1].omega_dot_body[2],
+                    accels[2].omega_dot_body[2],
+                    accels[3].omega_dot_body[2],
+                    accels[4].omega_dot_body[2],
+                    accels[5].omega_dot_body[2],
+                    accels[6].omega_dot_body[2],
+                    accels[7].omega_dot_body[2],
                 ]),
             ],
             omega_dot: [
@@ -2009,10 +2009,10 @@ impl AccelBatch {
         [
             Accel {
                 xdd: [self.xdd[0].0[0], self.xdd[1].0[0], self.xdd[2].0[0]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[0],
-                    self.big_omega_dot[1].0[0],
-                    self.big_omega_dot[2].0[0],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[0],
+                    self.omega_dot_body[1].0[0],
+                    self.omega_dot_body[2].0[0],
                 ],
                 omega_dot: [
                     [
@@ -2034,10 +2034,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[1], self.xdd[1].0[1], self.xdd[2].0[1]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[1],
-                    self.big_omega_dot[1].0[1],
-                    self.big_omega_dot[2].0[1],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[1],
+                    self.omega_dot_body[1].0[1],
+                    self.omega_dot_body[2].0[1],
                 ],
                 omega_dot: [
                     [
@@ -2059,10 +2059,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[2], self.xdd[1].0[2], self.xdd[2].0[2]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[2],
-                    self.big_omega_dot[1].0[2],
-                    self.big_omega_dot[2].0[2],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[2],
+                    self.omega_dot_body[1].0[2],
+                    self.omega_dot_body[2].0[2],
                 ],
                 omega_dot: [
                     [
@@ -2084,10 +2084,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[3], self.xdd[1].0[3], self.xdd[2].0[3]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[3],
-                    self.big_omega_dot[1].0[3],
-                    self.big_omega_dot[2].0[3],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[3],
+                    self.omega_dot_body[1].0[3],
+                    self.omega_dot_body[2].0[3],
                 ],
                 omega_dot: [
                     [
@@ -2109,10 +2109,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[4],
+                    self.omega_dot_body[1].0[4],
+                    self.omega_dot_body[2].0[4],
                 ],
                 omega_dot: [
                     [
@@ -2134,10 +2134,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[5],
+                    self.omega_dot_body[1].0[5],
+                    self.omega_dot_body[2].0[5],
                 ],
                 omega_dot: [
                     [
@@ -2159,10 +2159,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[6],
+                    self.omega_dot_body[1].0[6],
+                    self.omega_dot_body[2].0[6],
                 ],
                 omega_dot: [
                     [
@@ -2184,10 +2184,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[7],
+                    self.omega_dot_body[1].0[7],
+                    self.omega_dot_body[2].0[7],
                 ],
                 omega_dot: [
                     [
@@ -2226,12 +2226,12 @@ impl Model {
         let t4: f64 = t2 * k[16];
         let t5: f64 = k[10] * t1
             + u.f * k[12] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
-        let t6: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t7: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t8: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t9: f64 = u.moment[2] - (s.big_omega[0] * t7 - s.big_omega[1] * t6);
-        let t10: f64 = u.moment[0] - (s.big_omega[1] * t8 - s.big_omega[2] * t7);
-        let t11: f64 = u.moment[1] - (s.big_omega[2] * t6 - s.big_omega[0] * t8);
+        let t6: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t7: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t8: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t9: f64 = u.moment[2] - (s.omega_body[0] * t7 - s.omega_body[1] * t6);
+        let t10: f64 = u.moment[0] - (s.omega_body[1] * t8 - s.omega_body[2] * t7);
+        let t11: f64 = u.moment[1] - (s.omega_body[2] * t6 - s.omega_body[0] * t8);
         let tension_1: f64 = (k[11] * t3 + t5 * t4) * (1.0 / (k[15] - t2 * t4));
         out.tension[1] = tension_1;
         let t12: f64 = s.q[1][0] * tension_1;
@@ -2250,7 +2250,7 @@ impl Model {
         let t21: f64 = k[13] * (t12 - t15);
         let t22: f64 = k[13] * (t13 - t16);
         let t23: f64 = k[13] * (t14 - t17);
-        out.big_omega_dot[0] = t10 * k[19] + t11 * k[20] + t9 * k[21];
+        out.omega_dot_body[0] = t10 * k[19] + t11 * k[20] + t9 * k[21];
         let t24: f64 = k[17] * (t21 - t18);
         out.qdd[0][0] = t24;
         let t25: f64 = k[18] * (-(k[14] * t12) - t21);
@@ -2270,8 +2270,8 @@ impl Model {
         out.omega_dot[1][1] = s.q[1][2] * t25 - s.q[1][0] * t29;
         out.omega_dot[1][2] = s.q[1][0] * t28 - s.q[1][1] * t25;
         out.xdd[2] = k[9] + t20;
-        out.big_omega_dot[1] = t10 * k[22] + t11 * k[23] + t9 * k[24];
-        out.big_omega_dot[2] = t10 * k[25] + t11 * k[26] + t9 * k[27];
+        out.omega_dot_body[1] = t10 * k[22] + t11 * k[23] + t9 * k[24];
+        out.omega_dot_body[2] = t10 * k[25] + t11 * k[26] + t9 * k[27];
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -2642,30 +2642,30 @@ impl Model {
         out.state[15][7] = t46;
         out.state[10][7] = s.q[1][2] * t46 - s.q[1][0] * t44;
         out.state[11][7] = s.q[1][0] * t45 - s.q[1][1] * t46;
-        let t47: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t48: f64 = k[6] * s.big_omega[0];
-        let t49: f64 = k[7] * s.big_omega[1];
-        let t50: f64 = t48 + t49 + k[8] * s.big_omega[2];
-        let t51: f64 = t48 + t50 - k[0] * s.big_omega[2];
-        let t52: f64 = k[3] * s.big_omega[0];
-        let t53: f64 = k[5] * s.big_omega[2];
-        let t54: f64 = t52 + k[4] * s.big_omega[1] + t53;
-        let t55: f64 = k[0] * s.big_omega[1] - (t52 + t54);
+        let t47: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t48: f64 = k[6] * s.omega_body[0];
+        let t49: f64 = k[7] * s.omega_body[1];
+        let t50: f64 = t48 + t49 + k[8] * s.omega_body[2];
+        let t51: f64 = t48 + t50 - k[0] * s.omega_body[2];
+        let t52: f64 = k[3] * s.omega_body[0];
+        let t53: f64 = k[5] * s.omega_body[2];
+        let t54: f64 = t52 + k[4] * s.omega_body[1] + t53;
+        let t55: f64 = k[0] * s.omega_body[1] - (t52 + t54);
         out.state[3][9] = k[19] * t47 + k[20] * t51 + k[21] * t55;
         out.state[4][9] = k[22] * t47 + k[23] * t51 + k[24] * t55;
         out.state[5][9] = k[25] * t47 + k[26] * t51 + k[27] * t55;
-        let t56: f64 = k[4] * s.big_omega[2] - (t49 + t50);
-        let t57: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t58: f64 = k[1] * s.big_omega[1];
-        let t59: f64 = k[2] * s.big_omega[2];
-        let t60: f64 = k[0] * s.big_omega[0] + t58 + t59;
-        let t61: f64 = t58 + t60 - k[4] * s.big_omega[0];
+        let t56: f64 = k[4] * s.omega_body[2] - (t49 + t50);
+        let t57: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t58: f64 = k[1] * s.omega_body[1];
+        let t59: f64 = k[2] * s.omega_body[2];
+        let t60: f64 = k[0] * s.omega_body[0] + t58 + t59;
+        let t61: f64 = t58 + t60 - k[4] * s.omega_body[0];
         out.state[3][10] = k[19] * t56 + k[20] * t57 + k[21] * t61;
         out.state[4][10] = k[22] * t56 + k[23] * t57 + k[24] * t61;
         out.state[5][10] = k[25] * t56 + k[26] * t57 + k[27] * t61;
-        let t62: f64 = t53 + t54 - k[8] * s.big_omega[1];
-        let t63: f64 = k[8] * s.big_omega[0] - (t59 + t60);
-        let t64: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t62: f64 = t53 + t54 - k[8] * s.omega_body[1];
+        let t63: f64 = k[8] * s.omega_body[0] - (t59 + t60);
+        let t64: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.state[3][11] = k[19] * t62 + k[20] * t63 + k[21] * t64;
         out.state[4][11] = k[22] * t62 + k[23] * t63 + k[24] * t64;
         out.state[5][11] = k[25] * t62 + k[26] * t63 + k[27] * t64;
@@ -3281,10 +3281,10 @@ impl Model {
         let t12: f64 = s.q[0][2] * t7;
         let t13: f64 = k[12] * (s.r[2][1] * u.f + t12);
         out.a[5][6] = t13;
-        let t14: f64 = s.big_omega[2] * 0.5;
+        let t14: f64 = s.omega_body[2] * 0.5;
         out.a[6][7] = t14;
         out.a[7][6] = -t14;
-        let t15: f64 = s.big_omega[1] * 0.5;
+        let t15: f64 = s.omega_body[1] * 0.5;
         out.a[8][6] = t15;
         let t16: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t17: f64 = s.q[0][0] * s.q[0][0];
@@ -3344,7 +3344,7 @@ impl Model {
         let t65: f64 = s.q[0][2] * t60;
         let t66: f64 = k[12] * (t65 - s.r[2][0] * u.f);
         out.a[5][7] = t66;
-        let t67: f64 = s.big_omega[0] * 0.5;
+        let t67: f64 = s.omega_body[0] * 0.5;
         out.a[7][8] = t67;
         out.a[8][7] = -t67;
         let t68: f64 = s.q[1][2] * t59;
@@ -3370,30 +3370,30 @@ impl Model {
         out.a[18][7] = t43 * t82 + t50 * t84 + t53 * t85;
         out.a[19][7] = t55 * t82 + t57 * t84 - s.q[1][1] * t85;
         out.a[6][8] = -t15;
-        let t86: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t87: f64 = k[6] * s.big_omega[0];
-        let t88: f64 = k[7] * s.big_omega[1];
-        let t89: f64 = t87 + t88 + k[8] * s.big_omega[2];
-        let t90: f64 = t87 + t89 - k[0] * s.big_omega[2];
-        let t91: f64 = k[3] * s.big_omega[0];
-        let t92: f64 = k[5] * s.big_omega[2];
-        let t93: f64 = t91 + k[4] * s.big_omega[1] + t92;
-        let t94: f64 = k[0] * s.big_omega[1] - (t91 + t93);
+        let t86: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t87: f64 = k[6] * s.omega_body[0];
+        let t88: f64 = k[7] * s.omega_body[1];
+        let t89: f64 = t87 + t88 + k[8] * s.omega_body[2];
+        let t90: f64 = t87 + t89 - k[0] * s.omega_body[2];
+        let t91: f64 = k[3] * s.omega_body[0];
+        let t92: f64 = k[5] * s.omega_body[2];
+        let t93: f64 = t91 + k[4] * s.omega_body[1] + t92;
+        let t94: f64 = k[0] * s.omega_body[1] - (t91 + t93);
         out.a[9][9] = k[19] * t86 + k[20] * t90 + k[21] * t94;
         out.a[10][9] = k[22] * t86 + k[23] * t90 + k[24] * t94;
         out.a[11][9] = k[25] * t86 + k[26] * t90 + k[27] * t94;
-        let t95: f64 = k[4] * s.big_omega[2] - (t88 + t89);
-        let t96: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t97: f64 = k[1] * s.big_omega[1];
-        let t98: f64 = k[2] * s.big_omega[2];
-        let t99: f64 = k[0] * s.big_omega[0] + t97 + t98;
-        let t100: f64 = t97 + t99 - k[4] * s.big_omega[0];
+        let t95: f64 = k[4] * s.omega_body[2] - (t88 + t89);
+        let t96: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t97: f64 = k[1] * s.omega_body[1];
+        let t98: f64 = k[2] * s.omega_body[2];
+        let t99: f64 = k[0] * s.omega_body[0] + t97 + t98;
+        let t100: f64 = t97 + t99 - k[4] * s.omega_body[0];
         out.a[9][10] = k[19] * t95 + k[20] * t96 + k[21] * t100;
         out.a[10][10] = k[22] * t95 + k[23] * t96 + k[24] * t100;
         out.a[11][10] = k[25] * t95 + k[26] * t96 + k[27] * t100;
-        let t101: f64 = t92 + t93 - k[8] * s.big_omega[1];
-        let t102: f64 = k[8] * s.big_omega[0] - (t98 + t99);
-        let t103: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t101: f64 = t92 + t93 - k[8] * s.omega_body[1];
+        let t102: f64 = k[8] * s.omega_body[0] - (t98 + t99);
+        let t103: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.a[9][11] = k[19] * t101 + k[20] * t102 + k[21] * t103;
         out.a[10][11] = k[22] * t101 + k[23] * t102 + k[24] * t103;
         out.a[11][11] = k[25] * t101 + k[26] * t102 + k[27] * t103;
@@ -3756,9 +3756,9 @@ impl Model {
         let t4: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t5: f64 = t1 * k[16];
         let t6: f64 = 1.0 / (k[15] - t1 * t5);
-        let t7: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t8: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t7: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t8: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t9: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t10: f64 = k[28] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t11: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t12: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
@@ -3803,9 +3803,9 @@ impl Model {
         let t49: f64 = s.q[1][2] * t42 - s.q[1][0] * t44;
         let t50: f64 = s.q[1][0] * t43 - s.q[1][1] * t42;
         let t51: f64 = k[9] + t32;
-        let t52: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t53: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t54: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t52: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t53: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t54: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t55: f64 = s.v[2] * gains.k_x + gains.k_v * t51;
         let t56: f64 = s.omega[0][1] * t13 + s.q[0][2] * t46
             - (s.omega[0][2] * t12 + s.q[0][1] * t47);
@@ -4058,28 +4058,29 @@ impl Model {
         let t270: f64 = t245 * t258 + t247 * t261 + t249 * t264;
         let t271: f64 = t245 * t259 + t247 * t262 + t249 * t265;
         let t272: f64 = t245 * t260 + t247 * t263 + t249 * t266;
-        let t273: f64 = s.big_omega[0] - t270;
-        let t274: f64 = s.big_omega[1] - t271;
-        let t275: f64 = s.big_omega[2] - t272;
-        let t276: f64 = s.big_omega[1] * t272 - s.big_omega[2] * t271
+        let t273: f64 = s.omega_body[0] - t270;
+        let t274: f64 = s.omega_body[1] - t271;
+        let t275: f64 = s.omega_body[2] - t272;
+        let t276: f64 = s.omega_body[1] * t272 - s.omega_body[2] * t271
             - (t251 * t258 + t253 * t261 + t255 * t264);
-        let t277: f64 = s.big_omega[2] * t270 - s.big_omega[0] * t272
+        let t277: f64 = s.omega_body[2] * t270 - s.omega_body[0] * t272
             - (t251 * t259 + t253 * t262 + t255 * t265);
-        let t278: f64 = s.big_omega[0] * t271 - s.big_omega[1] * t270
+        let t278: f64 = s.omega_body[0] * t271 - s.omega_body[1] * t270
             - (t251 * t260 + t253 * t263 + t255 * t266);
-        let t279: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
-            - (gains.k_r * t267 + gains.k_big_omega * t273)
-            - (k[0] * t276 + k[1] * t277 + k[2] * t278);
-        let t280: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
-            - (gains.k_r * t268 + gains.k_big_omega * t274)
-            - (k[3] * t276 + k[4] * t277 + k[5] * t278);
-        let t281: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
-            - (gains.k_r * t269 + gains.k_big_omega * t275)
-            - (k[6] * t276 + k[7] * t277 + k[8] * t278);
+        let t279: f64 = s.omega_body[1] * t9 - s.omega_body[2] * t8
+            - (gains.k_r * t267 + gains.k_omega_body * t273);
+        let t280: f64 = s.omega_body[2] * t7 - s.omega_body[0] * t9
+            - (gains.k_r * t268 + gains.k_omega_body * t274);
+        let t281: f64 = s.omega_body[0] * t8 - s.omega_body[1] * t7
+            - (gains.k_r * t269 + gains.k_omega_body * t275);
         let code: Real = t257;
         Control {
             f: -t21,
-            moment: [t279, t280, t281],
+            moment: [
+                t279 - (k[0] * t276 + k[1] * t277 + k[2] * t278),
+                t280 - (k[3] * t276 + k[4] * t277 + k[5] * t278),
+                t281 - (k[6] * t276 + k[7] * t277 + k[8] * t278),
+            ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -4091,10 +4092,10 @@ impl Model {
             a_dot: [t60, t61, -t55],
             a_ddot: [t115, t116, -t100],
             r_c: [[t227, t229, t231], [t233, t235, t237], [t239, t241, t243]],
-            big_omega_c: [t245, t247, t249],
-            big_omega_c_dot: [t251, t253, t255],
+            omega_body_c: [t245, t247, t249],
+            omega_body_c_dot: [t251, t253, t255],
             e_r: [t267, t268, t269],
-            e_big_omega: [t273, t274, t275],
+            e_omega_body: [t273, t274, t275],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -4376,7 +4377,7 @@ impl Model {
                 x: [t124, t125, t126],
                 v: [t127, t128, t129],
                 r: [[t196, t187, t157], [t197, t188, t158], [t198, t189, t159]],
-                big_omega: [t211, t212, t213],
+                omega_body: [t211, t212, t213],
                 q: [[t112, t113, t114], [t54, t55, t56]],
                 omega: [
                     [
@@ -4398,7 +4399,7 @@ impl Model {
                 ],
             },
             tension: [t101, t41],
-            big_omega_dot: [t214, t215, t216],
+            omega_dot_body: [t214, t215, t216],
             reference: Reference {
                 x: [
                     [t124, t125, t126],
@@ -4464,18 +4465,18 @@ impl Model {
         let t4: f64 = s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2];
         let t5: f64 = t1 * k[16];
         let t6: f64 = 1.0 / (k[15] - t1 * t5);
-        let t7: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t8: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t9: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t7: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t8: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t9: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t10: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t11: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t12: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
         let t13: f64 = s.q[1][2] * s.omega[1][1] - s.q[1][1] * s.omega[1][2];
         let t14: f64 = s.q[1][0] * s.omega[1][2] - s.q[1][2] * s.omega[1][0];
         let t15: f64 = s.q[1][1] * s.omega[1][0] - s.q[1][0] * s.omega[1][1];
-        let t16: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t17: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t18: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t16: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t17: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t18: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t19: f64 = s.q[1][0] * t10 + s.q[0][0] * t13 + (s.q[1][1] * t11 + s.q[0][1] * t14)
             + (s.q[1][2] * t12 + s.q[0][2] * t15);
         let t20: f64 = k[13] * t19;
@@ -4803,28 +4804,29 @@ impl Model {
         let t291: f64 = t266 * t279 + t268 * t282 + t270 * t285;
         let t292: f64 = t266 * t280 + t268 * t283 + t270 * t286;
         let t293: f64 = t266 * t281 + t268 * t284 + t270 * t287;
-        let t294: f64 = s.big_omega[0] - t291;
-        let t295: f64 = s.big_omega[1] - t292;
-        let t296: f64 = s.big_omega[2] - t293;
-        let t297: f64 = s.big_omega[1] * t293 - s.big_omega[2] * t292
+        let t294: f64 = s.omega_body[0] - t291;
+        let t295: f64 = s.omega_body[1] - t292;
+        let t296: f64 = s.omega_body[2] - t293;
+        let t297: f64 = s.omega_body[1] * t293 - s.omega_body[2] * t292
             - (t272 * t279 + t274 * t282 + t276 * t285);
-        let t298: f64 = s.big_omega[2] * t291 - s.big_omega[0] * t293
+        let t298: f64 = s.omega_body[2] * t291 - s.omega_body[0] * t293
             - (t272 * t280 + t274 * t283 + t276 * t286);
-        let t299: f64 = s.big_omega[0] * t292 - s.big_omega[1] * t291
+        let t299: f64 = s.omega_body[0] * t292 - s.omega_body[1] * t291
             - (t272 * t281 + t274 * t284 + t276 * t287);
-        let t300: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
-            - (gains.k_r * t288 + gains.k_big_omega * t294)
-            - (k[0] * t297 + k[1] * t298 + k[2] * t299);
-        let t301: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
-            - (gains.k_r * t289 + gains.k_big_omega * t295)
-            - (k[3] * t297 + k[4] * t298 + k[5] * t299);
-        let t302: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
-            - (gains.k_r * t290 + gains.k_big_omega * t296)
-            - (k[6] * t297 + k[7] * t298 + k[8] * t299);
+        let t300: f64 = s.omega_body[1] * t9 - s.omega_body[2] * t8
+            - (gains.k_r * t288 + gains.k_omega_body * t294);
+        let t301: f64 = s.omega_body[2] * t7 - s.omega_body[0] * t9
+            - (gains.k_r * t289 + gains.k_omega_body * t295);
+        let t302: f64 = s.omega_body[0] * t8 - s.omega_body[1] * t7
+            - (gains.k_r * t290 + gains.k_omega_body * t296);
         let code: Real = t278;
         Control {
             f: -t35,
-            moment: [t300, t301, t302],
+            moment: [
+                t300 - (k[0] * t297 + k[1] * t298 + k[2] * t299),
+                t301 - (k[3] * t297 + k[4] * t298 + k[5] * t299),
+                t302 - (k[6] * t297 + k[7] * t298 + k[8] * t299),
+            ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -4836,10 +4838,10 @@ impl Model {
             a_dot: [t79, t80, t72],
             a_ddot: [t132, t133, t125],
             r_c: [[t248, t250, t252], [t254, t256, t258], [t260, t262, t264]],
-            big_omega_c: [t266, t268, t270],
-            big_omega_c_dot: [t272, t274, t276],
+            omega_body_c: [t266, t268, t270],
+            omega_body_c_dot: [t272, t274, t276],
             e_r: [t288, t289, t290],
-            e_big_omega: [t294, t295, t296],
+            e_omega_body: [t294, t295, t296],
         }
     }
     /// The payload's position, velocity and acceleration at state `s` under input `u`
@@ -5162,9 +5164,9 @@ impl Model {
         let t108: f64 = t29 + (t66 * t36 + t68 * t45);
         let t109: f64 = t35 + (t66 * t44 + t68 * t48);
         let t110: f64 = t32 + (t66 * t43 + t68 * t51);
-        let t111: f64 = s.big_omega[0] * t2;
-        let t112: f64 = s.big_omega[1] * t2;
-        let t113: f64 = s.big_omega[2] * t2;
+        let t111: f64 = s.omega_body[0] * t2;
+        let t112: f64 = s.omega_body[1] * t2;
+        let t113: f64 = s.omega_body[2] * t2;
         let t114: f64 = 0.5 * sqrt(1e-30 + (t111 * t111 + t112 * t112 + t113 * t113));
         let t115: f64 = cos(t114);
         let t116: f64 = sin(t114);
@@ -5232,18 +5234,18 @@ impl Model {
         let t173: f64 = t166 + (t59 * t169 + t61 * t172);
         let t174: f64 = t47 * t169 - t50 * t167;
         let t175: f64 = t164 + (t59 * t168 + t61 * t174);
-        let t176: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t177: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t178: f64 = u.moment[0] - (s.big_omega[1] * t176 - s.big_omega[2] * t177);
-        let t179: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t180: f64 = u.moment[1] - (s.big_omega[2] * t179 - s.big_omega[0] * t176);
-        let t181: f64 = u.moment[2] - (s.big_omega[0] * t177 - s.big_omega[1] * t179);
+        let t176: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t177: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t178: f64 = u.moment[0] - (s.omega_body[1] * t176 - s.omega_body[2] * t177);
+        let t179: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t180: f64 = u.moment[1] - (s.omega_body[2] * t179 - s.omega_body[0] * t176);
+        let t181: f64 = u.moment[2] - (s.omega_body[0] * t177 - s.omega_body[1] * t179);
         let t182: f64 = t178 * k[19] + t180 * k[20] + t181 * k[21];
-        let t183: f64 = s.big_omega[0] + t182 * t2;
+        let t183: f64 = s.omega_body[0] + t182 * t2;
         let t184: f64 = t178 * k[25] + t180 * k[26] + t181 * k[27];
-        let t185: f64 = s.big_omega[2] + t184 * t2;
+        let t185: f64 = s.omega_body[2] + t184 * t2;
         let t186: f64 = t178 * k[22] + t180 * k[23] + t181 * k[24];
-        let t187: f64 = s.big_omega[1] + t186 * t2;
+        let t187: f64 = s.omega_body[1] + t186 * t2;
         let t188: f64 = t112 * t185 - t113 * t187;
         let t189: f64 = (1.0 - t114 * t115 * (1.0 / t116)) * (t117 * (0.25 * t117));
         let t190: f64 = t111 * t187 - t112 * t183;
@@ -5404,11 +5406,11 @@ impl Model {
         let t334: f64 = u.moment[1] - (t185 * t333 - t183 * t330);
         let t335: f64 = u.moment[2] - (t183 * t331 - t187 * t333);
         let t336: f64 = k[19] * t332 + k[20] * t334 + k[21] * t335;
-        let t337: f64 = s.big_omega[0] + t2 * t336;
+        let t337: f64 = s.omega_body[0] + t2 * t336;
         let t338: f64 = k[25] * t332 + k[26] * t334 + k[27] * t335;
-        let t339: f64 = s.big_omega[2] + t2 * t338;
+        let t339: f64 = s.omega_body[2] + t2 * t338;
         let t340: f64 = k[22] * t332 + k[23] * t334 + k[24] * t335;
-        let t341: f64 = s.big_omega[1] + t2 * t340;
+        let t341: f64 = s.omega_body[1] + t2 * t340;
         let t342: f64 = t195 * t339 - t197 * t341;
         let t343: f64 = (1.0 - t198 * t199 * (1.0 / t200)) * (t201 * (0.25 * t201));
         let t344: f64 = t193 * t341 - t195 * t337;
@@ -5508,22 +5510,22 @@ impl Model {
         let t430: f64 = u.moment[1] - (t339 * t429 - t337 * t426);
         let t431: f64 = u.moment[2] - (t337 * t427 - t341 * t429);
         let t432: f64 = k[19] * t428 + k[20] * t430 + k[21] * t431;
-        let t433: f64 = s.big_omega[0] + dt * t432;
+        let t433: f64 = s.omega_body[0] + dt * t432;
         let t434: f64 = k[25] * t428 + k[26] * t430 + k[27] * t431;
-        let t435: f64 = s.big_omega[2] + dt * t434;
+        let t435: f64 = s.omega_body[2] + dt * t434;
         let t436: f64 = k[22] * t428 + k[23] * t430 + k[24] * t431;
-        let t437: f64 = s.big_omega[1] + dt * t436;
+        let t437: f64 = s.omega_body[1] + dt * t436;
         let t438: f64 = t349 * t435 - t351 * t437;
         let t439: f64 = (1.0 - t352 * t353 * (1.0 / t354)) * (t355 * (0.25 * t355));
         let t440: f64 = t347 * t437 - t349 * t433;
         let t441: f64 = t351 * t433 - t347 * t435;
-        let t442: f64 = s.big_omega[0] + (t433 + 0.5 * t438 + t439 * (t349 * t440 - t351 * t441))
+        let t442: f64 = s.omega_body[0] + (t433 + 0.5 * t438 + t439 * (t349 * t440 - t351 * t441))
             + 2.0 * (t192 + t346);
         let t443: f64 = t1 * t442;
-        let t444: f64 = s.big_omega[1] + (t437 + 0.5 * t441 + t439 * (t351 * t438 - t347 * t440))
+        let t444: f64 = s.omega_body[1] + (t437 + 0.5 * t441 + t439 * (t351 * t438 - t347 * t440))
             + 2.0 * (t194 + t348);
         let t445: f64 = t1 * t444;
-        let t446: f64 = s.big_omega[2] + (t435 + 0.5 * t440 + t439 * (t347 * t441 - t349 * t438))
+        let t446: f64 = s.omega_body[2] + (t435 + 0.5 * t440 + t439 * (t347 * t441 - t349 * t438))
             + 2.0 * (t196 + t350);
         let t447: f64 = t1 * t446;
         let t448: f64 = 0.5 * sqrt(1e-30 + (t443 * t443 + t445 * t445 + t447 * t447));
@@ -5554,15 +5556,15 @@ impl Model {
         let t464: f64 = k[0] * t433 + k[1] * t437 + k[2] * t435;
         let t465: f64 = u.moment[1] - (t435 * t464 - t433 * t461);
         let t466: f64 = u.moment[2] - (t433 * t462 - t437 * t464);
-        let t467: f64 = s.big_omega[0]
+        let t467: f64 = s.omega_body[0]
             + t1 * (t182 + (k[19] * t463 + k[20] * t465 + k[21] * t466) + 2.0 * (t336 + t432));
-        out.state.big_omega[0] = t467;
-        let t468: f64 = s.big_omega[1]
+        out.state.omega_body[0] = t467;
+        let t468: f64 = s.omega_body[1]
             + t1 * (t186 + (k[22] * t463 + k[23] * t465 + k[24] * t466) + 2.0 * (t340 + t436));
-        out.state.big_omega[1] = t468;
-        let t469: f64 = s.big_omega[2]
+        out.state.omega_body[1] = t468;
+        let t469: f64 = s.omega_body[2]
             + t1 * (t184 + (k[25] * t463 + k[26] * t465 + k[27] * t466) + 2.0 * (t338 + t434));
-        out.state.big_omega[2] = t469;
+        out.state.omega_body[2] = t469;
         let t470: f64 = (1.0 - t285 * t286 * (1.0 / t287)) * (t288 * (0.25 * t288));
         let t471: f64 = t1
             * (s.omega[0][0] + (t316 + 0.5 * t321 + t470 * t324) + 2.0 * (t46 + t279));
@@ -5689,9 +5691,9 @@ impl Model {
         let t28: f64 = s.q[1][1] * t24 - s.q[1][2] * t23;
         let t29: f64 = s.q[1][2] * t22 - s.q[1][0] * t24;
         let t30: f64 = s.q[1][0] * t23 - s.q[1][1] * t22;
-        let t31: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t32: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t33: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t31: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t32: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t33: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t34: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t35: f64 = s.q[0][0] * s.q[0][0];
         let t36: f64 = 1.0 / (1.0 - s.q[0][2]);
@@ -5720,9 +5722,9 @@ impl Model {
         let t59: f64 = 0.5 * dt;
         let t60: f64 = s.q[0][1] * t26 + s.q[0][0] * t25 + s.q[0][2] * t27;
         let t61: f64 = s.q[1][1] * t29 + s.q[1][0] * t28 + s.q[1][2] * t30;
-        let t62: f64 = s.big_omega[0] * t59;
-        let t63: f64 = s.big_omega[1] * t59;
-        let t64: f64 = s.big_omega[2] * t59;
+        let t62: f64 = s.omega_body[0] * t59;
+        let t63: f64 = s.omega_body[1] * t59;
+        let t64: f64 = s.omega_body[2] * t59;
         let t65: f64 = s.omega[0][0] * t59;
         let t66: f64 = s.omega[0][1] * t59;
         let t67: f64 = s.omega[0][2] * t59;
@@ -5789,12 +5791,12 @@ impl Model {
         let t128: f64 = s.r[2][0] * t63 - s.r[2][1] * t62;
         let t129: f64 = t63 * t126 - t62 * t127;
         let t130: f64 = s.r[2][2] + (t77 * t128 + t79 * t129);
-        let t131: f64 = u.moment[0] - (s.big_omega[1] * t33 - s.big_omega[2] * t32);
-        let t132: f64 = u.moment[1] - (s.big_omega[2] * t31 - s.big_omega[0] * t33);
-        let t133: f64 = u.moment[2] - (s.big_omega[0] * t32 - s.big_omega[1] * t31);
-        let t134: f64 = s.big_omega[0] + (t131 * k[19] + t132 * k[20] + t133 * k[21]) * t59;
-        let t135: f64 = s.big_omega[1] + (t131 * k[22] + t132 * k[23] + t133 * k[24]) * t59;
-        let t136: f64 = s.big_omega[2] + (t131 * k[25] + t132 * k[26] + t133 * k[27]) * t59;
+        let t131: f64 = u.moment[0] - (s.omega_body[1] * t33 - s.omega_body[2] * t32);
+        let t132: f64 = u.moment[1] - (s.omega_body[2] * t31 - s.omega_body[0] * t33);
+        let t133: f64 = u.moment[2] - (s.omega_body[0] * t32 - s.omega_body[1] * t31);
+        let t134: f64 = s.omega_body[0] + (t131 * k[19] + t132 * k[20] + t133 * k[21]) * t59;
+        let t135: f64 = s.omega_body[1] + (t131 * k[22] + t132 * k[23] + t133 * k[24]) * t59;
+        let t136: f64 = s.omega_body[2] + (t131 * k[25] + t132 * k[26] + t133 * k[27]) * t59;
         let t137: f64 = s.q[0][2] * t66 - s.q[0][1] * t67;
         let t138: f64 = s.q[0][0] * t67 - s.q[0][2] * t65;
         let t139: f64 = s.q[0][1] * t65 - s.q[0][0] * t66;
@@ -5982,9 +5984,9 @@ impl Model {
         let t321: f64 = u.moment[0] - (t135 * t216 - t136 * t215);
         let t322: f64 = u.moment[1] - (t136 * t214 - t134 * t216);
         let t323: f64 = u.moment[2] - (t134 * t215 - t135 * t214);
-        let t324: f64 = s.big_omega[0] + t59 * (k[19] * t321 + k[20] * t322 + k[21] * t323);
-        let t325: f64 = s.big_omega[1] + t59 * (k[22] * t321 + k[23] * t322 + k[24] * t323);
-        let t326: f64 = s.big_omega[2] + t59 * (k[25] * t321 + k[26] * t322 + k[27] * t323);
+        let t324: f64 = s.omega_body[0] + t59 * (k[19] * t321 + k[20] * t322 + k[21] * t323);
+        let t325: f64 = s.omega_body[1] + t59 * (k[22] * t321 + k[23] * t322 + k[24] * t323);
+        let t326: f64 = s.omega_body[2] + t59 * (k[25] * t321 + k[26] * t322 + k[27] * t323);
         let t327: f64 = s.q[0][2] * t252 - s.q[0][1] * t254;
         let t328: f64 = s.q[0][0] * t254 - s.q[0][2] * t250;
         let t329: f64 = s.q[0][1] * t250 - s.q[0][0] * t252;
@@ -6172,9 +6174,9 @@ impl Model {
         let t511: f64 = u.moment[0] - (t325 * t406 - t326 * t405);
         let t512: f64 = u.moment[1] - (t326 * t404 - t324 * t406);
         let t513: f64 = u.moment[2] - (t324 * t405 - t325 * t404);
-        let t514: f64 = s.big_omega[0] + dt * (k[19] * t511 + k[20] * t512 + k[21] * t513);
-        let t515: f64 = s.big_omega[1] + dt * (k[22] * t511 + k[23] * t512 + k[24] * t513);
-        let t516: f64 = s.big_omega[2] + dt * (k[25] * t511 + k[26] * t512 + k[27] * t513);
+        let t514: f64 = s.omega_body[0] + dt * (k[19] * t511 + k[20] * t512 + k[21] * t513);
+        let t515: f64 = s.omega_body[1] + dt * (k[22] * t511 + k[23] * t512 + k[24] * t513);
+        let t516: f64 = s.omega_body[2] + dt * (k[25] * t511 + k[26] * t512 + k[27] * t513);
         let t517: f64 = s.q[0][2] * t442 - s.q[0][1] * t444;
         let t518: f64 = s.q[0][0] * t444 - s.q[0][2] * t440;
         let t519: f64 = s.q[0][1] * t440 - s.q[0][0] * t442;
@@ -6283,11 +6285,11 @@ impl Model {
         let t622: f64 = s.q[1][0] * t619 + s.q[1][1] * t620 + s.q[1][2] * t621;
         let t623: f64 = 0.16666666666666666 * dt;
         let t624: f64 = t623
-            * (s.big_omega[0] + (t514 + 0.5 * t597 + t465 * t600) + 2.0 * (t243 + t433));
+            * (s.omega_body[0] + (t514 + 0.5 * t597 + t465 * t600) + 2.0 * (t243 + t433));
         let t625: f64 = t623
-            * (s.big_omega[1] + (t515 + 0.5 * t598 + t465 * t601) + 2.0 * (t245 + t435));
+            * (s.omega_body[1] + (t515 + 0.5 * t598 + t465 * t601) + 2.0 * (t245 + t435));
         let t626: f64 = t623
-            * (s.big_omega[2] + (t516 + 0.5 * t599 + t465 * t602) + 2.0 * (t247 + t437));
+            * (s.omega_body[2] + (t516 + 0.5 * t599 + t465 * t602) + 2.0 * (t247 + t437));
         let t627: f64 = t623
             * (s.omega[0][0] + (t536 + 0.5 * t541 + t480 * t544) + 2.0 * (t249 + t439));
         let t628: f64 = t623
@@ -6747,12 +6749,12 @@ impl Model {
             let v236: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
             let v237: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
             let v238: f64 = d[21]
-                - (t33 * d[10] + s.big_omega[1] * v236 - (t32 * d[11] + s.big_omega[2] * v237));
+                - (t33 * d[10] + s.omega_body[1] * v236 - (t32 * d[11] + s.omega_body[2] * v237));
             let v239: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
             let v240: f64 = d[22]
-                - (t31 * d[11] + s.big_omega[2] * v239 - (t33 * d[9] + s.big_omega[0] * v236));
+                - (t31 * d[11] + s.omega_body[2] * v239 - (t33 * d[9] + s.omega_body[0] * v236));
             let v241: f64 = d[23]
-                - (t32 * d[9] + s.big_omega[0] * v237 - (t31 * d[10] + s.big_omega[1] * v239));
+                - (t32 * d[9] + s.omega_body[0] * v237 - (t31 * d[10] + s.omega_body[1] * v239));
             let v242: f64 = k[19] * v238 + k[20] * v240 + k[21] * v241;
             let v243: f64 = d[9] + t59 * v242;
             let v244: f64 = k[25] * v238 + k[26] * v240 + k[27] * v241;
@@ -7501,15 +7503,15 @@ impl BatchModel {
         let t10: Lanes = s.q[0][2] * tension_0;
         let t11: Lanes = k[12] * (t10 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t11;
-        let t12: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t13: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t14: Lanes = u.moment[0] - (s.big_omega[1] * t12 - s.big_omega[2] * t13);
-        let t15: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t16: Lanes = u.moment[1] - (s.big_omega[2] * t15 - s.big_omega[0] * t12);
-        let t17: Lanes = u.moment[2] - (s.big_omega[0] * t13 - s.big_omega[1] * t15);
-        out.big_omega_dot[0] = t14 * k[19] + t16 * k[20] + t17 * k[21];
-        out.big_omega_dot[1] = t14 * k[22] + t16 * k[23] + t17 * k[24];
-        out.big_omega_dot[2] = t14 * k[25] + t16 * k[26] + t17 * k[27];
+        let t12: Lanes = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t13: Lanes = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t14: Lanes = u.moment[0] - (s.omega_body[1] * t12 - s.omega_body[2] * t13);
+        let t15: Lanes = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t16: Lanes = u.moment[1] - (s.omega_body[2] * t15 - s.omega_body[0] * t12);
+        let t17: Lanes = u.moment[2] - (s.omega_body[0] * t13 - s.omega_body[1] * t15);
+        out.omega_dot_body[0] = t14 * k[19] + t16 * k[20] + t17 * k[21];
+        out.omega_dot_body[1] = t14 * k[22] + t16 * k[23] + t17 * k[24];
+        out.omega_dot_body[2] = t14 * k[25] + t16 * k[26] + t17 * k[27];
         let t18: Lanes = s.q[1][2] * tension_1;
         let t19: Lanes = k[13] * (t18 - t10);
         let t20: Lanes = k[17] * (t19 - t11);
@@ -7572,24 +7574,24 @@ impl BatchModel {
         let t12: Half = s.q[0][2].half::<H>() * tension_0;
         let t13: Half = k[12].half::<H>() * (t12 - s.r[2][2].half::<H>() * u.f.half::<H>());
         out.xdd[2].set_half::<H>(k[9].half::<H>() + t13);
-        let t14: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
-            + k[7].half::<H>() * s.big_omega[1].half::<H>();
-        let t15: Half = t14 + k[8].half::<H>() * s.big_omega[2].half::<H>();
-        let t16: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
-            + k[4].half::<H>() * s.big_omega[1].half::<H>();
-        let t17: Half = t16 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t14: Half = k[6].half::<H>() * s.omega_body[0].half::<H>()
+            + k[7].half::<H>() * s.omega_body[1].half::<H>();
+        let t15: Half = t14 + k[8].half::<H>() * s.omega_body[2].half::<H>();
+        let t16: Half = k[3].half::<H>() * s.omega_body[0].half::<H>()
+            + k[4].half::<H>() * s.omega_body[1].half::<H>();
+        let t17: Half = t16 + k[5].half::<H>() * s.omega_body[2].half::<H>();
         let t18: Half = u.moment[0].half::<H>()
-            - (s.big_omega[1].half::<H>() * t15 - s.big_omega[2].half::<H>() * t17);
-        let t19: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
-            + k[1].half::<H>() * s.big_omega[1].half::<H>();
-        let t20: Half = t19 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+            - (s.omega_body[1].half::<H>() * t15 - s.omega_body[2].half::<H>() * t17);
+        let t19: Half = k[0].half::<H>() * s.omega_body[0].half::<H>()
+            + k[1].half::<H>() * s.omega_body[1].half::<H>();
+        let t20: Half = t19 + k[2].half::<H>() * s.omega_body[2].half::<H>();
         let t21: Half = u.moment[1].half::<H>()
-            - (s.big_omega[2].half::<H>() * t20 - s.big_omega[0].half::<H>() * t15);
+            - (s.omega_body[2].half::<H>() * t20 - s.omega_body[0].half::<H>() * t15);
         let t22: Half = u.moment[2].half::<H>()
-            - (s.big_omega[0].half::<H>() * t17 - s.big_omega[1].half::<H>() * t20);
-        out.big_omega_dot[0].set_half::<H>(t18 * k[19].half::<H>() + t21 * k[20].half::<H>() + t22 * k[21].half::<H>());
-        out.big_omega_dot[1].set_half::<H>(t18 * k[22].half::<H>() + t21 * k[23].half::<H>() + t22 * k[24].half::<H>());
-        out.big_omega_dot[2].set_half::<H>(t18 * k[25].half::<H>() + t21 * k[26].half::<H>() + t22 * k[27].half::<H>());
+            - (s.omega_body[0].half::<H>() * t17 - s.omega_body[1].half::<H>() * t20);
+        out.omega_dot_body[0].set_half::<H>(t18 * k[19].half::<H>() + t21 * k[20].half::<H>() + t22 * k[21].half::<H>());
+        out.omega_dot_body[1].set_half::<H>(t18 * k[22].half::<H>() + t21 * k[23].half::<H>() + t22 * k[24].half::<H>());
+        out.omega_dot_body[2].set_half::<H>(t18 * k[25].half::<H>() + t21 * k[26].half::<H>() + t22 * k[27].half::<H>());
         let t23: Half = s.q[1][2].half::<H>() * tension_1;
         let t24: Half = k[13].half::<H>() * (t23 - t12);
         let t25: Half = k[17].half::<H>() * (t24 - t13);
@@ -7672,36 +7674,36 @@ impl BatchModel {
             out.xdd[2] = k[9] + t12;
             let t13: Lanes = F::mul_add(
                 k[8],
-                s.big_omega[2],
-                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[7], s.omega_body[1], k[6] * s.omega_body[0]),
             );
             let t14: Lanes = F::mul_add(
                 k[5],
-                s.big_omega[2],
-                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[4], s.omega_body[1], k[3] * s.omega_body[0]),
             );
             let t15: Lanes = u.moment[0]
-                - F::neg_mul_add(s.big_omega[2], t14, s.big_omega[1] * t13);
+                - F::neg_mul_add(s.omega_body[2], t14, s.omega_body[1] * t13);
             let t16: Lanes = F::mul_add(
                 k[2],
-                s.big_omega[2],
-                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[1], s.omega_body[1], k[0] * s.omega_body[0]),
             );
             let t17: Lanes = u.moment[1]
-                - F::neg_mul_add(s.big_omega[0], t13, s.big_omega[2] * t16);
+                - F::neg_mul_add(s.omega_body[0], t13, s.omega_body[2] * t16);
             let t18: Lanes = u.moment[2]
-                - F::neg_mul_add(s.big_omega[1], t16, s.big_omega[0] * t14);
-            out.big_omega_dot[0] = F::mul_add(
+                - F::neg_mul_add(s.omega_body[1], t16, s.omega_body[0] * t14);
+            out.omega_dot_body[0] = F::mul_add(
                 t18,
                 k[21],
                 F::mul_add(t17, k[20], t15 * k[19]),
             );
-            out.big_omega_dot[1] = F::mul_add(
+            out.omega_dot_body[1] = F::mul_add(
                 t18,
                 k[24],
                 F::mul_add(t17, k[23], t15 * k[22]),
             );
-            out.big_omega_dot[2] = F::mul_add(
+            out.omega_dot_body[2] = F::mul_add(
                 t18,
                 k[27],
                 F::mul_add(t17, k[26], t15 * k[25]),

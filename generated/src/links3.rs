@@ -253,7 +253,7 @@ pub struct State {
     /// Attitude `R` (body to inertial), rows.
     pub r: [[Real; 3]; 3],
     /// Body angular velocity `Omega`.
-    pub big_omega: [Real; 3],
+    pub omega_body: [Real; 3],
     /// Unit link directions `q_i`, from the quadrotor toward the payload.
     pub q: [[Real; 3]; LINKS],
     /// Link angular velocities `omega_i` (inertial), perpendicular to `q_i`.
@@ -265,7 +265,7 @@ impl State {
         x: [0.0; 3],
         v: [0.0; 3],
         r: [[0.0; 3]; 3],
-        big_omega: [0.0; 3],
+        omega_body: [0.0; 3],
         q: [[0.0; 3]; LINKS],
         omega: [[0.0; 3]; LINKS],
     };
@@ -284,7 +284,7 @@ pub struct Accel {
     /// Quadrotor acceleration `x_ddot`.
     pub xdd: [Real; 3],
     /// Body angular acceleration `Omega_dot`, eq. (Wdot).
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// Link angular accelerations `omega_dot_i` (perpendicular to `q_i`).
     pub omega_dot: [[Real; 3]; LINKS],
     /// Second derivatives `q_ddot_i`.
@@ -296,7 +296,7 @@ impl Accel {
     /// All zeros (the starting value `Model::forward_dynamics` fills in).
     pub const ZERO: Accel = Accel {
         xdd: [0.0; 3],
-        big_omega_dot: [0.0; 3],
+        omega_dot_body: [0.0; 3],
         omega_dot: [[0.0; 3]; LINKS],
         qdd: [[0.0; 3]; LINKS],
         tension: [0.0; LINKS],
@@ -309,7 +309,7 @@ impl Accel {
         let values = self
             .xdd
             .iter()
-            .chain(self.big_omega_dot.iter())
+            .chain(self.omega_dot_body.iter())
             .chain(self.omega_dot.iter().flatten())
             .chain(self.qdd.iter().flatten())
             .chain(self.tension.iter());
@@ -367,7 +367,7 @@ pub struct Gains {
     /// Attitude gain `k_R / eps^2`.
     pub k_r: Real,
     /// Body-rate gain `k_Omega / eps`.
-    pub k_big_omega: Real,
+    pub k_omega_body: Real,
 }
 /// The set point of the controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -405,13 +405,13 @@ pub struct Control {
     /// Commanded attitude `R_c`, rows.
     pub r_c: [[Real; 3]; 3],
     /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
-    pub big_omega_c: [Real; 3],
+    pub omega_body_c: [Real; 3],
     /// Its time derivative.
-    pub big_omega_c_dot: [Real; 3],
+    pub omega_body_c_dot: [Real; 3],
     /// Attitude error `e_R`.
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
-    pub e_big_omega: [Real; 3],
+    pub e_omega_body: [Real; 3],
 }
 /// What the flat map reads: the payload position's derivatives and the heading's
 /// (raw derivatives, not Taylor coefficients).
@@ -446,7 +446,7 @@ pub struct Flat {
     /// Link tensions `T_i = |F_i|`.
     pub tension: [Real; LINKS],
     /// `Omega_dot = vee(R^T R'')`.
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// The reference of [`Model::track`].
     pub reference: Reference,
 }
@@ -538,9 +538,9 @@ pub enum CallError {
     /// stand-ins where a check failed).
     Status(usize),
 }
-/// How [`Function::call`] is called: the inputs, then the outputs, as flat slices.
+/// How [`Function::call`] is called: the inputs, then the outputs, as slices.
 pub type FunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>;
-/// One function of this module called through flat slices (the layouts of the generated
+/// One function of this module called through slices (the layouts of the generated
 /// crate's slice API and of the C ABI), for callers that choose it at run time.
 #[derive(Clone, Copy, Debug)]
 pub struct Function {
@@ -645,7 +645,7 @@ fn read_state(state: &[Real]) -> Result<State, CallError> {
             [state[9], state[10], state[11]],
             [state[12], state[13], state[14]],
         ],
-        big_omega: [state[15], state[16], state[17]],
+        omega_body: [state[15], state[16], state[17]],
         q: [
             [state[18], state[19], state[20]],
             [state[21], state[22], state[23]],
@@ -677,7 +677,7 @@ fn read_gains(gains: &[Real]) -> Result<Gains, CallError> {
         k_q: [gains[2], gains[3], gains[4]],
         k_omega: [gains[5], gains[6], gains[7]],
         k_r: gains[8],
-        k_big_omega: gains[9],
+        k_omega_body: gains[9],
     })
 }
 fn read_target(target: &[Real]) -> Result<Target, CallError> {
@@ -785,7 +785,7 @@ fn call_forward_dynamics(
             value
                 .xdd
                 .iter()
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.omega_dot.iter().flatten())
                 .chain(value.qdd.iter().flatten())
                 .chain(value.tension.iter()),
@@ -895,10 +895,10 @@ fn call_control(
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -937,13 +937,13 @@ fn call_flat_map(
                 .chain(value.state.x.iter())
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten())
                 .chain(core::slice::from_ref(&value.input.f).iter())
                 .chain(value.input.moment.iter())
                 .chain(value.tension.iter())
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.reference.x.iter().flatten())
                 .chain(value.reference.q.iter().flatten().flatten())
                 .chain(value.reference.a.iter().flatten())
@@ -991,10 +991,10 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -1091,7 +1091,7 @@ fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Call
                 .iter()
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten()),
         )
@@ -1146,7 +1146,7 @@ pub struct StateBatch {
     /// Attitudes, rows.
     pub r: [[Lanes; 3]; 3],
     /// Body angular velocities.
-    pub big_omega: [Lanes; 3],
+    pub omega_body: [Lanes; 3],
     /// Link directions.
     pub q: [[Lanes; 3]; LINKS],
     /// Link angular velocities.
@@ -1166,7 +1166,7 @@ pub struct AccelBatch {
     /// `x_ddot`.
     pub xdd: [Lanes; 3],
     /// `Omega_dot`.
-    pub big_omega_dot: [Lanes; 3],
+    pub omega_dot_body: [Lanes; 3],
     /// `omega_dot_i`.
     pub omega_dot: [[Lanes; 3]; LINKS],
     /// `q_ddot_i`.
@@ -1186,10 +1186,10 @@ impl StateBatch {
                     [self.r[1][0].0[0], self.r[1][1].0[0], self.r[1][2].0[0]],
                     [self.r[2][0].0[0], self.r[2][1].0[0], self.r[2][2].0[0]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[0],
-                    self.big_omega[1].0[0],
-                    self.big_omega[2].0[0],
+                omega_body: [
+                    self.omega_body[0].0[0],
+                    self.omega_body[1].0[0],
+                    self.omega_body[2].0[0],
                 ],
                 q: [
                     [self.q[0][0].0[0], self.q[0][1].0[0], self.q[0][2].0[0]],
@@ -1218,10 +1218,10 @@ impl StateBatch {
                     [self.r[1][0].0[1], self.r[1][1].0[1], self.r[1][2].0[1]],
                     [self.r[2][0].0[1], self.r[2][1].0[1], self.r[2][2].0[1]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[1],
-                    self.big_omega[1].0[1],
-                    self.big_omega[2].0[1],
+                omega_body: [
+                    self.omega_body[0].0[1],
+                    self.omega_body[1].0[1],
+                    self.omega_body[2].0[1],
                 ],
                 q: [
                     [self.q[0][0].0[1], self.q[0][1].0[1], self.q[0][2].0[1]],
@@ -1250,10 +1250,10 @@ impl StateBatch {
                     [self.r[1][0].0[2], self.r[1][1].0[2], self.r[1][2].0[2]],
                     [self.r[2][0].0[2], self.r[2][1].0[2], self.r[2][2].0[2]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[2],
-                    self.big_omega[1].0[2],
-                    self.big_omega[2].0[2],
+                omega_body: [
+                    self.omega_body[0].0[2],
+                    self.omega_body[1].0[2],
+                    self.omega_body[2].0[2],
                 ],
                 q: [
                     [self.q[0][0].0[2], self.q[0][1].0[2], self.q[0][2].0[2]],
@@ -1282,10 +1282,10 @@ impl StateBatch {
                     [self.r[1][0].0[3], self.r[1][1].0[3], self.r[1][2].0[3]],
                     [self.r[2][0].0[3], self.r[2][1].0[3], self.r[2][2].0[3]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[3],
-                    self.big_omega[1].0[3],
-                    self.big_omega[2].0[3],
+                omega_body: [
+                    self.omega_body[0].0[3],
+                    self.omega_body[1].0[3],
+                    self.omega_body[2].0[3],
                 ],
                 q: [
                     [self.q[0][0].0[3], self.q[0][1].0[3], self.q[0][2].0[3]],
@@ -1314,10 +1314,10 @@ impl StateBatch {
                     [self.r[1][0].0[4], self.r[1][1].0[4], self.r[1][2].0[4]],
                     [self.r[2][0].0[4], self.r[2][1].0[4], self.r[2][2].0[4]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[4],
-                    self.big_omega[1].0[4],
-                    self.big_omega[2].0[4],
+                omega_body: [
+                    self.omega_body[0].0[4],
+                    self.omega_body[1].0[4],
+                    self.omega_body[2].0[4],
                 ],
                 q: [
                     [self.q[0][0].0[4], self.q[0][1].0[4], self.q[0][2].0[4]],
@@ -1346,10 +1346,10 @@ impl StateBatch {
                     [self.r[1][0].0[5], self.r[1][1].0[5], self.r[1][2].0[5]],
                     [self.r[2][0].0[5], self.r[2][1].0[5], self.r[2][2].0[5]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[5],
-                    self.big_omega[1].0[5],
-                    self.big_omega[2].0[5],
+                omega_body: [
+                    self.omega_body[0].0[5],
+                    self.omega_body[1].0[5],
+                    self.omega_body[2].0[5],
                 ],
                 q: [
                     [self.q[0][0].0[5], self.q[0][1].0[5], self.q[0][2].0[5]],
@@ -1378,10 +1378,10 @@ impl StateBatch {
                     [self.r[1][0].0[6], self.r[1][1].0[6], self.r[1][2].0[6]],
                     [self.r[2][0].0[6], self.r[2][1].0[6], self.r[2][2].0[6]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[6],
-                    self.big_omega[1].0[6],
-                    self.big_omega[2].0[6],
+                omega_body: [
+                    self.omega_body[0].0[6],
+                    self.omega_body[1].0[6],
+                    self.omega_body[2].0[6],
                 ],
                 q: [
                     [self.q[0][0].0[6], self.q[0][1].0[6], self.q[0][2].0[6]],
@@ -1410,10 +1410,10 @@ impl StateBatch {
                     [self.r[1][0].0[7], self.r[1][1].0[7], self.r[1][2].0[7]],
                     [self.r[2][0].0[7], self.r[2][1].0[7], self.r[2][2].0[7]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[7],
-                    self.big_omega[1].0[7],
-                    self.big_omega[2].0[7],
+                omega_body: [
+                    self.omega_body[0].0[7],
+                    self.omega_body[1].0[7],
+                    self.omega_body[2].0[7],
                 ],
                 q: [
                     [self.q[0][0].0[7], self.q[0][1].0[7], self.q[0][2].0[7]],
@@ -1601,36 +1601,36 @@ impl StateBatch {
                     ]),
                 ],
             ],
-            big_omega: [
+            omega_body: [
                 Lanes([
-                    states[0].big_omega[0],
-                    states[1].big_omega[0],
-                    states[2].big_omega[0],
-                    states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
+                    states[0].omega_body[0],
+                    states[1].omega_body[0],
+                    states[2].omega_body[0],
+                    states[3].omega_body[0],
+                    states[4].omega_body[0],
+                    states[5].omega_body[0],
+                    states[6].omega_body[0],
+                    states[7].omega_body[0],
                 ]),
                 Lanes([
-                    states[0].big_omega[1],
-                    states[1].big_omega[1],
-                    states[2].big_omega[1],
-                    states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
+                    states[0].omega_body[1],
+                    states[1].omega_body[1],
+                    states[2].omega_body[1],
+                    states[3].omega_body[1],
+                    states[4].omega_body[1],
+                    states[5].omega_body[1],
+                    states[6].omega_body[1],
+                    states[7].omega_body[1],
                 ]),
                 Lanes([
-                    states[0].big_omega[2],
-                    states[1].big_omega[2],
-                    states[2].big_omega[2],
-                    states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
+                    states[0].omega_body[2],
+                    states[1].omega_body[2],
+                    states[2].omega_body[2],
+                    states[3].omega_body[2],
+                    states[4].omega_body[2],
+                    states[5].omega_body[2],
+                    states[6].omega_body[2],
+                    states[7].omega_body[2],
                 ]),
             ],
             q: [
@@ -1922,7 +1922,7 @@ impl AccelBatch {
     /// All zeros: a buffer for [`BatchModel::forward_dynamics_batch`] to fill in.
     pub const ZERO: AccelBatch = AccelBatch {
         xdd: [Lanes::splat(0.0); 3],
-        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot_body: [Lanes::splat(0.0); 3],
         omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
         qdd: [[Lanes::splat(0.0); 3]; LINKS],
         tension: [Lanes::splat(0.0); LINKS],
@@ -1962,36 +1962,36 @@ impl AccelBatch {
                     accels[7].xdd[2],
                 ]),
             ],
-            big_omega_dot: [
+            omega_dot_body: [
                 Lanes([
-                    accels[0].big_omega_dot[0],
-                    accels[1].big_omega_dot[0],
-                    accels[2].big_omega_dot[0],
-                    accels[3].big_omega_dot[0],
-                    accels[4].big_omega_dot[0],
-                    accels[5].big_omega_dot[0],
-                    accels[6].big_omega_dot[0],
-                    accels[7].big_omega_dot[0],
+                    accels[0].omega_dot_body[0],
+                    accels[1].omega_dot_body[0],
+                    accels[2].omega_dot_body[0],
+                    accels[3].omega_dot_body[0],
+                    accels[4].omega_dot_body[0],
+                    accels[5].omega_dot_body[0],
+                    accels[6].omega_dot_body[0],
+                    accels[7].omega_dot_body[0],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[1],
-                    accels[1].big_omega_dot[1],
-                    accels[2].big_omega_dot[1],
-                    accels[3].big_omega_dot[1],
-                    accels[4].big_omega_dot[1],
-                    accels[5].big_omega_dot[1],
-                    accels[6].big_omega_dot[1],
-                    accels[7].big_omega_dot[1],
+                    accels[0].omega_dot_body[1],
+                    accels[1].omega_dot_body[1],
+                    accels[2].omega_dot_body[1],
+                    accels[3].omega_dot_body[1],
+                    accels[4].omega_dot_body[1],
+                    accels[5].omega_dot_body[1],
+                    accels[6].omega_dot_body[1],
+                    accels[7].omega_dot_body[1],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[2],
-                    accels[1].big_omega_dot[2],
-                    accels[2].big_omega_dot[2],
-                    accels[3].big_omega_dot[2],
-                    accels[4].big_omega_dot[2],
-                    accels[5].big_omega_dot[2],
-                    accels[6].big_omega_dot[2],
-                    accels[7].big_omega_dot[2],
+                    accels[0].omega_dot_body[2],
+                    accels[1].omega_dot_body[2],
+                    accels[2].omega_dot_body[2],
+                    accels[3].omega_dot_body[2],
+                    accels[4].omega_dot_body[2],
+                    accels[5].omega_dot_body[2],
+                    accels[6].omega_dot_body[2],
+                    accels[7].omega_dot_body[2],
                 ]),
             ],
             omega_dot: [
@@ -2229,10 +2229,10 @@ impl AccelBatch {
         [
             Accel {
                 xdd: [self.xdd[0].0[0], self.xdd[1].0[0], self.xdd[2].0[0]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[0],
-                    self.big_omega_dot[1].0[0],
-                    self.big_omega_dot[2].0[0],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[0],
+                    self.omega_dot_body[1].0[0],
+                    self.omega_dot_body[2].0[0],
                 ],
                 omega_dot: [
                     [
@@ -2264,10 +2264,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[1], self.xdd[1].0[1], self.xdd[2].0[1]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[1],
-                    self.big_omega_dot[1].0[1],
-                    self.big_omega_dot[2].0[1],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[1],
+                    self.omega_dot_body[1].0[1],
+                    self.omega_dot_body[2].0[1],
                 ],
                 omega_dot: [
                     [
@@ -2299,10 +2299,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[2], self.xdd[1].0[2], self.xdd[2].0[2]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[2],
-                    self.big_omega_dot[1].0[2],
-                    self.big_omega_dot[2].0[2],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[2],
+                    self.omega_dot_body[1].0[2],
+                    self.omega_dot_body[2].0[2],
                 ],
                 omega_dot: [
                     [
@@ -2334,10 +2334,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[3], self.xdd[1].0[3], self.xdd[2].0[3]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[3],
-                    self.big_omega_dot[1].0[3],
-                    self.big_omega_dot[2].0[3],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[3],
+                    self.omega_dot_body[1].0[3],
+                    self.omega_dot_body[2].0[3],
                 ],
                 omega_dot: [
                     [
@@ -2369,10 +2369,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[4],
+                    self.omega_dot_body[1].0[4],
+                    self.omega_dot_body[2].0[4],
                 ],
                 omega_dot: [
                     [
@@ -2404,10 +2404,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[5],
+                    self.omega_dot_body[1].0[5],
+                    self.omega_dot_body[2].0[5],
                 ],
                 omega_dot: [
                     [
@@ -2439,10 +2439,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[6],
+                    self.omega_dot_body[1].0[6],
+                    self.omega_dot_body[2].0[6],
                 ],
                 omega_dot: [
                     [
@@ -2474,10 +2474,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[7],
+                    self.omega_dot_body[1].0[7],
+                    self.omega_dot_body[2].0[7],
                 ],
                 omega_dot: [
                     [
@@ -2532,21 +2532,21 @@ impl Model {
         let t8: f64 = k[10] * t1
             + u.f * k[13] * (s.r[0][2] * s.q[0][0] + s.r[1][2] * s.q[0][1] + s.r[2][2] * s.q[0][2]);
         let t9: f64 = k[12] * t7;
-        let t10: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t11: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t12: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t10: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t11: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t12: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let tension_1: f64 = (k[11] * t6 + t8 * t4 + t9 * t5) * (1.0 / (k[17] - t2 * t4 - t3 * t5));
         out.tension[1] = tension_1;
         let t13: f64 = s.q[1][0] * tension_1;
         let t14: f64 = s.q[1][1] * tension_1;
         let t15: f64 = s.q[1][2] * tension_1;
-        let t16: f64 = u.moment[0] - (s.big_omega[1] * t12 - s.big_omega[2] * t11);
+        let t16: f64 = u.moment[0] - (s.omega_body[1] * t12 - s.omega_body[2] * t11);
         let tension_0: f64 = t8 * k[18] + t4 * tension_1;
         out.tension[0] = tension_0;
         let tension_2: f64 = t9 * k[19] + t5 * tension_1;
         out.tension[2] = tension_2;
-        let t17: f64 = u.moment[1] - (s.big_omega[2] * t10 - s.big_omega[0] * t12);
-        let t18: f64 = u.moment[2] - (s.big_omega[0] * t11 - s.big_omega[1] * t10);
+        let t17: f64 = u.moment[1] - (s.omega_body[2] * t10 - s.omega_body[0] * t12);
+        let t18: f64 = u.moment[2] - (s.omega_body[0] * t11 - s.omega_body[1] * t10);
         let t19: f64 = s.q[0][0] * tension_0;
         let t20: f64 = s.q[0][1] * tension_0;
         let t21: f64 = s.q[0][2] * tension_0;
@@ -2592,9 +2592,9 @@ impl Model {
         out.omega_dot[2][1] = s.q[2][2] * t40 - s.q[2][0] * t42;
         out.omega_dot[2][2] = s.q[2][0] * t41 - s.q[2][1] * t40;
         out.xdd[2] = k[9] + t27;
-        out.big_omega_dot[0] = t16 * k[23] + t17 * k[24] + t18 * k[25];
-        out.big_omega_dot[1] = t16 * k[26] + t17 * k[27] + t18 * k[28];
-        out.big_omega_dot[2] = t16 * k[29] + t17 * k[30] + t18 * k[31];
+        out.omega_dot_body[0] = t16 * k[23] + t17 * k[24] + t18 * k[25];
+        out.omega_dot_body[1] = t16 * k[26] + t17 * k[27] + t18 * k[28];
+        out.omega_dot_body[2] = t16 * k[29] + t17 * k[30] + t18 * k[31];
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -3099,30 +3099,30 @@ impl Model {
         out.state[21][7] = t68;
         out.state[13][7] = s.q[2][2] * t68 - s.q[2][0] * t66;
         out.state[14][7] = s.q[2][0] * t67 - s.q[2][1] * t68;
-        let t69: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t70: f64 = k[6] * s.big_omega[0];
-        let t71: f64 = k[7] * s.big_omega[1];
-        let t72: f64 = t70 + t71 + k[8] * s.big_omega[2];
-        let t73: f64 = t70 + t72 - k[0] * s.big_omega[2];
-        let t74: f64 = k[3] * s.big_omega[0];
-        let t75: f64 = k[5] * s.big_omega[2];
-        let t76: f64 = t74 + k[4] * s.big_omega[1] + t75;
-        let t77: f64 = k[0] * s.big_omega[1] - (t74 + t76);
+        let t69: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t70: f64 = k[6] * s.omega_body[0];
+        let t71: f64 = k[7] * s.omega_body[1];
+        let t72: f64 = t70 + t71 + k[8] * s.omega_body[2];
+        let t73: f64 = t70 + t72 - k[0] * s.omega_body[2];
+        let t74: f64 = k[3] * s.omega_body[0];
+        let t75: f64 = k[5] * s.omega_body[2];
+        let t76: f64 = t74 + k[4] * s.omega_body[1] + t75;
+        let t77: f64 = k[0] * s.omega_body[1] - (t74 + t76);
         out.state[3][9] = k[23] * t69 + k[24] * t73 + k[25] * t77;
         out.state[4][9] = k[26] * t69 + k[27] * t73 + k[28] * t77;
         out.state[5][9] = k[29] * t69 + k[30] * t73 + k[31] * t77;
-        let t78: f64 = k[4] * s.big_omega[2] - (t71 + t72);
-        let t79: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t80: f64 = k[1] * s.big_omega[1];
-        let t81: f64 = k[2] * s.big_omega[2];
-        let t82: f64 = k[0] * s.big_omega[0] + t80 + t81;
-        let t83: f64 = t80 + t82 - k[4] * s.big_omega[0];
+        let t78: f64 = k[4] * s.omega_body[2] - (t71 + t72);
+        let t79: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t80: f64 = k[1] * s.omega_body[1];
+        let t81: f64 = k[2] * s.omega_body[2];
+        let t82: f64 = k[0] * s.omega_body[0] + t80 + t81;
+        let t83: f64 = t80 + t82 - k[4] * s.omega_body[0];
         out.state[3][10] = k[23] * t78 + k[24] * t79 + k[25] * t83;
         out.state[4][10] = k[26] * t78 + k[27] * t79 + k[28] * t83;
         out.state[5][10] = k[29] * t78 + k[30] * t79 + k[31] * t83;
-        let t84: f64 = t75 + t76 - k[8] * s.big_omega[1];
-        let t85: f64 = k[8] * s.big_omega[0] - (t81 + t82);
-        let t86: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t84: f64 = t75 + t76 - k[8] * s.omega_body[1];
+        let t85: f64 = k[8] * s.omega_body[0] - (t81 + t82);
+        let t86: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.state[3][11] = k[23] * t84 + k[24] * t85 + k[25] * t86;
         out.state[4][11] = k[26] * t84 + k[27] * t85 + k[28] * t86;
         out.state[5][11] = k[29] * t84 + k[30] * t85 + k[31] * t86;
@@ -4055,10 +4055,10 @@ impl Model {
         let t14: f64 = s.q[0][2] * t9;
         let t15: f64 = k[13] * (s.r[2][1] * u.f + t14);
         out.a[5][6] = t15;
-        let t16: f64 = s.big_omega[2] * 0.5;
+        let t16: f64 = s.omega_body[2] * 0.5;
         out.a[6][7] = t16;
         out.a[7][6] = -t16;
-        let t17: f64 = s.big_omega[1] * 0.5;
+        let t17: f64 = s.omega_body[1] * 0.5;
         out.a[8][6] = t17;
         let t18: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t19: f64 = s.q[0][0] * s.q[0][0];
@@ -4145,7 +4145,7 @@ impl Model {
         let t92: f64 = s.q[0][2] * t87;
         let t93: f64 = k[13] * (t92 - s.r[2][0] * u.f);
         out.a[5][7] = t93;
-        let t94: f64 = s.big_omega[0] * 0.5;
+        let t94: f64 = s.omega_body[0] * 0.5;
         out.a[7][8] = t94;
         out.a[8][7] = -t94;
         let t95: f64 = s.q[1][2] * t86;
@@ -4186,30 +4186,30 @@ impl Model {
         out.a[22][7] = t70 * t122 + t77 * t124 + t80 * t125;
         out.a[23][7] = t82 * t122 + t84 * t124 - s.q[2][1] * t125;
         out.a[6][8] = -t17;
-        let t126: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t127: f64 = k[6] * s.big_omega[0];
-        let t128: f64 = k[7] * s.big_omega[1];
-        let t129: f64 = t127 + t128 + k[8] * s.big_omega[2];
-        let t130: f64 = t127 + t129 - k[0] * s.big_omega[2];
-        let t131: f64 = k[3] * s.big_omega[0];
-        let t132: f64 = k[5] * s.big_omega[2];
-        let t133: f64 = t131 + k[4] * s.big_omega[1] + t132;
-        let t134: f64 = k[0] * s.big_omega[1] - (t131 + t133);
+        let t126: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t127: f64 = k[6] * s.omega_body[0];
+        let t128: f64 = k[7] * s.omega_body[1];
+        let t129: f64 = t127 + t128 + k[8] * s.omega_body[2];
+        let t130: f64 = t127 + t129 - k[0] * s.omega_body[2];
+        let t131: f64 = k[3] * s.omega_body[0];
+        let t132: f64 = k[5] * s.omega_body[2];
+        let t133: f64 = t131 + k[4] * s.omega_body[1] + t132;
+        let t134: f64 = k[0] * s.omega_body[1] - (t131 + t133);
         out.a[9][9] = k[23] * t126 + k[24] * t130 + k[25] * t134;
         out.a[10][9] = k[26] * t126 + k[27] * t130 + k[28] * t134;
         out.a[11][9] = k[29] * t126 + k[30] * t130 + k[31] * t134;
-        let t135: f64 = k[4] * s.big_omega[2] - (t128 + t129);
-        let t136: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t137: f64 = k[1] * s.big_omega[1];
-        let t138: f64 = k[2] * s.big_omega[2];
-        let t139: f64 = k[0] * s.big_omega[0] + t137 + t138;
-        let t140: f64 = t137 + t139 - k[4] * s.big_omega[0];
+        let t135: f64 = k[4] * s.omega_body[2] - (t128 + t129);
+        let t136: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t137: f64 = k[1] * s.omega_body[1];
+        let t138: f64 = k[2] * s.omega_body[2];
+        let t139: f64 = k[0] * s.omega_body[0] + t137 + t138;
+        let t140: f64 = t137 + t139 - k[4] * s.omega_body[0];
         out.a[9][10] = k[23] * t135 + k[24] * t136 + k[25] * t140;
         out.a[10][10] = k[26] * t135 + k[27] * t136 + k[28] * t140;
         out.a[11][10] = k[29] * t135 + k[30] * t136 + k[31] * t140;
-        let t141: f64 = t132 + t133 - k[8] * s.big_omega[1];
-        let t142: f64 = k[8] * s.big_omega[0] - (t138 + t139);
-        let t143: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t141: f64 = t132 + t133 - k[8] * s.omega_body[1];
+        let t142: f64 = k[8] * s.omega_body[0] - (t138 + t139);
+        let t143: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.a[9][11] = k[23] * t141 + k[24] * t142 + k[25] * t143;
         out.a[10][11] = k[26] * t141 + k[27] * t142 + k[28] * t143;
         out.a[11][11] = k[29] * t141 + k[30] * t142 + k[31] * t143;
@@ -4854,9 +4854,9 @@ impl Model {
         let t8: f64 = t1 * k[18];
         let t9: f64 = t2 * k[19];
         let t10: f64 = 1.0 / (k[17] - t1 * t8 - t2 * t9);
-        let t11: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t12: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t13: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t11: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t12: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t13: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t14: f64 = k[32] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t15: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t16: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
@@ -4919,9 +4919,9 @@ impl Model {
         let t69: f64 = s.q[2][2] * t59 - s.q[2][0] * t61;
         let t70: f64 = s.q[2][0] * t60 - s.q[2][1] * t59;
         let t71: f64 = k[9] + t40;
-        let t72: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t73: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t74: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t72: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t73: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t74: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t75: f64 = s.v[2] * gains.k_x + gains.k_v * t71;
         let t76: f64 = s.omega[0][1] * t17 + s.q[0][2] * t63
             - (s.omega[0][2] * t16 + s.q[0][1] * t64);
@@ -5215,21 +5215,21 @@ impl Model {
         let t322: f64 = t297 * t310 + t299 * t313 + t301 * t316;
         let t323: f64 = t297 * t311 + t299 * t314 + t301 * t317;
         let t324: f64 = t297 * t312 + t299 * t315 + t301 * t318;
-        let t325: f64 = s.big_omega[0] - t322;
-        let t326: f64 = s.big_omega[1] - t323;
-        let t327: f64 = s.big_omega[2] - t324;
-        let t328: f64 = s.big_omega[1] * t324 - s.big_omega[2] * t323
+        let t325: f64 = s.omega_body[0] - t322;
+        let t326: f64 = s.omega_body[1] - t323;
+        let t327: f64 = s.omega_body[2] - t324;
+        let t328: f64 = s.omega_body[1] * t324 - s.omega_body[2] * t323
             - (t303 * t310 + t305 * t313 + t307 * t316);
-        let t329: f64 = s.big_omega[2] * t322 - s.big_omega[0] * t324
+        let t329: f64 = s.omega_body[2] * t322 - s.omega_body[0] * t324
             - (t303 * t311 + t305 * t314 + t307 * t317);
-        let t330: f64 = s.big_omega[0] * t323 - s.big_omega[1] * t322
+        let t330: f64 = s.omega_body[0] * t323 - s.omega_body[1] * t322
             - (t303 * t312 + t305 * t315 + t307 * t318);
-        let t331: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
-            - (gains.k_r * t319 + gains.k_big_omega * t325);
-        let t332: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
-            - (gains.k_r * t320 + gains.k_big_omega * t326);
-        let t333: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
-            - (gains.k_r * t321 + gains.k_big_omega * t327);
+        let t331: f64 = s.omega_body[1] * t13 - s.omega_body[2] * t12
+            - (gains.k_r * t319 + gains.k_omega_body * t325);
+        let t332: f64 = s.omega_body[2] * t11 - s.omega_body[0] * t13
+            - (gains.k_r * t320 + gains.k_omega_body * t326);
+        let t333: f64 = s.omega_body[0] * t12 - s.omega_body[1] * t11
+            - (gains.k_r * t321 + gains.k_omega_body * t327);
         let code: Real = t309;
         Control {
             f: -t28,
@@ -5249,10 +5249,10 @@ impl Model {
             a_dot: [t84, t85, -t75],
             a_ddot: [t167, t168, -t145],
             r_c: [[t279, t281, t283], [t285, t287, t289], [t291, t293, t295]],
-            big_omega_c: [t297, t299, t301],
-            big_omega_c_dot: [t303, t305, t307],
+            omega_body_c: [t297, t299, t301],
+            omega_body_c_dot: [t303, t305, t307],
             e_r: [t319, t320, t321],
-            e_big_omega: [t325, t326, t327],
+            e_omega_body: [t325, t326, t327],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -5659,7 +5659,7 @@ impl Model {
                 x: [t223, t224, t225],
                 v: [t226, t227, t228],
                 r: [[t295, t286, t256], [t296, t287, t257], [t297, t288, t258]],
-                big_omega: [t310, t311, t312],
+                omega_body: [t310, t311, t312],
                 q: [[t211, t212, t213], [t153, t154, t155], [t72, t73, t74]],
                 omega: [
                     [
@@ -5686,7 +5686,7 @@ impl Model {
                 ],
             },
             tension: [t201, t140, t55],
-            big_omega_dot: [t313, t314, t315],
+            omega_dot_body: [t313, t314, t315],
             reference: Reference {
                 x: [
                     [t223, t224, t225],
@@ -5764,9 +5764,9 @@ impl Model {
         let t8: f64 = t1 * k[18];
         let t9: f64 = t2 * k[19];
         let t10: f64 = 1.0 / (k[17] - t1 * t8 - t2 * t9);
-        let t11: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t12: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t13: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t11: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t12: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t13: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t14: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t15: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t16: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
@@ -5776,9 +5776,9 @@ impl Model {
         let t20: f64 = s.q[2][2] * s.omega[2][1] - s.q[2][1] * s.omega[2][2];
         let t21: f64 = s.q[2][0] * s.omega[2][2] - s.q[2][2] * s.omega[2][0];
         let t22: f64 = s.q[2][1] * s.omega[2][0] - s.q[2][0] * s.omega[2][1];
-        let t23: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t24: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t25: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t23: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t24: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t25: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t26: f64 = s.q[1][0] * t14 + s.q[0][0] * t17 + (s.q[1][1] * t15 + s.q[0][1] * t18)
             + (s.q[1][2] * t16 + s.q[0][2] * t19);
         let t27: f64 = k[14] * t26;
@@ -6166,21 +6166,21 @@ impl Model {
         let t345: f64 = t320 * t333 + t322 * t336 + t324 * t339;
         let t346: f64 = t320 * t334 + t322 * t337 + t324 * t340;
         let t347: f64 = t320 * t335 + t322 * t338 + t324 * t341;
-        let t348: f64 = s.big_omega[0] - t345;
-        let t349: f64 = s.big_omega[1] - t346;
-        let t350: f64 = s.big_omega[2] - t347;
-        let t351: f64 = s.big_omega[1] * t347 - s.big_omega[2] * t346
+        let t348: f64 = s.omega_body[0] - t345;
+        let t349: f64 = s.omega_body[1] - t346;
+        let t350: f64 = s.omega_body[2] - t347;
+        let t351: f64 = s.omega_body[1] * t347 - s.omega_body[2] * t346
             - (t326 * t333 + t328 * t336 + t330 * t339);
-        let t352: f64 = s.big_omega[2] * t345 - s.big_omega[0] * t347
+        let t352: f64 = s.omega_body[2] * t345 - s.omega_body[0] * t347
             - (t326 * t334 + t328 * t337 + t330 * t340);
-        let t353: f64 = s.big_omega[0] * t346 - s.big_omega[1] * t345
+        let t353: f64 = s.omega_body[0] * t346 - s.omega_body[1] * t345
             - (t326 * t335 + t328 * t338 + t330 * t341);
-        let t354: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
-            - (gains.k_r * t342 + gains.k_big_omega * t348);
-        let t355: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
-            - (gains.k_r * t343 + gains.k_big_omega * t349);
-        let t356: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
-            - (gains.k_r * t344 + gains.k_big_omega * t350);
+        let t354: f64 = s.omega_body[1] * t13 - s.omega_body[2] * t12
+            - (gains.k_r * t342 + gains.k_omega_body * t348);
+        let t355: f64 = s.omega_body[2] * t11 - s.omega_body[0] * t13
+            - (gains.k_r * t343 + gains.k_omega_body * t349);
+        let t356: f64 = s.omega_body[0] * t12 - s.omega_body[1] * t11
+            - (gains.k_r * t344 + gains.k_omega_body * t350);
         let code: Real = t332;
         Control {
             f: -t47,
@@ -6200,10 +6200,10 @@ impl Model {
             a_dot: [t108, t109, t99],
             a_ddot: [t186, t187, t177],
             r_c: [[t302, t304, t306], [t308, t310, t312], [t314, t316, t318]],
-            big_omega_c: [t320, t322, t324],
-            big_omega_c_dot: [t326, t328, t330],
+            omega_body_c: [t320, t322, t324],
+            omega_body_c_dot: [t326, t328, t330],
             e_r: [t342, t343, t344],
-            e_big_omega: [t348, t349, t350],
+            e_omega_body: [t348, t349, t350],
         }
     }
     /// The payload's position, velocity and acceleration at state `s` under input `u`
@@ -6617,9 +6617,9 @@ impl Model {
         let t118: f64 = t33 + (t70 * t40 + t72 * t49);
         let t119: f64 = t39 + (t70 * t48 + t72 * t52);
         let t120: f64 = t36 + (t70 * t47 + t72 * t55);
-        let t121: f64 = s.big_omega[0] * t2;
-        let t122: f64 = s.big_omega[1] * t2;
-        let t123: f64 = s.big_omega[2] * t2;
+        let t121: f64 = s.omega_body[0] * t2;
+        let t122: f64 = s.omega_body[1] * t2;
+        let t123: f64 = s.omega_body[2] * t2;
         let t124: f64 = 0.5 * sqrt(1e-30 + (t121 * t121 + t122 * t122 + t123 * t123));
         let t125: f64 = cos(t124);
         let t126: f64 = sin(t124);
@@ -6728,18 +6728,18 @@ impl Model {
         let t224: f64 = t217 + (t63 * t220 + t65 * t223);
         let t225: f64 = t51 * t220 - t54 * t218;
         let t226: f64 = t215 + (t63 * t219 + t65 * t225);
-        let t227: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t228: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t229: f64 = u.moment[0] - (s.big_omega[1] * t227 - s.big_omega[2] * t228);
-        let t230: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t231: f64 = u.moment[1] - (s.big_omega[2] * t230 - s.big_omega[0] * t227);
-        let t232: f64 = u.moment[2] - (s.big_omega[0] * t228 - s.big_omega[1] * t230);
+        let t227: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t228: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t229: f64 = u.moment[0] - (s.omega_body[1] * t227 - s.omega_body[2] * t228);
+        let t230: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t231: f64 = u.moment[1] - (s.omega_body[2] * t230 - s.omega_body[0] * t227);
+        let t232: f64 = u.moment[2] - (s.omega_body[0] * t228 - s.omega_body[1] * t230);
         let t233: f64 = t229 * k[23] + t231 * k[24] + t232 * k[25];
-        let t234: f64 = s.big_omega[0] + t233 * t2;
+        let t234: f64 = s.omega_body[0] + t233 * t2;
         let t235: f64 = t229 * k[29] + t231 * k[30] + t232 * k[31];
-        let t236: f64 = s.big_omega[2] + t235 * t2;
+        let t236: f64 = s.omega_body[2] + t235 * t2;
         let t237: f64 = t229 * k[26] + t231 * k[27] + t232 * k[28];
-        let t238: f64 = s.big_omega[1] + t237 * t2;
+        let t238: f64 = s.omega_body[1] + t237 * t2;
         let t239: f64 = t122 * t236 - t123 * t238;
         let t240: f64 = (1.0 - t124 * t125 * (1.0 / t126)) * (t127 * (0.25 * t127));
         let t241: f64 = t121 * t238 - t122 * t234;
@@ -6958,11 +6958,11 @@ impl Model {
         let t443: f64 = u.moment[1] - (t236 * t442 - t234 * t439);
         let t444: f64 = u.moment[2] - (t234 * t440 - t238 * t442);
         let t445: f64 = k[23] * t441 + k[24] * t443 + k[25] * t444;
-        let t446: f64 = s.big_omega[0] + t2 * t445;
+        let t446: f64 = s.omega_body[0] + t2 * t445;
         let t447: f64 = k[29] * t441 + k[30] * t443 + k[31] * t444;
-        let t448: f64 = s.big_omega[2] + t2 * t447;
+        let t448: f64 = s.omega_body[2] + t2 * t447;
         let t449: f64 = k[26] * t441 + k[27] * t443 + k[28] * t444;
-        let t450: f64 = s.big_omega[1] + t2 * t449;
+        let t450: f64 = s.omega_body[1] + t2 * t449;
         let t451: f64 = t246 * t448 - t248 * t450;
         let t452: f64 = (1.0 - t249 * t250 * (1.0 / t251)) * (t252 * (0.25 * t252));
         let t453: f64 = t244 * t450 - t246 * t446;
@@ -7120,22 +7120,22 @@ impl Model {
         let t597: f64 = u.moment[1] - (t448 * t596 - t446 * t593);
         let t598: f64 = u.moment[2] - (t446 * t594 - t450 * t596);
         let t599: f64 = k[23] * t595 + k[24] * t597 + k[25] * t598;
-        let t600: f64 = s.big_omega[0] + dt * t599;
+        let t600: f64 = s.omega_body[0] + dt * t599;
         let t601: f64 = k[29] * t595 + k[30] * t597 + k[31] * t598;
-        let t602: f64 = s.big_omega[2] + dt * t601;
+        let t602: f64 = s.omega_body[2] + dt * t601;
         let t603: f64 = k[26] * t595 + k[27] * t597 + k[28] * t598;
-        let t604: f64 = s.big_omega[1] + dt * t603;
+        let t604: f64 = s.omega_body[1] + dt * t603;
         let t605: f64 = t458 * t602 - t460 * t604;
         let t606: f64 = (1.0 - t461 * t462 * (1.0 / t463)) * (t464 * (0.25 * t464));
         let t607: f64 = t456 * t604 - t458 * t600;
         let t608: f64 = t460 * t600 - t456 * t602;
-        let t609: f64 = s.big_omega[0] + (t600 + 0.5 * t605 + t606 * (t458 * t607 - t460 * t608))
+        let t609: f64 = s.omega_body[0] + (t600 + 0.5 * t605 + t606 * (t458 * t607 - t460 * t608))
             + 2.0 * (t243 + t455);
         let t610: f64 = t1 * t609;
-        let t611: f64 = s.big_omega[1] + (t604 + 0.5 * t608 + t606 * (t460 * t605 - t456 * t607))
+        let t611: f64 = s.omega_body[1] + (t604 + 0.5 * t608 + t606 * (t460 * t605 - t456 * t607))
             + 2.0 * (t245 + t457);
         let t612: f64 = t1 * t611;
-        let t613: f64 = s.big_omega[2] + (t602 + 0.5 * t607 + t606 * (t456 * t608 - t458 * t605))
+        let t613: f64 = s.omega_body[2] + (t602 + 0.5 * t607 + t606 * (t456 * t608 - t458 * t605))
             + 2.0 * (t247 + t459);
         let t614: f64 = t1 * t613;
         let t615: f64 = 0.5 * sqrt(1e-30 + (t610 * t610 + t612 * t612 + t614 * t614));
@@ -7166,15 +7166,15 @@ impl Model {
         let t631: f64 = k[0] * t600 + k[1] * t604 + k[2] * t602;
         let t632: f64 = u.moment[1] - (t602 * t631 - t600 * t628);
         let t633: f64 = u.moment[2] - (t600 * t629 - t604 * t631);
-        let t634: f64 = s.big_omega[0]
+        let t634: f64 = s.omega_body[0]
             + t1 * (t233 + (k[23] * t630 + k[24] * t632 + k[25] * t633) + 2.0 * (t445 + t599));
-        out.state.big_omega[0] = t634;
-        let t635: f64 = s.big_omega[1]
+        out.state.omega_body[0] = t634;
+        let t635: f64 = s.omega_body[1]
             + t1 * (t237 + (k[26] * t630 + k[27] * t632 + k[28] * t633) + 2.0 * (t449 + t603));
-        out.state.big_omega[1] = t635;
-        let t636: f64 = s.big_omega[2]
+        out.state.omega_body[1] = t635;
+        let t636: f64 = s.omega_body[2]
             + t1 * (t235 + (k[29] * t630 + k[30] * t632 + k[31] * t633) + 2.0 * (t447 + t601));
-        out.state.big_omega[2] = t636;
+        out.state.omega_body[2] = t636;
         let t637: f64 = (1.0 - t394 * t395 * (1.0 / t396)) * (t397 * (0.25 * t397));
         let t638: f64 = t1
             * (s.omega[0][0] + (t425 + 0.5 * t430 + t637 * t433) + 2.0 * (t50 + t388));
@@ -7372,9 +7372,9 @@ impl Model {
         let t44: f64 = s.q[2][1] * t37 - s.q[2][2] * t36;
         let t45: f64 = s.q[2][2] * t35 - s.q[2][0] * t37;
         let t46: f64 = s.q[2][0] * t36 - s.q[2][1] * t35;
-        let t47: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t48: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t49: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t47: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t48: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t49: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t50: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t51: f64 = s.q[0][0] * s.q[0][0];
         let t52: f64 = 1.0 / (1.0 - s.q[0][2]);
@@ -7416,9 +7416,9 @@ impl Model {
         let t88: f64 = s.q[0][1] * t39 + s.q[0][0] * t38 + s.q[0][2] * t40;
         let t89: f64 = s.q[1][1] * t42 + s.q[1][0] * t41 + s.q[1][2] * t43;
         let t90: f64 = s.q[2][1] * t45 + s.q[2][0] * t44 + s.q[2][2] * t46;
-        let t91: f64 = s.big_omega[0] * t87;
-        let t92: f64 = s.big_omega[1] * t87;
-        let t93: f64 = s.big_omega[2] * t87;
+        let t91: f64 = s.omega_body[0] * t87;
+        let t92: f64 = s.omega_body[1] * t87;
+        let t93: f64 = s.omega_body[2] * t87;
         let t94: f64 = s.omega[0][0] * t87;
         let t95: f64 = s.omega[0][1] * t87;
         let t96: f64 = s.omega[0][2] * t87;
@@ -7503,12 +7503,12 @@ impl Model {
         let t175: f64 = s.r[2][0] * t92 - s.r[2][1] * t91;
         let t176: f64 = t92 * t173 - t91 * t174;
         let t177: f64 = s.r[2][2] + (t109 * t175 + t111 * t176);
-        let t178: f64 = u.moment[0] - (s.big_omega[1] * t49 - s.big_omega[2] * t48);
-        let t179: f64 = u.moment[1] - (s.big_omega[2] * t47 - s.big_omega[0] * t49);
-        let t180: f64 = u.moment[2] - (s.big_omega[0] * t48 - s.big_omega[1] * t47);
-        let t181: f64 = s.big_omega[0] + (t178 * k[23] + t179 * k[24] + t180 * k[25]) * t87;
-        let t182: f64 = s.big_omega[1] + (t178 * k[26] + t179 * k[27] + t180 * k[28]) * t87;
-        let t183: f64 = s.big_omega[2] + (t178 * k[29] + t179 * k[30] + t180 * k[31]) * t87;
+        let t178: f64 = u.moment[0] - (s.omega_body[1] * t49 - s.omega_body[2] * t48);
+        let t179: f64 = u.moment[1] - (s.omega_body[2] * t47 - s.omega_body[0] * t49);
+        let t180: f64 = u.moment[2] - (s.omega_body[0] * t48 - s.omega_body[1] * t47);
+        let t181: f64 = s.omega_body[0] + (t178 * k[23] + t179 * k[24] + t180 * k[25]) * t87;
+        let t182: f64 = s.omega_body[1] + (t178 * k[26] + t179 * k[27] + t180 * k[28]) * t87;
+        let t183: f64 = s.omega_body[2] + (t178 * k[29] + t179 * k[30] + t180 * k[31]) * t87;
         let t184: f64 = s.q[0][2] * t95 - s.q[0][1] * t96;
         let t185: f64 = s.q[0][0] * t96 - s.q[0][2] * t94;
         let t186: f64 = s.q[0][1] * t94 - s.q[0][0] * t95;
@@ -7768,9 +7768,9 @@ impl Model {
         let t439: f64 = u.moment[0] - (t182 * t303 - t183 * t302);
         let t440: f64 = u.moment[1] - (t183 * t301 - t181 * t303);
         let t441: f64 = u.moment[2] - (t181 * t302 - t182 * t301);
-        let t442: f64 = s.big_omega[0] + t87 * (k[23] * t439 + k[24] * t440 + k[25] * t441);
-        let t443: f64 = s.big_omega[1] + t87 * (k[26] * t439 + k[27] * t440 + k[28] * t441);
-        let t444: f64 = s.big_omega[2] + t87 * (k[29] * t439 + k[30] * t440 + k[31] * t441);
+        let t442: f64 = s.omega_body[0] + t87 * (k[23] * t439 + k[24] * t440 + k[25] * t441);
+        let t443: f64 = s.omega_body[1] + t87 * (k[26] * t439 + k[27] * t440 + k[28] * t441);
+        let t444: f64 = s.omega_body[2] + t87 * (k[29] * t439 + k[30] * t440 + k[31] * t441);
         let t445: f64 = s.q[0][2] * t349 - s.q[0][1] * t351;
         let t446: f64 = s.q[0][0] * t351 - s.q[0][2] * t347;
         let t447: f64 = s.q[0][1] * t347 - s.q[0][0] * t349;
@@ -8030,9 +8030,9 @@ impl Model {
         let t700: f64 = u.moment[0] - (t443 * t564 - t444 * t563);
         let t701: f64 = u.moment[1] - (t444 * t562 - t442 * t564);
         let t702: f64 = u.moment[2] - (t442 * t563 - t443 * t562);
-        let t703: f64 = s.big_omega[0] + dt * (k[23] * t700 + k[24] * t701 + k[25] * t702);
-        let t704: f64 = s.big_omega[1] + dt * (k[26] * t700 + k[27] * t701 + k[28] * t702);
-        let t705: f64 = s.big_omega[2] + dt * (k[29] * t700 + k[30] * t701 + k[31] * t702);
+        let t703: f64 = s.omega_body[0] + dt * (k[23] * t700 + k[24] * t701 + k[25] * t702);
+        let t704: f64 = s.omega_body[1] + dt * (k[26] * t700 + k[27] * t701 + k[28] * t702);
+        let t705: f64 = s.omega_body[2] + dt * (k[29] * t700 + k[30] * t701 + k[31] * t702);
         let t706: f64 = s.q[0][2] * t610 - s.q[0][1] * t612;
         let t707: f64 = s.q[0][0] * t612 - s.q[0][2] * t608;
         let t708: f64 = s.q[0][1] * t608 - s.q[0][0] * t610;
@@ -8192,11 +8192,11 @@ impl Model {
         let t861: f64 = s.q[2][0] * t858 + s.q[2][1] * t859 + s.q[2][2] * t860;
         let t862: f64 = 0.16666666666666666 * dt;
         let t863: f64 = t862
-            * (s.big_omega[0] + (t703 + 0.5 * t826 + t639 * t829) + 2.0 * (t340 + t601));
+            * (s.omega_body[0] + (t703 + 0.5 * t826 + t639 * t829) + 2.0 * (t340 + t601));
         let t864: f64 = t862
-            * (s.big_omega[1] + (t704 + 0.5 * t827 + t639 * t830) + 2.0 * (t342 + t603));
+            * (s.omega_body[1] + (t704 + 0.5 * t827 + t639 * t830) + 2.0 * (t342 + t603));
         let t865: f64 = t862
-            * (s.big_omega[2] + (t705 + 0.5 * t828 + t639 * t831) + 2.0 * (t344 + t605));
+            * (s.omega_body[2] + (t705 + 0.5 * t828 + t639 * t831) + 2.0 * (t344 + t605));
         let t866: f64 = t862
             * (s.omega[0][0] + (t734 + 0.5 * t739 + t654 * t742) + 2.0 * (t346 + t607));
         let t867: f64 = t862
@@ -8804,12 +8804,12 @@ impl Model {
             let v307: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
             let v308: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
             let v309: f64 = d[25]
-                - (t49 * d[10] + s.big_omega[1] * v307 - (t48 * d[11] + s.big_omega[2] * v308));
+                - (t49 * d[10] + s.omega_body[1] * v307 - (t48 * d[11] + s.omega_body[2] * v308));
             let v310: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
             let v311: f64 = d[26]
-                - (t47 * d[11] + s.big_omega[2] * v310 - (t49 * d[9] + s.big_omega[0] * v307));
+                - (t47 * d[11] + s.omega_body[2] * v310 - (t49 * d[9] + s.omega_body[0] * v307));
             let v312: f64 = d[27]
-                - (t48 * d[9] + s.big_omega[0] * v308 - (t47 * d[10] + s.big_omega[1] * v310));
+                - (t48 * d[9] + s.omega_body[0] * v308 - (t47 * d[10] + s.omega_body[1] * v310));
             let v313: f64 = k[23] * v309 + k[24] * v311 + k[25] * v312;
             let v314: f64 = d[9] + t87 * v313;
             let v315: f64 = k[29] * v309 + k[30] * v311 + k[31] * v312;
@@ -9813,15 +9813,15 @@ impl BatchModel {
         let t14: Lanes = s.q[0][2] * tension_0;
         let t15: Lanes = k[13] * (t14 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t15;
-        let t16: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t17: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t18: Lanes = u.moment[0] - (s.big_omega[1] * t16 - s.big_omega[2] * t17);
-        let t19: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t20: Lanes = u.moment[1] - (s.big_omega[2] * t19 - s.big_omega[0] * t16);
-        let t21: Lanes = u.moment[2] - (s.big_omega[0] * t17 - s.big_omega[1] * t19);
-        out.big_omega_dot[0] = t18 * k[23] + t20 * k[24] + t21 * k[25];
-        out.big_omega_dot[1] = t18 * k[26] + t20 * k[27] + t21 * k[28];
-        out.big_omega_dot[2] = t18 * k[29] + t20 * k[30] + t21 * k[31];
+        let t16: Lanes = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t17: Lanes = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t18: Lanes = u.moment[0] - (s.omega_body[1] * t16 - s.omega_body[2] * t17);
+        let t19: Lanes = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t20: Lanes = u.moment[1] - (s.omega_body[2] * t19 - s.omega_body[0] * t16);
+        let t21: Lanes = u.moment[2] - (s.omega_body[0] * t17 - s.omega_body[1] * t19);
+        out.omega_dot_body[0] = t18 * k[23] + t20 * k[24] + t21 * k[25];
+        out.omega_dot_body[1] = t18 * k[26] + t20 * k[27] + t21 * k[28];
+        out.omega_dot_body[2] = t18 * k[29] + t20 * k[30] + t21 * k[31];
         let t22: Lanes = s.q[1][2] * tension_1;
         let t23: Lanes = k[14] * (t22 - t14);
         let t24: Lanes = k[20] * (t23 - t15);
@@ -9910,24 +9910,24 @@ impl BatchModel {
         let t18: Half = s.q[0][2].half::<H>() * tension_0;
         let t19: Half = k[13].half::<H>() * (t18 - s.r[2][2].half::<H>() * u.f.half::<H>());
         out.xdd[2].set_half::<H>(k[9].half::<H>() + t19);
-        let t20: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
-            + k[7].half::<H>() * s.big_omega[1].half::<H>();
-        let t21: Half = t20 + k[8].half::<H>() * s.big_omega[2].half::<H>();
-        let t22: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
-            + k[4].half::<H>() * s.big_omega[1].half::<H>();
-        let t23: Half = t22 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t20: Half = k[6].half::<H>() * s.omega_body[0].half::<H>()
+            + k[7].half::<H>() * s.omega_body[1].half::<H>();
+        let t21: Half = t20 + k[8].half::<H>() * s.omega_body[2].half::<H>();
+        let t22: Half = k[3].half::<H>() * s.omega_body[0].half::<H>()
+            + k[4].half::<H>() * s.omega_body[1].half::<H>();
+        let t23: Half = t22 + k[5].half::<H>() * s.omega_body[2].half::<H>();
         let t24: Half = u.moment[0].half::<H>()
-            - (s.big_omega[1].half::<H>() * t21 - s.big_omega[2].half::<H>() * t23);
-        let t25: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
-            + k[1].half::<H>() * s.big_omega[1].half::<H>();
-        let t26: Half = t25 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+            - (s.omega_body[1].half::<H>() * t21 - s.omega_body[2].half::<H>() * t23);
+        let t25: Half = k[0].half::<H>() * s.omega_body[0].half::<H>()
+            + k[1].half::<H>() * s.omega_body[1].half::<H>();
+        let t26: Half = t25 + k[2].half::<H>() * s.omega_body[2].half::<H>();
         let t27: Half = u.moment[1].half::<H>()
-            - (s.big_omega[2].half::<H>() * t26 - s.big_omega[0].half::<H>() * t21);
+            - (s.omega_body[2].half::<H>() * t26 - s.omega_body[0].half::<H>() * t21);
         let t28: Half = u.moment[2].half::<H>()
-            - (s.big_omega[0].half::<H>() * t23 - s.big_omega[1].half::<H>() * t26);
-        out.big_omega_dot[0].set_half::<H>(t24 * k[23].half::<H>() + t27 * k[24].half::<H>() + t28 * k[25].half::<H>());
-        out.big_omega_dot[1].set_half::<H>(t24 * k[26].half::<H>() + t27 * k[27].half::<H>() + t28 * k[28].half::<H>());
-        out.big_omega_dot[2].set_half::<H>(t24 * k[29].half::<H>() + t27 * k[30].half::<H>() + t28 * k[31].half::<H>());
+            - (s.omega_body[0].half::<H>() * t23 - s.omega_body[1].half::<H>() * t26);
+        out.omega_dot_body[0].set_half::<H>(t24 * k[23].half::<H>() + t27 * k[24].half::<H>() + t28 * k[25].half::<H>());
+        out.omega_dot_body[1].set_half::<H>(t24 * k[26].half::<H>() + t27 * k[27].half::<H>() + t28 * k[28].half::<H>());
+        out.omega_dot_body[2].set_half::<H>(t24 * k[29].half::<H>() + t27 * k[30].half::<H>() + t28 * k[31].half::<H>());
         let t29: Half = s.q[1][2].half::<H>() * tension_1;
         let t30: Half = k[14].half::<H>() * (t29 - t18);
         let t31: Half = k[20].half::<H>() * (t30 - t19);
@@ -10041,36 +10041,36 @@ impl BatchModel {
             out.xdd[2] = k[9] + t16;
             let t17: Lanes = F::mul_add(
                 k[8],
-                s.big_omega[2],
-                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[7], s.omega_body[1], k[6] * s.omega_body[0]),
             );
             let t18: Lanes = F::mul_add(
                 k[5],
-                s.big_omega[2],
-                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[4], s.omega_body[1], k[3] * s.omega_body[0]),
             );
             let t19: Lanes = u.moment[0]
-                - F::neg_mul_add(s.big_omega[2], t18, s.big_omega[1] * t17);
+                - F::neg_mul_add(s.omega_body[2], t18, s.omega_body[1] * t17);
             let t20: Lanes = F::mul_add(
                 k[2],
-                s.big_omega[2],
-                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[1], s.omega_body[1], k[0] * s.omega_body[0]),
             );
             let t21: Lanes = u.moment[1]
-                - F::neg_mul_add(s.big_omega[0], t17, s.big_omega[2] * t20);
+                - F::neg_mul_add(s.omega_body[0], t17, s.omega_body[2] * t20);
             let t22: Lanes = u.moment[2]
-                - F::neg_mul_add(s.big_omega[1], t20, s.big_omega[0] * t18);
-            out.big_omega_dot[0] = F::mul_add(
+                - F::neg_mul_add(s.omega_body[1], t20, s.omega_body[0] * t18);
+            out.omega_dot_body[0] = F::mul_add(
                 t22,
                 k[25],
                 F::mul_add(t21, k[24], t19 * k[23]),
             );
-            out.big_omega_dot[1] = F::mul_add(
+            out.omega_dot_body[1] = F::mul_add(
                 t22,
                 k[28],
                 F::mul_add(t21, k[27], t19 * k[26]),
             );
-            out.big_omega_dot[2] = F::mul_add(
+            out.omega_dot_body[2] = F::mul_add(
                 t22,
                 k[31],
                 F::mul_add(t21, k[30], t19 * k[29]),

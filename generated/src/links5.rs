@@ -295,7 +295,7 @@ pub struct State {
     /// Attitude `R` (body to inertial), rows.
     pub r: [[Real; 3]; 3],
     /// Body angular velocity `Omega`.
-    pub big_omega: [Real; 3],
+    pub omega_body: [Real; 3],
     /// Unit link directions `q_i`, from the quadrotor toward the payload.
     pub q: [[Real; 3]; LINKS],
     /// Link angular velocities `omega_i` (inertial), perpendicular to `q_i`.
@@ -307,7 +307,7 @@ impl State {
         x: [0.0; 3],
         v: [0.0; 3],
         r: [[0.0; 3]; 3],
-        big_omega: [0.0; 3],
+        omega_body: [0.0; 3],
         q: [[0.0; 3]; LINKS],
         omega: [[0.0; 3]; LINKS],
     };
@@ -326,7 +326,7 @@ pub struct Accel {
     /// Quadrotor acceleration `x_ddot`.
     pub xdd: [Real; 3],
     /// Body angular acceleration `Omega_dot`, eq. (Wdot).
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// Link angular accelerations `omega_dot_i` (perpendicular to `q_i`).
     pub omega_dot: [[Real; 3]; LINKS],
     /// Second derivatives `q_ddot_i`.
@@ -338,7 +338,7 @@ impl Accel {
     /// All zeros (the starting value `Model::forward_dynamics` fills in).
     pub const ZERO: Accel = Accel {
         xdd: [0.0; 3],
-        big_omega_dot: [0.0; 3],
+        omega_dot_body: [0.0; 3],
         omega_dot: [[0.0; 3]; LINKS],
         qdd: [[0.0; 3]; LINKS],
         tension: [0.0; LINKS],
@@ -351,7 +351,7 @@ impl Accel {
         let values = self
             .xdd
             .iter()
-            .chain(self.big_omega_dot.iter())
+            .chain(self.omega_dot_body.iter())
             .chain(self.omega_dot.iter().flatten())
             .chain(self.qdd.iter().flatten())
             .chain(self.tension.iter());
@@ -409,7 +409,7 @@ pub struct Gains {
     /// Attitude gain `k_R / eps^2`.
     pub k_r: Real,
     /// Body-rate gain `k_Omega / eps`.
-    pub k_big_omega: Real,
+    pub k_omega_body: Real,
 }
 /// The set point of the controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -447,13 +447,13 @@ pub struct Control {
     /// Commanded attitude `R_c`, rows.
     pub r_c: [[Real; 3]; 3],
     /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
-    pub big_omega_c: [Real; 3],
+    pub omega_body_c: [Real; 3],
     /// Its time derivative.
-    pub big_omega_c_dot: [Real; 3],
+    pub omega_body_c_dot: [Real; 3],
     /// Attitude error `e_R`.
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
-    pub e_big_omega: [Real; 3],
+    pub e_omega_body: [Real; 3],
 }
 /// What the flat map reads: the payload position's derivatives and the heading's
 /// (raw derivatives, not Taylor coefficients).
@@ -488,7 +488,7 @@ pub struct Flat {
     /// Link tensions `T_i = |F_i|`.
     pub tension: [Real; LINKS],
     /// `Omega_dot = vee(R^T R'')`.
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// The reference of [`Model::track`].
     pub reference: Reference,
 }
@@ -580,9 +580,9 @@ pub enum CallError {
     /// stand-ins where a check failed).
     Status(usize),
 }
-/// How [`Function::call`] is called: the inputs, then the outputs, as flat slices.
+/// How [`Function::call`] is called: the inputs, then the outputs, as slices.
 pub type FunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>;
-/// One function of this module called through flat slices (the layouts of the generated
+/// One function of this module called through slices (the layouts of the generated
 /// crate's slice API and of the C ABI), for callers that choose it at run time.
 #[derive(Clone, Copy, Debug)]
 pub struct Function {
@@ -687,7 +687,7 @@ fn read_state(state: &[Real]) -> Result<State, CallError> {
             [state[9], state[10], state[11]],
             [state[12], state[13], state[14]],
         ],
-        big_omega: [state[15], state[16], state[17]],
+        omega_body: [state[15], state[16], state[17]],
         q: [
             [state[18], state[19], state[20]],
             [state[21], state[22], state[23]],
@@ -723,7 +723,7 @@ fn read_gains(gains: &[Real]) -> Result<Gains, CallError> {
         k_q: [gains[2], gains[3], gains[4], gains[5], gains[6]],
         k_omega: [gains[7], gains[8], gains[9], gains[10], gains[11]],
         k_r: gains[12],
-        k_big_omega: gains[13],
+        k_omega_body: gains[13],
     })
 }
 fn read_target(target: &[Real]) -> Result<Target, CallError> {
@@ -847,7 +847,7 @@ fn call_forward_dynamics(
             value
                 .xdd
                 .iter()
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.omega_dot.iter().flatten())
                 .chain(value.qdd.iter().flatten())
                 .chain(value.tension.iter()),
@@ -957,10 +957,10 @@ fn call_control(
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -999,13 +999,13 @@ fn call_flat_map(
                 .chain(value.state.x.iter())
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten())
                 .chain(core::slice::from_ref(&value.input.f).iter())
                 .chain(value.input.moment.iter())
                 .chain(value.tension.iter())
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.reference.x.iter().flatten())
                 .chain(value.reference.q.iter().flatten().flatten())
                 .chain(value.reference.a.iter().flatten())
@@ -1053,10 +1053,10 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -1153,7 +1153,7 @@ fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Call
                 .iter()
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten()),
         )
@@ -1208,7 +1208,7 @@ pub struct StateBatch {
     /// Attitudes, rows.
     pub r: [[Lanes; 3]; 3],
     /// Body angular velocities.
-    pub big_omega: [Lanes; 3],
+    pub omega_body: [Lanes; 3],
     /// Link directions.
     pub q: [[Lanes; 3]; LINKS],
     /// Link angular velocities.
@@ -1228,7 +1228,7 @@ pub struct AccelBatch {
     /// `x_ddot`.
     pub xdd: [Lanes; 3],
     /// `Omega_dot`.
-    pub big_omega_dot: [Lanes; 3],
+    pub omega_dot_body: [Lanes; 3],
     /// `omega_dot_i`.
     pub omega_dot: [[Lanes; 3]; LINKS],
     /// `q_ddot_i`.
@@ -1248,10 +1248,10 @@ impl StateBatch {
                     [self.r[1][0].0[0], self.r[1][1].0[0], self.r[1][2].0[0]],
                     [self.r[2][0].0[0], self.r[2][1].0[0], self.r[2][2].0[0]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[0],
-                    self.big_omega[1].0[0],
-                    self.big_omega[2].0[0],
+                omega_body: [
+                    self.omega_body[0].0[0],
+                    self.omega_body[1].0[0],
+                    self.omega_body[2].0[0],
                 ],
                 q: [
                     [self.q[0][0].0[0], self.q[0][1].0[0], self.q[0][2].0[0]],
@@ -1292,10 +1292,10 @@ impl StateBatch {
                     [self.r[1][0].0[1], self.r[1][1].0[1], self.r[1][2].0[1]],
                     [self.r[2][0].0[1], self.r[2][1].0[1], self.r[2][2].0[1]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[1],
-                    self.big_omega[1].0[1],
-                    self.big_omega[2].0[1],
+                omega_body: [
+                    self.omega_body[0].0[1],
+                    self.omega_body[1].0[1],
+                    self.omega_body[2].0[1],
                 ],
                 q: [
                     [self.q[0][0].0[1], self.q[0][1].0[1], self.q[0][2].0[1]],
@@ -1336,10 +1336,10 @@ impl StateBatch {
                     [self.r[1][0].0[2], self.r[1][1].0[2], self.r[1][2].0[2]],
                     [self.r[2][0].0[2], self.r[2][1].0[2], self.r[2][2].0[2]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[2],
-                    self.big_omega[1].0[2],
-                    self.big_omega[2].0[2],
+                omega_body: [
+                    self.omega_body[0].0[2],
+                    self.omega_body[1].0[2],
+                    self.omega_body[2].0[2],
                 ],
                 q: [
                     [self.q[0][0].0[2], self.q[0][1].0[2], self.q[0][2].0[2]],
@@ -1380,10 +1380,10 @@ impl StateBatch {
                     [self.r[1][0].0[3], self.r[1][1].0[3], self.r[1][2].0[3]],
                     [self.r[2][0].0[3], self.r[2][1].0[3], self.r[2][2].0[3]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[3],
-                    self.big_omega[1].0[3],
-                    self.big_omega[2].0[3],
+                omega_body: [
+                    self.omega_body[0].0[3],
+                    self.omega_body[1].0[3],
+                    self.omega_body[2].0[3],
                 ],
                 q: [
                     [self.q[0][0].0[3], self.q[0][1].0[3], self.q[0][2].0[3]],
@@ -1424,10 +1424,10 @@ impl StateBatch {
                     [self.r[1][0].0[4], self.r[1][1].0[4], self.r[1][2].0[4]],
                     [self.r[2][0].0[4], self.r[2][1].0[4], self.r[2][2].0[4]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[4],
-                    self.big_omega[1].0[4],
-                    self.big_omega[2].0[4],
+                omega_body: [
+                    self.omega_body[0].0[4],
+                    self.omega_body[1].0[4],
+                    self.omega_body[2].0[4],
                 ],
                 q: [
                     [self.q[0][0].0[4], self.q[0][1].0[4], self.q[0][2].0[4]],
@@ -1468,10 +1468,10 @@ impl StateBatch {
                     [self.r[1][0].0[5], self.r[1][1].0[5], self.r[1][2].0[5]],
                     [self.r[2][0].0[5], self.r[2][1].0[5], self.r[2][2].0[5]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[5],
-                    self.big_omega[1].0[5],
-                    self.big_omega[2].0[5],
+                omega_body: [
+                    self.omega_body[0].0[5],
+                    self.omega_body[1].0[5],
+                    self.omega_body[2].0[5],
                 ],
                 q: [
                     [self.q[0][0].0[5], self.q[0][1].0[5], self.q[0][2].0[5]],
@@ -1512,10 +1512,10 @@ impl StateBatch {
                     [self.r[1][0].0[6], self.r[1][1].0[6], self.r[1][2].0[6]],
                     [self.r[2][0].0[6], self.r[2][1].0[6], self.r[2][2].0[6]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[6],
-                    self.big_omega[1].0[6],
-                    self.big_omega[2].0[6],
+                omega_body: [
+                    self.omega_body[0].0[6],
+                    self.omega_body[1].0[6],
+                    self.omega_body[2].0[6],
                 ],
                 q: [
                     [self.q[0][0].0[6], self.q[0][1].0[6], self.q[0][2].0[6]],
@@ -1556,10 +1556,10 @@ impl StateBatch {
                     [self.r[1][0].0[7], self.r[1][1].0[7], self.r[1][2].0[7]],
                     [self.r[2][0].0[7], self.r[2][1].0[7], self.r[2][2].0[7]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[7],
-                    self.big_omega[1].0[7],
-                    self.big_omega[2].0[7],
+                omega_body: [
+                    self.omega_body[0].0[7],
+                    self.omega_body[1].0[7],
+                    self.omega_body[2].0[7],
                 ],
                 q: [
                     [self.q[0][0].0[7], self.q[0][1].0[7], self.q[0][2].0[7]],
@@ -1759,36 +1759,36 @@ impl StateBatch {
                     ]),
                 ],
             ],
-            big_omega: [
+            omega_body: [
                 Lanes([
-                    states[0].big_omega[0],
-                    states[1].big_omega[0],
-                    states[2].big_omega[0],
-                    states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
+                    states[0].omega_body[0],
+                    states[1].omega_body[0],
+                    states[2].omega_body[0],
+                    states[3].omega_body[0],
+                    states[4].omega_body[0],
+                    states[5].omega_body[0],
+                    states[6].omega_body[0],
+                    states[7].omega_body[0],
                 ]),
                 Lanes([
-                    states[0].big_omega[1],
-                    states[1].big_omega[1],
-                    states[2].big_omega[1],
-                    states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
+                    states[0].omega_body[1],
+                    states[1].omega_body[1],
+                    states[2].omega_body[1],
+                    states[3].omega_body[1],
+                    states[4].omega_body[1],
+                    states[5].omega_body[1],
+                    states[6].omega_body[1],
+                    states[7].omega_body[1],
                 ]),
                 Lanes([
-                    states[0].big_omega[2],
-                    states[1].big_omega[2],
-                    states[2].big_omega[2],
-                    states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
+                    states[0].omega_body[2],
+                    states[1].omega_body[2],
+                    states[2].omega_body[2],
+                    states[3].omega_body[2],
+                    states[4].omega_body[2],
+                    states[5].omega_body[2],
+                    states[6].omega_body[2],
+                    states[7].omega_body[2],
                 ]),
             ],
             q: [
@@ -2208,7 +2208,7 @@ impl AccelBatch {
     /// All zeros: a buffer for [`BatchModel::forward_dynamics_batch`] to fill in.
     pub const ZERO: AccelBatch = AccelBatch {
         xdd: [Lanes::splat(0.0); 3],
-        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot_body: [Lanes::splat(0.0); 3],
         omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
         qdd: [[Lanes::splat(0.0); 3]; LINKS],
         tension: [Lanes::splat(0.0); LINKS],
@@ -2248,36 +2248,36 @@ impl AccelBatch {
                     accels[7].xdd[2],
                 ]),
             ],
-            big_omega_dot: [
+            omega_dot_body: [
                 Lanes([
-                    accels[0].big_omega_dot[0],
-                    accels[1].big_omega_dot[0],
-                    accels[2].big_omega_dot[0],
-                    accels[3].big_omega_dot[0],
-                    accels[4].big_omega_dot[0],
-                    accels[5].big_omega_dot[0],
-                    accels[6].big_omega_dot[0],
-                    accels[7].big_omega_dot[0],
+                    accels[0].omega_dot_body[0],
+                    accels[1].omega_dot_body[0],
+                    accels[2].omega_dot_body[0],
+                    accels[3].omega_dot_body[0],
+                    accels[4].omega_dot_body[0],
+                    accels[5].omega_dot_body[0],
+                    accels[6].omega_dot_body[0],
+                    accels[7].omega_dot_body[0],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[1],
-                    accels[1].big_omega_dot[1],
-                    accels[2].big_omega_dot[1],
-                    accels[3].big_omega_dot[1],
-                    accels[4].big_omega_dot[1],
-                    accels[5].big_omega_dot[1],
-                    accels[6].big_omega_dot[1],
-                    accels[7].big_omega_dot[1],
+                    accels[0].omega_dot_body[1],
+                    accels[1].omega_dot_body[1],
+                    accels[2].omega_dot_body[1],
+                    accels[3].omega_dot_body[1],
+                    accels[4].omega_dot_body[1],
+                    accels[5].omega_dot_body[1],
+                    accels[6].omega_dot_body[1],
+                    accels[7].omega_dot_body[1],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[2],
-                    accels[1].big_omega_dot[2],
-                    accels[2].big_omega_dot[2],
-                    accels[3].big_omega_dot[2],
-                    accels[4].big_omega_dot[2],
-                    accels[5].big_omega_dot[2],
-                    accels[6].big_omega_dot[2],
-                    accels[7].big_omega_dot[2],
+                    accels[0].omega_dot_body[2],
+                    accels[1].omega_dot_body[2],
+                    accels[2].omega_dot_body[2],
+                    accels[3].omega_dot_body[2],
+                    accels[4].omega_dot_body[2],
+                    accels[5].omega_dot_body[2],
+                    accels[6].omega_dot_body[2],
+                    accels[7].omega_dot_body[2],
                 ]),
             ],
             omega_dot: [
@@ -2663,10 +2663,10 @@ impl AccelBatch {
         [
             Accel {
                 xdd: [self.xdd[0].0[0], self.xdd[1].0[0], self.xdd[2].0[0]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[0],
-                    self.big_omega_dot[1].0[0],
-                    self.big_omega_dot[2].0[0],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[0],
+                    self.omega_dot_body[1].0[0],
+                    self.omega_dot_body[2].0[0],
                 ],
                 omega_dot: [
                     [
@@ -2712,10 +2712,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[1], self.xdd[1].0[1], self.xdd[2].0[1]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[1],
-                    self.big_omega_dot[1].0[1],
-                    self.big_omega_dot[2].0[1],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[1],
+                    self.omega_dot_body[1].0[1],
+                    self.omega_dot_body[2].0[1],
                 ],
                 omega_dot: [
                     [
@@ -2761,10 +2761,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[2], self.xdd[1].0[2], self.xdd[2].0[2]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[2],
-                    self.big_omega_dot[1].0[2],
-                    self.big_omega_dot[2].0[2],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[2],
+                    self.omega_dot_body[1].0[2],
+                    self.omega_dot_body[2].0[2],
                 ],
                 omega_dot: [
                     [
@@ -2810,10 +2810,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[3], self.xdd[1].0[3], self.xdd[2].0[3]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[3],
-                    self.big_omega_dot[1].0[3],
-                    self.big_omega_dot[2].0[3],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[3],
+                    self.omega_dot_body[1].0[3],
+                    self.omega_dot_body[2].0[3],
                 ],
                 omega_dot: [
                     [
@@ -2859,10 +2859,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[4],
+                    self.omega_dot_body[1].0[4],
+                    self.omega_dot_body[2].0[4],
                 ],
                 omega_dot: [
                     [
@@ -2908,10 +2908,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[5],
+                    self.omega_dot_body[1].0[5],
+                    self.omega_dot_body[2].0[5],
                 ],
                 omega_dot: [
                     [
@@ -2957,10 +2957,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[6],
+                    self.omega_dot_body[1].0[6],
+                    self.omega_dot_body[2].0[6],
                 ],
                 omega_dot: [
                     [
@@ -3006,10 +3006,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[7],
+                    self.omega_dot_body[1].0[7],
+                    self.omega_dot_body[2].0[7],
                 ],
                 omega_dot: [
                     [
@@ -3092,15 +3092,15 @@ impl Model {
         let t17: f64 = t3 * t8;
         let t18: f64 = t6 * t9;
         let t19: f64 = k[13] * t13 + t14 * t5;
-        let t20: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t21: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t22: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t20: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t21: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t22: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let tension_2: f64 = (k[12] * t15 + t16 * t17 + t19 * t18)
             * (1.0 / (k[22] - t3 * t17 - t6 * t18));
         out.tension[2] = tension_2;
-        let t23: f64 = u.moment[0] - (s.big_omega[1] * t22 - s.big_omega[2] * t21);
-        let t24: f64 = u.moment[1] - (s.big_omega[2] * t20 - s.big_omega[0] * t22);
-        let t25: f64 = u.moment[2] - (s.big_omega[0] * t21 - s.big_omega[1] * t20);
+        let t23: f64 = u.moment[0] - (s.omega_body[1] * t22 - s.omega_body[2] * t21);
+        let t24: f64 = u.moment[1] - (s.omega_body[2] * t20 - s.omega_body[0] * t22);
+        let t25: f64 = u.moment[2] - (s.omega_body[0] * t21 - s.omega_body[1] * t20);
         let t26: f64 = s.q[2][0] * tension_2;
         let t27: f64 = s.q[2][1] * tension_2;
         let t28: f64 = s.q[2][2] * tension_2;
@@ -3187,9 +3187,9 @@ impl Model {
         out.omega_dot[4][1] = s.q[4][2] * t68 - s.q[4][0] * t70;
         out.omega_dot[4][2] = s.q[4][0] * t69 - s.q[4][1] * t68;
         out.xdd[2] = k[9] + t43;
-        out.big_omega_dot[0] = t23 * k[31] + t24 * k[32] + t25 * k[33];
-        out.big_omega_dot[1] = t23 * k[34] + t24 * k[35] + t25 * k[36];
-        out.big_omega_dot[2] = t23 * k[37] + t24 * k[38] + t25 * k[39];
+        out.omega_dot_body[0] = t23 * k[31] + t24 * k[32] + t25 * k[33];
+        out.omega_dot_body[1] = t23 * k[34] + t24 * k[35] + t25 * k[36];
+        out.omega_dot_body[2] = t23 * k[37] + t24 * k[38] + t25 * k[39];
         out
     }
     /// Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])
@@ -3966,30 +3966,30 @@ impl Model {
         out.state[33][7] = t116;
         out.state[19][7] = s.q[4][2] * t116 - s.q[4][0] * t114;
         out.state[20][7] = s.q[4][0] * t115 - s.q[4][1] * t116;
-        let t117: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t118: f64 = k[6] * s.big_omega[0];
-        let t119: f64 = k[7] * s.big_omega[1];
-        let t120: f64 = t118 + t119 + k[8] * s.big_omega[2];
-        let t121: f64 = t118 + t120 - k[0] * s.big_omega[2];
-        let t122: f64 = k[3] * s.big_omega[0];
-        let t123: f64 = k[5] * s.big_omega[2];
-        let t124: f64 = t122 + k[4] * s.big_omega[1] + t123;
-        let t125: f64 = k[0] * s.big_omega[1] - (t122 + t124);
+        let t117: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t118: f64 = k[6] * s.omega_body[0];
+        let t119: f64 = k[7] * s.omega_body[1];
+        let t120: f64 = t118 + t119 + k[8] * s.omega_body[2];
+        let t121: f64 = t118 + t120 - k[0] * s.omega_body[2];
+        let t122: f64 = k[3] * s.omega_body[0];
+        let t123: f64 = k[5] * s.omega_body[2];
+        let t124: f64 = t122 + k[4] * s.omega_body[1] + t123;
+        let t125: f64 = k[0] * s.omega_body[1] - (t122 + t124);
         out.state[3][9] = k[31] * t117 + k[32] * t121 + k[33] * t125;
         out.state[4][9] = k[34] * t117 + k[35] * t121 + k[36] * t125;
         out.state[5][9] = k[37] * t117 + k[38] * t121 + k[39] * t125;
-        let t126: f64 = k[4] * s.big_omega[2] - (t119 + t120);
-        let t127: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t128: f64 = k[1] * s.big_omega[1];
-        let t129: f64 = k[2] * s.big_omega[2];
-        let t130: f64 = k[0] * s.big_omega[0] + t128 + t129;
-        let t131: f64 = t128 + t130 - k[4] * s.big_omega[0];
+        let t126: f64 = k[4] * s.omega_body[2] - (t119 + t120);
+        let t127: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t128: f64 = k[1] * s.omega_body[1];
+        let t129: f64 = k[2] * s.omega_body[2];
+        let t130: f64 = k[0] * s.omega_body[0] + t128 + t129;
+        let t131: f64 = t128 + t130 - k[4] * s.omega_body[0];
         out.state[3][10] = k[31] * t126 + k[32] * t127 + k[33] * t131;
         out.state[4][10] = k[34] * t126 + k[35] * t127 + k[36] * t131;
         out.state[5][10] = k[37] * t126 + k[38] * t127 + k[39] * t131;
-        let t132: f64 = t123 + t124 - k[8] * s.big_omega[1];
-        let t133: f64 = k[8] * s.big_omega[0] - (t129 + t130);
-        let t134: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t132: f64 = t123 + t124 - k[8] * s.omega_body[1];
+        let t133: f64 = k[8] * s.omega_body[0] - (t129 + t130);
+        let t134: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.state[3][11] = k[31] * t132 + k[32] * t133 + k[33] * t134;
         out.state[4][11] = k[34] * t132 + k[35] * t133 + k[36] * t134;
         out.state[5][11] = k[37] * t132 + k[38] * t133 + k[39] * t134;
@@ -5771,10 +5771,10 @@ impl Model {
         let t22: f64 = s.q[0][2] * t17;
         let t23: f64 = k[15] * (s.r[2][1] * u.f + t22);
         out.a[5][6] = t23;
-        let t24: f64 = s.big_omega[2] * 0.5;
+        let t24: f64 = s.omega_body[2] * 0.5;
         out.a[6][7] = t24;
         out.a[7][6] = -t24;
-        let t25: f64 = s.big_omega[1] * 0.5;
+        let t25: f64 = s.omega_body[1] * 0.5;
         out.a[8][6] = t25;
         let t26: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t27: f64 = s.q[0][0] * s.q[0][0];
@@ -5916,7 +5916,7 @@ impl Model {
         let t151: f64 = s.q[0][2] * t146;
         let t152: f64 = k[15] * (t151 - s.r[2][0] * u.f);
         out.a[5][7] = t152;
-        let t153: f64 = s.big_omega[0] * 0.5;
+        let t153: f64 = s.omega_body[0] * 0.5;
         out.a[7][8] = t153;
         out.a[8][7] = -t153;
         let t154: f64 = s.q[1][2] * t145;
@@ -5986,30 +5986,30 @@ impl Model {
         out.a[30][7] = t127 * t206 + t134 * t208 + t137 * t209;
         out.a[31][7] = t139 * t206 + t141 * t208 - s.q[4][1] * t209;
         out.a[6][8] = -t25;
-        let t210: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t211: f64 = k[6] * s.big_omega[0];
-        let t212: f64 = k[7] * s.big_omega[1];
-        let t213: f64 = t211 + t212 + k[8] * s.big_omega[2];
-        let t214: f64 = t211 + t213 - k[0] * s.big_omega[2];
-        let t215: f64 = k[3] * s.big_omega[0];
-        let t216: f64 = k[5] * s.big_omega[2];
-        let t217: f64 = t215 + k[4] * s.big_omega[1] + t216;
-        let t218: f64 = k[0] * s.big_omega[1] - (t215 + t217);
+        let t210: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t211: f64 = k[6] * s.omega_body[0];
+        let t212: f64 = k[7] * s.omega_body[1];
+        let t213: f64 = t211 + t212 + k[8] * s.omega_body[2];
+        let t214: f64 = t211 + t213 - k[0] * s.omega_body[2];
+        let t215: f64 = k[3] * s.omega_body[0];
+        let t216: f64 = k[5] * s.omega_body[2];
+        let t217: f64 = t215 + k[4] * s.omega_body[1] + t216;
+        let t218: f64 = k[0] * s.omega_body[1] - (t215 + t217);
         out.a[9][9] = k[31] * t210 + k[32] * t214 + k[33] * t218;
         out.a[10][9] = k[34] * t210 + k[35] * t214 + k[36] * t218;
         out.a[11][9] = k[37] * t210 + k[38] * t214 + k[39] * t218;
-        let t219: f64 = k[4] * s.big_omega[2] - (t212 + t213);
-        let t220: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t221: f64 = k[1] * s.big_omega[1];
-        let t222: f64 = k[2] * s.big_omega[2];
-        let t223: f64 = k[0] * s.big_omega[0] + t221 + t222;
-        let t224: f64 = t221 + t223 - k[4] * s.big_omega[0];
+        let t219: f64 = k[4] * s.omega_body[2] - (t212 + t213);
+        let t220: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t221: f64 = k[1] * s.omega_body[1];
+        let t222: f64 = k[2] * s.omega_body[2];
+        let t223: f64 = k[0] * s.omega_body[0] + t221 + t222;
+        let t224: f64 = t221 + t223 - k[4] * s.omega_body[0];
         out.a[9][10] = k[31] * t219 + k[32] * t220 + k[33] * t224;
         out.a[10][10] = k[34] * t219 + k[35] * t220 + k[36] * t224;
         out.a[11][10] = k[37] * t219 + k[38] * t220 + k[39] * t224;
-        let t225: f64 = t216 + t217 - k[8] * s.big_omega[1];
-        let t226: f64 = k[8] * s.big_omega[0] - (t222 + t223);
-        let t227: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t225: f64 = t216 + t217 - k[8] * s.omega_body[1];
+        let t226: f64 = k[8] * s.omega_body[0] - (t222 + t223);
+        let t227: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.a[9][11] = k[31] * t225 + k[32] * t226 + k[33] * t227;
         out.a[10][11] = k[34] * t225 + k[35] * t226 + k[36] * t227;
         out.a[11][11] = k[37] * t225 + k[38] * t226 + k[39] * t227;
@@ -7430,9 +7430,9 @@ impl Model {
         let t17: f64 = t2 * t13;
         let t18: f64 = t3 * t16;
         let t19: f64 = 1.0 / (k[22] - t2 * t17 - t3 * t18);
-        let t20: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t21: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t22: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t20: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t21: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t22: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t23: f64 = k[40] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t24: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t25: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
@@ -7532,9 +7532,9 @@ impl Model {
         let t113: f64 = s.q[4][2] * t97 - s.q[4][0] * t99;
         let t114: f64 = s.q[4][0] * t98 - s.q[4][1] * t97;
         let t115: f64 = k[9] + t60;
-        let t116: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t117: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t118: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t116: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t117: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t118: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t119: f64 = s.v[2] * gains.k_x + gains.k_v * t115;
         let t120: f64 = s.omega[0][1] * t26 + s.q[0][2] * t101
             - (s.omega[0][2] * t25 + s.q[0][1] * t102);
@@ -7912,21 +7912,21 @@ impl Model {
         let t428: f64 = t403 * t416 + t405 * t419 + t407 * t422;
         let t429: f64 = t403 * t417 + t405 * t420 + t407 * t423;
         let t430: f64 = t403 * t418 + t405 * t421 + t407 * t424;
-        let t431: f64 = s.big_omega[0] - t428;
-        let t432: f64 = s.big_omega[1] - t429;
-        let t433: f64 = s.big_omega[2] - t430;
-        let t434: f64 = s.big_omega[1] * t430 - s.big_omega[2] * t429
+        let t431: f64 = s.omega_body[0] - t428;
+        let t432: f64 = s.omega_body[1] - t429;
+        let t433: f64 = s.omega_body[2] - t430;
+        let t434: f64 = s.omega_body[1] * t430 - s.omega_body[2] * t429
             - (t409 * t416 + t411 * t419 + t413 * t422);
-        let t435: f64 = s.big_omega[2] * t428 - s.big_omega[0] * t430
+        let t435: f64 = s.omega_body[2] * t428 - s.omega_body[0] * t430
             - (t409 * t417 + t411 * t420 + t413 * t423);
-        let t436: f64 = s.big_omega[0] * t429 - s.big_omega[1] * t428
+        let t436: f64 = s.omega_body[0] * t429 - s.omega_body[1] * t428
             - (t409 * t418 + t411 * t421 + t413 * t424);
-        let t437: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
-            - (gains.k_r * t425 + gains.k_big_omega * t431);
-        let t438: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
-            - (gains.k_r * t426 + gains.k_big_omega * t432);
-        let t439: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
-            - (gains.k_r * t427 + gains.k_big_omega * t433);
+        let t437: f64 = s.omega_body[1] * t22 - s.omega_body[2] * t21
+            - (gains.k_r * t425 + gains.k_omega_body * t431);
+        let t438: f64 = s.omega_body[2] * t20 - s.omega_body[0] * t22
+            - (gains.k_r * t426 + gains.k_omega_body * t432);
+        let t439: f64 = s.omega_body[0] * t21 - s.omega_body[1] * t20
+            - (gains.k_r * t427 + gains.k_omega_body * t433);
         let code: Real = t415;
         Control {
             f: -t45,
@@ -7946,10 +7946,10 @@ impl Model {
             a_dot: [t134, t135, -t119],
             a_ddot: [t273, t274, -t237],
             r_c: [[t385, t387, t389], [t391, t393, t395], [t397, t399, t401]],
-            big_omega_c: [t403, t405, t407],
-            big_omega_c_dot: [t409, t411, t413],
+            omega_body_c: [t403, t405, t407],
+            omega_body_c_dot: [t409, t411, t413],
             e_r: [t425, t426, t427],
-            e_big_omega: [t431, t432, t433],
+            e_omega_body: [t431, t432, t433],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -8755,7 +8755,7 @@ impl Model {
                 x: [t525, t526, t527],
                 v: [t528, t529, t530],
                 r: [[t597, t588, t558], [t598, t589, t559], [t599, t590, t560]],
-                big_omega: [t612, t613, t614],
+                omega_body: [t612, t613, t614],
                 q: [
                     [t513, t514, t515],
                     [t455, t456, t457],
@@ -8802,7 +8802,7 @@ impl Model {
                 ],
             },
             tension: [t503, t442, t355, t238, t86],
-            big_omega_dot: [t615, t616, t617],
+            omega_dot_body: [t615, t616, t617],
             reference: Reference {
                 x: [
                     [t525, t526, t527],
@@ -8905,9 +8905,9 @@ impl Model {
         let t17: f64 = t2 * t13;
         let t18: f64 = t3 * t16;
         let t19: f64 = 1.0 / (k[22] - t2 * t17 - t3 * t18);
-        let t20: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t21: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t22: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t20: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t21: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t22: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t23: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t24: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t25: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
@@ -8923,9 +8923,9 @@ impl Model {
         let t35: f64 = s.q[4][2] * s.omega[4][1] - s.q[4][1] * s.omega[4][2];
         let t36: f64 = s.q[4][0] * s.omega[4][2] - s.q[4][2] * s.omega[4][0];
         let t37: f64 = s.q[4][1] * s.omega[4][0] - s.q[4][0] * s.omega[4][1];
-        let t38: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t39: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t40: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t38: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t39: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t40: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t41: f64 = s.q[1][0] * t23 + s.q[0][0] * t26 + (s.q[1][1] * t24 + s.q[0][1] * t27)
             + (s.q[1][2] * t25 + s.q[0][2] * t28);
         let t42: f64 = k[16] * t41;
@@ -9440,21 +9440,21 @@ impl Model {
         let t461: f64 = t436 * t449 + t438 * t452 + t440 * t455;
         let t462: f64 = t436 * t450 + t438 * t453 + t440 * t456;
         let t463: f64 = t436 * t451 + t438 * t454 + t440 * t457;
-        let t464: f64 = s.big_omega[0] - t461;
-        let t465: f64 = s.big_omega[1] - t462;
-        let t466: f64 = s.big_omega[2] - t463;
-        let t467: f64 = s.big_omega[1] * t463 - s.big_omega[2] * t462
+        let t464: f64 = s.omega_body[0] - t461;
+        let t465: f64 = s.omega_body[1] - t462;
+        let t466: f64 = s.omega_body[2] - t463;
+        let t467: f64 = s.omega_body[1] * t463 - s.omega_body[2] * t462
             - (t442 * t449 + t444 * t452 + t446 * t455);
-        let t468: f64 = s.big_omega[2] * t461 - s.big_omega[0] * t463
+        let t468: f64 = s.omega_body[2] * t461 - s.omega_body[0] * t463
             - (t442 * t450 + t444 * t453 + t446 * t456);
-        let t469: f64 = s.big_omega[0] * t462 - s.big_omega[1] * t461
+        let t469: f64 = s.omega_body[0] * t462 - s.omega_body[1] * t461
             - (t442 * t451 + t444 * t454 + t446 * t457);
-        let t470: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
-            - (gains.k_r * t458 + gains.k_big_omega * t464);
-        let t471: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
-            - (gains.k_r * t459 + gains.k_big_omega * t465);
-        let t472: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
-            - (gains.k_r * t460 + gains.k_big_omega * t466);
+        let t470: f64 = s.omega_body[1] * t22 - s.omega_body[2] * t21
+            - (gains.k_r * t458 + gains.k_omega_body * t464);
+        let t471: f64 = s.omega_body[2] * t20 - s.omega_body[0] * t22
+            - (gains.k_r * t459 + gains.k_omega_body * t465);
+        let t472: f64 = s.omega_body[0] * t21 - s.omega_body[1] * t20
+            - (gains.k_r * t460 + gains.k_omega_body * t466);
         let code: Real = t448;
         Control {
             f: -t76,
@@ -9474,10 +9474,10 @@ impl Model {
             a_dot: [t174, t175, t159],
             a_ddot: [t302, t303, t287],
             r_c: [[t418, t420, t422], [t424, t426, t428], [t430, t432, t434]],
-            big_omega_c: [t436, t438, t440],
-            big_omega_c_dot: [t442, t444, t446],
+            omega_body_c: [t436, t438, t440],
+            omega_body_c_dot: [t442, t444, t446],
             e_r: [t458, t459, t460],
-            e_big_omega: [t464, t465, t466],
+            e_omega_body: [t464, t465, t466],
         }
     }
     /// The payload's position, velocity and acceleration at state `s` under input `u`
@@ -10054,9 +10054,9 @@ impl Model {
         let t128: f64 = t43 + (t80 * t50 + t82 * t59);
         let t129: f64 = t49 + (t80 * t58 + t82 * t62);
         let t130: f64 = t46 + (t80 * t57 + t82 * t65);
-        let t131: f64 = s.big_omega[0] * t2;
-        let t132: f64 = s.big_omega[1] * t2;
-        let t133: f64 = s.big_omega[2] * t2;
+        let t131: f64 = s.omega_body[0] * t2;
+        let t132: f64 = s.omega_body[1] * t2;
+        let t133: f64 = s.omega_body[2] * t2;
         let t134: f64 = 0.5 * sqrt(1e-30 + (t131 * t131 + t132 * t132 + t133 * t133));
         let t135: f64 = cos(t134);
         let t136: f64 = sin(t134);
@@ -10264,18 +10264,18 @@ impl Model {
         let t331: f64 = t324 + (t73 * t327 + t75 * t330);
         let t332: f64 = t61 * t327 - t64 * t325;
         let t333: f64 = t322 + (t73 * t326 + t75 * t332);
-        let t334: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t335: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t336: f64 = u.moment[0] - (s.big_omega[1] * t334 - s.big_omega[2] * t335);
-        let t337: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t338: f64 = u.moment[1] - (s.big_omega[2] * t337 - s.big_omega[0] * t334);
-        let t339: f64 = u.moment[2] - (s.big_omega[0] * t335 - s.big_omega[1] * t337);
+        let t334: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t335: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t336: f64 = u.moment[0] - (s.omega_body[1] * t334 - s.omega_body[2] * t335);
+        let t337: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t338: f64 = u.moment[1] - (s.omega_body[2] * t337 - s.omega_body[0] * t334);
+        let t339: f64 = u.moment[2] - (s.omega_body[0] * t335 - s.omega_body[1] * t337);
         let t340: f64 = t336 * k[31] + t338 * k[32] + t339 * k[33];
-        let t341: f64 = s.big_omega[0] + t340 * t2;
+        let t341: f64 = s.omega_body[0] + t340 * t2;
         let t342: f64 = t336 * k[37] + t338 * k[38] + t339 * k[39];
-        let t343: f64 = s.big_omega[2] + t342 * t2;
+        let t343: f64 = s.omega_body[2] + t342 * t2;
         let t344: f64 = t336 * k[34] + t338 * k[35] + t339 * k[36];
-        let t345: f64 = s.big_omega[1] + t344 * t2;
+        let t345: f64 = s.omega_body[1] + t344 * t2;
         let t346: f64 = t132 * t343 - t133 * t345;
         let t347: f64 = (1.0 - t134 * t135 * (1.0 / t136)) * (t137 * (0.25 * t137));
         let t348: f64 = t131 * t345 - t132 * t341;
@@ -10612,11 +10612,11 @@ impl Model {
         let t668: f64 = u.moment[1] - (t343 * t667 - t341 * t664);
         let t669: f64 = u.moment[2] - (t341 * t665 - t345 * t667);
         let t670: f64 = k[31] * t666 + k[32] * t668 + k[33] * t669;
-        let t671: f64 = s.big_omega[0] + t2 * t670;
+        let t671: f64 = s.omega_body[0] + t2 * t670;
         let t672: f64 = k[37] * t666 + k[38] * t668 + k[39] * t669;
-        let t673: f64 = s.big_omega[2] + t2 * t672;
+        let t673: f64 = s.omega_body[2] + t2 * t672;
         let t674: f64 = k[34] * t666 + k[35] * t668 + k[36] * t669;
-        let t675: f64 = s.big_omega[1] + t2 * t674;
+        let t675: f64 = s.omega_body[1] + t2 * t674;
         let t676: f64 = t353 * t673 - t355 * t675;
         let t677: f64 = (1.0 - t356 * t357 * (1.0 / t358)) * (t359 * (0.25 * t359));
         let t678: f64 = t351 * t675 - t353 * t671;
@@ -10892,22 +10892,22 @@ impl Model {
         let t940: f64 = u.moment[1] - (t673 * t939 - t671 * t936);
         let t941: f64 = u.moment[2] - (t671 * t937 - t675 * t939);
         let t942: f64 = k[31] * t938 + k[32] * t940 + k[33] * t941;
-        let t943: f64 = s.big_omega[0] + dt * t942;
+        let t943: f64 = s.omega_body[0] + dt * t942;
         let t944: f64 = k[37] * t938 + k[38] * t940 + k[39] * t941;
-        let t945: f64 = s.big_omega[2] + dt * t944;
+        let t945: f64 = s.omega_body[2] + dt * t944;
         let t946: f64 = k[34] * t938 + k[35] * t940 + k[36] * t941;
-        let t947: f64 = s.big_omega[1] + dt * t946;
+        let t947: f64 = s.omega_body[1] + dt * t946;
         let t948: f64 = t683 * t945 - t685 * t947;
         let t949: f64 = (1.0 - t686 * t687 * (1.0 / t688)) * (t689 * (0.25 * t689));
         let t950: f64 = t681 * t947 - t683 * t943;
         let t951: f64 = t685 * t943 - t681 * t945;
-        let t952: f64 = s.big_omega[0] + (t943 + 0.5 * t948 + t949 * (t683 * t950 - t685 * t951))
+        let t952: f64 = s.omega_body[0] + (t943 + 0.5 * t948 + t949 * (t683 * t950 - t685 * t951))
             + 2.0 * (t350 + t680);
         let t953: f64 = t1 * t952;
-        let t954: f64 = s.big_omega[1] + (t947 + 0.5 * t951 + t949 * (t685 * t948 - t681 * t950))
+        let t954: f64 = s.omega_body[1] + (t947 + 0.5 * t951 + t949 * (t685 * t948 - t681 * t950))
             + 2.0 * (t352 + t682);
         let t955: f64 = t1 * t954;
-        let t956: f64 = s.big_omega[2] + (t945 + 0.5 * t950 + t949 * (t681 * t951 - t683 * t948))
+        let t956: f64 = s.omega_body[2] + (t945 + 0.5 * t950 + t949 * (t681 * t951 - t683 * t948))
             + 2.0 * (t354 + t684);
         let t957: f64 = t1 * t956;
         let t958: f64 = 0.5 * sqrt(1e-30 + (t953 * t953 + t955 * t955 + t957 * t957));
@@ -10938,15 +10938,15 @@ impl Model {
         let t974: f64 = k[0] * t943 + k[1] * t947 + k[2] * t945;
         let t975: f64 = u.moment[1] - (t945 * t974 - t943 * t971);
         let t976: f64 = u.moment[2] - (t943 * t972 - t947 * t974);
-        let t977: f64 = s.big_omega[0]
+        let t977: f64 = s.omega_body[0]
             + t1 * (t340 + (k[31] * t973 + k[32] * t975 + k[33] * t976) + 2.0 * (t670 + t942));
-        out.state.big_omega[0] = t977;
-        let t978: f64 = s.big_omega[1]
+        out.state.omega_body[0] = t977;
+        let t978: f64 = s.omega_body[1]
             + t1 * (t344 + (k[34] * t973 + k[35] * t975 + k[36] * t976) + 2.0 * (t674 + t946));
-        out.state.big_omega[1] = t978;
-        let t979: f64 = s.big_omega[2]
+        out.state.omega_body[1] = t978;
+        let t979: f64 = s.omega_body[2]
             + t1 * (t342 + (k[37] * t973 + k[38] * t975 + k[39] * t976) + 2.0 * (t672 + t944));
-        out.state.big_omega[2] = t979;
+        out.state.omega_body[2] = t979;
         let t980: f64 = (1.0 - t619 * t620 * (1.0 / t621)) * (t622 * (0.25 * t622));
         let t981: f64 = t1
             * (s.omega[0][0] + (t650 + 0.5 * t655 + t980 * t658) + 2.0 * (t60 + t613));
@@ -11284,9 +11284,9 @@ impl Model {
         let t78: f64 = s.q[4][1] * t65 - s.q[4][2] * t64;
         let t79: f64 = s.q[4][2] * t63 - s.q[4][0] * t65;
         let t80: f64 = s.q[4][0] * t64 - s.q[4][1] * t63;
-        let t81: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t82: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t83: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t81: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t82: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t83: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t84: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t85: f64 = s.q[0][0] * s.q[0][0];
         let t86: f64 = 1.0 / (1.0 - s.q[0][2]);
@@ -11356,9 +11356,9 @@ impl Model {
         let t150: f64 = s.q[2][1] * t73 + s.q[2][0] * t72 + s.q[2][2] * t74;
         let t151: f64 = s.q[3][1] * t76 + s.q[3][0] * t75 + s.q[3][2] * t77;
         let t152: f64 = s.q[4][1] * t79 + s.q[4][0] * t78 + s.q[4][2] * t80;
-        let t153: f64 = s.big_omega[0] * t147;
-        let t154: f64 = s.big_omega[1] * t147;
-        let t155: f64 = s.big_omega[2] * t147;
+        let t153: f64 = s.omega_body[0] * t147;
+        let t154: f64 = s.omega_body[1] * t147;
+        let t155: f64 = s.omega_body[2] * t147;
         let t156: f64 = s.omega[0][0] * t147;
         let t157: f64 = s.omega[0][1] * t147;
         let t158: f64 = s.omega[0][2] * t147;
@@ -11479,12 +11479,12 @@ impl Model {
         let t273: f64 = s.r[2][0] * t154 - s.r[2][1] * t153;
         let t274: f64 = t154 * t271 - t153 * t272;
         let t275: f64 = s.r[2][2] + (t177 * t273 + t179 * t274);
-        let t276: f64 = u.moment[0] - (s.big_omega[1] * t83 - s.big_omega[2] * t82);
-        let t277: f64 = u.moment[1] - (s.big_omega[2] * t81 - s.big_omega[0] * t83);
-        let t278: f64 = u.moment[2] - (s.big_omega[0] * t82 - s.big_omega[1] * t81);
-        let t279: f64 = s.big_omega[0] + (t276 * k[31] + t277 * k[32] + t278 * k[33]) * t147;
-        let t280: f64 = s.big_omega[1] + (t276 * k[34] + t277 * k[35] + t278 * k[36]) * t147;
-        let t281: f64 = s.big_omega[2] + (t276 * k[37] + t277 * k[38] + t278 * k[39]) * t147;
+        let t276: f64 = u.moment[0] - (s.omega_body[1] * t83 - s.omega_body[2] * t82);
+        let t277: f64 = u.moment[1] - (s.omega_body[2] * t81 - s.omega_body[0] * t83);
+        let t278: f64 = u.moment[2] - (s.omega_body[0] * t82 - s.omega_body[1] * t81);
+        let t279: f64 = s.omega_body[0] + (t276 * k[31] + t277 * k[32] + t278 * k[33]) * t147;
+        let t280: f64 = s.omega_body[1] + (t276 * k[34] + t277 * k[35] + t278 * k[36]) * t147;
+        let t281: f64 = s.omega_body[2] + (t276 * k[37] + t277 * k[38] + t278 * k[39]) * t147;
         let t282: f64 = s.q[0][2] * t157 - s.q[0][1] * t158;
         let t283: f64 = s.q[0][0] * t158 - s.q[0][2] * t156;
         let t284: f64 = s.q[0][1] * t156 - s.q[0][0] * t157;
@@ -11888,9 +11888,9 @@ impl Model {
         let t681: f64 = u.moment[0] - (t280 * t483 - t281 * t482);
         let t682: f64 = u.moment[1] - (t281 * t481 - t279 * t483);
         let t683: f64 = u.moment[2] - (t279 * t482 - t280 * t481);
-        let t684: f64 = s.big_omega[0] + t147 * (k[31] * t681 + k[32] * t682 + k[33] * t683);
-        let t685: f64 = s.big_omega[1] + t147 * (k[34] * t681 + k[35] * t682 + k[36] * t683);
-        let t686: f64 = s.big_omega[2] + t147 * (k[37] * t681 + k[38] * t682 + k[39] * t683);
+        let t684: f64 = s.omega_body[0] + t147 * (k[31] * t681 + k[32] * t682 + k[33] * t683);
+        let t685: f64 = s.omega_body[1] + t147 * (k[34] * t681 + k[35] * t682 + k[36] * t683);
+        let t686: f64 = s.omega_body[2] + t147 * (k[37] * t681 + k[38] * t682 + k[39] * t683);
         let t687: f64 = s.q[0][2] * t549 - s.q[0][1] * t551;
         let t688: f64 = s.q[0][0] * t551 - s.q[0][2] * t547;
         let t689: f64 = s.q[0][1] * t547 - s.q[0][0] * t549;
@@ -12294,9 +12294,9 @@ impl Model {
         let t1086: f64 = u.moment[0] - (t685 * t888 - t686 * t887);
         let t1087: f64 = u.moment[1] - (t686 * t886 - t684 * t888);
         let t1088: f64 = u.moment[2] - (t684 * t887 - t685 * t886);
-        let t1089: f64 = s.big_omega[0] + dt * (k[31] * t1086 + k[32] * t1087 + k[33] * t1088);
-        let t1090: f64 = s.big_omega[1] + dt * (k[34] * t1086 + k[35] * t1087 + k[36] * t1088);
-        let t1091: f64 = s.big_omega[2] + dt * (k[37] * t1086 + k[38] * t1087 + k[39] * t1088);
+        let t1089: f64 = s.omega_body[0] + dt * (k[31] * t1086 + k[32] * t1087 + k[33] * t1088);
+        let t1090: f64 = s.omega_body[1] + dt * (k[34] * t1086 + k[35] * t1087 + k[36] * t1088);
+        let t1091: f64 = s.omega_body[2] + dt * (k[37] * t1086 + k[38] * t1087 + k[39] * t1088);
         let t1092: f64 = s.q[0][2] * t954 - s.q[0][1] * t956;
         let t1093: f64 = s.q[0][0] * t956 - s.q[0][2] * t952;
         let t1094: f64 = s.q[0][1] * t952 - s.q[0][0] * t954;
@@ -12558,11 +12558,11 @@ impl Model {
         let t1349: f64 = s.q[4][0] * t1346 + s.q[4][1] * t1347 + s.q[4][2] * t1348;
         let t1350: f64 = 0.16666666666666666 * dt;
         let t1351: f64 = t1350
-            * (s.big_omega[0] + (t1089 + 0.5 * t1294 + t995 * t1297) + 2.0 * (t540 + t945));
+            * (s.omega_body[0] + (t1089 + 0.5 * t1294 + t995 * t1297) + 2.0 * (t540 + t945));
         let t1352: f64 = t1350
-            * (s.big_omega[1] + (t1090 + 0.5 * t1295 + t995 * t1298) + 2.0 * (t542 + t947));
+            * (s.omega_body[1] + (t1090 + 0.5 * t1295 + t995 * t1298) + 2.0 * (t542 + t947));
         let t1353: f64 = t1350
-            * (s.big_omega[2] + (t1091 + 0.5 * t1296 + t995 * t1299) + 2.0 * (t544 + t949));
+            * (s.omega_body[2] + (t1091 + 0.5 * t1296 + t995 * t1299) + 2.0 * (t544 + t949));
         let t1354: f64 = t1350
             * (s.omega[0][0] + (t1138 + 0.5 * t1143 + t1010 * t1146) + 2.0 * (t546 + t951));
         let t1355: f64 = t1350
@@ -13470,12 +13470,12 @@ impl Model {
             let v452: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
             let v453: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
             let v454: f64 = d[33]
-                - (t83 * d[10] + s.big_omega[1] * v452 - (t82 * d[11] + s.big_omega[2] * v453));
+                - (t83 * d[10] + s.omega_body[1] * v452 - (t82 * d[11] + s.omega_body[2] * v453));
             let v455: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
             let v456: f64 = d[34]
-                - (t81 * d[11] + s.big_omega[2] * v455 - (t83 * d[9] + s.big_omega[0] * v452));
+                - (t81 * d[11] + s.omega_body[2] * v455 - (t83 * d[9] + s.omega_body[0] * v452));
             let v457: f64 = d[35]
-                - (t82 * d[9] + s.big_omega[0] * v453 - (t81 * d[10] + s.big_omega[1] * v455));
+                - (t82 * d[9] + s.omega_body[0] * v453 - (t81 * d[10] + s.omega_body[1] * v455));
             let v458: f64 = k[31] * v454 + k[32] * v456 + k[33] * v457;
             let v459: f64 = d[9] + t147 * v458;
             let v460: f64 = k[37] * v454 + k[38] * v456 + k[39] * v457;
@@ -15007,15 +15007,15 @@ impl BatchModel {
         let t24: Lanes = s.q[0][2] * tension_0;
         let t25: Lanes = k[15] * (t24 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t25;
-        let t26: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t27: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t28: Lanes = u.moment[0] - (s.big_omega[1] * t26 - s.big_omega[2] * t27);
-        let t29: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t30: Lanes = u.moment[1] - (s.big_omega[2] * t29 - s.big_omega[0] * t26);
-        let t31: Lanes = u.moment[2] - (s.big_omega[0] * t27 - s.big_omega[1] * t29);
-        out.big_omega_dot[0] = t28 * k[31] + t30 * k[32] + t31 * k[33];
-        out.big_omega_dot[1] = t28 * k[34] + t30 * k[35] + t31 * k[36];
-        out.big_omega_dot[2] = t28 * k[37] + t30 * k[38] + t31 * k[39];
+        let t26: Lanes = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t27: Lanes = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t28: Lanes = u.moment[0] - (s.omega_body[1] * t26 - s.omega_body[2] * t27);
+        let t29: Lanes = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t30: Lanes = u.moment[1] - (s.omega_body[2] * t29 - s.omega_body[0] * t26);
+        let t31: Lanes = u.moment[2] - (s.omega_body[0] * t27 - s.omega_body[1] * t29);
+        out.omega_dot_body[0] = t28 * k[31] + t30 * k[32] + t31 * k[33];
+        out.omega_dot_body[1] = t28 * k[34] + t30 * k[35] + t31 * k[36];
+        out.omega_dot_body[2] = t28 * k[37] + t30 * k[38] + t31 * k[39];
         let t32: Lanes = s.q[1][2] * tension_1;
         let t33: Lanes = k[16] * (t32 - t24);
         let t34: Lanes = k[26] * (t33 - t25);
@@ -15157,24 +15157,24 @@ impl BatchModel {
         let t30: Half = s.q[0][2].half::<H>() * tension_0;
         let t31: Half = k[15].half::<H>() * (t30 - s.r[2][2].half::<H>() * u.f.half::<H>());
         out.xdd[2].set_half::<H>(k[9].half::<H>() + t31);
-        let t32: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
-            + k[7].half::<H>() * s.big_omega[1].half::<H>();
-        let t33: Half = t32 + k[8].half::<H>() * s.big_omega[2].half::<H>();
-        let t34: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
-            + k[4].half::<H>() * s.big_omega[1].half::<H>();
-        let t35: Half = t34 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t32: Half = k[6].half::<H>() * s.omega_body[0].half::<H>()
+            + k[7].half::<H>() * s.omega_body[1].half::<H>();
+        let t33: Half = t32 + k[8].half::<H>() * s.omega_body[2].half::<H>();
+        let t34: Half = k[3].half::<H>() * s.omega_body[0].half::<H>()
+            + k[4].half::<H>() * s.omega_body[1].half::<H>();
+        let t35: Half = t34 + k[5].half::<H>() * s.omega_body[2].half::<H>();
         let t36: Half = u.moment[0].half::<H>()
-            - (s.big_omega[1].half::<H>() * t33 - s.big_omega[2].half::<H>() * t35);
-        let t37: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
-            + k[1].half::<H>() * s.big_omega[1].half::<H>();
-        let t38: Half = t37 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+            - (s.omega_body[1].half::<H>() * t33 - s.omega_body[2].half::<H>() * t35);
+        let t37: Half = k[0].half::<H>() * s.omega_body[0].half::<H>()
+            + k[1].half::<H>() * s.omega_body[1].half::<H>();
+        let t38: Half = t37 + k[2].half::<H>() * s.omega_body[2].half::<H>();
         let t39: Half = u.moment[1].half::<H>()
-            - (s.big_omega[2].half::<H>() * t38 - s.big_omega[0].half::<H>() * t33);
+            - (s.omega_body[2].half::<H>() * t38 - s.omega_body[0].half::<H>() * t33);
         let t40: Half = u.moment[2].half::<H>()
-            - (s.big_omega[0].half::<H>() * t35 - s.big_omega[1].half::<H>() * t38);
-        out.big_omega_dot[0].set_half::<H>(t36 * k[31].half::<H>() + t39 * k[32].half::<H>() + t40 * k[33].half::<H>());
-        out.big_omega_dot[1].set_half::<H>(t36 * k[34].half::<H>() + t39 * k[35].half::<H>() + t40 * k[36].half::<H>());
-        out.big_omega_dot[2].set_half::<H>(t36 * k[37].half::<H>() + t39 * k[38].half::<H>() + t40 * k[39].half::<H>());
+            - (s.omega_body[0].half::<H>() * t35 - s.omega_body[1].half::<H>() * t38);
+        out.omega_dot_body[0].set_half::<H>(t36 * k[31].half::<H>() + t39 * k[32].half::<H>() + t40 * k[33].half::<H>());
+        out.omega_dot_body[1].set_half::<H>(t36 * k[34].half::<H>() + t39 * k[35].half::<H>() + t40 * k[36].half::<H>());
+        out.omega_dot_body[2].set_half::<H>(t36 * k[37].half::<H>() + t39 * k[38].half::<H>() + t40 * k[39].half::<H>());
         let t41: Half = s.q[1][2].half::<H>() * tension_1;
         let t42: Half = k[16].half::<H>() * (t41 - t30);
         let t43: Half = k[26].half::<H>() * (t42 - t31);
@@ -15350,36 +15350,36 @@ impl BatchModel {
             out.xdd[2] = k[9] + t26;
             let t27: Lanes = F::mul_add(
                 k[8],
-                s.big_omega[2],
-                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[7], s.omega_body[1], k[6] * s.omega_body[0]),
             );
             let t28: Lanes = F::mul_add(
                 k[5],
-                s.big_omega[2],
-                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[4], s.omega_body[1], k[3] * s.omega_body[0]),
             );
             let t29: Lanes = u.moment[0]
-                - F::neg_mul_add(s.big_omega[2], t28, s.big_omega[1] * t27);
+                - F::neg_mul_add(s.omega_body[2], t28, s.omega_body[1] * t27);
             let t30: Lanes = F::mul_add(
                 k[2],
-                s.big_omega[2],
-                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[1], s.omega_body[1], k[0] * s.omega_body[0]),
             );
             let t31: Lanes = u.moment[1]
-                - F::neg_mul_add(s.big_omega[0], t27, s.big_omega[2] * t30);
+                - F::neg_mul_add(s.omega_body[0], t27, s.omega_body[2] * t30);
             let t32: Lanes = u.moment[2]
-                - F::neg_mul_add(s.big_omega[1], t30, s.big_omega[0] * t28);
-            out.big_omega_dot[0] = F::mul_add(
+                - F::neg_mul_add(s.omega_body[1], t30, s.omega_body[0] * t28);
+            out.omega_dot_body[0] = F::mul_add(
                 t32,
                 k[33],
                 F::mul_add(t31, k[32], t29 * k[31]),
             );
-            out.big_omega_dot[1] = F::mul_add(
+            out.omega_dot_body[1] = F::mul_add(
                 t32,
                 k[36],
                 F::mul_add(t31, k[35], t29 * k[34]),
             );
-            out.big_omega_dot[2] = F::mul_add(
+            out.omega_dot_body[2] = F::mul_add(
                 t32,
                 k[39],
                 F::mul_add(t31, k[38], t29 * k[37]),

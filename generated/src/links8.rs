@@ -374,7 +374,7 @@ pub struct State {
     /// Attitude `R` (body to inertial), rows.
     pub r: [[Real; 3]; 3],
     /// Body angular velocity `Omega`.
-    pub big_omega: [Real; 3],
+    pub omega_body: [Real; 3],
     /// Unit link directions `q_i`, from the quadrotor toward the payload.
     pub q: [[Real; 3]; LINKS],
     /// Link angular velocities `omega_i` (inertial), perpendicular to `q_i`.
@@ -386,7 +386,7 @@ impl State {
         x: [0.0; 3],
         v: [0.0; 3],
         r: [[0.0; 3]; 3],
-        big_omega: [0.0; 3],
+        omega_body: [0.0; 3],
         q: [[0.0; 3]; LINKS],
         omega: [[0.0; 3]; LINKS],
     };
@@ -405,7 +405,7 @@ pub struct Accel {
     /// Quadrotor acceleration `x_ddot`.
     pub xdd: [Real; 3],
     /// Body angular acceleration `Omega_dot`, eq. (Wdot).
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// Link angular accelerations `omega_dot_i` (perpendicular to `q_i`).
     pub omega_dot: [[Real; 3]; LINKS],
     /// Second derivatives `q_ddot_i`.
@@ -417,7 +417,7 @@ impl Accel {
     /// All zeros (the starting value `Model::forward_dynamics` fills in).
     pub const ZERO: Accel = Accel {
         xdd: [0.0; 3],
-        big_omega_dot: [0.0; 3],
+        omega_dot_body: [0.0; 3],
         omega_dot: [[0.0; 3]; LINKS],
         qdd: [[0.0; 3]; LINKS],
         tension: [0.0; LINKS],
@@ -430,7 +430,7 @@ impl Accel {
         let values = self
             .xdd
             .iter()
-            .chain(self.big_omega_dot.iter())
+            .chain(self.omega_dot_body.iter())
             .chain(self.omega_dot.iter().flatten())
             .chain(self.qdd.iter().flatten())
             .chain(self.tension.iter());
@@ -488,7 +488,7 @@ pub struct Gains {
     /// Attitude gain `k_R / eps^2`.
     pub k_r: Real,
     /// Body-rate gain `k_Omega / eps`.
-    pub k_big_omega: Real,
+    pub k_omega_body: Real,
 }
 /// The set point of the controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -526,13 +526,13 @@ pub struct Control {
     /// Commanded attitude `R_c`, rows.
     pub r_c: [[Real; 3]; 3],
     /// Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.
-    pub big_omega_c: [Real; 3],
+    pub omega_body_c: [Real; 3],
     /// Its time derivative.
-    pub big_omega_c_dot: [Real; 3],
+    pub omega_body_c_dot: [Real; 3],
     /// Attitude error `e_R`.
     pub e_r: [Real; 3],
     /// Angular velocity error `e_Omega`.
-    pub e_big_omega: [Real; 3],
+    pub e_omega_body: [Real; 3],
 }
 /// What the flat map reads: the payload position's derivatives and the heading's
 /// (raw derivatives, not Taylor coefficients).
@@ -567,7 +567,7 @@ pub struct Flat {
     /// Link tensions `T_i = |F_i|`.
     pub tension: [Real; LINKS],
     /// `Omega_dot = vee(R^T R'')`.
-    pub big_omega_dot: [Real; 3],
+    pub omega_dot_body: [Real; 3],
     /// The reference of [`Model::track`].
     pub reference: Reference,
 }
@@ -659,9 +659,9 @@ pub enum CallError {
     /// stand-ins where a check failed).
     Status(usize),
 }
-/// How [`Function::call`] is called: the inputs, then the outputs, as flat slices.
+/// How [`Function::call`] is called: the inputs, then the outputs, as slices.
 pub type FunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>;
-/// One function of this module called through flat slices (the layouts of the generated
+/// One function of this module called through slices (the layouts of the generated
 /// crate's slice API and of the C ABI), for callers that choose it at run time.
 #[derive(Clone, Copy, Debug)]
 pub struct Function {
@@ -784,7 +784,7 @@ fn read_state(state: &[Real]) -> Result<State, CallError> {
             [state[9], state[10], state[11]],
             [state[12], state[13], state[14]],
         ],
-        big_omega: [state[15], state[16], state[17]],
+        omega_body: [state[15], state[16], state[17]],
         q: [
             [state[18], state[19], state[20]],
             [state[21], state[22], state[23]],
@@ -844,7 +844,7 @@ fn read_gains(gains: &[Real]) -> Result<Gains, CallError> {
             gains[17],
         ],
         k_r: gains[18],
-        k_big_omega: gains[19],
+        k_omega_body: gains[19],
     })
 }
 fn read_target(target: &[Real]) -> Result<Target, CallError> {
@@ -992,7 +992,7 @@ fn call_forward_dynamics(
             value
                 .xdd
                 .iter()
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.omega_dot.iter().flatten())
                 .chain(value.qdd.iter().flatten())
                 .chain(value.tension.iter()),
@@ -1102,10 +1102,10 @@ fn call_control(
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -1144,13 +1144,13 @@ fn call_flat_map(
                 .chain(value.state.x.iter())
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten())
                 .chain(core::slice::from_ref(&value.input.f).iter())
                 .chain(value.input.moment.iter())
                 .chain(value.tension.iter())
-                .chain(value.big_omega_dot.iter())
+                .chain(value.omega_dot_body.iter())
                 .chain(value.reference.x.iter().flatten())
                 .chain(value.reference.q.iter().flatten().flatten())
                 .chain(value.reference.a.iter().flatten())
@@ -1198,10 +1198,10 @@ fn call_track(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Cal
                 .chain(value.a_dot.iter())
                 .chain(value.a_ddot.iter())
                 .chain(value.r_c.iter().flatten())
-                .chain(value.big_omega_c.iter())
-                .chain(value.big_omega_c_dot.iter())
+                .chain(value.omega_body_c.iter())
+                .chain(value.omega_body_c_dot.iter())
                 .chain(value.e_r.iter())
-                .chain(value.e_big_omega.iter()),
+                .chain(value.e_omega_body.iter()),
         )
     {
         *slot = *v;
@@ -1298,7 +1298,7 @@ fn call_step(inputs: &[&[Real]], outputs: &mut [&mut [Real]]) -> Result<(), Call
                 .iter()
                 .chain(value.state.v.iter())
                 .chain(value.state.r.iter().flatten())
-                .chain(value.state.big_omega.iter())
+                .chain(value.state.omega_body.iter())
                 .chain(value.state.q.iter().flatten())
                 .chain(value.state.omega.iter().flatten()),
         )
@@ -1353,7 +1353,7 @@ pub struct StateBatch {
     /// Attitudes, rows.
     pub r: [[Lanes; 3]; 3],
     /// Body angular velocities.
-    pub big_omega: [Lanes; 3],
+    pub omega_body: [Lanes; 3],
     /// Link directions.
     pub q: [[Lanes; 3]; LINKS],
     /// Link angular velocities.
@@ -1373,7 +1373,7 @@ pub struct AccelBatch {
     /// `x_ddot`.
     pub xdd: [Lanes; 3],
     /// `Omega_dot`.
-    pub big_omega_dot: [Lanes; 3],
+    pub omega_dot_body: [Lanes; 3],
     /// `omega_dot_i`.
     pub omega_dot: [[Lanes; 3]; LINKS],
     /// `q_ddot_i`.
@@ -1393,10 +1393,10 @@ impl StateBatch {
                     [self.r[1][0].0[0], self.r[1][1].0[0], self.r[1][2].0[0]],
                     [self.r[2][0].0[0], self.r[2][1].0[0], self.r[2][2].0[0]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[0],
-                    self.big_omega[1].0[0],
-                    self.big_omega[2].0[0],
+                omega_body: [
+                    self.omega_body[0].0[0],
+                    self.omega_body[1].0[0],
+                    self.omega_body[2].0[0],
                 ],
                 q: [
                     [self.q[0][0].0[0], self.q[0][1].0[0], self.q[0][2].0[0]],
@@ -1455,10 +1455,10 @@ impl StateBatch {
                     [self.r[1][0].0[1], self.r[1][1].0[1], self.r[1][2].0[1]],
                     [self.r[2][0].0[1], self.r[2][1].0[1], self.r[2][2].0[1]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[1],
-                    self.big_omega[1].0[1],
-                    self.big_omega[2].0[1],
+                omega_body: [
+                    self.omega_body[0].0[1],
+                    self.omega_body[1].0[1],
+                    self.omega_body[2].0[1],
                 ],
                 q: [
                     [self.q[0][0].0[1], self.q[0][1].0[1], self.q[0][2].0[1]],
@@ -1517,10 +1517,10 @@ impl StateBatch {
                     [self.r[1][0].0[2], self.r[1][1].0[2], self.r[1][2].0[2]],
                     [self.r[2][0].0[2], self.r[2][1].0[2], self.r[2][2].0[2]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[2],
-                    self.big_omega[1].0[2],
-                    self.big_omega[2].0[2],
+                omega_body: [
+                    self.omega_body[0].0[2],
+                    self.omega_body[1].0[2],
+                    self.omega_body[2].0[2],
                 ],
                 q: [
                     [self.q[0][0].0[2], self.q[0][1].0[2], self.q[0][2].0[2]],
@@ -1579,10 +1579,10 @@ impl StateBatch {
                     [self.r[1][0].0[3], self.r[1][1].0[3], self.r[1][2].0[3]],
                     [self.r[2][0].0[3], self.r[2][1].0[3], self.r[2][2].0[3]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[3],
-                    self.big_omega[1].0[3],
-                    self.big_omega[2].0[3],
+                omega_body: [
+                    self.omega_body[0].0[3],
+                    self.omega_body[1].0[3],
+                    self.omega_body[2].0[3],
                 ],
                 q: [
                     [self.q[0][0].0[3], self.q[0][1].0[3], self.q[0][2].0[3]],
@@ -1641,10 +1641,10 @@ impl StateBatch {
                     [self.r[1][0].0[4], self.r[1][1].0[4], self.r[1][2].0[4]],
                     [self.r[2][0].0[4], self.r[2][1].0[4], self.r[2][2].0[4]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[4],
-                    self.big_omega[1].0[4],
-                    self.big_omega[2].0[4],
+                omega_body: [
+                    self.omega_body[0].0[4],
+                    self.omega_body[1].0[4],
+                    self.omega_body[2].0[4],
                 ],
                 q: [
                     [self.q[0][0].0[4], self.q[0][1].0[4], self.q[0][2].0[4]],
@@ -1703,10 +1703,10 @@ impl StateBatch {
                     [self.r[1][0].0[5], self.r[1][1].0[5], self.r[1][2].0[5]],
                     [self.r[2][0].0[5], self.r[2][1].0[5], self.r[2][2].0[5]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[5],
-                    self.big_omega[1].0[5],
-                    self.big_omega[2].0[5],
+                omega_body: [
+                    self.omega_body[0].0[5],
+                    self.omega_body[1].0[5],
+                    self.omega_body[2].0[5],
                 ],
                 q: [
                     [self.q[0][0].0[5], self.q[0][1].0[5], self.q[0][2].0[5]],
@@ -1765,10 +1765,10 @@ impl StateBatch {
                     [self.r[1][0].0[6], self.r[1][1].0[6], self.r[1][2].0[6]],
                     [self.r[2][0].0[6], self.r[2][1].0[6], self.r[2][2].0[6]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[6],
-                    self.big_omega[1].0[6],
-                    self.big_omega[2].0[6],
+                omega_body: [
+                    self.omega_body[0].0[6],
+                    self.omega_body[1].0[6],
+                    self.omega_body[2].0[6],
                 ],
                 q: [
                     [self.q[0][0].0[6], self.q[0][1].0[6], self.q[0][2].0[6]],
@@ -1827,10 +1827,10 @@ impl StateBatch {
                     [self.r[1][0].0[7], self.r[1][1].0[7], self.r[1][2].0[7]],
                     [self.r[2][0].0[7], self.r[2][1].0[7], self.r[2][2].0[7]],
                 ],
-                big_omega: [
-                    self.big_omega[0].0[7],
-                    self.big_omega[1].0[7],
-                    self.big_omega[2].0[7],
+                omega_body: [
+                    self.omega_body[0].0[7],
+                    self.omega_body[1].0[7],
+                    self.omega_body[2].0[7],
                 ],
                 q: [
                     [self.q[0][0].0[7], self.q[0][1].0[7], self.q[0][2].0[7]],
@@ -2048,36 +2048,36 @@ impl StateBatch {
                     ]),
                 ],
             ],
-            big_omega: [
+            omega_body: [
                 Lanes([
-                    states[0].big_omega[0],
-                    states[1].big_omega[0],
-                    states[2].big_omega[0],
-                    states[3].big_omega[0],
-                    states[4].big_omega[0],
-                    states[5].big_omega[0],
-                    states[6].big_omega[0],
-                    states[7].big_omega[0],
+                    states[0].omega_body[0],
+                    states[1].omega_body[0],
+                    states[2].omega_body[0],
+                    states[3].omega_body[0],
+                    states[4].omega_body[0],
+                    states[5].omega_body[0],
+                    states[6].omega_body[0],
+                    states[7].omega_body[0],
                 ]),
                 Lanes([
-                    states[0].big_omega[1],
-                    states[1].big_omega[1],
-                    states[2].big_omega[1],
-                    states[3].big_omega[1],
-                    states[4].big_omega[1],
-                    states[5].big_omega[1],
-                    states[6].big_omega[1],
-                    states[7].big_omega[1],
+                    states[0].omega_body[1],
+                    states[1].omega_body[1],
+                    states[2].omega_body[1],
+                    states[3].omega_body[1],
+                    states[4].omega_body[1],
+                    states[5].omega_body[1],
+                    states[6].omega_body[1],
+                    states[7].omega_body[1],
                 ]),
                 Lanes([
-                    states[0].big_omega[2],
-                    states[1].big_omega[2],
-                    states[2].big_omega[2],
-                    states[3].big_omega[2],
-                    states[4].big_omega[2],
-                    states[5].big_omega[2],
-                    states[6].big_omega[2],
-                    states[7].big_omega[2],
+                    states[0].omega_body[2],
+                    states[1].omega_body[2],
+                    states[2].omega_body[2],
+                    states[3].omega_body[2],
+                    states[4].omega_body[2],
+                    states[5].omega_body[2],
+                    states[6].omega_body[2],
+                    states[7].omega_body[2],
                 ]),
             ],
             q: [
@@ -2689,7 +2689,7 @@ impl AccelBatch {
     /// All zeros: a buffer for [`BatchModel::forward_dynamics_batch`] to fill in.
     pub const ZERO: AccelBatch = AccelBatch {
         xdd: [Lanes::splat(0.0); 3],
-        big_omega_dot: [Lanes::splat(0.0); 3],
+        omega_dot_body: [Lanes::splat(0.0); 3],
         omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
         qdd: [[Lanes::splat(0.0); 3]; LINKS],
         tension: [Lanes::splat(0.0); LINKS],
@@ -2729,36 +2729,36 @@ impl AccelBatch {
                     accels[7].xdd[2],
                 ]),
             ],
-            big_omega_dot: [
+            omega_dot_body: [
                 Lanes([
-                    accels[0].big_omega_dot[0],
-                    accels[1].big_omega_dot[0],
-                    accels[2].big_omega_dot[0],
-                    accels[3].big_omega_dot[0],
-                    accels[4].big_omega_dot[0],
-                    accels[5].big_omega_dot[0],
-                    accels[6].big_omega_dot[0],
-                    accels[7].big_omega_dot[0],
+                    accels[0].omega_dot_body[0],
+                    accels[1].omega_dot_body[0],
+                    accels[2].omega_dot_body[0],
+                    accels[3].omega_dot_body[0],
+                    accels[4].omega_dot_body[0],
+                    accels[5].omega_dot_body[0],
+                    accels[6].omega_dot_body[0],
+                    accels[7].omega_dot_body[0],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[1],
-                    accels[1].big_omega_dot[1],
-                    accels[2].big_omega_dot[1],
-                    accels[3].big_omega_dot[1],
-                    accels[4].big_omega_dot[1],
-                    accels[5].big_omega_dot[1],
-                    accels[6].big_omega_dot[1],
-                    accels[7].big_omega_dot[1],
+                    accels[0].omega_dot_body[1],
+                    accels[1].omega_dot_body[1],
+                    accels[2].omega_dot_body[1],
+                    accels[3].omega_dot_body[1],
+                    accels[4].omega_dot_body[1],
+                    accels[5].omega_dot_body[1],
+                    accels[6].omega_dot_body[1],
+                    accels[7].omega_dot_body[1],
                 ]),
                 Lanes([
-                    accels[0].big_omega_dot[2],
-                    accels[1].big_omega_dot[2],
-                    accels[2].big_omega_dot[2],
-                    accels[3].big_omega_dot[2],
-                    accels[4].big_omega_dot[2],
-                    accels[5].big_omega_dot[2],
-                    accels[6].big_omega_dot[2],
-                    accels[7].big_omega_dot[2],
+                    accels[0].omega_dot_body[2],
+                    accels[1].omega_dot_body[2],
+                    accels[2].omega_dot_body[2],
+                    accels[3].omega_dot_body[2],
+                    accels[4].omega_dot_body[2],
+                    accels[5].omega_dot_body[2],
+                    accels[6].omega_dot_body[2],
+                    accels[7].omega_dot_body[2],
                 ]),
             ],
             omega_dot: [
@@ -3366,10 +3366,10 @@ impl AccelBatch {
         [
             Accel {
                 xdd: [self.xdd[0].0[0], self.xdd[1].0[0], self.xdd[2].0[0]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[0],
-                    self.big_omega_dot[1].0[0],
-                    self.big_omega_dot[2].0[0],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[0],
+                    self.omega_dot_body[1].0[0],
+                    self.omega_dot_body[2].0[0],
                 ],
                 omega_dot: [
                     [
@@ -3436,10 +3436,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[1], self.xdd[1].0[1], self.xdd[2].0[1]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[1],
-                    self.big_omega_dot[1].0[1],
-                    self.big_omega_dot[2].0[1],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[1],
+                    self.omega_dot_body[1].0[1],
+                    self.omega_dot_body[2].0[1],
                 ],
                 omega_dot: [
                     [
@@ -3506,10 +3506,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[2], self.xdd[1].0[2], self.xdd[2].0[2]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[2],
-                    self.big_omega_dot[1].0[2],
-                    self.big_omega_dot[2].0[2],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[2],
+                    self.omega_dot_body[1].0[2],
+                    self.omega_dot_body[2].0[2],
                 ],
                 omega_dot: [
                     [
@@ -3576,10 +3576,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[3], self.xdd[1].0[3], self.xdd[2].0[3]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[3],
-                    self.big_omega_dot[1].0[3],
-                    self.big_omega_dot[2].0[3],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[3],
+                    self.omega_dot_body[1].0[3],
+                    self.omega_dot_body[2].0[3],
                 ],
                 omega_dot: [
                     [
@@ -3646,10 +3646,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[4], self.xdd[1].0[4], self.xdd[2].0[4]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[4],
-                    self.big_omega_dot[1].0[4],
-                    self.big_omega_dot[2].0[4],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[4],
+                    self.omega_dot_body[1].0[4],
+                    self.omega_dot_body[2].0[4],
                 ],
                 omega_dot: [
                     [
@@ -3716,10 +3716,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[5], self.xdd[1].0[5], self.xdd[2].0[5]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[5],
-                    self.big_omega_dot[1].0[5],
-                    self.big_omega_dot[2].0[5],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[5],
+                    self.omega_dot_body[1].0[5],
+                    self.omega_dot_body[2].0[5],
                 ],
                 omega_dot: [
                     [
@@ -3786,10 +3786,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[6], self.xdd[1].0[6], self.xdd[2].0[6]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[6],
-                    self.big_omega_dot[1].0[6],
-                    self.big_omega_dot[2].0[6],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[6],
+                    self.omega_dot_body[1].0[6],
+                    self.omega_dot_body[2].0[6],
                 ],
                 omega_dot: [
                     [
@@ -3856,10 +3856,10 @@ impl AccelBatch {
             },
             Accel {
                 xdd: [self.xdd[0].0[7], self.xdd[1].0[7], self.xdd[2].0[7]],
-                big_omega_dot: [
-                    self.big_omega_dot[0].0[7],
-                    self.big_omega_dot[1].0[7],
-                    self.big_omega_dot[2].0[7],
+                omega_dot_body: [
+                    self.omega_dot_body[0].0[7],
+                    self.omega_dot_body[1].0[7],
+                    self.omega_dot_body[2].0[7],
                 ],
                 omega_dot: [
                     [
@@ -3983,16 +3983,16 @@ impl Model {
         let t31: f64 = k[15] * t26 + t27 * t15;
         let t32: f64 = k[13] * t24 + t25 * t28;
         let t33: f64 = 1.0 / (k[29] - t6 * t28);
-        let t34: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t35: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t36: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t34: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t35: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t36: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t37: f64 = t13 * t33;
-        let t38: f64 = u.moment[0] - (s.big_omega[1] * t36 - s.big_omega[2] * t35);
-        let t39: f64 = u.moment[1] - (s.big_omega[2] * t34 - s.big_omega[0] * t36);
-        let t40: f64 = u.moment[2] - (s.big_omega[0] * t35 - s.big_omega[1] * t34);
-        out.big_omega_dot[0] = t38 * k[43] + t39 * k[44] + t40 * k[45];
-        out.big_omega_dot[1] = t38 * k[46] + t39 * k[47] + t40 * k[48];
-        out.big_omega_dot[2] = t38 * k[49] + t39 * k[50] + t40 * k[51];
+        let t38: f64 = u.moment[0] - (s.omega_body[1] * t36 - s.omega_body[2] * t35);
+        let t39: f64 = u.moment[1] - (s.omega_body[2] * t34 - s.omega_body[0] * t36);
+        let t40: f64 = u.moment[2] - (s.omega_body[0] * t35 - s.omega_body[1] * t34);
+        out.omega_dot_body[0] = t38 * k[43] + t39 * k[44] + t40 * k[45];
+        out.omega_dot_body[1] = t38 * k[46] + t39 * k[47] + t40 * k[48];
+        out.omega_dot_body[2] = t38 * k[49] + t39 * k[50] + t40 * k[51];
         let tension_4: f64 = (k[14] * t30 + t32 * t37 + t31 * t29)
             * (1.0 / (k[30] - t13 * t37 - t16 * t29));
         out.tension[4] = tension_4;
@@ -5318,30 +5318,30 @@ impl Model {
         out.state[51][7] = t189;
         out.state[28][7] = s.q[7][2] * t189 - s.q[7][0] * t187;
         out.state[29][7] = s.q[7][0] * t188 - s.q[7][1] * t189;
-        let t190: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t191: f64 = k[6] * s.big_omega[0];
-        let t192: f64 = k[7] * s.big_omega[1];
-        let t193: f64 = t191 + t192 + k[8] * s.big_omega[2];
-        let t194: f64 = t191 + t193 - k[0] * s.big_omega[2];
-        let t195: f64 = k[3] * s.big_omega[0];
-        let t196: f64 = k[5] * s.big_omega[2];
-        let t197: f64 = t195 + k[4] * s.big_omega[1] + t196;
-        let t198: f64 = k[0] * s.big_omega[1] - (t195 + t197);
+        let t190: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t191: f64 = k[6] * s.omega_body[0];
+        let t192: f64 = k[7] * s.omega_body[1];
+        let t193: f64 = t191 + t192 + k[8] * s.omega_body[2];
+        let t194: f64 = t191 + t193 - k[0] * s.omega_body[2];
+        let t195: f64 = k[3] * s.omega_body[0];
+        let t196: f64 = k[5] * s.omega_body[2];
+        let t197: f64 = t195 + k[4] * s.omega_body[1] + t196;
+        let t198: f64 = k[0] * s.omega_body[1] - (t195 + t197);
         out.state[3][9] = k[43] * t190 + k[44] * t194 + k[45] * t198;
         out.state[4][9] = k[46] * t190 + k[47] * t194 + k[48] * t198;
         out.state[5][9] = k[49] * t190 + k[50] * t194 + k[51] * t198;
-        let t199: f64 = k[4] * s.big_omega[2] - (t192 + t193);
-        let t200: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t201: f64 = k[1] * s.big_omega[1];
-        let t202: f64 = k[2] * s.big_omega[2];
-        let t203: f64 = k[0] * s.big_omega[0] + t201 + t202;
-        let t204: f64 = t201 + t203 - k[4] * s.big_omega[0];
+        let t199: f64 = k[4] * s.omega_body[2] - (t192 + t193);
+        let t200: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t201: f64 = k[1] * s.omega_body[1];
+        let t202: f64 = k[2] * s.omega_body[2];
+        let t203: f64 = k[0] * s.omega_body[0] + t201 + t202;
+        let t204: f64 = t201 + t203 - k[4] * s.omega_body[0];
         out.state[3][10] = k[43] * t199 + k[44] * t200 + k[45] * t204;
         out.state[4][10] = k[46] * t199 + k[47] * t200 + k[48] * t204;
         out.state[5][10] = k[49] * t199 + k[50] * t200 + k[51] * t204;
-        let t205: f64 = t196 + t197 - k[8] * s.big_omega[1];
-        let t206: f64 = k[8] * s.big_omega[0] - (t202 + t203);
-        let t207: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t205: f64 = t196 + t197 - k[8] * s.omega_body[1];
+        let t206: f64 = k[8] * s.omega_body[0] - (t202 + t203);
+        let t207: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.state[3][11] = k[43] * t205 + k[44] * t206 + k[45] * t207;
         out.state[4][11] = k[46] * t205 + k[47] * t206 + k[48] * t207;
         out.state[5][11] = k[49] * t205 + k[50] * t206 + k[51] * t207;
@@ -8916,10 +8916,10 @@ impl Model {
         let t35: f64 = s.q[0][2] * t30;
         let t36: f64 = k[18] * (s.r[2][1] * u.f + t35);
         out.a[5][6] = t36;
-        let t37: f64 = s.big_omega[2] * 0.5;
+        let t37: f64 = s.omega_body[2] * 0.5;
         out.a[6][7] = t37;
         out.a[7][6] = -t37;
-        let t38: f64 = s.big_omega[1] * 0.5;
+        let t38: f64 = s.omega_body[1] * 0.5;
         out.a[8][6] = t38;
         let t39: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t40: f64 = s.q[0][0] * s.q[0][0];
@@ -9144,7 +9144,7 @@ impl Model {
         let t241: f64 = s.q[0][2] * t236;
         let t242: f64 = k[18] * (t241 - s.r[2][0] * u.f);
         out.a[5][7] = t242;
-        let t243: f64 = s.big_omega[0] * 0.5;
+        let t243: f64 = s.omega_body[0] * 0.5;
         out.a[7][8] = t243;
         out.a[8][7] = -t243;
         let t244: f64 = s.q[1][2] * t235;
@@ -9257,30 +9257,30 @@ impl Model {
         out.a[42][7] = t213 * t333 + t220 * t335 + t223 * t336;
         out.a[43][7] = t225 * t333 + t227 * t335 - s.q[7][1] * t336;
         out.a[6][8] = -t38;
-        let t337: f64 = k[3] * s.big_omega[2] - k[6] * s.big_omega[1];
-        let t338: f64 = k[6] * s.big_omega[0];
-        let t339: f64 = k[7] * s.big_omega[1];
-        let t340: f64 = t338 + t339 + k[8] * s.big_omega[2];
-        let t341: f64 = t338 + t340 - k[0] * s.big_omega[2];
-        let t342: f64 = k[3] * s.big_omega[0];
-        let t343: f64 = k[5] * s.big_omega[2];
-        let t344: f64 = t342 + k[4] * s.big_omega[1] + t343;
-        let t345: f64 = k[0] * s.big_omega[1] - (t342 + t344);
+        let t337: f64 = k[3] * s.omega_body[2] - k[6] * s.omega_body[1];
+        let t338: f64 = k[6] * s.omega_body[0];
+        let t339: f64 = k[7] * s.omega_body[1];
+        let t340: f64 = t338 + t339 + k[8] * s.omega_body[2];
+        let t341: f64 = t338 + t340 - k[0] * s.omega_body[2];
+        let t342: f64 = k[3] * s.omega_body[0];
+        let t343: f64 = k[5] * s.omega_body[2];
+        let t344: f64 = t342 + k[4] * s.omega_body[1] + t343;
+        let t345: f64 = k[0] * s.omega_body[1] - (t342 + t344);
         out.a[9][9] = k[43] * t337 + k[44] * t341 + k[45] * t345;
         out.a[10][9] = k[46] * t337 + k[47] * t341 + k[48] * t345;
         out.a[11][9] = k[49] * t337 + k[50] * t341 + k[51] * t345;
-        let t346: f64 = k[4] * s.big_omega[2] - (t339 + t340);
-        let t347: f64 = k[7] * s.big_omega[0] - k[1] * s.big_omega[2];
-        let t348: f64 = k[1] * s.big_omega[1];
-        let t349: f64 = k[2] * s.big_omega[2];
-        let t350: f64 = k[0] * s.big_omega[0] + t348 + t349;
-        let t351: f64 = t348 + t350 - k[4] * s.big_omega[0];
+        let t346: f64 = k[4] * s.omega_body[2] - (t339 + t340);
+        let t347: f64 = k[7] * s.omega_body[0] - k[1] * s.omega_body[2];
+        let t348: f64 = k[1] * s.omega_body[1];
+        let t349: f64 = k[2] * s.omega_body[2];
+        let t350: f64 = k[0] * s.omega_body[0] + t348 + t349;
+        let t351: f64 = t348 + t350 - k[4] * s.omega_body[0];
         out.a[9][10] = k[43] * t346 + k[44] * t347 + k[45] * t351;
         out.a[10][10] = k[46] * t346 + k[47] * t347 + k[48] * t351;
         out.a[11][10] = k[49] * t346 + k[50] * t347 + k[51] * t351;
-        let t352: f64 = t343 + t344 - k[8] * s.big_omega[1];
-        let t353: f64 = k[8] * s.big_omega[0] - (t349 + t350);
-        let t354: f64 = k[2] * s.big_omega[1] - k[5] * s.big_omega[0];
+        let t352: f64 = t343 + t344 - k[8] * s.omega_body[1];
+        let t353: f64 = k[8] * s.omega_body[0] - (t349 + t350);
+        let t354: f64 = k[2] * s.omega_body[1] - k[5] * s.omega_body[0];
         out.a[9][11] = k[43] * t352 + k[44] * t353 + k[45] * t354;
         out.a[10][11] = k[46] * t352 + k[47] * t353 + k[48] * t354;
         out.a[11][11] = k[49] * t352 + k[50] * t353 + k[51] * t354;
@@ -12385,9 +12385,9 @@ impl Model {
         let t30: f64 = t4 * t23;
         let t31: f64 = t5 * t29;
         let t32: f64 = 1.0 / (k[30] - t4 * t30 - t5 * t31);
-        let t33: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t34: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t35: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t33: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t34: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t35: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t36: f64 = k[52] - (gains.k_x * (s.x[2] - target.x_d[2]) + s.v[2] * gains.k_v);
         let t37: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t38: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
@@ -12543,9 +12543,9 @@ impl Model {
         let t180: f64 = s.q[7][2] * t155 - s.q[7][0] * t157;
         let t181: f64 = s.q[7][0] * t156 - s.q[7][1] * t155;
         let t182: f64 = k[9] + t91;
-        let t183: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t184: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t185: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t183: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t184: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t185: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t186: f64 = s.v[2] * gains.k_x + gains.k_v * t182;
         let t187: f64 = s.omega[0][1] * t39 + s.q[0][2] * t159
             - (s.omega[0][2] * t38 + s.q[0][1] * t160);
@@ -13048,21 +13048,21 @@ impl Model {
         let t587: f64 = t562 * t575 + t564 * t578 + t566 * t581;
         let t588: f64 = t562 * t576 + t564 * t579 + t566 * t582;
         let t589: f64 = t562 * t577 + t564 * t580 + t566 * t583;
-        let t590: f64 = s.big_omega[0] - t587;
-        let t591: f64 = s.big_omega[1] - t588;
-        let t592: f64 = s.big_omega[2] - t589;
-        let t593: f64 = s.big_omega[1] * t589 - s.big_omega[2] * t588
+        let t590: f64 = s.omega_body[0] - t587;
+        let t591: f64 = s.omega_body[1] - t588;
+        let t592: f64 = s.omega_body[2] - t589;
+        let t593: f64 = s.omega_body[1] * t589 - s.omega_body[2] * t588
             - (t568 * t575 + t570 * t578 + t572 * t581);
-        let t594: f64 = s.big_omega[2] * t587 - s.big_omega[0] * t589
+        let t594: f64 = s.omega_body[2] * t587 - s.omega_body[0] * t589
             - (t568 * t576 + t570 * t579 + t572 * t582);
-        let t595: f64 = s.big_omega[0] * t588 - s.big_omega[1] * t587
+        let t595: f64 = s.omega_body[0] * t588 - s.omega_body[1] * t587
             - (t568 * t577 + t570 * t580 + t572 * t583);
-        let t596: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
-            - (gains.k_r * t584 + gains.k_big_omega * t590);
-        let t597: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
-            - (gains.k_r * t585 + gains.k_big_omega * t591);
-        let t598: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
-            - (gains.k_r * t586 + gains.k_big_omega * t592);
+        let t596: f64 = s.omega_body[1] * t35 - s.omega_body[2] * t34
+            - (gains.k_r * t584 + gains.k_omega_body * t590);
+        let t597: f64 = s.omega_body[2] * t33 - s.omega_body[0] * t35
+            - (gains.k_r * t585 + gains.k_omega_body * t591);
+        let t598: f64 = s.omega_body[0] * t34 - s.omega_body[1] * t33
+            - (gains.k_r * t586 + gains.k_omega_body * t592);
         let code: Real = t574;
         Control {
             f: -t71,
@@ -13082,10 +13082,10 @@ impl Model {
             a_dot: [t209, t210, -t186],
             a_ddot: [t432, t433, -t375],
             r_c: [[t544, t546, t548], [t550, t552, t554], [t556, t558, t560]],
-            big_omega_c: [t562, t564, t566],
-            big_omega_c_dot: [t568, t570, t572],
+            omega_body_c: [t562, t564, t566],
+            omega_body_c_dot: [t568, t570, t572],
             e_r: [t584, t585, t586],
-            e_big_omega: [t590, t591, t592],
+            e_omega_body: [t590, t591, t592],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -14940,7 +14940,7 @@ impl Model {
                 x: [t1272, t1273, t1274],
                 v: [t1275, t1276, t1277],
                 r: [[t1344, t1335, t1305], [t1345, t1336, t1306], [t1346, t1337, t1307]],
-                big_omega: [t1363, t1365, t1367],
+                omega_body: [t1363, t1365, t1367],
                 q: [
                     [t1260, t1261, t1262],
                     [t1201, t1202, t1203],
@@ -15006,7 +15006,7 @@ impl Model {
                 ],
             },
             tension: [t1250, t1188, t1096, t967, t815, t631, t408, t137],
-            big_omega_dot: [t1369, t1371, t1373],
+            omega_dot_body: [t1369, t1371, t1373],
             reference: Reference {
                 x: [
                     [t1272, t1273, t1274],
@@ -15146,9 +15146,9 @@ impl Model {
         let t30: f64 = t4 * t23;
         let t31: f64 = t5 * t29;
         let t32: f64 = 1.0 / (k[30] - t4 * t30 - t5 * t31);
-        let t33: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t34: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t35: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t33: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t34: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t35: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t36: f64 = s.q[0][2] * s.omega[0][1] - s.q[0][1] * s.omega[0][2];
         let t37: f64 = s.q[0][0] * s.omega[0][2] - s.q[0][2] * s.omega[0][0];
         let t38: f64 = s.q[0][1] * s.omega[0][0] - s.q[0][0] * s.omega[0][1];
@@ -15173,9 +15173,9 @@ impl Model {
         let t57: f64 = s.q[7][2] * s.omega[7][1] - s.q[7][1] * s.omega[7][2];
         let t58: f64 = s.q[7][0] * s.omega[7][2] - s.q[7][2] * s.omega[7][0];
         let t59: f64 = s.q[7][1] * s.omega[7][0] - s.q[7][0] * s.omega[7][1];
-        let t60: f64 = s.r[0][0] * s.big_omega[1] - s.r[0][1] * s.big_omega[0];
-        let t61: f64 = s.r[1][0] * s.big_omega[1] - s.r[1][1] * s.big_omega[0];
-        let t62: f64 = s.r[2][0] * s.big_omega[1] - s.r[2][1] * s.big_omega[0];
+        let t60: f64 = s.r[0][0] * s.omega_body[1] - s.r[0][1] * s.omega_body[0];
+        let t61: f64 = s.r[1][0] * s.omega_body[1] - s.r[1][1] * s.omega_body[0];
+        let t62: f64 = s.r[2][0] * s.omega_body[1] - s.r[2][1] * s.omega_body[0];
         let t63: f64 = s.q[1][0] * t36 + s.q[0][0] * t39 + (s.q[1][1] * t37 + s.q[0][1] * t40)
             + (s.q[1][2] * t38 + s.q[0][2] * t41);
         let t64: f64 = k[19] * t63;
@@ -15880,21 +15880,21 @@ impl Model {
         let t636: f64 = t611 * t624 + t613 * t627 + t615 * t630;
         let t637: f64 = t611 * t625 + t613 * t628 + t615 * t631;
         let t638: f64 = t611 * t626 + t613 * t629 + t615 * t632;
-        let t639: f64 = s.big_omega[0] - t636;
-        let t640: f64 = s.big_omega[1] - t637;
-        let t641: f64 = s.big_omega[2] - t638;
-        let t642: f64 = s.big_omega[1] * t638 - s.big_omega[2] * t637
+        let t639: f64 = s.omega_body[0] - t636;
+        let t640: f64 = s.omega_body[1] - t637;
+        let t641: f64 = s.omega_body[2] - t638;
+        let t642: f64 = s.omega_body[1] * t638 - s.omega_body[2] * t637
             - (t617 * t624 + t619 * t627 + t621 * t630);
-        let t643: f64 = s.big_omega[2] * t636 - s.big_omega[0] * t638
+        let t643: f64 = s.omega_body[2] * t636 - s.omega_body[0] * t638
             - (t617 * t625 + t619 * t628 + t621 * t631);
-        let t644: f64 = s.big_omega[0] * t637 - s.big_omega[1] * t636
+        let t644: f64 = s.omega_body[0] * t637 - s.omega_body[1] * t636
             - (t617 * t626 + t619 * t629 + t621 * t632);
-        let t645: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
-            - (gains.k_r * t633 + gains.k_big_omega * t639);
-        let t646: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
-            - (gains.k_r * t634 + gains.k_big_omega * t640);
-        let t647: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
-            - (gains.k_r * t635 + gains.k_big_omega * t641);
+        let t645: f64 = s.omega_body[1] * t35 - s.omega_body[2] * t34
+            - (gains.k_r * t633 + gains.k_omega_body * t639);
+        let t646: f64 = s.omega_body[2] * t33 - s.omega_body[0] * t35
+            - (gains.k_r * t634 + gains.k_omega_body * t640);
+        let t647: f64 = s.omega_body[0] * t34 - s.omega_body[1] * t33
+            - (gains.k_r * t635 + gains.k_omega_body * t641);
         let code: Real = t623;
         Control {
             f: -t120,
@@ -15914,10 +15914,10 @@ impl Model {
             a_dot: [t275, t276, t250],
             a_ddot: [t477, t478, t454],
             r_c: [[t593, t595, t597], [t599, t601, t603], [t605, t607, t609]],
-            big_omega_c: [t611, t613, t615],
-            big_omega_c_dot: [t617, t619, t621],
+            omega_body_c: [t611, t613, t615],
+            omega_body_c_dot: [t617, t619, t621],
             e_r: [t633, t634, t635],
-            e_big_omega: [t639, t640, t641],
+            e_omega_body: [t639, t640, t641],
         }
     }
     /// The payload's position, velocity and acceleration at state `s` under input `u`
@@ -16754,9 +16754,9 @@ impl Model {
         let t143: f64 = t58 + (t95 * t65 + t97 * t74);
         let t144: f64 = t64 + (t95 * t73 + t97 * t77);
         let t145: f64 = t61 + (t95 * t72 + t97 * t80);
-        let t146: f64 = s.big_omega[0] * t2;
-        let t147: f64 = s.big_omega[1] * t2;
-        let t148: f64 = s.big_omega[2] * t2;
+        let t146: f64 = s.omega_body[0] * t2;
+        let t147: f64 = s.omega_body[1] * t2;
+        let t148: f64 = s.omega_body[2] * t2;
         let t149: f64 = 0.5 * sqrt(1e-30 + (t146 * t146 + t147 * t147 + t148 * t148));
         let t150: f64 = cos(t149);
         let t151: f64 = sin(t149);
@@ -17111,18 +17111,18 @@ impl Model {
         let t492: f64 = t485 + (t88 * t488 + t90 * t491);
         let t493: f64 = t76 * t488 - t79 * t486;
         let t494: f64 = t483 + (t88 * t487 + t90 * t493);
-        let t495: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t496: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t497: f64 = u.moment[0] - (s.big_omega[1] * t495 - s.big_omega[2] * t496);
-        let t498: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t499: f64 = u.moment[1] - (s.big_omega[2] * t498 - s.big_omega[0] * t495);
-        let t500: f64 = u.moment[2] - (s.big_omega[0] * t496 - s.big_omega[1] * t498);
+        let t495: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t496: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t497: f64 = u.moment[0] - (s.omega_body[1] * t495 - s.omega_body[2] * t496);
+        let t498: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t499: f64 = u.moment[1] - (s.omega_body[2] * t498 - s.omega_body[0] * t495);
+        let t500: f64 = u.moment[2] - (s.omega_body[0] * t496 - s.omega_body[1] * t498);
         let t501: f64 = t497 * k[43] + t499 * k[44] + t500 * k[45];
-        let t502: f64 = s.big_omega[0] + t501 * t2;
+        let t502: f64 = s.omega_body[0] + t501 * t2;
         let t503: f64 = t497 * k[49] + t499 * k[50] + t500 * k[51];
-        let t504: f64 = s.big_omega[2] + t503 * t2;
+        let t504: f64 = s.omega_body[2] + t503 * t2;
         let t505: f64 = t497 * k[46] + t499 * k[47] + t500 * k[48];
-        let t506: f64 = s.big_omega[1] + t505 * t2;
+        let t506: f64 = s.omega_body[1] + t505 * t2;
         let t507: f64 = t147 * t504 - t148 * t506;
         let t508: f64 = (1.0 - t149 * t150 * (1.0 / t151)) * (t152 * (0.25 * t152));
         let t509: f64 = t146 * t506 - t147 * t502;
@@ -17636,11 +17636,11 @@ impl Model {
         let t1006: f64 = u.moment[1] - (t504 * t1005 - t502 * t1002);
         let t1007: f64 = u.moment[2] - (t502 * t1003 - t506 * t1005);
         let t1008: f64 = k[43] * t1004 + k[44] * t1006 + k[45] * t1007;
-        let t1009: f64 = s.big_omega[0] + t2 * t1008;
+        let t1009: f64 = s.omega_body[0] + t2 * t1008;
         let t1010: f64 = k[49] * t1004 + k[50] * t1006 + k[51] * t1007;
-        let t1011: f64 = s.big_omega[2] + t2 * t1010;
+        let t1011: f64 = s.omega_body[2] + t2 * t1010;
         let t1012: f64 = k[46] * t1004 + k[47] * t1006 + k[48] * t1007;
-        let t1013: f64 = s.big_omega[1] + t2 * t1012;
+        let t1013: f64 = s.omega_body[1] + t2 * t1012;
         let t1014: f64 = t514 * t1011 - t516 * t1013;
         let t1015: f64 = (1.0 - t517 * t518 * (1.0 / t519)) * (t520 * (0.25 * t520));
         let t1016: f64 = t512 * t1013 - t514 * t1009;
@@ -18096,22 +18096,22 @@ impl Model {
         let t1455: f64 = u.moment[1] - (t1011 * t1454 - t1009 * t1451);
         let t1456: f64 = u.moment[2] - (t1009 * t1452 - t1013 * t1454);
         let t1457: f64 = k[43] * t1453 + k[44] * t1455 + k[45] * t1456;
-        let t1458: f64 = s.big_omega[0] + dt * t1457;
+        let t1458: f64 = s.omega_body[0] + dt * t1457;
         let t1459: f64 = k[49] * t1453 + k[50] * t1455 + k[51] * t1456;
-        let t1460: f64 = s.big_omega[2] + dt * t1459;
+        let t1460: f64 = s.omega_body[2] + dt * t1459;
         let t1461: f64 = k[46] * t1453 + k[47] * t1455 + k[48] * t1456;
-        let t1462: f64 = s.big_omega[1] + dt * t1461;
+        let t1462: f64 = s.omega_body[1] + dt * t1461;
         let t1463: f64 = t1021 * t1460 - t1023 * t1462;
         let t1464: f64 = (1.0 - t1024 * t1025 * (1.0 / t1026)) * (t1027 * (0.25 * t1027));
         let t1465: f64 = t1019 * t1462 - t1021 * t1458;
         let t1466: f64 = t1023 * t1458 - t1019 * t1460;
-        let t1467: f64 = s.big_omega[0]
+        let t1467: f64 = s.omega_body[0]
             + (t1458 + 0.5 * t1463 + t1464 * (t1021 * t1465 - t1023 * t1466)) + 2.0 * (t511 + t1018);
         let t1468: f64 = t1 * t1467;
-        let t1469: f64 = s.big_omega[1]
+        let t1469: f64 = s.omega_body[1]
             + (t1462 + 0.5 * t1466 + t1464 * (t1023 * t1463 - t1019 * t1465)) + 2.0 * (t513 + t1020);
         let t1470: f64 = t1 * t1469;
-        let t1471: f64 = s.big_omega[2]
+        let t1471: f64 = s.omega_body[2]
             + (t1460 + 0.5 * t1465 + t1464 * (t1019 * t1466 - t1021 * t1463)) + 2.0 * (t515 + t1022);
         let t1472: f64 = t1 * t1471;
         let t1473: f64 = 0.5 * sqrt(1e-30 + (t1468 * t1468 + t1470 * t1470 + t1472 * t1472));
@@ -18142,15 +18142,15 @@ impl Model {
         let t1489: f64 = k[0] * t1458 + k[1] * t1462 + k[2] * t1460;
         let t1490: f64 = u.moment[1] - (t1460 * t1489 - t1458 * t1486);
         let t1491: f64 = u.moment[2] - (t1458 * t1487 - t1462 * t1489);
-        let t1492: f64 = s.big_omega[0]
+        let t1492: f64 = s.omega_body[0]
             + t1 * (t501 + (k[43] * t1488 + k[44] * t1490 + k[45] * t1491) + 2.0 * (t1008 + t1457));
-        out.state.big_omega[0] = t1492;
-        let t1493: f64 = s.big_omega[1]
+        out.state.omega_body[0] = t1492;
+        let t1493: f64 = s.omega_body[1]
             + t1 * (t505 + (k[46] * t1488 + k[47] * t1490 + k[48] * t1491) + 2.0 * (t1012 + t1461));
-        out.state.big_omega[1] = t1493;
-        let t1494: f64 = s.big_omega[2]
+        out.state.omega_body[1] = t1493;
+        let t1494: f64 = s.omega_body[2]
             + t1 * (t503 + (k[49] * t1488 + k[50] * t1490 + k[51] * t1491) + 2.0 * (t1010 + t1459));
-        out.state.big_omega[2] = t1494;
+        out.state.omega_body[2] = t1494;
         let t1495: f64 = (1.0 - t957 * t958 * (1.0 / t959)) * (t960 * (0.25 * t960));
         let t1496: f64 = t1
             * (s.omega[0][0] + (t988 + 0.5 * t993 + t1495 * t996) + 2.0 * (t75 + t951));
@@ -18693,9 +18693,9 @@ impl Model {
         let t129: f64 = s.q[7][1] * t107 - s.q[7][2] * t106;
         let t130: f64 = s.q[7][2] * t105 - s.q[7][0] * t107;
         let t131: f64 = s.q[7][0] * t106 - s.q[7][1] * t105;
-        let t132: f64 = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t133: f64 = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t134: f64 = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
+        let t132: f64 = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t133: f64 = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t134: f64 = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
         let t135: f64 = 1.0 / (s.q[0][2] + 1.0);
         let t136: f64 = s.q[0][0] * s.q[0][0];
         let t137: f64 = 1.0 / (1.0 - s.q[0][2]);
@@ -18807,9 +18807,9 @@ impl Model {
         let t243: f64 = s.q[5][1] * t124 + s.q[5][0] * t123 + s.q[5][2] * t125;
         let t244: f64 = s.q[6][1] * t127 + s.q[6][0] * t126 + s.q[6][2] * t128;
         let t245: f64 = s.q[7][1] * t130 + s.q[7][0] * t129 + s.q[7][2] * t131;
-        let t246: f64 = s.big_omega[0] * t237;
-        let t247: f64 = s.big_omega[1] * t237;
-        let t248: f64 = s.big_omega[2] * t237;
+        let t246: f64 = s.omega_body[0] * t237;
+        let t247: f64 = s.omega_body[1] * t237;
+        let t248: f64 = s.omega_body[2] * t237;
         let t249: f64 = s.omega[0][0] * t237;
         let t250: f64 = s.omega[0][1] * t237;
         let t251: f64 = s.omega[0][2] * t237;
@@ -18984,12 +18984,12 @@ impl Model {
         let t420: f64 = s.r[2][0] * t247 - s.r[2][1] * t246;
         let t421: f64 = t247 * t418 - t246 * t419;
         let t422: f64 = s.r[2][2] + (t279 * t420 + t281 * t421);
-        let t423: f64 = u.moment[0] - (s.big_omega[1] * t134 - s.big_omega[2] * t133);
-        let t424: f64 = u.moment[1] - (s.big_omega[2] * t132 - s.big_omega[0] * t134);
-        let t425: f64 = u.moment[2] - (s.big_omega[0] * t133 - s.big_omega[1] * t132);
-        let t426: f64 = s.big_omega[0] + (t423 * k[43] + t424 * k[44] + t425 * k[45]) * t237;
-        let t427: f64 = s.big_omega[1] + (t423 * k[46] + t424 * k[47] + t425 * k[48]) * t237;
-        let t428: f64 = s.big_omega[2] + (t423 * k[49] + t424 * k[50] + t425 * k[51]) * t237;
+        let t423: f64 = u.moment[0] - (s.omega_body[1] * t134 - s.omega_body[2] * t133);
+        let t424: f64 = u.moment[1] - (s.omega_body[2] * t132 - s.omega_body[0] * t134);
+        let t425: f64 = u.moment[2] - (s.omega_body[0] * t133 - s.omega_body[1] * t132);
+        let t426: f64 = s.omega_body[0] + (t423 * k[43] + t424 * k[44] + t425 * k[45]) * t237;
+        let t427: f64 = s.omega_body[1] + (t423 * k[46] + t424 * k[47] + t425 * k[48]) * t237;
+        let t428: f64 = s.omega_body[2] + (t423 * k[49] + t424 * k[50] + t425 * k[51]) * t237;
         let t429: f64 = s.q[0][2] * t250 - s.q[0][1] * t251;
         let t430: f64 = s.q[0][0] * t251 - s.q[0][2] * t249;
         let t431: f64 = s.q[0][1] * t249 - s.q[0][0] * t250;
@@ -19609,9 +19609,9 @@ impl Model {
         let t1044: f64 = u.moment[0] - (t427 * t753 - t428 * t752);
         let t1045: f64 = u.moment[1] - (t428 * t751 - t426 * t753);
         let t1046: f64 = u.moment[2] - (t426 * t752 - t427 * t751);
-        let t1047: f64 = s.big_omega[0] + t237 * (k[43] * t1044 + k[44] * t1045 + k[45] * t1046);
-        let t1048: f64 = s.big_omega[1] + t237 * (k[46] * t1044 + k[47] * t1045 + k[48] * t1046);
-        let t1049: f64 = s.big_omega[2] + t237 * (k[49] * t1044 + k[50] * t1045 + k[51] * t1046);
+        let t1047: f64 = s.omega_body[0] + t237 * (k[43] * t1044 + k[44] * t1045 + k[45] * t1046);
+        let t1048: f64 = s.omega_body[1] + t237 * (k[46] * t1044 + k[47] * t1045 + k[48] * t1046);
+        let t1049: f64 = s.omega_body[2] + t237 * (k[49] * t1044 + k[50] * t1045 + k[51] * t1046);
         let t1050: f64 = s.q[0][2] * t849 - s.q[0][1] * t851;
         let t1051: f64 = s.q[0][0] * t851 - s.q[0][2] * t847;
         let t1052: f64 = s.q[0][1] * t847 - s.q[0][0] * t849;
@@ -20231,9 +20231,9 @@ impl Model {
         let t1665: f64 = u.moment[0] - (t1048 * t1374 - t1049 * t1373);
         let t1666: f64 = u.moment[1] - (t1049 * t1372 - t1047 * t1374);
         let t1667: f64 = u.moment[2] - (t1047 * t1373 - t1048 * t1372);
-        let t1668: f64 = s.big_omega[0] + dt * (k[43] * t1665 + k[44] * t1666 + k[45] * t1667);
-        let t1669: f64 = s.big_omega[1] + dt * (k[46] * t1665 + k[47] * t1666 + k[48] * t1667);
-        let t1670: f64 = s.big_omega[2] + dt * (k[49] * t1665 + k[50] * t1666 + k[51] * t1667);
+        let t1668: f64 = s.omega_body[0] + dt * (k[43] * t1665 + k[44] * t1666 + k[45] * t1667);
+        let t1669: f64 = s.omega_body[1] + dt * (k[46] * t1665 + k[47] * t1666 + k[48] * t1667);
+        let t1670: f64 = s.omega_body[2] + dt * (k[49] * t1665 + k[50] * t1666 + k[51] * t1667);
         let t1671: f64 = s.q[0][2] * t1470 - s.q[0][1] * t1472;
         let t1672: f64 = s.q[0][0] * t1472 - s.q[0][2] * t1468;
         let t1673: f64 = s.q[0][1] * t1468 - s.q[0][0] * t1470;
@@ -20648,11 +20648,11 @@ impl Model {
         let t2081: f64 = s.q[7][0] * t2078 + s.q[7][1] * t2079 + s.q[7][2] * t2080;
         let t2082: f64 = 0.16666666666666666 * dt;
         let t2083: f64 = t2082
-            * (s.big_omega[0] + (t1668 + 0.5 * t1996 + t1529 * t1999) + 2.0 * (t840 + t1461));
+            * (s.omega_body[0] + (t1668 + 0.5 * t1996 + t1529 * t1999) + 2.0 * (t840 + t1461));
         let t2084: f64 = t2082
-            * (s.big_omega[1] + (t1669 + 0.5 * t1997 + t1529 * t2000) + 2.0 * (t842 + t1463));
+            * (s.omega_body[1] + (t1669 + 0.5 * t1997 + t1529 * t2000) + 2.0 * (t842 + t1463));
         let t2085: f64 = t2082
-            * (s.big_omega[2] + (t1670 + 0.5 * t1998 + t1529 * t2001) + 2.0 * (t844 + t1465));
+            * (s.omega_body[2] + (t1670 + 0.5 * t1998 + t1529 * t2001) + 2.0 * (t844 + t1465));
         let t2086: f64 = t2082
             * (s.omega[0][0] + (t1744 + 0.5 * t1749 + t1544 * t1752) + 2.0 * (t846 + t1467));
         let t2087: f64 = t2082
@@ -22010,12 +22010,12 @@ impl Model {
             let v670: f64 = k[6] * d[9] + k[7] * d[10] + k[8] * d[11];
             let v671: f64 = k[3] * d[9] + k[4] * d[10] + k[5] * d[11];
             let v672: f64 = d[45]
-                - (t134 * d[10] + s.big_omega[1] * v670 - (t133 * d[11] + s.big_omega[2] * v671));
+                - (t134 * d[10] + s.omega_body[1] * v670 - (t133 * d[11] + s.omega_body[2] * v671));
             let v673: f64 = k[0] * d[9] + k[1] * d[10] + k[2] * d[11];
             let v674: f64 = d[46]
-                - (t132 * d[11] + s.big_omega[2] * v673 - (t134 * d[9] + s.big_omega[0] * v670));
+                - (t132 * d[11] + s.omega_body[2] * v673 - (t134 * d[9] + s.omega_body[0] * v670));
             let v675: f64 = d[47]
-                - (t133 * d[9] + s.big_omega[0] * v671 - (t132 * d[10] + s.big_omega[1] * v673));
+                - (t133 * d[9] + s.omega_body[0] * v671 - (t132 * d[10] + s.omega_body[1] * v673));
             let v676: f64 = k[43] * v672 + k[44] * v674 + k[45] * v675;
             let v677: f64 = d[9] + t237 * v676;
             let v678: f64 = k[49] * v672 + k[50] * v674 + k[51] * v675;
@@ -24333,15 +24333,15 @@ impl BatchModel {
         let t39: Lanes = s.q[0][2] * tension_0;
         let t40: Lanes = k[18] * (t39 - s.r[2][2] * u.f);
         out.xdd[2] = k[9] + t40;
-        let t41: Lanes = k[6] * s.big_omega[0] + k[7] * s.big_omega[1] + k[8] * s.big_omega[2];
-        let t42: Lanes = k[3] * s.big_omega[0] + k[4] * s.big_omega[1] + k[5] * s.big_omega[2];
-        let t43: Lanes = u.moment[0] - (s.big_omega[1] * t41 - s.big_omega[2] * t42);
-        let t44: Lanes = k[0] * s.big_omega[0] + k[1] * s.big_omega[1] + k[2] * s.big_omega[2];
-        let t45: Lanes = u.moment[1] - (s.big_omega[2] * t44 - s.big_omega[0] * t41);
-        let t46: Lanes = u.moment[2] - (s.big_omega[0] * t42 - s.big_omega[1] * t44);
-        out.big_omega_dot[0] = t43 * k[43] + t45 * k[44] + t46 * k[45];
-        out.big_omega_dot[1] = t43 * k[46] + t45 * k[47] + t46 * k[48];
-        out.big_omega_dot[2] = t43 * k[49] + t45 * k[50] + t46 * k[51];
+        let t41: Lanes = k[6] * s.omega_body[0] + k[7] * s.omega_body[1] + k[8] * s.omega_body[2];
+        let t42: Lanes = k[3] * s.omega_body[0] + k[4] * s.omega_body[1] + k[5] * s.omega_body[2];
+        let t43: Lanes = u.moment[0] - (s.omega_body[1] * t41 - s.omega_body[2] * t42);
+        let t44: Lanes = k[0] * s.omega_body[0] + k[1] * s.omega_body[1] + k[2] * s.omega_body[2];
+        let t45: Lanes = u.moment[1] - (s.omega_body[2] * t44 - s.omega_body[0] * t41);
+        let t46: Lanes = u.moment[2] - (s.omega_body[0] * t42 - s.omega_body[1] * t44);
+        out.omega_dot_body[0] = t43 * k[43] + t45 * k[44] + t46 * k[45];
+        out.omega_dot_body[1] = t43 * k[46] + t45 * k[47] + t46 * k[48];
+        out.omega_dot_body[2] = t43 * k[49] + t45 * k[50] + t46 * k[51];
         let t47: Lanes = s.q[1][2] * tension_1;
         let t48: Lanes = k[19] * (t47 - t39);
         let t49: Lanes = k[35] * (t48 - t40);
@@ -24561,24 +24561,24 @@ impl BatchModel {
         let t48: Half = s.q[0][2].half::<H>() * tension_0;
         let t49: Half = k[18].half::<H>() * (t48 - s.r[2][2].half::<H>() * u.f.half::<H>());
         out.xdd[2].set_half::<H>(k[9].half::<H>() + t49);
-        let t50: Half = k[6].half::<H>() * s.big_omega[0].half::<H>()
-            + k[7].half::<H>() * s.big_omega[1].half::<H>();
-        let t51: Half = t50 + k[8].half::<H>() * s.big_omega[2].half::<H>();
-        let t52: Half = k[3].half::<H>() * s.big_omega[0].half::<H>()
-            + k[4].half::<H>() * s.big_omega[1].half::<H>();
-        let t53: Half = t52 + k[5].half::<H>() * s.big_omega[2].half::<H>();
+        let t50: Half = k[6].half::<H>() * s.omega_body[0].half::<H>()
+            + k[7].half::<H>() * s.omega_body[1].half::<H>();
+        let t51: Half = t50 + k[8].half::<H>() * s.omega_body[2].half::<H>();
+        let t52: Half = k[3].half::<H>() * s.omega_body[0].half::<H>()
+            + k[4].half::<H>() * s.omega_body[1].half::<H>();
+        let t53: Half = t52 + k[5].half::<H>() * s.omega_body[2].half::<H>();
         let t54: Half = u.moment[0].half::<H>()
-            - (s.big_omega[1].half::<H>() * t51 - s.big_omega[2].half::<H>() * t53);
-        let t55: Half = k[0].half::<H>() * s.big_omega[0].half::<H>()
-            + k[1].half::<H>() * s.big_omega[1].half::<H>();
-        let t56: Half = t55 + k[2].half::<H>() * s.big_omega[2].half::<H>();
+            - (s.omega_body[1].half::<H>() * t51 - s.omega_body[2].half::<H>() * t53);
+        let t55: Half = k[0].half::<H>() * s.omega_body[0].half::<H>()
+            + k[1].half::<H>() * s.omega_body[1].half::<H>();
+        let t56: Half = t55 + k[2].half::<H>() * s.omega_body[2].half::<H>();
         let t57: Half = u.moment[1].half::<H>()
-            - (s.big_omega[2].half::<H>() * t56 - s.big_omega[0].half::<H>() * t51);
+            - (s.omega_body[2].half::<H>() * t56 - s.omega_body[0].half::<H>() * t51);
         let t58: Half = u.moment[2].half::<H>()
-            - (s.big_omega[0].half::<H>() * t53 - s.big_omega[1].half::<H>() * t56);
-        out.big_omega_dot[0].set_half::<H>(t54 * k[43].half::<H>() + t57 * k[44].half::<H>() + t58 * k[45].half::<H>());
-        out.big_omega_dot[1].set_half::<H>(t54 * k[46].half::<H>() + t57 * k[47].half::<H>() + t58 * k[48].half::<H>());
-        out.big_omega_dot[2].set_half::<H>(t54 * k[49].half::<H>() + t57 * k[50].half::<H>() + t58 * k[51].half::<H>());
+            - (s.omega_body[0].half::<H>() * t53 - s.omega_body[1].half::<H>() * t56);
+        out.omega_dot_body[0].set_half::<H>(t54 * k[43].half::<H>() + t57 * k[44].half::<H>() + t58 * k[45].half::<H>());
+        out.omega_dot_body[1].set_half::<H>(t54 * k[46].half::<H>() + t57 * k[47].half::<H>() + t58 * k[48].half::<H>());
+        out.omega_dot_body[2].set_half::<H>(t54 * k[49].half::<H>() + t57 * k[50].half::<H>() + t58 * k[51].half::<H>());
         let t59: Half = s.q[1][2].half::<H>() * tension_1;
         let t60: Half = k[19].half::<H>() * (t59 - t48);
         let t61: Half = k[35].half::<H>() * (t60 - t49);
@@ -24851,36 +24851,36 @@ impl BatchModel {
             out.xdd[2] = k[9] + t41;
             let t42: Lanes = F::mul_add(
                 k[8],
-                s.big_omega[2],
-                F::mul_add(k[7], s.big_omega[1], k[6] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[7], s.omega_body[1], k[6] * s.omega_body[0]),
             );
             let t43: Lanes = F::mul_add(
                 k[5],
-                s.big_omega[2],
-                F::mul_add(k[4], s.big_omega[1], k[3] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[4], s.omega_body[1], k[3] * s.omega_body[0]),
             );
             let t44: Lanes = u.moment[0]
-                - F::neg_mul_add(s.big_omega[2], t43, s.big_omega[1] * t42);
+                - F::neg_mul_add(s.omega_body[2], t43, s.omega_body[1] * t42);
             let t45: Lanes = F::mul_add(
                 k[2],
-                s.big_omega[2],
-                F::mul_add(k[1], s.big_omega[1], k[0] * s.big_omega[0]),
+                s.omega_body[2],
+                F::mul_add(k[1], s.omega_body[1], k[0] * s.omega_body[0]),
             );
             let t46: Lanes = u.moment[1]
-                - F::neg_mul_add(s.big_omega[0], t42, s.big_omega[2] * t45);
+                - F::neg_mul_add(s.omega_body[0], t42, s.omega_body[2] * t45);
             let t47: Lanes = u.moment[2]
-                - F::neg_mul_add(s.big_omega[1], t45, s.big_omega[0] * t43);
-            out.big_omega_dot[0] = F::mul_add(
+                - F::neg_mul_add(s.omega_body[1], t45, s.omega_body[0] * t43);
+            out.omega_dot_body[0] = F::mul_add(
                 t47,
                 k[45],
                 F::mul_add(t46, k[44], t44 * k[43]),
             );
-            out.big_omega_dot[1] = F::mul_add(
+            out.omega_dot_body[1] = F::mul_add(
                 t47,
                 k[48],
                 F::mul_add(t46, k[47], t44 * k[46]),
             );
-            out.big_omega_dot[2] = F::mul_add(
+            out.omega_dot_body[2] = F::mul_add(
                 t47,
                 k[51],
                 F::mul_add(t46, k[50], t44 * k[49]),

@@ -144,8 +144,10 @@ pub struct SliceFunction {
     /// Its outputs, in order.
     pub outputs: &'static [SliceArg],
     /// Calls the entry point for `n` links with `inputs` and `outputs` in these orders.
-    pub call: fn(usize, &[&[f64]], &mut [&mut [f64]]) -> Result<(), SliceError>,
+    pub call: SliceCall,
 }
+/// How [`SliceFunction::call`] is called: `n`, the inputs, then the outputs.
+pub type SliceCall = fn(usize, &[&[f64]], &mut [&mut [f64]]) -> Result<(), SliceError>;
 /// Every function of the slice API, in the order a module lists them.
 pub const FUNCTIONS: &[SliceFunction] = &[
     SliceFunction {
@@ -486,7 +488,7 @@ pub fn forward_dynamics_slice(
 ) -> Result<(), SliceError> {
     match n {
         1 => {
-            match links1::FUNCTIONS.get(0) {
+            match links1::FUNCTIONS.first() {
                 Some(f) => {
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links1_error(e, no_status))
@@ -495,7 +497,7 @@ pub fn forward_dynamics_slice(
             }
         }
         2 => {
-            match links2::FUNCTIONS.get(0) {
+            match links2::FUNCTIONS.first() {
                 Some(f) => {
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links2_error(e, no_status))
@@ -504,7 +506,7 @@ pub fn forward_dynamics_slice(
             }
         }
         3 => {
-            match links3::FUNCTIONS.get(0) {
+            match links3::FUNCTIONS.first() {
                 Some(f) => {
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links3_error(e, no_status))
@@ -513,7 +515,7 @@ pub fn forward_dynamics_slice(
             }
         }
         5 => {
-            match links5::FUNCTIONS.get(0) {
+            match links5::FUNCTIONS.first() {
                 Some(f) => {
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links5_error(e, no_status))
@@ -522,7 +524,7 @@ pub fn forward_dynamics_slice(
             }
         }
         8 => {
-            match links8::FUNCTIONS.get(0) {
+            match links8::FUNCTIONS.first() {
                 Some(f) => {
                     (f.call)(&[params, state, input], &mut [accel])
                         .map_err(|e| links8_error(e, no_status))

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use quadcable_generated::flat_map_len;
-use quadcable_verify::case::flat_state_len;
+use quadcable_verify::case::slice_state_len;
 use quadcable_verify::trajectory::{Heading, Trajectory};
 use quadcable_verify::{Input, State};
 
@@ -105,7 +105,7 @@ pub fn decode(n: usize, out: &[f64]) -> Result<FlatPoint, FlatFailure> {
     if let Some(k) = out.iter().position(|v| !v.is_finite()) {
         return Err(FlatFailure::NonFinite(format!("flat map output [{k}]")));
     }
-    let s = &out[1..1 + flat_state_len(n)];
+    let s = &out[1..1 + slice_state_len(n)];
     let v = |k: usize| Vector3::new(s[k], s[k + 1], s[k + 2]);
     let state = State {
         x: v(0),
@@ -115,7 +115,7 @@ pub fn decode(n: usize, out: &[f64]) -> Result<FlatPoint, FlatFailure> {
         q: (0..n).map(|i| v(18 + 3 * i)).collect(),
         omega: (0..n).map(|i| v(18 + 3 * n + 3 * i)).collect(),
     };
-    let rest = &out[1 + flat_state_len(n)..];
+    let rest = &out[1 + slice_state_len(n)..];
     let input = Input {
         f: rest[0],
         m: Vector3::new(rest[1], rest[2], rest[3]),
@@ -132,7 +132,7 @@ pub fn decode(n: usize, out: &[f64]) -> Result<FlatPoint, FlatFailure> {
     })
 }
 
-/// The generated flat map at `t` (`params` in the flat layout), compiled.
+/// The generated flat map at `t` (`params` in the slice layout), compiled.
 pub fn flat_point(
     n: usize,
     params: &[f64],

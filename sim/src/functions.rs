@@ -1,5 +1,5 @@
 //! The generated functions a closed loop and the flat map call (forward dynamics, the set-point
-//! and the tracking controllers, the flat map), in the flat layouts of `quadcable-generated`:
+//! and the tracking controllers, the flat map), in the slice layouts of `quadcable-generated`:
 //! the compiled modules, or any other evaluator of the same functions handed in by the caller.
 //! The `quadcable` command line hands in the generator's interpreter of a freshly traced model
 //! for a link count without a compiled module; this crate never depends on the generator.
@@ -8,11 +8,11 @@ use std::fmt;
 use std::sync::Arc;
 
 use quadcable_generated::{
-    control_flat, flat_map_flat, forward_dynamics_flat, track_flat, FlatError, AVAILABLE_LINKS,
+    control_slice, flat_map_slice, forward_dynamics_slice, track_slice, SliceError, AVAILABLE_LINKS,
 };
 
-/// The generated functions of one link count, in the flat layouts of `quadcable-generated`
-/// (`forward_dynamics_flat`, `control_flat`, `track_flat`, `flat_map_flat`). An error is an
+/// The generated functions of one link count, in the slice layouts of `quadcable-generated`
+/// (`forward_dynamics_slice`, `control_slice`, `track_slice`, `flat_map_slice`). An error is an
 /// unusable argument (a wrong length, parameters off the one parameter rule).
 pub trait Generated: Send + Sync {
     /// Forward dynamics: `out` is `accel_len(n)` long.
@@ -53,16 +53,16 @@ pub trait Generated: Send + Sync {
 }
 
 /// What the compiled functions refuse, in words.
-fn refused(e: FlatError) -> String {
+fn refused(e: SliceError) -> String {
     match e {
-        FlatError::UnsupportedLinks(n) => format!("no compiled module for n = {n} links"),
-        FlatError::BadLength(what, expected, got) => {
+        SliceError::UnsupportedLinks(n) => format!("no compiled module for n = {n} links"),
+        SliceError::BadLength(what, expected, got) => {
             format!("{what} has {got} values, expected {expected}")
         }
-        FlatError::InvalidParams => "the parameters break the parameter rule".into(),
-        FlatError::Slack(i) => format!("link {} is slack", i + 1),
-        FlatError::ThrustDegenerate => "the thrust vanishes".into(),
-        FlatError::HeadingDegenerate => "the heading is along b3".into(),
+        SliceError::InvalidParams => "the parameters break the parameter rule".into(),
+        SliceError::Slack(i) => format!("link {} is slack", i + 1),
+        SliceError::ThrustDegenerate => "the thrust vanishes".into(),
+        SliceError::HeadingDegenerate => "the heading is along b3".into(),
     }
 }
 
@@ -77,7 +77,7 @@ impl Generated for Compiled {
         input: &[f64],
         out: &mut [f64],
     ) -> Result<(), String> {
-        forward_dynamics_flat(self.0, params, state, input, out).map_err(refused)
+        forward_dynamics_slice(self.0, params, state, input, out).map_err(refused)
     }
     fn control(
         &self,
@@ -87,7 +87,7 @@ impl Generated for Compiled {
         target: &[f64],
         out: &mut [f64],
     ) -> Result<(), String> {
-        control_flat(self.0, params, state, gains, target, out).map_err(refused)
+        control_slice(self.0, params, state, gains, target, out).map_err(refused)
     }
     fn track(
         &self,
@@ -97,7 +97,7 @@ impl Generated for Compiled {
         reference: &[f64],
         out: &mut [f64],
     ) -> Result<(), String> {
-        track_flat(self.0, params, state, gains, reference, out).map_err(refused)
+        track_slice(self.0, params, state, gains, reference, out).map_err(refused)
     }
     fn flat_map(
         &self,
@@ -106,10 +106,10 @@ impl Generated for Compiled {
         b1d: &[f64],
         out: &mut [f64],
     ) -> Result<(), String> {
-        match flat_map_flat(self.0, params, payload, b1d, out) {
+        match flat_map_slice(self.0, params, payload, b1d, out) {
             Ok(())
             | Err(
-                FlatError::Slack(_) | FlatError::ThrustDegenerate | FlatError::HeadingDegenerate,
+                SliceError::Slack(_) | SliceError::ThrustDegenerate | SliceError::HeadingDegenerate,
             ) => Ok(()),
             Err(e) => Err(refused(e)),
         }

@@ -5,12 +5,12 @@
 //!   `R^6 x SO(3) x R^3 x (SO(3) x R^2)^n`, which keep `R` orthonormal, `|q_i| = 1` and
 //!   `q_i . omega_i = 0` to rounding by construction (fixed-step order 4, adaptive 5(4)).
 //! - [`command`]: the controller's output; [`baseline`]: the payload-blind SE(3) controller of
-//!   the experiment's Case I; [`plant`]: the closed loop through the generated flat entry points
+//!   the experiment's Case I; [`plant`]: the closed loop through the generated slice entry points
 //!   or the reference model.
 //! - [`functions`]: who evaluates the generated functions of a link count (the compiled
 //!   modules, or an evaluator the caller hands in).
 //! - [`flat`]: the flat map of trajectory-json.md at one time (jets from the trajectory, the
-//!   generated `flat_map_flat`, the decoded state, inputs and tracking reference); [`slack`]:
+//!   generated `flat_map_slice`, the decoded state, inputs and tracking reference); [`slack`]:
 //!   the check that every link stays taut along a whole interval of the trajectory.
 //! - [`waypoints`]: the flat map as the feasibility oracle of waypoint plans and the allocator of
 //!   their durations from limits.

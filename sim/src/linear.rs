@@ -13,8 +13,8 @@
 
 use faer::Mat;
 use nalgebra::{Matrix3, Vector3};
-use quadcable_generated::{linearize_flat, tangent_len, FlatError, AVAILABLE_LINKS};
-use quadcable_verify::case::{flat_input, flat_params, flat_state};
+use quadcable_generated::{linearize_slice, tangent_len, SliceError, AVAILABLE_LINKS};
+use quadcable_verify::case::{slice_input, slice_params, slice_state};
 use quadcable_verify::chart::retract;
 use quadcable_verify::linear::{
     full_closed_loop, hanging_state, AttitudeFeedforward, AttitudeGains, Gains, LinearError,
@@ -44,7 +44,7 @@ pub enum SpectrumError {
     Control(String),
 }
 
-fn flat(e: FlatError) -> SpectrumError {
+fn flat(e: SliceError) -> SpectrumError {
     SpectrumError::Flat(format!("{e:?}"))
 }
 
@@ -88,11 +88,11 @@ pub fn closed_loop_jacobian(
     let dim = tangent_len(n);
     let mut a = vec![0.0; dim * dim];
     let mut b = vec![0.0; dim * 4];
-    linearize_flat(
+    linearize_slice(
         n,
-        &flat_params(p),
-        &flat_state(&s0),
-        &flat_input(&input),
+        &slice_params(p),
+        &slice_state(&s0),
+        &slice_input(&input),
         &mut a,
         &mut b,
     )

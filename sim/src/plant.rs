@@ -1,12 +1,12 @@
 //! The closed loop: dynamics and controller evaluated at a time and a state, through the
-//! generated code's flat entry points (what firmware runs) or through the reference model and the
+//! generated code's slice entry points (what firmware runs) or through the reference model and the
 //! reference controller of `quadcable-verify`. A tracking scenario adds a payload trajectory:
 //! the tracking controller reads the flat map's reference at each evaluation, the set-point
 //! controllers chase the moving point `x_n(t) - L e3` (no feed-forward).
 
 use nalgebra::{Matrix3, Vector3};
 use quadcable_generated::{accel_len, AVAILABLE_LINKS, CONTROL_LEN};
-use quadcable_verify::case::{accel_from_flat, flat_input, flat_params, flat_state};
+use quadcable_verify::case::{accel_from_slice, slice_input, slice_params, slice_state};
 use quadcable_verify::control::{self as refctl, flat_gains};
 use quadcable_verify::linear::{AttitudeGains, Gains, LinkFeedback};
 use quadcable_verify::trajectory::{Heading, Trajectory};
@@ -20,8 +20,8 @@ use crate::functions::{Functions, Generated};
 /// Which implementation evaluates the dynamics and the proposed controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Implementation {
-    /// The generated, link-count-specialised code through `forward_dynamics_flat` and
-    /// `control_flat`.
+    /// The generated, link-count-specialised code through `forward_dynamics_slice` and
+    /// `control_slice`.
     #[default]
     Generated,
     /// The reference model (dense eq. (ELwm)) and the reference controller (numerical
@@ -59,7 +59,7 @@ pub enum Controller {
     Baseline,
     /// No input at all (`f = 0`, `M = 0`): free motion, for conservation checks.
     ZeroInput,
-    /// The generated tracking controller (`track_flat`) fed by the flat map of the payload
+    /// The generated tracking controller (`track_slice`) fed by the flat map of the payload
     /// trajectory at each evaluation (tracking scenarios only).
     Tracking,
 }
@@ -196,7 +196,7 @@ fn unsupported(n: usize) -> EvalError {
 #[derive(Clone, Debug)]
 pub struct ClosedLoop {
     params: Params,
-    flat_params: Vec<f64>,
+    slice_params: Vec<f64>,
     gains: Gains,
     attitude: AttitudeGains,
     flat_gains: Vec<f64>,
@@ -263,7 +263,7 @@ impl ClosedLoop {
     ) -> Self {
         ClosedLoop {
             params: params.clone(),
-            flat_params: flat_params(params),
+            slice_params: slice_params(params),
             gains: gains.clone(),
             attitude: *attitude,
             flat_gains: flat_gains(gains, attitude),
@@ -371,7 +371,7 @@ impl ClosedLoop {
         flat_point_with(
             self.generated()?,
             self.params.links(),
-            &self.flat_params,
+            &self.slice_params,
             &tr.trajectory,
             &tr.heading,
             t,
@@ -406,7 +406,12 @@ impl ClosedLoop {
             Implementation::Generated => {
                 let mut out = vec![0.0; accel_len(n)];
                 self.generated()?
-                    .forward_dynamics(&self.flat_params, &flat_state(s), &flat_input(u), &mut out)
+                    .forward_dynamics(
+                        &self.slice_params,
+                        &slice_state(s),
+                        &slice_input(u),
+                        &mut out,
+                    )
                     .map_err(EvalError::Flat)?;
                 if out.iter().any(|v| !v.is_finite()) {
                     return Err(EvalError::NonFinite {
@@ -414,7 +419,7 @@ impl ClosedLoop {
                         state: sizes(s),
                     });
                 }
-                accel_from_flat(n, &out).ok_or(EvalError::Flat("output length".into()))
+                accel_from_slice(n, &out).ok_or(EvalError::Flat("output length".into()))
             }
             Implementation::Reference => dense::forward_dynamics(&self.params, s, u)
                 .map_err(|e| EvalError::Model(e.to_string())),
@@ -500,8 +505,8 @@ impl ClosedLoop {
         };
         self.generated()?
             .control(
-                &self.flat_params,
-                &flat_state(s),
+                &self.slice_params,
+                &slice_state(s),
                 &self.flat_gains,
                 &target,
                 &mut out,
@@ -520,8 +525,8 @@ impl ClosedLoop {
         let mut out = [0.0; CONTROL_LEN];
         self.generated()?
             .track(
-                &self.flat_params,
-                &flat_state(s),
+                &self.slice_params,
+                &slice_state(s),
                 &self.flat_gains,
                 &reference,
                 &mut out,
@@ -565,7 +570,7 @@ fn sizes(s: &State) -> String {
     )
 }
 
-/// The command of the `control_flat` / `track_flat` layout (`CONTROL_LEN` values).
+/// The command of the `control_slice` / `track_slice` layout (`CONTROL_LEN` values).
 fn decode_control(out: &[f64; CONTROL_LEN]) -> Command {
     let v = |k: usize| Vector3::new(out[k], out[k + 1], out[k + 2]);
     let status = if out[4] >= 1.5 {

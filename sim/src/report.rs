@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 
-use quadcable_verify::case::{flat_params, Num};
+use quadcable_verify::case::{slice_params, Num};
 
 use crate::error::SimError;
 use crate::flat::flat_point_with;
@@ -142,7 +142,7 @@ fn check_cable(s: &Scenario) -> Result<(), SimError> {
         return Ok(());
     };
     let n = s.params.links();
-    let params = flat_params(&s.params);
+    let params = slice_params(&s.params);
     let mut at = |t: f64| flat_point_with(f, n, &params, &tr.trajectory, &tr.heading, t);
     check_taut(&tr.trajectory, &[0.0, s.t_final], &mut at, &mut |_| {}).map_err(|e| {
         SimError::Scenario(ScenarioError {

@@ -8,7 +8,7 @@
 
 use nalgebra::Vector3;
 use quadcable_verify::case::{
-    flat_params, malformed_json, parse_cases, read_document, validate, value_text, Num,
+    malformed_json, parse_cases, read_document, slice_params, validate, value_text, Num,
 };
 use quadcable_verify::linear::{gains_from_json, AttitudeGains, Gains};
 use quadcable_verify::trajectory::{parse_trajectory_and_heading, TrajectoryError};
@@ -377,7 +377,7 @@ pub fn parse_scenario_with(
             Some(f) => flat_point_with(
                 f,
                 n,
-                &flat_params(&case.params),
+                &slice_params(&case.params),
                 &tr.trajectory,
                 &tr.heading,
                 0.0,

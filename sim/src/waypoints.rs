@@ -1,23 +1,23 @@
 //! The flat map as the feasibility oracle of waypoint plans (`quadcable-plan`), and the
 //! allocator that finds a plan's durations from its limits: any evaluator with the layout of
-//! the generated `flat_map_flat` (the generated one for committed link counts; `quadcable plan`
+//! the generated `flat_map_slice` (the generated one for committed link counts; `quadcable plan`
 //! and `flat` pass the interpreter for others).
 
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_plan::{
     allocate, Allocation, Degeneracy, ErrorKind, FlatOracle, Plan, PlanError, Problem, Sample,
 };
-use quadcable_verify::case::flat_params;
+use quadcable_verify::case::slice_params;
 use quadcable_verify::waypoints::Allocator;
 use quadcable_verify::Params;
 
 use crate::flat::{decode, generated_layout, FlatFailure};
 
-/// An evaluator of the flat map in the flat layout: `(params, payload jets, heading jets) ->
+/// An evaluator of the flat map in the slice layout: `(params, payload jets, heading jets) ->
 /// [status, state, f, M, T, Omega_dot, reference]`.
 pub type Evaluate<'a> = dyn Fn(&[f64], &[f64], &[f64; 9]) -> Result<Vec<f64>, String> + 'a;
 
-/// A flat map in the flat layout as a [`FlatOracle`].
+/// A flat map in the slice layout as a [`FlatOracle`].
 pub struct LayoutOracle<'a> {
     n: usize,
     params: Vec<f64>,
@@ -35,7 +35,7 @@ impl<'a> LayoutOracle<'a> {
     ) -> LayoutOracle<'a> {
         LayoutOracle {
             n: params.links(),
-            params: flat_params(params),
+            params: slice_params(params),
             heading,
             evaluate,
         }

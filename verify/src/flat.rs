@@ -31,7 +31,7 @@ pub const fn reference_len(n: usize) -> usize {
 }
 
 /// Length of the flat output, `56 + 19n`: `[status, state (18 + 6n), f, M, T_1..T_n,
-/// Omega_dot, reference (30 + 12n)]`, the layout of the generated `flat_map_flat`.
+/// Omega_dot, reference (30 + 12n)]`, the layout of the generated `flat_map_slice`.
 pub const fn flat_map_len(n: usize) -> usize {
     56 + 19 * n
 }
@@ -41,7 +41,7 @@ pub const DEGENERACY: f64 = 1e-6;
 
 /// Why no flat state exists, or the input is unusable.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum FlatError {
+pub enum SliceError {
     /// The parameters break the rule of `quadcable-params`.
     #[error("invalid parameters: {0}")]
     Params(ParamsFault),
@@ -89,14 +89,14 @@ pub enum FlatError {
     HeadingDegenerate(f64),
 }
 
-impl FlatError {
-    /// The status code of the flat layout for a degeneracy (`1` thrust, `2` heading, `3 + i`
+impl SliceError {
+    /// The status code of the slice layout for a degeneracy (`1` thrust, `2` heading, `3 + i`
     /// link `i` slack); `None` for an unusable input, which has no layout.
     pub fn status(&self) -> Option<f64> {
         match self {
-            FlatError::ThrustDegenerate(_) => Some(1.0),
-            FlatError::HeadingDegenerate(_) => Some(2.0),
-            FlatError::Slack { link, .. } => Some(3.0 + *link as f64),
+            SliceError::ThrustDegenerate(_) => Some(1.0),
+            SliceError::HeadingDegenerate(_) => Some(2.0),
+            SliceError::Slack { link, .. } => Some(3.0 + *link as f64),
             _ => None,
         }
     }
@@ -195,9 +195,9 @@ fn attitude(b1: &[Vector3<f64>], b2: &[Vector3<f64>], b3: &[Vector3<f64>]) -> [M
     std::array::from_fn(|k| Matrix3::from_columns(&[b1[k], b2[k], b3[k]]))
 }
 
-fn check_finite(what: &'static str, jet: &[Vector3<f64>]) -> Result<(), FlatError> {
+fn check_finite(what: &'static str, jet: &[Vector3<f64>]) -> Result<(), SliceError> {
     match jet.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
-        Some(order) => Err(FlatError::NonFinite { what, order }),
+        Some(order) => Err(SliceError::NonFinite { what, order }),
         None => Ok(()),
     }
 }
@@ -212,12 +212,12 @@ pub fn flat_map(
     p: &Params,
     payload: &[Vector3<f64>],
     b1d: &[Vector3<f64>; 3],
-) -> Result<Flat, FlatError> {
-    quadcable_params::check(p.m, &rows(&p.j), p.g, &p.mi, &p.li).map_err(FlatError::Params)?;
+) -> Result<Flat, SliceError> {
+    quadcable_params::check(p.m, &rows(&p.j), p.g, &p.mi, &p.li).map_err(SliceError::Params)?;
     let n = p.links();
     let order = flat_order(n);
     if payload.len() != order + 1 {
-        return Err(FlatError::PayloadOrder {
+        return Err(SliceError::PayloadOrder {
             n,
             expected: order + 1,
             got: payload.len(),
@@ -247,7 +247,7 @@ pub fn flat_map(
             .collect();
         let size = force[0].norm();
         if size < DEGENERACY * tail * p.g || size == 0.0 {
-            return Err(FlatError::Slack {
+            return Err(SliceError::Slack {
                 link: k,
                 force: size,
             });
@@ -269,13 +269,13 @@ pub fn flat_map(
     let m00 = p.m + p.mi.iter().sum::<f64>();
     let thrust = w[0].norm();
     if thrust < DEGENERACY * m00 * p.g || thrust == 0.0 {
-        return Err(FlatError::ThrustDegenerate(thrust));
+        return Err(SliceError::ThrustDegenerate(thrust));
     }
     let (f, b3) = lz.normalize(&w, 3);
     let c = lz.cross(&b3, b1d, 3);
     let side = c[0].norm();
     if side < DEGENERACY * b1d[0].norm() || side == 0.0 {
-        return Err(FlatError::HeadingDegenerate(side));
+        return Err(SliceError::HeadingDegenerate(side));
     }
     let (_, b2) = lz.normalize(&c, 3);
     let b1 = lz.cross(&b2, &b3, 3);
@@ -307,22 +307,22 @@ pub fn flat_map(
     })
 }
 
-/// [`flat_map`] on the flat slices of the generated `flat_map_flat` (`params` as
-/// `case::flat_params`, `payload` `3 (2n + 5)` numbers `[x_n, x_n', ...]`, `b1d` nine), into its
+/// [`flat_map`] on the slices of the generated `flat_map_slice` (`params` as
+/// `case::slice_params`, `payload` `3 (2n + 5)` numbers `[x_n, x_n', ...]`, `b1d` nine), into its
 /// `56 + 19n` layout. A degeneracy gives `Ok` with its status in `[0]` and zeros elsewhere (the
 /// generated code writes finite values of no meaning there); an unusable input is an error.
-pub fn flat_map_slices(p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, FlatError> {
+pub fn flat_map_slices(p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, SliceError> {
     let n = p.links();
     let expected = 3 * (flat_order(n) + 1);
     if payload.len() != expected {
-        return Err(FlatError::SliceLength {
+        return Err(SliceError::SliceLength {
             what: "payload",
             expected,
             got: payload.len(),
         });
     }
     if b1d.len() != 9 {
-        return Err(FlatError::SliceLength {
+        return Err(SliceError::SliceLength {
             what: "b1d",
             expected: 9,
             got: b1d.len(),
@@ -344,13 +344,13 @@ pub fn flat_map_slices(p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f
     }
 }
 
-/// The flat output layout of a flat state: `[0 (status), flat_state, f, M, T_1..T_n,
+/// The flat output layout of a flat state: `[0 (status), slice_state, f, M, T_1..T_n,
 /// Omega_dot, reference_layout]`.
 pub fn layout(flat: &Flat) -> Vec<f64> {
     let n = flat.tension.len();
     let mut out = Vec::with_capacity(flat_map_len(n));
     out.push(0.0);
-    out.extend(crate::case::flat::flat_state(&flat.state));
+    out.extend(crate::case::slice::slice_state(&flat.state));
     out.push(flat.input.f);
     out.extend(flat.input.m.iter());
     out.extend(&flat.tension);
@@ -373,7 +373,7 @@ pub fn reference_layout(r: &Reference) -> Vec<f64> {
 
 /// Where the blocks of the flat output start for `n` links.
 pub mod offsets {
-    /// The state (`18 + 6n`, `case::flat_state` layout).
+    /// The state (`18 + 6n`, `case::slice_state` layout).
     pub const STATE: usize = 1;
     /// `f`.
     pub const fn thrust(n: usize) -> usize {
@@ -542,14 +542,14 @@ mod tests {
         let mut jet = vec![Vector3::zeros(); flat_order(3) + 1];
         jet[2] = p.g * Vector3::z();
         let e = flat_map(&p, &jet, &b1d).unwrap_err();
-        assert!(matches!(e, FlatError::Slack { link: 2, .. }), "{e}");
+        assert!(matches!(e, SliceError::Slack { link: 2, .. }), "{e}");
         assert_eq!(e.status(), Some(5.0));
         // A vertical heading.
         let mut jet = vec![Vector3::zeros(); flat_order(3) + 1];
         jet[0] = Vector3::new(0.0, 0.0, 1.0);
         let up = [Vector3::z(), Vector3::zeros(), Vector3::zeros()];
         let e = flat_map(&p, &jet, &up).unwrap_err();
-        assert!(matches!(e, FlatError::HeadingDegenerate(_)), "{e}");
+        assert!(matches!(e, SliceError::HeadingDegenerate(_)), "{e}");
         let flat = flat_map_slices(
             &p,
             &jet.iter()
@@ -563,7 +563,7 @@ mod tests {
         // Unusable inputs.
         assert!(matches!(
             flat_map(&p, &jet[..5], &b1d),
-            Err(FlatError::PayloadOrder {
+            Err(SliceError::PayloadOrder {
                 expected: 11,
                 got: 5,
                 ..
@@ -573,7 +573,7 @@ mod tests {
         bad[4].x = f64::NAN;
         assert_eq!(
             flat_map(&p, &bad, &b1d),
-            Err(FlatError::NonFinite {
+            Err(SliceError::NonFinite {
                 what: "payload",
                 order: 4
             })
@@ -582,7 +582,7 @@ mod tests {
         q.mi[1] = 0.0;
         assert_eq!(
             flat_map(&q, &jet, &b1d),
-            Err(FlatError::Params(ParamsFault::LinkMass(1)))
+            Err(SliceError::Params(ParamsFault::LinkMass(1)))
         );
     }
 

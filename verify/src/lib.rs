@@ -40,13 +40,13 @@
 //! case::validation -> case::text model
 //! case::json       -> case::text case::validation model
 //! case::results    -> model
-//! case::flat       -> model
+//! case::slice      -> model
 //! waypoints        -> flat linear::prop2 model
 //! trajectory       -> case::json case::text case::validation model waypoints
 //! dense            -> case::validation model
 //! newton_euler     -> case::validation model
 //! energy           -> case::results dense model
-//! flat             -> case::flat chart model
+//! flat             -> case::slice chart model
 //! numdiff          -> chart model
 //! linear::error    -> case::validation
 //! linear::json     -> case::text case::validation linear::error
@@ -65,10 +65,10 @@
 //! checks::row      -> case::json model
 //! checks::control  -> ambient chart checks::row control dense linear::feedback linear::prop2 model
 //!                     strategies
-//! checks::dynamics -> case::flat checks::row checks::subject dense model
-//! checks::jacobians -> case::flat chart checks::row checks::subject dense hp model numdiff
+//! checks::dynamics -> case::slice checks::row checks::subject dense model
+//! checks::jacobians -> case::slice chart checks::row checks::subject dense hp model numdiff
 //! checks::energy   -> ambient chart checks::row checks::subject energy model
-//! checks::f32      -> case::flat checks::control checks::row checks::subject dense model strategies
+//! checks::f32      -> case::slice checks::control checks::row checks::subject dense model strategies
 //! checks::consistency -> checks::row
 //! checks::nonzeros -> checks::consistency checks::row model
 //! checks::batch    -> checks::consistency checks::row checks::subject model

@@ -101,7 +101,7 @@ macro_rules! with_module {
             x: v(&s.x),
             v: v(&s.v),
             r: core::array::from_fn(|a| core::array::from_fn(|b| s.r[(a, b)] as f32)),
-            big_omega: v(&s.omega_body),
+            omega_body: v(&s.omega_body),
             q: core::array::from_fn(|i| v(&s.q[i])),
             omega: core::array::from_fn(|i| v(&s.omega[i])),
         };

@@ -48,7 +48,7 @@ macro_rules! batch_modules {
                     let nan = module::Lanes::splat(<$real>::NAN);
                     module::AccelBatch {
                         xdd: [nan; 3],
-                        big_omega_dot: [nan; 3],
+                        omega_dot_body: [nan; 3],
                         omega_dot: [[nan; 3]; module::LINKS],
                         qdd: [[nan; 3]; module::LINKS],
                         tension: [nan; module::LINKS],

@@ -104,9 +104,9 @@ macro_rules! c_abi_module {
                     .iter()
                     .map(|&(name, len)| {
                         narrow(&match name {
-                            "params" => quadcable_verify::case::flat_params(p),
-                            "state" => quadcable_verify::case::flat_state(s),
-                            "input" => quadcable_verify::case::flat_input(u).to_vec(),
+                            "params" => quadcable_verify::case::slice_params(p),
+                            "state" => quadcable_verify::case::slice_state(s),
+                            "input" => quadcable_verify::case::slice_input(u).to_vec(),
                             other => filler(other, len, weight),
                         })
                     })

@@ -8,7 +8,7 @@ use quadcable_codegen::check::{self, Call, Config};
 use quadcable_codegen::{Options, ScalarType};
 use quadcable_sim::integrator::{lie_velocity, rkmk_step, RK4};
 use quadcable_sim::lie::LieState;
-use quadcable_verify::case::{flat_input, flat_params, flat_state};
+use quadcable_verify::case::{slice_input, slice_params, slice_state};
 use quadcable_verify::checks::{check_payload_state, sample_cases, CheckRow, Functions};
 use quadcable_verify::{dense, Input, Params, State};
 
@@ -130,7 +130,7 @@ pub fn check_step(
         let y0 = LieState::from_state(s);
         let reference = field(&y0).and_then(|(k1, ())| rkmk_step(&RK4, &y0, dt, k1, &mut field));
         let want = match reference {
-            Ok(step) => flat_state(&step.y.to_state()),
+            Ok(step) => slice_state(&step.y.to_state()),
             Err(e) => {
                 errors.push(f64::NAN);
                 failure.get_or_insert(format!("the simulator failed: {e}"));
@@ -138,7 +138,7 @@ pub fn check_step(
             }
         };
         let mut got = vec![f64::NAN; want.len()];
-        let (fp, fs, fu) = (flat_params(p), flat_state(s), flat_input(u));
+        let (fp, fs, fu) = (slice_params(p), slice_state(s), slice_input(u));
         if let Err(e) = subject.call("step", &[&fp, &fs, &fu, &[dt]], &mut [&mut got]) {
             errors.push(f64::NAN);
             failure.get_or_insert(format!("step failed: {e}"));
@@ -153,7 +153,7 @@ pub fn check_step(
                 (0.0f64, 0),
                 |a, (k, e)| if e.is_nan() || e > a.0 { (e, k) } else { a },
             );
-        if !(err <= STEP_TOL) && failure.is_none() {
+        if (err.is_nan() || err > STEP_TOL) && failure.is_none() {
             failure = Some(format!(
                 "dt = {dt}: state[{k}] = {} against the simulator's {}",
                 got[k], want[k]

@@ -1,6 +1,6 @@
 //! The compiled generated modules through the slice API.
 
-use quadcable_generated::FlatError;
+use quadcable_generated::SliceError;
 use quadcable_verify::checks::{
     check_batch, check_c_abi, check_jacobians_nonzeros, sample_cases, CheckRow, Functions,
     JacobiansFn, JacobiansSubject,
@@ -18,7 +18,7 @@ macro_rules! generated_state {
             x: v(&s.x),
             v: v(&s.v),
             r: core::array::from_fn(|a| core::array::from_fn(|b| s.r[(a, b)] as $real)),
-            big_omega: v(&s.omega_body),
+            omega_body: v(&s.omega_body),
             q: core::array::from_fn(|i| v(&s.q[i])),
             omega: core::array::from_fn(|i| v(&s.omega[i])),
         }
@@ -112,7 +112,7 @@ impl Functions for Generated {
         match (f.call)(self.n, inputs, outputs) {
             Ok(())
             | Err(
-                FlatError::Slack(_) | FlatError::ThrustDegenerate | FlatError::HeadingDegenerate,
+                SliceError::Slack(_) | SliceError::ThrustDegenerate | SliceError::HeadingDegenerate,
             ) => Ok(()),
             Err(e) => Err(format!("{function}: {e:?}")),
         }

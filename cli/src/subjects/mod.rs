@@ -1,6 +1,6 @@
 //! The subjects of the checks of `quadcable_verify::checks`. Every function is checked through
 //! one generic subject, `quadcable_verify::checks::Functions` (functions called by name through
-//! flat slices), of which there are three: the compiled `f64` modules through the slice API
+//! slices), of which there are three: the compiled `f64` modules through the slice API
 //! ([`Generated`]), the committed `f32` module through its `FUNCTIONS` table ([`GeneratedF32`]),
 //! and a freshly traced module run by the generator's interpreter ([`Interpreted`]: link counts
 //! without a compiled module, seeded faults); `control` and `flat` make the rows of the

@@ -192,7 +192,7 @@ pub(super) fn batch_types() -> TokenStream {
             /// Attitudes, rows.
             pub r: [[Lanes; 3]; 3],
             /// Body angular velocities.
-            pub big_omega: [Lanes; 3],
+            pub omega_body: [Lanes; 3],
             /// Link directions.
             pub q: [[Lanes; 3]; LINKS],
             /// Link angular velocities.
@@ -214,7 +214,7 @@ pub(super) fn batch_types() -> TokenStream {
             /// `x_ddot`.
             pub xdd: [Lanes; 3],
             /// `Omega_dot`.
-            pub big_omega_dot: [Lanes; 3],
+            pub omega_dot_body: [Lanes; 3],
             /// `omega_dot_i`.
             pub omega_dot: [[Lanes; 3]; LINKS],
             /// `q_ddot_i`.
@@ -289,7 +289,7 @@ impl Packing {
         let (px, pv, pw) = (
             self.gather3(&st, quote!(.x)),
             self.gather3(&st, quote!(.v)),
-            self.gather3(&st, quote!(.big_omega)),
+            self.gather3(&st, quote!(.omega_body)),
         );
         let pr: Vec<TokenStream> = (0..3)
             .map(|a| {
@@ -307,7 +307,7 @@ impl Packing {
                 let (x, v, w) = (
                     Self::pick3(&l, quote!(self.x)),
                     Self::pick3(&l, quote!(self.v)),
-                    Self::pick3(&l, quote!(self.big_omega)),
+                    Self::pick3(&l, quote!(self.omega_body)),
                 );
                 let r: Vec<TokenStream> = (0..3)
                     .map(|a| {
@@ -320,7 +320,7 @@ impl Packing {
                     self.pick_links(&l, quote!(omega)),
                 );
                 quote! {
-                    State { x: #x, v: #v, r: [#(#r),*], big_omega: #w, q: [#(#q),*], omega: [#(#o),*] }
+                    State { x: #x, v: #v, r: [#(#r),*], omega_body: #w, q: [#(#q),*], omega: [#(#o),*] }
                 }
             })
             .collect();
@@ -337,7 +337,7 @@ impl Packing {
                         x: #px,
                         v: #pv,
                         r: [#(#pr),*],
-                        big_omega: #pw,
+                        omega_body: #pw,
                         q: [#(#pq),*],
                         omega: [#(#po),*],
                     }
@@ -381,7 +381,7 @@ impl Packing {
         let acc = quote!(accels);
         let (a_xdd, a_wdot) = (
             self.gather3(&acc, quote!(.xdd)),
-            self.gather3(&acc, quote!(.big_omega_dot)),
+            self.gather3(&acc, quote!(.omega_dot_body)),
         );
         let (a_od, a_qd) = (
             self.per_link(&acc, quote!(omega_dot)),
@@ -398,7 +398,7 @@ impl Packing {
                 let l = lit(l);
                 let (xdd, wdot) = (
                     Self::pick3(&l, quote!(self.xdd)),
-                    Self::pick3(&l, quote!(self.big_omega_dot)),
+                    Self::pick3(&l, quote!(self.omega_dot_body)),
                 );
                 let (od, qd) = (
                     self.pick_links(&l, quote!(omega_dot)),
@@ -413,7 +413,7 @@ impl Packing {
                 quote! {
                     Accel {
                         xdd: #xdd,
-                        big_omega_dot: #wdot,
+                        omega_dot_body: #wdot,
                         omega_dot: [#(#od),*],
                         qdd: [#(#qd),*],
                         tension: [#(#ten),*],
@@ -426,7 +426,7 @@ impl Packing {
                 /// All zeros: a buffer for [`BatchModel::forward_dynamics_batch`] to fill in.
                 pub const ZERO: AccelBatch = AccelBatch {
                     xdd: [Lanes::splat(0.0); 3],
-                    big_omega_dot: [Lanes::splat(0.0); 3],
+                    omega_dot_body: [Lanes::splat(0.0); 3],
                     omega_dot: [[Lanes::splat(0.0); 3]; LINKS],
                     qdd: [[Lanes::splat(0.0); 3]; LINKS],
                     tension: [Lanes::splat(0.0); LINKS],
@@ -436,7 +436,7 @@ impl Packing {
                 pub fn from_accels(accels: &[Accel; LANES]) -> AccelBatch {
                     AccelBatch {
                         xdd: #a_xdd,
-                        big_omega_dot: #a_wdot,
+                        omega_dot_body: #a_wdot,
                         omega_dot: [#(#a_od),*],
                         qdd: [#(#a_qd),*],
                         tension: [#(#a_ten),*],

@@ -1,4 +1,4 @@
-//! Every function of a module callable through flat slices: `FUNCTIONS`, a table of each
+//! Every function of a module callable through slices: `FUNCTIONS`, a table of each
 //! function's name, its flat inputs and outputs (the layouts of [`crate::spec`]: the slice API's
 //! and the C ABI's) and a call that reads the records from the slices, runs the `Model` method
 //! and writes its outputs. Callers that choose a function at run time use it: the checks of
@@ -224,10 +224,10 @@ pub(super) fn items(
             Status(usize),
         }
 
-        /// How [`Function::call`] is called: the inputs, then the outputs, as flat slices.
+        /// How [`Function::call`] is called: the inputs, then the outputs, as slices.
         pub type FunctionCall = fn(&[&[Real]], &mut [&mut [Real]]) -> Result<(), CallError>;
 
-        /// One function of this module called through flat slices (the layouts of the generated
+        /// One function of this module called through slices (the layouts of the generated
         /// crate's slice API and of the C ABI), for callers that choose it at run time.
         #[derive(Clone, Copy, Debug)]
         pub struct Function {

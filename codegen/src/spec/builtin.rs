@@ -67,7 +67,7 @@ pub fn types() -> Vec<TypeSpec> {
                 Field::new("x", v3(), "Quadrotor position `x` (inertial, `e3` down)."),
                 Field::new("v", v3(), "Quadrotor velocity `v`."),
                 Field::new("r", m3(), "Attitude `R` (body to inertial), rows."),
-                Field::new("big_omega", v3(), "Body angular velocity `Omega`."),
+                Field::new("omega_body", v3(), "Body angular velocity `Omega`."),
                 Field::new(
                     "q",
                     per_link(&[Dim::Fixed(3)]),
@@ -123,7 +123,7 @@ pub fn types() -> Vec<TypeSpec> {
             vec![
                 Field::new("xdd", v3(), "Quadrotor acceleration `x_ddot`."),
                 Field::new(
-                    "big_omega_dot",
+                    "omega_dot_body",
                     v3(),
                     "Body angular acceleration `Omega_dot`, eq. (Wdot).",
                 ),
@@ -219,7 +219,7 @@ pub fn types() -> Vec<TypeSpec> {
             Field::new("k_q", per_link(&[]), "Link direction gains `k_q_i`."),
             Field::new("k_omega", per_link(&[]), "Link rate gains `k_omega_i`."),
             Field::new("k_r", Ty::Real, "Attitude gain `k_R / eps^2`."),
-            Field::new("k_big_omega", Ty::Real, "Body-rate gain `k_Omega / eps`."),
+            Field::new("k_omega_body", Ty::Real, "Body-rate gain `k_Omega / eps`."),
         ],
     );
     let target = record(
@@ -277,13 +277,13 @@ pub fn types() -> Vec<TypeSpec> {
             Field::new("a_ddot", v3(), "`A_ddot` along the closed-loop flow."),
             Field::new("r_c", m3(), "Commanded attitude `R_c`, rows."),
             Field::new(
-                "big_omega_c",
+                "omega_body_c",
                 v3(),
                 "Commanded angular velocity `Omega_c = vee(R_c^T R_c_dot)`.",
             ),
-            Field::new("big_omega_c_dot", v3(), "Its time derivative."),
+            Field::new("omega_body_c_dot", v3(), "Its time derivative."),
             Field::new("e_r", v3(), "Attitude error `e_R`."),
-            Field::new("e_big_omega", v3(), "Angular velocity error `e_Omega`."),
+            Field::new("e_omega_body", v3(), "Angular velocity error `e_Omega`."),
         ],
     );
     let flat_input = record(
@@ -368,7 +368,7 @@ pub fn types() -> Vec<TypeSpec> {
                 "The inputs that keep it there: `f = |W|`, `M = J Omega_dot + Omega x J Omega`.",
             ),
             Field::new("tension", per_link(&[]), "Link tensions `T_i = |F_i|`."),
-            Field::new("big_omega_dot", v3(), "`Omega_dot = vee(R^T R'')`."),
+            Field::new("omega_dot_body", v3(), "`Omega_dot = vee(R^T R'')`."),
             Field::new(
                 "reference",
                 Ty::record("Reference"),

@@ -6,7 +6,7 @@
 //! (the no-panic proof's coverage, the firmware report's functions, the bench selection).
 //!
 //! A layout by position is written once, here: a record's fields in order, each array
-//! flattened row-major, a status as one number (its code). The flat slices of the generated
+//! flattened row-major, a status as one number (its code). The slices of the generated
 //! crate, the C arrays and the interpreter's inputs and outputs are these layouts, and the
 //! symbols a trace reads are named by the leaf paths of its arguments (`s.q[1][2]`).
 //!
@@ -95,7 +95,7 @@ pub enum Ty {
     Array(Dim, Box<Ty>),
     /// A [`Record`], by name.
     Record(String),
-    /// A [`Status`], by name (one number in a flat layout: its code).
+    /// A [`Status`], by name (one number in a slice layout: its code).
     Status(String),
 }
 
@@ -215,7 +215,7 @@ pub struct Variant {
     pub name: String,
     /// Its documentation.
     pub doc: String,
-    /// Its code in a flat layout; a variant with a payload takes the codes from this one up,
+    /// Its code in a slice layout; a variant with a payload takes the codes from this one up,
     /// `code + payload`.
     pub code: u32,
     /// A `usize` payload (name, doc), as `Slack { link }`.
@@ -225,7 +225,7 @@ pub struct Variant {
     pub error: Option<(String, String)>,
 }
 
-/// An enum of the emitted module whose variants are codes in the flat layouts.
+/// An enum of the emitted module whose variants are codes in the slice layouts.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Status {
     /// The type name.
@@ -444,7 +444,7 @@ impl FunctionSpec {
     }
 }
 
-/// A leaf of a flat layout: its place expression below a root (`s.q[1][2]`), and whether it is
+/// A leaf of a slice layout: its place expression below a root (`s.q[1][2]`), and whether it is
 /// a status code rather than a number.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Leaf {
@@ -536,7 +536,7 @@ impl Catalog {
         }
     }
 
-    /// The flat slices of a value of record `name` (one, or one per field) with the type each
+    /// The slices of a value of record `name` (one, or one per field) with the type each
     /// holds.
     pub fn slices(&self, name: &str) -> Vec<(Slice, Ty)> {
         match self.record(name) {
@@ -632,7 +632,7 @@ mod tests {
             assert_eq!(p[0] + p[1] * n + p[2] * n * n, len("Jacobians"));
         }
         let leaves = c.leaves(&Ty::record("State"), 2, "s");
-        assert_eq!(leaves[15].path, "s.big_omega[0]");
+        assert_eq!(leaves[15].path, "s.omega_body[0]");
         assert_eq!(leaves[21].path, "s.q[1][0]");
     }
 

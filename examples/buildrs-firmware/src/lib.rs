@@ -32,7 +32,7 @@ mod tests {
             x: [0.1, -0.2, -1.0],
             v: [0.3, 0.0, 0.1],
             r: [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
-            big_omega: [0.1, -0.2, 0.05],
+            omega_body: [0.1, -0.2, 0.05],
             q: [[s, 0.0, c], [0.0, 0.0, 1.0], [-s, 0.0, c]],
             omega: [[0.0, 0.5, 0.0], [0.3, 0.0, 0.0], [0.0, -0.4, 0.0]],
         };
@@ -47,7 +47,7 @@ mod tests {
             x: to32(state.x),
             v: to32(state.v),
             r: state.r.map(to32),
-            big_omega: to32(state.big_omega),
+            omega_body: to32(state.omega_body),
             q: state.q.map(to32),
             omega: state.omega.map(to32),
         };

@@ -1,7 +1,7 @@
 //! Link-time proof that no panic path survives in a release build of the generated code.
 //!
 //! This `no_std`, `no_main` binary calls every public function of `quadcable-generated` (every
-//! module, `f64` and `f32`, the flat entry points) and every C ABI wrapper, on inputs read through
+//! module, `f64` and `f32`, the slice entry points) and every C ABI wrapper, on inputs read through
 //! volatile loads so that the optimizer cannot see through them: every declared function through
 //! the tables the generator emits from the declarations (a module's `FUNCTIONS` and
 //! `C_FUNCTIONS`, the slice API's `FUNCTIONS`), so a new function needs no edit here, and by
@@ -49,9 +49,9 @@ const COVERED: &[&str] = &[
 /// a set point, an accelerating payload with a turning heading, a hover reference, a step).
 fn fill<R: From<f32> + Copy>(name: &str, out: &mut [R], n: usize) {
     match name {
-        "params" => flat_params(out, n, M),
-        "state" => flat_state(out, n),
-        "input" => flat_input(out, n),
+        "params" => slice_params(out, n, M),
+        "state" => slice_state(out, n),
+        "input" => slice_input(out, n),
         _ => {
             let hover = ((M + MI * n as f64) * G) as f32;
             for (i, slot) in out.iter_mut().enumerate() {
@@ -192,9 +192,9 @@ fn prove_slices() -> bool {
             ok &= matches!(
                 written,
                 Ok(())
-                    | Err(generated::FlatError::Slack(_)
-                        | generated::FlatError::ThrustDegenerate
-                        | generated::FlatError::HeadingDegenerate)
+                    | Err(generated::SliceError::Slack(_)
+                        | generated::SliceError::ThrustDegenerate
+                        | generated::SliceError::HeadingDegenerate)
             );
             ok &= outs.iter().all(|o| finite(o.iter()));
             // One output too short: an error, nothing panics.
@@ -289,7 +289,7 @@ const MI: f64 = 0.012;
 const LI: f64 = 0.2;
 
 /// Flat parameters `[m, J (9), g, m_1..m_n, l_1..l_n]` for `n` links.
-fn flat_params<R: From<f32> + Copy>(out: &mut [R], n: usize, mass: f64) {
+fn slice_params<R: From<f32> + Copy>(out: &mut [R], n: usize, mass: f64) {
     for (i, slot) in out.iter_mut().enumerate() {
         let v = match i {
             0 => mass,
@@ -306,7 +306,7 @@ fn flat_params<R: From<f32> + Copy>(out: &mut [R], n: usize, mass: f64) {
 }
 
 /// Flat state `[x, v, R, Omega, q_i, omega_i]`: hanging links, a moving, spinning quadrotor.
-fn flat_state<R: From<f32> + Copy>(out: &mut [R], n: usize) {
+fn slice_state<R: From<f32> + Copy>(out: &mut [R], n: usize) {
     for (i, slot) in out.iter_mut().enumerate() {
         let v: f32 = match i {
             0 => 0.1,
@@ -326,7 +326,7 @@ fn flat_state<R: From<f32> + Copy>(out: &mut [R], n: usize) {
 }
 
 /// Flat input `[f, M]`: hover thrust and a small moment.
-fn flat_input<R: From<f32> + Copy>(out: &mut [R], n: usize) {
+fn slice_input<R: From<f32> + Copy>(out: &mut [R], n: usize) {
     let hover = (M + MI * n as f64) * G;
     for (i, slot) in out.iter_mut().enumerate() {
         *slot = R::from(match i {
@@ -347,7 +347,7 @@ macro_rules! prove {
         use capi::$m as m;
         let mut ok = true;
         let mut p = [0.0 as m::Real; c::PARAMS_LEN];
-        flat_params(&mut p, m::LINKS, M);
+        slice_params(&mut p, m::LINKS, M);
         let p = opaque(p);
         let (mut mi, mut li) = ([0.0 as m::Real; m::LINKS], [0.0 as m::Real; m::LINKS]);
         for (slot, v) in mi.iter_mut().zip(p.iter().skip(11)) {
@@ -393,9 +393,9 @@ macro_rules! prove {
      $tr:ident, [$($pp:expr)?], [$($bad:expr)?]) => {{
         let mut ok = true;
         let mut s = [0.0 as $m::Real; $c::STATE_LEN];
-        flat_state(&mut s, $m::LINKS);
+        slice_state(&mut s, $m::LINKS);
         let mut u = [0.0 as $m::Real; $c::INPUT_LEN];
-        flat_input(&mut u, $m::LINKS);
+        slice_input(&mut u, $m::LINKS);
         let (s, u) = (opaque(s), opaque(u));
         let mut q = [[0.0 as $m::Real; 3]; $m::LINKS];
         for (qi, v) in q.iter_mut().zip(s.chunks_exact(3).skip(6)) {
@@ -407,7 +407,7 @@ macro_rules! prove {
             x: [s[0], s[1], s[2]],
             v: [s[3], s[4], s[5]],
             r: [[s[6], s[7], s[8]], [s[9], s[10], s[11]], [s[12], s[13], s[14]]],
-            big_omega: [s[15], s[16], s[17]],
+            omega_body: [s[15], s[16], s[17]],
             q,
             omega: [[0.0; 3]; $m::LINKS],
         });
@@ -487,7 +487,7 @@ macro_rules! prove {
             k_q: [1.0; $m::LINKS],
             k_omega: [0.5; $m::LINKS],
             k_r: 8.81,
-            k_big_omega: 2.54,
+            k_omega_body: 2.54,
         });
         let target = opaque($m::Target { x_d: [0.0; 3], b1d: [1.0, 0.0, 0.0] });
         let control = $model.control(&gains, &target, &state);
@@ -534,7 +534,7 @@ macro_rules! prove {
                     gv[2 + $m::LINKS + i] = gains.k_omega[i];
                 }
                 gv[2 + 2 * $m::LINKS] = gains.k_r;
-                gv[3 + 2 * $m::LINKS] = gains.k_big_omega;
+                gv[3 + 2 * $m::LINKS] = gains.k_omega_body;
                 let mut co = [0.0 as $m::Real; $c::CONTROL_LEN];
                 // SAFETY: as above; the state and reference are the flat map's output.
                 let code = unsafe {
@@ -646,17 +646,17 @@ fn prove_flat() -> bool {
         ) else {
             return false;
         };
-        flat_params(p, n, M);
-        flat_state(s, n);
-        flat_input(u, n);
+        slice_params(p, n, M);
+        slice_state(s, n);
+        slice_input(u, n);
         for (i, slot) in g.iter_mut().enumerate() {
             *slot = if i < 2 { 4.0 } else { 1.0 };
         }
         let target = opaque([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
-        ok &= generated::forward_dynamics_flat(n, p, s, u, acc).is_ok() && finite(acc.iter());
-        ok &= generated::jacobians_flat(n, p, s, u, js, ju).is_ok() && finite(js.iter());
-        ok &= generated::linearize_flat(n, p, s, u, a, b).is_ok() && finite(a.iter());
-        ok &= generated::control_flat(n, p, s, g, &target, ctl).is_ok() && finite(ctl.iter());
+        ok &= generated::forward_dynamics_slice(n, p, s, u, acc).is_ok() && finite(acc.iter());
+        ok &= generated::jacobians_slice(n, p, s, u, js, ju).is_ok() && finite(js.iter());
+        ok &= generated::linearize_slice(n, p, s, u, a, b).is_ok() && finite(a.iter());
+        ok &= generated::control_slice(n, p, s, g, &target, ctl).is_ok() && finite(ctl.iter());
         // The flat map and the tracking controller at its reference.
         let mut payload = [0.0f64; 128];
         let mut flat = [0.0f64; 512];
@@ -678,7 +678,7 @@ fn prove_flat() -> bool {
             };
         }
         let heading = opaque([1.0, 0.0, 0.0, 0.0, 0.25, 0.0, -0.0625, 0.0, 0.0]);
-        ok &= generated::flat_map_flat(n, p, pl, &heading, fl).is_ok() && finite(fl.iter());
+        ok &= generated::flat_map_slice(n, p, pl, &heading, fl).is_ok() && finite(fl.iter());
         let start = 26 + 7 * n;
         let (Some(state), Some(reference)) = (
             fl.get(1..1 + generated::state_len(n)),
@@ -686,24 +686,24 @@ fn prove_flat() -> bool {
         ) else {
             return false;
         };
-        ok &= generated::track_flat(n, p, state, g, reference, tr).is_ok() && finite(tr.iter());
-        ok &= generated::track_flat(n, p, state, g, &[], tr).is_err();
+        ok &= generated::track_slice(n, p, state, g, reference, tr).is_ok() && finite(tr.iter());
+        ok &= generated::track_slice(n, p, state, g, &[], tr).is_err();
         let down = opaque([0.0; 9]);
-        ok &= generated::flat_map_flat(n, p, pl, &down, fl)
-            == Err(generated::FlatError::HeadingDegenerate);
+        ok &= generated::flat_map_slice(n, p, pl, &down, fl)
+            == Err(generated::SliceError::HeadingDegenerate);
         sink(&flat);
         sink(&tracked);
         // Wrong lengths are errors, not panics.
-        ok &= generated::jacobians_flat(n, p, s, u, &mut [], ju).is_err();
-        ok &= generated::linearize_flat(n, p, s, u, a, &mut []).is_err();
+        ok &= generated::jacobians_slice(n, p, s, u, &mut [], ju).is_err();
+        ok &= generated::linearize_slice(n, p, s, u, a, &mut []).is_err();
         sink(&outputs);
     }
     // A link count without a module is an error.
-    ok &= generated::forward_dynamics_flat(opaque(0), &[], &[], &[], &mut []).is_err();
+    ok &= generated::forward_dynamics_slice(opaque(0), &[], &[], &[], &mut []).is_err();
     ok
 }
 
-/// Every module, the flat entry points and the C ABI; `true` when the run's checks passed.
+/// Every module, the slice entry points and the C ABI; `true` when the run's checks passed.
 fn prove_all() -> bool {
     let mut ok = prove_flat() & prove_slices();
     macro_rules! tables {

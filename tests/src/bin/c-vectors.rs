@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use quadcable_cli::subjects::{natural_scales, Generated};
-use quadcable_verify::case::{flat_input, flat_params, flat_state, parse_case_document};
+use quadcable_verify::case::{parse_case_document, slice_input, slice_params, slice_state};
 use quadcable_verify::checks::Subject;
 use quadcable_verify::dense;
 
@@ -71,14 +71,14 @@ fn c_vectors(cases: &[PathBuf], out: &Path) -> Result<(), Error> {
                 .linearize(p, s, u)
                 .map_err(|e| format!("{}: generated linearization failed: {e}", where_()))?;
             let _ = writeln!(text, "case {count} {n} {}:{k}", file.display());
-            line(&mut text, "params", &flat_params(p));
-            line(&mut text, "state", &flat_state(s));
-            line(&mut text, "input", &flat_input(u));
+            line(&mut text, "params", &slice_params(p));
+            line(&mut text, "state", &slice_state(s));
+            line(&mut text, "input", &slice_input(u));
             line(&mut text, "scales", &natural_scales(p));
             line(
                 &mut text,
                 "accel_ref",
-                &quadcable_verify::case::flat_out(&reference),
+                &quadcable_verify::case::slice_out(&reference),
             );
             line(&mut text, "accel_gen", &generated);
             line(&mut text, "jac_state_gen", &js);

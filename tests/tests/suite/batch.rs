@@ -340,7 +340,7 @@ fn packing_round_trips() {
         let v3 = |k: usize| [v(k), v(k + 1), v(k + 2)];
         m::Accel {
             xdd: v3(0),
-            big_omega_dot: v3(3),
+            omega_dot_body: v3(3),
             omega_dot: core::array::from_fn(|i| v3(6 + 3 * i)),
             qdd: core::array::from_fn(|i| v3(6 + 3 * m::LINKS + 3 * i)),
             tension: core::array::from_fn(|i| v(6 + 6 * m::LINKS + i)),

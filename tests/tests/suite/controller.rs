@@ -23,7 +23,7 @@ fn paper_gains() -> m5::Gains {
         k_q: [11.01, 6.67, 1.97, 0.41, 0.069],
         k_omega: [0.93, 0.24, 0.032, 0.030, 0.025],
         k_r: 0.65,
-        k_big_omega: 0.11,
+        k_omega_body: 0.11,
     }
 }
 
@@ -37,7 +37,7 @@ fn hover() -> m5::State {
         x: [0.0; 3],
         v: [0.0; 3],
         r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-        big_omega: [0.0; 3],
+        omega_body: [0.0; 3],
         q: [[0.0, 0.0, 1.0]; 5],
         omega: [[0.0; 3]; 5],
     }
@@ -75,12 +75,12 @@ fn rate(model: &m5::Model, s: &m5::State) -> m5::State {
             moment: c.moment,
         },
     );
-    let rh = mat_mul(&s.r, &hat(s.big_omega));
+    let rh = mat_mul(&s.r, &hat(s.omega_body));
     m5::State {
         x: s.v,
         v: a.xdd,
         r: rh,
-        big_omega: a.big_omega_dot,
+        omega_body: a.omega_dot_body,
         q: core::array::from_fn(|i| cross(s.omega[i], s.q[i])),
         omega: a.omega_dot,
     }
@@ -92,7 +92,7 @@ fn axpy(s: &m5::State, h: f64, d: &m5::State) -> m5::State {
         x: v3(s.x, d.x),
         v: v3(s.v, d.v),
         r: core::array::from_fn(|i| v3(s.r[i], d.r[i])),
-        big_omega: v3(s.big_omega, d.big_omega),
+        omega_body: v3(s.omega_body, d.omega_body),
         q: core::array::from_fn(|i| v3(s.q[i], d.q[i])),
         omega: core::array::from_fn(|i| v3(s.omega[i], d.omega[i])),
     }
@@ -129,9 +129,9 @@ fn hover_needs_the_weight_and_no_moment() {
     assert!(c.moment.iter().all(|v| v.abs() < 1e-12));
     assert_eq!(c.status, m5::ControlStatus::Ok);
     assert!(c
-        .big_omega_c
+        .omega_body_c
         .iter()
-        .chain(&c.big_omega_c_dot)
+        .chain(&c.omega_body_c_dot)
         .all(|v| v.abs() < 1e-12));
     for i in 0..3 {
         for j in 0..3 {
@@ -148,7 +148,7 @@ fn feed_forward_matches_finite_differences_along_the_closed_loop_flow() {
     // Start from a state a little into the paper's manoeuvre so that every term is active.
     let mut s = paper_start();
     s.omega[1] = cross([0.3, -0.2, 0.5], s.q[1]);
-    s.big_omega = [0.2, -0.1, 0.05];
+    s.omega_body = [0.2, -0.1, 0.05];
     s.v = [0.3, 0.2, -0.1];
     for _ in 0..20 {
         s = rk4(&model, &s, 1e-3);
@@ -187,7 +187,7 @@ fn feed_forward_matches_finite_differences_along_the_closed_loop_flow() {
     for k in 0..3 {
         let d1 = (8.0 * (p1[k] - m1[k]) - (p2[k] - m2[k])) / (12.0 * h);
         let d2 = (16.0 * (p1[k] + m1[k]) - (p2[k] + m2[k])) / (12.0 * h * h);
-        let (w, wd) = (c0.big_omega_c[k], c0.big_omega_c_dot[k]);
+        let (w, wd) = (c0.omega_body_c[k], c0.omega_body_c_dot[k]);
         assert!(
             (d1 - w).abs() < 1e-7 * (1.0 + w.abs()),
             "Omega_c[{k}]: {w} vs {d1}"
@@ -217,7 +217,11 @@ fn singular_commands_fall_back_without_nan() {
     };
     let c = model.control(&paper_gains(), &target, &hover());
     assert_eq!(c.status, m5::ControlStatus::HeadingDegenerate);
-    assert!(c.moment.iter().chain(&c.big_omega_c).all(|v| v.is_finite()));
+    assert!(c
+        .moment
+        .iter()
+        .chain(&c.omega_body_c)
+        .all(|v| v.is_finite()));
 }
 
 #[test]

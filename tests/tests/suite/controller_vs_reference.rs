@@ -4,8 +4,8 @@
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use quadcable_generated::{control_flat, AVAILABLE_LINKS, CONTROL_LEN};
-use quadcable_verify::case::{flat_params, flat_state};
+use quadcable_generated::{control_slice, AVAILABLE_LINKS, CONTROL_LEN};
+use quadcable_verify::case::{slice_params, slice_state};
 use quadcable_verify::control::{control, flat_gains};
 use quadcable_verify::linear::{AttitudeGains, Gains, LinkFeedback};
 use quadcable_verify::strategies;
@@ -47,10 +47,10 @@ fn generated_controller_matches_the_reference() {
             };
             let mut out = [0.0; CONTROL_LEN];
             let target = [x_d.x, x_d.y, x_d.z, b1d.x, b1d.y, b1d.z];
-            control_flat(
+            control_slice(
                 n,
-                &flat_params(&p),
-                &flat_state(&s),
+                &slice_params(&p),
+                &slice_state(&s),
                 &flat_gains(&gains, &att),
                 &target,
                 &mut out,

@@ -8,7 +8,7 @@ use quadcable_verify::checks::{
     check_f32_flight, measure_f32, natural_scales, sample_cases, F32Check, Measured, Subject,
     F32_FLIGHT_TOL, F32_JACOBIANS_TOL, F32_LINEARIZE_TOL, F32_NEAR_FOLDED_TOL,
 };
-use quadcable_verify::{case::flat_out, dense, Input, Params, State};
+use quadcable_verify::{case::slice_out, dense, Input, Params, State};
 
 #[test]
 fn f32_forward_dynamics_are_accurate_at_flight_states() {
@@ -26,7 +26,7 @@ fn f32_error_outside_the_envelope_is_measured() {
     let mut errs: Vec<f64> = sample_cases(5, 400, 11)
         .iter()
         .map(|(p, s, u)| {
-            let reference = flat_out(&dense::forward_dynamics(p, s, u).expect("valid case"));
+            let reference = slice_out(&dense::forward_dynamics(p, s, u).expect("valid case"));
             let got = GeneratedF32.accel(p, s, u).expect("f32 module");
             let scales = natural_scales(p);
             got.iter()

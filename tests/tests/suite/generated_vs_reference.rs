@@ -81,13 +81,13 @@ fn hanging_equilibrium_is_exact_in_the_generated_code() {
 fn unsupported_link_count_is_a_typed_error() {
     let mut out = vec![0.0; 6 + 7 * 4];
     let e =
-        quadcable_generated::forward_dynamics_flat(4, &[0.0; 19], &[0.0; 42], &[0.0; 4], &mut out);
-    assert_eq!(e, Err(quadcable_generated::FlatError::UnsupportedLinks(4)));
+        quadcable_generated::forward_dynamics_slice(4, &[0.0; 19], &[0.0; 42], &[0.0; 4], &mut out);
+    assert_eq!(e, Err(quadcable_generated::SliceError::UnsupportedLinks(4)));
     let e =
-        quadcable_generated::forward_dynamics_flat(1, &[0.0; 3], &[0.0; 24], &[0.0; 4], &mut out);
+        quadcable_generated::forward_dynamics_slice(1, &[0.0; 3], &[0.0; 24], &[0.0; 4], &mut out);
     assert!(matches!(
         e,
-        Err(quadcable_generated::FlatError::BadLength("params", 13, 3))
+        Err(quadcable_generated::SliceError::BadLength("params", 13, 3))
     ));
 }
 

@@ -11,7 +11,7 @@ use crate::model::{Input, Params, State};
 pub struct AbiValues {
     /// The C function (`quadcable_links5_jacobians`, ...).
     pub function: String,
-    /// What the C function wrote into arrays that were NaN before the call, in its flat layout.
+    /// What the C function wrote into arrays that were NaN before the call, in its slice layout.
     pub c_abi: Vec<f64>,
     /// What the Rust API returned for the same values, in the same layout.
     pub rust: Vec<f64>,
@@ -24,7 +24,7 @@ pub trait CAbiSubject {
     /// The module's scalar type, `"f64"` or `"f32"`.
     fn scalar(&self) -> &'static str;
     /// Calls every `extern "C"` function of the module on the flat arrays of `(p, s, u)` (the
-    /// layouts of [`crate::case::flat`], converted to the module's scalar) and the Rust API on
+    /// layouts of [`crate::case::slice`], converted to the module's scalar) and the Rust API on
     /// the same values; an error when a C function returns anything but `QUADCABLE_OK`.
     fn call(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<AbiValues>, String>;
 }

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use super::dynamics::DYNAMICS_TOL;
 use super::functions::Functions;
 use super::row::{case_json, CheckRow, Tally};
-use crate::case::{flat_input, flat_params, flat_state};
+use crate::case::{slice_input, slice_params, slice_state};
 use crate::dense;
 use crate::energy::{positions, velocities};
 use crate::model::{Input, Params, State};
@@ -49,7 +49,7 @@ pub fn check_payload_state(subject: &dyn Functions, cases: &[(Params, State, Inp
             .copied()
             .collect();
         let mut got = vec![f64::NAN; 9];
-        let (fp, fs, fu) = (flat_params(p), flat_state(s), flat_input(u));
+        let (fp, fs, fu) = (slice_params(p), slice_state(s), slice_input(u));
         if let Err(e) = subject.call("payload_state", &[&fp, &fs, &fu], &mut [&mut got]) {
             tally.error(format!("subject failed: {e}; case {}", case_json(p, s, u)));
             continue;

@@ -2,7 +2,7 @@
 
 use super::row::{case_json, relative, CheckRow, Tally};
 use super::subject::{natural_scales, Subject};
-use crate::case::flat::flat_out;
+use crate::case::slice::slice_out;
 use crate::dense;
 use crate::model::{Input, Params, State};
 
@@ -18,7 +18,7 @@ pub fn check_forward_dynamics(
     let (mut acc, mut ten) = (Tally::new(), Tally::new());
     for (p, s, u) in cases {
         let reference = match dense::forward_dynamics(p, s, u) {
-            Ok(a) => flat_out(&a),
+            Ok(a) => slice_out(&a),
             Err(e) => {
                 acc.error(format!(
                     "reference failed: {e}; case {}",

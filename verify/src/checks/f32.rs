@@ -12,7 +12,7 @@ use nalgebra::Vector3;
 use super::control::{flight_control_cases, ControlOutput, ControlStatus, ControlSubject};
 use super::row::{case_json, relative, CheckRow, Tally};
 use super::subject::{natural_scales, near_folded_cases, Subject};
-use crate::case::flat::flat_out;
+use crate::case::slice::slice_out;
 use crate::dense;
 use crate::model::{Input, Params, State};
 use crate::strategies;
@@ -195,7 +195,7 @@ fn forward_row(
     let mut errors = Vec::with_capacity(cases.len());
     for (p, s, u) in cases {
         let reference = match dense::forward_dynamics(p, s, u) {
-            Ok(a) => flat_out(&a),
+            Ok(a) => slice_out(&a),
             Err(e) => {
                 tally.error(format!("reference failed: {e}"));
                 continue;

@@ -30,7 +30,7 @@ use super::subject::{draw, FlatSubject};
 use crate::case::json::Case;
 use crate::chart::hat;
 use crate::dense;
-use crate::flat::{self, flat_map_len, flat_order, offsets, FlatError};
+use crate::flat::{self, flat_map_len, flat_order, offsets, SliceError};
 use crate::model::{Input, Params, State};
 use crate::numdiff::{self, Options};
 use crate::strategies;
@@ -100,7 +100,7 @@ impl FlatCase {
     }
 
     /// The independent flat map at `t`.
-    pub fn independent(&self, t: f64) -> Result<flat::Flat, FlatError> {
+    pub fn independent(&self, t: f64) -> Result<flat::Flat, SliceError> {
         let jet: Vec<Vector3<f64>> = self
             .trajectory
             .derivatives(t, flat_order(self.links()))

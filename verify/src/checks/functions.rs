@@ -1,18 +1,18 @@
 //! One subject for every function: [`Functions`], any implementation that calls the generated
-//! functions by name through flat slices (the generated crate's slice API, a module's
+//! functions by name through slices (the generated crate's slice API, a module's
 //! `FUNCTIONS` table, the generator's interpreter), is a [`Subject`], a [`ControlSubject`] and a
-//! [`FlatSubject`]: the flat layouts of [`crate::case`] and [`crate::flat`] are read and written
+//! [`FlatSubject`]: the slice layouts of [`crate::case`] and [`crate::flat`] are read and written
 //! here once, for every implementation.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::control::{ControlOutput, ControlStatus, ControlSubject};
 use super::subject::{FlatSubject, Subject};
-use crate::case::{flat_input, flat_params, flat_state};
+use crate::case::{slice_input, slice_params, slice_state};
 use crate::linear::{AttitudeGains, Gains};
 use crate::model::{Input, Params, State};
 
-/// Generated functions called by name through flat slices, in the layouts of the generated
+/// Generated functions called by name through slices, in the layouts of the generated
 /// crate's slice API: the inputs in its order (the parameters first), the outputs in theirs.
 pub trait Functions {
     /// Number of links it is specialized for.
@@ -97,14 +97,14 @@ impl<T: Functions> Subject for T {
     }
     fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
         let n = p.links();
-        let (fp, fs, fu) = (flat_params(p), flat_state(s), flat_input(u));
+        let (fp, fs, fu) = (slice_params(p), slice_state(s), slice_input(u));
         let mut out = call_into(self, "forward_dynamics", &[&fp, &fs, &fu], &[6 + 7 * n])?;
         Ok(out.remove(0))
     }
     fn jacobians(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
         let n = p.links();
         let (rows, cols) = (6 + 7 * n, 12 + 4 * n);
-        let (fp, fs, fu) = (flat_params(p), flat_state(s), flat_input(u));
+        let (fp, fs, fu) = (slice_params(p), slice_state(s), slice_input(u));
         let mut out = call_into(
             self,
             "jacobians",
@@ -116,7 +116,7 @@ impl<T: Functions> Subject for T {
     }
     fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String> {
         let d = 12 + 4 * p.links();
-        let (fp, fs, fu) = (flat_params(p), flat_state(s), flat_input(u));
+        let (fp, fs, fu) = (slice_params(p), slice_state(s), slice_input(u));
         let mut out = call_into(self, "linearize", &[&fp, &fs, &fu], &[d * d, d * 4])?;
         let b = out.remove(1);
         Ok((out.remove(0), b))
@@ -141,8 +141,8 @@ impl<T: Functions> ControlSubject for T {
     ) -> Result<ControlOutput, String> {
         let target = [x_d.x, x_d.y, x_d.z, b1d.x, b1d.y, b1d.z];
         let (fp, fs, fg) = (
-            flat_params(p),
-            flat_state(s),
+            slice_params(p),
+            slice_state(s),
             crate::control::flat_gains(gains, att),
         );
         let out = call_into(self, "control", &[&fp, &fs, &fg, &target], &[CONTROL_LEN])?;
@@ -159,7 +159,7 @@ impl<T: Functions> FlatSubject for T {
     }
     fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String> {
         let len = crate::flat::flat_map_len(p.links());
-        let mut out = call_into(self, "flat_map", &[&flat_params(p), payload, b1d], &[len])?;
+        let mut out = call_into(self, "flat_map", &[&slice_params(p), payload, b1d], &[len])?;
         Ok(out.remove(0))
     }
     fn track(
@@ -171,8 +171,8 @@ impl<T: Functions> FlatSubject for T {
         s: &State,
     ) -> Result<ControlOutput, String> {
         let (fp, fs, fg) = (
-            flat_params(p),
-            flat_state(s),
+            slice_params(p),
+            slice_state(s),
             crate::control::flat_gains(gains, att),
         );
         let out = call_into(self, "track", &[&fp, &fs, &fg, reference], &[CONTROL_LEN])?;

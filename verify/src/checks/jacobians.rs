@@ -3,7 +3,7 @@
 
 use super::row::{case_json, CheckRow, Tally};
 use super::subject::{natural_scales, Subject};
-use crate::case::flat::flat_out;
+use crate::case::slice::slice_out;
 use crate::chart::ChartError;
 use crate::dense;
 use crate::hp;
@@ -45,7 +45,7 @@ fn dense_differences(
     };
     let f = |s: &State, u: &Input| -> Result<Vec<f64>, ChartError> {
         dense::forward_dynamics(p, s, u)
-            .map(|a| flat_out(&a))
+            .map(|a| slice_out(&a))
             .map_err(|_| ChartError::NonFinite {
                 coordinate: None,
                 output: 0,
@@ -333,7 +333,7 @@ mod tests {
         }
         fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
             dense::forward_dynamics(p, s, u)
-                .map(|a| flat_out(&a))
+                .map(|a| slice_out(&a))
                 .map_err(|e| e.to_string())
         }
         fn jacobians(

@@ -7,7 +7,7 @@
 //!
 //! - [`subject`]: what is checked ([`Subject`]), the natural scales, the case sets;
 //! - [`functions`]: one subject for every function, [`Functions`] (generated functions called by
-//!   name through flat slices), which is a [`Subject`], a [`ControlSubject`] and a
+//!   name through slices), which is a [`Subject`], a [`ControlSubject`] and a
 //!   [`FlatSubject`];
 //! - [`row`]: what a check returns ([`CheckRow`]) and the tally that builds it;
 //! - one file a check: [`dynamics`] (forward dynamics, tensions), [`declared`] (`payload_state`

@@ -9,7 +9,7 @@ use crate::linear::feedback::{AttitudeGains, Gains};
 use crate::model::{Input, Params, State};
 use crate::strategies;
 
-/// An implementation of the dynamics under test, in the generated crate's flat layouts.
+/// An implementation of the dynamics under test, in the generated crate's slice layouts.
 pub trait Subject {
     /// Number of links it is specialized for.
     fn links(&self) -> usize;
@@ -21,8 +21,8 @@ pub trait Subject {
     fn linearize(&self, p: &Params, s: &State, u: &Input) -> Result<(Vec<f64>, Vec<f64>), String>;
 }
 
-/// A flat map and tracking controller under test (the generated `flat_map_flat` and
-/// `track_flat`, the interpreter's `evaluate_flat_map` and `evaluate_track`, the `f32` module).
+/// A flat map and tracking controller under test (the generated `flat_map_slice` and
+/// `track_slice`, the interpreter's `evaluate_flat_map` and `evaluate_track`, the `f32` module).
 pub trait FlatSubject {
     /// Number of links it is specialized for.
     fn links(&self) -> usize;
@@ -31,7 +31,7 @@ pub trait FlatSubject {
         f64::EPSILON / 2.0
     }
     /// The flat map of the payload jet `payload` (`3 (2n + 5)` numbers `[x_n, x_n', ...]`) and
-    /// the heading jet `b1d` (nine) in the `56 + 19n` layout of `flat_map_flat` (`verify::flat`),
+    /// the heading jet `b1d` (nine) in the `56 + 19n` layout of `flat_map_slice` (`verify::flat`),
     /// its status in `[0]`: a degeneracy is `Ok` with a nonzero status, an error is a refused
     /// call.
     fn flat_map(&self, p: &Params, payload: &[f64], b1d: &[f64]) -> Result<Vec<f64>, String>;

@@ -279,8 +279,8 @@ pub fn run_all(subject: &dyn Subject, cases: usize, seed: u64) -> Vec<CheckRow> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::case::flat::flat_out;
     use crate::case::json::parse_case_document;
+    use crate::case::slice::slice_out;
     use crate::chart::ChartError;
     use crate::{dense, hp, numdiff};
 
@@ -304,7 +304,7 @@ mod tests {
         }
         fn accel(&self, p: &Params, s: &State, u: &Input) -> Result<Vec<f64>, String> {
             let mut a = dense::forward_dynamics(p, s, u)
-                .map(|a| flat_out(&a))
+                .map(|a| slice_out(&a))
                 .map_err(|e| e.to_string())?;
             if self.fault && s.x[0] > 0.0 {
                 a[0] += 1e-6 * p.g;

@@ -3,9 +3,9 @@
 
 use proptest::prelude::*;
 use quadcable_verify::case::{
-    accel_from_flat, flat_input, flat_out, flat_out_len, flat_params, flat_params_len, flat_state,
-    flat_state_len, parse_case_document, parse_cases, result_json, CaseDocument, CaseError, Extras,
-    ResultJson,
+    accel_from_slice, parse_case_document, parse_cases, result_json, slice_input, slice_out,
+    slice_out_len, slice_params, slice_params_len, slice_state, slice_state_len, CaseDocument,
+    CaseError, Extras, ResultJson,
 };
 use quadcable_verify::{dense, newton_euler};
 use serde_json::{json, Value};
@@ -360,24 +360,24 @@ fn error_display_names_everything() {
 fn flat_layouts() {
     let c = &parse_cases(&example().to_string()).expect("parse")[0];
     let n = c.links();
-    let fp = flat_params(&c.params);
-    assert_eq!(fp.len(), flat_params_len(n));
+    let fp = slice_params(&c.params);
+    assert_eq!(fp.len(), slice_params_len(n));
     assert_eq!(fp[0], 0.5);
     assert_eq!(fp[9], 0.0105);
     assert_eq!(fp[10], 9.81);
     assert_eq!(&fp[11..], &[0.1, 0.1, 0.1, 0.1]);
-    let fs = flat_state(&c.state);
-    assert_eq!(fs.len(), flat_state_len(n));
+    let fs = slice_state(&c.state);
+    assert_eq!(fs.len(), slice_state_len(n));
     assert_eq!(&fs[..3], &[0.6, -0.7, 0.2]);
     assert_eq!(fs[6], 1.0); // R[0][0]
     assert_eq!(&fs[18..21], &[0.0, 0.0, 1.0]); // q_1
-    assert_eq!(flat_input(&c.input), [6.867, 0.0, 0.0, 0.0]);
+    assert_eq!(slice_input(&c.input), [6.867, 0.0, 0.0, 0.0]);
     let a = newton_euler::forward_dynamics(&c.params, &c.state, &c.input).expect("NE");
-    let out = flat_out(&a);
-    assert_eq!(out.len(), flat_out_len(n));
-    assert_eq!(accel_from_flat(n, &out), Some(a.clone()));
+    let out = slice_out(&a);
+    assert_eq!(out.len(), slice_out_len(n));
+    assert_eq!(accel_from_slice(n, &out), Some(a.clone()));
     assert_eq!(&out[6 + 6 * n..], a.tension.as_slice());
-    assert_eq!(accel_from_flat(n, &out[1..]), None);
+    assert_eq!(accel_from_slice(n, &out[1..]), None);
 }
 
 proptest! {
