@@ -7,13 +7,13 @@
 //! `J^-1`) are hoisted into `Model::new`, computed once per parameter set; everything else is
 //! emitted as SSA `let` bindings, with single-use short expressions inlined.
 //!
-//! Layout: this driver (and [`FnKind`], the functions a module has: dynamics, Jacobians,
-//! linearization, controller, flat map, tracking controller, batch); `schedule` (which nodes a
-//! body needs, bound or inlined, where outputs are stored) with `order` (statement orders);
-//! `text` (splices, wrapping, newlines); `api` (the fixed types), `params` (`Model::new`),
-//! `functions` (the entry points on one state), `paired` (the `Pair` columns), `batch` (the batch
-//! bodies and entry points), `runtime` (where a module finds the hand-written lane types of
-//! `runtime/`), `header` (and [`Origin`]).
+//! Layout: this driver (the functions a module has are those of its catalog, [`crate::spec`],
+//! each emitted from its declaration); `schedule` (which nodes a body needs, bound or inlined,
+//! where outputs are stored) with `order` (statement orders); `text` (splices, wrapping,
+//! newlines); `api` (the types of the records), `params` (`Model::new`), `functions` (the
+//! entry points on one state), `call` (the `FUNCTIONS` table: every function through slices),
+//! `paired` (the `Pair` columns), `batch` (the batch bodies and entry points), `runtime` (where a
+//! module finds the hand-written lane types of `runtime/`), `header` (and [`Origin`]).
 
 pub(crate) mod api;
 mod batch;
