@@ -65,7 +65,10 @@
 //! checks::row      -> case::json model
 //! checks::control  -> ambient chart checks::row control dense linear::feedback linear::prop2 model
 //!                     strategies
+//! checks::functions -> case::slice checks::control checks::subject control flat linear::feedback
+//!                     model
 //! checks::dynamics -> case::slice checks::row checks::subject dense model
+//! checks::declared -> case::slice checks::dynamics checks::functions checks::row dense energy model
 //! checks::jacobians -> case::slice chart checks::row checks::subject dense hp model numdiff
 //! checks::energy   -> ambient chart checks::row checks::subject energy model
 //! checks::f32      -> case::slice checks::control checks::row checks::subject dense model strategies

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use super::dynamics::DYNAMICS_TOL;
 use super::functions::Functions;
 use super::row::{case_json, CheckRow, Tally};
-use crate::case::{slice_input, slice_params, slice_state};
+use crate::case::slice::{slice_input, slice_params, slice_state};
 use crate::dense;
 use crate::energy::{positions, velocities};
 use crate::model::{Input, Params, State};

@@ -8,8 +8,8 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::control::{ControlOutput, ControlStatus, ControlSubject};
 use super::subject::{FlatSubject, Subject};
-use crate::case::{slice_input, slice_params, slice_state};
-use crate::linear::{AttitudeGains, Gains};
+use crate::case::slice::{slice_input, slice_params, slice_state};
+use crate::linear::feedback::{AttitudeGains, Gains};
 use crate::model::{Input, Params, State};
 
 /// Generated functions called by name through slices, in the layouts of the generated
