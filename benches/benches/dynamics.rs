@@ -294,6 +294,90 @@ fn track(b: Bencher, n: usize) {
     on!(n, b, track_body, [links1, links2, links3, links5, links8]);
 }
 
+/// The step of the `step` benchmarks (s), inside its declared domain `[1e-3, 2e-2]`.
+const STEP_DT: f64 = 0.01;
+
+macro_rules! payload_state_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        $b.bench_local(move || {
+            let i = c.step();
+            black_box(&w.model.payload_state(&w.states[i], &w.inputs[i])).a[0]
+        });
+    }};
+}
+
+macro_rules! payload_state_jacobian_body {
+    ($m:ident, $b:expr) => {
+        buffer_body!($m, $b, PayloadStateJacobian, 1usize, |w, i, out| {
+            w.model
+                .payload_state_jacobian(&w.states[i], &w.inputs[i], &mut out)
+        })
+    };
+}
+
+macro_rules! step_body {
+    ($m:ident, $b:expr) => {{
+        let w = qb::$m::Workload::new();
+        let mut c = qb::Cursor::default();
+        $b.bench_local(move || {
+            let i = c.step();
+            black_box(&w.model.step(&w.states[i], &w.inputs[i], STEP_DT))
+                .state
+                .x[0]
+        });
+    }};
+}
+
+macro_rules! step_jacobian_body {
+    ($m:ident, $b:expr) => {
+        buffer_body!($m, $b, StepJacobian, 1usize, |w, i, out| {
+            w.model
+                .step_jacobian(&w.states[i], &w.inputs[i], STEP_DT, &mut out)
+        })
+    };
+}
+
+/// Generated payload position, velocity and acceleration (a forward-dynamics solve inside).
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 32)]
+fn payload_state(b: Bencher, n: usize) {
+    on!(
+        n,
+        b,
+        payload_state_body,
+        [links1, links2, links3, links5, links8]
+    );
+}
+
+/// Its tangent Jacobian (directional form: one derivative per column).
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 8)]
+fn payload_state_jacobian(b: Bencher, n: usize) {
+    on!(
+        n,
+        b,
+        payload_state_jacobian_body,
+        [links1, links2, links3, links5, links8]
+    );
+}
+
+/// Generated RKMK4 step of `STEP_DT` under a held input (four forward-dynamics solves).
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 16)]
+fn step(b: Bencher, n: usize) {
+    on!(n, b, step_body, [links1, links2, links3, links5, links8]);
+}
+
+/// Its state-transition matrix (directional form).
+#[divan::bench(args = COMMITTED, min_time = 1, sample_size = 2)]
+fn step_jacobian(b: Bencher, n: usize) {
+    on!(
+        n,
+        b,
+        step_jacobian_body,
+        [links1, links2, links3, links5, links8]
+    );
+}
+
 /// The reference: the paper's dense eq. (ELwm) solved with faer, double-double refined
 /// (`quadcable_verify::dense::forward_dynamics`).
 #[divan::bench(args = REFERENCE, min_time = 1, sample_size = 1)]
