@@ -31,7 +31,9 @@ Input: FILE (or `-` for standard input) is one JSON object {\"params\", \"trajec
 \"heading\", \"times\"} (docs/trajectory-json.md; params as in docs/case-json.md). Trajectories:
 hover, circle, lissajous, rest_to_rest, waypoints (durations from limits are found with the same
 flat map, docs/planning.md); headings: a constant vector [3], {\"b1d\": [3]},
-{\"kind\": \"yaw_rate\", \"initial\", \"rate\"} or {\"kind\": \"waypoints\"}.
+{\"kind\": \"yaw_rate\", \"initial\", \"rate\"}, {\"kind\": \"yaw_sine\", \"initial\", \"rate\",
+\"amplitude\", \"frequency\", \"phase\"} (a yaw psi0 + r t + a sin(w t + phi)) or
+{\"kind\": \"waypoints\"}.
 
 Output: with --json one JSON object per line and time, in order: {\"t\", \"state\": {x, v, R,
 Omega, q, omega}, \"input\": {f, M}, \"tension\": [T_1..T_n]} (state as in case-json.md);

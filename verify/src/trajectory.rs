@@ -269,10 +269,26 @@ pub enum Heading {
     },
     /// Through the yaws of a waypoints trajectory (`{"kind": "waypoints"}`).
     Waypoints(YawHeading),
+    /// `b1d(t) = [cos psi, sin psi, 0]` with `psi(t) = initial + rate t + amplitude
+    /// sin(frequency t + phase)`: a yaw that accelerates (`psi'' = -amplitude frequency^2
+    /// sin(frequency t + phase)`), smooth to every order.
+    YawSine {
+        /// `psi(0) - amplitude sin(phase)` (rad).
+        initial: f64,
+        /// Mean yaw rate (rad/s).
+        rate: f64,
+        /// Amplitude of the yaw oscillation (rad).
+        amplitude: f64,
+        /// Its angular frequency (rad/s).
+        frequency: f64,
+        /// Its phase (rad).
+        phase: f64,
+    },
 }
 
 impl Serialize for Heading {
-    /// A constant heading as its bare vector, a yaw rate as `{"kind": "yaw_rate", ...}`.
+    /// A constant heading as its bare vector, a yaw rate as `{"kind": "yaw_rate", ...}`, a yaw
+    /// oscillation as `{"kind": "yaw_sine", ...}`.
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {
             Heading::Constant(b) => b.serialize(s),
@@ -288,12 +304,28 @@ impl Serialize for Heading {
                 m.serialize_entry("kind", "waypoints")?;
                 m.end()
             }
+            Heading::YawSine {
+                initial,
+                rate,
+                amplitude,
+                frequency,
+                phase,
+            } => {
+                let mut m = s.serialize_map(Some(6))?;
+                m.serialize_entry("kind", "yaw_sine")?;
+                m.serialize_entry("initial", initial)?;
+                m.serialize_entry("rate", rate)?;
+                m.serialize_entry("amplitude", amplitude)?;
+                m.serialize_entry("frequency", frequency)?;
+                m.serialize_entry("phase", phase)?;
+                m.end()
+            }
         }
     }
 }
 
 impl<'de> Deserialize<'de> for Heading {
-    /// Through [`parse_heading`] (all three forms, normalized and validated).
+    /// Through [`parse_heading`] (every form, normalized and validated).
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let v = Value::deserialize(d)?;
         parse_heading(&v, "heading").map_err(serde::de::Error::custom)
@@ -543,6 +575,53 @@ impl Heading {
                 }
             }
             Heading::Waypoints(y) => out = y.derivatives(t, order),
+            Heading::YawSine {
+                initial,
+                rate,
+                amplitude,
+                frequency,
+                phase,
+            } => {
+                // psi^(j), j = 0..=order: d^j sin(theta) = sin(theta + j pi/2).
+                let (s, c) = (frequency * t + phase).sin_cos();
+                let mut scale = *amplitude;
+                let psi: Vec<f64> = (0..=order)
+                    .map(|j| {
+                        let v = scale * quarter_turns(c, s, j).1;
+                        scale *= frequency;
+                        v + match j {
+                            0 => initial + rate * t,
+                            1 => *rate,
+                            _ => 0.0,
+                        }
+                    })
+                    .collect();
+                // z = exp(i psi): z^(m+1) = sum_{j=0..m} C(m, j) (i psi^(j+1)) z^(m-j).
+                let (sp, cp) = psi[0].sin_cos();
+                let mut z: Vec<(f64, f64)> = vec![(cp, sp)];
+                let mut binom = vec![1.0f64];
+                for m in 0..order {
+                    let next = (0..=m).fold((0.0, 0.0), |acc, j| {
+                        let w = binom[j] * psi[j + 1];
+                        let (re, im) = z[m - j];
+                        (acc.0 - w * im, acc.1 + w * re)
+                    });
+                    z.push(next);
+                    // Row m + 1 of Pascal's triangle.
+                    binom = (0..=m + 1)
+                        .map(|j| {
+                            if j == 0 || j == m + 1 {
+                                1.0
+                            } else {
+                                binom[j - 1] + binom[j]
+                            }
+                        })
+                        .collect();
+                }
+                for (d, (re, im)) in out.iter_mut().zip(z) {
+                    *d = [re, im, 0.0];
+                }
+            }
         }
         out
     }
@@ -775,8 +854,9 @@ pub fn parse_trajectory(v: &Value, path: &str, n: usize) -> Result<Trajectory, T
     trajectory.resolved(n, path)
 }
 
-/// Reads a heading: a bare vector `[3]`, `{"b1d": [3]}` or `{"kind": "yaw_rate", "initial",
-/// "rate"}`; a constant is normalized and refused when zero or vertical.
+/// Reads a heading: a bare vector `[3]`, `{"b1d": [3]}`, `{"kind": "yaw_rate", "initial",
+/// "rate"}` or `{"kind": "yaw_sine", "initial", "rate" (default 0), "amplitude", "frequency",
+/// "phase" (default 0)}`; a constant is normalized and refused when zero or vertical.
 pub fn parse_heading(v: &Value, path: &str) -> Result<Heading, TrajectoryError> {
     match v {
         Value::Array(_) => Heading::constant(vec3(v, path)?, path),
@@ -808,17 +888,32 @@ pub fn parse_heading(v: &Value, path: &str) -> Result<Heading, TrajectoryError> 
                         .into(),
                 }))
             }
+            Some(Value::String(k)) if k == "yaw_sine" => {
+                let o = Obj::new(
+                    v,
+                    path,
+                    &["kind", "initial", "rate", "amplitude", "frequency", "phase"],
+                )?;
+                Ok(Heading::YawSine {
+                    initial: o.number("initial")?,
+                    rate: o.number_or("rate", 0.0)?,
+                    amplitude: o.number("amplitude")?,
+                    frequency: o.number("frequency")?,
+                    phase: o.number_or("phase", 0.0)?,
+                })
+            }
             Some(Value::String(_)) => Err(TrajectoryError::UnknownKind {
                 field: join(path, "kind"),
                 value: text(&map["kind"]),
-                known: "yaw_rate, waypoints (or a constant: [b1d] or {\"b1d\": [..]})".into(),
+                known: "yaw_rate, yaw_sine, waypoints (or a constant: [b1d] or {\"b1d\": [..]})"
+                    .into(),
             }),
             Some(other) => Err(wrong(&join(path, "kind"), other, "a string")),
         },
         _ => Err(wrong(
             path,
             v,
-            "a vector [3], {\"b1d\": [3]} or {\"kind\": \"yaw_rate\", \"initial\", \"rate\"}",
+            "a vector [3], {\"b1d\": [3]}, {\"kind\": \"yaw_rate\", ..} or {\"kind\": \"yaw_sine\", ..}",
         )),
     }
 }
@@ -1278,11 +1373,98 @@ mod tests {
             let e = parse_heading(&v, "heading").unwrap_err();
             assert_eq!(e.field(), field, "{v}: {e}");
         }
+        let w = parse_heading(
+            &json!({"kind": "yaw_sine", "initial": 0.5, "amplitude": 0.8, "frequency": 1.5}),
+            "heading",
+        )
+        .unwrap();
+        assert_eq!(
+            w,
+            Heading::YawSine {
+                initial: 0.5,
+                rate: 0.0,
+                amplitude: 0.8,
+                frequency: 1.5,
+                phase: 0.0
+            }
+        );
+        for (v, field) in [
+            (
+                json!({"kind": "yaw_sine", "initial": 0.5, "frequency": 1}),
+                "heading.amplitude",
+            ),
+            (
+                json!({"kind": "yaw_sine", "initial": 0, "amplitude": 1, "frequency": 1, "w": 1}),
+                "heading.w",
+            ),
+            (
+                json!({"kind": "yaw_sine", "initial": 0, "amplitude": "1", "frequency": 1}),
+                "heading.amplitude",
+            ),
+        ] {
+            let e = parse_heading(&v, "heading").unwrap_err();
+            assert_eq!(e.field(), field, "{v}: {e}");
+        }
         // Round trip through serde.
-        for h in [a, y] {
+        for h in [a, y, w] {
             let s = serde_json::to_string(&h).unwrap();
             let back: Heading = serde_json::from_str(&s).unwrap();
             assert_eq!(back, h);
+        }
+    }
+
+    /// The yaw oscillation's derivatives: orders 1 and 2 in closed form (`b1d' = psi' b2`,
+    /// `b1d'' = psi'' b2 - psi'^2 b1d` with `b2 = e3 x b1d`), every order against central
+    /// differences of the order below, and the yaw rate as its special case.
+    #[test]
+    fn yaw_sine_derivatives() {
+        let h = Heading::YawSine {
+            initial: 0.3,
+            rate: 0.4,
+            amplitude: 0.7,
+            frequency: 1.3,
+            phase: -0.2,
+        };
+        let t = 0.9;
+        let d = h.derivatives(t, 6);
+        let th = 1.3 * t - 0.2;
+        let psi = 0.3 + 0.4 * t + 0.7 * th.sin();
+        let (p1, p2) = (0.4 + 0.7 * 1.3 * th.cos(), -0.7 * 1.3 * 1.3 * th.sin());
+        let (b1, b2) = ([psi.cos(), psi.sin()], [-psi.sin(), psi.cos()]);
+        for a in 0..2 {
+            assert!((d[0][a] - b1[a]).abs() < 1e-15);
+            assert!((d[1][a] - p1 * b2[a]).abs() < 1e-15);
+            assert!((d[2][a] - (p2 * b2[a] - p1 * p1 * b1[a])).abs() < 1e-14);
+        }
+        let step = 1e-4;
+        for k in 1..=6 {
+            let (up, down) = (
+                h.derivatives(t + step, k - 1),
+                h.derivatives(t - step, k - 1),
+            );
+            for a in 0..3 {
+                let num = (up[k - 1][a] - down[k - 1][a]) / (2.0 * step);
+                assert!(
+                    (num - d[k][a]).abs() < 1e-6 * (1.0 + d[k][a].abs()),
+                    "order {k}"
+                );
+            }
+        }
+        let rate = Heading::YawRate {
+            initial: 0.3,
+            rate: 0.4,
+        };
+        let flat = Heading::YawSine {
+            initial: 0.3,
+            rate: 0.4,
+            amplitude: 0.0,
+            frequency: 1.3,
+            phase: 0.0,
+        };
+        for (x, y) in rate.derivatives(t, 5).iter().zip(flat.derivatives(t, 5)) {
+            for a in 0..3 {
+                assert!((x[a] - y[a]).abs() < 1e-15);
+            }
         }
     }
 

@@ -83,6 +83,11 @@ fn compiled_and_interpreted_agree_with_the_independent_flat_map() {
     let times = [0.0, 0.37, 1.4];
     for (n, heading) in [
         (3, json!({"kind": "yaw_rate", "initial": 0.3, "rate": 0.4})),
+        (
+            3,
+            json!({"kind": "yaw_sine", "initial": 0.3, "rate": 0.2, "amplitude": 0.6,
+                   "frequency": 1.5}),
+        ),
         (4, json!([1, 0.2, 0])),
     ] {
         let text = request(n, lissajous(), heading, &times);

@@ -126,6 +126,12 @@ impl FlatCase {
             Heading::Constant(_) => 0.0,
             Heading::YawRate { rate, .. } => rate.abs(),
             Heading::Waypoints(_) => traj,
+            Heading::YawSine {
+                rate,
+                amplitude,
+                frequency,
+                ..
+            } => (rate.abs() + (amplitude * frequency).abs()).max(frequency.abs()),
         };
         traj.max(head).max(0.1)
     }
