@@ -47,6 +47,33 @@ pub enum LinkFeedback {
     Deflection,
 }
 
+/// Smallest `|A|` (the controllers) or `|W| = f` (the flat map), relative to `(m + sum m_i) g`,
+/// for which `b3` is defined.
+pub const MIN_THRUST_RATIO: f64 = 1e-6;
+/// Smallest `|b3 x b1d|`, relative to `|b1d|`, for which `b2` is defined: the one heading floor
+/// of the flat map and both controllers, so that scaling `b1d` changes no verdict.
+pub const MIN_HEADING_SINE: f64 = 1e-6;
+
+/// `c >= 0` exactly when `u > 0` and `u >= floor2`: the check of a norm `sqrt(u)` against
+/// `sqrt(floor2)` that also refuses zero (the floor is zero when `g = 0` or `b1d = 0`).
+pub fn norm_check<S: Scalar>(u: S, floor2: S) -> S {
+    S::select(-u, S::from_f64(-1.0), u - floor2)
+}
+
+/// The thrust check of `|A|^2` (or `|W|^2`): `c >= 0` exactly when
+/// `|A| >= MIN_THRUST_RATIO m00 g` and `A != 0`.
+pub fn thrust_check<S: Scalar>(a2: S, m00: S, g: S) -> S {
+    let floor = S::from_f64(MIN_THRUST_RATIO) * m00 * g;
+    norm_check(a2, floor * floor)
+}
+
+/// The heading check of `s2 = |b3 x b1d|^2`: `c >= 0` exactly when
+/// `|b3 x b1d| >= MIN_HEADING_SINE |b1d|` and `b3 x b1d != 0`.
+pub fn heading_check<S: Scalar>(s2: S, b1d: V3<S>) -> S {
+    let sine2 = S::from_f64(MIN_HEADING_SINE * MIN_HEADING_SINE);
+    norm_check(s2, sine2 * la::dot(b1d, b1d))
+}
+
 /// Horizontal part `(v1, v2, 0)` of a vector.
 fn horizontal<S: Scalar>(v: V3<S>) -> V3<S> {
     [v[0], v[1], S::zero()]

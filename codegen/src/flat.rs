@@ -15,17 +15,13 @@
 //! (test `jets_take_fewer_operations_than_a_time_derivative_operator`): n = 1: 645 against
 //! 800, n = 2: 1023 against 1548, n = 3: 1593 against 2955; the gap grows with the order.
 
-use crate::control::Reference;
+use crate::control::{heading_check, norm_check, thrust_check, Reference};
 use crate::fault::Fault;
 use crate::model::{Input, Params, State};
 use crate::scalar::{la, Scalar, M3, V3};
 
 /// Smallest `|F_i|`, relative to the weight `(sum_{j>=i} m_j) g` it carries, of a taut link.
 pub const MIN_TENSION_RATIO: f64 = 1e-6;
-/// Smallest `|W| = f`, relative to `(m + sum m_i) g`, for which `b3` is defined.
-pub const MIN_THRUST_RATIO: f64 = 1e-6;
-/// Smallest `|b3 x b1d|`, relative to `|b1d|`, for which `b2` is defined.
-pub const MIN_HEADING_SINE: f64 = 1e-6;
 
 /// Status of the flat map: every check passed.
 pub const STATUS_OK: f64 = 0.0;
@@ -279,18 +275,17 @@ fn symmetric<S: Scalar>(k: usize, t: impl Fn(usize) -> S, from: usize) -> Option
     }
 }
 
-/// `c >= 0` exactly when `u > 0` and `u >= floor2`: the check of a norm `sqrt(u)` against
-/// `sqrt(floor2)` that also refuses zero (the floor is zero when `g = 0`).
-fn norm_check<S: Scalar>(u: S, floor2: S) -> S {
-    S::select(-u, S::from_f64(-1.0), u - floor2)
-}
-
-/// `F / |F|` and `|F|` as jets, with the check `c >= 0` of `|F|^2` against `floor2`; when the
-/// check fails, `|F|` is replaced by 1 in every denominator, so nothing is infinite or NaN.
-fn normalize<S: Scalar>(f: &VJet<S>, floor2: S, drop: Option<(usize, usize)>) -> (VJet<S>, S, S) {
+/// `F / |F|` and `|F|` as jets, with the check `c = check(|F|^2) >= 0` of the degeneracy floor;
+/// when the check fails, `|F|` is replaced by 1 in every denominator, so nothing is infinite or
+/// NaN.
+fn normalize<S: Scalar>(
+    f: &VJet<S>,
+    check: impl FnOnce(S) -> S,
+    drop: Option<(usize, usize)>,
+) -> (VJet<S>, S, S) {
     let u = f.norm2();
     let s0 = u.0[0].sqrt();
-    let ok = norm_check(u.0[0], floor2);
+    let ok = check(u.0[0]);
     let safe = S::select(ok, s0, S::one());
     let inv = safe.recip();
     let s = u.sqrt(safe, S::from_f64(0.5) * inv);
@@ -351,7 +346,7 @@ pub(crate) fn flat_map_with<S: Scalar>(
 ) -> FlatMap<S> {
     let n = p.mi.len();
     debug_assert_eq!(payload.len(), flat_order(n) + 1);
-    // Squared floors: (ratio mass g)^2, parameter-only.
+    // Squared link floors: (ratio mass g)^2, parameter-only.
     let small = |ratio: f64, mass: S| {
         let floor = S::from_f64(ratio) * mass * p.g;
         floor * floor
@@ -377,7 +372,8 @@ pub(crate) fn flat_map_with<S: Scalar>(
             f = f.add(b);
         }
         let drop = (fault == Fault::FlatJetTerm && i == n - 1).then_some((2, 1));
-        let (qi, t, ok) = normalize(&f, small(MIN_TENSION_RATIO, tail), drop);
+        let floor2 = small(MIN_TENSION_RATIO, tail);
+        let (qi, t, ok) = normalize(&f, |u| norm_check(u, floor2), drop);
         x = x.truncated(order).sub(&qi.scale(p.li[i]));
         tension[i] = t;
         checks[i] = ok;
@@ -390,11 +386,10 @@ pub(crate) fn flat_map_with<S: Scalar>(
     if let Some(f1) = &below {
         w = w.add(&f1.truncated(2));
     }
-    let (b3, thrust, thrust_ok) = normalize(&w, small(MIN_THRUST_RATIO, m00), None);
+    let (b3, thrust, thrust_ok) = normalize(&w, |u| thrust_check(u, m00, p.g), None);
     let heading = VJet::from_raw(b1d);
     let c = b3.cross(&heading);
-    let floor2 = S::from_f64(MIN_HEADING_SINE * MIN_HEADING_SINE) * la::dot(b1d[0], b1d[0]);
-    let (b2, _, heading_ok) = normalize(&c, floor2, None);
+    let (b2, _, heading_ok) = normalize(&c, |u| heading_check(u, b1d[0]), None);
     let b1 = b2.cross(&b3);
     let rot = |k: usize| -> M3<S> {
         let (c1, c2, c3) = (b1.raw(k), b2.raw(k), b3.raw(k));
@@ -464,7 +459,7 @@ pub(crate) mod tests {
                 })
             })
             .collect();
-        let (q, s0, ok) = normalize(&VJet::from_raw(&raw), 1e-6, None);
+        let (q, s0, ok) = normalize(&VJet::from_raw(&raw), |u| norm_check(u, 1e-6), None);
         assert!(ok >= 0.0);
         assert!((s0 - p[0]).abs() < 1e-15);
         for k in 0..=order {
@@ -639,9 +634,9 @@ pub(crate) mod tests {
                 let w = d(&v);
                 [w[0], w[1], w[2]]
             };
-            let unit = |f: V3<Sym>, floor2: Sym| {
+            let unit = |f: V3<Sym>, check: &dyn Fn(Sym) -> Sym| {
                 let u = la::dot(f, f);
-                let ok = norm_check(u, floor2);
+                let ok = check(u);
                 let s0 = u.sqrt();
                 (
                     la::scale(Sym::select(ok, s0, Sym::one()).recip(), f),
@@ -671,7 +666,8 @@ pub(crate) mod tests {
                 if let Some(b) = below {
                     f = la::add(f, b);
                 }
-                let (qi, t, ok) = unit(f, sq(MIN_TENSION_RATIO, tail));
+                let floor2 = sq(MIN_TENSION_RATIO, tail);
+                let (qi, t, ok) = unit(f, &|u| norm_check(u, floor2));
                 out.push(t);
                 checks[i] = ok;
                 q[i] = qi;
@@ -680,10 +676,9 @@ pub(crate) mod tests {
             }
             let m00 = p.mi.iter().fold(p.m, |a, &m| a + m);
             let w = la::add(newton(p.m, x), below.unwrap_or([Sym::zero(); 3]));
-            let (b3, f, thrust_ok) = unit(w, sq(MIN_THRUST_RATIO, m00));
+            let (b3, f, thrust_ok) = unit(w, &|u| thrust_check(u, m00, p.g));
             let c = la::cross(b3, b1d[0]);
-            let floor2 = Sym::from_f64(1e-12) * la::dot(b1d[0], b1d[0]);
-            let (b2, _, heading_ok) = unit(c, floor2);
+            let (b2, _, heading_ok) = unit(c, &|u| heading_check(u, b1d[0]));
             let b1 = la::cross(b2, b3);
             let r: Vec<Sym> = (0..3).flat_map(|k| [b1[k], b2[k], b3[k]]).collect();
             let r1 = d(&r);

@@ -134,11 +134,6 @@ pub const CONTROL_LAYOUT: [(&str, usize); 11] = [
     ("e_big_omega", 3),
 ];
 
-/// Smallest `|A|`, relative to `M00 g`, for which the commanded attitude is defined.
-pub const MIN_THRUST_RATIO: f64 = 1e-6;
-/// Smallest `|b3c x b1d|` for which the commanded heading is defined.
-pub const MIN_HEADING_SINE: f64 = 1e-6;
-
 /// The controller gains as symbols `gains.k_x`, ... (shared by `control` and `track`).
 fn gain_symbols(n: usize) -> crate::control::Gains<Sym> {
     use SymbolKind::Runtime;
@@ -272,10 +267,10 @@ fn trace_controller(
     let wc_dot = to3(lie(&wc));
 
     // Singular cases: |A| -> 0 or b1d parallel to b3c. Hold the attitude and damp the body rate.
+    // The floors of the flat map (`control::thrust_check`, `control::heading_check`).
     let m00 = params.mi.iter().fold(params.m, |acc, &mi| acc + mi);
-    let a_min = Sym::from_f64(MIN_THRUST_RATIO) * m00 * params.g;
-    let c_thrust = a2 - a_min * a_min;
-    let c_heading = s2 - Sym::from_f64(MIN_HEADING_SINE * MIN_HEADING_SINE);
+    let c_thrust = control::thrust_check(a2, m00, params.g);
+    let c_heading = control::heading_check(s2, reference.b1d[0]);
     let pick = |normal: Sym, fallback: Sym| {
         Sym::select(c_thrust, Sym::select(c_heading, normal, fallback), fallback)
     };

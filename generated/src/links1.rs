@@ -29,9 +29,9 @@
 //   forward_dynamics: add 18, mul 55, neg 3, sub 15 (91 ops)
 //   jacobians: add 65, div 2, mul 235, neg 25, select 5, sub 68 (400 ops)
 //   linearize: add 86, div 2, mul 301, neg 28, select 5, sub 88 (510 ops)
-//   control: add 212, div 2, mul 428, neg 20, select 32, sqrt 2, sub 123 (819 ops)
+//   control: add 214, div 2, mul 432, neg 22, select 34, sqrt 2, sub 123 (829 ops)
 //   flat_map: add 111, div 3, mul 388, neg 12, select 9, sqrt 3, sub 119 (645 ops)
-//   track: add 245, div 2, mul 446, neg 16, select 32, sqrt 2, sub 137 (880 ops)
+//   track: add 247, div 2, mul 450, neg 18, select 34, sqrt 2, sub 137 (890 ops)
 //   forward_dynamics_batch: add 18, mul 55, neg 3, sub 15 (91 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -326,9 +326,10 @@ pub struct Target {
 pub enum ControlStatus {
     /// Normal operation.
     Ok,
-    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    /// `|A|` below `1e-6 M00 g` (or zero): attitude held (`R_c = R`), body rate damped.
     ThrustDegenerate,
-    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    /// `b1d` along `b3c` (`|b3c x b1d| < 1e-6 |b1d|`, or zero), the flat map's floor:
+    /// attitude held, body rate damped.
     HeadingDegenerate,
 }
 /// Controller outputs and the intermediate values of Section IV.
@@ -2312,89 +2313,91 @@ impl Model {
             - (-(t90 * t114 + t66 * t155) - (t94 * t115 + t67 * t158) - (t98 * t116 + t68 * t161));
         let t167: f64 = t162 + t74 * t155 + (t163 + t75 * t158) + (t164 + t76 * t161)
             - (t162 + t77 * t148 + (t163 + t78 * t150) + (t164 + t79 * t152));
-        let t168: f64 = t64 - k[25];
-        let t169: f64 = t72 - 1e-12;
-        let t170: f64 = if t169 >= 0.0 { t77 } else { s.r[0][0] };
-        let t171: f64 = if t168 >= 0.0 { t170 } else { s.r[0][0] };
-        let t172: f64 = if t169 >= 0.0 { t74 } else { s.r[0][1] };
-        let t173: f64 = if t168 >= 0.0 { t172 } else { s.r[0][1] };
-        let t174: f64 = if t169 >= 0.0 { -t66 } else { s.r[0][2] };
-        let t175: f64 = if t168 >= 0.0 { t174 } else { s.r[0][2] };
-        let t176: f64 = if t169 >= 0.0 { t78 } else { s.r[1][0] };
-        let t177: f64 = if t168 >= 0.0 { t176 } else { s.r[1][0] };
-        let t178: f64 = if t169 >= 0.0 { t75 } else { s.r[1][1] };
-        let t179: f64 = if t168 >= 0.0 { t178 } else { s.r[1][1] };
-        let t180: f64 = if t169 >= 0.0 { -t67 } else { s.r[1][2] };
-        let t181: f64 = if t168 >= 0.0 { t180 } else { s.r[1][2] };
-        let t182: f64 = if t169 >= 0.0 { t79 } else { s.r[2][0] };
-        let t183: f64 = if t168 >= 0.0 { t182 } else { s.r[2][0] };
-        let t184: f64 = if t169 >= 0.0 { t76 } else { s.r[2][1] };
-        let t185: f64 = if t168 >= 0.0 { t184 } else { s.r[2][1] };
-        let t186: f64 = if t169 >= 0.0 { -t68 } else { s.r[2][2] };
-        let t187: f64 = if t168 >= 0.0 { t186 } else { s.r[2][2] };
-        let t188: f64 = if t169 >= 0.0 {
+        let t168: f64 = if -t64 >= 0.0 { -1.0 } else { t64 - k[25] };
+        let t169: f64 = target.b1d[0] * target.b1d[0] + target.b1d[1] * target.b1d[1]
+            + target.b1d[2] * target.b1d[2];
+        let t170: f64 = if -t72 >= 0.0 { -1.0 } else { t72 - 1e-12 * t169 };
+        let t171: f64 = if t170 >= 0.0 { t77 } else { s.r[0][0] };
+        let t172: f64 = if t168 >= 0.0 { t171 } else { s.r[0][0] };
+        let t173: f64 = if t170 >= 0.0 { t74 } else { s.r[0][1] };
+        let t174: f64 = if t168 >= 0.0 { t173 } else { s.r[0][1] };
+        let t175: f64 = if t170 >= 0.0 { -t66 } else { s.r[0][2] };
+        let t176: f64 = if t168 >= 0.0 { t175 } else { s.r[0][2] };
+        let t177: f64 = if t170 >= 0.0 { t78 } else { s.r[1][0] };
+        let t178: f64 = if t168 >= 0.0 { t177 } else { s.r[1][0] };
+        let t179: f64 = if t170 >= 0.0 { t75 } else { s.r[1][1] };
+        let t180: f64 = if t168 >= 0.0 { t179 } else { s.r[1][1] };
+        let t181: f64 = if t170 >= 0.0 { -t67 } else { s.r[1][2] };
+        let t182: f64 = if t168 >= 0.0 { t181 } else { s.r[1][2] };
+        let t183: f64 = if t170 >= 0.0 { t79 } else { s.r[2][0] };
+        let t184: f64 = if t168 >= 0.0 { t183 } else { s.r[2][0] };
+        let t185: f64 = if t170 >= 0.0 { t76 } else { s.r[2][1] };
+        let t186: f64 = if t168 >= 0.0 { t185 } else { s.r[2][1] };
+        let t187: f64 = if t170 >= 0.0 { -t68 } else { s.r[2][2] };
+        let t188: f64 = if t168 >= 0.0 { t187 } else { s.r[2][2] };
+        let t189: f64 = if t170 >= 0.0 {
             0.5 * (-(t66 * t111) - t67 * t112 - t68 * t113 - (t74 * t91 + t75 * t95 + t76 * t99))
         } else {
             0.0
         };
-        let t189: f64 = if t168 >= 0.0 { t188 } else { 0.0 };
-        let t190: f64 = if t169 >= 0.0 {
+        let t190: f64 = if t168 >= 0.0 { t189 } else { 0.0 };
+        let t191: f64 = if t170 >= 0.0 {
             0.5 * (t77 * t91 + t78 * t95 + t79 * t99 - (-(t66 * t114) - t67 * t115 - t68 * t116))
         } else {
             0.0
         };
-        let t191: f64 = if t168 >= 0.0 { t190 } else { 0.0 };
-        let t192: f64 = if t169 >= 0.0 {
+        let t192: f64 = if t168 >= 0.0 { t191 } else { 0.0 };
+        let t193: f64 = if t170 >= 0.0 {
             0.5 * (t74 * t114 + t75 * t115 + t76 * t116 - (t77 * t111 + t78 * t112 + t79 * t113))
         } else {
             0.0
         };
-        let t193: f64 = if t168 >= 0.0 { t192 } else { 0.0 };
-        let t194: f64 = if t169 >= 0.0 { 0.5 * t165 } else { 0.0 };
-        let t195: f64 = if t168 >= 0.0 { t194 } else { 0.0 };
-        let t196: f64 = if t169 >= 0.0 { 0.5 * t166 } else { 0.0 };
-        let t197: f64 = if t168 >= 0.0 { t196 } else { 0.0 };
-        let t198: f64 = if t169 >= 0.0 { 0.5 * t167 } else { 0.0 };
-        let t199: f64 = if t168 >= 0.0 { t198 } else { 0.0 };
-        let t200: f64 = if t169 >= 0.0 { 0.0 } else { 2.0 };
-        let t201: f64 = if t168 >= 0.0 { t200 } else { 1.0 };
-        let t202: f64 = s.r[0][0] * t171 + s.r[1][0] * t177 + s.r[2][0] * t183;
-        let t203: f64 = s.r[0][1] * t171 + s.r[1][1] * t177 + s.r[2][1] * t183;
-        let t204: f64 = s.r[0][2] * t171 + s.r[1][2] * t177 + s.r[2][2] * t183;
-        let t205: f64 = s.r[0][0] * t173 + s.r[1][0] * t179 + s.r[2][0] * t185;
-        let t206: f64 = s.r[0][1] * t173 + s.r[1][1] * t179 + s.r[2][1] * t185;
-        let t207: f64 = s.r[0][2] * t173 + s.r[1][2] * t179 + s.r[2][2] * t185;
-        let t208: f64 = s.r[0][0] * t175 + s.r[1][0] * t181 + s.r[2][0] * t187;
-        let t209: f64 = s.r[0][1] * t175 + s.r[1][1] * t181 + s.r[2][1] * t187;
-        let t210: f64 = s.r[0][2] * t175 + s.r[1][2] * t181 + s.r[2][2] * t187;
-        let t211: f64 = 0.5 * (t209 - t207);
-        let t212: f64 = 0.5 * (t204 - t208);
-        let t213: f64 = 0.5 * (t205 - t203);
-        let t214: f64 = t189 * t202 + t191 * t205 + t193 * t208;
-        let t215: f64 = t189 * t203 + t191 * t206 + t193 * t209;
-        let t216: f64 = t189 * t204 + t191 * t207 + t193 * t210;
-        let t217: f64 = s.big_omega[0] - t214;
-        let t218: f64 = s.big_omega[1] - t215;
-        let t219: f64 = s.big_omega[2] - t216;
-        let t220: f64 = s.big_omega[1] * t216 - s.big_omega[2] * t215
-            - (t195 * t202 + t197 * t205 + t199 * t208);
-        let t221: f64 = s.big_omega[2] * t214 - s.big_omega[0] * t216
-            - (t195 * t203 + t197 * t206 + t199 * t209);
-        let t222: f64 = s.big_omega[0] * t215 - s.big_omega[1] * t214
-            - (t195 * t204 + t197 * t207 + t199 * t210);
-        let t223: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
-            - (gains.k_r * t211 + gains.k_big_omega * t217)
-            - (k[0] * t220 + k[1] * t221 + k[2] * t222);
-        let t224: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
+        let t194: f64 = if t168 >= 0.0 { t193 } else { 0.0 };
+        let t195: f64 = if t170 >= 0.0 { 0.5 * t165 } else { 0.0 };
+        let t196: f64 = if t168 >= 0.0 { t195 } else { 0.0 };
+        let t197: f64 = if t170 >= 0.0 { 0.5 * t166 } else { 0.0 };
+        let t198: f64 = if t168 >= 0.0 { t197 } else { 0.0 };
+        let t199: f64 = if t170 >= 0.0 { 0.5 * t167 } else { 0.0 };
+        let t200: f64 = if t168 >= 0.0 { t199 } else { 0.0 };
+        let t201: f64 = if t170 >= 0.0 { 0.0 } else { 2.0 };
+        let t202: f64 = if t168 >= 0.0 { t201 } else { 1.0 };
+        let t203: f64 = s.r[0][0] * t172 + s.r[1][0] * t178 + s.r[2][0] * t184;
+        let t204: f64 = s.r[0][1] * t172 + s.r[1][1] * t178 + s.r[2][1] * t184;
+        let t205: f64 = s.r[0][2] * t172 + s.r[1][2] * t178 + s.r[2][2] * t184;
+        let t206: f64 = s.r[0][0] * t174 + s.r[1][0] * t180 + s.r[2][0] * t186;
+        let t207: f64 = s.r[0][1] * t174 + s.r[1][1] * t180 + s.r[2][1] * t186;
+        let t208: f64 = s.r[0][2] * t174 + s.r[1][2] * t180 + s.r[2][2] * t186;
+        let t209: f64 = s.r[0][0] * t176 + s.r[1][0] * t182 + s.r[2][0] * t188;
+        let t210: f64 = s.r[0][1] * t176 + s.r[1][1] * t182 + s.r[2][1] * t188;
+        let t211: f64 = s.r[0][2] * t176 + s.r[1][2] * t182 + s.r[2][2] * t188;
+        let t212: f64 = 0.5 * (t210 - t208);
+        let t213: f64 = 0.5 * (t205 - t209);
+        let t214: f64 = 0.5 * (t206 - t204);
+        let t215: f64 = t190 * t203 + t192 * t206 + t194 * t209;
+        let t216: f64 = t190 * t204 + t192 * t207 + t194 * t210;
+        let t217: f64 = t190 * t205 + t192 * t208 + t194 * t211;
+        let t218: f64 = s.big_omega[0] - t215;
+        let t219: f64 = s.big_omega[1] - t216;
+        let t220: f64 = s.big_omega[2] - t217;
+        let t221: f64 = s.big_omega[1] * t217 - s.big_omega[2] * t216
+            - (t196 * t203 + t198 * t206 + t200 * t209);
+        let t222: f64 = s.big_omega[2] * t215 - s.big_omega[0] * t217
+            - (t196 * t204 + t198 * t207 + t200 * t210);
+        let t223: f64 = s.big_omega[0] * t216 - s.big_omega[1] * t215
+            - (t196 * t205 + t198 * t208 + t200 * t211);
+        let t224: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
             - (gains.k_r * t212 + gains.k_big_omega * t218)
-            - (k[3] * t220 + k[4] * t221 + k[5] * t222);
-        let t225: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
+            - (k[0] * t221 + k[1] * t222 + k[2] * t223);
+        let t225: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
             - (gains.k_r * t213 + gains.k_big_omega * t219)
-            - (k[6] * t220 + k[7] * t221 + k[8] * t222);
-        let code: Real = t201;
+            - (k[3] * t221 + k[4] * t222 + k[5] * t223);
+        let t226: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
+            - (gains.k_r * t214 + gains.k_big_omega * t220)
+            - (k[6] * t221 + k[7] * t222 + k[8] * t223);
+        let code: Real = t202;
         Control {
             f: -t12,
-            moment: [t223, t224, t225],
+            moment: [t224, t225, t226],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -2405,11 +2408,11 @@ impl Model {
             a: [t10, t11, t6],
             a_dot: [t34, t35, -t31],
             a_ddot: [t62, t63, -t54],
-            r_c: [[t171, t173, t175], [t177, t179, t181], [t183, t185, t187]],
-            big_omega_c: [t189, t191, t193],
-            big_omega_c_dot: [t195, t197, t199],
-            e_r: [t211, t212, t213],
-            e_big_omega: [t217, t218, t219],
+            r_c: [[t172, t174, t176], [t178, t180, t182], [t184, t186, t188]],
+            big_omega_c: [t190, t192, t194],
+            big_omega_c_dot: [t196, t198, t200],
+            e_r: [t212, t213, t214],
+            e_big_omega: [t218, t219, t220],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -2540,11 +2543,11 @@ impl Model {
             + (t80 * t87 - t78 * t89 + (jets.b1d[1][0] * t83 - jets.b1d[1][2] * t81));
         let t98: f64 = jets.b1d[0][1] * t84 - jets.b1d[0][0] * t85
             + (t78 * t88 - t79 * t87 + (jets.b1d[1][1] * t81 - jets.b1d[1][0] * t82));
-        let t99: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+        let t99: f64 = t90 * t90 + t91 * t91 + t92 * t92;
+        let t100: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
             + jets.b1d[0][2] * jets.b1d[0][2];
-        let t100: f64 = t90 * t90 + t91 * t91 + t92 * t92;
-        let t101: f64 = if -t100 >= 0.0 { -1.0 } else { t100 - 1e-12 * t99 };
-        let t102: f64 = if t101 >= 0.0 { sqrt(t100) } else { 1.0 };
+        let t101: f64 = if -t99 >= 0.0 { -1.0 } else { t99 - 1e-12 * t100 };
+        let t102: f64 = if t101 >= 0.0 { sqrt(t99) } else { 1.0 };
         let t103: f64 = 1.0 / t102;
         let t104: f64 = 0.5 * t103;
         let t105: f64 = 2.0 * (t90 * t93 + t91 * t94 + t92 * t95) * t104;
@@ -2883,89 +2886,91 @@ impl Model {
             - (-(t99 * t123 + t75 * t168) - (t103 * t124 + t76 * t171) - (t107 * t125 + t77 * t174));
         let t180: f64 = t175 + t83 * t168 + (t176 + t84 * t171) + (t177 + t85 * t174)
             - (t175 + t86 * t161 + (t176 + t87 * t163) + (t177 + t88 * t165));
-        let t181: f64 = t73 - k[25];
-        let t182: f64 = t81 - 1e-12;
-        let t183: f64 = if t182 >= 0.0 { t86 } else { s.r[0][0] };
-        let t184: f64 = if t181 >= 0.0 { t183 } else { s.r[0][0] };
-        let t185: f64 = if t182 >= 0.0 { t83 } else { s.r[0][1] };
-        let t186: f64 = if t181 >= 0.0 { t185 } else { s.r[0][1] };
-        let t187: f64 = if t182 >= 0.0 { -t75 } else { s.r[0][2] };
-        let t188: f64 = if t181 >= 0.0 { t187 } else { s.r[0][2] };
-        let t189: f64 = if t182 >= 0.0 { t87 } else { s.r[1][0] };
-        let t190: f64 = if t181 >= 0.0 { t189 } else { s.r[1][0] };
-        let t191: f64 = if t182 >= 0.0 { t84 } else { s.r[1][1] };
-        let t192: f64 = if t181 >= 0.0 { t191 } else { s.r[1][1] };
-        let t193: f64 = if t182 >= 0.0 { -t76 } else { s.r[1][2] };
-        let t194: f64 = if t181 >= 0.0 { t193 } else { s.r[1][2] };
-        let t195: f64 = if t182 >= 0.0 { t88 } else { s.r[2][0] };
-        let t196: f64 = if t181 >= 0.0 { t195 } else { s.r[2][0] };
-        let t197: f64 = if t182 >= 0.0 { t85 } else { s.r[2][1] };
-        let t198: f64 = if t181 >= 0.0 { t197 } else { s.r[2][1] };
-        let t199: f64 = if t182 >= 0.0 { -t77 } else { s.r[2][2] };
-        let t200: f64 = if t181 >= 0.0 { t199 } else { s.r[2][2] };
-        let t201: f64 = if t182 >= 0.0 {
+        let t181: f64 = if -t73 >= 0.0 { -1.0 } else { t73 - k[25] };
+        let t182: f64 = reference.b1d[0][0] * reference.b1d[0][0]
+            + reference.b1d[0][1] * reference.b1d[0][1] + reference.b1d[0][2] * reference.b1d[0][2];
+        let t183: f64 = if -t81 >= 0.0 { -1.0 } else { t81 - 1e-12 * t182 };
+        let t184: f64 = if t183 >= 0.0 { t86 } else { s.r[0][0] };
+        let t185: f64 = if t181 >= 0.0 { t184 } else { s.r[0][0] };
+        let t186: f64 = if t183 >= 0.0 { t83 } else { s.r[0][1] };
+        let t187: f64 = if t181 >= 0.0 { t186 } else { s.r[0][1] };
+        let t188: f64 = if t183 >= 0.0 { -t75 } else { s.r[0][2] };
+        let t189: f64 = if t181 >= 0.0 { t188 } else { s.r[0][2] };
+        let t190: f64 = if t183 >= 0.0 { t87 } else { s.r[1][0] };
+        let t191: f64 = if t181 >= 0.0 { t190 } else { s.r[1][0] };
+        let t192: f64 = if t183 >= 0.0 { t84 } else { s.r[1][1] };
+        let t193: f64 = if t181 >= 0.0 { t192 } else { s.r[1][1] };
+        let t194: f64 = if t183 >= 0.0 { -t76 } else { s.r[1][2] };
+        let t195: f64 = if t181 >= 0.0 { t194 } else { s.r[1][2] };
+        let t196: f64 = if t183 >= 0.0 { t88 } else { s.r[2][0] };
+        let t197: f64 = if t181 >= 0.0 { t196 } else { s.r[2][0] };
+        let t198: f64 = if t183 >= 0.0 { t85 } else { s.r[2][1] };
+        let t199: f64 = if t181 >= 0.0 { t198 } else { s.r[2][1] };
+        let t200: f64 = if t183 >= 0.0 { -t77 } else { s.r[2][2] };
+        let t201: f64 = if t181 >= 0.0 { t200 } else { s.r[2][2] };
+        let t202: f64 = if t183 >= 0.0 {
             0.5 * (-(t75 * t120) - t76 * t121 - t77 * t122 - (t83 * t100 + t84 * t104 + t85 * t108))
         } else {
             0.0
         };
-        let t202: f64 = if t181 >= 0.0 { t201 } else { 0.0 };
-        let t203: f64 = if t182 >= 0.0 {
+        let t203: f64 = if t181 >= 0.0 { t202 } else { 0.0 };
+        let t204: f64 = if t183 >= 0.0 {
             0.5 * (t86 * t100 + t87 * t104 + t88 * t108 - (-(t75 * t123) - t76 * t124 - t77 * t125))
         } else {
             0.0
         };
-        let t204: f64 = if t181 >= 0.0 { t203 } else { 0.0 };
-        let t205: f64 = if t182 >= 0.0 {
+        let t205: f64 = if t181 >= 0.0 { t204 } else { 0.0 };
+        let t206: f64 = if t183 >= 0.0 {
             0.5 * (t83 * t123 + t84 * t124 + t85 * t125 - (t86 * t120 + t87 * t121 + t88 * t122))
         } else {
             0.0
         };
-        let t206: f64 = if t181 >= 0.0 { t205 } else { 0.0 };
-        let t207: f64 = if t182 >= 0.0 { 0.5 * t178 } else { 0.0 };
-        let t208: f64 = if t181 >= 0.0 { t207 } else { 0.0 };
-        let t209: f64 = if t182 >= 0.0 { 0.5 * t179 } else { 0.0 };
-        let t210: f64 = if t181 >= 0.0 { t209 } else { 0.0 };
-        let t211: f64 = if t182 >= 0.0 { 0.5 * t180 } else { 0.0 };
-        let t212: f64 = if t181 >= 0.0 { t211 } else { 0.0 };
-        let t213: f64 = if t182 >= 0.0 { 0.0 } else { 2.0 };
-        let t214: f64 = if t181 >= 0.0 { t213 } else { 1.0 };
-        let t215: f64 = s.r[0][0] * t184 + s.r[1][0] * t190 + s.r[2][0] * t196;
-        let t216: f64 = s.r[0][1] * t184 + s.r[1][1] * t190 + s.r[2][1] * t196;
-        let t217: f64 = s.r[0][2] * t184 + s.r[1][2] * t190 + s.r[2][2] * t196;
-        let t218: f64 = s.r[0][0] * t186 + s.r[1][0] * t192 + s.r[2][0] * t198;
-        let t219: f64 = s.r[0][1] * t186 + s.r[1][1] * t192 + s.r[2][1] * t198;
-        let t220: f64 = s.r[0][2] * t186 + s.r[1][2] * t192 + s.r[2][2] * t198;
-        let t221: f64 = s.r[0][0] * t188 + s.r[1][0] * t194 + s.r[2][0] * t200;
-        let t222: f64 = s.r[0][1] * t188 + s.r[1][1] * t194 + s.r[2][1] * t200;
-        let t223: f64 = s.r[0][2] * t188 + s.r[1][2] * t194 + s.r[2][2] * t200;
-        let t224: f64 = 0.5 * (t222 - t220);
-        let t225: f64 = 0.5 * (t217 - t221);
-        let t226: f64 = 0.5 * (t218 - t216);
-        let t227: f64 = t202 * t215 + t204 * t218 + t206 * t221;
-        let t228: f64 = t202 * t216 + t204 * t219 + t206 * t222;
-        let t229: f64 = t202 * t217 + t204 * t220 + t206 * t223;
-        let t230: f64 = s.big_omega[0] - t227;
-        let t231: f64 = s.big_omega[1] - t228;
-        let t232: f64 = s.big_omega[2] - t229;
-        let t233: f64 = s.big_omega[1] * t229 - s.big_omega[2] * t228
-            - (t208 * t215 + t210 * t218 + t212 * t221);
-        let t234: f64 = s.big_omega[2] * t227 - s.big_omega[0] * t229
-            - (t208 * t216 + t210 * t219 + t212 * t222);
-        let t235: f64 = s.big_omega[0] * t228 - s.big_omega[1] * t227
-            - (t208 * t217 + t210 * t220 + t212 * t223);
-        let t236: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
-            - (gains.k_r * t224 + gains.k_big_omega * t230)
-            - (k[0] * t233 + k[1] * t234 + k[2] * t235);
-        let t237: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
+        let t207: f64 = if t181 >= 0.0 { t206 } else { 0.0 };
+        let t208: f64 = if t183 >= 0.0 { 0.5 * t178 } else { 0.0 };
+        let t209: f64 = if t181 >= 0.0 { t208 } else { 0.0 };
+        let t210: f64 = if t183 >= 0.0 { 0.5 * t179 } else { 0.0 };
+        let t211: f64 = if t181 >= 0.0 { t210 } else { 0.0 };
+        let t212: f64 = if t183 >= 0.0 { 0.5 * t180 } else { 0.0 };
+        let t213: f64 = if t181 >= 0.0 { t212 } else { 0.0 };
+        let t214: f64 = if t183 >= 0.0 { 0.0 } else { 2.0 };
+        let t215: f64 = if t181 >= 0.0 { t214 } else { 1.0 };
+        let t216: f64 = s.r[0][0] * t185 + s.r[1][0] * t191 + s.r[2][0] * t197;
+        let t217: f64 = s.r[0][1] * t185 + s.r[1][1] * t191 + s.r[2][1] * t197;
+        let t218: f64 = s.r[0][2] * t185 + s.r[1][2] * t191 + s.r[2][2] * t197;
+        let t219: f64 = s.r[0][0] * t187 + s.r[1][0] * t193 + s.r[2][0] * t199;
+        let t220: f64 = s.r[0][1] * t187 + s.r[1][1] * t193 + s.r[2][1] * t199;
+        let t221: f64 = s.r[0][2] * t187 + s.r[1][2] * t193 + s.r[2][2] * t199;
+        let t222: f64 = s.r[0][0] * t189 + s.r[1][0] * t195 + s.r[2][0] * t201;
+        let t223: f64 = s.r[0][1] * t189 + s.r[1][1] * t195 + s.r[2][1] * t201;
+        let t224: f64 = s.r[0][2] * t189 + s.r[1][2] * t195 + s.r[2][2] * t201;
+        let t225: f64 = 0.5 * (t223 - t221);
+        let t226: f64 = 0.5 * (t218 - t222);
+        let t227: f64 = 0.5 * (t219 - t217);
+        let t228: f64 = t203 * t216 + t205 * t219 + t207 * t222;
+        let t229: f64 = t203 * t217 + t205 * t220 + t207 * t223;
+        let t230: f64 = t203 * t218 + t205 * t221 + t207 * t224;
+        let t231: f64 = s.big_omega[0] - t228;
+        let t232: f64 = s.big_omega[1] - t229;
+        let t233: f64 = s.big_omega[2] - t230;
+        let t234: f64 = s.big_omega[1] * t230 - s.big_omega[2] * t229
+            - (t209 * t216 + t211 * t219 + t213 * t222);
+        let t235: f64 = s.big_omega[2] * t228 - s.big_omega[0] * t230
+            - (t209 * t217 + t211 * t220 + t213 * t223);
+        let t236: f64 = s.big_omega[0] * t229 - s.big_omega[1] * t228
+            - (t209 * t218 + t211 * t221 + t213 * t224);
+        let t237: f64 = s.big_omega[1] * t5 - s.big_omega[2] * t4
             - (gains.k_r * t225 + gains.k_big_omega * t231)
-            - (k[3] * t233 + k[4] * t234 + k[5] * t235);
-        let t238: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
+            - (k[0] * t234 + k[1] * t235 + k[2] * t236);
+        let t238: f64 = s.big_omega[2] * t3 - s.big_omega[0] * t5
             - (gains.k_r * t226 + gains.k_big_omega * t232)
-            - (k[6] * t233 + k[7] * t234 + k[8] * t235);
-        let code: Real = t214;
+            - (k[3] * t234 + k[4] * t235 + k[5] * t236);
+        let t239: f64 = s.big_omega[0] * t4 - s.big_omega[1] * t3
+            - (gains.k_r * t227 + gains.k_big_omega * t233)
+            - (k[6] * t234 + k[7] * t235 + k[8] * t236);
+        let code: Real = t215;
         Control {
             f: -t21,
-            moment: [t236, t237, t238],
+            moment: [t237, t238, t239],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -2976,11 +2981,11 @@ impl Model {
             a: [t19, t20, t16],
             a_dot: [t44, t45, t41],
             a_ddot: [t71, t72, t68],
-            r_c: [[t184, t186, t188], [t190, t192, t194], [t196, t198, t200]],
-            big_omega_c: [t202, t204, t206],
-            big_omega_c_dot: [t208, t210, t212],
-            e_r: [t224, t225, t226],
-            e_big_omega: [t230, t231, t232],
+            r_c: [[t185, t187, t189], [t191, t193, t195], [t197, t199, t201]],
+            big_omega_c: [t203, t205, t207],
+            big_omega_c_dot: [t209, t211, t213],
+            e_r: [t225, t226, t227],
+            e_big_omega: [t231, t232, t233],
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

@@ -29,9 +29,9 @@
 //   forward_dynamics: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 //   jacobians: add 107, div 5, mul 479, neg 37, select 10, sub 165 (803 ops)
 //   linearize: add 161, div 5, mul 632, neg 40, select 10, sub 209 (1057 ops)
-//   control: add 273, div 3, mul 544, neg 20, select 32, sqrt 2, sub 150 (1024 ops)
+//   control: add 275, div 3, mul 548, neg 22, select 34, sqrt 2, sub 150 (1034 ops)
 //   flat_map: add 172, div 4, mul 606, neg 13, select 12, sqrt 4, sub 212 (1023 ops)
-//   track: add 306, div 3, mul 562, neg 16, select 32, sqrt 2, sub 172 (1093 ops)
+//   track: add 308, div 3, mul 566, neg 18, select 34, sqrt 2, sub 172 (1103 ops)
 //   forward_dynamics_batch: add 24, div 1, mul 83, neg 3, sub 25 (136 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -341,9 +341,10 @@ pub struct Target {
 pub enum ControlStatus {
     /// Normal operation.
     Ok,
-    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    /// `|A|` below `1e-6 M00 g` (or zero): attitude held (`R_c = R`), body rate damped.
     ThrustDegenerate,
-    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    /// `b1d` along `b3c` (`|b3c x b1d| < 1e-6 |b1d|`, or zero), the flat map's floor:
+    /// attitude held, body rate damped.
     HeadingDegenerate,
 }
 /// Controller outputs and the intermediate values of Section IV.
@@ -3329,77 +3330,79 @@ impl Model {
             - (-(t143 * t167 + t119 * t211) - (t147 * t168 + t120 * t214) - (t151 * t169 + t121 * t217));
         let t223: f64 = t218 + t127 * t211 + (t219 + t128 * t214) + (t220 + t129 * t217)
             - (t218 + t130 * t204 + (t219 + t131 * t206) + (t220 + t132 * t208));
-        let t224: f64 = t117 - k[29];
-        let t225: f64 = t125 - 1e-12;
-        let t226: f64 = if t225 >= 0.0 { t130 } else { s.r[0][0] };
-        let t227: f64 = if t224 >= 0.0 { t226 } else { s.r[0][0] };
-        let t228: f64 = if t225 >= 0.0 { t127 } else { s.r[0][1] };
-        let t229: f64 = if t224 >= 0.0 { t228 } else { s.r[0][1] };
-        let t230: f64 = if t225 >= 0.0 { -t119 } else { s.r[0][2] };
-        let t231: f64 = if t224 >= 0.0 { t230 } else { s.r[0][2] };
-        let t232: f64 = if t225 >= 0.0 { t131 } else { s.r[1][0] };
-        let t233: f64 = if t224 >= 0.0 { t232 } else { s.r[1][0] };
-        let t234: f64 = if t225 >= 0.0 { t128 } else { s.r[1][1] };
-        let t235: f64 = if t224 >= 0.0 { t234 } else { s.r[1][1] };
-        let t236: f64 = if t225 >= 0.0 { -t120 } else { s.r[1][2] };
-        let t237: f64 = if t224 >= 0.0 { t236 } else { s.r[1][2] };
-        let t238: f64 = if t225 >= 0.0 { t132 } else { s.r[2][0] };
-        let t239: f64 = if t224 >= 0.0 { t238 } else { s.r[2][0] };
-        let t240: f64 = if t225 >= 0.0 { t129 } else { s.r[2][1] };
-        let t241: f64 = if t224 >= 0.0 { t240 } else { s.r[2][1] };
-        let t242: f64 = if t225 >= 0.0 { -t121 } else { s.r[2][2] };
-        let t243: f64 = if t224 >= 0.0 { t242 } else { s.r[2][2] };
-        let t244: f64 = if t225 >= 0.0 { t170 } else { 0.0 };
-        let t245: f64 = if t224 >= 0.0 { t244 } else { 0.0 };
-        let t246: f64 = if t225 >= 0.0 { t171 } else { 0.0 };
-        let t247: f64 = if t224 >= 0.0 { t246 } else { 0.0 };
-        let t248: f64 = if t225 >= 0.0 { t172 } else { 0.0 };
-        let t249: f64 = if t224 >= 0.0 { t248 } else { 0.0 };
-        let t250: f64 = if t225 >= 0.0 { 0.5 * t221 } else { 0.0 };
-        let t251: f64 = if t224 >= 0.0 { t250 } else { 0.0 };
-        let t252: f64 = if t225 >= 0.0 { 0.5 * t222 } else { 0.0 };
-        let t253: f64 = if t224 >= 0.0 { t252 } else { 0.0 };
-        let t254: f64 = if t225 >= 0.0 { 0.5 * t223 } else { 0.0 };
-        let t255: f64 = if t224 >= 0.0 { t254 } else { 0.0 };
-        let t256: f64 = if t225 >= 0.0 { 0.0 } else { 2.0 };
-        let t257: f64 = if t224 >= 0.0 { t256 } else { 1.0 };
-        let t258: f64 = s.r[0][0] * t227 + s.r[1][0] * t233 + s.r[2][0] * t239;
-        let t259: f64 = s.r[0][1] * t227 + s.r[1][1] * t233 + s.r[2][1] * t239;
-        let t260: f64 = s.r[0][2] * t227 + s.r[1][2] * t233 + s.r[2][2] * t239;
-        let t261: f64 = s.r[0][0] * t229 + s.r[1][0] * t235 + s.r[2][0] * t241;
-        let t262: f64 = s.r[0][1] * t229 + s.r[1][1] * t235 + s.r[2][1] * t241;
-        let t263: f64 = s.r[0][2] * t229 + s.r[1][2] * t235 + s.r[2][2] * t241;
-        let t264: f64 = s.r[0][0] * t231 + s.r[1][0] * t237 + s.r[2][0] * t243;
-        let t265: f64 = s.r[0][1] * t231 + s.r[1][1] * t237 + s.r[2][1] * t243;
-        let t266: f64 = s.r[0][2] * t231 + s.r[1][2] * t237 + s.r[2][2] * t243;
-        let t267: f64 = 0.5 * (t265 - t263);
-        let t268: f64 = 0.5 * (t260 - t264);
-        let t269: f64 = 0.5 * (t261 - t259);
-        let t270: f64 = t245 * t258 + t247 * t261 + t249 * t264;
-        let t271: f64 = t245 * t259 + t247 * t262 + t249 * t265;
-        let t272: f64 = t245 * t260 + t247 * t263 + t249 * t266;
-        let t273: f64 = s.big_omega[0] - t270;
-        let t274: f64 = s.big_omega[1] - t271;
-        let t275: f64 = s.big_omega[2] - t272;
-        let t276: f64 = s.big_omega[1] * t272 - s.big_omega[2] * t271
-            - (t251 * t258 + t253 * t261 + t255 * t264);
-        let t277: f64 = s.big_omega[2] * t270 - s.big_omega[0] * t272
-            - (t251 * t259 + t253 * t262 + t255 * t265);
-        let t278: f64 = s.big_omega[0] * t271 - s.big_omega[1] * t270
-            - (t251 * t260 + t253 * t263 + t255 * t266);
-        let t279: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
-            - (gains.k_r * t267 + gains.k_big_omega * t273)
-            - (k[0] * t276 + k[1] * t277 + k[2] * t278);
-        let t280: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
+        let t224: f64 = if -t117 >= 0.0 { -1.0 } else { t117 - k[29] };
+        let t225: f64 = target.b1d[0] * target.b1d[0] + target.b1d[1] * target.b1d[1]
+            + target.b1d[2] * target.b1d[2];
+        let t226: f64 = if -t125 >= 0.0 { -1.0 } else { t125 - 1e-12 * t225 };
+        let t227: f64 = if t226 >= 0.0 { t130 } else { s.r[0][0] };
+        let t228: f64 = if t224 >= 0.0 { t227 } else { s.r[0][0] };
+        let t229: f64 = if t226 >= 0.0 { t127 } else { s.r[0][1] };
+        let t230: f64 = if t224 >= 0.0 { t229 } else { s.r[0][1] };
+        let t231: f64 = if t226 >= 0.0 { -t119 } else { s.r[0][2] };
+        let t232: f64 = if t224 >= 0.0 { t231 } else { s.r[0][2] };
+        let t233: f64 = if t226 >= 0.0 { t131 } else { s.r[1][0] };
+        let t234: f64 = if t224 >= 0.0 { t233 } else { s.r[1][0] };
+        let t235: f64 = if t226 >= 0.0 { t128 } else { s.r[1][1] };
+        let t236: f64 = if t224 >= 0.0 { t235 } else { s.r[1][1] };
+        let t237: f64 = if t226 >= 0.0 { -t120 } else { s.r[1][2] };
+        let t238: f64 = if t224 >= 0.0 { t237 } else { s.r[1][2] };
+        let t239: f64 = if t226 >= 0.0 { t132 } else { s.r[2][0] };
+        let t240: f64 = if t224 >= 0.0 { t239 } else { s.r[2][0] };
+        let t241: f64 = if t226 >= 0.0 { t129 } else { s.r[2][1] };
+        let t242: f64 = if t224 >= 0.0 { t241 } else { s.r[2][1] };
+        let t243: f64 = if t226 >= 0.0 { -t121 } else { s.r[2][2] };
+        let t244: f64 = if t224 >= 0.0 { t243 } else { s.r[2][2] };
+        let t245: f64 = if t226 >= 0.0 { t170 } else { 0.0 };
+        let t246: f64 = if t224 >= 0.0 { t245 } else { 0.0 };
+        let t247: f64 = if t226 >= 0.0 { t171 } else { 0.0 };
+        let t248: f64 = if t224 >= 0.0 { t247 } else { 0.0 };
+        let t249: f64 = if t226 >= 0.0 { t172 } else { 0.0 };
+        let t250: f64 = if t224 >= 0.0 { t249 } else { 0.0 };
+        let t251: f64 = if t226 >= 0.0 { 0.5 * t221 } else { 0.0 };
+        let t252: f64 = if t224 >= 0.0 { t251 } else { 0.0 };
+        let t253: f64 = if t226 >= 0.0 { 0.5 * t222 } else { 0.0 };
+        let t254: f64 = if t224 >= 0.0 { t253 } else { 0.0 };
+        let t255: f64 = if t226 >= 0.0 { 0.5 * t223 } else { 0.0 };
+        let t256: f64 = if t224 >= 0.0 { t255 } else { 0.0 };
+        let t257: f64 = if t226 >= 0.0 { 0.0 } else { 2.0 };
+        let t258: f64 = if t224 >= 0.0 { t257 } else { 1.0 };
+        let t259: f64 = s.r[0][0] * t228 + s.r[1][0] * t234 + s.r[2][0] * t240;
+        let t260: f64 = s.r[0][1] * t228 + s.r[1][1] * t234 + s.r[2][1] * t240;
+        let t261: f64 = s.r[0][2] * t228 + s.r[1][2] * t234 + s.r[2][2] * t240;
+        let t262: f64 = s.r[0][0] * t230 + s.r[1][0] * t236 + s.r[2][0] * t242;
+        let t263: f64 = s.r[0][1] * t230 + s.r[1][1] * t236 + s.r[2][1] * t242;
+        let t264: f64 = s.r[0][2] * t230 + s.r[1][2] * t236 + s.r[2][2] * t242;
+        let t265: f64 = s.r[0][0] * t232 + s.r[1][0] * t238 + s.r[2][0] * t244;
+        let t266: f64 = s.r[0][1] * t232 + s.r[1][1] * t238 + s.r[2][1] * t244;
+        let t267: f64 = s.r[0][2] * t232 + s.r[1][2] * t238 + s.r[2][2] * t244;
+        let t268: f64 = 0.5 * (t266 - t264);
+        let t269: f64 = 0.5 * (t261 - t265);
+        let t270: f64 = 0.5 * (t262 - t260);
+        let t271: f64 = t246 * t259 + t248 * t262 + t250 * t265;
+        let t272: f64 = t246 * t260 + t248 * t263 + t250 * t266;
+        let t273: f64 = t246 * t261 + t248 * t264 + t250 * t267;
+        let t274: f64 = s.big_omega[0] - t271;
+        let t275: f64 = s.big_omega[1] - t272;
+        let t276: f64 = s.big_omega[2] - t273;
+        let t277: f64 = s.big_omega[1] * t273 - s.big_omega[2] * t272
+            - (t252 * t259 + t254 * t262 + t256 * t265);
+        let t278: f64 = s.big_omega[2] * t271 - s.big_omega[0] * t273
+            - (t252 * t260 + t254 * t263 + t256 * t266);
+        let t279: f64 = s.big_omega[0] * t272 - s.big_omega[1] * t271
+            - (t252 * t261 + t254 * t264 + t256 * t267);
+        let t280: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
             - (gains.k_r * t268 + gains.k_big_omega * t274)
-            - (k[3] * t276 + k[4] * t277 + k[5] * t278);
-        let t281: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
+            - (k[0] * t277 + k[1] * t278 + k[2] * t279);
+        let t281: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
             - (gains.k_r * t269 + gains.k_big_omega * t275)
-            - (k[6] * t276 + k[7] * t277 + k[8] * t278);
-        let code: Real = t257;
+            - (k[3] * t277 + k[4] * t278 + k[5] * t279);
+        let t282: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
+            - (gains.k_r * t270 + gains.k_big_omega * t276)
+            - (k[6] * t277 + k[7] * t278 + k[8] * t279);
+        let code: Real = t258;
         Control {
             f: -t21,
-            moment: [t279, t280, t281],
+            moment: [t280, t281, t282],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -3410,11 +3413,11 @@ impl Model {
             a: [t19, t20, t10],
             a_dot: [t60, t61, -t55],
             a_ddot: [t115, t116, -t100],
-            r_c: [[t227, t229, t231], [t233, t235, t237], [t239, t241, t243]],
-            big_omega_c: [t245, t247, t249],
-            big_omega_c_dot: [t251, t253, t255],
-            e_r: [t267, t268, t269],
-            e_big_omega: [t273, t274, t275],
+            r_c: [[t228, t230, t232], [t234, t236, t238], [t240, t242, t244]],
+            big_omega_c: [t246, t248, t250],
+            big_omega_c_dot: [t252, t254, t256],
+            e_r: [t268, t269, t270],
+            e_big_omega: [t274, t275, t276],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -3633,11 +3636,11 @@ impl Model {
             + (t159 * t166 - t157 * t168 + (jets.b1d[1][0] * t162 - jets.b1d[1][2] * t160));
         let t177: f64 = jets.b1d[0][1] * t163 - jets.b1d[0][0] * t164
             + (t157 * t167 - t158 * t166 + (jets.b1d[1][1] * t160 - jets.b1d[1][0] * t161));
-        let t178: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+        let t178: f64 = t169 * t169 + t170 * t170 + t171 * t171;
+        let t179: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
             + jets.b1d[0][2] * jets.b1d[0][2];
-        let t179: f64 = t169 * t169 + t170 * t170 + t171 * t171;
-        let t180: f64 = if -t179 >= 0.0 { -1.0 } else { t179 - 1e-12 * t178 };
-        let t181: f64 = if t180 >= 0.0 { sqrt(t179) } else { 1.0 };
+        let t180: f64 = if -t178 >= 0.0 { -1.0 } else { t178 - 1e-12 * t179 };
+        let t181: f64 = if t180 >= 0.0 { sqrt(t178) } else { 1.0 };
         let t182: f64 = 1.0 / t181;
         let t183: f64 = 0.5 * t182;
         let t184: f64 = 2.0 * (t169 * t172 + t170 * t173 + t171 * t174) * t183;
@@ -4074,77 +4077,79 @@ impl Model {
             - (-(t160 * t184 + t136 * t232) - (t164 * t185 + t137 * t235) - (t168 * t186 + t138 * t238));
         let t244: f64 = t239 + t144 * t232 + (t240 + t145 * t235) + (t241 + t146 * t238)
             - (t239 + t147 * t225 + (t240 + t148 * t227) + (t241 + t149 * t229));
-        let t245: f64 = t134 - k[29];
-        let t246: f64 = t142 - 1e-12;
-        let t247: f64 = if t246 >= 0.0 { t147 } else { s.r[0][0] };
-        let t248: f64 = if t245 >= 0.0 { t247 } else { s.r[0][0] };
-        let t249: f64 = if t246 >= 0.0 { t144 } else { s.r[0][1] };
-        let t250: f64 = if t245 >= 0.0 { t249 } else { s.r[0][1] };
-        let t251: f64 = if t246 >= 0.0 { -t136 } else { s.r[0][2] };
-        let t252: f64 = if t245 >= 0.0 { t251 } else { s.r[0][2] };
-        let t253: f64 = if t246 >= 0.0 { t148 } else { s.r[1][0] };
-        let t254: f64 = if t245 >= 0.0 { t253 } else { s.r[1][0] };
-        let t255: f64 = if t246 >= 0.0 { t145 } else { s.r[1][1] };
-        let t256: f64 = if t245 >= 0.0 { t255 } else { s.r[1][1] };
-        let t257: f64 = if t246 >= 0.0 { -t137 } else { s.r[1][2] };
-        let t258: f64 = if t245 >= 0.0 { t257 } else { s.r[1][2] };
-        let t259: f64 = if t246 >= 0.0 { t149 } else { s.r[2][0] };
-        let t260: f64 = if t245 >= 0.0 { t259 } else { s.r[2][0] };
-        let t261: f64 = if t246 >= 0.0 { t146 } else { s.r[2][1] };
-        let t262: f64 = if t245 >= 0.0 { t261 } else { s.r[2][1] };
-        let t263: f64 = if t246 >= 0.0 { -t138 } else { s.r[2][2] };
-        let t264: f64 = if t245 >= 0.0 { t263 } else { s.r[2][2] };
-        let t265: f64 = if t246 >= 0.0 { t187 } else { 0.0 };
-        let t266: f64 = if t245 >= 0.0 { t265 } else { 0.0 };
-        let t267: f64 = if t246 >= 0.0 { t188 } else { 0.0 };
-        let t268: f64 = if t245 >= 0.0 { t267 } else { 0.0 };
-        let t269: f64 = if t246 >= 0.0 { t189 } else { 0.0 };
-        let t270: f64 = if t245 >= 0.0 { t269 } else { 0.0 };
-        let t271: f64 = if t246 >= 0.0 { 0.5 * t242 } else { 0.0 };
-        let t272: f64 = if t245 >= 0.0 { t271 } else { 0.0 };
-        let t273: f64 = if t246 >= 0.0 { 0.5 * t243 } else { 0.0 };
-        let t274: f64 = if t245 >= 0.0 { t273 } else { 0.0 };
-        let t275: f64 = if t246 >= 0.0 { 0.5 * t244 } else { 0.0 };
-        let t276: f64 = if t245 >= 0.0 { t275 } else { 0.0 };
-        let t277: f64 = if t246 >= 0.0 { 0.0 } else { 2.0 };
-        let t278: f64 = if t245 >= 0.0 { t277 } else { 1.0 };
-        let t279: f64 = s.r[0][0] * t248 + s.r[1][0] * t254 + s.r[2][0] * t260;
-        let t280: f64 = s.r[0][1] * t248 + s.r[1][1] * t254 + s.r[2][1] * t260;
-        let t281: f64 = s.r[0][2] * t248 + s.r[1][2] * t254 + s.r[2][2] * t260;
-        let t282: f64 = s.r[0][0] * t250 + s.r[1][0] * t256 + s.r[2][0] * t262;
-        let t283: f64 = s.r[0][1] * t250 + s.r[1][1] * t256 + s.r[2][1] * t262;
-        let t284: f64 = s.r[0][2] * t250 + s.r[1][2] * t256 + s.r[2][2] * t262;
-        let t285: f64 = s.r[0][0] * t252 + s.r[1][0] * t258 + s.r[2][0] * t264;
-        let t286: f64 = s.r[0][1] * t252 + s.r[1][1] * t258 + s.r[2][1] * t264;
-        let t287: f64 = s.r[0][2] * t252 + s.r[1][2] * t258 + s.r[2][2] * t264;
-        let t288: f64 = 0.5 * (t286 - t284);
-        let t289: f64 = 0.5 * (t281 - t285);
-        let t290: f64 = 0.5 * (t282 - t280);
-        let t291: f64 = t266 * t279 + t268 * t282 + t270 * t285;
-        let t292: f64 = t266 * t280 + t268 * t283 + t270 * t286;
-        let t293: f64 = t266 * t281 + t268 * t284 + t270 * t287;
-        let t294: f64 = s.big_omega[0] - t291;
-        let t295: f64 = s.big_omega[1] - t292;
-        let t296: f64 = s.big_omega[2] - t293;
-        let t297: f64 = s.big_omega[1] * t293 - s.big_omega[2] * t292
-            - (t272 * t279 + t274 * t282 + t276 * t285);
-        let t298: f64 = s.big_omega[2] * t291 - s.big_omega[0] * t293
-            - (t272 * t280 + t274 * t283 + t276 * t286);
-        let t299: f64 = s.big_omega[0] * t292 - s.big_omega[1] * t291
-            - (t272 * t281 + t274 * t284 + t276 * t287);
-        let t300: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
-            - (gains.k_r * t288 + gains.k_big_omega * t294)
-            - (k[0] * t297 + k[1] * t298 + k[2] * t299);
-        let t301: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
+        let t245: f64 = if -t134 >= 0.0 { -1.0 } else { t134 - k[29] };
+        let t246: f64 = reference.b1d[0][0] * reference.b1d[0][0]
+            + reference.b1d[0][1] * reference.b1d[0][1] + reference.b1d[0][2] * reference.b1d[0][2];
+        let t247: f64 = if -t142 >= 0.0 { -1.0 } else { t142 - 1e-12 * t246 };
+        let t248: f64 = if t247 >= 0.0 { t147 } else { s.r[0][0] };
+        let t249: f64 = if t245 >= 0.0 { t248 } else { s.r[0][0] };
+        let t250: f64 = if t247 >= 0.0 { t144 } else { s.r[0][1] };
+        let t251: f64 = if t245 >= 0.0 { t250 } else { s.r[0][1] };
+        let t252: f64 = if t247 >= 0.0 { -t136 } else { s.r[0][2] };
+        let t253: f64 = if t245 >= 0.0 { t252 } else { s.r[0][2] };
+        let t254: f64 = if t247 >= 0.0 { t148 } else { s.r[1][0] };
+        let t255: f64 = if t245 >= 0.0 { t254 } else { s.r[1][0] };
+        let t256: f64 = if t247 >= 0.0 { t145 } else { s.r[1][1] };
+        let t257: f64 = if t245 >= 0.0 { t256 } else { s.r[1][1] };
+        let t258: f64 = if t247 >= 0.0 { -t137 } else { s.r[1][2] };
+        let t259: f64 = if t245 >= 0.0 { t258 } else { s.r[1][2] };
+        let t260: f64 = if t247 >= 0.0 { t149 } else { s.r[2][0] };
+        let t261: f64 = if t245 >= 0.0 { t260 } else { s.r[2][0] };
+        let t262: f64 = if t247 >= 0.0 { t146 } else { s.r[2][1] };
+        let t263: f64 = if t245 >= 0.0 { t262 } else { s.r[2][1] };
+        let t264: f64 = if t247 >= 0.0 { -t138 } else { s.r[2][2] };
+        let t265: f64 = if t245 >= 0.0 { t264 } else { s.r[2][2] };
+        let t266: f64 = if t247 >= 0.0 { t187 } else { 0.0 };
+        let t267: f64 = if t245 >= 0.0 { t266 } else { 0.0 };
+        let t268: f64 = if t247 >= 0.0 { t188 } else { 0.0 };
+        let t269: f64 = if t245 >= 0.0 { t268 } else { 0.0 };
+        let t270: f64 = if t247 >= 0.0 { t189 } else { 0.0 };
+        let t271: f64 = if t245 >= 0.0 { t270 } else { 0.0 };
+        let t272: f64 = if t247 >= 0.0 { 0.5 * t242 } else { 0.0 };
+        let t273: f64 = if t245 >= 0.0 { t272 } else { 0.0 };
+        let t274: f64 = if t247 >= 0.0 { 0.5 * t243 } else { 0.0 };
+        let t275: f64 = if t245 >= 0.0 { t274 } else { 0.0 };
+        let t276: f64 = if t247 >= 0.0 { 0.5 * t244 } else { 0.0 };
+        let t277: f64 = if t245 >= 0.0 { t276 } else { 0.0 };
+        let t278: f64 = if t247 >= 0.0 { 0.0 } else { 2.0 };
+        let t279: f64 = if t245 >= 0.0 { t278 } else { 1.0 };
+        let t280: f64 = s.r[0][0] * t249 + s.r[1][0] * t255 + s.r[2][0] * t261;
+        let t281: f64 = s.r[0][1] * t249 + s.r[1][1] * t255 + s.r[2][1] * t261;
+        let t282: f64 = s.r[0][2] * t249 + s.r[1][2] * t255 + s.r[2][2] * t261;
+        let t283: f64 = s.r[0][0] * t251 + s.r[1][0] * t257 + s.r[2][0] * t263;
+        let t284: f64 = s.r[0][1] * t251 + s.r[1][1] * t257 + s.r[2][1] * t263;
+        let t285: f64 = s.r[0][2] * t251 + s.r[1][2] * t257 + s.r[2][2] * t263;
+        let t286: f64 = s.r[0][0] * t253 + s.r[1][0] * t259 + s.r[2][0] * t265;
+        let t287: f64 = s.r[0][1] * t253 + s.r[1][1] * t259 + s.r[2][1] * t265;
+        let t288: f64 = s.r[0][2] * t253 + s.r[1][2] * t259 + s.r[2][2] * t265;
+        let t289: f64 = 0.5 * (t287 - t285);
+        let t290: f64 = 0.5 * (t282 - t286);
+        let t291: f64 = 0.5 * (t283 - t281);
+        let t292: f64 = t267 * t280 + t269 * t283 + t271 * t286;
+        let t293: f64 = t267 * t281 + t269 * t284 + t271 * t287;
+        let t294: f64 = t267 * t282 + t269 * t285 + t271 * t288;
+        let t295: f64 = s.big_omega[0] - t292;
+        let t296: f64 = s.big_omega[1] - t293;
+        let t297: f64 = s.big_omega[2] - t294;
+        let t298: f64 = s.big_omega[1] * t294 - s.big_omega[2] * t293
+            - (t273 * t280 + t275 * t283 + t277 * t286);
+        let t299: f64 = s.big_omega[2] * t292 - s.big_omega[0] * t294
+            - (t273 * t281 + t275 * t284 + t277 * t287);
+        let t300: f64 = s.big_omega[0] * t293 - s.big_omega[1] * t292
+            - (t273 * t282 + t275 * t285 + t277 * t288);
+        let t301: f64 = s.big_omega[1] * t9 - s.big_omega[2] * t8
             - (gains.k_r * t289 + gains.k_big_omega * t295)
-            - (k[3] * t297 + k[4] * t298 + k[5] * t299);
-        let t302: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
+            - (k[0] * t298 + k[1] * t299 + k[2] * t300);
+        let t302: f64 = s.big_omega[2] * t7 - s.big_omega[0] * t9
             - (gains.k_r * t290 + gains.k_big_omega * t296)
-            - (k[6] * t297 + k[7] * t298 + k[8] * t299);
-        let code: Real = t278;
+            - (k[3] * t298 + k[4] * t299 + k[5] * t300);
+        let t303: f64 = s.big_omega[0] * t8 - s.big_omega[1] * t7
+            - (gains.k_r * t291 + gains.k_big_omega * t297)
+            - (k[6] * t298 + k[7] * t299 + k[8] * t300);
+        let code: Real = t279;
         Control {
             f: -t35,
-            moment: [t300, t301, t302],
+            moment: [t301, t302, t303],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
             } else if code >= 0.5 {
@@ -4155,11 +4160,11 @@ impl Model {
             a: [t33, t34, t26],
             a_dot: [t79, t80, t72],
             a_ddot: [t132, t133, t125],
-            r_c: [[t248, t250, t252], [t254, t256, t258], [t260, t262, t264]],
-            big_omega_c: [t266, t268, t270],
-            big_omega_c_dot: [t272, t274, t276],
-            e_r: [t288, t289, t290],
-            e_big_omega: [t294, t295, t296],
+            r_c: [[t249, t251, t253], [t255, t257, t259], [t261, t263, t265]],
+            big_omega_c: [t267, t269, t271],
+            big_omega_c_dot: [t273, t275, t277],
+            e_r: [t289, t290, t291],
+            e_big_omega: [t295, t296, t297],
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

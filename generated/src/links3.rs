@@ -29,9 +29,9 @@
 //   forward_dynamics: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 //   jacobians: add 144, div 7, mul 781, neg 50, select 15, sub 300 (1297 ops)
 //   linearize: add 243, div 7, mul 1045, neg 53, select 15, sub 372 (1735 ops)
-//   control: add 332, div 3, mul 657, neg 21, select 32, sqrt 2, sub 179 (1226 ops)
+//   control: add 334, div 3, mul 661, neg 23, select 34, sqrt 2, sub 179 (1236 ops)
 //   flat_map: add 269, div 5, mul 927, neg 14, select 15, sqrt 5, sub 358 (1593 ops)
-//   track: add 365, div 3, mul 675, neg 17, select 32, sqrt 2, sub 209 (1303 ops)
+//   track: add 367, div 3, mul 679, neg 19, select 34, sqrt 2, sub 209 (1313 ops)
 //   forward_dynamics_batch: add 30, div 1, mul 111, neg 3, sub 35 (180 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -359,9 +359,10 @@ pub struct Target {
 pub enum ControlStatus {
     /// Normal operation.
     Ok,
-    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    /// `|A|` below `1e-6 M00 g` (or zero): attitude held (`R_c = R`), body rate damped.
     ThrustDegenerate,
-    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    /// `b1d` along `b3c` (`|b3c x b1d| < 1e-6 |b1d|`, or zero), the flat map's floor:
+    /// attitude held, body rate damped.
     HeadingDegenerate,
 }
 /// Controller outputs and the intermediate values of Section IV.
@@ -4470,77 +4471,79 @@ impl Model {
             - (-(t195 * t219 + t171 * t263) - (t199 * t220 + t172 * t266) - (t203 * t221 + t173 * t269));
         let t275: f64 = t270 + t179 * t263 + (t271 + t180 * t266) + (t272 + t181 * t269)
             - (t270 + t182 * t256 + (t271 + t183 * t258) + (t272 + t184 * t260));
-        let t276: f64 = t169 - k[33];
-        let t277: f64 = t177 - 1e-12;
-        let t278: f64 = if t277 >= 0.0 { t182 } else { s.r[0][0] };
-        let t279: f64 = if t276 >= 0.0 { t278 } else { s.r[0][0] };
-        let t280: f64 = if t277 >= 0.0 { t179 } else { s.r[0][1] };
-        let t281: f64 = if t276 >= 0.0 { t280 } else { s.r[0][1] };
-        let t282: f64 = if t277 >= 0.0 { -t171 } else { s.r[0][2] };
-        let t283: f64 = if t276 >= 0.0 { t282 } else { s.r[0][2] };
-        let t284: f64 = if t277 >= 0.0 { t183 } else { s.r[1][0] };
-        let t285: f64 = if t276 >= 0.0 { t284 } else { s.r[1][0] };
-        let t286: f64 = if t277 >= 0.0 { t180 } else { s.r[1][1] };
-        let t287: f64 = if t276 >= 0.0 { t286 } else { s.r[1][1] };
-        let t288: f64 = if t277 >= 0.0 { -t172 } else { s.r[1][2] };
-        let t289: f64 = if t276 >= 0.0 { t288 } else { s.r[1][2] };
-        let t290: f64 = if t277 >= 0.0 { t184 } else { s.r[2][0] };
-        let t291: f64 = if t276 >= 0.0 { t290 } else { s.r[2][0] };
-        let t292: f64 = if t277 >= 0.0 { t181 } else { s.r[2][1] };
-        let t293: f64 = if t276 >= 0.0 { t292 } else { s.r[2][1] };
-        let t294: f64 = if t277 >= 0.0 { -t173 } else { s.r[2][2] };
-        let t295: f64 = if t276 >= 0.0 { t294 } else { s.r[2][2] };
-        let t296: f64 = if t277 >= 0.0 { t222 } else { 0.0 };
-        let t297: f64 = if t276 >= 0.0 { t296 } else { 0.0 };
-        let t298: f64 = if t277 >= 0.0 { t223 } else { 0.0 };
-        let t299: f64 = if t276 >= 0.0 { t298 } else { 0.0 };
-        let t300: f64 = if t277 >= 0.0 { t224 } else { 0.0 };
-        let t301: f64 = if t276 >= 0.0 { t300 } else { 0.0 };
-        let t302: f64 = if t277 >= 0.0 { 0.5 * t273 } else { 0.0 };
-        let t303: f64 = if t276 >= 0.0 { t302 } else { 0.0 };
-        let t304: f64 = if t277 >= 0.0 { 0.5 * t274 } else { 0.0 };
-        let t305: f64 = if t276 >= 0.0 { t304 } else { 0.0 };
-        let t306: f64 = if t277 >= 0.0 { 0.5 * t275 } else { 0.0 };
-        let t307: f64 = if t276 >= 0.0 { t306 } else { 0.0 };
-        let t308: f64 = if t277 >= 0.0 { 0.0 } else { 2.0 };
-        let t309: f64 = if t276 >= 0.0 { t308 } else { 1.0 };
-        let t310: f64 = s.r[0][0] * t279 + s.r[1][0] * t285 + s.r[2][0] * t291;
-        let t311: f64 = s.r[0][1] * t279 + s.r[1][1] * t285 + s.r[2][1] * t291;
-        let t312: f64 = s.r[0][2] * t279 + s.r[1][2] * t285 + s.r[2][2] * t291;
-        let t313: f64 = s.r[0][0] * t281 + s.r[1][0] * t287 + s.r[2][0] * t293;
-        let t314: f64 = s.r[0][1] * t281 + s.r[1][1] * t287 + s.r[2][1] * t293;
-        let t315: f64 = s.r[0][2] * t281 + s.r[1][2] * t287 + s.r[2][2] * t293;
-        let t316: f64 = s.r[0][0] * t283 + s.r[1][0] * t289 + s.r[2][0] * t295;
-        let t317: f64 = s.r[0][1] * t283 + s.r[1][1] * t289 + s.r[2][1] * t295;
-        let t318: f64 = s.r[0][2] * t283 + s.r[1][2] * t289 + s.r[2][2] * t295;
-        let t319: f64 = 0.5 * (t317 - t315);
-        let t320: f64 = 0.5 * (t312 - t316);
-        let t321: f64 = 0.5 * (t313 - t311);
-        let t322: f64 = t297 * t310 + t299 * t313 + t301 * t316;
-        let t323: f64 = t297 * t311 + t299 * t314 + t301 * t317;
-        let t324: f64 = t297 * t312 + t299 * t315 + t301 * t318;
-        let t325: f64 = s.big_omega[0] - t322;
-        let t326: f64 = s.big_omega[1] - t323;
-        let t327: f64 = s.big_omega[2] - t324;
-        let t328: f64 = s.big_omega[1] * t324 - s.big_omega[2] * t323
-            - (t303 * t310 + t305 * t313 + t307 * t316);
-        let t329: f64 = s.big_omega[2] * t322 - s.big_omega[0] * t324
-            - (t303 * t311 + t305 * t314 + t307 * t317);
-        let t330: f64 = s.big_omega[0] * t323 - s.big_omega[1] * t322
-            - (t303 * t312 + t305 * t315 + t307 * t318);
-        let t331: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
-            - (gains.k_r * t319 + gains.k_big_omega * t325);
-        let t332: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
+        let t276: f64 = if -t169 >= 0.0 { -1.0 } else { t169 - k[33] };
+        let t277: f64 = target.b1d[0] * target.b1d[0] + target.b1d[1] * target.b1d[1]
+            + target.b1d[2] * target.b1d[2];
+        let t278: f64 = if -t177 >= 0.0 { -1.0 } else { t177 - 1e-12 * t277 };
+        let t279: f64 = if t278 >= 0.0 { t182 } else { s.r[0][0] };
+        let t280: f64 = if t276 >= 0.0 { t279 } else { s.r[0][0] };
+        let t281: f64 = if t278 >= 0.0 { t179 } else { s.r[0][1] };
+        let t282: f64 = if t276 >= 0.0 { t281 } else { s.r[0][1] };
+        let t283: f64 = if t278 >= 0.0 { -t171 } else { s.r[0][2] };
+        let t284: f64 = if t276 >= 0.0 { t283 } else { s.r[0][2] };
+        let t285: f64 = if t278 >= 0.0 { t183 } else { s.r[1][0] };
+        let t286: f64 = if t276 >= 0.0 { t285 } else { s.r[1][0] };
+        let t287: f64 = if t278 >= 0.0 { t180 } else { s.r[1][1] };
+        let t288: f64 = if t276 >= 0.0 { t287 } else { s.r[1][1] };
+        let t289: f64 = if t278 >= 0.0 { -t172 } else { s.r[1][2] };
+        let t290: f64 = if t276 >= 0.0 { t289 } else { s.r[1][2] };
+        let t291: f64 = if t278 >= 0.0 { t184 } else { s.r[2][0] };
+        let t292: f64 = if t276 >= 0.0 { t291 } else { s.r[2][0] };
+        let t293: f64 = if t278 >= 0.0 { t181 } else { s.r[2][1] };
+        let t294: f64 = if t276 >= 0.0 { t293 } else { s.r[2][1] };
+        let t295: f64 = if t278 >= 0.0 { -t173 } else { s.r[2][2] };
+        let t296: f64 = if t276 >= 0.0 { t295 } else { s.r[2][2] };
+        let t297: f64 = if t278 >= 0.0 { t222 } else { 0.0 };
+        let t298: f64 = if t276 >= 0.0 { t297 } else { 0.0 };
+        let t299: f64 = if t278 >= 0.0 { t223 } else { 0.0 };
+        let t300: f64 = if t276 >= 0.0 { t299 } else { 0.0 };
+        let t301: f64 = if t278 >= 0.0 { t224 } else { 0.0 };
+        let t302: f64 = if t276 >= 0.0 { t301 } else { 0.0 };
+        let t303: f64 = if t278 >= 0.0 { 0.5 * t273 } else { 0.0 };
+        let t304: f64 = if t276 >= 0.0 { t303 } else { 0.0 };
+        let t305: f64 = if t278 >= 0.0 { 0.5 * t274 } else { 0.0 };
+        let t306: f64 = if t276 >= 0.0 { t305 } else { 0.0 };
+        let t307: f64 = if t278 >= 0.0 { 0.5 * t275 } else { 0.0 };
+        let t308: f64 = if t276 >= 0.0 { t307 } else { 0.0 };
+        let t309: f64 = if t278 >= 0.0 { 0.0 } else { 2.0 };
+        let t310: f64 = if t276 >= 0.0 { t309 } else { 1.0 };
+        let t311: f64 = s.r[0][0] * t280 + s.r[1][0] * t286 + s.r[2][0] * t292;
+        let t312: f64 = s.r[0][1] * t280 + s.r[1][1] * t286 + s.r[2][1] * t292;
+        let t313: f64 = s.r[0][2] * t280 + s.r[1][2] * t286 + s.r[2][2] * t292;
+        let t314: f64 = s.r[0][0] * t282 + s.r[1][0] * t288 + s.r[2][0] * t294;
+        let t315: f64 = s.r[0][1] * t282 + s.r[1][1] * t288 + s.r[2][1] * t294;
+        let t316: f64 = s.r[0][2] * t282 + s.r[1][2] * t288 + s.r[2][2] * t294;
+        let t317: f64 = s.r[0][0] * t284 + s.r[1][0] * t290 + s.r[2][0] * t296;
+        let t318: f64 = s.r[0][1] * t284 + s.r[1][1] * t290 + s.r[2][1] * t296;
+        let t319: f64 = s.r[0][2] * t284 + s.r[1][2] * t290 + s.r[2][2] * t296;
+        let t320: f64 = 0.5 * (t318 - t316);
+        let t321: f64 = 0.5 * (t313 - t317);
+        let t322: f64 = 0.5 * (t314 - t312);
+        let t323: f64 = t298 * t311 + t300 * t314 + t302 * t317;
+        let t324: f64 = t298 * t312 + t300 * t315 + t302 * t318;
+        let t325: f64 = t298 * t313 + t300 * t316 + t302 * t319;
+        let t326: f64 = s.big_omega[0] - t323;
+        let t327: f64 = s.big_omega[1] - t324;
+        let t328: f64 = s.big_omega[2] - t325;
+        let t329: f64 = s.big_omega[1] * t325 - s.big_omega[2] * t324
+            - (t304 * t311 + t306 * t314 + t308 * t317);
+        let t330: f64 = s.big_omega[2] * t323 - s.big_omega[0] * t325
+            - (t304 * t312 + t306 * t315 + t308 * t318);
+        let t331: f64 = s.big_omega[0] * t324 - s.big_omega[1] * t323
+            - (t304 * t313 + t306 * t316 + t308 * t319);
+        let t332: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
             - (gains.k_r * t320 + gains.k_big_omega * t326);
-        let t333: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
+        let t333: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
             - (gains.k_r * t321 + gains.k_big_omega * t327);
-        let code: Real = t309;
+        let t334: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
+            - (gains.k_r * t322 + gains.k_big_omega * t328);
+        let code: Real = t310;
         Control {
             f: -t28,
             moment: [
-                t331 - (k[0] * t328 + k[1] * t329 + k[2] * t330),
-                t332 - (k[3] * t328 + k[4] * t329 + k[5] * t330),
-                t333 - (k[6] * t328 + k[7] * t329 + k[8] * t330),
+                t332 - (k[0] * t329 + k[1] * t330 + k[2] * t331),
+                t333 - (k[3] * t329 + k[4] * t330 + k[5] * t331),
+                t334 - (k[6] * t329 + k[7] * t330 + k[8] * t331),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -4552,11 +4555,11 @@ impl Model {
             a: [t26, t27, t14],
             a_dot: [t84, t85, -t75],
             a_ddot: [t167, t168, -t145],
-            r_c: [[t279, t281, t283], [t285, t287, t289], [t291, t293, t295]],
-            big_omega_c: [t297, t299, t301],
-            big_omega_c_dot: [t303, t305, t307],
-            e_r: [t319, t320, t321],
-            e_big_omega: [t325, t326, t327],
+            r_c: [[t280, t282, t284], [t286, t288, t290], [t292, t294, t296]],
+            big_omega_c: [t298, t300, t302],
+            big_omega_c_dot: [t304, t306, t308],
+            e_r: [t320, t321, t322],
+            e_big_omega: [t326, t327, t328],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -4899,11 +4902,11 @@ impl Model {
             + (t258 * t265 - t256 * t267 + (jets.b1d[1][0] * t261 - jets.b1d[1][2] * t259));
         let t276: f64 = jets.b1d[0][1] * t262 - jets.b1d[0][0] * t263
             + (t256 * t266 - t257 * t265 + (jets.b1d[1][1] * t259 - jets.b1d[1][0] * t260));
-        let t277: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+        let t277: f64 = t268 * t268 + t269 * t269 + t270 * t270;
+        let t278: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
             + jets.b1d[0][2] * jets.b1d[0][2];
-        let t278: f64 = t268 * t268 + t269 * t269 + t270 * t270;
-        let t279: f64 = if -t278 >= 0.0 { -1.0 } else { t278 - 1e-12 * t277 };
-        let t280: f64 = if t279 >= 0.0 { sqrt(t278) } else { 1.0 };
+        let t279: f64 = if -t277 >= 0.0 { -1.0 } else { t277 - 1e-12 * t278 };
+        let t280: f64 = if t279 >= 0.0 { sqrt(t277) } else { 1.0 };
         let t281: f64 = 1.0 / t280;
         let t282: f64 = 0.5 * t281;
         let t283: f64 = 2.0 * (t268 * t271 + t269 * t272 + t270 * t273) * t282;
@@ -5421,77 +5424,79 @@ impl Model {
             - (-(t214 * t238 + t190 * t286) - (t218 * t239 + t191 * t289) - (t222 * t240 + t192 * t292));
         let t298: f64 = t293 + t198 * t286 + (t294 + t199 * t289) + (t295 + t200 * t292)
             - (t293 + t201 * t279 + (t294 + t202 * t281) + (t295 + t203 * t283));
-        let t299: f64 = t188 - k[33];
-        let t300: f64 = t196 - 1e-12;
-        let t301: f64 = if t300 >= 0.0 { t201 } else { s.r[0][0] };
-        let t302: f64 = if t299 >= 0.0 { t301 } else { s.r[0][0] };
-        let t303: f64 = if t300 >= 0.0 { t198 } else { s.r[0][1] };
-        let t304: f64 = if t299 >= 0.0 { t303 } else { s.r[0][1] };
-        let t305: f64 = if t300 >= 0.0 { -t190 } else { s.r[0][2] };
-        let t306: f64 = if t299 >= 0.0 { t305 } else { s.r[0][2] };
-        let t307: f64 = if t300 >= 0.0 { t202 } else { s.r[1][0] };
-        let t308: f64 = if t299 >= 0.0 { t307 } else { s.r[1][0] };
-        let t309: f64 = if t300 >= 0.0 { t199 } else { s.r[1][1] };
-        let t310: f64 = if t299 >= 0.0 { t309 } else { s.r[1][1] };
-        let t311: f64 = if t300 >= 0.0 { -t191 } else { s.r[1][2] };
-        let t312: f64 = if t299 >= 0.0 { t311 } else { s.r[1][2] };
-        let t313: f64 = if t300 >= 0.0 { t203 } else { s.r[2][0] };
-        let t314: f64 = if t299 >= 0.0 { t313 } else { s.r[2][0] };
-        let t315: f64 = if t300 >= 0.0 { t200 } else { s.r[2][1] };
-        let t316: f64 = if t299 >= 0.0 { t315 } else { s.r[2][1] };
-        let t317: f64 = if t300 >= 0.0 { -t192 } else { s.r[2][2] };
-        let t318: f64 = if t299 >= 0.0 { t317 } else { s.r[2][2] };
-        let t319: f64 = if t300 >= 0.0 { t241 } else { 0.0 };
-        let t320: f64 = if t299 >= 0.0 { t319 } else { 0.0 };
-        let t321: f64 = if t300 >= 0.0 { t242 } else { 0.0 };
-        let t322: f64 = if t299 >= 0.0 { t321 } else { 0.0 };
-        let t323: f64 = if t300 >= 0.0 { t243 } else { 0.0 };
-        let t324: f64 = if t299 >= 0.0 { t323 } else { 0.0 };
-        let t325: f64 = if t300 >= 0.0 { 0.5 * t296 } else { 0.0 };
-        let t326: f64 = if t299 >= 0.0 { t325 } else { 0.0 };
-        let t327: f64 = if t300 >= 0.0 { 0.5 * t297 } else { 0.0 };
-        let t328: f64 = if t299 >= 0.0 { t327 } else { 0.0 };
-        let t329: f64 = if t300 >= 0.0 { 0.5 * t298 } else { 0.0 };
-        let t330: f64 = if t299 >= 0.0 { t329 } else { 0.0 };
-        let t331: f64 = if t300 >= 0.0 { 0.0 } else { 2.0 };
-        let t332: f64 = if t299 >= 0.0 { t331 } else { 1.0 };
-        let t333: f64 = s.r[0][0] * t302 + s.r[1][0] * t308 + s.r[2][0] * t314;
-        let t334: f64 = s.r[0][1] * t302 + s.r[1][1] * t308 + s.r[2][1] * t314;
-        let t335: f64 = s.r[0][2] * t302 + s.r[1][2] * t308 + s.r[2][2] * t314;
-        let t336: f64 = s.r[0][0] * t304 + s.r[1][0] * t310 + s.r[2][0] * t316;
-        let t337: f64 = s.r[0][1] * t304 + s.r[1][1] * t310 + s.r[2][1] * t316;
-        let t338: f64 = s.r[0][2] * t304 + s.r[1][2] * t310 + s.r[2][2] * t316;
-        let t339: f64 = s.r[0][0] * t306 + s.r[1][0] * t312 + s.r[2][0] * t318;
-        let t340: f64 = s.r[0][1] * t306 + s.r[1][1] * t312 + s.r[2][1] * t318;
-        let t341: f64 = s.r[0][2] * t306 + s.r[1][2] * t312 + s.r[2][2] * t318;
-        let t342: f64 = 0.5 * (t340 - t338);
-        let t343: f64 = 0.5 * (t335 - t339);
-        let t344: f64 = 0.5 * (t336 - t334);
-        let t345: f64 = t320 * t333 + t322 * t336 + t324 * t339;
-        let t346: f64 = t320 * t334 + t322 * t337 + t324 * t340;
-        let t347: f64 = t320 * t335 + t322 * t338 + t324 * t341;
-        let t348: f64 = s.big_omega[0] - t345;
-        let t349: f64 = s.big_omega[1] - t346;
-        let t350: f64 = s.big_omega[2] - t347;
-        let t351: f64 = s.big_omega[1] * t347 - s.big_omega[2] * t346
-            - (t326 * t333 + t328 * t336 + t330 * t339);
-        let t352: f64 = s.big_omega[2] * t345 - s.big_omega[0] * t347
-            - (t326 * t334 + t328 * t337 + t330 * t340);
-        let t353: f64 = s.big_omega[0] * t346 - s.big_omega[1] * t345
-            - (t326 * t335 + t328 * t338 + t330 * t341);
-        let t354: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
-            - (gains.k_r * t342 + gains.k_big_omega * t348);
-        let t355: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
+        let t299: f64 = if -t188 >= 0.0 { -1.0 } else { t188 - k[33] };
+        let t300: f64 = reference.b1d[0][0] * reference.b1d[0][0]
+            + reference.b1d[0][1] * reference.b1d[0][1] + reference.b1d[0][2] * reference.b1d[0][2];
+        let t301: f64 = if -t196 >= 0.0 { -1.0 } else { t196 - 1e-12 * t300 };
+        let t302: f64 = if t301 >= 0.0 { t201 } else { s.r[0][0] };
+        let t303: f64 = if t299 >= 0.0 { t302 } else { s.r[0][0] };
+        let t304: f64 = if t301 >= 0.0 { t198 } else { s.r[0][1] };
+        let t305: f64 = if t299 >= 0.0 { t304 } else { s.r[0][1] };
+        let t306: f64 = if t301 >= 0.0 { -t190 } else { s.r[0][2] };
+        let t307: f64 = if t299 >= 0.0 { t306 } else { s.r[0][2] };
+        let t308: f64 = if t301 >= 0.0 { t202 } else { s.r[1][0] };
+        let t309: f64 = if t299 >= 0.0 { t308 } else { s.r[1][0] };
+        let t310: f64 = if t301 >= 0.0 { t199 } else { s.r[1][1] };
+        let t311: f64 = if t299 >= 0.0 { t310 } else { s.r[1][1] };
+        let t312: f64 = if t301 >= 0.0 { -t191 } else { s.r[1][2] };
+        let t313: f64 = if t299 >= 0.0 { t312 } else { s.r[1][2] };
+        let t314: f64 = if t301 >= 0.0 { t203 } else { s.r[2][0] };
+        let t315: f64 = if t299 >= 0.0 { t314 } else { s.r[2][0] };
+        let t316: f64 = if t301 >= 0.0 { t200 } else { s.r[2][1] };
+        let t317: f64 = if t299 >= 0.0 { t316 } else { s.r[2][1] };
+        let t318: f64 = if t301 >= 0.0 { -t192 } else { s.r[2][2] };
+        let t319: f64 = if t299 >= 0.0 { t318 } else { s.r[2][2] };
+        let t320: f64 = if t301 >= 0.0 { t241 } else { 0.0 };
+        let t321: f64 = if t299 >= 0.0 { t320 } else { 0.0 };
+        let t322: f64 = if t301 >= 0.0 { t242 } else { 0.0 };
+        let t323: f64 = if t299 >= 0.0 { t322 } else { 0.0 };
+        let t324: f64 = if t301 >= 0.0 { t243 } else { 0.0 };
+        let t325: f64 = if t299 >= 0.0 { t324 } else { 0.0 };
+        let t326: f64 = if t301 >= 0.0 { 0.5 * t296 } else { 0.0 };
+        let t327: f64 = if t299 >= 0.0 { t326 } else { 0.0 };
+        let t328: f64 = if t301 >= 0.0 { 0.5 * t297 } else { 0.0 };
+        let t329: f64 = if t299 >= 0.0 { t328 } else { 0.0 };
+        let t330: f64 = if t301 >= 0.0 { 0.5 * t298 } else { 0.0 };
+        let t331: f64 = if t299 >= 0.0 { t330 } else { 0.0 };
+        let t332: f64 = if t301 >= 0.0 { 0.0 } else { 2.0 };
+        let t333: f64 = if t299 >= 0.0 { t332 } else { 1.0 };
+        let t334: f64 = s.r[0][0] * t303 + s.r[1][0] * t309 + s.r[2][0] * t315;
+        let t335: f64 = s.r[0][1] * t303 + s.r[1][1] * t309 + s.r[2][1] * t315;
+        let t336: f64 = s.r[0][2] * t303 + s.r[1][2] * t309 + s.r[2][2] * t315;
+        let t337: f64 = s.r[0][0] * t305 + s.r[1][0] * t311 + s.r[2][0] * t317;
+        let t338: f64 = s.r[0][1] * t305 + s.r[1][1] * t311 + s.r[2][1] * t317;
+        let t339: f64 = s.r[0][2] * t305 + s.r[1][2] * t311 + s.r[2][2] * t317;
+        let t340: f64 = s.r[0][0] * t307 + s.r[1][0] * t313 + s.r[2][0] * t319;
+        let t341: f64 = s.r[0][1] * t307 + s.r[1][1] * t313 + s.r[2][1] * t319;
+        let t342: f64 = s.r[0][2] * t307 + s.r[1][2] * t313 + s.r[2][2] * t319;
+        let t343: f64 = 0.5 * (t341 - t339);
+        let t344: f64 = 0.5 * (t336 - t340);
+        let t345: f64 = 0.5 * (t337 - t335);
+        let t346: f64 = t321 * t334 + t323 * t337 + t325 * t340;
+        let t347: f64 = t321 * t335 + t323 * t338 + t325 * t341;
+        let t348: f64 = t321 * t336 + t323 * t339 + t325 * t342;
+        let t349: f64 = s.big_omega[0] - t346;
+        let t350: f64 = s.big_omega[1] - t347;
+        let t351: f64 = s.big_omega[2] - t348;
+        let t352: f64 = s.big_omega[1] * t348 - s.big_omega[2] * t347
+            - (t327 * t334 + t329 * t337 + t331 * t340);
+        let t353: f64 = s.big_omega[2] * t346 - s.big_omega[0] * t348
+            - (t327 * t335 + t329 * t338 + t331 * t341);
+        let t354: f64 = s.big_omega[0] * t347 - s.big_omega[1] * t346
+            - (t327 * t336 + t329 * t339 + t331 * t342);
+        let t355: f64 = s.big_omega[1] * t13 - s.big_omega[2] * t12
             - (gains.k_r * t343 + gains.k_big_omega * t349);
-        let t356: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
+        let t356: f64 = s.big_omega[2] * t11 - s.big_omega[0] * t13
             - (gains.k_r * t344 + gains.k_big_omega * t350);
-        let code: Real = t332;
+        let t357: f64 = s.big_omega[0] * t12 - s.big_omega[1] * t11
+            - (gains.k_r * t345 + gains.k_big_omega * t351);
+        let code: Real = t333;
         Control {
             f: -t47,
             moment: [
-                t354 - (k[0] * t351 + k[1] * t352 + k[2] * t353),
-                t355 - (k[3] * t351 + k[4] * t352 + k[5] * t353),
-                t356 - (k[6] * t351 + k[7] * t352 + k[8] * t353),
+                t355 - (k[0] * t352 + k[1] * t353 + k[2] * t354),
+                t356 - (k[3] * t352 + k[4] * t353 + k[5] * t354),
+                t357 - (k[6] * t352 + k[7] * t353 + k[8] * t354),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -5503,11 +5508,11 @@ impl Model {
             a: [t45, t46, t36],
             a_dot: [t108, t109, t99],
             a_ddot: [t186, t187, t177],
-            r_c: [[t302, t304, t306], [t308, t310, t312], [t314, t316, t318]],
-            big_omega_c: [t320, t322, t324],
-            big_omega_c_dot: [t326, t328, t330],
-            e_r: [t342, t343, t344],
-            e_big_omega: [t348, t349, t350],
+            r_c: [[t303, t305, t307], [t309, t311, t313], [t315, t317, t319]],
+            big_omega_c: [t321, t323, t325],
+            big_omega_c_dot: [t327, t329, t331],
+            e_r: [t343, t344, t345],
+            e_big_omega: [t349, t350, t351],
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

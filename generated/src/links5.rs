@@ -29,9 +29,9 @@
 //   forward_dynamics: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 //   jacobians: add 225, div 13, mul 1591, neg 76, select 25, sub 678 (2608 ops)
 //   linearize: add 450, div 13, mul 2149, neg 79, select 25, sub 818 (3534 ops)
-//   control: add 456, div 5, mul 891, neg 21, select 32, sqrt 2, sub 233 (1640 ops)
+//   control: add 458, div 5, mul 895, neg 23, select 34, sqrt 2, sub 233 (1650 ops)
 //   flat_map: add 603, div 7, mul 1958, neg 16, select 21, sqrt 7, sub 857 (3469 ops)
-//   track: add 489, div 5, mul 909, neg 17, select 32, sqrt 2, sub 279 (1733 ops)
+//   track: add 491, div 5, mul 913, neg 19, select 34, sqrt 2, sub 279 (1743 ops)
 //   forward_dynamics_batch: add 42, div 3, mul 167, neg 3, sub 55 (270 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -401,9 +401,10 @@ pub struct Target {
 pub enum ControlStatus {
     /// Normal operation.
     Ok,
-    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    /// `|A|` below `1e-6 M00 g` (or zero): attitude held (`R_c = R`), body rate damped.
     ThrustDegenerate,
-    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    /// `b1d` along `b3c` (`|b3c x b1d| < 1e-6 |b1d|`, or zero), the flat map's floor:
+    /// attitude held, body rate damped.
     HeadingDegenerate,
 }
 /// Controller outputs and the intermediate values of Section IV.
@@ -7147,77 +7148,79 @@ impl Model {
             - (-(t301 * t325 + t277 * t369) - (t305 * t326 + t278 * t372) - (t309 * t327 + t279 * t375));
         let t381: f64 = t376 + t285 * t369 + (t377 + t286 * t372) + (t378 + t287 * t375)
             - (t376 + t288 * t362 + (t377 + t289 * t364) + (t378 + t290 * t366));
-        let t382: f64 = t275 - k[41];
-        let t383: f64 = t283 - 1e-12;
-        let t384: f64 = if t383 >= 0.0 { t288 } else { s.r[0][0] };
-        let t385: f64 = if t382 >= 0.0 { t384 } else { s.r[0][0] };
-        let t386: f64 = if t383 >= 0.0 { t285 } else { s.r[0][1] };
-        let t387: f64 = if t382 >= 0.0 { t386 } else { s.r[0][1] };
-        let t388: f64 = if t383 >= 0.0 { -t277 } else { s.r[0][2] };
-        let t389: f64 = if t382 >= 0.0 { t388 } else { s.r[0][2] };
-        let t390: f64 = if t383 >= 0.0 { t289 } else { s.r[1][0] };
-        let t391: f64 = if t382 >= 0.0 { t390 } else { s.r[1][0] };
-        let t392: f64 = if t383 >= 0.0 { t286 } else { s.r[1][1] };
-        let t393: f64 = if t382 >= 0.0 { t392 } else { s.r[1][1] };
-        let t394: f64 = if t383 >= 0.0 { -t278 } else { s.r[1][2] };
-        let t395: f64 = if t382 >= 0.0 { t394 } else { s.r[1][2] };
-        let t396: f64 = if t383 >= 0.0 { t290 } else { s.r[2][0] };
-        let t397: f64 = if t382 >= 0.0 { t396 } else { s.r[2][0] };
-        let t398: f64 = if t383 >= 0.0 { t287 } else { s.r[2][1] };
-        let t399: f64 = if t382 >= 0.0 { t398 } else { s.r[2][1] };
-        let t400: f64 = if t383 >= 0.0 { -t279 } else { s.r[2][2] };
-        let t401: f64 = if t382 >= 0.0 { t400 } else { s.r[2][2] };
-        let t402: f64 = if t383 >= 0.0 { t328 } else { 0.0 };
-        let t403: f64 = if t382 >= 0.0 { t402 } else { 0.0 };
-        let t404: f64 = if t383 >= 0.0 { t329 } else { 0.0 };
-        let t405: f64 = if t382 >= 0.0 { t404 } else { 0.0 };
-        let t406: f64 = if t383 >= 0.0 { t330 } else { 0.0 };
-        let t407: f64 = if t382 >= 0.0 { t406 } else { 0.0 };
-        let t408: f64 = if t383 >= 0.0 { 0.5 * t379 } else { 0.0 };
-        let t409: f64 = if t382 >= 0.0 { t408 } else { 0.0 };
-        let t410: f64 = if t383 >= 0.0 { 0.5 * t380 } else { 0.0 };
-        let t411: f64 = if t382 >= 0.0 { t410 } else { 0.0 };
-        let t412: f64 = if t383 >= 0.0 { 0.5 * t381 } else { 0.0 };
-        let t413: f64 = if t382 >= 0.0 { t412 } else { 0.0 };
-        let t414: f64 = if t383 >= 0.0 { 0.0 } else { 2.0 };
-        let t415: f64 = if t382 >= 0.0 { t414 } else { 1.0 };
-        let t416: f64 = s.r[0][0] * t385 + s.r[1][0] * t391 + s.r[2][0] * t397;
-        let t417: f64 = s.r[0][1] * t385 + s.r[1][1] * t391 + s.r[2][1] * t397;
-        let t418: f64 = s.r[0][2] * t385 + s.r[1][2] * t391 + s.r[2][2] * t397;
-        let t419: f64 = s.r[0][0] * t387 + s.r[1][0] * t393 + s.r[2][0] * t399;
-        let t420: f64 = s.r[0][1] * t387 + s.r[1][1] * t393 + s.r[2][1] * t399;
-        let t421: f64 = s.r[0][2] * t387 + s.r[1][2] * t393 + s.r[2][2] * t399;
-        let t422: f64 = s.r[0][0] * t389 + s.r[1][0] * t395 + s.r[2][0] * t401;
-        let t423: f64 = s.r[0][1] * t389 + s.r[1][1] * t395 + s.r[2][1] * t401;
-        let t424: f64 = s.r[0][2] * t389 + s.r[1][2] * t395 + s.r[2][2] * t401;
-        let t425: f64 = 0.5 * (t423 - t421);
-        let t426: f64 = 0.5 * (t418 - t422);
-        let t427: f64 = 0.5 * (t419 - t417);
-        let t428: f64 = t403 * t416 + t405 * t419 + t407 * t422;
-        let t429: f64 = t403 * t417 + t405 * t420 + t407 * t423;
-        let t430: f64 = t403 * t418 + t405 * t421 + t407 * t424;
-        let t431: f64 = s.big_omega[0] - t428;
-        let t432: f64 = s.big_omega[1] - t429;
-        let t433: f64 = s.big_omega[2] - t430;
-        let t434: f64 = s.big_omega[1] * t430 - s.big_omega[2] * t429
-            - (t409 * t416 + t411 * t419 + t413 * t422);
-        let t435: f64 = s.big_omega[2] * t428 - s.big_omega[0] * t430
-            - (t409 * t417 + t411 * t420 + t413 * t423);
-        let t436: f64 = s.big_omega[0] * t429 - s.big_omega[1] * t428
-            - (t409 * t418 + t411 * t421 + t413 * t424);
-        let t437: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
-            - (gains.k_r * t425 + gains.k_big_omega * t431);
-        let t438: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
+        let t382: f64 = if -t275 >= 0.0 { -1.0 } else { t275 - k[41] };
+        let t383: f64 = target.b1d[0] * target.b1d[0] + target.b1d[1] * target.b1d[1]
+            + target.b1d[2] * target.b1d[2];
+        let t384: f64 = if -t283 >= 0.0 { -1.0 } else { t283 - 1e-12 * t383 };
+        let t385: f64 = if t384 >= 0.0 { t288 } else { s.r[0][0] };
+        let t386: f64 = if t382 >= 0.0 { t385 } else { s.r[0][0] };
+        let t387: f64 = if t384 >= 0.0 { t285 } else { s.r[0][1] };
+        let t388: f64 = if t382 >= 0.0 { t387 } else { s.r[0][1] };
+        let t389: f64 = if t384 >= 0.0 { -t277 } else { s.r[0][2] };
+        let t390: f64 = if t382 >= 0.0 { t389 } else { s.r[0][2] };
+        let t391: f64 = if t384 >= 0.0 { t289 } else { s.r[1][0] };
+        let t392: f64 = if t382 >= 0.0 { t391 } else { s.r[1][0] };
+        let t393: f64 = if t384 >= 0.0 { t286 } else { s.r[1][1] };
+        let t394: f64 = if t382 >= 0.0 { t393 } else { s.r[1][1] };
+        let t395: f64 = if t384 >= 0.0 { -t278 } else { s.r[1][2] };
+        let t396: f64 = if t382 >= 0.0 { t395 } else { s.r[1][2] };
+        let t397: f64 = if t384 >= 0.0 { t290 } else { s.r[2][0] };
+        let t398: f64 = if t382 >= 0.0 { t397 } else { s.r[2][0] };
+        let t399: f64 = if t384 >= 0.0 { t287 } else { s.r[2][1] };
+        let t400: f64 = if t382 >= 0.0 { t399 } else { s.r[2][1] };
+        let t401: f64 = if t384 >= 0.0 { -t279 } else { s.r[2][2] };
+        let t402: f64 = if t382 >= 0.0 { t401 } else { s.r[2][2] };
+        let t403: f64 = if t384 >= 0.0 { t328 } else { 0.0 };
+        let t404: f64 = if t382 >= 0.0 { t403 } else { 0.0 };
+        let t405: f64 = if t384 >= 0.0 { t329 } else { 0.0 };
+        let t406: f64 = if t382 >= 0.0 { t405 } else { 0.0 };
+        let t407: f64 = if t384 >= 0.0 { t330 } else { 0.0 };
+        let t408: f64 = if t382 >= 0.0 { t407 } else { 0.0 };
+        let t409: f64 = if t384 >= 0.0 { 0.5 * t379 } else { 0.0 };
+        let t410: f64 = if t382 >= 0.0 { t409 } else { 0.0 };
+        let t411: f64 = if t384 >= 0.0 { 0.5 * t380 } else { 0.0 };
+        let t412: f64 = if t382 >= 0.0 { t411 } else { 0.0 };
+        let t413: f64 = if t384 >= 0.0 { 0.5 * t381 } else { 0.0 };
+        let t414: f64 = if t382 >= 0.0 { t413 } else { 0.0 };
+        let t415: f64 = if t384 >= 0.0 { 0.0 } else { 2.0 };
+        let t416: f64 = if t382 >= 0.0 { t415 } else { 1.0 };
+        let t417: f64 = s.r[0][0] * t386 + s.r[1][0] * t392 + s.r[2][0] * t398;
+        let t418: f64 = s.r[0][1] * t386 + s.r[1][1] * t392 + s.r[2][1] * t398;
+        let t419: f64 = s.r[0][2] * t386 + s.r[1][2] * t392 + s.r[2][2] * t398;
+        let t420: f64 = s.r[0][0] * t388 + s.r[1][0] * t394 + s.r[2][0] * t400;
+        let t421: f64 = s.r[0][1] * t388 + s.r[1][1] * t394 + s.r[2][1] * t400;
+        let t422: f64 = s.r[0][2] * t388 + s.r[1][2] * t394 + s.r[2][2] * t400;
+        let t423: f64 = s.r[0][0] * t390 + s.r[1][0] * t396 + s.r[2][0] * t402;
+        let t424: f64 = s.r[0][1] * t390 + s.r[1][1] * t396 + s.r[2][1] * t402;
+        let t425: f64 = s.r[0][2] * t390 + s.r[1][2] * t396 + s.r[2][2] * t402;
+        let t426: f64 = 0.5 * (t424 - t422);
+        let t427: f64 = 0.5 * (t419 - t423);
+        let t428: f64 = 0.5 * (t420 - t418);
+        let t429: f64 = t404 * t417 + t406 * t420 + t408 * t423;
+        let t430: f64 = t404 * t418 + t406 * t421 + t408 * t424;
+        let t431: f64 = t404 * t419 + t406 * t422 + t408 * t425;
+        let t432: f64 = s.big_omega[0] - t429;
+        let t433: f64 = s.big_omega[1] - t430;
+        let t434: f64 = s.big_omega[2] - t431;
+        let t435: f64 = s.big_omega[1] * t431 - s.big_omega[2] * t430
+            - (t410 * t417 + t412 * t420 + t414 * t423);
+        let t436: f64 = s.big_omega[2] * t429 - s.big_omega[0] * t431
+            - (t410 * t418 + t412 * t421 + t414 * t424);
+        let t437: f64 = s.big_omega[0] * t430 - s.big_omega[1] * t429
+            - (t410 * t419 + t412 * t422 + t414 * t425);
+        let t438: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
             - (gains.k_r * t426 + gains.k_big_omega * t432);
-        let t439: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
+        let t439: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
             - (gains.k_r * t427 + gains.k_big_omega * t433);
-        let code: Real = t415;
+        let t440: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
+            - (gains.k_r * t428 + gains.k_big_omega * t434);
+        let code: Real = t416;
         Control {
             f: -t45,
             moment: [
-                t437 - (k[0] * t434 + k[1] * t435 + k[2] * t436),
-                t438 - (k[3] * t434 + k[4] * t435 + k[5] * t436),
-                t439 - (k[6] * t434 + k[7] * t435 + k[8] * t436),
+                t438 - (k[0] * t435 + k[1] * t436 + k[2] * t437),
+                t439 - (k[3] * t435 + k[4] * t436 + k[5] * t437),
+                t440 - (k[6] * t435 + k[7] * t436 + k[8] * t437),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -7229,11 +7232,11 @@ impl Model {
             a: [t43, t44, t23],
             a_dot: [t134, t135, -t119],
             a_ddot: [t273, t274, -t237],
-            r_c: [[t385, t387, t389], [t391, t393, t395], [t397, t399, t401]],
-            big_omega_c: [t403, t405, t407],
-            big_omega_c_dot: [t409, t411, t413],
-            e_r: [t425, t426, t427],
-            e_big_omega: [t431, t432, t433],
+            r_c: [[t386, t388, t390], [t392, t394, t396], [t398, t400, t402]],
+            big_omega_c: [t404, t406, t408],
+            big_omega_c_dot: [t410, t412, t414],
+            e_r: [t426, t427, t428],
+            e_big_omega: [t432, t433, t434],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -7973,11 +7976,11 @@ impl Model {
             + (t560 * t567 - t558 * t569 + (jets.b1d[1][0] * t563 - jets.b1d[1][2] * t561));
         let t578: f64 = jets.b1d[0][1] * t564 - jets.b1d[0][0] * t565
             + (t558 * t568 - t559 * t567 + (jets.b1d[1][1] * t561 - jets.b1d[1][0] * t562));
-        let t579: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+        let t579: f64 = t570 * t570 + t571 * t571 + t572 * t572;
+        let t580: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
             + jets.b1d[0][2] * jets.b1d[0][2];
-        let t580: f64 = t570 * t570 + t571 * t571 + t572 * t572;
-        let t581: f64 = if -t580 >= 0.0 { -1.0 } else { t580 - 1e-12 * t579 };
-        let t582: f64 = if t581 >= 0.0 { sqrt(t580) } else { 1.0 };
+        let t581: f64 = if -t579 >= 0.0 { -1.0 } else { t579 - 1e-12 * t580 };
+        let t582: f64 = if t581 >= 0.0 { sqrt(t579) } else { 1.0 };
         let t583: f64 = 1.0 / t582;
         let t584: f64 = 0.5 * t583;
         let t585: f64 = 2.0 * (t570 * t573 + t571 * t574 + t572 * t575) * t584;
@@ -8675,77 +8678,79 @@ impl Model {
             - (-(t330 * t354 + t306 * t402) - (t334 * t355 + t307 * t405) - (t338 * t356 + t308 * t408));
         let t414: f64 = t409 + t314 * t402 + (t410 + t315 * t405) + (t411 + t316 * t408)
             - (t409 + t317 * t395 + (t410 + t318 * t397) + (t411 + t319 * t399));
-        let t415: f64 = t304 - k[41];
-        let t416: f64 = t312 - 1e-12;
-        let t417: f64 = if t416 >= 0.0 { t317 } else { s.r[0][0] };
-        let t418: f64 = if t415 >= 0.0 { t417 } else { s.r[0][0] };
-        let t419: f64 = if t416 >= 0.0 { t314 } else { s.r[0][1] };
-        let t420: f64 = if t415 >= 0.0 { t419 } else { s.r[0][1] };
-        let t421: f64 = if t416 >= 0.0 { -t306 } else { s.r[0][2] };
-        let t422: f64 = if t415 >= 0.0 { t421 } else { s.r[0][2] };
-        let t423: f64 = if t416 >= 0.0 { t318 } else { s.r[1][0] };
-        let t424: f64 = if t415 >= 0.0 { t423 } else { s.r[1][0] };
-        let t425: f64 = if t416 >= 0.0 { t315 } else { s.r[1][1] };
-        let t426: f64 = if t415 >= 0.0 { t425 } else { s.r[1][1] };
-        let t427: f64 = if t416 >= 0.0 { -t307 } else { s.r[1][2] };
-        let t428: f64 = if t415 >= 0.0 { t427 } else { s.r[1][2] };
-        let t429: f64 = if t416 >= 0.0 { t319 } else { s.r[2][0] };
-        let t430: f64 = if t415 >= 0.0 { t429 } else { s.r[2][0] };
-        let t431: f64 = if t416 >= 0.0 { t316 } else { s.r[2][1] };
-        let t432: f64 = if t415 >= 0.0 { t431 } else { s.r[2][1] };
-        let t433: f64 = if t416 >= 0.0 { -t308 } else { s.r[2][2] };
-        let t434: f64 = if t415 >= 0.0 { t433 } else { s.r[2][2] };
-        let t435: f64 = if t416 >= 0.0 { t357 } else { 0.0 };
-        let t436: f64 = if t415 >= 0.0 { t435 } else { 0.0 };
-        let t437: f64 = if t416 >= 0.0 { t358 } else { 0.0 };
-        let t438: f64 = if t415 >= 0.0 { t437 } else { 0.0 };
-        let t439: f64 = if t416 >= 0.0 { t359 } else { 0.0 };
-        let t440: f64 = if t415 >= 0.0 { t439 } else { 0.0 };
-        let t441: f64 = if t416 >= 0.0 { 0.5 * t412 } else { 0.0 };
-        let t442: f64 = if t415 >= 0.0 { t441 } else { 0.0 };
-        let t443: f64 = if t416 >= 0.0 { 0.5 * t413 } else { 0.0 };
-        let t444: f64 = if t415 >= 0.0 { t443 } else { 0.0 };
-        let t445: f64 = if t416 >= 0.0 { 0.5 * t414 } else { 0.0 };
-        let t446: f64 = if t415 >= 0.0 { t445 } else { 0.0 };
-        let t447: f64 = if t416 >= 0.0 { 0.0 } else { 2.0 };
-        let t448: f64 = if t415 >= 0.0 { t447 } else { 1.0 };
-        let t449: f64 = s.r[0][0] * t418 + s.r[1][0] * t424 + s.r[2][0] * t430;
-        let t450: f64 = s.r[0][1] * t418 + s.r[1][1] * t424 + s.r[2][1] * t430;
-        let t451: f64 = s.r[0][2] * t418 + s.r[1][2] * t424 + s.r[2][2] * t430;
-        let t452: f64 = s.r[0][0] * t420 + s.r[1][0] * t426 + s.r[2][0] * t432;
-        let t453: f64 = s.r[0][1] * t420 + s.r[1][1] * t426 + s.r[2][1] * t432;
-        let t454: f64 = s.r[0][2] * t420 + s.r[1][2] * t426 + s.r[2][2] * t432;
-        let t455: f64 = s.r[0][0] * t422 + s.r[1][0] * t428 + s.r[2][0] * t434;
-        let t456: f64 = s.r[0][1] * t422 + s.r[1][1] * t428 + s.r[2][1] * t434;
-        let t457: f64 = s.r[0][2] * t422 + s.r[1][2] * t428 + s.r[2][2] * t434;
-        let t458: f64 = 0.5 * (t456 - t454);
-        let t459: f64 = 0.5 * (t451 - t455);
-        let t460: f64 = 0.5 * (t452 - t450);
-        let t461: f64 = t436 * t449 + t438 * t452 + t440 * t455;
-        let t462: f64 = t436 * t450 + t438 * t453 + t440 * t456;
-        let t463: f64 = t436 * t451 + t438 * t454 + t440 * t457;
-        let t464: f64 = s.big_omega[0] - t461;
-        let t465: f64 = s.big_omega[1] - t462;
-        let t466: f64 = s.big_omega[2] - t463;
-        let t467: f64 = s.big_omega[1] * t463 - s.big_omega[2] * t462
-            - (t442 * t449 + t444 * t452 + t446 * t455);
-        let t468: f64 = s.big_omega[2] * t461 - s.big_omega[0] * t463
-            - (t442 * t450 + t444 * t453 + t446 * t456);
-        let t469: f64 = s.big_omega[0] * t462 - s.big_omega[1] * t461
-            - (t442 * t451 + t444 * t454 + t446 * t457);
-        let t470: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
-            - (gains.k_r * t458 + gains.k_big_omega * t464);
-        let t471: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
+        let t415: f64 = if -t304 >= 0.0 { -1.0 } else { t304 - k[41] };
+        let t416: f64 = reference.b1d[0][0] * reference.b1d[0][0]
+            + reference.b1d[0][1] * reference.b1d[0][1] + reference.b1d[0][2] * reference.b1d[0][2];
+        let t417: f64 = if -t312 >= 0.0 { -1.0 } else { t312 - 1e-12 * t416 };
+        let t418: f64 = if t417 >= 0.0 { t317 } else { s.r[0][0] };
+        let t419: f64 = if t415 >= 0.0 { t418 } else { s.r[0][0] };
+        let t420: f64 = if t417 >= 0.0 { t314 } else { s.r[0][1] };
+        let t421: f64 = if t415 >= 0.0 { t420 } else { s.r[0][1] };
+        let t422: f64 = if t417 >= 0.0 { -t306 } else { s.r[0][2] };
+        let t423: f64 = if t415 >= 0.0 { t422 } else { s.r[0][2] };
+        let t424: f64 = if t417 >= 0.0 { t318 } else { s.r[1][0] };
+        let t425: f64 = if t415 >= 0.0 { t424 } else { s.r[1][0] };
+        let t426: f64 = if t417 >= 0.0 { t315 } else { s.r[1][1] };
+        let t427: f64 = if t415 >= 0.0 { t426 } else { s.r[1][1] };
+        let t428: f64 = if t417 >= 0.0 { -t307 } else { s.r[1][2] };
+        let t429: f64 = if t415 >= 0.0 { t428 } else { s.r[1][2] };
+        let t430: f64 = if t417 >= 0.0 { t319 } else { s.r[2][0] };
+        let t431: f64 = if t415 >= 0.0 { t430 } else { s.r[2][0] };
+        let t432: f64 = if t417 >= 0.0 { t316 } else { s.r[2][1] };
+        let t433: f64 = if t415 >= 0.0 { t432 } else { s.r[2][1] };
+        let t434: f64 = if t417 >= 0.0 { -t308 } else { s.r[2][2] };
+        let t435: f64 = if t415 >= 0.0 { t434 } else { s.r[2][2] };
+        let t436: f64 = if t417 >= 0.0 { t357 } else { 0.0 };
+        let t437: f64 = if t415 >= 0.0 { t436 } else { 0.0 };
+        let t438: f64 = if t417 >= 0.0 { t358 } else { 0.0 };
+        let t439: f64 = if t415 >= 0.0 { t438 } else { 0.0 };
+        let t440: f64 = if t417 >= 0.0 { t359 } else { 0.0 };
+        let t441: f64 = if t415 >= 0.0 { t440 } else { 0.0 };
+        let t442: f64 = if t417 >= 0.0 { 0.5 * t412 } else { 0.0 };
+        let t443: f64 = if t415 >= 0.0 { t442 } else { 0.0 };
+        let t444: f64 = if t417 >= 0.0 { 0.5 * t413 } else { 0.0 };
+        let t445: f64 = if t415 >= 0.0 { t444 } else { 0.0 };
+        let t446: f64 = if t417 >= 0.0 { 0.5 * t414 } else { 0.0 };
+        let t447: f64 = if t415 >= 0.0 { t446 } else { 0.0 };
+        let t448: f64 = if t417 >= 0.0 { 0.0 } else { 2.0 };
+        let t449: f64 = if t415 >= 0.0 { t448 } else { 1.0 };
+        let t450: f64 = s.r[0][0] * t419 + s.r[1][0] * t425 + s.r[2][0] * t431;
+        let t451: f64 = s.r[0][1] * t419 + s.r[1][1] * t425 + s.r[2][1] * t431;
+        let t452: f64 = s.r[0][2] * t419 + s.r[1][2] * t425 + s.r[2][2] * t431;
+        let t453: f64 = s.r[0][0] * t421 + s.r[1][0] * t427 + s.r[2][0] * t433;
+        let t454: f64 = s.r[0][1] * t421 + s.r[1][1] * t427 + s.r[2][1] * t433;
+        let t455: f64 = s.r[0][2] * t421 + s.r[1][2] * t427 + s.r[2][2] * t433;
+        let t456: f64 = s.r[0][0] * t423 + s.r[1][0] * t429 + s.r[2][0] * t435;
+        let t457: f64 = s.r[0][1] * t423 + s.r[1][1] * t429 + s.r[2][1] * t435;
+        let t458: f64 = s.r[0][2] * t423 + s.r[1][2] * t429 + s.r[2][2] * t435;
+        let t459: f64 = 0.5 * (t457 - t455);
+        let t460: f64 = 0.5 * (t452 - t456);
+        let t461: f64 = 0.5 * (t453 - t451);
+        let t462: f64 = t437 * t450 + t439 * t453 + t441 * t456;
+        let t463: f64 = t437 * t451 + t439 * t454 + t441 * t457;
+        let t464: f64 = t437 * t452 + t439 * t455 + t441 * t458;
+        let t465: f64 = s.big_omega[0] - t462;
+        let t466: f64 = s.big_omega[1] - t463;
+        let t467: f64 = s.big_omega[2] - t464;
+        let t468: f64 = s.big_omega[1] * t464 - s.big_omega[2] * t463
+            - (t443 * t450 + t445 * t453 + t447 * t456);
+        let t469: f64 = s.big_omega[2] * t462 - s.big_omega[0] * t464
+            - (t443 * t451 + t445 * t454 + t447 * t457);
+        let t470: f64 = s.big_omega[0] * t463 - s.big_omega[1] * t462
+            - (t443 * t452 + t445 * t455 + t447 * t458);
+        let t471: f64 = s.big_omega[1] * t22 - s.big_omega[2] * t21
             - (gains.k_r * t459 + gains.k_big_omega * t465);
-        let t472: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
+        let t472: f64 = s.big_omega[2] * t20 - s.big_omega[0] * t22
             - (gains.k_r * t460 + gains.k_big_omega * t466);
-        let code: Real = t448;
+        let t473: f64 = s.big_omega[0] * t21 - s.big_omega[1] * t20
+            - (gains.k_r * t461 + gains.k_big_omega * t467);
+        let code: Real = t449;
         Control {
             f: -t76,
             moment: [
-                t470 - (k[0] * t467 + k[1] * t468 + k[2] * t469),
-                t471 - (k[3] * t467 + k[4] * t468 + k[5] * t469),
-                t472 - (k[6] * t467 + k[7] * t468 + k[8] * t469),
+                t471 - (k[0] * t468 + k[1] * t469 + k[2] * t470),
+                t472 - (k[3] * t468 + k[4] * t469 + k[5] * t470),
+                t473 - (k[6] * t468 + k[7] * t469 + k[8] * t470),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -8757,11 +8762,11 @@ impl Model {
             a: [t74, t75, t59],
             a_dot: [t174, t175, t159],
             a_ddot: [t302, t303, t287],
-            r_c: [[t418, t420, t422], [t424, t426, t428], [t430, t432, t434]],
-            big_omega_c: [t436, t438, t440],
-            big_omega_c_dot: [t442, t444, t446],
-            e_r: [t458, t459, t460],
-            e_big_omega: [t464, t465, t466],
+            r_c: [[t419, t421, t423], [t425, t427, t429], [t431, t433, t435]],
+            big_omega_c: [t437, t439, t441],
+            big_omega_c_dot: [t443, t445, t447],
+            e_r: [t459, t460, t461],
+            e_big_omega: [t465, t466, t467],
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

@@ -29,9 +29,9 @@
 //   forward_dynamics: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 //   jacobians: add 356, div 22, mul 3305, neg 115, select 40, sub 1515 (5353 ops)
 //   linearize: add 860, div 22, mul 4484, neg 118, select 40, sub 1787 (7311 ops)
-//   control: add 642, div 8, mul 1242, neg 21, select 32, sqrt 2, sub 314 (2261 ops)
+//   control: add 644, div 8, mul 1246, neg 23, select 34, sqrt 2, sub 314 (2271 ops)
 //   flat_map: add 1574, div 10, mul 4777, neg 19, select 30, sqrt 10, sub 2303 (8723 ops)
-//   track: add 675, div 8, mul 1260, neg 17, select 32, sqrt 2, sub 384 (2378 ops)
+//   track: add 677, div 8, mul 1264, neg 19, select 34, sqrt 2, sub 384 (2388 ops)
 //   forward_dynamics_batch: add 60, div 6, mul 251, neg 3, sub 85 (405 ops)
 
 pub use crate::runtime::f64::{Half, Lanes, HALF, LANES};
@@ -480,9 +480,10 @@ pub struct Target {
 pub enum ControlStatus {
     /// Normal operation.
     Ok,
-    /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+    /// `|A|` below `1e-6 M00 g` (or zero): attitude held (`R_c = R`), body rate damped.
     ThrustDegenerate,
-    /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+    /// `b1d` along `b3c` (`|b3c x b1d| < 1e-6 |b1d|`, or zero), the flat map's floor:
+    /// attitude held, body rate damped.
     HeadingDegenerate,
 }
 /// Controller outputs and the intermediate values of Section IV.
@@ -12217,77 +12218,79 @@ impl Model {
             - (-(t460 * t484 + t436 * t528) - (t464 * t485 + t437 * t531) - (t468 * t486 + t438 * t534));
         let t540: f64 = t535 + t444 * t528 + (t536 + t445 * t531) + (t537 + t446 * t534)
             - (t535 + t447 * t521 + (t536 + t448 * t523) + (t537 + t449 * t525));
-        let t541: f64 = t434 - k[53];
-        let t542: f64 = t442 - 1e-12;
-        let t543: f64 = if t542 >= 0.0 { t447 } else { s.r[0][0] };
-        let t544: f64 = if t541 >= 0.0 { t543 } else { s.r[0][0] };
-        let t545: f64 = if t542 >= 0.0 { t444 } else { s.r[0][1] };
-        let t546: f64 = if t541 >= 0.0 { t545 } else { s.r[0][1] };
-        let t547: f64 = if t542 >= 0.0 { -t436 } else { s.r[0][2] };
-        let t548: f64 = if t541 >= 0.0 { t547 } else { s.r[0][2] };
-        let t549: f64 = if t542 >= 0.0 { t448 } else { s.r[1][0] };
-        let t550: f64 = if t541 >= 0.0 { t549 } else { s.r[1][0] };
-        let t551: f64 = if t542 >= 0.0 { t445 } else { s.r[1][1] };
-        let t552: f64 = if t541 >= 0.0 { t551 } else { s.r[1][1] };
-        let t553: f64 = if t542 >= 0.0 { -t437 } else { s.r[1][2] };
-        let t554: f64 = if t541 >= 0.0 { t553 } else { s.r[1][2] };
-        let t555: f64 = if t542 >= 0.0 { t449 } else { s.r[2][0] };
-        let t556: f64 = if t541 >= 0.0 { t555 } else { s.r[2][0] };
-        let t557: f64 = if t542 >= 0.0 { t446 } else { s.r[2][1] };
-        let t558: f64 = if t541 >= 0.0 { t557 } else { s.r[2][1] };
-        let t559: f64 = if t542 >= 0.0 { -t438 } else { s.r[2][2] };
-        let t560: f64 = if t541 >= 0.0 { t559 } else { s.r[2][2] };
-        let t561: f64 = if t542 >= 0.0 { t487 } else { 0.0 };
-        let t562: f64 = if t541 >= 0.0 { t561 } else { 0.0 };
-        let t563: f64 = if t542 >= 0.0 { t488 } else { 0.0 };
-        let t564: f64 = if t541 >= 0.0 { t563 } else { 0.0 };
-        let t565: f64 = if t542 >= 0.0 { t489 } else { 0.0 };
-        let t566: f64 = if t541 >= 0.0 { t565 } else { 0.0 };
-        let t567: f64 = if t542 >= 0.0 { 0.5 * t538 } else { 0.0 };
-        let t568: f64 = if t541 >= 0.0 { t567 } else { 0.0 };
-        let t569: f64 = if t542 >= 0.0 { 0.5 * t539 } else { 0.0 };
-        let t570: f64 = if t541 >= 0.0 { t569 } else { 0.0 };
-        let t571: f64 = if t542 >= 0.0 { 0.5 * t540 } else { 0.0 };
-        let t572: f64 = if t541 >= 0.0 { t571 } else { 0.0 };
-        let t573: f64 = if t542 >= 0.0 { 0.0 } else { 2.0 };
-        let t574: f64 = if t541 >= 0.0 { t573 } else { 1.0 };
-        let t575: f64 = s.r[0][0] * t544 + s.r[1][0] * t550 + s.r[2][0] * t556;
-        let t576: f64 = s.r[0][1] * t544 + s.r[1][1] * t550 + s.r[2][1] * t556;
-        let t577: f64 = s.r[0][2] * t544 + s.r[1][2] * t550 + s.r[2][2] * t556;
-        let t578: f64 = s.r[0][0] * t546 + s.r[1][0] * t552 + s.r[2][0] * t558;
-        let t579: f64 = s.r[0][1] * t546 + s.r[1][1] * t552 + s.r[2][1] * t558;
-        let t580: f64 = s.r[0][2] * t546 + s.r[1][2] * t552 + s.r[2][2] * t558;
-        let t581: f64 = s.r[0][0] * t548 + s.r[1][0] * t554 + s.r[2][0] * t560;
-        let t582: f64 = s.r[0][1] * t548 + s.r[1][1] * t554 + s.r[2][1] * t560;
-        let t583: f64 = s.r[0][2] * t548 + s.r[1][2] * t554 + s.r[2][2] * t560;
-        let t584: f64 = 0.5 * (t582 - t580);
-        let t585: f64 = 0.5 * (t577 - t581);
-        let t586: f64 = 0.5 * (t578 - t576);
-        let t587: f64 = t562 * t575 + t564 * t578 + t566 * t581;
-        let t588: f64 = t562 * t576 + t564 * t579 + t566 * t582;
-        let t589: f64 = t562 * t577 + t564 * t580 + t566 * t583;
-        let t590: f64 = s.big_omega[0] - t587;
-        let t591: f64 = s.big_omega[1] - t588;
-        let t592: f64 = s.big_omega[2] - t589;
-        let t593: f64 = s.big_omega[1] * t589 - s.big_omega[2] * t588
-            - (t568 * t575 + t570 * t578 + t572 * t581);
-        let t594: f64 = s.big_omega[2] * t587 - s.big_omega[0] * t589
-            - (t568 * t576 + t570 * t579 + t572 * t582);
-        let t595: f64 = s.big_omega[0] * t588 - s.big_omega[1] * t587
-            - (t568 * t577 + t570 * t580 + t572 * t583);
-        let t596: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
-            - (gains.k_r * t584 + gains.k_big_omega * t590);
-        let t597: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
+        let t541: f64 = if -t434 >= 0.0 { -1.0 } else { t434 - k[53] };
+        let t542: f64 = target.b1d[0] * target.b1d[0] + target.b1d[1] * target.b1d[1]
+            + target.b1d[2] * target.b1d[2];
+        let t543: f64 = if -t442 >= 0.0 { -1.0 } else { t442 - 1e-12 * t542 };
+        let t544: f64 = if t543 >= 0.0 { t447 } else { s.r[0][0] };
+        let t545: f64 = if t541 >= 0.0 { t544 } else { s.r[0][0] };
+        let t546: f64 = if t543 >= 0.0 { t444 } else { s.r[0][1] };
+        let t547: f64 = if t541 >= 0.0 { t546 } else { s.r[0][1] };
+        let t548: f64 = if t543 >= 0.0 { -t436 } else { s.r[0][2] };
+        let t549: f64 = if t541 >= 0.0 { t548 } else { s.r[0][2] };
+        let t550: f64 = if t543 >= 0.0 { t448 } else { s.r[1][0] };
+        let t551: f64 = if t541 >= 0.0 { t550 } else { s.r[1][0] };
+        let t552: f64 = if t543 >= 0.0 { t445 } else { s.r[1][1] };
+        let t553: f64 = if t541 >= 0.0 { t552 } else { s.r[1][1] };
+        let t554: f64 = if t543 >= 0.0 { -t437 } else { s.r[1][2] };
+        let t555: f64 = if t541 >= 0.0 { t554 } else { s.r[1][2] };
+        let t556: f64 = if t543 >= 0.0 { t449 } else { s.r[2][0] };
+        let t557: f64 = if t541 >= 0.0 { t556 } else { s.r[2][0] };
+        let t558: f64 = if t543 >= 0.0 { t446 } else { s.r[2][1] };
+        let t559: f64 = if t541 >= 0.0 { t558 } else { s.r[2][1] };
+        let t560: f64 = if t543 >= 0.0 { -t438 } else { s.r[2][2] };
+        let t561: f64 = if t541 >= 0.0 { t560 } else { s.r[2][2] };
+        let t562: f64 = if t543 >= 0.0 { t487 } else { 0.0 };
+        let t563: f64 = if t541 >= 0.0 { t562 } else { 0.0 };
+        let t564: f64 = if t543 >= 0.0 { t488 } else { 0.0 };
+        let t565: f64 = if t541 >= 0.0 { t564 } else { 0.0 };
+        let t566: f64 = if t543 >= 0.0 { t489 } else { 0.0 };
+        let t567: f64 = if t541 >= 0.0 { t566 } else { 0.0 };
+        let t568: f64 = if t543 >= 0.0 { 0.5 * t538 } else { 0.0 };
+        let t569: f64 = if t541 >= 0.0 { t568 } else { 0.0 };
+        let t570: f64 = if t543 >= 0.0 { 0.5 * t539 } else { 0.0 };
+        let t571: f64 = if t541 >= 0.0 { t570 } else { 0.0 };
+        let t572: f64 = if t543 >= 0.0 { 0.5 * t540 } else { 0.0 };
+        let t573: f64 = if t541 >= 0.0 { t572 } else { 0.0 };
+        let t574: f64 = if t543 >= 0.0 { 0.0 } else { 2.0 };
+        let t575: f64 = if t541 >= 0.0 { t574 } else { 1.0 };
+        let t576: f64 = s.r[0][0] * t545 + s.r[1][0] * t551 + s.r[2][0] * t557;
+        let t577: f64 = s.r[0][1] * t545 + s.r[1][1] * t551 + s.r[2][1] * t557;
+        let t578: f64 = s.r[0][2] * t545 + s.r[1][2] * t551 + s.r[2][2] * t557;
+        let t579: f64 = s.r[0][0] * t547 + s.r[1][0] * t553 + s.r[2][0] * t559;
+        let t580: f64 = s.r[0][1] * t547 + s.r[1][1] * t553 + s.r[2][1] * t559;
+        let t581: f64 = s.r[0][2] * t547 + s.r[1][2] * t553 + s.r[2][2] * t559;
+        let t582: f64 = s.r[0][0] * t549 + s.r[1][0] * t555 + s.r[2][0] * t561;
+        let t583: f64 = s.r[0][1] * t549 + s.r[1][1] * t555 + s.r[2][1] * t561;
+        let t584: f64 = s.r[0][2] * t549 + s.r[1][2] * t555 + s.r[2][2] * t561;
+        let t585: f64 = 0.5 * (t583 - t581);
+        let t586: f64 = 0.5 * (t578 - t582);
+        let t587: f64 = 0.5 * (t579 - t577);
+        let t588: f64 = t563 * t576 + t565 * t579 + t567 * t582;
+        let t589: f64 = t563 * t577 + t565 * t580 + t567 * t583;
+        let t590: f64 = t563 * t578 + t565 * t581 + t567 * t584;
+        let t591: f64 = s.big_omega[0] - t588;
+        let t592: f64 = s.big_omega[1] - t589;
+        let t593: f64 = s.big_omega[2] - t590;
+        let t594: f64 = s.big_omega[1] * t590 - s.big_omega[2] * t589
+            - (t569 * t576 + t571 * t579 + t573 * t582);
+        let t595: f64 = s.big_omega[2] * t588 - s.big_omega[0] * t590
+            - (t569 * t577 + t571 * t580 + t573 * t583);
+        let t596: f64 = s.big_omega[0] * t589 - s.big_omega[1] * t588
+            - (t569 * t578 + t571 * t581 + t573 * t584);
+        let t597: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
             - (gains.k_r * t585 + gains.k_big_omega * t591);
-        let t598: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
+        let t598: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
             - (gains.k_r * t586 + gains.k_big_omega * t592);
-        let code: Real = t574;
+        let t599: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
+            - (gains.k_r * t587 + gains.k_big_omega * t593);
+        let code: Real = t575;
         Control {
             f: -t71,
             moment: [
-                t596 - (k[0] * t593 + k[1] * t594 + k[2] * t595),
-                t597 - (k[3] * t593 + k[4] * t594 + k[5] * t595),
-                t598 - (k[6] * t593 + k[7] * t594 + k[8] * t595),
+                t597 - (k[0] * t594 + k[1] * t595 + k[2] * t596),
+                t598 - (k[3] * t594 + k[4] * t595 + k[5] * t596),
+                t599 - (k[6] * t594 + k[7] * t595 + k[8] * t596),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -12299,11 +12302,11 @@ impl Model {
             a: [t69, t70, t36],
             a_dot: [t209, t210, -t186],
             a_ddot: [t432, t433, -t375],
-            r_c: [[t544, t546, t548], [t550, t552, t554], [t556, t558, t560]],
-            big_omega_c: [t562, t564, t566],
-            big_omega_c_dot: [t568, t570, t572],
-            e_r: [t584, t585, t586],
-            e_big_omega: [t590, t591, t592],
+            r_c: [[t545, t547, t549], [t551, t553, t555], [t557, t559, t561]],
+            big_omega_c: [t563, t565, t567],
+            big_omega_c_dot: [t569, t571, t573],
+            e_r: [t585, t586, t587],
+            e_big_omega: [t591, t592, t593],
         }
     }
     /// The flat map (docs/trajectory-json.md): the state on the trajectory, the inputs,
@@ -14080,17 +14083,17 @@ impl Model {
             + (t1307 * t1314 - t1305 * t1316 + (jets.b1d[1][0] * t1310 - jets.b1d[1][2] * t1308));
         let t1325: f64 = jets.b1d[0][1] * t1311 - jets.b1d[0][0] * t1312
             + (t1305 * t1315 - t1306 * t1314 + (jets.b1d[1][1] * t1308 - jets.b1d[1][0] * t1309));
-        let t1326: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
-            + jets.b1d[0][2] * jets.b1d[0][2];
-        let t1327: f64 = t1317 * t1317 + t1318 * t1318 + t1319 * t1319;
-        let t1328: f64 = t1320 * t1320 + t1321 * t1321 + t1322 * t1322
+        let t1326: f64 = t1317 * t1317 + t1318 * t1318 + t1319 * t1319;
+        let t1327: f64 = t1320 * t1320 + t1321 * t1321 + t1322 * t1322
             + 2.0 * (t1317 * t1323 + t1318 * t1324 + t1319 * t1325);
-        let t1329: f64 = if -t1327 >= 0.0 { -1.0 } else { t1327 - 1e-12 * t1326 };
-        let t1330: f64 = if t1329 >= 0.0 { sqrt(t1327) } else { 1.0 };
+        let t1328: f64 = jets.b1d[0][0] * jets.b1d[0][0] + jets.b1d[0][1] * jets.b1d[0][1]
+            + jets.b1d[0][2] * jets.b1d[0][2];
+        let t1329: f64 = if -t1326 >= 0.0 { -1.0 } else { t1326 - 1e-12 * t1328 };
+        let t1330: f64 = if t1329 >= 0.0 { sqrt(t1326) } else { 1.0 };
         let t1331: f64 = 1.0 / t1330;
         let t1332: f64 = 0.5 * t1331;
         let t1333: f64 = 2.0 * (t1317 * t1320 + t1318 * t1321 + t1319 * t1322) * t1332;
-        let t1334: f64 = t1332 * (t1328 - t1333 * t1333);
+        let t1334: f64 = t1332 * (t1327 - t1333 * t1333);
         let t1335: f64 = t1317 * t1331;
         let t1336: f64 = t1318 * t1331;
         let t1337: f64 = t1319 * t1331;
@@ -15049,77 +15052,79 @@ impl Model {
             - (-(t505 * t529 + t481 * t577) - (t509 * t530 + t482 * t580) - (t513 * t531 + t483 * t583));
         let t589: f64 = t584 + t489 * t577 + (t585 + t490 * t580) + (t586 + t491 * t583)
             - (t584 + t492 * t570 + (t585 + t493 * t572) + (t586 + t494 * t574));
-        let t590: f64 = t479 - k[53];
-        let t591: f64 = t487 - 1e-12;
-        let t592: f64 = if t591 >= 0.0 { t492 } else { s.r[0][0] };
-        let t593: f64 = if t590 >= 0.0 { t592 } else { s.r[0][0] };
-        let t594: f64 = if t591 >= 0.0 { t489 } else { s.r[0][1] };
-        let t595: f64 = if t590 >= 0.0 { t594 } else { s.r[0][1] };
-        let t596: f64 = if t591 >= 0.0 { -t481 } else { s.r[0][2] };
-        let t597: f64 = if t590 >= 0.0 { t596 } else { s.r[0][2] };
-        let t598: f64 = if t591 >= 0.0 { t493 } else { s.r[1][0] };
-        let t599: f64 = if t590 >= 0.0 { t598 } else { s.r[1][0] };
-        let t600: f64 = if t591 >= 0.0 { t490 } else { s.r[1][1] };
-        let t601: f64 = if t590 >= 0.0 { t600 } else { s.r[1][1] };
-        let t602: f64 = if t591 >= 0.0 { -t482 } else { s.r[1][2] };
-        let t603: f64 = if t590 >= 0.0 { t602 } else { s.r[1][2] };
-        let t604: f64 = if t591 >= 0.0 { t494 } else { s.r[2][0] };
-        let t605: f64 = if t590 >= 0.0 { t604 } else { s.r[2][0] };
-        let t606: f64 = if t591 >= 0.0 { t491 } else { s.r[2][1] };
-        let t607: f64 = if t590 >= 0.0 { t606 } else { s.r[2][1] };
-        let t608: f64 = if t591 >= 0.0 { -t483 } else { s.r[2][2] };
-        let t609: f64 = if t590 >= 0.0 { t608 } else { s.r[2][2] };
-        let t610: f64 = if t591 >= 0.0 { t532 } else { 0.0 };
-        let t611: f64 = if t590 >= 0.0 { t610 } else { 0.0 };
-        let t612: f64 = if t591 >= 0.0 { t533 } else { 0.0 };
-        let t613: f64 = if t590 >= 0.0 { t612 } else { 0.0 };
-        let t614: f64 = if t591 >= 0.0 { t534 } else { 0.0 };
-        let t615: f64 = if t590 >= 0.0 { t614 } else { 0.0 };
-        let t616: f64 = if t591 >= 0.0 { 0.5 * t587 } else { 0.0 };
-        let t617: f64 = if t590 >= 0.0 { t616 } else { 0.0 };
-        let t618: f64 = if t591 >= 0.0 { 0.5 * t588 } else { 0.0 };
-        let t619: f64 = if t590 >= 0.0 { t618 } else { 0.0 };
-        let t620: f64 = if t591 >= 0.0 { 0.5 * t589 } else { 0.0 };
-        let t621: f64 = if t590 >= 0.0 { t620 } else { 0.0 };
-        let t622: f64 = if t591 >= 0.0 { 0.0 } else { 2.0 };
-        let t623: f64 = if t590 >= 0.0 { t622 } else { 1.0 };
-        let t624: f64 = s.r[0][0] * t593 + s.r[1][0] * t599 + s.r[2][0] * t605;
-        let t625: f64 = s.r[0][1] * t593 + s.r[1][1] * t599 + s.r[2][1] * t605;
-        let t626: f64 = s.r[0][2] * t593 + s.r[1][2] * t599 + s.r[2][2] * t605;
-        let t627: f64 = s.r[0][0] * t595 + s.r[1][0] * t601 + s.r[2][0] * t607;
-        let t628: f64 = s.r[0][1] * t595 + s.r[1][1] * t601 + s.r[2][1] * t607;
-        let t629: f64 = s.r[0][2] * t595 + s.r[1][2] * t601 + s.r[2][2] * t607;
-        let t630: f64 = s.r[0][0] * t597 + s.r[1][0] * t603 + s.r[2][0] * t609;
-        let t631: f64 = s.r[0][1] * t597 + s.r[1][1] * t603 + s.r[2][1] * t609;
-        let t632: f64 = s.r[0][2] * t597 + s.r[1][2] * t603 + s.r[2][2] * t609;
-        let t633: f64 = 0.5 * (t631 - t629);
-        let t634: f64 = 0.5 * (t626 - t630);
-        let t635: f64 = 0.5 * (t627 - t625);
-        let t636: f64 = t611 * t624 + t613 * t627 + t615 * t630;
-        let t637: f64 = t611 * t625 + t613 * t628 + t615 * t631;
-        let t638: f64 = t611 * t626 + t613 * t629 + t615 * t632;
-        let t639: f64 = s.big_omega[0] - t636;
-        let t640: f64 = s.big_omega[1] - t637;
-        let t641: f64 = s.big_omega[2] - t638;
-        let t642: f64 = s.big_omega[1] * t638 - s.big_omega[2] * t637
-            - (t617 * t624 + t619 * t627 + t621 * t630);
-        let t643: f64 = s.big_omega[2] * t636 - s.big_omega[0] * t638
-            - (t617 * t625 + t619 * t628 + t621 * t631);
-        let t644: f64 = s.big_omega[0] * t637 - s.big_omega[1] * t636
-            - (t617 * t626 + t619 * t629 + t621 * t632);
-        let t645: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
-            - (gains.k_r * t633 + gains.k_big_omega * t639);
-        let t646: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
+        let t590: f64 = if -t479 >= 0.0 { -1.0 } else { t479 - k[53] };
+        let t591: f64 = reference.b1d[0][0] * reference.b1d[0][0]
+            + reference.b1d[0][1] * reference.b1d[0][1] + reference.b1d[0][2] * reference.b1d[0][2];
+        let t592: f64 = if -t487 >= 0.0 { -1.0 } else { t487 - 1e-12 * t591 };
+        let t593: f64 = if t592 >= 0.0 { t492 } else { s.r[0][0] };
+        let t594: f64 = if t590 >= 0.0 { t593 } else { s.r[0][0] };
+        let t595: f64 = if t592 >= 0.0 { t489 } else { s.r[0][1] };
+        let t596: f64 = if t590 >= 0.0 { t595 } else { s.r[0][1] };
+        let t597: f64 = if t592 >= 0.0 { -t481 } else { s.r[0][2] };
+        let t598: f64 = if t590 >= 0.0 { t597 } else { s.r[0][2] };
+        let t599: f64 = if t592 >= 0.0 { t493 } else { s.r[1][0] };
+        let t600: f64 = if t590 >= 0.0 { t599 } else { s.r[1][0] };
+        let t601: f64 = if t592 >= 0.0 { t490 } else { s.r[1][1] };
+        let t602: f64 = if t590 >= 0.0 { t601 } else { s.r[1][1] };
+        let t603: f64 = if t592 >= 0.0 { -t482 } else { s.r[1][2] };
+        let t604: f64 = if t590 >= 0.0 { t603 } else { s.r[1][2] };
+        let t605: f64 = if t592 >= 0.0 { t494 } else { s.r[2][0] };
+        let t606: f64 = if t590 >= 0.0 { t605 } else { s.r[2][0] };
+        let t607: f64 = if t592 >= 0.0 { t491 } else { s.r[2][1] };
+        let t608: f64 = if t590 >= 0.0 { t607 } else { s.r[2][1] };
+        let t609: f64 = if t592 >= 0.0 { -t483 } else { s.r[2][2] };
+        let t610: f64 = if t590 >= 0.0 { t609 } else { s.r[2][2] };
+        let t611: f64 = if t592 >= 0.0 { t532 } else { 0.0 };
+        let t612: f64 = if t590 >= 0.0 { t611 } else { 0.0 };
+        let t613: f64 = if t592 >= 0.0 { t533 } else { 0.0 };
+        let t614: f64 = if t590 >= 0.0 { t613 } else { 0.0 };
+        let t615: f64 = if t592 >= 0.0 { t534 } else { 0.0 };
+        let t616: f64 = if t590 >= 0.0 { t615 } else { 0.0 };
+        let t617: f64 = if t592 >= 0.0 { 0.5 * t587 } else { 0.0 };
+        let t618: f64 = if t590 >= 0.0 { t617 } else { 0.0 };
+        let t619: f64 = if t592 >= 0.0 { 0.5 * t588 } else { 0.0 };
+        let t620: f64 = if t590 >= 0.0 { t619 } else { 0.0 };
+        let t621: f64 = if t592 >= 0.0 { 0.5 * t589 } else { 0.0 };
+        let t622: f64 = if t590 >= 0.0 { t621 } else { 0.0 };
+        let t623: f64 = if t592 >= 0.0 { 0.0 } else { 2.0 };
+        let t624: f64 = if t590 >= 0.0 { t623 } else { 1.0 };
+        let t625: f64 = s.r[0][0] * t594 + s.r[1][0] * t600 + s.r[2][0] * t606;
+        let t626: f64 = s.r[0][1] * t594 + s.r[1][1] * t600 + s.r[2][1] * t606;
+        let t627: f64 = s.r[0][2] * t594 + s.r[1][2] * t600 + s.r[2][2] * t606;
+        let t628: f64 = s.r[0][0] * t596 + s.r[1][0] * t602 + s.r[2][0] * t608;
+        let t629: f64 = s.r[0][1] * t596 + s.r[1][1] * t602 + s.r[2][1] * t608;
+        let t630: f64 = s.r[0][2] * t596 + s.r[1][2] * t602 + s.r[2][2] * t608;
+        let t631: f64 = s.r[0][0] * t598 + s.r[1][0] * t604 + s.r[2][0] * t610;
+        let t632: f64 = s.r[0][1] * t598 + s.r[1][1] * t604 + s.r[2][1] * t610;
+        let t633: f64 = s.r[0][2] * t598 + s.r[1][2] * t604 + s.r[2][2] * t610;
+        let t634: f64 = 0.5 * (t632 - t630);
+        let t635: f64 = 0.5 * (t627 - t631);
+        let t636: f64 = 0.5 * (t628 - t626);
+        let t637: f64 = t612 * t625 + t614 * t628 + t616 * t631;
+        let t638: f64 = t612 * t626 + t614 * t629 + t616 * t632;
+        let t639: f64 = t612 * t627 + t614 * t630 + t616 * t633;
+        let t640: f64 = s.big_omega[0] - t637;
+        let t641: f64 = s.big_omega[1] - t638;
+        let t642: f64 = s.big_omega[2] - t639;
+        let t643: f64 = s.big_omega[1] * t639 - s.big_omega[2] * t638
+            - (t618 * t625 + t620 * t628 + t622 * t631);
+        let t644: f64 = s.big_omega[2] * t637 - s.big_omega[0] * t639
+            - (t618 * t626 + t620 * t629 + t622 * t632);
+        let t645: f64 = s.big_omega[0] * t638 - s.big_omega[1] * t637
+            - (t618 * t627 + t620 * t630 + t622 * t633);
+        let t646: f64 = s.big_omega[1] * t35 - s.big_omega[2] * t34
             - (gains.k_r * t634 + gains.k_big_omega * t640);
-        let t647: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
+        let t647: f64 = s.big_omega[2] * t33 - s.big_omega[0] * t35
             - (gains.k_r * t635 + gains.k_big_omega * t641);
-        let code: Real = t623;
+        let t648: f64 = s.big_omega[0] * t34 - s.big_omega[1] * t33
+            - (gains.k_r * t636 + gains.k_big_omega * t642);
+        let code: Real = t624;
         Control {
             f: -t120,
             moment: [
-                t645 - (k[0] * t642 + k[1] * t643 + k[2] * t644),
-                t646 - (k[3] * t642 + k[4] * t643 + k[5] * t644),
-                t647 - (k[6] * t642 + k[7] * t643 + k[8] * t644),
+                t646 - (k[0] * t643 + k[1] * t644 + k[2] * t645),
+                t647 - (k[3] * t643 + k[4] * t644 + k[5] * t645),
+                t648 - (k[6] * t643 + k[7] * t644 + k[8] * t645),
             ],
             status: if code >= 1.5 {
                 ControlStatus::HeadingDegenerate
@@ -15131,11 +15136,11 @@ impl Model {
             a: [t118, t119, t93],
             a_dot: [t275, t276, t250],
             a_ddot: [t477, t478, t454],
-            r_c: [[t593, t595, t597], [t599, t601, t603], [t605, t607, t609]],
-            big_omega_c: [t611, t613, t615],
-            big_omega_c_dot: [t617, t619, t621],
-            e_r: [t633, t634, t635],
-            e_big_omega: [t639, t640, t641],
+            r_c: [[t594, t596, t598], [t600, t602, t604], [t606, t608, t610]],
+            big_omega_c: [t612, t614, t616],
+            big_omega_c_dot: [t618, t620, t622],
+            e_r: [t634, t635, t636],
+            e_big_omega: [t640, t641, t642],
         }
     }
     /// The batch form of this model: each precomputed quantity splatted into [`Lanes`]

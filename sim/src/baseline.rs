@@ -28,7 +28,7 @@ use crate::command::{Command, CommandStatus};
 
 /// Ratio `|A| / (M00 g)` below which the thrust direction is undefined (as in the generated code).
 pub const MIN_THRUST_RATIO: f64 = 1e-6;
-/// `|b3c x b1d|` below which the heading is undefined (as in the generated code).
+/// `|b3c x b1d| / |b1d|` below which the heading is undefined (as in the generated code).
 pub const MIN_HEADING_SINE: f64 = 1e-6;
 
 /// A unit vector `a / |a|` and its first two time derivatives from those of `a`.
@@ -85,13 +85,13 @@ pub fn control(
             status,
         }
     };
-    if a.norm() < MIN_THRUST_RATIO * m00 * g {
+    if a.norm() < MIN_THRUST_RATIO * m00 * g || a.norm() == 0.0 {
         return fallback(CommandStatus::ThrustDegenerate);
     }
     let (u, u_dot, u_ddot) = unit_derivatives(&a, &a_dot, &a_ddot);
     let (b3c, b3c_dot, b3c_ddot) = (-u, -u_dot, -u_ddot);
     let c = b3c.cross(b1d);
-    if c.norm() < MIN_HEADING_SINE {
+    if c.norm() < MIN_HEADING_SINE * b1d.norm() || c.norm() == 0.0 {
         return fallback(CommandStatus::HeadingDegenerate);
     }
     let (b2c, b2c_dot, b2c_ddot) = unit_derivatives(&c, &b3c_dot.cross(b1d), &b3c_ddot.cross(b1d));

@@ -26,7 +26,7 @@ pub enum ControlError {
     /// `|A|` is (nearly) zero: no thrust direction.
     #[error("the ideal force A vanishes (|A| = {0:e}): no thrust direction")]
     ThrustDegenerate(f64),
-    /// `b1d` is (nearly) parallel to `b3c`: no heading.
+    /// `b1d` is (nearly) parallel to `b3c`, or zero: no heading.
     #[error("b1d is parallel to b3c (|b3c x b1d| = {0:e}): no heading")]
     HeadingDegenerate(f64),
     /// The reference dynamics failed along the feed-forward integration.
@@ -87,19 +87,24 @@ pub fn ideal_force(
     -m00 * p.g * e3 + du
 }
 
-/// `R_c = [-hat(b3c)^2 b1d / |.|, hat(b3c) b1d / |.|, b3c]` with `b3c = -A / |A|`, as printed.
+/// Relative floor of the degeneracies of the commanded attitude: `|A| < 1e-6 M00 g` and
+/// `|b3c x b1d| < 1e-6 |b1d|` (a zero norm whatever the floor), the flat map's convention.
+pub const DEGENERACY: f64 = 1e-6;
+
+/// `R_c = [-hat(b3c)^2 b1d / |.|, hat(b3c) b1d / |.|, b3c]` with `b3c = -A / |A|`, as printed;
+/// refused when `|A| < a_min` or `|b3c x b1d| < DEGENERACY |b1d|` (or either is zero).
 pub fn commanded_attitude(
     a: &Vector3<f64>,
     b1d: &Vector3<f64>,
     a_min: f64,
 ) -> Result<Matrix3<f64>, ControlError> {
-    if a.norm() <= a_min {
+    if a.norm() < a_min || a.norm() == 0.0 {
         return Err(ControlError::ThrustDegenerate(a.norm()));
     }
     let b3 = -a / a.norm();
     let h = hat(&b3);
     let b2 = h * b1d;
-    if b2.norm() <= 1e-6 {
+    if b2.norm() < DEGENERACY * b1d.norm() || b2.norm() == 0.0 {
         return Err(ControlError::HeadingDegenerate(b2.norm()));
     }
     let b1 = -(h * h) * b1d;
@@ -172,7 +177,7 @@ pub fn control(
     form: LinkFeedback,
 ) -> Result<Command, ControlError> {
     let m00 = p.m + p.mi.iter().sum::<f64>();
-    let a_min = 1e-6 * m00 * p.g;
+    let a_min = DEGENERACY * m00 * p.g;
     let a = ideal_force(p, gains, x_d, s, form);
     let r_c = commanded_attitude(&a, b1d, a_min)?;
     let log_at = |t: f64| -> Result<Vector3<f64>, ControlError> {

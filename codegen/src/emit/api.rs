@@ -252,9 +252,10 @@ fn control_types() -> TokenStream {
         pub enum ControlStatus {
             /// Normal operation.
             Ok,
-            /// `|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.
+            /// `|A|` below `1e-6 M00 g` (or zero): attitude held (`R_c = R`), body rate damped.
             ThrustDegenerate,
-            /// `b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.
+            /// `b1d` along `b3c` (`|b3c x b1d| < 1e-6 |b1d|`, or zero), the flat map's floor:
+            /// attitude held, body rate damped.
             HeadingDegenerate,
         }
 
