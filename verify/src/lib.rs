@@ -9,7 +9,7 @@
 //!
 //! - the model: [`model`] (types), [`dense`] (eq. (ELwm), the reference), [`newton_euler`] (the
 //!   tension formulation), [`energy`], [`ambient`] (the flow in ambient coordinates), [`control`]
-//!   (the reference controller);
+//!   (the reference controller), [`tracking`] (the reference tracking controller);
 //! - the case-JSON format: [`case`] (`text`, `document`, `validation`, `json`, `results`,
 //!   `flat`);
 //! - payload trajectories and headings (`trajectory-json.md`): [`trajectory`], and the
@@ -57,6 +57,7 @@
 //! lqr              -> case::text case::validation linear::error linear::feedback linear::json
 //!                     linear::prop2 linear::spectra
 //! control          -> ambient chart dense linear::feedback model
+//! tracking         -> ambient chart control dense flat linear::feedback model numdiff
 //! gains            -> linear::error linear::feedback linear::pbh linear::prop2 linear::spectra
 //!                     lqr model
 //! strategies       -> chart linear::prop2 model
@@ -77,8 +78,8 @@
 //! checks::simulator -> ambient chart checks::row dense model
 //! checks::flat     -> ambient case::json chart checks::control checks::row checks::subject dense
 //!                     flat linear::feedback linear::prop2 model numdiff strategies trajectory
-//! checks::tracking -> chart checks::control checks::flat checks::row checks::subject flat
-//!                     linear::feedback model
+//! checks::tracking -> chart checks::control checks::dynamics checks::flat checks::row
+//!                     checks::subject flat linear::feedback model tracking
 //! checks::plan     -> chart checks::flat checks::row checks::subject flat model numdiff
 //!                     strategies trajectory waypoints
 //! checks::suite    -> case::json checks::dynamics checks::energy checks::jacobians
@@ -105,6 +106,7 @@ pub mod newton_euler;
 pub mod numdiff;
 #[cfg(feature = "strategies")]
 pub mod strategies;
+pub mod tracking;
 pub mod trajectory;
 pub mod waypoints;
 

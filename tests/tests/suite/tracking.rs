@@ -9,7 +9,8 @@ use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat, GeneratedFlatF32,
 use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
-    check_f32_tracking, check_tracking, CheckRow, ControlOutput, FlatSubject, TrackingCase,
+    check_f32_tracking, check_tracking, rounding_tolerance, CheckRow, ControlOutput, FlatSubject,
+    TrackingCase,
 };
 use quadcable_verify::linear::{AttitudeGains, Gains};
 use quadcable_verify::{Params, State};
@@ -27,7 +28,7 @@ fn row<'a>(rows: &'a [CheckRow], name: &str) -> &'a CheckRow {
 fn every_committed_tracking_controller_obeys_the_laws() {
     for &n in AVAILABLE_LINKS {
         let rows = check_tracking(&GeneratedFlat { n }, &GeneratedControl { n }, CASES, SEED);
-        assert_eq!(rows.len(), 5);
+        assert_eq!(rows.len(), 7);
         for r in &rows {
             eprintln!(
                 "n = {} {:<26} cases {:>3} max {:.2e} / tol {:.0e} = {:.1e}",
@@ -106,6 +107,31 @@ fn perturbed_tracking_controllers_are_rejected_by_their_rows() {
             "A_ddot 1e-3 too large",
             "tracking: A_dot, A_ddot",
             |_, _, o| o.a_ddot *= 1.0 + 1e-3,
+        ),
+        // Just above the rounding tolerance of n = 3 (9.3e-13 of M00 g): 1.5 of it.
+        (
+            "f 1.4e-12 M00 g too large",
+            "tracking: reference",
+            |p, _, o| o.f += 1.5 * rounding_tolerance(3) * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
+        (
+            "b3c turned by 1.4e-12 rad",
+            "tracking: reference",
+            |_, _, o| {
+                o.r_c *= quadcable_verify::chart::exp_so3(
+                    &(1.5 * rounding_tolerance(3) * nalgebra::Vector3::x()),
+                )
+            },
+        ),
+        (
+            "A_dot 1e-9 M00 g/s too large",
+            "tracking: reference rates",
+            |p, _, o| o.a_dot.x += 1e-9 * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
+        (
+            "Omega_c_dot 1e-6 too large",
+            "tracking: reference rates",
+            |_, _, o| o.omega_c_dot *= 1.0 + 1e-6,
         ),
     ];
     let mut escaped = Vec::new();

@@ -73,11 +73,12 @@ pub use plan::{
     PLAN_DERIVATIVES_TOL, PLAN_FEASIBILITY_TOL, PLAN_SCALING_TOL, PLAN_WAYPOINT_TOL,
 };
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
-pub use row::CheckRow;
+pub use row::{rounding_tolerance, CheckRow};
 pub use simulator::{check_simulator, Simulator};
 pub use subject::{natural_scales, near_folded_cases, sample_cases, FlatSubject, Subject};
 pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};
 pub use tracking::{
-    check_f32_tracking, check_feed_forward, check_tracking, check_tracking_laws,
-    measure_f32_tracking, tracking_cases, TrackingCase, F32_TRACKING_TOL, FEED_FORWARD_TOL,
+    check_f32_tracking, check_feed_forward, check_reference, check_tracking, check_tracking_laws,
+    measure_f32_tracking, reference_errors, tracking_cases, TrackingCase, F32_TRACKING_TOL,
+    FEED_FORWARD_TOL,
 };

@@ -27,6 +27,18 @@ pub struct CheckRow {
     pub failure: Option<String>,
 }
 
+/// The tolerance of a row that compares two evaluations of the same quantities differing by
+/// rounding only (the subject against an independent formulation, or against itself under an
+/// exact symmetry), on natural scales, for `n` links: `1e3 (n + 1) eps` (`eps = 2^-52`). The
+/// model: an output is a sum over the `n` links and the quadrotor, about ten rounded operations
+/// per term on each side (`10 (n + 1)` roundings of at most `eps / 2`, both sides: `10 (n + 1)
+/// eps`), times a cancellation factor, the sum of the terms' magnitudes over the natural scale,
+/// at most 100 in the drawn cases (gains of at most `30 M00 / s^2` on offsets of centimetres,
+/// trajectories within `0.3 g`). Measured errors sit at `1e-16` to `1e-14`.
+pub fn rounding_tolerance(n: usize) -> f64 {
+    1e3 * (n + 1) as f64 * f64::EPSILON
+}
+
 pub(crate) fn case_json(p: &Params, s: &State, u: &Input) -> String {
     let case = Case {
         params: p.clone(),

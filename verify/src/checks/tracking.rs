@@ -24,12 +24,12 @@ use super::control::{
     control_cases, gains_for, law_rows, total_mass, Bounds, ControlCase, ControlOutput,
     ControlStatus, ControlSubject, MIN_FORCE, MIN_HEADING_ANGLE,
 };
+use super::dynamics::DYNAMICS_TOL;
 use super::flat::{flat_cases, FlatCase};
-use super::row::{case_json, CheckRow, Tally};
+use super::row::{case_json, rounding_tolerance, CheckRow, Tally};
 use super::subject::{draw, FlatSubject};
 use crate::chart::exp_so3;
 use crate::flat::{hover_reference, reference_layout, Flat};
-use crate::linear::feedback::Gains;
 use crate::model::{Params, State};
 
 /// `tracking: feed-forward`, relative to `max(|expected|, natural scale)` (rounding only: the
@@ -97,19 +97,6 @@ fn moved(flat: &Flat, o: &Offsets) -> State {
     }
 }
 
-/// The ideal force of the tracking law (the contract's formula) at `s`: only to keep the drawn
-/// cases where the command is defined; the checks judge the subject's own `A`.
-fn force_estimate(p: &Params, gains: &Gains, flat: &Flat, s: &State) -> Vector3<f64> {
-    let r = &flat.reference;
-    let horizontal = |v: Vector3<f64>| Vector3::new(v.x, v.y, 0.0);
-    let mut a = r.a[0] - gains.k_x * (s.x - r.x[0]) - gains.k_v * (s.v - r.x[1]);
-    for i in 0..p.links() {
-        a += gains.k_q[i] * horizontal(s.q[i] - r.q[i][0])
-            + gains.k_omega[i] * horizontal(s.omega[i].cross(&s.q[i]) - r.q[i][1]);
-    }
-    a
-}
-
 /// Deterministic tracking cases for `n` links (module documentation).
 pub fn tracking_cases(n: usize, count: usize, seed: u64) -> Vec<TrackingCase> {
     let flats = flat_cases(n, 4 * count, seed ^ 0x7472_6163_6b00);
@@ -127,7 +114,7 @@ pub fn tracking_cases(n: usize, count: usize, seed: u64) -> Vec<TrackingCase> {
             continue;
         };
         let state = moved(&flat, &o);
-        let a = force_estimate(&fc.params, &gains, &flat, &state);
+        let a = crate::tracking::tracking_force(&gains, &flat.reference, &state);
         let b1d = flat.reference.b1d[0];
         let b3c = -a / a.norm();
         if a.norm() < MIN_FORCE * total_mass(&fc.params) * fc.params.g
@@ -306,8 +293,173 @@ pub fn check_feed_forward(
     )
 }
 
+/// The per-output errors of the subject against the reference tracking controller
+/// ([`crate::tracking::track`]) at one case, each `|subject - reference| / max(|reference|,
+/// natural scale)` with the reference's error estimate on the same scale (zero for the outputs
+/// in closed form): `(name, error, estimate)`.
+pub fn reference_errors(
+    subject: &dyn FlatSubject,
+    c: &TrackingCase,
+) -> Result<Vec<(&'static str, f64, f64)>, String> {
+    let f = &c.flat;
+    let flat = f
+        .independent(f.t)
+        .map_err(|e| format!("independent flat map: {e}"))?;
+    let k = &c.control;
+    let p = &k.params;
+    let got = subject.track(
+        p,
+        &k.gains,
+        &k.att,
+        &reference_layout(&flat.reference),
+        &k.state,
+    )?;
+    if got.status != ControlStatus::Ok {
+        return Err(format!("the subject reports {:?}", got.status));
+    }
+    let want = crate::tracking::track(p, &k.gains, &k.att, &flat.reference, &k.state)
+        .map_err(|e| format!("reference tracking controller: {e}"))?;
+    let fs = total_mass(p) * p.g.max(1.0);
+    let jn = p.j.symmetric_eigenvalues().max();
+    let scaled = |a: &Vector3<f64>, b: &Vector3<f64>, e: &Vector3<f64>, scale: f64| {
+        let s = b.norm().max(scale);
+        ((a - b).norm() / s, e.norm() / s)
+    };
+    let z = Vector3::zeros();
+    let (ddot, ddot_est) = scaled(&got.a_ddot, &want.a_ddot, &want.estimate.0, fs);
+    let (wcd, wcd_est) = scaled(&got.omega_c_dot, &want.omega_c_dot, &want.estimate.1, 1.0);
+    // The moment carries Omega_c_dot's estimate through J R^T R_c.
+    let m_est = jn * want.estimate.1.norm();
+    let (m, _) = scaled(&got.moment, &want.moment, &z, jn);
+    let m_scale = want.moment.norm().max(jn);
+    Ok(vec![
+        ("f", (got.f - want.f).abs() / want.f.abs().max(fs), 0.0),
+        ("A", scaled(&got.a, &want.a, &z, fs).0, 0.0),
+        ("R_c", (got.r_c - want.r_c).norm(), 0.0),
+        ("e_R", scaled(&got.e_r, &want.e_r, &z, 1.0).0, 0.0),
+        ("A_dot", scaled(&got.a_dot, &want.a_dot, &z, fs).0, 0.0),
+        (
+            "Omega_c",
+            scaled(&got.omega_c, &want.omega_c, &z, 1.0).0,
+            0.0,
+        ),
+        (
+            "e_Omega",
+            scaled(&got.e_omega, &want.e_omega, &z, 1.0).0,
+            0.0,
+        ),
+        ("A_ddot", ddot, ddot_est),
+        ("Omega_c_dot", wcd, wcd_est),
+        ("M", m, m_est / m_scale),
+    ])
+}
+
+/// `tracking: reference rates`: the allowance of the outputs in closed form that go through the
+/// dynamics (`A_dot`, `Omega_c`, `e_Omega`) beside rounding: the subject's forward dynamics and
+/// the reference's agree within [`DYNAMICS_TOL`] on natural scales (row `forward_dynamics`), and
+/// `A_dot` carries them as `k_v x_dd + sum_i k_omega_i P q_i''`, so its relative error is at most
+/// `DYNAMICS_TOL (k_v + sum_i k_omega_i / l_i) / M00`, and `Omega_c` (through `A_dot / |A|`) that
+/// times `M00 g / |A|`.
+fn dynamics_allowance(c: &TrackingCase, a: &Vector3<f64>) -> f64 {
+    let (p, g) = (&c.control.params, &c.control.gains);
+    let m00 = total_mass(p);
+    let links: f64 = g.k_omega.iter().zip(&p.li).map(|(k, l)| k / l).sum();
+    let gain = (g.k_v + links) / m00;
+    DYNAMICS_TOL * gain * (m00 * p.g.max(1.0) / a.norm()).max(1.0)
+}
+
+/// `tracking: reference` and `tracking: reference rates`: the subject against the reference
+/// tracking controller [`crate::tracking::track`] (written from the documented law, not from
+/// codegen) at the states off the trajectory of `cases`, about the independent flat map's moving
+/// reference, with the gains drawn per link. The first row compares what is algebra of the
+/// state and the reference (`f`, `A`, `R_c` and so `b3c`, `e_R`) within
+/// [`rounding_tolerance`]; the second the outputs that go through the dynamics or are
+/// differentiated (`A_dot`, `Omega_c`, `e_Omega` in closed form, `A_ddot`, `Omega_c_dot`
+/// numerically, and `M`), each within `8 est + rounding + dynamics` (`est` the reference's
+/// estimate of its numerical derivative, [`dynamics_allowance`]); the metric is the ratio,
+/// tolerance 1.
+pub fn check_reference(subject: &dyn FlatSubject, cases: &[TrackingCase]) -> Vec<CheckRow> {
+    let n = subject.links();
+    let rounding = rounding_tolerance(n);
+    let (mut algebra, mut rates) = (Tally::new(), Tally::new());
+    for c in cases {
+        let describe = |what: &str| {
+            format!(
+                "{what}; gains {:?}, {:?}; t0 = {} s of {:?}, heading {:?}; case (input zero) {}",
+                c.control.gains,
+                c.control.att,
+                c.flat.t,
+                c.flat.trajectory,
+                c.flat.heading,
+                case_json(
+                    &c.control.params,
+                    &c.control.state,
+                    &crate::model::Input {
+                        f: 0.0,
+                        m: Vector3::zeros()
+                    }
+                )
+            )
+        };
+        let errors = match reference_errors(subject, c) {
+            Ok(v) => v,
+            Err(e) => {
+                algebra.error(describe(&e));
+                rates.error(describe(&e));
+                continue;
+            }
+        };
+        let a = c
+            .flat
+            .independent(c.flat.t)
+            .map(|f| {
+                crate::tracking::tracking_force(&c.control.gains, &f.reference, &c.control.state)
+            })
+            .unwrap_or_else(|_| Vector3::zeros());
+        let dynamics = dynamics_allowance(c, &a);
+        let (mut first, mut second) = ((0.0, ""), (0.0, ""));
+        for (name, err, est) in errors {
+            let in_closed_form = matches!(name, "f" | "A" | "R_c" | "e_R");
+            let target = if in_closed_form {
+                &mut first
+            } else {
+                &mut second
+            };
+            let x = if in_closed_form {
+                err
+            } else {
+                err / (8.0 * est + rounding + dynamics)
+            };
+            if x.is_nan() || x > target.0 {
+                *target = (x, name);
+            }
+        }
+        algebra.record(first.0, rounding, || {
+            describe(&format!("{}: relative error {:e}", first.1, first.0))
+        });
+        rates.record(second.0, 1.0, || {
+            describe(&format!("{}: {:e} of its allowance", second.1, second.0))
+        });
+    }
+    vec![
+        algebra.row(
+            "tracking: reference",
+            n,
+            rounding,
+            "|subject - reference law| / max(|ref|, scale): f, A, R_c (b3c), e_R, off the trajectory",
+        ),
+        rates.row(
+            "tracking: reference rates",
+            n,
+            1.0,
+            "|subject - ref| / (8 est + rounding + dynamics): A_dot, Omega_c, e_Omega, A_ddot, Omega_c_dot, M",
+        ),
+    ]
+}
+
 /// The rows of the tracking check on `cases` tracking cases and as many hover cases drawn with
-/// `seed`: `tracking: feed-forward`, then the law rows `tracking: attitude law`,
+/// `seed`: `tracking: feed-forward`, `tracking: reference`, `tracking: reference rates`, then the
+/// law rows `tracking: attitude law`,
 /// `tracking: Omega_c(_dot)`, `tracking: A_dot, A_ddot`, `tracking: f, R_c, errors`.
 pub fn check_tracking(
     subject: &dyn FlatSubject,
@@ -319,6 +471,7 @@ pub fn check_tracking(
     let drawn = tracking_cases(n, cases, seed);
     let hover = control_cases(n, cases, seed ^ 0x0068_6f76_6572);
     let mut rows = vec![check_feed_forward(subject, control, &drawn, &hover)];
+    rows.extend(check_reference(subject, &drawn));
     rows.extend(check_tracking_laws(subject, &drawn));
     rows
 }
