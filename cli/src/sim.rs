@@ -87,7 +87,8 @@ a usage error, 3 for a run stopped in compression.",
 pub enum ImplArg {
     /// The generated code through its flat entry points (what firmware runs).
     Generated,
-    /// The reference model and reference controller (slow; for cross-checks).
+    /// The reference model and reference controllers, the tracking one fed by the independent
+    /// flat map (slow; for cross-checks).
     Reference,
 }
 

@@ -24,8 +24,9 @@ pub enum Implementation {
     /// `control_flat`.
     #[default]
     Generated,
-    /// The reference model (dense eq. (ELwm)) and the reference controller (numerical
-    /// feed-forward); slow, for cross-checks.
+    /// The reference model (dense eq. (ELwm)) and the reference controllers (numerical
+    /// feed-forward; for tracking, `quadcable_verify::tracking` fed by the independent flat map
+    /// `quadcable_verify::flat`); slow, for cross-checks.
     Reference,
 }
 
@@ -139,7 +140,7 @@ pub enum EvalError {
         /// Why.
         failure: crate::flat::FlatFailure,
     },
-    /// The tracking controller without a trajectory, or with the reference implementation.
+    /// The tracking controller without a trajectory.
     #[error("the tracking controller {0}")]
     Tracking(&'static str),
 }
@@ -315,17 +316,10 @@ impl ClosedLoop {
         self.control_period
     }
 
-    /// Adds the moving reference of a tracking scenario. The tracking controller needs one and
-    /// the generated implementation; the set-point controllers then chase `x_n(t) - L e3`
-    /// (`L = sum l_i`, `e3` down: the quadrotor hangs above the payload) with `b1d(t)`.
+    /// Adds the moving reference of a tracking scenario. The tracking controller needs one;
+    /// the set-point controllers then chase `x_n(t) - L e3` (`L = sum l_i`, `e3` down: the
+    /// quadrotor hangs above the payload) with `b1d(t)`.
     pub fn with_tracking(mut self, tracking: Tracking) -> Result<Self, EvalError> {
-        if self.controller == Controller::Tracking
-            && self.implementation == Implementation::Reference
-        {
-            return Err(EvalError::Tracking(
-                "has no reference implementation: use \"impl\": \"generated\"",
-            ));
-        }
         self.tracking = Some(tracking);
         Ok(self)
     }
@@ -346,8 +340,13 @@ impl ClosedLoop {
     /// Where the controller wants the quadrotor at `t`: the set point, or for the tracking
     /// controller the flat map's quadrotor position `x_0(t)`.
     pub fn x_d_at(&self, t: f64) -> Result<Vector3<f64>, EvalError> {
-        match (&self.tracking, self.controller) {
-            (Some(tr), Controller::Tracking) => Ok(self.flat_at(tr, t)?.state.x),
+        match (&self.tracking, self.controller, self.implementation) {
+            (Some(tr), Controller::Tracking, Implementation::Generated) => {
+                Ok(self.flat_at(tr, t)?.state.x)
+            }
+            (Some(tr), Controller::Tracking, Implementation::Reference) => {
+                Ok(self.independent_flat_at(tr, t)?.state.x)
+            }
             _ => Ok(self.target_at(t).0),
         }
     }
@@ -365,6 +364,34 @@ impl ClosedLoop {
             }
             None => Ok(None),
         }
+    }
+
+    /// The independent flat map of `quadcable_verify::flat` at `t` (the reference
+    /// implementation's).
+    fn independent_flat_at(
+        &self,
+        tr: &Tracking,
+        t: f64,
+    ) -> Result<quadcable_verify::flat::Flat, EvalError> {
+        use crate::flat::FlatFailure;
+        use quadcable_verify::flat::{flat_map, flat_order, FlatError as IndependentError};
+        let jet: Vec<Vector3<f64>> = tr
+            .trajectory
+            .derivatives(t, flat_order(self.params.links()))
+            .into_iter()
+            .map(Vector3::from)
+            .collect();
+        let h = tr.heading.derivatives(t, 2);
+        let b1d = [h[0], h[1], h[2]].map(Vector3::from);
+        flat_map(&self.params, &jet, &b1d).map_err(|e| EvalError::FlatMap {
+            t,
+            failure: match e {
+                IndependentError::Slack { link, .. } => FlatFailure::Slack { link: link + 1 },
+                IndependentError::ThrustDegenerate(_) => FlatFailure::Thrust,
+                IndependentError::HeadingDegenerate(_) => FlatFailure::Heading,
+                other => FlatFailure::Evaluator(format!("independent flat map: {other}")),
+            },
+        })
     }
 
     fn flat_at(&self, tr: &Tracking, t: f64) -> Result<crate::flat::FlatPoint, EvalError> {
@@ -448,11 +475,7 @@ impl ClosedLoop {
                 self.generated_control(s, &x_d, &b1d)?
             }
             (Controller::Tracking, Implementation::Generated) => self.tracking_control(t, s)?,
-            (Controller::Tracking, Implementation::Reference) => {
-                return Err(EvalError::Tracking(
-                    "has no reference implementation: use \"impl\": \"generated\"",
-                ))
-            }
+            (Controller::Tracking, Implementation::Reference) => self.reference_tracking(t, s)?,
             (Controller::Proposed, Implementation::Reference) => {
                 let c = refctl::control(
                     &self.params,
@@ -528,6 +551,35 @@ impl ClosedLoop {
             )
             .map_err(EvalError::Flat)?;
         Ok(decode_control(&out))
+    }
+
+    /// The reference tracking controller (`quadcable_verify::tracking`) with the independent
+    /// flat map's reference at `t`.
+    fn reference_tracking(&self, t: f64, s: &State) -> Result<Command, EvalError> {
+        let tr = self
+            .tracking
+            .as_ref()
+            .ok_or(EvalError::Tracking("needs a payload trajectory"))?;
+        let flat = self.independent_flat_at(tr, t)?;
+        let c = quadcable_verify::tracking::track(
+            &self.params,
+            &self.gains,
+            &self.attitude,
+            &flat.reference,
+            s,
+        )
+        .map_err(|e| EvalError::Control(e.to_string()))?;
+        Ok(Command {
+            f: c.f,
+            moment: c.moment,
+            a: c.a,
+            r_c: c.r_c,
+            omega_c: c.omega_c,
+            omega_c_dot: c.omega_c_dot,
+            e_r: c.e_r,
+            e_omega: c.e_omega,
+            status: CommandStatus::Ok,
+        })
     }
 
     /// Command and accelerations at `s` and `t = 0`.

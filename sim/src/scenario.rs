@@ -80,6 +80,10 @@ pub const COMMITTED: &[(&str, &str)] = &[
         "waypoints-n5-hold",
         include_str!("../../scenarios/waypoints-n5-hold.json"),
     ),
+    (
+        "lissajous-n3-yaw",
+        include_str!("../../scenarios/lissajous-n3-yaw.json"),
+    ),
 ];
 
 /// The integration method of a run.
@@ -569,15 +573,6 @@ pub fn parse_scenario_with(
         Some(v) => Some(rd.positive(v, "control_period")?),
         None => None,
     };
-    if let (Some(Controller::Tracking), Implementation::Reference) =
-        (Some(controller), implementation)
-    {
-        return Err(rd.err(
-            "impl",
-            "\"reference\"",
-            "the tracking controller has no reference implementation (use \"generated\")",
-        ));
-    }
 
     let record_every = match top.get("record_every") {
         Some(v) => rd.positive(v, "record_every")?,

@@ -3,8 +3,10 @@
 //! holds the command, the report carries the payload errors (and the set-point scenarios' report
 //! does not), and malformed tracking scenarios name the field. Runs are short (CI budget).
 
-use quadcable_sim::plant::Controller;
+use quadcable_sim::integrator::state_distance;
+use quadcable_sim::plant::{Controller, Implementation};
 use quadcable_sim::report::{prepare, report_json, run, trajectory_csv, SimOptions};
+use quadcable_sim::run::{run_scenario, RunConfig};
 use quadcable_sim::scenario::{load, parse_scenario, COMMITTED};
 use serde_json::{json, Value};
 
@@ -68,6 +70,34 @@ fn tracking_stays_on_the_trajectory_and_the_chase_does_not() {
     );
     let r3 = short("rest-to-rest-n3", 2.0);
     assert!(r3.primary.summary.max_payload_error.unwrap() < 1e-9);
+}
+
+/// The reference closed loop of a tracking scenario (dense eq. (ELwm), the independent flat map
+/// and the reference tracking controller `verify::tracking`, numerical second derivatives)
+/// against the generated one, from the offset start of `lissajous-n5-offset` (the feedback at
+/// work) and on `lissajous-n3-yaw` (a heading with yaw acceleration), over the first 0.1 s.
+#[test]
+fn reference_and_generated_tracking_loops_agree() {
+    for name in ["lissajous-n5-offset", "lissajous-n3-yaw"] {
+        let mut s = load(name).expect("scenario");
+        let mut cfg = RunConfig::from_scenario(&s, 0.01);
+        cfg.t_final = 0.1;
+        cfg.record_every = 0.01;
+        let generated =
+            run_scenario(&s, Controller::Tracking, &cfg, &mut |_| {}).expect("generated");
+        s.implementation = Implementation::Reference;
+        let reference =
+            run_scenario(&s, Controller::Tracking, &cfg, &mut |_| {}).expect("reference");
+        assert_eq!(generated.records.len(), reference.records.len());
+        let mut worst: f64 = 0.0;
+        for (a, b) in generated.records.iter().zip(&reference.records) {
+            worst = worst.max(state_distance(&a.state, &b.state));
+            worst = worst.max((a.command.f - b.command.f).abs());
+            worst = worst.max((a.command.moment - b.command.moment).amax());
+        }
+        eprintln!("{name}: reference vs generated, 0.1 s: max difference {worst:.3e}");
+        assert!(worst < 1e-8, "{name}: {worst:e}");
+    }
 }
 
 #[test]
@@ -150,7 +180,7 @@ fn malformed_tracking_scenarios_name_the_field() {
         }),
         ("control_period", |v| v["control_period"] = json!(-0.002)),
         ("control_period", |v| v["control_period"] = json!(0.0005)),
-        ("impl", |v| v["impl"] = json!("reference")),
+        ("impl", |v| v["impl"] = json!("interpreted")),
         ("state", |v| v["state"] = json!("somewhere")),
     ];
     for (field, edit) in cases {
