@@ -1,5 +1,7 @@
 //! The integration tests of `quadcable-sim`, in one test binary (one link instead of four):
 //!
+//! - [`convergence`]: the offset starts of the tracking scenarios converge within the bound of
+//!   the closed-loop linearization, and wrong gains do not;
 //! - [`integrator`]: the RKMK integrators keep the manifold, their drift and their orders;
 //! - [`paper`]: Section V (`paper-n5`): convergence at the slowest eigenvalue, the error of the
 //!   samples, reference against generated;
@@ -11,6 +13,7 @@
 //! The files and figures the command writes are tested with the code that writes them, in the
 //! `quadcable` command line (`cli/src/sim.rs`, `cli/src/figures.rs`).
 
+mod convergence;
 mod experiment;
 mod integrator;
 mod paper;
