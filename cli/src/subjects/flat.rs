@@ -7,9 +7,9 @@
 use quadcable_generated::FlatError;
 use quadcable_verify::case::{flat_params, flat_state};
 use quadcable_verify::checks::{
-    check_f32_tracking, check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual,
-    check_flat_round_trip, check_tracking, costly_cases, flat_cases, CheckRow, ControlOutput,
-    ControlSubject, FlatCase, FlatSubject, FLAT_F32_TOL,
+    check_f32_tracking, check_flat_f32, check_flat_heading_scale, check_flat_map, check_flat_rates,
+    check_flat_residual, check_flat_round_trip, check_tracking, costly_cases, flat_cases, CheckRow,
+    ControlOutput, ControlSubject, FlatCase, FlatSubject, FLAT_F32_TOL,
 };
 use quadcable_verify::control::flat_gains;
 use quadcable_verify::flat::flat_map_len;
@@ -171,8 +171,9 @@ pub fn round_trip_cases(n: usize, seed: u64) -> Vec<FlatCase> {
 /// Horizon of `flat_round_trip` (s).
 pub const ROUND_TRIP_HORIZON: f64 = 5.0;
 
-/// The flat rows for a subject of `n` links on `cases` (`flat_map`, `flat_residual`,
-/// `flat_rates`), and `flat_round_trip` on `round_trip` over `horizon` seconds when given.
+/// The flat rows for a subject of `n` links on `cases` (`flat_map`, `flat_map: heading scale`,
+/// `flat_residual`, `flat_rates`), and `flat_round_trip` on `round_trip` over `horizon` seconds
+/// when given.
 pub fn flat_rows(
     subject: &dyn FlatSubject,
     cases: &[FlatCase],
@@ -180,6 +181,7 @@ pub fn flat_rows(
 ) -> Vec<CheckRow> {
     let mut rows = vec![
         check_flat_map(subject, cases),
+        check_flat_heading_scale(subject, cases),
         check_flat_residual(subject, cases),
         check_flat_rates(subject, cases),
     ];

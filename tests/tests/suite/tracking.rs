@@ -28,7 +28,7 @@ fn row<'a>(rows: &'a [CheckRow], name: &str) -> &'a CheckRow {
 fn every_committed_tracking_controller_obeys_the_laws() {
     for &n in AVAILABLE_LINKS {
         let rows = check_tracking(&GeneratedFlat { n }, &GeneratedControl { n }, CASES, SEED);
-        assert_eq!(rows.len(), 7);
+        assert_eq!(rows.len(), 8);
         for r in &rows {
             eprintln!(
                 "n = {} {:<26} cases {:>3} max {:.2e} / tol {:.0e} = {:.1e}",

@@ -20,12 +20,14 @@
 //! Lissajous figures and circles (random centre, amplitudes, frequencies and phases) kept
 //! non-slack (payload acceleration at most `0.3 g`, frequencies at most `0.7 sqrt(g / sum l_i)`,
 //! so that every link's own acceleration stays below about `0.15 g`), constant headings at
-//! least 60 degrees from the vertical or a random yaw rate, and a random time in `[0, 10] s`.
+//! least 60 degrees from the vertical, a random yaw rate or a yaw that accelerates, scaled by a
+//! random positive `c(t)` (two cases in three; the heading jet need not be unit), and a random
+//! time in `[0, 10] s`. `flat_map: heading scale` checks that the scale changes nothing.
 
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 
-use super::row::{CheckRow, Tally};
+use super::row::{rounding_tolerance, CheckRow, Tally};
 use super::subject::{draw, FlatSubject};
 use crate::case::json::Case;
 use crate::chart::hat;
@@ -45,11 +47,11 @@ pub const FLAT_RATES_TOL: f64 = 1.0;
 /// `flat_round_trip`: the payload's distance from the trajectory (m).
 pub const FLAT_ROUND_TRIP_TOL: f64 = 1e-9;
 /// `flat_map (f32)`, relative to `max(|ref|, natural scale)` at the cases of [`flat_cases`]:
-/// `links5_f32` measured over 20000 cases (seed 20261217) median `1.2e-7`, p99 `4.0e-7`, worst
-/// `1.24e-6`; the bound is four times the worst.
+/// `links5_f32` measured over 20000 cases (seed 20261217, the heading domain of [`flat_cases`])
+/// median `1.25e-7`, worst `1.16e-6`; the bound is four times the worst.
 pub const FLAT_F32_TOL: f64 = 5e-6;
 
-/// One flat-map case: a model, a payload trajectory, a heading and a time.
+/// One flat-map case: a model, a payload trajectory, a heading and its scale, and a time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FlatCase {
     /// Model parameters.
@@ -58,6 +60,11 @@ pub struct FlatCase {
     pub trajectory: Trajectory,
     /// Heading.
     pub heading: Heading,
+    /// `(c0, lambda)`: the heading jet the subject reads is `c(t) b1d(t)` with
+    /// `c(t) = c0 e^(lambda (t - t_case))`, a positive scale that changes nothing (the flat map
+    /// and the controllers use only the direction of `b3 x b1d`) but the jet's length and
+    /// derivatives; `(1, 0)` is the heading itself.
+    pub heading_scale: (f64, f64),
     /// Time (s).
     pub t: f64,
 }
@@ -85,13 +92,34 @@ impl FlatCase {
             .collect()
     }
 
-    /// The heading jet at time `t`, nine numbers `[b1d, b1d', b1d'']`.
+    /// The heading jet at time `t`, scaled by `c(t)` ([`FlatCase::heading_scale`]):
+    /// `(c u)^(k) = sum_j C(k, j) c^(j) u^(k-j)` with `c^(j) = lambda^j c`.
+    pub fn heading_jet(&self, t: f64) -> [Vector3<f64>; 3] {
+        let u = self.heading.derivatives(t, 2);
+        let (c0, l) = self.heading_scale;
+        let c = c0 * (l * (t - self.t)).exp();
+        let u = [v3(&u[0]), v3(&u[1]), v3(&u[2])];
+        [
+            c * u[0],
+            c * (l * u[0] + u[1]),
+            c * (l * l * u[0] + 2.0 * l * u[1] + u[2]),
+        ]
+    }
+
+    /// The heading jet at time `t`, nine numbers `[b1d, b1d', b1d'']` ([`FlatCase::heading_jet`]).
     pub fn b1d(&self, t: f64) -> Vec<f64> {
-        self.heading
-            .derivatives(t, 2)
-            .into_iter()
-            .flatten()
+        self.heading_jet(t)
+            .iter()
+            .flat_map(|v| v.iter().copied())
             .collect()
+    }
+
+    /// The same case with the heading unscaled (`heading_scale = (1, 0)`).
+    pub fn unscaled(&self) -> FlatCase {
+        FlatCase {
+            heading_scale: (1.0, 0.0),
+            ..self.clone()
+        }
     }
 
     /// The payload position at `t`.
@@ -107,8 +135,7 @@ impl FlatCase {
             .iter()
             .map(v3)
             .collect();
-        let h = self.heading.derivatives(t, 2);
-        flat::flat_map(&self.params, &jet, &[v3(&h[0]), v3(&h[1]), v3(&h[2])])
+        flat::flat_map(&self.params, &jet, &self.heading_jet(t))
     }
 
     /// The fastest rate of the trajectory and the heading (1/s, at least `0.1`).
@@ -133,17 +160,28 @@ impl FlatCase {
                 ..
             } => (rate.abs() + (amplitude * frequency).abs()).max(frequency.abs()),
         };
-        traj.max(head).max(0.1)
+        traj.max(head).max(self.heading_scale.1.abs()).max(0.1)
     }
 
-    /// The case as a flat request (`cargo xtask flat` reads it), the time in `times`.
+    /// The case as a flat request (`cargo xtask flat` reads it), the time in `times`; a scaled
+    /// heading adds `"heading_scale": {"c0", "lambda", "about_t"}`, which the reader ignores (the
+    /// scale changes nothing: the request reproduces the case with the heading unscaled).
     pub fn json(&self) -> String {
-        request_json(
+        let json = request_json(
             &self.params,
             self.trajectory.clone(),
             self.heading.clone(),
             vec![self.t],
-        )
+        );
+        if self.heading_scale == (1.0, 0.0) {
+            return json;
+        }
+        let Ok(mut v) = serde_json::from_str::<serde_json::Value>(&json) else {
+            return json;
+        };
+        let (c0, lambda) = self.heading_scale;
+        v["heading_scale"] = serde_json::json!({"c0": c0, "lambda": lambda, "about_t": self.t});
+        v.to_string()
     }
 }
 
@@ -207,7 +245,9 @@ fn trajectory_for(p: &Params) -> impl Strategy<Value = Trajectory> {
     ]
 }
 
-/// Constant headings at least 60 degrees from the vertical, or a yaw rate within 1 rad/s.
+/// Constant headings at least 60 degrees from the vertical, a yaw rate within 1 rad/s, or a yaw
+/// that accelerates (`yaw_sine`: mean rate within 0.5 rad/s, amplitude 0.1 to 1 rad, frequency
+/// 0.2 to 1.5 rad/s, so `|psi''|` up to 2.25 rad/s^2), in turn.
 pub(crate) fn heading() -> impl Strategy<Value = Heading> {
     prop_oneof![
         (strategies::unit_vector()).prop_map(|u| {
@@ -226,22 +266,56 @@ pub(crate) fn heading() -> impl Strategy<Value = Heading> {
         }),
         (0.0..(2.0 * std::f64::consts::PI), -1.0..=1.0f64)
             .prop_map(|(initial, rate)| Heading::YawRate { initial, rate }),
+        (
+            0.0..(2.0 * std::f64::consts::PI),
+            -0.5..=0.5f64,
+            0.1..=1.0f64,
+            0.2..=1.5f64,
+            0.0..(2.0 * std::f64::consts::PI),
+        )
+            .prop_map(
+                |(initial, rate, amplitude, frequency, phase)| Heading::YawSine {
+                    initial,
+                    rate,
+                    amplitude,
+                    frequency,
+                    phase,
+                }
+            ),
+    ]
+}
+
+/// The heading's scale `(c0, lambda)`: `c0` log-uniform in `[1e-2, 1e2]`, `lambda` in
+/// `[-1, 1] 1/s`; every third case unscaled.
+fn heading_scale() -> impl Strategy<Value = (f64, f64)> {
+    prop_oneof![
+        2 => (-2.0..=2.0f64, -1.0..=1.0f64).prop_map(|(e, l)| (10f64.powf(e), l)),
+        1 => Just((1.0, 0.0)),
     ]
 }
 
 /// Deterministic flat cases for `n` links (module documentation), from the stream of
 /// `(seed, n)`; a case whose independent map fails (it should not) is skipped.
 pub fn flat_cases(n: usize, count: usize, seed: u64) -> Vec<FlatCase> {
-    let strategy = strategies::params_n(n)
-        .prop_flat_map(|p| (trajectory_for(&p), heading(), 0.0..=10.0f64, Just(p)));
+    let strategy = strategies::params_n(n).prop_flat_map(|p| {
+        (
+            trajectory_for(&p),
+            (heading(), heading_scale()),
+            0.0..=10.0f64,
+            Just(p),
+        )
+    });
     draw(strategy, n, 2 * count, seed, 2)
         .into_iter()
-        .map(|(trajectory, heading, t, params)| FlatCase {
-            params,
-            trajectory,
-            heading,
-            t,
-        })
+        .map(
+            |(trajectory, (heading, heading_scale), t, params)| FlatCase {
+                params,
+                trajectory,
+                heading,
+                heading_scale,
+                t,
+            },
+        )
         .filter(|c| c.independent(c.t).is_ok())
         .take(count)
         .collect()
@@ -415,6 +489,69 @@ pub fn check_flat_map(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow
         n,
         FLAT_MAP_TOL,
         "|gen - independent| / max(|independent|, natural scale), and the status of degenerate jets",
+    )
+}
+
+/// The case `c` with its heading scaled otherwise: unscaled when `c` is scaled, else scaled by
+/// `c(t) = 50 e^(-0.7 (t - t_case))` (what the law rows compare).
+pub fn rescaled(c: &FlatCase) -> FlatCase {
+    if c.heading_scale == (1.0, 0.0) {
+        FlatCase {
+            heading_scale: (50.0, -0.7),
+            ..c.clone()
+        }
+    } else {
+        c.unscaled()
+    }
+}
+
+/// `flat_map: heading scale`: scaling the heading jet by a positive `c(t)` changes nothing. The
+/// subject at each case against itself at [`rescaled`]: the status, and every entry but the
+/// reference's `b1d` jets within [`rounding_tolerance`] on natural scales; the `b1d` jets are
+/// the input's, bit for bit, in both.
+pub fn check_flat_heading_scale(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow {
+    let n = subject.links();
+    let tol = rounding_tolerance(n);
+    let mut tally = Tally::new();
+    let b1d_at = flat_map_len(n) - 9;
+    for c in cases {
+        let other = rescaled(c);
+        let got = subject.flat_map(&c.params, &c.payload(c.t), &c.b1d(c.t));
+        let want = subject.flat_map(&other.params, &other.payload(c.t), &other.b1d(c.t));
+        match (got, want) {
+            (Ok(a), Ok(b)) if a.len() == flat_map_len(n) && b.len() == a.len() => {
+                let passed_through =
+                    a[b1d_at..] == c.b1d(c.t)[..] && b[b1d_at..] == other.b1d(c.t)[..];
+                let (err, i) = if a[0] != b[0] {
+                    (f64::INFINITY, 0)
+                } else if !passed_through {
+                    (f64::INFINITY, b1d_at)
+                } else {
+                    worst_entry(&a, &b, &layout_scales(&c.params), 1..b1d_at)
+                };
+                tally.record(err, tol, || {
+                    format!(
+                        "{}: {:e} with the heading scaled by {:?}, {:e} by {:?} (relative {err:e}); case {}",
+                        entry_name(n, i),
+                        a[i],
+                        c.heading_scale,
+                        b[i],
+                        other.heading_scale,
+                        c.json()
+                    )
+                });
+            }
+            (Ok(a), Ok(_)) => {
+                tally.error(format!("{} outputs, expected {}", a.len(), flat_map_len(n)))
+            }
+            (Err(e), _) | (_, Err(e)) => tally.error(format!("{e}; case {}", c.json())),
+        }
+    }
+    tally.row(
+        "flat_map: heading scale",
+        n,
+        tol,
+        "|out(c(t) b1d) - out(b1d)| / max(|out|, natural scale), every entry but the b1d jets",
     )
 }
 

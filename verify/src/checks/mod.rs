@@ -59,9 +59,10 @@ pub use f32::{
     F32_NEAR_FOLDED_TOL,
 };
 pub use flat::{
-    check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
-    flat_cases, layout_scales, FlatCase, Independent, FLAT_F32_TOL, FLAT_MAP_TOL, FLAT_RATES_TOL,
-    FLAT_RESIDUAL_TOL, FLAT_ROUND_TRIP_TOL,
+    check_flat_f32, check_flat_heading_scale, check_flat_map, check_flat_rates,
+    check_flat_residual, check_flat_round_trip, flat_cases, layout_scales, rescaled, FlatCase,
+    Independent, FLAT_F32_TOL, FLAT_MAP_TOL, FLAT_RATES_TOL, FLAT_RESIDUAL_TOL,
+    FLAT_ROUND_TRIP_TOL,
 };
 pub use jacobians::{
     check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
@@ -78,7 +79,7 @@ pub use simulator::{check_simulator, Simulator};
 pub use subject::{natural_scales, near_folded_cases, sample_cases, FlatSubject, Subject};
 pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};
 pub use tracking::{
-    check_f32_tracking, check_feed_forward, check_reference, check_tracking, check_tracking_laws,
-    measure_f32_tracking, reference_errors, tracking_cases, TrackingCase, F32_TRACKING_TOL,
-    FEED_FORWARD_TOL,
+    check_f32_tracking, check_feed_forward, check_reference, check_tracking,
+    check_tracking_heading_scale, check_tracking_laws, measure_f32_tracking, reference_errors,
+    tracking_cases, TrackingCase, F32_TRACKING_TOL, FEED_FORWARD_TOL,
 };

@@ -25,7 +25,7 @@ use super::control::{
     ControlStatus, ControlSubject, MIN_FORCE, MIN_HEADING_ANGLE,
 };
 use super::dynamics::DYNAMICS_TOL;
-use super::flat::{flat_cases, FlatCase};
+use super::flat::{flat_cases, rescaled, FlatCase};
 use super::row::{case_json, rounding_tolerance, CheckRow, Tally};
 use super::subject::{draw, FlatSubject};
 use crate::chart::exp_so3;
@@ -457,9 +457,59 @@ pub fn check_reference(subject: &dyn FlatSubject, cases: &[TrackingCase]) -> Vec
     ]
 }
 
+/// `tracking: heading scale`: scaling the heading jet of the reference by a positive `c(t)`
+/// changes nothing. The subject at each case's state about the independent flat map's reference
+/// of the case and of [`rescaled`] (the same jets but `b1d`'s): every output within
+/// [`rounding_tolerance`] on the natural scales of [`distance`], and the same status.
+pub fn check_tracking_heading_scale(subject: &dyn FlatSubject, cases: &[TrackingCase]) -> CheckRow {
+    let n = subject.links();
+    let tol = rounding_tolerance(n);
+    let mut tally = Tally::new();
+    for c in cases {
+        let (f, k) = (&c.flat, &c.control);
+        let other = rescaled(f);
+        let reference = |fc: &FlatCase| {
+            fc.independent(f.t)
+                .map(|flat| reference_layout(&flat.reference))
+                .map_err(|e| format!("independent flat map: {e}"))
+        };
+        let outputs = reference(f).and_then(|a| {
+            let b = reference(&other)?;
+            let got = subject.track(&k.params, &k.gains, &k.att, &a, &k.state)?;
+            let want = subject.track(&k.params, &k.gains, &k.att, &b, &k.state)?;
+            Ok((got, want))
+        });
+        match outputs {
+            Ok((got, want)) => {
+                let (err, what) = if got.status == want.status {
+                    distance(&k.params, &got, &want)
+                } else {
+                    (f64::INFINITY, "status")
+                };
+                tally.record(err, tol, || {
+                    format!(
+                        "{what}: relative {err:e} between the heading scaled by {:?} and by {:?}; \
+                         case {}",
+                        f.heading_scale,
+                        other.heading_scale,
+                        f.json()
+                    )
+                });
+            }
+            Err(e) => tally.error(format!("{e}; case {}", f.json())),
+        }
+    }
+    tally.row(
+        "tracking: heading scale",
+        n,
+        tol,
+        "|track(c(t) b1d) - track(b1d)| / max(|out|, natural scale), every output",
+    )
+}
+
 /// The rows of the tracking check on `cases` tracking cases and as many hover cases drawn with
-/// `seed`: `tracking: feed-forward`, `tracking: reference`, `tracking: reference rates`, then the
-/// law rows `tracking: attitude law`,
+/// `seed`: `tracking: feed-forward`, `tracking: reference`, `tracking: reference rates`,
+/// `tracking: heading scale`, then the law rows `tracking: attitude law`,
 /// `tracking: Omega_c(_dot)`, `tracking: A_dot, A_ddot`, `tracking: f, R_c, errors`.
 pub fn check_tracking(
     subject: &dyn FlatSubject,
@@ -472,6 +522,7 @@ pub fn check_tracking(
     let hover = control_cases(n, cases, seed ^ 0x0068_6f76_6572);
     let mut rows = vec![check_feed_forward(subject, control, &drawn, &hover)];
     rows.extend(check_reference(subject, &drawn));
+    rows.push(check_tracking_heading_scale(subject, &drawn));
     rows.extend(check_tracking_laws(subject, &drawn));
     rows
 }
@@ -490,10 +541,11 @@ pub fn check_tracking_laws(subject: &dyn FlatSubject, cases: &[TrackingCase]) ->
 }
 
 /// `tracking (f32 vs f64)`: the largest error of [`distance`] over the tracking cases. Over
-/// 20000 cases (seeds 1 to 4, `links5_f32` against `links5`): median 1.9e-6, 99th percentile
-/// 2.4e-5, 99.99th 1.1e-4, maximum 1.5e-4; the bound is 2.7 times the largest seen, and an
-/// error of `1e-3` of an output is rejected at 2.5 times the bound.
-pub const F32_TRACKING_TOL: f64 = 4e-4;
+/// 20000 cases (seeds 1 to 4, `links5_f32` against `links5`, headings with yaw acceleration and
+/// scaled jets among them): median 1.9e-6, 99th percentile 2.4e-5, 99.99th 2.0e-4, maximum
+/// 2.7e-4; the bound is 2.2 times the largest seen, and an error of `1e-3` of an output is
+/// rejected at 1.7 times the bound.
+pub const F32_TRACKING_TOL: f64 = 6e-4;
 
 /// The single-precision tracking controller `subject` against
 /// `reference`, the `f64` one of the same link count, at the states of [`tracking_cases`]
