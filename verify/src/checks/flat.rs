@@ -1043,7 +1043,8 @@ mod tests {
 
     #[test]
     fn the_round_trip_follows_the_trajectory() {
-        let cases = flat_cases(1, 1, 5);
+        // A case of few steps (2631 at the first level).
+        let cases = flat_cases(1, 1, 25);
         let row = check_flat_round_trip(&Independent { n: 1 }, &cases, 5.0);
         eprintln!("{row:?}");
         assert!(row.passed, "{row:?}");
