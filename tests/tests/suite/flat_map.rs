@@ -51,10 +51,18 @@ fn every_committed_flat_map_passes() {
     }
 }
 
+/// The round trip's cases: a seed whose first cases take few RK4 steps (5465 at `n = 1`, 3796
+/// at `n = 3` at the first level; `SEED` draws a fast circle of 23555 at `n = 1`).
+const ROUND_TRIP_SEED: u64 = 20261221;
+
 #[test]
 fn the_flat_inputs_drive_the_payload_along_the_trajectory() {
     for n in [1, 3] {
-        let r = check_flat_round_trip(&GeneratedFlat { n }, &flat_cases(n, 1, SEED), 5.0);
+        let r = check_flat_round_trip(
+            &GeneratedFlat { n },
+            &flat_cases(n, 1, ROUND_TRIP_SEED),
+            5.0,
+        );
         report(&r);
         assert!(r.passed && r.cases == 1, "n = {n}: {:?}", r.failure);
     }
@@ -169,7 +177,7 @@ fn perturbed_flat_maps_are_rejected_by_their_rows() {
             inner: &GeneratedFlat { n: 1 },
             perturb: |_, o| o[offsets::thrust(1)] *= 1.0 + 1e-9,
         },
-        &flat_cases(1, 1, SEED),
+        &flat_cases(1, 1, ROUND_TRIP_SEED),
         5.0,
     );
     eprintln!(
