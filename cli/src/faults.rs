@@ -14,7 +14,8 @@ use quadcable_verify::checks::{check_control, run_all, CheckRow};
 use serde::Serialize;
 
 use crate::subjects::{
-    control_case_count, flat_case_set, flat_rows, simulator_rows, tracking_rows, Interpreted,
+    control_case_count, flat_case_set, flat_rows, simulator_rows_of, tracking_rows, Interpreted,
+    SIMULATOR_ROWS,
 };
 
 pub mod f32_constant;
@@ -57,7 +58,7 @@ impl Seeded {
     pub fn owner(self) -> &'static str {
         match self {
             Seeded::Generator(f) => f.owner(),
-            Seeded::Integrator(_) => "simulator (closed loop)",
+            Seeded::Integrator(f) => f.owner(),
             Seeded::F32(f) => f.owner(),
         }
     }
@@ -76,7 +77,15 @@ impl Seeded {
                 rows.extend(tracking_rows(&subject, &subject, cases, seed));
                 rows
             }
-            Seeded::Integrator(fault) => with_fault(fault, simulator_rows),
+            // The rows that can see it: an integrator's frame error every set-point row, a
+            // clock fault its own row.
+            Seeded::Integrator(fault) => {
+                let rows: &[&str] = match fault {
+                    IntegratorFault::LeftAttitudeUpdate => &SIMULATOR_ROWS[..2],
+                    other => &[other.owner()],
+                };
+                with_fault(fault, || simulator_rows_of(rows))
+            }
             Seeded::F32(fault) => fault.rows(cases, seed),
         }
     }

@@ -104,6 +104,9 @@ pub const DOPRI5: Tableau = Tableau {
     fsal: true,
 };
 
+/// Every tableau of the simulator (the consistency test checks `c_i = sum_j a_ij` on each).
+pub const TABLEAUS: [&Tableau; 2] = [&RK4, &DOPRI5];
+
 /// The velocity of the lifted state in the algebra (body velocities of the rotational blocks):
 /// `[v, xdd, Omega, Omega_dot, ([w_i; 0])_i, (P Q_i^T omega_dot_i)_i]`.
 pub fn lie_velocity(y: &LieState, accel: &Accel) -> Vec<f64> {
@@ -191,6 +194,12 @@ where
             t0 + h
         } else {
             t0 + tab.c[i] * h
+        };
+        #[cfg(feature = "faults")]
+        let ti = if crate::fault::active() == crate::fault::IntegratorFault::StageTimeAtStart {
+            t0
+        } else {
+            ti
         };
         let (raw, aux) = field(ti, &yi)?;
         let mut k = raw.clone();

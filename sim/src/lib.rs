@@ -27,7 +27,7 @@
 //! ```text
 //! report     -> run, scenario, slack, plant, flat, functions, error
 //! linear     -> plant
-//! run        -> integrator, lie, plant, command, scenario, error
+//! run        -> integrator, lie, plant, command, scenario, error, fault (feature "faults")
 //! error      -> plant, scenario
 //! scenario   -> plant, flat, functions, waypoints
 //! slack      -> flat
@@ -35,7 +35,7 @@
 //! plant      -> baseline, command, flat, functions
 //! baseline   -> command
 //! flat       -> functions
-//! integrator -> lie
+//! integrator -> lie, fault (feature "faults")
 //! lie        -> fault (feature "faults")
 //! command, functions, fault: none
 //! ```

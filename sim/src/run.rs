@@ -533,6 +533,13 @@ pub fn simulate(
         })
     };
     let control_at = |t: f64, y: &LieState| -> Result<Command, SimError> {
+        #[cfg(feature = "faults")]
+        let t = match period {
+            Some(p) if crate::fault::active() == crate::fault::IntegratorFault::HoldSampleLate => {
+                (t - p).max(0.0)
+            }
+            _ => t,
+        };
         cl.control_at(t, &y.to_state())
             .map_err(|source| SimError::Eval { t, source })
     };

@@ -37,4 +37,7 @@ pub use generated::{
 pub use interpreted::Interpreted;
 pub use plan::{plan_case_count, plan_rows, subject_report};
 pub use quadcable_verify::checks::natural_scales;
-pub use simulator::{simulator_rows, SimSubject, SIM_CHECK_DT, SIM_CHECK_T};
+pub use simulator::{
+    simulator_rows, simulator_rows_of, tracking_starts, SimSubject, HOLD_CHECK_PERIOD,
+    SIMULATOR_ROWS, SIM_CHECK_DT, SIM_CHECK_T,
+};

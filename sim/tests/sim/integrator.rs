@@ -1,12 +1,13 @@
 //! The RKMK integrators: the manifold is preserved to rounding by construction, the drift of
 //! `|q_i|`, `R^T R` and the energy is measured against plain RK4 (with and without
 //! re-normalisation) on a long zero-input run, and the convergence orders are confirmed by step
-//! halving.
+//! halving, on an autonomous field and on a time-dependent one (the tracking loop); every
+//! tableau is consistent (`c_i = sum_j a_ij`).
 
 use nalgebra::{Matrix3, Vector3};
 use quadcable_sim::integrator::{
-    ambient_rk4_step, integrate_fixed, lie_velocity, state_distance, ManifoldError, Tableau,
-    DOPRI5, RK4,
+    ambient_rk4_step, integrate_fixed, lie_velocity, rkmk_step_at, state_distance, ManifoldError,
+    Tableau, DOPRI5, RK4, TABLEAUS,
 };
 use quadcable_sim::lie::LieState;
 use quadcable_sim::plant::{ClosedLoop, Controller, EvalError, Implementation};
@@ -236,4 +237,94 @@ fn convergence_orders_by_step_halving() {
     let dp = order_estimates(&DOPRI5, &cl, &s.initial, 0.5, &[50, 100, 200, 400]);
     eprintln!("RKMK-DP5 observed orders {dp:.3?}");
     assert!(dp.iter().all(|p| (p - 5.0).abs() < 0.35), "{dp:?}");
+}
+
+/// Every tableau's nodes are its row sums, `c_i = sum_j a_ij` (what makes a stage's time the
+/// time its state belongs to), its weights sum to 1, and a first-same-as-last tableau's last row
+/// is its weights with `c = 1`.
+#[test]
+fn every_tableau_is_consistent() {
+    for tab in TABLEAUS {
+        let stages = tab.b.len();
+        assert_eq!((tab.c.len(), tab.a.len()), (stages, stages), "{}", tab.name);
+        for (i, row) in tab.a.iter().enumerate() {
+            assert_eq!(row.len(), i, "{}: row {i}", tab.name);
+            let sum: f64 = row.iter().sum();
+            assert!(
+                (tab.c[i] - sum).abs() <= 4.0 * f64::EPSILON,
+                "{}: c_{i} = {} but the row sums to {sum}",
+                tab.name,
+                tab.c[i]
+            );
+        }
+        for weights in std::iter::once(tab.b).chain(tab.b_hat) {
+            assert_eq!(weights.len(), stages, "{}", tab.name);
+            let sum: f64 = weights.iter().sum();
+            assert!(
+                (sum - 1.0).abs() <= 4.0 * f64::EPSILON,
+                "{}: {sum}",
+                tab.name
+            );
+        }
+        if tab.fsal {
+            assert_eq!(tab.c[stages - 1], 1.0, "{}", tab.name);
+            assert_eq!(tab.a[stages - 1], &tab.b[..stages - 1], "{}", tab.name);
+            assert_eq!(tab.b[stages - 1], 0.0, "{}", tab.name);
+        }
+    }
+}
+
+/// Step halving on a time-dependent field: the tracking loop of `lissajous-n5-offset` (its
+/// command moves with the reference) over its first 0.5 s, each stage at `t0 + c_i h`. RKMK4
+/// and RKMK-DP5 keep at least their orders 4 and 5 (observed 4.0 and 5.3 to 5.1); a stage at the
+/// wrong time would drop them to 1.
+#[test]
+fn convergence_orders_on_a_time_dependent_field() {
+    let s = load("lissajous-n5-offset").expect("scenario");
+    let cl = ClosedLoop::new(
+        &s.params,
+        &s.gains,
+        &s.attitude,
+        s.x_d,
+        s.b1d,
+        Implementation::Generated,
+        Controller::Tracking,
+    )
+    .and_then(|cl| cl.with_tracking(s.tracking.clone().expect("a trajectory")))
+    .expect("closed loop");
+    let y0 = LieState::from_state(&s.initial).orthonormalized();
+    let mut f = |t: f64, y: &LieState| -> Result<(Vec<f64>, ()), EvalError> {
+        let e = cl.evaluate_at(t, &y.to_state())?;
+        Ok((lie_velocity(y, &e.accel), ()))
+    };
+    let mut run = |tab: &Tableau, steps: usize| -> State {
+        let h = 0.5 / steps as f64;
+        let mut y = y0.clone();
+        for k in 0..steps {
+            let t = k as f64 * h;
+            let k1 = f(t, &y).expect("field").0;
+            y = rkmk_step_at(tab, &y, t, h, k1, &mut f).expect("step").y;
+        }
+        y.to_state()
+    };
+    for (tab, steps, order) in [
+        (&RK4, [50, 100, 200, 400], 4.0),
+        (&DOPRI5, [50, 100, 200, 400], 5.0),
+    ] {
+        let sols: Vec<State> = steps.iter().map(|&k| run(tab, k)).collect();
+        let d: Vec<f64> = sols
+            .windows(2)
+            .map(|w| state_distance(&w[0], &w[1]))
+            .collect();
+        let p: Vec<f64> = d.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+        eprintln!(
+            "{} on the tracking loop: differences {d:?}, orders {p:.3?}",
+            tab.name
+        );
+        assert!(
+            p.iter().all(|p| (p - order).abs() < 0.35),
+            "{}: {p:?}",
+            tab.name
+        );
+    }
 }

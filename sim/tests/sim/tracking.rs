@@ -4,7 +4,7 @@
 //! does not), and malformed tracking scenarios name the field. Runs are short (CI budget).
 
 use quadcable_sim::integrator::state_distance;
-use quadcable_sim::plant::{Controller, Implementation};
+use quadcable_sim::plant::{ClosedLoop, Controller, Implementation};
 use quadcable_sim::report::{prepare, report_json, run, trajectory_csv, SimOptions};
 use quadcable_sim::run::{run_scenario, RunConfig};
 use quadcable_sim::scenario::{load, parse_scenario, COMMITTED};
@@ -100,31 +100,105 @@ fn reference_and_generated_tracking_loops_agree() {
     }
 }
 
+/// The closed loop `run_scenario` builds for a scenario's primary controller.
+fn closed_loop(s: &quadcable_sim::scenario::Scenario) -> ClosedLoop {
+    ClosedLoop::new(
+        &s.params,
+        &s.gains,
+        &s.attitude,
+        s.x_d,
+        s.b1d,
+        s.implementation,
+        s.controller,
+    )
+    .and_then(|cl| match &s.tracking {
+        Some(tr) => cl.with_tracking(tr.clone()),
+        None => Ok(cl),
+    })
+    .expect("closed loop")
+    .with_control_period(s.control_period)
+}
+
+fn with_hold(period: f64, t_final: f64, record_every: f64) -> quadcable_sim::scenario::Scenario {
+    let mut v = committed("lissajous-n5");
+    v["control_period"] = json!(period);
+    v["t_final"] = json!(t_final);
+    v["record_every"] = json!(record_every);
+    v.as_object_mut().unwrap().remove("compare_controller");
+    parse_scenario(&v.to_string(), "hold").unwrap()
+}
+
 #[test]
 fn the_hold_steps_onto_its_boundaries_and_holds_the_command() {
-    let mut v = committed("lissajous-n5");
-    v["control_period"] = json!(0.004);
-    v["t_final"] = json!(0.2);
-    v["record_every"] = json!(0.002);
-    v.as_object_mut().unwrap().remove("compare_controller");
-    let s = parse_scenario(&v.to_string(), "hold").unwrap();
+    let s = with_hold(0.004, 0.2, 0.002);
     assert_eq!(s.control_period, Some(0.004));
     let runs = run(&s, 0.1, &mut |_| {}).unwrap();
     let tr = &runs.primary;
     // 50 periods in 0.2 s: the command at 0, 0.004, ..., 0.2 (the last one at t_final).
     assert_eq!(tr.stats.holds, 51);
-    // Records every 2 ms: the one in the middle of a period has the command of its start.
+    // Records every 2 ms: the one in the middle of a period has the command of its start, and
+    // the one at a boundary k T a fresh command at (k T, state(k T)), bit for bit.
+    let cl = closed_loop(&s);
+    let mut boundaries = 0;
     for pair in tr.records.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
         let k = (a.t / 0.004 + 1e-9).floor();
-        let same_period = (b.t / 0.004 - 1e-9).floor() == k && (a.t / 0.004 - k).abs() < 1e-6;
+        let at_boundary = (a.t / 0.004 - k).abs() < 1e-6;
+        if at_boundary {
+            let fresh = cl.control_at(a.t, &a.state).expect("command");
+            assert_eq!(a.command.f.to_bits(), fresh.f.to_bits(), "t = {}", a.t);
+            assert_eq!(a.command.moment, fresh.moment, "t = {}", a.t);
+            boundaries += 1;
+        }
+        let same_period = (b.t / 0.004 - 1e-9).floor() == k && at_boundary;
         if same_period && b.t < 0.2 - 1e-9 {
             assert_eq!(a.command.f, b.command.f, "t = {} and {}", a.t, b.t);
             assert_eq!(a.command.moment, b.command.moment);
         }
     }
-    let err = tr.summary.max_payload_error.unwrap();
-    assert!(err > 1e-12 && err < 1e-4, "{err:e}");
+    assert_eq!(boundaries, 50);
+}
+
+/// The hold's error model: holding `(f, M)` over `T` perturbs the input by `O(T)` (the command's
+/// rate times the time since the boundary), which the loop turns into a payload error first
+/// order in `T`: halving `T` halves it (started on the trajectory, over 2 s).
+#[test]
+fn the_hold_error_is_first_order_in_the_period() {
+    let errors: Vec<f64> = [0.008, 0.004, 0.002]
+        .iter()
+        .map(|&period| {
+            let runs = run(&with_hold(period, 2.0, 0.01), 0.1, &mut |_| {}).unwrap();
+            runs.primary
+                .summary
+                .max_payload_error
+                .expect("a tracking run")
+        })
+        .collect();
+    let ratios: Vec<f64> = errors.windows(2).map(|e| e[0] / e[1]).collect();
+    eprintln!("hold 8, 4, 2 ms: max payload errors {errors:?}, ratios {ratios:.3?}");
+    assert!(ratios.iter().all(|r| (r - 2.0).abs() < 0.3), "{ratios:?}");
+}
+
+/// Started on the trajectory, the adaptive RKMK-DP5(4) (its stages at `t0 + c_i h`, the FSAL
+/// stage at the step's end) keeps the payload on the trajectory within `1e-9 m`, as RKMK4 does.
+#[test]
+fn dopri5_keeps_the_tracking_loop_on_the_trajectory() {
+    let mut v = committed("lissajous-n5");
+    v.as_object_mut().unwrap().remove("dt");
+    v.as_object_mut().unwrap().remove("compare_controller");
+    v["t_final"] = json!(2.0);
+    let s = parse_scenario(&v.to_string(), "dopri5").unwrap();
+    assert!(matches!(
+        s.method,
+        quadcable_sim::scenario::Method::Rkmk45 { .. }
+    ));
+    let runs = run(&s, 0.1, &mut |_| {}).unwrap();
+    let err = runs.primary.summary.max_payload_error.unwrap();
+    eprintln!(
+        "RKMK-DP5(4) on the trajectory, 2 s: max payload error {err:.2e} m, {} steps",
+        runs.primary.stats.steps
+    );
+    assert!(err <= 1e-9, "{err:e}");
 }
 
 #[test]

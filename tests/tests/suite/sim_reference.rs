@@ -4,9 +4,10 @@
 //! five-link example from tilted, tumbling and swinging starts, closed loop through the
 //! generated controller and zero input, on the generated and on the reference dynamics, over a
 //! longer horizon than `quadcable verify` uses; and an attitude increment applied in the wrong
-//! frame is rejected.
+//! frame is rejected. The tracking loop (a time-dependent field) keeps the simulator's order and
+//! its hold holds fresh commands (`simulator (tracking)`, `simulator (hold)`).
 
-use quadcable_cli::subjects::{SimSubject, SIM_CHECK_DT};
+use quadcable_cli::subjects::{simulator_rows_of, SimSubject, SIM_CHECK_DT};
 use quadcable_sim::fault::{with_fault, IntegratorFault};
 use quadcable_sim::plant::{Controller, Implementation};
 use quadcable_verify::checks::{check_simulator, simulator, Simulator};
@@ -49,5 +50,13 @@ fn an_attitude_update_in_the_wrong_frame_is_rejected() {
             ctl.name(),
             r.max_error
         );
+    }
+}
+
+#[test]
+fn the_tracking_loop_keeps_the_order_and_the_hold_its_commands() {
+    for r in simulator_rows_of(&["simulator (tracking)", "simulator (hold)"]) {
+        eprintln!("{}: {r:?}", r.function);
+        assert!(r.passed && r.cases >= 2, "{}: {:?}", r.function, r.failure);
     }
 }

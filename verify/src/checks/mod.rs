@@ -75,7 +75,7 @@ pub use plan::{
 };
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
 pub use row::{rounding_tolerance, CheckRow};
-pub use simulator::{check_simulator, Simulator};
+pub use simulator::{check_hold, check_simulator, check_simulator_clock, Simulator};
 pub use subject::{natural_scales, near_folded_cases, sample_cases, FlatSubject, Subject};
 pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};
 pub use tracking::{
