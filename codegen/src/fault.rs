@@ -46,6 +46,13 @@ pub enum Fault {
     /// The tracking controller's time seed `ref.q[i][1] -> ref.q[i][2]` missing from its
     /// derivatives (zero when the reference links do not accelerate).
     TrackingTimeSeedDropped,
+    /// A tracking-force term with the wrong sign: the last link's direction term
+    /// `k_q_n P (q_n - q_n,ref)` of eq. (A) about the reference subtracted (zero on the
+    /// trajectory and at hover, so no law row sees it).
+    TrackingLinkGainSign,
+    /// A heading-acceleration term dropped: the flat map reads `b1d''` as zero (invisible for a
+    /// constant heading and a constant yaw rate, whose `b1d''` lies along `b1d`).
+    FlatHeadingAcceleration,
 }
 
 #[cfg_attr(not(feature = "faults"), allow(dead_code))]
@@ -64,12 +71,14 @@ impl Fault {
         Fault::FeedForwardDropped,
     ];
 
-    /// The seeded faults of the flat map and the tracking controller, kept apart from [`Fault::ALL`]
-    /// until the rows that own them exist in `quadcable verify`.
-    pub const FLAT: [Fault; 3] = [
+    /// The seeded faults of the flat map and the tracking controller, owned by the flat and
+    /// tracking rows.
+    pub const FLAT: [Fault; 5] = [
         Fault::FlatJetTerm,
         Fault::FlatLinkMass,
         Fault::TrackingTimeSeedDropped,
+        Fault::TrackingLinkGainSign,
+        Fault::FlatHeadingAcceleration,
     ];
 
     /// The row of `quadcable verify` (its `function` column) that owns this fault: the check
@@ -88,6 +97,8 @@ impl Fault {
             Fault::FlatJetTerm => "flat_map",
             Fault::FlatLinkMass => "flat_residual",
             Fault::TrackingTimeSeedDropped => "tracking: attitude law",
+            Fault::TrackingLinkGainSign => "tracking: reference",
+            Fault::FlatHeadingAcceleration => "flat_map",
         }
     }
 
@@ -108,6 +119,8 @@ impl Fault {
             Fault::FlatJetTerm => "flat_jet_term",
             Fault::FlatLinkMass => "flat_link_mass_1e-6",
             Fault::TrackingTimeSeedDropped => "tracking_time_seed_dropped",
+            Fault::TrackingLinkGainSign => "tracking_link_gain_sign",
+            Fault::FlatHeadingAcceleration => "flat_heading_acceleration",
         }
     }
 }

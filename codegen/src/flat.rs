@@ -387,7 +387,12 @@ pub(crate) fn flat_map_with<S: Scalar>(
         w = w.add(&f1.truncated(2));
     }
     let (b3, thrust, thrust_ok) = normalize(&w, |u| thrust_check(u, m00, p.g), None);
-    let heading = VJet::from_raw(b1d);
+    // A seeded fault reads the heading's second derivative as zero.
+    let heading = if fault == Fault::FlatHeadingAcceleration {
+        VJet::from_raw(&[b1d[0], b1d[1], [S::zero(); 3]])
+    } else {
+        VJet::from_raw(b1d)
+    };
     let c = b3.cross(&heading);
     let (b2, _, heading_ok) = normalize(&c, |u| heading_check(u, b1d[0]), None);
     let b1 = b2.cross(&b3);

@@ -219,7 +219,15 @@ fn trace_controller(
 ) -> Vec<ExprId> {
     use crate::control;
     let n = state.q.len();
-    let a = control::tracking_force(gains, reference, state);
+    let mut a = control::tracking_force(gains, reference, state);
+    if fault == Fault::TrackingLinkGainSign {
+        // Subtracts twice the last link's direction term `k_q_n P (q_n - q_n,ref)`: its sign
+        // flipped (zero on the trajectory and at hover).
+        let i = n - 1;
+        let d = la::sub(state.q[i], reference.q[i][0]);
+        let term = la::scale(gains.k_q[i], [d[0], d[1], Sym::zero()]);
+        a = la::sub(a, la::scale(Sym::from_f64(2.0), term));
+    }
     let re3 = [state.r[0][2], state.r[1][2], state.r[2][2]];
     let f = -la::dot(a, re3);
     // The closed-loop flow: x' = v, v' = xdd, R' = R hat(Omega), q' = omega x q, omega' = omega_dot

@@ -2,7 +2,8 @@
 //! of `quadcable_verify::checks::flat` (equations of motion at the flat state, its time
 //! derivatives, a round trip through the reference dynamics), the `f32` module within its
 //! stated bound, and the checks shown to bite: perturbed flat maps and the seeded faults
-//! `flat_jet_term` and `flat_link_mass_1e-6` are rejected by the rows that own them.
+//! `flat_jet_term`, `flat_link_mass_1e-6` and `flat_heading_acceleration` are rejected by the
+//! rows that own them.
 
 use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
 use quadcable_cli::subjects::{
@@ -189,7 +190,11 @@ fn perturbed_flat_maps_are_rejected_by_their_rows() {
 
 #[test]
 fn the_flat_faults_are_rejected_by_their_owners() {
-    for fault in [Fault::FlatJetTerm, Fault::FlatLinkMass] {
+    for fault in [
+        Fault::FlatJetTerm,
+        Fault::FlatLinkMass,
+        Fault::FlatHeadingAcceleration,
+    ] {
         let subject = Interpreted::with_fault(FAULT_LINKS, fault);
         let rows = flat_rows(&subject, &flat_case_set(FAULT_LINKS, 32, &[SEED]), None);
         let d = detection(Seeded::Generator(fault), &rows);
@@ -208,4 +213,28 @@ fn the_flat_faults_are_rejected_by_their_owners() {
     for r in flat_rows(&subject, &flat_case_set(FAULT_LINKS, 32, &[SEED]), None) {
         assert!(r.passed, "{}: {:?}", r.function, r.failure);
     }
+}
+
+/// `flat_heading_acceleration` is invisible to the headings the checks drew before the heading
+/// domain grew (constant or at a constant yaw rate, unit): there `b1d''` lies along `b1d` and
+/// the normalization removes it (`flat_map` measures rounding); a yaw that accelerates shows it.
+#[test]
+fn the_heading_acceleration_needs_a_yaw_that_accelerates() {
+    use quadcable_verify::trajectory::Heading;
+    let subject = Interpreted::with_fault(FAULT_LINKS, Fault::FlatHeadingAcceleration);
+    let cases = flat_cases(FAULT_LINKS, 48, SEED);
+    let (accelerating, steady): (Vec<_>, Vec<_>) = cases
+        .into_iter()
+        .partition(|c| matches!(c.heading, Heading::YawSine { .. }));
+    let steady: Vec<_> = steady.iter().map(|c| c.unscaled()).collect();
+    let (a, b) = (
+        check_flat_map(&subject, &accelerating),
+        check_flat_map(&subject, &steady),
+    );
+    eprintln!(
+        "flat_heading_acceleration: yaw_sine {} cases {:.1e} / {:.0e}, steady {} cases {:.1e}",
+        a.cases, a.max_error, a.tolerance, b.cases, b.max_error
+    );
+    assert!(!a.passed && a.max_error > 1e6 * a.tolerance, "{a:?}");
+    assert!(b.passed && b.max_error < 1e-13, "{b:?}");
 }

@@ -9,8 +9,8 @@ use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat, GeneratedFlatF32,
 use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
-    check_f32_tracking, check_tracking, rounding_tolerance, CheckRow, ControlOutput, FlatSubject,
-    TrackingCase,
+    check_f32_tracking, check_reference, check_tracking, rounding_tolerance, CheckRow,
+    ControlOutput, FlatSubject, TrackingCase,
 };
 use quadcable_verify::linear::{AttitudeGains, Gains};
 use quadcable_verify::{Params, State};
@@ -171,6 +171,26 @@ fn the_dropped_time_seed_is_rejected_by_the_attitude_law() {
     // The correct trace passes.
     let correct = Interpreted::new(FAULT_LINKS);
     for r in check_tracking(&correct, &correct, CASES, SEED) {
+        assert!(r.passed, "{}: {:?}", r.function, r.failure);
+    }
+}
+
+/// The last link's direction gain with the wrong sign in the tracking force vanishes on the
+/// trajectory and at hover, where the feed-forward rows look, and changes no law (`A` is any
+/// smooth force for them): the reference rows reject it.
+#[test]
+fn a_flipped_link_gain_is_rejected_by_the_reference_rows() {
+    let fault = Fault::TrackingLinkGainSign;
+    let subject = Interpreted::with_fault(FAULT_LINKS, fault);
+    let cases = quadcable_verify::checks::tracking_cases(FAULT_LINKS, CASES, SEED);
+    let rows = check_reference(&subject, &cases);
+    let d = detection(Seeded::Generator(fault), &rows);
+    eprintln!(
+        "{} owner {} margin {:?}, rejected by {:?}",
+        d.fault, d.owner, d.margin, d.caught_by
+    );
+    assert!(d.caught_by_owner && d.margin.is_some_and(|m| m.is_finite() && m > 1e6));
+    for r in check_reference(&Interpreted::new(FAULT_LINKS), &cases) {
         assert!(r.passed, "{}: {:?}", r.function, r.failure);
     }
 }
