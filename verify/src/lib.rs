@@ -78,6 +78,8 @@
 //! checks::simulator -> ambient chart checks::row dense model
 //! checks::flat     -> ambient case::json chart checks::control checks::row checks::subject dense
 //!                     flat linear::feedback linear::prop2 model numdiff strategies trajectory
+//! checks::floors   -> checks::control checks::flat checks::row checks::subject flat
+//!                     linear::feedback linear::prop2 model
 //! checks::tracking -> chart checks::control checks::dynamics checks::flat checks::row
 //!                     checks::subject flat linear::feedback model tracking
 //! checks::plan     -> chart checks::flat checks::row checks::subject flat model numdiff

@@ -7,9 +7,10 @@
 use quadcable_generated::FlatError;
 use quadcable_verify::case::{flat_params, flat_state};
 use quadcable_verify::checks::{
-    check_f32_tracking, check_flat_f32, check_flat_heading_scale, check_flat_map, check_flat_rates,
-    check_flat_residual, check_flat_round_trip, check_tracking, costly_cases, flat_cases, CheckRow,
-    ControlOutput, ControlSubject, FlatCase, FlatSubject, FLAT_F32_TOL,
+    check_f32_tracking, check_flat_f32, check_flat_floors, check_flat_heading_scale,
+    check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
+    check_set_point_floors, check_tracking, check_tracking_floors, costly_cases, flat_cases,
+    floor_cases, CheckRow, ControlOutput, ControlSubject, FlatCase, FlatSubject, FLAT_F32_TOL,
 };
 use quadcable_verify::control::flat_gains;
 use quadcable_verify::flat::flat_map_len;
@@ -206,14 +207,22 @@ pub fn compiled_flat_rows(n: usize, cases: usize, seeds: &[u64]) -> Vec<CheckRow
     rows
 }
 
-/// The tracking rows for a subject and the set-point controller of the same module.
+/// The tracking rows for a subject and the set-point controller of the same module, and the
+/// degeneracy floors of the module's flat map and both controllers (`flat_map: floors`,
+/// `tracking: floors`, `control: floors`).
 pub fn tracking_rows(
     subject: &dyn FlatSubject,
     control: &dyn ControlSubject,
     cases: usize,
     seed: u64,
 ) -> Vec<CheckRow> {
-    check_tracking(subject, control, super::control_case_count(cases), seed)
+    let mut rows = check_tracking(subject, control, super::control_case_count(cases), seed);
+    let floors = floor_cases(subject.links(), seed);
+    let params: Vec<Params> = floors.iter().map(|c| c.0.clone()).collect();
+    rows.push(check_flat_floors(subject, &params));
+    rows.push(check_tracking_floors(subject, &floors));
+    rows.push(check_set_point_floors(control, &floors));
+    rows
 }
 
 /// `flat_map (f32)` for the committed `f32` module: `4 * cases` flat cases of each seed.

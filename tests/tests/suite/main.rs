@@ -13,6 +13,7 @@ mod entry_points;
 mod f32_accuracy;
 mod flat_command;
 mod flat_map;
+mod floors;
 mod fuzz;
 mod generated_vs_reference;
 mod jacobians;

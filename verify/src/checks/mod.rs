@@ -15,7 +15,8 @@
 //!   [`crate::flat`], the equations of motion, its time derivatives, a round trip; a
 //!   [`FlatSubject`]), [`tracking`] (the tracking controller by the laws of [`control`] with a
 //!   moving reference, and its feed-forward), [`plan`] (waypoint plans by their laws, their
-//!   feasibility reports against the independent flat map);
+//!   feasibility reports against the independent flat map), [`floors`] (the degeneracy floors
+//!   of the flat map and both controllers, probed at half and twice);
 //! - [`simulator`]: the simulator against an independent trajectory reference;
 //! - the checks of a module's entry points against one another, each with its own subject trait:
 //!   [`nonzeros`] (`jacobians_nonzeros` against `jacobians`), [`batch`] (every batch path against
@@ -34,6 +35,7 @@ pub mod dynamics;
 pub mod energy;
 pub mod f32;
 pub mod flat;
+pub mod floors;
 pub mod jacobians;
 pub mod nonzeros;
 pub mod plan;
@@ -64,6 +66,7 @@ pub use flat::{
     Independent, FLAT_F32_TOL, FLAT_MAP_TOL, FLAT_RATES_TOL, FLAT_RESIDUAL_TOL,
     FLAT_ROUND_TRIP_TOL,
 };
+pub use floors::{check_flat_floors, check_set_point_floors, check_tracking_floors, floor_cases};
 pub use jacobians::{
     check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
 };
