@@ -13,7 +13,7 @@ use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
     check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
-    flat_cases, CheckRow, ControlOutput, FlatSubject, FLAT_F32_TOL,
+    flat_cases, rounding_tolerance, CheckRow, ControlOutput, FlatSubject, FLAT_F32_TOL,
 };
 use quadcable_verify::flat::offsets;
 use quadcable_verify::linear::{AttitudeGains, Gains};
@@ -152,6 +152,15 @@ fn perturbed_flat_maps_are_rejected_by_their_rows() {
         ("ref A'' off by 1e-6 M00 g", check_flat_map, |p, o| {
             o[offsets::reference(3) + 12 + 36 + 6] += 1e-6 * (p.m + p.mi.iter().sum::<f64>()) * p.g
         }),
+        // Just above the rounding tolerance of n = 3 (8.9e-13 on the natural scales): twice it.
+        ("f 1.8e-12 of itself too large", check_flat_map, |_, o| {
+            o[offsets::thrust(3)] *= 1.0 + 2.0 * rounding_tolerance(3)
+        }),
+        (
+            "T_1 1.8e-12 of itself too large",
+            check_flat_residual,
+            |_, o| o[offsets::tension(3)] *= 1.0 + 2.0 * rounding_tolerance(3),
+        ),
     ];
     for &(what, row, perturb) in perturbations {
         let r = row(

@@ -38,10 +38,6 @@ use crate::numdiff::{self, Options};
 use crate::strategies;
 use crate::trajectory::{FlatRequestJson, Heading, Trajectory};
 
-/// `flat_map`: subject against the independent map, relative to `max(|ref|, natural scale)`.
-pub const FLAT_MAP_TOL: f64 = 1e-9;
-/// `flat_residual`: the reference dynamics at the flat state against the jets' accelerations.
-pub const FLAT_RESIDUAL_TOL: f64 = 1e-10;
 /// `flat_rates`: the normalized error `|gen - num| / (8 est + 1e-9 (|num| + scale))`.
 pub const FLAT_RATES_TOL: f64 = 1.0;
 /// `flat_round_trip`: the payload's distance from the trajectory (m).
@@ -428,9 +424,11 @@ fn input_of(n: usize, out: &[f64]) -> Input {
 
 /// `flat_map`: the subject against [`flat::flat_map_slices`] on `cases`, then the status on
 /// degenerate jets of the first case's parameters (free fall: every link slack, the outermost
-/// reported; a vertical heading).
+/// reported; a vertical heading). Relative to `max(|ref|, natural scale)` within
+/// [`rounding_tolerance`]`(n)`: the two formulations differ by rounding only.
 pub fn check_flat_map(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow {
     let n = subject.links();
+    let tol = rounding_tolerance(n);
     let mut tally = Tally::new();
     for c in cases {
         let (payload, b1d) = (c.payload(c.t), c.b1d(c.t));
@@ -448,7 +446,7 @@ pub fn check_flat_map(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow
                 } else {
                     worst_entry(&out, &reference, &layout_scales(&c.params), 1..out.len())
                 };
-                tally.record(err, FLAT_MAP_TOL, || {
+                tally.record(err, tol, || {
                     format!(
                         "{}: {:e} against {:e} (relative {err:e}); case {}",
                         entry_name(n, i),
@@ -476,7 +474,7 @@ pub fn check_flat_map(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow
                     } else {
                         f64::INFINITY
                     },
-                    FLAT_MAP_TOL,
+                    tol,
                     || format!("{what}: status {:?}, expected {code}", out.first()),
                 ),
                 (Err(e), _) => tally.error(format!("{what}: {e}")),
@@ -487,7 +485,7 @@ pub fn check_flat_map(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow
     tally.row(
         "flat_map",
         n,
-        FLAT_MAP_TOL,
+        tol,
         "|gen - independent| / max(|independent|, natural scale), and the status of degenerate jets",
     )
 }
@@ -572,9 +570,12 @@ fn degenerate_jets(p: &Params) -> Vec<(&'static str, Vec<f64>, Vec<f64>)> {
 
 /// `flat_residual`: at the subject's flat state and inputs, [`dense::forward_dynamics`] must give
 /// the accelerations of the subject's jets (`x_0''` on `g`, `q_i''` on `g / l_i`), the payload's
-/// `x_n''` (on `g`), its `Omega_dot` (on `1 rad/s^2`) and its tensions (on `g sum m_i`).
+/// `x_n''` (on `g`), its `Omega_dot` (on `1 rad/s^2`) and its tensions (on `g sum m_i`), within
+/// [`rounding_tolerance`]`(n)`: rounding only, the flat map's and the dense dynamics' (the
+/// tension system is well conditioned on the drawn trajectories, where no link is near slack).
 pub fn check_flat_residual(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow {
     let n = subject.links();
+    let tol = rounding_tolerance(n);
     let mut tally = Tally::new();
     for c in cases {
         let out = match evaluate(subject, c, c.t) {
@@ -625,14 +626,14 @@ pub fn check_flat_residual(subject: &dyn FlatSubject, cases: &[FlatCase]) -> Che
                 a
             }
         });
-        tally.record(err, FLAT_RESIDUAL_TOL, || {
+        tally.record(err, tol, || {
             format!("{what}: relative residual {err:e}; case {}", c.json())
         });
     }
     tally.row(
         "flat_residual",
         n,
-        FLAT_RESIDUAL_TOL,
+        tol,
         "reference dynamics at the flat state and inputs vs the jets' accelerations, natural scales",
     )
 }

@@ -63,8 +63,7 @@ pub use f32::{
 pub use flat::{
     check_flat_f32, check_flat_heading_scale, check_flat_map, check_flat_rates,
     check_flat_residual, check_flat_round_trip, flat_cases, layout_scales, rescaled, FlatCase,
-    Independent, FLAT_F32_TOL, FLAT_MAP_TOL, FLAT_RATES_TOL, FLAT_RESIDUAL_TOL,
-    FLAT_ROUND_TRIP_TOL,
+    Independent, FLAT_F32_TOL, FLAT_RATES_TOL, FLAT_ROUND_TRIP_TOL,
 };
 pub use floors::{check_flat_floors, check_set_point_floors, check_tracking_floors, floor_cases};
 pub use jacobians::{
