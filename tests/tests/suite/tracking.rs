@@ -10,7 +10,7 @@ use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
     check_f32_tracking, check_reference, check_tracking, rounding_tolerance, CheckRow,
-    ControlOutput, FlatSubject, TrackingCase,
+    ControlOutput, FlatSubject, TrackingCase, FEED_FORWARD_TOL,
 };
 use quadcable_verify::linear::{AttitudeGains, Gains};
 use quadcable_verify::{Params, State};
@@ -123,6 +123,18 @@ fn perturbed_tracking_controllers_are_rejected_by_their_rows() {
                 )
             },
         ),
+        // Just above the algebra bound (1e-12 on M00 g): twice it.
+        (
+            "f 2e-12 M00 g too large",
+            "tracking: f, R_c, errors",
+            |p, _, o| o.f += 2e-12 * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
+        // Just above the feed-forward bound (FEED_FORWARD_TOL on M00 g): twice it.
+        (
+            "f 2 FEED_FORWARD_TOL M00 g too large",
+            "tracking: feed-forward",
+            |p, _, o| o.f += 2.0 * FEED_FORWARD_TOL * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
         (
             "A_dot 1e-9 M00 g/s too large",
             "tracking: reference rates",
@@ -195,15 +207,40 @@ fn a_flipped_link_gain_is_rejected_by_the_reference_rows() {
     }
 }
 
-/// The cases are what the module documentation promises: off the trajectory, at least 16.
+/// The cases are what the module documentation promises: off the trajectory by offsets drawn
+/// in the documented cubes (5 cm in `x`, 0.1 m/s in `v`, 0.2 rad in attitude, 0.5 rad/s in
+/// `Omega`), which the draws fill (the largest offset over the cases beyond half the cube's
+/// half-width in every component), at least 16.
 #[test]
 fn the_cases_start_off_the_trajectory() {
     let cases: Vec<TrackingCase> = quadcable_verify::checks::tracking_cases(3, CASES, SEED);
     assert_eq!(cases.len(), CASES);
+    let rot =
+        |r: &nalgebra::Matrix3<f64>| nalgebra::Rotation3::from_matrix_unchecked(*r).scaled_axis();
+    // (offset of x, v, attitude, Omega) per case, and the cube half-widths.
+    let half = [0.05, 0.1, 0.2 / 3f64.sqrt(), 0.5];
+    let mut widest = [0.0f64; 4];
     for c in &cases {
         let flat = c.flat.independent(c.flat.t).expect("flat");
-        assert!((c.control.state.x - flat.state.x).norm() > 0.0);
-        assert!((c.control.state.r - flat.state.r).norm() > 0.0);
+        let s = &c.control.state;
+        let offsets = [
+            s.x - flat.state.x,
+            s.v - flat.state.v,
+            rot(&(flat.state.r.transpose() * s.r)),
+            s.omega_body - flat.state.omega_body,
+        ];
+        for (k, o) in offsets.iter().enumerate() {
+            let m = o.amax();
+            assert!(m <= half[k] * (1.0 + 1e-9), "offset {k}: {o:?}");
+            widest[k] = widest[k].max(m);
+        }
+    }
+    for k in 0..4 {
+        assert!(
+            widest[k] > 0.5 * half[k],
+            "offset {k}: at most {}",
+            widest[k]
+        );
     }
 }
 
