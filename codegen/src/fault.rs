@@ -53,6 +53,9 @@ pub enum Fault {
     /// A heading-acceleration term dropped: the flat map reads `b1d''` as zero (invisible for a
     /// constant heading and a constant yaw rate, whose `b1d''` lies along `b1d`).
     FlatHeadingAcceleration,
+    /// The controllers' heading floor absolute, `|b3c x b1d| < MIN_HEADING_SINE` instead of
+    /// `MIN_HEADING_SINE |b1d|` (the same for a unit heading).
+    HeadingFloorAbsolute,
 }
 
 #[cfg_attr(not(feature = "faults"), allow(dead_code))]
@@ -71,14 +74,15 @@ impl Fault {
         Fault::FeedForwardDropped,
     ];
 
-    /// The seeded faults of the flat map and the tracking controller, owned by the flat and
-    /// tracking rows.
-    pub const FLAT: [Fault; 5] = [
+    /// The seeded faults of the flat map, the tracking controller and the controllers' floors,
+    /// owned by the flat, tracking and floor rows.
+    pub const FLAT: [Fault; 6] = [
         Fault::FlatJetTerm,
         Fault::FlatLinkMass,
         Fault::TrackingTimeSeedDropped,
         Fault::TrackingLinkGainSign,
         Fault::FlatHeadingAcceleration,
+        Fault::HeadingFloorAbsolute,
     ];
 
     /// The row of `quadcable verify` (its `function` column) that owns this fault: the check
@@ -99,6 +103,7 @@ impl Fault {
             Fault::TrackingTimeSeedDropped => "tracking: attitude law",
             Fault::TrackingLinkGainSign => "tracking: reference",
             Fault::FlatHeadingAcceleration => "flat_map",
+            Fault::HeadingFloorAbsolute => "control: floors",
         }
     }
 
@@ -121,6 +126,7 @@ impl Fault {
             Fault::TrackingTimeSeedDropped => "tracking_time_seed_dropped",
             Fault::TrackingLinkGainSign => "tracking_link_gain_sign",
             Fault::FlatHeadingAcceleration => "flat_heading_acceleration",
+            Fault::HeadingFloorAbsolute => "heading_floor_absolute",
         }
     }
 }

@@ -278,7 +278,13 @@ fn trace_controller(
     // The floors of the flat map (`control::thrust_check`, `control::heading_check`).
     let m00 = params.mi.iter().fold(params.m, |acc, &mi| acc + mi);
     let c_thrust = control::thrust_check(a2, m00, params.g);
-    let c_heading = control::heading_check(s2, reference.b1d[0]);
+    let c_heading = if fault == Fault::HeadingFloorAbsolute {
+        // A seeded fault: the floor not scaled by |b1d|.
+        let sine = Sym::from_f64(control::MIN_HEADING_SINE);
+        control::norm_check(s2, sine * sine)
+    } else {
+        control::heading_check(s2, reference.b1d[0])
+    };
     let pick = |normal: Sym, fallback: Sym| {
         Sym::select(c_thrust, Sym::select(c_heading, normal, fallback), fallback)
     };

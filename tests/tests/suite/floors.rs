@@ -1,10 +1,13 @@
 //! The degeneracy floors of every committed flat map and both controllers probed on both sides
 //! (`quadcable_verify::checks::floors`: cases at half and twice each floor, the status and every
 //! output finite), and the rows shown to bite: a controller whose floor is three times too high
-//! or too low, or whose heading floor is absolute, is rejected.
+//! or too low, or whose heading floor is absolute (also the seeded `heading_floor_absolute`), is
+//! rejected.
 
 use nalgebra::Vector3;
-use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat};
+use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
+use quadcable_cli::subjects::{GeneratedControl, GeneratedFlat, Interpreted};
+use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
     check_flat_floors, check_set_point_floors, check_tracking_floors, floor_cases, CheckRow,
@@ -112,5 +115,29 @@ fn a_floor_moved_by_three_or_made_absolute_is_rejected() {
         let r = check_set_point_floors(&subject, &cases);
         eprintln!("{what}: {}", r.failure.as_deref().unwrap_or("passed"));
         assert!(!r.passed, "{what} passed: {r:?}");
+    }
+}
+
+/// The seeded `heading_floor_absolute` (the controllers' heading floor not scaled by `|b1d|`,
+/// the same for a unit heading) is rejected by `control: floors`, and the correct trace passes.
+#[test]
+fn the_absolute_heading_floor_is_rejected_by_the_floor_rows() {
+    let fault = Fault::HeadingFloorAbsolute;
+    let cases = floor_cases(FAULT_LINKS, SEED);
+    let rows = |s: &Interpreted| {
+        vec![
+            check_set_point_floors(s, &cases),
+            check_tracking_floors(s, &cases),
+        ]
+    };
+    let faulty = rows(&Interpreted::with_fault(FAULT_LINKS, fault));
+    let d = detection(Seeded::Generator(fault), &faulty);
+    eprintln!(
+        "{} owner {} margin {:?}, rejected by {:?}",
+        d.fault, d.owner, d.margin, d.caught_by
+    );
+    assert!(d.caught_by_owner, "{faulty:?}");
+    for r in rows(&Interpreted::new(FAULT_LINKS)) {
+        assert!(r.passed, "{}: {:?}", r.function, r.failure);
     }
 }
