@@ -78,10 +78,10 @@
 //! checks::simulator -> ambient chart checks::row dense model
 //! checks::flat     -> ambient case::json chart checks::control checks::row checks::subject dense
 //!                     flat linear::feedback linear::prop2 model numdiff strategies trajectory
-//! checks::floors   -> checks::control checks::flat checks::row checks::subject flat
-//!                     linear::feedback linear::prop2 model
+//! checks::floors   -> checks::control checks::row checks::subject flat linear::feedback
+//!                     linear::prop2 model
 //! checks::tracking -> chart checks::control checks::dynamics checks::flat checks::row
-//!                     checks::subject flat linear::feedback model tracking
+//!                     checks::subject flat model tracking
 //! checks::plan     -> chart checks::flat checks::row checks::subject flat model numdiff
 //!                     strategies trajectory waypoints
 //! checks::suite    -> case::json checks::dynamics checks::energy checks::jacobians
