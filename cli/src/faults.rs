@@ -14,8 +14,8 @@ use quadcable_verify::checks::{check_control, run_all, CheckRow};
 use serde::Serialize;
 
 use crate::subjects::{
-    control_case_count, flat_case_set, flat_rows, library_with_fault, simulator_rows,
-    tracking_rows, Interpreted,
+    control_case_count, flat_case_set, flat_rows, library_with_fault, simulator_rows_of,
+    tracking_rows, Interpreted, SIMULATOR_ROWS,
 };
 
 pub mod f32_constant;
@@ -62,7 +62,7 @@ impl Seeded {
     pub fn owner(self) -> &'static str {
         match self {
             Seeded::Generator(f) => f.owner(),
-            Seeded::Integrator(_) => "simulator (closed loop)",
+            Seeded::Integrator(f) => f.owner(),
             Seeded::F32(f) => f.owner(),
         }
     }
@@ -83,7 +83,15 @@ impl Seeded {
                 rows.extend(library_with_fault(FAULT_LINKS, fault, 4, seed));
                 rows
             }
-            Seeded::Integrator(fault) => with_fault(fault, simulator_rows),
+            // The rows that can see it: an integrator's frame error every set-point row, a
+            // clock fault its own row.
+            Seeded::Integrator(fault) => {
+                let rows: &[&str] = match fault {
+                    IntegratorFault::LeftAttitudeUpdate => &SIMULATOR_ROWS[..2],
+                    other => &[other.owner()],
+                };
+                with_fault(fault, || simulator_rows_of(rows))
+            }
             Seeded::F32(fault) => fault.rows(cases, seed),
         }
     }

@@ -46,6 +46,16 @@ pub enum Fault {
     /// The tracking controller's time seed `ref.q[i][1] -> ref.q[i][2]` missing from its
     /// derivatives (zero when the reference links do not accelerate).
     TrackingTimeSeedDropped,
+    /// A tracking-force term with the wrong sign: the last link's direction term
+    /// `k_q_n P (q_n - q_n,ref)` of eq. (A) about the reference subtracted (zero on the
+    /// trajectory and at hover, so no law row sees it).
+    TrackingLinkGainSign,
+    /// A heading-acceleration term dropped: the flat map reads `b1d''` as zero (invisible for a
+    /// constant heading and a constant yaw rate, whose `b1d''` lies along `b1d`).
+    FlatHeadingAcceleration,
+    /// The controllers' heading floor absolute, `|b3c x b1d| < MIN_HEADING_SINE` instead of
+    /// `MIN_HEADING_SINE |b1d|` (the same for a unit heading).
+    HeadingFloorAbsolute,
     /// The first row of every declared function's tangent Jacobian scaled by `1 + 1e-4`
     /// (`payload_state_jacobian`: `d x_n[0]`).
     DeclaredJacobianScaled,
@@ -67,12 +77,15 @@ impl Fault {
         Fault::FeedForwardDropped,
     ];
 
-    /// The seeded faults of the flat map and the tracking controller, kept apart from [`Fault::ALL`]
-    /// until the rows that own them exist in `quadcable verify`.
-    pub const FLAT: [Fault; 3] = [
+    /// The seeded faults of the flat map, the tracking controller and the controllers' floors,
+    /// owned by the flat, tracking and floor rows.
+    pub const FLAT: [Fault; 6] = [
         Fault::FlatJetTerm,
         Fault::FlatLinkMass,
         Fault::TrackingTimeSeedDropped,
+        Fault::TrackingLinkGainSign,
+        Fault::FlatHeadingAcceleration,
+        Fault::HeadingFloorAbsolute,
     ];
 
     /// The seeded faults of the declared functions' Jacobians, which the checks of
@@ -95,6 +108,9 @@ impl Fault {
             Fault::FlatJetTerm => "flat_map",
             Fault::FlatLinkMass => "flat_residual",
             Fault::TrackingTimeSeedDropped => "tracking: attitude law",
+            Fault::TrackingLinkGainSign => "tracking: reference",
+            Fault::FlatHeadingAcceleration => "flat_map",
+            Fault::HeadingFloorAbsolute => "control: floors",
             Fault::DeclaredJacobianScaled => "payload_state_jacobian: jacobian",
         }
     }
@@ -116,6 +132,9 @@ impl Fault {
             Fault::FlatJetTerm => "flat_jet_term",
             Fault::FlatLinkMass => "flat_link_mass_1e-6",
             Fault::TrackingTimeSeedDropped => "tracking_time_seed_dropped",
+            Fault::TrackingLinkGainSign => "tracking_link_gain_sign",
+            Fault::FlatHeadingAcceleration => "flat_heading_acceleration",
+            Fault::HeadingFloorAbsolute => "heading_floor_absolute",
             Fault::DeclaredJacobianScaled => "declared_jacobian_1e-4",
         }
     }

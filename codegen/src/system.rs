@@ -281,11 +281,6 @@ pub const CONTROL_LAYOUT: [(&str, usize); 11] = [
     ("e_omega_body", 3),
 ];
 
-/// Smallest `|A|`, relative to `M00 g`, for which the commanded attitude is defined.
-pub const MIN_THRUST_RATIO: f64 = 1e-6;
-/// Smallest `|b3c x b1d|` for which the commanded heading is defined.
-pub const MIN_HEADING_SINE: f64 = 1e-6;
-
 /// The controller gains as symbols `gains.k_x`, ... (shared by `control` and `track`).
 pub(crate) fn gain_symbols(n: usize) -> crate::control::Gains<Sym> {
     use SymbolKind::Runtime;
@@ -419,7 +414,15 @@ fn trace_controller(
 ) -> Vec<ExprId> {
     use crate::control;
     let n = state.q.len();
-    let a = control::tracking_force(gains, reference, state);
+    let mut a = control::tracking_force(gains, reference, state);
+    if fault == Fault::TrackingLinkGainSign {
+        // Subtracts twice the last link's direction term `k_q_n P (q_n - q_n,ref)`: its sign
+        // flipped (zero on the trajectory and at hover).
+        let i = n - 1;
+        let d = la::sub(state.q[i], reference.q[i][0]);
+        let term = la::scale(gains.k_q[i], [d[0], d[1], Sym::zero()]);
+        a = la::sub(a, la::scale(Sym::from_f64(2.0), term));
+    }
     let re3 = [state.r[0][2], state.r[1][2], state.r[2][2]];
     let f = -la::dot(a, re3);
     // The closed-loop flow: x' = v, v' = xdd, R' = R hat(Omega), q' = omega x q, omega' = omega_dot
@@ -467,10 +470,16 @@ fn trace_controller(
     let wc_dot = to3(lie(&wc));
 
     // Singular cases: |A| -> 0 or b1d parallel to b3c. Hold the attitude and damp the body rate.
+    // The floors of the flat map (`control::thrust_check`, `control::heading_check`).
     let m00 = params.mi.iter().fold(params.m, |acc, &mi| acc + mi);
-    let a_min = Sym::from_f64(MIN_THRUST_RATIO) * m00 * params.g;
-    let c_thrust = a2 - a_min * a_min;
-    let c_heading = s2 - Sym::from_f64(MIN_HEADING_SINE * MIN_HEADING_SINE);
+    let c_thrust = control::thrust_check(a2, m00, params.g);
+    let c_heading = if fault == Fault::HeadingFloorAbsolute {
+        // A seeded fault: the floor not scaled by |b1d|.
+        let sine = Sym::from_f64(control::MIN_HEADING_SINE);
+        control::norm_check(s2, sine * sine)
+    } else {
+        control::heading_check(s2, reference.b1d[0])
+    };
     let pick = |normal: Sym, fallback: Sym| {
         Sym::select(c_thrust, Sym::select(c_heading, normal, fallback), fallback)
     };

@@ -3,10 +3,12 @@
 //! one and the interpreter, each the generic subject of its functions.
 
 use quadcable_verify::checks::{
-    check_f32_tracking, check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual,
-    check_flat_round_trip, check_tracking, costly_cases, flat_cases, CheckRow, ControlSubject,
-    FlatCase, FlatSubject, FLAT_F32_TOL,
+    check_f32_tracking, check_flat_f32, check_flat_floors, check_flat_heading_scale,
+    check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
+    check_set_point_floors, check_tracking, check_tracking_floors, costly_cases, flat_cases,
+    floor_cases, CheckRow, ControlSubject, FlatCase, FlatSubject, FLAT_F32_TOL,
 };
+use quadcable_verify::Params;
 
 /// The flat cases of the rows for `n` links: [`costly_cases`]`(cases)` from each seed.
 pub fn flat_case_set(n: usize, cases: usize, seeds: &[u64]) -> Vec<FlatCase> {
@@ -26,8 +28,9 @@ pub fn round_trip_cases(n: usize, seed: u64) -> Vec<FlatCase> {
 /// Horizon of `flat_round_trip` (s).
 pub const ROUND_TRIP_HORIZON: f64 = 5.0;
 
-/// The flat rows for a subject of `n` links on `cases` (`flat_map`, `flat_residual`,
-/// `flat_rates`), and `flat_round_trip` on `round_trip` over `horizon` seconds when given.
+/// The flat rows for a subject of `n` links on `cases` (`flat_map`, `flat_map: heading scale`,
+/// `flat_residual`, `flat_rates`), and `flat_round_trip` on `round_trip` over `horizon` seconds
+/// when given.
 pub fn flat_rows(
     subject: &dyn FlatSubject,
     cases: &[FlatCase],
@@ -35,6 +38,7 @@ pub fn flat_rows(
 ) -> Vec<CheckRow> {
     let mut rows = vec![
         check_flat_map(subject, cases),
+        check_flat_heading_scale(subject, cases),
         check_flat_residual(subject, cases),
         check_flat_rates(subject, cases),
     ];
@@ -59,14 +63,22 @@ pub fn compiled_flat_rows(n: usize, cases: usize, seeds: &[u64]) -> Vec<CheckRow
     rows
 }
 
-/// The tracking rows for a subject and the set-point controller of the same module.
+/// The tracking rows for a subject and the set-point controller of the same module, and the
+/// degeneracy floors of the module's flat map and both controllers (`flat_map: floors`,
+/// `tracking: floors`, `control: floors`).
 pub fn tracking_rows(
     subject: &dyn FlatSubject,
     control: &dyn ControlSubject,
     cases: usize,
     seed: u64,
 ) -> Vec<CheckRow> {
-    check_tracking(subject, control, super::control_case_count(cases), seed)
+    let mut rows = check_tracking(subject, control, super::control_case_count(cases), seed);
+    let floors = floor_cases(subject.links(), seed);
+    let params: Vec<Params> = floors.iter().map(|c| c.0.clone()).collect();
+    rows.push(check_flat_floors(subject, &params));
+    rows.push(check_tracking_floors(subject, &floors));
+    rows.push(check_set_point_floors(control, &floors));
+    rows
 }
 
 /// `flat_map (f32)` for the committed `f32` module: `4 * cases` flat cases of each seed.

@@ -244,12 +244,12 @@ pub fn types() -> Vec<TypeSpec> {
             variant(
                 "ThrustDegenerate",
                 1,
-                "`|A|` below `1e-6 M00 g`: attitude held (`R_c = R`), body rate damped.",
+                "`|A|` below `1e-6 M00 g` (or zero): attitude held (`R_c = R`), body rate damped.",
             ),
             variant(
                 "HeadingDegenerate",
                 2,
-                "`b1d` parallel to `b3c` (`|b3c x b1d| < 1e-6`): attitude held, body rate damped.",
+                "`b1d` along `b3c` (`|b3c x b1d| < 1e-6 |b1d|`, or zero), the flat map's floor: attitude held, body rate damped.",
             ),
         ],
         error: false,

@@ -2,7 +2,8 @@
 //! of `quadcable_verify::checks::flat` (equations of motion at the flat state, its time
 //! derivatives, a round trip through the reference dynamics), the `f32` module within its
 //! stated bound, and the checks shown to bite: perturbed flat maps and the seeded faults
-//! `flat_jet_term` and `flat_link_mass_1e-6` are rejected by the rows that own them.
+//! `flat_jet_term`, `flat_link_mass_1e-6` and `flat_heading_acceleration` are rejected by the
+//! rows that own them.
 
 use quadcable_cli::faults::{detection, Seeded, FAULT_LINKS};
 use quadcable_cli::subjects::{flat_case_set, flat_rows, Generated, GeneratedF32, Interpreted};
@@ -10,7 +11,7 @@ use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
     check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
-    flat_cases, CheckRow, ControlOutput, FlatSubject, FLAT_F32_TOL,
+    flat_cases, rounding_tolerance, CheckRow, ControlOutput, FlatSubject, FLAT_F32_TOL,
 };
 use quadcable_verify::flat::offsets;
 use quadcable_verify::linear::{AttitudeGains, Gains};
@@ -49,10 +50,14 @@ fn every_committed_flat_map_passes() {
     }
 }
 
+/// The round trip's cases: a seed whose first cases take few RK4 steps (5465 at `n = 1`, 3796
+/// at `n = 3` at the first level; `SEED` draws a fast circle of 23555 at `n = 1`).
+const ROUND_TRIP_SEED: u64 = 20261221;
+
 #[test]
 fn the_flat_inputs_drive_the_payload_along_the_trajectory() {
     for n in [1, 3] {
-        let r = check_flat_round_trip(&Generated { n }, &flat_cases(n, 1, SEED), 5.0);
+        let r = check_flat_round_trip(&Generated { n }, &flat_cases(n, 1, ROUND_TRIP_SEED), 5.0);
         report(&r);
         assert!(r.passed && r.cases == 1, "n = {n}: {:?}", r.failure);
     }
@@ -141,6 +146,15 @@ fn perturbed_flat_maps_are_rejected_by_their_rows() {
         ("ref A'' off by 1e-6 M00 g", check_flat_map, |p, o| {
             o[offsets::reference(3) + 12 + 36 + 6] += 1e-6 * (p.m + p.mi.iter().sum::<f64>()) * p.g
         }),
+        // Just above the rounding tolerance of n = 3 (8.9e-13 on the natural scales): twice it.
+        ("f 1.8e-12 of itself too large", check_flat_map, |_, o| {
+            o[offsets::thrust(3)] *= 1.0 + 2.0 * rounding_tolerance(3)
+        }),
+        (
+            "T_1 1.8e-12 of itself too large",
+            check_flat_residual,
+            |_, o| o[offsets::tension(3)] *= 1.0 + 2.0 * rounding_tolerance(3),
+        ),
     ];
     for &(what, row, perturb) in perturbations {
         let r = row(
@@ -167,7 +181,7 @@ fn perturbed_flat_maps_are_rejected_by_their_rows() {
             inner: &Generated { n: 1 },
             perturb: |_, o| o[offsets::thrust(1)] *= 1.0 + 1e-9,
         },
-        &flat_cases(1, 1, SEED),
+        &flat_cases(1, 1, ROUND_TRIP_SEED),
         5.0,
     );
     eprintln!(
@@ -179,7 +193,11 @@ fn perturbed_flat_maps_are_rejected_by_their_rows() {
 
 #[test]
 fn the_flat_faults_are_rejected_by_their_owners() {
-    for fault in [Fault::FlatJetTerm, Fault::FlatLinkMass] {
+    for fault in [
+        Fault::FlatJetTerm,
+        Fault::FlatLinkMass,
+        Fault::FlatHeadingAcceleration,
+    ] {
         let subject = Interpreted::with_fault(FAULT_LINKS, fault);
         let rows = flat_rows(&subject, &flat_case_set(FAULT_LINKS, 32, &[SEED]), None);
         let d = detection(Seeded::Generator(fault), &rows);
@@ -198,4 +216,28 @@ fn the_flat_faults_are_rejected_by_their_owners() {
     for r in flat_rows(&subject, &flat_case_set(FAULT_LINKS, 32, &[SEED]), None) {
         assert!(r.passed, "{}: {:?}", r.function, r.failure);
     }
+}
+
+/// `flat_heading_acceleration` is invisible to the headings the checks drew before the heading
+/// domain grew (constant or at a constant yaw rate, unit): there `b1d''` lies along `b1d` and
+/// the normalization removes it (`flat_map` measures rounding); a yaw that accelerates shows it.
+#[test]
+fn the_heading_acceleration_needs_a_yaw_that_accelerates() {
+    use quadcable_verify::trajectory::Heading;
+    let subject = Interpreted::with_fault(FAULT_LINKS, Fault::FlatHeadingAcceleration);
+    let cases = flat_cases(FAULT_LINKS, 48, SEED);
+    let (accelerating, steady): (Vec<_>, Vec<_>) = cases
+        .into_iter()
+        .partition(|c| matches!(c.heading, Heading::YawSine { .. }));
+    let steady: Vec<_> = steady.iter().map(|c| c.unscaled()).collect();
+    let (a, b) = (
+        check_flat_map(&subject, &accelerating),
+        check_flat_map(&subject, &steady),
+    );
+    eprintln!(
+        "flat_heading_acceleration: yaw_sine {} cases {:.1e} / {:.0e}, steady {} cases {:.1e}",
+        a.cases, a.max_error, a.tolerance, b.cases, b.max_error
+    );
+    assert!(!a.passed && a.max_error > 1e6 * a.tolerance, "{a:?}");
+    assert!(b.passed && b.max_error < 1e-13, "{b:?}");
 }

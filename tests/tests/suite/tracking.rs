@@ -9,7 +9,8 @@ use quadcable_cli::subjects::{Generated, GeneratedF32, Interpreted};
 use quadcable_codegen::Fault;
 use quadcable_generated::AVAILABLE_LINKS;
 use quadcable_verify::checks::{
-    check_f32_tracking, check_tracking, CheckRow, ControlOutput, FlatSubject, TrackingCase,
+    check_f32_tracking, check_reference, check_tracking, rounding_tolerance, CheckRow,
+    ControlOutput, FlatSubject, TrackingCase, FEED_FORWARD_TOL,
 };
 use quadcable_verify::linear::{AttitudeGains, Gains};
 use quadcable_verify::{Params, State};
@@ -27,7 +28,7 @@ fn row<'a>(rows: &'a [CheckRow], name: &str) -> &'a CheckRow {
 fn every_committed_tracking_controller_obeys_the_laws() {
     for &n in AVAILABLE_LINKS {
         let rows = check_tracking(&Generated { n }, &Generated { n }, CASES, SEED);
-        assert_eq!(rows.len(), 5);
+        assert_eq!(rows.len(), 8);
         for r in &rows {
             eprintln!(
                 "n = {} {:<26} cases {:>3} max {:.2e} / tol {:.0e} = {:.1e}",
@@ -107,6 +108,43 @@ fn perturbed_tracking_controllers_are_rejected_by_their_rows() {
             "tracking: A_dot, A_ddot",
             |_, _, o| o.a_ddot *= 1.0 + 1e-3,
         ),
+        // Just above the rounding tolerance of n = 3 (9.3e-13 of M00 g): 1.5 of it.
+        (
+            "f 1.4e-12 M00 g too large",
+            "tracking: reference",
+            |p, _, o| o.f += 1.5 * rounding_tolerance(3) * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
+        (
+            "b3c turned by 1.4e-12 rad",
+            "tracking: reference",
+            |_, _, o| {
+                o.r_c *= quadcable_verify::chart::exp_so3(
+                    &(1.5 * rounding_tolerance(3) * nalgebra::Vector3::x()),
+                )
+            },
+        ),
+        // Just above the algebra bound (1e-12 on M00 g): twice it.
+        (
+            "f 2e-12 M00 g too large",
+            "tracking: f, R_c, errors",
+            |p, _, o| o.f += 2e-12 * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
+        // Just above the feed-forward bound (FEED_FORWARD_TOL on M00 g): twice it.
+        (
+            "f 2 FEED_FORWARD_TOL M00 g too large",
+            "tracking: feed-forward",
+            |p, _, o| o.f += 2.0 * FEED_FORWARD_TOL * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
+        (
+            "A_dot 1e-9 M00 g/s too large",
+            "tracking: reference rates",
+            |p, _, o| o.a_dot.x += 1e-9 * (p.m + p.mi.iter().sum::<f64>()) * p.g,
+        ),
+        (
+            "Omega_c_dot 1e-6 too large",
+            "tracking: reference rates",
+            |_, _, o| o.omega_c_dot *= 1.0 + 1e-6,
+        ),
     ];
     let mut escaped = Vec::new();
     for &(what, owner, perturb) in perturbations {
@@ -149,15 +187,60 @@ fn the_dropped_time_seed_is_rejected_by_the_attitude_law() {
     }
 }
 
-/// The cases are what the module documentation promises: off the trajectory, at least 16.
+/// The last link's direction gain with the wrong sign in the tracking force vanishes on the
+/// trajectory and at hover, where the feed-forward rows look, and changes no law (`A` is any
+/// smooth force for them): the reference rows reject it.
+#[test]
+fn a_flipped_link_gain_is_rejected_by_the_reference_rows() {
+    let fault = Fault::TrackingLinkGainSign;
+    let subject = Interpreted::with_fault(FAULT_LINKS, fault);
+    let cases = quadcable_verify::checks::tracking_cases(FAULT_LINKS, CASES, SEED);
+    let rows = check_reference(&subject, &cases);
+    let d = detection(Seeded::Generator(fault), &rows);
+    eprintln!(
+        "{} owner {} margin {:?}, rejected by {:?}",
+        d.fault, d.owner, d.margin, d.caught_by
+    );
+    assert!(d.caught_by_owner && d.margin.is_some_and(|m| m.is_finite() && m > 1e6));
+    for r in check_reference(&Interpreted::new(FAULT_LINKS), &cases) {
+        assert!(r.passed, "{}: {:?}", r.function, r.failure);
+    }
+}
+
+/// The cases are what the module documentation promises: off the trajectory by offsets drawn
+/// in the documented cubes (5 cm in `x`, 0.1 m/s in `v`, 0.2 rad in attitude, 0.5 rad/s in
+/// `Omega`), which the draws fill (the largest offset over the cases beyond half the cube's
+/// half-width in every component), at least 16.
 #[test]
 fn the_cases_start_off_the_trajectory() {
     let cases: Vec<TrackingCase> = quadcable_verify::checks::tracking_cases(3, CASES, SEED);
     assert_eq!(cases.len(), CASES);
+    let rot =
+        |r: &nalgebra::Matrix3<f64>| nalgebra::Rotation3::from_matrix_unchecked(*r).scaled_axis();
+    // (offset of x, v, attitude, Omega) per case, and the cube half-widths.
+    let half = [0.05, 0.1, 0.2 / 3f64.sqrt(), 0.5];
+    let mut widest = [0.0f64; 4];
     for c in &cases {
         let flat = c.flat.independent(c.flat.t).expect("flat");
-        assert!((c.control.state.x - flat.state.x).norm() > 0.0);
-        assert!((c.control.state.r - flat.state.r).norm() > 0.0);
+        let s = &c.control.state;
+        let offsets = [
+            s.x - flat.state.x,
+            s.v - flat.state.v,
+            rot(&(flat.state.r.transpose() * s.r)),
+            s.omega_body - flat.state.omega_body,
+        ];
+        for (k, o) in offsets.iter().enumerate() {
+            let m = o.amax();
+            assert!(m <= half[k] * (1.0 + 1e-9), "offset {k}: {o:?}");
+            widest[k] = widest[k].max(m);
+        }
+    }
+    for k in 0..4 {
+        assert!(
+            widest[k] > 0.5 * half[k],
+            "offset {k}: at most {}",
+            widest[k]
+        );
     }
 }
 

@@ -19,7 +19,8 @@
 //!   [`crate::flat`], the equations of motion, its time derivatives, a round trip; a
 //!   [`FlatSubject`]), [`tracking`] (the tracking controller by the laws of [`control`] with a
 //!   moving reference, and its feed-forward), [`plan`] (waypoint plans by their laws, their
-//!   feasibility reports against the independent flat map);
+//!   feasibility reports against the independent flat map), [`floors`] (the degeneracy floors
+//!   of the flat map and both controllers, probed at half and twice);
 //! - [`simulator`]: the simulator against an independent trajectory reference;
 //! - the checks of a module's entry points against one another, each with its own subject trait:
 //!   [`nonzeros`] (`jacobians_nonzeros` against `jacobians`), [`batch`] (every batch path against
@@ -39,6 +40,7 @@ pub mod dynamics;
 pub mod energy;
 pub mod f32;
 pub mod flat;
+pub mod floors;
 pub mod functions;
 pub mod jacobians;
 pub mod nonzeros;
@@ -66,10 +68,11 @@ pub use f32::{
     F32_NEAR_FOLDED_TOL,
 };
 pub use flat::{
-    check_flat_f32, check_flat_map, check_flat_rates, check_flat_residual, check_flat_round_trip,
-    flat_cases, layout_scales, FlatCase, Independent, FLAT_F32_TOL, FLAT_MAP_TOL, FLAT_RATES_TOL,
-    FLAT_RESIDUAL_TOL, FLAT_ROUND_TRIP_TOL,
+    check_flat_f32, check_flat_heading_scale, check_flat_map, check_flat_rates,
+    check_flat_residual, check_flat_round_trip, flat_cases, layout_scales, rescaled, FlatCase,
+    Independent, FLAT_F32_TOL, FLAT_RATES_TOL, FLAT_ROUND_TRIP_TOL,
 };
+pub use floors::{check_flat_floors, check_set_point_floors, check_tracking_floors, floor_cases};
 pub use functions::{decode_control, Functions, CALLED, CONTROL_LEN};
 pub use jacobians::{
     check_jacobians, check_jacobians_near_folded, check_linearization, NEAR_FOLDED_JACOBIAN_TOL,
@@ -81,11 +84,12 @@ pub use plan::{
     PLAN_DERIVATIVES_TOL, PLAN_FEASIBILITY_TOL, PLAN_SCALING_TOL, PLAN_WAYPOINT_TOL,
 };
 pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
-pub use row::CheckRow;
-pub use simulator::{check_simulator, Simulator};
+pub use row::{rounding_tolerance, CheckRow};
+pub use simulator::{check_hold, check_simulator, check_simulator_clock, Simulator};
 pub use subject::{natural_scales, near_folded_cases, sample_cases, FlatSubject, Subject};
 pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};
 pub use tracking::{
-    check_f32_tracking, check_feed_forward, check_tracking, check_tracking_laws,
-    measure_f32_tracking, tracking_cases, TrackingCase, F32_TRACKING_TOL, FEED_FORWARD_TOL,
+    check_f32_tracking, check_feed_forward, check_reference, check_tracking,
+    check_tracking_heading_scale, check_tracking_laws, measure_f32_tracking, reference_errors,
+    tracking_cases, TrackingCase, F32_TRACKING_TOL, FEED_FORWARD_TOL,
 };
