@@ -285,7 +285,7 @@ macro_rules! cable {
                 (&self.state_batches[j], &self.input_batches[j])
             }
 
-            /// Batch forward dynamics of the batch [`Workload::batch_at`] `i`.
+            /// Batch forward dynamics of the batch `batch_at(i)`.
             #[inline(always)]
             pub fn forward_dynamics_batch(&self, i: usize, out: &mut g::AccelBatch) {
                 let (s, u) = self.batch_at(i);
@@ -507,7 +507,8 @@ cable!(full
 pub mod baked {
     /// 5 links, parameters of [`params`](crate::params) folded into the code.
     pub mod baked5 {
-        #[allow(dead_code, missing_docs, clippy::all)]
+        // Some items are re-exported below; their docs link to the wrapped module's others.
+        #[allow(dead_code, missing_docs, clippy::all, rustdoc::private_intra_doc_links)]
         mod inner {
             include!(concat!(env!("OUT_DIR"), "/baked5.rs"));
         }

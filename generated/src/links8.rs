@@ -15093,8 +15093,8 @@ impl Model {
     }
     /// The tracking controller: [`Model::control`]'s law about a moving reference
     /// (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,
-    /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)
-    /// + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
+    /// `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i) +
+    /// k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along
     /// the closed-loop flow and the reference's. On the trajectory
     /// ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is
     /// [`Model::control`].

@@ -28,7 +28,7 @@ fn solve_error(e: crate::solve::SolveError) -> PlanError {
 }
 
 impl Plan {
-    /// Plans an explicitly timed problem (validated here); [`Timing::Limits`] needs a flat map
+    /// Plans an explicitly timed problem (validated here); [`Timing::Limits`](crate::Timing::Limits) needs a flat map
     /// ([`crate::timing::allocate`]).
     pub fn new(problem: &Problem) -> Result<Plan, PlanError> {
         problem.validate()?;

@@ -1,5 +1,5 @@
 //! The payload-blind baseline of the experiment's Case I: the geometric tracking controller on
-//! SE(3) of the paper's ref. [LeeLeoPICDC10] for a single rigid body of the **total** mass
+//! SE(3) of the paper's ref. \[LeeLeoPICDC10\] for a single rigid body of the **total** mass
 //! `M00 = m + sum m_i`, fed the quadrotor's own position and velocity. It knows nothing of the
 //! cable.
 //!

@@ -113,7 +113,7 @@ fn failed_row(function: &str, n: usize, why: String) -> CheckRow {
 }
 
 /// `step` of `subject` against the simulator's RKMK4 step under the reference dynamics, at
-/// `cases` with the steps of [`steps`].
+/// `cases` with the steps of `steps`.
 pub fn check_step(
     subject: &dyn Functions,
     cases: &[(Params, State, Input)],

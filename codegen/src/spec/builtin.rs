@@ -1,7 +1,7 @@
 //! The built-in declarations: the types of every module and the functions traced by
 //! [`crate::system`] (forward dynamics, Jacobians, linearization, controller, flat map, tracking
 //! controller). `payload_state` and `step` are declared through [`crate::declare`], as a user's
-//! functions are ([`crate::functions`]).
+//! functions are ([`crate::declared`]).
 
 use super::{
     Arg, Delivery, Dim, Field, FunctionSpec, Order, Paired, Record, Slice, Slicing, Status,
@@ -564,8 +564,8 @@ pub fn functions() -> Vec<FunctionSpec> {
             "The tracking controller about a reference (the flat map's)",
             "The tracking controller: [`Model::control`]'s law about a moving reference\n\
              (`e_x = x - ref.x[0]`, `e_v = v - ref.x[1]`, link errors against `ref.q`,\n\
-             `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i)\n\
-             + k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along\n\
+             `A = ref.a[0] - k_x e_x - k_v e_v + sum_i k_q_i P (q_i - ref.q_i) +\n\
+             k_omega_i P (q_i' - ref.q_i')`, `P = I - e3 e3^T`), its derivatives total: along\n\
              the closed-loop flow and the reference's. On the trajectory\n\
              ([`Model::flat_map`]) it returns the flat inputs; about a hover reference it is\n\
              [`Model::control`].",

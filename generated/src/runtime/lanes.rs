@@ -7,7 +7,7 @@
 
 use super::{half_of, map_lanes, set_half_of, zip_lanes, Real, HALF, LANES};
 
-/// One [`Real`] per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. On
+/// One `Real` per state of a batch; arithmetic is lane-wise, so LLVM emits SIMD. On
 /// x86-64 one cache line, aligned as one, so that no vector load or store of a batch field
 /// splits across two lines (elsewhere the alignment of `Real`: a Cortex-M frame holding
 /// a batch would have to be realigned).

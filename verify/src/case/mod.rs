@@ -6,7 +6,7 @@
 //!   the full validation of a case (parameters by `quadcable_params`, then the state);
 //! - [`json`]: the serde types of the format and the path-aware, validating reader;
 //! - [`results`]: the result of one case (`xdd`, ..., `tension`, and the extras);
-//! - [`slice`]: the slice layouts of the generated entry points;
+//! - [`slice`](mod@slice): the slice layouts of the generated entry points;
 //! - [`text`]: how messages print numbers and values, and malformed JSON.
 //!
 //! Every public item is re-exported here, so `case::parse_cases`, `case::validate`, ... name the

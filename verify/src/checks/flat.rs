@@ -698,7 +698,7 @@ fn rates(n: usize, p: &Params, out: &[f64]) -> Vec<(f64, String, f64)> {
 const RATES_REL: f64 = 1e-9;
 
 /// `flat_rates`: Richardson central differences in time of the subject's flat state and
-/// reference jets against its own rates ([`rates`]), accepted within
+/// reference jets against its own rates (`rates`), accepted within
 /// `8 est + 1e-9 (|num| + scale)` (`est` the difference's error estimate); the metric is the
 /// ratio (tolerance 1). The step is `2^-4 / rate` (rounded down to a power of two).
 pub fn check_flat_rates(subject: &dyn FlatSubject, cases: &[FlatCase]) -> CheckRow {

@@ -12,7 +12,7 @@
 //! - [`row`]: what a check returns ([`CheckRow`]) and the tally that builds it;
 //! - one file a check: [`dynamics`] (forward dynamics, tensions), [`declared`] (`payload_state`
 //!   against the reference), [`jacobians`] (Jacobians,
-//!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`]
+//!   linearization), [`energy`] (conservation along the flow), [`proposition2`], [`f32`](mod@f32)
 //!   (single precision at flight and nearly folded states, its Jacobians and linearization
 //!   against `f64`), [`control`] (the controller against the laws it must satisfy, a
 //!   [`ControlSubject`]), [`flat`] (the flat map against the independent map of

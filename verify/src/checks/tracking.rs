@@ -205,7 +205,7 @@ fn on_trajectory(flat: &Flat) -> ControlOutput {
 }
 
 /// `tracking: feed-forward`: on the trajectory of each case (the independent flat state and
-/// reference at `t0`) the subject returns [`on_trajectory`]; at a hover reference
+/// reference at `t0`) the subject returns `on_trajectory`; at a hover reference
 /// ([`hover_reference`] of each set point and heading of [`control_cases`]`(n, cases, seed)`) it
 /// equals `control`'s command.
 pub fn check_feed_forward(
@@ -376,7 +376,7 @@ fn dynamics_allowance(c: &TrackingCase, a: &Vector3<f64>) -> f64 {
 /// [`rounding_tolerance`]; the second the outputs that go through the dynamics or are
 /// differentiated (`A_dot`, `Omega_c`, `e_Omega` in closed form, `A_ddot`, `Omega_c_dot`
 /// numerically, and `M`), each within `8 est + rounding + dynamics` (`est` the reference's
-/// estimate of its numerical derivative, [`dynamics_allowance`]); the metric is the ratio,
+/// estimate of its numerical derivative, `dynamics_allowance`); the metric is the ratio,
 /// tolerance 1.
 pub fn check_reference(subject: &dyn FlatSubject, cases: &[TrackingCase]) -> Vec<CheckRow> {
     let n = subject.links();
@@ -460,7 +460,7 @@ pub fn check_reference(subject: &dyn FlatSubject, cases: &[TrackingCase]) -> Vec
 /// `tracking: heading scale`: scaling the heading jet of the reference by a positive `c(t)`
 /// changes nothing. The subject at each case's state about the independent flat map's reference
 /// of the case and of [`rescaled`] (the same jets but `b1d`'s): every output within
-/// [`rounding_tolerance`] on the natural scales of [`distance`], and the same status.
+/// [`rounding_tolerance`] on the natural scales of `distance`, and the same status.
 pub fn check_tracking_heading_scale(subject: &dyn FlatSubject, cases: &[TrackingCase]) -> CheckRow {
     let n = subject.links();
     let tol = rounding_tolerance(n);
@@ -540,7 +540,7 @@ pub fn check_tracking_laws(subject: &dyn FlatSubject, cases: &[TrackingCase]) ->
     )
 }
 
-/// `tracking (f32 vs f64)`: the largest error of [`distance`] over the tracking cases. Over
+/// `tracking (f32 vs f64)`: the largest error of `distance` over the tracking cases. Over
 /// 20000 cases (seeds 1 to 4, `links5_f32` against `links5`, headings with yaw acceleration and
 /// scaled jets among them): median 1.9e-6, 99th percentile 2.4e-5, 99.99th 2.0e-4, maximum
 /// 2.7e-4; the bound is 2.2 times the largest seen, and an error of `1e-3` of an output is
@@ -550,7 +550,7 @@ pub const F32_TRACKING_TOL: f64 = 6e-4;
 /// The single-precision tracking controller `subject` against
 /// `reference`, the `f64` one of the same link count, at the states of [`tracking_cases`]
 /// about the independent flat map's reference; every output on its natural scale
-/// ([`distance`]). Returns the row and every case's error.
+/// (`distance`). Returns the row and every case's error.
 pub fn measure_f32_tracking(
     subject: &dyn FlatSubject,
     reference: &dyn FlatSubject,

@@ -14,7 +14,7 @@
 //! `M_xq = [-M_0i hat(e3) C]`, `M_qq = [M_ij I2]`, `G_qq = diag(S_i g l_i I2)`.
 //!
 //! One file per part: [`prop2`] (the model, its state space, the paper's parameters),
-//! [`feedback`] (gains, link-feedback forms, closed loops), [`spectra`], [`pbh`]
+//! [`feedback`] (gains, link-feedback forms, closed loops), [`spectra`], [`pbh`](mod@pbh)
 //! (controllability), [`json`] (readers of gains and weights) and [`error`]. Every public item is
 //! re-exported here (`linear::Prop2` is `linear::prop2::Prop2`).
 
