@@ -7,7 +7,7 @@
 //! [`flat`] (the flat map on Taylor-mode jets), [`system`] (traces dynamics, Jacobians,
 //! linearization, controller, flat map and tracking controller), [`emit`] (the Rust emitter:
 //! driver, scheduling, text, API items, batch bodies, header, and the hand-written runtime in
-//! `emit/runtime/`),
+//! `emit/runtime/`), [`budget`] (the largest module rustc builds within about 5 minutes and 4 GB),
 //! [`crate_lib`] (the `generated` crate's `lib.rs`, `flat.rs` and `runtime/`), [`c_abi`] (the
 //! `extern "C"` wrappers and header), [`interp`] (an interpreter of traces, for the checks). The
 //! parameter rule of `--bake` is `quadcable-params`'s. Seeded faults (`Fault`,
@@ -24,6 +24,7 @@
 // Index loops mirror the equations (rows, columns, links); iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod budget;
 pub mod c_abi;
 pub mod check;
 pub mod control;
@@ -73,6 +74,14 @@ pub enum GenError {
     /// A declared function is not valid.
     #[error(transparent)]
     Declaration(#[from] DeclarationError),
+    /// The module would be too large for rustc to build within the [`budget`].
+    #[error("{}", budget::message(*.links, .over))]
+    OverBudget {
+        /// Number of links.
+        links: usize,
+        /// What is over, largest function first, then the sums of bodies.
+        over: Vec<budget::OverBudget>,
+    },
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -164,7 +173,7 @@ fn check_baked(b: &BakedParams, n: usize) -> Result<(), GenError> {
         .map_err(|fault| GenError::BakedParams(format!("{fault} (J = {:?})", b.j)))
 }
 
-/// Traces and emits one module.
+/// Traces and emits one module, refusing one that rustc could not build within the [`budget`].
 pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
     let n = opts.links;
     if n == 0 || n > MAX_LINKS {
@@ -174,7 +183,12 @@ pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
         check_baked(b, n)?;
     }
     let traced = system::trace_options(opts)?;
-    emit::emit_module(&traced, opts)
+    let module = emit::emit_module(&traced, opts)?;
+    let over = budget::over_budget(&module.stats);
+    if !over.is_empty() {
+        return Err(GenError::OverBudget { links: n, over });
+    }
+    Ok(module)
 }
 
 /// Writes `contents` to `path` unless it already holds exactly that; in `check` mode a difference

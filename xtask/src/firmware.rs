@@ -129,7 +129,8 @@ fn write_committed_c_abi(modules: &[ModuleSpec]) -> Result<PathBuf, Error> {
         }
     }
     for &m in modules {
-        write_c_abi_files(m, false, &m.command(), &dir)?;
+        let catalog = quadcable_codegen::crate_lib::crate_catalog()?;
+        write_c_abi_files(m, false, &m.command(), &dir, catalog)?;
     }
     println!(
         "C ABI of {} committed module(s) in {}",

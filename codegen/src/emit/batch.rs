@@ -143,6 +143,7 @@ pub(super) fn batch_methods(m: &Module, splices: &mut Splices) -> Result<BatchIt
         name: "forward_dynamics_batch".to_string(),
         ops: full.ops,
         lines: 0,
+        on_pairs: false,
         micros: start.elapsed().as_micros(),
         body_method: "private forward_dynamics_lanes".to_string(),
     };

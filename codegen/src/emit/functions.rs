@@ -39,6 +39,7 @@ pub(super) fn scalar_methods(
             name: f.name.clone(),
             ops,
             lines: 0,
+            on_pairs: m.paired && f.paired.is_some(),
             micros: start.elapsed().as_micros(),
             body_method: f.body_method(),
         });

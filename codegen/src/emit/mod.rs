@@ -73,6 +73,9 @@ pub struct FunctionStats {
     pub ops: BTreeMap<&'static str, usize>,
     /// Lines of formatted code of the function.
     pub lines: usize,
+    /// Whether its body computes on `Pair`s (the `f64` Jacobians and linearization), which
+    /// costs rustc about four times the memory of a scalar line ([`crate::budget`]).
+    pub on_pairs: bool,
     /// Time spent scheduling and printing it (not stable; not part of the emitted file).
     pub micros: u128,
     /// The method whose body holds the work (the one [`FunctionStats::lines`] counts).
@@ -80,6 +83,19 @@ pub struct FunctionStats {
 }
 
 impl FunctionStats {
+    /// The statistics of a body of `lines` lines and no operation (the budget's tests).
+    #[cfg(test)]
+    pub(crate) fn of_body(name: &str, lines: usize, on_pairs: bool) -> FunctionStats {
+        FunctionStats {
+            name: name.to_string(),
+            ops: BTreeMap::new(),
+            lines,
+            on_pairs,
+            micros: 0,
+            body_method: name.to_string(),
+        }
+    }
+
     /// Total number of arithmetic operations.
     pub fn total(&self) -> usize {
         self.ops.values().sum()

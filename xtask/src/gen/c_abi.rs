@@ -6,13 +6,20 @@ use std::path::{Path, PathBuf};
 use quadcable_codegen::c_abi::{emit_c_abi, CAbiSpec};
 use quadcable_codegen::crate_lib::ModuleSpec;
 use quadcable_codegen::ensure_file_contents;
+use quadcable_codegen::spec::Catalog;
 
 type Error = Box<dyn std::error::Error>;
 
 /// Writes `<module>_capi.rs` and `quadcable_<module>.h` for `spec` into `dir` (the C ABI of
 /// `cargo xtask gen --c-header`); `command` is the module's own generating command.
-pub fn write_c_abi(spec: ModuleSpec, baked: bool, command: &str, dir: &Path) -> Result<(), Error> {
-    for (path, lines, changed) in write_c_abi_files(spec, baked, command, dir)? {
+pub fn write_c_abi(
+    spec: ModuleSpec,
+    baked: bool,
+    command: &str,
+    dir: &Path,
+    catalog: Catalog,
+) -> Result<(), Error> {
+    for (path, lines, changed) in write_c_abi_files(spec, baked, command, dir, catalog)? {
         println!(
             "{} ({lines} lines, {})",
             path.display(),
@@ -28,12 +35,13 @@ pub fn write_c_abi_files(
     baked: bool,
     command: &str,
     dir: &Path,
+    catalog: Catalog,
 ) -> Result<Vec<(PathBuf, usize, bool)>, Error> {
     let abi = emit_c_abi(&CAbiSpec {
         module: spec,
         baked,
         command: format!("{command} --c-header"),
-        catalog: quadcable_codegen::crate_lib::crate_catalog()?,
+        catalog,
     })?;
     let mut written = Vec::new();
     for (file, text) in [(&abi.rust_file, &abi.rust), (&abi.header_file, &abi.header)] {
@@ -57,7 +65,9 @@ mod tests {
             links: 2,
             scalar: ScalarType::F32,
         };
-        write_c_abi(spec, false, "cargo xtask gen --links 2 --scalar f32", &dir).unwrap();
+        let catalog = quadcable_codegen::crate_lib::crate_catalog().unwrap();
+        let command = "cargo xtask gen --links 2 --scalar f32";
+        write_c_abi(spec, false, command, &dir, catalog).unwrap();
         let rust = std::fs::read_to_string(dir.join("links2_f32_capi.rs")).unwrap();
         let header = std::fs::read_to_string(dir.join("quadcable_links2_f32.h")).unwrap();
         assert!(rust.contains("`cargo xtask gen --links 2 --scalar f32 --c-header`"));

@@ -71,6 +71,10 @@ pub struct GenArgs {
     /// `quadcable_<module>.h`. Needs --links N.
     #[arg(long)]
     c_header: bool,
+    /// Emit only these functions (names separated by commas, as the module's header lists them;
+    /// every one by default). Needs --out: the modules of generated/src hold every function.
+    #[arg(long, value_delimiter = ',', value_name = "NAMES")]
+    functions: Option<Vec<String>>,
 }
 
 /// Modules present as files in generated/src.
@@ -168,6 +172,7 @@ fn emit_one(
     dir: &Path,
     runtime: Runtime,
     check: bool,
+    functions: Option<Vec<String>>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let start = Instant::now();
     let origin = match runtime {
@@ -179,6 +184,7 @@ fn emit_one(
         baked,
         origin,
         runtime,
+        functions,
         ..Options::new(spec.links)
     };
     let module = quadcable_codegen::generate(&opts)?;
@@ -232,6 +238,11 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
             "--bake needs --out DIR: generated/ holds only run-time-parameter modules".into(),
         );
     }
+    if args.functions.is_some() && args.out.is_none() {
+        return Err(
+            "--functions needs --out DIR: the modules of generated/src hold every function".into(),
+        );
+    }
     if args.c_header && (args.links.is_none() || args.check) {
         return Err("--c-header needs --links N and does not combine with --check".into());
     }
@@ -253,11 +264,28 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
             let name = b.file_name().unwrap_or(b.as_os_str()).to_string_lossy();
             command.push_str(&format!(" --bake {name}"));
         }
+        if let Some(names) = &args.functions {
+            command.push_str(&format!(" --functions {}", names.join(",")));
+        }
         command.push_str(" --out <dir>");
         let spec = ModuleSpec { links, scalar };
-        emit_one(spec, baked, command.clone(), dir, Runtime::Inline, false)?;
+        let functions = args.functions.clone();
+        emit_one(
+            spec,
+            baked,
+            command.clone(),
+            dir,
+            Runtime::Inline,
+            false,
+            functions,
+        )?;
         if args.c_header {
-            c_abi::write_c_abi(spec, args.bake.is_some(), &command, dir)?;
+            let catalog = Options {
+                functions: args.functions.clone(),
+                ..Options::new(links)
+            }
+            .catalog()?;
+            c_abi::write_c_abi(spec, args.bake.is_some(), &command, dir, catalog)?;
         }
         return Ok(());
     }
@@ -276,9 +304,18 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
     targets.sort();
     targets.dedup();
     for &spec in &targets {
-        emit_one(spec, None, spec.command(), &dir, Runtime::Crate, args.check)?;
+        emit_one(
+            spec,
+            None,
+            spec.command(),
+            &dir,
+            Runtime::Crate,
+            args.check,
+            None,
+        )?;
         if args.c_header {
-            c_abi::write_c_abi(spec, false, &spec.command(), &dir)?;
+            let catalog = quadcable_codegen::crate_lib::crate_catalog()?;
+            c_abi::write_c_abi(spec, false, &spec.command(), &dir, catalog)?;
         }
     }
     let files = emit_lib(&set)?;
@@ -309,6 +346,7 @@ mod tests {
             out: None,
             check: true,
             c_header: false,
+            functions: None,
         };
         if let Err(e) = run(args) {
             panic!("{e}");
@@ -324,6 +362,7 @@ mod tests {
             out: None,
             check: false,
             c_header: false,
+            functions: None,
         };
         for links in [0, 65] {
             let err = run(GenArgs {
@@ -339,6 +378,12 @@ mod tests {
         })
         .unwrap_err();
         assert!(err.to_string().contains("--out"), "{err}");
+        let err = run(GenArgs {
+            functions: Some(vec!["step".into()]),
+            ..base()
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("--functions needs --out"), "{err}");
         let dir = std::env::temp_dir().join(format!("quadcable-gen-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let missing = dir.join("missing.json");
@@ -363,6 +408,40 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// `--functions` emits only the functions named (and their C ABI); a module over the build
+    /// budget is refused by name and nothing is written.
+    #[test]
+    fn functions_choose_what_is_emitted_and_the_budget_refuses_the_rest() {
+        let dir = std::env::temp_dir().join(format!("quadcable-fns-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let args = |links, names: &[&str]| GenArgs {
+            links: Some(links),
+            scalar: ScalarArg::F64,
+            bake: None,
+            out: Some(dir.clone()),
+            check: false,
+            c_header: true,
+            functions: Some(names.iter().map(|s| s.to_string()).collect()),
+        };
+        run(args(2, &["payload_state", "step"])).unwrap();
+        let text = std::fs::read_to_string(dir.join("links2.rs")).unwrap();
+        assert!(text.contains("pub fn payload_state(") && text.contains("pub fn step("));
+        assert!(!text.contains("pub fn jacobians(") && !text.contains("pub fn flat_map("));
+        assert!(text.contains("--functions payload_state,step --out <dir>"));
+        let header = std::fs::read_to_string(dir.join("quadcable_links2.h")).unwrap();
+        assert!(header.contains("quadcable_links2_step(") && !header.contains("_jacobians("));
+        let err = run(args(32, &["forward_dynamics", "flat_map"])).unwrap_err();
+        let err = err.to_string();
+        assert!(
+            err.contains("flat_map has 57,") && !err.contains("forward_dynamics"),
+            "{err}"
+        );
+        assert!(!dir.join("links32.rs").exists(), "nothing is written");
+        let err = run(args(2, &["no_such_function"])).unwrap_err();
+        assert!(err.to_string().contains("no_such_function"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn bake_folds_parameters_into_a_standalone_module() {
         let dir = std::env::temp_dir().join(format!("quadcable-bake-test-{}", std::process::id()));
@@ -381,6 +460,7 @@ mod tests {
             out: Some(dir.clone()),
             check: false,
             c_header: false,
+            functions: None,
         };
         run(args).unwrap();
         let text = std::fs::read_to_string(dir.join("links2_f32.rs")).unwrap();
@@ -401,6 +481,7 @@ mod tests {
             out: Some(dir.clone()),
             check: false,
             c_header: false,
+            functions: None,
         };
         let err = run(args).unwrap_err();
         assert!(err.to_string().contains("expected 3 link masses"), "{err}");

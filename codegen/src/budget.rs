@@ -1,0 +1,238 @@
+//! The build budget: how large an emitted module may be for rustc to build it within about 5
+//! minutes and 4 GB on a 2-core machine (release profile), measured per function body
+//! (docs/generator.md, "Large n"). [`crate::generate`] refuses a request over it with
+//! [`crate::GenError::OverBudget`], naming each function (or sum of bodies) that is too large,
+//! before any code is written, so every module it returns builds.
+
+use crate::emit::FunctionStats;
+
+/// Most lines of formatted code in one scalar function body: rustc's time grows faster than the
+/// size of one function (LLVM works on a function at a time).
+pub const MAX_SCALAR_LINES: usize = 22_000;
+
+/// Most lines in one body on `Pair`s (the `f64` Jacobians and linearization): about four times
+/// the memory of a scalar line.
+pub const MAX_PAIR_LINES: usize = 16_500;
+
+/// Most lines in all the bodies on `Pair`s of one module: a module is one codegen unit, its IR
+/// held whole while each function is optimized, and the two matrix bodies on pairs of the
+/// `n = 18` module (28,661 lines) took 3.8 GB together.
+pub const MAX_PAIR_LINES_TOTAL: usize = 29_000;
+
+/// Most lines of formatted code in all the bodies of one module together.
+pub const MAX_MODULE_LINES: usize = 80_000;
+
+/// The limit of one body ([`MAX_PAIR_LINES`] or [`MAX_SCALAR_LINES`]).
+pub fn function_limit(on_pairs: bool) -> usize {
+    if on_pairs {
+        MAX_PAIR_LINES
+    } else {
+        MAX_SCALAR_LINES
+    }
+}
+
+/// What part of a module is over the budget.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// One function's body ([`FunctionStats::name`]).
+    Function(String),
+    /// The bodies on `Pair`s together ([`MAX_PAIR_LINES_TOTAL`]).
+    PairBodies,
+    /// All the bodies together ([`MAX_MODULE_LINES`]).
+    AllBodies,
+}
+
+/// A part of a module over the budget: which, its lines and its limit.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OverBudget {
+    /// The part.
+    pub part: Part,
+    /// Lines of formatted code.
+    pub lines: usize,
+    /// Its limit.
+    pub limit: usize,
+}
+
+/// The parts of a module with the bodies `stats` that are over the budget, largest first
+/// (empty when it is within budget).
+pub(crate) fn over_budget(stats: &[FunctionStats]) -> Vec<OverBudget> {
+    let mut over: Vec<OverBudget> = stats
+        .iter()
+        .filter(|s| s.lines > function_limit(s.on_pairs))
+        .map(|s| OverBudget {
+            part: Part::Function(s.name.clone()),
+            lines: s.lines,
+            limit: function_limit(s.on_pairs),
+        })
+        .collect();
+    over.sort_by_key(|o| std::cmp::Reverse(o.lines));
+    let sum = |pairs_only: bool| -> usize {
+        let bodies = stats.iter().filter(|s| s.on_pairs || !pairs_only);
+        bodies.map(|s| s.lines).sum()
+    };
+    for (part, lines, limit) in [
+        (Part::PairBodies, sum(true), MAX_PAIR_LINES_TOTAL),
+        (Part::AllBodies, sum(false), MAX_MODULE_LINES),
+    ] {
+        if lines > limit {
+            over.push(OverBudget { part, lines, limit });
+        }
+    }
+    over
+}
+
+/// The message of [`crate::GenError::OverBudget`].
+pub(crate) fn message(links: usize, over: &[OverBudget]) -> String {
+    let parts: Vec<String> = over
+        .iter()
+        .map(|o| {
+            let what = match &o.part {
+                Part::Function(name) => format!("{name} has"),
+                Part::PairBodies => "its bodies on pairs together have".to_string(),
+                Part::AllBodies => "all its bodies together have".to_string(),
+            };
+            let (lines, limit) = (thousands(o.lines), thousands(o.limit));
+            format!("{what} {lines} lines (at most {limit})")
+        })
+        .collect();
+    format!(
+        "the module for {links} links would not build within the budget (about 5 minutes and \
+         4 GB for rustc): {}; emit fewer functions (`--functions`, `Options::functions`) or \
+         fewer links (docs/generator.md, \"Large n\")",
+        parts.join(", ")
+    )
+}
+
+/// `402879` as `402,879`.
+fn thousands(k: usize) -> String {
+    let digits = k.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{generate, GenError, Options, ScalarType};
+
+    /// The functions `generate` refuses at `n` links (empty when it emits the module).
+    fn refused(opts: &Options) -> Vec<String> {
+        match generate(opts) {
+            Ok(_) => Vec::new(),
+            Err(GenError::OverBudget { over, .. }) => {
+                let mut names: Vec<String> = over
+                    .into_iter()
+                    .map(|o| match o.part {
+                        Part::Function(name) => name,
+                        Part::PairBodies => "(pairs)".into(),
+                        Part::AllBodies => "(all)".into(),
+                    })
+                    .collect();
+                names.sort();
+                names
+            }
+            Err(e) => panic!("n = {}: {e}", opts.links),
+        }
+    }
+
+    /// The budget table of docs/generator.md states the limits of this module, and the largest
+    /// default module it names is the largest within budget.
+    #[test]
+    fn the_budget_in_the_docs_is_this_one() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/generator.md");
+        let doc = std::fs::read_to_string(path).unwrap();
+        let marked = |key: &str| -> usize {
+            let open = format!("<!-- budget:{key} -->");
+            let start = doc.find(&open).unwrap_or_else(|| panic!("no {open}")) + open.len();
+            let end = start + doc[start..].find("<!--").unwrap();
+            doc[start..end].replace(',', "").parse().unwrap()
+        };
+        assert_eq!(marked("pairs"), MAX_PAIR_LINES);
+        assert_eq!(marked("scalar"), MAX_SCALAR_LINES);
+        assert_eq!(marked("pair-total"), MAX_PAIR_LINES_TOTAL);
+        assert_eq!(marked("module"), MAX_MODULE_LINES);
+        assert!(doc.contains("| 18 |"), "the table names n = 18");
+    }
+
+    /// n = 18 is the largest default module within budget (docs/generator.md); past it the
+    /// `f64` matrix bodies on pairs are refused by name as they pass their limit.
+    #[test]
+    fn the_largest_default_module_is_18_links() {
+        assert!(refused(&Options::new(18)).is_empty());
+        assert_eq!(refused(&Options::new(19)), ["(pairs)", "linearize"]);
+        assert_eq!(
+            refused(&Options::new(21)),
+            ["(all)", "(pairs)", "jacobians", "linearize"]
+        );
+        // The n = 20 Jacobian alone is within budget (the benchmarks build it).
+        assert!(refused(&Options::new(20).only(&["forward_dynamics", "jacobians"])).is_empty());
+        let f32 = |n| Options {
+            scalar: ScalarType::F32,
+            ..Options::new(n)
+        };
+        assert!(refused(&f32(16)).is_empty());
+        assert_eq!(refused(&f32(17)), ["jacobians", "linearize"]);
+    }
+
+    /// At 64 links the functions whose bodies grow as `n` are emitted; the others are refused
+    /// by name, with the remedy in the message, and nothing is returned.
+    #[test]
+    fn at_64_links_the_functions_that_fit_are_emitted() {
+        let fit = [
+            "forward_dynamics",
+            "control",
+            "track",
+            "payload_state",
+            "payload_state_jacobian",
+            "step",
+        ];
+        assert!(refused(&Options::new(64).only(&fit)).is_empty());
+        let over = ["flat_map", "jacobians", "linearize", "step_jacobian"];
+        let e = generate(&Options::new(64).only(&over)).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.contains("flat_map has 402,") && text.contains("(at most 22,000)"),
+            "{e}"
+        );
+        assert!(text.contains("--functions"), "{e}");
+        let sums = ["(all)", "(pairs)"];
+        let expected: Vec<&str> = sums.iter().chain(&over).copied().collect();
+        assert_eq!(refused(&Options::new(64).only(&over)), expected);
+    }
+
+    /// Bodies each within their limit are refused when their sums are over.
+    #[test]
+    fn sums_of_bodies_are_refused() {
+        let body = |lines, on_pairs| FunctionStats::of_body("f", lines, on_pairs);
+        let parts = |stats: &[FunctionStats]| -> Vec<Part> {
+            over_budget(stats).into_iter().map(|o| o.part).collect()
+        };
+        let pairs = [body(15_000, true), body(15_000, true)];
+        assert_eq!(parts(&pairs), [Part::PairBodies]);
+        assert!(parts(&pairs[..1]).is_empty());
+        let scalar = vec![body(20_000, false); 5];
+        assert_eq!(parts(&scalar), [Part::AllBodies]);
+        assert!(parts(&scalar[..4]).is_empty());
+        let e = GenError::OverBudget {
+            links: 30,
+            over: over_budget(&scalar),
+        };
+        assert!(e
+            .to_string()
+            .contains("all its bodies together have 100,000 lines (at most 80,000)"));
+    }
+
+    #[test]
+    fn thousands_are_grouped() {
+        assert_eq!(thousands(7), "7");
+        assert_eq!(thousands(1_000), "1,000");
+        assert_eq!(thousands(402_879), "402,879");
+        assert_eq!(thousands(1_987_875), "1,987,875");
+    }
+}
