@@ -140,6 +140,23 @@ macro_rules! flat_probes {
     };
 }
 
+/// The step of the `step` probes (s), as the `step` benchmarks: inside its declared domain.
+const STEP_DT: f64 = 0.01;
+
+/// Probes of the declared functions (`payload_state`, `step` and their Jacobians) of module `$m`.
+macro_rules! declared_probes {
+    ($m:ident $ps:ident $psj:ident $step:ident $stepj:ident) => {
+        probe!($ps $m |w, i| w.model.payload_state(&w.states[i], &w.inputs[i]));
+        buffer_probe!($psj $m PayloadStateJacobian |w, i, out| w.model.payload_state_jacobian(&w.states[i], &w.inputs[i], &mut out));
+        probe!($step $m |w, i| w.model.step(&w.states[i], &w.inputs[i], STEP_DT));
+        buffer_probe!($stepj $m StepJacobian |w, i, out| w.model.step_jacobian(&w.states[i], &w.inputs[i], STEP_DT, &mut out));
+    };
+}
+declared_probes!(links1 quadcable_probe_payload_state_1 quadcable_probe_payload_state_jacobian_1 quadcable_probe_step_1 quadcable_probe_step_jacobian_1);
+declared_probes!(links3 quadcable_probe_payload_state_3 quadcable_probe_payload_state_jacobian_3 quadcable_probe_step_3 quadcable_probe_step_jacobian_3);
+declared_probes!(links5 quadcable_probe_payload_state_5 quadcable_probe_payload_state_jacobian_5 quadcable_probe_step_5 quadcable_probe_step_jacobian_5);
+declared_probes!(links8 quadcable_probe_payload_state_8 quadcable_probe_payload_state_jacobian_8 quadcable_probe_step_8 quadcable_probe_step_jacobian_8);
+
 flat_probes!(links1 quadcable_probe_flat_map_1 quadcable_probe_track_1);
 flat_probes!(links3 quadcable_probe_flat_map_3 quadcable_probe_track_3);
 flat_probes!(links5 quadcable_probe_flat_map_5 quadcable_probe_track_5);
@@ -211,6 +228,20 @@ fn probes() -> Vec<Probe> {
     list.extend(flat!(3 links3 quadcable_probe_flat_map_3 quadcable_probe_track_3));
     list.extend(flat!(5 links5 quadcable_probe_flat_map_5 quadcable_probe_track_5));
     list.extend(flat!(8 links8 quadcable_probe_flat_map_8 quadcable_probe_track_8));
+    macro_rules! declared {
+        ($n:literal $m:ident $ps:ident $psj:ident $step:ident $stepj:ident) => {
+            [
+                ("payload_state", $n, with!($m, $ps) as fn(usize)),
+                ("payload_state_jacobian", $n, with!($m, $psj)),
+                ("step", $n, with!($m, $step)),
+                ("step_jacobian", $n, with!($m, $stepj)),
+            ]
+        };
+    }
+    list.extend(declared!(1 links1 quadcable_probe_payload_state_1 quadcable_probe_payload_state_jacobian_1 quadcable_probe_step_1 quadcable_probe_step_jacobian_1));
+    list.extend(declared!(3 links3 quadcable_probe_payload_state_3 quadcable_probe_payload_state_jacobian_3 quadcable_probe_step_3 quadcable_probe_step_jacobian_3));
+    list.extend(declared!(5 links5 quadcable_probe_payload_state_5 quadcable_probe_payload_state_jacobian_5 quadcable_probe_step_5 quadcable_probe_step_jacobian_5));
+    list.extend(declared!(8 links8 quadcable_probe_payload_state_8 quadcable_probe_payload_state_jacobian_8 quadcable_probe_step_8 quadcable_probe_step_jacobian_8));
     // Counted, not gated: it depends on the CPU having AVX2.
     #[cfg(target_arch = "x86_64")]
     list.push((

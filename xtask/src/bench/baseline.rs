@@ -7,17 +7,15 @@ use serde::{Deserialize, Serialize};
 
 use super::{Error, Row};
 
-/// Functions whose instruction counts the baseline gates: the generated code, not the
-/// finite-difference baseline or the reference (faer, allocation).
-const GATED: &[&str] = &[
-    "forward_dynamics",
-    "forward_dynamics_batch",
-    "jacobians",
-    "linearize",
-    "control",
-    "flat_map",
-    "track",
-];
+/// The functions whose counts the baseline gates: every function of the generated crate (from
+/// its declarations) and the batch form, not the finite-difference baseline or the reference
+/// (faer, allocation).
+fn gated_functions() -> Result<Vec<String>, Error> {
+    let catalog = quadcable_codegen::crate_lib::crate_catalog()?;
+    let mut names: Vec<String> = catalog.functions.into_iter().map(|f| f.name).collect();
+    names.push("forward_dynamics_batch".to_string());
+    Ok(names)
+}
 
 /// The committed instruction-count baseline.
 #[derive(Debug, Deserialize, Serialize)]
@@ -38,9 +36,11 @@ struct BaselineCount {
 }
 
 /// The gated rows' instruction counts, rounded to whole instructions.
-fn gated(rows: &[Row]) -> Vec<BaselineCount> {
-    rows.iter()
-        .filter(|r| GATED.contains(&r.function.as_str()))
+fn gated(rows: &[Row]) -> Result<Vec<BaselineCount>, Error> {
+    let names = gated_functions()?;
+    Ok(rows
+        .iter()
+        .filter(|r| names.contains(&r.function))
         .filter_map(|r| {
             r.instructions.map(|i| BaselineCount {
                 function: r.function.clone(),
@@ -48,12 +48,12 @@ fn gated(rows: &[Row]) -> Vec<BaselineCount> {
                 instructions: i.round(),
             })
         })
-        .collect()
+        .collect())
 }
 
 /// Writes the measured counts of the gated functions to `path` as the new baseline.
 pub(super) fn bless(rows: &[Row], path: &Path, tolerance: f64) -> Result<(), Error> {
-    let counts = gated(rows);
+    let counts = gated(rows)?;
     if counts.is_empty() {
         return Err("no instruction counts to write (was callgrind run?)".into());
     }
@@ -88,7 +88,7 @@ pub(super) fn read_baseline(path: &Path) -> Result<Baseline, Error> {
 /// Fails when a gated count grew by more than the baseline's tolerance (or disappeared); notes
 /// counts that shrank by more than it, so the baseline can be tightened.
 pub(super) fn check(rows: &[Row], path: &Path, baseline: &Baseline) -> Result<(), Error> {
-    let (lines, failures) = compare(rows, baseline);
+    let (lines, failures) = compare(rows, baseline)?;
     for line in lines {
         println!("{line}");
     }
@@ -113,8 +113,8 @@ pub(super) fn check(rows: &[Row], path: &Path, baseline: &Baseline) -> Result<()
 }
 
 /// The report lines of the counts within the tolerance (or below it), and the failures.
-fn compare(rows: &[Row], baseline: &Baseline) -> (Vec<String>, Vec<String>) {
-    let measured = gated(rows);
+fn compare(rows: &[Row], baseline: &Baseline) -> Result<(Vec<String>, Vec<String>), Error> {
+    let measured = gated(rows)?;
     let mut lines = Vec::new();
     let mut failures = Vec::new();
     for b in &baseline.counts {
@@ -145,7 +145,7 @@ fn compare(rows: &[Row], baseline: &Baseline) -> (Vec<String>, Vec<String>) {
             lines.push(format!("{line} {mark}"));
         }
     }
-    (lines, failures)
+    Ok((lines, failures))
 }
 
 #[cfg(test)]
@@ -182,6 +182,7 @@ mod tests {
             row("forward_dynamics", 5, 494.4),
             row("fd_jacobians", 5, 30000.0),
             row("forward_dynamics_batch_per_state", 5, 119.0),
+            row("step_jacobian", 3, 80123.4),
             Row {
                 function: "jacobians".into(),
                 n: 5,
@@ -189,10 +190,17 @@ mod tests {
             },
         ];
         let got: Vec<(String, usize, f64)> = gated(&rows)
+            .unwrap()
             .into_iter()
             .map(|c| (c.function, c.n, c.instructions))
             .collect();
-        assert_eq!(got, vec![("forward_dynamics".into(), 5, 494.0)]);
+        let expected = [
+            ("forward_dynamics", 5, 494.0),
+            ("step_jacobian", 3, 80123.0),
+        ];
+        let expected: Vec<(String, usize, f64)> =
+            expected.iter().map(|&(f, n, i)| (f.into(), n, i)).collect();
+        assert_eq!(got, expected);
     }
 
     #[test]
@@ -208,7 +216,7 @@ mod tests {
             row("jacobians", 5, 5200.0),
             row("control", 5, 1900.0),
         ];
-        let (lines, failures) = compare(&rows, &b);
+        let (lines, failures) = compare(&rows, &b).unwrap();
         assert_eq!(
             lines,
             vec![

@@ -35,15 +35,48 @@ pub(super) fn count_instructions(
         return Err(format!("{} list failed", probe.display()).into());
     }
     let rounds = 2;
-    let mut counts = Vec::new();
+    let mut probes = Vec::new();
     for line in String::from_utf8_lossy(&list.stdout).lines() {
         let Some((function, n)) = line.split_once(' ') else {
             continue;
         };
         let n: usize = n.parse().map_err(|_| format!("bad probe line `{line}`"))?;
-        let total = count_one(probe, dir, function, n, rounds)?;
-        let per_call = total as f64 / (rounds * RING) as f64;
-        counts.push((function.to_string(), n, (per_call * 10.0).round() / 10.0));
+        probes.push((function.to_string(), n));
+    }
+    // One valgrind process per probe, as many at a time as there are cores: a count depends
+    // only on its own process.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism().map_or(1, |p| p.get());
+    let results: Vec<Vec<(usize, Result<u64, String>)>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers.min(probes.len()).max(1))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some((function, n)) = probes.get(k) else {
+                            break done;
+                        };
+                        let total = count_one(probe, dir, function, *n, rounds);
+                        done.push((k, total.map_err(|e| e.to_string())));
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    let mut totals: Vec<(usize, Result<u64, String>)> = results.into_iter().flatten().collect();
+    if totals.len() != probes.len() {
+        return Err("a callgrind worker stopped before its probes were counted".into());
+    }
+    totals.sort_by_key(|(k, _)| *k);
+    let mut counts = Vec::new();
+    for ((function, n), (_, total)) in probes.iter().zip(totals) {
+        let per_call = total? as f64 / (rounds * RING) as f64;
+        counts.push((function.clone(), *n, (per_call * 10.0).round() / 10.0));
     }
     Ok(counts)
 }
