@@ -276,7 +276,7 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
     };
     let file: syn::File = syn::parse2(tokens)
         .map_err(|e| GenError::Internal(format!("emitted module does not parse: {e}")))?;
-    let body = splices.apply(&prettyplease::unparse(&file))?;
+    let body = unlink_absent_methods(&splices.apply(&prettyplease::unparse(&file))?);
     count_lines(&body, &mut stats);
     let runtime = match opts.runtime {
         Runtime::Inline => runtime::inline(scalar)?,
@@ -318,6 +318,34 @@ fn scalar_helpers(scalar: ScalarType, uses: impl Fn(&str) -> bool) -> Vec<TokenS
     helpers
 }
 
+/// The doc links ``[`Model::name`]`` of `source` to methods it does not define (the types'
+/// docs name every function; a module of some functions lacks the others) as plain code.
+fn unlink_absent_methods(source: &str) -> String {
+    const OPEN: &str = "[`Model::";
+    let mut out = String::with_capacity(source.len());
+    let mut rest = source;
+    while let Some(at) = rest.find(OPEN) {
+        out.push_str(&rest[..at]);
+        let after = &rest[at + OPEN.len()..];
+        let name_len = after
+            .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+            .unwrap_or(after.len());
+        let name = &after[..name_len];
+        let closes = after[name_len..].starts_with("`]");
+        if closes && !source.contains(&format!("pub fn {name}(")) {
+            out.push_str("`Model::");
+            out.push_str(name);
+            out.push('`');
+            rest = &after[name_len + 2..];
+        } else {
+            out.push_str(OPEN);
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Lines of each method in the formatted `impl Model` (from `pub fn name(` to its closing brace).
 fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     let lines: Vec<&str> = source.lines().collect();
@@ -335,5 +363,16 @@ fn count_lines(source: &str, stats: &mut [FunctionStats]) {
                 .map_or(lines.len(), |k| start + k + 1);
             s.lines = end - start;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Links to the methods a module defines stay; the others become plain code.
+    #[test]
+    fn links_to_absent_methods_become_code() {
+        let src = "/// [`Model::a`] and [`Model::b`], [`Model::a_x`].\npub fn a(";
+        let got = super::unlink_absent_methods(src);
+        assert_eq!(got, "/// [`Model::a`] and `Model::b`, `Model::a_x`.\npub fn a(");
     }
 }
