@@ -19,8 +19,44 @@ pub const MAX_PAIR_LINES: usize = 16_500;
 /// `n = 18` module (28,661 lines) took 3.8 GB together.
 pub const MAX_PAIR_LINES_TOTAL: usize = 29_000;
 
-/// Most lines of formatted code in all the bodies of one module together.
-pub const MAX_MODULE_LINES: usize = 80_000;
+/// Most lines of formatted code in all the bodies of one module together, times its number of
+/// links: rustc took about 0.14 ms per line and link (n = 8: 22 s, n = 16: 110 s, n = 18:
+/// 200 s, n = 64: 300 s for 32,688 lines), so this is about 5 minutes.
+pub const MAX_MODULE_LINK_LINES: usize = 2_100_000;
+
+/// The most lines of all the bodies of a module of `n` links ([`MAX_MODULE_LINK_LINES`]` / n`).
+pub fn module_limit(n: usize) -> usize {
+    MAX_MODULE_LINK_LINES / n.max(1)
+}
+
+/// Most links at which `jacobians` is emitted unrolled (paired columns, with
+/// `jacobians_nonzeros`) by default: at 21 its body passes [`MAX_PAIR_LINES`]. Above, it is
+/// rolled: the forward dynamics once, then a loop over the columns, each one derivative along
+/// its unit direction ([`crate::spec::Delivery::Directional`]), code that grows as `n`.
+pub const UNROLLED_JACOBIANS_MAX_LINKS: usize = 20;
+
+/// How `jacobians` is emitted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Rolling {
+    /// Unrolled up to [`UNROLLED_JACOBIANS_MAX_LINKS`] links, rolled above.
+    #[default]
+    Auto,
+    /// Rolled at every `n` (to compare the two forms where both build).
+    Always,
+    /// Unrolled at every `n` (over the budget past 20 links).
+    Never,
+}
+
+impl Rolling {
+    /// Whether `jacobians` is rolled at `n` links.
+    pub fn rolls_jacobians(self, n: usize) -> bool {
+        match self {
+            Rolling::Auto => n > UNROLLED_JACOBIANS_MAX_LINKS,
+            Rolling::Always => true,
+            Rolling::Never => false,
+        }
+    }
+}
 
 /// The limit of one body ([`MAX_PAIR_LINES`] or [`MAX_SCALAR_LINES`]).
 pub fn function_limit(on_pairs: bool) -> usize {
@@ -38,7 +74,7 @@ pub enum Part {
     Function(String),
     /// The bodies on `Pair`s together ([`MAX_PAIR_LINES_TOTAL`]).
     PairBodies,
-    /// All the bodies together ([`MAX_MODULE_LINES`]).
+    /// All the bodies together ([`module_limit`]).
     AllBodies,
 }
 
@@ -53,9 +89,9 @@ pub struct OverBudget {
     pub limit: usize,
 }
 
-/// The parts of a module with the bodies `stats` that are over the budget, largest first
-/// (empty when it is within budget).
-pub(crate) fn over_budget(stats: &[FunctionStats]) -> Vec<OverBudget> {
+/// The parts of a module of `n` links with the bodies `stats` that are over the budget, largest
+/// first (empty when it is within budget).
+pub(crate) fn over_budget(n: usize, stats: &[FunctionStats]) -> Vec<OverBudget> {
     let mut over: Vec<OverBudget> = stats
         .iter()
         .filter(|s| s.lines > function_limit(s.on_pairs))
@@ -72,7 +108,7 @@ pub(crate) fn over_budget(stats: &[FunctionStats]) -> Vec<OverBudget> {
     };
     for (part, lines, limit) in [
         (Part::PairBodies, sum(true), MAX_PAIR_LINES_TOTAL),
-        (Part::AllBodies, sum(false), MAX_MODULE_LINES),
+        (Part::AllBodies, sum(false), module_limit(n)),
     ] {
         if lines > limit {
             over.push(OverBudget { part, lines, limit });
@@ -156,7 +192,8 @@ mod tests {
         assert_eq!(marked("pairs"), MAX_PAIR_LINES);
         assert_eq!(marked("scalar"), MAX_SCALAR_LINES);
         assert_eq!(marked("pair-total"), MAX_PAIR_LINES_TOTAL);
-        assert_eq!(marked("module"), MAX_MODULE_LINES);
+        assert_eq!(marked("module"), MAX_MODULE_LINK_LINES);
+        assert_eq!(marked("unrolled-jacobians"), UNROLLED_JACOBIANS_MAX_LINKS);
         assert!(doc.contains("| 18 |"), "the table names n = 18");
     }
 
@@ -166,10 +203,14 @@ mod tests {
     fn the_largest_default_module_is_18_links() {
         assert!(refused(&Options::new(18)).is_empty());
         assert_eq!(refused(&Options::new(19)), ["(pairs)", "linearize"]);
-        assert_eq!(
-            refused(&Options::new(21)),
-            ["(all)", "(pairs)", "jacobians", "linearize"]
-        );
+        // From 21 links `jacobians` is rolled; unrolled it is over.
+        assert_eq!(refused(&Options::new(21)), ["linearize"]);
+        let unrolled = Options {
+            rolling: Rolling::Never,
+            ..Options::new(21)
+        };
+        let over = ["(pairs)", "jacobians", "linearize"];
+        assert_eq!(refused(&unrolled), over);
         // The n = 20 Jacobian alone is within budget (the benchmarks build it).
         assert!(refused(&Options::new(20).only(&["forward_dynamics", "jacobians"])).is_empty());
         let f32 = |n| Options {
@@ -180,20 +221,27 @@ mod tests {
         assert_eq!(refused(&f32(17)), ["jacobians", "linearize"]);
     }
 
-    /// At 64 links the functions whose bodies grow as `n` are emitted; the others are refused
-    /// by name, with the remedy in the message, and nothing is returned.
+    /// At 64 links the functions whose bodies grow as `n` (the rolled Jacobians among them) are
+    /// emitted; the others are refused by name, with the remedy in the message.
     #[test]
     fn at_64_links_the_functions_that_fit_are_emitted() {
         let fit = [
             "forward_dynamics",
+            "jacobians",
             "control",
             "track",
             "payload_state",
             "payload_state_jacobian",
-            "step",
         ];
         assert!(refused(&Options::new(64).only(&fit)).is_empty());
-        let over = ["flat_map", "jacobians", "linearize", "step_jacobian"];
+        // Each fits, not all at once: `step` with the others but `jacobians` (measured: 304 s),
+        // not with them all (369 s).
+        let mut with_step = fit.to_vec();
+        with_step.push("step");
+        assert_eq!(refused(&Options::new(64).only(&with_step)), ["(all)"]);
+        with_step.retain(|f| *f != "jacobians");
+        assert!(refused(&Options::new(64).only(&with_step)).is_empty());
+        let over = ["flat_map", "linearize", "step_jacobian"];
         let e = generate(&Options::new(64).only(&over)).unwrap_err();
         let text = e.to_string();
         assert!(
@@ -211,21 +259,21 @@ mod tests {
     fn sums_of_bodies_are_refused() {
         let body = |lines, on_pairs| FunctionStats::of_body("f", lines, on_pairs);
         let parts = |stats: &[FunctionStats]| -> Vec<Part> {
-            over_budget(stats).into_iter().map(|o| o.part).collect()
+            over_budget(30, stats).into_iter().map(|o| o.part).collect()
         };
         let pairs = [body(15_000, true), body(15_000, true)];
         assert_eq!(parts(&pairs), [Part::PairBodies]);
         assert!(parts(&pairs[..1]).is_empty());
-        let scalar = vec![body(20_000, false); 5];
+        // 30 links: at most 70,000 lines in all.
+        let scalar = vec![body(20_000, false); 4];
         assert_eq!(parts(&scalar), [Part::AllBodies]);
-        assert!(parts(&scalar[..4]).is_empty());
+        assert!(parts(&scalar[..3]).is_empty());
         let e = GenError::OverBudget {
             links: 30,
-            over: over_budget(&scalar),
+            over: over_budget(30, &scalar),
         };
-        assert!(e
-            .to_string()
-            .contains("all its bodies together have 100,000 lines (at most 80,000)"));
+        let text = e.to_string();
+        assert!(text.contains("all its bodies together have 80,000 lines (at most 70,000)"));
     }
 
     #[test]

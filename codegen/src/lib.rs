@@ -123,6 +123,8 @@ pub struct Options {
     pub functions: Option<Vec<String>>,
     /// The user's functions ([`declare::Declaration`]), emitted after the built-in ones.
     pub declared: Vec<Declaration>,
+    /// Whether `jacobians` is unrolled or a column loop ([`budget::Rolling`]; by `n` by default).
+    pub rolling: budget::Rolling,
 }
 
 impl Options {
@@ -136,6 +138,7 @@ impl Options {
             runtime: Runtime::Inline,
             functions: None,
             declared: Vec::new(),
+            rolling: budget::Rolling::Auto,
         }
     }
 
@@ -150,7 +153,8 @@ impl Options {
     pub fn catalog(&self) -> Result<spec::Catalog, GenError> {
         let mut decls = declared::builtin();
         decls.extend(self.declared.iter().cloned());
-        system::catalog_of(&decls, self.functions.as_deref())
+        let rolled = self.rolling.rolls_jacobians(self.links);
+        system::catalog_of(&decls, self.functions.as_deref(), rolled)
     }
 
     /// These options emitting only the functions `names` (built-in or declared).
@@ -184,7 +188,7 @@ pub fn generate(opts: &Options) -> Result<EmittedModule, GenError> {
     }
     let traced = system::trace_options(opts)?;
     let module = emit::emit_module(&traced, opts)?;
-    let over = budget::over_budget(&module.stats);
+    let over = budget::over_budget(n, &module.stats);
     if !over.is_empty() {
         return Err(GenError::OverBudget { links: n, over });
     }

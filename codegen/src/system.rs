@@ -115,7 +115,15 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
 /// Traces the module for `n` links with every built-in function (the declared ones of
 /// [`crate::declared`] included); parameters are symbols unless `baked`.
 pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
-    match trace_seeded(n, baked, Fault::None, None, &crate::declared::builtin()) {
+    let rolled = crate::budget::Rolling::Auto.rolls_jacobians(n);
+    match trace_seeded(
+        n,
+        baked,
+        Fault::None,
+        None,
+        &crate::declared::builtin(),
+        rolled,
+    ) {
         Ok(t) => t,
         // The built-in declarations are checked by the tests; a failure is a generator bug.
         Err(e) => panic!("the built-in declarations do not trace: {e}"),
@@ -125,7 +133,8 @@ pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
 /// [`trace`] with a seeded fault (`faults` feature: for the checks of the checks only).
 #[cfg(feature = "faults")]
 pub fn trace_with_fault(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
-    match trace_seeded(n, baked, fault, None, &crate::declared::builtin()) {
+    let rolled = crate::budget::Rolling::Auto.rolls_jacobians(n);
+    match trace_seeded(n, baked, fault, None, &crate::declared::builtin(), rolled) {
         Ok(t) => t,
         Err(e) => panic!("the built-in declarations do not trace: {e}"),
     }
@@ -141,6 +150,7 @@ pub fn trace_options(options: &crate::Options) -> Result<Traced, crate::GenError
         Fault::None,
         options.functions.as_deref(),
         &decls,
+        options.rolling.rolls_jacobians(options.links),
     )
 }
 
@@ -158,21 +168,25 @@ pub fn trace_options_with_fault(
         fault,
         options.functions.as_deref(),
         &decls,
+        options.rolling.rolls_jacobians(options.links),
     )
 }
 
-/// [`trace_options`]'s work: `select` names the functions to emit (every one when `None`).
+/// [`trace_options`]'s work: `select` names the functions to emit (every one when `None`);
+/// `rolled`: `jacobians` in its rolled form ([`crate::budget::Rolling`]).
 pub(crate) fn trace_seeded(
     n: usize,
     baked: Option<&BakedParams>,
     fault: Fault,
     select: Option<&[String]>,
     decls: &[crate::declare::Declaration],
+    rolled: bool,
 ) -> Result<Traced, crate::GenError> {
-    let catalog = catalog_of(decls, select)?;
+    let catalog = catalog_of(decls, select, rolled)?;
     let which = |name: &str| catalog.function(name).is_some();
     let groups = Groups {
-        jacobians: which("jacobians") || which("linearize"),
+        jacobians: (which("jacobians") && !rolled) || which("linearize"),
+        rolled_jacobians: which("jacobians") && rolled,
         control: which("control"),
         flat: which("flat_map"),
         track: which("track"),
@@ -193,7 +207,7 @@ pub(crate) fn trace_seeded(
     for f in &catalog.functions {
         let (outputs, direction) = match f.name.as_str() {
             "forward_dynamics" => (accel.clone(), Vec::new()),
-            "jacobians" => (
+            "jacobians" if !rolled => (
                 [flatten(&jac_state), flatten(&jac_input)].concat(),
                 Vec::new(),
             ),
@@ -236,12 +250,18 @@ pub(crate) fn trace_seeded(
 }
 
 /// The declarations of a module: the built-in ones and `decls`, those `select` names (every one
-/// when `None`).
+/// when `None`); `jacobians` in its rolled form if `rolled`.
 pub(crate) fn catalog_of(
     decls: &[crate::declare::Declaration],
     select: Option<&[String]>,
+    rolled: bool,
 ) -> Result<Catalog, crate::GenError> {
-    let builtin = Catalog::builtin();
+    let mut builtin = Catalog::builtin();
+    if rolled {
+        if let Some(f) = builtin.functions.iter_mut().find(|f| f.name == "jacobians") {
+            crate::spec::builtin::roll_jacobians(f);
+        }
+    }
     let (types, declared) = crate::declare::specs(decls, &builtin)?;
     let mut catalog = builtin;
     catalog.types.extend(types);
@@ -261,6 +281,7 @@ pub(crate) fn catalog_of(
 /// the Jacobians, the controllers and the declared functions read it).
 struct Groups {
     jacobians: bool,
+    rolled_jacobians: bool,
     control: bool,
     flat: bool,
     track: bool,
@@ -645,6 +666,18 @@ fn trace_in_scope(
         state,
         input,
     };
+    // The rolled Jacobians: the forward dynamics' derivative along a symbolic tangent direction
+    // `d` (state tangent coordinates, then `[df, dM]`), which the emitted loop sets to each unit
+    // direction in turn.
+    let rolled = groups.rolled_jacobians.then(|| {
+        let dir: Vec<Sym> = (0..tangent_dim(n) + 4)
+            .map(|k| Sym::symbol(&format!("d[{k}]"), Runtime))
+            .collect();
+        let seeds = crate::declare::tangent_seeds(&["State", "Input"], &symbols, &dir);
+        let rows = crate::expr::current(|g| g.jvp(&accel, &seeds));
+        let dir = dir.iter().map(|s| s.id()).collect();
+        ("jacobians".to_string(), (rows, dir))
+    });
     let declared = decls
         .iter()
         .map(|d| {
@@ -656,7 +689,7 @@ fn trace_in_scope(
             Ok(out)
         })
         .collect::<Result<Vec<_>, crate::declare::DeclarationError>>()
-        .map(|v| v.into_iter().flatten().collect())
+        .map(|v| v.into_iter().flatten().chain(rolled).collect())
         .map_err(crate::GenError::from);
     (
         (

@@ -463,6 +463,20 @@ pub fn types() -> Vec<TypeSpec> {
     ]
 }
 
+/// `jacobians` in its rolled form ([`crate::budget::Rolling`]): the forward dynamics once, then a
+/// loop over the columns, each one derivative along its unit direction; no `jacobians_nonzeros`.
+pub(crate) fn roll_jacobians(f: &mut FunctionSpec) {
+    f.delivery = Delivery::Directional;
+    f.paired = None;
+    f.order = Order::ColumnMajor;
+    f.doc = "Jacobians of the forward-dynamics outputs (rows as in [`Accel::to_array`])\n\
+             with respect to the state tangent coordinates and the input, rolled (this module\n\
+             has more links than an unrolled body builds within budget): the forward dynamics\n\
+             once, then one derivative per column along its unit direction. Every entry of\n\
+             `out` is overwritten."
+        .into();
+}
+
 fn function(name: &str, summary: &str, doc: &str, args: &[&str], output: &str) -> FunctionSpec {
     FunctionSpec {
         name: name.to_string(),

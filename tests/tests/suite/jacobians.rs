@@ -1,6 +1,7 @@
 //! `Model::jacobians` (every entry written) and `Model::jacobians_nonzeros` (the structural
 //! nonzeros only, into a buffer that starts zeroed or holds an earlier result) agree bit for bit,
-//! in every committed module.
+//! in every committed module; the rolled `jacobians` of the modules above 20 links, compiled at
+//! three links, against its trace and the unrolled one.
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
@@ -59,3 +60,115 @@ full_and_nonzeros_agree!(links3_full_and_nonzeros_agree, links3, f64);
 full_and_nonzeros_agree!(links5_full_and_nonzeros_agree, links5, f64);
 full_and_nonzeros_agree!(links8_full_and_nonzeros_agree, links8, f64);
 full_and_nonzeros_agree!(links5_f32_full_and_nonzeros_agree, links5_f32, f32);
+
+/// The 3-link module with `jacobians` rolled (tests/build.rs), as every module above 20 links
+/// has it.
+#[allow(dead_code, clippy::all)]
+mod links3_rolled {
+    include!(concat!(env!("OUT_DIR"), "/links3_rolled.rs"));
+}
+
+/// The rolled Jacobians, compiled: every entry written, bit for bit what the interpreter of
+/// their trace computes column by column, and the committed unrolled `links3` to rounding
+/// (`1e3 (n + 1) eps` of the matrix's scale: the two forms differentiate the tension solve
+/// differently), over random states.
+#[test]
+fn rolled_jacobians_match_their_trace_and_the_unrolled_ones() {
+    use links3_rolled as r;
+    use quadcable_codegen::budget::Rolling;
+    use quadcable_generated::links3 as u;
+    let mut runner = TestRunner::deterministic();
+    let opts = quadcable_codegen::Options {
+        rolling: Rolling::Always,
+        ..quadcable_codegen::Options::new(3).only(&["forward_dynamics", "jacobians"])
+    };
+    let traced = quadcable_codegen::system::trace_options(&opts).expect("traces");
+    let (m, j, g) = (
+        0.5,
+        [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
+        9.81,
+    );
+    let (mi, li) = ([0.1, 0.11, 0.12], [0.1, 0.12, 0.14]);
+    let rolled = r::Model::new(&r::Params { m, j, g, mi, li }).expect("valid");
+    let unrolled = u::Model::new(&u::Params { m, j, g, mi, li }).expect("valid");
+    let flat_params: Vec<f64> = [m]
+        .into_iter()
+        .chain(j.into_iter().flatten())
+        .chain([g])
+        .chain(mi)
+        .chain(li)
+        .collect();
+    let tol_factor = 1e3 * 4.0 * f64::EPSILON;
+    let mut worst_ratio = 0.0f64;
+    for k in 0..32 {
+        let s = strategies::state(3)
+            .new_tree(&mut runner)
+            .expect("strategy")
+            .current();
+        let us = quadcable_cli::generated_state!(links3, f64, &s);
+        let rs = r::State {
+            x: us.x,
+            v: us.v,
+            r: us.r,
+            omega_body: us.omega_body,
+            q: us.q,
+            omega: us.omega,
+        };
+        let input = (5.0 + k as f64, [0.01, -0.02 * k as f64, 0.003]);
+        let mut got = Box::new(r::Jacobians {
+            state: [[f64::NAN; r::STATE_DIM]; r::ACCEL_DIM],
+            input: [[f64::NAN; r::INPUT_DIM]; r::ACCEL_DIM],
+        });
+        let ri = r::Input {
+            f: input.0,
+            moment: input.1,
+        };
+        rolled.jacobians(&rs, &ri, &mut got);
+        let mut want = Box::new(u::Jacobians::ZERO);
+        let ui = u::Input {
+            f: input.0,
+            moment: input.1,
+        };
+        unrolled.jacobians(&us, &ui, &mut want);
+        let got: Vec<f64> = [got.state.as_flattened(), got.input.as_flattened()].concat();
+        let want: Vec<f64> = [want.state.as_flattened(), want.input.as_flattened()].concat();
+        assert!(
+            got.iter().all(|x| x.is_finite()),
+            "state {k}: an entry not written"
+        );
+        let flat_state: Vec<f64> =
+            us.x.iter()
+                .chain(&us.v)
+                .chain(us.r.iter().flatten())
+                .chain(&us.omega_body)
+                .chain(us.q.iter().flatten())
+                .chain(us.omega.iter().flatten())
+                .copied()
+                .collect();
+        let flat_input = [input.0, input.1[0], input.1[1], input.1[2]];
+        let interpreted = quadcable_codegen::interp::evaluate_function(
+            &traced,
+            "jacobians",
+            &[&flat_params, &flat_state, &flat_input],
+        )
+        .expect("evaluates")
+        .concat();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&got),
+            bits(&interpreted),
+            "state {k}: compiled vs its trace"
+        );
+        let scale = want.iter().fold(1.0f64, |a, x| a.max(x.abs()));
+        let diff = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        worst_ratio = worst_ratio.max(diff / (tol_factor * scale));
+    }
+    assert!(
+        worst_ratio <= 1.0,
+        "rolled vs unrolled: {worst_ratio} of the tolerance"
+    );
+}

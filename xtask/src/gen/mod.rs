@@ -6,6 +6,7 @@ pub mod c_abi;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use quadcable_codegen::budget::Rolling;
 use quadcable_codegen::crate_lib::{emit_lib, ModuleSpec};
 use quadcable_codegen::{
     ensure_file_contents, BakedParams, Options, Origin, Runtime, ScalarType, MAX_LINKS,
@@ -75,6 +76,29 @@ pub struct GenArgs {
     /// every one by default). Needs --out: the modules of generated/src hold every function.
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     functions: Option<Vec<String>>,
+    /// `jacobians` unrolled or as a column loop: `auto` rolls it above 20 links
+    /// (docs/generator.md, "Large n"). Not `auto` needs --out.
+    #[arg(long, value_enum, default_value = "auto")]
+    rolled: RolledArg,
+}
+
+/// `--rolled` argument.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RolledArg {
+    /// Unrolled up to 20 links, rolled above.
+    Auto,
+    /// Rolled at every link count.
+    Always,
+    /// Unrolled at every link count (refused by the build budget past 20 links).
+    Never,
+}
+
+fn rolling(arg: RolledArg) -> Rolling {
+    match arg {
+        RolledArg::Auto => Rolling::Auto,
+        RolledArg::Always => Rolling::Always,
+        RolledArg::Never => Rolling::Never,
+    }
 }
 
 /// Modules present as files in generated/src.
@@ -162,31 +186,22 @@ fn read_baked(path: &Path) -> Result<BakedParams, Box<dyn std::error::Error>> {
     })
 }
 
-/// Emits one module into `dir`. `command` regenerates it; it names no path (the header of the
-/// file quotes it): a committed module with the crate's shared runtime, or a self-contained one
-/// elsewhere (`--out`).
+/// Emits the module `opts` asks for (its `origin` set here) into `dir`. `command` regenerates
+/// it; it names no path (the header of the file quotes it): a committed module with the crate's
+/// shared runtime, or a self-contained one elsewhere (`--out`).
 fn emit_one(
+    opts: Options,
     spec: ModuleSpec,
-    baked: Option<BakedParams>,
     command: String,
     dir: &Path,
-    runtime: Runtime,
     check: bool,
-    functions: Option<Vec<String>>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let start = Instant::now();
-    let origin = match runtime {
+    let origin = match opts.runtime {
         Runtime::Crate => Origin::Committed(command.clone()),
         Runtime::Inline => Origin::Command(command.clone()),
     };
-    let opts = Options {
-        scalar: spec.scalar,
-        baked,
-        origin,
-        runtime,
-        functions,
-        ..Options::new(spec.links)
-    };
+    let opts = Options { origin, ..opts };
     let module = quadcable_codegen::generate(&opts)?;
     let path = dir.join(format!("{}.rs", spec.name()));
     let changed = ensure_file_contents(&path, &module.source, check, &command)?;
@@ -238,6 +253,13 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
             "--bake needs --out DIR: generated/ holds only run-time-parameter modules".into(),
         );
     }
+    if args.rolled != RolledArg::Auto && args.out.is_none() {
+        return Err(
+            "--rolled always|never needs --out DIR: the modules of generated/src are rolled by \
+             their link count"
+                .into(),
+        );
+    }
     if args.functions.is_some() && args.out.is_none() {
         return Err(
             "--functions needs --out DIR: the modules of generated/src hold every function".into(),
@@ -267,24 +289,24 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
         if let Some(names) = &args.functions {
             command.push_str(&format!(" --functions {}", names.join(",")));
         }
+        match args.rolled {
+            RolledArg::Auto => {}
+            RolledArg::Always => command.push_str(" --rolled always"),
+            RolledArg::Never => command.push_str(" --rolled never"),
+        }
         command.push_str(" --out <dir>");
         let spec = ModuleSpec { links, scalar };
-        let functions = args.functions.clone();
-        emit_one(
-            spec,
+        let opts = Options {
+            scalar,
             baked,
-            command.clone(),
-            dir,
-            Runtime::Inline,
-            false,
-            functions,
-        )?;
+            runtime: Runtime::Inline,
+            functions: args.functions.clone(),
+            rolling: rolling(args.rolled),
+            ..Options::new(links)
+        };
+        emit_one(opts.clone(), spec, command.clone(), dir, false)?;
         if args.c_header {
-            let catalog = Options {
-                functions: args.functions.clone(),
-                ..Options::new(links)
-            }
-            .catalog()?;
+            let catalog = opts.catalog()?;
             c_abi::write_c_abi(spec, args.bake.is_some(), &command, dir, catalog)?;
         }
         return Ok(());
@@ -304,15 +326,12 @@ pub fn run(args: GenArgs) -> Result<(), Box<dyn std::error::Error>> {
     targets.sort();
     targets.dedup();
     for &spec in &targets {
-        emit_one(
-            spec,
-            None,
-            spec.command(),
-            &dir,
-            Runtime::Crate,
-            args.check,
-            None,
-        )?;
+        let opts = Options {
+            scalar: spec.scalar,
+            runtime: Runtime::Crate,
+            ..Options::new(spec.links)
+        };
+        emit_one(opts, spec, spec.command(), &dir, args.check)?;
         if args.c_header {
             let catalog = quadcable_codegen::crate_lib::crate_catalog()?;
             c_abi::write_c_abi(spec, false, &spec.command(), &dir, catalog)?;
@@ -347,6 +366,7 @@ mod tests {
             check: true,
             c_header: false,
             functions: None,
+            rolled: RolledArg::Auto,
         };
         if let Err(e) = run(args) {
             panic!("{e}");
@@ -363,6 +383,7 @@ mod tests {
             check: false,
             c_header: false,
             functions: None,
+            rolled: RolledArg::Auto,
         };
         for links in [0, 65] {
             let err = run(GenArgs {
@@ -422,6 +443,7 @@ mod tests {
             check: false,
             c_header: true,
             functions: Some(names.iter().map(|s| s.to_string()).collect()),
+            rolled: RolledArg::Auto,
         };
         run(args(2, &["payload_state", "step"])).unwrap();
         let text = std::fs::read_to_string(dir.join("links2.rs")).unwrap();
@@ -439,6 +461,28 @@ mod tests {
         assert!(!dir.join("links32.rs").exists(), "nothing is written");
         let err = run(args(2, &["no_such_function"])).unwrap_err();
         assert!(err.to_string().contains("no_such_function"), "{err}");
+        // --rolled always: the rolled Jacobians, no `jacobians_nonzeros`; it needs --out.
+        run(GenArgs {
+            rolled: RolledArg::Always,
+            ..args(2, &["forward_dynamics", "jacobians"])
+        })
+        .unwrap();
+        let text = std::fs::read_to_string(dir.join("links2.rs")).unwrap();
+        assert!(text.contains("pub fn jacobians(") && !text.contains("jacobians_nonzeros("));
+        assert!(text.contains("--functions forward_dynamics,jacobians --rolled always --out"));
+        let err = run(GenArgs {
+            rolled: RolledArg::Never,
+            out: None,
+            c_header: false,
+            functions: None,
+            ..args(2, &[])
+        })
+        .unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("--rolled always|never needs --out"),
+            "{err}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -461,6 +505,7 @@ mod tests {
             check: false,
             c_header: false,
             functions: None,
+            rolled: RolledArg::Auto,
         };
         run(args).unwrap();
         let text = std::fs::read_to_string(dir.join("links2_f32.rs")).unwrap();
@@ -482,6 +527,7 @@ mod tests {
             check: false,
             c_header: false,
             functions: None,
+            rolled: RolledArg::Auto,
         };
         let err = run(args).unwrap_err();
         assert!(err.to_string().contains("expected 3 link masses"), "{err}");

@@ -1,0 +1,138 @@
+//! The rolled Jacobians (`budget::Rolling`): the same matrix as the unrolled ones, within the
+//! rounding of two different derivative formulations (the unrolled form differentiates the
+//! tension solve implicitly, the rolled one through the elimination), and what the generator
+//! emits for them.
+
+use quadcable_codegen::budget::{Rolling, UNROLLED_JACOBIANS_MAX_LINKS};
+use quadcable_codegen::interp::evaluate_function;
+use quadcable_codegen::spec::Delivery;
+use quadcable_codegen::{generate, system, GenError, Options};
+
+/// A state on the manifold with every link bent differently: `[x, v, R, Omega, q_i, omega_i]`.
+fn state(n: usize) -> Vec<f64> {
+    let (axis, angle) = ([0.3f64, 0.5, 0.8], 0.7f64);
+    let norm = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let k = axis.map(|a| a / norm);
+    let (c, s) = (angle.cos(), angle.sin());
+    let mut r = [[0.0; 3]; 3];
+    for (a, row) in r.iter_mut().enumerate() {
+        for (b, cell) in row.iter_mut().enumerate() {
+            let cross = match (a, b) {
+                (0, 1) => -k[2],
+                (0, 2) => k[1],
+                (1, 0) => k[2],
+                (1, 2) => -k[0],
+                (2, 0) => -k[1],
+                (2, 1) => k[0],
+                _ => 0.0,
+            };
+            let id = if a == b { 1.0 } else { 0.0 };
+            *cell = c * id + s * cross + (1.0 - c) * k[a] * k[b];
+        }
+    }
+    let mut out = vec![0.1, -0.2, 0.3, 0.4, 0.1, -0.3];
+    out.extend(r.iter().flatten());
+    out.extend([0.2, -0.1, 0.3]);
+    let (mut q, mut w) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        let t = i as f64;
+        let raw = [0.2 * (1.3 * t).sin(), -0.15 * (0.7 * t).cos(), 1.0];
+        let len = raw.iter().map(|a| a * a).sum::<f64>().sqrt();
+        let qi = raw.map(|a| a / len);
+        let a = [0.3, 0.2 - 0.05 * t, -0.1];
+        q.extend(qi);
+        w.extend([
+            qi[1] * a[2] - qi[2] * a[1],
+            qi[2] * a[0] - qi[0] * a[2],
+            qi[0] * a[1] - qi[1] * a[0],
+        ]);
+    }
+    out.extend(q);
+    out.extend(w);
+    out
+}
+
+fn params(n: usize) -> Vec<f64> {
+    let mut p = vec![
+        0.5, 0.00557, 0.0, 0.0, 0.0, 0.00557, 0.0, 0.0, 0.0, 0.0105, 9.81,
+    ];
+    p.extend((0..n).map(|i| 0.1 + 0.01 * i as f64));
+    p.extend((0..n).map(|i| 0.1 + 0.02 * i as f64));
+    p
+}
+
+/// The Jacobians the interpreter evaluates from the trace of `rolling` at `n` links.
+fn jacobians(n: usize, rolling: Rolling) -> Vec<f64> {
+    let opts = Options {
+        rolling,
+        ..Options::new(n).only(&["forward_dynamics", "jacobians"])
+    };
+    let t = system::trace_options(&opts).expect("traces");
+    let (p, s, u) = (params(n), state(n), [6.0, 0.01, -0.02, 0.003]);
+    let out = evaluate_function(&t, "jacobians", &[&p, &s, &u]).expect("evaluates");
+    out.concat()
+}
+
+/// Error model: each entry is a sum of products along two formulations of the same derivative;
+/// their difference is rounding, bounded by `1e3 (n + 1) eps` times the matrix's scale.
+#[test]
+fn rolled_and_unrolled_jacobians_agree_to_rounding() {
+    for n in [1, 2, 5, 8] {
+        let (rolled, unrolled) = (jacobians(n, Rolling::Always), jacobians(n, Rolling::Never));
+        assert_eq!(rolled.len(), unrolled.len());
+        let scale = unrolled.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        let tol = 1e3 * (n + 1) as f64 * f64::EPSILON * scale;
+        let worst = rolled
+            .iter()
+            .zip(&unrolled)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= tol, "n = {n}: {worst:e} > {tol:e}");
+        // A perturbation of one entry by twice the tolerance is seen.
+        let mut bad = rolled.clone();
+        bad[rolled.len() / 2] += 2.0 * tol;
+        let seen = bad.iter().zip(&unrolled).any(|(a, b)| (a - b).abs() > tol);
+        assert!(seen, "n = {n}");
+    }
+}
+
+/// By default `jacobians` is unrolled up to the threshold and rolled above it; the rolled
+/// form has no `jacobians_nonzeros`, and at 64 links it is within the build budget while the
+/// unrolled one is refused by name.
+#[test]
+fn jacobians_roll_above_the_threshold() {
+    let delivery = |n: usize, rolling: Rolling| {
+        let opts = Options {
+            rolling,
+            ..Options::new(n)
+        };
+        let catalog = opts.catalog().expect("catalog");
+        let f = catalog.function("jacobians").expect("jacobians");
+        f.delivery.clone()
+    };
+    let at = UNROLLED_JACOBIANS_MAX_LINKS;
+    assert!(matches!(delivery(at, Rolling::Auto), Delivery::Nonzeros(_)));
+    assert_eq!(delivery(at + 1, Rolling::Auto), Delivery::Directional);
+    assert_eq!(delivery(1, Rolling::Always), Delivery::Directional);
+    assert!(matches!(
+        delivery(64, Rolling::Never),
+        Delivery::Nonzeros(_)
+    ));
+
+    let only = ["forward_dynamics", "jacobians"];
+    let module = generate(&Options::new(64).only(&only)).expect("within budget");
+    assert!(module.source.contains("pub fn jacobians("));
+    assert!(!module.source.contains("pub fn jacobians_nonzeros("));
+    let unrolled = Options {
+        rolling: Rolling::Never,
+        ..Options::new(64).only(&only)
+    };
+    match generate(&unrolled) {
+        Err(GenError::OverBudget { over, .. }) => {
+            let text = GenError::OverBudget { links: 64, over }.to_string();
+            assert!(text.contains("jacobians has 149,"), "{text}");
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("the unrolled n = 64 Jacobians are over the budget"),
+    }
+}
