@@ -84,6 +84,18 @@ fn main() {
         ops.push((format!("{}_baked", f.name), 5, f.total()));
     }
 
+    // The 8-link module with its Jacobians rolled (the form above 20 links), to count the rolled
+    // form against the committed unrolled one where both build.
+    let rolled = generate(&Options {
+        rolling: quadcable_codegen::budget::Rolling::Always,
+        ..Options::new(8).only(&["forward_dynamics", "jacobians"])
+    })
+    .unwrap_or_else(|e| panic!("generating the rolled n = 8 module: {e}"));
+    write(&out.join("rolled8.rs"), &rolled.source);
+    for f in rolled.stats.iter().filter(|f| f.name == "jacobians") {
+        ops.push(("jacobians_rolled".to_string(), 8, f.total()));
+    }
+
     let mut generated: Vec<Generated> = Vec::new();
     if std::env::var_os("CARGO_FEATURE_LARGE_N").is_some() {
         generated = generate_large(&out);
