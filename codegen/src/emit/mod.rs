@@ -373,6 +373,9 @@ mod tests {
     fn links_to_absent_methods_become_code() {
         let src = "/// [`Model::a`] and [`Model::b`], [`Model::a_x`].\npub fn a(";
         let got = super::unlink_absent_methods(src);
-        assert_eq!(got, "/// [`Model::a`] and `Model::b`, `Model::a_x`.\npub fn a(");
+        assert_eq!(
+            got,
+            "/// [`Model::a`] and `Model::b`, `Model::a_x`.\npub fn a("
+        );
     }
 }
