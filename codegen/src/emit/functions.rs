@@ -14,7 +14,7 @@ use super::schedule::{Body, Scheduler, Visit};
 use super::text::{parse_all, Splices};
 use super::{FunctionStats, Module};
 use crate::expr::ExprId;
-use crate::spec::{Arg, Catalog, Delivery, Dim, FunctionSpec, Order, Paired, Ty};
+use crate::spec::{Arg, Catalog, Delivery, FunctionSpec, Order, Paired, Ty};
 use crate::GenError;
 
 /// The methods of `impl Model` of the module's functions, with their statistics.
@@ -411,7 +411,6 @@ fn directional(
         }
         store.extend(quote! { if #cond { #write } });
     }
-    let _ = Dim::Fixed(0);
     let item = quote! {
         #doc
         #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
