@@ -84,16 +84,16 @@ fn main() {
         ops.push((format!("{}_baked", f.name), 5, f.total()));
     }
 
-    // The 8-link module with its Jacobians rolled (the form above 20 links), to count the rolled
-    // form against the committed unrolled one where both build.
+    // The 8-link module with its Jacobians and linearization rolled (their form above 20 and 18
+    // links), to count the rolled forms against the committed unrolled ones where both build.
     let rolled = generate(&Options {
         rolling: quadcable_codegen::budget::Rolling::Always,
-        ..Options::new(8).only(&["forward_dynamics", "jacobians"])
+        ..Options::new(8).only(&["forward_dynamics", "jacobians", "linearize"])
     })
     .unwrap_or_else(|e| panic!("generating the rolled n = 8 module: {e}"));
     write(&out.join("rolled8.rs"), &rolled.source);
-    for f in rolled.stats.iter().filter(|f| f.name == "jacobians") {
-        ops.push(("jacobians_rolled".to_string(), 8, f.total()));
+    for f in rolled.stats.iter().filter(|f| f.name != "forward_dynamics") {
+        ops.push((format!("{}_rolled", f.name), 8, f.total()));
     }
 
     let mut generated: Vec<Generated> = Vec::new();

@@ -1,7 +1,8 @@
 //! Emits into `OUT_DIR` the module the suite compiles besides the committed ones:
-//! `links3_rolled.rs`, three links with `jacobians` rolled (`budget::Rolling::Always`, the form of
-//! the modules above 20 links), which `suite::jacobians` checks against the committed unrolled
-//! `links3` and against the interpreter of its own trace.
+//! `links3_rolled.rs`, three links with `jacobians` and `linearize` rolled
+//! (`budget::Rolling::Always`, their form in the modules above 20 and 18 links), which
+//! `suite::jacobians` checks against the committed unrolled `links3` and against the interpreter
+//! of its own trace.
 
 use std::path::PathBuf;
 
@@ -12,7 +13,7 @@ fn main() {
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let opts = Options {
         rolling: Rolling::Always,
-        ..Options::new(3).only(&["forward_dynamics", "jacobians"])
+        ..Options::new(3).only(&["forward_dynamics", "jacobians", "linearize"])
     };
     let module = generate(&opts).unwrap_or_else(|e| panic!("generating links3_rolled: {e}"));
     let path = out.join("links3_rolled.rs");

@@ -5,6 +5,7 @@
 //! before any code is written, so every module it returns builds.
 
 use crate::emit::FunctionStats;
+use crate::ScalarType;
 
 /// Most lines of formatted code in one scalar function body: rustc's time grows faster than the
 /// size of one function (LLVM works on a function at a time).
@@ -29,33 +30,71 @@ pub fn module_limit(n: usize) -> usize {
     MAX_MODULE_LINK_LINES / n.max(1)
 }
 
-/// Most links at which `jacobians` is emitted unrolled (paired columns, with
+/// Most links at which an `f64` module emits `jacobians` unrolled (paired columns, with
 /// `jacobians_nonzeros`) by default: at 21 its body passes [`MAX_PAIR_LINES`]. Above, it is
 /// rolled: the forward dynamics once, then a loop over the columns, each one derivative along
 /// its unit direction ([`crate::spec::Delivery::Directional`]), code that grows as `n`.
 pub const UNROLLED_JACOBIANS_MAX_LINKS: usize = 20;
 
-/// How `jacobians` is emitted.
+/// Most links at which an `f64` module emits `linearize` unrolled (paired columns) by default:
+/// at 19 its body passes [`MAX_PAIR_LINES`]. Above, it is rolled as `jacobians` is: the forward
+/// dynamics once, then one column of `[A B]` per unit direction.
+pub const UNROLLED_LINEARIZE_MAX_LINKS: usize = 18;
+
+/// Most links at which an `f32` module emits both matrix functions unrolled: its bodies are
+/// scalar (no pairs), and at 17 links each passes [`MAX_SCALAR_LINES`].
+pub const UNROLLED_F32_MATRICES_MAX_LINKS: usize = 16;
+
+/// How the matrix functions (`jacobians`, `linearize`) are emitted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Rolling {
-    /// Unrolled up to [`UNROLLED_JACOBIANS_MAX_LINKS`] links, rolled above.
+    /// Unrolled up to their thresholds ([`UNROLLED_JACOBIANS_MAX_LINKS`],
+    /// [`UNROLLED_LINEARIZE_MAX_LINKS`], [`UNROLLED_F32_MATRICES_MAX_LINKS`]), rolled above.
     #[default]
     Auto,
     /// Rolled at every `n` (to compare the two forms where both build).
     Always,
-    /// Unrolled at every `n` (over the budget past 20 links).
+    /// Unrolled at every `n` (over the budget past 18 links).
     Never,
 }
 
 impl Rolling {
-    /// Whether `jacobians` is rolled at `n` links.
-    pub fn rolls_jacobians(self, n: usize) -> bool {
+    /// Whether `jacobians` is rolled at `n` links in `scalar`.
+    pub fn rolls_jacobians(self, n: usize, scalar: ScalarType) -> bool {
+        self.rolls_above(n, scalar, UNROLLED_JACOBIANS_MAX_LINKS)
+    }
+
+    /// Whether `linearize` is rolled at `n` links in `scalar`.
+    pub fn rolls_linearize(self, n: usize, scalar: ScalarType) -> bool {
+        self.rolls_above(n, scalar, UNROLLED_LINEARIZE_MAX_LINKS)
+    }
+
+    fn rolls_above(self, n: usize, scalar: ScalarType, f64_max: usize) -> bool {
+        let max = match scalar {
+            ScalarType::F64 => f64_max,
+            ScalarType::F32 => UNROLLED_F32_MATRICES_MAX_LINKS,
+        };
         match self {
-            Rolling::Auto => n > UNROLLED_JACOBIANS_MAX_LINKS,
+            Rolling::Auto => n > max,
             Rolling::Always => true,
             Rolling::Never => false,
         }
     }
+
+    /// The functions rolled at `n` links in `scalar`.
+    pub(crate) fn at(self, n: usize, scalar: ScalarType) -> Rolled {
+        Rolled {
+            jacobians: self.rolls_jacobians(n, scalar),
+            linearize: self.rolls_linearize(n, scalar),
+        }
+    }
+}
+
+/// Which matrix functions a module emits rolled ([`Rolling::at`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Rolled {
+    pub jacobians: bool,
+    pub linearize: bool,
 }
 
 /// The limit of one body ([`MAX_PAIR_LINES`] or [`MAX_SCALAR_LINES`]).
@@ -194,54 +233,63 @@ mod tests {
         assert_eq!(marked("pair-total"), MAX_PAIR_LINES_TOTAL);
         assert_eq!(marked("module"), MAX_MODULE_LINK_LINES);
         assert_eq!(marked("unrolled-jacobians"), UNROLLED_JACOBIANS_MAX_LINKS);
-        assert!(doc.contains("| 18 |"), "the table names n = 18");
+        assert_eq!(marked("unrolled-linearize"), UNROLLED_LINEARIZE_MAX_LINKS);
+        assert_eq!(marked("unrolled-f32"), UNROLLED_F32_MATRICES_MAX_LINKS);
+        let largest = marked("largest-default");
+        assert!(refused(&Options::new(largest)).is_empty());
+        assert!(!refused(&Options::new(largest + 1)).is_empty());
     }
 
-    /// n = 18 is the largest default module within budget (docs/generator.md); past it the
-    /// `f64` matrix bodies on pairs are refused by name as they pass their limit.
+    /// n = 22 is the largest default module within budget (docs/generator.md), `f64` and `f32`:
+    /// the matrix functions roll past their thresholds, and at 23 links the flat map passes its
+    /// limit. Unrolled past their thresholds the matrix functions are refused by name.
     #[test]
-    fn the_largest_default_module_is_18_links() {
-        assert!(refused(&Options::new(18)).is_empty());
-        assert_eq!(refused(&Options::new(19)), ["(pairs)", "linearize"]);
-        // From 21 links `jacobians` is rolled; unrolled it is over.
-        assert_eq!(refused(&Options::new(21)), ["linearize"]);
-        let unrolled = Options {
-            rolling: Rolling::Never,
-            ..Options::new(21)
-        };
-        let over = ["(pairs)", "jacobians", "linearize"];
-        assert_eq!(refused(&unrolled), over);
-        // The n = 20 Jacobian alone is within budget (the benchmarks build it).
-        assert!(refused(&Options::new(20).only(&["forward_dynamics", "jacobians"])).is_empty());
-        let f32 = |n| Options {
-            scalar: ScalarType::F32,
+    fn the_largest_default_module_is_22_links() {
+        let opts = |n, scalar, rolling| Options {
+            scalar,
+            rolling,
             ..Options::new(n)
         };
-        assert!(refused(&f32(16)).is_empty());
-        assert_eq!(refused(&f32(17)), ["jacobians", "linearize"]);
+        for scalar in [ScalarType::F64, ScalarType::F32] {
+            assert!(refused(&opts(22, scalar, Rolling::Auto)).is_empty());
+            assert_eq!(refused(&opts(23, scalar, Rolling::Auto)), ["flat_map"]);
+        }
+        let never = |n, scalar| refused(&opts(n, scalar, Rolling::Never));
+        assert!(never(18, ScalarType::F64).is_empty());
+        assert_eq!(never(19, ScalarType::F64), ["(pairs)", "linearize"]);
+        assert_eq!(
+            never(21, ScalarType::F64),
+            ["(pairs)", "jacobians", "linearize"]
+        );
+        assert!(never(16, ScalarType::F32).is_empty());
+        assert_eq!(never(17, ScalarType::F32), ["jacobians", "linearize"]);
+        // The n = 20 Jacobian alone is within budget (the benchmarks build it).
+        assert!(refused(&Options::new(20).only(&["forward_dynamics", "jacobians"])).is_empty());
     }
 
-    /// At 64 links the functions whose bodies grow as `n` (the rolled Jacobians among them) are
-    /// emitted; the others are refused by name, with the remedy in the message.
+    /// At 64 links the functions whose bodies grow as `n` (the rolled Jacobians and
+    /// linearization among them) are emitted; the others are refused by name, with the remedy
+    /// in the message.
     #[test]
     fn at_64_links_the_functions_that_fit_are_emitted() {
         let fit = [
             "forward_dynamics",
             "jacobians",
+            "linearize",
             "control",
             "track",
             "payload_state",
             "payload_state_jacobian",
         ];
         assert!(refused(&Options::new(64).only(&fit)).is_empty());
-        // Each fits, not all at once: `step` with the others but `jacobians` (measured: 304 s),
-        // not with them all (369 s).
+        // Each fits, not all at once: `step` with the others but the matrix functions
+        // (measured: 304 s), not with them all.
         let mut with_step = fit.to_vec();
         with_step.push("step");
         assert_eq!(refused(&Options::new(64).only(&with_step)), ["(all)"]);
-        with_step.retain(|f| *f != "jacobians");
+        with_step.retain(|f| !["jacobians", "linearize"].contains(f));
         assert!(refused(&Options::new(64).only(&with_step)).is_empty());
-        let over = ["flat_map", "linearize", "step_jacobian"];
+        let over = ["flat_map", "step_jacobian"];
         let e = generate(&Options::new(64).only(&over)).unwrap_err();
         let text = e.to_string();
         assert!(
@@ -249,8 +297,7 @@ mod tests {
             "{e}"
         );
         assert!(text.contains("--functions"), "{e}");
-        let sums = ["(all)", "(pairs)"];
-        let expected: Vec<&str> = sums.iter().chain(&over).copied().collect();
+        let expected: Vec<&str> = ["(all)"].iter().chain(&over).copied().collect();
         assert_eq!(refused(&Options::new(64).only(&over)), expected);
     }
 

@@ -123,7 +123,8 @@ pub struct Options {
     pub functions: Option<Vec<String>>,
     /// The user's functions ([`declare::Declaration`]), emitted after the built-in ones.
     pub declared: Vec<Declaration>,
-    /// Whether `jacobians` is unrolled or a column loop ([`budget::Rolling`]; by `n` by default).
+    /// Whether `jacobians` and `linearize` are unrolled or column loops ([`budget::Rolling`]; by
+    /// `n` by default).
     pub rolling: budget::Rolling,
 }
 
@@ -153,7 +154,7 @@ impl Options {
     pub fn catalog(&self) -> Result<spec::Catalog, GenError> {
         let mut decls = declared::builtin();
         decls.extend(self.declared.iter().cloned());
-        let rolled = self.rolling.rolls_jacobians(self.links);
+        let rolled = self.rolling.at(self.links, self.scalar);
         system::catalog_of(&decls, self.functions.as_deref(), rolled)
     }
 

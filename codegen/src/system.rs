@@ -6,6 +6,7 @@
 //! `(q_i, omega_i) -> (exp(hat(xi_i)) q_i, exp(hat(xi_i)) (omega_i + domega_i))`; `xi_i` and
 //! `domega_i` are 2-vectors in the basis of [`model::tangent_basis`]. Input tangent: `[df, dM]`.
 
+use crate::budget::Rolled;
 use crate::expr::{with_graph, ExprId, Graph, Sym, SymbolKind};
 use crate::fault::Fault;
 use crate::model::{self, accel_dim, tangent_dim, Input, Params, State};
@@ -115,7 +116,7 @@ fn m3(path: &str, kind: SymbolKind) -> [[Sym; 3]; 3] {
 /// Traces the module for `n` links with every built-in function (the declared ones of
 /// [`crate::declared`] included); parameters are symbols unless `baked`.
 pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
-    let rolled = crate::budget::Rolling::Auto.rolls_jacobians(n);
+    let rolled = crate::budget::Rolling::Auto.at(n, crate::ScalarType::F64);
     match trace_seeded(
         n,
         baked,
@@ -133,7 +134,7 @@ pub fn trace(n: usize, baked: Option<&BakedParams>) -> Traced {
 /// [`trace`] with a seeded fault (`faults` feature: for the checks of the checks only).
 #[cfg(feature = "faults")]
 pub fn trace_with_fault(n: usize, baked: Option<&BakedParams>, fault: Fault) -> Traced {
-    let rolled = crate::budget::Rolling::Auto.rolls_jacobians(n);
+    let rolled = crate::budget::Rolling::Auto.at(n, crate::ScalarType::F64);
     match trace_seeded(n, baked, fault, None, &crate::declared::builtin(), rolled) {
         Ok(t) => t,
         Err(e) => panic!("the built-in declarations do not trace: {e}"),
@@ -150,7 +151,7 @@ pub fn trace_options(options: &crate::Options) -> Result<Traced, crate::GenError
         Fault::None,
         options.functions.as_deref(),
         &decls,
-        options.rolling.rolls_jacobians(options.links),
+        options.rolling.at(options.links, options.scalar),
     )
 }
 
@@ -168,25 +169,27 @@ pub fn trace_options_with_fault(
         fault,
         options.functions.as_deref(),
         &decls,
-        options.rolling.rolls_jacobians(options.links),
+        options.rolling.at(options.links, options.scalar),
     )
 }
 
 /// [`trace_options`]'s work: `select` names the functions to emit (every one when `None`);
-/// `rolled`: `jacobians` in its rolled form ([`crate::budget::Rolling`]).
+/// `rolled`: the matrix functions in their rolled form ([`crate::budget::Rolling`]).
 pub(crate) fn trace_seeded(
     n: usize,
     baked: Option<&BakedParams>,
     fault: Fault,
     select: Option<&[String]>,
     decls: &[crate::declare::Declaration],
-    rolled: bool,
+    rolled: Rolled,
 ) -> Result<Traced, crate::GenError> {
     let catalog = catalog_of(decls, select, rolled)?;
     let which = |name: &str| catalog.function(name).is_some();
     let groups = Groups {
-        jacobians: (which("jacobians") && !rolled) || which("linearize"),
-        rolled_jacobians: which("jacobians") && rolled,
+        jacobians: (which("jacobians") && !rolled.jacobians)
+            || (which("linearize") && !rolled.linearize),
+        rolled_jacobians: which("jacobians") && rolled.jacobians,
+        rolled_linearize: which("linearize") && rolled.linearize,
         control: which("control"),
         flat: which("flat_map"),
         track: which("track"),
@@ -207,11 +210,11 @@ pub(crate) fn trace_seeded(
     for f in &catalog.functions {
         let (outputs, direction) = match f.name.as_str() {
             "forward_dynamics" => (accel.clone(), Vec::new()),
-            "jacobians" if !rolled => (
+            "jacobians" if !rolled.jacobians => (
                 [flatten(&jac_state), flatten(&jac_input)].concat(),
                 Vec::new(),
             ),
-            "linearize" => ([flatten(&a), flatten(&b)].concat(), Vec::new()),
+            "linearize" if !rolled.linearize => ([flatten(&a), flatten(&b)].concat(), Vec::new()),
             "control" => (control.clone(), Vec::new()),
             "flat_map" => (flat.clone(), Vec::new()),
             "track" => (track.clone(), Vec::new()),
@@ -250,16 +253,18 @@ pub(crate) fn trace_seeded(
 }
 
 /// The declarations of a module: the built-in ones and `decls`, those `select` names (every one
-/// when `None`); `jacobians` in its rolled form if `rolled`.
+/// when `None`); the matrix functions `rolled` names in their rolled form.
 pub(crate) fn catalog_of(
     decls: &[crate::declare::Declaration],
     select: Option<&[String]>,
-    rolled: bool,
+    rolled: Rolled,
 ) -> Result<Catalog, crate::GenError> {
     let mut builtin = Catalog::builtin();
-    if rolled {
-        if let Some(f) = builtin.functions.iter_mut().find(|f| f.name == "jacobians") {
-            crate::spec::builtin::roll_jacobians(f);
+    for f in &mut builtin.functions {
+        match f.name.as_str() {
+            "jacobians" if rolled.jacobians => crate::spec::builtin::roll_jacobians(f),
+            "linearize" if rolled.linearize => crate::spec::builtin::roll_linearize(f),
+            _ => {}
         }
     }
     let (types, declared) = crate::declare::specs(decls, &builtin)?;
@@ -282,6 +287,7 @@ pub(crate) fn catalog_of(
 struct Groups {
     jacobians: bool,
     rolled_jacobians: bool,
+    rolled_linearize: bool,
     control: bool,
     flat: bool,
     track: bool,
@@ -666,18 +672,33 @@ fn trace_in_scope(
         state,
         input,
     };
-    // The rolled Jacobians: the forward dynamics' derivative along a symbolic tangent direction
-    // `d` (state tangent coordinates, then `[df, dM]`), which the emitted loop sets to each unit
-    // direction in turn.
-    let rolled = groups.rolled_jacobians.then(|| {
+    // The rolled matrix functions: the forward dynamics' derivative along a symbolic tangent
+    // direction `d` (state tangent coordinates, then `[df, dM]`), which the emitted loop sets to
+    // each unit direction in turn; `linearize` adds the chart's terms along it.
+    let along = || {
         let dir: Vec<Sym> = (0..tangent_dim(n) + 4)
             .map(|k| Sym::symbol(&format!("d[{k}]"), Runtime))
             .collect();
         let seeds = crate::declare::tangent_seeds(&["State", "Input"], &symbols, &dir);
         let rows = crate::expr::current(|g| g.jvp(&accel, &seeds));
-        let dir = dir.iter().map(|s| s.id()).collect();
-        ("jacobians".to_string(), (rows, dir))
-    });
+        (dir, rows)
+    };
+    let ids = |v: &[Sym]| v.iter().map(|s| s.id()).collect::<Vec<_>>();
+    let mut rolled = Vec::new();
+    if groups.rolled_jacobians {
+        let (dir, rows) = along();
+        rolled.push(("jacobians".to_string(), (rows, ids(&dir))));
+    }
+    if groups.rolled_linearize {
+        let (dir, rows) = along();
+        let state = &symbols.state;
+        let bases: Vec<(V3<Sym>, V3<Sym>)> =
+            state.q.iter().map(|q| model::tangent_basis(*q)).collect();
+        let jac: Vec<Sym> = rows.into_iter().map(Sym).collect();
+        let direction = Direction::along(&dir, n, &bases);
+        let column = linearization_column(n, state, &acc, &bases, &jac, &direction, fault);
+        rolled.push(("linearize".to_string(), (ids(&column), ids(&dir))));
+    }
     let declared = decls
         .iter()
         .map(|d| {
@@ -853,19 +874,20 @@ fn trace_jacobians(
     );
     for p in &mut jac_pairs {
         let i = (p.column - 12) % (2 * n) / 2;
-        let kind = if p.column < 12 + 2 * n {
+        let mut direction = Direction::zero(n);
+        if p.column < 12 + 2 * n {
             let (b1, b2) = bases[i];
             p.seeds
                 .extend((0..3).map(|k| (id(lb[k]), [id(b1[k]), id(b2[k])])));
-            Column::Swing(i, lb)
+            direction.swing[i] = lb;
         } else {
             let (one, zero) = (id(Sym::one()), id(Sym::zero()));
             p.seeds.push((id(le[0]), [one, zero]));
             p.seeds.push((id(le[1]), [zero, one]));
-            Column::LinkRate(i, le)
-        };
+            direction.link_rate[i] = le;
+        }
         let jac: Vec<Sym> = p.rows.iter().map(|&r| Sym(r)).collect();
-        p.lin_rows = linearization_column(n, state, acc, &bases, &jac, kind, fault)
+        p.lin_rows = linearization_column(n, state, acc, &bases, &jac, &direction, fault)
             .into_iter()
             .map(|s| s.id())
             .collect();
@@ -889,47 +911,72 @@ fn transpose(cols: &[Vec<ExprId>], rows: usize) -> Matrix {
         .collect()
 }
 
-/// What column `c` of `A` has besides the pulled-back Jacobian column (docs/generator.md).
-#[derive(Clone, Copy)]
-enum Column {
-    /// `dv_k`: `d(dx)/dt = dv`.
-    Velocity(usize),
-    /// `eta_k`: column `k` of `-hat(Omega) / 2` in `d(eta)/dt`.
-    Attitude(usize),
-    /// `dOmega_k`: `d(eta)/dt = Omega + dOmega + ...`.
-    BodyRate(usize),
-    /// Link `i`'s `xi` along the basis vector `b`: the transport terms of `d(domega_i)/dt`.
-    Swing(usize, V3<Sym>),
-    /// Link `i`'s `domega` along its basis vector `p`: `d(xi_i)/dt = omega_i + domega_i`, with
-    /// `unit[p'] = [p' = p]`.
-    LinkRate(usize, [Sym; 2]),
-    /// Nothing else (`dx`, the input).
-    Plain,
+/// A tangent direction `delta` as the columns of `A` see it besides the pulled-back Jacobian
+/// column (docs/generator.md): a unit column, a pair of columns with lane symbols, or a symbolic
+/// direction (the rolled form). The input part of a column of `B` is in the Jacobian column only.
+struct Direction {
+    /// `dv`: `d(dx)/dt = dv`.
+    dv: V3<Sym>,
+    /// `eta`: `d(eta)/dt = ... - Omega x eta / 2`.
+    eta: V3<Sym>,
+    /// `dOmega`: `d(eta)/dt = Omega + dOmega + ...`.
+    domega_body: V3<Sym>,
+    /// Per link, the rotation `b = xi_1 b_1 + xi_2 b_2` of `xi_i`: the transport terms of
+    /// `d(domega_i)/dt`.
+    swing: Vec<V3<Sym>>,
+    /// Per link, `domega_i` in its basis: `d(xi_i)/dt = omega_i + domega_i`.
+    link_rate: Vec<[Sym; 2]>,
 }
 
-impl Column {
-    /// The kind of state tangent column `c` for `n` links with bases `bases`.
-    fn of(c: usize, n: usize, bases: &[(V3<Sym>, V3<Sym>)]) -> Column {
-        let (xi0, dw0) = (12, 12 + 2 * n);
-        let unit = |p: usize| [0, 1].map(|q| if q == p { Sym::one() } else { Sym::zero() });
-        match c {
-            3..=5 => Column::Velocity(c - 3),
-            6..=8 => Column::Attitude(c - 6),
-            9..=11 => Column::BodyRate(c - 9),
-            c if c >= dw0 => Column::LinkRate((c - dw0) / 2, unit((c - dw0) % 2)),
-            c if c >= xi0 => {
-                let (i, kq) = ((c - xi0) / 2, (c - xi0) % 2);
-                Column::Swing(i, if kq == 0 { bases[i].0 } else { bases[i].1 })
-            }
-            _ => Column::Plain,
+impl Direction {
+    /// No state direction (`dx` alone, or the input).
+    fn zero(n: usize) -> Direction {
+        let z = Sym::zero();
+        Direction {
+            dv: [z; 3],
+            eta: [z; 3],
+            domega_body: [z; 3],
+            swing: vec![[z; 3]; n],
+            link_rate: vec![[z; 2]; n],
         }
+    }
+
+    /// The direction with state tangent coordinates `d` (its first [`tangent_dim`] entries),
+    /// for `n` links with bases `bases`.
+    fn along(d: &[Sym], n: usize, bases: &[(V3<Sym>, V3<Sym>)]) -> Direction {
+        let (xi0, dw0) = (12, 12 + 2 * n);
+        let v = |k: usize| [d[k], d[k + 1], d[k + 2]];
+        Direction {
+            dv: v(3),
+            eta: v(6),
+            domega_body: v(9),
+            swing: bases
+                .iter()
+                .enumerate()
+                .map(|(i, &(b1, b2))| {
+                    let (c1, c2) = (d[xi0 + 2 * i], d[xi0 + 2 * i + 1]);
+                    la::add(la::scale(c1, b1), la::scale(c2, b2))
+                })
+                .collect(),
+            link_rate: (0..n)
+                .map(|i| [d[dw0 + 2 * i], d[dw0 + 2 * i + 1]])
+                .collect(),
+        }
+    }
+
+    /// State tangent column `c` for `n` links with bases `bases`.
+    fn unit(c: usize, n: usize, bases: &[(V3<Sym>, V3<Sym>)]) -> Direction {
+        let d: Vec<Sym> = (0..tangent_dim(n))
+            .map(|k| if k == c { Sym::one() } else { Sym::zero() })
+            .collect();
+        Direction::along(&d, n, bases)
     }
 }
 
-/// Column `col` of `A` (or of `B`, with [`Column::Plain`]) of the chart-pulled-back vector field
-/// at `delta = 0`, from the Jacobian column `jac` of the outputs (docs/generator.md). To first
-/// order: `d(dx)/dt = dv`, `d(dv)/dt = xdd`, `d(eta)/dt = Omega + dOmega - Omega x eta / 2`,
-/// `d(dOmega)/dt = Omega_dot`, `d(xi)/dt = omega + domega`, and `d(domega)/dt = exp(-xi)
+/// The column `[A B] delta` of the chart-pulled-back vector field at `delta = 0` along
+/// `direction`, from the Jacobian column `jac` of the outputs along it (docs/generator.md). To
+/// first order: `d(dx)/dt = dv`, `d(dv)/dt = xdd`, `d(eta)/dt = Omega + dOmega - Omega x eta /
+/// 2`, `d(dOmega)/dt = Omega_dot`, `d(xi)/dt = omega + domega`, and `d(domega)/dt = exp(-xi)
 /// omega_dot + (d/dt exp(-xi)) omega` in the basis.
 #[allow(clippy::too_many_arguments)]
 fn linearization_column(
@@ -938,48 +985,34 @@ fn linearization_column(
     acc: &model::Accel<Sym>,
     bases: &[(V3<Sym>, V3<Sym>)],
     jac: &[Sym],
-    col: Column,
+    direction: &Direction,
     fault: Fault,
 ) -> Vec<Sym> {
     let mut a = vec![Sym::zero(); tangent_dim(n)];
     let (xi0, dw0) = (12, 12 + 2 * n);
     let half = Sym::from_f64(0.5);
+    a[0..3].copy_from_slice(&direction.dv);
     a[3..6].copy_from_slice(&jac[0..3]);
+    let transport = match fault {
+        Fault::WrongChartTerm => Sym::one(),
+        Fault::ChartFactorOff => Sym::from_f64(0.5 * (1.0 + 1e-4)),
+        _ => half,
+    };
+    let spin = la::cross(state.omega_body, direction.eta);
+    for r in 0..3 {
+        a[6 + r] = direction.domega_body[r] - transport * spin[r];
+    }
     a[9..12].copy_from_slice(&jac[3..6]);
     for (i, &(b1, b2)) in bases.iter().enumerate() {
+        a[xi0 + 2 * i..xi0 + 2 * i + 2].copy_from_slice(&direction.link_rate[i]);
+        let (wi, bk) = (state.omega[i], direction.swing[i]);
+        let transport = la::cross(bk, acc.omega_dot[i]);
+        let spin = la::scale(half, la::cross(wi, la::cross(bk, wi)));
+        let moved = la::add(transport, spin);
         for (p, bp) in [b1, b2].into_iter().enumerate() {
-            a[dw0 + 2 * i + p] = la::dot(bp, [0, 1, 2].map(|k| jac[6 + 3 * i + k]));
+            let rate = la::dot(bp, [0, 1, 2].map(|k| jac[6 + 3 * i + k]));
+            a[dw0 + 2 * i + p] = rate - la::dot(bp, moved);
         }
-    }
-    match col {
-        Column::Velocity(k) => a[k] = Sym::one(),
-        Column::Attitude(c) => {
-            let transport = match fault {
-                Fault::WrongChartTerm => Sym::one(),
-                Fault::ChartFactorOff => Sym::from_f64(0.5 * (1.0 + 1e-4)),
-                _ => half,
-            };
-            let hat_w = la::hat(state.omega_body);
-            for r in 0..3 {
-                a[6 + r] = -(transport * hat_w[r][c]);
-            }
-        }
-        Column::BodyRate(k) => a[6 + k] = Sym::one(),
-        Column::LinkRate(i, unit) => {
-            a[xi0 + 2 * i] = unit[0];
-            a[xi0 + 2 * i + 1] = unit[1];
-        }
-        Column::Swing(i, bk) => {
-            let wi = state.omega[i];
-            let transport = la::cross(bk, acc.omega_dot[i]);
-            let spin = la::scale(half, la::cross(wi, la::cross(bk, wi)));
-            let (b1, b2) = bases[i];
-            for (p, bp) in [b1, b2].into_iter().enumerate() {
-                let row = dw0 + 2 * i + p;
-                a[row] = a[row] - la::dot(bp, la::add(transport, spin));
-            }
-        }
-        Column::Plain => {}
     }
     a
 }
@@ -994,19 +1027,19 @@ fn linearization(
     jac_input: &Matrix,
     fault: Fault,
 ) -> (Matrix, Matrix) {
-    let column = |jac: &Matrix, c: usize, kind: Column| -> Vec<ExprId> {
+    let column = |jac: &Matrix, c: usize, direction: Direction| -> Vec<ExprId> {
         let j: Vec<Sym> = jac.iter().map(|r| Sym(r[c])).collect();
-        linearization_column(n, state, acc, bases, &j, kind, fault)
+        linearization_column(n, state, acc, bases, &j, &direction, fault)
             .into_iter()
             .map(|s| s.id())
             .collect()
     };
     let dim = tangent_dim(n);
     let a: Vec<Vec<ExprId>> = (0..dim)
-        .map(|c| column(jac_state, c, Column::of(c, n, bases)))
+        .map(|c| column(jac_state, c, Direction::unit(c, n, bases)))
         .collect();
     let b: Vec<Vec<ExprId>> = (0..4)
-        .map(|c| column(jac_input, c, Column::Plain))
+        .map(|c| column(jac_input, c, Direction::zero(n)))
         .collect();
     (transpose(&a, dim), transpose(&b, dim))
 }

@@ -1,9 +1,11 @@
-//! The rolled Jacobians (`budget::Rolling`): the same matrix as the unrolled ones, within the
-//! rounding of two different derivative formulations (the unrolled form differentiates the
-//! tension solve implicitly, the rolled one through the elimination), and what the generator
-//! emits for them.
+//! The rolled Jacobians and linearization (`budget::Rolling`): the same matrices as the unrolled
+//! ones, within the rounding of two different derivative formulations (the unrolled form
+//! differentiates the tension solve implicitly, the rolled one through the elimination), and
+//! what the generator emits for them.
 
-use quadcable_codegen::budget::{Rolling, UNROLLED_JACOBIANS_MAX_LINKS};
+use quadcable_codegen::budget::{
+    Rolling, UNROLLED_JACOBIANS_MAX_LINKS, UNROLLED_LINEARIZE_MAX_LINKS,
+};
 use quadcable_codegen::interp::evaluate_function;
 use quadcable_codegen::spec::Delivery;
 use quadcable_codegen::{generate, system, GenError, Options};
@@ -61,24 +63,32 @@ fn params(n: usize) -> Vec<f64> {
     p
 }
 
-/// The Jacobians the interpreter evaluates from the trace of `rolling` at `n` links.
-fn jacobians(n: usize, rolling: Rolling) -> Vec<f64> {
+/// The matrix `name` (`jacobians` or `linearize`) the interpreter evaluates from the trace of
+/// `rolling` at `n` links.
+fn matrix(name: &str, n: usize, rolling: Rolling) -> Vec<f64> {
     let opts = Options {
         rolling,
-        ..Options::new(n).only(&["forward_dynamics", "jacobians"])
+        ..Options::new(n).only(&["forward_dynamics", name])
     };
     let t = system::trace_options(&opts).expect("traces");
     let (p, s, u) = (params(n), state(n), [6.0, 0.01, -0.02, 0.003]);
-    let out = evaluate_function(&t, "jacobians", &[&p, &s, &u]).expect("evaluates");
+    let out = evaluate_function(&t, name, &[&p, &s, &u]).expect("evaluates");
     out.concat()
 }
 
 /// Error model: each entry is a sum of products along two formulations of the same derivative;
 /// their difference is rounding, bounded by `1e3 (n + 1) eps` times the matrix's scale.
 #[test]
-fn rolled_and_unrolled_jacobians_agree_to_rounding() {
-    for n in [1, 2, 5, 8] {
-        let (rolled, unrolled) = (jacobians(n, Rolling::Always), jacobians(n, Rolling::Never));
+fn rolled_and_unrolled_matrices_agree_to_rounding() {
+    for (name, n) in [1, 2, 5, 8]
+        .map(|n| ("jacobians", n))
+        .into_iter()
+        .chain([1, 2, 5, 8].map(|n| ("linearize", n)))
+    {
+        let (rolled, unrolled) = (
+            matrix(name, n, Rolling::Always),
+            matrix(name, n, Rolling::Never),
+        );
         assert_eq!(rolled.len(), unrolled.len());
         let scale = unrolled.iter().fold(1.0f64, |m, x| m.max(x.abs()));
         let tol = 1e3 * (n + 1) as f64 * f64::EPSILON * scale;
@@ -87,12 +97,12 @@ fn rolled_and_unrolled_jacobians_agree_to_rounding() {
             .zip(&unrolled)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(worst <= tol, "n = {n}: {worst:e} > {tol:e}");
+        assert!(worst <= tol, "{name}, n = {n}: {worst:e} > {tol:e}");
         // A perturbation of one entry by twice the tolerance is seen.
         let mut bad = rolled.clone();
         bad[rolled.len() / 2] += 2.0 * tol;
         let seen = bad.iter().zip(&unrolled).any(|(a, b)| (a - b).abs() > tol);
-        assert!(seen, "n = {n}");
+        assert!(seen, "{name}, n = {n}");
     }
 }
 
@@ -135,4 +145,34 @@ fn jacobians_roll_above_the_threshold() {
         Err(e) => panic!("{e}"),
         Ok(_) => panic!("the unrolled n = 64 Jacobians are over the budget"),
     }
+}
+
+/// `linearize` is unrolled up to its threshold and rolled above it; rolled, it is within the
+/// build budget at 64 links, and unrolled it is refused by name.
+#[test]
+fn linearize_rolls_above_its_threshold() {
+    let delivery = |n: usize, rolling: Rolling| {
+        let opts = Options {
+            rolling,
+            ..Options::new(n)
+        };
+        let catalog = opts.catalog().expect("catalog");
+        let f = catalog.function("linearize").expect("linearize");
+        f.delivery.clone()
+    };
+    let at = UNROLLED_LINEARIZE_MAX_LINKS;
+    assert_eq!(delivery(at, Rolling::Auto), Delivery::Buffer);
+    assert_eq!(delivery(at + 1, Rolling::Auto), Delivery::Directional);
+    assert_eq!(delivery(1, Rolling::Always), Delivery::Directional);
+    let only = ["forward_dynamics", "linearize"];
+    let module = generate(&Options::new(64).only(&only)).expect("within budget");
+    assert!(module.source.contains("pub fn linearize("));
+    let unrolled = Options {
+        rolling: Rolling::Never,
+        ..Options::new(64).only(&only)
+    };
+    assert!(matches!(
+        generate(&unrolled),
+        Err(GenError::OverBudget { .. })
+    ));
 }

@@ -164,6 +164,7 @@ flat_probes!(links8 quadcable_probe_flat_map_8 quadcable_probe_track_8);
 
 jacobians_probe!(quadcable_probe_jacobians_baked_5 baked5);
 buffer_probe!(quadcable_probe_jacobians_rolled_8 rolled8 Jacobians |w, i, out| w.model.jacobians(&w.states[i], &w.inputs[i], &mut out));
+buffer_probe!(quadcable_probe_linearize_rolled_8 rolled8 Linearization |w, i, out| w.model.linearize(&w.states[i], &w.inputs[i], &mut out));
 
 buffer_probe!(quadcable_probe_fd_jacobians_5 links5 Jacobians |w, i, out| {
     quadcable_bench::links5::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out)
@@ -260,11 +261,16 @@ fn probes() -> Vec<Probe> {
         5,
         with!(baked5, quadcable_probe_jacobians_baked_5),
     ));
-    // Counted, not gated: the rolled form of the modules above 20 links, at n = 8.
+    // Counted, not gated: the rolled forms of the modules above 20 and 18 links, at n = 8.
     list.push((
         "jacobians_rolled",
         8,
         with!(rolled8, quadcable_probe_jacobians_rolled_8),
+    ));
+    list.push((
+        "linearize_rolled",
+        8,
+        with!(rolled8, quadcable_probe_linearize_rolled_8),
     ));
     list.push((
         "fd_jacobians",

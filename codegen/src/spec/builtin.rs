@@ -477,6 +477,20 @@ pub(crate) fn roll_jacobians(f: &mut FunctionSpec) {
         .into();
 }
 
+/// `linearize` in its rolled form ([`crate::budget::Rolling`]): the forward dynamics once, then a
+/// loop over the columns of `[A B]`, each the pulled-back field's derivative along its unit
+/// direction.
+pub(crate) fn roll_linearize(f: &mut FunctionSpec) {
+    f.delivery = Delivery::Directional;
+    f.paired = None;
+    f.order = Order::ColumnMajor;
+    f.doc = "Linearized state-error dynamics `d(delta)/dt = A delta + B du` in the tangent\n\
+             coordinates (see the file header), rolled (this module has more links than an\n\
+             unrolled body builds within budget): the forward dynamics once, then one column\n\
+             of `[A B]` per unit direction. Every entry of `out` is overwritten."
+        .into();
+}
+
 fn function(name: &str, summary: &str, doc: &str, args: &[&str], output: &str) -> FunctionSpec {
     FunctionSpec {
         name: name.to_string(),

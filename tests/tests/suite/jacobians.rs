@@ -61,26 +61,26 @@ full_and_nonzeros_agree!(links5_full_and_nonzeros_agree, links5, f64);
 full_and_nonzeros_agree!(links8_full_and_nonzeros_agree, links8, f64);
 full_and_nonzeros_agree!(links5_f32_full_and_nonzeros_agree, links5_f32, f32);
 
-/// The 3-link module with `jacobians` rolled (tests/build.rs), as every module above 20 links
-/// has it.
+/// The 3-link module with `jacobians` and `linearize` rolled (tests/build.rs), as the modules
+/// above 20 and 18 links have them.
 #[allow(dead_code, clippy::all)]
 mod links3_rolled {
     include!(concat!(env!("OUT_DIR"), "/links3_rolled.rs"));
 }
 
-/// The rolled Jacobians, compiled: every entry written, bit for bit what the interpreter of
-/// their trace computes column by column, and the committed unrolled `links3` to rounding
-/// (`1e3 (n + 1) eps` of the matrix's scale: the two forms differentiate the tension solve
-/// differently), over random states.
+/// The rolled Jacobians and linearization, compiled: every entry written, bit for bit what the
+/// interpreter of their trace computes column by column, and the committed unrolled `links3` to
+/// rounding (`1e3 (n + 1) eps` of the matrix's scale: the two forms differentiate the tension
+/// solve differently), over random states.
 #[test]
-fn rolled_jacobians_match_their_trace_and_the_unrolled_ones() {
+fn rolled_matrices_match_their_trace_and_the_unrolled_ones() {
     use links3_rolled as r;
     use quadcable_codegen::budget::Rolling;
     use quadcable_generated::links3 as u;
     let mut runner = TestRunner::deterministic();
     let opts = quadcable_codegen::Options {
         rolling: Rolling::Always,
-        ..quadcable_codegen::Options::new(3).only(&["forward_dynamics", "jacobians"])
+        ..quadcable_codegen::Options::new(3).only(&["forward_dynamics", "jacobians", "linearize"])
     };
     let traced = quadcable_codegen::system::trace_options(&opts).expect("traces");
     let (m, j, g) = (
@@ -99,7 +99,7 @@ fn rolled_jacobians_match_their_trace_and_the_unrolled_ones() {
         .chain(li)
         .collect();
     let tol_factor = 1e3 * 4.0 * f64::EPSILON;
-    let mut worst_ratio = 0.0f64;
+    let mut worst_ratio = [0.0f64; 2];
     for k in 0..32 {
         let s = strategies::state(3)
             .new_tree(&mut runner)
@@ -115,27 +115,28 @@ fn rolled_jacobians_match_their_trace_and_the_unrolled_ones() {
             omega: us.omega,
         };
         let input = (5.0 + k as f64, [0.01, -0.02 * k as f64, 0.003]);
-        let mut got = Box::new(r::Jacobians {
-            state: [[f64::NAN; r::STATE_DIM]; r::ACCEL_DIM],
-            input: [[f64::NAN; r::INPUT_DIM]; r::ACCEL_DIM],
-        });
         let ri = r::Input {
             f: input.0,
             moment: input.1,
         };
-        rolled.jacobians(&rs, &ri, &mut got);
-        let mut want = Box::new(u::Jacobians::ZERO);
         let ui = u::Input {
             f: input.0,
             moment: input.1,
         };
-        unrolled.jacobians(&us, &ui, &mut want);
-        let got: Vec<f64> = [got.state.as_flattened(), got.input.as_flattened()].concat();
-        let want: Vec<f64> = [want.state.as_flattened(), want.input.as_flattened()].concat();
-        assert!(
-            got.iter().all(|x| x.is_finite()),
-            "state {k}: an entry not written"
-        );
+        let mut got_jac = Box::new(r::Jacobians {
+            state: [[f64::NAN; r::STATE_DIM]; r::ACCEL_DIM],
+            input: [[f64::NAN; r::INPUT_DIM]; r::ACCEL_DIM],
+        });
+        rolled.jacobians(&rs, &ri, &mut got_jac);
+        let mut want_jac = Box::new(u::Jacobians::ZERO);
+        unrolled.jacobians(&us, &ui, &mut want_jac);
+        let mut got_lin = Box::new(r::Linearization {
+            a: [[f64::NAN; r::STATE_DIM]; r::STATE_DIM],
+            b: [[f64::NAN; r::INPUT_DIM]; r::STATE_DIM],
+        });
+        rolled.linearize(&rs, &ri, &mut got_lin);
+        let mut want_lin = Box::new(u::Linearization::ZERO);
+        unrolled.linearize(&us, &ui, &mut want_lin);
         let flat_state: Vec<f64> =
             us.x.iter()
                 .chain(&us.v)
@@ -146,29 +147,47 @@ fn rolled_jacobians_match_their_trace_and_the_unrolled_ones() {
                 .copied()
                 .collect();
         let flat_input = [input.0, input.1[0], input.1[1], input.1[2]];
-        let interpreted = quadcable_codegen::interp::evaluate_function(
-            &traced,
-            "jacobians",
-            &[&flat_params, &flat_state, &flat_input],
-        )
-        .expect("evaluates")
-        .concat();
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(
-            bits(&got),
-            bits(&interpreted),
-            "state {k}: compiled vs its trace"
-        );
-        let scale = want.iter().fold(1.0f64, |a, x| a.max(x.abs()));
-        let diff = got
-            .iter()
-            .zip(&want)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        worst_ratio = worst_ratio.max(diff / (tol_factor * scale));
+        let pairs = [
+            (
+                "jacobians",
+                [got_jac.state.as_flattened(), got_jac.input.as_flattened()].concat(),
+                [want_jac.state.as_flattened(), want_jac.input.as_flattened()].concat(),
+            ),
+            (
+                "linearize",
+                [got_lin.a.as_flattened(), got_lin.b.as_flattened()].concat(),
+                [want_lin.a.as_flattened(), want_lin.b.as_flattened()].concat(),
+            ),
+        ];
+        for (w, (name, got, want)) in pairs.iter().enumerate() {
+            assert!(
+                got.iter().all(|x| x.is_finite()),
+                "{name}, state {k}: an entry not written"
+            );
+            let interpreted = quadcable_codegen::interp::evaluate_function(
+                &traced,
+                name,
+                &[&flat_params, &flat_state, &flat_input],
+            )
+            .expect("evaluates")
+            .concat();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                bits(got),
+                bits(&interpreted),
+                "{name}, state {k}: compiled vs its trace"
+            );
+            let scale = want.iter().fold(1.0f64, |a, x| a.max(x.abs()));
+            let diff = got
+                .iter()
+                .zip(want)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            worst_ratio[w] = worst_ratio[w].max(diff / (tol_factor * scale));
+        }
     }
     assert!(
-        worst_ratio <= 1.0,
-        "rolled vs unrolled: {worst_ratio} of the tolerance"
+        worst_ratio.iter().all(|&w| w <= 1.0),
+        "rolled vs unrolled (jacobians, linearize): {worst_ratio:?} of the tolerance"
     );
 }

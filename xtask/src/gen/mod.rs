@@ -76,8 +76,8 @@ pub struct GenArgs {
     /// every one by default). Needs --out: the modules of generated/src hold every function.
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     functions: Option<Vec<String>>,
-    /// `jacobians` unrolled or as a column loop: `auto` rolls it above 20 links
-    /// (docs/generator.md, "Large n"). Not `auto` needs --out.
+    /// `jacobians` and `linearize` unrolled or as column loops: `auto` rolls them above 20 and
+    /// 18 links (`f64`; 16 for `f32`; docs/generator.md, "Large n"). Not `auto` needs --out.
     #[arg(long, value_enum, default_value = "auto")]
     rolled: RolledArg,
 }
@@ -85,11 +85,11 @@ pub struct GenArgs {
 /// `--rolled` argument.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum RolledArg {
-    /// Unrolled up to 20 links, rolled above.
+    /// Unrolled up to 20 (`jacobians`) and 18 (`linearize`) links, rolled above.
     Auto,
     /// Rolled at every link count.
     Always,
-    /// Unrolled at every link count (refused by the build budget past 20 links).
+    /// Unrolled at every link count (refused by the build budget past 18 links).
     Never,
 }
 
