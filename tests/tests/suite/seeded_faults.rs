@@ -22,11 +22,37 @@ fn the_correct_trace_passes_every_check() {
     }
 }
 
+/// Each fault is evaluated on its own (a trace, then every row: about 3 s), on every core.
 #[test]
 fn every_seeded_fault_is_rejected_by_its_owner() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let faults = Seeded::all();
+    let next = AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism().map_or(1, |k| k.get());
+    let mut found: Vec<(usize, _)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers.min(faults.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&fault) = faults.get(k) else {
+                            return done;
+                        };
+                        done.push((k, detection(fault, &fault.rows(CASES, SEED))));
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a fault's rows panicked"))
+            .collect()
+    });
+    found.sort_by_key(|(k, _)| *k);
+    assert_eq!(found.len(), faults.len());
     let mut escaped = Vec::new();
-    for fault in Seeded::all() {
-        let d = detection(fault, &fault.rows(CASES, SEED));
+    for (_, d) in found {
         eprintln!(
             "{:<32} owner {:<22} margin {:?}, rejected by {:?}",
             d.fault, d.owner, d.margin, d.caught_by
