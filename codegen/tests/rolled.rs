@@ -106,33 +106,23 @@ fn rolled_and_unrolled_matrices_agree_to_rounding() {
     }
 }
 
-/// By default `jacobians` is unrolled up to the threshold and rolled above it; the rolled
-/// form has no `jacobians_nonzeros`, and at 64 links it is within the build budget while the
-/// unrolled one is refused by name.
-#[test]
-fn jacobians_roll_above_the_threshold() {
-    let delivery = |n: usize, rolling: Rolling| {
-        let opts = Options {
-            rolling,
-            ..Options::new(n)
-        };
-        let catalog = opts.catalog().expect("catalog");
-        let f = catalog.function("jacobians").expect("jacobians");
-        f.delivery.clone()
+/// The delivery of function `name` in the default module of `n` links under `rolling`.
+fn delivery(name: &str, n: usize, rolling: Rolling) -> Delivery {
+    let opts = Options {
+        rolling,
+        ..Options::new(n)
     };
-    let at = UNROLLED_JACOBIANS_MAX_LINKS;
-    assert!(matches!(delivery(at, Rolling::Auto), Delivery::Nonzeros(_)));
-    assert_eq!(delivery(at + 1, Rolling::Auto), Delivery::Directional);
-    assert_eq!(delivery(1, Rolling::Always), Delivery::Directional);
-    assert!(matches!(
-        delivery(64, Rolling::Never),
-        Delivery::Nonzeros(_)
-    ));
+    let catalog = opts.catalog().expect("catalog");
+    let f = catalog.function(name).expect("a built-in function");
+    f.delivery.clone()
+}
 
-    let only = ["forward_dynamics", "jacobians"];
+/// At 64 links the forward dynamics with `name` is within budget rolled (the default), and
+/// refused unrolled, naming `name` with its `lines`.
+fn rolled_fits_at_64_and_unrolled_is_refused(name: &str, lines: &str) -> String {
+    let only = ["forward_dynamics", name];
     let module = generate(&Options::new(64).only(&only)).expect("within budget");
-    assert!(module.source.contains("pub fn jacobians("));
-    assert!(!module.source.contains("pub fn jacobians_nonzeros("));
+    assert!(module.source.contains(&format!("pub fn {name}(")));
     let unrolled = Options {
         rolling: Rolling::Never,
         ..Options::new(64).only(&only)
@@ -140,39 +130,40 @@ fn jacobians_roll_above_the_threshold() {
     match generate(&unrolled) {
         Err(GenError::OverBudget { over, .. }) => {
             let text = GenError::OverBudget { links: 64, over }.to_string();
-            assert!(text.contains("jacobians has 149,"), "{text}");
+            assert!(text.contains(&format!("{name} has {lines}")), "{text}");
         }
         Err(e) => panic!("{e}"),
-        Ok(_) => panic!("the unrolled n = 64 Jacobians are over the budget"),
+        Ok(_) => panic!("the unrolled n = 64 `{name}` is over the budget"),
     }
+    module.source
+}
+
+/// By default `jacobians` is unrolled up to the threshold and rolled above it; the rolled
+/// form has no `jacobians_nonzeros`, and at 64 links it is within the build budget while the
+/// unrolled one is refused by name.
+#[test]
+fn jacobians_roll_above_the_threshold() {
+    let at = UNROLLED_JACOBIANS_MAX_LINKS;
+    let delivery = |n, rolling| delivery("jacobians", n, rolling);
+    assert!(matches!(delivery(at, Rolling::Auto), Delivery::Nonzeros(_)));
+    assert_eq!(delivery(at + 1, Rolling::Auto), Delivery::Directional);
+    assert_eq!(delivery(1, Rolling::Always), Delivery::Directional);
+    assert!(matches!(
+        delivery(64, Rolling::Never),
+        Delivery::Nonzeros(_)
+    ));
+    let source = rolled_fits_at_64_and_unrolled_is_refused("jacobians", "149,");
+    assert!(!source.contains("pub fn jacobians_nonzeros("));
 }
 
 /// `linearize` is unrolled up to its threshold and rolled above it; rolled, it is within the
 /// build budget at 64 links, and unrolled it is refused by name.
 #[test]
 fn linearize_rolls_above_its_threshold() {
-    let delivery = |n: usize, rolling: Rolling| {
-        let opts = Options {
-            rolling,
-            ..Options::new(n)
-        };
-        let catalog = opts.catalog().expect("catalog");
-        let f = catalog.function("linearize").expect("linearize");
-        f.delivery.clone()
-    };
     let at = UNROLLED_LINEARIZE_MAX_LINKS;
+    let delivery = |n, rolling| delivery("linearize", n, rolling);
     assert_eq!(delivery(at, Rolling::Auto), Delivery::Buffer);
     assert_eq!(delivery(at + 1, Rolling::Auto), Delivery::Directional);
     assert_eq!(delivery(1, Rolling::Always), Delivery::Directional);
-    let only = ["forward_dynamics", "linearize"];
-    let module = generate(&Options::new(64).only(&only)).expect("within budget");
-    assert!(module.source.contains("pub fn linearize("));
-    let unrolled = Options {
-        rolling: Rolling::Never,
-        ..Options::new(64).only(&only)
-    };
-    assert!(matches!(
-        generate(&unrolled),
-        Err(GenError::OverBudget { .. })
-    ));
+    rolled_fits_at_64_and_unrolled_is_refused("linearize", "155,");
 }
