@@ -306,6 +306,7 @@ pub fn report_json(p: &Planned, files: &[PathBuf]) -> Value {
             "t": f.t, "segment": f.segment, "reason": f.what.to_string(),
         })),
         "samples_per_segment": p.report.samples_per_segment,
+        "resolved": p.report.resolved,
         "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
     })
 }
@@ -367,6 +368,14 @@ pub fn table(p: &Planned) -> String {
             out,
             "no flat state at t = {:.6} s (segment {}): {}",
             f.t, f.segment, f.what
+        );
+    }
+    if !p.report.resolved {
+        let _ = writeln!(
+            out,
+            "not resolved: a quantity varies faster than {} samples per segment resolve, so the \
+             worst values are lower bounds and the plan is infeasible (docs/planning.md)",
+            p.report.samples_per_segment
         );
     }
     out

@@ -2,9 +2,13 @@
 //! ([`FlatOracle`]; this crate knows no model).
 //!
 //! Sampling: every segment at `4N + 1` equally spaced local times (spacing `T_s / (4N)`, `N` the
-//! degree, ends included): the quantities are smooth functions of the payload's derivatives,
-//! polynomials of degree at most `N` in `tau` whose features are about `1/N` wide, so four
-//! samples per `1/N` bracket every extremum. Refinement: the sampled local extrema of each
+//! degree, ends included): the payload's derivatives are polynomials of degree `N`, with features
+//! about `1/N` wide, but the quantities are nonlinear functions of up to `2n + 4` of them, and
+//! their features can be narrower (a light link far from the payload turning fast). So the full
+//! report adds the midpoint of every interval, and again of the two halves around every
+//! midpoint worse than the cubic through the samples around it by more than [`RESOLVE_TOL`] of
+//! a quantity's range, at most [`MAX_DOUBLINGS`] rounds and [`MAX_RESOLVE_POINTS`] points; a
+//! grid still unresolved makes the report infeasible ([`Report::resolved`]). Refinement: the sampled local extrema of each
 //! quantity are ranked by the extremum of the parabola through each and its two neighbours; the
 //! best (and up to three more within 1 % of the quantity's range) get a golden-section search on
 //! the two neighbouring intervals to `0.618^30` of their width. The worst value of each
@@ -27,6 +31,15 @@ pub const GOLDEN_STEPS: usize = 30;
 pub const REFINE_WITHIN: f64 = 0.01;
 /// Most refined extrema per quantity.
 pub const MAX_CANDIDATES: usize = 4;
+/// A grid resolves a quantity when no midpoint added by halving its spacing is worse than the
+/// cubic through the old samples around it by more than this fraction of the quantity's range.
+pub const RESOLVE_TOL: f64 = 0.02;
+/// Most rounds of refinement a full report makes to resolve every quantity (a spacing down to
+/// 1/16 of the base one).
+pub const MAX_DOUBLINGS: usize = 4;
+/// Most points of a refined grid, over all segments (the taut-cable check's limit,
+/// docs/limits.md): past it the report keeps the grid it has, unresolved.
+pub const MAX_RESOLVE_POINTS: usize = 100_000;
 
 /// What the flat map gives at one time.
 #[derive(Clone, Debug, PartialEq)]
@@ -273,16 +286,19 @@ pub struct Report {
     pub worst: Vec<Worst>,
     /// The first time (in sampling order) the flat map had no state.
     pub failure: Option<Failure>,
-    /// Samples per segment.
+    /// Most samples in one segment (of the refined grid).
     pub samples_per_segment: usize,
+    /// Whether the grid resolved every quantity ([`RESOLVE_TOL`]); a full report that could
+    /// not within [`MAX_DOUBLINGS`] or [`MAX_RESOLVE_POINTS`] is infeasible.
+    pub resolved: bool,
     /// Flat-map evaluations, refinement included.
     pub evaluations: usize,
 }
 
 impl Report {
-    /// Every bound met and no degenerate time.
+    /// Every bound met, no degenerate time, and the grid resolved the quantities.
     pub fn feasible(&self) -> bool {
-        self.failure.is_none() && self.worst.iter().all(|w| w.satisfied)
+        self.failure.is_none() && self.resolved && self.worst.iter().all(|w| w.satisfied)
     }
 
     /// The quantity closest to (or furthest past) its bound, relative to the bound.
@@ -415,6 +431,224 @@ pub fn report(plan: &Plan, oracle: &dyn FlatOracle, margins: &Margins) -> Report
     )
 }
 
+/// One evaluation of the grid, before the orientation pass.
+struct Raw {
+    segment: usize,
+    tau: f64,
+    t: f64,
+    sample: Result<Sample, Degeneracy>,
+}
+
+/// The grid of `per + 1` local times per segment, segment by segment; from the cache when it
+/// holds that grid.
+fn sample_grid(
+    plan: &Plan,
+    oracle: &dyn FlatOracle,
+    opts: &Options,
+    per: usize,
+    evaluations: &mut usize,
+) -> Vec<Raw> {
+    let mut raw = Vec::with_capacity(plan.payload.segments() * (per + 1));
+    for s in 0..plan.payload.segments() {
+        for i in 0..=per {
+            let tau = i as f64 / per as f64;
+            let (t, sample) = match opts.cache {
+                Some((cache, k)) if cache.per == per => {
+                    let t = time_of(plan, s, tau);
+                    let (jets, heading) = cache.at(s * (per + 1) + i, k);
+                    (t, oracle.sample(t, &jets, heading.as_ref()))
+                }
+                _ => evaluate(plan, oracle, s, tau),
+            };
+            *evaluations += 1;
+            raw.push(Raw {
+                segment: s,
+                tau,
+                t,
+                sample,
+            });
+        }
+    }
+    raw
+}
+
+/// The samples in order with each link's orientation (module documentation), and the first
+/// time without a state.
+fn orient(raw: &[Raw], n: usize) -> (Vec<Point>, Option<Failure>) {
+    let mut failure: Option<Failure> = None;
+    let mut last: Option<Vec<[f64; 3]>> = None;
+    let mut orient: Vec<f64> = vec![1.0; n];
+    let mut points = Vec::with_capacity(raw.len());
+    for r in raw {
+        let sample = match &r.sample {
+            Ok(sample) => {
+                match &last {
+                    None => {
+                        for (o, q) in orient.iter_mut().zip(&sample.direction) {
+                            *o = if q[2] >= 0.0 { 1.0 } else { -1.0 };
+                        }
+                    }
+                    Some(prev) => {
+                        for ((o, q), p) in orient.iter_mut().zip(&sample.direction).zip(prev) {
+                            if dot(q, p) < 0.0 {
+                                *o = -*o;
+                            }
+                        }
+                    }
+                }
+                last = Some(sample.direction.clone());
+                Some(sample.clone())
+            }
+            Err(what) => {
+                failure.get_or_insert(Failure {
+                    t: r.t,
+                    segment: r.segment,
+                    what: what.clone(),
+                });
+                None
+            }
+        };
+        points.push(Point {
+            segment: r.segment,
+            tau: r.tau,
+            t: r.t,
+            sample,
+            orient: orient.clone(),
+        });
+    }
+    (points, failure)
+}
+
+/// The value at `x` of the polynomial through `nodes` (`(x_k, y_k)`, Lagrange form).
+fn lagrange(nodes: &[(f64, f64)], x: f64) -> f64 {
+    nodes
+        .iter()
+        .enumerate()
+        .map(|(k, &(xk, yk))| {
+            let weight: f64 = nodes
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != k)
+                .map(|(_, &(xj, _))| (x - xj) / (xk - xj))
+                .product();
+            yk * weight
+        })
+        .sum()
+}
+
+/// A midpoint added by [`resolve_grid`]: its place in the grid and those of the old samples
+/// around it (`a` and `d` beyond the interval `b..c`, when in the same segment).
+struct Midpoint {
+    at: usize,
+    a: Option<usize>,
+    b: usize,
+    c: usize,
+    d: Option<usize>,
+}
+
+/// Whether the sample at `m` is no worse, for any quantity, than the cubic through the old
+/// samples around it (the line through two at a segment's ends) by more than [`RESOLVE_TOL`] of
+/// the quantity's range along the grid. Only the worse side counts: a norm's kink at zero (the
+/// tilt or `|Omega|` at rest) is no hidden extremum.
+fn midpoint_resolved(points: &[Point], scores: &[Vec<Option<f64>>], m: &Midpoint) -> bool {
+    scores.iter().all(|score| {
+        let (lo, hi) = score
+            .iter()
+            .flatten()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let node = |i: usize| score[i].map(|v| (points[i].tau, v));
+        let (Some(v), Some(b), Some(c)) = (score[m.at], node(m.b), node(m.c)) else {
+            return true;
+        };
+        let interp = match (m.a.and_then(node), m.d.and_then(node)) {
+            (Some(a), Some(d)) => lagrange(&[a, b, c, d], points[m.at].tau),
+            _ => lagrange(&[b, c], points[m.at].tau),
+        };
+        let allowed = RESOLVE_TOL * (hi - lo) + 1e-12 * lo.abs().max(hi.abs());
+        v - interp <= allowed
+    })
+}
+
+/// The grid refined where it does not resolve the quantities (module documentation): each round
+/// adds the midpoint of every marked interval (at first every one) and keeps marked the two
+/// halves around a midpoint [`midpoint_resolved`] rejects, at most [`MAX_DOUBLINGS`] rounds and
+/// [`MAX_RESOLVE_POINTS`] points. Returns the grid and whether no interval is left marked.
+fn resolve_grid(
+    plan: &Plan,
+    oracle: &dyn FlatOracle,
+    mut raw: Vec<Raw>,
+    evaluations: &mut usize,
+) -> (Vec<Raw>, bool) {
+    let n = oracle.links();
+    let same = |raw: &[Raw], i: usize| raw[i].segment == raw[i + 1].segment;
+    let mut marked: Vec<bool> = (0..raw.len().saturating_sub(1))
+        .map(|i| same(&raw, i))
+        .collect();
+    for _ in 0..MAX_DOUBLINGS {
+        let adding = marked.iter().filter(|&&m| m).count();
+        // A time without a state makes the plan infeasible whatever the grid misses.
+        if adding == 0 || raw.iter().any(|r| r.sample.is_err()) {
+            return (raw, true);
+        }
+        if raw.len() + adding > MAX_RESOLVE_POINTS {
+            return (raw, false);
+        }
+        let old: Vec<(usize, f64)> = raw.iter().map(|r| (r.segment, r.tau)).collect();
+        let mut grid = Vec::with_capacity(raw.len() + adding);
+        let mut place = Vec::with_capacity(raw.len());
+        let mut mids = Vec::with_capacity(adding);
+        for (i, r) in raw.into_iter().enumerate() {
+            place.push(grid.len());
+            grid.push(r);
+            if marked.get(i).copied().unwrap_or(false) {
+                let (s, tau) = (old[i].0, 0.5 * (old[i].1 + old[i + 1].1));
+                let (t, sample) = evaluate(plan, oracle, s, tau);
+                *evaluations += 1;
+                mids.push(i);
+                grid.push(Raw {
+                    segment: s,
+                    tau,
+                    t,
+                    sample,
+                });
+            }
+        }
+        let in_segment = |i: usize, j: usize| old[i].0 == old[j].0;
+        let mids: Vec<Midpoint> = mids
+            .into_iter()
+            .map(|i| Midpoint {
+                at: place[i] + 1,
+                a: (i > 0 && in_segment(i - 1, i)).then(|| place[i - 1]),
+                b: place[i],
+                c: place[i + 1],
+                d: (i + 2 < old.len() && in_segment(i + 2, i)).then(|| place[i + 2]),
+            })
+            .collect();
+        let (points, _) = orient(&grid, n);
+        let scores: Vec<Vec<Option<f64>>> = Quantity::all(n)
+            .into_iter()
+            .map(|q| {
+                points
+                    .iter()
+                    .map(|p| p.sample.as_ref().map(|s| q.score(q.value(s, &p.orient))))
+                    .collect()
+            })
+            .collect();
+        marked = vec![false; grid.len().saturating_sub(1)];
+        for m in &mids {
+            if !midpoint_resolved(&points, &scores, m) {
+                marked[m.at - 1] = true;
+                marked[m.at] = true;
+            }
+        }
+        raw = grid;
+    }
+    let resolved = !marked.iter().any(|&m| m);
+    (raw, resolved)
+}
+
 /// [`report`] with its options.
 pub fn report_with(
     plan: &Plan,
@@ -424,60 +658,20 @@ pub fn report_with(
 ) -> Report {
     let n = oracle.links();
     let per = SAMPLES_PER_DEGREE * plan.payload.degree();
-    let mut points: Vec<Point> = Vec::with_capacity(plan.payload.segments() * (per + 1));
-    let mut failure: Option<Failure> = None;
-    let mut last: Option<Vec<[f64; 3]>> = None;
-    let mut orient: Vec<f64> = vec![1.0; n];
     let mut evaluations = 0;
-    for s in 0..plan.payload.segments() {
-        for i in 0..=per {
-            let tau = i as f64 / per as f64;
-            let (t, r) = match opts.cache {
-                Some((cache, k)) if cache.per == per => {
-                    let t = time_of(plan, s, tau);
-                    let (jets, heading) = cache.at(s * (per + 1) + i, k);
-                    (t, oracle.sample(t, &jets, heading.as_ref()))
-                }
-                _ => evaluate(plan, oracle, s, tau),
-            };
-            evaluations += 1;
-            let sample = match r {
-                Ok(sample) => {
-                    match &last {
-                        None => {
-                            for (o, q) in orient.iter_mut().zip(&sample.direction) {
-                                *o = if q[2] >= 0.0 { 1.0 } else { -1.0 };
-                            }
-                        }
-                        Some(prev) => {
-                            for ((o, q), p) in orient.iter_mut().zip(&sample.direction).zip(prev) {
-                                if dot(q, p) < 0.0 {
-                                    *o = -*o;
-                                }
-                            }
-                        }
-                    }
-                    last = Some(sample.direction.clone());
-                    Some(sample)
-                }
-                Err(what) => {
-                    failure.get_or_insert(Failure {
-                        t,
-                        segment: s,
-                        what,
-                    });
-                    None
-                }
-            };
-            points.push(Point {
-                segment: s,
-                tau,
-                t,
-                sample,
-                orient: orient.clone(),
-            });
-        }
-    }
+    let raw = sample_grid(plan, oracle, opts, per, &mut evaluations);
+    // The full report refines the grid until it resolves every quantity: a quantity is a
+    // nonlinear function of the jets, and its features can be narrower than the base spacing.
+    let (raw, grid_resolved) = if opts.refine_all {
+        resolve_grid(plan, oracle, raw, &mut evaluations)
+    } else {
+        (raw, true)
+    };
+    let samples_per_segment = (0..plan.payload.segments())
+        .map(|s| raw.iter().filter(|r| r.segment == s).count())
+        .max()
+        .unwrap_or(0);
+    let (points, mut failure) = orient(&raw, n);
     let mut worst = Vec::new();
     for q in Quantity::all(n) {
         let values: Vec<Option<f64>> = points
@@ -610,7 +804,8 @@ pub fn report_with(
     Report {
         worst,
         failure,
-        samples_per_segment: per + 1,
+        samples_per_segment,
+        resolved: grid_resolved,
         evaluations,
     }
 }

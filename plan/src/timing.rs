@@ -253,6 +253,18 @@ fn never_feasible(r: &Report, k: f64) -> PlanError {
                 num(w.t)
             ),
         ),
+        None if !r.resolved => PlanError::new(
+            ErrorKind::Infeasible,
+            "limits",
+            "(limits)",
+            format!(
+                "the feasibility grid does not resolve the flat map's quantities at any scale up \
+                 to {} times the initial durations ({} samples per segment): the path moves \
+                 the cable faster than it can be checked",
+                num(k),
+                r.samples_per_segment
+            ),
+        ),
         None => PlanError::new(
             ErrorKind::Infeasible,
             "limits",
@@ -403,6 +415,78 @@ mod tests {
             );
         }
         assert!(r.feasible(), "{r:?}");
+    }
+
+    /// [`Rigid`] with `omega_z` raised by `bump(t)`: a feature of the flat map narrower than the
+    /// base grid, which a report must resolve (or say it cannot).
+    struct Bumped<F: Fn(f64) -> f64>(F);
+
+    impl<F: Fn(f64) -> f64> FlatOracle for Bumped<F> {
+        fn links(&self) -> usize {
+            1
+        }
+        fn sample(
+            &self,
+            t: f64,
+            payload: &[[f64; 3]],
+            heading: Option<&[[f64; 3]; 3]>,
+        ) -> Result<Sample, Degeneracy> {
+            let mut s = Rigid.sample(t, payload, heading)?;
+            s.omega[2] += (self.0)(t);
+            Ok(s)
+        }
+    }
+
+    /// A peak of `|Omega|` of width a third of the base spacing, centred between two base samples,
+    /// is found by the refined grid and the golden-section search; an oscillation faster than
+    /// a spacing of 1/16 of the base one resolves leaves the report unresolved, and so
+    /// infeasible.
+    #[test]
+    fn the_report_refines_its_grid_until_it_resolves_the_quantities() {
+        let p = problem(Limits::default());
+        let times = [0.0, 0.9, 1.7, 2.8];
+        let plan = Plan::with_times(&p, &times).expect("planned");
+        let hover = hover(&p, &Rigid).expect("hover");
+        let margins = Margins::resolve(&Limits::default(), &hover);
+        let base = crate::feasibility::SAMPLES_PER_DEGREE * plan.payload.degree();
+        let h = 0.9 / base as f64;
+        let centre = ((0.3 / h).round() + 0.5) * h;
+        let height = 50.0;
+        let peak = Bumped(|t: f64| height * (-((t - centre) / (h / 3.0)).powi(2)).exp());
+        let r = report(&plan, &peak, &margins);
+        let w = r
+            .worst
+            .iter()
+            .find(|w| w.quantity == Quantity::Omega)
+            .expect("omega");
+        let at = plan.payload_jets(centre, 6);
+        let want = peak.sample(centre, &at, None).expect("state");
+        let want = norm(want.omega);
+        assert!(r.resolved && r.samples_per_segment > base + 1, "{r:?}");
+        assert!(
+            (w.value - want).abs() < 1e-6 * want,
+            "{} against {want}",
+            w.value
+        );
+        // The base grid alone misses it by far.
+        let base_only = Options {
+            cache: None,
+            refine_all: false,
+        };
+        let coarse = report_with(&plan, &peak, &margins, &base_only);
+        let c = coarse
+            .worst
+            .iter()
+            .find(|w| w.quantity == Quantity::Omega)
+            .expect("omega");
+        assert!(c.value < 0.5 * want, "{}", c.value);
+
+        let fast = Bumped(|t: f64| {
+            5.0 * (1.0 + (2.0 * std::f64::consts::PI * t / (h / (9.0 + std::f64::consts::E))).sin())
+        });
+        let r = report(&plan, &fast, &margins);
+        assert!(!r.resolved && !r.feasible(), "{r:?}");
+        assert!(r.evaluations > 2 * base, "{}", r.evaluations);
     }
 
     #[test]

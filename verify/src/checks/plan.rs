@@ -10,7 +10,8 @@
 //!   `1..=K`;
 //! - `plan: feasibility report`: the report (computed with the subject's flat map) against the
 //!   independent one: each reported worst value is the independent value at its time, and no time
-//!   of a grid four times denser than the report's is worse;
+//!   of a grid four times denser than the report's base grid is worse (a report whose grid is not
+//!   resolved is infeasible, and its worst values, lower bounds, are checked at their times);
 //! - `plan: time scaling`: the tension and thrust of the plan run `k` times slower (the
 //!   subject's flat map at its jets) against the independent flat map at the plan's jets times
 //!   `k^-j`.
@@ -457,8 +458,9 @@ pub fn check_plan_derivatives(eval: &PathEval, cases: &[PlanCase]) -> CheckRow {
 }
 
 /// `plan: feasibility report`: for each case and its report (same order), every reported worst
-/// against the independent flat map at its time, and the independent worst over a grid four
-/// times denser not beyond it, relative to the quantity's natural scale.
+/// against the independent flat map at its time, and (a resolved report) the independent worst
+/// over a grid four times denser than the base grid not beyond it, relative to the quantity's
+/// natural scale (or the value, past it).
 pub fn check_plan_feasibility(cases: &[PlanCase], reports: &[Report]) -> CheckRow {
     let n = cases.first().map_or(0, PlanCase::links);
     let mut tally = Tally::new();
@@ -505,8 +507,14 @@ pub fn check_plan_feasibility(cases: &[PlanCase], reports: &[Report]) -> CheckRo
                     continue;
                 }
             };
-            let here = (w.value - at).abs() / scale;
-            let beyond = if q.lower_is_worse() {
+            // Both flat maps round relative to the value: far past the natural scale (a cable
+            // whipping through a near-slack link) the value is the scale.
+            let here = (w.value - at).abs() / scale.max(at.abs());
+            // A report that could not resolve its grid is infeasible (`Report::feasible`), its
+            // worst values lower bounds: checked at their times only.
+            let beyond = if !r.resolved {
+                0.0
+            } else if q.lower_is_worse() {
                 w.value - g
             } else {
                 g - w.value
