@@ -4,15 +4,19 @@
 //! Sampling: every segment at `4N + 1` equally spaced local times (spacing `T_s / (4N)`, `N` the
 //! degree, ends included): the payload's derivatives are polynomials of degree `N`, with features
 //! about `1/N` wide, but the quantities are nonlinear functions of up to `2n + 4` of them, and
-//! their features can be narrower (a light link far from the payload turning fast). So the full
-//! report adds the midpoint of every interval, and again of the two halves around every
-//! midpoint worse than the cubic through the samples around it by more than [`RESOLVE_TOL`] of
-//! a quantity's range, at most [`MAX_DOUBLINGS`] rounds and [`MAX_RESOLVE_POINTS`] points; a
-//! grid still unresolved makes the report infeasible ([`Report::resolved`]). Refinement: the sampled local extrema of each
-//! quantity are ranked by the extremum of the parabola through each and its two neighbours; the
-//! best (and up to three more within 1 % of the quantity's range) get a golden-section search on
-//! the two neighbouring intervals to `0.618^30` of their width. The worst value of each
-//! quantity is reported with its time and segment.
+//! their features can be narrower (a light link far from the payload turning fast).
+//!
+//! Resolution: the full report adds the midpoint of every interval, and again of the two halves
+//! around every midpoint worse than the cubic through the samples around it by more than
+//! [`RESOLVE_TOL`] of a quantity's range, at most [`MAX_DOUBLINGS`] rounds and
+//! [`MAX_RESOLVE_POINTS`] points; a grid still unresolved makes the report infeasible
+//! ([`Report::resolved`]).
+//!
+//! Refinement: the sampled local extrema of each quantity are ranked by the extremum of the
+//! parabola through each and its two neighbours; the best (and up to three more within 1 % of
+//! the quantity's range) get a golden-section search on the two neighbouring intervals to
+//! `0.618^30` of their width. The worst value of each quantity is reported with its time and
+//! segment.
 //!
 //! The tension is signed along the path: each link keeps the orientation it has at the first
 //! sample (positive when it hangs, `q_i . e3 >= 0`) and flips it when its direction reverses
@@ -474,7 +478,7 @@ fn sample_grid(
 
 /// The samples in order with each link's orientation (module documentation), and the first
 /// time without a state.
-fn orient(raw: &[Raw], n: usize) -> (Vec<Point>, Option<Failure>) {
+fn with_orientation(raw: &[Raw], n: usize) -> (Vec<Point>, Option<Failure>) {
     let mut failure: Option<Failure> = None;
     let mut last: Option<Vec<[f64; 3]>> = None;
     let mut orient: Vec<f64> = vec![1.0; n];
@@ -626,7 +630,7 @@ fn resolve_grid(
                 d: (i + 2 < old.len() && in_segment(i + 2, i)).then(|| place[i + 2]),
             })
             .collect();
-        let (points, _) = orient(&grid, n);
+        let (points, _) = with_orientation(&grid, n);
         let scores: Vec<Vec<Option<f64>>> = Quantity::all(n)
             .into_iter()
             .map(|q| {
@@ -671,7 +675,7 @@ pub fn report_with(
         .map(|s| raw.iter().filter(|r| r.segment == s).count())
         .max()
         .unwrap_or(0);
-    let (points, mut failure) = orient(&raw, n);
+    let (points, mut failure) = with_orientation(&raw, n);
     let mut worst = Vec::new();
     for q in Quantity::all(n) {
         let values: Vec<Option<f64>> = points
