@@ -552,16 +552,15 @@ struct Midpoint {
 
 /// Whether the sample at `m` is no worse, for any quantity, than the cubic through the old
 /// samples around it (the line through two at a segment's ends) by more than [`RESOLVE_TOL`] of
-/// the quantity's range along the grid. Only the worse side counts: a norm's kink at zero (the
-/// tilt or `|Omega|` at rest) is no hidden extremum.
-fn midpoint_resolved(points: &[Point], scores: &[Vec<Option<f64>>], m: &Midpoint) -> bool {
-    scores.iter().all(|score| {
-        let (lo, hi) = score
-            .iter()
-            .flatten()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                (a.min(v), b.max(v))
-            });
+/// the quantity's range along the grid (`ranges`, `(lowest, highest)` score). Only the worse
+/// side counts: a norm's kink at zero (the tilt or `|Omega|` at rest) is no hidden extremum.
+fn midpoint_resolved(
+    points: &[Point],
+    scores: &[Vec<Option<f64>>],
+    ranges: &[(f64, f64)],
+    m: &Midpoint,
+) -> bool {
+    scores.iter().zip(ranges).all(|(score, &(lo, hi))| {
         let node = |i: usize| score[i].map(|v| (points[i].tau, v));
         let (Some(v), Some(b), Some(c)) = (score[m.at], node(m.b), node(m.c)) else {
             return true;
@@ -640,9 +639,20 @@ fn resolve_grid(
                     .collect()
             })
             .collect();
+        let ranges: Vec<(f64, f64)> = scores
+            .iter()
+            .map(|score| {
+                score
+                    .iter()
+                    .flatten()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                        (a.min(v), b.max(v))
+                    })
+            })
+            .collect();
         marked = vec![false; grid.len().saturating_sub(1)];
         for m in &mids {
-            if !midpoint_resolved(&points, &scores, m) {
+            if !midpoint_resolved(&points, &scores, &ranges, m) {
                 marked[m.at - 1] = true;
                 marked[m.at] = true;
             }
