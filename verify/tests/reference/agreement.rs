@@ -141,8 +141,13 @@ proptest! {
             // q_i . qdd_i = -|qdot_i|^2 = -|omega_i|^2.
             let w2 = s.omega[i].norm_squared();
             let qscale = a.qdd[i].norm().max(p.g / p.li[i]);
-            prop_assert!((s.q[i].dot(&a.qdd[i]) + w2).abs() < 1e-12 * qscale);
-            prop_assert!((s.q[i].dot(&b.qdd[i]) + w2).abs() < 1e-12 * qscale);
+            // Dense: a few ulps (6e-16 of the scale at most over 10,000 cases). Newton-Euler:
+            // its folded-cable cancellation (module documentation), 6.8e-13 over the same
+            // cases and past 1e-12 in a CI run, so the formulations' agreement bound.
+            let dense = (s.q[i].dot(&a.qdd[i]) + w2).abs() / qscale;
+            prop_assert!(dense < 1e-12, "dense: {dense:e}");
+            let ne = (s.q[i].dot(&b.qdd[i]) + w2).abs() / qscale;
+            prop_assert!(ne < TOL, "Newton-Euler: {ne:e}");
         }
     }
 }
