@@ -45,11 +45,18 @@ pub const UNROLLED_LINEARIZE_MAX_LINKS: usize = 18;
 /// scalar (no pairs), and at 17 links each passes [`MAX_SCALAR_LINES`].
 pub const UNROLLED_F32_MATRICES_MAX_LINKS: usize = 16;
 
-/// How the matrix functions (`jacobians`, `linearize`) are emitted.
+/// Most links at which a module emits the flat map unrolled (straight-line jets, `f64` and
+/// `f32`): at 23 its body passes [`MAX_SCALAR_LINES`] (its operations grow as `n^3`). Above, it
+/// is rolled: the runtime's loops over links and jet orders (`runtime/flat_jets.rs`), the same
+/// operations in the same order ([`crate::spec::Order::JetLoops`]).
+pub const UNROLLED_FLAT_MAP_MAX_LINKS: usize = 22;
+
+/// How the functions with a rolled form (`jacobians`, `linearize`, `flat_map`) are emitted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Rolling {
     /// Unrolled up to their thresholds ([`UNROLLED_JACOBIANS_MAX_LINKS`],
-    /// [`UNROLLED_LINEARIZE_MAX_LINKS`], [`UNROLLED_F32_MATRICES_MAX_LINKS`]), rolled above.
+    /// [`UNROLLED_LINEARIZE_MAX_LINKS`], [`UNROLLED_F32_MATRICES_MAX_LINKS`],
+    /// [`UNROLLED_FLAT_MAP_MAX_LINKS`]), rolled above.
     #[default]
     Auto,
     /// Rolled at every `n` (to compare the two forms where both build).
@@ -69,6 +76,15 @@ impl Rolling {
         self.rolls_above(n, scalar, UNROLLED_LINEARIZE_MAX_LINKS)
     }
 
+    /// Whether `flat_map` is rolled at `n` links (either scalar type).
+    pub fn rolls_flat_map(self, n: usize) -> bool {
+        match self {
+            Rolling::Auto => n > UNROLLED_FLAT_MAP_MAX_LINKS,
+            Rolling::Always => true,
+            Rolling::Never => false,
+        }
+    }
+
     fn rolls_above(self, n: usize, scalar: ScalarType, f64_max: usize) -> bool {
         let max = match scalar {
             ScalarType::F64 => f64_max,
@@ -86,15 +102,17 @@ impl Rolling {
         Rolled {
             jacobians: self.rolls_jacobians(n, scalar),
             linearize: self.rolls_linearize(n, scalar),
+            flat_map: self.rolls_flat_map(n),
         }
     }
 }
 
-/// Which matrix functions a module emits rolled ([`Rolling::at`]).
+/// Which functions a module emits rolled ([`Rolling::at`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) struct Rolled {
     pub jacobians: bool,
     pub linearize: bool,
+    pub flat_map: bool,
 }
 
 /// The limit of one body ([`MAX_PAIR_LINES`] or [`MAX_SCALAR_LINES`]).
@@ -235,24 +253,26 @@ mod tests {
         assert_eq!(marked("unrolled-jacobians"), UNROLLED_JACOBIANS_MAX_LINKS);
         assert_eq!(marked("unrolled-linearize"), UNROLLED_LINEARIZE_MAX_LINKS);
         assert_eq!(marked("unrolled-f32"), UNROLLED_F32_MATRICES_MAX_LINKS);
+        assert_eq!(marked("unrolled-flat-map"), UNROLLED_FLAT_MAP_MAX_LINKS);
         let largest = marked("largest-default");
         assert!(refused(&Options::new(largest)).is_empty());
         assert!(!refused(&Options::new(largest + 1)).is_empty());
     }
 
-    /// n = 22 is the largest default module within budget (docs/generator.md), `f64` and `f32`:
-    /// the matrix functions roll past their thresholds, and at 23 links the flat map passes its
-    /// limit. Unrolled past their thresholds the matrix functions are refused by name.
+    /// n = 33 is the largest default module within budget (docs/generator.md), `f64` and `f32`:
+    /// the matrix functions and the flat map roll past their thresholds, and at 34 links
+    /// `step_jacobian` passes its limit. Unrolled past their thresholds the rolled functions are
+    /// refused by name.
     #[test]
-    fn the_largest_default_module_is_22_links() {
+    fn the_largest_default_module_is_33_links() {
         let opts = |n, scalar, rolling| Options {
             scalar,
             rolling,
             ..Options::new(n)
         };
         for scalar in [ScalarType::F64, ScalarType::F32] {
-            assert!(refused(&opts(22, scalar, Rolling::Auto)).is_empty());
-            assert_eq!(refused(&opts(23, scalar, Rolling::Auto)), ["flat_map"]);
+            assert!(refused(&opts(33, scalar, Rolling::Auto)).is_empty());
+            assert_eq!(refused(&opts(34, scalar, Rolling::Auto)), ["step_jacobian"]);
         }
         let never = |n, scalar| refused(&opts(n, scalar, Rolling::Never));
         assert!(never(18, ScalarType::F64).is_empty());
@@ -263,13 +283,21 @@ mod tests {
         );
         assert!(never(16, ScalarType::F32).is_empty());
         assert_eq!(never(17, ScalarType::F32), ["jacobians", "linearize"]);
+        // The flat map alone: unrolled up to 22 links, refused at 23 unless rolled.
+        let flat = |n, rolling| Options {
+            rolling,
+            ..Options::new(n).only(&["flat_map"])
+        };
+        assert!(refused(&flat(22, Rolling::Never)).is_empty());
+        assert_eq!(refused(&flat(23, Rolling::Never)), ["flat_map"]);
+        assert!(refused(&flat(64, Rolling::Auto)).is_empty());
         // The n = 20 Jacobian alone is within budget (the benchmarks build it).
         assert!(refused(&Options::new(20).only(&["forward_dynamics", "jacobians"])).is_empty());
     }
 
-    /// At 64 links the functions whose bodies grow as `n` (the rolled Jacobians and
-    /// linearization among them) are emitted; the others are refused by name, with the remedy
-    /// in the message.
+    /// At 64 links every function but `step` and `step_jacobian` is emitted (the rolled
+    /// Jacobians, linearization and flat map among them); `step_jacobian` is refused by name,
+    /// with the remedy in the message.
     #[test]
     fn at_64_links_the_functions_that_fit_are_emitted() {
         let fit = [
@@ -277,28 +305,27 @@ mod tests {
             "jacobians",
             "linearize",
             "control",
+            "flat_map",
             "track",
             "payload_state",
             "payload_state_jacobian",
         ];
         assert!(refused(&Options::new(64).only(&fit)).is_empty());
-        // Each fits, not all at once: `step` with the others but the matrix functions
-        // (measured: 304 s), not with them all.
+        // Each fits, not all at once: `step` with the others but the matrix functions and the
+        // flat map (measured: 304 s), not with them all.
         let mut with_step = fit.to_vec();
         with_step.push("step");
         assert_eq!(refused(&Options::new(64).only(&with_step)), ["(all)"]);
-        with_step.retain(|f| !["jacobians", "linearize"].contains(f));
+        with_step.retain(|f| !["jacobians", "linearize", "flat_map"].contains(f));
         assert!(refused(&Options::new(64).only(&with_step)).is_empty());
-        let over = ["flat_map", "step_jacobian"];
-        let e = generate(&Options::new(64).only(&over)).unwrap_err();
+        let e = generate(&Options::new(64).only(&["step_jacobian"])).unwrap_err();
         let text = e.to_string();
         assert!(
-            text.contains("flat_map has 402,") && text.contains("(at most 22,000)"),
+            text.contains("step_jacobian has 44,") && text.contains("(at most 22,000)"),
             "{e}"
         );
         assert!(text.contains("--functions"), "{e}");
-        let expected: Vec<&str> = ["(all)"].iter().chain(&over).copied().collect();
-        assert_eq!(refused(&Options::new(64).only(&over)), expected);
+        assert_eq!(refused(&Options::new(64)), ["(all)", "step_jacobian"]);
     }
 
     /// Bodies each within their limit are refused when their sums are over.

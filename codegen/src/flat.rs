@@ -292,6 +292,77 @@ fn normalize<S: Scalar>(
     (f.div(&s, inv, drop), s0, ok)
 }
 
+/// The shape of one field of the rolled flat map's parameters ([`JET_PARAMS`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JetShape {
+    /// One number.
+    One,
+    /// A 3 x 3 matrix, row by row.
+    Matrix,
+    /// One number per link.
+    Links,
+    /// One number per jet order `0..=2n+4`.
+    Orders,
+}
+
+impl JetShape {
+    /// How many numbers the field holds at `n` links.
+    pub const fn len(self, n: usize) -> usize {
+        match self {
+            JetShape::One => 1,
+            JetShape::Matrix => 9,
+            JetShape::Links => n,
+            JetShape::Orders => flat_order(n) + 1,
+        }
+    }
+}
+
+/// The fields of the rolled flat map's parameters (`flat_jets::JetParams` of the runtime), in the
+/// order of [`jet_params`]: the one declaration of their layout.
+pub const JET_PARAMS: [(&str, JetShape); 9] = [
+    ("m", JetShape::One),
+    ("j", JetShape::Matrix),
+    ("g", JetShape::One),
+    ("mi", JetShape::Links),
+    ("li", JetShape::Links),
+    ("floor2", JetShape::Links),
+    ("thrust_floor2", JetShape::One),
+    ("heading_sine2", JetShape::One),
+    ("inv_factorial", JetShape::Orders),
+];
+
+/// The parameter-only values the rolled flat map reads, in the layout of [`JET_PARAMS`]: `m`,
+/// `J`, `g`, `m_i`, `l_i`, each link's squared slack floor, the squared thrust floor, the squared
+/// heading sine floor and `1 / k!`, computed by the operations [`flat_map`] uses.
+pub fn jet_params<S: Scalar>(p: &Params<S>) -> Vec<S> {
+    let n = p.mi.len();
+    let small = |ratio: f64, mass: S| {
+        let floor = S::from_f64(ratio) * mass * p.g;
+        floor * floor
+    };
+    let mut floor2 = vec![S::zero(); n];
+    let mut tail = p.mi[n - 1];
+    for i in (0..n).rev() {
+        if i + 1 < n {
+            tail = tail + p.mi[i];
+        }
+        floor2[i] = small(MIN_TENSION_RATIO, tail);
+    }
+    let m00 = p.mi.iter().fold(p.m, |acc, &mi| acc + mi);
+    let thrust = S::from_f64(crate::control::MIN_THRUST_RATIO) * m00 * p.g;
+    let sine = crate::control::MIN_HEADING_SINE;
+    let mut out = vec![p.m];
+    out.extend(p.j.iter().flatten().copied());
+    out.push(p.g);
+    out.extend(p.mi.iter().copied());
+    out.extend(p.li.iter().copied());
+    out.extend(floor2);
+    out.push(thrust * thrust);
+    out.push(S::from_f64(sine * sine));
+    out.extend((0..=flat_order(n)).map(|k| S::from_f64(1.0 / factorial(k))));
+    out
+}
+
 /// What the flat map returns, in the layout of [`FlatMap::flatten`].
 #[derive(Clone, Debug)]
 pub struct FlatMap<S> {
@@ -502,6 +573,24 @@ pub(crate) mod tests {
             g: 9.81,
             mi: (0..n).map(|i| 0.1 + 0.02 * i as f64).collect(),
             li: (0..n).map(|i| 0.2 + 0.05 * i as f64).collect(),
+        }
+    }
+
+    /// `jet_params` writes the layout `JET_PARAMS` declares.
+    #[test]
+    fn jet_params_have_the_declared_layout() {
+        for n in [1, 4, 64] {
+            let p = params(n);
+            let v = jet_params(&p);
+            let len: usize = JET_PARAMS.iter().map(|(_, s)| s.len(n)).sum();
+            assert_eq!(v.len(), len);
+            let at = |name: &str| {
+                let k = JET_PARAMS.iter().position(|(f, _)| *f == name).unwrap();
+                JET_PARAMS[..k].iter().map(|(_, s)| s.len(n)).sum::<usize>()
+            };
+            assert_eq!(v[at("g")], p.g);
+            assert_eq!(v[at("li") + n - 1], p.li[n - 1]);
+            assert_eq!(v[at("inv_factorial") + 3], 1.0 / 6.0);
         }
     }
 

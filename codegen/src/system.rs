@@ -81,6 +81,9 @@ pub struct TracedFunction {
     pub outputs: Vec<ExprId>,
     /// The symbols `d[k]` of a directional Jacobian's direction (empty otherwise).
     pub direction: Vec<ExprId>,
+    /// For a body of the runtime's jet loops ([`crate::spec::Order::JetLoops`]): the
+    /// parameter-only values they read, in the order of `flat_jets::JetParams` (empty otherwise).
+    pub jet_params: Vec<ExprId>,
 }
 
 impl Traced {
@@ -192,6 +195,7 @@ pub(crate) fn trace_seeded(
         rolled_linearize: which("linearize") && rolled.linearize,
         control: which("control"),
         flat: which("flat_map"),
+        rolled_flat: which("flat_map") && rolled.flat_map,
         track: which("track"),
     };
     let decls: Vec<&crate::declare::Declaration> = decls
@@ -202,8 +206,15 @@ pub(crate) fn trace_seeded(
         trace_in_scope(n, baked, fault, &groups, &decls)
     });
     let (parts, declared) = traced;
-    let (accel, (jac_state, jac_input, jac_pairs), a, b, names, inputs, (control, flat, track)) =
-        parts;
+    let (
+        accel,
+        (jac_state, jac_input, jac_pairs),
+        a,
+        b,
+        names,
+        inputs,
+        (control, (flat, jet_params), track),
+    ) = parts;
     let declared = declared?;
     let flatten = |m: &[Vec<ExprId>]| m.iter().flatten().copied().collect::<Vec<_>>();
     let mut functions = Vec::new();
@@ -227,10 +238,15 @@ pub(crate) fn trace_seeded(
                 }
             },
         };
+        let jet_params = match f.order {
+            crate::spec::Order::JetLoops => jet_params.clone(),
+            _ => Vec::new(),
+        };
         functions.push(TracedFunction {
             name: f.name.clone(),
             outputs,
             direction,
+            jet_params,
         });
     }
     Ok(Traced {
@@ -264,6 +280,7 @@ pub(crate) fn catalog_of(
         match f.name.as_str() {
             "jacobians" if rolled.jacobians => crate::spec::builtin::roll_jacobians(f),
             "linearize" if rolled.linearize => crate::spec::builtin::roll_linearize(f),
+            "flat_map" if rolled.flat_map => crate::spec::builtin::roll_flat_map(f),
             _ => {}
         }
     }
@@ -290,6 +307,8 @@ struct Groups {
     rolled_linearize: bool,
     control: bool,
     flat: bool,
+    /// The flat map in its rolled form: also its [`TracedFunction::jet_params`].
+    rolled_flat: bool,
     track: bool,
 }
 
@@ -566,7 +585,8 @@ type Parts = (
     Matrix,
     Vec<(ExprId, String)>,
     [Vec<ExprId>; 3],
-    (Vec<ExprId>, Vec<ExprId>, Vec<ExprId>),
+    // control, (flat map, its jet parameters), track
+    (Vec<ExprId>, (Vec<ExprId>, Vec<ExprId>), Vec<ExprId>),
 );
 
 /// Declared functions traced: (name, (outputs, direction symbols)), their Jacobians included.
@@ -661,6 +681,14 @@ fn trace_in_scope(
     } else {
         Vec::new()
     };
+    let jet_params = if groups.rolled_flat {
+        crate::flat::jet_params(&params)
+            .iter()
+            .map(|s| s.id())
+            .collect()
+    } else {
+        Vec::new()
+    };
     let track = if groups.track {
         trace_track(n, &params, &state, fault)
     } else {
@@ -720,7 +748,7 @@ fn trace_in_scope(
             b,
             names,
             inputs,
-            (control, flat, track),
+            (control, (flat, jet_params), track),
         ),
         declared,
     )

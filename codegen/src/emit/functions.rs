@@ -28,8 +28,22 @@ pub(super) fn scalar_methods(
         let (item, ops) = match f.delivery {
             Delivery::Directional => directional(m, f, splices)?,
             _ => {
-                let mut body = body(m, f)?;
-                let lets = splices.marker(std::mem::take(&mut body.lets));
+                let (mut body, lets) = match f.order {
+                    // A few statements, formatted with the rest of the module.
+                    Order::JetLoops => {
+                        let mut body = jet_loops_body(m, f)?;
+                        let text = std::mem::take(&mut body.lets).join("\n");
+                        let lets = text.parse::<TokenStream>().map_err(|e| {
+                            GenError::Internal(format!("`{}`: {e}: {text}", f.name))
+                        })?;
+                        (body, lets)
+                    }
+                    _ => {
+                        let mut body = body(m, f)?;
+                        let lets = splices.marker(std::mem::take(&mut body.lets));
+                        (body, lets)
+                    }
+                };
                 let item = item(m, f, &mut body, lets, splices)?;
                 (item, body.ops)
             }
@@ -104,6 +118,12 @@ fn body(m: &Module, f: &FunctionSpec) -> Result<Body, GenError> {
         Order::Latency(w) => Visit::Latency(w),
         Order::Outputs => Visit::Outputs,
         Order::ColumnPairs | Order::ColumnMajor => Visit::Permuted(&permutation),
+        Order::JetLoops => {
+            return Err(GenError::Internal(format!(
+                "`{}`: jet loops are not scheduled",
+                f.name
+            )))
+        }
     };
     // A function split in two leaves its structural zeros to the outer one.
     let sched = Scheduler {
@@ -147,6 +167,88 @@ fn body(m: &Module, f: &FunctionSpec) -> Result<Body, GenError> {
         }
         _ => sched.schedule(outputs(m, f), true, "t", targets.as_deref(), visit),
     }
+}
+
+/// The body of a function rolled into the runtime's jet loops ([`Order::JetLoops`], the flat
+/// map): its parameter-only values into `flat_jets::JetParams`, the loops into `v`, and the outputs
+/// read back from `v` in layout order. Its operation counts are those of its trace: the loops
+/// perform the same operations.
+fn jet_loops_body(m: &Module, f: &FunctionSpec) -> Result<Body, GenError> {
+    let t = m.t;
+    let traced = t
+        .function(&f.name)
+        .ok_or_else(|| GenError::Internal(format!("no trace of `{}`", f.name)))?;
+    let n = t.n;
+    let fields = &crate::flat::JET_PARAMS;
+    let expected: usize = fields.iter().map(|(_, s)| s.len(n)).sum();
+    if traced.jet_params.len() != expected || traced.outputs.len() != crate::flat::flat_map_len(n) {
+        return Err(GenError::Internal(format!(
+            "`{}`: {} jet parameters and {} outputs for {n} links",
+            f.name,
+            traced.jet_params.len(),
+            traced.outputs.len()
+        )));
+    }
+    let p = m
+        .scheduler()
+        .schedule(&traced.jet_params, true, "t", None, Visit::Trace)?;
+    if !p.lets.is_empty() {
+        return Err(GenError::Internal(format!(
+            "`{}`: a jet parameter is not parameter-only",
+            f.name
+        )));
+    }
+    // `flat_jets::JetParams { name: value, .. }` in the layout of `flat::JET_PARAMS`.
+    let mut values = p.outputs.iter().map(String::as_str);
+    let mut take = |k: usize| values.by_ref().take(k).collect::<Vec<_>>().join(", ");
+    let init: Vec<String> = fields
+        .iter()
+        .map(|(name, shape)| {
+            let value = match shape {
+                crate::flat::JetShape::One => take(1),
+                crate::flat::JetShape::Matrix => {
+                    let rows: Vec<String> = (0..3).map(|_| format!("[{}]", take(3))).collect();
+                    format!("[{}]", rows.join(", "))
+                }
+                shape => format!("[{}]", take(shape.len(n))),
+            };
+            format!("{name}: {value}")
+        })
+        .collect();
+    let arg = params(m, f).1.into_iter().next().map(|a| a.to_string());
+    let arg = arg.ok_or_else(|| GenError::Internal(format!("`{}` has no input", f.name)))?;
+    let lets = vec![
+        format!(
+            "let jet_params = flat_jets::JetParams {{ {} }};",
+            init.join(", ")
+        ),
+        "let mut v = [0.0; flat_jets::len(LINKS)];".to_string(),
+        format!("flat_jets::flat_map(&jet_params, &{arg}.payload, &{arg}.b1d, &mut v);"),
+    ];
+    let mut ops = std::collections::BTreeMap::new();
+    let g = &t.graph;
+    let live = g.reachable(&traced.outputs);
+    for (i, _) in live.iter().enumerate().filter(|(_, &l)| l) {
+        let node = g.node(ExprId(i as u32));
+        if g.is_runtime(ExprId(i as u32))
+            && !matches!(
+                node,
+                crate::expr::Node::Const(_) | crate::expr::Node::Symbol(_)
+            )
+        {
+            *ops.entry(node.kind_name()).or_insert(0) += 1;
+        }
+    }
+    Ok(Body {
+        lets,
+        outputs: (0..traced.outputs.len())
+            .map(|k| format!("v[{k}]"))
+            .collect(),
+        ops,
+        uses_k: p.uses_k,
+        kept: Vec::new(),
+        zeros: Vec::new(),
+    })
 }
 
 /// The parameters of `f`'s `Model` method and the names that pass them on.

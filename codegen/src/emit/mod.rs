@@ -149,9 +149,18 @@ impl<'a> Module<'a> {
             let lanes = p.seeds.iter().flat_map(|(_, l)| l);
             p.rows.iter().chain(&p.lin_rows).chain(lanes).copied()
         });
+        // The roots of each body: its outputs, or for the runtime's jet loops the parameter-only
+        // values they read.
         let all: Vec<ExprId> = m
             .functions()
-            .flat_map(|f| functions::outputs(&m, f).iter().copied())
+            .flat_map(|f| match f.order {
+                crate::spec::Order::JetLoops => t
+                    .function(&f.name)
+                    .map_or(&[][..], |t| &t.jet_params)
+                    .iter()
+                    .copied(),
+                _ => functions::outputs(&m, f).iter().copied(),
+            })
             .chain(pair_nodes)
             .collect();
         m.hoisted_list = hoist(&t.graph, &all);
@@ -233,9 +242,24 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
     if let Some(b) = &batch {
         stats.push(b.stats.clone());
     }
-    let imports = runtime::imports(opts.runtime, scalar, m.paired, has_batch);
+    let jet_loops: Vec<&str> = m
+        .functions()
+        .filter(|f| f.order == crate::spec::Order::JetLoops)
+        .map(|f| f.name.as_str())
+        .collect();
+    let imports = runtime::imports(
+        opts.runtime,
+        scalar,
+        m.paired,
+        has_batch,
+        !jet_loops.is_empty(),
+    );
+    // The runtime's jet loops call their own square root.
     let helpers = scalar_helpers(scalar, |k| {
-        stats.iter().any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
+        let emitted = stats
+            .iter()
+            .filter(|s| !jet_loops.contains(&s.name.as_str()));
+        emitted.clone().any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
     });
 
     let constants = api::constants(t.n, scalar);

@@ -32,6 +32,7 @@ pub enum Runtime {
 const FILES: &[(&str, &str)] = &[
     ("f32.rs", include_str!("runtime/f32.rs")),
     ("f64.rs", include_str!("runtime/f64.rs")),
+    ("flat_jets.rs", include_str!("runtime/flat_jets.rs")),
     ("fused.rs", include_str!("runtime/fused.rs")),
     ("lanes.rs", include_str!("runtime/lanes.rs")),
     ("pair.rs", include_str!("runtime/pair.rs")),
@@ -154,7 +155,7 @@ pub(super) fn inline(scalar: ScalarType) -> Result<String, GenError> {
 }
 
 /// The `use` items through which a module on `scalar` reads its runtime (with `Pair` when
-/// `paired`). Inlined, they may go unused: a file `include!`d into a private module re-exports
+/// `paired`, `flat_jets` with `jet_loops`). Inlined, they may go unused: a file `include!`d into a private module re-exports
 /// `Lanes` to no one, which is no fault of the file (its own unused items are dead code, which
 /// such a module allows).
 pub(super) fn imports(
@@ -162,6 +163,7 @@ pub(super) fn imports(
     scalar: ScalarType,
     paired: bool,
     batch: bool,
+    jet_loops: bool,
 ) -> TokenStream {
     let (path, allow) = match runtime {
         Runtime::Inline => {
@@ -187,11 +189,17 @@ pub(super) fn imports(
     } else {
         quote! {}
     };
+    let jets = if jet_loops {
+        quote! { #allow use #path::flat_jets; }
+    } else {
+        quote! {}
+    };
     quote! {
         #allow
         pub use #path::{Half, Lanes, HALF, LANES};
         #fused
         #pair
+        #jets
     }
 }
 
@@ -269,6 +277,7 @@ mod tests {
             [
                 "runtime/f32.rs",
                 "runtime/f64.rs",
+                "runtime/flat_jets.rs",
                 "runtime/fused.rs",
                 "runtime/lanes.rs",
                 "runtime/pair.rs",

@@ -491,6 +491,18 @@ pub(crate) fn roll_linearize(f: &mut FunctionSpec) {
         .into();
 }
 
+/// `flat_map` in its rolled form ([`crate::budget::Rolling`]): the runtime's loops over links and
+/// jet orders, the same operations as the unrolled jets.
+pub(crate) fn roll_flat_map(f: &mut FunctionSpec) {
+    f.order = Order::JetLoops;
+    f.doc = format!(
+        "{}\n\nRolled (this module has more links than an unrolled flat map builds within\n\
+         budget): loops over the links and the jet orders, the same operations in the same\n\
+         order as the unrolled jets.",
+        f.doc
+    );
+}
+
 fn function(name: &str, summary: &str, doc: &str, args: &[&str], output: &str) -> FunctionSpec {
     FunctionSpec {
         name: name.to_string(),

@@ -348,6 +348,11 @@ pub enum Order {
     ColumnPairs,
     /// Depth first, column by column of the output matrices.
     ColumnMajor,
+    /// Not scheduled from the trace: the runtime's loops over links and jet orders
+    /// (`runtime/flat_jets.rs`), the flat map's operations in the order of its trace, reading the
+    /// parameter-only values [`crate::system::TracedFunction::jet_params`] (the flat map above
+    /// [`crate::budget::UNROLLED_FLAT_MAP_MAX_LINKS`] links).
+    JetLoops,
 }
 
 /// The paired columns a matrix function computes on `Pair`s in `f64` modules.

@@ -15,6 +15,19 @@ pub const LANES: usize = 8;
 /// Number of states in a [`Half`] of a batch.
 pub const HALF: usize = 4;
 
+/// Square root, as the emitted code calls it.
+#[inline(always)]
+fn sqrt(x: Real) -> Real {
+    libm::sqrt(x)
+}
+
+// The flat map's loops over links and jet orders (the modules above
+// `budget::UNROLLED_FLAT_MAP_MAX_LINKS` links).
+#[allow(clippy::duplicate_mod, reason = "mounted once per scalar type")]
+#[allow(dead_code, reason = "used by the modules with a rolled flat map only")]
+#[path = "flat_jets.rs"]
+pub mod flat_jets;
+
 #[allow(clippy::duplicate_mod, reason = "mounted once per scalar type")]
 #[path = "lanes.rs"]
 pub mod lanes;

@@ -241,3 +241,66 @@ fn the_heading_acceleration_needs_a_yaw_that_accelerates() {
     assert!(!a.passed && a.max_error > 1e6 * a.tolerance, "{a:?}");
     assert!(b.passed && b.max_error < 1e-13, "{b:?}");
 }
+
+/// The rolled flat map (the runtime's loops over links and jet orders, as in the modules above
+/// 22 links), compiled at three links: bit for bit the committed unrolled `links3`, values and
+/// status, over the check's cases (moving, yaw-accelerating and scaled headings) and degenerate
+/// jets (hover, free fall, a heading along the thrust or zero).
+#[test]
+fn the_rolled_flat_map_is_the_unrolled_one_bit_for_bit() {
+    use crate::links3_rolled as r;
+    use quadcable_generated::links3 as u;
+    let mut compared = 0;
+    for c in flat_cases(u::LINKS, 64, SEED) {
+        let p = &c.params;
+        let j: [[f64; 3]; 3] = std::array::from_fn(|a| std::array::from_fn(|b| p.j[(a, b)]));
+        let (mi, li) = (
+            std::array::from_fn(|i| p.mi[i]),
+            std::array::from_fn(|i| p.li[i]),
+        );
+        let rolled = r::Model::new(&r::Params {
+            m: p.m,
+            j,
+            g: p.g,
+            mi,
+            li,
+        })
+        .expect("valid");
+        let unrolled = u::Model::new(&u::Params {
+            m: p.m,
+            j,
+            g: p.g,
+            mi,
+            li,
+        })
+        .expect("valid");
+        let (payload, b1d) = (c.payload(c.t), c.b1d(c.t));
+        let mut jets = vec![u::FlatInput {
+            payload: std::array::from_fn(|k| std::array::from_fn(|a| payload[3 * k + a])),
+            b1d: std::array::from_fn(|k| std::array::from_fn(|a| b1d[3 * k + a])),
+        }];
+        // Hover, free fall, a heading along the thrust, no heading.
+        let mut rest = [[0.0; 3]; u::FLAT_ORDER + 1];
+        rest[0] = jets[0].payload[0];
+        let mut fall = rest;
+        fall[2] = [0.0, 0.0, p.g];
+        let e1 = [[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3]];
+        for (payload, b1d) in [
+            (rest, e1),
+            (fall, e1),
+            (rest, [[0.0, 0.0, 1.0], [0.0; 3], [0.0; 3]]),
+            (rest, [[0.0; 3]; 3]),
+        ] {
+            jets.push(u::FlatInput { payload, b1d });
+        }
+        for jet in jets {
+            let (payload, b1d) = (jet.payload, jet.b1d);
+            let got = rolled.flat_map_with_status(&r::FlatInput { payload, b1d });
+            let want = unrolled.flat_map_with_status(&jet);
+            // Debug prints every f64 so that it reads back to the same bits (and -0.0 as such).
+            assert_eq!(format!("{got:?}"), format!("{want:?}"), "{c:?}");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 64 * 5);
+}

@@ -61,26 +61,24 @@ full_and_nonzeros_agree!(links5_full_and_nonzeros_agree, links5, f64);
 full_and_nonzeros_agree!(links8_full_and_nonzeros_agree, links8, f64);
 full_and_nonzeros_agree!(links5_f32_full_and_nonzeros_agree, links5_f32, f32);
 
-/// The 3-link module with `jacobians` and `linearize` rolled (tests/build.rs), as the modules
-/// above 20 and 18 links have them.
-#[allow(dead_code, clippy::all)]
-mod links3_rolled {
-    include!(concat!(env!("OUT_DIR"), "/links3_rolled.rs"));
-}
-
 /// The rolled Jacobians and linearization, compiled: every entry written, bit for bit what the
 /// interpreter of their trace computes column by column, and the committed unrolled `links3` to
 /// rounding (`1e3 (n + 1) eps` of the matrix's scale: the two forms differentiate the tension
 /// solve differently), over random states.
 #[test]
 fn rolled_matrices_match_their_trace_and_the_unrolled_ones() {
-    use links3_rolled as r;
+    use crate::links3_rolled as r;
     use quadcable_codegen::budget::Rolling;
     use quadcable_generated::links3 as u;
     let mut runner = TestRunner::deterministic();
     let opts = quadcable_codegen::Options {
         rolling: Rolling::Always,
-        ..quadcable_codegen::Options::new(3).only(&["forward_dynamics", "jacobians", "linearize"])
+        ..quadcable_codegen::Options::new(3).only(&[
+            "forward_dynamics",
+            "jacobians",
+            "linearize",
+            "flat_map",
+        ])
     };
     let traced = quadcable_codegen::system::trace_options(&opts).expect("traces");
     let (m, j, g) = (

@@ -76,8 +76,9 @@ pub struct GenArgs {
     /// every one by default). Needs --out: the modules of generated/src hold every function.
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     functions: Option<Vec<String>>,
-    /// `jacobians` and `linearize` unrolled or as column loops: `auto` rolls them above 20 and
-    /// 18 links (`f64`; 16 for `f32`; docs/generator.md, "Large n"). Not `auto` needs --out.
+    /// `jacobians`, `linearize` and `flat_map` unrolled or as loops (over columns; over links and
+    /// jet orders): `auto` rolls them above 20, 18 and 22 links (the matrix functions above 16
+    /// in `f32`; docs/generator.md, "Large n"). Not `auto` needs --out.
     #[arg(long, value_enum, default_value = "auto")]
     rolled: RolledArg,
 }
@@ -85,7 +86,7 @@ pub struct GenArgs {
 /// `--rolled` argument.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum RolledArg {
-    /// Unrolled up to 20 (`jacobians`) and 18 (`linearize`) links, rolled above.
+    /// Unrolled up to 20 (`jacobians`), 18 (`linearize`) and 22 (`flat_map`) links, rolled above.
     Auto,
     /// Rolled at every link count.
     Always,
@@ -452,13 +453,13 @@ mod tests {
         assert!(text.contains("--functions payload_state,step --out <dir>"));
         let header = std::fs::read_to_string(dir.join("quadcable_links2.h")).unwrap();
         assert!(header.contains("quadcable_links2_step(") && !header.contains("_jacobians("));
-        let err = run(args(32, &["forward_dynamics", "flat_map"])).unwrap_err();
+        let err = run(args(64, &["forward_dynamics", "step_jacobian"])).unwrap_err();
         let err = err.to_string();
         assert!(
-            err.contains("flat_map has 57,") && !err.contains("forward_dynamics"),
+            err.contains("step_jacobian has 4") && !err.contains("forward_dynamics"),
             "{err}"
         );
-        assert!(!dir.join("links32.rs").exists(), "nothing is written");
+        assert!(!dir.join("links64.rs").exists(), "nothing is written");
         let err = run(args(2, &["no_such_function"])).unwrap_err();
         assert!(err.to_string().contains("no_such_function"), "{err}");
         // --rolled always: the rolled Jacobians, no `jacobians_nonzeros`; it needs --out.
