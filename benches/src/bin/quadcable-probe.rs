@@ -166,6 +166,21 @@ jacobians_probe!(quadcable_probe_jacobians_baked_5 baked5);
 buffer_probe!(quadcable_probe_jacobians_rolled_8 rolled8 Jacobians |w, i, out| w.model.jacobians(&w.states[i], &w.inputs[i], &mut out));
 buffer_probe!(quadcable_probe_linearize_rolled_8 rolled8 Linearization |w, i, out| w.model.linearize(&w.states[i], &w.inputs[i], &mut out));
 
+/// The rolled flat map at n = 8 on the jets of the committed module's benchmark.
+#[no_mangle]
+#[inline(never)]
+fn quadcable_probe_flat_map_rolled_8(
+    w: &quadcable_bench::rolled8::Workload,
+    jets: &[quadcable_bench::rolled8::g::FlatInput],
+    calls: usize,
+) {
+    let mut c = Cursor::default();
+    for _ in 0..calls {
+        let i = c.step();
+        black_box(&w.model.flat_map(&jets[i]));
+    }
+}
+
 buffer_probe!(quadcable_probe_fd_jacobians_5 links5 Jacobians |w, i, out| {
     quadcable_bench::links5::fd_jacobians(&w.model, &w.states[i], &w.inputs[i], &mut out)
 });
@@ -261,7 +276,7 @@ fn probes() -> Vec<Probe> {
         5,
         with!(baked5, quadcable_probe_jacobians_baked_5),
     ));
-    // Counted, not gated: the rolled forms of the modules above 20 and 18 links, at n = 8.
+    // Counted, not gated: the rolled forms of the modules above 20, 18 and 22 links, at n = 8.
     list.push((
         "jacobians_rolled",
         8,
@@ -272,6 +287,16 @@ fn probes() -> Vec<Probe> {
         8,
         with!(rolled8, quadcable_probe_linearize_rolled_8),
     ));
+    list.push(("flat_map_rolled", 8, |calls| {
+        let jets: Vec<qb::rolled8::g::FlatInput> = qb::links8::flat_inputs()
+            .into_iter()
+            .map(|j| qb::rolled8::g::FlatInput {
+                payload: j.payload,
+                b1d: j.b1d,
+            })
+            .collect();
+        quadcable_probe_flat_map_rolled_8(&qb::rolled8::Workload::new(), &jets, calls)
+    }));
     list.push((
         "fd_jacobians",
         5,
