@@ -119,6 +119,7 @@ fn write_committed_c_abi(modules: &[ModuleSpec]) -> Result<PathBuf, Error> {
                 format!("quadcable_{}.h", m.name()),
             ]
         })
+        .chain([ROLLED_FILE.to_string()])
         .collect();
     for entry in std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))? {
         let path = entry.map_err(|e| format!("{}: {e}", dir.display()))?.path();
@@ -132,12 +133,34 @@ fn write_committed_c_abi(modules: &[ModuleSpec]) -> Result<PathBuf, Error> {
         let catalog = quadcable_codegen::crate_lib::crate_catalog()?;
         write_c_abi_files(m, false, &m.command(), &dir, catalog)?;
     }
+    write_rolled(&dir)?;
     println!(
-        "C ABI of {} committed module(s) in {}",
+        "C ABI of {} committed module(s) and the rolled 3-link module in {}",
         modules.len(),
         dir.display()
     );
     Ok(dir)
+}
+
+/// The standalone module the no-panic proof mounts for the rolled forms, in the C ABI folder.
+const ROLLED_FILE: &str = "rolled.rs";
+
+/// Writes [`ROLLED_FILE`]: three links, every function, `jacobians`, `linearize` and `flat_map`
+/// rolled (`Rolling::Always`, their form above 20, 18 and 22 links, which no committed module
+/// has), for `firmware/proof` to prove and run beside the committed `links3`.
+fn write_rolled(dir: &Path) -> Result<(), Error> {
+    let opts = quadcable_codegen::Options {
+        rolling: quadcable_codegen::budget::Rolling::Always,
+        ..quadcable_codegen::Options::new(3)
+    };
+    let module = quadcable_codegen::generate(&opts)?;
+    quadcable_codegen::ensure_file_contents(
+        &dir.join(ROLLED_FILE),
+        &module.source,
+        false,
+        "cargo xtask firmware",
+    )?;
+    Ok(())
 }
 
 /// Names of the public functions of the generated crate (`pub fn` and `pub const fn`).

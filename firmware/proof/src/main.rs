@@ -6,7 +6,8 @@
 //! the tables the generator emits from the declarations (a module's `FUNCTIONS` and
 //! `C_FUNCTIONS`, the slice API's `FUNCTIONS`), so a new function needs no edit here, and by
 //! name the module items that are not a function's and the behaviours that need their own
-//! inputs (batches, null pointers, refused parameters, a degenerate flat map). Its panic handler
+//! inputs (batches, null pointers, refused parameters, a degenerate flat map), and the rolled
+//! forms of the modules above 18 links in a 3-link module of their own. Its panic handler
 //! calls a function that is declared but defined nowhere: if any panic path (a bounds check, an
 //! `unwrap`, an overflow check, ...) is still reachable after optimization, the link fails naming
 //! `quadcable_no_panic_proof_failed_a_panic_path_survived`. `cargo xtask firmware --host-proof`
@@ -160,6 +161,67 @@ macro_rules! prove_tables {
         ok &= m::FUNCTIONS.len() == c::C_FUNCTIONS.len();
         ok
     }};
+}
+
+/// Three links with every function and `jacobians`, `linearize` and `flat_map` rolled
+/// (`Rolling::Always`: their form above 20, 18 and 22 links, which no committed module has),
+/// written by `cargo xtask firmware` next to the C ABI files.
+#[allow(dead_code, clippy::all)]
+mod rolled {
+    include!(concat!(env!("QUADCABLE_CAPI_DIR"), "/rolled.rs"));
+}
+
+/// Every function of the rolled module through its `FUNCTIONS` table, beside the committed
+/// `links3`'s on the same inputs: finite outputs, the flat map's the same bits (the rolled jets
+/// perform the unrolled ones' operations), the others within `1e-9` of their scale (the rolled
+/// matrices differentiate the tension solve another way).
+fn prove_rolled() -> bool {
+    use generated::links3 as u;
+    use rolled as r;
+    let mut ok = r::FUNCTIONS.len() == u::FUNCTIONS.len() && r::LINKS == u::LINKS;
+    let mut inputs = [[0.0f64; CAP]; 6];
+    let (mut got, mut want) = ([[0.0f64; CAP]; 3], [[0.0f64; CAP]; 3]);
+    for (f, g) in r::FUNCTIONS.iter().zip(u::FUNCTIONS) {
+        ok &= f.name == g.name && f.inputs == g.inputs && f.outputs == g.outputs;
+        ok &= f.inputs.len() <= inputs.len() && f.outputs.len() <= got.len();
+        for (buf, &(name, len)) in inputs.iter_mut().zip(f.inputs) {
+            match buf.get_mut(..len) {
+                Some(slot) => fill(name, slot, r::LINKS),
+                None => ok = false,
+            }
+        }
+        let mut ins: [&[f64]; 6] = Default::default();
+        for ((slot, buf), &(_, len)) in ins.iter_mut().zip(inputs.iter()).zip(f.inputs) {
+            *slot = buf.get(..len).unwrap_or(&[]);
+        }
+        let ins = &ins[..f.inputs.len().min(6)];
+        let mut outs: [&mut [f64]; 3] = Default::default();
+        for ((slot, buf), &(_, len)) in outs.iter_mut().zip(got.iter_mut()).zip(f.outputs) {
+            *slot = buf.get_mut(..len).unwrap_or(&mut []);
+        }
+        let mut refs: [&mut [f64]; 3] = Default::default();
+        for ((slot, buf), &(_, len)) in refs.iter_mut().zip(want.iter_mut()).zip(f.outputs) {
+            *slot = buf.get_mut(..len).unwrap_or(&mut []);
+        }
+        let k = f.outputs.len().min(3);
+        let written = (f.call)(opaque(ins), &mut outs[..k]);
+        ok &= matches!(written, Ok(()) | Err(r::CallError::Status(_)));
+        ok &= (g.call)(ins, &mut refs[..k]).is_ok() == written.is_ok();
+        for (a, b) in outs.iter().zip(refs.iter()) {
+            ok &= finite(a.iter());
+            ok &= if f.name == "flat_map" {
+                same_bits(a.iter(), b.iter())
+            } else {
+                let scale = b.iter().fold(1.0f64, |m, y| m.max(y.abs()));
+                a.len() == b.len()
+                    && a.iter()
+                        .zip(b.iter())
+                        .all(|(x, y)| (x - y).abs() <= 1e-9 * scale)
+            };
+        }
+        sink(&outs);
+    }
+    ok
 }
 
 /// Every function of the slice API for every link count it serves (`FUNCTIONS` of the
@@ -705,7 +767,7 @@ fn prove_flat() -> bool {
 
 /// Every module, the slice entry points and the C ABI; `true` when the run's checks passed.
 fn prove_all() -> bool {
-    let mut ok = prove_flat() & prove_slices();
+    let mut ok = prove_flat() & prove_slices() & prove_rolled();
     macro_rules! tables {
         ($kind:ident, $m:ident, $capi:ident, $fd:ident, $jac:ident, $lin:ident, $fm:ident,
          $tr:ident) => {
