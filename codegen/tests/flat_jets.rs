@@ -7,16 +7,9 @@
 use quadcable_codegen::flat::{flat_map, flat_map_len, flat_order, jet_params, JET_PARAMS};
 use quadcable_codegen::model::Params;
 
-#[allow(dead_code, unused_imports, reason = "only the flat map is used here")]
-#[allow(clippy::duplicate_mod, reason = "the runtime on each scalar type")]
-#[path = "../src/emit/runtime/f32.rs"]
+#[path = "flat_jets/rt32.rs"]
 mod rt32;
-#[allow(
-    clippy::duplicate_mod,
-    reason = "the runtime as the generated crate mounts it"
-)]
-#[allow(dead_code, unused_imports, reason = "only the flat map is used here")]
-#[path = "../src/emit/runtime/f64.rs"]
+#[path = "flat_jets/rt64.rs"]
 mod rt64;
 
 use rt64::flat_jets;

@@ -1,0 +1,14 @@
+//! The runtime's flat map on `f32`, with the square root of `runtime/f32.rs` (the lane types and
+//! SIMD wrappers, which the flat map does not read, left out).
+
+/// The scalar type.
+pub type Real = f32;
+
+/// Square root, as the emitted code calls it.
+fn sqrt(x: Real) -> Real {
+    libm::sqrtf(x)
+}
+
+#[allow(clippy::duplicate_mod, reason = "the runtime on each scalar type")]
+#[path = "../../src/emit/runtime/flat_jets.rs"]
+pub mod flat_jets;
