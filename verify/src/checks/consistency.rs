@@ -11,7 +11,7 @@
 use super::row::CheckRow;
 
 /// The name of a row: `function` for an `f64` module, `function (f32)` for an `f32` one.
-pub(crate) fn row_name(function: &str, scalar: &str) -> String {
+pub fn row_name(function: &str, scalar: &str) -> String {
     if scalar == "f64" {
         function.to_string()
     } else {
@@ -21,7 +21,7 @@ pub(crate) fn row_name(function: &str, scalar: &str) -> String {
 
 /// The indices where `got` and `want` differ in bits (a NaN equals only the same NaN), over the
 /// shorter of the two, plus the excess of the longer one.
-pub(crate) fn bit_differences(got: &[f64], want: &[f64]) -> Vec<usize> {
+pub fn bit_differences(got: &[f64], want: &[f64]) -> Vec<usize> {
     let mut out: Vec<usize> = got
         .iter()
         .zip(want)
@@ -53,33 +53,4 @@ pub fn skipped_row(function: String, n: usize, tolerance: f64, reason: &'static 
 /// failure.
 pub fn is_skipped(row: &CheckRow) -> bool {
     row.passed && row.cases == 0
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn bit_differences_see_signed_zeros_nans_and_lengths() {
-        let nan = f64::NAN;
-        assert!(bit_differences(&[1.0, nan, 0.0], &[1.0, nan, 0.0]).is_empty());
-        assert_eq!(bit_differences(&[0.0, 1.0], &[-0.0, 1.0]), vec![0]);
-        assert_eq!(
-            bit_differences(&[1.0, 2.0], &[1.0, f64::from_bits(2.0f64.to_bits() + 1)]),
-            vec![1]
-        );
-        assert_eq!(bit_differences(&[1.0], &[1.0, 2.0, 3.0]), vec![1, 2]);
-    }
-
-    #[test]
-    fn a_skipped_row_is_not_a_tallied_row() {
-        let row = skipped_row("f".into(), 5, 1e-11, "skipped: CPU lacks avx512f");
-        assert!(is_skipped(&row));
-        let mut failed = row.clone();
-        failed.passed = false;
-        assert!(!is_skipped(&failed));
-        let mut ran = row;
-        ran.cases = 1;
-        assert!(!is_skipped(&ran));
-    }
 }

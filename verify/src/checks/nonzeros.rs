@@ -34,7 +34,7 @@ pub trait JacobiansSubject {
 
 /// What is wrong with one entry, if anything: `nonzeros` is what `jacobians_nonzeros` left in a
 /// buffer of NaN, `full` what `jacobians` did.
-fn entry_fault(nonzeros: f64, full: f64) -> Option<String> {
+pub fn entry_fault(nonzeros: f64, full: f64) -> Option<String> {
     if full.is_nan() {
         Some(format!(
             "jacobians left it NaN (unwritten, or a NaN result); jacobians_nonzeros {nonzeros}"
@@ -103,22 +103,4 @@ pub fn check_jacobians_nonzeros(
         0.0,
         "entries: nonzeros != jacobians in bits, or a skipped entry != 0",
     )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn entry_faults() {
-        let nan = f64::NAN;
-        assert!(entry_fault(nan, 0.0).is_none());
-        assert!(entry_fault(nan, -0.0).is_none());
-        assert!(entry_fault(1.5, 1.5).is_none());
-        assert!(entry_fault(nan, 1e-300).is_some());
-        assert!(entry_fault(0.0, -0.0).is_some());
-        assert!(entry_fault(1.5, nan).is_some());
-        assert!(entry_fault(nan, nan).is_some());
-        assert!(entry_fault(1.5, f64::from_bits(1.5f64.to_bits() + 1)).is_some());
-    }
 }

@@ -82,7 +82,7 @@ pub fn near_folded_cases(n: usize, count: usize, seed: u64) -> Vec<(Params, Stat
 }
 
 /// `count` values of `strategy` from the ChaCha stream keyed by `(seed, n, stream)`.
-pub(crate) fn draw<S: Strategy>(
+pub fn draw<S: Strategy>(
     strategy: S,
     n: usize,
     count: usize,
