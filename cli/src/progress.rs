@@ -15,7 +15,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 pub const SHOW_AFTER: Duration = Duration::from_millis(300);
 
 /// Positions of the bar (the fraction done is rounded to one of them).
-const STEPS: u64 = 1000;
+pub const STEPS: u64 = 1000;
 
 /// A progress bar: a label and the fraction done.
 pub struct Bar {
@@ -43,6 +43,16 @@ impl Bar {
             shown: false,
             label: String::new(),
         }
+    }
+
+    /// The label of the last update drawn (empty while nothing was drawn).
+    pub fn label(&self) -> &str {
+        &self.label
+    }
+
+    /// Whether anything was drawn.
+    pub fn shown(&self) -> bool {
+        self.shown
     }
 
     /// Whether the bar is drawn at all (enabled, on a terminal).
@@ -82,33 +92,9 @@ impl Drop for Bar {
 }
 
 /// The bar position of a fraction done, clamped to the bar.
-fn position(fraction: f64) -> u64 {
+pub fn position(fraction: f64) -> u64 {
     if fraction.is_nan() {
         return 0;
     }
     (STEPS as f64 * fraction.clamp(0.0, 1.0)).round() as u64
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fractions_map_onto_the_bar_and_are_clamped() {
-        assert_eq!(position(0.0), 0);
-        assert_eq!(position(0.5), 500);
-        assert_eq!(position(0.12345), 123);
-        assert_eq!(position(1.0), STEPS);
-        assert_eq!(position(1.7), STEPS);
-        assert_eq!(position(-0.2), 0);
-        assert_eq!(position(f64::NAN), 0);
-    }
-
-    #[test]
-    fn a_disabled_bar_draws_nothing() {
-        let mut bar = Bar::new(false);
-        assert!(!bar.is_active());
-        bar.update("proposed", 0.5);
-        assert!(bar.label.is_empty() && !bar.shown);
-    }
 }
