@@ -10,7 +10,7 @@
 
 use quadcable_codegen::Fault;
 use quadcable_sim::fault::{with_fault, IntegratorFault};
-use quadcable_verify::checks::{check_control, run_all, CheckRow};
+use quadcable_verify::checks::{check_control, CheckRow, Suite};
 use serde::Serialize;
 
 use crate::subjects::{
@@ -69,18 +69,40 @@ impl Seeded {
 
     /// The rows of every check that can see it, with the fault active.
     pub fn rows(self, cases: usize, seed: u64) -> Vec<CheckRow> {
+        self.rows_until(cases, seed, None)
+    }
+
+    /// [`Seeded::rows`] up to the owner's row: the checks in the same order, each run only
+    /// while the owner has no row yet. Enough to see whether the owner rejects the fault (the
+    /// other rows that do are in [`Seeded::rows`]).
+    pub fn owner_rows(self, cases: usize, seed: u64) -> Vec<CheckRow> {
+        self.rows_until(cases, seed, Some(self.owner()))
+    }
+
+    fn rows_until(self, cases: usize, seed: u64, owner: Option<&str>) -> Vec<CheckRow> {
         match self {
             Seeded::Generator(fault) => {
                 let subject = Interpreted::with_fault(FAULT_LINKS, fault);
-                let mut rows = run_all(&subject, cases, seed);
-                rows.extend(check_control(&subject, control_case_count(cases), seed));
+                let suite = Suite::new(FAULT_LINKS, cases, &[seed]);
+                let mut rows = match owner {
+                    Some(row) => suite.run_until(&subject, row),
+                    None => suite.run(&subject).rows,
+                };
                 // The flat rows but the round trip (the interpreter is slow, and no fault is
-                // its own), and the tracking rows with the interpreter's set-point controller.
-                let set = flat_case_set(FAULT_LINKS, cases, &[seed]);
-                rows.extend(flat_rows(&subject, &set, None));
-                rows.extend(tracking_rows(&subject, &subject, cases, seed));
-                // The checks of the declared functions on the fault's trace.
-                rows.extend(library_with_fault(FAULT_LINKS, fault, 4, seed));
+                // its own), the tracking rows with the interpreter's set-point controller and
+                // the checks of the declared functions on the fault's trace.
+                let more: [&dyn Fn() -> Vec<CheckRow>; 4] = [
+                    &|| check_control(&subject, control_case_count(cases), seed),
+                    &|| flat_rows(&subject, &flat_case_set(FAULT_LINKS, cases, &[seed]), None),
+                    &|| tracking_rows(&subject, &subject, cases, seed),
+                    &|| library_with_fault(FAULT_LINKS, fault, 4, seed),
+                ];
+                for group in more {
+                    if owner.is_some_and(|o| rows.iter().any(|r| r.function == o)) {
+                        break;
+                    }
+                    rows.extend(group());
+                }
                 rows
             }
             // The rows that can see it: an integrator's frame error every set-point row, a

@@ -22,7 +22,8 @@ fn the_correct_trace_passes_every_check() {
     }
 }
 
-/// Each fault is evaluated on its own (a trace, then every row: about 3 s), on every core.
+/// Each fault is evaluated on its own (a trace, then the checks up to its owner's row), on every
+/// core; `quadcable verify --faults` prints every row that rejects each.
 #[test]
 fn every_seeded_fault_is_rejected_by_its_owner() {
     use std::sync::atomic::{AtomicUsize, Ordering};
@@ -39,7 +40,7 @@ fn every_seeded_fault_is_rejected_by_its_owner() {
                         let Some(&fault) = faults.get(k) else {
                             return done;
                         };
-                        done.push((k, detection(fault, &fault.rows(CASES, SEED))));
+                        done.push((k, detection(fault, &fault.owner_rows(CASES, SEED))));
                     }
                 })
             })

@@ -145,6 +145,19 @@ impl Suite {
         run
     }
 
+    /// The rows of [`Suite::run`] up to the first check that has a row named `row` (every row
+    /// when none has).
+    pub fn run_until(&self, subject: &dyn Subject, row: &str) -> Vec<CheckRow> {
+        let mut rows = Vec::new();
+        for part in PARTS {
+            rows.extend(self.check(part, subject, None));
+            if rows.iter().any(|r| r.function == row) {
+                break;
+            }
+        }
+        rows
+    }
+
     /// Every case that fails a failed row of `run` (a run of this suite on `subject`): each case
     /// of the row's check is checked alone again, and those whose row fails are returned with the
     /// check's message. Nothing is rerun for a passing row.
