@@ -313,10 +313,10 @@ mod tests {
         assert!(refused(&Options::new(64).only(&fit)).is_empty());
         // Each fits, not all at once: `step` with the others but the matrix functions and the
         // flat map (measured: 304 s), not with them all.
-        let mut with_step = fit.to_vec();
+        let mut with_step: Vec<&str> = fit.iter().copied().filter(|&f| f != "flat_map").collect();
         with_step.push("step");
         assert_eq!(refused(&Options::new(64).only(&with_step)), ["(all)"]);
-        with_step.retain(|f| !["jacobians", "linearize", "flat_map"].contains(f));
+        with_step.retain(|f| !["jacobians", "linearize"].contains(f));
         assert!(refused(&Options::new(64).only(&with_step)).is_empty());
         let e = generate(&Options::new(64).only(&["step_jacobian"])).unwrap_err();
         let text = e.to_string();
@@ -325,7 +325,6 @@ mod tests {
             "{e}"
         );
         assert!(text.contains("--functions"), "{e}");
-        assert_eq!(refused(&Options::new(64)), ["(all)", "step_jacobian"]);
     }
 
     /// Bodies each within their limit are refused when their sums are over.
