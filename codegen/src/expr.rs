@@ -342,6 +342,24 @@ impl Graph {
         }
         live
     }
+
+    /// The runtime operations reachable from `outputs`, by kind ([`Node::kind_name`]): what
+    /// straight-line code for them computes, constants, symbols and parameter-only nodes (which
+    /// `Model::new` hoists) left out.
+    pub fn runtime_ops(
+        &self,
+        outputs: &[ExprId],
+    ) -> std::collections::BTreeMap<&'static str, usize> {
+        let live = self.reachable(outputs);
+        let mut ops = std::collections::BTreeMap::new();
+        for (i, node) in self.nodes.iter().enumerate() {
+            let counted = live[i] && self.runtime[i];
+            if counted && !matches!(node, Node::Const(_) | Node::Symbol(_)) {
+                *ops.entry(node.kind_name()).or_insert(0) += 1;
+            }
+        }
+        ops
+    }
 }
 
 /// A scalar type the graph can be evaluated in ([`Graph::eval_as`]): `f64` or `f32`.

@@ -656,16 +656,9 @@ pub(crate) mod tests {
         assert!(out.flatten().iter().all(|v| v.is_finite()));
     }
 
-    /// Runtime operations reachable from `outputs` (constants, symbols and parameter-only
-    /// nodes, which `Model::new` hoists, left out).
+    /// Runtime operations reachable from `outputs`.
     fn runtime_ops(g: &crate::Graph, outputs: &[crate::ExprId]) -> usize {
-        use crate::expr::Node;
-        let live = g.reachable(outputs);
-        (0..g.len())
-            .map(|i| crate::ExprId(i as u32))
-            .filter(|&id| live[id.index()] && g.is_runtime(id))
-            .filter(|&id| !matches!(g.node(id), Node::Const(_) | Node::Symbol(_)))
-            .count()
+        g.runtime_ops(outputs).values().sum()
     }
 
     fn symbols(n: usize) -> (Params<Sym>, Vec<V3<Sym>>, [V3<Sym>; 3]) {

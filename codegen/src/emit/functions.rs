@@ -225,26 +225,12 @@ fn jet_loops_body(m: &Module, f: &FunctionSpec) -> Result<Body, GenError> {
         "let mut v = [0.0; flat_jets::len(LINKS)];".to_string(),
         format!("flat_jets::flat_map(&jet_params, &{arg}.payload, &{arg}.b1d, &mut v);"),
     ];
-    let mut ops = std::collections::BTreeMap::new();
-    let g = &t.graph;
-    let live = g.reachable(&traced.outputs);
-    for (i, _) in live.iter().enumerate().filter(|(_, &l)| l) {
-        let node = g.node(ExprId(i as u32));
-        if g.is_runtime(ExprId(i as u32))
-            && !matches!(
-                node,
-                crate::expr::Node::Const(_) | crate::expr::Node::Symbol(_)
-            )
-        {
-            *ops.entry(node.kind_name()).or_insert(0) += 1;
-        }
-    }
     Ok(Body {
         lets,
         outputs: (0..traced.outputs.len())
             .map(|k| format!("v[{k}]"))
             .collect(),
-        ops,
+        ops: t.graph.runtime_ops(&traced.outputs),
         uses_k: p.uses_k,
         kept: Vec::new(),
         zeros: Vec::new(),

@@ -256,10 +256,10 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
     );
     // The runtime's jet loops call their own square root.
     let helpers = scalar_helpers(scalar, |k| {
-        let emitted = stats
+        let mut emitted = stats
             .iter()
             .filter(|s| !jet_loops.contains(&s.name.as_str()));
-        emitted.clone().any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
+        emitted.any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
     });
 
     let constants = api::constants(t.n, scalar);
