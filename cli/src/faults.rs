@@ -10,7 +10,7 @@
 
 use quadcable_codegen::Fault;
 use quadcable_sim::fault::{with_fault, IntegratorFault};
-use quadcable_verify::checks::{check_control, CheckRow, Suite};
+use quadcable_verify::checks::{check_control, CheckRow, Suite, SUITE_ROWS};
 use serde::Serialize;
 
 use crate::subjects::{
@@ -73,8 +73,9 @@ impl Seeded {
     }
 
     /// [`Seeded::rows`] up to the owner's row: the checks in the same order, each run only
-    /// while the owner has no row yet. Enough to see whether the owner rejects the fault (the
-    /// other rows that do are in [`Seeded::rows`]).
+    /// while the owner has no row yet, the reference suite only when it holds the owner's row
+    /// ([`SUITE_ROWS`]). Enough to see whether the owner rejects the fault (the other rows
+    /// that do are in [`Seeded::rows`]).
     pub fn owner_rows(self, cases: usize, seed: u64) -> Vec<CheckRow> {
         self.rows_until(cases, seed, Some(self.owner()))
     }
@@ -85,7 +86,8 @@ impl Seeded {
                 let subject = Interpreted::with_fault(FAULT_LINKS, fault);
                 let suite = Suite::new(FAULT_LINKS, cases, &[seed]);
                 let mut rows = match owner {
-                    Some(row) => suite.run_until(&subject, row),
+                    Some(row) if SUITE_ROWS.contains(&row) => suite.run_until(&subject, row),
+                    Some(_) => Vec::new(),
                     None => suite.run(&subject).rows,
                 };
                 // The flat rows but the round trip (the interpreter is slow, and no fault is

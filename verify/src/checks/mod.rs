@@ -87,7 +87,9 @@ pub use proposition2::{check_proposition2, PROPOSITION2_TOL};
 pub use row::{rounding_tolerance, CheckRow};
 pub use simulator::{check_hold, check_simulator, check_simulator_clock, Simulator};
 pub use subject::{natural_scales, near_folded_cases, sample_cases, FlatSubject, Subject};
-pub use suite::{costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES};
+pub use suite::{
+    costly_cases, run_all, FailingCase, Suite, SuiteRun, MIN_COSTLY_CASES, SUITE_ROWS,
+};
 pub use tracking::{
     check_f32_tracking, check_feed_forward, check_reference, check_tracking,
     check_tracking_heading_scale, check_tracking_laws, measure_f32_tracking, reference_errors,

@@ -42,6 +42,19 @@ pub enum Part {
     Energy,
 }
 
+/// The rows of [`Suite::run`], in order: what a caller looking for one row can tell without a
+/// run (a test compares them with one).
+pub const SUITE_ROWS: [&str; 8] = [
+    "forward_dynamics",
+    "tensions",
+    "proposition 2",
+    "jacobians",
+    "jacobians (near-folded)",
+    "linearize",
+    "energy (f = 0, M = 0)",
+    "constraints (f = 0, M = 0)",
+];
+
 const PARTS: [Part; 6] = [
     Part::Dynamics,
     Part::Proposition2,

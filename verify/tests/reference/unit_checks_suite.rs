@@ -156,3 +156,11 @@ fn file_names_are_plain() {
         "proposition-2-n5-1.json"
     );
 }
+
+/// `SUITE_ROWS` names the rows of a run, in order.
+#[test]
+fn the_suite_rows_are_those_of_a_run() {
+    let run = Suite::new(1, 2, &[1]).run(&Reference { n: 1, fault: false });
+    let names: Vec<&str> = run.rows.iter().map(|r| r.function.as_str()).collect();
+    assert_eq!(names, SUITE_ROWS);
+}
