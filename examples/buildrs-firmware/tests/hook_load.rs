@@ -3,6 +3,7 @@
 //! trace bit for bit, finite outputs, and its Jacobian against Richardson differences on the
 //! manifold chart, on cases drawn from each input's domain; in both variants.
 
+mod common;
 #[path = "../functions.rs"]
 mod functions;
 
@@ -38,27 +39,8 @@ fn hook_load_passes_the_generators_checks_in_both_variants() {
 
 #[test]
 fn hook_load_is_the_forward_dynamics_top_tension_and_the_cable_offset() {
-    let p = runtime::Params {
-        m: 0.755,
-        j: [[0.0082, 0.0, 0.0], [0.0, 0.0082, 0.0], [0.0, 0.0, 0.0148]],
-        g: 9.81,
-        mi: [0.012; 3],
-        li: [0.5 / 3.0; 3],
-    };
+    let (p, state, input) = common::swinging();
     let model = runtime::Model::new(&p).expect("valid parameters");
-    let (c, s) = (0.2f64.cos(), 0.2f64.sin());
-    let state = runtime::State {
-        x: [0.1, -0.2, -1.0],
-        v: [0.3, 0.0, 0.1],
-        r: [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
-        omega_body: [0.1, -0.2, 0.05],
-        q: [[s, 0.0, c], [0.0, 0.0, 1.0], [-s, 0.0, c]],
-        omega: [[0.0, 0.5, 0.0], [0.3, 0.0, 0.0], [0.0, -0.4, 0.0]],
-    };
-    let input = runtime::Input {
-        f: 7.8,
-        moment: [0.01, 0.0, -0.02],
-    };
     let load = model.hook_load(&state, &input);
     assert_eq!(
         load.tension,

@@ -1,31 +1,14 @@
 //! The two modules `build.rs` generates, against each other: the baked `f32` module's forward
 //! dynamics is the run-time-parameter `f64` module's to `f32` rounding.
 
+mod common;
+
 use buildrs_firmware::{baked, runtime};
 
 #[test]
 fn baked_f32_matches_runtime_f64_at_a_swinging_state() {
-    let p = runtime::Params {
-        m: 0.755,
-        j: [[0.0082, 0.0, 0.0], [0.0, 0.0082, 0.0], [0.0, 0.0, 0.0148]],
-        g: 9.81,
-        mi: [0.012; 3],
-        li: [0.5 / 3.0; 3],
-    };
+    let (p, state, input) = common::swinging();
     let model = runtime::Model::new(&p).expect("valid parameters");
-    let (c, s) = (0.2f64.cos(), 0.2f64.sin());
-    let state = runtime::State {
-        x: [0.1, -0.2, -1.0],
-        v: [0.3, 0.0, 0.1],
-        r: [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
-        omega_body: [0.1, -0.2, 0.05],
-        q: [[s, 0.0, c], [0.0, 0.0, 1.0], [-s, 0.0, c]],
-        omega: [[0.0, 0.5, 0.0], [0.3, 0.0, 0.0], [0.0, -0.4, 0.0]],
-    };
-    let input = runtime::Input {
-        f: 7.8,
-        moment: [0.01, 0.0, -0.02],
-    };
     let a64 = model.forward_dynamics(&state, &input);
 
     let to32 = |v: [f64; 3]| v.map(|x| x as f32);
