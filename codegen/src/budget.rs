@@ -51,12 +51,20 @@ pub const UNROLLED_F32_MATRICES_MAX_LINKS: usize = 16;
 /// operations in the same order ([`crate::spec::Order::JetLoops`]).
 pub const UNROLLED_FLAT_MAP_MAX_LINKS: usize = 22;
 
-/// How the functions with a rolled form (`jacobians`, `linearize`, `flat_map`) are emitted.
+/// Most links at which a module emits `step` and `step_jacobian` unrolled (straight-line
+/// stages, `f64` and `f32`): at 34 links `step_jacobian` passes [`MAX_SCALAR_LINES`]. Above,
+/// both are rolled: the runtime's RKMK4 over links (`runtime/rkmk.rs`), calling the module's
+/// forward dynamics (the step) or their derivative along one direction per column (its
+/// Jacobian, [`crate::spec::Order::StageLoops`]).
+pub const UNROLLED_STEP_MAX_LINKS: usize = 33;
+
+/// How the functions with a rolled form (`jacobians`, `linearize`, `flat_map`, `step`,
+/// `step_jacobian`) are emitted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Rolling {
     /// Unrolled up to their thresholds ([`UNROLLED_JACOBIANS_MAX_LINKS`],
     /// [`UNROLLED_LINEARIZE_MAX_LINKS`], [`UNROLLED_F32_MATRICES_MAX_LINKS`],
-    /// [`UNROLLED_FLAT_MAP_MAX_LINKS`]), rolled above.
+    /// [`UNROLLED_FLAT_MAP_MAX_LINKS`], [`UNROLLED_STEP_MAX_LINKS`]), rolled above.
     #[default]
     Auto,
     /// Rolled at every `n` (to compare the two forms where both build).
@@ -85,6 +93,15 @@ impl Rolling {
         }
     }
 
+    /// Whether `step` and `step_jacobian` are rolled at `n` links (either scalar type).
+    pub fn rolls_step(self, n: usize) -> bool {
+        match self {
+            Rolling::Auto => n > UNROLLED_STEP_MAX_LINKS,
+            Rolling::Always => true,
+            Rolling::Never => false,
+        }
+    }
+
     fn rolls_above(self, n: usize, scalar: ScalarType, f64_max: usize) -> bool {
         let max = match scalar {
             ScalarType::F64 => f64_max,
@@ -103,6 +120,7 @@ impl Rolling {
             jacobians: self.rolls_jacobians(n, scalar),
             linearize: self.rolls_linearize(n, scalar),
             flat_map: self.rolls_flat_map(n),
+            step: self.rolls_step(n),
         }
     }
 }
@@ -113,6 +131,7 @@ pub(crate) struct Rolled {
     pub jacobians: bool,
     pub linearize: bool,
     pub flat_map: bool,
+    pub step: bool,
 }
 
 /// The limit of one body ([`MAX_PAIR_LINES`] or [`MAX_SCALAR_LINES`]).
@@ -254,26 +273,24 @@ mod tests {
         assert_eq!(marked("unrolled-linearize"), UNROLLED_LINEARIZE_MAX_LINKS);
         assert_eq!(marked("unrolled-f32"), UNROLLED_F32_MATRICES_MAX_LINKS);
         assert_eq!(marked("unrolled-flat-map"), UNROLLED_FLAT_MAP_MAX_LINKS);
-        let largest = marked("largest-default");
-        assert!(refused(&Options::new(largest)).is_empty());
-        assert!(!refused(&Options::new(largest + 1)).is_empty());
+        assert_eq!(marked("unrolled-step"), UNROLLED_STEP_MAX_LINKS);
+        // Every link count `gen` accepts: `at_64_links_every_function_is_emitted` generates it.
+        assert_eq!(marked("largest-default"), crate::MAX_LINKS);
     }
 
-    /// n = 33 is the largest default module within budget (docs/generator.md), `f64` and `f32`:
-    /// the matrix functions and the flat map roll past their thresholds, and at 34 links
-    /// `step_jacobian` passes its limit. Unrolled past their thresholds the rolled functions are
-    /// refused by name.
+    /// Every default module is within budget up to 64 links, `f64` and `f32`: the matrix
+    /// functions, the flat map and the step roll past their thresholds. Unrolled past their
+    /// thresholds the rolled functions are refused by name.
     #[test]
-    fn the_largest_default_module_is_33_links() {
+    fn every_default_module_is_within_budget() {
         let opts = |n, scalar, rolling| Options {
             scalar,
             rolling,
             ..Options::new(n)
         };
-        for scalar in [ScalarType::F64, ScalarType::F32] {
-            assert!(refused(&opts(33, scalar, Rolling::Auto)).is_empty());
-            assert_eq!(refused(&opts(34, scalar, Rolling::Auto)), ["step_jacobian"]);
-        }
+        // `f64` at 64 links: `at_64_links_every_function_is_emitted`.
+        assert!(refused(&opts(crate::MAX_LINKS, ScalarType::F32, Rolling::Auto)).is_empty());
+        assert!(refused(&opts(34, ScalarType::F64, Rolling::Auto)).is_empty());
         let never = |n, scalar| refused(&opts(n, scalar, Rolling::Never));
         assert!(never(18, ScalarType::F64).is_empty());
         assert_eq!(never(19, ScalarType::F64), ["(pairs)", "linearize"]);
@@ -284,44 +301,47 @@ mod tests {
         assert!(never(16, ScalarType::F32).is_empty());
         assert_eq!(never(17, ScalarType::F32), ["jacobians", "linearize"]);
         // The flat map alone: unrolled up to 22 links, refused at 23 unless rolled.
-        let flat = |n, rolling| Options {
+        let only = |n, rolling, names: &[&str]| Options {
             rolling,
-            ..Options::new(n).only(&["flat_map"])
+            ..Options::new(n).only(names)
         };
-        assert!(refused(&flat(22, Rolling::Never)).is_empty());
-        assert_eq!(refused(&flat(23, Rolling::Never)), ["flat_map"]);
-        assert!(refused(&flat(64, Rolling::Auto)).is_empty());
+        assert!(refused(&only(22, Rolling::Never, &["flat_map"])).is_empty());
+        assert_eq!(
+            refused(&only(23, Rolling::Never, &["flat_map"])),
+            ["flat_map"]
+        );
+        // The step's Jacobian alone: unrolled up to 33 links, refused at 34 unless rolled.
+        let step = ["step", "step_jacobian"];
+        assert!(refused(&only(33, Rolling::Never, &step)).is_empty());
+        assert_eq!(refused(&only(34, Rolling::Never, &step)), ["step_jacobian"]);
         // The n = 20 Jacobian alone is within budget (the benchmarks build it).
         assert!(refused(&Options::new(20).only(&["forward_dynamics", "jacobians"])).is_empty());
     }
 
-    /// At 64 links every function but `step` and `step_jacobian` is emitted (the rolled
-    /// Jacobians, linearization and flat map among them); `step_jacobian` is refused by name,
-    /// with the remedy in the message.
+    /// At 64 links the module of every function is within every limit, the sum of its bodies
+    /// included (measured: it builds in 109 s of CPU and 1.1 GB, docs/generator.md); the
+    /// unrolled `step_jacobian` is refused by name, with the remedy in the message.
     #[test]
-    fn at_64_links_the_functions_that_fit_are_emitted() {
-        let fit = [
-            "forward_dynamics",
-            "jacobians",
-            "linearize",
-            "control",
-            "flat_map",
-            "track",
-            "payload_state",
-            "payload_state_jacobian",
-        ];
-        assert!(refused(&Options::new(64).only(&fit)).is_empty());
-        // Each fits, not all at once: `step` with the others but the matrix functions and the
-        // flat map (measured: 304 s), not with them all.
-        let mut with_step: Vec<&str> = fit.iter().copied().filter(|&f| f != "flat_map").collect();
-        with_step.push("step");
-        assert_eq!(refused(&Options::new(64).only(&with_step)), ["(all)"]);
-        with_step.retain(|f| !["jacobians", "linearize"].contains(f));
-        assert!(refused(&Options::new(64).only(&with_step)).is_empty());
-        let e = generate(&Options::new(64).only(&["step_jacobian"])).unwrap_err();
+    fn at_64_links_every_function_is_emitted() {
+        let module = generate(&Options::new(64)).expect("within budget");
+        let lines: usize = module.stats.iter().map(|s| s.lines).sum();
+        assert!(lines <= module_limit(64), "{lines}");
+        for name in ["step", "step_jacobian"] {
+            let s = module
+                .stats
+                .iter()
+                .find(|s| s.name == name)
+                .expect("emitted");
+            assert!(s.lines < 4_000, "{name}: {} lines", s.lines);
+        }
+        let unrolled = Options {
+            rolling: Rolling::Never,
+            ..Options::new(64).only(&["step_jacobian"])
+        };
+        let e = generate(&unrolled).unwrap_err();
         let text = e.to_string();
         assert!(
-            text.contains("step_jacobian has 44,") && text.contains("(at most 22,000)"),
+            text.contains("step_jacobian has 4") && text.contains("(at most 22,000)"),
             "{e}"
         );
         assert!(text.contains("--functions"), "{e}");

@@ -119,12 +119,13 @@ pub struct Options {
     /// default), or the generated crate's shared `runtime` module.
     pub runtime: Runtime,
     /// The functions to emit, built-in or declared, by name ([`spec::Catalog::builtin`] and
-    /// [`declared`] list the built-in ones); `None` emits every one.
+    /// [`declared`] list the built-in ones); `None` emits every one. A rolled `step`
+    /// ([`budget::Rolling::rolls_step`]) brings `forward_dynamics`, which it calls.
     pub functions: Option<Vec<String>>,
     /// The user's functions ([`declare::Declaration`]), emitted after the built-in ones.
     pub declared: Vec<Declaration>,
-    /// Whether `jacobians` and `linearize` are unrolled or column loops ([`budget::Rolling`]; by
-    /// `n` by default).
+    /// Whether `jacobians`, `linearize`, `flat_map`, `step` and `step_jacobian` are unrolled or
+    /// loops ([`budget::Rolling`]; by `n` by default).
     pub rolling: budget::Rolling,
 }
 

@@ -68,6 +68,11 @@ pub struct Traced {
     pub catalog: Catalog,
     /// Every traced function's outputs, in the order of `catalog.functions`.
     pub functions: Vec<TracedFunction>,
+    /// For the rolled `step_jacobian` ([`crate::spec::Order::StageLoops`]): `[x_ddot,
+    /// Omega_dot, omega_dot_i]` of the forward dynamics (`6 + 3 n` values), then their derivatives
+    /// along the ambient direction whose symbols are `ds.x[k]`, .., `du.moment[k]` (empty
+    /// otherwise).
+    pub dynamics_tangent: Vec<ExprId>,
 }
 
 /// The traced outputs of one function of a [`Traced`].
@@ -197,6 +202,7 @@ pub(crate) fn trace_seeded(
         flat: which("flat_map"),
         rolled_flat: which("flat_map") && rolled.flat_map,
         track: which("track"),
+        dynamics_tangent: which("step_jacobian") && rolled.step,
     };
     let decls: Vec<&crate::declare::Declaration> = decls
         .iter()
@@ -215,7 +221,11 @@ pub(crate) fn trace_seeded(
         inputs,
         (control, (flat, jet_params), track),
     ) = parts;
-    let declared = declared?;
+    let mut declared = declared?;
+    let dynamics_tangent = match declared.iter().position(|(k, _)| k == DYNAMICS_TANGENT) {
+        Some(at) => declared.remove(at).1 .0,
+        None => Vec::new(),
+    };
     let flatten = |m: &[Vec<ExprId>]| m.iter().flatten().copied().collect::<Vec<_>>();
     let mut functions = Vec::new();
     for f in &catalog.functions {
@@ -265,8 +275,12 @@ pub(crate) fn trace_seeded(
         inputs,
         catalog,
         functions,
+        dynamics_tangent,
     })
 }
+
+/// The built-in declared functions with a rolled form ([`crate::spec::Order::StageLoops`]).
+const ROLLED_STEP: [&str; 2] = ["step", "step_jacobian"];
 
 /// The declarations of a module: the built-in ones and `decls`, those `select` names (every one
 /// when `None`); the matrix functions `rolled` names in their rolled form.
@@ -284,7 +298,12 @@ pub(crate) fn catalog_of(
             _ => {}
         }
     }
-    let (types, declared) = crate::declare::specs(decls, &builtin)?;
+    let (types, mut declared) = crate::declare::specs(decls, &builtin)?;
+    for f in &mut declared {
+        if rolled.step && ROLLED_STEP.contains(&f.name.as_str()) {
+            crate::spec::builtin::roll_step(f);
+        }
+    }
     let mut catalog = builtin;
     catalog.types.extend(types);
     catalog.functions.extend(declared);
@@ -292,9 +311,11 @@ pub(crate) fn catalog_of(
         if let Some(unknown) = names.iter().find(|x| catalog.function(x).is_none()) {
             return Err(crate::GenError::UnknownFunction(unknown.clone()));
         }
-        catalog
-            .functions
-            .retain(|f: &FunctionSpec| names.contains(&f.name));
+        // The rolled step calls `Model::forward_dynamics`, which its module emits too.
+        let calls_dynamics = rolled.step && names.iter().any(|x| x == "step");
+        catalog.functions.retain(|f: &FunctionSpec| {
+            names.contains(&f.name) || (calls_dynamics && f.name == "forward_dynamics")
+        });
     }
     Ok(catalog)
 }
@@ -310,6 +331,47 @@ struct Groups {
     /// The flat map in its rolled form: also its [`TracedFunction::jet_params`].
     rolled_flat: bool,
     track: bool,
+    /// The rolled step's Jacobian: also [`Traced::dynamics_tangent`].
+    dynamics_tangent: bool,
+}
+
+/// The name of the private method of the forward dynamics' derivative along an ambient
+/// direction ([`Traced::dynamics_tangent`]).
+pub(crate) const DYNAMICS_TANGENT: &str = "forward_dynamics_tangent";
+
+/// The ambient velocities of the state's and input's symbols along the direction `(ds, du)`:
+/// each symbol `s.x[0]` moves at the symbol `ds.x[0]` of the same path below `ds` or `du`.
+fn dynamics_seeds(sy: &crate::declare::Symbols) -> Vec<(ExprId, ExprId)> {
+    let n = sy.state.q.len();
+    let kind = SymbolKind::Runtime;
+    let ds = State {
+        x: v3("ds.x", kind),
+        v: v3("ds.v", kind),
+        r: m3("ds.r", kind),
+        omega_body: v3("ds.omega_body", kind),
+        q: (0..n).map(|i| v3(&format!("ds.q[{i}]"), kind)).collect(),
+        omega: (0..n)
+            .map(|i| v3(&format!("ds.omega[{i}]"), kind))
+            .collect(),
+    };
+    let du = Input {
+        f: Sym::symbol("du.f", kind),
+        moment: v3("du.moment", kind),
+    };
+    let leaves = |s: &State<Sym>, u: &Input<Sym>| -> Vec<ExprId> {
+        s.x.iter()
+            .chain(&s.v)
+            .chain(s.r.iter().flatten())
+            .chain(&s.omega_body)
+            .chain(s.q.iter().flatten())
+            .chain(s.omega.iter().flatten())
+            .chain(std::iter::once(&u.f))
+            .chain(&u.moment)
+            .map(|s| s.id())
+            .collect()
+    };
+    let moving = leaves(&sy.state, &sy.input);
+    moving.into_iter().zip(leaves(&ds, &du)).collect()
 }
 
 /// Names and lengths of the controller outputs, in order.
@@ -726,6 +788,15 @@ fn trace_in_scope(
         let direction = Direction::along(&dir, n, &bases);
         let column = linearization_column(n, state, &acc, &bases, &jac, &direction, fault);
         rolled.push(("linearize".to_string(), (ids(&column), ids(&dir))));
+    }
+    if groups.dynamics_tangent {
+        let rates = &accel[..6 + 3 * n];
+        let seeds = dynamics_seeds(&symbols);
+        let tangent = crate::expr::current(|g| g.jvp(rates, &seeds));
+        rolled.push((
+            DYNAMICS_TANGENT.to_string(),
+            ([rates, &tangent].concat(), Vec::new()),
+        ));
     }
     let declared = decls
         .iter()

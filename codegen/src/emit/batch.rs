@@ -145,7 +145,7 @@ pub(super) fn batch_methods(m: &Module, splices: &mut Splices) -> Result<BatchIt
         lines: 0,
         on_pairs: false,
         micros: start.elapsed().as_micros(),
-        body_method: "private forward_dynamics_lanes".to_string(),
+        body_methods: vec!["private forward_dynamics_lanes".to_string()],
     };
     Ok(BatchItems { methods, stats })
 }

@@ -25,8 +25,9 @@ pub(super) fn scalar_methods(
     let (mut items, mut stats) = (Vec::new(), Vec::new());
     for f in m.functions() {
         let start = Instant::now();
-        let (item, ops) = match f.delivery {
-            Delivery::Directional => directional(m, f, splices)?,
+        let (item, ops) = match (&f.delivery, f.order) {
+            (_, Order::StageLoops) => super::stages::method(m, f)?,
+            (Delivery::Directional, _) => directional(m, f, splices)?,
             _ => {
                 let (mut body, lets) = match f.order {
                     // A few statements, formatted with the rest of the module.
@@ -49,13 +50,19 @@ pub(super) fn scalar_methods(
             }
         };
         items.push(item);
+        let mut body_methods = vec![f.body_method()];
+        // The rolled step's Jacobian calls the dynamics' tangent, emitted with it.
+        if f.order == Order::StageLoops && f.delivery == Delivery::Directional {
+            items.push(super::stages::dynamics_tangent(m, splices)?);
+            body_methods.push(format!("private {}", crate::system::DYNAMICS_TANGENT));
+        }
         stats.push(FunctionStats {
             name: f.name.clone(),
             ops,
             lines: 0,
             on_pairs: m.paired && f.paired.is_some(),
             micros: start.elapsed().as_micros(),
-            body_method: f.body_method(),
+            body_methods,
         });
     }
     Ok((items, stats))
@@ -118,9 +125,9 @@ fn body(m: &Module, f: &FunctionSpec) -> Result<Body, GenError> {
         Order::Latency(w) => Visit::Latency(w),
         Order::Outputs => Visit::Outputs,
         Order::ColumnPairs | Order::ColumnMajor => Visit::Permuted(&permutation),
-        Order::JetLoops => {
+        Order::JetLoops | Order::StageLoops => {
             return Err(GenError::Internal(format!(
-                "`{}`: jet loops are not scheduled",
+                "`{}`: runtime loops are not scheduled",
                 f.name
             )))
         }
@@ -468,37 +475,7 @@ fn directional(
     let (name, out) = (format_ident!("{}", f.name), format_ident!("{}", f.output));
     let doc = doc_attrs(&f.doc);
     let (params, _) = params(m, f);
-    // The column blocks: one per field of the Jacobian, `out.field[r][c - offset]`.
-    let mut offset = quote!(0);
-    let mut blocks: Vec<(TokenStream, TokenStream, TokenStream)> = Vec::new();
-    let mut rows = quote!(0);
-    for field in &record.fields {
-        let Ty::Array(r, inner) = &field.ty else {
-            return Err(GenError::Internal(format!("`{}`: not a matrix", f.name)));
-        };
-        let Ty::Array(c, _) = inner.as_ref() else {
-            return Err(GenError::Internal(format!("`{}`: not a matrix", f.name)));
-        };
-        rows = r.tokens();
-        let (fname, width) = (format_ident!("{}", field.name), c.tokens());
-        let end = quote!(#offset + #width);
-        blocks.push((quote!(#fname), offset.clone(), end.clone()));
-        offset = end;
-    }
-    let total = offset;
-    let mut store = TokenStream::new();
-    for (k, (fname, start, end)) in blocks.iter().enumerate() {
-        let cond = quote! { c < #end };
-        let write = quote! {
-            if let Some(slot) = out.#fname.get_mut(r).and_then(|row| row.get_mut(c - (#start))) {
-                *slot = *v;
-            }
-        };
-        if k > 0 {
-            store.extend(quote! { else });
-        }
-        store.extend(quote! { if #cond { #write } });
-    }
+    let (total, rows, store) = column_store(f, record)?;
     let item = quote! {
         #doc
         #[allow(clippy::approx_constant, clippy::excessive_precision, clippy::identity_op)]
@@ -520,4 +497,43 @@ fn directional(
         }
     };
     Ok((item, ops))
+}
+
+/// The columns of a Jacobian record (`total`), its rows, and the statement that stores `*v`,
+/// row `r` of column `c`, into `out.field[r][c - offset]` of the field whose block holds `c`.
+pub(super) fn column_store(
+    f: &FunctionSpec,
+    record: &crate::spec::Record,
+) -> Result<(TokenStream, TokenStream, TokenStream), GenError> {
+    // The column blocks: one per field of the Jacobian, `out.field[r][c - offset]`.
+    let mut offset = quote!(0);
+    let mut blocks: Vec<(TokenStream, TokenStream, TokenStream)> = Vec::new();
+    let mut rows = quote!(0);
+    for field in &record.fields {
+        let Ty::Array(r, inner) = &field.ty else {
+            return Err(GenError::Internal(format!("`{}`: not a matrix", f.name)));
+        };
+        let Ty::Array(c, _) = inner.as_ref() else {
+            return Err(GenError::Internal(format!("`{}`: not a matrix", f.name)));
+        };
+        rows = r.tokens();
+        let (fname, width) = (format_ident!("{}", field.name), c.tokens());
+        let end = quote!(#offset + #width);
+        blocks.push((quote!(#fname), offset.clone(), end.clone()));
+        offset = end;
+    }
+    let mut store = TokenStream::new();
+    for (k, (fname, start, end)) in blocks.iter().enumerate() {
+        let cond = quote! { c < #end };
+        let write = quote! {
+            if let Some(slot) = out.#fname.get_mut(r).and_then(|row| row.get_mut(c - (#start))) {
+                *slot = *v;
+            }
+        };
+        if k > 0 {
+            store.extend(quote! { else });
+        }
+        store.extend(quote! { if #cond { #write } });
+    }
+    Ok((offset, rows, store))
 }

@@ -12,7 +12,7 @@
 //! where outputs are stored) with `order` (statement orders); `text` (splices, wrapping,
 //! newlines); `api` (the types of the records), `params` (`Model::new`), `functions` (the
 //! entry points on one state), `call` (the `FUNCTIONS` table: every function through slices),
-//! `paired` (the `Pair` columns), `batch` (the batch bodies and entry points), `runtime` (where a
+//! `stages` (the rolled step), `paired` (the `Pair` columns), `batch` (the batch bodies and entry points), `runtime` (where a
 //! module finds the hand-written lane types of `runtime/`), `header` (and [`Origin`]).
 
 pub(crate) mod api;
@@ -25,6 +25,7 @@ mod paired;
 mod params;
 mod runtime;
 mod schedule;
+mod stages;
 mod text;
 
 use std::collections::BTreeMap;
@@ -78,8 +79,9 @@ pub struct FunctionStats {
     pub on_pairs: bool,
     /// Time spent scheduling and printing it (not stable; not part of the emitted file).
     pub micros: u128,
-    /// The method whose body holds the work (the one [`FunctionStats::lines`] counts).
-    body_method: String,
+    /// The methods whose bodies hold the work (those [`FunctionStats::lines`] counts; `private
+    /// name` for a private one).
+    body_methods: Vec<String>,
 }
 
 impl FunctionStats {
@@ -92,7 +94,7 @@ impl FunctionStats {
             lines,
             on_pairs,
             micros: 0,
-            body_method: name.to_string(),
+            body_methods: vec![name.to_string()],
         }
     }
 
@@ -149,16 +151,21 @@ impl<'a> Module<'a> {
             let lanes = p.seeds.iter().flat_map(|(_, l)| l);
             p.rows.iter().chain(&p.lin_rows).chain(lanes).copied()
         });
-        // The roots of each body: its outputs, or for the runtime's jet loops the parameter-only
-        // values they read.
+        // The roots of each body: its outputs, for the runtime's jet loops the parameter-only
+        // values they read, for the stage loops the dynamics' tangent the Jacobian calls (the
+        // step calls `forward_dynamics`).
         let all: Vec<ExprId> = m
             .functions()
-            .flat_map(|f| match f.order {
-                crate::spec::Order::JetLoops => t
+            .flat_map(|f| match (f.order, &f.delivery) {
+                (crate::spec::Order::JetLoops, _) => t
                     .function(&f.name)
                     .map_or(&[][..], |t| &t.jet_params)
                     .iter()
                     .copied(),
+                (crate::spec::Order::StageLoops, crate::spec::Delivery::Directional) => {
+                    t.dynamics_tangent.iter().copied()
+                }
+                (crate::spec::Order::StageLoops, _) => [].iter().copied(),
                 _ => functions::outputs(&m, f).iter().copied(),
             })
             .chain(pair_nodes)
@@ -242,24 +249,34 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
     if let Some(b) = &batch {
         stats.push(b.stats.clone());
     }
-    let jet_loops: Vec<&str> = m
-        .functions()
-        .filter(|f| f.order == crate::spec::Order::JetLoops)
-        .map(|f| f.name.as_str())
-        .collect();
+    let in_loops = |order: crate::spec::Order| {
+        m.functions()
+            .filter(|f| f.order == order)
+            .map(|f| f.name.as_str())
+            .collect::<Vec<&str>>()
+    };
+    let (jet_loops, stage_loops) = (
+        in_loops(crate::spec::Order::JetLoops),
+        in_loops(crate::spec::Order::StageLoops),
+    );
     let imports = runtime::imports(
         opts.runtime,
         scalar,
         m.paired,
         has_batch,
         !jet_loops.is_empty(),
+        !stage_loops.is_empty(),
     );
-    // The runtime's jet loops call their own square root.
+    // The runtime's loops call their own square root, sine and cosine; the dynamics' tangent
+    // of the rolled step's Jacobian is a body of the module.
+    let tangent_ops = t.graph.runtime_ops(&t.dynamics_tangent);
     let helpers = scalar_helpers(scalar, |k| {
-        let mut emitted = stats
-            .iter()
-            .filter(|s| !jet_loops.contains(&s.name.as_str()));
-        emitted.any(|s| s.ops.contains_key(k)) || pre.ops.contains_key(k)
+        let mut emitted = stats.iter().filter(|s| {
+            !jet_loops.contains(&s.name.as_str()) && !stage_loops.contains(&s.name.as_str())
+        });
+        emitted.any(|s| s.ops.contains_key(k))
+            || pre.ops.contains_key(k)
+            || (!stage_loops.is_empty() && tangent_ops.contains_key(k))
     });
 
     let constants = api::constants(t.n, scalar);
@@ -370,22 +387,26 @@ fn unlink_absent_methods(source: &str) -> String {
     out
 }
 
-/// Lines of each method in the formatted `impl Model` (from `pub fn name(` to its closing brace).
+/// Lines of each function's methods in the formatted `impl Model` (each from `pub fn name(` to
+/// its closing brace).
 fn count_lines(source: &str, stats: &mut [FunctionStats]) {
     let lines: Vec<&str> = source.lines().collect();
     for s in stats.iter_mut() {
-        // A method whose work is in another counts that one.
-        let head = match s.body_method.strip_prefix("private ") {
-            Some(private) => format!("    fn {private}("),
-            None => format!("    pub fn {}(", s.body_method),
-        };
-        let found = lines.iter().position(|l| l.starts_with(head.as_str()));
-        if let Some(start) = found {
-            let end = lines[start..]
-                .iter()
-                .position(|l| *l == "    }")
-                .map_or(lines.len(), |k| start + k + 1);
-            s.lines = end - start;
+        s.lines = 0;
+        for method in &s.body_methods {
+            // A method whose work is in another counts that one.
+            let head = match method.strip_prefix("private ") {
+                Some(private) => format!("    fn {private}("),
+                None => format!("    pub fn {method}("),
+            };
+            let found = lines.iter().position(|l| l.starts_with(head.as_str()));
+            if let Some(start) = found {
+                let end = lines[start..]
+                    .iter()
+                    .position(|l| *l == "    }")
+                    .map_or(lines.len(), |k| start + k + 1);
+                s.lines += end - start;
+            }
         }
     }
 }

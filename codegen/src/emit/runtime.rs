@@ -36,6 +36,7 @@ const FILES: &[(&str, &str)] = &[
     ("fused.rs", include_str!("runtime/fused.rs")),
     ("lanes.rs", include_str!("runtime/lanes.rs")),
     ("pair.rs", include_str!("runtime/pair.rs")),
+    ("rkmk.rs", include_str!("runtime/rkmk.rs")),
     ("sse2.rs", include_str!("runtime/sse2.rs")),
 ];
 
@@ -155,7 +156,7 @@ pub(super) fn inline(scalar: ScalarType) -> Result<String, GenError> {
 }
 
 /// The `use` items through which a module on `scalar` reads its runtime (with `Pair` when
-/// `paired`, `flat_jets` with `jet_loops`). Inlined, they may go unused: a file `include!`d into a private module re-exports
+/// `paired`, `flat_jets` with `jet_loops`, `rkmk` with `stage_loops`). Inlined, they may go unused: a file `include!`d into a private module re-exports
 /// `Lanes` to no one, which is no fault of the file (its own unused items are dead code, which
 /// such a module allows).
 pub(super) fn imports(
@@ -164,6 +165,7 @@ pub(super) fn imports(
     paired: bool,
     batch: bool,
     jet_loops: bool,
+    stage_loops: bool,
 ) -> TokenStream {
     let (path, allow) = match runtime {
         Runtime::Inline => {
@@ -194,12 +196,18 @@ pub(super) fn imports(
     } else {
         quote! {}
     };
+    let stages = if stage_loops {
+        quote! { #allow use #path::rkmk; }
+    } else {
+        quote! {}
+    };
     quote! {
         #allow
         pub use #path::{Half, Lanes, HALF, LANES};
         #fused
         #pair
         #jets
+        #stages
     }
 }
 
@@ -281,6 +289,7 @@ mod tests {
                 "runtime/fused.rs",
                 "runtime/lanes.rs",
                 "runtime/pair.rs",
+                "runtime/rkmk.rs",
                 "runtime/sse2.rs"
             ]
         );

@@ -491,6 +491,25 @@ pub(crate) fn roll_linearize(f: &mut FunctionSpec) {
         .into();
 }
 
+/// `step` or `step_jacobian` in the rolled form ([`crate::budget::Rolling`]): the runtime's
+/// RKMK4 over links, the forward dynamics called at each stage (on dual numbers, once per
+/// column, for the Jacobian).
+pub(crate) fn roll_step(f: &mut FunctionSpec) {
+    f.order = Order::StageLoops;
+    let how = if f.delivery == Delivery::Directional {
+        "per column, the step on dual numbers along the column's unit direction, each stage\n\
+         calling the forward dynamics' derivative along the stage's direction"
+    } else {
+        "the stages' loops over links, each stage calling [`Model::forward_dynamics`], the\n\
+         same operations in the same order as the unrolled step"
+    };
+    f.doc = format!(
+        "{}\n\nRolled (this module has more links than an unrolled step builds within budget):\n\
+         {how}.",
+        f.doc
+    );
+}
+
 /// `flat_map` in its rolled form ([`crate::budget::Rolling`]): the runtime's loops over links and
 /// jet orders, the same operations as the unrolled jets.
 pub(crate) fn roll_flat_map(f: &mut FunctionSpec) {

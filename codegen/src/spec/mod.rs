@@ -353,6 +353,13 @@ pub enum Order {
     /// parameter-only values [`crate::system::TracedFunction::jet_params`] (the flat map above
     /// [`crate::budget::UNROLLED_FLAT_MAP_MAX_LINKS`] links).
     JetLoops,
+    /// Not scheduled from the trace: the runtime's RKMK4 over links (`runtime/rkmk.rs`), the
+    /// step's operations in the order of its trace, calling `Model::forward_dynamics` at each
+    /// stage (`step`) or, on dual numbers once per column, the module's private
+    /// `forward_dynamics_tangent` ([`crate::system::Traced::dynamics_tangent`];
+    /// `step_jacobian`); `step` and `step_jacobian` above
+    /// [`crate::budget::UNROLLED_STEP_MAX_LINKS`] links.
+    StageLoops,
 }
 
 /// The paired columns a matrix function computes on `Pair`s in `f64` modules.

@@ -20,12 +20,13 @@ mod jacobians;
 mod params_validation;
 mod plan;
 mod proposition2;
+mod rolled_step;
 mod seeded_faults;
 mod sim_reference;
 mod tracking;
 
-/// The 3-link module with `jacobians`, `linearize` and `flat_map` rolled (tests/build.rs), as
-/// the modules above 20, 18 and 22 links have them.
+/// The 3-link module with `jacobians`, `linearize`, `flat_map`, `step` and `step_jacobian` rolled
+/// (tests/build.rs), as the modules above 20, 18, 22 and 33 links have them.
 #[allow(dead_code, clippy::all)]
 mod links3_rolled {
     include!(concat!(env!("OUT_DIR"), "/links3_rolled.rs"));

@@ -76,9 +76,10 @@ pub struct GenArgs {
     /// every one by default). Needs --out: the modules of generated/src hold every function.
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     functions: Option<Vec<String>>,
-    /// `jacobians`, `linearize` and `flat_map` unrolled or as loops (over columns; over links and
-    /// jet orders): `auto` rolls them above 20, 18 and 22 links (the matrix functions above 16
-    /// in `f32`; docs/generator.md, "Large n"). Not `auto` needs --out.
+    /// `jacobians`, `linearize`, `flat_map`, `step` and `step_jacobian` unrolled or as loops
+    /// (over columns; over links and jet orders; over links and RK stages): `auto` rolls them
+    /// above 20, 18, 22 and 33 links (the matrix functions above 16 in `f32`; docs/generator.md,
+    /// "Large n"). Not `auto` needs --out.
     #[arg(long, value_enum, default_value = "auto")]
     rolled: RolledArg,
 }
@@ -86,7 +87,8 @@ pub struct GenArgs {
 /// `--rolled` argument.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum RolledArg {
-    /// Unrolled up to 20 (`jacobians`), 18 (`linearize`) and 22 (`flat_map`) links, rolled above.
+    /// Unrolled up to 20 (`jacobians`), 18 (`linearize`), 22 (`flat_map`) and 33 (`step`,
+    /// `step_jacobian`) links, rolled above.
     Auto,
     /// Rolled at every link count.
     Always,
@@ -453,7 +455,11 @@ mod tests {
         assert!(text.contains("--functions payload_state,step --out <dir>"));
         let header = std::fs::read_to_string(dir.join("quadcable_links2.h")).unwrap();
         assert!(header.contains("quadcable_links2_step(") && !header.contains("_jacobians("));
-        let err = run(args(64, &["forward_dynamics", "step_jacobian"])).unwrap_err();
+        let unrolled = |links, names: &[&str]| GenArgs {
+            rolled: RolledArg::Never,
+            ..args(links, names)
+        };
+        let err = run(unrolled(64, &["forward_dynamics", "step_jacobian"])).unwrap_err();
         let err = err.to_string();
         assert!(
             err.contains("step_jacobian has 4") && !err.contains("forward_dynamics"),

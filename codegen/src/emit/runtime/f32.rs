@@ -25,6 +25,24 @@ fn sqrt(x: Real) -> Real {
 #[path = "flat_jets.rs"]
 pub mod flat_jets;
 
+/// Sine, as the rolled step calls it.
+#[inline(always)]
+fn sin(x: Real) -> Real {
+    libm::sinf(x)
+}
+
+/// Cosine, as the rolled step calls it.
+#[inline(always)]
+fn cos(x: Real) -> Real {
+    libm::cosf(x)
+}
+
+// The step's loops over links (the modules above `budget::UNROLLED_STEP_MAX_LINKS` links).
+#[allow(clippy::duplicate_mod, reason = "mounted once per scalar type")]
+#[allow(dead_code, reason = "used by the modules with a rolled step only")]
+#[path = "rkmk.rs"]
+pub mod rkmk;
+
 #[allow(clippy::duplicate_mod, reason = "mounted once per scalar type")]
 #[path = "lanes.rs"]
 pub mod lanes;
