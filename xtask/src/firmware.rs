@@ -145,9 +145,10 @@ fn write_committed_c_abi(modules: &[ModuleSpec]) -> Result<PathBuf, Error> {
 /// The standalone module the no-panic proof mounts for the rolled forms, in the C ABI folder.
 const ROLLED_FILE: &str = "rolled.rs";
 
-/// Writes [`ROLLED_FILE`]: three links, every function, `jacobians`, `linearize` and `flat_map`
-/// rolled (`Rolling::Always`, their form above 20, 18 and 22 links, which no committed module
-/// has), for `firmware/proof` to prove and run beside the committed `links3`.
+/// Writes [`ROLLED_FILE`]: three links, every function, `jacobians`, `linearize`, `flat_map`,
+/// `step` and `step_jacobian` rolled (`Rolling::Always`, their form above 20, 18, 22 and 33
+/// links, which no committed module has), for `firmware/proof` to prove and run beside the
+/// committed `links3`.
 fn write_rolled(dir: &Path) -> Result<(), Error> {
     let opts = quadcable_codegen::Options {
         rolling: quadcable_codegen::budget::Rolling::Always,

@@ -163,18 +163,19 @@ macro_rules! prove_tables {
     }};
 }
 
-/// Three links with every function and `jacobians`, `linearize` and `flat_map` rolled
-/// (`Rolling::Always`: their form above 20, 18 and 22 links, which no committed module has),
-/// written by `cargo xtask firmware` next to the C ABI files.
+/// Three links with every function and `jacobians`, `linearize`, `flat_map`, `step` and
+/// `step_jacobian` rolled (`Rolling::Always`: their form above 20, 18, 22 and 33 links, which no
+/// committed module has), written by `cargo xtask firmware` next to the C ABI files.
 #[allow(dead_code, clippy::all)]
 mod rolled {
     include!(concat!(env!("QUADCABLE_CAPI_DIR"), "/rolled.rs"));
 }
 
 /// Every function of the rolled module through its `FUNCTIONS` table, beside the committed
-/// `links3`'s on the same inputs: finite outputs, the flat map's the same bits (the rolled jets
-/// perform the unrolled ones' operations), the others within `1e-9` of their scale (the rolled
-/// matrices differentiate the tension solve another way).
+/// `links3`'s on the same inputs: finite outputs; the flat map's, the step's and its
+/// Jacobian's equal (the rolled loops perform the unrolled bodies' operations); the others
+/// within `1e-9` of their scale (the rolled matrices differentiate the tension solve another
+/// way).
 fn prove_rolled() -> bool {
     use generated::links3 as u;
     use rolled as r;
@@ -211,6 +212,8 @@ fn prove_rolled() -> bool {
             ok &= finite(a.iter());
             ok &= if f.name == "flat_map" {
                 same_bits(a.iter(), b.iter())
+            } else if f.name == "step" || f.name == "step_jacobian" {
+                a.len() == b.len() && a.iter().zip(b.iter()).all(|(x, y)| x == y)
             } else {
                 let scale = b.iter().fold(1.0f64, |m, y| m.max(y.abs()));
                 a.len() == b.len()
