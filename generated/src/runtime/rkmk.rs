@@ -214,7 +214,6 @@ impl<const N: usize> Rates<Real, N> {
 
     /// These values with the derivatives `d`.
     pub fn with(&self, d: &Rates<Real, N>) -> Rates<Dual, N> {
-        let join = |a: V3<Real>, b: V3<Real>| [0, 1, 2].map(|k| Dual { v: a[k], d: b[k] });
         let mut omega_dot = [[Dual::default(); 3]; N];
         for (o, (a, b)) in omega_dot
             .iter_mut()
@@ -266,6 +265,18 @@ impl<T: Num, const N: usize> Algebra<T, N> {
             phi: self.phi.map(s),
         }
     }
+}
+
+/// `[f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]`, with literal indices (no bounds check).
+#[inline(always)]
+fn zip3<A: Copy, B: Copy, C>(a: [A; 3], b: [B; 3], f: impl Fn(A, B) -> C) -> [C; 3] {
+    [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
+}
+
+/// The value `v` with the derivative `d`, entry by entry.
+#[inline(always)]
+fn join(v: V3<Real>, d: V3<Real>) -> V3<Dual> {
+    zip3(v, d, |v, d| Dual { v, d })
 }
 
 #[inline(always)]
@@ -429,7 +440,11 @@ pub fn rkmk4<T: Num, const N: usize>(
     let sixth = h * T::constant(0.16666666666666666);
     let two = T::constant(2.0);
     let sum = |a: V3<T>, b: V3<T>, c: V3<T>, d: V3<T>| {
-        [0, 1, 2].map(|j| sixth * ((a[j] + d[j]) + two * (b[j] + c[j])))
+        zip3(
+            zip3(a, d, |a, d| a + d),
+            zip3(b, c, |b, c| b + c),
+            |ad, bc| sixth * (ad + two * bc),
+        )
     };
     let mut th = Algebra {
         dx: sum(k1.dx, k2.dx, k3.dx, k4.dx),
@@ -486,7 +501,14 @@ fn tangent_basis(q: V3<Real>) -> (V3<Real>, V3<Real>) {
 /// `R hat(w)`, the products in the order of quadcable-codegen's `la::mat_mul`.
 fn r_hat(r: &[V3<Real>; 3], w: V3<Real>) -> [V3<Real>; 3] {
     let h = [[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]];
-    r.map(|row| [0, 1, 2].map(|j| row[0] * h[0][j] + row[1] * h[1][j] + row[2] * h[2][j]))
+    r.map(|row| {
+        let (a, b, c) = (h[0], h[1], h[2]);
+        [
+            row[0] * a[0] + row[1] * b[0] + row[2] * c[0],
+            row[0] * a[1] + row[1] * b[1] + row[2] * c[1],
+            row[0] * a[2] + row[1] * b[2] + row[2] * c[2],
+        ]
+    })
 }
 
 /// `d[k]`, or zero past its end.
@@ -500,7 +522,6 @@ fn at(d: &[Real], k: usize) -> Real {
 /// `dR = R hat(eta)`, `dq_i = xi x q_i`, `domega_i = xi x omega_i + w` with
 /// `xi = b1 xi_i[0] + b2 xi_i[1]`, `w = b1 domega_i[0] + b2 domega_i[1]`.
 pub fn seeded<const N: usize>(y: &Chain<Real, N>, d: &[Real]) -> Chain<Dual, N> {
-    let join = |a: V3<Real>, b: V3<Real>| [0, 1, 2].map(|k| Dual { v: a[k], d: b[k] });
     let v3 = |k: usize| [at(d, k), at(d, k + 1), at(d, k + 2)];
     let dr = r_hat(&y.r, v3(6));
     let mut q = [[Dual::default(); 3]; N];
@@ -522,7 +543,7 @@ pub fn seeded<const N: usize>(y: &Chain<Real, N>, d: &[Real]) -> Chain<Dual, N> 
     Chain {
         x: join(y.x, v3(0)),
         v: join(y.v, v3(3)),
-        r: [0, 1, 2].map(|a| join(y.r[a], dr[a])),
+        r: zip3(y.r, dr, join),
         omega_body: join(y.omega_body, v3(9)),
         q,
         omega,
@@ -539,15 +560,30 @@ pub fn tangent_rows<const N: usize>(y: &Chain<Dual, N>, rows: &mut [Real]) {
             *slot = x;
         }
     };
-    for k in 0..3 {
-        put(k, d.x[k]);
-        put(3 + k, d.v[k]);
-        put(9 + k, d.omega_body[k]);
+    for (k, ((x, v), w)) in d.x.into_iter().zip(d.v).zip(d.omega_body).enumerate() {
+        put(k, x);
+        put(3 + k, v);
+        put(9 + k, w);
     }
-    // R^T dR, the products in the order of `la::mat_mul(transpose(R), dR)`.
-    let m = [0, 1, 2].map(|i| {
-        [0, 1, 2].map(|j| v.r[0][i] * d.r[0][j] + v.r[1][i] * d.r[1][j] + v.r[2][i] * d.r[2][j])
-    });
+    let (r, dr) = (v.r, d.r);
+    // R^T dR, written out: `m[i][j] = sum_k R[k][i] dR[k][j]`.
+    let m = [
+        [
+            r[0][0] * dr[0][0] + r[1][0] * dr[1][0] + r[2][0] * dr[2][0],
+            r[0][0] * dr[0][1] + r[1][0] * dr[1][1] + r[2][0] * dr[2][1],
+            r[0][0] * dr[0][2] + r[1][0] * dr[1][2] + r[2][0] * dr[2][2],
+        ],
+        [
+            r[0][1] * dr[0][0] + r[1][1] * dr[1][0] + r[2][1] * dr[2][0],
+            r[0][1] * dr[0][1] + r[1][1] * dr[1][1] + r[2][1] * dr[2][1],
+            r[0][1] * dr[0][2] + r[1][1] * dr[1][2] + r[2][1] * dr[2][2],
+        ],
+        [
+            r[0][2] * dr[0][0] + r[1][2] * dr[1][0] + r[2][2] * dr[2][0],
+            r[0][2] * dr[0][1] + r[1][2] * dr[1][1] + r[2][2] * dr[2][1],
+            r[0][2] * dr[0][2] + r[1][2] * dr[1][2] + r[2][2] * dr[2][2],
+        ],
+    ];
     put(6, 0.5 * (m[2][1] - m[1][2]));
     put(7, 0.5 * (m[0][2] - m[2][0]));
     put(8, 0.5 * (m[1][0] - m[0][1]));
