@@ -11387,8 +11387,10 @@ impl Model {
         status.map(|()| flat)
     }
     /// [`Model::flat_map`] with the values even when a check fails: a failed norm is
-    /// replaced by 1 in every denominator, so they are finite (and meaningless).
-    /// Taylor-mode jets, each quantity to the order it needs (docs/generator.md).
+    /// replaced by 1 in every denominator, so no division makes them non-finite, but
+    /// they are meaningless and the jets past a failed check may overflow (seen in
+    /// `f32` at 23 links). Taylor-mode jets, each quantity to the order it needs
+    /// (docs/generator.md).
     #[allow(clippy::approx_constant, clippy::excessive_precision)]
     pub fn flat_map_with_status(
         &self,

@@ -603,8 +603,10 @@ pub fn functions() -> Vec<FunctionSpec> {
             status: Some((
                 "FlatMapError".into(),
                 "[`Model::flat_map`] with the values even when a check fails: a failed norm is\n\
-                 replaced by 1 in every denominator, so they are finite (and meaningless).\n\
-                 Taylor-mode jets, each quantity to the order it needs (docs/generator.md)."
+                 replaced by 1 in every denominator, so no division makes them non-finite, but\n\
+                 they are meaningless and the jets past a failed check may overflow (seen in\n\
+                 `f32` at 23 links). Taylor-mode jets, each quantity to the order it needs\n\
+                 (docs/generator.md)."
                     .into(),
             )),
             ..function(
