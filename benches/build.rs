@@ -84,12 +84,19 @@ fn main() {
         ops.push((format!("{}_baked", f.name), 5, f.total()));
     }
 
-    // The 8-link module with its Jacobians, linearization and flat map rolled (their form above
-    // 20, 18 and 22 links), to count the rolled forms against the committed unrolled ones where
-    // both build.
+    // The 8-link module with its Jacobians, linearization, flat map, step and step Jacobian
+    // rolled (their form above 20, 18, 22 and 33 links), to count the rolled forms against the
+    // committed unrolled ones where both build.
     let rolled = generate(&Options {
         rolling: quadcable_codegen::budget::Rolling::Always,
-        ..Options::new(8).only(&["forward_dynamics", "jacobians", "linearize", "flat_map"])
+        ..Options::new(8).only(&[
+            "forward_dynamics",
+            "jacobians",
+            "linearize",
+            "flat_map",
+            "step",
+            "step_jacobian",
+        ])
     })
     .unwrap_or_else(|e| panic!("generating the rolled n = 8 module: {e}"));
     write(&out.join("rolled8.rs"), &rolled.source);

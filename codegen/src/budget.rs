@@ -319,7 +319,7 @@ mod tests {
     }
 
     /// At 64 links the module of every function is within every limit, the sum of its bodies
-    /// included (measured: it builds in 109 s of CPU and 1.1 GB, docs/generator.md); the
+    /// included (measured: it builds in 113 s of CPU and 1.2 GB, docs/generator.md); the
     /// unrolled `step_jacobian` is refused by name, with the remedy in the message.
     #[test]
     fn at_64_links_every_function_is_emitted() {

@@ -165,6 +165,8 @@ flat_probes!(links8 quadcable_probe_flat_map_8 quadcable_probe_track_8);
 jacobians_probe!(quadcable_probe_jacobians_baked_5 baked5);
 buffer_probe!(quadcable_probe_jacobians_rolled_8 rolled8 Jacobians |w, i, out| w.model.jacobians(&w.states[i], &w.inputs[i], &mut out));
 buffer_probe!(quadcable_probe_linearize_rolled_8 rolled8 Linearization |w, i, out| w.model.linearize(&w.states[i], &w.inputs[i], &mut out));
+probe!(quadcable_probe_step_rolled_8 rolled8 |w, i| w.model.step(&w.states[i], &w.inputs[i], STEP_DT));
+buffer_probe!(quadcable_probe_step_jacobian_rolled_8 rolled8 StepJacobian |w, i, out| w.model.step_jacobian(&w.states[i], &w.inputs[i], STEP_DT, &mut out));
 
 /// The rolled flat map at n = 8 on the jets of the committed module's benchmark.
 #[no_mangle]
@@ -276,7 +278,18 @@ fn probes() -> Vec<Probe> {
         5,
         with!(baked5, quadcable_probe_jacobians_baked_5),
     ));
-    // Counted, not gated: the rolled forms of the modules above 20, 18 and 22 links, at n = 8.
+    // Counted, not gated: the rolled forms of the modules above 20, 18, 22 and 33 links, at
+    // n = 8.
+    list.push((
+        "step_rolled",
+        8,
+        with!(rolled8, quadcable_probe_step_rolled_8),
+    ));
+    list.push((
+        "step_jacobian_rolled",
+        8,
+        with!(rolled8, quadcable_probe_step_jacobian_rolled_8),
+    ));
     list.push((
         "jacobians_rolled",
         8,
