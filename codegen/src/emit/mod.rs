@@ -259,10 +259,17 @@ pub fn emit_module(t: &Traced, opts: &crate::Options) -> Result<EmittedModule, G
         in_loops(crate::spec::Order::JetLoops),
         in_loops(crate::spec::Order::StageLoops),
     );
+    // From the generated crate's runtime, `Pair` only where a body computes on pairs (not when
+    // every matrix function is rolled); an inlined runtime's `pub use pair::Pair` is used by
+    // this import whatever the bodies.
+    let on_pairs = match opts.runtime {
+        Runtime::Inline => m.paired,
+        Runtime::Crate => m.paired && m.functions().any(|f| f.paired.is_some()),
+    };
     let imports = runtime::imports(
         opts.runtime,
         scalar,
-        m.paired,
+        on_pairs,
         has_batch,
         !jet_loops.is_empty(),
         !stage_loops.is_empty(),
