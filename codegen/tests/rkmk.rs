@@ -5,6 +5,7 @@
 //! sides of the threshold. The loops perform the trace's operations in its order, so the two
 //! agree bit for bit (equal as numbers: a zero may differ in sign).
 
+mod common;
 #[path = "rkmk/rt32.rs"]
 mod rt32;
 #[path = "rkmk/rt64.rs"]
@@ -37,12 +38,11 @@ impl Traced {
             .enumerate()
             .map(|(k, s)| (s.name.clone(), k))
             .collect();
-        let mut params = vec![
-            0.5, 0.00557, 0.0001, 0.0, 0.0001, 0.00557, 0.0, 0.0, 0.0, 0.0105, 9.81,
-        ];
-        params.extend((0..n).map(|i| 0.1 + 0.01 * i as f64));
-        params.extend((0..n).map(|i| 0.1 + 0.02 * i as f64));
-        Traced { t, index, params }
+        Traced {
+            t,
+            index,
+            params: common::params(n),
+        }
     }
 
     /// The forward dynamics of the trace at the state `y` (slice layout) under `u`, every
@@ -105,50 +105,6 @@ impl Traced {
     }
 }
 
-/// A state on the manifold, in the slice layout: every link bent differently, `flip` of them
-/// pointing up (`q_3 < 0`, the other branch of the tangent basis).
-fn state(n: usize, flip: usize) -> Vec<f64> {
-    let (axis, angle) = ([0.3f64, 0.5, 0.8], 0.7f64);
-    let norm = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
-    let k = axis.map(|a| a / norm);
-    let (c, s) = (angle.cos(), angle.sin());
-    let mut out = vec![0.1, -0.2, 0.3, 0.4, 0.1, -0.3];
-    for a in 0..3 {
-        for b in 0..3 {
-            let cross = match (a, b) {
-                (0, 1) => -k[2],
-                (0, 2) => k[1],
-                (1, 0) => k[2],
-                (1, 2) => -k[0],
-                (2, 0) => -k[1],
-                (2, 1) => k[0],
-                _ => 0.0,
-            };
-            let id = if a == b { 1.0 } else { 0.0 };
-            out.push(c * id + s * cross + (1.0 - c) * k[a] * k[b]);
-        }
-    }
-    out.extend([0.9, -0.6, 1.3]);
-    let (mut q, mut w) = (Vec::new(), Vec::new());
-    for i in 0..n {
-        let t = i as f64;
-        let down = if i < flip { -1.0 } else { 1.0 };
-        let raw = [0.3 * (1.3 * t + 0.4).sin(), -0.25 * (0.7 * t).cos(), down];
-        let len = raw.iter().map(|a| a * a).sum::<f64>().sqrt();
-        let qi = raw.map(|a| a / len);
-        let a = [0.9, 0.6 - 0.15 * t, -0.4];
-        q.extend(qi);
-        w.extend([
-            qi[1] * a[2] - qi[2] * a[1],
-            qi[2] * a[0] - qi[0] * a[2],
-            qi[0] * a[1] - qi[1] * a[0],
-        ]);
-    }
-    out.extend(q);
-    out.extend(w);
-    out
-}
-
 /// Whether `a` and `b` are equal as numbers, entry by entry (NaN equal to NaN): the index of
 /// the first that is not.
 fn same(a: &[f64], b: &[f64]) -> Option<usize> {
@@ -168,7 +124,8 @@ const DT: f64 = 0.012;
 macro_rules! checks {
     ($name:ident, $rt:ident, $real:ty, $scalar:expr) => {
         mod $name {
-            use super::{same, state, Traced, DT, INPUT};
+            use super::{same, Traced, DT, INPUT};
+            use crate::common::state;
             use crate::$rt::rkmk::{self, Chain, Dual, Rates};
 
             type Real = $real;

@@ -10,58 +10,8 @@ use quadcable_codegen::interp::evaluate_function;
 use quadcable_codegen::spec::Delivery;
 use quadcable_codegen::{generate, system, GenError, Options};
 
-/// A state on the manifold with every link bent differently: `[x, v, R, Omega, q_i, omega_i]`.
-fn state(n: usize) -> Vec<f64> {
-    let (axis, angle) = ([0.3f64, 0.5, 0.8], 0.7f64);
-    let norm = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
-    let k = axis.map(|a| a / norm);
-    let (c, s) = (angle.cos(), angle.sin());
-    let mut r = [[0.0; 3]; 3];
-    for (a, row) in r.iter_mut().enumerate() {
-        for (b, cell) in row.iter_mut().enumerate() {
-            let cross = match (a, b) {
-                (0, 1) => -k[2],
-                (0, 2) => k[1],
-                (1, 0) => k[2],
-                (1, 2) => -k[0],
-                (2, 0) => -k[1],
-                (2, 1) => k[0],
-                _ => 0.0,
-            };
-            let id = if a == b { 1.0 } else { 0.0 };
-            *cell = c * id + s * cross + (1.0 - c) * k[a] * k[b];
-        }
-    }
-    let mut out = vec![0.1, -0.2, 0.3, 0.4, 0.1, -0.3];
-    out.extend(r.iter().flatten());
-    out.extend([0.2, -0.1, 0.3]);
-    let (mut q, mut w) = (Vec::new(), Vec::new());
-    for i in 0..n {
-        let t = i as f64;
-        let raw = [0.2 * (1.3 * t).sin(), -0.15 * (0.7 * t).cos(), 1.0];
-        let len = raw.iter().map(|a| a * a).sum::<f64>().sqrt();
-        let qi = raw.map(|a| a / len);
-        let a = [0.3, 0.2 - 0.05 * t, -0.1];
-        q.extend(qi);
-        w.extend([
-            qi[1] * a[2] - qi[2] * a[1],
-            qi[2] * a[0] - qi[0] * a[2],
-            qi[0] * a[1] - qi[1] * a[0],
-        ]);
-    }
-    out.extend(q);
-    out.extend(w);
-    out
-}
-
-fn params(n: usize) -> Vec<f64> {
-    let mut p = vec![
-        0.5, 0.00557, 0.0, 0.0, 0.0, 0.00557, 0.0, 0.0, 0.0, 0.0105, 9.81,
-    ];
-    p.extend((0..n).map(|i| 0.1 + 0.01 * i as f64));
-    p.extend((0..n).map(|i| 0.1 + 0.02 * i as f64));
-    p
-}
+mod common;
+use common::{params, state};
 
 /// The matrix `name` (`jacobians` or `linearize`) the interpreter evaluates from the trace of
 /// `rolling` at `n` links.
@@ -71,7 +21,7 @@ fn matrix(name: &str, n: usize, rolling: Rolling) -> Vec<f64> {
         ..Options::new(n).only(&["forward_dynamics", name])
     };
     let t = system::trace_options(&opts).expect("traces");
-    let (p, s, u) = (params(n), state(n), [6.0, 0.01, -0.02, 0.003]);
+    let (p, s, u) = (params(n), state(n, 0), [6.0, 0.01, -0.02, 0.003]);
     let out = evaluate_function(&t, name, &[&p, &s, &u]).expect("evaluates");
     out.concat()
 }

@@ -81,14 +81,9 @@ fn rolled_matrices_match_their_trace_and_the_unrolled_ones() {
         ])
     };
     let traced = quadcable_codegen::system::trace_options(&opts).expect("traces");
-    let (m, j, g) = (
-        0.5,
-        [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
-        9.81,
-    );
-    let (mi, li) = ([0.1, 0.11, 0.12], [0.1, 0.12, 0.14]);
-    let rolled = r::Model::new(&r::Params { m, j, g, mi, li }).expect("valid");
-    let unrolled = u::Model::new(&u::Params { m, j, g, mi, li }).expect("valid");
+    let p = crate::rolled_pair::params();
+    let (rolled, unrolled) = crate::rolled_pair::models(&p);
+    let (m, j, g, mi, li) = (p.m, p.j, p.g, p.mi, p.li);
     let flat_params: Vec<f64> = [m]
         .into_iter()
         .chain(j.into_iter().flatten())
@@ -104,14 +99,7 @@ fn rolled_matrices_match_their_trace_and_the_unrolled_ones() {
             .expect("strategy")
             .current();
         let us = quadcable_cli::generated_state!(links3, f64, &s);
-        let rs = r::State {
-            x: us.x,
-            v: us.v,
-            r: us.r,
-            omega_body: us.omega_body,
-            q: us.q,
-            omega: us.omega,
-        };
+        let rs = crate::rolled_pair::state(&us);
         let input = (5.0 + k as f64, [0.01, -0.02 * k as f64, 0.003]);
         let ri = r::Input {
             f: input.0,

@@ -31,3 +31,40 @@ mod tracking;
 mod links3_rolled {
     include!(concat!(env!("OUT_DIR"), "/links3_rolled.rs"));
 }
+
+/// The rolled 3-link module beside the committed unrolled `links3`: one aircraft for both, and
+/// a state of the second as the first's.
+mod rolled_pair {
+    use crate::links3_rolled as r;
+    use quadcable_generated::links3 as u;
+
+    /// The parameters both are checked at.
+    pub fn params() -> u::Params {
+        u::Params {
+            m: 0.5,
+            j: [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
+            g: 9.81,
+            mi: [0.1, 0.11, 0.12],
+            li: [0.1, 0.12, 0.14],
+        }
+    }
+
+    /// The rolled and the unrolled model of `p`.
+    pub fn models(p: &u::Params) -> (r::Model, u::Model) {
+        let (m, j, g, mi, li) = (p.m, p.j, p.g, p.mi, p.li);
+        let rolled = r::Model::new(&r::Params { m, j, g, mi, li }).expect("valid");
+        (rolled, u::Model::new(p).expect("valid"))
+    }
+
+    /// `s` as a state of the rolled module.
+    pub fn state(s: &u::State) -> r::State {
+        r::State {
+            x: s.x,
+            v: s.v,
+            r: s.r,
+            omega_body: s.omega_body,
+            q: s.q,
+            omega: s.omega,
+        }
+    }
+}

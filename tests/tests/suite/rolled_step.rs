@@ -12,14 +12,7 @@ use quadcable_verify::strategies;
 #[test]
 fn the_rolled_step_is_the_unrolled_one_bit_for_bit() {
     let mut runner = TestRunner::deterministic();
-    let (m, j, g) = (
-        0.5,
-        [[0.00557, 0.0, 0.0], [0.0, 0.00557, 0.0], [0.0, 0.0, 0.0105]],
-        9.81,
-    );
-    let (mi, li) = ([0.1, 0.11, 0.12], [0.1, 0.12, 0.14]);
-    let rolled = r::Model::new(&r::Params { m, j, g, mi, li }).expect("valid");
-    let unrolled = u::Model::new(&u::Params { m, j, g, mi, li }).expect("valid");
+    let (rolled, unrolled) = crate::rolled_pair::models(&crate::rolled_pair::params());
     let mut jacobians = 0;
     for k in 0..48 {
         let s = strategies::state(3)
@@ -27,14 +20,7 @@ fn the_rolled_step_is_the_unrolled_one_bit_for_bit() {
             .expect("strategy")
             .current();
         let us = quadcable_cli::generated_state!(links3, f64, &s);
-        let rs = r::State {
-            x: us.x,
-            v: us.v,
-            r: us.r,
-            omega_body: us.omega_body,
-            q: us.q,
-            omega: us.omega,
-        };
+        let rs = crate::rolled_pair::state(&us);
         let (f, moment) = (4.0 + 0.25 * k as f64, [0.01, -0.002 * k as f64, 0.003]);
         let dt = 1e-3 + 4e-4 * k as f64;
         let got = rolled.step(&rs, &r::Input { f, moment }, dt).state;
