@@ -94,12 +94,7 @@ fn rolled_matrices_match_their_trace_and_the_unrolled_ones() {
     let tol_factor = 1e3 * 4.0 * f64::EPSILON;
     let mut worst_ratio = [0.0f64; 2];
     for k in 0..32 {
-        let s = strategies::state(3)
-            .new_tree(&mut runner)
-            .expect("strategy")
-            .current();
-        let us = quadcable_cli::generated_state!(links3, f64, &s);
-        let rs = crate::rolled_pair::state(&us);
+        let (us, rs) = crate::rolled_pair::draw(&mut runner);
         let input = (5.0 + k as f64, [0.01, -0.02 * k as f64, 0.003]);
         let ri = r::Input {
             f: input.0,

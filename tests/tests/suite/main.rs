@@ -56,6 +56,19 @@ mod rolled_pair {
         (rolled, u::Model::new(p).expect("valid"))
     }
 
+    /// A random state of the strategy `runner` draws from, for the unrolled and the rolled
+    /// module.
+    pub fn draw(runner: &mut proptest::test_runner::TestRunner) -> (u::State, r::State) {
+        use proptest::strategy::{Strategy, ValueTree};
+        let s = quadcable_verify::strategies::state(3)
+            .new_tree(runner)
+            .expect("strategy")
+            .current();
+        let us = quadcable_cli::generated_state!(links3, f64, &s);
+        let rs = state(&us);
+        (us, rs)
+    }
+
     /// `s` as a state of the rolled module.
     pub fn state(s: &u::State) -> r::State {
         r::State {

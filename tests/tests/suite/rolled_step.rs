@@ -2,12 +2,10 @@
 //! links have them), compiled at three links: the committed unrolled `links3`'s step and
 //! step-transition matrix, bit for bit (equal as numbers), over random states and inputs.
 
-use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::TestRunner;
 
 use crate::links3_rolled as r;
 use quadcable_generated::links3 as u;
-use quadcable_verify::strategies;
 
 #[test]
 fn the_rolled_step_is_the_unrolled_one_bit_for_bit() {
@@ -15,12 +13,7 @@ fn the_rolled_step_is_the_unrolled_one_bit_for_bit() {
     let (rolled, unrolled) = crate::rolled_pair::models(&crate::rolled_pair::params());
     let mut jacobians = 0;
     for k in 0..48 {
-        let s = strategies::state(3)
-            .new_tree(&mut runner)
-            .expect("strategy")
-            .current();
-        let us = quadcable_cli::generated_state!(links3, f64, &s);
-        let rs = crate::rolled_pair::state(&us);
+        let (us, rs) = crate::rolled_pair::draw(&mut runner);
         let (f, moment) = (4.0 + 0.25 * k as f64, [0.01, -0.002 * k as f64, 0.003]);
         let dt = 1e-3 + 4e-4 * k as f64;
         let got = rolled.step(&rs, &r::Input { f, moment }, dt).state;
